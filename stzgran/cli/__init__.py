@@ -1,0 +1,28 @@
+"""The ``stzgran`` command line.
+
+The CLI only parses options, calls the library and reports. Each subcommand lives in its
+own module and imports numpy, scipy, pandas and matplotlib inside its function body, so
+that ``stzgran --help`` does not pay for them.
+"""
+
+import click
+
+import stzgran
+from stzgran.cli.common import StzgranGroup
+from stzgran.cli.shear import shear
+from stzgran.cli.hstop import hstop
+
+
+@click.group(cls=StzgranGroup, context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(stzgran.__version__, prog_name="stzgran")
+def main():
+    """Jamming phase diagram of dense granular flow from STZ theory (Lemaître 2002).
+
+    Every command takes the model's parameters from --config FILE (TOML, default: the
+    paper's fit, configs/lemaitre2002.toml) with per-parameter overrides, and writes its
+    results (CSV, PNG, JSON sidecar) into --out (default results/).
+    """
+
+
+main.add_command(shear)
+main.add_command(hstop)

@@ -1,0 +1,1 @@
+"""Input and output: configuration files, reference data, CSV/JSON/PNG results."""

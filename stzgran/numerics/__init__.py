@@ -1,0 +1,1 @@
+"""Numerical methods: the nonlocal kernel, steady and time-dependent solvers, root finding."""
