@@ -1,0 +1,298 @@
+"""The jamming threshold H_stop(θ) by three methods, and sweeps over angles.
+
+Methods (``method=``):
+
+``"exact"``
+    The closed form H_stop = (2ℓ/q) arctan(1/q), q = √(A − 1), A = γ tanθ tanh(μ tanθ)
+    (:func:`stzgran.physics.hstop_exact`, derived there and in the README). Accurate to
+    rounding, so it meets every tolerance: it is the default.
+``"exact-bisection"``
+    A check of the closed form: the bracketing root finder on f(H) = A κ1(H) − 1 with the
+    exact kernel eigenvalue κ1 (:func:`stzgran.physics.kernel_principal_eigenvalue`).
+``"linear"``
+    The bracketing root finder on f(H) = A κ_h(H) − 1, κ_h the principal eigenvalue of the
+    discretised kernel (:mod:`stzgran.numerics.linear_stability`), Richardson-extrapolated.
+
+Every predicate is a smooth signed function of H with a simple root at H_stop, so the
+root finder converges fast and its bracket is a guaranteed error bound for the predicate's
+own root (see the README, "Why the predicate is well-conditioned").
+
+Below the Coulomb angle (A ≤ 1, θ ≤ Φ) A κ1(H) < 1 at every height because κ1 < 1: no
+layer flows, however thick. Then H_stop = ∞ with status :data:`JAMS_AT_ANY_HEIGHT`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import Callable
+
+import numpy as np
+
+from stzgran.errors import InputError
+from stzgran.numerics import bisection
+from stzgran.numerics.linear_stability import (
+    DEFAULT_INTERVALS, LinearPredicate, richardson_nu, discrete_nu,
+)
+from stzgran.numerics.mesh import MIN_INTERVALS
+from stzgran.parameters import STZParameters
+from stzgran.physics import check_angle, hstop_exact, kernel_principal_eigenvalue, linear_gain
+
+#: Methods computed by :func:`hstop_at` (the CLI offers exact, linear and nonlinear).
+METHODS = ("exact", "exact-bisection", "linear")
+#: The fastest method meeting any tolerance ≥ rounding: the closed form.
+DEFAULT_METHOD = "exact"
+#: Default relative tolerance on H_stop.
+DEFAULT_RTOL = 1e-8
+#: Accepted tolerances: rtol must lie strictly between these.
+RTOL_MIN, RTOL_MAX = 0.0, 0.1
+#: Largest sweep accepted (a sweep is a list of per-angle records, kept in memory).
+MAX_ANGLES = 100_000
+#: Status of an angle at or below the Coulomb angle: H_stop = ∞ (no finite layer flows).
+JAMS_AT_ANY_HEIGHT = "jams-at-any-height"
+#: Status of the closed form.
+CLOSED_FORM = "closed-form"
+#: Rounding-error multiplier of the closed form's error estimate: tan, tanh, sqrt, arctan
+#: and the division each add about one ulp; the cancellation in A − 1 is counted apart.
+CLOSED_FORM_ULPS = 8
+#: Relative tolerance for "STOP lies on the grid START + k·STEP" (absorbs decimal steps
+#: such as 0.1 that are not exact in binary).
+GRID_SNAP = 1e-9
+
+
+@dataclass(frozen=True)
+class HstopResult:
+    """H_stop at one angle.
+
+    Attributes
+    ----------
+    theta_deg : float
+        Inclination (degrees).
+    hstop : float
+        H_stop in the length unit of ℓ; ``inf`` below the Coulomb angle; ``nan`` if the
+        method failed (``status`` says how).
+    status : str
+        ``"closed-form"``, ``"converged"``, ``"jams-at-any-height"`` or a failure status
+        (``"no-bracket"``, ``"predicate-failed"``, ``"max-iterations"``, a solver status).
+    method : str
+        Method used.
+    bracket_lo, bracket_hi : float
+        Final bracket of the predicate's root (equal to hstop for the closed form).
+    rel_error_estimate : float
+        Estimated relative error of hstop against the exact threshold: the bracket's bound
+        on the distance to the predicate's root plus, for ``linear``, the Richardson estimate of the discretisation error, or for
+        the closed form its rounding error.
+    evaluations : int
+        Predicate evaluations (bracket search included); 0 for the closed form.
+    iterations : int
+        Root-finding steps after the bracket was found.
+    message : str
+        One line on what happened.
+    """
+
+    theta_deg: float
+    hstop: float
+    status: str
+    method: str
+    bracket_lo: float
+    bracket_hi: float
+    rel_error_estimate: float
+    evaluations: int
+    iterations: int
+    message: str
+
+    @property
+    def ok(self) -> bool:
+        """A value (finite, or ∞ below Φ) that met its tolerance."""
+        return self.status in (CLOSED_FORM, bisection.CONVERGED, JAMS_AT_ANY_HEIGHT)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def check_rtol(rtol) -> float:
+    """Validate a relative tolerance on H_stop, in (0, 0.1)."""
+    try:
+        value = float(rtol)
+    except (TypeError, ValueError):
+        raise InputError(f"rtol must be a number, got {rtol!r}") from None
+    if not (RTOL_MIN < value < RTOL_MAX):
+        raise InputError(f"rtol {rtol!r} is outside (0, 0.1); give a relative tolerance "
+                         "such as 1e-8")
+    return value
+
+
+def check_intervals(N) -> int:
+    """Validate the mesh size of the linear method (intervals on [0, H])."""
+    if isinstance(N, bool) or int(N) != N or N < 2 * MIN_INTERVALS:
+        raise InputError(f"N must be an integer ≥ {2 * MIN_INTERVALS}, got {N!r}")
+    return int(N)
+
+
+def theta_grid(start: float, stop: float, step: float) -> np.ndarray:
+    """Angles START, START + STEP, …, up to STOP, STOP included when on the grid.
+
+    Parameters
+    ----------
+    start, stop, step : float
+        Degrees; STEP > 0, STOP ≥ START, at most :data:`MAX_ANGLES` angles, all in
+        (0°, 90°).
+
+    Raises
+    ------
+    InputError
+        On STEP ≤ 0, STOP < START, too many angles or an angle outside (0°, 90°).
+    """
+    values = (start, stop, step)
+    if not all(math.isfinite(v) for v in values):
+        raise InputError(f"theta range {start:g}:{stop:g}:{step:g} must be finite numbers")
+    if step <= 0:
+        raise InputError(f"theta range step must be positive, got {step:g}")
+    if stop < start:
+        raise InputError(f"theta range stop {stop:g} is below start {start:g}; "
+                         "give START:STOP:STEP with STOP ≥ START")
+    # Count before building, so that a huge range is refused without allocating it.
+    intervals = math.floor((stop - start) / step * (1 + GRID_SNAP) + GRID_SNAP)
+    count = intervals + 1
+    if count > MAX_ANGLES:
+        raise InputError(f"theta range {start:g}:{stop:g}:{step:g} has {count} angles, more "
+                         f"than the limit of {MAX_ANGLES}; use a larger step")
+    grid = start + step * np.arange(count)
+    # Land exactly on STOP (not 31.999999999) when it is on the grid.
+    if abs(grid[-1] - stop) <= GRID_SNAP * max(step, abs(stop)):
+        grid[-1] = stop
+    return check_angle(grid)
+
+
+def _closed_form(theta: float, params: STZParameters) -> HstopResult:
+    h = float(hstop_exact(theta, params))
+    gain = float(linear_gain(math.tan(math.radians(theta)), params))
+    # |d ln H / d ln(A − 1)| ≤ 1 (README), so the relative error of A − 1, about
+    # ε·A/(A − 1) from the cancellation, bounds the relative error of H.
+    eps = np.finfo(float).eps
+    err = float(CLOSED_FORM_ULPS * eps + 2 * eps * gain / (gain - 1.0))
+    return HstopResult(theta, h, CLOSED_FORM, "exact", h, h, err, 0, 0,
+                       "closed form (2ℓ/q) arctan(1/q)")
+
+
+def _exact_predicate(gain: float, ell: float) -> Callable[[float], float]:
+    def f(H):
+        return gain * kernel_principal_eigenvalue(H, ell) - 1.0
+    return f
+
+
+def _from_root(theta, method, root: bisection.RootResult, extra_error=0.0) -> HstopResult:
+    if not root.converged:
+        return HstopResult(theta, math.nan, root.status, method, root.lo, root.hi, math.nan,
+                           root.evaluations, root.iterations, root.message)
+    return HstopResult(theta, root.root, bisection.CONVERGED, method, root.lo, root.hi,
+                       float(root.relative_error_bound + extra_error), root.evaluations,
+                       root.iterations, root.message)
+
+
+def _linear_discretisation_error(H: float, ell: float, N: int) -> float:
+    """Relative error estimate of the Richardson value of ν (hence of H_stop) at H.
+
+    Two extrapolations, R1 from meshes (M, N) with M = N//2 and R2 from (N, 2N): their
+    O(h⁴) remainders are in the ratio 4 r², r = N/M, so err(R2) ≈ |R1 − R2|/(4r² − 1).
+    |d ln H / d ln ν| ≤ 1 at the root (README), so this bounds the relative error of H.
+    """
+    coarse = max(MIN_INTERVALS, N // 2)
+    r2 = (N / coarse) ** 2
+    nu_c = discrete_nu(H, ell, coarse)
+    nu_n = discrete_nu(H, ell, N)
+    r1 = (r2 * nu_n - nu_c) / (r2 - 1.0)
+    r2_value, _ = richardson_nu(H, ell, N)
+    return abs(r1 - r2_value) / (4.0 * r2 - 1.0) / abs(r2_value)
+
+
+def hstop_at(theta_deg: float, params: STZParameters, method: str = DEFAULT_METHOD,
+             rtol: float = DEFAULT_RTOL, N: int = DEFAULT_INTERVALS, guess: float | None = None,
+             root_method: str = "itp") -> HstopResult:
+    """H_stop at one angle.
+
+    Parameters
+    ----------
+    theta_deg : float
+        Inclination (degrees), in (0°, 90°).
+    params : STZParameters
+    method : {"exact", "exact-bisection", "linear"}
+    rtol : float
+        Relative width of the root finder's final bracket, in (0, 0.1).
+    N : int
+        Intervals of the linear method's uniform mesh (it also uses 2N).
+    guess : float, optional
+        Starting height of the bracket search (default ℓ; a sweep passes the previous
+        angle's result).
+    root_method : {"itp", "bisect"}
+        Bracketing root finder.
+
+    Returns
+    -------
+    HstopResult
+    """
+    theta = float(check_angle(theta_deg))
+    rtol = check_rtol(rtol)
+    if method not in METHODS:
+        raise InputError(f"unknown method {method!r}; use one of {', '.join(METHODS)}")
+    excess = float(linear_gain(math.tan(math.radians(theta)), params)) - 1.0
+    if excess <= 0.0:
+        return HstopResult(theta, math.inf, JAMS_AT_ANY_HEIGHT, method, math.inf, math.inf,
+                           0.0, 0, 0, "θ ≤ Φ: A κ1(H) < 1 at every H, no layer flows")
+    if method == "exact":
+        return _closed_form(theta, params)
+    start = params.ell if guess is None or not math.isfinite(guess) else guess
+    if method == "exact-bisection":
+        root = bisection.find_threshold(_exact_predicate(excess + 1.0, params.ell), start,
+                                        rtol, method=root_method)
+        return _from_root(theta, method, root, extra_error=_closed_form(theta, params)
+                          .rel_error_estimate)
+    N = check_intervals(N)
+    predicate = LinearPredicate(excess, params.ell, N)
+    root = bisection.find_threshold(predicate, start, rtol, method=root_method)
+    extra = _linear_discretisation_error(root.root, params.ell, N) if root.converged else 0.0
+    return _from_root(theta, method, root, extra_error=extra)
+
+
+def hstop_sweep(thetas, params: STZParameters, method: str = DEFAULT_METHOD,
+                rtol: float = DEFAULT_RTOL, N: int = DEFAULT_INTERVALS,
+                callback: Callable[[HstopResult], None] | None = None,
+                root_method: str = "itp") -> list[HstopResult]:
+    """H_stop at each angle, in the order given.
+
+    Each numerical solve starts its bracket search from the previous finite result
+    (continuation), which saves evaluations on a sorted sweep and costs nothing otherwise.
+
+    Parameters
+    ----------
+    thetas : array_like, shape (n,)
+        Angles (degrees), at most :data:`MAX_ANGLES`.
+    params, method, rtol, N, root_method
+        As for :func:`hstop_at`.
+    callback : callable, optional
+        Called with each angle's result (e.g. to advance a progress bar).
+
+    Returns
+    -------
+    list of HstopResult
+        One per angle; check ``result.ok`` (a failed angle has ``hstop = nan``).
+    """
+    thetas = np.atleast_1d(np.asarray(thetas, dtype=float)).ravel()
+    if thetas.size > MAX_ANGLES:
+        raise InputError(f"{thetas.size} angles is more than the limit of {MAX_ANGLES}")
+    check_angle(thetas)
+    rtol = check_rtol(rtol)
+    if method not in METHODS:
+        raise InputError(f"unknown method {method!r}; use one of {', '.join(METHODS)}")
+    if method == "linear":
+        check_intervals(N)
+    results = []
+    guess = None
+    for theta in thetas:
+        res = hstop_at(float(theta), params, method, rtol, N, guess, root_method)
+        if math.isfinite(res.hstop):
+            guess = res.hstop
+        results.append(res)
+        if callback is not None:
+            callback(res)
+    return results
