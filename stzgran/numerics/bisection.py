@@ -39,6 +39,10 @@ ITP_KAPPA2 = 2.0
 ITP_N0 = 1
 #: ITP truncation scale κ1 = ITP_KAPPA1_SCALE / (initial bracket width) (paper: 0.2 / (b − a)).
 ITP_KAPPA1_SCALE = 0.2
+#: ITP's projection is computed for a half-width target ε(1 − ITP_MARGIN) instead of ε: the
+#: worst-case bound b − a ≤ 2ε·2^(n_max − j) is tight, and rounding of the iterates (one ulp
+#: of log H per step) would otherwise overshoot it by a hair and cost one extra step.
+ITP_MARGIN = 1e-4
 #: Root-finding iteration cap: bisection from a ratio-2^120 bracket to rtol = 1e-16 takes
 #: about 77 steps, so this is never reached by a monotone finite predicate.
 MAX_ITERATIONS = 200
@@ -51,6 +55,8 @@ NO_BRACKET = "no-bracket"
 PREDICATE_FAILED = "predicate-failed"
 #: The iteration cap was reached (should not happen for a finite monotone predicate).
 MAX_ITER_REACHED = "max-iterations"
+#: No double lies strictly inside the bracket: rtol is below the resolution of log H.
+ROUNDING_LIMIT = "rounding-limit"
 
 
 @dataclass(frozen=True)
@@ -74,7 +80,8 @@ class RootResult:
     iterations : int
         Root-finding (ITP or bisection) steps after bracketing.
     status : str
-        ``"converged"``, ``"no-bracket"``, ``"predicate-failed"`` or ``"max-iterations"``.
+        ``"converged"``, ``"no-bracket"``, ``"predicate-failed"``, ``"max-iterations"`` or
+        ``"rounding-limit"`` (rtol finer than double precision can resolve).
     message : str
         One line saying what happened.
     """
@@ -185,7 +192,10 @@ def _bracket_log(g: _CountedPredicate, x0: float, step: float, max_expansions: i
         y_new = g(x_new)
         if math.isnan(y_new):
             return failed(PREDICATE_FAILED, f"predicate is NaN at H = {math.exp(x_new):.6g}")
-        if y_new == 0.0 or (y_new > 0) != (y > 0):
+        if y_new == 0.0:
+            h = math.exp(x_new)
+            return Bracket(h, h, 0.0, 0.0, g.calls, CONVERGED, "predicate is zero")
+        if (y_new > 0) != (y > 0):
             if direction > 0:
                 return Bracket(math.exp(x), math.exp(x_new), y, y_new, g.calls, CONVERGED,
                                "bracket found")
@@ -246,20 +256,31 @@ def _shrink(g: _CountedPredicate, a: float, b: float, ya: float, yb: float, rtol
     if not (ya <= 0.0 <= yb) or a > b:
         return result(NO_BRACKET, f"[{math.exp(a):.6g}, {math.exp(b):.6g}] is not a bracket: "
                                   f"f = ({ya:.3g}, {yb:.3g})")
+    if yb == 0.0:
+        a, ya = b, yb
+    elif ya == 0.0:
+        b, yb = a, ya
     # Target: b − a ≤ log(1 + rtol) ⇔ hi/lo ≤ 1 + rtol. ε is ITP's half-width target.
     eps = 0.5 * math.log1p(rtol)
+    eps_projection = eps * (1.0 - ITP_MARGIN)
     width0 = b - a
-    n_half = max(0, math.ceil(math.log2(width0 / (2 * eps)))) if width0 > 0 else 0
+    n_half = max(0, math.ceil(math.log2(width0 / (2 * eps_projection)))) if width0 > 0 else 0
     n_max = n_half + ITP_N0
     kappa1 = ITP_KAPPA1_SCALE / width0 if width0 > 0 else 0.0
     while b - a > 2 * eps:
         if iterations >= MAX_ITERATIONS:
             return result(MAX_ITER_REACHED, f"no convergence in {MAX_ITERATIONS} steps")
         x_half = 0.5 * (a + b)
+        if not a < x_half < b:
+            return result(ROUNDING_LIMIT,
+                          f"rtol = {rtol:g} is below the resolution of double precision at "
+                          f"H = {math.exp(a):.6g} (bracket width {math.expm1(b - a):.2g}); "
+                          "use rtol ≥ 1e-13")
         if method == "bisect" or yb == ya:
             x_new = x_half
         else:
-            x_new = _itp_point(a, b, ya, yb, x_half, eps, n_max, iterations, kappa1)
+            x_new = _itp_point(a, b, ya, yb, x_half, eps_projection, n_max, iterations,
+                               kappa1)
         y_new = g(x_new)
         iterations += 1
         if math.isnan(y_new):

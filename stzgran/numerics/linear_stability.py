@@ -13,7 +13,7 @@ with ν instead of λ = 1 + ν avoids the cancellation λ − 1 in thick layers 
 
 Eigen-solver: two inverse iterations from the constant vector, then Rayleigh-quotient
 iteration (cubic convergence), each step one O(N) tridiagonal solve. It stops when the
-eigen-residual is at rounding level. The result is certified principal: ℓ²S + ℓB is an
+Rayleigh quotient has converged and checks the eigenpair's backward error. The result is certified principal: ℓ²S + ℓB is an
 irreducible M-matrix (off-diagonals −ℓ²/h < 0, weakly diagonally dominant, strictly in
 the Robin rows), so (ℓ²S + ℓB)⁻¹ M is entrywise positive and, by Perron–Frobenius, the
 eigenvector of the smallest ν is the only one of one sign. The solver checks the sign.
@@ -48,11 +48,20 @@ DEFAULT_INTERVALS = 200
 PRE_ITERATIONS = 2
 #: Rayleigh-quotient iterations allowed (cubic convergence: 3 normally suffice).
 MAX_RQI = 12
-#: Stop when the relative change of the Rayleigh quotient is below this (≈ 50 ulps).
-RQI_RTOL = 1e-14
-#: Accept the eigenpair when its relative backward error is below this. A converged pair
-#: has a backward error of a few ulps (measured ≤ 1e-15); 1e-12 leaves room for rounding
-#: in extreme meshes and still bounds the relative error of ν far below any tolerance used.
+#: Stop when the Rayleigh quotient changes by less than this, relatively. The quotient's
+#: error is quadratic in the eigenvector's, e, and RQI maps e to O(e³): a change of 1e-12
+#: means e ≈ 1e-6 before the step and ≈ 1e-18 after it, so the last quotient is exact to
+#: rounding.
+RQI_RTOL = 1e-12
+#: Relative shifts tried, in turn, away from an exactly singular Rayleigh quotient. The
+#: last pivot of (S_ℓ − ρM) is a difference of terms of size ℓ²/h_min, so on meshes with
+#: h_min ≪ ℓ it rounds to zero for shifts within about ε ℓ²/(h_min² ν) of ν (seen at 1e-14
+#: on a graded mesh of H = 0.05ℓ); 1e-12 and 1e-9 clear it.
+SHIFT_NUDGES = (64 * np.finfo(float).eps, 1e-12, 1e-9)
+#: Accept the eigenpair when its relative backward error is below this. Converged pairs
+#: measure a few ulps (tests/test_hstop_linear.py); 1e-12 leaves room for rounding on
+#: extreme meshes and, ν being well separated (ν1/ν3 ≤ 1/9), still bounds its relative
+#: error far below any tolerance used.
 BACKWARD_TOL = 1e-12
 
 
@@ -163,24 +172,27 @@ def principal_eigenpair(mesh: Mesh, ell: float) -> EigenResult:
         solves += 1
         w /= np.max(np.abs(w))
     rho = math.nan
-    change = math.inf
     for _ in range(MAX_RQI):
         mw = _tri_mul(m_off, m_diag, w)
         rho_new = _rayleigh_quotient(w, h, ell, mw)
-        change_new = abs(rho_new - rho)
+        change = abs(rho_new - rho)
         rho = rho_new
-        # Converged, or stagnating at the rounding floor (the change stopped shrinking;
-        # RQI's cubic convergence makes each change far smaller than the last otherwise).
-        if change_new <= RQI_RTOL * abs(rho) or change_new >= change:
+        if change <= RQI_RTOL * rho:
             break
-        change = change_new
         z = _tri_solve(s_off - rho * m_off, s_diag - rho * m_diag, mw)
         solves += 1
+        for nudge in SHIFT_NUDGES:
+            if z is not None:
+                break
+            # A pivot is exactly zero: rho is an eigenvalue to working precision. Move the
+            # shift off it; inverse iteration with a shift this close still converges in
+            # one step (contamination ∝ nudge·ν1/(ν3 − ν1)).
+            shift = rho * (1.0 + nudge)
+            z = _tri_solve(s_off - shift * m_off, s_diag - shift * m_diag, mw)
+            solves += 1
         if z is None or not np.all(np.isfinite(z)):
-            # Exactly singular shift: rho is an eigenvalue to working precision.
             break
         w = z / np.max(np.abs(z))
-    mw = _tri_mul(m_off, m_diag, w)
     residual = _backward_error(w, rho, s_off, s_diag, m_off, m_diag)
     if not residual <= BACKWARD_TOL:
         raise SolverError("principal eigenvalue: Rayleigh-quotient iteration did not converge",
