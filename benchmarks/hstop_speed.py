@@ -1,0 +1,263 @@
+"""Speed and accuracy of ``stzgran hstop`` against a straightforward baseline, in one run.
+
+Prints:
+
+1. compute time of the default sweep (29 angles, 18:32:0.5, method exact) and of the
+   other methods on the same sweep (goal: well under 0.1 s for the default);
+2. wall time of the whole command, CSV + PNG + JSON included, in a fresh interpreter
+   (goal: under 2.5 s);
+3. accuracy of every method against the closed form over θ = Φ + 0.2° … 60°, for the
+   paper's parameters and three other sets (goal: 1e-6; the default 1e-8), and the linear
+   method's error against its mesh with and without Richardson extrapolation;
+4. a straightforward baseline, dense kernel matrix + fixed-point (Picard) iteration of
+   the steady nonlinear problem + bisection on "the amplitude looks small", on a few
+   angles: its time per angle, its error, and the ratio to the default and linear methods.
+
+Run from the repository root: ``python benchmarks/hstop_speed.py`` (about 1–2 minutes;
+``--quick`` runs the baseline on one angle only).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from stzgran.numerics.bisection import find_threshold  # noqa: E402
+from stzgran.numerics.hstop import hstop_sweep, theta_grid  # noqa: E402
+from stzgran.numerics.kernel import KernelOperator  # noqa: E402
+from stzgran.numerics.linear_stability import LinearPredicate  # noqa: E402
+from stzgran.numerics.mesh import uniform_mesh  # noqa: E402
+from stzgran.parameters import STZParameters  # noqa: E402
+from stzgran.physics import coulomb_angle, hstop_exact, linear_gain  # noqa: E402
+
+PAPER = STZParameters()
+OTHERS = {
+    "gamma=5 mu=2 ell=1.5": STZParameters(gamma=5.0, mu=2.0, ell=1.5),
+    "gamma=2 mu=1 ell=0.3": STZParameters(gamma=2.0, mu=1.0, ell=0.3),
+    "gamma=20 mu=0.5 ell=5": STZParameters(gamma=20.0, mu=0.5, ell=5.0),
+}
+#: Repeats for the in-process timings (the minimum is reported: least disturbed by the
+#: other processes sharing the 2-core machine).
+REPEATS = 20
+#: Whole-command runs (fresh interpreter each).
+COMMAND_RUNS = 5
+
+# Baseline settings: what a first implementation would do.
+#: Mesh intervals of the baseline (uniform).
+BASELINE_N = 100
+#: Picard iterations allowed per height; near H_stop the map's spectral radius A κ1 → 1,
+#: so convergence there needs ~1/|1 − A κ1| iterations and the cap is what stops it.
+BASELINE_MAX_ITER = 3000
+#: Picard stops when the max change is below this fraction of the amplitude.
+BASELINE_STEP_TOL = 1e-10
+#: "Flows" iff the final amplitude exceeds this fraction of the starting one.
+BASELINE_FLOW_FRACTION = 1e-3
+#: Bisection tolerance of the baseline (relative bracket width).
+BASELINE_RTOL = 1e-4
+
+
+def timed(fn, repeats=REPEATS):
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t0)
+    return min(times), statistics.median(times), out
+
+
+def section(title):
+    print()
+    print(title)
+    print("-" * len(title))
+
+
+# ----------------------------------------------------------------------------- baseline
+def _local_rate(omega, a, s, c, gamma):
+    """Steady local strain rate given ω: the positive root of ε̇^{2/3} = a (s − c ε̇/(γω)).
+
+    With u = ε̇^{1/3}: (c a/(γω)) u³ + u² − a s = 0, increasing and convex in u > 0, so
+    Newton from u = √(a s) (an upper bound) converges monotonically.
+    """
+    k = c * a / (gamma * np.maximum(omega, 1e-300))
+    u = np.sqrt(a * s)
+    for _ in range(100):
+        g = k * u ** 3 + u ** 2 - a * s
+        dg = 3 * k * u ** 2 + 2 * u
+        step = np.divide(g, dg, out=np.zeros_like(g), where=dg > 0)
+        u = u - step
+        if np.all(np.abs(step) <= 1e-14 * np.maximum(u, 1e-300)):
+            break
+    return u ** 3
+
+
+class PicardBaseline:
+    """Dense-matrix Picard iteration of the steady problem at height H; flows iff the
+    amplitude stays above a fraction of its start (the "amplitude looks small" test)."""
+
+    def __init__(self, theta, params):
+        self.theta, self.params = theta, params
+        self.iterations = 0
+        self.capped = 0
+
+    def __call__(self, H):
+        p = self.params
+        mesh = uniform_mesh(H, BASELINE_N)
+        W = KernelOperator(mesh, p.ell).dense_quadrature_matrix()
+        z = math.tan(math.radians(self.theta))
+        s, c = math.sinh(p.mu * z), math.cosh(p.mu * z)
+        sigma = (H - mesh.y) * math.sin(math.radians(self.theta))
+        a = p.E0 * (sigma / p.alpha) ** (1.0 / 3.0)
+        rate = (a * s) ** 1.5  # start: the ω → ∞ bound, above every steady state
+        amp0 = rate.max()
+        for it in range(BASELINE_MAX_ITER):
+            new = _local_rate(W @ (z * rate), a, s, c, p.gamma)
+            change = np.max(np.abs(new - rate))
+            rate = new
+            if change <= BASELINE_STEP_TOL * max(rate.max(), 1e-300):
+                break
+        else:
+            self.capped += 1
+        self.iterations += it + 1
+        return bool(rate.max() > BASELINE_FLOW_FRACTION * amp0)
+
+
+def baseline_hstop(theta, params):
+    pred = PicardBaseline(theta, params)
+    res = find_threshold(pred, params.ell, BASELINE_RTOL, method="bisect")
+    return res, pred
+
+
+# ----------------------------------------------------------------------------- sections
+def default_sweep():
+    section("1. Default sweep, 29 angles 18:32:0.5 (compute only, in process)")
+    grid = theta_grid(18.0, 32.0, 0.5)
+    rows = {}
+    for method in ("exact", "exact-bisection", "linear"):
+        best, median, res = timed(lambda: hstop_sweep(grid, PAPER, method),
+                                  REPEATS if method != "linear" else 5)
+        evals = sum(r.evaluations for r in res)
+        rows[method] = best
+        print(f"  {method:16s} best {best * 1e3:9.3f} ms  median {median * 1e3:9.3f} ms  "
+              f"({evals} predicate evaluations, {evals / len(grid):.1f} per angle)")
+    return grid, rows
+
+
+def whole_command():
+    section(f"2. Whole command in a fresh interpreter ({COMMAND_RUNS} runs each)")
+    root = Path(__file__).resolve().parents[1]
+    out = {}
+    for extra in ([], ["--method", "linear"]):
+        walls = []
+        for _ in range(COMMAND_RUNS):
+            with tempfile.TemporaryDirectory() as tmp:
+                t0 = time.perf_counter()
+                subprocess.run([sys.executable, "-m", "stzgran", "hstop", "--quiet",
+                                "--out", tmp, *extra], cwd=root, check=True,
+                               capture_output=True)
+                walls.append(time.perf_counter() - t0)
+        label = "stzgran hstop " + " ".join(extra) if extra else "stzgran hstop (default)"
+        print(f"  {label:36s} min {min(walls):.3f} s  median {statistics.median(walls):.3f} s "
+              f" max {max(walls):.3f} s")
+        out[label] = walls
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-c", "pass"], check=True)
+    print(f"  (bare python start-up: {time.perf_counter() - t0:.3f} s)")
+    return out
+
+
+def accuracy():
+    section("3. Accuracy against the closed form, θ = Φ + 0.2° … 60°")
+    sets = {"paper (gamma=10.23 mu=0.98 ell=0.99)": PAPER, **OTHERS}
+    worst = {}
+    for name, p in sets.items():
+        phi = coulomb_angle(p)
+        thetas = np.concatenate([[phi + 0.2, phi + 0.5], np.arange(math.ceil(phi), 60.001, 1.0)])
+        exact = hstop_exact(thetas, p)
+        print(f"  {name}: Φ = {phi:.4f}°, {thetas.size} angles, H_stop from "
+              f"{exact.max():.4g} to {exact.min():.4g} (unit of ℓ)")
+        for method in ("exact", "exact-bisection", "linear"):
+            res = hstop_sweep(thetas, p, method)
+            err = np.array([abs(r.hstop / e - 1) for r, e in zip(res, exact)])
+            est = np.array([r.rel_error_estimate for r in res])
+            covered = bool(np.all(err <= est))
+            worst[method] = max(worst.get(method, 0.0), err.max())
+            print(f"    {method:16s} max rel. error {err.max():.2e}  (at θ = "
+                  f"{thetas[err.argmax()]:.2f}°)  max estimate {est.max():.2e}  "
+                  f"estimate ≥ error everywhere: {covered}")
+    print(f"  worst over all sets: " + ", ".join(f"{m} {e:.2e}" for m, e in worst.items()))
+
+    print("\n  Linear method against its mesh (paper parameters, θ = Φ + 0.2° and 24°):")
+    phi = coulomb_angle(PAPER)
+    for theta in (phi + 0.2, 24.0):
+        excess = float(linear_gain(math.tan(math.radians(theta)), PAPER)) - 1
+        exact = hstop_exact(theta, PAPER)
+        line = []
+        for N in (25, 50, 100, 200, 400):
+            raw = find_threshold(LinearPredicate(excess, PAPER.ell, N, richardson=False),
+                                 PAPER.ell, 1e-13).root
+            rich = find_threshold(LinearPredicate(excess, PAPER.ell, N), PAPER.ell,
+                                  1e-13).root
+            line.append((N, abs(raw / exact - 1), abs(rich / exact - 1)))
+        print(f"    θ = {theta:.4f}°:  N: raw error / Richardson (N, 2N) error")
+        for N, e_raw, e_rich in line:
+            print(f"      N = {N:4d}: {e_raw:.3e} / {e_rich:.3e}")
+        raw_orders = [math.log2(line[i][1] / line[i + 1][1]) for i in range(len(line) - 1)]
+        print("      observed orders (raw): " + ", ".join(f"{o:.2f}" for o in raw_orders))
+    return worst
+
+
+def baseline(grid, sweep_times, quick):
+    section("4. Baseline: dense kernel matrix + Picard iteration + bisection on amplitude")
+    print(f"  settings: uniform mesh N = {BASELINE_N}, Picard ≤ {BASELINE_MAX_ITER} "
+          f"iterations (stop at step < {BASELINE_STEP_TOL:g}·amplitude), flows iff amplitude "
+          f"> {BASELINE_FLOW_FRACTION:g} × start, bisection to rtol {BASELINE_RTOL:g}")
+    angles = [24.0] if quick else [20.0, 24.0, 28.0]
+    per_angle_default = sweep_times["exact"] / len(grid)
+    per_angle_linear = sweep_times["linear"] / len(grid)
+    times, errors = [], []
+    for theta in angles:
+        t0 = time.perf_counter()
+        res, pred = baseline_hstop(theta, PAPER)
+        dt = time.perf_counter() - t0
+        exact = hstop_exact(theta, PAPER)
+        err = res.root / exact - 1
+        times.append(dt)
+        errors.append(err)
+        print(f"  θ = {theta:4.1f}°: baseline H_stop = {res.root:.6g} vs exact {exact:.6g} "
+              f"(error {err:+.2%}), {dt:.1f} s, {res.evaluations} predicate evaluations, "
+              f"{pred.iterations} Picard iterations, {pred.capped} heights hit the cap")
+    mean = statistics.mean(times)
+    print(f"  baseline: {mean:.1f} s per angle (mean), errors "
+          + ", ".join(f"{e:+.2%}" for e in errors))
+    print(f"  default (exact) method: {per_angle_default * 1e6:.1f} µs per angle → ratio "
+          f"{mean / per_angle_default:.2e}")
+    print(f"  linear method:          {per_angle_linear * 1e3:.2f} ms per angle → ratio "
+          f"{mean / per_angle_linear:.2e}")
+    print(f"  default sweep of {len(grid)} angles: baseline ≈ {mean * len(grid):.0f} s "
+          f"(extrapolated from the per-angle mean) vs {sweep_times['exact'] * 1e3:.2f} ms")
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="baseline on one angle only")
+    args = parser.parse_args()
+    print(f"python {sys.version.split()[0]}, numpy {np.__version__}; "
+          f"Φ = {coulomb_angle(PAPER):.6f}° for the paper's parameters")
+    grid, sweep_times = default_sweep()
+    whole_command()
+    accuracy()
+    baseline(grid, sweep_times, args.quick)
+
+
+if __name__ == "__main__":
+    main()
