@@ -81,6 +81,27 @@ def section(title):
     print("-" * len(title))
 
 
+def hstop_reference(thetas, p):
+    """H_stop from the closed form in 40-digit arithmetic (mpmath), from the same binary
+    inputs: the reference that measures the double-precision closed form's own rounding.
+    Falls back to the double-precision closed form if mpmath is missing."""
+    try:
+        import mpmath
+    except ImportError:  # pragma: no cover - mpmath ships with sympy, usually present
+        return hstop_exact(thetas, p), "closed form in double precision (no mpmath)"
+    mpmath.mp.dps = 40
+    out = []
+    for t in np.atleast_1d(thetas):
+        z = mpmath.tan(mpmath.mpf(float(t)) * mpmath.pi / 180)
+        A = mpmath.mpf(p.gamma) * z * mpmath.tanh(mpmath.mpf(p.mu) * z)
+        if A <= 1:
+            out.append(math.inf)
+            continue
+        q = mpmath.sqrt(A - 1)
+        out.append(float(2 * mpmath.mpf(p.ell) * mpmath.atan(1 / q) / q))
+    return np.array(out), "closed form in 40-digit arithmetic (mpmath)"
+
+
 # ----------------------------------------------------------------------------- baseline
 def _local_rate(omega, a, s, c, gamma):
     """Steady local strain rate given ω: the positive root of ε̇^{2/3} = a (s − c ε̇/(γω)).
@@ -182,7 +203,9 @@ def accuracy():
     for name, p in sets.items():
         phi = coulomb_angle(p)
         thetas = np.concatenate([[phi + 0.2, phi + 0.5], np.arange(math.ceil(phi), 60.001, 1.0)])
-        exact = hstop_exact(thetas, p)
+        exact, reference = hstop_reference(thetas, p)
+        if name.startswith("paper"):
+            print(f"  reference: {reference}")
         print(f"  {name}: Φ = {phi:.4f}°, {thetas.size} angles, H_stop from "
               f"{exact.max():.4g} to {exact.min():.4g} (unit of ℓ)")
         for method in ("exact", "exact-bisection", "linear"):
@@ -194,7 +217,7 @@ def accuracy():
             print(f"    {method:16s} max rel. error {err.max():.2e}  (at θ = "
                   f"{thetas[err.argmax()]:.2f}°)  max estimate {est.max():.2e}  "
                   f"estimate ≥ error everywhere: {covered}")
-    print(f"  worst over all sets: " + ", ".join(f"{m} {e:.2e}" for m, e in worst.items()))
+    print("  worst over all sets: " + ", ".join(f"{m} {e:.2e}" for m, e in worst.items()))
 
     print("\n  Linear method against its mesh (paper parameters, θ = Φ + 0.2° and 24°):")
     phi = coulomb_angle(PAPER)

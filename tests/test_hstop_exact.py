@@ -181,3 +181,21 @@ def test_exact_bisection_matches_closed_form_to_rounding():
             assert res.bracket_lo <= exact * (1 + 1e-14) and exact <= res.bracket_hi * (1 + 1e-14)
             assert res.bracket_hi / res.bracket_lo - 1 <= 1e-8
             assert res.hstop == pytest.approx(exact, rel=1e-12)
+
+
+@pytest.mark.parametrize("p", ALL_PARAMS)
+def test_closed_form_rounding_against_40_digit_arithmetic(p):
+    # The default method must be within 1e-8; its own rounding, measured against the same
+    # formula in 40-digit arithmetic, is ≤ 1e-14 from Φ + 0.2° to 60° (worst 9.3e-15) and
+    # within the result's own error estimate.
+    mpmath = pytest.importorskip("mpmath")
+    mpmath.mp.dps = 40
+    phi = coulomb_angle(p)
+    thetas = np.concatenate([[phi + 0.2], np.linspace(phi + 0.5, 60.0, 15)])
+    for res in hstop_sweep(thetas, p, "exact"):
+        z = mpmath.tan(mpmath.mpf(res.theta_deg) * mpmath.pi / 180)
+        q = mpmath.sqrt(mpmath.mpf(p.gamma) * z * mpmath.tanh(mpmath.mpf(p.mu) * z) - 1)
+        ref = float(2 * mpmath.mpf(p.ell) * mpmath.atan(1 / q) / q)
+        err = abs(res.hstop / ref - 1)
+        assert err < 2e-14
+        assert err <= res.rel_error_estimate
