@@ -4,6 +4,16 @@ The steady strain rate behaves as √(H − y) at the free surface. On a uniform
 singularity limits piecewise-linear approximations to about first order; the graded mesh
 y = H (1 − (1 − s)^p), s uniform on [0, 1], makes √(H − y) = √H (1 − s)^{p/2} smooth in s
 for p = 2 and restores second order.
+
+For a thick layer (H ≫ ℓ) the nonlocal fields also have a boundary layer of width ~ℓ at
+the base, where the graded mesh is coarsest (spacing ≈ 2H/N). The composite mesh keeps the
+√(H − y) grading at the surface and adds refinement at the base: with t = √(1 − y/H),
+
+    s(t) = (1 − β)(1 − t) + β B(y)/B(H),   B(y) = 1 − exp(−y/λ),
+
+is smooth and strictly decreasing in t with |ds/dt| ≥ 1 − β, so its inverse y(s) is
+smooth; near the surface y ≈ H(1 − t²) (p = 2 grading), near the base the spacing is
+≈ λ/(βN) when H ≫ λ. A smooth mapping keeps the discretisation error O(N⁻²).
 """
 
 from __future__ import annotations
@@ -16,6 +26,17 @@ from stzgran.errors import InputError
 
 #: Default grading exponent: p = 2 turns √(H − y) into a linear function of s.
 DEFAULT_GRADING = 2.0
+#: Fraction β of the composite mesh's nodes spent on the base boundary layer.
+BASE_FRACTION = 0.3
+#: Width λ of the composite mesh's base refinement, in units of the kernel range ℓ (the
+#: nonlocal fields relax to the local solution over a few ℓ above the base).
+BASE_LAYER_ELLS = 2.0
+#: Newton iterations for inverting the composite mapping (quadratic convergence from the
+#: upper-bound starting point; 30 is far more than the ≤ 17 needed, and the loop exits early).
+_MAP_MAX_ITER = 30
+#: Absolute tolerance on t = √(1 − y/H) ∈ [0, 1] for that inversion (node heights to
+#: ~2H·1e-13; the mesh only has to be a smooth function of s, not an exact one).
+_MAP_TOL = 1e-13
 #: Fewest intervals accepted (a mesh needs interior nodes to resolve anything).
 MIN_INTERVALS = 4
 
@@ -31,9 +52,9 @@ class Mesh:
     H : float
         Layer height.
     kind : str
-        ``"uniform"`` or ``"graded"``.
+        ``"uniform"``, ``"graded"`` or ``"composite"``.
     grading : float
-        Grading exponent p (1 for uniform).
+        Grading exponent p at the free surface (1 for uniform, 2 for composite).
     """
 
     y: np.ndarray
@@ -84,10 +105,88 @@ def graded_mesh(H: float, N: int, grading: float = DEFAULT_GRADING) -> Mesh:
     return Mesh(y, float(H), "graded", float(grading))
 
 
-def make_mesh(kind: str, H: float, N: int) -> Mesh:
-    """Mesh by name: ``"uniform"`` or ``"graded"``."""
+def composite_mesh(H: float, N: int, ell: float, base_fraction: float = BASE_FRACTION,
+                   base_layer: float | None = None) -> Mesh:
+    """Mesh refined at both ends: √(H − y) grading at the surface, ~ℓ layer at the base.
+
+    Parameters
+    ----------
+    H : float
+        Layer height.
+    N : int
+        Number of intervals.
+    ell : float
+        Kernel range ℓ (sets the default base-layer width λ = BASE_LAYER_ELLS · ℓ).
+    base_fraction : float
+        β in (0, 1): share of the nodes given to the base refinement.
+    base_layer : float, optional
+        λ, the width of the base refinement (default ``BASE_LAYER_ELLS * ell``).
+
+    Returns
+    -------
+    Mesh
+        Kind ``"composite"``, grading 2.
+    """
+    _check(H, N)
+    if not (np.isfinite(ell) and ell > 0):
+        raise InputError(f"kernel range ell must be finite and positive, got {ell!r}")
+    if not 0.0 <= base_fraction < 1.0:
+        raise InputError(f"base fraction must lie in [0, 1), got {base_fraction!r}")
+    H = float(H)
+    lam = BASE_LAYER_ELLS * float(ell) if base_layer is None else float(base_layer)
+    beta = float(base_fraction)
+    s = np.linspace(0.0, 1.0, int(N) + 1)
+    # B(H) = 1 − exp(−H/λ) computed with expm1 so that H ≪ λ keeps full precision.
+    b_total = -np.expm1(-H / lam)
+
+    def residual_and_slope(t):
+        y = H * (1.0 - t * t)
+        decay = np.exp(-y / lam)
+        s_t = (1.0 - beta) * (1.0 - t) + beta * (1.0 - decay) / b_total
+        slope = -(1.0 - beta) - beta * decay * (2.0 * H * t / lam) / b_total
+        return s_t - s, slope
+
+    # Start from an upper bound on y: s(y) exceeds each of its two terms, so y lies below
+    # the height where either term alone reaches s.
+    t_surface = np.clip(1.0 - s / (1.0 - beta), 0.0, 1.0)
+    y_upper = H * (1.0 - t_surface ** 2)
+    if beta > 0:
+        in_base = s < beta
+        arg = np.where(in_base, -s * b_total / beta, 0.0)
+        y_upper = np.where(in_base, np.minimum(y_upper, -lam * np.log1p(arg)), y_upper)
+    t = np.sqrt(np.clip(1.0 - y_upper / H, 0.0, 1.0))
+    # s(t) decreases from 1 (t = 0) to 0 (t = 1). Safeguarded Newton: the bracket [lo, hi]
+    # shrinks every step and a step leaving it is replaced by bisection.
+    lo = np.zeros_like(s)
+    hi = np.ones_like(s)
+    for _ in range(_MAP_MAX_ITER):
+        f, slope = residual_and_slope(t)
+        hi = np.where(f < 0, t, hi)  # s(t) < target: t is too large
+        lo = np.where(f > 0, t, lo)
+        t_new = t - f / slope
+        outside = (t_new < lo) | (t_new > hi)
+        t_new = np.where(outside, 0.5 * (lo + hi), t_new)
+        step = np.max(np.abs(t_new - t))
+        t = t_new
+        if step <= _MAP_TOL:
+            break
+    y = H * (1.0 - t * t)
+    y[0], y[-1] = 0.0, H
+    y = np.maximum.accumulate(y)
+    if np.any(np.diff(y) <= 0):
+        raise InputError(f"grid size N = {N} is too large to resolve the layer in double "
+                         "precision; use a smaller N")
+    return Mesh(y, H, "composite", 2.0)
+
+
+def make_mesh(kind: str, H: float, N: int, ell: float | None = None) -> Mesh:
+    """Mesh by name: ``"uniform"``, ``"graded"`` or ``"composite"`` (needs ``ell``)."""
     if kind == "uniform":
         return uniform_mesh(H, N)
     if kind == "graded":
         return graded_mesh(H, N)
-    raise InputError(f"unknown mesh {kind!r}; use 'uniform' or 'graded'")
+    if kind == "composite":
+        if ell is None:
+            raise InputError("the composite mesh needs the kernel range ell")
+        return composite_mesh(H, N, ell)
+    raise InputError(f"unknown mesh {kind!r}; use 'uniform', 'graded' or 'composite'")
