@@ -3,7 +3,8 @@
 Prints:
 
 1. compute time of the default sweep (29 angles, 18:32:0.5, method exact) and of the
-   other methods on the same sweep (goal: well under 0.1 s for the default);
+   other methods (exact-bisection, linear, nonlinear) on the same sweep (goal: well under
+   0.1 s for the default);
 2. wall time of the whole command, CSV + PNG + JSON included, in a fresh interpreter
    (goal: under 2.5 s);
 3. accuracy of every method against the closed form over θ = Φ + 0.2° … 60°, for the
@@ -163,9 +164,9 @@ def default_sweep():
     section("1. Default sweep, 29 angles 18:32:0.5 (compute only, in process)")
     grid = theta_grid(18.0, 32.0, 0.5)
     rows = {}
-    for method in ("exact", "exact-bisection", "linear"):
-        best, median, res = timed(lambda: hstop_sweep(grid, PAPER, method),
-                                  REPEATS if method != "linear" else 5)
+    for method in ("exact", "exact-bisection", "linear", "nonlinear"):
+        repeats = {"linear": 5, "nonlinear": 3}.get(method, REPEATS)
+        best, median, res = timed(lambda: hstop_sweep(grid, PAPER, method), repeats)
         evals = sum(r.evaluations for r in res)
         rows[method] = best
         print(f"  {method:16s} best {best * 1e3:9.3f} ms  median {median * 1e3:9.3f} ms  "
@@ -177,7 +178,7 @@ def whole_command():
     section(f"2. Whole command in a fresh interpreter ({COMMAND_RUNS} runs each)")
     root = Path(__file__).resolve().parents[1]
     out = {}
-    for extra in ([], ["--method", "linear"]):
+    for extra in ([], ["--method", "linear"], ["--method", "nonlinear"]):
         walls = []
         for _ in range(COMMAND_RUNS):
             with tempfile.TemporaryDirectory() as tmp:
@@ -208,7 +209,7 @@ def accuracy():
             print(f"  reference: {reference}")
         print(f"  {name}: Φ = {phi:.4f}°, {thetas.size} angles, H_stop from "
               f"{exact.max():.4g} to {exact.min():.4g} (unit of ℓ)")
-        for method in ("exact", "exact-bisection", "linear"):
+        for method in ("exact", "exact-bisection", "linear", "nonlinear"):
             res = hstop_sweep(thetas, p, method)
             err = np.array([abs(r.hstop / e - 1) for r, e in zip(res, exact)])
             est = np.array([r.rel_error_estimate for r in res])
@@ -247,6 +248,7 @@ def baseline(grid, sweep_times, quick):
     angles = [24.0] if quick else [20.0, 24.0, 28.0]
     per_angle_default = sweep_times["exact"] / len(grid)
     per_angle_linear = sweep_times["linear"] / len(grid)
+    per_angle_nonlinear = sweep_times["nonlinear"] / len(grid)
     times, errors = [], []
     for theta in angles:
         t0 = time.perf_counter()
@@ -266,6 +268,8 @@ def baseline(grid, sweep_times, quick):
           f"{mean / per_angle_default:.2e}")
     print(f"  linear method:          {per_angle_linear * 1e3:.2f} ms per angle → ratio "
           f"{mean / per_angle_linear:.2e}")
+    print(f"  nonlinear method:       {per_angle_nonlinear * 1e3:.2f} ms per angle → ratio "
+          f"{mean / per_angle_nonlinear:.2e}")
     print(f"  default sweep of {len(grid)} angles: baseline ≈ {mean * len(grid):.0f} s "
           f"(extrapolated from the per-angle mean) vs {sweep_times['exact'] * 1e3:.2f} ms")
 

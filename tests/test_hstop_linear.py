@@ -152,5 +152,8 @@ def test_bad_N():
 def test_default_mesh_is_documented_value():
     import importlib
 
+    from stzgran.numerics.hstop import default_intervals
+
     cli_hstop = importlib.import_module("stzgran.cli.hstop")
-    assert cli_hstop.DEFAULT_N == DEFAULT_INTERVALS
+    assert cli_hstop.DEFAULT_N["linear"] == DEFAULT_INTERVALS == default_intervals("linear")
+    assert cli_hstop.DEFAULT_N["nonlinear"] == default_intervals("nonlinear")

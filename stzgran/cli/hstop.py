@@ -7,11 +7,12 @@ from stzgran.cli.common import Timer, out_option, parameter_options, progress, r
 #: Default sweep (degrees): 29 angles from 18° to 32°.
 DEFAULT_RANGE = "18:32:0.5"
 #: Methods offered on the command line (the library also has "exact-bisection").
-CLI_METHODS = ("exact", "linear")
+CLI_METHODS = ("exact", "linear", "nonlinear")
 #: Default relative tolerance on H_stop.
 DEFAULT_RTOL = 1e-8
-#: Default mesh of the linear method (kept equal to the library's by a test).
-DEFAULT_N = 200
+#: Default meshes of the linear and nonlinear methods, for --help (kept equal to the
+#: library's by a test; the library resolves N = None itself).
+DEFAULT_N = {"linear": 200, "nonlinear": 500}
 #: Columns of hstop.csv, in order.
 CSV_COLUMNS = ["theta_deg", "hstop", "status", "method", "bracket_lo", "bracket_hi",
                "rel_error_estimate", "evaluations", "iterations"]
@@ -41,11 +42,15 @@ def _parse_range(text):
               help="A single angle (degrees); repeatable; combined with --theta-range.")
 @click.option("--method", type=click.Choice(CLI_METHODS), default="exact", show_default=True,
               help="exact: closed form (rounding-accurate, the fastest); linear: principal "
-                   "eigenvalue of the discretised linearised operator, root-found on H.")
+                   "eigenvalue of the discretised linearised operator against 1, root-found "
+                   "on H; nonlinear: sign of the amplitude variable b of the steady "
+                   "nonlinear problem (profile solver), root-found on H.")
 @click.option("--rtol", type=float, default=DEFAULT_RTOL, show_default=True,
               help="Relative tolerance on H_stop (root-finder bracket), in (0, 0.1).")
-@click.option("--N", "N", type=int, default=DEFAULT_N, show_default=True,
-              help="Intervals of the linear method's mesh on [0, H] (it also uses 2N).")
+@click.option("--N", "N", type=int, default=None,
+              help="Mesh intervals on [0, H] of the linear / nonlinear method (both also use "
+                   f"2N for Richardson and N/2 for the error estimate) [default: "
+                   f"{DEFAULT_N['linear']} / {DEFAULT_N['nonlinear']}].")
 @click.option("--data", "data_file", type=click.Path(dir_okay=False), default=None,
               help="CSV with columns theta_deg, hstop_d to overlay [default: the bundled "
                    "table, sampled from a fit law].")
@@ -72,12 +77,14 @@ def hstop(theta_range, thetas, method, rtol, N, data_file, no_data, quiet, param
     import numpy as np
 
     from stzgran.errors import InputError, SolverError
-    from stzgran.numerics.hstop import check_intervals, check_rtol, hstop_sweep, theta_grid
+    from stzgran.numerics.hstop import (
+        check_intervals, check_rtol, default_intervals, hstop_sweep, theta_grid,
+    )
     from stzgran.physics import check_angle, coulomb_angle
 
     started = time.perf_counter()
     rtol = check_rtol(rtol)
-    N = check_intervals(N)
+    N = check_intervals(N) if N is not None else default_intervals(method)
     if data_file is not None and no_data:
         raise InputError("--data and --no-data contradict each other; give one")
     grid = []
@@ -92,7 +99,7 @@ def hstop(theta_range, thetas, method, rtol, N, data_file, no_data, quiet, param
 
     phi = coulomb_angle(params)
     with progress(None, "hstop", quiet, length=len(angles)) as bar, Timer() as compute:
-        results = hstop_sweep(angles, params, method=method, rtol=rtol, N=N,
+        results = hstop_sweep(angles, params, method=method, rtol=rtol, N=N or None,
                               callback=lambda _: bar.update(1))
     failed = [r for r in results if not r.ok]
     if failed:
@@ -117,7 +124,15 @@ def hstop(theta_range, thetas, method, rtol, N, data_file, no_data, quiet, param
         "reference_table_bundled": None if table is None else table.bundled,
     }
     if method == "linear":
-        settings.update(N=N, richardson_meshes=[N, 2 * N], mesh="uniform")
+        settings.update(N=N, richardson_meshes=[N, 2 * N], error_estimate_mesh=N // 2,
+                        mesh="uniform")
+    elif method == "nonlinear":
+        from stzgran.numerics.nonlinear_threshold import IRREGULAR_ERROR_FLOOR
+
+        settings.update(N=N, richardson_meshes=[N, 2 * N], error_estimate_mesh=N // 2,
+                        error_estimate_floor=IRREGULAR_ERROR_FLOOR, mesh="composite", predicate="b = (mean strain rate)^(2/3) of the "
+                        "steady nonlinear problem (stzgran.numerics.steady)",
+                        bracket="searched from the linear threshold in steps of 1 %")
     results_json = {
         "coulomb_angle_deg": phi,
         "compute_time_s": compute.seconds,

@@ -12,6 +12,12 @@ Methods (``method=``):
 ``"linear"``
     The bracketing root finder on f(H) = A κ_h(H) − 1, κ_h the principal eigenvalue of the
     discretised kernel (:mod:`stzgran.numerics.linear_stability`), Richardson-extrapolated.
+``"nonlinear"``
+    The bracketing root finder on b(H), the amplitude variable of the steady nonlinear
+    problem solved by the profile solver (:mod:`stzgran.numerics.nonlinear_threshold`,
+    :mod:`stzgran.numerics.steady`), Richardson-extrapolated. Its bracket search starts
+    from the linear method's threshold (the b → 0 limit of the same problem) with 1 %
+    steps, and both ends are checked by the nonlinear predicate itself.
 
 Every predicate is a smooth signed function of H with a simple root at H_stop, so the
 root finder converges fast and its bracket is a guaranteed error bound for the predicate's
@@ -32,14 +38,17 @@ import numpy as np
 from stzgran.errors import InputError
 from stzgran.numerics import bisection
 from stzgran.numerics.linear_stability import (
-    DEFAULT_INTERVALS, LinearPredicate, richardson_nu, discrete_nu,
+    DEFAULT_INTERVALS, LinearPredicate, discrete_nu, richardson_nu,
 )
 from stzgran.numerics.mesh import MIN_INTERVALS
 from stzgran.parameters import STZParameters
 from stzgran.physics import check_angle, hstop_exact, kernel_principal_eigenvalue, linear_gain
 
 #: Methods computed by :func:`hstop_at` (the CLI offers exact, linear and nonlinear).
-METHODS = ("exact", "exact-bisection", "linear")
+METHODS = ("exact", "exact-bisection", "linear", "nonlinear")
+#: Relative tolerance of the linear solve that gives the nonlinear bracket search its
+#: starting guess (a guess only needs to be within the 1 % expansion step).
+NONLINEAR_GUESS_RTOL = 1e-6
 #: The fastest method meeting any tolerance ≥ rounding: the closed form.
 DEFAULT_METHOD = "exact"
 #: Default relative tolerance on H_stop.
@@ -123,10 +132,24 @@ def check_rtol(rtol) -> float:
 
 
 def check_intervals(N) -> int:
-    """Validate the mesh size of the linear method (intervals on [0, H])."""
-    if isinstance(N, bool) or int(N) != N or N < 2 * MIN_INTERVALS:
+    """Validate the mesh size of the linear and nonlinear methods (intervals on [0, H]).
+
+    Both also use N/2 for their error estimates, hence the lower bound 2 × MIN_INTERVALS.
+    """
+    try:
+        ok = not isinstance(N, bool) and int(N) == N and N >= 2 * MIN_INTERVALS
+    except (TypeError, ValueError, OverflowError):
+        ok = False
+    if not ok:
         raise InputError(f"N must be an integer ≥ {2 * MIN_INTERVALS}, got {N!r}")
     return int(N)
+
+
+def default_intervals(method: str) -> int:
+    """Default mesh size N of a method (0 for the closed forms, which have no mesh)."""
+    from stzgran.numerics.nonlinear_threshold import DEFAULT_NONLINEAR_N
+
+    return {"linear": DEFAULT_INTERVALS, "nonlinear": DEFAULT_NONLINEAR_N}.get(method, 0)
 
 
 def theta_grid(start: float, stop: float, step: float) -> np.ndarray:
@@ -193,9 +216,10 @@ def _from_root(theta, method, root: bisection.RootResult, extra_error=0.0) -> Hs
 def _linear_discretisation_error(H: float, ell: float, N: int) -> float:
     """Relative error estimate of the Richardson value of ν (hence of H_stop) at H.
 
-    Two extrapolations, R1 from meshes (M, N) with M = N//2 and R2 from (N, 2N): their
-    O(h⁴) remainders are in the ratio 4 r², r = N/M, so err(R2) ≈ |R1 − R2|/(4r² − 1).
-    |d ln H / d ln ν| ≤ 1 at the root (README), so this bounds the relative error of H.
+    Two extrapolations, R1 from meshes (M, N) with M = N//2 and R2 from (N, 2N). R1 is
+    the less accurate (its O(h⁴) remainder is 4r² = 16 times R2's, r = N/M, measured), so
+    |R1 − R2| bounds R2's error with a wide margin. |d ln H / d ln ν| ≤ 1 at the root
+    (README), so the relative error of ν bounds that of H.
     """
     coarse = max(MIN_INTERVALS, N // 2)
     r2 = (N / coarse) ** 2
@@ -203,11 +227,11 @@ def _linear_discretisation_error(H: float, ell: float, N: int) -> float:
     nu_n = discrete_nu(H, ell, N)
     r1 = (r2 * nu_n - nu_c) / (r2 - 1.0)
     r2_value, _ = richardson_nu(H, ell, N)
-    return abs(r1 - r2_value) / (4.0 * r2 - 1.0) / abs(r2_value)
+    return abs(r1 - r2_value) / abs(r2_value)
 
 
 def hstop_at(theta_deg: float, params: STZParameters, method: str = DEFAULT_METHOD,
-             rtol: float = DEFAULT_RTOL, N: int = DEFAULT_INTERVALS, guess: float | None = None,
+             rtol: float = DEFAULT_RTOL, N: int | None = None, guess: float | None = None,
              root_method: str = "itp") -> HstopResult:
     """H_stop at one angle.
 
@@ -216,11 +240,12 @@ def hstop_at(theta_deg: float, params: STZParameters, method: str = DEFAULT_METH
     theta_deg : float
         Inclination (degrees), in (0°, 90°).
     params : STZParameters
-    method : {"exact", "exact-bisection", "linear"}
+    method : {"exact", "exact-bisection", "linear", "nonlinear"}
     rtol : float
         Relative width of the root finder's final bracket, in (0, 0.1).
-    N : int
-        Intervals of the linear method's uniform mesh (it also uses 2N).
+    N : int, optional
+        Intervals of the linear method's uniform mesh or of the nonlinear method's
+        composite mesh (both also use 2N); default :func:`default_intervals`.
     guess : float, optional
         Starting height of the bracket search (default ℓ; a sweep passes the previous
         angle's result).
@@ -247,15 +272,50 @@ def hstop_at(theta_deg: float, params: STZParameters, method: str = DEFAULT_METH
                                         rtol, method=root_method)
         return _from_root(theta, method, root, extra_error=_closed_form(theta, params)
                           .rel_error_estimate)
-    N = check_intervals(N)
+    N = check_intervals(default_intervals(method) if N is None else N)
+    if method == "nonlinear":
+        return _nonlinear(theta, params, rtol, N, start, root_method)
     predicate = LinearPredicate(excess, params.ell, N)
     root = bisection.find_threshold(predicate, start, rtol, method=root_method)
     extra = _linear_discretisation_error(root.root, params.ell, N) if root.converged else 0.0
     return _from_root(theta, method, root, extra_error=extra)
 
 
+def _nonlinear(theta, params, rtol, N, start, root_method) -> HstopResult:
+    """The nonlinear method: root of b(H), bracket searched from the linear threshold."""
+    from stzgran.numerics.nonlinear_threshold import (
+        NONLINEAR_BRACKET_FACTOR, NonlinearPredicate,
+    )
+
+    seed = hstop_at(theta, params, "linear", max(rtol, NONLINEAR_GUESS_RTOL), None, start,
+                    root_method)
+    if not seed.ok:
+        return HstopResult(theta, math.nan, seed.status, "nonlinear", seed.bracket_lo,
+                           seed.bracket_hi, math.nan, seed.evaluations, seed.iterations,
+                           f"linear guess failed: {seed.message}")
+    predicate = NonlinearPredicate(theta, params, N)
+    root = bisection.find_threshold(predicate, seed.hstop, rtol, method=root_method,
+                                    factor=NONLINEAR_BRACKET_FACTOR)
+    if not root.converged:
+        failure = predicate.last_failure
+        res = _from_root(theta, "nonlinear", root)
+        return HstopResult(**{**res.to_dict(), "message": res.message
+                              + (f"; {failure}" if failure else "")})
+    width = root.hi - root.lo
+    slope = (root.f_hi - root.f_lo) / width if width > 0 else math.inf
+    extra = predicate.discretisation_error(root.root, slope) if width > 0 else 0.0
+    if not math.isfinite(extra):
+        return HstopResult(theta, math.nan, bisection.PREDICATE_FAILED, "nonlinear", root.lo,
+                           root.hi, math.nan, root.evaluations, root.iterations,
+                           f"error estimate failed: {predicate.last_failure}")
+    res = _from_root(theta, "nonlinear", root, extra_error=extra)
+    return HstopResult(**{**res.to_dict(), "message": res.message
+                          + f"; bracket searched from the linear threshold {seed.hstop:.8g}"
+                          + f"; {predicate.newton_iterations} Newton iterations"})
+
+
 def hstop_sweep(thetas, params: STZParameters, method: str = DEFAULT_METHOD,
-                rtol: float = DEFAULT_RTOL, N: int = DEFAULT_INTERVALS,
+                rtol: float = DEFAULT_RTOL, N: int | None = None,
                 callback: Callable[[HstopResult], None] | None = None,
                 root_method: str = "itp") -> list[HstopResult]:
     """H_stop at each angle, in the order given.
@@ -284,7 +344,7 @@ def hstop_sweep(thetas, params: STZParameters, method: str = DEFAULT_METHOD,
     rtol = check_rtol(rtol)
     if method not in METHODS:
         raise InputError(f"unknown method {method!r}; use one of {', '.join(METHODS)}")
-    if method == "linear":
+    if method in ("linear", "nonlinear") and N is not None:
         check_intervals(N)
     results = []
     guess = None

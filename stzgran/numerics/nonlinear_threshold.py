@@ -1,0 +1,179 @@
+"""The ``nonlinear`` flow predicate: the steady nonlinear problem at height H, decided by b.
+
+A thin adapter over :func:`stzgran.numerics.steady.steady_amplitude` (the profile
+solver). That solver writes the steady strain rate as ε̇ = a φ with φ of unit mean and
+solves for the shape φ and the amplitude variable b = a^{2/3} together; the equations are
+regular in b, the flowing branch has b > 0, and b(H) passes through zero with a simple
+root at the discrete H_stop (its module docstring). So the predicate here is the signed
+number b(H), never "the amplitude looks small".
+
+What this module adds for the root finder:
+
+* a tighter Newton tolerance (1e-12, the solver's default 1e-10 as a fallback), so that
+  b is smooth enough near its root for the interpolating root finder;
+* continuation: each mesh keeps its last converged solution and passes it to the next
+  call as Newton's starting point (successive heights of a root search are close, so
+  Newton then needs 0–2 iterations);
+* Richardson extrapolation in N: the discrete threshold converges like N⁻² (measured
+  orders 1.99–2.00 on the composite mesh), so the predicate is
+  b_R(H) = (4 b_2N(H) − b_N(H))/3, whose root is the extrapolated threshold;
+* an error estimate: the Richardson table at the root plus a measured floor for the
+  irregular part of the error (:meth:`NonlinearPredicate.discretisation_error`);
+* failures: a Newton failure makes the predicate NaN, so the root finder stops with
+  status ``predicate-failed`` and the solver's message; no number is made up.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from stzgran.numerics.mesh import MIN_INTERVALS
+from stzgran.numerics.steady import NEWTON_TOL, steady_amplitude
+from stzgran.parameters import STZParameters
+
+#: Default intervals of the coarse mesh (the predicate also solves on 2N). The raw
+#: discrete threshold is off by ≈ 2e-6·(1000/N)² (measured at Φ + 0.2°, 24°, 60°);
+#: extrapolated from (500, 1000) by ≤ 2e-9.
+DEFAULT_NONLINEAR_N = 500
+#: Mesh of the profile solver: refined at the base (kernel layer) and graded as
+#: √(H − y) at the free surface, which keeps the O(N⁻²) convergence of the threshold.
+NONLINEAR_MESH = "composite"
+#: Floor of the nonlinear method's error estimate: the measured irregular (non-power-series)
+#: error of the extrapolated discrete threshold is ≤ 4e-9 for Φ + 0.2° ≤ θ ≤ 75° on four
+#: parameter sets at N = 250 … 1000 (Richardson errors that change sign between mesh
+#: pairs); 1e-8 covers it. At θ ≳ 85°, where the solver falls back to its default Newton
+#: tolerance, it reached 4e-8 at N = 2000.
+IRREGULAR_ERROR_FLOOR = 1e-8
+#: Newton tolerance asked of the profile solver first (its default is NEWTON_TOL = 1e-10).
+#: Near the root b is small, and the residual-level noise of b decides how far
+#: interpolation can go: at 1e-10 the root finder needed up to 21 evaluations per angle
+#: (ITP falling back to bisection), at 1e-12 6–8, for ~6 more Newton iterations in all.
+#: Where 1e-12 is below the solver's rounding floor (measured at θ = 85°), its default
+#: tolerance is used instead.
+NEWTON_TOL_TIGHT = 1e-12
+#: Bracket expansion factor for the nonlinear method. Its bracket search starts from the
+#: linear method's threshold, which differs from the nonlinear discrete one by O(N⁻²);
+#: a 1 % step keeps every trial height where the b < 0 continuation of the steady solver
+#: is valid (it is not, far below H_stop: measured Newton failures at 0.05 H_stop, and at
+#: 0.8 H_stop for θ = 85°, without a nearby start).
+NONLINEAR_BRACKET_FACTOR = 1.01
+
+
+class _MeshSolver:
+    """steady_amplitude on one mesh size with continuation from the last solution."""
+
+    def __init__(self, theta, params, N):
+        self.theta, self.params, self.N = theta, params, N
+        self.previous = None
+        self.newton_iterations = 0
+        self.last_failure = ""
+
+    def _solve(self, H, tol, initial):
+        # A failing Newton run may overflow on its way; its status says so, and the
+        # floating-point warnings would only clutter the terminal.
+        with np.errstate(all="ignore"):
+            res = steady_amplitude(self.theta, H, self.params, self.N,
+                                   mesh_kind=NONLINEAR_MESH, tol=tol, initial=initial)
+        self.newton_iterations += res.iterations
+        return res
+
+    def b(self, H: float) -> float:
+        attempts = [(NEWTON_TOL_TIGHT, self.previous), (NEWTON_TOL, self.previous)]
+        if self.previous is not None:
+            # The continuation start can be poor after a large jump in H: retry afresh
+            # (the solver then tries its threshold-mode and local starts).
+            attempts.append((NEWTON_TOL, None))
+        for tol, initial in attempts:
+            res = self._solve(H, tol, initial)
+            if res.converged:
+                break
+        if not res.converged:
+            self.last_failure = (f"steady solver (N = {self.N}) failed at H = {H:.6g}: "
+                                 f"{res.status}; {res.message}")
+            return math.nan
+        self.previous = res
+        return res.b
+
+
+class NonlinearPredicate:
+    """Signed flow predicate b(H) of the steady nonlinear problem at angle θ.
+
+    Parameters
+    ----------
+    theta_deg : float
+        Inclination (degrees), above the Coulomb angle.
+    params : STZParameters
+    N : int
+        Intervals of the coarse mesh (the fine one has 2N).
+    richardson : bool
+        Return (4 b_2N − b_N)/3 (default) or b_N alone.
+
+    Attributes
+    ----------
+    last_failure : str
+        Message of the last steady-solver failure ("" if none).
+    newton_iterations : int
+        Newton iterations spent, all meshes.
+    """
+
+    def __init__(self, theta_deg: float, params: STZParameters, N: int = DEFAULT_NONLINEAR_N,
+                 richardson: bool = True):
+        self.theta = float(theta_deg)
+        self.params = params
+        self.N = int(N)
+        self.richardson = bool(richardson)
+        self._coarse = _MeshSolver(self.theta, params, self.N)
+        self._fine = _MeshSolver(self.theta, params, 2 * self.N) if richardson else None
+
+    @property
+    def last_failure(self) -> str:
+        solvers = [self._coarse] + ([self._fine] if self._fine else [])
+        return next((s.last_failure for s in solvers if s.last_failure), "")
+
+    @property
+    def newton_iterations(self) -> int:
+        solvers = [self._coarse] + ([self._fine] if self._fine else [])
+        return sum(s.newton_iterations for s in solvers)
+
+    def __call__(self, H: float) -> float:
+        b_n = self._coarse.b(H)
+        if not self.richardson or math.isnan(b_n):
+            return b_n
+        b_2n = self._fine.b(H)
+        return (4.0 * b_2n - b_n) / 3.0
+
+    def discretisation_error(self, H: float, slope: float) -> float:
+        """Relative error estimate of the extrapolated root H.
+
+        Two parts. (i) The h⁴ remainder, from the Richardson table at the root: the
+        extrapolations from (N/2, N) and (N, 2N) differ by δb, and δb/(|b_R'| H) bounds
+        the finer one's remainder (the coarser pair's is ~16 times larger). (ii) A floor,
+        :data:`IRREGULAR_ERROR_FLOOR`, for the part of the discrete threshold's error that
+        is not a power series in h (Newton's stopping point, the w_N = 0 surface row):
+        there the two extrapolations can agree by chance (seen at 60°: δb-estimate
+        3e-11, actual error 1.7e-9), so (i) alone is not safe.
+
+        Parameters
+        ----------
+        H : float
+            The root of the extrapolated predicate.
+        slope : float
+            d b_R / dH there (e.g. the secant over the root finder's final bracket).
+
+        Returns
+        -------
+        float
+            The estimate, or NaN if a solve fails.
+        """
+        if not self.richardson:
+            return math.nan
+        coarse_n = max(MIN_INTERVALS, self.N // 2)
+        r2 = (self.N / coarse_n) ** 2
+        b_c = _MeshSolver(self.theta, self.params, coarse_n).b(H)
+        b_n = self._coarse.b(H)
+        b_2n = self._fine.b(H)
+        r_coarse = (r2 * b_n - b_c) / (r2 - 1.0)
+        r_fine = (4.0 * b_2n - b_n) / 3.0
+        return abs(r_coarse - r_fine) / (abs(slope) * H) + IRREGULAR_ERROR_FLOOR

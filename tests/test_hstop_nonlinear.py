@@ -1,0 +1,117 @@
+"""The nonlinear method (root of b(H) from the profile solver) and agreement of all methods."""
+
+import math
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+import stzgran.numerics.nonlinear_threshold as nt
+from stzgran.cli import main
+from stzgran.numerics import bisection
+from stzgran.numerics.hstop import hstop_at, hstop_sweep
+from stzgran.parameters import STZParameters
+from stzgran.physics import coulomb_angle, hstop_exact
+
+PAPER = STZParameters()
+OTHERS = [
+    STZParameters(gamma=5.0, mu=2.0, ell=1.5),
+    STZParameters(gamma=2.0, mu=1.0, ell=0.3),
+    STZParameters(gamma=20.0, mu=0.5, ell=5.0),
+]
+
+
+@pytest.mark.parametrize("p", [PAPER] + OTHERS)
+def test_nonlinear_within_goal_of_exact_from_phi_plus_02_to_60(p):
+    phi = coulomb_angle(p)
+    thetas = np.concatenate([[phi + 0.2], np.linspace(phi + 1.0, 60.0, 6)])
+    for res in hstop_sweep(thetas, p, "nonlinear"):
+        assert res.ok, res.message
+        err = abs(res.hstop / hstop_exact(res.theta_deg, p) - 1)
+        # Goal 1e-6. Measured ≤ 6.2e-9 over Φ + 0.2° … 60° (benchmarks/hstop_speed.py):
+        # Richardson (500, 1000) leaves ~1e-9, plus the 1e-8 bracket.
+        assert err < 2e-8
+        # The estimate (bracket + Richardson table + 1e-8 floor) covers it.
+        assert err <= res.rel_error_estimate < 5e-8
+
+
+def test_discrete_threshold_converges_at_second_order():
+    # Without Richardson: the root of b_N(H) → H_stop like N⁻² on the composite mesh
+    # (measured orders 1.996–2.000, error 1.3e-6 at N = 1000 and 24°).
+    theta = 24.0
+    exact = hstop_exact(theta, PAPER)
+    errors = []
+    for N in (125, 250, 500):
+        pred = nt.NonlinearPredicate(theta, PAPER, N, richardson=False)
+        root = bisection.find_threshold(pred, exact, 1e-12, factor=1.01)
+        errors.append(root.root / exact - 1)
+    errors = np.array(errors)
+    assert np.all(errors > 0)
+    np.testing.assert_allclose(np.log2(errors[:-1] / errors[1:]), 2.0, atol=0.02)
+
+
+def test_predicate_b_is_signed_with_a_simple_root():
+    theta = 21.0
+    exact = hstop_exact(theta, PAPER)
+    pred = nt.NonlinearPredicate(theta, PAPER, 250)
+    Hs = exact * np.linspace(0.99, 1.01, 9)
+    b = np.array([pred(H) for H in Hs])
+    assert np.all(np.diff(b) > 0) and b[0] < 0 < b[-1]
+    # b is linear through the root (a transcritical crossing, not a |H − H*|^{3/2} touch
+    # as the amplitude a = b^{3/2} would be): the slope is O(b/H) and a line fits.
+    slope, icpt = np.polyfit(Hs / exact - 1, b, 1)
+    resid = b - (slope * (Hs / exact - 1) + icpt)
+    assert np.max(np.abs(resid)) < 0.05 * np.max(np.abs(b))
+    assert abs(icpt / slope) < 1e-4
+
+
+def test_independent_of_E0_and_alpha_and_proportional_to_ell():
+    thetas = [18.5, 24.0, 40.0]
+    base = np.array([r.hstop for r in hstop_sweep(thetas, PAPER, "nonlinear")])
+    other = np.array([r.hstop for r in hstop_sweep(
+        thetas, PAPER.with_(E0=3.7, alpha=0.05, eps0=9.0), "nonlinear")])
+    # E0 and α scale b by E0 α^(−1/3) only; root-finder iterates are scale-invariant,
+    # Newton's stopping point is not exactly: measured equal to ≤ 3e-12.
+    np.testing.assert_allclose(other, base, rtol=1e-9)
+    scaled = np.array([r.hstop for r in hstop_sweep(
+        thetas, PAPER.with_(ell=3 * PAPER.ell), "nonlinear")])
+    np.testing.assert_allclose(scaled / 3, base, rtol=1e-9)
+
+
+def test_all_methods_agree():
+    # Digits of agreement with the closed form (relative), measured over Φ + 0.2° … 60°
+    # and four parameter sets: exact-bisection 14 (≤ 1e-14), linear 10 (≤ 2.2e-11),
+    # nonlinear 8 (≤ 6.2e-9). Asserted with margin on a sweep of the paper's parameters.
+    digits = {"exact-bisection": 1e-13, "linear": 1e-9, "nonlinear": 2e-8}
+    thetas = [coulomb_angle(PAPER) + 0.2, 19.0, 22.0, 26.0, 32.0, 45.0, 60.0]
+    exact = hstop_exact(np.array(thetas), PAPER)
+    for method, tol in digits.items():
+        H = np.array([r.hstop for r in hstop_sweep(thetas, PAPER, method)])
+        np.testing.assert_allclose(H, exact, rtol=tol, err_msg=method)
+
+
+def test_below_coulomb_angle_needs_no_solve():
+    res = hstop_at(15.0, PAPER, "nonlinear")
+    assert res.hstop == math.inf and res.ok and res.evaluations == 0
+
+
+class _Failed:
+    converged = False
+    status = "line-search-failed"
+    message = "Newton failed (simulated)"
+    iterations = 3
+    b = 0.25
+
+
+def test_solver_failure_is_reported_not_a_number(monkeypatch, tmp_path):
+    monkeypatch.setattr(nt, "steady_amplitude", lambda *a, **k: _Failed())
+    res = hstop_at(24.0, PAPER, "nonlinear")
+    assert not res.ok and math.isnan(res.hstop)
+    assert res.status == bisection.PREDICATE_FAILED
+    assert "simulated" in res.message and "line-search-failed" in res.message
+    out = tmp_path / "out"
+    result = CliRunner().invoke(main, ["hstop", "--theta", "24", "--method", "nonlinear",
+                                       "--out", str(out)])
+    assert result.exit_code == 1
+    assert result.output.count("Error") == 1 and "predicate-failed" in result.output
+    assert not out.exists()
