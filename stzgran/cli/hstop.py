@@ -161,8 +161,10 @@ def _echo_summary(results, phi, jammed, seconds, params):
     click.echo(f"Coulomb angle Φ = {phi:.6f}° (γ = {params.gamma:g}, μ = {params.mu:g}); "
                f"H_stop in the length unit of ℓ = {params.ell:g} (bead diameters by default)")
     if jammed:
-        click.echo(f"θ ≤ Φ at {len(jammed)} angle(s) ({min(jammed):g}° … {max(jammed):g}°): "
-                   "no layer flows at any height, H_stop = inf (status jams-at-any-height)")
+        where = (f"{jammed[0]:g}°" if len(jammed) == 1
+                 else f"{len(jammed)} angles, {min(jammed):g}° … {max(jammed):g}°")
+        click.echo(f"θ ≤ Φ at {where}: no layer flows at any height, H_stop = inf "
+                   "(status jams-at-any-height)")
     finite = [r for r in results if r.hstop != float("inf")]
     if len(results) <= MAX_LISTED:
         for r in finite:

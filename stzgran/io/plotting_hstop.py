@@ -47,7 +47,8 @@ def plot_hstop(thetas, hstops, coulomb_angle_deg: float, params, method: str,
         ax.plot(table.theta_deg, table.hstop, "s", mfc="none", color="C3", ms=5,
                 label=_wrap(table.label))
     ax.axvline(coulomb_angle_deg, color="0.3", ls="--", lw=1,
-               label=f"Φ = {coulomb_angle_deg:.3f}° (asymptote: H_stop → ∞)")
+               label=f"Φ = {coulomb_angle_deg:.3f}° (asymptote: H_stop → ∞; no layer "
+                     "flows at θ ≤ Φ)")
     n_jammed = int(np.sum(~finite & np.isinf(hstops)))
     if n_jammed:
         ax.text(0.02, 0.03, f"{n_jammed} angle(s) ≤ Φ: no layer flows (H_stop = ∞)",
@@ -60,8 +61,11 @@ def plot_hstop(thetas, hstops, coulomb_angle_deg: float, params, method: str,
     hi = max([coulomb_angle_deg] + list(thetas)
              + (list(table.theta_deg) if table is not None else []))
     ax.set_xlim(lo - THETA_MARGIN, hi + THETA_MARGIN)
+    # Shade θ ≤ Φ, where every layer jams.
+    ax.axvspan(lo - THETA_MARGIN, coulomb_angle_deg, color="0.85", alpha=0.5, lw=0)
     ax.grid(True, which="both", alpha=0.25)
-    ax.legend(fontsize=7.5, loc="upper right")
+    # Below the axes: inside, the legend would hide the steep part of the curves.
+    ax.legend(fontsize=7.5, loc="upper center", bbox_to_anchor=(0.5, -0.13), frameon=False)
     ax.set_title("Jamming phase diagram: flow above H_stop(θ), jammed below", fontsize=10)
     return fig
 
