@@ -302,8 +302,13 @@ def _nonlinear(theta, params, rtol, N, start, root_method) -> HstopResult:
         return HstopResult(**{**res.to_dict(), "message": res.message
                               + (f"; {failure}" if failure else "")})
     width = root.hi - root.lo
-    slope = (root.f_hi - root.f_lo) / width if width > 0 else math.inf
-    extra = predicate.discretisation_error(root.root, slope) if width > 0 else 0.0
+    if width > 0:
+        slope = (root.f_hi - root.f_lo) / width
+    else:
+        # The predicate hit zero exactly: take the slope from two extra evaluations.
+        step = rtol * root.root
+        slope = (predicate(root.root + step) - predicate(root.root - step)) / (2 * step)
+    extra = predicate.discretisation_error(root.root, slope)
     if not math.isfinite(extra):
         return HstopResult(theta, math.nan, bisection.PREDICATE_FAILED, "nonlinear", root.lo,
                            root.hi, math.nan, root.evaluations, root.iterations,
