@@ -22,6 +22,8 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -179,21 +181,27 @@ def whole_command():
     root = Path(__file__).resolve().parents[1]
     out = {}
     for extra in ([], ["--method", "linear"], ["--method", "nonlinear"]):
-        walls = []
+        walls, cpus = [], []
         for _ in range(COMMAND_RUNS):
             with tempfile.TemporaryDirectory() as tmp:
+                before = resource.getrusage(resource.RUSAGE_CHILDREN)
                 t0 = time.perf_counter()
                 subprocess.run([sys.executable, "-m", "stzgran", "hstop", "--quiet",
                                 "--out", tmp, *extra], cwd=root, check=True,
                                capture_output=True)
                 walls.append(time.perf_counter() - t0)
+                after = resource.getrusage(resource.RUSAGE_CHILDREN)
+                cpus.append(after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime)
         label = "stzgran hstop " + " ".join(extra) if extra else "stzgran hstop (default)"
-        print(f"  {label:36s} min {min(walls):.3f} s  median {statistics.median(walls):.3f} s "
-              f" max {max(walls):.3f} s")
+        print(f"  {label:36s} wall min {min(walls):.3f} s  median "
+              f"{statistics.median(walls):.3f} s  max {max(walls):.3f} s;  CPU median "
+              f"{statistics.median(cpus):.3f} s")
         out[label] = walls
     t0 = time.perf_counter()
     subprocess.run([sys.executable, "-c", "pass"], check=True)
-    print(f"  (bare python start-up: {time.perf_counter() - t0:.3f} s)")
+    print(f"  (bare python start-up: {time.perf_counter() - t0:.3f} s; wall ≫ CPU means the "
+          f"cores were busy with other work: load average {os.getloadavg()[0]:.1f} on "
+          f"{os.cpu_count()} cores)")
     return out
 
 
