@@ -91,10 +91,15 @@ def linear_gain(zeta, params: STZParameters):
 
 
 def bagnold_coefficient(zeta, params: STZParameters):
-    """K(ζ) = sinh(μζ) − cosh(μζ)/(γζ); positive iff ζ > tan Φ."""
+    """K(ζ) = sinh(μζ) − cosh(μζ)/(γζ); positive iff ζ > tan Φ.
+
+    Evaluated as cosh(μζ) (tanh(μζ) − 1/(γζ)), which keeps its sign (and does not turn
+    into inf − inf) when cosh overflows at μζ ≳ 710.
+    """
     zeta = np.asarray(zeta, dtype=float)
     mz = params.mu * zeta
-    return np.sinh(mz) - np.cosh(mz) / (params.gamma * zeta)
+    with np.errstate(over="ignore"):
+        return np.cosh(mz) * (np.tanh(mz) - 1.0 / (params.gamma * zeta))
 
 
 def coulomb_angle(params: STZParameters) -> float:
@@ -149,6 +154,11 @@ def shear_cell(theta_deg: float, params: STZParameters) -> ShearCellState:
     zeta = float(stress_ratio(theta_deg))
     phi = coulomb_angle(params)
     K = float(bagnold_coefficient(zeta, params))
+    if not math.isfinite(K):
+        raise InputError(
+            f"μ tan θ = {params.mu * zeta:.4g} is too large: cosh(μζ) overflows double "
+            "precision; use a smaller μ or angle"
+        )
     flows = bool(float(linear_gain(zeta, params)) > 1.0)
     if flows:
         return ShearCellState(
@@ -274,9 +284,13 @@ def hstop_exact(theta_deg, params: STZParameters):
 
 
 def strain_rate(T, Delta, Lambda, zeta, params: STZParameters):
-    """ε̇ = E0 √T (Λ sinh(μζ) − Δ cosh(μζ)); T is clipped at 0 (√T needs T ≥ 0)."""
+    """ε̇ = E0 √T (Λ sinh(μζ) − Δ cosh(μζ)); T is clipped at 0 (√T needs T ≥ 0).
+
+    Evaluated as E0 √T cosh(μζ) (Λ tanh(μζ) − Δ) for the same reason as
+    :func:`bagnold_coefficient`.
+    """
     mz = params.mu * np.asarray(zeta, dtype=float)
-    return params.E0 * np.sqrt(np.maximum(T, 0.0)) * (Lambda * np.sinh(mz) - Delta * np.cosh(mz))
+    return params.E0 * np.sqrt(np.maximum(T, 0.0)) * np.cosh(mz) * (Lambda * np.tanh(mz) - Delta)
 
 
 def steady_residuals(Delta, T, rate, omega, sigma, zeta, params: STZParameters):

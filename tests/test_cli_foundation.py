@@ -1,0 +1,106 @@
+"""The command line's contract: version, help, light imports, shear outputs, error paths."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+import stzgran
+from stzgran.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def run(args):
+    return CliRunner().invoke(main, args)
+
+
+def test_version_and_help():
+    result = run(["--version"])
+    assert result.exit_code == 0 and stzgran.__version__ in result.output
+    result = run(["--help"])
+    assert result.exit_code == 0 and "shear" in result.output
+
+
+def test_python_dash_m_entry_point():
+    out = subprocess.run([sys.executable, "-m", "stzgran", "--version"], cwd=ROOT,
+                         capture_output=True, text=True, check=True)
+    assert stzgran.__version__ in out.stdout
+
+
+def test_cli_import_is_light():
+    # `stzgran --help` must not pay for numpy, scipy, pandas or matplotlib.
+    code = ("import sys, stzgran.cli; "
+            "print(sorted(m for m in ('numpy','scipy','pandas','matplotlib') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
+                         text=True, check=True)
+    assert out.stdout.strip() == "[]"
+
+
+def test_every_command_has_help():
+    for name in main.commands:
+        result = run([name, "--help"])
+        assert result.exit_code == 0, name
+        assert "Usage" in result.output
+
+
+def test_shear_outputs(tmp_path):
+    result = run(["shear", "--theta", "24", "--theta", "15", "--out", str(tmp_path)])
+    assert result.exit_code == 0, result.output
+    assert "Φ = 17.79" in result.output
+    assert "flows" in result.output and "jammed" in result.output
+    meta = json.loads((tmp_path / "shear.json").read_text())
+    assert meta["command"] == "shear" and meta["parameters"]["gamma"] == 10.23
+    assert meta["stzgran_version"] == stzgran.__version__
+    assert meta["method"] == "closed-form" and meta["status"] == "ok"
+    states = meta["results"]["states"]
+    assert [s["flows"] for s in states] == [True, False]
+    csv = (tmp_path / "shear.csv").read_text().splitlines()
+    assert csv[0].startswith("theta_deg,zeta,coulomb_angle_deg,flows,Delta")
+    assert len(csv) == 3
+
+
+def test_shear_json_on_stdout(tmp_path):
+    result = CliRunner().invoke(main, ["shear", "--json", "--theta", "30", "--out",
+                                       str(tmp_path)])
+    assert result.exit_code == 0
+    data = json.loads(result.stdout)
+    assert data["coulomb_angle_deg"] == pytest.approx(17.7945, abs=1e-4)
+    assert data["states"][0]["Delta"] == pytest.approx(1 / (10.23 * 0.5773502691896257))
+
+
+def test_shear_overrides_change_the_angle(tmp_path):
+    result = run(["shear", "--gamma", "20", "--mu", "0.5", "--out", str(tmp_path)])
+    assert result.exit_code == 0
+    meta = json.loads((tmp_path / "shear.json").read_text())
+    assert meta["parameters"]["gamma"] == 20.0 and meta["parameters"]["mu"] == 0.5
+    assert meta["results"]["coulomb_angle_deg"] != pytest.approx(17.7945, abs=1e-3)
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--theta", "95"], "outside (0°, 90°)"),
+    (["--theta", "0"], "outside (0°, 90°)"),
+    (["--theta", "nan"], "outside (0°, 90°)"),
+    (["--theta", "abc"], "is not a valid float"),
+    (["--gamma", "-1"], "must be finite and positive"),
+    (["--mu", "0"], "must be finite and positive"),
+    (["--ell", "inf"], "must be finite and positive"),
+    (["--config", "MISSING.toml"], "not found"),
+    (["--config", "BADKEY"], "unknown parameter 'gama'"),
+])
+def test_shear_bad_input(tmp_path, args, message):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[parameters]\ngama = 2\n")
+    args = [str(bad) if a == "BADKEY" else str(tmp_path / a) if a == "MISSING.toml" else a
+            for a in args]
+    out = tmp_path / "out"
+    result = run(["shear", *args, "--out", str(out)])
+    assert result.exit_code == 2
+    assert message in result.output
+    assert "Traceback" not in result.output
+    error_lines = [line for line in result.output.splitlines() if line.startswith("Error")]
+    assert len(error_lines) == 1
+    assert not out.exists()

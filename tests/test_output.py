@@ -1,0 +1,48 @@
+"""Atomic output: all files or none."""
+
+import json
+import math
+
+import pytest
+
+from stzgran.io.output import OutputSet, sidecar
+from stzgran.parameters import PAPER_PARAMETERS
+
+
+def test_commit_writes_all_files(tmp_path):
+    out = tmp_path / "new"
+    with OutputSet(out) as stage:
+        stage.write_text("a.txt", "hello")
+        stage.write_json("b.json", {"x": math.inf, "y": [1.0, math.nan]})
+        assert not out.exists()
+    assert sorted(p.name for p in out.iterdir()) == ["a.txt", "b.json"]
+    assert json.loads((out / "b.json").read_text()) == {"x": "inf", "y": [1.0, "nan"]}
+    assert stage.written == [out / "a.txt", out / "b.json"]
+
+
+def test_failure_leaves_nothing(tmp_path):
+    out = tmp_path / "new"
+    with pytest.raises(RuntimeError):
+        with OutputSet(out) as stage:
+            stage.write_text("a.txt", "partial")
+            raise RuntimeError("boom")
+    assert not out.exists()
+
+
+def test_failure_keeps_existing_files_untouched(tmp_path):
+    (tmp_path / "a.txt").write_text("old")
+    with pytest.raises(RuntimeError):
+        with OutputSet(tmp_path) as stage:
+            stage.write_text("a.txt", "new")
+            raise RuntimeError("boom")
+    assert (tmp_path / "a.txt").read_text() == "old"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.txt"]
+
+
+def test_sidecar_carries_its_metadata():
+    meta = sidecar("shear", PAPER_PARAMETERS, method="closed-form", settings={"N": 3},
+                   wall_time_s=0.1, argv=["stzgran", "shear"])
+    for key in ("stzgran_version", "command_line", "parameters", "method", "settings",
+                "status", "wall_time_s", "environment", "created_utc"):
+        assert key in meta
+    assert meta["command_line"] == ["stzgran", "shear"]
