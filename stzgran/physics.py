@@ -272,7 +272,8 @@ def hstop_exact(theta_deg, params: STZParameters):
     Returns
     -------
     float or ndarray
-        H_stop in the length unit of ℓ; ``inf`` where θ ≤ Φ (flows at any height).
+        H_stop in the length unit of ℓ; ``inf`` where θ ≤ Φ: below the Coulomb angle A ≤ 1, so A κ1(H) < 1 and the
+        layer jams at every height.
     """
     zeta = stress_ratio(theta_deg)
     excess = linear_gain(zeta, params) - 1.0
