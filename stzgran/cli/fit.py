@@ -1,0 +1,291 @@
+"""``stzgran fit``: fit (γ, μ, ℓ) to an H_stop(θ) table and compare with peer models."""
+
+import math
+
+import click
+
+from stzgran.cli.common import Timer, out_option, parameter_options, report_written
+from stzgran.errors import InputError
+
+#: Parameters ``--fix``, ``--start`` and ``--bounds`` accept (H_stop depends on no other).
+FIT_NAMES = ("gamma", "mu", "ell")
+#: The paper's fit (Lemaître 2002, Fig. 1(d)), always evaluated for comparison.
+PAPER_VALUES = {"gamma": 10.23, "mu": 0.98, "ell": 0.99}
+
+
+def _check_name(option, name):
+    if name not in FIT_NAMES:
+        extra = " (E0, alpha and eps0 do not enter H_stop)" if name in ("E0", "alpha", "eps0") else ""
+        raise InputError(f"{option} {name!r}: unknown or unfittable parameter; choose among "
+                         f"{', '.join(FIT_NAMES)}{extra}")
+
+
+def _number(option, item, text):
+    try:
+        value = float(text)
+    except ValueError:
+        raise InputError(f"{option} {item!r}: {text!r} is not a number") from None
+    if math.isnan(value):
+        raise InputError(f"{option} {item!r}: value is NaN")
+    return value
+
+
+def _assignments(option, items, allow_bare=False):
+    """Parse repeated NAME=VALUE items into a dict (bare NAME → None if allowed)."""
+    out = {}
+    for item in items:
+        name, sep, text = (s.strip() for s in item.partition("="))
+        _check_name(option, name)
+        if name in out:
+            raise InputError(f"{option}: {name} given twice")
+        if not sep:
+            if not allow_bare:
+                raise InputError(f"{option} {item!r}: expected NAME=VALUE, e.g. mu=0.98")
+            out[name] = None
+            continue
+        value = _number(option, item, text)
+        if not (math.isfinite(value) and value > 0):
+            raise InputError(f"{option} {item!r}: value must be finite and positive")
+        out[name] = value
+    return out
+
+
+def _bounds(items):
+    """Parse repeated NAME=LO:HI items (``inf`` allowed for HI)."""
+    out = {}
+    for item in items:
+        name, sep, text = (s.strip() for s in item.partition("="))
+        _check_name("--bounds", name)
+        lo_text, colon, hi_text = text.partition(":")
+        if not sep or not colon:
+            raise InputError(f"--bounds {item!r}: expected NAME=LO:HI, e.g. mu=0.01:10")
+        if name in out:
+            raise InputError(f"--bounds: {name} given twice")
+        lo, hi = _number("--bounds", item, lo_text), _number("--bounds", item, hi_text)
+        if not (0 <= lo < hi):
+            raise InputError(f"--bounds {item!r}: need 0 ≤ LO < HI")
+        out[name] = (lo, hi)
+    return out
+
+
+@click.command()
+@click.option("--data", "data_file", type=click.Path(dir_okay=False), default=None,
+              help="CSV with a θ column (degrees) and an H_stop column "
+                   "(default: the bundled Forterre & Pouliquen 2003 glass-bead table).")
+@click.option("--theta-col", default="theta_deg", show_default=True,
+              help="Column holding θ in degrees.")
+@click.option("--hstop-col", default="hstop_d", show_default=True,
+              help="Column holding H_stop (its unit becomes the unit of ℓ).")
+@click.option("--fix", "fix_items", multiple=True, metavar="NAME[=VALUE]",
+              help="Hold gamma, mu or ell fixed (at VALUE, or at the --config value); "
+                   "repeatable.")
+@click.option("--start", "start_items", multiple=True, metavar="NAME=VALUE",
+              help="Start from this value (others from --config) instead of the "
+                   "built-in multi-start; repeatable.")
+@click.option("--bounds", "bound_items", multiple=True, metavar="NAME=LO:HI",
+              help="Bounds of a free parameter (default gamma 0.01:1e5, mu 0.001:100, "
+                   "ell 0.001:1000); repeatable.")
+@parameter_options
+@out_option
+def fit(data_file, theta_col, hstop_col, fix_items, start_items, bound_items, params, out_dir):
+    """Fit γ, μ, ℓ of the STZ H_stop(θ) to a table, with errors and comparisons.
+
+    Least squares on ln H_stop through the exact closed form H_stop = (2ℓ/q) arctan(1/q),
+    q = √(γ tanθ tanh(μ tanθ) − 1), from several starts that keep every data angle
+    above the Coulomb angle. Reports each parameter with its formal standard error,
+    the correlation matrix, the condition number and the parameter combinations the data
+    actually constrain; evaluates the paper's values (10.23, 0.98, 0.99) and fits two
+    comparison models on the same misfit measure, RMS of ln(H_model/H_data): the
+    empirical law L (tanθ2 − tanθ)/(tanθ − tanθ1) and the nonlocal granular fluidity
+    model, (π/2) A d/√(tanθ − μs).
+
+    Writes fit.json (sidecar with all results), fit.csv (theta_deg, hstop_data,
+    hstop_model, residual, then each comparison model's H_stop) and fit.png.
+
+    Example: stzgran fit --fix mu=0.98 --out results/
+    """
+    import numpy as np
+    import pandas as pd
+
+    from stzgran.errors import SolverError
+    from stzgran.io.data import load_hstop_table
+    from stzgran.io.output import OutputSet, sidecar
+    from stzgran.io.plotting_fit import fit_figure
+    from stzgran.numerics import fitting
+    from stzgran.parameters import STZParameters
+    from stzgran.physics import coulomb_angle, hstop_exact
+
+    fixed = _assignments("--fix", fix_items, allow_bare=True)
+    fixed = {k: (getattr(params, k) if v is None else v) for k, v in fixed.items()}
+    start = _assignments("--start", start_items)
+    bounds = _bounds(bound_items)
+    table = load_hstop_table(data_file, theta_col, hstop_col, min_rows=1)
+    theta, data = table.theta_deg, table.hstop
+
+    with Timer() as timer:
+        stz = fitting.fit_stz(theta, data, base=params, fixed=fixed, start=start,
+                              bounds=bounds)
+        if not stz.success:
+            raise SolverError(f"the STZ fit did not converge: {stz.message}",
+                              status=str(stz.status), iterations=stz.total_nfev,
+                              residual=stz.rms)
+        fitted = params.with_(**stz.values)
+        paper = STZParameters(**PAPER_VALUES)
+        h_fit = hstop_exact(theta, fitted)
+        h_paper = hstop_exact(theta, paper)
+        comparisons = {}
+        for key, func, n_params in (("empirical_law", fitting.fit_empirical_law, 3),
+                                    ("ngf", fitting.fit_ngf, 2)):
+            if theta.size < n_params:
+                comparisons[key] = None
+                continue
+            comparisons[key] = func(theta, data)
+    results = _results(table, stz, fitted, paper, h_paper, comparisons,
+                       coulomb_angle(fitted), coulomb_angle(paper), fitting)
+    frame = pd.DataFrame({"theta_deg": theta, "hstop_data": data, "hstop_model": h_fit,
+                          "residual": np.log(h_fit / data), "hstop_paper": h_paper})
+    for key, res in comparisons.items():
+        if res is not None:
+            frame[f"hstop_{key}"] = fitting.predict(res, theta)
+    figure = _figure(table, stz, fitted, paper, comparisons, results, fit_figure, fitting)
+    settings = {"residual_measure": results["residual_measure"],
+                "start_parameters": params.to_dict(), "fixed": fixed, "start": start,
+                "bounds": {k: list(v) for k, v in stz.bounds.items()},
+                "tolerances": {"ftol": fitting.FTOL, "xtol": fitting.XTOL,
+                               "gtol": fitting.GTOL, "max_nfev": fitting.MAX_NFEV}}
+    with OutputSet(out_dir) as out:
+        out.write_csv("fit.csv", frame)
+        out.save_figure("fit.png", figure)
+        out.write_json("fit.json", sidecar(
+            "fit", fitted, method="least_squares (trf, bounds) on ln H_stop, exact closed form",
+            settings=settings, wall_time_s=timer.seconds,
+            status="ok" if stz.success else "not converged", results=results))
+    report_written(out.written)
+    _print_summary(table, stz, results)
+
+
+def _results(table, stz, fitted, paper, h_paper, comparisons, phi_fit, phi_paper, fitting):
+    bundled = table.bundled
+    paper_rms = fitting.rms_log_residual(h_paper, table.hstop)
+    comp = {}
+    for key, res in comparisons.items():
+        if res is None:
+            comp[key] = {"fitted": False, "reason": "fewer data points than its parameters"}
+            continue
+        entry = {"fitted": True, **res.to_dict()}
+        if key == "empirical_law":
+            entry["note"] = ("the bundled tables were sampled from this law, so it fits them "
+                             "to their rounding" if bundled else
+                             "Pouliquen's empirical fit law, with L, θ1, θ2 fitted here")
+        else:
+            entry["theta_s_deg"] = math.degrees(math.atan(res.values["mu_s"]))
+            entry["note"] = ("both parameters fitted here; H_stop formula derived in "
+                             "stzgran.peers from the dynamical NGF equation")
+        comp[key] = entry
+    stz_dict = stz.to_dict()
+    stz_dict["coulomb_angle_deg"] = phi_fit
+    return {
+        "data": {"file": table.source, "theta_column": table.theta_column,
+                 "hstop_column": table.hstop_column, "n_points": int(table.theta_deg.size),
+                 "bundled": bundled,
+                 "note": ("sampled from an empirical fit law (not raw measurements); "
+                          "see stzgran/data/README.md") if bundled else "user data"},
+        "residual_measure": "RMS over the points of ln(H_model/H_data) (natural logarithm)",
+        "stz_fit": stz_dict,
+        "paper": {"parameters": dict(PAPER_VALUES),
+                  "source": "Lemaître, PRL 89, 064303 (2002), Fig. 1(d)",
+                  "rms_log_residual": paper_rms, "coulomb_angle_deg": phi_paper},
+        "comparison_models": comp,
+        "rms_log_residual_by_model": {
+            "stz_fit": stz.rms, "stz_paper": paper_rms,
+            **{k: (v.rms if v is not None else None) for k, v in comparisons.items()}},
+    }
+
+
+def _figure(table, stz, fitted, paper, comparisons, results, fit_figure, fitting):
+    from stzgran.physics import hstop_exact
+
+    v = stz.values
+    curves = [
+        (f"STZ fit γ={v['gamma']:.4g}, μ={v['mu']:.3g}, ℓ={v['ell']:.3g} "
+         f"(RMS {stz.rms:.3g})", lambda t: hstop_exact(t, fitted),
+         {"color": "C0", "lw": 2}),
+        (f"STZ, paper's values 10.23, 0.98, 0.99 (RMS "
+         f"{results['paper']['rms_log_residual']:.3g})", lambda t: hstop_exact(t, paper),
+         {"color": "C3", "ls": "--"}),
+    ]
+    styles = {"empirical_law": ("empirical law", {"color": "C2", "ls": ":", "lw": 2}),
+              "ngf": ("NGF (Kamrin & Henann)", {"color": "C1", "ls": "-."})}
+    for key, res in comparisons.items():
+        if res is None:
+            continue
+        name, style = styles[key]
+        flag = "" if res.success else ", did not converge"
+        curves.append((f"{name} fit (RMS {res.rms:.3g}{flag})",
+                       lambda t, r=res: fitting.predict(r, t), style))
+    if table.bundled:
+        caption = ("Data: bundled table " + table.label.split(" (")[0] + ", sampled from the "
+                   "empirical fit law of Pouliquen and co-workers, not raw measurements.")
+    else:
+        caption = f"Data: {table.source} (columns {table.theta_column}, {table.hstop_column})."
+    caption += " Misfit: RMS of ln(H_model/H_data)."
+    if stz.degeneracy.degenerate:
+        caption += " STZ parameters nearly degenerate: " + stz.degeneracy.summary + "."
+    return fit_figure(table.theta_deg, table.hstop, curves,
+                      title="H_stop(θ): STZ fit and comparison models",
+                      caption=caption, ylabel=_ylabel(table.hstop_column))
+
+
+def _ylabel(column):
+    units = {"hstop_d": "bead diameters d", "hstop_mm": "mm"}
+    return f"H_stop ({units.get(column, 'column ' + column)})"
+
+
+def _solver_note(entry):
+    notes = []
+    if not entry["success"]:
+        notes.append(f"did not converge: {entry['message']}")
+    bound = [k for k, d in entry["parameters"].items() if d.get("at_bound")]
+    if bound:
+        notes.append("at a bound: " + ", ".join(bound))
+    return f"  [{'; '.join(notes)}]" if notes else ""
+
+
+def _print_summary(table, stz, results):
+    from pathlib import Path
+
+    data = results["data"]
+    click.echo(f"data: {Path(table.source).name}, columns {table.theta_column}, "
+               f"{table.hstop_column}; {data['n_points']} points"
+               + ("  [sampled from an empirical fit law, not raw measurements]"
+                  if table.bundled else ""))
+    click.echo("misfit: RMS of ln(H_model/H_data)")
+    parts = []
+    for name, value in stz.values.items():
+        sym = {"gamma": "γ", "mu": "μ", "ell": "ℓ"}[name]
+        if name in stz.fixed:
+            parts.append(f"{sym} = {value:.6g} (fixed)")
+        else:
+            flag = f" [at {stz.at_bound[name]} bound]" if name in stz.at_bound else ""
+            parts.append(f"{sym} = {value:.6g} ± {stz.std_errors[name]:.3g}{flag}")
+    click.echo(f"STZ fit:  {', '.join(parts)};  RMS {stz.rms:.4g}; "
+               f"Φ = {results['stz_fit']['coulomb_angle_deg']:.4g}°; "
+               f"status {stz.status} ({stz.message}), {stz.total_nfev} evaluations")
+    click.echo(f"  {stz.degeneracy.summary}")
+    paper = results["paper"]
+    click.echo(f"paper (γ, μ, ℓ) = (10.23, 0.98, 0.99): RMS {paper['rms_log_residual']:.4g}; "
+               f"Φ = {paper['coulomb_angle_deg']:.4g}°")
+    comp = results["comparison_models"]
+    emp = comp["empirical_law"]
+    if emp["fitted"]:
+        p = {k: d["value"] for k, d in emp["parameters"].items()}
+        click.echo(f"empirical law: L = {p['L']:.5g}, θ1 = {p['theta1_deg']:.5g}°, "
+                   f"θ2 = {p['theta2_deg']:.5g}°; RMS {emp['rms_log_residual']:.3g}"
+                   + ("  (the table was sampled from this law: fits to rounding)"
+                      if table.bundled else "") + _solver_note(emp))
+    ngf = comp["ngf"]
+    if ngf["fitted"]:
+        p = {k: d["value"] for k, d in ngf["parameters"].items()}
+        click.echo(f"NGF: A·d = {p['A_d']:.4g}, μs = {p['mu_s']:.4g} "
+                   f"(θs = {ngf['theta_s_deg']:.4g}°); RMS {ngf['rms_log_residual']:.4g}"
+                   + _solver_note(ngf))

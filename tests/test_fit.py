@@ -1,0 +1,417 @@
+"""Tests of ``stzgran fit``: the least-squares fits, their error report, the peer models
+and the command line (structure and every bad-input path)."""
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from click.testing import CliRunner
+from scipy import stats
+
+from stzgran import peers
+from stzgran.cli import main
+from stzgran.errors import InputError
+from stzgran.io.data import bundled_table_path, load_hstop_table
+from stzgran.numerics import fitting
+from stzgran.numerics.fitting import fit_empirical_law, fit_ngf, fit_stz
+from stzgran.parameters import STZParameters
+from stzgran.physics import coulomb_angle, hstop_exact
+
+NAMES = ("gamma", "mu", "ell")
+
+
+def synthetic_table(gamma, mu, ell, n=15, first=0.7, span=12.0):
+    """n angles from Φ + first to Φ + span (degrees) and the exact H_stop there."""
+    p = STZParameters(gamma=gamma, mu=mu, ell=ell)
+    phi = coulomb_angle(p)
+    theta = np.linspace(phi + first, phi + span, n)
+    return theta, hstop_exact(theta, p)
+
+
+def max_relative_error(values, truth):
+    return max(abs(values[k] / truth[k] - 1.0) for k in truth)
+
+
+# ----------------------------------------------------------------------------- Jacobian
+
+
+@pytest.mark.parametrize("truth", [(10.23, 0.98, 0.99), (4.0, 3.0, 1.0), (500.0, 0.02, 1.0)])
+def test_stz_jacobian_matches_central_differences_at_second_order(truth):
+    theta, _ = synthetic_table(*truth, n=20, first=0.3, span=15.0)
+    model = fitting._stz_model(theta)
+    v = dict(zip(NAMES, truth))
+    exact = model.dlog_h(v)
+    errors = []
+    for h in (1e-4, 1e-5):
+        numeric = np.column_stack([
+            (model.log_h({**v, k: v[k] * math.exp(h)})
+             - model.log_h({**v, k: v[k] * math.exp(-h)})) / (2 * h) for k in NAMES])
+        errors.append(np.max(np.abs(exact - numeric)) / np.max(np.abs(exact)))
+    # Measured: 2.5e-6 → 2.5e-8 (paper), 4.2e-6 → 4.2e-8: central differences' h² error,
+    # so the analytic Jacobian is right to far better than 1e-7.
+    assert errors[1] < 1e-7
+    assert 80 < errors[0] / errors[1] < 120  # order 2: ratio 100 for h / 10
+
+
+def test_peer_jacobians_match_central_differences():
+    theta = np.linspace(22.0, 30.0, 9)
+    for model, v in ((fitting._empirical_model(theta),
+                      {"L": 1.65, "theta1_deg": 20.9, "theta2_deg": 32.76}),
+                     (fitting._ngf_model(theta), {"A_d": 0.7, "mu_s": 0.38})):
+        exact = model.dlog_h(v)
+        h = 1e-5
+        numeric = np.column_stack([
+            (model.log_h({**v, k: v[k] * math.exp(h)})
+             - model.log_h({**v, k: v[k] * math.exp(-h)})) / (2 * h) for k in model.names])
+        assert np.max(np.abs(exact - numeric)) < 1e-7 * np.max(np.abs(exact))
+
+
+# ----------------------------------------------------------------------------- recovery
+
+
+@pytest.mark.parametrize("truth,degenerate", [
+    ((4.0, 3.0, 1.0), False), ((6.0, 2.0, 0.7), False), ((10.23, 0.98, 0.99), False),
+    # μ tanθ ≈ 3–5: tanh(μζ) ≈ 1, near the μ → ∞ limit; condition number 1.2e3.
+    ((2.5, 8.0, 1.0), True)])
+def test_recovers_known_parameters_from_an_exact_table(truth, degenerate):
+    theta, h = synthetic_table(*truth)
+    # Start from values other than the truth (the paper's when the truth is not them).
+    base = STZParameters(gamma=7.0, mu=1.5, ell=2.0)
+    result = fit_stz(theta, h, base=base)
+    truth_d = dict(zip(NAMES, truth))
+    assert all(s["start"] != truth_d for s in result.starts)
+    assert result.success
+    # Measured: ≤ 4e-15 relative for all four; (2.5, 8, 1) has a local minimum at
+    # μ ≈ 3.8 (RMS 2e-3) that only the screened multi-start avoids.
+    assert max_relative_error(result.values, truth_d) < 1e-4
+    assert result.rms < 1e-10
+    assert result.degeneracy.degenerate is degenerate
+
+
+def test_recovers_free_parameters_with_one_fixed():
+    theta, h = synthetic_table(6.96, 0.98, 1.13)
+    result = fit_stz(theta, h, fixed={"mu": 0.98}, base=STZParameters(gamma=20.0, ell=3.0))
+    assert result.names == ("gamma", "ell")
+    assert result.values["mu"] == 0.98
+    assert max_relative_error(result.values, {"gamma": 6.96, "ell": 1.13}) < 1e-4
+
+
+def test_user_start_is_the_only_start():
+    theta, h = synthetic_table(4.0, 3.0, 1.0)
+    result = fit_stz(theta, h, start={"gamma": 5.0, "mu": 2.0, "ell": 1.3})
+    assert len(result.starts) == 1
+    assert max_relative_error(result.values, {"gamma": 4.0, "mu": 3.0, "ell": 1.0}) < 1e-4
+
+
+def test_standard_errors_cover_the_truth_at_the_stated_rate():
+    """Monte Carlo: 300 noisy copies (1 % Gaussian noise in ln H) of a 15-point table.
+
+    The interval ln p̂ ± k·se should hold the truth with probability P(|t_12| ≤ k):
+    66.3 % for k = 1 and 93.1 % for k = 2 (12 degrees of freedom). Measured with this
+    seed: 62.3–63.7 % and 93–95 %. At 5 % noise the linearisation is poorer and the
+    errors conservative (75–84 % at k = 1), so the test uses 1 %.
+    """
+    truth = {"gamma": 4.0, "mu": 3.0, "ell": 1.0}
+    theta, h = synthetic_table(**truth)
+    rng = np.random.default_rng(20261212)
+    trials, noise = 300, 0.01
+    z = np.empty((trials, 3))
+    for i in range(trials):
+        noisy = h * np.exp(noise * rng.standard_normal(h.size))
+        res = fit_stz(theta, noisy, start={"gamma": 5.0, "mu": 2.0, "ell": 1.3})
+        assert res.success
+        z[i] = [abs(math.log(res.values[k] / truth[k])) / res.relative_std_errors[k]
+                for k in NAMES]
+    dof = h.size - 3
+    for k_sigma in (1.0, 2.0):
+        expected = 2 * stats.t.cdf(k_sigma, dof) - 1
+        sd = math.sqrt(expected * (1 - expected) / trials)  # binomial spread of a rate
+        coverage = (z <= k_sigma).mean(axis=0)
+        assert np.all(np.abs(coverage - expected) < 4 * sd), (k_sigma, coverage, expected)
+
+
+# ----------------------------------------------------------------------------- degeneracy
+
+
+def test_degeneracy_detected_when_mu_tan_theta_is_small():
+    """μ tanθ ≈ 0.007–0.011: tanh(μζ) ≈ μζ and only γμ (and ℓ) matter."""
+    theta, h = synthetic_table(500.0, 0.02, 1.0)
+    noisy = h * np.exp(0.01 * np.random.default_rng(1).standard_normal(h.size))
+    result = fit_stz(theta, noisy)
+    deg = result.degeneracy
+    assert deg.degenerate
+    assert deg.condition_number > fitting.COND_DEGENERATE
+    strongest, weakest = deg.directions[0], deg.directions[-1]
+    # The best-determined combination is γ^1 μ^1 (ℓ enters with a small exponent) …
+    assert strongest["exponents"]["gamma"] == pytest.approx(1.0, abs=0.01)
+    assert strongest["exponents"]["mu"] == pytest.approx(1.0, abs=0.01)
+    assert strongest["constrained"]
+    assert strongest["value"] == pytest.approx(10.0 * 1.0 ** strongest["exponents"]["ell"],
+                                               rel=0.01)
+    # … and μ/γ is not constrained.
+    assert weakest["exponents"]["gamma"] == pytest.approx(-1.0, abs=0.01)
+    assert weakest["exponents"]["mu"] == pytest.approx(1.0, abs=0.01)
+    assert not weakest["constrained"]
+    assert "not constrained: γ^-1·μ" in deg.summary
+    assert abs(result.correlation[0, 1]) > 0.99
+
+
+def test_degeneracy_flagged_by_condition_number_on_exact_data():
+    theta, h = synthetic_table(500.0, 0.02, 1.0)
+    result = fit_stz(theta, h)
+    assert result.degeneracy.degenerate
+    assert result.degeneracy.condition_number > 1e5  # measured 4.4e5
+
+
+def test_bundled_table_is_degenerate_and_only_gamma_mu_and_ell_matter():
+    table = load_hstop_table()
+    result = fit_stz(table.theta_deg, table.hstop)
+    deg = result.degeneracy
+    assert deg.degenerate and result.at_bound == {"mu": "lower"}
+    gm = result.values["gamma"] * result.values["mu"]
+    # The limit μ → 0: gain γμ tan²θ; a 2-parameter fit of that limit gives the same
+    # γμ, ℓ and RMS (measured 6.5017, 1.1814, 0.2202323).
+    zeta = np.tan(np.radians(table.theta_deg))
+
+    def limit(x):
+        c, ell = np.exp(x)
+        with np.errstate(invalid="ignore"):  # trial steps past Φ give NaN: rejected
+            q = np.sqrt(c * zeta ** 2 - 1)
+        return np.log(2 * ell * np.arctan(1 / q) / q / table.hstop)
+
+    from scipy.optimize import least_squares
+
+    sol = least_squares(limit, np.log([10.0, 1.0]), xtol=1e-14, ftol=1e-14)
+    c, ell = np.exp(sol.x)
+    assert gm == pytest.approx(c, rel=1e-3)
+    assert result.values["ell"] == pytest.approx(ell, rel=1e-3)
+    assert result.rms == pytest.approx(np.sqrt(np.mean(sol.fun ** 2)), rel=1e-5)
+
+
+# ----------------------------------------------------------------------------- peer models
+
+
+@pytest.mark.parametrize("name,law", [
+    ("hstop_forterre_pouliquen_2003.csv", peers.FORTERRE_POULIQUEN_2003),
+    ("hstop_pouliquen_forterre_2002.csv", peers.POULIQUEN_FORTERRE_2002)])
+def test_empirical_law_reproduces_the_bundled_tables_to_their_rounding(name, law):
+    """Independent check: the tables were generated outside this package (README)."""
+    frame = pd.read_csv(bundled_table_path(name))
+    d_mm = 0.5
+    h_mm = d_mm * peers.empirical_hstop(frame["theta_deg"].to_numpy(), **law)
+    # hstop_mm is printed with 4 decimals: rounding error ≤ 5e-5 mm.
+    assert np.max(np.abs(h_mm - frame["hstop_mm"])) <= 5.0001e-5
+
+
+def test_empirical_law_by_hand_and_limits():
+    t = math.tan(math.radians(24.0))
+    t1, t2 = math.tan(math.radians(20.9)), math.tan(math.radians(32.76))
+    assert peers.empirical_hstop(24.0, 1.65, 20.9, 32.76) == pytest.approx(
+        1.65 * (t2 - t) / (t - t1), rel=1e-14)
+    assert peers.empirical_hstop(20.0, 1.65, 20.9, 32.76) == math.inf
+    assert peers.empirical_hstop(33.0, 1.65, 20.9, 32.76) == 0.0
+
+
+def test_empirical_law_fit_recovers_the_law_the_table_was_sampled_from():
+    table = load_hstop_table()
+    result = fit_empirical_law(table.theta_deg, table.hstop)
+    law = peers.FORTERRE_POULIQUEN_2003
+    assert max_relative_error(result.values, law) < 1e-4  # measured 2e-5 (rounding)
+    assert result.rms < 1e-5  # measured 4.3e-6: the table's rounding
+
+
+def _ngf_growth_rate(theta_deg, A_d, mu_s, H, n):
+    """Largest eigenvalue of A_d² g'' + (tanθ − μs) g, g(0) = 0, g'(H) = 0 (finite
+    differences on n intervals, ghost node for the Neumann end)."""
+    h = H / n
+    main_diag = np.full(n, -2.0)
+    off = np.ones(n - 1)
+    lap = np.diag(main_diag) + np.diag(off, 1) + np.diag(off, -1)
+    lap[-1, -2] = 2.0  # g'(H) = 0: ghost g_{n+1} = g_{n-1}
+    op = A_d ** 2 * lap / h ** 2 + (math.tan(math.radians(theta_deg)) - mu_s) * np.eye(n)
+    return float(np.max(np.linalg.eigvals(op).real))
+
+
+def test_ngf_formula_is_the_neutral_stability_height_of_the_linear_operator():
+    """At H = H_stop the least stable mode neither grows nor decays; the discrete growth
+    rate goes to 0 at second order (measured ratios ≈ 4 per halving)."""
+    theta, A_d, mu_s = 24.0, 0.67, 0.393
+    H = peers.ngf_hstop(theta, A_d, mu_s)
+    rates = [_ngf_growth_rate(theta, A_d, mu_s, H, n) for n in (50, 100, 200)]
+    assert abs(rates[-1]) < 1e-4 * (math.tan(math.radians(theta)) - mu_s)
+    orders = [math.log2(rates[i] / rates[i + 1]) for i in range(2)]
+    assert all(1.9 < o < 2.1 for o in orders), orders
+    # Thicker layers flow (positive rate), thinner ones jam.
+    assert _ngf_growth_rate(theta, A_d, mu_s, 1.1 * H, 200) > 0
+    assert _ngf_growth_rate(theta, A_d, mu_s, 0.9 * H, 200) < 0
+
+
+def test_ngf_jams_below_its_yield_angle_and_fit_recovers_its_parameters():
+    assert peers.ngf_hstop(20.0, 0.5, math.tan(math.radians(21.0))) == math.inf
+    theta = np.linspace(22.0, 30.0, 12)
+    h = peers.ngf_hstop(theta, 0.48, 0.3819)
+    result = fit_ngf(theta, h)
+    assert max_relative_error(result.values, {"A_d": 0.48, "mu_s": 0.3819}) < 1e-6
+
+
+# ----------------------------------------------------------------------------- library input
+
+
+@pytest.mark.parametrize("kwargs,message", [
+    ({"fixed": {"E0": 1.0}}, "E0, alpha and eps0 do not enter H_stop"),
+    ({"fixed": {"gamma": 1, "mu": 1, "ell": 1}}, "nothing to fit"),
+    ({"fixed": {"mu": 1.0}, "start": {"mu": 2.0}}, "both fixed and given a start"),
+    ({"fixed": {"gamma": 1.0, "mu": 1.0}}, "the model jams at every height"),
+    ({"start": {"gamma": 0.5, "mu": 0.5}}, "at or below the Coulomb angle"),
+    ({"start": {"mu": 500.0}}, "inside the bounds"),
+    ({"bounds": {"mu": (2.0, 1.0)}}, "0 ≤ lo < hi"),
+])
+def test_fit_stz_rejects_bad_requests(kwargs, message):
+    theta, h = synthetic_table(4.0, 3.0, 1.0)
+    with pytest.raises(InputError, match=message):
+        fit_stz(theta, h, **kwargs)
+
+
+def test_fit_stz_needs_as_many_points_as_free_parameters():
+    with pytest.raises(InputError, match="2 data points for 3 free parameters"):
+        fit_stz([22.0, 24.0], [10.0, 5.0])
+    result = fit_stz([22.0, 24.0], [10.0, 5.0], fixed={"mu": 1.0})
+    assert result.dof == 0 and math.isnan(result.residual_std)
+
+
+# ----------------------------------------------------------------------------- CLI
+
+
+def test_cli_default_run_writes_the_three_outputs(tmp_path):
+    out = tmp_path / "out"
+    res = CliRunner().invoke(main, ["fit", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    assert sorted(p.name for p in out.iterdir()) == ["fit.csv", "fit.json", "fit.png"]
+    frame = pd.read_csv(out / "fit.csv")
+    assert list(frame.columns[:4]) == ["theta_deg", "hstop_data", "hstop_model", "residual"]
+    assert np.allclose(frame["residual"], np.log(frame["hstop_model"] / frame["hstop_data"]))
+    doc = json.loads((out / "fit.json").read_text())
+    r = doc["results"]
+    assert r["data"]["file"].endswith("hstop_forterre_pouliquen_2003.csv")
+    assert r["data"]["hstop_column"] == "hstop_d" and r["data"]["n_points"] == 12
+    assert "ln(H_model/H_data)" in r["residual_measure"]
+    stz = r["stz_fit"]
+    for name in NAMES:
+        assert {"value", "std_error", "fixed"} <= set(stz["parameters"][name])
+    assert len(stz["correlation"]["matrix"]) == 3
+    assert stz["status"] > 0 and stz["message"] and stz["degeneracy"]["degenerate"]
+    assert r["paper"]["parameters"] == {"gamma": 10.23, "mu": 0.98, "ell": 0.99}
+    # Measured: the paper's values miss the bundled table by a factor e^1.31 ≈ 3.7 RMS.
+    assert r["paper"]["rms_log_residual"] == pytest.approx(1.3109, abs=1e-3)
+    by_model = r["rms_log_residual_by_model"]
+    assert by_model["empirical_law"] < 1e-5 < by_model["stz_fit"] < by_model["ngf"]
+    assert doc["parameters"]["gamma"] == stz["parameters"]["gamma"]["value"]
+    assert "not constrained" in res.output and "paper" in res.output
+
+
+def test_cli_fix_and_bounds_reach_the_fit(tmp_path):
+    out = tmp_path / "o"
+    res = CliRunner().invoke(main, ["fit", "--fix", "mu=0.98", "--bounds", "gamma=1:100",
+                                    "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    stz = json.loads((out / "fit.json").read_text())["results"]["stz_fit"]
+    assert stz["parameters"]["mu"] == {"value": 0.98, "fixed": True}
+    assert stz["parameters"]["gamma"]["bounds"] == [1.0, 100.0]
+    assert len(stz["correlation"]["matrix"]) == 2
+
+
+def test_cli_user_data_file_and_columns(tmp_path):
+    theta, h = synthetic_table(4.0, 3.0, 1.0)
+    path = tmp_path / "mine.csv"
+    pd.DataFrame({"angle": theta, "H": h}).to_csv(path, index=False)
+    out = tmp_path / "o"
+    res = CliRunner().invoke(main, ["fit", "--data", str(path), "--theta-col", "angle",
+                                    "--hstop-col", "H", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    r = json.loads((out / "fit.json").read_text())["results"]
+    assert r["data"]["bundled"] is False and r["data"]["theta_column"] == "angle"
+    assert r["stz_fit"]["parameters"]["mu"]["value"] == pytest.approx(3.0, rel=1e-4)
+
+
+def _write(tmp_path, text, name="t.csv"):
+    path = tmp_path / name
+    path.write_text(text)
+    return str(path)
+
+
+BAD_INPUTS = [
+    (lambda d: ["--data", str(d / "missing.csv")], "not found"),
+    (lambda d: ["--hstop-col", "hstop_x"], "no column 'hstop_x'"),
+    (lambda d: ["--theta-col", "angle"], "no column 'angle'"),
+    (lambda d: ["--data", _write(d, "theta_deg,hstop_d\n22,10\n23,abc\n24,5\n")],
+     "'abc' is not a number"),
+    (lambda d: ["--data", _write(d, "theta_deg,hstop_d\n22,10\n23,nan\n24,5\n")],
+     "row 3: nan is not a number"),
+    (lambda d: ["--data", _write(d, "theta_deg,hstop_d\n22,10\n23,inf\n24,5\n")],
+     "value is not finite"),
+    (lambda d: ["--data", _write(d, "theta_deg,hstop_d\n22,10\n23,8\n")],
+     "2 data points for 3 free parameters"),
+    (lambda d: ["--data", _write(d, "theta_deg,hstop_d\n22,10\n95,8\n24,5\n")],
+     "outside (0°, 90°)"),
+    (lambda d: ["--data", _write(d, "theta_deg,hstop_d\n0,10\n23,8\n24,5\n")],
+     "outside (0°, 90°)"),
+    (lambda d: ["--data", _write(d, "theta_deg,hstop_d\n22,10\n23,-1\n24,5\n")],
+     "must be positive"),
+    (lambda d: ["--data", _write(d, "theta_deg,hstop_d\n22,10\n23,0\n24,5\n")],
+     "must be positive"),
+    (lambda d: ["--fix", "E0=1"], "do not enter H_stop"),
+    (lambda d: ["--fix", "mu=abc"], "'abc' is not a number"),
+    (lambda d: ["--fix", "mu=-1"], "finite and positive"),
+    (lambda d: ["--start", "mu"], "expected NAME=VALUE"),
+    (lambda d: ["--bounds", "mu=1"], "expected NAME=LO:HI"),
+    (lambda d: ["--bounds", "mu=5:1"], "need 0 ≤ LO < HI"),
+    (lambda d: ["--fix", "gamma=1", "--fix", "mu=1", "--fix", "ell=1"], "nothing to fit"),
+    (lambda d: ["--start", "gamma=0.5", "--start", "mu=0.5"], "Coulomb angle"),
+]
+
+
+@pytest.mark.parametrize("make_args,message", BAD_INPUTS)
+def test_cli_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path, make_args, message):
+    out = tmp_path / "out"
+    res = CliRunner().invoke(main, ["fit", *make_args(tmp_path), "--out", str(out)])
+    assert res.exit_code == 2, res.output
+    lines = res.output.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("Error: "), res.output
+    assert message in lines[0]
+    assert not out.exists()
+
+
+def test_importing_the_cli_stays_light():
+    code = ("import sys, stzgran.cli; "
+            "print([m for m in ('numpy', 'pandas', 'matplotlib', 'scipy') if m in sys.modules])")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         cwd=Path(__file__).resolve().parents[1], check=True)
+    assert res.stdout.strip() == "[]"
+
+
+@pytest.mark.slow
+def test_non_editable_install_finds_the_bundled_data(tmp_path):
+    """Build a wheel, unpack it outside the source tree and run ``fit`` from it."""
+    import shutil
+
+    # Build from a copy: an in-tree build would leave build/ and *.egg-info behind.
+    root = Path(__file__).resolve().parents[1]
+    src = tmp_path / "src"
+    shutil.copytree(root, src, symlinks=True, ignore=shutil.ignore_patterns(
+        ".git", "build", "*.egg-info", "__pycache__", "results", ".pytest_cache"))
+    subprocess.run([sys.executable, "-m", "pip", "wheel", str(src), "--no-deps", "-q",
+                    "-w", str(tmp_path / "w")], check=True, cwd=tmp_path)
+    wheel = next((tmp_path / "w").glob("stzgran-*.whl"))
+    site = tmp_path / "site"
+    subprocess.run([sys.executable, "-m", "zipfile", "-e", str(wheel), str(site)], check=True)
+    env = {"PYTHONPATH": str(site), "PATH": "/usr/bin:/bin"}
+    res = subprocess.run([sys.executable, "-m", "stzgran", "fit", "--out", str(tmp_path / "o")],
+                         capture_output=True, text=True, cwd=tmp_path, env=env)
+    assert res.returncode == 0, res.stderr
+    doc = json.loads((tmp_path / "o" / "fit.json").read_text())
+    assert doc["results"]["data"]["file"].startswith(str(site))
