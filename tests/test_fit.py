@@ -113,8 +113,9 @@ def test_standard_errors_cover_the_truth_at_the_stated_rate():
 
     The interval ln p̂ ± k·se should hold the truth with probability P(|t_12| ≤ k):
     66.3 % for k = 1 and 93.1 % for k = 2 (12 degrees of freedom). Measured with this
-    seed: 62.3–63.7 % and 93–95 %. At 5 % noise the linearisation is poorer and the
-    errors conservative (75–84 % at k = 1), so the test uses 1 %.
+    seed (γ, μ, ℓ): 68.0, 68.3, 69.3 % and 93.3, 93.7, 93.3 %, within 1.1 binomial
+    standard deviations (2.7 % for k = 1). At 5 % noise the linearisation is poorer and
+    the errors conservative (74.7–81.7 % at k = 1), so the test uses 1 %.
     """
     truth = {"gamma": 4.0, "mu": 3.0, "ell": 1.0}
     theta, h = synthetic_table(**truth)
@@ -132,7 +133,7 @@ def test_standard_errors_cover_the_truth_at_the_stated_rate():
         expected = 2 * stats.t.cdf(k_sigma, dof) - 1
         sd = math.sqrt(expected * (1 - expected) / trials)  # binomial spread of a rate
         coverage = (z <= k_sigma).mean(axis=0)
-        assert np.all(np.abs(coverage - expected) < 4 * sd), (k_sigma, coverage, expected)
+        assert np.all(np.abs(coverage - expected) < 3 * sd), (k_sigma, coverage, expected)
 
 
 # ----------------------------------------------------------------------------- degeneracy
@@ -336,6 +337,17 @@ def test_cli_user_data_file_and_columns(tmp_path):
     r = json.loads((out / "fit.json").read_text())["results"]
     assert r["data"]["bundled"] is False and r["data"]["theta_column"] == "angle"
     assert r["stz_fit"]["parameters"]["mu"]["value"] == pytest.approx(3.0, rel=1e-4)
+
+
+def test_cli_bundled_table_given_by_path_is_captioned_as_sampled(tmp_path):
+    out = tmp_path / "o"
+    path = bundled_table_path("hstop_pouliquen_forterre_2002.csv")
+    res = CliRunner().invoke(main, ["fit", "--data", str(path), "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    r = json.loads((out / "fit.json").read_text())["results"]
+    assert r["data"]["bundled"] is True and "not raw measurements" in r["data"]["note"]
+    assert "sampled from an empirical fit law" in res.output
+    assert r["data"]["n_points"] == 9
 
 
 def _write(tmp_path, text, name="t.csv"):

@@ -120,6 +120,7 @@ def fit(data_file, theta_col, hstop_col, fix_items, start_items, bound_items, pa
     start = _assignments("--start", start_items)
     bounds = _bounds(bound_items)
     table = load_hstop_table(data_file, theta_col, hstop_col, min_rows=1)
+    table = _mark_bundled(table)
     theta, data = table.theta_deg, table.hstop
 
     with Timer() as timer:
@@ -162,6 +163,22 @@ def fit(data_file, theta_col, hstop_col, fix_items, start_items, bound_items, pa
             status="ok" if stz.success else "not converged", results=results))
     report_written(out.written)
     _print_summary(table, stz, results)
+
+
+def _mark_bundled(table):
+    """A table read by --data from the package's own data folder is a bundled one too
+    (sampled from a fit law), and must be captioned so."""
+    import dataclasses
+    from pathlib import Path
+
+    from stzgran.io.data import bundled_table_path
+
+    if table.bundled:
+        return table
+    folder = bundled_table_path().resolve().parent
+    if Path(table.source).resolve().parent == folder:
+        return dataclasses.replace(table, bundled=True)
+    return table
 
 
 def _results(table, stz, fitted, paper, h_paper, comparisons, phi_fit, phi_paper, fitting):

@@ -95,6 +95,14 @@ N_STARTS = 5
 #: values, when they put a data angle at or below Φ): 2 puts Φ well below every data
 #: angle (q = 1 there, H_stop = πℓ/2 ≈ 1.6 ℓ).
 START_GAIN = 2.0
+#: How to read the reported standard errors (written next to them in fit.json).
+STD_ERROR_NOTE = (
+    "formal linearised errors: relative_std_error = sqrt(diag(s^2 (J^T J)^-1)) with "
+    "J = d(residuals)/d(ln p) and s^2 = sum(r^2)/(n - p); std_error = value * "
+    "relative_std_error. value * exp(±relative_std_error) covers the truth about 68 % "
+    "of the time (t with n - p dof) when the model is right and the scatter small; "
+    "they mean little for a parameter at a bound or along a combination the data do "
+    "not constrain (see degeneracy)")
 #: Upper bound on θ2 of the empirical law (degrees), see :func:`fit_empirical_law`.
 THETA2_MAX_DEG = 89.0
 #: Relative margin kept between a start and its bounds (least_squares needs x0 inside).
@@ -309,6 +317,7 @@ class FitResult:
         return {
             "model": self.label, "formula": self.formula, "source": self.source,
             "parameters": params,
+            "std_error_note": STD_ERROR_NOTE,
             "correlation": {"names": list(self.names), "matrix": self.correlation},
             "rms_log_residual": self.rms, "n_points": self.n_points,
             "n_free_parameters": len(self.names), "dof": self.dof,
