@@ -86,7 +86,7 @@ def test_recovers_known_parameters_from_an_exact_table(truth, degenerate):
     truth_d = dict(zip(NAMES, truth))
     assert all(s["start"] != truth_d for s in result.starts)
     assert result.success
-    # Measured: ≤ 4e-15 relative for all four; (2.5, 8, 1) has a local minimum at
+    # Measured: ≤ 4.6e-14 relative for all four; (2.5, 8, 1) has a local minimum at
     # μ ≈ 3.8 (RMS 2e-3) that only the screened multi-start avoids.
     assert max_relative_error(result.values, truth_d) < 1e-4
     assert result.rms < 1e-10
@@ -427,3 +427,25 @@ def test_non_editable_install_finds_the_bundled_data(tmp_path):
     assert res.returncode == 0, res.stderr
     doc = json.loads((tmp_path / "o" / "fit.json").read_text())
     assert doc["results"]["data"]["file"].startswith(str(site))
+
+
+@pytest.mark.slow
+def test_recovery_over_random_truths():
+    """200 random (γ, μ, ℓ), log-uniform in [2, 50] × [0.05, 20] × [0.3, 3], 15 angles
+    from Φ + 0.5° to Φ + 12°: every one recovered to 1e-4 (measured: 196 of 196 with
+    Φ < 60°, ~7 s)."""
+    rng = np.random.default_rng(7)
+    tried = 0
+    for _ in range(200):
+        truth = {"gamma": math.exp(rng.uniform(math.log(2), math.log(50))),
+                 "mu": math.exp(rng.uniform(math.log(0.05), math.log(20))),
+                 "ell": math.exp(rng.uniform(math.log(0.3), math.log(3)))}
+        p = STZParameters(**truth)
+        phi = coulomb_angle(p)
+        if phi > 60:
+            continue
+        theta = np.linspace(phi + 0.5, min(phi + 12, 89), 15)
+        result = fit_stz(theta, hstop_exact(theta, p))
+        assert max_relative_error(result.values, truth) < 1e-4, truth
+        tried += 1
+    assert tried > 150
