@@ -97,6 +97,9 @@ _MIN_DAMPING = 2.0 ** -30
 _TO_BOUNDARY = 0.9
 #: Lower and upper bandwidths of the interleaved Jacobian (see _AmplitudeSystem).
 _BAND = (3, 6)
+#: Largest μζ accepted: ε̇ ~ (E0 K)^{3/2} with K ~ cosh(μζ)/2 stays below ~1e195 and its
+#: squares in diagnostics stay finite (cosh itself overflows at μζ ≈ 710).
+_MAX_MU_ZETA = 300.0
 #: Fixed-point iteration cap of the Picard baseline.
 MAX_PICARD_ITER = 20000
 #: Picard's naive "jammed" heuristic: amplitude below this fraction of the initial one.
@@ -272,7 +275,9 @@ class SteadyProfile:
             "theta_deg": self.theta_deg, "H": self.H, "status": self.status,
             "model": self.method, "iterations": self.iterations, "residual": self.residual,
             "N": self.N, "mesh": self.mesh_kind, "b": self.b, "hstop": self.hstop,
-            "local_deviation_estimate": self.local_deviation, "message": self.message,
+            "local_deviation_estimate": self.local_deviation,
+            "local_deviation_measured": self.extra.get("local_deviation_measured", math.nan),
+            "message": self.message,
             "u_surface": float(self.u[-1]), "T_base": float(self.T[0]),
             "Delta_base": float(self.Delta[0]),
         }
@@ -305,7 +310,7 @@ class _AmplitudeSystem:
     ====  ==============================================  ==========================
     0     E3: (b_i − b_{i−1}) / b_ref                     i = 0: Q_0 / H
     1     E2: ((Aψ)_i − ζ (M w³)_i) / (A_ii ζ)
-    2     E1: (b/g) w² + c w³/(γψ) − s                    g = 0 (surface): w_N
+    2     E1: ((b/g) w² + c w³/(γψ)) / s − 1              g = 0 (surface): w_N
     3     E4: (Q_{i+1} − Q_i − h_i (φ_i + φ_{i+1})/2) / H   i = N: (Q_N − H) / H
     ====  ==============================================  ==========================
 
@@ -372,7 +377,7 @@ class _AmplitudeSystem:
         F0[1:] = (b[1:] - b[:-1]) * self.b_scale
         F1[:] = (_tridiagonal_product(self.op.helmholtz, psi)
                  - self.zeta * self.op.mass_product(phi)) * self.kernel_scale
-        e1 = (b / self.g_safe) * w * w + self.c * phi / (self.gamma * psi) - self.s
+        e1 = ((b / self.g_safe) * w * w + self.c * phi / (self.gamma * psi)) / self.s - 1.0
         F2[:] = np.where(self.free, e1, w)
         F3[:-1] = (Q[1:] - Q[:-1] - 0.5 * self.h * (phi[1:] + phi[:-1])) / self.H
         F3[-1] = (Q[-1] - self.H) / self.H
@@ -413,9 +418,11 @@ class _AmplitudeSystem:
         # Slot 2: E1 (local rate equation).
         gp = self.gamma * psi
         free = self.free
-        put(2, 3, 0, np.where(free, 2.0 * b * w / self.g_safe + 3.0 * self.c * w * w / gp, 1.0))
-        put(2, 2, 0, np.where(free, -self.c * w ** 3 / (gp * psi), 0.0))
-        put(2, 1, 0, np.where(free, w * w / self.g_safe, 0.0))
+        inv_s = 1.0 / self.s
+        put(2, 3, 0, np.where(free, (2.0 * b * w / self.g_safe + 3.0 * self.c * w * w / gp)
+                              * inv_s, 1.0))
+        put(2, 2, 0, np.where(free, -self.c * w ** 3 / (gp * psi) * inv_s, 0.0))
+        put(2, 1, 0, np.where(free, w * w / self.g_safe * inv_s, 0.0))
         # Slot 3: E4 (running integral), normalisation at the surface.
         half = 0.5 * self.h / self.H
         put(3, 0, 1, 1.0 / self.H, 0, n - 1)
@@ -627,6 +634,9 @@ def _system_for(theta_deg, mesh: Mesh, params: STZParameters, sigma=None):
     if sigma is None:
         sigma = (mesh.H - mesh.y) * math.sin(math.radians(theta_deg))
     mz = params.mu * zeta
+    if mz > _MAX_MU_ZETA:
+        raise InputError(f"μ tan θ = {mz:.4g} is too large for the steady solver (rates grow "
+                         f"as cosh(μζ)^(3/2) and overflow); use μ tan θ ≤ {_MAX_MU_ZETA:g}")
     op = KernelOperator(mesh, params.ell)
     g = _rate_coefficient(sigma, params)
     return _AmplitudeSystem(g, math.sinh(mz), math.cosh(mz), params.gamma, zeta, op)
