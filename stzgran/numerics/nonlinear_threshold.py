@@ -40,24 +40,26 @@ DEFAULT_NONLINEAR_N = 500
 #: Mesh of the profile solver: refined at the base (kernel layer) and graded as
 #: √(H − y) at the free surface, which keeps the O(N⁻²) convergence of the threshold.
 NONLINEAR_MESH = "composite"
-#: Floor of the nonlinear method's error estimate: the measured irregular (non-power-series)
-#: error of the extrapolated discrete threshold is ≤ 4e-9 for Φ + 0.2° ≤ θ ≤ 75° on four
-#: parameter sets at N = 250 … 1000 (Richardson errors that change sign between mesh
-#: pairs); 1e-8 covers it. At θ ≳ 85°, where the solver falls back to its default Newton
-#: tolerance, it reached 4e-8 at N = 2000.
+#: Floor of the nonlinear method's error estimate, for the irregular (non-power-series)
+#: part of the extrapolated discrete threshold's error: Richardson errors from (N, 2N) that
+#: change sign between mesh pairs. Measured at the default N = 500 (pair 500/1000):
+#: ≤ 2.2e-9 for Φ + 0.2° ≤ θ ≤ 85° (paper's parameters and γ = 20, μ = 0.5, ℓ = 5).
+#: It grows near 90° and with N (2.8e-8 at 89°; up to 3.7e-8 for the pair 1000/2000 at
+#: 75°–89°, where the raw N = 2000 threshold departs from N⁻²), so this floor is backed
+#: by measurement for the default N and θ ≤ 85° only.
 IRREGULAR_ERROR_FLOOR = 1e-8
 #: Newton tolerance asked of the profile solver first (its default is NEWTON_TOL = 1e-10).
 #: Near the root b is small, and the residual-level noise of b decides how far
 #: interpolation can go: at 1e-10 the root finder needed up to 21 evaluations per angle
 #: (ITP falling back to bisection), at 1e-12 6–8, for ~6 more Newton iterations in all.
-#: Where 1e-12 is below the solver's rounding floor (measured at θ = 85°), its default
-#: tolerance is used instead.
+#: If a solve at 1e-12 fails (it did at θ = 85° with an earlier version of the solver),
+#: the solver's default tolerance is tried before giving up.
 NEWTON_TOL_TIGHT = 1e-12
 #: Bracket expansion factor for the nonlinear method. Its bracket search starts from the
 #: linear method's threshold, which differs from the nonlinear discrete one by O(N⁻²);
 #: a 1 % step keeps every trial height where the b < 0 continuation of the steady solver
-#: is valid (it is not, far below H_stop: measured Newton failures at 0.05 H_stop, and at
-#: 0.8 H_stop for θ = 85°, without a nearby start).
+#: is valid (it is not, far below H_stop: measured Newton failures without a nearby start
+#: at 0.05 H_stop for 24°–89° and at 0.25 H_stop for 89°; fine from 0.5 H_stop up).
 NONLINEAR_BRACKET_FACTOR = 1.01
 
 
