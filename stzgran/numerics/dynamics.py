@@ -1,0 +1,938 @@
+"""Time-dependent STZ equations on the inclined layer, and the dynamic jamming verdict.
+
+The equations (MODEL.md; ζ = tan θ, s = sinh μζ, c = cosh μζ, σ = (H − y) sin θ)::
+
+    ε̇  = E0 √T (Λ s − Δ c)
+    Δ'  = (ε̇ − γ ω Δ) / ε0
+    Λ'  = γ ω (1 − Λ) / ε0
+    T'  = σ ε̇ − α T^{3/2}
+    ω   = K_ℓ[ω0],   ω0 = |σ ε̇| / P = ζ |ε̇|
+
+Unknowns
+--------
+The method of lines on a mesh y_0 = 0 < … < y_N = H carries four unknowns per node:
+
+``chi`` χ = Λ tanh(μζ) − Δ
+    The distance to the local jamming condition: ε̇ = E0 c √T χ, so the layer shears
+    forwards where χ > 0 and backwards where χ < 0. In these variables
+    χ' = (γ ω (tanh μζ − χ) − E0 c √T χ) / ε0 does not involve Λ (Λ is passive), and a
+    jamming layer has χ → 0⁺, a small number the integrator resolves in its own relative
+    accuracy instead of as the cancellation Λ s − Δ c of two O(1) numbers.
+``Lambda`` Λ
+    The STZ density.
+``phi`` φ = √T
+    √T is not Lipschitz at T = 0, so dT/dt = σ ε̇ − α T^{3/2} has several solutions from
+    T = 0 (T ≡ 0 and T = (σ E0 c χ t / 2)²). In φ the equation is smooth,
+    φ' = (σ E0 c χ − α φ²)/2, and picks the solution that leaves T = 0 where χ > 0: a
+    jammed state with χ > 0 is unstable to any positive T, and this is its limit. T = φ²
+    cannot be negative. Where χ < 0 (backward shear) the source σ E0 c χ is negative and
+    would drive φ through 0 in finite time, where T really stops at 0; the negative part
+    of the source is therefore multiplied by φ/(|φ| + φ_c), which is 1 to within φ_c/φ
+    and makes φ = 0 an attracting, invariant state while χ < 0. φ_c =
+    ``phi_reg`` × (a temperature scale), 1e-8 by default: it changes the dynamics only
+    where T < φ_c², and only in backward shear. The dissipation is written −α φ|φ| so
+    that a round-off excursion φ < 0 is pulled back to 0 as well.
+``omega`` ω
+    The nonlocal creation rate. ω = K_ℓ[ω0] couples every node to every other (K_ℓ is a
+    dense operator), which would make the Jacobian dense and each implicit step O(N³).
+    The kernel is the Green's function of a tridiagonal problem, A ω = M ω0 (see
+    :mod:`stzgran.numerics.kernel`), so ω is carried as a fast unknown relaxing to it,
+
+        τ m ω' = M ω0 − A ω,   m = lumped mass (row sums of M),
+
+    whose fixed point is exactly ω = A⁻¹ M ω0 and whose relaxation rates are at least
+    1/τ (the eigenvalues of m⁻¹A are ≥ about 1 for the smooth modes). With τ =
+    ``tau_rel`` / (fastest physical rate) the lag is ω − K[ω0] ≈ −τ dK[ω0]/dt, a relative
+    error of about ``tau_rel`` in the transient and none at all in any steady state
+    (tests measure it against the dense formulation). The Jacobian is then block
+    tridiagonal with 4 × 4 blocks, so BDF's sparse LU costs O(N) per step.
+
+The creation rate uses |ε̇| so that it is never negative in backward shear (the paper's
+ω0 = σ ε̇/P assumes forward shear); its derivative uses sign(ε̇).
+
+Reference: A. Lemaître, Phys. Rev. Lett. 89, 064303 (2002).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import sparse
+from scipy.integrate import solve_ivp
+
+from stzgran.errors import InputError, SolverError
+from stzgran.numerics.kernel import KernelOperator
+from stzgran.numerics.mesh import make_mesh
+from stzgran.parameters import STZParameters
+from stzgran.physics import check_angle, linear_gain, local_profile
+
+#: Unknowns per node, in their order in the state vector (node-major, interleaved).
+UNKNOWNS = ("chi", "Lambda", "phi", "omega")
+_NV = len(UNKNOWNS)
+_CHI, _LAM, _PHI, _OMG = range(_NV)
+
+#: Default number of mesh intervals: the graded mesh resolves √(H − y) at second order,
+#: and N = 64 puts the steady profile within ~1e-4 of its N → ∞ limit (measured in the
+#: tests and the README section).
+DEFAULT_N = 64
+#: ω relaxation time as a fraction of the fastest physical time scale (see module doc).
+DEFAULT_TAU_REL = 1e-7
+#: φ_c as a fraction of the temperature scale √T_ref (backward-shear regularisation).
+DEFAULT_PHI_REG = 1e-8
+#: Relative tolerance of the integrator.
+DEFAULT_RTOL = 1e-7
+#: Absolute tolerance as a fraction of each unknown's scale: small, because a jamming
+#: layer's χ, φ and ω decay algebraically and the verdict reads their decay laws.
+DEFAULT_ATOL_REL = 1e-12
+
+
+def _tri_product(off, diag, v):
+    """(tridiagonal symmetric matrix with constant-or-array off-diagonal) @ v."""
+    out = diag * v
+    out[:-1] += off * v[1:]
+    out[1:] += off * v[:-1]
+    return out
+
+
+@dataclass(frozen=True)
+class LayerState:
+    """Physical fields of the layer at one time, arrays of shape (N + 1,).
+
+    Attributes
+    ----------
+    y : ndarray
+        Node heights above the base.
+    Delta, Lambda, T : ndarray
+        STZ bias Δ, density Λ and granular temperature T = φ².
+    strain_rate : ndarray
+        ε̇ = E0 c √T χ (negative where the layer shears backwards).
+    omega : ndarray
+        Creation rate ω carried by the integrator.
+    u : ndarray
+        Velocity u(y) = ∫_0^y 2 ε̇ dy' (trapezoid rule on the mesh), u(0) = 0.
+    """
+
+    y: np.ndarray
+    Delta: np.ndarray
+    Lambda: np.ndarray
+    T: np.ndarray
+    strain_rate: np.ndarray
+    omega: np.ndarray
+    u: np.ndarray
+
+    @property
+    def surface_velocity(self) -> float:
+        """u(H)."""
+        return float(self.u[-1])
+
+
+class LayerDynamics:
+    """Method-of-lines right-hand side and banded Jacobian of the STZ layer equations.
+
+    Parameters
+    ----------
+    theta_deg : float
+        Inclination θ (degrees), in (0°, 90°).
+    H : float
+        Layer height (> 0), in the length unit of ℓ.
+    params : STZParameters
+    N : int
+        Number of mesh intervals.
+    mesh : {"graded", "uniform"}
+        Mesh kind; "graded" (default) refines towards the free surface, where the
+        steady strain rate behaves as √(H − y).
+    tau_rel : float
+        ω relaxation time as a fraction of the fastest physical time scale.
+    phi_reg : float
+        φ_c / √T_ref, the backward-shear regularisation (module docstring).
+    """
+
+    def __init__(self, theta_deg, H, params: STZParameters, N=DEFAULT_N, mesh="graded",
+                 tau_rel=DEFAULT_TAU_REL, phi_reg=DEFAULT_PHI_REG):
+        theta_deg = float(check_angle(theta_deg))
+        if not (math.isfinite(tau_rel) and tau_rel > 0):
+            raise InputError(f"tau_rel must be finite and positive, got {tau_rel!r}")
+        if not (math.isfinite(phi_reg) and phi_reg > 0):
+            raise InputError(f"phi_reg must be finite and positive, got {phi_reg!r}")
+        self.theta_deg = theta_deg
+        self.params = params
+        self.mesh = make_mesh(mesh, H, N)
+        self.H = self.mesh.H
+        self.y = self.mesh.y
+        self.n = self.y.size
+        self.kernel = KernelOperator(self.mesh, params.ell)
+        p = params
+        self.zeta = math.tan(math.radians(theta_deg))
+        self.s = math.sinh(p.mu * self.zeta)
+        self.c = math.cosh(p.mu * self.zeta)
+        self.tanh = math.tanh(p.mu * self.zeta)
+        self.sigma = (self.H - self.y) * math.sin(math.radians(theta_deg))
+        self.sigma[-1] = 0.0
+        m_off, m_diag, _ = self.kernel.mass
+        a_off, a_diag, _ = self.kernel.helmholtz
+        self._m_off, self._m_diag = m_off, m_diag
+        self._a_off, self._a_diag = a_off, a_diag
+        self.lumped_mass = _tri_product(m_off, m_diag, np.ones(self.n))
+        self.weights = self.mesh.trapezoid_weights()
+        # Scales. φ_ref bounds √T: with Λ ≤ 1 and Δ ≥ 0, χ ≤ tanh μζ, so the source of φ is
+        # at most σ(0) E0 c tanh = σ(0) E0 s and φ relaxes below √(σ(0) E0 s / α).
+        self.phi_ref = math.sqrt(self.sigma[0] * p.E0 * self.s / p.alpha)
+        self.omega_ref = self.zeta * p.E0 * self.c * self.phi_ref * self.tanh
+        fastest = max(p.alpha * self.phi_ref,
+                      (p.gamma * self.omega_ref + p.E0 * self.c * self.phi_ref) / p.eps0)
+        self.tau = tau_rel / fastest
+        self.tau_rel = float(tau_rel)
+        self.phi_c = phi_reg * self.phi_ref
+        self.phi_reg = float(phi_reg)
+        self.scales = np.tile([self.tanh, 1.0, self.phi_ref, self.omega_ref], self.n)
+        #: Slowest relaxation time of a flowing state at the basal scale: T relaxes at
+        #: α φ, χ at E0 c φ/ε0 and γ ω/ε0 (the verdict needs a horizon ≫ this).
+        self.relaxation_time = max(1.0 / (p.alpha * self.phi_ref),
+                                   p.eps0 / (p.E0 * self.c * self.phi_ref),
+                                   p.eps0 / (p.gamma * self.omega_ref))
+        #: Velocity scale u_ref = 2 H E0 c φ_ref tanh μζ (an upper bound of u(H)).
+        self.velocity_ref = 2.0 * self.H * p.E0 * self.c * self.phi_ref * self.tanh
+        self._build_pattern()
+
+    # ------------------------------------------------------------------ state vector
+    def pack(self, chi, Lambda, phi, omega) -> np.ndarray:
+        """Interleave per-node unknowns into one state vector, shape (4 (N + 1),)."""
+        z = np.empty(_NV * self.n)
+        z[_CHI::_NV], z[_LAM::_NV], z[_PHI::_NV], z[_OMG::_NV] = chi, Lambda, phi, omega
+        return z
+
+    def unpack(self, z):
+        """(χ, Λ, φ, ω), views of shape (N + 1,) (or (N + 1, k) for z of shape (4n, k))."""
+        return z[_CHI::_NV], z[_LAM::_NV], z[_PHI::_NV], z[_OMG::_NV]
+
+    def strain_rate(self, chi, phi):
+        """ε̇ = E0 c φ χ."""
+        return self.params.E0 * self.c * phi * chi
+
+    def creation_source(self, chi, phi):
+        """ω0 = ζ |ε̇|, never negative."""
+        return self.zeta * np.abs(self.strain_rate(chi, phi))
+
+    def initial_state(self, Delta, Lambda, T) -> np.ndarray:
+        """State vector from physical fields, with ω consistent: ω = K_ℓ[ω0] exactly.
+
+        Parameters
+        ----------
+        Delta, Lambda, T : array_like, shape (N + 1,) or scalar
+            Initial bias, density and temperature (T ≥ 0).
+        """
+        Delta = np.broadcast_to(np.asarray(Delta, float), (self.n,))
+        Lambda = np.broadcast_to(np.asarray(Lambda, float), (self.n,))
+        T = np.broadcast_to(np.asarray(T, float), (self.n,))
+        if np.any(~np.isfinite(Delta)) or np.any(~np.isfinite(Lambda)) or np.any(~np.isfinite(T)):
+            raise InputError("initial Δ, Λ and T must be finite")
+        if np.any(T < 0):
+            raise InputError("initial temperature T must be ≥ 0")
+        if np.any(Lambda < 0):
+            raise InputError("initial STZ density Λ must be ≥ 0")
+        chi = Lambda * self.tanh - Delta
+        phi = np.sqrt(T)
+        omega = self.kernel.apply(self.creation_source(chi, phi))
+        return self.pack(chi, Lambda, phi, omega)
+
+    def fields(self, z) -> LayerState:
+        """Physical fields of a state vector z, shape (4 (N + 1),)."""
+        chi, Lambda, phi, omega = (np.array(a) for a in self.unpack(z))
+        phi = np.maximum(phi, 0.0)
+        rate = self.strain_rate(chi, phi)
+        u = np.concatenate(([0.0], np.cumsum(np.diff(self.y) * (rate[1:] + rate[:-1]))))
+        return LayerState(self.y.copy(), Lambda * self.tanh - chi, Lambda, phi * phi, rate,
+                          omega, u)
+
+    def surface_velocity(self, z):
+        """u(H) = ∫ 2 ε̇ dy for states z of shape (4 (N + 1),) or (4 (N + 1), k)."""
+        chi, _, phi, _ = self.unpack(z)
+        rate = self.strain_rate(chi, np.maximum(phi, 0.0))
+        return 2.0 * (self.weights @ rate)
+
+    # ------------------------------------------------------------------ right-hand side
+    def _phi_source_factor(self, chi, phi):
+        """G = χ⁺ + χ⁻ φ/(|φ| + φ_c) and its partial derivatives (∂G/∂χ, ∂G/∂φ)."""
+        rho = phi / (np.abs(phi) + self.phi_c)
+        neg = chi < 0
+        G = np.where(neg, chi * rho, chi)
+        dG_dchi = np.where(neg, rho, 1.0)
+        drho = self.phi_c / (np.abs(phi) + self.phi_c) ** 2
+        dG_dphi = np.where(neg, chi * drho, 0.0)
+        return G, dG_dchi, dG_dphi
+
+    def fun(self, t, z):
+        """dz/dt, shape (4 (N + 1),)."""
+        p = self.params
+        chi, Lambda, phi, omega = self.unpack(z)
+        rate = self.strain_rate(chi, phi)
+        G, _, _ = self._phi_source_factor(chi, phi)
+        out = np.empty_like(z)
+        dchi, dlam, dphi, domg = self.unpack(out)
+        dchi[:] = (p.gamma * omega * (self.tanh - chi) - rate) / p.eps0
+        dlam[:] = p.gamma * omega * (1.0 - Lambda) / p.eps0
+        dphi[:] = 0.5 * (self.sigma * p.E0 * self.c * G - p.alpha * phi * np.abs(phi))
+        domg[:] = self.kernel_residual(self.zeta * np.abs(rate), omega) / (
+            self.tau * self.lumped_mass)
+        return out
+
+    def kernel_residual(self, source, omega):
+        """M ω0 − A ω, evaluated as M (ω0 − ω) − ℓ² S ω − ℓ B ω with S ω from fluxes.
+
+        Forming A ω directly sums terms of size ℓ²/h · ω to a result of size h · ω, a
+        cancellation whose round-off (relative ε ℓ²/h², about 1e-9 on the graded mesh's
+        smallest interval) is a noise floor that BDF's Newton test can hit. Differences of
+        neighbouring values are exact to rounding (Sterbenz), so the flux form loses only
+        ε ℓ/h.
+        """
+        ell = self.params.ell
+        flux = np.diff(omega) / self.mesh.h
+        stiff = np.zeros_like(omega)
+        stiff[:-1] -= flux
+        stiff[1:] += flux
+        out = _tri_product(self._m_off, self._m_diag, source - omega) - ell * ell * stiff
+        out[0] -= ell * omega[0]
+        out[-1] -= ell * omega[-1]
+        return out
+
+    # ------------------------------------------------------------------ Jacobian
+    def _build_pattern(self):
+        """Row/column indices of the Jacobian's non-zeros (fixed), in fill order."""
+        n, nv = self.n, _NV
+        node = np.arange(n)
+        rows, cols = [], []
+
+        def add(r_var, c_var, shift=0):
+            i = node[(node + shift >= 0) & (node + shift < n)]
+            rows.append(nv * i + r_var)
+            cols.append(nv * (i + shift) + c_var)
+
+        # Local entries.
+        for r, c in ((_CHI, _CHI), (_CHI, _PHI), (_CHI, _OMG), (_LAM, _LAM), (_LAM, _OMG),
+                     (_PHI, _CHI), (_PHI, _PHI)):
+            add(r, c)
+        # ω rows: M ω0 and A ω couple node i to i − 1, i, i + 1.
+        for shift in (-1, 0, 1):
+            for c in (_CHI, _PHI, _OMG):
+                add(_OMG, c, shift)
+        self._rows = np.concatenate(rows)
+        self._cols = np.concatenate(cols)
+
+    def jac(self, t, z):
+        """Exact Jacobian ∂(dz/dt)/∂z as a CSC sparse matrix (block tridiagonal)."""
+        p = self.params
+        chi, Lambda, phi, omega = self.unpack(z)
+        rate = self.strain_rate(chi, phi)
+        _, dG_dchi, dG_dphi = self._phi_source_factor(chi, phi)
+        Ec = p.E0 * self.c
+        local = [
+            (-p.gamma * omega - Ec * phi) / p.eps0,          # ∂χ'/∂χ
+            -Ec * chi / p.eps0,                               # ∂χ'/∂φ
+            p.gamma * (self.tanh - chi) / p.eps0,             # ∂χ'/∂ω
+            -p.gamma * omega / p.eps0,                        # ∂Λ'/∂Λ
+            p.gamma * (1.0 - Lambda) / p.eps0,                # ∂Λ'/∂ω
+            0.5 * self.sigma * Ec * dG_dchi,                  # ∂φ'/∂χ
+            0.5 * self.sigma * Ec * dG_dphi - p.alpha * np.abs(phi),  # ∂φ'/∂φ
+        ]
+        sgn = np.sign(rate)
+        dsrc_dchi = self.zeta * sgn * Ec * phi
+        dsrc_dphi = self.zeta * sgn * Ec * chi
+        inv = 1.0 / (self.tau * self.lumped_mass)
+        blocks = []
+        n = self.n
+        for shift in (-1, 0, 1):
+            i = np.arange(max(0, -shift), min(n, n - shift))
+            j = i + shift
+            m_ij = self._m_diag[i] if shift == 0 else self._m_off[np.minimum(i, j)]
+            a_ij = self._a_diag[i] if shift == 0 else self._a_off[np.minimum(i, j)]
+            blocks += [inv[i] * m_ij * dsrc_dchi[j], inv[i] * m_ij * dsrc_dphi[j],
+                       -inv[i] * a_ij]
+        data = np.concatenate(local + blocks)
+        return sparse.csc_matrix((data, (self._rows, self._cols)),
+                                 shape=(_NV * n, _NV * n))
+
+
+class DenseLayerDynamics:
+    """Baseline: the same equations with ω = K_ℓ[ω0] computed exactly, dense Jacobian.
+
+    Unknowns (χ, Λ, φ) per node; ω is not an unknown. The Jacobian has the dense block
+    ∂ω/∂(χ, φ) = K diag(∂ω0/∂(χ, φ)), so every LU is O(N³). Used in the tests (to
+    measure the lag of the fast-ω formulation) and in the benchmark (as the cost
+    baseline); not by the command.
+    """
+
+    def __init__(self, fast: LayerDynamics):
+        self.fast = fast
+        self.n = fast.n
+        self._K = fast.kernel.dense_matrix()
+
+    def from_fast(self, z):
+        chi, Lambda, phi, _ = self.fast.unpack(z)
+        out = np.empty(3 * self.n)
+        out[0::3], out[1::3], out[2::3] = chi, Lambda, phi
+        return out
+
+    def to_fast(self, x):
+        f = self.fast
+        chi, Lambda, phi = x[0::3], x[1::3], x[2::3]
+        omega = self._K @ f.creation_source(chi, phi)
+        return f.pack(chi, Lambda, phi, omega)
+
+    def fun(self, t, x):
+        f = self.fast
+        z = self.to_fast(x)
+        dz = f.fun(t, z)
+        out = np.empty_like(x)
+        out[0::3], out[1::3], out[2::3] = dz[_CHI::_NV], dz[_LAM::_NV], dz[_PHI::_NV]
+        return out
+
+    def jac(self, t, x):
+        f, p, n = self.fast, self.fast.params, self.n
+        chi, Lambda, phi = x[0::3], x[1::3], x[2::3]
+        omega = self._K @ f.creation_source(chi, phi)
+        rate = f.strain_rate(chi, phi)
+        _, dG_dchi, dG_dphi = f._phi_source_factor(chi, phi)
+        Ec = p.E0 * f.c
+        J = np.zeros((3 * n, 3 * n))
+        idx = np.arange(n)
+        ic, il, ip = 3 * idx, 3 * idx + 1, 3 * idx + 2
+        J[ic, ic] = (-p.gamma * omega - Ec * phi) / p.eps0
+        J[ic, ip] = -Ec * chi / p.eps0
+        J[il, il] = -p.gamma * omega / p.eps0
+        J[ip, ic] = 0.5 * f.sigma * Ec * dG_dchi
+        J[ip, ip] = 0.5 * f.sigma * Ec * dG_dphi - p.alpha * np.abs(phi)
+        sgn = np.sign(rate)
+        dW_dchi = self._K * (f.zeta * sgn * Ec * phi)[None, :]
+        dW_dphi = self._K * (f.zeta * sgn * Ec * chi)[None, :]
+        d_omega_chi = p.gamma * (f.tanh - chi) / p.eps0
+        d_omega_lam = p.gamma * (1.0 - Lambda) / p.eps0
+        J[np.ix_(ic, ic)] += d_omega_chi[:, None] * dW_dchi
+        J[np.ix_(ic, ip)] += d_omega_chi[:, None] * dW_dphi
+        J[np.ix_(il, ic)] += d_omega_lam[:, None] * dW_dchi
+        J[np.ix_(il, ip)] += d_omega_lam[:, None] * dW_dphi
+        return J
+
+
+# ---------------------------------------------------------------------- initial states
+#: Initial states the integrator knows.
+INITS = ("steady", "uniform", "jammed")
+#: Default relative size of the T perturbation of ``init="jammed"``.
+DEFAULT_PERTURBATION = 1e-6
+
+
+def uniform_initial_state(dyn: LayerDynamics, Lambda0=1.0):
+    """Mean-field state: Δ = 1/(γζ), T = σ E0 K/α at every depth (the local profile).
+
+    Raises
+    ------
+    InputError
+        If θ ≤ Φ, where there is no mean-field flowing state.
+    """
+    prof = local_profile(dyn.theta_deg, dyn.H, dyn.y, dyn.params)
+    if not prof.flows:
+        raise InputError(
+            f"--init uniform needs a mean-field flowing state, which exists only above the "
+            f"Coulomb angle; θ = {dyn.theta_deg:g}° is not; use --init jammed")
+    return prof.Delta, Lambda0, prof.T
+
+
+def jammed_initial_state(dyn: LayerDynamics, Lambda0=1.0, perturbation=DEFAULT_PERTURBATION):
+    """Jammed state Δ = 0 (isotropic fabric), T = 0, with T perturbed to ε σ E0 s/α.
+
+    Δ = 0 is the jammed state farthest from the yield condition Δ = Λ tanh μζ; any
+    positive T makes it shear, so it shows whether a layer started from rest stays
+    jammed or builds up a flow. The perturbation is proportional to σ (T = 0 at the
+    free surface) with relative size ``perturbation`` of the temperature scale.
+    """
+    if not (math.isfinite(perturbation) and perturbation > 0):
+        raise InputError(f"the T perturbation must be finite and positive, got {perturbation!r}")
+    p = dyn.params
+    return np.zeros(dyn.n), Lambda0, perturbation * dyn.sigma * p.E0 * dyn.s / p.alpha
+
+
+def profile_initial_state(dyn: LayerDynamics, source, Lambda0=1.0):
+    """The steady state of another layer (height H0, angle θ0) mapped onto this one.
+
+    Fields are taken at the same relative height y/H; T is rescaled by the ratio of basal
+    stresses H sin θ / (H0 sin θ0), so that T/σ (the Bagnold ratio) is kept at every y/H.
+
+    Parameters
+    ----------
+    source : object
+        With attributes ``y``, ``Delta``, ``T`` (arrays over [0, H0]), ``H`` and
+        ``theta_deg`` (e.g. a steady profile).
+    """
+    y0 = np.asarray(source.y, float)
+    H0 = float(source.H)
+    delta0 = np.asarray(source.Delta, float)
+    T0 = np.asarray(source.T, float)
+    if not np.all(np.isfinite(delta0)):
+        raise InputError("the source profile has no Δ (it is jammed); choose a flowing one")
+    x = dyn.y / dyn.H
+    scale = (dyn.H * math.sin(math.radians(dyn.theta_deg))) / (
+        H0 * math.sin(math.radians(float(source.theta_deg))))
+    Delta = np.interp(x, y0 / H0, delta0)
+    T = np.maximum(np.interp(x, y0 / H0, T0), 0.0) * scale
+    return Delta, Lambda0, T
+
+
+# ---------------------------------------------------------------------- integration
+@dataclass
+class EvolveResult:
+    """Time integration of the layer, from 0 to ``t_end``.
+
+    Attributes
+    ----------
+    t : ndarray, shape (k,)
+        Snapshot times (0 first, then log-spaced).
+    states : list of LayerState
+        The fields at each snapshot.
+    t_samples : ndarray, shape (m,)
+        Log-spaced times at which the verdict's observables are sampled.
+    surface_velocity : ndarray, shape (m,)
+        u(H, t) at ``t_samples``.
+    log_slope : ndarray, shape (m,)
+        q = d ln u(H)/d ln t at ``t_samples``, from the right-hand side (not differenced).
+    state_rate : ndarray, shape (m,)
+        t · max_y |∂ε̇/∂t| / max_y |ε̇|: the relative change of the whole strain-rate
+        profile per e-fold of time (0 for a steady state).
+    max_T : ndarray, shape (m,)
+        max_y T at ``t_samples``.
+    status : str
+        "ok" or the solver's failure status.
+    message : str
+    nfev, njev, nlu, nsteps : int
+        Solver statistics (right-hand sides, Jacobians, LU factorisations, steps).
+    settings : dict
+        Method and settings, for the sidecar.
+    dyn : LayerDynamics
+    """
+
+    t: np.ndarray
+    states: list
+    t_samples: np.ndarray
+    surface_velocity: np.ndarray
+    log_slope: np.ndarray
+    state_rate: np.ndarray
+    max_T: np.ndarray
+    status: str
+    message: str
+    nfev: int
+    njev: int
+    nlu: int
+    nsteps: int
+    settings: dict = field(default_factory=dict)
+    dyn: LayerDynamics = None
+
+
+#: Samples per decade of time for the verdict's observables.
+SAMPLES_PER_DECADE = 20
+#: The first snapshot after t = 0 is at t_end × this (six decades of log axis).
+FIRST_OUTPUT_FRACTION = 1e-6
+
+
+def _check_horizon(t_end, n_out):
+    if not (isinstance(t_end, (int, float)) and math.isfinite(t_end) and t_end > 0):
+        raise InputError(f"--t-end must be finite and positive, got {t_end!r}")
+    if int(n_out) != n_out or n_out < 2:
+        raise InputError(f"--n-out must be an integer ≥ 2 (t = 0 and t_end), got {n_out!r}")
+
+
+def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF", rtol=DEFAULT_RTOL,
+           atol_rel=DEFAULT_ATOL_REL) -> EvolveResult:
+    """Integrate the layer equations from state z0 over [0, t_end].
+
+    Parameters
+    ----------
+    dyn : LayerDynamics
+    z0 : ndarray, shape (4 (N + 1),)
+        Initial state (see :meth:`LayerDynamics.initial_state`).
+    t_end : float
+        Horizon, in the model's time unit (E0 = α = 1: the collision time at T = 1).
+    n_out : int
+        Number of snapshots: t = 0 and n_out − 1 log-spaced times from
+        t_end × 1e-6 to t_end.
+    method : {"BDF", "Radau"}
+        Implicit scipy integrator; both take the sparse Jacobian.
+    rtol, atol_rel : float
+        Relative tolerance; absolute tolerance per unknown as a fraction of its scale.
+
+    Raises
+    ------
+    SolverError
+        If the integrator stops before t_end.
+    """
+    _check_horizon(t_end, n_out)
+    if method not in ("BDF", "Radau"):
+        raise InputError(f"unknown method {method!r}; use 'BDF' or 'Radau'")
+    t_first = t_end * FIRST_OUTPUT_FRACTION
+    t_out = np.concatenate(([0.0], np.geomspace(t_first, t_end, int(n_out) - 1)))
+    decades = math.log10(t_end / t_first)
+    t_samples = np.geomspace(t_first, t_end, int(round(SAMPLES_PER_DECADE * decades)) + 1)
+    sol = solve_ivp(dyn.fun, (0.0, float(t_end)), z0, method=method, jac=dyn.jac,
+                    rtol=rtol, atol=atol_rel * dyn.scales, dense_output=True)
+    if sol.status != 0:
+        raise SolverError(f"time integration stopped at t = {sol.t[-1]:.4g} < t_end = "
+                          f"{t_end:g}: {sol.message}", status="integrator-failed",
+                          iterations=sol.nfev)
+    # Snapshots and samples from BDF's own interpolant (same order as its steps), so
+    # that sol.t lists the accepted steps.
+    snaps = [dyn.fields(z) for z in sol.sol(t_out).T]
+    snaps[0] = dyn.fields(z0)
+    Zs = sol.sol(t_samples)
+    us, q, rate_rel, maxT = _observables(dyn, t_samples, Zs)
+    settings = dict(method=method, formulation="fast-omega method of lines",
+                    N=dyn.mesh.N, mesh=dyn.mesh.kind, grading=dyn.mesh.grading,
+                    rtol=rtol, atol_rel=atol_rel, tau_rel=dyn.tau_rel, tau=dyn.tau,
+                    phi_reg=dyn.phi_reg, t_end=float(t_end), n_out=int(n_out),
+                    samples_per_decade=SAMPLES_PER_DECADE)
+    return EvolveResult(t_out, snaps, t_samples, us, q, rate_rel, maxT, "ok", sol.message,
+                        int(sol.nfev), int(sol.njev), int(sol.nlu), int(sol.t.size - 1),
+                        settings, dyn)
+
+
+def _observables(dyn: LayerDynamics, t, Z):
+    """u(H), q = d ln u(H)/d ln t, the relative profile rate and max T at each column of Z."""
+    n_t = t.size
+    us = np.empty(n_t)
+    q = np.empty(n_t)
+    rel = np.empty(n_t)
+    maxT = np.empty(n_t)
+    Ec = dyn.params.E0 * dyn.c
+    for k in range(n_t):
+        z = Z[:, k]
+        dz = dyn.fun(t[k], z)
+        chi, _, phi, _ = dyn.unpack(z)
+        dchi, _, dphi, _ = dyn.unpack(dz)
+        rate = Ec * phi * chi
+        drate = Ec * (dphi * chi + phi * dchi)
+        us[k] = 2.0 * dyn.weights @ rate
+        dus = 2.0 * dyn.weights @ drate
+        q[k] = t[k] * dus / us[k] if us[k] != 0 else 0.0
+        peak = np.max(np.abs(rate))
+        rel[k] = t[k] * np.max(np.abs(drate)) / peak if peak > 0 else 0.0
+        maxT[k] = np.max(np.maximum(phi, 0.0)) ** 2
+    return us, q, rel, maxT
+
+
+# ---------------------------------------------------------------------- the verdict
+#: The verdict reads the last half decade of the horizon, [t_end/√10, t_end].
+WINDOW_DECADES = 0.5
+#: ... which must start after this many relaxation times (transients of the initial
+#: state decay like exp(−t / relaxation_time); only the algebraic dynamics is left).
+MIN_WINDOW_START = 100.0
+#: Jammed: the surface velocity decays faster than t^Q_JAM throughout the window.
+#: Near the marginal state the flowing side never decays faster than about t^-1 (the
+#: law u ∝ 1/t of the nonlinear regime, from which a layer above H_stop then saturates;
+#: measured worst case −1.10 over θ = 19–40°, ε0 = 0.01–100, two parameter sets and
+#: three initial states), while a jamming layer steepens to t^-3 or faster.
+Q_JAM = -1.5
+#: Flowing, settled: at t_end, u(H) and the whole strain-rate profile change by less
+#: than this per e-fold of time, and these rates have decreased across the window.
+Q_FLOW = 1e-3
+#: Flowing, levelling off: q ≥ Q_LEVEL at t_end, having risen by at least RISE_MIN and
+#: monotonically across the window (the decay slows down, away from the marginal law
+#: t^-1 by as much as Q_JAM on the other side). A jamming layer's q falls through −1;
+#: the largest late rise measured on the jamming side was 0.1, below q = −1.
+Q_LEVEL = -0.5
+RISE_MIN = 0.1
+#: Slack on "the decay steepens" / "the rate of change decreases" across the window.
+TREND_SLACK = 1e-3
+#: Samples with |u(H)| below this fraction of u_ref × (atol_rel / 1e-12) are not resolved
+#: by the integrator's tolerances, and are left out.
+RESOLUTION_FLOOR = 1e-8
+
+
+@dataclass(frozen=True)
+class ArrestVerdict:
+    """Verdict of a finite-horizon integration: does the layer flow or jam?
+
+    Attributes
+    ----------
+    verdict : {"flowing", "jammed", "undecided"}
+    reason : str
+        One sentence: which criterion decided, or why none could.
+    evidence : dict
+        The numbers the verdict rests on (window, log-slopes, rates, thresholds).
+    """
+
+    verdict: str
+    reason: str
+    evidence: dict
+
+
+def _power_law_exponent(t, f):
+    """Least-squares slope of ln|f| against ln t (NaN if fewer than 2 usable points)."""
+    ok = np.isfinite(f) & (np.abs(f) > 0)
+    if ok.sum() < 2:
+        return math.nan
+    return float(np.polyfit(np.log(t[ok]), np.log(np.abs(f[ok])), 1)[0])
+
+
+def classify_arrest(result: EvolveResult) -> ArrestVerdict:
+    """Decide flowing / jammed / undecided from an integration, honestly.
+
+    The decay to the jammed state is algebraic, so "the amplitude looks small" proves
+    nothing: a layer just above H_stop first decays like a jamming one. The criterion
+    reads the log-slope q = d ln u(H)/d ln t over the window [t_end/√10, t_end]:
+
+    * near the marginal jammed state (Δ → Λ tanh μζ, T → 0) the strain rate obeys, per
+      depth, χ' = −(E0 c/ε0)[(1 − A K)(φχ) + (γζ/c) χ K(φχ)] with A = γζ tanh μζ, T
+      slaved to χ. The nonlinear term alone gives u ∝ 1/t (q = −1); a layer above H_stop
+      (1 − A K has a negative direction) decays more slowly and saturates (q → 0), one
+      below it crosses over to the linear law χ ∝ t⁻², u ∝ t⁻³ (q → −3).
+    * **jammed** if q ≤ Q_JAM = −1.5 at every sample of the window and q does not rise
+      across it (the decay is past the marginal law and steepening);
+    * **flowing** if at t_end |q| ≤ Q_FLOW and the relative rate of change of the whole
+      strain-rate profile is ≤ Q_FLOW, both having decreased across the window: the
+      layer is settling on a steady flow with u(H) > 0 (the only steady states are the
+      flowing one and jammed ones, which have u = 0);
+    * **flowing** also if q ≥ Q_LEVEL = −0.5 at t_end after rising monotonically by at
+      least RISE_MIN = 0.1 across the window: the decay is slower than the marginal law by
+      as much as the jamming criterion asks on the other side, and slowing down;
+    * **undecided** otherwise, e.g. q near −1 (still in the nonlinear regime, or crossing
+      over), or if the window starts before MIN_WINDOW_START relaxation times.
+
+    The margins (0.5 either side of the marginal exponent −1) are wider than any excursion
+    measured across θ = 19–40°, ε0 = 0.01–100, two parameter sets and three initial
+    states (tests/test_evolve.py, slow study).
+
+    If T = 0 at every depth the layer has stopped exactly (finite-time arrest, possible
+    after backward shear): jammed. Samples whose velocity is below the integrator's
+    resolution are dropped, which moves the window back to the last resolved decade.
+    """
+    dyn = result.dyn
+    t = result.t_samples
+    u = result.surface_velocity
+    q = result.log_slope
+    rate = result.state_rate
+    t_end = float(t[-1])
+    atol_rel = float(result.settings.get("atol_rel", DEFAULT_ATOL_REL))
+    floor = RESOLUTION_FLOOR * dyn.velocity_ref * (atol_rel / 1e-12)
+    thresholds = dict(Q_JAM=Q_JAM, Q_FLOW=Q_FLOW, window_decades=WINDOW_DECADES,
+                      min_window_start_relaxation_times=MIN_WINDOW_START,
+                      resolution_floor=floor)
+    evidence = dict(t_end=t_end, relaxation_time=dyn.relaxation_time,
+                    surface_velocity_start=float(result.states[0].surface_velocity),
+                    surface_velocity_end=float(u[-1]), max_T_end=float(result.max_T[-1]),
+                    thresholds=thresholds)
+    if result.max_T[-1] == 0.0:
+        return ArrestVerdict("jammed", "T = 0 at every depth: the layer has stopped exactly",
+                             evidence)
+    resolved = np.abs(u) > floor
+    last = int(np.nonzero(resolved)[0][-1]) if resolved.any() else -1
+    if last < 0:
+        return ArrestVerdict("undecided", "the surface velocity is below the integrator's "
+                             "resolution at every sample; tighten atol_rel", evidence)
+    t_b = float(t[last])
+    t_a = t_b * 10.0 ** (-WINDOW_DECADES)
+    win = (t >= t_a * (1 - 1e-12)) & (t <= t_b)
+    tw, uw, qw, rw = t[win], u[win], q[win], rate[win]
+    evidence.update(
+        window=[t_a, t_b],
+        window_in_relaxation_times=[t_a / dyn.relaxation_time, t_b / dyn.relaxation_time],
+        log_slope_start=float(qw[0]), log_slope_end=float(qw[-1]),
+        log_slope_min=float(qw.min()), log_slope_max=float(qw.max()),
+        profile_rate_end=float(rw[-1]), profile_rate_max=float(rw.max()),
+        surface_velocity_exponent=_power_law_exponent(tw, uw),
+        max_T_exponent=_power_law_exponent(tw, result.max_T[win]),
+        velocity_resolved_to=t_b,
+    )
+    if t_a < MIN_WINDOW_START * dyn.relaxation_time:
+        return ArrestVerdict(
+            "undecided",
+            f"horizon too short: the window starts at {t_a / dyn.relaxation_time:.3g} "
+            f"relaxation times, fewer than {MIN_WINDOW_START:g}; raise t_end above "
+            f"{MIN_WINDOW_START * 10 ** WINDOW_DECADES * dyn.relaxation_time:.3g}",
+            evidence)
+    if np.any(np.sign(uw) != np.sign(uw[0])):
+        return ArrestVerdict("undecided", "the surface velocity changes sign in the window",
+                             evidence)
+    if np.all(qw <= Q_JAM) and qw[-1] <= qw[0] + TREND_SLACK:
+        return ArrestVerdict(
+            "jammed",
+            f"u(H) decays like t^{qw[-1]:.2f} at the end, faster than t^{Q_JAM:g} over the "
+            "whole window and steepening: past the marginal law u ∝ 1/t, on the jamming "
+            "branch (T ~ 1/t², u ~ t⁻³ asymptotically)", evidence)
+    if (abs(qw[-1]) <= Q_FLOW and rw[-1] <= Q_FLOW and abs(qw[-1]) <= abs(qw[0])
+            and rw[-1] <= rw[0]):
+        return ArrestVerdict(
+            "flowing",
+            f"u(H) = {uw[-1]:.4g} and the strain-rate profile change by less than "
+            f"{Q_FLOW:g} per e-fold of time at t_end, and less and less: a steady flow",
+            evidence)
+    if (Q_LEVEL <= qw[-1] <= 0.0 and qw[-1] - qw[0] >= RISE_MIN
+            and np.all(np.diff(qw) >= -TREND_SLACK)):
+        return ArrestVerdict(
+            "flowing",
+            f"the decay of u(H) slows from t^{qw[0]:.2f} to t^{qw[-1]:.2f} across the window: "
+            f"slower than the marginal law u ∝ 1/t by more than {-1 - Q_LEVEL:g} and "
+            "levelling off towards a steady flow", evidence)
+    return ArrestVerdict(
+        "undecided",
+        f"u(H) decays like t^{qw[-1]:.3g} at the end (between t^{Q_JAM:g}, jamming, and "
+        f"steady, |q| ≤ {Q_FLOW:g}); the horizon is too short to tell, raise t_end",
+        evidence)
+
+
+# ---------------------------------------------------------------------- dynamic H_stop
+#: Default horizon of the dynamic predicate (model time units).
+DEFAULT_T_END = 1e4
+
+
+def dynamic_verdict(theta_deg, H, params: STZParameters, t_end=DEFAULT_T_END, N=DEFAULT_N,
+                    init="uniform", rtol=DEFAULT_RTOL, **dynamics_options):
+    """The dynamic flow/jam predicate: integrate a layer of height H and classify it.
+
+    Parameters
+    ----------
+    theta_deg, H : float
+        Angle (degrees) and layer height.
+    params : STZParameters
+    t_end : float
+        Horizon.
+    N : int
+        Mesh intervals.
+    init : {"uniform", "jammed"}
+        Initial state (the mean-field flow, or the perturbed jammed state Δ = 0).
+    **dynamics_options
+        Passed to :class:`LayerDynamics` (mesh, tau_rel, phi_reg).
+
+    Returns
+    -------
+    (ArrestVerdict, EvolveResult)
+    """
+    dyn = LayerDynamics(theta_deg, H, params, N=N, **dynamics_options)
+    if init == "uniform":
+        fields0 = uniform_initial_state(dyn)
+    elif init == "jammed":
+        fields0 = jammed_initial_state(dyn)
+    else:
+        raise InputError(f"unknown initial state {init!r} for the dynamic predicate; "
+                         "use 'uniform' or 'jammed'")
+    result = evolve(dyn, dyn.initial_state(*fields0), t_end, n_out=2, rtol=rtol)
+    return classify_arrest(result), result
+
+
+@dataclass
+class DynamicThreshold:
+    """H_stop located by the dynamic predicate, with the band the horizon leaves open.
+
+    Attributes
+    ----------
+    theta_deg : float
+    H_jammed : float
+        Largest height found jammed (H_stop ≥ it); 0 if none.
+    H_flowing : float
+        Smallest height found flowing (H_stop ≤ it); inf if none.
+    undecided : list of float
+        Heights the horizon could not decide (they lie between the two).
+    estimate : float
+        (H_jammed + H_flowing)/2.
+    resolution : float
+        (H_flowing − H_jammed)/estimate: the relative width of the bracket, which the
+        horizon bounds from below through the undecided band.
+    status : str
+        "converged" (bracket ≤ rel_tol with no undecided height inside), "horizon-limited"
+        (both edges of the undecided band located to rel_tol), "no-flow" (θ ≤ Φ: no
+        height flows), or "max-evaluations".
+    evaluations : list of dict
+        (H, verdict, reason) of every integration, in order.
+    """
+
+    theta_deg: float
+    H_jammed: float
+    H_flowing: float
+    undecided: list
+    estimate: float
+    resolution: float
+    status: str
+    evaluations: list
+
+
+def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=DEFAULT_N,
+                      H_guess=None, rel_tol=2e-3, max_evaluations=40, progress=None,
+                      **predicate_options) -> DynamicThreshold:
+    """Bisection on H with the dynamic predicate (no use of the exact threshold).
+
+    The bracket [H_jammed, H_flowing] is grown geometrically from ``H_guess`` (default
+    2ℓ) until it holds both verdicts, then bisected. An undecided height splits the
+    bracket into an undecided band and two gaps; the larger gap is bisected until both
+    are ≤ rel_tol, so the result states the band the horizon cannot resolve.
+
+    Below the Coulomb angle there is no mean-field flow to start from; one integration
+    from the perturbed jammed state at 100 ℓ... 1000 ℓ confirms that nothing flows and
+    H_stop = inf is returned with status "no-flow".
+
+    Parameters
+    ----------
+    progress : callable, optional
+        Called as progress(H, verdict) after every integration.
+    """
+    theta_deg = float(check_angle(theta_deg))
+    if not (math.isfinite(rel_tol) and 0 < rel_tol < 1):
+        raise InputError(f"rel_tol must be in (0, 1), got {rel_tol!r}")
+    evaluations = []
+
+    def judge(H, init="uniform"):
+        verdict, _ = dynamic_verdict(theta_deg, H, params, t_end=t_end, N=N, init=init,
+                                     **predicate_options)
+        evaluations.append(dict(H=H, verdict=verdict.verdict, reason=verdict.reason))
+        if progress is not None:
+            progress(H, verdict.verdict)
+        return verdict.verdict
+
+    zeta = math.tan(math.radians(theta_deg))
+    if float(linear_gain(zeta, params)) <= 1.0:
+        H_far = 1000.0 * params.ell
+        v = judge(H_far, init="jammed")
+        status = "no-flow" if v == "jammed" else "max-evaluations"
+        return DynamicThreshold(theta_deg, H_far if v == "jammed" else 0.0, math.inf, [],
+                                math.inf, math.nan, status, evaluations)
+    H = 2.0 * params.ell if H_guess is None else float(H_guess)
+    H_j, H_f, und = 0.0, math.inf, []
+    # Grow the bracket.
+    step = 2.0
+    lo_probe, hi_probe = H, H
+    v = judge(H)
+    while len(evaluations) < max_evaluations:
+        if v == "jammed":
+            H_j = max(H_j, H)
+        elif v == "flowing":
+            H_f = min(H_f, H)
+        else:
+            und.append(H)
+        if H_j > 0 and math.isfinite(H_f):
+            break
+        if H_j == 0.0 and (v != "jammed"):
+            lo_probe /= step
+            H = lo_probe
+        else:
+            hi_probe *= step
+            H = hi_probe
+        v = judge(H)
+    # Bisect.
+    status = "max-evaluations"
+    while len(evaluations) < max_evaluations:
+        und = sorted(h for h in und if H_j < h < H_f)
+        gaps = [(H_j, und[0]), (und[-1], H_f)] if und else [(H_j, H_f)]
+        width = [(b - a) / (0.5 * (a + b)) for a, b in gaps]
+        k = int(np.argmax(width))
+        if width[k] <= rel_tol:
+            status = "horizon-limited" if und else "converged"
+            break
+        a, b = gaps[k]
+        H = 0.5 * (a + b)
+        v = judge(H)
+        if v == "jammed":
+            H_j = H
+        elif v == "flowing":
+            H_f = H
+        else:
+            und.append(H)
+    und = sorted(h for h in und if H_j < h < H_f)
+    est = 0.5 * (H_j + H_f)
+    return DynamicThreshold(theta_deg, H_j, H_f, und, est, (H_f - H_j) / est, status,
+                            evaluations)
