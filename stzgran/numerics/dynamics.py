@@ -81,6 +81,8 @@ DEFAULT_N = 64
 DEFAULT_TAU_REL = 1e-7
 #: φ_c as a fraction of the temperature scale √T_ref (backward-shear regularisation).
 DEFAULT_PHI_REG = 1e-8
+#: Largest μ tan θ for which cosh(μζ) and the rates stay finite in double precision.
+_MAX_MU_ZETA = 700.0
 #: Relative tolerance of the integrator.
 DEFAULT_RTOL = 1e-7
 #: Absolute tolerance as a fraction of each unknown's scale: small, because a jamming
@@ -152,6 +154,10 @@ class LayerDynamics:
     def __init__(self, theta_deg, H, params: STZParameters, N=DEFAULT_N, mesh="graded",
                  tau_rel=DEFAULT_TAU_REL, phi_reg=DEFAULT_PHI_REG):
         theta_deg = float(check_angle(theta_deg))
+        mz = params.mu * math.tan(math.radians(theta_deg))
+        if mz > _MAX_MU_ZETA:
+            raise InputError(f"μ tan θ = {mz:.4g} is too large: cosh(μζ) overflows double "
+                             "precision; use a smaller μ or angle")
         if not (math.isfinite(tau_rel) and tau_rel > 0):
             raise InputError(f"tau_rel must be finite and positive, got {tau_rel!r}")
         if not (math.isfinite(phi_reg) and phi_reg > 0):
@@ -500,6 +506,8 @@ class EvolveResult:
         profile per e-fold of time (0 for a steady state).
     max_T : ndarray, shape (m,)
         max_y T at ``t_samples``.
+    strain_rate_samples, chi_samples : ndarray, shape (m, N + 1)
+        ε̇(y, t) and χ(y, t) = Λ tanh μζ − Δ at ``t_samples`` (for the space-time map).
     status : str
         "ok" or the solver's failure status.
     message : str
@@ -517,6 +525,8 @@ class EvolveResult:
     log_slope: np.ndarray
     state_rate: np.ndarray
     max_T: np.ndarray
+    strain_rate_samples: np.ndarray
+    chi_samples: np.ndarray
     status: str
     message: str
     nfev: int
@@ -583,12 +593,15 @@ def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF", rtol=DEFAULT_R
     snaps[0] = dyn.fields(z0)
     Zs = sol.sol(t_samples)
     us, q, rate_rel, maxT = _observables(dyn, t_samples, Zs)
+    chi_s = Zs[_CHI::_NV].T.copy()
+    rate_s = dyn.strain_rate(chi_s, np.maximum(Zs[_PHI::_NV].T, 0.0))
     settings = dict(method=method, formulation="fast-omega method of lines",
                     N=dyn.mesh.N, mesh=dyn.mesh.kind, grading=dyn.mesh.grading,
                     rtol=rtol, atol_rel=atol_rel, tau_rel=dyn.tau_rel, tau=dyn.tau,
                     phi_reg=dyn.phi_reg, t_end=float(t_end), n_out=int(n_out),
                     samples_per_decade=SAMPLES_PER_DECADE)
-    return EvolveResult(t_out, snaps, t_samples, us, q, rate_rel, maxT, "ok", sol.message,
+    return EvolveResult(t_out, snaps, t_samples, us, q, rate_rel, maxT, rate_s, chi_s,
+                        "ok", sol.message,
                         int(sol.nfev), int(sol.njev), int(sol.nlu), int(sol.t.size - 1),
                         settings, dyn)
 
