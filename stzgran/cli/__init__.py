@@ -11,6 +11,7 @@ import stzgran
 from stzgran.cli.common import StzgranGroup
 from stzgran.cli.shear import shear
 from stzgran.cli.hstop import hstop
+from stzgran.cli.evolve import evolve
 from stzgran.cli.fit import fit
 
 
@@ -28,3 +29,4 @@ def main():
 main.add_command(shear)
 main.add_command(hstop)
 main.add_command(fit)
+main.add_command(evolve)

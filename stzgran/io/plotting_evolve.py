@@ -56,7 +56,7 @@ def evolve_figure(t, y_over_H, strain_rate, chi_rel, surface_velocity, log_slope
     if finite.any() and np.nanmin(chi_rel) < max(FRONT_LEVELS):
         cs = ax_map.contour(t, y_over_H, np.where(finite, chi_rel, np.nan).T,
                             levels=list(FRONT_LEVELS), colors="cyan", linewidths=0.9)
-        ax_map.clabel(cs, fmt=lambda v: f"χ/tanh μζ = {v:g}", fontsize=7)
+        ax_map.clabel(cs, fmt=lambda v: f"{v:g}", fontsize=7)
     ax_map.set_xscale("log")
     ax_map.set_ylabel("y / H")
     ax_map.set_ylim(0.0, 1.0)
@@ -90,8 +90,10 @@ def evolve_figure(t, y_over_H, strain_rate, chi_rel, surface_velocity, log_slope
     ax_q.set_xlabel("time t")
     ax_q.grid(True, which="both", alpha=0.25)
     if window is not None:
-        for ax in axes:
-            ax.axvspan(window[0], window[1], color="gold", alpha=0.15, lw=0)
+        for ax in (ax_u, ax_q):
+            ax.axvspan(window[0], window[1], color="gold", alpha=0.2, lw=0)
+        for edge in window:
+            ax_map.axvline(edge, color="gold", ls="--", lw=1)
     fig.text(0.5, 0.0, caption, ha="center", va="top", fontsize=8, wrap=True)
     fig.tight_layout()
     return fig

@@ -73,10 +73,14 @@ UNKNOWNS = ("chi", "Lambda", "phi", "omega")
 _NV = len(UNKNOWNS)
 _CHI, _LAM, _PHI, _OMG = range(_NV)
 
-#: Default number of mesh intervals: the graded mesh resolves √(H − y) at second order,
-#: and N = 64 puts the steady profile within ~1e-4 of its N → ∞ limit (measured in the
-#: tests and the README section).
-DEFAULT_N = 64
+#: Default number of mesh intervals of ``stzgran evolve``: the graded mesh resolves
+#: √(H − y) at second order, and at N = 256 the long-time profile (which is the steady
+#: solver's discrete profile on the same mesh) is within ~1e-4 of its N → ∞ limit for
+#: 2 ≤ H ≤ 20 at 24° (measured; README section). The cost per step is O(N).
+DEFAULT_N = 256
+#: Mesh intervals of the dynamic predicate: its discrete threshold is within 1e-4 of
+#: hstop_exact at N = 64 (measured), far inside the band a finite horizon leaves open.
+PREDICATE_N = 64
 #: ω relaxation time as a fraction of the fastest physical time scale (see module doc).
 DEFAULT_TAU_REL = 1e-7
 #: φ_c as a fraction of the temperature scale √T_ref (backward-shear regularisation).
@@ -164,7 +168,7 @@ class LayerDynamics:
             raise InputError(f"phi_reg must be finite and positive, got {phi_reg!r}")
         self.theta_deg = theta_deg
         self.params = params
-        self.mesh = make_mesh(mesh, H, N)
+        self.mesh = make_mesh(mesh, H, N, ell=params.ell)
         self.H = self.mesh.H
         self.y = self.mesh.y
         self.n = self.y.size
@@ -484,6 +488,64 @@ def profile_initial_state(dyn: LayerDynamics, source, Lambda0=1.0):
     return Delta, Lambda0, T
 
 
+#: Default source height of ``init="steady"``, in units of max(H, H_stop(θ0)).
+STEADY_SOURCE_FACTOR = 2.0
+
+
+def steady_initial_state(dyn: LayerDynamics, H0=None, theta0_deg=None, Lambda0=1.0):
+    """The flowing steady state of a thicker (or steeper) layer, mapped onto this one.
+
+    As when a flowing layer is thinned, or the slope lowered: the steady nonlocal
+    profile of a layer of height H0 at angle θ0 (:func:`stzgran.numerics.steady.
+    steady_profile`, on its default converged mesh) is carried over by
+    :func:`profile_initial_state`.
+
+    Parameters
+    ----------
+    H0 : float, optional
+        Source height (default 2 max(H, H_stop(θ0))).
+    theta0_deg : float, optional
+        Source angle (default: this layer's θ).
+
+    Returns
+    -------
+    (Delta, Lambda, T, source)
+        The fields and the source :class:`SteadyProfile`.
+
+    Raises
+    ------
+    InputError
+        If the source layer does not flow (θ0 ≤ Φ, or H0 ≤ H_stop(θ0)).
+    SolverError
+        If the steady solver does not converge.
+    """
+    from stzgran.numerics.steady import steady_profile
+    from stzgran.physics import hstop_exact
+
+    theta0 = dyn.theta_deg if theta0_deg is None else float(check_angle(theta0_deg))
+    hstop0 = float(hstop_exact(theta0, dyn.params))
+    if not math.isfinite(hstop0):
+        raise InputError(
+            f"--init steady: no layer flows at θ0 = {theta0:g}° (at or below the Coulomb "
+            "angle); give --theta-init above it, or use --init jammed")
+    if H0 is None:
+        H0 = STEADY_SOURCE_FACTOR * max(dyn.H, hstop0)
+    H0 = float(H0)
+    if not (math.isfinite(H0) and H0 > 0):
+        raise InputError(f"--H-init must be finite and positive, got {H0!r}")
+    if H0 <= hstop0:
+        raise InputError(
+            f"--init steady: the source layer H0 = {H0:g} at θ0 = {theta0:g}° is below "
+            f"H_stop = {hstop0:.6g} and has no flowing steady state; give --H-init above it")
+    source = steady_profile(theta0, H0, dyn.params)
+    if not source.flows:
+        raise SolverError(f"steady solver for the initial state: {source.message}",
+                          status=source.status, iterations=source.iterations,
+                          residual=source.residual)
+    Delta, Lambda, T = profile_initial_state(dyn, source, Lambda0)
+    return Delta, Lambda, T, source
+
+
 # ---------------------------------------------------------------------- integration
 @dataclass
 class EvolveResult:
@@ -563,7 +625,7 @@ def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF", rtol=DEFAULT_R
         Horizon, in the model's time unit (E0 = α = 1: the collision time at T = 1).
     n_out : int
         Number of snapshots: t = 0 and n_out − 1 log-spaced times from
-        t_end × 1e-6 to t_end.
+        t_end × 1e-6 to t_end (just t_end if n_out = 2).
     method : {"BDF", "Radau"}
         Implicit scipy integrator; both take the sparse Jacobian.
     rtol, atol_rel : float
@@ -578,7 +640,8 @@ def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF", rtol=DEFAULT_R
     if method not in ("BDF", "Radau"):
         raise InputError(f"unknown method {method!r}; use 'BDF' or 'Radau'")
     t_first = t_end * FIRST_OUTPUT_FRACTION
-    t_out = np.concatenate(([0.0], np.geomspace(t_first, t_end, int(n_out) - 1)))
+    later = np.geomspace(t_first, t_end, int(n_out) - 1) if n_out > 2 else np.array([t_end])
+    t_out = np.concatenate(([0.0], later))
     decades = math.log10(t_end / t_first)
     t_samples = np.geomspace(t_first, t_end, int(round(SAMPLES_PER_DECADE * decades)) + 1)
     sol = solve_ivp(dyn.fun, (0.0, float(t_end)), z0, method=method, jac=dyn.jac,
@@ -636,7 +699,8 @@ WINDOW_DECADES = 0.5
 #: ... which must start after this many relaxation times (transients of the initial
 #: state decay like exp(−t / relaxation_time); only the algebraic dynamics is left).
 MIN_WINDOW_START = 100.0
-#: Jammed: the surface velocity decays faster than t^Q_JAM throughout the window.
+#: Jammed: the surface velocity decays faster than t^Q_JAM throughout the window, and
+#: its log-slope rises by less than RISE_MIN across it.
 #: Near the marginal state the flowing side never decays faster than about t^-1 (the
 #: law u ∝ 1/t of the nonlinear regime, from which a layer above H_stop then saturates;
 #: measured worst case −1.10 over θ = 19–40°, ε0 = 0.01–100, two parameter sets and
@@ -651,8 +715,11 @@ Q_FLOW = 1e-3
 #: the largest late rise measured on the jamming side was 0.1, below q = −1.
 Q_LEVEL = -0.5
 RISE_MIN = 0.1
-#: Slack on "the decay steepens" / "the rate of change decreases" across the window.
+#: Slack on "q rises monotonically" (sample-to-sample) for the levelling-off test.
 TREND_SLACK = 1e-3
+#: Slack on "the rates of change decrease" for the settled test: rates this small
+#: (per e-fold of time) are at the integrator's noise level, where "decrease" is moot.
+SETTLED_SLACK = 1e-4
 #: Samples with |u(H)| below this fraction of u_ref × (atol_rel / 1e-12) are not resolved
 #: by the integrator's tolerances, and are left out.
 RESOLUTION_FLOOR = 1e-8
@@ -696,8 +763,8 @@ def classify_arrest(result: EvolveResult) -> ArrestVerdict:
       slaved to χ. The nonlinear term alone gives u ∝ 1/t (q = −1); a layer above H_stop
       (1 − A K has a negative direction) decays more slowly and saturates (q → 0), one
       below it crosses over to the linear law χ ∝ t⁻², u ∝ t⁻³ (q → −3).
-    * **jammed** if q ≤ Q_JAM = −1.5 at every sample of the window and q does not rise
-      across it (the decay is past the marginal law and steepening);
+    * **jammed** if q ≤ Q_JAM = −1.5 at every sample of the window and q rises by less
+      than RISE_MIN across it (the decay is past the marginal law, and not recovering);
     * **flowing** if at t_end |q| ≤ Q_FLOW and the relative rate of change of the whole
       strain-rate profile is ≤ Q_FLOW, both having decreased across the window: the
       layer is settling on a steady flow with u(H) > 0 (the only steady states are the
@@ -763,14 +830,14 @@ def classify_arrest(result: EvolveResult) -> ArrestVerdict:
     if np.any(np.sign(uw) != np.sign(uw[0])):
         return ArrestVerdict("undecided", "the surface velocity changes sign in the window",
                              evidence)
-    if np.all(qw <= Q_JAM) and qw[-1] <= qw[0] + TREND_SLACK:
+    if np.all(qw <= Q_JAM) and qw[-1] <= qw[0] + RISE_MIN:
         return ArrestVerdict(
             "jammed",
             f"u(H) decays like t^{qw[-1]:.2f} at the end, faster than t^{Q_JAM:g} over the "
-            "whole window and steepening: past the marginal law u ∝ 1/t, on the jamming "
-            "branch (T ~ 1/t², u ~ t⁻³ asymptotically)", evidence)
-    if (abs(qw[-1]) <= Q_FLOW and rw[-1] <= Q_FLOW and abs(qw[-1]) <= abs(qw[0])
-            and rw[-1] <= rw[0]):
+            "whole window and not recovering: past the marginal law u ∝ 1/t, on the "
+            "jamming branch (T ~ 1/t², u ~ t⁻³ asymptotically)", evidence)
+    if (abs(qw[-1]) <= Q_FLOW and rw[-1] <= Q_FLOW
+            and abs(qw[-1]) <= abs(qw[0]) + SETTLED_SLACK and rw[-1] <= rw[0] + SETTLED_SLACK):
         return ArrestVerdict(
             "flowing",
             f"u(H) = {uw[-1]:.4g} and the strain-rate profile change by less than "
@@ -781,7 +848,7 @@ def classify_arrest(result: EvolveResult) -> ArrestVerdict:
         return ArrestVerdict(
             "flowing",
             f"the decay of u(H) slows from t^{qw[0]:.2f} to t^{qw[-1]:.2f} across the window: "
-            f"slower than the marginal law u ∝ 1/t by more than {-1 - Q_LEVEL:g} and "
+            f"slower than the marginal law u ∝ 1/t by more than {Q_LEVEL + 1:g} and "
             "levelling off towards a steady flow", evidence)
     return ArrestVerdict(
         "undecided",
@@ -795,7 +862,7 @@ def classify_arrest(result: EvolveResult) -> ArrestVerdict:
 DEFAULT_T_END = 1e4
 
 
-def dynamic_verdict(theta_deg, H, params: STZParameters, t_end=DEFAULT_T_END, N=DEFAULT_N,
+def dynamic_verdict(theta_deg, H, params: STZParameters, t_end=DEFAULT_T_END, N=PREDICATE_N,
                     init="uniform", rtol=DEFAULT_RTOL, **dynamics_options):
     """The dynamic flow/jam predicate: integrate a layer of height H and classify it.
 
@@ -865,7 +932,7 @@ class DynamicThreshold:
     evaluations: list
 
 
-def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=DEFAULT_N,
+def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=PREDICATE_N,
                       H_guess=None, rel_tol=2e-3, max_evaluations=40, progress=None,
                       **predicate_options) -> DynamicThreshold:
     """Bisection on H with the dynamic predicate (no use of the exact threshold).
@@ -949,3 +1016,43 @@ def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=D
     est = 0.5 * (H_j + H_f)
     return DynamicThreshold(theta_deg, H_j, H_f, und, est, (H_f - H_j) / est, status,
                             evaluations)
+
+
+#: Level of χ / tanh μζ that marks a depth as arrested for :func:`jamming_front`.
+FRONT_LEVEL = 1e-2
+
+
+def jamming_front(result: EvolveResult, level=FRONT_LEVEL, heights=(0.0, 0.25, 0.5, 0.75)):
+    """When the distance to yield χ/tanh μζ first falls below ``level`` at given heights.
+
+    Jamming is Δ reaching the yield value Λ tanh μζ (χ → 0). The paper's picture is that
+    it happens first at the base, where Δ is largest, and propagates upwards.
+
+    Parameters
+    ----------
+    result : EvolveResult
+    level : float
+        Threshold on χ / tanh μζ (0 < level < 1).
+    heights : sequence of float
+        Relative heights y/H (nodes nearest to them are used).
+
+    Returns
+    -------
+    dict
+        ``level``, ``y_over_H`` (the nodes used), ``t`` (crossing times, inf if not
+        reached by t_end), ``base_first`` (crossing times non-decreasing upwards and the
+        base reached), ``base_is_closest_to_yield`` (χ smallest at the base at every
+        sample).
+    """
+    dyn = result.dyn
+    rel = result.chi_samples[:, :-1] / dyn.tanh
+    x = dyn.y[:-1] / dyn.H
+    nodes = sorted({int(np.argmin(np.abs(x - h))) for h in heights})
+    below = rel < level
+    t_cross = np.array([result.t_samples[np.argmax(below[:, i])] if below[:, i].any()
+                        else math.inf for i in range(rel.shape[1])])
+    reached = np.isfinite(t_cross)
+    monotone = bool(reached[0] and np.all(np.diff(np.where(reached, t_cross, math.inf)) >= 0))
+    return dict(level=level, y_over_H=x[nodes].tolist(), t=t_cross[nodes].tolist(),
+                base_first=monotone,
+                base_is_closest_to_yield=bool(np.all(np.argmin(rel, axis=1) == 0)))

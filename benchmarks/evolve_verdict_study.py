@@ -1,0 +1,94 @@
+"""Is the dynamic verdict ever wrong? A grid of cases around H_stop, several horizons.
+
+For each parameter set, angle θ, fabric time ε0, height ratio H/H_stop and initial state,
+one integration runs to 1e5 relaxation times; the verdict is then taken at the horizons
+1e3, 1e4 and 1e5 relaxation times (from the same run, truncated). A verdict is wrong if
+it says "flowing" below hstop_exact or "jammed" above it (the discrete threshold of the
+mesh is within 1e-4 of the exact one at N = 48, far closer than the ratios tested).
+
+Prints one line per case and a summary: wrong verdicts (must be 0) and how many were
+undecided at each horizon.
+
+    python benchmarks/evolve_verdict_study.py          # full grid (~5 min on 2 cores)
+    python benchmarks/evolve_verdict_study.py --quick  # 24° only
+"""
+
+import dataclasses
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from stzgran.numerics import dynamics as dy  # noqa: E402
+from stzgran.parameters import PAPER_PARAMETERS  # noqa: E402
+from stzgran.physics import hstop_exact  # noqa: E402
+
+PARAMETER_SETS = {"paper": PAPER_PARAMETERS,
+                  "gamma5_mu2": PAPER_PARAMETERS.with_(gamma=5.0, mu=2.0)}
+ANGLES = (19.0, 21.0, 24.0, 30.0, 40.0)
+EPS0 = (0.01, 1.0, 100.0)
+RATIOS = (0.97, 0.99, 0.997, 1.003, 1.01, 1.03, 1.1)
+HORIZONS = (1e3, 1e4, 1e5)  # in relaxation times
+N = 48
+
+
+def truncated(result, t_end):
+    """The result as if the integration had stopped at t_end (a sample time)."""
+    keep = result.t_samples <= t_end * (1 + 1e-12)
+    return dataclasses.replace(
+        result, t_samples=result.t_samples[keep],
+        surface_velocity=result.surface_velocity[keep], log_slope=result.log_slope[keep],
+        state_rate=result.state_rate[keep], max_T=result.max_T[keep],
+        strain_rate_samples=result.strain_rate_samples[keep],
+        chi_samples=result.chi_samples[keep])
+
+
+def initial_states(dyn):
+    states = {"uniform": dy.uniform_initial_state(dyn),
+              "jammed": dy.jammed_initial_state(dyn)}
+    states["steady"] = dy.steady_initial_state(dyn)[:3]
+    return states
+
+
+def run(quick=False):
+    angles = (24.0,) if quick else ANGLES
+    sets = {"paper": PARAMETER_SETS["paper"]} if quick else PARAMETER_SETS
+    wrong, counts = [], {h: {"flowing": 0, "jammed": 0, "undecided": 0} for h in HORIZONS}
+    start = time.perf_counter()
+    for pname, base in sets.items():
+        for theta in angles:
+            for eps0 in EPS0:
+                params = base.with_(eps0=eps0)
+                hs = float(hstop_exact(theta, params))
+                for ratio in RATIOS:
+                    dyn = dy.LayerDynamics(theta, ratio * hs, params, N=N)
+                    t_rel = dyn.relaxation_time
+                    for name, fields in initial_states(dyn).items():
+                        # Snap the horizons to sample times (20 per decade from t_end·1e-6).
+                        t_max = max(HORIZONS) * t_rel
+                        res = dy.evolve(dyn, dyn.initial_state(*fields), t_max, n_out=2)
+                        verdicts = []
+                        for h in HORIZONS:
+                            t_h = res.t_samples[np.argmin(np.abs(res.t_samples - h * t_rel))]
+                            v = dy.classify_arrest(truncated(res, t_h)).verdict
+                            counts[h][v] += 1
+                            verdicts.append(v)
+                            truth = "flowing" if ratio > 1 else "jammed"
+                            if v != "undecided" and v != truth:
+                                wrong.append((pname, theta, eps0, ratio, name, h, v))
+                        print(f"{pname:10s} θ={theta:4.1f} ε0={eps0:6g} H/Hs={ratio:5.3f} "
+                              f"{name:8s} " + " ".join(f"{v:9s}" for v in verdicts),
+                              flush=True)
+    print(f"\n{time.perf_counter() - start:.0f} s; wrong verdicts: {len(wrong)}")
+    for w in wrong:
+        print("  WRONG", w)
+    for h in HORIZONS:
+        print(f"horizon {h:g} relaxation times: {counts[h]}")
+    return wrong, counts
+
+
+if __name__ == "__main__":
+    run(quick="--quick" in sys.argv)

@@ -1,0 +1,356 @@
+"""Time-dependent STZ layer: formulation, exact laws, steady limit, arrest, verdict, CLI."""
+
+import dataclasses
+import json
+import math
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+from scipy.integrate import solve_ivp
+
+from stzgran.cli import main
+from stzgran.numerics import dynamics as dy
+from stzgran.numerics.steady import steady_profile
+from stzgran.parameters import PAPER_PARAMETERS as P
+from stzgran.physics import hstop_exact
+
+THETA = 24.0
+HSTOP = float(hstop_exact(THETA, P))
+
+
+def finite_difference_jacobian(fun, z, h_rel=1e-7):
+    J = np.zeros((z.size, z.size))
+    for k in range(z.size):
+        h = h_rel * max(1.0, abs(z[k]))
+        e = np.zeros_like(z)
+        e[k] = h
+        J[:, k] = (fun(0.0, z + e) - fun(0.0, z - e)) / (2 * h)
+    return J
+
+
+def random_state(dyn, rng, chi_low=-0.1):
+    n = dyn.n
+    return dyn.pack(rng.uniform(chi_low, 0.4, n), rng.uniform(0.5, 1.5, n),
+                    rng.uniform(0.01, 0.5, n), rng.uniform(0.0, 0.1, n))
+
+
+# ---------------------------------------------------------------- the formulation
+@pytest.mark.parametrize("mesh", ["graded", "composite", "uniform"])
+def test_jacobian_is_exact(mesh):
+    # Central differences have error ~ h² f''' + ε/h ≈ 1e-9 relative here; the analytic
+    # Jacobian (which BDF relies on) must agree to that level, backward shear included.
+    dyn = dy.LayerDynamics(THETA, 1.5, P, N=12, mesh=mesh)
+    z = random_state(dyn, np.random.default_rng(0))
+    J = dyn.jac(0.0, z).toarray()
+    Jn = finite_difference_jacobian(dyn.fun, z)
+    assert np.max(np.abs(J - Jn)) < 1e-7 * np.max(np.abs(J))
+
+
+def test_dense_baseline_jacobian_is_exact():
+    dyn = dy.LayerDynamics(THETA, 1.5, P, N=10)
+    dense = dy.DenseLayerDynamics(dyn)
+    x = dense.from_fast(random_state(dyn, np.random.default_rng(1)))
+    J = dense.jac(0.0, x)
+    Jn = finite_difference_jacobian(dense.fun, x)
+    assert np.max(np.abs(J - Jn)) < 1e-7 * np.max(np.abs(J))
+
+
+def test_jacobian_is_block_tridiagonal():
+    dyn = dy.LayerDynamics(THETA, 1.5, P, N=20)
+    J = dyn.jac(0.0, random_state(dyn, np.random.default_rng(2))).tocoo()
+    node_distance = np.abs(J.row // 4 - J.col // 4)
+    assert node_distance.max() == 1
+    # 7 local entries and 9 from the ω row's three neighbours per node: O(N) storage
+    # and an O(N) sparse LU.
+    assert J.nnz <= 16 * dyn.n
+
+
+def test_kernel_residual_flux_form_equals_tridiagonal_form():
+    dyn = dy.LayerDynamics(THETA, 2.0, P, N=40)
+    rng = np.random.default_rng(3)
+    src, omega = rng.uniform(0, 1, dyn.n), rng.uniform(0, 1, dyn.n)
+    a_off, a_diag, _ = dyn.kernel.helmholtz
+    direct = dyn.kernel.mass_product(src) - dy._tri_product(a_off, a_diag, omega)
+    scale = np.max(np.abs(a_diag)) * np.max(omega)
+    assert np.max(np.abs(dyn.kernel_residual(src, omega) - direct)) < 1e-13 * scale
+    # Its zero is the kernel: ω = K_ℓ[ω0].
+    exact = dyn.kernel.apply(src)
+    assert np.max(np.abs(dyn.kernel_residual(src, exact))) < 1e-13 * scale
+
+
+def test_fast_omega_lag_is_first_order_in_tau():
+    # The fast-ω formulation against the dense one (ω = K[ω0] exactly): the difference of
+    # u(H, t) is the lag τ dω/dt, so it must scale like tau_rel (measured slope 1.00),
+    # and be negligible at the default 1e-7.
+    def surface_velocity(tau_rel):
+        dyn = dy.LayerDynamics(THETA, 1.5, P, N=16, tau_rel=tau_rel)
+        z0 = dyn.initial_state(*dy.uniform_initial_state(dyn))
+        sol = solve_ivp(dyn.fun, (0, 50.0), z0, method="BDF", jac=dyn.jac, rtol=1e-10,
+                        atol=1e-14 * dyn.scales, t_eval=[5.0, 20.0, 50.0])
+        return dyn.surface_velocity(sol.y), dyn, z0
+
+    u_def, dyn, z0 = surface_velocity(dy.DEFAULT_TAU_REL)
+    dense = dy.DenseLayerDynamics(dyn)
+    x0 = dense.from_fast(z0)
+    sol = solve_ivp(dense.fun, (0, 50.0), x0, method="BDF", jac=dense.jac, rtol=1e-10,
+                    atol=1e-14 * np.tile([dyn.tanh, 1, dyn.phi_ref], dyn.n),
+                    t_eval=[5.0, 20.0, 50.0])
+    u_ref = dyn.surface_velocity(np.vstack([dense.to_fast(x) for x in sol.y.T]).T)
+    taus = np.array([1e-2, 1e-3, 1e-4])
+    errors = [np.max(np.abs(surface_velocity(t)[0] - u_ref) / u_ref) for t in taus]
+    slope = np.polyfit(np.log(taus), np.log(errors), 1)[0]
+    assert slope == pytest.approx(1.0, abs=0.1)
+    assert np.max(np.abs(u_def - u_ref) / u_ref) < 1e-7
+
+
+# ---------------------------------------------------------------- exact laws
+def test_free_surface_temperature_decays_as_four_over_alpha_squared_t_squared():
+    # At y = H, σ = 0: φ' = −α φ²/2 exactly, so T(H, t) = T0 / (1 + α √T0 t/2)²
+    # (T ~ 4/(α² t²), the algebraic decay of the jammed state), whatever the layer does.
+    params = P.with_(alpha=2.0)
+    dyn = dy.LayerDynamics(THETA, 1.5, params, N=16)
+    Delta, Lambda, T = dy.uniform_initial_state(dyn)
+    T = T.copy()
+    T[-1] = 0.04
+    res = dy.evolve(dyn, dyn.initial_state(Delta, Lambda, T), 1e3, n_out=6)
+    for t, s in zip(res.t, res.states):
+        exact = 0.04 / (1 + params.alpha * 0.2 * t / 2) ** 2
+        assert s.T[-1] == pytest.approx(exact, rel=1e-5)
+
+
+def test_lambda_relaxes_to_one_at_the_exact_rate_in_a_steady_flow():
+    # Λ is passive: with (χ, φ, ω) at their steady values, Λ' = γω(1 − Λ)/ε0 gives
+    # Λ(t) = 1 − (1 − Λ0) exp(−γ ω t / ε0) at each depth, with ω fixed.
+    params = P.with_(eps0=2.0)
+    dyn = dy.LayerDynamics(THETA, 3.0, params, N=32)
+    prof = steady_profile(THETA, 3.0, params, mesh=dyn.mesh)
+    Lambda0 = 0.4
+    chi = dyn.tanh - prof.Delta
+    z0 = dyn.initial_state(Lambda0 * dyn.tanh - chi, Lambda0, prof.T)
+    res = dy.evolve(dyn, z0, 2000.0, n_out=5)
+    omega = res.states[0].omega
+    for t, s in zip(res.t[1:], res.states[1:]):
+        exact = 1 - (1 - Lambda0) * np.exp(-params.gamma * omega * t / params.eps0)
+        assert np.max(np.abs(s.Lambda - exact)) < 1e-6
+        assert np.max(np.abs(s.strain_rate - prof.strain_rate)) < 1e-8
+    assert np.max(np.abs(res.states[-1].Lambda - 1)) < 1e-6
+
+
+# ---------------------------------------------------------------- the steady limit
+@pytest.mark.parametrize("H, init", [(2.5, "uniform"), (5.0, "steady"), (2.5, "jammed")])
+def test_long_time_state_is_the_steady_solvers_profile(H, init):
+    # Same mesh, same P1 kernel: the discrete steady problems coincide, so the long-time
+    # state must match steady_profile to the integrator's accuracy (measured ≤ 5e-10).
+    dyn = dy.LayerDynamics(THETA, H, P, N=64)
+    fields = {"uniform": dy.uniform_initial_state, "jammed": dy.jammed_initial_state,
+              "steady": lambda d: dy.steady_initial_state(d)[:3]}[init](dyn)
+    res = dy.evolve(dyn, dyn.initial_state(*fields), 1e4, n_out=3)
+    assert dy.classify_arrest(res).verdict == "flowing"
+    prof = steady_profile(THETA, H, P, mesh=dyn.mesh)
+    s = res.states[-1]
+    for key in ("Delta", "T", "strain_rate", "omega", "u"):
+        ref = getattr(prof, key)
+        assert np.max(np.abs(getattr(s, key) - ref)) < 1e-6 * np.max(np.abs(ref)), key
+    assert np.max(np.abs(s.Lambda - 1)) < 1e-12
+
+
+def test_long_time_state_matches_the_converged_steady_profile_to_1e4():
+    # Against the steady solver on a 4× finer graded mesh, which contains the N = 256
+    # nodes (s = i/N): what remains is the O(N⁻²) mesh error of N = 256 (measured
+    # 4e-5 in ε̇ at H = 5, 2.5e-5 in Δ).
+    from stzgran.numerics.mesh import graded_mesh
+
+    H = 5.0
+    dyn = dy.LayerDynamics(THETA, H, P)
+    res = dy.evolve(dyn, dyn.initial_state(*dy.uniform_initial_state(dyn)), 1e4, n_out=2)
+    ref = steady_profile(THETA, H, P, mesh=graded_mesh(H, 4 * dyn.mesh.N))
+    assert np.allclose(ref.y[::4], dyn.y, rtol=0, atol=1e-12)
+    s = res.states[-1]
+    for key in ("T", "strain_rate", "u", "Delta"):
+        r = getattr(ref, key)[::4]
+        assert np.max(np.abs(getattr(s, key) - r)) < 1e-4 * np.max(np.abs(r)), key
+
+
+def test_steady_state_does_not_depend_on_eps0():
+    finals = []
+    for eps0 in (0.1, 1.0, 10.0):
+        dyn = dy.LayerDynamics(THETA, 2.5, P.with_(eps0=eps0), N=48)
+        res = dy.evolve(dyn, dyn.initial_state(*dy.uniform_initial_state(dyn)), 1e5,
+                        n_out=2)
+        assert dy.classify_arrest(res).verdict == "flowing"
+        finals.append(res.states[-1])
+    for s in finals[1:]:
+        for key in ("Delta", "T", "strain_rate"):
+            a, b = getattr(s, key), getattr(finals[0], key)
+            assert np.max(np.abs(a - b)) < 1e-7 * np.max(np.abs(b)), key
+
+
+# ---------------------------------------------------------------- arrest
+@pytest.mark.parametrize("init", ["uniform", "steady", "jammed"])
+def test_below_hstop_the_flow_stops_from_the_base_up(init):
+    dyn = dy.LayerDynamics(THETA, 1.5, P, N=64)
+    fields = {"uniform": dy.uniform_initial_state, "jammed": dy.jammed_initial_state,
+              "steady": lambda d: dy.steady_initial_state(d)[:3]}[init](dyn)
+    res = dy.evolve(dyn, dyn.initial_state(*fields), 1e4, n_out=2)
+    verdict = dy.classify_arrest(res)
+    assert verdict.verdict == "jammed", verdict.reason
+    front = dy.jamming_front(res)
+    # Δ reaches the yield value Λ tanh μζ first at the base, and the front moves up.
+    assert front["base_first"] and front["base_is_closest_to_yield"]
+    assert np.all(np.diff(front["t"]) > 0)
+    # The algebraic decay: T ~ t⁻² (measured exponent −1.88 over the last half decade,
+    # approaching −2), u(H) ~ t⁻³ (measured −2.8).
+    assert verdict.evidence["max_T_exponent"] == pytest.approx(-2.0, abs=0.2)
+    assert verdict.evidence["surface_velocity_exponent"] < -2.5
+
+
+def test_backward_shear_keeps_T_and_the_creation_rate_non_negative():
+    # With Λ0 = 0.3 the mapped steady state has Δ > Λ tanh μζ at most depths: the layer
+    # shears backwards (ε̇ < 0), T stops at exactly 0 in finite time, ω stays ≥ 0.
+    dyn = dy.LayerDynamics(THETA, 3.0, P, N=48)
+    Delta, Lambda, T, _ = dy.steady_initial_state(dyn, Lambda0=0.3)
+    res = dy.evolve(dyn, dyn.initial_state(Delta, Lambda, T), 1e4, n_out=40)
+    assert min(s.strain_rate.min() for s in res.states) < -0.01
+    assert min(s.T.min() for s in res.states) >= 0.0
+    assert min(s.omega.min() for s in res.states) >= 0.0
+    # Interior nodes (not just the free surface) arrest in finite time, to T < 1e-30 ≪
+    # φ_c², then restart when the flow above lowers Δ again.
+    assert any(np.sum(s.T[:-1] < 1e-30) >= 2 for s in res.states)
+    # Λ relaxes to 1 once the layer flows forwards again (H = 3 > H_stop).
+    assert dy.classify_arrest(res).verdict == "flowing"
+    assert np.max(np.abs(res.states[-1].Lambda - 1)) < 1e-9
+
+
+def test_radau_gives_the_same_trajectory():
+    dyn = dy.LayerDynamics(THETA, 1.5, P, N=24)
+    z0 = dyn.initial_state(*dy.uniform_initial_state(dyn))
+    a = dy.evolve(dyn, z0, 1e3, n_out=5, method="BDF")
+    b = dy.evolve(dyn, z0, 1e3, n_out=5, method="Radau")
+    assert np.max(np.abs(a.surface_velocity - b.surface_velocity)
+                  / np.abs(a.surface_velocity)) < 1e-5
+
+
+# ---------------------------------------------------------------- the verdict
+def test_short_horizon_is_undecided():
+    verdict, _ = dy.dynamic_verdict(THETA, 1.2, P, t_end=50.0)
+    assert verdict.verdict == "undecided" and "horizon too short" in verdict.reason
+
+
+def test_near_threshold_is_undecided_at_the_default_horizon():
+    for ratio in (0.998, 1.002):
+        verdict, _ = dy.dynamic_verdict(THETA, ratio * HSTOP, P)
+        assert verdict.verdict == "undecided", (ratio, verdict.reason)
+
+
+def test_far_from_threshold_is_decided():
+    assert dy.dynamic_verdict(THETA, 0.9 * HSTOP, P)[0].verdict == "jammed"
+    assert dy.dynamic_verdict(THETA, 1.1 * HSTOP, P)[0].verdict == "flowing"
+
+
+def test_dynamic_threshold_brackets_the_exact_one_at_the_default_horizon():
+    # Horizon 1e4: measured band [−1.7 %, +0.74 %] around hstop_exact at 24°.
+    res = dy.dynamic_threshold(THETA, P)
+    assert res.status == "horizon-limited"
+    assert res.H_jammed < HSTOP < res.H_flowing
+    assert res.resolution < 0.03
+    assert abs(res.estimate - HSTOP) / HSTOP < 0.01
+
+
+def test_dynamic_threshold_below_the_coulomb_angle_is_infinite():
+    res = dy.dynamic_threshold(15.0, P)
+    assert res.status == "no-flow" and math.isinf(res.estimate)
+    assert res.evaluations[0]["verdict"] == "jammed"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("theta", [20.0, 24.0, 30.0])
+def test_dynamic_threshold_band_shrinks_with_the_horizon(theta):
+    # Band width ∝ t_end^(-2/3) (critical slowing down near the bifurcation); measured at
+    # 24°: 11.7 %, 2.5 %, 0.56 % for t_end = 1e3, 1e4, 1e5.
+    hs = float(hstop_exact(theta, P))
+    widths = []
+    for t_end in (1e4, 1e5):
+        res = dy.dynamic_threshold(theta, P, t_end=t_end)
+        assert res.H_jammed < hs < res.H_flowing
+        widths.append(res.resolution)
+    assert widths[1] < widths[0] / 3
+
+
+@pytest.mark.slow
+def test_verdict_is_never_wrong_on_a_grid_of_cases():
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "evolve_verdict_study.py"
+    spec = importlib.util.spec_from_file_location("evolve_verdict_study", path)
+    study = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(study)
+    wrong, counts = study.run(quick=True)
+    assert wrong == []
+    assert counts[1e5]["undecided"] < counts[1e3]["undecided"]
+
+
+# ---------------------------------------------------------------- the command
+def run(args):
+    return CliRunner().invoke(main, args)
+
+
+def test_evolve_command_writes_its_outputs(tmp_path):
+    result = run(["evolve", "--N", "32", "--n-out", "5", "--out", str(tmp_path)])
+    assert result.exit_code == 0, result.output
+    assert "jammed" in result.output
+    names = sorted(p.name for p in tmp_path.iterdir())
+    assert names == ["evolve.csv", "evolve.json", "evolve.png"]
+    import pandas as pd
+
+    frame = pd.read_csv(tmp_path / "evolve.csv")
+    for col in ("t", "y", "y_over_H", "Delta", "Lambda", "T", "strain_rate", "u"):
+        assert col in frame.columns
+    assert len(frame) == 5 * 33 and frame["t"].nunique() == 5
+    assert (frame["T"] >= 0).all()
+    first = frame[frame["t"] == 0]
+    assert first["u"].iloc[0] == 0.0
+    side = json.loads((tmp_path / "evolve.json").read_text())
+    assert side["command"] == "evolve" and side["status"] == "ok"
+    res = side["results"]
+    assert res["verdict"] == "jammed"
+    assert res["initial_state"]["kind"] == "steady"
+    assert res["jamming_front"]["base_first"]
+    assert res["evidence"]["window"][1] == pytest.approx(1e4)
+    assert side["settings"]["N"] == 32
+
+
+def test_evolve_flowing_and_json_output(tmp_path):
+    result = run(["evolve", "--H", "2.5", "--init", "uniform", "--N", "24", "--json",
+                  "--out", str(tmp_path)])
+    assert result.exit_code == 0, result.output
+    payload = json.loads(result.output[result.output.index("{"):])
+    assert payload["verdict"] == "flowing"
+    assert payload["final"]["Lambda_min"] == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--H", "-1"], "--H must be finite and positive"),
+    (["--t-end", "0"], "--t-end must be finite and positive"),
+    (["--theta", "95"], "outside (0°, 90°)"),
+    (["--n-out", "1"], "--n-out must be ≥ 2"),
+    (["--N", "2"], "grid size N must be an integer ≥ 4"),
+    (["--init", "jammed", "--H-init", "3"], "only apply to --init steady"),
+    (["--init", "jammed", "--perturbation", "-1"], "perturbation must be finite and positive"),
+    (["--theta", "10", "--init", "uniform"], "above the Coulomb angle"),
+    (["--theta", "10"], "no layer flows at θ0 = 10°"),
+    (["--H-init", "1.0"], "below H_stop"),
+    (["--lambda-init", "-0.5"], "--lambda-init must be finite and ≥ 0"),
+    (["--rtol", "0.5"], "--rtol must be below 1e-2"),
+    (["--eps0", "-1"], "must be finite and positive"),
+])
+def test_evolve_bad_input(tmp_path, args, message):
+    out = tmp_path / "out"
+    result = run(["evolve", "--N", "16", *args, "--out", str(out)])
+    assert result.exit_code == 2, result.output
+    assert message in result.output
+    assert "Traceback" not in result.output
+    errors = [line for line in result.output.splitlines() if line.startswith("Error:")]
+    assert len(errors) == 1 and message in errors[0]
+    assert not out.exists()
