@@ -9,8 +9,9 @@ mesh is within 1e-4 of the exact one at N = 48, far closer than the ratios teste
 Prints one line per case and a summary: wrong verdicts (must be 0) and how many were
 undecided at each horizon.
 
-    python benchmarks/evolve_verdict_study.py          # full grid (~5 min on 2 cores)
+    python benchmarks/evolve_verdict_study.py          # full grid (~3 min on 2 cores)
     python benchmarks/evolve_verdict_study.py --quick  # 24° only
+    python benchmarks/evolve_verdict_study.py --flowing-transients  # the deep-decay bounds
 """
 
 import dataclasses
@@ -38,12 +39,11 @@ N = 48
 def truncated(result, t_end):
     """The result as if the integration had stopped at t_end (a sample time)."""
     keep = result.t_samples <= t_end * (1 + 1e-12)
-    return dataclasses.replace(
-        result, t_samples=result.t_samples[keep],
-        surface_velocity=result.surface_velocity[keep], log_slope=result.log_slope[keep],
-        state_rate=result.state_rate[keep], max_T=result.max_T[keep],
-        strain_rate_samples=result.strain_rate_samples[keep],
-        chi_samples=result.chi_samples[keep])
+    per_sample = {f.name: getattr(result, f.name)[keep]
+                  for f in dataclasses.fields(result)
+                  if isinstance(getattr(result, f.name), np.ndarray)
+                  and getattr(result, f.name).shape[:1] == result.t_samples.shape}
+    return dataclasses.replace(result, **per_sample)
 
 
 def initial_states(dyn):
@@ -90,5 +90,44 @@ def run(quick=False):
     return wrong, counts
 
 
+def flowing_transients(quick=False):
+    """Early behaviour of layers above H_stop, t ∈ [1, 100] relaxation times.
+
+    Returns the most negative log-slope q and the smallest ratio of u(H) to its running
+    maximum seen there: the grounds of DEEP_WINDOW_START and DEEP_DECAY.
+    """
+    angles = (24.0,) if quick else ANGLES
+    sets = {"paper": PARAMETER_SETS["paper"]} if quick else PARAMETER_SETS
+    worst_q, worst_drop = (0.0, None), (1.0, None)
+    for pname, base in sets.items():
+        for theta in angles:
+            for eps0 in EPS0:
+                params = base.with_(eps0=eps0)
+                hs = float(hstop_exact(theta, params))
+                for ratio in (1.001, 1.003, 1.01, 1.03, 1.1, 1.5, 3.0):
+                    dyn = dy.LayerDynamics(theta, ratio * hs, params, N=N)
+                    for name, fields in initial_states(dyn).items():
+                        res = dy.evolve(dyn, dyn.initial_state(*fields),
+                                        1e3 * dyn.relaxation_time, n_out=2)
+                        t = res.t_samples / dyn.relaxation_time
+                        u = np.abs(res.surface_velocity)
+                        late = t >= dy.DEEP_WINDOW_START
+                        drop = float((u / np.maximum.accumulate(u))[late].min())
+                        q = float(res.log_slope[late & (t <= dy.MIN_WINDOW_START)].min())
+                        case = (pname, theta, eps0, ratio, name)
+                        if q < worst_q[0]:
+                            worst_q = (q, case)
+                        if drop < worst_drop[0]:
+                            worst_drop = (drop, case)
+    print(f"flowing side, t in [{dy.DEEP_WINDOW_START:g}, {dy.MIN_WINDOW_START:g}] "
+          f"relaxation times: min q = {worst_q[0]:.3f} {worst_q[1]}; t ≥ "
+          f"{dy.DEEP_WINDOW_START:g}: min u/running max = {worst_drop[0]:.2g} {worst_drop[1]}")
+    return worst_q[0], worst_drop[0]
+
+
 if __name__ == "__main__":
-    run(quick="--quick" in sys.argv)
+    quick = "--quick" in sys.argv
+    if "--flowing-transients" in sys.argv:
+        flowing_transients(quick)
+    else:
+        run(quick)

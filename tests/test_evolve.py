@@ -257,6 +257,27 @@ def test_dynamic_threshold_brackets_the_exact_one_at_the_default_horizon():
     assert abs(res.estimate - HSTOP) / HSTOP < 0.01
 
 
+def test_deep_fast_arrest_below_resolution_is_jammed():
+    # ε0 = 0.01, half of H_stop at 40°: u(H) decays exponentially (q ≈ −25) and drops
+    # below the integrator's resolution after ~11 relaxation times, before the usual
+    # window could start; the deep-decay rule still decides.
+    params = P.with_(eps0=0.01)
+    H = 0.5 * float(hstop_exact(40.0, params))
+    verdict, res = dy.dynamic_verdict(40.0, H, params, t_end=1e4)
+    assert verdict.verdict == "jammed" and "deep, fast arrest" in verdict.reason
+    assert verdict.evidence["decay_from_peak"] < dy.DEEP_DECAY
+    assert not res.resolved[-1]
+
+
+def test_dynamic_threshold_as_an_hstop_row():
+    res = dy.DynamicThreshold(24.0, 1.7, 1.76, [1.72], 1.73, 0.06 / 1.73,
+                              "horizon-limited", [{}] * 7)
+    row = res.as_hstop_row(1e4)
+    assert row["method"] == "dynamic" and row["status"] == "horizon-limited"
+    assert (row["bracket_lo"], row["bracket_hi"], row["evaluations"]) == (1.7, 1.76, 7)
+    assert row["rel_error_estimate"] == pytest.approx(0.03 / 1.73)
+
+
 def test_dynamic_threshold_below_the_coulomb_angle_is_infinite():
     res = dy.dynamic_threshold(15.0, P)
     assert res.status == "no-flow" and math.isinf(res.estimate)

@@ -57,7 +57,7 @@ def evolve(theta, H, t_end, init, H_init, theta_init, perturbation, lambda_init,
     block-tridiagonal Jacobian: O(N) work per step.
 
     The verdict (flowing / jammed / undecided) reads the log-slope q of the surface
-    velocity over the last half decade: jammed if q ≤ −1.5 and falling, flowing if the
+    velocity over the last half decade: jammed if q ≤ −1.5 throughout, flowing if the
     layer has settled (|q| ≤ 1e-3) or q ≥ −0.5 and rising; u ∝ 1/t is the marginal law
     between the two. Otherwise, or if the horizon is under 100 relaxation times:
     undecided.

@@ -91,7 +91,7 @@ _MAX_MU_ZETA = 700.0
 DEFAULT_RTOL = 1e-7
 #: Absolute tolerance as a fraction of each unknown's scale: small, because a jamming
 #: layer's χ, φ and ω decay algebraically and the verdict reads their decay laws.
-DEFAULT_ATOL_REL = 1e-12
+DEFAULT_ATOL_REL = 1e-14
 
 
 def _tri_product(off, diag, v):
@@ -202,8 +202,6 @@ class LayerDynamics:
         self.relaxation_time = max(1.0 / (p.alpha * self.phi_ref),
                                    p.eps0 / (p.E0 * self.c * self.phi_ref),
                                    p.eps0 / (p.gamma * self.omega_ref))
-        #: Velocity scale u_ref = 2 H E0 c φ_ref tanh μζ (an upper bound of u(H)).
-        self.velocity_ref = 2.0 * self.H * p.E0 * self.c * self.phi_ref * self.tanh
         self._build_pattern()
 
     # ------------------------------------------------------------------ state vector
@@ -570,6 +568,9 @@ class EvolveResult:
         max_y T at ``t_samples``.
     strain_rate_samples, chi_samples : ndarray, shape (m, N + 1)
         ε̇(y, t) and χ(y, t) = Λ tanh μζ − Δ at ``t_samples`` (for the space-time map).
+    resolved : ndarray of bool, shape (m,)
+        Whether χ and φ = √T at the node of largest |ε̇| exceed RESOLUTION_FACTOR times
+        their absolute tolerances, so that u(H) and q carry relative accuracy.
     status : str
         "ok" or the solver's failure status.
     message : str
@@ -589,6 +590,7 @@ class EvolveResult:
     max_T: np.ndarray
     strain_rate_samples: np.ndarray
     chi_samples: np.ndarray
+    resolved: np.ndarray
     status: str
     message: str
     nfev: int
@@ -657,14 +659,19 @@ def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF", rtol=DEFAULT_R
     Zs = sol.sol(t_samples)
     us, q, rate_rel, maxT = _observables(dyn, t_samples, Zs)
     chi_s = Zs[_CHI::_NV].T.copy()
-    rate_s = dyn.strain_rate(chi_s, np.maximum(Zs[_PHI::_NV].T, 0.0))
+    phi_s = np.maximum(Zs[_PHI::_NV].T, 0.0)
+    rate_s = dyn.strain_rate(chi_s, phi_s)
+    peak = np.argmax(np.abs(rate_s), axis=1)
+    rows = np.arange(peak.size)
+    resolved = ((np.abs(chi_s[rows, peak]) > RESOLUTION_FACTOR * atol_rel * dyn.tanh)
+                & (phi_s[rows, peak] > RESOLUTION_FACTOR * atol_rel * dyn.phi_ref))
     settings = dict(method=method, formulation="fast-omega method of lines",
                     N=dyn.mesh.N, mesh=dyn.mesh.kind, grading=dyn.mesh.grading,
                     rtol=rtol, atol_rel=atol_rel, tau_rel=dyn.tau_rel, tau=dyn.tau,
                     phi_reg=dyn.phi_reg, t_end=float(t_end), n_out=int(n_out),
                     samples_per_decade=SAMPLES_PER_DECADE)
     return EvolveResult(t_out, snaps, t_samples, us, q, rate_rel, maxT, rate_s, chi_s,
-                        "ok", sol.message,
+                        resolved, "ok", sol.message,
                         int(sol.nfev), int(sol.njev), int(sol.nlu), int(sol.t.size - 1),
                         settings, dyn)
 
@@ -699,6 +706,15 @@ WINDOW_DECADES = 0.5
 #: ... which must start after this many relaxation times (transients of the initial
 #: state decay like exp(−t / relaxation_time); only the algebraic dynamics is left).
 MIN_WINDOW_START = 100.0
+#: A jamming layer whose strain rate falls below the integrator's resolution before the
+#: window can start at MIN_WINDOW_START (fast fabric, ε0 ≪ 1, far below H_stop) may still
+#: be judged jammed from an earlier window starting after DEEP_WINDOW_START relaxation
+#: times, if u(H) has also fallen below DEEP_DECAY times its largest value. Measured on
+#: the flowing side (the grid of the verdict study, H/H_stop = 1.001–3, t ≥ one
+#: relaxation time): q never below −1.28 and u(H) never below 2.2e-5 of its running
+#: maximum.
+DEEP_WINDOW_START = 1.0
+DEEP_DECAY = 1e-8
 #: Jammed: the surface velocity decays faster than t^Q_JAM throughout the window, and
 #: its log-slope rises by less than RISE_MIN across it.
 #: Near the marginal state the flowing side never decays faster than about t^-1 (the
@@ -720,9 +736,10 @@ TREND_SLACK = 1e-3
 #: Slack on "the rates of change decrease" for the settled test: rates this small
 #: (per e-fold of time) are at the integrator's noise level, where "decrease" is moot.
 SETTLED_SLACK = 1e-4
-#: Samples with |u(H)| below this fraction of u_ref × (atol_rel / 1e-12) are not resolved
-#: by the integrator's tolerances, and are left out.
-RESOLUTION_FLOOR = 1e-8
+#: A sample is resolved while χ and √T at the node of largest strain rate exceed this many
+#: absolute tolerances (measured: q then agrees to 1e-3 between atol_rel = 1e-12 and
+#: 1e-15; it is left out of the verdict otherwise).
+RESOLUTION_FACTOR = 100.0
 
 
 @dataclass(frozen=True)
@@ -777,11 +794,17 @@ def classify_arrest(result: EvolveResult) -> ArrestVerdict:
 
     The margins (0.5 either side of the marginal exponent −1) are wider than any excursion
     measured across θ = 19–40°, ε0 = 0.01–100, two parameter sets and three initial
-    states (tests/test_evolve.py, slow study).
+    states (benchmarks/evolve_verdict_study.py; no wrong verdict in 1890).
+
+    A deep, fast arrest (ε0 ≪ 1 far below H_stop) can fall below the integrator's
+    resolution before the window may start; it is judged jammed from an earlier window
+    (after DEEP_WINDOW_START relaxation times) if q ≤ Q_JAM throughout it and u(H) has
+    dropped below DEEP_DECAY = 1e-8 of its peak, which no flowing layer does (measured).
 
     If T = 0 at every depth the layer has stopped exactly (finite-time arrest, possible
-    after backward shear): jammed. Samples whose velocity is below the integrator's
-    resolution are dropped, which moves the window back to the last resolved decade.
+    after backward shear): jammed. Samples where χ or √T at the peak of the strain rate
+    is within RESOLUTION_FACTOR absolute tolerances of 0 are dropped (``resolved``),
+    which moves the window back to the last resolved half decade.
     """
     dyn = result.dyn
     t = result.t_samples
@@ -789,11 +812,10 @@ def classify_arrest(result: EvolveResult) -> ArrestVerdict:
     q = result.log_slope
     rate = result.state_rate
     t_end = float(t[-1])
-    atol_rel = float(result.settings.get("atol_rel", DEFAULT_ATOL_REL))
-    floor = RESOLUTION_FLOOR * dyn.velocity_ref * (atol_rel / 1e-12)
-    thresholds = dict(Q_JAM=Q_JAM, Q_FLOW=Q_FLOW, window_decades=WINDOW_DECADES,
+    thresholds = dict(Q_JAM=Q_JAM, Q_FLOW=Q_FLOW, Q_LEVEL=Q_LEVEL, RISE_MIN=RISE_MIN,
+                      window_decades=WINDOW_DECADES,
                       min_window_start_relaxation_times=MIN_WINDOW_START,
-                      resolution_floor=floor)
+                      resolution_factor=RESOLUTION_FACTOR)
     evidence = dict(t_end=t_end, relaxation_time=dyn.relaxation_time,
                     surface_velocity_start=float(result.states[0].surface_velocity),
                     surface_velocity_end=float(u[-1]), max_T_end=float(result.max_T[-1]),
@@ -801,11 +823,11 @@ def classify_arrest(result: EvolveResult) -> ArrestVerdict:
     if result.max_T[-1] == 0.0:
         return ArrestVerdict("jammed", "T = 0 at every depth: the layer has stopped exactly",
                              evidence)
-    resolved = np.abs(u) > floor
+    resolved = result.resolved & (u != 0)
     last = int(np.nonzero(resolved)[0][-1]) if resolved.any() else -1
     if last < 0:
-        return ArrestVerdict("undecided", "the surface velocity is below the integrator's "
-                             "resolution at every sample; tighten atol_rel", evidence)
+        return ArrestVerdict("undecided", "the strain rate is below the integrator's "
+                             "resolution at every sample; lower atol_rel", evidence)
     t_b = float(t[last])
     t_a = t_b * 10.0 ** (-WINDOW_DECADES)
     win = (t >= t_a * (1 - 1e-12)) & (t <= t_b)
@@ -820,12 +842,31 @@ def classify_arrest(result: EvolveResult) -> ArrestVerdict:
         max_T_exponent=_power_law_exponent(tw, result.max_T[win]),
         velocity_resolved_to=t_b,
     )
+    peak = float(np.max(np.abs(u[:last + 1])))
+    depth = float(abs(uw[-1]) / peak) if peak > 0 else 0.0
+    evidence.update(decay_from_peak=depth)
+    steep = bool(np.all(qw <= Q_JAM) and qw[-1] <= qw[0] + RISE_MIN
+                 and np.all(np.sign(uw) == np.sign(uw[0])))
+    if (t_a < MIN_WINDOW_START * dyn.relaxation_time and steep and depth <= DEEP_DECAY
+            and t_a >= DEEP_WINDOW_START * dyn.relaxation_time):
+        until = ("until it dropped below the integrator's resolution at" if last < t.size - 1
+                 else "by t_end =")
+        return ArrestVerdict(
+            "jammed",
+            f"u(H) fell to {depth:.2g} of its peak, decaying like t^{qw[-1]:.3g} (faster "
+            f"than t^{Q_JAM:g}), {until} {t_b / dyn.relaxation_time:.3g} relaxation "
+            "times: a deep, fast arrest no flowing layer shows", evidence)
     if t_a < MIN_WINDOW_START * dyn.relaxation_time:
+        resolution_limited = last < t.size - 1
         return ArrestVerdict(
             "undecided",
-            f"horizon too short: the window starts at {t_a / dyn.relaxation_time:.3g} "
-            f"relaxation times, fewer than {MIN_WINDOW_START:g}; raise t_end above "
-            f"{MIN_WINDOW_START * 10 ** WINDOW_DECADES * dyn.relaxation_time:.3g}",
+            (f"the strain rate fell below the integrator's resolution at "
+             f"{t_b / dyn.relaxation_time:.3g} relaxation times, before a verdict window "
+             f"could start at {MIN_WINDOW_START:g}; lower atol_rel") if resolution_limited
+            else (f"horizon too short: the window starts at "
+                  f"{t_a / dyn.relaxation_time:.3g} relaxation times, fewer than "
+                  f"{MIN_WINDOW_START:g}; raise t_end above "
+                  f"{MIN_WINDOW_START * 10 ** WINDOW_DECADES * dyn.relaxation_time:.3g}"),
             evidence)
     if np.any(np.sign(uw) != np.sign(uw[0])):
         return ArrestVerdict("undecided", "the surface velocity changes sign in the window",
@@ -930,6 +971,25 @@ class DynamicThreshold:
     resolution: float
     status: str
     evaluations: list
+
+    def as_hstop_row(self, t_end) -> dict:
+        """The fields of a row of ``stzgran hstop``'s table (method "dynamic").
+
+        ``bracket_lo``/``bracket_hi`` are the largest jammed and smallest flowing heights;
+        ``rel_error_estimate`` is half the relative bracket (the horizon's resolution).
+        """
+        if self.status == "no-flow":
+            message = ("no layer flows at any height (θ ≤ Φ); confirmed by one integration "
+                       f"at H = {self.H_jammed:g} from the jammed state")
+        else:
+            message = (f"dynamic predicate, horizon t_end = {t_end:g}: jammed at "
+                       f"H ≤ {self.H_jammed:.6g}, flowing at H ≥ {self.H_flowing:.6g}, "
+                       f"{len(self.undecided)} undecided in between")
+        return dict(theta_deg=self.theta_deg, hstop=self.estimate, status=self.status,
+                    method="dynamic", bracket_lo=self.H_jammed, bracket_hi=self.H_flowing,
+                    rel_error_estimate=0.5 * self.resolution,
+                    evaluations=len(self.evaluations), iterations=len(self.evaluations),
+                    message=message)
 
 
 def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=PREDICATE_N,

@@ -1,0 +1,105 @@
+"""Speed of ``stzgran evolve``: the default command, and the cost per step against N.
+
+Prints
+1. the wall time of the default command ``stzgran evolve`` (θ = 24°, H = 1.5,
+   t_end = 1e4, --init steady, N = 256), median of 3 runs in fresh processes: the
+   goal is < 10 s on the 2-core machine;
+2. time per BDF step of the fast-ω formulation (block-tridiagonal Jacobian, sparse LU,
+   O(N)) against the baseline that computes ω = K_ℓ[ω0] exactly and so has a dense
+   Jacobian (dense LU, O(N³)), same problem (H = 1.5, uniform start, t_end = 1e4),
+   both measured in this run, with their ratio and the fitted growth exponents;
+3. the dynamic H_stop bisection at 24° (t_end = 1e4, N = 64).
+
+    python benchmarks/evolve_speed.py
+"""
+
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from stzgran.numerics import dynamics as dy  # noqa: E402
+from stzgran.parameters import PAPER_PARAMETERS as P  # noqa: E402
+from stzgran.physics import hstop_exact  # noqa: E402
+
+FAST_N = (64, 128, 256, 512, 1024, 2048)
+DENSE_N = (64, 128, 256, 512)
+REPEATS = 3
+
+
+def default_command():
+    times = []
+    for _ in range(REPEATS):
+        with tempfile.TemporaryDirectory() as out:
+            start = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "stzgran", "evolve", "--out", out],
+                           cwd=ROOT, check=True, capture_output=True)
+            times.append(time.perf_counter() - start)
+    return float(np.median(times)), times
+
+
+def fast_run(N):
+    dyn = dy.LayerDynamics(24.0, 1.5, P, N=N)
+    z0 = dyn.initial_state(*dy.uniform_initial_state(dyn))
+    start = time.perf_counter()
+    res = dy.evolve(dyn, z0, 1e4, n_out=2)
+    elapsed = time.perf_counter() - start
+    return elapsed, res.nsteps, res.nlu, dyn, z0
+
+
+def dense_run(dyn, z0):
+    dense = dy.DenseLayerDynamics(dyn)
+    x0 = dense.from_fast(z0)
+    atol = dy.DEFAULT_ATOL_REL * np.tile([dyn.tanh, 1.0, dyn.phi_ref], dyn.n)
+    start = time.perf_counter()
+    sol = solve_ivp(dense.fun, (0.0, 1e4), x0, method="BDF", jac=dense.jac,
+                    rtol=dy.DEFAULT_RTOL, atol=atol)
+    elapsed = time.perf_counter() - start
+    return elapsed, sol.t.size - 1, sol.nlu, dyn.surface_velocity(dense.to_fast(sol.y[:, -1]))
+
+
+def main():
+    median, times = default_command()
+    print(f"default command `stzgran evolve`: median {median:.2f} s wall over {REPEATS} runs "
+          f"({', '.join(f'{t:.2f}' for t in times)}); goal < 10 s, "
+          f"margin ×{10 / median:.1f}")
+    print("\ncost per step (H = 1.5, θ = 24°, uniform start, t_end = 1e4, rtol = 1e-7)")
+    print(f"{'N':>6} {'fast s':>8} {'steps':>6} {'LUs':>5} {'ms/step':>8} | "
+          f"{'dense s':>8} {'steps':>6} {'LUs':>5} {'ms/step':>8} {'dense/fast':>10}")
+    fast_ms, dense_ms = {}, {}
+    for N in FAST_N:
+        t_f, steps_f, lu_f, dyn, z0 = fast_run(N)
+        fast_ms[N] = 1e3 * t_f / steps_f
+        line = f"{N:6d} {t_f:8.3f} {steps_f:6d} {lu_f:5d} {fast_ms[N]:8.3f} | "
+        if N in DENSE_N:
+            t_d, steps_d, lu_d, _ = dense_run(dyn, z0)
+            dense_ms[N] = 1e3 * t_d / steps_d
+            line += (f"{t_d:8.3f} {steps_d:6d} {lu_d:5d} {dense_ms[N]:8.3f} "
+                     f"{t_d / t_f:10.1f}")
+        print(line)
+    big = [N for N in FAST_N if N >= 256]
+    slope_f = np.polyfit(np.log(big), np.log([fast_ms[N] for N in big]), 1)[0]
+    bigd = [N for N in DENSE_N if N >= 128]
+    slope_d = np.polyfit(np.log(bigd), np.log([dense_ms[N] for N in bigd]), 1)[0]
+    print(f"growth of the time per step with N: fast N^{slope_f:.2f} (N ≥ 256), "
+          f"dense N^{slope_d:.2f} (N ≥ 128)")
+
+    start = time.perf_counter()
+    thr = dy.dynamic_threshold(24.0, P)
+    elapsed = time.perf_counter() - start
+    hs = float(hstop_exact(24.0, P))
+    print(f"\ndynamic H_stop(24°), t_end = 1e4, N = {dy.PREDICATE_N}: bracket "
+          f"[{thr.H_jammed:.5f}, {thr.H_flowing:.5f}] ({thr.status}), exact {hs:.5f} "
+          f"(band {100 * (thr.H_jammed / hs - 1):+.2f} % … {100 * (thr.H_flowing / hs - 1):+.2f} %), "
+          f"{len(thr.evaluations)} integrations in {elapsed:.1f} s")
+
+
+if __name__ == "__main__":
+    main()
