@@ -14,6 +14,7 @@ from stzgran.cli.hstop import hstop
 from stzgran.cli.profile import profile
 from stzgran.cli.evolve import evolve
 from stzgran.cli.fit import fit
+from stzgran.cli.bench import bench
 
 
 @click.group(cls=StzgranGroup, context_settings={"help_option_names": ["-h", "--help"]})
@@ -32,3 +33,4 @@ main.add_command(hstop)
 main.add_command(fit)
 main.add_command(profile)
 main.add_command(evolve)
+main.add_command(bench)

@@ -1,0 +1,109 @@
+"""``stzgran bench``: speed against accuracy of every method, and where each one fails."""
+
+import click
+
+from stzgran.cli.common import Timer, out_option, parameter_options, progress, report_written
+
+#: Methods benchmarked (kept equal to stzgran.studies.bench.METHODS by a test; listed here
+#: so that --help does not import numpy).
+ALL_METHODS = ("exact", "exact-bisection", "linear", "nonlinear", "fixed-point", "dynamic")
+#: Columns of work_precision.csv, in order.
+WP_COLUMNS = ["study", "method", "variant", "label", "baseline", "theta_deg", "H", "N", "rtol",
+              "options", "value", "reference", "rel_error", "rel_error_estimate", "time_s",
+              "cpu_s", "repeats", "evaluations", "iterations", "status", "ok",
+              "reference_kind", "message"]
+#: Columns of stability.csv, in order.
+STABILITY_COLUMNS = ["set", "gamma", "mu", "ell", "coulomb_angle_deg", "theta_deg", "H",
+                     "hstop_exact", "H_over_hstop", "method", "verdict", "exact_verdict",
+                     "outcome", "status", "iterations", "value", "exact_value", "time_s",
+                     "cpu_s", "naive_verdict", "naive_outcome", "message"]
+
+
+def _parse_methods(text):
+    from stzgran.errors import InputError
+
+    if text is None:
+        return ALL_METHODS
+    names = [t.strip() for t in text.split(",") if t.strip()]
+    bad = [n for n in names if n not in ALL_METHODS]
+    if not names or bad:
+        raise InputError(f"--methods {text!r}: unknown method(s) {', '.join(bad) or '(none)'}; "
+                         f"give a comma-separated subset of {','.join(ALL_METHODS)}")
+    return tuple(n for n in ALL_METHODS if n in names)
+
+
+@click.command()
+@click.option("--quick", is_flag=True,
+              help="Reduced ladders and grids (under 30 s): the structure of the full run.")
+@click.option("--methods", "methods_text", default=None, metavar="LIST",
+              help=f"Comma-separated subset of {','.join(ALL_METHODS)} [default: all].")
+@click.option("--quiet", is_flag=True, help="No progress bar.")
+@parameter_options
+@out_option
+def bench(quick, methods_text, quiet, params, out_dir):
+    """Work-precision chart and stability map of every H_stop method.
+
+    For each method (exact, exact-bisection, linear, nonlinear = Newton on the steady
+    problem, fixed-point = the dense-kernel Picard baseline, dynamic = the time-dependent
+    integrator) over ladders of N and tolerances: the relative error of H_stop against the
+    exact closed form at three angles and the time of one evaluation; the profile solver's
+    u(H) error on uniform, graded and composite meshes; and each method's flow/jam verdict
+    over θ × H/H_stop and extreme parameter sets against the exact verdict.
+
+    Writes work_precision.csv/.png, stability.csv/.png and bench.json (machine, settings,
+    orders of convergence, cost exponents, ratios against the baseline at equal accuracy).
+
+    Example: stzgran bench --quick --out results/bench
+    """
+    import time
+
+    started = time.perf_counter()
+    methods = _parse_methods(methods_text)
+
+    from stzgran.studies.bench import count_tasks, run_bench, work_precision_angles
+
+    total = count_tasks(params, quick, methods)
+    with progress(None, "bench", quiet, length=total) as bar, Timer() as compute:
+        result = run_bench(params, quick, methods, callback=lambda: bar.update(1))
+
+    import pandas as pd
+
+    from stzgran.io.output import OutputSet, sidecar
+    from stzgran.io.plotting_bench import plot_stability, plot_work_precision
+
+    wp = pd.DataFrame(result.work_precision)[WP_COLUMNS]
+    st = pd.DataFrame(result.stability)[STABILITY_COLUMNS] if result.stability else \
+        pd.DataFrame(columns=STABILITY_COLUMNS)
+    fig_wp = plot_work_precision(result.work_precision, work_precision_angles(params), params)
+    fig_st = plot_stability(result.stability, methods)
+    results_json = dict(
+        machine=result.machine, compute_time_s=compute.seconds,
+        profile_references={f"H={h:g}": ref for h, ref in result.profile_references.items()},
+        summary=result.summary,
+        n_work_precision_rows=len(wp), n_stability_rows=len(st))
+    wall = time.perf_counter() - started
+    with OutputSet(out_dir) as out:
+        out.write_csv("work_precision.csv", wp, float_format="%.12g")
+        out.save_figure("work_precision.png", fig_wp)
+        out.write_csv("stability.csv", st, float_format="%.12g")
+        out.save_figure("stability.png", fig_st)
+        out.write_json("bench.json", sidecar("bench", params, method=",".join(methods),
+                                             settings=result.settings, wall_time_s=wall,
+                                             results=results_json))
+    report_written(out.written)
+    _echo_summary(result)
+
+
+def _echo_summary(result):
+    s = result.summary
+    for entry in s["equal_accuracy"]:
+        parts = [f"{m} ×{v['ratio']:.3g}" for m, v in entry["methods"].items()
+                 if v["ratio"] == v["ratio"]]
+        click.echo(f"θ = {entry['theta_deg']:.4g}°: baseline error {entry['baseline_error']:.2e} "
+                   f"in {entry['baseline_time_s']:.3g} s; faster at equal accuracy: "
+                   + ", ".join(parts))
+    for m, c in s["stability"].items():
+        click.echo(f"{m:12s} verdicts: {c['correct']}/{c['total']} correct, {c['wrong']} wrong, "
+                   f"{c['undecided']} undecided, {c['not-converged']} not converged, "
+                   f"{c['blow-up']} blow-up, {c['refused']} refused")
+    click.echo(f"computed in {result.seconds:.3g} s")

@@ -1,0 +1,175 @@
+"""Figures of ``stzgran bench``: the work-precision chart and the stability map."""
+
+from __future__ import annotations
+
+import math
+
+#: Size (inches) of the work-precision chart (2 × 2 panels) and of the stability map.
+WP_FIGSIZE = (11.0, 8.6)
+MAP_FIGSIZE = (14.0, 7.6)
+#: Errors below this are drawn at it (the closed form can be exact to the last bit).
+ERROR_FLOOR = 1e-16
+#: Colour of each method (matplotlib's default cycle, fixed so every figure agrees).
+METHOD_COLOURS = {"exact": "C0", "exact-bisection": "C9", "linear": "C1", "nonlinear": "C2",
+                  "fixed-point": "C3", "dynamic": "C4", "newton": "C2"}
+#: Line style of each ladder (variant).
+VARIANT_STYLES = {"richardson": "-", "raw": "--", "rtol": ":", "closed-form": "-",
+                  "dense": "-", "dense-tau": "none", "fast-kernel": "-.", "horizon": "-",
+                  "mesh": "--", "uniform": "--", "graded": ":", "composite": "-",
+                  "picard-dense": "-"}
+#: Colour of each outcome on the stability map.
+OUTCOME_COLOURS = {"correct": "#b9dfb0", "wrong": "#d7191c", "undecided": "#fdae61",
+                   "not-converged": "#2c7bb6", "blow-up": "#000000", "refused": "#9e9ac8"}
+#: Marker of each outcome (the failures stand out by shape as well as colour).
+OUTCOME_MARKERS = {"correct": "o", "wrong": "X", "undecided": "s", "not-converged": "D",
+                   "blow-up": "*", "refused": "P"}
+
+
+def _sorted_ladder(rows):
+    key = "N" if len({r["N"] for r in rows}) > 1 else "rtol"
+    return sorted(rows, key=lambda r: (r[key], r["rtol"] if key == "N" else 0),
+                  reverse=key == "rtol")
+
+
+def _draw_ladders(ax, rows):
+    labels = []
+    for label in dict.fromkeys(r["label"] for r in rows):
+        lad = _sorted_ladder([r for r in rows if r["label"] == label and r["ok"]
+                              and math.isfinite(r["rel_error"])])
+        if not lad:
+            continue
+        m, v = lad[0]["method"], lad[0]["variant"]
+        t = [r["time_s"] for r in lad]
+        e = [max(r["rel_error"], ERROR_FLOOR) for r in lad]
+        style = VARIANT_STYLES.get(v, "-")
+        ax.plot(t, e, ls=style if style != "none" else "none", marker="o", ms=3.5, lw=1.2,
+                color=METHOD_COLOURS.get(m, "0.4"), label=label.replace("profile ", ""))
+        labels.append(label)
+        for r in lad:
+            if r["baseline"]:
+                ax.plot([r["time_s"]], [max(r["rel_error"], ERROR_FLOOR)], marker="*",
+                        ms=13, color=METHOD_COLOURS["fixed-point"], mec="k", ls="none",
+                        label="baseline (dense, fixed-point, bisection)"
+                        if "baseline" not in labels else None)
+                labels.append("baseline")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.grid(True, which="major", alpha=0.3)
+    ax.set_xlabel("wall time of one evaluation (s)")
+
+
+def plot_work_precision(rows, angles, params):
+    """Error against time, log-log, one line per method and ladder.
+
+    Parameters
+    ----------
+    rows : list of dict
+        Rows of ``work_precision.csv`` (studies ``hstop`` and ``profile``).
+    angles : sequence of float
+        The H_stop panels' angles (degrees), in order.
+    params : STZParameters
+        For the title.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(2, 2, figsize=WP_FIGSIZE)
+    names = ("near the Coulomb angle", "mid-range", "steep")
+    hrows = [r for r in rows if r["study"] == "hstop"]
+    for ax, theta, name in zip(axes.flat, angles, names):
+        mine = [r for r in hrows if r["theta_deg"] == theta]
+        _draw_ladders(ax, mine)
+        hs = mine[0]["reference"] if mine else math.nan
+        ax.set_title(f"H_stop at θ = {theta:.4g}° ({name}; H_stop = {hs:.4g})", fontsize=9)
+        ax.set_ylabel("relative error of H_stop")
+    ax = axes.flat[3]
+    prows = [r for r in rows if r["study"] == "profile"]
+    if prows:
+        H = max(r["H"] for r in prows)
+        mine = [r for r in prows if r["H"] == H]
+        _draw_ladders(ax, mine)
+        ax.set_title(f"profile solver: u(H) at θ = {mine[0]['theta_deg']:g}°, H = {H:g}",
+                     fontsize=9)
+        ax.set_ylabel("relative error of u(H)")
+    handles, labels = {}, []
+    for a in axes.flat:
+        for h, lab in zip(*a.get_legend_handles_labels()):
+            if lab not in handles:
+                handles[lab] = h
+                labels.append(lab)
+    fig.legend([handles[lab] for lab in labels], labels, loc="lower center", ncol=4,
+               fontsize=7.5, frameon=False, bbox_to_anchor=(0.5, -0.02))
+    fig.suptitle(f"Work-precision: γ = {params.gamma:g}, μ = {params.mu:g}, "
+                 f"ℓ = {params.ell:g} (reference: the exact closed form; lower left is better)",
+                 fontsize=10)
+    fig.tight_layout(rect=(0, 0.12, 1, 0.97))
+    return fig
+
+
+def plot_stability(rows, methods):
+    """Where each method fails: the main θ × H/H_stop grid and the extreme sets.
+
+    Top row: one panel per method, θ against H/H_stop (log), a marker per point coloured
+    and shaped by its outcome (correct, wrong, undecided, not converged, blow-up,
+    refused); θ ≤ Φ probes are drawn at H/H_stop = 0.3. Bottom row: the extreme parameter
+    sets, one line per set, one cell per (θ, H) point.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    methods = [m for m in methods if any(r["method"] == m for r in rows)]
+    ncol = max(1, len(methods))
+    fig, axes = plt.subplots(2, ncol, figsize=MAP_FIGSIZE, squeeze=False,
+                             gridspec_kw=dict(height_ratios=(1.4, 1.0)))
+    sets = list(dict.fromkeys(r["set"] for r in rows if r["set"] != "main"))
+    for j, m in enumerate(methods):
+        ax = axes[0, j]
+        mine = [r for r in rows if r["method"] == m and r["set"] == "main"]
+        for o in OUTCOME_COLOURS:
+            pts = [r for r in mine if r["outcome"] == o]
+            if pts:
+                ax.scatter([r["theta_deg"] for r in pts],
+                           [r["H_over_hstop"] if r["H_over_hstop"] > 0 else 0.3 for r in pts],
+                           c=OUTCOME_COLOURS[o], marker=OUTCOME_MARKERS[o],
+                           s=28 if o == "correct" else 55, edgecolors="k", linewidths=0.4,
+                           label=f"{o} ({len(pts)})", zorder=3)
+        if mine:
+            ax.axvline(mine[0]["coulomb_angle_deg"], color="0.4", ls="--", lw=0.8)
+        ax.axhline(1.0, color="0.5", lw=0.6)
+        ax.set_yscale("log")
+        ax.set_ylim(0.25, 2.4)
+        ax.set_title(m, fontsize=10)
+        ax.set_xlabel("θ (degrees)")
+        if j == 0:
+            ax.set_ylabel("H / H_stop (θ < Φ probes at 0.3)")
+        ax.legend(fontsize=6.5, loc="upper right")
+        ax.grid(True, alpha=0.25)
+        ax2 = axes[1, j]
+        for i, s in enumerate(sets):
+            pts = [r for r in rows if r["method"] == m and r["set"] == s]
+            for k, r in enumerate(pts):
+                ax2.scatter([k], [i], c=OUTCOME_COLOURS[r["outcome"]],
+                            marker=OUTCOME_MARKERS[r["outcome"]],
+                            s=24 if r["outcome"] == "correct" else 50, edgecolors="k",
+                            linewidths=0.4)
+        ax2.set_yticks(range(len(sets)))
+        ax2.set_yticklabels(sets if j == 0 else [""] * len(sets), fontsize=7)
+        ax2.set_ylim(-0.7, len(sets) - 0.3)
+        ax2.set_xlabel("point (θ near Φ, mid, steep × H/H_stop; last: θ < Φ)", fontsize=7)
+        ax2.grid(True, alpha=0.25)
+    fig.suptitle("Stability map: each method's verdict at one height against the exact "
+                 "sign(A κ1(H) − 1)", fontsize=10)
+    fig.tight_layout(rect=(0, 0, 1, 0.96))
+    return fig
