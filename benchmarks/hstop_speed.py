@@ -35,12 +35,15 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from stzgran.numerics.baseline import (  # noqa: E402
+    BASELINE_FLOW_FRACTION, BASELINE_MAX_ITER, BASELINE_N, BASELINE_RTOL, BASELINE_STEP_TOL,
+    baseline_hstop,
+)
 from stzgran.numerics.bisection import find_threshold  # noqa: E402
 from stzgran.numerics.hstop import hstop_sweep, theta_grid  # noqa: E402
-from stzgran.numerics.kernel import KernelOperator  # noqa: E402
 from stzgran.numerics.linear_stability import LinearPredicate  # noqa: E402
-from stzgran.numerics.mesh import uniform_mesh  # noqa: E402
 from stzgran.parameters import STZParameters  # noqa: E402
+from stzgran.studies.bench import hstop_reference as bench_reference  # noqa: E402
 from stzgran.physics import coulomb_angle, hstop_exact, linear_gain  # noqa: E402
 
 PAPER = STZParameters()
@@ -54,20 +57,6 @@ OTHERS = {
 REPEATS = 20
 #: Whole-command runs (fresh interpreter each).
 COMMAND_RUNS = 5
-
-# Baseline settings: what a first implementation would do.
-#: Mesh intervals of the baseline (uniform).
-BASELINE_N = 100
-#: Picard iterations allowed per height; near H_stop the map's spectral radius A κ1 → 1,
-#: so convergence there needs ~1/|1 − A κ1| iterations and the cap is what stops it.
-BASELINE_MAX_ITER = 3000
-#: Picard stops when the max change is below this fraction of the amplitude.
-BASELINE_STEP_TOL = 1e-10
-#: "Flows" iff the final amplitude exceeds this fraction of the starting one.
-BASELINE_FLOW_FRACTION = 1e-3
-#: Bisection tolerance of the baseline (relative bracket width).
-BASELINE_RTOL = 1e-4
-
 
 def timed(fn, repeats=REPEATS):
     times = []
@@ -85,80 +74,16 @@ def section(title):
 
 
 def hstop_reference(thetas, p):
-    """H_stop from the closed form in 40-digit arithmetic (mpmath), from the same binary
-    inputs: the reference that measures the double-precision closed form's own rounding.
-    Falls back to the double-precision closed form if mpmath is missing."""
-    try:
-        import mpmath
-    except ImportError:  # pragma: no cover - mpmath ships with sympy, usually present
-        return hstop_exact(thetas, p), "closed form in double precision (no mpmath)"
-    mpmath.mp.dps = 40
-    out = []
-    for t in np.atleast_1d(thetas):
-        z = mpmath.tan(mpmath.mpf(float(t)) * mpmath.pi / 180)
-        A = mpmath.mpf(p.gamma) * z * mpmath.tanh(mpmath.mpf(p.mu) * z)
-        if A <= 1:
-            out.append(math.inf)
-            continue
-        q = mpmath.sqrt(A - 1)
-        out.append(float(2 * mpmath.mpf(p.ell) * mpmath.atan(1 / q) / q))
-    return np.array(out), "closed form in 40-digit arithmetic (mpmath)"
+    """H_stop from the closed form in 40-digit arithmetic (mpmath) where available, the
+    reference that measures the double-precision closed form's own rounding (shared with
+    ``stzgran bench``: stzgran.studies.bench.hstop_reference)."""
+    pairs = [bench_reference(float(t), p) for t in np.atleast_1d(thetas)]
+    return np.array([v for v, _ in pairs]), pairs[0][1]
 
 
 # ----------------------------------------------------------------------------- baseline
-def _local_rate(omega, a, s, c, gamma):
-    """Steady local strain rate given ω: the positive root of ε̇^{2/3} = a (s − c ε̇/(γω)).
-
-    With u = ε̇^{1/3}: (c a/(γω)) u³ + u² − a s = 0, increasing and convex in u > 0, so
-    Newton from u = √(a s) (an upper bound) converges monotonically.
-    """
-    k = c * a / (gamma * np.maximum(omega, 1e-300))
-    u = np.sqrt(a * s)
-    for _ in range(100):
-        g = k * u ** 3 + u ** 2 - a * s
-        dg = 3 * k * u ** 2 + 2 * u
-        step = np.divide(g, dg, out=np.zeros_like(g), where=dg > 0)
-        u = u - step
-        if np.all(np.abs(step) <= 1e-14 * np.maximum(u, 1e-300)):
-            break
-    return u ** 3
-
-
-class PicardBaseline:
-    """Dense-matrix Picard iteration of the steady problem at height H; flows iff the
-    amplitude stays above a fraction of its start (the "amplitude looks small" test)."""
-
-    def __init__(self, theta, params):
-        self.theta, self.params = theta, params
-        self.iterations = 0
-        self.capped = 0
-
-    def __call__(self, H):
-        p = self.params
-        mesh = uniform_mesh(H, BASELINE_N)
-        W = KernelOperator(mesh, p.ell).dense_quadrature_matrix()
-        z = math.tan(math.radians(self.theta))
-        s, c = math.sinh(p.mu * z), math.cosh(p.mu * z)
-        sigma = (H - mesh.y) * math.sin(math.radians(self.theta))
-        a = p.E0 * (sigma / p.alpha) ** (1.0 / 3.0)
-        rate = (a * s) ** 1.5  # start: the ω → ∞ bound, above every steady state
-        amp0 = rate.max()
-        for it in range(BASELINE_MAX_ITER):
-            new = _local_rate(W @ (z * rate), a, s, c, p.gamma)
-            change = np.max(np.abs(new - rate))
-            rate = new
-            if change <= BASELINE_STEP_TOL * max(rate.max(), 1e-300):
-                break
-        else:
-            self.capped += 1
-        self.iterations += it + 1
-        return bool(rate.max() > BASELINE_FLOW_FRACTION * amp0)
-
-
-def baseline_hstop(theta, params):
-    pred = PicardBaseline(theta, params)
-    res = find_threshold(pred, params.ell, BASELINE_RTOL, method="bisect")
-    return res, pred
+# The baseline (dense kernel + Picard + bisection on "amplitude > τ × start") lives in the
+# library, stzgran.numerics.baseline, shared with ``stzgran bench``.
 
 
 # ----------------------------------------------------------------------------- sections
@@ -260,15 +185,16 @@ def baseline(grid, sweep_times, quick):
     times, errors = [], []
     for theta in angles:
         t0 = time.perf_counter()
-        res, pred = baseline_hstop(theta, PAPER)
+        res = baseline_hstop(theta, PAPER)
         dt = time.perf_counter() - t0
         exact = hstop_exact(theta, PAPER)
-        err = res.root / exact - 1
+        err = res.hstop / exact - 1
         times.append(dt)
         errors.append(err)
-        print(f"  θ = {theta:4.1f}°: baseline H_stop = {res.root:.6g} vs exact {exact:.6g} "
+        print(f"  θ = {theta:4.1f}°: baseline H_stop = {res.hstop:.6g} vs exact {exact:.6g} "
               f"(error {err:+.2%}), {dt:.1f} s, {res.evaluations} predicate evaluations, "
-              f"{pred.iterations} Picard iterations, {pred.capped} heights hit the cap")
+              f"{res.picard_iterations} Picard iterations, {res.capped} heights hit the cap "
+              f"(status {res.status})")
     mean = statistics.mean(times)
     print(f"  baseline: {mean:.1f} s per angle (mean), errors "
           + ", ".join(f"{e:+.2%}" for e in errors))

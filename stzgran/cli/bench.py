@@ -83,9 +83,9 @@ def bench(quick, methods_text, quiet, params, out_dir):
         n_work_precision_rows=len(wp), n_stability_rows=len(st))
     wall = time.perf_counter() - started
     with OutputSet(out_dir) as out:
-        out.write_csv("work_precision.csv", wp, float_format="%.12g")
+        out.write_csv("work_precision.csv", wp, float_format="%.15g")
         out.save_figure("work_precision.png", fig_wp)
-        out.write_csv("stability.csv", st, float_format="%.12g")
+        out.write_csv("stability.csv", st, float_format="%.15g")
         out.save_figure("stability.png", fig_st)
         out.write_json("bench.json", sidecar("bench", params, method=",".join(methods),
                                              settings=result.settings, wall_time_s=wall,

@@ -6,7 +6,7 @@ import math
 
 #: Size (inches) of the work-precision chart (2 × 2 panels) and of the stability map.
 WP_FIGSIZE = (11.0, 8.6)
-MAP_FIGSIZE = (14.0, 7.6)
+MAP_FIGSIZE = (14.0, 9.0)
 #: Errors below this are drawn at it (the closed form can be exact to the last bit).
 ERROR_FLOOR = 1e-16
 #: Colour of each method (matplotlib's default cycle, fixed so every figure agrees).
@@ -117,7 +117,7 @@ def plot_stability(rows, methods):
 
     Top row: one panel per method, θ against H/H_stop (log), a marker per point coloured
     and shaped by its outcome (correct, wrong, undecided, not converged, blow-up,
-    refused); θ ≤ Φ probes are drawn at H/H_stop = 0.3. Bottom row: the extreme parameter
+    refused), on categorical axes; θ < Φ probes in their own column and row. Bottom row: the extreme parameter
     sets, one line per set, one cell per (θ, H) point.
 
     Returns
@@ -132,30 +132,41 @@ def plot_stability(rows, methods):
     methods = [m for m in methods if any(r["method"] == m for r in rows)]
     ncol = max(1, len(methods))
     fig, axes = plt.subplots(2, ncol, figsize=MAP_FIGSIZE, squeeze=False,
-                             gridspec_kw=dict(height_ratios=(1.4, 1.0)))
+                             gridspec_kw=dict(height_ratios=(1.6, 0.8)))
     sets = list(dict.fromkeys(r["set"] for r in rows if r["set"] != "main"))
+    main = [r for r in rows if r["set"] == "main"]
+    thetas = sorted({r["theta_deg"] for r in main})
+    ratios = sorted({r["H_over_hstop"] for r in main})
+    phi = main[0]["coulomb_angle_deg"] if main else math.nan
     for j, m in enumerate(methods):
         ax = axes[0, j]
-        mine = [r for r in rows if r["method"] == m and r["set"] == "main"]
+        mine = [r for r in main if r["method"] == m]
+        # Categorical axes: the grid is dense near Φ and near H = H_stop, where failures
+        # cluster, so equal spacing per grid line keeps every point visible.
         for o in OUTCOME_COLOURS:
             pts = [r for r in mine if r["outcome"] == o]
             if pts:
-                ax.scatter([r["theta_deg"] for r in pts],
-                           [r["H_over_hstop"] if r["H_over_hstop"] > 0 else 0.3 for r in pts],
+                ax.scatter([thetas.index(r["theta_deg"]) for r in pts],
+                           [ratios.index(r["H_over_hstop"]) for r in pts],
                            c=OUTCOME_COLOURS[o], marker=OUTCOME_MARKERS[o],
-                           s=28 if o == "correct" else 55, edgecolors="k", linewidths=0.4,
+                           s=22 if o == "correct" else 60, edgecolors="k", linewidths=0.4,
                            label=f"{o} ({len(pts)})", zorder=3)
-        if mine:
-            ax.axvline(mine[0]["coulomb_angle_deg"], color="0.4", ls="--", lw=0.8)
-        ax.axhline(1.0, color="0.5", lw=0.6)
-        ax.set_yscale("log")
-        ax.set_ylim(0.25, 2.4)
+        ax.set_xticks(range(len(thetas)))
+        ax.set_xticklabels(["θ<Φ" if t < phi else
+                            (f"Φ+{t - phi:.2g}" if t - phi < 1 else f"{t:.3g}")
+                            for t in thetas],
+                           rotation=90, fontsize=6.5)
+        ax.set_yticks(range(len(ratios)))
+        ax.set_yticklabels(["θ<Φ" if q == 0 else f"{q:g}" for q in ratios] if j == 0
+                           else [""] * len(ratios), fontsize=7)
+        if 1.0 > min(ratios, default=0) and ratios:
+            ax.axhline(sum(q < 1 for q in ratios) - 0.5, color="0.3", lw=0.8)
         ax.set_title(m, fontsize=10)
-        ax.set_xlabel("θ (degrees)")
+        ax.set_xlabel("θ (degrees)", fontsize=8)
         if j == 0:
-            ax.set_ylabel("H / H_stop (θ < Φ probes at 0.3)")
-        ax.legend(fontsize=6.5, loc="upper right")
-        ax.grid(True, alpha=0.25)
+            ax.set_ylabel("H / H_stop (line: H_stop)")
+        ax.legend(fontsize=6.5, loc="upper center", bbox_to_anchor=(0.5, -0.22), ncol=2,
+                  frameon=False)
         ax2 = axes[1, j]
         for i, s in enumerate(sets):
             pts = [r for r in rows if r["method"] == m and r["set"] == s]

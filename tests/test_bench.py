@@ -1,0 +1,196 @@
+"""stzgran bench: the quick run's outputs, that its numbers are real, the baseline, guards."""
+
+import json
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+from click.testing import CliRunner
+
+from stzgran.cli import main
+from stzgran.cli.bench import ALL_METHODS, STABILITY_COLUMNS, WP_COLUMNS
+from stzgran.numerics.baseline import PicardPredicate, baseline_hstop
+from stzgran.numerics.hstop import hstop_at
+from stzgran.numerics.steady import steady_profile
+from stzgran.parameters import STZParameters
+from stzgran.physics import coulomb_angle, hstop_exact
+from stzgran.studies import bench
+
+PAPER = STZParameters()
+
+
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory):
+    """One `stzgran bench --quick` run shared by the structural tests (≈ 10 s)."""
+    out = tmp_path_factory.mktemp("bench")
+    result = CliRunner().invoke(main, ["bench", "--quick", "--quiet", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    wp = pd.read_csv(out / "work_precision.csv")
+    st = pd.read_csv(out / "stability.csv", keep_default_na=False)
+    meta = json.loads((out / "bench.json").read_text())
+    return out, wp, st, meta, result.output
+
+
+def test_methods_listed_in_cli_match_the_study():
+    assert ALL_METHODS == bench.METHODS
+
+
+def test_quick_run_writes_every_output_with_its_columns(quick_run):
+    out, wp, st, meta, _ = quick_run
+    for name in ("work_precision.csv", "work_precision.png", "stability.csv",
+                 "stability.png", "bench.json"):
+        assert (out / name).stat().st_size > 0
+    assert list(wp.columns) == WP_COLUMNS
+    assert list(st.columns) == STABILITY_COLUMNS
+    hs = wp[wp.study == "hstop"]
+    assert set(hs.method) == set(bench.METHODS)
+    assert set(st.method) == set(bench.VERDICT_METHODS)
+    assert set(wp[wp.study == "profile"].variant) == {"uniform", "graded", "composite",
+                                                      "picard-dense"}
+    assert (wp.time_s > 0).all()
+    # One straightforward baseline for the H_stop ratios; the profile's Picard rows too.
+    assert wp[wp.study == "hstop"].baseline.sum() == 1
+    assert wp[wp.study == "profile"].baseline.sum() == (wp.variant == "picard-dense").sum()
+
+
+def test_bench_json_describes_the_machine_and_the_settings(quick_run):
+    _, _, _, meta, _ = quick_run
+    machine = meta["results"]["machine"]
+    assert machine["cpu_count"] >= 1
+    assert machine["numpy"] == np.__version__
+    assert "scipy" in machine and machine["blas"] and machine["blas_source"]
+    assert meta["settings"]["mode"] == "quick"
+    assert meta["settings"]["baseline"]["kernel"] == "dense"
+    summary = meta["results"]["summary"]
+    assert {"orders", "cost_exponents", "equal_accuracy", "stability", "methods"} <= set(summary)
+
+
+def test_reported_hstop_errors_are_real(quick_run):
+    """Recompute reported rows independently: same call, error against hstop_exact."""
+    _, wp, _, _, _ = quick_run
+    for method, variant, N in (("linear", "richardson", 32), ("nonlinear", "richardson", 16)):
+        row = wp[(wp.method == method) & (wp.variant == variant) & (wp.N == N)
+                 & (wp.theta_deg == 24.0)].iloc[0]
+        again = hstop_at(24.0, PAPER, method, row.rtol, N)
+        exact = hstop_exact(24.0, PAPER)
+        assert again.hstop == pytest.approx(row.value, rel=1e-11)
+        # The reference is the 40-digit closed form; it and hstop_exact agree to 1e-14.
+        assert abs(again.hstop / exact - 1) == pytest.approx(row.rel_error, rel=1e-3, abs=1e-13)
+        assert row.reference == pytest.approx(exact, rel=1e-14)
+    # The closed form's row: its error is rounding only.
+    assert (wp[wp.method == "exact"].rel_error < 1e-14).all()
+    # The baseline really is off by percents (its bias), not by rounding.
+    base = wp[wp.baseline.astype(bool) & (wp.study == "hstop")].iloc[0]
+    assert 1e-3 < base.rel_error < 0.1
+    assert abs(base.value / hstop_exact(base.theta_deg, PAPER) - 1) == pytest.approx(
+        base.rel_error, rel=1e-9)
+
+
+def test_reported_profile_error_is_real(quick_run):
+    _, wp, _, meta, _ = quick_run
+    row = wp[(wp.study == "profile") & (wp.variant == "graded") & (wp.N == 100)].iloc[0]
+    prof = steady_profile(row.theta_deg, row.H, PAPER, 100, mesh_kind="graded")
+    assert prof.u[-1] == pytest.approx(row.value, rel=1e-12)
+    ref = meta["results"]["profile_references"][f"H={row.H:g}"]
+    # The reference: Richardson of the composite mesh at (N, 2N), checked by the graded one.
+    assert ref["graded_check"] < 1e-7 and ref["fine_error"] < 1e-6
+    fine = steady_profile(row.theta_deg, row.H, PAPER, 2 * ref["N"], mesh_kind="composite")
+    assert abs(fine.u[-1] / ref["u"] - 1) == pytest.approx(ref["fine_error"], rel=1e-6)
+    assert abs(row.value / ref["u"] - 1) == pytest.approx(row.rel_error, rel=1e-9)
+
+
+def test_exact_verdicts_and_outcomes_are_consistent(quick_run):
+    _, _, st, _, _ = quick_run
+    for _, r in st.iterrows():
+        params = STZParameters(gamma=r.gamma, mu=r.mu, ell=r.ell)
+        hs = hstop_exact(r.theta_deg, params)
+        assert r.exact_verdict == ("flows" if r.H > hs else "jams")
+        if r.outcome == "correct":
+            assert r.verdict == r.exact_verdict
+        elif r.outcome == "wrong":
+            assert r.verdict in ("flows", "jams") and r.verdict != r.exact_verdict
+    # The signed predicates never give a wrong verdict on this grid (0.99 … 1.01 H_stop).
+    for m in ("linear", "nonlinear"):
+        assert (st[st.method == m].outcome == "correct").all()
+    # The fixed-point and dynamic methods say "undecided" near H_stop rather than guess.
+    assert (st[st.method.isin(["fixed-point", "dynamic"])].outcome != "wrong").all()
+    assert (st.outcome == "undecided").any()
+
+
+def test_measured_orders_in_the_summary(quick_run):
+    _, _, _, meta, _ = quick_run
+    orders = meta["results"]["summary"]["orders"]
+    for theta, fit in orders["linear (raw)"].items():
+        assert fit["order"] == pytest.approx(2.0, abs=0.05)
+    for theta, fit in orders["linear (richardson)"].items():
+        assert fit["order"] == pytest.approx(4.0, abs=0.1)
+    assert orders["profile (graded)"]["H=10"]["order"] == pytest.approx(2.0, abs=0.1)
+    assert orders["profile (uniform)"]["H=10"]["order"] < 1.6
+
+
+def test_equal_accuracy_ratio_is_time_ratio(quick_run):
+    _, wp, _, meta, _ = quick_run
+    entry = meta["results"]["summary"]["equal_accuracy"][0]
+    base = wp[wp.baseline.astype(bool) & (wp.study == "hstop")].iloc[0]
+    assert entry["baseline_time_s"] == pytest.approx(base.time_s)
+    lin = entry["methods"]["linear"]
+    cand = wp[(wp.method == "linear") & (wp.theta_deg == entry["theta_deg"])
+              & (wp.rel_error <= base.rel_error)]
+    assert lin["time_s"] == pytest.approx(cand.time_s.min())
+    assert lin["ratio"] == pytest.approx(base.time_s / cand.time_s.min())
+
+
+def test_unknown_method_is_refused_without_output(tmp_path):
+    out = tmp_path / "out"
+    result = CliRunner().invoke(main, ["bench", "--quick", "--methods", "linear,magic",
+                                       "--out", str(out)])
+    assert result.exit_code == 2
+    assert "Error: --methods 'linear,magic': unknown method(s) magic" in result.output
+    assert not out.exists()
+
+
+def test_picard_verdicts_far_from_and_near_the_threshold():
+    hs = hstop_exact(24.0, PAPER)
+    pred = PicardPredicate(24.0, PAPER, N=25, max_iter=300)
+    assert pred.verdict(2 * hs).verdict == "flows"
+    assert pred.verdict(0.5 * hs).verdict == "jams"
+    near = pred.verdict(1.01 * hs)
+    # 300 sweeps cannot converge there (spectral radius → 1): undecided, naive forced.
+    assert near.status == "max-iterations" and near.verdict == "undecided"
+    assert near.naive in ("flows", "jams")
+    assert pred.capped == 1 and pred.iterations >= 300
+
+
+def test_baseline_hstop_is_biased_and_says_its_verdicts_were_forced():
+    res = baseline_hstop(24.0, PAPER, N=25, max_iter=300, rtol=1e-3)
+    err = res.hstop / hstop_exact(24.0, PAPER) - 1
+    # Percent-level, biased high (flowing amplitude ∝ (H − H_stop)^{3/2} < τ × start).
+    assert 1e-3 < err < 0.06
+    assert res.status == "forced-verdicts" and res.capped > 0
+    assert "forced" in res.message
+
+
+def test_guard_refuses_overflowing_parameters():
+    p = PAPER.with_(mu=200.0)
+    v = bench.method_verdict("nonlinear", 60.0, 0.5 * hstop_exact(60.0, p), p)
+    assert v.kind == "refused" and "too large" in v.message
+    assert bench.outcome(v, "jams") == "refused"
+
+
+def test_fit_slope_recovers_a_power_law_and_needs_two_points():
+    N = np.array([64, 128, 256, 512])
+    assert bench.fit_slope(N, 3.0 * N ** -2.0) == pytest.approx(-2.0, abs=1e-12)
+    assert math.isnan(bench.fit_slope([8], [1.0]))
+    rows = [dict(N=n, rel_error=e, rtol=1e-12, time_s=1e-3 * n) for n, e in
+            zip(N, 5.0 * N ** -4.0)]
+    assert bench.convergence_order(rows)["order"] == pytest.approx(4.0, abs=1e-9)
+    assert bench.cost_exponent(rows)["exponent"] == pytest.approx(1.0, abs=1e-9)
+
+
+def test_work_precision_angles():
+    phi = coulomb_angle(PAPER)
+    assert bench.work_precision_angles(PAPER) == (phi + 0.2, 24.0, 60.0)
+    steep = PAPER.with_(gamma=0.2)
+    near, mid, hi = bench.work_precision_angles(steep)
+    assert coulomb_angle(steep) < near < mid < hi < 89.0
