@@ -194,3 +194,13 @@ def test_work_precision_angles():
     steep = PAPER.with_(gamma=0.2)
     near, mid, hi = bench.work_precision_angles(steep)
     assert coulomb_angle(steep) < near < mid < hi < 89.0
+
+
+def test_a_verdict_over_its_time_budget_is_not_converged_not_a_guess():
+    hs = hstop_exact(24.0, PAPER)
+    # 3000 Picard sweeps at 1.01 H_stop take ~0.2 s; a 20 ms budget interrupts them.
+    v = bench.method_verdict("fixed-point", 24.0, 1.01 * hs, PAPER, budget_s=0.02)
+    assert v.status == "time-budget" and v.kind == "not-converged"
+    assert bench.outcome(v, "flows") == "not-converged"
+    # The alarm is cleared afterwards: a normal verdict still runs to the end.
+    assert bench.method_verdict("linear", 24.0, 2 * hs, PAPER, budget_s=5.0).verdict == "flows"

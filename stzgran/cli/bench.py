@@ -64,7 +64,7 @@ def bench(quick, methods_text, quiet, params, out_dir):
 
     total = count_tasks(params, quick, methods)
     with progress(None, "bench", quiet, length=total) as bar, Timer() as compute:
-        result = run_bench(params, quick, methods, callback=lambda: bar.update(1))
+        result = run_bench(params, quick, methods, callback=lambda row: bar.update(1))
 
     import pandas as pd
 

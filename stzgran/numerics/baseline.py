@@ -178,6 +178,12 @@ class PicardPredicate:
         """Calls that stopped on the sweep cap (their naive verdict was forced)."""
         return sum(v.status == "max-iterations" for v in self.history)
 
+    @property
+    def overridden(self) -> int:
+        """Calls where Picard converged to a flowing state but the τ rule said "jams"
+        (the flowing amplitude was below τ × start: the rule's bias near H_stop)."""
+        return sum(v.status == "converged" and v.naive == "jams" for v in self.history)
+
 
 @dataclass(frozen=True)
 class BaselineResult:
@@ -189,9 +195,10 @@ class BaselineResult:
         Angle and the bisection's estimate (midpoint of the final bracket in log H);
         NaN if bisection failed.
     status : str
-        ``"converged"`` (every verdict from a converged or decayed iteration),
-        ``"forced-verdicts"`` (at least one forced at the cap: see ``capped``) or the
-        root finder's failure status.
+        ``"converged"`` (every verdict agrees with its converged or decayed iteration),
+        ``"forced-verdicts"`` (at least one forced at the cap, or a converged flowing
+        state called jammed by the τ rule: see ``capped``, ``overridden``) or the root
+        finder's failure status.
     lo, hi : float
         Final bracket.
     evaluations : int
@@ -200,6 +207,8 @@ class BaselineResult:
         Picard sweeps over all heights.
     capped : int
         Heights whose verdict was forced at the sweep cap.
+    overridden : int
+        Heights where the τ rule called a converged flowing state "jammed".
     message : str
     """
 
@@ -211,6 +220,7 @@ class BaselineResult:
     evaluations: int
     picard_iterations: int
     capped: int
+    overridden: int
     message: str
 
 
@@ -243,12 +253,14 @@ def baseline_hstop(theta_deg, params: STZParameters, N: int = BASELINE_N,
     root = bisection.find_threshold(pred, start, rtol, method="bisect")
     if not root.converged:
         status, message = root.status, root.message
-    elif pred.capped:
+    elif pred.capped or pred.overridden:
         status = FORCED
         message = (f"{pred.capped} of {len(pred.history)} heights hit the {max_iter}-sweep "
-                   f"cap: their verdict was forced by 'amplitude > {flow_fraction:g} × "
-                   "start' on an unconverged iterate")
+                   f"cap (verdict forced by 'amplitude > {flow_fraction:g} × start' on an "
+                   f"unconverged iterate); at {pred.overridden} the rule called a converged "
+                   "flowing state jammed")
     else:
         status, message = CLEAN, root.message
     return BaselineResult(float(theta_deg), root.root, status, root.lo, root.hi,
-                          len(pred.history), pred.iterations, pred.capped, message)
+                          len(pred.history), pred.iterations, pred.capped, pred.overridden,
+                          message)

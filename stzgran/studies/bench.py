@@ -29,7 +29,10 @@ from __future__ import annotations
 import math
 import os
 import platform
+import signal
+import threading
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -357,7 +360,7 @@ def _ok_status(status: str) -> bool:
 
 
 def hstop_work_precision(params: STZParameters, quick: bool,
-                         callback: Callable[[], None] | None = None,
+                         callback: Callable[[dict], None] | None = None,
                          methods=METHODS) -> list[dict]:
     """Rows of the H_stop work-precision study: every case of :func:`hstop_cases` at every
     angle of :func:`work_precision_angles` (in quick mode the fixed-point and dynamic
@@ -393,7 +396,7 @@ def hstop_work_precision(params: STZParameters, quick: bool,
                 iterations=out.iterations, status=out.status, ok=_ok_status(out.status),
                 message=out.message))
             if callback is not None:
-                callback()
+                callback(rows[-1])
     return rows
 
 
@@ -442,7 +445,7 @@ def profile_reference(theta: float, H: float, params: STZParameters, N: int) -> 
 
 
 def profile_work_precision(params: STZParameters, quick: bool,
-                           callback: Callable[[], None] | None = None):
+                           callback: Callable[[dict], None] | None = None):
     """Rows of the profile study and the references used (one per height)."""
     mode = "quick" if quick else "full"
     rows, refs = [], {}
@@ -474,7 +477,7 @@ def profile_work_precision(params: STZParameters, quick: bool,
                 evaluations=1, iterations=prof.iterations, status=prof.status,
                 ok=prof.status == "converged", message=prof.message))
             if callback is not None:
-                callback()
+                callback(rows[-1])
     return rows, refs
 
 
@@ -558,14 +561,50 @@ def _verdict_dynamic(theta, H, params, N=None):
     return Verdict(word, verdict.verdict, result.nsteps, u_end, verdict.reason)
 
 
+#: Wall-time budget of one verdict (seconds). The dynamic method has no step cap, and at
+#: μ = 200 near Φ its integration to t_end = 1e4 ran for minutes (steps growing with the
+#: horizon: 1344, 2641, 5960 steps to t_end = 10, 100, 1000); a verdict over budget is
+#: recorded as not converged (status "time-budget") instead of stalling the study.
+VERDICT_BUDGET_S = {"full": 30.0, "quick": 10.0}
+
+
+class _OverBudget(Exception):
+    """Raised by SIGALRM inside a verdict that exceeded its wall-time budget."""
+
+
+@contextmanager
+def _time_budget(seconds):
+    """Interrupt the block after ``seconds`` of wall time (main thread, Unix only;
+    elsewhere the block runs unbounded)."""
+    if (seconds is None or not hasattr(signal, "setitimer")
+            or threading.current_thread() is not threading.main_thread()):
+        yield
+        return
+
+    def _alarm(signum, frame):
+        raise _OverBudget()
+
+    previous = signal.signal(signal.SIGALRM, _alarm)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0.0)
+        signal.signal(signal.SIGALRM, previous)
+
+
 _VERDICTS = {"linear": (_verdict_linear, DEFAULT_INTERVALS),
              "nonlinear": (_verdict_nonlinear, DEFAULT_NONLINEAR_N),
              "fixed-point": (_verdict_fixed_point, BASELINE_N),
              "dynamic": (_verdict_dynamic, None)}
 
 
-def method_verdict(method: str, theta: float, H: float, params: STZParameters) -> Verdict:
+def method_verdict(method: str, theta: float, H: float, params: STZParameters,
+                   budget_s: float | None = None) -> Verdict:
     """A method's verdict at one height with its default settings.
+
+    ``budget_s`` bounds the wall time (see :data:`VERDICT_BUDGET_S`); a verdict over
+    budget has kind ``"not-converged"`` and status ``"time-budget"``.
 
     A guard (:class:`~stzgran.errors.InputError`, the method refusing the case) gives
     kind ``"refused"``; a :class:`~stzgran.errors.SolverError` gives ``"not-converged"``
@@ -574,8 +613,13 @@ def method_verdict(method: str, theta: float, H: float, params: STZParameters) -
     """
     fn, N = _VERDICTS[method]
     try:
-        with np.errstate(over="raise", invalid="ignore", divide="ignore", under="ignore"):
+        with _time_budget(budget_s), np.errstate(over="raise", invalid="ignore",
+                                                 divide="ignore", under="ignore"):
             return fn(theta, H, params, N)
+    except _OverBudget:
+        return Verdict("", "time-budget", 0, math.nan,
+                       f"no verdict within the bench's budget of {budget_s:g} s",
+                       kind="not-converged")
     except InputError as exc:
         return Verdict("", "refused", 0, math.nan, str(exc), kind="refused")
     except SolverError as exc:
@@ -649,7 +693,7 @@ def stability_points(params: STZParameters, quick: bool) -> list[StabilityPoint]
 
 
 def stability_map(params: STZParameters, quick: bool,
-                  callback: Callable[[], None] | None = None,
+                  callback: Callable[[dict], None] | None = None,
                   methods=VERDICT_METHODS) -> list[dict]:
     """Rows of the stability map: one per (point, method).
 
@@ -658,6 +702,7 @@ def stability_map(params: STZParameters, quick: bool,
     iterations, value, time_s, naive_verdict (fixed-point), naive_outcome, message.
     """
     rows = []
+    budget = VERDICT_BUDGET_S["quick" if quick else "full"]
     for pt in stability_points(params, quick):
         exact, exact_value = exact_verdict(pt.theta_deg, pt.H, pt.params)
         hs = float(hstop_exact(pt.theta_deg, pt.params))
@@ -665,7 +710,7 @@ def stability_map(params: STZParameters, quick: bool,
             if method not in VERDICT_METHODS:
                 continue
             c0, t0 = time.process_time(), time.perf_counter()
-            v = method_verdict(method, pt.theta_deg, pt.H, pt.params)
+            v = method_verdict(method, pt.theta_deg, pt.H, pt.params, budget)
             wall, cpu = time.perf_counter() - t0, time.process_time() - c0
             naive_outcome = "" if not v.naive else (
                 "correct" if v.naive == exact else "wrong")
@@ -678,7 +723,7 @@ def stability_map(params: STZParameters, quick: bool,
                 cpu_s=cpu, naive_verdict=v.naive, naive_outcome=naive_outcome,
                 message=v.message))
             if callback is not None:
-                callback()
+                callback(rows[-1])
     return rows
 
 
@@ -876,7 +921,7 @@ def settings_description(params: STZParameters, quick: bool, methods) -> dict:
         profile=dict(theta_deg=PROFILE_THETA, heights=list(PROFILE_HEIGHTS[mode]),
                      ladders=[dict(variant=v, N=n) for v, n in profile_ladders(quick)],
                      reference_N=PROFILE_REFERENCE_N[mode]),
-        stability=dict(ratios=list((0.5, 0.99, 1.01, 2.0) if quick else STABILITY_RATIOS),
+        stability=dict(verdict_budget_s=VERDICT_BUDGET_S[mode], ratios=list((0.5, 0.99, 1.01, 2.0) if quick else STABILITY_RATIOS),
                        extreme_sets=(list(EXTREME_SETS)[:1] if quick else list(EXTREME_SETS)),
                        extreme_ratios=list(EXTREME_RATIOS),
                        verdict_defaults=dict(linear_N=DEFAULT_INTERVALS,
@@ -893,7 +938,7 @@ def settings_description(params: STZParameters, quick: bool, methods) -> dict:
 
 
 def run_bench(params: STZParameters, quick: bool = False, methods=METHODS,
-              callback: Callable[[], None] | None = None) -> BenchResult:
+              callback: Callable[[dict], None] | None = None) -> BenchResult:
     """Run the three studies and summarise them (see the module docstring)."""
     unknown = [m for m in methods if m not in METHODS]
     if unknown:
