@@ -485,6 +485,77 @@ def count_profile_tasks(quick: bool) -> int:
     return len(PROFILE_HEIGHTS["quick" if quick else "full"]) * len(profile_ladders(quick))
 
 
+# -------------------------------------------------------------- cost scaling
+
+#: Mesh sizes of the cost study (one evaluation of each method's inner solve); the
+#: work-precision ladders stop at N ~ 1000, where fixed per-call overheads still dominate.
+COST_NS = {"full": (1000, 2000, 4000, 8000, 16000, 32000), "quick": (256, 1024)}
+#: Mesh sizes for the dense kernel matrix (N² memory: 8 × 2001² bytes = 32 MB at most).
+DENSE_COST_NS = {"full": (250, 500, 1000, 2000), "quick": (64, 256)}
+#: Height of the cost study, in H_stop (a flowing layer at the mid angle).
+COST_HEIGHT_RATIO = 2.0
+
+
+def _cost_tasks(params: STZParameters, quick: bool):
+    """(method, variant, N, fn) of the cost study at θ = MID_DEG, H = 2 H_stop."""
+    from stzgran.numerics.kernel import KernelOperator
+    from stzgran.numerics.mesh import uniform_mesh
+    from stzgran.numerics.steady import steady_amplitude
+
+    mode = "quick" if quick else "full"
+    theta = MID_DEG
+    H = COST_HEIGHT_RATIO * float(hstop_exact(theta, params))
+    excess = float(linear_gain(math.tan(math.radians(theta)), params)) - 1.0
+    tasks = []
+    for N in COST_NS[mode]:
+        tasks.append(("linear", "eigen-solve", N,
+                      lambda N=N: LinearPredicate(excess, params.ell, N, richardson=False)(H)))
+        tasks.append(("nonlinear", "newton-solve", N,
+                      lambda N=N: steady_amplitude(theta, H, params, N).b))
+        tasks.append(("fixed-point", "fast-kernel-apply", N,
+                      lambda N=N: _kernel_apply(KernelOperator(uniform_mesh(H, N),
+                                                               params.ell), dense=False)))
+    for N in DENSE_COST_NS[mode]:
+        tasks.append(("fixed-point", "dense-kernel-apply", N,
+                      lambda N=N: _kernel_apply(KernelOperator(uniform_mesh(H, N),
+                                                               params.ell), dense=True)))
+    return tasks
+
+
+def _kernel_apply(op, dense: bool) -> float:
+    """Build the kernel once and apply it (one Picard sweep's kernel cost)."""
+    f = np.ones(op.size)
+    if dense:
+        return float((op.dense_quadrature_matrix() @ f)[0])
+    return float(op.apply(f)[0])
+
+
+def cost_scaling(params: STZParameters, quick: bool,
+                 callback: Callable[[dict], None] | None = None) -> list[dict]:
+    """Rows (study ``"cost"``): wall time of one inner solve against N, for the cost
+    exponents: one eigen-solve of the linear method, one Newton solve of the steady
+    problem (from its default start), one kernel build-and-apply, fast and dense."""
+    mode = "quick" if quick else "full"
+    rows = []
+    for method, variant, N, fn in _cost_tasks(params, quick):
+        meas = timed(fn, mode)
+        rows.append(dict(
+            study="cost", method=method, variant=variant, label=f"cost {method} ({variant})",
+            baseline=variant == "dense-kernel-apply", theta_deg=MID_DEG, H=math.nan, N=N,
+            rtol=math.nan, options="", value=float(meas.value), reference=math.nan,
+            reference_kind="", rel_error=math.nan, rel_error_estimate=math.nan,
+            time_s=meas.seconds, cpu_s=meas.cpu_seconds, repeats=meas.repeats,
+            evaluations=1, iterations=0, status="converged", ok=True, message=""))
+        if callback is not None:
+            callback(rows[-1])
+    return rows
+
+
+def count_cost_tasks(quick: bool) -> int:
+    mode = "quick" if quick else "full"
+    return 3 * len(COST_NS[mode]) + len(DENSE_COST_NS[mode])
+
+
 # ------------------------------------------------------------------ verdicts
 
 
@@ -842,6 +913,21 @@ def summarise(wp_rows, srows) -> dict:
             if len(lad) >= 2:
                 orders.setdefault(key, {})[f"H={H:g}"] = convergence_order(lad)
                 costs.setdefault(key, {})[f"H={H:g}"] = cost_exponent(lad)
+    crows = [r for r in wp_rows if r["study"] == "cost"]
+    for label in dict.fromkeys(r["label"] for r in crows):
+        lad = sorted([r for r in crows if r["label"] == label], key=lambda r: r["N"])
+        slope = fit_slope([r["N"] for r in lad], [r["time_s"] for r in lad])
+        costs[label] = dict(exponent=slope, N=[r["N"] for r in lad],
+                            times_s=[r["time_s"] for r in lad])
+    coverage = {}
+    for m in METHODS:
+        est = [r for r in hrows if r["method"] == m and r["ok"]
+               and math.isfinite(r["rel_error_estimate"]) and math.isfinite(r["rel_error"])]
+        if est:
+            under = [r for r in est if r["rel_error"] > r["rel_error_estimate"]]
+            coverage[m] = dict(rows=len(est), error_above_estimate=len(under),
+                               worst_ratio=max(r["rel_error"] / r["rel_error_estimate"]
+                                               for r in est if r["rel_error_estimate"] > 0))
     table = {}
     for m in METHODS:
         mine = [r for r in hrows if r["method"] == m and r["ok"]
@@ -855,7 +941,7 @@ def summarise(wp_rows, srows) -> dict:
             min_time_s=min(r["time_s"] for r in mine),
             max_time_s=max(r["time_s"] for r in mine),
             failed_cases=sum(1 for r in hrows if r["method"] == m and not r["ok"]))
-    return dict(orders=orders, cost_exponents=costs,
+    return dict(orders=orders, cost_exponents=costs, estimate_coverage=coverage,
                 equal_accuracy=equal_accuracy_ratios(wp_rows),
                 stability=stability_counts(srows), methods=table)
 
@@ -929,6 +1015,8 @@ def settings_description(params: STZParameters, quick: bool, methods) -> dict:
                                              fixed_point_N=BASELINE_N,
                                              fixed_point_max_iter=BASELINE_MAX_ITER,
                                              fixed_point_flow_fraction=BASELINE_FLOW_FRACTION)),
+        cost=dict(theta_deg=MID_DEG, H_over_hstop=COST_HEIGHT_RATIO, N=list(COST_NS[mode]),
+                  dense_N=list(DENSE_COST_NS[mode])),
         baseline=dict(N=BASELINE_N, mesh="uniform", kernel="dense", max_iter=BASELINE_MAX_ITER,
                       step_tol=BASELINE_STEP_TOL, flow_fraction=BASELINE_FLOW_FRACTION,
                       rtol=BASELINE_RTOL, root_finder="bisection"),
@@ -948,8 +1036,9 @@ def run_bench(params: STZParameters, quick: bool = False, methods=METHODS,
     machine = machine_description()
     wp = hstop_work_precision(params, quick, callback, methods)
     prof_rows, refs = profile_work_precision(params, quick, callback)
+    cost_rows = cost_scaling(params, quick, callback)
     srows = stability_map(params, quick, callback, methods)
-    rows = wp + prof_rows
+    rows = wp + prof_rows + cost_rows
     summary = summarise(rows, srows)
     if hasattr(os, "getloadavg"):
         machine["load_average_end"] = list(os.getloadavg())
@@ -961,4 +1050,4 @@ def run_bench(params: STZParameters, quick: bool = False, methods=METHODS,
 def count_tasks(params: STZParameters, quick: bool, methods=METHODS) -> int:
     """Progress-bar length of :func:`run_bench`."""
     return (count_hstop_tasks(quick, methods) + count_profile_tasks(quick)
-            + count_stability_tasks(params, quick, methods))
+            + count_cost_tasks(quick) + count_stability_tasks(params, quick, methods))
