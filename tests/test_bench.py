@@ -204,3 +204,30 @@ def test_a_verdict_over_its_time_budget_is_not_converged_not_a_guess():
     assert bench.outcome(v, "flows") == "not-converged"
     # The alarm is cleared afterwards: a normal verdict still runs to the end.
     assert bench.method_verdict("linear", 24.0, 2 * hs, PAPER, budget_s=5.0).verdict == "flows"
+
+
+def test_nonlinear_predicate_refuses_angles_below_the_coulomb_angle():
+    """Found by the stability map: below Φ the steady solve failed (NaN); now a guard."""
+    from stzgran.errors import InputError
+    from stzgran.numerics.nonlinear_threshold import NonlinearPredicate
+
+    phi = coulomb_angle(PAPER)
+    with pytest.raises(InputError, match="at or below the Coulomb angle"):
+        NonlinearPredicate(phi - 0.5, PAPER, 16)
+    # The bench's nonlinear verdict there follows the method (hstop_at): jams.
+    v = bench.method_verdict("nonlinear", phi - 0.5, PAPER.ell, PAPER)
+    assert v.verdict == "jams" and v.status == "jams-at-any-height"
+    assert hstop_at(phi - 0.5, PAPER, "nonlinear").hstop == math.inf
+
+
+def test_dynamic_method_refuses_mu_tan_theta_where_it_overflowed():
+    """Found by the stability map: μ = 200 at 60° (μ tan θ = 346) overflowed in the
+    dynamic integrator (crash in the BDF factorisation); now refused up front."""
+    from stzgran.errors import InputError
+    from stzgran.numerics.dynamics import dynamic_verdict
+
+    p = PAPER.with_(mu=200.0)
+    with pytest.raises(InputError, match="too large"):
+        dynamic_verdict(60.0, 2 * hstop_exact(60.0, p), p)
+    v = bench.method_verdict("dynamic", 60.0, 2 * hstop_exact(60.0, p), p)
+    assert v.kind == "refused"

@@ -29,9 +29,11 @@ import math
 
 import numpy as np
 
+from stzgran.errors import InputError
 from stzgran.numerics.mesh import MIN_INTERVALS
 from stzgran.numerics.steady import NEWTON_TOL, steady_amplitude
 from stzgran.parameters import STZParameters
+from stzgran.physics import linear_gain
 
 #: Default intervals of the coarse mesh (the predicate also solves on 2N). The raw
 #: discrete threshold is off by ≈ 2e-6·(1000/N)² (measured at Φ + 0.2°, 24°, 60°);
@@ -122,6 +124,15 @@ class NonlinearPredicate:
 
     def __init__(self, theta_deg: float, params: STZParameters, N: int = DEFAULT_NONLINEAR_N,
                  richardson: bool = True):
+        gain = float(linear_gain(math.tan(math.radians(float(theta_deg))), params))
+        if gain <= 1.0:
+            # Below Φ there is no flowing branch for b to follow: the steady solver's
+            # threshold start has b < 0 far from any root and Newton fails (measured by
+            # stzgran bench at Φ − 0.5°, H = ℓ and 10ℓ); the method's answer there is
+            # "jams at every height" (hstop_at), not a number from a failed solve.
+            raise InputError(f"θ = {float(theta_deg):g}° is at or below the Coulomb angle "
+                             "(γ tanθ tanh(μ tanθ) ≤ 1): no layer flows at any height, and "
+                             "the nonlinear predicate b(H) is defined above Φ only")
         self.theta = float(theta_deg)
         self.params = params
         self.N = int(N)

@@ -593,6 +593,10 @@ def _verdict_linear(theta, H, params, N):
 
 
 def _verdict_nonlinear(theta, H, params, N):
+    if float(linear_gain(math.tan(math.radians(theta)), params)) <= 1.0:
+        # The method's rule (hstop_at): θ ≤ Φ jams at every height, no solve.
+        return Verdict("jams", "jams-at-any-height", 0, math.nan,
+                       "θ ≤ Φ: A κ1(H) < 1 at every H, no layer flows")
     pred = NonlinearPredicate(theta, params, N)
     b = pred(H)
     if math.isnan(b):
