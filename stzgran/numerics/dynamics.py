@@ -85,8 +85,13 @@ PREDICATE_N = 64
 DEFAULT_TAU_REL = 1e-7
 #: φ_c as a fraction of the temperature scale √T_ref (backward-shear regularisation).
 DEFAULT_PHI_REG = 1e-8
-#: Largest μ tan θ for which cosh(μζ) and the rates stay finite in double precision.
-_MAX_MU_ZETA = 700.0
+#: Largest μ tan θ accepted. cosh(μζ) itself is finite up to 710, but the rates and the
+#: Jacobian overflow well before: measured by ``stzgran bench`` (θ = 60°, H = 2 H_stop) an
+#: overflow in the kernel residual at μζ = 250, 300, 340 and, without floating-point
+#: traps, a crash in the BDF factorisation ("Factor is exactly singular") at μζ = 346;
+#: at μζ = 129 and 200 the integrator stops with a reported step-size failure. Refusing
+#: μζ > 200 turns the crashes into a clear message.
+_MAX_MU_ZETA = 200.0
 #: Relative tolerance of the integrator.
 DEFAULT_RTOL = 1e-7
 #: Absolute tolerance as a fraction of each unknown's scale: small, because a jamming
