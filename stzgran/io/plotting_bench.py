@@ -159,6 +159,13 @@ def plot_stability(rows, methods):
         ax.set_yticks(range(len(ratios)))
         ax.set_yticklabels(["θ<Φ" if q == 0 else f"{q:g}" for q in ratios] if j == 0
                            else [""] * len(ratios), fontsize=7)
+        naive = [r for r in mine if r.get("naive_outcome") == "wrong"]
+        if naive:
+            # The baseline's forced τ verdict, where it disagrees with the exact one.
+            ax.scatter([thetas.index(r["theta_deg"]) for r in naive],
+                       [ratios.index(r["H_over_hstop"]) for r in naive], marker="x",
+                       c=OUTCOME_COLOURS["wrong"], s=30, linewidths=1.2, zorder=4,
+                       label=f"naive τ verdict wrong ({len(naive)})")
         if 1.0 > min(ratios, default=0) and ratios:
             ax.axhline(sum(q < 1 for q in ratios) - 0.5, color="0.3", lw=0.8)
         ax.set_title(m, fontsize=10)
@@ -180,7 +187,13 @@ def plot_stability(rows, methods):
         ax2.set_ylim(-0.7, len(sets) - 0.3)
         ax2.set_xlabel("point (θ near Φ, mid, steep × H/H_stop; last: θ < Φ)", fontsize=7)
         ax2.grid(True, alpha=0.25)
+    proxies = [plt.Line2D([], [], ls="none", marker=OUTCOME_MARKERS[o], mfc=OUTCOME_COLOURS[o],
+                          mec="k", mew=0.4, ms=7, label=o) for o in OUTCOME_COLOURS]
+    proxies.append(plt.Line2D([], [], ls="none", marker="x", color=OUTCOME_COLOURS["wrong"],
+                              ms=6, label="fixed-point: naive τ verdict wrong"))
+    fig.legend(handles=proxies, loc="lower center", ncol=len(proxies), fontsize=8,
+               frameon=False, bbox_to_anchor=(0.5, -0.01))
     fig.suptitle("Stability map: each method's verdict at one height against the exact "
                  "sign(A κ1(H) − 1)", fontsize=10)
-    fig.tight_layout(rect=(0, 0, 1, 0.96))
+    fig.tight_layout(rect=(0, 0.03, 1, 0.96))
     return fig
