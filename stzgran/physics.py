@@ -44,6 +44,8 @@ from stzgran.parameters import STZParameters
 _COULOMB_XTOL = 1e-15
 #: Relative tolerance on tan Φ (a few ulps).
 _COULOMB_RTOL = 4 * np.finfo(float).eps
+#: log of the largest double: results above it overflow.
+_LOG_FLOAT_MAX = math.log(np.finfo(float).max)
 
 
 def check_angle(theta_deg):
@@ -154,18 +156,20 @@ def shear_cell(theta_deg: float, params: STZParameters) -> ShearCellState:
     zeta = float(stress_ratio(theta_deg))
     phi = coulomb_angle(params)
     K = float(bagnold_coefficient(zeta, params))
-    if not math.isfinite(K):
+    flows = bool(float(linear_gain(zeta, params)) > 1.0)
+    if not flows:
+        return ShearCellState(float(theta_deg), zeta, phi, False, math.nan, 0.0, 0.0)
+    # (E0 K)^{3/2} overflows before K does; the log form tells without raising.
+    log_rate = 1.5 * math.log(params.E0 * K) - 0.5 * math.log(params.alpha) if K > 0 else 0.0
+    if not math.isfinite(K) or log_rate > _LOG_FLOAT_MAX:
         raise InputError(
-            f"μ tan θ = {params.mu * zeta:.4g} is too large: cosh(μζ) overflows double "
+            f"μ tan θ = {params.mu * zeta:.4g} is too large: the rates overflow double "
             "precision; use a smaller μ or angle"
         )
-    flows = bool(float(linear_gain(zeta, params)) > 1.0)
-    if flows:
-        return ShearCellState(
-            float(theta_deg), zeta, phi, True, 1.0 / (params.gamma * zeta),
-            params.E0 * K / params.alpha, (params.E0 * K) ** 1.5 / math.sqrt(params.alpha),
-        )
-    return ShearCellState(float(theta_deg), zeta, phi, False, math.nan, 0.0, 0.0)
+    return ShearCellState(
+        float(theta_deg), zeta, phi, True, 1.0 / (params.gamma * zeta),
+        params.E0 * K / params.alpha, math.exp(log_rate),
+    )
 
 
 @dataclass(frozen=True)

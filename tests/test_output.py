@@ -1,6 +1,7 @@
 """Atomic output: all files or none."""
 
 import json
+import os
 import math
 
 import pytest
@@ -18,6 +19,9 @@ def test_commit_writes_all_files(tmp_path):
     assert sorted(p.name for p in out.iterdir()) == ["a.txt", "b.json"]
     assert json.loads((out / "b.json").read_text()) == {"x": "inf", "y": [1.0, "nan"]}
     assert stage.written == [out / "a.txt", out / "b.json"]
+    mask = os.umask(0)
+    os.umask(mask)
+    assert (out / "a.txt").stat().st_mode & 0o777 == 0o666 & ~mask
 
 
 def test_failure_leaves_nothing(tmp_path):

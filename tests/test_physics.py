@@ -8,6 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.optimize import newton
 
+from stzgran.errors import InputError
 from stzgran.parameters import PAPER_PARAMETERS, STZParameters
 from stzgran.physics import (
     bagnold_coefficient,
@@ -50,12 +51,15 @@ def test_coulomb_angle_solves_its_equation(gamma, mu):
 @given(gamma=positive, mu=positive, theta=st.floats(min_value=0.5, max_value=89.5))
 def test_shear_cell_flows_iff_above_coulomb_angle(gamma, mu, theta):
     params = STZParameters(gamma=gamma, mu=mu)
-    if mu * math.tan(math.radians(theta)) > 700:  # cosh overflows: refused, tested below
-        return
     phi = coulomb_angle(params)
     if abs(theta - phi) < 1e-9:
         return
-    state = shear_cell(theta, params)
+    try:
+        state = shear_cell(theta, params)
+    except InputError as exc:  # rates overflow double precision: refused, tested below
+        assert "overflow" in str(exc)
+        assert mu * math.tan(math.radians(theta)) > 400
+        return
     assert state.flows == (theta > phi)
     assert (bagnold_coefficient(state.zeta, params) > 0) == state.flows
 
@@ -165,8 +169,7 @@ def test_exact_hstop_invariances():
     assert np.all(np.isinf(base[thetas <= coulomb_angle(P)]))
 
 
-def test_shear_cell_refuses_overflowing_rates():
-    from stzgran.errors import InputError
-
-    with pytest.raises(InputError, match="overflows"):
-        shear_cell(89.5, STZParameters(mu=20.0))
+@pytest.mark.parametrize("gamma, mu, theta", [(10.23, 20.0, 89.5), (1.0, 17.0, 88.0)])
+def test_shear_cell_refuses_overflowing_rates(gamma, mu, theta):
+    with pytest.raises(InputError, match="overflow"):
+        shear_cell(theta, STZParameters(gamma=gamma, mu=mu))

@@ -94,6 +94,8 @@ class OutputSet:
                 fd, tmp = tempfile.mkstemp(prefix=f".{name}.", dir=self.out_dir)
                 with os.fdopen(fd, "wb") as out, open(src, "rb") as inp:
                     out.write(inp.read())
+                # mkstemp creates 0600 files; results get the usual umask-based mode.
+                os.chmod(tmp, _FILE_MODE & ~_current_umask())
                 os.replace(tmp, dest)
                 final.append(dest)
         finally:
@@ -109,6 +111,16 @@ class OutputSet:
             self._staging.rmdir()
             self._staging = None
         self._staged = {}
+
+
+#: Mode of result files before the umask (rw for everyone, like open() would give).
+_FILE_MODE = 0o666
+
+
+def _current_umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def _jsonable(obj):
