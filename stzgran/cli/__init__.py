@@ -11,6 +11,7 @@ import stzgran
 from stzgran.cli.common import StzgranGroup
 from stzgran.cli.shear import shear
 from stzgran.cli.hstop import hstop
+from stzgran.cli.paper import paper
 
 
 @click.group(cls=StzgranGroup, context_settings={"help_option_names": ["-h", "--help"]})
@@ -26,3 +27,4 @@ def main():
 
 main.add_command(shear)
 main.add_command(hstop)
+main.add_command(paper)

@@ -1,0 +1,48 @@
+"""``stzgran paper``: every result of the paper, recomputed and judged, and the flow rule."""
+
+import sys
+
+import click
+
+from stzgran.cli.common import parameter_options, progress, report_written
+
+#: Default output folder of this command (a sub-folder: it writes many files).
+DEFAULT_OUT = "results/paper"
+
+
+def _command_line():
+    """The command line as typed (``stzgran paper …``) when it can be told from sys.argv."""
+    args = sys.argv[1:]
+    return ["stzgran", *args] if args[:1] == ["paper"] else list(sys.argv)
+
+
+@click.command()
+@click.option("--quick", is_flag=True,
+              help="Reduced version (fewer angles, heights and stresses); what the tests run.")
+@click.option("--quiet", is_flag=True, help="No progress bar.")
+@parameter_options
+@click.option("--out", "out_dir", type=click.Path(file_okay=False), default=DEFAULT_OUT,
+              show_default=True, help="Folder for the CSV, PNG, JSON and summary.md outputs.")
+def paper(quick, quiet, params, out_dir):
+    """Each statement of Lemaître (2002) against the numbers stzgran computes.
+
+    Writes, per statement, <key>.csv, <key>.png and <key>.json (sidecar), then paper.csv
+    (one row per statement with its verdict), summary.md (claim, computed numbers, checks
+    and verdict side by side, generated from the numbers) and paper.json.
+
+    Example: stzgran paper --out results/paper
+    """
+    from stzgran.io.output import OutputSet
+    from stzgran.studies.paper import STATEMENTS, paper_settings, run_paper, write_paper
+
+    settings = paper_settings(quick)
+    with progress(None, "paper", quiet, length=len(STATEMENTS)) as bar:
+        report = run_paper(params, settings, on_statement=lambda func: bar.update(1))
+    with OutputSet(out_dir) as out:
+        write_paper(report, out, _command_line())
+    report_written(out.written)
+    width = max(len(s.title) for s in report.statements)
+    for s in report.statements:
+        click.echo(f"{s.title:<{width}}  {s.verdict}"
+                   + (f" (needs {s.needs})" if s.needs else ""))
+    click.echo(f"computed in {report.wall_time_s:.1f} s; summary: {out_dir}/summary.md")

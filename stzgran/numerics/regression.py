@@ -1,0 +1,116 @@
+"""Small least-squares fits used to measure scaling laws: power laws and proportionality.
+
+Both return the estimate with its standard error from the ordinary least-squares formulas
+(residual variance over the degrees of freedom), so a measured exponent can be compared
+with a claimed one with an error bar rather than by eye.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from stzgran.errors import InputError
+
+
+@dataclass(frozen=True)
+class PowerLawFit:
+    """y ≈ prefactor · x^exponent, fitted on (log x, log y).
+
+    Attributes
+    ----------
+    exponent, exponent_se : float
+        Slope of log y against log x and its standard error (NaN with two points).
+    prefactor : float
+        exp(intercept).
+    max_log_residual : float
+        Largest |log y − fit| over the points: how far the data are from a power law.
+    n : int
+        Number of points.
+    """
+
+    exponent: float
+    exponent_se: float
+    prefactor: float
+    max_log_residual: float
+    n: int
+
+
+def power_law_fit(x, y) -> PowerLawFit:
+    """Fit y = a x^b by least squares on the logarithms.
+
+    Parameters
+    ----------
+    x, y : array_like, shape (n,)
+        Positive values, n ≥ 2, x not all equal. Non-positive y gives NaN results (the
+        law cannot hold), not an exception, so a failed physical claim stays visible.
+    """
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    if x.shape != y.shape or x.ndim != 1 or x.size < 2:
+        raise InputError("a power-law fit needs two 1-D arrays of the same length ≥ 2")
+    if np.any(x <= 0):
+        raise InputError("a power-law fit needs positive abscissae")
+    if np.any(~np.isfinite(y)) or np.any(y <= 0):
+        nan = math.nan
+        return PowerLawFit(nan, nan, nan, nan, int(x.size))
+    lx, ly = np.log(x), np.log(y)
+    sxx = float(np.sum((lx - lx.mean()) ** 2))
+    if sxx == 0.0:
+        raise InputError("a power-law fit needs at least two distinct abscissae")
+    slope = float(np.sum((lx - lx.mean()) * (ly - ly.mean())) / sxx)
+    intercept = float(ly.mean() - slope * lx.mean())
+    resid = ly - (intercept + slope * lx)
+    dof = x.size - 2
+    se = math.sqrt(float(np.sum(resid ** 2)) / dof / sxx) if dof > 0 else math.nan
+    return PowerLawFit(slope, se, math.exp(intercept), float(np.max(np.abs(resid))),
+                       int(x.size))
+
+
+@dataclass(frozen=True)
+class ProportionalFit:
+    """y ≈ β x (a line through the origin).
+
+    Attributes
+    ----------
+    beta, beta_se : float
+        Least-squares slope and its standard error.
+    relative_scatter : float
+        RMS of y/(β x) − 1: the spread of the data about the line, as a fraction.
+    max_relative_deviation : float
+        Largest |y/(β x) − 1|.
+    n : int
+    """
+
+    beta: float
+    beta_se: float
+    relative_scatter: float
+    max_relative_deviation: float
+    n: int
+
+
+def proportional_fit(x, y) -> ProportionalFit:
+    """Fit y = β x by ordinary least squares through the origin.
+
+    β = Σxy / Σx², and se(β) = s / √Σx² with s² = Σ(y − βx)² / (n − 1).
+
+    Parameters
+    ----------
+    x, y : array_like, shape (n,)
+        n ≥ 2, x positive.
+    """
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    if x.shape != y.shape or x.ndim != 1 or x.size < 2:
+        raise InputError("a proportional fit needs two 1-D arrays of the same length ≥ 2")
+    if np.any(~np.isfinite(x)) or np.any(x <= 0) or np.any(~np.isfinite(y)):
+        raise InputError("a proportional fit needs finite values and positive abscissae")
+    sxx = float(np.sum(x * x))
+    beta = float(np.sum(x * y) / sxx)
+    resid = y - beta * x
+    se = math.sqrt(float(np.sum(resid ** 2)) / (x.size - 1) / sxx)
+    rel = y / (beta * x) - 1.0 if beta != 0 else np.full_like(x, math.inf)
+    return ProportionalFit(beta, se, float(np.sqrt(np.mean(rel ** 2))),
+                           float(np.max(np.abs(rel))), int(x.size))
