@@ -222,3 +222,27 @@ def test_integrated_cell_rejects_bad_input():
         integrate_shear_cell(24.0, 1.0, PAPER, 0.5)
     with pytest.raises(InputError, match="angle"):
         integrate_shear_cell(95.0, 1.0, PAPER, 10.0)
+
+
+def test_flow_rule_fit_recovers_beta_and_measures_the_collapse():
+    rng = np.random.default_rng(7)
+    thetas = np.repeat([21.0, 24.0, 28.0], 8)
+    hstop = {21.0: 3.1, 24.0: 1.74, 28.0: 1.05}
+    hs = np.array([hstop[t] for t in thetas])
+    H = hs * np.tile(np.linspace(1.5, 12.0, 8), 3)
+    beta = 0.136
+    # Synthetic flows on Pouliquen's law with g = 1, 1 % noise: β back within 3 se.
+    u = beta * H / hs * np.sqrt(H) * (1 + 0.01 * rng.standard_normal(H.size))
+    fit = study.flow_rule_fit(thetas, H, u, hs)
+    assert abs(fit.beta - beta) <= 3 * fit.beta_se and fit.beta_se < 0.01 * beta
+    assert 0.005 < fit.relative_scatter < 0.02 and fit.beta_spread < 0.05
+    assert fit.thetas == (21.0, 24.0, 28.0) and fit.n == 24
+    # g enters as √(gH): the same flows measured with g = 4 give β/2.
+    assert study.flow_rule_fit(thetas, H, u, hs, g=4.0).beta == pytest.approx(fit.beta / 2)
+    # Flows whose β depends on the angle do not collapse, and the fit says by how much.
+    per_angle = {21.0: 0.05, 24.0: 0.085, 28.0: 0.11}
+    u2 = np.array([per_angle[t] for t in thetas]) * H / hs * np.sqrt(H)
+    bad = study.flow_rule_fit(thetas, H, u2, hs)
+    assert bad.beta_by_theta == pytest.approx((0.05, 0.085, 0.11), rel=1e-12)
+    assert bad.beta_spread == pytest.approx((0.11 - 0.05) / bad.beta, rel=1e-12)
+    assert bad.relative_scatter > 0.2

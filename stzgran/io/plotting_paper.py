@@ -18,6 +18,16 @@ def _plt():
     return plt
 
 
+def _plain_log_ticks(axis, values):
+    """Major ticks at ``values`` written plainly, no minor labels (they overlap on short
+    log axes)."""
+    from matplotlib.ticker import FixedLocator, NullFormatter, ScalarFormatter
+
+    axis.set_major_locator(FixedLocator(values))
+    axis.set_major_formatter(ScalarFormatter())
+    axis.set_minor_formatter(NullFormatter())
+
+
 def _col(statement, name):
     return np.asarray(statement.table[name])
 
@@ -83,13 +93,14 @@ def plot_thick_layer(statement):
         axes[1].plot(_col(statement, "y_over_H")[sel], u / u[-1], label=f"H = {h:g}")
     sel = H == H.max()
     axes[1].plot(_col(statement, "y_over_H")[sel], _col(statement, "u_shape_reference")[sel],
-                 "k:", label="1 − (1 − y/H)^{3/2}")
+                 "k:", label="1 − (1 − y/H)$^{3/2}$")
     heights = np.array(sorted(set(H.tolist())))
     tops = np.array([_col(statement, "u")[H == h][-1] for h in heights])
     fit = statement.data["fit"]
     axes[2].loglog(heights, tops, "o")
     axes[2].loglog(heights, fit.prefactor * heights ** fit.exponent, "-",
                    label=f"exponent {fit.exponent:.6f}")
+    _plain_log_ticks(axes[2].xaxis, heights)
     axes[0].set_xlabel("depth H − y")
     axes[0].set_ylabel("T")
     axes[1].set_xlabel("y/H")

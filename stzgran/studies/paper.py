@@ -329,6 +329,75 @@ def statement_thick_layer(params: STZParameters, settings: PaperSettings) -> Sta
     )
 
 
+# --------------------------------------------------------------------------- flow rule
+
+@dataclass(frozen=True)
+class FlowRuleFit:
+    """Pouliquen's flow rule ū/√(gH) = β H/H_stop(θ) fitted to a set of steady flows.
+
+    Attributes
+    ----------
+    beta, beta_se : float
+        Least-squares β of y = β x through the origin (x = H/H_stop, y = ū/√(gH)) over all
+        flows, and its standard error.
+    relative_scatter : float
+        RMS of y/(β x) − 1 over all flows: how far the flows are from collapsing on one
+        line (0 for a perfect collapse).
+    max_relative_deviation : float
+        Largest |y/(β x) − 1|.
+    thetas : tuple of float
+        The angles, sorted.
+    beta_by_theta, scatter_by_theta : tuple of float
+        β fitted at each angle alone, and the RMS of y/(β x) − 1 of that angle's flows
+        about the *global* line.
+    beta_spread : float
+        (max − min)/β of the per-angle β: the angle dependence a collapse would remove.
+    n : int
+        Number of flows.
+    """
+
+    beta: float
+    beta_se: float
+    relative_scatter: float
+    max_relative_deviation: float
+    thetas: tuple
+    beta_by_theta: tuple
+    scatter_by_theta: tuple
+    beta_spread: float
+    n: int
+
+
+def flow_rule_fit(theta_deg, H, mean_velocity, hstop, g: float = 1.0) -> FlowRuleFit:
+    """Fit β in ū/√(gH) = β H/H_stop(θ), overall and per angle.
+
+    Parameters
+    ----------
+    theta_deg, H, mean_velocity, hstop : array_like, shape (n,)
+        One entry per steady flow: angle (degrees), height, depth-averaged velocity ū,
+        and H_stop at that angle (H > H_stop).
+    g : float
+        Gravity in the model's units (ρg = 1 with ρ = 1 gives g = 1).
+    """
+    from stzgran.numerics.regression import proportional_fit
+
+    theta = np.asarray(theta_deg, dtype=float)
+    H = np.asarray(H, dtype=float)
+    x = H / np.asarray(hstop, dtype=float)
+    y = np.asarray(mean_velocity, dtype=float) / np.sqrt(g * H)
+    fit = proportional_fit(x, y)
+    thetas = tuple(sorted(set(theta.tolist())))
+    per_beta, per_scatter = [], []
+    for th in thetas:
+        sel = theta == th
+        per_beta.append(float(np.sum(x[sel] * y[sel]) / np.sum(x[sel] ** 2)))
+        rel = y[sel] / (fit.beta * x[sel]) - 1.0
+        per_scatter.append(float(np.sqrt(np.mean(rel ** 2))))
+    spread = (max(per_beta) - min(per_beta)) / fit.beta
+    return FlowRuleFit(fit.beta, fit.beta_se, fit.relative_scatter,
+                       fit.max_relative_deviation, thetas, tuple(per_beta),
+                       tuple(per_scatter), float(spread), fit.n)
+
+
 # --------------------------------------------------------------------------- not yet
 
 def _needs(key, title, source, claim, needs) -> Statement:
