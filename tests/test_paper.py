@@ -13,7 +13,7 @@ from stzgran.errors import InputError
 from stzgran.numerics.regression import power_law_fit, proportional_fit
 from stzgran.numerics.shear_cell_dynamics import integrate_shear_cell, loglog_slope
 from stzgran.parameters import STZParameters
-from stzgran.physics import coulomb_angle, shear_cell
+from stzgran.physics import coulomb_angle, hstop_exact, shear_cell
 from stzgran.studies import paper as study
 from stzgran.studies.records import (AGREES, DISAGREES, NOT_COMPUTED, Statement, at_least,
                                      at_most, render_summary, within)
@@ -86,6 +86,8 @@ def test_quick_run_verdicts_with_the_papers_parameters(quick_run):
     verdicts = {s["key"]: s["verdict"] for s in statements}
     for key in ("coulomb", "bagnold", "thick_layer"):
         assert verdicts[key] == AGREES
+    # The bundled table is not the STZ curve's shape (see test_fig1d_verdict_follows_the_table).
+    assert verdicts["fig1d_hstop"] == DISAGREES
     assert "agrees" in result.output
 
 
@@ -123,6 +125,21 @@ def test_flowing_statements_fail_where_the_model_jams(func):
     jammed = func(JAMMED_AT_24, QUICK)
     assert jammed.verdict == DISAGREES
     assert any(math.isnan(c.value) or not c.passed for c in jammed.checks)
+
+
+def test_fig1d_verdict_follows_the_table(tmp_path):
+    # On the bundled table (sampled from an empirical law) the STZ curve misses by > 10 %.
+    bundled = study.statement_fig1d_hstop(PAPER, QUICK)
+    assert bundled.verdict == DISAGREES
+    assert bundled.checks[0].passed  # the numerical H_stop itself is right
+    # A table drawn from the STZ threshold with the paper's parameters: every check passes.
+    theta = np.arange(19.0, 30.0, 0.5)
+    path = tmp_path / "stz.csv"
+    pd.DataFrame({"theta_deg": theta, "hstop_d": hstop_exact(theta, PAPER)}).to_csv(
+        path, index=False)
+    own = study.statement_fig1d_hstop(PAPER, QUICK, table_path=path)
+    assert own.verdict == AGREES, [(c.name, c.value) for c in own.checks]
+    assert own.values["RMS ln(H/H_data), paper's parameters"] < 1e-9
 
 
 def test_not_computed_statements_have_no_numbers():

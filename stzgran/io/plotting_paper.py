@@ -113,3 +113,31 @@ def plot_thick_layer(statement):
                  f"({statement.settings.get('model', '')} model)", fontsize=9)
     fig.tight_layout()
     return fig
+
+
+def plot_fig1d(statement):
+    """H_stop(θ): numerical curve with the paper's parameters, the fit, the table."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6.4, 4.6))
+    theta = _col(statement, "theta_deg")
+    d = statement.data
+    p, f = d["params"], d["fitted"]
+    ax.semilogy(theta, _col(statement, "hstop_paper_linear"), "-", color="C0",
+                label=f"STZ, paper's γ = {p.gamma:g}, μ = {p.mu:g}, ℓ = {p.ell:g} "
+                      "(linear method)")
+    ax.semilogy(theta, _col(statement, "hstop_fit"), "-", color="C2",
+                label=f"STZ fit γ = {f.gamma:.4g}, μ = {f.mu:.3g}, ℓ = {f.ell:.3g} "
+                      f"(RMS {d['fit'].rms:.3g})")
+    data = _col(statement, "hstop_table")
+    keep = np.isfinite(data)
+    label = d["table_label"].replace(" (", "\n(")
+    ax.semilogy(theta[keep], data[keep], "o", mfc="none", color="C3", label=label)
+    ax.axvline(d["phi"], color="C0", ls=":", lw=1, label=f"Φ = {d['phi']:.2f}° (paper)")
+    ax.axvline(d["phi_fit"], color="C2", ls=":", lw=1, label=f"Φ = {d['phi_fit']:.2f}° (fit)")
+    ax.set_xlabel("θ (degrees)")
+    ax.set_ylabel("H_stop (bead diameters)")
+    ax.grid(True, which="both", alpha=0.25)
+    ax.legend(fontsize=7)
+    ax.set_title("Fig. 1(d): jamming threshold H_stop(θ)", fontsize=10)
+    fig.tight_layout()
+    return fig

@@ -57,6 +57,8 @@ class PaperSettings:
         Heights (≫ ℓ) of the thick-layer study.
     thick_N : int
         Mesh intervals per profile.
+    hstop_thetas_deg : tuple of float
+        Angles of the H_stop(θ) curve (those ≤ Φ are dropped).
     """
 
     quick: bool = False
@@ -68,6 +70,7 @@ class PaperSettings:
     thick_theta_deg: float = 24.0
     thick_heights: tuple = (20.0, 40.0, 80.0, 160.0)
     thick_N: int = 4000
+    hstop_thetas_deg: tuple = tuple(np.arange(18.0, 32.001, 0.25).tolist())
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -79,7 +82,8 @@ def paper_settings(quick: bool = False) -> PaperSettings:
         return PaperSettings()
     return PaperSettings(quick=True, coulomb_margins_deg=(1.0,), coulomb_t_end=1e6,
                          bagnold_thetas_deg=(24.0,), bagnold_sigmas=(0.1, 1.0, 10.0),
-                         thick_heights=(20.0, 80.0), thick_N=1000)
+                         thick_heights=(20.0, 80.0), thick_N=1000,
+                         hstop_thetas_deg=tuple(np.arange(18.0, 32.001, 1.0).tolist()))
 
 
 # --------------------------------------------------------------------------- shear cell
@@ -415,15 +419,103 @@ def statement_fig1_profiles(params: STZParameters, settings: PaperSettings) -> S
         "the nonlocal steady solver (issue 3, stzgran.numerics.steady)")
 
 
-def statement_fig1d_hstop(params: STZParameters, settings: PaperSettings) -> Statement:
-    """Fig. 1(d): H_stop(θ) against the reference table, and the fit."""
-    return _needs(
-        "fig1d_hstop", "Fig. 1(d): H_stop(θ) against the reference table, and the fit",
-        f"{PAPER}, Fig. 1(d) and abstract",
-        ("“For an angle θ of the plane, the system jams below some critical height "
-         "H_stop(θ), and the critical curve obtained fits remarkably well experimental "
-         "data” (γ = 10.23, μ = 0.98, ℓ = 0.99)."),
-        "the H_stop sweep (issue 4, stzgran.numerics.bisection) and the fit (issue 5)")
+#: Agreement of the numerical H_stop (linear-stability method) with the exact threshold:
+#: issue 4's accuracy goal for every method, 1e-6 relative (measured ~2e-11).
+HSTOP_NUMERICAL_RTOL = 1e-6
+#: “Fits remarkably well”, read as: RMS of ln(H_model/H_data) ≤ 0.1, i.e. H_stop within
+#: about 10 % on average. This is our reading of the words, not a number from the paper.
+FIT_RMS_TOL = 0.1
+
+
+def statement_fig1d_hstop(params: STZParameters, settings: PaperSettings,
+                          table_path=None) -> Statement:
+    """Fig. 1(d): H_stop(θ), numerically, against a reference table; and the STZ fit.
+
+    Parameters
+    ----------
+    table_path : str or Path, optional
+        Reference H_stop table (default: the bundled Forterre & Pouliquen 2003 table).
+    """
+    from stzgran.io.data import load_hstop_table
+    from stzgran.io.plotting_paper import plot_fig1d
+    from stzgran.numerics import fitting
+    from stzgran.numerics.hstop import hstop_sweep
+    from stzgran.physics import coulomb_angle, hstop_exact
+
+    table = load_hstop_table(table_path)
+    grid = np.asarray(settings.hstop_thetas_deg, dtype=float)
+    phi = coulomb_angle(params)
+    grid = grid[grid > phi]
+    # The numerical curve: bracketing root finder on the discretised linear-stability
+    # predicate (not the closed form), on the grid and at the table's angles.
+    angles = np.unique(np.concatenate([grid, table.theta_deg]))
+    results = hstop_sweep(angles, params, method="linear")
+    failed = [r for r in results if not r.ok]
+    h_num = np.array([r.hstop for r in results])
+    h_exact = hstop_exact(angles, params)
+    rel_err = float(np.max(np.abs(h_num / h_exact - 1.0))) if not failed else math.nan
+    at_table = np.searchsorted(angles, table.theta_deg)
+    h_paper_table = h_num[at_table]
+    paper_rms = fitting.rms_log_residual(h_paper_table, table.hstop)
+    fit = fitting.fit_stz(table.theta_deg, table.hstop, base=params)
+    fitted = params.with_(**fit.values)
+    h_fit = hstop_exact(angles, fitted)
+    data_col = np.full(angles.size, np.nan)
+    data_col[at_table] = table.hstop
+    checks = [
+        at_most("numerical H_stop (linear method) against the exact threshold: max "
+                "relative difference", rel_err, HSTOP_NUMERICAL_RTOL),
+        at_most("paper's (γ, μ, ℓ) on the reference table: RMS ln(H_model/H_data)",
+                paper_rms, FIT_RMS_TOL),
+        at_most("STZ refitted to the reference table: RMS ln(H_model/H_data)", fit.rms,
+                FIT_RMS_TOL),
+    ]
+    values = {"Φ, paper's parameters (°)": phi,
+              "RMS ln(H/H_data), paper's parameters": paper_rms,
+              "RMS ln(H/H_data), STZ fit": fit.rms,
+              "fit γ": fit.values["gamma"], "fit μ": fit.values["mu"],
+              "fit ℓ": fit.values["ell"], "fit Φ (°)": coulomb_angle(fitted)}
+    for name in fitting.STZ_NAMES:
+        if name in fit.std_errors:
+            values[f"fit {fitting.SYMBOLS[name]} standard error"] = fit.std_errors[name]
+    notes = [
+        f"Reference table: {table.label}. It is sampled from the empirical law "
+        "H_stop = L (tan θ2 − tan θ)/(tan θ − tan θ1), not Pouliquen's 1999 measurements "
+        "the paper compared with (not available to this project); the law itself fits it "
+        "to rounding.",
+        f"The STZ fit (least squares on ln H_stop, issue 5): {fit.degeneracy.summary}"
+        + (f"; at a bound: {', '.join(f'{k} ({v})' for k, v in fit.at_bound.items())}"
+           if fit.at_bound else "") + f"; least_squares status {fit.status}.",
+        "The STZ threshold diverges as (θ − Φ)^(-1/2) near Φ, the empirical law as "
+        "(θ − θ1)^(-1): the shapes differ, which no choice of (γ, μ, ℓ) removes.",
+        f"“Fits remarkably well” is read as RMS ≤ {FIT_RMS_TOL:g}; that threshold is ours.",
+    ]
+    return Statement(
+        key="fig1d_hstop",
+        title="Fig. 1(d): H_stop(θ) against the reference table, and the fit",
+        source=f"{PAPER}, Fig. 1(d) and abstract",
+        claim=("“For an angle θ of the plane, the system jams below some critical height "
+               "H_stop(θ), and the critical curve obtained fits remarkably well "
+               "experimental data” (Fig. 1(d): γ = 10.23, μ = 0.98, ℓ = 0.99)."),
+        computed=(f"H_stop(θ) for {angles.size} angles from {angles.min():g}° to "
+                  f"{angles.max():g}° by the linear-stability method (bracketing root "
+                  "finder on the discretised kernel's principal eigenvalue, Richardson-"
+                  "extrapolated; stzgran.numerics.hstop), checked against the exact "
+                  "threshold; compared with the reference table on RMS of "
+                  "ln(H_model/H_data); (γ, μ, ℓ) refitted to the table (stzgran.numerics."
+                  "fitting.fit_stz)."),
+        method="hstop_sweep(method='linear') + fit_stz",
+        checks=checks, values=values,
+        table={"theta_deg": angles, "hstop_paper_linear": h_num, "hstop_paper_exact": h_exact,
+               "hstop_fit": h_fit, "hstop_table": data_col,
+               "status": [r.status for r in results]},
+        plot=plot_fig1d,
+        data={"phi": phi, "phi_fit": coulomb_angle(fitted), "fit": fit,
+              "table_label": table.label, "params": params, "fitted": fitted},
+        settings={"thetas_deg": angles.tolist(), "hstop_method": "linear",
+                  "table": table.source, "fit": "fit_stz (least squares on ln H_stop)"},
+        notes=notes,
+    )
 
 
 def statement_hstop_independence(params: STZParameters, settings: PaperSettings) -> Statement:
