@@ -2,6 +2,7 @@
 
 import json
 import math
+from dataclasses import replace
 
 import numpy as np
 import pandas as pd
@@ -43,7 +44,8 @@ def test_quick_run_writes_every_file(quick_run):
     statements = meta["results"]["statements"]
     assert [s["key"] for s in statements] == ["coulomb", "bagnold", "thick_layer",
                                               "fig1_profiles", "fig1d_hstop",
-                                              "hstop_independence", "flow_rule"]
+                                              "hstop_independence", "flow_rule",
+                                              "velocity_scale"]
     expected = {"paper.csv", "paper.json", "summary.md"}
     for s in statements:
         if s["verdict"] == NOT_COMPUTED:
@@ -84,10 +86,13 @@ def test_quick_run_verdicts_with_the_papers_parameters(quick_run):
     out, result = quick_run
     statements = json.loads((out / "paper.json").read_text())["results"]["statements"]
     verdicts = {s["key"]: s["verdict"] for s in statements}
-    for key in ("coulomb", "bagnold", "thick_layer"):
-        assert verdicts[key] == AGREES
-    # The bundled table is not the STZ curve's shape (see test_fig1d_verdict_follows_the_table).
-    assert verdicts["fig1d_hstop"] == DISAGREES
+    for key in ("coulomb", "bagnold", "thick_layer", "hstop_independence",
+                "velocity_scale"):
+        assert verdicts[key] == AGREES, key
+    # The findings (each flipped by a test below): no bump at H = 5, the bundled table is
+    # not the STZ curve's shape, the model's flows do not collapse on Pouliquen's rule.
+    for key in ("fig1_profiles", "fig1d_hstop", "flow_rule"):
+        assert verdicts[key] == DISAGREES, key
     assert "agrees" in result.output
 
 
@@ -119,12 +124,74 @@ def test_coulomb_verdict_flips_for_a_wrong_angle():
     assert all("+" in name for name in _failed(low)) and _failed(low)
 
 
-@pytest.mark.parametrize("func", [study.statement_bagnold, study.statement_thick_layer])
-def test_flowing_statements_fail_where_the_model_jams(func):
-    assert func(PAPER, QUICK).verdict == AGREES
-    jammed = func(JAMMED_AT_24, QUICK)
+def test_bagnold_fails_where_the_cell_jams():
+    assert study.statement_bagnold(PAPER, QUICK).verdict == AGREES
+    jammed = study.statement_bagnold(JAMMED_AT_24, QUICK)
     assert jammed.verdict == DISAGREES
     assert any(math.isnan(c.value) or not c.passed for c in jammed.checks)
+
+
+def test_thick_layer_verdict_needs_thick_layers():
+    # Layers of 2–3.5 H_stop are not in the H ≫ ℓ limit: the thick-layer laws fail there.
+    thin = replace(QUICK, thick_heights=(3.5, 4.0, 5.0, 6.0))
+    st = study.statement_thick_layer(PAPER, thin)
+    assert st.verdict == DISAGREES
+    assert not st.checks[0].passed  # T is visibly curved in the bulk
+
+
+def test_profile_features_detected_from_the_numbers():
+    H, ell, bulk = 20.0, 1.0, 0.22
+    y = H * (1 - (1 - np.linspace(0, 1, 2001)) ** 2)
+    rise = 0.08 * np.exp(-y / ell)
+    bump = 0.01 * np.exp(-((H - y - 1.0) / 0.4) ** 2)
+    top = np.sqrt(np.clip((H - y) / 0.05, 0, 1))  # → 0 as √(H − y) in the last 0.05
+    with_bump = (bulk + rise + bump) * top
+    found = study.find_bump(y, with_bump, H)
+    assert found is not None and abs(H - found["y"] - 1.0) < 0.05
+    assert found["height"] == pytest.approx(0.01 / bulk, rel=0.05)
+    assert study.find_bump(y, (bulk + rise) * top, H) is None
+    r, half = study.base_rise(y, with_bump, bulk, ell)
+    assert r == pytest.approx(0.08 / bulk, rel=1e-3)
+    assert half == pytest.approx(math.log(2), abs=0.01)
+    assert study.top_exponent(y, with_bump, H) == pytest.approx(0.5, abs=1e-6)
+
+
+def test_fig1_profiles_verdict_flips_with_the_heights():
+    full = study.statement_fig1_profiles(PAPER, QUICK)
+    assert full.verdict == DISAGREES
+    assert _failed(full) == ["H = 5: small bump below the surface, Δ_bump/Δ_valley − 1 "
+                             "(0 if none)"]
+    thicker = study.statement_fig1_profiles(PAPER, replace(QUICK, profile_heights=(10.0, 40.0)))
+    assert thicker.verdict == AGREES
+
+
+def test_hstop_independence_verdict_flips_for_a_method_that_depends_on_E0():
+    def fake(theta, p):  # an H_stop that moves with E0 by 0.1 % per decade
+        return float(hstop_exact(theta, p)) * p.E0 ** 4e-4, 1e-8
+    st = study.statement_hstop_independence(PAPER, QUICK, threshold=fake)
+    assert st.verdict == DISAGREES
+    assert not st.checks[0].passed
+
+
+def test_flow_rule_verdict_flips_for_flows_on_pouliquens_law():
+    def pouliquen(theta, H, p):
+        return 0.136 * H / float(hstop_exact(theta, p)) * math.sqrt(H)
+    st = study.statement_flow_rule(PAPER, QUICK, velocity=pouliquen)
+    assert st.verdict == AGREES
+    assert st.values["β (all flows)"] == pytest.approx(0.136, rel=1e-12)
+    model = study.statement_flow_rule(PAPER, QUICK)
+    assert model.verdict == DISAGREES and model.values["β (all flows)"] < 0.136
+
+
+def test_velocity_scale_verdict_flips_for_a_wrong_scaling():
+    def linear_in_E0(theta, H, p):  # ū ∝ E0/√α: the wrong exponent in E0
+        return p.E0 / math.sqrt(p.alpha) * H
+    st = study.statement_velocity_scale(PAPER, QUICK, velocity=linear_in_E0)
+    assert st.verdict == DISAGREES
+    failed = _failed(st)
+    # The E0 exponents and β's ratio fail; the α exponents (right in the fake) pass.
+    assert failed and all("in E0" in n or "β(2E0, 4α)" in n for n in failed)
+    assert any("β(2E0, 4α)" in n for n in failed)
 
 
 def test_fig1d_verdict_follows_the_table(tmp_path):

@@ -82,35 +82,45 @@ def plot_bagnold(statement):
 
 
 def plot_thick_layer(statement):
-    """T against depth, u/u(H) against the paper's shape, and u(H) against H."""
+    """T against depth, u/u(H) against the paper's shape, u(H) and its local exponent."""
     plt = _plt()
-    fig, axes = plt.subplots(1, 3, figsize=(12, 3.6))
+    fig, axes = plt.subplots(2, 2, figsize=(10, 7))
+    axes = axes.ravel()
     H, y = _col(statement, "H"), _col(statement, "y")
-    for h in sorted(set(H.tolist())):
+    heights = np.array(sorted(set(H.tolist())))
+    for h in heights:
         sel = H == h
-        axes[0].plot(h - y[sel], _col(statement, "T")[sel], label=f"H = {h:g}")
+        depth = (h - y[sel]) / h
+        axes[0].plot(depth, _col(statement, "T")[sel] / h, label=f"H = {h:g}")
         u = _col(statement, "u")[sel]
         axes[1].plot(_col(statement, "y_over_H")[sel], u / u[-1], label=f"H = {h:g}")
-    sel = H == H.max()
+    sel = H == heights.max()
     axes[1].plot(_col(statement, "y_over_H")[sel], _col(statement, "u_shape_reference")[sel],
                  "k:", label="1 − (1 − y/H)$^{3/2}$")
-    heights = np.array(sorted(set(H.tolist())))
     tops = np.array([_col(statement, "u")[H == h][-1] for h in heights])
     fit = statement.data["fit"]
-    axes[2].loglog(heights, tops, "o")
-    axes[2].loglog(heights, fit.prefactor * heights ** fit.exponent, "-",
-                   label=f"exponent {fit.exponent:.6f}")
+    axes[2].loglog(heights, tops, "o", label="u(H), nonlocal")
+    axes[2].loglog(heights, tops[-1] * (heights / heights[-1]) ** 1.5, "k:",
+                   label="∝ H$^{3/2}$ (through the largest H)")
     _plain_log_ticks(axes[2].xaxis, heights)
-    axes[0].set_xlabel("depth H − y")
-    axes[0].set_ylabel("T")
+    mid, e = statement.data["mid_heights"], statement.data["local_exponents"]
+    axes[3].semilogx(mid, e, "o-", label="d ln u(H)/d ln H between successive H")
+    axes[3].axhline(1.5, color="k", ls=":", label="3/2")
+    axes[3].axhline(statement.data["e_inf"], color="C3", ls="--",
+                    label=f"extrapolated to H → ∞: {statement.data['e_inf']:.5f}")
+    _plain_log_ticks(axes[3].xaxis, np.round(mid, 1))
+    axes[0].set_xlabel("depth (H − y)/H")
+    axes[0].set_ylabel("T/H")
     axes[1].set_xlabel("y/H")
     axes[1].set_ylabel("u/u(H)")
     axes[2].set_xlabel("H")
     axes[2].set_ylabel("u(H)")
+    axes[3].set_xlabel("H")
+    axes[3].set_ylabel("local exponent of u(H)")
     for ax in axes:
         ax.legend(fontsize=7)
-    fig.suptitle(f"Thick layer at θ = {statement.data['theta_deg']:g}° "
-                 f"({statement.settings.get('model', '')} model)", fontsize=9)
+    fig.suptitle(f"Thick layer at θ = {statement.data['theta_deg']:g}°, nonlocal steady "
+                 f"solutions (one-power-law fit over all H: {fit.exponent:.4f})", fontsize=9)
     fig.tight_layout()
     return fig
 
@@ -139,5 +149,122 @@ def plot_fig1d(statement):
     ax.grid(True, which="both", alpha=0.25)
     ax.legend(fontsize=7)
     ax.set_title("Fig. 1(d): jamming threshold H_stop(θ)", fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+#: Line styles of Fig. 1 in the paper: H = 5 solid, 10 dashed, 20 dot-dashed, 40 dotted.
+_FIG1_STYLES = ("-", "--", "-.", ":")
+
+
+def plot_fig1_profiles(statement):
+    """Fig. 1(a–c): Δ, T and u against y/H, one curve per H, features marked."""
+    plt = _plt()
+    fig, axes = plt.subplots(1, 3, figsize=(12, 3.8))
+    H = _col(statement, "H")
+    d = statement.data
+    for k, h in enumerate(sorted(set(H.tolist()))):
+        sel = H == h
+        style = _FIG1_STYLES[k % len(_FIG1_STYLES)]
+        x = _col(statement, "y_over_H")[sel]
+        for ax, name in zip(axes, ("Delta", "T", "u")):
+            ax.plot(x, _col(statement, name)[sel], style, color="k", lw=1.2,
+                    label=f"H = {h:g}")
+        bump = d["features"][h]["bump"]
+        if bump:
+            axes[0].plot(bump["y"] / h, bump["Delta"], "o", color="C3", ms=4)
+    axes[0].axhline(d["bulk_value"], color="C0", lw=0.8, ls="--",
+                    label="1/(γζ) (local value)")
+    axes[0].plot([], [], "o", color="C3", ms=4, label="bump (detected)")
+    for ax, name, tag in zip(axes, ("Δ", "T", "u"), ("a", "b", "c")):
+        ax.set_xlabel("y/H")
+        ax.set_ylabel(name)
+        ax.set_title(f"({tag})", fontsize=9)
+    axes[0].legend(fontsize=7)
+    fig.suptitle(f"Fig. 1(a–c): nonlocal steady profiles at θ = {d['theta_deg']:g}°",
+                 fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
+def plot_hstop_independence(statement):
+    """H_stop against (E0, α) at each angle (relative to exact), and ū at 1.5 H_stop."""
+    plt = _plt()
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))
+    theta = _col(statement, "theta_deg")
+    E0, alpha = _col(statement, "E0"), _col(statement, "alpha")
+    labels = [f"({e:g}, {a:g})" for e, a in zip(E0, alpha)]
+    for th in sorted(set(theta.tolist())):
+        sel = theta == th
+        x = np.arange(sel.sum())
+        axes[0].plot(x, _col(statement, "rel_diff_exact")[sel], "o-", label=f"θ = {th:g}°")
+        axes[1].semilogy(x, _col(statement, "ubar_at_1p5_hstop")[sel], "s-",
+                         label=f"θ = {th:g}°")
+    first = theta == theta[0]
+    for ax in axes:
+        ax.set_xticks(np.arange(first.sum()))
+        ax.set_xticklabels(np.asarray(labels)[first], fontsize=7, rotation=30)
+        ax.set_xlabel("(E0, α)")
+        ax.legend(fontsize=7)
+    axes[0].set_ylabel("H_stop (nonlinear) / H_stop (exact) − 1")
+    axes[0].ticklabel_format(axis="y", style="sci", scilimits=(0, 0))
+    axes[1].set_ylabel("ū at H = 1.5 H_stop")
+    fig.suptitle("H_stop does not move with E0 and α (left: differences from the exact "
+                 "threshold at the method's error level), although the flow does (right)",
+                 fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
+def plot_flow_rule(statement):
+    """ū/√(gH) against H/H_stop(θ), one colour per angle, with β H/H_stop; per-angle β."""
+    plt = _plt()
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    theta, x = _col(statement, "theta_deg"), _col(statement, "H_over_hstop")
+    y = _col(statement, "ubar_over_sqrt_gH")
+    fit = statement.data["fit"]
+    for th in fit.thetas:
+        sel = theta == th
+        axes[0].loglog(x[sel], y[sel], "o-", ms=4, lw=0.8, label=f"θ = {th:g}°")
+    grid = np.geomspace(x.min(), x.max(), 50)
+    axes[0].loglog(grid, fit.beta * grid, "k--",
+                 label=f"β H/H_stop, β = {fit.beta:.4f} ± {fit.beta_se:.4f}\n"
+                       f"(RMS scatter {100 * fit.relative_scatter:.0f} %)")
+    axes[0].loglog(grid, 0.136 * grid, "k:", label="Pouliquen, β = 0.136 (glass beads)")
+    _plain_log_ticks(axes[0].xaxis, np.unique(x))
+    axes[0].set_xlabel("H/H_stop(θ)")
+    axes[0].set_ylabel("ū/√(gH)  (g = 1)")
+    axes[0].legend(fontsize=7)
+    axes[1].plot(fit.thetas, fit.beta_by_theta, "o-", label="β_θ fitted at each angle")
+    axes[1].plot(fit.thetas, statement.data["thick"], "s--",
+                 label="thick-layer limit (4/5)(E0K)$^{3/2}$√(sinθ/α) H_stop")
+    axes[1].axhline(fit.beta, color="k", ls="--", lw=0.8, label="β, all flows")
+    axes[1].set_xlabel("θ (degrees)")
+    axes[1].set_ylabel("β")
+    axes[1].legend(fontsize=7)
+    fig.suptitle("Flow rule of the model's steady flows (E0 = α = 1): no collapse",
+                 fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
+def plot_velocity_scale(statement):
+    """ū against E0 (α fixed) and against α (E0 fixed), log-log, at each point."""
+    plt = _plt()
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))
+    theta, H, series = _col(statement, "theta_deg"), _col(statement, "H"), \
+        _col(statement, "series")
+    u = _col(statement, "ubar")
+    for ax, name, marker in ((axes[0], "E0", "o-"), (axes[1], "alpha", "s-")):
+        for th in sorted(set(theta.tolist())):
+            sel = (theta == th) & (series == name)
+            ax.loglog(_col(statement, name)[sel], u[sel], marker,
+                      label=f"θ = {th:g}°, H = {H[sel][0]:.3g}")
+    axes[0].set_xlabel("E0 (α fixed)")
+    axes[1].set_xlabel("α (E0 fixed)")
+    for ax, slope in zip(axes, ("3/2", "−1/2")):
+        ax.set_ylabel("ū")
+        ax.legend(fontsize=7, title=f"expected slope {slope}", title_fontsize=7)
+    fig.suptitle("The model's velocity scale: ū ∝ E0$^{3/2}$/√α at fixed θ, H", fontsize=9)
     fig.tight_layout()
     return fig

@@ -54,11 +54,28 @@ class PaperSettings:
     thick_theta_deg : float
         Angle of the thick-layer study.
     thick_heights : tuple of float
-        Heights (≫ ℓ) of the thick-layer study.
-    thick_N : int
-        Mesh intervals per profile.
+        Heights (≫ ℓ) of the thick-layer study, increasing.
+    steady_N : int
+        Mesh intervals of every nonlocal steady solve (composite mesh; profiles'
+        features and ū converge to ≲ 1e-5 relative at 1000, see docs/sections/paper.md).
+    profile_theta_deg : float
+        Angle of Fig. 1(a–c).
+    profile_heights : tuple of float
+        Heights of Fig. 1(a–c).
     hstop_thetas_deg : tuple of float
         Angles of the H_stop(θ) curve (those ≤ Φ are dropped).
+    independence_thetas_deg : tuple of float
+        Angles at which H_stop is computed for several (E0, α).
+    independence_sets : tuple of (float, float)
+        The (E0, α) pairs.
+    independence_rtol : float
+        Relative tolerance of the H_stop root finder there.
+    flow_thetas_deg : tuple of float
+        Angles of the flow-rule grid.
+    flow_ratios : tuple of float
+        Heights of the flow-rule grid, as H/H_stop(θ) (all > 1).
+    scaling_E0, scaling_alpha : tuple of float
+        Values of E0 (at α = 1) and of α (at E0 = 1) of the velocity-scale study.
     """
 
     quick: bool = False
@@ -68,9 +85,19 @@ class PaperSettings:
     bagnold_sigmas: tuple = tuple(np.geomspace(0.1, 10.0, 9).tolist())
     bagnold_t_end: float = 1e4
     thick_theta_deg: float = 24.0
-    thick_heights: tuple = (20.0, 40.0, 80.0, 160.0)
-    thick_N: int = 4000
+    thick_heights: tuple = (20.0, 40.0, 80.0, 160.0, 320.0, 640.0)
+    steady_N: int = 1000
+    profile_theta_deg: float = 24.0
+    profile_heights: tuple = (5.0, 10.0, 20.0, 40.0)
     hstop_thetas_deg: tuple = tuple(np.arange(18.0, 32.001, 0.25).tolist())
+    independence_thetas_deg: tuple = (21.0, 24.0, 30.0)
+    independence_sets: tuple = ((1.0, 1.0), (0.1, 1.0), (10.0, 1.0), (1.0, 0.1),
+                                (1.0, 10.0), (5.0, 0.2))
+    independence_rtol: float = 1e-10
+    flow_thetas_deg: tuple = (20.0, 21.0, 22.0, 24.0, 26.0, 28.0, 30.0)
+    flow_ratios: tuple = (1.1, 1.25, 1.5, 2.0, 3.0, 5.0, 8.0, 12.0, 20.0)
+    scaling_E0: tuple = (0.5, 1.0, 2.0, 4.0)
+    scaling_alpha: tuple = (0.25, 1.0, 4.0)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -82,8 +109,13 @@ def paper_settings(quick: bool = False) -> PaperSettings:
         return PaperSettings()
     return PaperSettings(quick=True, coulomb_margins_deg=(1.0,), coulomb_t_end=1e6,
                          bagnold_thetas_deg=(24.0,), bagnold_sigmas=(0.1, 1.0, 10.0),
-                         thick_heights=(20.0, 80.0), thick_N=1000,
-                         hstop_thetas_deg=tuple(np.arange(18.0, 32.001, 1.0).tolist()))
+                         thick_heights=(40.0, 80.0, 160.0, 320.0),
+                         hstop_thetas_deg=tuple(np.arange(18.0, 32.001, 1.0).tolist()),
+                         independence_thetas_deg=(24.0,),
+                         independence_sets=((1.0, 1.0), (10.0, 1.0), (1.0, 10.0)),
+                         independence_rtol=1e-8,
+                         flow_thetas_deg=(21.0, 24.0, 28.0), flow_ratios=(1.5, 3.0, 8.0),
+                         scaling_E0=(1.0, 4.0), scaling_alpha=(1.0, 4.0))
 
 
 # --------------------------------------------------------------------------- shear cell
@@ -250,60 +282,109 @@ def statement_bagnold(params: STZParameters, settings: PaperSettings) -> Stateme
 
 # --------------------------------------------------------------------------- thick layer
 
-#: T linear in depth: largest deviation from the best straight line in H − y, relative
-#: to T(0). The local solution is exactly linear, so this is round-off (~1e-15).
-THICK_T_LINEAR_TOL = 1e-10
-#: Velocity profile: largest |u/u(H) − (1 − (1 − y/H)^{3/2})|. u is integrated from
-#: du/dy = 2ε̇ by the trapezoid rule on the graded mesh (second order, measured ~1e-7 at
-#: N = 1000), so 1e-5 is the integration error with margin.
-THICK_U_SHAPE_TOL = 1e-5
-#: Exponent of u(H) in H: the trapezoid error is nearly the same fraction at every H
-#: (the graded mesh scales with H), so the fitted exponent is exact to ≲ 1e-8.
-THICK_EXPONENT_TOL = 1e-6
+#: The bulk of a layer, where the H ≫ ℓ limit is judged: H/4 < y < 3H/4, away from the
+#: ℓ-wide base layer and the surface layer by many ℓ once H ≫ ℓ.
+BULK = (0.25, 0.75)
+#: T linear in the bulk: largest |T − line|/T there, at the largest height. Measured
+#: 1.5e-6 at H = 640 and falling as H^-2; 1e-4 still calls a visibly curved T nonlinear.
+THICK_T_BULK_TOL = 1e-4
+#: Boundary layers of fixed width ~ℓ make the whole-layer deviations from the thick-layer
+#: laws fall like ℓ/H. A decay exponent at most this (measured −0.95 to −0.97 over the
+#: three largest heights) says they do vanish in the limit.
+THICK_DECAY_EXPONENT = -0.8
+#: Exponent of u(H) extrapolated to H → ∞: local exponents e(H) = d ln u(H)/d ln H are
+#: fitted as e∞ + c/H over the three largest pairs. Measured e∞ = 1.49965 (1.49983 from
+#: two pairs: that difference, 2e-4, is the extrapolation's own uncertainty).
+THICK_EXPONENT_TOL = 5e-3
 
 
-def _cumulative_trapezoid(f: np.ndarray, y: np.ndarray) -> np.ndarray:
-    out = np.zeros_like(f)
-    out[1:] = np.cumsum(0.5 * (f[1:] + f[:-1]) * np.diff(y))
-    return out
+def _trapezoid_weights(y: np.ndarray) -> np.ndarray:
+    h = np.diff(y)
+    w = np.zeros_like(y)
+    w[:-1] += 0.5 * h
+    w[1:] += 0.5 * h
+    return w
+
+
+def _solve_steady(theta, H, params, N, label):
+    """One nonlocal steady profile; a solver failure stops the study (SolverError)."""
+    from stzgran.errors import SolverError
+    from stzgran.numerics.steady import steady_profile
+
+    prof = steady_profile(theta, H, params, N=N, model="nonlocal")
+    if prof.status != "converged":
+        raise SolverError(f"{label}: steady solve at θ = {theta:g}°, H = {H:g} did not "
+                          f"give a flowing state: {prof.message}", status=prof.status,
+                          iterations=prof.iterations, residual=prof.residual)
+    return prof
+
+
+def _decay_exponent(heights, deviations) -> float:
+    """Slope of log(deviation) against log H over the three largest heights."""
+    from stzgran.numerics.regression import power_law_fit
+
+    return power_law_fit(heights[-3:], deviations[-3:]).exponent
 
 
 def statement_thick_layer(params: STZParameters, settings: PaperSettings) -> Statement:
-    """Thick layer (H ≫ ℓ): T linear in depth, u ∝ H^{3/2} − (H − y)^{3/2}, u(H) ∝ H^{3/2}."""
+    """Thick layer (H ≫ ℓ): T linear in depth, u ∝ H^{3/2} − (H − y)^{3/2}, u(H) ∝ H^{3/2},
+    judged on the nonlocal steady solution as H grows."""
     from stzgran.io.plotting_paper import plot_thick_layer
-    from stzgran.numerics.mesh import graded_mesh
     from stzgran.numerics.regression import power_law_fit
     from stzgran.physics import local_profile
 
     theta = settings.thick_theta_deg
+    heights = np.asarray(settings.thick_heights, dtype=float)
     rows = {k: [] for k in ("H", "y", "y_over_H", "T", "strain_rate", "u",
                             "u_shape_reference")}
-    t_dev, u_dev, u_top = [], [], []
-    for H in settings.thick_heights:
-        mesh = graded_mesh(H, settings.thick_N)
-        prof = local_profile(theta, H, mesh.y, params)
-        # Velocity from du/dy = 2ε̇, integrated here rather than taken from the formula.
-        u = _cumulative_trapezoid(2.0 * prof.strain_rate, mesh.y)
-        depth = H - mesh.y
-        line = np.polyfit(depth, prof.T, 1)
-        t_dev.append(float(np.max(np.abs(prof.T - np.polyval(line, depth))) / prof.T[0])
-                     if prof.T[0] > 0 else math.nan)
-        shape = 1.0 - (1.0 - mesh.y / H) ** 1.5
-        u_dev.append(float(np.max(np.abs(u / u[-1] - shape))) if u[-1] > 0 else math.nan)
-        u_top.append(float(u[-1]))
-        for key, value in (("H", np.full_like(mesh.y, H)), ("y", mesh.y),
-                           ("y_over_H", mesh.y / H), ("T", prof.T),
-                           ("strain_rate", prof.strain_rate), ("u", u),
+    bulk_dev, t_dev, u_dev, u_top, base_ratio = [], [], [], [], []
+    for H in heights:
+        prof = _solve_steady(theta, H, params, settings.steady_N, "thick layer")
+        y, depth = prof.y, H - prof.y
+        base_ratio.append(float(prof.T[0] / local_profile(theta, H, y[:1], params).T[0]))
+        w = _trapezoid_weights(y)
+        # Straight line in depth, least squares weighted by dy (the mesh is not uniform).
+        line = np.polyfit(depth, prof.T, 1, w=np.sqrt(w))
+        t_dev.append(float(np.sum(w * np.abs(prof.T - np.polyval(line, depth)))
+                           / np.sum(w * prof.T)))
+        bulk = (y > BULK[0] * H) & (y < BULK[1] * H)
+        bline = np.polyfit(depth[bulk], prof.T[bulk], 1)
+        bulk_dev.append(float(np.max(np.abs(prof.T[bulk] - np.polyval(bline, depth[bulk]))
+                                     / prof.T[bulk])))
+        shape = 1.0 - (1.0 - y / H) ** 1.5
+        u_dev.append(float(np.max(np.abs(prof.u / prof.u[-1] - shape))))
+        u_top.append(float(prof.u[-1]))
+        for key, value in (("H", np.full_like(y, H)), ("y", y), ("y_over_H", y / H),
+                           ("T", prof.T), ("strain_rate", prof.strain_rate), ("u", prof.u),
                            ("u_shape_reference", shape)):
             rows[key].extend(value.tolist())
-    fit = power_law_fit(settings.thick_heights, u_top)
+    u_top = np.asarray(u_top)
+    local_exp = np.diff(np.log(u_top)) / np.diff(np.log(heights))
+    mid = np.sqrt(heights[1:] * heights[:-1])
+    # e(H) = e∞ + c/H over the three largest pairs (least squares).
+    design = np.column_stack([np.ones(3), 1.0 / mid[-3:]])
+    e_inf = float(np.linalg.lstsq(design, local_exp[-3:], rcond=None)[0][0])
+    fit_all = power_law_fit(heights, u_top)
+    t_decay = _decay_exponent(heights, t_dev)
+    u_decay = _decay_exponent(heights, u_dev)
+    hmax = heights[-1]
     checks = [
-        at_most("T linear in depth: max |T − line|/T(0) over H", max(t_dev),
-                THICK_T_LINEAR_TOL),
-        at_most("u/u(H) against 1 − (1 − y/H)^{3/2}: max deviation over H", max(u_dev),
-                THICK_U_SHAPE_TOL),
-        within("exponent of u(H) in H", fit.exponent, 1.5, THICK_EXPONENT_TOL),
+        at_most(f"T linear in the bulk ({BULK[0]:g}H < y < {BULK[1]:g}H) at H = {hmax:g}: "
+                "max |T − line|/T", bulk_dev[-1], THICK_T_BULK_TOL),
+        at_most("whole-layer deviation of T from a line (∫|T − line| dy/∫T dy) decays "
+                "with H: exponent", t_decay, THICK_DECAY_EXPONENT),
+        at_most("u/u(H) against 1 − (1 − y/H)^{3/2} (max deviation) decays with H: "
+                "exponent", u_decay, THICK_DECAY_EXPONENT),
+        within("exponent of u(H) in H, extrapolated to H → ∞", e_inf, 1.5,
+               THICK_EXPONENT_TOL),
     ]
+    values = {f"max |T − line|/T in the bulk, H = {hmax:g}": bulk_dev[-1],
+              f"∫|T − line|/∫T, H = {hmax:g}": t_dev[-1],
+              f"max |u/u(H) − shape|, H = {hmax:g}": u_dev[-1],
+              f"local exponent of u(H) at H ≈ {mid[-1]:.4g}": float(local_exp[-1]),
+              "exponent of u(H), extrapolated": e_inf,
+              f"exponent of u(H), one power law over H = {heights[0]:g}–{hmax:g}":
+                  fit_all.exponent}
     return Statement(
         key="thick_layer",
         title="Thick layer: T linear in depth, u ∝ H^{3/2} − (H − y)^{3/2}, u(H) ∝ H^{3/2}",
@@ -312,24 +393,27 @@ def statement_thick_layer(params: STZParameters, settings: PaperSettings) -> Sta
                "u(y) = (4/3)(E0 K)^{3/2} √(ρg sin θ)/√α (H^{3/2} − (H − y)^{3/2}). The "
                "linear decrease of T with y, this velocity profile as well as the rheology "
                "u(H) ∝ H^{3/2} agree remarkably well with experimental and numerical "
-               "findings.”"),
-        computed=(f"LOCAL closed form (ω = ω0, physics.local_profile) for ε̇ and T at "
-                  f"θ = {theta:g}°, H = {', '.join(f'{h:g}' for h in settings.thick_heights)}, "
-                  f"graded mesh of {settings.thick_N} intervals; u integrated from "
-                  "du/dy = 2ε̇ by the trapezoid rule; straight-line fit of T in depth, "
-                  "u/u(H) compared with the paper's shape, exponent of u(H) fitted."),
-        method="local closed form + trapezoid integration (nonlocal solver not merged)",
-        checks=checks,
-        values={"exponent of u(H) in H": fit.exponent,
-                "max |T − line|/T(0)": max(t_dev),
-                "max |u/u(H) − shape|": max(u_dev)},
-        table=rows, plot=plot_thick_layer, data={"fit": fit, "theta_deg": theta},
-        settings={"theta_deg": theta, "heights": list(settings.thick_heights),
-                  "N": settings.thick_N, "mesh": "graded", "model": "local"},
-        notes=["Labelled LOCAL: until the nonlocal steady solver (issue 3) is merged this "
-               "statement uses the local closed form for ε̇ and T, which is the paper's "
-               "own derivation, so it checks the integration and the algebra, not the "
-               "H ≫ ℓ limit of the nonlocal model."],
+               "findings” (the local limit H ≫ ℓ)."),
+        computed=(f"The NONLOCAL steady problem (stzgran.numerics.steady, Newton, composite "
+                  f"mesh of {settings.steady_N} intervals) at θ = {theta:g}° for "
+                  f"H = {', '.join(f'{h:g}' for h in heights)} (H/ℓ up to "
+                  f"{hmax / params.ell:.0f}). The local laws are the H ≫ ℓ limit, so each "
+                  "is judged as a limit: T against a straight line in the bulk and over "
+                  "the whole layer, u/u(H) against the paper's shape, and the exponent of "
+                  "u(H) from successive heights, extrapolated in 1/H."),
+        method="nonlocal steady solver (banded Newton) over increasing H",
+        checks=checks, values=values, table=rows, plot=plot_thick_layer,
+        data={"fit": fit_all, "theta_deg": theta, "local_exponents": local_exp,
+              "mid_heights": mid, "e_inf": e_inf},
+        settings={"theta_deg": theta, "heights": heights.tolist(), "N": settings.steady_N,
+                  "mesh": "composite", "model": "nonlocal", "bulk": list(BULK)},
+        notes=[f"Near the base and the surface the nonlocal profiles differ from the local "
+               f"ones over a few ℓ (T(0) is {min(base_ratio):.3g}–{max(base_ratio):.3g} of "
+               f"the local T(0) over these H: that does not shrink), so whole-layer "
+               f"deviations fall like ℓ/H: at H = {hmax:g}, {t_dev[-1]:.2g} for T and "
+               f"{u_dev[-1]:.2g} for u/u(H).",
+               "One power law fitted over all heights gives a larger exponent "
+               f"({fit_all.exponent:.4f}): the finite-H correction to u(H) is O(ℓ/H)."],
     )
 
 
@@ -354,6 +438,9 @@ class FlowRuleFit:
     beta_by_theta, scatter_by_theta : tuple of float
         β fitted at each angle alone, and the RMS of y/(β x) − 1 of that angle's flows
         about the *global* line.
+    own_scatter_by_theta : tuple of float
+        RMS of y/(β_θ x) − 1 of each angle's flows about their own line: whether ū/√(gH)
+        is proportional to H at a fixed angle at all.
     beta_spread : float
         (max − min)/β of the per-angle β: the angle dependence a collapse would remove.
     n : int
@@ -367,6 +454,7 @@ class FlowRuleFit:
     thetas: tuple
     beta_by_theta: tuple
     scatter_by_theta: tuple
+    own_scatter_by_theta: tuple
     beta_spread: float
     n: int
 
@@ -390,16 +478,19 @@ def flow_rule_fit(theta_deg, H, mean_velocity, hstop, g: float = 1.0) -> FlowRul
     y = np.asarray(mean_velocity, dtype=float) / np.sqrt(g * H)
     fit = proportional_fit(x, y)
     thetas = tuple(sorted(set(theta.tolist())))
-    per_beta, per_scatter = [], []
+    per_beta, per_scatter, own_scatter = [], [], []
     for th in thetas:
         sel = theta == th
-        per_beta.append(float(np.sum(x[sel] * y[sel]) / np.sum(x[sel] ** 2)))
+        beta_th = float(np.sum(x[sel] * y[sel]) / np.sum(x[sel] ** 2))
+        per_beta.append(beta_th)
         rel = y[sel] / (fit.beta * x[sel]) - 1.0
         per_scatter.append(float(np.sqrt(np.mean(rel ** 2))))
+        own = y[sel] / (beta_th * x[sel]) - 1.0
+        own_scatter.append(float(np.sqrt(np.mean(own ** 2))))
     spread = (max(per_beta) - min(per_beta)) / fit.beta
     return FlowRuleFit(fit.beta, fit.beta_se, fit.relative_scatter,
                        fit.max_relative_deviation, thetas, tuple(per_beta),
-                       tuple(per_scatter), float(spread), fit.n)
+                       tuple(per_scatter), tuple(own_scatter), float(spread), fit.n)
 
 
 # --------------------------------------------------------------------------- not yet
@@ -408,15 +499,137 @@ def _needs(key, title, source, claim, needs) -> Statement:
     return Statement(key=key, title=title, source=source, claim=claim, needs=needs)
 
 
+#: Smallest relative size of a feature of Δ counted as present (the rise at the base
+#: over the bulk value 1/(γζ), the bump over the valley below it). The profiles'
+#: discretisation error is ~1e-6 relative at N = 1000 (they change by less between
+#: N = 1000 and 4000), so 1e-3 is far above it and far below the features found (≥ 2 %).
+FEATURE_TOL = 1e-3
+#: Δ vanishes at the surface as √(H − y) (ε̇ ∝ √(H − y), ω finite): the local exponent of
+#: Δ in H − y over the last interior nodes, within this of 1/2 (measured 0.46–0.49; the
+#: √ regime is reached only where Δ ≪ tanh(μζ), within ~1e-4 of the surface).
+TOP_EXPONENT_TOL = 0.1
+#: Interior nodes used for that exponent.
+TOP_NODES = 3
+
+
+def find_bump(y, Delta, H):
+    """The bump of Δ below the free surface, if any.
+
+    Returns the last interior local maximum of Δ in the upper half of the layer and the
+    minimum of Δ below it (the valley between the base rise and the bump).
+
+    Parameters
+    ----------
+    y, Delta : ndarray, shape (n,)
+        Nodes and Δ there (Δ(H) = 0).
+    H : float
+        Layer height.
+
+    Returns
+    -------
+    dict or None
+        ``{"y": y_bump, "Delta": Δ_bump, "valley_y": ..., "valley": Δ_valley,
+        "height": Δ_bump/Δ_valley − 1}``, or None when Δ has no interior maximum in
+        y > H/2 (it then decreases monotonically to 0).
+    """
+    inner = np.arange(1, y.size - 1)
+    is_max = (Delta[inner] >= Delta[inner - 1]) & (Delta[inner] > Delta[inner + 1]) \
+        & (y[inner] > 0.5 * H)
+    if not np.any(is_max):
+        return None
+    i = int(inner[is_max][-1])
+    j = int(np.argmin(Delta[1:i])) + 1
+    return {"y": float(y[i]), "Delta": float(Delta[i]), "valley_y": float(y[j]),
+            "valley": float(Delta[j]), "height": float(Delta[i] / Delta[j] - 1.0)}
+
+
+def base_rise(y, Delta, bulk_value, ell):
+    """Δ(0) over the bulk value, and the height where the excess has halved (in ℓ)."""
+    excess = Delta - bulk_value
+    rise = float(Delta[0] / bulk_value - 1.0)
+    below = np.flatnonzero(excess < 0.5 * excess[0])
+    half = float(y[below[0]] / ell) if below.size and excess[0] > 0 else math.nan
+    return rise, half
+
+
+def top_exponent(y, Delta, H, nodes: int = TOP_NODES) -> float:
+    """Local exponent of Δ in (H − y) over the last ``nodes`` interior nodes."""
+    depth = H - y[-1 - nodes:-1]
+    vals = Delta[-1 - nodes:-1]
+    if np.any(vals <= 0) or np.any(depth <= 0):
+        return math.nan
+    return float(np.polyfit(np.log(depth), np.log(vals), 1)[0])
+
+
 def statement_fig1_profiles(params: STZParameters, settings: PaperSettings) -> Statement:
-    """Fig. 1(a–c): Δ, T, u against y/H at θ = 24°, H = 5, 10, 20, 40."""
-    return _needs(
-        "fig1_profiles", "Fig. 1(a–c): nonlocal profiles at θ = 24°, H = 5, 10, 20, 40",
-        f"{PAPER}, Fig. 1(a–c) and text",
-        ("“The main effects of spatial interaction appear at the boundaries, resulting in "
-         "an increase of Δ close to the bottom, while Δ vanishes at the very top (after a "
-         "small bump due to the convexity of √(H − y) near y = H).”"),
-        "the nonlocal steady solver (issue 3, stzgran.numerics.steady)")
+    """Fig. 1(a–c): Δ, T, u against y/H at θ = 24°, H = 5, 10, 20, 40, and Δ's features."""
+    from stzgran.io.plotting_paper import plot_fig1_profiles
+    from stzgran.physics import hstop_exact, stress_ratio
+
+    theta = settings.profile_theta_deg
+    zeta = float(stress_ratio(theta))
+    bulk_value = 1.0 / (params.gamma * zeta)
+    hstop = float(hstop_exact(theta, params))
+    rows = {k: [] for k in ("theta_deg", "H", "y", "y_over_H", "Delta", "T", "strain_rate",
+                            "omega", "u")}
+    checks, values, features = [], {}, {}
+    for H in settings.profile_heights:
+        prof = _solve_steady(theta, H, params, settings.steady_N, "Fig. 1(a–c)")
+        y, Delta = prof.y, prof.Delta
+        rise, half = base_rise(y, Delta, bulk_value, params.ell)
+        bump = find_bump(y, Delta, H)
+        top = top_exponent(y, Delta, H)
+        features[H] = {"rise": rise, "half_ell": half, "bump": bump, "top_exponent": top}
+        checks.append(at_least(f"H = {H:g}: Δ rises near the base, Δ(0)γζ − 1", rise,
+                               FEATURE_TOL))
+        checks.append(at_least(f"H = {H:g}: small bump below the surface, "
+                               "Δ_bump/Δ_valley − 1 (0 if none)",
+                               bump["height"] if bump else 0.0, FEATURE_TOL))
+        checks.append(within(f"H = {H:g}: Δ vanishes at the top as (H − y)^e: e",
+                             top, 0.5, TOP_EXPONENT_TOL))
+        values[f"H = {H:g} (H/H_stop = {H / hstop:.3g}): Δ(0)"] = float(Delta[0])
+        values[f"H = {H:g}: rise half-height (ℓ)"] = half
+        if bump:
+            values[f"H = {H:g}: bump at (H − y)/ℓ"] = (H - bump["y"]) / params.ell
+            values[f"H = {H:g}: bump Δ_bump/Δ_valley − 1"] = bump["height"]
+        for key, value in (("theta_deg", np.full_like(y, theta)), ("H", np.full_like(y, H)),
+                           ("y", y), ("y_over_H", y / H), ("Delta", Delta), ("T", prof.T),
+                           ("strain_rate", prof.strain_rate), ("omega", prof.omega),
+                           ("u", prof.u)):
+            rows[key].extend(value.tolist())
+    no_bump = [H for H, f in features.items() if f["bump"] is None]
+    notes = [f"Bulk value of Δ (local solution): 1/(γζ) = {bulk_value:.6g}; "
+             f"H_stop(θ = {theta:g}°) = {hstop:.6g}."]
+    if no_bump:
+        notes.append(
+            "No bump at H = " + ", ".join(f"{h:g}" for h in no_bump) + ": there Δ "
+            "decreases monotonically from the base to the surface — the layer is only "
+            + ", ".join(f"{h / hstop:.2g}" for h in no_bump) + " H_stop thick and the "
+            "base layer's excess of Δ still covers the region where the bump forms in "
+            "thicker layers.")
+    return Statement(
+        key="fig1_profiles",
+        title="Fig. 1(a–c): nonlocal profiles at θ = 24°, H = 5, 10, 20, 40",
+        source=f"{PAPER}, Fig. 1(a–c) and text",
+        claim=("“The main effects of spatial interaction appear at the boundaries, "
+               "resulting in an increase of Δ close to the bottom, while Δ vanishes at the "
+               "very top (after a small bump due to the convexity of √(H − y) near "
+               "y = H).”"),
+        computed=(f"The nonlocal steady profiles (stzgran.numerics.steady, composite mesh "
+                  f"of {settings.steady_N} intervals) at θ = {theta:g}° for H = "
+                  f"{', '.join(f'{h:g}' for h in settings.profile_heights)}; from the "
+                  "numbers: the rise of Δ(0) over the bulk value 1/(γζ), the last interior "
+                  "maximum of Δ in the upper half (the bump) over the valley below it, and "
+                  "the exponent with which Δ → 0 at the surface."),
+        method="nonlocal steady solver; features detected on the nodal values",
+        checks=checks, values=values, table=rows, plot=plot_fig1_profiles,
+        data={"features": features, "bulk_value": bulk_value, "theta_deg": theta},
+        settings={"theta_deg": theta, "heights": list(settings.profile_heights),
+                  "N": settings.steady_N, "mesh": "composite",
+                  "feature_tol": FEATURE_TOL, "top_exponent_tol": TOP_EXPONENT_TOL,
+                  "top_nodes": TOP_NODES},
+        notes=notes,
+    )
 
 
 #: Agreement of the numerical H_stop (linear-stability method) with the exact threshold:
@@ -518,30 +731,316 @@ def statement_fig1d_hstop(params: STZParameters, settings: PaperSettings,
     )
 
 
-def statement_hstop_independence(params: STZParameters, settings: PaperSettings) -> Statement:
-    """H_stop does not depend on E0 and α, checked with a numerical H_stop method."""
-    return _needs(
-        "hstop_independence", "H_stop does not depend on E0 and α",
-        f"{PAPER}, Fig. 1 caption",
-        "“This curve does not depends on parameters E0 and α.”",
-        "a numerical H_stop method (issue 4, stzgran.numerics.bisection) or the nonlocal "
-        "steady solver (issue 3)")
+#: H_stop for different (E0, α) must agree to this (relative): the nonlinear method's
+#: stated floor for its irregular discretisation error (IRREGULAR_ERROR_FLOOR in
+#: stzgran.numerics.nonlinear_threshold); measured spread ≤ 1.2e-10.
+INDEPENDENCE_RTOL = 1e-8
+#: The (E0, α) changes must really change the flow for an unchanged H_stop to mean
+#: anything: the depth-averaged velocity at 1.5 H_stop must vary by at least this factor
+#: over the sets (it scales as E0^{3/2}/√α).
+VELOCITY_CHANGE_MIN = 10.0
 
 
-def statement_flow_rule(params: STZParameters, settings: PaperSettings) -> Statement:
-    """Pouliquen's flow rule ū/√(gH) = β H/H_stop(θ) for the model's steady flows."""
-    return _needs(
-        "flow_rule", "Beyond the paper: Pouliquen's flow rule ū/√(gH) = β H/H_stop(θ)",
-        "Pouliquen, Phys. Fluids 11, 542 (1999)",
-        ("The depth-averaged velocity of steady flows collapses as "
-         "ū/√(gH) = β H/H_stop(θ), with β ≈ 0.136 for glass beads."),
-        "the nonlocal steady solver (issue 3, stzgran.numerics.steady) for ū(θ, H)")
+def depth_averaged_velocity(prof) -> float:
+    """ū = (1/H) ∫_0^H u dy by the trapezoid rule on the profile's nodes."""
+    return float(np.sum(_trapezoid_weights(prof.y) * prof.u) / prof.H)
+
+
+def statement_hstop_independence(params: STZParameters, settings: PaperSettings,
+                                 threshold=None) -> Statement:
+    """H_stop does not depend on E0 and α, checked with the nonlinear threshold.
+
+    Parameters
+    ----------
+    threshold : callable, optional
+        ``threshold(theta, params) -> (H_stop, relative error estimate)``, the method
+        under test (default: ``hstop_at(method="nonlinear")`` of issue 4, the root of
+        the steady solver's amplitude b(H), Richardson-extrapolated in N). A test passes
+        one that depends on E0 to check that the verdict flips.
+    """
+    from stzgran.errors import SolverError
+    from stzgran.io.plotting_paper import plot_hstop_independence
+    from stzgran.numerics.hstop import hstop_at
+    from stzgran.physics import hstop_exact
+
+    N, rtol = settings.steady_N, settings.independence_rtol
+    if threshold is None:
+        def threshold(theta, p):
+            res = hstop_at(theta, p, method="nonlinear", rtol=rtol)
+            if not res.ok:
+                raise SolverError(f"nonlinear H_stop at θ = {theta:g}°, E0 = {p.E0:g}, "
+                                  f"α = {p.alpha:g}: {res.message}", status=res.status,
+                                  iterations=res.evaluations)
+            return res.hstop, res.rel_error_estimate
+    rows = {k: [] for k in ("theta_deg", "E0", "alpha", "hstop_nonlinear", "hstop_exact",
+                            "rel_diff_exact", "ubar_at_1p5_hstop")}
+    spreads, exact_errs, err_ratio, vel_ratio = [], [], [], []
+    for theta in settings.independence_thetas_deg:
+        ref, ubars = None, []
+        for E0, alpha in settings.independence_sets:
+            p = params.with_(E0=E0, alpha=alpha)
+            h, estimate = threshold(theta, p)
+            exact = float(hstop_exact(theta, p))
+            ref = h if ref is None else ref
+            spreads.append(abs(h / ref - 1.0))
+            exact_errs.append(abs(h / exact - 1.0))
+            err_ratio.append(abs(h / exact - 1.0) / estimate)
+            prof = _solve_steady(theta, 1.5 * exact, p, N, "H_stop independence")
+            ubars.append(depth_averaged_velocity(prof))
+            for key, value in (("theta_deg", theta), ("E0", E0), ("alpha", alpha),
+                               ("hstop_nonlinear", h), ("hstop_exact", exact),
+                               ("rel_diff_exact", h / exact - 1.0),
+                               ("ubar_at_1p5_hstop", ubars[-1])):
+                rows[key].append(value)
+        vel_ratio.append(max(ubars) / min(ubars))
+    sets = ", ".join(f"({e:g}, {a:g})" for e, a in settings.independence_sets)
+    checks = [
+        at_most("spread of H_stop over (E0, α): max |H_stop/H_stop(first set) − 1|",
+                max(spreads), INDEPENDENCE_RTOL),
+        at_most("nonlinear H_stop against the exact threshold, in units of the method's "
+                "own error estimate: max |H/H_exact − 1|/estimate", max(err_ratio), 1.0),
+        at_least("the (E0, α) sets change the flow: min over θ of max/min ū(1.5 H_stop)",
+                 min(vel_ratio), VELOCITY_CHANGE_MIN),
+    ]
+    return Statement(
+        key="hstop_independence",
+        title="H_stop does not depend on E0 and α",
+        source=f"{PAPER}, Fig. 1 caption",
+        claim="“This curve does not depends on parameters E0 and α.”",
+        computed=(f"H_stop at θ = {', '.join(f'{t:g}' for t in settings.independence_thetas_deg)}° "
+                  f"for (E0, α) = {sets} by the nonlinear method (stzgran.numerics.hstop, "
+                  "method 'nonlinear': bracketing root finder on the amplitude b(H) of the "
+                  "steady nonlinear problem, whose equations contain E0 and α, Newton on "
+                  f"N = 500 and 1000 intervals, Richardson-extrapolated; rtol {rtol:g}); "
+                  "the depth-averaged velocity at 1.5 H_stop for each set shows the sets "
+                  "do change the flow."),
+        method="hstop_at(method='nonlinear') for several (E0, α)",
+        checks=checks,
+        values={"max spread over (E0, α)": max(spreads),
+                "max |H_stop/H_exact − 1|": max(exact_errs),
+                "max |H_stop/H_exact − 1| / error estimate": max(err_ratio),
+                "min over θ of max/min ū(1.5 H_stop)": min(vel_ratio)},
+        table=rows, plot=plot_hstop_independence, data={},
+        settings={"thetas_deg": list(settings.independence_thetas_deg),
+                  "sets_E0_alpha": [list(x) for x in settings.independence_sets],
+                  "N_velocity": N, "rtol": rtol, "hstop_method": "nonlinear"},
+        notes=["The linear-stability and exact thresholds contain no E0 or α at all, so "
+               "they cannot test this claim; the nonlinear amplitude b does (b itself "
+               "scales as E0 α^(-1/3), its root does not)."],
+    )
+
+
+#: Pouliquen's β for glass beads (Phys. Fluids 11, 542 (1999)).
+POULIQUEN_BETA = 0.136
+#: A collapse worth the name: the flows scatter about β H/H_stop by at most 10 % RMS,
+#: overall and at each angle about its own line. Our threshold, not Pouliquen's.
+COLLAPSE_TOL = 0.1
+#: Flows at least this many H_stop thick are fitted apart as well: there the model is
+#: close to its thick-layer limit and only the angle dependence of β remains.
+FAR_FROM_THRESHOLD = 3.0
+
+
+def thick_limit_beta(theta_deg, params: STZParameters) -> float:
+    """β the flow rule would have at θ in the thick-layer limit (local closed form).
+
+    ū = (3/5) u(H) = (4/5)(E0 K)^{3/2} √(sin θ/α) H^{3/2} (g = 1), so
+    ū/√(gH) = β(θ) H/H_stop(θ) with β(θ) = (4/5)(E0 K)^{3/2} √(sin θ/α) H_stop(θ).
+    """
+    from stzgran.physics import bagnold_coefficient, hstop_exact, stress_ratio
+
+    K = float(bagnold_coefficient(stress_ratio(theta_deg), params))
+    return float(0.8 * (params.E0 * K) ** 1.5 * math.sqrt(math.sin(math.radians(theta_deg))
+                                                         / params.alpha)
+                 * hstop_exact(theta_deg, params))
+
+
+def _flow_grid(params, settings, velocity):
+    from stzgran.physics import hstop_exact
+
+    rows = {k: [] for k in ("theta_deg", "H", "hstop", "H_over_hstop", "ubar",
+                            "ubar_over_sqrt_gH")}
+    for theta in settings.flow_thetas_deg:
+        hstop = float(hstop_exact(theta, params))
+        for r in settings.flow_ratios:
+            H = r * hstop
+            ubar = velocity(theta, H, params)
+            for key, value in (("theta_deg", theta), ("H", H), ("hstop", hstop),
+                               ("H_over_hstop", r), ("ubar", ubar),
+                               ("ubar_over_sqrt_gH", ubar / math.sqrt(H))):
+                rows[key].append(value)
+    return rows
+
+
+def model_mean_velocity(N: int):
+    """ū(θ, H, params) of the nonlocal steady solution on an N-interval mesh."""
+    def velocity(theta, H, params):
+        return depth_averaged_velocity(_solve_steady(theta, H, params, N, "flow rule"))
+    return velocity
+
+
+def statement_flow_rule(params: STZParameters, settings: PaperSettings,
+                        velocity=None) -> Statement:
+    """Pouliquen's flow rule ū/√(gH) = β H/H_stop(θ) for the model's steady flows.
+
+    Parameters
+    ----------
+    velocity : callable, optional
+        ``velocity(theta, H, params) -> ū`` (default: the nonlocal steady solution). A
+        test passes flows that follow the rule exactly to check that the verdict flips.
+    """
+    from stzgran.io.plotting_paper import plot_flow_rule
+
+    velocity = model_mean_velocity(settings.steady_N) if velocity is None else velocity
+    rows = _flow_grid(params, settings, velocity)
+    fit = flow_rule_fit(rows["theta_deg"], rows["H"], rows["ubar"], rows["hstop"])
+    thick = [thick_limit_beta(t, params) for t in fit.thetas]
+    # The same fit away from the threshold, to separate the two ways the rule fails.
+    far = np.asarray(rows["H_over_hstop"]) >= FAR_FROM_THRESHOLD
+    far_fit = (flow_rule_fit(*(np.asarray(rows[k])[far] for k in
+                               ("theta_deg", "H", "ubar", "hstop")))
+               if far.sum() >= 2 else None)
+    checks = [
+        at_most("collapse: RMS of (ū/√(gH))/(β H/H_stop) − 1 over all flows",
+                fit.relative_scatter, COLLAPSE_TOL),
+        at_most("at each angle ū/√(gH) ∝ H: max over θ of the RMS about its own line",
+                max(fit.own_scatter_by_theta), COLLAPSE_TOL),
+    ]
+    values = {"β (all flows)": fit.beta, "β standard error": fit.beta_se,
+              "relative scatter about β H/H_stop (RMS)": fit.relative_scatter,
+              "largest relative deviation": fit.max_relative_deviation,
+              "spread of per-angle β, (max − min)/β": fit.beta_spread,
+              "β/β_Pouliquen (0.136)": fit.beta / POULIQUEN_BETA,
+              **({f"relative scatter, flows with H ≥ {FAR_FROM_THRESHOLD:g} H_stop only":
+                  far_fit.relative_scatter,
+                  f"max over θ of RMS about own line, H ≥ {FAR_FROM_THRESHOLD:g} H_stop":
+                  max(far_fit.own_scatter_by_theta)} if far_fit else {}),
+              "E0^{3/2}/√α that would make β = 0.136": POULIQUEN_BETA / fit.beta}
+    for th, b_th, own, b_inf in zip(fit.thetas, fit.beta_by_theta,
+                                    fit.own_scatter_by_theta, thick):
+        values[f"θ = {th:g}°: β_θ (own fit)"] = b_th
+        values[f"θ = {th:g}°: RMS about own line"] = own
+        values[f"θ = {th:g}°: β_θ thick-layer limit"] = b_inf
+    ratios = settings.flow_ratios
+    return Statement(
+        key="flow_rule",
+        title="Beyond the paper: Pouliquen's flow rule ū/√(gH) = β H/H_stop(θ)",
+        source="Pouliquen, Phys. Fluids 11, 542 (1999)",
+        claim=("The depth-averaged velocity of steady flows collapses as "
+               "ū/√(gH) = β H/H_stop(θ), with β ≈ 0.136 for glass beads."),
+        computed=(f"ū = (1/H)∫u dy of the nonlocal steady solution (N = {settings.steady_N}) "
+                  f"on a grid of θ = {', '.join(f'{t:g}' for t in settings.flow_thetas_deg)}° "
+                  f"and H/H_stop(θ) = {', '.join(f'{r:g}' for r in ratios)} "
+                  f"({fit.n} flows), H_stop the model's own exact threshold, g = 1 (ρg = 1 "
+                  "with ρ = 1); β fitted by least squares through the origin of "
+                  "ū/√(gH) against H/H_stop, with its standard error; the spread measured "
+                  "as the RMS relative deviation from the fitted line, overall and per "
+                  "angle."),
+        method="nonlocal steady solver over a (θ, H) grid + least squares through 0",
+        checks=checks, values=values, table=rows, plot=plot_flow_rule,
+        data={"fit": fit, "thick": thick},
+        settings={"thetas_deg": list(settings.flow_thetas_deg), "H_over_hstop": list(ratios),
+                  "N": settings.steady_N, "g": 1.0, "hstop": "physics.hstop_exact"},
+        notes=[
+            "The model's β depends on the angle: in the thick-layer limit "
+            f"β(θ) = (4/5)(E0 K)^{{3/2}} √(sin θ/α) H_stop(θ) goes from {thick[0]:.3g} at "
+            f"θ = {fit.thetas[0]:g}° to {thick[-1]:.3g} at {fit.thetas[-1]:g}°: K(θ) → 0 "
+            "as θ → Φ while H_stop "
+            "diverges only as (θ − Φ)^(-1/2), so the factor H/H_stop(θ) does not absorb "
+            "the angle dependence. Near H_stop the model's ū → 0 (a continuous "
+            "bifurcation) where the rule keeps ū/√(gH) = β.",
+            "β scales as E0^{3/2}/√α (statement below), and the paper fits neither E0 nor "
+            f"α: the value β = {fit.beta:.3g} at E0 = {params.E0:g}, α = {params.alpha:g} "
+            "is a velocity scale, not a prediction. No choice of E0, α removes the "
+            "scatter, which is independent of them.",
+        ],
+    )
+
+
+#: Exponents of ū in E0 and α: the discrete steady equations scale exactly (b ∝ E0
+#: α^{-1/3}), so only Newton's tolerance (1e-10) enters; measured ≲ 1e-9.
+SCALING_EXPONENT_TOL = 1e-6
+#: Points (θ, H/H_stop) of the velocity-scale study.
+SCALING_POINTS = ((21.0, 1.5), (24.0, 3.0), (28.0, 8.0))
+
+
+def statement_velocity_scale(params: STZParameters, settings: PaperSettings,
+                             velocity=None) -> Statement:
+    """ū and β scale as E0^{3/2}/√α: derived from the steady equations, measured.
+
+    Parameters
+    ----------
+    velocity : callable, optional
+        ``velocity(theta, H, params) -> ū`` (default: the nonlocal steady solution); a
+        test passes a wrong scaling to check that the verdict flips.
+    """
+    from stzgran.io.plotting_paper import plot_velocity_scale
+    from stzgran.numerics.regression import power_law_fit
+    from stzgran.physics import hstop_exact
+
+    velocity = model_mean_velocity(settings.steady_N) if velocity is None else velocity
+    rows = {k: [] for k in ("series", "theta_deg", "H", "E0", "alpha", "ubar")}
+    checks, values = [], {}
+    for theta, ratio in SCALING_POINTS:
+        H = ratio * float(hstop_exact(theta, params))
+        series = {}
+        for name, grid in (("E0", settings.scaling_E0), ("alpha", settings.scaling_alpha)):
+            u = []
+            for v in grid:
+                p = params.with_(**{name: v * getattr(params, name)})
+                u.append(velocity(theta, H, p))
+                for key, value in (("series", name), ("theta_deg", theta), ("H", H),
+                                   ("E0", p.E0), ("alpha", p.alpha), ("ubar", u[-1])):
+                    rows[key].append(value)
+            series[name] = power_law_fit(grid, u).exponent
+        label = f"θ = {theta:g}°, H = {ratio:g} H_stop"
+        checks.append(within(f"{label}: exponent of ū in E0", series["E0"], 1.5,
+                             SCALING_EXPONENT_TOL))
+        checks.append(within(f"{label}: exponent of ū in α", series["alpha"], -0.5,
+                             SCALING_EXPONENT_TOL))
+        values[f"{label}: exponent in E0 − 3/2"] = series["E0"] - 1.5
+        values[f"{label}: exponent in α + 1/2"] = series["alpha"] + 0.5
+    # β itself, refitted at another (E0, α) on the flow-rule grid.
+    other = params.with_(E0=2.0 * params.E0, alpha=4.0 * params.alpha)
+    beta_ref = flow_rule_fit(**_fit_args(_flow_grid(params, settings, velocity))).beta
+    beta_other = flow_rule_fit(**_fit_args(_flow_grid(other, settings, velocity))).beta
+    predicted = 2.0 ** 1.5 / math.sqrt(4.0)
+    checks.append(within("β(2E0, 4α)/β(E0, α) against 2^{3/2}/√4 = √2: ratio − √2",
+                         beta_other / beta_ref - predicted, 0.0, SCALING_EXPONENT_TOL))
+    values["β(2E0, 4α)/β(E0, α)"] = beta_other / beta_ref
+    return Statement(
+        key="velocity_scale",
+        title="Beyond the paper: β ∝ E0^{3/2}/√α (E0, α set the velocity scale)",
+        source="derived here from the paper's steady equations",
+        claim=("Under E0 → λ_E E0, α → λ_α α the steady equations are solved by the same Δ "
+               "with ε̇ → λ ε̇ and T → λ_E/λ_α T, λ = λ_E^{3/2} λ_α^{-1/2} (ω is linear in "
+               "ε̇, so Δ = ε̇/(γω) is unchanged; α T^{3/2} = σ ε̇ and ε̇ = E0 √T (s − Δc) "
+               "then fix λ). H_stop does not move, so ū and β scale as E0^{3/2}/√α."),
+        computed=(f"ū of the nonlocal steady solution at (θ, H/H_stop) = "
+                  + ", ".join(f"({t:g}°, {r:g})" for t, r in SCALING_POINTS)
+                  + f" for E0 × {', '.join(f'{v:g}' for v in settings.scaling_E0)} and "
+                  f"α × {', '.join(f'{v:g}' for v in settings.scaling_alpha)}; exponents "
+                  "fitted on the logarithms; β refitted on the flow-rule grid at "
+                  "(2E0, 4α)."),
+        method="nonlocal steady solver; log-log least squares",
+        checks=checks, values=values, table=rows, plot=plot_velocity_scale,
+        data={"points": SCALING_POINTS},
+        settings={"points": [list(x) for x in SCALING_POINTS],
+                  "E0_factors": list(settings.scaling_E0),
+                  "alpha_factors": list(settings.scaling_alpha), "N": settings.steady_N},
+        notes=["So the model's β can be set to Pouliquen's 0.136 by the choice of "
+               "E0^{3/2}/√α (see the flow rule above), but only on average over angles."],
+    )
+
+
+def _fit_args(rows):
+    return {"theta_deg": rows["theta_deg"], "H": rows["H"], "mean_velocity": rows["ubar"],
+            "hstop": rows["hstop"]}
 
 
 #: The statements in the order of the summary.
 STATEMENTS = (statement_coulomb, statement_bagnold, statement_thick_layer,
               statement_fig1_profiles, statement_fig1d_hstop, statement_hstop_independence,
-              statement_flow_rule)
+              statement_flow_rule, statement_velocity_scale)
 
 
 # --------------------------------------------------------------------------- run, write
