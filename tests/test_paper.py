@@ -209,12 +209,13 @@ def test_fig1d_verdict_follows_the_table(tmp_path):
     assert own.values["RMS ln(H/H_data), paper's parameters"] < 1e-9
 
 
-def test_not_computed_statements_have_no_numbers():
-    for func in study.STATEMENTS:
-        st = func(PAPER, QUICK)
-        if not st.is_computed:
-            assert st.verdict == NOT_COMPUTED
-            assert st.checks == [] and st.table is None and st.files == []
+def test_a_statement_that_cannot_be_computed_has_no_numbers():
+    st = Statement(key="k", title="t", claim="c", source="s", needs="a missing solver")
+    assert st.verdict == NOT_COMPUTED and st.files == []
+    text = render_summary([st], header_lines=["h"], parameter_line="p")
+    assert "**Not computed:** needs a missing solver." in text
+    assert "| 1 | [t](#1) | s | **not computed** | — |" in text
+    assert "Verdict" not in text
 
 
 # ------------------------------------------------------------------ records

@@ -21,10 +21,10 @@ def _plt():
 def _plain_log_ticks(axis, values):
     """Major ticks at ``values`` written plainly, no minor labels (they overlap on short
     log axes)."""
-    from matplotlib.ticker import FixedLocator, NullFormatter, ScalarFormatter
+    from matplotlib.ticker import FixedLocator, FuncFormatter, NullFormatter
 
     axis.set_major_locator(FixedLocator(values))
-    axis.set_major_formatter(ScalarFormatter())
+    axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
     axis.set_minor_formatter(NullFormatter())
 
 
@@ -231,7 +231,12 @@ def plot_flow_rule(statement):
                  label=f"β H/H_stop, β = {fit.beta:.4f} ± {fit.beta_se:.4f}\n"
                        f"(RMS scatter {100 * fit.relative_scatter:.0f} %)")
     axes[0].loglog(grid, 0.136 * grid, "k:", label="Pouliquen, β = 0.136 (glass beads)")
-    _plain_log_ticks(axes[0].xaxis, np.unique(x))
+    # Tick every grid ratio that is at least 1.3× the previous one (labels would overlap).
+    ticks = []
+    for v in np.unique(x):
+        if not ticks or v >= 1.3 * ticks[-1]:
+            ticks.append(v)
+    _plain_log_ticks(axes[0].xaxis, ticks)
     axes[0].set_xlabel("H/H_stop(θ)")
     axes[0].set_ylabel("ū/√(gH)  (g = 1)")
     axes[0].legend(fontsize=7)
@@ -260,6 +265,8 @@ def plot_velocity_scale(statement):
             sel = (theta == th) & (series == name)
             ax.loglog(_col(statement, name)[sel], u[sel], marker,
                       label=f"θ = {th:g}°, H = {H[sel][0]:.3g}")
+    for ax, name in ((axes[0], "E0"), (axes[1], "alpha")):
+        _plain_log_ticks(ax.xaxis, np.unique(_col(statement, name)[series == name]))
     axes[0].set_xlabel("E0 (α fixed)")
     axes[1].set_xlabel("α (E0 fixed)")
     for ax, slope in zip(axes, ("3/2", "−1/2")):

@@ -56,8 +56,9 @@ class PaperSettings:
     thick_heights : tuple of float
         Heights (≫ ℓ) of the thick-layer study, increasing.
     steady_N : int
-        Mesh intervals of every nonlocal steady solve (composite mesh; profiles'
-        features and ū converge to ≲ 1e-5 relative at 1000, see docs/sections/paper.md).
+        Mesh intervals of every nonlocal steady solve (composite mesh). From 1000 to
+        4000 intervals ū changes by ≤ 1.6e-5, β by ≤ 1e-6, the sizes of Δ's features by
+        < 1 % and no verdict changes (docs/sections/paper.md).
     profile_theta_deg : float
         Angle of Fig. 1(a–c).
     profile_heights : tuple of float
@@ -493,11 +494,7 @@ def flow_rule_fit(theta_deg, H, mean_velocity, hstop, g: float = 1.0) -> FlowRul
                        tuple(per_scatter), tuple(own_scatter), float(spread), fit.n)
 
 
-# --------------------------------------------------------------------------- not yet
-
-def _needs(key, title, source, claim, needs) -> Statement:
-    return Statement(key=key, title=title, source=source, claim=claim, needs=needs)
-
+# --------------------------------------------------------------------------- Fig. 1
 
 #: Smallest relative size of a feature of Δ counted as present (the rise at the base
 #: over the bulk value 1/(γζ), the bump over the valley below it). The profiles'

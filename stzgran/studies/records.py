@@ -67,11 +67,6 @@ def at_least(name: str, value: float, bound: float) -> Check:
     return Check(name, value, f"value ≥ {bound:g}", bool(_finite(value) and value >= bound))
 
 
-def count_at_least(name: str, count: int, total: int, needed: int) -> Check:
-    """An integer count (e.g. profiles showing a feature) of ``total`` reaches ``needed``."""
-    return Check(name, float(count), f"{needed} of {total} needed", bool(count >= needed))
-
-
 @dataclass
 class Statement:
     """A claim, the computation that tests it, and the verdict the numbers give.
