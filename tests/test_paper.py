@@ -104,6 +104,29 @@ def test_bad_parameter_leaves_no_file(tmp_path):
     assert not out.exists()
 
 
+def test_parameters_without_flow_at_the_papers_angles_are_refused(tmp_path):
+    out = tmp_path / "paper"
+    result = CliRunner().invoke(main, ["paper", "--quick", "--gamma", "3", "--out", str(out)])
+    assert result.exit_code == 2
+    assert "Error: with these parameters the Coulomb angle Φ = 31" in result.output
+    assert "Traceback" not in result.output
+    assert not out.exists()
+
+
+def test_a_solver_failure_leaves_no_file(tmp_path, monkeypatch):
+    from stzgran.errors import SolverError
+
+    def failing(theta, H, params, N, label):
+        raise SolverError(f"{label}: Newton did not converge", status="max-iterations",
+                          iterations=60, residual=1e-3)
+    monkeypatch.setattr(study, "_solve_steady", failing)
+    out = tmp_path / "paper"
+    result = CliRunner().invoke(main, ["paper", "--quick", "--out", str(out)])
+    assert result.exit_code == 1
+    assert "solver failed" in result.output and "status=max-iterations" in result.output
+    assert not out.exists()
+
+
 # ------------------------------------------------------------------ verdicts flip
 
 def _failed(statement):
@@ -206,7 +229,7 @@ def test_fig1d_verdict_follows_the_table(tmp_path):
         path, index=False)
     own = study.statement_fig1d_hstop(PAPER, QUICK, table_path=path)
     assert own.verdict == AGREES, [(c.name, c.value) for c in own.checks]
-    assert own.values["RMS ln(H/H_data), paper's parameters"] < 1e-9
+    assert own.values["RMS ln(H/H_data), the run's (γ, μ, ℓ)"] < 1e-9
 
 
 def test_a_statement_that_cannot_be_computed_has_no_numbers():

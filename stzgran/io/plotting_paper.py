@@ -133,7 +133,8 @@ def plot_fig1d(statement):
     d = statement.data
     p, f = d["params"], d["fitted"]
     ax.semilogy(theta, _col(statement, "hstop_paper_linear"), "-", color="C0",
-                label=f"STZ, paper's γ = {p.gamma:g}, μ = {p.mu:g}, ℓ = {p.ell:g} "
+                label=f"STZ, {d['which'].replace('the ', '')} γ = {p.gamma:g}, μ = {p.mu:g}, "
+                      f"ℓ = {p.ell:g} "
                       "(linear method)")
     ax.semilogy(theta, _col(statement, "hstop_fit"), "-", color="C2",
                 label=f"STZ fit γ = {f.gamma:.4g}, μ = {f.mu:.3g}, ℓ = {f.ell:.3g} "
@@ -142,7 +143,8 @@ def plot_fig1d(statement):
     keep = np.isfinite(data)
     label = d["table_label"].replace(" (", "\n(")
     ax.semilogy(theta[keep], data[keep], "o", mfc="none", color="C3", label=label)
-    ax.axvline(d["phi"], color="C0", ls=":", lw=1, label=f"Φ = {d['phi']:.2f}° (paper)")
+    ax.axvline(d["phi"], color="C0", ls=":", lw=1,
+               label=f"Φ = {d['phi']:.2f}° ({d['which'].replace('the ', '')})")
     ax.axvline(d["phi_fit"], color="C2", ls=":", lw=1, label=f"Φ = {d['phi_fit']:.2f}° (fit)")
     ax.set_xlabel("θ (degrees)")
     ax.set_ylabel("H_stop (bead diameters)")

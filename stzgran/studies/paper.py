@@ -629,6 +629,14 @@ def statement_fig1_profiles(params: STZParameters, settings: PaperSettings) -> S
     )
 
 
+def _is_papers(params: STZParameters) -> bool:
+    """Whether (γ, μ, ℓ) are the paper's fit (E0, α, ε0 do not enter H_stop)."""
+    from stzgran.parameters import PAPER_PARAMETERS
+
+    return all(getattr(params, k) == getattr(PAPER_PARAMETERS, k) for k in ("gamma", "mu",
+                                                                             "ell"))
+
+
 #: Agreement of the numerical H_stop (linear-stability method) with the exact threshold:
 #: issue 4's accuracy goal for every method, 1e-6 relative (measured ~2e-11).
 HSTOP_NUMERICAL_RTOL = 1e-6
@@ -663,7 +671,11 @@ def statement_fig1d_hstop(params: STZParameters, settings: PaperSettings,
     failed = [r for r in results if not r.ok]
     h_num = np.array([r.hstop for r in results])
     h_exact = hstop_exact(angles, params)
-    rel_err = float(np.max(np.abs(h_num / h_exact - 1.0))) if not failed else math.nan
+    # Angles at or below Φ have H_stop = ∞ by both methods; compare the finite ones.
+    finite = np.isfinite(h_exact)
+    same_inf = bool(np.all(np.isinf(h_num[~finite])))
+    rel_err = (float(np.max(np.abs(h_num[finite] / h_exact[finite] - 1.0)))
+               if not failed and same_inf and finite.any() else math.nan)
     at_table = np.searchsorted(angles, table.theta_deg)
     h_paper_table = h_num[at_table]
     paper_rms = fitting.rms_log_residual(h_paper_table, table.hstop)
@@ -672,16 +684,18 @@ def statement_fig1d_hstop(params: STZParameters, settings: PaperSettings,
     h_fit = hstop_exact(angles, fitted)
     data_col = np.full(angles.size, np.nan)
     data_col[at_table] = table.hstop
+    which = "the paper's" if _is_papers(params) else "the given"
     checks = [
         at_most("numerical H_stop (linear method) against the exact threshold: max "
                 "relative difference", rel_err, HSTOP_NUMERICAL_RTOL),
-        at_most("paper's (γ, μ, ℓ) on the reference table: RMS ln(H_model/H_data)",
+        at_most(f"{which} (γ, μ, ℓ) = ({params.gamma:g}, {params.mu:g}, {params.ell:g}) on "
+                "the reference table: RMS ln(H_model/H_data)",
                 paper_rms, FIT_RMS_TOL),
         at_most("STZ refitted to the reference table: RMS ln(H_model/H_data)", fit.rms,
                 FIT_RMS_TOL),
     ]
-    values = {"Φ, paper's parameters (°)": phi,
-              "RMS ln(H/H_data), paper's parameters": paper_rms,
+    values = {f"Φ, {which} parameters (°)": phi,
+              "RMS ln(H/H_data), the run's (γ, μ, ℓ)": paper_rms,
               "RMS ln(H/H_data), STZ fit": fit.rms,
               "fit γ": fit.values["gamma"], "fit μ": fit.values["mu"],
               "fit ℓ": fit.values["ell"], "fit Φ (°)": coulomb_angle(fitted)}
@@ -721,7 +735,8 @@ def statement_fig1d_hstop(params: STZParameters, settings: PaperSettings,
                "status": [r.status for r in results]},
         plot=plot_fig1d,
         data={"phi": phi, "phi_fit": coulomb_angle(fitted), "fit": fit,
-              "table_label": table.label, "params": params, "fitted": fitted},
+              "table_label": table.label, "params": params, "fitted": fitted,
+              "which": which},
         settings={"thetas_deg": angles.tolist(), "hstop_method": "linear",
                   "table": table.source, "fit": "fit_stz (least squares on ln H_stop)"},
         notes=notes,
@@ -1052,9 +1067,35 @@ class PaperReport:
     wall_time_s: float
 
 
+def check_study_angles(params: STZParameters, settings: PaperSettings) -> None:
+    """Refuse parameters whose Coulomb angle lies above the study's fixed angles.
+
+    The paper's statements about flows are made at fixed angles (Fig. 1 at 24°, the
+    flow-rule grid from 20°); below Φ no layer flows at any height, so those statements
+    would have no flow to look at.
+
+    Raises
+    ------
+    InputError
+        If Φ ≥ the smallest such angle.
+    """
+    from stzgran.errors import InputError
+    from stzgran.physics import coulomb_angle
+
+    angles = (*settings.bagnold_thetas_deg, settings.thick_theta_deg,
+              settings.profile_theta_deg, *settings.independence_thetas_deg,
+              *settings.flow_thetas_deg, *(t for t, _ in SCALING_POINTS))
+    phi = coulomb_angle(params)
+    if phi >= min(angles):
+        raise InputError(
+            f"with these parameters the Coulomb angle Φ = {phi:.4g}° is not below the "
+            f"study's angles ({min(angles):g}° to {max(angles):g}°, where the paper's "
+            "flows are): no layer would flow; choose γ, μ with Φ below them")
+
+
 def run_paper(params: STZParameters, settings: PaperSettings, statements=STATEMENTS,
               on_statement=None) -> PaperReport:
-    """Compute every statement.
+    """Compute every statement (after :func:`check_study_angles`).
 
     Parameters
     ----------
@@ -1063,6 +1104,7 @@ def run_paper(params: STZParameters, settings: PaperSettings, statements=STATEME
     on_statement : callable, optional
         Called with each function before it runs (progress reporting).
     """
+    check_study_angles(params, settings)
     start = time.perf_counter()
     out = []
     for func in statements:
