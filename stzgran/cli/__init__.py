@@ -13,6 +13,7 @@ from stzgran.cli.shear import shear
 from stzgran.cli.hstop import hstop
 from stzgran.cli.profile import profile
 from stzgran.cli.fit import fit
+from stzgran.cli.paper import paper
 
 
 @click.group(cls=StzgranGroup, context_settings={"help_option_names": ["-h", "--help"]})
@@ -30,3 +31,4 @@ main.add_command(shear)
 main.add_command(hstop)
 main.add_command(fit)
 main.add_command(profile)
+main.add_command(paper)
