@@ -6,14 +6,21 @@ y = H (1 − (1 − s)^p), s uniform on [0, 1], makes √(H − y) = √H (1 −
 for p = 2 and restores second order.
 
 For a thick layer (H ≫ ℓ) the nonlocal fields also have a boundary layer of width ~ℓ at
-the base, where the graded mesh is coarsest (spacing ≈ 2H/N). The composite mesh keeps the
-√(H − y) grading at the surface and adds refinement at the base: with t = √(1 − y/H),
+the base, where the graded mesh is coarsest (spacing ≈ 2H/N). The composite mesh grades
+the surface as y ≈ H(1 − t^p) and adds refinement at the base: with t = (1 − y/H)^{1/p},
 
     s(t) = (1 − β)(1 − t) + β B(y)/B(H),   B(y) = 1 − exp(−y/λ),
 
 is smooth and strictly decreasing in t with |ds/dt| ≥ 1 − β, so its inverse y(s) is
-smooth; near the surface y ≈ H(1 − t²) (p = 2 grading), near the base the spacing is
-≈ λ/(βN) when H ≫ λ. A smooth mapping keeps the discretisation error O(N⁻²).
+smooth; near the surface y ≈ H(1 − t^p), near the base the spacing is ≈ λ/(βN) when
+H ≫ λ. A smooth mapping keeps the discretisation error O(N⁻²).
+
+The default surface grading is p = 2, which makes √(H − y) linear in s. Layers just above
+H_stop would prefer p = 3: there the first-order correction to the strain rate behaves
+as (H − y)^{-1/3} near the surface, and a singular factor (H − y)^a costs h_N^{1+a} on
+the last interval, which p = 2 makes O(N^{-4/3}). Measured at H = 1.01 H_stop, p = 3
+cuts the error of u(H) only by ~3 at N ≤ 4000, while its last cells (h_N ~ 1e-12 H at
+N = 10^4) stall Newton; p = 2 converges at every N tested up to 10^5.
 """
 
 from __future__ import annotations
@@ -26,6 +33,8 @@ from stzgran.errors import InputError
 
 #: Default grading exponent: p = 2 turns √(H − y) into a linear function of s.
 DEFAULT_GRADING = 2.0
+#: Surface grading exponent p of the composite mesh (see the module docstring for why 2).
+COMPOSITE_GRADING = 2.0
 #: Fraction β of the composite mesh's nodes spent on the base boundary layer.
 BASE_FRACTION = 0.3
 #: Width λ of the composite mesh's base refinement, in units of the kernel range ℓ (the
@@ -34,7 +43,7 @@ BASE_LAYER_ELLS = 2.0
 #: Newton iterations for inverting the composite mapping (quadratic convergence from the
 #: upper-bound starting point; 30 is far more than the ≤ 17 needed, and the loop exits early).
 _MAP_MAX_ITER = 30
-#: Absolute tolerance on t = √(1 − y/H) ∈ [0, 1] for that inversion (node heights to
+#: Absolute tolerance on t = (1 − y/H)^{1/p} ∈ [0, 1] for that inversion (node heights to
 #: ~2H·1e-13; the mesh only has to be a smooth function of s, not an exact one).
 _MAP_TOL = 1e-13
 #: Fewest intervals accepted (a mesh needs interior nodes to resolve anything).
@@ -54,7 +63,7 @@ class Mesh:
     kind : str
         ``"uniform"``, ``"graded"`` or ``"composite"``.
     grading : float
-        Grading exponent p at the free surface (1 for uniform, 2 for composite).
+        Grading exponent p at the free surface (1 for uniform).
     """
 
     y: np.ndarray
@@ -106,8 +115,9 @@ def graded_mesh(H: float, N: int, grading: float = DEFAULT_GRADING) -> Mesh:
 
 
 def composite_mesh(H: float, N: int, ell: float, base_fraction: float = BASE_FRACTION,
-                   base_layer: float | None = None) -> Mesh:
-    """Mesh refined at both ends: √(H − y) grading at the surface, ~ℓ layer at the base.
+                   base_layer: float | None = None,
+                   grading: float = COMPOSITE_GRADING) -> Mesh:
+    """Mesh refined at both ends: y ≈ H(1 − t^p) at the surface, ~ℓ layer at the base.
 
     Parameters
     ----------
@@ -121,18 +131,23 @@ def composite_mesh(H: float, N: int, ell: float, base_fraction: float = BASE_FRA
         β in (0, 1): share of the nodes given to the base refinement.
     base_layer : float, optional
         λ, the width of the base refinement (default ``BASE_LAYER_ELLS * ell``).
+    grading : float
+        p ≥ 1, the surface grading exponent (default 2, see the module docstring).
 
     Returns
     -------
     Mesh
-        Kind ``"composite"``, grading 2.
+        Kind ``"composite"``, grading p.
     """
     _check(H, N)
     if not (np.isfinite(ell) and ell > 0):
         raise InputError(f"kernel range ell must be finite and positive, got {ell!r}")
     if not 0.0 <= base_fraction < 1.0:
         raise InputError(f"base fraction must lie in [0, 1), got {base_fraction!r}")
+    if not grading >= 1.0:
+        raise InputError(f"grading exponent must be ≥ 1, got {grading!r}")
     H = float(H)
+    p = float(grading)
     lam = BASE_LAYER_ELLS * float(ell) if base_layer is None else float(base_layer)
     beta = float(base_fraction)
     s = np.linspace(0.0, 1.0, int(N) + 1)
@@ -140,21 +155,21 @@ def composite_mesh(H: float, N: int, ell: float, base_fraction: float = BASE_FRA
     b_total = -np.expm1(-H / lam)
 
     def residual_and_slope(t):
-        y = H * (1.0 - t * t)
+        y = H * (1.0 - t ** p)
         decay = np.exp(-y / lam)
         s_t = (1.0 - beta) * (1.0 - t) + beta * (1.0 - decay) / b_total
-        slope = -(1.0 - beta) - beta * decay * (2.0 * H * t / lam) / b_total
+        slope = -(1.0 - beta) - beta * decay * (p * H * t ** (p - 1.0) / lam) / b_total
         return s_t - s, slope
 
     # Start from an upper bound on y: s(y) exceeds each of its two terms, so y lies below
     # the height where either term alone reaches s.
     t_surface = np.clip(1.0 - s / (1.0 - beta), 0.0, 1.0)
-    y_upper = H * (1.0 - t_surface ** 2)
+    y_upper = H * (1.0 - t_surface ** p)
     if beta > 0:
         in_base = s < beta
         arg = np.where(in_base, -s * b_total / beta, 0.0)
         y_upper = np.where(in_base, np.minimum(y_upper, -lam * np.log1p(arg)), y_upper)
-    t = np.sqrt(np.clip(1.0 - y_upper / H, 0.0, 1.0))
+    t = np.clip(1.0 - y_upper / H, 0.0, 1.0) ** (1.0 / p)
     # s(t) decreases from 1 (t = 0) to 0 (t = 1). Safeguarded Newton: the bracket [lo, hi]
     # shrinks every step and a step leaving it is replaced by bisection.
     lo = np.zeros_like(s)
@@ -170,13 +185,13 @@ def composite_mesh(H: float, N: int, ell: float, base_fraction: float = BASE_FRA
         t = t_new
         if step <= _MAP_TOL:
             break
-    y = H * (1.0 - t * t)
+    y = H * (1.0 - t ** p)
     y[0], y[-1] = 0.0, H
     y = np.maximum.accumulate(y)
     if np.any(np.diff(y) <= 0):
         raise InputError(f"grid size N = {N} is too large to resolve the layer in double "
                          "precision; use a smaller N")
-    return Mesh(y, H, "composite", 2.0)
+    return Mesh(y, H, "composite", p)
 
 
 def make_mesh(kind: str, H: float, N: int, ell: float | None = None) -> Mesh:

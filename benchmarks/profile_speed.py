@@ -1,0 +1,176 @@
+"""Speed of the steady profile solver: scaling in N, the default command, baselines.
+
+Prints:
+
+1. solve time of one nonlocal profile (θ = 24°, H = 10, composite mesh) for N from 10^3
+   to 10^5 (best of several runs), Newton iterations, and the fitted exponent of time
+   against N (goal: ≤ 1.2);
+2. the compute time of the default command's four profiles (H = 5, 10, 20, 40 at N = 1000,
+   --model auto, including the one-off calibration of the local-model deviation) in
+   process (goal: well under 0.2 s), and the whole command's wall time in a fresh
+   interpreter next to the bare ``python -m stzgran --help`` import floor;
+3. the ratio to the straightforward baseline at equal accuracy: fixed-point (Picard)
+   iteration with the dense O(N²) product-integration kernel on a uniform mesh, and, to
+   separate the effects, Picard with the dense and with the O(N) kernel on the composite
+   mesh. For each method the smallest N of a doubling ladder reaching the target relative
+   error of u(H) (against a composite N = 51200 reference) is timed.
+
+Run from the repository root: ``python benchmarks/profile_speed.py`` (~1–2 min). The
+machine's BLAS thread count matters for the largest N (the banded LU is memory-bound):
+the script reports OPENBLAS_NUM_THREADS as found.
+"""
+
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from stzgran.numerics import steady  # noqa: E402
+from stzgran.parameters import STZParameters  # noqa: E402
+from stzgran.physics import hstop_exact  # noqa: E402
+
+THETA = 24.0
+SCALING_H = 10.0
+SCALING_NS = (1000, 2000, 5000, 10000, 20000, 50000, 100000)
+DEFAULT_HEIGHTS = (5.0, 10.0, 20.0, 40.0)
+EXPONENT_GOAL = 1.2
+DEFAULT_GOAL_S = 0.2
+SUBPROCESS_RUNS = 5
+#: Accuracy targets (relative error of u(H)) for the baseline comparison, per height.
+TARGETS = ((10.0, 1e-4), (10.0, 1e-5), ("1.1 H_stop", 1e-3))
+LADDER = tuple(50 * 2 ** k for k in range(12))  # 50 … 102400
+#: Give up on a method beyond this time per solve (the dense baseline is O(N²) per sweep).
+BASELINE_BUDGET_S = 60.0
+
+
+def best_time(func, runs):
+    times = []
+    out = None
+    for _ in range(runs):
+        t0 = time.perf_counter()
+        out = func()
+        times.append(time.perf_counter() - t0)
+    return min(times), out
+
+
+def scaling(params):
+    print(f"1. one profile, θ = {THETA}°, H = {SCALING_H}, composite mesh "
+          f"(OPENBLAS_NUM_THREADS = {os.environ.get('OPENBLAS_NUM_THREADS', 'unset')})")
+    print(f"   {'N':>7s} {'time (ms)':>10s} {'Newton its':>11s} {'ms/iteration':>13s}"
+          f" {'µs/(N·its)':>11s}")
+    times = []
+    for N in SCALING_NS:
+        runs = 9 if N <= 10000 else 5
+        t, prof = best_time(lambda: steady.steady_profile(THETA, SCALING_H, params, N), runs)
+        assert prof.status == "converged", prof.message
+        times.append(t)
+        its = max(prof.iterations, 1)
+        print(f"   {N:7d} {1e3 * t:10.2f} {prof.iterations:11d} {1e3 * t / its:13.2f}"
+              f" {1e6 * t / (N * its):11.3f}")
+    exponent = np.polyfit(np.log(SCALING_NS), np.log(times), 1)[0]
+    print(f"   fitted exponent (time ∝ N^k, N = 10^3 … 10^5): k = {exponent:.3f} "
+          f"(goal ≤ {EXPONENT_GOAL}) -> {'met' if exponent <= EXPONENT_GOAL else 'NOT met'}")
+    return exponent
+
+
+def default_command(params):
+    def four():
+        return [steady.steady_profile(THETA, H, params, steady.DEFAULT_N, model="auto",
+                                      model_tol=1e-3) for H in DEFAULT_HEIGHTS]
+
+    steady._deviation_constant.cache_clear()
+    t0 = time.perf_counter()
+    four()
+    cold = time.perf_counter() - t0
+    warm = statistics.median(best_time(four, 1)[0] for _ in range(15))
+    print(f"\n2. default command's four profiles (N = {steady.DEFAULT_N}, model auto): "
+          f"{1e3 * cold:.1f} ms first call (with the deviation calibration), "
+          f"{1e3 * warm:.1f} ms median afterwards (goal: well under "
+          f"{1e3 * DEFAULT_GOAL_S:.0f} ms)")
+
+    def wall(cmd):
+        times = []
+        for _ in range(SUBPROCESS_RUNS):
+            t = time.perf_counter()
+            subprocess.run(cmd, cwd=ROOT, check=True, capture_output=True)
+            times.append(time.perf_counter() - t)
+        return statistics.median(times)
+
+    with tempfile.TemporaryDirectory() as tmp:
+        whole = wall([sys.executable, "-m", "stzgran", "profile", "--out", tmp, "--quiet"])
+    floor = wall([sys.executable, "-m", "stzgran", "--help"])
+    imports = wall([sys.executable, "-c", "import numpy, scipy.linalg, pandas, matplotlib; "
+                    "matplotlib.use('Agg'); import matplotlib.pyplot"])
+    print(f"   whole `python -m stzgran profile` in a fresh interpreter: {whole:.2f} s median "
+          f"of {SUBPROCESS_RUNS}; `python -m stzgran --help`: {floor:.2f} s; importing numpy, "
+          f"scipy, pandas, matplotlib alone: {imports:.2f} s")
+    return cold, warm
+
+
+def _methods():
+    return {
+        "Newton, composite mesh (stzgran)": lambda th, H, p, N, tol: steady.steady_profile(
+            th, H, p, N),
+        "Picard + dense kernel, uniform mesh (baseline)": lambda th, H, p, N, tol:
+            steady.solve_picard(th, H, p, N, mesh_kind="uniform", kernel="dense", tol=tol),
+        "Picard + dense kernel, composite mesh": lambda th, H, p, N, tol:
+            steady.solve_picard(th, H, p, N, mesh_kind="composite", kernel="dense", tol=tol),
+        "Picard + O(N) kernel, composite mesh": lambda th, H, p, N, tol:
+            steady.solve_picard(th, H, p, N, mesh_kind="composite", kernel="fast", tol=tol),
+    }
+
+
+def baselines(params):
+    hs = hstop_exact(THETA, params)
+    print("\n3. equal accuracy: smallest N of the ladder 50·2^k reaching the target relative "
+          "error of u(H); time of that solve")
+    ratios = {}
+    for H_label, target in TARGETS:
+        H = 1.1 * hs if H_label == "1.1 H_stop" else H_label
+        ref = steady.steady_profile(THETA, H, params, 51200, tol=1e-13).u[-1]
+        print(f"   H = {H_label} ({H:.5g}), target {target:g}:")
+        base_time = None
+        for name, solve in _methods().items():
+            found = None
+            for N in LADDER:
+                t0 = time.perf_counter()
+                prof = solve(THETA, H, params, N, target * 1e-3)
+                t = time.perf_counter() - t0
+                err = abs(prof.u[-1] / ref - 1)
+                if prof.status == "converged" and err <= target:
+                    t, prof = best_time(lambda: solve(THETA, H, params, N, target * 1e-3),
+                                        3 if t < 1 else 1)
+                    found = (N, t, err, prof.iterations)
+                    break
+                if t > BASELINE_BUDGET_S:
+                    break
+            if found is None:
+                print(f"     {name:48s} not reached within N ≤ {LADDER[-1]} / "
+                      f"{BASELINE_BUDGET_S:g} s")
+                continue
+            N, t, err, its = found
+            if base_time is None:
+                base_time = t
+            ratios[(H_label, target, name)] = t / base_time
+            print(f"     {name:48s} N = {N:6d}, {its:5d} iterations, {1e3 * t:9.1f} ms, "
+                  f"error {err:.1e}, × {t / base_time:8.1f} the Newton time")
+    return ratios
+
+
+def main():
+    params = STZParameters()
+    scaling(params)
+    default_command(params)
+    baselines(params)
+
+
+if __name__ == "__main__":
+    main()
