@@ -108,3 +108,22 @@ def test_bad_input_one_line_exit_2_no_file(tmp_path, args, message):
     assert message in result.output
     assert "Traceback" not in result.output
     assert not out.exists()
+
+
+def test_solver_failure_exits_1_without_files(tmp_path, monkeypatch):
+    from stzgran.numerics import steady
+
+    real = steady.steady_profile
+
+    def failing(*args, **kwargs):
+        prof = real(*args, **kwargs)
+        prof.status, prof.message, prof.iterations, prof.residual = (
+            "max-iterations", "Newton failed (simulated)", 60, 0.5)
+        return prof
+
+    monkeypatch.setattr(steady, "steady_profile", failing)
+    out = tmp_path / "out"
+    result = run(["--H", "10", "--N", "50", "--out", str(out), "--quiet"])
+    assert result.exit_code == 1
+    assert "status=max-iterations" in result.output and "Traceback" not in result.output
+    assert not out.exists()

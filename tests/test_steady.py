@@ -231,7 +231,7 @@ def test_b_has_a_simple_root_and_first_order_perturbation_matches():
     assert all(r.converged for r in results)
     b = np.array([r.b for r in results])
     assert np.all(np.sign(b) == np.sign(eps))
-    # Simple root: b/ε is finite, non-zero and nearly constant (measured 16.18 … 16.10).
+    # Simple root: b/ε is finite, non-zero and nearly constant (measured 0.1610 … 0.1626).
     ratio = b / eps
     assert np.ptp(ratio) < 0.02 * np.mean(ratio)
     # The perturbation estimate used as Newton's start is exact to first order.

@@ -46,8 +46,8 @@ def _heights(text):
 @click.option("--H", "heights", default=DEFAULT_HEIGHTS, show_default=True, metavar="LIST",
               help="Comma-separated layer heights (length unit of ℓ, bead diameters).")
 @click.option("--N", "N", type=int, default=None, metavar="INT",
-              help="Mesh intervals per profile (default 1000; relative errors of u(H), T(0), "
-                   "Δ(0) are ≲ 1e-6 there for H ≤ 40).")
+              help="Mesh intervals per profile (default 1000: relative errors of u(H), T(0), "
+                   "Δ(0) ≲ 2e-6 for 5 ≤ H ≤ 400 at 24°, up to 2e-4 within 1 % of H_stop).")
 @click.option("--model", type=click.Choice(["auto", "local", "nonlocal"]), default="auto",
               show_default=True,
               help="nonlocal: Newton solver; local: closed form (H ≫ ℓ limit); auto: the "

@@ -50,6 +50,7 @@ def profile_figure(profiles, *, title):
         ax.set_ylim(bottom=0.0)
         ax.set_title(tag, loc="left")
         ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=8)
+    # The u panel holds every curve (jammed layers have no Δ curve).
+    axes[2].legend(fontsize=8, loc="upper left")
     fig.suptitle(title)
     return fig

@@ -73,14 +73,15 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.linalg.lapack import dgbsv as _gbsv
 
-from stzgran.errors import InputError, SolverError
+from stzgran.errors import InputError
 from stzgran.numerics.kernel import KernelOperator
 from stzgran.numerics.mesh import MIN_INTERVALS, Mesh, make_mesh
 from stzgran.parameters import STZParameters
 from stzgran.physics import check_angle, hstop_exact, local_profile, stress_ratio
 
-#: Default number of mesh intervals (the convergence study shows relative errors of
-#: u(H), T(0), Δ(0) below 1e-5 at this N for H between H_stop and 40).
+#: Default number of mesh intervals. Measured relative errors of u(H), T(0), Δ(0) at this N
+#: (θ = 24°, benchmarks/profile_convergence.py): ≤ 1.4e-6 for H = 5, 40, 400; ≤ 4e-6 at
+#: 1.5 H_stop; ≤ 2e-4 at 1.01 H_stop, where the amplitude itself is ~1e-4 of H = 5's.
 DEFAULT_N = 1000
 #: Default mesh: refined at the base (ℓ-wide kernel layer) and graded at the surface.
 DEFAULT_MESH = "composite"
