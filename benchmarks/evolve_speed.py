@@ -7,20 +7,27 @@ Prints
 2. time per BDF step of the fast-ω formulation (block-tridiagonal Jacobian, sparse LU,
    O(N)) against the baseline that computes ω = K_ℓ[ω0] exactly and so has a dense
    Jacobian (dense LU, O(N³)), same problem (H = 1.5, uniform start, t_end = 1e4),
-   both measured in this run, with their ratio and the fitted growth exponents;
+   both measured in this run (single-threaded BLAS), with their ratio and the fitted
+   growth exponents;
 3. the dynamic H_stop bisection at 24° (t_end = 1e4, N = 64).
 
     python benchmarks/evolve_speed.py
 """
 
+import os
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
-from scipy.integrate import solve_ivp
+# Single-threaded BLAS for both formulations (and the command's subprocess): on a shared
+# 2-core machine threaded dense LAPACK calls are slowed erratically by the other jobs.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import numpy as np  # noqa: E402
+from scipy.integrate import solve_ivp  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))

@@ -57,6 +57,9 @@ def run(quick=False):
     angles = (24.0,) if quick else ANGLES
     sets = {"paper": PARAMETER_SETS["paper"]} if quick else PARAMETER_SETS
     wrong, counts = [], {h: {"flowing": 0, "jammed": 0, "undecided": 0} for h in HORIZONS}
+    # Margins of the criteria: the steepest decay of a flowing layer and the largest
+    # log-slope of a jamming one, after MIN_WINDOW_START relaxation times.
+    flowing_min_q, jamming_max_q = (0.0, None), (-np.inf, None)
     start = time.perf_counter()
     for pname, base in sets.items():
         for theta in angles:
@@ -70,6 +73,15 @@ def run(quick=False):
                         # Snap the horizons to sample times (20 per decade from t_end·1e-6).
                         t_max = max(HORIZONS) * t_rel
                         res = dy.evolve(dyn, dyn.initial_state(*fields), t_max, n_out=2)
+                        late = ((res.t_samples >= dy.MIN_WINDOW_START * t_rel)
+                                & res.resolved)
+                        if late.any():
+                            q = res.log_slope[late]
+                            case = (pname, theta, eps0, ratio, name)
+                            if ratio > 1 and q.min() < flowing_min_q[0]:
+                                flowing_min_q = (float(q.min()), case)
+                            if ratio < 1 and q.max() > jamming_max_q[0]:
+                                jamming_max_q = (float(q.max()), case)
                         verdicts = []
                         for h in HORIZONS:
                             t_h = res.t_samples[np.argmin(np.abs(res.t_samples - h * t_rel))]
@@ -87,6 +99,9 @@ def run(quick=False):
         print("  WRONG", w)
     for h in HORIZONS:
         print(f"horizon {h:g} relaxation times: {counts[h]}")
+    print(f"after {dy.MIN_WINDOW_START:g} relaxation times: steepest flowing-side q = "
+          f"{flowing_min_q[0]:.3f} {flowing_min_q[1]}; largest jamming-side q = "
+          f"{jamming_max_q[0]:.3f} {jamming_max_q[1]}")
     return wrong, counts
 
 

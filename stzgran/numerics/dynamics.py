@@ -719,16 +719,18 @@ DEEP_DECAY = 1e-8
 #: its log-slope rises by less than RISE_MIN across it.
 #: Near the marginal state the flowing side never decays faster than about t^-1 (the
 #: law u ∝ 1/t of the nonlinear regime, from which a layer above H_stop then saturates;
-#: measured worst case −1.10 over θ = 19–40°, ε0 = 0.01–100, two parameter sets and
-#: three initial states), while a jamming layer steepens to t^-3 or faster.
+#: measured worst case −1.10 after MIN_WINDOW_START relaxation times over θ = 19–40°,
+#: ε0 = 0.01–100, two parameter sets and three initial states), while a jamming layer
+#: steepens to t^-3 or faster.
 Q_JAM = -1.5
 #: Flowing, settled: at t_end, u(H) and the whole strain-rate profile change by less
 #: than this per e-fold of time, and these rates have decreased across the window.
 Q_FLOW = 1e-3
 #: Flowing, levelling off: q ≥ Q_LEVEL at t_end, having risen by at least RISE_MIN and
 #: monotonically across the window (the decay slows down, away from the marginal law
-#: t^-1 by as much as Q_JAM on the other side). A jamming layer's q falls through −1;
-#: the largest late rise measured on the jamming side was 0.1, below q = −1.
+#: t^-1 by as much as Q_JAM on the other side). A jamming layer's q falls through −1
+#: (it can still be −0.23 at MIN_WINDOW_START relaxation times, but falling); the
+#: largest late rise measured on the jamming side was 0.1, below q = −1.
 Q_LEVEL = -0.5
 RISE_MIN = 0.1
 #: Slack on "q rises monotonically" (sample-to-sample) for the levelling-off test.
