@@ -1,6 +1,5 @@
 """Time-dependent STZ layer: formulation, exact laws, steady limit, arrest, verdict, CLI."""
 
-import dataclasses
 import json
 import math
 
