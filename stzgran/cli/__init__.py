@@ -11,8 +11,10 @@ import stzgran
 from stzgran.cli.common import StzgranGroup
 from stzgran.cli.shear import shear
 from stzgran.cli.hstop import hstop
+from stzgran.cli.profile import profile
 from stzgran.cli.evolve import evolve
 from stzgran.cli.fit import fit
+from stzgran.cli.paper import paper
 
 
 @click.group(cls=StzgranGroup, context_settings={"help_option_names": ["-h", "--help"]})
@@ -29,4 +31,6 @@ def main():
 main.add_command(shear)
 main.add_command(hstop)
 main.add_command(fit)
+main.add_command(profile)
+main.add_command(paper)
 main.add_command(evolve)
