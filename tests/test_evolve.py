@@ -374,3 +374,43 @@ def test_evolve_bad_input(tmp_path, args, message):
     errors = [line for line in result.output.splitlines() if line.startswith("Error:")]
     assert len(errors) == 1 and message in errors[0]
     assert not out.exists()
+
+
+# ---------------------------------------------------------------- hstop --method dynamic
+def test_hstop_at_dynamic_brackets_the_exact_threshold():
+    from stzgran.numerics.hstop import HORIZON_LIMITED, hstop_at
+
+    res = hstop_at(30.0, P, method="dynamic")
+    hs = float(hstop_exact(30.0, P))
+    assert res.ok and res.status == HORIZON_LIMITED and res.method == "dynamic"
+    assert res.bracket_lo < hs < res.bracket_hi
+    assert res.rel_error_estimate == pytest.approx(
+        0.5 * (res.bracket_hi - res.bracket_lo) / res.hstop)
+    assert 0 < res.iterations < res.evaluations
+
+
+def test_hstop_command_dynamic_method(tmp_path):
+    result = run(["hstop", "--method", "dynamic", "--theta", "28", "--theta", "15",
+                  "--t-end", "3e3", "--N", "32", "--no-data", "--quiet", "--out",
+                  str(tmp_path)])
+    assert result.exit_code == 0, result.output
+    import pandas as pd
+
+    frame = pd.read_csv(tmp_path / "hstop.csv")
+    row = frame[frame["theta_deg"] == 28].iloc[0]
+    assert row["status"] == "horizon-limited" and row["method"] == "dynamic"
+    assert row["bracket_lo"] < float(hstop_exact(28.0, P)) < row["bracket_hi"]
+    assert frame[frame["theta_deg"] == 15].iloc[0]["status"] == "jams-at-any-height"
+    side = json.loads((tmp_path / "hstop.json").read_text())
+    assert side["settings"]["t_end"] == 3e3 and side["settings"]["N"] == 32
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--t-end", "1e3"], "--t-end only applies to --method dynamic"),
+    (["--method", "dynamic", "--t-end", "-5"], "--t-end must be finite and positive"),
+])
+def test_hstop_dynamic_bad_input(tmp_path, args, message):
+    out = tmp_path / "out"
+    result = run(["hstop", "--theta", "24", *args, "--out", str(out)])
+    assert result.exit_code == 2, result.output
+    assert message in result.output and not out.exists()

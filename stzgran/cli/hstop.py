@@ -7,12 +7,14 @@ from stzgran.cli.common import Timer, out_option, parameter_options, progress, r
 #: Default sweep (degrees): 29 angles from 18° to 32°.
 DEFAULT_RANGE = "18:32:0.5"
 #: Methods offered on the command line (the library also has "exact-bisection").
-CLI_METHODS = ("exact", "linear", "nonlinear")
+CLI_METHODS = ("exact", "linear", "nonlinear", "dynamic")
 #: Default relative tolerance on H_stop.
 DEFAULT_RTOL = 1e-8
 #: Default meshes of the linear and nonlinear methods, for --help (kept equal to the
 #: library's by a test; the library resolves N = None itself).
-DEFAULT_N = {"linear": 200, "nonlinear": 500}
+DEFAULT_N = {"linear": 200, "nonlinear": 500, "dynamic": 64}
+#: Default horizon of the dynamic method (= stzgran.numerics.dynamics.DEFAULT_T_END).
+DEFAULT_T_END = 1e4
 #: Columns of hstop.csv, in order.
 CSV_COLUMNS = ["theta_deg", "hstop", "status", "method", "bracket_lo", "bracket_hi",
                "rel_error_estimate", "evaluations", "iterations"]
@@ -44,13 +46,19 @@ def _parse_range(text):
               help="exact: closed form (rounding-accurate, the fastest); linear: principal "
                    "eigenvalue of the discretised linearised operator against 1, root-found "
                    "on H; nonlinear: sign of the amplitude variable b of the steady "
-                   "nonlinear problem (profile solver), root-found on H.")
+                   "nonlinear problem (profile solver), root-found on H; dynamic: "
+                   "bisection on the flow/jam verdict of the time integration (stzgran "
+                   "evolve) to --t-end, bracketing H_stop as finely as the horizon allows.")
 @click.option("--rtol", type=float, default=DEFAULT_RTOL, show_default=True,
               help="Relative tolerance on H_stop (root-finder bracket), in (0, 0.1).")
 @click.option("--N", "N", type=int, default=None,
               help="Mesh intervals on [0, H] of the linear / nonlinear method (both also use "
-                   f"2N for Richardson and N/2 for the error estimate) [default: "
-                   f"{DEFAULT_N['linear']} / {DEFAULT_N['nonlinear']}].")
+                   f"2N for Richardson and N/2 for the error estimate) or of the dynamic "
+                   f"method [default: {DEFAULT_N['linear']} / {DEFAULT_N['nonlinear']} / "
+                   f"{DEFAULT_N['dynamic']}].")
+@click.option("--t-end", "t_end", type=float, default=None,
+              help="Horizon of the dynamic method (model time units) "
+                   f"[default: {DEFAULT_T_END:g}].")
 @click.option("--data", "data_file", type=click.Path(dir_okay=False), default=None,
               help="CSV with columns theta_deg, hstop_d to overlay [default: the bundled "
                    "table, sampled from a fit law].")
@@ -58,7 +66,8 @@ def _parse_range(text):
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 @parameter_options
 @out_option
-def hstop(theta_range, thetas, method, rtol, N, data_file, no_data, quiet, params, out_dir):
+def hstop(theta_range, thetas, method, rtol, N, t_end, data_file, no_data, quiet, params,
+          out_dir):
     """Jamming phase diagram H_stop(θ): the thinnest layer that still flows.
 
     A layer of height H at angle θ flows iff A(θ) κ1(H) > 1, with A = γ tanθ tanh(μ tanθ)
@@ -87,6 +96,12 @@ def hstop(theta_range, thetas, method, rtol, N, data_file, no_data, quiet, param
     N = check_intervals(N) if N is not None else default_intervals(method)
     if data_file is not None and no_data:
         raise InputError("--data and --no-data contradict each other; give one")
+    if t_end is not None and method != "dynamic":
+        raise InputError("--t-end only applies to --method dynamic")
+    if method == "dynamic":
+        t_end = DEFAULT_T_END if t_end is None else t_end
+        if not (math.isfinite(t_end) and t_end > 0):
+            raise InputError(f"--t-end must be finite and positive, got {t_end:g}")
     grid = []
     if theta_range is not None or not thetas:
         grid = list(theta_grid(*_parse_range(theta_range or DEFAULT_RANGE)))
@@ -100,7 +115,7 @@ def hstop(theta_range, thetas, method, rtol, N, data_file, no_data, quiet, param
     phi = coulomb_angle(params)
     with progress(None, "hstop", quiet, length=len(angles)) as bar, Timer() as compute:
         results = hstop_sweep(angles, params, method=method, rtol=rtol, N=N or None,
-                              callback=lambda _: bar.update(1))
+                              callback=lambda _: bar.update(1), t_end=t_end)
     failed = [r for r in results if not r.ok]
     if failed:
         first = failed[0]
@@ -133,6 +148,24 @@ def hstop(theta_range, thetas, method, rtol, N, data_file, no_data, quiet, param
                         error_estimate_floor=IRREGULAR_ERROR_FLOOR, mesh="composite", predicate="b = (mean strain rate)^(2/3) of the "
                         "steady nonlinear problem (stzgran.numerics.steady)",
                         bracket="searched from the linear threshold in steps of 1 %")
+    elif method == "dynamic":
+        from stzgran.numerics import dynamics
+        from stzgran.numerics.hstop import DYNAMIC_MIN_RTOL
+
+        settings.update(
+            N=N, mesh="graded", t_end=t_end, initial_state="uniform (mean-field flow)",
+            predicate="verdict of stzgran.numerics.dynamics.classify_arrest on the time "
+                      "integration to t_end (flowing / jammed / undecided)",
+            root_finder="bracket grown by factors of 2 from ell (then from the previous "
+                        "angle's estimate), then bisection of the gaps either side of the "
+                        "undecided band until each is <= max(rtol, DYNAMIC_MIN_RTOL)",
+            edge_rtol=max(rtol, DYNAMIC_MIN_RTOL),
+            verdict_thresholds={"Q_JAM": dynamics.Q_JAM, "Q_LEVEL": dynamics.Q_LEVEL,
+                                "Q_FLOW": dynamics.Q_FLOW, "RISE_MIN": dynamics.RISE_MIN,
+                                "window_decades": dynamics.WINDOW_DECADES,
+                                "min_window_start": dynamics.MIN_WINDOW_START},
+            rel_error_estimate="half the relative width of [largest jammed H, smallest "
+                               "flowing H]: the resolution of the horizon")
     results_json = {
         "coulomb_angle_deg": phi,
         "compute_time_s": compute.seconds,

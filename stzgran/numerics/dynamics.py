@@ -963,6 +963,8 @@ class DynamicThreshold:
         height flows), or "max-evaluations".
     evaluations : list of dict
         (H, verdict, reason) of every integration, in order.
+    bracket_evaluations : int
+        How many of them grew the bracket (the rest bisected it).
     """
 
     theta_deg: float
@@ -973,6 +975,7 @@ class DynamicThreshold:
     resolution: float
     status: str
     evaluations: list
+    bracket_evaluations: int = 0
 
     def as_hstop_row(self, t_end) -> dict:
         """The fields of a row of ``stzgran hstop``'s table (method "dynamic").
@@ -990,7 +993,8 @@ class DynamicThreshold:
         return dict(theta_deg=self.theta_deg, hstop=self.estimate, status=self.status,
                     method="dynamic", bracket_lo=self.H_jammed, bracket_hi=self.H_flowing,
                     rel_error_estimate=0.5 * self.resolution,
-                    evaluations=len(self.evaluations), iterations=len(self.evaluations),
+                    evaluations=len(self.evaluations),
+                    iterations=len(self.evaluations) - self.bracket_evaluations,
                     message=message)
 
 
@@ -1032,7 +1036,7 @@ def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=P
         v = judge(H_far, init="jammed")
         status = "no-flow" if v == "jammed" else "max-evaluations"
         return DynamicThreshold(theta_deg, H_far if v == "jammed" else 0.0, math.inf, [],
-                                math.inf, math.nan, status, evaluations)
+                                math.inf, math.nan, status, evaluations, len(evaluations))
     H = 2.0 * params.ell if H_guess is None else float(H_guess)
     H_j, H_f, und = 0.0, math.inf, []
     # Grow the bracket.
@@ -1055,6 +1059,7 @@ def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=P
             hi_probe *= step
             H = hi_probe
         v = judge(H)
+    n_bracket = len(evaluations)
     # Bisect.
     status = "max-evaluations"
     while len(evaluations) < max_evaluations:
@@ -1077,7 +1082,7 @@ def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=P
     und = sorted(h for h in und if H_j < h < H_f)
     est = 0.5 * (H_j + H_f)
     return DynamicThreshold(theta_deg, H_j, H_f, und, est, (H_f - H_j) / est, status,
-                            evaluations)
+                            evaluations, n_bracket)
 
 
 #: Level of χ / tanh μζ that marks a depth as arrested for :func:`jamming_front`.

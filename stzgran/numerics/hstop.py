@@ -18,6 +18,14 @@ Methods (``method=``):
     :mod:`stzgran.numerics.steady`), Richardson-extrapolated. Its bracket search starts
     from the linear method's threshold (the b → 0 limit of the same problem) with 1 %
     steps, and both ends are checked by the nonlinear predicate itself.
+``"dynamic"``
+    Bisection on the verdict of the time-dependent equations integrated to a horizon
+    t_end (:func:`stzgran.numerics.dynamics.dynamic_threshold`, the integrator of
+    ``stzgran evolve``): flowing, jammed, or undecided when the horizon is too short.
+    Its result is the bracket [largest jammed H, smallest flowing H] around the band the
+    horizon leaves undecided (status :data:`HORIZON_LIMITED`); the band shrinks like
+    t_end^(-2/3) (about 2.5 % wide at 1e4), so rtol only sets how finely its edges are
+    located, never below :data:`DYNAMIC_MIN_RTOL`.
 
 Every predicate is a smooth signed function of H with a simple root at H_stop, so the
 root finder converges fast and its bracket is a guaranteed error bound for the predicate's
@@ -44,8 +52,13 @@ from stzgran.numerics.mesh import MIN_INTERVALS
 from stzgran.parameters import STZParameters
 from stzgran.physics import check_angle, hstop_exact, kernel_principal_eigenvalue, linear_gain
 
-#: Methods computed by :func:`hstop_at` (the CLI offers exact, linear and nonlinear).
-METHODS = ("exact", "exact-bisection", "linear", "nonlinear")
+#: Methods computed by :func:`hstop_at` (the CLI offers exact, linear, nonlinear, dynamic).
+METHODS = ("exact", "exact-bisection", "linear", "nonlinear", "dynamic")
+#: Status of the dynamic method: H_stop bracketed to the resolution of the horizon.
+HORIZON_LIMITED = "horizon-limited"
+#: The dynamic method locates the edges of its undecided band to at least this relative
+#: precision (finer costs integrations without narrowing the band, which the horizon sets).
+DYNAMIC_MIN_RTOL = 1e-3
 #: Relative tolerance of the linear solve that gives the nonlinear bracket search its
 #: starting guess (a guess only needs to be within the 1 % expansion step).
 NONLINEAR_GUESS_RTOL = 1e-6
@@ -112,8 +125,10 @@ class HstopResult:
 
     @property
     def ok(self) -> bool:
-        """A value (finite, or ∞ below Φ) that met its tolerance."""
-        return self.status in (CLOSED_FORM, bisection.CONVERGED, JAMS_AT_ANY_HEIGHT)
+        """A value (finite, or ∞ below Φ) that met its tolerance (for the dynamic method:
+        bracketed as finely as its horizon allows, ``rel_error_estimate`` says how)."""
+        return self.status in (CLOSED_FORM, bisection.CONVERGED, JAMS_AT_ANY_HEIGHT,
+                               HORIZON_LIMITED)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -147,9 +162,11 @@ def check_intervals(N) -> int:
 
 def default_intervals(method: str) -> int:
     """Default mesh size N of a method (0 for the closed forms, which have no mesh)."""
+    from stzgran.numerics.dynamics import PREDICATE_N
     from stzgran.numerics.nonlinear_threshold import DEFAULT_NONLINEAR_N
 
-    return {"linear": DEFAULT_INTERVALS, "nonlinear": DEFAULT_NONLINEAR_N}.get(method, 0)
+    return {"linear": DEFAULT_INTERVALS, "nonlinear": DEFAULT_NONLINEAR_N,
+            "dynamic": PREDICATE_N}.get(method, 0)
 
 
 def theta_grid(start: float, stop: float, step: float) -> np.ndarray:
@@ -232,7 +249,7 @@ def _linear_discretisation_error(H: float, ell: float, N: int) -> float:
 
 def hstop_at(theta_deg: float, params: STZParameters, method: str = DEFAULT_METHOD,
              rtol: float = DEFAULT_RTOL, N: int | None = None, guess: float | None = None,
-             root_method: str = "itp") -> HstopResult:
+             root_method: str = "itp", t_end: float | None = None) -> HstopResult:
     """H_stop at one angle.
 
     Parameters
@@ -251,6 +268,9 @@ def hstop_at(theta_deg: float, params: STZParameters, method: str = DEFAULT_METH
         angle's result).
     root_method : {"itp", "bisect"}
         Bracketing root finder.
+    t_end : float, optional
+        Horizon of the dynamic method (default
+        :data:`stzgran.numerics.dynamics.DEFAULT_T_END`).
 
     Returns
     -------
@@ -273,6 +293,8 @@ def hstop_at(theta_deg: float, params: STZParameters, method: str = DEFAULT_METH
         return _from_root(theta, method, root, extra_error=_closed_form(theta, params)
                           .rel_error_estimate)
     N = check_intervals(default_intervals(method) if N is None else N)
+    if method == "dynamic":
+        return _dynamic(theta, params, rtol, N, start, t_end)
     if method == "nonlinear":
         return _nonlinear(theta, params, rtol, N, start, root_method)
     predicate = LinearPredicate(excess, params.ell, N)
@@ -319,10 +341,32 @@ def _nonlinear(theta, params, rtol, N, start, root_method) -> HstopResult:
                           + f"; {predicate.newton_iterations} Newton iterations"})
 
 
+def _dynamic(theta, params, rtol, N, start, t_end) -> HstopResult:
+    """The dynamic method: bisection on the time integration's flow/jam verdict."""
+    from stzgran.numerics import dynamics
+
+    horizon = dynamics.DEFAULT_T_END if t_end is None else float(t_end)
+    if not (math.isfinite(horizon) and horizon > 0):
+        raise InputError(f"t_end must be finite and positive, got {t_end!r}")
+    found = dynamics.dynamic_threshold(theta, params, t_end=horizon, N=N, H_guess=start,
+                                       rel_tol=max(rtol, DYNAMIC_MIN_RTOL))
+    row = found.as_hstop_row(horizon)
+    if found.status == "no-flow":
+        row.update(status=JAMS_AT_ANY_HEIGHT, hstop=math.inf)
+    elif found.status == "converged":
+        row.update(status=bisection.CONVERGED)
+    elif found.status == "horizon-limited":
+        row.update(status=HORIZON_LIMITED)
+    else:
+        row.update(hstop=math.nan, rel_error_estimate=math.nan,
+                   message=row["message"] + " (bisection stopped at its evaluation cap)")
+    return HstopResult(**row)
+
+
 def hstop_sweep(thetas, params: STZParameters, method: str = DEFAULT_METHOD,
                 rtol: float = DEFAULT_RTOL, N: int | None = None,
                 callback: Callable[[HstopResult], None] | None = None,
-                root_method: str = "itp") -> list[HstopResult]:
+                root_method: str = "itp", t_end: float | None = None) -> list[HstopResult]:
     """H_stop at each angle, in the order given.
 
     Each numerical solve starts its bracket search from the previous finite result
@@ -332,7 +376,7 @@ def hstop_sweep(thetas, params: STZParameters, method: str = DEFAULT_METHOD,
     ----------
     thetas : array_like, shape (n,)
         Angles (degrees), at most :data:`MAX_ANGLES`.
-    params, method, rtol, N, root_method
+    params, method, rtol, N, root_method, t_end
         As for :func:`hstop_at`.
     callback : callable, optional
         Called with each angle's result (e.g. to advance a progress bar).
@@ -349,12 +393,12 @@ def hstop_sweep(thetas, params: STZParameters, method: str = DEFAULT_METHOD,
     rtol = check_rtol(rtol)
     if method not in METHODS:
         raise InputError(f"unknown method {method!r}; use one of {', '.join(METHODS)}")
-    if method in ("linear", "nonlinear") and N is not None:
+    if method in ("linear", "nonlinear", "dynamic") and N is not None:
         check_intervals(N)
     results = []
     guess = None
     for theta in thetas:
-        res = hstop_at(float(theta), params, method, rtol, N, guess, root_method)
+        res = hstop_at(float(theta), params, method, rtol, N, guess, root_method, t_end)
         if math.isfinite(res.hstop):
             guess = res.hstop
         results.append(res)
