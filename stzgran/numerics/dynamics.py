@@ -1009,7 +1009,7 @@ def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=P
     are ≤ rel_tol, so the result states the band the horizon cannot resolve.
 
     Below the Coulomb angle there is no mean-field flow to start from; one integration
-    from the perturbed jammed state at 100 ℓ... 1000 ℓ confirms that nothing flows and
+    from the perturbed jammed state at H = 1000 ℓ confirms that nothing flows and
     H_stop = inf is returned with status "no-flow".
 
     Parameters
