@@ -12,6 +12,7 @@ from stzgran.cli.common import StzgranGroup
 from stzgran.cli.shear import shear
 from stzgran.cli.hstop import hstop
 from stzgran.cli.profile import profile
+from stzgran.cli.evolve import evolve
 from stzgran.cli.fit import fit
 from stzgran.cli.paper import paper
 
@@ -32,3 +33,4 @@ main.add_command(hstop)
 main.add_command(fit)
 main.add_command(profile)
 main.add_command(paper)
+main.add_command(evolve)
