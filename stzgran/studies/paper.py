@@ -58,7 +58,7 @@ class PaperSettings:
     steady_N : int
         Mesh intervals of every nonlocal steady solve (composite mesh). From 1000 to
         4000 intervals ū changes by ≤ 1.6e-5, β by ≤ 1e-6, the sizes of Δ's features by
-        < 1 % and no verdict changes (docs/sections/paper.md).
+        < 1 % and no verdict changes (docs/paper.md).
     profile_theta_deg : float
         Angle of Fig. 1(a–c).
     profile_heights : tuple of float
