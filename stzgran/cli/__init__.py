@@ -14,6 +14,7 @@ from stzgran.cli.hstop import hstop
 from stzgran.cli.profile import profile
 from stzgran.cli.evolve import evolve
 from stzgran.cli.fit import fit
+from stzgran.cli.paper import paper
 from stzgran.cli.bench import bench
 
 
@@ -32,5 +33,6 @@ main.add_command(shear)
 main.add_command(hstop)
 main.add_command(fit)
 main.add_command(profile)
+main.add_command(paper)
 main.add_command(evolve)
 main.add_command(bench)

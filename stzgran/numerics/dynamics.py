@@ -724,16 +724,18 @@ DEEP_DECAY = 1e-8
 #: its log-slope rises by less than RISE_MIN across it.
 #: Near the marginal state the flowing side never decays faster than about t^-1 (the
 #: law u ∝ 1/t of the nonlinear regime, from which a layer above H_stop then saturates;
-#: measured worst case −1.10 over θ = 19–40°, ε0 = 0.01–100, two parameter sets and
-#: three initial states), while a jamming layer steepens to t^-3 or faster.
+#: measured worst case −1.10 after MIN_WINDOW_START relaxation times over θ = 19–40°,
+#: ε0 = 0.01–100, two parameter sets and three initial states), while a jamming layer
+#: steepens to t^-3 or faster.
 Q_JAM = -1.5
 #: Flowing, settled: at t_end, u(H) and the whole strain-rate profile change by less
 #: than this per e-fold of time, and these rates have decreased across the window.
 Q_FLOW = 1e-3
 #: Flowing, levelling off: q ≥ Q_LEVEL at t_end, having risen by at least RISE_MIN and
 #: monotonically across the window (the decay slows down, away from the marginal law
-#: t^-1 by as much as Q_JAM on the other side). A jamming layer's q falls through −1;
-#: the largest late rise measured on the jamming side was 0.1, below q = −1.
+#: t^-1 by as much as Q_JAM on the other side). A jamming layer's q falls through −1
+#: (it can still be −0.23 at MIN_WINDOW_START relaxation times, but falling); the
+#: largest late rise measured on the jamming side was 0.1, below q = −1.
 Q_LEVEL = -0.5
 RISE_MIN = 0.1
 #: Slack on "q rises monotonically" (sample-to-sample) for the levelling-off test.
@@ -966,6 +968,8 @@ class DynamicThreshold:
         height flows), or "max-evaluations".
     evaluations : list of dict
         (H, verdict, reason) of every integration, in order.
+    bracket_evaluations : int
+        How many of them grew the bracket (the rest bisected it).
     """
 
     theta_deg: float
@@ -976,6 +980,7 @@ class DynamicThreshold:
     resolution: float
     status: str
     evaluations: list
+    bracket_evaluations: int = 0
 
     def as_hstop_row(self, t_end) -> dict:
         """The fields of a row of ``stzgran hstop``'s table (method "dynamic").
@@ -993,7 +998,8 @@ class DynamicThreshold:
         return dict(theta_deg=self.theta_deg, hstop=self.estimate, status=self.status,
                     method="dynamic", bracket_lo=self.H_jammed, bracket_hi=self.H_flowing,
                     rel_error_estimate=0.5 * self.resolution,
-                    evaluations=len(self.evaluations), iterations=len(self.evaluations),
+                    evaluations=len(self.evaluations),
+                    iterations=len(self.evaluations) - self.bracket_evaluations,
                     message=message)
 
 
@@ -1008,7 +1014,7 @@ def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=P
     are ≤ rel_tol, so the result states the band the horizon cannot resolve.
 
     Below the Coulomb angle there is no mean-field flow to start from; one integration
-    from the perturbed jammed state at 100 ℓ... 1000 ℓ confirms that nothing flows and
+    from the perturbed jammed state at H = 1000 ℓ confirms that nothing flows and
     H_stop = inf is returned with status "no-flow".
 
     Parameters
@@ -1035,7 +1041,7 @@ def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=P
         v = judge(H_far, init="jammed")
         status = "no-flow" if v == "jammed" else "max-evaluations"
         return DynamicThreshold(theta_deg, H_far if v == "jammed" else 0.0, math.inf, [],
-                                math.inf, math.nan, status, evaluations)
+                                math.inf, math.nan, status, evaluations, len(evaluations))
     H = 2.0 * params.ell if H_guess is None else float(H_guess)
     H_j, H_f, und = 0.0, math.inf, []
     # Grow the bracket.
@@ -1058,6 +1064,7 @@ def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=P
             hi_probe *= step
             H = hi_probe
         v = judge(H)
+    n_bracket = len(evaluations)
     # Bisect.
     status = "max-evaluations"
     while len(evaluations) < max_evaluations:
@@ -1080,7 +1087,7 @@ def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=P
     und = sorted(h for h in und if H_j < h < H_f)
     est = 0.5 * (H_j + H_f)
     return DynamicThreshold(theta_deg, H_j, H_f, und, est, (H_f - H_j) / est, status,
-                            evaluations)
+                            evaluations, n_bracket)
 
 
 #: Level of χ / tanh μζ that marks a depth as arrested for :func:`jamming_front`.
