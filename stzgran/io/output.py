@@ -71,10 +71,10 @@ class OutputSet:
 
     def save_figure(self, name: str, fig, dpi=120) -> None:
         """Save a matplotlib figure and close it."""
-        import matplotlib.pyplot as plt
+        from stzgran.io.figures import agg_pyplot
 
         fig.savefig(self._stage_path(name), dpi=dpi, bbox_inches="tight")
-        plt.close(fig)
+        agg_pyplot().close(fig)
 
     @property
     def names(self):

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import math
 
+from stzgran.io.figures import agg_pyplot
+
 #: Size (inches) of the work-precision chart (2 × 2 panels) and of the stability map.
 WP_FIGSIZE = (11.0, 8.6)
 MAP_FIGSIZE = (14.0, 9.0)
@@ -74,10 +76,7 @@ def plot_work_precision(rows, angles, params):
     -------
     matplotlib.figure.Figure
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = agg_pyplot()
 
     fig, axes = plt.subplots(2, 2, figsize=WP_FIGSIZE)
     names = ("near the Coulomb angle", "mid-range", "steep")
@@ -124,10 +123,7 @@ def plot_stability(rows, methods):
     -------
     matplotlib.figure.Figure
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = agg_pyplot()
 
     methods = [m for m in methods if any(r["method"] == m for r in rows)]
     ncol = max(1, len(methods))

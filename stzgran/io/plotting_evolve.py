@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from stzgran.io.figures import agg_pyplot
+
 #: Strain rates below this fraction of the initial maximum share the darkest colour.
 MAP_DYNAMIC_RANGE = 1e-8
 #: Levels of χ / tanh(μζ) (distance to the yield condition) drawn as the jamming front.
@@ -36,11 +38,9 @@ def evolve_figure(t, y_over_H, strain_rate, chi_rel, surface_velocity, log_slope
     -------
     matplotlib.figure.Figure
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     from matplotlib.colors import LogNorm
+
+    plt = agg_pyplot()
 
     fig, axes = plt.subplots(3, 1, figsize=(7.0, 9.0), sharex=True,
                              gridspec_kw={"height_ratios": [2.2, 1.3, 1.0]})

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from stzgran.io.figures import agg_pyplot
+
 #: Points per fitted curve (smooth at the figure's resolution).
 CURVE_POINTS = 400
 #: Degrees shown beyond the data on each side (room for the curves' divergence).
@@ -27,10 +29,7 @@ def fit_figure(theta, hstop, curves, *, title, caption, ylabel):
     -------
     matplotlib.figure.Figure
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = agg_pyplot()
 
     theta = np.asarray(theta, dtype=float)
     hstop = np.asarray(hstop, dtype=float)

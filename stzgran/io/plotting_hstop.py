@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from stzgran.io.figures import agg_pyplot
+
 #: Figure size in inches (a single-column figure, readable at 120 dpi).
 FIGSIZE = (6.4, 4.6)
 #: How far (degrees) the θ axis extends beyond the plotted points and Φ.
@@ -29,11 +31,9 @@ def plot_hstop(thetas, hstops, coulomb_angle_deg: float, params, method: str,
     -------
     matplotlib.figure.Figure
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     import numpy as np
+
+    plt = agg_pyplot()
 
     thetas = np.asarray(thetas, dtype=float)
     hstops = np.asarray(hstops, dtype=float)

@@ -8,14 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
+from stzgran.io.figures import agg_pyplot
 
 
 def _plain_log_ticks(axis, values):
@@ -34,7 +27,7 @@ def _col(statement, name):
 
 def plot_coulomb(statement):
     """ε̇(t) and T(t) of the uniform cell just above and below Φ (log-log)."""
-    plt = _plt()
+    plt = agg_pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.6))
     side, margin = _col(statement, "side"), _col(statement, "margin_deg")
     t = _col(statement, "t")
@@ -58,7 +51,7 @@ def plot_coulomb(statement):
 
 def plot_bagnold(statement):
     """Steady ε̇ and T against σ (log-log), with the fitted power laws."""
-    plt = _plt()
+    plt = agg_pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.6))
     theta, sigma = _col(statement, "theta_deg"), _col(statement, "sigma")
     for th, (fit_rate, fit_T) in statement.data["fits"].items():
@@ -83,7 +76,7 @@ def plot_bagnold(statement):
 
 def plot_thick_layer(statement):
     """T against depth, u/u(H) against the paper's shape, u(H) and its local exponent."""
-    plt = _plt()
+    plt = agg_pyplot()
     fig, axes = plt.subplots(2, 2, figsize=(10, 7))
     axes = axes.ravel()
     H, y = _col(statement, "H"), _col(statement, "y")
@@ -127,7 +120,7 @@ def plot_thick_layer(statement):
 
 def plot_fig1d(statement):
     """H_stop(θ): numerical curve with the paper's parameters, the fit, the table."""
-    plt = _plt()
+    plt = agg_pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 4.6))
     theta = _col(statement, "theta_deg")
     d = statement.data
@@ -161,7 +154,7 @@ _FIG1_STYLES = ("-", "--", "-.", ":")
 
 def plot_fig1_profiles(statement):
     """Fig. 1(a–c): Δ, T and u against y/H, one curve per H, features marked."""
-    plt = _plt()
+    plt = agg_pyplot()
     fig, axes = plt.subplots(1, 3, figsize=(12, 3.8))
     H = _col(statement, "H")
     d = statement.data
@@ -191,7 +184,7 @@ def plot_fig1_profiles(statement):
 
 def plot_hstop_independence(statement):
     """H_stop against (E0, α) at each angle (relative to exact), and ū at 1.5 H_stop."""
-    plt = _plt()
+    plt = agg_pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))
     theta = _col(statement, "theta_deg")
     E0, alpha = _col(statement, "E0"), _col(statement, "alpha")
@@ -220,7 +213,7 @@ def plot_hstop_independence(statement):
 
 def plot_flow_rule(statement):
     """ū/√(gH) against H/H_stop(θ), one colour per angle, with β H/H_stop; per-angle β."""
-    plt = _plt()
+    plt = agg_pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
     theta, x = _col(statement, "theta_deg"), _col(statement, "H_over_hstop")
     y = _col(statement, "ubar_over_sqrt_gH")
@@ -257,7 +250,7 @@ def plot_flow_rule(statement):
 
 def plot_velocity_scale(statement):
     """ū against E0 (α fixed) and against α (E0 fixed), log-log, at each point."""
-    plt = _plt()
+    plt = agg_pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))
     theta, H, series = _col(statement, "theta_deg"), _col(statement, "H"), \
         _col(statement, "series")

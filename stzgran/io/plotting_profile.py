@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from stzgran.io.figures import agg_pyplot
+
 #: Line styles in the paper's order (H = 5 solid, 10 dashed, 20 dot-dashed, 40 dotted),
 #: reused cyclically beyond four heights.
 LINE_STYLES = ("-", "--", "-.", ":")
@@ -26,10 +28,7 @@ def profile_figure(profiles, *, title):
     -------
     matplotlib.figure.Figure
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = agg_pyplot()
 
     fig, axes = plt.subplots(1, 3, figsize=(13.0, 4.2), constrained_layout=True)
     for k, prof in enumerate(profiles):
