@@ -89,7 +89,7 @@ def load_hstop_table(path=None, theta_col: str = DEFAULT_THETA_COLUMN,
     if not path.is_file():
         raise InputError(f"{where} not found")
     try:
-        frame = pd.read_csv(path, dtype=str, skipinitialspace=True)
+        frame = pd.read_csv(path, dtype=str, skipinitialspace=True, keep_default_na=False)
     except pd.errors.EmptyDataError:
         raise InputError(f"{where} is empty; it needs a header row and data rows") from None
     except (pd.errors.ParserError, UnicodeDecodeError, OSError) as exc:
@@ -111,9 +111,15 @@ def load_hstop_table(path=None, theta_col: str = DEFAULT_THETA_COLUMN,
         bad = values.isna()
         if bad.any():
             row = int(np.flatnonzero(bad.to_numpy())[0])
-            raise InputError(
-                f"{where}, column {col!r}, row {row + 2}: {raw.iloc[row]!r} is not a number"
-            )
+            cell = raw.iloc[row]
+            if not isinstance(cell, str) or not cell.strip():
+                what = "is empty"
+            elif cell.strip().lower() == "nan":
+                what = "is NaN"
+            else:
+                what = f"{cell!r} is not a number"
+            raise InputError(f"{where}, column {col!r}, row {row + 2}: {what}; every cell "
+                             "must hold a finite number")
         arr = values.to_numpy(dtype=float)
         if not np.all(np.isfinite(arr)):
             row = int(np.flatnonzero(~np.isfinite(arr))[0])
