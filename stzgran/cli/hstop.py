@@ -87,7 +87,8 @@ def hstop(theta_range, thetas, method, rtol, N, t_end, data_file, no_data, quiet
 
     from stzgran.errors import InputError, SolverError
     from stzgran.numerics.hstop import (
-        check_intervals, check_rtol, default_intervals, hstop_sweep, theta_grid,
+        check_intervals, check_rtol, default_intervals, hstop_sweep, method_settings,
+        theta_grid,
     )
     from stzgran.physics import check_angle, coulomb_angle
 
@@ -131,41 +132,11 @@ def hstop(theta_range, thetas, method, rtol, N, t_end, data_file, no_data, quiet
     frame = pd.DataFrame(rows)[CSV_COLUMNS]
     fig = plot_hstop(frame["theta_deg"], frame["hstop"], phi, params, method, table)
     jammed = [r.theta_deg for r in results if math.isinf(r.hstop)]
-    settings = {
-        "rtol": rtol,
-        "root_finder": "bracket by doubling H from ell (then from the previous angle's "
-                       "H_stop), then ITP on log H until hi/lo - 1 <= rtol",
-        "reference_table": None if table is None else table.source,
-        "reference_table_bundled": None if table is None else table.bundled,
-    }
-    if method == "linear":
-        settings.update(N=N, richardson_meshes=[N, 2 * N], error_estimate_mesh=N // 2,
-                        mesh="uniform")
-    elif method == "nonlinear":
-        from stzgran.numerics.nonlinear_threshold import IRREGULAR_ERROR_FLOOR
-
-        settings.update(N=N, richardson_meshes=[N, 2 * N], error_estimate_mesh=N // 2,
-                        error_estimate_floor=IRREGULAR_ERROR_FLOOR, mesh="composite", predicate="b = (mean strain rate)^(2/3) of the "
-                        "steady nonlinear problem (stzgran.numerics.steady)",
-                        bracket="searched from the linear threshold in steps of 1 %")
-    elif method == "dynamic":
-        from stzgran.numerics import dynamics
-        from stzgran.numerics.hstop import DYNAMIC_MIN_RTOL
-
-        settings.update(
-            N=N, mesh="graded", t_end=t_end, initial_state="uniform (mean-field flow)",
-            predicate="verdict of stzgran.numerics.dynamics.classify_arrest on the time "
-                      "integration to t_end (flowing / jammed / undecided)",
-            root_finder="bracket grown by factors of 2 from ell (then from the previous "
-                        "angle's estimate), then bisection of the gaps either side of the "
-                        "undecided band until each is <= max(rtol, DYNAMIC_MIN_RTOL)",
-            edge_rtol=max(rtol, DYNAMIC_MIN_RTOL),
-            verdict_thresholds={"Q_JAM": dynamics.Q_JAM, "Q_LEVEL": dynamics.Q_LEVEL,
-                                "Q_FLOW": dynamics.Q_FLOW, "RISE_MIN": dynamics.RISE_MIN,
-                                "window_decades": dynamics.WINDOW_DECADES,
-                                "min_window_start": dynamics.MIN_WINDOW_START},
-            rel_error_estimate="half the relative width of [largest jammed H, smallest "
-                               "flowing H]: the resolution of the horizon")
+    settings = method_settings(method, rtol=rtol, N=N, t_end=t_end)
+    settings.update(
+        reference_table=None if table is None else table.source,
+        reference_table_bundled=None if table is None else table.bundled,
+    )
     results_json = {
         "coulomb_angle_deg": phi,
         "compute_time_s": compute.seconds,
