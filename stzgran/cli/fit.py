@@ -9,8 +9,6 @@ from stzgran.errors import InputError
 
 #: Parameters ``--fix``, ``--start`` and ``--bounds`` accept (H_stop depends on no other).
 FIT_NAMES = ("gamma", "mu", "ell")
-#: The paper's fit (Lemaître 2002, Fig. 1(d)), always evaluated for comparison.
-PAPER_VALUES = {"gamma": 10.23, "mu": 0.98, "ell": 0.99}
 
 
 def _check_name(option, name):
@@ -104,158 +102,28 @@ def fit(data_file, theta_col, hstop_col, fix_items, start_items, bound_items, pa
 
     Example: stzgran fit --fix mu=0.98 --out results/
     """
-    import numpy as np
-    import pandas as pd
-
-    from stzgran.errors import SolverError
-    from stzgran.io.data import load_hstop_table
+    from stzgran.io.data import load_hstop_table, mark_bundled
     from stzgran.io.output import OutputSet, sidecar
-    from stzgran.io.plotting_fit import fit_figure
-    from stzgran.numerics import fitting
-    from stzgran.parameters import STZParameters
-    from stzgran.physics import coulomb_angle, hstop_exact
+    from stzgran.studies.fit import FIT_METHOD, fit_study_figure, run_fit_study
 
     fixed = _assignments("--fix", fix_items, allow_bare=True)
     fixed = {k: (getattr(params, k) if v is None else v) for k, v in fixed.items()}
     start = _assignments("--start", start_items)
     bounds = _bounds(bound_items)
-    table = load_hstop_table(data_file, theta_col, hstop_col, min_rows=1)
-    table = _mark_bundled(table)
-    theta, data = table.theta_deg, table.hstop
+    table = mark_bundled(load_hstop_table(data_file, theta_col, hstop_col, min_rows=1))
 
     with Timer() as timer:
-        stz = fitting.fit_stz(theta, data, base=params, fixed=fixed, start=start,
-                              bounds=bounds)
-        if not stz.success:
-            raise SolverError(f"the STZ fit did not converge: {stz.message}",
-                              status=str(stz.status), iterations=stz.total_nfev,
-                              residual=stz.rms)
-        fitted = params.with_(**stz.values)
-        paper = STZParameters(**PAPER_VALUES)
-        h_fit = hstop_exact(theta, fitted)
-        h_paper = hstop_exact(theta, paper)
-        comparisons = {}
-        for key, func, n_params in (("empirical_law", fitting.fit_empirical_law, 3),
-                                    ("ngf", fitting.fit_ngf, 2)):
-            if theta.size < n_params:
-                comparisons[key] = None
-                continue
-            comparisons[key] = func(theta, data)
-    results = _results(table, stz, fitted, paper, h_paper, comparisons,
-                       coulomb_angle(fitted), coulomb_angle(paper), fitting)
-    frame = pd.DataFrame({"theta_deg": theta, "hstop_data": data, "hstop_model": h_fit,
-                          "residual": np.log(h_fit / data), "hstop_paper": h_paper})
-    for key, res in comparisons.items():
-        if res is not None:
-            frame[f"hstop_{key}"] = fitting.predict(res, theta)
-    figure = _figure(table, stz, fitted, paper, comparisons, results, fit_figure, fitting)
-    settings = {"residual_measure": results["residual_measure"],
-                "start_parameters": params.to_dict(), "fixed": fixed, "start": start,
-                "bounds": {k: list(v) for k, v in stz.bounds.items()},
-                "tolerances": {"ftol": fitting.FTOL, "xtol": fitting.XTOL,
-                               "gtol": fitting.GTOL, "max_nfev": fitting.MAX_NFEV}}
+        study = run_fit_study(table, params, fixed=fixed, start=start, bounds=bounds)
+    stz, results = study.stz, study.results
     with OutputSet(out_dir) as out:
-        out.write_csv("fit.csv", frame)
-        out.save_figure("fit.png", figure)
+        out.write_csv("fit.csv", study.frame)
+        out.save_figure("fit.png", fit_study_figure(study))
         out.write_json("fit.json", sidecar(
-            "fit", fitted, method="least_squares (trf, bounds) on ln H_stop, exact closed form",
-            settings=settings, wall_time_s=timer.seconds,
+            "fit", study.fitted, method=FIT_METHOD, settings=study.settings,
+            wall_time_s=timer.seconds,
             status="ok" if stz.success else "not converged", results=results))
     report_written(out.written)
     _print_summary(table, stz, results)
-
-
-def _mark_bundled(table):
-    """A table read by --data from the package's own data folder is a bundled one too
-    (sampled from a fit law), and must be captioned so."""
-    import dataclasses
-    from pathlib import Path
-
-    from stzgran.io.data import bundled_table_path
-
-    if table.bundled:
-        return table
-    folder = bundled_table_path().resolve().parent
-    if Path(table.source).resolve().parent == folder:
-        return dataclasses.replace(table, bundled=True)
-    return table
-
-
-def _results(table, stz, fitted, paper, h_paper, comparisons, phi_fit, phi_paper, fitting):
-    bundled = table.bundled
-    paper_rms = fitting.rms_log_residual(h_paper, table.hstop)
-    comp = {}
-    for key, res in comparisons.items():
-        if res is None:
-            comp[key] = {"fitted": False, "reason": "fewer data points than its parameters"}
-            continue
-        entry = {"fitted": True, **res.to_dict()}
-        if key == "empirical_law":
-            entry["note"] = ("the bundled tables were sampled from this law, so it fits them "
-                             "to their rounding" if bundled else
-                             "Pouliquen's empirical fit law, with L, θ1, θ2 fitted here")
-        else:
-            entry["theta_s_deg"] = math.degrees(math.atan(res.values["mu_s"]))
-            entry["note"] = ("both parameters fitted here; H_stop formula derived in "
-                             "stzgran.peers from the dynamical NGF equation")
-        comp[key] = entry
-    stz_dict = stz.to_dict()
-    stz_dict["coulomb_angle_deg"] = phi_fit
-    return {
-        "data": {"file": table.source, "theta_column": table.theta_column,
-                 "hstop_column": table.hstop_column, "n_points": int(table.theta_deg.size),
-                 "bundled": bundled,
-                 "note": ("sampled from an empirical fit law (not raw measurements); "
-                          "see stzgran/data/README.md") if bundled else "user data"},
-        "residual_measure": "RMS over the points of ln(H_model/H_data) (natural logarithm)",
-        "stz_fit": stz_dict,
-        "paper": {"parameters": dict(PAPER_VALUES),
-                  "source": "Lemaître, PRL 89, 064303 (2002), Fig. 1(d)",
-                  "rms_log_residual": paper_rms, "coulomb_angle_deg": phi_paper},
-        "comparison_models": comp,
-        "rms_log_residual_by_model": {
-            "stz_fit": stz.rms, "stz_paper": paper_rms,
-            **{k: (v.rms if v is not None else None) for k, v in comparisons.items()}},
-    }
-
-
-def _figure(table, stz, fitted, paper, comparisons, results, fit_figure, fitting):
-    from stzgran.physics import hstop_exact
-
-    v = stz.values
-    curves = [
-        (f"STZ fit γ={v['gamma']:.4g}, μ={v['mu']:.3g}, ℓ={v['ell']:.3g} "
-         f"(RMS {stz.rms:.3g})", lambda t: hstop_exact(t, fitted),
-         {"color": "C0", "lw": 2}),
-        (f"STZ, paper's values 10.23, 0.98, 0.99 (RMS "
-         f"{results['paper']['rms_log_residual']:.3g})", lambda t: hstop_exact(t, paper),
-         {"color": "C3", "ls": "--"}),
-    ]
-    styles = {"empirical_law": ("empirical law", {"color": "C2", "ls": ":", "lw": 2}),
-              "ngf": ("NGF (Kamrin & Henann)", {"color": "C1", "ls": "-."})}
-    for key, res in comparisons.items():
-        if res is None:
-            continue
-        name, style = styles[key]
-        flag = "" if res.success else ", did not converge"
-        curves.append((f"{name} fit (RMS {res.rms:.3g}{flag})",
-                       lambda t, r=res: fitting.predict(r, t), style))
-    if table.bundled:
-        caption = ("Data: bundled table " + table.label.split(" (")[0] + ", sampled from the "
-                   "empirical fit law of Pouliquen and co-workers, not raw measurements.")
-    else:
-        caption = f"Data: {table.source} (columns {table.theta_column}, {table.hstop_column})."
-    caption += " Misfit: RMS of ln(H_model/H_data)."
-    if stz.degeneracy.degenerate:
-        caption += " STZ parameters nearly degenerate: " + stz.degeneracy.summary + "."
-    return fit_figure(table.theta_deg, table.hstop, curves,
-                      title="H_stop(θ): STZ fit and comparison models",
-                      caption=caption, ylabel=_ylabel(table.hstop_column))
-
-
-def _ylabel(column):
-    units = {"hstop_d": "bead diameters d", "hstop_mm": "mm"}
-    return f"H_stop ({units.get(column, 'column ' + column)})"
 
 
 def _solver_note(entry):

@@ -6,7 +6,7 @@ raw measurements (see ``stzgran/data/README.md``, also at the top-level ``data/`
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
 
@@ -138,3 +138,14 @@ def load_hstop_table(path=None, theta_col: str = DEFAULT_THETA_COLUMN,
         row = int(np.flatnonzero(bad)[0])
         raise InputError(f"{where}, row {row + 2}: H_stop {hstop[row]:g} must be positive")
     return HstopTable(theta, hstop, str(path), theta_col, hstop_col, bundled)
+
+
+def mark_bundled(table: HstopTable) -> HstopTable:
+    """A table read by --data from the package's own data folder is a bundled one too
+    (sampled from a fit law), and must be captioned so."""
+    if table.bundled:
+        return table
+    folder = bundled_table_path().resolve().parent
+    if Path(table.source).resolve().parent == folder:
+        return replace(table, bundled=True)
+    return table

@@ -1027,7 +1027,7 @@ def statement_velocity_scale(params: STZParameters, settings: PaperSettings,
                "with ε̇ → λ ε̇ and T → λ_E/λ_α T, λ = λ_E^{3/2} λ_α^{-1/2} (ω is linear in "
                "ε̇, so Δ = ε̇/(γω) is unchanged; α T^{3/2} = σ ε̇ and ε̇ = E0 √T (s − Δc) "
                "then fix λ). H_stop does not move, so ū and β scale as E0^{3/2}/√α."),
-        computed=(f"ū of the nonlocal steady solution at (θ, H/H_stop) = "
+        computed=("ū of the nonlocal steady solution at (θ, H/H_stop) = "
                   + ", ".join(f"({t:g}°, {r:g})" for t, r in SCALING_POINTS)
                   + f" for E0 × {', '.join(f'{v:g}' for v in settings.scaling_E0)} and "
                   f"α × {', '.join(f'{v:g}' for v in settings.scaling_alpha)}; exponents "
