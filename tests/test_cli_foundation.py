@@ -104,3 +104,12 @@ def test_shear_bad_input(tmp_path, args, message):
     error_lines = [line for line in result.output.splitlines() if line.startswith("Error")]
     assert len(error_lines) == 1
     assert not out.exists()
+
+
+def test_readme_shear_example_is_what_the_command_prints(tmp_path):
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    result = CliRunner().invoke(main, ["shear", "--theta", "20", "--theta", "24",
+                                       "--out", str(tmp_path)])
+    assert result.exit_code == 0
+    for line in result.stdout.strip().splitlines():
+        assert line in readme, f"README's shear example is out of date: {line!r}"
