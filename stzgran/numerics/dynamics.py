@@ -333,14 +333,15 @@ class LayerDynamics:
         self._rows = np.concatenate(rows)
         self._cols = np.concatenate(cols)
 
-    def jac(self, t, z):
-        """Exact Jacobian ∂(dz/dt)/∂z as a CSC sparse matrix (block tridiagonal)."""
+    def _local_partials(self, chi, Lambda, phi, omega):
+        """The per-node partial derivatives of (χ', Λ', φ'), in the order of the pattern.
+
+        (∂χ'/∂χ, ∂χ'/∂φ, ∂χ'/∂ω, ∂Λ'/∂Λ, ∂Λ'/∂ω, ∂φ'/∂χ, ∂φ'/∂φ), arrays of shape (N + 1,).
+        """
         p = self.params
-        chi, Lambda, phi, omega = self.unpack(z)
-        rate = self.strain_rate(chi, phi)
         _, dG_dchi, dG_dphi = self._phi_source_factor(chi, phi)
         Ec = p.E0 * self.c
-        local = [
+        return [
             (-p.gamma * omega - Ec * phi) / p.eps0,          # ∂χ'/∂χ
             -Ec * chi / p.eps0,                               # ∂χ'/∂φ
             p.gamma * (self.tanh - chi) / p.eps0,             # ∂χ'/∂ω
@@ -349,6 +350,13 @@ class LayerDynamics:
             0.5 * self.sigma * Ec * dG_dchi,                  # ∂φ'/∂χ
             0.5 * self.sigma * Ec * dG_dphi - p.alpha * np.abs(phi),  # ∂φ'/∂φ
         ]
+
+    def jac(self, t, z):
+        """Exact Jacobian ∂(dz/dt)/∂z as a CSC sparse matrix (block tridiagonal)."""
+        chi, Lambda, phi, omega = self.unpack(z)
+        rate = self.strain_rate(chi, phi)
+        local = self._local_partials(chi, Lambda, phi, omega)
+        Ec = self.params.E0 * self.c
         sgn = np.sign(rate)
         dsrc_dchi = self.zeta * sgn * Ec * phi
         dsrc_dphi = self.zeta * sgn * Ec * chi
@@ -402,25 +410,24 @@ class DenseLayerDynamics:
         return out
 
     def jac(self, t, x):
-        f, p, n = self.fast, self.fast.params, self.n
+        f, n = self.fast, self.n
         chi, Lambda, phi = x[0::3], x[1::3], x[2::3]
         omega = self._K @ f.creation_source(chi, phi)
         rate = f.strain_rate(chi, phi)
-        _, dG_dchi, dG_dphi = f._phi_source_factor(chi, phi)
-        Ec = p.E0 * f.c
+        (d_chi_chi, d_chi_phi, d_omega_chi, d_lam_lam, d_omega_lam, d_phi_chi,
+         d_phi_phi) = f._local_partials(chi, Lambda, phi, omega)
+        Ec = f.params.E0 * f.c
         J = np.zeros((3 * n, 3 * n))
         idx = np.arange(n)
         ic, il, ip = 3 * idx, 3 * idx + 1, 3 * idx + 2
-        J[ic, ic] = (-p.gamma * omega - Ec * phi) / p.eps0
-        J[ic, ip] = -Ec * chi / p.eps0
-        J[il, il] = -p.gamma * omega / p.eps0
-        J[ip, ic] = 0.5 * f.sigma * Ec * dG_dchi
-        J[ip, ip] = 0.5 * f.sigma * Ec * dG_dphi - p.alpha * np.abs(phi)
+        J[ic, ic] = d_chi_chi
+        J[ic, ip] = d_chi_phi
+        J[il, il] = d_lam_lam
+        J[ip, ic] = d_phi_chi
+        J[ip, ip] = d_phi_phi
         sgn = np.sign(rate)
         dW_dchi = self._K * (f.zeta * sgn * Ec * phi)[None, :]
         dW_dphi = self._K * (f.zeta * sgn * Ec * chi)[None, :]
-        d_omega_chi = p.gamma * (f.tanh - chi) / p.eps0
-        d_omega_lam = p.gamma * (1.0 - Lambda) / p.eps0
         J[np.ix_(ic, ic)] += d_omega_chi[:, None] * dW_dchi
         J[np.ix_(ic, ip)] += d_omega_chi[:, None] * dW_dphi
         J[np.ix_(il, ic)] += d_omega_lam[:, None] * dW_dchi
