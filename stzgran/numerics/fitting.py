@@ -578,11 +578,11 @@ def _make_feasible(values, free, zeta_min):
     return None
 
 
-def _best_ell(values, theta, log_data):
-    """ℓ minimising the cost for given γ, μ: ln H is ln ℓ plus a function of γ, μ, θ."""
+def _projected(model, values, name, log_data):
+    """Set the log-scale parameter ``name`` (a length, ln H = ln name + f) optimally."""
+    r = model.log_h(values) - log_data
     v = dict(values)
-    r = np.log(hstop_exact(theta, STZParameters(gamma=v["gamma"], mu=v["mu"], ell=v["ell"])))
-    v["ell"] = v["ell"] * math.exp(-float(np.mean(r - log_data)))
+    v[name] = v[name] * math.exp(-float(np.mean(r)))
     return v
 
 
@@ -597,7 +597,7 @@ def _clip(values, bounds):
     return v
 
 
-def _screened_grid(theta, log_data, base, free, bounds, zeta_min):
+def _screened_grid(model, log_data, base, free, bounds, zeta_min):
     """Best points of a coarse (μ, gain) grid, ℓ at its optimum: multi-start candidates.
 
     Every grid point keeps the gain at the smallest angle above 1 (Φ below every data
@@ -619,8 +619,8 @@ def _screened_grid(theta, log_data, base, free, bounds, zeta_min):
             if _gain_at(v, zeta_min) <= 1.0:
                 continue
             if "ell" in free:
-                v = _clip(_best_ell(v, theta, log_data), bounds)
-            r = np.log(hstop_exact(theta, STZParameters(**v))) - log_data
+                v = _clip(_projected(model, v, "ell", log_data), bounds)
+            r = model.log_h(v) - log_data
             row.append((float(r @ r), v))
         if row:
             best_per_mu.append(min(row, key=lambda c: c[0]))
@@ -628,7 +628,7 @@ def _screened_grid(theta, log_data, base, free, bounds, zeta_min):
     return [v for _, v in best_per_mu[:N_STARTS]]
 
 
-def _stz_starts(theta, hstop, base, fixed, start, bounds):
+def _stz_starts(model, theta, hstop, base, fixed, start, bounds):
     free = tuple(n for n in STZ_NAMES if n not in fixed)
     zeta_min = math.tan(math.radians(float(np.min(theta))))
     log_data = np.log(hstop)
@@ -657,10 +657,10 @@ def _stz_starts(theta, hstop, base, fixed, start, bounds):
     if repaired is not None:
         repaired = _clip(repaired, bounds)
         if "ell" in free and _gain_at(repaired, zeta_min) > 1.0:
-            repaired = _clip(_best_ell(repaired, theta, log_data), bounds)
+            repaired = _clip(_projected(model, repaired, "ell", log_data), bounds)
         if _gain_at(repaired, zeta_min) > 1.0:
             starts.append(repaired)
-    for v in _screened_grid(theta, log_data, {**base, **fixed}, free, bounds, zeta_min):
+    for v in _screened_grid(model, log_data, {**base, **fixed}, free, bounds, zeta_min):
         if v not in starts:
             starts.append(v)
     if not starts:
@@ -723,19 +723,12 @@ def fit_stz(theta_deg, hstop, base: STZParameters | None = None, fixed=None, sta
     base = base if base is not None else STZParameters()
     base_v = {n: getattr(base, n) for n in STZ_NAMES}
     resolved = _resolve_bounds(bounds, free)
-    starts = _stz_starts(theta, hstop, base_v, fixed, start, resolved)
-    return _fit(_stz_model(theta), theta, hstop, starts, fixed, resolved)
+    model = _stz_model(theta)
+    starts = _stz_starts(model, theta, hstop, base_v, fixed, start, resolved)
+    return _fit(model, theta, hstop, starts, fixed, resolved)
 
 
 # --------------------------------------------------------------------------- peers
-
-
-def _projected(model, values, name, log_data):
-    """Set the log-scale parameter ``name`` (a length, ln H = ln name + f) optimally."""
-    r = model.log_h(values) - log_data
-    v = dict(values)
-    v[name] = v[name] * math.exp(-float(np.mean(r)))
-    return v
 
 
 def fit_empirical_law(theta_deg, hstop) -> FitResult:
