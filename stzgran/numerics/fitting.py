@@ -483,7 +483,7 @@ def _fit(model, theta, hstop, starts, fixed, bounds) -> FitResult:
         x0 = _inside(_to_x(model, names, start), lo, hi)
         sol = _run_start(model, names, fixed, log_data, x0, lo, hi)
         runs.append((start, sol))
-    best_start, best = min(runs, key=lambda r: (not r[1].status > 0, r[1].cost))
+    _, best = min(runs, key=lambda r: (not r[1].status > 0, r[1].cost))
     values = _from_x(model, names, best.x, fixed)
     residuals = model.log_h(values) - log_data
     n, p = residuals.size, len(names)
