@@ -436,8 +436,6 @@ class DenseLayerDynamics:
 
 
 # ---------------------------------------------------------------------- initial states
-#: Initial states the integrator knows.
-INITS = ("steady", "uniform", "jammed")
 #: Default relative size of the T perturbation of ``init="jammed"``.
 DEFAULT_PERTURBATION = 1e-6
 
