@@ -857,9 +857,10 @@ def classify_arrest(result: EvolveResult) -> ArrestVerdict:
     peak = float(np.max(np.abs(u[:last + 1])))
     depth = float(abs(uw[-1]) / peak) if peak > 0 else 0.0
     evidence.update(decay_from_peak=depth)
-    steep = bool(np.all(qw <= Q_JAM) and qw[-1] <= qw[0] + RISE_MIN
-                 and np.all(np.sign(uw) == np.sign(uw[0])))
-    if (t_a < MIN_WINDOW_START * dyn.relaxation_time and steep and depth <= DEEP_DECAY
+    steep = bool(np.all(qw <= Q_JAM) and qw[-1] <= qw[0] + RISE_MIN)
+    same_sign = bool(np.all(np.sign(uw) == np.sign(uw[0])))
+    if (t_a < MIN_WINDOW_START * dyn.relaxation_time and steep and same_sign
+            and depth <= DEEP_DECAY
             and t_a >= DEEP_WINDOW_START * dyn.relaxation_time):
         until = ("until it dropped below the integrator's resolution at" if last < t.size - 1
                  else "by t_end =")
@@ -880,10 +881,10 @@ def classify_arrest(result: EvolveResult) -> ArrestVerdict:
                   f"{MIN_WINDOW_START:g}; raise t_end above "
                   f"{MIN_WINDOW_START * 10 ** WINDOW_DECADES * dyn.relaxation_time:.3g}"),
             evidence)
-    if np.any(np.sign(uw) != np.sign(uw[0])):
+    if not same_sign:
         return ArrestVerdict("undecided", "the surface velocity changes sign in the window",
                              evidence)
-    if np.all(qw <= Q_JAM) and qw[-1] <= qw[0] + RISE_MIN:
+    if steep:
         return ArrestVerdict(
             "jammed",
             f"u(H) decays like t^{qw[-1]:.2f} at the end, faster than t^{Q_JAM:g} over the "
