@@ -56,7 +56,7 @@ import math
 
 import numpy as np
 
-from stzgran.physics import check_angle
+from stzgran.physics import stress_ratio
 
 #: The law the default bundled table was sampled from (Forterre & Pouliquen 2003,
 #: glass beads, d = 0.5 mm): L = 0.825 mm = 1.65 d, θ1 = 20.9°, θ2 = 32.76°.
@@ -90,7 +90,7 @@ def empirical_hstop(theta_deg, L, theta1_deg, theta2_deg):
     float or ndarray
         ``inf`` for θ ≤ θ1 (no layer flows), 0 for θ ≥ θ2 (every layer flows).
     """
-    t = np.tan(np.radians(check_angle(theta_deg)))
+    t = stress_ratio(theta_deg)
     t1, t2 = math.tan(math.radians(theta1_deg)), math.tan(math.radians(theta2_deg))
     with np.errstate(divide="ignore", invalid="ignore"):
         h = L * (t2 - t) / (t - t1)
@@ -115,7 +115,7 @@ def ngf_hstop(theta_deg, A_d, mu_s):
     float or ndarray
         ``inf`` for tan θ ≤ μs (no layer flows).
     """
-    t = np.tan(np.radians(check_angle(theta_deg)))
+    t = stress_ratio(theta_deg)
     excess = t - mu_s
     with np.errstate(divide="ignore", invalid="ignore"):
         h = 0.5 * math.pi * A_d / np.sqrt(np.where(excess > 0, excess, np.nan))
