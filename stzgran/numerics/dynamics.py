@@ -163,7 +163,8 @@ class LayerDynamics:
     def __init__(self, theta_deg, H, params: STZParameters, N=DEFAULT_N, mesh="graded",
                  tau_rel=DEFAULT_TAU_REL, phi_reg=DEFAULT_PHI_REG):
         theta_deg = float(check_angle(theta_deg))
-        mz = params.mu * math.tan(math.radians(theta_deg))
+        zeta = math.tan(math.radians(theta_deg))
+        mz = params.mu * zeta
         if mz > _MAX_MU_ZETA:
             raise InputError(f"μ tan θ = {mz:.4g} is too large: cosh(μζ) overflows double "
                              "precision; use a smaller μ or angle")
@@ -179,10 +180,8 @@ class LayerDynamics:
         self.n = self.y.size
         self.kernel = KernelOperator(self.mesh, params.ell)
         p = params
-        self.zeta = math.tan(math.radians(theta_deg))
-        self.s = math.sinh(p.mu * self.zeta)
-        self.c = math.cosh(p.mu * self.zeta)
-        self.tanh = math.tanh(p.mu * self.zeta)
+        self.zeta = zeta
+        self.s, self.c, self.tanh = math.sinh(mz), math.cosh(mz), math.tanh(mz)
         self.sigma = (self.H - self.y) * math.sin(math.radians(theta_deg))
         self.sigma[-1] = 0.0
         m_off, m_diag, _ = self.kernel.mass
