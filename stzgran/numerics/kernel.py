@@ -26,6 +26,17 @@ from stzgran.errors import SolverError
 from stzgran.numerics.mesh import Mesh
 
 
+def tridiagonal_product(off, diag, f: np.ndarray) -> np.ndarray:
+    """T f for the symmetric tridiagonal T with diagonal ``diag`` (shape (n,)) and
+    off-diagonal ``off`` (shape (n − 1,)); f of shape (n,) or (n, k)."""
+    f = np.asarray(f, dtype=float)
+    out = diag.reshape((-1,) + (1,) * (f.ndim - 1)) * f
+    off = np.reshape(off, (-1,) + (1,) * (f.ndim - 1))
+    out[:-1] += off * f[1:]
+    out[1:] += off * f[:-1]
+    return out
+
+
 class KernelOperator:
     """The truncated exponential kernel K_ℓ on a mesh, as banded matrices.
 
@@ -75,13 +86,13 @@ class KernelOperator:
 
     def mass_product(self, f: np.ndarray) -> np.ndarray:
         """M f for f of shape (N + 1,) or (N + 1, k)."""
-        lower, diag, upper = self.mass
-        f = np.asarray(f, dtype=float)
-        out = diag.reshape((-1,) + (1,) * (f.ndim - 1)) * f
-        off = upper.reshape((-1,) + (1,) * (f.ndim - 1))
-        out[:-1] += off * f[1:]
-        out[1:] += off * f[:-1]
-        return out
+        off, diag, _ = self.mass
+        return tridiagonal_product(off, diag, f)
+
+    def helmholtz_product(self, f: np.ndarray) -> np.ndarray:
+        """A f for f of shape (N + 1,) or (N + 1, k)."""
+        off, diag, _ = self.helmholtz
+        return tridiagonal_product(off, diag, f)
 
     def solve_helmholtz(self, rhs: np.ndarray) -> np.ndarray:
         """A⁻¹ rhs, the tridiagonal solve (rhs of shape (N + 1,) or (N + 1, k))."""

@@ -33,6 +33,7 @@ import numpy as np
 from scipy.linalg import lapack
 
 from stzgran.errors import SolverError
+from stzgran.numerics.kernel import tridiagonal_product
 from stzgran.numerics.mesh import Mesh, uniform_mesh
 
 #: Default number of intervals of the uniform mesh on [0, H]. The principal eigenfunction
@@ -119,13 +120,6 @@ def robin_pencil(mesh: Mesh, ell: float):
     return (stiff_off, stiff_diag), (mass_off, mass_diag)
 
 
-def _tri_mul(off, diag, x):
-    out = diag * x
-    out[:-1] += off * x[1:]
-    out[1:] += off * x[:-1]
-    return out
-
-
 def _tri_solve(off, diag, rhs):
     # dgtsv overwrites its inputs: pass copies. Partial pivoting keeps it stable when the
     # shifted matrix is nearly singular, which is what inverse iteration relies on.
@@ -168,12 +162,12 @@ def principal_eigenpair(mesh: Mesh, ell: float) -> EigenResult:
     w = np.ones(mesh.y.size)
     solves = 0
     for _ in range(PRE_ITERATIONS):
-        w = _tri_solve(s_off, s_diag, _tri_mul(m_off, m_diag, w))
+        w = _tri_solve(s_off, s_diag, tridiagonal_product(m_off, m_diag, w))
         solves += 1
         w /= np.max(np.abs(w))
     rho = math.nan
     for _ in range(MAX_RQI):
-        mw = _tri_mul(m_off, m_diag, w)
+        mw = tridiagonal_product(m_off, m_diag, w)
         rho_new = _rayleigh_quotient(w, h, ell, mw)
         change = abs(rho_new - rho)
         rho = rho_new
@@ -207,9 +201,10 @@ def principal_eigenpair(mesh: Mesh, ell: float) -> EigenResult:
 
 def _backward_error(w, rho, s_off, s_diag, m_off, m_diag) -> float:
     """max |S w − ρ M w| / max (|S| |w| + ρ |M| |w|): the eigenpair's relative backward error."""
-    r = _tri_mul(s_off, s_diag, w) - rho * _tri_mul(m_off, m_diag, w)
+    r = tridiagonal_product(s_off, s_diag, w) - rho * tridiagonal_product(m_off, m_diag, w)
     aw = np.abs(w)
-    scale = _tri_mul(np.abs(s_off), np.abs(s_diag), aw) + abs(rho) * _tri_mul(m_off, m_diag, aw)
+    scale = (tridiagonal_product(np.abs(s_off), np.abs(s_diag), aw)
+             + abs(rho) * tridiagonal_product(m_off, m_diag, aw))
     return float(np.max(np.abs(r)) / np.max(scale))
 
 

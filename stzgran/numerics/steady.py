@@ -292,14 +292,6 @@ def _rate_coefficient(sigma, params: STZParameters):
     return params.E0 * np.cbrt(np.maximum(sigma, 0.0) / params.alpha)
 
 
-def _tridiagonal_product(tri, f):
-    lower, diag, upper = tri
-    out = diag * f
-    out[:-1] += upper * f[1:]
-    out[1:] += lower * f[:-1]
-    return out
-
-
 class _AmplitudeSystem:
     """Residual and banded Jacobian of the discrete equations, unknowns (Q, b, ψ, w) per node.
 
@@ -376,7 +368,7 @@ class _AmplitudeSystem:
         F0, F1, F2, F3 = self.split(F)
         F0[0] = Q[0] / self.H
         F0[1:] = (b[1:] - b[:-1]) * self.b_scale
-        F1[:] = (_tridiagonal_product(self.op.helmholtz, psi)
+        F1[:] = (self.op.helmholtz_product(psi)
                  - self.zeta * self.op.mass_product(phi)) * self.kernel_scale
         e1 = ((b / self.g_safe) * w * w + self.c * phi / (self.gamma * psi)) / self.s - 1.0
         F2[:] = np.where(self.free, e1, w)
