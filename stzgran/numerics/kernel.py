@@ -37,6 +37,15 @@ def tridiagonal_product(off, diag, f: np.ndarray) -> np.ndarray:
     return out
 
 
+def mass_matrix(mesh: Mesh):
+    """P1 mass matrix M on a mesh as (off-diagonal, diagonal), shapes (N,) and (N + 1,)."""
+    h = mesh.h
+    diag = np.zeros(mesh.y.size)
+    diag[:-1] += h / 3.0
+    diag[1:] += h / 3.0
+    return h / 6.0, diag
+
+
 class KernelOperator:
     """The truncated exponential kernel K_ℓ on a mesh, as banded matrices.
 
@@ -60,10 +69,7 @@ class KernelOperator:
         self.ell = float(ell)
         h = mesh.h
         n = mesh.y.size
-        m_diag = np.zeros(n)
-        m_diag[:-1] += h / 3.0
-        m_diag[1:] += h / 3.0
-        m_off = h / 6.0
+        m_off, m_diag = mass_matrix(mesh)
         s_diag = np.zeros(n)
         s_diag[:-1] += 1.0 / h
         s_diag[1:] += 1.0 / h

@@ -33,7 +33,7 @@ import numpy as np
 from scipy.linalg import lapack
 
 from stzgran.errors import SolverError
-from stzgran.numerics.kernel import tridiagonal_product
+from stzgran.numerics.kernel import mass_matrix, tridiagonal_product
 from stzgran.numerics.mesh import Mesh, uniform_mesh
 
 #: Default number of intervals of the uniform mesh on [0, H]. The principal eigenfunction
@@ -113,11 +113,7 @@ def robin_pencil(mesh: Mesh, ell: float):
     stiff_diag[0] += ell
     stiff_diag[-1] += ell
     stiff_off = -ell * ell / h
-    mass_diag = np.zeros(n)
-    mass_diag[:-1] += h / 3.0
-    mass_diag[1:] += h / 3.0
-    mass_off = h / 6.0
-    return (stiff_off, stiff_diag), (mass_off, mass_diag)
+    return (stiff_off, stiff_diag), mass_matrix(mesh)
 
 
 def _tri_solve(off, diag, rhs):
