@@ -83,11 +83,16 @@ class Mesh:
 
     def trapezoid_weights(self) -> np.ndarray:
         """Trapezoid-rule weights w, shape (N + 1,), so that ∫ f dy ≈ w · f."""
-        h = self.h
-        w = np.zeros(self.y.size)
-        w[:-1] += 0.5 * h
-        w[1:] += 0.5 * h
-        return w
+        return trapezoid_weights(self.y)
+
+
+def trapezoid_weights(y: np.ndarray) -> np.ndarray:
+    """Trapezoid-rule weights w on the nodes y, shape of y, so that ∫ f dy ≈ w · f."""
+    h = np.diff(y)
+    w = np.zeros(y.size)
+    w[:-1] += 0.5 * h
+    w[1:] += 0.5 * h
+    return w
 
 
 def _check(H, N):

@@ -75,7 +75,7 @@ from scipy.linalg.lapack import dgbsv as _gbsv
 
 from stzgran.errors import InputError
 from stzgran.numerics.kernel import KernelOperator
-from stzgran.numerics.mesh import MIN_INTERVALS, Mesh, make_mesh
+from stzgran.numerics.mesh import MIN_INTERVALS, Mesh, make_mesh, trapezoid_weights
 from stzgran.parameters import STZParameters
 from stzgran.physics import check_angle, hstop_exact, local_profile, stress_ratio
 
@@ -914,10 +914,7 @@ def local_deviation(profile: SteadyProfile, params: STZParameters) -> float:
     loc = local_profile(profile.theta_deg, profile.H, profile.y, params)
     if not loc.flows:
         return math.inf
-    weights = np.zeros_like(profile.y)
-    h = np.diff(profile.y)
-    weights[:-1] += 0.5 * h
-    weights[1:] += 0.5 * h
+    weights = trapezoid_weights(profile.y)
     worst = 0.0
     for name in _DEVIATION_FIELDS:
         mine, theirs = getattr(profile, name), getattr(loc, name)
