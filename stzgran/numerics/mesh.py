@@ -95,11 +95,16 @@ def trapezoid_weights(y: np.ndarray) -> np.ndarray:
     return w
 
 
+def check_grid_size(N) -> None:
+    """Refuse a number of mesh intervals that is not an integer ≥ MIN_INTERVALS."""
+    if int(N) != N or N < MIN_INTERVALS:
+        raise InputError(f"grid size N must be an integer ≥ {MIN_INTERVALS}, got {N!r}")
+
+
 def _check(H, N):
     if not (np.isfinite(H) and H > 0):
         raise InputError(f"layer height H must be finite and positive, got {H!r}")
-    if int(N) != N or N < MIN_INTERVALS:
-        raise InputError(f"grid size N must be an integer ≥ {MIN_INTERVALS}, got {N!r}")
+    check_grid_size(N)
 
 
 def uniform_mesh(H: float, N: int) -> Mesh:

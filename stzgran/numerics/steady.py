@@ -75,7 +75,7 @@ from scipy.linalg.lapack import dgbsv as _gbsv
 
 from stzgran.errors import InputError
 from stzgran.numerics.kernel import KernelOperator
-from stzgran.numerics.mesh import MIN_INTERVALS, Mesh, make_mesh, trapezoid_weights
+from stzgran.numerics.mesh import Mesh, check_grid_size, make_mesh, trapezoid_weights
 from stzgran.parameters import STZParameters
 from stzgran.physics import check_angle, hstop_exact, local_profile, stress_ratio
 
@@ -617,8 +617,7 @@ def _resolve_mesh(H, N, mesh, mesh_kind, ell) -> Mesh:
         if not math.isclose(mesh.H, H, rel_tol=1e-12):
             raise InputError(f"mesh height {mesh.H} differs from H = {H}")
         return mesh
-    if int(N) != N or N < MIN_INTERVALS:
-        raise InputError(f"grid size N must be an integer ≥ {MIN_INTERVALS}, got {N!r}")
+    check_grid_size(N)
     return make_mesh(mesh_kind, H, int(N), ell=ell)
 
 
