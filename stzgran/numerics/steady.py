@@ -77,7 +77,9 @@ from stzgran.errors import InputError
 from stzgran.numerics.kernel import KernelOperator
 from stzgran.numerics.mesh import Mesh, check_grid_size, make_mesh, trapezoid_weights
 from stzgran.parameters import STZParameters
-from stzgran.physics import check_angle, hstop_exact, local_profile, stress_ratio
+from stzgran.physics import (
+    check_angle, hstop_exact, kernel_principal_eigenvalue, local_profile, stress_ratio,
+)
 
 #: Default number of mesh intervals. Measured relative errors of u(H), T(0), Δ(0) at this N
 #: (θ = 24°, benchmarks/profile_convergence.py): ≤ 1.4e-6 for H = 5, 40, 400; ≤ 4e-6 at
@@ -557,8 +559,6 @@ def _threshold_shape(y, H, ell):
 
     It is the exact shape at b = 0 (H = H_stop), k from x tan x = H/(2ℓ), x = kH/2.
     """
-    from stzgran.physics import kernel_principal_eigenvalue
-
     kappa = kernel_principal_eigenvalue(H, ell)
     k = math.sqrt(1.0 / kappa - 1.0) / ell
     return np.cos(k * (y - H / 2.0))
@@ -576,8 +576,6 @@ def _threshold_guess(system: _AmplitudeSystem, sweeps):
     integrals use the nodes with g > 0 (the integrand ~ (H − y)^{-1/3} is integrable).
     The start is then polished by Picard sweeps at fixed b, as in :func:`_polish`.
     """
-    from stzgran.physics import kernel_principal_eigenvalue
-
     mesh = system.mesh
     phi0 = _unit_mean(system, _threshold_shape(mesh.y, mesh.H, system.op.ell))
     kappa = kernel_principal_eigenvalue(mesh.H, system.op.ell)
@@ -639,8 +637,6 @@ def _near_threshold(system) -> bool:
 
     Measured by the linear gain: (A κ1 − 1)/(A − 1) is 0 at H_stop and 1 for H → ∞.
     """
-    from stzgran.physics import kernel_principal_eigenvalue
-
     gain = system.gamma * system.zeta * system.s / system.c
     if gain <= 1.0:
         return True
