@@ -554,12 +554,12 @@ def _local_guess(system: _AmplitudeSystem, sweeps):
     return _polish(system, b, psi, sweeps, np.cbrt(phi))
 
 
-def _threshold_shape(y, H, ell):
+def _threshold_shape(y, H, ell, kappa):
     """The principal eigenfunction cos(k(y − H/2)) of K_ℓ on [0, H] (unnormalised).
 
-    It is the exact shape at b = 0 (H = H_stop), k from x tan x = H/(2ℓ), x = kH/2.
+    It is the exact shape at b = 0 (H = H_stop); κ1 = 1/(1 + k²ℓ²) is the principal
+    eigenvalue (:func:`stzgran.physics.kernel_principal_eigenvalue`).
     """
-    kappa = kernel_principal_eigenvalue(H, ell)
     k = math.sqrt(1.0 / kappa - 1.0) / ell
     return np.cos(k * (y - H / 2.0))
 
@@ -577,8 +577,8 @@ def _threshold_guess(system: _AmplitudeSystem, sweeps):
     The start is then polished by Picard sweeps at fixed b, as in :func:`_polish`.
     """
     mesh = system.mesh
-    phi0 = _unit_mean(system, _threshold_shape(mesh.y, mesh.H, system.op.ell))
     kappa = kernel_principal_eigenvalue(mesh.H, system.op.ell)
+    phi0 = _unit_mean(system, _threshold_shape(mesh.y, mesh.H, system.op.ell, kappa))
     gain = system.gamma * system.zeta * system.s / system.c
     free = system.free
     num = float(system.weights @ phi0 ** 2)
