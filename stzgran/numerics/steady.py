@@ -331,6 +331,9 @@ class _AmplitudeSystem:
         self.g = np.asarray(g, dtype=float)
         self.n = self.g.size
         self.s, self.c, self.gamma, self.zeta = float(s), float(c), float(gamma), float(zeta)
+        #: Bagnold coefficient K = s − c/(γζ) (> 0 iff θ > Φ) and linear gain A = γζ s/c.
+        self.bagnold = self.s - self.c / (self.gamma * self.zeta)
+        self.gain = self.gamma * self.zeta * self.s / self.c
         self.op = op
         self.mesh = op.mesh
         self.H = float(op.mesh.H)
@@ -549,8 +552,7 @@ def _local_guess(system: _AmplitudeSystem, sweeps):
     """
     phi = _unit_mean(system, _local_shape(system.mesh.y, system.H))
     psi = system.zeta * system.op.apply(phi)
-    bagnold = system.s - system.c / (system.gamma * system.zeta)
-    b = (2.0 / 3.0) ** (2.0 / 3.0) * float(system.g[0]) * bagnold
+    b = (2.0 / 3.0) ** (2.0 / 3.0) * float(system.g[0]) * system.bagnold
     return _polish(system, b, psi, sweeps, np.cbrt(phi))
 
 
@@ -579,11 +581,10 @@ def _threshold_guess(system: _AmplitudeSystem, sweeps):
     mesh = system.mesh
     kappa = kernel_principal_eigenvalue(mesh.H, system.op.ell)
     phi0 = _unit_mean(system, _threshold_shape(mesh.y, mesh.H, system.op.ell, kappa))
-    gain = system.gamma * system.zeta * system.s / system.c
     free = system.free
     num = float(system.weights @ phi0 ** 2)
     den = float(np.sum((system.weights * phi0 ** (8.0 / 3.0))[free] / system.g[free]))
-    b = system.s * (gain * kappa - 1.0) * num / den
+    b = system.s * (system.gain * kappa - 1.0) * num / den
     psi = system.zeta * system.op.apply(phi0)
     return _polish(system, b, psi, sweeps, np.cbrt(phi0))
 
@@ -637,7 +638,7 @@ def _near_threshold(system) -> bool:
 
     Measured by the linear gain: (A κ1 − 1)/(A − 1) is 0 at H_stop and 1 for H → ∞.
     """
-    gain = system.gamma * system.zeta * system.s / system.c
+    gain = system.gain
     if gain <= 1.0:
         return True
     kappa = kernel_principal_eigenvalue(system.H, system.op.ell)
@@ -656,7 +657,7 @@ def _solve_system(system, tol, max_iter, initial, fallbacks=True):
     if not fallbacks:
         starts = starts[:1]
     threshold = ("threshold mode", lambda: _threshold_guess(system, _GUESS_SWEEPS))
-    local = [] if system.s - system.c / (system.gamma * system.zeta) <= 0 else \
+    local = [] if system.bagnold <= 0 else \
         [("local solution", lambda: _local_guess(system, _GUESS_SWEEPS))]
     if fallbacks or not starts:
         starts += [threshold] + local if _near_threshold(system) else local + [threshold]
@@ -1037,7 +1038,7 @@ def solve_picard(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
     sigma = (H - mesh.y) * math.sin(math.radians(theta_deg))
     g = system.g
     inv_g = np.where(system.free, 1.0 / system.g_safe, np.inf)
-    bagnold = system.s - system.c / (system.gamma * system.zeta)
+    bagnold = system.bagnold
     rate = (g * (bagnold if bagnold > 0 else system.s)) ** 1.5
     start = float(np.max(rate))
     status, it, change = "max-iterations", 0, math.inf
