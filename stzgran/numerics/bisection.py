@@ -147,6 +147,16 @@ def _check_rtol(rtol: float) -> None:
         raise InputError(f"relative tolerance must be in (0, 1), got {rtol!r}")
 
 
+def _check_method(method: str) -> None:
+    if method not in ("itp", "bisect"):
+        raise InputError(f"unknown root-finding method {method!r}; use 'itp' or 'bisect'")
+
+
+def _check_guess(guess: float) -> None:
+    if not (math.isfinite(guess) and guess > 0):
+        raise InputError(f"bracket guess must be finite and positive, got {guess!r}")
+
+
 def find_bracket(f: Callable[[float], float], guess: float,
                  factor: float = DEFAULT_EXPANSION_FACTOR,
                  max_expansions: int = MAX_EXPANSIONS) -> Bracket:
@@ -167,8 +177,7 @@ def find_bracket(f: Callable[[float], float], guess: float,
     max_expansions : int
         Steps allowed before reporting ``"no-bracket"``.
     """
-    if not (math.isfinite(guess) and guess > 0):
-        raise InputError(f"bracket guess must be finite and positive, got {guess!r}")
+    _check_guess(guess)
     if not (math.isfinite(factor) and factor > 1):
         raise InputError(f"expansion factor must be > 1, got {factor!r}")
     g = _CountedPredicate(f)
@@ -233,8 +242,7 @@ def itp_root(f: Callable[[float], float], lo: float, hi: float, rtol: float = 1e
         root is at most rtol.
     """
     _check_rtol(rtol)
-    if method not in ("itp", "bisect"):
-        raise InputError(f"unknown root-finding method {method!r}; use 'itp' or 'bisect'")
+    _check_method(method)
     g = _CountedPredicate(f)
     a, b = math.log(lo), math.log(hi)
     ya = g(a) if f_lo is None else float(f_lo)
@@ -349,10 +357,8 @@ def find_threshold(f: Callable[[float], float], guess: float, rtol: float = 1e-8
         ``root = nan`` and a failure ``status`` if no bracket was found or f failed.
     """
     _check_rtol(rtol)
-    if method not in ("itp", "bisect"):
-        raise InputError(f"unknown root-finding method {method!r}; use 'itp' or 'bisect'")
-    if not (math.isfinite(guess) and guess > 0):
-        raise InputError(f"bracket guess must be finite and positive, got {guess!r}")
+    _check_method(method)
+    _check_guess(guess)
     g = _CountedPredicate(f)
     br = _bracket_log(g, math.log(guess), math.log(factor), max_expansions)
     calls = g.calls
