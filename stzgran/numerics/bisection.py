@@ -188,22 +188,27 @@ def _bracket_log(g: _CountedPredicate, x0: float, step: float, max_expansions: i
     def failed(status, message):
         return Bracket(math.nan, math.nan, math.nan, math.nan, g.calls, status, message)
 
+    def settled(x, y, zero_message):
+        """The search's outcome if f is NaN or exactly zero at H = e^x, else None."""
+        if math.isnan(y):
+            return failed(PREDICATE_FAILED, f"predicate is NaN at H = {math.exp(x):.6g}")
+        if y == 0.0:
+            h = math.exp(x)
+            return Bracket(h, h, 0.0, 0.0, g.calls, CONVERGED, zero_message)
+        return None
+
     y0 = g(x0)
-    if math.isnan(y0):
-        return failed(PREDICATE_FAILED, f"predicate is NaN at H = {math.exp(x0):.6g}")
-    if y0 == 0.0:
-        h = math.exp(x0)
-        return Bracket(h, h, 0.0, 0.0, g.calls, CONVERGED, "predicate is zero at the guess")
+    done = settled(x0, y0, "predicate is zero at the guess")
+    if done is not None:
+        return done
     direction = -1.0 if y0 > 0 else 1.0
     x, y = x0, y0
     for _ in range(max_expansions):
         x_new = x + direction * step
         y_new = g(x_new)
-        if math.isnan(y_new):
-            return failed(PREDICATE_FAILED, f"predicate is NaN at H = {math.exp(x_new):.6g}")
-        if y_new == 0.0:
-            h = math.exp(x_new)
-            return Bracket(h, h, 0.0, 0.0, g.calls, CONVERGED, "predicate is zero")
+        done = settled(x_new, y_new, "predicate is zero")
+        if done is not None:
+            return done
         if (y_new > 0) != (y > 0):
             if direction > 0:
                 return Bracket(math.exp(x), math.exp(x_new), y, y_new, g.calls, CONVERGED,
