@@ -147,6 +147,16 @@ def _check_rtol(rtol: float) -> None:
         raise InputError(f"relative tolerance must be in (0, 1), got {rtol!r}")
 
 
+def _check_method(method: str) -> None:
+    if method not in ("itp", "bisect"):
+        raise InputError(f"unknown root-finding method {method!r}; use 'itp' or 'bisect'")
+
+
+def _check_guess(guess: float) -> None:
+    if not (math.isfinite(guess) and guess > 0):
+        raise InputError(f"bracket guess must be finite and positive, got {guess!r}")
+
+
 def find_bracket(f: Callable[[float], float], guess: float,
                  factor: float = DEFAULT_EXPANSION_FACTOR,
                  max_expansions: int = MAX_EXPANSIONS) -> Bracket:
@@ -167,8 +177,7 @@ def find_bracket(f: Callable[[float], float], guess: float,
     max_expansions : int
         Steps allowed before reporting ``"no-bracket"``.
     """
-    if not (math.isfinite(guess) and guess > 0):
-        raise InputError(f"bracket guess must be finite and positive, got {guess!r}")
+    _check_guess(guess)
     if not (math.isfinite(factor) and factor > 1):
         raise InputError(f"expansion factor must be > 1, got {factor!r}")
     g = _CountedPredicate(f)
@@ -179,22 +188,27 @@ def _bracket_log(g: _CountedPredicate, x0: float, step: float, max_expansions: i
     def failed(status, message):
         return Bracket(math.nan, math.nan, math.nan, math.nan, g.calls, status, message)
 
+    def settled(x, y, zero_message):
+        """The search's outcome if f is NaN or exactly zero at H = e^x, else None."""
+        if math.isnan(y):
+            return failed(PREDICATE_FAILED, f"predicate is NaN at H = {math.exp(x):.6g}")
+        if y == 0.0:
+            h = math.exp(x)
+            return Bracket(h, h, 0.0, 0.0, g.calls, CONVERGED, zero_message)
+        return None
+
     y0 = g(x0)
-    if math.isnan(y0):
-        return failed(PREDICATE_FAILED, f"predicate is NaN at H = {math.exp(x0):.6g}")
-    if y0 == 0.0:
-        h = math.exp(x0)
-        return Bracket(h, h, 0.0, 0.0, g.calls, CONVERGED, "predicate is zero at the guess")
+    done = settled(x0, y0, "predicate is zero at the guess")
+    if done is not None:
+        return done
     direction = -1.0 if y0 > 0 else 1.0
     x, y = x0, y0
     for _ in range(max_expansions):
         x_new = x + direction * step
         y_new = g(x_new)
-        if math.isnan(y_new):
-            return failed(PREDICATE_FAILED, f"predicate is NaN at H = {math.exp(x_new):.6g}")
-        if y_new == 0.0:
-            h = math.exp(x_new)
-            return Bracket(h, h, 0.0, 0.0, g.calls, CONVERGED, "predicate is zero")
+        done = settled(x_new, y_new, "predicate is zero")
+        if done is not None:
+            return done
         if (y_new > 0) != (y > 0):
             if direction > 0:
                 return Bracket(math.exp(x), math.exp(x_new), y, y_new, g.calls, CONVERGED,
@@ -233,8 +247,7 @@ def itp_root(f: Callable[[float], float], lo: float, hi: float, rtol: float = 1e
         root is at most rtol.
     """
     _check_rtol(rtol)
-    if method not in ("itp", "bisect"):
-        raise InputError(f"unknown root-finding method {method!r}; use 'itp' or 'bisect'")
+    _check_method(method)
     g = _CountedPredicate(f)
     a, b = math.log(lo), math.log(hi)
     ya = g(a) if f_lo is None else float(f_lo)
@@ -349,10 +362,8 @@ def find_threshold(f: Callable[[float], float], guess: float, rtol: float = 1e-8
         ``root = nan`` and a failure ``status`` if no bracket was found or f failed.
     """
     _check_rtol(rtol)
-    if method not in ("itp", "bisect"):
-        raise InputError(f"unknown root-finding method {method!r}; use 'itp' or 'bisect'")
-    if not (math.isfinite(guess) and guess > 0):
-        raise InputError(f"bracket guess must be finite and positive, got {guess!r}")
+    _check_method(method)
+    _check_guess(guess)
     g = _CountedPredicate(f)
     br = _bracket_log(g, math.log(guess), math.log(factor), max_expansions)
     calls = g.calls

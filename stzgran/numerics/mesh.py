@@ -83,18 +83,28 @@ class Mesh:
 
     def trapezoid_weights(self) -> np.ndarray:
         """Trapezoid-rule weights w, shape (N + 1,), so that ∫ f dy ≈ w · f."""
-        h = self.h
-        w = np.zeros(self.y.size)
-        w[:-1] += 0.5 * h
-        w[1:] += 0.5 * h
-        return w
+        return trapezoid_weights(self.y)
+
+
+def trapezoid_weights(y: np.ndarray) -> np.ndarray:
+    """Trapezoid-rule weights w on the nodes y, shape of y, so that ∫ f dy ≈ w · f."""
+    h = np.diff(y)
+    w = np.zeros(y.size)
+    w[:-1] += 0.5 * h
+    w[1:] += 0.5 * h
+    return w
+
+
+def check_grid_size(N) -> None:
+    """Refuse a number of mesh intervals that is not an integer ≥ MIN_INTERVALS."""
+    if int(N) != N or N < MIN_INTERVALS:
+        raise InputError(f"grid size N must be an integer ≥ {MIN_INTERVALS}, got {N!r}")
 
 
 def _check(H, N):
     if not (np.isfinite(H) and H > 0):
         raise InputError(f"layer height H must be finite and positive, got {H!r}")
-    if int(N) != N or N < MIN_INTERVALS:
-        raise InputError(f"grid size N must be an integer ≥ {MIN_INTERVALS}, got {N!r}")
+    check_grid_size(N)
 
 
 def uniform_mesh(H: float, N: int) -> Mesh:

@@ -75,9 +75,11 @@ from scipy.linalg.lapack import dgbsv as _gbsv
 
 from stzgran.errors import InputError
 from stzgran.numerics.kernel import KernelOperator
-from stzgran.numerics.mesh import MIN_INTERVALS, Mesh, make_mesh
+from stzgran.numerics.mesh import Mesh, check_grid_size, make_mesh, trapezoid_weights
 from stzgran.parameters import STZParameters
-from stzgran.physics import check_angle, hstop_exact, local_profile, stress_ratio
+from stzgran.physics import (
+    check_angle, hstop_exact, kernel_principal_eigenvalue, local_profile, stress_ratio,
+)
 
 #: Default number of mesh intervals. Measured relative errors of u(H), T(0), Δ(0) at this N
 #: (θ = 24°, benchmarks/profile_convergence.py): ≤ 1.4e-6 for H = 5, 40, 400; ≤ 4e-6 at
@@ -292,14 +294,6 @@ def _rate_coefficient(sigma, params: STZParameters):
     return params.E0 * np.cbrt(np.maximum(sigma, 0.0) / params.alpha)
 
 
-def _tridiagonal_product(tri, f):
-    lower, diag, upper = tri
-    out = diag * f
-    out[:-1] += upper * f[1:]
-    out[1:] += lower * f[:-1]
-    return out
-
-
 class _AmplitudeSystem:
     """Residual and banded Jacobian of the discrete equations, unknowns (Q, b, ψ, w) per node.
 
@@ -337,6 +331,9 @@ class _AmplitudeSystem:
         self.g = np.asarray(g, dtype=float)
         self.n = self.g.size
         self.s, self.c, self.gamma, self.zeta = float(s), float(c), float(gamma), float(zeta)
+        #: Bagnold coefficient K = s − c/(γζ) (> 0 iff θ > Φ) and linear gain A = γζ s/c.
+        self.bagnold = self.s - self.c / (self.gamma * self.zeta)
+        self.gain = self.gamma * self.zeta * self.s / self.c
         self.op = op
         self.mesh = op.mesh
         self.H = float(op.mesh.H)
@@ -376,7 +373,7 @@ class _AmplitudeSystem:
         F0, F1, F2, F3 = self.split(F)
         F0[0] = Q[0] / self.H
         F0[1:] = (b[1:] - b[:-1]) * self.b_scale
-        F1[:] = (_tridiagonal_product(self.op.helmholtz, psi)
+        F1[:] = (self.op.helmholtz_product(psi)
                  - self.zeta * self.op.mass_product(phi)) * self.kernel_scale
         e1 = ((b / self.g_safe) * w * w + self.c * phi / (self.gamma * psi)) / self.s - 1.0
         F2[:] = np.where(self.free, e1, w)
@@ -555,19 +552,16 @@ def _local_guess(system: _AmplitudeSystem, sweeps):
     """
     phi = _unit_mean(system, _local_shape(system.mesh.y, system.H))
     psi = system.zeta * system.op.apply(phi)
-    bagnold = system.s - system.c / (system.gamma * system.zeta)
-    b = (2.0 / 3.0) ** (2.0 / 3.0) * float(system.g[0]) * bagnold
+    b = (2.0 / 3.0) ** (2.0 / 3.0) * float(system.g[0]) * system.bagnold
     return _polish(system, b, psi, sweeps, np.cbrt(phi))
 
 
-def _threshold_shape(y, H, ell):
+def _threshold_shape(y, H, ell, kappa):
     """The principal eigenfunction cos(k(y − H/2)) of K_ℓ on [0, H] (unnormalised).
 
-    It is the exact shape at b = 0 (H = H_stop), k from x tan x = H/(2ℓ), x = kH/2.
+    It is the exact shape at b = 0 (H = H_stop); κ1 = 1/(1 + k²ℓ²) is the principal
+    eigenvalue (:func:`stzgran.physics.kernel_principal_eigenvalue`).
     """
-    from stzgran.physics import kernel_principal_eigenvalue
-
-    kappa = kernel_principal_eigenvalue(H, ell)
     k = math.sqrt(1.0 / kappa - 1.0) / ell
     return np.cos(k * (y - H / 2.0))
 
@@ -584,16 +578,13 @@ def _threshold_guess(system: _AmplitudeSystem, sweeps):
     integrals use the nodes with g > 0 (the integrand ~ (H − y)^{-1/3} is integrable).
     The start is then polished by Picard sweeps at fixed b, as in :func:`_polish`.
     """
-    from stzgran.physics import kernel_principal_eigenvalue
-
     mesh = system.mesh
-    phi0 = _unit_mean(system, _threshold_shape(mesh.y, mesh.H, system.op.ell))
     kappa = kernel_principal_eigenvalue(mesh.H, system.op.ell)
-    gain = system.gamma * system.zeta * system.s / system.c
+    phi0 = _unit_mean(system, _threshold_shape(mesh.y, mesh.H, system.op.ell, kappa))
     free = system.free
     num = float(system.weights @ phi0 ** 2)
     den = float(np.sum((system.weights * phi0 ** (8.0 / 3.0))[free] / system.g[free]))
-    b = system.s * (gain * kappa - 1.0) * num / den
+    b = system.s * (system.gain * kappa - 1.0) * num / den
     psi = system.zeta * system.op.apply(phi0)
     return _polish(system, b, psi, sweeps, np.cbrt(phi0))
 
@@ -625,8 +616,7 @@ def _resolve_mesh(H, N, mesh, mesh_kind, ell) -> Mesh:
         if not math.isclose(mesh.H, H, rel_tol=1e-12):
             raise InputError(f"mesh height {mesh.H} differs from H = {H}")
         return mesh
-    if int(N) != N or N < MIN_INTERVALS:
-        raise InputError(f"grid size N must be an integer ≥ {MIN_INTERVALS}, got {N!r}")
+    check_grid_size(N)
     return make_mesh(mesh_kind, H, int(N), ell=ell)
 
 
@@ -648,9 +638,7 @@ def _near_threshold(system) -> bool:
 
     Measured by the linear gain: (A κ1 − 1)/(A − 1) is 0 at H_stop and 1 for H → ∞.
     """
-    from stzgran.physics import kernel_principal_eigenvalue
-
-    gain = system.gamma * system.zeta * system.s / system.c
+    gain = system.gain
     if gain <= 1.0:
         return True
     kappa = kernel_principal_eigenvalue(system.H, system.op.ell)
@@ -669,7 +657,7 @@ def _solve_system(system, tol, max_iter, initial, fallbacks=True):
     if not fallbacks:
         starts = starts[:1]
     threshold = ("threshold mode", lambda: _threshold_guess(system, _GUESS_SWEEPS))
-    local = [] if system.s - system.c / (system.gamma * system.zeta) <= 0 else \
+    local = [] if system.bagnold <= 0 else \
         [("local solution", lambda: _local_guess(system, _GUESS_SWEEPS))]
     if fallbacks or not starts:
         starts += [threshold] + local if _near_threshold(system) else local + [threshold]
@@ -922,10 +910,7 @@ def local_deviation(profile: SteadyProfile, params: STZParameters) -> float:
     loc = local_profile(profile.theta_deg, profile.H, profile.y, params)
     if not loc.flows:
         return math.inf
-    weights = np.zeros_like(profile.y)
-    h = np.diff(profile.y)
-    weights[:-1] += 0.5 * h
-    weights[1:] += 0.5 * h
+    weights = trapezoid_weights(profile.y)
     worst = 0.0
     for name in _DEVIATION_FIELDS:
         mine, theirs = getattr(profile, name), getattr(loc, name)
@@ -1053,7 +1038,7 @@ def solve_picard(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
     sigma = (H - mesh.y) * math.sin(math.radians(theta_deg))
     g = system.g
     inv_g = np.where(system.free, 1.0 / system.g_safe, np.inf)
-    bagnold = system.s - system.c / (system.gamma * system.zeta)
+    bagnold = system.bagnold
     rate = (g * (bagnold if bagnold > 0 else system.s)) ** 1.5
     start = float(np.max(rate))
     status, it, change = "max-iterations", 0, math.inf
