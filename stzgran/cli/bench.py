@@ -2,7 +2,8 @@
 
 import click
 
-from stzgran.cli.common import Timer, out_option, parameter_options, progress, report_written
+from stzgran.cli.common import (Timer, out_option, parameter_options, progress, quiet_option,
+                                report_written)
 
 #: Methods benchmarked (kept equal to stzgran.studies.bench.METHODS by a test; listed here
 #: so that --help does not import numpy).
@@ -37,7 +38,7 @@ def _parse_methods(text):
               help="Reduced ladders and grids (under 30 s): the structure of the full run.")
 @click.option("--methods", "methods_text", default=None, metavar="LIST",
               help=f"Comma-separated subset of {','.join(ALL_METHODS)} [default: all].")
-@click.option("--quiet", is_flag=True, help="No progress bar.")
+@quiet_option
 @parameter_options
 @out_option
 def bench(quick, methods_text, quiet, params, out_dir):

@@ -81,6 +81,11 @@ def out_option(func):
                         show_default=True, help="Folder for the CSV, PNG and JSON outputs.")(func)
 
 
+def quiet_option(func):
+    """Add ``--quiet`` (hide the progress bar of :func:`progress`)."""
+    return click.option("--quiet", is_flag=True, help="No progress bar.")(func)
+
+
 def progress(iterable, label: str, quiet: bool, length=None):
     """A progress bar on stderr (hidden with ``quiet`` or when stderr is not a terminal)."""
     return click.progressbar(iterable, label=label, length=length, file=sys.stderr,

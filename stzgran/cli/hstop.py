@@ -2,7 +2,8 @@
 
 import click
 
-from stzgran.cli.common import Timer, out_option, parameter_options, progress, report_written
+from stzgran.cli.common import (Timer, out_option, parameter_options, progress, quiet_option,
+                                report_written)
 
 #: Default sweep (degrees): 29 angles from 18° to 32°.
 DEFAULT_RANGE = "18:32:0.5"
@@ -63,7 +64,7 @@ def _parse_range(text):
               help="CSV with columns theta_deg, hstop_d to overlay [default: the bundled "
                    "table, sampled from a fit law].")
 @click.option("--no-data", is_flag=True, help="Overlay no reference table.")
-@click.option("--quiet", is_flag=True, help="No progress bar.")
+@quiet_option
 @parameter_options
 @out_option
 def hstop(theta_range, thetas, method, rtol, N, t_end, data_file, no_data, quiet, params,

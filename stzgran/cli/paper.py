@@ -4,7 +4,7 @@ import sys
 
 import click
 
-from stzgran.cli.common import parameter_options, progress, report_written
+from stzgran.cli.common import parameter_options, progress, quiet_option, report_written
 
 #: Default output folder of this command (a sub-folder: it writes many files).
 DEFAULT_OUT = "results/paper"
@@ -19,7 +19,7 @@ def _command_line():
 @click.command()
 @click.option("--quick", is_flag=True,
               help="Reduced version (fewer angles, heights and stresses); what the tests run.")
-@click.option("--quiet", is_flag=True, help="No progress bar.")
+@quiet_option
 @parameter_options
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), default=DEFAULT_OUT,
               show_default=True, help="Folder for the CSV, PNG, JSON and summary.md outputs.")

@@ -4,7 +4,8 @@ import math
 
 import click
 
-from stzgran.cli.common import Timer, out_option, parameter_options, progress, report_written
+from stzgran.cli.common import (Timer, out_option, parameter_options, progress, quiet_option,
+                                report_written)
 from stzgran.errors import InputError, SolverError
 
 #: Default heights: those of the paper's Fig. 1(a–c) (bead diameters).
@@ -59,7 +60,7 @@ def _heights(text):
               default="composite", show_default=True,
               help="Mesh: refined at base and surface (composite), surface only (graded), "
                    "or uniform (first-order at the surface; for comparison).")
-@click.option("--quiet", is_flag=True, help="No progress bar.")
+@quiet_option
 @parameter_options
 @out_option
 def profile(theta, heights, N, model, tol, mesh_kind, quiet, params, out_dir):
