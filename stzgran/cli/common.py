@@ -105,6 +105,17 @@ class Timer:
         return False
 
 
+def echo_json(results) -> None:
+    """Print ``results`` as indented JSON on stdout (``--json``), numpy and inf/nan made
+    JSON-safe as in the sidecars."""
+    import json
+
+    from stzgran.io.output import _jsonable
+
+    json.dump(_jsonable(results), sys.stdout, indent=2)
+    sys.stdout.write("\n")
+
+
 def report_written(paths) -> None:
     """Tell the user, on stderr, which files were written (stdout stays for results)."""
     for path in paths:

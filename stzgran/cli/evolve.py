@@ -1,11 +1,8 @@
 """``stzgran evolve``: the time-dependent STZ equations on an inclined layer."""
 
-import json
-import sys
-
 import click
 
-from stzgran.cli.common import Timer, out_option, parameter_options, report_written
+from stzgran.cli.common import Timer, echo_json, out_option, parameter_options, report_written
 
 #: Initial states (see stzgran.numerics.dynamics).
 INIT_CHOICES = ("steady", "uniform", "jammed")
@@ -148,10 +145,7 @@ def evolve(theta, H, t_end, init, H_init, theta_init, perturbation, lambda_init,
             wall_time_s=timer.seconds, status=result.status, results=results))
     report_written(out.written)
     if as_json:
-        from stzgran.io.output import _jsonable
-
-        json.dump(_jsonable(results), sys.stdout, indent=2)
-        sys.stdout.write("\n")
+        echo_json(results)
         return
     ratio = f"H/H_stop = {H / hstop:.4g}" if math.isfinite(hstop) else "θ ≤ Φ"
     click.echo(f"θ = {theta:g}°, H = {H:g} ({ratio}), init {init}, t_end = {t_end:g}: "

@@ -1,11 +1,8 @@
 """``stzgran shear``: the uniform shear cell (scene 1), in closed form."""
 
-import json
-import sys
-
 import click
 
-from stzgran.cli.common import Timer, out_option, parameter_options, report_written
+from stzgran.cli.common import Timer, echo_json, out_option, parameter_options, report_written
 
 
 @click.command()
@@ -27,7 +24,7 @@ def shear(thetas, as_json, params, out_dir):
     """
     from dataclasses import asdict
 
-    from stzgran.io.output import OutputSet, _jsonable, sidecar
+    from stzgran.io.output import OutputSet, sidecar
     from stzgran.physics import coulomb_angle, shear_cell
 
     with Timer() as timer:
@@ -44,8 +41,7 @@ def shear(thetas, as_json, params, out_dir):
                                               wall_time_s=timer.seconds, results=results))
     report_written(out.written)
     if as_json:
-        json.dump(_jsonable(results), sys.stdout, indent=2)
-        sys.stdout.write("\n")
+        echo_json(results)
         return
     click.echo(f"Coulomb angle Φ = {phi:.6f}° (γ = {params.gamma:g}, μ = {params.mu:g})")
     for s in states:
