@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import math
 import sys
 import time
 
@@ -45,6 +46,13 @@ def _positive_float(ctx, param, value):
         return None
     if not (value > 0 and value < float("inf")):
         raise click.BadParameter(f"must be finite and positive, got {value}")
+    return value
+
+
+def check_positive(option: str, value: float) -> float:
+    """``value`` if it is finite and positive, else an InputError naming ``option``."""
+    if not (math.isfinite(value) and value > 0):
+        raise InputError(f"{option} must be finite and positive, got {value:g}")
     return value
 
 

@@ -2,7 +2,8 @@
 
 import click
 
-from stzgran.cli.common import Timer, echo_json, out_option, parameter_options, report_written
+from stzgran.cli.common import (Timer, check_positive, echo_json, out_option, parameter_options,
+                                report_written)
 
 #: Initial states (see stzgran.numerics.dynamics).
 INIT_CHOICES = ("steady", "uniform", "jammed")
@@ -77,8 +78,7 @@ def evolve(theta, H, t_end, init, H_init, theta_init, perturbation, lambda_init,
     from stzgran.physics import coulomb_angle, hstop_exact
 
     for name, value in (("--H", H), ("--t-end", t_end), ("--rtol", rtol)):
-        if not (math.isfinite(value) and value > 0):
-            raise InputError(f"{name} must be finite and positive, got {value:g}")
+        check_positive(name, value)
     if not rtol < 1e-2:
         raise InputError(f"--rtol must be below 1e-2 to mean anything, got {rtol:g}")
     if not (math.isfinite(lambda_init) and lambda_init >= 0):

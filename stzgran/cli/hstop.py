@@ -2,8 +2,8 @@
 
 import click
 
-from stzgran.cli.common import (Timer, out_option, parameter_options, progress, quiet_option,
-                                report_written)
+from stzgran.cli.common import (Timer, check_positive, out_option, parameter_options, progress,
+                                quiet_option, report_written)
 
 #: Default sweep (degrees): 29 angles from 18° to 32°.
 DEFAULT_RANGE = "18:32:0.5"
@@ -101,9 +101,7 @@ def hstop(theta_range, thetas, method, rtol, N, t_end, data_file, no_data, quiet
     if t_end is not None and method != "dynamic":
         raise InputError("--t-end only applies to --method dynamic")
     if method == "dynamic":
-        t_end = DEFAULT_T_END if t_end is None else t_end
-        if not (math.isfinite(t_end) and t_end > 0):
-            raise InputError(f"--t-end must be finite and positive, got {t_end:g}")
+        t_end = check_positive("--t-end", DEFAULT_T_END if t_end is None else t_end)
     grid = []
     if theta_range is not None or not thetas:
         grid = list(theta_grid(*_parse_range(theta_range or DEFAULT_RANGE)))
