@@ -279,9 +279,14 @@ def hstop_reference(theta_deg: float, params: STZParameters) -> tuple[float, str
     return value, "closed form in 40-digit arithmetic (mpmath)"
 
 
+def _gain(theta_deg: float, params: STZParameters) -> float:
+    """The zero-amplitude gain A = γ tanθ tanh(μ tanθ) at one angle (flow needs A > 1)."""
+    return float(linear_gain(math.tan(math.radians(theta_deg)), params))
+
+
 def exact_verdict(theta_deg: float, H: float, params: STZParameters) -> tuple[str, float]:
     """sign(A κ1(H) − 1): the exact verdict and its value (κ1 < 1, so θ ≤ Φ jams)."""
-    gain = float(linear_gain(math.tan(math.radians(theta_deg)), params))
+    gain = _gain(theta_deg, params)
     value = gain * kernel_principal_eigenvalue(H, params.ell) - 1.0
     return ("flows" if value > 0 else "jams"), value
 
@@ -303,7 +308,7 @@ class HstopOutcome:
 
 def _raw_threshold(case: Case, theta: float, params: STZParameters) -> HstopOutcome:
     """The linear or nonlinear predicate without Richardson extrapolation."""
-    excess = float(linear_gain(math.tan(math.radians(theta)), params)) - 1.0
+    excess = _gain(theta, params) - 1.0
     if case.method == "linear":
         pred = LinearPredicate(excess, params.ell, case.N, richardson=False)
         root = bisection.find_threshold(pred, params.ell, case.rtol)
@@ -505,7 +510,7 @@ def _cost_tasks(params: STZParameters, quick: bool):
     mode = "quick" if quick else "full"
     theta = MID_DEG
     H = COST_HEIGHT_RATIO * float(hstop_exact(theta, params))
-    excess = float(linear_gain(math.tan(math.radians(theta)), params)) - 1.0
+    excess = _gain(theta, params) - 1.0
     tasks = []
     for N in COST_NS[mode]:
         tasks.append(("linear", "eigen-solve", N,
@@ -582,7 +587,7 @@ def _failure_kind(message: str) -> str:
 
 
 def _verdict_linear(theta, H, params, N):
-    excess = float(linear_gain(math.tan(math.radians(theta)), params)) - 1.0
+    excess = _gain(theta, params) - 1.0
     pred = LinearPredicate(excess, params.ell, N)
     f = pred(H)
     if not math.isfinite(f):
@@ -593,7 +598,7 @@ def _verdict_linear(theta, H, params, N):
 
 
 def _verdict_nonlinear(theta, H, params, N):
-    if float(linear_gain(math.tan(math.radians(theta)), params)) <= 1.0:
+    if _gain(theta, params) <= 1.0:
         # The method's rule (hstop_at): θ ≤ Φ jams at every height, no solve.
         return Verdict("jams", "jams-at-any-height", 0, math.nan,
                        "θ ≤ Φ: A κ1(H) < 1 at every H, no layer flows")
@@ -623,7 +628,7 @@ def _verdict_fixed_point(theta, H, params, N):
 def _verdict_dynamic(theta, H, params, N=None):
     from stzgran.numerics.dynamics import PREDICATE_N, dynamic_verdict
 
-    gain = float(linear_gain(math.tan(math.radians(theta)), params))
+    gain = _gain(theta, params)
     # As dynamic_threshold does: below Φ there is no mean-field flow to start from.
     init = "uniform" if gain > 1.0 else "jammed"
     verdict, result = dynamic_verdict(theta, H, params, N=N or PREDICATE_N, init=init)
