@@ -74,6 +74,8 @@ STABILITY_ANGLES = (20.0, 22.0, 24.0, 27.0, 30.0, 35.0, 40.0, 45.0, 50.0, 55.0, 
 #: H / H_stop of the full stability grid: 0.5 … 2, dense near the threshold where the
 #: naive methods fail.
 STABILITY_RATIOS = (0.5, 0.7, 0.9, 0.97, 0.99, 0.997, 1.003, 1.01, 1.03, 1.1, 1.4, 2.0)
+#: H / H_stop of the quick stability grid.
+QUICK_STABILITY_RATIOS = (0.5, 0.99, 1.01, 2.0)
 #: Coarser ratios for the extreme parameter sets.
 EXTREME_RATIOS = (0.5, 0.9, 0.99, 1.01, 1.1, 2.0)
 #: Below-Φ probes: θ = Φ − BELOW_PHI_DEG at H = these multiples of ℓ (exact verdict:
@@ -735,7 +737,7 @@ def _paper_grid(params: STZParameters, quick: bool) -> list[StabilityPoint]:
     hstop = lambda t: float(hstop_exact(t, params))  # noqa: E731
     if quick:
         thetas = [phi + 0.2, MID_DEG, STEEP_DEG]
-        ratios = (0.5, 0.99, 1.01, 2.0)
+        ratios = QUICK_STABILITY_RATIOS
     else:
         thetas = [phi + d for d in NEAR_PHI_OFFSETS] + [
             t for t in STABILITY_ANGLES if t > phi + NEAR_PHI_OFFSETS[-1]]
@@ -755,12 +757,17 @@ def _extreme_angles(params: STZParameters) -> list[float]:
     return [phi + NEAR_PHI_DEG, 0.5 * (phi + steep), steep]
 
 
+def _extreme_sets(quick: bool) -> dict:
+    """The extreme parameter sets of the run: all of :data:`EXTREME_SETS`, the first in
+    quick mode."""
+    return dict(list(EXTREME_SETS.items())[:1]) if quick else EXTREME_SETS
+
+
 def stability_points(params: STZParameters, quick: bool) -> list[StabilityPoint]:
     """The main grid for ``params`` and (full run only; one set in quick mode) the
     extreme parameter sets of :data:`EXTREME_SETS`."""
     pts = _paper_grid(params, quick)
-    sets = dict(list(EXTREME_SETS.items())[:1]) if quick else EXTREME_SETS
-    for name, change in sets.items():
+    for name, change in _extreme_sets(quick).items():
         p = params.with_(**change)
         phi = coulomb_angle(p)
         thetas = _extreme_angles(p)
@@ -1016,8 +1023,9 @@ def settings_description(params: STZParameters, quick: bool, methods) -> dict:
         profile=dict(theta_deg=PROFILE_THETA, heights=list(PROFILE_HEIGHTS[mode]),
                      ladders=[dict(variant=v, N=n) for v, n in profile_ladders(quick)],
                      reference_N=PROFILE_REFERENCE_N[mode]),
-        stability=dict(verdict_budget_s=VERDICT_BUDGET_S[mode], ratios=list((0.5, 0.99, 1.01, 2.0) if quick else STABILITY_RATIOS),
-                       extreme_sets=(list(EXTREME_SETS)[:1] if quick else list(EXTREME_SETS)),
+        stability=dict(verdict_budget_s=VERDICT_BUDGET_S[mode],
+                       ratios=list(QUICK_STABILITY_RATIOS if quick else STABILITY_RATIOS),
+                       extreme_sets=list(_extreme_sets(quick)),
                        extreme_ratios=list(EXTREME_RATIOS),
                        verdict_defaults=dict(linear_N=DEFAULT_INTERVALS,
                                              nonlinear_N=DEFAULT_NONLINEAR_N,
