@@ -793,6 +793,7 @@ def stability_map(params: STZParameters, quick: bool,
     for pt in stability_points(params, quick):
         exact, exact_value = exact_verdict(pt.theta_deg, pt.H, pt.params)
         hs = float(hstop_exact(pt.theta_deg, pt.params))
+        phi = coulomb_angle(pt.params)
         for method in methods:
             if method not in VERDICT_METHODS:
                 continue
@@ -803,7 +804,7 @@ def stability_map(params: STZParameters, quick: bool,
                 "correct" if v.naive == exact else "wrong")
             rows.append(dict(
                 set=pt.set_name, gamma=pt.params.gamma, mu=pt.params.mu, ell=pt.params.ell,
-                coulomb_angle_deg=coulomb_angle(pt.params), theta_deg=pt.theta_deg, H=pt.H,
+                coulomb_angle_deg=phi, theta_deg=pt.theta_deg, H=pt.H,
                 hstop_exact=hs, H_over_hstop=pt.ratio, method=method, verdict=v.verdict,
                 exact_verdict=exact, exact_value=exact_value, outcome=outcome(v, exact),
                 status=v.status, iterations=v.iterations, value=v.value, time_s=wall,
