@@ -91,19 +91,15 @@ def test_shear_overrides_change_the_angle(tmp_path):
     (["--config", "MISSING.toml"], "not found"),
     (["--config", "BADKEY"], "unknown parameter 'gama'"),
 ])
-def test_shear_bad_input(tmp_path, args, message):
+def test_shear_bad_input(tmp_path, args, message, assert_bad_input):
     bad = tmp_path / "bad.toml"
     bad.write_text("[parameters]\ngama = 2\n")
     args = [str(bad) if a == "BADKEY" else str(tmp_path / a) if a == "MISSING.toml" else a
             for a in args]
     out = tmp_path / "out"
     result = run(["shear", *args, "--out", str(out)])
-    assert result.exit_code == 2
     assert message in result.output
-    assert "Traceback" not in result.output
-    error_lines = [line for line in result.output.splitlines() if line.startswith("Error")]
-    assert len(error_lines) == 1
-    assert not out.exists()
+    assert_bad_input(result, message, out)
 
 
 def test_readme_shear_example_is_what_the_command_prints(tmp_path):

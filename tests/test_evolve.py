@@ -365,15 +365,12 @@ def test_evolve_flowing_and_json_output(tmp_path):
     (["--rtol", "0.5"], "--rtol must be below 1e-2"),
     (["--eps0", "-1"], "must be finite and positive"),
 ])
-def test_evolve_bad_input(tmp_path, args, message):
+def test_evolve_bad_input(tmp_path, args, message, assert_bad_input):
     out = tmp_path / "out"
     result = run(["evolve", "--N", "16", *args, "--out", str(out)])
-    assert result.exit_code == 2, result.output
-    assert message in result.output
-    assert "Traceback" not in result.output
     errors = [line for line in result.output.splitlines() if line.startswith("Error:")]
     assert len(errors) == 1 and message in errors[0]
-    assert not out.exists()
+    assert_bad_input(result, message, out)
 
 
 # ---------------------------------------------------------------- hstop --method dynamic
@@ -409,8 +406,8 @@ def test_hstop_command_dynamic_method(tmp_path):
     (["--t-end", "1e3"], "--t-end only applies to --method dynamic"),
     (["--method", "dynamic", "--t-end", "-5"], "--t-end must be finite and positive"),
 ])
-def test_hstop_dynamic_bad_input(tmp_path, args, message):
+def test_hstop_dynamic_bad_input(tmp_path, args, message, assert_bad_input):
     out = tmp_path / "out"
     result = run(["hstop", "--theta", "24", *args, "--out", str(out)])
-    assert result.exit_code == 2, result.output
-    assert message in result.output and not out.exists()
+    assert message in result.output
+    assert_bad_input(result, message, out)

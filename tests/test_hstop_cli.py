@@ -135,13 +135,9 @@ BAD = [
 
 
 @pytest.mark.parametrize("args, message", BAD, ids=[" ".join(a) for a, _ in BAD])
-def test_bad_input_is_one_line_exit_2_no_file(tmp_path, args, message):
+def test_bad_input_is_one_line_exit_2_no_file(tmp_path, args, message, assert_bad_input):
     result, out = run(args, tmp_path)
-    assert result.exit_code == 2, result.output
-    lines = [line for line in result.output.splitlines() if line.startswith("Error")]
-    assert len(lines) == 1 and message in lines[0], result.output
-    assert "Traceback" not in result.output
-    assert not out.exists()
+    assert_bad_input(result, message, out)
 
 
 def test_limit_is_inclusive():

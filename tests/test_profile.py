@@ -101,13 +101,11 @@ def test_auto_switches_to_the_closed_form_for_thick_layers(tmp_path):
     (["--tol", "0"], "--tol"),
     (["--model", "magic"], "magic"),
 ])
-def test_bad_input_one_line_exit_2_no_file(tmp_path, args, message):
+def test_bad_input_one_line_exit_2_no_file(tmp_path, args, message, assert_bad_input):
     out = tmp_path / "out"
     result = run([*args, "--out", str(out)])
-    assert result.exit_code == 2, result.output
     assert message in result.output
-    assert "Traceback" not in result.output
-    assert not out.exists()
+    assert_bad_input(result, message, out)
 
 
 def test_solver_failure_exits_1_without_files(tmp_path, monkeypatch):
