@@ -55,10 +55,6 @@ class OutputSet:
         self._staged[name] = path
         return path
 
-    def path_for(self, name: str) -> Path:
-        """A temporary path to write ``name`` to; it is moved into place at commit."""
-        return self._stage_path(name)
-
     def write_text(self, name: str, text: str) -> None:
         self._stage_path(name).write_text(text, encoding="utf-8")
 
@@ -75,10 +71,6 @@ class OutputSet:
 
         fig.savefig(self._stage_path(name), dpi=dpi, bbox_inches="tight")
         agg_pyplot().close(fig)
-
-    @property
-    def names(self):
-        return list(self._staged)
 
     def commit(self) -> list[Path]:
         """Move every staged file into the output folder; return the final paths."""
