@@ -33,7 +33,7 @@ import signal
 import threading
 import time
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
@@ -1009,7 +1009,6 @@ class BenchResult:
     machine: dict
     settings: dict
     seconds: float = 0.0
-    extra: dict = field(default_factory=dict)
 
 
 def settings_description(params: STZParameters, quick: bool, methods) -> dict:

@@ -155,13 +155,12 @@ def statement_coulomb(params: STZParameters, settings: PaperSettings,
     phi_eq = coulomb_angle(params)
     phi = phi_eq if phi_deg is None else float(phi_deg)
     t_end = settings.coulomb_t_end
-    checks, columns, runs = [], {k: [] for k in (
-        "side", "margin_deg", "theta_deg", "t", "Delta", "Lambda", "T", "strain_rate")}, []
+    checks, columns = [], {k: [] for k in (
+        "side", "margin_deg", "theta_deg", "t", "Delta", "Lambda", "T", "strain_rate")}
     for margin in settings.coulomb_margins_deg:
         for side, sign in (("above", 1.0), ("below", -1.0)):
             theta = phi + sign * margin
             run = integrate_shear_cell(theta, 1.0, params, t_end)
-            runs.append((side, margin, run))
             n = run.t.size
             for key, value in (("side", [side] * n), ("margin_deg", [margin] * n),
                                ("theta_deg", [theta] * n), ("t", run.t),
@@ -205,7 +204,7 @@ def statement_coulomb(params: STZParameters, settings: PaperSettings,
         checks=checks,
         values={"Φ from tanh(μ tan Φ) = 1/(γ tan Φ) (°)": phi_eq,
                 "angle tested (°)": phi},
-        table=columns, plot=plot_coulomb, data={"runs": runs, "phi_deg": phi},
+        table=columns, plot=plot_coulomb, data={"phi_deg": phi},
         settings={"margins_deg": list(settings.coulomb_margins_deg), "t_end": t_end,
                   "sigma": 1.0, "integrator": "LSODA", "rtol": 1e-10, "atol": 1e-16,
                   "initial_state": {"Delta": Delta0, "Lambda": Lambda0, "T_over_sigma": T0}},
@@ -1035,7 +1034,6 @@ def statement_velocity_scale(params: STZParameters, settings: PaperSettings,
                   "(2E0, 4α)."),
         method="nonlocal steady solver; log-log least squares",
         checks=checks, values=values, table=rows, plot=plot_velocity_scale,
-        data={"points": SCALING_POINTS},
         settings={"points": [list(x) for x in SCALING_POINTS],
                   "E0_factors": list(settings.scaling_E0),
                   "alpha_factors": list(settings.scaling_alpha), "N": settings.steady_N},
