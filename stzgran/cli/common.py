@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import math
 import sys
 import time
 
@@ -48,6 +49,13 @@ def _positive_float(ctx, param, value):
     return value
 
 
+def check_positive(option: str, value: float) -> float:
+    """``value`` if it is finite and positive, else an InputError naming ``option``."""
+    if not (math.isfinite(value) and value > 0):
+        raise InputError(f"{option} must be finite and positive, got {value:g}")
+    return value
+
+
 def parameter_options(func):
     """Add ``--config`` and the per-parameter overrides; pass ``params`` to the command."""
     from stzgran.parameters import PARAMETER_DOCS
@@ -81,6 +89,11 @@ def out_option(func):
                         show_default=True, help="Folder for the CSV, PNG and JSON outputs.")(func)
 
 
+def quiet_option(func):
+    """Add ``--quiet`` (hide the progress bar of :func:`progress`)."""
+    return click.option("--quiet", is_flag=True, help="No progress bar.")(func)
+
+
 def progress(iterable, label: str, quiet: bool, length=None):
     """A progress bar on stderr (hidden with ``quiet`` or when stderr is not a terminal)."""
     return click.progressbar(iterable, label=label, length=length, file=sys.stderr,
@@ -98,6 +111,17 @@ class Timer:
     def __exit__(self, *exc):
         self.seconds = time.perf_counter() - self._start
         return False
+
+
+def echo_json(results) -> None:
+    """Print ``results`` as indented JSON on stdout (``--json``), numpy and inf/nan made
+    JSON-safe as in the sidecars."""
+    import json
+
+    from stzgran.io.output import _jsonable
+
+    json.dump(_jsonable(results), sys.stdout, indent=2)
+    sys.stdout.write("\n")
 
 
 def report_written(paths) -> None:

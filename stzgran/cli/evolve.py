@@ -1,11 +1,9 @@
 """``stzgran evolve``: the time-dependent STZ equations on an inclined layer."""
 
-import json
-import sys
-
 import click
 
-from stzgran.cli.common import Timer, out_option, parameter_options, report_written
+from stzgran.cli.common import (Timer, check_positive, echo_json, out_option, parameter_options,
+                                report_written)
 
 #: Initial states (see stzgran.numerics.dynamics).
 INIT_CHOICES = ("steady", "uniform", "jammed")
@@ -80,8 +78,7 @@ def evolve(theta, H, t_end, init, H_init, theta_init, perturbation, lambda_init,
     from stzgran.physics import coulomb_angle, hstop_exact
 
     for name, value in (("--H", H), ("--t-end", t_end), ("--rtol", rtol)):
-        if not (math.isfinite(value) and value > 0):
-            raise InputError(f"{name} must be finite and positive, got {value:g}")
+        check_positive(name, value)
     if not rtol < 1e-2:
         raise InputError(f"--rtol must be below 1e-2 to mean anything, got {rtol:g}")
     if not (math.isfinite(lambda_init) and lambda_init >= 0):
@@ -148,10 +145,7 @@ def evolve(theta, H, t_end, init, H_init, theta_init, perturbation, lambda_init,
             wall_time_s=timer.seconds, status=result.status, results=results))
     report_written(out.written)
     if as_json:
-        from stzgran.io.output import _jsonable
-
-        json.dump(_jsonable(results), sys.stdout, indent=2)
-        sys.stdout.write("\n")
+        echo_json(results)
         return
     ratio = f"H/H_stop = {H / hstop:.4g}" if math.isfinite(hstop) else "θ ≤ Φ"
     click.echo(f"θ = {theta:g}°, H = {H:g} ({ratio}), init {init}, t_end = {t_end:g}: "

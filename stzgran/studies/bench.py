@@ -33,7 +33,7 @@ import signal
 import threading
 import time
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
@@ -74,6 +74,8 @@ STABILITY_ANGLES = (20.0, 22.0, 24.0, 27.0, 30.0, 35.0, 40.0, 45.0, 50.0, 55.0, 
 #: H / H_stop of the full stability grid: 0.5 … 2, dense near the threshold where the
 #: naive methods fail.
 STABILITY_RATIOS = (0.5, 0.7, 0.9, 0.97, 0.99, 0.997, 1.003, 1.01, 1.03, 1.1, 1.4, 2.0)
+#: H / H_stop of the quick stability grid.
+QUICK_STABILITY_RATIOS = (0.5, 0.99, 1.01, 2.0)
 #: Coarser ratios for the extreme parameter sets.
 EXTREME_RATIOS = (0.5, 0.9, 0.99, 1.01, 1.1, 2.0)
 #: Below-Φ probes: θ = Φ − BELOW_PHI_DEG at H = these multiples of ℓ (exact verdict:
@@ -279,9 +281,14 @@ def hstop_reference(theta_deg: float, params: STZParameters) -> tuple[float, str
     return value, "closed form in 40-digit arithmetic (mpmath)"
 
 
+def _gain(theta_deg: float, params: STZParameters) -> float:
+    """The zero-amplitude gain A = γ tanθ tanh(μ tanθ) at one angle (flow needs A > 1)."""
+    return float(linear_gain(math.tan(math.radians(theta_deg)), params))
+
+
 def exact_verdict(theta_deg: float, H: float, params: STZParameters) -> tuple[str, float]:
     """sign(A κ1(H) − 1): the exact verdict and its value (κ1 < 1, so θ ≤ Φ jams)."""
-    gain = float(linear_gain(math.tan(math.radians(theta_deg)), params))
+    gain = _gain(theta_deg, params)
     value = gain * kernel_principal_eigenvalue(H, params.ell) - 1.0
     return ("flows" if value > 0 else "jams"), value
 
@@ -303,7 +310,7 @@ class HstopOutcome:
 
 def _raw_threshold(case: Case, theta: float, params: STZParameters) -> HstopOutcome:
     """The linear or nonlinear predicate without Richardson extrapolation."""
-    excess = float(linear_gain(math.tan(math.radians(theta)), params)) - 1.0
+    excess = _gain(theta, params) - 1.0
     if case.method == "linear":
         pred = LinearPredicate(excess, params.ell, case.N, richardson=False)
         root = bisection.find_threshold(pred, params.ell, case.rtol)
@@ -505,7 +512,7 @@ def _cost_tasks(params: STZParameters, quick: bool):
     mode = "quick" if quick else "full"
     theta = MID_DEG
     H = COST_HEIGHT_RATIO * float(hstop_exact(theta, params))
-    excess = float(linear_gain(math.tan(math.radians(theta)), params)) - 1.0
+    excess = _gain(theta, params) - 1.0
     tasks = []
     for N in COST_NS[mode]:
         tasks.append(("linear", "eigen-solve", N,
@@ -582,7 +589,7 @@ def _failure_kind(message: str) -> str:
 
 
 def _verdict_linear(theta, H, params, N):
-    excess = float(linear_gain(math.tan(math.radians(theta)), params)) - 1.0
+    excess = _gain(theta, params) - 1.0
     pred = LinearPredicate(excess, params.ell, N)
     f = pred(H)
     if not math.isfinite(f):
@@ -593,7 +600,7 @@ def _verdict_linear(theta, H, params, N):
 
 
 def _verdict_nonlinear(theta, H, params, N):
-    if float(linear_gain(math.tan(math.radians(theta)), params)) <= 1.0:
+    if _gain(theta, params) <= 1.0:
         # The method's rule (hstop_at): θ ≤ Φ jams at every height, no solve.
         return Verdict("jams", "jams-at-any-height", 0, math.nan,
                        "θ ≤ Φ: A κ1(H) < 1 at every H, no layer flows")
@@ -623,7 +630,7 @@ def _verdict_fixed_point(theta, H, params, N):
 def _verdict_dynamic(theta, H, params, N=None):
     from stzgran.numerics.dynamics import PREDICATE_N, dynamic_verdict
 
-    gain = float(linear_gain(math.tan(math.radians(theta)), params))
+    gain = _gain(theta, params)
     # As dynamic_threshold does: below Φ there is no mean-field flow to start from.
     init = "uniform" if gain > 1.0 else "jammed"
     verdict, result = dynamic_verdict(theta, H, params, N=N or PREDICATE_N, init=init)
@@ -730,7 +737,7 @@ def _paper_grid(params: STZParameters, quick: bool) -> list[StabilityPoint]:
     hstop = lambda t: float(hstop_exact(t, params))  # noqa: E731
     if quick:
         thetas = [phi + 0.2, MID_DEG, STEEP_DEG]
-        ratios = (0.5, 0.99, 1.01, 2.0)
+        ratios = QUICK_STABILITY_RATIOS
     else:
         thetas = [phi + d for d in NEAR_PHI_OFFSETS] + [
             t for t in STABILITY_ANGLES if t > phi + NEAR_PHI_OFFSETS[-1]]
@@ -750,12 +757,17 @@ def _extreme_angles(params: STZParameters) -> list[float]:
     return [phi + NEAR_PHI_DEG, 0.5 * (phi + steep), steep]
 
 
+def _extreme_sets(quick: bool) -> dict:
+    """The extreme parameter sets of the run: all of :data:`EXTREME_SETS`, the first in
+    quick mode."""
+    return dict(list(EXTREME_SETS.items())[:1]) if quick else EXTREME_SETS
+
+
 def stability_points(params: STZParameters, quick: bool) -> list[StabilityPoint]:
     """The main grid for ``params`` and (full run only; one set in quick mode) the
     extreme parameter sets of :data:`EXTREME_SETS`."""
     pts = _paper_grid(params, quick)
-    sets = dict(list(EXTREME_SETS.items())[:1]) if quick else EXTREME_SETS
-    for name, change in sets.items():
+    for name, change in _extreme_sets(quick).items():
         p = params.with_(**change)
         phi = coulomb_angle(p)
         thetas = _extreme_angles(p)
@@ -781,6 +793,7 @@ def stability_map(params: STZParameters, quick: bool,
     for pt in stability_points(params, quick):
         exact, exact_value = exact_verdict(pt.theta_deg, pt.H, pt.params)
         hs = float(hstop_exact(pt.theta_deg, pt.params))
+        phi = coulomb_angle(pt.params)
         for method in methods:
             if method not in VERDICT_METHODS:
                 continue
@@ -791,7 +804,7 @@ def stability_map(params: STZParameters, quick: bool,
                 "correct" if v.naive == exact else "wrong")
             rows.append(dict(
                 set=pt.set_name, gamma=pt.params.gamma, mu=pt.params.mu, ell=pt.params.ell,
-                coulomb_angle_deg=coulomb_angle(pt.params), theta_deg=pt.theta_deg, H=pt.H,
+                coulomb_angle_deg=phi, theta_deg=pt.theta_deg, H=pt.H,
                 hstop_exact=hs, H_over_hstop=pt.ratio, method=method, verdict=v.verdict,
                 exact_verdict=exact, exact_value=exact_value, outcome=outcome(v, exact),
                 status=v.status, iterations=v.iterations, value=v.value, time_s=wall,
@@ -996,7 +1009,6 @@ class BenchResult:
     machine: dict
     settings: dict
     seconds: float = 0.0
-    extra: dict = field(default_factory=dict)
 
 
 def settings_description(params: STZParameters, quick: bool, methods) -> dict:
@@ -1011,8 +1023,9 @@ def settings_description(params: STZParameters, quick: bool, methods) -> dict:
         profile=dict(theta_deg=PROFILE_THETA, heights=list(PROFILE_HEIGHTS[mode]),
                      ladders=[dict(variant=v, N=n) for v, n in profile_ladders(quick)],
                      reference_N=PROFILE_REFERENCE_N[mode]),
-        stability=dict(verdict_budget_s=VERDICT_BUDGET_S[mode], ratios=list((0.5, 0.99, 1.01, 2.0) if quick else STABILITY_RATIOS),
-                       extreme_sets=(list(EXTREME_SETS)[:1] if quick else list(EXTREME_SETS)),
+        stability=dict(verdict_budget_s=VERDICT_BUDGET_S[mode],
+                       ratios=list(QUICK_STABILITY_RATIOS if quick else STABILITY_RATIOS),
+                       extreme_sets=list(_extreme_sets(quick)),
                        extreme_ratios=list(EXTREME_RATIOS),
                        verdict_defaults=dict(linear_N=DEFAULT_INTERVALS,
                                              nonlinear_N=DEFAULT_NONLINEAR_N,
