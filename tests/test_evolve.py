@@ -10,6 +10,7 @@ from scipy.integrate import solve_ivp
 
 from stzgran.cli import main
 from stzgran.numerics import dynamics as dy
+from stzgran.numerics.kernel import tridiagonal_product
 from stzgran.numerics.steady import steady_profile
 from stzgran.parameters import PAPER_PARAMETERS as P
 from stzgran.physics import hstop_exact
@@ -70,7 +71,7 @@ def test_kernel_residual_flux_form_equals_tridiagonal_form():
     rng = np.random.default_rng(3)
     src, omega = rng.uniform(0, 1, dyn.n), rng.uniform(0, 1, dyn.n)
     a_off, a_diag, _ = dyn.kernel.helmholtz
-    direct = dyn.kernel.mass_product(src) - dy._tri_product(a_off, a_diag, omega)
+    direct = dyn.kernel.mass_product(src) - tridiagonal_product(a_off, a_diag, omega)
     scale = np.max(np.abs(a_diag)) * np.max(omega)
     assert np.max(np.abs(dyn.kernel_residual(src, omega) - direct)) < 1e-13 * scale
     # Its zero is the kernel: ω = K_ℓ[ω0].

@@ -63,7 +63,7 @@ from scipy import sparse
 from scipy.integrate import solve_ivp
 
 from stzgran.errors import InputError, SolverError
-from stzgran.numerics.kernel import KernelOperator
+from stzgran.numerics.kernel import KernelOperator, tridiagonal_product
 from stzgran.numerics.mesh import make_mesh
 from stzgran.parameters import STZParameters
 from stzgran.physics import check_angle, linear_gain, local_profile
@@ -97,14 +97,6 @@ DEFAULT_RTOL = 1e-7
 #: Absolute tolerance as a fraction of each unknown's scale: small, because a jamming
 #: layer's χ, φ and ω decay algebraically and the verdict reads their decay laws.
 DEFAULT_ATOL_REL = 1e-14
-
-
-def _tri_product(off, diag, v):
-    """(tridiagonal symmetric matrix with constant-or-array off-diagonal) @ v."""
-    out = diag * v
-    out[:-1] += off * v[1:]
-    out[1:] += off * v[:-1]
-    return out
 
 
 @dataclass(frozen=True)
@@ -188,7 +180,7 @@ class LayerDynamics:
         a_off, a_diag, _ = self.kernel.helmholtz
         self._m_off, self._m_diag = m_off, m_diag
         self._a_off, self._a_diag = a_off, a_diag
-        self.lumped_mass = _tri_product(m_off, m_diag, np.ones(self.n))
+        self.lumped_mass = tridiagonal_product(m_off, m_diag, np.ones(self.n))
         self.weights = self.mesh.trapezoid_weights()
         # Scales. φ_ref bounds √T: with Λ ≤ 1 and Δ ≥ 0, χ ≤ tanh μζ, so the source of φ is
         # at most σ(0) E0 c tanh = σ(0) E0 s and φ relaxes below √(σ(0) E0 s / α).
@@ -304,7 +296,7 @@ class LayerDynamics:
         stiff = np.zeros_like(omega)
         stiff[:-1] -= flux
         stiff[1:] += flux
-        out = _tri_product(self._m_off, self._m_diag, source - omega) - ell * ell * stiff
+        out = tridiagonal_product(self._m_off, self._m_diag, source - omega) - ell * ell * stiff
         out[0] -= ell * omega[0]
         out[-1] -= ell * omega[-1]
         return out

@@ -23,6 +23,7 @@ from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
+from stzgran.numerics.mesh import trapezoid_weights
 from stzgran.parameters import STZParameters
 from stzgran.studies.records import (Statement, at_least, at_most, render_summary,
                                      within)
@@ -298,14 +299,6 @@ THICK_DECAY_EXPONENT = -0.8
 THICK_EXPONENT_TOL = 5e-3
 
 
-def _trapezoid_weights(y: np.ndarray) -> np.ndarray:
-    h = np.diff(y)
-    w = np.zeros_like(y)
-    w[:-1] += 0.5 * h
-    w[1:] += 0.5 * h
-    return w
-
-
 def _solve_steady(theta, H, params, N, label):
     """One nonlocal steady profile; a solver failure stops the study (SolverError)."""
     from stzgran.errors import SolverError
@@ -342,7 +335,7 @@ def statement_thick_layer(params: STZParameters, settings: PaperSettings) -> Sta
         prof = _solve_steady(theta, H, params, settings.steady_N, "thick layer")
         y, depth = prof.y, H - prof.y
         base_ratio.append(float(prof.T[0] / local_profile(theta, H, y[:1], params).T[0]))
-        w = _trapezoid_weights(y)
+        w = trapezoid_weights(y)
         # Straight line in depth, least squares weighted by dy (the mesh is not uniform).
         line = np.polyfit(depth, prof.T, 1, w=np.sqrt(w))
         t_dev.append(float(np.sum(w * np.abs(prof.T - np.polyval(line, depth)))
@@ -754,7 +747,7 @@ VELOCITY_CHANGE_MIN = 10.0
 
 def depth_averaged_velocity(prof) -> float:
     """ū = (1/H) ∫_0^H u dy by the trapezoid rule on the profile's nodes."""
-    return float(np.sum(_trapezoid_weights(prof.y) * prof.u) / prof.H)
+    return float(np.sum(trapezoid_weights(prof.y) * prof.u) / prof.H)
 
 
 def statement_hstop_independence(params: STZParameters, settings: PaperSettings,
