@@ -231,3 +231,14 @@ def test_dynamic_method_refuses_mu_tan_theta_where_it_overflowed():
         dynamic_verdict(60.0, 2 * hstop_exact(60.0, p), p)
     v = bench.method_verdict("dynamic", 60.0, 2 * hstop_exact(60.0, p), p)
     assert v.kind == "refused"
+
+
+def test_settings_describe_the_extreme_ratios_the_run_uses():
+    from stzgran.parameters import PAPER_PARAMETERS
+    from stzgran.studies import bench
+
+    for quick in (True, False):
+        described = bench.settings_description(PAPER_PARAMETERS, quick, ["linear"])
+        used = sorted({pt.ratio for pt in bench.stability_points(PAPER_PARAMETERS, quick)
+                       if pt.set_name != "main" and pt.ratio > 0})
+        assert sorted(described["stability"]["extreme_ratios"]) == used

@@ -76,8 +76,9 @@ STABILITY_ANGLES = (20.0, 22.0, 24.0, 27.0, 30.0, 35.0, 40.0, 45.0, 50.0, 55.0, 
 STABILITY_RATIOS = (0.5, 0.7, 0.9, 0.97, 0.99, 0.997, 1.003, 1.01, 1.03, 1.1, 1.4, 2.0)
 #: H / H_stop of the quick stability grid.
 QUICK_STABILITY_RATIOS = (0.5, 0.99, 1.01, 2.0)
-#: Coarser ratios for the extreme parameter sets.
+#: Coarser ratios for the extreme parameter sets (full run, quick run).
 EXTREME_RATIOS = (0.5, 0.9, 0.99, 1.01, 1.1, 2.0)
+QUICK_EXTREME_RATIOS = (0.5, 2.0)
 #: Below-Φ probes: θ = Φ − BELOW_PHI_DEG at H = these multiples of ℓ (exact verdict:
 #: jams at every height).
 BELOW_PHI_DEG = 0.5
@@ -771,7 +772,7 @@ def stability_points(params: STZParameters, quick: bool) -> list[StabilityPoint]
         p = params.with_(**change)
         phi = coulomb_angle(p)
         thetas = _extreme_angles(p)
-        ratios = (0.5, 2.0) if quick else EXTREME_RATIOS
+        ratios = QUICK_EXTREME_RATIOS if quick else EXTREME_RATIOS
         pts += [StabilityPoint(name, p, t, r * float(hstop_exact(t, p)), r)
                 for t in (thetas[1:2] if quick else thetas) for r in ratios]
         if phi > BELOW_PHI_DEG and not quick:
@@ -1026,7 +1027,7 @@ def settings_description(params: STZParameters, quick: bool, methods) -> dict:
         stability=dict(verdict_budget_s=VERDICT_BUDGET_S[mode],
                        ratios=list(QUICK_STABILITY_RATIOS if quick else STABILITY_RATIOS),
                        extreme_sets=list(_extreme_sets(quick)),
-                       extreme_ratios=list(EXTREME_RATIOS),
+                       extreme_ratios=list(QUICK_EXTREME_RATIOS if quick else EXTREME_RATIOS),
                        verdict_defaults=dict(linear_N=DEFAULT_INTERVALS,
                                              nonlinear_N=DEFAULT_NONLINEAR_N,
                                              fixed_point_N=BASELINE_N,
