@@ -99,11 +99,16 @@ class HstopResult:
     method : str
         Method used.
     bracket_lo, bracket_hi : float
-        Final bracket of the predicate's root (equal to hstop for the closed form).
+        An interval that contains the exact threshold when the estimate holds: for
+        ``linear`` and ``nonlinear`` the root finder's final bracket (of the discrete
+        threshold) widened by the discretisation estimate on each side; for
+        ``exact-bisection`` the root finder's bracket; for the closed form
+        hstop (1 ± rounding estimate); for ``dynamic`` [largest jammed, smallest flowing].
     rel_error_estimate : float
         Estimated relative error of hstop against the exact threshold: the bracket's bound
-        on the distance to the predicate's root plus, for ``linear``, the Richardson estimate of the discretisation error, or for
-        the closed form its rounding error.
+        on the distance to the predicate's root plus, for ``linear``, the Richardson
+        estimate of the discretisation error, for ``nonlinear`` the Richardson table and
+        the predicate's measured rounding noise, or for the closed form its rounding error.
     evaluations : int
         Predicate evaluations (bracket search included); 0 for the closed form.
     iterations : int
@@ -204,14 +209,29 @@ def theta_grid(start: float, stop: float, step: float) -> np.ndarray:
     return check_angle(grid)
 
 
+def _rounding_error(theta: float, params: STZParameters) -> float:
+    """Relative rounding error of H_stop computed from A = γ tanθ tanh(μ tanθ) in doubles.
+
+    Every method evaluates A in double precision, so this is a floor of every method's
+    error estimate. |d ln H / d ln(A − 1)| ≤ 1 (README), so the relative error of A − 1
+    bounds that of H. It has two sources: the cancellation in A − 1 (ε·A/(A − 1)), and
+    the degree-to-radian conversion, whose one-ulp error in θ is amplified by
+    d ln tanθ / dθ = 1/(sinθ cosθ) (573 at 89.9°) and by d ln A / d ln tanθ ≤ 2
+    (measured: without this term the closed form missed its estimate by up to 14× at
+    89.9°, benchmarks/hstop_coverage.py).
+    """
+    rad = math.radians(theta)
+    gain = float(linear_gain(math.tan(rad), params))
+    eps = np.finfo(float).eps
+    angle = eps * rad / (math.sin(rad) * math.cos(rad))
+    return float(CLOSED_FORM_ULPS * eps + (2 * eps + 2 * angle) * gain / (gain - 1.0))
+
+
 def _closed_form(theta: float, params: STZParameters) -> HstopResult:
     h = float(hstop_exact(theta, params))
-    gain = float(linear_gain(math.tan(math.radians(theta)), params))
-    # |d ln H / d ln(A − 1)| ≤ 1 (README), so the relative error of A − 1, about
-    # ε·A/(A − 1) from the cancellation, bounds the relative error of H.
-    eps = np.finfo(float).eps
-    err = float(CLOSED_FORM_ULPS * eps + 2 * eps * gain / (gain - 1.0))
-    return HstopResult(theta, h, CLOSED_FORM, "exact", h, h, err, 0, 0,
+    err = _rounding_error(theta, params)
+    return HstopResult(theta, h, CLOSED_FORM, "exact", h * (1.0 - err), h * (1.0 + err),
+                       err, 0, 0,
                        "closed form (2ℓ/q) arctan(1/q)")
 
 
@@ -221,11 +241,23 @@ def _exact_predicate(gain: float, ell: float) -> Callable[[float], float]:
     return f
 
 
-def _from_root(theta, method, root: bisection.RootResult, extra_error=0.0) -> HstopResult:
+def _from_root(theta, method, root: bisection.RootResult, extra_error=0.0,
+               widen=False) -> HstopResult:
+    """The result of a root search; ``extra_error`` is the error of the predicate's root
+    against the exact threshold (discretisation, or rounding for exact-bisection).
+
+    With ``widen`` (discretised predicates) the reported bracket is the root finder's
+    widened by ``extra_error`` on each side, lo (1 − e), hi (1 + e): the root finder
+    brackets the *discrete* threshold, and the widened interval contains the exact one
+    whenever the estimate holds.
+    """
     if not root.converged:
         return HstopResult(theta, math.nan, root.status, method, root.lo, root.hi, math.nan,
                            root.evaluations, root.iterations, root.message)
-    return HstopResult(theta, root.root, bisection.CONVERGED, method, root.lo, root.hi,
+    lo, hi = root.lo, root.hi
+    if widen:
+        lo, hi = lo * (1.0 - extra_error), hi * (1.0 + extra_error)
+    return HstopResult(theta, root.root, bisection.CONVERGED, method, lo, hi,
                        float(root.relative_error_bound + extra_error), root.evaluations,
                        root.iterations, root.message)
 
@@ -290,8 +322,7 @@ def hstop_at(theta_deg: float, params: STZParameters, method: str = DEFAULT_METH
     if method == "exact-bisection":
         root = bisection.find_threshold(_exact_predicate(excess + 1.0, params.ell), start,
                                         rtol, method=root_method)
-        return _from_root(theta, method, root, extra_error=_closed_form(theta, params)
-                          .rel_error_estimate)
+        return _from_root(theta, method, root, extra_error=_rounding_error(theta, params))
     N = check_intervals(default_intervals(method) if N is None else N)
     if method == "dynamic":
         return _dynamic(theta, params, rtol, N, start, t_end)
@@ -299,8 +330,9 @@ def hstop_at(theta_deg: float, params: STZParameters, method: str = DEFAULT_METH
         return _nonlinear(theta, params, rtol, N, start, root_method)
     predicate = LinearPredicate(excess, params.ell, N)
     root = bisection.find_threshold(predicate, start, rtol, method=root_method)
-    extra = _linear_discretisation_error(root.root, params.ell, N) if root.converged else 0.0
-    return _from_root(theta, method, root, extra_error=extra)
+    extra = (_linear_discretisation_error(root.root, params.ell, N)
+             + _rounding_error(theta, params)) if root.converged else 0.0
+    return _from_root(theta, method, root, extra_error=extra, widen=True)
 
 
 def _nonlinear(theta, params, rtol, N, start, root_method) -> HstopResult:
@@ -323,19 +355,18 @@ def _nonlinear(theta, params, rtol, N, start, root_method) -> HstopResult:
         res = _from_root(theta, "nonlinear", root)
         return HstopResult(**{**res.to_dict(), "message": res.message
                               + (f"; {failure}" if failure else "")})
-    width = root.hi - root.lo
-    if width > 0:
-        slope = (root.f_hi - root.f_lo) / width
-    else:
-        # The predicate hit zero exactly: take the slope from two extra evaluations.
-        step = rtol * root.root
-        slope = (predicate(root.root + step) - predicate(root.root - step)) / (2 * step)
-    extra = predicate.discretisation_error(root.root, slope)
+    # The slope and noise come from probes around the root, not from the secant over the
+    # final bracket: that bracket can be narrower than the predicate's rounding noise
+    # (steep slopes), and a secant through two noisy values is then meaningless.
+    slope, noise = predicate.probe(root.root)
+    extra = (predicate.discretisation_error(root.root, slope, noise)
+             + _rounding_error(theta, params)
+             if math.isfinite(slope) and math.isfinite(noise) else math.nan)
     if not math.isfinite(extra):
         return HstopResult(theta, math.nan, bisection.PREDICATE_FAILED, "nonlinear", root.lo,
                            root.hi, math.nan, root.evaluations, root.iterations,
                            f"error estimate failed: {predicate.last_failure}")
-    res = _from_root(theta, "nonlinear", root, extra_error=extra)
+    res = _from_root(theta, "nonlinear", root, extra_error=extra, widen=True)
     return HstopResult(**{**res.to_dict(), "message": res.message
                           + f"; bracket searched from the linear threshold {seed.hstop:.8g}"
                           + f"; {predicate.newton_iterations} Newton iterations"})
@@ -441,10 +472,14 @@ def method_settings(method: str, *, rtol: float, N: int | None = None,
         settings.update(N=N, richardson_meshes=[N, 2 * N], error_estimate_mesh=N // 2,
                         mesh="uniform")
     elif method == "nonlinear":
-        from stzgran.numerics.nonlinear_threshold import IRREGULAR_ERROR_FLOOR
+        from stzgran.numerics.nonlinear_threshold import (
+            NOISE_SIGMAS, PROBE_HALF_WIDTH, PROBE_POINTS,
+        )
 
         settings.update(N=N, richardson_meshes=[N, 2 * N], error_estimate_mesh=N // 2,
-                        error_estimate_floor=IRREGULAR_ERROR_FLOOR, mesh="composite",
+                        noise_probe={"points": PROBE_POINTS,
+                                     "relative_half_width": PROBE_HALF_WIDTH,
+                                     "sigmas": NOISE_SIGMAS}, mesh="composite",
                         predicate="b = (mean strain rate)^(2/3) of the steady nonlinear "
                                   "problem (stzgran.numerics.steady)",
                         bracket="searched from the linear threshold in steps of 1 %")

@@ -17,8 +17,12 @@ What this module adds for the root finder:
 * Richardson extrapolation in N: the discrete threshold converges like N⁻² (measured
   orders 1.99–2.00 on the composite mesh), so the predicate is
   b_R(H) = (4 b_2N(H) − b_N(H))/3, whose root is the extrapolated threshold;
-* an error estimate: the Richardson table at the root plus a measured floor for the
-  irregular part of the error (:meth:`NonlinearPredicate.discretisation_error`);
+* an error estimate: the Richardson table at the root plus the predicate's rounding
+  noise, measured by probing b_R around the root (:meth:`NonlinearPredicate.probe`,
+  :meth:`NonlinearPredicate.discretisation_error`). The noise grows like N² and ℓ/H
+  (the kernel rows hold entries ℓ²/h, and the surface cells of a thin layer are
+  h ~ H/N²), so on steep slopes it dominates: 7e-8 of H at 89.8° with the paper's
+  parameters at N = 500;
 * failures: a Newton failure makes the predicate NaN, so the root finder stops with
   status ``predicate-failed`` and the solver's message; no number is made up.
 """
@@ -42,14 +46,16 @@ DEFAULT_NONLINEAR_N = 500
 #: Mesh of the profile solver: refined at the base (kernel layer) and graded as
 #: √(H − y) at the free surface, which keeps the O(N⁻²) convergence of the threshold.
 NONLINEAR_MESH = "composite"
-#: Floor of the nonlinear method's error estimate, for the irregular (non-power-series)
-#: part of the extrapolated discrete threshold's error: Richardson errors from (N, 2N) that
-#: change sign between mesh pairs. Measured at the default N = 500 (pair 500/1000):
-#: ≤ 2.2e-9 for Φ + 0.2° ≤ θ ≤ 85° (paper's parameters and γ = 20, μ = 0.5, ℓ = 5).
-#: It grows near 90° and with N (2.8e-8 at 89°; up to 3.7e-8 for the pair 1000/2000 at
-#: 75°–89°, where the raw N = 2000 threshold departs from N⁻²), so this floor is backed
-#: by measurement for the default N and θ ≤ 85° only.
-IRREGULAR_ERROR_FLOOR = 1e-8
+#: Probes of the predicate around its root (see :meth:`NonlinearPredicate.probe`): this
+#: many heights over H (1 ± PROBE_HALF_WIDTH). Twelve points leave 10 degrees of freedom
+#: for the noise's standard deviation (its 1 % quantile is then 0.51 σ).
+PROBE_POINTS = 12
+PROBE_HALF_WIDTH = 2e-6
+#: The noise term of the error estimate is this many standard deviations of the probed
+#: noise: the root finder stops where one noisy value changes sign, whose distance to
+#: the smooth root is |noise| / slope; 6 σ̂ ≥ 3 σ even when σ̂ is at its 1 % low quantile.
+#: Measured over 200 heights at 89.8°: max |noise| = 2.8 σ.
+NOISE_SIGMAS = 6.0
 #: Newton tolerance asked of the profile solver first (its default is NEWTON_TOL = 1e-10).
 #: Near the root b is small, and the residual-level noise of b decides how far
 #: interpolation can go: at 1e-10 the root finder needed up to 21 evaluations per angle
@@ -157,23 +163,53 @@ class NonlinearPredicate:
         b_2n = self._fine.b(H)
         return (4.0 * b_2n - b_n) / 3.0
 
-    def discretisation_error(self, H: float, slope: float) -> float:
-        """Relative error estimate of the extrapolated root H.
+    def probe(self, H: float) -> tuple[float, float]:
+        """Slope and rounding noise of the predicate near a root H.
+
+        b_R is evaluated at :data:`PROBE_POINTS` heights spread evenly over
+        H (1 ± :data:`PROBE_HALF_WIDTH`) and a straight line is fitted by least squares.
+        Over that range the curvature of the smooth b_R moves a point by ≲ 1e-11 H, so
+        the residuals are the predicate's rounding noise (measured: it grows like N²
+        and like ℓ/H, from 1e-12 H at 24° to 7e-8 H at 89.8°, paper parameters, N = 500).
+
+        Returns
+        -------
+        slope : float
+            d b_R / dH of the fitted line (units of b per length).
+        noise : float
+            Standard deviation of the residuals (n − 2 degrees of freedom) converted to
+            a relative error in H: σ_b / (|slope| H). NaN if a solve fails.
+        """
+        x = np.linspace(-PROBE_HALF_WIDTH, PROBE_HALF_WIDTH, PROBE_POINTS)
+        values = np.array([self(H * (1.0 + xi)) for xi in x])
+        if not np.all(np.isfinite(values)):
+            return math.nan, math.nan
+        coeffs = np.polyfit(x, values, 1)
+        resid = values - np.polyval(coeffs, x)
+        sigma = math.sqrt(float(resid @ resid) / (PROBE_POINTS - 2))
+        slope = coeffs[0] / H
+        return float(slope), sigma / abs(coeffs[0]) if coeffs[0] != 0 else math.inf
+
+    def discretisation_error(self, H: float, slope: float, noise: float = 0.0) -> float:
+        """Relative error estimate of the extrapolated root H, beyond the root bracket.
 
         Two parts. (i) The h⁴ remainder, from the Richardson table at the root: the
         extrapolations from (N/2, N) and (N, 2N) differ by δb, and δb/(|b_R'| H) bounds
-        the finer one's remainder (the coarser pair's is ~16 times larger). (ii) A floor,
-        :data:`IRREGULAR_ERROR_FLOOR`, for the part of the discrete threshold's error that
-        is not a power series in h (Newton's stopping point, the w_N = 0 surface row):
-        there the two extrapolations can agree by chance (seen at 60°: δb-estimate
-        3e-11, actual error 1.7e-9), so (i) alone is not safe.
+        the finer one's remainder (the coarser pair's is ~16 times larger). (ii) The
+        rounding noise of b_R, ``noise`` (from :meth:`probe`) times
+        :data:`NOISE_SIGMAS`: the root finder stops where the *computed* b_R changes
+        sign, which is off the smooth root by the noise at that point over the slope.
+        Part (ii) is what made the old constant floor of 1e-8 miss at steep slopes
+        (measured noise 7e-8 at 89.8°, paper parameters).
 
         Parameters
         ----------
         H : float
             The root of the extrapolated predicate.
         slope : float
-            d b_R / dH there (e.g. the secant over the root finder's final bracket).
+            d b_R / dH there (from :meth:`probe`).
+        noise : float
+            Relative noise of the root, from :meth:`probe`.
 
         Returns
         -------
@@ -189,4 +225,4 @@ class NonlinearPredicate:
         b_2n = self._fine.b(H)
         r_coarse = (r2 * b_n - b_c) / (r2 - 1.0)
         r_fine = (4.0 * b_2n - b_n) / 3.0
-        return abs(r_coarse - r_fine) / (abs(slope) * H) + IRREGULAR_ERROR_FLOOR
+        return abs(r_coarse - r_fine) / (abs(slope) * H) + NOISE_SIGMAS * noise
