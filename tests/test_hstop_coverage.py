@@ -1,0 +1,77 @@
+"""Every hstop method's rel_error_estimate covers its actual error, and its bracket holds
+the exact threshold (the full sweep is benchmarks/hstop_coverage.py)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from stzgran.numerics import nonlinear_threshold as nt
+from stzgran.numerics.hstop import hstop_at
+from stzgran.parameters import STZParameters
+from stzgran.physics import coulomb_angle
+
+mpmath = pytest.importorskip("mpmath")
+
+PAPER = STZParameters()
+STEEP_SET = STZParameters(gamma=50.0, mu=0.2, ell=0.1)
+
+
+def reference(theta, p):
+    """The closed form in 40-digit arithmetic."""
+    with mpmath.workdps(40):
+        z = mpmath.tan(mpmath.mpf(theta) * mpmath.pi / 180)
+        q = mpmath.sqrt(mpmath.mpf(p.gamma) * z * mpmath.tanh(mpmath.mpf(p.mu) * z) - 1)
+        return float(2 * mpmath.mpf(p.ell) * mpmath.atan(1 / q) / q)
+
+
+def check_covers(res, p):
+    assert res.ok, res.message
+    exact = reference(res.theta_deg, p)
+    err = abs(res.hstop / exact - 1)
+    assert err <= res.rel_error_estimate, (res.theta_deg, err, res.rel_error_estimate)
+    assert res.bracket_lo <= exact <= res.bracket_hi
+    return err
+
+
+@pytest.mark.parametrize("p", [PAPER, STEEP_SET], ids=["paper", "gamma50"])
+def test_nonlinear_estimate_covers_its_error_at_89_8_degrees(p):
+    # Before the noise probe: errors 3.7e-8 (paper) and 1.1e-7 (γ = 50) against estimates
+    # of 1.0e-8 and 2e-8, and the bracket excluded the exact value. The predicate's
+    # rounding noise (6.7e-8 of H at N = 500, paper) is what the estimate now measures.
+    res = hstop_at(89.8, p, "nonlinear")
+    err = check_covers(res, p)
+    # Not a blanket: the estimate stays within 100× of the error's scale here (measured
+    # 3.7e-7 for the paper's set, the noise itself being ~7e-8).
+    assert res.rel_error_estimate < max(100 * err, 1e-6)
+
+
+def test_noise_probe_measures_the_predicate_noise_at_a_steep_slope():
+    # Measured σ of b_R residuals over 201 heights at 89.8° (paper, N = 500): 6.7e-8 of H;
+    # at 24° it is ~1e-11. The probe's 12-point estimate must land near each.
+    steep = nt.NonlinearPredicate(89.8, PAPER, 500)
+    _, noise_steep = steep.probe(reference(89.8, PAPER))
+    assert 1.5e-8 < noise_steep < 3e-7
+    mild = nt.NonlinearPredicate(24.0, PAPER, 500)
+    _, noise_mild = mild.probe(reference(24.0, PAPER))
+    assert noise_mild < 1e-9
+
+
+@pytest.mark.parametrize("p", [PAPER, STEEP_SET, PAPER.with_(mu=0.02), PAPER.with_(ell=1e3)],
+                         ids=["paper", "gamma50", "mu0.02", "ell1000"])
+def test_linear_and_nonlinear_cover_on_a_fast_grid(p):
+    phi = coulomb_angle(p)
+    thetas = [phi + 0.05, phi + 1.0, 0.5 * (phi + 89.9), 85.0, 89.0, 89.5, 89.9]
+    for theta in thetas:
+        check_covers(hstop_at(theta, p, "linear"), p)
+        if p.mu * math.tan(math.radians(theta)) <= 300:   # the steady solver's range
+            check_covers(hstop_at(theta, p, "nonlinear"), p)
+
+
+def test_closed_form_rounding_estimate_covers_steep_angles():
+    # The degree→radian conversion's one ulp is amplified by 1/(sinθ cosθ) near 90°:
+    # measured error 3e-14 at 89.9° against the old estimate 2.2e-15.
+    for theta in np.linspace(85.0, 89.9, 8):
+        res = hstop_at(float(theta), PAPER, "exact")
+        err = check_covers(res, PAPER)
+        assert res.rel_error_estimate < 1e-11 and err < 1e-12
