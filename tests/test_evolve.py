@@ -318,7 +318,10 @@ def run(args):
 
 
 def test_evolve_command_writes_its_outputs(tmp_path):
-    result = run(["evolve", "--N", "32", "--n-out", "5", "--out", str(tmp_path)])
+    # N = 32 keeps the test fast; its spatial error (~3e-2 in u(H)) is above the default
+    # --space-rtol, so that is relaxed here.
+    result = run(["evolve", "--N", "32", "--n-out", "5", "--space-rtol", "0.2", "--out",
+                  str(tmp_path)])
     assert result.exit_code == 0, result.output
     assert "jammed" in result.output
     names = sorted(p.name for p in tmp_path.iterdir())
@@ -344,7 +347,7 @@ def test_evolve_command_writes_its_outputs(tmp_path):
 
 def test_evolve_flowing_and_json_output(tmp_path):
     result = run(["evolve", "--H", "2.5", "--init", "uniform", "--N", "24", "--json",
-                  "--out", str(tmp_path)])
+                  "--space-rtol", "0.2", "--out", str(tmp_path)])
     assert result.exit_code == 0, result.output
     payload = json.loads(result.output[result.output.index("{"):])
     assert payload["verdict"] == "flowing"
@@ -412,3 +415,85 @@ def test_hstop_dynamic_bad_input(tmp_path, args, message, assert_bad_input):
     result = run(["hstop", "--theta", "24", *args, "--out", str(out)])
     assert message in result.output
     assert_bad_input(result, message, out)
+
+
+# ---------------------------------------------------------------- spatial error estimate
+def _runner(theta, H, init):
+    """run(n): the integration of the CLI (same start, horizon, settings) on n intervals."""
+    source = {}
+
+    def run(n):
+        dyn = dy.LayerDynamics(theta, H, P, N=n)
+        if init == "steady" and not source:
+            Delta, Lambda, T, source["profile"] = dy.steady_initial_state(dyn)
+        elif init == "steady":
+            Delta, Lambda, T = dy.profile_initial_state(dyn, source["profile"])
+        else:
+            Delta, Lambda, T = dy.uniform_initial_state(dyn)
+        return dy.evolve(dyn, dyn.initial_state(Delta, Lambda, T), 1e4)
+    return run
+
+
+@pytest.mark.parametrize("theta, H, init, N, reference", [
+    # A layer jamming at t_end: first-order convergence (observed ratio 3.3 at N = 64,
+    # heading to ~1.9); measured actual 1.27e-2 in u(H) against an estimate of 1.9e-2.
+    (24.0, 1.5, "steady", 64, "fine"),
+    # A settled flow: second order; checked against the steady solver on a 4000-interval
+    # composite mesh (an independent solve: Newton on the steady equations, another
+    # mesh); measured actual 3.6e-3 in u(H) against an estimate of 9.3e-3.
+    (24.0, 2.5, "uniform", 32, "steady"),
+])
+def test_spatial_error_estimate_covers_the_actual_error(theta, H, init, N, reference):
+    from stzgran.numerics import evolve_error as ee
+
+    run = _runner(theta, H, init)
+    result = run(N)
+    est = ee.estimate_spatial_error(run, N, result.states[-1])
+    assert all(est.asymptotic.values())
+    if reference == "fine":
+        ref = ee.final_quantities(run(1024).states[-1])
+    else:
+        prof = steady_profile(theta, H, P, N=4000)
+        ref = {"u_surface": prof.u[-1], "T_base": prof.T[0], "Delta_base": prof.Delta[0]}
+    for q in ee.FINAL_QUANTITIES:
+        actual = abs(est.values[str(N)][q] / ref[q] - 1)
+        assert actual <= est.rel_error_estimate[q] <= 10 * actual, q
+
+
+def test_extrapolated_error_rules():
+    from stzgran.numerics import evolve_error as ee
+
+    # Order 2 (ratio 4): error of f0 = d1/3, estimate SAFETY d1/3.
+    est, ratio, asym = ee.extrapolated_error(1.0 + 1e-4, 1.0 + 4e-4, 1.0 + 16e-4)
+    assert ratio == pytest.approx(4.0) and asym
+    assert est == pytest.approx(ee.SAFETY * 3e-4 / 3 / (1 + 1e-4))
+    # A ratio above 2^MAX_ORDER is capped (a coincidence would shrink the estimate).
+    est, ratio, _ = ee.extrapolated_error(1.0, 1.0 + 1e-6, 1.0 + 1e-4)
+    assert ratio == pytest.approx(99.0) and est == pytest.approx(ee.SAFETY * 1e-6 / 3)
+    # Not converging (d2 < d1): not asymptotic, a wide estimate from the larger difference.
+    est, _, asym = ee.extrapolated_error(1.0, 1.1, 1.15)
+    assert not asym and est == pytest.approx(ee.SAFETY * 0.1 / (ee.MIN_RATIO - 1))
+
+
+def test_evolve_reports_spatial_error_and_flags_a_coarse_mesh(tmp_path):
+    out = tmp_path / "coarse"
+    result = run(["evolve", "--H", "2.5", "--init", "uniform", "--N", "16",
+                  "--space-rtol", "1e-3", "--out", str(out)])
+    # The estimate at N = 16 (~1.5e-2 in u(H)) is above 1e-3: files written and marked,
+    # one warning line, exit 1.
+    assert result.exit_code == 1, result.output
+    warnings = [line for line in result.output.splitlines() if line.startswith("Warning:")]
+    assert len(warnings) == 1 and "increase --N" in warnings[0]
+    side = json.loads((out / "evolve.json").read_text())
+    assert side["status"] == "tolerance-not-met"
+    est = side["results"]["rel_error_estimate"]
+    assert set(est) == {"u_surface", "T_base", "Delta_base"}
+    assert est["u_surface"] > 1e-3
+    assert side["results"]["spatial_error"]["values"].keys() == {"16", "8", "4"}
+    # Below N = 16 there is no N/4 mesh: said so in one line, nothing made up.
+    result = run(["evolve", "--H", "2.5", "--init", "uniform", "--N", "8", "--out",
+                  str(tmp_path / "tiny")])
+    assert result.exit_code == 0, result.output
+    assert "not estimated: needs N ≥ 16" in result.output
+    side = json.loads((tmp_path / "tiny" / "evolve.json").read_text())
+    assert side["results"]["spatial_error"]["status"] == "not-estimated"

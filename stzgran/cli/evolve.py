@@ -42,11 +42,15 @@ MESH_CHOICES = ("graded", "composite", "uniform")
               show_default=True, help="Implicit scipy integrator.")
 @click.option("--rtol", type=float, default=1e-7, show_default=True,
               help="Relative tolerance of the integrator.")
+@click.option("--space-rtol", type=float, default=1e-2, show_default=True,
+              help="Tolerance on the estimated relative spatial error of u(H), T(0) and "
+                   "Δ(0) at t_end (estimated by re-running on N/2 and N/4 intervals); "
+                   "above it: a warning, status tolerance-not-met, exit 1.")
 @click.option("--json", "as_json", is_flag=True, help="Print the results as JSON.")
 @parameter_options
 @out_option
 def evolve(theta, H, t_end, init, H_init, theta_init, perturbation, lambda_init, n_out, N,
-           mesh, method, rtol, as_json, params, out_dir):
+           mesh, method, rtol, space_rtol, as_json, params, out_dir):
     """Integrate Δ, Λ, T in time at every depth and decide whether the layer flows or jams.
 
     Method of lines (4 unknowns per node: χ = Λ tanh μζ − Δ, Λ, √T and the creation rate
@@ -62,7 +66,9 @@ def evolve(theta, H, t_end, init, H_init, theta_init, perturbation, lambda_init,
 
     Writes evolve.csv (t, y, y_over_H, Delta, Lambda, T, strain_rate, u, omega at each
     snapshot), evolve.png (space-time map of ε̇, surface velocity, log-slope) and
-    evolve.json (sidecar with the verdict and its evidence).
+    evolve.json (sidecar with the verdict and its evidence, and rel_error_estimate: the
+    estimated spatial error of u(H), T(0), Δ(0) at t_end, from re-runs on N/2 and N/4
+    intervals, which cost about as much again as the run itself).
 
     Example: stzgran evolve --theta 24 --H 1.5 --t-end 1e4
     """
@@ -77,7 +83,10 @@ def evolve(theta, H, t_end, init, H_init, theta_init, perturbation, lambda_init,
     from stzgran.numerics import dynamics as dy
     from stzgran.physics import coulomb_angle, hstop_exact
 
-    for name, value in (("--H", H), ("--t-end", t_end), ("--rtol", rtol)):
+    from stzgran.numerics import evolve_error
+
+    for name, value in (("--H", H), ("--t-end", t_end), ("--rtol", rtol),
+                        ("--space-rtol", space_rtol)):
         check_positive(name, value)
     if not rtol < 1e-2:
         raise InputError(f"--rtol must be below 1e-2 to mean anything, got {rtol:g}")
@@ -88,19 +97,29 @@ def evolve(theta, H, t_end, init, H_init, theta_init, perturbation, lambda_init,
     if init != "steady" and (H_init is not None or theta_init is not None):
         raise InputError("--H-init and --theta-init only apply to --init steady")
 
-    with Timer() as timer:
-        dyn = dy.LayerDynamics(theta, H, params, N=N, mesh=mesh)
-        source = None
-        if init == "steady":
+    source = None
+
+    def integrate(n):
+        """The run on a mesh of n intervals (the coarse re-runs reuse the steady source)."""
+        nonlocal source
+        dyn = dy.LayerDynamics(theta, H, params, N=n, mesh=mesh)
+        if init == "steady" and source is None:
             Delta, Lambda, T, source = dy.steady_initial_state(dyn, H_init, theta_init,
                                                                lambda_init)
+        elif init == "steady":
+            Delta, Lambda, T = dy.profile_initial_state(dyn, source, lambda_init)
         elif init == "uniform":
             Delta, Lambda, T = dy.uniform_initial_state(dyn, lambda_init)
         else:
             Delta, Lambda, T = dy.jammed_initial_state(dyn, lambda_init, perturbation)
-        result = dy.evolve(dyn, dyn.initial_state(Delta, Lambda, T), t_end, n_out=n_out,
-                           method=method, rtol=rtol)
+        return dy.evolve(dyn, dyn.initial_state(Delta, Lambda, T), t_end, n_out=n_out,
+                         method=method, rtol=rtol)
+
+    with Timer() as timer:
+        result = integrate(N)
         verdict = dy.classify_arrest(result)
+        space = evolve_error.estimate_spatial_error(integrate, N, result.states[-1],
+                                                    space_rtol)
 
     hstop = float(hstop_exact(theta, params))
     init_info = {"kind": init, "Lambda": lambda_init}
@@ -114,6 +133,7 @@ def evolve(theta, H, t_end, init, H_init, theta_init, perturbation, lambda_init,
         init_info.update(description="Δ = 0, T = perturbation · σ E0 sinh(μζ)/α",
                          perturbation=perturbation)
     final = result.states[-1]
+    status = evolve_error.NOT_MET if space.status == evolve_error.NOT_MET else result.status
     results = {
         "verdict": verdict.verdict,
         "reason": verdict.reason,
@@ -130,6 +150,8 @@ def evolve(theta, H, t_end, init, H_init, theta_init, perturbation, lambda_init,
                   "Lambda_min": float(final.Lambda.min()),
                   "Lambda_max": float(final.Lambda.max()),
                   "Delta_base": float(final.Delta[0])},
+        "rel_error_estimate": space.rel_error_estimate,
+        "spatial_error": space.to_dict(),
         "jamming_front": dy.jamming_front(result),
         "solver": {"nfev": result.nfev, "njev": result.njev, "nlu": result.nlu,
                    "nsteps": result.nsteps, "message": result.message},
@@ -142,17 +164,30 @@ def evolve(theta, H, t_end, init, H_init, theta_init, perturbation, lambda_init,
         out.write_json("evolve.json", sidecar(
             "evolve", params, method="method of lines, fast-ω formulation, scipy "
             f"{method} with exact block-tridiagonal Jacobian", settings=result.settings,
-            wall_time_s=timer.seconds, status=result.status, results=results))
+            wall_time_s=timer.seconds, status=status, results=results))
     report_written(out.written)
+    if space.status != evolve_error.WITHIN:
+        click.echo(f"Warning: {space.message}"
+                   + ("; increase --N" if space.status == evolve_error.NOT_MET else ""),
+                   err=True)
     if as_json:
         echo_json(results)
-        return
+    else:
+        _echo_summary(theta, H, hstop, init, t_end, verdict, final, result, timer, space,
+                      math)
+    if status == evolve_error.NOT_MET:
+        click.get_current_context().exit(1)
+
+
+def _echo_summary(theta, H, hstop, init, t_end, verdict, final, result, timer, space, math):
     ratio = f"H/H_stop = {H / hstop:.4g}" if math.isfinite(hstop) else "θ ≤ Φ"
     click.echo(f"θ = {theta:g}°, H = {H:g} ({ratio}), init {init}, t_end = {t_end:g}: "
                f"{verdict.verdict}")
     click.echo(f"  {verdict.reason}")
-    click.echo(f"  u(H) = {final.surface_velocity:.6g} at t_end; {result.nsteps} steps, "
-               f"{timer.seconds:.2f} s")
+    est = space.rel_error_estimate["u_surface"]
+    shown = f" (spatial error ≤ {est:.1g} estimated)" if math.isfinite(est) else ""
+    click.echo(f"  u(H) = {final.surface_velocity:.6g}{shown} at t_end; {result.nsteps} "
+               f"steps, {timer.seconds:.2f} s")
 
 
 def _snapshot_frame(result, pd, np):
