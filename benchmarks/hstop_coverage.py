@@ -54,7 +54,8 @@ MIN_OFFSET = 0.05
 CHEAP_ANGLES = {"full": 200, "quick": 40}
 NONLINEAR_ANGLES = {"full": 40, "quick": 10}
 #: Dynamic points (set, θ offset above Φ in degrees) in the full run.
-DYNAMIC_POINTS = (("paper", 6.2), ("paper", 42.2))
+DYNAMIC_POINTS = (("paper", 6.2), ("paper", 42.2), ("gamma=50 mu=0.2 ell=0.1", 10.0),
+                  ("mu=0.02", 10.0))
 
 
 def parameter_sets() -> dict:

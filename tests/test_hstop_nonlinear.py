@@ -31,7 +31,7 @@ def test_nonlinear_within_goal_of_exact_from_phi_plus_02_to_60(p):
         # Goal 1e-6. Measured ≤ 6.2e-9 over Φ + 0.2° … 60° (benchmarks/hstop_speed.py):
         # Richardson (500, 1000) leaves ~1e-9, plus the 1e-8 bracket.
         assert err < 2e-8
-        # The estimate (bracket + Richardson table + 1e-8 floor) covers it.
+        # The estimate (bracket + Richardson table + probed noise) covers it.
         assert err <= res.rel_error_estimate < 5e-8
 
 
@@ -119,7 +119,7 @@ def test_solver_failure_is_reported_not_a_number(monkeypatch, tmp_path):
 
 def test_nonlinear_at_steep_angles():
     # Outside the goal range, still converged and accurate: measured ≤ 8.2e-9 at 75°–89°
-    # on four parameter sets (the 1e-8 floor of the estimate is backed up to 85°).
+    # on four parameter sets (steeper: tests/test_hstop_coverage.py).
     for theta in (75.0, 85.0):
         res = hstop_at(theta, PAPER, "nonlinear")
         assert res.ok, res.message

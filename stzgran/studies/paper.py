@@ -735,9 +735,10 @@ def statement_fig1d_hstop(params: STZParameters, settings: PaperSettings,
     )
 
 
-#: H_stop for different (E0, α) must agree to this (relative): the nonlinear method's
-#: stated floor for its irregular discretisation error (IRREGULAR_ERROR_FLOOR in
-#: stzgran.numerics.nonlinear_threshold); measured spread ≤ 1.2e-10.
+#: H_stop for different (E0, α) must agree to this (relative): the scale of the nonlinear
+#: method's error estimate at moderate angles (Richardson table plus the predicate's
+#: probed rounding noise, stzgran.numerics.nonlinear_threshold); measured spread
+#: ≤ 1.2e-10.
 INDEPENDENCE_RTOL = 1e-8
 #: The (E0, α) changes must really change the flow for an unchanged H_stop to mean
 #: anything: the depth-averaged velocity at 1.5 H_stop must vary by at least this factor
