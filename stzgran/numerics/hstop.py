@@ -110,7 +110,8 @@ class HstopResult:
         estimate of the discretisation error, for ``nonlinear`` the Richardson table and
         the predicate's measured rounding noise, or for the closed form its rounding error.
     evaluations : int
-        Predicate evaluations (bracket search included); 0 for the closed form.
+        Predicate evaluations (bracket search included, and for ``nonlinear`` the
+        noise probes of its error estimate); 0 for the closed form.
     iterations : int
         Root-finding steps after the bracket was found.
     message : str
@@ -338,7 +339,7 @@ def hstop_at(theta_deg: float, params: STZParameters, method: str = DEFAULT_METH
 def _nonlinear(theta, params, rtol, N, start, root_method) -> HstopResult:
     """The nonlinear method: root of b(H), bracket searched from the linear threshold."""
     from stzgran.numerics.nonlinear_threshold import (
-        NONLINEAR_BRACKET_FACTOR, NonlinearPredicate,
+        NONLINEAR_BRACKET_FACTOR, PROBE_POINTS, NonlinearPredicate,
     )
 
     seed = hstop_at(theta, params, "linear", max(rtol, NONLINEAR_GUESS_RTOL), None, start,
@@ -367,7 +368,8 @@ def _nonlinear(theta, params, rtol, N, start, root_method) -> HstopResult:
                            root.hi, math.nan, root.evaluations, root.iterations,
                            f"error estimate failed: {predicate.last_failure}")
     res = _from_root(theta, "nonlinear", root, extra_error=extra, widen=True)
-    return HstopResult(**{**res.to_dict(), "message": res.message
+    return HstopResult(**{**res.to_dict(), "evaluations": res.evaluations + PROBE_POINTS,
+                          "message": res.message
                           + f"; bracket searched from the linear threshold {seed.hstop:.8g}"
                           + f"; {predicate.newton_iterations} Newton iterations"})
 
