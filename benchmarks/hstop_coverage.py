@@ -53,7 +53,7 @@ MIN_OFFSET = 0.05
 #: nonlinear one (each nonlinear angle costs ~0.1 s).
 CHEAP_ANGLES = {"full": 200, "quick": 40}
 NONLINEAR_ANGLES = {"full": 40, "quick": 10}
-#: Dynamic points (set, θ offset above Φ in degrees) in the full run.
+#: Dynamic points (set, θ offset above Φ in degrees) in the full run (each ~5–13 s).
 DYNAMIC_POINTS = (("paper", 6.2), ("paper", 42.2), ("gamma=50 mu=0.2 ell=0.1", 10.0),
                   ("mu=0.02", 10.0))
 
