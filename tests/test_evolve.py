@@ -367,6 +367,7 @@ def test_evolve_flowing_and_json_output(tmp_path):
     (["--H-init", "1.0"], "below H_stop"),
     (["--lambda-init", "-0.5"], "--lambda-init must be finite and ≥ 0"),
     (["--rtol", "0.5"], "--rtol must be below 1e-2"),
+    (["--space-rtol", "0"], "--space-rtol must be finite and positive"),
     (["--eps0", "-1"], "must be finite and positive"),
 ])
 def test_evolve_bad_input(tmp_path, args, message, assert_bad_input):
