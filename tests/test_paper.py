@@ -10,7 +10,7 @@ import pytest
 from click.testing import CliRunner
 
 from stzgran.cli import main
-from stzgran.errors import InputError
+from stzgran.errors import InputError, SolverError
 from stzgran.numerics.regression import power_law_fit, proportional_fit
 from stzgran.numerics.shear_cell_dynamics import integrate_shear_cell, loglog_slope
 from stzgran.parameters import STZParameters
@@ -93,7 +93,12 @@ def test_quick_run_verdicts_with_the_papers_parameters(quick_run):
     # not the STZ curve's shape, the model's flows do not collapse on Pouliquen's rule.
     for key in ("fig1_profiles", "fig1d_hstop", "flow_rule"):
         assert verdicts[key] == DISAGREES, key
-    assert "agrees" in result.output
+    # The terminal prints each statement's title and its verdict from paper.json.
+    lines = result.output.splitlines()
+    for s in statements:
+        line = [ln for ln in lines if ln.startswith(s["title"] + "  ")]
+        assert len(line) == 1, s["title"]
+        assert line[0][len(s["title"]):].strip() == s["verdict"], line[0]
 
 
 def test_bad_parameter_leaves_no_file(tmp_path):
@@ -114,15 +119,16 @@ def test_parameters_without_flow_at_the_papers_angles_are_refused(tmp_path):
 
 
 def test_a_solver_failure_leaves_no_file(tmp_path, monkeypatch):
-    from stzgran.errors import SolverError
-
-    def failing(theta, H, params, N, label):
-        raise SolverError(f"{label}: Newton did not converge", status="max-iterations",
-                          iterations=60, residual=1e-3)
-    monkeypatch.setattr(study, "_solve_steady", failing)
+    # A real failure: the steady solves get a Newton cap of one iteration, which no
+    # profile of the study converges in (residual ≈ 1e-3 after one step).
+    capped = replace(QUICK, steady_max_iter=1)
+    with pytest.raises(SolverError, match="thick layer.*max-iterations after 1 iterations"):
+        study.statement_thick_layer(PAPER, capped)
+    monkeypatch.setattr(study, "paper_settings", lambda quick=False: capped)
     out = tmp_path / "paper"
     result = CliRunner().invoke(main, ["paper", "--quick", "--out", str(out)])
     assert result.exit_code == 1
+    assert result.output.count("Error") == 1 and "Traceback" not in result.output
     assert "solver failed" in result.output and "status=max-iterations" in result.output
     assert not out.exists()
 

@@ -24,6 +24,7 @@ from dataclasses import asdict, dataclass, replace
 import numpy as np
 
 from stzgran.numerics.mesh import trapezoid_weights
+from stzgran.numerics.steady import MAX_NEWTON_ITER
 from stzgran.parameters import STZParameters
 from stzgran.studies.records import (Statement, at_least, at_most, render_summary,
                                      within)
@@ -60,6 +61,8 @@ class PaperSettings:
         Mesh intervals of every nonlocal steady solve (composite mesh). From 1000 to
         4000 intervals ū changes by ≤ 1.6e-5, β by ≤ 1e-6, the sizes of Δ's features by
         < 1 % and no verdict changes (docs/paper.md).
+    steady_max_iter : int
+        Newton iteration cap of those solves (a solve that reaches it stops the study).
     profile_theta_deg : float
         Angle of Fig. 1(a–c).
     profile_heights : tuple of float
@@ -89,6 +92,7 @@ class PaperSettings:
     thick_theta_deg: float = 24.0
     thick_heights: tuple = (20.0, 40.0, 80.0, 160.0, 320.0, 640.0)
     steady_N: int = 1000
+    steady_max_iter: int = MAX_NEWTON_ITER
     profile_theta_deg: float = 24.0
     profile_heights: tuple = (5.0, 10.0, 20.0, 40.0)
     hstop_thetas_deg: tuple = tuple(np.arange(18.0, 32.001, 0.25).tolist())
@@ -299,12 +303,12 @@ THICK_DECAY_EXPONENT = -0.8
 THICK_EXPONENT_TOL = 5e-3
 
 
-def _solve_steady(theta, H, params, N, label):
+def _solve_steady(theta, H, params, N, label, max_iter):
     """One nonlocal steady profile; a solver failure stops the study (SolverError)."""
     from stzgran.errors import SolverError
     from stzgran.numerics.steady import steady_profile
 
-    prof = steady_profile(theta, H, params, N=N, model="nonlocal")
+    prof = steady_profile(theta, H, params, N=N, model="nonlocal", max_iter=max_iter)
     if prof.status != "converged":
         raise SolverError(f"{label}: steady solve at θ = {theta:g}°, H = {H:g} did not "
                           f"give a flowing state: {prof.message}", status=prof.status,
@@ -332,7 +336,8 @@ def statement_thick_layer(params: STZParameters, settings: PaperSettings) -> Sta
                             "u_shape_reference")}
     bulk_dev, t_dev, u_dev, u_top, base_ratio = [], [], [], [], []
     for H in heights:
-        prof = _solve_steady(theta, H, params, settings.steady_N, "thick layer")
+        prof = _solve_steady(theta, H, params, settings.steady_N, "thick layer",
+                             settings.steady_max_iter)
         y, depth = prof.y, H - prof.y
         base_ratio.append(float(prof.T[0] / local_profile(theta, H, y[:1], params).T[0]))
         w = trapezoid_weights(y)
@@ -563,7 +568,8 @@ def statement_fig1_profiles(params: STZParameters, settings: PaperSettings) -> S
                             "omega", "u")}
     checks, values, features = [], {}, {}
     for H in settings.profile_heights:
-        prof = _solve_steady(theta, H, params, settings.steady_N, "Fig. 1(a–c)")
+        prof = _solve_steady(theta, H, params, settings.steady_N, "Fig. 1(a–c)",
+                             settings.steady_max_iter)
         y, Delta = prof.y, prof.Delta
         rise, half = base_rise(y, Delta, bulk_value, params.ell)
         bump = find_bump(y, Delta, H)
@@ -789,7 +795,8 @@ def statement_hstop_independence(params: STZParameters, settings: PaperSettings,
             spreads.append(abs(h / ref - 1.0))
             exact_errs.append(abs(h / exact - 1.0))
             err_ratio.append(abs(h / exact - 1.0) / estimate)
-            prof = _solve_steady(theta, 1.5 * exact, p, N, "H_stop independence")
+            prof = _solve_steady(theta, 1.5 * exact, p, N, "H_stop independence",
+                                 settings.steady_max_iter)
             ubars.append(depth_averaged_velocity(prof))
             for key, value in (("theta_deg", theta), ("E0", E0), ("alpha", alpha),
                                ("hstop_nonlinear", h), ("hstop_exact", exact),
@@ -875,10 +882,11 @@ def _flow_grid(params, settings, velocity):
     return rows
 
 
-def model_mean_velocity(N: int):
+def model_mean_velocity(N: int, max_iter: int):
     """ū(θ, H, params) of the nonlocal steady solution on an N-interval mesh."""
     def velocity(theta, H, params):
-        return depth_averaged_velocity(_solve_steady(theta, H, params, N, "flow rule"))
+        return depth_averaged_velocity(_solve_steady(theta, H, params, N, "flow rule",
+                                                     max_iter))
     return velocity
 
 
@@ -894,7 +902,8 @@ def statement_flow_rule(params: STZParameters, settings: PaperSettings,
     """
     from stzgran.io.plotting_paper import plot_flow_rule
 
-    velocity = model_mean_velocity(settings.steady_N) if velocity is None else velocity
+    if velocity is None:
+        velocity = model_mean_velocity(settings.steady_N, settings.steady_max_iter)
     rows = _flow_grid(params, settings, velocity)
     fit = flow_rule_fit(rows["theta_deg"], rows["H"], rows["ubar"], rows["hstop"])
     thick = [thick_limit_beta(t, params) for t in fit.thetas]
@@ -981,7 +990,8 @@ def statement_velocity_scale(params: STZParameters, settings: PaperSettings,
     from stzgran.numerics.regression import power_law_fit
     from stzgran.physics import hstop_exact
 
-    velocity = model_mean_velocity(settings.steady_N) if velocity is None else velocity
+    if velocity is None:
+        velocity = model_mean_velocity(settings.steady_N, settings.steady_max_iter)
     rows = {k: [] for k in ("series", "theta_deg", "H", "E0", "alpha", "ubar")}
     checks, values = [], {}
     for theta, ratio in SCALING_POINTS:
