@@ -138,14 +138,6 @@ def test_decreasing_in_theta(p):
 
 
 @pytest.mark.parametrize("method", ["exact", "exact-bisection", "linear"])
-def test_independent_of_E0_alpha_eps0(method):
-    thetas = [18.2, 21.0, 30.0, 50.0]
-    base = [r.hstop for r in hstop_sweep(thetas, PAPER, method)]
-    other = PAPER.with_(E0=3.7, alpha=0.05, eps0=11.0)
-    assert [r.hstop for r in hstop_sweep(thetas, other, method)] == base
-
-
-@pytest.mark.parametrize("method", ["exact", "exact-bisection", "linear"])
 def test_proportional_to_ell(method):
     # H_stop/ℓ depends on γ, μ, θ only. The root finders work on log H from the guess ℓ,
     # so scaling ℓ scales every iterate: equality to rounding, not just to rtol.

@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 from scipy.optimize import newton
 
 from stzgran.errors import InputError
+from stzgran.numerics.shear_cell_dynamics import integrate_shear_cell, loglog_slope
 from stzgran.parameters import PAPER_PARAMETERS, STZParameters
 from stzgran.physics import (
     bagnold_coefficient,
@@ -148,7 +149,22 @@ def test_E0_and_alpha_set_only_the_velocity_and_temperature_scales():
     np.testing.assert_allclose(other.u, base.u * 2.5 ** 1.5 / math.sqrt(0.3), rtol=1e-13)
     np.testing.assert_allclose(other.T, base.T * 2.5 / 0.3, rtol=1e-13)
     np.testing.assert_allclose(other.Delta, base.Delta, rtol=1e-15)
-    assert coulomb_angle(P.with_(E0=2.5, alpha=0.3)) == coulomb_angle(P)
+
+
+@pytest.mark.parametrize("E0, alpha", [(1.0, 1.0), (2.5, 0.3), (0.2, 5.0)])
+def test_integrated_shear_cell_yields_at_the_same_angle_for_any_E0_alpha(E0, alpha):
+    # The shear-cell ODEs read E0 and α (rates ∝ E0^{3/2}/√α); the yield angle must not.
+    # 0.1° on either side of Φ: flowing branch Δ = 1/(γζ) above (measured to 6e-14),
+    # algebraic arrest T ~ t^-2 below (slopes −1.94 … −2.00 at t = 1e6 … 1e7).
+    p = P.with_(E0=E0, alpha=alpha)
+    phi = coulomb_angle(P)
+    above = integrate_shear_cell(phi + 0.1, 1.0, p, 1e6, n_out=40).final()
+    exact = shear_cell(phi + 0.1, p)
+    assert above["Delta"] == pytest.approx(exact.Delta, rel=1e-11)
+    assert above["T"] == pytest.approx(exact.temperature_per_stress, rel=1e-10)
+    below = integrate_shear_cell(phi - 0.1, 1.0, p, 1e7, n_out=40)
+    assert below.strain_rate[-1] < 1e-10 * below.strain_rate.max()
+    assert loglog_slope(below.t, below.T, 1e6) == pytest.approx(-2.0, abs=0.1)
 
 
 def test_exact_hstop_is_the_threshold_of_the_linear_problem():
@@ -158,10 +174,11 @@ def test_exact_hstop_is_the_threshold_of_the_linear_problem():
         assert gain * kernel_principal_eigenvalue(h, P.ell) == pytest.approx(1.0, rel=1e-12)
 
 
-def test_exact_hstop_invariances():
+def test_exact_hstop_scales_with_ell_and_decreases_in_theta():
+    # (E0 and α do not enter the closed form at all; the solvers that read them are
+    # checked in test_steady.py and test_hstop_nonlinear.py.)
     thetas = np.linspace(18.0, 40.0, 23)
     base = hstop_exact(thetas, P)
-    np.testing.assert_array_equal(hstop_exact(thetas, P.with_(E0=3.0, alpha=0.2)), base)
     np.testing.assert_allclose(hstop_exact(thetas, P.with_(ell=2.5)), 2.5 / P.ell * base,
                                rtol=1e-14)
     finite = np.isfinite(base)

@@ -242,6 +242,24 @@ def test_b_has_a_simple_root_and_first_order_perturbation_matches():
         assert x0[1] == pytest.approx(exact, rel=0.01)
 
 
+@pytest.mark.parametrize("E0, alpha", [(2.5, 0.3), (0.2, 5.0)])
+def test_E0_and_alpha_scale_the_flow_but_do_not_move_the_threshold(E0, alpha):
+    # The Newton solver reads E0 and α through ε̇^{2/3} = E0 (σ/α)^{1/3} (s − c ε̇/(γω)):
+    # ε̇ and u scale as E0^{3/2}/√α, T as E0/α, Δ not at all (measured ≤ 3e-13), and the
+    # amplitude b = a^{2/3} as E0 α^{-1/3}, so its sign change, H_stop, stays put.
+    q = P.with_(E0=E0, alpha=alpha)
+    base, other = steady_profile(THETA, 5.0, P, 400), steady_profile(THETA, 5.0, q, 400)
+    velocity_scale = E0 ** 1.5 / math.sqrt(alpha)
+    np.testing.assert_allclose(other.u / velocity_scale, base.u, rtol=0, atol=1e-11 * base.u[-1])
+    np.testing.assert_allclose(other.T * alpha / E0, base.T, rtol=0, atol=1e-11 * base.T.max())
+    np.testing.assert_allclose(other.Delta, base.Delta, rtol=1e-11)
+    for eps in (-1e-3, 1e-3):
+        b_base = steady_amplitude(THETA, HSTOP * (1 + eps), P, 800).b
+        b_other = steady_amplitude(THETA, HSTOP * (1 + eps), q, 800).b
+        assert np.sign(b_other) == np.sign(b_base) == np.sign(eps)
+        assert b_other / (E0 * alpha ** (-1 / 3)) == pytest.approx(b_base, rel=1e-9)
+
+
 def test_near_hstop_flows_without_false_verdicts():
     above = steady_profile(THETA, 1.001 * HSTOP, P, 1000)
     assert above.status == "converged" and above.b > 0
