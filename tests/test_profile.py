@@ -108,20 +108,24 @@ def test_bad_input_one_line_exit_2_no_file(tmp_path, args, message, assert_bad_i
     assert_bad_input(result, message, out)
 
 
-def test_solver_failure_exits_1_without_files(tmp_path, monkeypatch):
-    from stzgran.numerics import steady
-
-    real = steady.steady_profile
-
-    def failing(*args, **kwargs):
-        prof = real(*args, **kwargs)
-        prof.status, prof.message, prof.iterations, prof.residual = (
-            "max-iterations", "Newton failed (simulated)", 60, 0.5)
-        return prof
-
-    monkeypatch.setattr(steady, "steady_profile", failing)
+def test_solver_failure_exits_1_without_files(tmp_path):
+    # A real failure: one Newton iteration leaves a residual of ~1e-3 at H = 10.
     out = tmp_path / "out"
-    result = run(["--H", "10", "--N", "50", "--out", str(out), "--quiet"])
+    result = run(["--H", "10", "--N", "50", "--max-iter", "1", "--out", str(out), "--quiet"])
     assert result.exit_code == 1
+    assert result.output.count("Error") == 1
+    assert "H = 10: Newton failed" in result.output
     assert "status=max-iterations" in result.output and "Traceback" not in result.output
     assert not out.exists()
+
+
+def test_newton_cap_is_recorded_and_validated(tmp_path, assert_bad_input):
+    result = run(["--H", "10", "--N", "50", "--max-iter", "7", "--out", str(tmp_path),
+                  "--quiet"])
+    assert result.exit_code == 0, result.output
+    meta = json.loads((tmp_path / "profile.json").read_text())
+    assert meta["settings"]["max_newton_iterations"] == 7
+    assert meta["results"]["profiles"][0]["iterations"] <= 7
+    out = tmp_path / "bad"
+    bad = run(["--max-iter", "0", "--out", str(out)])
+    assert_bad_input(bad, "--max-iter 0", out)

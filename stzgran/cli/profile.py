@@ -60,10 +60,13 @@ def _heights(text):
               default="composite", show_default=True,
               help="Mesh: refined at base and surface (composite), surface only (graded), "
                    "or uniform (first-order at the surface; for comparison).")
+@click.option("--max-iter", "max_iter", type=int, default=None, metavar="INT",
+              help="Newton iteration cap per profile (default 60; a solve that reaches it "
+                   "fails with status max-iterations, exit 1).")
 @quiet_option
 @parameter_options
 @out_option
-def profile(theta, heights, N, model, tol, mesh_kind, quiet, params, out_dir):
+def profile(theta, heights, N, model, tol, mesh_kind, max_iter, quiet, params, out_dir):
     """Steady profiles of layers of height H on a plane inclined at θ (Fig. 1 a–c).
 
     Solves the steady nonlocal STZ equations (Λ = 1, ω the exponential kernel integral
@@ -91,13 +94,17 @@ def profile(theta, heights, N, model, tol, mesh_kind, quiet, params, out_dir):
                          "intervals")
     if not (math.isfinite(tol) and tol > 0):
         raise InputError(f"--tol {tol}: must be finite and positive")
+    max_iter = steady.MAX_NEWTON_ITER if max_iter is None else max_iter
+    if max_iter < 1:
+        raise InputError(f"--max-iter {max_iter}: give at least 1 Newton iteration")
 
     profiles = []
     with Timer() as timer:
         with progress(H_list, "profiles", quiet) as bar:
             for H in bar:
                 profiles.append(steady.steady_profile(theta, H, params, N, model=model,
-                                                      mesh_kind=mesh_kind, model_tol=tol))
+                                                      mesh_kind=mesh_kind, model_tol=tol,
+                                                      max_iter=max_iter))
     failed = [p for p in profiles if not p.converged]
     if failed:
         p = failed[0]
@@ -108,7 +115,7 @@ def profile(theta, heights, N, model, tol, mesh_kind, quiet, params, out_dir):
     results = {"theta_deg": theta, "hstop": hstop,
                "profiles": [p.summary() for p in profiles]}
     settings = {"N": N, "mesh": mesh_kind, "model": model, "tol": tol,
-                "newton_tol": steady.NEWTON_TOL, "max_newton_iterations": steady.MAX_NEWTON_ITER,
+                "newton_tol": steady.NEWTON_TOL, "max_newton_iterations": max_iter,
                 "heights": H_list}
     method = ("amplitude-scaled Newton on the banded FE system (stzgran.numerics.steady); "
               "closed form where model = local")
