@@ -61,8 +61,8 @@ def _heights(text):
               help="Mesh: refined at base and surface (composite), surface only (graded), "
                    "or uniform (first-order at the surface; for comparison).")
 @click.option("--max-iter", "max_iter", type=int, default=None, metavar="INT",
-              help="Newton iteration cap per profile (default 60; a solve that reaches it "
-                   "fails with status max-iterations, exit 1).")
+              help="Newton iteration cap per profile (default: the steady solver's, recorded in "
+                   "profile.json; a solve that reaches it fails: max-iterations, exit 1).")
 @quiet_option
 @parameter_options
 @out_option
