@@ -1,5 +1,6 @@
 """The nonlinear method (root of b(H) from the profile solver) and agreement of all methods."""
 
+import functools
 import math
 
 import numpy as np
@@ -95,25 +96,22 @@ def test_below_coulomb_angle_needs_no_solve():
     assert res.hstop == math.inf and res.ok and res.evaluations == 0
 
 
-class _Failed:
-    converged = False
-    status = "line-search-failed"
-    message = "Newton failed (simulated)"
-    iterations = 3
-    b = 0.25
-
-
 def test_solver_failure_is_reported_not_a_number(monkeypatch, tmp_path):
-    monkeypatch.setattr(nt, "steady_amplitude", lambda *a, **k: _Failed())
+    # A real failure: steady solves capped at one Newton iteration do not converge.
+    capped = functools.partial(nt.NonlinearPredicate, max_iter=1)
+    assert math.isnan(capped(24.0, PAPER, 100)(1.8))
+    monkeypatch.setattr(nt, "NonlinearPredicate", capped)
     res = hstop_at(24.0, PAPER, "nonlinear")
     assert not res.ok and math.isnan(res.hstop)
     assert res.status == bisection.PREDICATE_FAILED
-    assert "simulated" in res.message and "line-search-failed" in res.message
+    assert "steady solver (N = 500) failed" in res.message
+    assert "max-iterations after 1 iterations" in res.message
     out = tmp_path / "out"
     result = CliRunner().invoke(main, ["hstop", "--theta", "24", "--method", "nonlinear",
                                        "--out", str(out)])
     assert result.exit_code == 1
     assert result.output.count("Error") == 1 and "predicate-failed" in result.output
+    assert "max-iterations" in result.output and "Traceback" not in result.output
     assert not out.exists()
 
 

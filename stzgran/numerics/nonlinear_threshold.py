@@ -31,7 +31,7 @@ import numpy as np
 
 from stzgran.errors import InputError
 from stzgran.numerics.mesh import MIN_INTERVALS
-from stzgran.numerics.steady import NEWTON_TOL, steady_amplitude
+from stzgran.numerics.steady import MAX_NEWTON_ITER, NEWTON_TOL, steady_amplitude
 from stzgran.parameters import STZParameters
 from stzgran.physics import linear_gain
 
@@ -68,8 +68,8 @@ NONLINEAR_BRACKET_FACTOR = 1.01
 class _MeshSolver:
     """steady_amplitude on one mesh size with continuation from the last solution."""
 
-    def __init__(self, theta, params, N):
-        self.theta, self.params, self.N = theta, params, N
+    def __init__(self, theta, params, N, max_iter):
+        self.theta, self.params, self.N, self.max_iter = theta, params, N, max_iter
         self.previous = None
         self.newton_iterations = 0
         self.last_failure = ""
@@ -79,7 +79,8 @@ class _MeshSolver:
         # floating-point warnings would only clutter the terminal.
         with np.errstate(all="ignore"):
             res = steady_amplitude(self.theta, H, self.params, self.N,
-                                   mesh_kind=NONLINEAR_MESH, tol=tol, initial=initial)
+                                   mesh_kind=NONLINEAR_MESH, tol=tol, initial=initial,
+                                   max_iter=self.max_iter)
         self.newton_iterations += res.iterations
         return res
 
@@ -113,6 +114,9 @@ class NonlinearPredicate:
         Intervals of the coarse mesh (the fine one has 2N).
     richardson : bool
         Return (4 b_2N − b_N)/3 (default) or b_N alone.
+    max_iter : int
+        Newton iteration cap of each steady solve (a solve that reaches it fails, and the
+        predicate returns NaN).
 
     Attributes
     ----------
@@ -123,7 +127,7 @@ class NonlinearPredicate:
     """
 
     def __init__(self, theta_deg: float, params: STZParameters, N: int = DEFAULT_NONLINEAR_N,
-                 richardson: bool = True):
+                 richardson: bool = True, max_iter: int = MAX_NEWTON_ITER):
         gain = float(linear_gain(math.tan(math.radians(float(theta_deg))), params))
         if gain <= 1.0:
             # Below Φ there is no flowing branch for b to follow: the steady solver's
@@ -137,8 +141,8 @@ class NonlinearPredicate:
         self.params = params
         self.N = int(N)
         self.richardson = bool(richardson)
-        self._coarse = _MeshSolver(self.theta, params, self.N)
-        self._fine = _MeshSolver(self.theta, params, 2 * self.N) if richardson else None
+        self._coarse = _MeshSolver(self.theta, params, self.N, max_iter)
+        self._fine = _MeshSolver(self.theta, params, 2 * self.N, max_iter) if richardson else None
 
     @property
     def last_failure(self) -> str:
