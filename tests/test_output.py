@@ -1,11 +1,16 @@
 """Atomic output: all files or none."""
 
 import json
-import os
 import math
+import os
+import platform
+from datetime import datetime, timezone
 
+import numpy
 import pytest
+import scipy
 
+import stzgran
 from stzgran.io.output import OutputSet, sidecar
 from stzgran.parameters import PAPER_PARAMETERS
 
@@ -46,7 +51,15 @@ def test_failure_keeps_existing_files_untouched(tmp_path):
 def test_sidecar_carries_its_metadata():
     meta = sidecar("shear", PAPER_PARAMETERS, method="closed-form", settings={"N": 3},
                    wall_time_s=0.1, argv=["stzgran", "shear"])
-    for key in ("stzgran_version", "command_line", "parameters", "method", "settings",
-                "status", "wall_time_s", "environment", "created_utc"):
-        assert key in meta
-    assert meta["command_line"] == ["stzgran", "shear"]
+    assert meta["stzgran_version"] == stzgran.__version__
+    assert meta["command"] == "shear" and meta["command_line"] == ["stzgran", "shear"]
+    assert meta["parameters"] == PAPER_PARAMETERS.to_dict()
+    assert meta["method"] == "closed-form" and meta["settings"] == {"N": 3}
+    assert meta["status"] == "ok" and meta["wall_time_s"] == 0.1
+    assert meta["environment"] == {"python": platform.python_version(),
+                                   "numpy": numpy.__version__, "scipy": scipy.__version__,
+                                   "platform": platform.platform()}
+    created = datetime.strptime(meta["created_utc"], "%Y-%m-%dT%H:%M:%SZ")
+    age = datetime.now(timezone.utc).replace(tzinfo=None) - created
+    assert 0 <= age.total_seconds() < 60
+    assert meta["results"] == {}
