@@ -142,7 +142,8 @@ class NonlinearPredicate:
         self.N = int(N)
         self.richardson = bool(richardson)
         self._coarse = _MeshSolver(self.theta, params, self.N, max_iter)
-        self._fine = _MeshSolver(self.theta, params, 2 * self.N, max_iter) if richardson else None
+        self._fine = (_MeshSolver(self.theta, params, 2 * self.N, max_iter) if richardson
+                      else None)
 
     @property
     def last_failure(self) -> str:
@@ -188,7 +189,7 @@ class NonlinearPredicate:
             return math.nan
         coarse_n = max(MIN_INTERVALS, self.N // 2)
         r2 = (self.N / coarse_n) ** 2
-        b_c = _MeshSolver(self.theta, self.params, coarse_n).b(H)
+        b_c = _MeshSolver(self.theta, self.params, coarse_n, self._coarse.max_iter).b(H)
         b_n = self._coarse.b(H)
         b_2n = self._fine.b(H)
         r_coarse = (r2 * b_n - b_c) / (r2 - 1.0)
