@@ -2,10 +2,13 @@
 
 import json
 import math
+import os
+import platform
 
 import numpy as np
 import pandas as pd
 import pytest
+import scipy
 from click.testing import CliRunner
 
 from stzgran.cli import main
@@ -38,10 +41,18 @@ def test_methods_listed_in_cli_match_the_study():
 
 def test_quick_run_writes_every_output_with_its_columns(quick_run):
     out, wp, st, meta, _ = quick_run
-    for name in ("work_precision.csv", "work_precision.png", "stability.csv",
-                 "stability.png", "bench.json"):
-        assert (out / name).stat().st_size > 0
+    for name in ("work_precision.png", "stability.png"):
+        head = (out / name).read_bytes()[:24]
+        # PNG signature, then the IHDR chunk with the image's width and height.
+        assert head[:8] == b"\x89PNG\r\n\x1a\n" and head[12:16] == b"IHDR"
+        assert min(int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big")) > 300
+    assert meta["command"] == "bench" and meta["status"] == "ok"
     assert list(wp.columns) == WP_COLUMNS
+    # Every H_stop case at each of the three angles (the fixed-point and dynamic ones at the
+    # mid angle only, in quick mode).
+    cases = bench.hstop_cases(quick=True)
+    expected = sum(1 if c.method in ("fixed-point", "dynamic") else 3 for c in cases)
+    assert len(wp[wp.study == "hstop"]) == expected
     assert list(st.columns) == STABILITY_COLUMNS
     hs = wp[wp.study == "hstop"]
     assert set(hs.method) == set(bench.METHODS)
@@ -57,13 +68,45 @@ def test_quick_run_writes_every_output_with_its_columns(quick_run):
 def test_bench_json_describes_the_machine_and_the_settings(quick_run):
     _, _, _, meta, _ = quick_run
     machine = meta["results"]["machine"]
-    assert machine["cpu_count"] >= 1
-    assert machine["numpy"] == np.__version__
-    assert "scipy" in machine and machine["blas"] and machine["blas_source"]
+    assert machine["cpu_count"] == os.cpu_count()
+    assert machine["numpy"] == np.__version__ and machine["scipy"] == scipy.__version__
+    assert machine["python"] == platform.python_version()
+    assert len(machine["load_average_1_5_15"]) == 3
+    if machine["blas_source"] == "threadpoolctl":
+        from threadpoolctl import threadpool_info
+        assert ({d["internal_api"] for d in machine["blas"]}
+                == {d["internal_api"] for d in threadpool_info()})
+    else:
+        deps = np.show_config(mode="dicts")["Build Dependencies"]
+        assert machine["blas"]["blas"]["name"] == deps["blas"]["name"]
+        assert machine["blas"]["blas"]["version"] == deps["blas"]["version"]
     assert meta["settings"]["mode"] == "quick"
     assert meta["settings"]["baseline"]["kernel"] == "dense"
+
+
+def test_bench_summary_counts_what_the_files_hold(quick_run):
+    _, wp, st, meta, output = quick_run
     summary = meta["results"]["summary"]
-    assert {"orders", "cost_exponents", "equal_accuracy", "stability", "methods"} <= set(summary)
+    # Verdict counts, recounted from stability.csv.
+    for m, counts in summary["stability"].items():
+        rows = st[st.method == m]
+        assert counts["total"] == len(rows)
+        for outcome in ("correct", "wrong", "undecided", "refused"):
+            assert counts[outcome] == (rows.outcome == outcome).sum(), (m, outcome)
+    # Estimate coverage, recounted from work_precision.csv.
+    hs = wp[(wp.study == "hstop") & wp.ok.astype(bool)]
+    for m, cov in summary["estimate_coverage"].items():
+        rows = hs[(hs.method == m) & np.isfinite(hs.rel_error_estimate)]
+        assert cov["rows"] == len(rows)
+        assert cov["error_above_estimate"] == (rows.rel_error > rows.rel_error_estimate).sum()
+    # Equal accuracy: every method but the baseline's own, which is not its competitor.
+    entry = summary["equal_accuracy"][0]
+    assert set(entry["methods"]) == set(bench.METHODS) - {"fixed-point"}
+    line = next(ln for ln in output.splitlines() if "faster at equal accuracy" in ln)
+    assert "fixed-point" not in line
+    for m, v in entry["methods"].items():
+        if v["ratio"] == v["ratio"]:
+            assert f"{m} ×{v['ratio']:.3g}" in line
 
 
 def test_reported_hstop_errors_are_real(quick_run):

@@ -865,14 +865,24 @@ PROFILE_LADDERS = ("uniform", "graded", "composite", "picard-dense")
 
 
 def equal_accuracy_ratios(rows) -> list[dict]:
-    """Per angle: the baseline's error e_b and time t_b, and for every method the least
-    time of a configuration reaching error ≤ e_b, with the ratio t_b / t_method."""
+    """Per angle: the baseline's error e_b and time t_b, and for every other method the
+    least time of a configuration reaching error ≤ e_b, with the ratio t_b / t_method.
+
+    The baseline's own method (its other variants: kernel, τ) is not a competitor; its
+    variants are reported apart, under ``baseline_variants``.
+    """
     out = []
     hrows = [r for r in rows if r["study"] == "hstop"]
     for base in [r for r in hrows if r["baseline"]]:
         theta, e_b, t_b = base["theta_deg"], base["rel_error"], base["time_s"]
         entry = dict(theta_deg=theta, baseline_error=e_b, baseline_time_s=t_b, methods={})
-        for m in METHODS:
+        for r in hrows:
+            if (r["method"] == base["method"] and r["theta_deg"] == theta
+                    and not r["baseline"] and r["ok"]):
+                entry.setdefault("baseline_variants", []).append(dict(
+                    config=f"{r['variant']} N={r['N']} {r['options']}".strip(),
+                    error=r["rel_error"], time_s=r["time_s"], ratio=t_b / r["time_s"]))
+        for m in [m for m in METHODS if m != base["method"]]:
             cand = [r for r in hrows if r["method"] == m and r["theta_deg"] == theta
                     and r["ok"] and math.isfinite(r["rel_error"]) and r["rel_error"] <= e_b
                     and not r["baseline"]]
