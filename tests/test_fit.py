@@ -23,6 +23,9 @@ from stzgran.parameters import STZParameters
 from stzgran.physics import coulomb_angle, hstop_exact
 
 NAMES = ("gamma", "mu", "ell")
+#: Relative recovery error asserted on exact tables: 100× the documented ≤ 5e-14
+#: (measured 2e-16 … 4.6e-14).
+RECOVERY_TOL = 5e-12
 
 
 def synthetic_table(gamma, mu, ell, n=15, first=0.7, span=12.0):
@@ -86,9 +89,10 @@ def test_recovers_known_parameters_from_an_exact_table(truth, degenerate):
     truth_d = dict(zip(NAMES, truth))
     assert all(s["start"] != truth_d for s in result.starts)
     assert result.success
-    # Measured: ≤ 4.6e-14 relative for all four; (2.5, 8, 1) has a local minimum at
-    # μ ≈ 3.8 (RMS 2e-3) that only the screened multi-start avoids.
-    assert max_relative_error(result.values, truth_d) < 1e-4
+    # Measured: ≤ 4.6e-14 relative for all four (claimed ≤ 5e-14; asserted within 100×);
+    # (2.5, 8, 1) has a local minimum at μ ≈ 3.8 (RMS 2e-3) that only the screened
+    # multi-start avoids.
+    assert max_relative_error(result.values, truth_d) < RECOVERY_TOL
     assert result.rms < 1e-10
     assert result.degeneracy.degenerate is degenerate
 
@@ -98,14 +102,14 @@ def test_recovers_free_parameters_with_one_fixed():
     result = fit_stz(theta, h, fixed={"mu": 0.98}, base=STZParameters(gamma=20.0, ell=3.0))
     assert result.names == ("gamma", "ell")
     assert result.values["mu"] == 0.98
-    assert max_relative_error(result.values, {"gamma": 6.96, "ell": 1.13}) < 1e-4
+    assert max_relative_error(result.values, {"gamma": 6.96, "ell": 1.13}) < RECOVERY_TOL
 
 
 def test_user_start_is_the_only_start():
     theta, h = synthetic_table(4.0, 3.0, 1.0)
     result = fit_stz(theta, h, start={"gamma": 5.0, "mu": 2.0, "ell": 1.3})
     assert len(result.starts) == 1
-    assert max_relative_error(result.values, {"gamma": 4.0, "mu": 3.0, "ell": 1.0}) < 1e-4
+    assert max_relative_error(result.values, {"gamma": 4.0, "mu": 3.0, "ell": 1.0}) < RECOVERY_TOL
 
 
 def test_standard_errors_cover_the_truth_at_the_stated_rate():
@@ -431,23 +435,40 @@ def test_non_editable_install_finds_the_bundled_data(tmp_path):
     assert doc["results"]["data"]["file"].startswith(str(site))
 
 
-@pytest.mark.slow
-def test_recovery_over_random_truths():
-    """200 random (γ, μ, ℓ), log-uniform in [2, 50] × [0.05, 20] × [0.3, 3], 15 angles
-    from Φ + 0.5° to Φ + 12°: every one recovered to 1e-4 (measured: 196 of 196 with
-    Φ < 60°, ~7 s)."""
+def _random_truths(n):
+    """The first n random (γ, μ, ℓ), log-uniform in [2, 50] × [0.05, 20] × [0.3, 3]
+    (seed 7), each with its 15 angles from Φ + 0.5° to Φ + 12°; sets with Φ > 60° are
+    skipped (they count towards n)."""
     rng = np.random.default_rng(7)
-    tried = 0
-    for _ in range(200):
+    for _ in range(n):
         truth = {"gamma": math.exp(rng.uniform(math.log(2), math.log(50))),
                  "mu": math.exp(rng.uniform(math.log(0.05), math.log(20))),
                  "ell": math.exp(rng.uniform(math.log(0.3), math.log(3)))}
-        p = STZParameters(**truth)
-        phi = coulomb_angle(p)
-        if phi > 60:
-            continue
-        theta = np.linspace(phi + 0.5, min(phi + 12, 89), 15)
-        result = fit_stz(theta, hstop_exact(theta, p))
-        assert max_relative_error(result.values, truth) < 1e-4, truth
+        phi = coulomb_angle(STZParameters(**truth))
+        if phi <= 60:
+            yield truth, np.linspace(phi + 0.5, min(phi + 12, 89), 15)
+
+
+#: Relative recovery error asserted over random truths: measured ≤ 6.3e-13 over the
+#: 196 of the slow study (≤ 4.4e-14 over the first 12), asserted within ~100×.
+RANDOM_RECOVERY_TOL = 5e-11
+
+
+def _check_random_recovery(n):
+    tried = 0
+    for truth, theta in _random_truths(n):
+        result = fit_stz(theta, hstop_exact(theta, STZParameters(**truth)))
+        assert max_relative_error(result.values, truth) < RANDOM_RECOVERY_TOL, truth
         tried += 1
-    assert tried > 150
+    return tried
+
+
+def test_recovery_over_the_first_random_truths():
+    """The slow study's first 12 truths (fast guard of the same claim)."""
+    assert _check_random_recovery(12) >= 10
+
+
+@pytest.mark.slow
+def test_recovery_over_random_truths():
+    """200 random truths (196 with Φ < 60°, ~10 s), all recovered."""
+    assert _check_random_recovery(200) > 150
