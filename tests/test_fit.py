@@ -28,6 +28,24 @@ NAMES = ("gamma", "mu", "ell")
 RECOVERY_TOL = 5e-12
 
 
+def threshold_by_roots(theta_deg, gamma, mu, ell):
+    """H_stop as the root of A κ1(H) = 1, with κ1 = 1/(1 + k²ℓ²) from the kernel's
+    eigen-condition x tan x = H/2ℓ (x = kH/2), both solved by brentq: a route
+    independent of the closed form (2ℓ/q) arctan(1/q)."""
+    from scipy.optimize import brentq
+
+    z = math.tan(math.radians(theta_deg))
+    gain = gamma * z * math.tanh(mu * z)
+
+    def kappa(H):
+        x = brentq(lambda x: x * math.sin(x) - H / (2 * ell) * math.cos(x), 0.0,
+                   math.pi / 2, xtol=1e-300, rtol=1e-15)
+        return 1 / (1 + (2 * x * ell / H) ** 2)
+
+    return math.exp(brentq(lambda ln_h: gain * kappa(math.exp(ln_h)) - 1,
+                           math.log(1e-3 * ell), math.log(1e6 * ell), xtol=1e-15, rtol=1e-15))
+
+
 def synthetic_table(gamma, mu, ell, n=15, first=0.7, span=12.0):
     """n angles from Φ + first to Φ + span (degrees) and the exact H_stop there."""
     p = STZParameters(gamma=gamma, mu=mu, ell=ell)
@@ -299,8 +317,18 @@ def test_cli_default_run_writes_the_three_outputs(tmp_path):
     assert sorted(p.name for p in out.iterdir()) == ["fit.csv", "fit.json", "fit.png"]
     frame = pd.read_csv(out / "fit.csv")
     assert list(frame.columns[:4]) == ["theta_deg", "hstop_data", "hstop_model", "residual"]
-    assert np.allclose(frame["residual"], np.log(frame["hstop_model"] / frame["hstop_data"]))
     doc = json.loads((out / "fit.json").read_text())
+    # The model columns against an independent route to the threshold (root of A κ1 = 1,
+    # κ1 from the eigen-condition), not the closed form the command uses; the CSV holds
+    # 10 significant digits.
+    fitted = {k: doc["results"]["stz_fit"]["parameters"][k]["value"] for k in NAMES}
+    ref = np.array([threshold_by_roots(t, **fitted) for t in frame["theta_deg"]])
+    np.testing.assert_allclose(frame["hstop_model"], ref, rtol=1e-9)
+    np.testing.assert_allclose(frame["residual"], np.log(ref / frame["hstop_data"]),
+                               rtol=0, atol=1e-9)
+    paper_ref = np.array([threshold_by_roots(t, 10.23, 0.98, 0.99) for t in frame["theta_deg"]])
+    np.testing.assert_allclose(frame["hstop_paper"], paper_ref, rtol=1e-9)
+    paper_rms = math.sqrt(np.mean(np.log(paper_ref / frame["hstop_data"]) ** 2))
     r = doc["results"]
     assert r["data"]["file"].endswith("hstop_forterre_pouliquen_2003.csv")
     assert r["data"]["hstop_column"] == "hstop_d" and r["data"]["n_points"] == 12
@@ -311,8 +339,10 @@ def test_cli_default_run_writes_the_three_outputs(tmp_path):
     assert len(stz["correlation"]["matrix"]) == 3
     assert stz["status"] > 0 and stz["message"] and stz["degeneracy"]["degenerate"]
     assert r["paper"]["parameters"] == {"gamma": 10.23, "mu": 0.98, "ell": 0.99}
-    # Measured: the paper's values miss the bundled table by a factor e^1.31 ≈ 3.7 RMS.
-    assert r["paper"]["rms_log_residual"] == pytest.approx(1.3109, abs=1e-3)
+    # The paper's values miss the bundled table by a factor e^1.31 ≈ 3.7 RMS.
+    assert r["paper"]["rms_log_residual"] == pytest.approx(paper_rms, rel=1e-12)
+    assert r["stz_fit"]["rms_log_residual"] == pytest.approx(
+        math.sqrt(np.mean(np.log(ref / frame["hstop_data"]) ** 2)), rel=1e-12)
     by_model = r["rms_log_residual_by_model"]
     assert by_model["empirical_law"] < 1e-5 < by_model["stz_fit"] < by_model["ngf"]
     assert doc["parameters"]["gamma"] == stz["parameters"]["gamma"]["value"]
