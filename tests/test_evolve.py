@@ -141,7 +141,8 @@ def test_lambda_relaxes_to_one_at_the_exact_rate_in_a_steady_flow():
 @pytest.mark.parametrize("H, init", [(2.5, "uniform"), (5.0, "steady"), (2.5, "jammed")])
 def test_long_time_state_is_the_steady_solvers_profile(H, init):
     # Same mesh, same P1 kernel: the discrete steady problems coincide, so the long-time
-    # state must match steady_profile to the integrator's accuracy (measured ≤ 5e-10).
+    # state must match steady_profile to the integrator's accuracy (measured ≤ 9.7e-12
+    # relative, Δ the largest; asserted within ~10×).
     dyn = dy.LayerDynamics(THETA, H, P, N=64)
     fields = {"uniform": dy.uniform_initial_state, "jammed": dy.jammed_initial_state,
               "steady": lambda d: dy.steady_initial_state(d)[:3]}[init](dyn)
@@ -151,7 +152,7 @@ def test_long_time_state_is_the_steady_solvers_profile(H, init):
     s = res.states[-1]
     for key in ("Delta", "T", "strain_rate", "omega", "u"):
         ref = getattr(prof, key)
-        assert np.max(np.abs(getattr(s, key) - ref)) < 1e-6 * np.max(np.abs(ref)), key
+        assert np.max(np.abs(getattr(s, key) - ref)) < 1e-10 * np.max(np.abs(ref)), key
     assert np.max(np.abs(s.Lambda - 1)) < 1e-12
 
 
