@@ -276,7 +276,11 @@ def test_dynamic_threshold_as_an_hstop_row():
     row = res.as_hstop_row(1e4)
     assert row["method"] == "dynamic" and row["status"] == "horizon-limited"
     assert (row["bracket_lo"], row["bracket_hi"], row["evaluations"]) == (1.7, 1.76, 7)
-    assert row["rel_error_estimate"] == pytest.approx(0.03 / 1.73)
+    # The estimate covers every height in the bracket (so the exact threshold, which the
+    # bracket holds), and no more: it reaches one end of the bracket.
+    est = row["rel_error_estimate"]
+    worst = max(abs(row[end] / row["hstop"] - 1) for end in ("bracket_lo", "bracket_hi"))
+    assert worst <= est * (1 + 1e-12) and est <= worst * (1 + 1e-12)
 
 
 def test_dynamic_threshold_below_the_coulomb_angle_is_infinite():
@@ -383,8 +387,10 @@ def test_hstop_at_dynamic_brackets_the_exact_threshold():
     hs = float(hstop_exact(30.0, P))
     assert res.ok and res.status == HORIZON_LIMITED and res.method == "dynamic"
     assert res.bracket_lo < hs < res.bracket_hi
-    assert res.rel_error_estimate == pytest.approx(
-        0.5 * (res.bracket_hi - res.bracket_lo) / res.hstop)
+    # The estimate covers the actual error against the exact threshold, and is not
+    # inflated beyond the bracket it comes from.
+    assert abs(hs / res.hstop - 1) <= res.rel_error_estimate
+    assert res.rel_error_estimate <= (res.bracket_hi - res.bracket_lo) / res.hstop
     assert 0 < res.iterations < res.evaluations
 
 
