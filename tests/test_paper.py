@@ -358,5 +358,10 @@ def test_flow_rule_fit_recovers_beta_and_measures_the_collapse():
     u2 = np.array([per_angle[t] for t in thetas]) * H / hs * np.sqrt(H)
     bad = study.flow_rule_fit(thetas, H, u2, hs)
     assert bad.beta_by_theta == pytest.approx((0.05, 0.085, 0.11), rel=1e-12)
-    assert bad.beta_spread == pytest.approx((0.11 - 0.05) / bad.beta, rel=1e-12)
+    # The overall β by an independent least-squares solve (numpy's lstsq, the model
+    # y = β x through the origin), and the spread (max − min)/β relative to it.
+    x, y = H / hs, u2 / np.sqrt(H)
+    beta_ls = float(np.linalg.lstsq(x[:, None], y, rcond=None)[0][0])
+    assert bad.beta == pytest.approx(beta_ls, rel=1e-12)
+    assert bad.beta_spread == pytest.approx((0.11 - 0.05) / beta_ls, rel=1e-12)
     assert bad.relative_scatter > 0.2
