@@ -2,8 +2,10 @@
 
 import math
 
+import mpmath
 import numpy as np
 import pytest
+import scipy.linalg
 from scipy.optimize import brentq
 
 from stzgran.errors import InputError
@@ -125,12 +127,39 @@ def test_linear_meets_its_tolerance_with_a_fine_mesh():
         res = hstop_at(21.0, PAPER, "linear", rtol=rtol)
         assert res.bracket_hi / res.bracket_lo - 1 <= rtol
         assert abs(res.hstop / hstop_exact(21.0, PAPER) - 1) < rtol
-    # Without Richardson on a coarse mesh the discretisation error shows (≈ (π/N)²/24):
-    f = LinearPredicate(0.2745098720468797, PAPER.ell, 20, richardson=False)
+    # Without Richardson on a coarse mesh the discretisation error shows (6.8e-4 at
+    # N = 20), and the root is the discrete threshold: the same P1 pencil assembled here
+    # and solved by a dense generalised eigen-solver agrees to 1.2e-14.
     from stzgran.numerics.bisection import find_threshold
-    raw = find_threshold(f, 1.0, 1e-12).root
-    err = abs(raw / hstop_exact(20.0, PAPER) - 1)
-    assert 1e-4 < err < 2e-3
+
+    excess = gain_minus_one_mp(20.0, PAPER)
+    raw = find_threshold(LinearPredicate(excess, PAPER.ell, 20, richardson=False), 1.0,
+                         1e-12).root
+    dense = brentq(lambda H: excess - dense_p1_nu(H, PAPER.ell, 20), 1.0, 20.0,
+                   xtol=1e-14, rtol=1e-15)
+    assert raw == pytest.approx(dense, rel=1e-11)
+    assert 1e-4 < abs(raw / hstop_exact(20.0, PAPER) - 1) < 2e-3
+
+
+def gain_minus_one_mp(theta_deg, p):
+    """A(θ) − 1 = γ tanθ tanh(μ tanθ) − 1 in 30-digit arithmetic (not linear_gain)."""
+    with mpmath.workdps(30):
+        z = mpmath.tan(mpmath.mpf(theta_deg) * mpmath.pi / 180)
+        return float(mpmath.mpf(p.gamma) * z * mpmath.tanh(mpmath.mpf(p.mu) * z) - 1)
+
+
+def dense_p1_nu(H, ell, N):
+    """Smallest ν of (ℓ²S + ℓB) w = ν M w on N uniform P1 elements of [0, H], assembled
+    element by element and solved densely (scipy.linalg.eigh)."""
+    h, n = H / N, N + 1
+    M, K = np.zeros((n, n)), np.zeros((n, n))
+    for e in range(N):
+        idx = np.ix_([e, e + 1], [e, e + 1])
+        M[idx] += h / 6 * np.array([[2.0, 1.0], [1.0, 2.0]])
+        K[idx] += ell ** 2 / h * np.array([[1.0, -1.0], [-1.0, 1.0]])
+    K[0, 0] += ell
+    K[-1, -1] += ell
+    return scipy.linalg.eigh(K, M, eigvals_only=True, subset_by_index=[0, 0])[0]
 
 
 def test_linear_at_extreme_heights():
