@@ -442,6 +442,28 @@ def test_importing_the_cli_stays_light():
     assert res.stdout.strip() == "[]"
 
 
+def test_package_data_lists_every_bundled_file():
+    """Fast guard of the wheel's contents (the slow test below builds one): every file
+    the package reads from stzgran/data matches a package-data pattern of pyproject.toml,
+    and so is installed with the package."""
+    import fnmatch
+
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # Python 3.10
+        import tomli as tomllib
+    root = Path(__file__).resolve().parents[1]
+    config = tomllib.loads((root / "pyproject.toml").read_text())
+    patterns = config["tool"]["setuptools"]["package-data"]["stzgran"]
+    files = sorted(p.relative_to(root / "stzgran").as_posix()
+                   for p in (root / "stzgran" / "data").iterdir() if p.is_file())
+    assert {"data/hstop_forterre_pouliquen_2003.csv", "data/hstop_pouliquen_forterre_2002.csv",
+            "data/README.md"} <= set(files)
+    for f in files:
+        assert any(fnmatch.fnmatch(f, pat) for pat in patterns), f
+    assert config["tool"]["setuptools"]["packages"]["find"]["include"] == ["stzgran*"]
+
+
 @pytest.mark.slow
 def test_non_editable_install_finds_the_bundled_data(tmp_path):
     """Build a wheel, unpack it outside the source tree and run ``fit`` from it."""
