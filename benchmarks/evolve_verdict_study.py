@@ -53,8 +53,10 @@ def initial_states(dyn):
     return states
 
 
-def run(quick=False):
-    angles = (24.0,) if quick else ANGLES
+def run(quick=False, angles=None, eps0s=EPS0, ratios=RATIOS):
+    """The grid (``quick``: the paper's set at 24° only; ``angles``, ``eps0s``,
+    ``ratios`` narrow it further, as the fast test does). Returns (wrong, counts)."""
+    angles = angles or ((24.0,) if quick else ANGLES)
     sets = {"paper": PARAMETER_SETS["paper"]} if quick else PARAMETER_SETS
     wrong, counts = [], {h: {"flowing": 0, "jammed": 0, "undecided": 0} for h in HORIZONS}
     # Margins of the criteria: the steepest decay of a flowing layer and the largest
@@ -63,10 +65,10 @@ def run(quick=False):
     start = time.perf_counter()
     for pname, base in sets.items():
         for theta in angles:
-            for eps0 in EPS0:
+            for eps0 in eps0s:
                 params = base.with_(eps0=eps0)
                 hs = float(hstop_exact(theta, params))
-                for ratio in RATIOS:
+                for ratio in ratios:
                     dyn = dy.LayerDynamics(theta, ratio * hs, params, N=N)
                     t_rel = dyn.relaxation_time
                     for name, fields in initial_states(dyn).items():

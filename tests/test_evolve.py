@@ -303,8 +303,7 @@ def test_dynamic_threshold_band_shrinks_with_the_horizon(theta):
     assert widths[1] < widths[0] / 3
 
 
-@pytest.mark.slow
-def test_verdict_is_never_wrong_on_a_grid_of_cases():
+def _verdict_study():
     import importlib.util
     from pathlib import Path
 
@@ -312,7 +311,21 @@ def test_verdict_is_never_wrong_on_a_grid_of_cases():
     spec = importlib.util.spec_from_file_location("evolve_verdict_study", path)
     study = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(study)
-    wrong, counts = study.run(quick=True)
+    return study
+
+
+def test_verdict_is_never_wrong_on_a_small_grid():
+    # The verdict study's grid at its closest ratios, 1 % on either side of H_stop, three
+    # initial states, three horizons (18 verdicts, ~4 s): none wrong, all decided by the
+    # longest horizon. The full 1890 are in the slow test and the benchmark.
+    wrong, counts = _verdict_study().run(quick=True, eps0s=(1.0,), ratios=(0.99, 1.01))
+    assert wrong == []
+    assert counts[1e5] == {"flowing": 3, "jammed": 3, "undecided": 0}
+
+
+@pytest.mark.slow
+def test_verdict_is_never_wrong_on_a_grid_of_cases():
+    wrong, counts = _verdict_study().run(quick=True)
     assert wrong == []
     assert counts[1e5]["undecided"] < counts[1e3]["undecided"]
 
