@@ -1,0 +1,149 @@
+"""The numbers and option lists quoted in README.md and docs/*.md, against what runs.
+
+Each test reads a quoted figure out of the text with a regular expression and compares it
+with what the code or a cheap command gives now, so a code change that moves the number,
+or a doc edit that mistypes it, fails here. (Convergence orders and accuracy tables of
+the profile solver are guarded in tests/test_steady.py; timings are not deterministic and
+are quoted with their machine and load, or as ratios.)
+"""
+
+import math
+import re
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+from stzgran.cli import main
+from stzgran.parameters import PAPER_PARAMETERS as P
+from stzgran.physics import coulomb_angle, hstop_exact
+
+ROOT = Path(__file__).resolve().parents[1]
+README = (ROOT / "README.md").read_text(encoding="utf-8")
+DOCS = {p.name: p.read_text(encoding="utf-8") for p in (ROOT / "docs").glob("*.md")}
+
+
+def quoted(pattern, text, count=None):
+    """The groups of every match of ``pattern`` in ``text`` (at least one match)."""
+    found = re.findall(pattern, text)
+    assert found, f"not quoted any more: {pattern!r}"
+    if count is not None:
+        assert len(found) == count, found
+    return found
+
+
+def same_to_digits(quoted_text, value):
+    """A quoted decimal agrees with value to the digits it shows."""
+    digits = len(quoted_text.split(".")[1]) if "." in quoted_text else 0
+    return abs(float(quoted_text) - value) <= 0.5 * 10 ** -digits * (1 + 1e-9)
+
+
+# ------------------------------------------------------------------ closed forms
+
+def test_readme_coulomb_angle_and_thresholds():
+    (phi,) = quoted(r"The paper's parameters give \*\*Φ = ([\d.]+)°\*\*", README, 1)
+    assert same_to_digits(phi, coulomb_angle(P))
+    pairs = quoted(r"H_stop\((\d+)°\) = ([\d.]+)", README)
+    assert len(pairs) == 3
+    for theta, value in pairs:
+        assert same_to_digits(value, float(hstop_exact(float(theta), P))), theta
+
+
+def test_near_coulomb_asymptote_constants():
+    # H_stop ≈ πℓ/√(A'(Φ)(θ − Φ)) − 2ℓ with A' per degree.
+    phi = coulomb_angle(P)
+    z = math.tan(math.radians(phi))
+    a_prime = (P.gamma * (math.tanh(P.mu * z) + P.mu * z / math.cosh(P.mu * z) ** 2)
+               / math.cos(math.radians(phi)) ** 2 * math.pi / 180)
+    prefactor = math.pi * P.ell / math.sqrt(a_prime)
+    for text in (README, DOCS["hstop.md"]):
+        for pre, offset in quoted(r"(\d+\.\d+)/√\(θ − Φ \[°\]\)\s*[−-]\s*(\d+\.\d+)", text):
+            assert same_to_digits(pre, prefactor) and same_to_digits(offset, 2 * P.ell)
+    (quoted_a,) = quoted(r"A'\(Φ\) = ([\d.]+) per degree", DOCS["hstop.md"], 1)
+    assert same_to_digits(quoted_a, a_prime)
+
+
+# ------------------------------------------------------------------ option lists
+
+def test_hstop_docs_list_the_cli_methods_and_defaults():
+    from stzgran.cli.hstop import CLI_METHODS, DEFAULT_N, DEFAULT_T_END
+
+    (methods,) = quoted(r"`--method ([a-z-]+(?:\|[a-z-]+)+)`", DOCS["hstop.md"], 1)
+    assert tuple(methods.split("|")) == CLI_METHODS
+    lin, non, dyn = (int(v) for v in quoted(
+        r"default\s+(\d+) / (\d+) / (\d+)\), `--t-end`", DOCS["hstop.md"], 1)[0])
+    assert (lin, non, dyn) == (DEFAULT_N["linear"], DEFAULT_N["nonlinear"],
+                               DEFAULT_N["dynamic"])
+    (t_end,) = quoted(r"`--t-end` \(horizon of the dynamic method, model time units, "
+                      r"default\s+([\de.+]+)\)", DOCS["hstop.md"], 1)
+    assert float(t_end) == DEFAULT_T_END
+    # The README's defaults line.
+    (line,) = quoted(r"defaults: linear N = (\d+), nonlinear\s+N = (\d+), rtol [\de.-]+; "
+                     r"dynamic N = (\d+), t_end = 1e(\d)", README, 1)
+    assert tuple(int(v) for v in line[:3]) == (DEFAULT_N["linear"], DEFAULT_N["nonlinear"],
+                                                 DEFAULT_N["dynamic"])
+    assert 10.0 ** int(line[3]) == DEFAULT_T_END
+
+
+def test_bench_docs_list_every_column_and_variant():
+    from stzgran.cli.bench import STABILITY_COLUMNS, WP_COLUMNS
+    from stzgran.studies import bench
+
+    text = DOCS["bench.md"]
+    wp = text[text.index("- `work_precision.csv`"):text.index("- `work_precision.png`")]
+    st = text[text.index("- `stability.csv`"):text.index("- `stability.png`")]
+    for column in WP_COLUMNS:
+        assert f"`{column}`" in wp, column
+    for column in STABILITY_COLUMNS:
+        assert column in st, column
+    variants = {c.variant for c in bench.hstop_cases(quick=False)} | set(bench.PROFILE_LADDERS)
+    variants |= {"eigen-solve", "newton-solve", "fast-kernel-apply", "dense-kernel-apply"}
+    listed = set(re.findall(r"`([a-z-]+)`", wp[wp.index("`variant`"):wp.index("`label`")]))
+    assert listed - {"variant"} == variants
+
+
+def test_no_pasted_test_counts_or_times():
+    for name, text in [("README.md", README), *DOCS.items()]:
+        assert not re.search(r"\d+ tests\b", text), name
+
+
+# ------------------------------------------------------------------ stzgran fit
+
+@pytest.fixture(scope="module")
+def fit_output(tmp_path_factory):
+    out = tmp_path_factory.mktemp("fit")
+    result = CliRunner().invoke(main, ["fit", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    return result.output
+
+
+def test_fit_docs_pasted_output_is_what_the_command_prints(fit_output):
+    text = DOCS["fit.md"]
+    block = text[text.index("The command reports:"):]
+    block = block[block.index("```\n") + 4:]
+    block = block[:block.index("```")]
+    lines = [ln for ln in block.splitlines() if ln.strip()]
+    assert len(lines) == 2
+    for line in lines:
+        assert line in fit_output, line
+
+
+def test_fit_numbers_quoted_in_prose(fit_output):
+    (gm, gm_err, ell, ell_err), = quoted(
+        r"data constrain γ·μ·ℓ\^-0\.03 = ([\d.]+) \(±([\d.]+) %\), γ\^0\.01·μ\^0\.01·ℓ = "
+        r"([\d.]+) \(±([\d.]+) %\)", fit_output, 1)
+    prose = [(DOCS["fit.md"], r"fixes γμ \(precisely γ·μ·ℓ\^-0\.03\) = ([\d.]+) \(±([\d.]+) %\) "
+              r"and ℓ\s+\(precisely γ\^0\.01·μ\^0\.01·ℓ\) = ([\d.]+) \(±([\d.]+) %\)"),
+             (README, r"γμ = ([\d.]+) \(±([\d.]+) %\) and ℓ = ([\d.]+) \(±([\d.]+) %\)")]
+    for text, pattern in prose:
+        for q in quoted(pattern, text, 1):
+            for doc_value, printed in zip(q, (gm, gm_err, ell, ell_err)):
+                assert same_to_digits(doc_value, float(printed)), (doc_value, printed)
+    # RMS values of the README's comparison line.
+    stz = float(re.search(r"STZ fit:.*?RMS ([\d.]+);", fit_output).group(1))
+    paper = float(re.search(r"paper .*?RMS ([\d.]+);", fit_output).group(1))
+    ngf = float(re.search(r"NGF:.*?RMS ([\d.]+)", fit_output).group(1))
+    (q,) = quoted(r"STZ fit ([\d.]+), the paper's\s+\(10\.23, 0\.98, 0\.99\) ([\d.]+), "
+                  r"NGF ([\d.]+)", README, 1)
+    for doc_value, printed in zip(q, (stz, paper, ngf)):
+        assert same_to_digits(doc_value, printed), (doc_value, printed)
