@@ -147,3 +147,34 @@ def test_fit_numbers_quoted_in_prose(fit_output):
                   r"NGF ([\d.]+)", README, 1)
     for doc_value, printed in zip(q, (stz, paper, ngf)):
         assert same_to_digits(doc_value, printed), (doc_value, printed)
+
+
+# ------------------------------------------------------------------ pasted output blocks
+
+def _block_after(text, marker):
+    """The lines of the first fenced block after ``marker``, without the ``$`` command
+    line and the ``wrote …`` lines (their folder is the reader's)."""
+    rest = text[text.index(marker):]
+    rest = rest[rest.index("```"):]
+    body = rest[rest.index("\n") + 1:rest.index("```", 3)]
+    return [ln for ln in body.splitlines()
+            if ln.strip() and not ln.startswith("$ ") and not ln.startswith("wrote ")]
+
+
+def _printed(args, tmp_path):
+    result = CliRunner().invoke(main, [*args, "--out", str(tmp_path)])
+    assert result.exit_code == 0, result.output
+    return [ln for ln in result.output.splitlines() if not ln.startswith("wrote ")]
+
+
+def test_profile_docs_pasted_output_is_what_the_command_prints(tmp_path):
+    doc = _block_after(DOCS["profile.md"], "the default command\nprints:")
+    assert doc == _printed(["profile", "--quiet"], tmp_path)
+
+
+def test_evolve_docs_pasted_output_is_what_the_command_prints(tmp_path):
+    doc = _block_after(DOCS["evolve.md"], "```console\n$ stzgran evolve --theta 24 --H 1.5")
+    printed = _printed(["evolve", "--theta", "24", "--H", "1.5", "--t-end", "1e4"], tmp_path)
+    # Everything but the wall time, which is the machine's.
+    wall = re.compile(r"\d+\.\d+ s$")
+    assert [wall.sub("… s", ln) for ln in doc] == [wall.sub("… s", ln) for ln in printed]
