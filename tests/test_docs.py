@@ -178,3 +178,52 @@ def test_evolve_docs_pasted_output_is_what_the_command_prints(tmp_path):
     # Everything but the wall time, which is the machine's.
     wall = re.compile(r"\d+\.\d+ s$")
     assert [wall.sub("… s", ln) for ln in doc] == [wall.sub("… s", ln) for ln in printed]
+
+
+def test_fit_docs_results_table():
+    """docs/fit.md's table of fits to the two bundled tables, refitted here."""
+    import numpy as np
+
+    from stzgran.io.data import bundled_table_path, load_hstop_table
+    from stzgran.numerics.fitting import fit_empirical_law, fit_ngf, fit_stz
+
+    text = DOCS["fit.md"]
+    table = text[text.index("| model (parameters fitted)"):]
+    table = table[:table.index("\n\n")]
+    rows = {ln.split("|")[1].strip(): [c.strip() for c in ln.split("|")[2:4]]
+            for ln in table.splitlines()[2:]}
+    fp, pf = (load_hstop_table(bundled_table_path(name)) for name in (
+        "hstop_forterre_pouliquen_2003.csv", "hstop_pouliquen_forterre_2002.csv"))
+
+    def rms(theta, h, p):
+        return float(np.sqrt(np.mean(np.log(hstop_exact(theta, p) / h) ** 2)))
+
+    def first_number(cell):
+        return re.match(r"([\d.e-]+)", cell).group(1)
+
+    checks = {
+        "STZ fit (γ, μ, ℓ)": [fit_stz(t.theta_deg, t.hstop).rms for t in (fp, pf)],
+        "STZ, paper's (10.23, 0.98, 0.99), nothing fitted": [
+            rms(t.theta_deg, t.hstop, P) for t in (fp, pf)],
+        "empirical law (L, θ1, θ2)": [fit_empirical_law(t.theta_deg, t.hstop).rms
+                                      for t in (fp, pf)],
+        "NGF (A·d, μs)": [fit_ngf(t.theta_deg, t.hstop).rms for t in (fp, pf)],
+    }
+    for label, values in checks.items():
+        for cell, value in zip(rows[label], values):
+            assert same_to_digits(first_number(cell), value) or (
+                "e" in cell and float(first_number(cell)) == pytest.approx(value, rel=0.05)), \
+                (label, cell, value)
+    fixed = {"STZ, γ = 10.23, μ = 0.98 fixed, ℓ fitted (ℓ = 3.15)": {"gamma": 10.23, "mu": 0.98},
+             "STZ, μ = 0.98 fixed (γ = 6.956 ± 0.029, ℓ = 1.128 ± 0.092)": {"mu": 0.98},
+             "STZ, ℓ = 0.99 fixed (γ = 4.27, μ = 1.75)": {"ell": 0.99}}
+    for label, fix in fixed.items():
+        res = fit_stz(fp.theta_deg, fp.hstop, fixed=fix)
+        assert same_to_digits(rows[label][0], res.rms), (label, res.rms)
+        for name, value in re.findall(r"(γ|μ|ℓ) = ([\d.]+)(?! fixed)", label):
+            key = {"γ": "gamma", "μ": "mu", "ℓ": "ell"}[name]
+            if key not in fix:
+                assert same_to_digits(value, res.values[key]), (label, name, res.values[key])
+        for name, err in re.findall(r"(γ|μ|ℓ) = [\d.]+ ± ([\d.]+)", label):
+            key = {"γ": "gamma", "μ": "mu", "ℓ": "ell"}[name]
+            assert same_to_digits(err, res.std_errors[key]), (label, name)
