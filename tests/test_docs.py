@@ -100,6 +100,11 @@ def test_bench_docs_list_every_column_and_variant():
     variants |= {"eigen-solve", "newton-solve", "fast-kernel-apply", "dense-kernel-apply"}
     listed = set(re.findall(r"`([a-z-]+)`", wp[wp.index("`variant`"):wp.index("`label`")]))
     assert listed - {"variant"} == variants
+    # And no column the CSV lacks: every other `name` quoted in the entry is a study
+    # or a variant.
+    named = set(re.findall(r"`([a-z_-]+)`", wp))
+    assert named - set(WP_COLUMNS) <= {"hstop", "profile", "cost"} | variants, \
+        named - set(WP_COLUMNS)
 
 
 def test_no_pasted_test_counts_or_times():
