@@ -121,8 +121,12 @@ def test_reported_hstop_errors_are_real(quick_run):
         # The reference is the 40-digit closed form; it and hstop_exact agree to 1e-14.
         assert abs(again.hstop / exact - 1) == pytest.approx(row.rel_error, rel=1e-3, abs=1e-13)
         assert row.reference == pytest.approx(exact, rel=1e-14)
-    # The closed form's row: its error is rounding only.
-    assert (wp[wp.method == "exact"].rel_error < 1e-14).all()
+    # The closed form's row: its error is rounding only, and its row says so.
+    exact_rows = wp[wp.method == "exact"]
+    assert (exact_rows.rel_error < 1e-14).all()
+    assert exact_rows.reference_kind.str.endswith("the same formula, so this error is "
+                                                  "rounding only").all()
+    assert not wp[wp.method == "linear"].reference_kind.str.contains("rounding").any()
     # The baseline really is off by percents (its bias), not by rounding.
     base = wp[wp.baseline.astype(bool) & (wp.study == "hstop")].iloc[0]
     assert 1e-3 < base.rel_error < 0.1
