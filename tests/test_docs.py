@@ -61,6 +61,14 @@ def test_near_coulomb_asymptote_constants():
             assert same_to_digits(pre, prefactor) and same_to_digits(offset, 2 * P.ell)
     (quoted_a,) = quoted(r"A'\(Φ\) = ([\d.]+) per degree", DOCS["hstop.md"], 1)
     assert same_to_digits(quoted_a, a_prime)
+    # The log-log slope of H_stop against θ − Φ over 1e-3 … 1e-6°, as quoted.
+    import numpy as np
+
+    deltas = np.array([1e-3, 1e-4, 1e-5, 1e-6])
+    slope = np.polyfit(np.log(deltas), np.log(hstop_exact(phi + deltas, P)), 1)[0]
+    for text in (README, DOCS["hstop.md"]):
+        (value,) = quoted(r"log-log slope (?:of )?−(\d\.\d+)", text, 1)
+        assert same_to_digits(value, -slope), (value, slope)
 
 
 # ------------------------------------------------------------------ option lists
