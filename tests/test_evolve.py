@@ -141,7 +141,8 @@ def test_lambda_relaxes_to_one_at_the_exact_rate_in_a_steady_flow():
 @pytest.mark.parametrize("H, init", [(2.5, "uniform"), (5.0, "steady"), (2.5, "jammed")])
 def test_long_time_state_is_the_steady_solvers_profile(H, init):
     # Same mesh, same P1 kernel: the discrete steady problems coincide, so the long-time
-    # state must match steady_profile to the integrator's accuracy (measured ≤ 5e-10).
+    # state must match steady_profile to the integrator's accuracy (measured ≤ 9.7e-12
+    # relative, Δ the largest; asserted within ~10×).
     dyn = dy.LayerDynamics(THETA, H, P, N=64)
     fields = {"uniform": dy.uniform_initial_state, "jammed": dy.jammed_initial_state,
               "steady": lambda d: dy.steady_initial_state(d)[:3]}[init](dyn)
@@ -151,7 +152,7 @@ def test_long_time_state_is_the_steady_solvers_profile(H, init):
     s = res.states[-1]
     for key in ("Delta", "T", "strain_rate", "omega", "u"):
         ref = getattr(prof, key)
-        assert np.max(np.abs(getattr(s, key) - ref)) < 1e-6 * np.max(np.abs(ref)), key
+        assert np.max(np.abs(getattr(s, key) - ref)) < 1e-10 * np.max(np.abs(ref)), key
     assert np.max(np.abs(s.Lambda - 1)) < 1e-12
 
 
@@ -275,7 +276,11 @@ def test_dynamic_threshold_as_an_hstop_row():
     row = res.as_hstop_row(1e4)
     assert row["method"] == "dynamic" and row["status"] == "horizon-limited"
     assert (row["bracket_lo"], row["bracket_hi"], row["evaluations"]) == (1.7, 1.76, 7)
-    assert row["rel_error_estimate"] == pytest.approx(0.03 / 1.73)
+    # The estimate covers every height in the bracket (so the exact threshold, which the
+    # bracket holds), and no more: it reaches one end of the bracket.
+    est = row["rel_error_estimate"]
+    worst = max(abs(row[end] / row["hstop"] - 1) for end in ("bracket_lo", "bracket_hi"))
+    assert worst <= est * (1 + 1e-12) and est <= worst * (1 + 1e-12)
 
 
 def test_dynamic_threshold_below_the_coulomb_angle_is_infinite():
@@ -298,8 +303,7 @@ def test_dynamic_threshold_band_shrinks_with_the_horizon(theta):
     assert widths[1] < widths[0] / 3
 
 
-@pytest.mark.slow
-def test_verdict_is_never_wrong_on_a_grid_of_cases():
+def _verdict_study():
     import importlib.util
     from pathlib import Path
 
@@ -307,7 +311,21 @@ def test_verdict_is_never_wrong_on_a_grid_of_cases():
     spec = importlib.util.spec_from_file_location("evolve_verdict_study", path)
     study = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(study)
-    wrong, counts = study.run(quick=True)
+    return study
+
+
+def test_verdict_is_never_wrong_on_a_small_grid():
+    # The verdict study's grid at its closest ratios, 1 % on either side of H_stop, three
+    # initial states, three horizons (18 verdicts, ~4 s): none wrong, all decided by the
+    # longest horizon. The full 1890 are in the slow test and the benchmark.
+    wrong, counts = _verdict_study().run(quick=True, eps0s=(1.0,), ratios=(0.99, 1.01))
+    assert wrong == []
+    assert counts[1e5] == {"flowing": 3, "jammed": 3, "undecided": 0}
+
+
+@pytest.mark.slow
+def test_verdict_is_never_wrong_on_a_grid_of_cases():
+    wrong, counts = _verdict_study().run(quick=True)
     assert wrong == []
     assert counts[1e5]["undecided"] < counts[1e3]["undecided"]
 
@@ -386,8 +404,10 @@ def test_hstop_at_dynamic_brackets_the_exact_threshold():
     hs = float(hstop_exact(30.0, P))
     assert res.ok and res.status == HORIZON_LIMITED and res.method == "dynamic"
     assert res.bracket_lo < hs < res.bracket_hi
-    assert res.rel_error_estimate == pytest.approx(
-        0.5 * (res.bracket_hi - res.bracket_lo) / res.hstop)
+    # The estimate covers the actual error against the exact threshold, and is not
+    # inflated beyond the bracket it comes from.
+    assert abs(hs / res.hstop - 1) <= res.rel_error_estimate
+    assert res.rel_error_estimate <= (res.bracket_hi - res.bracket_lo) / res.hstop
     assert 0 < res.iterations < res.evaluations
 
 

@@ -23,6 +23,27 @@ from stzgran.parameters import STZParameters
 from stzgran.physics import coulomb_angle, hstop_exact
 
 NAMES = ("gamma", "mu", "ell")
+#: Relative recovery error asserted on exact tables: 100× the documented ≤ 5e-14
+#: (measured 2e-16 … 4.6e-14).
+RECOVERY_TOL = 5e-12
+
+
+def threshold_by_roots(theta_deg, gamma, mu, ell):
+    """H_stop as the root of A κ1(H) = 1, with κ1 = 1/(1 + k²ℓ²) from the kernel's
+    eigen-condition x tan x = H/2ℓ (x = kH/2), both solved by brentq: a route
+    independent of the closed form (2ℓ/q) arctan(1/q)."""
+    from scipy.optimize import brentq
+
+    z = math.tan(math.radians(theta_deg))
+    gain = gamma * z * math.tanh(mu * z)
+
+    def kappa(H):
+        x = brentq(lambda x: x * math.sin(x) - H / (2 * ell) * math.cos(x), 0.0,
+                   math.pi / 2, xtol=1e-300, rtol=1e-15)
+        return 1 / (1 + (2 * x * ell / H) ** 2)
+
+    return math.exp(brentq(lambda ln_h: gain * kappa(math.exp(ln_h)) - 1,
+                           math.log(1e-3 * ell), math.log(1e6 * ell), xtol=1e-15, rtol=1e-15))
 
 
 def synthetic_table(gamma, mu, ell, n=15, first=0.7, span=12.0):
@@ -86,9 +107,10 @@ def test_recovers_known_parameters_from_an_exact_table(truth, degenerate):
     truth_d = dict(zip(NAMES, truth))
     assert all(s["start"] != truth_d for s in result.starts)
     assert result.success
-    # Measured: ≤ 4.6e-14 relative for all four; (2.5, 8, 1) has a local minimum at
-    # μ ≈ 3.8 (RMS 2e-3) that only the screened multi-start avoids.
-    assert max_relative_error(result.values, truth_d) < 1e-4
+    # Measured: ≤ 4.6e-14 relative for all four (claimed ≤ 5e-14; asserted within 100×);
+    # (2.5, 8, 1) has a local minimum at μ ≈ 3.8 (RMS 2e-3) that only the screened
+    # multi-start avoids.
+    assert max_relative_error(result.values, truth_d) < RECOVERY_TOL
     assert result.rms < 1e-10
     assert result.degeneracy.degenerate is degenerate
 
@@ -98,14 +120,14 @@ def test_recovers_free_parameters_with_one_fixed():
     result = fit_stz(theta, h, fixed={"mu": 0.98}, base=STZParameters(gamma=20.0, ell=3.0))
     assert result.names == ("gamma", "ell")
     assert result.values["mu"] == 0.98
-    assert max_relative_error(result.values, {"gamma": 6.96, "ell": 1.13}) < 1e-4
+    assert max_relative_error(result.values, {"gamma": 6.96, "ell": 1.13}) < RECOVERY_TOL
 
 
 def test_user_start_is_the_only_start():
     theta, h = synthetic_table(4.0, 3.0, 1.0)
     result = fit_stz(theta, h, start={"gamma": 5.0, "mu": 2.0, "ell": 1.3})
     assert len(result.starts) == 1
-    assert max_relative_error(result.values, {"gamma": 4.0, "mu": 3.0, "ell": 1.0}) < 1e-4
+    assert max_relative_error(result.values, {"gamma": 4.0, "mu": 3.0, "ell": 1.0}) < RECOVERY_TOL
 
 
 def test_standard_errors_cover_the_truth_at_the_stated_rate():
@@ -295,8 +317,18 @@ def test_cli_default_run_writes_the_three_outputs(tmp_path):
     assert sorted(p.name for p in out.iterdir()) == ["fit.csv", "fit.json", "fit.png"]
     frame = pd.read_csv(out / "fit.csv")
     assert list(frame.columns[:4]) == ["theta_deg", "hstop_data", "hstop_model", "residual"]
-    assert np.allclose(frame["residual"], np.log(frame["hstop_model"] / frame["hstop_data"]))
     doc = json.loads((out / "fit.json").read_text())
+    # The model columns against an independent route to the threshold (root of A κ1 = 1,
+    # κ1 from the eigen-condition), not the closed form the command uses; the CSV holds
+    # 10 significant digits.
+    fitted = {k: doc["results"]["stz_fit"]["parameters"][k]["value"] for k in NAMES}
+    ref = np.array([threshold_by_roots(t, **fitted) for t in frame["theta_deg"]])
+    np.testing.assert_allclose(frame["hstop_model"], ref, rtol=1e-9)
+    np.testing.assert_allclose(frame["residual"], np.log(ref / frame["hstop_data"]),
+                               rtol=0, atol=1e-9)
+    paper_ref = np.array([threshold_by_roots(t, 10.23, 0.98, 0.99) for t in frame["theta_deg"]])
+    np.testing.assert_allclose(frame["hstop_paper"], paper_ref, rtol=1e-9)
+    paper_rms = math.sqrt(np.mean(np.log(paper_ref / frame["hstop_data"]) ** 2))
     r = doc["results"]
     assert r["data"]["file"].endswith("hstop_forterre_pouliquen_2003.csv")
     assert r["data"]["hstop_column"] == "hstop_d" and r["data"]["n_points"] == 12
@@ -307,8 +339,10 @@ def test_cli_default_run_writes_the_three_outputs(tmp_path):
     assert len(stz["correlation"]["matrix"]) == 3
     assert stz["status"] > 0 and stz["message"] and stz["degeneracy"]["degenerate"]
     assert r["paper"]["parameters"] == {"gamma": 10.23, "mu": 0.98, "ell": 0.99}
-    # Measured: the paper's values miss the bundled table by a factor e^1.31 ≈ 3.7 RMS.
-    assert r["paper"]["rms_log_residual"] == pytest.approx(1.3109, abs=1e-3)
+    # The paper's values miss the bundled table by a factor e^1.31 ≈ 3.7 RMS.
+    assert r["paper"]["rms_log_residual"] == pytest.approx(paper_rms, rel=1e-12)
+    assert r["stz_fit"]["rms_log_residual"] == pytest.approx(
+        math.sqrt(np.mean(np.log(ref / frame["hstop_data"]) ** 2)), rel=1e-12)
     by_model = r["rms_log_residual_by_model"]
     assert by_model["empirical_law"] < 1e-5 < by_model["stz_fit"] < by_model["ngf"]
     assert doc["parameters"]["gamma"] == stz["parameters"]["gamma"]["value"]
@@ -408,6 +442,28 @@ def test_importing_the_cli_stays_light():
     assert res.stdout.strip() == "[]"
 
 
+def test_package_data_lists_every_bundled_file():
+    """Fast guard of the wheel's contents (the slow test below builds one): every file
+    the package reads from stzgran/data matches a package-data pattern of pyproject.toml,
+    and so is installed with the package."""
+    import fnmatch
+
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # Python 3.10
+        import tomli as tomllib
+    root = Path(__file__).resolve().parents[1]
+    config = tomllib.loads((root / "pyproject.toml").read_text())
+    patterns = config["tool"]["setuptools"]["package-data"]["stzgran"]
+    files = sorted(p.relative_to(root / "stzgran").as_posix()
+                   for p in (root / "stzgran" / "data").iterdir() if p.is_file())
+    assert {"data/hstop_forterre_pouliquen_2003.csv", "data/hstop_pouliquen_forterre_2002.csv",
+            "data/README.md"} <= set(files)
+    for f in files:
+        assert any(fnmatch.fnmatch(f, pat) for pat in patterns), f
+    assert config["tool"]["setuptools"]["packages"]["find"]["include"] == ["stzgran*"]
+
+
 @pytest.mark.slow
 def test_non_editable_install_finds_the_bundled_data(tmp_path):
     """Build a wheel, unpack it outside the source tree and run ``fit`` from it."""
@@ -431,23 +487,40 @@ def test_non_editable_install_finds_the_bundled_data(tmp_path):
     assert doc["results"]["data"]["file"].startswith(str(site))
 
 
-@pytest.mark.slow
-def test_recovery_over_random_truths():
-    """200 random (γ, μ, ℓ), log-uniform in [2, 50] × [0.05, 20] × [0.3, 3], 15 angles
-    from Φ + 0.5° to Φ + 12°: every one recovered to 1e-4 (measured: 196 of 196 with
-    Φ < 60°, ~7 s)."""
+def _random_truths(n):
+    """The first n random (γ, μ, ℓ), log-uniform in [2, 50] × [0.05, 20] × [0.3, 3]
+    (seed 7), each with its 15 angles from Φ + 0.5° to Φ + 12°; sets with Φ > 60° are
+    skipped (they count towards n)."""
     rng = np.random.default_rng(7)
-    tried = 0
-    for _ in range(200):
+    for _ in range(n):
         truth = {"gamma": math.exp(rng.uniform(math.log(2), math.log(50))),
                  "mu": math.exp(rng.uniform(math.log(0.05), math.log(20))),
                  "ell": math.exp(rng.uniform(math.log(0.3), math.log(3)))}
-        p = STZParameters(**truth)
-        phi = coulomb_angle(p)
-        if phi > 60:
-            continue
-        theta = np.linspace(phi + 0.5, min(phi + 12, 89), 15)
-        result = fit_stz(theta, hstop_exact(theta, p))
-        assert max_relative_error(result.values, truth) < 1e-4, truth
+        phi = coulomb_angle(STZParameters(**truth))
+        if phi <= 60:
+            yield truth, np.linspace(phi + 0.5, min(phi + 12, 89), 15)
+
+
+#: Relative recovery error asserted over random truths: measured ≤ 6.3e-13 over the
+#: 196 of the slow study (≤ 4.4e-14 over the first 12), asserted within ~100×.
+RANDOM_RECOVERY_TOL = 5e-11
+
+
+def _check_random_recovery(n):
+    tried = 0
+    for truth, theta in _random_truths(n):
+        result = fit_stz(theta, hstop_exact(theta, STZParameters(**truth)))
+        assert max_relative_error(result.values, truth) < RANDOM_RECOVERY_TOL, truth
         tried += 1
-    assert tried > 150
+    return tried
+
+
+def test_recovery_over_the_first_random_truths():
+    """The slow study's first 12 truths (fast guard of the same claim)."""
+    assert _check_random_recovery(12) >= 10
+
+
+@pytest.mark.slow
+def test_recovery_over_random_truths():
+    """200 random truths (196 with Φ < 60°, ~10 s), all recovered."""
+    assert _check_random_recovery(200) > 150
