@@ -14,6 +14,7 @@ LAYER_RANK = {
     "physics": 2,
     "peers": 2,
     "numerics": 3,
+    "reference": 3,
     "io": 4,
     "studies": 5,
     "cli": 6,
