@@ -15,6 +15,8 @@ LAYER_RANK = {
     "peers": 2,
     "numerics": 3,
     "reference": 3,
+    "reference_nystrom": 3,
+    "reference_bvp": 3,
     "io": 4,
     "studies": 5,
     "cli": 6,
