@@ -1,0 +1,163 @@
+"""Digits of the independent reference solver (stzgran.reference), three kinds of evidence.
+
+1. Settling: u(H), T(0), Δ(0) at each rung of the Nyström ladder (p nodes per element),
+   for a few cases, with the estimate and the wall time of the whole solve.
+2. Independence: the Nyström route against scipy solve_bvp on the ODE form (a different
+   discretisation and normalisation, stzgran.reference_bvp): relative differences and
+   both estimates; "agree" means difference ≤ the sum of the two estimates.
+3. Threshold: near H_stop, b/(A κ1 − 1) extrapolated to H → H_stop (quadratic through
+   H/H_stop − 1 = 1e-6, 2e-6, 3e-6), against the first-order perturbation coefficient computed by adaptive
+   quadrature (scipy quad) of the exact threshold mode.
+4. Coverage: every θ × H/H_stop case of the grid for several parameter sets: how many
+   reach the asked digits, the largest estimate, the largest and median wall time.
+
+Run from the repository root: ``python benchmarks/reference_digits.py`` (about 3 min on
+one core; ``--quick`` skips the coverage sweep and most solve_bvp cases, ~30 s).
+"""
+
+import argparse
+import math
+import statistics
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from stzgran.parameters import STZParameters  # noqa: E402
+from stzgran.physics import coulomb_angle, hstop_exact  # noqa: E402
+from stzgran.reference import reference_profile, threshold_coefficient  # noqa: E402
+from stzgran.reference_bvp import bvp_reference  # noqa: E402
+
+KEYS = ("u_surface", "T_base", "Delta_base")
+LABELS = ("u(H)", "T(0)", "Δ(0)")
+PARAMETER_SETS = {
+    "paper (10.23, 0.98, 0.99)": STZParameters(),
+    "(5, 2, 1.5)": STZParameters(gamma=5.0, mu=2.0, ell=1.5),
+    "(2, 1, 0.3)": STZParameters(gamma=2.0, mu=1.0, ell=0.3),
+    "(20, 0.5, 5)": STZParameters(gamma=20.0, mu=0.5, ell=5.0),
+    "(50, 0.2, 0.1)": STZParameters(gamma=50.0, mu=0.2, ell=0.1),
+}
+THETAS = (18.0, 20.0, 24.0, 30.0, 45.0, 60.0)
+RATIOS = (1 + 1e-6, 1 + 1e-5, 1 + 1e-4, 1.001, 1.01, 1.1, 1.5, 2.0, 5.0, 20.0, 1e3, 1e4)
+DIGITS = 12
+
+
+def timed(f, *a, **k):
+    t0 = time.perf_counter()
+    out = f(*a, **k)
+    return out, time.perf_counter() - t0
+
+
+def settling(cases):
+    print("## 1. Digits settling along the Nyström ladder\n")
+    for name, theta, ratio in cases:
+        params = PARAMETER_SETS[name]
+        H = ratio * hstop_exact(theta, params)
+        res, dt = timed(reference_profile, theta, H, params, digits=DIGITS)
+        print(f"{name}, θ = {theta:g}°, H/H_stop = {ratio:.10g} (H = {H:.10g}): "
+              f"status {res.status}, {dt:.2f} s\n")
+        print("| p | N | " + " | ".join(LABELS) + " |")
+        print("|---|---|" + "---|" * len(KEYS))
+        for rung in res.ladder:
+            print(f"| {rung['p']} | {rung['N']} | "
+                  + " | ".join(f"{rung[k]:.16e}" for k in KEYS) + " |")
+        print("| estimate | | " + " | ".join(f"{res.error_estimate[k]:.1e}" for k in KEYS)
+              + " |\n")
+
+
+def independence(cases):
+    print("## 2. Nyström against solve_bvp (ODE form)\n")
+    print("| parameters | θ | H/H_stop | " + " | ".join(f"{lab} rel. diff" for lab in LABELS)
+          + " | Nyström est. (max) | bvp est. (max) | agree | bvp nodes | t Nyström | t bvp |")
+    print("|---|---|---|" + "---|" * (len(KEYS) + 7))
+    agree_all = True
+    for name, theta, ratio in cases:
+        params = PARAMETER_SETS[name]
+        H = ratio * hstop_exact(theta, params)
+        nys, tn = timed(reference_profile, theta, H, params, digits=DIGITS)
+        bvp, tb = timed(bvp_reference, theta, H, params)
+        if bvp.status != "converged":
+            print(f"| {name} | {theta:g} | {ratio:.10g} | solve_bvp: {bvp.message} |")
+            agree_all = False
+            continue
+        diffs = [abs(getattr(bvp, k) / getattr(nys, k) - 1.0) for k in KEYS]
+        ok = all(d <= nys.error_estimate[k] + bvp.error_estimate[k]
+                 for d, k in zip(diffs, KEYS))
+        agree_all &= ok
+        print(f"| {name} | {theta:g} | {ratio:.10g} | " + " | ".join(f"{d:.1e}" for d in diffs)
+              + f" | {max(nys.error_estimate.values()):.1e} | "
+              f"{max(bvp.error_estimate.values()):.1e} | {'yes' if ok else 'NO'} | "
+              f"{bvp.nodes} | {tn:.2f} s | {tb:.1f} s |")
+    print(f"\nall cases agree within the estimates: {'yes' if agree_all else 'NO'}\n")
+
+
+def threshold(cases):
+    print("## 3. Amplitude at the threshold: b/(A κ1 − 1) as H → H_stop\n")
+    print("| parameters | θ | extrapolated (quadratic in A κ1 − 1, from H/H_stop − 1 = 1, 2, "
+          "3e-6) | first-order quadrature | rel. diff |")
+    print("|---|---|---|---|---|")
+    for name, theta in cases:
+        params = PARAMETER_SETS[name]
+        hs = hstop_exact(theta, params)
+        d, q = [], []
+        for eps in (1e-6, 2e-6, 3e-6):
+            res = reference_profile(theta, hs * (1 + eps), params, digits=DIGITS)
+            d.append(res.defect)
+            q.append(res.b / res.defect)
+        # Lagrange extrapolation of the quadratic through the three points to defect = 0.
+        extrap = sum(q[i] * math.prod(d[j] / (d[j] - d[i]) for j in range(3) if j != i)
+                     for i in range(3))
+        exact = threshold_coefficient(theta, params)
+        print(f"| {name} | {theta:g} | {extrap:.15g} | {exact:.15g} | "
+              f"{abs(extrap / exact - 1):.1e} |")
+    print()
+
+
+def coverage():
+    print(f"## 4. Coverage: every case asked to {DIGITS} digits\n")
+    print("| parameters | Φ (°) | cases | converged | max estimate | max time | median time |")
+    print("|---|---|---|---|---|---|---|")
+    for name, params in PARAMETER_SETS.items():
+        phi = coulomb_angle(params)
+        thetas = [th for th in THETAS if th > phi + 0.05]
+        if not thetas or thetas[0] > 20.0:
+            # Add an angle close to the Coulomb angle, where the base layer is longest.
+            thetas = sorted({round(phi + 0.5, 2), *thetas})
+        est, times, ok, n = [], [], 0, 0
+        for theta in thetas:
+            hs = hstop_exact(theta, params)
+            for ratio in RATIOS:
+                res, dt = timed(reference_profile, theta, ratio * hs, params, digits=DIGITS)
+                n += 1
+                ok += res.converged
+                est.append(max(res.error_estimate.values()))
+                times.append(dt)
+        print(f"| {name} | {phi:.4f} | {n} | {ok} | {max(est):.1e} | {max(times):.2f} s | "
+              f"{statistics.median(times):.2f} s |")
+    print()
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="skip the coverage sweep")
+    args = parser.parse_args()
+    paper = "paper (10.23, 0.98, 0.99)"
+    settling([(paper, 24.0, 1 + 1e-6), (paper, 24.0, 2.0), (paper, 24.0, 1e4),
+              ("(50, 0.2, 0.1)", 30.0, 1e3)])
+    bvp_cases = [(paper, 24.0, 1.01), (paper, 24.0, 2.0), (paper, 30.0, 20.0)]
+    if not args.quick:
+        bvp_cases += [(paper, 24.0, 1 + 1e-4), (paper, 18.0, 1.1), (paper, 60.0, 5.0),
+                      (paper, 24.0, 1e3), ("(5, 2, 1.5)", 45.0, 2.0),
+                      ("(2, 1, 0.3)", 60.0, 1.5), ("(20, 0.5, 5)", 30.0, 20.0),
+                      ("(50, 0.2, 0.1)", 30.0, 1.1)]
+    independence(bvp_cases)
+    threshold([(paper, 18.0), (paper, 24.0), (paper, 60.0), ("(50, 0.2, 0.1)", 30.0),
+               ("(2, 1, 0.3)", 45.0)])
+    if not args.quick:
+        coverage()
+
+
+if __name__ == "__main__":
+    main()
