@@ -32,7 +32,11 @@ from stzgran.reference import _cubic_root, _problem, _Problem
 #: residual control stalls on rounding and runs out of nodes.
 BVP_TOLERANCES = (1e-3, 1e-6, 1e-8, 1e-9, 1e-10)
 #: Node cap of one solve_bvp run (a run that needs more has stalled on rounding).
-_MAX_NODES = 20000
+_MAX_NODES = 8000
+#: The change between the last two tolerances can understate the last run's error (the
+#: runs share most of their mesh): measured up to 1.5x at 24°, 2 H_stop, tolerances 1e-8
+#: and 1e-9, against the Nyström route. The estimate is this many times the change.
+_SAFETY = 10.0
 #: Rounding floor of the relative estimates.
 _FLOOR = 1e-14
 _KEYS = ("u_surface", "T_base", "Delta_base")
@@ -146,8 +150,12 @@ def _initial_guess(prob: _Problem):
 
 
 def bvp_reference(theta_deg, H, params: STZParameters, *, tolerances=BVP_TOLERANCES) -> BVPResult:
-    """u(H), T(0), Δ(0) by solve_bvp at each tolerance; the estimate is the change between
-    the last two (relative), never below _FLOOR. Status ``"converged"`` or the failure."""
+    """u(H), T(0), Δ(0) by solve_bvp at each tolerance in turn.
+
+    The runs stop at the first tolerance solve_bvp cannot meet; the relative estimate is
+    _SAFETY times the change between the last two that did, never below _FLOOR. Status
+    ``"converged"``, or ``"failed"`` when fewer than two tolerances were met.
+    """
     prob = _problem(theta_deg, float(H), params)
     guess = _initial_guess(prob)
     values, nodes, message = [], 0, ""
@@ -166,6 +174,6 @@ def bvp_reference(theta_deg, H, params: STZParameters, *, tolerances=BVP_TOLERAN
     if len(values) < 2:
         return BVPResult(math.nan, math.nan, math.nan, {}, "failed", nodes, message)
     last, prev = values[-1], values[-2]
-    est = {k: max(abs(last[k] - prev[k]) / abs(last[k]), _FLOOR) for k in _KEYS}
+    est = {k: max(_SAFETY * abs(last[k] - prev[k]) / abs(last[k]), _FLOOR) for k in _KEYS}
     return BVPResult(last["u_surface"], last["T_base"], last["Delta_base"], est, "converged",
                      nodes, f"tol {last['tol']:g} reached; " + message, tuple(values))
