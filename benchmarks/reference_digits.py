@@ -3,7 +3,7 @@
 1. Settling: u(H), T(0), Δ(0) at each rung of the Nyström ladder (p nodes per element),
    for a few cases, with the estimate and the wall time of the whole solve.
 2. Independence: the Nyström route against scipy solve_bvp on the ODE form (a different
-   discretisation and normalisation, stzgran.reference_bvp): relative differences and
+   discretisation and normalisation, stzgran.reference_checks): relative differences and
    both estimates; "agree" means difference ≤ the sum of the two estimates.
 3. Threshold: near H_stop, b/(A κ1 − 1) extrapolated to H → H_stop (quadratic through
    H/H_stop − 1 = 1e-6, 2e-6, 3e-6), against the first-order perturbation coefficient computed by adaptive
@@ -27,8 +27,8 @@ sys.path.insert(0, str(ROOT))
 
 from stzgran.parameters import STZParameters  # noqa: E402
 from stzgran.physics import coulomb_angle, hstop_exact  # noqa: E402
-from stzgran.reference import reference_profile, threshold_coefficient  # noqa: E402
-from stzgran.reference_bvp import bvp_reference  # noqa: E402
+from stzgran.reference import reference_profile  # noqa: E402
+from stzgran.reference_checks import bvp_reference, threshold_coefficient  # noqa: E402
 
 KEYS = ("u_surface", "T_base", "Delta_base")
 LABELS = ("u(H)", "T(0)", "Δ(0)")

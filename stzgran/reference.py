@@ -1,38 +1,25 @@
 """Independent high-order reference for the steady nonlocal profile on an incline.
 
-Shares no discretisation with :mod:`stzgran.numerics.steady` (no mesh, kernel matrix or
-quadrature of it is used): it exists to measure that solver's errors. ρg = 1; lengths in
-the unit of ℓ; u(0) = 0, du/dy = 2 ε̇.
+It exists to measure the errors of :mod:`stzgran.numerics.steady` and shares no
+discretisation with it (no mesh, kernel matrix, quadrature or solver of it is used). Units:
+ρg = 1, lengths in the unit of ℓ, u(0) = 0 and du/dy = 2 ε̇.
 
-Formulation
------------
-With ζ = tan θ, τ = tanh(μζ), c = cosh(μζ), g = E0 (σ/α)^{1/3}, σ = (H − y) sin θ and
-A = γζτ (:func:`stzgran.physics.linear_gain`), write ε̇ = a φ, ω = a ψ, ψ = ζ K[φ],
-b = a^{2/3}, K the kernel (1/2ℓ) e^{−|y−y'|/ℓ} on [0, H]. The per-depth equation
-ε̇^{2/3} = g (s − c ε̇/(γω)) becomes, for Δ = φ/(γψ) = m³,
+Use :func:`reference_profile` (θ, H, parameters, ``digits``) → :class:`ReferenceResult`:
+u(H), T(0), Δ(0), their relative error estimates, the refinement ladder, and the profiles
+at any heights (:meth:`ReferenceResult.fields`).
 
-    m³ + β m² = τ,   β = b (γψ)^{2/3} / (g c),                              (1)
-
-one positive root. With δ = τ − Δ = β m², φ = γψΔ = A K[φ] − γψδ. Let e1 be the
-kernel's exact principal eigenfunction on [0, H] (K e1 = κ1 e1, e1 = cos(k(y − H/2)),
-tan(kH/2) = 1/(kℓ)) and split φ = e1 + χ with ∫ e1 χ dy = 0. Then
-
-    χ − A K[χ] − (A κ1 − 1) e1 + γ ψ δ(ψ, b) = 0,   ψ = ζ (κ1 e1 + K[χ]).    (2)
-
-K is never applied to e1 numerically, and the defect A κ1(H) − 1, which is O(H/H_stop − 1)
-near the threshold, is evaluated in 40-digit arithmetic: the discretisation and rounding
-errors are then relative to χ, and b keeps its relative accuracy as H → H_stop (b → 0
-linearly). Because K is symmetric and K e1 = κ1 e1, errors of size ε in the stored values
-of e1 change b only by O(ε b).
-
-Nyström discretisation: :mod:`stzgran.reference_nystrom`. Newton's method on (2) with
-the bordered normalisation row; fields at any y from the Nyström interpolant of (2).
-
-Cross-check (route ``"bvp"``)
-----------------------------
-scipy ``solve_bvp`` on the ODE form ψ − ℓ²ψ'' = ζφ with Robin conditions ℓψ' = ψ at
-y = 0 and ℓψ' = −ψ at y = H, state [ψ, ℓ dψ/dy, ∫φ dy] in t, unknown parameter b and the
-normalisation ∫_0^H φ dy = H (a different normalisation from the Nyström route).
+- The formulation (the per-depth algebra, and the split of the strain-rate shape around
+  the kernel's exact principal mode, which keeps full relative accuracy of the amplitude
+  as H → H_stop) is in :mod:`stzgran.reference_model`.
+- The discretisation: Gauss–Legendre spectral elements in t, y = H(1 − t²), graded
+  towards the surface and the base, with product integration of the kernel
+  (:mod:`stzgran.reference_nystrom`). Newton's method on the bordered system (2) of
+  :mod:`stzgran.reference_model`; fields at any y from the Nyström interpolant.
+- The estimate: each rung of :data:`LADDER` (p nodes per element) starts from the previous
+  solution; the estimate is the relative change between the last two rungs (the error of
+  the coarser one: convergence is geometric in p), never below :data:`_FLOOR`.
+- Independent checks (solve_bvp on the ODE form; the threshold amplitude by quadrature):
+  :mod:`stzgran.reference_checks`.
 """
 
 from __future__ import annotations
@@ -44,9 +31,11 @@ import numpy as np
 
 from stzgran.errors import InputError
 from stzgran.parameters import STZParameters
-from stzgran.physics import check_angle, hstop_exact, linear_gain, stress_ratio
+from stzgran.reference_model import (
+    _eigenfunction, _local_relations, _Problem, _problem, _rate_coefficient,
+)
 from stzgran.reference_nystrom import (
-    _gauss, _integral_from_base, _interpolate, _kernel_rows, _mesh, _Mesh, _Points,
+    _integral_from_base, _interpolate, _kernel_rows, _mesh, _Mesh, _Points,
 )
 
 #: Refinement ladder: (nodes per element p, surface grading ratio in t, base grading
@@ -59,110 +48,7 @@ _NEWTON_MAX = 60
 _FLOOR = 2e-15
 
 
-# ---------------------------------------------------------------------------- problem
-
-
-@dataclass(frozen=True)
-class _Problem:
-    theta_deg: float
-    H: float
-    zeta: float
-    sin_t: float
-    A: float
-    tau: float
-    cosh: float
-    gamma: float
-    ell: float
-    E0: float
-    alpha: float
-    hstop: float
-    k: float
-    kappa1: float
-    defect: float
-
-
-def _defect(A, H, ell):
-    """A κ1(H) − 1 to full double precision (40-digit evaluation of the eigenvalue)."""
-    try:
-        import mpmath
-    except ImportError:  # pragma: no cover - mpmath ships with the test extra
-        mpmath = None
-    from scipy.optimize import brentq
-    beta = H / (2.0 * ell)
-    x = brentq(lambda x: x * math.sin(x) - beta * math.cos(x), 0.0, math.pi / 2,
-               xtol=1e-16, rtol=1e-15)
-    if mpmath is None:
-        z = 2.0 * x * ell / H
-        return A / (1.0 + z * z) - 1.0, x
-    with mpmath.workdps(40):
-        # Newton polish of x sin x = β cos x from the double root (quadratic: 2 steps).
-        beta = mpmath.mpf(H) / (2 * mpmath.mpf(ell))
-        x = mpmath.mpf(x)
-        for _ in range(3):
-            s, c = mpmath.sin(x), mpmath.cos(x)
-            x -= (x * s - beta * c) / (s + x * c + beta * s)
-        z = 2 * x * mpmath.mpf(ell) / mpmath.mpf(H)
-        return float(mpmath.mpf(A) / (1 + z * z) - 1), float(x)
-
-
-def _problem(theta_deg, H, params: STZParameters) -> _Problem:
-    check_angle(theta_deg)
-    if not (isinstance(H, (int, float)) and math.isfinite(H) and H > 0):
-        raise InputError(f"layer height H must be finite and positive, got {H!r}")
-    zeta = float(stress_ratio(theta_deg))
-    A = float(linear_gain(zeta, params))
-    hstop = float(hstop_exact(theta_deg, params))
-    if not H > hstop:
-        raise InputError(f"H = {H:g} ≤ H_stop(θ = {theta_deg:g}°) = {hstop:.6g}: the layer "
-                         "is jammed and has no flowing profile; give H > H_stop")
-    defect, x = _defect(A, float(H), params.ell)
-    k = 2.0 * x / H
-    mz = params.mu * zeta
-    return _Problem(float(theta_deg), float(H), zeta, math.sin(math.radians(theta_deg)), A,
-                    math.tanh(mz), math.cosh(mz), params.gamma, params.ell, params.E0,
-                    params.alpha, hstop, k, 1.0 / (1.0 + (k * params.ell) ** 2), defect)
-
-
-def _cubic_root(beta, tau):
-    """Positive root m of m³ + β m² = τ (β of any sign), by Newton from an upper bound."""
-    beta = np.asarray(beta, dtype=float)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        up_pos = np.minimum(np.cbrt(tau), np.where(beta > 0, np.sqrt(tau / beta), np.inf))
-    m = np.where(beta >= 0, up_pos, -beta + np.cbrt(tau))
-    for _ in range(100):
-        f = m * m * (m + beta) - tau
-        step = f / (m * (3.0 * m + 2.0 * beta))
-        m = m - step
-        if np.all(np.abs(step) <= 1e-16 * m):
-            break
-    return m
-
-
-def _local_relations(prob: _Problem, psi, b, g):
-    """Δ, δ = τ − Δ and the derivatives of G = γψδ for nodes with rate coefficient g > 0."""
-    gp = prob.gamma * psi
-    beta1 = np.cbrt(gp) ** 2 / (g * prob.cosh)
-    beta = b * beta1
-    m = _cubic_root(beta, prob.tau)
-    delta = beta * m * m
-    dd = 3.0 * m ** 3 / (3.0 * m + 2.0 * beta)  # ∂δ/∂β
-    dG_dpsi = prob.gamma * (delta + (2.0 / 3.0) * beta * dd)
-    dG_db = gp * dd * beta1
-    return m ** 3, delta, dG_dpsi, dG_db
-
-
-def _rate_coefficient(prob: _Problem, z):
-    """g = E0 (σ/α)^{1/3} at depth z = H − y (σ = z sin θ)."""
-    return prob.E0 * np.cbrt(np.asarray(z) * prob.sin_t / prob.alpha)
-
 # --------------------------------------------------------------------- Nyström solve
-
-
-def _eigenfunction(prob: _Problem, pts: _Points):
-    """The kernel's principal eigenfunction cos(k (y − H/2)) (unit value at mid-height)."""
-    return np.cos(prob.k * np.where(pts.y <= 0.5 * prob.H, pts.y - 0.5 * prob.H,
-                                    0.5 * prob.H - pts.z))
-
 
 @dataclass(frozen=True)
 class _Level:
@@ -459,28 +345,3 @@ def reference_quantities(theta_deg, H, params: STZParameters, *, digits: int = 1
     r = reference_profile(theta_deg, H, params, digits=digits)
     return {"u_surface": r.u_surface, "T_base": r.T_base, "Delta_base": r.Delta_base,
             "error_estimate": dict(r.error_estimate), "status": r.status}
-
-
-def threshold_coefficient(theta_deg, params: STZParameters) -> float:
-    """lim b/(A κ1 − 1) as H → H_stop, from first-order perturbation theory.
-
-    Projecting (2) on e1 with χ → 0 and δ ≈ β τ^{2/3} (b → 0) gives
-    b/(A κ1 − 1) → ∫ e1² dy / ∫ e1 (γζκ1 e1)^{5/3} τ^{2/3}/(g c) dy at H = H_stop, with
-    κ1 = 1/A there. Evaluated by adaptive quadrature (scipy quad, H − y = w³ removing the
-    g ∝ (H − y)^{1/3} singularity): independent of the Nyström discretisation.
-    """
-    from scipy.integrate import quad
-
-    zeta = float(stress_ratio(theta_deg))
-    A = float(linear_gain(zeta, params))
-    H = float(hstop_exact(theta_deg, params))
-    if not math.isfinite(H):
-        raise InputError(f"θ = {theta_deg:g}° is at or below the Coulomb angle: no threshold")
-    k = 2.0 * math.sqrt(A - 1.0) / (2.0 * params.ell)   # kℓ = q at the threshold
-    mz = params.mu * zeta
-    coef = params.E0 * (math.sin(math.radians(theta_deg)) / params.alpha) ** (1.0 / 3.0)
-    mode = quad(lambda w: 3.0 * w * math.cos(k * (0.5 * H - w ** 3)) ** (8.0 / 3.0) / coef,
-                0.0, H ** (1.0 / 3.0), epsabs=0.0, epsrel=1e-13, limit=200)[0]
-    norm = 0.5 * H + math.sin(k * H) / (2.0 * k)
-    return norm * math.cosh(mz) / ((params.gamma * zeta / A) ** (5.0 / 3.0)
-                                   * math.tanh(mz) ** (2.0 / 3.0) * mode)

@@ -8,8 +8,8 @@ import pytest
 from stzgran.errors import InputError
 from stzgran.parameters import STZParameters
 from stzgran.physics import hstop_exact, local_profile
-from stzgran.reference import reference_profile, threshold_coefficient
-from stzgran.reference_bvp import bvp_reference
+from stzgran.reference import reference_profile
+from stzgran.reference_checks import bvp_reference, threshold_coefficient
 
 PAPER = STZParameters()
 EXTREME = STZParameters(gamma=50.0, mu=0.2, ell=0.1)

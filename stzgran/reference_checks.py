@@ -1,4 +1,5 @@
-"""Cross-check of :mod:`stzgran.reference` by scipy ``solve_bvp`` on the ODE form.
+"""Independent checks of :mod:`stzgran.reference`: solve_bvp on the ODE form, and the
+first-order amplitude at the threshold by quadrature (:func:`threshold_coefficient`).
 
 The kernel (1/2ℓ) e^{−|y−y'|/ℓ} on [0, H] is the Green's function of 1 − ℓ² d²/dy² with
 the Robin conditions ℓψ' = ψ at y = 0 and ℓψ' = −ψ at y = H, so ψ = ζ K[φ] solves
@@ -25,7 +26,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from stzgran.parameters import STZParameters
-from stzgran.reference import _cubic_root, _problem, _Problem
+from stzgran.errors import InputError
+from stzgran.physics import hstop_exact, linear_gain, stress_ratio
+from stzgran.reference_model import _cubic_root, _problem, _Problem
 
 #: Collocation tolerances, tightened in turn (each run starts from the last); the estimate
 #: is the change between the last two that converged. Measured: below ~1e-10 solve_bvp's
@@ -177,3 +180,28 @@ def bvp_reference(theta_deg, H, params: STZParameters, *, tolerances=BVP_TOLERAN
     est = {k: max(_SAFETY * abs(last[k] - prev[k]) / abs(last[k]), _FLOOR) for k in _KEYS}
     return BVPResult(last["u_surface"], last["T_base"], last["Delta_base"], est, "converged",
                      nodes, f"tol {last['tol']:g} reached; " + message, tuple(values))
+
+
+def threshold_coefficient(theta_deg, params: STZParameters) -> float:
+    """lim b/(A κ1 − 1) as H → H_stop, from first-order perturbation theory.
+
+    Projecting (2) on e1 with χ → 0 and δ ≈ β τ^{2/3} (b → 0) gives
+    b/(A κ1 − 1) → ∫ e1² dy / ∫ e1 (γζκ1 e1)^{5/3} τ^{2/3}/(g c) dy at H = H_stop, with
+    κ1 = 1/A there. Evaluated by adaptive quadrature (scipy quad, H − y = w³ removing the
+    g ∝ (H − y)^{1/3} singularity): independent of the Nyström discretisation.
+    """
+    from scipy.integrate import quad
+
+    zeta = float(stress_ratio(theta_deg))
+    A = float(linear_gain(zeta, params))
+    H = float(hstop_exact(theta_deg, params))
+    if not math.isfinite(H):
+        raise InputError(f"θ = {theta_deg:g}° is at or below the Coulomb angle: no threshold")
+    k = 2.0 * math.sqrt(A - 1.0) / (2.0 * params.ell)   # kℓ = q at the threshold
+    mz = params.mu * zeta
+    coef = params.E0 * (math.sin(math.radians(theta_deg)) / params.alpha) ** (1.0 / 3.0)
+    mode = quad(lambda w: 3.0 * w * math.cos(k * (0.5 * H - w ** 3)) ** (8.0 / 3.0) / coef,
+                0.0, H ** (1.0 / 3.0), epsabs=0.0, epsrel=1e-13, limit=200)[0]
+    norm = 0.5 * H + math.sin(k * H) / (2.0 * k)
+    return norm * math.cosh(mz) / ((params.gamma * zeta / A) ** (5.0 / 3.0)
+                                   * math.tanh(mz) ** (2.0 / 3.0) * mode)
