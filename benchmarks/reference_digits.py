@@ -17,10 +17,15 @@ one core; ``--quick`` skips the coverage sweep and most solve_bvp cases, ~30 s).
 
 import argparse
 import math
+import os
 import statistics
 import sys
 import time
 from pathlib import Path
+
+# One BLAS thread: the machine is shared, and a threaded LAPACK call spinning on a busy
+# core costs more than it saves at these sizes (N ≤ ~700). Set before numpy is imported.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -144,6 +149,8 @@ def main():
     parser.add_argument("--quick", action="store_true", help="skip the coverage sweep")
     args = parser.parse_args()
     paper = "paper (10.23, 0.98, 0.99)"
+    print(f"OPENBLAS_NUM_THREADS={os.environ['OPENBLAS_NUM_THREADS']}, "
+          f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f}; digits asked: {DIGITS}\n")
     settling([(paper, 24.0, 1 + 1e-6), (paper, 24.0, 2.0), (paper, 24.0, 1e4),
               ("(50, 0.2, 0.1)", 30.0, 1e3)])
     bvp_cases = [(paper, 24.0, 1.01), (paper, 24.0, 2.0), (paper, 30.0, 20.0)]
