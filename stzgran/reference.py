@@ -42,8 +42,12 @@ from stzgran.reference_nystrom import (
 #: ratio in y). Measured at 24° (1.1 … 1e4 H_stop), against p = 28: relative errors
 #: ≤ 2e-11 at p = 8, ≤ 1e-14 at p = 12; convergence is geometric in p.
 LADDER = ((8, 0.35, 1.6), (12, 0.35, 1.6), (16, 0.35, 1.6), (20, 0.35, 1.6), (24, 0.35, 1.6))
+#: Newton stops when a step changes χ and b by less than this (relative).
 _NEWTON_STEP_TOL = 1e-15
 _NEWTON_MAX = 60
+#: A rung whose final residual of (2) (O(1) terms, at rounding ~1e-16 when converged)
+#: exceeds this did not converge: its values are not used for an estimate.
+_RESIDUAL_TOL = 1e-12
 #: Rounding floor of the relative error estimates (a few ulps of the assembled sums).
 _FLOOR = 2e-15
 
@@ -177,7 +181,7 @@ def _at(prob: _Problem, y) -> _Points:
     y = np.atleast_1d(np.asarray(y, dtype=float))
     if np.any(~np.isfinite(y)) or np.any((y < 0) | (y > prob.H)):
         raise InputError(f"heights y must lie in [0, H = {prob.H:g}]")
-    z = np.where(y >= 0.5 * prob.H, prob.H - y, prob.H - y)
+    z = prob.H - y                 # exact near the surface (Sterbenz), where it matters
     t = np.sqrt(z / prob.H)
     s = (y / prob.H) / (1.0 + t)
     return _Points(t, s, y, z)
@@ -219,7 +223,8 @@ class ReferenceResult:
         below the rounding floor _FLOOR.
     ladder : tuple of dict
         Each rung solved: ``{"p", "N", "elements", "u_surface", "T_base", "Delta_base",
-        "newton_iterations"}``.
+        "newton_iterations", "newton_residual"}``. A rung whose Newton residual exceeds
+        _RESIDUAL_TOL ends the ladder with infinite estimates.
     digits : int
         Digits asked for; ``status`` is ``"converged"`` when every estimate ≤ 10^−digits,
         ``"tolerance-not-met"`` otherwise.
@@ -305,7 +310,8 @@ def reference_profile(theta_deg, H, params: STZParameters, *, digits: int = 12,
         Layer height (length unit of ℓ), H > H_stop(θ).
     params : STZParameters
     digits : int
-        Relative accuracy asked, 10^−digits, for u(H), T(0) and Δ(0).
+        Relative accuracy asked, 10^−digits, for u(H), T(0) and Δ(0) (1 … 16; above 14
+        the rounding floor _FLOOR = 2e-15 makes the status ``"tolerance-not-met"``).
     ladder : sequence of (p, surface_ratio, base_ratio)
         Rungs tried in order (each starts from the previous solution); stops at the first
         rung whose estimate meets the target.
@@ -314,6 +320,9 @@ def reference_profile(theta_deg, H, params: STZParameters, *, digits: int = 12,
     -------
     ReferenceResult
     """
+    if not (isinstance(digits, int) and 1 <= digits <= 16) or not ladder:
+        raise InputError(f"digits must be an integer from 1 to 16 and the ladder non-empty, "
+                         f"got digits = {digits!r}")
     H = float(H)
     prob = _problem(theta_deg, H, params)
     target = 10.0 ** (-digits)
@@ -324,7 +333,14 @@ def reference_profile(theta_deg, H, params: STZParameters, *, digits: int = 12,
         vals = _quantities(prob, level)
         rungs.append({"p": spec[0], "N": level.mesh.nodes.t.size,
                       "elements": level.mesh.elements, **vals,
-                      "newton_iterations": level.iterations})
+                      "newton_iterations": level.iterations,
+                      "newton_residual": level.residual})
+        if level.residual > _RESIDUAL_TOL:
+            # Newton did not converge on this rung: no estimate, and do not go on from it.
+            estimate = {k: math.inf for k in _QUANTITIES}
+            values.append(vals)
+            previous = level
+            break
         if values:
             estimate = {k: max(abs(vals[k] - values[-1][k]) / abs(vals[k]), _FLOOR)
                         for k in _QUANTITIES}

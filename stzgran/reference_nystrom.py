@@ -1,17 +1,14 @@
 """Spectral-element Nyström quadrature in t, y = H(1 − t²), for :mod:`stzgran.reference`.
 
-Nyström discretisation (route ``"nystrom"``)
--------------------------------------------
 The variable t with y = H(1 − t²) makes ε̇ ∝ √(H − y) = √H t smooth. [0, 1] in t is split
 into elements graded geometrically towards the surface (t → 0) and, in y, towards the base
 boundary layer; each carries p Gauss–Legendre nodes. K[χ] at a node is integrated element
 by element: by the element's own Gauss rule where the kernel is smooth and slowly varying
-across it, otherwise (the element containing the node, or one wider than ℓ within 50 ℓ)
-by product integration: the element is cut at the node and at the distances
+across it (a bound of that rule's error below 1e-18), otherwise (the element containing
+the node, or a wide one within 50 ℓ) by product integration: the element is cut at the node and at the distances
 ℓ·:data:`_BREAKS`, and Gauss–Legendre of :data:`_SUB_NODES` points on each piece
 integrates the exponential times the element's degree-(p − 1) interpolant of χ (error
-below 1e-16 relative). Newton's method on (2) with the bordered normalisation row.
-Fields at any y come from the Nyström interpolant (2) evaluated there.
+below 1e-16 relative).
 """
 
 from __future__ import annotations
@@ -30,9 +27,6 @@ _BREAKS = np.array([0.0, 0.5, 1.0, 2.0, 3.0, 4.5, 6.5, 9.0, 12.0, 16.0, 21.0, 27
 _CUTOFF = 50.0
 #: Gauss points per product-integration piece.
 _SUB_NODES = 16
-#: An element wider than this many ℓ (in y) is integrated by product integration near a
-#: target even when it does not contain it.
-_NATIVE_WIDTH = 1.0
 #: Smallest surface breakpoint in t (the surface layer of width ~b^{3/2} in t below it
 #: changes ∫φ by < 1e-14 relative).
 _T_MIN = 1e-7
