@@ -9,9 +9,11 @@
    H/H_stop − 1 = 1e-6, 2e-6, 3e-6), against the first-order perturbation coefficient computed by adaptive
    quadrature (scipy quad) of the exact threshold mode.
 4. Coverage: every θ × H/H_stop case of the grid for several parameter sets: how many
-   reach the asked digits, the largest estimate, the largest and median wall time.
+   reach the asked digits, the largest estimate, the largest and median wall time, and
+   how many agree with a second ladder on another mesh family (OTHER_LADDER) within the
+   sum of the two estimates (the worst difference / that sum is printed).
 
-Run from the repository root: ``python benchmarks/reference_digits.py`` (about 3 min on
+Run from the repository root: ``python benchmarks/reference_digits.py`` (about 4 min on
 one core; ``--quick`` skips the coverage sweep and most solve_bvp cases, ~30 s).
 """
 
@@ -47,6 +49,8 @@ PARAMETER_SETS = {
 THETAS = (18.0, 20.0, 24.0, 30.0, 45.0, 60.0)
 RATIOS = (1 + 1e-6, 1 + 1e-5, 1 + 1e-4, 1.001, 1.01, 1.1, 1.5, 2.0, 5.0, 20.0, 1e3, 1e4)
 DIGITS = 12
+#: A second ladder on another mesh family (finer surface grading, coarser base grading).
+OTHER_LADDER = ((14, 0.5, 1.3), (20, 0.5, 1.3))
 
 
 def timed(f, *a, **k):
@@ -122,15 +126,16 @@ def threshold(cases):
 
 def coverage():
     print(f"## 4. Coverage: every case asked to {DIGITS} digits\n")
-    print("| parameters | Φ (°) | cases | converged | max estimate | max time | median time |")
-    print("|---|---|---|---|---|---|---|")
+    print("| parameters | Φ (°) | cases | converged | max estimate | max time | median time | "
+          "within estimates of the other ladder | worst diff / estimates |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for name, params in PARAMETER_SETS.items():
         phi = coulomb_angle(params)
         thetas = [th for th in THETAS if th > phi + 0.05]
         if not thetas or thetas[0] > 20.0:
             # Add an angle close to the Coulomb angle, where the base layer is longest.
             thetas = sorted({round(phi + 0.5, 2), *thetas})
-        est, times, ok, n = [], [], 0, 0
+        est, times, ok, n, covered, worst = [], [], 0, 0, 0, 0.0
         for theta in thetas:
             hs = hstop_exact(theta, params)
             for ratio in RATIOS:
@@ -139,8 +144,14 @@ def coverage():
                 ok += res.converged
                 est.append(max(res.error_estimate.values()))
                 times.append(dt)
+                other = reference_profile(theta, ratio * hs, params, digits=15,
+                                          ladder=OTHER_LADDER)
+                ratios = [abs(getattr(res, k) / getattr(other, k) - 1.0)
+                          / (res.error_estimate[k] + other.error_estimate[k]) for k in KEYS]
+                covered += max(ratios) <= 1.0
+                worst = max(worst, *ratios)
         print(f"| {name} | {phi:.4f} | {n} | {ok} | {max(est):.1e} | {max(times):.2f} s | "
-              f"{statistics.median(times):.2f} s |")
+              f"{statistics.median(times):.2f} s | {covered} | {worst:.2f} |")
     print()
 
 

@@ -140,16 +140,30 @@ def test_profiles_at_any_height_agree_between_ladders_and_with_the_end_values():
         res.fields([H * 1.01])
 
 
+def test_bad_digits_are_refused():
+    with pytest.raises(InputError):
+        reference_profile(24.0, 5.0, PAPER, digits=0)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("params", [PAPER, STZParameters(gamma=5.0, mu=2.0, ell=1.5),
                                     STZParameters(gamma=2.0, mu=1.0, ell=0.3),
                                     STZParameters(gamma=20.0, mu=0.5, ell=5.0), EXTREME])
-def test_every_case_of_the_grid_reaches_twelve_digits(params):
+def test_every_case_of_the_grid_reaches_twelve_digits_within_its_estimate(params):
+    """θ above Φ (plus Φ + 0.5° when Φ > 20°) × H/H_stop from 1 + 1e-6 to 1e4: 12 digits,
+    and the estimate covers the difference from the other ladder."""
     from stzgran.physics import coulomb_angle
     phi = coulomb_angle(params)
     thetas = [th for th in (18.0, 20.0, 24.0, 30.0, 45.0, 60.0) if th > phi + 0.05]
+    if thetas[0] > 20.0:
+        thetas = sorted({round(phi + 0.5, 2), *thetas})
     ratios = (1 + 1e-6, 1 + 1e-5, 1 + 1e-4, 1.001, 1.01, 1.1, 1.5, 2.0, 5.0, 20.0, 1e3, 1e4)
     for theta in thetas:
         for ratio in ratios:
-            res = reference_profile(theta, H_at(theta, ratio, params), params)
+            H = H_at(theta, ratio, params)
+            res = reference_profile(theta, H, params)
             assert res.converged, (theta, ratio, res.error_estimate)
+            other = reference_profile(theta, H, params, digits=15, ladder=OTHER_LADDER)
+            for k in KEYS:
+                diff = abs(getattr(res, k) / getattr(other, k) - 1.0)
+                assert diff <= res.error_estimate[k] + other.error_estimate[k], (theta, ratio, k)
