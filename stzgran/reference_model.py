@@ -52,19 +52,24 @@ class _Problem:
     defect: float
 
 
-def _defect(A, H, ell):
-    """A κ1(H) − 1 to full double precision (40-digit evaluation of the eigenvalue)."""
+def _mpmath():
+    """mpmath, which the reference needs for its 40-digit evaluations (no silent fallback:
+    double precision would cost digits near H_stop without the estimate knowing)."""
     try:
         import mpmath
-    except ImportError:  # pragma: no cover - mpmath ships with the test extra
-        mpmath = None
+    except ImportError as exc:  # pragma: no cover - mpmath ships with the test extra
+        raise ImportError("stzgran.reference needs mpmath: pip install 'stzgran[test]'") from exc
+    return mpmath
+
+
+def _defect(A, H, ell):
+    """A κ1(H) − 1 to full double precision (40-digit evaluation of the eigenvalue), and
+    x = kH/2, the root in (0, π/2) of x tan x = H/(2ℓ)."""
     from scipy.optimize import brentq
+    mpmath = _mpmath()
     beta = H / (2.0 * ell)
     x = brentq(lambda x: x * math.sin(x) - beta * math.cos(x), 0.0, math.pi / 2,
                xtol=1e-16, rtol=1e-15)
-    if mpmath is None:
-        z = 2.0 * x * ell / H
-        return A / (1.0 + z * z) - 1.0, x
     with mpmath.workdps(40):
         # Newton polish of x sin x = β cos x from the double root (quadratic: 2 steps).
         beta = mpmath.mpf(H) / (2 * mpmath.mpf(ell))

@@ -19,6 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from stzgran.reference_model import _mpmath
+
 #: Product-integration cut points, in units of ℓ from the target (or the element's near
 #: end): pieces of ≤ 8ℓ keep e^{−x/ℓ} resolved by _SUB_NODES points to < 1e-16.
 _BREAKS = np.array([0.0, 0.5, 1.0, 2.0, 3.0, 4.5, 6.5, 9.0, 12.0, 16.0, 21.0, 27.0,
@@ -94,11 +96,8 @@ class _Mesh:
 def _gauss(p):
     """Gauss–Legendre nodes and weights on [−1, 1] polished in 40-digit arithmetic (numpy's
     carry errors up to ~3e-15 in the moments, visible at the digits this module aims at)."""
+    mpmath = _mpmath()
     x, w = np.polynomial.legendre.leggauss(p)
-    try:
-        import mpmath
-    except ImportError:  # pragma: no cover
-        return x, w
     xs, ws = [], []
     with mpmath.workdps(40):
         for x0 in x:
