@@ -294,7 +294,7 @@ def _quantities(prob: _Problem, level: _Level) -> dict:
     phi, _, Delta = _fields(prob, level, ends)
     phi_nodes = _eigenfunction(prob, level.mesh.nodes) + level.chi
     T0 = np.cbrt(prob.H * prob.sin_t / prob.alpha) ** 2 * level.b * np.cbrt(phi[1]) ** 2
-    return {"u_surface": 2.0 * level.b ** 1.5 * float(np.dot(level.mesh.q, phi_nodes)),
+    return {"u_surface": float(2.0 * level.b ** 1.5 * np.dot(level.mesh.q, phi_nodes)),
             "T_base": float(T0), "Delta_base": float(Delta[1])}
 
 
