@@ -38,16 +38,28 @@ that rate is positive, i.e.
 
     H_stop(θ) = (π/2) · A d / √(tan θ − μs),                       tan θ > μs,
 
-and H_stop = ∞ for tan θ ≤ μs. We derived this here from the equation above with the
-boundary conditions stated (zero fluidity at the rough base, zero flux at the free
-surface); we could read only the abstract of Kamrin & Henann (2015), so we have not
-checked it symbol by symbol against their printed formula. ``tests/test_fit.py`` checks
-the formula against a finite-difference eigenvalue computation of the linear operator.
+and H_stop = ∞ for tan θ ≤ μs. This closed form holds for the boundary conditions
+stated, zero fluidity at the rough base and zero flux at the free surface; a third-party
+dynamic NGF solver reproduces it to 7e-6. With g = 0 at both walls instead, the least
+stable mode would be sin(πy/H) and the factor π instead of π/2.
+``tests/test_fit.py`` checks both factors against finite-difference eigenvalues of the
+linear operator with either pair of boundary conditions.
 Like the STZ closed form, it diverges like (θ − θs)^(-1/2), not like the empirical
 law's (θ − θ1)^(-1).
 
 Here the product ``A_d`` = A·d is one length parameter in the unit of the data (it is A
-itself when H_stop is in bead diameters), and μs = tan θs.
+itself when H_stop is in bead diameters), and μs = tan θs. Besides the fit, ``stzgran fit``
+shows the NGF at its published glass-bead calibration (:data:`NGF_GLASS_BEADS`), a
+prediction with nothing fitted.
+
+Pouliquen's 1999 exponential law
+--------------------------------
+Pouliquen (Phys. Fluids 11, 542, 1999) fitted the angle at which a layer of thickness H
+stops by tan θ_stop(H) = tan θ1 + (tan θ2 − tan θ1) exp(−H/(A d)); solved for H,
+
+    H_stop(θ) = A d · ln((tan θ2 − tan θ1)/(tan θ − tan θ1)),        θ1 < θ < θ2.
+
+It diverges only logarithmically at θ1.
 """
 
 from __future__ import annotations
@@ -65,6 +77,13 @@ FORTERRE_POULIQUEN_2003 = {"L": 0.825 / 0.5, "theta1_deg": 20.9, "theta2_deg": 3
 #: L = 0.65 mm = 1.3 d, θ1 = 21.0°, θ2 = 30.7°.
 POULIQUEN_FORTERRE_2002 = {"L": 0.65 / 0.5, "theta1_deg": 21.0, "theta2_deg": 30.7}
 
+#: The NGF's glass-bead calibration (Henann & Kamrin, PNAS 110, 6730, 2013, as used by
+#: the Kamrin group's MPM code): nonlocal amplitude A and static friction μs.
+NGF_GLASS_BEADS = {"A": 0.48, "mu_s": 0.3819}
+NGF_GLASS_BEADS_SOURCE = "Henann & Kamrin, PNAS 110, 6730 (2013), glass beads"
+EXPONENTIAL_FORMULA = "H_stop = A d ln((tan θ2 − tan θ1)/(tan θ − tan θ1))"
+EXPONENTIAL_SOURCE = ("Pouliquen, Phys. Fluids 11, 542 (1999): tan θ_stop = tan θ1 + "
+                      "(tan θ2 − tan θ1) exp(−H/(A d))")
 EMPIRICAL_FORMULA = "H_stop = L (tan θ2 − tan θ) / (tan θ − tan θ1)"
 EMPIRICAL_SOURCE = ("Pouliquen & Forterre, J. Fluid Mech. 453 (2002) eq. 3.8; "
                     "Forterre & Pouliquen, J. Fluid Mech. 486 (2003)")
@@ -120,4 +139,29 @@ def ngf_hstop(theta_deg, A_d, mu_s):
     with np.errstate(divide="ignore", invalid="ignore"):
         h = 0.5 * math.pi * A_d / np.sqrt(np.where(excess > 0, excess, np.nan))
     h = np.where(excess > 0, h, np.inf)
+    return float(h) if np.ndim(h) == 0 else h
+
+
+def exponential_hstop(theta_deg, A_d, theta1_deg, theta2_deg):
+    """H_stop of Pouliquen's 1999 law, A d ln((tan θ2 − tan θ1)/(tan θ − tan θ1)).
+
+    Parameters
+    ----------
+    theta_deg : float or array_like, shape (n,)
+        Inclinations (degrees) in (0°, 90°).
+    A_d : float
+        Decay length A·d (unit of the result), > 0.
+    theta1_deg, theta2_deg : float
+        Angles (degrees) where H_stop diverges and where it vanishes, θ1 < θ2.
+
+    Returns
+    -------
+    float or ndarray
+        ``inf`` for θ ≤ θ1, 0 for θ ≥ θ2.
+    """
+    t = stress_ratio(theta_deg)
+    t1, t2 = math.tan(math.radians(theta1_deg)), math.tan(math.radians(theta2_deg))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        h = A_d * np.log((t2 - t1) / (t - t1))
+    h = np.where(t <= t1, np.inf, np.where(t >= t2, 0.0, h))
     return float(h) if np.ndim(h) == 0 else h

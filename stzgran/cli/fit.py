@@ -7,13 +7,17 @@ import click
 from stzgran.cli.common import Timer, out_option, parameter_options, report_written
 from stzgran.errors import InputError
 
-#: Parameters ``--fix``, ``--start`` and ``--bounds`` accept (H_stop depends on no other).
-FIT_NAMES = ("gamma", "mu", "ell")
+#: Names ``--fix``, ``--start`` and ``--bounds`` accept: the fit's coordinates, the
+#: Coulomb angle Φ (degrees), ℓ and μ (H_stop depends on nothing else).
+FIT_NAMES = ("phi", "ell", "mu")
 
 
 def _check_name(option, name):
     if name not in FIT_NAMES:
-        extra = " (E0, alpha and eps0 do not enter H_stop)" if name in ("E0", "alpha", "eps0") else ""
+        extra = (" (γ is not a coordinate of the fit: fix phi, the Coulomb angle in "
+                 "degrees, with mu; γ = 1/(tanΦ tanh(μ tanΦ)))" if name == "gamma" else
+                 " (E0, alpha and eps0 do not enter H_stop)"
+                 if name in ("E0", "alpha", "eps0") else "")
         raise InputError(f"{option} {name!r}: unknown or unfittable parameter; choose among "
                          f"{', '.join(FIT_NAMES)}{extra}")
 
@@ -29,7 +33,11 @@ def _number(option, item, text):
 
 
 def _assignments(option, items, allow_bare=False):
-    """Parse repeated NAME=VALUE items into a dict (bare NAME → None if allowed)."""
+    """Parse repeated NAME=VALUE items into a dict (bare NAME → None if allowed).
+
+    ``--fix mu=0`` and ``--fix mu=inf`` fix the μ limits; every other value must be
+    finite and positive.
+    """
     out = {}
     for item in items:
         name, sep, text = (s.strip() for s in item.partition("="))
@@ -42,8 +50,11 @@ def _assignments(option, items, allow_bare=False):
             out[name] = None
             continue
         value = _number(option, item, text)
-        if not (math.isfinite(value) and value > 0):
-            raise InputError(f"{option} {item!r}: value must be finite and positive")
+        limit_ok = option == "--fix" and name == "mu" and value >= 0
+        if not (limit_ok or (math.isfinite(value) and value > 0)):
+            raise InputError(f"{option} {item!r}: value must be finite and positive"
+                             + (" (mu may also be 0 or inf, the limits)"
+                                if option == "--fix" and name == "mu" else ""))
         out[name] = value
     return out
 
@@ -60,10 +71,20 @@ def _bounds(items):
         if name in out:
             raise InputError(f"--bounds: {name} given twice")
         lo, hi = _number("--bounds", item, lo_text), _number("--bounds", item, hi_text)
-        if not (0 <= lo < hi):
-            raise InputError(f"--bounds {item!r}: need 0 ≤ LO < HI")
+        if not (0 <= lo < hi) or math.isinf(lo):
+            raise InputError(f"--bounds {item!r}: need 0 ≤ LO < HI with LO finite")
+        if name == "phi" and hi > 90:
+            raise InputError(f"--bounds {item!r}: phi is an angle in degrees, below 90")
         out[name] = (lo, hi)
     return out
+
+
+def _fixed_values(fixed, params):
+    """Bare ``--fix NAME`` takes the --config value (phi: the Coulomb angle of γ, μ)."""
+    from stzgran.physics import coulomb_angle
+
+    config = {"phi": coulomb_angle(params), "ell": params.ell, "mu": params.mu}
+    return {k: (config[k] if v is None else v) for k, v in fixed.items()}
 
 
 @click.command()
@@ -74,103 +95,145 @@ def _bounds(items):
               help="Column holding θ in degrees.")
 @click.option("--hstop-col", default="hstop_d", show_default=True,
               help="Column holding H_stop (its unit becomes the unit of ℓ).")
+@click.option("--sigma-col", default=None, metavar="NAME",
+              help="Column of absolute uncertainties of H_stop (its unit, > 0): weighted "
+                   "fit, with χ²/dof and its p-value.")
+@click.option("--d", "bead_d", type=float, default=None, metavar="VALUE",
+              help="Bead diameter in the table's length unit (> 0): also report ℓ/d and "
+                   "the NGF A per grain.")
 @click.option("--fix", "fix_items", multiple=True, metavar="NAME[=VALUE]",
-              help="Hold gamma, mu or ell fixed (at VALUE, or at the --config value); "
+              help="Hold phi (Coulomb angle, degrees), ell or mu fixed, at VALUE or at "
+                   "the --config value; mu=0 and mu=inf are the two limit models; "
                    "repeatable.")
 @click.option("--start", "start_items", multiple=True, metavar="NAME=VALUE",
-              help="Start from this value (others from --config) instead of the "
-                   "built-in multi-start; repeatable.")
+              help="First start of phi, ell or mu (the scan over μ still runs); "
+                   "repeatable.")
 @click.option("--bounds", "bound_items", multiple=True, metavar="NAME=LO:HI",
-              help="Bounds of a free parameter (default gamma 0.01:1e5, mu 0.001:100, "
-                   "ell 0.001:1000); repeatable.")
+              help="Bounds of phi (degrees, default 0:θ_min), ell (default 0:inf) or "
+                   "mu (default 0:inf); repeatable.")
 @parameter_options
 @out_option
-def fit(data_file, theta_col, hstop_col, fix_items, start_items, bound_items, params, out_dir):
-    """Fit γ, μ, ℓ of the STZ H_stop(θ) to a table, with errors and comparisons.
+def fit(data_file, theta_col, hstop_col, sigma_col, bead_d, fix_items, start_items,
+        bound_items, params, out_dir):
+    """Fit the STZ H_stop(θ) to a table in the parameters it determines, Φ, ℓ and μ.
 
     Least squares on ln H_stop through the exact closed form H_stop = (2ℓ/q) arctan(1/q),
-    q = √(γ tanθ tanh(μ tanθ) − 1), from several starts that keep every data angle
-    above the Coulomb angle. Reports each parameter with its formal standard error,
-    the correlation matrix, the condition number and the parameter combinations the data
-    actually constrain; evaluates the paper's values (10.23, 0.98, 0.99) and fits two
-    comparison models on the same misfit measure, RMS of ln(H_model/H_data): the
-    empirical law L (tanθ2 − tanθ)/(tanθ − tanθ1) and the nonlocal granular fluidity
-    model, (π/2) A d/√(tanθ − μs).
+    q² = A − 1, A = tanθ tanh(μ tanθ)/(tanΦ tanh(μ tanΦ)), with Φ the Coulomb angle.
+    Reports Φ and ℓ with standard errors, μ with its 95 % profile-likelihood interval
+    over [0, ∞] (or the limit the data prefer, μ → 0: A = (tanθ/tanΦ)², μ → ∞:
+    A = tanθ/tanΦ), γ, μ, ℓ where finite, correlations and the condition number; a 95 %
+    pointwise band of H_stop(θ); and a comparison, on the same misfit, with the NGF
+    model, Pouliquen's rational and 1999 exponential laws, and the predictions of the
+    STZ paper's values and of the NGF's published glass-bead calibration.
 
     Writes fit.json (sidecar with all results), fit.csv (theta_deg, hstop_data,
-    hstop_model, residual, then each comparison model's H_stop) and fit.png.
+    hstop_model, residual, hstop_model_lo, hstop_model_hi, then the other models'
+    H_stop) and fit.png.
 
-    Example: stzgran fit --fix mu=0.98 --out results/
+    Example: stzgran fit --fix mu=0 --out results/
     """
+    from stzgran.io import data_checks
     from stzgran.io.data import load_hstop_table, mark_bundled
     from stzgran.io.output import OutputSet, sidecar
     from stzgran.studies.fit import FIT_METHOD, fit_study_figure, run_fit_study
 
-    fixed = _assignments("--fix", fix_items, allow_bare=True)
-    fixed = {k: (getattr(params, k) if v is None else v) for k, v in fixed.items()}
+    if bead_d is not None and not (math.isfinite(bead_d) and bead_d > 0):
+        raise InputError(f"--d {bead_d:g}: the bead diameter must be finite and positive")
+    data_checks.check_distinct_columns(**{"theta-col": theta_col, "hstop-col": hstop_col,
+                                          "sigma-col": sigma_col})
+    fixed = _fixed_values(_assignments("--fix", fix_items, allow_bare=True), params)
     start = _assignments("--start", start_items)
     bounds = _bounds(bound_items)
+    data_checks.check_file_size(data_file)
     table = mark_bundled(load_hstop_table(data_file, theta_col, hstop_col, min_rows=1))
+    data_checks.check_rows(table.theta_deg.size, table.source)
+    sigma = (None if sigma_col is None else
+             data_checks.load_sigma(table.source, sigma_col, table.theta_deg.size))
+    warnings = data_checks.sanity_warnings(table.theta_deg, table.hstop)
+    for line in warnings:
+        click.echo(f"Warning: {line}", err=True)
 
     with Timer() as timer:
-        study = run_fit_study(table, params, fixed=fixed, start=start, bounds=bounds)
-    stz, results = study.stz, study.results
+        study = run_fit_study(table, params, fixed=fixed, start=start, bounds=bounds,
+                              sigma=sigma, sigma_column=sigma_col, d=bead_d,
+                              warnings=warnings)
+    fig, words = fit_study_figure(study)
+    doc = sidecar("fit", study.fitted, method=FIT_METHOD, settings=study.settings,
+                  wall_time_s=timer.seconds, status="ok", results=study.results)
+    doc["figures"] = [{"file": "fit.png", **words}]
     with OutputSet(out_dir) as out:
         out.write_csv("fit.csv", study.frame)
-        out.save_figure("fit.png", fit_study_figure(study))
-        out.write_json("fit.json", sidecar(
-            "fit", study.fitted, method=FIT_METHOD, settings=study.settings,
-            wall_time_s=timer.seconds,
-            status="ok" if stz.success else "not converged", results=results))
+        out.save_figure("fit.png", fig)
+        out.write_json("fit.json", doc)
     report_written(out.written)
-    _print_summary(table, stz, results)
+    _print_summary(study)
 
 
-def _solver_note(entry):
-    notes = []
-    if not entry["success"]:
-        notes.append(f"did not converge: {entry['message']}")
-    bound = [k for k, d in entry["parameters"].items() if d.get("at_bound")]
-    if bound:
-        notes.append("at a bound: " + ", ".join(bound))
-    return f"  [{'; '.join(notes)}]" if notes else ""
-
-
-def _print_summary(table, stz, results):
+def _print_summary(study):
     from pathlib import Path
 
+    table, stz, results = study.table, study.stz, study.results
+    rep = stz.report
     data = results["data"]
     click.echo(f"data: {Path(table.source).name}, columns {table.theta_column}, "
                f"{table.hstop_column}; {data['n_points']} points"
                + ("  [sampled from an empirical fit law, not raw measurements]"
                   if table.bundled else ""))
-    click.echo("misfit: RMS of ln(H_model/H_data)")
-    parts = []
-    for name, value in stz.values.items():
-        sym = {"gamma": "γ", "mu": "μ", "ell": "ℓ"}[name]
-        if name in stz.fixed:
-            parts.append(f"{sym} = {value:.6g} (fixed)")
-        else:
-            flag = f" [at {stz.at_bound[name]} bound]" if name in stz.at_bound else ""
-            parts.append(f"{sym} = {value:.6g} ± {stz.std_errors[name]:.3g}{flag}")
-    click.echo(f"STZ fit:  {', '.join(parts)};  RMS {stz.rms:.4g}; "
-               f"Φ = {results['stz_fit']['coulomb_angle_deg']:.4g}°; "
-               f"status {stz.status} ({stz.message}), {stz.total_nfev} evaluations")
-    click.echo(f"  {stz.degeneracy.summary}")
-    paper = results["paper"]
-    click.echo(f"paper (γ, μ, ℓ) = (10.23, 0.98, 0.99): RMS {paper['rms_log_residual']:.4g}; "
-               f"Φ = {paper['coulomb_angle_deg']:.4g}°")
-    comp = results["comparison_models"]
-    emp = comp["empirical_law"]
-    if emp["fitted"]:
-        p = {k: d["value"] for k, d in emp["parameters"].items()}
-        click.echo(f"empirical law: L = {p['L']:.5g}, θ1 = {p['theta1_deg']:.5g}°, "
-                   f"θ2 = {p['theta2_deg']:.5g}°; RMS {emp['rms_log_residual']:.3g}"
-                   + ("  (the table was sampled from this law: fits to rounding)"
-                      if table.bundled else "") + _solver_note(emp))
-    ngf = comp["ngf"]
-    if ngf["fitted"]:
-        p = {k: d["value"] for k, d in ngf["parameters"].items()}
-        click.echo(f"NGF: A·d = {p['A_d']:.4g}, μs = {p['mu_s']:.4g} "
-                   f"(θs = {ngf['theta_s_deg']:.4g}°); RMS {ngf['rms_log_residual']:.4g}"
-                   + _solver_note(ngf))
+    fixed = rep.fixed or {}
+    phi = ("(fixed)" if "phi" in fixed else f"± {rep.coulomb_angle_stderr_deg:.2g}°")
+    ell = "(fixed)" if "ell" in fixed else f"± {rep.ell_stderr:.3g}"
+    flags = "".join(f"  [{'Φ' if k == 'phi' else 'ℓ'} at its {side} bound]"
+                    for k, side in (rep.at_bound or {}).items())
+    click.echo(f"STZ fit: Φ = {rep.coulomb_angle_deg:.5g}° {phi}, ℓ = {rep.ell:.5g} {ell}"
+               + flags)
+    click.echo(f"  {rep.statement()}")
+    finite = ", ".join(f"{sym} = {v:.5g}" for sym, v in
+                       (("γ", rep.gamma), ("μ", rep.mu_value), ("ℓ", rep.ell))
+                       if math.isfinite(v))
+    extra = ""
+    if rep.limit == "mu->0":
+        extra = f"; γ → ∞ with γμ = 1/tan²Φ = {results['identifiable']['gamma_mu']:.5g}"
+    elif rep.limit == "mu->inf":
+        extra = "; μ → ∞"
+    click.echo(f"  finite: {finite}{extra}")
+    misfit = f"  misfit: RMS ln(H_model/H_data) {stz.rms:.4g}"
+    if stz.weighted:
+        chi = results["goodness_of_fit"]
+        misfit += (f"; χ²/dof = {stz.cost:.4g}/{stz.dof} = {chi['chi2_per_dof']:.4g}, "
+                   f"p = {chi['chi2_pvalue']:.3g}" if stz.dof > 0 else "; no dof left")
+    click.echo(misfit)
+    names = {"phi": "Φ", "ln_ell": "ln ℓ", "m": "m(μ)"}
+    corr = stz.correlation
+    pairs = [f"{names[a]}–{names[b]} {corr[i, j]:+.3f}"
+             for i, a in enumerate(stz.cov_coordinates)
+             for j, b in enumerate(stz.cov_coordinates) if j > i]
+    click.echo(f"  correlations: {', '.join(pairs) if pairs else 'one coordinate'}; "
+               f"condition number {stz.condition_number:.3g} over "
+               f"({', '.join(names[c] for c in stz.cov_coordinates)}); "
+               f"{stz.nfev} evaluations")
+    bead = results["bead_diameter"]
+    if bead is not None and bead["from"] == "--d":
+        a = bead["ngf_A_per_grain"]
+        click.echo(f"  ℓ/d = {bead['ell_over_d']:.4g}"
+                   + (f"; NGF A per grain = {a:.4g}" if a is not None else ""))
+    click.echo("model comparison (same data, same misfit; p = parameters fitted, "
+               "0 = a prediction):")
+    width = max(len(e.name) for e in study.comparison)
+    click.echo(f"  {'model':<{width}}  p  {'RMS ln':>9}  {'AIC':>9}  {'BIC':>9}  "
+               f"{'LOO RMS':>9}")
+    for e in study.comparison:
+        loo = _g(e.loo_rms_log)
+        if e.loo_jammed and e.loo_jammed < e.n_points:
+            loo = f"{_g(e.loo_rms_finite).strip()} + {e.loo_jammed} ∞"
+        click.echo(f"  {e.name:<{width}}  {e.n_params}  {_g(e.rms_log)}  {_g(e.aic)}  "
+                   f"{_g(e.bic)}  {loo:>9}")
+    for e in study.comparison:
+        if e.note:
+            click.echo(f"  {e.name}: {e.note}")
+    if any(e.loo_jammed for e in study.comparison):
+        click.echo("  LOO 'x + k ∞': RMS x over the other points; at k points the model "
+                   "refitted without that point jams at every height there")
+
+
+def _g(x) -> str:
+    return f"{'∞' if x == math.inf else '-∞' if x == -math.inf else f'{x:.4g}':>9}"

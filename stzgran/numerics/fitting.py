@@ -192,6 +192,29 @@ def _ngf_model(theta_deg) -> _Model:
                   ("A_d", "mu_s"), frozenset({"A_d"}), log_h, dlog_h)
 
 
+def _exponential_model(theta_deg) -> _Model:
+    theta = np.asarray(theta_deg, dtype=float)
+    t = np.tan(np.radians(theta))
+    per_degree = math.pi / 180.0
+
+    def log_h(v):
+        return np.log(peers.exponential_hstop(theta, v["A_d"], v["theta1_deg"],
+                                              v["theta2_deg"]))
+
+    def dlog_h(v):
+        # ln H = ln A_d + ln G, G = ln((t2 − t1)/(t − t1)).
+        th1, th2 = math.radians(v["theta1_deg"]), math.radians(v["theta2_deg"])
+        t1, t2 = math.tan(th1), math.tan(th2)
+        g = np.log((t2 - t1) / (t - t1))
+        d1 = (1.0 / (t - t1) - 1.0 / (t2 - t1)) / g * per_degree / math.cos(th1) ** 2
+        d2 = 1.0 / ((t2 - t1) * g) * per_degree / math.cos(th2) ** 2
+        return np.column_stack([np.ones_like(t), d1 * v["theta1_deg"], d2 * v["theta2_deg"]])
+
+    return _Model("exponential_law", "exponential law (Pouliquen 1999)",
+                  peers.EXPONENTIAL_FORMULA, peers.EXPONENTIAL_SOURCE,
+                  ("A_d", "theta1_deg", "theta2_deg"), frozenset({"A_d"}), log_h, dlog_h)
+
+
 # --------------------------------------------------------------------------- results
 
 
@@ -337,6 +360,8 @@ def predict(result: FitResult, theta_deg):
         return peers.empirical_hstop(theta_deg, v["L"], v["theta1_deg"], v["theta2_deg"])
     if result.model == "ngf":
         return peers.ngf_hstop(theta_deg, v["A_d"], v["mu_s"])
+    if result.model == "exponential_law":
+        return peers.exponential_hstop(theta_deg, v["A_d"], v["theta1_deg"], v["theta2_deg"])
     raise ValueError(f"unknown model {result.model!r}")
 
 
@@ -386,12 +411,12 @@ def _usable(values) -> bool:
     return all(math.isfinite(v) and v > 0 for v in values.values())
 
 
-def _run_start(model, names, fixed, log_data, x0, lo, hi):
+def _run_start(model, names, fixed, log_data, x0, lo, hi, w=1.0):
     def fun(x):
         values = _from_x(model, names, x, fixed)
         if not _usable(values):
             return np.full(log_data.shape, np.inf)
-        return model.log_h(values) - log_data
+        return w * (model.log_h(values) - log_data)
 
     def jac(x):
         values = _from_x(model, names, x, fixed)
@@ -402,7 +427,7 @@ def _run_start(model, names, fixed, log_data, x0, lo, hi):
         for k, n in enumerate(names):
             if n not in model.log_params:
                 j[:, k] /= values[n]
-        return j
+        return np.asarray(w * np.ones(log_data.shape))[:, None] * j
 
     return least_squares(fun, x0, jac=jac, bounds=(lo, hi), method="trf", x_scale="jac",
                          ftol=FTOL, xtol=XTOL, gtol=GTOL, max_nfev=MAX_NFEV)
@@ -474,22 +499,26 @@ def _degeneracy_summary(directions, cond, degenerate) -> str:
     return text
 
 
-def _fit(model, theta, hstop, starts, fixed, bounds) -> FitResult:
+def _fit(model, theta, hstop, starts, fixed, bounds, weights=None) -> FitResult:
     names = tuple(n for n in model.names if n not in fixed)
     log_data = np.log(hstop)
+    w = np.ones_like(log_data) if weights is None else np.asarray(weights, dtype=float)
     lo, hi = _x_bounds(model, names, bounds)
     runs = []
     for start in starts:
         x0 = _inside(_to_x(model, names, start), lo, hi)
-        sol = _run_start(model, names, fixed, log_data, x0, lo, hi)
+        sol = _run_start(model, names, fixed, log_data, x0, lo, hi, w)
         runs.append((start, sol))
     _, best = min(runs, key=lambda r: (not r[1].status > 0, r[1].cost))
     values = _from_x(model, names, best.x, fixed)
     residuals = model.log_h(values) - log_data
     n, p = residuals.size, len(names)
     dof = n - p
-    s = math.sqrt(float(residuals @ residuals) / dof) if dof > 0 else math.nan
-    scaled = model.dlog_h(values)[:, [model.names.index(k) for k in names]]
+    wr = w * residuals
+    # With weights 1/σ_ln the scale is known (s = 1); without, s² = RSS/(n − p).
+    s = (1.0 if weights is not None else
+         math.sqrt(float(wr @ wr) / dof) if dof > 0 else math.nan)
+    scaled = w[:, None] * model.dlog_h(values)[:, [model.names.index(k) for k in names]]
     std, rel, corr = _covariance(names, values, scaled, s)
     span = hi - lo
     at_bound = {}
@@ -731,8 +760,17 @@ def fit_stz(theta_deg, hstop, base: STZParameters | None = None, fixed=None, sta
 # --------------------------------------------------------------------------- peers
 
 
-def fit_empirical_law(theta_deg, hstop) -> FitResult:
-    """Fit L, θ1, θ2 of the empirical law on ln H_stop (θ1 < every angle < θ2)."""
+def _theta_bounds(theta):
+    tmin, tmax = float(theta.min()), float(theta.max())
+    # θ2 → 90° is a degenerate limit of both laws (tan θ2 → ∞); stopping at THETA2_MAX
+    # keeps the fit finite and reported ``at_bound`` when the data want that limit.
+    theta2_max = THETA2_MAX_DEG if tmax < THETA2_MAX_DEG else 0.5 * (tmax + 90.0)
+    return tmin, tmax, theta2_max
+
+
+def fit_empirical_law(theta_deg, hstop, weights=None) -> FitResult:
+    """Fit L, θ1, θ2 of the empirical law on ln H_stop (θ1 < every angle < θ2);
+    ``weights`` (shape (n,)) are 1/σ of ln H_stop."""
     theta = np.asarray(theta_deg, dtype=float)
     hstop = np.asarray(hstop, dtype=float)
     if theta.size < 3:
@@ -751,10 +789,30 @@ def fit_empirical_law(theta_deg, hstop) -> FitResult:
             v = {"L": 1.0, "theta1_deg": max(tmin - d1, 0.5 * tmin),
                  "theta2_deg": min(tmax + d2, 0.5 * (tmax + theta2_max))}
             starts.append(_projected(model, v, "L", log_data))
-    return _fit(model, theta, hstop, starts, {}, bounds)
+    return _fit(model, theta, hstop, starts, {}, bounds, weights)
 
 
-def fit_ngf(theta_deg, hstop) -> FitResult:
+def fit_exponential_law(theta_deg, hstop, weights=None) -> FitResult:
+    """Fit A·d, θ1, θ2 of Pouliquen's 1999 law on ln H_stop (θ1 < every angle < θ2)."""
+    theta = np.asarray(theta_deg, dtype=float)
+    hstop = np.asarray(hstop, dtype=float)
+    if theta.size < 3:
+        raise InputError(f"{theta.size} data points for the exponential law's 3 parameters")
+    tmin, tmax, theta2_max = _theta_bounds(theta)
+    model = _exponential_model(theta)
+    bounds = {"A_d": (0.0, np.inf), "theta1_deg": (0.0, tmin),
+              "theta2_deg": (tmax, theta2_max)}
+    log_data = np.log(hstop)
+    starts = []
+    for d1 in (0.5, 3.0):
+        for d2 in (2.0, 10.0):
+            v = {"A_d": 1.0, "theta1_deg": max(tmin - d1, 0.5 * tmin),
+                 "theta2_deg": min(tmax + d2, 0.5 * (tmax + theta2_max))}
+            starts.append(_projected(model, v, "A_d", log_data))
+    return _fit(model, theta, hstop, starts, {}, bounds, weights)
+
+
+def fit_ngf(theta_deg, hstop, weights=None) -> FitResult:
     """Fit A·d and μs of the NGF closed form on ln H_stop (μs < tan of every angle)."""
     theta = np.asarray(theta_deg, dtype=float)
     hstop = np.asarray(hstop, dtype=float)
@@ -766,4 +824,55 @@ def fit_ngf(theta_deg, hstop) -> FitResult:
     log_data = np.log(hstop)
     starts = [_projected(model, {"A_d": 1.0, "mu_s": f * tan_min}, "A_d", log_data)
               for f in (0.5, 0.9, 0.99)]
-    return _fit(model, theta, hstop, starts, {}, bounds)
+    return _fit(model, theta, hstop, starts, {}, bounds, weights)
+
+
+_BUILDERS = {"empirical_law": _empirical_model, "ngf": _ngf_model,
+             "exponential_law": _exponential_model}
+
+
+def loo_log_predictions(result: FitResult, theta_deg, hstop, weights=None):
+    """ln H at each data angle from a refit of the comparison model without that point,
+    started at ``result``'s optimum within its bounds; shape (n,)."""
+    from stzgran.numerics.small_lsq import small_least_squares
+
+    theta = np.asarray(theta_deg, dtype=float)
+    log_data = np.log(np.asarray(hstop, dtype=float))
+    w = np.ones_like(log_data) if weights is None else np.asarray(weights, dtype=float)
+    names = result.names
+    lo, hi = _x_bounds(_BUILDERS[result.model](theta), names, result.bounds)
+    x0 = _to_x(_BUILDERS[result.model](theta), names, result.values)
+    out = np.empty(theta.size)
+    keep = np.ones(theta.size, dtype=bool)
+    for i in range(theta.size):
+        keep[i] = False
+        model = _BUILDERS[result.model](theta[keep])
+        cols = [model.names.index(n) for n in names]
+        ld, wk = log_data[keep], w[keep]
+
+        def fun(x):
+            values = _from_x(model, names, x, {})
+            if not _usable(values):
+                return np.full(ld.shape, np.inf)
+            return wk * (model.log_h(values) - ld)
+
+        def jac(x):
+            values = _from_x(model, names, x, {})
+            j = model.dlog_h(values)[:, cols].copy()
+            for k, n in enumerate(names):
+                if n not in model.log_params:
+                    j[:, k] /= values[n]
+            return wk[:, None] * j
+
+        x, _ = small_least_squares(fun, jac, x0, lo, hi)
+        keep[i] = True
+        one = _BUILDERS[result.model](theta[i:i + 1])
+        out[i] = float(one.log_h(_from_x(one, names, x, {}))[0])
+    return out
+
+
+def log_h_jacobian(result: FitResult, theta_deg):
+    """∂ ln H/∂x of a comparison model at ``theta_deg`` over its free parameters (x = ln p
+    or p), shape (n, p); for leverages (invariant to column scaling)."""
+    model = _BUILDERS[result.model](np.asarray(theta_deg, dtype=float))
+    return model.dlog_h(result.values)[:, [model.names.index(k) for k in result.names]]

@@ -127,7 +127,7 @@ def log_hstop_model(theta_rad, coulomb_angle_rad, ell, mu, *, jacobian=False, ta
     flows = excess > 0
     with np.errstate(divide="ignore", invalid="ignore"):
         q = np.sqrt(np.where(flows, excess, np.nan))
-        log_h = math.log(2.0 * ell) + np.log(np.arctan(1.0 / q)) - np.log(q)
+        log_h = math.log(2.0) + math.log(ell) + np.log(np.arctan(1.0 / q)) - np.log(q)
     log_h = np.where(flows, log_h, np.inf)
     if not jacobian:
         return log_h
@@ -288,6 +288,9 @@ class IdentifiableReport:
         Confidence level of the interval (0.95).
     fixed : dict
         Coordinates held fixed (``phi`` in degrees, ``ell``, ``mu``) and their values.
+    at_bound : dict
+        ``phi`` / ``ell`` → "lower" / "upper" when the optimum is on that bound (its
+        standard error then means little).
     """
 
     coulomb_angle_deg: float
@@ -299,6 +302,7 @@ class IdentifiableReport:
     limit: str | None
     level: float = 0.95
     fixed: dict | None = None
+    at_bound: dict | None = None
 
     @property
     def mu_value(self) -> float:
@@ -341,6 +345,7 @@ class IdentifiableReport:
                          if self.limit == "mu->0" else None),
             "statement": self.statement(),
             "fixed": dict(self.fixed or {}),
+            "at_bound": dict(self.at_bound or {}),
         }
 
 

@@ -31,6 +31,7 @@ from scipy.special import fdtri, gammaincc, stdtrit
 from stzgran.errors import InputError
 from stzgran.numerics.identifiable import (IdentifiableReport, log_hstop_model, m_to_mu,
                                            mu_to_m, profile_mu)
+from stzgran.numerics.small_lsq import small_least_squares
 
 #: Names --fix, --start and --bounds accept: Φ in degrees, ℓ, μ (0 and inf allowed).
 NAMES = ("phi", "ell", "mu")
@@ -74,8 +75,8 @@ class IdentifiableFit:
     covariance : ndarray, shape (k, k)
         Of ``cov_coordinates``.
     cov_coordinates : tuple of str
-    correlation : ndarray
-        Correlation of all free coordinates (with m when free), NaN where singular.
+    correlation : ndarray, shape (k, k)
+        Correlation of ``cov_coordinates``, NaN where singular.
     coordinates : tuple of str
         All free coordinates.
     condition_number : float
@@ -146,7 +147,7 @@ class IdentifiableFit:
     def to_dict(self) -> dict:
         return {
             "coordinates": list(self.coordinates), "tan_ref": self.tan_ref,
-            "correlation": {"names": list(self.coordinates), "matrix": self.correlation},
+            "correlation": {"names": list(self.cov_coordinates), "matrix": self.correlation},
             "condition_number": self.condition_number,
             "covariance": {"names": list(self.cov_coordinates), "matrix": self.covariance},
             "rms_log_residual": self.rms, "n_points": self.n_points, "dof": self.dof,
@@ -239,41 +240,14 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
     m_bounds = (mu_to_m(bnd["mu"][0], tau), mu_to_m(bnd["mu"][1], tau))
     counter = {"nfev": 0}
 
-    def unpack(x, coords, base):
-        v = dict(base)
-        v.update(zip(coords, x))
-        return v
-
     def residuals(v):
-        return w * (log_hstop_model(theta, v["phi"], math.exp(v["ln_ell"]),
-                                    m_to_mu(v["m"], tau)) - log_data)
+        return _residuals(theta, log_data, w, tau, v)
 
     def solve(coords, base):
-        """least_squares over ``coords`` from ``base`` (dict with phi, ln_ell, m)."""
-        def fun(x):
-            r = residuals(unpack(x, coords, base))
-            # A step past Φ gives inf residuals, which 'trf' rejects (shrinks its region).
-            return r if np.all(np.isfinite(r)) else np.full(r.shape, np.inf)
-
-        def jac(x):
-            v = unpack(x, coords, base)
-            _, j = log_hstop_model(theta, v["phi"], math.exp(v["ln_ell"]),
-                                   m_to_mu(v["m"], tau), jacobian=True, tan_ref=tau)
-            cols = [("phi", "ln_ell", "m").index(c) for c in coords]
-            return w[:, None] * j[:, cols]
-
-        if not coords:
-            return base, float(np.sum(residuals(base) ** 2)), True, "nothing free"
-        lo = np.array([lo_x.get(c, m_bounds[0]) for c in coords])
-        hi = np.array([hi_x.get(c, m_bounds[1]) for c in coords])
-        x0 = np.array([base[c] for c in coords])
-        pad = 1e-9 * np.maximum(np.where(np.isfinite(hi - lo), hi - lo, 1.0), 1e-300)
-        x0 = np.minimum(np.maximum(x0, lo + pad), hi - pad)
-        sol = least_squares(fun, x0, jac=jac, bounds=(lo, hi), method="trf",
-                            x_scale="jac", ftol=TOL, xtol=TOL, gtol=TOL, max_nfev=MAX_NFEV)
-        counter["nfev"] += int(sol.nfev)
-        v = unpack(sol.x, coords, base)
-        return v, float(2.0 * sol.cost), sol.status > 0, str(sol.message)
+        v, cost, ok, msg, nfev = _solve(theta, log_data, w, tau, coords, base,
+                                        (lo_x, hi_x, m_bounds))
+        counter["nfev"] += nfev
+        return v, cost, ok, msg
 
     def project_ell(v):
         if "ln_ell" not in inner:
@@ -363,6 +337,85 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
                    limit, interval_m, prof, counter["nfev"], bnd)
 
 
+def _residuals(theta, log_data, w, tau, v):
+    return w * (log_hstop_model(theta, v["phi"], math.exp(v["ln_ell"]),
+                                m_to_mu(v["m"], tau)) - log_data)
+
+
+def _solve(theta, log_data, w, tau, coords, base, box):
+    """least_squares over ``coords`` (of phi, ln_ell, m) from ``base``; ``box`` holds
+    the lower and upper bounds of phi and ln_ell and the m bounds."""
+    lo_x, hi_x, m_bounds = box
+    idx = [("phi", "ln_ell", "m").index(c) for c in coords]
+
+    def unpack(x):
+        v = dict(base)
+        v.update(zip(coords, x))
+        return v
+
+    def fun(x):
+        r = _residuals(theta, log_data, w, tau, unpack(x))
+        # A step past Φ gives inf residuals, which 'trf' rejects (shrinks its region).
+        return r if np.all(np.isfinite(r)) else np.full(r.shape, np.inf)
+
+    def jac(x):
+        v = unpack(x)
+        _, j = log_hstop_model(theta, v["phi"], math.exp(v["ln_ell"]),
+                               m_to_mu(v["m"], tau), jacobian=True, tan_ref=tau)
+        return w[:, None] * j[:, idx]
+
+    if not coords:
+        return base, float(np.sum(_residuals(theta, log_data, w, tau, base) ** 2)), True, \
+            "nothing free", 0
+    lo = np.array([lo_x.get(c, m_bounds[0]) for c in coords])
+    hi = np.array([hi_x.get(c, m_bounds[1]) for c in coords])
+    x0 = np.array([base[c] for c in coords])
+    pad = 1e-9 * np.maximum(np.where(np.isfinite(hi - lo), hi - lo, 1.0), 1e-300)
+    x0 = np.minimum(np.maximum(x0, lo + pad), hi - pad)
+    sol = least_squares(fun, x0, jac=jac, bounds=(lo, hi), method="trf", x_scale="jac",
+                        ftol=TOL, xtol=TOL, gtol=TOL, max_nfev=MAX_NFEV)
+    return unpack(sol.x), float(2.0 * sol.cost), sol.status > 0, str(sol.message), \
+        int(sol.nfev)
+
+
+def loo_log_predictions(fit: "IdentifiableFit", log_data):
+    """ln H_stop at each data angle from a refit without that point (shape (n,)),
+    started at the full-data optimum over the same free coordinates."""
+    coords = fit.coordinates
+    base = {"phi": fit.coulomb_angle_rad, "ln_ell": math.log(fit.ell),
+            "m": mu_to_m(fit.mu, fit.tan_ref)}
+    b = fit.bounds
+    box = ({"phi": math.radians(b["phi"][0]), "ln_ell": _log(b["ell"][0])},
+           {"phi": math.radians(b["phi"][1]), "ln_ell": _log(b["ell"][1])},
+           (mu_to_m(b["mu"][0], fit.tan_ref), mu_to_m(b["mu"][1], fit.tan_ref)))
+    lo = np.array([box[0].get(c, box[2][0]) for c in coords])
+    hi = np.array([box[1].get(c, box[2][1]) for c in coords])
+    idx = [("phi", "ln_ell", "m").index(c) for c in coords]
+    out = np.empty(fit.n_points)
+    keep = np.ones(fit.n_points, dtype=bool)
+
+    def values(x):
+        v = dict(base)
+        v.update(zip(coords, x))
+        return v["phi"], math.exp(v["ln_ell"]), m_to_mu(v["m"], fit.tan_ref)
+
+    for i in range(fit.n_points):
+        keep[i] = False
+        th, ld, w = fit.theta_rad[keep], log_data[keep], fit.weights[keep]
+
+        def fun(x):
+            return w * (log_hstop_model(th, *values(x)) - ld)
+
+        def jac(x):
+            return w[:, None] * log_hstop_model(th, *values(x), jacobian=True,
+                                                tan_ref=fit.tan_ref)[1][:, idx]
+
+        x, _ = small_least_squares(fun, jac, [base[c] for c in coords], lo, hi)
+        keep[i] = True
+        out[i] = log_hstop_model(fit.theta_rad[i:i + 1], *values(x))[0]
+    return out
+
+
 def _log(x):
     return math.log(x) if x > 0 else -math.inf if x == 0 else math.inf
 
@@ -404,10 +457,9 @@ def _finish(v, cost, ok, msg, theta, log_data, w, tau, weighted, dof, free, fixe
         scaled[:, 0] *= phi
     sv = np.linalg.svd(scaled, compute_uv=False) if scaled.size else np.array([1.0])
     cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
-    full = _inverse(wj[:, [idx[c] for c in coords]])
     with np.errstate(invalid="ignore", divide="ignore"):
-        d = np.sqrt(np.diag(full))
-        corr = full / np.outer(d, d)
+        d = np.sqrt(np.diag(cov))
+        corr = cov / np.outer(d, d)
     se = dict(zip(cov_coords, np.sqrt(np.maximum(np.diag(cov), 0.0))))
     report = IdentifiableReport(
         coulomb_angle_deg=math.degrees(phi),
@@ -415,10 +467,24 @@ def _finish(v, cost, ok, msg, theta, log_data, w, tau, weighted, dof, free, fixe
         ell=ell, ell_stderr=(ell * float(se["ln_ell"]) if "ln_ell" in se else 0.0),
         mu=None if limit is not None else mu,
         mu_interval=(m_to_mu(interval_m[0], tau), m_to_mu(interval_m[1], tau)),
-        limit=limit, level=LEVEL, fixed=dict(fixed))
+        limit=limit, level=LEVEL, fixed=dict(fixed), at_bound=_at_bound(v, bnd, free))
     return IdentifiableFit(report, phi, ell, mu, tau, theta, residuals, w,
                            float(np.sum((w * residuals) ** 2)), dof, weighted, cov,
                            cov_coords, corr, coords, cond, bool(ok), msg, nfev, prof, bnd)
+
+
+def _at_bound(v, bnd, free):
+    """Which of Φ, ℓ ended on a bound (relative 1e-8: least_squares stops there)."""
+    out = {}
+    for name, x in (("phi", math.degrees(v["phi"])), ("ell", math.exp(v["ln_ell"]))):
+        if name not in free:
+            continue
+        lo, hi = bnd[name]
+        if x <= lo * (1 + 1e-8) and lo > 0:
+            out[name] = "lower"
+        elif math.isfinite(hi) and x >= hi * (1 - 1e-8):
+            out[name] = "upper"
+    return out
 
 
 def _inverse(j):
