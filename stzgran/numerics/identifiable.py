@@ -180,7 +180,7 @@ class MuProfile:
     limit: str | None
 
 
-def profile_mu(cost_at, delta, m_bounds=(0.0, 1.0), refine=None):
+def profile_mu(cost_at, delta, m_bounds=(0.0, 1.0), refine=None, tie=0.0):
     """Profile-likelihood scan of m with the interval {m : cost(m) ≤ min + delta}.
 
     Parameters
@@ -197,6 +197,10 @@ def profile_mu(cost_at, delta, m_bounds=(0.0, 1.0), refine=None):
     refine : callable, optional
         m_start → (m, cost) of the fit with m free, started at ``m_start``; its result
         replaces the grid's best point when lower.
+    tie : float
+        Cost differences below this are rounding (e.g. n·(1e-14)² for least squares on
+        ln H): a limit whose cost is within ``tie`` of the minimum is preferred (it is the
+        simpler model), and the interval's threshold is at least ``tie``.
 
     Returns
     -------
@@ -221,6 +225,12 @@ def profile_mu(cost_at, delta, m_bounds=(0.0, 1.0), refine=None):
         if c_r <= c_best:
             m_best, c_best = float(m_r), float(c_r)
     limit = None
+    # A limit that ties with the interior optimum to rounding is the simpler answer.
+    ends = [(float(cost_at(e)), e) for e in (lo, hi) if e in (0.0, 1.0)]
+    if ends:
+        c_end, m_end = min(ends)
+        if c_end <= c_best + tie:
+            m_best, c_best = m_end, min(c_best, c_end)
     if m_best <= LIMIT_M_TOL and lo == 0.0:
         limit, m_best = "mu->0", 0.0
     elif m_best >= 1.0 - LIMIT_M_TOL and hi == 1.0:
@@ -230,7 +240,7 @@ def profile_mu(cost_at, delta, m_bounds=(0.0, 1.0), refine=None):
     c_best = min(c_best, float(cost_at(m_best)))
     if callable(delta):
         delta = delta(c_best)
-    level = c_best + delta
+    level = c_best + max(delta, tie)
 
     def end(direction):
         # Walk the grid away from the best point to the first point above the level.

@@ -45,6 +45,14 @@ PHI_OFFSETS_DEG = (0.003, 0.01, 0.03, 0.1, 0.3, 1.0, 3.0, 10.0)
 #: least_squares tolerances (as the γ, μ, ℓ fit: far below any error that matters).
 TOL = 1e-12
 MAX_NFEV = 500
+#: Usable range of ℓ given to --fix, --start or as a finite bound (data units): beyond
+#: it H_stop leaves the range any table or figure axis can hold (1e±30 is far outside
+#: any granular length, and keeps ℓ·(2/q) arctan(1/q) and its plot finite).
+ELL_RANGE = (1e-30, 1e30)
+#: Rounding error of one residual ln H_model − ln H_data (ln H ~ 1–10 carries ~1e-15;
+#: the profile's inner fits converge to 1e-12 in cost, relative): costs closer than
+#: Σ w² · this² are a tie (see :func:`stzgran.numerics.identifiable.profile_mu`).
+COST_ROUNDING = 1e-14
 #: Default lower bound of Φ (degrees): tan Φ must stay positive.
 PHI_MIN_DEG = 1e-3
 BAND_METHOD = ("delta method on ln H_stop: ln H ± t(0.975, n−p) √(g C gᵀ), C the "
@@ -179,6 +187,9 @@ def _check(mapping, what, allow_limits=False):
             raise InputError(f"{what} {name}={value:g}: must be "
                              + ("≥ 0 (0 and inf are the μ limits)" if allow_limits and
                                 name == "mu" else "finite and positive"))
+        if name == "ell" and not ELL_RANGE[0] <= value <= ELL_RANGE[1]:
+            raise InputError(f"{what} ell={value:g} is outside the usable range "
+                             f"[{ELL_RANGE[0]:g}, {ELL_RANGE[1]:g}] (data units)")
 
 
 def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
@@ -238,6 +249,10 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
     lo_x = {"phi": math.radians(bnd["phi"][0]), "ln_ell": _log(bnd["ell"][0])}
     hi_x = {"phi": math.radians(bnd["phi"][1]), "ln_ell": _log(bnd["ell"][1])}
     m_bounds = (mu_to_m(bnd["mu"][0], tau), mu_to_m(bnd["mu"][1], tau))
+    if "mu" not in fixed and not m_bounds[0] < m_bounds[1]:
+        raise InputError(f"--bounds mu={bnd['mu'][0]:g}:{bnd['mu'][1]:g} is empty in double "
+                         "precision (μ tan θ beyond ~1e16 is the μ → ∞ limit); use "
+                         "--fix mu=inf for that limit")
     counter = {"nfev": 0}
 
     def residuals(v):
@@ -327,7 +342,8 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
                 return cost_best * float(fdtri(1, dof, LEVEL)) / dof
         else:
             delta = math.inf
-        prof = profile_mu(lambda m: inner_fit(m)[0], delta, m_bounds, refine)
+        tie = float(np.sum(w * w)) * COST_ROUNDING ** 2
+        prof = profile_mu(lambda m: inner_fit(m)[0], delta, m_bounds, refine, tie)
         cost, v, ok, msg = inner_fit(prof.m_best)
         limit, interval_m = prof.limit, prof.interval_m
     if v is None:
@@ -428,6 +444,9 @@ def _bounds(bounds, theta_min):
         a, b = float(a), float(b)
         if not (0 <= a < b) or math.isnan(b):
             raise InputError(f"--bounds {name}: need 0 ≤ lo < hi, got {a:g}:{b:g}")
+        if name == "ell" and (a > ELL_RANGE[1] or (math.isfinite(b) and b < ELL_RANGE[0])):
+            raise InputError(f"--bounds ell={a:g}:{b:g} lies outside the usable range "
+                             f"[{ELL_RANGE[0]:g}, {ELL_RANGE[1]:g}] (data units)")
         if name == "phi":
             if a >= theta_min:
                 raise InputError(f"--bounds phi={a:g}:{b:g} lies at or above the smallest "
