@@ -294,36 +294,56 @@ def test_cli_default_run_writes_the_three_outputs(tmp_path):
     assert res.exit_code == 0, res.output
     assert sorted(p.name for p in out.iterdir()) == ["fit.csv", "fit.json", "fit.png"]
     frame = pd.read_csv(out / "fit.csv")
-    assert list(frame.columns[:4]) == ["theta_deg", "hstop_data", "hstop_model", "residual"]
+    assert list(frame.columns[:6]) == ["theta_deg", "hstop_data", "hstop_model", "residual",
+                                       "hstop_model_lo", "hstop_model_hi"]
     assert np.allclose(frame["residual"], np.log(frame["hstop_model"] / frame["hstop_data"]))
+    assert np.all(frame["hstop_model_lo"] < frame["hstop_model"])
+    assert np.all(frame["hstop_model"] < frame["hstop_model_hi"])
     doc = json.loads((out / "fit.json").read_text())
     r = doc["results"]
     assert r["data"]["file"].endswith("hstop_forterre_pouliquen_2003.csv")
     assert r["data"]["hstop_column"] == "hstop_d" and r["data"]["n_points"] == 12
     assert "ln(H_model/H_data)" in r["residual_measure"]
-    stz = r["stz_fit"]
-    for name in NAMES:
-        assert {"value", "std_error", "fixed"} <= set(stz["parameters"][name])
-    assert len(stz["correlation"]["matrix"]) == 3
-    assert stz["status"] > 0 and stz["message"] and stz["degeneracy"]["degenerate"]
-    assert r["paper"]["parameters"] == {"gamma": 10.23, "mu": 0.98, "ell": 0.99}
+    ident = r["identifiable"]
+    assert set(ident["coulomb_angle_deg"]) == {"value", "stderr"}
+    assert set(ident["ell"]) == {"value", "stderr"}
+    assert {"value", "interval", "limit"} <= set(ident["mu"])
+    # The bundled table prefers the μ → 0 limit: a name, not a number at a bound.
+    assert ident["mu"]["limit"] == "mu->0" and ident["mu"]["value"] is None
+    assert ident["mu"]["interval"][0] == 0.0
+    # Measured Φ = 21.414 ± 0.045°, ℓ = 1.181 ± 0.098, γμ = 6.5017.
+    assert ident["coulomb_angle_deg"]["value"] == pytest.approx(21.414, abs=1e-3)
+    assert ident["ell"]["value"] == pytest.approx(1.1814, abs=1e-3)
+    assert ident["gamma_mu"] == pytest.approx(6.5017, abs=1e-3)
+    names = [e["name"] for e in r["model_comparison"]]
+    assert len(names) == 6
+    for e in r["model_comparison"]:
+        assert {"name", "n_params", "rms_log", "aic", "bic", "loo_rms_log"} <= set(e)
+    by_key = {e["key"]: e for e in r["model_comparison"]}
+    assert by_key["empirical_law"]["rms_log"] < 1e-5 < by_key["stz"]["rms_log"]
+    assert "to its rounding" in by_key["empirical_law"]["note"]
     # Measured: the paper's values miss the bundled table by a factor e^1.31 ≈ 3.7 RMS.
-    assert r["paper"]["rms_log_residual"] == pytest.approx(1.3109, abs=1e-3)
-    by_model = r["rms_log_residual_by_model"]
-    assert by_model["empirical_law"] < 1e-5 < by_model["stz_fit"] < by_model["ngf"]
-    assert doc["parameters"]["gamma"] == stz["parameters"]["gamma"]["value"]
-    assert "not constrained" in res.output and "paper" in res.output
+    assert by_key["stz_paper"]["rms_log"] == pytest.approx(1.3109, abs=1e-3)
+    assert by_key["ngf_published"]["parameters"]["A"] == 0.48
+    assert doc["parameters"]["mu"] == 0.0 and doc["parameters"]["gamma"] == "inf"
+    (fig,) = doc["figures"]
+    assert fig["file"] == "fit.png" and "μ → 0 limit" in fig["caption"]
+    lines = res.stdout.splitlines()
+    assert lines[1].startswith("STZ fit: Φ = 21.414°")
+    assert "the data prefer the μ → 0 limit, A = (tan θ/tan Φ)²" in lines[2]
+    assert "model comparison" in res.stdout and "fits the table to its rounding" in res.stdout
 
 
 def test_cli_fix_and_bounds_reach_the_fit(tmp_path):
     out = tmp_path / "o"
-    res = CliRunner().invoke(main, ["fit", "--fix", "mu=0.98", "--bounds", "gamma=1:100",
+    res = CliRunner().invoke(main, ["fit", "--fix", "mu=0.98", "--bounds", "ell=0.5:5",
                                     "--out", str(out)])
     assert res.exit_code == 0, res.output
-    stz = json.loads((out / "fit.json").read_text())["results"]["stz_fit"]
-    assert stz["parameters"]["mu"] == {"value": 0.98, "fixed": True}
-    assert stz["parameters"]["gamma"]["bounds"] == [1.0, 100.0]
-    assert len(stz["correlation"]["matrix"]) == 2
+    r = json.loads((out / "fit.json").read_text())["results"]
+    assert r["identifiable"]["fixed"] == {"mu": 0.98}
+    assert r["stz_fit"]["bounds"]["ell"] == [0.5, 5.0]
+    assert r["stz_fit"]["coordinates"] == ["phi", "ln_ell"]
+    assert "μ held fixed at 0.98" in res.stdout
 
 
 def test_cli_user_data_file_and_columns(tmp_path):
@@ -336,7 +356,66 @@ def test_cli_user_data_file_and_columns(tmp_path):
     assert res.exit_code == 0, res.output
     r = json.loads((out / "fit.json").read_text())["results"]
     assert r["data"]["bundled"] is False and r["data"]["theta_column"] == "angle"
-    assert r["stz_fit"]["parameters"]["mu"]["value"] == pytest.approx(3.0, rel=1e-4)
+    assert r["identifiable"]["mu"]["value"] == pytest.approx(3.0, rel=1e-6)
+    # Units unknown (no hstop_d column, no --d): nothing is predicted in bead diameters.
+    assert {e["key"] for e in r["model_comparison"]} == {
+        "stz", "ngf", "empirical_law", "exponential_law"}
+
+
+def test_cli_sigma_col_gives_a_weighted_fit_with_chi2(tmp_path):
+    theta, h = synthetic_table(4.0, 3.0, 1.0, n=20)
+    rng = np.random.default_rng(2)
+    sigma = 0.02 * h
+    path = tmp_path / "s.csv"
+    pd.DataFrame({"theta_deg": theta, "H": h + sigma * rng.standard_normal(h.size),
+                  "err": sigma}).to_csv(path, index=False)
+    out = tmp_path / "o"
+    res = CliRunner().invoke(main, ["fit", "--data", str(path), "--hstop-col", "H",
+                                    "--sigma-col", "err", "--d", "0.5", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    r = json.loads((out / "fit.json").read_text())["results"]
+    g = r["goodness_of_fit"]
+    assert g["dof"] == 17 and 0.3 < g["chi2_per_dof"] < 2.5 and 0 < g["chi2_pvalue"] < 1
+    assert "χ²/dof" in res.stdout and "p = " in res.stdout
+    bead = r["bead_diameter"]
+    assert bead["ell_over_d"] == pytest.approx(r["identifiable"]["ell"]["value"] / 0.5)
+    by_key = {e["key"]: e for e in r["model_comparison"]}
+    assert by_key["ngf"]["parameters"]["A_per_grain"] == pytest.approx(
+        by_key["ngf"]["parameters"]["A_d"] / 0.5)
+    assert by_key["ngf_published"]["parameters"]["A_d"] == pytest.approx(0.24)
+    assert "sigma_data" in pd.read_csv(out / "fit.csv").columns
+
+
+def test_cli_swapped_columns_get_no_rounding_note(tmp_path):
+    res = CliRunner().invoke(main, ["fit", "--theta-col", "hstop_d", "--hstop-col",
+                                    "theta_deg", "--out", str(tmp_path / "o")])
+    assert res.exit_code == 0, res.output
+    assert "rounding" not in res.stdout and "sampled from this law" not in res.stdout
+
+
+@pytest.mark.parametrize("rows,warning", [
+    ("0.38,10\n0.40,7\n0.42,5\n0.44,4\n", "are they in radians?"),
+    ("22,1e6\n23,8\n24,5\n25,1e-2\n", "decades"),
+    ("22,10\n22,30\n23,8\n24,5\n25,4\n", "inconsistent duplicates"),
+])
+def test_cli_data_sanity_warnings_are_one_line_and_the_fit_goes_on(tmp_path, rows, warning):
+    path = _write(tmp_path, "theta_deg,hstop_d\n" + rows)
+    res = CliRunner().invoke(main, ["fit", "--data", path, "--out", str(tmp_path / "o")])
+    warnings = [ln for ln in res.stderr.splitlines() if ln.startswith("Warning:")]
+    assert len(warnings) == 1 and warning in warnings[0], res.stderr
+    assert res.exit_code in (0, 1) and "Traceback" not in res.output
+
+
+def test_cli_refuses_a_table_over_the_size_limit_naming_its_size(tmp_path):
+    from stzgran.io.data_checks import MAX_TABLE_BYTES
+
+    path = tmp_path / "big.csv"
+    row = "22.5,10.0\n"
+    path.write_text("theta_deg,hstop_d\n" + row * (MAX_TABLE_BYTES // len(row) + 10))
+    out = tmp_path / "o"
+    res = CliRunner().invoke(main, ["fit", "--data", str(path), "--out", str(out)])
+    assert res.exit_code == 2 and res.output.count("\n") == 1, res.output
+    assert "MB" in res.output and "up to 5 MB" in res.output and not out.exists()
 
 
 def test_cli_bundled_table_given_by_path_is_captioned_as_sampled(tmp_path):
@@ -384,8 +463,21 @@ BAD_INPUTS = [
     (lambda d: ["--start", "mu"], "expected NAME=VALUE"),
     (lambda d: ["--bounds", "mu=1"], "expected NAME=LO:HI"),
     (lambda d: ["--bounds", "mu=5:1"], "need 0 ≤ LO < HI"),
-    (lambda d: ["--fix", "gamma=1", "--fix", "mu=1", "--fix", "ell=1"], "nothing to fit"),
-    (lambda d: ["--start", "gamma=0.5", "--start", "mu=0.5"], "Coulomb angle"),
+    (lambda d: ["--fix", "phi=20", "--fix", "mu=1", "--fix", "ell=1"], "nothing to fit"),
+    (lambda d: ["--start", "phi=30"], "at or above the smallest data angle"),
+    (lambda d: ["--fix", "gamma=5"], "γ is not a coordinate"),
+    (lambda d: ["--bounds", "gamma=1e308:inf"], "γ is not a coordinate"),
+    (lambda d: ["--bounds", "mu=1e308:inf"], "empty in double precision"),
+    (lambda d: ["--fix", "ell=1e308"], "usable range"),
+    (lambda d: ["--d", "0"], "bead diameter must be finite and positive"),
+    (lambda d: ["--d", "-1"], "bead diameter must be finite and positive"),
+    (lambda d: ["--hstop-col", "theta_deg"], "named by both --theta-col and --hstop-col"),
+    (lambda d: ["--sigma-col", "hstop_d"], "named by both --hstop-col and --sigma-col"),
+    (lambda d: ["--sigma-col", "sig"], "no column 'sig'"),
+    (lambda d: ["--data", _write(d, "theta_deg,hstop_d,s\n22,10,1\n23,8,0\n24,5,1\n"),
+                "--sigma-col", "s"], "must be positive"),
+    (lambda d: ["--data", _write(d, "theta_deg,hstop_d,s\n22,10,1\n23,8,-2\n24,5,1\n"),
+                "--sigma-col", "s"], "must be positive"),
 ]
 
 
