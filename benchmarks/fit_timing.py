@@ -1,14 +1,16 @@
-"""Timing of ``stzgran fit``: the whole default command must take under 3 s wall.
+"""Timing of ``stzgran fit``: the default command (band included) against bare imports.
 
-Prints, each as the median of several runs in this process or in fresh interpreters:
+The goal: the whole default command ``python -m stzgran fit --out <tmp>`` takes at most
+1.5× the wall time of a fresh interpreter that only runs
+``import numpy, scipy.optimize, pandas, click, matplotlib.pyplot`` — the floor any
+command that fits and writes a PNG pays. The two are run alternately, several times, in
+the same run (the machine is shared: alternating exposes both to the same load), and the
+ratio of their medians is printed.
 
-* the whole default command ``python -m stzgran fit --out <tmp>`` (the goal: < 3 s);
-* baselines measured in the same run: a bare ``python -m stzgran --help`` and a fresh
-  interpreter that only imports numpy, scipy.optimize, pandas and matplotlib (pyplot,
-  Agg) — the floor any command that writes a PNG pays;
-* in process: the STZ fit of the bundled table (screened multi-start, analytic
-  Jacobian), the two comparison fits, and, as a baseline, one least_squares run from
-  the paper's values with a finite-difference Jacobian (what a naive fit would do).
+Also printed, in process: the time of each phase of the default command (the (Φ, ℓ, μ)
+fit with its μ profile, the model comparison with leave-one-out, building and saving the
+figure), and the fit of a 100 000-row table (the largest ``stzgran fit`` accepts), to
+show the cost grows in proportion to the table.
 
 Run from the repository root: ``python benchmarks/fit_timing.py``.
 """
@@ -23,22 +25,24 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-#: Fresh-interpreter repeats (each ~1–2 s) and in-process repeats (each ~0.01–0.1 s).
-SUBPROCESS_RUNS = 5
-INPROCESS_RUNS = 20
-GOAL_S = 3.0
+#: Alternating fresh-interpreter runs of each command (each ~1–2 s).
+SUBPROCESS_RUNS = 7
+#: In-process repeats of each phase.
+INPROCESS_RUNS = 5
+GOAL_RATIO = 1.5
+IMPORTS_ONLY = "import numpy, scipy.optimize, pandas, click, matplotlib.pyplot"
+#: Row counts of the proportionality check (the largest is the accepted maximum).
+BIG_ROWS = (10_000, 100_000)
 
-IMPORTS_ONLY = ("import numpy, scipy.optimize, pandas, matplotlib; matplotlib.use('Agg'); "
-                "import matplotlib.pyplot")
 
-
-def wall(cmd, runs=SUBPROCESS_RUNS):
-    times = []
+def alternate(commands, runs=SUBPROCESS_RUNS):
+    times = {name: [] for name in commands}
     for _ in range(runs):
-        t0 = time.perf_counter()
-        subprocess.run(cmd, cwd=ROOT, check=True, capture_output=True)
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times), max(times)
+        for name, cmd in commands.items():
+            t0 = time.perf_counter()
+            subprocess.run(cmd, cwd=ROOT, check=True, capture_output=True)
+            times[name].append(time.perf_counter() - t0)
+    return {name: statistics.median(t) for name, t in times.items()}
 
 
 def inprocess(func, runs=INPROCESS_RUNS):
@@ -52,48 +56,59 @@ def inprocess(func, runs=INPROCESS_RUNS):
 
 def main():
     import numpy as np
-    from scipy.optimize import least_squares
 
     from stzgran.io.data import load_hstop_table
-    from stzgran.numerics.fitting import fit_empirical_law, fit_ngf, fit_stz
+    from stzgran.numerics.identifiable import log_hstop_model
+    from stzgran.numerics.identifiable_fit import fit_identifiable
+    from stzgran.numerics.model_comparison import compare_models
     from stzgran.parameters import STZParameters
-    from stzgran.physics import hstop_exact
+    from stzgran.studies.fit import fit_study_figure, run_fit_study
 
     with tempfile.TemporaryDirectory() as tmp:
-        full, full_max = wall([sys.executable, "-m", "stzgran", "fit", "--out", tmp])
-    helponly, _ = wall([sys.executable, "-m", "stzgran", "--help"])
-    imports, _ = wall([sys.executable, "-c", IMPORTS_ONLY])
+        med = alternate({"fit": [sys.executable, "-m", "stzgran", "fit", "--out", tmp],
+                         "imports": [sys.executable, "-c", IMPORTS_ONLY]})
+    ratio = med["fit"] / med["imports"]
+    print(f"whole default command  python -m stzgran fit: median {med['fit']:.2f} s over "
+          f"{SUBPROCESS_RUNS} runs")
+    print(f"baseline  python -c '{IMPORTS_ONLY}': median {med['imports']:.2f} s")
+    print(f"ratio fit / imports = {ratio:.2f} (goal ≤ {GOAL_RATIO:g}: "
+          f"{'met' if ratio <= GOAL_RATIO else 'NOT met'})")
 
     table = load_hstop_table()
     th, h = table.theta_deg, table.hstop
-    stz = inprocess(lambda: fit_stz(th, h))
-    emp = inprocess(lambda: fit_empirical_law(th, h))
-    ngf = inprocess(lambda: fit_ngf(th, h))
-    one_eval = inprocess(lambda: hstop_exact(th, STZParameters()), runs=200)
+    fit = fit_identifiable(th, h)
+    t_fit = inprocess(lambda: fit_identifiable(th, h))
+    t_cmp = inprocess(lambda: compare_models(th, h, fit, bead_unit=True,
+                                             paper_params=STZParameters()))
+    study = run_fit_study(table, STZParameters())
+    t_fig = inprocess(lambda: fit_study_figure(study))
+    fig, _ = fit_study_figure(study)
+    with tempfile.TemporaryDirectory() as tmp:
+        from stzgran.io.output import OutputSet
 
-    def naive():
-        def res(x):
-            g, m, l = np.exp(x)
-            return np.log(hstop_exact(th, STZParameters(gamma=g, mu=m, ell=l)) / h)
-        return least_squares(res, np.log([10.23, 0.98, 0.99]), method="trf")
+        def save():
+            with OutputSet(Path(tmp) / "o") as out:
+                out.save_figure("fit.png", fig)
 
-    naive_t = inprocess(naive)
-    naive_rms = float(np.sqrt(np.mean(naive().fun ** 2)))
-    fit_rms = fit_stz(th, h).rms
+        t_save = inprocess(save)
+    print(f"in process: (Φ, ℓ, μ) fit with μ profile {1e3 * t_fit:.0f} ms ({fit.nfev} "
+          f"evaluations), model comparison with leave-one-out {1e3 * t_cmp:.0f} ms, "
+          f"figure {1e3 * t_fig:.0f} ms, saving it {1e3 * t_save:.0f} ms")
 
-    print(f"whole default command  python -m stzgran fit: median {full:.2f} s, "
-          f"max {full_max:.2f} s over {SUBPROCESS_RUNS} runs (goal < {GOAL_S:g} s: "
-          f"{'met' if full_max < GOAL_S else 'NOT met'})")
-    print(f"baseline  python -m stzgran --help:         {helponly:.2f} s  "
-          f"(fit / help = {full / helponly:.1f})")
-    print(f"baseline  imports numpy/scipy/pandas/mpl:  {imports:.2f} s  "
-          f"(fit / imports = {full / imports:.2f})")
-    print(f"in process: STZ fit {1e3 * stz:.1f} ms (RMS {fit_rms:.6f}), empirical law "
-          f"{1e3 * emp:.1f} ms, NGF {1e3 * ngf:.1f} ms; one H_stop evaluation of the "
-          f"table {1e6 * one_eval:.0f} µs (STZ fit = {stz / one_eval:.0f} evaluations)")
-    print(f"baseline  naive fit (one start, finite-difference Jacobian): "
-          f"{1e3 * naive_t:.1f} ms, RMS {naive_rms:.6f} (STZ fit / naive = "
-          f"{stz / naive_t:.2f})")
+    rng = np.random.default_rng(0)
+    per_row = []
+    for n in BIG_ROWS:
+        theta = np.sort(rng.uniform(21.7, 33.0, n))
+        hh = np.exp(log_hstop_model(np.radians(theta), np.radians(21.0), 1.2, 2.0)
+                    + 0.02 * rng.standard_normal(n))
+        t0 = time.perf_counter()
+        big = fit_identifiable(theta, hh)
+        compare_models(theta, hh, big)
+        dt = time.perf_counter() - t0
+        per_row.append(dt / n)
+        print(f"{n} rows: fit and comparison {dt:.2f} s ({1e6 * dt / n:.1f} µs per row)")
+    print(f"per-row cost ratio {BIG_ROWS[-1]} / {BIG_ROWS[0]} rows = "
+          f"{per_row[-1] / per_row[0]:.2f} (1 = proportional to the size)")
 
 
 if __name__ == "__main__":

@@ -293,7 +293,7 @@ def test_small_least_squares_agrees_with_scipy():
         e = np.exp(-p[1] * x)
         return np.column_stack([e, -p[0] * x * e])
 
-    mine, _ = small_least_squares(fun, jac, [1.0, 1.0], [0, 0], [10, 10])
+    mine, _, _ = small_least_squares(fun, jac, [1.0, 1.0], [0, 0], [10, 10])
     ref = least_squares(fun, [1.0, 1.0], jac=jac, xtol=1e-15, ftol=1e-15, gtol=1e-15).x
     assert np.allclose(mine, ref, rtol=1e-9)
 

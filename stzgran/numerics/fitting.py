@@ -864,7 +864,7 @@ def loo_log_predictions(result: FitResult, theta_deg, hstop, weights=None):
                     j[:, k] /= values[n]
             return wk[:, None] * j
 
-        x, _ = small_least_squares(fun, jac, x0, lo, hi)
+        x, _, _ = small_least_squares(fun, jac, x0, lo, hi)
         keep[i] = True
         one = _BUILDERS[result.model](theta[i:i + 1])
         out[i] = float(one.log_h(_from_x(one, names, x, {}))[0])

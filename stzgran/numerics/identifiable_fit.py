@@ -258,9 +258,9 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
     def residuals(v):
         return _residuals(theta, log_data, w, tau, v)
 
-    def solve(coords, base):
+    def solve(coords, base, fast=False):
         v, cost, ok, msg, nfev = _solve(theta, log_data, w, tau, coords, base,
-                                        (lo_x, hi_x, m_bounds))
+                                        (lo_x, hi_x, m_bounds), fast)
         counter["nfev"] += nfev
         return v, cost, ok, msg
 
@@ -303,7 +303,7 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
         if not scored:
             memo[m] = (math.inf, None, False, "no start keeps every angle above Φ")
             return memo[m]
-        v, cost, ok, msg = solve(inner, min(scored, key=lambda s: s[0])[1])
+        v, cost, ok, msg = solve(inner, min(scored, key=lambda s: s[0])[1], fast=True)
         memo[m] = (cost, v, ok, msg)
         warm["v"] = v
         return memo[m]
@@ -346,6 +346,11 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
         prof = profile_mu(lambda m: inner_fit(m)[0], delta, m_bounds, refine, tie)
         cost, v, ok, msg = inner_fit(prof.m_best)
         limit, interval_m = prof.limit, prof.interval_m
+    if v is not None:
+        # Polish the optimum with scipy's 'trf' for its convergence status.
+        v2, c2, ok, msg = solve(inner, v)
+        if c2 <= cost:
+            v, cost = v2, c2
     if v is None:
         raise InputError("no start within the bounds keeps every data angle above the "
                          "Coulomb angle; widen --bounds for phi")
@@ -358,9 +363,11 @@ def _residuals(theta, log_data, w, tau, v):
                                 m_to_mu(v["m"], tau)) - log_data)
 
 
-def _solve(theta, log_data, w, tau, coords, base, box):
+def _solve(theta, log_data, w, tau, coords, base, box, fast=False):
     """least_squares over ``coords`` (of phi, ln_ell, m) from ``base``; ``box`` holds
-    the lower and upper bounds of phi and ln_ell and the m bounds."""
+    the lower and upper bounds of phi and ln_ell and the m bounds. ``fast``: the bare
+    Levenberg–Marquardt of :mod:`stzgran.numerics.small_lsq` instead of scipy's 'trf'
+    (same tolerance, a tenth of the overhead; for the profile's many inner fits)."""
     lo_x, hi_x, m_bounds = box
     idx = [("phi", "ln_ell", "m").index(c) for c in coords]
 
@@ -388,6 +395,9 @@ def _solve(theta, log_data, w, tau, coords, base, box):
     x0 = np.array([base[c] for c in coords])
     pad = 1e-9 * np.maximum(np.where(np.isfinite(hi - lo), hi - lo, 1.0), 1e-300)
     x0 = np.minimum(np.maximum(x0, lo + pad), hi - pad)
+    if fast:
+        x, cost, nfev = small_least_squares(fun, jac, x0, lo, hi)
+        return unpack(x), float(cost), bool(np.isfinite(cost)), "small_least_squares", nfev
     sol = least_squares(fun, x0, jac=jac, bounds=(lo, hi), method="trf", x_scale="jac",
                         ftol=TOL, xtol=TOL, gtol=TOL, max_nfev=MAX_NFEV)
     return unpack(sol.x), float(2.0 * sol.cost), sol.status > 0, str(sol.message), \
@@ -426,7 +436,7 @@ def loo_log_predictions(fit: "IdentifiableFit", log_data):
             return w[:, None] * log_hstop_model(th, *values(x), jacobian=True,
                                                 tan_ref=fit.tan_ref)[1][:, idx]
 
-        x, _ = small_least_squares(fun, jac, [base[c] for c in coords], lo, hi)
+        x, _, _ = small_least_squares(fun, jac, [base[c] for c in coords], lo, hi)
         keep[i] = True
         out[i] = log_hstop_model(fit.theta_rad[i:i + 1], *values(x))[0]
     return out

@@ -1,8 +1,9 @@
 """A bare Levenberg–Marquardt for tiny bounded least-squares problems (p ≤ 3 unknowns).
 
-Used for the leave-one-out refits of ``stzgran fit``: each starts next to its optimum (the
-full-data fit), so a handful of damped Gauss–Newton steps converge, and the per-call
-overhead of :func:`scipy.optimize.least_squares` (~0.3 ms per iteration) would dominate.
+Used for the many small refits of ``stzgran fit`` (the inner fits of the μ profile, the
+leave-one-out refits): each starts close to its optimum, so a handful of damped
+Gauss–Newton steps converge, and the per-iteration overhead of
+:func:`scipy.optimize.least_squares` (~0.3 ms) would dominate their cost.
 Bounds are kept by projecting each trial point onto the box; a trial point with
 non-finite residuals (e.g. past the model's yield angle) counts as a worse cost, which
 raises the damping, as ``least_squares`` ('trf') does by shrinking its trust region.
@@ -10,11 +11,16 @@ raises the damping, as ``least_squares`` ('trf') does by shrinking its trust reg
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 #: Relative decrease of the cost, and relative step, below which the iteration stops:
 #: as the main fits' 1e-12 tolerances.
 TOL = 1e-12
+#: Cosine between the residual vector and each Jacobian column at convergence (it is 0 at
+#: the minimum; rounding leaves ~1e-14).
+GTOL = 1e-10
 MAX_ITER = 100
 #: Damping: start, factors on success and failure, and the value beyond which no step
 #: can lower the cost any more (the point is a minimum to rounding).
@@ -37,16 +43,27 @@ def small_least_squares(fun, jac, x0, lo, hi):
     x : ndarray, shape (p,)
     cost : float
         Σ fun(x)² at the returned x.
+    nfev : int
+        Evaluations of ``fun``.
     """
     lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
     x = np.clip(np.asarray(x0, dtype=float), lo, hi)
     r = fun(x)
+    nfev = 1
     cost = float(r @ r) if np.all(np.isfinite(r)) else np.inf
     lam = LAMBDA0
     for _ in range(MAX_ITER):
         j = jac(x)
         a = j.T @ j
         g = j.T @ r
+        # Converged when the residual is orthogonal to every free column (cosine below
+        # GTOL); a column pushing against its bound does not count.
+        free = ~(((x <= lo) & (g > 0)) | ((x >= hi) & (g < 0)))
+        norms = np.sqrt(np.diag(a)) * math.sqrt(max(cost, 1e-300))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            cosine = np.where(norms > 0, np.abs(g) / norms, 0.0)
+        if not np.any(free) or np.max(cosine[free]) <= GTOL:
+            break
         scale = np.diag(a).copy()
         scale[scale <= 0] = 1.0
         while True:
@@ -55,19 +72,22 @@ def small_least_squares(fun, jac, x0, lo, hi):
             except np.linalg.LinAlgError:
                 step = np.zeros_like(x)
             if np.linalg.norm(step) <= TOL * (np.linalg.norm(x) + TOL):
-                return x, cost
+                return x, cost, nfev
             xn = np.clip(x + step, lo, hi)
             rn = fun(xn)
+            nfev += 1
             cn = float(rn @ rn) if np.all(np.isfinite(rn)) else np.inf
             if cn < cost:
                 break
             lam *= LAMBDA_UP
             if lam > LAMBDA_MAX:
-                return x, cost
-        moved = np.linalg.norm(xn - x) <= TOL * (np.linalg.norm(x) + TOL)
-        small = cost - cn <= TOL * cost
+                return x, cost, nfev
+        # A tiny relative decrease ends the iteration only after a near-Gauss–Newton
+        # step (small damping): a heavily damped step can decrease little far from the
+        # minimum.
+        small = cost - cn <= TOL * cost and lam <= LAMBDA0
         x, r, cost = xn, rn, cn
         lam = max(lam * LAMBDA_DOWN, 1e-15)
-        if moved or small:
+        if small:
             break
-    return x, cost
+    return x, cost, nfev
