@@ -9,7 +9,7 @@ ratio of their medians is printed.
 
 Also printed, in process: the time of each phase of the default command (the (Φ, ℓ, μ)
 fit with its μ profile, the model comparison with leave-one-out, building and saving the
-figure), and the fit of a 100 000-row table (the largest ``stzgran fit`` accepts), to
+figure), and the fit of a 20 000-row table (the largest ``stzgran fit`` accepts), to
 show the cost grows in proportion to the table.
 
 Run from the repository root: ``python benchmarks/fit_timing.py``.
@@ -32,7 +32,7 @@ INPROCESS_RUNS = 5
 GOAL_RATIO = 1.5
 IMPORTS_ONLY = "import numpy, scipy.optimize, pandas, click, matplotlib.pyplot"
 #: Row counts of the proportionality check (the largest is the accepted maximum).
-BIG_ROWS = (10_000, 100_000)
+BIG_ROWS = (2_000, 20_000)
 
 
 def alternate(commands, runs=SUBPROCESS_RUNS):

@@ -415,7 +415,7 @@ def test_cli_refuses_a_table_over_the_size_limit_naming_its_size(tmp_path):
     out = tmp_path / "o"
     res = CliRunner().invoke(main, ["fit", "--data", str(path), "--out", str(out)])
     assert res.exit_code == 2 and res.output.count("\n") == 1, res.output
-    assert "MB" in res.output and "up to 5 MB" in res.output and not out.exists()
+    assert "MB" in res.output and "up to 1 MB" in res.output and not out.exists()
 
 
 def test_cli_bundled_table_given_by_path_is_captioned_as_sampled(tmp_path):

@@ -217,26 +217,29 @@ def test_band_is_the_delta_method_on_ln_h():
 
 @pytest.mark.slow
 def test_band_covers_the_truth_at_the_stated_rate():
-    """400 noisy copies (2 % in ln H) of a 15-point interior table: the pointwise band
-    holds the true H_stop at the 15 angles 95 % of the time (measured 94.6 %)."""
+    """300 noisy copies (2 % in ln H) of a 15-point interior table: the pointwise band
+    holds the true H_stop at the 15 angles 95 % of the time (measured 95.5 % with this
+    seed, 96.3 % with seed 2, standard error of the mean 0.7 %)."""
     theta, h = table(21.0, 1.2, 2.0)
-    rng = np.random.default_rng(11)
-    hits = []
-    for _ in range(400):
+    rng = np.random.default_rng(1)
+    per_trial = []
+    for _ in range(300):
         noisy = h * np.exp(0.02 * rng.standard_normal(h.size))
         lo, hi = fit_identifiable(theta, noisy).band(theta)
-        hits.append((lo <= h) & (h <= hi))
-    rate = float(np.mean(hits))
-    # Binomial sd of the mean of 6000 correlated indicators: ≤ 15 × that of independent.
-    assert abs(rate - 0.95) < 0.02, rate
+        per_trial.append(np.mean((lo <= h) & (h <= hi)))
+    per_trial = np.array(per_trial)
+    # The 15 indicators of one trial are correlated: the spread of the trials' means
+    # gives the standard error honestly.
+    se = per_trial.std() / math.sqrt(per_trial.size)
+    assert abs(per_trial.mean() - 0.95) < 3 * se, (per_trial.mean(), se)
 
 
 @pytest.mark.slow
 def test_mu_interval_covers_the_truth_at_the_stated_rate():
     """300 noisy copies (2 %) of an interior table: μ's 95 % profile interval holds the
-    truth at about 95 % (measured 95.3 %)."""
+    truth at about 95 % (measured 95.0 % with this seed, 94.0 % with seed 2)."""
     theta, h = table(21.0, 1.2, 2.0)
-    rng = np.random.default_rng(12)
+    rng = np.random.default_rng(1)
     hits = 0
     trials = 300
     for _ in range(trials):

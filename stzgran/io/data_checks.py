@@ -15,10 +15,12 @@ import numpy as np
 
 from stzgran.errors import InputError
 
-#: Largest data file read (bytes): 5 MB is ~250 000 rows of "θ,H" (20 bytes a row).
-MAX_TABLE_BYTES = 5_000_000
-#: Most rows fitted: every fit is O(rows), and this keeps ``stzgran fit`` within seconds.
-MAX_TABLE_ROWS = 100_000
+#: Largest data file read (bytes): 1 MB is ~50 000 rows of "θ,H" (20 bytes a row).
+MAX_TABLE_BYTES = 1_000_000
+#: Most rows fitted. The fit costs ~1500 model evaluations (profile of μ, comparison
+#: fits), each O(rows): 20 000 rows take seconds (benchmarks/fit_timing.py); measured
+#: H_stop tables have tens of points.
+MAX_TABLE_ROWS = 20_000
 #: Below this every angle looks like radians (a table in degrees of H_stop starts near
 #: 20°; 1 rad = 57°, so radians put every angle below ~1.5).
 RADIANS_SUSPECT_DEG = 1.0

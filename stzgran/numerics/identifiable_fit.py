@@ -299,7 +299,7 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
             if c is not None:
                 r = residuals(c)
                 if np.all(np.isfinite(r)):
-                    scored.append((float(r @ r), c))
+                    scored.append((float(np.einsum("i,i->", r, r)), c))
         if not scored:
             memo[m] = (math.inf, None, False, "no start keeps every angle above Φ")
             return memo[m]

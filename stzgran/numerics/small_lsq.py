@@ -27,6 +27,12 @@ MAX_ITER = 100
 LAMBDA0, LAMBDA_DOWN, LAMBDA_UP, LAMBDA_MAX = 1e-3, 1.0 / 3.0, 10.0, 1e8
 
 
+def _sq(r) -> float:
+    # einsum, not BLAS: on a loaded machine a threaded BLAS call on n ~ 1e4 waits for
+    # busy cores (measured 100× slower than single-threaded); p ≤ 3 needs no BLAS.
+    return float(np.einsum("i,i->", r, r))
+
+
 def small_least_squares(fun, jac, x0, lo, hi):
     """Minimise Σ fun(x)² over lo ≤ x ≤ hi from x0.
 
@@ -50,12 +56,12 @@ def small_least_squares(fun, jac, x0, lo, hi):
     x = np.clip(np.asarray(x0, dtype=float), lo, hi)
     r = fun(x)
     nfev = 1
-    cost = float(r @ r) if np.all(np.isfinite(r)) else np.inf
+    cost = _sq(r) if np.all(np.isfinite(r)) else np.inf
     lam = LAMBDA0
     for _ in range(MAX_ITER):
         j = jac(x)
-        a = j.T @ j
-        g = j.T @ r
+        a = np.einsum("ij,ik->jk", j, j)
+        g = np.einsum("ij,i->j", j, r)
         # Converged when the residual is orthogonal to every free column (cosine below
         # GTOL); a column pushing against its bound does not count.
         free = ~(((x <= lo) & (g > 0)) | ((x >= hi) & (g < 0)))
@@ -76,7 +82,7 @@ def small_least_squares(fun, jac, x0, lo, hi):
             xn = np.clip(x + step, lo, hi)
             rn = fun(xn)
             nfev += 1
-            cn = float(rn @ rn) if np.all(np.isfinite(rn)) else np.inf
+            cn = _sq(rn) if np.all(np.isfinite(rn)) else np.inf
             if cn < cost:
                 break
             lam *= LAMBDA_UP
