@@ -7,6 +7,9 @@ import click
 from stzgran.cli.common import Timer, out_option, parameter_options, report_written
 from stzgran.errors import InputError
 
+#: Resolution of fit.png: 7 × 5.6 inches at 100 dpi is 700 × 560 pixels, enough for its
+#: 7-point legend and caption; rendering cost grows with the pixel count.
+FIGURE_DPI = 100
 #: Names ``--fix``, ``--start`` and ``--bounds`` accept: the fit's coordinates, the
 #: Coulomb angle Φ (degrees), ℓ and μ (H_stop depends on nothing else).
 FIT_NAMES = ("phi", "ell", "mu")
@@ -163,7 +166,7 @@ def fit(data_file, theta_col, hstop_col, sigma_col, bead_d, fix_items, start_ite
     doc["figures"] = [{"file": "fit.png", **words}]
     with OutputSet(out_dir) as out:
         out.write_csv("fit.csv", study.frame)
-        out.save_figure("fit.png", fig)
+        out.save_figure("fit.png", fig, dpi=FIGURE_DPI)
         out.write_json("fit.json", doc)
     report_written(out.written)
     _print_summary(study)
@@ -187,15 +190,13 @@ def _print_summary(study):
     click.echo(f"STZ fit: Φ = {rep.coulomb_angle_deg:.5g}° {phi}, ℓ = {rep.ell:.5g} {ell}"
                + flags)
     click.echo(f"  {rep.statement()}")
-    finite = ", ".join(f"{sym} = {v:.5g}" for sym, v in
-                       (("γ", rep.gamma), ("μ", rep.mu_value), ("ℓ", rep.ell))
-                       if math.isfinite(v))
-    extra = ""
+    gamma, mu = rep.gamma, rep.mu_value
+    parts = [f"γ = {gamma:.5g}" if math.isfinite(gamma) else "γ → ∞",
+             "μ → 0" if rep.limit == "mu->0" else "μ → ∞" if math.isinf(mu)
+             else f"μ = {mu:.5g}", f"ℓ = {rep.ell:.5g}"]
     if rep.limit == "mu->0":
-        extra = f"; γ → ∞ with γμ = 1/tan²Φ = {results['identifiable']['gamma_mu']:.5g}"
-    elif rep.limit == "mu->inf":
-        extra = "; μ → ∞"
-    click.echo(f"  finite: {finite}{extra}")
+        parts.append(f"γμ = 1/tan²Φ = {results['identifiable']['gamma_mu']:.5g}")
+    click.echo(f"  γ, μ, ℓ: {', '.join(parts)}")
     misfit = f"  misfit: RMS ln(H_model/H_data) {stz.rms:.4g}"
     if stz.weighted:
         chi = results["goodness_of_fit"]

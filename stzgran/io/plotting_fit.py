@@ -42,6 +42,8 @@ def fit_figure(theta, hstop, main, band, curves, *, sigma=None, title, caption, 
     -------
     matplotlib.figure.Figure
     """
+    from matplotlib.ticker import FormatStrFormatter, NullLocator
+
     plt = agg_pyplot()
 
     theta = np.asarray(theta, dtype=float)
@@ -70,11 +72,19 @@ def fit_figure(theta, hstop, main, band, curves, *, sigma=None, title, caption, 
     for label, func, style in curves:
         ax.plot(grid, finite(func(grid)), label=label, **style)
     ax.set_yscale("log")
+    # Plain "%g" tick labels: the default log formatter writes 10^k through mathtext,
+    # whose parser costs more to build than the rest of the figure to draw.
+    ax.yaxis.set_major_formatter(FormatStrFormatter("%g"))
+    # No minor ticks: each is an artist with a label to lay out, for no information the
+    # major grid lacks.
+    ax.yaxis.set_minor_locator(NullLocator())
     ax.set_ylim(0.5 * hstop.min(), 2.0 * hstop.max())
     ax.set_xlim(lo, hi)
     ax.set_xlabel("θ (degrees)")
     ax.set_ylabel(ylabel)
-    ax.set_title(title, fontsize=10)
+    # The title as figure text at a fixed place: Axes.set_title measures every tick
+    # label to avoid them, which costs as much as drawing the rest.
+    fig.text(0.5, 0.965, title, ha="center", va="center", fontsize=10)
     ax.legend(fontsize=7, loc="upper right")
     ax.grid(True, which="major", alpha=0.25)
     fig.text(0.02, 0.13, caption, ha="left", va="top", fontsize=7)

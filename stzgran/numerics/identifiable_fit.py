@@ -30,7 +30,7 @@ from scipy.special import fdtri, gammaincc, stdtrit
 
 from stzgran.errors import InputError
 from stzgran.numerics.identifiable import (IdentifiableReport, log_hstop_model, m_to_mu,
-                                           mu_to_m, profile_mu)
+                                           PROFILE_POINTS, mu_to_m, profile_mu)
 from stzgran.numerics.small_lsq import small_least_squares
 
 #: Names --fix, --start and --bounds accept: Φ in degrees, ℓ, μ (0 and inf allowed).
@@ -264,42 +264,51 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
         counter["nfev"] += nfev
         return v, cost, ok, msg
 
-    def project_ell(v):
-        if "ln_ell" not in inner:
-            return v
-        r = residuals(v)
-        if not np.all(np.isfinite(r)):
-            return None
-        v = dict(v)
-        v["ln_ell"] -= float(np.sum(w * r) / np.sum(w * w))
-        v["ln_ell"] = min(max(v["ln_ell"], lo_x["ln_ell"]), hi_x["ln_ell"])
-        return v
-
     base = {"phi": math.radians(fixed.get("phi", start.get("phi", theta_min - 1.0))),
             "ln_ell": math.log(fixed.get("ell", start.get("ell", 1.0))),
             "m": mu_to_m(fixed.get("mu", start.get("mu", 1.0)), tau)}
     base["phi"] = min(max(base["phi"], lo_x["phi"]), hi_x["phi"])
     memo, warm = {}, {"v": dict(base) if start else None}
+    scan = set(np.linspace(*m_bounds, PROFILE_POINTS).tolist())
 
     def inner_fit(m):
         m = float(m)
         if m in memo:
             return memo[m]
-        candidates = [] if warm["v"] is None else [dict(warm["v"], m=m)]
-        if "phi" in inner:
+        def screen():
+            out = []
             for off in PHI_OFFSETS_DEG:
                 phi = math.radians(theta_min - off)
                 if lo_x["phi"] < phi < hi_x["phi"]:
-                    candidates.append(dict(base, phi=phi, m=m))
-        else:
-            candidates.append(dict(base, m=m))
-        scored = []
-        for c in candidates:
-            c = project_ell(c)
-            if c is not None:
+                    out.append(dict(base, phi=phi, m=m))
+            return out
+
+        def scored_of(candidates):
+            scored = []
+            for c in candidates:
                 r = residuals(c)
-                if np.all(np.isfinite(r)):
-                    scored.append((float(np.einsum("i,i->", r, r)), c))
+                if not np.all(np.isfinite(r)):
+                    continue
+                if "ln_ell" in inner:
+                    # ln H = ln ℓ + f: the optimal shift of ln ℓ is −Σw r/Σw², closed form.
+                    shift = -float(np.sum(w * r) / np.sum(w * w))
+                    new = min(max(c["ln_ell"] + shift, lo_x["ln_ell"]), hi_x["ln_ell"])
+                    r = r + w * (new - c["ln_ell"])
+                    c = dict(c, ln_ell=new)
+                scored.append((float(np.einsum("i,i->", r, r)), c))
+            return scored
+
+        candidates = [] if warm["v"] is None else [dict(warm["v"], m=m)]
+        # The Φ screen guards the scan's points against a wrong basin; the refinement's
+        # points (Brent, interval ends) lie next to a solved one and start from it.
+        screened = "phi" in inner and (warm["v"] is None or m in scan)
+        if screened:
+            candidates += screen()
+        elif not candidates:
+            candidates.append(dict(base, m=m))
+        scored = scored_of(candidates)
+        if not scored and "phi" in inner and not screened:
+            scored = scored_of(screen())
         if not scored:
             memo[m] = (math.inf, None, False, "no start keeps every angle above Φ")
             return memo[m]

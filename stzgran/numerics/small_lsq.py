@@ -4,7 +4,8 @@ Used for the many small refits of ``stzgran fit`` (the inner fits of the μ prof
 leave-one-out refits): each starts close to its optimum, so a handful of damped
 Gauss–Newton steps converge, and the per-iteration overhead of
 :func:`scipy.optimize.least_squares` (~0.3 ms) would dominate their cost.
-Bounds are kept by projecting each trial point onto the box; a trial point with
+Bounds are kept by projecting each trial point onto the box, and a coordinate on its
+bound whose gradient points outwards is held there (an active set); a trial point with
 non-finite residuals (e.g. past the model's yield angle) counts as a worse cost, which
 raises the damping, as ``least_squares`` ('trf') does by shrinking its trust region.
 """
@@ -72,11 +73,14 @@ def small_least_squares(fun, jac, x0, lo, hi):
             break
         scale = np.diag(a).copy()
         scale[scale <= 0] = 1.0
+        idx = np.flatnonzero(free)  # coordinates held at a bound take no step
+        sub = np.ix_(idx, idx)
         while True:
+            step = np.zeros_like(x)
             try:
-                step = np.linalg.solve(a + lam * np.diag(scale), -g)
+                step[idx] = np.linalg.solve(a[sub] + lam * np.diag(scale[idx]), -g[idx])
             except np.linalg.LinAlgError:
-                step = np.zeros_like(x)
+                pass
             if np.linalg.norm(step) <= TOL * (np.linalg.norm(x) + TOL):
                 return x, cost, nfev
             xn = np.clip(x + step, lo, hi)
