@@ -57,6 +57,7 @@ def inprocess(func, runs=INPROCESS_RUNS):
 def main():
     import numpy as np
 
+    from stzgran.cli.fit import FIGURE_DPI
     from stzgran.io.data import load_hstop_table
     from stzgran.numerics.identifiable import log_hstop_model
     from stzgran.numerics.identifiable_fit import fit_identifiable
@@ -82,15 +83,15 @@ def main():
                                              paper_params=STZParameters()))
     study = run_fit_study(table, STZParameters())
     t_fig = inprocess(lambda: fit_study_figure(study))
-    fig, _ = fit_study_figure(study)
     with tempfile.TemporaryDirectory() as tmp:
         from stzgran.io.output import OutputSet
 
         def save():
+            fig, _ = fit_study_figure(study)  # saving closes the figure: a fresh one
             with OutputSet(Path(tmp) / "o") as out:
-                out.save_figure("fit.png", fig)
+                out.save_figure("fit.png", fig, dpi=FIGURE_DPI, tight=False)
 
-        t_save = inprocess(save)
+        t_save = inprocess(save) - t_fig
     print(f"in process: (Φ, ℓ, μ) fit with μ profile {1e3 * t_fit:.0f} ms ({fit.nfev} "
           f"evaluations), model comparison with leave-one-out {1e3 * t_cmp:.0f} ms, "
           f"figure {1e3 * t_fig:.0f} ms, saving it {1e3 * t_save:.0f} ms")

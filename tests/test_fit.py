@@ -471,6 +471,7 @@ BAD_INPUTS = [
     (lambda d: ["--fix", "ell=1e308"], "usable range"),
     (lambda d: ["--d", "0"], "bead diameter must be finite and positive"),
     (lambda d: ["--d", "-1"], "bead diameter must be finite and positive"),
+    (lambda d: ["--d", "0.5"], "already in bead diameters"),
     (lambda d: ["--hstop-col", "theta_deg"], "named by both --theta-col and --hstop-col"),
     (lambda d: ["--sigma-col", "hstop_d"], "named by both --hstop-col and --sigma-col"),
     (lambda d: ["--sigma-col", "sig"], "no column 'sig'"),

@@ -138,10 +138,14 @@ def fit(data_file, theta_col, hstop_col, sigma_col, bead_d, fix_items, start_ite
     from stzgran.io import data_checks
     from stzgran.io.data import load_hstop_table, mark_bundled
     from stzgran.io.output import OutputSet, sidecar
-    from stzgran.studies.fit import FIT_METHOD, fit_study_figure, run_fit_study
+    from stzgran.studies.fit import BEAD_COLUMN, FIT_METHOD, fit_study_figure, run_fit_study
 
     if bead_d is not None and not (math.isfinite(bead_d) and bead_d > 0):
         raise InputError(f"--d {bead_d:g}: the bead diameter must be finite and positive")
+    if bead_d is not None and hstop_col == BEAD_COLUMN and bead_d != 1.0:
+        raise InputError(f"--d {bead_d:g}: column {BEAD_COLUMN} is already in bead "
+                         "diameters (d = 1 in its unit); drop --d or name a column in "
+                         "another unit with --hstop-col")
     data_checks.check_distinct_columns(**{"theta-col": theta_col, "hstop-col": hstop_col,
                                           "sigma-col": sigma_col})
     fixed = _fixed_values(_assignments("--fix", fix_items, allow_bare=True), params)
@@ -166,7 +170,7 @@ def fit(data_file, theta_col, hstop_col, sigma_col, bead_d, fix_items, start_ite
     doc["figures"] = [{"file": "fit.png", **words}]
     with OutputSet(out_dir) as out:
         out.write_csv("fit.csv", study.frame)
-        out.save_figure("fit.png", fig, dpi=FIGURE_DPI)
+        out.save_figure("fit.png", fig, dpi=FIGURE_DPI, tight=False)
         out.write_json("fit.json", doc)
     report_written(out.written)
     _print_summary(study)

@@ -65,11 +65,12 @@ class OutputSet:
         """Write a pandas DataFrame (no index)."""
         frame.to_csv(self._stage_path(name), index=False, float_format=float_format)
 
-    def save_figure(self, name: str, fig, dpi=120) -> None:
-        """Save a matplotlib figure and close it."""
+    def save_figure(self, name: str, fig, dpi=120, tight=True) -> None:
+        """Save a matplotlib figure and close it (``tight``: crop to the drawn content,
+        which costs a second layout pass; a figure laid out with fixed margins skips it)."""
         from stzgran.io.figures import agg_pyplot
 
-        fig.savefig(self._stage_path(name), dpi=dpi, bbox_inches="tight")
+        fig.savefig(self._stage_path(name), dpi=dpi, bbox_inches="tight" if tight else None)
         agg_pyplot().close(fig)
 
     def commit(self) -> list[Path]:

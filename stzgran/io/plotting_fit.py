@@ -42,7 +42,7 @@ def fit_figure(theta, hstop, main, band, curves, *, sigma=None, title, caption, 
     -------
     matplotlib.figure.Figure
     """
-    from matplotlib.ticker import FormatStrFormatter, NullLocator
+    from matplotlib.ticker import FormatStrFormatter, LogLocator, NullLocator
 
     plt = agg_pyplot()
 
@@ -74,6 +74,7 @@ def fit_figure(theta, hstop, main, band, curves, *, sigma=None, title, caption, 
     ax.set_yscale("log")
     # Plain "%g" tick labels: the default log formatter writes 10^k through mathtext,
     # whose parser costs more to build than the rest of the figure to draw.
+    ax.yaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
     ax.yaxis.set_major_formatter(FormatStrFormatter("%g"))
     # No minor ticks: each is an artist with a label to lay out, for no information the
     # major grid lacks.
