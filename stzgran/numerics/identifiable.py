@@ -23,7 +23,7 @@ reported by its profile-likelihood interval, see :func:`profile_mu`.
 
 This module holds the model with its analytic Jacobian (:func:`log_hstop_model`), the
 profile-likelihood scan of μ with limit naming (:func:`profile_mu`) and the report
-(:class:`IdentifiableReport`); any likelihood (least squares on ln H_stop, or a probit on
+(:class:`IdentifiableReport`, built by :func:`build_report`); any likelihood (least squares on ln H_stop, or a probit on
 flow/arrest outcomes) can use them.
 """
 
@@ -361,3 +361,33 @@ class IdentifiableReport:
 
 def _fmt(x) -> str:
     return "∞" if math.isinf(x) else f"{x:.4g}"
+
+
+def build_report(coulomb_angle_rad, coulomb_angle_se_rad, ell, ell_se, m_best, interval_m,
+                 limit, tan_ref, level=0.95, fixed=None, at_bound=None) -> IdentifiableReport:
+    """An :class:`IdentifiableReport` from a fit in (Φ, ln ℓ, m) and its μ profile.
+
+    Parameters
+    ----------
+    coulomb_angle_rad, coulomb_angle_se_rad : float
+        Φ and its standard error (radians).
+    ell, ell_se : float
+        ℓ and its standard error.
+    m_best : float
+        The optimum's m (ignored at a limit).
+    interval_m : tuple of float
+        :attr:`MuProfile.interval_m` (or (m, m) when μ is fixed).
+    limit : str or None
+        :attr:`MuProfile.limit`.
+    tan_ref : float
+        τ of m = μτ/(1 + μτ).
+    level, fixed, at_bound
+        As in :class:`IdentifiableReport`.
+    """
+    return IdentifiableReport(
+        coulomb_angle_deg=math.degrees(coulomb_angle_rad),
+        coulomb_angle_stderr_deg=math.degrees(coulomb_angle_se_rad),
+        ell=ell, ell_stderr=ell_se,
+        mu=None if limit is not None else m_to_mu(m_best, tan_ref),
+        mu_interval=(m_to_mu(interval_m[0], tan_ref), m_to_mu(interval_m[1], tan_ref)),
+        limit=limit, level=level, fixed=dict(fixed or {}), at_bound=dict(at_bound or {}))

@@ -12,8 +12,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.special import gammaincc, stdtrit
 
-from stzgran.numerics.identifiable import (IdentifiableReport, log_hstop_model, m_to_mu,
-                                           mu_to_m)
+from stzgran.numerics.identifiable import (IdentifiableReport, build_report, log_hstop_model,
+                                           m_to_mu, mu_to_m)
 from stzgran.numerics.small_lsq import small_least_squares
 
 #: Confidence level of the band and of μ's interval.
@@ -205,13 +205,10 @@ def finish(v, cost, ok, msg, theta, log_data, w, tau, weighted, dof, free, fixed
         d = np.sqrt(np.diag(cov))
         corr = cov / np.outer(d, d)
     se = dict(zip(cov_coords, np.sqrt(np.maximum(np.diag(cov), 0.0))))
-    report = IdentifiableReport(
-        coulomb_angle_deg=math.degrees(phi),
-        coulomb_angle_stderr_deg=(math.degrees(float(se["phi"])) if "phi" in se else 0.0),
-        ell=ell, ell_stderr=(ell * float(se["ln_ell"]) if "ln_ell" in se else 0.0),
-        mu=None if limit is not None else mu,
-        mu_interval=(m_to_mu(interval_m[0], tau), m_to_mu(interval_m[1], tau)),
-        limit=limit, level=LEVEL, fixed=dict(fixed), at_bound=_at_bound(v, bnd, free))
+    report = build_report(phi, float(se["phi"]) if "phi" in se else 0.0, ell,
+                          ell * float(se["ln_ell"]) if "ln_ell" in se else 0.0,
+                          mu_to_m(mu, tau), interval_m, limit, tau, LEVEL, fixed,
+                          _at_bound(v, bnd, free))
     return IdentifiableFit(report, phi, ell, mu, tau, theta, residuals, w,
                            float(np.sum((w * residuals) ** 2)), dof, weighted, cov,
                            cov_coords, corr, coords, cond, bool(ok), msg, nfev, prof, bnd)
