@@ -237,8 +237,8 @@ def figure_words(study: FitStudy) -> dict:
     caption += (" Misfit: ln(H_model/H_data)" + (", weighted by H/σ." if study.sigma is not None
                                                  else ", unweighted."))
     caption += (" Shaded: 95 % pointwise band of the STZ fit (delta method, "
-                + ("known σ" if stz.weighted else f"t with {stz.dof} dof") + "). "
-                + stz.report.statement()[0].upper() + stz.report.statement()[1:] + ".")
+                + ("known σ" if stz.weighted else f"t with {stz.dof} dof") + "). STZ fit: "
+                + stz.report.statement() + ".")
     rounded = [e.name for e in study.comparison if e.note]
     if rounded:
         caption += " " + "; ".join(rounded) + " fits the table to its rounding."
