@@ -67,9 +67,13 @@ def _bounds(items):
 
 
 @click.command()
-@click.option("--data", "data_file", type=click.Path(dir_okay=False), default=None,
-              help="CSV with a θ column (degrees) and an H_stop column "
-                   "(default: the bundled Forterre & Pouliquen 2003 glass-bead table).")
+@click.option("--data", "data_files", multiple=True, metavar="FILE|NAME",
+              help="H_stop table: a CSV with a header row, a θ column in degrees and one "
+                   "H_stop column (its unit becomes the unit of ℓ), one row per angle; or a "
+                   "bundled table's name (see --list-data). Repeat to fit several tables "
+                   "into one figure (default: forterre-pouliquen-2003).")
+@click.option("--list-data", is_flag=True,
+              help="List the bundled tables' names with their provenance, and exit.")
 @click.option("--theta-col", default="theta_deg", show_default=True,
               help="Column holding θ in degrees.")
 @click.option("--hstop-col", default="hstop_d", show_default=True,
@@ -85,7 +89,8 @@ def _bounds(items):
                    "ell 0.001:1000); repeatable.")
 @parameter_options
 @out_option
-def fit(data_file, theta_col, hstop_col, fix_items, start_items, bound_items, params, out_dir):
+def fit(data_files, list_data, theta_col, hstop_col, fix_items, start_items, bound_items,
+        params, out_dir):
     """Fit γ, μ, ℓ of the STZ H_stop(θ) to a table, with errors and comparisons.
 
     Least squares on ln H_stop through the exact closed form H_stop = (2ℓ/q) arctan(1/q),

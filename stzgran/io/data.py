@@ -21,6 +21,52 @@ DEFAULT_THETA_COLUMN = "theta_deg"
 DEFAULT_HSTOP_COLUMN = "hstop_d"
 #: Caption to show wherever a bundled table is plotted or reported.
 BUNDLED_CAPTION = "sampled from an empirical fit law (not raw measurements)"
+#: What ``--data`` expects, for its help and its error messages.
+DATA_FORMAT = ("a CSV file with a header row, a column of angles θ in degrees and one column "
+               "of H_stop in any length unit (it becomes the unit of ℓ), one row per angle")
+
+
+@dataclass(frozen=True)
+class BundledTable:
+    """One of the package's H_stop tables, and where its numbers come from.
+
+    Attributes
+    ----------
+    name : str
+        What ``--data`` accepts, e.g. ``"pouliquen-forterre-2002"``.
+    file : str
+        File name in ``stzgran/data``.
+    law : {"rational", "exponential"}
+        Which empirical law the table was sampled from: the rational law
+        L (tan θ2 − tan θ)/(tan θ − tan θ1) or the 1999 exponential law.
+    provenance : str
+        One line: the law, its source and parameters, how it was sampled (the full
+        account is ``stzgran/data/README.md``).
+    """
+
+    name: str
+    file: str
+    law: str
+    provenance: str
+
+
+#: The bundled tables, default first. Each is *sampled from a published fit law*, for glass
+#: beads of d = 0.5 mm, kept where 1.5 d ≤ H_stop ≤ 35 d (details: stzgran/data/README.md).
+BUNDLED_TABLES = (
+    BundledTable("forterre-pouliquen-2003", DEFAULT_TABLE, "rational",
+                 "rational law L(tanθ2 − tanθ)/(tanθ − tanθ1) of Forterre & Pouliquen, "
+                 "J. Fluid Mech. 486 (2003): θ1 = 20.9°, θ2 = 32.76°, L = 0.825 mm; "
+                 "sampled every 0.5°"),
+    BundledTable("pouliquen-forterre-2002", "hstop_pouliquen_forterre_2002.csv", "rational",
+                 "rational law L(tanθ2 − tanθ)/(tanθ − tanθ1) of Pouliquen & Forterre, "
+                 "J. Fluid Mech. 453 (2002), eq. 3.8: θ1 = 21.0°, θ2 = 30.7°, L = 0.65 mm; "
+                 "sampled every 0.5°"),
+    BundledTable("pouliquen-1999-exponential", "hstop_pouliquen_1999_exponential.csv",
+                 "exponential",
+                 "exponential law tanθ = tanθ1 + (tanθ2 − tanθ1) exp(−H/(A d)) of Pouliquen, "
+                 "Phys. Fluids 11, 542 (1999), Table I: θ1 = 20.7°, θ2 = 32.8°, A = 1.96 "
+                 "(parameters transcribed second-hand); sampled every 0.25°"),
+)
 
 
 @dataclass(frozen=True)
@@ -39,6 +85,8 @@ class HstopTable:
         Columns used.
     bundled : bool
         Whether it is one of the package's tables (sampled from a fit law).
+    bundled_entry : BundledTable or None
+        Which one (its name, law and provenance), when ``bundled``.
     """
 
     theta_deg: np.ndarray
@@ -47,6 +95,7 @@ class HstopTable:
     theta_column: str
     hstop_column: str
     bundled: bool
+    bundled_entry: BundledTable | None = None
 
     @property
     def label(self) -> str:
@@ -62,6 +111,46 @@ def bundled_table_path(name: str = DEFAULT_TABLE) -> Path:
     return path
 
 
+def bundled_names() -> tuple:
+    """Names ``--data`` accepts for the bundled tables, default first."""
+    return tuple(t.name for t in BUNDLED_TABLES)
+
+
+def _bundled_by_file(path: Path) -> BundledTable | None:
+    """The registry entry of a file inside the package's data folder, else None."""
+    folder = bundled_table_path().resolve().parent
+    path = Path(path)
+    if not path.is_file() or path.resolve().parent != folder:
+        return None
+    return next((t for t in BUNDLED_TABLES if t.file == path.name), None)
+
+
+def resolve_data(source=None) -> tuple:
+    """Where ``--data`` reads from: ``(path, bundled entry or None)``.
+
+    Parameters
+    ----------
+    source : str or Path, optional
+        A bundled table's name (:func:`bundled_names`) or a CSV path; default: the
+        bundled default table. A name wins over a file of the same name in the current
+        folder only when no such file exists.
+    """
+    if source is None:
+        entry = BUNDLED_TABLES[0]
+        return bundled_table_path(entry.file), entry
+    text = str(source)
+    path = Path(text)
+    by_name = {t.name: t for t in BUNDLED_TABLES}
+    if text in by_name and not path.is_file():
+        entry = by_name[text]
+        return bundled_table_path(entry.file), entry
+    if not path.is_file():
+        raise InputError(f"data file {text!r} not found; give the path of {DATA_FORMAT}, or "
+                         f"a bundled table's name ({', '.join(bundled_names())}; "
+                         "see stzgran fit --list-data)")
+    return path, _bundled_by_file(path)
+
+
 def load_hstop_table(path=None, theta_col: str = DEFAULT_THETA_COLUMN,
                      hstop_col: str = DEFAULT_HSTOP_COLUMN, min_rows: int = 1) -> HstopTable:
     """Read and validate an H_stop table from CSV.
@@ -69,7 +158,8 @@ def load_hstop_table(path=None, theta_col: str = DEFAULT_THETA_COLUMN,
     Parameters
     ----------
     path : str or Path, optional
-        CSV file with a header row; default: the bundled Forterre & Pouliquen (2003) table.
+        CSV file with a header row, or a bundled table's name (:func:`resolve_data`);
+        default: the bundled Forterre & Pouliquen (2003) table.
     theta_col, hstop_col : str
         Columns holding θ (degrees) and H_stop.
     min_rows : int
@@ -83,8 +173,7 @@ def load_hstop_table(path=None, theta_col: str = DEFAULT_THETA_COLUMN,
     """
     import pandas as pd
 
-    bundled = path is None
-    path = bundled_table_path() if bundled else Path(path)
+    path, entry = resolve_data(path)
     where = f"data file {str(path)!r}"
     if not path.is_file():
         raise InputError(f"{where} not found")
@@ -137,7 +226,7 @@ def load_hstop_table(path=None, theta_col: str = DEFAULT_THETA_COLUMN,
     if bad.any():
         row = int(np.flatnonzero(bad)[0])
         raise InputError(f"{where}, row {row + 2}: H_stop {hstop[row]:g} must be positive")
-    return HstopTable(theta, hstop, str(path), theta_col, hstop_col, bundled)
+    return HstopTable(theta, hstop, str(path), theta_col, hstop_col, entry is not None, entry)
 
 
 def mark_bundled(table: HstopTable) -> HstopTable:
@@ -145,7 +234,5 @@ def mark_bundled(table: HstopTable) -> HstopTable:
     (sampled from a fit law), and must be captioned so."""
     if table.bundled:
         return table
-    folder = bundled_table_path().resolve().parent
-    if Path(table.source).resolve().parent == folder:
-        return replace(table, bundled=True)
-    return table
+    entry = _bundled_by_file(Path(table.source))
+    return replace(table, bundled=True, bundled_entry=entry) if entry is not None else table
