@@ -151,6 +151,109 @@ def resolve_data(source=None) -> tuple:
     return path, _bundled_by_file(path)
 
 
+def read_csv_frame(path, where: str, columns, min_rows: int = 1):
+    """Read a CSV (header row, cells as text) and check the columns it must have.
+
+    Parameters
+    ----------
+    path : Path
+        The file.
+    where : str
+        Names the file in messages, e.g. ``"data file 'x.csv'"``.
+    columns : sequence of (str, str)
+        Each required column and the option that names it (for the message).
+    min_rows : int
+        Fewest data rows accepted.
+
+    Raises
+    ------
+    InputError
+        Missing or unreadable file, a header naming a column twice, one column given to
+        two options, a missing column or too few rows.
+    """
+    import csv
+
+    import pandas as pd
+
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"{where} not found")
+    try:
+        with open(path, newline="", encoding="utf-8") as fh:
+            header = [c.strip() for c in next(csv.reader(fh), [])]
+        frame = pd.read_csv(path, dtype=str, skipinitialspace=True, keep_default_na=False)
+    except pd.errors.EmptyDataError:
+        raise InputError(f"{where} is empty; it needs a header row and data rows") from None
+    except (pd.errors.ParserError, UnicodeDecodeError, OSError, csv.Error) as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise InputError(f"{where} cannot be parsed as CSV: {first}") from None
+    twice = sorted({c for c in header if header.count(c) > 1})
+    if twice:
+        raise InputError(f"{where}: its header names column {twice[0]!r} twice; give every "
+                         "column its own name")
+    frame.columns = [str(c).strip() for c in frame.columns]
+    seen = {}
+    for col, option in columns:
+        if col in seen:
+            raise InputError(f"column {col!r} is named twice, by {seen[col]} and {option}; "
+                             "each role needs its own column")
+        seen[col] = option
+    for col, option in columns:
+        if col not in frame.columns:
+            raise InputError(
+                f"{where} has no column {col!r} (columns: {', '.join(frame.columns)}); "
+                f"choose one with {option}"
+            )
+    if len(frame) < min_rows:
+        raise InputError(f"{where} has {len(frame)} data rows; at least {min_rows} needed")
+    return frame
+
+
+def numeric_column(frame, col: str, where: str) -> np.ndarray:
+    """Column ``col`` of a text frame as finite floats, shape (n,); one-line InputError
+    naming the first bad cell (empty, NaN, not a number, infinite)."""
+    import pandas as pd
+
+    raw = frame[col]
+    values = pd.to_numeric(raw, errors="coerce")
+    bad = values.isna()
+    if bad.any():
+        row = int(np.flatnonzero(bad.to_numpy())[0])
+        cell = raw.iloc[row]
+        if not isinstance(cell, str) or not cell.strip():
+            what = "is empty"
+        elif cell.strip().lower() == "nan":
+            what = "is NaN"
+        else:
+            what = f"{cell!r} is not a number"
+        raise InputError(f"{where}, column {col!r}, row {row + 2}: {what}; every cell "
+                         "must hold a finite number")
+    arr = values.to_numpy(dtype=float)
+    if not np.all(np.isfinite(arr)):
+        row = int(np.flatnonzero(~np.isfinite(arr))[0])
+        raise InputError(f"{where}, column {col!r}, row {row + 2}: value is not finite")
+    return arr
+
+
+def check_angles(theta_deg, where: str) -> None:
+    """Refuse angles outside (0°, 90°) (e.g. given in radians), naming the first row."""
+    bad = (theta_deg <= 0) | (theta_deg >= 90)
+    if bad.any():
+        row = int(np.flatnonzero(bad)[0])
+        raise InputError(
+            f"{where}, row {row + 2}: angle {theta_deg[row]:g}° is outside (0°, 90°); "
+            "angles must be in degrees"
+        )
+
+
+def check_positive(values, what: str, where: str) -> None:
+    """Refuse a value ≤ 0 (``what`` names the quantity), naming the first row."""
+    bad = values <= 0
+    if bad.any():
+        row = int(np.flatnonzero(bad)[0])
+        raise InputError(f"{where}, row {row + 2}: {what} {values[row]:g} must be positive")
+
+
 def load_hstop_table(path=None, theta_col: str = DEFAULT_THETA_COLUMN,
                      hstop_col: str = DEFAULT_HSTOP_COLUMN, min_rows: int = 1) -> HstopTable:
     """Read and validate an H_stop table from CSV.
@@ -171,61 +274,14 @@ def load_hstop_table(path=None, theta_col: str = DEFAULT_THETA_COLUMN,
         Missing file, missing column, non-numeric, NaN or infinite cells, too few rows,
         angles outside (0°, 90°) or non-positive H_stop — each with a one-line message.
     """
-    import pandas as pd
-
     path, entry = resolve_data(path)
     where = f"data file {str(path)!r}"
-    if not path.is_file():
-        raise InputError(f"{where} not found")
-    try:
-        frame = pd.read_csv(path, dtype=str, skipinitialspace=True, keep_default_na=False)
-    except pd.errors.EmptyDataError:
-        raise InputError(f"{where} is empty; it needs a header row and data rows") from None
-    except (pd.errors.ParserError, UnicodeDecodeError, OSError) as exc:
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise InputError(f"{where} cannot be parsed as CSV: {first}") from None
-    frame.columns = [str(c).strip() for c in frame.columns]
-    for col, option in ((theta_col, "--theta-col"), (hstop_col, "--hstop-col")):
-        if col not in frame.columns:
-            raise InputError(
-                f"{where} has no column {col!r} (columns: {', '.join(frame.columns)}); "
-                f"choose one with {option}"
-            )
-    if len(frame) < min_rows:
-        raise InputError(f"{where} has {len(frame)} data rows; at least {min_rows} needed")
-    columns = {}
-    for col in (theta_col, hstop_col):
-        raw = frame[col]
-        values = pd.to_numeric(raw, errors="coerce")
-        bad = values.isna()
-        if bad.any():
-            row = int(np.flatnonzero(bad.to_numpy())[0])
-            cell = raw.iloc[row]
-            if not isinstance(cell, str) or not cell.strip():
-                what = "is empty"
-            elif cell.strip().lower() == "nan":
-                what = "is NaN"
-            else:
-                what = f"{cell!r} is not a number"
-            raise InputError(f"{where}, column {col!r}, row {row + 2}: {what}; every cell "
-                             "must hold a finite number")
-        arr = values.to_numpy(dtype=float)
-        if not np.all(np.isfinite(arr)):
-            row = int(np.flatnonzero(~np.isfinite(arr))[0])
-            raise InputError(f"{where}, column {col!r}, row {row + 2}: value is not finite")
-        columns[col] = arr
+    frame = read_csv_frame(path, where, ((theta_col, "--theta-col"),
+                                         (hstop_col, "--hstop-col")), min_rows)
+    columns = {col: numeric_column(frame, col, where) for col in (theta_col, hstop_col)}
     theta, hstop = columns[theta_col], columns[hstop_col]
-    bad = (theta <= 0) | (theta >= 90)
-    if bad.any():
-        row = int(np.flatnonzero(bad)[0])
-        raise InputError(
-            f"{where}, row {row + 2}: angle {theta[row]:g}° is outside (0°, 90°); "
-            "angles must be in degrees"
-        )
-    bad = hstop <= 0
-    if bad.any():
-        row = int(np.flatnonzero(bad)[0])
-        raise InputError(f"{where}, row {row + 2}: H_stop {hstop[row]:g} must be positive")
+    check_angles(theta, where)
+    check_positive(hstop, "H_stop", where)
     return HstopTable(theta, hstop, str(path), theta_col, hstop_col, entry is not None, entry)
 
 

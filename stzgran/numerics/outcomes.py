@@ -38,8 +38,6 @@ from scipy.special import log_ndtr
 
 from stzgran.errors import InputError
 
-#: Labels accepted in the outcome column (lower-cased, stripped).
-OUTCOME_LABELS = ("flows", "stops")
 #: Fewest outcomes accepted: three parameters and a scatter need at least that many.
 MIN_OUTCOMES = 4
 #: 95 % point of χ² with one degree of freedom: the likelihood-ratio interval of μ.
@@ -188,18 +186,6 @@ class OutcomesFit:
     def _log_h_at(self, theta, x):
         mu = math.exp(x[2]) if "mu" in self.cov_names else self.mu
         return log_hstop(theta, x[0], math.exp(x[1]), mu)
-
-
-def parse_outcomes(labels, where: str) -> np.ndarray:
-    """Outcome labels → bool array (True = flows); one-line InputError on a bad label."""
-    flows = np.empty(len(labels), dtype=bool)
-    for i, raw in enumerate(labels):
-        text = str(raw).strip().lower()
-        if text not in OUTCOME_LABELS:
-            raise InputError(f"{where}, row {i + 2}: outcome {str(raw)!r} is not one of "
-                             f"{', '.join(OUTCOME_LABELS)}")
-        flows[i] = text == "flows"
-    return flows
 
 
 def check_outcomes(theta_deg, H, flows, where: str) -> None:
