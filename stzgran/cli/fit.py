@@ -78,6 +78,19 @@ def _bounds(items):
               help="Column holding θ in degrees.")
 @click.option("--hstop-col", default="hstop_d", show_default=True,
               help="Column holding H_stop (its unit becomes the unit of ℓ).")
+@click.option("--outcomes", "outcomes_file", type=click.Path(dir_okay=False), default=None,
+              help="Fit flow/arrest outcomes instead of a table: a CSV with a header row and "
+                   "columns θ (degrees), H and outcome (flows or stops), one row per run.")
+@click.option("--velocity", "velocity_file", type=click.Path(dir_okay=False), default=None,
+              help="Also fit the velocity scale E0^(3/2)/√α to a CSV of steady surface "
+                   "velocities (columns θ in degrees, H, u_surface; model units at ρg = 1), "
+                   "at the fitted (γ, μ, ℓ), or at the given ones without --data/--outcomes.")
+@click.option("--H-col", "H_col", default="H", show_default=True,
+              help="Column holding the layer height H (--outcomes, --velocity).")
+@click.option("--outcome-col", default="outcome", show_default=True,
+              help="Column holding the outcome, flows or stops (--outcomes).")
+@click.option("--u-col", default="u_surface", show_default=True,
+              help="Column holding the surface velocity (--velocity).")
 @click.option("--fix", "fix_items", multiple=True, metavar="NAME[=VALUE]",
               help="Hold gamma, mu or ell fixed (at VALUE, or at the --config value); "
                    "repeatable.")
@@ -89,8 +102,8 @@ def _bounds(items):
                    "ell 0.001:1000); repeatable.")
 @parameter_options
 @out_option
-def fit(data_files, list_data, theta_col, hstop_col, fix_items, start_items, bound_items,
-        params, out_dir):
+def fit(data_files, list_data, theta_col, hstop_col, outcomes_file, velocity_file, H_col,
+        outcome_col, u_col, fix_items, start_items, bound_items, params, out_dir):
     """Fit γ, μ, ℓ of the STZ H_stop(θ) to a table, with errors and comparisons.
 
     Least squares on ln H_stop through the exact closed form H_stop = (2ℓ/q) arctan(1/q),
@@ -109,26 +122,50 @@ def fit(data_files, list_data, theta_col, hstop_col, fix_items, start_items, bou
     """
     from stzgran.io.data import load_hstop_table, mark_bundled
     from stzgran.io.output import OutputSet, sidecar
+    from stzgran.studies.calibration import table_name
     from stzgran.studies.fit import FIT_METHOD, fit_study_figure, run_fit_study
 
+    from stzgran.cli import fit_modes
+
+    if list_data:
+        fit_modes.list_data()
+        return
     fixed = _assignments("--fix", fix_items, allow_bare=True)
     fixed = {k: (getattr(params, k) if v is None else v) for k, v in fixed.items()}
     start = _assignments("--start", start_items)
     bounds = _bounds(bound_items)
-    table = mark_bundled(load_hstop_table(data_file, theta_col, hstop_col, min_rows=1))
+    cols = {"theta": theta_col, "H": H_col, "outcome": outcome_col, "u": u_col}
+    vtable = fit_modes.velocity_table(velocity_file, data_files, outcomes_file, cols)
+    if outcomes_file is not None:
+        fit_modes.run_outcomes(outcomes_file, cols, vtable, params, out_dir)
+        return
+    if vtable is not None and not data_files:
+        fit_modes.run_velocity_only(vtable, params, out_dir)
+        return
+    tables = [mark_bundled(load_hstop_table(f, theta_col, hstop_col, min_rows=1))
+              for f in (data_files or (None,))]
+    if len(tables) > 1:
+        fit_modes.run_tables(tables, params, out_dir, fixed=fixed, start=start, bounds=bounds,
+                             print_summary=_print_summary)
+        return
+    table = tables[0]
 
     with Timer() as timer:
         study = run_fit_study(table, params, fixed=fixed, start=start, bounds=bounds)
+        velocity = fit_modes.velocity_after(vtable, study.fitted, study.results,
+                                            f"fitted to {table_name(table)}")
     stz, results = study.stz, study.results
     with OutputSet(out_dir) as out:
         out.write_csv("fit.csv", study.frame)
         out.save_figure("fit.png", fit_study_figure(study))
-        out.write_json("fit.json", sidecar(
+        fit_modes.write_velocity(out, velocity)
+        out.write_json("fit.json", fit_modes.with_figures(sidecar(
             "fit", study.fitted, method=FIT_METHOD, settings=study.settings,
             wall_time_s=timer.seconds,
-            status="ok" if stz.success else "not converged", results=results))
+            status="ok" if stz.success else "not converged", results=results), velocity))
     report_written(out.written)
     _print_summary(table, stz, results)
+    fit_modes.print_velocity(velocity)
 
 
 def _solver_note(entry):
@@ -172,7 +209,8 @@ def _print_summary(table, stz, results):
         click.echo(f"empirical law: L = {p['L']:.5g}, θ1 = {p['theta1_deg']:.5g}°, "
                    f"θ2 = {p['theta2_deg']:.5g}°; RMS {emp['rms_log_residual']:.3g}"
                    + ("  (the table was sampled from this law: fits to rounding)"
-                      if table.bundled else "") + _solver_note(emp))
+                      if table.bundled and table.bundled_entry.law == "rational" else "")
+                   + _solver_note(emp))
     ngf = comp["ngf"]
     if ngf["fitted"]:
         p = {k: d["value"] for k, d in ngf["parameters"].items()}

@@ -116,8 +116,11 @@ def _results(table, stz, paper_rms, comparisons, phi_fit, phi_paper):
             continue
         entry = {"fitted": True, **res.to_dict()}
         if key == "empirical_law":
-            entry["note"] = ("the bundled tables were sampled from this law, so it fits them "
-                             "to their rounding" if bundled else
+            law = table.bundled_entry.law if table.bundled_entry else None
+            entry["note"] = ("this bundled table was sampled from this law, so it fits it "
+                             "to its rounding" if law == "rational" else
+                             "this bundled table was sampled from Pouliquen's 1999 "
+                             "exponential law, not from this one" if bundled else
                              "Pouliquen's empirical fit law, with L, θ1, θ2 fitted here")
         else:
             entry["theta_s_deg"] = math.degrees(math.atan(res.values["mu_s"]))

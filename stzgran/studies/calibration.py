@@ -1,0 +1,236 @@
+"""``stzgran fit`` beyond one H_stop table: flow/arrest outcomes, surface velocities and
+several tables at once.
+
+Application layer: calls :mod:`stzgran.numerics.outcomes` and
+:mod:`stzgran.numerics.velocity_fit`, assembles the JSON results, the per-point tables and
+the figures (with the words they draw, for the sidecar's ``figures`` list).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from stzgran.errors import InputError
+from stzgran.numerics import outcomes as oc
+from stzgran.numerics.velocity_fit import fit_velocity_scale
+from stzgran.parameters import STZParameters
+
+
+@dataclass
+class Figure:
+    """A figure to write, with the exact title and caption it draws."""
+
+    file: str
+    fig: object
+    title: str
+    caption: str
+
+    def entry(self) -> dict:
+        return {"file": self.file, "title": self.title, "caption": self.caption}
+
+
+@dataclass
+class OutcomesStudy:
+    """The outcomes fit: ``fit`` (OutcomesFit), ``params`` (γ, μ, ℓ where finite, else the
+    given ones), ``results`` (JSON-ready), ``frame`` (per outcome) and ``settings``."""
+
+    table: object
+    fit: object
+    params: STZParameters
+    results: dict
+    frame: object
+    settings: dict
+
+    def figure(self, ylabel: str) -> Figure:
+        from stzgran.io.plotting_calibration import outcomes_figure
+
+        f, t = self.fit, self.table
+        rep = f.report
+        n_right = int(f.correct.sum())
+        title = (f"Flow/arrest outcomes: STZ fit Φ = {rep.coulomb_angle_deg:.4g}°, "
+                 f"ℓ = {rep.ell:.3g}")
+        caption = (f"{Path(t.source).name}: {int(t.flows.sum())} flows, "
+                   f"{int((~t.flows).sum())} stops; {n_right} of {t.flows.size} on the side "
+                   f"of the curve their outcome says. Probit fit, scatter s = "
+                   f"{f.scatter:.3g} in ln H. {rep.statement()}. Band: 95 % pointwise, "
+                   "delta method" + (", μ held at the limit" if rep.limit else "") + ".")
+        if f.separable:
+            caption += (" The curve separates the outcomes without overlap: s is at its "
+                        "lower bound and the curve's place in the gap is not determined.")
+        fig = outcomes_figure(
+            t.theta_deg, t.H, t.flows, f.correct,
+            lambda th: np.exp(f.log_hstop(th)),
+            lambda th: tuple(np.exp(b) for b in f.log_band(th)),
+            curve_label=f"fitted H_stop(θ), s = {f.scatter:.3g}", title=title,
+            caption=caption, ylabel=ylabel)
+        return Figure("fit.png", fig, title, caption)
+
+
+def run_outcomes_study(table, params: STZParameters) -> OutcomesStudy:
+    """Fit the STZ threshold to an :class:`stzgran.io.tables.OutcomesTable`.
+
+    Raises
+    ------
+    InputError
+        Outcomes that bound nothing or cannot be ordered (see
+        :func:`stzgran.numerics.outcomes.check_outcomes`).
+    """
+    import pandas as pd
+
+    where = f"outcomes file {table.source!r}"
+    oc.check_outcomes(table.theta_deg, table.H, table.flows, where)
+    fit = oc.fit_outcomes(table.theta_deg, table.H, table.flows)
+    rep = fit.report
+    log_h = fit.log_hstop(table.theta_deg)
+    lo, hi = fit.log_band(table.theta_deg)
+    with np.errstate(invalid="ignore"):
+        z = (np.log(table.H) - log_h) / fit.scatter
+    labels = np.where(table.flows, "flows", "stops")
+    frame = pd.DataFrame({"theta_deg": table.theta_deg, "H": table.H, "outcome": labels,
+                          "hstop_model": np.exp(log_h), "hstop_model_lo": np.exp(lo),
+                          "hstop_model_hi": np.exp(hi), "z": z,
+                          "predicted": np.where(fit.predicted_flow, "flows", "stops"),
+                          "correct": fit.correct})
+    wrong = np.flatnonzero(~fit.correct)
+    finite = rep.limit is None
+    gamma = rep.gamma
+    params_fit = (params.with_(gamma=gamma, mu=fit.mu, ell=fit.ell) if finite
+                  else params.with_(ell=fit.ell))
+    results = {
+        "outcomes": {"file": table.source, "columns": dict(table.columns),
+                     "n_outcomes": int(table.flows.size), "n_flows": int(table.flows.sum()),
+                     "n_stops": int((~table.flows).sum())},
+        "identifiable": rep.to_dict(),
+        "scatter": {"value": fit.scatter, "stderr": fit.scatter_stderr,
+                    "meaning": "standard deviation of ln H about ln H_stop(theta) (probit)"},
+        "stz_parameters": {"gamma": gamma if finite else None,
+                           "mu": fit.mu if finite else None, "ell": fit.ell,
+                           "note": None if finite else
+                           f"{rep.limit}: gamma and mu are not finite there; "
+                           "see identifiable"},
+        "classification": {
+            "n_correct": int(fit.correct.sum()), "n_total": int(fit.correct.size),
+            "rule": "predicted to flow where H > H_stop(theta) of the fit",
+            "misclassified": [{"row": int(i) + 2, "theta_deg": float(table.theta_deg[i]),
+                               "H": float(table.H[i]), "outcome": str(labels[i]),
+                               "hstop_model": float(np.exp(log_h[i]))} for i in wrong]},
+        "separable": fit.separable,
+        "negative_log_likelihood": fit.nll,
+        "band": {"method": "delta method on the inverse Hessian of the NLL", "level": 0.95,
+                 "columns": ["hstop_model_lo", "hstop_model_hi"]},
+        "success": fit.success, "message": fit.message,
+    }
+    settings = {"likelihood": oc.OUTCOMES_METHOD, "tan_ref": fit.tan_ref,
+                "scatter_bounds": list(oc.SCATTER_BOUNDS), "ell_bounds": list(oc.ELL_BOUNDS),
+                "interval_threshold_chi2_1": oc.CHI2_1_95}
+    return OutcomesStudy(table, fit, params_fit, results, frame, settings)
+
+
+@dataclass
+class VelocityStudy:
+    """The velocity-scale fit: ``fit`` (VelocityFit), ``results``, ``frame``; ``drawn``
+    is the :class:`Figure` once written."""
+
+    table: object
+    fit: object
+    results: dict
+    frame: object
+    parameter_source: str
+    drawn: Figure | None = None
+
+    def figure(self) -> Figure:
+        from stzgran.io.plotting_calibration import velocity_figure
+        from stzgran.numerics.steady import steady_profile
+
+        f = self.fit
+        title = (f"Surface velocities: E0^(3/2)/√α = {f.scale:.5g} ± {f.stderr:.2g}")
+        caption = (f"{Path(self.table.source).name}: {f.u.size} steady layers; model = "
+                   f"nonlocal steady solver (N = {f.N}) at γ = {f.params.gamma:.4g}, "
+                   f"μ = {f.params.mu:.4g}, ℓ = {f.params.ell:.4g} ({self.parameter_source}),"
+                   f" times the fitted scale; RMS of ln(u_model/u_data) {f.rms:.3g}. "
+                   f"Implied flow-rule slope β = {f.beta:.4g}.")
+
+        def model_u(theta, heights):
+            return np.array([f.scale * steady_profile(theta, h, f.params, f.N).u[-1]
+                             for h in heights])
+
+        fig = velocity_figure(f.theta_deg, f.H, f.u, model_u, title=title, caption=caption)
+        return Figure("velocity.png", fig, title, caption)
+
+
+def run_velocity_study(table, params: STZParameters, parameter_source: str,
+                       limit=None) -> VelocityStudy:
+    """Fit E0^{3/2}/√α to a :class:`stzgran.io.tables.VelocityTable` at ``params``.
+
+    Parameters
+    ----------
+    parameter_source : str
+        Where (γ, μ, ℓ) come from, for the report ("fitted to …", "as given").
+    limit : str, optional
+        The H_stop fit's μ limit, if any: velocities need a finite μ (they depend on μ
+        apart from the gain), so a limit is refused.
+    """
+    import pandas as pd
+
+    if limit is not None:
+        raise InputError(f"the H_stop fit prefers the {limit} limit, where γ and μ are not "
+                         "finite and the velocities are not defined; fix mu (--fix mu=VALUE)"
+                         " or fit the velocities at given parameters")
+    fit = fit_velocity_scale(table.theta_deg, table.H, table.u, params,
+                             where=f"velocity file {table.source!r}")
+    frame = pd.DataFrame({"theta_deg": fit.theta_deg, "H": fit.H, "u_data": fit.u,
+                          "u_model": fit.scale * fit.u_unit, "residual": fit.residuals,
+                          "hstop_model": fit.hstop, "ubar_model": fit.scale * fit.ubar_unit})
+    results = fit.to_dict()
+    results["file"] = table.source
+    results["columns"] = dict(table.columns)
+    results["parameter_source"] = parameter_source
+    return VelocityStudy(table, fit, results, frame, parameter_source)
+
+
+def tables_summary_figure(studies, ylabel: str) -> Figure:
+    """Every table's data and STZ fit in one figure (``--data A --data B``)."""
+    from stzgran.io.plotting_calibration import tables_figure
+    from stzgran.physics import hstop_exact
+
+    entries, parts = [], []
+    for s in studies:
+        name = table_name(s.table)
+        entries.append((name, s.table.theta_deg, s.table.hstop,
+                        lambda t, p=s.fitted: hstop_exact(t, p)))
+        ident = s.results.get("identifiable")
+        if ident:
+            parts.append(f"{name}: Φ = {ident['coulomb_angle_deg']['value']:.4g}°, "
+                         f"ℓ = {ident['ell']['value']:.3g}, RMS {s.stz.rms:.3g}")
+        else:
+            parts.append(f"{name}: Φ = {s.results['stz_fit']['coulomb_angle_deg']:.4g}°, "
+                         f"ℓ = {s.stz.values['ell']:.3g}, RMS {s.stz.rms:.3g}")
+    bundled = [table_name(s.table) for s in studies if s.table.bundled]
+    title = f"H_stop(θ): STZ fits to {len(studies)} tables"
+    caption = "; ".join(parts) + ". Misfit: RMS of ln(H_model/H_data)."
+    if bundled:
+        caption += (" Bundled tables (" + ", ".join(bundled) + ") are sampled from "
+                    "empirical fit laws, not raw measurements.")
+    return Figure("fit.png", tables_figure(entries, title=title, caption=caption,
+                                           ylabel=ylabel), title, caption)
+
+
+def table_name(table) -> str:
+    """The bundled name of a table, else its file name."""
+    return table.bundled_entry.name if table.bundled_entry else Path(table.source).name
+
+
+def tables_frame(studies):
+    """Per-point rows of every table, with a first column ``table``."""
+    import pandas as pd
+
+    frames = []
+    for s in studies:
+        f = s.frame.copy()
+        f.insert(0, "table", table_name(s.table))
+        frames.append(f)
+    return pd.concat(frames, ignore_index=True)
+
