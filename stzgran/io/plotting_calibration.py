@@ -12,6 +12,8 @@ from stzgran.io.figures import agg_pyplot
 
 #: Points per model curve.
 CURVE_POINTS = 400
+#: Heights per angle of the velocity figure's model curves (one steady solve each).
+VELOCITY_CURVE_POINTS = 25
 #: Degrees shown beyond the data on each side.
 THETA_MARGIN_DEG = 1.5
 
@@ -22,10 +24,10 @@ def _grid(theta):
     return np.linspace(lo, hi, CURVE_POINTS)
 
 
-def _finish(fig, ax, title, caption):
+def _finish(fig, ax, title, caption, legend_loc="upper right"):
     ax.set_title(title, fontsize=10)
     ax.grid(True, which="both", alpha=0.25)
-    ax.legend(fontsize=8, loc="upper right")
+    ax.legend(fontsize=8, loc=legend_loc)
     fig.text(0.5, -0.02, caption, ha="center", va="top", fontsize=8, wrap=True)
     fig.tight_layout()
     return fig
@@ -94,13 +96,13 @@ def velocity_figure(theta, H, u, model_u, *, title, caption):
         sel = theta == th
         color = f"C{k % 10}"
         ax.plot(H[sel], u[sel], "o", color=color, mfc="none", label=f"data θ = {th:g}°")
-        hs = np.sort(H[sel])
+        hs = np.geomspace(H[sel].min(), H[sel].max(), VELOCITY_CURVE_POINTS)
         ax.plot(hs, model_u(th, hs), "-", color=color, lw=1, label=f"model θ = {th:g}°")
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("H (unit of ℓ)")
     ax.set_ylabel("surface velocity u(H) (model units, ρg = 1)")
-    return _finish(fig, ax, title, caption)
+    return _finish(fig, ax, title, caption, legend_loc="upper left")
 
 
 def tables_figure(tables, *, title, caption, ylabel):
