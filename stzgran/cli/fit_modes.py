@@ -164,6 +164,9 @@ def _print_outcomes(study) -> None:
     for m in shown:
         click.echo(f"    row {m['row']}: θ = {m['theta_deg']:g}°, H = {m['H']:g} "
                    f"{m['outcome']}, fitted H_stop {m['hstop_model']:.4g}")
+    if c["angles_in_reverse_order"]:
+        click.echo("  angles where every stop is thicker than every flow (fitted as scatter): "
+                   + ", ".join(f"{t:g}°" for t in c["angles_in_reverse_order"]))
     if len(c["misclassified"]) > len(shown):
         click.echo(f"    … and {len(c['misclassified']) - len(shown)} more (fit.json, fit.csv)")
 

@@ -45,7 +45,7 @@ CHI2_1_95 = 3.841458820694124
 #: z of the two-sided 95 % normal interval: the pointwise band of ln H_stop.
 Z_95 = 1.959963984540054
 #: Bounds of the scatter s in ln H: 1e-4 (outcomes a curve separates without overlap
-#: drive s to it; then reported ``separable``) to 10 (no information at all).
+#: drive s towards 0; then reported ``separable``) to 10 (no information at all).
 SCATTER_BOUNDS = (1e-4, 10.0)
 #: Bounds of ℓ (in the unit of H): wide, as in the threshold fit.
 ELL_BOUNDS = (1e-3, 1e3)
@@ -89,8 +89,9 @@ class OutcomesFit:
     predicted_flow, correct : ndarray of bool, shape (n,)
         H > H_stop(θ) at the best fit, and whether that matches the outcome.
     separable : bool
-        The scatter ended at its lower bound: the curve separates the outcomes without
-        overlap and its position within the gap is not determined by them.
+        The fitted curve classifies every outcome right: the likelihood then grows as
+        s → 0, so s is not determined (it ends near its lower bound or wherever the
+        likelihood stops changing), nor is the curve's place within the gap.
     success : bool
         The final conditional fit converged.
     message : str
@@ -135,9 +136,10 @@ def check_outcomes(theta_deg, H, flows, where: str) -> None:
     Raises
     ------
     InputError
-        Fewer than :data:`MIN_OUTCOMES`; one kind only; or an angle at which every
-        stopped layer is thicker than every flowing one (a threshold makes thick layers
-        flow: the reverse ordering is inconsistent with any H_stop(θ)).
+        Fewer than :data:`MIN_OUTCOMES`; one kind only; or outcomes whose every angle
+        holding both kinds has every stopped layer thicker than every flowing one (a
+        threshold makes thick layers flow: that order contradicts any H_stop(θ)). One
+        such angle among angles in the threshold's order is scatter, and is fitted.
     """
     flows = np.asarray(flows, dtype=bool)
     n = flows.size
@@ -148,16 +150,29 @@ def check_outcomes(theta_deg, H, flows, where: str) -> None:
         kind = "flows" if flows.all() else "stops"
         raise InputError(f"{where}: every outcome is '{kind}'; outcomes of one kind bound "
                          "nothing, give both flows and stops")
+    reversed_at, ordered = reversed_angles(theta_deg, H, flows)
+    if reversed_at and not ordered:
+        th = reversed_at[0]
+        raise InputError(
+            f"{where}: inconsistent outcomes: at every angle with both kinds "
+            f"({', '.join(f'{t:g}°' for t in reversed_at)}) every stopped layer is thicker "
+            f"than every flowing one (first at θ = {th:g}°); no threshold H_stop(θ) orders "
+            "them so (check the outcome column)")
+
+
+def reversed_angles(theta_deg, H, flows):
+    """Angles holding both kinds where every stop is thicker than every flow, and those
+    where some flow is thicker than some stop (the threshold's order): two lists."""
     theta = np.asarray(theta_deg, dtype=float)
     H = np.asarray(H, dtype=float)
+    flows = np.asarray(flows, dtype=bool)
+    rev, ordered = [], []
     for th in np.unique(theta):
         sel = theta == th
         f, s = H[sel & flows], H[sel & ~flows]
-        if f.size and s.size and s.min() > f.max():
-            raise InputError(
-                f"{where}: inconsistent outcomes at θ = {th:g}°: every stopped layer "
-                f"(H ≥ {s.min():g}) is thicker than every flowing one (H ≤ {f.max():g}); "
-                "no threshold H_stop(θ) orders them so (check the outcome column)")
+        if f.size and s.size:
+            (rev if s.min() > f.max() else ordered).append(float(th))
+    return rev, ordered
 
 
 class _Likelihood:
@@ -289,7 +304,9 @@ def fit_outcomes(theta_deg, H, flows) -> OutcomesFit:
     keep = [0, 1] + ([3] if interior else [])
     cov_coords = ("phi", "ln_ell") + (("m",) if interior else ())
     predicted = lik.log_H > log_hstop_model(lik.theta, phi, ell, mu)
-    separable = x[2] <= math.log(SCATTER_BOUNDS[0]) + 1e-6
+    # A curve that classifies every outcome right makes the likelihood tend to 1 as
+    # s → 0: the maximum is then at s = 0 and the curve's place in the gap is free.
+    separable = bool(np.all(predicted == flows))
     return OutcomesFit(report, math.degrees(phi), ell, mu, s, s * float(sd[2]), tau,
                        cov[np.ix_(keep, keep)], cov_coords, float(best.fun), predicted,
                        predicted == flows, bool(separable), bool(best.success),

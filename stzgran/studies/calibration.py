@@ -114,6 +114,8 @@ def run_outcomes_study(table, params: STZParameters) -> OutcomesStudy:
         "classification": {
             "n_correct": int(fit.correct.sum()), "n_total": int(fit.correct.size),
             "rule": "predicted to flow where H > H_stop(theta) of the fit",
+            "angles_in_reverse_order": oc.reversed_angles(table.theta_deg, table.H,
+                                                          table.flows)[0],
             "misclassified": [{"row": int(i) + 2, "theta_deg": float(table.theta_deg[i]),
                                "H": float(table.H[i]), "outcome": str(labels[i]),
                                "hstop_model": float(np.exp(log_h[i]))} for i in wrong]},
