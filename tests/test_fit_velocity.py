@@ -141,25 +141,33 @@ def test_velocity_with_two_tables_refused(tmp_path, assert_bad_input):
     assert_bad_input(res, "several --data tables", out)
 
 
-def test_outcomes_and_velocities_in_one_command(profile_table, tmp_path):
+def _outcomes_run(profile_table, tmp_path, seed):
     from tests.test_fit_outcomes import synthetic_outcomes
 
-    theta, H, flows = synthetic_outcomes(200, 0.05, 1)
+    theta, H, flows = synthetic_outcomes(200, 0.05, seed)
     runs = tmp_path / "runs.csv"
     pd.DataFrame({"theta_deg": theta, "H": H,
                   "outcome": np.where(flows, "flows", "stops")}).to_csv(runs, index=False)
-    path, _ = profile_table
     out = tmp_path / "o"
-    res = CliRunner().invoke(main, ["fit", "--outcomes", str(runs), "--velocity", str(path),
-                                    "--out", str(out)])
-    r = json.loads((out / "fit.json").read_text())["results"] if out.exists() else None
-    if r is None or r["identifiable"]["mu"]["limit"] is not None:
-        # At a μ limit γ, μ are not finite: the velocities must be refused in one line.
-        assert res.exit_code == 2 and "limit" in res.output
-        return
+    res = CliRunner().invoke(main, ["fit", "--outcomes", str(runs), "--velocity",
+                                    str(profile_table[0]), "--out", str(out)])
+    return res, out
+
+
+def test_outcomes_and_velocities_in_one_command(profile_table, tmp_path):
+    res, out = _outcomes_run(profile_table, tmp_path, seed=2)  # μ fitted finite (1.44)
     assert res.exit_code == 0, res.output
+    r = json.loads((out / "fit.json").read_text())["results"]
     used = r["velocity"]["parameters_used"]
     p = r["stz_parameters"]
     assert used == pytest.approx({k: p[k] for k in ("gamma", "mu", "ell")}, rel=1e-12)
-    # Close to, not exactly, the truth's parameters: the scale near 4.
-    assert r["velocity_scale"]["value"] == pytest.approx(4.0, rel=0.3)
+    # The scale is the least-squares one in ln u at those parameters: mean residual 0.
+    rows = pd.read_csv(out / "velocity.csv")
+    assert abs(rows["residual"].mean()) < 1e-12
+    assert r["velocity_scale"]["value"] > 0 and math.isfinite(r["velocity_scale"]["stderr"])
+
+
+def test_velocities_refused_when_the_outcomes_prefer_a_mu_limit(profile_table, tmp_path,
+                                                                 assert_bad_input):
+    res, out = _outcomes_run(profile_table, tmp_path, seed=1)  # the μ → 0 limit
+    assert_bad_input(res, "prefers the mu->0 limit", out)
