@@ -161,3 +161,23 @@ def test_cli_outcomes_and_data_together_refused(tmp_path, assert_bad_input):
     res = CliRunner().invoke(main, ["fit", "--outcomes", _table(tmp_path, rows), "--data",
                                     "pouliquen-forterre-2002", "--out", str(out)])
     assert_bad_input(res, "give --data or --outcomes, not both", out)
+
+
+def test_fix_mu_holds_it_and_other_fit_options_are_refused(tmp_path, assert_bad_input):
+    theta, H, flows = synthetic_outcomes(100, 0.08, 9)
+    path = _write(tmp_path, pd.DataFrame({"theta_deg": theta, "H": H,
+                                          "outcome": np.where(flows, "flows", "stops")}))
+    out = tmp_path / "o"
+    res = CliRunner().invoke(main, ["fit", "--outcomes", path, "--fix", "mu=0.98",
+                                    "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    ident = json.loads((out / "fit.json").read_text())["results"]["identifiable"]
+    assert ident["mu"]["value"] == pytest.approx(0.98, rel=1e-12)
+    assert ident["mu"]["interval"] == pytest.approx([0.98, 0.98], rel=1e-9)
+    assert ident["fixed"] == {"mu": 0.98} and "held fixed" in ident["statement"]
+    for extra, message in ((["--fix", "gamma=3"], "--fix gamma does not apply"),
+                           (["--start", "mu=2"], "--start does not apply"),
+                           (["--bounds", "mu=1:2"], "--bounds does not apply")):
+        out = tmp_path / "bad"
+        res = CliRunner().invoke(main, ["fit", "--outcomes", path, *extra, "--out", str(out)])
+        assert_bad_input(res, message, out)

@@ -137,7 +137,8 @@ def fit(data_files, list_data, theta_col, hstop_col, outcomes_file, velocity_fil
     cols = {"theta": theta_col, "H": H_col, "outcome": outcome_col, "u": u_col}
     vtable = fit_modes.velocity_table(velocity_file, data_files, outcomes_file, cols)
     if outcomes_file is not None:
-        fit_modes.run_outcomes(outcomes_file, cols, vtable, params, out_dir)
+        fit_modes.run_outcomes(outcomes_file, cols, vtable, params, out_dir,
+                               fit_modes.outcomes_fix(fixed, start, bounds))
         return
     if vtable is not None and not data_files:
         fit_modes.run_velocity_only(vtable, params, out_dir)

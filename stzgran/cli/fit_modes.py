@@ -114,7 +114,17 @@ def run_velocity_only(vtable, params, out_dir) -> None:
     print_velocity(velocity)
 
 
-def run_outcomes(path, cols, vtable, params, out_dir) -> None:
+def outcomes_fix(fixed, start, bounds):
+    """μ to hold for --outcomes: only ``--fix mu`` applies there."""
+    other = sorted(set(fixed) - {"mu"})
+    if other or start or bounds:
+        what = (f"--fix {other[0]}" if other else "--start" if start else "--bounds")
+        raise InputError(f"{what} does not apply to --outcomes, which fits Φ, ℓ and the "
+                         "scatter and profiles μ; only --fix mu=VALUE is accepted there")
+    return fixed.get("mu")
+
+
+def run_outcomes(path, cols, vtable, params, out_dir, mu_fixed=None) -> None:
     """--outcomes FILE (and optionally --velocity): the probit fit and its outputs."""
     from stzgran.io.output import OutputSet, sidecar
     from stzgran.io.tables import load_outcomes_table
@@ -123,7 +133,7 @@ def run_outcomes(path, cols, vtable, params, out_dir) -> None:
 
     table = load_outcomes_table(path, cols["theta"], cols["H"], cols["outcome"])
     with Timer() as timer:
-        study = run_outcomes_study(table, params)
+        study = run_outcomes_study(table, params, mu_fixed=mu_fixed)
         velocity = velocity_after(vtable, study.params, study.results,
                                   f"fitted to the outcomes {Path(path).name}",
                                   limit=study.fit.report.limit)

@@ -36,7 +36,7 @@ from scipy.special import log_ndtr
 
 from stzgran.errors import InputError
 from stzgran.numerics.identifiable import (IdentifiableReport, log_hstop_model, m_to_mu,
-                                           profile_mu)
+                                           mu_to_m, profile_mu)
 
 #: Fewest outcomes accepted: three parameters and a scatter need at least that many.
 MIN_OUTCOMES = 4
@@ -225,7 +225,7 @@ def _hessian(lik, x):
     return 0.5 * (hmat + hmat.T)
 
 
-def fit_outcomes(theta_deg, H, flows) -> OutcomesFit:
+def fit_outcomes(theta_deg, H, flows, mu_fixed: float | None = None) -> OutcomesFit:
     """Fit (Φ, ℓ, μ) and the scatter s to flow/arrest outcomes (module docstring).
 
     Parameters
@@ -235,6 +235,8 @@ def fit_outcomes(theta_deg, H, flows) -> OutcomesFit:
     flows : array_like of bool, shape (n,)
         True where the layer flowed, False where it stopped. Check them with
         :func:`check_outcomes` first.
+    mu_fixed : float, optional
+        Hold μ at this value (0 and inf for the limits) instead of profiling it.
 
     Returns
     -------
@@ -277,13 +279,17 @@ def fit_outcomes(theta_deg, H, flows) -> OutcomesFit:
         warm["x"] = tuple(sol.x[:3])
         return float(sol.x[3]), 2.0 * float(sol.fun)
 
-    prof = profile_mu(lambda m: 2.0 * inner_fit(m).fun, CHI2_1_95, (0.0, 1.0), refine)
-    best = inner_fit(prof.m_best)
-    limit = prof.limit
-    m = prof.m_best
+    if mu_fixed is None:
+        prof = profile_mu(lambda m: 2.0 * inner_fit(m).fun, CHI2_1_95, (0.0, 1.0), refine)
+        m, limit, interval_m = prof.m_best, prof.limit, prof.interval_m
+    else:
+        m = mu_to_m(mu_fixed, tau)
+        limit = "mu->0" if mu_fixed == 0 else "mu->inf" if math.isinf(mu_fixed) else None
+        interval_m = (m, m)
+    best = inner_fit(m)
     mu = m_to_mu(m, tau)
     x = np.array(best.x)
-    interior = limit is None
+    interior = limit is None and mu_fixed is None
     if interior:
         x = np.append(x, m)
     with np.errstate(all="ignore"):
@@ -299,8 +305,8 @@ def fit_outcomes(theta_deg, H, flows) -> OutcomesFit:
     report = IdentifiableReport(
         coulomb_angle_deg=math.degrees(phi), coulomb_angle_stderr_deg=math.degrees(sd[0]),
         ell=ell, ell_stderr=ell * float(sd[1]), mu=None if limit else mu,
-        mu_interval=(m_to_mu(prof.interval_m[0], tau), m_to_mu(prof.interval_m[1], tau)),
-        limit=limit, level=0.95, fixed={})
+        mu_interval=(m_to_mu(interval_m[0], tau), m_to_mu(interval_m[1], tau)),
+        limit=limit, level=0.95, fixed={} if mu_fixed is None else {"mu": mu_fixed})
     keep = [0, 1] + ([3] if interior else [])
     cov_coords = ("phi", "ln_ell") + (("m",) if interior else ())
     predicted = lik.log_H > log_hstop_model(lik.theta, phi, ell, mu)

@@ -69,8 +69,9 @@ class OutcomesStudy:
         return Figure("fit.png", fig, title, caption)
 
 
-def run_outcomes_study(table, params: STZParameters) -> OutcomesStudy:
-    """Fit the STZ threshold to an :class:`stzgran.io.tables.OutcomesTable`.
+def run_outcomes_study(table, params: STZParameters, mu_fixed=None) -> OutcomesStudy:
+    """Fit the STZ threshold to an :class:`stzgran.io.tables.OutcomesTable` (μ held at
+    ``mu_fixed`` if given).
 
     Raises
     ------
@@ -82,7 +83,7 @@ def run_outcomes_study(table, params: STZParameters) -> OutcomesStudy:
 
     where = f"outcomes file {table.source!r}"
     oc.check_outcomes(table.theta_deg, table.H, table.flows, where)
-    fit = oc.fit_outcomes(table.theta_deg, table.H, table.flows)
+    fit = oc.fit_outcomes(table.theta_deg, table.H, table.flows, mu_fixed=mu_fixed)
     rep = fit.report
     log_h = fit.log_hstop(table.theta_deg)
     lo, hi = fit.log_band(table.theta_deg)
@@ -179,8 +180,9 @@ def run_velocity_study(table, params: STZParameters, parameter_source: str,
 
     if limit is not None:
         raise InputError(f"the H_stop fit prefers the {limit} limit, where γ and μ are not "
-                         "finite and the velocities are not defined; fix mu (--fix mu=VALUE)"
-                         " or fit the velocities at given parameters")
+                         "finite and the velocities are not defined; hold μ at a finite "
+                         "value with --fix mu=VALUE, or fit the velocities alone at given "
+                         "parameters")
     fit = fit_velocity_scale(table.theta_deg, table.H, table.u, params,
                              where=f"velocity file {table.source!r}")
     frame = pd.DataFrame({"theta_deg": fit.theta_deg, "H": fit.H, "u_data": fit.u,
