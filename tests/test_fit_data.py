@@ -119,7 +119,7 @@ def test_a_header_naming_a_column_twice_is_refused(tmp_path, assert_bad_input):
 def test_one_column_for_two_roles_is_refused(tmp_path, assert_bad_input):
     out = tmp_path / "o"
     res = CliRunner().invoke(main, ["fit", "--hstop-col", "theta_deg", "--out", str(out)])
-    assert_bad_input(res, "column 'theta_deg' is named twice", out)
+    assert_bad_input(res, "column 'theta_deg' is named by both", out)
 
 
 @pytest.mark.slow

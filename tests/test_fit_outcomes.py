@@ -152,7 +152,7 @@ def test_cli_outcome_column_named_twice(tmp_path, assert_bad_input):
     out = tmp_path / "o"
     res = CliRunner().invoke(main, ["fit", "--outcomes", _table(tmp_path, rows),
                                     "--H-col", "theta_deg", "--out", str(out)])
-    assert_bad_input(res, "column 'theta_deg' is named twice", out)
+    assert_bad_input(res, "column 'theta_deg' is named by both", out)
 
 
 def test_cli_outcomes_and_data_together_refused(tmp_path, assert_bad_input):
@@ -175,7 +175,7 @@ def test_fix_mu_holds_it_and_other_fit_options_are_refused(tmp_path, assert_bad_
     assert ident["mu"]["value"] == pytest.approx(0.98, rel=1e-12)
     assert ident["mu"]["interval"] == pytest.approx([0.98, 0.98], rel=1e-9)
     assert ident["fixed"] == {"mu": 0.98} and "held fixed" in ident["statement"]
-    for extra, message in ((["--fix", "gamma=3"], "--fix gamma does not apply"),
+    for extra, message in ((["--fix", "phi=17"], "--fix phi does not apply"),
                            (["--start", "mu=2"], "--start does not apply"),
                            (["--bounds", "mu=1:2"], "--bounds does not apply")):
         out = tmp_path / "bad"

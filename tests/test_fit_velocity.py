@@ -91,7 +91,7 @@ def test_whole_model_in_one_command_uses_the_fitted_parameters(profile_table, tm
     assert res.exit_code == 0, res.output
     r = json.loads((out / "fit.json").read_text())["results"]
     used = r["velocity"]["parameters_used"]
-    fitted = {k: d["value"] for k, d in r["stz_fit"]["parameters"].items()}
+    fitted = r["stz_fit"]["parameters"]
     assert used == pytest.approx(fitted, rel=1e-12)
     assert "fitted to pouliquen-1999-exponential" in r["velocity"]["parameter_source"]
     assert math.isfinite(r["velocity_scale"]["value"]) and r["velocity_scale"]["stderr"] > 0
@@ -129,7 +129,7 @@ def test_velocity_column_given_to_two_roles(tmp_path, assert_bad_input):
     res = CliRunner().invoke(main, ["fit", "--velocity",
                                     _vel(tmp_path, "theta_deg,H,u_surface\n24,10,8.6\n"),
                                     "--u-col", "H", "--out", str(out)])
-    assert_bad_input(res, "column 'H' is named twice", out)
+    assert_bad_input(res, "column 'H' is named by both", out)
 
 
 def test_velocity_with_two_tables_refused(tmp_path, assert_bad_input):

@@ -181,20 +181,24 @@ def _print_outcomes(study) -> None:
         click.echo(f"    … and {len(c['misclassified']) - len(shown)} more (fit.json, fit.csv)")
 
 
-def run_tables(tables, params, out_dir, *, fixed, start, bounds, print_summary) -> None:
-    """Several --data tables: each fitted alone, all drawn in one figure."""
+def run_tables(loaded, params, out_dir, kwargs, *, print_summary) -> None:
+    """Several --data tables: each fitted alone, all drawn in one figure.
+
+    ``loaded`` holds (table, σ or None, warnings) per table; ``kwargs`` the fit options
+    common to all (fixed, start, bounds, sigma_column, d).
+    """
     from stzgran.io.output import OutputSet, sidecar
     from stzgran.studies.calibration import tables_frame, tables_summary_figure, table_name
     from stzgran.studies.fit import FIT_METHOD, _ylabel, run_fit_study
 
     with Timer() as timer:
-        studies = [run_fit_study(t, params, fixed=fixed, start=start, bounds=bounds)
-                   for t in tables]
-    columns = {t.hstop_column for t in tables}
-    ylabel = _ylabel(columns.pop()) if len(columns) == 1 else "H_stop (column unit)"
+        studies = [run_fit_study(t, params, sigma=sigma, warnings=w, **kwargs)
+                   for t, sigma, w in loaded]
+    columns = {s.table.hstop_column for s in studies}
+    ylabel = (_ylabel(columns.pop(), kwargs.get("d")) if len(columns) == 1
+              else "H_stop (column unit)")
     results = {"n_tables": len(studies),
                "tables": [dict(name=table_name(s.table), **s.results) for s in studies]}
-    ok = all(s.stz.success for s in studies)
     with OutputSet(out_dir) as out:
         out.write_csv("fit.csv", tables_frame(studies))
         drawn = tables_summary_figure(studies, ylabel)
@@ -202,8 +206,8 @@ def run_tables(tables, params, out_dir, *, fixed, start, bounds, print_summary) 
         out.write_json("fit.json", with_figures(sidecar(
             "fit", params, method=FIT_METHOD,
             settings={"tables": [s.settings for s in studies]}, wall_time_s=timer.seconds,
-            status="ok" if ok else "not converged", results=results), None, [drawn]))
+            status="ok", results=results), None, [drawn]))
     report_written(out.written)
     for k, s in enumerate(studies, 1):
         click.echo(f"── table {k} of {len(studies)}: {table_name(s.table)} ──")
-        print_summary(s.table, s.stz, s.results)
+        print_summary(s)

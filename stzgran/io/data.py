@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from stzgran.errors import InputError
+from stzgran.io.data_checks import check_distinct_columns
 
 #: Bundled table used by default (``hstop`` overlay, ``fit``).
 DEFAULT_TABLE = "hstop_forterre_pouliquen_2003.csv"
@@ -192,12 +193,7 @@ def read_csv_frame(path, where: str, columns, min_rows: int = 1):
         raise InputError(f"{where}: its header names column {twice[0]!r} twice; give every "
                          "column its own name")
     frame.columns = [str(c).strip() for c in frame.columns]
-    seen = {}
-    for col, option in columns:
-        if col in seen:
-            raise InputError(f"column {col!r} is named twice, by {seen[col]} and {option}; "
-                             "each role needs its own column")
-        seen[col] = option
+    check_distinct_columns(**{option.lstrip("-"): col for col, option in columns})
     for col, option in columns:
         if col not in frame.columns:
             raise InputError(

@@ -127,7 +127,7 @@ def log_hstop_model(theta_rad, coulomb_angle_rad, ell, mu, *, jacobian=False, ta
     flows = excess > 0
     with np.errstate(divide="ignore", invalid="ignore"):
         q = np.sqrt(np.where(flows, excess, np.nan))
-        log_h = math.log(2.0 * ell) + np.log(np.arctan(1.0 / q)) - np.log(q)
+        log_h = math.log(2.0) + math.log(ell) + np.log(np.arctan(1.0 / q)) - np.log(q)
     log_h = np.where(flows, log_h, np.inf)
     if not jacobian:
         return log_h
@@ -180,7 +180,7 @@ class MuProfile:
     limit: str | None
 
 
-def profile_mu(cost_at, delta, m_bounds=(0.0, 1.0), refine=None):
+def profile_mu(cost_at, delta, m_bounds=(0.0, 1.0), refine=None, tie=0.0):
     """Profile-likelihood scan of m with the interval {m : cost(m) ≤ min + delta}.
 
     Parameters
@@ -197,6 +197,10 @@ def profile_mu(cost_at, delta, m_bounds=(0.0, 1.0), refine=None):
     refine : callable, optional
         m_start → (m, cost) of the fit with m free, started at ``m_start``; its result
         replaces the grid's best point when lower.
+    tie : float
+        Cost differences below this are rounding (e.g. n·(1e-14)² for least squares on
+        ln H): a limit whose cost is within ``tie`` of the minimum is preferred (it is the
+        simpler model), and the interval's threshold is at least ``tie``.
 
     Returns
     -------
@@ -221,6 +225,12 @@ def profile_mu(cost_at, delta, m_bounds=(0.0, 1.0), refine=None):
         if c_r <= c_best:
             m_best, c_best = float(m_r), float(c_r)
     limit = None
+    # A limit that ties with the interior optimum to rounding is the simpler answer.
+    ends = [(float(cost_at(e)), e) for e in (lo, hi) if e in (0.0, 1.0)]
+    if ends:
+        c_end, m_end = min(ends)
+        if c_end <= c_best + tie:
+            m_best, c_best = m_end, min(c_best, c_end)
     if m_best <= LIMIT_M_TOL and lo == 0.0:
         limit, m_best = "mu->0", 0.0
     elif m_best >= 1.0 - LIMIT_M_TOL and hi == 1.0:
@@ -230,7 +240,7 @@ def profile_mu(cost_at, delta, m_bounds=(0.0, 1.0), refine=None):
     c_best = min(c_best, float(cost_at(m_best)))
     if callable(delta):
         delta = delta(c_best)
-    level = c_best + delta
+    level = c_best + max(delta, tie)
 
     def end(direction):
         # Walk the grid away from the best point to the first point above the level.
@@ -288,6 +298,9 @@ class IdentifiableReport:
         Confidence level of the interval (0.95).
     fixed : dict
         Coordinates held fixed (``phi`` in degrees, ``ell``, ``mu``) and their values.
+    at_bound : dict
+        ``phi`` / ``ell`` → "lower" / "upper" when the optimum is on that bound (its
+        standard error then means little).
     """
 
     coulomb_angle_deg: float
@@ -299,6 +312,7 @@ class IdentifiableReport:
     limit: str | None
     level: float = 0.95
     fixed: dict | None = None
+    at_bound: dict | None = None
 
     @property
     def mu_value(self) -> float:
@@ -341,6 +355,7 @@ class IdentifiableReport:
                          if self.limit == "mu->0" else None),
             "statement": self.statement(),
             "fixed": dict(self.fixed or {}),
+            "at_bound": dict(self.at_bound or {}),
         }
 
 

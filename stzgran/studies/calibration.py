@@ -198,20 +198,15 @@ def run_velocity_study(table, params: STZParameters, parameter_source: str,
 def tables_summary_figure(studies, ylabel: str) -> Figure:
     """Every table's data and STZ fit in one figure (``--data A --data B``)."""
     from stzgran.io.plotting_calibration import tables_figure
-    from stzgran.physics import hstop_exact
 
     entries, parts = [], []
     for s in studies:
         name = table_name(s.table)
         entries.append((name, s.table.theta_deg, s.table.hstop,
-                        lambda t, p=s.fitted: hstop_exact(t, p)))
-        ident = s.results.get("identifiable")
-        if ident:
-            parts.append(f"{name}: Φ = {ident['coulomb_angle_deg']['value']:.4g}°, "
-                         f"ℓ = {ident['ell']['value']:.3g}, RMS {s.stz.rms:.3g}")
-        else:
-            parts.append(f"{name}: Φ = {s.results['stz_fit']['coulomb_angle_deg']:.4g}°, "
-                         f"ℓ = {s.stz.values['ell']:.3g}, RMS {s.stz.rms:.3g}")
+                        lambda t, f=s.stz: np.exp(f.log_h(t))))
+        ident = s.results["identifiable"]
+        parts.append(f"{name}: Φ = {ident['coulomb_angle_deg']['value']:.4g}°, "
+                     f"ℓ = {ident['ell']['value']:.3g}, RMS {s.stz.rms:.3g}")
     bundled = [table_name(s.table) for s in studies if s.table.bundled]
     title = f"H_stop(θ): STZ fits to {len(studies)} tables"
     caption = "; ".join(parts) + ". Misfit: RMS of ln(H_model/H_data)."
@@ -220,6 +215,15 @@ def tables_summary_figure(studies, ylabel: str) -> Figure:
                     "empirical fit laws, not raw measurements.")
     return Figure("fit.png", tables_figure(entries, title=title, caption=caption,
                                            ylabel=ylabel), title, caption)
+
+
+def fitted_parameters(study) -> STZParameters | None:
+    """(γ, μ, ℓ) of an H_stop table fit as a parameter set; None at a μ limit (γ or μ
+    not finite)."""
+    values = study.fitted.values
+    if not all(np.isfinite(v) for v in values.values()):
+        return None
+    return study.fitted.params.with_(**values)
 
 
 def table_name(table) -> str:
