@@ -429,6 +429,17 @@ def test_non_editable_install_finds_the_bundled_data(tmp_path):
     assert res.returncode == 0, res.stderr
     doc = json.loads((tmp_path / "o" / "fit.json").read_text())
     assert doc["results"]["data"]["file"].startswith(str(site))
+    # Every bundled table by name, and their list, from the wheel too.
+    from stzgran.io.data import BUNDLED_TABLES
+
+    res = subprocess.run([sys.executable, "-m", "stzgran", "fit", "--list-data"],
+                         capture_output=True, text=True, cwd=tmp_path, env=env)
+    assert res.returncode == 0 and all(e.name in res.stdout for e in BUNDLED_TABLES)
+    for entry in BUNDLED_TABLES:
+        res = subprocess.run([sys.executable, "-m", "stzgran", "fit", "--data", entry.name,
+                              "--out", str(tmp_path / entry.name)],
+                             capture_output=True, text=True, cwd=tmp_path, env=env)
+        assert res.returncode == 0, res.stderr
 
 
 @pytest.mark.slow

@@ -120,27 +120,3 @@ def test_one_column_for_two_roles_is_refused(tmp_path, assert_bad_input):
     out = tmp_path / "o"
     res = CliRunner().invoke(main, ["fit", "--hstop-col", "theta_deg", "--out", str(out)])
     assert_bad_input(res, "column 'theta_deg' is named by both", out)
-
-
-@pytest.mark.slow
-def test_wheel_lists_and_fits_every_table_by_name(tmp_path):
-    """Build a wheel, unpack it outside the source tree, fit each table by name."""
-    import shutil
-
-    src = tmp_path / "src"
-    shutil.copytree(ROOT, src, symlinks=True, ignore=shutil.ignore_patterns(
-        ".git", "build", "*.egg-info", "__pycache__", "results", ".pytest_cache"))
-    subprocess.run([sys.executable, "-m", "pip", "wheel", str(src), "--no-deps", "-q",
-                    "-w", str(tmp_path / "w")], check=True, cwd=tmp_path)
-    wheel = next((tmp_path / "w").glob("stzgran-*.whl"))
-    site = tmp_path / "site"
-    subprocess.run([sys.executable, "-m", "zipfile", "-e", str(wheel), str(site)], check=True)
-    env = {"PYTHONPATH": str(site), "PATH": "/usr/bin:/bin"}
-    res = subprocess.run([sys.executable, "-m", "stzgran", "fit", "--list-data"],
-                         capture_output=True, text=True, cwd=tmp_path, env=env)
-    assert res.returncode == 0 and all(e.name in res.stdout for e in BUNDLED_TABLES)
-    for entry in BUNDLED_TABLES:
-        res = subprocess.run([sys.executable, "-m", "stzgran", "fit", "--data", entry.name,
-                              "--out", str(tmp_path / entry.name)],
-                             capture_output=True, text=True, cwd=tmp_path, env=env)
-        assert res.returncode == 0, res.stderr

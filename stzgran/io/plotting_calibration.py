@@ -24,6 +24,15 @@ def _grid(theta):
     return np.linspace(lo, hi, CURVE_POINTS)
 
 
+def _theta_log_axes(ax, grid, heights, ylabel):
+    """θ on x over the curve grid, heights on a log y axis with a factor 2 of room."""
+    ax.set_yscale("log")
+    ax.set_ylim(0.5 * np.min(heights), 2.0 * np.max(heights))
+    ax.set_xlim(grid[0], grid[-1])
+    ax.set_xlabel("θ (degrees)")
+    ax.set_ylabel(ylabel)
+
+
 def _finish(fig, ax, title, caption, legend_loc="upper right"):
     ax.set_title(title, fontsize=10)
     ax.grid(True, which="both", alpha=0.25)
@@ -70,11 +79,7 @@ def outcomes_figure(theta, H, flows, correct, curve, band, *, curve_label, title
         ok = np.isfinite(lo) & np.isfinite(hi)
         ax.fill_between(inside[ok], lo[ok], hi[ok], color="0.6", alpha=0.35,
                         label="95 % band (data's angles)")
-    ax.set_yscale("log")
-    ax.set_ylim(0.5 * H.min(), 2.0 * H.max())
-    ax.set_xlim(grid[0], grid[-1])
-    ax.set_xlabel("θ (degrees)")
-    ax.set_ylabel(ylabel)
+    _theta_log_axes(ax, grid, H, ylabel)
     return _finish(fig, ax, title, caption)
 
 
@@ -127,9 +132,5 @@ def tables_figure(tables, *, title, caption, ylabel):
         model = np.asarray(curve(grid), dtype=float)
         ax.plot(grid, np.where(np.isfinite(model) & (model > 0), model, np.nan), "-",
                 color=color, lw=1.5, label=f"{label}: STZ fit")
-    ax.set_yscale("log")
-    ax.set_ylim(0.5 * all_h.min(), 2.0 * all_h.max())
-    ax.set_xlim(grid[0], grid[-1])
-    ax.set_xlabel("θ (degrees)")
-    ax.set_ylabel(ylabel)
+    _theta_log_axes(ax, grid, all_h, ylabel)
     return _finish(fig, ax, title, caption)
