@@ -1,7 +1,8 @@
 """``stzgran fit`` beyond one H_stop table: flow/arrest outcomes, surface velocities and
 several tables at once.
 
-Application layer: calls :mod:`stzgran.numerics.outcomes` and
+Application layer (the numerics are imported when used, so that a plain table fit does
+not pay for them): calls :mod:`stzgran.numerics.outcomes` and
 :mod:`stzgran.numerics.velocity_fit`, assembles the JSON results, the per-point tables and
 the figures (with the words they draw, for the sidecar's ``figures`` list).
 """
@@ -14,8 +15,6 @@ from pathlib import Path
 import numpy as np
 
 from stzgran.errors import InputError
-from stzgran.numerics import outcomes as oc
-from stzgran.numerics.velocity_fit import fit_velocity_scale
 from stzgran.parameters import STZParameters
 
 
@@ -80,6 +79,8 @@ def run_outcomes_study(table, params: STZParameters, mu_fixed=None) -> OutcomesS
         :func:`stzgran.numerics.outcomes.check_outcomes`).
     """
     import pandas as pd
+
+    from stzgran.numerics import outcomes as oc
 
     where = f"outcomes file {table.source!r}"
     oc.check_outcomes(table.theta_deg, table.H, table.flows, where)
@@ -177,6 +178,8 @@ def run_velocity_study(table, params: STZParameters, parameter_source: str,
         apart from the gain), so a limit is refused.
     """
     import pandas as pd
+
+    from stzgran.numerics.velocity_fit import fit_velocity_scale
 
     if limit is not None:
         raise InputError(f"the H_stop fit prefers the {limit} limit, where γ and μ are not "
