@@ -85,6 +85,10 @@ def print_velocity(velocity) -> None:
     click.echo(f"velocity: {Path(velocity.table.source).name}, {f.u.size} layers, at "
                f"γ = {f.params.gamma:.6g}, μ = {f.params.mu:.6g}, ℓ = {f.params.ell:.6g} "
                f"({velocity.parameter_source})")
+    if f.u.size < 2:
+        click.echo(f"  velocity scale E0^(3/2)/√α = {f.scale:.6g} (one layer: no error "
+                   f"estimate); flow-rule β = {f.beta:.4g} at that layer")
+        return
     click.echo(f"  velocity scale E0^(3/2)/√α = {f.scale:.6g} ± {f.stderr:.2g}; RMS of "
                f"ln(u_model/u_data) {f.rms:.3g}; flow-rule β = {f.beta:.4g} ± "
                f"{f.beta_stderr:.2g} (scatter of the model's flows about β H/H_stop "
