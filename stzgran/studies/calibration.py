@@ -150,7 +150,8 @@ class VelocityStudy:
         from stzgran.numerics.steady import steady_profile
 
         f = self.fit
-        title = (f"Surface velocities: E0^(3/2)/√α = {f.scale:.5g} ± {f.stderr:.2g}")
+        error = f" ± {f.stderr:.2g}" if np.isfinite(f.stderr) else " (one layer, no error)"
+        title = f"Surface velocities: E0^(3/2)/√α = {f.scale:.5g}{error}"
         caption = (f"{Path(self.table.source).name}: {f.u.size} steady layers; model = "
                    f"nonlocal steady solver (N = {f.N}) at γ = {f.params.gamma:.4g}, "
                    f"μ = {f.params.mu:.4g}, ℓ = {f.params.ell:.4g} ({self.parameter_source}),"
