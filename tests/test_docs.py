@@ -131,35 +131,52 @@ def fit_output(tmp_path_factory):
 
 
 def test_fit_docs_pasted_output_is_what_the_command_prints(fit_output):
+    """docs/fit.md's "Output on the bundled table (real)" block, line for line."""
     text = DOCS["fit.md"]
-    block = text[text.index("The command reports:"):]
+    block = text[text.index("### Output on the bundled table (real)"):]
     block = block[block.index("```\n") + 4:]
     block = block[:block.index("```")]
     lines = [ln for ln in block.splitlines() if ln.strip()]
-    assert len(lines) == 2
-    for line in lines:
-        assert line in fit_output, line
+    printed = [ln for ln in fit_output.splitlines() if not ln.startswith("wrote ")]
+    assert lines == printed
 
 
 def test_fit_numbers_quoted_in_prose(fit_output):
-    (gm, gm_err, ell, ell_err), = quoted(
-        r"data constrain γ·μ·ℓ\^-0\.03 = ([\d.]+) \(±([\d.]+) %\), γ\^0\.01·μ\^0\.01·ℓ = "
-        r"([\d.]+) \(±([\d.]+) %\)", fit_output, 1)
-    prose = [(DOCS["fit.md"], r"fixes γμ \(precisely γ·μ·ℓ\^-0\.03\) = ([\d.]+) \(±([\d.]+) %\) "
-              r"and ℓ\s+\(precisely γ\^0\.01·μ\^0\.01·ℓ\) = ([\d.]+) \(±([\d.]+) %\)"),
-             (README, r"γμ = ([\d.]+) \(±([\d.]+) %\) and ℓ = ([\d.]+) \(±([\d.]+) %\)")]
-    for text, pattern in prose:
-        for q in quoted(pattern, text, 1):
-            for doc_value, printed in zip(q, (gm, gm_err, ell, ell_err)):
-                assert same_to_digits(doc_value, float(printed)), (doc_value, printed)
-    # RMS values of the README's comparison line.
-    stz = float(re.search(r"STZ fit:.*?RMS ([\d.]+);", fit_output).group(1))
-    paper = float(re.search(r"paper .*?RMS ([\d.]+);", fit_output).group(1))
-    ngf = float(re.search(r"NGF:.*?RMS ([\d.]+)", fit_output).group(1))
-    (q,) = quoted(r"STZ fit ([\d.]+), the paper's\s+\(10\.23, 0\.98, 0\.99\) ([\d.]+), "
-                  r"NGF ([\d.]+)", README, 1)
-    for doc_value, printed in zip(q, (stz, paper, ngf)):
-        assert same_to_digits(doc_value, printed), (doc_value, printed)
+    """The Φ, ℓ, μ bound and RMS the README and docs/fit.md quote for the bundled table."""
+    phi, phi_err, ell, ell_err = re.search(
+        r"STZ fit: Φ = ([\d.]+)° ± ([\d.]+)°, ℓ = ([\d.]+) ± ([\d.]+)", fit_output).groups()
+    mu_hi = re.search(r"μ ≤ ([\d.]+)\)", fit_output).group(1)
+    rms = re.search(r"misfit: RMS ln\(H_model/H_data\) ([\d.]+)", fit_output).group(1)
+    pattern = (r"(?s)Φ = ([\d.]+) ± ([\d.]+)°, ℓ = ([\d.]+) ± ([\d.]+) d.*?"
+               r"\(μ ≤ ([\d.]+)\), RMS of ln\(H_model/H_data\) (\d+\.\d+)")
+    (q,) = quoted(pattern, README, 1)
+    for doc_value, printed in zip(q, (phi, phi_err, ell, ell_err, mu_hi, rms)):
+        assert same_to_digits(doc_value, float(printed)), (doc_value, printed)
+    (q,) = quoted(r"same optimum is Φ = ([\d.]+) ± ([\d.]+)°,\s+ℓ = ([\d.]+) ± ([\d.]+) d",
+                  DOCS["fit.md"], 1)
+    for doc_value, printed in zip(q, (phi, phi_err, ell, ell_err)):
+        assert same_to_digits(doc_value, float(printed)), (doc_value, printed)
+
+
+def test_fit_docs_other_fits_quoted(tmp_path):
+    """docs/fit.md's --fix mu=inf and 2002-table numbers, refitted by the command."""
+    text = DOCS["fit.md"]
+    runs = {"`--fix mu=inf` gives the other limit,": ["--fix", "mu=inf"],
+            "On\n`--data pouliquen-forterre-2002` (9 points):":
+                ["--data", "pouliquen-forterre-2002"]}
+    for i, (marker, args) in enumerate(runs.items()):
+        assert marker in text, marker
+        quoted_text = text[text.index(marker):][:200]
+        doc = re.search(r"Φ = ([\d.]+) ±\s+([\d.]+)°,\s+ℓ = ([\d.]+) ±\s+([\d.]+).*?RMS (\d+\.\d+)",
+                        quoted_text, re.S).groups()
+        result = CliRunner().invoke(main, ["fit", *args, "--out", str(tmp_path / str(i))])
+        assert result.exit_code == 0, result.output
+        out = result.output
+        printed = re.search(r"STZ fit: Φ = ([\d.]+)° ± ([\d.]+)°, ℓ = ([\d.]+) ± ([\d.]+)",
+                            out).groups() + (
+            re.search(r"misfit: RMS ln\(H_model/H_data\) ([\d.]+)", out).group(1),)
+        for doc_value, value in zip(doc, printed):
+            assert same_to_digits(doc_value, float(value)), (marker, doc_value, value)
 
 
 # ------------------------------------------------------------------ pasted output blocks
@@ -193,50 +210,3 @@ def test_evolve_docs_pasted_output_is_what_the_command_prints(tmp_path):
     assert [wall.sub("… s", ln) for ln in doc] == [wall.sub("… s", ln) for ln in printed]
 
 
-def test_fit_docs_results_table():
-    """docs/fit.md's table of fits to the two bundled tables, refitted here."""
-    import numpy as np
-
-    from stzgran.io.data import bundled_table_path, load_hstop_table
-    from stzgran.numerics.fitting import fit_empirical_law, fit_ngf, fit_stz
-
-    text = DOCS["fit.md"]
-    table = text[text.index("| model (parameters fitted)"):]
-    table = table[:table.index("\n\n")]
-    rows = {ln.split("|")[1].strip(): [c.strip() for c in ln.split("|")[2:4]]
-            for ln in table.splitlines()[2:]}
-    fp, pf = (load_hstop_table(bundled_table_path(name)) for name in (
-        "hstop_forterre_pouliquen_2003.csv", "hstop_pouliquen_forterre_2002.csv"))
-
-    def rms(theta, h, p):
-        return float(np.sqrt(np.mean(np.log(hstop_exact(theta, p) / h) ** 2)))
-
-    def first_number(cell):
-        return re.match(r"([\d.e-]+)", cell).group(1)
-
-    checks = {
-        "STZ fit (γ, μ, ℓ)": [fit_stz(t.theta_deg, t.hstop).rms for t in (fp, pf)],
-        "STZ, paper's (10.23, 0.98, 0.99), nothing fitted": [
-            rms(t.theta_deg, t.hstop, P) for t in (fp, pf)],
-        "empirical law (L, θ1, θ2)": [fit_empirical_law(t.theta_deg, t.hstop).rms
-                                      for t in (fp, pf)],
-        "NGF (A·d, μs)": [fit_ngf(t.theta_deg, t.hstop).rms for t in (fp, pf)],
-    }
-    for label, values in checks.items():
-        for cell, value in zip(rows[label], values):
-            assert same_to_digits(first_number(cell), value) or (
-                "e" in cell and float(first_number(cell)) == pytest.approx(value, rel=0.05)), \
-                (label, cell, value)
-    fixed = {"STZ, γ = 10.23, μ = 0.98 fixed, ℓ fitted (ℓ = 3.15)": {"gamma": 10.23, "mu": 0.98},
-             "STZ, μ = 0.98 fixed (γ = 6.956 ± 0.029, ℓ = 1.128 ± 0.092)": {"mu": 0.98},
-             "STZ, ℓ = 0.99 fixed (γ = 4.27, μ = 1.75)": {"ell": 0.99}}
-    for label, fix in fixed.items():
-        res = fit_stz(fp.theta_deg, fp.hstop, fixed=fix)
-        assert same_to_digits(rows[label][0], res.rms), (label, res.rms)
-        for name, value in re.findall(r"(γ|μ|ℓ) = ([\d.]+)(?! fixed)", label):
-            key = {"γ": "gamma", "μ": "mu", "ℓ": "ell"}[name]
-            if key not in fix:
-                assert same_to_digits(value, res.values[key]), (label, name, res.values[key])
-        for name, err in re.findall(r"(γ|μ|ℓ) = [\d.]+ ± ([\d.]+)", label):
-            key = {"γ": "gamma", "μ": "mu", "ℓ": "ell"}[name]
-            assert same_to_digits(err, res.std_errors[key]), (label, name)

@@ -91,9 +91,13 @@ def _fixed_values(fixed, params):
 
 
 @click.command()
-@click.option("--data", "data_file", type=click.Path(dir_okay=False), default=None,
-              help="CSV with a θ column (degrees) and an H_stop column "
-                   "(default: the bundled Forterre & Pouliquen 2003 glass-bead table).")
+@click.option("--data", "data_files", multiple=True, metavar="FILE|NAME",
+              help="H_stop table: a CSV with a header row, a θ column in degrees and one "
+                   "H_stop column (its unit becomes the unit of ℓ), one row per angle; or a "
+                   "bundled table's name (see --list-data). Repeat to fit several tables "
+                   "into one figure (default: forterre-pouliquen-2003).")
+@click.option("--list-data", is_flag=True,
+              help="List the bundled tables' names with their provenance, and exit.")
 @click.option("--theta-col", default="theta_deg", show_default=True,
               help="Column holding θ in degrees.")
 @click.option("--hstop-col", default="hstop_d", show_default=True,
@@ -104,6 +108,19 @@ def _fixed_values(fixed, params):
 @click.option("--d", "bead_d", type=float, default=None, metavar="VALUE",
               help="Bead diameter in the table's length unit (> 0): also report ℓ/d and "
                    "the NGF A per grain.")
+@click.option("--outcomes", "outcomes_file", type=click.Path(dir_okay=False), default=None,
+              help="Fit flow/arrest outcomes instead of a table: a CSV with a header row and "
+                   "columns θ (degrees), H and outcome (flows or stops), one row per run.")
+@click.option("--velocity", "velocity_file", type=click.Path(dir_okay=False), default=None,
+              help="Also fit the velocity scale E0^(3/2)/√α to a CSV of steady surface "
+                   "velocities (columns θ in degrees, H, u_surface; model units at ρg = 1), "
+                   "at the fitted (γ, μ, ℓ), or at the given ones without --data/--outcomes.")
+@click.option("--H-col", "H_col", default="H", show_default=True,
+              help="Column holding the layer height H (--outcomes, --velocity).")
+@click.option("--outcome-col", default="outcome", show_default=True,
+              help="Column holding the outcome, flows or stops (--outcomes).")
+@click.option("--u-col", default="u_surface", show_default=True,
+              help="Column holding the surface velocity (--velocity).")
 @click.option("--fix", "fix_items", multiple=True, metavar="NAME[=VALUE]",
               help="Hold phi (Coulomb angle, degrees), ell or mu fixed, at VALUE or at "
                    "the --config value; mu=0 and mu=inf are the two limit models; "
@@ -116,8 +133,9 @@ def _fixed_values(fixed, params):
                    "mu (default 0:inf); repeatable.")
 @parameter_options
 @out_option
-def fit(data_file, theta_col, hstop_col, sigma_col, bead_d, fix_items, start_items,
-        bound_items, params, out_dir):
+def fit(data_files, list_data, theta_col, hstop_col, sigma_col, bead_d, outcomes_file,
+        velocity_file, H_col, outcome_col, u_col, fix_items, start_items, bound_items, params,
+        out_dir):
     """Fit the STZ H_stop(θ) to a table in the parameters it determines, Φ, ℓ and μ.
 
     Least squares on ln H_stop through the exact closed form H_stop = (2ℓ/q) arctan(1/q),
@@ -136,10 +154,15 @@ def fit(data_file, theta_col, hstop_col, sigma_col, bead_d, fix_items, start_ite
     Example: stzgran fit --fix mu=0 --out results/
     """
     from stzgran.io import data_checks
-    from stzgran.io.data import load_hstop_table, mark_bundled
     from stzgran.io.output import OutputSet, sidecar
+    from stzgran.studies.calibration import fitted_parameters, table_name
     from stzgran.studies.fit import BEAD_COLUMN, FIT_METHOD, fit_study_figure, run_fit_study
 
+    from stzgran.cli import fit_modes
+
+    if list_data:
+        fit_modes.list_data()
+        return
     if bead_d is not None and not (math.isfinite(bead_d) and bead_d > 0):
         raise InputError(f"--d {bead_d:g}: the bead diameter must be finite and positive")
     if bead_d is not None and hstop_col == BEAD_COLUMN and bead_d != 1.0:
@@ -151,6 +174,46 @@ def fit(data_file, theta_col, hstop_col, sigma_col, bead_d, fix_items, start_ite
     fixed = _fixed_values(_assignments("--fix", fix_items, allow_bare=True), params)
     start = _assignments("--start", start_items)
     bounds = _bounds(bound_items)
+    cols = {"theta": theta_col, "H": H_col, "outcome": outcome_col, "u": u_col}
+    vtable = fit_modes.velocity_table(velocity_file, data_files, outcomes_file, cols)
+    if outcomes_file is not None:
+        fit_modes.run_outcomes(outcomes_file, cols, vtable, params, out_dir,
+                               fit_modes.outcomes_fix(fixed, start, bounds))
+        return
+    if vtable is not None and not data_files:
+        fit_modes.run_velocity_only(vtable, params, out_dir)
+        return
+    loaded = [_load_table(f, theta_col, hstop_col, sigma_col)
+              for f in (data_files or (None,))]
+    kwargs = dict(fixed=fixed, start=start, bounds=bounds, sigma_column=sigma_col, d=bead_d)
+    if len(loaded) > 1:
+        fit_modes.run_tables(loaded, params, out_dir, kwargs, print_summary=_print_summary)
+        return
+    table, sigma, warnings = loaded[0]
+
+    with Timer() as timer:
+        study = run_fit_study(table, params, sigma=sigma, warnings=warnings, **kwargs)
+        velocity = fit_modes.velocity_after(vtable, fitted_parameters(study), study.results,
+                                            f"fitted to {table_name(table)}")
+    fig, words = fit_study_figure(study)
+    doc = sidecar("fit", study.fitted, method=FIT_METHOD, settings=study.settings,
+                  wall_time_s=timer.seconds, status="ok", results=study.results)
+    doc["figures"] = [{"file": "fit.png", **words}]
+    with OutputSet(out_dir) as out:
+        out.write_csv("fit.csv", study.frame)
+        out.save_figure("fit.png", fig, dpi=FIGURE_DPI, tight=False)
+        fit_modes.write_velocity(out, velocity)
+        out.write_json("fit.json", fit_modes.with_figures(doc, velocity))
+    report_written(out.written)
+    _print_summary(study)
+    fit_modes.print_velocity(velocity)
+
+
+def _load_table(data_file, theta_col, hstop_col, sigma_col):
+    """One --data table, checked: (table, σ or None, sanity warnings printed)."""
+    from stzgran.io import data_checks
+    from stzgran.io.data import load_hstop_table, mark_bundled
+
     data_checks.check_file_size(data_file)
     table = mark_bundled(load_hstop_table(data_file, theta_col, hstop_col, min_rows=1))
     data_checks.check_rows(table.theta_deg.size, table.source)
@@ -159,21 +222,7 @@ def fit(data_file, theta_col, hstop_col, sigma_col, bead_d, fix_items, start_ite
     warnings = data_checks.sanity_warnings(table.theta_deg, table.hstop)
     for line in warnings:
         click.echo(f"Warning: {line}", err=True)
-
-    with Timer() as timer:
-        study = run_fit_study(table, params, fixed=fixed, start=start, bounds=bounds,
-                              sigma=sigma, sigma_column=sigma_col, d=bead_d,
-                              warnings=warnings)
-    fig, words = fit_study_figure(study)
-    doc = sidecar("fit", study.fitted, method=FIT_METHOD, settings=study.settings,
-                  wall_time_s=timer.seconds, status="ok", results=study.results)
-    doc["figures"] = [{"file": "fit.png", **words}]
-    with OutputSet(out_dir) as out:
-        out.write_csv("fit.csv", study.frame)
-        out.save_figure("fit.png", fig, dpi=FIGURE_DPI, tight=False)
-        out.write_json("fit.json", doc)
-    report_written(out.written)
-    _print_summary(study)
+    return table, sigma, warnings
 
 
 def _print_summary(study):
