@@ -1,6 +1,6 @@
 """Time-dependent STZ equations on the inclined layer, and the dynamic jamming verdict.
 
-The equations (MODEL.md; ζ = tan θ, s = sinh μζ, c = cosh μζ, σ = (H − y) sin θ)::
+The equations (Lemaître 2002 on an incline; ζ = tan θ, s = sinh μζ, c = cosh μζ, σ = (H − y) sin θ)::
 
     ε̇  = E0 √T (Λ s − Δ c)
     Δ'  = (ε̇ − γ ω Δ) / ε0

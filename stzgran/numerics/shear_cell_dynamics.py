@@ -42,6 +42,9 @@ DEFAULT_ATOL = 1e-16
 #: Generic initial state (Δ, Λ, T/σ): unbiased, half the steady STZ density, and a
 #: temperature of the order of the flowing one. Nothing about it is tuned to the answer.
 GENERIC_INITIAL_STATE = (0.0, 0.5, 1.0)
+#: The scipy integrator (switches between stiff and non-stiff steps on its own: the cell
+#: is stiff while it relaxes and not once it has settled).
+INTEGRATOR = "LSODA"
 
 
 @dataclass(frozen=True)
@@ -62,6 +65,8 @@ class ShearCellRun:
         solve_ivp message.
     nfev : int
         Right-hand-side evaluations.
+    integrator, rtol, atol : str, float, float
+        The scipy integrator and the tolerances this run used (for a sidecar).
     """
 
     theta_deg: float
@@ -74,6 +79,9 @@ class ShearCellRun:
     status: int
     message: str
     nfev: int
+    integrator: str = INTEGRATOR
+    rtol: float = DEFAULT_RTOL
+    atol: float = DEFAULT_ATOL
 
     def final(self) -> dict:
         """The last state as a dict of floats."""
@@ -133,7 +141,7 @@ def integrate_shear_cell(theta_deg: float, sigma: float, params: STZParameters, 
     Delta0, Lambda0, T0_per_sigma = initial
     t_eval = np.concatenate([[0.0], np.geomspace(1.0, t_end, n_out)])
     sol = solve_ivp(_rhs(zeta, sigma, params), (0.0, t_end),
-                    [Delta0, Lambda0, T0_per_sigma * sigma], method="LSODA",
+                    [Delta0, Lambda0, T0_per_sigma * sigma], method=INTEGRATOR,
                     t_eval=t_eval, rtol=rtol, atol=atol)
     if sol.status != 0:
         raise SolverError(f"shear-cell integration at θ = {theta_deg:g}°, σ = {sigma:g} "
@@ -142,7 +150,8 @@ def integrate_shear_cell(theta_deg: float, sigma: float, params: STZParameters, 
     Delta, Lambda, T = sol.y
     rate = strain_rate(T, Delta, Lambda, zeta, params)
     return ShearCellRun(float(theta_deg), float(sigma), sol.t, Delta, Lambda, T, rate,
-                        int(sol.status), str(sol.message), int(sol.nfev))
+                        int(sol.status), str(sol.message), int(sol.nfev), INTEGRATOR,
+                        float(rtol), float(atol))
 
 
 def loglog_slope(t: np.ndarray, values: np.ndarray, t_from: float) -> float:

@@ -1,4 +1,4 @@
-"""Steady profiles of a layer on a rough incline, local and nonlocal (MODEL.md, scenes 2–3).
+"""Steady profiles of a layer on a rough incline, local (H ≫ ℓ) and nonlocal.
 
 The steady equations (Λ = 1)
 ----------------------------
