@@ -20,13 +20,14 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import asdict, dataclass, replace
+from pathlib import Path
 
 import numpy as np
 
 from stzgran.numerics.mesh import trapezoid_weights
 from stzgran.parameters import STZParameters
-from stzgran.studies.records import (Statement, at_least, at_most, render_summary,
-                                     within)
+from stzgran.studies.records import (AGREES, Statement, at_least, at_most,
+                                     render_summary, within)
 
 #: The paper's citation, used in every claim's source.
 PAPER = "Lemaître, PRL 89, 064303 (2002)"
@@ -124,17 +125,26 @@ def paper_settings(quick: bool = False) -> PaperSettings:
 
 #: Plateau criterion: |d ln ε̇ / d ln t| over the last decade of a run. A flowing cell
 #: relaxes exponentially, so at the end of the run this is at round-off (measured ≤ 1e-12
-#: with rtol = 1e-10); an arrested one decays as t^-3 (slope −3).
+#: with rtol = 1e-10); an arrested one decays algebraically (slope well below 0).
 PLATEAU_SLOPE_TOL = 1e-6
 #: Flowing-branch criterion: |γ ζ Δ − 1| at the end of a flowing run (Δ = 1/(γζ) on the
 #: branch; measured ≤ 1e-15).
 BRANCH_TOL = 1e-6
 #: Arrest criteria: ε̇ has fallen below this fraction of its largest value in the run,
 #: and T decays algebraically with a log-log slope at most ARREST_SLOPE over the last
-#: decade (measured −2.00: T ~ t^-2, the decay MODEL.md predicts), i.e. it is not
-#: levelling off at a flowing state.
+#: decade, i.e. it is not levelling off at a flowing state. Once ε̇ is negligible,
+#: T' = σ ε̇ − α T^{3/2} ≈ −α T^{3/2}, so T → 4/(α t)²: slope −2 (measured −2.00).
 ARREST_RATE_FRACTION = 1e-6
 ARREST_SLOPE = -1.0
+
+
+def _side_phrase(outcomes, side, ok_words, bad_words):
+    """"flows above Φ" if every margin on ``side`` passed, else where it did not."""
+    sign = "+" if side == "above" else "−"
+    bad = [m for (s, m), ok in outcomes.items() if s == side and not ok]
+    if not bad:
+        return ok_words
+    return f"{bad_words} at Φ {sign} " + ", ".join(f"{m:g}°" for m in bad)
 
 
 def statement_coulomb(params: STZParameters, settings: PaperSettings,
@@ -158,6 +168,7 @@ def statement_coulomb(params: STZParameters, settings: PaperSettings,
     t_end = settings.coulomb_t_end
     checks, columns = [], {k: [] for k in (
         "side", "margin_deg", "theta_deg", "t", "Delta", "Lambda", "T", "strain_rate")}
+    outcomes, decay, run = {}, [], None
     for margin in settings.coulomb_margins_deg:
         for side, sign in (("above", 1.0), ("below", -1.0)):
             theta = phi + sign * margin
@@ -169,23 +180,34 @@ def statement_coulomb(params: STZParameters, settings: PaperSettings,
                                ("strain_rate", run.strain_rate)):
                 columns[key].extend(np.asarray(value).tolist())
             label = f"θ = Φ {'+' if sign > 0 else '−'} {margin:g}°"
+            zeta = float(stress_ratio(theta))
             if side == "above":
-                zeta = float(stress_ratio(theta))
                 slope = loglog_slope(run.t, run.strain_rate, t_end / 10)
-                checks.append(within(f"{label}: flows (d ln ε̇/d ln t, last decade)",
-                                     slope, 0.0, PLATEAU_SLOPE_TOL))
-                checks.append(within(f"{label}: on the flowing branch (γζΔ − 1 at t_end)",
-                                     params.gamma * zeta * run.Delta[-1] - 1.0, 0.0,
-                                     BRANCH_TOL))
+                new = [within(f"{label}: flows (d ln ε̇/d ln t, last decade)",
+                              slope, 0.0, PLATEAU_SLOPE_TOL),
+                       within(f"{label}: on the flowing branch (γζΔ − 1 at t_end)",
+                              params.gamma * zeta * run.Delta[-1] - 1.0, 0.0, BRANCH_TOL)]
             else:
                 fraction = abs(run.strain_rate[-1]) / np.max(np.abs(run.strain_rate))
-                checks.append(at_most(f"{label}: arrests (ε̇(t_end)/max ε̇)", fraction,
-                                      ARREST_RATE_FRACTION))
-                checks.append(at_most(f"{label}: T decays algebraically (d ln T/d ln t, "
-                                      "last decade)",
-                                      loglog_slope(run.t, run.T, t_end / 10), ARREST_SLOPE))
+                t_slope = loglog_slope(run.t, run.T, t_end / 10)
+                new = [at_most(f"{label}: arrests (ε̇(t_end)/max ε̇)", fraction,
+                               ARREST_RATE_FRACTION),
+                       at_most(f"{label}: T decays algebraically (d ln T/d ln t, "
+                               "last decade)", t_slope, ARREST_SLOPE)]
+                lock = run.Delta[-1] / (run.Lambda[-1] * math.tanh(params.mu * zeta)) - 1.0
+                decay.append((margin, t_slope, loglog_slope(run.t, run.strain_rate,
+                                                            t_end / 10),
+                              float(run.Lambda[-1]), float(lock)))
+            checks += new
+            outcomes[(side, margin)] = all(c.passed for c in new)
     Delta0, Lambda0, T0 = GENERIC_INITIAL_STATE
-    return Statement(
+    margins = ", ".join(f"{m:g}" for m in settings.coulomb_margins_deg)
+    tested = "" if phi_deg is None else f" around the tested angle {phi:.6f}°"
+    notes = [f"Below Φ, at Φ − {m:g}°, the run ends with Λ = {lam:.3g} and "
+             f"Δ/(Λ tanh μζ) − 1 = {lock:.2g} (ε̇ = 0 where Δ = Λ tanh μζ); over the last "
+             f"decade T ~ t^{ts:.3f} and |ε̇| ~ t^{rs:.3f} (measured log-log slopes)."
+             for m, ts, rs, lam, lock in decay]
+    st = Statement(
         key="coulomb",
         title="Shear cell: Coulomb criterion of yield",
         source=f"{PAPER}, shear cell",
@@ -195,24 +217,35 @@ def statement_coulomb(params: STZParameters, settings: PaperSettings,
                "of yield with limit angle Φ.”"),
         computed=(f"Φ from the paper's equation by a bracketing root finder "
                   f"(Φ = {phi_eq:.6f}°); then the time-dependent uniform-cell equations "
-                  f"(Δ, Λ, T; ω = ζ|ε̇|) integrated with LSODA (rtol 1e-10) from the "
-                  f"generic state Δ = {Delta0:g}, Λ = {Lambda0:g}, T = {T0:g}·σ at σ = 1, "
-                  f"to t = {t_end:g}, at θ = Φ ± {', '.join(f'{m:g}' for m in settings.coulomb_margins_deg)}°"
-                  f"{'' if phi_deg is None else f' around the tested angle {phi:.6f}°'}."
-                  " The criterion is judged from where the trajectories end, not from the "
-                  "closed-form steady state."),
-        method="closed-form root + LSODA integration of the uniform-cell ODEs",
+                  f"(Δ, Λ, T; ω = ζ|ε̇|) integrated with {run.integrator} (rtol "
+                  f"{run.rtol:g}, atol {run.atol:g}) from the generic state Δ = "
+                  f"{Delta0:g}, Λ = {Lambda0:g}, T = {T0:g}·σ at σ = 1, to t = {t_end:g}, "
+                  f"at θ = Φ ± {margins}°{tested}. The criterion is judged from where the "
+                  "trajectories end, not from the closed-form steady state."),
+        method=f"closed-form root + {run.integrator} integration of the uniform-cell ODEs",
         checks=checks,
         values={"Φ from tanh(μ tan Φ) = 1/(γ tan Φ) (°)": phi_eq,
                 "angle tested (°)": phi},
         table=columns, plot=plot_coulomb, data={"phi_deg": phi},
         settings={"margins_deg": list(settings.coulomb_margins_deg), "t_end": t_end,
-                  "sigma": 1.0, "integrator": "LSODA", "rtol": 1e-10, "atol": 1e-16,
+                  "sigma": 1.0, "integrator": run.integrator, "rtol": run.rtol,
+                  "atol": run.atol,
                   "initial_state": {"Delta": Delta0, "Lambda": Lambda0, "T_over_sigma": T0}},
-        notes=["Below Φ the cell does not settle on a flowing state: Δ locks onto "
-               "Λ tanh(μζ), where ε̇ = 0, with Λ < 1, and T decays algebraically "
-               "(T ~ t^-2, ε̇ ~ t^-3), not exponentially: the verdict uses that decay law."],
+        notes=notes,
     )
+    above = _side_phrase(outcomes, "above", "flows above Φ", "does not settle on the "
+                         "flowing branch")
+    below = _side_phrase(outcomes, "below", "arrests algebraically below",
+                         "does not arrest algebraically")
+    which = "Φ" if phi_deg is None else "the tested angle"
+    title = (f"Uniform shear cell from a generic state, θ = {which} ± {margins}° "
+             f"({which} = {phi:.4f}°): {above}, {below}: {st.verdict_phrase()}")
+    caption = (f"|ε̇|(t) (left) and T(t) (right), log-log, at σ = 1 from Δ = {Delta0:g}, "
+               f"Λ = {Lambda0:g}, T = {T0:g}·σ; solid: θ above {which}, dashed: below. "
+               + " ".join(f"At {which} − {m:g}°: T ~ t^{ts:.2f} over the last decade."
+                          for m, ts, _, _, _ in decay)
+               + f" Φ of the paper's equation: {phi_eq:.4f}°.")
+    return st.with_figure(title, caption)
 
 
 #: Exponent tolerance for Bagnold's scaling. The steady values come from integrations at
@@ -229,7 +262,7 @@ def statement_bagnold(params: STZParameters, settings: PaperSettings) -> Stateme
 
     rows = {k: [] for k in ("theta_deg", "sigma", "t_end", "T", "strain_rate",
                             "plateau_slope")}
-    checks, fits, values = [], {}, {}
+    checks, fits, values, run = [], {}, {}, None
     for theta in settings.bagnold_thetas_deg:
         for sigma in settings.bagnold_sigmas:
             # The equations are invariant under σ → σ/F0, t → t √F0: time runs as 1/√σ.
@@ -258,27 +291,46 @@ def statement_bagnold(params: STZParameters, settings: PaperSettings) -> Stateme
         values[f"θ = {theta:g}°: exponent of T (− 1)"] = fit_T.exponent - 1.0
         values[f"θ = {theta:g}°: n in σ ∝ ε̇^n (Bagnold: 2)"] = 1.0 / fit_rate.exponent
     sig = settings.bagnold_sigmas
-    return Statement(
+    st = Statement(
         key="bagnold",
         title="Shear cell: Bagnold scaling",
         source=f"{PAPER}, shear cell, eqs. for T and ε̇",
         claim=("“In the flowing regime, the stationary value of the temperature verifies "
                "T = σ E0 K(ζ)/α […], whence ε̇ = (E0 K(ζ))^{3/2} √σ/√α, which accounts for "
                "Bagnold's scaling” (σ ∝ ε̇²)."),
-        computed=(f"The uniform-cell equations integrated (LSODA, rtol 1e-10) from a generic "
-                  f"state to their steady state at θ = "
+        computed=(f"The uniform-cell equations integrated ({run.integrator}, rtol "
+                  f"{run.rtol:g}) from a generic state to their steady state at θ = "
                   f"{', '.join(f'{t:g}' for t in settings.bagnold_thetas_deg)}° for "
                   f"{len(sig)} stresses σ from {min(sig):g} to {max(sig):g}; exponents "
                   "of ε̇ and T in σ fitted by least squares on the logarithms."),
-        method="LSODA integration to steady state + log-log least squares",
+        method=f"{run.integrator} integration to steady state + log-log least squares",
         checks=checks, values=values, table=rows, plot=plot_bagnold,
         data={"fits": fits},
         settings={"thetas_deg": list(settings.bagnold_thetas_deg), "sigmas": list(sig),
-                  "t_end_at_sigma_1": settings.bagnold_t_end, "integrator": "LSODA",
-                  "rtol": 1e-10},
+                  "t_end_at_sigma_1": settings.bagnold_t_end, "integrator": run.integrator,
+                  "rtol": run.rtol, "atol": run.atol},
         notes=["The exponents are measured from the integrated steady states; the closed "
                "form is not used. Bagnold's σ ∝ ε̇² is the same statement as ε̇ ∝ √σ."],
     )
+    rate_exp = [f[0].exponent for f in fits.values()]
+    T_exp = [f[1].exponent for f in fits.values()]
+    unsteady = [c.name.split(":")[0] for c in checks if "steady" in c.name and not c.passed]
+    title = (f"Bagnold scaling from integrated steady states at θ = "
+             f"{', '.join(f'{t:g}' for t in settings.bagnold_thetas_deg)}°: fitted "
+             f"ε̇ ∝ σ^{_span(rate_exp)}, T ∝ σ^{_span(T_exp)} (claim σ^0.5 and σ^1)"
+             + (f"; not steady at {', '.join(unsteady)}" if unsteady else "")
+             + f": {st.verdict_phrase()}")
+    caption = (f"Markers: steady ε̇ (left) and T (right) at the end of each run, {len(sig)} "
+               f"stresses σ = {min(sig):g}–{max(sig):g}; lines: power laws fitted by least "
+               f"squares on the logarithms (exponents in the legend). An exponent passes "
+               f"within {BAGNOLD_EXPONENT_TOL:g} of the claim.")
+    return st.with_figure(title, caption)
+
+
+def _span(values, digits: int = 7) -> str:
+    """One number if the values agree to ``digits`` decimals, else "min–max"."""
+    lo, hi = f"{min(values):.{digits}f}", f"{max(values):.{digits}f}"
+    return lo if lo == hi else f"{lo}–{hi}"
 
 
 # --------------------------------------------------------------------------- thick layer
@@ -378,7 +430,7 @@ def statement_thick_layer(params: STZParameters, settings: PaperSettings) -> Sta
               "exponent of u(H), extrapolated": e_inf,
               f"exponent of u(H), one power law over H = {heights[0]:g}–{hmax:g}":
                   fit_all.exponent}
-    return Statement(
+    st = Statement(
         key="thick_layer",
         title="Thick layer: T linear in depth, u ∝ H^{3/2} − (H − y)^{3/2}, u(H) ∝ H^{3/2}",
         source=f"{PAPER}, inclined plane, ω = ω0 (H ≫ ℓ)",
@@ -397,17 +449,33 @@ def statement_thick_layer(params: STZParameters, settings: PaperSettings) -> Sta
         method="nonlocal steady solver (banded Newton) over increasing H",
         checks=checks, values=values, table=rows, plot=plot_thick_layer,
         data={"fit": fit_all, "theta_deg": theta, "local_exponents": local_exp,
+              "params": params,
               "mid_heights": mid, "e_inf": e_inf},
         settings={"theta_deg": theta, "heights": heights.tolist(), "N": settings.steady_N,
                   "mesh": "composite", "model": "nonlocal", "bulk": list(BULK)},
-        notes=[f"Near the base and the surface the nonlocal profiles differ from the local "
-               f"ones over a few ℓ (T(0) is {min(base_ratio):.3g}–{max(base_ratio):.3g} of "
-               f"the local T(0) over these H: that does not shrink), so whole-layer "
-               f"deviations fall like ℓ/H: at H = {hmax:g}, {t_dev[-1]:.2g} for T and "
-               f"{u_dev[-1]:.2g} for u/u(H).",
-               "One power law fitted over all heights gives a larger exponent "
-               f"({fit_all.exponent:.4f}): the finite-H correction to u(H) is O(ℓ/H)."],
+        notes=[f"At the base the nonlocal T(0) is {base_ratio[0]:.3g} of the local one at "
+               f"H = {heights[0]:g} and {base_ratio[-1]:.3g} at H = {hmax:g}; the whole-layer "
+               f"deviations from the local laws fall as H^{t_decay:.2f} (T) and "
+               f"H^{u_decay:.2f} (u/u(H)), to {t_dev[-1]:.2g} and {u_dev[-1]:.2g} at "
+               f"H = {hmax:g}.",
+               f"One power law fitted over all heights gives {fit_all.exponent:.4f}, "
+               f"{'above' if fit_all.exponent > e_inf else 'below'} the extrapolated "
+               f"{e_inf:.4f}: the finite-H correction to u(H)."],
     )
+    t_ok, t_decays, u_decays, e_ok = (c.passed for c in checks)
+    found = [f"T {'linear' if t_ok else 'not linear'} in the bulk at H = {hmax:g}",
+             f"deviations from the local laws {'decay' if t_decays and u_decays else 'do not all decay'} "
+             "with H",
+             f"exponent of u(H) → {e_inf:.4f} (claim 3/2)"]
+    title = (f"Thick layer at θ = {theta:g}°, nonlocal steady solutions, H = "
+             f"{heights[0]:g}–{hmax:g}: {'; '.join(found)}: {st.verdict_phrase()}")
+    caption = (f"(a) T/H against depth; (b) u/u(H) with the claimed shape "
+               f"1 − (1 − y/H)^3/2 (max deviation {u_dev[-1]:.2g} at H = {hmax:g}); "
+               f"(c) u(H) with the claimed H^3/2 drawn through the largest H (one power law "
+               f"over all H: {fit_all.exponent:.4f}); (d) local exponents between "
+               f"successive H, the claim 3/2 and their extrapolation to H → ∞, "
+               f"{e_inf:.5f} (criterion: within {THICK_EXPONENT_TOL:g} of 3/2).")
+    return st.with_figure(title, caption)
 
 
 # --------------------------------------------------------------------------- flow rule
@@ -589,16 +657,16 @@ def statement_fig1_profiles(params: STZParameters, settings: PaperSettings) -> S
     no_bump = [H for H, f in features.items() if f["bump"] is None]
     notes = [f"Bulk value of Δ (local solution): 1/(γζ) = {bulk_value:.6g}; "
              f"H_stop(θ = {theta:g}°) = {hstop:.6g}."]
-    if no_bump:
+    for h in no_bump:
+        half = features[h]["half_ell"]
         notes.append(
-            "No bump at H = " + ", ".join(f"{h:g}" for h in no_bump) + ": there Δ "
-            "decreases monotonically from the base to the surface — the layer is only "
-            + ", ".join(f"{h / hstop:.2g}" for h in no_bump) + " H_stop thick and the "
-            "base layer's excess of Δ still covers the region where the bump forms in "
-            "thicker layers.")
-    return Statement(
+            f"No bump at H = {h:g} ({h / hstop:.2g} H_stop): Δ has no interior maximum in "
+            f"the upper half of the layer; the base rise of Δ falls to half its excess at "
+            f"{half:.3g} ℓ from the base, {half * params.ell / h:.0%} of this layer.")
+    heights = ", ".join(f"{h:g}" for h in settings.profile_heights)
+    st = Statement(
         key="fig1_profiles",
-        title="Fig. 1(a–c): nonlocal profiles at θ = 24°, H = 5, 10, 20, 40",
+        title=f"Fig. 1(a–c): nonlocal profiles at θ = {theta:g}°, H = {heights}",
         source=f"{PAPER}, Fig. 1(a–c) and text",
         claim=("“The main effects of spatial interaction appear at the boundaries, "
                "resulting in an increase of Δ close to the bottom, while Δ vanishes at the "
@@ -612,13 +680,29 @@ def statement_fig1_profiles(params: STZParameters, settings: PaperSettings) -> S
                   "the exponent with which Δ → 0 at the surface."),
         method="nonlocal steady solver; features detected on the nodal values",
         checks=checks, values=values, table=rows, plot=plot_fig1_profiles,
-        data={"features": features, "bulk_value": bulk_value, "theta_deg": theta},
+        data={"features": features, "bulk_value": bulk_value, "theta_deg": theta,
+              "params": params},
         settings={"theta_deg": theta, "heights": list(settings.profile_heights),
                   "N": settings.steady_N, "mesh": "composite",
                   "feature_tol": FEATURE_TOL, "top_exponent_tol": TOP_EXPONENT_TOL,
                   "top_nodes": TOP_NODES},
         notes=notes,
     )
+    no_rise = [H for H, f in features.items() if not f["rise"] >= FEATURE_TOL]
+    tops = [f["top_exponent"] for f in features.values()]
+    found = ["Δ rises at the base " + ("at every H" if not no_rise else
+                                        "except at H = " + ", ".join(f"{h:g}" for h in no_rise)),
+             "bump below the surface " + ("at every H" if not no_bump else
+                                           "missing at H = " + ", ".join(f"{h:g}" for h in no_bump)),
+             f"Δ → 0 at the top as (H − y)^e, e = {min(tops):.2f}–{max(tops):.2f}"]
+    title = (f"Fig. 1(a–c): nonlocal steady profiles at θ = {theta:g}°, H = {heights} "
+             f"(H_stop = {hstop:.3g}): {'; '.join(found)}: {st.verdict_phrase()}")
+    caption = (f"(a) Δ, (b) T, (c) u against y/H; one colour and line style per H; red "
+               f"dots: the bumps detected (last interior maximum of Δ in the upper half, "
+               f"counted when {FEATURE_TOL:g} or more above the valley below it); dashed: "
+               f"the local bulk value 1/(γζ) = {bulk_value:.4g}. Units: ρg = 1, lengths in "
+               f"ℓ's unit, E0 = {params.E0:g}, α = {params.alpha:g}.")
+    return st.with_figure(title, caption)
 
 
 def _is_papers(params: STZParameters) -> bool:
@@ -630,7 +714,8 @@ def _is_papers(params: STZParameters) -> bool:
 
 
 #: Agreement of the numerical H_stop (linear-stability method) with the exact threshold:
-#: issue 4's accuracy goal for every method, 1e-6 relative (measured ~2e-11).
+#: the accuracy every H_stop method is built to (stzgran.numerics.hstop), 1e-6 relative
+#: (measured ~2e-11).
 HSTOP_NUMERICAL_RTOL = 1e-6
 #: “Fits remarkably well”, read as: RMS of ln(H_model/H_data) ≤ 0.1, i.e. H_stop within
 #: about 10 % on average. This is our reading of the words, not a number from the paper.
@@ -694,19 +779,19 @@ def statement_fig1d_hstop(params: STZParameters, settings: PaperSettings,
     for name in fitting.STZ_NAMES:
         if name in fit.std_errors:
             values[f"fit {fitting.SYMBOLS[name]} standard error"] = fit.std_errors[name]
+    law = _empirical_law_rms(table)
+    values["RMS ln(H/H_data), empirical law refitted"] = law
     notes = [
-        f"Reference table: {table.label}. It is sampled from the empirical law "
-        "H_stop = L (tan θ2 − tan θ)/(tan θ − tan θ1), not Pouliquen's 1999 measurements "
-        "the paper compared with (not available to this project); the law itself fits it "
-        "to rounding.",
-        f"The STZ fit (least squares on ln H_stop, issue 5): {fit.degeneracy.summary}"
+        f"Reference table: {table.label}"
+        + ("; not Pouliquen's 1999 measurements the paper compared with." if table.bundled
+           else "."),
+        f"The STZ fit (least squares on ln H_stop): {fit.degeneracy.summary}"
         + (f"; at a bound: {', '.join(f'{k} ({v})' for k, v in fit.at_bound.items())}"
            if fit.at_bound else "") + f"; least_squares status {fit.status}.",
-        "The STZ threshold diverges as (θ − Φ)^(-1/2) near Φ, the empirical law as "
-        "(θ − θ1)^(-1): the shapes differ, which no choice of (γ, μ, ℓ) removes.",
+        _shape_note(fit.rms, law, paper_rms),
         f"“Fits remarkably well” is read as RMS ≤ {FIT_RMS_TOL:g}; that threshold is ours.",
     ]
-    return Statement(
+    st = Statement(
         key="fig1d_hstop",
         title="Fig. 1(d): H_stop(θ) against the reference table, and the fit",
         source=f"{PAPER}, Fig. 1(d) and abstract",
@@ -733,6 +818,44 @@ def statement_fig1d_hstop(params: STZParameters, settings: PaperSettings,
                   "table": table.source, "fit": "fit_stz (least squares on ln H_stop)"},
         notes=notes,
     )
+    title = (f"Fig. 1(d): H_stop(θ), {which} (γ, μ, ℓ) against {Path(table.source).name}: "
+             f"RMS ln(H/H_data) {paper_rms:.2g}, refitted {fit.rms:.2g} (criterion "
+             f"≤ {FIT_RMS_TOL:g}): {st.verdict_phrase()}")
+    caption = (f"Blue: the numerical threshold (linear-stability method; largest difference "
+               f"from the exact one {rel_err:.1e}) with {which} parameters; green: the STZ "
+               f"refitted to the table; circles: the table; dotted verticals: Φ of each "
+               f"parameter set. " + _shape_note(fit.rms, law, paper_rms))
+    return st.with_figure(title, caption)
+
+
+def _empirical_law_rms(table) -> float:
+    """RMS ln(H/H_data) of the empirical law L (tan θ2 − tan θ)/(tan θ − tan θ1)
+    refitted to the table: how well a law of that shape can fit it (NaN if it cannot be
+    fitted, e.g. fewer than 3 points)."""
+    from stzgran.errors import InputError
+    from stzgran.numerics import fitting
+
+    try:
+        return float(fitting.fit_empirical_law(table.theta_deg, table.hstop).rms)
+    except InputError:
+        return math.nan
+
+
+def _shape_note(stz_rms: float, law_rms: float, run_rms: float) -> str:
+    """What the two refits say about the table's shape, from their RMS."""
+    head = (f"Refitted to the table, the STZ threshold leaves RMS {stz_rms:.2g} and the "
+            f"empirical law L (tan θ2 − tan θ)/(tan θ − tan θ1) {law_rms:.2g} (the run's own "
+            f"parameters: {run_rms:.2g})")
+    if not math.isfinite(law_rms):
+        return head + "."
+    if stz_rms <= FIT_RMS_TOL:
+        return head + f": the STZ shape fits this table within the criterion {FIT_RMS_TOL:g}."
+    if law_rms < 0.5 * stz_rms:
+        return (head + f": the table has the empirical law's shape (divergence as "
+                f"1/(θ − θ1)), which the best (γ, μ, ℓ) the fit found misses by "
+                f"{stz_rms / max(law_rms, 1e-300):.3g}× the law's RMS; the STZ threshold "
+                "diverges as (θ − Φ)^(-1/2).")
+    return head + ": neither shape fits this table within the criterion."
 
 
 #: H_stop for different (E0, α) must agree to this (relative): the nonlinear method's
@@ -758,16 +881,17 @@ def statement_hstop_independence(params: STZParameters, settings: PaperSettings,
     ----------
     threshold : callable, optional
         ``threshold(theta, params) -> (H_stop, relative error estimate)``, the method
-        under test (default: ``hstop_at(method="nonlinear")`` of issue 4, the root of
+        under test (default: ``hstop_at(method="nonlinear")``, the root of
         the steady solver's amplitude b(H), Richardson-extrapolated in N). A test passes
         one that depends on E0 to check that the verdict flips.
     """
     from stzgran.errors import SolverError
     from stzgran.io.plotting_paper import plot_hstop_independence
-    from stzgran.numerics.hstop import hstop_at
+    from stzgran.numerics.hstop import default_intervals, hstop_at, method_settings
     from stzgran.physics import hstop_exact
 
     N, rtol = settings.steady_N, settings.independence_rtol
+    nonlinear = method_settings("nonlinear", rtol=rtol, N=default_intervals("nonlinear"))
     if threshold is None:
         def threshold(theta, p):
             res = hstop_at(theta, p, method="nonlinear", rtol=rtol)
@@ -777,7 +901,7 @@ def statement_hstop_independence(params: STZParameters, settings: PaperSettings,
                                   iterations=res.evaluations)
             return res.hstop, res.rel_error_estimate
     rows = {k: [] for k in ("theta_deg", "E0", "alpha", "hstop_nonlinear", "hstop_exact",
-                            "rel_diff_exact", "ubar_at_1p5_hstop")}
+                            "rel_diff_exact", "rel_error_estimate", "ubar_at_1p5_hstop")}
     spreads, exact_errs, err_ratio, vel_ratio = [], [], [], []
     for theta in settings.independence_thetas_deg:
         ref, ubars = None, []
@@ -794,6 +918,7 @@ def statement_hstop_independence(params: STZParameters, settings: PaperSettings,
             for key, value in (("theta_deg", theta), ("E0", E0), ("alpha", alpha),
                                ("hstop_nonlinear", h), ("hstop_exact", exact),
                                ("rel_diff_exact", h / exact - 1.0),
+                               ("rel_error_estimate", estimate),
                                ("ubar_at_1p5_hstop", ubars[-1])):
                 rows[key].append(value)
         vel_ratio.append(max(ubars) / min(ubars))
@@ -806,7 +931,7 @@ def statement_hstop_independence(params: STZParameters, settings: PaperSettings,
         at_least("the (E0, α) sets change the flow: min over θ of max/min ū(1.5 H_stop)",
                  min(vel_ratio), VELOCITY_CHANGE_MIN),
     ]
-    return Statement(
+    st = Statement(
         key="hstop_independence",
         title="H_stop does not depend on E0 and α",
         source=f"{PAPER}, Fig. 1 caption",
@@ -815,7 +940,9 @@ def statement_hstop_independence(params: STZParameters, settings: PaperSettings,
                   f"for (E0, α) = {sets} by the nonlinear method (stzgran.numerics.hstop, "
                   "method 'nonlinear': bracketing root finder on the amplitude b(H) of the "
                   "steady nonlinear problem, whose equations contain E0 and α, Newton on "
-                  f"N = 500 and 1000 intervals, Richardson-extrapolated; rtol {rtol:g}); "
+                  f"N = {' and '.join(str(n) for n in nonlinear['richardson_meshes'])} "
+                  f"intervals ({nonlinear['mesh']} mesh), Richardson-extrapolated; rtol "
+                  f"{rtol:g}); "
                   "the depth-averaged velocity at 1.5 H_stop for each set shows the sets "
                   "do change the flow."),
         method="hstop_at(method='nonlinear') for several (E0, α)",
@@ -827,11 +954,25 @@ def statement_hstop_independence(params: STZParameters, settings: PaperSettings,
         table=rows, plot=plot_hstop_independence, data={},
         settings={"thetas_deg": list(settings.independence_thetas_deg),
                   "sets_E0_alpha": [list(x) for x in settings.independence_sets],
-                  "N_velocity": N, "rtol": rtol, "hstop_method": "nonlinear"},
+                  "N_velocity": N, "rtol": rtol, "hstop_method": "nonlinear",
+                  "nonlinear_settings": nonlinear},
         notes=["The linear-stability and exact thresholds contain no E0 or α at all, so "
                "they cannot test this claim; the nonlinear amplitude b does (b itself "
-               "scales as E0 α^(-1/3), its root does not)."],
+               "scales as E0 α^(-1/3)); its root moves by at most "
+               f"{max(spreads):.2g} (relative) over the sets."],
     )
+    moves = "does not move" if checks[0].passed else "moves"
+    flow = "changes" if checks[2].passed else "barely changes"
+    title = (f"H_stop over (E0, α) = {sets} at θ = "
+             f"{', '.join(f'{t:g}' for t in settings.independence_thetas_deg)}°: it {moves} "
+             f"(largest spread {max(spreads):.2g}, criterion ≤ {INDEPENDENCE_RTOL:g}), "
+             f"while the flow {flow} (ū at 1.5 H_stop varies ×{min(vel_ratio):.3g} or more): "
+             f"{st.verdict_phrase()}")
+    caption = ("Left: H_stop by the nonlinear method relative to the exact threshold, one "
+               "marker per (E0, α) set (unordered categories, not joined), error bars: the "
+               f"method's own error estimate; legend: the spread at each angle. Right: ū at "
+               "H = 1.5 H_stop for the same sets (log scale). ρg = 1, lengths in ℓ's unit.")
+    return st.with_figure(title, caption)
 
 
 #: Pouliquen's β for glass beads (Phys. Fluids 11, 542 (1999)).
@@ -913,24 +1054,25 @@ def statement_flow_rule(params: STZParameters, settings: PaperSettings,
               "relative scatter about β H/H_stop (RMS)": fit.relative_scatter,
               "largest relative deviation": fit.max_relative_deviation,
               "spread of per-angle β, (max − min)/β": fit.beta_spread,
-              "β/β_Pouliquen (0.136)": fit.beta / POULIQUEN_BETA,
+              f"β/β_Pouliquen ({POULIQUEN_BETA:g})": fit.beta / POULIQUEN_BETA,
               **({f"relative scatter, flows with H ≥ {FAR_FROM_THRESHOLD:g} H_stop only":
                   far_fit.relative_scatter,
                   f"max over θ of RMS about own line, H ≥ {FAR_FROM_THRESHOLD:g} H_stop":
                   max(far_fit.own_scatter_by_theta)} if far_fit else {}),
-              "E0^{3/2}/√α that would make β = 0.136": POULIQUEN_BETA / fit.beta}
+              f"E0^{{3/2}}/√α that would make β = {POULIQUEN_BETA:g}":
+                  POULIQUEN_BETA / fit.beta}
     for th, b_th, own, b_inf in zip(fit.thetas, fit.beta_by_theta,
                                     fit.own_scatter_by_theta, thick):
         values[f"θ = {th:g}°: β_θ (own fit)"] = b_th
         values[f"θ = {th:g}°: RMS about own line"] = own
         values[f"θ = {th:g}°: β_θ thick-layer limit"] = b_inf
     ratios = settings.flow_ratios
-    return Statement(
+    st = Statement(
         key="flow_rule",
         title="Beyond the paper: Pouliquen's flow rule ū/√(gH) = β H/H_stop(θ)",
         source="Pouliquen, Phys. Fluids 11, 542 (1999)",
         claim=("The depth-averaged velocity of steady flows collapses as "
-               "ū/√(gH) = β H/H_stop(θ), with β ≈ 0.136 for glass beads."),
+               f"ū/√(gH) = β H/H_stop(θ), with β ≈ {POULIQUEN_BETA:g} for glass beads."),
         computed=(f"ū = (1/H)∫u dy of the nonlocal steady solution (N = {settings.steady_N}) "
                   f"on a grid of θ = {', '.join(f'{t:g}' for t in settings.flow_thetas_deg)}° "
                   f"and H/H_stop(θ) = {', '.join(f'{r:g}' for r in ratios)} "
@@ -941,23 +1083,36 @@ def statement_flow_rule(params: STZParameters, settings: PaperSettings,
                   "angle."),
         method="nonlocal steady solver over a (θ, H) grid + least squares through 0",
         checks=checks, values=values, table=rows, plot=plot_flow_rule,
-        data={"fit": fit, "thick": thick},
+        data={"fit": fit, "thick": thick, "beta_pouliquen": POULIQUEN_BETA},
         settings={"thetas_deg": list(settings.flow_thetas_deg), "H_over_hstop": list(ratios),
                   "N": settings.steady_N, "g": 1.0, "hstop": "physics.hstop_exact"},
         notes=[
-            "The model's β depends on the angle: in the thick-layer limit "
-            f"β(θ) = (4/5)(E0 K)^{{3/2}} √(sin θ/α) H_stop(θ) goes from {thick[0]:.3g} at "
-            f"θ = {fit.thetas[0]:g}° to {thick[-1]:.3g} at {fit.thetas[-1]:g}°: K(θ) → 0 "
-            "as θ → Φ while H_stop "
-            "diverges only as (θ − Φ)^(-1/2), so the factor H/H_stop(θ) does not absorb "
-            "the angle dependence. Near H_stop the model's ū → 0 (a continuous "
-            "bifurcation) where the rule keeps ū/√(gH) = β.",
-            "β scales as E0^{3/2}/√α (statement below), and the paper fits neither E0 nor "
-            f"α: the value β = {fit.beta:.3g} at E0 = {params.E0:g}, α = {params.alpha:g} "
-            "is a velocity scale, not a prediction. No choice of E0, α removes the "
-            "scatter, which is independent of them.",
+            "In the thick-layer limit β(θ) = (4/5)(E0 K)^{3/2} √(sin θ/α) H_stop(θ) "
+            f"goes from {thick[0]:.3g} at θ = {fit.thetas[0]:g}° to {thick[-1]:.3g} at "
+            f"{fit.thetas[-1]:g}° (spread {(max(thick) - min(thick)) / fit.beta:.0%} of β); "
+            f"the per-angle fits spread by {fit.beta_spread:.0%}: the factor H/H_stop(θ) "
+            f"{'absorbs' if fit.beta_spread <= COLLAPSE_TOL else 'does not absorb'} the "
+            f"angle dependence (criterion {COLLAPSE_TOL:.0%}).",
+            f"β scales as E0^{{3/2}}/√α (next statement) and the paper fits neither E0 nor "
+            f"α: β = {fit.beta:.3g} at E0 = {params.E0:g}, α = {params.alpha:g} is a "
+            "velocity scale.",
         ],
     )
+    collapse, own = checks[0].passed, checks[1].passed
+    finding = (f"the flows collapse on β H/H_stop (RMS scatter {fit.relative_scatter:.1%})"
+               if collapse else
+               f"no collapse (RMS scatter {fit.relative_scatter:.0%} about β H/H_stop)")
+    if not own:
+        finding += (f"; at a fixed angle ū/√(gH) is not ∝ H (up to "
+                    f"{max(fit.own_scatter_by_theta):.0%} about its own line)")
+    title = (f"Flow rule of the model's steady flows (E0 = {params.E0:g}, α = "
+             f"{params.alpha:g}): β = {fit.beta:.4f}, {finding}: {st.verdict_phrase()}")
+    caption = (f"Left: ū/√(gH) against H/H_stop(θ) for {fit.n} flows, one colour and marker "
+               f"per angle; dashed: the fitted β H/H_stop; dotted: Pouliquen's β = "
+               f"{POULIQUEN_BETA:g} (glass beads). Right: β fitted at each angle, and its "
+               f"thick-layer limit. Criterion for a collapse: RMS ≤ {COLLAPSE_TOL:.0%}. "
+               "g = 1 (ρg = 1, ρ = 1), lengths in ℓ's unit.")
+    return st.with_figure(title, caption)
 
 
 #: Exponents of ū in E0 and α: the discrete steady equations scale exactly (b ∝ E0
@@ -983,7 +1138,7 @@ def statement_velocity_scale(params: STZParameters, settings: PaperSettings,
 
     velocity = model_mean_velocity(settings.steady_N) if velocity is None else velocity
     rows = {k: [] for k in ("series", "theta_deg", "H", "E0", "alpha", "ubar")}
-    checks, values = [], {}
+    checks, values, exponents = [], {}, {"E0": [], "alpha": []}
     for theta, ratio in SCALING_POINTS:
         H = ratio * float(hstop_exact(theta, params))
         series = {}
@@ -996,6 +1151,7 @@ def statement_velocity_scale(params: STZParameters, settings: PaperSettings,
                                    ("E0", p.E0), ("alpha", p.alpha), ("ubar", u[-1])):
                     rows[key].append(value)
             series[name] = power_law_fit(grid, u).exponent
+            exponents[name].append(series[name])
         label = f"θ = {theta:g}°, H = {ratio:g} H_stop"
         checks.append(within(f"{label}: exponent of ū in E0", series["E0"], 1.5,
                              SCALING_EXPONENT_TOL))
@@ -1005,13 +1161,14 @@ def statement_velocity_scale(params: STZParameters, settings: PaperSettings,
         values[f"{label}: exponent in α + 1/2"] = series["alpha"] + 0.5
     # β itself, refitted at another (E0, α) on the flow-rule grid.
     other = params.with_(E0=2.0 * params.E0, alpha=4.0 * params.alpha)
-    beta_ref = flow_rule_fit(**_fit_args(_flow_grid(params, settings, velocity))).beta
+    ref_fit = flow_rule_fit(**_fit_args(_flow_grid(params, settings, velocity)))
+    beta_ref = ref_fit.beta
     beta_other = flow_rule_fit(**_fit_args(_flow_grid(other, settings, velocity))).beta
     predicted = 2.0 ** 1.5 / math.sqrt(4.0)
     checks.append(within("β(2E0, 4α)/β(E0, α) against 2^{3/2}/√4 = √2: ratio − √2",
                          beta_other / beta_ref - predicted, 0.0, SCALING_EXPONENT_TOL))
     values["β(2E0, 4α)/β(E0, α)"] = beta_other / beta_ref
-    return Statement(
+    st = Statement(
         key="velocity_scale",
         title="Beyond the paper: β ∝ E0^{3/2}/√α (E0, α set the velocity scale)",
         source="derived here from the paper's steady equations",
@@ -1027,12 +1184,33 @@ def statement_velocity_scale(params: STZParameters, settings: PaperSettings,
                   "(2E0, 4α)."),
         method="nonlocal steady solver; log-log least squares",
         checks=checks, values=values, table=rows, plot=plot_velocity_scale,
+        data={"exponents": exponents},
         settings={"points": [list(x) for x in SCALING_POINTS],
                   "E0_factors": list(settings.scaling_E0),
                   "alpha_factors": list(settings.scaling_alpha), "N": settings.steady_N},
-        notes=["So the model's β can be set to Pouliquen's 0.136 by the choice of "
-               "E0^{3/2}/√α (see the flow rule above), but only on average over angles."],
+        notes=[],
     )
+    scale = POULIQUEN_BETA / beta_ref
+    if st.verdict == AGREES:
+        st.notes.append(
+            f"A velocity scale E0^{{3/2}}/√α = {scale:.3g} times the present one gives the "
+            f"model β = {POULIQUEN_BETA:g} (Pouliquen's) on the flow-rule grid. It rescales "
+            f"every flow alike (the exponents above), so the relative scatter about "
+            f"β H/H_stop stays {ref_fit.relative_scatter:.0%} and the per-angle β spread "
+            f"{ref_fit.beta_spread:.0%}.")
+    else:
+        st.notes.append(
+            f"β = {POULIQUEN_BETA:g} would need E0^{{3/2}}/√α = {scale:.3g} times the "
+            "present one if E0, α set a pure velocity scale; the exponents above say they "
+            "do not, so this run does not tell the flows at that scale.")
+    title = (f"The model's velocity scale at fixed θ, H: fitted ū ∝ E0^{_span(exponents['E0'], 6)}"
+             f" α^{_span(exponents['alpha'], 6)} (claim E0^1.5 α^-0.5): {st.verdict_phrase()}")
+    caption = (f"ū of the nonlocal steady solution against E0 (left, α fixed) and α (right, "
+               f"E0 fixed), log-log, at (θ, H/H_stop) = "
+               + ", ".join(f"({t:g}°, {r:g})" for t, r in SCALING_POINTS)
+               + f"; β(2E0, 4α)/β(E0, α) = {beta_other / beta_ref:.8f} against √2. An "
+               f"exponent passes within {SCALING_EXPONENT_TOL:g} of the claim.")
+    return st.with_figure(title, caption)
 
 
 def _fit_args(rows):
@@ -1153,20 +1331,27 @@ def write_paper(report: PaperReport, out, argv) -> None:
     """
     import pandas as pd
 
+    from stzgran.io.figures import add_figures
     from stzgran.io.output import sidecar
 
+    drawn = []
     for st in report.statements:
         if not st.is_computed:
             continue
         out.write_csv(f"{st.key}.csv", pd.DataFrame(st.table))
+        figures = []
         if st.plot is not None:
-            out.save_figure(f"{st.key}.png", st.plot(st))
-        out.write_json(f"{st.key}.json", sidecar(
+            out.save_figure(st.figure.file, st.plot(st))
+            figures.append(st.figure)
+        drawn += figures
+        out.write_json(f"{st.key}.json", add_figures(sidecar(
             "paper", report.params, method=st.method, settings=st.settings,
-            status="ok", wall_time_s=st.wall_time_s, results=st.to_dict(), argv=argv))
+            status="ok", wall_time_s=st.wall_time_s, results=st.to_dict(), argv=argv),
+            *figures))
     out.write_csv("paper.csv", pd.DataFrame(overview_table(report)))
     out.write_text("summary.md", summary_markdown(report, argv))
-    out.write_json("paper.json", sidecar(
+    out.write_json("paper.json", add_figures(sidecar(
         "paper", report.params, method="one statement per result, see each <key>.json",
         settings=report.settings.to_dict(), status="ok", wall_time_s=report.wall_time_s,
-        results={"statements": [s.to_dict() for s in report.statements]}, argv=argv))
+        results={"statements": [s.to_dict() for s in report.statements]}, argv=argv),
+        *drawn))

@@ -104,6 +104,9 @@ class Statement:
         statement has no numbers and no files.
     wall_time_s : float, optional
         Time spent computing it.
+    figure : FigureText, optional
+        Title and caption of the statement's PNG, generated from its numbers and
+        verdict (:meth:`with_figure`); the plot draws them and the sidecar records them.
     """
 
     key: str
@@ -121,6 +124,23 @@ class Statement:
     notes: list = field(default_factory=list)
     needs: str | None = None
     wall_time_s: float | None = None
+    figure: object = None
+
+    def with_figure(self, title: str, caption: str) -> "Statement":
+        """Set the figure's words (``<key>.png``) and return the statement.
+
+        The title should end with :meth:`verdict_phrase` so that a flipped verdict
+        flips the title.
+        """
+        from stzgran.io.figures import FigureText
+
+        self.figure = FigureText(f"{self.key}.png", title, caption)
+        return self
+
+    def verdict_phrase(self) -> str:
+        """"agrees (3 of 3 checks)", from the checks."""
+        return (f"{self.verdict} ({sum(c.passed for c in self.checks)} of "
+                f"{len(self.checks)} checks pass)")
 
     @property
     def is_computed(self) -> bool:
