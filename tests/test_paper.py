@@ -56,6 +56,8 @@ def test_quick_run_writes_every_file(quick_run):
         side = json.loads((out / f"{s['key']}.json").read_text())
         assert side["parameters"] == PAPER.to_dict()
         assert side["results"]["verdict"] == s["verdict"]
+        assert [f["file"] for f in side["figures"]] == [f"{s['key']}.png"]
+        assert f": {s['verdict']} (" in side["figures"][0]["title"]
         assert len(pd.read_csv(out / f"{s['key']}.csv")) > 0
         assert (out / f"{s['key']}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert {p.name for p in out.iterdir()} == expected
@@ -133,24 +135,50 @@ def _failed(statement):
     return [c.name for c in statement.checks if not c.passed]
 
 
+def _title(statement):
+    """Draw the statement's figure, check that it carries exactly the title and caption
+    the sidecar records, and return the title."""
+    from stzgran.io.figures import agg_pyplot, drawn_strings
+
+    fig = statement.plot(statement)
+    drawn = drawn_strings(fig)
+    agg_pyplot().close(fig)
+    assert drawn == sorted([statement.figure.title, statement.figure.caption])
+    assert statement.figure.file == f"{statement.key}.png"
+    return statement.figure.title
+
+
+def _says(title, verdict):
+    """The title ends on the verdict word ("agrees" is not found in "disagrees")."""
+    return f": {verdict} (" in title
+
+
 def test_coulomb_verdict_flips_for_a_wrong_angle():
     phi = coulomb_angle(PAPER)
     right = study.statement_coulomb(PAPER, QUICK)
     assert right.verdict == AGREES
+    title = _title(right)
+    assert _says(title, AGREES) and "flows above Φ, arrests algebraically below" in title
     # Claiming Φ two degrees too high puts "Φ − 1°" above the true Φ: it flows.
     wrong = study.statement_coulomb(PAPER, QUICK, phi_deg=phi + 2.0)
     assert wrong.verdict == DISAGREES
     assert all("−" in name for name in _failed(wrong)) and _failed(wrong)
+    title = _title(wrong)
+    assert _says(title, DISAGREES) and "arrests algebraically below" not in title
+    assert "does not arrest algebraically at the tested angle − 1°" in title
     # And two degrees too low: "Φ + 1°" lies below the true Φ and arrests.
     low = study.statement_coulomb(PAPER, QUICK, phi_deg=phi - 2.0)
     assert low.verdict == DISAGREES
     assert all("+" in name for name in _failed(low)) and _failed(low)
+    title = _title(low)
+    assert _says(title, DISAGREES) and "does not settle on the flowing branch" in title
 
 
 def test_bagnold_fails_where_the_cell_jams():
     assert study.statement_bagnold(PAPER, QUICK).verdict == AGREES
     jammed = study.statement_bagnold(JAMMED_AT_24, QUICK)
     assert jammed.verdict == DISAGREES
+    assert _says(_title(jammed), DISAGREES)
     assert any(math.isnan(c.value) or not c.passed for c in jammed.checks)
 
 
@@ -160,6 +188,8 @@ def test_thick_layer_verdict_needs_thick_layers():
     st = study.statement_thick_layer(PAPER, thin)
     assert st.verdict == DISAGREES
     assert not st.checks[0].passed  # T is visibly curved in the bulk
+    title = _title(st)
+    assert _says(title, DISAGREES) and "T not linear in the bulk at H = 6" in title
 
 
 def test_profile_features_detected_from_the_numbers():
@@ -186,6 +216,11 @@ def test_fig1_profiles_verdict_flips_with_the_heights():
                              "(0 if none)"]
     thicker = study.statement_fig1_profiles(PAPER, replace(QUICK, profile_heights=(10.0, 40.0)))
     assert thicker.verdict == AGREES
+    assert _says(_title(full), DISAGREES) and "bump below the surface missing at H = 5" \
+        in full.figure.title
+    title = _title(thicker)
+    assert _says(title, AGREES) and "bump below the surface at every H" in title
+    assert "H = 10, 40" in title and thicker.title.endswith("H = 10, 40")
 
 
 def test_hstop_independence_verdict_flips_for_a_method_that_depends_on_E0():
@@ -194,6 +229,9 @@ def test_hstop_independence_verdict_flips_for_a_method_that_depends_on_E0():
     st = study.statement_hstop_independence(PAPER, QUICK, threshold=fake)
     assert st.verdict == DISAGREES
     assert not st.checks[0].passed
+    title = _title(st)
+    assert _says(title, DISAGREES) and "it moves (largest spread" in title
+    assert "does not move" not in title
 
 
 def test_flow_rule_verdict_flips_for_flows_on_pouliquens_law():
@@ -202,8 +240,13 @@ def test_flow_rule_verdict_flips_for_flows_on_pouliquens_law():
     st = study.statement_flow_rule(PAPER, QUICK, velocity=pouliquen)
     assert st.verdict == AGREES
     assert st.values["β (all flows)"] == pytest.approx(0.136, rel=1e-12)
+    title = _title(st)
+    assert _says(title, AGREES) and "the flows collapse on β H/H_stop" in title
+    assert "no collapse" not in title and "β = 0.1360" in title
     model = study.statement_flow_rule(PAPER, QUICK)
     assert model.verdict == DISAGREES and model.values["β (all flows)"] < 0.136
+    title = _title(model)
+    assert _says(title, DISAGREES) and "no collapse" in title
 
 
 def test_velocity_scale_verdict_flips_for_a_wrong_scaling():
@@ -212,6 +255,9 @@ def test_velocity_scale_verdict_flips_for_a_wrong_scaling():
     st = study.statement_velocity_scale(PAPER, QUICK, velocity=linear_in_E0)
     assert st.verdict == DISAGREES
     failed = _failed(st)
+    title = _title(st)
+    # ū ∝ E0 exactly: the title states the fitted exponent 1, not the claimed 3/2.
+    assert _says(title, DISAGREES) and "ū ∝ E0^1.000000 α^-0.500000" in title
     # The E0 exponents and β's ratio fail; the α exponents (right in the fake) pass.
     assert failed and all("in E0" in n or "β(2E0, 4α)" in n for n in failed)
     assert any("β(2E0, 4α)" in n for n in failed)
@@ -222,6 +268,12 @@ def test_fig1d_verdict_follows_the_table(tmp_path):
     bundled = study.statement_fig1d_hstop(PAPER, QUICK)
     assert bundled.verdict == DISAGREES
     assert bundled.checks[0].passed  # the numerical H_stop itself is right
+    assert _says(_title(bundled), DISAGREES)
+    # The table is sampled from the empirical law: that law refits it to rounding, the
+    # STZ threshold does not, and the caption says which shape the table has.
+    law = bundled.values["RMS ln(H/H_data), empirical law refitted"]
+    assert law < 1e-4 < 0.1 < bundled.values["RMS ln(H/H_data), STZ fit"]
+    assert "the table has the empirical law's shape" in bundled.figure.caption
     # A table drawn from the STZ threshold with the paper's parameters: every check passes.
     theta = np.arange(19.0, 30.0, 0.5)
     path = tmp_path / "stz.csv"
@@ -230,6 +282,65 @@ def test_fig1d_verdict_follows_the_table(tmp_path):
     own = study.statement_fig1d_hstop(PAPER, QUICK, table_path=path)
     assert own.verdict == AGREES, [(c.name, c.value) for c in own.checks]
     assert own.values["RMS ln(H/H_data), the run's (γ, μ, ℓ)"] < 1e-9
+    title = _title(own)
+    assert _says(title, AGREES) and "against stz.csv" in title
+    # On a table of the STZ shape the note must not say the shapes differ.
+    assert "the STZ shape fits this table" in own.figure.caption
+    assert not any("empirical law's shape" in n for n in own.notes)
+
+
+def _written_figures(tmp_path, params, statements):
+    """Write statements as ``stzgran paper`` does; return {file: figure entry} read
+    back from the sidecars."""
+    from stzgran.io.output import OutputSet
+
+    report = study.PaperReport(params, QUICK, statements, 0.0)
+    with OutputSet(tmp_path) as out:
+        study.write_paper(report, out, ["test"])
+    figures = {}
+    for st in statements:
+        side = json.loads((tmp_path / f"{st.key}.json").read_text())
+        assert [f["file"] for f in side["figures"]] == [f"{st.key}.png"]
+        figures[st.key] = side["figures"][0]
+    overview = json.loads((tmp_path / "paper.json").read_text())["figures"]
+    assert overview == [figures[st.key] for st in statements]
+    return figures
+
+
+def test_sidecar_figure_text_follows_E0_alpha_the_table_and_the_angle(tmp_path):
+    def pouliquen(theta, H, p):  # a flow rule whose β scales as E0^{3/2}/√α
+        return 0.136 * p.E0 ** 1.5 / math.sqrt(p.alpha) * H / float(hstop_exact(theta, p)) \
+            * math.sqrt(H)
+
+    base = _written_figures(tmp_path / "a", PAPER, [
+        study.statement_flow_rule(PAPER, QUICK, velocity=pouliquen),
+        study.statement_fig1d_hstop(PAPER, QUICK),
+        study.statement_coulomb(PAPER, QUICK)])
+    other = PAPER.with_(E0=2.0, alpha=4.0)
+    theta = np.arange(19.0, 30.0, 0.5)
+    path = tmp_path / "stz_table.csv"
+    pd.DataFrame({"theta_deg": theta, "hstop_d": hstop_exact(theta, PAPER)}).to_csv(
+        path, index=False)
+    phi = coulomb_angle(PAPER)
+    changed = _written_figures(tmp_path / "b", other, [
+        study.statement_flow_rule(other, QUICK, velocity=pouliquen),
+        study.statement_fig1d_hstop(PAPER, QUICK, table_path=path),
+        study.statement_coulomb(PAPER, QUICK, phi_deg=phi + 2.0)])
+    # E0, α: stated, and β follows them (0.136 × 2^{3/2}/√4 = 0.1923).
+    assert "(E0 = 1, α = 1): β = 0.1360" in base["flow_rule"]["title"]
+    assert "(E0 = 2, α = 4): β = 0.1923" in changed["flow_rule"]["title"]
+    # The table: named, and its verdict and shape note follow it.
+    assert "hstop_forterre_pouliquen_2003.csv" in base["fig1d_hstop"]["title"]
+    assert _says(base["fig1d_hstop"]["title"], DISAGREES)
+    assert "stz_table.csv" in changed["fig1d_hstop"]["title"]
+    assert _says(changed["fig1d_hstop"]["title"], AGREES)
+    assert "empirical law's shape" in base["fig1d_hstop"]["caption"]
+    assert "empirical law's shape" not in changed["fig1d_hstop"]["caption"]
+    # The Coulomb offset: the angle drawn is the one tested, and the verdict flips.
+    assert f"(Φ = {phi:.4f}°)" in base["coulomb"]["title"]
+    assert f"(the tested angle = {phi + 2.0:.4f}°)" in changed["coulomb"]["title"]
+    assert _says(base["coulomb"]["title"], AGREES)
+    assert _says(changed["coulomb"]["title"], DISAGREES)
 
 
 def test_a_statement_that_cannot_be_computed_has_no_numbers():

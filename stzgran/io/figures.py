@@ -68,7 +68,10 @@ def line_width_chars(fig, size: float) -> int:
 
 def wrap_for(fig, text: str, size: float) -> str:
     """``text`` broken at spaces into lines that fit across ``fig`` at ``size`` points."""
-    return "\n".join(textwrap.wrap(text, line_width_chars(fig, size))) if text else ""
+    # Break at spaces only: "1e-08" must not become "1e-" / "08".
+    lines = textwrap.wrap(text, line_width_chars(fig, size), break_on_hyphens=False,
+                          break_long_words=False)
+    return "\n".join(lines)
 
 
 def draw_text(fig, text: FigureText, *, title_size: float = TITLE_SIZE,

@@ -138,13 +138,13 @@ ARREST_RATE_FRACTION = 1e-6
 ARREST_SLOPE = -1.0
 
 
-def _side_phrase(outcomes, side, ok_words, bad_words):
-    """"flows above Φ" if every margin on ``side`` passed, else where it did not."""
+def _side_phrase(outcomes, side, ok_words, bad_words, angle="Φ"):
+    """``ok_words`` if every margin on ``side`` passed, else ``bad_words`` and where."""
     sign = "+" if side == "above" else "−"
     bad = [m for (s, m), ok in outcomes.items() if s == side and not ok]
     if not bad:
         return ok_words
-    return f"{bad_words} at Φ {sign} " + ", ".join(f"{m:g}°" for m in bad)
+    return f"{bad_words} at {angle} {sign} " + ", ".join(f"{m:g}°" for m in bad)
 
 
 def statement_coulomb(params: STZParameters, settings: PaperSettings,
@@ -233,11 +233,11 @@ def statement_coulomb(params: STZParameters, settings: PaperSettings,
                   "initial_state": {"Delta": Delta0, "Lambda": Lambda0, "T_over_sigma": T0}},
         notes=notes,
     )
-    above = _side_phrase(outcomes, "above", "flows above Φ", "does not settle on the "
-                         "flowing branch")
-    below = _side_phrase(outcomes, "below", "arrests algebraically below",
-                         "does not arrest algebraically")
     which = "Φ" if phi_deg is None else "the tested angle"
+    above = _side_phrase(outcomes, "above", f"flows above {which}",
+                         "does not settle on the flowing branch", which)
+    below = _side_phrase(outcomes, "below", "arrests algebraically below",
+                         "does not arrest algebraically", which)
     title = (f"Uniform shear cell from a generic state, θ = {which} ± {margins}° "
              f"({which} = {phi:.4f}°): {above}, {below}: {st.verdict_phrase()}")
     caption = (f"|ε̇|(t) (left) and T(t) (right), log-log, at σ = 1 from Δ = {Delta0:g}, "
