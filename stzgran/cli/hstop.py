@@ -124,12 +124,16 @@ def hstop(theta_range, thetas, method, rtol, N, t_end, data_file, no_data, quiet
 
     import pandas as pd
 
+    from stzgran.io.figures import add_figures
     from stzgran.io.output import OutputSet, sidecar
-    from stzgran.io.plotting_hstop import plot_hstop
+    from stzgran.io.plotting_hstop import hstop_figure_text, plot_hstop
 
     rows = [r.to_dict() for r in results]
     frame = pd.DataFrame(rows)[CSV_COLUMNS]
-    fig = plot_hstop(frame["theta_deg"], frame["hstop"], phi, params, method, table)
+    text = hstop_figure_text(frame["theta_deg"], frame["hstop"], frame["rel_error_estimate"],
+                             phi, params, method, table)
+    fig = plot_hstop(frame["theta_deg"], frame["hstop"], phi, params, method, table,
+                     rel_errors=frame["rel_error_estimate"], text=text)
     jammed = [r.theta_deg for r in results if math.isinf(r.hstop)]
     settings = method_settings(method, rtol=rtol, N=N, t_end=t_end)
     settings.update(
@@ -153,9 +157,9 @@ def hstop(theta_range, thetas, method, rtol, N, t_end, data_file, no_data, quiet
     with OutputSet(out_dir) as out:
         out.write_csv("hstop.csv", frame, float_format="%.12g")
         out.save_figure("hstop.png", fig)
-        out.write_json("hstop.json", sidecar("hstop", params, method=method,
-                                              settings=settings, wall_time_s=wall,
-                                              results=results_json))
+        out.write_json("hstop.json", add_figures(sidecar(
+            "hstop", params, method=method, settings=settings, wall_time_s=wall,
+            results=results_json), text))
     report_written(out.written)
     _echo_summary(results, phi, jammed, compute.seconds, params)
 

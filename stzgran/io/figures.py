@@ -78,8 +78,8 @@ def draw_text(fig, text: FigureText, *, title_size: float = TITLE_SIZE,
               caption_size: float = CAPTION_SIZE) -> None:
     """Draw ``text.title`` above the figure and ``text.caption`` under it.
 
-    Call after the layout (``tight_layout``): the caption is placed below the axes and
-    the figure is saved with ``bbox_inches="tight"``, which keeps it.
+    Call before ``tight_layout`` (which makes room for the title). The caption is placed
+    below the figure and kept by saving with ``bbox_inches="tight"``.
     """
     fig.suptitle(wrap_for(fig, text.title, title_size), fontsize=title_size)
     if text.caption:

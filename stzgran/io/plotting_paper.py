@@ -30,10 +30,11 @@ def _col(statement, name):
     return np.asarray(statement.table[name])
 
 
-def _finish(fig, statement, rect=(0, 0, 1, 0.93)):
-    """Lay out, then draw the statement's title and caption."""
-    fig.tight_layout(rect=rect)
+def _finish(fig, statement):
+    """Draw the statement's title and caption, then lay out (tight_layout makes room
+    for the title)."""
     draw_text(fig, statement.figure)
+    fig.tight_layout()
     return fig
 
 
@@ -133,7 +134,7 @@ def plot_thick_layer(statement):
     for ax in axes:
         ax.legend(fontsize=LEGEND_SIZE)
         ax.grid(True, which="major", alpha=0.25)
-    return _finish(fig, statement, rect=(0, 0, 1, 0.94))
+    return _finish(fig, statement)
 
 
 def _units(statement) -> str:
@@ -166,7 +167,7 @@ def plot_fig1d(statement):
     ax.set_ylabel("H_stop (unit of ℓ: bead diameters)")
     ax.grid(True, which="both", alpha=0.25)
     ax.legend(fontsize=LEGEND_SIZE)
-    return _finish(fig, statement, rect=(0, 0, 1, 0.9))
+    return _finish(fig, statement)
 
 
 def plot_fig1_profiles(statement):
@@ -197,7 +198,7 @@ def plot_fig1_profiles(statement):
         ax.set_title(f"({tag})", fontsize=9, loc="left")
         ax.grid(True, alpha=0.25)
     axes[0].legend(fontsize=LEGEND_SIZE)
-    return _finish(fig, statement, rect=(0, 0, 1, 0.9))
+    return _finish(fig, statement)
 
 
 def plot_hstop_independence(statement):
@@ -237,7 +238,7 @@ def plot_hstop_independence(statement):
         ax.grid(True, axis="y", alpha=0.25)
     axes[0].set_ylabel(f"(H_stop/H_stop,exact − 1) / {scale:.0e}")
     axes[1].set_ylabel("ū at H = 1.5 H_stop (ρg = 1 units)")
-    return _finish(fig, statement, rect=(0, 0, 1, 0.9))
+    return _finish(fig, statement)
 
 
 def plot_flow_rule(statement):
@@ -272,7 +273,7 @@ def plot_flow_rule(statement):
     axes[1].legend(fontsize=LEGEND_SIZE)
     for ax in axes:
         ax.grid(True, which="major", alpha=0.25)
-    return _finish(fig, statement, rect=(0, 0, 1, 0.9))
+    return _finish(fig, statement)
 
 
 def plot_velocity_scale(statement):
@@ -298,4 +299,4 @@ def plot_velocity_scale(statement):
         ax.legend(fontsize=LEGEND_SIZE, title=f"claimed slope {slope}",
                   title_fontsize=LEGEND_SIZE)
         ax.grid(True, which="major", alpha=0.25)
-    return _finish(fig, statement, rect=(0, 0, 1, 0.9))
+    return _finish(fig, statement)
