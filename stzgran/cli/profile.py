@@ -113,17 +113,19 @@ def profile(theta, heights, N, model, tol, mesh_kind, quiet, params, out_dir):
     method = ("amplitude-scaled Newton on the banded FE system (stzgran.numerics.steady); "
               "closed form where model = local")
     jammed = [p.H for p in profiles if p.status == "jammed"]
+    from stzgran.io.figures import add_figures
     from stzgran.io.output import OutputSet, sidecar
-    from stzgran.io.plotting_profile import profile_figure
+    from stzgran.io.plotting_profile import profile_figure, profile_figure_text
 
-    fig = profile_figure(profiles, title=_title(theta, params))
+    text = profile_figure_text(profiles, theta, hstop, params)
+    fig = profile_figure(profiles, text=text)
     with OutputSet(out_dir) as out:
         out.write_csv("profile.csv", frame)
         out.save_figure("profile.png", fig)
-        out.write_json("profile.json", sidecar(
+        out.write_json("profile.json", add_figures(sidecar(
             "profile", params, method=method, settings=settings,
             status="ok" if not jammed else "some-jammed", wall_time_s=timer.seconds,
-            results=results))
+            results=results), text))
     report_written(out.written)
     if jammed:
         shown = ", ".join(f"{h:g}" for h in jammed)
@@ -145,11 +147,6 @@ def _frame(profiles, theta):
             "y_over_H": p.y / p.H, "Delta": p.Delta, "T": p.T, "strain_rate": p.strain_rate,
             "omega": p.omega, "u": p.u, "model": p.method, "status": p.status}))
     return pd.concat(parts, ignore_index=True)[list(CSV_COLUMNS)]
-
-
-def _title(theta, params):
-    return (f"Steady profiles, θ = {theta:g}° (γ = {params.gamma:g}, μ = {params.mu:g}, "
-            f"ℓ = {params.ell:g}, E0 = {params.E0:g}, α = {params.alpha:g})")
 
 
 def _print_summary(profiles, theta, hstop):
