@@ -72,6 +72,7 @@ def evolve(theta, H, t_end, init, H_init, theta_init, perturbation, lambda_init,
     import pandas as pd
 
     from stzgran.errors import InputError
+    from stzgran.io.figures import add_figures
     from stzgran.io.output import OutputSet, sidecar
     from stzgran.io.plotting_evolve import evolve_figure
     from stzgran.numerics import dynamics as dy
@@ -135,14 +136,14 @@ def evolve(theta, H, t_end, init, H_init, theta_init, perturbation, lambda_init,
                    "nsteps": result.nsteps, "message": result.message},
     }
     frame = _snapshot_frame(result, pd, np)
-    figure = _figure(result, verdict, theta, H, hstop, init, evolve_figure, np, dy)
+    text, figure = _figure(result, verdict, theta, H, hstop, init, evolve_figure, np, dy)
     with OutputSet(out_dir) as out:
         out.write_csv("evolve.csv", frame)
         out.save_figure("evolve.png", figure)
-        out.write_json("evolve.json", sidecar(
+        out.write_json("evolve.json", add_figures(sidecar(
             "evolve", params, method="method of lines, fast-ω formulation, scipy "
             f"{method} with exact block-tridiagonal Jacobian", settings=result.settings,
-            wall_time_s=timer.seconds, status=result.status, results=results))
+            wall_time_s=timer.seconds, status=result.status, results=results), text))
     report_written(out.written)
     if as_json:
         echo_json(results)
@@ -168,18 +169,14 @@ def _snapshot_frame(result, pd, np):
 
 
 def _figure(result, verdict, theta, H, hstop, init, evolve_figure, np, dy):
-    import math
+    from stzgran.io.plotting_evolve import evolve_figure_text, has_backward_shear
 
     dyn = result.dyn
-    ratio = f"H/H_stop = {H / hstop:.4g}" if math.isfinite(hstop) else "θ ≤ Φ"
-    title = (f"θ = {theta:g}°, H = {H:g} ({ratio}), init {init}: "
-             f"{verdict.verdict.upper()}")
-    caption = ("Top: strain rate (colour, log) and the jamming front: contours of the "
-               "distance to yield χ/tanh μζ = (Λ tanh μζ − Δ)/tanh μζ at 0.1, 0.01, 0.001. "
-               f"Gold: the verdict's window. Verdict: {verdict.reason}.")
+    text = evolve_figure_text(theta, H, hstop, init, verdict,
+                              has_backward_shear(result.strain_rate_samples))
     window = verdict.evidence.get("window")
-    return evolve_figure(
+    return text, evolve_figure(
         result.t_samples, dyn.y / dyn.H, result.strain_rate_samples,
         result.chi_samples / dyn.tanh, result.surface_velocity, result.log_slope,
         window=window, thresholds={"Q_JAM": dy.Q_JAM, "Q_LEVEL": dy.Q_LEVEL},
-        title=title, caption=caption)
+        verdict=verdict.verdict, text=text)
