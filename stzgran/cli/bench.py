@@ -69,14 +69,19 @@ def bench(quick, methods_text, quiet, params, out_dir):
 
     import pandas as pd
 
+    from stzgran.io.figures import add_figures
     from stzgran.io.output import OutputSet, sidecar
-    from stzgran.io.plotting_bench import plot_stability, plot_work_precision
+    from stzgran.io.plotting_bench import (plot_stability, plot_work_precision,
+                                           stability_text, work_precision_text)
 
     wp = pd.DataFrame(result.work_precision)[WP_COLUMNS]
     st = pd.DataFrame(result.stability)[STABILITY_COLUMNS] if result.stability else \
         pd.DataFrame(columns=STABILITY_COLUMNS)
-    fig_wp = plot_work_precision(result.work_precision, work_precision_angles(params), params)
-    fig_st = plot_stability(result.stability, methods)
+    text_wp = work_precision_text(result.summary, params)
+    text_st = stability_text(result.summary, methods)
+    fig_wp = plot_work_precision(result.work_precision, work_precision_angles(params), params,
+                                 text=text_wp)
+    fig_st = plot_stability(result.stability, methods, text=text_st)
     results_json = dict(
         machine=result.machine, compute_time_s=compute.seconds,
         profile_references={f"H={h:g}": ref for h, ref in result.profile_references.items()},
@@ -88,9 +93,9 @@ def bench(quick, methods_text, quiet, params, out_dir):
         out.save_figure("work_precision.png", fig_wp)
         out.write_csv("stability.csv", st, float_format="%.15g")
         out.save_figure("stability.png", fig_st)
-        out.write_json("bench.json", sidecar("bench", params, method=",".join(methods),
-                                             settings=result.settings, wall_time_s=wall,
-                                             results=results_json))
+        out.write_json("bench.json", add_figures(sidecar(
+            "bench", params, method=",".join(methods), settings=result.settings,
+            wall_time_s=wall, results=results_json), text_wp, text_st))
     report_written(out.written)
     _echo_summary(result)
 

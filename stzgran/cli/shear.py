@@ -24,6 +24,7 @@ def shear(thetas, as_json, params, out_dir):
     """
     from dataclasses import asdict
 
+    from stzgran.io.figures import add_figures
     from stzgran.io.output import OutputSet, sidecar
     from stzgran.physics import coulomb_angle, shear_cell
 
@@ -37,8 +38,10 @@ def shear(thetas, as_json, params, out_dir):
             import pandas as pd
 
             out.write_csv("shear.csv", pd.DataFrame(rows))
-        out.write_json("shear.json", sidecar("shear", params, method="closed-form",
-                                              wall_time_s=timer.seconds, results=results))
+        # No figure: the sidecar's "figures" list is empty (the convention of every command).
+        out.write_json("shear.json", add_figures(sidecar(
+            "shear", params, method="closed-form", wall_time_s=timer.seconds,
+            results=results)))
     report_written(out.written)
     if as_json:
         echo_json(results)

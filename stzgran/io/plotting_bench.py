@@ -4,21 +4,35 @@ from __future__ import annotations
 
 import math
 
-from stzgran.io.figures import agg_pyplot
+from stzgran.io.figures import LEGEND_SIZE, FigureText, agg_pyplot, draw_text
 
 #: Size (inches) of the work-precision chart (2 × 2 panels) and of the stability map.
 WP_FIGSIZE = (11.0, 8.6)
 MAP_FIGSIZE = (14.0, 9.0)
 #: Errors below this are drawn at it (the closed form can be exact to the last bit).
 ERROR_FLOOR = 1e-16
-#: Colour of each method (matplotlib's default cycle, fixed so every figure agrees).
+#: Colour of each method (matplotlib's default cycle, fixed so every figure agrees; one
+#: colour per method, none shared: the profile solver's Newton is not the H_stop
+#: method "nonlinear").
 METHOD_COLOURS = {"exact": "C0", "exact-bisection": "C9", "linear": "C1", "nonlinear": "C2",
-                  "fixed-point": "C3", "dynamic": "C4", "newton": "C2"}
+                  "fixed-point": "C3", "dynamic": "C4", "newton": "C6"}
 #: Line style of each ladder (variant).
 VARIANT_STYLES = {"richardson": "-", "raw": "--", "rtol": ":", "closed-form": "-",
                   "dense": "-", "dense-tau": "none", "fast-kernel": "-.", "horizon": "-",
                   "mesh": "--", "uniform": "--", "graded": ":", "composite": "-",
                   "picard-dense": "-"}
+#: Marker of each ladder, so that two ladders of one method differ in marker as well as
+#: in line style (docs/figures.md).
+VARIANT_MARKERS = {"richardson": "o", "raw": "s", "rtol": "^", "closed-form": "D",
+                   "dense": "v", "dense-tau": "x", "fast-kernel": "P", "horizon": "h",
+                   "mesh": "<", "uniform": "s", "graded": "^", "composite": "o",
+                   "picard-dense": "v"}
+#: Most labelled ticks on a log axis of the work-precision panels (quick runs span few
+#: decades, and matplotlib's minor labels then collide).
+MAX_LOG_TICKS = 6
+#: The naive τ verdict of the baseline, where it is wrong: a ring round the point, in a
+#: colour no outcome uses, so it cannot be taken for the outcome "wrong".
+NAIVE_COLOUR = "#7b3294"
 #: Colour of each outcome on the stability map.
 OUTCOME_COLOURS = {"correct": "#b9dfb0", "wrong": "#d7191c", "undecided": "#fdae61",
                    "not-converged": "#2c7bb6", "blow-up": "#000000", "refused": "#9e9ac8"}
@@ -44,7 +58,8 @@ def _draw_ladders(ax, rows):
         t = [r["time_s"] for r in lad]
         e = [max(r["rel_error"], ERROR_FLOOR) for r in lad]
         style = VARIANT_STYLES.get(v, "-")
-        ax.plot(t, e, ls=style if style != "none" else "none", marker="o", ms=3.5, lw=1.2,
+        ax.plot(t, e, ls=style if style != "none" else "none",
+                marker=VARIANT_MARKERS.get(v, "o"), ms=4, mfc="none", lw=1.2,
                 color=METHOD_COLOURS.get(m, "0.4"), label=label.replace("profile ", ""))
         labels.append(label)
         for r in lad:
@@ -54,13 +69,62 @@ def _draw_ladders(ax, rows):
                         label="baseline (dense, fixed-point, bisection)"
                         if "baseline" not in labels else None)
                 labels.append("baseline")
+    from matplotlib.ticker import LogLocator, NullFormatter
+
     ax.set_xscale("log")
     ax.set_yscale("log")
+    for axis in (ax.xaxis, ax.yaxis):
+        axis.set_major_locator(LogLocator(numticks=MAX_LOG_TICKS))
+        axis.set_minor_formatter(NullFormatter())
     ax.grid(True, which="major", alpha=0.3)
     ax.set_xlabel("wall time of one evaluation (s)")
 
 
-def plot_work_precision(rows, angles, params):
+def work_precision_text(summary, params, file="work_precision.png") -> FigureText:
+    """Title and caption of the work-precision chart, from the bench's summary."""
+    parts = []
+    for entry in summary.get("equal_accuracy", []):
+        faster = [f"{m} ×{v['ratio']:.3g}" for m, v in entry["methods"].items()
+                  if isinstance(v["ratio"], float) and math.isfinite(v["ratio"])]
+        none = [m for m, v in entry["methods"].items()
+                if not (isinstance(v["ratio"], float) and math.isfinite(v["ratio"]))]
+        parts.append(f"at θ = {entry['theta_deg']:.4g}° the baseline reaches "
+                     f"{entry['baseline_error']:.2g} in {entry['baseline_time_s']:.3g} s; "
+                     "speed-up (baseline time / method time) at that error: " + (", ".join(faster) or "none")
+                     + (f" ({', '.join(none)}: never that accurate)" if none else ""))
+    title = (f"Work-precision of the H_stop methods and the profile solver: γ = "
+             f"{params.gamma:g}, μ = {params.mu:g}, ℓ = {params.ell:g}")
+    caption = ("Relative error against the exact closed form (errors below "
+               f"{ERROR_FLOOR:g} drawn at it) against the wall time of one evaluation "
+               "(fastest of the repeats); colour: method, line style and marker: ladder; "
+               "star: the baseline (dense kernel, fixed-point, bisection); lower left is "
+               "better. " + "; ".join(parts) + ("." if parts else ""))
+    return FigureText(file, title, caption)
+
+
+def stability_text(summary, methods, file="stability.png") -> FigureText:
+    """Title and caption of the stability map, from the bench's verdict counts."""
+    counts = summary.get("stability", {})
+    parts = []
+    for m in methods:
+        c = counts.get(m)
+        if not c:
+            continue
+        bad = [f"{c[k]} {k}" for k in OUTCOME_COLOURS if k != "correct" and c.get(k)]
+        parts.append(f"{m} {c['correct']}/{c['total']} correct"
+                     + (f" ({', '.join(bad)})" if bad else ""))
+    naive = sum(c.get("naive_wrong", 0) for c in counts.values())
+    title = "Stability map against the exact verdict sign(A κ1(H) − 1): " + "; ".join(parts)
+    caption = ("Top: each method's flow/jam verdict on the grid θ × H/H_stop (categorical "
+               "axes; the line marks H = H_stop; θ < Φ in its own column), colour and "
+               "marker by outcome. Bottom: the extreme parameter sets, one row per set, "
+               "one cell per (θ, H/H_stop) point as labelled."
+               + (f" Purple rings: the {naive} point(s) where the baseline's naive τ verdict "
+                  "(forced at its iteration cap) is wrong." if naive else ""))
+    return FigureText(file, title, caption)
+
+
+def plot_work_precision(rows, angles, params, *, text: FigureText):
     """Error against time, log-log, one line per method and ladder.
 
     Parameters
@@ -103,15 +167,13 @@ def plot_work_precision(rows, angles, params):
                 handles[lab] = h
                 labels.append(lab)
     fig.legend([handles[lab] for lab in labels], labels, loc="lower center", ncol=4,
-               fontsize=7.5, frameon=False, bbox_to_anchor=(0.5, -0.02))
-    fig.suptitle(f"Work-precision: γ = {params.gamma:g}, μ = {params.mu:g}, "
-                 f"ℓ = {params.ell:g} (reference: the exact closed form; lower left is better)",
-                 fontsize=10)
-    fig.tight_layout(rect=(0, 0.12, 1, 0.97))
+               fontsize=LEGEND_SIZE, frameon=False, bbox_to_anchor=(0.5, -0.02))
+    draw_text(fig, text)
+    fig.tight_layout(rect=(0, 0.12, 1, 1))
     return fig
 
 
-def plot_stability(rows, methods):
+def plot_stability(rows, methods, *, text: FigureText):
     """Where each method fails: the main θ × H/H_stop grid and the extreme sets.
 
     Top row: one panel per method, θ against H/H_stop (log), a marker per point coloured
@@ -159,9 +221,9 @@ def plot_stability(rows, methods):
         if naive:
             # The baseline's forced τ verdict, where it disagrees with the exact one.
             ax.scatter([thetas.index(r["theta_deg"]) for r in naive],
-                       [ratios.index(r["H_over_hstop"]) for r in naive], marker="x",
-                       c=OUTCOME_COLOURS["wrong"], s=30, linewidths=1.2, zorder=4,
-                       label=f"naive τ verdict wrong ({len(naive)})")
+                       [ratios.index(r["H_over_hstop"]) for r in naive], marker="o",
+                       facecolors="none", edgecolors=NAIVE_COLOUR, s=170, linewidths=1.6,
+                       zorder=4, label=f"naive τ verdict wrong ({len(naive)})")
         if 1.0 > min(ratios, default=0) and ratios:
             ax.axhline(sum(q < 1 for q in ratios) - 0.5, color="0.3", lw=0.8)
         ax.set_title(m, fontsize=10)
@@ -171,8 +233,11 @@ def plot_stability(rows, methods):
         ax.legend(fontsize=6.5, loc="upper center", bbox_to_anchor=(0.5, -0.22), ncol=2,
                   frameon=False)
         ax2 = axes[1, j]
+        points = []
         for i, s in enumerate(sets):
             pts = [r for r in rows if r["method"] == m and r["set"] == s]
+            if len(pts) > len(points):
+                points = pts
             for k, r in enumerate(pts):
                 ax2.scatter([k], [i], c=OUTCOME_COLOURS[r["outcome"]],
                             marker=OUTCOME_MARKERS[r["outcome"]],
@@ -181,15 +246,36 @@ def plot_stability(rows, methods):
         ax2.set_yticks(range(len(sets)))
         ax2.set_yticklabels(sets if j == 0 else [""] * len(sets), fontsize=7)
         ax2.set_ylim(-0.7, len(sets) - 0.3)
-        ax2.set_xlabel("point (θ near Φ, mid, steep × H/H_stop; last: θ < Φ)", fontsize=7)
+        ax2.set_xticks(range(len(points)))
+        ax2.set_xticklabels(_point_labels(points), rotation=90, fontsize=6)
+        ax2.set_xlabel("point: angle (relative to each set's Φ) / H/H_stop", fontsize=7)
         ax2.grid(True, alpha=0.25)
     proxies = [plt.Line2D([], [], ls="none", marker=OUTCOME_MARKERS[o], mfc=OUTCOME_COLOURS[o],
                           mec="k", mew=0.4, ms=7, label=o) for o in OUTCOME_COLOURS]
-    proxies.append(plt.Line2D([], [], ls="none", marker="x", color=OUTCOME_COLOURS["wrong"],
-                              ms=6, label="fixed-point: naive τ verdict wrong"))
+    proxies.append(plt.Line2D([], [], ls="none", marker="o", mfc="none", mec=NAIVE_COLOUR,
+                              mew=1.6, ms=11, label="fixed-point: naive τ verdict wrong"))
     fig.legend(handles=proxies, loc="lower center", ncol=len(proxies), fontsize=8,
                frameon=False, bbox_to_anchor=(0.5, -0.01))
-    fig.suptitle("Stability map: each method's verdict at one height against the exact "
-                 "sign(A κ1(H) − 1)", fontsize=10)
-    fig.tight_layout(rect=(0, 0.03, 1, 0.96))
+    draw_text(fig, text)
+    fig.tight_layout(rect=(0, 0.03, 1, 1))
     return fig
+
+
+#: Names of the extreme sets' angles, in increasing order (each set has its own Φ, so
+#: the angles differ from set to set; their roles do not).
+ANGLE_ROLES = ("near Φ", "mid", "steep")
+
+
+def _point_labels(points) -> list:
+    """Tick labels of the extreme-set points: the angle's role and H/H_stop, or, below
+    Φ, the height (there is no H_stop)."""
+    above = sorted({r["theta_deg"] for r in points if r["H_over_hstop"] != 0})
+    names = ANGLE_ROLES if len(above) == len(ANGLE_ROLES) else \
+        [f"θ{k + 1}" for k in range(len(above))]
+    out = []
+    for r in points:
+        if r["H_over_hstop"] == 0:
+            out.append(f"θ<Φ, H = {r['H']:g}")
+        else:
+            out.append(f"{names[above.index(r['theta_deg'])]} / {r['H_over_hstop']:g}")
+    return out
