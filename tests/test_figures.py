@@ -1,0 +1,212 @@
+"""Figure words are computed from the results, drawn as recorded, and the figures follow
+docs/figures.md (distinct series, bounded legends, guides only where the verdict holds)."""
+
+import json
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from stzgran.cli import main
+from stzgran.io.figures import (FigureText, agg_pyplot, draw_text, drawn_strings,
+                                plain_log_ticks, spaced)
+from stzgran.parameters import STZParameters
+
+PAPER = STZParameters()
+
+
+def _figures(out, name):
+    return json.loads((out / name).read_text())["figures"]
+
+
+def test_drawn_text_is_the_recorded_text_even_when_broken_into_lines():
+    plt = agg_pyplot()
+    fig = plt.figure(figsize=(3.0, 2.0))
+    text = FigureText("x.png", "a title with 1e-08 and Φ − 1° " * 4,
+                      "a caption " * 30 + "rtol 1e-10.")
+    draw_text(fig, text)
+    # The drawing breaks the words into lines (a 3-inch figure) but never inside a
+    # word such as 1e-08: joining the lines gives back the strings exactly.
+    assert any("\n" in t.get_text() for t in fig.texts)
+    assert drawn_strings(fig) == sorted([text.title.strip(), text.caption])
+    plt.close(fig)
+
+
+def test_spaced_ticks_never_closer_than_the_factor():
+    ticks = spaced([1.0, 1.1, 1.25, 1.5, 3.0, 3.2, 8.0])
+    assert ticks == [1.0, 1.5, 3.0, 8.0]
+    plt = agg_pyplot()
+    fig, ax = plt.subplots()
+    ax.set_xscale("log")
+    plain_log_ticks(ax.xaxis, ticks)
+    assert [t.get_text() for t in ax.xaxis.get_majorticklabels()] == ["1", "1.5", "3", "8"]
+    plt.close(fig)
+
+
+# ------------------------------------------------------------------------------ hstop
+
+def test_hstop_sidecar_records_the_figure_words_of_this_sweep(tmp_path):
+    runner = CliRunner()
+    a, b = tmp_path / "a", tmp_path / "b"
+    assert runner.invoke(main, ["hstop", "--theta", "24", "--theta", "25", "--quiet",
+                                "--out", str(a)]).exit_code == 0
+    assert runner.invoke(main, ["hstop", "--theta", "24", "--theta", "25", "--quiet",
+                                "--ell", "1e300", "--out", str(b)]).exit_code == 0
+    (fa,), (fb,) = _figures(a, "hstop.json"), _figures(b, "hstop.json")
+    assert fa["file"] == "hstop.png" and "exact method" in fa["title"]
+    assert "ℓ = 0.99" in fa["title"] and "ℓ = 1e+300" in fb["title"]
+    assert "squares: hstop_forterre_pouliquen_2003.csv" in fa["caption"]
+    # ℓ = 1e300: matplotlib's log axis cannot hold 1e300 next to a table in bead
+    # diameters; the table is left out and the caption says so and why.
+    assert "not drawn: its H_stop lies 300 decades from the curve" in fb["caption"]
+    assert "the H axis is in units of 1e+300 ℓ" in fb["caption"]
+
+
+def test_hstop_figure_has_error_bars_and_plain_ticks_on_a_short_axis():
+    from stzgran.io.plotting_hstop import hstop_figure_text, plot_hstop
+
+    thetas, h, err = [24.0, 25.0], [1.733, 1.500], [0.012, 0.012]
+    text = hstop_figure_text(thetas, h, err, 17.79, PAPER, "dynamic")
+    fig = plot_hstop(thetas, h, 17.79, PAPER, "dynamic", rel_errors=err, text=text)
+    ax = fig.axes[0]
+    labels = [t.get_text() for t in ax.yaxis.get_majorticklabels()]
+    assert labels and all("10^" not in x and "times" not in x for x in labels)
+    bars = [c for c in ax.containers if c.has_yerr]
+    assert len(bars) == 1
+    # The bar of the first point spans ±1.2 % of it.
+    seg = bars[0].lines[2][0].get_segments()[0]
+    assert seg[1][1] - seg[0][1] == pytest.approx(1.733 * (0.012 + 0.012 / 1.012), rel=1e-9)
+    assert "largest 0.012 relative" in text.caption
+    agg_pyplot().close(fig)
+
+
+# ---------------------------------------------------------------------------- profile
+
+def test_profile_figure_is_bounded_and_names_jammed_layers(tmp_path):
+    from stzgran.io.plotting_profile import FIGSIZE, profile_figure, profile_figure_text
+    from stzgran.numerics.steady import steady_profile
+    from stzgran.physics import hstop_exact
+
+    hstop = float(hstop_exact(24.0, PAPER))
+    many = [steady_profile(24.0, H, PAPER, 100, model="local") for H in range(20, 60, 2)]
+    text = profile_figure_text(many, 24.0, hstop, PAPER)
+    fig = profile_figure(many, text=text)
+    assert tuple(fig.get_size_inches()) == FIGSIZE
+    assert all(ax.get_legend() is None for ax in fig.axes)  # a colour bar instead
+    assert any(ax.get_ylabel().startswith("layer height H") for ax in fig.axes)
+    assert "colour: H (colour bar)" in text.caption and "(20 heights)" in text.title
+    agg_pyplot().close(fig)
+
+    out = tmp_path / "jam"
+    result = CliRunner().invoke(main, ["profile", "--H", "0.5,1", "--quiet", "--out",
+                                       str(out)])
+    assert result.exit_code == 0, result.output
+    (entry,) = _figures(out, "profile.json")
+    assert "jammed (H ≤ H_stop" in entry["caption"] and "H = 0.5, 1" in entry["caption"]
+
+
+def test_jammed_profile_frame_says_so():
+    from stzgran.io.plotting_profile import profile_figure, profile_figure_text
+    from stzgran.numerics.steady import steady_profile
+
+    jammed = [steady_profile(24.0, 1.0, PAPER, 100)]
+    assert jammed[0].status == "jammed"
+    fig = profile_figure(jammed, text=profile_figure_text(jammed, 24.0, 1.74, PAPER))
+    inside = [t.get_text() for ax in fig.axes for t in ax.texts]
+    assert inside == ["jammed, no curve: H = 1"] * 3
+    agg_pyplot().close(fig)
+
+
+# ----------------------------------------------------------------------------- evolve
+
+def _evolve_inputs(rate_sign=1.0):
+    t = np.geomspace(1e-2, 1e4, 40)
+    y = np.linspace(0, 1, 9)
+    u = 0.1 * (1 + t) ** -2.5
+    rate = rate_sign * np.outer(u, 1 - y)
+    chi = np.outer(u / u[0], np.ones_like(y))
+    q = np.gradient(np.log(u), np.log(t))
+    return t, y, rate, chi, u, q
+
+
+@pytest.mark.parametrize("verdict, guide", [("jammed", "jamming branch: ∝ t^-3"),
+                                            ("undecided", "marginal law: ∝ t^-1"),
+                                            ("flowing", None)])
+def test_evolve_guide_law_only_where_the_verdict_supports_it(verdict, guide):
+    from stzgran.io.plotting_evolve import evolve_figure
+
+    t, y, rate, chi, u, q = _evolve_inputs()
+    fig = evolve_figure(t, y, rate, chi, u, q, window=(1e3, 1e4),
+                        thresholds={"Q_JAM": -1.5, "Q_LEVEL": -0.5}, verdict=verdict,
+                        text=FigureText("evolve.png", "t", "c"))
+    labels = fig.axes[1].get_legend_handles_labels()[1]
+    guides = [x for x in labels if "∝ t^" in x]
+    assert guides == ([guide] if guide else [])
+    # The guide does not set the axis: the limits come from the data.
+    assert fig.axes[1].get_ylim() == pytest.approx((u.min() / 2, u.max() * 2))
+    agg_pyplot().close(fig)
+
+
+def test_evolve_backward_shear_gets_a_diverging_labelled_colour_scale():
+    from stzgran.io.plotting_evolve import evolve_figure, has_backward_shear
+
+    t, y, rate, chi, u, q = _evolve_inputs()
+    back = rate.copy()
+    back[10:20] *= -1.0  # the layer shears backwards for a while
+    assert has_backward_shear(back) and not has_backward_shear(rate)
+    fig = evolve_figure(t, y, back, chi, u, q, window=None,
+                        thresholds={"Q_JAM": -1.5, "Q_LEVEL": -0.5}, verdict="flowing",
+                        text=FigureText("evolve.png", "t", "c"))
+    mesh = fig.axes[0].collections[0]
+    assert mesh.get_cmap().name == "RdBu_r" and mesh.norm.vmin < 0 < mesh.norm.vmax
+    assert "blue: backward shear" in fig.axes[-1].get_ylabel()
+    agg_pyplot().close(fig)
+
+
+def test_evolve_sidecar_records_the_verdict_in_the_title(tmp_path):
+    out = tmp_path / "e"
+    result = CliRunner().invoke(main, ["evolve", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    doc = json.loads((out / "evolve.json").read_text())
+    (entry,) = doc["figures"]
+    verdict = doc["results"]["verdict"]
+    assert entry["title"].endswith(f": {verdict.upper()}")
+    assert doc["results"]["reason"] in entry["caption"]
+    assert ("u ∝ t^-3" in entry["caption"]) == (verdict == "jammed")
+
+
+# ------------------------------------------------------------------------------ bench
+
+def test_bench_series_never_share_colour_and_style():
+    from stzgran.io import plotting_bench as pb
+
+    colours = list(pb.METHOD_COLOURS.values())
+    assert len(set(colours)) == len(colours)
+    assert pb.NAIVE_COLOUR not in pb.OUTCOME_COLOURS.values()
+
+
+def test_bench_figure_words_follow_the_summary():
+    from stzgran.io.plotting_bench import stability_text, work_precision_text
+
+    summary = {
+        "equal_accuracy": [{"theta_deg": 24.0, "baseline_error": 0.0244,
+                            "baseline_time_s": 0.823,
+                            "methods": {"linear": {"ratio": 416.0},
+                                        "fixed-point": {"ratio": float("nan")}}}],
+        "stability": {"linear": {"correct": 15, "total": 15},
+                      "fixed-point": {"correct": 11, "total": 15, "undecided": 4,
+                                      "naive_wrong": 2}}}
+    wp = work_precision_text(summary, PAPER)
+    assert "linear ×416" in wp.caption and "(fixed-point: never that accurate)" in wp.caption
+    st = stability_text(summary, ["linear", "fixed-point"])
+    assert st.title.endswith("linear 15/15 correct; fixed-point 11/15 correct (4 undecided)")
+    assert "the 2 point(s) where the baseline's naive τ verdict" in st.caption
+    summary["stability"]["fixed-point"].update(correct=15, undecided=0, naive_wrong=0)
+    st = stability_text(summary, ["linear", "fixed-point"])
+    assert st.title.endswith("fixed-point 15/15 correct") and "naive" not in st.caption
+
+
+def test_shear_sidecar_has_an_empty_figures_list(tmp_path):
+    out = tmp_path / "s"
+    assert CliRunner().invoke(main, ["shear", "--theta", "24", "--out", str(out)]).exit_code == 0
+    assert _figures(out, "shear.json") == []
