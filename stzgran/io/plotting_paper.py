@@ -185,11 +185,11 @@ def plot_fig1_profiles(statement):
                     label=f"H = {h:g}")
         bump = d["features"][h]["bump"]
         if bump:
-            axes[0].plot(bump["y"] / h, bump["Delta"], "o", color="C3", ms=5, mfc="none",
+            axes[0].plot(bump["y"] / h, bump["Delta"], "o", color="k", ms=6, mfc="none",
                          mew=1.5)
     axes[0].axhline(d["bulk_value"], color="0.4", lw=0.8, ls="--",
                     label="1/(γζ) (local value)")
-    axes[0].plot([], [], "o", color="C3", ms=5, mfc="none", mew=1.5, label="bump (detected)")
+    axes[0].plot([], [], "o", color="k", ms=6, mfc="none", mew=1.5, label="bump (detected)")
     for ax, name, tag in zip(axes, ("Δ", f"T ({_units(statement)})",
                                     f"u ({_units(statement)})"),
                              ("a", "b", "c")):

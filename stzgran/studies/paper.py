@@ -697,8 +697,8 @@ def statement_fig1_profiles(params: STZParameters, settings: PaperSettings) -> S
              f"Δ → 0 at the top as (H − y)^e, e = {min(tops):.2f}–{max(tops):.2f}"]
     title = (f"Fig. 1(a–c): nonlocal steady profiles at θ = {theta:g}°, H = {heights} "
              f"(H_stop = {hstop:.3g}): {'; '.join(found)}: {st.verdict_phrase()}")
-    caption = (f"(a) Δ, (b) T, (c) u against y/H; one colour and line style per H; red "
-               f"dots: the bumps detected (last interior maximum of Δ in the upper half, "
+    caption = (f"(a) Δ, (b) T, (c) u against y/H; one colour and line style per H; black "
+               f"rings: the bumps detected (last interior maximum of Δ in the upper half, "
                f"counted when {FEATURE_TOL:g} or more above the valley below it); dashed: "
                f"the local bulk value 1/(γζ) = {bulk_value:.4g}. Units: ρg = 1, lengths in "
                f"ℓ's unit, E0 = {params.E0:g}, α = {params.alpha:g}.")
@@ -823,8 +823,8 @@ def statement_fig1d_hstop(params: STZParameters, settings: PaperSettings,
              f"≤ {FIT_RMS_TOL:g}): {st.verdict_phrase()}")
     caption = (f"Blue: the numerical threshold (linear-stability method; largest difference "
                f"from the exact one {rel_err:.1e}) with {which} parameters; green: the STZ "
-               f"refitted to the table; circles: the table; dotted verticals: Φ of each "
-               f"parameter set. " + _shape_note(fit.rms, law, paper_rms))
+               f"refitted to the table; circles: the table; vertical lines: Φ of each "
+               f"parameter set (dotted: the run's, dash-dot: the fit's). " + _shape_note(fit.rms, law, paper_rms))
     return st.with_figure(title, caption)
 
 
