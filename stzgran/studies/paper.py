@@ -439,8 +439,8 @@ def statement_thick_layer(params: STZParameters, settings: PaperSettings) -> Sta
                "linear decrease of T with y, this velocity profile as well as the rheology "
                "u(H) ∝ H^{3/2} agree remarkably well with experimental and numerical "
                "findings” (the local limit H ≫ ℓ)."),
-        computed=(f"The NONLOCAL steady problem (stzgran.numerics.steady, Newton, composite "
-                  f"mesh of {settings.steady_N} intervals) at θ = {theta:g}° for "
+        computed=(f"The NONLOCAL steady problem (stzgran.numerics.steady, Newton, "
+                  f"{prof.mesh_kind} mesh of {prof.N} intervals) at θ = {theta:g}° for "
                   f"H = {', '.join(f'{h:g}' for h in heights)} (H/ℓ up to "
                   f"{hmax / params.ell:.0f}). The local laws are the H ≫ ℓ limit, so each "
                   "is judged as a limit: T against a straight line in the bulk and over "
@@ -452,7 +452,7 @@ def statement_thick_layer(params: STZParameters, settings: PaperSettings) -> Sta
               "params": params,
               "mid_heights": mid, "e_inf": e_inf},
         settings={"theta_deg": theta, "heights": heights.tolist(), "N": settings.steady_N,
-                  "mesh": "composite", "model": "nonlocal", "bulk": list(BULK)},
+                  "mesh": prof.mesh_kind, "model": prof.method, "bulk": list(BULK)},
         notes=[f"At the base the nonlocal T(0) is {base_ratio[0]:.3g} of the local one at "
                f"H = {heights[0]:g} and {base_ratio[-1]:.3g} at H = {hmax:g}; the whole-layer "
                f"deviations from the local laws fall as H^{t_decay:.2f} (T) and "
@@ -672,8 +672,8 @@ def statement_fig1_profiles(params: STZParameters, settings: PaperSettings) -> S
                "resulting in an increase of Δ close to the bottom, while Δ vanishes at the "
                "very top (after a small bump due to the convexity of √(H − y) near "
                "y = H).”"),
-        computed=(f"The nonlocal steady profiles (stzgran.numerics.steady, composite mesh "
-                  f"of {settings.steady_N} intervals) at θ = {theta:g}° for H = "
+        computed=(f"The nonlocal steady profiles (stzgran.numerics.steady, {prof.mesh_kind} "
+                  f"mesh of {prof.N} intervals) at θ = {theta:g}° for H = "
                   f"{', '.join(f'{h:g}' for h in settings.profile_heights)}; from the "
                   "numbers: the rise of Δ(0) over the bulk value 1/(γζ), the last interior "
                   "maximum of Δ in the upper half (the bump) over the valley below it, and "
@@ -683,7 +683,7 @@ def statement_fig1_profiles(params: STZParameters, settings: PaperSettings) -> S
         data={"features": features, "bulk_value": bulk_value, "theta_deg": theta,
               "params": params},
         settings={"theta_deg": theta, "heights": list(settings.profile_heights),
-                  "N": settings.steady_N, "mesh": "composite",
+                  "N": prof.N, "mesh": prof.mesh_kind,
                   "feature_tol": FEATURE_TOL, "top_exponent_tol": TOP_EXPONENT_TOL,
                   "top_nodes": TOP_NODES},
         notes=notes,
@@ -734,7 +734,8 @@ def statement_fig1d_hstop(params: STZParameters, settings: PaperSettings,
     from stzgran.io.data import load_hstop_table
     from stzgran.io.plotting_paper import plot_fig1d
     from stzgran.numerics import fitting
-    from stzgran.numerics.hstop import hstop_sweep
+    from stzgran.numerics.hstop import (DEFAULT_RTOL, default_intervals, hstop_sweep,
+                                        method_settings)
     from stzgran.physics import coulomb_angle, hstop_exact
 
     table = load_hstop_table(table_path)
@@ -744,7 +745,10 @@ def statement_fig1d_hstop(params: STZParameters, settings: PaperSettings,
     # The numerical curve: bracketing root finder on the discretised linear-stability
     # predicate (not the closed form), on the grid and at the table's angles.
     angles = np.unique(np.concatenate([grid, table.theta_deg]))
-    results = hstop_sweep(angles, params, method="linear")
+    method = "linear"
+    hstop_settings = method_settings(method, rtol=DEFAULT_RTOL, N=default_intervals(method))
+    results = hstop_sweep(angles, params, method=method, rtol=hstop_settings["rtol"],
+                          N=hstop_settings["N"])
     failed = [r for r in results if not r.ok]
     h_num = np.array([r.hstop for r in results])
     h_exact = hstop_exact(angles, params)
@@ -814,7 +818,8 @@ def statement_fig1d_hstop(params: STZParameters, settings: PaperSettings,
         data={"phi": phi, "phi_fit": coulomb_angle(fitted), "fit": fit,
               "table_label": table.label, "params": params, "fitted": fitted,
               "which": which},
-        settings={"thetas_deg": angles.tolist(), "hstop_method": "linear",
+        settings={"thetas_deg": angles.tolist(), "hstop_method": method,
+                  "hstop_settings": hstop_settings,
                   "table": table.source, "fit": "fit_stz (least squares on ln H_stop)"},
         notes=notes,
     )
