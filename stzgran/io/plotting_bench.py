@@ -243,6 +243,9 @@ def plot_stability(rows, methods, *, text: FigureText):
                             marker=OUTCOME_MARKERS[r["outcome"]],
                             s=24 if r["outcome"] == "correct" else 50, edgecolors="k",
                             linewidths=0.4)
+                if r.get("naive_outcome") == "wrong":
+                    ax2.scatter([k], [i], marker="o", facecolors="none",
+                                edgecolors=NAIVE_COLOUR, s=120, linewidths=1.4, zorder=4)
         ax2.set_yticks(range(len(sets)))
         ax2.set_yticklabels(sets if j == 0 else [""] * len(sets), fontsize=7)
         ax2.set_ylim(-0.7, len(sets) - 0.3)
@@ -267,15 +270,15 @@ ANGLE_ROLES = ("near Φ", "mid", "steep")
 
 
 def _point_labels(points) -> list:
-    """Tick labels of the extreme-set points: the angle's role and H/H_stop, or, below
-    Φ, the height (there is no H_stop)."""
+    """Tick labels of the extreme-set points: the angle's role and H/H_stop, or θ<Φ
+    (there is no H_stop there)."""
     above = sorted({r["theta_deg"] for r in points if r["H_over_hstop"] != 0})
     names = ANGLE_ROLES if len(above) == len(ANGLE_ROLES) else \
         [f"θ{k + 1}" for k in range(len(above))]
     out = []
     for r in points:
         if r["H_over_hstop"] == 0:
-            out.append(f"θ<Φ, H = {r['H']:g}")
+            out.append("θ<Φ")
         else:
             out.append(f"{names[above.index(r['theta_deg'])]} / {r['H_over_hstop']:g}")
     return out
