@@ -88,7 +88,7 @@ def work_precision_text(summary, params, file="work_precision.png") -> FigureTex
                   if isinstance(v["ratio"], float) and math.isfinite(v["ratio"])]
         none = [m for m, v in entry["methods"].items()
                 if not (isinstance(v["ratio"], float) and math.isfinite(v["ratio"]))]
-        parts.append(f"at θ = {entry['theta_deg']:.4g}° the baseline reaches "
+        parts.append(f"At θ = {entry['theta_deg']:.4g}° the baseline reaches "
                      f"{entry['baseline_error']:.2g} in {entry['baseline_time_s']:.3g} s; "
                      "speed-up (baseline time / method time) at that error: " + (", ".join(faster) or "none")
                      + (f" ({', '.join(none)}: never that accurate)" if none else ""))
@@ -98,7 +98,7 @@ def work_precision_text(summary, params, file="work_precision.png") -> FigureTex
                f"{ERROR_FLOOR:g} drawn at it) against the wall time of one evaluation "
                "(fastest of the repeats); colour: method, line style and marker: ladder; "
                "star: the baseline (dense kernel, fixed-point, bisection); lower left is "
-               "better. " + "; ".join(parts) + ("." if parts else ""))
+               "better. " + ". ".join(parts) + ("." if parts else ""))
     return FigureText(file, title, caption)
 
 
