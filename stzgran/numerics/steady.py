@@ -72,6 +72,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.linalg.lapack import dgbsv as _gbsv
+from scipy.linalg.lapack import dgttrf as _gttrf, dgttrs as _gttrs
 
 from stzgran.errors import InputError
 from stzgran.numerics.kernel import KernelOperator
@@ -373,13 +374,31 @@ class _AmplitudeSystem:
         F0, F1, F2, F3 = self.split(F)
         F0[0] = Q[0] / self.H
         F0[1:] = (b[1:] - b[:-1]) * self.b_scale
-        F1[:] = (self.op.helmholtz_product(psi)
+        F1[:] = (self._helmholtz_differences(psi)
                  - self.zeta * self.op.mass_product(phi)) * self.kernel_scale
         e1 = ((b / self.g_safe) * w * w + self.c * phi / (self.gamma * psi)) / self.s - 1.0
         F2[:] = np.where(self.free, e1, w)
         F3[:-1] = (Q[1:] - Q[:-1] - 0.5 * self.h * (phi[1:] + phi[:-1])) / self.H
         F3[-1] = (Q[-1] - self.H) / self.H
         return F
+
+    def _helmholtz_differences(self, psi):
+        """A ψ with the stiffness part summed as differences ℓ² (ψ_{i+1} − ψ_i)/h_i.
+
+        The tridiagonal product sums terms ~ ℓ²ψ/h that cancel to ~ ℓ²ψ''h; near the
+        surface (h_N ~ 2H/N²) its rounding, ~ eps ℓ²ψ/h_N, perturbs ψ by ~ eps ℓ/h_N, which
+        the near-threshold conditioning 1/(H/H_stop − 1) then amplifies (measured: a floor
+        of ~5e-7 in u(H) at 1.01 H_stop, N ≥ 8000). Differences of neighbouring ψ are
+        exact in floating point, so this form rounds like the physical terms themselves.
+        """
+        ell = self.op.ell
+        flux = ell * ell * np.diff(psi) / self.h
+        out = self.op.mass_product(psi)
+        out[:-1] -= flux
+        out[1:] += flux
+        out[0] += ell * psi[0]
+        out[-1] += ell * psi[-1]
+        return out
 
     def _put(self, eq, unknown, node_offset, values, first=0, last=None):
         """Set J[4i + eq, 4(i + node_offset) + unknown] = values for nodes first … last−1."""
@@ -620,7 +639,18 @@ def _resolve_mesh(H, N, mesh, mesh_kind, ell) -> Mesh:
     return make_mesh(mesh_kind, H, int(N), ell=ell)
 
 
-def _system_for(theta_deg, mesh: Mesh, params: STZParameters, sigma=None):
+def _system_for(theta_deg, mesh: Mesh, params: STZParameters, sigma=None,
+                match_threshold=False):
+    """The discrete system on a mesh; ``match_threshold`` moves its threshold onto the exact one.
+
+    With ``match_threshold`` the weakening coefficient c = cosh(μζ) of E1 is multiplied by
+    κ_h/κ1, the discrete over the exact principal kernel eigenvalue at this H
+    (:func:`discrete_threshold_eigenvalue`, :func:`physics.kernel_principal_eigenvalue`).
+    At b = 0 the discrete equations are the eigenproblem G κ_h = 1 (G = γζ s/c the
+    linear gain), so the factor makes the discrete threshold the exact H_stop. The factor
+    is 1 + O(h²) and smooth in h: the scheme stays consistent of second order, but the
+    O(h²) threshold shift, amplified by 1/(H/H_stop − 1) in u(H), is gone.
+    """
     zeta = float(stress_ratio(theta_deg))
     if sigma is None:
         sigma = (mesh.H - mesh.y) * math.sin(math.radians(theta_deg))
@@ -630,7 +660,65 @@ def _system_for(theta_deg, mesh: Mesh, params: STZParameters, sigma=None):
                          f"as cosh(μζ)^(3/2) and overflow); use μ tan θ ≤ {_MAX_MU_ZETA:g}")
     op = KernelOperator(mesh, params.ell)
     g = _rate_coefficient(sigma, params)
-    return _AmplitudeSystem(g, math.sinh(mz), math.cosh(mz), params.gamma, zeta, op)
+    c = math.cosh(mz)
+    if match_threshold:
+        c *= (discrete_threshold_eigenvalue(op, g > 0.0)
+              / kernel_principal_eigenvalue(mesh.H, params.ell))
+    return _AmplitudeSystem(g, math.sinh(mz), c, params.gamma, zeta, op)
+
+
+#: Shift-invert iterations for the discrete principal eigenvectors (the shift, the exact
+#: eigenvalue, is O(h²) from the discrete one, so each iteration gains ~ a factor h²).
+_EIGEN_ITER = 4
+
+
+def discrete_threshold_eigenvalue(op: KernelOperator, free) -> float:
+    """κ_h: the largest eigenvalue of A⁻¹ M D, the discrete kernel at b = 0.
+
+    At b = 0 the discrete equations are φ_i = (γs/c) ψ_i on the free nodes, φ = 0 where
+    σ = 0 (D = diag(free)), and A ψ = ζ M φ: the layer is at its discrete threshold when
+    the gain G = γζ s/c equals 1/κ_h. The right (A ψ = λ M D ψ) and left
+    (A v = λ D M v) eigenvectors come from shift-invert iteration with the exact eigenvalue
+    1/κ1 as shift and the exact eigenfunction as start, O(N) per iteration; λ = 1/κ_h is
+    their two-sided quotient vᵀAψ / vᵀMDψ, stationary in both vectors, with vᵀAψ summed as
+    ℓ² Σ (Δv Δψ)/h + vᵀMψ + ℓ(v₀ψ₀ + v_Nψ_N): every term is positive-definite in form, so
+    the quotient does not suffer the cancellation of entries ~ℓ²/h_N (which near H_stop,
+    amplified by 1/(H/H_stop − 1), would dominate the error of u(H) at large N).
+
+    Parameters
+    ----------
+    op : KernelOperator
+        Kernel on the mesh, N + 1 nodes.
+    free : ndarray of bool, shape (N + 1,)
+        Nodes with σ > 0.
+    """
+    mesh = op.mesh
+    kappa = kernel_principal_eigenvalue(mesh.H, op.ell)
+    shift = 1.0 / kappa
+    d = np.asarray(free, dtype=float)
+    a_off, a_diag, _ = op.helmholtz
+    m_off, m_diag, _ = op.mass
+    # (A − shift·M D): column j of M D is column j of M times d_j.
+    diag = a_diag - shift * m_diag * d
+    lower = a_off - shift * m_off * d[:-1]  # entry (i + 1, i)
+    upper = a_off - shift * m_off * d[1:]   # entry (i, i + 1)
+    dl, dd, du, du2, ipiv, info = _gttrf(lower, diag, upper)
+    if info != 0:
+        return kappa  # singular shift: the discrete eigenvalue is the exact one
+    psi = _threshold_shape(mesh.y, mesh.H, op.ell, kappa)
+    v = psi.copy()
+    for _ in range(_EIGEN_ITER):
+        psi, info_r = _gttrs(dl, dd, du, du2, ipiv, op.mass_product(d * psi))
+        v, info_l = _gttrs(dl, dd, du, du2, ipiv, d * op.mass_product(v), trans="T")
+        if info_r != 0 or info_l != 0 or not (np.all(np.isfinite(psi))
+                                               and np.all(np.isfinite(v))):
+            return kappa
+        psi /= float(np.max(np.abs(psi)))
+        v /= float(np.max(np.abs(v)))
+    ell = op.ell
+    form = (ell * ell * float(np.sum(np.diff(v) * np.diff(psi) / mesh.h))
+            + float(v @ op.mass_product(psi)) + ell * (v[0] * psi[0] + v[-1] * psi[-1]))
+    return float(v @ op.mass_product(d * psi)) / form
 
 
 def _near_threshold(system) -> bool:
@@ -679,7 +767,8 @@ def _solve_system(system, tol, max_iter, initial, fallbacks=True):
 def steady_amplitude(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
                      mesh: Mesh | None = None, mesh_kind: str = DEFAULT_MESH,
                      tol: float = NEWTON_TOL, max_iter: int = MAX_NEWTON_ITER,
-                     initial: AmplitudeResult | None = None) -> AmplitudeResult:
+                     initial: AmplitudeResult | None = None,
+                     match_threshold: bool = False) -> AmplitudeResult:
     """Solve the amplitude-scaled steady problem (2): b = (mean ε̇)^{2/3} and the shape φ.
 
     This is the flow/jam predicate for root finders: b(H) is smooth and has a simple
@@ -707,6 +796,9 @@ def steady_amplitude(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
         Newton iteration cap per start.
     initial : AmplitudeResult, optional
         A solution at a nearby H (continuation start; tried first).
+    match_threshold : bool
+        Put the discrete threshold on the exact H_stop (see :func:`_system_for`); then
+        b has its root at :func:`stzgran.physics.hstop_exact` itself.
 
     Returns
     -------
@@ -717,25 +809,27 @@ def steady_amplitude(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
     check_angle(theta_deg)
     H = _check_height(H)
     mesh = _resolve_mesh(H, N, mesh, mesh_kind, params.ell)
-    result = _amplitude_on_mesh(theta_deg, mesh, params, tol, max_iter, initial, fallbacks=True)
+    result = _amplitude_on_mesh(theta_deg, mesh, params, tol, max_iter, initial, True,
+                                match_threshold)
     if result.converged or initial is not None:
         return result
-    continued = _continue_in_height(theta_deg, mesh, params, tol, max_iter)
+    continued = _continue_in_height(theta_deg, mesh, params, tol, max_iter, match_threshold)
     if continued is None:
         return result
     continued.iterations += result.iterations
     return continued
 
 
-def _amplitude_on_mesh(theta_deg, mesh, params, tol, max_iter, initial, fallbacks):
-    system = _system_for(theta_deg, mesh, params)
+def _amplitude_on_mesh(theta_deg, mesh, params, tol, max_iter, initial, fallbacks,
+                       match_threshold=False):
+    system = _system_for(theta_deg, mesh, params, match_threshold=match_threshold)
     x, status, its, res, message = _solve_system(system, tol, max_iter, initial, fallbacks)
     _, b, psi, w = system.split(x)
     return AmplitudeResult(float(theta_deg), mesh.H, float(b[0]), mesh, w ** 3, psi.copy(),
                            status, its, res, message)
 
 
-def _continue_in_height(theta_deg, mesh: Mesh, params, tol, max_iter):
+def _continue_in_height(theta_deg, mesh: Mesh, params, tol, max_iter, match_threshold=False):
     """Natural continuation in H from near H_stop, where the threshold start is reliable.
 
     Used only when both direct starts fail (measured: within ~0.1° of the Coulomb angle,
@@ -756,13 +850,14 @@ def _continue_in_height(theta_deg, mesh: Mesh, params, tol, max_iter):
             return make_mesh(mesh.kind, height, mesh.N, ell=params.ell)
         return Mesh(mesh.y * (height / H), height, mesh.kind, mesh.grading)
 
-    prev = _amplitude_on_mesh(theta_deg, mesh_at(H_cur), params, tol, max_iter, None, True)
+    prev = _amplitude_on_mesh(theta_deg, mesh_at(H_cur), params, tol, max_iter, None, True,
+                              match_threshold)
     total, steps = prev.iterations, 0
     factor = _CONTINUATION_FACTOR
     while prev.converged and steps < _CONTINUATION_MAX_STEPS:
         H_next = min(H, H_cur * factor)
         trial = _amplitude_on_mesh(theta_deg, mesh_at(H_next), params, tol, max_iter, prev,
-                                   fallbacks=False)
+                                   False, match_threshold)
         total += trial.iterations
         steps += 1
         if trial.converged:
@@ -812,7 +907,8 @@ def steady_profile(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
                    model: str = "nonlocal", mesh: Mesh | None = None,
                    mesh_kind: str = DEFAULT_MESH, tol: float = NEWTON_TOL,
                    model_tol: float | None = None, max_iter: int = MAX_NEWTON_ITER,
-                   initial: AmplitudeResult | None = None) -> SteadyProfile:
+                   initial: AmplitudeResult | None = None,
+                   match_threshold: bool = False) -> SteadyProfile:
     """Steady profile Δ, T, ε̇, ω, u of a layer of height H on a plane inclined at θ.
 
     The layer is ``"jammed"`` (zero rate and temperature, Δ undefined) when
@@ -843,6 +939,8 @@ def steady_profile(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
         Newton cap per start.
     initial : AmplitudeResult, optional
         Continuation start for Newton.
+    match_threshold : bool
+        Discretisation whose threshold is the exact H_stop (see :func:`_system_for`).
 
     Returns
     -------
@@ -878,7 +976,7 @@ def steady_profile(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
                              "closed-form local solution (H ≫ ℓ limit)", "local", mesh.N,
                              mesh.kind, hstop=hstop, local_deviation=deviation)
     amp = steady_amplitude(theta_deg, H, params, mesh=mesh, tol=tol, max_iter=max_iter,
-                           initial=initial)
+                           initial=initial, match_threshold=match_threshold)
     if amp.converged and amp.b > 0.0:
         prof = _profile_from_amplitude(amp, params, hstop)
         prof.extra["local_deviation_measured"] = local_deviation(prof, params)
