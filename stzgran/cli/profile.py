@@ -12,11 +12,6 @@ from stzgran.errors import InputError, SolverError
 DEFAULT_HEIGHTS = "5,10,20,40"
 #: Default angle of the paper's Fig. 1(a–c) (degrees).
 DEFAULT_THETA = 24.0
-#: Default accuracy asked of the local closed form under --model auto (relative L1
-#: deviation over the depth of Δ, T and u; see steady.local_deviation_estimate).
-DEFAULT_TOL = 1e-3
-#: Largest accepted --N: the Newton band matrix takes 13 × 4(N + 1) doubles (~80 MB here).
-MAX_N = 200_000
 #: Columns of profile.csv, in order.
 CSV_COLUMNS = ("theta_deg", "H", "y", "y_over_H", "Delta", "T", "strain_rate", "omega", "u",
                "model", "status")
@@ -46,24 +41,28 @@ def _heights(text):
               help="Inclination θ of the plane (degrees, strictly between 0 and 90).")
 @click.option("--H", "heights", default=DEFAULT_HEIGHTS, show_default=True, metavar="LIST",
               help="Comma-separated layer heights (length unit of ℓ, bead diameters).")
+@click.option("--rtol", type=float, default=None, metavar="R",
+              help="Relative tolerance of u(H), T(0), Δ(0) and the profiles (max-norm), "
+                   "default 1e-6, at least 1e-12. Each height is solved on nested meshes "
+                   "N, 2N, 4N, Richardson-extrapolated, with an a-posteriori error estimate; "
+                   "N doubles until the estimate meets R or --max-N is reached (then status "
+                   "tolerance-not-met, exit 1, files written and marked).")
 @click.option("--N", "N", type=int, default=None, metavar="INT",
-              help="Mesh intervals per profile (default 1000: relative errors of u(H), T(0), "
-                   "Δ(0) ≲ 2e-6 for 5 ≤ H ≤ 400 at 24°, up to 2e-4 within 1 % of H_stop).")
+              help="Coarsest level N of the first triple N, 2N, 4N (default 128); the "
+                   "accuracy comes from --rtol, not from N.")
+@click.option("--max-N", "max_N", type=int, default=None, metavar="INT",
+              help="Cost cap: intervals of the finest level (default and largest 16384: "
+                   "beyond it rounding errors grow with N).")
 @click.option("--model", type=click.Choice(["auto", "local", "nonlocal"]), default="auto",
               show_default=True,
-              help="nonlocal: Newton solver; local: closed form (H ≫ ℓ limit); auto: the "
-                   "closed form where its estimated deviation is ≤ --tol, else nonlocal.")
-@click.option("--tol", type=float, default=DEFAULT_TOL, show_default=True,
-              help="Accuracy asked of the local closed form under --model auto (relative L1 "
-                   "deviation over the depth of Δ, T and u).")
-@click.option("--mesh", "mesh_kind", type=click.Choice(["composite", "graded", "uniform"]),
-              default="composite", show_default=True,
-              help="Mesh: refined at base and surface (composite), surface only (graded), "
-                   "or uniform (first-order at the surface; for comparison).")
+              help="nonlocal: error-controlled Newton solver; local: closed form (H ≫ ℓ "
+                   "limit, the local model's exact solution); auto: the closed form only "
+                   "where its pointwise deviation from the nonlocal fields (base and surface "
+                   "layers included) is estimated ≤ --rtol, else nonlocal.")
 @quiet_option
 @parameter_options
 @out_option
-def profile(theta, heights, N, model, tol, mesh_kind, quiet, params, out_dir):
+def profile(theta, heights, rtol, N, max_N, model, quiet, params, out_dir):
     """Steady profiles of layers of height H on a plane inclined at θ (Fig. 1 a–c).
 
     Solves the steady nonlocal STZ equations (Λ = 1, ω the exponential kernel integral
@@ -78,27 +77,27 @@ def profile(theta, heights, N, model, tol, mesh_kind, quiet, params, out_dir):
 
     Example: stzgran profile --theta 24 --H 5,10,20,40
     """
-    from stzgran.numerics import steady
+    from stzgran.numerics import steady, steady_adaptive as adaptive
     from stzgran.physics import check_angle, hstop_exact
 
     check_angle(theta)
     H_list = _heights(heights)
-    N = steady.DEFAULT_N if N is None else N
+    rtol = adaptive.check_rtol(adaptive.DEFAULT_RTOL if rtol is None else rtol)
+    max_N = adaptive.check_max_n(adaptive.DEFAULT_MAX_N if max_N is None else max_N)
+    N = adaptive.N0 if N is None else N
     from stzgran.numerics.mesh import MIN_INTERVALS
 
-    if not MIN_INTERVALS <= N <= MAX_N:
-        raise InputError(f"--N {N}: the grid needs between {MIN_INTERVALS} and {MAX_N} "
-                         "intervals")
-    if not (math.isfinite(tol) and tol > 0):
-        raise InputError(f"--tol {tol}: must be finite and positive")
+    if not MIN_INTERVALS <= N <= max_N // 4:
+        raise InputError(f"--N {N}: the coarsest level needs between {MIN_INTERVALS} and "
+                         f"--max-N/4 = {max_N // 4} intervals")
 
-    profiles = []
+    rows = []
     with Timer() as timer:
         with progress(H_list, "profiles", quiet) as bar:
             for H in bar:
-                profiles.append(steady.steady_profile(theta, H, params, N, model=model,
-                                                      mesh_kind=mesh_kind, model_tol=tol))
-    failed = [p for p in profiles if not p.converged]
+                rows.append(_solve(theta, H, params, rtol, N, max_N, model))
+    profiles = [r["profile"] for r in rows]
+    failed = [p for p in profiles if not p.converged and p.status != "tolerance-not-met"]
     if failed:
         p = failed[0]
         raise SolverError(f"H = {p.H:g}: {p.message}", status=p.status,
@@ -106,13 +105,18 @@ def profile(theta, heights, N, model, tol, mesh_kind, quiet, params, out_dir):
     hstop = float(hstop_exact(theta, params))
     frame = _frame(profiles, theta)
     results = {"theta_deg": theta, "hstop": hstop,
-               "profiles": [p.summary() for p in profiles]}
-    settings = {"N": N, "mesh": mesh_kind, "model": model, "tol": tol,
-                "newton_tol": steady.NEWTON_TOL, "max_newton_iterations": steady.MAX_NEWTON_ITER,
-                "heights": H_list}
-    method = ("amplitude-scaled Newton on the banded FE system (stzgran.numerics.steady); "
+               "profiles": [_summary(r, rtol) for r in rows]}
+    settings = {"rtol": rtol, "N_start": N, "max_N": max_N, "model": model,
+                "mesh": "composite", "safety_factor": adaptive.SAFETY,
+                "newton_tol": adaptive.LEVEL_NEWTON_TOL,
+                "max_newton_iterations": steady.MAX_NEWTON_ITER, "heights": H_list}
+    method = ("threshold-matched amplitude-scaled Newton on the banded FE system "
+              "(stzgran.numerics.steady) on nested composite meshes N, 2N, 4N, Richardson "
+              "extrapolation with an a-posteriori estimate (stzgran.numerics.steady_adaptive); "
               "closed form where model = local")
     jammed = [p.H for p in profiles if p.status == "jammed"]
+    missed = [r for r in rows if r["profile"].status == "tolerance-not-met"]
+    status = "tolerance-not-met" if missed else ("some-jammed" if jammed else "ok")
     from stzgran.io.output import OutputSet, sidecar
     from stzgran.io.plotting_profile import profile_figure
 
@@ -122,15 +126,52 @@ def profile(theta, heights, N, model, tol, mesh_kind, quiet, params, out_dir):
         out.save_figure("profile.png", fig)
         out.write_json("profile.json", sidecar(
             "profile", params, method=method, settings=settings,
-            status="ok" if not jammed else "some-jammed", wall_time_s=timer.seconds,
-            results=results))
+            status=status, wall_time_s=timer.seconds, results=results))
     report_written(out.written)
     if jammed:
         shown = ", ".join(f"{h:g}" for h in jammed)
         stop = f"{hstop:.6g}" if math.isfinite(hstop) else "∞ (θ at or below the Coulomb angle)"
         click.echo(f"Warning: H = {shown} ≤ H_stop(θ = {theta:g}°) = {stop}: jammed, no "
                    "flowing steady state (zero rate and temperature written)", err=True)
-    _print_summary(profiles, theta, hstop)
+    _print_summary(rows, theta, hstop)
+    if missed:
+        worst = max(max(r["estimate"].values()) for r in missed)
+        shown = ", ".join(f"{r['profile'].H:g}" for r in missed)
+        click.echo(f"Warning: H = {shown}: tolerance-not-met, estimated relative error up to "
+                   f"{worst:.2g} > rtol {rtol:g} at --max-N {max_N} (numbers written, marked "
+                   "tolerance-not-met)", err=True)
+        click.get_current_context().exit(1)
+
+
+def _solve(theta, H, params, rtol, N, max_N, model):
+    """One height: the closed form, or the error-controlled nonlocal solve."""
+    from stzgran.numerics import steady, steady_adaptive as adaptive
+
+    deviation = math.nan
+    if model == "auto":
+        deviation = adaptive.local_model_deviation_estimate(theta, H, params)
+        model = "local" if deviation <= rtol else "nonlocal"
+    if model == "local":
+        prof = steady.steady_profile(theta, H, params, 4 * N, model="local")
+        prof.local_deviation = deviation
+        # The closed form is the local model's exact solution (error: rounding only).
+        zero = {name: 0.0 for name in (*adaptive.SCALARS, "profiles")}
+        return {"profile": prof, "estimate": zero, "levels": [], "cost": 0}
+    ctl = adaptive.controlled_profile(theta, H, params, rtol, max_N=max_N, N_start=N)
+    ctl.profile.local_deviation = deviation
+    return {"profile": ctl.profile, "estimate": ctl.estimate, "levels": ctl.levels,
+            "cost": ctl.cost}
+
+
+def _summary(row, rtol):
+    p = row["profile"]
+    out = p.summary()
+    out["local_deviation_estimate"] = p.local_deviation
+    out["rtol"] = rtol
+    out["rel_error_estimate"] = dict(row["estimate"]) if p.status != "jammed" else {}
+    out["grid"] = {"mesh": p.mesh_kind, "levels": list(row["levels"]),
+                   "nodes_reported": int(p.y.size), "intervals_solved": int(row["cost"])}
+    return out
 
 
 def _frame(profiles, theta):
@@ -152,12 +193,15 @@ def _title(theta, params):
             f"ℓ = {params.ell:g}, E0 = {params.E0:g}, α = {params.alpha:g})")
 
 
-def _print_summary(profiles, theta, hstop):
+def _print_summary(rows, theta, hstop):
     click.echo(f"θ = {theta:g}°, H_stop = {hstop:.6g}")
-    for p in profiles:
+    for row in rows:
+        p = row["profile"]
         if p.status == "jammed":
             click.echo(f"H = {p.H:g}: jammed")
             continue
-        click.echo(f"H = {p.H:g}: {p.method}, N = {p.N}, {p.iterations} iterations, "
-                   f"residual {p.residual:.2g}; u(H) = {p.u[-1]:.6g}, T(0) = {p.T[0]:.6g}, "
-                   f"Δ(0) = {p.Delta[0]:.6g}")
+        est = max(row["estimate"].values()) if row["estimate"] else math.nan
+        levels = "/".join(str(n) for n in row["levels"]) or "closed form"
+        click.echo(f"H = {p.H:g}: {p.method}, {p.status}, N = {levels}, estimated error "
+                   f"{est:.1g}; u(H) = {p.u[-1]:.10g}, T(0) = {p.T[0]:.10g}, "
+                   f"Δ(0) = {p.Delta[0]:.10g}")
