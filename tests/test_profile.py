@@ -29,31 +29,35 @@ def test_default_command_writes_the_three_outputs(tmp_path):
     assert tuple(frame.columns) == CSV_COLUMNS
     assert sorted(frame["H"].unique()) == [5.0, 10.0, 20.0, 40.0]
     assert np.all(frame["theta_deg"] == 24.0)
-    for H, part in frame.groupby("H"):
-        assert len(part) == 1001  # default N = 1000 intervals
+    meta = json.loads((tmp_path / "profile.json").read_text())
+    assert meta["command"] == "profile" and meta["status"] == "ok"
+    assert meta["settings"]["rtol"] == 1e-6 and meta["settings"]["model"] == "auto"
+    rows = meta["results"]["profiles"]
+    assert [r["H"] for r in rows] == [5.0, 10.0, 20.0, 40.0]
+    for r, (H, part) in zip(rows, frame.groupby("H")):
+        assert r["status"] == "converged" and r["model"] == "nonlocal" and r["rtol"] == 1e-6
+        assert set(r["rel_error_estimate"]) == {"u_surface", "T_base", "Delta_base", "profiles"}
+        assert all(0 < v <= 1e-6 for v in r["rel_error_estimate"].values())
+        N1, N2, N4 = r["grid"]["levels"]
+        assert N2 == 2 * N1 and N4 == 4 * N1 and r["N"] == N2
+        assert len(part) == r["grid"]["nodes_reported"] == N2 + 1
         assert part["y"].iloc[0] == 0 and part["y"].iloc[-1] == H
         np.testing.assert_allclose(part["y_over_H"], part["y"] / H)
         assert part["u"].iloc[0] == 0 and np.all(np.diff(part["u"]) >= 0)
         assert (part["model"] == "nonlocal").all() and (part["status"] == "converged").all()
         # The CSV holds the library's numbers (10 significant digits).
-        prof = steady_profile(24.0, H, P, 1000)
-        np.testing.assert_allclose(part["u"], prof.u, rtol=1e-9, atol=1e-12)
-        np.testing.assert_allclose(part["Delta"], prof.Delta, rtol=1e-9)
-    meta = json.loads((tmp_path / "profile.json").read_text())
-    assert meta["command"] == "profile" and meta["status"] == "ok"
-    assert meta["settings"]["N"] == 1000 and meta["settings"]["model"] == "auto"
-    rows = meta["results"]["profiles"]
-    assert [r["H"] for r in rows] == [5.0, 10.0, 20.0, 40.0]
-    for r in rows:
-        assert r["status"] == "converged" and r["model"] == "nonlocal" and r["N"] == 1000
-        assert 0 < r["iterations"] <= 10 and r["residual"] < 1e-10
+        assert part["u"].iloc[-1] == pytest.approx(r["u_surface"], rel=1e-9)
+        # Within rtol of the plain fine solve (which is itself ~1e-7 off at N = 4000).
+        prof = steady_profile(24.0, H, P, 4000)
+        assert r["u_surface"] == pytest.approx(prof.u[-1], rel=1e-6)
+        assert 0 < r["iterations"] <= 30 and r["residual"] < 1e-11
     assert meta["results"]["hstop"] == pytest.approx(hstop_exact(24.0, P), rel=1e-12)
     assert "u(H) = " in result.output
 
 
 def test_jammed_layers_warn_and_exit_zero(tmp_path):
     hs = hstop_exact(24.0, P)
-    result = run(["--H", f"1,{0.999 * hs},{1.001 * hs},10", "--N", "200",
+    result = run(["--H", f"1,{0.999 * hs},{1.01 * hs},10", "--N", "200", "--rtol", "1e-4",
                   "--out", str(tmp_path), "--quiet"])
     assert result.exit_code == 0, result.output
     warnings = [line for line in result.output.splitlines() if line.startswith("Warning")]
@@ -64,8 +68,8 @@ def test_jammed_layers_warn_and_exit_zero(tmp_path):
     jammed = frame[frame["status"] == "jammed"]
     assert (jammed["strain_rate"] == 0).all() and (jammed["T"] == 0).all()
     assert jammed["Delta"].isna().all()  # any Δ is a jammed steady state
-    flowing = frame[np.isclose(frame["H"], 1.001 * hs, rtol=1e-9)]
-    assert len(flowing) == 201 and flowing["strain_rate"].max() > 0
+    flowing = frame[np.isclose(frame["H"], 1.01 * hs, rtol=1e-9)]
+    assert len(flowing) >= 401 and flowing["strain_rate"].max() > 0
     meta = json.loads((tmp_path / "profile.json").read_text())
     assert meta["status"] == "some-jammed"
 
@@ -81,12 +85,28 @@ def test_model_choice_is_recorded(tmp_path, model):
     assert (pd.read_csv(tmp_path / "profile.csv")["model"] == model).all()
 
 
-def test_auto_switches_to_the_closed_form_for_thick_layers(tmp_path):
-    result = run(["--H", "20,5000", "--N", "200", "--out", str(tmp_path), "--quiet"])
+def test_auto_keeps_the_nonlocal_solver_where_the_base_layer_misses_rtol(tmp_path):
+    # At H = 5000 the depth-averaged deviation is ~1e-4 but T(0) and Δ(0) are ~25-70 % off.
+    result = run(["--H", "5000", "--rtol", "1e-3", "--out", str(tmp_path), "--quiet"])
     assert result.exit_code == 0, result.output
-    rows = json.loads((tmp_path / "profile.json").read_text())["results"]["profiles"]
-    assert [r["model"] for r in rows] == ["nonlocal", "local"]
-    assert rows[1]["local_deviation_estimate"] <= 1e-3 < rows[0]["local_deviation_estimate"]
+    row = json.loads((tmp_path / "profile.json").read_text())["results"]["profiles"][0]
+    assert row["model"] == "nonlocal" and row["local_deviation_estimate"] > 0.2
+
+
+def test_tolerance_not_met_is_written_marked_and_exits_1(tmp_path):
+    hs = hstop_exact(24.0, P)
+    result = run(["--H", f"{(1 + 1e-7) * hs},10", "--N", "32", "--max-N", "256", "--rtol", "1e-4",
+                  "--out", str(tmp_path)])
+    assert result.exit_code == 1
+    warnings = [line for line in result.output.splitlines() if line.startswith("Warning")]
+    assert len(warnings) == 1 and "tolerance-not-met" in warnings[0]
+    meta = json.loads((tmp_path / "profile.json").read_text())
+    assert meta["status"] == "tolerance-not-met"
+    rows = meta["results"]["profiles"]
+    assert rows[0]["status"] == "tolerance-not-met" and rows[1]["status"] == "converged"
+    assert max(rows[0]["rel_error_estimate"].values()) > 1e-4
+    frame = pd.read_csv(tmp_path / "profile.csv")
+    assert list(frame.groupby("H")["status"].first()) == ["tolerance-not-met", "converged"]
 
 
 @pytest.mark.parametrize("args,message", [
@@ -96,9 +116,13 @@ def test_auto_switches_to_the_closed_form_for_thick_layers(tmp_path):
     (["--H", "-3,5"], "must be finite and positive"),
     (["--N", "2"], "--N 2"),
     (["--N", "10000000"], "--N 10000000"),
+    (["--max-N", "100000"], "--max-N 100000"),
+    (["--rtol", "0"], "--rtol"),
+    (["--rtol", "-1e-6"], "--rtol"),
+    (["--rtol", "nan"], "--rtol"),
+    (["--rtol", "1e-13"], "--rtol"),
     (["--theta", "95"], "outside (0°, 90°)"),
     (["--theta", "0"], "outside (0°, 90°)"),
-    (["--tol", "0"], "--tol"),
     (["--model", "magic"], "magic"),
 ])
 def test_bad_input_one_line_exit_2_no_file(tmp_path, args, message, assert_bad_input):
@@ -109,17 +133,17 @@ def test_bad_input_one_line_exit_2_no_file(tmp_path, args, message, assert_bad_i
 
 
 def test_solver_failure_exits_1_without_files(tmp_path, monkeypatch):
-    from stzgran.numerics import steady
+    from stzgran.numerics import steady_adaptive
 
-    real = steady.steady_profile
+    real = steady_adaptive._level
 
     def failing(*args, **kwargs):
-        prof = real(*args, **kwargs)
-        prof.status, prof.message, prof.iterations, prof.residual = (
+        amp = real(*args, **kwargs)
+        amp.status, amp.message, amp.iterations, amp.residual = (
             "max-iterations", "Newton failed (simulated)", 60, 0.5)
-        return prof
+        return amp
 
-    monkeypatch.setattr(steady, "steady_profile", failing)
+    monkeypatch.setattr(steady_adaptive, "_level", failing)
     out = tmp_path / "out"
     result = run(["--H", "10", "--N", "50", "--out", str(out), "--quiet"])
     assert result.exit_code == 1

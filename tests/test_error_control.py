@@ -1,0 +1,91 @@
+"""The error-controlled profile solver: its estimate covers the actual error, it says when it
+misses rtol, and the threshold-matched scheme has the exact H_stop as discrete threshold.
+
+The reference is the scipy ``solve_bvp`` peer of benchmarks/profile_peer.py in y = H(1 − t²)
+at tol 1e-10 (a collocation method sharing no discretisation with the FE solver), started
+from the solver's own profile and scaled by its u(H) so that solve_bvp's mixed tolerance is
+relative (measured: agrees with its own tol 1e-9 run to ≤ 3e-12 at these heights).
+"""
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from stzgran.errors import InputError
+from stzgran.numerics import steady
+from stzgran.numerics.mesh import make_mesh
+from stzgran.numerics.steady_adaptive import (
+    check_rtol, controlled_profile, local_model_deviation_estimate,
+)
+from stzgran.parameters import STZParameters
+from stzgran.physics import hstop_exact, kernel_principal_eigenvalue
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+from profile_peer import peer_profile  # noqa: E402
+
+P = STZParameters()
+EXTREME = STZParameters(gamma=50.0, mu=0.2, ell=0.1)
+
+
+def reference(theta, H, params):
+    seed = steady.steady_profile(theta, H, params, 1000, match_threshold=True)
+    r = peer_profile(theta, H, params, 1e-10, nodes=201, scale=seed.u[-1],
+                     start=(seed.y, seed.omega, seed.u))
+    assert r["status"] == 0, r["message"]
+    return np.array([r["u_surface"], r["T_base"], r["Delta_base"]])
+
+
+@pytest.mark.parametrize("theta,ratio,params,rtol", [
+    (24.0, 1.5, P, 1e-6), (24.0, 5.0, P, 1e-8), (30.0, 20.0, P, 1e-6),
+    (45.0, 2.0, EXTREME, 1e-6), (60.0, 100.0, P, 1e-8),
+])
+def test_estimate_covers_the_actual_error(theta, ratio, params, rtol):
+    H = ratio * hstop_exact(theta, params)
+    ctl = controlled_profile(theta, H, params, rtol)
+    p = ctl.profile
+    actual = np.abs(np.array([p.u[-1], p.T[0], p.Delta[0]]) / reference(theta, H, params) - 1)
+    est = np.array([ctl.estimate[k] for k in ("u_surface", "T_base", "Delta_base")])
+    assert p.status == "converged" and ctl.met
+    assert np.all(actual <= est), (actual, est)
+    # Not wildly pessimistic either (measured: estimate/actual 10 … 300).
+    assert np.all(est <= 3e3 * np.maximum(actual, 1e-13)), (actual, est)
+    assert np.all(est <= rtol)
+
+
+def test_threshold_matched_scheme_has_the_exact_threshold():
+    hs = hstop_exact(24.0, P)
+    for N in (50, 400):
+        system = steady._system_for(24.0, make_mesh("composite", hs, N, ell=P.ell), P,
+                                    match_threshold=True)
+        kappa_h = steady.discrete_threshold_eigenvalue(system.op, system.free)
+        assert system.gain * kappa_h == pytest.approx(1.0, abs=1e-13)
+        # The plain scheme is O(h²) off: the matching does something.
+        assert abs(kappa_h / kernel_principal_eigenvalue(hs, P.ell) - 1) > 1e-7
+
+
+def test_near_threshold_misses_rtol_honestly_under_a_small_cap():
+    hs = hstop_exact(24.0, P)
+    ctl = controlled_profile(24.0, (1 + 1e-7) * hs, P, 1e-6, max_N=256, N_start=32)
+    assert ctl.profile.status == "tolerance-not-met" and not ctl.met
+    assert ctl.levels == [64, 128, 256]
+    assert max(ctl.estimate.values()) > 1e-6
+    assert "> rtol" in ctl.profile.message
+
+
+def test_auto_never_certifies_the_closed_form_when_base_values_miss_rtol():
+    # At H = 1e4 (24°) the local T(0) is 852 against the nonlocal 503: the base layer.
+    est = local_model_deviation_estimate(24.0, 1e4, P)
+    nonlocal_ = steady.steady_profile(24.0, 1e4, P, 1000)
+    local = steady.steady_profile(24.0, 1e4, P, 1000, model="local")
+    base = max(abs(local.T[0] / nonlocal_.T[0] - 1), abs(local.Delta[0] / nonlocal_.Delta[0] - 1))
+    assert base > 0.2 and est >= base
+    assert local_model_deviation_estimate(24.0, 10.0, P) == math.inf
+
+
+@pytest.mark.parametrize("bad", [0.0, -1e-6, float("nan"), 1e-13, 1.0])
+def test_bad_rtol_is_refused(bad):
+    with pytest.raises(InputError, match="--rtol"):
+        check_rtol(bad)
