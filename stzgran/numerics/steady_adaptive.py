@@ -1,32 +1,42 @@
-"""Error-controlled steady profiles: Richardson extrapolation with an a-posteriori estimate.
+"""Error-controlled steady profiles: extrapolation across nested meshes, a-posteriori estimate.
 
-The nonlocal solver of :mod:`stzgran.numerics.steady` is run in its threshold-matched form
+The nonlocal solver of :mod:`stzgran.numerics.steady` runs in its threshold-matched form
 (the discrete threshold is the exact H_stop, so the O(h²) shift that 1/(H/H_stop − 1)
-amplifies near the threshold is gone) on nested composite meshes of N, 2N and 4N
+amplifies near the threshold is gone) on nested composite meshes of N_k = N_0 2^k
 intervals. The composite mesh is a smooth map of a uniform parameter s, so the nodes of
-the N mesh are every other node of the 2N mesh and nodal values have an error expansion
-X_N = X + c₂ h² + c₃ h³ + … away from the threshold.
+level k are every other node of level k + 1, and nodal values have an error expansion in
+powers of h ∝ 1/N:
 
-Levels and estimate
--------------------
-With R₁ = (4 X_2N − X_N)/3 and R₂ = (4 X_4N − X_2N)/3 (order-2 Richardson on the nodes
-of the coarser mesh of each pair), the reported value is R₂ and its estimate is
+* away from H_stop, X_N = X + c₂ N⁻² + c₄ N⁻⁴ + … (measured: extrapolating both terms
+  leaves 1e-15 at 20 H_stop);
+* close to H_stop the surface correction ∝ b (H − y)^(−1/3), cut off at H − y ~ b³ (far
+  below the last cell), adds a N^(−4/3) term (measured: level differences shrink by
+  2^(4/3) = 2.52 per doubling at 1.0001 H_stop).
 
-    E = SAFETY · max(|R₂ − R₁|, |X_4N − X_2N| · [not asymptotic]) / |R₂|.
+Candidates and estimate
+-----------------------
+Each candidate is a set of exponents (:data:`CANDIDATES`); on a window of consecutive
+levels it eliminates them (Richardson's linear combination), giving a sequence Y_k of
+extrapolated values, one per window ending at level k. The estimate of Y_k is
 
-|R₂ − R₁| is about the error of R₁; when the extrapolated values converge at order q ≥ 3
-it exceeds the error of R₂ by 2^q − 1 ≥ 7. Close to H_stop the surface correction
-∝ b (H − y)^(−1/3) leaves a term ∝ N^(−4/3) that Richardson does not remove; then
-|R₂ − R₁| ≈ 1.5 × the error of R₂ and SAFETY covers it. The sequence counts as asymptotic
-when the plain differences shrink by a factor in [RATIO_MIN, RATIO_MAX] per doubling; if
-not (rounding, or a mesh too coarse for the layers), the plain difference of the two finest
-levels enters the estimate as well.
+    E = SAFETY · |Y_k − Y_{k−1}| / |Y_k|   (+ ROUNDING_FLOOR),
 
-Adaptivity: from N = ``N0`` the triple is shifted by one doubling (one new level, two
-reused) until E ≤ rtol for u(H), T(0), Δ(0) and the profiles,
-or until the finest level would exceed ``max_N`` (the cost cap; beyond
-:data:`ROUNDING_N` rounding, amplified by the conditioning of the graded mesh, spoils the
-finest levels, so larger caps are refused).
+which bounds the error of Y_{k−1} when the sequence converges; Y_k is reported. A
+quantity's sequence counts as converging when |Y_k − Y_{k−1}| ≤ |Y_{k−1} − Y_{k−2}| /
+CONVERGING (one level more); a quantity that is not is charged SAFETY times the sum of
+both differences, a candidate with no converging quantity is dropped, and the one with the
+smallest
+estimate over all reported quantities (u(H), T(0), Δ(0), max-norm of each profile) is
+chosen, one for all, so that the profiles and the scalars agree. Its estimate is raised
+to SAFETY times its distance from the runner-up candidate's value where that is larger
+(two error models that disagree by δ cannot both be closer than δ/2). When no candidate
+qualifies, the finest plain level is reported with SAFETY times the larger of its last two
+level differences.
+
+Adaptivity: levels are added one doubling at a time (every earlier level is reused) until
+the estimate meets rtol, or until the next level would exceed ``max_N`` (the cost cap;
+beyond :data:`ROUNDING_N` rounding spoils the finest levels, so larger caps are refused).
+The profiles are reported on the nodes of the coarsest level of the chosen window.
 """
 
 from __future__ import annotations
@@ -50,19 +60,24 @@ from stzgran.physics import hstop_exact
 MIN_RTOL = 1e-12
 #: Default relative tolerance of u(H), T(0), Δ(0) and the profiles.
 DEFAULT_RTOL = 1e-6
-#: Coarsest level N (its triple N, 2N, 4N costs about 1.8 solves at N = 1000).
-N0 = 128
+#: Coarsest level N (levels 64 … 512 cost about one solve at N = 1000).
+N0 = 64
 #: Finest level, in intervals, beyond which rounding dominates the discretisation error
 #: (measured: differences between levels stop shrinking beyond N ≈ 4000–16000 at
 #: 1.0001–1.5 H_stop); the largest accepted cap.
 ROUNDING_N = 16384
 #: Default cap on the finest level (the cost cap).
 DEFAULT_MAX_N = ROUNDING_N
-#: Safety factor on the level difference (see the module docstring).
+#: Safety factor on the difference of successive extrapolations: covers a sequence that
+#: converges by a factor ≥ 4/3 per level (the slowest rate a candidate may show).
 SAFETY = 3.0
-#: Plain level differences shrinking per doubling by a factor within these bounds count
-#: as asymptotic (order between 1 and ~2.6; 4 is pure second order).
-RATIO_MIN, RATIO_MAX = 2.0, 6.5
+#: A candidate's successive differences must shrink by at least this factor.
+CONVERGING = 4.0 / 3.0
+#: Exponent sets eliminated by the candidates (see the module docstring).
+CANDIDATES = ((2.0,), (2.0, 4.0), (4.0 / 3.0, 2.0), (4.0 / 3.0, 2.0, 8.0 / 3.0))
+#: Relative rounding floor added to every estimate (the levels' Newton residuals are
+#: ≤ 1e-12 and the extrapolation weights sum to ≤ ~10 in magnitude).
+ROUNDING_FLOOR = 1e-13
 #: Newton tolerance of every level (scaled residual), far below the estimates.
 LEVEL_NEWTON_TOL = 1e-12
 #: Names of the scalar observables, in the order of ``rel_error_estimate``.
@@ -99,14 +114,18 @@ class ControlledProfile:
     Attributes
     ----------
     profile : SteadyProfile
-        R₂ on the nodes of the 2N mesh (``status`` ``"converged"``, ``"tolerance-not-met"``,
-        ``"jammed"`` or a solver failure).
+        The extrapolated profile on the nodes of the window's coarsest level (``status``
+        ``"converged"``, ``"tolerance-not-met"``, ``"jammed"`` or a solver failure).
     rtol : float
     estimate : dict
         Relative error estimates of ``u_surface``, ``T_base``, ``Delta_base`` and
         ``profiles`` (max over the fields of max-norm difference over max-norm field).
     levels : list of int
-        The three N of the final triple.
+        N of the levels in the chosen window (all levels solved are in ``solved``).
+    scheme : str
+        The chosen candidate, e.g. ``"N^-2, N^-4"``, or ``"plain"``.
+    solved : list of int
+        N of every level solved.
     solves : int
         Total Newton solves (cost, in solves of increasing N).
     cost : int
@@ -119,6 +138,8 @@ class ControlledProfile:
     levels: list = field(default_factory=list)
     solves: int = 0
     cost: int = 0
+    scheme: str = ""
+    solved: list = field(default_factory=list)
 
     @property
     def met(self) -> bool:
@@ -139,39 +160,99 @@ def _level(theta_deg, H, params, N, initial):
     return amp
 
 
-def _richardson(coarse, fine):
-    """(4 X_fine − X_coarse)/3 on the coarse nodes, for arrays or scalars."""
-    return (4.0 * fine - coarse) / 3.0
+def _weights(exponents):
+    """c with Σ c_j = 1 and Σ c_j 2^(−j e) = 0 for each exponent e (levels j = 0 … m)."""
+    m = len(exponents)
+    j = np.arange(m + 1)
+    A = np.vstack([np.ones(m + 1)] + [2.0 ** (-j * e) for e in exponents])
+    rhs = np.zeros(m + 1)
+    rhs[0] = 1.0
+    return np.linalg.solve(A, rhs)
 
 
-def _estimate(profs):
-    """Estimates and R₂ from three profiles on N, 2N, 4N (see the module docstring)."""
-    x1, x2, x4 = (_scalars(p) for p in profs)
-    r1, r2 = _richardson(x1, x2), _richardson(x2, x4)
-    d12, d24 = np.abs(x2 - x1), np.abs(x4 - x2)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = d12 / d24
-    asymptotic = (ratio >= RATIO_MIN) & (ratio <= RATIO_MAX)
-    # An exact zero difference (both ≤ rounding) is asymptotic enough.
-    asymptotic |= (d12 == 0.0) & (d24 == 0.0)
-    spread = np.where(asymptotic, np.abs(r2 - r1), np.maximum(np.abs(r2 - r1), d24))
-    est = SAFETY * spread / np.abs(r2)
-    estimate = {name: float(v) for name, v in zip(SCALARS, est)}
+def _quantities(profs, first, last):
+    """Per level first … last: (scalars, fields on level ``first``'s nodes)."""
+    out = []
+    for k in range(first, last + 1):
+        p = profs[k]
+        stride = 2 ** (k - first)
+        out.append((_scalars(p), {name: getattr(p, name)[::stride] for name in FIELDS}))
+    return out
+
+
+def _extrapolate(profs, exponents, last):
+    """Y for the window of len(exponents) + 1 levels ending at ``last`` (on its first nodes)."""
+    c = _weights(exponents)
+    first = last - len(exponents)
+    q = _quantities(profs, first, last)
+    scalars = sum(cj * sj for cj, (sj, _) in zip(c, q))
+    fields = {name: sum(cj * fj[name] for cj, (_, fj) in zip(c, q)) for name in FIELDS}
+    return scalars, fields
+
+
+def _differences(a, b):
+    """Relative differences of two extrapolations (scalars, and max-norm per profile).
+
+    ``b`` is the finer one; its fields live on twice as many nodes as ``a``'s.
+    """
+    return _differences_strided(a, b, 2)
+
+
+def _plain(profs):
+    """The finest level and SAFETY × the larger of its last two level differences."""
+    K = len(profs) - 1
+    q = [(_scalars(profs[k]), {n: getattr(profs[k], n) for n in FIELDS}) for k in (K - 2, K - 1, K)]
+    d1 = _differences(q[0], q[1]) if K >= 2 else np.full(4, np.inf)
+    d2 = _differences(q[1], q[2]) if K >= 1 else np.full(4, np.inf)
+    return q[2], SAFETY * np.maximum(d1, d2) + ROUNDING_FLOOR, [profs[K].N]
+
+
+def _best(profs):
+    """(value, estimate array, window N list, scheme name) of the best qualifying candidate."""
+    K = len(profs) - 1
+    found = []
+    for exps in CANDIDATES:
+        m = len(exps)
+        if K < m + 2:
+            continue
+        y = [_extrapolate(profs, exps, k) for k in (K - 2, K - 1, K)]
+        older, newer = _differences(y[0], y[1]), _differences(y[1], y[2])
+        converging = (newer <= older / CONVERGING) | (newer <= ROUNDING_FLOOR)
+        if not np.any(converging):
+            continue
+        # A quantity whose differences did not shrink is charged both of them.
+        est = SAFETY * np.where(converging, newer, older + newer) + ROUNDING_FLOOR
+        name = ", ".join(f"N^-{e:.3g}" for e in exps)
+        found.append((float(np.max(est)), y[2], est, [profs[k].N for k in range(K - m, K + 1)],
+                      name, m))
+    if not found:
+        value, est, window = _plain(profs)
+        return value, est, window, "plain"
+    found.sort(key=lambda f: f[0])
+    _, value, est, window, name, m = found[0]
+    if len(found) > 1:
+        # Two models of the error that disagree by δ cannot both be within δ/2: the
+        # runner-up's distance bounds the chosen value's error from below, so the
+        # estimate is at least SAFETY times it (guards against a lucky small difference).
+        other = found[1]
+        coarse, fine = (other[1], value) if other[5] > m else (value, other[1])
+        stride = 2 ** abs(other[5] - m)
+        gap = _differences_strided(coarse, fine, stride)
+        est = np.maximum(est, SAFETY * gap + ROUNDING_FLOOR)
+    return value, est, window, name
+
+
+def _differences_strided(a, b, stride):
+    """As :func:`_differences`, ``b``'s fields on ``stride`` times as many nodes as ``a``'s."""
+    sa, fa = a
+    sb, fb = b
+    diff = list(np.abs(sb - sa) / np.abs(sb))
     worst = 0.0
-    fields_r2 = {}
     for name in FIELDS:
-        a, b, c = (getattr(p, name) for p in profs)
-        f_r1 = _richardson(a, b[::2])
-        f_r2 = _richardson(b, c[::2])
-        fields_r2[name] = f_r2
-        scale = float(np.max(np.abs(f_r2)))
+        scale = float(np.max(np.abs(fb[name])))
         if scale > 0:
-            pair = np.abs(f_r2[::2] - f_r1)
-            plain = np.abs(c[::4] - b[::2])
-            worst = max(worst, float(np.max(np.maximum(pair, plain if not np.all(asymptotic)
-                                                       else 0.0))) / scale)
-    estimate["profiles"] = SAFETY * worst
-    return estimate, fields_r2, r2, ratio
+            worst = max(worst, float(np.max(np.abs(fb[name][::stride] - fa[name]))) / scale)
+    return np.array(diff + [worst])
 
 
 def controlled_profile(theta_deg, H, params: STZParameters, rtol: float = DEFAULT_RTOL, *,
@@ -190,14 +271,14 @@ def controlled_profile(theta_deg, H, params: STZParameters, rtol: float = DEFAUL
     max_N : int
         Cost cap: the finest level's number of intervals.
     N_start : int
-        Coarsest first level.
+        Coarsest level.
 
     Returns
     -------
     ControlledProfile
         ``profile.status`` is ``"converged"`` when every estimate is ≤ rtol,
-        ``"tolerance-not-met"`` when the cap was reached first (the values and estimates
-        of the last triple are kept), ``"jammed"`` for H ≤ H_stop, or a solver failure.
+        ``"tolerance-not-met"`` when the cap was reached first (the best values and their
+        estimates are kept), ``"jammed"`` for H ≤ H_stop, or a solver failure.
     """
     rtol = check_rtol(rtol)
     max_N = check_max_n(max_N)
@@ -205,48 +286,43 @@ def controlled_profile(theta_deg, H, params: STZParameters, rtol: float = DEFAUL
     if H <= hstop:
         return ControlledProfile(steady_profile(theta_deg, H, params, N_start), rtol)
     N = max(4, min(int(N_start), max_N // 4))
-    amps = {}
-    solves = cost = 0
-    previous = None
-
-    def solve(n):
-        nonlocal solves, cost, previous
-        if n not in amps:
-            amp = _level(theta_deg, H, params, n, previous)
-            solves += 1
-            cost += n
-            amps[n] = amp
-            previous = amp
-        return amps[n]
-
+    profs, amps = [], []
+    cost = 0
     while True:
-        triple = [solve(N * k) for k in (1, 2, 4)]
-        bad = next((a for a in triple if not (a.converged and a.b > 0)), None)
-        if bad is not None:
-            prof = steady_profile(theta_deg, H, params, bad.N, mesh=bad.mesh,
-                                  match_threshold=True)
-            prof.status = bad.status if not bad.converged else "unresolved-threshold"
-            prof.message = f"level N = {bad.N}: {bad.message}"
-            return ControlledProfile(prof, rtol, {}, [N, 2 * N, 4 * N], solves, cost)
-        profs = [_profile_from_amplitude(a, params, hstop) for a in triple]
-        estimate, fields, _, ratio = _estimate(profs)
-        worst = max(estimate.values())
-        if worst <= rtol or 8 * N > max_N:
+        amp = _level(theta_deg, H, params, N, amps[-1] if amps else None)
+        amps.append(amp)
+        cost += N
+        if not (amp.converged and amp.b > 0):
+            prof = steady_profile(theta_deg, H, params, N, mesh=amp.mesh, match_threshold=True)
+            prof.status = amp.status if not amp.converged else "unresolved-threshold"
+            prof.message = f"level N = {N}: {amp.message}"
+            return ControlledProfile(prof, rtol, {}, [N], len(amps), cost, "",
+                                     [a.N for a in amps])
+        profs.append(_profile_from_amplitude(amp, params, hstop))
+        if len(profs) >= 3:
+            value, est, window, scheme = _best(profs)
+            if np.max(est) <= rtol or 2 * N > max_N:
+                break
+        if 2 * N > max_N:
+            value, est, window = _plain(profs)
+            scheme = "plain"
             break
-        # Doubling reuses two of the three levels, so a sequence of doublings costs
-        # about as much as one jump to the final triple, and it never overshoots by more
-        # than one level (the estimate's rate varies from N^(−4/3) to N^(−4)).
         N *= 2
-    base = profs[1]
+    estimate = {name: float(v) for name, v in zip((*SCALARS, "profiles"), est)}
+    base = next(p for p in profs if p.N == window[0])
+    scalars, fields = value
     for name, values in fields.items():
         setattr(base, name, values)
-    met = worst <= rtol
+    # Nodal extrapolation of u leaves u(0) = 0 exact; the scalars are the same numbers.
+    met = max(estimate.values()) <= rtol
     base.status = "converged" if met else "tolerance-not-met"
     shown = ", ".join(f"{k} {v:.2g}" for k, v in estimate.items())
-    base.message = (f"Richardson on N = {N}, {2 * N}, {4 * N}: estimated relative errors "
+    levels = "/".join(str(n) for n in window)
+    base.message = (f"{scheme} extrapolation on N = {levels}: estimated relative errors "
                     f"{shown} ({'≤' if met else '>'} rtol {rtol:g})")
-    base.iterations = sum(a.iterations for a in amps.values())
-    return ControlledProfile(base, rtol, estimate, [N, 2 * N, 4 * N], solves, cost)
+    base.iterations = sum(a.iterations for a in amps)
+    return ControlledProfile(base, rtol, estimate, window, len(amps), cost, scheme,
+                             [a.N for a in amps])
 
 
 # ------------------------------------------------------------------ --model auto
