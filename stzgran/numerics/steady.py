@@ -669,7 +669,7 @@ def _system_for(theta_deg, mesh: Mesh, params: STZParameters, sigma=None,
 
 #: Shift-invert iterations for the discrete principal eigenvectors (the shift, the exact
 #: eigenvalue, is O(h²) from the discrete one, so each iteration gains ~ a factor h²).
-_EIGEN_ITER = 4
+_EIGEN_ITER = 2
 
 
 def discrete_threshold_eigenvalue(op: KernelOperator, free) -> float:

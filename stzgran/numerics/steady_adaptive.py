@@ -82,6 +82,8 @@ ROUNDING_FLOOR = 1e-13
 LEVEL_NEWTON_TOL = 1e-12
 #: Names of the scalar observables, in the order of ``rel_error_estimate``.
 SCALARS = ("u_surface", "T_base", "Delta_base")
+#: Every estimate, in the order of the estimate arrays.
+CONTROLLED = (*SCALARS, "profiles")
 #: Fields extrapolated node by node.
 FIELDS = ("Delta", "T", "strain_rate", "omega", "u")
 
@@ -143,7 +145,7 @@ class ControlledProfile:
 
     @property
     def met(self) -> bool:
-        return bool(self.estimate) and all(v <= self.rtol for v in self.estimate.values())
+        return self.profile.status == "converged" and bool(self.estimate)
 
 
 def _scalars(prof: SteadyProfile) -> np.ndarray:
@@ -207,8 +209,9 @@ def _plain(profs):
     return q[2], SAFETY * np.maximum(d1, d2) + ROUNDING_FLOOR, [profs[K].N]
 
 
-def _best(profs):
-    """(value, estimate array, window N list, scheme name) of the best qualifying candidate."""
+def _best(profs, chosen=slice(None)):
+    """(value, estimate array, window N list, scheme name) of the best qualifying candidate
+    (best: the smallest largest estimate among the indices ``chosen``)."""
     K = len(profs) - 1
     found = []
     for exps in CANDIDATES:
@@ -223,7 +226,7 @@ def _best(profs):
         # A quantity whose differences did not shrink is charged both of them.
         est = SAFETY * np.where(converging, newer, older + newer) + ROUNDING_FLOOR
         name = ", ".join(f"N^-{e:.3g}" for e in exps)
-        found.append((float(np.max(est)), y[2], est, [profs[k].N for k in range(K - m, K + 1)],
+        found.append((float(np.max(est[chosen])), y[2], est, [profs[k].N for k in range(K - m, K + 1)],
                       name, m))
     if not found:
         value, est, window = _plain(profs)
@@ -256,7 +259,8 @@ def _differences_strided(a, b, stride):
 
 
 def controlled_profile(theta_deg, H, params: STZParameters, rtol: float = DEFAULT_RTOL, *,
-                       max_N: int = DEFAULT_MAX_N, N_start: int = N0) -> ControlledProfile:
+                       max_N: int = DEFAULT_MAX_N, N_start: int = N0,
+                       control: tuple = CONTROLLED) -> ControlledProfile:
     """Steady nonlocal profile with relative error ≤ rtol, or an honest estimate.
 
     Parameters
@@ -272,6 +276,10 @@ def controlled_profile(theta_deg, H, params: STZParameters, rtol: float = DEFAUL
         Cost cap: the finest level's number of intervals.
     N_start : int
         Coarsest level.
+    control : tuple of str
+        The estimates that must meet rtol (default all of ``CONTROLLED``; benchmarks
+        against a peer that reports only the scalars pass :data:`SCALARS`). Every
+        estimate is computed and reported either way; ``status`` follows ``control``.
 
     Returns
     -------
@@ -286,6 +294,7 @@ def controlled_profile(theta_deg, H, params: STZParameters, rtol: float = DEFAUL
     if H <= hstop:
         return ControlledProfile(steady_profile(theta_deg, H, params, N_start), rtol)
     N = max(4, min(int(N_start), max_N // 4))
+    chosen = np.array([CONTROLLED.index(name) for name in control])
     profs, amps = [], []
     cost = 0
     while True:
@@ -300,21 +309,21 @@ def controlled_profile(theta_deg, H, params: STZParameters, rtol: float = DEFAUL
                                      [a.N for a in amps])
         profs.append(_profile_from_amplitude(amp, params, hstop))
         if len(profs) >= 3:
-            value, est, window, scheme = _best(profs)
-            if np.max(est) <= rtol or 2 * N > max_N:
+            value, est, window, scheme = _best(profs, chosen)
+            if np.max(est[chosen]) <= rtol or 2 * N > max_N:
                 break
         if 2 * N > max_N:
             value, est, window = _plain(profs)
             scheme = "plain"
             break
         N *= 2
-    estimate = {name: float(v) for name, v in zip((*SCALARS, "profiles"), est)}
+    estimate = {name: float(v) for name, v in zip(CONTROLLED, est)}
     base = next(p for p in profs if p.N == window[0])
     scalars, fields = value
     for name, values in fields.items():
         setattr(base, name, values)
     # Nodal extrapolation of u leaves u(0) = 0 exact; the scalars are the same numbers.
-    met = max(estimate.values()) <= rtol
+    met = all(estimate[name] <= rtol for name in control)
     base.status = "converged" if met else "tolerance-not-met"
     shown = ", ".join(f"{k} {v:.2g}" for k, v in estimate.items())
     levels = "/".join(str(n) for n in window)
