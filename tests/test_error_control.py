@@ -70,7 +70,7 @@ def test_near_threshold_misses_rtol_honestly_under_a_small_cap():
     hs = hstop_exact(24.0, P)
     ctl = controlled_profile(24.0, (1 + 1e-7) * hs, P, 1e-6, max_N=256, N_start=32)
     assert ctl.profile.status == "tolerance-not-met" and not ctl.met
-    assert ctl.levels == [64, 128, 256]
+    assert ctl.solved == [32, 64, 128, 256]
     assert max(ctl.estimate.values()) > 1e-6
     assert "> rtol" in ctl.profile.message
 

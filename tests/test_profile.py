@@ -38,9 +38,10 @@ def test_default_command_writes_the_three_outputs(tmp_path):
         assert r["status"] == "converged" and r["model"] == "nonlocal" and r["rtol"] == 1e-6
         assert set(r["rel_error_estimate"]) == {"u_surface", "T_base", "Delta_base", "profiles"}
         assert all(0 < v <= 1e-6 for v in r["rel_error_estimate"].values())
-        N1, N2, N4 = r["grid"]["levels"]
-        assert N2 == 2 * N1 and N4 == 4 * N1 and r["N"] == N2
-        assert len(part) == r["grid"]["nodes_reported"] == N2 + 1
+        levels = r["grid"]["levels"]
+        assert len(levels) >= 2 and all(b == 2 * a for a, b in zip(levels, levels[1:]))
+        assert r["N"] == levels[0] and r["grid"]["intervals_solved"] >= sum(levels)
+        assert len(part) == r["grid"]["nodes_reported"] == levels[0] + 1
         assert part["y"].iloc[0] == 0 and part["y"].iloc[-1] == H
         np.testing.assert_allclose(part["y_over_H"], part["y"] / H)
         assert part["u"].iloc[0] == 0 and np.all(np.diff(part["u"]) >= 0)

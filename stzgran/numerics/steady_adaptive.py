@@ -48,9 +48,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from stzgran.errors import InputError
-from stzgran.numerics.mesh import make_mesh
+from stzgran.numerics.mesh import composite_mesh
 from stzgran.numerics.steady import (
-    SteadyProfile, _profile_from_amplitude, steady_amplitude, steady_profile,
+    SteadyProfile, _profile_from_amplitude, boundary_layer_length, steady_amplitude,
+    steady_profile,
 )
 from stzgran.parameters import STZParameters
 from stzgran.physics import hstop_exact
@@ -82,6 +83,8 @@ ROUNDING_FLOOR = 1e-13
 LEVEL_NEWTON_TOL = 1e-12
 #: Names of the scalar observables, in the order of ``rel_error_estimate``.
 SCALARS = ("u_surface", "T_base", "Delta_base")
+#: Width of the base refinement in boundary-layer lengths ℓ_bl (see _base_layer).
+BASE_LAYER_BLS = 2.0
 #: Every estimate, in the order of the estimate arrays.
 CONTROLLED = (*SCALARS, "profiles")
 #: Fields extrapolated node by node.
@@ -152,8 +155,22 @@ def _scalars(prof: SteadyProfile) -> np.ndarray:
     return np.array([prof.u[-1], prof.T[0], prof.Delta[0]])
 
 
+def _base_layer(theta_deg, params) -> float:
+    """Width λ of the composite mesh's base refinement: the kernel's 2ℓ, or ℓ_bl if wider.
+
+    Near the Coulomb angle the fields relax to the local solution over ℓ_bl ≫ ℓ
+    (:func:`stzgran.numerics.steady.boundary_layer_length`; 7.9 at 18° with the paper's
+    parameters), which a refinement of width 2ℓ leaves to the bulk spacing ~2H/N (measured
+    at 18°, H = 1.8e5: u(H) off by 8e-8 while successive extrapolations agreed to 5e-9).
+    """
+    from stzgran.numerics.mesh import BASE_LAYER_ELLS
+
+    lbl = boundary_layer_length(theta_deg, params)
+    return max(BASE_LAYER_ELLS * params.ell, BASE_LAYER_BLS * lbl if math.isfinite(lbl) else 0.0)
+
+
 def _level(theta_deg, H, params, N, initial):
-    mesh = make_mesh("composite", H, N, ell=params.ell)
+    mesh = composite_mesh(H, N, params.ell, base_layer=_base_layer(theta_deg, params))
     amp = steady_amplitude(theta_deg, H, params, mesh=mesh, tol=LEVEL_NEWTON_TOL,
                            initial=initial, match_threshold=True)
     if not amp.converged and initial is not None:
