@@ -1,15 +1,11 @@
 """The error-controlled profile solver: its estimate covers the actual error, it says when it
 misses rtol, and the threshold-matched scheme has the exact H_stop as discrete threshold.
 
-The reference is the scipy ``solve_bvp`` peer of benchmarks/profile_peer.py in y = H(1 − t²)
-at tol 1e-10 (a collocation method sharing no discretisation with the FE solver), started
-from the solver's own profile and scaled by its u(H) so that solve_bvp's mixed tolerance is
-relative (measured: agrees with its own tol 1e-9 run to ≤ 3e-12 at these heights).
+The reference is :func:`stzgran.reference.reference_profile` (spectral-element Nyström in
+y = H(1 − t²), 12 digits), which shares no discretisation with the FE solver.
 """
 
 import math
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -22,25 +18,22 @@ from stzgran.numerics.steady_adaptive import (
 )
 from stzgran.parameters import STZParameters
 from stzgran.physics import hstop_exact, kernel_principal_eigenvalue
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
-from profile_peer import peer_profile  # noqa: E402
+from stzgran.reference import reference_profile
 
 P = STZParameters()
 EXTREME = STZParameters(gamma=50.0, mu=0.2, ell=0.1)
 
 
 def reference(theta, H, params):
-    seed = steady.steady_profile(theta, H, params, 1000, match_threshold=True)
-    r = peer_profile(theta, H, params, 1e-10, nodes=201, scale=seed.u[-1],
-                     start=(seed.y, seed.omega, seed.u))
-    assert r["status"] == 0, r["message"]
-    return np.array([r["u_surface"], r["T_base"], r["Delta_base"]])
+    r = reference_profile(theta, H, params)
+    assert r.converged
+    return np.array([r.u_surface, r.T_base, r.Delta_base])
 
 
 @pytest.mark.parametrize("theta,ratio,params,rtol", [
-    (24.0, 1.5, P, 1e-6), (24.0, 5.0, P, 1e-8), (30.0, 20.0, P, 1e-6),
-    (45.0, 2.0, EXTREME, 1e-6), (60.0, 100.0, P, 1e-8),
+    (24.0, 1 + 1e-5, P, 1e-6), (24.0, 1.01, P, 1e-6), (24.0, 5.0, P, 1e-8),
+    (30.0, 20.0, P, 1e-6), (45.0, 2.0, EXTREME, 1e-6), (60.0, 100.0, P, 1e-8),
+    (18.0, 1e3, P, 1e-6),
 ])
 def test_estimate_covers_the_actual_error(theta, ratio, params, rtol):
     H = ratio * hstop_exact(theta, params)
