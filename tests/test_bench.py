@@ -47,7 +47,7 @@ def test_quick_run_writes_every_output_with_its_columns(quick_run):
     assert set(hs.method) == set(bench.METHODS)
     assert set(st.method) == set(bench.VERDICT_METHODS)
     assert set(wp[wp.study == "profile"].variant) == {"uniform", "graded", "composite",
-                                                      "picard-dense"}
+                                                      "picard-dense", "adaptive", "solve_bvp"}
     assert (wp.time_s > 0).all()
     # One straightforward baseline for the H_stop ratios; the profile's Picard rows too.
     assert wp[wp.study == "hstop"].baseline.sum() == 1
@@ -88,16 +88,22 @@ def test_reported_hstop_errors_are_real(quick_run):
 
 
 def test_reported_profile_error_is_real(quick_run):
+    from stzgran.reference import reference_profile
+
     _, wp, _, meta, _ = quick_run
     row = wp[(wp.study == "profile") & (wp.variant == "graded") & (wp.N == 100)].iloc[0]
     prof = steady_profile(row.theta_deg, row.H, PAPER, 100, mesh_kind="graded")
     assert prof.u[-1] == pytest.approx(row.value, rel=1e-12)
     ref = meta["results"]["profile_references"][f"H={row.H:g}"]
-    # The reference: Richardson of the composite mesh at (N, 2N), checked by the graded one.
-    assert ref["graded_check"] < 1e-7 and ref["fine_error"] < 1e-6
-    fine = steady_profile(row.theta_deg, row.H, PAPER, 2 * ref["N"], mesh_kind="composite")
-    assert abs(fine.u[-1] / ref["u"] - 1) == pytest.approx(ref["fine_error"], rel=1e-6)
+    # The reference is the independent solver, to its 12 digits.
+    assert ref["u"] == pytest.approx(reference_profile(row.theta_deg, row.H, PAPER).u_surface,
+                                     rel=1e-13)
+    assert ref["error_estimate"] < 1e-12
     assert abs(row.value / ref["u"] - 1) == pytest.approx(row.rel_error, rel=1e-9)
+    # The error-controlled ladder meets its rtol, and the peer's rows are there.
+    for _, r in wp[(wp.study == "profile") & (wp.variant == "adaptive")].iterrows():
+        assert r.ok and r.rel_error <= r.rel_error_estimate <= r.rtol
+    assert ((wp.study == "profile") & (wp.variant == "solve_bvp")).sum() >= 2
 
 
 def test_exact_verdicts_and_outcomes_are_consistent(quick_run):

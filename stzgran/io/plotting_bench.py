@@ -13,12 +13,12 @@ MAP_FIGSIZE = (14.0, 9.0)
 ERROR_FLOOR = 1e-16
 #: Colour of each method (matplotlib's default cycle, fixed so every figure agrees).
 METHOD_COLOURS = {"exact": "C0", "exact-bisection": "C9", "linear": "C1", "nonlinear": "C2",
-                  "fixed-point": "C3", "dynamic": "C4", "newton": "C2"}
+                  "fixed-point": "C3", "dynamic": "C4", "newton": "C2", "peer": "C5"}
 #: Line style of each ladder (variant).
 VARIANT_STYLES = {"richardson": "-", "raw": "--", "rtol": ":", "closed-form": "-",
                   "dense": "-", "dense-tau": "none", "fast-kernel": "-.", "horizon": "-",
                   "mesh": "--", "uniform": "--", "graded": ":", "composite": "-",
-                  "picard-dense": "-"}
+                  "picard-dense": "-", "adaptive": "-", "solve_bvp": "-."}
 #: Colour of each outcome on the stability map.
 OUTCOME_COLOURS = {"correct": "#b9dfb0", "wrong": "#d7191c", "undecided": "#fdae61",
                    "not-converged": "#2c7bb6", "blow-up": "#000000", "refused": "#9e9ac8"}

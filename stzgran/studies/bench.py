@@ -7,8 +7,9 @@ Three studies, all measured in one run on the same machine:
   error of H_stop against the closed form and the wall time of one evaluation
   (:func:`hstop_work_precision`);
 * **work-precision (profile)** — the steady profile solver's surface velocity u(H) on
-  uniform, graded and composite meshes and the fixed-point baseline, against a
-  Richardson-extrapolated fine solve (:func:`profile_work_precision`);
+  uniform, graded and composite meshes, the error-controlled solver over an rtol ladder,
+  the scipy solve_bvp peer over a tol ladder and the fixed-point baseline, against the
+  independent reference stzgran.reference (:func:`profile_work_precision`);
 * **stability** — each method's flow/jam verdict at single heights over a grid of θ and
   H/H_stop and over extreme parameter sets, against the exact verdict sign(A κ1(H) − 1),
   with status, iterations and time (:func:`stability_map`).
@@ -119,8 +120,8 @@ PROFILE_THETA = 24.0
 PROFILE_HEIGHTS = {"full": (5.0, 40.0), "quick": (10.0,)}
 #: Meshes of the profile solver compared.
 PROFILE_MESHES = ("uniform", "graded", "composite")
-#: The reference u(H): Richardson (4 u_2N − u_N)/3 of the composite mesh at N, 2N.
-PROFILE_REFERENCE_N = {"full": 25600, "quick": 3200}
+#: Tolerances of the profile study's error-controlled solver and solve_bvp peer ladders.
+PROFILE_TOLERANCES = (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10)
 
 
 # ------------------------------------------------------------------------- settings
@@ -429,68 +430,92 @@ def profile_ladders(quick: bool):
             + [("picard-dense", N) for N in (25, 50, 100, 200, 400, 800)])
 
 
-def profile_reference(theta: float, H: float, params: STZParameters, N: int) -> dict:
-    """u(H) by Richardson extrapolation of the composite mesh (N, 2N), with checks.
+def profile_reference(theta: float, H: float, params: STZParameters) -> dict:
+    """u(H) from the independent reference solver (stzgran.reference), with its estimate."""
+    from stzgran.reference import reference_profile
 
-    The composite mesh converges at order 2 (:mod:`stzgran.numerics.mesh`), so
-    (4 u_2N − u_N)/3 removes the leading term; |u_R − u_2N| estimates the raw fine
-    solve's error, and the graded mesh's own extrapolation from (N, 2N) is an independent
-    check of the reference (its difference is reported as ``graded_check``).
-    """
-    def u(kind, n):
-        prof = steady_profile(theta, H, params, n, mesh_kind=kind)
-        if prof.status != "converged":
-            raise SolverError(f"profile reference at N = {n} ({kind}) failed: {prof.message}",
-                              status=prof.status)
-        return float(prof.u[-1])
+    r = reference_profile(theta, H, params)
+    if not r.converged:
+        raise SolverError(f"profile reference at H = {H:g} did not converge "
+                          f"(estimate {r.error_estimate['u_surface']:.1g})", status=r.status)
+    return dict(u=r.u_surface, error_estimate=r.error_estimate["u_surface"],
+                kind="stzgran.reference (spectral-element Nyström, 12 digits)")
 
-    c1, c2 = u("composite", N), u("composite", 2 * N)
-    g1, g2 = u("graded", N), u("graded", 2 * N)
-    ref = (4 * c2 - c1) / 3
-    graded = (4 * g2 - g1) / 3
-    return dict(u=ref, fine_error=abs(c2 / ref - 1), graded_check=abs(graded / ref - 1),
-                N=N)
+
+def profile_tolerance_ladders(quick: bool):
+    """(variant, tolerance) pairs of the error-controlled solver and of the solve_bvp peer."""
+    tols = (1e-3, 1e-6) if quick else PROFILE_TOLERANCES
+    return [("adaptive", t) for t in tols] + [("solve_bvp", t) for t in tols]
 
 
 def profile_work_precision(params: STZParameters, quick: bool,
                            callback: Callable[[dict], None] | None = None):
-    """Rows of the profile study and the references used (one per height)."""
+    """Rows of the profile study and the references used (one per height).
+
+    Fixed-N ladders of the plain solver on three meshes and the Picard baseline, plus
+    tolerance ladders of the error-controlled solver (``adaptive``: rtol on u(H), T(0),
+    Δ(0); N is its finest level) and of the scipy solve_bvp peer (``solve_bvp``: its tol;
+    N is its final node count).
+    """
+    from stzgran.numerics.steady_adaptive import SCALARS, controlled_profile
+    from stzgran.peers import peer_profile
+
     mode = "quick" if quick else "full"
     rows, refs = [], {}
     for H in PROFILE_HEIGHTS[mode]:
-        ref = profile_reference(PROFILE_THETA, H, params, PROFILE_REFERENCE_N[mode])
+        ref = profile_reference(PROFILE_THETA, H, params)
         refs[H] = ref
-        for variant, N in profile_ladders(quick):
+        tasks = [(v, N, math.nan) for v, N in profile_ladders(quick)]
+        tasks += [(v, None, t) for v, t in profile_tolerance_ladders(quick)]
+        for variant, N, tol in tasks:
             if variant == "picard-dense":
                 def solve(N=N):
                     return solve_picard(PROFILE_THETA, H, params, N, mesh_kind="uniform",
                                         kernel="dense", tol=BASELINE_STEP_TOL,
                                         max_iter=BASELINE_MAX_ITER)
                 method = "fixed-point"
+            elif variant == "adaptive":
+                def solve(tol=tol):
+                    return controlled_profile(PROFILE_THETA, H, params, tol, control=SCALARS)
+                method = "newton"
+            elif variant == "solve_bvp":
+                def solve(tol=tol):
+                    return peer_profile(PROFILE_THETA, H, params, tol)
+                method = "peer"
             else:
                 def solve(N=N, kind=variant):
                     return steady_profile(PROFILE_THETA, H, params, N, mesh_kind=kind)
                 method = "newton"
             meas = timed(solve, mode)
-            prof = meas.value
-            u_h = float(prof.u[-1])
+            out = meas.value
+            if variant == "solve_bvp":
+                u_h, N = out["u_surface"], out["nodes"]
+                status = "converged" if out["status"] == 0 else f"solve_bvp-{out['status']}"
+                iterations, message, estimate = 0, out["message"], math.nan
+            else:
+                prof = out.profile if variant == "adaptive" else out
+                u_h, status = float(prof.u[-1]), prof.status
+                iterations, message = prof.iterations, prof.message
+                estimate = out.estimate["u_surface"] if variant == "adaptive" else math.nan
+                if variant == "adaptive":
+                    N = out.solved[-1]
             rows.append(dict(
                 study="profile", method=method, variant=variant,
                 label=f"profile {method} ({variant})", baseline=variant == "picard-dense",
-                theta_deg=PROFILE_THETA, H=H, N=N, rtol=math.nan, options="",
-                value=u_h, reference=ref["u"], reference_kind=(
-                    f"Richardson of the composite mesh (N = {ref['N']}, {2 * ref['N']})"),
-                rel_error=abs(u_h / ref["u"] - 1.0), rel_error_estimate=math.nan,
+                theta_deg=PROFILE_THETA, H=H, N=N, rtol=tol, options="",
+                value=u_h, reference=ref["u"], reference_kind=ref["kind"],
+                rel_error=abs(u_h / ref["u"] - 1.0), rel_error_estimate=estimate,
                 time_s=meas.seconds, cpu_s=meas.cpu_seconds, repeats=meas.repeats,
-                evaluations=1, iterations=prof.iterations, status=prof.status,
-                ok=prof.status == "converged", message=prof.message))
+                evaluations=1, iterations=iterations, status=status,
+                ok=status == "converged", message=message))
             if callback is not None:
                 callback(rows[-1])
     return rows, refs
 
 
 def count_profile_tasks(quick: bool) -> int:
-    return len(PROFILE_HEIGHTS["quick" if quick else "full"]) * len(profile_ladders(quick))
+    return len(PROFILE_HEIGHTS["quick" if quick else "full"]) * (
+        len(profile_ladders(quick)) + len(profile_tolerance_ladders(quick)))
 
 
 # -------------------------------------------------------------- cost scaling
@@ -1023,7 +1048,9 @@ def settings_description(params: STZParameters, quick: bool, methods) -> dict:
                      if c.method in methods],
         profile=dict(theta_deg=PROFILE_THETA, heights=list(PROFILE_HEIGHTS[mode]),
                      ladders=[dict(variant=v, N=n) for v, n in profile_ladders(quick)],
-                     reference_N=PROFILE_REFERENCE_N[mode]),
+                     tolerance_ladders=[dict(variant=v, tol=t)
+                                        for v, t in profile_tolerance_ladders(quick)],
+                     reference="stzgran.reference (12 digits)"),
         stability=dict(verdict_budget_s=VERDICT_BUDGET_S[mode],
                        ratios=list(QUICK_STABILITY_RATIOS if quick else STABILITY_RATIOS),
                        extreme_sets=list(_extreme_sets(quick)),
