@@ -5,15 +5,15 @@ Prints:
 1. solve time of one nonlocal profile (θ = 24°, H = 10, composite mesh) for N from 10^3
    to 10^5 (best of several runs), Newton iterations, and the fitted exponent of time
    against N (goal: ≤ 1.2);
-2. the compute time of the default command's four profiles (H = 5, 10, 20, 40 at N = 1000,
-   --model auto, including the one-off calibration of the local-model deviation) in
-   process (goal: well under 0.2 s), and the whole command's wall time in a fresh
+2. the compute time of the default command's four profiles (H = 5, 10, 20, 40, the
+   error-controlled solver at rtol 1e-6) in process (goal: well under 0.2 s), and the
+   whole command's wall time in a fresh
    interpreter next to the bare ``python -m stzgran --help`` import floor;
 3. the ratio to the straightforward baseline at equal accuracy: fixed-point (Picard)
    iteration with the dense O(N²) product-integration kernel on a uniform mesh, and, to
    separate the effects, Picard with the dense and with the O(N) kernel on the composite
    mesh. For each method the smallest N of a doubling ladder reaching the target relative
-   error of u(H) (against a composite N = 51200 reference) is timed.
+   error of u(H) (against stzgran.reference, 12 digits) is timed.
 
 Run from the repository root: ``python benchmarks/profile_speed.py`` (~1–2 min). The
 machine's BLAS thread count matters for the largest N (the banded LU is memory-bound):
@@ -36,6 +36,7 @@ sys.path.insert(0, str(ROOT))
 from stzgran.numerics import steady  # noqa: E402
 from stzgran.parameters import STZParameters  # noqa: E402
 from stzgran.physics import hstop_exact  # noqa: E402
+from stzgran.reference import reference_profile  # noqa: E402
 
 THETA = 24.0
 SCALING_H = 10.0
@@ -82,17 +83,18 @@ def scaling(params):
 
 
 def default_command(params):
+    from stzgran.numerics.steady_adaptive import DEFAULT_RTOL, controlled_profile
+
     def four():
-        return [steady.steady_profile(THETA, H, params, steady.DEFAULT_N, model="auto",
-                                      model_tol=1e-3) for H in DEFAULT_HEIGHTS]
+        return [controlled_profile(THETA, H, params, DEFAULT_RTOL) for H in DEFAULT_HEIGHTS]
 
     steady._deviation_constant.cache_clear()
     t0 = time.perf_counter()
     four()
     cold = time.perf_counter() - t0
     warm = statistics.median(best_time(four, 1)[0] for _ in range(15))
-    print(f"\n2. default command's four profiles (N = {steady.DEFAULT_N}, model auto): "
-          f"{1e3 * cold:.1f} ms first call (with the deviation calibration), "
+    print(f"\n2. default command's four profiles (error-controlled, rtol {DEFAULT_RTOL:g}): "
+          f"{1e3 * cold:.1f} ms first call, "
           f"{1e3 * warm:.1f} ms median afterwards (goal: well under "
           f"{1e3 * DEFAULT_GOAL_S:.0f} ms)")
 
@@ -135,7 +137,7 @@ def baselines(params):
     ratios = {}
     for H_label, target in TARGETS:
         H = 1.1 * hs if H_label == "1.1 H_stop" else H_label
-        ref = steady.steady_profile(THETA, H, params, 51200, tol=1e-13).u[-1]
+        ref = reference_profile(THETA, H, params).u_surface  # independent, 12 digits
         print(f"   H = {H_label} ({H:.5g}), target {target:g}:")
         base_time = None
         for name, solve in _methods().items():

@@ -69,9 +69,11 @@ N0 = 64
 ROUNDING_N = 16384
 #: Default cap on the finest level (the cost cap).
 DEFAULT_MAX_N = ROUNDING_N
-#: Safety factor on the difference of successive extrapolations: covers a sequence that
-#: converges by a factor ≥ 4/3 per level (the slowest rate a candidate may show).
-SAFETY = 3.0
+#: Safety factor on the difference of successive extrapolations. 3 covers a sequence that
+#: converges by a factor ≥ 4/3 per level (the slowest rate a candidate may show); with 3,
+#: benchmarks/error_control.py measured actual/estimate up to 0.85 (near H_stop, 18°), so
+#: 5 keeps a margin of about 2 on every case measured.
+SAFETY = 5.0
 #: A candidate's successive differences must shrink by at least this factor.
 CONVERGING = 4.0 / 3.0
 #: Exponent sets eliminated by the candidates (see the module docstring).
