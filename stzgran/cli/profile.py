@@ -44,12 +44,12 @@ def _heights(text):
 @click.option("--rtol", type=float, default=None, metavar="R",
               help="Relative tolerance of u(H), T(0), Δ(0) and the profiles (max-norm), "
                    "default 1e-6, at least 1e-12. Each height is solved on nested meshes "
-                   "N, 2N, 4N, Richardson-extrapolated, with an a-posteriori error estimate; "
-                   "N doubles until the estimate meets R or --max-N is reached (then status "
-                   "tolerance-not-met, exit 1, files written and marked).")
+                   "N, 2N, 4N, … and extrapolated, with an a-posteriori error estimate; "
+                   "levels are added until the estimate meets R or --max-N is reached "
+                   "(then status tolerance-not-met, exit 1, files written and marked).")
 @click.option("--N", "N", type=int, default=None, metavar="INT",
-              help="Coarsest level N of the first triple N, 2N, 4N (default 128); the "
-                   "accuracy comes from --rtol, not from N.")
+              help="Coarsest level of the nested meshes (default 64); the accuracy comes "
+                   "from --rtol, not from N.")
 @click.option("--max-N", "max_N", type=int, default=None, metavar="INT",
               help="Cost cap: intervals of the finest level (default and largest 16384: "
                    "beyond it rounding errors grow with N).")
@@ -72,8 +72,8 @@ def profile(theta, heights, rtol, N, max_N, model, quiet, params, out_dir):
 
     Writes profile.csv (long format: one row per height and node, columns theta_deg, H,
     y, y_over_H, Delta, T, strain_rate, omega, u, model, status), profile.png (Δ, T, u
-    against y/H) and profile.json (sidecar with per-height status, iterations, residual,
-    N and model). ρg = 1, u(0) = 0, du/dy = 2 ε̇.
+    against y/H) and profile.json (sidecar with per-height status, model, rtol,
+    rel_error_estimate and grid). ρg = 1, u(0) = 0, du/dy = 2 ε̇.
 
     Example: stzgran profile --theta 24 --H 5,10,20,40
     """

@@ -64,8 +64,8 @@ DEFAULT_RTOL = 1e-6
 #: Coarsest level N (levels 64 … 512 cost about one solve at N = 1000).
 N0 = 64
 #: Finest level, in intervals, beyond which rounding dominates the discretisation error
-#: (measured: differences between levels stop shrinking beyond N ≈ 4000–16000 at
-#: 1.0001–1.5 H_stop); the largest accepted cap.
+#: (measured at 24°: level differences stop shrinking between N = 8192 and 16384 at
+#: 1.0001 H_stop, and beyond 16384 at 1.01–1.5 H_stop); the largest accepted cap.
 ROUNDING_N = 16384
 #: Default cap on the finest level (the cost cap).
 DEFAULT_MAX_N = ROUNDING_N
