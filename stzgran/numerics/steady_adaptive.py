@@ -34,8 +34,10 @@ qualifies, the finest plain level is reported with SAFETY times the larger of it
 level differences.
 
 Adaptivity: levels are added one doubling at a time (every earlier level is reused) until
-the estimate meets rtol, or until the next level would exceed ``max_N`` (the cost cap;
-beyond :data:`ROUNDING_N` rounding spoils the finest levels, so larger caps are refused).
+the estimate meets rtol, until the next level would exceed ``max_N`` (the cost cap;
+beyond :data:`ROUNDING_N` rounding spoils the finest levels, so larger caps are refused),
+or until a new level makes the estimate grow by ROUNDING_GROWTH (rounding reached earlier,
+as for thin layers near H_stop); the smallest estimate seen is reported.
 The profiles are reported on the nodes of the coarsest level of the chosen window.
 """
 
@@ -78,6 +80,9 @@ SAFETY = 5.0
 CONVERGING = 4.0 / 3.0
 #: Exponent sets eliminated by the candidates (see the module docstring).
 CANDIDATES = ((2.0,), (2.0, 4.0), (4.0 / 3.0, 2.0), (4.0 / 3.0, 2.0, 8.0 / 3.0))
+#: A level whose best estimate exceeds the best one seen by this factor marks the
+#: rounding floor: refinement stops there.
+ROUNDING_GROWTH = 4.0
 #: Relative rounding floor added to every estimate (the levels' Newton residuals are
 #: ≤ 1e-12 and the extrapolation weights sum to ≤ ~10 in magnitude).
 ROUNDING_FLOOR = 1e-13
@@ -315,6 +320,7 @@ def controlled_profile(theta_deg, H, params: STZParameters, rtol: float = DEFAUL
     N = max(4, min(int(N_start), max_N // 4))
     chosen = np.array([CONTROLLED.index(name) for name in control])
     profs, amps = [], []
+    best, best_worst, stopped = None, math.inf, ""
     cost = 0
     while True:
         amp = _level(theta_deg, H, params, N, amps[-1] if amps else None)
@@ -328,14 +334,24 @@ def controlled_profile(theta_deg, H, params: STZParameters, rtol: float = DEFAUL
                                      [a.N for a in amps])
         profs.append(_profile_from_amplitude(amp, params, hstop))
         if len(profs) >= 3:
-            value, est, window, scheme = _best(profs, chosen)
-            if np.max(est[chosen]) <= rtol or 2 * N > max_N:
+            result = _best(profs, chosen)
+            worst = float(np.max(result[1][chosen]))
+            if best is None or worst < best_worst:
+                best, best_worst = result, worst
+            elif worst > ROUNDING_GROWTH * best_worst:
+                # The new level made the estimate grow: rounding has taken over (thin or
+                # near-threshold layers reach it below ROUNDING_N), so finer levels cannot
+                # help; the best estimate seen is kept.
+                stopped = f"; the estimate grew at N = {N} (rounding), so no finer level"
+                break
+            if best_worst <= rtol:
                 break
         if 2 * N > max_N:
-            value, est, window = _plain(profs)
-            scheme = "plain"
+            if best is None:
+                best = (*_plain(profs), "plain")
             break
         N *= 2
+    value, est, window, scheme = best
     estimate = {name: float(v) for name, v in zip(CONTROLLED, est)}
     base = next(p for p in profs if p.N == window[0])
     scalars, fields = value
@@ -347,7 +363,7 @@ def controlled_profile(theta_deg, H, params: STZParameters, rtol: float = DEFAUL
     shown = ", ".join(f"{k} {v:.2g}" for k, v in estimate.items())
     levels = "/".join(str(n) for n in window)
     base.message = (f"{scheme} extrapolation on N = {levels}: estimated relative errors "
-                    f"{shown} ({'≤' if met else '>'} rtol {rtol:g})")
+                    f"{shown} ({'≤' if met else '>'} rtol {rtol:g}){stopped}")
     base.iterations = sum(a.iterations for a in amps)
     return ControlledProfile(base, rtol, estimate, window, len(amps), cost, scheme,
                              [a.N for a in amps])
