@@ -7,8 +7,8 @@ intervals. The composite mesh is a smooth map of a uniform parameter s, so the n
 level k are every other node of level k + 1, and nodal values have an error expansion in
 powers of h ∝ 1/N:
 
-* away from H_stop, X_N = X + c₂ N⁻² + c₄ N⁻⁴ + … (measured: extrapolating both terms
-  leaves 1e-15 at 20 H_stop);
+* away from H_stop, X_N = X + c₂ N⁻² + c₃ N⁻³ + c₄ N⁻⁴ + … (measured: extrapolating N⁻²
+  and N⁻⁴ leaves 1e-15 at 20 H_stop; at 2.9 H_stop an N⁻³ term is visible);
 * close to H_stop the surface correction ∝ b (H − y)^(−1/3), cut off at H − y ~ b³ (far
   below the last cell), adds a N^(−4/3) term (measured: level differences shrink by
   2^(4/3) = 2.52 per doubling at 1.0001 H_stop).
@@ -79,7 +79,8 @@ SAFETY = 5.0
 #: A candidate's successive differences must shrink by at least this factor.
 CONVERGING = 4.0 / 3.0
 #: Exponent sets eliminated by the candidates (see the module docstring).
-CANDIDATES = ((2.0,), (2.0, 4.0), (4.0 / 3.0, 2.0), (4.0 / 3.0, 2.0, 8.0 / 3.0))
+CANDIDATES = ((2.0,), (2.0, 4.0), (2.0, 3.0), (2.0, 3.0, 4.0), (4.0 / 3.0, 2.0),
+              (4.0 / 3.0, 2.0, 8.0 / 3.0))
 #: A level whose best estimate exceeds the best one seen by this factor marks the
 #: rounding floor: refinement stops there.
 ROUNDING_GROWTH = 4.0
