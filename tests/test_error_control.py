@@ -68,6 +68,11 @@ def test_near_threshold_misses_rtol_honestly_under_a_small_cap():
     assert ctl.solved == [32, 64, 128, 256]
     assert max(ctl.estimate.values()) > 1e-6
     assert "> rtol" in ctl.profile.message
+    # Missed, but still honest: the estimate covers the actual error.
+    p = ctl.profile
+    actual = np.abs(np.array([p.u[-1], p.T[0], p.Delta[0]])
+                    / reference(24.0, (1 + 1e-7) * hs, P) - 1)
+    assert np.all(actual <= [ctl.estimate[k] for k in ("u_surface", "T_base", "Delta_base")])
 
 
 def test_auto_never_certifies_the_closed_form_when_base_values_miss_rtol():
