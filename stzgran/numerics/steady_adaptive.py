@@ -19,9 +19,12 @@ Each candidate is a set of exponents (:data:`CANDIDATES`); on a window of consec
 levels it eliminates them (Richardson's linear combination), giving a sequence Y_k of
 extrapolated values, one per window ending at level k. The estimate of Y_k is
 
-    E = SAFETY · |Y_k − Y_{k−1}| / |Y_k|   (+ ROUNDING_FLOOR),
+    E = SAFETY · max(|Y_k − Y_{k−1}|, |Y_{k−1} − Y_{k−2}| / MAX_RATE) / |Y_k|   (+ floor),
 
-which bounds the error of Y_{k−1} when the sequence converges; Y_k is reported. A
+which bounds the error of Y_{k−1} when the sequence converges (MAX_RATE = 16 stops a
+stall of the sequence from passing for convergence); Y_k is reported. The floor adds
+ROUNDING_FLOOR and 1.5 · 1e-14/(G κ1(H) − 1), the rounding of the gain defect that every
+level shares (it dominates within ~1e-6 of H_stop). A
 quantity's sequence counts as converging when |Y_k − Y_{k−1}| ≤ |Y_{k−1} − Y_{k−2}| /
 CONVERGING (one level more); a quantity that is not is charged SAFETY times the sum of
 both differences, a candidate with no converging quantity is dropped, and the one with the
@@ -81,6 +84,11 @@ CONVERGING = 4.0 / 3.0
 #: Exponent sets eliminated by the candidates (see the module docstring).
 CANDIDATES = ((2.0,), (2.0, 4.0), (2.0, 3.0), (2.0, 3.0, 4.0), (4.0 / 3.0, 2.0),
               (4.0 / 3.0, 2.0, 8.0 / 3.0))
+#: Largest rate (per doubling) at which a candidate's differences are taken to shrink.
+MAX_RATE = 16.0
+#: Relative rounding error of the gain defect G κ1(H) − 1 computed in double precision
+#: (κ1 by brentq to 4 eps, G = γζ s/c to a few eps; ×10 margin).
+DEFECT_ROUNDING = 1e-14
 #: A level whose best estimate exceeds the best one seen by this factor marks the
 #: rounding floor: refinement stops there.
 ROUNDING_GROWTH = 4.0
@@ -187,6 +195,21 @@ def _level(theta_deg, H, params, N, initial):
     return amp
 
 
+def _defect_floor(theta_deg, H, params) -> float:
+    """Rounding floor of u(H) from the gain defect, 1.5 · DEFECT_ROUNDING / (G κ1(H) − 1).
+
+    b ∝ G κ1 − 1 near H_stop and u ∝ b^{3/2}: a rounding δ in G κ1 is a relative error
+    1.5 δ/(G κ1 − 1) in u(H), the same at every level, so no level difference shows it
+    (measured at 1 + 1e-6 H_stop, 20°, γ = 5, μ = 2, ℓ = 2: 1.6e-9 against the reference
+    while the levels agreed to 1e-11).
+    """
+    from stzgran.physics import kernel_principal_eigenvalue, linear_gain, stress_ratio
+
+    defect = float(linear_gain(stress_ratio(theta_deg), params)) \
+        * kernel_principal_eigenvalue(H, params.ell) - 1.0
+    return 1.5 * DEFECT_ROUNDING / defect if defect > 0 else math.inf
+
+
 def _weights(exponents):
     """c with Σ c_j = 1 and Σ c_j 2^(−j e) = 0 for each exponent e (levels j = 0 … m)."""
     m = len(exponents)
@@ -234,7 +257,7 @@ def _plain(profs):
     return q[2], SAFETY * np.maximum(d1, d2) + ROUNDING_FLOOR, [profs[K].N]
 
 
-def _best(profs, chosen=slice(None)):
+def _best(profs, chosen=slice(None), floor=ROUNDING_FLOOR):
     """(value, estimate array, window N list, scheme name) of the best qualifying candidate
     (best: the smallest largest estimate among the indices ``chosen``)."""
     K = len(profs) - 1
@@ -248,14 +271,18 @@ def _best(profs, chosen=slice(None)):
         converging = (newer <= older / CONVERGING) | (newer <= ROUNDING_FLOOR)
         if not np.any(converging):
             continue
-        # A quantity whose differences did not shrink is charged both of them.
-        est = SAFETY * np.where(converging, newer, older + newer) + ROUNDING_FLOOR
+        # A quantity whose differences did not shrink is charged both of them; one whose
+        # difference fell faster than MAX_RATE (a stall of the sequence, not convergence:
+        # measured at 2 H_stop, 20°, γ = 5, μ = 2, ℓ = 2, a drop of 250× with the error
+        # 7× the new difference) is charged older / MAX_RATE.
+        spread = np.where(converging, np.maximum(newer, older / MAX_RATE), older + newer)
+        est = SAFETY * spread + floor
         name = ", ".join(f"N^-{e:.3g}" for e in exps)
         found.append((float(np.max(est[chosen])), y[2], est, [profs[k].N for k in range(K - m, K + 1)],
                       name, m))
     if not found:
         value, est, window = _plain(profs)
-        return value, est, window, "plain"
+        return value, est + floor, window, "plain"
     found.sort(key=lambda f: f[0])
     _, value, est, window, name, m = found[0]
     if len(found) > 1:
@@ -266,7 +293,7 @@ def _best(profs, chosen=slice(None)):
         coarse, fine = (other[1], value) if other[5] > m else (value, other[1])
         stride = 2 ** abs(other[5] - m)
         gap = _differences_strided(coarse, fine, stride)
-        est = np.maximum(est, SAFETY * gap + ROUNDING_FLOOR)
+        est = np.maximum(est, SAFETY * gap + floor)
     return value, est, window, name
 
 
@@ -322,6 +349,7 @@ def controlled_profile(theta_deg, H, params: STZParameters, rtol: float = DEFAUL
     chosen = np.array([CONTROLLED.index(name) for name in control])
     profs, amps = [], []
     best, best_worst, stopped = None, math.inf, ""
+    floor = ROUNDING_FLOOR + _defect_floor(theta_deg, H, params)
     cost = 0
     while True:
         amp = _level(theta_deg, H, params, N, amps[-1] if amps else None)
@@ -335,7 +363,7 @@ def controlled_profile(theta_deg, H, params: STZParameters, rtol: float = DEFAUL
                                      [a.N for a in amps])
         profs.append(_profile_from_amplitude(amp, params, hstop))
         if len(profs) >= 3:
-            result = _best(profs, chosen)
+            result = _best(profs, chosen, floor)
             worst = float(np.max(result[1][chosen]))
             if best is None or worst < best_worst:
                 best, best_worst = result, worst
@@ -349,7 +377,8 @@ def controlled_profile(theta_deg, H, params: STZParameters, rtol: float = DEFAUL
                 break
         if 2 * N > max_N:
             if best is None:
-                best = (*_plain(profs), "plain")
+                value, est, window = _plain(profs)
+                best = (value, est + floor, window, "plain")
             break
         N *= 2
     value, est, window, scheme = best
