@@ -13,9 +13,8 @@ import pytest
 from stzgran.errors import InputError
 from stzgran.numerics import steady
 from stzgran.numerics.mesh import make_mesh
-from stzgran.numerics.steady_adaptive import (
-    check_rtol, controlled_profile, local_model_deviation_estimate,
-)
+from stzgran.numerics.local_model import local_model_deviation_estimate
+from stzgran.numerics.steady_adaptive import check_rtol, controlled_profile
 from stzgran.parameters import STZParameters
 from stzgran.physics import hstop_exact, kernel_principal_eigenvalue
 from stzgran.reference import reference_profile

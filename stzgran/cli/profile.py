@@ -149,7 +149,9 @@ def _solve(theta, H, params, rtol, N, max_N, model):
 
     deviation = math.nan
     if model == "auto":
-        deviation = adaptive.local_model_deviation_estimate(theta, H, params)
+        from stzgran.numerics.local_model import local_model_deviation_estimate
+
+        deviation = local_model_deviation_estimate(theta, H, params)
         model = "local" if deviation <= rtol else "nonlocal"
     if model == "local":
         prof = steady.steady_profile(theta, H, params, 4 * N, model="local")
