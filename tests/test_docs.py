@@ -105,9 +105,10 @@ def test_bench_docs_list_every_column_and_variant():
     for column in STABILITY_COLUMNS:
         assert column in st, column
     variants = {c.variant for c in bench.hstop_cases(quick=False)} | set(bench.PROFILE_LADDERS)
+    variants |= {v for v, _ in bench.profile_tolerance_ladders(quick=False)}
     variants |= {"eigen-solve", "newton-solve", "fast-kernel-apply", "dense-kernel-apply"}
-    listed = set(re.findall(r"`([a-z-]+)`", wp[wp.index("`variant`"):wp.index("`label`")]))
-    assert listed - {"variant"} == variants
+    listed = set(re.findall(r"`([a-z_-]+)`", wp[wp.index("`variant`"):wp.index("`label`")]))
+    assert listed - {"variant", "rel_error_estimate"} == variants  # a column named in passing
     # And no column the CSV lacks: every other `name` quoted in the entry is a study
     # or a variant.
     named = set(re.findall(r"`([a-z_-]+)`", wp))

@@ -46,15 +46,14 @@ def test_nonlinear_estimate_covers_its_error_at_89_8_degrees(p):
     assert res.rel_error_estimate < max(100 * err, 1e-6)
 
 
-def test_noise_probe_measures_the_predicate_noise_at_a_steep_slope():
-    # Measured σ of b_R residuals over 201 heights at 89.8° (paper, N = 500): 6.7e-8 of H;
-    # at 24° it is ~1e-11. The probe's 12-point estimate must land near each.
-    steep = nt.NonlinearPredicate(89.8, PAPER, 500)
-    _, noise_steep = steep.probe(reference(89.8, PAPER))
-    assert 1.5e-8 < noise_steep < 3e-7
-    mild = nt.NonlinearPredicate(24.0, PAPER, 500)
-    _, noise_mild = mild.probe(reference(24.0, PAPER))
-    assert noise_mild < 1e-9
+def test_noise_probe_finds_no_rounding_noise_at_a_steep_slope():
+    # With the kernel residual summed as differences ℓ²Δψ/h (steady.py), the predicate's
+    # rounding noise no longer grows like N²·ℓ/H: measured 6.9e-13 of H at 89.8° and
+    # 9.2e-13 at 24° (paper, N = 500), where the old form gave 6.7e-8 at 89.8°.
+    for theta in (89.8, 24.0):
+        predicate = nt.NonlinearPredicate(theta, PAPER, 500)
+        _, noise = predicate.probe(reference(theta, PAPER))
+        assert noise < 1e-11, (theta, noise)
 
 
 @pytest.mark.parametrize("p", [PAPER, STEEP_SET, PAPER.with_(mu=0.02), PAPER.with_(ell=1e3)],

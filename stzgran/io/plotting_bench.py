@@ -15,18 +15,18 @@ ERROR_FLOOR = 1e-16
 #: colour per method, none shared: the profile solver's Newton is not the H_stop
 #: method "nonlinear").
 METHOD_COLOURS = {"exact": "C0", "exact-bisection": "C9", "linear": "C1", "nonlinear": "C2",
-                  "fixed-point": "C3", "dynamic": "C4", "newton": "C6"}
+                  "fixed-point": "C3", "dynamic": "C4", "newton": "C6", "peer": "C5"}
 #: Line style of each ladder (variant).
 VARIANT_STYLES = {"richardson": "-", "raw": "--", "rtol": ":", "closed-form": "-",
                   "dense": "-", "dense-tau": "none", "fast-kernel": "-.", "horizon": "-",
                   "mesh": "--", "uniform": "--", "graded": ":", "composite": "-",
-                  "picard-dense": "-"}
+                  "picard-dense": "-", "adaptive": "-", "solve_bvp": "-."}
 #: Marker of each ladder, so that two ladders of one method differ in marker as well as
 #: in line style (docs/figures.md).
 VARIANT_MARKERS = {"richardson": "o", "raw": "s", "rtol": "^", "closed-form": "D",
                    "dense": "v", "dense-tau": "x", "fast-kernel": "P", "horizon": "h",
                    "mesh": "<", "uniform": "s", "graded": "^", "composite": "o",
-                   "picard-dense": "v"}
+                   "picard-dense": "v", "adaptive": "*", "solve_bvp": "d"}
 #: Most labelled ticks on a log axis of the work-precision panels (quick runs span few
 #: decades, and matplotlib's minor labels then collide).
 MAX_LOG_TICKS = 6
