@@ -74,7 +74,8 @@ def _cases():
         if os.geteuid() == 0:
             subprocess.run(["mount", "-t", "tmpfs", "-o", "ro,size=64k", "tmpfs", str(ro)],
                            capture_output=True)
-        ro.chmod(0o555)
+        if not os.path.ismount(ro):
+            ro.chmod(0o555)
 
     # --- the reproduced tracebacks -----------------------------------------------------
     add(["profile", "--theta", "89.99", "--H", "5"])
