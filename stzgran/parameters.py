@@ -103,5 +103,31 @@ class STZParameters:
         return asdict(self)
 
 
+#: Usable range of every parameter given on the command line or in a config file (the
+#: library itself takes any finite positive value). The model's scales are products of
+#: a few parameters (T ~ σ E0 K/α, ε̇ ~ (E0 K)^{3/2}/√α, relaxation times ε0/(γ ω) and
+#: 1/(α √T)); the time integrator resolves them all at once, and beyond ~1e±8 the ratio
+#: of its fastest to its slowest time scale approaches 1/ε_machine. Measured with
+#: ``stzgran evolve`` (θ = 24°, H = 1.5): γ = 1e8, ε0 = 1e-8, E0 = 1e8, α = 1e8 run in
+#: 48–923 steps; γ = 1e308 and ε0 = 1e-300 make the BDF Newton matrix exactly singular,
+#: μ = 1e-300 underflows the temperature scale to 0.
+USABLE_RANGE = (1e-8, 1e8)
+
+
+def check_usable(params: STZParameters, source: str = "") -> STZParameters:
+    """``params`` if every value lies in :data:`USABLE_RANGE`, else an InputError naming
+    the first that does not (``source``, e.g. a config file, is named in the message)."""
+    lo, hi = USABLE_RANGE
+    for name in STZParameters.names():
+        value = getattr(params, name)
+        if not lo <= value <= hi:
+            where = f" ({source})" if source else ""
+            raise InputError(
+                f"parameter {name} = {value:g}{where} is outside the usable range "
+                f"{lo:g} … {hi:g}: beyond it the model's rates and time scales leave double "
+                "precision; give a value in that range")
+    return params
+
+
 #: The paper's parameter set (Lemaître 2002, Fig. 1(d)).
 PAPER_PARAMETERS = STZParameters()

@@ -46,6 +46,43 @@ _COULOMB_XTOL = 1e-15
 _COULOMB_RTOL = 4 * np.finfo(float).eps
 #: log of the largest double: results above it overflow.
 _LOG_FLOAT_MAX = math.log(np.finfo(float).max)
+#: Largest μ tan θ any solver accepts (the one home of this limit). The rates grow as
+#: cosh(μζ) and the strain rate as cosh(μζ)^{3/2}: cosh itself is finite up to μζ ≈ 710,
+#: but the products the solvers form overflow well before. Measured by ``stzgran bench``
+#: (θ = 60°, H = 2 H_stop): the time integrator overflows in its kernel residual at
+#: μζ = 250, 300, 340 and crashes in the BDF factorisation at 346 (at 129 and 200 it stops
+#: with a reported step-size failure); the steady solver's ε̇ ~ cosh(μζ)^{3/2} stays
+#: below ~1e195, and its squares in diagnostics finite, up to 300. One limit for all
+#: commands, the strictest: 200.
+MAX_MU_ZETA = 200.0
+
+
+def check_rates(theta_deg, params: STZParameters) -> float:
+    """μ tan θ if the model's rates stay inside double precision there, else an InputError
+    that states the usable range (see :data:`MAX_MU_ZETA`).
+
+    Parameters
+    ----------
+    theta_deg : float or array_like
+        Inclination(s) in degrees, each in (0°, 90°).
+    params : STZParameters
+
+    Returns
+    -------
+    float
+        The largest μ tan θ among the angles.
+    """
+    theta = np.atleast_1d(check_angle(theta_deg))
+    worst = float(theta.max())
+    mz = params.mu * math.tan(math.radians(worst))
+    if not mz <= MAX_MU_ZETA:
+        steepest = math.degrees(math.atan(MAX_MU_ZETA / params.mu))
+        raise InputError(
+            f"μ tan θ = {mz:.4g} (μ = {params.mu:g}, θ = {worst:.10g}°) is too large: above "
+            f"{MAX_MU_ZETA:g} the rates ∝ cosh(μ tan θ)^(3/2) overflow double "
+            f"precision; use θ ≤ {steepest:.6g}° with this μ, or μ ≤ "
+            f"{MAX_MU_ZETA / math.tan(math.radians(worst)):.4g} at this angle")
+    return mz
 
 
 def check_angle(theta_deg):
@@ -154,6 +191,7 @@ class ShearCellState:
 def shear_cell(theta_deg: float, params: STZParameters) -> ShearCellState:
     """Closed-form steady state of the uniform shear cell (scene 1) at ζ = tan θ."""
     zeta = float(stress_ratio(theta_deg))
+    check_rates(theta_deg, params)
     phi = coulomb_angle(params)
     K = float(bagnold_coefficient(zeta, params))
     flows = bool(float(linear_gain(zeta, params)) > 1.0)
@@ -163,8 +201,9 @@ def shear_cell(theta_deg: float, params: STZParameters) -> ShearCellState:
     log_rate = 1.5 * math.log(params.E0 * K) - 0.5 * math.log(params.alpha) if K > 0 else 0.0
     if not math.isfinite(K) or log_rate > _LOG_FLOAT_MAX:
         raise InputError(
-            f"μ tan θ = {params.mu * zeta:.4g} is too large: the rates overflow double "
-            "precision; use a smaller μ or angle"
+            f"the strain rate (E0 K)^(3/2)/√α overflows double precision at θ = "
+            f"{theta_deg:g}° (E0 = {params.E0:g}, α = {params.alpha:g}); use a smaller E0 "
+            "or a larger α"
         )
     return ShearCellState(
         float(theta_deg), zeta, phi, True, 1.0 / (params.gamma * zeta),

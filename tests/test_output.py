@@ -15,7 +15,8 @@ def test_commit_writes_all_files(tmp_path):
     with OutputSet(out) as stage:
         stage.write_text("a.txt", "hello")
         stage.write_json("b.json", {"x": math.inf, "y": [1.0, math.nan]})
-        assert not out.exists()
+        # Staged in a hidden folder inside the destination: nothing visible yet.
+        assert [p.name for p in out.iterdir() if not p.name.startswith(".")] == []
     assert sorted(p.name for p in out.iterdir()) == ["a.txt", "b.json"]
     assert json.loads((out / "b.json").read_text()) == {"x": "inf", "y": [1.0, "nan"]}
     assert stage.written == [out / "a.txt", out / "b.json"]

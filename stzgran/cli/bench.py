@@ -2,12 +2,15 @@
 
 import click
 
-from stzgran.cli.common import (Timer, out_option, parameter_options, progress, quiet_option,
-                                report_written)
+from stzgran.cli.common import (Timer, max_seconds_option, note_progress, out_option,
+                                parameter_options, progress, quiet_option, report_written)
 
 #: Methods benchmarked (kept equal to stzgran.studies.bench.METHODS by a test; listed here
 #: so that --help does not import numpy).
 ALL_METHODS = ("exact", "exact-bisection", "linear", "nonlinear", "fixed-point", "dynamic")
+#: Default wall-time budget (seconds): the full run takes ≈ 5 min on an idle machine; an
+#: hour leaves room for a loaded one.
+DEFAULT_MAX_SECONDS = 3600.0
 #: Columns of work_precision.csv, in order.
 WP_COLUMNS = ["study", "method", "variant", "label", "baseline", "theta_deg", "H", "N", "rtol",
               "options", "value", "reference", "rel_error", "rel_error_estimate", "time_s",
@@ -41,6 +44,7 @@ def _parse_methods(text):
 @quiet_option
 @parameter_options
 @out_option
+@max_seconds_option(DEFAULT_MAX_SECONDS)
 def bench(quick, methods_text, quiet, params, out_dir):
     """Work-precision chart and stability map of every H_stop method.
 
@@ -64,8 +68,15 @@ def bench(quick, methods_text, quiet, params, out_dir):
     from stzgran.studies.bench import count_tasks, run_bench, work_precision_angles
 
     total = count_tasks(params, quick, methods)
+    done = []
+    note_progress(lambda: f"{len(done)} of {total} bench tasks done")
+
+    def on_row(row):
+        done.append(1)
+        bar.update(1)
+
     with progress(None, "bench", quiet, length=total) as bar, Timer() as compute:
-        result = run_bench(params, quick, methods, callback=lambda row: bar.update(1))
+        result = run_bench(params, quick, methods, callback=on_row)
 
     import pandas as pd
 

@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import math
+import os
+import signal
 import sys
+import threading
 import time
 
 import click
@@ -13,8 +17,12 @@ from stzgran.errors import InputError, SolverError
 
 #: Exit status for bad input (same as click's usage errors).
 EXIT_BAD_INPUT = 2
-#: Exit status for a numerical failure.
+#: Exit status for a numerical failure (and a wall-time budget that ran out).
 EXIT_SOLVER_FAILURE = 1
+#: Exit status after Ctrl-C (128 + SIGINT, the shell's convention).
+EXIT_INTERRUPTED = 130
+#: Set this environment variable to see the traceback of an unexpected exception.
+DEBUG_VARIABLE = "STZGRAN_DEBUG"
 
 
 class BadInput(click.ClickException):
@@ -29,8 +37,75 @@ class SolverFailure(click.ClickException):
     exit_code = EXIT_SOLVER_FAILURE
 
 
+class Interrupted(BaseException):
+    """Raised in the main thread by Ctrl-C (a BaseException: no ``except Exception`` in
+    the library swallows it, and click does not turn it into "Aborted!")."""
+
+
+class TimeLimitReached(BaseException):
+    """Raised in the main thread when the ``--max-seconds`` budget runs out."""
+
+
+class _Budget:
+    """State of the running command's wall-time budget (one command per process)."""
+
+    def __init__(self):
+        self.seconds = None
+        self.expired = False
+        self.reached = None    # callable → str: what the command has reached so far
+        self.deferred = None   # signal that arrived while the outputs were being renamed
+
+    def describe(self) -> str:
+        try:
+            return self.reached() if self.reached is not None else ""
+        except Exception:  # a progress note must never hide the time limit itself
+            return ""
+
+
+BUDGET = _Budget()
+
+
+def note_progress(describe) -> None:
+    """Tell the time-limit message what the command has reached: ``describe()`` → str."""
+    BUDGET.reached = describe
+
+
+def _on_sigint(signum, frame):
+    from stzgran.io.output import committing
+
+    if committing():  # let the renames finish: a result set is never half published
+        BUDGET.deferred = "time-limit" if BUDGET.expired else "interrupt"
+        return
+    if BUDGET.expired:
+        raise TimeLimitReached()
+    raise Interrupted()
+
+
+@contextlib.contextmanager
+def _interrupt_handler():
+    """Ctrl-C (and the budget's watchdog, which simulates it) raise our exceptions."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, _on_sigint)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def _one_line(text: str) -> str:
+    return "; ".join(line.strip() for line in str(text).splitlines() if line.strip())
+
+
 class StzgranGroup(click.Group):
-    """A click group that reports the library's errors in one line, never a traceback."""
+    """A click group that reports every error in one line, never a traceback.
+
+    Usage errors (click's own and :class:`~stzgran.errors.InputError`): ``Error: …``,
+    exit 2. Numerical failures (:class:`~stzgran.errors.SolverError`) and a wall-time
+    budget that ran out: ``Error: …``, exit 1. Ctrl-C: one line, exit 130. Anything else
+    is a bug: one line naming it, exit 1 (``STZGRAN_DEBUG=1`` shows the traceback).
+    """
 
     def invoke(self, ctx):
         try:
@@ -39,6 +114,106 @@ class StzgranGroup(click.Group):
             raise BadInput(str(exc)) from None
         except SolverError as exc:
             raise SolverFailure(f"solver failed: {exc}") from None
+
+    def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True,
+             **extra):
+        if not standalone_mode:
+            return super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
+        BUDGET.__init__()
+        code = 0
+        with _interrupt_handler():
+            try:
+                try:
+                    rv = super().main(args, prog_name, complete_var, standalone_mode=False,
+                                      **extra)
+                finally:
+                    _stop_watchdog()
+                code = rv if isinstance(rv, int) else 0
+                if BUDGET.deferred == "interrupt":
+                    raise Interrupted()
+            except click.ClickException as exc:
+                hint = ""
+                if isinstance(exc, click.UsageError) and exc.ctx is not None:
+                    hint = f" (see {exc.ctx.command_path} --help)"
+                click.echo(f"Error: {_one_line(exc.format_message())}{hint}", err=True)
+                code = exc.exit_code
+            except (Interrupted, KeyboardInterrupt, click.Abort):
+                click.echo("Error: interrupted (Ctrl-C); no files written", err=True)
+                code = EXIT_INTERRUPTED
+            except TimeLimitReached:
+                reached = BUDGET.describe()
+                click.echo(f"Error: time limit of --max-seconds {BUDGET.seconds:g} reached "
+                           f"(status time-limit){': ' + reached if reached else ''}; no files "
+                           "written; raise --max-seconds or ask for less", err=True)
+                code = EXIT_SOLVER_FAILURE
+            except Exception as exc:
+                if os.environ.get(DEBUG_VARIABLE):
+                    raise
+                click.echo(f"Error: internal error {type(exc).__name__}: "
+                           f"{_one_line(exc)[:300]}; this is a bug in stzgran, please report "
+                           f"it with the command line ({DEBUG_VARIABLE}=1 shows where)",
+                           err=True)
+                code = EXIT_SOLVER_FAILURE
+        sys.exit(code)
+
+
+_WATCHDOG = {"timer": None}
+
+
+def _stop_watchdog():
+    timer = _WATCHDOG["timer"]
+    if timer is not None:
+        timer.cancel()
+        _WATCHDOG["timer"] = None
+
+
+def _expire():
+    import _thread
+
+    BUDGET.expired = True
+    _thread.interrupt_main()
+
+
+def max_seconds_option(default: float):
+    """Add ``--max-seconds S``, the command's wall-time budget (default ``default``).
+
+    When it runs out the command stops where it is (the main thread gets the same
+    interruption as Ctrl-C, flagged as a time limit), writes no file, and reports status
+    ``time-limit``, what it had reached (see :func:`note_progress`) and exit status 1.
+    """
+
+    def decorator(func):
+        @functools.wraps(func)
+        def wrapper(*args, max_seconds, **kwargs):
+            BUDGET.seconds = max_seconds
+            if threading.current_thread() is threading.main_thread():
+                _stop_watchdog()
+                timer = threading.Timer(max_seconds, _expire)
+                timer.daemon = True
+                _WATCHDOG["timer"] = timer
+                timer.start()
+            try:
+                return func(*args, **kwargs)
+            finally:
+                _stop_watchdog()
+
+        return click.option(
+            "--max-seconds", "max_seconds", type=float, default=default, show_default=True,
+            callback=_budget_seconds, metavar="S",
+            help="Wall-time budget: past it the command stops, writes no file and exits 1 "
+                 "with status time-limit.")(wrapper)
+
+    return decorator
+
+
+#: Largest --max-seconds accepted (one week): threading.Timer needs a finite delay.
+MAX_BUDGET_SECONDS = 7 * 24 * 3600.0
+
+
+def _budget_seconds(ctx, param, value):
+    if not (value > 0 and value <= MAX_BUDGET_SECONDS):
+        raise click.BadParameter(f"must be in (0, {MAX_BUDGET_SECONDS:g}] seconds, got {value}")
+    return value
 
 
 def _positive_float(ctx, param, value):
@@ -63,10 +238,12 @@ def parameter_options(func):
     @functools.wraps(func)
     def wrapper(*args, config, gamma, mu, ell, E0, alpha, eps0, **kwargs):
         from stzgran.io.config import resolve_parameters
+        from stzgran.parameters import check_usable
 
         params = resolve_parameters(
             config, dict(gamma=gamma, mu=mu, ell=ell, E0=E0, alpha=alpha, eps0=eps0)
         )
+        check_usable(params, source="" if config is None else f"from {config}")
         return func(*args, params=params, **kwargs)
 
     decorators = [
@@ -83,10 +260,30 @@ def parameter_options(func):
     return wrapper
 
 
-def out_option(func):
-    """Add ``--out DIR`` (default ``results/``)."""
-    return click.option("--out", "out_dir", type=click.Path(file_okay=False), default="results",
-                        show_default=True, help="Folder for the CSV, PNG and JSON outputs.")(func)
+def _checked_out_dir(ctx, param, value):
+    """Validate ``--out`` before any work: a folder, or one that can be created, writable,
+    not a device; an existing non-file where the command's own outputs go is named."""
+    from stzgran.io.output import check_out_dir
+
+    if value is None:
+        return value
+    try:
+        check_out_dir(value, stem=ctx.info_name)
+    except InputError as exc:
+        raise click.BadParameter(str(exc)) from None
+    return value
+
+
+def out_option(func=None, *, default="results",
+               help="Folder for the CSV, PNG and JSON outputs."):
+    """Add ``--out DIR`` (default ``results/``), validated before the command runs."""
+
+    def decorator(f):
+        return click.option("--out", "out_dir", type=click.Path(file_okay=False),
+                            default=default, show_default=True, callback=_checked_out_dir,
+                            help=help)(f)
+
+    return decorator(func) if func is not None else decorator
 
 
 def quiet_option(func):

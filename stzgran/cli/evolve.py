@@ -2,11 +2,14 @@
 
 import click
 
-from stzgran.cli.common import (Timer, check_positive, echo_json, out_option, parameter_options,
-                                report_written)
+from stzgran.cli.common import (Timer, check_positive, echo_json, max_seconds_option,
+                                note_progress, out_option, parameter_options, report_written)
 
 #: Initial states (see stzgran.numerics.dynamics).
 INIT_CHOICES = ("steady", "uniform", "jammed")
+#: Default wall-time budget (seconds): the default run takes a few seconds, a long
+#: horizon on a fine mesh minutes; past 10 min the run has most likely gone astray.
+DEFAULT_MAX_SECONDS = 600.0
 #: Mesh kinds the integrator accepts.
 MESH_CHOICES = ("graded", "composite", "uniform")
 
@@ -45,6 +48,7 @@ MESH_CHOICES = ("graded", "composite", "uniform")
 @click.option("--json", "as_json", is_flag=True, help="Print the results as JSON.")
 @parameter_options
 @out_option
+@max_seconds_option(DEFAULT_MAX_SECONDS)
 def evolve(theta, H, t_end, init, H_init, theta_init, perturbation, lambda_init, n_out, N,
            mesh, method, rtol, as_json, params, out_dir):
     """Integrate Δ, Λ, T in time at every depth and decide whether the layer flows or jams.

@@ -4,9 +4,12 @@ import math
 
 import click
 
-from stzgran.cli.common import Timer, out_option, parameter_options, report_written
+from stzgran.cli.common import (Timer, max_seconds_option, note_progress, out_option,
+                                parameter_options, report_written)
 from stzgran.errors import InputError
 
+#: Default wall-time budget (seconds): a fit of the bundled table takes about a second.
+DEFAULT_MAX_SECONDS = 600.0
 #: Parameters ``--fix``, ``--start`` and ``--bounds`` accept (H_stop depends on no other).
 FIT_NAMES = ("gamma", "mu", "ell")
 
@@ -85,6 +88,7 @@ def _bounds(items):
                    "ell 0.001:1000); repeatable.")
 @parameter_options
 @out_option
+@max_seconds_option(DEFAULT_MAX_SECONDS)
 def fit(data_file, theta_col, hstop_col, fix_items, start_items, bound_items, params, out_dir):
     """Fit γ, μ, ℓ of the STZ H_stop(θ) to a table, with errors and comparisons.
 
@@ -112,6 +116,7 @@ def fit(data_file, theta_col, hstop_col, fix_items, start_items, bound_items, pa
     bounds = _bounds(bound_items)
     table = mark_bundled(load_hstop_table(data_file, theta_col, hstop_col, min_rows=1))
 
+    note_progress(lambda: f"fitting {data_file or 'the bundled table'}")
     with Timer() as timer:
         study = run_fit_study(table, params, fixed=fixed, start=start, bounds=bounds)
     stz, results = study.stz, study.results

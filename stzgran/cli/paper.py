@@ -4,10 +4,14 @@ import sys
 
 import click
 
-from stzgran.cli.common import parameter_options, progress, quiet_option, report_written
+from stzgran.cli.common import (max_seconds_option, note_progress, out_option, parameter_options,
+                                progress, quiet_option, report_written)
 
 #: Default output folder of this command (a sub-folder: it writes many files).
 DEFAULT_OUT = "results/paper"
+#: Default wall-time budget (seconds): the full run takes ≈ 7 s on an idle machine, so
+#: 600 s leaves room for a loaded one and still stops a run that has gone astray.
+DEFAULT_MAX_SECONDS = 600.0
 
 
 def _command_line():
@@ -21,8 +25,8 @@ def _command_line():
               help="Reduced version (fewer angles, heights and stresses); what the tests run.")
 @quiet_option
 @parameter_options
-@click.option("--out", "out_dir", type=click.Path(file_okay=False), default=DEFAULT_OUT,
-              show_default=True, help="Folder for the CSV, PNG, JSON and summary.md outputs.")
+@out_option(default=DEFAULT_OUT, help="Folder for the CSV, PNG, JSON and summary.md outputs.")
+@max_seconds_option(DEFAULT_MAX_SECONDS)
 def paper(quick, quiet, params, out_dir):
     """Each statement of Lemaître (2002) against the numbers stzgran computes.
 
@@ -36,8 +40,15 @@ def paper(quick, quiet, params, out_dir):
     from stzgran.studies.paper import STATEMENTS, paper_settings, run_paper, write_paper
 
     settings = paper_settings(quick)
+    done = []
+    note_progress(lambda: f"{len(done)} of {len(STATEMENTS)} statements checked")
+
+    def on_statement(func):
+        done.append(func)
+        bar.update(1)
+
     with progress(None, "paper", quiet, length=len(STATEMENTS)) as bar:
-        report = run_paper(params, settings, on_statement=lambda func: bar.update(1))
+        report = run_paper(params, settings, on_statement=on_statement)
     with OutputSet(out_dir) as out:
         write_paper(report, out, _command_line())
     report_written(out.written)

@@ -1,9 +1,10 @@
 """Atomic output: a command's files appear together, complete, or not at all.
 
-A command stages every file it writes in an :class:`OutputSet`; nothing is visible in the
-output folder until :meth:`OutputSet.commit`, which renames each temporary file into
-place. If the command fails before that, the temporary files are removed and the folder
-is left as it was (it is not even created).
+A command checks its output folder before any work (:func:`check_out_dir`), then stages
+every file it writes in an :class:`OutputSet`: a hidden folder inside the output folder,
+renamed file by file into place by :meth:`OutputSet.commit`. If the command fails or is
+interrupted before that, the staging folder is removed and the output folder is left as it
+was (if the set created it, it is removed too).
 """
 
 from __future__ import annotations
@@ -12,28 +13,35 @@ import json
 import math
 import os
 import platform
+import shutil
 import sys
 import tempfile
 import time
 from pathlib import Path
 
 import stzgran
+from stzgran.errors import InputError
 
 
 class OutputSet:
     """Stage output files and publish them together.
 
-    Use as a context manager: leaving the block normally commits, an exception discards.
+    Use as a context manager: leaving the block normally commits, an exception (any,
+    including Ctrl-C) discards. Files are staged in a hidden folder inside the output
+    folder, so that publishing is one atomic rename per file on one file system; the
+    staging folder, and any output folder this set created, are removed on every path
+    out.
 
     Parameters
     ----------
     out_dir : str or Path
-        Destination folder (created at commit if missing).
+        Destination folder (created when the first file is staged, if missing).
     """
 
     def __init__(self, out_dir):
         self.out_dir = Path(out_dir)
         self._staging = None
+        self._created = []
         self._staged = {}
         #: Final paths, filled in by :meth:`commit`.
         self.written = []
@@ -50,7 +58,15 @@ class OutputSet:
 
     def _stage_path(self, name: str) -> Path:
         if self._staging is None:
-            self._staging = Path(tempfile.mkdtemp(prefix=".stzgran-staging-"))
+            check_out_dir(self.out_dir)
+            try:
+                self._created = _make_folders(self.out_dir)
+                self._staging = Path(tempfile.mkdtemp(prefix=STAGING_PREFIX,
+                                                      dir=self.out_dir))
+            except OSError as exc:
+                self.discard()
+                raise InputError(f"--out {str(self.out_dir)!r}: cannot write there "
+                                 f"({exc.strerror or exc}); choose another folder") from None
         path = self._staging / name
         self._staged[name] = path
         return path
@@ -73,36 +89,153 @@ class OutputSet:
         agg_pyplot().close(fig)
 
     def commit(self) -> list[Path]:
-        """Move every staged file into the output folder; return the final paths."""
+        """Move every staged file into the output folder; return the final paths.
+
+        Raises
+        ------
+        InputError
+            If something that is not a regular file is in the way of an output (nothing
+            is published then).
+        """
+        global _COMMITTING
         final = []
         if not self._staged:
+            self.discard()
             return final
-        self.out_dir.mkdir(parents=True, exist_ok=True)
         try:
+            for name in self._staged:
+                dest = self.out_dir / name
+                if dest.exists() and not dest.is_file():
+                    raise InputError(f"--out {str(self.out_dir)!r}: {str(dest)!r} is in the "
+                                     "way and is not a file; remove it or choose another "
+                                     "folder")
+            mode = _FILE_MODE & ~_current_umask()
+            for src in self._staged.values():
+                # tempfile creates 0600 files; results get the usual umask-based mode.
+                os.chmod(src, mode)
+            _COMMITTING = True
             for name, src in self._staged.items():
                 dest = self.out_dir / name
-                # Copy into the destination folder first, then rename: os.replace is
-                # atomic only within one file system, and the staging folder may not be.
-                fd, tmp = tempfile.mkstemp(prefix=f".{name}.", dir=self.out_dir)
-                with os.fdopen(fd, "wb") as out, open(src, "rb") as inp:
-                    out.write(inp.read())
-                # mkstemp creates 0600 files; results get the usual umask-based mode.
-                os.chmod(tmp, _FILE_MODE & ~_current_umask())
-                os.replace(tmp, dest)
+                os.replace(src, dest)
                 final.append(dest)
+            self._created = []  # the folders now hold results: keep them
+        except OSError as exc:
+            raise InputError(f"--out {str(self.out_dir)!r}: cannot write there "
+                             f"({exc.strerror or exc}); choose another folder") from None
         finally:
+            _COMMITTING = False
             self.discard()
         self.written = final
         return final
 
     def discard(self) -> None:
-        """Remove the staged files."""
-        if self._staging is not None:
-            for path in self._staging.iterdir():
-                path.unlink()
-            self._staging.rmdir()
-            self._staging = None
-        self._staged = {}
+        """Remove the staged files, the staging folder and any folder this set created."""
+        staging, self._staging, self._staged = self._staging, None, {}
+        if staging is not None:
+            shutil.rmtree(staging, ignore_errors=True)
+        for folder in reversed(self._created):
+            try:
+                folder.rmdir()
+            except OSError:
+                break
+        self._created = []
+
+
+#: Prefix of the hidden staging folder inside the output folder.
+STAGING_PREFIX = ".stzgran-staging-"
+#: True while :meth:`OutputSet.commit` renames files into place (Ctrl-C then waits).
+_COMMITTING = False
+
+
+def committing() -> bool:
+    """Whether a result set is being published right now (see :meth:`OutputSet.commit`)."""
+    return _COMMITTING
+
+
+def _make_folders(path: Path) -> list[Path]:
+    """Create ``path`` and its missing parents; return those created, outermost first."""
+    missing = []
+    p = path
+    while not p.exists() and p != p.parent:
+        missing.append(p)
+        p = p.parent
+    missing.reverse()
+    created = []
+    for folder in missing:
+        folder.mkdir()
+        created.append(folder)
+    return created
+
+
+def check_out_dir(path, stem=None) -> Path:
+    """Check that ``path`` can take a command's outputs, before any work is done.
+
+    It must be a folder or creatable as one (its nearest existing ancestor a folder in
+    which we can create files), writable, and not a device or other special file. With
+    ``stem``, an existing ``<stem>.csv``, ``.png`` or ``.json`` inside it must be a regular
+    file (a folder in the way of an output is named). Nothing is left behind.
+
+    Raises
+    ------
+    InputError
+        Saying what is in the way and what to do.
+    """
+    path = Path(path)
+    where = f"--out {str(path)!r}"
+    if str(path).strip() == "":
+        raise InputError("--out is empty; give a folder, e.g. --out results")
+    if "\x00" in str(path):
+        raise InputError(f"{where}: a path cannot contain a NUL character")
+    try:
+        ancestor = path
+        while not ancestor.exists() and ancestor != ancestor.parent:
+            if ancestor.is_symlink():
+                raise InputError(f"{where}: {str(ancestor)!r} is a broken symbolic link; "
+                                 "remove it or choose another folder")
+            ancestor = ancestor.parent
+        if not ancestor.is_dir():
+            kind = _kind(ancestor)
+            if ancestor == path:
+                raise InputError(f"{where} is {kind}, not a folder; choose a folder")
+            raise InputError(f"{where}: {str(ancestor)!r} is {kind}, not a folder, so the "
+                             "output folder cannot be created there; choose another")
+        _probe_writable(ancestor, where, path)
+        if stem is not None and ancestor == path:
+            for ext in (".csv", ".png", ".json"):
+                dest = path / f"{stem}{ext}"
+                if dest.exists() and not dest.is_file():
+                    raise InputError(f"{where}: {str(dest)!r} is {_kind(dest)} in the way of "
+                                     "an output; remove it or choose another folder")
+    except OSError as exc:  # e.g. a name too long, or a folder we may not even list
+        raise InputError(f"{where}: unusable ({exc.strerror or exc}); choose another "
+                         "folder") from None
+    return path
+
+
+def _kind(path: Path) -> str:
+    import stat
+
+    mode = path.stat().st_mode
+    if stat.S_ISDIR(mode):
+        return "a folder"
+    if stat.S_ISCHR(mode) or stat.S_ISBLK(mode):
+        return "a device"
+    if stat.S_ISFIFO(mode) or stat.S_ISSOCK(mode):
+        return "a pipe or socket"
+    return "a file"
+
+
+def _probe_writable(folder: Path, where: str, target: Path) -> None:
+    """Create and remove a probe file in ``folder``: the one test that covers permissions,
+    read-only file systems and pseudo file systems (/proc, /sys) alike, also for root."""
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".stzgran-probe-", dir=folder)
+    except OSError as exc:
+        verb = "write in" if folder == target else "create a folder in"
+        raise InputError(f"{where}: cannot {verb} {str(folder)!r} ({exc.strerror or exc}); "
+                         "choose a writable folder") from None
+    os.close(fd)
+    os.unlink(probe)
 
 
 #: Mode of result files before the umask (rw for everyone, like open() would give).

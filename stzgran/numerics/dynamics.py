@@ -66,7 +66,7 @@ from stzgran.errors import InputError, SolverError
 from stzgran.numerics.kernel import KernelOperator, tridiagonal_product
 from stzgran.numerics.mesh import make_mesh
 from stzgran.parameters import STZParameters
-from stzgran.physics import check_angle, linear_gain, local_profile
+from stzgran.physics import check_angle, check_rates, linear_gain, local_profile
 
 #: Unknowns per node, in their order in the state vector (node-major, interleaved).
 UNKNOWNS = ("chi", "Lambda", "phi", "omega")
@@ -85,13 +85,6 @@ PREDICATE_N = 64
 DEFAULT_TAU_REL = 1e-7
 #: φ_c as a fraction of the temperature scale √T_ref (backward-shear regularisation).
 DEFAULT_PHI_REG = 1e-8
-#: Largest μ tan θ accepted. cosh(μζ) itself is finite up to 710, but the rates and the
-#: Jacobian overflow well before: measured by ``stzgran bench`` (θ = 60°, H = 2 H_stop) an
-#: overflow in the kernel residual at μζ = 250, 300, 340 and, without floating-point
-#: traps, a crash in the BDF factorisation ("Factor is exactly singular") at μζ = 346;
-#: at μζ = 129 and 200 the integrator stops with a reported step-size failure. Refusing
-#: μζ > 200 turns the crashes into a clear message.
-_MAX_MU_ZETA = 200.0
 #: Relative tolerance of the integrator.
 DEFAULT_RTOL = 1e-7
 #: Absolute tolerance as a fraction of each unknown's scale: small, because a jamming
@@ -156,10 +149,7 @@ class LayerDynamics:
                  tau_rel=DEFAULT_TAU_REL, phi_reg=DEFAULT_PHI_REG):
         theta_deg = float(check_angle(theta_deg))
         zeta = math.tan(math.radians(theta_deg))
-        mz = params.mu * zeta
-        if mz > _MAX_MU_ZETA:
-            raise InputError(f"μ tan θ = {mz:.4g} is too large: cosh(μζ) overflows double "
-                             "precision; use a smaller μ or angle")
+        mz = check_rates(theta_deg, params)
         if not (math.isfinite(tau_rel) and tau_rel > 0):
             raise InputError(f"tau_rel must be finite and positive, got {tau_rel!r}")
         if not (math.isfinite(phi_reg) and phi_reg > 0):

@@ -75,10 +75,12 @@ from scipy.linalg.lapack import dgbsv as _gbsv
 
 from stzgran.errors import InputError
 from stzgran.numerics.kernel import KernelOperator
-from stzgran.numerics.mesh import Mesh, check_grid_size, make_mesh, trapezoid_weights
+from stzgran.numerics.mesh import (Mesh, check_grid_size, make_mesh, trapezoid_weights,
+                                  uniform_mesh)
 from stzgran.parameters import STZParameters
 from stzgran.physics import (
-    check_angle, hstop_exact, kernel_principal_eigenvalue, local_profile, stress_ratio,
+    check_angle, check_rates, hstop_exact, kernel_principal_eigenvalue, local_profile,
+    stress_ratio,
 )
 
 #: Default number of mesh intervals. Measured relative errors of u(H), T(0), Δ(0) at this N
@@ -100,9 +102,6 @@ _MIN_DAMPING = 2.0 ** -30
 _TO_BOUNDARY = 0.9
 #: Lower and upper bandwidths of the interleaved Jacobian (see _AmplitudeSystem).
 _BAND = (3, 6)
-#: Largest μζ accepted: ε̇ ~ (E0 K)^{3/2} with K ~ cosh(μζ)/2 stays below ~1e195 and its
-#: squares in diagnostics stay finite (cosh itself overflows at μζ ≈ 710).
-_MAX_MU_ZETA = 300.0
 #: Fixed-point iteration cap of the Picard baseline.
 MAX_PICARD_ITER = 20000
 #: Picard's naive "jammed" heuristic: amplitude below this fraction of the initial one.
@@ -617,17 +616,26 @@ def _resolve_mesh(H, N, mesh, mesh_kind, ell) -> Mesh:
             raise InputError(f"mesh height {mesh.H} differs from H = {H}")
         return mesh
     check_grid_size(N)
+    ratio = H / ell
+    if not H_OVER_ELL_RANGE[0] <= ratio <= H_OVER_ELL_RANGE[1]:
+        raise InputError(
+            f"H/ℓ = {ratio:.3g} (H = {H:g}, ℓ = {ell:g}) is outside {H_OVER_ELL_RANGE[0]:g} … "
+            f"{H_OVER_ELL_RANGE[1]:g}, the range a mesh of up to 200000 intervals resolves in "
+            "double precision; choose H or ℓ so that H/ℓ lies in it")
     return make_mesh(mesh_kind, H, int(N), ell=ell)
+
+
+#: Layer heights, in units of ℓ, that the meshes resolve for every N up to the CLI's
+#: largest (200000): measured, the composite mesh (base layer ~ℓ) keeps its nodes
+#: distinct for 1e-9 ≤ H/ℓ ≤ 1e10 and loses them at 1e-12 and 1e12 (N = 200000).
+H_OVER_ELL_RANGE = (1e-9, 1e10)
 
 
 def _system_for(theta_deg, mesh: Mesh, params: STZParameters, sigma=None):
     zeta = float(stress_ratio(theta_deg))
     if sigma is None:
         sigma = (mesh.H - mesh.y) * math.sin(math.radians(theta_deg))
-    mz = params.mu * zeta
-    if mz > _MAX_MU_ZETA:
-        raise InputError(f"μ tan θ = {mz:.4g} is too large for the steady solver (rates grow "
-                         f"as cosh(μζ)^(3/2) and overflow); use μ tan θ ≤ {_MAX_MU_ZETA:g}")
+    mz = check_rates(theta_deg, params)
     op = KernelOperator(mesh, params.ell)
     g = _rate_coefficient(sigma, params)
     return _AmplitudeSystem(g, math.sinh(mz), math.cosh(mz), params.gamma, zeta, op)
@@ -852,12 +860,21 @@ def steady_profile(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
     """
     if model not in MODELS:
         raise InputError(f"unknown model {model!r}; use one of {', '.join(MODELS)}")
-    check_angle(theta_deg)
+    check_rates(theta_deg, params)
     H = _check_height(H)
     if model == "auto" and (model_tol is None or not model_tol > 0):
         raise InputError("model 'auto' needs a positive tolerance model_tol")
-    mesh = _resolve_mesh(H, N, mesh, mesh_kind, params.ell)
     hstop = float(hstop_exact(theta_deg, params))
+    if H <= hstop:
+        # A jammed layer needs nodes only to write its zero fields on: a layer too thin
+        # (or too thick) for the refined mesh gets them on the uniform one.
+        try:
+            mesh = _resolve_mesh(H, N, mesh, mesh_kind, params.ell)
+        except InputError:
+            check_grid_size(N)
+            mesh = uniform_mesh(H, int(N))
+    else:
+        mesh = _resolve_mesh(H, N, mesh, mesh_kind, params.ell)
     if H <= hstop:
         # The exact criterion, never the size of an iterate: no flowing state exists.
         if math.isinf(hstop):
