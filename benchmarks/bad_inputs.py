@@ -205,7 +205,11 @@ def run_case(label, argv, setup, check, timeout, interrupt_after=None):
         start = time.perf_counter()
         proc = subprocess.Popen([sys.executable, "-m", "stzgran", *argv], cwd=folder, env=env,
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                                start_new_session=True)
+                                start_new_session=True,
+                                # a background shell starts jobs with SIGINT ignored;
+                                # a user's terminal does not
+                                preexec_fn=lambda: signal.signal(signal.SIGINT,
+                                                                 signal.SIG_DFL))
         hang = False
         stop_time = None
         try:

@@ -270,7 +270,7 @@ def _checked_out_dir(ctx, param, value):
     try:
         check_out_dir(value, stem=ctx.info_name)
     except InputError as exc:
-        raise click.BadParameter(str(exc)) from None
+        raise click.UsageError(str(exc), ctx) from None
     return value
 
 

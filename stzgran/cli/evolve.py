@@ -85,13 +85,19 @@ def evolve(theta, H, t_end, init, H_init, theta_init, perturbation, lambda_init,
         check_positive(name, value)
     if not rtol < 1e-2:
         raise InputError(f"--rtol must be below 1e-2 to mean anything, got {rtol:g}")
-    if not (math.isfinite(lambda_init) and lambda_init >= 0):
-        raise InputError(f"--lambda-init must be finite and ≥ 0, got {lambda_init:g}")
+    from stzgran.parameters import USABLE_RANGE
+
+    if not (math.isfinite(lambda_init) and 0 <= lambda_init <= USABLE_RANGE[1]):
+        raise InputError(f"--lambda-init must be finite and ≥ 0 and at most {USABLE_RANGE[1]:g} (the density "
+                         f"relaxes to 1), got {lambda_init:g}")
     if int(n_out) < 2:
         raise InputError(f"--n-out must be ≥ 2 (t = 0 and t_end), got {n_out}")
+    dy.check_sizes(N, n_out)
+    dy._check_horizon(t_end, n_out)
     if init != "steady" and (H_init is not None or theta_init is not None):
         raise InputError("--H-init and --theta-init only apply to --init steady")
 
+    note_progress(lambda: "computing the initial state")
     with Timer() as timer:
         dyn = dy.LayerDynamics(theta, H, params, N=N, mesh=mesh)
         source = None
@@ -102,6 +108,15 @@ def evolve(theta, H, t_end, init, H_init, theta_init, perturbation, lambda_init,
             Delta, Lambda, T = dy.uniform_initial_state(dyn, lambda_init)
         else:
             Delta, Lambda, T = dy.jammed_initial_state(dyn, lambda_init, perturbation)
+        reached = {"t": 0.0}
+        rhs = dyn.fun
+
+        def tracked_rhs(t, z):  # the time reached, for the time-limit message
+            reached["t"] = t
+            return rhs(t, z)
+
+        dyn.fun = tracked_rhs
+        note_progress(lambda: f"integrated to t = {reached['t']:.4g} of t_end = {t_end:g}")
         result = dy.evolve(dyn, dyn.initial_state(Delta, Lambda, T), t_end, n_out=n_out,
                            method=method, rtol=rtol)
         verdict = dy.classify_arrest(result)

@@ -26,6 +26,9 @@ MAX_LISTED = 60
 def _parse_range(text):
     from stzgran.errors import InputError
 
+    if not text.strip():
+        raise InputError("--theta-range is empty; give START:STOP:STEP in degrees, e.g. "
+                         "18:32:0.5 (or leave the option out for that default)")
     parts = text.split(":")
     try:
         if len(parts) != 3:
@@ -104,7 +107,8 @@ def hstop(theta_range, thetas, method, rtol, N, t_end, data_file, no_data, quiet
         t_end = check_positive("--t-end", DEFAULT_T_END if t_end is None else t_end)
     grid = []
     if theta_range is not None or not thetas:
-        grid = list(theta_grid(*_parse_range(theta_range or DEFAULT_RANGE)))
+        grid = list(theta_grid(*_parse_range(DEFAULT_RANGE if theta_range is None
+                                             else theta_range)))
     angles = np.array(sorted(set(grid) | set(check_angle(list(thetas)).tolist())))
     table = None
     if not no_data:

@@ -15,8 +15,8 @@ DEFAULT_THETA = 24.0
 #: Default accuracy asked of the local closed form under --model auto (relative L1
 #: deviation over the depth of Δ, T and u; see steady.local_deviation_estimate).
 DEFAULT_TOL = 1e-3
-#: Largest accepted --N: the Newton band matrix takes 13 × 4(N + 1) doubles (~80 MB here).
-MAX_N = 200_000
+#: Most layer heights in one --H list (each is a full profile of N + 1 rows).
+MAX_HEIGHTS = 100
 #: Columns of profile.csv, in order.
 CSV_COLUMNS = ("theta_deg", "H", "y", "y_over_H", "Delta", "T", "strain_rate", "omega", "u",
                "model", "status")
@@ -25,6 +25,9 @@ CSV_COLUMNS = ("theta_deg", "H", "y", "y_over_H", "Delta", "T", "strain_rate", "
 def _heights(text):
     """Parse a comma-separated list of positive heights."""
     items = [t.strip() for t in str(text).split(",")]
+    if len(items) > MAX_HEIGHTS:
+        raise InputError(f"--H: {len(items)} heights given, more than {MAX_HEIGHTS}; "
+                         "run several commands")
     if not items or any(t == "" for t in items):
         raise InputError(f"--H {text!r}: give a comma-separated list of layer heights, "
                          "e.g. --H 5,10,20,40")
@@ -82,13 +85,16 @@ def profile(theta, heights, N, model, tol, mesh_kind, quiet, params, out_dir):
     from stzgran.physics import check_angle, hstop_exact
 
     check_angle(theta)
+    from stzgran.physics import check_rates
+
+    check_rates(theta, params)
     H_list = _heights(heights)
     N = steady.DEFAULT_N if N is None else N
-    from stzgran.numerics.mesh import MIN_INTERVALS
+    from stzgran.numerics.mesh import MAX_INTERVALS, MIN_INTERVALS
 
-    if not MIN_INTERVALS <= N <= MAX_N:
-        raise InputError(f"--N {N}: the grid needs between {MIN_INTERVALS} and {MAX_N} "
-                         "intervals")
+    if not MIN_INTERVALS <= N <= MAX_INTERVALS:
+        raise InputError(f"--N {N}: the grid needs between {MIN_INTERVALS} and "
+                         f"{MAX_INTERVALS} intervals")
     if not (math.isfinite(tol) and tol > 0):
         raise InputError(f"--tol {tol}: must be finite and positive")
 

@@ -598,11 +598,56 @@ SAMPLES_PER_DECADE = 20
 FIRST_OUTPUT_FRACTION = 1e-6
 
 
+#: Longest horizon accepted (model time units). Measured (θ = 24°, H = 1.5, default
+#: settings): t_end = 1e12 takes 1139 steps in ~1 s, a jamming layer's u(H) having
+#: decayed to 1e-31 of its start; at 1e20 u(H) has crossed zero (it is below the absolute
+#: tolerance: nothing is left for the verdict to read) and at 1e50 the integration does
+#: not finish in 40 s.
+MAX_T_END = 1e12
+#: Most snapshots accepted (each is a full profile: 9 columns × (N + 1) rows of the CSV).
+MAX_N_OUT = 10_000
+#: Most rows (snapshots × nodes) of evolve.csv: 2e6 rows of 9 numbers are ~200 MB.
+MAX_SNAPSHOT_ROWS = 2_000_000
+#: Most mesh intervals accepted: 8 × the largest N measured in
+#: benchmarks/evolve_speed.py (2048), whose cost per step is linear in N; the integrator's
+#: history and Jacobian then take a few hundred MB, N = 1e8 would need tens of GB.
+MAX_N = 16_384
+
+
 def _check_horizon(t_end, n_out):
     if not (isinstance(t_end, (int, float)) and math.isfinite(t_end) and t_end > 0):
         raise InputError(f"--t-end must be finite and positive, got {t_end!r}")
+    if t_end > MAX_T_END:
+        raise InputError(f"--t-end {t_end:g} is beyond the longest horizon, {MAX_T_END:g}: "
+                         "past it a jamming layer's velocity is below the integrator's "
+                         "tolerance and the run only costs time; use --t-end ≤ "
+                         f"{MAX_T_END:g}")
     if int(n_out) != n_out or n_out < 2:
         raise InputError(f"--n-out must be an integer ≥ 2 (t = 0 and t_end), got {n_out!r}")
+    if n_out > MAX_N_OUT:
+        raise InputError(f"--n-out {n_out} is above the most snapshots written, "
+                         f"{MAX_N_OUT}; use fewer")
+
+
+def check_sizes(N, n_out) -> None:
+    """Refuse a mesh or a snapshot table too large to hold, before any allocation.
+
+    Parameters
+    ----------
+    N : int
+        Mesh intervals (at most :data:`MAX_N`).
+    n_out : int
+        Snapshots (at most :data:`MAX_N_OUT`, and n_out × (N + 1) rows at most
+        :data:`MAX_SNAPSHOT_ROWS`).
+    """
+    if int(N) != N or not 4 <= N <= MAX_N:
+        raise InputError(f"--N {N}: the time integrator takes between 4 and {MAX_N} mesh "
+                         "intervals (its memory grows with N)")
+    _check_horizon(1.0, n_out)
+    if n_out * (N + 1) > MAX_SNAPSHOT_ROWS:
+        raise InputError(f"--n-out {n_out} × (N + 1) = {n_out * (N + 1)} rows of evolve.csv "
+                         f"is above {MAX_SNAPSHOT_ROWS}; use fewer snapshots or a coarser "
+                         "mesh")
 
 
 def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF", rtol=DEFAULT_RTOL,

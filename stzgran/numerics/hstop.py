@@ -48,7 +48,7 @@ from stzgran.numerics import bisection
 from stzgran.numerics.linear_stability import (
     DEFAULT_INTERVALS, LinearPredicate, discrete_nu, richardson_nu,
 )
-from stzgran.numerics.mesh import MIN_INTERVALS
+from stzgran.numerics.mesh import MAX_INTERVALS, MIN_INTERVALS
 from stzgran.parameters import STZParameters
 from stzgran.physics import check_angle, hstop_exact, kernel_principal_eigenvalue, linear_gain
 
@@ -157,6 +157,10 @@ def check_intervals(N) -> int:
         ok = False
     if not ok:
         raise InputError(f"N must be an integer ≥ {2 * MIN_INTERVALS}, got {N!r}")
+    # Richardson uses 2N: that mesh must fit too.
+    if 2 * N > MAX_INTERVALS:
+        raise InputError(f"N = {N} is too large: the methods also solve on 2N intervals, and "
+                         f"at most {MAX_INTERVALS} are accepted; use N ≤ {MAX_INTERVALS // 2}")
     return int(N)
 
 
@@ -191,11 +195,13 @@ def theta_grid(start: float, stop: float, step: float) -> np.ndarray:
     if stop < start:
         raise InputError(f"theta range stop {stop:g} is below start {start:g}; "
                          "give START:STOP:STEP with STOP ≥ START")
-    # Count before building, so that a huge range is refused without allocating it.
-    intervals = math.floor((stop - start) / step * (1 + GRID_SNAP) + GRID_SNAP)
-    count = intervals + 1
+    # Count before building, so that a huge range is refused without allocating it (and
+    # before any float → int conversion: the ratio is inf for a subnormal step).
+    ratio = (stop - start) / step * (1 + GRID_SNAP) + GRID_SNAP
+    count = math.floor(ratio) + 1 if ratio < MAX_ANGLES else MAX_ANGLES + 1
     if count > MAX_ANGLES:
-        raise InputError(f"theta range {start:g}:{stop:g}:{step:g} has {count} angles, more "
+        many = f"{count}" if ratio < MAX_ANGLES else f"about {ratio:.3g}"
+        raise InputError(f"theta range {start:g}:{stop:g}:{step:g} has {many} angles, more "
                          f"than the limit of {MAX_ANGLES}; use a larger step")
     grid = start + step * np.arange(count)
     # Land exactly on STOP (not 31.999999999) when it is on the grid.

@@ -48,6 +48,9 @@ _MAP_MAX_ITER = 30
 _MAP_TOL = 1e-13
 #: Fewest intervals accepted (a mesh needs interior nodes to resolve anything).
 MIN_INTERVALS = 4
+#: Most intervals accepted by the steady solvers (profile, linear, nonlinear): their
+#: banded Newton matrix takes 13 × 4(N + 1) doubles, ~80 MB at this N.
+MAX_INTERVALS = 200_000
 
 
 @dataclass(frozen=True)
