@@ -265,7 +265,8 @@ def main():
     args = parser.parse_args()
 
     cases = [c for c in _cases() if args.only is None or args.only in c[0]]
-    interrupts = [("Ctrl-C: evolve --t-end 1e6", ["evolve", "--t-end", "1e6"], None, None),
+    interrupts = [("Ctrl-C: evolve --lambda-init 0", ["evolve", "--lambda-init", "0"], None,
+                   None),
                   ("Ctrl-C: paper --quick", ["paper", "--quick"], None, None),
                   ("Ctrl-C: hstop --method dynamic", ["hstop", "--method", "dynamic"], None,
                    None)]

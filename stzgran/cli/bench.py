@@ -65,7 +65,10 @@ def bench(quick, methods_text, quiet, params, out_dir):
     started = time.perf_counter()
     methods = _parse_methods(methods_text)
 
-    from stzgran.studies.bench import count_tasks, run_bench, work_precision_angles
+    from stzgran.studies.bench import (check_bench_parameters, count_tasks, run_bench,
+                                       work_precision_angles)
+
+    check_bench_parameters(params)
 
     total = count_tasks(params, quick, methods)
     done = []

@@ -84,8 +84,8 @@ QUICK_EXTREME_RATIOS = (0.5, 2.0)
 BELOW_PHI_DEG = 0.5
 BELOW_PHI_HEIGHTS = (1.0, 100.0)
 #: Extreme parameter sets: one parameter of the paper's fit moved far each way. Φ ranges
-#: from 1.8° (γ = 1000) to 78.7° (γ = 0.2); μ = 200 puts μ tan θ above the steady
-#: solver's overflow guard (300) at the steep angles.
+#: from 1.8° (γ = 1000) to 78.7° (γ = 0.2); μ = 200 puts μ tan θ above the solvers'
+#: overflow guard (stzgran.physics.MAX_MU_ZETA) at the steep angles.
 EXTREME_SETS = {
     "gamma=0.2": dict(gamma=0.2),
     "gamma=1000": dict(gamma=1000.0),
@@ -206,6 +206,19 @@ def hstop_cases(quick: bool) -> list[Case]:
             + [c for t_end in (1e3, 1e4, 1e5, 1e6)
                for c in _ladder("dynamic", "horizon", Ns=(32,), rtols=(2e-3,), t_end=t_end)]
             + _ladder("dynamic", "mesh", Ns=(64, 128), rtols=(2e-3,), t_end=1e4))
+
+
+def check_bench_parameters(params: STZParameters) -> float:
+    """Φ (degrees) if the study's angles above it fit below :data:`EXTREME_STEEP_CAP`,
+    else an InputError naming Φ (not an angle the user never typed)."""
+    phi = coulomb_angle(params)
+    if phi + max(NEAR_PHI_OFFSETS) >= EXTREME_STEEP_CAP:
+        raise InputError(
+            f"the Coulomb angle Φ = {phi:.6g}° (γ = {params.gamma:g}, μ = {params.mu:g}) "
+            f"leaves no flowing angle below {EXTREME_STEEP_CAP:g}° to benchmark; Φ falls as "
+            f"γ μ grows: use a larger γ or μ (Φ ≤ "
+            f"{EXTREME_STEEP_CAP - max(NEAR_PHI_OFFSETS):g}° is needed)")
+    return phi
 
 
 def work_precision_angles(params: STZParameters) -> tuple[float, ...]:

@@ -1082,6 +1082,14 @@ def check_study_angles(params: STZParameters, settings: PaperSettings) -> None:
             f"with these parameters the Coulomb angle Φ = {phi:.4g}° is not below the "
             f"study's angles ({min(angles):g}° to {max(angles):g}°, where the paper's "
             "flows are): no layer would flow; choose γ, μ with Φ below them")
+    # The Coulomb statement integrates the cell at Φ ± each margin: Φ − margin must be
+    # an angle.
+    margin = max(settings.coulomb_margins_deg)
+    if phi - margin <= 0.0:
+        raise InputError(
+            f"with these parameters the Coulomb angle Φ = {phi:.4g}° is within "
+            f"{margin:g}° of 0°: the Coulomb statement needs the angle Φ − {margin:g}° "
+            "below it; choose γ, μ with a larger Φ (Φ grows as γ μ falls)")
 
 
 def run_paper(params: STZParameters, settings: PaperSettings, statements=STATEMENTS,
