@@ -52,7 +52,7 @@ def test_profile_near_90_degrees_is_refused_with_the_usable_angle(tmp_path):
 
 
 @pytest.mark.parametrize("args, words", [
-    (["--N", "100000000"], ["--N", "16384"]),
+    (["--N", "100000000"], ["--N", "at most 16384"]),
     (["--n-out", "100000000"], ["--n-out", "10000"]),
     (["--n-out", "5000", "--N", "1000"], ["rows"]),
     (["--mu", "1e-300"], ["mu", "1e-08"]),

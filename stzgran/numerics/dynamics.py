@@ -64,7 +64,7 @@ from scipy.integrate import solve_ivp
 
 from stzgran.errors import InputError, SolverError
 from stzgran.numerics.kernel import KernelOperator, tridiagonal_product
-from stzgran.numerics.mesh import make_mesh
+from stzgran.numerics.mesh import MIN_INTERVALS, make_mesh
 from stzgran.parameters import STZParameters
 from stzgran.physics import check_angle, check_rates, linear_gain, local_profile
 
@@ -640,9 +640,9 @@ def check_sizes(N, n_out) -> None:
         Snapshots (at most :data:`MAX_N_OUT`, and n_out × (N + 1) rows at most
         :data:`MAX_SNAPSHOT_ROWS`).
     """
-    if int(N) != N or not 4 <= N <= MAX_N:
-        raise InputError(f"--N {N}: the time integrator takes between 4 and {MAX_N} mesh "
-                         "intervals (its memory grows with N)")
+    if int(N) != N or not MIN_INTERVALS <= N <= MAX_N:
+        raise InputError(f"--N {N}: grid size N must be an integer ≥ {MIN_INTERVALS} and at "
+                         f"most {MAX_N} for the time integrator (its memory grows with N)")
     _check_horizon(1.0, n_out)
     if n_out * (N + 1) > MAX_SNAPSHOT_ROWS:
         raise InputError(f"--n-out {n_out} × (N + 1) = {n_out * (N + 1)} rows of evolve.csv "
