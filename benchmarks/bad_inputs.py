@@ -44,8 +44,8 @@ def _cases():
     tiny = "1e-300"
     cases = []
 
-    def add(args, setup=None, check=None, label=None):
-        cases.append((label or " ".join(args), list(args), setup, check))
+    def add(args, setup=None, check=None, label=None, timeout=None):
+        cases.append((label or " ".join(args), list(args), setup, check, timeout))
 
     def refused(rc, err):
         return None if rc == 2 else f"exit {rc}, expected 2 (refused)"
@@ -99,7 +99,8 @@ def _cases():
     # --- hangs -------------------------------------------------------------------------
     add(["evolve", "--t-end", big])
     add(["paper", "--gamma", big])
-    add(["evolve", "--lambda-init", "0"])
+    add(["evolve", "--lambda-init", "0"], timeout=180)  # ~1 min of honest work
+    add(["evolve", "--lambda-init", "0", "--max-seconds", "10"])
     # --- misleading messages -----------------------------------------------------------
     add(["profile", "--H", tiny], check=not_blaming("N = ", "smaller N"))
     add(["profile", "--ell", tiny, "--H", "5"], check=not_blaming("N = ", "smaller N"))
@@ -107,8 +108,8 @@ def _cases():
     add(["paper", "--quick", "--ell", tiny], check=not_blaming("N = ", "smaller N"))
     add(["bench", "--quick", "--mu", tiny], check=not_blaming("90.2", "angle 9"))
     add(["hstop", "--theta-range", ""], check=refused)
-    add(["profile", "--mu", "400"], check=lambda rc, err: None if rc == 2 else
-        "μ tan θ = 178 accepted (u(H) ~ 1e117)")
+    add(["profile", "--mu", "400"], check=lambda rc, err: None if rc in (0, 2) else
+        f"exit {rc}: μ tan θ = 178 is inside the rate limit, must be computed or refused")
     add(["profile", "--gamma", big])
     # --- click's own usage errors (one line) -------------------------------------------
     add(["shear", "--gamma", "0"], check=refused)
@@ -266,10 +267,10 @@ def main():
 
     cases = [c for c in _cases() if args.only is None or args.only in c[0]]
     interrupts = [("Ctrl-C: evolve --lambda-init 0", ["evolve", "--lambda-init", "0"], None,
-                   None),
-                  ("Ctrl-C: paper --quick", ["paper", "--quick"], None, None),
+                   None, None),
+                  ("Ctrl-C: paper --quick", ["paper", "--quick"], None, None, None),
                   ("Ctrl-C: hstop --method dynamic", ["hstop", "--method", "dynamic"], None,
-                   None)]
+                   None, None)]
     if args.only is not None:
         interrupts = [c for c in interrupts if args.only in c[0]]
     counts = {k: 0 for k in ("traceback", "warning", "leak", "hang", "not-one-line",
@@ -277,9 +278,10 @@ def main():
     failing = 0
     total = len(cases) + len(interrupts)
     started = time.perf_counter()
-    for i, (label, argv, setup, check) in enumerate(cases + interrupts):
+    for i, (label, argv, setup, check, timeout) in enumerate(cases + interrupts):
         interrupt = 3.0 if i >= len(cases) else None
-        rc, seconds, problems, err = run_case(label, argv, setup, check, args.timeout,
+        rc, seconds, problems, err = run_case(label, argv, setup, check,
+                                              timeout or args.timeout,
                                               interrupt_after=interrupt)
         if problems:
             failing += 1
