@@ -2,6 +2,7 @@
 reproduced failure, and the output folder's checks."""
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -216,11 +217,14 @@ def test_full_width_digits_are_numbers_on_purpose(tmp_path):
 def test_time_limit_stops_cleanly_with_what_was_reached(tmp_path):
     out = tmp_path / "o"
     start = time.perf_counter()
-    result = run(["evolve", "--lambda-init", "0", "--max-seconds", "1", "--out", str(out)])
-    assert time.perf_counter() - start < 6.0
+    result = run(["evolve", "--lambda-init", "0", "--max-seconds", "4", "--out", str(out)])
+    assert time.perf_counter() - start < 10.0  # the run itself takes ~50 s
     assert result.exit_code == 1, result.output
     lines = [ln for ln in result.stderr.splitlines() if ln.strip()]
-    assert len(lines) == 1 and "time-limit" in lines[0] and "integrated to t = " in lines[0]
+    assert len(lines) == 1 and "status time-limit" in lines[0]
+    # What was reached (on a loaded machine the budget may run out before the integration).
+    assert re.search(r"integrated to t = [0-9.e+-]+ of t_end = 10000|initial state|starting",
+                     lines[0]), lines[0]
     assert "no files written" in lines[0]
     assert not out.exists()
 

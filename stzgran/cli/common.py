@@ -71,14 +71,16 @@ def note_progress(describe) -> None:
 
 
 def _on_sigint(signum, frame):
-    from stzgran.io.output import committing
-
-    if committing():  # let the renames finish: a result set is never half published
+    if _COMMITTING_PROBE[0]():  # let the renames finish: a result set is never half published
         BUDGET.deferred = "time-limit" if BUDGET.expired else "interrupt"
         return
     if BUDGET.expired:
         raise TimeLimitReached()
     raise Interrupted()
+
+
+#: Tells the handler whether outputs are being renamed into place (set on install).
+_COMMITTING_PROBE = [lambda: False]
 
 
 @contextlib.contextmanager
@@ -87,6 +89,9 @@ def _interrupt_handler():
     if threading.current_thread() is not threading.main_thread():
         yield
         return
+    from stzgran.io.output import committing  # imported here, never inside the handler
+
+    _COMMITTING_PROBE[0] = committing
     previous = signal.signal(signal.SIGINT, _on_sigint)
     try:
         yield
@@ -186,6 +191,7 @@ def max_seconds_option(default: float):
         @functools.wraps(func)
         def wrapper(*args, max_seconds, **kwargs):
             BUDGET.seconds = max_seconds
+            note_progress(lambda: "still starting up (imports and input checks)")
             if threading.current_thread() is threading.main_thread():
                 _stop_watchdog()
                 timer = threading.Timer(max_seconds, _expire)
