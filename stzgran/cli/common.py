@@ -2,18 +2,19 @@
 
 from __future__ import annotations
 
-import contextlib
 import functools
 import math
 import os
-import signal
 import sys
-import threading
 import time
 
 import click
 
+from stzgran.cli.guard import (BUDGET, Interrupted, TimeLimitReached, _interrupt_handler,
+                               _one_line, _stop_watchdog, max_seconds_option, note_progress)
 from stzgran.errors import InputError, SolverError
+
+__all__ = ["max_seconds_option", "note_progress"]  # re-exported for the subcommands
 
 #: Exit status for bad input (same as click's usage errors).
 EXIT_BAD_INPUT = 2
@@ -35,72 +36,6 @@ class SolverFailure(click.ClickException):
     """One-line ``Error: …`` message with the solver's status, exit status 1."""
 
     exit_code = EXIT_SOLVER_FAILURE
-
-
-class Interrupted(BaseException):
-    """Raised in the main thread by Ctrl-C (a BaseException: no ``except Exception`` in
-    the library swallows it, and click does not turn it into "Aborted!")."""
-
-
-class TimeLimitReached(BaseException):
-    """Raised in the main thread when the ``--max-seconds`` budget runs out."""
-
-
-class _Budget:
-    """State of the running command's wall-time budget (one command per process)."""
-
-    def __init__(self):
-        self.seconds = None
-        self.expired = False
-        self.reached = None    # callable → str: what the command has reached so far
-        self.deferred = None   # signal that arrived while the outputs were being renamed
-
-    def describe(self) -> str:
-        try:
-            return self.reached() if self.reached is not None else ""
-        except Exception:  # a progress note must never hide the time limit itself
-            return ""
-
-
-BUDGET = _Budget()
-
-
-def note_progress(describe) -> None:
-    """Tell the time-limit message what the command has reached: ``describe()`` → str."""
-    BUDGET.reached = describe
-
-
-def _on_sigint(signum, frame):
-    if _COMMITTING_PROBE[0]():  # let the renames finish: a result set is never half published
-        BUDGET.deferred = "time-limit" if BUDGET.expired else "interrupt"
-        return
-    if BUDGET.expired:
-        raise TimeLimitReached()
-    raise Interrupted()
-
-
-#: Tells the handler whether outputs are being renamed into place (set on install).
-_COMMITTING_PROBE = [lambda: False]
-
-
-@contextlib.contextmanager
-def _interrupt_handler():
-    """Ctrl-C (and the budget's watchdog, which simulates it) raise our exceptions."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    from stzgran.io.output import committing  # imported here, never inside the handler
-
-    _COMMITTING_PROBE[0] = committing
-    previous = signal.signal(signal.SIGINT, _on_sigint)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
-
-
-def _one_line(text: str) -> str:
-    return "; ".join(line.strip() for line in str(text).splitlines() if line.strip())
 
 
 class StzgranGroup(click.Group):
@@ -160,66 +95,6 @@ class StzgranGroup(click.Group):
                            err=True)
                 code = EXIT_SOLVER_FAILURE
         sys.exit(code)
-
-
-_WATCHDOG = {"timer": None}
-
-
-def _stop_watchdog():
-    timer = _WATCHDOG["timer"]
-    if timer is not None:
-        timer.cancel()
-        _WATCHDOG["timer"] = None
-
-
-def _expire():
-    import _thread
-
-    BUDGET.expired = True
-    _thread.interrupt_main()
-
-
-def max_seconds_option(default: float):
-    """Add ``--max-seconds S``, the command's wall-time budget (default ``default``).
-
-    When it runs out the command stops where it is (the main thread gets the same
-    interruption as Ctrl-C, flagged as a time limit), writes no file, and reports status
-    ``time-limit``, what it had reached (see :func:`note_progress`) and exit status 1.
-    """
-
-    def decorator(func):
-        @functools.wraps(func)
-        def wrapper(*args, max_seconds, **kwargs):
-            BUDGET.seconds = max_seconds
-            note_progress(lambda: "still starting up (imports and input checks)")
-            if threading.current_thread() is threading.main_thread():
-                _stop_watchdog()
-                timer = threading.Timer(max_seconds, _expire)
-                timer.daemon = True
-                _WATCHDOG["timer"] = timer
-                timer.start()
-            try:
-                return func(*args, **kwargs)
-            finally:
-                _stop_watchdog()
-
-        return click.option(
-            "--max-seconds", "max_seconds", type=float, default=default, show_default=True,
-            callback=_budget_seconds, metavar="S",
-            help="Wall-time budget: past it the command stops, writes no file and exits 1 "
-                 "with status time-limit.")(wrapper)
-
-    return decorator
-
-
-#: Largest --max-seconds accepted (one week): threading.Timer needs a finite delay.
-MAX_BUDGET_SECONDS = 7 * 24 * 3600.0
-
-
-def _budget_seconds(ctx, param, value):
-    if not (value > 0 and value <= MAX_BUDGET_SECONDS):
-        raise click.BadParameter(f"must be in (0, {MAX_BUDGET_SECONDS:g}] seconds, got {value}")
-    return value
 
 
 def _positive_float(ctx, param, value):
