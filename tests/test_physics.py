@@ -11,6 +11,7 @@ from scipy.optimize import newton
 from stzgran.errors import InputError
 from stzgran.parameters import PAPER_PARAMETERS, STZParameters
 from stzgran.physics import (
+    MAX_MU_ZETA,
     bagnold_coefficient,
     coulomb_angle,
     hstop_exact,
@@ -58,7 +59,7 @@ def test_shear_cell_flows_iff_above_coulomb_angle(gamma, mu, theta):
         state = shear_cell(theta, params)
     except InputError as exc:  # rates overflow double precision: refused, tested below
         assert "overflow" in str(exc)
-        assert mu * math.tan(math.radians(theta)) > 400
+        assert mu * math.tan(math.radians(theta)) > MAX_MU_ZETA
         return
     assert state.flows == (theta > phi)
     assert (bagnold_coefficient(state.zeta, params) > 0) == state.flows
@@ -173,3 +174,11 @@ def test_exact_hstop_invariances():
 def test_shear_cell_refuses_overflowing_rates(gamma, mu, theta):
     with pytest.raises(InputError, match="overflow"):
         shear_cell(theta, STZParameters(gamma=gamma, mu=mu))
+
+
+def test_the_rate_limit_is_one_number_and_names_the_usable_angle():
+    p = STZParameters(mu=0.98)
+    steepest = math.degrees(math.atan(MAX_MU_ZETA / 0.98))
+    shear_cell(steepest - 1e-9, p)  # just inside: computed
+    with pytest.raises(InputError, match=f"θ ≤ {steepest:.6g}°"):
+        shear_cell(steepest + 1e-6, p)
