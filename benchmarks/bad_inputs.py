@@ -4,6 +4,7 @@ Each case runs ``python -m stzgran ...`` in a fresh working folder with its own 
 a wall-clock limit, and is checked for:
 
 - traceback: ``Traceback`` on stderr;
+- internal-error: the CLI's last-resort one line for an unexpected exception (a bug);
 - warning: raw numpy/Python warning text on stderr (``RuntimeWarning``, ``overflow
   encountered`` ...);
 - leak: a file left in the case's TMPDIR, a hidden temporary file in the output folder, or
@@ -234,6 +235,8 @@ def run_case(label, argv, setup, check, timeout, interrupt_after=None):
         else:
             if "Traceback" in err:
                 problems["traceback"] = err.strip().splitlines()[-1][:120]
+            if "internal error" in err:  # a bug caught by the CLI's last resort
+                problems["internal-error"] = err.strip().splitlines()[-1][:120]
             if WARNING_TEXT.search(err):
                 problems["warning"] = WARNING_TEXT.search(err).group(0)
             allowed = {130} if interrupt_after is not None else {0, 1, 2}
@@ -273,7 +276,7 @@ def main():
                    None, None)]
     if args.only is not None:
         interrupts = [c for c in interrupts if args.only in c[0]]
-    counts = {k: 0 for k in ("traceback", "warning", "leak", "hang", "not-one-line",
+    counts = {k: 0 for k in ("traceback", "internal-error", "warning", "leak", "hang", "not-one-line",
                              "bad-exit", "misleading")}
     failing = 0
     total = len(cases) + len(interrupts)
