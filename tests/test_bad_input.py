@@ -128,6 +128,12 @@ def test_paper_out_is_checked_before_the_paper_runs(clean_tmp):
     assert list(clean_tmp.iterdir()) == []
 
 
+def test_an_empty_out_is_refused_not_the_current_folder(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert_refused(run(["shear", "--out", ""]), "--out is empty")
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_check_out_dir_creates_nothing(tmp_path):
     check_out_dir(tmp_path / "a" / "b", stem="hstop")
     assert list(tmp_path.iterdir()) == []

@@ -180,10 +180,10 @@ def check_out_dir(path, stem=None) -> Path:
     InputError
         Saying what is in the way and what to do.
     """
+    if not str(path).strip():  # Path("") would be the current folder
+        raise InputError("--out is empty; give a folder, e.g. --out results")
     path = Path(path)
     where = f"--out {str(path)!r}"
-    if str(path).strip() == "":
-        raise InputError("--out is empty; give a folder, e.g. --out results")
     if "\x00" in str(path):
         raise InputError(f"{where}: a path cannot contain a NUL character")
     try:
