@@ -114,7 +114,7 @@ def check_positive(option: str, value: float) -> float:
 
 def parameter_options(func):
     """Add ``--config`` and the per-parameter overrides; pass ``params`` to the command."""
-    from stzgran.parameters import PARAMETER_DOCS
+    from stzgran.parameters import PARAMETER_DOCS, USABLE_RANGE
 
     @functools.wraps(func)
     def wrapper(*args, config, gamma, mu, ell, E0, alpha, eps0, **kwargs):
@@ -135,7 +135,8 @@ def parameter_options(func):
     for name in ("gamma", "mu", "ell", "E0", "alpha", "eps0"):
         decorators.append(click.option(
             f"--{name}", name, type=float, default=None, callback=_positive_float,
-            help=f"Override {PARAMETER_DOCS[name]}."))
+            help=f"Override {PARAMETER_DOCS[name]}; usable {USABLE_RANGE[0]:g} … "
+                 f"{USABLE_RANGE[1]:g}."))
     for deco in reversed(decorators):
         wrapper = deco(wrapper)
     return wrapper
