@@ -133,11 +133,12 @@ def bagnold_coefficient(zeta, params: STZParameters):
     """K(ζ) = sinh(μζ) − cosh(μζ)/(γζ); positive iff ζ > tan Φ.
 
     Evaluated as cosh(μζ) (tanh(μζ) − 1/(γζ)), which keeps its sign (and does not turn
-    into inf − inf) when cosh overflows at μζ ≳ 710.
+    into inf − inf) when cosh overflows at μζ ≳ 710; at ζ = 0 (an angle so small that
+    tan θ underflows) it is −inf: jammed.
     """
     zeta = np.asarray(zeta, dtype=float)
     mz = params.mu * zeta
-    with np.errstate(over="ignore"):
+    with np.errstate(over="ignore", divide="ignore"):
         return np.cosh(mz) * (np.tanh(mz) - 1.0 / (params.gamma * zeta))
 
 

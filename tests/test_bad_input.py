@@ -8,6 +8,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import warnings
 from pathlib import Path
 
 import pytest
@@ -67,6 +68,16 @@ def test_evolve_sizes_and_extremes_are_refused_before_any_work(tmp_path, args, w
     # Refused before the allocation or the integration (which took minutes or crashed).
     assert time.perf_counter() - start < 5.0
     assert not (tmp_path / "o").exists()
+
+
+def test_tiny_angles_jam_or_are_refused_without_a_warning(tmp_path):
+    """Found by the fuzz test: tan θ underflows (5e-324°) or the integrator's scales do."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a raw numpy warning would become an internal error
+        result = run(["shear", "--theta", "5e-324", "--out", str(tmp_path / "a")])
+        assert result.exit_code == 0 and "jammed" in result.stdout, result.output
+        assert_refused(run(["evolve", "--theta", "1e-300", "--init", "jammed",
+                            "--out", str(tmp_path / "b")]), "μ tan θ", "too small")
 
 
 def _read_only_folder(tmp_path):

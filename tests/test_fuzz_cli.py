@@ -24,6 +24,16 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from stzgran.cli import main
+from stzgran.io.figures import agg_pyplot
+
+# Import the heavy libraries once, up front: a --max-seconds budget that runs out in the
+# middle of a first import would leave a half-imported module behind in this process
+# (a real command is a fresh process, so only the in-process fuzz needs this).
+agg_pyplot()
+import pandas  # noqa: E402,F401
+import scipy.integrate  # noqa: E402,F401
+import scipy.optimize  # noqa: E402,F401
+import scipy.sparse.linalg  # noqa: E402,F401
 
 #: Numbers as a user could type them: across the double range, special values, integers.
 NUMBERS = st.one_of(

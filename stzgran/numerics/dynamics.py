@@ -85,6 +85,10 @@ PREDICATE_N = 64
 DEFAULT_TAU_REL = 1e-7
 #: φ_c as a fraction of the temperature scale √T_ref (backward-shear regularisation).
 DEFAULT_PHI_REG = 1e-8
+#: Smallest μ tan θ the integrator accepts: the temperature and creation-rate scales
+#: (φ_ref ∝ (μζ)^{1/2}, ω_ref ∝ (μζ)^{2.5}) must stay normal doubles. Measured: μζ =
+#: 1.7e-22 (θ = 1e-20°) runs (13 steps to t = 100); μζ = 1.7e-302 divides by zero.
+MIN_MU_ZETA = 1e-30
 #: Relative tolerance of the integrator.
 DEFAULT_RTOL = 1e-7
 #: Absolute tolerance as a fraction of each unknown's scale: small, because a jamming
@@ -150,6 +154,12 @@ class LayerDynamics:
         theta_deg = float(check_angle(theta_deg))
         zeta = math.tan(math.radians(theta_deg))
         mz = check_rates(theta_deg, params)
+        if mz < MIN_MU_ZETA:
+            raise InputError(
+                f"μ tan θ = {mz:.3g} (θ = {theta_deg:g}°) is too small for the time "
+                "integrator: its rate scales ∝ (μ tan θ)^2.5 underflow double precision; so "
+                f"flat a layer is far below the Coulomb angle and jams; use μ tan θ ≥ "
+                f"{MIN_MU_ZETA:g}")
         if not (math.isfinite(tau_rel) and tau_rel > 0):
             raise InputError(f"tau_rel must be finite and positive, got {tau_rel!r}")
         if not (math.isfinite(phi_reg) and phi_reg > 0):
