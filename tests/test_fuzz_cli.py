@@ -129,6 +129,9 @@ def _check(name, base, pairs):
             statuses = [json.loads(p.read_text()).get("status") for p in sidecars]
             assert statuses and all(s in FAILURE_STATUSES for s in statuses), (args, statuses)
     finally:
+        # A run stopped by its budget between drawing and saving leaves its figure open
+        # in this process (a real command exits); close it so examples do not pile up.
+        agg_pyplot().close("all")
         tempfile.tempdir = old_tmpdir
         if old_env is None:
             os.environ.pop("TMPDIR", None)
