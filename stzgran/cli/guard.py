@@ -55,6 +55,8 @@ def _on_sigint(signum, frame):
         BUDGET.deferred = "time-limit" if BUDGET.expired else "interrupt"
         return
     if BUDGET.expired:
+        if _WATCHDOG["timer"] is None:  # the command is over: a late repeat, ignore it
+            return
         raise TimeLimitReached()
     raise Interrupted()
 
@@ -83,6 +85,34 @@ def _one_line(text: str) -> str:
     return "; ".join(line.strip() for line in str(text).splitlines() if line.strip())
 
 
+#: Seconds between repeated interruptions once the budget has run out: an exception
+#: raised while the main thread runs a callback that swallows it (a gc callback, a
+#: __del__) is lost, so the watchdog knocks again until the command has stopped.
+_REPEAT_S = 0.5
+
+
+class _Watchdog(threading.Thread):
+    """Interrupts the main thread after ``seconds``, then every :data:`_REPEAT_S`."""
+
+    def __init__(self, seconds):
+        super().__init__(daemon=True)
+        self.seconds = seconds
+        self.stopped = threading.Event()
+
+    def run(self):
+        import _thread
+
+        if self.stopped.wait(self.seconds):
+            return
+        BUDGET.expired = True
+        while not self.stopped.is_set():
+            _thread.interrupt_main()
+            self.stopped.wait(_REPEAT_S)
+
+    def cancel(self):
+        self.stopped.set()
+
+
 _WATCHDOG = {"timer": None}
 
 
@@ -91,13 +121,6 @@ def _stop_watchdog():
     if timer is not None:
         timer.cancel()
         _WATCHDOG["timer"] = None
-
-
-def _expire():
-    import _thread
-
-    BUDGET.expired = True
-    _thread.interrupt_main()
 
 
 def max_seconds_option(default: float):
@@ -115,8 +138,7 @@ def max_seconds_option(default: float):
             note_progress(lambda: "still starting up (imports and input checks)")
             if threading.current_thread() is threading.main_thread():
                 _stop_watchdog()
-                timer = threading.Timer(max_seconds, _expire)
-                timer.daemon = True
+                timer = _Watchdog(max_seconds)
                 _WATCHDOG["timer"] = timer
                 timer.start()
             try:
@@ -133,7 +155,7 @@ def max_seconds_option(default: float):
     return decorator
 
 
-#: Largest --max-seconds accepted (one week): threading.Timer needs a finite delay.
+#: Largest --max-seconds accepted (one week): the watchdog needs a finite delay.
 MAX_BUDGET_SECONDS = 7 * 24 * 3600.0
 
 
