@@ -51,15 +51,15 @@ def test_hstop_sidecar_records_the_figure_words_of_this_sweep(tmp_path):
     assert runner.invoke(main, ["hstop", "--theta", "24", "--theta", "25", "--quiet",
                                 "--out", str(a)]).exit_code == 0
     assert runner.invoke(main, ["hstop", "--theta", "24", "--theta", "25", "--quiet",
-                                "--ell", "1e300", "--out", str(b)]).exit_code == 0
+                                "--ell", "1e8", "--out", str(b)]).exit_code == 0
     (fa,), (fb,) = _figures(a, "hstop.json"), _figures(b, "hstop.json")
     assert fa["file"] == "hstop.png" and "exact method" in fa["title"]
-    assert "ℓ = 0.99" in fa["title"] and "ℓ = 1e+300" in fb["title"]
+    assert "ℓ = 0.99" in fa["title"] and "ℓ = 1e+08" in fb["title"]
     assert "squares: hstop_forterre_pouliquen_2003.csv" in fa["caption"]
-    # ℓ = 1e300: matplotlib's log axis cannot hold 1e300 next to a table in bead
-    # diameters; the table is left out and the caption says so and why.
-    assert "not drawn: its H_stop lies 300 decades from the curve" in fb["caption"]
-    assert "the H axis is in units of 1e+300 ℓ" in fb["caption"]
+    # ℓ = 1e8 (the largest the CLI accepts): a table in bead diameters 8 decades from the
+    # curve is left out, and the caption says so and why.
+    assert "not drawn: its H_stop lies 8 decades from the curve" in fb["caption"]
+    assert "not drawn" not in fa["caption"]
 
 
 def test_hstop_figure_has_error_bars_and_plain_ticks_on_a_short_axis():

@@ -41,23 +41,25 @@ def profile_table(tmp_path_factory):
 
 
 def test_velocities_of_profile_e0_2_alpha_half_give_scale_4(profile_table, tmp_path):
-    """2^{3/2}/√0.5 = 4 within 1e-3 as claimed; measured 1.2e-10 (the CSV's printed
-    digits), so the test asks 1e-8."""
+    """2^{3/2}/√0.5 = 4 within 1e-3 as claimed; measured 7e-9 with a stderr of 1e-8 (the
+    profile command's values carry its rtol 1e-6 estimate, u₁ is computed to 1e-8): the
+    test asks that the stderr cover the deviation and stay below 1e-7."""
     path, frame = profile_table
     out = tmp_path / "o"
     res = CliRunner().invoke(main, ["fit", "--velocity", str(path), "--out", str(out)])
     assert res.exit_code == 0, res.output
     doc = json.loads((out / "fit.json").read_text())
     scale = doc["results"]["velocity_scale"]
-    assert abs(scale["value"] - 4.0) < 1e-8
-    assert scale["stderr"] < 1e-8
+    assert abs(scale["value"] - 4.0) <= scale["stderr"] < 1e-7
     # β against the paper study's flow-rule fit of the profile command's own ū (trapezoid
     # of its u(y)), at the model's exact H_stop.
     hs = hstop_exact(frame["theta_deg"].to_numpy(), STZParameters())
     ref = flow_rule_fit(frame["theta_deg"], frame["H"], frame["ubar"], hs)
     beta = doc["results"]["velocity"]["flow_rule_beta"]
-    assert beta["value"] == pytest.approx(ref.beta, rel=1e-8)
-    assert beta["relative_scatter"] == pytest.approx(ref.relative_scatter, rel=1e-6)
+    # The reference ū is the trapezoid rule on the profile command's reported nodes (the
+    # coarsest level of its extrapolation window, N = 256): measured 4.4e-6 apart.
+    assert beta["value"] == pytest.approx(ref.beta, rel=2e-5)
+    assert beta["relative_scatter"] == pytest.approx(ref.relative_scatter, rel=2e-5)
     assert [f["file"] for f in doc["figures"]] == ["velocity.png"]
     assert "4" in doc["figures"][0]["title"] and (out / "velocity.png").is_file()
     rows = pd.read_csv(out / "velocity.csv")

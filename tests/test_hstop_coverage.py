@@ -34,12 +34,15 @@ def check_covers(res, p):
     return err
 
 
-@pytest.mark.parametrize("p", [PAPER, STEEP_SET], ids=["paper", "gamma50"])
-def test_nonlinear_estimate_covers_its_error_at_89_8_degrees(p):
+@pytest.mark.parametrize("p, theta", [(PAPER, 89.7), (STEEP_SET, 89.8)],
+                         ids=["paper-89.7", "gamma50-89.8"])
+def test_nonlinear_estimate_covers_its_error_on_the_steepest_slopes(p, theta):
+    # The paper's μ = 0.98 reaches the rate limit μ tan θ ≤ MAX_MU_ZETA at 89.72°, so its
+    # steepest usable case here is 89.7°; the γ = 50 set (μ = 0.2) runs at 89.8°.
     # Before the noise probe: errors 3.7e-8 (paper) and 1.1e-7 (γ = 50) against estimates
     # of 1.0e-8 and 2e-8, and the bracket excluded the exact value. The predicate's
     # rounding noise (6.7e-8 of H at N = 500, paper) is what the estimate now measures.
-    res = hstop_at(89.8, p, "nonlinear")
+    res = hstop_at(theta, p, "nonlinear")
     err = check_covers(res, p)
     # Not a blanket: the estimate stays within 100× of the error's scale here (measured
     # 3.7e-7 for the paper's set, the noise itself being ~7e-8).
@@ -48,9 +51,10 @@ def test_nonlinear_estimate_covers_its_error_at_89_8_degrees(p):
 
 def test_noise_probe_finds_no_rounding_noise_at_a_steep_slope():
     # With the kernel residual summed as differences ℓ²Δψ/h (steady.py), the predicate's
-    # rounding noise no longer grows like N²·ℓ/H: measured 6.9e-13 of H at 89.8° and
-    # 9.2e-13 at 24° (paper, N = 500), where the old form gave 6.7e-8 at 89.8°.
-    for theta in (89.8, 24.0):
+    # rounding noise no longer grows like N²·ℓ/H: measured 6.9e-13 of H at 89.7° (and 89.8° before the rate limit) and
+    # 9.2e-13 at 24° (paper, N = 500), where the old form gave 6.7e-8 at 89.8°; the rate
+    # limit μ tan θ ≤ MAX_MU_ZETA stops the paper set at 89.72°.
+    for theta in (89.7, 24.0):
         predicate = nt.NonlinearPredicate(theta, PAPER, 500)
         _, noise = predicate.probe(reference(theta, PAPER))
         assert noise < 1e-11, (theta, noise)

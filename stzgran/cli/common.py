@@ -4,17 +4,26 @@ from __future__ import annotations
 
 import functools
 import math
+import os
 import sys
 import time
 
 import click
 
+from stzgran.cli.guard import (BUDGET, Interrupted, TimeLimitReached, _interrupt_handler,
+                               _one_line, _stop_watchdog, max_seconds_option, note_progress)
 from stzgran.errors import InputError, SolverError
+
+__all__ = ["max_seconds_option", "note_progress"]  # re-exported for the subcommands
 
 #: Exit status for bad input (same as click's usage errors).
 EXIT_BAD_INPUT = 2
-#: Exit status for a numerical failure.
+#: Exit status for a numerical failure (and a wall-time budget that ran out).
 EXIT_SOLVER_FAILURE = 1
+#: Exit status after Ctrl-C (128 + SIGINT, the shell's convention).
+EXIT_INTERRUPTED = 130
+#: Set this environment variable to see the traceback of an unexpected exception.
+DEBUG_VARIABLE = "STZGRAN_DEBUG"
 
 
 class BadInput(click.ClickException):
@@ -30,7 +39,13 @@ class SolverFailure(click.ClickException):
 
 
 class StzgranGroup(click.Group):
-    """A click group that reports the library's errors in one line, never a traceback."""
+    """A click group that reports every error in one line, never a traceback.
+
+    Usage errors (click's own and :class:`~stzgran.errors.InputError`): ``Error: …``,
+    exit 2. Numerical failures (:class:`~stzgran.errors.SolverError`) and a wall-time
+    budget that ran out: ``Error: …``, exit 1. Ctrl-C: one line, exit 130. Anything else
+    is a bug: one line naming it, exit 1 (``STZGRAN_DEBUG=1`` shows the traceback).
+    """
 
     def invoke(self, ctx):
         try:
@@ -39,6 +54,47 @@ class StzgranGroup(click.Group):
             raise BadInput(str(exc)) from None
         except SolverError as exc:
             raise SolverFailure(f"solver failed: {exc}") from None
+
+    def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True,
+             **extra):
+        if not standalone_mode:
+            return super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
+        BUDGET.__init__()
+        code = 0
+        with _interrupt_handler():
+            try:
+                try:
+                    rv = super().main(args, prog_name, complete_var, standalone_mode=False,
+                                      **extra)
+                finally:
+                    _stop_watchdog()
+                code = rv if isinstance(rv, int) else 0
+                if BUDGET.deferred == "interrupt":
+                    raise Interrupted()
+            except click.ClickException as exc:
+                hint = ""
+                if isinstance(exc, click.UsageError) and exc.ctx is not None:
+                    hint = f" (see {exc.ctx.command_path} --help)"
+                click.echo(f"Error: {_one_line(exc.format_message())}{hint}", err=True)
+                code = exc.exit_code
+            except (Interrupted, KeyboardInterrupt, click.Abort):
+                click.echo("Error: interrupted (Ctrl-C); no files written", err=True)
+                code = EXIT_INTERRUPTED
+            except TimeLimitReached:
+                reached = BUDGET.describe()
+                click.echo(f"Error: time limit of --max-seconds {BUDGET.seconds:g} reached "
+                           f"(status time-limit){': ' + reached if reached else ''}; no files "
+                           "written; raise --max-seconds or ask for less", err=True)
+                code = EXIT_SOLVER_FAILURE
+            except Exception as exc:
+                if os.environ.get(DEBUG_VARIABLE):
+                    raise
+                click.echo(f"Error: internal error {type(exc).__name__}: "
+                           f"{_one_line(exc)[:300]}; this is a bug in stzgran, please report "
+                           f"it with the command line ({DEBUG_VARIABLE}=1 shows where)",
+                           err=True)
+                code = EXIT_SOLVER_FAILURE
+        sys.exit(code)
 
 
 def _positive_float(ctx, param, value):
@@ -58,15 +114,17 @@ def check_positive(option: str, value: float) -> float:
 
 def parameter_options(func):
     """Add ``--config`` and the per-parameter overrides; pass ``params`` to the command."""
-    from stzgran.parameters import PARAMETER_DOCS
+    from stzgran.parameters import PARAMETER_DOCS, USABLE_RANGE
 
     @functools.wraps(func)
     def wrapper(*args, config, gamma, mu, ell, E0, alpha, eps0, **kwargs):
         from stzgran.io.config import resolve_parameters
+        from stzgran.parameters import check_usable
 
         params = resolve_parameters(
             config, dict(gamma=gamma, mu=mu, ell=ell, E0=E0, alpha=alpha, eps0=eps0)
         )
+        check_usable(params, source="" if config is None else f"from {config}")
         return func(*args, params=params, **kwargs)
 
     decorators = [
@@ -77,16 +135,37 @@ def parameter_options(func):
     for name in ("gamma", "mu", "ell", "E0", "alpha", "eps0"):
         decorators.append(click.option(
             f"--{name}", name, type=float, default=None, callback=_positive_float,
-            help=f"Override {PARAMETER_DOCS[name]}."))
+            help=f"Override {PARAMETER_DOCS[name]}; usable {USABLE_RANGE[0]:g} … "
+                 f"{USABLE_RANGE[1]:g}."))
     for deco in reversed(decorators):
         wrapper = deco(wrapper)
     return wrapper
 
 
-def out_option(func):
-    """Add ``--out DIR`` (default ``results/``)."""
-    return click.option("--out", "out_dir", type=click.Path(file_okay=False), default="results",
-                        show_default=True, help="Folder for the CSV, PNG and JSON outputs.")(func)
+def _checked_out_dir(ctx, param, value):
+    """Validate ``--out`` before any work: a folder, or one that can be created, writable,
+    not a device; an existing non-file where the command's own outputs go is named."""
+    from stzgran.io.output import check_out_dir
+
+    if value is None:
+        return value
+    try:
+        check_out_dir(value, stem=ctx.info_name)
+    except InputError as exc:
+        raise click.UsageError(str(exc), ctx) from None
+    return value
+
+
+def out_option(func=None, *, default="results",
+               help="Folder for the CSV, PNG and JSON outputs."):
+    """Add ``--out DIR`` (default ``results/``), validated before the command runs."""
+
+    def decorator(f):
+        return click.option("--out", "out_dir", type=click.Path(file_okay=False),
+                            default=default, show_default=True, callback=_checked_out_dir,
+                            help=help)(f)
+
+    return decorator(func) if func is not None else decorator
 
 
 def quiet_option(func):

@@ -2,11 +2,14 @@
 
 import click
 
-from stzgran.cli.common import (Timer, check_positive, echo_json, out_option, parameter_options,
-                                report_written)
+from stzgran.cli.common import (Timer, check_positive, echo_json, max_seconds_option,
+                                note_progress, out_option, parameter_options, report_written)
 
 #: Initial states (see stzgran.numerics.dynamics).
 INIT_CHOICES = ("steady", "uniform", "jammed")
+#: Default wall-time budget (seconds): the default run takes a few seconds, a long
+#: horizon on a fine mesh minutes; past 10 min the run has most likely gone astray.
+DEFAULT_MAX_SECONDS = 600.0
 #: Mesh kinds the integrator accepts.
 MESH_CHOICES = ("graded", "composite", "uniform")
 
@@ -49,6 +52,7 @@ MESH_CHOICES = ("graded", "composite", "uniform")
 @click.option("--json", "as_json", is_flag=True, help="Print the results as JSON.")
 @parameter_options
 @out_option
+@max_seconds_option(DEFAULT_MAX_SECONDS)
 def evolve(theta, H, t_end, init, H_init, theta_init, perturbation, lambda_init, n_out, N,
            mesh, method, rtol, space_rtol, as_json, params, out_dir):
     """Integrate Δ, Λ, T in time at every depth and decide whether the layer flows or jams.
@@ -91,14 +95,20 @@ def evolve(theta, H, t_end, init, H_init, theta_init, perturbation, lambda_init,
         check_positive(name, value)
     if not rtol < 1e-2:
         raise InputError(f"--rtol must be below 1e-2 to mean anything, got {rtol:g}")
-    if not (math.isfinite(lambda_init) and lambda_init >= 0):
-        raise InputError(f"--lambda-init must be finite and ≥ 0, got {lambda_init:g}")
+    from stzgran.parameters import USABLE_RANGE
+
+    if not (math.isfinite(lambda_init) and 0 <= lambda_init <= USABLE_RANGE[1]):
+        raise InputError(f"--lambda-init must be finite and ≥ 0 and at most {USABLE_RANGE[1]:g} (the density "
+                         f"relaxes to 1), got {lambda_init:g}")
     if int(n_out) < 2:
         raise InputError(f"--n-out must be ≥ 2 (t = 0 and t_end), got {n_out}")
+    dy.check_sizes(N, n_out)
+    dy._check_horizon(t_end, n_out)
     if init != "steady" and (H_init is not None or theta_init is not None):
         raise InputError("--H-init and --theta-init only apply to --init steady")
 
     source = None
+    reached = {"t": 0.0}
 
     def integrate(n):
         """The run on a mesh of n intervals (the coarse re-runs reuse the steady source)."""
@@ -113,11 +123,22 @@ def evolve(theta, H, t_end, init, H_init, theta_init, perturbation, lambda_init,
             Delta, Lambda, T = dy.uniform_initial_state(dyn, lambda_init)
         else:
             Delta, Lambda, T = dy.jammed_initial_state(dyn, lambda_init, perturbation)
+        rhs = dyn.fun
+
+        def tracked_rhs(t, z):  # the time reached, for the time-limit message
+            reached["t"] = t
+            return rhs(t, z)
+
+        dyn.fun = tracked_rhs
         return dy.evolve(dyn, dyn.initial_state(Delta, Lambda, T), t_end, n_out=n_out,
                          method=method, rtol=rtol)
 
     with Timer() as timer:
+        note_progress(lambda: f"integrated to t = {reached['t']:.4g} of t_end = {t_end:g}"
+                              + (" (computing the initial state)" if reached["t"] == 0 else ""))
         result = integrate(N)
+        note_progress(lambda: f"integrated to t_end = {t_end:g} on N = {N}; estimating the "
+                              f"spatial error (coarse re-run at t = {reached['t']:.4g})")
         verdict = dy.classify_arrest(result)
         space = evolve_error.estimate_spatial_error(integrate, N, result.states[-1],
                                                     space_rtol)

@@ -4,7 +4,8 @@ import math
 
 import click
 
-from stzgran.cli.common import Timer, out_option, parameter_options, report_written
+from stzgran.cli.common import (Timer, max_seconds_option, note_progress, out_option,
+                                parameter_options, report_written)
 from stzgran.errors import InputError
 
 #: Resolution of fit.png: 7 × 5.6 inches at 100 dpi is 700 × 560 pixels, enough for its
@@ -13,6 +14,8 @@ FIGURE_DPI = 100
 #: Names ``--fix``, ``--start`` and ``--bounds`` accept: the fit's coordinates, the
 #: Coulomb angle Φ (degrees), ℓ and μ (H_stop depends on nothing else).
 FIT_NAMES = ("phi", "ell", "mu")
+#: Default wall-time budget (seconds): a fit of the bundled table takes about a second.
+DEFAULT_MAX_SECONDS = 600.0
 
 
 def _check_name(option, name):
@@ -133,6 +136,7 @@ def _fixed_values(fixed, params):
                    "mu (default 0:inf); repeatable.")
 @parameter_options
 @out_option
+@max_seconds_option(DEFAULT_MAX_SECONDS)
 def fit(data_files, list_data, theta_col, hstop_col, sigma_col, bead_d, outcomes_file,
         velocity_file, H_col, outcome_col, u_col, fix_items, start_items, bound_items, params,
         out_dir):
@@ -191,6 +195,7 @@ def fit(data_files, list_data, theta_col, hstop_col, sigma_col, bead_d, outcomes
         return
     table, sigma, warnings = loaded[0]
 
+    note_progress(lambda: f"fitting {table_name(table)}")
     with Timer() as timer:
         study = run_fit_study(table, params, sigma=sigma, warnings=warnings, **kwargs)
         velocity = fit_modes.velocity_after(vtable, fitted_parameters(study), study.results,

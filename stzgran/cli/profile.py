@@ -12,6 +12,8 @@ from stzgran.errors import InputError, SolverError
 DEFAULT_HEIGHTS = "5,10,20,40"
 #: Default angle of the paper's Fig. 1(a–c) (degrees).
 DEFAULT_THETA = 24.0
+#: Most layer heights in one --H list (each is a full profile of N + 1 rows).
+MAX_HEIGHTS = 100
 #: Columns of profile.csv, in order.
 CSV_COLUMNS = ("theta_deg", "H", "y", "y_over_H", "Delta", "T", "strain_rate", "omega", "u",
                "model", "status")
@@ -20,6 +22,9 @@ CSV_COLUMNS = ("theta_deg", "H", "y", "y_over_H", "Delta", "T", "strain_rate", "
 def _heights(text):
     """Parse a comma-separated list of positive heights."""
     items = [t.strip() for t in str(text).split(",")]
+    if len(items) > MAX_HEIGHTS:
+        raise InputError(f"--H: {len(items)} heights given, more than {MAX_HEIGHTS}; "
+                         "run several commands")
     if not items or any(t == "" for t in items):
         raise InputError(f"--H {text!r}: give a comma-separated list of layer heights, "
                          "e.g. --H 5,10,20,40")
@@ -85,6 +90,9 @@ def profile(theta, heights, rtol, N, max_N, model, max_iter, quiet, params, out_
     from stzgran.physics import check_angle, hstop_exact
 
     check_angle(theta)
+    from stzgran.physics import check_rates
+
+    check_rates(theta, params)
     H_list = _heights(heights)
     rtol = adaptive.check_rtol(adaptive.DEFAULT_RTOL if rtol is None else rtol)
     max_N = adaptive.check_max_n(adaptive.DEFAULT_MAX_N if max_N is None else max_N)

@@ -64,9 +64,9 @@ from scipy.integrate import solve_ivp
 
 from stzgran.errors import InputError, SolverError
 from stzgran.numerics.kernel import KernelOperator, tridiagonal_product
-from stzgran.numerics.mesh import make_mesh
+from stzgran.numerics.mesh import MIN_INTERVALS, make_mesh
 from stzgran.parameters import STZParameters
-from stzgran.physics import check_angle, linear_gain, local_profile
+from stzgran.physics import check_angle, check_rates, linear_gain, local_profile
 
 #: Unknowns per node, in their order in the state vector (node-major, interleaved).
 UNKNOWNS = ("chi", "Lambda", "phi", "omega")
@@ -85,13 +85,10 @@ PREDICATE_N = 64
 DEFAULT_TAU_REL = 1e-7
 #: φ_c as a fraction of the temperature scale √T_ref (backward-shear regularisation).
 DEFAULT_PHI_REG = 1e-8
-#: Largest μ tan θ accepted. cosh(μζ) itself is finite up to 710, but the rates and the
-#: Jacobian overflow well before: measured by ``stzgran bench`` (θ = 60°, H = 2 H_stop) an
-#: overflow in the kernel residual at μζ = 250, 300, 340 and, without floating-point
-#: traps, a crash in the BDF factorisation ("Factor is exactly singular") at μζ = 346;
-#: at μζ = 129 and 200 the integrator stops with a reported step-size failure. Refusing
-#: μζ > 200 turns the crashes into a clear message.
-_MAX_MU_ZETA = 200.0
+#: Smallest μ tan θ the integrator accepts: the temperature and creation-rate scales
+#: (φ_ref ∝ (μζ)^{1/2}, ω_ref ∝ (μζ)^{2.5}) must stay normal doubles. Measured: μζ =
+#: 1.7e-22 (θ = 1e-20°) runs (13 steps to t = 100); μζ = 1.7e-302 divides by zero.
+MIN_MU_ZETA = 1e-30
 #: Relative tolerance of the integrator.
 DEFAULT_RTOL = 1e-7
 #: Absolute tolerance as a fraction of each unknown's scale: small, because a jamming
@@ -156,10 +153,13 @@ class LayerDynamics:
                  tau_rel=DEFAULT_TAU_REL, phi_reg=DEFAULT_PHI_REG):
         theta_deg = float(check_angle(theta_deg))
         zeta = math.tan(math.radians(theta_deg))
-        mz = params.mu * zeta
-        if mz > _MAX_MU_ZETA:
-            raise InputError(f"μ tan θ = {mz:.4g} is too large: cosh(μζ) overflows double "
-                             "precision; use a smaller μ or angle")
+        mz = check_rates(theta_deg, params)
+        if mz < MIN_MU_ZETA:
+            raise InputError(
+                f"μ tan θ = {mz:.3g} (θ = {theta_deg:g}°) is too small for the time "
+                "integrator: its rate scales ∝ (μ tan θ)^2.5 underflow double precision; so "
+                f"flat a layer is far below the Coulomb angle and jams; use μ tan θ ≥ "
+                f"{MIN_MU_ZETA:g}")
         if not (math.isfinite(tau_rel) and tau_rel > 0):
             raise InputError(f"tau_rel must be finite and positive, got {tau_rel!r}")
         if not (math.isfinite(phi_reg) and phi_reg > 0):
@@ -608,11 +608,56 @@ SAMPLES_PER_DECADE = 20
 FIRST_OUTPUT_FRACTION = 1e-6
 
 
+#: Longest horizon accepted (model time units). Measured (θ = 24°, H = 1.5, default
+#: settings): t_end = 1e12 takes 1139 steps in ~1 s, a jamming layer's u(H) having
+#: decayed to 1e-31 of its start; at 1e20 u(H) has crossed zero (it is below the absolute
+#: tolerance: nothing is left for the verdict to read) and at 1e50 the integration does
+#: not finish in 40 s.
+MAX_T_END = 1e12
+#: Most snapshots accepted (each is a full profile: 9 columns × (N + 1) rows of the CSV).
+MAX_N_OUT = 10_000
+#: Most rows (snapshots × nodes) of evolve.csv: 2e6 rows of 9 numbers are ~200 MB.
+MAX_SNAPSHOT_ROWS = 2_000_000
+#: Most mesh intervals accepted: 8 × the largest N measured in
+#: benchmarks/evolve_speed.py (2048), whose cost per step is linear in N; the integrator's
+#: history and Jacobian then take a few hundred MB, N = 1e8 would need tens of GB.
+MAX_N = 16_384
+
+
 def _check_horizon(t_end, n_out):
     if not (isinstance(t_end, (int, float)) and math.isfinite(t_end) and t_end > 0):
         raise InputError(f"--t-end must be finite and positive, got {t_end!r}")
+    if t_end > MAX_T_END:
+        raise InputError(f"--t-end {t_end:g} is beyond the longest horizon, {MAX_T_END:g}: "
+                         "past it a jamming layer's velocity is below the integrator's "
+                         "tolerance and the run only costs time; use --t-end ≤ "
+                         f"{MAX_T_END:g}")
     if int(n_out) != n_out or n_out < 2:
         raise InputError(f"--n-out must be an integer ≥ 2 (t = 0 and t_end), got {n_out!r}")
+    if n_out > MAX_N_OUT:
+        raise InputError(f"--n-out {n_out} is above the most snapshots written, "
+                         f"{MAX_N_OUT}; use fewer")
+
+
+def check_sizes(N, n_out) -> None:
+    """Refuse a mesh or a snapshot table too large to hold, before any allocation.
+
+    Parameters
+    ----------
+    N : int
+        Mesh intervals (at most :data:`MAX_N`).
+    n_out : int
+        Snapshots (at most :data:`MAX_N_OUT`, and n_out × (N + 1) rows at most
+        :data:`MAX_SNAPSHOT_ROWS`).
+    """
+    if int(N) != N or not MIN_INTERVALS <= N <= MAX_N:
+        raise InputError(f"--N {N}: grid size N must be an integer ≥ {MIN_INTERVALS} and at "
+                         f"most {MAX_N} for the time integrator (its memory grows with N)")
+    _check_horizon(1.0, n_out)
+    if n_out * (N + 1) > MAX_SNAPSHOT_ROWS:
+        raise InputError(f"--n-out {n_out} × (N + 1) = {n_out * (N + 1)} rows of evolve.csv "
+                         f"is above {MAX_SNAPSHOT_ROWS}; use fewer snapshots or a coarser "
+                         "mesh")
 
 
 def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF", rtol=DEFAULT_RTOL,

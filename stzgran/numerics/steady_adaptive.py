@@ -54,7 +54,8 @@ import numpy as np
 from stzgran.errors import InputError
 from stzgran.numerics.mesh import composite_mesh
 from stzgran.numerics.steady import (
-    MAX_NEWTON_ITER, SteadyProfile, _profile_from_amplitude, boundary_layer_length, steady_amplitude,
+    MAX_NEWTON_ITER, SteadyProfile, _profile_from_amplitude, boundary_layer_length,
+    check_height_over_ell, steady_amplitude,
     steady_profile,
 )
 from stzgran.parameters import STZParameters
@@ -347,6 +348,7 @@ def controlled_profile(theta_deg, H, params: STZParameters, rtol: float = DEFAUL
     hstop = float(hstop_exact(theta_deg, params))
     if H <= hstop:
         return ControlledProfile(steady_profile(theta_deg, H, params, N_start), rtol)
+    check_height_over_ell(H, params.ell)
     N = max(4, min(int(N_start), max_N // 4))
     chosen = np.array([CONTROLLED.index(name) for name in control])
     profs, amps = [], []

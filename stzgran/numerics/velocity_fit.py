@@ -4,12 +4,14 @@ H_stop(θ) fixes (γ, μ, ℓ) only. The steady fields then scale exactly with E
 ε̇ = E0 √T (s − Δc) and α T^{3/2} = σ ε̇, T = (σ ε̇/α)^{2/3} and ε̇^{2/3} ∝ E0 α^{-1/3},
 so ε̇ — and every velocity u(y) = ∫ 2ε̇ — is E0^{3/2}/√α times its value at E0 = α = 1.
 One number c = E0^{3/2}/√α therefore carries every velocity: u(θ, H) = c · u₁(θ, H), with
-u₁ the surface velocity of the steady solver (:func:`stzgran.numerics.steady.steady_profile`,
-nonlocal) at unit scale.
+u₁ the surface velocity of the error-controlled steady solver
+(:func:`stzgran.numerics.steady_adaptive.controlled_profile`, nonlocal, relative tolerance
+:data:`MODEL_RTOL`) at unit scale.
 
 c is fitted on the same misfit as H_stop, the logarithm: r_i = ln(c u₁,i / u_i), whose
 least-squares solution is closed-form, ln c = mean(ln u_i − ln u₁,i), with standard error
-s/√n, s² = Σ r²/(n − 1) (the formal error; it assumes the model's shape is right).
+s/√n, s² = Σ r²/(n − 1) (the formal error; it assumes the model's shape is right), combined
+in quadrature with the largest estimated relative error of the model's u₁.
 
 The flow rule ū/√(gH) = β H/H_stop(θ) (Pouliquen 1999) then follows: ū = c ū₁ is the
 model's depth-averaged velocity at the data's (θ, H), and β is its least-squares slope
@@ -26,8 +28,13 @@ import numpy as np
 from stzgran.errors import InputError, SolverError
 from stzgran.numerics.mesh import trapezoid_weights
 from stzgran.numerics.regression import proportional_fit
-from stzgran.numerics.steady import DEFAULT_N, steady_profile
+from stzgran.numerics.steady import DEFAULT_N
+from stzgran.numerics.steady_adaptive import controlled_profile
 from stzgran.parameters import STZParameters
+
+#: Relative tolerance of the model's surface velocities u₁: far below any measured scatter,
+#: so the fitted scale's error is the data's (the estimate, when not met, enters stderr).
+MODEL_RTOL = 1e-8
 from stzgran.physics import hstop_exact
 
 #: The method, for the sidecar.
@@ -60,7 +67,7 @@ class VelocityFit:
     params : STZParameters
         (γ, μ, ℓ) used, with E0 = α = 1.
     N : int
-        Mesh intervals of the steady solver.
+        Coarsest mesh level of the error-controlled steady solver.
     """
 
     scale: float
@@ -118,7 +125,7 @@ def fit_velocity_scale(theta_deg, H, u_surface, params: STZParameters, *, N: int
     params : STZParameters
         γ, μ, ℓ of the model (E0, α are replaced by 1).
     N : int
-        Mesh intervals of the steady solver.
+        Coarsest mesh level of the error-controlled steady solver.
     where : str
         Names the table in error messages.
 
@@ -136,12 +143,16 @@ def fit_velocity_scale(theta_deg, H, u_surface, params: STZParameters, *, N: int
     hstop = np.asarray(hstop_exact(theta, unit), dtype=float)
     check_velocity_rows(theta, H, hstop, where)
     u1, ubar1 = np.empty_like(u), np.empty_like(u)
+    model_error = 0.0
     for i, (th, h) in enumerate(zip(theta, H)):
-        prof = steady_profile(float(th), float(h), unit, N)
-        if prof.status != "converged":
+        ctl = controlled_profile(float(th), float(h), unit, MODEL_RTOL,
+                                 N_start=min(int(N), 256))
+        prof = ctl.profile
+        if prof.status not in ("converged", "tolerance-not-met"):
             raise SolverError(f"{where}, row {i + 2} (θ = {th:g}°, H = {h:g}): steady solver "
                               f"{prof.status}: {prof.message}", status=prof.status,
                               iterations=prof.iterations, residual=prof.residual)
+        model_error = max(model_error, float(ctl.estimate["u_surface"]))
         u1[i] = prof.u[-1]
         ubar1[i] = float(np.sum(trapezoid_weights(prof.y) * prof.u) / prof.H)
     d = np.log(u) - np.log(u1)
@@ -150,7 +161,7 @@ def fit_velocity_scale(theta_deg, H, u_surface, params: STZParameters, *, N: int
     resid = log_c - d
     s = math.sqrt(float(resid @ resid) / (n - 1)) if n > 1 else math.nan
     scale = math.exp(log_c)
-    stderr = scale * s / math.sqrt(n)
+    stderr = scale * math.hypot(s / math.sqrt(n) if n > 1 else 0.0, model_error)
     if n >= 2:
         fr = proportional_fit(H / hstop, scale * ubar1 / np.sqrt(H))
         beta_se = fr.beta * math.hypot(fr.beta_se / fr.beta, stderr / scale)
