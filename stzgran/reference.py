@@ -88,6 +88,9 @@ def _start_threshold(prob, mesh, e1, g):
     hi = 1e-3
     while f(hi) < 0 and hi < 1e12:
         hi *= 10.0
+    lo_value, hi_value = f(0.0), f(hi)
+    if not (np.isfinite(lo_value) and np.isfinite(hi_value) and lo_value * hi_value <= 0):
+        return None  # no bracket (extreme rates): the local start is tried alone
     return np.zeros_like(e1), brentq(f, 0.0, hi, xtol=1e-300, rtol=1e-14)
 
 
@@ -163,6 +166,7 @@ def _solve_level(prob, spec, previous: _Level | None):
         starts = [_start_threshold(prob, mesh, e1, g), _start_local(prob, mesh, e1)]
         if not near:
             starts.reverse()
+        starts = [start for start in starts if start is not None]
     best = None
     for chi0, b0 in starts:
         chi, b, it, res = _newton(prob, mesh, W, e1, g, chi0, b0)

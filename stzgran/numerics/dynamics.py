@@ -1166,7 +1166,10 @@ def jamming_front(result: EvolveResult, level=FRONT_LEVEL, heights=(0.0, 0.25, 0
     t_cross = np.array([result.t_samples[np.argmax(below[:, i])] if below[:, i].any()
                         else math.inf for i in range(rel.shape[1])])
     reached = np.isfinite(t_cross)
-    monotone = bool(reached[0] and np.all(np.diff(np.where(reached, t_cross, math.inf)) >= 0))
+    # Base first: the crossing times never decrease upwards; nodes not yet reached (inf)
+    # may only lie above the reached ones (compared, not subtracted: inf − inf is NaN).
+    ordered = np.where(reached, t_cross, math.inf)
+    monotone = bool(reached[0] and np.all(ordered[1:] >= ordered[:-1]))
     return dict(level=level, y_over_H=x[nodes].tolist(), t=t_cross[nodes].tolist(),
                 base_first=monotone,
                 base_is_closest_to_yield=bool(np.all(np.argmin(rel, axis=1) == 0)))

@@ -211,7 +211,13 @@ def hstop_cases(quick: bool) -> list[Case]:
 
 def check_bench_parameters(params: STZParameters) -> float:
     """Φ (degrees) if the study's angles above it fit below :data:`EXTREME_STEEP_CAP`,
-    else an InputError naming Φ (not an angle the user never typed)."""
+    else an InputError naming Φ (not an angle the user never typed). Also refuses, before
+    any work, a missing mpmath: the profile study's independent reference needs it."""
+    import importlib.util
+
+    if importlib.util.find_spec("mpmath") is None:
+        raise InputError("stzgran bench needs mpmath for the independent reference of its "
+                         "profile study: pip install mpmath (or pip install -e '.[test]')")
     phi = coulomb_angle(params)
     if phi + max(NEAR_PHI_OFFSETS) >= EXTREME_STEEP_CAP:
         raise InputError(
