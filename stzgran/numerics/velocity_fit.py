@@ -28,18 +28,19 @@ import numpy as np
 from stzgran.errors import InputError, SolverError
 from stzgran.numerics.mesh import trapezoid_weights
 from stzgran.numerics.regression import proportional_fit
-from stzgran.numerics.steady import DEFAULT_N
 from stzgran.numerics.steady_adaptive import controlled_profile
 from stzgran.parameters import STZParameters
 
 #: Relative tolerance of the model's surface velocities u₁: far below any measured scatter,
 #: so the fitted scale's error is the data's (the estimate, when not met, enters stderr).
 MODEL_RTOL = 1e-8
+#: Coarsest mesh level of those solves (the levels double from it until MODEL_RTOL is met).
+MODEL_N_START = 256
 from stzgran.physics import hstop_exact
 
 #: The method, for the sidecar.
 VELOCITY_METHOD = ("ln c = mean(ln u_data − ln u₁), u₁ the surface velocity of the "
-                   "nonlocal steady solver at E0 = α = 1")
+                   "error-controlled nonlocal steady solver at E0 = α = 1")
 
 
 @dataclass
@@ -98,7 +99,7 @@ class VelocityFit:
             "rms_log_residual": self.rms, "n_points": int(self.u.size),
             "parameters_used": {"gamma": self.params.gamma, "mu": self.params.mu,
                                 "ell": self.params.ell},
-            "method": VELOCITY_METHOD, "N": self.N,
+            "method": VELOCITY_METHOD, "N_start": self.N, "model_rtol": MODEL_RTOL,
         }
 
 
@@ -113,7 +114,8 @@ def check_velocity_rows(theta_deg, H, hstop, where: str) -> None:
             "rows); drop them or check the parameters")
 
 
-def fit_velocity_scale(theta_deg, H, u_surface, params: STZParameters, *, N: int = DEFAULT_N,
+def fit_velocity_scale(theta_deg, H, u_surface, params: STZParameters, *,
+                       N: int = MODEL_N_START,
                        where: str = "velocity table") -> VelocityFit:
     """Fit c = E0^{3/2}/√α to surface velocities at the given (γ, μ, ℓ).
 
@@ -145,8 +147,7 @@ def fit_velocity_scale(theta_deg, H, u_surface, params: STZParameters, *, N: int
     u1, ubar1 = np.empty_like(u), np.empty_like(u)
     model_error = 0.0
     for i, (th, h) in enumerate(zip(theta, H)):
-        ctl = controlled_profile(float(th), float(h), unit, MODEL_RTOL,
-                                 N_start=min(int(N), 256))
+        ctl = controlled_profile(float(th), float(h), unit, MODEL_RTOL, N_start=int(N))
         prof = ctl.profile
         if prof.status not in ("converged", "tolerance-not-met"):
             raise SolverError(f"{where}, row {i + 2} (θ = {th:g}°, H = {h:g}): steady solver "
