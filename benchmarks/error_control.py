@@ -3,14 +3,14 @@
 For θ ∈ {18, 20, 24, 30, 45, 60}°, H/H_stop ∈ {1 + 1e-6, …, 1e4} and three parameter sets
 (the paper's; an extreme one, γ = 50, μ = 0.2, ℓ = 0.1; a strongly stress-sensitive one,
 γ = 5, μ = 2, ℓ = 2), each case is solved by ``controlled_profile`` at the given rtol and
-by :func:`stzgran.reference.reference_profile` (12 digits). Printed per case: the actual
+by :func:`stzgran.solvers.reference.reference_profile` (12 digits). Printed per case: the actual
 relative error of u(H), T(0), Δ(0) (the worst of the three), the estimate of that same
 quantity and the largest estimate, the status, the levels and the wall time. Then:
 
 * coverage: the fraction of (case, quantity) pairs with actual ≤ estimate (must be 100 %);
 * the fraction of cases where rtol was met;
 * the cost of the adaptive solve against a fixed-N solve of equal achieved accuracy: the
-  plain solver of ``stzgran.numerics.steady`` (no extrapolation, the previous default) at
+  plain solver of ``stzgran.solvers.steady`` (no extrapolation, the previous default) at
   the N where its worst error of the three reaches the adaptive one, N found by doubling
   from 1000 and measured in the same run (cases where no N ≤ 64000 reaches it are counted
   as "fixed N cannot"). Angles at or below a set's Coulomb angle are skipped (no flow).
@@ -29,11 +29,11 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from stzgran.numerics.steady import steady_profile  # noqa: E402
-from stzgran.numerics.steady_adaptive import SCALARS, controlled_profile  # noqa: E402
+from stzgran.solvers.steady import steady_profile  # noqa: E402
+from stzgran.solvers.steady.adaptive import SCALARS, controlled_profile  # noqa: E402
 from stzgran.parameters import STZParameters  # noqa: E402
-from stzgran.physics import coulomb_angle, hstop_exact  # noqa: E402
-from stzgran.reference import reference_profile  # noqa: E402
+from stzgran.model.stz import coulomb_angle, hstop_exact  # noqa: E402
+from stzgran.solvers.reference import reference_profile  # noqa: E402
 
 THETAS = (18.0, 20.0, 24.0, 30.0, 45.0, 60.0)
 RATIOS = (1 + 1e-6, 1 + 1e-5, 1 + 1e-4, 1.001, 1.01, 1.1, 1.5, 2.0, 5.0, 20.0, 1e3, 1e4)
@@ -76,7 +76,7 @@ def main():
     args = ap.parse_args()
     thetas = QUICK_THETAS if args.quick else THETAS
     ratios = QUICK_RATIOS if args.quick else RATIOS
-    print(f"rtol = {args.rtol:g}; reference: stzgran.reference (12 digits)")
+    print(f"rtol = {args.rtol:g}; reference: stzgran.solvers.reference (12 digits)")
     pairs = covered = cases = met = 0
     cost_ratios, cannot, worst_cover = [], 0, 0.0
     for set_name, params in SETS.items():

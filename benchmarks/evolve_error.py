@@ -7,7 +7,7 @@ N = 64 and 256 (graded, the default), the final u(H), T(0), Δ(0) are compared w
 * for settled flows, the steady solver on a 4000-interval composite mesh (an independent
   solve of the steady equations by Newton, on another mesh),
 
-and the estimate (:mod:`stzgran.numerics.evolve_error`: re-runs on N/2 and N/4) is
+and the estimate (:mod:`stzgran.solvers.dynamics.spatial_error`: re-runs on N/2 and N/4) is
 printed next to them with the ratio actual/estimate (≤ 1 means covered). The last
 columns give the cost: the fine run's integration time, the two coarse re-runs' time and
 their ratio.
@@ -26,9 +26,9 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from stzgran.numerics import dynamics as dy  # noqa: E402
-from stzgran.numerics import evolve_error as ee  # noqa: E402
-from stzgran.numerics.steady import steady_profile  # noqa: E402
+from stzgran.solvers import dynamics as dy  # noqa: E402
+from stzgran.solvers.dynamics import spatial_error as ee  # noqa: E402
+from stzgran.solvers.steady import steady_profile  # noqa: E402
 from stzgran.parameters import STZParameters  # noqa: E402
 
 PARAMS = STZParameters()

@@ -32,9 +32,10 @@ from scipy.integrate import solve_ivp  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from stzgran.numerics import dynamics as dy  # noqa: E402
+from stzgran.hstop.dynamic import dynamic_threshold  # noqa: E402
+from stzgran.solvers import dynamics as dy  # noqa: E402
 from stzgran.parameters import PAPER_PARAMETERS as P  # noqa: E402
-from stzgran.physics import hstop_exact  # noqa: E402
+from stzgran.model.stz import hstop_exact  # noqa: E402
 
 FAST_N = (64, 128, 256, 512, 1024, 2048)
 DENSE_N = (64, 128, 256, 512)
@@ -99,7 +100,7 @@ def main():
           f"dense N^{slope_d:.2f} (N ≥ 128)")
 
     start = time.perf_counter()
-    thr = dy.dynamic_threshold(24.0, P)
+    thr = dynamic_threshold(24.0, P)
     elapsed = time.perf_counter() - start
     hs = float(hstop_exact(24.0, P))
     print(f"\ndynamic H_stop(24°), t_end = 1e4, N = {dy.PREDICATE_N}: bracket "

@@ -23,9 +23,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from stzgran.numerics import dynamics as dy  # noqa: E402
+from stzgran.solvers import dynamics as dy  # noqa: E402
 from stzgran.parameters import PAPER_PARAMETERS  # noqa: E402
-from stzgran.physics import hstop_exact  # noqa: E402
+from stzgran.model.stz import hstop_exact  # noqa: E402
 
 PARAMETER_SETS = {"paper": PAPER_PARAMETERS,
                   "gamma5_mu2": PAPER_PARAMETERS.with_(gamma=5.0, mu=2.0)}

@@ -59,9 +59,9 @@ def main():
 
     from stzgran.cli.fit import FIGURE_DPI
     from stzgran.io.data import load_hstop_table
-    from stzgran.numerics.identifiable import log_hstop_model
-    from stzgran.numerics.identifiable_fit import fit_identifiable
-    from stzgran.numerics.model_comparison import compare_models
+    from stzgran.analysis.fitting.identifiable import log_hstop_model
+    from stzgran.analysis.fitting.identifiable_fit import fit_identifiable
+    from stzgran.analysis.fitting.comparison import compare_models
     from stzgran.parameters import STZParameters
     from stzgran.studies.fit import fit_study_figure, run_fit_study
 

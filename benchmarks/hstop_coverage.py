@@ -37,9 +37,9 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from stzgran.errors import InputError  # noqa: E402
-from stzgran.numerics.hstop import hstop_at  # noqa: E402
+from stzgran.hstop.sweep import hstop_at  # noqa: E402
 from stzgran.parameters import STZParameters  # noqa: E402
-from stzgran.physics import coulomb_angle  # noqa: E402
+from stzgran.model.stz import coulomb_angle  # noqa: E402
 from stzgran.studies.bench import EXTREME_SETS  # noqa: E402
 
 #: Digits of the reference evaluation of the closed form.

@@ -5,7 +5,7 @@ and Δ(0) are computed on the uniform, graded (p = 2) and composite (base + surf
 for N from 100 to 10^4, and on the composite mesh in the threshold-matched form (the
 discrete threshold moved onto the exact H_stop, as ``stzgran profile`` solves), all to a
 Newton tolerance of 1e-13, and compared with the independent reference
-:func:`stzgran.reference.reference_profile` (12 digits; its own estimate is printed). The
+:func:`stzgran.solvers.reference.reference_profile` (12 digits; its own estimate is printed). The
 order is the least-squares slope of log error against log N over the whole range (points
 below FLOOR, the reference's accuracy, are dropped).
 
@@ -21,10 +21,10 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from stzgran.numerics.steady import steady_profile  # noqa: E402
+from stzgran.solvers.steady import steady_profile  # noqa: E402
 from stzgran.parameters import STZParameters  # noqa: E402
-from stzgran.physics import hstop_exact  # noqa: E402
-from stzgran.reference import reference_profile  # noqa: E402
+from stzgran.model.stz import hstop_exact  # noqa: E402
+from stzgran.solvers.reference import reference_profile  # noqa: E402
 
 THETA = 24.0
 NS = (100, 200, 400, 1000, 2000, 4000, 10000)
@@ -53,7 +53,7 @@ def main():
     heights = (("1.001 H_stop", 1.001 * hs), ("1.01 H_stop", 1.01 * hs),
                ("1.1 H_stop", 1.1 * hs), ("1.5 H_stop", 1.5 * hs),
                ("5", 5.0), ("40", 40.0), ("400", 400.0))
-    print(f"theta = {THETA} deg, H_stop = {hs:.8g}; reference: stzgran.reference (12 digits)")
+    print(f"theta = {THETA} deg, H_stop = {hs:.8g}; reference: stzgran.solvers.reference (12 digits)")
     summary = []
     for label, H in heights:
         r = reference_profile(THETA, H, params)

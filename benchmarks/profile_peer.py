@@ -12,7 +12,7 @@ closed form as the start, and the substitution y = H(1 − t²), which makes the
 
 This file defines that peer (:func:`peer_profile`) and, run as a script, times it against
 ``stzgran``'s error-controlled solver at θ = 24°, H = 5 … 40, for accuracies 1e-4 … 1e-10
-measured against the independent reference (``stzgran.reference``), printing the
+measured against the independent reference (``stzgran.solvers.reference``), printing the
 work-precision table and the time ratios.
 
 Run from the repository root: ``python benchmarks/profile_peer.py [--quick]``.
@@ -34,7 +34,7 @@ sys.path.insert(0, str(ROOT))
 
 from stzgran.parameters import STZParameters  # noqa: E402
 
-from stzgran.peers import peer_profile  # noqa: E402
+from stzgran.solvers.peer import peer_profile  # noqa: E402
 
 
 # ------------------------------------------------------------------ the benchmark
@@ -71,13 +71,13 @@ def work_precision(theta=THETA, heights=HEIGHTS, accuracies=ACCURACIES, params=N
     """Rows {H, accuracy, stzgran_*, peer_*, ratio} of the work-precision comparison.
 
     For each solver and H, each tolerance of TOLS is run once to find its achieved error
-    (worst of u(H), T(0), Δ(0) against stzgran.reference); at each accuracy the loosest
+    (worst of u(H), T(0), Δ(0) against stzgran.solvers.reference); at each accuracy the loosest
     tolerance reaching it is then timed. stzgran runs ``controlled_profile`` controlling
     the three scalars (what the peer's accuracy is measured on); its rtol = accuracy run
     is reported too (``asked_*``), as a user who sets --rtol to the accuracy gets it.
     """
-    from stzgran.numerics.steady_adaptive import SCALARS, controlled_profile
-    from stzgran.reference import reference_profile
+    from stzgran.solvers.steady.adaptive import SCALARS, controlled_profile
+    from stzgran.solvers.reference import reference_profile
 
     params = STZParameters() if params is None else params
 
@@ -130,7 +130,7 @@ def main():
     heights = (5.0, 40.0) if quick else HEIGHTS
     rows = work_precision(heights=heights, repeats=1 if quick else REPEATS)
     print(f"theta = {THETA:g} deg, paper parameters; error: worst of u(H), T(0), Delta(0) "
-          "against stzgran.reference; time: best CPU time of "
+          "against stzgran.solvers.reference; time: best CPU time of "
           f"{1 if quick else REPEATS} runs, single-threaded BLAS")
     print(f"{'H':>4s} {'accuracy':>8s} | {'stzgran ms':>10s} {'error':>8s} {'rtol':>6s} "
           f"{'levels':>26s} | {'peer ms':>8s} {'error':>8s} {'tol':>6s} {'nodes':>5s} | "

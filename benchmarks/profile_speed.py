@@ -13,7 +13,7 @@ Prints:
    iteration with the dense O(N²) product-integration kernel on a uniform mesh, and, to
    separate the effects, Picard with the dense and with the O(N) kernel on the composite
    mesh. For each method the smallest N of a doubling ladder reaching the target relative
-   error of u(H) (against stzgran.reference, 12 digits) is timed.
+   error of u(H) (against stzgran.solvers.reference, 12 digits) is timed.
 
 Run from the repository root: ``python benchmarks/profile_speed.py`` (~1–2 min). The
 machine's BLAS thread count matters for the largest N (the banded LU is memory-bound):
@@ -33,10 +33,10 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from stzgran.numerics import steady  # noqa: E402
+from stzgran.solvers import steady  # noqa: E402
 from stzgran.parameters import STZParameters  # noqa: E402
-from stzgran.physics import hstop_exact  # noqa: E402
-from stzgran.reference import reference_profile  # noqa: E402
+from stzgran.model.stz import hstop_exact  # noqa: E402
+from stzgran.solvers.reference import reference_profile  # noqa: E402
 
 THETA = 24.0
 SCALING_H = 10.0
@@ -83,7 +83,7 @@ def scaling(params):
 
 
 def default_command(params):
-    from stzgran.numerics.steady_adaptive import DEFAULT_RTOL, controlled_profile
+    from stzgran.solvers.steady.adaptive import DEFAULT_RTOL, controlled_profile
 
     def four():
         return [controlled_profile(THETA, H, params, DEFAULT_RTOL) for H in DEFAULT_HEIGHTS]

@@ -1,9 +1,9 @@
-"""Digits of the independent reference solver (stzgran.reference), three kinds of evidence.
+"""Digits of the independent reference solver (stzgran.solvers.reference), three kinds of evidence.
 
 1. Settling: u(H), T(0), Δ(0) at each rung of the Nyström ladder (p nodes per element),
    for a few cases, with the estimate and the wall time of the whole solve.
 2. Independence: the Nyström route against scipy solve_bvp on the ODE form (a different
-   discretisation and normalisation, stzgran.reference_checks): relative differences and
+   discretisation and normalisation, stzgran.solvers.reference.bvp): relative differences and
    both estimates; "agree" means difference ≤ the sum of the two estimates.
 3. Threshold: near H_stop, b/(A κ1 − 1) extrapolated to H → H_stop (quadratic through
    H/H_stop − 1 = 1e-6, 2e-6, 3e-6), against the first-order perturbation coefficient computed by adaptive
@@ -33,9 +33,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from stzgran.parameters import STZParameters  # noqa: E402
-from stzgran.physics import coulomb_angle, hstop_exact  # noqa: E402
-from stzgran.reference import reference_profile  # noqa: E402
-from stzgran.reference_checks import bvp_reference, threshold_coefficient  # noqa: E402
+from stzgran.model.stz import coulomb_angle, hstop_exact  # noqa: E402
+from stzgran.solvers.reference import reference_profile  # noqa: E402
+from stzgran.solvers.reference.bvp import bvp_reference, threshold_coefficient  # noqa: E402
 
 KEYS = ("u_surface", "T_base", "Delta_base")
 LABELS = ("u(H)", "T(0)", "Δ(0)")

@@ -8,7 +8,7 @@ The package is layered, and imports point one way (down the list):
 ``stzgran.cli``        command line: parses, calls, reports
 ``stzgran.io``         configuration files, reference data, CSV/JSON/PNG output
 ``stzgran.numerics``   kernel, solvers, root finding
-``stzgran.physics``    rates, stresses, closed-form solutions
+``stzgran.model.stz``    rates, stresses, closed-form solutions
 ``stzgran.parameters`` the model's parameter set and its validation
 ``stzgran.errors``     the exceptions every layer raises
 

@@ -1,4 +1,9 @@
-"""The layers import one way: cli → studies → io → numerics → physics → parameters/errors."""
+"""The rooms import one way, from the command line down to the errors.
+
+Every import form counts: ``import stzgran.x``, ``from stzgran.x import y``,
+``from stzgran import x`` (the room is ``x``) and relative imports (resolved against the
+importing module). A module may import only from rooms of lower or equal rank.
+"""
 
 import ast
 from pathlib import Path
@@ -7,62 +12,112 @@ import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "stzgran"
 
-#: Rank of each layer; a module may import only from layers of lower or equal rank.
+#: Rank of each room; a module may import only from rooms of lower or equal rank.
 LAYER_RANK = {
     "errors": 0,
+    "status": 0,
     "parameters": 1,
-    "physics": 2,
-    "peers": 2,
-    "numerics": 3,
-    "reference": 3,
-    "reference_nystrom": 3,
-    "reference_checks": 3,
-    "reference_model": 2,
-    "io": 4,
-    "studies": 5,
-    "cli": 6,
-    "__main__": 7,
+    "regression": 1,
+    "io": 2,
+    "model": 2,
+    "discretisation": 3,
+    "solvers": 4,
+    "hstop": 5,
+    "analysis": 6,
+    "plotting": 7,
+    "studies": 8,
+    "api": 9,
+    "cli": 9,
+    "__main__": 10,
 }
+#: ``stzgran`` itself: its ``__init__`` loads nothing (the API is resolved lazily), so any
+#: room may read ``stzgran.__version__``.
+TOP = "stzgran"
 
 
-def layer_of(module: str) -> str:
-    """'stzgran.numerics.kernel' → 'numerics'; 'stzgran' itself → '__init__'."""
+def module_name(path: Path) -> str:
+    rel = path.relative_to(PACKAGE.parent).with_suffix("")
+    parts = list(rel.parts)
+    if parts[-1] == "__init__":
+        parts.pop()
+    return ".".join(parts)
+
+
+def room_of(module: str) -> str:
+    """'stzgran.discretisation.kernel' → 'discretisation'; 'stzgran' → 'stzgran'."""
     parts = module.split(".")
-    return parts[1] if len(parts) > 1 else "__init__"
+    return parts[1] if len(parts) > 1 else TOP
+
+
+def imports_of(source: str, here: str, is_package: bool):
+    """Every stzgran module ``source`` (the module ``here``) imports, in absolute form,
+    whatever the syntax; ``from stzgran import x`` yields ``stzgran.x``."""
+    package = here if is_package else here.rpartition(".")[0]
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Import):
+            for alias in node.names:
+                if alias.name == TOP or alias.name.startswith(TOP + "."):
+                    yield alias.name
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")
+                base = base[: len(base) - (node.level - 1)]
+                module = ".".join(base + ([node.module] if node.module else []))
+            else:
+                module = node.module or ""
+            if module == TOP or (node.level and module.count(".") < 1):
+                for alias in node.names:  # from stzgran import x: the room is x
+                    yield f"{module}.{alias.name}"
+            elif module.startswith(TOP + "."):
+                if node.level and not node.module:  # from . import x
+                    for alias in node.names:
+                        yield f"{module}.{alias.name}"
+                else:
+                    yield module
 
 
 def stzgran_imports(path: Path):
-    tree = ast.parse(path.read_text(encoding="utf-8"))
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Import):
-            for alias in node.names:
-                if alias.name.startswith("stzgran."):
-                    yield alias.name
-        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-            if node.module.startswith("stzgran."):
-                yield node.module
+    return imports_of(path.read_text(encoding="utf-8"), module_name(path),
+                      path.name == "__init__.py")
 
 
-MODULES = sorted(p for p in PACKAGE.rglob("*.py"))
+MODULES = sorted(PACKAGE.rglob("*.py"))
 
 
-def test_every_module_belongs_to_a_known_layer():
+def test_every_module_belongs_to_a_known_room():
     for path in MODULES:
-        rel = path.relative_to(PACKAGE.parent).with_suffix("")
-        name = ".".join(rel.parts)
-        layer = layer_of(name)
-        assert layer in LAYER_RANK or layer == "__init__", f"{name}: unknown layer {layer!r}"
+        room = room_of(module_name(path))
+        assert room in LAYER_RANK or room in {TOP, "__init__", "__version__"}, \
+            f"{path}: unknown room {room!r}"
 
 
 @pytest.mark.parametrize("path", MODULES, ids=lambda p: str(p.relative_to(PACKAGE)))
 def test_imports_point_down(path):
-    rel = path.relative_to(PACKAGE.parent).with_suffix("")
-    here = layer_of(".".join(rel.parts))
-    if here == "__init__":
+    here = room_of(module_name(path))
+    if here == TOP:
         return
     for target in stzgran_imports(path):
-        there = layer_of(target)
+        there = room_of(target)
+        if there in {TOP, "__version__"}:
+            continue
         assert LAYER_RANK[there] <= LAYER_RANK[here], (
             f"{path.relative_to(PACKAGE)} ({here}) imports {target} ({there}): "
-            "imports must point from the CLI down to the physics"
+            "imports must point from the command line down to the errors"
         )
+
+
+def test_the_reader_resolves_every_import_form():
+    source = ("from stzgran import plotting\nfrom ..studies import fit\nimport stzgran.cli\n"
+              "from . import empirical\nfrom .. import hstop\nimport numpy\n"
+              "from .empirical import ngf_hstop\n")
+    found = set(imports_of(source, "stzgran.model.stz", is_package=False))
+    assert found == {"stzgran.plotting", "stzgran.studies", "stzgran.cli",
+                     "stzgran.model.empirical", "stzgran.hstop"}
+    rooms = {room_of(m) for m in found}
+    assert rooms == {"plotting", "studies", "cli", "model", "hstop"}
+
+
+def test_a_relative_import_upwards_is_caught(tmp_path):
+    source = "from ..studies.fit import run_fit_study\n"
+    (target,) = imports_of(source, "stzgran.model.stz", is_package=False)
+    assert LAYER_RANK[room_of(target)] > LAYER_RANK["model"]

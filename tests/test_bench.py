@@ -13,11 +13,11 @@ from click.testing import CliRunner
 
 from stzgran.cli import main
 from stzgran.cli.bench import ALL_METHODS, STABILITY_COLUMNS, WP_COLUMNS
-from stzgran.numerics.baseline import PicardPredicate, baseline_hstop
-from stzgran.numerics.hstop import hstop_at
-from stzgran.numerics.steady import steady_profile
+from stzgran.hstop.fixed_point import PicardPredicate, baseline_hstop
+from stzgran.hstop.sweep import hstop_at
+from stzgran.solvers.steady import steady_profile
 from stzgran.parameters import STZParameters
-from stzgran.physics import coulomb_angle, hstop_exact
+from stzgran.model.stz import coulomb_angle, hstop_exact
 from stzgran.studies import bench
 
 PAPER = STZParameters()
@@ -135,7 +135,7 @@ def test_reported_hstop_errors_are_real(quick_run):
 
 
 def test_reported_profile_error_is_real(quick_run):
-    from stzgran.reference import reference_profile
+    from stzgran.solvers.reference import reference_profile
 
     _, wp, _, meta, _ = quick_run
     row = wp[(wp.study == "profile") & (wp.variant == "graded") & (wp.N == 100)].iloc[0]
@@ -262,7 +262,7 @@ def test_a_verdict_over_its_time_budget_is_not_converged_not_a_guess():
 def test_nonlinear_predicate_refuses_angles_below_the_coulomb_angle():
     """Found by the stability map: below Φ the steady solve failed (NaN); now a guard."""
     from stzgran.errors import InputError
-    from stzgran.numerics.nonlinear_threshold import NonlinearPredicate
+    from stzgran.hstop.nonlinear import NonlinearPredicate
 
     phi = coulomb_angle(PAPER)
     with pytest.raises(InputError, match="at or below the Coulomb angle"):
@@ -277,7 +277,7 @@ def test_dynamic_method_refuses_mu_tan_theta_where_it_overflowed():
     """Found by the stability map: μ = 200 at 60° (μ tan θ = 346) overflowed in the
     dynamic integrator (crash in the BDF factorisation); now refused up front."""
     from stzgran.errors import InputError
-    from stzgran.numerics.dynamics import dynamic_verdict
+    from stzgran.hstop.dynamic import dynamic_verdict
 
     p = PAPER.with_(mu=200.0)
     with pytest.raises(InputError, match="too large"):

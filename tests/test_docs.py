@@ -16,7 +16,7 @@ from click.testing import CliRunner
 
 from stzgran.cli import main
 from stzgran.parameters import PAPER_PARAMETERS as P
-from stzgran.physics import coulomb_angle, hstop_exact
+from stzgran.model.stz import coulomb_angle, hstop_exact
 
 ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text(encoding="utf-8")

@@ -1,7 +1,7 @@
 """The error-controlled profile solver: its estimate covers the actual error, it says when it
 misses rtol, and the threshold-matched scheme has the exact H_stop as discrete threshold.
 
-The reference is :func:`stzgran.reference.reference_profile` (spectral-element Nyström in
+The reference is :func:`stzgran.solvers.reference.reference_profile` (spectral-element Nyström in
 y = H(1 − t²), 12 digits), which shares no discretisation with the FE solver.
 """
 
@@ -11,13 +11,13 @@ import numpy as np
 import pytest
 
 from stzgran.errors import InputError
-from stzgran.numerics import steady
-from stzgran.numerics.mesh import make_mesh
-from stzgran.numerics.local_model import local_model_deviation_estimate
-from stzgran.numerics.steady_adaptive import check_rtol, controlled_profile
+from stzgran.solvers import steady
+from stzgran.discretisation.mesh import make_mesh
+from stzgran.solvers.steady.local_model import local_model_deviation_estimate
+from stzgran.solvers.steady.adaptive import check_rtol, controlled_profile
 from stzgran.parameters import STZParameters
-from stzgran.physics import hstop_exact, kernel_principal_eigenvalue
-from stzgran.reference import reference_profile
+from stzgran.model.stz import hstop_exact, kernel_principal_eigenvalue
+from stzgran.solvers.reference import reference_profile
 
 P = STZParameters()
 EXTREME = STZParameters(gamma=50.0, mu=0.2, ell=0.1)

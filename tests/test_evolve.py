@@ -9,11 +9,12 @@ from click.testing import CliRunner
 from scipy.integrate import solve_ivp
 
 from stzgran.cli import main
-from stzgran.numerics import dynamics as dy
-from stzgran.numerics.kernel import tridiagonal_product
-from stzgran.numerics.steady import steady_profile
+from stzgran.hstop.dynamic import DynamicThreshold, dynamic_threshold, dynamic_verdict
+from stzgran.solvers import dynamics as dy
+from stzgran.discretisation.kernel import tridiagonal_product
+from stzgran.solvers.steady import steady_profile
 from stzgran.parameters import PAPER_PARAMETERS as P
-from stzgran.physics import hstop_exact
+from stzgran.model.stz import hstop_exact
 
 THETA = 24.0
 HSTOP = float(hstop_exact(THETA, P))
@@ -160,7 +161,7 @@ def test_long_time_state_matches_the_converged_steady_profile_to_1e4():
     # Against the steady solver on a 4× finer graded mesh, which contains the N = 256
     # nodes (s = i/N): what remains is the O(N⁻²) mesh error of N = 256 (measured
     # 4e-5 in ε̇ at H = 5, 2.5e-5 in Δ).
-    from stzgran.numerics.mesh import graded_mesh
+    from stzgran.discretisation.mesh import graded_mesh
 
     H = 5.0
     dyn = dy.LayerDynamics(THETA, H, P)
@@ -234,24 +235,24 @@ def test_radau_gives_the_same_trajectory():
 
 # ---------------------------------------------------------------- the verdict
 def test_short_horizon_is_undecided():
-    verdict, _ = dy.dynamic_verdict(THETA, 1.2, P, t_end=50.0)
+    verdict, _ = dynamic_verdict(THETA, 1.2, P, t_end=50.0)
     assert verdict.verdict == "undecided" and "horizon too short" in verdict.reason
 
 
 def test_near_threshold_is_undecided_at_the_default_horizon():
     for ratio in (0.998, 1.002):
-        verdict, _ = dy.dynamic_verdict(THETA, ratio * HSTOP, P)
+        verdict, _ = dynamic_verdict(THETA, ratio * HSTOP, P)
         assert verdict.verdict == "undecided", (ratio, verdict.reason)
 
 
 def test_far_from_threshold_is_decided():
-    assert dy.dynamic_verdict(THETA, 0.9 * HSTOP, P)[0].verdict == "jammed"
-    assert dy.dynamic_verdict(THETA, 1.1 * HSTOP, P)[0].verdict == "flowing"
+    assert dynamic_verdict(THETA, 0.9 * HSTOP, P)[0].verdict == "jammed"
+    assert dynamic_verdict(THETA, 1.1 * HSTOP, P)[0].verdict == "flowing"
 
 
 def test_dynamic_threshold_brackets_the_exact_one_at_the_default_horizon():
     # Horizon 1e4: measured band [−1.7 %, +0.74 %] around hstop_exact at 24°.
-    res = dy.dynamic_threshold(THETA, P)
+    res = dynamic_threshold(THETA, P)
     assert res.status == "horizon-limited"
     assert res.H_jammed < HSTOP < res.H_flowing
     assert res.resolution < 0.03
@@ -264,14 +265,14 @@ def test_deep_fast_arrest_below_resolution_is_jammed():
     # window could start; the deep-decay rule still decides.
     params = P.with_(eps0=0.01)
     H = 0.5 * float(hstop_exact(40.0, params))
-    verdict, res = dy.dynamic_verdict(40.0, H, params, t_end=1e4)
+    verdict, res = dynamic_verdict(40.0, H, params, t_end=1e4)
     assert verdict.verdict == "jammed" and "deep, fast arrest" in verdict.reason
     assert verdict.evidence["decay_from_peak"] < dy.DEEP_DECAY
     assert not res.resolved[-1]
 
 
 def test_dynamic_threshold_as_an_hstop_row():
-    res = dy.DynamicThreshold(24.0, 1.7, 1.76, [1.72], 1.73, 0.06 / 1.73,
+    res = DynamicThreshold(24.0, 1.7, 1.76, [1.72], 1.73, 0.06 / 1.73,
                               "horizon-limited", [{}] * 7)
     row = res.as_hstop_row(1e4)
     assert row["method"] == "dynamic" and row["status"] == "horizon-limited"
@@ -284,7 +285,7 @@ def test_dynamic_threshold_as_an_hstop_row():
 
 
 def test_dynamic_threshold_below_the_coulomb_angle_is_infinite():
-    res = dy.dynamic_threshold(15.0, P)
+    res = dynamic_threshold(15.0, P)
     assert res.status == "no-flow" and math.isinf(res.estimate)
     assert res.evaluations[0]["verdict"] == "jammed"
 
@@ -297,7 +298,7 @@ def test_dynamic_threshold_band_shrinks_with_the_horizon(theta):
     hs = float(hstop_exact(theta, P))
     widths = []
     for t_end in (1e4, 1e5):
-        res = dy.dynamic_threshold(theta, P, t_end=t_end)
+        res = dynamic_threshold(theta, P, t_end=t_end)
         assert res.H_jammed < hs < res.H_flowing
         widths.append(res.resolution)
     assert widths[1] < widths[0] / 3
@@ -398,7 +399,7 @@ def test_evolve_bad_input(tmp_path, args, message, assert_bad_input):
 
 # ---------------------------------------------------------------- hstop --method dynamic
 def test_hstop_at_dynamic_brackets_the_exact_threshold():
-    from stzgran.numerics.hstop import HORIZON_LIMITED, hstop_at
+    from stzgran.hstop.sweep import HORIZON_LIMITED, hstop_at
 
     res = hstop_at(30.0, P, method="dynamic")
     hs = float(hstop_exact(30.0, P))
@@ -465,7 +466,7 @@ def _runner(theta, H, init):
     (24.0, 2.5, "uniform", 32, "steady"),
 ])
 def test_spatial_error_estimate_covers_the_actual_error(theta, H, init, N, reference):
-    from stzgran.numerics import evolve_error as ee
+    from stzgran.solvers.dynamics import spatial_error as ee
 
     run = _runner(theta, H, init)
     result = run(N)
@@ -482,7 +483,7 @@ def test_spatial_error_estimate_covers_the_actual_error(theta, H, init, N, refer
 
 
 def test_extrapolated_error_rules():
-    from stzgran.numerics import evolve_error as ee
+    from stzgran.solvers.dynamics import spatial_error as ee
 
     # Order 2 (ratio 4): error of f0 = d1/3, estimate SAFETY d1/3.
     est, ratio, asym = ee.extrapolated_error(1.0 + 1e-4, 1.0 + 4e-4, 1.0 + 16e-4)

@@ -8,7 +8,7 @@ import pytest
 from click.testing import CliRunner
 
 from stzgran.cli import main
-from stzgran.io.figures import (FigureText, agg_pyplot, draw_text, drawn_strings,
+from stzgran.plotting.figures import (FigureText, agg_pyplot, draw_text, drawn_strings,
                                 plain_log_ticks, spaced)
 from stzgran.parameters import STZParameters
 
@@ -63,7 +63,7 @@ def test_hstop_sidecar_records_the_figure_words_of_this_sweep(tmp_path):
 
 
 def test_hstop_figure_has_error_bars_and_plain_ticks_on_a_short_axis():
-    from stzgran.io.plotting_hstop import hstop_figure_text, plot_hstop
+    from stzgran.plotting.hstop import hstop_figure_text, plot_hstop
 
     thetas, h, err = [24.0, 25.0], [1.733, 1.500], [0.012, 0.012]
     text = hstop_figure_text(thetas, h, err, 17.79, PAPER, "dynamic")
@@ -83,9 +83,9 @@ def test_hstop_figure_has_error_bars_and_plain_ticks_on_a_short_axis():
 # ---------------------------------------------------------------------------- profile
 
 def test_profile_figure_is_bounded_and_names_jammed_layers(tmp_path):
-    from stzgran.io.plotting_profile import FIGSIZE, profile_figure, profile_figure_text
-    from stzgran.numerics.steady import steady_profile
-    from stzgran.physics import hstop_exact
+    from stzgran.plotting.profile import FIGSIZE, profile_figure, profile_figure_text
+    from stzgran.solvers.steady import steady_profile
+    from stzgran.model.stz import hstop_exact
 
     hstop = float(hstop_exact(24.0, PAPER))
     many = [steady_profile(24.0, H, PAPER, 100, model="local") for H in range(20, 60, 2)]
@@ -106,8 +106,8 @@ def test_profile_figure_is_bounded_and_names_jammed_layers(tmp_path):
 
 
 def test_jammed_profile_frame_says_so():
-    from stzgran.io.plotting_profile import profile_figure, profile_figure_text
-    from stzgran.numerics.steady import steady_profile
+    from stzgran.plotting.profile import profile_figure, profile_figure_text
+    from stzgran.solvers.steady import steady_profile
 
     jammed = [steady_profile(24.0, 1.0, PAPER, 100)]
     assert jammed[0].status == "jammed"
@@ -133,7 +133,7 @@ def _evolve_inputs(rate_sign=1.0):
                                             ("undecided", "marginal law: ∝ t^-1"),
                                             ("flowing", None)])
 def test_evolve_guide_law_only_where_the_verdict_supports_it(verdict, guide):
-    from stzgran.io.plotting_evolve import evolve_figure
+    from stzgran.plotting.evolve import evolve_figure
 
     t, y, rate, chi, u, q = _evolve_inputs()
     fig = evolve_figure(t, y, rate, chi, u, q, window=(1e3, 1e4),
@@ -148,7 +148,7 @@ def test_evolve_guide_law_only_where_the_verdict_supports_it(verdict, guide):
 
 
 def test_evolve_backward_shear_gets_a_diverging_labelled_colour_scale():
-    from stzgran.io.plotting_evolve import evolve_figure, has_backward_shear
+    from stzgran.plotting.evolve import evolve_figure, has_backward_shear
 
     t, y, rate, chi, u, q = _evolve_inputs()
     back = rate.copy()
@@ -178,7 +178,7 @@ def test_evolve_sidecar_records_the_verdict_in_the_title(tmp_path):
 # ------------------------------------------------------------------------------ bench
 
 def test_bench_series_never_share_colour_and_style():
-    from stzgran.io import plotting_bench as pb
+    from stzgran.plotting import bench as pb
 
     colours = list(pb.METHOD_COLOURS.values())
     assert len(set(colours)) == len(colours)
@@ -186,7 +186,7 @@ def test_bench_series_never_share_colour_and_style():
 
 
 def test_bench_figure_words_follow_the_summary():
-    from stzgran.io.plotting_bench import stability_text, work_precision_text
+    from stzgran.plotting.bench import stability_text, work_precision_text
 
     summary = {
         "equal_accuracy": [{"theta_deg": 24.0, "baseline_error": 0.0244,

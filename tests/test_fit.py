@@ -13,14 +13,14 @@ import pytest
 from click.testing import CliRunner
 from scipy import stats
 
-from stzgran import peers
+from stzgran.model import empirical as peers
 from stzgran.cli import main
 from stzgran.errors import InputError
 from stzgran.io.data import bundled_table_path, load_hstop_table
-from stzgran.numerics import fitting
-from stzgran.numerics.fitting import fit_empirical_law, fit_ngf, fit_stz
+from stzgran.analysis import fitting
+from stzgran.analysis.fitting import fit_empirical_law, fit_ngf, fit_stz
 from stzgran.parameters import STZParameters
-from stzgran.physics import coulomb_angle, hstop_exact
+from stzgran.model.stz import coulomb_angle, hstop_exact
 
 NAMES = ("gamma", "mu", "ell")
 #: Relative recovery error asserted on exact tables: 100× the documented ≤ 5e-14

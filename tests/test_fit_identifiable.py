@@ -9,17 +9,17 @@ import pytest
 from scipy import stats
 from scipy.optimize import least_squares
 
-from stzgran import peers
+from stzgran.model import empirical as peers
 from stzgran.errors import InputError
 from stzgran.io.data import load_hstop_table
-from stzgran.numerics import fitting
-from stzgran.numerics.identifiable import log_hstop_model, m_to_mu, mu_to_m
-from stzgran.numerics.identifiable_fit import (CHI2_1_95, fit_identifiable,
+from stzgran.analysis import fitting
+from stzgran.analysis.fitting.identifiable import log_hstop_model, m_to_mu, mu_to_m
+from stzgran.analysis.fitting.identifiable_fit import (CHI2_1_95, fit_identifiable,
                                                loo_log_predictions)
-from stzgran.numerics.model_comparison import compare_models, rounding_level
-from stzgran.numerics.small_lsq import small_least_squares
+from stzgran.analysis.fitting.comparison import compare_models, rounding_level
+from stzgran.solvers.small_lsq import small_least_squares
 from stzgran.parameters import STZParameters
-from stzgran.physics import coulomb_angle, hstop_exact
+from stzgran.model.stz import coulomb_angle, hstop_exact
 
 
 def limit_hstop(theta_deg, phi_deg, ell, power):

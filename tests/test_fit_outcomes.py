@@ -9,9 +9,9 @@ import pytest
 from click.testing import CliRunner
 
 from stzgran.cli import main
-from stzgran.numerics.outcomes import _Likelihood, check_outcomes, fit_outcomes
+from stzgran.analysis.fitting.outcomes import _Likelihood, check_outcomes, fit_outcomes
 from stzgran.parameters import STZParameters
-from stzgran.physics import coulomb_angle, hstop_exact
+from stzgran.model.stz import coulomb_angle, hstop_exact
 
 TRUTH = STZParameters()  # the paper's (10.23, 0.98, 0.99)
 

@@ -24,7 +24,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from stzgran.cli import main
-from stzgran.io.figures import agg_pyplot
+from stzgran.plotting.figures import agg_pyplot
 
 # Import the heavy libraries once, up front: a --max-seconds budget that runs out in the
 # middle of a first import would leave a half-imported module behind in this process

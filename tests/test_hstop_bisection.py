@@ -5,8 +5,8 @@ import math
 import pytest
 
 from stzgran.errors import InputError
-from stzgran.numerics import bisection
-from stzgran.numerics.bisection import find_bracket, find_threshold, itp_root
+from stzgran.solvers import roots as bisection
+from stzgran.solvers.roots import find_bracket, find_threshold, itp_root
 
 ROOT = 3.7
 

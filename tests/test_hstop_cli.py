@@ -11,9 +11,9 @@ import pytest
 from click.testing import CliRunner
 
 from stzgran.cli import main
-from stzgran.numerics.hstop import JAMS_AT_ANY_HEIGHT, MAX_ANGLES, theta_grid
+from stzgran.hstop.sweep import JAMS_AT_ANY_HEIGHT, MAX_ANGLES, theta_grid
 from stzgran.parameters import STZParameters
-from stzgran.physics import coulomb_angle, hstop_exact
+from stzgran.model.stz import coulomb_angle, hstop_exact
 
 PAPER = STZParameters()
 OUTPUTS = ("hstop.csv", "hstop.png", "hstop.json")

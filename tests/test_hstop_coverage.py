@@ -6,10 +6,10 @@ import math
 import numpy as np
 import pytest
 
-from stzgran.numerics import nonlinear_threshold as nt
-from stzgran.numerics.hstop import hstop_at
+from stzgran.hstop import nonlinear as nt
+from stzgran.hstop.sweep import hstop_at
 from stzgran.parameters import STZParameters
-from stzgran.physics import coulomb_angle
+from stzgran.model.stz import coulomb_angle
 
 mpmath = pytest.importorskip("mpmath")
 

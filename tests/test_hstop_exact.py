@@ -14,11 +14,11 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from stzgran.numerics.hstop import JAMS_AT_ANY_HEIGHT, hstop_at, hstop_sweep
-from stzgran.numerics.kernel import KernelOperator
-from stzgran.numerics.mesh import uniform_mesh
+from stzgran.hstop.sweep import JAMS_AT_ANY_HEIGHT, hstop_at, hstop_sweep
+from stzgran.discretisation.kernel import KernelOperator
+from stzgran.discretisation.mesh import uniform_mesh
 from stzgran.parameters import STZParameters
-from stzgran.physics import coulomb_angle, hstop_exact, linear_gain
+from stzgran.model.stz import coulomb_angle, hstop_exact, linear_gain
 
 PAPER = STZParameters()
 #: Other parameter sets (Φ = 18.72°, 37.66°, 17.62°), spanning γ (2–20), μ (0.5–2) and

@@ -9,15 +9,15 @@ import scipy.linalg
 from scipy.optimize import brentq
 
 from stzgran.errors import InputError
-from stzgran.numerics.hstop import hstop_at, hstop_sweep
-from stzgran.numerics.kernel import KernelOperator
-from stzgran.numerics.linear_stability import (
+from stzgran.hstop.sweep import hstop_at, hstop_sweep
+from stzgran.discretisation.kernel import KernelOperator
+from stzgran.hstop.linear import (
     DEFAULT_INTERVALS, LinearPredicate, discrete_nu, principal_eigenpair, richardson_nu,
     robin_pencil,
 )
-from stzgran.numerics.mesh import graded_mesh, uniform_mesh
+from stzgran.discretisation.mesh import graded_mesh, uniform_mesh
 from stzgran.parameters import STZParameters
-from stzgran.physics import coulomb_angle, hstop_exact
+from stzgran.model.stz import coulomb_angle, hstop_exact
 
 ELL = 0.99
 PAPER = STZParameters()
@@ -130,7 +130,7 @@ def test_linear_meets_its_tolerance_with_a_fine_mesh():
     # Without Richardson on a coarse mesh the discretisation error shows (6.8e-4 at
     # N = 20), and the root is the discrete threshold: the same P1 pencil assembled here
     # and solved by a dense generalised eigen-solver agrees to 1.2e-14.
-    from stzgran.numerics.bisection import find_threshold
+    from stzgran.solvers.roots import find_threshold
 
     excess = gain_minus_one_mp(20.0, PAPER)
     raw = find_threshold(LinearPredicate(excess, PAPER.ell, 20, richardson=False), 1.0,
@@ -181,7 +181,7 @@ def test_bad_N():
 def test_default_mesh_is_documented_value():
     import importlib
 
-    from stzgran.numerics.hstop import default_intervals
+    from stzgran.hstop.sweep import default_intervals
 
     cli_hstop = importlib.import_module("stzgran.cli.hstop")
     assert cli_hstop.DEFAULT_N["linear"] == DEFAULT_INTERVALS == default_intervals("linear")

@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-import stzgran.numerics.nonlinear_threshold as nt
+import stzgran.hstop.nonlinear as nt
 from stzgran.cli import main
-from stzgran.numerics import bisection
-from stzgran.numerics.hstop import hstop_at, hstop_sweep
+from stzgran.solvers import roots as bisection
+from stzgran.hstop.sweep import hstop_at, hstop_sweep
 from stzgran.parameters import STZParameters
-from stzgran.physics import coulomb_angle, hstop_exact
+from stzgran.model.stz import coulomb_angle, hstop_exact
 
 PAPER = STZParameters()
 OTHERS = [

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from stzgran.numerics.kernel import KernelOperator
-from stzgran.numerics.mesh import graded_mesh, make_mesh, uniform_mesh
-from stzgran.physics import kernel_principal_eigenvalue
+from stzgran.discretisation.kernel import KernelOperator
+from stzgran.discretisation.mesh import graded_mesh, make_mesh, uniform_mesh
+from stzgran.model.stz import kernel_principal_eigenvalue
 
 ELL = 0.99
 

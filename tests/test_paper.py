@@ -11,10 +11,10 @@ from click.testing import CliRunner
 
 from stzgran.cli import main
 from stzgran.errors import InputError, SolverError
-from stzgran.numerics.regression import power_law_fit, proportional_fit
-from stzgran.numerics.shear_cell_dynamics import integrate_shear_cell, loglog_slope
+from stzgran.regression import power_law_fit, proportional_fit
+from stzgran.solvers.shear_cell import integrate_shear_cell, loglog_slope
 from stzgran.parameters import STZParameters
-from stzgran.physics import coulomb_angle, hstop_exact, shear_cell
+from stzgran.model.stz import coulomb_angle, hstop_exact, shear_cell
 from stzgran.studies import paper as study
 from stzgran.studies.records import (AGREES, DISAGREES, NOT_COMPUTED, Statement, at_least,
                                      at_most, render_summary, within)
@@ -144,7 +144,7 @@ def _failed(statement):
 def _title(statement):
     """Draw the statement's figure, check that it carries exactly the title and caption
     the sidecar records, and return the title."""
-    from stzgran.io.figures import agg_pyplot, drawn_strings
+    from stzgran.plotting.figures import agg_pyplot, drawn_strings
 
     fig = statement.plot(statement)
     drawn = drawn_strings(fig)

@@ -9,9 +9,9 @@ from hypothesis import strategies as st
 from scipy.optimize import newton
 
 from stzgran.errors import InputError
-from stzgran.numerics.shear_cell_dynamics import integrate_shear_cell, loglog_slope
+from stzgran.solvers.shear_cell import integrate_shear_cell, loglog_slope
 from stzgran.parameters import PAPER_PARAMETERS, STZParameters
-from stzgran.physics import (
+from stzgran.model.stz import (
     MAX_MU_ZETA,
     bagnold_coefficient,
     coulomb_angle,

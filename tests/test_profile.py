@@ -10,9 +10,9 @@ from click.testing import CliRunner
 
 from stzgran.cli import main
 from stzgran.cli.profile import CSV_COLUMNS
-from stzgran.numerics.steady import steady_profile
+from stzgran.solvers.steady import steady_profile
 from stzgran.parameters import STZParameters
-from stzgran.physics import hstop_exact
+from stzgran.model.stz import hstop_exact
 
 P = STZParameters()
 

@@ -1,4 +1,4 @@
-"""The independent reference solver (stzgran.reference) and its solve_bvp cross-check."""
+"""The independent reference solver (stzgran.solvers.reference) and its solve_bvp cross-check."""
 
 import math
 
@@ -7,9 +7,9 @@ import pytest
 
 from stzgran.errors import InputError
 from stzgran.parameters import STZParameters
-from stzgran.physics import hstop_exact, local_profile
-from stzgran.reference import reference_profile
-from stzgran.reference_checks import bvp_reference, threshold_coefficient
+from stzgran.model.stz import hstop_exact, local_profile
+from stzgran.solvers.reference import reference_profile
+from stzgran.solvers.reference.bvp import bvp_reference, threshold_coefficient
 
 PAPER = STZParameters()
 EXTREME = STZParameters(gamma=50.0, mu=0.2, ell=0.1)
@@ -152,7 +152,7 @@ def test_bad_digits_are_refused():
 def test_every_case_of_the_grid_reaches_twelve_digits_within_its_estimate(params):
     """θ above Φ (plus Φ + 0.5° when Φ > 20°) × H/H_stop from 1 + 1e-6 to 1e4: 12 digits,
     and the estimate covers the difference from the other ladder."""
-    from stzgran.physics import coulomb_angle
+    from stzgran.model.stz import coulomb_angle
     phi = coulomb_angle(params)
     thetas = [th for th in (18.0, 20.0, 24.0, 30.0, 45.0, 60.0) if th > phi + 0.05]
     if thetas[0] > 20.0:

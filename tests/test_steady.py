@@ -10,13 +10,13 @@ import pytest
 from scipy.optimize import brentq
 
 from stzgran.errors import InputError
-from stzgran.numerics import steady
-from stzgran.numerics.kernel import KernelOperator
-from stzgran.numerics.mesh import composite_mesh, make_mesh
-from stzgran.numerics.steady import (
+from stzgran.solvers import steady
+from stzgran.discretisation.kernel import KernelOperator
+from stzgran.discretisation.mesh import composite_mesh, make_mesh
+from stzgran.solvers.steady import (
     local_deviation, local_deviation_estimate, solve_picard, steady_amplitude, steady_profile)
 from stzgran.parameters import STZParameters
-from stzgran.physics import (
+from stzgran.model.stz import (
     bagnold_coefficient, coulomb_angle, hstop_exact, local_profile, steady_residuals,
     stress_ratio)
 
@@ -46,7 +46,7 @@ def test_composite_mesh_is_graded_at_both_ends(H):
 
 
 def steady_beta():
-    from stzgran.numerics.mesh import BASE_FRACTION
+    from stzgran.discretisation.mesh import BASE_FRACTION
 
     return BASE_FRACTION
 

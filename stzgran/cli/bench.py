@@ -83,9 +83,9 @@ def bench(quick, methods_text, quiet, params, out_dir):
 
     import pandas as pd
 
-    from stzgran.io.figures import add_figures
+    from stzgran.plotting.figures import add_figures
     from stzgran.io.output import OutputSet, sidecar
-    from stzgran.io.plotting_bench import (plot_stability, plot_work_precision,
+    from stzgran.plotting.bench import (plot_stability, plot_work_precision,
                                            stability_text, work_precision_text)
 
     wp = pd.DataFrame(result.work_precision)[WP_COLUMNS]

@@ -5,7 +5,7 @@ import click
 from stzgran.cli.common import (Timer, check_positive, echo_json, max_seconds_option,
                                 note_progress, out_option, parameter_options, report_written)
 
-#: Initial states (see stzgran.numerics.dynamics).
+#: Initial states (see stzgran.solvers.dynamics).
 INIT_CHOICES = ("steady", "uniform", "jammed")
 #: Default wall-time budget (seconds): the default run takes a few seconds, a long
 #: horizon on a fine mesh minutes; past 10 min the run has most likely gone astray.
@@ -82,13 +82,13 @@ def evolve(theta, H, t_end, init, H_init, theta_init, perturbation, lambda_init,
     import pandas as pd
 
     from stzgran.errors import InputError
-    from stzgran.io.figures import add_figures
+    from stzgran.plotting.figures import add_figures
     from stzgran.io.output import OutputSet, sidecar
-    from stzgran.io.plotting_evolve import evolve_figure
-    from stzgran.numerics import dynamics as dy
-    from stzgran.physics import coulomb_angle, hstop_exact
+    from stzgran.plotting.evolve import evolve_figure
+    from stzgran.solvers import dynamics as dy
+    from stzgran.model.stz import coulomb_angle, hstop_exact
 
-    from stzgran.numerics import evolve_error
+    from stzgran.solvers.dynamics import spatial_error as evolve_error
 
     for name, value in (("--H", H), ("--t-end", t_end), ("--rtol", rtol),
                         ("--space-rtol", space_rtol)):
@@ -225,7 +225,7 @@ def _snapshot_frame(result, pd, np):
 
 
 def _figure(result, verdict, theta, H, hstop, init, evolve_figure, np, dy):
-    from stzgran.io.plotting_evolve import evolve_figure_text, has_backward_shear
+    from stzgran.plotting.evolve import evolve_figure_text, has_backward_shear
 
     dyn = result.dyn
     text = evolve_figure_text(theta, H, hstop, init, verdict,

@@ -87,7 +87,7 @@ def _bounds(items):
 
 def _fixed_values(fixed, params):
     """Bare ``--fix NAME`` takes the --config value (phi: the Coulomb angle of γ, μ)."""
-    from stzgran.physics import coulomb_angle
+    from stzgran.model.stz import coulomb_angle
 
     config = {"phi": coulomb_angle(params), "ell": params.ell, "mu": params.mu}
     return {k: (config[k] if v is None else v) for k, v in fixed.items()}

@@ -98,7 +98,7 @@ def print_velocity(velocity) -> None:
 def run_velocity_only(vtable, params, out_dir) -> None:
     """--velocity alone: the scale at the --config/override (γ, μ, ℓ), no H_stop fit."""
     from stzgran.io.output import OutputSet, sidecar
-    from stzgran.numerics.velocity_fit import VELOCITY_METHOD
+    from stzgran.analysis.fitting.velocity import VELOCITY_METHOD
 
     results = {"hstop_fit": None}
     with Timer() as timer:
@@ -132,7 +132,7 @@ def run_outcomes(path, cols, vtable, params, out_dir, mu_fixed=None) -> None:
     """--outcomes FILE (and optionally --velocity): the probit fit and its outputs."""
     from stzgran.io.output import OutputSet, sidecar
     from stzgran.io.tables import load_outcomes_table
-    from stzgran.numerics.outcomes import OUTCOMES_METHOD
+    from stzgran.analysis.fitting.outcomes import OUTCOMES_METHOD
     from stzgran.studies.calibration import run_outcomes_study
 
     table = load_outcomes_table(path, cols["theta"], cols["H"], cols["outcome"])

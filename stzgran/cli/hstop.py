@@ -14,7 +14,7 @@ DEFAULT_RTOL = 1e-8
 #: Default meshes of the linear and nonlinear methods, for --help (kept equal to the
 #: library's by a test; the library resolves N = None itself).
 DEFAULT_N = {"linear": 200, "nonlinear": 500, "dynamic": 64}
-#: Default horizon of the dynamic method (= stzgran.numerics.dynamics.DEFAULT_T_END).
+#: Default horizon of the dynamic method (= stzgran.solvers.dynamics.DEFAULT_T_END).
 DEFAULT_T_END = 1e4
 #: Columns of hstop.csv, in order.
 CSV_COLUMNS = ["theta_deg", "hstop", "status", "method", "bracket_lo", "bracket_hi",
@@ -90,11 +90,11 @@ def hstop(theta_range, thetas, method, rtol, N, t_end, data_file, no_data, quiet
     import numpy as np
 
     from stzgran.errors import InputError, SolverError
-    from stzgran.numerics.hstop import (
+    from stzgran.hstop.sweep import (
         check_intervals, check_rtol, default_intervals, hstop_sweep, method_settings,
         theta_grid,
     )
-    from stzgran.physics import check_angle, coulomb_angle
+    from stzgran.model.stz import check_angle, coulomb_angle
 
     started = time.perf_counter()
     rtol = check_rtol(rtol)
@@ -128,9 +128,9 @@ def hstop(theta_range, thetas, method, rtol, N, t_end, data_file, no_data, quiet
 
     import pandas as pd
 
-    from stzgran.io.figures import add_figures
+    from stzgran.plotting.figures import add_figures
     from stzgran.io.output import OutputSet, sidecar
-    from stzgran.io.plotting_hstop import hstop_figure_text, plot_hstop
+    from stzgran.plotting.hstop import hstop_figure_text, plot_hstop
 
     rows = [r.to_dict() for r in results]
     frame = pd.DataFrame(rows)[CSV_COLUMNS]

@@ -86,18 +86,19 @@ def profile(theta, heights, rtol, N, max_N, model, max_iter, quiet, params, out_
 
     Example: stzgran profile --theta 24 --H 5,10,20,40
     """
-    from stzgran.numerics import steady, steady_adaptive as adaptive
-    from stzgran.physics import check_angle, hstop_exact
+    from stzgran.solvers import steady
+    from stzgran.solvers.steady import adaptive
+    from stzgran.model.stz import check_angle, hstop_exact
 
     check_angle(theta)
-    from stzgran.physics import check_rates
+    from stzgran.model.stz import check_rates
 
     check_rates(theta, params)
     H_list = _heights(heights)
     rtol = adaptive.check_rtol(adaptive.DEFAULT_RTOL if rtol is None else rtol)
     max_N = adaptive.check_max_n(adaptive.DEFAULT_MAX_N if max_N is None else max_N)
     N = adaptive.N0 if N is None else N
-    from stzgran.numerics.mesh import MIN_INTERVALS
+    from stzgran.discretisation.mesh import MIN_INTERVALS
 
     if not MIN_INTERVALS <= N <= max_N // 4:
         raise InputError(f"--N {N}: the coarsest level needs between {MIN_INTERVALS} and "
@@ -126,15 +127,15 @@ def profile(theta, heights, rtol, N, max_N, model, max_iter, quiet, params, out_
                 "newton_tol": adaptive.LEVEL_NEWTON_TOL,
                 "max_newton_iterations": max_iter, "heights": H_list}
     method = ("threshold-matched amplitude-scaled Newton on the banded FE system "
-              "(stzgran.numerics.steady) on nested composite meshes N, 2N, 4N, Richardson "
-              "extrapolation with an a-posteriori estimate (stzgran.numerics.steady_adaptive); "
+              "(stzgran.solvers.steady) on nested composite meshes N, 2N, 4N, Richardson "
+              "extrapolation with an a-posteriori estimate (stzgran.solvers.steady.adaptive); "
               "closed form where model = local")
     jammed = [p.H for p in profiles if p.status == "jammed"]
     missed = [r for r in rows if r["profile"].status == "tolerance-not-met"]
     status = "tolerance-not-met" if missed else ("some-jammed" if jammed else "ok")
     from stzgran.io.output import OutputSet, sidecar
-    from stzgran.io.figures import add_figures
-    from stzgran.io.plotting_profile import profile_figure, profile_figure_text
+    from stzgran.plotting.figures import add_figures
+    from stzgran.plotting.profile import profile_figure, profile_figure_text
 
     text = profile_figure_text(profiles, theta, hstop, params)
     fig = profile_figure(profiles, text=text)
@@ -162,11 +163,12 @@ def profile(theta, heights, rtol, N, max_N, model, max_iter, quiet, params, out_
 
 def _solve(theta, H, params, rtol, N, max_N, model, max_iter):
     """One height: the closed form, or the error-controlled nonlocal solve."""
-    from stzgran.numerics import steady, steady_adaptive as adaptive
+    from stzgran.solvers import steady
+    from stzgran.solvers.steady import adaptive
 
     deviation = math.nan
     if model == "auto":
-        from stzgran.numerics.local_model import local_model_deviation_estimate
+        from stzgran.solvers.steady.local_model import local_model_deviation_estimate
 
         deviation = local_model_deviation_estimate(theta, H, params)
         model = "local" if deviation <= rtol else "nonlocal"

@@ -24,9 +24,9 @@ def shear(thetas, as_json, params, out_dir):
     """
     from dataclasses import asdict
 
-    from stzgran.io.figures import add_figures
+    from stzgran.plotting.figures import add_figures
     from stzgran.io.output import OutputSet, sidecar
-    from stzgran.physics import coulomb_angle, shear_cell
+    from stzgran.model.stz import coulomb_angle, shear_cell
 
     with Timer() as timer:
         phi = coulomb_angle(params)

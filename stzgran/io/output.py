@@ -84,10 +84,11 @@ class OutputSet:
     def save_figure(self, name: str, fig, dpi=120, tight=True) -> None:
         """Save a matplotlib figure and close it (``tight``: crop to the drawn content,
         which costs a second layout pass; a figure laid out with fixed margins skips it)."""
-        from stzgran.io.figures import agg_pyplot
+        # pyplot is loaded already: the figure was drawn with it (plotting.figures.agg_pyplot).
+        from matplotlib import pyplot
 
         fig.savefig(self._stage_path(name), dpi=dpi, bbox_inches="tight" if tight else None)
-        agg_pyplot().close(fig)
+        pyplot.close(fig)
 
     def commit(self) -> list[Path]:
         """Move every staged file into the output folder; return the final paths.

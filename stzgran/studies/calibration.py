@@ -2,8 +2,8 @@
 several tables at once.
 
 Application layer (the numerics are imported when used, so that a plain table fit does
-not pay for them): calls :mod:`stzgran.numerics.outcomes` and
-:mod:`stzgran.numerics.velocity_fit`, assembles the JSON results, the per-point tables and
+not pay for them): calls :mod:`stzgran.analysis.fitting.outcomes` and
+:mod:`stzgran.analysis.fitting.velocity`, assembles the JSON results, the per-point tables and
 the figures (with the words they draw, for the sidecar's ``figures`` list).
 """
 
@@ -44,7 +44,7 @@ class OutcomesStudy:
     settings: dict
 
     def figure(self, ylabel: str) -> Figure:
-        from stzgran.io.plotting_calibration import outcomes_figure
+        from stzgran.plotting.calibration import outcomes_figure
 
         f, t = self.fit, self.table
         rep = f.report
@@ -76,11 +76,11 @@ def run_outcomes_study(table, params: STZParameters, mu_fixed=None) -> OutcomesS
     ------
     InputError
         Outcomes that bound nothing or cannot be ordered (see
-        :func:`stzgran.numerics.outcomes.check_outcomes`).
+        :func:`stzgran.analysis.fitting.outcomes.check_outcomes`).
     """
     import pandas as pd
 
-    from stzgran.numerics import outcomes as oc
+    from stzgran.analysis.fitting import outcomes as oc
 
     where = f"outcomes file {table.source!r}"
     oc.check_outcomes(table.theta_deg, table.H, table.flows, where)
@@ -146,8 +146,8 @@ class VelocityStudy:
     drawn: Figure | None = None
 
     def figure(self) -> Figure:
-        from stzgran.io.plotting_calibration import velocity_figure
-        from stzgran.numerics.steady import steady_profile
+        from stzgran.plotting.calibration import velocity_figure
+        from stzgran.solvers.steady import steady_profile
 
         f = self.fit
         error = f" ± {f.stderr:.2g}" if np.isfinite(f.stderr) else " (one layer, no error)"
@@ -180,7 +180,7 @@ def run_velocity_study(table, params: STZParameters, parameter_source: str,
     """
     import pandas as pd
 
-    from stzgran.numerics.velocity_fit import fit_velocity_scale
+    from stzgran.analysis.fitting.velocity import fit_velocity_scale
 
     if limit is not None:
         raise InputError(f"the H_stop fit prefers the {limit} limit, where γ and μ are not "
@@ -201,7 +201,7 @@ def run_velocity_study(table, params: STZParameters, parameter_source: str,
 
 def tables_summary_figure(studies, ylabel: str) -> Figure:
     """Every table's data and STZ fit in one figure (``--data A --data B``)."""
-    from stzgran.io.plotting_calibration import tables_figure
+    from stzgran.plotting.calibration import tables_figure
 
     entries, parts = [], []
     for s in studies:

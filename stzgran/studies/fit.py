@@ -15,12 +15,12 @@ import numpy as np
 
 from stzgran.errors import SolverError
 from stzgran.io.data import HstopTable
-from stzgran.numerics import fitting
-from stzgran.numerics.identifiable import LIMIT_NAMES
-from stzgran.numerics.identifiable_fit import fit_identifiable
-from stzgran.numerics.model_comparison import compare_models, rounding_level
+from stzgran.analysis import fitting
+from stzgran.analysis.fitting.identifiable import LIMIT_NAMES
+from stzgran.analysis.fitting.identifiable_fit import fit_identifiable
+from stzgran.analysis.fitting.comparison import compare_models, rounding_level
 from stzgran.parameters import STZParameters
-from stzgran.physics import hstop_exact
+from stzgran.model.stz import hstop_exact
 
 #: The paper's fit (Lemaître 2002, Fig. 1(d); ℓ in bead diameters), scored as a prediction.
 PAPER_VALUES = {"gamma": 10.23, "mu": 0.98, "ell": 0.99}
@@ -94,7 +94,7 @@ def run_fit_study(table: HstopTable, params: STZParameters, *, fixed=None, start
         The rest of the parameter set (E0, α, ε0 do not enter H_stop).
     fixed, start, bounds : dict, optional
         In the fit's coordinates ``phi`` (degrees), ``ell``, ``mu``; see
-        :func:`stzgran.numerics.identifiable_fit.fit_identifiable`.
+        :func:`stzgran.analysis.fitting.identifiable_fit.fit_identifiable`.
     sigma : ndarray, shape (n,), optional
         Absolute uncertainties of H_stop: a weighted fit with χ².
     sigma_column : str, optional
@@ -224,7 +224,7 @@ def figure_words(study: FitStudy) -> dict:
     """Title and caption of fit.png, computed from the results."""
     import textwrap
 
-    from stzgran.io.plotting_fit import CAPTION_WIDTH
+    from stzgran.plotting.fit import CAPTION_WIDTH
 
     table, stz = study.table, study.stz
     n = table.theta_deg.size
@@ -248,7 +248,7 @@ def figure_words(study: FitStudy) -> dict:
 
 def fit_study_figure(study: FitStudy):
     """The fit figure and its words: (Figure, {"title", "caption"})."""
-    from stzgran.io.plotting_fit import fit_figure
+    from stzgran.plotting.fit import fit_figure
 
     stz, table = study.stz, study.table
     words = figure_words(study)
@@ -265,7 +265,7 @@ def fit_study_figure(study: FitStudy):
         curves.append((f"{by_key[key].name} (RMS {res.rms:.3g}{flag})",
                        lambda t, r=res: fitting.predict(r, t), styles[key]))
     if unit is not None:
-        from stzgran import peers
+        from stzgran.model import empirical as peers
 
         paper = STZParameters(**PAPER_VALUES)
         p = paper.with_(ell=paper.ell * unit)

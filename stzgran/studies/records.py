@@ -132,7 +132,7 @@ class Statement:
         The title should end with :meth:`verdict_phrase` so that a flipped verdict
         flips the title.
         """
-        from stzgran.io.figures import FigureText
+        from stzgran.plotting.figures import FigureText
 
         self.figure = FigureText(f"{self.key}.png", title, caption)
         return self

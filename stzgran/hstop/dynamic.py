@@ -1,0 +1,206 @@
+"""The dynamic H_stop method: integrate the layer and bisect on its long-time verdict.
+
+A height is judged flowing or jammed by integrating the full dynamics from a perturbed
+state over a finite horizon (:func:`dynamic_verdict`); :func:`dynamic_threshold` bisects on
+that verdict. A finite horizon leaves a band of undecided heights around H_stop, which the
+result reports as its bracket (status ``horizon-limited`` when the band is wider than the
+requested tolerance).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from stzgran.errors import InputError
+from stzgran.parameters import STZParameters
+from stzgran.model.stz import check_angle, linear_gain
+from stzgran.solvers.dynamics import (DEFAULT_RTOL, PREDICATE_N, LayerDynamics, classify_arrest,
+                                      evolve, jammed_initial_state, uniform_initial_state)
+
+# ---------------------------------------------------------------------- dynamic H_stop
+#: Default horizon of the dynamic predicate (model time units).
+DEFAULT_T_END = 1e4
+
+
+def dynamic_verdict(theta_deg, H, params: STZParameters, t_end=DEFAULT_T_END, N=PREDICATE_N,
+                    init="uniform", rtol=DEFAULT_RTOL, **dynamics_options):
+    """The dynamic flow/jam predicate: integrate a layer of height H and classify it.
+
+    Parameters
+    ----------
+    theta_deg, H : float
+        Angle (degrees) and layer height.
+    params : STZParameters
+    t_end : float
+        Horizon.
+    N : int
+        Mesh intervals.
+    init : {"uniform", "jammed"}
+        Initial state (the mean-field flow, or the perturbed jammed state Δ = 0).
+    **dynamics_options
+        Passed to :class:`LayerDynamics` (mesh, tau_rel, phi_reg).
+
+    Returns
+    -------
+    (ArrestVerdict, EvolveResult)
+    """
+    dyn = LayerDynamics(theta_deg, H, params, N=N, **dynamics_options)
+    if init == "uniform":
+        fields0 = uniform_initial_state(dyn)
+    elif init == "jammed":
+        fields0 = jammed_initial_state(dyn)
+    else:
+        raise InputError(f"unknown initial state {init!r} for the dynamic predicate; "
+                         "use 'uniform' or 'jammed'")
+    result = evolve(dyn, dyn.initial_state(*fields0), t_end, n_out=2, rtol=rtol)
+    return classify_arrest(result), result
+
+
+@dataclass
+class DynamicThreshold:
+    """H_stop located by the dynamic predicate, with the band the horizon leaves open.
+
+    Attributes
+    ----------
+    theta_deg : float
+    H_jammed : float
+        Largest height found jammed (H_stop ≥ it); 0 if none.
+    H_flowing : float
+        Smallest height found flowing (H_stop ≤ it); inf if none.
+    undecided : list of float
+        Heights the horizon could not decide (they lie between the two).
+    estimate : float
+        (H_jammed + H_flowing)/2.
+    resolution : float
+        (H_flowing − H_jammed)/estimate: the relative width of the bracket, which the
+        horizon bounds from below through the undecided band.
+    status : str
+        "converged" (bracket ≤ rel_tol with no undecided height inside), "horizon-limited"
+        (both edges of the undecided band located to rel_tol), "no-flow" (θ ≤ Φ: no
+        height flows), or "max-evaluations".
+    evaluations : list of dict
+        (H, verdict, reason) of every integration, in order.
+    bracket_evaluations : int
+        How many of them grew the bracket (the rest bisected it).
+    """
+
+    theta_deg: float
+    H_jammed: float
+    H_flowing: float
+    undecided: list
+    estimate: float
+    resolution: float
+    status: str
+    evaluations: list
+    bracket_evaluations: int = 0
+
+    def as_hstop_row(self, t_end) -> dict:
+        """The fields of a row of ``stzgran hstop``'s table (method "dynamic").
+
+        ``bracket_lo``/``bracket_hi`` are the largest jammed and smallest flowing heights;
+        ``rel_error_estimate`` is half the relative bracket (the horizon's resolution).
+        """
+        if self.status == "no-flow":
+            message = ("no layer flows at any height (θ ≤ Φ); confirmed by one integration "
+                       f"at H = {self.H_jammed:g} from the jammed state")
+        else:
+            message = (f"dynamic predicate, horizon t_end = {t_end:g}: jammed at "
+                       f"H ≤ {self.H_jammed:.6g}, flowing at H ≥ {self.H_flowing:.6g}, "
+                       f"{len(self.undecided)} undecided in between")
+        return dict(theta_deg=self.theta_deg, hstop=self.estimate, status=self.status,
+                    method="dynamic", bracket_lo=self.H_jammed, bracket_hi=self.H_flowing,
+                    rel_error_estimate=0.5 * self.resolution,
+                    evaluations=len(self.evaluations),
+                    iterations=len(self.evaluations) - self.bracket_evaluations,
+                    message=message)
+
+
+def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=PREDICATE_N,
+                      H_guess=None, rel_tol=2e-3, max_evaluations=40, progress=None,
+                      **predicate_options) -> DynamicThreshold:
+    """Bisection on H with the dynamic predicate (no use of the exact threshold).
+
+    The bracket [H_jammed, H_flowing] is grown geometrically from ``H_guess`` (default
+    2ℓ) until it holds both verdicts, then bisected. An undecided height splits the
+    bracket into an undecided band and two gaps; the larger gap is bisected until both
+    are ≤ rel_tol, so the result states the band the horizon cannot resolve.
+
+    Below the Coulomb angle there is no mean-field flow to start from; one integration
+    from the perturbed jammed state at H = 1000 ℓ confirms that nothing flows and
+    H_stop = inf is returned with status "no-flow".
+
+    Parameters
+    ----------
+    progress : callable, optional
+        Called as progress(H, verdict) after every integration.
+    """
+    theta_deg = float(check_angle(theta_deg))
+    if not (math.isfinite(rel_tol) and 0 < rel_tol < 1):
+        raise InputError(f"rel_tol must be in (0, 1), got {rel_tol!r}")
+    evaluations = []
+
+    def judge(H, init="uniform"):
+        verdict, _ = dynamic_verdict(theta_deg, H, params, t_end=t_end, N=N, init=init,
+                                     **predicate_options)
+        evaluations.append(dict(H=H, verdict=verdict.verdict, reason=verdict.reason))
+        if progress is not None:
+            progress(H, verdict.verdict)
+        return verdict.verdict
+
+    zeta = math.tan(math.radians(theta_deg))
+    if float(linear_gain(zeta, params)) <= 1.0:
+        H_far = 1000.0 * params.ell
+        v = judge(H_far, init="jammed")
+        status = "no-flow" if v == "jammed" else "max-evaluations"
+        return DynamicThreshold(theta_deg, H_far if v == "jammed" else 0.0, math.inf, [],
+                                math.inf, math.nan, status, evaluations, len(evaluations))
+    H = 2.0 * params.ell if H_guess is None else float(H_guess)
+    H_j, H_f, und = 0.0, math.inf, []
+    # Grow the bracket.
+    step = 2.0
+    lo_probe, hi_probe = H, H
+    v = judge(H)
+    while len(evaluations) < max_evaluations:
+        if v == "jammed":
+            H_j = max(H_j, H)
+        elif v == "flowing":
+            H_f = min(H_f, H)
+        else:
+            und.append(H)
+        if H_j > 0 and math.isfinite(H_f):
+            break
+        if H_j == 0.0 and (v != "jammed"):
+            lo_probe /= step
+            H = lo_probe
+        else:
+            hi_probe *= step
+            H = hi_probe
+        v = judge(H)
+    n_bracket = len(evaluations)
+    # Bisect.
+    status = "max-evaluations"
+    while len(evaluations) < max_evaluations:
+        und = sorted(h for h in und if H_j < h < H_f)
+        gaps = [(H_j, und[0]), (und[-1], H_f)] if und else [(H_j, H_f)]
+        width = [(b - a) / (0.5 * (a + b)) for a, b in gaps]
+        k = int(np.argmax(width))
+        if width[k] <= rel_tol:
+            status = "horizon-limited" if und else "converged"
+            break
+        a, b = gaps[k]
+        H = 0.5 * (a + b)
+        v = judge(H)
+        if v == "jammed":
+            H_j = H
+        elif v == "flowing":
+            H_f = H
+        else:
+            und.append(H)
+    und = sorted(h for h in und if H_j < h < H_f)
+    est = 0.5 * (H_j + H_f)
+    return DynamicThreshold(theta_deg, H_j, H_f, und, est, (H_f - H_j) / est, status,
+                            evaluations, n_bracket)
+

@@ -1,0 +1,233 @@
+"""The ``nonlinear`` flow predicate: the steady nonlinear problem at height H, decided by b.
+
+A thin adapter over :func:`stzgran.solvers.steady.steady_amplitude` (the profile
+solver). That solver writes the steady strain rate as ε̇ = a φ with φ of unit mean and
+solves for the shape φ and the amplitude variable b = a^{2/3} together; the equations are
+regular in b, the flowing branch has b > 0, and b(H) passes through zero with a simple
+root at the discrete H_stop (its module docstring). So the predicate here is the signed
+number b(H), never "the amplitude looks small".
+
+What this module adds for the root finder:
+
+* a tighter Newton tolerance (1e-12, the solver's default 1e-10 as a fallback), so that
+  b is smooth enough near its root for the interpolating root finder;
+* continuation: each mesh keeps its last converged solution and passes it to the next
+  call as Newton's starting point (successive heights of a root search are close, so
+  Newton then needs 0–2 iterations);
+* Richardson extrapolation in N: the discrete threshold converges like N⁻² (measured
+  orders 1.99–2.00 on the composite mesh), so the predicate is
+  b_R(H) = (4 b_2N(H) − b_N(H))/3, whose root is the extrapolated threshold;
+* an error estimate: the Richardson table at the root plus the predicate's rounding
+  noise, measured by probing b_R around the root (:meth:`NonlinearPredicate.probe`,
+  :meth:`NonlinearPredicate.discretisation_error`). The noise grows like N² and ℓ/H
+  (the kernel rows hold entries ℓ²/h, and the surface cells of a thin layer are
+  h ~ H/N²), so on steep slopes it dominates: 7e-8 of H at 89.8° with the paper's
+  parameters at N = 500;
+* failures: a Newton failure makes the predicate NaN, so the root finder stops with
+  status ``predicate-failed`` and the solver's message; no number is made up.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from stzgran.errors import InputError
+from stzgran.discretisation.mesh import MIN_INTERVALS
+from stzgran.solvers.steady import MAX_NEWTON_ITER, NEWTON_TOL, steady_amplitude
+from stzgran.parameters import STZParameters
+from stzgran.model.stz import linear_gain
+
+#: Default intervals of the coarse mesh (the predicate also solves on 2N). The raw
+#: discrete threshold is off by ≈ 2e-6·(1000/N)² (measured at Φ + 0.2°, 24°, 60°);
+#: extrapolated from (500, 1000) by ≤ 2e-9.
+DEFAULT_NONLINEAR_N = 500
+#: Mesh of the profile solver: refined at the base (kernel layer) and graded as
+#: √(H − y) at the free surface, which keeps the O(N⁻²) convergence of the threshold.
+NONLINEAR_MESH = "composite"
+#: Probes of the predicate around its root (see :meth:`NonlinearPredicate.probe`): this
+#: many heights over H (1 ± PROBE_HALF_WIDTH). Twelve points leave 10 degrees of freedom
+#: for the noise's standard deviation (its 1 % quantile is then 0.51 σ).
+PROBE_POINTS = 12
+PROBE_HALF_WIDTH = 2e-6
+#: The noise term of the error estimate is this many standard deviations of the probed
+#: noise: the root finder stops where one noisy value changes sign, whose distance to
+#: the smooth root is |noise| / slope; 6 σ̂ ≥ 3 σ even when σ̂ is at its 1 % low quantile.
+#: Measured over 200 heights at 89.8°: max |noise| = 2.8 σ.
+NOISE_SIGMAS = 6.0
+#: Newton tolerance asked of the profile solver first (its default is NEWTON_TOL = 1e-10).
+#: Near the root b is small, and the residual-level noise of b decides how far
+#: interpolation can go: at 1e-10 the root finder needed up to 21 evaluations per angle
+#: (ITP falling back to bisection), at 1e-12 6–8, for ~6 more Newton iterations in all.
+#: If a solve at 1e-12 fails (it did at θ = 85° with an earlier version of the solver),
+#: the solver's default tolerance is tried before giving up.
+NEWTON_TOL_TIGHT = 1e-12
+#: Bracket expansion factor for the nonlinear method. Its bracket search starts from the
+#: linear method's threshold, which differs from the nonlinear discrete one by O(N⁻²);
+#: a 1 % step keeps every trial height where the b < 0 continuation of the steady solver
+#: is valid (it is not, far below H_stop: measured Newton failures without a nearby start
+#: at 0.05 H_stop for 24°–89° and at 0.25 H_stop for 89°; fine from 0.5 H_stop up).
+NONLINEAR_BRACKET_FACTOR = 1.01
+
+
+class _MeshSolver:
+    """steady_amplitude on one mesh size with continuation from the last solution."""
+
+    def __init__(self, theta, params, N, max_iter):
+        self.theta, self.params, self.N, self.max_iter = theta, params, N, max_iter
+        self.previous = None
+        self.newton_iterations = 0
+        self.last_failure = ""
+
+    def _solve(self, H, tol, initial):
+        # A failing Newton run may overflow on its way; its status says so, and the
+        # floating-point warnings would only clutter the terminal.
+        with np.errstate(all="ignore"):
+            res = steady_amplitude(self.theta, H, self.params, self.N,
+                                   mesh_kind=NONLINEAR_MESH, tol=tol, initial=initial,
+                                   max_iter=self.max_iter)
+        self.newton_iterations += res.iterations
+        return res
+
+    def b(self, H: float) -> float:
+        attempts = [(NEWTON_TOL_TIGHT, self.previous), (NEWTON_TOL, self.previous)]
+        if self.previous is not None:
+            # The continuation start can be poor after a large jump in H: retry afresh
+            # (the solver then tries its threshold-mode and local starts).
+            attempts.append((NEWTON_TOL, None))
+        for tol, initial in attempts:
+            res = self._solve(H, tol, initial)
+            if res.converged:
+                break
+        if not res.converged:
+            self.last_failure = (f"steady solver (N = {self.N}) failed at H = {H:.6g}: "
+                                 f"{res.status}; {res.message}")
+            return math.nan
+        self.previous = res
+        return res.b
+
+
+class NonlinearPredicate:
+    """Signed flow predicate b(H) of the steady nonlinear problem at angle θ.
+
+    Parameters
+    ----------
+    theta_deg : float
+        Inclination (degrees), above the Coulomb angle.
+    params : STZParameters
+    N : int
+        Intervals of the coarse mesh (the fine one has 2N).
+    richardson : bool
+        Return (4 b_2N − b_N)/3 (default) or b_N alone.
+    max_iter : int
+        Newton iteration cap of each steady solve (a solve that reaches it fails, and the
+        predicate returns NaN).
+
+    Attributes
+    ----------
+    last_failure : str
+        Message of the last steady-solver failure ("" if none).
+    newton_iterations : int
+        Newton iterations spent, all meshes.
+    """
+
+    def __init__(self, theta_deg: float, params: STZParameters, N: int = DEFAULT_NONLINEAR_N,
+                 richardson: bool = True, max_iter: int = MAX_NEWTON_ITER):
+        gain = float(linear_gain(math.tan(math.radians(float(theta_deg))), params))
+        if gain <= 1.0:
+            # Below Φ there is no flowing branch for b to follow: the steady solver's
+            # threshold start has b < 0 far from any root and Newton fails (measured by
+            # stzgran bench at Φ − 0.5°, H = ℓ and 10ℓ); the method's answer there is
+            # "jams at every height" (hstop_at), not a number from a failed solve.
+            raise InputError(f"θ = {float(theta_deg):g}° is at or below the Coulomb angle "
+                             "(γ tanθ tanh(μ tanθ) ≤ 1): no layer flows at any height, and "
+                             "the nonlinear predicate b(H) is defined above Φ only")
+        self.theta = float(theta_deg)
+        self.params = params
+        self.N = int(N)
+        self.richardson = bool(richardson)
+        self._coarse = _MeshSolver(self.theta, params, self.N, max_iter)
+        self._fine = (_MeshSolver(self.theta, params, 2 * self.N, max_iter) if richardson
+                      else None)
+
+    @property
+    def last_failure(self) -> str:
+        solvers = [self._coarse] + ([self._fine] if self._fine else [])
+        return next((s.last_failure for s in solvers if s.last_failure), "")
+
+    @property
+    def newton_iterations(self) -> int:
+        solvers = [self._coarse] + ([self._fine] if self._fine else [])
+        return sum(s.newton_iterations for s in solvers)
+
+    def __call__(self, H: float) -> float:
+        b_n = self._coarse.b(H)
+        if not self.richardson or math.isnan(b_n):
+            return b_n
+        b_2n = self._fine.b(H)
+        return (4.0 * b_2n - b_n) / 3.0
+
+    def probe(self, H: float) -> tuple[float, float]:
+        """Slope and rounding noise of the predicate near a root H.
+
+        b_R is evaluated at :data:`PROBE_POINTS` heights spread evenly over
+        H (1 ± :data:`PROBE_HALF_WIDTH`) and a straight line is fitted by least squares.
+        Over that range the curvature of the smooth b_R moves a point by ≲ 1e-11 H, so
+        the residuals are the predicate's rounding noise (measured: it grows like N²
+        and like ℓ/H, from 1e-12 H at 24° to 7e-8 H at 89.8°, paper parameters, N = 500).
+
+        Returns
+        -------
+        slope : float
+            d b_R / dH of the fitted line (units of b per length).
+        noise : float
+            Standard deviation of the residuals (n − 2 degrees of freedom) converted to
+            a relative error in H: σ_b / (|slope| H). NaN if a solve fails.
+        """
+        x = np.linspace(-PROBE_HALF_WIDTH, PROBE_HALF_WIDTH, PROBE_POINTS)
+        values = np.array([self(H * (1.0 + xi)) for xi in x])
+        if not np.all(np.isfinite(values)):
+            return math.nan, math.nan
+        coeffs = np.polyfit(x, values, 1)
+        resid = values - np.polyval(coeffs, x)
+        sigma = math.sqrt(float(resid @ resid) / (PROBE_POINTS - 2))
+        slope = coeffs[0] / H
+        return float(slope), sigma / abs(coeffs[0]) if coeffs[0] != 0 else math.inf
+
+    def discretisation_error(self, H: float, slope: float, noise: float = 0.0) -> float:
+        """Relative error estimate of the extrapolated root H, beyond the root bracket.
+
+        Two parts. (i) The h⁴ remainder, from the Richardson table at the root: the
+        extrapolations from (N/2, N) and (N, 2N) differ by δb, and δb/(|b_R'| H) bounds
+        the finer one's remainder (the coarser pair's is ~16 times larger). (ii) The
+        rounding noise of b_R, ``noise`` (from :meth:`probe`) times
+        :data:`NOISE_SIGMAS`: the root finder stops where the *computed* b_R changes
+        sign, which is off the smooth root by the noise at that point over the slope.
+        Part (ii) is what made the old constant floor of 1e-8 miss at steep slopes
+        (measured noise 7e-8 at 89.8°, paper parameters).
+
+        Parameters
+        ----------
+        H : float
+            The root of the extrapolated predicate.
+        slope : float
+            d b_R / dH there (from :meth:`probe`).
+        noise : float
+            Relative noise of the root, from :meth:`probe`.
+
+        Returns
+        -------
+        float
+            The estimate, or NaN if a solve fails.
+        """
+        if not self.richardson:
+            return math.nan
+        coarse_n = max(MIN_INTERVALS, self.N // 2)
+        r2 = (self.N / coarse_n) ** 2
+        b_c = _MeshSolver(self.theta, self.params, coarse_n, self._coarse.max_iter).b(H)
+        b_n = self._coarse.b(H)
+        b_2n = self._fine.b(H)
+        r_coarse = (r2 * b_n - b_c) / (r2 - 1.0)
+        r_fine = (4.0 * b_2n - b_n) / 3.0
+        return abs(r_coarse - r_fine) / (abs(slope) * H) + NOISE_SIGMAS * noise

@@ -1,1 +1,0 @@
-"""Numerical methods: the nonlocal kernel, steady and time-dependent solvers, root finding."""

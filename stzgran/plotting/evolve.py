@@ -1,0 +1,180 @@
+"""The figure of ``stzgran evolve``: how a layer flows on or stops, in space and time."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from stzgran.plotting.figures import LEGEND_SIZE, FigureText, agg_pyplot, draw_text
+
+#: Strain rates below this fraction of the initial maximum share the central colour
+#: (the linear part of the symmetric-log colour scale).
+MAP_DYNAMIC_RANGE = 1e-8
+#: Levels of χ / tanh(μζ) (distance to the yield condition) drawn as the jamming front,
+#: each with its own line style (listed in the legend, not written on the map, where
+#: labels pile up or are clipped at the edges).
+FRONT_LEVELS = (1e-3, 1e-2, 1e-1)
+FRONT_STYLES = (":", "--", "-")
+#: Guide laws of u(H, t) on the jamming side, drawn only when the verdict is the one
+#: they describe: jammed → u ∝ t⁻³ (the jamming branch's asymptote); undecided → the
+#: marginal law u ∝ 1/t the verdict could not tell the layer from. A flowing layer gets
+#: no guide (its decay stops).
+GUIDES = {"jammed": (-3.0, "jamming branch"), "undecided": (-1.0, "marginal law")}
+
+
+def has_backward_shear(strain_rate) -> bool:
+    """Whether ε̇ < 0 anywhere beyond the map's dynamic range (relative to the initial
+    maximum): then the map uses a diverging colour scale."""
+    ref = np.max(np.abs(strain_rate[0])) or 1.0
+    return bool(np.nanmin(np.asarray(strain_rate) / ref) < -MAP_DYNAMIC_RANGE)
+
+
+def evolve_figure_text(theta, H, hstop, init, verdict, backward: bool,
+                       file="evolve.png") -> FigureText:
+    """Title and caption of ``evolve.png``, from the run's verdict.
+
+    Parameters
+    ----------
+    theta, H, hstop : float
+        Angle (degrees), height and the closed-form H_stop there (unit of ℓ).
+    init : str
+        Initial state kind.
+    verdict : ArrestVerdict
+        The verdict and its reason.
+    backward : bool
+        :func:`has_backward_shear` of the strain-rate samples.
+    """
+    import math
+
+    ratio = f"H/H_stop = {H / hstop:.4g}" if math.isfinite(hstop) else "θ ≤ Φ"
+    title = f"θ = {theta:g}°, H = {H:g} ({ratio}), init {init}: {verdict.verdict.upper()}"
+    levels = ", ".join(f"{v:g}" for v in FRONT_LEVELS)
+    guide = GUIDES.get(verdict.verdict)
+    scale = ("symmetric log colour scale: red forward, blue backward shear, which this run "
+             "has" if backward else "log colour scale; ε̇ ≥ 0 throughout")
+    caption = (f"Top: strain rate ε̇(y, t) relative to the initial maximum ({scale}), and "
+               "the jamming front: contours "
+               f"of the distance to yield χ/tanh μζ = (Λ tanh μζ − Δ)/tanh μζ at {levels}. "
+               "Middle: surface velocity"
+               + (f", with the {guide[1]} u ∝ t^{guide[0]:g} through its end" if guide
+                  else "")
+               + ". Bottom: its log-slope q and the verdict's thresholds. Gold: the "
+               f"verdict's window. Verdict: {verdict.reason}. Time in the model's units "
+               "(ρg = 1).")
+    return FigureText(file, title, caption)
+
+
+def evolve_figure(t, y_over_H, strain_rate, chi_rel, surface_velocity, log_slope, *,
+                  window, thresholds, verdict, text: FigureText):
+    """Space-time map of ε̇, the surface velocity and its log-slope, with the verdict.
+
+    Parameters
+    ----------
+    t : ndarray, shape (m,)
+        Sample times (> 0, log-spaced).
+    y_over_H : ndarray, shape (n,)
+        Node heights over H.
+    strain_rate : ndarray, shape (m, n)
+        ε̇(y, t) (negative where the layer shears backwards).
+    chi_rel : ndarray, shape (m, n)
+        χ / tanh(μζ): 1 far from yield, → 0 where the layer jams.
+    surface_velocity, log_slope : ndarray, shape (m,)
+        u(H, t) and q = d ln u(H)/d ln t.
+    window : (float, float) or None
+        The verdict's time window, shaded.
+    thresholds : dict
+        With keys Q_JAM and Q_LEVEL (drawn on the log-slope panel).
+    verdict : str
+        "flowing", "jammed" or "undecided": which guide law is drawn (:data:`GUIDES`).
+    text : FigureText
+        Title and caption (:func:`evolve_figure_text`).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    from matplotlib.colors import LogNorm, SymLogNorm
+    from matplotlib.lines import Line2D
+
+    plt = agg_pyplot()
+
+    fig, axes = plt.subplots(3, 1, figsize=(7.4, 9.6), sharex=True,
+                             gridspec_kw={"height_ratios": [2.2, 1.3, 1.1]})
+    ax_map, ax_u, ax_q = axes
+    ref = np.max(np.abs(strain_rate[0])) or 1.0
+    rel = strain_rate / ref
+    top = max(float(np.nanmax(np.abs(rel))), 1.0)
+    backward = has_backward_shear(strain_rate)
+    if backward:
+        # Diverging: red forward, blue backward, white where |ε̇| is below the range.
+        norm = SymLogNorm(linthresh=MAP_DYNAMIC_RANGE, vmin=-top, vmax=top, base=10)
+        shown, cmap = rel, "RdBu_r"
+        bar_label = "ε̇(y, t) / max ε̇(y, 0)  (red: forward, blue: backward shear)"
+    else:
+        norm = LogNorm(vmin=MAP_DYNAMIC_RANGE, vmax=top)
+        shown, cmap = np.clip(np.abs(rel), MAP_DYNAMIC_RANGE, None), "magma"
+        bar_label = "ε̇(y, t) / max ε̇(y, 0)  (no backward shear)"
+    mesh = ax_map.pcolormesh(t, y_over_H, shown.T, shading="nearest", norm=norm, cmap=cmap)
+    cbar = fig.colorbar(mesh, ax=ax_map, pad=0.01)
+    cbar.set_label(bar_label, fontsize=8)
+    if backward:  # a tick every four decades each side, or the labels pile up
+        ticks = [10.0 ** k for k in range(int(np.ceil(np.log10(top))),
+                                          int(np.log10(MAP_DYNAMIC_RANGE)) - 1, -4)]
+        cbar.set_ticks([-v for v in ticks] + [0.0] + ticks[::-1])
+    finite = np.isfinite(chi_rel)
+    handles = []
+    if finite.any() and np.nanmin(chi_rel) < max(FRONT_LEVELS):
+        ax_map.contour(t, y_over_H, np.where(finite, chi_rel, np.nan).T,
+                       levels=list(FRONT_LEVELS), colors="cyan" if not backward else "k",
+                       linewidths=1.0, linestyles=list(FRONT_STYLES))
+        handles = [Line2D([], [], color="cyan" if not backward else "k", ls=s, lw=1.0,
+                          label=f"χ/tanh μζ = {v:g}")
+                   for v, s in zip(FRONT_LEVELS, FRONT_STYLES)]
+    if handles:
+        ax_map.legend(handles=handles, fontsize=LEGEND_SIZE, loc="upper left",
+                      framealpha=0.85, title="jamming front", title_fontsize=LEGEND_SIZE)
+    ax_map.set_xscale("log")
+    ax_map.set_ylabel("y / H")
+    ax_map.set_ylim(0.0, 1.0)
+
+    u = np.abs(surface_velocity)
+    positive = u > 0
+    ax_u.loglog(t, np.where(positive, u, np.nan), color="C0", lw=2, label="|u(H, t)|")
+    if np.any(surface_velocity < 0):
+        neg = surface_velocity < 0
+        ax_u.loglog(t[neg], u[neg], "v", color="C3", ms=4, ls="none",
+                    label="u(H) < 0 (backward)")
+    guide = GUIDES.get(verdict)
+    if guide is not None and u[-1] > 0:
+        lo = window[0] if window is not None else t[-1] / 10.0
+        tail = t >= lo
+        power, name = guide
+        ax_u.loglog(t[tail], u[-1] * (t[tail] / t[-1]) ** power, color="0.35", ls="--",
+                    lw=1.2, label=f"{name}: ∝ t^{power:g}")
+    if positive.any():  # limits from the data, so a guide cannot squash the curve
+        ax_u.set_ylim(u[positive].min() / 2.0, u[positive].max() * 2.0)
+    ax_u.set_ylabel("surface velocity |u(H)|")
+    ax_u.legend(fontsize=LEGEND_SIZE, loc="lower left")
+    ax_u.grid(True, which="major", alpha=0.25)
+
+    ax_q.semilogx(t, log_slope, color="C0", lw=1.5, label="q(t)")
+    ax_q.axhline(-1.0, color="0.4", ls=":", lw=1.2, label="q = −1: marginal law u ∝ 1/t")
+    ax_q.axhline(thresholds["Q_JAM"], color="C3", ls="--", lw=1.2,
+                 label=f"q = {thresholds['Q_JAM']:g}: jammed below (falling)")
+    ax_q.axhline(thresholds["Q_LEVEL"], color="C2", ls="-.", lw=1.2,
+                 label=f"q = {thresholds['Q_LEVEL']:g}: flowing above (rising)")
+    late = t >= t[-1] * 1e-3
+    lo = min(-3.5, np.nanmin(log_slope[late]) - 0.2)
+    hi = max(0.5, np.nanmax(log_slope[late]) + 0.2)
+    ax_q.set_ylim(max(lo, -10.0), min(hi, 5.0))
+    ax_q.set_ylabel("q = d ln u(H) / d ln t")
+    ax_q.set_xlabel("time t (model units, ρg = 1)")
+    ax_q.grid(True, which="major", alpha=0.25)
+    ax_q.legend(fontsize=LEGEND_SIZE, loc="lower left", ncol=2)
+    if window is not None:
+        for ax in (ax_u, ax_q):
+            ax.axvspan(window[0], window[1], color="gold", alpha=0.2, lw=0)
+        for edge in window:
+            ax_map.axvline(edge, color="gold", ls="--", lw=1)
+    draw_text(fig, text)
+    fig.tight_layout()
+    return fig

@@ -1,0 +1,219 @@
+"""The H_stop(θ) phase-diagram figure (``hstop.png``) and the words it carries."""
+
+from __future__ import annotations
+
+import math
+
+from stzgran.plotting.figures import (LEGEND_SIZE, FigureText, agg_pyplot, draw_text,
+                                plain_log_ticks, spaced)
+
+#: Figure size in inches (a single-column figure, readable at 120 dpi).
+FIGSIZE = (6.4, 4.6)
+#: How far (degrees) the θ axis extends beyond the plotted points and Φ.
+THETA_MARGIN = 0.5
+#: Margin of the H axis beyond the plotted values (factor on a log axis).
+H_MARGIN = 1.25
+#: Below this many decades on the H axis, ticks are placed at round values and written
+#: plainly (matplotlib would label a short log axis 1.8×10⁰ … 2.8×10⁰ or not at all).
+FEW_DECADES = 2.0
+#: Mantissas of those round ticks.
+ROUND_TICKS = (1.0, 1.5, 2.0, 3.0, 5.0, 7.0)
+#: At most this many sweep angles are drawn with markers; beyond, a line only.
+MAX_MARKED = 60
+#: matplotlib's log axes overflow for values near the float range (ℓ = 1e300); beyond
+#: this many decades from 1 the H axis is drawn in units of a power of ten.
+MAX_DRAWN_DECADES = 100
+#: A reference table further than this many decades from the curve (another length
+#: unit) is not drawn: the caption says so.
+TABLE_DECADES_APART = 6.0
+
+
+def _axis_scale(hstops) -> float:
+    """Power of ten the H axis is divided by (1 unless the values are too large or too
+    small for matplotlib's log axes)."""
+    import numpy as np
+
+    h = np.asarray(hstops, dtype=float)
+    h = h[np.isfinite(h) & (h > 0)]
+    if h.size == 0:
+        return 1.0
+    top = math.log10(h.max())
+    bottom = math.log10(h.min())
+    if max(abs(top), abs(bottom)) <= MAX_DRAWN_DECADES:
+        return 1.0
+    return 10.0 ** math.floor(top)
+
+
+def _table_apart(hstops, table) -> float:
+    """Decades between the curve's and the table's median H_stop (0 with no curve)."""
+    import numpy as np
+
+    h = np.asarray(hstops, dtype=float)
+    h = h[np.isfinite(h) & (h > 0)]
+    if table is None or h.size == 0:
+        return 0.0
+    return abs(math.log10(float(np.median(h))) - math.log10(float(np.median(table.hstop))))
+
+
+def hstop_figure_text(thetas, hstops, rel_errors, coulomb_angle_deg, params, method,
+                      table=None, file="hstop.png") -> FigureText:
+    """Title and caption of ``hstop.png``, from the sweep's results.
+
+    Parameters
+    ----------
+    thetas, hstops, rel_errors : array_like, shape (n,)
+        Angles (degrees), H_stop (unit of ℓ; inf where θ ≤ Φ) and each value's relative
+        error estimate.
+    coulomb_angle_deg : float
+        Φ (degrees).
+    params : STZParameters
+    method : str
+    table : HstopTable, optional
+    """
+    import numpy as np
+
+    h = np.asarray(hstops, dtype=float)
+    err = np.asarray(rel_errors, dtype=float)
+    finite = np.isfinite(h)
+    n_jam = int(np.sum(np.isinf(h)))
+    title = (f"Jamming phase diagram H_stop(θ), {method} method (γ = {params.gamma:g}, "
+             f"μ = {params.mu:g}, ℓ = {params.ell:g}): Φ = {coulomb_angle_deg:.3f}°")
+    parts = []
+    if finite.any():
+        th = np.asarray(thetas, dtype=float)[finite]
+        parts.append(f"{int(finite.sum())} angle(s) from {th.min():g}° to {th.max():g}° "
+                     f"with H_stop from {h[finite].min():.4g} to {h[finite].max():.4g}: a "
+                     "layer flows above the curve and jams below it; error bars: each "
+                     f"value's estimated error (largest {np.nanmax(err[finite]):.2g} "
+                     "relative)")
+    if n_jam:
+        parts.append(f"{n_jam} angle(s) at or below Φ (shaded), where no layer flows at "
+                     "any height (H_stop = ∞)")
+    if table is not None:
+        apart = _table_apart(h, table)
+        parts.append(f"squares: {table.label}" if apart <= TABLE_DECADES_APART else
+                     f"reference table {table.label} not drawn: its H_stop lies {apart:.0f} "
+                     "decades from the curve (another length unit)")
+    scale = _axis_scale(h)
+    if scale != 1.0:
+        parts.append(f"the H axis is in units of {scale:.0e} ℓ")
+    caption = ("; ".join(parts) + ". H_stop in the length unit of ℓ (bead diameters by "
+               "default); ρg = 1.")
+    return FigureText(file, title, caption)
+
+
+def plot_hstop(thetas, hstops, coulomb_angle_deg: float, params, method: str,
+               table=None, *, rel_errors=None, text: FigureText):
+    """H_stop against θ on a log scale in H, with Φ and an optional reference table.
+
+    Parameters
+    ----------
+    thetas, hstops : array_like, shape (n,)
+        Angles (degrees) and H_stop (unit of ℓ); infinite values (θ ≤ Φ) are not drawn.
+    coulomb_angle_deg : float
+        Φ, drawn as the vertical asymptote H_stop → ∞.
+    params : STZParameters
+        For the legend (γ, μ, ℓ).
+    method : str
+        Method name, for the legend.
+    table : HstopTable, optional
+        Reference data to overlay (its label says when it is sampled from a fit law).
+    rel_errors : array_like, shape (n,), optional
+        Relative error estimate of each value, drawn as error bars.
+    text : FigureText
+        Title and caption (:func:`hstop_figure_text`).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    import numpy as np
+
+    plt = agg_pyplot()
+
+    thetas = np.asarray(thetas, dtype=float)
+    hstops = np.asarray(hstops, dtype=float)
+    finite = np.isfinite(hstops)
+    fig, ax = plt.subplots(figsize=FIGSIZE)
+    label = (f"STZ theory ({method}): γ = {params.gamma:g}, μ = {params.mu:g}, "
+             f"ℓ = {params.ell:g}")
+    scale = _axis_scale(hstops)
+    if table is not None and _table_apart(hstops, table) > TABLE_DECADES_APART:
+        table = None
+    hstops = hstops / scale
+    shown = list(hstops[finite])
+    if finite.any():
+        err = (np.zeros(finite.sum()) if rel_errors is None
+               else np.nan_to_num(np.asarray(rel_errors, dtype=float)[finite]))
+        h = hstops[finite]
+        yerr = np.vstack([h - h / (1.0 + err), h * err])
+        marker = "o" if finite.sum() <= MAX_MARKED else None
+        # A line joins neighbouring angles only when there are enough of them to
+        # outline a curve; two or three points are shown as points.
+        ls = "-" if finite.sum() > 3 else "none"
+        ax.errorbar(thetas[finite], h, yerr=yerr, color="C0", marker=marker, ms=3.5,
+                    lw=1.2, ls=ls, capsize=2.5, elinewidth=1, label=label)
+        shown += list(h * (1.0 + err))
+    if table is not None:
+        ax.plot(table.theta_deg, table.hstop, "s", mfc="none", color="C3", ms=5,
+                label=_wrap(table.label))
+        shown += list(table.hstop)
+    ax.axvline(coulomb_angle_deg, color="0.3", ls="--", lw=1,
+               label=f"Φ = {coulomb_angle_deg:.3f}° (asymptote: H_stop → ∞; no layer "
+                     "flows at θ ≤ Φ)")
+    n_jammed = int(np.sum(np.isinf(hstops)))
+    if n_jammed:
+        ax.text(0.02, 0.03, f"{n_jammed} angle(s) ≤ Φ: no layer flows (H_stop = ∞)",
+                transform=ax.transAxes, fontsize=8, color="0.3")
+    ax.set_yscale("log")
+    _h_axis(ax, shown)
+    ax.set_xlabel("inclination θ (degrees)")
+    ax.set_ylabel("H_stop (unit of ℓ)" if scale == 1.0
+                  else f"H_stop / {scale:.0e} (unit of ℓ)")
+    lo = min([coulomb_angle_deg] + list(thetas)
+             + (list(table.theta_deg) if table is not None else []))
+    hi = max([coulomb_angle_deg] + list(thetas)
+             + (list(table.theta_deg) if table is not None else []))
+    ax.set_xlim(lo - THETA_MARGIN, hi + THETA_MARGIN)
+    # Shade θ ≤ Φ, where every layer jams.
+    ax.axvspan(lo - THETA_MARGIN, coulomb_angle_deg, color="0.85", alpha=0.5, lw=0)
+    ax.grid(True, which="both", alpha=0.25)
+    # Below the axes: inside, the legend would hide the steep part of the curves.
+    ax.legend(fontsize=LEGEND_SIZE, loc="upper center", bbox_to_anchor=(0.5, -0.13),
+              frameon=False)
+    draw_text(fig, text)
+    fig.tight_layout()
+    return fig
+
+
+def _h_axis(ax, values) -> None:
+    """Limits of the log H axis from every value drawn (matplotlib's autoscale loses
+    curves far from the rest, e.g. ℓ = 1e300 against a table in bead diameters), and
+    plain round ticks when it spans less than a decade."""
+    import numpy as np
+
+    v = np.asarray([x for x in values if math.isfinite(x) and x > 0], dtype=float)
+    if v.size == 0:
+        return
+    lo, hi = v.min() / H_MARGIN, v.max() * H_MARGIN
+    ax.set_ylim(lo, hi)
+    if math.log10(hi / lo) < FEW_DECADES:
+        k0, k1 = math.floor(math.log10(lo)), math.ceil(math.log10(hi))
+        ticks = [m * 10.0 ** k for k in range(k0, k1 + 1) for m in ROUND_TICKS
+                 if lo <= m * 10.0 ** k <= hi]
+        if len(ticks) < 3:
+            ticks = sorted({float(f"{t:.2g}") for t in np.geomspace(lo, hi, 5)[1:-1]})
+        plain_log_ticks(ax.yaxis, spaced(ticks))
+
+
+def _wrap(text: str, width: int = 48) -> str:
+    """Break a long legend label at a space before ``width`` characters per line."""
+    words, lines, line = text.split(" "), [], ""
+    for word in words:
+        if line and len(line) + 1 + len(word) > width:
+            lines.append(line)
+            line = word
+        else:
+            line = f"{line} {word}" if line else word
+    lines.append(line)
+    return "\n".join(lines)

@@ -1,0 +1,403 @@
+"""Error-controlled steady profiles: extrapolation across nested meshes, a-posteriori estimate.
+
+The nonlocal solver of :mod:`stzgran.solvers.steady` runs in its threshold-matched form
+(the discrete threshold is the exact H_stop, so the O(h²) shift that 1/(H/H_stop − 1)
+amplifies near the threshold is gone) on nested composite meshes of N_k = N_0 2^k
+intervals. The composite mesh is a smooth map of a uniform parameter s, so the nodes of
+level k are every other node of level k + 1, and nodal values have an error expansion in
+powers of h ∝ 1/N:
+
+* away from H_stop, X_N = X + c₂ N⁻² + c₃ N⁻³ + c₄ N⁻⁴ + … (measured: extrapolating N⁻²
+  and N⁻⁴ leaves 1e-15 at 20 H_stop; at 2.9 H_stop an N⁻³ term is visible);
+* close to H_stop the surface correction ∝ b (H − y)^(−1/3), cut off at H − y ~ b³ (far
+  below the last cell), adds a N^(−4/3) term (measured: level differences shrink by
+  2^(4/3) = 2.52 per doubling at 1.0001 H_stop).
+
+Candidates and estimate
+-----------------------
+Each candidate is a set of exponents (:data:`CANDIDATES`); on a window of consecutive
+levels it eliminates them (Richardson's linear combination), giving a sequence Y_k of
+extrapolated values, one per window ending at level k. The estimate of Y_k is
+
+    E = SAFETY · max(|Y_k − Y_{k−1}|, |Y_{k−1} − Y_{k−2}| / MAX_RATE) / |Y_k|   (+ floor),
+
+which bounds the error of Y_{k−1} when the sequence converges (MAX_RATE = 16 stops a
+stall of the sequence from passing for convergence); Y_k is reported. The floor adds
+ROUNDING_FLOOR and 1.5 · 1e-14/(G κ1(H) − 1), the rounding of the gain defect that every
+level shares (it dominates within ~1e-6 of H_stop). A
+quantity's sequence counts as converging when |Y_k − Y_{k−1}| ≤ |Y_{k−1} − Y_{k−2}| /
+CONVERGING (one level more); a quantity that is not is charged SAFETY times the sum of
+both differences, a candidate with no converging quantity is dropped, and the one with the
+smallest
+estimate over all reported quantities (u(H), T(0), Δ(0), max-norm of each profile) is
+chosen, one for all, so that the profiles and the scalars agree. Its estimate is raised
+to SAFETY times its distance from the runner-up candidate's value where that is larger
+(two error models that disagree by δ cannot both be closer than δ/2). When no candidate
+qualifies, the finest plain level is reported with SAFETY times the larger of its last two
+level differences.
+
+Adaptivity: levels are added one doubling at a time (every earlier level is reused) until
+the estimate meets rtol, until the next level would exceed ``max_N`` (the cost cap;
+beyond :data:`ROUNDING_N` rounding spoils the finest levels, so larger caps are refused),
+or until a new level makes the estimate grow by ROUNDING_GROWTH (rounding reached earlier,
+as for thin layers near H_stop); the smallest estimate seen is reported.
+The profiles are reported on the nodes of the coarsest level of the chosen window.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from stzgran.errors import InputError
+from stzgran.discretisation.mesh import composite_mesh
+from stzgran.solvers.steady import (
+    MAX_NEWTON_ITER, SteadyProfile, _profile_from_amplitude, boundary_layer_length,
+    check_height_over_ell, steady_amplitude,
+    steady_profile,
+)
+from stzgran.parameters import STZParameters
+from stzgran.model.stz import hstop_exact
+
+#: Smallest rtol accepted: below ~1e-12 the answers are at double precision's rounding
+#: floor (amplified by the mesh's conditioning), so no estimate could certify them.
+MIN_RTOL = 1e-12
+#: Default relative tolerance of u(H), T(0), Δ(0) and the profiles.
+DEFAULT_RTOL = 1e-6
+#: Coarsest level N (levels 64 … 512 cost about one solve at N = 1000).
+N0 = 64
+#: Finest level, in intervals, beyond which rounding dominates the discretisation error
+#: (measured at 24°: level differences stop shrinking between N = 8192 and 16384 at
+#: 1.0001 H_stop, and beyond 16384 at 1.01–1.5 H_stop); the largest accepted cap.
+ROUNDING_N = 16384
+#: Default cap on the finest level (the cost cap).
+DEFAULT_MAX_N = ROUNDING_N
+#: Safety factor on the difference of successive extrapolations. 3 covers a sequence that
+#: converges by a factor ≥ 4/3 per level (the slowest rate a candidate may show); with 3,
+#: benchmarks/error_control.py measured actual/estimate up to 0.85 (near H_stop, 18°), so
+#: 5 keeps a margin of about 2 on every case measured.
+SAFETY = 5.0
+#: A candidate's successive differences must shrink by at least this factor.
+CONVERGING = 4.0 / 3.0
+#: Exponent sets eliminated by the candidates (see the module docstring).
+CANDIDATES = ((2.0,), (2.0, 4.0), (2.0, 3.0), (2.0, 3.0, 4.0), (4.0 / 3.0, 2.0),
+              (4.0 / 3.0, 2.0, 8.0 / 3.0))
+#: Largest rate (per doubling) at which a candidate's differences are taken to shrink.
+MAX_RATE = 16.0
+#: Relative rounding error of the gain defect G κ1(H) − 1 computed in double precision
+#: (κ1 by brentq to 4 eps, G = γζ s/c to a few eps; ×10 margin).
+DEFECT_ROUNDING = 1e-14
+#: A level whose best estimate exceeds the best one seen by this factor marks the
+#: rounding floor: refinement stops there.
+ROUNDING_GROWTH = 4.0
+#: Relative rounding floor added to every estimate (the levels' Newton residuals are
+#: ≤ 1e-12 and the extrapolation weights sum to ≤ ~10 in magnitude).
+ROUNDING_FLOOR = 1e-13
+#: Newton tolerance of every level (scaled residual), far below the estimates.
+LEVEL_NEWTON_TOL = 1e-12
+#: Names of the scalar observables, in the order of ``rel_error_estimate``.
+SCALARS = ("u_surface", "T_base", "Delta_base")
+#: Width of the base refinement in boundary-layer lengths ℓ_bl (see _base_layer).
+BASE_LAYER_BLS = 2.0
+#: Every estimate, in the order of the estimate arrays.
+CONTROLLED = (*SCALARS, "profiles")
+#: Fields extrapolated node by node.
+FIELDS = ("Delta", "T", "strain_rate", "omega", "u")
+
+
+def check_rtol(rtol) -> float:
+    """Refuse an rtol that is not a number in [MIN_RTOL, 1)."""
+    try:
+        value = float(rtol)
+    except (TypeError, ValueError):
+        raise InputError(f"--rtol {rtol!r}: must be a number, e.g. --rtol 1e-6") from None
+    if not (math.isfinite(value) and MIN_RTOL <= value < 1.0):
+        raise InputError(f"--rtol {rtol}: must be at least {MIN_RTOL:g} (double precision's "
+                         "limit) and below 1, e.g. --rtol 1e-6")
+    return value
+
+
+def check_max_n(max_N) -> int:
+    """Refuse a cost cap that leaves no room for three levels or exceeds ROUNDING_N."""
+    if int(max_N) != max_N or not 4 * 4 <= max_N <= ROUNDING_N:
+        raise InputError(f"--max-N {max_N}: the finest level must be an integer between 16 "
+                         f"and {ROUNDING_N} (beyond it rounding errors grow with N instead of "
+                         "shrinking)")
+    return int(max_N)
+
+
+@dataclass
+class ControlledProfile:
+    """An extrapolated profile and its estimate.
+
+    Attributes
+    ----------
+    profile : SteadyProfile
+        The extrapolated profile on the nodes of the window's coarsest level (``status``
+        ``"converged"``, ``"tolerance-not-met"``, ``"jammed"`` or a solver failure).
+    rtol : float
+    estimate : dict
+        Relative error estimates of ``u_surface``, ``T_base``, ``Delta_base`` and
+        ``profiles`` (max over the fields of max-norm difference over max-norm field).
+    levels : list of int
+        N of the levels in the chosen window (all levels solved are in ``solved``).
+    scheme : str
+        The chosen candidate, e.g. ``"N^-2, N^-4"``, or ``"plain"``.
+    solved : list of int
+        N of every level solved.
+    solves : int
+        Total Newton solves (cost, in solves of increasing N).
+    cost : int
+        Σ N over all levels solved (the work measure of the benchmarks).
+    """
+
+    profile: SteadyProfile
+    rtol: float
+    estimate: dict = field(default_factory=dict)
+    levels: list = field(default_factory=list)
+    solves: int = 0
+    cost: int = 0
+    scheme: str = ""
+    solved: list = field(default_factory=list)
+
+    @property
+    def met(self) -> bool:
+        return self.profile.status == "converged" and bool(self.estimate)
+
+
+def _scalars(prof: SteadyProfile) -> np.ndarray:
+    return np.array([prof.u[-1], prof.T[0], prof.Delta[0]])
+
+
+def _base_layer(theta_deg, params) -> float:
+    """Width λ of the composite mesh's base refinement: the kernel's 2ℓ, or ℓ_bl if wider.
+
+    Near the Coulomb angle the fields relax to the local solution over ℓ_bl ≫ ℓ
+    (:func:`stzgran.solvers.steady.boundary_layer_length`; 7.9 at 18° with the paper's
+    parameters), which a refinement of width 2ℓ leaves to the bulk spacing ~2H/N (measured
+    at 18°, H = 1.8e5: u(H) off by 8e-8 while successive extrapolations agreed to 5e-9).
+    """
+    from stzgran.discretisation.mesh import BASE_LAYER_ELLS
+
+    lbl = boundary_layer_length(theta_deg, params)
+    return max(BASE_LAYER_ELLS * params.ell, BASE_LAYER_BLS * lbl if math.isfinite(lbl) else 0.0)
+
+
+def _level(theta_deg, H, params, N, initial, max_iter):
+    mesh = composite_mesh(H, N, params.ell, base_layer=_base_layer(theta_deg, params))
+    amp = steady_amplitude(theta_deg, H, params, mesh=mesh, tol=LEVEL_NEWTON_TOL,
+                           max_iter=max_iter, initial=initial, match_threshold=True)
+    if not amp.converged and initial is not None:
+        amp = steady_amplitude(theta_deg, H, params, mesh=mesh, tol=LEVEL_NEWTON_TOL,
+                               max_iter=max_iter, match_threshold=True)
+    return amp
+
+
+def _defect_floor(theta_deg, H, params) -> float:
+    """Rounding floor of u(H) from the gain defect, 1.5 · DEFECT_ROUNDING / (G κ1(H) − 1).
+
+    b ∝ G κ1 − 1 near H_stop and u ∝ b^{3/2}: a rounding δ in G κ1 is a relative error
+    1.5 δ/(G κ1 − 1) in u(H), the same at every level, so no level difference shows it
+    (measured at 1 + 1e-6 H_stop, 20°, γ = 5, μ = 2, ℓ = 2: 1.6e-9 against the reference
+    while the levels agreed to 1e-11).
+    """
+    from stzgran.model.stz import kernel_principal_eigenvalue, linear_gain, stress_ratio
+
+    defect = float(linear_gain(stress_ratio(theta_deg), params)) \
+        * kernel_principal_eigenvalue(H, params.ell) - 1.0
+    return 1.5 * DEFECT_ROUNDING / defect if defect > 0 else math.inf
+
+
+def _weights(exponents):
+    """c with Σ c_j = 1 and Σ c_j 2^(−j e) = 0 for each exponent e (levels j = 0 … m)."""
+    m = len(exponents)
+    j = np.arange(m + 1)
+    A = np.vstack([np.ones(m + 1)] + [2.0 ** (-j * e) for e in exponents])
+    rhs = np.zeros(m + 1)
+    rhs[0] = 1.0
+    return np.linalg.solve(A, rhs)
+
+
+def _quantities(profs, first, last):
+    """Per level first … last: (scalars, fields on level ``first``'s nodes)."""
+    out = []
+    for k in range(first, last + 1):
+        p = profs[k]
+        stride = 2 ** (k - first)
+        out.append((_scalars(p), {name: getattr(p, name)[::stride] for name in FIELDS}))
+    return out
+
+
+def _extrapolate(profs, exponents, last):
+    """Y for the window of len(exponents) + 1 levels ending at ``last`` (on its first nodes)."""
+    c = _weights(exponents)
+    first = last - len(exponents)
+    q = _quantities(profs, first, last)
+    scalars = sum(cj * sj for cj, (sj, _) in zip(c, q))
+    fields = {name: sum(cj * fj[name] for cj, (_, fj) in zip(c, q)) for name in FIELDS}
+    return scalars, fields
+
+
+def _differences(a, b):
+    """Relative differences of two extrapolations (scalars, and max-norm per profile).
+
+    ``b`` is the finer one; its fields live on twice as many nodes as ``a``'s.
+    """
+    return _differences_strided(a, b, 2)
+
+
+def _plain(profs):
+    """The finest level and SAFETY × the larger of its last two level differences."""
+    K = len(profs) - 1
+    q = [(_scalars(profs[k]), {n: getattr(profs[k], n) for n in FIELDS}) for k in (K - 2, K - 1, K)]
+    d1 = _differences(q[0], q[1]) if K >= 2 else np.full(4, np.inf)
+    d2 = _differences(q[1], q[2]) if K >= 1 else np.full(4, np.inf)
+    return q[2], SAFETY * np.maximum(d1, d2) + ROUNDING_FLOOR, [profs[K].N]
+
+
+def _best(profs, chosen=slice(None), floor=ROUNDING_FLOOR):
+    """(value, estimate array, window N list, scheme name) of the best qualifying candidate
+    (best: the smallest largest estimate among the indices ``chosen``)."""
+    K = len(profs) - 1
+    found = []
+    for exps in CANDIDATES:
+        m = len(exps)
+        if K < m + 2:
+            continue
+        y = [_extrapolate(profs, exps, k) for k in (K - 2, K - 1, K)]
+        older, newer = _differences(y[0], y[1]), _differences(y[1], y[2])
+        converging = (newer <= older / CONVERGING) | (newer <= ROUNDING_FLOOR)
+        if not np.any(converging):
+            continue
+        # A quantity whose differences did not shrink is charged both of them; one whose
+        # difference fell faster than MAX_RATE (a stall of the sequence, not convergence:
+        # measured at 2 H_stop, 20°, γ = 5, μ = 2, ℓ = 2, a drop of 250× with the error
+        # 7× the new difference) is charged older / MAX_RATE.
+        spread = np.where(converging, np.maximum(newer, older / MAX_RATE), older + newer)
+        est = SAFETY * spread + floor
+        name = ", ".join(f"N^-{e:.3g}" for e in exps)
+        found.append((float(np.max(est[chosen])), y[2], est, [profs[k].N for k in range(K - m, K + 1)],
+                      name, m))
+    if not found:
+        value, est, window = _plain(profs)
+        return value, est + floor, window, "plain"
+    found.sort(key=lambda f: f[0])
+    _, value, est, window, name, m = found[0]
+    if len(found) > 1:
+        # Two models of the error that disagree by δ cannot both be within δ/2: the
+        # runner-up's distance bounds the chosen value's error from below, so the
+        # estimate is at least SAFETY times it (guards against a lucky small difference).
+        other = found[1]
+        coarse, fine = (other[1], value) if other[5] > m else (value, other[1])
+        stride = 2 ** abs(other[5] - m)
+        gap = _differences_strided(coarse, fine, stride)
+        est = np.maximum(est, SAFETY * gap + floor)
+    return value, est, window, name
+
+
+def _differences_strided(a, b, stride):
+    """As :func:`_differences`, ``b``'s fields on ``stride`` times as many nodes as ``a``'s."""
+    sa, fa = a
+    sb, fb = b
+    diff = list(np.abs(sb - sa) / np.abs(sb))
+    worst = 0.0
+    for name in FIELDS:
+        scale = float(np.max(np.abs(fb[name])))
+        if scale > 0:
+            worst = max(worst, float(np.max(np.abs(fb[name][::stride] - fa[name]))) / scale)
+    return np.array(diff + [worst])
+
+
+def controlled_profile(theta_deg, H, params: STZParameters, rtol: float = DEFAULT_RTOL, *,
+                       max_N: int = DEFAULT_MAX_N, N_start: int = N0,
+                       control: tuple = CONTROLLED,
+                       max_iter: int = MAX_NEWTON_ITER) -> ControlledProfile:
+    """Steady nonlocal profile with relative error ≤ rtol, or an honest estimate.
+
+    Parameters
+    ----------
+    theta_deg : float
+        Inclination (degrees).
+    H : float
+        Layer height (length unit of ℓ).
+    params : STZParameters
+    rtol : float
+        Relative tolerance of u(H), T(0), Δ(0) and the profiles (max-norm).
+    max_N : int
+        Cost cap: the finest level's number of intervals.
+    N_start : int
+        Coarsest level.
+    control : tuple of str
+        The estimates that must meet rtol (default all of ``CONTROLLED``; benchmarks
+        against a peer that reports only the scalars pass :data:`SCALARS`). Every
+        estimate is computed and reported either way; ``status`` follows ``control``.
+    max_iter : int
+        Newton iteration cap of each level (a level that reaches it fails the solve).
+
+    Returns
+    -------
+    ControlledProfile
+        ``profile.status`` is ``"converged"`` when every estimate is ≤ rtol,
+        ``"tolerance-not-met"`` when the cap was reached first (the best values and their
+        estimates are kept), ``"jammed"`` for H ≤ H_stop, or a solver failure.
+    """
+    rtol = check_rtol(rtol)
+    max_N = check_max_n(max_N)
+    hstop = float(hstop_exact(theta_deg, params))
+    if H <= hstop:
+        return ControlledProfile(steady_profile(theta_deg, H, params, N_start), rtol)
+    check_height_over_ell(H, params.ell)
+    N = max(4, min(int(N_start), max_N // 4))
+    chosen = np.array([CONTROLLED.index(name) for name in control])
+    profs, amps = [], []
+    best, best_worst, stopped = None, math.inf, ""
+    floor = ROUNDING_FLOOR + _defect_floor(theta_deg, H, params)
+    cost = 0
+    while True:
+        amp = _level(theta_deg, H, params, N, amps[-1] if amps else None, max_iter)
+        amps.append(amp)
+        cost += N
+        if not (amp.converged and amp.b > 0):
+            prof = steady_profile(theta_deg, H, params, N, mesh=amp.mesh, match_threshold=True)
+            prof.status = amp.status if not amp.converged else "unresolved-threshold"
+            prof.message = f"level N = {N}: {amp.message}"
+            return ControlledProfile(prof, rtol, {}, [N], len(amps), cost, "",
+                                     [a.N for a in amps])
+        profs.append(_profile_from_amplitude(amp, params, hstop))
+        if len(profs) >= 3:
+            result = _best(profs, chosen, floor)
+            worst = float(np.max(result[1][chosen]))
+            if best is None or worst < best_worst:
+                best, best_worst = result, worst
+            elif worst > ROUNDING_GROWTH * best_worst:
+                # The new level made the estimate grow: rounding has taken over (thin or
+                # near-threshold layers reach it below ROUNDING_N), so finer levels cannot
+                # help; the best estimate seen is kept.
+                stopped = f"; the estimate grew at N = {N} (rounding), so no finer level"
+                break
+            if best_worst <= rtol:
+                break
+        if 2 * N > max_N:
+            if best is None:
+                value, est, window = _plain(profs)
+                best = (value, est + floor, window, "plain")
+            break
+        N *= 2
+    value, est, window, scheme = best
+    estimate = {name: float(v) for name, v in zip(CONTROLLED, est)}
+    base = next(p for p in profs if p.N == window[0])
+    scalars, fields = value
+    for name, values in fields.items():
+        setattr(base, name, values)
+    # Nodal extrapolation of u leaves u(0) = 0 exact; the scalars are the same numbers.
+    met = all(estimate[name] <= rtol for name in control)
+    base.status = "converged" if met else "tolerance-not-met"
+    shown = ", ".join(f"{k} {v:.2g}" for k, v in estimate.items())
+    levels = "/".join(str(n) for n in window)
+    base.message = (f"{scheme} extrapolation on N = {levels}: estimated relative errors "
+                    f"{shown} ({'≤' if met else '>'} rtol {rtol:g}){stopped}")
+    base.iterations = sum(a.iterations for a in amps)
+    return ControlledProfile(base, rtol, estimate, window, len(amps), cost, scheme,
+                             [a.N for a in amps])
