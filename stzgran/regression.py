@@ -1,4 +1,7 @@
-"""Small least-squares fits used to measure scaling laws: power laws and proportionality.
+"""Small least-squares fits used to measure scaling laws: log-log slopes, power laws and
+proportionality. This is the one home of the log-log slope every room measures with
+(decay exponents of the dynamics, convergence orders and cost exponents of bench, the
+paper's exponents).
 
 Both return the estimate with its standard error from the ordinary least-squares formulas
 (residual variance over the degrees of freedom), so a measured exponent can be compared
@@ -13,6 +16,33 @@ from dataclasses import dataclass
 import numpy as np
 
 from stzgran.errors import InputError
+
+
+def loglog_slope(x, y, *, magnitude: bool = False) -> float:
+    """Least-squares slope of ln y against ln x: the exponent b of y ∝ x^b.
+
+    Parameters
+    ----------
+    x, y : array_like, shape (n,)
+        Abscissae and values. Only the points with x > 0 and y finite and positive enter
+        (with ``magnitude``, y nonzero, and ln|y| is fitted): a decayed or failed sample
+        drops out instead of poisoning the slope.
+    magnitude : bool
+        Fit ln|y| (a signed quantity's decay), not ln y.
+
+    Returns
+    -------
+    float
+        The slope, NaN when fewer than two points are usable.
+    """
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    if magnitude:
+        y = np.abs(y)
+    with np.errstate(invalid="ignore"):
+        usable = np.isfinite(x) & np.isfinite(y) & (x > 0) & (y > 0)
+    if usable.sum() < 2:
+        return math.nan
+    return float(np.polyfit(np.log(x[usable]), np.log(y[usable]), 1)[0])
 
 
 @dataclass(frozen=True)

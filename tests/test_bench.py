@@ -12,7 +12,8 @@ import scipy
 from click.testing import CliRunner
 
 from stzgran.cli import main
-from stzgran.cli.bench import ALL_METHODS, STABILITY_COLUMNS, WP_COLUMNS
+from stzgran.cli.bench import ALL_METHODS
+from stzgran.io.schemas import STABILITY_COLUMNS, WORK_PRECISION_COLUMNS
 from stzgran.hstop.fixed_point import PicardPredicate, baseline_hstop
 from stzgran.hstop.sweep import hstop_at
 from stzgran.solvers.steady import steady_profile
@@ -47,13 +48,13 @@ def test_quick_run_writes_every_output_with_its_columns(quick_run):
         assert head[:8] == b"\x89PNG\r\n\x1a\n" and head[12:16] == b"IHDR"
         assert min(int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big")) > 300
     assert meta["command"] == "bench" and meta["status"] == "ok"
-    assert list(wp.columns) == WP_COLUMNS
+    assert tuple(wp.columns) == WORK_PRECISION_COLUMNS
     # Every H_stop case at each of the three angles (the fixed-point and dynamic ones at the
     # mid angle only, in quick mode).
     cases = bench.hstop_cases(quick=True)
     expected = sum(1 if c.method in ("fixed-point", "dynamic") else 3 for c in cases)
     assert len(wp[wp.study == "hstop"]) == expected
-    assert list(st.columns) == STABILITY_COLUMNS
+    assert tuple(st.columns) == STABILITY_COLUMNS
     hs = wp[wp.study == "hstop"]
     assert set(hs.method) == set(bench.METHODS)
     assert set(st.method) == set(bench.VERDICT_METHODS)

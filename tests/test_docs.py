@@ -94,7 +94,8 @@ def test_hstop_docs_list_the_cli_methods_and_defaults():
 
 
 def test_bench_docs_list_every_column_and_variant():
-    from stzgran.cli.bench import STABILITY_COLUMNS, WP_COLUMNS
+    from stzgran.io.schemas import STABILITY_COLUMNS
+    from stzgran.io.schemas import WORK_PRECISION_COLUMNS as WP_COLUMNS
     from stzgran.studies import bench
 
     text = DOCS["bench.md"]

@@ -9,7 +9,7 @@ import pytest
 from click.testing import CliRunner
 
 from stzgran.cli import main
-from stzgran.cli.profile import CSV_COLUMNS
+from stzgran.io.schemas import PROFILE_COLUMNS as CSV_COLUMNS
 from stzgran.solvers.steady import steady_profile
 from stzgran.parameters import STZParameters
 from stzgran.model.stz import hstop_exact

@@ -4,6 +4,7 @@ import click
 
 from stzgran.cli.common import (Timer, max_seconds_option, note_progress, out_option,
                                 parameter_options, progress, quiet_option, report_written)
+from stzgran.io.schemas import STABILITY_COLUMNS, WORK_PRECISION_COLUMNS
 
 #: Methods benchmarked (kept equal to stzgran.studies.bench.METHODS by a test; listed here
 #: so that --help does not import numpy).
@@ -11,16 +12,6 @@ ALL_METHODS = ("exact", "exact-bisection", "linear", "nonlinear", "fixed-point",
 #: Default wall-time budget (seconds): the full run takes ≈ 5 min on an idle machine; an
 #: hour leaves room for a loaded one.
 DEFAULT_MAX_SECONDS = 3600.0
-#: Columns of work_precision.csv, in order.
-WP_COLUMNS = ["study", "method", "variant", "label", "baseline", "theta_deg", "H", "N", "rtol",
-              "options", "value", "reference", "rel_error", "rel_error_estimate", "time_s",
-              "cpu_s", "repeats", "evaluations", "iterations", "status", "ok",
-              "reference_kind", "message"]
-#: Columns of stability.csv, in order.
-STABILITY_COLUMNS = ["set", "gamma", "mu", "ell", "coulomb_angle_deg", "theta_deg", "H",
-                     "hstop_exact", "H_over_hstop", "method", "verdict", "exact_verdict",
-                     "outcome", "status", "iterations", "value", "exact_value", "time_s",
-                     "cpu_s", "naive_verdict", "naive_outcome", "message"]
 
 
 def _parse_methods(text):
@@ -88,9 +79,9 @@ def bench(quick, methods_text, quiet, params, out_dir):
     from stzgran.plotting.bench import (plot_stability, plot_work_precision,
                                            stability_text, work_precision_text)
 
-    wp = pd.DataFrame(result.work_precision)[WP_COLUMNS]
-    st = pd.DataFrame(result.stability)[STABILITY_COLUMNS] if result.stability else \
-        pd.DataFrame(columns=STABILITY_COLUMNS)
+    wp = pd.DataFrame(result.work_precision)[list(WORK_PRECISION_COLUMNS)]
+    st = pd.DataFrame(result.stability)[list(STABILITY_COLUMNS)] if result.stability else \
+        pd.DataFrame(columns=list(STABILITY_COLUMNS))
     text_wp = work_precision_text(result.summary, params)
     text_st = stability_text(result.summary, methods)
     fig_wp = plot_work_precision(result.work_precision, work_precision_angles(params), params,

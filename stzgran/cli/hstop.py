@@ -4,6 +4,7 @@ import click
 
 from stzgran.cli.common import (Timer, check_positive, out_option, parameter_options, progress,
                                 quiet_option, report_written)
+from stzgran.io.schemas import HSTOP_COLUMNS
 
 #: Default sweep (degrees): 29 angles from 18° to 32°.
 DEFAULT_RANGE = "18:32:0.5"
@@ -16,9 +17,6 @@ DEFAULT_RTOL = 1e-8
 DEFAULT_N = {"linear": 200, "nonlinear": 500, "dynamic": 64}
 #: Default horizon of the dynamic method (= stzgran.solvers.dynamics.DEFAULT_T_END).
 DEFAULT_T_END = 1e4
-#: Columns of hstop.csv, in order.
-CSV_COLUMNS = ["theta_deg", "hstop", "status", "method", "bracket_lo", "bracket_hi",
-               "rel_error_estimate", "evaluations", "iterations"]
 #: Sweeps up to this size are listed angle by angle on stdout; larger ones are summarised.
 MAX_LISTED = 60
 
@@ -133,7 +131,7 @@ def hstop(theta_range, thetas, method, rtol, N, t_end, data_file, no_data, quiet
     from stzgran.plotting.hstop import hstop_figure_text, plot_hstop
 
     rows = [r.to_dict() for r in results]
-    frame = pd.DataFrame(rows)[CSV_COLUMNS]
+    frame = pd.DataFrame(rows)[list(HSTOP_COLUMNS)]
     text = hstop_figure_text(frame["theta_deg"], frame["hstop"], frame["rel_error_estimate"],
                              phi, params, method, table)
     fig = plot_hstop(frame["theta_deg"], frame["hstop"], phi, params, method, table,

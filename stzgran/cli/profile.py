@@ -7,6 +7,7 @@ import click
 from stzgran.cli.common import (Timer, out_option, parameter_options, progress, quiet_option,
                                 report_written)
 from stzgran.errors import InputError, SolverError
+from stzgran.io.schemas import PROFILE_COLUMNS
 
 #: Default heights: those of the paper's Fig. 1(a–c) (bead diameters).
 DEFAULT_HEIGHTS = "5,10,20,40"
@@ -14,9 +15,6 @@ DEFAULT_HEIGHTS = "5,10,20,40"
 DEFAULT_THETA = 24.0
 #: Most layer heights in one --H list (each is a full profile of N + 1 rows).
 MAX_HEIGHTS = 100
-#: Columns of profile.csv, in order.
-CSV_COLUMNS = ("theta_deg", "H", "y", "y_over_H", "Delta", "T", "strain_rate", "omega", "u",
-               "model", "status")
 
 
 def _heights(text):
@@ -207,7 +205,7 @@ def _frame(profiles, theta):
             "theta_deg": np.full(n, float(theta)), "H": np.full(n, p.H), "y": p.y,
             "y_over_H": p.y / p.H, "Delta": p.Delta, "T": p.T, "strain_rate": p.strain_rate,
             "omega": p.omega, "u": p.u, "model": p.method, "status": p.status}))
-    return pd.concat(parts, ignore_index=True)[list(CSV_COLUMNS)]
+    return pd.concat(parts, ignore_index=True)[list(PROFILE_COLUMNS)]
 
 
 def _print_summary(rows, theta, hstop):

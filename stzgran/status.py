@@ -1,0 +1,94 @@
+"""The one vocabulary of outcomes every room of stzgran reports in.
+
+Three questions have three small vocabularies, each an enum whose values are the words
+the outputs print (CSV ``status`` columns, sidecar ``status`` fields):
+
+- :class:`Status`: how a computation ended. ``Status.ok`` says whether its number can be
+  used as it stands; it is the one success attribute (a result's ``.ok`` reads it).
+- :class:`Verdict`: what a layer does at a given height: it flows, it jams, or the method
+  cannot tell.
+- :class:`Check`: whether a computed number agrees with a statement (the paper study).
+
+The members are ``str`` subclasses, so they compare equal to their words, serialise as
+their words in JSON and CSV, and format as their words in f-strings.
+"""
+
+from __future__ import annotations
+
+from enum import Enum
+
+
+class _Word(str, Enum):
+    """An enum member that is its word wherever a string is expected."""
+
+    def __str__(self) -> str:
+        return self.value
+
+    def __format__(self, spec: str) -> str:
+        return format(self.value, spec)
+
+
+class Status(_Word):
+    """How a computation ended."""
+
+    #: The iteration met its tolerance (and the error estimate is within it).
+    CONVERGED = "converged"
+    #: Exact: a closed form, nothing iterated.
+    CLOSED_FORM = "closed-form"
+    #: The computation finished, but its error estimate exceeds the requested tolerance;
+    #: the numbers are written, marked.
+    TOLERANCE_NOT_MET = "tolerance-not-met"
+    #: A finite time horizon leaves a band of undecided heights wider than the tolerance
+    #: (dynamic H_stop); the band is the reported bracket.
+    HORIZON_LIMITED = "horizon-limited"
+    #: No layer of any height flows at this angle (below the Coulomb angle): H_stop = ∞.
+    JAMS_AT_ANY_HEIGHT = "jams-at-any-height"
+    #: The layer jammed: no flowing steady state exists at this height.
+    NO_FLOW = "no-flow"
+    #: A fixed-point iteration's amplitude decayed to zero (the jammed state).
+    DECAYED = "decayed"
+    #: Too close to the threshold for the discretisation to resolve a flowing state.
+    UNRESOLVED_THRESHOLD = "unresolved-threshold"
+    #: An iteration stopped at its iteration cap.
+    MAX_ITERATIONS = "max-iterations"
+    #: A root finder stopped at its evaluation cap.
+    MAX_EVALUATIONS = "max-evaluations"
+    #: A root finder found no sign change in its search range.
+    NO_BRACKET = "no-bracket"
+    #: The predicate a root finder bisects on raised or returned no verdict.
+    PREDICATE_FAILED = "predicate-failed"
+    #: The bracket reached the rounding level of the predicate before the tolerance.
+    ROUNDING_LIMIT = "rounding-limit"
+    #: An iteration did not converge (no finer diagnosis).
+    NOT_CONVERGED = "not-converged"
+    #: The time integrator failed.
+    INTEGRATION_FAILED = "integration-failed"
+    #: A linear solve met a singular matrix.
+    SINGULAR = "singular"
+    #: No error estimate could be formed (too coarse a mesh to coarsen, say).
+    NOT_ESTIMATED = "not-estimated"
+
+    @property
+    def ok(self) -> bool:
+        """True when the number can be used as it stands (it met its tolerance, or it is
+        exact, or it is the exact answer ∞)."""
+        return self in _OK
+
+
+_OK = frozenset({Status.CONVERGED, Status.CLOSED_FORM, Status.JAMS_AT_ANY_HEIGHT})
+
+
+class Verdict(_Word):
+    """What a layer of a given height does."""
+
+    FLOWING = "flowing"
+    JAMMED = "jammed"
+    UNDECIDED = "undecided"
+
+
+class Check(_Word):
+    """A computed number against a statement."""
+
+    AGREES = "agrees"
+    DISAGREES = "disagrees"
+    NOT_COMPUTED = "not computed"
