@@ -25,6 +25,10 @@ from click.testing import CliRunner
 from stzgran.cli import main
 
 GOLDEN = Path(__file__).parent / "golden" / "outputs.json"
+#: The checkout's root: outputs that name a bundled file carry its absolute path, which
+#: differs between clones; it is compared as this placeholder.
+REPOSITORY = str(Path(__file__).resolve().parents[1])
+REPOSITORY_MARK = "<repository>"
 
 #: Relative tolerance of a number; the absolute floor covers values that are zero up to
 #: rounding (a residual, a surface Δ).
@@ -87,7 +91,7 @@ def _read_csv(path: Path) -> dict:
         for i, row in enumerate(body):
             if i % step and i != len(body) - 1:
                 continue
-            cells[f"{name}[{i}]"] = _number_or_text(row[j]) if j < len(row) else None
+            cells[f"{name}[{i}]"] = _portable(_number_or_text(row[j])) if j < len(row) else None
     return cells
 
 
@@ -107,10 +111,15 @@ def _snapshot(folder: Path) -> dict:
             snap[rel] = _read_csv(path)
         elif path.suffix == ".json":
             data = json.loads(path.read_text(encoding="utf-8"))
-            snap[rel] = {k: v for k, v in _flatten(data) if not VOLATILE.search(rel + k)}
+            snap[rel] = {k: _portable(v) for k, v in _flatten(data)
+                         if not VOLATILE.search(rel + k)}
         elif path.suffix in {".png", ".md"}:
             snap[rel] = "present"
     return snap
+
+
+def _portable(value):
+    return value.replace(REPOSITORY, REPOSITORY_MARK) if isinstance(value, str) else value
 
 
 def _same(stored, now) -> bool:
