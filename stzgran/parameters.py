@@ -28,8 +28,9 @@ PARAMETER_DOCS = {
 class STZParameters:
     """Parameters of Lemaître's STZ model of dense granular flow.
 
-    The defaults are the paper's fit (Fig. 1(d)): γ = 10.23, μ = 0.98, ℓ = 0.99, with
-    E0 = α = ε0 = 1. Every value must be finite and positive.
+    The defaults are the paper's parameters, and this is their one home: (γ, μ, ℓ) its
+    fit of Fig. 1(d), with E0 = α = ε0 = 1 (they set scales the paper does not fit).
+    Every value must be finite and positive.
 
     Attributes
     ----------
@@ -129,5 +130,9 @@ def check_usable(params: STZParameters, source: str = "") -> STZParameters:
     return params
 
 
-#: The paper's parameter set (Lemaître 2002, Fig. 1(d)).
+#: The paper's parameter set (Lemaître 2002, Fig. 1(d)): the defaults.
 PAPER_PARAMETERS = STZParameters()
+#: The parameters H_stop depends on, which the paper fits to H_stop data (Fig. 1(d)):
+#: E0 and α set the velocity and temperature scales and ε0 the fabric's time scale, and
+#: none of them enters the threshold.
+HSTOP_PARAMETERS = ("gamma", "mu", "ell")

@@ -9,15 +9,18 @@ import pandas as pd
 import pytest
 from click.testing import CliRunner
 
+from stzgran.analysis.features import base_rise, find_bump, flow_rule_fit, top_exponent
 from stzgran.cli import main
 from stzgran.errors import InputError, SolverError
 from stzgran.regression import power_law_fit, proportional_fit
 from stzgran.solvers.shear_cell import integrate_shear_cell, loglog_slope
-from stzgran.parameters import STZParameters
+from stzgran.parameters import PAPER_PARAMETERS, STZParameters
 from stzgran.model.stz import coulomb_angle, hstop_exact, shear_cell
+from stzgran.status import Check
 from stzgran.studies import paper as study
-from stzgran.studies.records import (AGREES, DISAGREES, NOT_COMPUTED, Statement, at_least,
-                                     at_most, render_summary, within)
+from stzgran.studies.records import Statement, at_least, at_most, render_summary, within
+
+AGREES, DISAGREES, NOT_COMPUTED = Check.AGREES, Check.DISAGREES, Check.NOT_COMPUTED
 
 PAPER = STZParameters()
 QUICK = study.paper_settings(quick=True)
@@ -146,12 +149,13 @@ def _title(statement):
     the sidecar records, and return the title."""
     from stzgran.plotting.figures import agg_pyplot, drawn_strings
 
-    fig = statement.plot(statement)
+    fig = study.draw_statement(statement)
     drawn = drawn_strings(fig)
     agg_pyplot().close(fig)
-    assert drawn == sorted([statement.figure.title, statement.figure.caption])
-    assert statement.figure.file == f"{statement.key}.png"
-    return statement.figure.title
+    text = statement.figure.text
+    assert drawn == sorted([text.title, text.caption])
+    assert text.file == f"{statement.key}.png"
+    return text.title
 
 
 def _says(title, verdict):
@@ -205,14 +209,21 @@ def test_profile_features_detected_from_the_numbers():
     bump = 0.01 * np.exp(-((H - y - 1.0) / 0.4) ** 2)
     top = np.sqrt(np.clip((H - y) / 0.05, 0, 1))  # → 0 as √(H − y) in the last 0.05
     with_bump = (bulk + rise + bump) * top
-    found = study.find_bump(y, with_bump, H)
+    found = find_bump(y, with_bump, H)
     assert found is not None and abs(H - found["y"] - 1.0) < 0.05
     assert found["height"] == pytest.approx(0.01 / bulk, rel=0.05)
-    assert study.find_bump(y, (bulk + rise) * top, H) is None
-    r, half = study.base_rise(y, with_bump, bulk, ell)
+    assert find_bump(y, (bulk + rise) * top, H) is None
+    r, half = base_rise(y, with_bump, bulk, ell)
     assert r == pytest.approx(0.08 / bulk, rel=1e-3)
     assert half == pytest.approx(math.log(2), abs=0.01)
-    assert study.top_exponent(y, with_bump, H) == pytest.approx(0.5, abs=1e-6)
+    assert top_exponent(y, with_bump, H) == pytest.approx(0.5, abs=1e-6)
+    # The slope of the last three interior nodes, exactly; NaN once one of them is ≤ 0.
+    depth, vals = H - y[-4:-1], with_bump[-4:-1]
+    assert top_exponent(y, with_bump, H) == float(np.polyfit(np.log(depth), np.log(vals),
+                                                             1)[0])
+    flat = with_bump.copy()
+    flat[-3] = 0.0
+    assert math.isnan(top_exponent(y, flat, H))
 
 
 def test_fig1_profiles_verdict_flips_with_the_heights():
@@ -223,7 +234,7 @@ def test_fig1_profiles_verdict_flips_with_the_heights():
     thicker = study.statement_fig1_profiles(PAPER, replace(QUICK, profile_heights=(10.0, 40.0)))
     assert thicker.verdict == AGREES
     assert _says(_title(full), DISAGREES) and "bump below the surface missing at H = 5" \
-        in full.figure.title
+        in full.figure.text.title
     title = _title(thicker)
     assert _says(title, AGREES) and "bump below the surface at every H" in title
     assert "H = 10, 40" in title and thicker.title.endswith("H = 10, 40")
@@ -279,7 +290,7 @@ def test_fig1d_verdict_follows_the_table(tmp_path):
     # STZ threshold does not, and the caption says which shape the table has.
     law = bundled.values["RMS ln(H/H_data), empirical law refitted"]
     assert law < 1e-4 < 0.1 < bundled.values["RMS ln(H/H_data), STZ fit"]
-    assert "the table has the empirical law's shape" in bundled.figure.caption
+    assert "the table has the empirical law's shape" in bundled.figure.text.caption
     # A table drawn from the STZ threshold with the paper's parameters: every check passes.
     theta = np.arange(19.0, 30.0, 0.5)
     path = tmp_path / "stz.csv"
@@ -291,7 +302,7 @@ def test_fig1d_verdict_follows_the_table(tmp_path):
     title = _title(own)
     assert _says(title, AGREES) and "against stz.csv" in title
     # On a table of the STZ shape the note must not say the shapes differ.
-    assert "the STZ shape fits this table" in own.figure.caption
+    assert "the STZ shape fits this table" in own.figure.text.caption
     assert not any("empirical law's shape" in n for n in own.notes)
 
 
@@ -372,7 +383,7 @@ def test_a_computed_statement_needs_checks():
     st = Statement(key="k", title="t", claim="c", source="s")
     with pytest.raises(ValueError, match="no checks"):
         st.verdict
-    st.checks = [within("x", 1.0, 1.0, 0.0), at_most("y", 2.0, 1.0)]
+    st = replace(st, checks=[within("x", 1.0, 1.0, 0.0), at_most("y", 2.0, 1.0)])
     assert st.verdict == DISAGREES
     text = render_summary([st], header_lines=["h"], parameter_line="p")
     assert "**Verdict: disagrees** (1 of 2 checks pass)" in text
@@ -458,16 +469,16 @@ def test_flow_rule_fit_recovers_beta_and_measures_the_collapse():
     beta = 0.136
     # Synthetic flows on Pouliquen's law with g = 1, 1 % noise: β back within 3 se.
     u = beta * H / hs * np.sqrt(H) * (1 + 0.01 * rng.standard_normal(H.size))
-    fit = study.flow_rule_fit(thetas, H, u, hs)
+    fit = flow_rule_fit(thetas, H, u, hs)
     assert abs(fit.beta - beta) <= 3 * fit.beta_se and fit.beta_se < 0.01 * beta
     assert 0.005 < fit.relative_scatter < 0.02 and fit.beta_spread < 0.05
     assert fit.thetas == (21.0, 24.0, 28.0) and fit.n == 24
     # g enters as √(gH): the same flows measured with g = 4 give β/2.
-    assert study.flow_rule_fit(thetas, H, u, hs, g=4.0).beta == pytest.approx(fit.beta / 2)
+    assert flow_rule_fit(thetas, H, u, hs, g=4.0).beta == pytest.approx(fit.beta / 2)
     # Flows whose β depends on the angle do not collapse, and the fit says by how much.
     per_angle = {21.0: 0.05, 24.0: 0.085, 28.0: 0.11}
     u2 = np.array([per_angle[t] for t in thetas]) * H / hs * np.sqrt(H)
-    bad = study.flow_rule_fit(thetas, H, u2, hs)
+    bad = flow_rule_fit(thetas, H, u2, hs)
     assert bad.beta_by_theta == pytest.approx((0.05, 0.085, 0.11), rel=1e-12)
     # The overall β by an independent least-squares solve (numpy's lstsq, the model
     # y = β x through the origin), and the spread (max − min)/β relative to it.
@@ -476,3 +487,41 @@ def test_flow_rule_fit_recovers_beta_and_measures_the_collapse():
     assert bad.beta == pytest.approx(beta_ls, rel=1e-12)
     assert bad.beta_spread == pytest.approx((0.11 - 0.05) / beta_ls, rel=1e-12)
     assert bad.relative_scatter > 0.2
+
+
+def test_thick_limit_beta_is_the_local_profiles_flow_rule():
+    from stzgran.model.flow_rule import thick_limit_beta
+    from stzgran.model.stz import local_profile
+
+    # ū/√(gH) of the local closed-form profile, averaged numerically (fine trapezoid
+    # rule), against β(θ) H/H_stop(θ) of the closed form, at two heights and E0, α ≠ 1.
+    params = PAPER.with_(E0=2.0, alpha=3.0)
+    for theta in (22.0, 28.0):
+        beta = thick_limit_beta(theta, params)
+        hstop = float(hstop_exact(theta, params))
+        for H in (5.0, 50.0):
+            y = np.linspace(0.0, H, 200_001)
+            u = local_profile(theta, H, y, params).u
+            ubar = float(np.sum((u[1:] + u[:-1]) * np.diff(y)) / 2.0) / H
+            assert ubar / math.sqrt(H) == pytest.approx(beta * H / hstop, rel=1e-9)
+
+
+def test_a_statement_holds_its_figure_as_data():
+    # The figure specification names its plot and holds arrays, numbers and words only:
+    # nothing the plotting room would have to read a study object from.
+    st = study.statement_coulomb(PAPER, QUICK)
+    spec = st.figure
+    assert isinstance(spec.plot, str) and spec.columns is st.table
+    assert not any(callable(v) for v in (*spec.arrays.values(), *spec.columns.values()))
+    with pytest.raises(AttributeError):
+        st.key = "other"  # frozen: a new statement is built with dataclasses.replace
+    report = study.PaperReport(PAPER, QUICK, (st,), 0.0)
+    with pytest.raises(AttributeError):
+        report.wall_time_s = 1.0
+
+
+def test_the_papers_fit_is_stated_from_the_parameters():
+    st = study.statement_fig1d_hstop(PAPER, QUICK)
+    p = PAPER_PARAMETERS
+    assert f"(Fig. 1(d): γ = {p.gamma:g}, μ = {p.mu:g}, ℓ = {p.ell:g})." in st.claim
+    assert "γ = 10.23, μ = 0.98, ℓ = 0.99" in st.claim  # the paper's words, unchanged

@@ -2,20 +2,19 @@
 
 A :class:`Statement` holds what a source claims (in its own words), what stzgran computed
 to test it, and a list of :class:`Check` objects, each one number against one criterion.
-Its verdict is *derived* from the checks (all pass → "agrees"), never set by hand, and the
-summary (:func:`render_summary`) is generated from the records alone.
+Its verdict (a :class:`stzgran.status.Check` word) is *derived* from the checks (all pass
+→ "agrees"), never set by hand, and the summary (:func:`render_summary`) is generated
+from the records alone. Its figure is a :class:`FigureSpec`: which plot, the arrays it
+draws and its words; the study's writer hands those to the plotting room.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from typing import Callable
+from dataclasses import dataclass, field, replace
 
-#: Verdict words, in the order they are reported.
-AGREES = "agrees"
-DISAGREES = "disagrees"
-NOT_COMPUTED = "not computed"
+from stzgran import status
+from stzgran.plotting.figures import FigureText
 
 
 @dataclass(frozen=True)
@@ -67,7 +66,29 @@ def at_least(name: str, value: float, bound: float) -> Check:
     return Check(name, value, f"value ≥ {bound:g}", bool(_finite(value) and value >= bound))
 
 
-@dataclass
+@dataclass(frozen=True)
+class FigureSpec:
+    """What a statement's PNG draws, handed as it is to the plotting room.
+
+    Attributes
+    ----------
+    plot : str
+        Which figure: a key of :data:`stzgran.plotting.paper.PLOTS`.
+    text : FigureText
+        File name, title and caption, generated from the statement's numbers and verdict.
+    columns : dict of str → array_like, shape (n,) each
+        The table the figure draws (the statement's CSV columns).
+    arrays : dict of str → array_like or number or str
+        Further arrays and numbers the plot function takes by keyword.
+    """
+
+    plot: str
+    text: FigureText
+    columns: dict
+    arrays: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
 class Statement:
     """A claim, the computation that tests it, and the verdict the numbers give.
 
@@ -91,10 +112,6 @@ class Statement:
         Headline numbers (name → float) for the summary and the sidecar.
     table : dict of str → array, optional
         Columns of the statement's CSV (equal lengths).
-    plot : callable, optional
-        ``plot(statement) -> matplotlib Figure`` for the statement's PNG.
-    data : dict
-        Anything else the plot needs (not written to the CSV).
     settings : dict
         Method settings for the sidecar.
     notes : list of str
@@ -104,9 +121,10 @@ class Statement:
         statement has no numbers and no files.
     wall_time_s : float, optional
         Time spent computing it.
-    figure : FigureText, optional
-        Title and caption of the statement's PNG, generated from its numbers and
-        verdict (:meth:`with_figure`); the plot draws them and the sidecar records them.
+    figure : FigureSpec, optional
+        The statement's PNG: which plot, the arrays it draws, and its title and caption
+        generated from the numbers and the verdict (:meth:`with_figure`); the sidecar
+        records the words.
     """
 
     key: str
@@ -118,24 +136,28 @@ class Statement:
     checks: list = field(default_factory=list)
     values: dict = field(default_factory=dict)
     table: dict | None = None
-    plot: Callable | None = None
-    data: dict = field(default_factory=dict)
     settings: dict = field(default_factory=dict)
     notes: list = field(default_factory=list)
     needs: str | None = None
     wall_time_s: float | None = None
-    figure: object = None
+    figure: FigureSpec | None = None
 
-    def with_figure(self, title: str, caption: str) -> "Statement":
-        """Set the figure's words (``<key>.png``) and return the statement.
+    def with_figure(self, plot: str, title: str, caption: str,
+                    arrays: dict | None = None) -> "Statement":
+        """The statement with its figure (``<key>.png``): it draws the table.
 
-        The title should end with :meth:`verdict_phrase` so that a flipped verdict
-        flips the title.
+        Parameters
+        ----------
+        plot : str
+            Which figure (a key of :data:`stzgran.plotting.paper.PLOTS`).
+        title, caption : str
+            Its words. The title should end with :meth:`verdict_phrase` so that a
+            flipped verdict flips the title.
+        arrays : dict, optional
+            Further arrays and numbers the plot takes by keyword.
         """
-        from stzgran.plotting.figures import FigureText
-
-        self.figure = FigureText(f"{self.key}.png", title, caption)
-        return self
+        text = FigureText(f"{self.key}.png", title, caption)
+        return replace(self, figure=FigureSpec(plot, text, self.table, dict(arrays or {})))
 
     def verdict_phrase(self) -> str:
         """"agrees (3 of 3 checks)", from the checks."""
@@ -147,26 +169,27 @@ class Statement:
         return self.needs is None
 
     @property
-    def verdict(self) -> str:
+    def verdict(self) -> status.Check:
         """"agrees" iff every check passes; "not computed" when a component is missing."""
         if not self.is_computed:
-            return NOT_COMPUTED
+            return status.Check.NOT_COMPUTED
         if not self.checks:
             raise ValueError(f"statement {self.key!r} was computed but has no checks")
-        return AGREES if all(c.passed for c in self.checks) else DISAGREES
+        return (status.Check.AGREES if all(c.passed for c in self.checks)
+                else status.Check.DISAGREES)
 
     @property
     def files(self) -> list[str]:
         if not self.is_computed:
             return []
         names = [f"{self.key}.csv"]
-        if self.plot is not None:
+        if self.figure is not None:
             names.append(f"{self.key}.png")
         names.append(f"{self.key}.json")
         return names
 
     def to_dict(self) -> dict:
-        """Everything but the table and the plot, for the sidecar."""
+        """Everything but the table and the figure, for the sidecar."""
         return {
             "key": self.key, "title": self.title, "claim": self.claim,
             "source": self.source, "computed": self.computed, "method": self.method,
