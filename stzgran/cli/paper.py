@@ -1,4 +1,9 @@
-"""``stzgran paper``: every result of the paper, recomputed and judged, and the flow rule."""
+"""``stzgran paper``: every result of the paper, recomputed and judged, and the flow rule.
+
+The command parses its options, runs the study (:mod:`stzgran.studies.paper`) and writes
+what the study hands back; the study and the output helpers are imported when it runs,
+so that ``stzgran --help`` loads no numerical library.
+"""
 
 import sys
 
@@ -52,6 +57,11 @@ def paper(quick, quiet, params, out_dir):
     with OutputSet(out_dir) as out:
         write_paper(report, out, _command_line())
     report_written(out.written)
+    _echo_verdicts(report, out_dir)
+
+
+def _echo_verdicts(report, out_dir) -> None:
+    """One line per statement on the terminal: its title and its verdict."""
     width = max(len(s.title) for s in report.statements)
     for s in report.statements:
         click.echo(f"{s.title:<{width}}  {s.verdict}"
