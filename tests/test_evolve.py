@@ -15,6 +15,7 @@ from stzgran.discretisation.kernel import tridiagonal_product
 from stzgran.solvers.steady import steady_profile
 from stzgran.parameters import PAPER_PARAMETERS as P
 from stzgran.model.stz import hstop_exact
+from stzgran.status import Status, Verdict
 
 THETA = 24.0
 HSTOP = float(hstop_exact(THETA, P))
@@ -138,6 +139,41 @@ def test_lambda_relaxes_to_one_at_the_exact_rate_in_a_steady_flow():
     assert np.max(np.abs(res.states[-1].Lambda - 1)) < 1e-6
 
 
+def test_results_are_frozen_and_say_ok():
+    import dataclasses
+
+    dyn = dy.LayerDynamics(THETA, 2.5, P, N=16)
+    res = dy.evolve(dyn, dyn.initial_state(*dy.uniform_initial_state(dyn)), 10.0, n_out=2)
+    assert res.ok and res.status == Status.CONVERGED
+    verdict = dy.classify_arrest(res)
+    for obj, name in ((res, "status"), (verdict, "verdict")):
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            setattr(obj, name, None)
+    assert isinstance(verdict.verdict, Verdict)
+    # The verdict's exponents are the one log-log slope of stzgran.regression, of |u(H)|.
+    from stzgran.regression import loglog_slope
+
+    evidence = verdict.evidence
+    if "window" in evidence:
+        t_a, t_b = evidence["window"]
+        win = (res.t_samples >= t_a * (1 - 1e-12)) & (res.t_samples <= t_b)
+        assert evidence["surface_velocity_exponent"] == loglog_slope(
+            res.t_samples[win], res.surface_velocity[win], magnitude=True)
+
+
+def test_shear_cell_slope_is_the_regression_slope_of_the_late_samples():
+    from stzgran.regression import loglog_slope
+    from stzgran.solvers.shear_cell import loglog_slope as late_slope
+
+    t = np.geomspace(1.0, 1e4, 30)
+    f = -3.0 * t ** -2.0
+    f[12] = 0.0  # a decayed sample (t ≈ 45) drops out
+    late = t >= 10.0
+    assert late_slope(t, f, 10.0) == loglog_slope(t[late], f[late], magnitude=True)
+    assert late_slope(t, f, 10.0) == pytest.approx(-2.0, abs=1e-12)
+    assert math.isnan(late_slope(t, f, 1e5))
+
+
 # ---------------------------------------------------------------- the steady limit
 @pytest.mark.parametrize("H, init", [(2.5, "uniform"), (5.0, "steady"), (2.5, "jammed")])
 def test_long_time_state_is_the_steady_solvers_profile(H, init):
@@ -148,7 +184,7 @@ def test_long_time_state_is_the_steady_solvers_profile(H, init):
     fields = {"uniform": dy.uniform_initial_state, "jammed": dy.jammed_initial_state,
               "steady": lambda d: dy.steady_initial_state(d)[:3]}[init](dyn)
     res = dy.evolve(dyn, dyn.initial_state(*fields), 1e4, n_out=3)
-    assert dy.classify_arrest(res).verdict == "flowing"
+    assert dy.classify_arrest(res).verdict == Verdict.FLOWING
     prof = steady_profile(THETA, H, P, mesh=dyn.mesh)
     s = res.states[-1]
     for key in ("Delta", "T", "strain_rate", "omega", "u"):
@@ -180,7 +216,7 @@ def test_steady_state_does_not_depend_on_eps0():
         dyn = dy.LayerDynamics(THETA, 2.5, P.with_(eps0=eps0), N=48)
         res = dy.evolve(dyn, dyn.initial_state(*dy.uniform_initial_state(dyn)), 1e5,
                         n_out=2)
-        assert dy.classify_arrest(res).verdict == "flowing"
+        assert dy.classify_arrest(res).verdict == Verdict.FLOWING
         finals.append(res.states[-1])
     for s in finals[1:]:
         for key in ("Delta", "T", "strain_rate"):
@@ -196,7 +232,7 @@ def test_below_hstop_the_flow_stops_from_the_base_up(init):
               "steady": lambda d: dy.steady_initial_state(d)[:3]}[init](dyn)
     res = dy.evolve(dyn, dyn.initial_state(*fields), 1e4, n_out=2)
     verdict = dy.classify_arrest(res)
-    assert verdict.verdict == "jammed", verdict.reason
+    assert verdict.verdict == Verdict.JAMMED, verdict.reason
     front = dy.jamming_front(res)
     # Δ reaches the yield value Λ tanh μζ first at the base, and the front moves up.
     assert front["base_first"] and front["base_is_closest_to_yield"]
@@ -220,7 +256,7 @@ def test_backward_shear_keeps_T_and_the_creation_rate_non_negative():
     # φ_c², then restart when the flow above lowers Δ again.
     assert any(np.sum(s.T[:-1] < 1e-30) >= 2 for s in res.states)
     # Λ relaxes to 1 once the layer flows forwards again (H = 3 > H_stop).
-    assert dy.classify_arrest(res).verdict == "flowing"
+    assert dy.classify_arrest(res).verdict == Verdict.FLOWING
     assert np.max(np.abs(res.states[-1].Lambda - 1)) < 1e-9
 
 
@@ -236,24 +272,24 @@ def test_radau_gives_the_same_trajectory():
 # ---------------------------------------------------------------- the verdict
 def test_short_horizon_is_undecided():
     verdict, _ = dynamic_verdict(THETA, 1.2, P, t_end=50.0)
-    assert verdict.verdict == "undecided" and "horizon too short" in verdict.reason
+    assert verdict.verdict == Verdict.UNDECIDED and "horizon too short" in verdict.reason
 
 
 def test_near_threshold_is_undecided_at_the_default_horizon():
     for ratio in (0.998, 1.002):
         verdict, _ = dynamic_verdict(THETA, ratio * HSTOP, P)
-        assert verdict.verdict == "undecided", (ratio, verdict.reason)
+        assert verdict.verdict == Verdict.UNDECIDED, (ratio, verdict.reason)
 
 
 def test_far_from_threshold_is_decided():
-    assert dynamic_verdict(THETA, 0.9 * HSTOP, P)[0].verdict == "jammed"
-    assert dynamic_verdict(THETA, 1.1 * HSTOP, P)[0].verdict == "flowing"
+    assert dynamic_verdict(THETA, 0.9 * HSTOP, P)[0].verdict == Verdict.JAMMED
+    assert dynamic_verdict(THETA, 1.1 * HSTOP, P)[0].verdict == Verdict.FLOWING
 
 
 def test_dynamic_threshold_brackets_the_exact_one_at_the_default_horizon():
     # Horizon 1e4: measured band [−1.7 %, +0.74 %] around hstop_exact at 24°.
     res = dynamic_threshold(THETA, P)
-    assert res.status == "horizon-limited"
+    assert res.status == Status.HORIZON_LIMITED
     assert res.H_jammed < HSTOP < res.H_flowing
     assert res.resolution < 0.03
     assert abs(res.estimate - HSTOP) / HSTOP < 0.01
@@ -266,16 +302,16 @@ def test_deep_fast_arrest_below_resolution_is_jammed():
     params = P.with_(eps0=0.01)
     H = 0.5 * float(hstop_exact(40.0, params))
     verdict, res = dynamic_verdict(40.0, H, params, t_end=1e4)
-    assert verdict.verdict == "jammed" and "deep, fast arrest" in verdict.reason
+    assert verdict.verdict == Verdict.JAMMED and "deep, fast arrest" in verdict.reason
     assert verdict.evidence["decay_from_peak"] < dy.DEEP_DECAY
     assert not res.resolved[-1]
 
 
 def test_dynamic_threshold_as_an_hstop_row():
     res = DynamicThreshold(24.0, 1.7, 1.76, [1.72], 1.73, 0.06 / 1.73,
-                              "horizon-limited", [{}] * 7)
+                              Status.HORIZON_LIMITED, [{}] * 7)
     row = res.as_hstop_row(1e4)
-    assert row["method"] == "dynamic" and row["status"] == "horizon-limited"
+    assert row["method"] == "dynamic" and row["status"] == Status.HORIZON_LIMITED
     assert (row["bracket_lo"], row["bracket_hi"], row["evaluations"]) == (1.7, 1.76, 7)
     # The estimate covers every height in the bracket (so the exact threshold, which the
     # bracket holds), and no more: it reaches one end of the bracket.
@@ -286,8 +322,8 @@ def test_dynamic_threshold_as_an_hstop_row():
 
 def test_dynamic_threshold_below_the_coulomb_angle_is_infinite():
     res = dynamic_threshold(15.0, P)
-    assert res.status == "no-flow" and math.isinf(res.estimate)
-    assert res.evaluations[0]["verdict"] == "jammed"
+    assert res.status == Status.NO_FLOW and math.isinf(res.estimate)
+    assert res.evaluations[0]["verdict"] == Verdict.JAMMED
 
 
 @pytest.mark.slow
@@ -355,9 +391,9 @@ def test_evolve_command_writes_its_outputs(tmp_path):
     first = frame[frame["t"] == 0]
     assert first["u"].iloc[0] == 0.0
     side = json.loads((tmp_path / "evolve.json").read_text())
-    assert side["command"] == "evolve" and side["status"] == "ok"
+    assert side["command"] == "evolve" and side["status"] == Status.CONVERGED
     res = side["results"]
-    assert res["verdict"] == "jammed"
+    assert res["verdict"] == Verdict.JAMMED
     assert res["initial_state"]["kind"] == "steady"
     assert res["jamming_front"]["base_first"]
     assert res["evidence"]["window"][1] == pytest.approx(1e4)
@@ -369,7 +405,7 @@ def test_evolve_flowing_and_json_output(tmp_path):
                   "--space-rtol", "0.2", "--out", str(tmp_path)])
     assert result.exit_code == 0, result.output
     payload = json.loads(result.output[result.output.index("{"):])
-    assert payload["verdict"] == "flowing"
+    assert payload["verdict"] == Verdict.FLOWING
     assert payload["final"]["Lambda_min"] == pytest.approx(1.0)
 
 

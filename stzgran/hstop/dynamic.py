@@ -17,6 +17,7 @@ import numpy as np
 from stzgran.errors import InputError
 from stzgran.parameters import STZParameters
 from stzgran.model.stz import check_angle, linear_gain
+from stzgran.status import Status, Verdict
 from stzgran.solvers.dynamics import (DEFAULT_RTOL, PREDICATE_N, LayerDynamics, classify_arrest,
                                       evolve, jammed_initial_state, uniform_initial_state)
 
@@ -59,7 +60,7 @@ def dynamic_verdict(theta_deg, H, params: STZParameters, t_end=DEFAULT_T_END, N=
     return classify_arrest(result), result
 
 
-@dataclass
+@dataclass(frozen=True)
 class DynamicThreshold:
     """H_stop located by the dynamic predicate, with the band the horizon leaves open.
 
@@ -77,10 +78,10 @@ class DynamicThreshold:
     resolution : float
         (H_flowing − H_jammed)/estimate: the relative width of the bracket, which the
         horizon bounds from below through the undecided band.
-    status : str
-        "converged" (bracket ≤ rel_tol with no undecided height inside), "horizon-limited"
-        (both edges of the undecided band located to rel_tol), "no-flow" (θ ≤ Φ: no
-        height flows), or "max-evaluations".
+    status : Status
+        CONVERGED (bracket ≤ rel_tol with no undecided height inside), HORIZON_LIMITED
+        (both edges of the undecided band located to rel_tol), NO_FLOW (θ ≤ Φ: no
+        height flows), or MAX_EVALUATIONS.
     evaluations : list of dict
         (H, verdict, reason) of every integration, in order.
     bracket_evaluations : int
@@ -93,9 +94,15 @@ class DynamicThreshold:
     undecided: list
     estimate: float
     resolution: float
-    status: str
+    status: Status
     evaluations: list
     bracket_evaluations: int = 0
+
+    @property
+    def ok(self) -> bool:
+        """Whether the bracket met rel_tol (see :attr:`Status.ok`; a horizon-limited band
+        is a located bracket, but wider than asked)."""
+        return self.status.ok
 
     def as_hstop_row(self, t_end) -> dict:
         """The fields of a row of ``stzgran hstop``'s table (method "dynamic").
@@ -103,7 +110,7 @@ class DynamicThreshold:
         ``bracket_lo``/``bracket_hi`` are the largest jammed and smallest flowing heights;
         ``rel_error_estimate`` is half the relative bracket (the horizon's resolution).
         """
-        if self.status == "no-flow":
+        if self.status == Status.NO_FLOW:
             message = ("no layer flows at any height (θ ≤ Φ); confirmed by one integration "
                        f"at H = {self.H_jammed:g} from the jammed state")
         else:
@@ -130,7 +137,7 @@ def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=P
 
     Below the Coulomb angle there is no mean-field flow to start from; one integration
     from the perturbed jammed state at H = 1000 ℓ confirms that nothing flows and
-    H_stop = inf is returned with status "no-flow".
+    H_stop = inf is returned with status NO_FLOW.
 
     Parameters
     ----------
@@ -154,8 +161,8 @@ def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=P
     if float(linear_gain(zeta, params)) <= 1.0:
         H_far = 1000.0 * params.ell
         v = judge(H_far, init="jammed")
-        status = "no-flow" if v == "jammed" else "max-evaluations"
-        return DynamicThreshold(theta_deg, H_far if v == "jammed" else 0.0, math.inf, [],
+        status = Status.NO_FLOW if v == Verdict.JAMMED else Status.MAX_EVALUATIONS
+        return DynamicThreshold(theta_deg, H_far if v == Verdict.JAMMED else 0.0, math.inf, [],
                                 math.inf, math.nan, status, evaluations, len(evaluations))
     H = 2.0 * params.ell if H_guess is None else float(H_guess)
     H_j, H_f, und = 0.0, math.inf, []
@@ -164,15 +171,15 @@ def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=P
     lo_probe, hi_probe = H, H
     v = judge(H)
     while len(evaluations) < max_evaluations:
-        if v == "jammed":
+        if v == Verdict.JAMMED:
             H_j = max(H_j, H)
-        elif v == "flowing":
+        elif v == Verdict.FLOWING:
             H_f = min(H_f, H)
         else:
             und.append(H)
         if H_j > 0 and math.isfinite(H_f):
             break
-        if H_j == 0.0 and (v != "jammed"):
+        if H_j == 0.0 and v != Verdict.JAMMED:
             lo_probe /= step
             H = lo_probe
         else:
@@ -181,21 +188,21 @@ def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=P
         v = judge(H)
     n_bracket = len(evaluations)
     # Bisect.
-    status = "max-evaluations"
+    status = Status.MAX_EVALUATIONS
     while len(evaluations) < max_evaluations:
         und = sorted(h for h in und if H_j < h < H_f)
         gaps = [(H_j, und[0]), (und[-1], H_f)] if und else [(H_j, H_f)]
         width = [(b - a) / (0.5 * (a + b)) for a, b in gaps]
         k = int(np.argmax(width))
         if width[k] <= rel_tol:
-            status = "horizon-limited" if und else "converged"
+            status = Status.HORIZON_LIMITED if und else Status.CONVERGED
             break
         a, b = gaps[k]
         H = 0.5 * (a + b)
         v = judge(H)
-        if v == "jammed":
+        if v == Verdict.JAMMED:
             H_j = H
-        elif v == "flowing":
+        elif v == Verdict.FLOWING:
             H_f = H
         else:
             und.append(H)

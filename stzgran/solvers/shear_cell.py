@@ -29,9 +29,11 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from stzgran import regression
 from stzgran.errors import InputError, SolverError
 from stzgran.parameters import STZParameters
 from stzgran.model.stz import strain_rate, stress_ratio
+from stzgran.status import Status
 
 #: Relative tolerance of the integrator. The steady values it produces are then accurate
 #: to about this, which is far below every tolerance the paper study applies (≥ 1e-6).
@@ -82,6 +84,11 @@ class ShearCellRun:
     integrator: str = INTEGRATOR
     rtol: float = DEFAULT_RTOL
     atol: float = DEFAULT_ATOL
+
+    @property
+    def ok(self) -> bool:
+        """Whether the integrator reached t_end (solve_ivp status 0)."""
+        return self.status == 0
 
     def final(self) -> dict:
         """The last state as a dict of floats."""
@@ -146,7 +153,7 @@ def integrate_shear_cell(theta_deg: float, sigma: float, params: STZParameters, 
     if sol.status != 0:
         raise SolverError(f"shear-cell integration at θ = {theta_deg:g}°, σ = {sigma:g} "
                           f"stopped at t = {sol.t[-1]:.3g}: {sol.message}",
-                          status="integration-failed")
+                          status=Status.INTEGRATION_FAILED)
     Delta, Lambda, T = sol.y
     rate = strain_rate(T, Delta, Lambda, zeta, params)
     return ShearCellRun(float(theta_deg), float(sigma), sol.t, Delta, Lambda, T, rate,
@@ -158,9 +165,10 @@ def loglog_slope(t: np.ndarray, values: np.ndarray, t_from: float) -> float:
     """Least-squares slope of log|values| against log t for t ≥ ``t_from``.
 
     Used to tell an algebraic decay (slope ≈ −2 for T after arrest) from a plateau
-    (slope ≈ 0 when the cell flows).
+    (slope ≈ 0 when the cell flows). Only the late-time selection is this module's; the
+    slope is :func:`stzgran.regression.loglog_slope` (kept here under this name for the
+    callers that import it from the shear cell).
     """
-    keep = (t >= t_from) & (np.abs(values) > 0)
-    if keep.sum() < 2:
-        return math.nan
-    return float(np.polyfit(np.log(t[keep]), np.log(np.abs(values[keep])), 1)[0])
+    late = np.asarray(t) >= t_from
+    return regression.loglog_slope(np.asarray(t)[late], np.asarray(values)[late],
+                                   magnitude=True)

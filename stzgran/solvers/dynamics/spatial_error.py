@@ -30,6 +30,7 @@ from typing import Callable
 
 from stzgran.errors import SolverError
 from stzgran.discretisation.mesh import MIN_INTERVALS
+from stzgran.status import Status
 
 #: Quantities of the final state whose error is estimated.
 FINAL_QUANTITIES = ("u_surface", "T_base", "Delta_base")
@@ -51,10 +52,11 @@ MIN_RATIO = 1.5
 #: Default tolerance on each relative estimate (1 %): above it ``stzgran evolve`` warns
 #: and marks the result ``tolerance-not-met``.
 DEFAULT_SPACE_RTOL = 1e-2
-#: Status values of an estimate.
-WITHIN = "within-tolerance"
-NOT_MET = "tolerance-not-met"
-NOT_ESTIMATED = "not-estimated"
+#: The statuses of an estimate, under the names ``stzgran.cli.evolve`` reads them by
+#: (aliases of the :class:`Status` members, not words of their own).
+WITHIN = Status.CONVERGED
+NOT_MET = Status.TOLERANCE_NOT_MET
+NOT_ESTIMATED = Status.NOT_ESTIMATED
 
 
 def final_quantities(state) -> dict:
@@ -80,8 +82,8 @@ class SpatialErrorEstimate:
         Per quantity: whether the observed ratio reached :data:`MIN_RATIO`.
     rtol : float
         The tolerance the estimates are compared with.
-    status : str
-        ``"within-tolerance"``, ``"tolerance-not-met"`` or ``"not-estimated"``.
+    status : Status
+        CONVERGED (every estimate within ``rtol``), TOLERANCE_NOT_MET or NOT_ESTIMATED.
     seconds : float
         Wall time of the coarse integrations.
     message : str
@@ -93,9 +95,14 @@ class SpatialErrorEstimate:
     observed_ratio: dict
     asymptotic: dict
     rtol: float
-    status: str
+    status: Status
     seconds: float
     message: str
+
+    @property
+    def ok(self) -> bool:
+        """Whether every estimate is within ``rtol`` (see :attr:`Status.ok`)."""
+        return self.status.ok
 
     def to_dict(self) -> dict:
         out = asdict(self)
@@ -150,7 +157,7 @@ def estimate_spatial_error(run: Callable[[int], object], N: int, fine_state,
     fine = final_quantities(fine_state)
     if N < MIN_N:
         return SpatialErrorEstimate(nan, {str(N): fine}, nan, {q: False for q in nan}, rtol,
-                                    NOT_ESTIMATED, 0.0,
+                                    Status.NOT_ESTIMATED, 0.0,
                                     f"not estimated: needs N ≥ {MIN_N} (N/4 ≥ "
                                     f"{MIN_INTERVALS} intervals)")
     t0 = time.perf_counter()
@@ -160,7 +167,7 @@ def estimate_spatial_error(run: Callable[[int], object], N: int, fine_state,
             values[str(N // k)] = final_quantities(run(N // k).states[-1])
     except SolverError as exc:
         return SpatialErrorEstimate(nan, values, nan, {q: False for q in nan}, rtol,
-                                    NOT_ESTIMATED, time.perf_counter() - t0,
+                                    Status.NOT_ESTIMATED, time.perf_counter() - t0,
                                     f"not estimated: the run on {N // k} intervals failed "
                                     f"({exc})")
     seconds = time.perf_counter() - t0
@@ -169,8 +176,8 @@ def estimate_spatial_error(run: Callable[[int], object], N: int, fine_state,
     for q in FINAL_QUANTITIES:
         est[q], ratio[q], asym[q] = extrapolated_error(fine[q], coarse1[q], coarse2[q])
     worst = max(est, key=lambda q: est[q])
-    status = WITHIN if est[worst] <= rtol else NOT_MET
+    status = Status.CONVERGED if est[worst] <= rtol else Status.TOLERANCE_NOT_MET
     message = (f"spatial error estimate (N = {N} against {N // COARSENINGS[0]} and "
                f"{N // COARSENINGS[1]}): largest {est[worst]:.2g} in {worst}, "
-               + ("within" if status == WITHIN else "above") + f" the tolerance {rtol:g}")
+               + ("within" if status.ok else "above") + f" the tolerance {rtol:g}")
     return SpatialErrorEstimate(est, values, ratio, asym, rtol, status, seconds, message)
