@@ -28,6 +28,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from stzgran.solvers import dynamics as dy  # noqa: E402
 from stzgran.solvers.dynamics import spatial_error as ee  # noqa: E402
+from stzgran.status import Verdict  # noqa: E402
 from stzgran.solvers.steady import steady_profile  # noqa: E402
 from stzgran.parameters import STZParameters  # noqa: E402
 
@@ -84,7 +85,7 @@ def main(argv=None) -> int:
             fine_s = time.perf_counter() - t0
             verdict = dy.classify_arrest(result).verdict
             est = ee.estimate_spatial_error(run, N, result.states[-1])
-            if verdict == "flowing" and steady is None:
+            if verdict == Verdict.FLOWING and steady is None:
                 prof = steady_profile(theta, H, PARAMS, N=STEADY_REFERENCE_N)
                 steady = {"u_surface": prof.u[-1], "T_base": prof.T[0],
                           "Delta_base": prof.Delta[0]}
@@ -92,7 +93,7 @@ def main(argv=None) -> int:
             for q in ee.FINAL_QUANTITIES:
                 value = est.values[str(N)][q]
                 actual = abs(value / ref[q] - 1)
-                actual_steady = (abs(value / steady[q] - 1) if verdict == "flowing"
+                actual_steady = (abs(value / steady[q] - 1) if verdict == Verdict.FLOWING
                                  else math.nan)
                 e = est.rel_error_estimate[q]
                 ratio = max(actual, actual_steady if math.isfinite(actual_steady) else 0) / e

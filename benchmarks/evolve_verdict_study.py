@@ -26,6 +26,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from stzgran.solvers import dynamics as dy  # noqa: E402
 from stzgran.parameters import PAPER_PARAMETERS  # noqa: E402
 from stzgran.model.stz import hstop_exact  # noqa: E402
+from stzgran.status import Verdict  # noqa: E402
 
 PARAMETER_SETS = {"paper": PAPER_PARAMETERS,
                   "gamma5_mu2": PAPER_PARAMETERS.with_(gamma=5.0, mu=2.0)}
@@ -58,7 +59,7 @@ def run(quick=False, angles=None, eps0s=EPS0, ratios=RATIOS):
     ``ratios`` narrow it further, as the fast test does). Returns (wrong, counts)."""
     angles = angles or ((24.0,) if quick else ANGLES)
     sets = {"paper": PARAMETER_SETS["paper"]} if quick else PARAMETER_SETS
-    wrong, counts = [], {h: {"flowing": 0, "jammed": 0, "undecided": 0} for h in HORIZONS}
+    wrong, counts = [], {h: {v.value: 0 for v in Verdict} for h in HORIZONS}
     # Margins of the criteria: the steepest decay of a flowing layer and the largest
     # log-slope of a jamming one, after MIN_WINDOW_START relaxation times.
     flowing_min_q, jamming_max_q = (0.0, None), (-np.inf, None)
@@ -90,8 +91,8 @@ def run(quick=False, angles=None, eps0s=EPS0, ratios=RATIOS):
                             v = dy.classify_arrest(truncated(res, t_h)).verdict
                             counts[h][v] += 1
                             verdicts.append(v)
-                            truth = "flowing" if ratio > 1 else "jammed"
-                            if v != "undecided" and v != truth:
+                            truth = Verdict.FLOWING if ratio > 1 else Verdict.JAMMED
+                            if v != Verdict.UNDECIDED and v != truth:
                                 wrong.append((pname, theta, eps0, ratio, name, h, v))
                         print(f"{pname:10s} θ={theta:4.1f} ε0={eps0:6g} H/Hs={ratio:5.3f} "
                               f"{name:8s} " + " ".join(f"{v:9s}" for v in verdicts),
