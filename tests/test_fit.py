@@ -106,7 +106,7 @@ def test_recovers_known_parameters_from_an_exact_table(truth, degenerate):
     result = fit_stz(theta, h, base=base)
     truth_d = dict(zip(NAMES, truth))
     assert all(s["start"] != truth_d for s in result.starts)
-    assert result.success
+    assert result.ok
     # Measured: ≤ 4.6e-14 relative for all four (claimed ≤ 5e-14; asserted within 100×);
     # (2.5, 8, 1) has a local minimum at μ ≈ 3.8 (RMS 2e-3) that only the screened
     # multi-start avoids.
@@ -147,7 +147,7 @@ def test_standard_errors_cover_the_truth_at_the_stated_rate():
     for i in range(trials):
         noisy = h * np.exp(noise * rng.standard_normal(h.size))
         res = fit_stz(theta, noisy, start={"gamma": 5.0, "mu": 2.0, "ell": 1.3})
-        assert res.success
+        assert res.ok
         z[i] = [abs(math.log(res.values[k] / truth[k])) / res.relative_std_errors[k]
                 for k in NAMES]
     dof = h.size - 3

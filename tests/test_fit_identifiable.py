@@ -106,7 +106,7 @@ def test_recovers_phi_ell_mu_from_an_exact_table(gamma, mu, ell):
     theta = np.linspace(phi + 0.7, phi + 12, 15)
     fit = fit_identifiable(theta, hstop_exact(theta, p))
     rep = fit.report
-    assert fit.success and rep.limit is None
+    assert fit.ok and rep.limit is None
     # Measured ≤ 4e-15 relative for Φ and ℓ, ≤ 4e-11 for μ.
     assert rep.coulomb_angle_deg == pytest.approx(phi, rel=1e-12)
     assert rep.ell == pytest.approx(ell, rel=1e-12)

@@ -38,7 +38,7 @@ def test_recovers_hstop_within_a_few_percent_over_the_data_range(seed):
     err = np.exp(fit.log_hstop(grid)) / hstop_exact(grid, TRUTH) - 1.0
     assert np.max(np.abs(err)) < 0.03
     assert fit.scatter == pytest.approx(0.05, rel=0.25)
-    assert fit.success and not fit.separable
+    assert fit.ok and not fit.separable
     rep = fit.report.to_dict()
     assert set(rep) >= {"coulomb_angle_deg", "ell", "mu"}
     # Φ is within 3 standard errors of the truth.

@@ -142,7 +142,7 @@ def run_outcomes(path, cols, vtable, params, out_dir, mu_fixed=None) -> None:
                                   f"fitted to the outcomes {Path(path).name}",
                                   limit=study.fit.report.limit)
     results = study.results
-    if not study.fit.success:
+    if not study.fit.ok:
         raise SolverError(f"the outcomes fit did not converge: {study.fit.message}")
     with OutputSet(out_dir) as out:
         out.write_csv("fit.csv", study.frame)

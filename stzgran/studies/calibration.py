@@ -125,7 +125,7 @@ def run_outcomes_study(table, params: STZParameters, mu_fixed=None) -> OutcomesS
         "negative_log_likelihood": fit.nll,
         "band": {"method": "delta method on the inverse Hessian of the NLL", "level": 0.95,
                  "columns": ["hstop_model_lo", "hstop_model_hi"]},
-        "success": fit.success, "message": fit.message,
+        "success": fit.ok, "message": fit.message,
     }
     settings = {"likelihood": oc.OUTCOMES_METHOD, "tan_ref": fit.tan_ref,
                 "scatter_bounds": list(oc.SCATTER_BOUNDS), "ell_bounds": list(oc.ELL_BOUNDS),

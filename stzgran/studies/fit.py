@@ -113,7 +113,7 @@ def run_fit_study(table: HstopTable, params: STZParameters, *, fixed=None, start
 
     theta, data = table.theta_deg, table.hstop
     stz = fit_identifiable(theta, data, sigma=sigma, fixed=fixed, start=start, bounds=bounds)
-    if not stz.success:
+    if not stz.ok:
         raise SolverError(f"the STZ fit did not converge: {stz.message}",
                           status="not converged", iterations=stz.nfev, residual=stz.rms)
     weights = None if sigma is None else data / np.asarray(sigma, dtype=float)
@@ -261,7 +261,7 @@ def fit_study_figure(study: FitStudy):
     for key, res in study.comparisons.items():
         if res is None:
             continue
-        flag = "" if res.success else ", did not converge"
+        flag = "" if res.ok else ", did not converge"
         curves.append((f"{by_key[key].name} (RMS {res.rms:.3g}{flag})",
                        lambda t, r=res: fitting.predict(r, t), styles[key]))
     if unit is not None:

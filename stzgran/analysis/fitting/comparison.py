@@ -25,8 +25,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stzgran.model import empirical as peers
-from stzgran.analysis import fitting
+from stzgran.model import empirical
+from stzgran.analysis.fitting.laws import fit_empirical_law, fit_exponential_law, fit_ngf
+from stzgran.analysis.fitting.loo import log_h_jacobian, loo_log_predictions as law_loo_predictions
 from stzgran.analysis.fitting.identifiable_fit import IdentifiableFit, loo_log_predictions
 
 #: Tables up to this many points get exact leave-one-out refits (each a few ms).
@@ -39,7 +40,7 @@ ROUNDING_FACTOR = 2.0
 MAX_DECIMALS = 12
 
 
-@dataclass
+@dataclass(frozen=True)
 class ComparisonEntry:
     """One row of the comparison (see the module docstring for each score)."""
 
@@ -160,10 +161,10 @@ def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
         loo))
 
     for key, name, func, p in (
-            ("ngf", "NGF (A·d, μs)", fitting.fit_ngf, 2),
-            ("empirical_law", "Pouliquen rational (L, θ1, θ2)", fitting.fit_empirical_law, 3),
+            ("ngf", "NGF (A·d, μs)", fit_ngf, 2),
+            ("empirical_law", "Pouliquen rational (L, θ1, θ2)", fit_empirical_law, 3),
             ("exponential_law", "Pouliquen 1999 exp. (A·d, θ1, θ2)",
-             fitting.fit_exponential_law, 3)):
+             fit_exponential_law, 3)):
         if n < p:
             fits[key] = None
             continue
@@ -171,9 +172,9 @@ def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
         fits[key] = res
         r = res.residuals
         if n <= LOO_EXACT_MAX:
-            loo = fitting.loo_log_predictions(res, theta, h, weights) - log_data
+            loo = law_loo_predictions(res, theta, h, weights) - log_data
         else:
-            loo = _leverage_loo(r, w, fitting.log_h_jacobian(res, theta))
+            loo = _leverage_loo(r, w, log_h_jacobian(res, theta))
         scores = _scores(r, w, p, weighted, loo)
         params = dict(res.values)
         if d is not None and "A_d" in params:
@@ -195,11 +196,11 @@ def _predictions(unit, paper_params):
     out = []
     if unit is None:
         return out
-    a, mu_s = peers.NGF_GLASS_BEADS["A"], peers.NGF_GLASS_BEADS["mu_s"]
+    a, mu_s = empirical.NGF_GLASS_BEADS["A"], empirical.NGF_GLASS_BEADS["mu_s"]
     out.append(("ngf_published", f"NGF published (A = {a:g}, μs = {mu_s:g})",
-                lambda t: peers.ngf_hstop(t, a * unit, mu_s),
+                lambda t: empirical.ngf_hstop(t, a * unit, mu_s),
                 {"A": a, "mu_s": mu_s, "A_d": a * unit,
-                 "source": peers.NGF_GLASS_BEADS_SOURCE}))
+                 "source": empirical.NGF_GLASS_BEADS_SOURCE}))
     if paper_params is not None:
         from stzgran.model.stz import hstop_exact
 

@@ -156,7 +156,7 @@ def log_hstop_model(theta_rad, coulomb_angle_rad, ell, mu, *, jacobian=False, ta
 # --------------------------------------------------------------------------- profile of μ
 
 
-@dataclass
+@dataclass(frozen=True)
 class MuProfile:
     """Profile of a cost (−2 ln likelihood up to a constant) over m ∈ [m_lo, m_hi].
 
@@ -278,7 +278,7 @@ def _finite_end(cost_at, inside, outside, level):
 # --------------------------------------------------------------------------- report
 
 
-@dataclass
+@dataclass(frozen=True)
 class IdentifiableReport:
     """Φ, ℓ with standard errors and μ with its profile-likelihood interval.
 

@@ -25,7 +25,7 @@ BAND_METHOD = ("delta method on ln H_stop: ln H ± t(0.975, n−p) √(g C gᵀ)
                "not a μ limit); with known σ, t → the normal 1.96 and C = (JᵀWJ)⁻¹")
 
 
-@dataclass
+@dataclass(frozen=True)
 class IdentifiableFit:
     """An STZ fit in (Φ, ℓ, μ).
 
@@ -54,7 +54,7 @@ class IdentifiableFit:
         All free coordinates.
     condition_number : float
         Of the scaled Jacobian (∂/∂ln Φ, ∂/∂ln ℓ, ∂/∂m) over ``cov_coordinates``.
-    success : bool
+    ok : bool
     message : str
     nfev : int
         Residual evaluations of all least-squares runs.
@@ -77,7 +77,7 @@ class IdentifiableFit:
     correlation: np.ndarray
     coordinates: tuple
     condition_number: float
-    success: bool
+    ok: bool
     message: str
     nfev: int
     profile: object = None
@@ -130,7 +130,7 @@ class IdentifiableFit:
             "chi2_pvalue": self.chi2_pvalue if self.weighted else None,
             "residual_std": (math.sqrt(self.cost / self.dof) if self.dof > 0 and not
                              self.weighted else None),
-            "success": self.success, "message": self.message, "nfev": self.nfev,
+            "success": self.ok, "message": self.message, "nfev": self.nfev,
             "bounds": {k: list(v) for k, v in self.bounds.items()},
             "band_method": BAND_METHOD,
             "profile": (None if self.profile is None else

@@ -69,7 +69,7 @@ OUTCOMES_METHOD = ("probit likelihood P(flows) = Phi_N((ln H - ln H_stop(theta))
                    "SLSQP in (Phi, ln ell, ln s) at fixed mu, mu profiled")
 
 
-@dataclass
+@dataclass(frozen=True)
 class OutcomesFit:
     """Result of :func:`fit_outcomes`.
 
@@ -92,7 +92,7 @@ class OutcomesFit:
         The fitted curve classifies every outcome right: the likelihood then grows as
         s → 0, so s is not determined (it ends near its lower bound or wherever the
         likelihood stops changing), nor is the curve's place within the gap.
-    success : bool
+    ok : bool
         The final conditional fit converged.
     message : str
     """
@@ -110,7 +110,7 @@ class OutcomesFit:
     predicted_flow: np.ndarray
     correct: np.ndarray
     separable: bool
-    success: bool
+    ok: bool
     message: str
 
     def log_hstop(self, theta_deg):

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from stzgran.errors import InputError, SolverError
+from stzgran.status import Status
 from stzgran.discretisation.mesh import trapezoid_weights
 from stzgran.regression import proportional_fit
 from stzgran.solvers.steady.adaptive import controlled_profile
@@ -43,7 +44,7 @@ VELOCITY_METHOD = ("ln c = mean(ln u_data − ln u₁), u₁ the surface velocit
                    "error-controlled nonlocal steady solver at E0 = α = 1")
 
 
-@dataclass
+@dataclass(frozen=True)
 class VelocityFit:
     """Result of :func:`fit_velocity_scale`.
 
@@ -149,7 +150,7 @@ def fit_velocity_scale(theta_deg, H, u_surface, params: STZParameters, *,
     for i, (th, h) in enumerate(zip(theta, H)):
         ctl = controlled_profile(float(th), float(h), unit, MODEL_RTOL, N_start=int(N))
         prof = ctl.profile
-        if prof.status not in ("converged", "tolerance-not-met"):
+        if prof.status not in (Status.CONVERGED, Status.TOLERANCE_NOT_MET):
             raise SolverError(f"{where}, row {i + 2} (θ = {th:g}°, H = {h:g}): steady solver "
                               f"{prof.status}: {prof.message}", status=prof.status,
                               iterations=prof.iterations, residual=prof.residual)
