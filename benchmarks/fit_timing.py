@@ -57,7 +57,7 @@ def inprocess(func, runs=INPROCESS_RUNS):
 def main():
     import numpy as np
 
-    from stzgran.cli.fit import FIGURE_DPI
+    from stzgran.studies.fit_modes import FIGURE_DPI
     from stzgran.io.data import load_hstop_table
     from stzgran.analysis.fitting.identifiable import log_hstop_model
     from stzgran.analysis.fitting.identifiable_fit import fit_identifiable

@@ -4,13 +4,10 @@ import math
 
 import click
 
-from stzgran.cli.common import (Timer, max_seconds_option, note_progress, out_option,
+from stzgran.cli.common import (max_seconds_option, note_progress, out_option,
                                 parameter_options, report_written)
 from stzgran.errors import InputError
 
-#: Resolution of fit.png: 7 × 5.6 inches at 100 dpi is 700 × 560 pixels, enough for its
-#: 7-point legend and caption; rendering cost grows with the pixel count.
-FIGURE_DPI = 100
 #: Names ``--fix``, ``--start`` and ``--bounds`` accept: the fit's coordinates, the
 #: Coulomb angle Φ (degrees), ℓ and μ (H_stop depends on nothing else).
 FIT_NAMES = ("phi", "ell", "mu")
@@ -85,14 +82,6 @@ def _bounds(items):
     return out
 
 
-def _fixed_values(fixed, params):
-    """Bare ``--fix NAME`` takes the --config value (phi: the Coulomb angle of γ, μ)."""
-    from stzgran.model.stz import coulomb_angle
-
-    config = {"phi": coulomb_angle(params), "ell": params.ell, "mu": params.mu}
-    return {k: (config[k] if v is None else v) for k, v in fixed.items()}
-
-
 @click.command()
 @click.option("--data", "data_files", multiple=True, metavar="FILE|NAME",
               help="H_stop table: a CSV with a header row, a θ column in degrees and one "
@@ -157,142 +146,25 @@ def fit(data_files, list_data, theta_col, hstop_col, sigma_col, bead_d, outcomes
 
     Example: stzgran fit --fix mu=0 --out results/
     """
-    from stzgran.io import data_checks
-    from stzgran.io.output import OutputSet, sidecar
-    from stzgran.studies.calibration import fitted_parameters, table_name
-    from stzgran.studies.fit import BEAD_COLUMN, FIT_METHOD, fit_study_figure, run_fit_study
-
-    from stzgran.cli import fit_modes
+    from stzgran.io.output import OutputSet
+    from stzgran.studies import fit_modes
 
     if list_data:
-        fit_modes.list_data()
+        for line in fit_modes.list_data_lines():
+            click.echo(line)
         return
-    if bead_d is not None and not (math.isfinite(bead_d) and bead_d > 0):
-        raise InputError(f"--d {bead_d:g}: the bead diameter must be finite and positive")
-    if bead_d is not None and hstop_col == BEAD_COLUMN and bead_d != 1.0:
-        raise InputError(f"--d {bead_d:g}: column {BEAD_COLUMN} is already in bead "
-                         "diameters (d = 1 in its unit); drop --d or name a column in "
-                         "another unit with --hstop-col")
-    data_checks.check_distinct_columns(**{"theta-col": theta_col, "hstop-col": hstop_col,
-                                          "sigma-col": sigma_col})
-    fixed = _fixed_values(_assignments("--fix", fix_items, allow_bare=True), params)
-    start = _assignments("--start", start_items)
-    bounds = _bounds(bound_items)
-    cols = {"theta": theta_col, "H": H_col, "outcome": outcome_col, "u": u_col}
-    vtable = fit_modes.velocity_table(velocity_file, data_files, outcomes_file, cols)
-    if outcomes_file is not None:
-        fit_modes.run_outcomes(outcomes_file, cols, vtable, params, out_dir,
-                               fit_modes.outcomes_fix(fixed, start, bounds))
-        return
-    if vtable is not None and not data_files:
-        fit_modes.run_velocity_only(vtable, params, out_dir)
-        return
-    loaded = [_load_table(f, theta_col, hstop_col, sigma_col)
-              for f in (data_files or (None,))]
-    kwargs = dict(fixed=fixed, start=start, bounds=bounds, sigma_column=sigma_col, d=bead_d)
-    if len(loaded) > 1:
-        fit_modes.run_tables(loaded, params, out_dir, kwargs, print_summary=_print_summary)
-        return
-    table, sigma, warnings = loaded[0]
-
-    note_progress(lambda: f"fitting {table_name(table)}")
-    with Timer() as timer:
-        study = run_fit_study(table, params, sigma=sigma, warnings=warnings, **kwargs)
-        velocity = fit_modes.velocity_after(vtable, fitted_parameters(study), study.results,
-                                            f"fitted to {table_name(table)}")
-    fig, words = fit_study_figure(study)
-    doc = sidecar("fit", study.fitted, method=FIT_METHOD, settings=study.settings,
-                  wall_time_s=timer.seconds, status="ok", results=study.results)
-    doc["figures"] = [{"file": "fit.png", **words}]
+    fit_modes.check_table_options(bead_d, theta_col, hstop_col, sigma_col)
+    request = fit_modes.FitRequest(
+        data_files=tuple(data_files), theta_col=theta_col, hstop_col=hstop_col,
+        sigma_col=sigma_col, bead_d=bead_d, outcomes_file=outcomes_file,
+        velocity_file=velocity_file,
+        columns={"theta": theta_col, "H": H_col, "outcome": outcome_col, "u": u_col},
+        fixed=_assignments("--fix", fix_items, allow_bare=True),
+        start=_assignments("--start", start_items), bounds=_bounds(bound_items))
+    run = fit_modes.run_fit(request, params, warn=lambda line: click.echo(line, err=True),
+                            progress=note_progress)
     with OutputSet(out_dir) as out:
-        out.write_csv("fit.csv", study.frame)
-        out.save_figure("fit.png", fig, dpi=FIGURE_DPI, tight=False)
-        fit_modes.write_velocity(out, velocity)
-        out.write_json("fit.json", fit_modes.with_figures(doc, velocity))
+        run.write(out)
     report_written(out.written)
-    _print_summary(study)
-    fit_modes.print_velocity(velocity)
-
-
-def _load_table(data_file, theta_col, hstop_col, sigma_col):
-    """One --data table, checked: (table, σ or None, sanity warnings printed)."""
-    from stzgran.io import data_checks
-    from stzgran.io.data import load_hstop_table, mark_bundled
-
-    data_checks.check_file_size(data_file)
-    table = mark_bundled(load_hstop_table(data_file, theta_col, hstop_col, min_rows=1))
-    data_checks.check_rows(table.theta_deg.size, table.source)
-    sigma = (None if sigma_col is None else
-             data_checks.load_sigma(table.source, sigma_col, table.theta_deg.size))
-    warnings = data_checks.sanity_warnings(table.theta_deg, table.hstop)
-    for line in warnings:
-        click.echo(f"Warning: {line}", err=True)
-    return table, sigma, warnings
-
-
-def _print_summary(study):
-    from pathlib import Path
-
-    table, stz, results = study.table, study.stz, study.results
-    rep = stz.report
-    data = results["data"]
-    click.echo(f"data: {Path(table.source).name}, columns {table.theta_column}, "
-               f"{table.hstop_column}; {data['n_points']} points"
-               + ("  [sampled from an empirical fit law, not raw measurements]"
-                  if table.bundled else ""))
-    fixed = rep.fixed or {}
-    phi = ("(fixed)" if "phi" in fixed else f"± {rep.coulomb_angle_stderr_deg:.2g}°")
-    ell = "(fixed)" if "ell" in fixed else f"± {rep.ell_stderr:.3g}"
-    flags = "".join(f"  [{'Φ' if k == 'phi' else 'ℓ'} at its {side} bound]"
-                    for k, side in (rep.at_bound or {}).items())
-    click.echo(f"STZ fit: Φ = {rep.coulomb_angle_deg:.5g}° {phi}, ℓ = {rep.ell:.5g} {ell}"
-               + flags)
-    click.echo(f"  {rep.statement()}")
-    gamma, mu = rep.gamma, rep.mu_value
-    parts = [f"γ = {gamma:.5g}" if math.isfinite(gamma) else "γ → ∞",
-             "μ → 0" if rep.limit == "mu->0" else "μ → ∞" if math.isinf(mu)
-             else f"μ = {mu:.5g}", f"ℓ = {rep.ell:.5g}"]
-    if rep.limit == "mu->0":
-        parts.append(f"γμ = 1/tan²Φ = {results['identifiable']['gamma_mu']:.5g}")
-    click.echo(f"  γ, μ, ℓ: {', '.join(parts)}")
-    misfit = f"  misfit: RMS ln(H_model/H_data) {stz.rms:.4g}"
-    if stz.weighted:
-        chi = results["goodness_of_fit"]
-        misfit += (f"; χ²/dof = {stz.cost:.4g}/{stz.dof} = {chi['chi2_per_dof']:.4g}, "
-                   f"p = {chi['chi2_pvalue']:.3g}" if stz.dof > 0 else "; no dof left")
-    click.echo(misfit)
-    names = {"phi": "Φ", "ln_ell": "ln ℓ", "m": "m(μ)"}
-    corr = stz.correlation
-    pairs = [f"{names[a]}–{names[b]} {corr[i, j]:+.3f}"
-             for i, a in enumerate(stz.cov_coordinates)
-             for j, b in enumerate(stz.cov_coordinates) if j > i]
-    click.echo(f"  correlations: {', '.join(pairs) if pairs else 'one coordinate'}; "
-               f"condition number {stz.condition_number:.3g} over "
-               f"({', '.join(names[c] for c in stz.cov_coordinates)}); "
-               f"{stz.nfev} evaluations")
-    bead = results["bead_diameter"]
-    if bead is not None and bead["from"] == "--d":
-        a = bead["ngf_A_per_grain"]
-        click.echo(f"  ℓ/d = {bead['ell_over_d']:.4g}"
-                   + (f"; NGF A per grain = {a:.4g}" if a is not None else ""))
-    click.echo("model comparison (same data, same misfit; p = parameters fitted, "
-               "0 = a prediction):")
-    width = max(len(e.name) for e in study.comparison)
-    click.echo(f"  {'model':<{width}}  p  {'RMS ln':>9}  {'AIC':>9}  {'BIC':>9}  "
-               f"{'LOO RMS':>9}")
-    for e in study.comparison:
-        loo = _g(e.loo_rms_log)
-        if e.loo_jammed and e.loo_jammed < e.n_points:
-            loo = f"{_g(e.loo_rms_finite).strip()} + {e.loo_jammed} ∞"
-        click.echo(f"  {e.name:<{width}}  {e.n_params}  {_g(e.rms_log)}  {_g(e.aic)}  "
-                   f"{_g(e.bic)}  {loo:>9}")
-    for e in study.comparison:
-        if e.note:
-            click.echo(f"  {e.name}: {e.note}")
-    if any(e.loo_jammed for e in study.comparison):
-        click.echo("  LOO 'x + k ∞': RMS x over the other points; at k points the model "
-                   "refitted without that point jams at every height there")
-
-
-def _g(x) -> str:
-    return f"{'∞' if x == math.inf else '-∞' if x == -math.inf else f'{x:.4g}':>9}"
+    for line in run.lines:
+        click.echo(line)

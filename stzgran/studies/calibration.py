@@ -18,7 +18,7 @@ from stzgran.errors import InputError
 from stzgran.parameters import STZParameters
 
 
-@dataclass
+@dataclass(frozen=True)
 class Figure:
     """A figure to write, with the exact title and caption it draws."""
 
@@ -31,7 +31,7 @@ class Figure:
         return {"file": self.file, "title": self.title, "caption": self.caption}
 
 
-@dataclass
+@dataclass(frozen=True)
 class OutcomesStudy:
     """The outcomes fit: ``fit`` (OutcomesFit), ``params`` (γ, μ, ℓ where finite, else the
     given ones), ``results`` (JSON-ready), ``frame`` (per outcome) and ``settings``."""
@@ -133,17 +133,16 @@ def run_outcomes_study(table, params: STZParameters, mu_fixed=None) -> OutcomesS
     return OutcomesStudy(table, fit, params_fit, results, frame, settings)
 
 
-@dataclass
+@dataclass(frozen=True)
 class VelocityStudy:
-    """The velocity-scale fit: ``fit`` (VelocityFit), ``results``, ``frame``; ``drawn``
-    is the :class:`Figure` once written."""
+    """The velocity-scale fit: ``fit`` (VelocityFit), ``results``, ``frame``, and where
+    (γ, μ, ℓ) came from."""
 
     table: object
     fit: object
     results: dict
     frame: object
     parameter_source: str
-    drawn: Figure | None = None
 
     def figure(self) -> Figure:
         from stzgran.plotting.calibration import velocity_figure
@@ -246,3 +245,54 @@ def tables_frame(studies):
         frames.append(f)
     return pd.concat(frames, ignore_index=True)
 
+
+# --------------------------------------------------------------------------- velocities
+
+
+def velocity_table(velocity_file, data_files, outcomes_file, cols):
+    """Check the combination of options and read the velocity table (None without one)."""
+    from stzgran.io.tables import load_velocity_table
+
+    if outcomes_file is not None and data_files:
+        raise InputError("give --data or --outcomes, not both: each fits H_stop(θ) on its own")
+    if velocity_file is None:
+        return None
+    if len(data_files) > 1:
+        raise InputError("--velocity with several --data tables: the velocities need one "
+                         "(γ, μ, ℓ); give a single --data")
+    return load_velocity_table(velocity_file, cols["theta"], cols["H"], cols["u"])
+
+
+def velocity_after(vtable, params, results, source, limit=None):
+    """Fit the velocity scale at ``params`` and add it to ``results`` (None without a
+    table)."""
+    if vtable is None:
+        return None
+    if limit is None:
+        limit = (results.get("identifiable") or {}).get("mu", {}).get("limit")
+    study = run_velocity_study(vtable, params, source, limit=limit)
+    results["velocity_scale"] = study.results["velocity_scale"]
+    results["velocity"] = study.results
+    return study
+
+
+def write_velocity(out, velocity) -> Figure | None:
+    """velocity.csv and velocity.png into ``out``; the drawn :class:`Figure` (None
+    without a velocity fit)."""
+    if velocity is None:
+        return None
+    out.write_csv("velocity.csv", velocity.frame)
+    drawn = velocity.figure()
+    out.save_figure(drawn.file, drawn.fig)
+    return drawn
+
+
+def with_figures(sc: dict, velocity_drawn, figures=()) -> dict:
+    """Add the drawn figures' words (``figures``, then the velocity figure if drawn) to
+    the sidecar's ``figures`` list."""
+    entries = list(sc.get("figures", [])) + [f.entry() for f in figures]
+    if velocity_drawn is not None:
+        entries.append(velocity_drawn.entry())
+    if entries:
+        sc["figures"] = entries
+    return sc

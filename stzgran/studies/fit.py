@@ -19,11 +19,9 @@ from stzgran.analysis import fitting
 from stzgran.analysis.fitting.identifiable import LIMIT_NAMES
 from stzgran.analysis.fitting.identifiable_fit import fit_identifiable
 from stzgran.analysis.fitting.comparison import compare_models, rounding_level
-from stzgran.parameters import STZParameters
+from stzgran.parameters import PAPER_PARAMETERS, STZParameters
 from stzgran.model.stz import hstop_exact
 
-#: The paper's fit (Lemaître 2002, Fig. 1(d); ℓ in bead diameters), scored as a prediction.
-PAPER_VALUES = {"gamma": 10.23, "mu": 0.98, "ell": 0.99}
 #: How the fit is done, for the sidecar.
 FIT_METHOD = ("least_squares (trf) on ln H_stop in (Φ, ln ℓ, m = μτ/(1+μτ)), profile "
               "likelihood over μ ∈ [0, ∞], exact closed form")
@@ -42,7 +40,7 @@ class FittedParameters:
         return {**self.params.to_dict(), **self.values}
 
 
-@dataclass
+@dataclass(frozen=True)
 class FitStudy:
     """Everything ``stzgran fit`` reports.
 
@@ -117,7 +115,9 @@ def run_fit_study(table: HstopTable, params: STZParameters, *, fixed=None, start
         raise SolverError(f"the STZ fit did not converge: {stz.message}",
                           status="not converged", iterations=stz.nfev, residual=stz.rms)
     weights = None if sigma is None else data / np.asarray(sigma, dtype=float)
-    paper = STZParameters(**PAPER_VALUES)
+    # The paper's fit (Lemaître 2002, Fig. 1(d); ℓ in bead diameters), scored as a
+    # prediction.
+    paper = PAPER_PARAMETERS
     comparison, fits = compare_models(theta, data, stz, weights=weights, d=d,
                                       bead_unit=bead_unit(table), paper_params=paper)
     lo, hi = stz.band(theta)
@@ -265,16 +265,16 @@ def fit_study_figure(study: FitStudy):
         curves.append((f"{by_key[key].name} (RMS {res.rms:.3g}{flag})",
                        lambda t, r=res: fitting.predict(r, t), styles[key]))
     if unit is not None:
-        from stzgran.model import empirical as peers
+        from stzgran.model import empirical
 
-        paper = STZParameters(**PAPER_VALUES)
+        paper = PAPER_PARAMETERS
         p = paper.with_(ell=paper.ell * unit)
         curves.append((f"STZ, paper's values, predicted (RMS {by_key['stz_paper'].rms_log:.3g})",
                        lambda t: hstop_exact(t, p), {"color": "C3", "ls": "--"}))
-        a, mu_s = peers.NGF_GLASS_BEADS["A"], peers.NGF_GLASS_BEADS["mu_s"]
+        a, mu_s = empirical.NGF_GLASS_BEADS["A"], empirical.NGF_GLASS_BEADS["mu_s"]
         curves.append((f"NGF published calibration, predicted "
                        f"(RMS {by_key['ngf_published'].rms_log:.3g})",
-                       lambda t: peers.ngf_hstop(t, a * unit, mu_s),
+                       lambda t: empirical.ngf_hstop(t, a * unit, mu_s),
                        {"color": "C5", "ls": "--", "lw": 1}))
     main = (identifiable_label(stz) + f" (RMS {stz.rms:.3g})",
             lambda t: np.exp(stz.log_h(t)), {"color": "C0", "lw": 2})
