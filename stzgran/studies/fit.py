@@ -16,7 +16,8 @@ import numpy as np
 from stzgran.errors import SolverError
 from stzgran.io.data import HstopTable
 from stzgran.analysis import fitting
-from stzgran.analysis.fitting.identifiable import LIMIT_NAMES
+from stzgran.analysis.fitting.identifiable import INTERVAL_M_TOL, LIMIT_NAMES
+from stzgran.analysis.fitting.identifiable_fit import TOL as LSQ_TOL
 from stzgran.analysis.fitting.identifiable_fit import fit_identifiable
 from stzgran.analysis.fitting.comparison import compare_models, rounding_level
 from stzgran.parameters import PAPER_PARAMETERS, STZParameters
@@ -141,7 +142,7 @@ def run_fit_study(table: HstopTable, params: STZParameters, *, fixed=None, start
                 "fixed": dict(fixed or {}), "start": dict(start or {}),
                 "bounds": {k: list(v) for k, v in stz.bounds.items()},
                 "sigma_column": sigma_column, "d": d,
-                "tolerances": {"least_squares": 1e-12, "mu_interval_m": 1e-5}}
+                "tolerances": {"least_squares": LSQ_TOL, "mu_interval_m": INTERVAL_M_TOL}}
     return FitStudy(table, stz, sigma, d, comparison, fits, results, frame, settings,
                     fitted, list(warnings))
 

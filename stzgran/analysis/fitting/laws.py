@@ -9,7 +9,7 @@ import math
 import numpy as np
 
 from stzgran.errors import InputError
-from stzgran.analysis.fitting.lsq import _fit, _projected
+from stzgran.analysis.fitting.lsq import fit_model, projected_scale
 from stzgran.analysis.fitting.models import _empirical_model, _exponential_model, _ngf_model
 from stzgran.analysis.fitting.result import FitResult
 
@@ -44,8 +44,8 @@ def _fit_two_angle_law(name, make_model, scale, theta_deg, hstop, weights) -> Fi
         for d2 in (2.0, 10.0):
             v = {scale: 1.0, "theta1_deg": max(tmin - d1, 0.5 * tmin),
                  "theta2_deg": min(tmax + d2, 0.5 * (tmax + theta2_max))}
-            starts.append(_projected(model, v, scale, log_data))
-    return _fit(model, theta, hstop, starts, {}, bounds, weights)
+            starts.append(projected_scale(model, v, scale, log_data))
+    return fit_model(model, theta, hstop, starts, {}, bounds, weights)
 
 
 def fit_empirical_law(theta_deg, hstop, weights=None) -> FitResult:
@@ -71,6 +71,6 @@ def fit_ngf(theta_deg, hstop, weights=None) -> FitResult:
     model = _ngf_model(theta)
     bounds = {"A_d": (0.0, np.inf), "mu_s": (0.0, tan_min)}
     log_data = np.log(hstop)
-    starts = [_projected(model, {"A_d": 1.0, "mu_s": f * tan_min}, "A_d", log_data)
+    starts = [projected_scale(model, {"A_d": 1.0, "mu_s": f * tan_min}, "A_d", log_data)
               for f in (0.5, 0.9, 0.99)]
-    return _fit(model, theta, hstop, starts, {}, bounds, weights)
+    return fit_model(model, theta, hstop, starts, {}, bounds, weights)

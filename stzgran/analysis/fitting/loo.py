@@ -8,7 +8,7 @@ import numpy as np
 
 from stzgran.analysis.fitting.models import BUILDERS
 from stzgran.analysis.fitting.result import FitResult
-from stzgran.analysis.fitting.transforms import _from_x, _to_x, _usable, _x_bounds
+from stzgran.analysis.fitting.transforms import from_x, to_x, usable, x_bounds
 
 def loo_log_predictions(result: FitResult, theta_deg, hstop, weights=None):
     """ln H at each data angle from a refit of the comparison model without that point,
@@ -19,8 +19,8 @@ def loo_log_predictions(result: FitResult, theta_deg, hstop, weights=None):
     log_data = np.log(np.asarray(hstop, dtype=float))
     w = np.ones_like(log_data) if weights is None else np.asarray(weights, dtype=float)
     names = result.names
-    lo, hi = _x_bounds(BUILDERS[result.model](theta), names, result.bounds)
-    x0 = _to_x(BUILDERS[result.model](theta), names, result.values)
+    lo, hi = x_bounds(BUILDERS[result.model](theta), names, result.bounds)
+    x0 = to_x(BUILDERS[result.model](theta), names, result.values)
     out = np.empty(theta.size)
     keep = np.ones(theta.size, dtype=bool)
     for i in range(theta.size):
@@ -30,13 +30,13 @@ def loo_log_predictions(result: FitResult, theta_deg, hstop, weights=None):
         ld, wk = log_data[keep], w[keep]
 
         def fun(x):
-            values = _from_x(model, names, x, {})
-            if not _usable(values):
+            values = from_x(model, names, x, {})
+            if not usable(values):
                 return np.full(ld.shape, np.inf)
             return wk * (model.log_h(values) - ld)
 
         def jac(x):
-            values = _from_x(model, names, x, {})
+            values = from_x(model, names, x, {})
             j = model.dlog_h(values)[:, cols].copy()
             for k, n in enumerate(names):
                 if n not in model.log_params:
@@ -46,7 +46,7 @@ def loo_log_predictions(result: FitResult, theta_deg, hstop, weights=None):
         x, _, _ = small_least_squares(fun, jac, x0, lo, hi)
         keep[i] = True
         one = BUILDERS[result.model](theta[i:i + 1])
-        out[i] = float(one.log_h(_from_x(one, names, x, {}))[0])
+        out[i] = float(one.log_h(from_x(one, names, x, {}))[0])
     return out
 
 

@@ -12,8 +12,8 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from stzgran.analysis.fitting.degeneracy import analyse_degeneracy
-from stzgran.analysis.fitting.result import FitResult, _covariance
-from stzgran.analysis.fitting.transforms import _from_x, _inside, _to_x, _usable, _x_bounds
+from stzgran.analysis.fitting.result import FitResult, covariance
+from stzgran.analysis.fitting.transforms import from_x, inside, to_x, usable, x_bounds
 
 #: Termination tolerances of least_squares (relative change of cost, of x, and the
 #: scaled gradient). 1e-12 is far below any error that matters (parameters to ~1e-6
@@ -24,14 +24,15 @@ MAX_NFEV = 2000
 
 
 def _run_start(model, names, fixed, log_data, x0, lo, hi, w=1.0):
+    """One least_squares run from ``x0`` (fit coordinates) within [lo, hi]."""
     def fun(x):
-        values = _from_x(model, names, x, fixed)
-        if not _usable(values):
+        values = from_x(model, names, x, fixed)
+        if not usable(values):
             return np.full(log_data.shape, np.inf)
         return w * (model.log_h(values) - log_data)
 
     def jac(x):
-        values = _from_x(model, names, x, fixed)
+        values = from_x(model, names, x, fixed)
         scaled = model.dlog_h(values)
         cols = [model.names.index(n) for n in names]
         # ∂r/∂x: x = ln p for log parameters (scaled column as is), x = p otherwise.
@@ -45,7 +46,7 @@ def _run_start(model, names, fixed, log_data, x0, lo, hi, w=1.0):
                          ftol=FTOL, xtol=XTOL, gtol=GTOL, max_nfev=MAX_NFEV)
 
 
-def _projected(model, values, name, log_data):
+def projected_scale(model, values, name, log_data):
     """Set the log-scale parameter ``name`` (a length, ln H = ln name + f) optimally."""
     r = model.log_h(values) - log_data
     v = dict(values)
@@ -53,18 +54,34 @@ def _projected(model, values, name, log_data):
     return v
 
 
-def _fit(model, theta, hstop, starts, fixed, bounds, weights=None) -> FitResult:
+def fit_model(model, theta, hstop, starts, fixed, bounds, weights=None) -> FitResult:
+    """Fit ``model`` on ln H_stop from every start; the best converged run's result.
+
+    Parameters
+    ----------
+    model : _Model
+    theta, hstop : ndarray, shape (n,)
+        Data angles (degrees) and H_stop.
+    starts : list of dict
+        Starting values (every parameter of ``model``).
+    fixed : dict
+        Parameters held at their values.
+    bounds : dict
+        name → (lo, hi) of the free parameters.
+    weights : ndarray, shape (n,), optional
+        1/σ of ln H_stop (then s = 1, the scale is known).
+    """
     names = tuple(n for n in model.names if n not in fixed)
     log_data = np.log(hstop)
     w = np.ones_like(log_data) if weights is None else np.asarray(weights, dtype=float)
-    lo, hi = _x_bounds(model, names, bounds)
+    lo, hi = x_bounds(model, names, bounds)
     runs = []
     for start in starts:
-        x0 = _inside(_to_x(model, names, start), lo, hi)
+        x0 = inside(to_x(model, names, start), lo, hi)
         sol = _run_start(model, names, fixed, log_data, x0, lo, hi, w)
         runs.append((start, sol))
     _, best = min(runs, key=lambda r: (not r[1].status > 0, r[1].cost))
-    values = _from_x(model, names, best.x, fixed)
+    values = from_x(model, names, best.x, fixed)
     residuals = model.log_h(values) - log_data
     n, p = residuals.size, len(names)
     dof = n - p
@@ -73,7 +90,7 @@ def _fit(model, theta, hstop, starts, fixed, bounds, weights=None) -> FitResult:
     s = (1.0 if weights is not None else
          math.sqrt(float(wr @ wr) / dof) if dof > 0 else math.nan)
     scaled = w[:, None] * model.dlog_h(values)[:, [model.names.index(k) for k in names]]
-    std, rel, corr = _covariance(names, values, scaled, s)
+    std, rel, corr = covariance(names, values, scaled, s)
     span = hi - lo
     at_bound = {}
     for k, nme in enumerate(names):
@@ -82,7 +99,7 @@ def _fit(model, theta, hstop, starts, fixed, bounds, weights=None) -> FitResult:
             at_bound[nme] = "lower"
         elif hi[k] - best.x[k] <= tol:
             at_bound[nme] = "upper"
-    summaries = [{"start": st, "end": _from_x(model, names, sol.x, fixed),
+    summaries = [{"start": st, "end": from_x(model, names, sol.x, fixed),
                   "rms": float(np.sqrt(2.0 * sol.cost / n)), "status": int(sol.status),
                   "nfev": int(sol.nfev)} for st, sol in runs]
     return FitResult(

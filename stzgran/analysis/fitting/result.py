@@ -126,7 +126,7 @@ class FitResult:
         }
 
 
-def _covariance(names, values, scaled_jac, s):
+def covariance(names, values, scaled_jac, s):
     """Formal standard errors and correlations from C = s² V Σ⁻² Vᵀ (ln p)."""
     _, sigma, vt = np.linalg.svd(scaled_jac, full_matrices=False)
     with np.errstate(divide="ignore", invalid="ignore"):

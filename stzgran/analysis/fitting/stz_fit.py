@@ -14,7 +14,7 @@ import numpy as np
 from stzgran.errors import InputError
 from stzgran.parameters import STZParameters
 from stzgran.model.stz import coulomb_angle
-from stzgran.analysis.fitting.lsq import _fit, _projected
+from stzgran.analysis.fitting.lsq import fit_model, projected_scale
 from stzgran.analysis.fitting.models import STZ_NAMES, _stz_model
 from stzgran.analysis.fitting.result import FitResult
 
@@ -114,7 +114,7 @@ def _screened_grid(model, log_data, base, free, bounds, zeta_min):
             if _gain_at(v, zeta_min) <= 1.0:
                 continue
             if "ell" in free:
-                v = _clip(_projected(model, v, "ell", log_data), bounds)
+                v = _clip(projected_scale(model, v, "ell", log_data), bounds)
             r = model.log_h(v) - log_data
             row.append((float(r @ r), v))
         if row:
@@ -152,7 +152,7 @@ def _stz_starts(model, theta, hstop, base, fixed, start, bounds):
     if repaired is not None:
         repaired = _clip(repaired, bounds)
         if "ell" in free and _gain_at(repaired, zeta_min) > 1.0:
-            repaired = _clip(_projected(model, repaired, "ell", log_data), bounds)
+            repaired = _clip(projected_scale(model, repaired, "ell", log_data), bounds)
         if _gain_at(repaired, zeta_min) > 1.0:
             starts.append(repaired)
     for v in _screened_grid(model, log_data, {**base, **fixed}, free, bounds, zeta_min):
@@ -220,4 +220,4 @@ def fit_stz(theta_deg, hstop, base: STZParameters | None = None, fixed=None, sta
     resolved = _resolve_bounds(bounds, free)
     model = _stz_model(theta)
     starts = _stz_starts(model, theta, hstop, base_v, fixed, start, resolved)
-    return _fit(model, theta, hstop, starts, fixed, resolved)
+    return fit_model(model, theta, hstop, starts, fixed, resolved)

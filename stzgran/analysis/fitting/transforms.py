@@ -13,19 +13,24 @@ import numpy as np
 _BOUND_MARGIN = 1e-9
 
 
-def _to_x(model, names, values):
+def to_x(model, names, values):
+    """The fit coordinates of ``values`` over the free ``names``, shape (p,)."""
     return np.array([math.log(values[n]) if n in model.log_params else values[n]
                      for n in names])
 
 
-def _from_x(model, names, x, fixed):
+def from_x(model, names, x, fixed):
+    """Every parameter of ``model`` (dict, in ``model.names`` order) from the fit
+    coordinates ``x`` (shape (p,)) of ``names`` and the ``fixed`` values."""
     values = dict(fixed)
     for n, xi in zip(names, x):
         values[n] = math.exp(xi) if n in model.log_params else float(xi)
     return {n: values[n] for n in model.names}
 
 
-def _x_bounds(model, names, bounds):
+def x_bounds(model, names, bounds):
+    """Box bounds (lo, hi), each shape (p,), in the fit coordinates of ``names`` from
+    ``bounds`` (name → (lo, hi) on p; lo = 0 becomes −∞ on ln p)."""
     lo, hi = [], []
     for n in names:
         a, b = bounds[n]
@@ -38,12 +43,14 @@ def _x_bounds(model, names, bounds):
     return np.array(lo), np.array(hi)
 
 
-def _inside(x, lo, hi):
+def inside(x, lo, hi):
     """x moved strictly inside [lo, hi] (least_squares rejects a start on a bound)."""
     span = np.where(np.isfinite(hi - lo), hi - lo, 1.0)
     pad = _BOUND_MARGIN * np.maximum(span, 1.0)
     return np.minimum(np.maximum(x, lo + pad), hi - pad)
 
 
-def _usable(values) -> bool:
+def usable(values) -> bool:
+    """Every value finite and positive (a step that leaves that gives infinite
+    residuals, which the trust region rejects)."""
     return all(math.isfinite(v) and v > 0 for v in values.values())
