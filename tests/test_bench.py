@@ -13,13 +13,18 @@ from click.testing import CliRunner
 
 from stzgran.cli import main
 from stzgran.cli.bench import ALL_METHODS
+from stzgran.hstop.registry import METHOD_NAMES, VERDICT_METHOD_NAMES
 from stzgran.io.schemas import STABILITY_COLUMNS, WORK_PRECISION_COLUMNS
 from stzgran.hstop.fixed_point import PicardPredicate, baseline_hstop
 from stzgran.hstop.sweep import hstop_at
 from stzgran.solvers.steady import steady_profile
 from stzgran.parameters import STZParameters
 from stzgran.model.stz import coulomb_angle, hstop_exact
+from stzgran.plotting.bench import OUTCOME_COLOURS, OUTCOME_MARKERS
+from stzgran.regression import loglog_slope
+from stzgran.status import Verdict
 from stzgran.studies import bench
+from stzgran.studies.bench.vocabulary import Outcome, as_verdict
 
 PAPER = STZParameters()
 
@@ -37,7 +42,12 @@ def quick_run(tmp_path_factory):
 
 
 def test_methods_listed_in_cli_match_the_study():
-    assert ALL_METHODS == bench.METHODS
+    assert ALL_METHODS == bench.METHODS == METHOD_NAMES
+    assert bench.VERDICT_METHODS == VERDICT_METHOD_NAMES
+
+
+def test_the_map_draws_every_outcome():
+    assert list(OUTCOME_COLOURS) == [o.value for o in Outcome] == list(OUTCOME_MARKERS)
 
 
 def test_quick_run_writes_every_output_with_its_columns(quick_run):
@@ -159,11 +169,16 @@ def test_exact_verdicts_and_outcomes_are_consistent(quick_run):
     for _, r in st.iterrows():
         params = STZParameters(gamma=r.gamma, mu=r.mu, ell=r.ell)
         hs = hstop_exact(r.theta_deg, params)
-        assert r.exact_verdict == ("flows" if r.H > hs else "jams")
+        assert r.exact_verdict == (Verdict.FLOWING if r.H > hs else Verdict.JAMMED)
         if r.outcome == "correct":
             assert r.verdict == r.exact_verdict
         elif r.outcome == "wrong":
-            assert r.verdict in ("flows", "jams") and r.verdict != r.exact_verdict
+            assert r.verdict in (Verdict.FLOWING, Verdict.JAMMED)
+            assert r.verdict != r.exact_verdict
+    # Every verdict column speaks the one vocabulary (empty: no verdict, or not the baseline).
+    for column in ("verdict", "exact_verdict", "naive_verdict"):
+        assert set(st[column]) <= {v.value for v in Verdict} | {""}, column
+    assert set(st.outcome) <= {o.value for o in Outcome}
     # The signed predicates never give a wrong verdict on this grid (0.99 … 1.01 H_stop).
     for m in ("linear", "nonlinear"):
         assert (st[st.method == m].outcome == "correct").all()
@@ -207,12 +222,12 @@ def test_unknown_method_is_refused_without_output(tmp_path):
 def test_picard_verdicts_far_from_and_near_the_threshold():
     hs = hstop_exact(24.0, PAPER)
     pred = PicardPredicate(24.0, PAPER, N=25, max_iter=300)
-    assert pred.verdict(2 * hs).verdict == "flows"
-    assert pred.verdict(0.5 * hs).verdict == "jams"
+    assert as_verdict(pred.verdict(2 * hs).verdict) == Verdict.FLOWING
+    assert as_verdict(pred.verdict(0.5 * hs).verdict) == Verdict.JAMMED
     near = pred.verdict(1.01 * hs)
     # 300 sweeps cannot converge there (spectral radius → 1): undecided, naive forced.
-    assert near.status == "max-iterations" and near.verdict == "undecided"
-    assert near.naive in ("flows", "jams")
+    assert near.status == "max-iterations" and as_verdict(near.verdict) == Verdict.UNDECIDED
+    assert as_verdict(near.naive) in (Verdict.FLOWING, Verdict.JAMMED)
     assert pred.capped == 1 and pred.iterations >= 300
 
 
@@ -228,14 +243,14 @@ def test_baseline_hstop_is_biased_and_says_its_verdicts_were_forced():
 def test_guard_refuses_overflowing_parameters():
     p = PAPER.with_(mu=200.0)
     v = bench.method_verdict("nonlinear", 60.0, 0.5 * hstop_exact(60.0, p), p)
-    assert v.kind == "refused" and "too large" in v.message
-    assert bench.outcome(v, "jams") == "refused"
+    assert v.failure == Outcome.REFUSED and v.verdict is None and "too large" in v.message
+    assert bench.outcome(v, Verdict.JAMMED) == Outcome.REFUSED
 
 
-def test_fit_slope_recovers_a_power_law_and_needs_two_points():
+def test_loglog_slope_recovers_a_power_law_and_needs_two_points():
     N = np.array([64, 128, 256, 512])
-    assert bench.fit_slope(N, 3.0 * N ** -2.0) == pytest.approx(-2.0, abs=1e-12)
-    assert math.isnan(bench.fit_slope([8], [1.0]))
+    assert loglog_slope(N, 3.0 * N ** -2.0) == pytest.approx(-2.0, abs=1e-12)
+    assert math.isnan(loglog_slope([8], [1.0]))
     rows = [dict(N=n, rel_error=e, rtol=1e-12, time_s=1e-3 * n) for n, e in
             zip(N, 5.0 * N ** -4.0)]
     assert bench.convergence_order(rows)["order"] == pytest.approx(4.0, abs=1e-9)
@@ -254,10 +269,11 @@ def test_a_verdict_over_its_time_budget_is_not_converged_not_a_guess():
     hs = hstop_exact(24.0, PAPER)
     # 3000 Picard sweeps at 1.01 H_stop take ~0.2 s; a 20 ms budget interrupts them.
     v = bench.method_verdict("fixed-point", 24.0, 1.01 * hs, PAPER, budget_s=0.02)
-    assert v.status == "time-budget" and v.kind == "not-converged"
-    assert bench.outcome(v, "flows") == "not-converged"
+    assert v.status == bench.BenchStatus.TIME_BUDGET and v.failure == Outcome.NOT_CONVERGED
+    assert bench.outcome(v, Verdict.FLOWING) == Outcome.NOT_CONVERGED
     # The alarm is cleared afterwards: a normal verdict still runs to the end.
-    assert bench.method_verdict("linear", 24.0, 2 * hs, PAPER, budget_s=5.0).verdict == "flows"
+    assert bench.method_verdict("linear", 24.0, 2 * hs, PAPER, budget_s=5.0).verdict \
+        == Verdict.FLOWING
 
 
 def test_nonlinear_predicate_refuses_angles_below_the_coulomb_angle():
@@ -270,7 +286,7 @@ def test_nonlinear_predicate_refuses_angles_below_the_coulomb_angle():
         NonlinearPredicate(phi - 0.5, PAPER, 16)
     # The bench's nonlinear verdict there follows the method (hstop_at): jams.
     v = bench.method_verdict("nonlinear", phi - 0.5, PAPER.ell, PAPER)
-    assert v.verdict == "jams" and v.status == "jams-at-any-height"
+    assert v.verdict == Verdict.JAMMED and v.status == "jams-at-any-height"
     assert hstop_at(phi - 0.5, PAPER, "nonlinear").hstop == math.inf
 
 
@@ -284,7 +300,7 @@ def test_dynamic_method_refuses_mu_tan_theta_where_it_overflowed():
     with pytest.raises(InputError, match="too large"):
         dynamic_verdict(60.0, 2 * hstop_exact(60.0, p), p)
     v = bench.method_verdict("dynamic", 60.0, 2 * hstop_exact(60.0, p), p)
-    assert v.kind == "refused"
+    assert v.failure == Outcome.REFUSED
 
 
 def test_settings_describe_the_extreme_ratios_the_run_uses():
@@ -296,3 +312,12 @@ def test_settings_describe_the_extreme_ratios_the_run_uses():
         used = sorted({pt.ratio for pt in bench.stability_points(PAPER_PARAMETERS, quick)
                        if pt.set_name != "main" and pt.ratio > 0})
         assert sorted(described["stability"]["extreme_ratios"]) == used
+
+
+def test_failures_are_classified_by_status_not_by_message():
+    from stzgran.studies.bench.vocabulary import failure_outcome
+
+    assert failure_outcome("diverged") == Outcome.BLOW_UP
+    # A status that says nothing about the range of numbers, whatever its message says.
+    for status in ("max-iterations", "integrator-failed", "predicate-failed"):
+        assert failure_outcome(status) == Outcome.NOT_CONVERGED

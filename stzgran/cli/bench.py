@@ -4,11 +4,8 @@ import click
 
 from stzgran.cli.common import (Timer, max_seconds_option, note_progress, out_option,
                                 parameter_options, progress, quiet_option, report_written)
-from stzgran.io.schemas import STABILITY_COLUMNS, WORK_PRECISION_COLUMNS
+from stzgran.studies.bench import METHODS as ALL_METHODS  # the registry's; loads no numpy
 
-#: Methods benchmarked (kept equal to stzgran.studies.bench.METHODS by a test; listed here
-#: so that --help does not import numpy).
-ALL_METHODS = ("exact", "exact-bisection", "linear", "nonlinear", "fixed-point", "dynamic")
 #: Default wall-time budget (seconds): the full run takes ≈ 5 min on an idle machine; an
 #: hour leaves room for a loaded one.
 DEFAULT_MAX_SECONDS = 3600.0
@@ -56,8 +53,9 @@ def bench(quick, methods_text, quiet, params, out_dir):
     started = time.perf_counter()
     methods = _parse_methods(methods_text)
 
+    from stzgran.io.output import OutputSet
     from stzgran.studies.bench import (check_bench_parameters, count_tasks, run_bench,
-                                       work_precision_angles)
+                                       summary_lines, write_bench)
 
     check_bench_parameters(params)
 
@@ -71,50 +69,8 @@ def bench(quick, methods_text, quiet, params, out_dir):
 
     with progress(None, "bench", quiet, length=total) as bar, Timer() as compute:
         result = run_bench(params, quick, methods, callback=on_row)
-
-    import pandas as pd
-
-    from stzgran.plotting.figures import add_figures
-    from stzgran.io.output import OutputSet, sidecar
-    from stzgran.plotting.bench import (plot_stability, plot_work_precision,
-                                           stability_text, work_precision_text)
-
-    wp = pd.DataFrame(result.work_precision)[list(WORK_PRECISION_COLUMNS)]
-    st = pd.DataFrame(result.stability)[list(STABILITY_COLUMNS)] if result.stability else \
-        pd.DataFrame(columns=list(STABILITY_COLUMNS))
-    text_wp = work_precision_text(result.summary, params)
-    text_st = stability_text(result.summary, methods)
-    fig_wp = plot_work_precision(result.work_precision, work_precision_angles(params), params,
-                                 text=text_wp)
-    fig_st = plot_stability(result.stability, methods, text=text_st)
-    results_json = dict(
-        machine=result.machine, compute_time_s=compute.seconds,
-        profile_references={f"H={h:g}": ref for h, ref in result.profile_references.items()},
-        summary=result.summary,
-        n_work_precision_rows=len(wp), n_stability_rows=len(st))
-    wall = time.perf_counter() - started
     with OutputSet(out_dir) as out:
-        out.write_csv("work_precision.csv", wp, float_format="%.15g")
-        out.save_figure("work_precision.png", fig_wp)
-        out.write_csv("stability.csv", st, float_format="%.15g")
-        out.save_figure("stability.png", fig_st)
-        out.write_json("bench.json", add_figures(sidecar(
-            "bench", params, method=",".join(methods), settings=result.settings,
-            wall_time_s=wall, results=results_json), text_wp, text_st))
+        write_bench(result, out, params, compute_time_s=compute.seconds, started=started)
     report_written(out.written)
-    _echo_summary(result)
-
-
-def _echo_summary(result):
-    s = result.summary
-    for entry in s["equal_accuracy"]:
-        parts = [f"{m} ×{v['ratio']:.3g}" for m, v in entry["methods"].items()
-                 if v["ratio"] == v["ratio"]]
-        click.echo(f"θ = {entry['theta_deg']:.4g}°: baseline error {entry['baseline_error']:.2e} "
-                   f"in {entry['baseline_time_s']:.3g} s; faster at equal accuracy: "
-                   + ", ".join(parts))
-    for m, c in s["stability"].items():
-        click.echo(f"{m:12s} verdicts: {c['correct']}/{c['total']} correct, {c['wrong']} wrong, "
-                   f"{c['undecided']} undecided, {c['not-converged']} not converged, "
-                   f"{c['blow-up']} blow-up, {c['refused']} refused")
-    click.echo(f"computed in {result.seconds:.3g} s")
+    for line in summary_lines(result):
+        click.echo(line)

@@ -1,0 +1,41 @@
+"""A wall-time budget for one verdict, enforced by SIGALRM."""
+
+from __future__ import annotations
+
+import signal
+import threading
+from contextlib import contextmanager
+
+#: Wall-time budget of one verdict (seconds). The dynamic method has no step cap, and at
+#: μ = 200 near Φ its integration to t_end = 1e4 ran for minutes (steps growing with the
+#: horizon: 1344, 2641, 5960 steps to t_end = 10, 100, 1000); a verdict over budget is
+#: recorded as not converged (status "time-budget") instead of stalling the study.
+VERDICT_BUDGET_S = {"full": 30.0, "quick": 10.0}
+
+
+class OverBudget(Exception):
+    """Raised by SIGALRM inside a block that exceeded its wall-time budget."""
+
+
+@contextmanager
+def time_budget(seconds: float | None):
+    """Raise :class:`OverBudget` in the block after ``seconds`` of wall time.
+
+    Main thread on Unix only (SIGALRM and setitimer); elsewhere, or with ``seconds``
+    None, the block runs unbounded. The previous SIGALRM handler is restored after.
+    """
+    if (seconds is None or not hasattr(signal, "setitimer")
+            or threading.current_thread() is not threading.main_thread()):
+        yield
+        return
+
+    def _alarm(signum, frame):
+        raise OverBudget()
+
+    previous = signal.signal(signal.SIGALRM, _alarm)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0.0)
+        signal.signal(signal.SIGALRM, previous)
