@@ -33,7 +33,9 @@ MAX_LOG_TICKS = 6
 #: The naive τ verdict of the baseline, where it is wrong: a ring round the point, in a
 #: colour no outcome uses, so it cannot be taken for the outcome "wrong".
 NAIVE_COLOUR = "#7b3294"
-#: Colour of each outcome on the stability map.
+#: Colour of each outcome on the stability map. The keys are the words of
+#: stzgran.studies.bench.vocabulary.Outcome, in its order (plotting ranks below studies and
+#: cannot import it; tests/test_bench.py keeps the two equal).
 OUTCOME_COLOURS = {"correct": "#b9dfb0", "wrong": "#d7191c", "undecided": "#fdae61",
                    "not-converged": "#2c7bb6", "blow-up": "#000000", "refused": "#9e9ac8"}
 #: Marker of each outcome (the failures stand out by shape as well as colour).
@@ -90,7 +92,8 @@ def work_precision_text(summary, params, file="work_precision.png") -> FigureTex
                 if not (isinstance(v["ratio"], float) and math.isfinite(v["ratio"]))]
         parts.append(f"At θ = {entry['theta_deg']:.4g}° the baseline reaches "
                      f"{entry['baseline_error']:.2g} in {entry['baseline_time_s']:.3g} s; "
-                     "speed-up (baseline time / method time) at that error: " + (", ".join(faster) or "none")
+                     "speed-up (baseline time / method time) at that error: "
+                     + (", ".join(faster) or "none")
                      + (f" ({', '.join(none)}: never that accurate)" if none else ""))
     title = (f"Work-precision of the H_stop methods and the profile solver: γ = "
              f"{params.gamma:g}, μ = {params.mu:g}, ℓ = {params.ell:g}")
@@ -178,8 +181,15 @@ def plot_stability(rows, methods, *, text: FigureText):
 
     Top row: one panel per method, θ against H/H_stop (log), a marker per point coloured
     and shaped by its outcome (correct, wrong, undecided, not converged, blow-up,
-    refused), on categorical axes; θ < Φ probes in their own column and row. Bottom row: the extreme parameter
-    sets, one line per set, one cell per (θ, H) point.
+    refused), on categorical axes; θ < Φ probes in their own column and row. Bottom row:
+    the extreme parameter sets, one line per set, one cell per (θ, H) point.
+
+    Parameters
+    ----------
+    rows : list of dict
+        Rows of ``stability.csv``.
+    methods : sequence of str
+        The verdict methods, in panel order (those without rows are left out).
 
     Returns
     -------
