@@ -40,13 +40,45 @@ def same_to_digits(quoted_text, value):
 
 # ------------------------------------------------------------------ closed forms
 
-def test_readme_coulomb_angle_and_thresholds():
-    (phi,) = quoted(r"The paper's parameters give \*\*Φ = ([\d.]+)°\*\*", README, 1)
+@pytest.mark.parametrize("name", ["README.md", "model.md"])
+def test_coulomb_angle_and_thresholds(name):
+    text = README if name == "README.md" else DOCS[name]
+    (phi,) = quoted(r"parameters give \*\*Φ = ([\d.]+)°\*\*", text, 1)
     assert same_to_digits(phi, coulomb_angle(P))
-    pairs = quoted(r"H_stop\((\d+)°\) = ([\d.]+)", README)
+    pairs = quoted(r"H_stop\((\d+)°\) = ([\d.]+)", text)
     assert len(pairs) == 3
     for theta, value in pairs:
         assert same_to_digits(value, float(hstop_exact(float(theta), P))), theta
+
+
+#: The README says what stzgran is and where the details are; the details live in docs/.
+README_MAX_CHARS = 10_000
+
+
+def test_readme_is_short():
+    assert len(README) <= README_MAX_CHARS, len(README)
+
+
+def test_readme_keeps_the_two_first_commands():
+    """The install-and-run commands are a contract: exactly these two."""
+    assert "pip install -e . && stzgran hstop --theta-range 18:32:0.5" in README
+    assert "pip install -e '.[test]' && pytest" in README
+
+
+def test_every_linked_doc_exists():
+    for name, text in [("README.md", README), *DOCS.items()]:
+        base = ROOT if name == "README.md" else ROOT / "docs"
+        for target in re.findall(r"\]\(([^()#:\s]+\.(?:md|png|csv|toml))(?:#[^)]*)?\)",
+                                 text):
+            assert (base / target).exists(), (name, target)
+
+
+def test_no_doc_names_an_old_path():
+    old = (r"stzgran/numerics|stzgran\.numerics|numerics\.|stzgran/physics\.py|"
+           r"stzgran\.physics|\bphysics\.[a-z_]|stzgran/peers\.py|stzgran\.peers|"
+           r"io/plotting_|stzgran\.io\.plotting")
+    for name, text in [("README.md", README), *DOCS.items()]:
+        assert not re.search(old, text), (name, re.search(old, text).group(0))
 
 
 def test_near_coulomb_asymptote_constants():
@@ -85,9 +117,10 @@ def test_hstop_docs_list_the_cli_methods_and_defaults():
     (t_end,) = quoted(r"`--t-end` \(horizon of the dynamic method, model time units, "
                       r"default\s+([\de.+]+)\)", DOCS["hstop.md"], 1)
     assert float(t_end) == DEFAULT_T_END
-    # The README's defaults line.
+    # The defaults line of docs/bench.md's speed-and-accuracy summary (moved there from
+    # the README).
     (line,) = quoted(r"defaults: linear N = (\d+), nonlinear\s+N = (\d+), rtol [\de.-]+; "
-                     r"dynamic N = (\d+), t_end = 1e(\d)", README, 1)
+                     r"dynamic N = (\d+), t_end = 1e(\d)", DOCS["bench.md"], 1)
     assert tuple(int(v) for v in line[:3]) == (DEFAULT_N["linear"], DEFAULT_N["nonlinear"],
                                                  DEFAULT_N["dynamic"])
     assert 10.0 ** int(line[3]) == DEFAULT_T_END
@@ -197,6 +230,24 @@ def _printed(args, tmp_path):
     result = CliRunner().invoke(main, [*args, "--out", str(tmp_path)])
     assert result.exit_code == 0, result.output
     return [ln for ln in result.output.splitlines() if not ln.startswith("wrote ")]
+
+
+def test_shear_docs_pasted_output_is_what_the_command_prints(tmp_path):
+    doc = _block_after(DOCS["shear.md"], "```console\n$ stzgran shear --theta 20 --theta 24")
+    assert doc == _printed(["shear", "--theta", "20", "--theta", "24"], tmp_path)
+
+
+def test_api_walkthrough_runs_as_shown():
+    """Every ``python`` block of docs/api.md, in order, as one doctest."""
+    import doctest
+
+    blocks = re.findall(r"```python\n(.*?)```", DOCS["api.md"], re.S)
+    assert len(blocks) >= 8
+    test = doctest.DocTestParser().get_doctest("\n".join(blocks), {}, "docs/api.md",
+                                               "docs/api.md", 0)
+    runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS)
+    runner.run(test)
+    assert runner.failures == 0 and runner.tries >= 30
 
 
 def test_profile_docs_pasted_output_is_what_the_command_prints(tmp_path):
