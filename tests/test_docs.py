@@ -237,6 +237,22 @@ def test_shear_docs_pasted_output_is_what_the_command_prints(tmp_path):
     assert doc == _printed(["shear", "--theta", "20", "--theta", "24"], tmp_path)
 
 
+def test_readme_python_example_runs_and_its_comments_hold():
+    (block,) = re.findall(r"```python\n(.*?)```", README, re.S)
+    names = {}
+    exec(compile(block, "README.md", "exec"), names)  # noqa: S102 (our own README)
+    assert names["p"].status == "converged"
+    for line in block.splitlines():  # "# 17.7945 (degrees)", "# ≈ [3.089, …]", "# \"jammed\""
+        code, _, comment = line.partition("#")
+        numbers = re.findall(r"\d+\.\d+", comment)
+        if code.startswith(("coulomb_angle", "hstop([")) and numbers:
+            values = eval(code, names)  # noqa: S307
+            for text, value in zip(numbers, [values] if code.startswith("c") else values):
+                assert same_to_digits(text, float(value)), (line, value)
+        if '"jammed"' in comment:
+            assert eval(code, names) == "jammed"  # noqa: S307
+
+
 def test_api_walkthrough_runs_as_shown():
     """Every ``python`` block of docs/api.md, in order, as one doctest."""
     import doctest
