@@ -1,22 +1,12 @@
-"""The Python API of stzgran: six names over the machinery the commands use.
+"""The Python API of stzgran: ``Parameters``, ``coulomb_angle``, ``hstop``, ``profile``,
+``evolve`` and ``fit``, thin wrappers over the machinery the commands use.
 
-``from stzgran import Parameters, coulomb_angle, hstop, profile, evolve, fit`` gives
-
-- :data:`Parameters`, the model's parameter set (the paper's values by default);
-- :func:`coulomb_angle`, the yield angle Φ of the shear cell (degrees);
-- :func:`hstop`, the jamming height H_stop(θ) by any of the command's methods;
-- :func:`profile`, a steady depth profile with a controlled relative error;
-- :func:`evolve`, the time-dependent layer and its flows/jams verdict;
-- :func:`fit`, the threshold fitted to an H_stop(θ) table in Φ, ℓ and μ.
-
-Each function is a thin wrapper: it fills in the paper's parameters when none are given,
-checks its input as the command line does (an :class:`stzgran.errors.InputError` for
-input that cannot be used) and calls the same solver the command calls, so the numbers
-are the commands' numbers. Units: ρg = 1, angles in degrees, lengths in the unit of ℓ
-(bead diameters d by default), model time units for t.
-
-This module is loaded on first use of one of its names (``stzgran.__getattr__``), so
-``import stzgran`` alone stays free of numpy, scipy, pandas and matplotlib.
+Each function fills in the paper's parameters when none are given, checks its input as
+the command line does (an :class:`stzgran.errors.InputError` for input that cannot be
+used) and calls the same solver the command calls, so the numbers are the commands'
+numbers. Units: ρg = 1, angles in degrees, lengths in the unit of ℓ (bead diameters d by
+default), model time units for t. Loaded on first use of one of its names
+(``stzgran.__getattr__``), so ``import stzgran`` alone stays free of the numpy stack.
 """
 
 from __future__ import annotations
@@ -371,10 +361,10 @@ def _table(table, theta_col: str | None, hstop_col: str | None):
         return table
     if hasattr(table, "columns"):  # a pandas DataFrame
         where = "the DataFrame"
-        for col in (theta_col, hstop_col):
-            if col not in table.columns:
-                raise InputError(f"{where} has no column {col!r}; it has "
-                                 f"{', '.join(map(str, table.columns))}")
+        missing = [col for col in (theta_col, hstop_col) if col not in table.columns]
+        if missing:
+            raise InputError(f"{where} has no column {missing[0]!r}; it has "
+                             f"{', '.join(map(str, table.columns))}")
         theta = data.numeric_column(table, theta_col, where)
         values = data.numeric_column(table, hstop_col, where)
         data.check_angles(theta, where)
