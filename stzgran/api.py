@@ -259,7 +259,8 @@ class Evolution:
     surface_velocity : float
         u(H) at ``t_end``.
     status : str
-        The integrator's status (``"ok"`` or its failure).
+        The integrator's status (a failed integration raises
+        :class:`stzgran.errors.SolverError` instead of returning).
     result : EvolveResult
         Everything the integrator returned (:class:`stzgran.solvers.dynamics.
         EvolveResult`), evidence and solver statistics included.
@@ -318,12 +319,19 @@ def evolve(theta_deg: float, H: float, t_end: float, params=None, *, init: str =
     -------
     Evolution
 
+    Raises
+    ------
+    InputError
+        Input the command would refuse (e.g. ``init="uniform"`` at θ ≤ Φ).
+    SolverError
+        If the integrator stops before ``t_end``.
+
     Examples
     --------
     >>> from stzgran import evolve
     >>> run = evolve(24.0, 3.0, 1e3, N=64)
-    >>> run.verdict, run.status
-    ('flowing', 'ok')
+    >>> run.verdict
+    'flowing'
     >>> round(run.surface_velocity, 4)
     0.1406
     """

@@ -120,5 +120,5 @@ def test_evolve_jams_below_hstop():
     from stzgran import evolve
 
     run = evolve(24.0, 1.5, 1e4, N=64)
-    assert run.verdict == "jammed" and run.status == "ok"
+    assert run.verdict == "jammed"
     assert run.t[0] == 0.0 and run.t[-1] == pytest.approx(1e4)
