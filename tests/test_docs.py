@@ -184,9 +184,11 @@ def test_fit_numbers_quoted_in_prose(fit_output):
     rms = re.search(r"misfit: RMS ln\(H_model/H_data\) ([\d.]+)", fit_output).group(1)
     pattern = (r"(?s)Φ = ([\d.]+) ± ([\d.]+)°, ℓ = ([\d.]+) ± ([\d.]+) d.*?"
                r"\(μ ≤ ([\d.]+)\), RMS of ln\(H_model/H_data\) (\d+\.\d+)")
-    (q,) = quoted(pattern, README, 1)
-    for doc_value, printed in zip(q, (phi, phi_err, ell, ell_err, mu_hi, rms)):
-        assert same_to_digits(doc_value, float(printed)), (doc_value, printed)
+    # The README's line, and the same line in docs/fit.md's "At a glance".
+    for text in (README, DOCS["fit.md"][:DOCS["fit.md"].index("### What is fitted")]):
+        (q,) = quoted(pattern, text, 1)
+        for doc_value, printed in zip(q, (phi, phi_err, ell, ell_err, mu_hi, rms)):
+            assert same_to_digits(doc_value, float(printed)), (doc_value, printed)
     (q,) = quoted(r"same optimum is Φ = ([\d.]+) ± ([\d.]+)°,\s+ℓ = ([\d.]+) ± ([\d.]+) d",
                   DOCS["fit.md"], 1)
     for doc_value, printed in zip(q, (phi, phi_err, ell, ell_err)):
