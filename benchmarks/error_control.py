@@ -106,7 +106,7 @@ def main():
                 pairs += ok.size
                 covered += int(ok.sum())
                 worst_cover = max(worst_cover, float(np.max(actual / est)))
-                met += ctl.met
+                met += ctl.ok
                 k = int(np.argmax(actual))
                 fixed = ""
                 ratio_cost = ""

@@ -34,6 +34,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from stzgran.solvers import steady  # noqa: E402
+from stzgran.solvers.steady import local_model  # noqa: E402
 from stzgran.parameters import STZParameters  # noqa: E402
 from stzgran.model.stz import hstop_exact  # noqa: E402
 from stzgran.solvers.reference import reference_profile  # noqa: E402
@@ -88,7 +89,7 @@ def default_command(params):
     def four():
         return [controlled_profile(THETA, H, params, DEFAULT_RTOL) for H in DEFAULT_HEIGHTS]
 
-    steady._deviation_constant.cache_clear()
+    local_model._deviation_constant.cache_clear()
     t0 = time.perf_counter()
     four()
     cold = time.perf_counter() - t0

@@ -141,7 +141,7 @@ def coverage():
             for ratio in RATIOS:
                 res, dt = timed(reference_profile, theta, ratio * hs, params, digits=DIGITS)
                 n += 1
-                ok += res.converged
+                ok += res.ok
                 est.append(max(res.error_estimate.values()))
                 times.append(dt)
                 other = reference_profile(theta, ratio * hs, params, digits=15,

@@ -12,6 +12,7 @@ import pytest
 
 from stzgran.errors import InputError
 from stzgran.solvers import steady
+from stzgran.solvers.steady import system as newton_system
 from stzgran.discretisation.mesh import make_mesh
 from stzgran.solvers.steady.local_model import local_model_deviation_estimate
 from stzgran.solvers.steady.adaptive import check_rtol, controlled_profile
@@ -25,7 +26,7 @@ EXTREME = STZParameters(gamma=50.0, mu=0.2, ell=0.1)
 
 def reference(theta, H, params):
     r = reference_profile(theta, H, params)
-    assert r.converged
+    assert r.ok
     return np.array([r.u_surface, r.T_base, r.Delta_base])
 
 
@@ -42,7 +43,7 @@ def test_estimate_covers_the_actual_error(theta, ratio, params, rtol):
     p = ctl.profile
     actual = np.abs(np.array([p.u[-1], p.T[0], p.Delta[0]]) / reference(theta, H, params) - 1)
     est = np.array([ctl.estimate[k] for k in ("u_surface", "T_base", "Delta_base")])
-    assert p.status == "converged" and ctl.met
+    assert p.status == "converged" and ctl.ok
     assert np.all(actual <= est), (actual, est)
     # Not wildly pessimistic either (measured: estimate/actual 10 … 300).
     assert np.all(est <= 3e3 * np.maximum(actual, 1e-13)), (actual, est)
@@ -52,7 +53,7 @@ def test_estimate_covers_the_actual_error(theta, ratio, params, rtol):
 def test_threshold_matched_scheme_has_the_exact_threshold():
     hs = hstop_exact(24.0, P)
     for N in (50, 400):
-        system = steady._system_for(24.0, make_mesh("composite", hs, N, ell=P.ell), P,
+        system = newton_system._system_for(24.0, make_mesh("composite", hs, N, ell=P.ell), P,
                                     match_threshold=True)
         kappa_h = steady.discrete_threshold_eigenvalue(system.op, system.free)
         assert system.gain * kappa_h == pytest.approx(1.0, abs=1e-13)
@@ -63,7 +64,7 @@ def test_threshold_matched_scheme_has_the_exact_threshold():
 def test_near_threshold_misses_rtol_honestly_under_a_small_cap():
     hs = hstop_exact(24.0, P)
     ctl = controlled_profile(24.0, (1 + 1e-7) * hs, P, 1e-6, max_N=256, N_start=32)
-    assert ctl.profile.status == "tolerance-not-met" and not ctl.met
+    assert ctl.profile.status == "tolerance-not-met" and not ctl.ok
     assert ctl.solved == [32, 64, 128, 256]
     assert max(ctl.estimate.values()) > 1e-6
     assert "> rtol" in ctl.profile.message

@@ -75,7 +75,7 @@ def test_amplitude_vanishes_at_the_exact_threshold_with_the_perturbative_slope(t
     d, q = [], []
     for eps in (1e-6, 2e-6, 3e-6):
         res = reference_profile(theta, hs * (1 + eps), params)
-        assert res.converged
+        assert res.ok
         d.append(res.defect)
         q.append(res.b / res.defect)
     extrap = sum(q[i] * math.prod(d[j] / (d[j] - d[i]) for j in range(3) if j != i)
@@ -162,7 +162,7 @@ def test_every_case_of_the_grid_reaches_twelve_digits_within_its_estimate(params
         for ratio in ratios:
             H = H_at(theta, ratio, params)
             res = reference_profile(theta, H, params)
-            assert res.converged, (theta, ratio, res.error_estimate)
+            assert res.ok, (theta, ratio, res.error_estimate)
             other = reference_profile(theta, H, params, digits=15, ladder=OTHER_LADDER)
             for k in KEYS:
                 diff = abs(getattr(res, k) / getattr(other, k) - 1.0)

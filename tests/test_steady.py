@@ -10,7 +10,7 @@ import pytest
 from scipy.optimize import brentq
 
 from stzgran.errors import InputError
-from stzgran.solvers import steady
+from stzgran.solvers.steady import starts, system as newton_system
 from stzgran.discretisation.kernel import KernelOperator
 from stzgran.discretisation.mesh import composite_mesh, make_mesh
 from stzgran.solvers.steady import (
@@ -71,7 +71,7 @@ def test_positive_cubic_root_is_the_unique_positive_root():
     quad = np.concatenate([rng.uniform(-5, 5, 200), [0.0, np.inf]])
     cubic = rng.uniform(0.01, 10, quad.size)
     rhs = rng.uniform(0.01, 10, quad.size)
-    w = steady._positive_cubic_root(quad, cubic, rhs)
+    w = starts._positive_cubic_root(quad, cubic, rhs)
     for q, c, r, root in zip(quad[:-1], cubic[:-1], rhs[:-1], w[:-1]):
         roots = np.roots([c, q, 0.0, -r])
         positive = roots[(abs(roots.imag) < 1e-9) & (roots.real > 0)].real
@@ -82,10 +82,10 @@ def test_positive_cubic_root_is_the_unique_positive_root():
 
 def test_banded_jacobian_matches_finite_differences():
     mesh = composite_mesh(5.0, 8, P.ell)
-    system = steady._system_for(THETA, mesh, P)
-    x = steady._local_guess(system, 1)
+    system = newton_system._system_for(THETA, mesh, P)
+    x = starts._local_guess(system, 1)
     x = x * (1 + 0.05 * np.random.default_rng(1).random(x.size))
-    lo, up = steady._BAND
+    lo, up = newton_system._BAND
     ab = system.jacobian(x)
     n = x.size
     J = np.zeros((n, n))
@@ -228,7 +228,7 @@ def test_root_of_b_converges_to_exact_hstop(kind, order):
 def test_b_has_a_simple_root_and_first_order_perturbation_matches():
     eps = np.array([-1e-3, -1e-4, 1e-4, 1e-3, 2e-3])
     results = [steady_amplitude(THETA, HSTOP * (1 + e), P, 1600) for e in eps]
-    assert all(r.converged for r in results)
+    assert all(r.ok for r in results)
     b = np.array([r.b for r in results])
     assert np.all(np.sign(b) == np.sign(eps))
     # Simple root: b/ε is finite, non-zero and nearly constant (measured 0.1610 … 0.1626).
@@ -237,7 +237,7 @@ def test_b_has_a_simple_root_and_first_order_perturbation_matches():
     # The perturbation estimate used as Newton's start is exact to first order.
     for e in (1e-4, -1e-4):
         mesh = composite_mesh(HSTOP * (1 + e), 1600, P.ell)
-        x0 = steady._threshold_guess(steady._system_for(THETA, mesh, P), 0)
+        x0 = starts._threshold_guess(newton_system._system_for(THETA, mesh, P), 0)
         exact = steady_amplitude(THETA, mesh.H, P, mesh=mesh).b
         assert x0[1] == pytest.approx(exact, rel=0.01)
 
@@ -270,7 +270,7 @@ def test_near_hstop_flows_without_false_verdicts():
     assert np.all(np.isnan(below.Delta))
     # The amplitude problem itself converges below H_stop, to b < 0 (not to "small").
     amp = steady_amplitude(THETA, 0.999 * HSTOP, P, 1000)
-    assert amp.converged and amp.b < 0
+    assert amp.ok and amp.b < 0
 
 
 def test_mesh_too_coarse_for_the_threshold_is_reported_not_guessed():
@@ -278,7 +278,7 @@ def test_mesh_too_coarse_for_the_threshold_is_reported_not_guessed():
     # 1e-5 above H_stop has b < 0 there: neither a false flow nor a false jam.
     prof = steady_profile(THETA, HSTOP * (1 + 1e-5), P, 100)
     assert prof.status == "unresolved-threshold" and "increase N" in prof.message
-    assert not prof.converged
+    assert not prof.ok
 
 
 def test_coulomb_angle_and_below_jam_at_every_height():
@@ -304,7 +304,7 @@ def test_other_angles_converge_across_heights(theta):
     hs = hstop_exact(theta, P)
     for f in (0.9, 1.01, 2.0, 100.0):
         amp = steady_amplitude(theta, f * hs, P, 300)
-        assert amp.converged and (amp.b > 0) == (f > 1)
+        assert amp.ok and (amp.b > 0) == (f > 1)
 
 
 # ------------------------------------------------------------------ baselines

@@ -31,6 +31,7 @@ import numpy as np
 
 from stzgran.errors import InputError
 from stzgran.parameters import STZParameters
+from stzgran.status import Status
 from stzgran.solvers.reference.model import (
     _eigenfunction, _local_relations, _Problem, _problem, _rate_coefficient,
 )
@@ -230,8 +231,8 @@ class ReferenceResult:
         "newton_iterations", "newton_residual"}``. A rung whose Newton residual exceeds
         _RESIDUAL_TOL ends the ladder with infinite estimates.
     digits : int
-        Digits asked for; ``status`` is ``"converged"`` when every estimate ≤ 10^−digits,
-        ``"tolerance-not-met"`` otherwise.
+        Digits asked for; ``status`` is :attr:`Status.CONVERGED` when every estimate ≤ 10^−digits,
+        :attr:`Status.TOLERANCE_NOT_MET` otherwise (``ok`` False).
     b : float
         Amplitude variable b = a^{2/3}, a the scale of ε̇ = a φ with ∫ e1 φ = ∫ e1².
     defect : float
@@ -256,8 +257,9 @@ class ReferenceResult:
     _level: _Level = field(default=None, repr=False, compare=False)
 
     @property
-    def converged(self) -> bool:
-        return self.status == "converged"
+    def ok(self) -> bool:
+        """Every estimate met the digits asked for."""
+        return self.status == Status.CONVERGED
 
     def fields(self, y) -> dict:
         """Profiles at heights y (array_like, shape (n,), 0 ≤ y ≤ H).
@@ -352,7 +354,7 @@ def reference_profile(theta_deg, H, params: STZParameters, *, digits: int = 12,
         previous = level
         if len(values) >= 2 and max(estimate.values()) <= target:
             break
-    status = "converged" if max(estimate.values()) <= target else "tolerance-not-met"
+    status = Status.CONVERGED if max(estimate.values()) <= target else Status.TOLERANCE_NOT_MET
     return ReferenceResult(prob.theta_deg, H, prob.hstop, values[-1]["u_surface"],
                            values[-1]["T_base"], values[-1]["Delta_base"], estimate,
                            tuple(rungs), int(digits), status, previous.b, prob.defect,

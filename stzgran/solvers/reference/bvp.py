@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from stzgran.parameters import STZParameters
+from stzgran.status import Status
 from stzgran.errors import InputError
 from stzgran.model.stz import hstop_exact, linear_gain, stress_ratio
 from stzgran.solvers.reference.model import _cubic_root, _problem, _Problem
@@ -178,7 +179,7 @@ def bvp_reference(theta_deg, H, params: STZParameters, *, tolerances=BVP_TOLERAN
         return BVPResult(math.nan, math.nan, math.nan, {}, "failed", nodes, message)
     last, prev = values[-1], values[-2]
     est = {k: max(_SAFETY * abs(last[k] - prev[k]) / abs(last[k]), _FLOOR) for k in _KEYS}
-    return BVPResult(last["u_surface"], last["T_base"], last["Delta_base"], est, "converged",
+    return BVPResult(last["u_surface"], last["T_base"], last["Delta_base"], est, Status.CONVERGED,
                      nodes, f"tol {last['tol']:g} reached; " + message, tuple(values))
 
 

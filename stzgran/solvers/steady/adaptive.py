@@ -47,19 +47,23 @@ The profiles are reported on the nodes of the coarsest level of the chosen windo
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from stzgran.discretisation.mesh import BASE_LAYER_ELLS, composite_mesh
 from stzgran.errors import InputError
-from stzgran.discretisation.mesh import composite_mesh
-from stzgran.solvers.steady import (
-    MAX_NEWTON_ITER, SteadyProfile, _profile_from_amplitude, boundary_layer_length,
-    check_height_over_ell, steady_amplitude,
-    steady_profile,
+from stzgran.model.stz import (
+    hstop_exact, kernel_principal_eigenvalue, linear_gain, stress_ratio,
 )
 from stzgran.parameters import STZParameters
-from stzgran.model.stz import hstop_exact
+from stzgran.solvers.steady.amplitude import steady_amplitude
+from stzgran.solvers.steady.inputs import check_height_over_ell
+from stzgran.solvers.steady.local_model import boundary_layer_length
+from stzgran.solvers.steady.profile import _profile_from_amplitude, steady_profile
+from stzgran.solvers.steady.results import SteadyProfile
+from stzgran.solvers.steady.system import MAX_NEWTON_ITER
+from stzgran.status import Status
 
 #: Smallest rtol accepted: below ~1e-12 the answers are at double precision's rounding
 #: floor (amplified by the mesh's conditioning), so no estimate could certify them.
@@ -128,7 +132,7 @@ def check_max_n(max_N) -> int:
     return int(max_N)
 
 
-@dataclass
+@dataclass(frozen=True)
 class ControlledProfile:
     """An extrapolated profile and its estimate.
 
@@ -136,7 +140,8 @@ class ControlledProfile:
     ----------
     profile : SteadyProfile
         The extrapolated profile on the nodes of the window's coarsest level (``status``
-        ``"converged"``, ``"tolerance-not-met"``, ``"jammed"`` or a solver failure).
+        :attr:`Status.CONVERGED`, :attr:`Status.TOLERANCE_NOT_MET`, :attr:`Verdict.JAMMED`,
+        :attr:`Status.UNRESOLVED_THRESHOLD` or a solver failure).
     rtol : float
     estimate : dict
         Relative error estimates of ``u_surface``, ``T_base``, ``Delta_base`` and
@@ -163,8 +168,9 @@ class ControlledProfile:
     solved: list = field(default_factory=list)
 
     @property
-    def met(self) -> bool:
-        return self.profile.status == "converged" and bool(self.estimate)
+    def ok(self) -> bool:
+        """Every controlled estimate met rtol (a jammed layer has no estimate: False)."""
+        return self.profile.status == Status.CONVERGED and bool(self.estimate)
 
 
 def _scalars(prof: SteadyProfile) -> np.ndarray:
@@ -179,8 +185,6 @@ def _base_layer(theta_deg, params) -> float:
     parameters), which a refinement of width 2ℓ leaves to the bulk spacing ~2H/N (measured
     at 18°, H = 1.8e5: u(H) off by 8e-8 while successive extrapolations agreed to 5e-9).
     """
-    from stzgran.discretisation.mesh import BASE_LAYER_ELLS
-
     lbl = boundary_layer_length(theta_deg, params)
     return max(BASE_LAYER_ELLS * params.ell, BASE_LAYER_BLS * lbl if math.isfinite(lbl) else 0.0)
 
@@ -189,7 +193,7 @@ def _level(theta_deg, H, params, N, initial, max_iter):
     mesh = composite_mesh(H, N, params.ell, base_layer=_base_layer(theta_deg, params))
     amp = steady_amplitude(theta_deg, H, params, mesh=mesh, tol=LEVEL_NEWTON_TOL,
                            max_iter=max_iter, initial=initial, match_threshold=True)
-    if not amp.converged and initial is not None:
+    if not amp.ok and initial is not None:
         amp = steady_amplitude(theta_deg, H, params, mesh=mesh, tol=LEVEL_NEWTON_TOL,
                                max_iter=max_iter, match_threshold=True)
     return amp
@@ -203,8 +207,6 @@ def _defect_floor(theta_deg, H, params) -> float:
     (measured at 1 + 1e-6 H_stop, 20°, γ = 5, μ = 2, ℓ = 2: 1.6e-9 against the reference
     while the levels agreed to 1e-11).
     """
-    from stzgran.model.stz import kernel_principal_eigenvalue, linear_gain, stress_ratio
-
     defect = float(linear_gain(stress_ratio(theta_deg), params)) \
         * kernel_principal_eigenvalue(H, params.ell) - 1.0
     return 1.5 * DEFECT_ROUNDING / defect if defect > 0 else math.inf
@@ -339,9 +341,10 @@ def controlled_profile(theta_deg, H, params: STZParameters, rtol: float = DEFAUL
     Returns
     -------
     ControlledProfile
-        ``profile.status`` is ``"converged"`` when every estimate is ≤ rtol,
-        ``"tolerance-not-met"`` when the cap was reached first (the best values and their
-        estimates are kept), ``"jammed"`` for H ≤ H_stop, or a solver failure.
+        ``profile.status`` is :attr:`Status.CONVERGED` when every estimate is ≤ rtol,
+        :attr:`Status.TOLERANCE_NOT_MET` when the cap was reached first (the best values
+        and their estimates are kept), :attr:`Verdict.JAMMED` for H ≤ H_stop, or a solver
+        failure.
     """
     rtol = check_rtol(rtol)
     max_N = check_max_n(max_N)
@@ -359,10 +362,11 @@ def controlled_profile(theta_deg, H, params: STZParameters, rtol: float = DEFAUL
         amp = _level(theta_deg, H, params, N, amps[-1] if amps else None, max_iter)
         amps.append(amp)
         cost += N
-        if not (amp.converged and amp.b > 0):
-            prof = steady_profile(theta_deg, H, params, N, mesh=amp.mesh, match_threshold=True)
-            prof.status = amp.status if not amp.converged else "unresolved-threshold"
-            prof.message = f"level N = {N}: {amp.message}"
+        if not (amp.ok and amp.b > 0):
+            prof = replace(
+                steady_profile(theta_deg, H, params, N, mesh=amp.mesh, match_threshold=True),
+                status=amp.status if not amp.ok else Status.UNRESOLVED_THRESHOLD,
+                message=f"level N = {N}: {amp.message}")
             return ControlledProfile(prof, rtol, {}, [N], len(amps), cost, "",
                                      [a.N for a in amps])
         profs.append(_profile_from_amplitude(amp, params, hstop))
@@ -388,16 +392,16 @@ def controlled_profile(theta_deg, H, params: STZParameters, rtol: float = DEFAUL
     value, est, window, scheme = best
     estimate = {name: float(v) for name, v in zip(CONTROLLED, est)}
     base = next(p for p in profs if p.N == window[0])
-    scalars, fields = value
-    for name, values in fields.items():
-        setattr(base, name, values)
+    _, fields = value
     # Nodal extrapolation of u leaves u(0) = 0 exact; the scalars are the same numbers.
     met = all(estimate[name] <= rtol for name in control)
-    base.status = "converged" if met else "tolerance-not-met"
     shown = ", ".join(f"{k} {v:.2g}" for k, v in estimate.items())
     levels = "/".join(str(n) for n in window)
-    base.message = (f"{scheme} extrapolation on N = {levels}: estimated relative errors "
-                    f"{shown} ({'≤' if met else '>'} rtol {rtol:g}){stopped}")
-    base.iterations = sum(a.iterations for a in amps)
+    base = replace(
+        base, **fields,
+        status=Status.CONVERGED if met else Status.TOLERANCE_NOT_MET,
+        message=(f"{scheme} extrapolation on N = {levels}: estimated relative errors "
+                 f"{shown} ({'≤' if met else '>'} rtol {rtol:g}){stopped}"),
+        iterations=sum(a.iterations for a in amps))
     return ControlledProfile(base, rtol, estimate, window, len(amps), cost, scheme,
                              [a.N for a in amps])
