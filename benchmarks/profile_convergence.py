@@ -21,6 +21,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from stzgran.status import Status  # noqa: E402
 from stzgran.solvers.steady import steady_profile  # noqa: E402
 from stzgran.parameters import STZParameters  # noqa: E402
 from stzgran.model.stz import hstop_exact  # noqa: E402
@@ -42,7 +43,7 @@ def observables(theta, H, params, N, kind):
     matched = kind == "matched"
     prof = steady_profile(theta, H, params, N, mesh_kind="composite" if matched else kind,
                           tol=NEWTON_TOL, match_threshold=matched)
-    if prof.status != "converged":  # e.g. the discrete threshold still above H: no value
+    if prof.status != Status.CONVERGED:  # e.g. the discrete threshold still above H: no value
         return np.full(3, np.nan)
     return np.array([prof.u[-1], prof.T[0], prof.Delta[0]])
 

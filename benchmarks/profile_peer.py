@@ -32,6 +32,7 @@ import numpy as np  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from stzgran.status import Status  # noqa: E402
 from stzgran.parameters import STZParameters  # noqa: E402
 
 from stzgran.solvers.peer import peer_profile  # noqa: E402
@@ -99,7 +100,7 @@ def work_precision(theta=THETA, heights=HEIGHTS, accuracies=ACCURACIES, params=N
             ladder = []
             for tol in TOLS:
                 values, info = solve(H, tol)
-                ok = info.profile.status == "converged" if name == "stzgran" else \
+                ok = info.profile.status == Status.CONVERGED if name == "stzgran" else \
                     info["status"] == 0
                 ladder.append((tol, _error(values, exact) if ok else math.inf, info))
             ladders[name] = ladder

@@ -33,6 +33,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from stzgran.status import Status  # noqa: E402
 from stzgran.solvers import steady  # noqa: E402
 from stzgran.solvers.steady import local_model  # noqa: E402
 from stzgran.parameters import STZParameters  # noqa: E402
@@ -72,7 +73,7 @@ def scaling(params):
     for N in SCALING_NS:
         runs = 9 if N <= 10000 else 5
         t, prof = best_time(lambda: steady.steady_profile(THETA, SCALING_H, params, N), runs)
-        assert prof.status == "converged", prof.message
+        assert prof.status == Status.CONVERGED, prof.message
         times.append(t)
         its = max(prof.iterations, 1)
         print(f"   {N:7d} {1e3 * t:10.2f} {prof.iterations:11d} {1e3 * t / its:13.2f}"
@@ -148,7 +149,7 @@ def baselines(params):
                 prof = solve(THETA, H, params, N, target * 1e-3)
                 t = time.perf_counter() - t0
                 err = abs(prof.u[-1] / ref - 1)
-                if prof.status == "converged" and err <= target:
+                if prof.status == Status.CONVERGED and err <= target:
                     t, prof = best_time(lambda: solve(THETA, H, params, N, target * 1e-3),
                                         3 if t < 1 else 1)
                     found = (N, t, err, prof.iterations)

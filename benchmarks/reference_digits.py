@@ -32,6 +32,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from stzgran.status import Status  # noqa: E402
 from stzgran.parameters import STZParameters  # noqa: E402
 from stzgran.model.stz import coulomb_angle, hstop_exact  # noqa: E402
 from stzgran.solvers.reference import reference_profile  # noqa: E402
@@ -87,7 +88,7 @@ def independence(cases):
         H = ratio * hstop_exact(theta, params)
         nys, tn = timed(reference_profile, theta, H, params, digits=DIGITS)
         bvp, tb = timed(bvp_reference, theta, H, params)
-        if bvp.status != "converged":
+        if bvp.status != Status.CONVERGED:
             print(f"| {name} | {theta:g} | {ratio:.10g} | solve_bvp: {bvp.message} |")
             agree_all = False
             continue

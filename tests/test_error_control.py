@@ -10,6 +10,7 @@ import math
 import numpy as np
 import pytest
 
+from stzgran.status import Status
 from stzgran.errors import InputError
 from stzgran.solvers import steady
 from stzgran.solvers.steady import system as newton_system
@@ -43,7 +44,7 @@ def test_estimate_covers_the_actual_error(theta, ratio, params, rtol):
     p = ctl.profile
     actual = np.abs(np.array([p.u[-1], p.T[0], p.Delta[0]]) / reference(theta, H, params) - 1)
     est = np.array([ctl.estimate[k] for k in ("u_surface", "T_base", "Delta_base")])
-    assert p.status == "converged" and ctl.ok
+    assert p.status == Status.CONVERGED and ctl.ok
     assert np.all(actual <= est), (actual, est)
     # Not wildly pessimistic either (measured: estimate/actual 10 … 300).
     assert np.all(est <= 3e3 * np.maximum(actual, 1e-13)), (actual, est)
@@ -64,7 +65,7 @@ def test_threshold_matched_scheme_has_the_exact_threshold():
 def test_near_threshold_misses_rtol_honestly_under_a_small_cap():
     hs = hstop_exact(24.0, P)
     ctl = controlled_profile(24.0, (1 + 1e-7) * hs, P, 1e-6, max_N=256, N_start=32)
-    assert ctl.profile.status == "tolerance-not-met" and not ctl.ok
+    assert ctl.profile.status == Status.TOLERANCE_NOT_MET and not ctl.ok
     assert ctl.solved == [32, 64, 128, 256]
     assert max(ctl.estimate.values()) > 1e-6
     assert "> rtol" in ctl.profile.message

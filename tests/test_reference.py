@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 
+from stzgran.status import Status
 from stzgran.errors import InputError
 from stzgran.parameters import STZParameters
 from stzgran.model.stz import hstop_exact, local_profile
@@ -30,7 +31,7 @@ def H_at(theta, ratio, params=PAPER):
 ])
 def test_twelve_digits_and_the_estimate_covers_an_independent_ladder(theta, ratio, params):
     res = reference_profile(theta, H_at(theta, ratio, params), params, digits=12)
-    assert res.status == "converged"
+    assert res.status == Status.CONVERGED
     assert max(res.error_estimate.values()) <= 1e-12
     other = reference_profile(theta, H_at(theta, ratio, params), params, digits=15,
                               ladder=OTHER_LADDER)
@@ -47,8 +48,8 @@ def test_coarse_ladder_estimate_covers_its_error_and_says_when_digits_are_missed
                                                                    (7, 0.35, 1.6)))
     rung5 = reference_profile(24.0, H, PAPER, digits=12, ladder=((5, 0.35, 1.6),))
     fine = reference_profile(24.0, H, PAPER, digits=12)
-    assert coarse.status == "tolerance-not-met"
-    assert rung5.status == "tolerance-not-met"        # one rung: no estimate, never met
+    assert coarse.status == Status.TOLERANCE_NOT_MET
+    assert rung5.status == Status.TOLERANCE_NOT_MET        # one rung: no estimate, never met
     for k in KEYS:
         actual = abs(getattr(coarse, k) / getattr(fine, k) - 1.0)
         error5 = abs(getattr(rung5, k) / getattr(fine, k) - 1.0)
@@ -60,7 +61,7 @@ def test_the_two_routes_agree_within_their_estimates():
     H = H_at(24.0, 2.0)
     nys = reference_profile(24.0, H, PAPER)
     bvp = bvp_reference(24.0, H, PAPER, tolerances=(1e-3, 1e-6, 1e-8, 1e-9))
-    assert bvp.status == "converged"
+    assert bvp.status == Status.CONVERGED
     assert max(bvp.error_estimate.values()) < 1e-10
     for k in KEYS:
         diff = abs(getattr(bvp, k) / getattr(nys, k) - 1.0)

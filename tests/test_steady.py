@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
+from stzgran.status import Status, Verdict
 from stzgran.errors import InputError
 from stzgran.solvers.steady import starts, system as newton_system
 from stzgran.discretisation.kernel import KernelOperator
@@ -111,7 +112,7 @@ def test_banded_jacobian_matches_finite_differences():
 @pytest.mark.parametrize("H", [1.001 * HSTOP, 2.0, 5.0, 40.0, 400.0])
 def test_profiles_satisfy_the_three_steady_equations(H):
     prof = steady_profile(THETA, H, P, 400)
-    assert prof.status == "converged" and prof.method == "nonlocal"
+    assert prof.status == Status.CONVERGED and prof.method == "nonlocal"
     sigma = (H - prof.y) * math.sin(math.radians(THETA))
     r_rate, r_bias, r_temp = steady_residuals(prof.Delta, prof.T, prof.strain_rate,
                                               prof.omega, sigma, stress_ratio(THETA), P)
@@ -262,11 +263,11 @@ def test_E0_and_alpha_scale_the_flow_but_do_not_move_the_threshold(E0, alpha):
 
 def test_near_hstop_flows_without_false_verdicts():
     above = steady_profile(THETA, 1.001 * HSTOP, P, 1000)
-    assert above.status == "converged" and above.b > 0
+    assert above.status == Status.CONVERGED and above.b > 0
     assert above.iterations <= 10  # measured 2: the threshold start is first-order exact
     assert 0 < above.u[-1] < 1e-4 * steady_profile(THETA, 5.0, P, 1000).u[-1]
     below = steady_profile(THETA, 0.999 * HSTOP, P, 1000)
-    assert below.status == "jammed" and np.all(below.strain_rate == 0) and np.all(below.T == 0)
+    assert below.status == Verdict.JAMMED and np.all(below.strain_rate == 0) and np.all(below.T == 0)
     assert np.all(np.isnan(below.Delta))
     # The amplitude problem itself converges below H_stop, to b < 0 (not to "small").
     amp = steady_amplitude(THETA, 0.999 * HSTOP, P, 1000)
@@ -277,7 +278,7 @@ def test_mesh_too_coarse_for_the_threshold_is_reported_not_guessed():
     # At N = 100 the discrete threshold is 1.3e-4 above H_stop (measured), so a layer
     # 1e-5 above H_stop has b < 0 there: neither a false flow nor a false jam.
     prof = steady_profile(THETA, HSTOP * (1 + 1e-5), P, 100)
-    assert prof.status == "unresolved-threshold" and "increase N" in prof.message
+    assert prof.status == Status.UNRESOLVED_THRESHOLD and "increase N" in prof.message
     assert not prof.ok
 
 
@@ -285,14 +286,14 @@ def test_coulomb_angle_and_below_jam_at_every_height():
     phi = coulomb_angle(P)
     for H in (0.1, 10.0, 1e4):
         prof = steady_profile(phi - 0.01, H, P, 50)
-        assert prof.status == "jammed" and math.isinf(prof.hstop)
+        assert prof.status == Verdict.JAMMED and math.isinf(prof.hstop)
 
 
 def test_near_coulomb_angle_converges_by_continuation():
     theta = 17.85  # 0.055° above Φ: the direct starts fail at H ≳ 5 H_stop (measured)
     hs = hstop_exact(theta, P)
     prof = steady_profile(theta, 5 * hs, P, 200)
-    assert prof.status == "converged" and "continuation" in prof.message
+    assert prof.status == Status.CONVERGED and "continuation" in prof.message
     sigma = (prof.H - prof.y) * math.sin(math.radians(theta))
     r_rate, _, _ = steady_residuals(prof.Delta, prof.T, prof.strain_rate, prof.omega, sigma,
                                     stress_ratio(theta), P)
@@ -314,17 +315,17 @@ def test_picard_agrees_with_newton_and_reports_its_failures():
     H = 10.0
     newton = steady_profile(THETA, H, P, 400, mesh_kind="uniform")
     fast = solve_picard(THETA, H, P, 400, kernel="fast", tol=1e-12)
-    assert fast.status == "converged" and fast.method == "picard-fast"
+    assert fast.status == Status.CONVERGED and fast.method == "picard-fast"
     np.testing.assert_allclose(fast.strain_rate, newton.strain_rate, rtol=1e-9, atol=1e-12)
     dense = solve_picard(THETA, H, P, 400, kernel="dense", tol=1e-12)
     # Exact-kernel quadrature vs P1 Galerkin kernel: same order, differ by ~h² (1e-5).
     assert dense.u[-1] == pytest.approx(newton.u[-1], rel=1e-4)
     # Near H_stop the contraction rate → 1: a cap is hit and said so.
     slow = solve_picard(THETA, 1.01 * HSTOP, P, 200, kernel="fast", max_iter=200)
-    assert slow.status == "max-iterations" and slow.iterations == 200
+    assert slow.status == Status.MAX_ITERATIONS and slow.iterations == 200
     # Below H_stop the amplitude decays: reported as "decayed", not as a decision.
     gone = solve_picard(THETA, 0.9 * HSTOP, P, 200, kernel="fast")
-    assert gone.status == "decayed"
+    assert gone.status == Status.DECAYED
 
 
 # ------------------------------------------------------------------ bad input
@@ -347,5 +348,5 @@ def test_local_model_matches_closed_form_and_still_jams_below_hstop():
     loc = local_profile(THETA, 20.0, prof.y, P)
     np.testing.assert_array_equal(prof.T, loc.T)
     assert prof.method == "local" and prof.iterations == 0
-    assert steady_profile(THETA, 0.5 * HSTOP, P, 100, model="local").status == "jammed"
+    assert steady_profile(THETA, 0.5 * HSTOP, P, 100, model="local").status == Verdict.JAMMED
     assert float(bagnold_coefficient(stress_ratio(THETA), P)) > 0

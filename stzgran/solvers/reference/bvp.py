@@ -158,7 +158,8 @@ def bvp_reference(theta_deg, H, params: STZParameters, *, tolerances=BVP_TOLERAN
 
     The runs stop at the first tolerance solve_bvp cannot meet; the relative estimate is
     _SAFETY times the change between the last two that did, never below _FLOOR. Status
-    ``"converged"``, or ``"failed"`` when fewer than two tolerances were met.
+    :attr:`Status.CONVERGED`, or :attr:`Status.NOT_CONVERGED` when fewer than two
+    tolerances were met.
     """
     prob = _problem(theta_deg, float(H), params)
     guess = _initial_guess(prob)
@@ -176,7 +177,7 @@ def bvp_reference(theta_deg, H, params: STZParameters, *, tolerances=BVP_TOLERAN
         values.append({"tol": tol, "u_surface": 2.0 * b ** 1.5 * H, "T_base": float(T0),
                        "Delta_base": float(phi0 / (prob.gamma * psi0))})
     if len(values) < 2:
-        return BVPResult(math.nan, math.nan, math.nan, {}, "failed", nodes, message)
+        return BVPResult(math.nan, math.nan, math.nan, {}, Status.NOT_CONVERGED, nodes, message)
     last, prev = values[-1], values[-2]
     est = {k: max(_SAFETY * abs(last[k] - prev[k]) / abs(last[k]), _FLOOR) for k in _KEYS}
     return BVPResult(last["u_surface"], last["T_base"], last["Delta_base"], est, Status.CONVERGED,
