@@ -31,10 +31,12 @@ MAX_PICARD_ITER = 20000
 PICARD_DECAY = 1e-8
 
 
-def _start_coefficient(bagnold: float, sinh_mz: float) -> float:
-    """The coefficient of Picard's start ε̇ = (g K)^{3/2}: the Bagnold K where it is
-    positive, else sinh(μζ) (at or below the Coulomb angle, an upper bound of the rate)."""
-    return bagnold if bagnold > 0 else sinh_mz
+def _start_coefficient(theta_deg: float, params: STZParameters) -> float:
+    """The coefficient K of Picard's start ε̇ = (g K)^{3/2}: the model's Bagnold coefficient
+    where it is positive, else sinh(μζ) (at or below the Coulomb angle: an upper bound of
+    the rate, from ε̇^{2/3} ≤ g s in (1))."""
+    bagnold = float(bagnold_coefficient(float(stress_ratio(theta_deg)), params))
+    return bagnold if bagnold > 0 else math.sinh(check_rates(theta_deg, params))
 
 
 def picard_start_amplitude(theta_deg: float, H: float, params: STZParameters) -> float:
@@ -57,11 +59,8 @@ def picard_start_amplitude(theta_deg: float, H: float, params: STZParameters) ->
     float
         The start's max strain rate (time⁻¹).
     """
-    zeta = float(stress_ratio(theta_deg))
-    coeff = _start_coefficient(float(bagnold_coefficient(zeta, params)),
-                               math.sinh(check_rates(theta_deg, params)))
     g0 = float(_rate_coefficient(shear_stress(0.0, H, theta_deg), params))
-    return (g0 * coeff) ** 1.5
+    return (g0 * _start_coefficient(theta_deg, params)) ** 1.5
 
 
 def solve_picard(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
@@ -112,7 +111,7 @@ def solve_picard(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
     sigma = shear_stress(mesh.y, H, theta_deg)
     g = system.g
     inv_g = np.where(system.free, 1.0 / system.g_safe, np.inf)
-    rate = (g * _start_coefficient(system.bagnold, system.s)) ** 1.5
+    rate = (g * _start_coefficient(theta_deg, params)) ** 1.5
     start = picard_start_amplitude(theta_deg, H, params)
     status, it, change = Status.MAX_ITERATIONS, 0, math.inf
     omega = system.zeta * smooth(rate)
