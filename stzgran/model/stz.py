@@ -261,7 +261,7 @@ def local_profile(theta_deg: float, H: float, y, params: STZParameters) -> Local
         raise InputError("heights y must lie in [0, H]")
     zeta = float(stress_ratio(theta_deg))
     sin_t = math.sin(math.radians(theta_deg))
-    sigma = (H - y) * sin_t
+    sigma = shear_stress(y, H, theta_deg)
     K = float(bagnold_coefficient(zeta, params))
     flows = K > 0.0
     if not flows:
