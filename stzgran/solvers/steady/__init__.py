@@ -76,6 +76,7 @@ Modules
 - :mod:`.local_model`: deviations of the local closed form, and their calibration.
 - :mod:`.picard`: the Picard baseline :func:`solve_picard` and its start.
 - :mod:`.adaptive`: error-controlled profiles across nested meshes.
+- :mod:`.extrapolation`: Richardson extrapolation across those meshes, and its estimate.
 """
 
 from stzgran.solvers.steady.amplitude import steady_amplitude
