@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
+from stzgran.status import Status, Verdict
 from stzgran.errors import InputError
-from stzgran.solvers import steady
+from stzgran.solvers.steady import starts, system as newton_system
 from stzgran.discretisation.kernel import KernelOperator
 from stzgran.discretisation.mesh import composite_mesh, make_mesh
 from stzgran.solvers.steady import (
@@ -71,7 +72,7 @@ def test_positive_cubic_root_is_the_unique_positive_root():
     quad = np.concatenate([rng.uniform(-5, 5, 200), [0.0, np.inf]])
     cubic = rng.uniform(0.01, 10, quad.size)
     rhs = rng.uniform(0.01, 10, quad.size)
-    w = steady._positive_cubic_root(quad, cubic, rhs)
+    w = starts._positive_cubic_root(quad, cubic, rhs)
     for q, c, r, root in zip(quad[:-1], cubic[:-1], rhs[:-1], w[:-1]):
         roots = np.roots([c, q, 0.0, -r])
         positive = roots[(abs(roots.imag) < 1e-9) & (roots.real > 0)].real
@@ -82,10 +83,10 @@ def test_positive_cubic_root_is_the_unique_positive_root():
 
 def test_banded_jacobian_matches_finite_differences():
     mesh = composite_mesh(5.0, 8, P.ell)
-    system = steady._system_for(THETA, mesh, P)
-    x = steady._local_guess(system, 1)
+    system = newton_system._system_for(THETA, mesh, P)
+    x = starts._local_guess(system, 1)
     x = x * (1 + 0.05 * np.random.default_rng(1).random(x.size))
-    lo, up = steady._BAND
+    lo, up = newton_system._BAND
     ab = system.jacobian(x)
     n = x.size
     J = np.zeros((n, n))
@@ -111,7 +112,7 @@ def test_banded_jacobian_matches_finite_differences():
 @pytest.mark.parametrize("H", [1.001 * HSTOP, 2.0, 5.0, 40.0, 400.0])
 def test_profiles_satisfy_the_three_steady_equations(H):
     prof = steady_profile(THETA, H, P, 400)
-    assert prof.status == "converged" and prof.method == "nonlocal"
+    assert prof.status == Status.CONVERGED and prof.method == "nonlocal"
     sigma = (H - prof.y) * math.sin(math.radians(THETA))
     r_rate, r_bias, r_temp = steady_residuals(prof.Delta, prof.T, prof.strain_rate,
                                               prof.omega, sigma, stress_ratio(THETA), P)
@@ -228,7 +229,7 @@ def test_root_of_b_converges_to_exact_hstop(kind, order):
 def test_b_has_a_simple_root_and_first_order_perturbation_matches():
     eps = np.array([-1e-3, -1e-4, 1e-4, 1e-3, 2e-3])
     results = [steady_amplitude(THETA, HSTOP * (1 + e), P, 1600) for e in eps]
-    assert all(r.converged for r in results)
+    assert all(r.ok for r in results)
     b = np.array([r.b for r in results])
     assert np.all(np.sign(b) == np.sign(eps))
     # Simple root: b/ε is finite, non-zero and nearly constant (measured 0.1610 … 0.1626).
@@ -237,7 +238,7 @@ def test_b_has_a_simple_root_and_first_order_perturbation_matches():
     # The perturbation estimate used as Newton's start is exact to first order.
     for e in (1e-4, -1e-4):
         mesh = composite_mesh(HSTOP * (1 + e), 1600, P.ell)
-        x0 = steady._threshold_guess(steady._system_for(THETA, mesh, P), 0)
+        x0 = starts._threshold_guess(newton_system._system_for(THETA, mesh, P), 0)
         exact = steady_amplitude(THETA, mesh.H, P, mesh=mesh).b
         assert x0[1] == pytest.approx(exact, rel=0.01)
 
@@ -262,37 +263,37 @@ def test_E0_and_alpha_scale_the_flow_but_do_not_move_the_threshold(E0, alpha):
 
 def test_near_hstop_flows_without_false_verdicts():
     above = steady_profile(THETA, 1.001 * HSTOP, P, 1000)
-    assert above.status == "converged" and above.b > 0
+    assert above.status == Status.CONVERGED and above.b > 0
     assert above.iterations <= 10  # measured 2: the threshold start is first-order exact
     assert 0 < above.u[-1] < 1e-4 * steady_profile(THETA, 5.0, P, 1000).u[-1]
     below = steady_profile(THETA, 0.999 * HSTOP, P, 1000)
-    assert below.status == "jammed" and np.all(below.strain_rate == 0) and np.all(below.T == 0)
+    assert below.status == Verdict.JAMMED and np.all(below.strain_rate == 0) and np.all(below.T == 0)
     assert np.all(np.isnan(below.Delta))
     # The amplitude problem itself converges below H_stop, to b < 0 (not to "small").
     amp = steady_amplitude(THETA, 0.999 * HSTOP, P, 1000)
-    assert amp.converged and amp.b < 0
+    assert amp.ok and amp.b < 0
 
 
 def test_mesh_too_coarse_for_the_threshold_is_reported_not_guessed():
     # At N = 100 the discrete threshold is 1.3e-4 above H_stop (measured), so a layer
     # 1e-5 above H_stop has b < 0 there: neither a false flow nor a false jam.
     prof = steady_profile(THETA, HSTOP * (1 + 1e-5), P, 100)
-    assert prof.status == "unresolved-threshold" and "increase N" in prof.message
-    assert not prof.converged
+    assert prof.status == Status.UNRESOLVED_THRESHOLD and "increase N" in prof.message
+    assert not prof.ok
 
 
 def test_coulomb_angle_and_below_jam_at_every_height():
     phi = coulomb_angle(P)
     for H in (0.1, 10.0, 1e4):
         prof = steady_profile(phi - 0.01, H, P, 50)
-        assert prof.status == "jammed" and math.isinf(prof.hstop)
+        assert prof.status == Verdict.JAMMED and math.isinf(prof.hstop)
 
 
 def test_near_coulomb_angle_converges_by_continuation():
     theta = 17.85  # 0.055° above Φ: the direct starts fail at H ≳ 5 H_stop (measured)
     hs = hstop_exact(theta, P)
     prof = steady_profile(theta, 5 * hs, P, 200)
-    assert prof.status == "converged" and "continuation" in prof.message
+    assert prof.status == Status.CONVERGED and "continuation" in prof.message
     sigma = (prof.H - prof.y) * math.sin(math.radians(theta))
     r_rate, _, _ = steady_residuals(prof.Delta, prof.T, prof.strain_rate, prof.omega, sigma,
                                     stress_ratio(theta), P)
@@ -304,7 +305,7 @@ def test_other_angles_converge_across_heights(theta):
     hs = hstop_exact(theta, P)
     for f in (0.9, 1.01, 2.0, 100.0):
         amp = steady_amplitude(theta, f * hs, P, 300)
-        assert amp.converged and (amp.b > 0) == (f > 1)
+        assert amp.ok and (amp.b > 0) == (f > 1)
 
 
 # ------------------------------------------------------------------ baselines
@@ -314,17 +315,17 @@ def test_picard_agrees_with_newton_and_reports_its_failures():
     H = 10.0
     newton = steady_profile(THETA, H, P, 400, mesh_kind="uniform")
     fast = solve_picard(THETA, H, P, 400, kernel="fast", tol=1e-12)
-    assert fast.status == "converged" and fast.method == "picard-fast"
+    assert fast.status == Status.CONVERGED and fast.method == "picard-fast"
     np.testing.assert_allclose(fast.strain_rate, newton.strain_rate, rtol=1e-9, atol=1e-12)
     dense = solve_picard(THETA, H, P, 400, kernel="dense", tol=1e-12)
     # Exact-kernel quadrature vs P1 Galerkin kernel: same order, differ by ~h² (1e-5).
     assert dense.u[-1] == pytest.approx(newton.u[-1], rel=1e-4)
     # Near H_stop the contraction rate → 1: a cap is hit and said so.
     slow = solve_picard(THETA, 1.01 * HSTOP, P, 200, kernel="fast", max_iter=200)
-    assert slow.status == "max-iterations" and slow.iterations == 200
+    assert slow.status == Status.MAX_ITERATIONS and slow.iterations == 200
     # Below H_stop the amplitude decays: reported as "decayed", not as a decision.
     gone = solve_picard(THETA, 0.9 * HSTOP, P, 200, kernel="fast")
-    assert gone.status == "decayed"
+    assert gone.status == Status.DECAYED
 
 
 # ------------------------------------------------------------------ bad input
@@ -347,5 +348,5 @@ def test_local_model_matches_closed_form_and_still_jams_below_hstop():
     loc = local_profile(THETA, 20.0, prof.y, P)
     np.testing.assert_array_equal(prof.T, loc.T)
     assert prof.method == "local" and prof.iterations == 0
-    assert steady_profile(THETA, 0.5 * HSTOP, P, 100, model="local").status == "jammed"
+    assert steady_profile(THETA, 0.5 * HSTOP, P, 100, model="local").status == Verdict.JAMMED
     assert float(bagnold_coefficient(stress_ratio(THETA), P)) > 0
