@@ -1,20 +1,27 @@
-"""Options, error handling and reporting shared by every subcommand."""
+"""Options, error handling and reporting shared by every subcommand.
+
+Only what belongs to a command line lives here: click options and their callbacks, the
+error-to-exit-status mapping, the progress bar and what is printed. Checks a study makes
+of its inputs live in :mod:`stzgran.io.options`, timing in :mod:`stzgran.studies.timing`
+(both re-exported here for the subcommands that import them from this module).
+"""
 
 from __future__ import annotations
 
 import functools
-import math
 import os
 import sys
-import time
 
 import click
 
 from stzgran.cli.guard import (BUDGET, Interrupted, TimeLimitReached, _interrupt_handler,
                                _one_line, _stop_watchdog, max_seconds_option, note_progress)
 from stzgran.errors import InputError, SolverError
+from stzgran.io.options import check_positive
+from stzgran.studies.timing import Timer
 
-__all__ = ["max_seconds_option", "note_progress"]  # re-exported for the subcommands
+# Re-exported for the subcommands, which import them from here.
+__all__ = ["Timer", "check_positive", "max_seconds_option", "note_progress"]
 
 #: Exit status for bad input (same as click's usage errors).
 EXIT_BAD_INPUT = 2
@@ -105,13 +112,6 @@ def _positive_float(ctx, param, value):
     return value
 
 
-def check_positive(option: str, value: float) -> float:
-    """``value`` if it is finite and positive, else an InputError naming ``option``."""
-    if not (math.isfinite(value) and value > 0):
-        raise InputError(f"{option} must be finite and positive, got {value:g}")
-    return value
-
-
 def parameter_options(func):
     """Add ``--config`` and the per-parameter overrides; pass ``params`` to the command."""
     from stzgran.parameters import PARAMETER_DOCS, USABLE_RANGE
@@ -179,31 +179,27 @@ def progress(iterable, label: str, quiet: bool, length=None):
                              hidden=quiet or not sys.stderr.isatty())
 
 
-class Timer:
-    """Wall-clock timer: ``with Timer() as t: ...; t.seconds``."""
-
-    def __enter__(self):
-        self._start = time.perf_counter()
-        self.seconds = None
-        return self
-
-    def __exit__(self, *exc):
-        self.seconds = time.perf_counter() - self._start
-        return False
-
-
 def echo_json(results) -> None:
     """Print ``results`` as indented JSON on stdout (``--json``), numpy and inf/nan made
     JSON-safe as in the sidecars."""
-    import json
+    from stzgran.io.output import to_json
 
-    from stzgran.io.output import _jsonable
-
-    json.dump(_jsonable(results), sys.stdout, indent=2)
-    sys.stdout.write("\n")
+    sys.stdout.write(to_json(results))
 
 
 def report_written(paths) -> None:
     """Tell the user, on stderr, which files were written (stdout stays for results)."""
     for path in paths:
         click.echo(f"wrote {path}", err=True)
+
+
+def echo_lines(lines) -> None:
+    """Print a study's summary lines on stdout."""
+    for line in lines:
+        click.echo(line)
+
+
+def warn(message) -> None:
+    """Print ``Warning: message`` on stderr (nothing for None)."""
+    if message:
+        click.echo(f"Warning: {message}", err=True)

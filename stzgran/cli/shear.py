@@ -2,7 +2,7 @@
 
 import click
 
-from stzgran.cli.common import Timer, echo_json, out_option, parameter_options, report_written
+from stzgran.cli.common import echo_json, echo_lines, out_option, parameter_options, report_written
 
 
 @click.command()
@@ -22,37 +22,11 @@ def shear(thetas, as_json, params, out_dir):
 
     Example: stzgran shear --theta 20 --theta 24
     """
-    from dataclasses import asdict
+    from stzgran.studies.shear import run_shear, write_shear
 
-    from stzgran.plotting.figures import add_figures
-    from stzgran.io.output import OutputSet, sidecar
-    from stzgran.model.stz import coulomb_angle, shear_cell
-
-    with Timer() as timer:
-        phi = coulomb_angle(params)
-        states = [shear_cell(t, params) for t in thetas]
-    rows = [asdict(s) for s in states]
-    results = {"coulomb_angle_deg": phi, "states": rows}
-    with OutputSet(out_dir) as out:
-        if rows:
-            import pandas as pd
-
-            out.write_csv("shear.csv", pd.DataFrame(rows))
-        # No figure: the sidecar's "figures" list is empty (the convention of every command).
-        out.write_json("shear.json", add_figures(sidecar(
-            "shear", params, method="closed-form", wall_time_s=timer.seconds,
-            results=results)))
-    report_written(out.written)
+    result = run_shear(thetas, params)
+    report_written(write_shear(result, out_dir))
     if as_json:
-        echo_json(results)
-        return
-    click.echo(f"Coulomb angle Φ = {phi:.6f}° (γ = {params.gamma:g}, μ = {params.mu:g})")
-    for s in states:
-        if s.flows:
-            click.echo(
-                f"θ = {s.theta_deg:g}°: ζ = {s.zeta:.6g} > tan Φ, flows; Δ = {s.Delta:.6g}, "
-                f"T/σ = {s.temperature_per_stress:.6g}, "
-                f"ε̇/√σ = {s.strain_rate_per_sqrt_stress:.6g}"
-            )
-        else:
-            click.echo(f"θ = {s.theta_deg:g}°: ζ = {s.zeta:.6g} ≤ tan Φ, jammed (no steady flow)")
+        echo_json(result.results)
+    else:
+        echo_lines(result.summary)

@@ -75,7 +75,7 @@ class OutputSet:
         self._stage_path(name).write_text(text, encoding="utf-8")
 
     def write_json(self, name: str, obj) -> None:
-        self.write_text(name, json.dumps(_jsonable(obj), indent=2, sort_keys=False) + "\n")
+        self.write_text(name, to_json(obj))
 
     def write_csv(self, name: str, frame, float_format="%.10g") -> None:
         """Write a pandas DataFrame (no index)."""
@@ -250,18 +250,24 @@ def _current_umask() -> int:
     return mask
 
 
-def _jsonable(obj):
+def to_json(obj) -> str:
+    """``obj`` as indented JSON text ending in a newline, made JSON-safe by
+    :func:`jsonable`: the one format of the sidecars and of ``--json`` on stdout."""
+    return json.dumps(jsonable(obj), indent=2, sort_keys=False) + "\n"
+
+
+def jsonable(obj):
     """Convert numpy scalars/arrays and non-finite floats to JSON-safe values.
 
     Non-finite floats become the strings "inf", "-inf" and "nan" (JSON has no such
     numbers, and ``json.dumps`` would write invalid JSON otherwise).
     """
     if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
+        return {str(k): jsonable(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
+        return [jsonable(v) for v in obj]
     if hasattr(obj, "tolist"):
-        return _jsonable(obj.tolist())
+        return jsonable(obj.tolist())
     if isinstance(obj, float):
         if math.isnan(obj):
             return "nan"
