@@ -83,14 +83,15 @@ def test_hstop_figure_has_error_bars_and_plain_ticks_on_a_short_axis():
 # ---------------------------------------------------------------------------- profile
 
 def test_profile_figure_is_bounded_and_names_jammed_layers(tmp_path):
-    from stzgran.plotting.profile import FIGSIZE, profile_figure, profile_figure_text
+    from stzgran.plotting.profile import FIGSIZE
     from stzgran.solvers.steady import steady_profile
     from stzgran.model.stz import hstop_exact
+    from stzgran.studies.profile import draw_profiles, profile_figure_text
 
     hstop = float(hstop_exact(24.0, PAPER))
     many = [steady_profile(24.0, H, PAPER, 100, model="local") for H in range(20, 60, 2)]
     text = profile_figure_text(many, 24.0, hstop, PAPER)
-    fig = profile_figure(many, text=text)
+    fig = draw_profiles(many, text)
     assert tuple(fig.get_size_inches()) == FIGSIZE
     assert all(ax.get_legend() is None for ax in fig.axes)  # a colour bar instead
     assert any(ax.get_ylabel().startswith("layer height H") for ax in fig.axes)
@@ -106,12 +107,12 @@ def test_profile_figure_is_bounded_and_names_jammed_layers(tmp_path):
 
 
 def test_jammed_profile_frame_says_so():
-    from stzgran.plotting.profile import profile_figure, profile_figure_text
     from stzgran.solvers.steady import steady_profile
+    from stzgran.studies.profile import draw_profiles, profile_figure_text
 
     jammed = [steady_profile(24.0, 1.0, PAPER, 100)]
     assert jammed[0].status == "jammed"
-    fig = profile_figure(jammed, text=profile_figure_text(jammed, 24.0, 1.74, PAPER))
+    fig = draw_profiles(jammed, profile_figure_text(jammed, 24.0, 1.74, PAPER))
     inside = [t.get_text() for ax in fig.axes for t in ax.texts]
     assert inside == ["jammed, no curve: H = 1"] * 3
     agg_pyplot().close(fig)

@@ -2,10 +2,10 @@
 
 import click
 
-from stzgran.cli.common import (Timer, check_positive, echo_json, max_seconds_option,
-                                note_progress, out_option, parameter_options, report_written)
+from stzgran.cli.common import (echo_json, echo_lines, max_seconds_option, note_progress,
+                                out_option, parameter_options, report_written, warn)
 
-#: Initial states (see stzgran.solvers.dynamics).
+#: Initial states of stzgran.studies.evolve.run_evolve (see stzgran.solvers.dynamics).
 INIT_CHOICES = ("steady", "uniform", "jammed")
 #: Default wall-time budget (seconds): the default run takes a few seconds, a long
 #: horizon on a fine mesh minutes; past 10 min the run has most likely gone astray.
@@ -76,163 +76,17 @@ def evolve(theta, H, t_end, init, H_init, theta_init, perturbation, lambda_init,
 
     Example: stzgran evolve --theta 24 --H 1.5 --t-end 1e4
     """
-    import math
+    from stzgran.studies.evolve import run_evolve, write_evolve
 
-    import numpy as np
-    import pandas as pd
-
-    from stzgran.errors import InputError
-    from stzgran.plotting.figures import add_figures
-    from stzgran.io.output import OutputSet, sidecar
-    from stzgran.plotting.evolve import evolve_figure
-    from stzgran.solvers import dynamics as dy
-    from stzgran.model.stz import coulomb_angle, hstop_exact
-
-    from stzgran.solvers.dynamics import spatial_error as evolve_error
-
-    for name, value in (("--H", H), ("--t-end", t_end), ("--rtol", rtol),
-                        ("--space-rtol", space_rtol)):
-        check_positive(name, value)
-    if not rtol < 1e-2:
-        raise InputError(f"--rtol must be below 1e-2 to mean anything, got {rtol:g}")
-    from stzgran.parameters import USABLE_RANGE
-
-    if not (math.isfinite(lambda_init) and 0 <= lambda_init <= USABLE_RANGE[1]):
-        raise InputError(f"--lambda-init must be finite and ≥ 0 and at most {USABLE_RANGE[1]:g} (the density "
-                         f"relaxes to 1), got {lambda_init:g}")
-    if int(n_out) < 2:
-        raise InputError(f"--n-out must be ≥ 2 (t = 0 and t_end), got {n_out}")
-    dy.check_sizes(N, n_out)
-    dy._check_horizon(t_end, n_out)
-    if init != "steady" and (H_init is not None or theta_init is not None):
-        raise InputError("--H-init and --theta-init only apply to --init steady")
-
-    source = None
-    reached = {"t": 0.0}
-
-    def integrate(n):
-        """The run on a mesh of n intervals (the coarse re-runs reuse the steady source)."""
-        nonlocal source
-        dyn = dy.LayerDynamics(theta, H, params, N=n, mesh=mesh)
-        if init == "steady" and source is None:
-            Delta, Lambda, T, source = dy.steady_initial_state(dyn, H_init, theta_init,
-                                                               lambda_init)
-        elif init == "steady":
-            Delta, Lambda, T = dy.profile_initial_state(dyn, source, lambda_init)
-        elif init == "uniform":
-            Delta, Lambda, T = dy.uniform_initial_state(dyn, lambda_init)
-        else:
-            Delta, Lambda, T = dy.jammed_initial_state(dyn, lambda_init, perturbation)
-        rhs = dyn.fun
-
-        def tracked_rhs(t, z):  # the time reached, for the time-limit message
-            reached["t"] = t
-            return rhs(t, z)
-
-        dyn.fun = tracked_rhs
-        return dy.evolve(dyn, dyn.initial_state(Delta, Lambda, T), t_end, n_out=n_out,
-                         method=method, rtol=rtol)
-
-    with Timer() as timer:
-        note_progress(lambda: f"integrated to t = {reached['t']:.4g} of t_end = {t_end:g}"
-                              + (" (computing the initial state)" if reached["t"] == 0 else ""))
-        result = integrate(N)
-        note_progress(lambda: f"integrated to t_end = {t_end:g} on N = {N}; estimating the "
-                              f"spatial error (coarse re-run at t = {reached['t']:.4g})")
-        verdict = dy.classify_arrest(result)
-        space = evolve_error.estimate_spatial_error(integrate, N, result.states[-1],
-                                                    space_rtol)
-
-    hstop = float(hstop_exact(theta, params))
-    init_info = {"kind": init, "Lambda": lambda_init}
-    if init == "steady":
-        init_info.update(source_H=source.H, source_theta_deg=source.theta_deg,
-                         source_N=source.N, source_mesh=source.mesh_kind,
-                         mapping="same y/H; T scaled by H sinθ / (H0 sinθ0)")
-    elif init == "uniform":
-        init_info.update(description="mean-field Δ = 1/(γζ), T = σ E0 K(ζ)/α")
-    else:
-        init_info.update(description="Δ = 0, T = perturbation · σ E0 sinh(μζ)/α",
-                         perturbation=perturbation)
-    final = result.states[-1]
-    status = evolve_error.NOT_MET if space.status == evolve_error.NOT_MET else result.status
-    results = {
-        "verdict": verdict.verdict,
-        "reason": verdict.reason,
-        "evidence": verdict.evidence,
-        "theta_deg": theta, "H": H,
-        "hstop_exact": hstop,
-        "H_over_hstop_exact": H / hstop if math.isfinite(hstop) else 0.0,
-        "coulomb_angle_deg": coulomb_angle(params),
-        "note": "hstop_exact is the closed form, for reference; the verdict uses only the "
-                "integration",
-        "initial_state": init_info,
-        "final": {"surface_velocity": final.surface_velocity,
-                  "max_T": float(final.T.max()),
-                  "Lambda_min": float(final.Lambda.min()),
-                  "Lambda_max": float(final.Lambda.max()),
-                  "Delta_base": float(final.Delta[0])},
-        "rel_error_estimate": space.rel_error_estimate,
-        "spatial_error": space.to_dict(),
-        "jamming_front": dy.jamming_front(result),
-        "solver": {"nfev": result.nfev, "njev": result.njev, "nlu": result.nlu,
-                   "nsteps": result.nsteps, "message": result.message},
-    }
-    frame = _snapshot_frame(result, pd, np)
-    text, figure = _figure(result, verdict, theta, H, hstop, init, evolve_figure, np, dy)
-    with OutputSet(out_dir) as out:
-        out.write_csv("evolve.csv", frame)
-        out.save_figure("evolve.png", figure)
-        out.write_json("evolve.json", add_figures(sidecar(
-            "evolve", params, method="method of lines, fast-ω formulation, scipy "
-            f"{method} with exact block-tridiagonal Jacobian", settings=result.settings,
-            wall_time_s=timer.seconds, status=status, results=results), text))
-    report_written(out.written)
-    if space.status != evolve_error.WITHIN:
-        click.echo(f"Warning: {space.message}"
-                   + ("; increase --N" if space.status == evolve_error.NOT_MET else ""),
-                   err=True)
+    result = run_evolve(theta, H, params, t_end=t_end, init=init, H_init=H_init,
+                        theta_init=theta_init, perturbation=perturbation,
+                        lambda_init=lambda_init, n_out=n_out, N=N, mesh=mesh, method=method,
+                        rtol=rtol, space_rtol=space_rtol, note_progress=note_progress)
+    report_written(write_evolve(result, out_dir))
+    warn(result.space_warning)
     if as_json:
-        echo_json(results)
+        echo_json(result.results)
     else:
-        _echo_summary(theta, H, hstop, init, t_end, verdict, final, result, timer, space,
-                      math)
-    if status == evolve_error.NOT_MET:
+        echo_lines(result.summary)
+    if not result.ok:
         click.get_current_context().exit(1)
-
-
-def _echo_summary(theta, H, hstop, init, t_end, verdict, final, result, timer, space, math):
-    ratio = f"H/H_stop = {H / hstop:.4g}" if math.isfinite(hstop) else "θ ≤ Φ"
-    click.echo(f"θ = {theta:g}°, H = {H:g} ({ratio}), init {init}, t_end = {t_end:g}: "
-               f"{verdict.verdict}")
-    click.echo(f"  {verdict.reason}")
-    est = space.rel_error_estimate["u_surface"]
-    shown = f" (spatial error ≤ {est:.1g} estimated)" if math.isfinite(est) else ""
-    click.echo(f"  u(H) = {final.surface_velocity:.6g}{shown} at t_end; {result.nsteps} "
-               f"steps, {timer.seconds:.2f} s")
-
-
-def _snapshot_frame(result, pd, np):
-    """Long-format table: one row per (snapshot, node)."""
-    rows = []
-    for t, s in zip(result.t, result.states):
-        n = s.y.size
-        rows.append(pd.DataFrame({
-            "t": np.full(n, t), "y": s.y, "y_over_H": s.y / s.y[-1], "Delta": s.Delta,
-            "Lambda": s.Lambda, "T": s.T, "strain_rate": s.strain_rate, "u": s.u,
-            "omega": s.omega}))
-    return pd.concat(rows, ignore_index=True)
-
-
-def _figure(result, verdict, theta, H, hstop, init, evolve_figure, np, dy):
-    from stzgran.plotting.evolve import evolve_figure_text, has_backward_shear
-
-    dyn = result.dyn
-    text = evolve_figure_text(theta, H, hstop, init, verdict,
-                              has_backward_shear(result.strain_rate_samples))
-    window = verdict.evidence.get("window")
-    return text, evolve_figure(
-        result.t_samples, dyn.y / dyn.H, result.strain_rate_samples,
-        result.chi_samples / dyn.tanh, result.surface_velocity, result.log_slope,
-        window=window, thresholds={"Q_JAM": dy.Q_JAM, "Q_LEVEL": dy.Q_LEVEL},
-        verdict=verdict.verdict, text=text)

@@ -1,4 +1,7 @@
-"""The figure of ``stzgran evolve``: how a layer flows on or stops, in space and time."""
+"""The figure of ``stzgran evolve``: how a layer flows on or stops, in space and time.
+
+It draws the samples and words :mod:`stzgran.studies.evolve` hands to it.
+"""
 
 from __future__ import annotations
 
@@ -28,41 +31,6 @@ def has_backward_shear(strain_rate) -> bool:
     return bool(np.nanmin(np.asarray(strain_rate) / ref) < -MAP_DYNAMIC_RANGE)
 
 
-def evolve_figure_text(theta, H, hstop, init, verdict, backward: bool,
-                       file="evolve.png") -> FigureText:
-    """Title and caption of ``evolve.png``, from the run's verdict.
-
-    Parameters
-    ----------
-    theta, H, hstop : float
-        Angle (degrees), height and the closed-form H_stop there (unit of ℓ).
-    init : str
-        Initial state kind.
-    verdict : ArrestVerdict
-        The verdict and its reason.
-    backward : bool
-        :func:`has_backward_shear` of the strain-rate samples.
-    """
-    import math
-
-    ratio = f"H/H_stop = {H / hstop:.4g}" if math.isfinite(hstop) else "θ ≤ Φ"
-    title = f"θ = {theta:g}°, H = {H:g} ({ratio}), init {init}: {verdict.verdict.upper()}"
-    levels = ", ".join(f"{v:g}" for v in FRONT_LEVELS)
-    guide = GUIDES.get(verdict.verdict)
-    scale = ("symmetric log colour scale: red forward, blue backward shear, which this run "
-             "has" if backward else "log colour scale; ε̇ ≥ 0 throughout")
-    caption = (f"Top: strain rate ε̇(y, t) relative to the initial maximum ({scale}), and "
-               "the jamming front: contours "
-               f"of the distance to yield χ/tanh μζ = (Λ tanh μζ − Δ)/tanh μζ at {levels}. "
-               "Middle: surface velocity"
-               + (f", with the {guide[1]} u ∝ t^{guide[0]:g} through its end" if guide
-                  else "")
-               + ". Bottom: its log-slope q and the verdict's thresholds. Gold: the "
-               f"verdict's window. Verdict: {verdict.reason}. Time in the model's units "
-               "(ρg = 1).")
-    return FigureText(file, title, caption)
-
-
 def evolve_figure(t, y_over_H, strain_rate, chi_rel, surface_velocity, log_slope, *,
                   window, thresholds, verdict, text: FigureText):
     """Space-time map of ε̇, the surface velocity and its log-slope, with the verdict.
@@ -86,7 +54,7 @@ def evolve_figure(t, y_over_H, strain_rate, chi_rel, surface_velocity, log_slope
     verdict : str
         "flowing", "jammed" or "undecided": which guide law is drawn (:data:`GUIDES`).
     text : FigureText
-        Title and caption (:func:`evolve_figure_text`).
+        Title and caption (:func:`stzgran.studies.evolve.evolve_figure_text`).
 
     Returns
     -------

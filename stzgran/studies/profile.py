@@ -103,7 +103,7 @@ class HeightSolve:
 
 
 @dataclass(frozen=True)
-class ProfileResult:
+class ProfileStudy:
     """Everything ``stzgran profile`` reports.
 
     Attributes
@@ -179,7 +179,7 @@ class ProfileResult:
 
 
 def run_profile(theta, heights, params: STZParameters, *, rtol=None, N=None, max_N=None,
-                model="auto", max_iter=None, progress=None) -> ProfileResult:
+                model="auto", max_iter=None, progress=None) -> ProfileStudy:
     """Steady profiles of layers of the given heights on a plane inclined at ``theta``.
 
     Parameters
@@ -243,7 +243,7 @@ def run_profile(theta, heights, params: STZParameters, *, rtol=None, N=None, max
     else:
         status = SOME_JAMMED if any(s.jammed for s in solves) else ALL_OK
     profiles = [s.profile for s in solves]
-    return ProfileResult(theta, params, hstop, tuple(solves), settings, status,
+    return ProfileStudy(theta, params, hstop, tuple(solves), settings, status,
                          timer.seconds, profile_figure_text(profiles, theta, hstop, params))
 
 
@@ -341,7 +341,7 @@ def profile_frame(profiles, theta):
     return pd.concat(parts, ignore_index=True)[list(PROFILE_COLUMNS)]
 
 
-def write_profile(result: ProfileResult, out_dir) -> list:
+def write_profile(result: ProfileStudy, out_dir) -> list:
     """Write ``profile.csv``, ``profile.png`` and ``profile.json`` into ``out_dir``,
     together or not at all; return the paths written."""
     from stzgran.io.output import OutputSet, sidecar

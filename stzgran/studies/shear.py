@@ -19,7 +19,7 @@ METHOD = "closed-form"
 
 
 @dataclass(frozen=True)
-class ShearResult:
+class ShearStudy:
     """Everything ``stzgran shear`` reports.
 
     Attributes
@@ -65,7 +65,7 @@ class ShearResult:
         return tuple(lines)
 
 
-def run_shear(thetas, params: STZParameters) -> ShearResult:
+def run_shear(thetas, params: STZParameters) -> ShearStudy:
     """Coulomb angle and the shear cell's steady state at each angle.
 
     Parameters
@@ -77,10 +77,10 @@ def run_shear(thetas, params: STZParameters) -> ShearResult:
     with Timer() as timer:
         phi = coulomb_angle(params)
         states = tuple(shear_cell(t, params) for t in thetas)
-    return ShearResult(params, phi, states, timer.seconds)
+    return ShearStudy(params, phi, states, timer.seconds)
 
 
-def write_shear(result: ShearResult, out_dir) -> list:
+def write_shear(result: ShearStudy, out_dir) -> list:
     """Write ``shear.csv`` (when there are angles) and ``shear.json`` into ``out_dir``,
     together or not at all; return the paths written."""
     from stzgran.io.output import OutputSet, sidecar
