@@ -35,22 +35,12 @@ def run(args):
     return CliRunner().invoke(main, args)
 
 
-def assert_refused(result, *words):
-    """Exit 2, exactly one line ``Error: …`` on stderr, mentioning ``words``."""
-    assert result.exit_code == 2, result.output
-    lines = [ln for ln in result.stderr.splitlines() if ln.strip()]
-    assert len(lines) == 1 and lines[0].startswith("Error: "), result.stderr
-    assert "Traceback" not in result.output
-    for w in words:
-        assert w in lines[0], lines[0]
-    return lines[0]
-
-
-def test_profile_near_90_degrees_is_refused_with_the_usable_angle(tmp_path):
-    line = assert_refused(run(["profile", "--theta", "89.99", "--H", "5",
-                               "--out", str(tmp_path / "o")]), "μ tan θ", "θ ≤ 89.71")
+def test_profile_near_90_degrees_is_refused_with_the_usable_angle(tmp_path,
+                                                                  assert_bad_input):
+    line = assert_bad_input(run(["profile", "--theta", "89.99", "--H", "5",
+                                 "--out", str(tmp_path / "o")]), "μ tan θ", tmp_path / "o",
+                            also=["θ ≤ 89.71"])
     assert "200" in line
-    assert not (tmp_path / "o").exists()
 
 
 @pytest.mark.parametrize("args, words", [
@@ -62,22 +52,23 @@ def test_profile_near_90_degrees_is_refused_with_the_usable_angle(tmp_path):
     (["--eps0", "1e-300"], ["eps0", "1e-08"]),
     (["--t-end", "1e308"], ["--t-end", "1e+12"]),
 ])
-def test_evolve_sizes_and_extremes_are_refused_before_any_work(tmp_path, args, words):
+def test_evolve_sizes_and_extremes_are_refused_before_any_work(tmp_path, args, words,
+                                                               assert_bad_input):
     start = time.perf_counter()
-    assert_refused(run(["evolve", *args, "--out", str(tmp_path / "o")]), *words)
+    assert_bad_input(run(["evolve", *args, "--out", str(tmp_path / "o")]), out=tmp_path / "o",
+                     also=words)
     # Refused before the allocation or the integration (which took minutes or crashed).
     assert time.perf_counter() - start < 5.0
-    assert not (tmp_path / "o").exists()
 
 
-def test_tiny_angles_jam_or_are_refused_without_a_warning(tmp_path):
+def test_tiny_angles_jam_or_are_refused_without_a_warning(tmp_path, assert_bad_input):
     """Found by the fuzz test: tan θ underflows (5e-324°) or the integrator's scales do."""
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # a raw numpy warning would become an internal error
         result = run(["shear", "--theta", "5e-324", "--out", str(tmp_path / "a")])
         assert result.exit_code == 0 and "jammed" in result.stdout, result.output
-        assert_refused(run(["evolve", "--theta", "1e-300", "--init", "jammed",
-                            "--out", str(tmp_path / "b")]), "μ tan θ", "too small")
+        assert_bad_input(run(["evolve", "--theta", "1e-300", "--init", "jammed",
+                              "--out", str(tmp_path / "b")]), "μ tan θ", also=["too small"])
 
 
 def _read_only_folder(tmp_path):
@@ -96,7 +87,7 @@ def _read_only_folder(tmp_path):
 @pytest.mark.parametrize("case", ["dev-null", "file-parent", "proc", "sys", "read-only",
                                   "read-only-sub", "dir-in-the-way", "file-as-out"])
 def test_out_problems_are_refused_before_the_work_and_leave_nothing(tmp_path, clean_tmp,
-                                                                    case):
+                                                                    case, assert_bad_input):
     command = ["hstop", "--theta", "24"]
     words = []
     if case == "dev-null":
@@ -123,7 +114,7 @@ def test_out_problems_are_refused_before_the_work_and_leave_nothing(tmp_path, cl
         (tmp_path / "FILE").write_text("x")
         out, words = str(tmp_path / "FILE"), ["is a file"]
     try:
-        assert_refused(run([*command, "--out", out]), "--out", *words)
+        assert_bad_input(run([*command, "--out", out]), "--out", also=words)
     finally:
         if case.startswith("read-only") and os.path.ismount(tmp_path / "RO"):
             subprocess.run(["umount", str(tmp_path / "RO")], capture_output=True)
@@ -132,16 +123,17 @@ def test_out_problems_are_refused_before_the_work_and_leave_nothing(tmp_path, cl
         assert [p.name for p in (tmp_path / "D").iterdir()] == ["hstop.csv"]
 
 
-def test_paper_out_is_checked_before_the_paper_runs(clean_tmp):
+def test_paper_out_is_checked_before_the_paper_runs(clean_tmp, assert_bad_input):
     start = time.perf_counter()
-    assert_refused(run(["paper", "--quick", "--out", "/dev/null"]), "device")
+    assert_bad_input(run(["paper", "--quick", "--out", "/dev/null"]), "device")
     assert time.perf_counter() - start < 5.0  # the quick paper itself takes longer
     assert list(clean_tmp.iterdir()) == []
 
 
-def test_an_empty_out_is_refused_not_the_current_folder(tmp_path, monkeypatch):
+def test_an_empty_out_is_refused_not_the_current_folder(tmp_path, monkeypatch,
+                                                        assert_bad_input):
     monkeypatch.chdir(tmp_path)
-    assert_refused(run(["shear", "--out", ""]), "--out is empty")
+    assert_bad_input(run(["shear", "--out", ""]), "--out is empty")
     assert list(tmp_path.iterdir()) == []
 
 
@@ -174,24 +166,26 @@ def test_a_folder_in_the_way_at_commit_publishes_nothing(tmp_path):
     (["--N", "100000000", "--method", "linear", "--theta", "24"], ["N ≤ 100000"]),
     (["--gamma", "1e308", "--method", "linear", "--theta", "24"], ["gamma", "usable range"]),
 ])
-def test_hstop_bad_sweeps_and_sizes_are_refused(tmp_path, args, words):
-    assert_refused(run(["hstop", *args, "--out", str(tmp_path / "o")]), *words)
-    assert not (tmp_path / "o").exists()
+def test_hstop_bad_sweeps_and_sizes_are_refused(tmp_path, args, words, assert_bad_input):
+    assert_bad_input(run(["hstop", *args, "--out", str(tmp_path / "o")]), out=tmp_path / "o",
+                     also=words)
 
 
-def test_profile_far_outside_the_range_is_refused_without_a_raw_warning(tmp_path):
+def test_profile_far_outside_the_range_is_refused_without_a_raw_warning(tmp_path,
+                                                                        assert_bad_input):
     result = run(["profile", "--gamma", "1e308", "--out", str(tmp_path)])
     assert "RuntimeWarning" not in result.output
-    assert_refused(result, "gamma", "1e-08 … 1e+08")
+    assert_bad_input(result, "gamma", also=["1e-08 … 1e+08"])
 
 
-def test_profile_mu_400_is_inside_the_rate_limit_and_computed_finite(tmp_path):
+def test_profile_mu_400_is_inside_the_rate_limit_and_computed_finite(tmp_path,
+                                                                      assert_bad_input):
     """μ tan 24° = 178 < MAX_MU_ZETA: the rates are huge but finite, no warning."""
     result = run(["profile", "--mu", "400", "--H", "5", "--out", str(tmp_path)])
     assert result.exit_code == 0, result.output
     assert "Warning" not in result.stderr and "inf" not in result.stdout
     result = run(["profile", "--mu", "500", "--H", "5", "--out", str(tmp_path / "x")])
-    assert_refused(result, "μ tan θ = 222.6")
+    assert_bad_input(result, "μ tan θ = 222.6")
 
 
 @pytest.mark.parametrize("args, words", [
@@ -203,8 +197,8 @@ def test_profile_mu_400_is_inside_the_rate_limit_and_computed_finite(tmp_path):
     (["bench", "--quick", "--mu", "1e-8"], ["Coulomb angle Φ = 89.98"]),
     (["paper", "--gamma", "1e8"], ["Coulomb angle"]),
 ])
-def test_messages_name_the_real_cause(tmp_path, args, words):
-    line = assert_refused(run([*args, "--out", str(tmp_path / "o")]), *words)
+def test_messages_name_the_real_cause(tmp_path, args, words, assert_bad_input):
+    line = assert_bad_input(run([*args, "--out", str(tmp_path / "o")]), also=words)
     assert "N = " not in line and "smaller N" not in line
     assert "90.2" not in line and "angle 9" not in line
 
@@ -219,14 +213,14 @@ def test_a_layer_far_below_hstop_is_jammed_not_a_mesh_error(tmp_path):
     ["shear", "--gamma", "0"], ["profile", "--N", "3.5"], ["profile", "--model", "foo"],
     ["shear", "--config", "."], ["shear", "--nope"], ["nope"],
 ])
-def test_click_usage_errors_are_one_line(args):
-    line = assert_refused(run(args))
+def test_click_usage_errors_are_one_line(args, assert_bad_input):
+    line = assert_bad_input(run(args))
     assert "--help" in line  # where to look, on the same line
 
 
-def test_a_directory_as_fit_data_is_refused_in_one_line():
+def test_a_directory_as_fit_data_is_refused_in_one_line(assert_bad_input):
     # --data takes a bundled table's name or a path, so the fit's loader (not click) answers.
-    line = assert_refused(run(["fit", "--data", "."]))
+    line = assert_bad_input(run(["fit", "--data", "."]))
     assert "'.'" in line and "--list-data" in line
 
 
@@ -252,9 +246,9 @@ def test_time_limit_stops_cleanly_with_what_was_reached(tmp_path):
     assert not out.exists()
 
 
-def test_max_seconds_must_be_positive_and_finite():
-    assert_refused(run(["evolve", "--max-seconds", "0"]), "--max-seconds")
-    assert_refused(run(["paper", "--max-seconds", "inf"]), "--max-seconds")
+def test_max_seconds_must_be_positive_and_finite(assert_bad_input):
+    assert_bad_input(run(["evolve", "--max-seconds", "0"]), "--max-seconds")
+    assert_bad_input(run(["paper", "--max-seconds", "inf"]), "--max-seconds")
 
 
 def test_ctrl_c_exits_130_within_a_second_and_leaves_nothing(tmp_path):

@@ -11,6 +11,7 @@ from stzgran.cli import main
 from stzgran.plotting.figures import (FigureText, agg_pyplot, draw_text, drawn_strings,
                                 plain_log_ticks, spaced)
 from stzgran.parameters import STZParameters
+from stzgran.status import Verdict
 
 PAPER = STZParameters()
 
@@ -111,7 +112,7 @@ def test_jammed_profile_frame_says_so():
     from stzgran.studies.profile import draw_profiles, profile_figure_text
 
     jammed = [steady_profile(24.0, 1.0, PAPER, 100)]
-    assert jammed[0].status == "jammed"
+    assert jammed[0].status == Verdict.JAMMED
     fig = draw_profiles(jammed, profile_figure_text(jammed, 24.0, 1.74, PAPER))
     inside = [t.get_text() for ax in fig.axes for t in ax.texts]
     assert inside == ["jammed, no curve: H = 1"] * 3
@@ -130,9 +131,9 @@ def _evolve_inputs(rate_sign=1.0):
     return t, y, rate, chi, u, q
 
 
-@pytest.mark.parametrize("verdict, guide", [("jammed", "jamming branch: ∝ t^-3"),
-                                            ("undecided", "marginal law: ∝ t^-1"),
-                                            ("flowing", None)])
+@pytest.mark.parametrize("verdict, guide", [(Verdict.JAMMED, "jamming branch: ∝ t^-3"),
+                                            (Verdict.UNDECIDED, "marginal law: ∝ t^-1"),
+                                            (Verdict.FLOWING, None)])
 def test_evolve_guide_law_only_where_the_verdict_supports_it(verdict, guide):
     from stzgran.plotting.evolve import evolve_figure
 
@@ -156,7 +157,7 @@ def test_evolve_backward_shear_gets_a_diverging_labelled_colour_scale():
     back[10:20] *= -1.0  # the layer shears backwards for a while
     assert has_backward_shear(back) and not has_backward_shear(rate)
     fig = evolve_figure(t, y, back, chi, u, q, window=None,
-                        thresholds={"Q_JAM": -1.5, "Q_LEVEL": -0.5}, verdict="flowing",
+                        thresholds={"Q_JAM": -1.5, "Q_LEVEL": -0.5}, verdict=Verdict.FLOWING,
                         text=FigureText("evolve.png", "t", "c"))
     mesh = fig.axes[0].collections[0]
     assert mesh.get_cmap().name == "RdBu_r" and mesh.norm.vmin < 0 < mesh.norm.vmax
@@ -173,7 +174,7 @@ def test_evolve_sidecar_records_the_verdict_in_the_title(tmp_path):
     verdict = doc["results"]["verdict"]
     assert entry["title"].endswith(f": {verdict.upper()}")
     assert doc["results"]["reason"] in entry["caption"]
-    assert ("u ∝ t^-3" in entry["caption"]) == (verdict == "jammed")
+    assert ("u ∝ t^-3" in entry["caption"]) == (verdict == Verdict.JAMMED)
 
 
 # ------------------------------------------------------------------------------ bench

@@ -3,8 +3,8 @@ contract.
 
 For each example: exit status in {0, 1, 2}; no ``Traceback``, no "internal error" and no
 raw warning (numpy's RuntimeWarning or any other) on stderr; nothing left in TMPDIR; on
-exit 2 no file in --out; on exit 1 either no file or a sidecar whose status marks the
-failure. Values range over the whole double range, NaN, ±inf, empty strings, Unicode
+exit 2 the one-line refusal every bad-input test checks (``assert_bad_input``: no --out
+folder); on exit 1 either no file or a sidecar whose status marks the failure. Values range over the whole double range, NaN, ±inf, empty strings, Unicode
 and huge lists. Cheap base settings (small meshes, short horizons, a --max-seconds
 budget on the long commands) keep the default run under a minute; the slow variant
 explores more examples.
@@ -25,6 +25,7 @@ from hypothesis import strategies as st
 
 from stzgran.cli import main
 from stzgran.plotting.figures import agg_pyplot
+from stzgran.status import Status
 
 # Import the heavy libraries once, up front: a --max-seconds budget that runs out in the
 # middle of a first import would leave a half-imported module behind in this process
@@ -85,7 +86,9 @@ EXAMPLES = {"shear": 60, "profile": 25, "hstop": 40, "evolve": 15, "fit": 8, "be
 RAW_WARNING = re.compile(r"RuntimeWarning|UserWarning|overflow encountered|invalid value "
                          r"encountered|divide by zero encountered|warnings\.warn")
 #: Failure statuses a sidecar may carry when a command exits 1 with its files written.
-FAILURE_STATUSES = ("tolerance-not-met", "not converged", "failed")
+FAILURE_STATUSES = (Status.TOLERANCE_NOT_MET,
+                    # the fit's and SolverError's default words, not Status members
+                    "not converged", "failed")
 
 
 def _arguments(name):
@@ -96,7 +99,7 @@ def _arguments(name):
             lambda values: (base, list(zip(chosen, values)))))
 
 
-def _check(name, base, pairs):
+def _check(name, base, pairs, assert_bad_input):
     root = Path(tempfile.mkdtemp(prefix="stzgran-fuzz-"))
     tmp, out = root / "tmp", root / "out"
     tmp.mkdir()
@@ -121,9 +124,7 @@ def _check(name, base, pairs):
         files = sorted(p for p in out.rglob("*")) if out.exists() else []
         assert not [p for p in files if p.name.startswith(".")], (args, files)
         if result.exit_code == 2:
-            assert files == [], (args, files, err)
-            lines = [ln for ln in err.splitlines() if ln.strip()]
-            assert len(lines) == 1 and lines[0].startswith("Error: "), (args, err)
+            assert_bad_input(result, out=out)
         elif result.exit_code == 1 and files:
             sidecars = [p for p in files if p.suffix == ".json"]
             statuses = [json.loads(p.read_text()).get("status") for p in sidecars]
@@ -140,23 +141,23 @@ def _check(name, base, pairs):
         shutil.rmtree(root, ignore_errors=True)
 
 
-def _fuzz(name, examples):
+def _fuzz(name, examples, assert_bad_input):
     @settings(max_examples=examples, deadline=None, database=None,
               suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
     @given(case=_arguments(name))
     def run(case):
         base, pairs = case
-        _check(name, base, pairs)
+        _check(name, base, pairs, assert_bad_input)
 
     run()
 
 
 @pytest.mark.parametrize("name", sorted(COMMANDS))
-def test_fuzz_cli(name):
-    _fuzz(name, EXAMPLES[name])
+def test_fuzz_cli(name, assert_bad_input):
+    _fuzz(name, EXAMPLES[name], assert_bad_input)
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(COMMANDS))
-def test_fuzz_cli_slow(name):
-    _fuzz(name, 10 * EXAMPLES[name])
+def test_fuzz_cli_slow(name, assert_bad_input):
+    _fuzz(name, 10 * EXAMPLES[name], assert_bad_input)

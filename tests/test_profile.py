@@ -13,6 +13,7 @@ from stzgran.io.schemas import PROFILE_COLUMNS as CSV_COLUMNS
 from stzgran.solvers.steady import steady_profile
 from stzgran.parameters import STZParameters
 from stzgran.model.stz import hstop_exact
+from stzgran.status import Status, Verdict
 
 P = STZParameters()
 
@@ -36,7 +37,7 @@ def test_default_command_writes_the_three_outputs(tmp_path):
     rows = meta["results"]["profiles"]
     assert [r["H"] for r in rows] == [5.0, 10.0, 20.0, 40.0]
     for r, (H, part) in zip(rows, frame.groupby("H")):
-        assert r["status"] == "converged" and r["model"] == "nonlocal" and r["rtol"] == 1e-6
+        assert r["status"] == Status.CONVERGED and r["model"] == "nonlocal" and r["rtol"] == 1e-6
         assert set(r["rel_error_estimate"]) == {"u_surface", "T_base", "Delta_base", "profiles"}
         assert all(0 < v <= 1e-6 for v in r["rel_error_estimate"].values())
         levels = r["grid"]["levels"]
@@ -46,7 +47,7 @@ def test_default_command_writes_the_three_outputs(tmp_path):
         assert part["y"].iloc[0] == 0 and part["y"].iloc[-1] == H
         np.testing.assert_allclose(part["y_over_H"], part["y"] / H)
         assert part["u"].iloc[0] == 0 and np.all(np.diff(part["u"]) >= 0)
-        assert (part["model"] == "nonlocal").all() and (part["status"] == "converged").all()
+        assert (part["model"] == "nonlocal").all() and (part["status"] == Status.CONVERGED).all()
         # The CSV holds the library's numbers (10 significant digits).
         assert part["u"].iloc[-1] == pytest.approx(r["u_surface"], rel=1e-9)
         # Within rtol of the plain fine solve (which is itself ~1e-7 off at N = 4000).
@@ -66,8 +67,8 @@ def test_jammed_layers_warn_and_exit_zero(tmp_path):
     assert len(warnings) == 1 and "jammed" in warnings[0] and "1.74088" in warnings[0]
     frame = pd.read_csv(tmp_path / "profile.csv")
     statuses = frame.groupby("H")["status"].first()
-    assert list(statuses) == ["jammed", "jammed", "converged", "converged"]
-    jammed = frame[frame["status"] == "jammed"]
+    assert list(statuses) == [Verdict.JAMMED, Verdict.JAMMED, Status.CONVERGED, Status.CONVERGED]
+    jammed = frame[frame["status"] == Verdict.JAMMED]
     assert (jammed["strain_rate"] == 0).all() and (jammed["T"] == 0).all()
     assert jammed["Delta"].isna().all()  # any Δ is a jammed steady state
     flowing = frame[np.isclose(frame["H"], 1.01 * hs, rtol=1e-9)]
@@ -103,12 +104,12 @@ def test_tolerance_not_met_is_written_marked_and_exits_1(tmp_path):
     warnings = [line for line in result.output.splitlines() if line.startswith("Warning")]
     assert len(warnings) == 1 and "tolerance-not-met" in warnings[0]
     meta = json.loads((tmp_path / "profile.json").read_text())
-    assert meta["status"] == "tolerance-not-met"
+    assert meta["status"] == Status.TOLERANCE_NOT_MET
     rows = meta["results"]["profiles"]
-    assert rows[0]["status"] == "tolerance-not-met" and rows[1]["status"] == "converged"
+    assert rows[0]["status"] == Status.TOLERANCE_NOT_MET and rows[1]["status"] == Status.CONVERGED
     assert max(rows[0]["rel_error_estimate"].values()) > 1e-4
     frame = pd.read_csv(tmp_path / "profile.csv")
-    assert list(frame.groupby("H")["status"].first()) == ["tolerance-not-met", "converged"]
+    assert list(frame.groupby("H")["status"].first()) == [Status.TOLERANCE_NOT_MET, Status.CONVERGED]
 
 
 @pytest.mark.parametrize("args,message", [

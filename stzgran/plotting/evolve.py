@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from stzgran.plotting.figures import LEGEND_SIZE, FigureText, agg_pyplot, draw_text
+from stzgran.status import Verdict
 
 #: Strain rates below this fraction of the initial maximum share the central colour
 #: (the linear part of the symmetric-log colour scale).
@@ -21,7 +22,7 @@ FRONT_STYLES = (":", "--", "-")
 #: they describe: jammed → u ∝ t⁻³ (the jamming branch's asymptote); undecided → the
 #: marginal law u ∝ 1/t the verdict could not tell the layer from. A flowing layer gets
 #: no guide (its decay stops).
-GUIDES = {"jammed": (-3.0, "jamming branch"), "undecided": (-1.0, "marginal law")}
+GUIDES = {Verdict.JAMMED: (-3.0, "jamming branch"), Verdict.UNDECIDED: (-1.0, "marginal law")}
 
 
 def has_backward_shear(strain_rate) -> bool:
