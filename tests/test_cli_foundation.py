@@ -109,3 +109,43 @@ def test_readme_shear_example_is_what_the_command_prints(tmp_path):
     assert result.exit_code == 0
     for line in result.stdout.strip().splitlines():
         assert line in readme, f"README's shear example is out of date: {line!r}"
+
+
+#: Rooms a command module may import: it parses, calls a study and writes.
+CLI_ROOMS = {"cli", "studies", "io", "errors", "parameters", "status"}
+#: Command modules held to it here (the others follow as their studies move out).
+CHECKED_CLI_MODULES = ("__init__", "common", "guard", "profile", "evolve", "shear")
+
+
+@pytest.mark.parametrize("name", CHECKED_CLI_MODULES)
+def test_a_command_module_imports_only_studies_io_and_the_vocabulary(name):
+    from test_architecture import room_of, stzgran_imports
+
+    path = ROOT / "stzgran" / "cli" / f"{name}.py"
+    rooms = {room_of(m) for m in stzgran_imports(path)} - {"stzgran", "__version__"}
+    assert rooms <= CLI_ROOMS, f"{path.name} imports from {sorted(rooms - CLI_ROOMS)}"
+
+
+@pytest.mark.parametrize("command", ["shear", "profile", "evolve"])
+def test_a_command_loads_no_heavy_library_for_its_help(command):
+    code = ("import sys; from click.testing import CliRunner; from stzgran.cli import main; "
+            f"assert CliRunner().invoke(main, ['{command}', '--help']).exit_code == 0; "
+            "print(sorted(m for m in ('numpy','scipy','pandas','matplotlib') "
+            "if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
+                         text=True, check=True)
+    assert out.stdout.strip() == "[]"
+
+
+def test_a_study_result_is_frozen(tmp_path):
+    import dataclasses
+
+    from stzgran.parameters import STZParameters
+    from stzgran.studies.shear import run_shear, write_shear
+
+    result = run_shear([24.0], STZParameters())
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        result.coulomb_angle_deg = 0.0
+    assert result.summary[0].startswith("Coulomb angle Φ = 17.79")
+    assert sorted(p.name for p in write_shear(result, tmp_path)) == ["shear.csv",
+                                                                      "shear.json"]

@@ -64,3 +64,17 @@ def test_sidecar_carries_its_metadata():
     age = datetime.now(timezone.utc).replace(tzinfo=None) - created
     assert 0 <= age.total_seconds() < 60
     assert meta["results"] == {}
+
+
+def test_sidecar_records_versions_without_importing_the_libraries():
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    code = ("import sys; from stzgran.io.output import sidecar; "
+            "from stzgran.parameters import PAPER_PARAMETERS; "
+            "env = sidecar('hstop', PAPER_PARAMETERS)['environment']; "
+            "print('scipy' in sys.modules, env['scipy'])")
+    out = subprocess.run([sys.executable, "-c", code], cwd=Path(__file__).parents[1],
+                         capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["False", scipy.__version__]

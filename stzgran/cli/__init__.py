@@ -1,8 +1,10 @@
 """The ``stzgran`` command line.
 
-The CLI only parses options, calls the library and reports. Each subcommand lives in its
-own module and imports numpy, scipy, pandas and matplotlib inside its function body, so
-that ``stzgran --help`` does not pay for them.
+The CLI only parses options, calls a study (:mod:`stzgran.studies`) and reports. Each
+subcommand lives in its own module, imports from the studies, io, errors, parameters,
+status and cli rooms only, and imports its study inside its function body (the studies
+load numpy, scipy, pandas and matplotlib), so that ``stzgran --help`` does not pay for
+them.
 """
 
 import click

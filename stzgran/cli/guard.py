@@ -17,6 +17,7 @@ import threading
 
 import click
 
+
 class Interrupted(BaseException):
     """Raised in the main thread by Ctrl-C (a BaseException: no ``except Exception`` in
     the library swallows it, and click does not turn it into "Aborted!")."""

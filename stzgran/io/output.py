@@ -279,6 +279,17 @@ def jsonable(obj):
     return obj
 
 
+def library_version(name: str) -> str:
+    """The version of the library ``name``, without importing it: a command that does not
+    need scipy (``stzgran hstop``) must not load it just to record its version."""
+    module = sys.modules.get(name)
+    if module is not None:
+        return module.__version__
+    from importlib import metadata
+
+    return metadata.version(name)
+
+
 def sidecar(command: str, params, *, method=None, settings=None, status="ok",
             wall_time_s=None, results=None, argv=None) -> dict:
     """The metadata every command writes next to its results (``<command>.json``).
@@ -302,9 +313,6 @@ def sidecar(command: str, params, *, method=None, settings=None, status="ok",
     argv : list of str, optional
         Command line (default: ``sys.argv``).
     """
-    import numpy
-    import scipy
-
     return {
         "stzgran_version": stzgran.__version__,
         "command": command,
@@ -318,8 +326,8 @@ def sidecar(command: str, params, *, method=None, settings=None, status="ok",
         "wall_time_s": wall_time_s,
         "environment": {
             "python": platform.python_version(),
-            "numpy": numpy.__version__,
-            "scipy": scipy.__version__,
+            "numpy": library_version("numpy"),
+            "scipy": library_version("scipy"),
             "platform": platform.platform(),
         },
         "results": results or {},
