@@ -104,9 +104,9 @@ def figures_entry(*texts: FigureText) -> list[dict]:
 
 
 def add_figures(doc: dict, *texts: FigureText) -> dict:
-    """Return the sidecar ``doc`` with its ``"figures"`` list set (the doc is changed)."""
-    doc["figures"] = figures_entry(*texts)
-    return doc
+    """A copy of the sidecar ``doc`` with its ``"figures"`` list set (``doc`` is left as
+    it was)."""
+    return {**doc, "figures": figures_entry(*texts)}
 
 
 def plain_log_ticks(axis, values) -> None:
