@@ -11,6 +11,7 @@ from stzgran.cli import main
 from stzgran.plotting.figures import (FigureText, agg_pyplot, draw_text, drawn_strings,
                                 plain_log_ticks, spaced)
 from stzgran.parameters import STZParameters
+from stzgran.status import Verdict
 
 PAPER = STZParameters()
 
@@ -83,14 +84,15 @@ def test_hstop_figure_has_error_bars_and_plain_ticks_on_a_short_axis():
 # ---------------------------------------------------------------------------- profile
 
 def test_profile_figure_is_bounded_and_names_jammed_layers(tmp_path):
-    from stzgran.plotting.profile import FIGSIZE, profile_figure, profile_figure_text
+    from stzgran.plotting.profile import FIGSIZE
     from stzgran.solvers.steady import steady_profile
     from stzgran.model.stz import hstop_exact
+    from stzgran.studies.profile import draw_profiles, profile_figure_text
 
     hstop = float(hstop_exact(24.0, PAPER))
     many = [steady_profile(24.0, H, PAPER, 100, model="local") for H in range(20, 60, 2)]
     text = profile_figure_text(many, 24.0, hstop, PAPER)
-    fig = profile_figure(many, text=text)
+    fig = draw_profiles(many, text)
     assert tuple(fig.get_size_inches()) == FIGSIZE
     assert all(ax.get_legend() is None for ax in fig.axes)  # a colour bar instead
     assert any(ax.get_ylabel().startswith("layer height H") for ax in fig.axes)
@@ -106,12 +108,12 @@ def test_profile_figure_is_bounded_and_names_jammed_layers(tmp_path):
 
 
 def test_jammed_profile_frame_says_so():
-    from stzgran.plotting.profile import profile_figure, profile_figure_text
     from stzgran.solvers.steady import steady_profile
+    from stzgran.studies.profile import draw_profiles, profile_figure_text
 
     jammed = [steady_profile(24.0, 1.0, PAPER, 100)]
-    assert jammed[0].status == "jammed"
-    fig = profile_figure(jammed, text=profile_figure_text(jammed, 24.0, 1.74, PAPER))
+    assert jammed[0].status == Verdict.JAMMED
+    fig = draw_profiles(jammed, profile_figure_text(jammed, 24.0, 1.74, PAPER))
     inside = [t.get_text() for ax in fig.axes for t in ax.texts]
     assert inside == ["jammed, no curve: H = 1"] * 3
     agg_pyplot().close(fig)
@@ -129,9 +131,9 @@ def _evolve_inputs(rate_sign=1.0):
     return t, y, rate, chi, u, q
 
 
-@pytest.mark.parametrize("verdict, guide", [("jammed", "jamming branch: ∝ t^-3"),
-                                            ("undecided", "marginal law: ∝ t^-1"),
-                                            ("flowing", None)])
+@pytest.mark.parametrize("verdict, guide", [(Verdict.JAMMED, "jamming branch: ∝ t^-3"),
+                                            (Verdict.UNDECIDED, "marginal law: ∝ t^-1"),
+                                            (Verdict.FLOWING, None)])
 def test_evolve_guide_law_only_where_the_verdict_supports_it(verdict, guide):
     from stzgran.plotting.evolve import evolve_figure
 
@@ -155,7 +157,7 @@ def test_evolve_backward_shear_gets_a_diverging_labelled_colour_scale():
     back[10:20] *= -1.0  # the layer shears backwards for a while
     assert has_backward_shear(back) and not has_backward_shear(rate)
     fig = evolve_figure(t, y, back, chi, u, q, window=None,
-                        thresholds={"Q_JAM": -1.5, "Q_LEVEL": -0.5}, verdict="flowing",
+                        thresholds={"Q_JAM": -1.5, "Q_LEVEL": -0.5}, verdict=Verdict.FLOWING,
                         text=FigureText("evolve.png", "t", "c"))
     mesh = fig.axes[0].collections[0]
     assert mesh.get_cmap().name == "RdBu_r" and mesh.norm.vmin < 0 < mesh.norm.vmax
@@ -172,7 +174,7 @@ def test_evolve_sidecar_records_the_verdict_in_the_title(tmp_path):
     verdict = doc["results"]["verdict"]
     assert entry["title"].endswith(f": {verdict.upper()}")
     assert doc["results"]["reason"] in entry["caption"]
-    assert ("u ∝ t^-3" in entry["caption"]) == (verdict == "jammed")
+    assert ("u ∝ t^-3" in entry["caption"]) == (verdict == Verdict.JAMMED)
 
 
 # ------------------------------------------------------------------------------ bench
