@@ -18,7 +18,7 @@ from __future__ import annotations
 from enum import Enum
 
 
-class _Word(str, Enum):
+class Word(str, Enum):
     """An enum member that is its word wherever a string is expected."""
 
     def __str__(self) -> str:
@@ -28,7 +28,7 @@ class _Word(str, Enum):
         return format(self.value, spec)
 
 
-class Status(_Word):
+class Status(Word):
     """How a computation ended."""
 
     #: The iteration met its tolerance (and the error estimate is within it).
@@ -65,8 +65,28 @@ class Status(_Word):
     INTEGRATION_FAILED = "integration-failed"
     #: A linear solve met a singular matrix.
     SINGULAR = "singular"
+    #: A Newton iteration's residual left the floating-point range.
+    DIVERGED = "diverged"
+    #: A Newton iteration met a singular Jacobian.
+    SINGULAR_JACOBIAN = "singular-jacobian"
+    #: A damped Newton step found no decrease of the residual.
+    LINE_SEARCH_FAILED = "line-search-failed"
+    #: A floating-point overflow was trapped (a rate or an iterate beyond double range).
+    OVERFLOW = "overflow"
+    #: A time integration ended with non-finite values.
+    BLOW_UP = "blow-up"
+    #: A guard refused the case (its input is outside the method's domain).
+    REFUSED = "refused"
+    #: The computation did not finish within its wall-time budget.
+    TIME_BUDGET = "time-budget"
     #: No error estimate could be formed (too coarse a mesh to coarsen, say).
     NOT_ESTIMATED = "not-estimated"
+
+    # -- statuses of a whole run (a command's sidecar), over all its results
+    #: Every result of the run is usable.
+    OK = "ok"
+    #: Every result is usable, and some of the layers asked for jam (no profile there).
+    SOME_JAMMED = "some-jammed"
 
     @property
     def ok(self) -> bool:
@@ -75,10 +95,11 @@ class Status(_Word):
         return self in _OK
 
 
-_OK = frozenset({Status.CONVERGED, Status.CLOSED_FORM, Status.JAMS_AT_ANY_HEIGHT})
+_OK = frozenset({Status.CONVERGED, Status.CLOSED_FORM, Status.JAMS_AT_ANY_HEIGHT, Status.OK,
+                 Status.SOME_JAMMED})
 
 
-class Verdict(_Word):
+class Verdict(Word):
     """What a layer of a given height does."""
 
     FLOWING = "flowing"
@@ -86,7 +107,7 @@ class Verdict(_Word):
     UNDECIDED = "undecided"
 
 
-class Check(_Word):
+class Check(Word):
     """A computed number against a statement."""
 
     AGREES = "agrees"

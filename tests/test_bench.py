@@ -22,7 +22,7 @@ from stzgran.parameters import STZParameters
 from stzgran.model.stz import coulomb_angle, hstop_exact
 from stzgran.plotting.bench import OUTCOME_COLOURS, OUTCOME_MARKERS
 from stzgran.regression import loglog_slope
-from stzgran.status import Verdict
+from stzgran.status import Status, Verdict
 from stzgran.studies import bench
 from stzgran.studies.bench.vocabulary import Outcome, as_verdict
 
@@ -269,7 +269,7 @@ def test_a_verdict_over_its_time_budget_is_not_converged_not_a_guess():
     hs = hstop_exact(24.0, PAPER)
     # 3000 Picard sweeps at 1.01 H_stop take ~0.2 s; a 20 ms budget interrupts them.
     v = bench.method_verdict("fixed-point", 24.0, 1.01 * hs, PAPER, budget_s=0.02)
-    assert v.status == bench.BenchStatus.TIME_BUDGET and v.failure == Outcome.NOT_CONVERGED
+    assert v.status == Status.TIME_BUDGET and v.failure == Outcome.NOT_CONVERGED
     assert bench.outcome(v, Verdict.FLOWING) == Outcome.NOT_CONVERGED
     # The alarm is cleared afterwards: a normal verdict still runs to the end.
     assert bench.method_verdict("linear", 24.0, 2 * hs, PAPER, budget_s=5.0).verdict \

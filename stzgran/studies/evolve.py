@@ -76,7 +76,7 @@ class EvolveStudy:
     @property
     def space_warning(self) -> str | None:
         """The warning when the spatial error was not estimated or exceeds its tolerance."""
-        if self.space.status == spatial_error.WITHIN:
+        if self.space.status == Status.CONVERGED:
             return None
         missed = self.space.status == Status.TOLERANCE_NOT_MET
         return self.space.message + ("; increase --N" if missed else "")

@@ -25,11 +25,10 @@ from stzgran.solvers.steady.local_model import local_model_deviation_estimate
 from stzgran.status import Status, Verdict
 from stzgran.studies.timing import Timer
 
-#: The run's sidecar status when every height met its tolerance and flows. A run-level
-#: word: :class:`~stzgran.status.Status` describes one computation, not a set of them.
-ALL_OK = "ok"
+#: The run's sidecar status when every height met its tolerance and flows.
+ALL_OK = Status.OK
 #: The run's sidecar status when some heights are jammed (the rest met the tolerance).
-SOME_JAMMED = "some-jammed"
+SOME_JAMMED = Status.SOME_JAMMED
 #: Intervals of the closed form's mesh, in units of the coarsest level N (the closed form
 #: is exact: its nodes only sample it for the CSV and the figure).
 LOCAL_REFINEMENT = 4

@@ -52,11 +52,6 @@ MIN_RATIO = 1.5
 #: Default tolerance on each relative estimate (1 %): above it ``stzgran evolve`` warns
 #: and marks the result ``tolerance-not-met``.
 DEFAULT_SPACE_RTOL = 1e-2
-#: The statuses of an estimate, under the names ``stzgran.cli.evolve`` reads them by
-#: (aliases of the :class:`Status` members, not words of their own).
-WITHIN = Status.CONVERGED
-NOT_MET = Status.TOLERANCE_NOT_MET
-NOT_ESTIMATED = Status.NOT_ESTIMATED
 
 
 def final_quantities(state) -> dict:

@@ -36,15 +36,6 @@ _TO_BOUNDARY = 0.9
 #: Lower and upper bandwidths of the interleaved Jacobian (see _AmplitudeSystem).
 _BAND = (3, 6)
 
-# Newton's failure words that stzgran.status.Status has no member for yet (they reach the
-# profile outputs' status column only when every start fails).
-#: The iterate's residual was not finite.
-_DIVERGED = "diverged"
-#: The banded LU met a zero pivot.
-_SINGULAR_JACOBIAN = "singular-jacobian"
-#: Backtracking reached _MIN_DAMPING without sufficient decrease.
-_LINE_SEARCH_FAILED = "line-search-failed"
-
 
 def _rate_coefficient(sigma, params: STZParameters):
     """g = E0 (σ/α)^{1/3}, shape of sigma."""
@@ -246,13 +237,13 @@ def _newton(system: _AmplitudeSystem, x0, tol, max_iter):
     F = system.residual(x)
     res = float(np.max(np.abs(F)))
     if not np.isfinite(res):
-        return x, _DIVERGED, 0, res
+        return x, Status.DIVERGED, 0, res
     for it in range(1, max_iter + 1):
         if res <= tol:
             return x, Status.CONVERGED, it - 1, res
         dx = system.newton_step(x, F)
         if dx is None or not np.all(np.isfinite(dx)):
-            return x, _SINGULAR_JACOBIAN, it, res
+            return x, Status.SINGULAR_JACOBIAN, it, res
         lam = system.max_step(x, dx)
         merit = float(F @ F)
         while True:
@@ -263,7 +254,7 @@ def _newton(system: _AmplitudeSystem, x0, tol, max_iter):
                 break
             lam *= 0.5
             if lam < _MIN_DAMPING:
-                return x, _LINE_SEARCH_FAILED, it, res
+                return x, Status.LINE_SEARCH_FAILED, it, res
         x, F = x_try, F_try
         res = float(np.max(np.abs(F)))
     if res <= tol:

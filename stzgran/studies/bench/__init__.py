@@ -37,7 +37,7 @@ Only the words (:mod:`~stzgran.studies.bench.vocabulary`) load with the package,
 its module when first read.
 """
 
-from stzgran.studies.bench.vocabulary import METHODS, VERDICT_METHODS, BenchStatus, Outcome
+from stzgran.studies.bench.vocabulary import METHODS, VERDICT_METHODS, Outcome
 
 #: Every other public name of the package → the submodule that defines it.
 _REEXPORTS = {
@@ -61,7 +61,7 @@ _REEXPORTS = {
 }
 _HOME = {name: module for module, names in _REEXPORTS.items() for name in names}
 
-__all__ = ["METHODS", "VERDICT_METHODS", "BenchStatus", "Outcome", *_HOME]
+__all__ = ["METHODS", "VERDICT_METHODS", "Outcome", *_HOME]
 
 
 def __getattr__(name):

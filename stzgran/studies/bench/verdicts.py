@@ -24,7 +24,7 @@ from stzgran.status import Status, Verdict
 from stzgran.studies.bench.budget import OverBudget, time_budget
 from stzgran.studies.bench.reference import gain
 from stzgran.studies.bench.vocabulary import (
-    BenchStatus, Outcome, as_verdict, failure_outcome, judge,
+    Outcome, as_verdict, failure_outcome, judge,
 )
 
 
@@ -38,7 +38,7 @@ class MethodVerdict:
         What the method says the layer does; None when it gave no verdict (see
         :attr:`failure`).
     status : str
-        The method's status (or a :class:`~stzgran.studies.bench.vocabulary.BenchStatus`).
+        The method's status (or a :class:`~stzgran.status.Status`).
     iterations : int
     value : float
         The predicate value (A κ_h − 1, b, Picard amplitude, u(H) at t_end); NaN if none.
@@ -108,7 +108,7 @@ def _verdict_dynamic(theta, H, params, N=None):
     verdict, result = dynamic_verdict(theta, H, params, N=N or PREDICATE_N, init=init)
     u_end = float(result.surface_velocity[-1])
     if not math.isfinite(u_end):
-        return MethodVerdict(None, BenchStatus.BLOW_UP, result.nsteps, u_end,
+        return MethodVerdict(None, Status.BLOW_UP, result.nsteps, u_end,
                              f"surface velocity not finite ({result.status}: "
                              f"{result.message})", failure=Outcome.BLOW_UP)
     # The integration's verdict is its status too (the integrator itself finished).
@@ -142,17 +142,17 @@ def method_verdict(method: str, theta: float, H: float, params: STZParameters,
                                                 divide="ignore", under="ignore"):
             return fn(theta, H, params, N)
     except OverBudget:
-        return MethodVerdict(None, BenchStatus.TIME_BUDGET, 0, math.nan,
+        return MethodVerdict(None, Status.TIME_BUDGET, 0, math.nan,
                              f"no verdict within the bench's budget of {budget_s:g} s",
                              failure=Outcome.NOT_CONVERGED)
     except InputError as exc:
-        return MethodVerdict(None, BenchStatus.REFUSED, 0, math.nan, str(exc),
+        return MethodVerdict(None, Status.REFUSED, 0, math.nan, str(exc),
                              failure=Outcome.REFUSED)
     except SolverError as exc:
         return MethodVerdict(None, exc.status, exc.iterations or 0, math.nan, str(exc),
                              failure=failure_outcome(exc.status))
     except (FloatingPointError, OverflowError) as exc:
-        return MethodVerdict(None, BenchStatus.OVERFLOW, 0, math.nan,
+        return MethodVerdict(None, Status.OVERFLOW, 0, math.nan,
                              f"floating-point overflow: {exc}", failure=Outcome.BLOW_UP)
 
 

@@ -8,7 +8,7 @@ without numpy.
 from __future__ import annotations
 
 from stzgran.hstop.registry import METHOD_NAMES, VERDICT_METHOD_NAMES
-from stzgran.status import Verdict, _Word
+from stzgran.status import Status, Verdict, Word
 
 #: H_stop methods, in the order of the tables and charts (the registry's list).
 METHODS = METHOD_NAMES
@@ -16,7 +16,7 @@ METHODS = METHOD_NAMES
 VERDICT_METHODS = VERDICT_METHOD_NAMES
 
 
-class Outcome(_Word):
+class Outcome(Word):
     """A method's verdict at one height against the exact verdict (the stability map's
     ``outcome`` column and colours)."""
 
@@ -35,25 +35,8 @@ class Outcome(_Word):
     REFUSED = "refused"
 
 
-class BenchStatus(_Word):
-    """Statuses the stability map writes itself, where no method returned one (they
-    name why the bench has no verdict; :class:`~stzgran.status.Status` has no member for
-    them)."""
-
-    #: The verdict did not finish within the bench's wall-time budget.
-    TIME_BUDGET = "time-budget"
-    #: A guard of the method refused the case.
-    REFUSED = "refused"
-    #: A floating-point overflow trapped during the verdict.
-    OVERFLOW = "overflow"
-    #: The dynamic integration ended with a non-finite surface velocity.
-    BLOW_UP = "blow-up"
-
-
-#: Solver statuses that mean the iterate left the floating-point range: the steady
-#: solver's Newton reports "diverged" when its residual is not finite
-#: (stzgran.solvers.steady; stzgran.status has no member for it).
-DIVERGED_STATUSES = frozenset({"diverged"})
+#: Solver statuses that mean the iterate left the floating-point range.
+DIVERGED_STATUSES = frozenset({Status.DIVERGED, Status.OVERFLOW, Status.BLOW_UP})
 
 
 def failure_outcome(status: str) -> Outcome:
