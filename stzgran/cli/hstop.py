@@ -1,24 +1,21 @@
-"""``stzgran hstop``: the H_stop(θ) phase diagram."""
+"""``stzgran hstop``: the H_stop(θ) phase diagram.
+
+Parses the options and hands them to :func:`stzgran.studies.hstop.run_hstop`; writes what
+:func:`~stzgran.studies.hstop.write_hstop` stages and prints the study's summary.
+"""
 
 import click
 
-from stzgran.cli.common import (Timer, check_positive, out_option, parameter_options, progress,
-                                quiet_option, report_written)
-from stzgran.io.schemas import HSTOP_COLUMNS
+from stzgran.cli.common import (out_option, parameter_options, progress, quiet_option,
+                                report_written)
+from stzgran.studies.hstop import (CLI_METHOD_NAMES, DEFAULT_METHOD, DEFAULT_N,
+                                   DEFAULT_RANGE, DEFAULT_RTOL, DEFAULT_T_END)
 
-#: Default sweep (degrees): 29 angles from 18° to 32°.
-DEFAULT_RANGE = "18:32:0.5"
-#: Methods offered on the command line (the library also has "exact-bisection").
-CLI_METHODS = ("exact", "linear", "nonlinear", "dynamic")
-#: Default relative tolerance on H_stop.
-DEFAULT_RTOL = 1e-8
-#: Default meshes of the linear and nonlinear methods, for --help (kept equal to the
-#: library's by a test; the library resolves N = None itself).
-DEFAULT_N = {"linear": 200, "nonlinear": 500, "dynamic": 64}
-#: Default horizon of the dynamic method (= stzgran.solvers.dynamics.DEFAULT_T_END).
-DEFAULT_T_END = 1e4
-#: Sweeps up to this size are listed angle by angle on stdout; larger ones are summarised.
-MAX_LISTED = 60
+#: Methods offered on the command line (from the registry; the library also has
+#: "exact-bisection").
+CLI_METHODS = CLI_METHOD_NAMES
+#: The default sweep as --help writes it.
+DEFAULT_RANGE_TEXT = ":".join(f"{v:g}" for v in DEFAULT_RANGE)
 
 
 def _parse_range(text):
@@ -26,7 +23,7 @@ def _parse_range(text):
 
     if not text.strip():
         raise InputError("--theta-range is empty; give START:STOP:STEP in degrees, e.g. "
-                         "18:32:0.5 (or leave the option out for that default)")
+                         f"{DEFAULT_RANGE_TEXT} (or leave the option out for that default)")
     parts = text.split(":")
     try:
         if len(parts) != 3:
@@ -34,17 +31,18 @@ def _parse_range(text):
         start, stop, step = (float(p) for p in parts)
     except ValueError:
         raise InputError(f"theta range {text!r} does not parse; give START:STOP:STEP in "
-                         "degrees, e.g. 18:32:0.5") from None
+                         f"degrees, e.g. {DEFAULT_RANGE_TEXT}") from None
     return start, stop, step
 
 
 @click.command()
 @click.option("--theta-range", "theta_range", metavar="START:STOP:STEP", default=None,
               help="Sweep of angles in degrees, STOP included when on the grid "
-                   f"[default: {DEFAULT_RANGE} unless --theta is given].")
+                   f"[default: {DEFAULT_RANGE_TEXT} unless --theta is given].")
 @click.option("--theta", "thetas", type=float, multiple=True, metavar="DEG",
               help="A single angle (degrees); repeatable; combined with --theta-range.")
-@click.option("--method", type=click.Choice(CLI_METHODS), default="exact", show_default=True,
+@click.option("--method", type=click.Choice(CLI_METHODS), default=DEFAULT_METHOD,
+              show_default=True,
               help="exact: closed form (rounding-accurate, the fastest); linear: principal "
                    "eigenvalue of the discretised linearised operator against 1, root-found "
                    "on H; nonlinear: sign of the amplitude variable b of the steady "
@@ -82,104 +80,15 @@ def hstop(theta_range, thetas, method, rtol, N, t_end, data_file, no_data, quiet
 
     Example: stzgran hstop --theta-range 18:32:0.5 --method linear
     """
-    import math
-    import time
+    from stzgran.io.output import OutputSet
+    from stzgran.studies.hstop import run_hstop, write_hstop
 
-    import numpy as np
-
-    from stzgran.errors import InputError, SolverError
-    from stzgran.hstop.sweep import (
-        check_intervals, check_rtol, default_intervals, hstop_sweep, method_settings,
-        theta_grid,
-    )
-    from stzgran.model.stz import check_angle, coulomb_angle
-
-    started = time.perf_counter()
-    rtol = check_rtol(rtol)
-    N = check_intervals(N) if N is not None else default_intervals(method)
-    if data_file is not None and no_data:
-        raise InputError("--data and --no-data contradict each other; give one")
-    if t_end is not None and method != "dynamic":
-        raise InputError("--t-end only applies to --method dynamic")
-    if method == "dynamic":
-        t_end = check_positive("--t-end", DEFAULT_T_END if t_end is None else t_end)
-    grid = []
-    if theta_range is not None or not thetas:
-        grid = list(theta_grid(*_parse_range(DEFAULT_RANGE if theta_range is None
-                                             else theta_range)))
-    angles = np.array(sorted(set(grid) | set(check_angle(list(thetas)).tolist())))
-    table = None
-    if not no_data:
-        from stzgran.io.data import load_hstop_table
-
-        table = load_hstop_table(data_file)
-
-    phi = coulomb_angle(params)
-    with progress(None, "hstop", quiet, length=len(angles)) as bar, Timer() as compute:
-        results = hstop_sweep(angles, params, method=method, rtol=rtol, N=N or None,
-                              callback=lambda _: bar.update(1), t_end=t_end)
-    failed = [r for r in results if not r.ok]
-    if failed:
-        first = failed[0]
-        raise SolverError(f"H_stop at θ = {first.theta_deg:g}°: {first.message}",
-                          status=first.status, iterations=first.evaluations)
-
-    import pandas as pd
-
-    from stzgran.plotting.figures import add_figures
-    from stzgran.io.output import OutputSet, sidecar
-    from stzgran.plotting.hstop import hstop_figure_text, plot_hstop
-
-    rows = [r.to_dict() for r in results]
-    frame = pd.DataFrame(rows)[list(HSTOP_COLUMNS)]
-    text = hstop_figure_text(frame["theta_deg"], frame["hstop"], frame["rel_error_estimate"],
-                             phi, params, method, table)
-    fig = plot_hstop(frame["theta_deg"], frame["hstop"], phi, params, method, table,
-                     rel_errors=frame["rel_error_estimate"], text=text)
-    jammed = [r.theta_deg for r in results if math.isinf(r.hstop)]
-    settings = method_settings(method, rtol=rtol, N=N, t_end=t_end)
-    settings.update(
-        reference_table=None if table is None else table.source,
-        reference_table_bundled=None if table is None else table.bundled,
-    )
-    results_json = {
-        "coulomb_angle_deg": phi,
-        "compute_time_s": compute.seconds,
-        "n_angles": len(results),
-        "n_jams_at_any_height": len(jammed),
-        # Per angle, aligned with theta_deg: predicate evaluations (bracket search + root
-        # finding) and root-finding steps; 0 for the closed form and for θ ≤ Φ.
-        "theta_deg": [r.theta_deg for r in results],
-        "bisection_counts": [r.evaluations for r in results],
-        "root_iterations": [r.iterations for r in results],
-        "angles": rows,
-    }
-    # Wall time from the start of the command body to the start of writing.
-    wall = time.perf_counter() - started
+    parsed = None if theta_range is None else _parse_range(theta_range)
+    study = run_hstop(params, theta_range=parsed, thetas=thetas, method=method, rtol=rtol,
+                      N=N, t_end=t_end, data_file=data_file, no_data=no_data,
+                      progress=lambda n: progress(None, "hstop", quiet, length=n))
     with OutputSet(out_dir) as out:
-        out.write_csv("hstop.csv", frame, float_format="%.12g")
-        out.save_figure("hstop.png", fig)
-        out.write_json("hstop.json", add_figures(sidecar(
-            "hstop", params, method=method, settings=settings, wall_time_s=wall,
-            results=results_json), text))
+        write_hstop(study, out)
     report_written(out.written)
-    _echo_summary(results, phi, jammed, compute.seconds, params)
-
-
-def _echo_summary(results, phi, jammed, seconds, params):
-    click.echo(f"Coulomb angle Φ = {phi:.6f}° (γ = {params.gamma:g}, μ = {params.mu:g}); "
-               f"H_stop in the length unit of ℓ = {params.ell:g} (bead diameters by default)")
-    if jammed:
-        where = (f"{jammed[0]:g}°" if len(jammed) == 1
-                 else f"{len(jammed)} angles, {min(jammed):g}° … {max(jammed):g}°")
-        click.echo(f"θ ≤ Φ at {where}: no layer flows at any height, H_stop = inf "
-                   "(status jams-at-any-height)")
-    finite = [r for r in results if r.hstop != float("inf")]
-    if len(results) <= MAX_LISTED:
-        for r in finite:
-            click.echo(f"θ = {r.theta_deg:8.4f}°  H_stop = {r.hstop:.10g}  "
-                       f"(±{r.rel_error_estimate:.1e} rel., {r.evaluations} evaluations)")
-    elif finite:
-        click.echo(f"{len(finite)} finite values, H_stop from {finite[-1].hstop:.6g} "
-                   f"to {finite[0].hstop:.6g}")
-    click.echo(f"computed in {seconds:.3g} s")
+    for line in study.summary:
+        click.echo(line)

@@ -35,10 +35,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from stzgran.errors import InputError
-from stzgran.solvers import roots as bisection
+from stzgran.solvers import roots
 from stzgran.solvers.steady import solve_picard
 from stzgran.parameters import STZParameters
 from stzgran.model.stz import bagnold_coefficient, check_angle, stress_ratio
+from stzgran.status import Status
 
 #: Mesh intervals of the baseline (uniform).
 BASELINE_N = 100
@@ -55,7 +56,8 @@ BASELINE_RTOL = 1e-4
 KERNELS = ("dense", "fast")
 #: Status of a baseline H_stop whose every verdict came from a converged or decayed
 #: iteration, and of one with at least one verdict forced at the iteration cap.
-CLEAN, FORCED = "converged", "forced-verdicts"
+#: (``FORCED`` is the baseline's own word: stzgran.status.Status has no member for it.)
+CLEAN, FORCED = Status.CONVERGED, "forced-verdicts"
 
 
 @dataclass(frozen=True)
@@ -159,7 +161,7 @@ class PicardPredicate:
         amplitude = float(np.max(prof.strain_rate))
         start = _start_amplitude(self.theta, H, self.params)
         naive = "flows" if amplitude > self.flow_fraction * start else "jams"
-        honest = {"converged": "flows", "decayed": "jams"}.get(prof.status, "undecided")
+        honest = {Status.CONVERGED: "flows", Status.DECAYED: "jams"}.get(prof.status, "undecided")
         record = PicardVerdict(float(H), honest, naive, prof.status, prof.iterations,
                                amplitude, start, float(prof.residual), seconds)
         self.history.append(record)
@@ -182,7 +184,7 @@ class PicardPredicate:
     def overridden(self) -> int:
         """Calls where Picard converged to a flowing state but the τ rule said "jams"
         (the flowing amplitude was below τ × start: the rule's bias near H_stop)."""
-        return sum(v.status == "converged" and v.naive == "jams" for v in self.history)
+        return sum(v.status == Status.CONVERGED and v.naive == "jams" for v in self.history)
 
 
 @dataclass(frozen=True)
@@ -250,8 +252,8 @@ def baseline_hstop(theta_deg, params: STZParameters, N: int = BASELINE_N,
     """
     pred = PicardPredicate(theta_deg, params, N, max_iter, tol, flow_fraction, kernel)
     start = params.ell if guess is None else float(guess)
-    root = bisection.find_threshold(pred, start, rtol, method="bisect")
-    if not root.converged:
+    root = roots.find_threshold(pred, start, rtol, method="bisect")
+    if not root.ok:
         status, message = root.status, root.message
     elif pred.capped or pred.overridden:
         status = FORCED

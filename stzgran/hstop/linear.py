@@ -34,7 +34,11 @@ from scipy.linalg import lapack
 
 from stzgran.errors import SolverError
 from stzgran.discretisation.kernel import mass_matrix, tridiagonal_product
-from stzgran.discretisation.mesh import Mesh, uniform_mesh
+from stzgran.discretisation.mesh import MIN_INTERVALS, Mesh, uniform_mesh
+from stzgran.hstop.exact import rounding_error
+from stzgran.hstop.result import HstopResult, from_root
+from stzgran.parameters import STZParameters
+from stzgran.solvers import roots
 
 #: Default number of intervals of the uniform mesh on [0, H]. The principal eigenfunction
 #: is one arch of a cosine, kH/2 < π/2, so the relative P1 error of ν is about
@@ -262,3 +266,52 @@ class LinearPredicate:
             nu = discrete_nu(H, self.ell, self.N)
             self.last_raw = self._value(nu)
         return self._value(nu)
+
+
+def discretisation_error(H: float, ell: float, N: int) -> float:
+    """Relative error estimate of the Richardson value of ν (hence of H_stop) at H.
+
+    Two extrapolations, R1 from meshes (M, N) with M = N//2 and R2 from (N, 2N). R1 is
+    the less accurate (its O(h⁴) remainder is 4r² = 16 times R2's, r = N/M, measured), so
+    |R1 − R2| bounds R2's error with a wide margin. |d ln H / d ln ν| ≤ 1 at the root
+    (README), so the relative error of ν bounds that of H.
+    """
+    coarse = max(MIN_INTERVALS, N // 2)
+    r2 = (N / coarse) ** 2
+    nu_c = discrete_nu(H, ell, coarse)
+    nu_n = discrete_nu(H, ell, N)
+    r1 = (r2 * nu_n - nu_c) / (r2 - 1.0)
+    r2_value, _ = richardson_nu(H, ell, N)
+    return abs(r1 - r2_value) / abs(r2_value)
+
+
+def linear_hstop(theta: float, params: STZParameters, *, excess: float, rtol: float, N: int,
+                 start: float, root_method: str, **_settings) -> HstopResult:
+    """The ``linear`` method at one angle above Φ: the root of A κ_h(H) − 1.
+
+    Parameters
+    ----------
+    theta : float
+        Inclination (degrees).
+    params : STZParameters
+    excess : float
+        A − 1 > 0 at this angle.
+    rtol : float
+        Relative width of the root finder's final bracket.
+    N : int
+        Intervals of the uniform mesh (Richardson also uses 2N, the estimate N/2).
+    start : float
+        Starting height of the bracket search (unit of ℓ).
+    root_method : {"itp", "bisect"}
+
+    Returns
+    -------
+    HstopResult
+        Its bracket is the root finder's widened by the discretisation and rounding
+        estimates (:func:`~stzgran.hstop.result.from_root`).
+    """
+    predicate = LinearPredicate(excess, params.ell, N)
+    root = roots.find_threshold(predicate, start, rtol, method=root_method)
+    extra = (discretisation_error(root.root, params.ell, N)
+             + rounding_error(theta, params)) if root.ok else 0.0
+    return from_root(theta, "linear", root, extra_error=extra, widen=True)

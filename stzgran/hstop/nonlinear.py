@@ -30,6 +30,7 @@ What this module adds for the root finder:
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
@@ -38,6 +39,11 @@ from stzgran.discretisation.mesh import MIN_INTERVALS
 from stzgran.solvers.steady import MAX_NEWTON_ITER, NEWTON_TOL, steady_amplitude
 from stzgran.parameters import STZParameters
 from stzgran.model.stz import linear_gain
+from stzgran.hstop.exact import rounding_error
+from stzgran.hstop.linear import DEFAULT_INTERVALS, linear_hstop
+from stzgran.hstop.result import HstopResult, from_root
+from stzgran.solvers import roots
+from stzgran.status import Status
 
 #: Default intervals of the coarse mesh (the predicate also solves on 2N). The raw
 #: discrete threshold is off by ≈ 2e-6·(1000/N)² (measured at Φ + 0.2°, 24°, 60°);
@@ -69,6 +75,9 @@ NEWTON_TOL_TIGHT = 1e-12
 #: is valid (it is not, far below H_stop: measured Newton failures without a nearby start
 #: at 0.05 H_stop for 24°–89° and at 0.25 H_stop for 89°; fine from 0.5 H_stop up).
 NONLINEAR_BRACKET_FACTOR = 1.01
+#: Relative tolerance of the linear solve that gives the nonlinear bracket search its
+#: starting guess (a guess only needs to be within the 1 % expansion step).
+NONLINEAR_GUESS_RTOL = 1e-6
 
 
 class _MeshSolver:
@@ -231,3 +240,60 @@ class NonlinearPredicate:
         r_coarse = (r2 * b_n - b_c) / (r2 - 1.0)
         r_fine = (4.0 * b_2n - b_n) / 3.0
         return abs(r_coarse - r_fine) / (abs(slope) * H) + NOISE_SIGMAS * noise
+
+
+def nonlinear_hstop(theta: float, params: STZParameters, *, excess: float, rtol: float,
+                    N: int, start: float, root_method: str, **_settings) -> HstopResult:
+    """The ``nonlinear`` method at one angle above Φ: the root of b(H), its bracket
+    searched from the linear threshold in steps of :data:`NONLINEAR_BRACKET_FACTOR`.
+
+    Parameters
+    ----------
+    theta : float
+        Inclination (degrees).
+    params : STZParameters
+    excess : float
+        A − 1 > 0 at this angle (for the linear seed).
+    rtol : float
+        Relative width of the root finder's final bracket.
+    N : int
+        Intervals of the coarse composite mesh (the predicate also solves on 2N).
+    start : float
+        Starting height of the linear seed's bracket search (unit of ℓ).
+    root_method : {"itp", "bisect"}
+
+    Returns
+    -------
+    HstopResult
+        Its bracket is the root finder's widened by the Richardson, noise and rounding
+        estimates; a failed solve leaves ``hstop = nan`` and the solver's message.
+    """
+    seed = linear_hstop(theta, params, excess=excess, rtol=max(rtol, NONLINEAR_GUESS_RTOL),
+                        N=DEFAULT_INTERVALS, start=start, root_method=root_method)
+    if not seed.ok:
+        return HstopResult(theta, math.nan, seed.status, "nonlinear", seed.bracket_lo,
+                           seed.bracket_hi, math.nan, seed.evaluations, seed.iterations,
+                           f"linear guess failed: {seed.message}")
+    predicate = NonlinearPredicate(theta, params, N)
+    root = roots.find_threshold(predicate, seed.hstop, rtol, method=root_method,
+                                factor=NONLINEAR_BRACKET_FACTOR)
+    if not root.ok:
+        failure = predicate.last_failure
+        res = from_root(theta, "nonlinear", root)
+        return replace(res, message=res.message + (f"; {failure}" if failure else ""))
+    # The slope and noise come from probes around the root, not from the secant over the
+    # final bracket: that bracket can be narrower than the predicate's rounding noise
+    # (steep slopes), and a secant through two noisy values is then meaningless.
+    slope, noise = predicate.probe(root.root)
+    extra = (predicate.discretisation_error(root.root, slope, noise)
+             + rounding_error(theta, params)
+             if math.isfinite(slope) and math.isfinite(noise) else math.nan)
+    if not math.isfinite(extra):
+        return HstopResult(theta, math.nan, Status.PREDICATE_FAILED, "nonlinear", root.lo,
+                           root.hi, math.nan, root.evaluations, root.iterations,
+                           f"error estimate failed: {predicate.last_failure}")
+    res = from_root(theta, "nonlinear", root, extra_error=extra, widen=True)
+    return replace(res, evaluations=res.evaluations + PROBE_POINTS,
+                   message=res.message
+                   + f"; bracket searched from the linear threshold {seed.hstop:.8g}"
+                   + f"; {predicate.newton_iterations} Newton iterations")

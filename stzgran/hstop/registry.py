@@ -1,16 +1,101 @@
 """The registry of H_stop methods: the only list of them.
 
-The command line (``stzgran hstop --method``, ``stzgran bench --methods``), the bench study
-and the tests read the names from here. Importing this module loads nothing heavy, so
-``--help`` can list the methods without numpy.
+Each :class:`Method` entry names a method, says in one line what it does, whether
+``stzgran hstop --method`` offers it and whether it gives a flows/jams verdict at one
+height, and loads its implementation module on demand. The command line
+(``stzgran hstop --method``, ``stzgran bench --methods``), the sweep
+(:func:`stzgran.hstop.sweep.hstop_at` dispatches through :meth:`Method.solver`), the bench
+study and the tests read the methods from here.
+
+Importing this module loads nothing heavy (no numpy, no scipy): ``--help`` lists the
+methods, and a run loads only the module of the method it uses.
 """
 
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Method:
+    """One H_stop method.
+
+    Attributes
+    ----------
+    name : str
+        The name given to ``method=`` and ``--method``.
+    description : str
+        One line: what the method computes.
+    cli : bool
+        ``stzgran hstop --method`` offers it.
+    verdict : bool
+        It gives a flows/jams verdict at one height (bench's stability map).
+    module : str
+        The module implementing it, imported by :meth:`load` only.
+    solve : str or None
+        The function of ``module`` that computes one angle's
+        :class:`~stzgran.hstop.result.HstopResult` for the sweep, called as
+        ``solve(theta, params, *, excess, rtol, N, start, root_method, t_end)``; ``None``
+        when the sweep does not offer the method (the fixed-point baseline is bench's).
+    """
+
+    name: str
+    description: str
+    cli: bool
+    verdict: bool
+    module: str
+    solve: str | None = None
+
+    def load(self):
+        """The implementation module (imported now, with whatever it needs)."""
+        return importlib.import_module(self.module)
+
+    def solver(self):
+        """The sweep's per-angle function of this method (see ``solve``)."""
+        if self.solve is None:
+            raise LookupError(f"method {self.name!r} is not computed by the H_stop sweep")
+        return getattr(self.load(), self.solve)
+
+
 #: Every method, in the order bench reports them.
-METHOD_NAMES = ("exact", "exact-bisection", "linear", "nonlinear", "fixed-point", "dynamic")
+METHODS = (
+    Method("exact", "closed form H_stop = (2 ell/q) arctan(1/q), rounding-accurate",
+           cli=True, verdict=False, module="stzgran.hstop.exact",
+           solve="closed_form_hstop"),
+    Method("exact-bisection", "the root finder on the exact predicate A kappa1(H) - 1 "
+           "(a check of the root finder)", cli=False, verdict=False,
+           module="stzgran.hstop.exact", solve="bisection_hstop"),
+    Method("linear", "principal eigenvalue of the discretised kernel against 1, "
+           "Richardson-extrapolated, root-found on H", cli=True, verdict=True,
+           module="stzgran.hstop.linear", solve="linear_hstop"),
+    Method("nonlinear", "sign of the amplitude b of the steady nonlinear problem, "
+           "root-found on H from the linear threshold", cli=True, verdict=True,
+           module="stzgran.hstop.nonlinear", solve="nonlinear_hstop"),
+    Method("fixed-point", "the straightforward baseline: dense kernel, fixed-point "
+           "iteration, bisection", cli=False, verdict=True,
+           module="stzgran.hstop.fixed_point"),
+    Method("dynamic", "bisection on the flow/jam verdict of the time integration to a "
+           "horizon", cli=True, verdict=True, module="stzgran.hstop.dynamic_method",
+           solve="dynamic_hstop"),
+)
+
+_BY_NAME = {m.name: m for m in METHODS}
+
+#: Every method's name, in the order bench reports them.
+METHOD_NAMES = tuple(m.name for m in METHODS)
 #: The methods ``stzgran hstop --method`` offers (exact-bisection is the exact predicate
 #: under the root finder, a check of the root finder; fixed-point is bench's baseline).
-CLI_METHOD_NAMES = ("exact", "linear", "nonlinear", "dynamic")
+CLI_METHOD_NAMES = tuple(m.name for m in METHODS if m.cli)
 #: The methods that give a flows/jams verdict at one height (bench's stability map).
-VERDICT_METHOD_NAMES = ("linear", "nonlinear", "fixed-point", "dynamic")
-#: The method ``stzgran hstop`` uses by default.
+VERDICT_METHOD_NAMES = tuple(m.name for m in METHODS if m.verdict)
+#: The methods :func:`stzgran.hstop.sweep.hstop_at` computes.
+SWEEP_METHOD_NAMES = tuple(m.name for m in METHODS if m.solve is not None)
+#: The method ``stzgran hstop`` uses by default: the fastest, and it meets any tolerance
+#: down to rounding.
 DEFAULT_METHOD = "exact"
+
+
+def method(name: str) -> Method:
+    """The entry of method ``name``; ``KeyError`` if there is none."""
+    return _BY_NAME[name]

@@ -1,4 +1,4 @@
-"""Bracketing root finders for a monotone flow/jam predicate on a layer height H.
+"""An ITP root finder (bracketing, on log H) for a monotone flow/jam predicate in H.
 
 The jamming threshold H_stop is the root of a predicate f(H) that is negative when a
 layer of height H jams and positive when it flows (f increases through the root). This
@@ -17,8 +17,9 @@ than n_½ + n0 steps, n_½ being the number of bisection steps for the same tole
 converging superlinearly on smooth predicates. On a boolean predicate (values ±1) the
 regula-falsi point is the midpoint, so ITP reduces exactly to bisection.
 
-Failures are reported, never hidden: a result with a status other than ``"converged"``
-has ``root = nan``.
+Failures are reported, never hidden: a result whose status is not
+:attr:`Status.CONVERGED <stzgran.status.Status.CONVERGED>` has ``root = nan`` and
+``ok = False``. The statuses are members of :class:`stzgran.status.Status`.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from dataclasses import dataclass
 from typing import Callable
 
 from stzgran.errors import InputError
+from stzgran.status import Status
 
 #: Factor by which the bracket grows per expansion step (a doubling of H).
 DEFAULT_EXPANSION_FACTOR = 2.0
@@ -47,16 +49,13 @@ ITP_MARGIN = 1e-4
 #: about 77 steps, so this is never reached by a monotone finite predicate.
 MAX_ITERATIONS = 200
 
-#: Status of a successful result.
-CONVERGED = "converged"
-#: The predicate kept one sign over the whole search range.
-NO_BRACKET = "no-bracket"
-#: The predicate returned NaN or raised a numerical failure.
-PREDICATE_FAILED = "predicate-failed"
-#: The iteration cap was reached (should not happen for a finite monotone predicate).
-MAX_ITER_REACHED = "max-iterations"
-#: No double lies strictly inside the bracket: rtol is below the resolution of log H.
-ROUNDING_LIMIT = "rounding-limit"
+# The statuses under their former names, for callers outside this room that still import
+# them from here (the one vocabulary is stzgran.status.Status).
+CONVERGED = Status.CONVERGED
+NO_BRACKET = Status.NO_BRACKET
+PREDICATE_FAILED = Status.PREDICATE_FAILED
+MAX_ITER_REACHED = Status.MAX_ITERATIONS
+ROUNDING_LIMIT = Status.ROUNDING_LIMIT
 
 
 @dataclass(frozen=True)
@@ -67,8 +66,7 @@ class RootResult:
     ----------
     root : float
         Estimate of H_stop: the zero of the linear interpolant of f(log H) on the final
-        bracket (its midpoint for a boolean predicate); ``nan`` unless
-        ``status == "converged"``.
+        bracket (its midpoint for a boolean predicate); ``nan`` unless ``ok``.
     lo, hi : float
         Final bracket, f(lo) ≤ 0 ≤ f(hi) (``nan`` if no bracket was found).
     f_lo, f_hi : float
@@ -79,9 +77,9 @@ class RootResult:
         Evaluations spent finding the bracket.
     iterations : int
         Root-finding (ITP or bisection) steps after bracketing.
-    status : str
-        ``"converged"``, ``"no-bracket"``, ``"predicate-failed"``, ``"max-iterations"`` or
-        ``"rounding-limit"`` (rtol finer than double precision can resolve).
+    status : Status
+        ``CONVERGED``, ``NO_BRACKET``, ``PREDICATE_FAILED``, ``MAX_ITERATIONS`` or
+        ``ROUNDING_LIMIT`` (rtol finer than double precision can resolve).
     message : str
         One line saying what happened.
     """
@@ -94,12 +92,18 @@ class RootResult:
     evaluations: int
     bracket_evaluations: int
     iterations: int
-    status: str
+    status: Status
     message: str
 
     @property
+    def ok(self) -> bool:
+        """True when the bracket met rtol (``status`` is ``Status.CONVERGED``)."""
+        return self.status == Status.CONVERGED
+
+    @property
     def converged(self) -> bool:
-        return self.status == CONVERGED
+        """The former name of :attr:`ok`, for callers outside this room."""
+        return self.ok
 
     @property
     def relative_width(self) -> float:
@@ -122,8 +126,13 @@ class Bracket:
     f_lo: float
     f_hi: float
     evaluations: int
-    status: str
+    status: Status
     message: str
+
+    @property
+    def ok(self) -> bool:
+        """True when a sign change was found."""
+        return self.status == Status.CONVERGED
 
 
 class _CountedPredicate:
@@ -191,10 +200,10 @@ def _bracket_log(g: _CountedPredicate, x0: float, step: float, max_expansions: i
     def settled(x, y, zero_message):
         """The search's outcome if f is NaN or exactly zero at H = e^x, else None."""
         if math.isnan(y):
-            return failed(PREDICATE_FAILED, f"predicate is NaN at H = {math.exp(x):.6g}")
+            return failed(Status.PREDICATE_FAILED, f"predicate is NaN at H = {math.exp(x):.6g}")
         if y == 0.0:
             h = math.exp(x)
-            return Bracket(h, h, 0.0, 0.0, g.calls, CONVERGED, zero_message)
+            return Bracket(h, h, 0.0, 0.0, g.calls, Status.CONVERGED, zero_message)
         return None
 
     y0 = g(x0)
@@ -211,13 +220,13 @@ def _bracket_log(g: _CountedPredicate, x0: float, step: float, max_expansions: i
             return done
         if (y_new > 0) != (y > 0):
             if direction > 0:
-                return Bracket(math.exp(x), math.exp(x_new), y, y_new, g.calls, CONVERGED,
+                return Bracket(math.exp(x), math.exp(x_new), y, y_new, g.calls, Status.CONVERGED,
                                "bracket found")
-            return Bracket(math.exp(x_new), math.exp(x), y_new, y, g.calls, CONVERGED,
+            return Bracket(math.exp(x_new), math.exp(x), y_new, y, g.calls, Status.CONVERGED,
                            "bracket found")
         x, y = x_new, y_new
     side = "flows" if y0 > 0 else "jams"
-    return failed(NO_BRACKET,
+    return failed(Status.NO_BRACKET,
                   f"no sign change: the layer {side} at every H from {math.exp(x0):.6g} "
                   f"to {math.exp(x):.6g} ({max_expansions} expansions)")
 
@@ -260,14 +269,14 @@ def _shrink(g: _CountedPredicate, a: float, b: float, ya: float, yb: float, rtol
     iterations = 0
 
     def result(status, message):
-        root = _final_estimate(a, b, ya, yb) if status == CONVERGED else math.nan
+        root = _final_estimate(a, b, ya, yb) if status == Status.CONVERGED else math.nan
         return RootResult(root, math.exp(a), math.exp(b), ya, yb, bracket_calls + g.calls,
                           bracket_calls, iterations, status, message)
 
     if math.isnan(ya) or math.isnan(yb):
-        return result(PREDICATE_FAILED, "predicate is NaN at a bracket end")
+        return result(Status.PREDICATE_FAILED, "predicate is NaN at a bracket end")
     if not (ya <= 0.0 <= yb) or a > b:
-        return result(NO_BRACKET, f"[{math.exp(a):.6g}, {math.exp(b):.6g}] is not a bracket: "
+        return result(Status.NO_BRACKET, f"[{math.exp(a):.6g}, {math.exp(b):.6g}] is not a bracket: "
                                   f"f = ({ya:.3g}, {yb:.3g})")
     if yb == 0.0:
         a, ya = b, yb
@@ -282,10 +291,10 @@ def _shrink(g: _CountedPredicate, a: float, b: float, ya: float, yb: float, rtol
     kappa1 = ITP_KAPPA1_SCALE / width0 if width0 > 0 else 0.0
     while b - a > 2 * eps:
         if iterations >= MAX_ITERATIONS:
-            return result(MAX_ITER_REACHED, f"no convergence in {MAX_ITERATIONS} steps")
+            return result(Status.MAX_ITERATIONS, f"no convergence in {MAX_ITERATIONS} steps")
         x_half = 0.5 * (a + b)
         if not a < x_half < b:
-            return result(ROUNDING_LIMIT,
+            return result(Status.ROUNDING_LIMIT,
                           f"rtol = {rtol:g} is below the resolution of double precision at "
                           f"H = {math.exp(a):.6g} (bracket width {math.expm1(b - a):.2g}); "
                           "use rtol ≥ 1e-13")
@@ -297,7 +306,7 @@ def _shrink(g: _CountedPredicate, a: float, b: float, ya: float, yb: float, rtol
         y_new = g(x_new)
         iterations += 1
         if math.isnan(y_new):
-            return result(PREDICATE_FAILED, f"predicate is NaN at H = {math.exp(x_new):.6g}")
+            return result(Status.PREDICATE_FAILED, f"predicate is NaN at H = {math.exp(x_new):.6g}")
         if y_new > 0:
             b, yb = x_new, y_new
         elif y_new < 0:
@@ -305,7 +314,7 @@ def _shrink(g: _CountedPredicate, a: float, b: float, ya: float, yb: float, rtol
         else:
             a = b = x_new
             ya = yb = y_new
-    return result(CONVERGED, f"bracket width {math.expm1(b - a):.2g} ≤ rtol = {rtol:g} "
+    return result(Status.CONVERGED, f"bracket width {math.expm1(b - a):.2g} ≤ rtol = {rtol:g} "
                              f"after {iterations} steps")
 
 
@@ -367,7 +376,7 @@ def find_threshold(f: Callable[[float], float], guess: float, rtol: float = 1e-8
     g = _CountedPredicate(f)
     br = _bracket_log(g, math.log(guess), math.log(factor), max_expansions)
     calls = g.calls
-    if br.status != CONVERGED:
+    if not br.ok:
         return RootResult(math.nan, br.lo, br.hi, br.f_lo, br.f_hi, calls, calls, 0,
                           br.status, br.message)
     g.calls = 0
