@@ -28,16 +28,16 @@ from stzgran.hstop import registry
 from stzgran.hstop.limits import (
     DEFAULT_RTOL, GRID_SNAP, MAX_ANGLES, RTOL_MAX, RTOL_MIN, check_rtol,
 )
-
-__all__ = ["CLOSED_FORM", "DEFAULT_METHOD", "DEFAULT_RTOL", "GRID_SNAP", "HORIZON_LIMITED",
-           "HstopResult", "JAMS_AT_ANY_HEIGHT", "MAX_ANGLES", "METHODS", "RTOL_MAX",
-           "RTOL_MIN", "check_intervals", "check_method", "check_rtol", "default_intervals",
-           "hstop_at", "hstop_sweep", "theta_grid"]
 from stzgran.hstop.registry import DEFAULT_METHOD
 from stzgran.hstop.result import HstopResult, jams_at_any_height
 from stzgran.model.stz import check_angle, linear_gain
 from stzgran.parameters import STZParameters
 from stzgran.status import Status
+
+__all__ = ["CLOSED_FORM", "DEFAULT_METHOD", "DEFAULT_RTOL", "GRID_SNAP", "HORIZON_LIMITED",
+           "HstopResult", "JAMS_AT_ANY_HEIGHT", "MAX_ANGLES", "METHODS", "RTOL_MAX",
+           "RTOL_MIN", "check_intervals", "check_method", "check_rtol", "default_intervals",
+           "hstop_at", "hstop_sweep", "theta_grid"]
 
 #: Methods computed by :func:`hstop_at` (read from the registry).
 METHODS = registry.SWEEP_METHOD_NAMES
