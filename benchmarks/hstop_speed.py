@@ -6,7 +6,10 @@ Prints:
    other methods (exact-bisection, linear, nonlinear) on the same sweep (goal: well under
    0.1 s for the default);
 2. wall time of the whole command, CSV + PNG + JSON included, in a fresh interpreter
-   (goal: under 2.5 s);
+   (goal: under 2.5 s), and the default command against importing the libraries a naive
+   command would load at start (numpy, scipy.optimize, scipy.linalg, pandas, click,
+   matplotlib.pyplot), minimum of 5 runs each (goal: ratio ≤ 1.0: the default command
+   loads neither scipy nor pandas);
 3. accuracy of every method against the closed form over θ = Φ + 0.2° … 60°, for the
    paper's parameters and three other sets (goal: 1e-6; the default 1e-8), and the linear
    method's error against its mesh with and without Richardson extrapolation;
@@ -15,7 +18,7 @@ Prints:
    angles: its time per angle, its error, and the ratio to the default and linear methods.
 
 Run from the repository root: ``python benchmarks/hstop_speed.py`` (about 1–2 minutes;
-``--quick`` runs the baseline on one angle only).
+``--quick`` runs the baseline on one angle only; ``--startup`` only the start-up ratio).
 """
 
 from __future__ import annotations
@@ -57,6 +60,9 @@ OTHERS = {
 REPEATS = 20
 #: Whole-command runs (fresh interpreter each).
 COMMAND_RUNS = 5
+#: What a command importing every library at start would pay (the yardstick of the
+#: start-up ratio).
+HEAVY_IMPORTS = "import numpy, scipy.optimize, scipy.linalg, pandas, click, matplotlib.pyplot"
 
 def timed(fn, repeats=REPEATS):
     times = []
@@ -128,6 +134,29 @@ def whole_command():
           f"cores were busy with other work: load average {os.getloadavg()[0]:.1f} on "
           f"{os.cpu_count()} cores)")
     return out
+
+
+def _min_wall(cmd, runs=COMMAND_RUNS) -> float:
+    """Least wall time of ``runs`` runs of ``cmd`` (the least disturbed by other work)."""
+    root = Path(__file__).resolve().parents[1]
+    walls = []
+    for _ in range(runs):
+        t0 = time.perf_counter()
+        subprocess.run(cmd, cwd=root, check=True, capture_output=True)
+        walls.append(time.perf_counter() - t0)
+    return min(walls)
+
+
+def startup_ratio():
+    section(f"2b. Default command against the heavy imports (min of {COMMAND_RUNS} runs)")
+    with tempfile.TemporaryDirectory() as tmp:
+        command = _min_wall([sys.executable, "-m", "stzgran", "hstop", "--quiet", "--out",
+                             tmp])
+    heavy = _min_wall([sys.executable, "-c", HEAVY_IMPORTS])
+    print(f"  stzgran hstop --quiet --out DIR   {command:.3f} s")
+    print(f"  python -c \"{HEAVY_IMPORTS}\"   {heavy:.3f} s")
+    print(f"  ratio {command / heavy:.2f} (goal ≤ 1.0)")
+    return command, heavy
 
 
 def accuracy():
@@ -211,11 +240,17 @@ def baseline(grid, sweep_times, quick):
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="baseline on one angle only")
+    parser.add_argument("--startup", action="store_true",
+                        help="only the start-up ratio of the default command")
     args = parser.parse_args()
+    if args.startup:
+        startup_ratio()
+        return
     print(f"python {sys.version.split()[0]}, numpy {np.__version__}; "
           f"Φ = {coulomb_angle(PAPER):.6f}° for the paper's parameters")
     grid, sweep_times = default_sweep()
     whole_command()
+    startup_ratio()
     accuracy()
     baseline(grid, sweep_times, args.quick)
 

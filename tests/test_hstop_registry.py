@@ -1,0 +1,108 @@
+"""The registry of H_stop methods, the dispatch through it, the study's CSV writer, and
+what a run of the default method imports."""
+
+import dataclasses
+import math
+import subprocess
+import sys
+
+import pytest
+
+from stzgran.hstop import registry
+from stzgran.hstop.result import HstopResult
+from stzgran.hstop.sweep import METHODS, hstop_at
+from stzgran.parameters import STZParameters
+from stzgran.solvers.roots import find_threshold
+from stzgran.status import Status
+from stzgran.studies.hstop import csv_text
+
+P = STZParameters()
+
+
+def _fresh(code: str) -> str:
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          check=True).stdout.strip()
+
+
+def test_registry_and_the_cli_names_load_no_numpy():
+    code = ("import sys, stzgran.hstop.registry, stzgran.studies.hstop, stzgran.cli.hstop; "
+            "print(sorted(m for m in ('numpy', 'scipy', 'pandas', 'matplotlib') "
+            "if m in sys.modules))")
+    assert _fresh(code) == "[]"
+
+
+def test_the_registry_is_the_one_list():
+    names = [m.name for m in registry.METHODS]
+    assert tuple(names) == registry.METHOD_NAMES and len(set(names)) == len(names)
+    assert registry.CLI_METHOD_NAMES == ("exact", "linear", "nonlinear", "dynamic")
+    assert registry.VERDICT_METHOD_NAMES == ("linear", "nonlinear", "fixed-point", "dynamic")
+    assert METHODS == registry.SWEEP_METHOD_NAMES
+    assert registry.DEFAULT_METHOD in registry.CLI_METHOD_NAMES
+    from stzgran.cli.hstop import CLI_METHODS
+
+    assert CLI_METHODS == registry.CLI_METHOD_NAMES
+    for entry in registry.METHODS:
+        assert entry.description and "\n" not in entry.description
+        assert entry.load().__name__ == entry.module
+        if entry.solve is not None:
+            assert callable(entry.solver())
+    with pytest.raises(LookupError):
+        registry.method("fixed-point").solver()
+
+
+@pytest.mark.parametrize("method", ["exact", "exact-bisection", "linear"])
+def test_dispatch_gives_a_frozen_result_with_a_status_member(method):
+    res = hstop_at(24.0, P, method, rtol=1e-8)
+    assert isinstance(res, HstopResult) and res.ok and res.method == method
+    assert isinstance(res.status, Status)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        res.hstop = 1.0
+
+
+def test_the_closed_form_loads_no_solver():
+    # (scipy.linalg is not asked about: stzgran.model.stz loads scipy.optimize, which
+    # loads it.)
+    code = ("import sys; from stzgran.parameters import STZParameters; "
+            "from stzgran.hstop.sweep import hstop_sweep; "
+            "hstop_sweep([20.0, 24.0], STZParameters(), 'exact'); "
+            "print(sorted(m for m in ('stzgran.hstop.linear', 'stzgran.hstop.nonlinear', "
+            "'stzgran.solvers.steady', 'pandas') if m in sys.modules))")
+    assert _fresh(code) == "[]"
+
+
+def test_the_study_without_a_table_loads_no_pandas():
+    code = ("import sys; from stzgran.parameters import STZParameters; "
+            "from stzgran.studies.hstop import run_hstop; "
+            "s = run_hstop(STZParameters(), no_data=True); "
+            "print(len(s.rows), s.ok, 'pandas' in sys.modules)")
+    assert _fresh(code) == "29 True False"
+
+
+def test_root_result_is_frozen_and_ok():
+    res = find_threshold(lambda H: H - 3.0, 1.0, 1e-10)
+    assert res.ok and res.status is Status.CONVERGED and res.converged
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        res.root = 0.0
+    failed = find_threshold(lambda H: 1.0, 1.0, 1e-10, max_expansions=3)
+    assert not failed.ok and failed.status is Status.NO_BRACKET
+
+
+def test_csv_text_is_what_pandas_wrote():
+    pd = pytest.importorskip("pandas")
+    import io
+
+    columns = ("theta_deg", "hstop", "status", "method", "n")
+    rows = [
+        {"theta_deg": 18.0, "hstop": math.inf, "status": Status.JAMS_AT_ANY_HEIGHT,
+         "method": "exact", "n": 0},
+        {"theta_deg": 24.5, "hstop": 1.6161075071234567, "status": Status.CONVERGED,
+         "method": "a, \"quoted\" word", "n": 12},
+        {"theta_deg": 0.1, "hstop": math.nan, "status": "no-bracket", "method": "linear",
+         "n": 3},
+        {"theta_deg": 1e-300, "hstop": -math.inf, "status": "x", "method": "", "n": 7},
+    ]
+    buffer = io.StringIO()
+    frame = pd.DataFrame([{k: str(v) if isinstance(v, Status) else v for k, v in r.items()}
+                          for r in rows])[list(columns)]
+    frame.to_csv(buffer, index=False, float_format="%.12g")
+    assert csv_text(rows, columns) == buffer.getvalue()
