@@ -225,6 +225,11 @@ class BaselineResult:
     overridden: int
     message: str
 
+    @property
+    def ok(self) -> bool:
+        """Every verdict came from a converged or decayed iteration (``CLEAN``)."""
+        return self.status == CLEAN
+
 
 def baseline_hstop(theta_deg, params: STZParameters, N: int = BASELINE_N,
                    max_iter: int = BASELINE_MAX_ITER, tol: float = BASELINE_STEP_TOL,

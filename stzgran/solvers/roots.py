@@ -276,8 +276,9 @@ def _shrink(g: _CountedPredicate, a: float, b: float, ya: float, yb: float, rtol
     if math.isnan(ya) or math.isnan(yb):
         return result(Status.PREDICATE_FAILED, "predicate is NaN at a bracket end")
     if not (ya <= 0.0 <= yb) or a > b:
-        return result(Status.NO_BRACKET, f"[{math.exp(a):.6g}, {math.exp(b):.6g}] is not a bracket: "
-                                  f"f = ({ya:.3g}, {yb:.3g})")
+        return result(Status.NO_BRACKET,
+                      f"[{math.exp(a):.6g}, {math.exp(b):.6g}] is not a bracket: "
+                      f"f = ({ya:.3g}, {yb:.3g})")
     if yb == 0.0:
         a, ya = b, yb
     elif ya == 0.0:
