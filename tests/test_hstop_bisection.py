@@ -5,8 +5,9 @@ import math
 import pytest
 
 from stzgran.errors import InputError
-from stzgran.solvers import roots as bisection
+from stzgran.solvers import roots
 from stzgran.solvers.roots import find_bracket, find_threshold, itp_root
+from stzgran.status import Status
 
 ROOT = 3.7
 
@@ -25,7 +26,7 @@ PREDICATES = {
 @pytest.mark.parametrize("rtol", [1e-3, 1e-8, 1e-13])
 def test_root_is_bracketed_to_rtol(name, method, guess, rtol):
     res = find_threshold(PREDICATES[name], guess, rtol, method=method)
-    assert res.converged
+    assert res.ok
     assert res.lo <= ROOT <= res.hi
     assert res.hi / res.lo - 1 <= rtol
     assert res.lo <= res.root <= res.hi
@@ -40,7 +41,7 @@ def test_itp_never_worse_than_bisection_plus_n0(name):
     for rtol in (1e-4, 1e-8, 1e-10, 1e-12):
         itp = itp_root(f, 1.0, 16.0, rtol, method="itp")
         bis = itp_root(f, 1.0, 16.0, rtol, method="bisect")
-        assert itp.iterations <= bis.iterations + bisection.ITP_N0
+        assert itp.iterations <= bis.iterations + roots.ITP_N0
 
 
 def test_itp_is_superlinear_on_smooth_predicates():
@@ -68,7 +69,7 @@ def test_interpolated_root_is_much_better_than_the_bracket_on_smooth_predicates(
 
 def test_boolean_predicate_is_bisected():
     res = find_threshold(lambda H: H > ROOT, 1.0, 1e-9)
-    assert res.converged and res.lo <= ROOT <= res.hi
+    assert res.ok and res.lo <= ROOT <= res.hi
     assert res.f_lo == -1.0 and res.f_hi == 1.0
     # Values ±1 make the regula-falsi point the midpoint: ITP is exactly bisection.
     bis = find_threshold(lambda H: H > ROOT, 1.0, 1e-9, method="bisect")
@@ -85,35 +86,35 @@ def test_bracket_is_found_by_doubling_from_the_guess():
 
 def test_exact_hit_of_the_root():
     res = find_threshold(lambda H: H - 4.0, 1.0, 1e-8)
-    assert res.converged and res.root == 4.0 and res.lo == res.hi == 4.0
+    assert res.ok and res.root == 4.0 and res.lo == res.hi == 4.0
 
 
 def test_no_sign_change_is_a_failure_with_nan():
     res = find_threshold(lambda H: -1.0, 1.0, 1e-8, max_expansions=30)
-    assert res.status == bisection.NO_BRACKET and not res.converged
+    assert res.status == Status.NO_BRACKET and not res.ok
     assert math.isnan(res.root)
     assert "jams at every H" in res.message
     res = find_threshold(lambda H: 1.0, 1.0, 1e-8, max_expansions=30)
-    assert res.status == bisection.NO_BRACKET and "flows at every H" in res.message
+    assert res.status == Status.NO_BRACKET and "flows at every H" in res.message
 
 
 def test_nan_predicate_is_a_failure_with_nan():
     res = find_threshold(lambda H: math.nan if H > 3 else -1.0, 1.0, 1e-8)
-    assert res.status == bisection.PREDICATE_FAILED and math.isnan(res.root)
+    assert res.status == Status.PREDICATE_FAILED and math.isnan(res.root)
     # NaN found while shrinking, not while bracketing:
     res = itp_root(lambda H: math.nan if 3.5 < H < 3.9 else H - ROOT, 3.0, 5.0, 1e-8)
-    assert res.status == bisection.PREDICATE_FAILED and math.isnan(res.root)
+    assert res.status == Status.PREDICATE_FAILED and math.isnan(res.root)
 
 
 def test_tolerance_below_double_resolution_is_reported():
     res = find_threshold(PREDICATES["log"], 1.0, 1e-17)
-    assert res.status == bisection.ROUNDING_LIMIT and math.isnan(res.root)
+    assert res.status == Status.ROUNDING_LIMIT and math.isnan(res.root)
     assert "resolution of double precision" in res.message
 
 
 def test_not_a_bracket():
     res = itp_root(PREDICATES["log"], 5.0, 6.0, 1e-8)
-    assert res.status == bisection.NO_BRACKET and math.isnan(res.root)
+    assert res.status == Status.NO_BRACKET and math.isnan(res.root)
 
 
 @pytest.mark.parametrize("rtol", [0.0, -1e-8, 1.0, math.nan])

@@ -11,9 +11,10 @@ import pytest
 from click.testing import CliRunner
 
 from stzgran.cli import main
-from stzgran.hstop.sweep import JAMS_AT_ANY_HEIGHT, MAX_ANGLES, theta_grid
+from stzgran.hstop.sweep import MAX_ANGLES, theta_grid
 from stzgran.parameters import STZParameters
 from stzgran.model.stz import coulomb_angle, hstop_exact
+from stzgran.status import Status
 
 PAPER = STZParameters()
 OUTPUTS = ("hstop.csv", "hstop.png", "hstop.json")
@@ -73,7 +74,7 @@ def test_single_angles_and_below_coulomb_angle(tmp_path):
     frame = pd.read_csv(out / "hstop.csv")
     assert list(frame["theta_deg"]) == [10.0, 15.0, 24.0]
     assert math.isinf(frame["hstop"][0]) and math.isinf(frame["hstop"][1])
-    assert list(frame["status"][:2]) == [JAMS_AT_ANY_HEIGHT] * 2
+    assert list(frame["status"][:2]) == [Status.JAMS_AT_ANY_HEIGHT] * 2
     # Said once on the terminal, not as an error.
     assert result.output.count("no layer flows at any height") == 1
     assert "Error" not in result.output

@@ -14,11 +14,12 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from stzgran.hstop.sweep import JAMS_AT_ANY_HEIGHT, hstop_at, hstop_sweep
+from stzgran.hstop.sweep import hstop_at, hstop_sweep
 from stzgran.discretisation.kernel import KernelOperator
 from stzgran.discretisation.mesh import uniform_mesh
 from stzgran.parameters import STZParameters
 from stzgran.model.stz import coulomb_angle, hstop_exact, linear_gain
+from stzgran.status import Status
 
 PAPER = STZParameters()
 #: Other parameter sets (Φ = 18.72°, 37.66°, 17.62°), spanning γ (2–20), μ (0.5–2) and
@@ -156,7 +157,7 @@ def test_at_and_below_coulomb_angle_no_layer_flows(method):
         for theta in (phi - 5.0, phi - 1e-9):
             res = hstop_at(theta, p, method)
             assert res.hstop == math.inf
-            assert res.status == JAMS_AT_ANY_HEIGHT and res.ok
+            assert res.status == Status.JAMS_AT_ANY_HEIGHT and res.ok
     # A just above 1 is finite: the boundary is the gain, not a rounded angle.
     res = hstop_at(coulomb_angle(PAPER) + 1e-7, PAPER, "exact")
     assert math.isfinite(res.hstop) and res.hstop > 1e4

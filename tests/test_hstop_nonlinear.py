@@ -9,10 +9,11 @@ from click.testing import CliRunner
 
 import stzgran.hstop.nonlinear as nt
 from stzgran.cli import main
-from stzgran.solvers import roots as bisection
+from stzgran.solvers import roots
 from stzgran.hstop.sweep import hstop_at, hstop_sweep
 from stzgran.parameters import STZParameters
 from stzgran.model.stz import coulomb_angle, hstop_exact
+from stzgran.status import Status
 
 PAPER = STZParameters()
 OTHERS = [
@@ -44,7 +45,7 @@ def test_discrete_threshold_converges_at_second_order():
     errors = []
     for N in (125, 250, 500):
         pred = nt.NonlinearPredicate(theta, PAPER, N, richardson=False)
-        root = bisection.find_threshold(pred, exact, 1e-12, factor=1.01)
+        root = roots.find_threshold(pred, exact, 1e-12, factor=1.01)
         errors.append(root.root / exact - 1)
     errors = np.array(errors)
     assert np.all(errors > 0)
@@ -103,7 +104,7 @@ def test_solver_failure_is_reported_not_a_number(monkeypatch, tmp_path):
     monkeypatch.setattr(nt, "NonlinearPredicate", capped)
     res = hstop_at(24.0, PAPER, "nonlinear")
     assert not res.ok and math.isnan(res.hstop)
-    assert res.status == bisection.PREDICATE_FAILED
+    assert res.status == Status.PREDICATE_FAILED
     assert "steady solver (N = 500) failed" in res.message
     assert "max-iterations after 1 iterations" in res.message
     out = tmp_path / "out"

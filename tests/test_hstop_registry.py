@@ -78,6 +78,16 @@ def test_the_study_without_a_table_loads_no_pandas():
     assert _fresh(code) == "29 True False"
 
 
+def test_the_help_defaults_are_the_librarys():
+    from stzgran.hstop import dynamic
+    from stzgran.hstop.limits import DEFAULT_RTOL
+    from stzgran.hstop.sweep import default_intervals
+    from stzgran.studies import hstop as study
+
+    assert study.DEFAULT_N == {m: default_intervals(m) for m in study.DEFAULT_N}
+    assert study.DEFAULT_T_END == dynamic.DEFAULT_T_END and study.DEFAULT_RTOL == DEFAULT_RTOL
+
+
 def test_root_result_is_frozen_and_ok():
     res = find_threshold(lambda H: H - 3.0, 1.0, 1e-10)
     assert res.ok and res.status is Status.CONVERGED and res.converged
