@@ -18,7 +18,7 @@ import io
 import math
 import time
 from dataclasses import dataclass
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 from stzgran.errors import InputError, SolverError
 from stzgran.hstop.limits import DEFAULT_RTOL
@@ -26,6 +26,9 @@ from stzgran.hstop.registry import CLI_METHOD_NAMES, DEFAULT_METHOD, METHOD_NAME
 from stzgran.io.schemas import HSTOP_COLUMNS
 from stzgran.parameters import STZParameters
 from stzgran.plotting.figures import FigureText
+
+if TYPE_CHECKING:  # the table's module loads numpy: for the annotation only
+    from stzgran.io.data import HstopTable
 
 __all__ = ["CLI_METHOD_NAMES", "DEFAULT_METHOD", "DEFAULT_N", "DEFAULT_RANGE", "DEFAULT_RTOL",
            "DEFAULT_T_END", "METHOD_NAMES", "HstopStudy", "run_hstop", "write_hstop"]
@@ -75,7 +78,7 @@ class HstopStudy:
     params: STZParameters
     coulomb_angle_deg: float
     results: tuple
-    table: object
+    table: HstopTable | None
     rows: tuple
     sidecar: dict
     text: FigureText
@@ -88,8 +91,8 @@ class HstopStudy:
         return all(r.ok for r in self.results)
 
 
-class _no_bar:
-    """A progress bar that shows nothing (``with _no_bar(n) as bar: bar.update(1)``)."""
+class _NoBar:
+    """A progress bar that shows nothing (``with _NoBar(n) as bar: bar.update(1)``)."""
 
     def __init__(self, n: int):
         self.n = n
@@ -182,7 +185,7 @@ def run_hstop(params: STZParameters, *, theta_range=None, thetas=(),
         table = load_hstop_table(data_file)
 
     phi = coulomb_angle(params)
-    with (progress or _no_bar)(len(angles)) as bar:
+    with (progress or _NoBar)(len(angles)) as bar:
         compute_start = time.perf_counter()
         results = tuple(hstop_sweep(angles, params, method=method, rtol=rtol, N=N or None,
                                     callback=lambda _: bar.update(1), t_end=t_end))
