@@ -32,7 +32,7 @@ from scipy.integrate import solve_ivp  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from stzgran.hstop.dynamic import dynamic_threshold  # noqa: E402
+from stzgran.thresholds.dynamic import dynamic_threshold  # noqa: E402
 from stzgran.solvers import dynamics as dy  # noqa: E402
 from stzgran.parameters import PAPER_PARAMETERS as P  # noqa: E402
 from stzgran.model.stz import hstop_exact  # noqa: E402

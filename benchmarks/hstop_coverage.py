@@ -37,7 +37,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from stzgran.errors import InputError  # noqa: E402
-from stzgran.hstop.sweep import hstop_at  # noqa: E402
+from stzgran.thresholds.sweep import hstop_at  # noqa: E402
 from stzgran.parameters import STZParameters  # noqa: E402
 from stzgran.model.stz import coulomb_angle  # noqa: E402
 from stzgran.studies.bench import EXTREME_SETS  # noqa: E402

@@ -38,13 +38,13 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from stzgran.hstop.fixed_point import (  # noqa: E402
+from stzgran.thresholds.fixed_point import (  # noqa: E402
     BASELINE_FLOW_FRACTION, BASELINE_MAX_ITER, BASELINE_N, BASELINE_RTOL, BASELINE_STEP_TOL,
     baseline_hstop,
 )
 from stzgran.solvers.roots import find_threshold  # noqa: E402
-from stzgran.hstop.sweep import hstop_sweep, theta_grid  # noqa: E402
-from stzgran.hstop.linear import LinearPredicate  # noqa: E402
+from stzgran.thresholds.sweep import hstop_sweep, theta_grid  # noqa: E402
+from stzgran.thresholds.linear import LinearPredicate  # noqa: E402
 from stzgran.parameters import STZParameters  # noqa: E402
 from stzgran.studies.bench import hstop_reference as bench_reference  # noqa: E402
 from stzgran.model.stz import coulomb_angle, hstop_exact, linear_gain  # noqa: E402
@@ -89,7 +89,7 @@ def hstop_reference(thetas, p):
 
 # ----------------------------------------------------------------------------- baseline
 # The baseline (dense kernel + Picard + bisection on "amplitude > τ × start") lives in the
-# library, stzgran.hstop.fixed_point, shared with ``stzgran bench``.
+# library, stzgran.thresholds.fixed_point, shared with ``stzgran bench``.
 
 
 # ----------------------------------------------------------------------------- sections

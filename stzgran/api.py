@@ -17,7 +17,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from stzgran.errors import InputError
-from stzgran.hstop import registry, sweep
+from stzgran.thresholds import registry, sweep
 from stzgran.model import stz
 from stzgran.parameters import STZParameters
 from stzgran.status import Status, Verdict
@@ -77,11 +77,11 @@ def hstop(theta_deg, params=None, method: str = registry.DEFAULT_METHOD, **optio
     params : Parameters or mapping, optional
         Default: the paper's.
     method : str
-        One of :data:`stzgran.hstop.registry.CLI_METHOD_NAMES` (or ``"exact-bisection"``,
+        One of :data:`stzgran.thresholds.registry.CLI_METHOD_NAMES` (or ``"exact-bisection"``,
         the closed form's predicate under the root finder). ``"exact"`` (default) is the
         closed form H_stop = (2ℓ/q) arctan(1/q), q = √(γ tan θ tanh(μ tan θ) − 1).
     **options
-        For the numerical methods, the keywords of :func:`stzgran.hstop.sweep.hstop_at`:
+        For the numerical methods, the keywords of :func:`stzgran.thresholds.sweep.hstop_at`:
         ``rtol`` (relative bracket width, default 1e-8), ``N`` (mesh intervals),
         ``t_end`` (horizon of the dynamic method, model time units), ``root_method``.
         The exact method takes none.
@@ -91,7 +91,7 @@ def hstop(theta_deg, params=None, method: str = registry.DEFAULT_METHOD, **optio
     float or ndarray or HstopResult or list of HstopResult
         For ``"exact"``: H_stop (length unit of ℓ), a float for a scalar angle or an
         array of shape (n,); ``inf`` at θ ≤ Φ. For the other methods: the sweep's result,
-        one :class:`stzgran.hstop.sweep.HstopResult` for a scalar angle (``.hstop``,
+        one :class:`stzgran.thresholds.sweep.HstopResult` for a scalar angle (``.hstop``,
         ``.status``, ``.rel_error_estimate``, ``.bracket_lo``/``.bracket_hi``, ``.ok``)
         or a list of them, one per angle.
 

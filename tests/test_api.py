@@ -43,15 +43,17 @@ def test_the_api_names_load_on_first_use():
     assert _run(code) == "1.7409 17.7945"
 
 
-@pytest.mark.parametrize("first", ["import stzgran.hstop.sweep", "import stzgran.api",
+@pytest.mark.parametrize("first", ["import stzgran.thresholds.sweep", "import stzgran.api",
                                    "import stzgran.cli", "pass"])
-def test_hstop_is_the_function_and_the_room_whatever_is_imported_first(first):
+def test_hstop_is_the_function_whatever_is_imported_first(first):
+    """The function ``stzgran.hstop`` and the room of the methods (``stzgran.thresholds``)
+    have different names, so no import order shadows one with the other."""
     code = (f"{first}\n"
             "from stzgran import hstop\n"
-            "import stzgran.hstop.registry as registry\n"
-            "from stzgran.hstop import sweep\n"
+            "import stzgran.thresholds.registry as registry\n"
+            "from stzgran.thresholds import sweep\n"
             "print(round(hstop(24.0), 4), registry.DEFAULT_METHOD, sweep.__name__)\n")
-    assert _run(code) == "1.7409 exact stzgran.hstop.sweep"
+    assert _run(code) == "1.7409 exact stzgran.thresholds.sweep"
 
 
 def test_unknown_attribute_is_an_attribute_error():
@@ -65,7 +67,7 @@ def test_hstop_methods_agree_with_the_sweep():
     import numpy as np
 
     from stzgran import Parameters, hstop
-    from stzgran.hstop.sweep import hstop_sweep
+    from stzgran.thresholds.sweep import hstop_sweep
     from stzgran.model.stz import hstop_exact
 
     p = Parameters(mu=2.0)

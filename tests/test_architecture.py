@@ -22,7 +22,7 @@ LAYER_RANK = {
     "model": 2,
     "discretisation": 3,
     "solvers": 4,
-    "hstop": 5,
+    "thresholds": 5,
     "analysis": 6,
     "plotting": 7,
     "studies": 8,
@@ -108,13 +108,13 @@ def test_imports_point_down(path):
 
 def test_the_reader_resolves_every_import_form():
     source = ("from stzgran import plotting\nfrom ..studies import fit\nimport stzgran.cli\n"
-              "from . import empirical\nfrom .. import hstop\nimport numpy\n"
+              "from . import empirical\nfrom .. import thresholds\nimport numpy\n"
               "from .empirical import ngf_hstop\n")
     found = set(imports_of(source, "stzgran.model.stz", is_package=False))
     assert found == {"stzgran.plotting", "stzgran.studies", "stzgran.cli",
-                     "stzgran.model.empirical", "stzgran.hstop"}
+                     "stzgran.model.empirical", "stzgran.thresholds"}
     rooms = {room_of(m) for m in found}
-    assert rooms == {"plotting", "studies", "cli", "model", "hstop"}
+    assert rooms == {"plotting", "studies", "cli", "model", "thresholds"}
 
 
 def test_a_relative_import_upwards_is_caught(tmp_path):

@@ -13,10 +13,10 @@ from click.testing import CliRunner
 
 from stzgran.cli import main
 from stzgran.cli.bench import ALL_METHODS
-from stzgran.hstop.registry import METHOD_NAMES, VERDICT_METHOD_NAMES
+from stzgran.thresholds.registry import METHOD_NAMES, VERDICT_METHOD_NAMES
 from stzgran.io.schemas import STABILITY_COLUMNS, WORK_PRECISION_COLUMNS
-from stzgran.hstop.fixed_point import PicardPredicate, baseline_hstop
-from stzgran.hstop.sweep import hstop_at
+from stzgran.thresholds.fixed_point import PicardPredicate, baseline_hstop
+from stzgran.thresholds.sweep import hstop_at
 from stzgran.solvers.steady import steady_profile
 from stzgran.parameters import STZParameters
 from stzgran.model.stz import coulomb_angle, hstop_exact
@@ -24,7 +24,7 @@ from stzgran.plotting.bench import OUTCOME_COLOURS, OUTCOME_MARKERS
 from stzgran.regression import loglog_slope
 from stzgran.status import Status, Verdict
 from stzgran.studies import bench
-from stzgran.studies.bench.vocabulary import Outcome, as_verdict
+from stzgran.studies.bench.vocabulary import Outcome
 
 PAPER = STZParameters()
 
@@ -222,12 +222,12 @@ def test_unknown_method_is_refused_without_output(tmp_path):
 def test_picard_verdicts_far_from_and_near_the_threshold():
     hs = hstop_exact(24.0, PAPER)
     pred = PicardPredicate(24.0, PAPER, N=25, max_iter=300)
-    assert as_verdict(pred.verdict(2 * hs).verdict) == Verdict.FLOWING
-    assert as_verdict(pred.verdict(0.5 * hs).verdict) == Verdict.JAMMED
+    assert pred.verdict(2 * hs).verdict == Verdict.FLOWING
+    assert pred.verdict(0.5 * hs).verdict == Verdict.JAMMED
     near = pred.verdict(1.01 * hs)
     # 300 sweeps cannot converge there (spectral radius → 1): undecided, naive forced.
-    assert near.status == "max-iterations" and as_verdict(near.verdict) == Verdict.UNDECIDED
-    assert as_verdict(near.naive) in (Verdict.FLOWING, Verdict.JAMMED)
+    assert near.status == Status.MAX_ITERATIONS and near.verdict == Verdict.UNDECIDED
+    assert near.naive in (Verdict.FLOWING, Verdict.JAMMED)
     assert pred.capped == 1 and pred.iterations >= 300
 
 
@@ -279,7 +279,7 @@ def test_a_verdict_over_its_time_budget_is_not_converged_not_a_guess():
 def test_nonlinear_predicate_refuses_angles_below_the_coulomb_angle():
     """Found by the stability map: below Φ the steady solve failed (NaN); now a guard."""
     from stzgran.errors import InputError
-    from stzgran.hstop.nonlinear import NonlinearPredicate
+    from stzgran.thresholds.nonlinear import NonlinearPredicate
 
     phi = coulomb_angle(PAPER)
     with pytest.raises(InputError, match="at or below the Coulomb angle"):
@@ -294,7 +294,7 @@ def test_dynamic_method_refuses_mu_tan_theta_where_it_overflowed():
     """Found by the stability map: μ = 200 at 60° (μ tan θ = 346) overflowed in the
     dynamic integrator (crash in the BDF factorisation); now refused up front."""
     from stzgran.errors import InputError
-    from stzgran.hstop.dynamic import dynamic_verdict
+    from stzgran.thresholds.dynamic import dynamic_verdict
 
     p = PAPER.with_(mu=200.0)
     with pytest.raises(InputError, match="too large"):

@@ -9,7 +9,7 @@ from click.testing import CliRunner
 from scipy.integrate import solve_ivp
 
 from stzgran.cli import main
-from stzgran.hstop.dynamic import DynamicThreshold, dynamic_threshold, dynamic_verdict
+from stzgran.thresholds.dynamic import DynamicThreshold, dynamic_threshold, dynamic_verdict
 from stzgran.solvers import dynamics as dy
 from stzgran.discretisation.kernel import tridiagonal_product
 from stzgran.solvers.steady import steady_profile
@@ -435,7 +435,7 @@ def test_evolve_bad_input(tmp_path, args, message, assert_bad_input):
 
 # ---------------------------------------------------------------- hstop --method dynamic
 def test_hstop_at_dynamic_brackets_the_exact_threshold():
-    from stzgran.hstop.sweep import HORIZON_LIMITED, hstop_at
+    from stzgran.thresholds.sweep import HORIZON_LIMITED, hstop_at
 
     res = hstop_at(30.0, P, method="dynamic")
     hs = float(hstop_exact(30.0, P))

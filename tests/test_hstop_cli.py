@@ -11,7 +11,7 @@ import pytest
 from click.testing import CliRunner
 
 from stzgran.cli import main
-from stzgran.hstop.sweep import MAX_ANGLES, theta_grid
+from stzgran.thresholds.sweep import MAX_ANGLES, theta_grid
 from stzgran.parameters import STZParameters
 from stzgran.model.stz import coulomb_angle, hstop_exact
 from stzgran.status import Status

@@ -6,8 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from stzgran.hstop import nonlinear as nt
-from stzgran.hstop.sweep import hstop_at
+from stzgran.thresholds import nonlinear as nt
+from stzgran.thresholds.sweep import hstop_at
 from stzgran.parameters import STZParameters
 from stzgran.model.stz import coulomb_angle
 

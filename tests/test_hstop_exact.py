@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from stzgran.hstop.sweep import hstop_at, hstop_sweep
+from stzgran.thresholds.sweep import hstop_at, hstop_sweep
 from stzgran.discretisation.kernel import KernelOperator
 from stzgran.discretisation.mesh import uniform_mesh
 from stzgran.parameters import STZParameters

@@ -9,9 +9,9 @@ import scipy.linalg
 from scipy.optimize import brentq
 
 from stzgran.errors import InputError
-from stzgran.hstop.sweep import hstop_at, hstop_sweep
+from stzgran.thresholds.sweep import hstop_at, hstop_sweep
 from stzgran.discretisation.kernel import KernelOperator
-from stzgran.hstop.linear import (
+from stzgran.thresholds.linear import (
     DEFAULT_INTERVALS, LinearPredicate, discrete_nu, principal_eigenpair, richardson_nu,
     robin_pencil,
 )
@@ -181,7 +181,7 @@ def test_bad_N():
 def test_default_mesh_is_documented_value():
     import importlib
 
-    from stzgran.hstop.sweep import default_intervals
+    from stzgran.thresholds.sweep import default_intervals
 
     cli_hstop = importlib.import_module("stzgran.cli.hstop")
     assert cli_hstop.DEFAULT_N["linear"] == DEFAULT_INTERVALS == default_intervals("linear")

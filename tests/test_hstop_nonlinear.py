@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-import stzgran.hstop.nonlinear as nt
+import stzgran.thresholds.nonlinear as nt
 from stzgran.cli import main
 from stzgran.solvers import roots
-from stzgran.hstop.sweep import hstop_at, hstop_sweep
+from stzgran.thresholds.sweep import hstop_at, hstop_sweep
 from stzgran.parameters import STZParameters
 from stzgran.model.stz import coulomb_angle, hstop_exact
 from stzgran.status import Status

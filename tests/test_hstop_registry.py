@@ -8,9 +8,9 @@ import sys
 
 import pytest
 
-from stzgran.hstop import registry
-from stzgran.hstop.result import HstopResult
-from stzgran.hstop.sweep import METHODS, hstop_at
+from stzgran.thresholds import registry
+from stzgran.thresholds.result import HstopResult
+from stzgran.thresholds.sweep import METHODS, hstop_at
 from stzgran.parameters import STZParameters
 from stzgran.solvers.roots import find_threshold
 from stzgran.status import Status
@@ -25,7 +25,7 @@ def _fresh(code: str) -> str:
 
 
 def test_registry_and_the_cli_names_load_no_numpy():
-    code = ("import sys, stzgran.hstop.registry, stzgran.studies.hstop, stzgran.cli.hstop; "
+    code = ("import sys, stzgran.thresholds.registry, stzgran.studies.hstop, stzgran.cli.hstop; "
             "print(sorted(m for m in ('numpy', 'scipy', 'pandas', 'matplotlib') "
             "if m in sys.modules))")
     assert _fresh(code) == "[]"
@@ -63,9 +63,9 @@ def test_the_closed_form_loads_no_solver():
     # (scipy.linalg is not asked about: stzgran.model.stz loads scipy.optimize, which
     # loads it.)
     code = ("import sys; from stzgran.parameters import STZParameters; "
-            "from stzgran.hstop.sweep import hstop_sweep; "
+            "from stzgran.thresholds.sweep import hstop_sweep; "
             "hstop_sweep([20.0, 24.0], STZParameters(), 'exact'); "
-            "print(sorted(m for m in ('stzgran.hstop.linear', 'stzgran.hstop.nonlinear', "
+            "print(sorted(m for m in ('stzgran.thresholds.linear', 'stzgran.thresholds.nonlinear', "
             "'stzgran.solvers.steady', 'pandas') if m in sys.modules))")
     assert _fresh(code) == "[]"
 
@@ -79,9 +79,9 @@ def test_the_study_without_a_table_loads_no_pandas():
 
 
 def test_the_help_defaults_are_the_librarys():
-    from stzgran.hstop import dynamic
-    from stzgran.hstop.limits import DEFAULT_RTOL
-    from stzgran.hstop.sweep import default_intervals
+    from stzgran.thresholds import dynamic
+    from stzgran.thresholds.limits import DEFAULT_RTOL
+    from stzgran.thresholds.sweep import default_intervals
     from stzgran.studies import hstop as study
 
     assert study.DEFAULT_N == {m: default_intervals(m) for m in study.DEFAULT_N}
@@ -90,7 +90,7 @@ def test_the_help_defaults_are_the_librarys():
 
 def test_root_result_is_frozen_and_ok():
     res = find_threshold(lambda H: H - 3.0, 1.0, 1e-10)
-    assert res.ok and res.status is Status.CONVERGED and res.converged
+    assert res.ok and res.status is Status.CONVERGED
     with pytest.raises(dataclasses.FrozenInstanceError):
         res.root = 0.0
     failed = find_threshold(lambda H: 1.0, 1.0, 1e-10, max_expansions=3)

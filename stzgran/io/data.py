@@ -250,6 +250,28 @@ def check_positive(values, what: str, where: str) -> None:
         raise InputError(f"{where}, row {row + 2}: {what} {values[row]:g} must be positive")
 
 
+def _bundled_columns(path: Path, names) -> dict | None:
+    """The columns ``names`` of a bundled table as float arrays, read with the stdlib csv
+    module: the package's own tables are well-formed, and reading them without pandas
+    keeps ``stzgran hstop`` from loading it. None when a column is missing or a cell is
+    not a finite number (the general reader then reports it)."""
+    import csv
+
+    with open(path, newline="", encoding="utf-8") as fh:
+        rows = list(csv.reader(fh, skipinitialspace=True))
+    header = [c.strip() for c in rows[0]] if rows else []
+    if any(name not in header or header.count(name) > 1 for name in names):
+        return None
+    try:
+        columns = {name: np.array([float(row[header.index(name)]) for row in rows[1:]])
+                   for name in names}
+    except (ValueError, IndexError):
+        return None
+    if not all(np.all(np.isfinite(v)) for v in columns.values()):
+        return None
+    return columns
+
+
 def load_hstop_table(path=None, theta_col: str = DEFAULT_THETA_COLUMN,
                      hstop_col: str = DEFAULT_HSTOP_COLUMN, min_rows: int = 1) -> HstopTable:
     """Read and validate an H_stop table from CSV.
@@ -272,10 +294,14 @@ def load_hstop_table(path=None, theta_col: str = DEFAULT_THETA_COLUMN,
     """
     path, entry = resolve_data(path)
     where = f"data file {str(path)!r}"
-    frame = read_csv_frame(path, where, ((theta_col, "--theta-col"),
-                                         (hstop_col, "--hstop-col")), min_rows)
-    columns = {col: numeric_column(frame, col, where) for col in (theta_col, hstop_col)}
+    columns = _bundled_columns(path, (theta_col, hstop_col)) if entry is not None else None
+    if columns is None:
+        frame = read_csv_frame(path, where, ((theta_col, "--theta-col"),
+                                             (hstop_col, "--hstop-col")), min_rows)
+        columns = {col: numeric_column(frame, col, where) for col in (theta_col, hstop_col)}
     theta, hstop = columns[theta_col], columns[hstop_col]
+    if theta.size < min_rows:
+        raise InputError(f"{where} has {theta.size} data rows; at least {min_rows} needed")
     check_angles(theta, where)
     check_positive(hstop, "H_stop", where)
     return HstopTable(theta, hstop, str(path), theta_col, hstop_col, entry is not None, entry)

@@ -1,7 +1,7 @@
 """Physics of Lemaître's STZ model: rates, stresses and closed-form solutions.
 
 Everything here is exact (closed form, or one scalar root to machine precision); the
-numerical solvers in :mod:`stzgran.solvers` and :mod:`stzgran.hstop` are checked against it.
+numerical solvers in :mod:`stzgran.solvers` and :mod:`stzgran.thresholds` are checked against it.
 
 Conventions (see the README): ρg = 1; x down the slope, y up from the rough base, free
 surface at y = H; angles in degrees at the interface; u(0) = 0 and du/dy = 2 ε̇.
@@ -35,9 +35,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq
 
 from stzgran.errors import InputError
+from stzgran.model.brent import brentq
 from stzgran.parameters import STZParameters
 
 #: Absolute tolerance on tan Φ for the Coulomb-angle root (tan Φ is O(0.1–1)).

@@ -49,14 +49,6 @@ ITP_MARGIN = 1e-4
 #: about 77 steps, so this is never reached by a monotone finite predicate.
 MAX_ITERATIONS = 200
 
-# The statuses under their former names, for callers outside this room that still import
-# them from here (the one vocabulary is stzgran.status.Status).
-CONVERGED = Status.CONVERGED
-NO_BRACKET = Status.NO_BRACKET
-PREDICATE_FAILED = Status.PREDICATE_FAILED
-MAX_ITER_REACHED = Status.MAX_ITERATIONS
-ROUNDING_LIMIT = Status.ROUNDING_LIMIT
-
 
 @dataclass(frozen=True)
 class RootResult:
@@ -99,11 +91,6 @@ class RootResult:
     def ok(self) -> bool:
         """True when the bracket met rtol (``status`` is ``Status.CONVERGED``)."""
         return self.status == Status.CONVERGED
-
-    @property
-    def converged(self) -> bool:
-        """The former name of :attr:`ok`, for callers outside this room."""
-        return self.ok
 
     @property
     def relative_width(self) -> float:

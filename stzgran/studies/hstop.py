@@ -1,6 +1,6 @@
 """The H_stop(θ) phase-diagram study behind ``stzgran hstop``.
 
-:func:`run_hstop` sweeps the angles with one method of :mod:`stzgran.hstop.registry`
+:func:`run_hstop` sweeps the angles with one method of :mod:`stzgran.thresholds.registry`
 and assembles everything the command reports: the table rows, the sidecar, the words of
 the figure and the lines printed on stdout (:class:`HstopStudy`). :func:`write_hstop`
 writes them: ``hstop.csv`` (with the stdlib :mod:`csv` module), ``hstop.json`` and
@@ -21,8 +21,8 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Callable
 
 from stzgran.errors import InputError, SolverError
-from stzgran.hstop.limits import DEFAULT_RTOL
-from stzgran.hstop.registry import CLI_METHOD_NAMES, DEFAULT_METHOD, METHOD_NAMES
+from stzgran.thresholds.limits import DEFAULT_RTOL
+from stzgran.thresholds.registry import CLI_METHOD_NAMES, DEFAULT_METHOD, METHOD_NAMES
 from stzgran.io.schemas import HSTOP_COLUMNS
 from stzgran.parameters import STZParameters
 from stzgran.plotting.figures import FigureText
@@ -36,10 +36,10 @@ __all__ = ["CLI_METHOD_NAMES", "DEFAULT_METHOD", "DEFAULT_N", "DEFAULT_RANGE", "
 #: Default sweep (degrees, START, STOP, STEP): 29 angles from 18° to 32°.
 DEFAULT_RANGE = (18.0, 32.0, 0.5)
 #: Default meshes of the meshed methods, for ``--help`` without loading them (kept equal
-#: to :func:`stzgran.hstop.sweep.default_intervals` by a test; a run resolves N = None
+#: to :func:`stzgran.thresholds.sweep.default_intervals` by a test; a run resolves N = None
 #: from the library itself).
 DEFAULT_N = {"linear": 200, "nonlinear": 500, "dynamic": 64}
-#: Default horizon of the dynamic method, for ``--help`` (= stzgran.hstop.dynamic
+#: Default horizon of the dynamic method, for ``--help`` (= stzgran.thresholds.dynamic
 #: .DEFAULT_T_END, kept equal by a test).
 DEFAULT_T_END = 1e4
 #: Sweeps up to this size are listed angle by angle on stdout; larger ones are summarised.
@@ -56,7 +56,7 @@ class HstopStudy:
     Attributes
     ----------
     method : str
-        The method (a name of :mod:`stzgran.hstop.registry`).
+        The method (a name of :mod:`stzgran.thresholds.registry`).
     params : STZParameters
     coulomb_angle_deg : float
         Φ (degrees).
@@ -112,7 +112,7 @@ def _angles(theta_range, thetas):
     single angles are given) and of the single angles."""
     import numpy as np
 
-    from stzgran.hstop.sweep import theta_grid
+    from stzgran.thresholds.sweep import theta_grid
     from stzgran.model.stz import check_angle
 
     grid = []
@@ -162,8 +162,8 @@ def run_hstop(params: STZParameters, *, theta_range=None, thetas=(),
     SolverError
         If the method failed at an angle (the first failure is reported).
     """
-    from stzgran.hstop.limits import check_rtol
-    from stzgran.hstop.sweep import check_intervals, default_intervals, hstop_sweep
+    from stzgran.thresholds.limits import check_rtol
+    from stzgran.thresholds.sweep import check_intervals, default_intervals, hstop_sweep
     from stzgran.model.stz import coulomb_angle
 
     started = time.perf_counter()
@@ -174,7 +174,7 @@ def run_hstop(params: STZParameters, *, theta_range=None, thetas=(),
     if t_end is not None and method != "dynamic":
         raise InputError("--t-end only applies to --method dynamic")
     if method == "dynamic":
-        from stzgran.hstop.dynamic_method import check_t_end
+        from stzgran.thresholds.dynamic import check_t_end
 
         t_end = check_t_end(t_end, "--t-end")
     angles = _angles(theta_range, thetas)
@@ -202,7 +202,7 @@ def run_hstop(params: STZParameters, *, theta_range=None, thetas=(),
 def _assemble(results, params, method, rtol, N, t_end, table, phi, compute_s,
               started) -> HstopStudy:
     """The study of a finished sweep: rows, figure words, sidecar, summary."""
-    from stzgran.hstop.settings import method_settings
+    from stzgran.thresholds.settings import method_settings
     from stzgran.io.output import sidecar
     from stzgran.plotting.figures import add_figures
     from stzgran.plotting.hstop import hstop_figure_text

@@ -1,7 +1,7 @@
 """The Picard (fixed-point) baseline of the steady problem, kept for benchmarks.
 
 Its start and its naive "decayed" verdict are also what the fixed-point H_stop method
-(:mod:`stzgran.hstop.fixed_point`) bisects on; :func:`picard_start_amplitude` is the one
+(:mod:`stzgran.thresholds.fixed_point`) bisects on; :func:`picard_start_amplitude` is the one
 home of that start's size.
 """
 

@@ -25,12 +25,12 @@ fixed-point iteration, bisection) at equal accuracy, and the which-method-when t
 :mod:`~stzgran.studies.bench.runner` runs it all and :mod:`~stzgran.studies.bench.output`
 writes it.
 
-Methods (``METHODS``, from :mod:`stzgran.hstop.registry`): ``exact`` (closed form),
+Methods (``METHODS``, from :mod:`stzgran.thresholds.registry`): ``exact`` (closed form),
 ``exact-bisection`` (root finder on the exact κ1), ``linear`` (principal eigenvalue of the
 discretised operator), ``nonlinear`` (Newton on the steady problem's amplitude b,
 :mod:`stzgran.solvers.steady`), ``fixed-point`` (the baseline of
-:mod:`stzgran.hstop.fixed_point`) and ``dynamic`` (the time-dependent integrator's
-verdict, :mod:`stzgran.hstop.dynamic`).
+:mod:`stzgran.thresholds.fixed_point`) and ``dynamic`` (the time-dependent integrator's
+verdict, :mod:`stzgran.thresholds.dynamic`).
 
 Only the words (:mod:`~stzgran.studies.bench.vocabulary`) load with the package, so that
 ``stzgran bench --help`` lists the methods without numpy; every other name below loads

@@ -1,9 +1,9 @@
 """One H_stop evaluation by one configuration, whatever the method, as one record.
 
-Library calls only: :func:`~stzgran.hstop.sweep.hstop_at` for the four production
+Library calls only: :func:`~stzgran.thresholds.sweep.hstop_at` for the four production
 methods, the predicates with ``richardson=False`` for the ``raw`` variants,
-:func:`~stzgran.hstop.fixed_point.baseline_hstop` and
-:func:`~stzgran.hstop.dynamic.dynamic_threshold`.
+:func:`~stzgran.thresholds.fixed_point.baseline_hstop` and
+:func:`~stzgran.thresholds.dynamic.dynamic_threshold`.
 """
 
 from __future__ import annotations
@@ -12,10 +12,10 @@ import math
 from dataclasses import dataclass, replace
 
 from stzgran.errors import InputError
-from stzgran.hstop.fixed_point import BASELINE_STEP_TOL, FORCED, baseline_hstop
-from stzgran.hstop.linear import LinearPredicate
-from stzgran.hstop.nonlinear import NONLINEAR_BRACKET_FACTOR, NonlinearPredicate
-from stzgran.hstop.sweep import DEFAULT_RTOL, NONLINEAR_GUESS_RTOL, hstop_at
+from stzgran.thresholds.fixed_point import BASELINE_STEP_TOL, FORCED, baseline_hstop
+from stzgran.thresholds.linear import LinearPredicate
+from stzgran.thresholds.nonlinear import NONLINEAR_BRACKET_FACTOR, NonlinearPredicate
+from stzgran.thresholds.sweep import DEFAULT_RTOL, NONLINEAR_GUESS_RTOL, hstop_at
 from stzgran.parameters import STZParameters
 from stzgran.solvers import roots
 from stzgran.status import Status
@@ -96,7 +96,7 @@ def evaluate_hstop(case: Case, theta: float, params: STZParameters) -> HstopOutc
         return HstopOutcome(r.hstop, r.status, math.nan, r.evaluations, r.picard_iterations,
                             r.message)
     if m == "dynamic":
-        from stzgran.hstop.dynamic import dynamic_threshold
+        from stzgran.thresholds.dynamic import dynamic_threshold
 
         r = dynamic_threshold(theta, params, t_end=case.option("t_end"), N=case.N,
                               rel_tol=case.rtol)

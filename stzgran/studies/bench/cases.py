@@ -6,11 +6,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from stzgran.errors import InputError
-from stzgran.hstop.fixed_point import (
+from stzgran.thresholds.fixed_point import (
     BASELINE_FLOW_FRACTION, BASELINE_MAX_ITER, BASELINE_N, BASELINE_RTOL,
 )
-from stzgran.hstop.linear import DEFAULT_INTERVALS
-from stzgran.hstop.nonlinear import DEFAULT_NONLINEAR_N
+from stzgran.thresholds.linear import DEFAULT_INTERVALS
+from stzgran.thresholds.nonlinear import DEFAULT_NONLINEAR_N
 from stzgran.model.stz import coulomb_angle
 from stzgran.parameters import STZParameters
 

@@ -7,7 +7,7 @@ from typing import Callable
 
 import numpy as np
 
-from stzgran.hstop.linear import LinearPredicate
+from stzgran.thresholds.linear import LinearPredicate
 from stzgran.model.stz import hstop_exact
 from stzgran.parameters import STZParameters
 from stzgran.status import Status

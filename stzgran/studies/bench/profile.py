@@ -7,7 +7,7 @@ from __future__ import annotations
 import math
 from typing import Callable
 
-from stzgran.hstop.fixed_point import BASELINE_MAX_ITER, BASELINE_STEP_TOL
+from stzgran.thresholds.fixed_point import BASELINE_MAX_ITER, BASELINE_STEP_TOL
 from stzgran.parameters import STZParameters
 from stzgran.solvers.steady import solve_picard, steady_profile
 from stzgran.status import Status

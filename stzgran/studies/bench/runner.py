@@ -7,11 +7,11 @@ from dataclasses import dataclass
 from typing import Callable
 
 from stzgran.errors import InputError
-from stzgran.hstop.fixed_point import (
+from stzgran.thresholds.fixed_point import (
     BASELINE_FLOW_FRACTION, BASELINE_MAX_ITER, BASELINE_N, BASELINE_RTOL, BASELINE_STEP_TOL,
 )
-from stzgran.hstop.linear import DEFAULT_INTERVALS
-from stzgran.hstop.nonlinear import DEFAULT_NONLINEAR_N
+from stzgran.thresholds.linear import DEFAULT_INTERVALS
+from stzgran.thresholds.nonlinear import DEFAULT_NONLINEAR_N
 from stzgran.parameters import STZParameters
 from stzgran.studies.bench.budget import VERDICT_BUDGET_S
 from stzgran.studies.bench.cases import (

@@ -14,17 +14,17 @@ from dataclasses import dataclass
 import numpy as np
 
 from stzgran.errors import InputError, SolverError
-from stzgran.hstop.fixed_point import (
+from stzgran.thresholds.fixed_point import (
     BASELINE_FLOW_FRACTION, BASELINE_MAX_ITER, BASELINE_N, BASELINE_STEP_TOL, PicardPredicate,
 )
-from stzgran.hstop.linear import DEFAULT_INTERVALS, LinearPredicate
-from stzgran.hstop.nonlinear import DEFAULT_NONLINEAR_N, NonlinearPredicate
+from stzgran.thresholds.linear import DEFAULT_INTERVALS, LinearPredicate
+from stzgran.thresholds.nonlinear import DEFAULT_NONLINEAR_N, NonlinearPredicate
 from stzgran.parameters import STZParameters
 from stzgran.status import Status, Verdict
 from stzgran.studies.bench.budget import OverBudget, time_budget
 from stzgran.studies.bench.reference import gain
 from stzgran.studies.bench.vocabulary import (
-    Outcome, as_verdict, failure_outcome, judge,
+    Outcome, failure_outcome, judge,
 )
 
 
@@ -88,19 +88,19 @@ def _verdict_fixed_point(theta, H, params, N):
     pred = PicardPredicate(theta, params, N, BASELINE_MAX_ITER, BASELINE_STEP_TOL,
                            BASELINE_FLOW_FRACTION)
     v = pred.verdict(H)
-    naive = as_verdict(v.naive)
+    naive = v.naive
     if not math.isfinite(v.amplitude):
         return MethodVerdict(None, v.status, v.iterations, v.amplitude,
                              "Picard iterate not finite", naive=naive,
                              failure=Outcome.BLOW_UP)
-    return MethodVerdict(as_verdict(v.verdict), v.status, v.iterations, v.amplitude,
+    return MethodVerdict(v.verdict, v.status, v.iterations, v.amplitude,
                          f"Picard {v.status} after {v.iterations} sweeps, amplitude "
                          f"{v.amplitude / v.start:.3g} × start (naive verdict: {naive})",
                          naive=naive)
 
 
 def _verdict_dynamic(theta, H, params, N=None):
-    from stzgran.hstop.dynamic import dynamic_verdict
+    from stzgran.thresholds.dynamic import dynamic_verdict
     from stzgran.solvers.dynamics import PREDICATE_N
 
     # As dynamic_threshold does: below Φ there is no mean-field flow to start from.

@@ -1,13 +1,13 @@
 """The words of the bench: which methods it runs, and how a verdict is judged.
 
-This module loads nothing heavy (it reads :mod:`stzgran.hstop.registry` and
+This module loads nothing heavy (it reads :mod:`stzgran.thresholds.registry` and
 :mod:`stzgran.status` only), so that ``stzgran bench --help`` can list the methods
 without numpy.
 """
 
 from __future__ import annotations
 
-from stzgran.hstop.registry import METHOD_NAMES, VERDICT_METHOD_NAMES
+from stzgran.thresholds.registry import METHOD_NAMES, VERDICT_METHOD_NAMES
 from stzgran.status import Status, Verdict, Word
 
 #: H_stop methods, in the order of the tables and charts (the registry's list).
@@ -50,14 +50,3 @@ def judge(verdict: Verdict, exact: Verdict) -> Outcome:
     if verdict == Verdict.UNDECIDED:
         return Outcome.UNDECIDED
     return Outcome.CORRECT if verdict == exact else Outcome.WRONG
-
-
-#: hstop.fixed_point's PicardVerdict words its verdicts "flows"/"jams" (its honest and its
-#: naive reading); until it returns Verdict members, this reads them as Verdict.
-_PICARD_WORDS = {"flows": Verdict.FLOWING, "jams": Verdict.JAMMED}
-
-
-def as_verdict(word: str) -> Verdict:
-    """A Verdict member from a method's verdict word (a Verdict word, or the fixed-point
-    baseline's "flows"/"jams")."""
-    return Verdict(_PICARD_WORDS.get(word, word))

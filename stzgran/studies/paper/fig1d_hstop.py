@@ -11,7 +11,7 @@ import numpy as np
 
 from stzgran.analysis import fitting
 from stzgran.errors import InputError
-from stzgran.hstop.sweep import DEFAULT_RTOL, default_intervals, hstop_sweep, method_settings
+from stzgran.thresholds.sweep import DEFAULT_RTOL, default_intervals, hstop_sweep, method_settings
 from stzgran.io.data import load_hstop_table
 from stzgran.model.stz import coulomb_angle, hstop_exact
 from stzgran.parameters import HSTOP_PARAMETERS, PAPER_PARAMETERS, STZParameters
@@ -31,7 +31,7 @@ def _papers_fit() -> str:
 
 
 #: Agreement of the numerical H_stop (linear-stability method) with the exact threshold:
-#: the accuracy every H_stop method is built to (stzgran.hstop.sweep), 1e-6 relative
+#: the accuracy every H_stop method is built to (stzgran.thresholds.sweep), 1e-6 relative
 #: (measured ~2e-11).
 HSTOP_NUMERICAL_RTOL = 1e-6
 #: “Fits remarkably well”, read as: RMS of ln(H_model/H_data) ≤ 0.1, i.e. H_stop within
@@ -115,7 +115,7 @@ def statement_fig1d_hstop(params: STZParameters, settings: PaperSettings,
         computed=(f"H_stop(θ) for {angles.size} angles from {angles.min():g}° to "
                   f"{angles.max():g}° by the linear-stability method (bracketing root "
                   "finder on the discretised kernel's principal eigenvalue, Richardson-"
-                  "extrapolated; stzgran.hstop.sweep), checked against the exact "
+                  "extrapolated; stzgran.thresholds.sweep), checked against the exact "
                   "threshold; compared with the reference table on RMS of "
                   "ln(H_model/H_data); (γ, μ, ℓ) refitted to the table (stzgran.analysis."
                   "fitting.fit_stz)."),

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from stzgran.analysis.features import depth_averaged_velocity
 from stzgran.errors import SolverError
-from stzgran.hstop.sweep import default_intervals, hstop_at, method_settings
+from stzgran.thresholds.sweep import default_intervals, hstop_at, method_settings
 from stzgran.model.stz import hstop_exact
 from stzgran.parameters import STZParameters
 from stzgran.studies.paper._common import PAPER, solve_steady
@@ -14,7 +14,7 @@ from stzgran.studies.records import Statement, at_least, at_most
 
 #: H_stop for different (E0, α) must agree to this (relative): the scale of the nonlinear
 #: method's error estimate at moderate angles (Richardson table plus the predicate's
-#: probed rounding noise, stzgran.hstop.nonlinear); measured spread
+#: probed rounding noise, stzgran.thresholds.nonlinear); measured spread
 #: ≤ 1.2e-10.
 INDEPENDENCE_RTOL = 1e-8
 #: The (E0, α) changes must really change the flow for an unchanged H_stop to mean
@@ -83,7 +83,7 @@ def statement_hstop_independence(params: STZParameters, settings: PaperSettings,
         source=f"{PAPER}, Fig. 1 caption",
         claim="“This curve does not depends on parameters E0 and α.”",
         computed=(f"H_stop at θ = {', '.join(f'{t:g}' for t in settings.independence_thetas_deg)}° "
-                  f"for (E0, α) = {sets} by the nonlinear method (stzgran.hstop.sweep, "
+                  f"for (E0, α) = {sets} by the nonlinear method (stzgran.thresholds.sweep, "
                   "method 'nonlinear': bracketing root finder on the amplitude b(H) of the "
                   "steady nonlinear problem, whose equations contain E0 and α, Newton on "
                   f"N = {' and '.join(str(n) for n in nonlinear['richardson_meshes'])} "

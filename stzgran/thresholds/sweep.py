@@ -2,10 +2,10 @@
 
 :func:`hstop_at` checks the settings, answers H_stop = ∞ below the Coulomb angle for
 every method, and otherwise calls the method's per-angle function, found through
-:mod:`stzgran.hstop.registry` (so a run imports only its method's module: the closed
-form needs no scipy). The methods are described in :mod:`stzgran.hstop.exact`,
-:mod:`stzgran.hstop.linear`, :mod:`stzgran.hstop.nonlinear` and
-:mod:`stzgran.hstop.dynamic_method`.
+:mod:`stzgran.thresholds.registry` (so a run imports only its method's module: the closed
+form needs no scipy). The methods are described in :mod:`stzgran.thresholds.exact`,
+:mod:`stzgran.thresholds.linear`, :mod:`stzgran.thresholds.nonlinear` and
+:mod:`stzgran.thresholds.dynamic`.
 
 Every predicate is a smooth signed function of H with a simple root at H_stop, so the
 root finder converges fast and its bracket is a guaranteed error bound for the predicate's
@@ -24,12 +24,12 @@ import numpy as np
 
 from stzgran.discretisation.mesh import MAX_INTERVALS, MIN_INTERVALS
 from stzgran.errors import InputError
-from stzgran.hstop import registry
-from stzgran.hstop.limits import (
+from stzgran.thresholds import registry
+from stzgran.thresholds.limits import (
     DEFAULT_RTOL, GRID_SNAP, MAX_ANGLES, RTOL_MAX, RTOL_MIN, check_rtol,
 )
-from stzgran.hstop.registry import DEFAULT_METHOD
-from stzgran.hstop.result import HstopResult, jams_at_any_height
+from stzgran.thresholds.registry import DEFAULT_METHOD
+from stzgran.thresholds.result import HstopResult, jams_at_any_height
 from stzgran.model.stz import check_angle, linear_gain
 from stzgran.parameters import STZParameters
 from stzgran.status import Status
@@ -49,10 +49,10 @@ JAMS_AT_ANY_HEIGHT = Status.JAMS_AT_ANY_HEIGHT
 CLOSED_FORM = Status.CLOSED_FORM
 #: Names other rooms import from here, each from the module that owns it, loaded on
 #: first use (they would pull in scipy).
-_LAZY = {"NONLINEAR_GUESS_RTOL": "stzgran.hstop.nonlinear",
-         "DYNAMIC_MIN_RTOL": "stzgran.hstop.dynamic_method",
-         "CLOSED_FORM_ULPS": "stzgran.hstop.exact",
-         "method_settings": "stzgran.hstop.settings"}
+_LAZY = {"NONLINEAR_GUESS_RTOL": "stzgran.thresholds.nonlinear",
+         "DYNAMIC_MIN_RTOL": "stzgran.thresholds.dynamic",
+         "CLOSED_FORM_ULPS": "stzgran.thresholds.exact",
+         "method_settings": "stzgran.thresholds.settings"}
 
 
 def __getattr__(name):
@@ -91,11 +91,11 @@ def check_intervals(N) -> int:
 def default_intervals(method: str) -> int:
     """Default mesh size N of a method (0 for the closed forms, which have no mesh)."""
     if method == "linear":
-        from stzgran.hstop.linear import DEFAULT_INTERVALS
+        from stzgran.thresholds.linear import DEFAULT_INTERVALS
 
         return DEFAULT_INTERVALS
     if method == "nonlinear":
-        from stzgran.hstop.nonlinear import DEFAULT_NONLINEAR_N
+        from stzgran.thresholds.nonlinear import DEFAULT_NONLINEAR_N
 
         return DEFAULT_NONLINEAR_N
     if method == "dynamic":
@@ -172,7 +172,7 @@ def hstop_at(theta_deg: float, params: STZParameters, method: str = DEFAULT_METH
         Bracketing root finder.
     t_end : float, optional
         Horizon of the dynamic method (default
-        :data:`stzgran.hstop.dynamic.DEFAULT_T_END`).
+        :data:`stzgran.thresholds.dynamic.DEFAULT_T_END`).
 
     Returns
     -------

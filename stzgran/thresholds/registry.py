@@ -4,7 +4,7 @@ Each :class:`Method` entry names a method, says in one line what it does, whethe
 ``stzgran hstop --method`` offers it and whether it gives a flows/jams verdict at one
 height, and loads its implementation module on demand. The command line
 (``stzgran hstop --method``, ``stzgran bench --methods``), the sweep
-(:func:`stzgran.hstop.sweep.hstop_at` dispatches through :meth:`Method.solver`), the bench
+(:func:`stzgran.thresholds.sweep.hstop_at` dispatches through :meth:`Method.solver`), the bench
 study and the tests read the methods from here.
 
 Importing this module loads nothing heavy (no numpy, no scipy): ``--help`` lists the
@@ -35,7 +35,7 @@ class Method:
         The module implementing it, imported by :meth:`load` only.
     solve : str or None
         The function of ``module`` that computes one angle's
-        :class:`~stzgran.hstop.result.HstopResult` for the sweep, called as
+        :class:`~stzgran.thresholds.result.HstopResult` for the sweep, called as
         ``solve(theta, params, *, excess, rtol, N, start, root_method, t_end)``; ``None``
         when the sweep does not offer the method (the fixed-point baseline is bench's).
     """
@@ -61,22 +61,22 @@ class Method:
 #: Every method, in the order bench reports them.
 METHODS = (
     Method("exact", "closed form H_stop = (2 ell/q) arctan(1/q), rounding-accurate",
-           cli=True, verdict=False, module="stzgran.hstop.exact",
+           cli=True, verdict=False, module="stzgran.thresholds.exact",
            solve="closed_form_hstop"),
     Method("exact-bisection", "the root finder on the exact predicate A kappa1(H) - 1 "
            "(a check of the root finder)", cli=False, verdict=False,
-           module="stzgran.hstop.exact", solve="bisection_hstop"),
+           module="stzgran.thresholds.exact", solve="bisection_hstop"),
     Method("linear", "principal eigenvalue of the discretised kernel against 1, "
            "Richardson-extrapolated, root-found on H", cli=True, verdict=True,
-           module="stzgran.hstop.linear", solve="linear_hstop"),
+           module="stzgran.thresholds.linear", solve="linear_hstop"),
     Method("nonlinear", "sign of the amplitude b of the steady nonlinear problem, "
            "root-found on H from the linear threshold", cli=True, verdict=True,
-           module="stzgran.hstop.nonlinear", solve="nonlinear_hstop"),
+           module="stzgran.thresholds.nonlinear", solve="nonlinear_hstop"),
     Method("fixed-point", "the straightforward baseline: dense kernel, fixed-point "
            "iteration, bisection", cli=False, verdict=True,
-           module="stzgran.hstop.fixed_point"),
+           module="stzgran.thresholds.fixed_point"),
     Method("dynamic", "bisection on the flow/jam verdict of the time integration to a "
-           "horizon", cli=True, verdict=True, module="stzgran.hstop.dynamic_method",
+           "horizon", cli=True, verdict=True, module="stzgran.thresholds.dynamic",
            solve="dynamic_hstop"),
 )
 
@@ -89,7 +89,7 @@ METHOD_NAMES = tuple(m.name for m in METHODS)
 CLI_METHOD_NAMES = tuple(m.name for m in METHODS if m.cli)
 #: The methods that give a flows/jams verdict at one height (bench's stability map).
 VERDICT_METHOD_NAMES = tuple(m.name for m in METHODS if m.verdict)
-#: The methods :func:`stzgran.hstop.sweep.hstop_at` computes.
+#: The methods :func:`stzgran.thresholds.sweep.hstop_at` computes.
 SWEEP_METHOD_NAMES = tuple(m.name for m in METHODS if m.solve is not None)
 #: The method ``stzgran hstop`` uses by default: the fastest, and it meets any tolerance
 #: down to rounding.

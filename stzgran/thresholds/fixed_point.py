@@ -20,15 +20,13 @@ cap and the verdict is forced on an unconverged iterate. A uniform mesh adds an 
 shift of the discrete threshold (ε̇ ∝ √(H − y) at the free surface).
 
 :class:`PicardVerdict` keeps both readings apart: ``naive`` is the baseline's forced τ
-verdict, ``verdict`` the honest one (``"flows"`` only if the iteration converged to a
-nonzero state, ``"jams"`` only if the amplitude decayed below
-:data:`~stzgran.solvers.steady.PICARD_DECAY` of its start, ``"undecided"`` if it hit its
-cap).
+verdict, ``verdict`` the honest one (flowing only if the iteration converged to a
+nonzero state, jammed only if the amplitude decayed below
+:data:`~stzgran.solvers.steady.PICARD_DECAY` of its start, undecided if it hit its cap).
 """
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass
 
@@ -36,10 +34,10 @@ import numpy as np
 
 from stzgran.errors import InputError
 from stzgran.solvers import roots
-from stzgran.solvers.steady import solve_picard
+from stzgran.solvers.steady import picard_start_amplitude, solve_picard
 from stzgran.parameters import STZParameters
-from stzgran.model.stz import bagnold_coefficient, check_angle, stress_ratio
-from stzgran.status import Status
+from stzgran.model.stz import check_angle
+from stzgran.status import Status, Verdict
 
 #: Mesh intervals of the baseline (uniform).
 BASELINE_N = 100
@@ -68,11 +66,11 @@ class PicardVerdict:
     ----------
     H : float
         Layer height.
-    verdict : {"flows", "jams", "undecided"}
-        Honest reading: ``"flows"`` if Picard converged (to a state above the decay
-        floor), ``"jams"`` if the amplitude decayed below ``PICARD_DECAY`` of its start,
-        ``"undecided"`` if the iteration hit its cap.
-    naive : {"flows", "jams"}
+    verdict : Verdict
+        Honest reading: flowing if Picard converged (to a state above the decay
+        floor), jammed if the amplitude decayed below ``PICARD_DECAY`` of its start,
+        undecided if the iteration hit its cap.
+    naive : Verdict
         The baseline's reading: flows iff final amplitude > τ × start (always given,
         converged or not).
     status : str
@@ -99,20 +97,6 @@ class PicardVerdict:
     seconds: float
 
 
-def _start_amplitude(theta_deg: float, H: float, params: STZParameters) -> float:
-    """Max strain rate of solve_picard's start: the local closed form at the base.
-
-    solve_picard starts from ε̇ = (g K)^{3/2}, g = E0 (σ/α)^{1/3}, K the Bagnold
-    coefficient (sinh μζ at or below the Coulomb angle, where K ≤ 0); its maximum is at
-    the base, σ = H sin θ.
-    """
-    zeta = float(stress_ratio(theta_deg))
-    bagnold = float(bagnold_coefficient(zeta, params))
-    coeff = bagnold if bagnold > 0 else math.sinh(params.mu * zeta)
-    g0 = params.E0 * (H * math.sin(math.radians(theta_deg)) / params.alpha) ** (1.0 / 3.0)
-    return (g0 * coeff) ** 1.5
-
-
 class PicardPredicate:
     """The fixed-point flow test at angle θ, one Picard solve per call.
 
@@ -132,7 +116,7 @@ class PicardPredicate:
     kernel : {"dense", "fast"}
         Dense product-integration matrix (the baseline) or the O(N) operator.
 
-    Calling it with H returns True iff the *naive* verdict is "flows" (what bisection
+    Calling it with H returns True iff the *naive* verdict is flowing (what bisection
     consumes); every call's :class:`PicardVerdict` is appended to :attr:`history`.
     """
 
@@ -159,16 +143,17 @@ class PicardPredicate:
                                 kernel=self.kernel, tol=self.tol, max_iter=self.max_iter)
         seconds = time.perf_counter() - t0
         amplitude = float(np.max(prof.strain_rate))
-        start = _start_amplitude(self.theta, H, self.params)
-        naive = "flows" if amplitude > self.flow_fraction * start else "jams"
-        honest = {Status.CONVERGED: "flows", Status.DECAYED: "jams"}.get(prof.status, "undecided")
+        start = picard_start_amplitude(self.theta, H, self.params)
+        naive = Verdict.FLOWING if amplitude > self.flow_fraction * start else Verdict.JAMMED
+        honest = {Status.CONVERGED: Verdict.FLOWING,
+                  Status.DECAYED: Verdict.JAMMED}.get(prof.status, Verdict.UNDECIDED)
         record = PicardVerdict(float(H), honest, naive, prof.status, prof.iterations,
                                amplitude, start, float(prof.residual), seconds)
         self.history.append(record)
         return record
 
     def __call__(self, H: float) -> bool:
-        return self.verdict(H).naive == "flows"
+        return self.verdict(H).naive == Verdict.FLOWING
 
     @property
     def iterations(self) -> int:
@@ -182,9 +167,9 @@ class PicardPredicate:
 
     @property
     def overridden(self) -> int:
-        """Calls where Picard converged to a flowing state but the τ rule said "jams"
+        """Calls where Picard converged to a flowing state but the τ rule said jammed
         (the flowing amplitude was below τ × start: the rule's bias near H_stop)."""
-        return sum(v.status == Status.CONVERGED and v.naive == "jams" for v in self.history)
+        return sum(v.status == Status.CONVERGED and v.naive == Verdict.JAMMED for v in self.history)
 
 
 @dataclass(frozen=True)

@@ -39,9 +39,9 @@ from stzgran.discretisation.mesh import MIN_INTERVALS
 from stzgran.solvers.steady import MAX_NEWTON_ITER, NEWTON_TOL, steady_amplitude
 from stzgran.parameters import STZParameters
 from stzgran.model.stz import linear_gain
-from stzgran.hstop.exact import rounding_error
-from stzgran.hstop.linear import DEFAULT_INTERVALS, linear_hstop
-from stzgran.hstop.result import HstopResult, from_root
+from stzgran.thresholds.exact import rounding_error
+from stzgran.thresholds.linear import DEFAULT_INTERVALS, linear_hstop
+from stzgran.thresholds.result import HstopResult, from_root
 from stzgran.solvers import roots
 from stzgran.status import Status
 
@@ -107,9 +107,9 @@ class _MeshSolver:
             attempts.append((NEWTON_TOL, None))
         for tol, initial in attempts:
             res = self._solve(H, tol, initial)
-            if res.converged:
+            if res.ok:
                 break
-        if not res.converged:
+        if not res.ok:
             self.last_failure = (f"steady solver (N = {self.N}) failed at H = {H:.6g}: "
                                  f"{res.status}; {res.message}")
             return math.nan

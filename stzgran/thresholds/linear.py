@@ -35,8 +35,8 @@ from scipy.linalg import lapack
 from stzgran.errors import SolverError
 from stzgran.discretisation.kernel import mass_matrix, tridiagonal_product
 from stzgran.discretisation.mesh import MIN_INTERVALS, Mesh, uniform_mesh
-from stzgran.hstop.exact import rounding_error
-from stzgran.hstop.result import HstopResult, from_root
+from stzgran.thresholds.exact import rounding_error
+from stzgran.thresholds.result import HstopResult, from_root
 from stzgran.parameters import STZParameters
 from stzgran.solvers import roots
 
@@ -308,7 +308,7 @@ def linear_hstop(theta: float, params: STZParameters, *, excess: float, rtol: fl
     -------
     HstopResult
         Its bracket is the root finder's widened by the discretisation and rounding
-        estimates (:func:`~stzgran.hstop.result.from_root`).
+        estimates (:func:`~stzgran.thresholds.result.from_root`).
     """
     predicate = LinearPredicate(excess, params.ell, N)
     root = roots.find_threshold(predicate, start, rtol, method=root_method)

@@ -19,7 +19,7 @@ from typing import Callable
 
 import numpy as np
 
-from stzgran.hstop.result import HstopResult, from_root
+from stzgran.thresholds.result import HstopResult, from_root
 from stzgran.model.stz import hstop_exact, kernel_principal_eigenvalue, linear_gain
 from stzgran.parameters import STZParameters
 from stzgran.solvers import roots

@@ -14,7 +14,7 @@ def method_settings(method: str, *, rtol: float, N: int | None = None,
     Parameters
     ----------
     method : str
-        A method name of :mod:`stzgran.hstop.registry` computed by the sweep.
+        A method name of :mod:`stzgran.thresholds.registry` computed by the sweep.
     rtol : float
         Relative tolerance of the root finder.
     N : int, optional
@@ -41,7 +41,7 @@ def method_settings(method: str, *, rtol: float, N: int | None = None,
         settings.update(N=N, richardson_meshes=[N, 2 * N], error_estimate_mesh=N // 2,
                         mesh="uniform")
     elif method == "nonlinear":
-        from stzgran.hstop.nonlinear import (
+        from stzgran.thresholds.nonlinear import (
             NOISE_SIGMAS, PROBE_HALF_WIDTH, PROBE_POINTS,
         )
 
@@ -53,7 +53,7 @@ def method_settings(method: str, *, rtol: float, N: int | None = None,
                                   "problem (stzgran.solvers.steady)",
                         bracket="searched from the linear threshold in steps of 1 %")
     elif method == "dynamic":
-        from stzgran.hstop.dynamic_method import DYNAMIC_MIN_RTOL
+        from stzgran.thresholds.dynamic import DYNAMIC_MIN_RTOL
         from stzgran.solvers import dynamics
 
         settings.update(

@@ -32,7 +32,7 @@ class HstopResult:
         failure status (``NO_BRACKET``, ``PREDICATE_FAILED``, ``MAX_ITERATIONS``, a
         solver status).
     method : str
-        Method used (a name of :mod:`stzgran.hstop.registry`).
+        Method used (a name of :mod:`stzgran.thresholds.registry`).
     bracket_lo, bracket_hi : float
         An interval that contains the exact threshold when the estimate holds: for
         ``linear`` and ``nonlinear`` the root finder's final bracket (of the discrete
