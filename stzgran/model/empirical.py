@@ -68,8 +68,7 @@ import math
 
 import numpy as np
 
-from stzgran.parameters import STZParameters
-from stzgran.model.stz import local_profile, stress_ratio
+from stzgran.model.stz import stress_ratio
 
 #: The law the default bundled table was sampled from (Forterre & Pouliquen 2003,
 #: glass beads, d = 0.5 mm): L = 0.825 mm = 1.65 d, θ1 = 20.9°, θ2 = 32.76°.
