@@ -20,7 +20,7 @@ from stzgran.errors import InputError
 from stzgran.thresholds import registry, sweep
 from stzgran.model import stz
 from stzgran.parameters import STZParameters
-from stzgran.status import Status, Verdict
+from stzgran.status import Status
 
 __all__ = ["Parameters", "coulomb_angle", "hstop", "profile", "evolve", "fit",
            "Profile", "Evolution"]
@@ -177,7 +177,7 @@ class Profile:
     @property
     def ok(self) -> bool:
         """The profile can be used as it stands: converged within rtol, or jammed."""
-        return self.status in (Status.CONVERGED, Verdict.JAMMED)
+        return self.status in (Status.CONVERGED, Status.JAMMED)
 
 
 def profile(theta_deg: float, H: float, params=None, rtol: float | None = None, *,
@@ -359,28 +359,6 @@ def evolve(theta_deg: float, H: float, t_end: float, params=None, *, init: str =
                      float(final.surface_velocity), str(result.status), result)
 
 
-def _table(table, theta_col: str | None, hstop_col: str | None):
-    """An HstopTable from a DataFrame, a path, a bundled name or None (the default)."""
-    from stzgran.io import data
-
-    theta_col = data.DEFAULT_THETA_COLUMN if theta_col is None else theta_col
-    hstop_col = data.DEFAULT_HSTOP_COLUMN if hstop_col is None else hstop_col
-    if isinstance(table, data.HstopTable):
-        return table
-    if hasattr(table, "columns"):  # a pandas DataFrame
-        where = "the DataFrame"
-        missing = [col for col in (theta_col, hstop_col) if col not in table.columns]
-        if missing:
-            raise InputError(f"{where} has no column {missing[0]!r}; it has "
-                             f"{', '.join(map(str, table.columns))}")
-        theta = data.numeric_column(table, theta_col, where)
-        values = data.numeric_column(table, hstop_col, where)
-        data.check_angles(theta, where)
-        data.check_positive(values, "H_stop", where)
-        return data.HstopTable(theta, values, "DataFrame", theta_col, hstop_col, False)
-    return data.mark_bundled(data.load_hstop_table(table, theta_col, hstop_col))
-
-
 def fit(table=None, params=None, *, theta_col: str | None = None,
         hstop_col: str | None = None, sigma=None, fixed: dict | None = None,
         start: dict | None = None, bounds: dict | None = None, d: float | None = None):
@@ -425,9 +403,10 @@ def fit(table=None, params=None, *, theta_col: str | None = None,
     >>> round(rep.coulomb_angle_deg, 2), round(rep.ell, 2), round(study.stz.rms, 3)
     (21.41, 1.18, 0.22)
     """
+    from stzgran.io import data
     from stzgran.studies.fit import run_fit_study
 
-    hstop_table = _table(table, theta_col, hstop_col)
+    hstop_table = data.as_hstop_table(table, theta_col, hstop_col)
     if sigma is not None:
         sigma = np.asarray(sigma, dtype=float)
         if sigma.shape != hstop_table.hstop.shape or not np.all(np.isfinite(sigma) & (sigma > 0)):

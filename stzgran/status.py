@@ -43,8 +43,9 @@ class Status(Word):
     HORIZON_LIMITED = "horizon-limited"
     #: No layer of any height flows at this angle (below the Coulomb angle): H_stop = ∞.
     JAMS_AT_ANY_HEIGHT = "jams-at-any-height"
-    #: The layer jammed: no flowing steady state exists at this height.
-    NO_FLOW = "no-flow"
+    #: The layer is jammed: H ≤ H_stop, no flowing steady state exists at this height, and
+    #: the state at rest (zero rate and temperature) is the exact answer.
+    JAMMED = "jammed"
     #: A fixed-point iteration's amplitude decayed to zero (the jammed state).
     DECAYED = "decayed"
     #: Too close to the threshold for the discretisation to resolve a flowing state.
@@ -95,7 +96,8 @@ class Status(Word):
         return self in _OK
 
 
-_OK = frozenset({Status.CONVERGED, Status.CLOSED_FORM, Status.JAMS_AT_ANY_HEIGHT, Status.OK,
+_OK = frozenset({Status.CONVERGED, Status.CLOSED_FORM, Status.JAMS_AT_ANY_HEIGHT, Status.JAMMED,
+                 Status.OK,
                  Status.SOME_JAMMED})
 
 

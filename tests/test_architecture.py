@@ -121,3 +121,35 @@ def test_a_relative_import_upwards_is_caught(tmp_path):
     source = "from ..studies.fit import run_fit_study\n"
     (target,) = imports_of(source, "stzgran.model.stz", is_package=False)
     assert LAYER_RANK[room_of(target)] > LAYER_RANK["model"]
+
+
+#: What the command line may import: it parses, calls a study and writes.
+CLI_MAY_IMPORT = {"studies", "io", "errors", "parameters", "status", "cli", TOP}
+
+
+@pytest.mark.parametrize("path", sorted((PACKAGE / "cli").glob("*.py")),
+                         ids=lambda p: p.name)
+def test_the_cli_imports_only_studies_io_errors_parameters_and_status(path):
+    for target in stzgran_imports(path):
+        assert room_of(target) in CLI_MAY_IMPORT, (
+            f"cli/{path.name} imports {target}: the command line parses, calls a study "
+            "and writes; the work belongs in a study")
+
+
+#: Modules allowed above MAX_MODULE_LINES, each with why it reads best whole.
+LONG_MODULES = {
+    "api.py": "the six public functions and their two result types, each with its full "
+              "numpy-style docstring and doctest: the notebook user's one page",
+}
+#: A module of one purpose stays under about this many lines.
+MAX_MODULE_LINES = 400
+
+
+@pytest.mark.parametrize("path", MODULES, ids=lambda p: str(p.relative_to(PACKAGE)))
+def test_modules_stay_small(path):
+    lines = len(path.read_text(encoding="utf-8").splitlines())
+    rel = str(path.relative_to(PACKAGE))
+    if rel in LONG_MODULES:
+        assert lines <= MAX_MODULE_LINES * 1.1, f"{rel}: {lines} lines"
+        return
+    assert lines <= MAX_MODULE_LINES, f"{rel}: {lines} lines; split it by purpose"

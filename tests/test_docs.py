@@ -281,3 +281,11 @@ def test_evolve_docs_pasted_output_is_what_the_command_prints(tmp_path):
     assert [wall.sub("… s", ln) for ln in doc] == [wall.sub("… s", ln) for ln in printed]
 
 
+def test_architecture_lists_every_status_word():
+    """docs/architecture.md names the whole vocabulary of stzgran.status."""
+    from stzgran.status import Check, Status, Verdict
+
+    text = (ROOT / "docs" / "architecture.md").read_text(encoding="utf-8")
+    missing = [m.value for enum in (Status, Verdict, Check) for m in enum
+               if f"`{m.value}`" not in text]
+    assert not missing, missing

@@ -322,7 +322,7 @@ def test_dynamic_threshold_as_an_hstop_row():
 
 def test_dynamic_threshold_below_the_coulomb_angle_is_infinite():
     res = dynamic_threshold(15.0, P)
-    assert res.status == Status.NO_FLOW and math.isinf(res.estimate)
+    assert res.status == Status.JAMS_AT_ANY_HEIGHT and math.isinf(res.estimate)
     assert res.evaluations[0]["verdict"] == Verdict.JAMMED
 
 

@@ -60,14 +60,25 @@ def test_dispatch_gives_a_frozen_result_with_a_status_member(method):
 
 
 def test_the_closed_form_loads_no_solver():
-    # (scipy.linalg is not asked about: stzgran.model.stz loads scipy.optimize, which
-    # loads it.)
     code = ("import sys; from stzgran.parameters import STZParameters; "
             "from stzgran.thresholds.sweep import hstop_sweep; "
             "hstop_sweep([20.0, 24.0], STZParameters(), 'exact'); "
-            "print(sorted(m for m in ('stzgran.thresholds.linear', 'stzgran.thresholds.nonlinear', "
-            "'stzgran.solvers.steady', 'pandas') if m in sys.modules))")
+            "print(sorted(m for m in ('stzgran.thresholds.linear', "
+            "'stzgran.thresholds.nonlinear', 'stzgran.solvers.steady', 'pandas', 'scipy') "
+            "if m in sys.modules))")
     assert _fresh(code) == "[]"
+
+
+def test_the_default_command_loads_neither_scipy_nor_pandas(tmp_path):
+    """The whole default sweep, bundled table overlay and PNG included (README's first
+    command): the scene needs numpy, click and matplotlib only."""
+    out = tmp_path / "out"
+    code = ("import sys\nfrom stzgran.cli import main\n"
+            f"try:\n    main(['hstop', '--quiet', '--out', {str(out)!r}])\n"
+            "except SystemExit as stop:\n    assert stop.code == 0, stop.code\n"
+            "print(sorted(m for m in ('scipy', 'pandas') if m in sys.modules))")
+    assert _fresh(code).splitlines()[-1] == "[]"
+    assert (out / "hstop.csv").is_file() and (out / "hstop.png").is_file()
 
 
 def test_the_study_without_a_table_loads_no_pandas():

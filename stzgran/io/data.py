@@ -314,3 +314,33 @@ def mark_bundled(table: HstopTable) -> HstopTable:
         return table
     entry = _bundled_by_file(Path(table.source))
     return replace(table, bundled=True, bundled_entry=entry) if entry is not None else table
+
+
+def as_hstop_table(table, theta_col: str | None = None,
+                   hstop_col: str | None = None) -> HstopTable:
+    """An :class:`HstopTable` from a table in any form a user holds one.
+
+    Parameters
+    ----------
+    table : HstopTable, pandas.DataFrame, str, Path or None
+        A DataFrame with the two columns, a CSV path, a bundled table's name, or None
+        (the default bundled table).
+    theta_col, hstop_col : str, optional
+        Columns holding θ (degrees) and H_stop (default: the bundled tables' names).
+    """
+    theta_col = DEFAULT_THETA_COLUMN if theta_col is None else theta_col
+    hstop_col = DEFAULT_HSTOP_COLUMN if hstop_col is None else hstop_col
+    if isinstance(table, HstopTable):
+        return table
+    if hasattr(table, "columns"):  # a pandas DataFrame
+        where = "the DataFrame"
+        missing = [col for col in (theta_col, hstop_col) if col not in table.columns]
+        if missing:
+            raise InputError(f"{where} has no column {missing[0]!r}; it has "
+                             f"{', '.join(map(str, table.columns))}")
+        theta = numeric_column(table, theta_col, where)
+        values = numeric_column(table, hstop_col, where)
+        check_angles(theta, where)
+        check_positive(values, "H_stop", where)
+        return HstopTable(theta, values, "DataFrame", theta_col, hstop_col, False)
+    return mark_bundled(load_hstop_table(table, theta_col, hstop_col))

@@ -22,7 +22,7 @@ from stzgran.plotting.figures import MAX_LEGEND_ENTRIES, FigureText
 from stzgran.solvers import steady
 from stzgran.solvers.steady import adaptive
 from stzgran.solvers.steady.local_model import local_model_deviation_estimate
-from stzgran.status import Status, Verdict
+from stzgran.status import Status
 from stzgran.studies.timing import Timer
 
 #: The run's sidecar status when every height met its tolerance and flows.
@@ -67,7 +67,7 @@ class HeightSolve:
 
     @property
     def jammed(self) -> bool:
-        return self.profile.status == Verdict.JAMMED
+        return self.profile.status == Status.JAMMED
 
     @property
     def missed(self) -> bool:
@@ -274,8 +274,8 @@ def profile_figure_text(profiles, theta_deg, hstop, params,
         The angle (degrees) and H_stop there (inf at or below Φ).
     params : STZParameters
     """
-    flowing = [p for p in profiles if p.status != Verdict.JAMMED]
-    jammed = [p.H for p in profiles if p.status == Verdict.JAMMED]
+    flowing = [p for p in profiles if p.status != Status.JAMMED]
+    jammed = [p.H for p in profiles if p.status == Status.JAMMED]
     hs = ", ".join(f"{p.H:g}" for p in profiles) if len(profiles) <= TITLE_HEIGHTS else \
         f"{min(p.H for p in profiles):g}–{max(p.H for p in profiles):g} " \
         f"({len(profiles)} heights)"
@@ -309,8 +309,8 @@ def draw_profiles(profiles, text: FigureText):
     :func:`stzgran.plotting.profile.profile_figure`."""
     from stzgran.plotting.profile import profile_figure
 
-    flowing = [p for p in profiles if p.status != Verdict.JAMMED]
-    jammed = [p.H for p in profiles if p.status == Verdict.JAMMED]
+    flowing = [p for p in profiles if p.status != Status.JAMMED]
+    jammed = [p.H for p in profiles if p.status == Status.JAMMED]
     note = ""
     if jammed:
         note = ("jammed, no curve: H = " + ", ".join(f"{h:g}" for h in jammed[:PANEL_JAMMED])

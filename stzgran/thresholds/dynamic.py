@@ -81,7 +81,7 @@ class DynamicThreshold:
         horizon bounds from below through the undecided band.
     status : Status
         CONVERGED (bracket ≤ rel_tol with no undecided height inside), HORIZON_LIMITED
-        (both edges of the undecided band located to rel_tol), NO_FLOW (θ ≤ Φ: no
+        (both edges of the undecided band located to rel_tol), JAMS_AT_ANY_HEIGHT (θ ≤ Φ: no
         height flows), or MAX_EVALUATIONS.
     evaluations : list of dict
         (H, verdict, reason) of every integration, in order.
@@ -111,7 +111,7 @@ class DynamicThreshold:
         ``bracket_lo``/``bracket_hi`` are the largest jammed and smallest flowing heights;
         ``rel_error_estimate`` is half the relative bracket (the horizon's resolution).
         """
-        if self.status == Status.NO_FLOW:
+        if self.status == Status.JAMS_AT_ANY_HEIGHT:
             message = ("no layer flows at any height (θ ≤ Φ); confirmed by one integration "
                        f"at H = {self.H_jammed:g} from the jammed state")
         else:
@@ -138,7 +138,7 @@ def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=P
 
     Below the Coulomb angle there is no mean-field flow to start from; one integration
     from the perturbed jammed state at H = 1000 ℓ confirms that nothing flows and
-    H_stop = inf is returned with status NO_FLOW.
+    H_stop = inf is returned with status JAMS_AT_ANY_HEIGHT.
 
     Parameters
     ----------
@@ -162,7 +162,7 @@ def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=P
     if float(linear_gain(zeta, params)) <= 1.0:
         H_far = 1000.0 * params.ell
         v = judge(H_far, init="jammed")
-        status = Status.NO_FLOW if v == Verdict.JAMMED else Status.MAX_EVALUATIONS
+        status = Status.JAMS_AT_ANY_HEIGHT if v == Verdict.JAMMED else Status.MAX_EVALUATIONS
         return DynamicThreshold(theta_deg, H_far if v == Verdict.JAMMED else 0.0, math.inf, [],
                                 math.inf, math.nan, status, evaluations, len(evaluations))
     H = 2.0 * params.ell if H_guess is None else float(H_guess)
@@ -257,8 +257,8 @@ def dynamic_hstop(theta: float, params: STZParameters, *, rtol: float, N: int,
     found = dynamic_threshold(theta, params, t_end=horizon, N=N, H_guess=start,
                               rel_tol=max(rtol, DYNAMIC_MIN_RTOL))
     row = found.as_hstop_row(horizon)
-    if found.status == Status.NO_FLOW:
-        row.update(status=Status.JAMS_AT_ANY_HEIGHT, hstop=math.inf)
+    if found.status == Status.JAMS_AT_ANY_HEIGHT:
+        row.update(hstop=math.inf)
     elif found.status in (Status.CONVERGED, Status.HORIZON_LIMITED):
         row.update(status=Status(found.status))
     else:

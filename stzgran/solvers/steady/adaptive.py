@@ -102,7 +102,7 @@ class ControlledProfile:
     ----------
     profile : SteadyProfile
         The extrapolated profile on the nodes of the window's coarsest level (``status``
-        :attr:`Status.CONVERGED`, :attr:`Status.TOLERANCE_NOT_MET`, :attr:`Verdict.JAMMED`,
+        :attr:`Status.CONVERGED`, :attr:`Status.TOLERANCE_NOT_MET`, :attr:`Status.JAMMED`,
         :attr:`Status.UNRESOLVED_THRESHOLD` or a solver failure).
     rtol : float
     estimate : dict
@@ -201,7 +201,7 @@ def controlled_profile(theta_deg, H, params: STZParameters, rtol: float = DEFAUL
     ControlledProfile
         ``profile.status`` is :attr:`Status.CONVERGED` when every estimate is ≤ rtol,
         :attr:`Status.TOLERANCE_NOT_MET` when the cap was reached first (the best values
-        and their estimates are kept), :attr:`Verdict.JAMMED` for H ≤ H_stop, or a solver
+        and their estimates are kept), :attr:`Status.JAMMED` for H ≤ H_stop, or a solver
         failure.
     """
     rtol = check_rtol(rtol)

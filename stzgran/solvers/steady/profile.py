@@ -22,7 +22,7 @@ from stzgran.solvers.steady.inputs import DEFAULT_MESH, DEFAULT_N, _check_height
 from stzgran.solvers.steady.local_model import local_deviation, local_deviation_estimate
 from stzgran.solvers.steady.results import AmplitudeResult, SteadyProfile
 from stzgran.solvers.steady.system import MAX_NEWTON_ITER, NEWTON_TOL
-from stzgran.status import Status, Verdict
+from stzgran.status import Status
 
 #: The models :func:`steady_profile` accepts.
 MODELS = ("auto", "local", "nonlocal")
@@ -36,7 +36,7 @@ def _trapezoid_cumulative(y, f):
 
 
 def _jammed_profile(theta_deg, H, mesh, method, hstop, message,
-                    status=Verdict.JAMMED, **fields) -> SteadyProfile:
+                    status=Status.JAMMED, **fields) -> SteadyProfile:
     """Zero rate, temperature and velocity on the mesh's nodes, Δ undefined (NaN).
 
     ``status`` and ``fields`` (any further SteadyProfile field) let a solver report a
@@ -113,7 +113,7 @@ def steady_profile(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
     Returns
     -------
     SteadyProfile
-        ``status`` is :attr:`Status.CONVERGED`, :attr:`Verdict.JAMMED`,
+        ``status`` is :attr:`Status.CONVERGED`, :attr:`Status.JAMMED`,
         :attr:`Status.UNRESOLVED_THRESHOLD` or a failure (then the fields are the last
         iterate's and must not be used).
     """

@@ -12,11 +12,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from stzgran.discretisation.mesh import Mesh
-from stzgran.status import Status, Verdict
+from stzgran.status import Status
 
 #: Profile statuses whose fields can be used as they stand: a flowing state that met its
 #: tolerance, or a layer jammed by the exact criterion (its zero fields are exact).
-_USABLE = (Status.CONVERGED, Verdict.JAMMED)
+_USABLE = (Status.CONVERGED, Status.JAMMED)
 
 
 @dataclass(frozen=True)
@@ -96,7 +96,7 @@ class SteadyProfile:
     u : ndarray
         Velocity, u(0) = 0.
     status : Status, Verdict or str
-        :attr:`Status.CONVERGED` (flowing steady state found), :attr:`Verdict.JAMMED`
+        :attr:`Status.CONVERGED` (flowing steady state found), :attr:`Status.JAMMED`
         (H ≤ H_stop by the exact criterion: no flowing steady state; the word
         ``"jammed"`` the profile outputs print), or a failure status.
     iterations : int
