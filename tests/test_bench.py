@@ -210,13 +210,11 @@ def test_equal_accuracy_ratio_is_time_ratio(quick_run):
     assert lin["ratio"] == pytest.approx(base.time_s / cand.time_s.min())
 
 
-def test_unknown_method_is_refused_without_output(tmp_path):
+def test_unknown_method_is_refused_without_output(tmp_path, assert_bad_input):
     out = tmp_path / "out"
     result = CliRunner().invoke(main, ["bench", "--quick", "--methods", "linear,magic",
                                        "--out", str(out)])
-    assert result.exit_code == 2
-    assert "Error: --methods 'linear,magic': unknown method(s) magic" in result.output
-    assert not out.exists()
+    assert_bad_input(result, "Error: --methods 'linear,magic': unknown method(s) magic", out)
 
 
 def test_picard_verdicts_far_from_and_near_the_threshold():

@@ -163,7 +163,7 @@ def test_results_are_frozen_and_say_ok():
 
 def test_shear_cell_slope_is_the_regression_slope_of_the_late_samples():
     from stzgran.regression import loglog_slope
-    from stzgran.solvers.shear_cell import loglog_slope as late_slope
+    from stzgran.solvers.shear_cell import late_slope
 
     t = np.geomspace(1.0, 1e4, 30)
     f = -3.0 * t ** -2.0

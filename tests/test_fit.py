@@ -444,7 +444,7 @@ def test_cli_data_sanity_warnings_are_one_line_and_the_fit_goes_on(tmp_path, row
     assert res.exit_code in (0, 1) and "Traceback" not in res.output
 
 
-def test_cli_refuses_a_table_over_the_size_limit_naming_its_size(tmp_path):
+def test_cli_refuses_a_table_over_the_size_limit_naming_its_size(tmp_path, assert_bad_input):
     from stzgran.io.data_checks import MAX_TABLE_BYTES
 
     path = tmp_path / "big.csv"
@@ -452,8 +452,7 @@ def test_cli_refuses_a_table_over_the_size_limit_naming_its_size(tmp_path):
     path.write_text("theta_deg,hstop_d\n" + row * (MAX_TABLE_BYTES // len(row) + 10))
     out = tmp_path / "o"
     res = CliRunner().invoke(main, ["fit", "--data", str(path), "--out", str(out)])
-    assert res.exit_code == 2 and res.output.count("\n") == 1, res.output
-    assert "MB" in res.output and "up to 1 MB" in res.output and not out.exists()
+    assert_bad_input(res, "up to 1 MB", out)
 
 
 def test_cli_bundled_table_given_by_path_is_captioned_as_sampled(tmp_path):
@@ -521,14 +520,11 @@ BAD_INPUTS = [
 
 
 @pytest.mark.parametrize("make_args,message", BAD_INPUTS)
-def test_cli_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path, make_args, message):
+def test_cli_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path, make_args, message,
+                                                           assert_bad_input):
     out = tmp_path / "out"
     res = CliRunner().invoke(main, ["fit", *make_args(tmp_path), "--out", str(out)])
-    assert res.exit_code == 2, res.output
-    lines = res.output.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("Error: "), res.output
-    assert message in lines[0]
-    assert not out.exists()
+    assert_bad_input(res, message, out)
 
 
 def test_importing_the_cli_stays_light():

@@ -13,7 +13,7 @@ from stzgran.analysis.features import base_rise, find_bump, flow_rule_fit, top_e
 from stzgran.cli import main
 from stzgran.errors import InputError, SolverError
 from stzgran.regression import power_law_fit, proportional_fit
-from stzgran.solvers.shear_cell import integrate_shear_cell, loglog_slope
+from stzgran.solvers.shear_cell import integrate_shear_cell, late_slope
 from stzgran.parameters import PAPER_PARAMETERS, STZParameters
 from stzgran.model.stz import coulomb_angle, hstop_exact, shear_cell
 from stzgran.status import Check
@@ -106,21 +106,17 @@ def test_quick_run_verdicts_with_the_papers_parameters(quick_run):
         assert line[0][len(s["title"]):].strip() == s["verdict"], line[0]
 
 
-def test_bad_parameter_leaves_no_file(tmp_path):
+def test_bad_parameter_leaves_no_file(tmp_path, assert_bad_input):
     out = tmp_path / "paper"
     result = CliRunner().invoke(main, ["paper", "--quick", "--E0", "-1", "--out", str(out)])
-    assert result.exit_code == 2
-    assert "must be finite and positive" in result.output
-    assert not out.exists()
+    assert_bad_input(result, "must be finite and positive", out)
 
 
-def test_parameters_without_flow_at_the_papers_angles_are_refused(tmp_path):
+def test_parameters_without_flow_at_the_papers_angles_are_refused(tmp_path,
+                                                                  assert_bad_input):
     out = tmp_path / "paper"
     result = CliRunner().invoke(main, ["paper", "--quick", "--gamma", "3", "--out", str(out)])
-    assert result.exit_code == 2
-    assert "Error: with these parameters the Coulomb angle Φ = 31" in result.output
-    assert "Traceback" not in result.output
-    assert not out.exists()
+    assert_bad_input(result, "Error: with these parameters the Coulomb angle Φ = 31", out)
 
 
 def test_a_solver_failure_leaves_no_file(tmp_path, monkeypatch):
@@ -447,7 +443,7 @@ def test_integrated_cell_arrests_below_phi_algebraically():
     phi = coulomb_angle(PAPER)
     run = integrate_shear_cell(phi - 0.5, 1.0, PAPER, 1e6)
     assert np.all(run.T > -1e-14)
-    assert loglog_slope(run.t, run.T, 1e5) == pytest.approx(-2.0, abs=0.02)
+    assert late_slope(run.t, run.T, 1e5) == pytest.approx(-2.0, abs=0.02)
     assert abs(run.strain_rate[-1]) < 1e-10
 
 

@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from scipy.optimize import newton
 
 from stzgran.errors import InputError
-from stzgran.solvers.shear_cell import integrate_shear_cell, loglog_slope
+from stzgran.solvers.shear_cell import integrate_shear_cell, late_slope
 from stzgran.parameters import PAPER_PARAMETERS, STZParameters
 from stzgran.model.stz import (
     MAX_MU_ZETA,
@@ -165,7 +165,7 @@ def test_integrated_shear_cell_yields_at_the_same_angle_for_any_E0_alpha(E0, alp
     assert above["T"] == pytest.approx(exact.temperature_per_stress, rel=1e-10)
     below = integrate_shear_cell(phi - 0.1, 1.0, p, 1e7, n_out=40)
     assert below.strain_rate[-1] < 1e-10 * below.strain_rate.max()
-    assert loglog_slope(below.t, below.T, 1e6) == pytest.approx(-2.0, abs=0.1)
+    assert late_slope(below.t, below.T, 1e6) == pytest.approx(-2.0, abs=0.1)
 
 
 def test_exact_hstop_is_the_threshold_of_the_linear_problem():

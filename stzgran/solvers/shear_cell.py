@@ -161,13 +161,12 @@ def integrate_shear_cell(theta_deg: float, sigma: float, params: STZParameters, 
                         float(rtol), float(atol))
 
 
-def loglog_slope(t: np.ndarray, values: np.ndarray, t_from: float) -> float:
+def late_slope(t: np.ndarray, values: np.ndarray, t_from: float) -> float:
     """Least-squares slope of log|values| against log t for t ≥ ``t_from``.
 
     Used to tell an algebraic decay (slope ≈ −2 for T after arrest) from a plateau
-    (slope ≈ 0 when the cell flows). Only the late-time selection is this module's; the
-    slope is :func:`stzgran.regression.loglog_slope` (kept here under this name for the
-    callers that import it from the shear cell).
+    (slope ≈ 0 when the cell flows). Only the late-time selection is this function's;
+    the slope is :func:`stzgran.regression.loglog_slope`.
     """
     late = np.asarray(t) >= t_from
     return regression.loglog_slope(np.asarray(t)[late], np.asarray(values)[late],

@@ -9,7 +9,7 @@ import numpy as np
 
 from stzgran.parameters import STZParameters
 from stzgran.regression import power_law_fit
-from stzgran.solvers.shear_cell import integrate_shear_cell, loglog_slope
+from stzgran.solvers.shear_cell import integrate_shear_cell, late_slope
 from stzgran.studies.paper._common import PAPER, span
 from stzgran.studies.paper.coulomb import PLATEAU_SLOPE_TOL
 from stzgran.studies.paper.settings import PaperSettings
@@ -37,7 +37,7 @@ def statement_bagnold(params: STZParameters, settings: PaperSettings) -> Stateme
             rows["t_end"].append(t_end)
             rows["T"].append(end["T"])
             rows["strain_rate"].append(end["strain_rate"])
-            rows["plateau_slope"].append(loglog_slope(run.t, run.strain_rate, t_end / 10))
+            rows["plateau_slope"].append(late_slope(run.t, run.strain_rate, t_end / 10))
         sel = np.asarray(rows["theta_deg"]) == theta
         sig = np.asarray(rows["sigma"])[sel]
         fit_rate = power_law_fit(sig, np.asarray(rows["strain_rate"])[sel])

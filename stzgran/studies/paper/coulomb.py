@@ -13,7 +13,7 @@ import numpy as np
 from stzgran.model.stz import coulomb_angle, stress_ratio
 from stzgran.parameters import STZParameters
 from stzgran.solvers.shear_cell import (GENERIC_INITIAL_STATE, integrate_shear_cell,
-                                        loglog_slope)
+                                        late_slope)
 from stzgran.studies.paper._common import PAPER
 from stzgran.studies.paper.settings import PaperSettings
 from stzgran.studies.records import Statement, at_most, within
@@ -72,20 +72,20 @@ def statement_coulomb(params: STZParameters, settings: PaperSettings,
             label = f"θ = Φ {'+' if sign > 0 else '−'} {margin:g}°"
             zeta = float(stress_ratio(theta))
             if side == "above":
-                slope = loglog_slope(run.t, run.strain_rate, t_end / 10)
+                slope = late_slope(run.t, run.strain_rate, t_end / 10)
                 new = [within(f"{label}: flows (d ln ε̇/d ln t, last decade)",
                               slope, 0.0, PLATEAU_SLOPE_TOL),
                        within(f"{label}: on the flowing branch (γζΔ − 1 at t_end)",
                               params.gamma * zeta * run.Delta[-1] - 1.0, 0.0, BRANCH_TOL)]
             else:
                 fraction = abs(run.strain_rate[-1]) / np.max(np.abs(run.strain_rate))
-                t_slope = loglog_slope(run.t, run.T, t_end / 10)
+                t_slope = late_slope(run.t, run.T, t_end / 10)
                 new = [at_most(f"{label}: arrests (ε̇(t_end)/max ε̇)", fraction,
                                ARREST_RATE_FRACTION),
                        at_most(f"{label}: T decays algebraically (d ln T/d ln t, "
                                "last decade)", t_slope, ARREST_SLOPE)]
                 lock = run.Delta[-1] / (run.Lambda[-1] * math.tanh(params.mu * zeta)) - 1.0
-                decay.append((margin, t_slope, loglog_slope(run.t, run.strain_rate,
+                decay.append((margin, t_slope, late_slope(run.t, run.strain_rate,
                                                             t_end / 10),
                               float(run.Lambda[-1]), float(lock)))
             checks += new
