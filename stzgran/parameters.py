@@ -1,6 +1,6 @@
 """The STZ model's parameter set.
 
-Units follow the project's conventions (README, "Units and conventions"): ρg = 1, lengths
+Units follow the project's conventions (docs/conventions.md, "Units and conventions"): ρg = 1, lengths
 in the unit of the data being compared (bead diameters d by default), so ``ell`` is the
 STZ size in that unit. ``E0`` and ``alpha`` set the velocity and temperature scales and do
 not enter H_stop; ``eps0`` is the fabric's time scale and does not enter any steady state.

@@ -3,7 +3,7 @@
 Each test reads a quoted figure out of the text with a regular expression and compares it
 with what the code or a cheap command gives now, so a code change that moves the number,
 or a doc edit that mistypes it, fails here. (Convergence orders and accuracy tables of
-the profile solver are guarded in tests/test_steady.py; timings are not deterministic and
+the profile solver are guarded in tests/solvers/test_steady.py; timings are not deterministic and
 are quoted with their machine and load, or as ratios.)
 """
 

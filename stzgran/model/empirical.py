@@ -42,7 +42,7 @@ and H_stop = ∞ for tan θ ≤ μs. This closed form holds for the boundary con
 stated, zero fluidity at the rough base and zero flux at the free surface; a third-party
 dynamic NGF solver reproduces it to 7e-6. With g = 0 at both walls instead, the least
 stable mode would be sin(πy/H) and the factor π instead of π/2.
-``tests/test_fit.py`` checks both factors against finite-difference eigenvalues of the
+``tests/analysis/test_fit.py`` checks both factors against finite-difference eigenvalues of the
 linear operator with either pair of boundary conditions.
 Like the STZ closed form, it diverges like (θ − θs)^(-1/2), not like the empirical
 law's (θ − θ1)^(-1).

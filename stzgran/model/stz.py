@@ -3,7 +3,7 @@
 Everything here is exact (closed form, or one scalar root to machine precision); the
 numerical solvers in :mod:`stzgran.solvers` and :mod:`stzgran.thresholds` are checked against it.
 
-Conventions (see the README): ρg = 1; x down the slope, y up from the rough base, free
+Conventions (docs/conventions.md): ρg = 1; x down the slope, y up from the rough base, free
 surface at y = H; angles in degrees at the interface; u(0) = 0 and du/dy = 2 ε̇.
 
 Equations (paper's notation; ζ = σ/P, s = sinh(μζ), c = cosh(μζ))::

@@ -35,7 +35,7 @@ MAX_LOG_TICKS = 6
 NAIVE_COLOUR = "#7b3294"
 #: Colour of each outcome on the stability map. The keys are the words of
 #: stzgran.studies.bench.vocabulary.Outcome, in its order (plotting ranks below studies and
-#: cannot import it; tests/test_bench.py keeps the two equal).
+#: cannot import it; tests/studies/test_bench.py keeps the two equal).
 OUTCOME_COLOURS = {"correct": "#b9dfb0", "wrong": "#d7191c", "undecided": "#fdae61",
                    "not-converged": "#2c7bb6", "blow-up": "#000000", "refused": "#9e9ac8"}
 #: Marker of each outcome (the failures stand out by shape as well as colour).

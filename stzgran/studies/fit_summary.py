@@ -1,7 +1,7 @@
 """The summary lines ``stzgran fit`` prints on stdout, built from a study's results.
 
 Each function returns the lines in print order (no trailing newlines); the command only
-echoes them, so the text here is the text the README and the docs paste.
+echoes them, so the text here is the text the docs paste (tests/test_docs.py checks it).
 """
 
 from __future__ import annotations

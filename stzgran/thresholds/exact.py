@@ -3,7 +3,7 @@ predicate (``exact-bisection``), and the rounding error every method inherits.
 
 ``"exact"``
     The closed form H_stop = (2ℓ/q) arctan(1/q), q = √(A − 1), A = γ tanθ tanh(μ tanθ)
-    (:func:`stzgran.model.stz.hstop_exact`, derived there and in the README). Accurate to
+    (:func:`stzgran.model.stz.hstop_exact`, derived there and in docs/model.md). Accurate to
     rounding, so it meets every tolerance: it is the default.
 ``"exact-bisection"``
     A check of the closed form: the bracketing root finder on f(H) = A κ1(H) − 1 with the
@@ -34,7 +34,7 @@ def rounding_error(theta: float, params: STZParameters) -> float:
     """Relative rounding error of H_stop computed from A = γ tanθ tanh(μ tanθ) in doubles.
 
     Every method evaluates A in double precision, so this is a floor of every method's
-    error estimate. |d ln H / d ln(A − 1)| ≤ 1 (README), so the relative error of A − 1
+    error estimate. |d ln H / d ln(A − 1)| ≤ 1 (docs/hstop.md), so the relative error of A − 1
     bounds that of H. It has two sources: the cancellation in A − 1 (ε·A/(A − 1)), and
     the degree-to-radian conversion, whose one-ulp error in θ is amplified by
     d ln tanθ / dθ = 1/(sinθ cosθ) (573 at 89.9°) and by d ln A / d ln tanθ ≤ 2

@@ -43,7 +43,7 @@ from stzgran.solvers import roots
 #: Default number of intervals of the uniform mesh on [0, H]. The principal eigenfunction
 #: is one arch of a cosine, kH/2 < π/2, so the relative P1 error of ν is about
 #: (kh)²/12 ≤ (π/N)²/12 whatever H/ℓ, and after Richardson extrapolation from N and 2N
-#: about (2π/N)⁴/1440 ≈ 4e-11 at N = 200 (measured: tests/test_hstop_linear.py,
+#: about (2π/N)⁴/1440 ≈ 4e-11 at N = 200 (measured: tests/thresholds/test_linear.py,
 #: benchmarks/hstop_speed.py), far below the default rtol of 1e-8.
 DEFAULT_INTERVALS = 200
 #: Inverse iterations with zero shift before Rayleigh-quotient iteration. The start is the
@@ -64,7 +64,7 @@ RQI_RTOL = 1e-12
 #: on a graded mesh of H = 0.05ℓ); 1e-12 and 1e-9 clear it.
 SHIFT_NUDGES = (64 * np.finfo(float).eps, 1e-12, 1e-9)
 #: Accept the eigenpair when its relative backward error is below this. Converged pairs
-#: measure a few ulps (tests/test_hstop_linear.py); 1e-12 leaves room for rounding on
+#: measure a few ulps (tests/thresholds/test_linear.py); 1e-12 leaves room for rounding on
 #: extreme meshes and, ν being well separated (ν1/ν3 ≤ 1/9), still bounds its relative
 #: error far below any tolerance used.
 BACKWARD_TOL = 1e-12
@@ -274,7 +274,7 @@ def discretisation_error(H: float, ell: float, N: int) -> float:
     Two extrapolations, R1 from meshes (M, N) with M = N//2 and R2 from (N, 2N). R1 is
     the less accurate (its O(h⁴) remainder is 4r² = 16 times R2's, r = N/M, measured), so
     |R1 − R2| bounds R2's error with a wide margin. |d ln H / d ln ν| ≤ 1 at the root
-    (README), so the relative error of ν bounds that of H.
+    (docs/hstop.md), so the relative error of ν bounds that of H.
     """
     coarse = max(MIN_INTERVALS, N // 2)
     r2 = (N / coarse) ** 2

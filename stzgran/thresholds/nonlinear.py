@@ -88,6 +88,7 @@ class _MeshSolver:
         self.previous = None
         self.newton_iterations = 0
         self.last_failure = ""
+        self.last_failure_status = None
 
     def _solve(self, H, tol, initial):
         # A failing Newton run may overflow on its way; its status says so, and the
@@ -112,6 +113,7 @@ class _MeshSolver:
         if not res.ok:
             self.last_failure = (f"steady solver (N = {self.N}) failed at H = {H:.6g}: "
                                  f"{res.status}; {res.message}")
+            self.last_failure_status = res.status
             return math.nan
         self.previous = res
         return res.b
@@ -137,6 +139,8 @@ class NonlinearPredicate:
     ----------
     last_failure : str
         Message of the last steady-solver failure ("" if none).
+    last_failure_status : Status or None
+        Its status (None if none).
     newton_iterations : int
         Newton iterations spent, all meshes.
     """
@@ -164,6 +168,11 @@ class NonlinearPredicate:
     def last_failure(self) -> str:
         solvers = [self._coarse] + ([self._fine] if self._fine else [])
         return next((s.last_failure for s in solvers if s.last_failure), "")
+
+    @property
+    def last_failure_status(self):
+        solvers = [self._coarse] + ([self._fine] if self._fine else [])
+        return next((s.last_failure_status for s in solvers if s.last_failure), None)
 
     @property
     def newton_iterations(self) -> int:

@@ -9,7 +9,7 @@ form needs no scipy). The methods are described in :mod:`stzgran.thresholds.exac
 
 Every predicate is a smooth signed function of H with a simple root at H_stop, so the
 root finder converges fast and its bracket is a guaranteed error bound for the predicate's
-own root (see the README, "Why the predicate is well-conditioned").
+own root (docs/hstop.md, "Why the predicate is well-conditioned").
 
 Below the Coulomb angle (A ≤ 1, θ ≤ Φ) A κ1(H) < 1 at every height because κ1 < 1: no
 layer flows, however thick. Then H_stop = ∞ with status ``Status.JAMS_AT_ANY_HEIGHT``.

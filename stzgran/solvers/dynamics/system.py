@@ -76,7 +76,7 @@ _CHI, _LAM, _PHI, _OMG = range(_NV)
 #: Default number of mesh intervals of ``stzgran evolve``: the graded mesh resolves
 #: √(H − y) at second order, and at N = 256 the long-time profile (which is the steady
 #: solver's discrete profile on the same mesh) is within ~1e-4 of its N → ∞ limit for
-#: 2 ≤ H ≤ 20 at 24° (measured; README section). The cost per step is O(N).
+#: 2 ≤ H ≤ 20 at 24° (measured; docs/evolve.md). The cost per step is O(N).
 DEFAULT_N = 256
 #: Mesh intervals of the dynamic predicate: its discrete threshold is within 1e-4 of
 #: hstop_exact at N = 64 (measured), far inside the band a finite horizon leaves open.

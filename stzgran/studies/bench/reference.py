@@ -24,7 +24,7 @@ def hstop_reference(theta_deg: float, params: STZParameters) -> tuple[float, str
     (mpmath, from the same binary inputs) when mpmath is installed, so that the
     double-precision closed form's own rounding (≤ 1e-14) is measurable too; otherwise
     :func:`~stzgran.model.stz.hstop_exact` itself. Both agree to ≤ 1e-14 relative
-    (tests/test_hstop_exact.py), far below every other method's error.
+    (tests/thresholds/test_exact.py), far below every other method's error.
 
     Returns
     -------

@@ -75,10 +75,11 @@ def _verdict_nonlinear(theta, H, params, N):
     pred = NonlinearPredicate(theta, params, N)
     b = pred(H)
     if math.isnan(b):
-        # The predicate keeps the failing steady solve's message only, not its status.
-        return MethodVerdict(None, Status.PREDICATE_FAILED, pred.newton_iterations, b,
+        # The failing steady solve's status says whether the iterate diverged (a blow-up).
+        status = pred.last_failure_status or Status.PREDICATE_FAILED
+        return MethodVerdict(None, status, pred.newton_iterations, b,
                              pred.last_failure or "steady solver failed",
-                             failure=failure_outcome(Status.PREDICATE_FAILED))
+                             failure=failure_outcome(status))
     return MethodVerdict(Verdict.FLOWING if b > 0 else Verdict.JAMMED, Status.CONVERGED,
                          pred.newton_iterations, b,
                          f"b_R = {b:.3g} (Richardson N = {N}, {2 * N})")

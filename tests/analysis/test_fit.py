@@ -223,7 +223,7 @@ def test_bundled_table_is_degenerate_and_only_gamma_mu_and_ell_matter():
     ("hstop_forterre_pouliquen_2003.csv", peers.FORTERRE_POULIQUEN_2003),
     ("hstop_pouliquen_forterre_2002.csv", peers.POULIQUEN_FORTERRE_2002)])
 def test_empirical_law_reproduces_the_bundled_tables_to_their_rounding(name, law):
-    """Independent check: the tables were generated outside this package (README)."""
+    """Independent check: the tables were generated outside this package (stzgran/data/README.md)."""
     frame = pd.read_csv(bundled_table_path(name))
     d_mm = 0.5
     h_mm = d_mm * peers.empirical_hstop(frame["theta_deg"].to_numpy(), **law)
@@ -531,7 +531,7 @@ def test_importing_the_cli_stays_light():
     code = ("import sys, stzgran.cli; "
             "print([m for m in ('numpy', 'pandas', 'matplotlib', 'scipy') if m in sys.modules])")
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         cwd=Path(__file__).resolve().parents[1], check=True)
+                         cwd=Path(__file__).resolve().parents[2], check=True)
     assert res.stdout.strip() == "[]"
 
 
@@ -545,7 +545,7 @@ def test_package_data_lists_every_bundled_file():
         import tomllib
     except ModuleNotFoundError:  # Python 3.10
         import tomli as tomllib
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[2]
     config = tomllib.loads((root / "pyproject.toml").read_text())
     patterns = config["tool"]["setuptools"]["package-data"]["stzgran"]
     files = sorted(p.relative_to(root / "stzgran").as_posix()
@@ -563,7 +563,7 @@ def test_non_editable_install_finds_the_bundled_data(tmp_path):
     import shutil
 
     # Build from a copy: an in-tree build would leave build/ and *.egg-info behind.
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[2]
     src = tmp_path / "src"
     shutil.copytree(root, src, symlinks=True, ignore=shutil.ignore_patterns(
         ".git", "build", "*.egg-info", "__pycache__", "results", ".pytest_cache"))

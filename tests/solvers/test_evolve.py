@@ -344,7 +344,7 @@ def _verdict_study():
     import importlib.util
     from pathlib import Path
 
-    path = Path(__file__).resolve().parents[1] / "benchmarks" / "evolve_verdict_study.py"
+    path = Path(__file__).resolve().parents[2] / "benchmarks" / "evolve_verdict_study.py"
     spec = importlib.util.spec_from_file_location("evolve_verdict_study", path)
     study = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(study)

@@ -118,7 +118,7 @@ def test_solver_failure_is_reported_not_a_number(monkeypatch, tmp_path):
 
 def test_nonlinear_at_steep_angles():
     # Outside the goal range, still converged and accurate: measured ≤ 8.2e-9 at 75°–89°
-    # on four parameter sets (steeper: tests/test_hstop_coverage.py).
+    # on four parameter sets (steeper: tests/thresholds/test_coverage.py).
     for theta in (75.0, 85.0):
         res = hstop_at(theta, PAPER, "nonlinear")
         assert res.ok, res.message

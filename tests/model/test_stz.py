@@ -177,7 +177,7 @@ def test_exact_hstop_is_the_threshold_of_the_linear_problem():
 
 def test_exact_hstop_scales_with_ell_and_decreases_in_theta():
     # (E0 and α do not enter the closed form at all; the solvers that read them are
-    # checked in test_steady.py and test_hstop_nonlinear.py.)
+    # checked in solvers/test_steady.py and thresholds/test_nonlinear.py.)
     thetas = np.linspace(18.0, 40.0, 23)
     base = hstop_exact(thetas, P)
     np.testing.assert_allclose(hstop_exact(thetas, P.with_(ell=2.5)), 2.5 / P.ell * base,

@@ -144,7 +144,7 @@ def test_velocity_with_two_tables_refused(tmp_path, assert_bad_input):
 
 
 def _outcomes_run(profile_table, tmp_path, seed):
-    from tests.test_fit_outcomes import synthetic_outcomes
+    from tests.analysis.test_fit_outcomes import synthetic_outcomes
 
     theta, H, flows = synthetic_outcomes(200, 0.05, seed)
     runs = tmp_path / "runs.csv"

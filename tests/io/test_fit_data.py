@@ -15,7 +15,7 @@ from click.testing import CliRunner
 from stzgran.cli import main
 from stzgran.io.data import BUNDLED_TABLES, bundled_table_path, load_hstop_table, resolve_data
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_the_1999_table_is_the_exponential_law_to_its_rounding():

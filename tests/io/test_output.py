@@ -75,6 +75,6 @@ def test_sidecar_records_versions_without_importing_the_libraries():
             "from stzgran.parameters import PAPER_PARAMETERS; "
             "env = sidecar('hstop', PAPER_PARAMETERS)['environment']; "
             "print('scipy' in sys.modules, env['scipy'])")
-    out = subprocess.run([sys.executable, "-c", code], cwd=Path(__file__).parents[1],
+    out = subprocess.run([sys.executable, "-c", code], cwd=Path(__file__).parents[2],
                          capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["False", scipy.__version__]

@@ -9,7 +9,7 @@ from stzgran.errors import InputError
 from stzgran.io.config import load_config, resolve_parameters
 from stzgran.parameters import PAPER_PARAMETERS, STZParameters
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_bundled_config_equals_builtin_defaults():

@@ -18,7 +18,7 @@ from stzgran.cli import main
 from stzgran.errors import InputError
 from stzgran.io.output import OutputSet, check_out_dir
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture
@@ -225,7 +225,7 @@ def test_a_directory_as_fit_data_is_refused_in_one_line(assert_bad_input):
 
 
 def test_full_width_digits_are_numbers_on_purpose(tmp_path):
-    """Python's float() reads any Unicode decimal digit; --H '５' is H = 5 (README)."""
+    """Python's float() reads any Unicode decimal digit; --H '５' is H = 5 (docs/conventions.md)."""
     wide = run(["profile", "--H", "５", "--out", str(tmp_path / "a")])
     ascii_ = run(["profile", "--H", "5", "--out", str(tmp_path / "b")])
     assert wide.exit_code == 0 and wide.stdout.splitlines()[1:] == ascii_.stdout.splitlines()[1:]
