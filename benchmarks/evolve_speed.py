@@ -32,7 +32,7 @@ from scipy.integrate import solve_ivp  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from stzgran.thresholds.dynamic import dynamic_threshold  # noqa: E402
+from stzgran.thresholds.dynamic import PREDICATE_N, dynamic_threshold  # noqa: E402
 from stzgran.solvers import dynamics as dy  # noqa: E402
 from stzgran.parameters import PAPER_PARAMETERS as P  # noqa: E402
 from stzgran.model.stz import hstop_exact  # noqa: E402
@@ -103,7 +103,7 @@ def main():
     thr = dynamic_threshold(24.0, P)
     elapsed = time.perf_counter() - start
     hs = float(hstop_exact(24.0, P))
-    print(f"\ndynamic H_stop(24°), t_end = 1e4, N = {dy.PREDICATE_N}: bracket "
+    print(f"\ndynamic H_stop(24°), t_end = 1e4, N = {PREDICATE_N}: bracket "
           f"[{thr.H_jammed:.5f}, {thr.H_flowing:.5f}] ({thr.status}), exact {hs:.5f} "
           f"(band {100 * (thr.H_jammed / hs - 1):+.2f} % … {100 * (thr.H_flowing / hs - 1):+.2f} %), "
           f"{len(thr.evaluations)} integrations in {elapsed:.1f} s")

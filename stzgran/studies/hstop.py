@@ -22,7 +22,8 @@ from typing import TYPE_CHECKING, Callable
 
 from stzgran.errors import InputError, SolverError
 from stzgran.thresholds.limits import DEFAULT_RTOL
-from stzgran.thresholds.registry import CLI_METHOD_NAMES, DEFAULT_METHOD, METHOD_NAMES
+from stzgran.thresholds.registry import (CLI_METHOD_NAMES, DEFAULT_METHOD, METHOD_NAMES,
+                                         METHODS, method)
 from stzgran.io.schemas import HSTOP_COLUMNS
 from stzgran.parameters import STZParameters
 from stzgran.plotting.figures import FigureText
@@ -35,13 +36,10 @@ __all__ = ["CLI_METHOD_NAMES", "DEFAULT_METHOD", "DEFAULT_N", "DEFAULT_RANGE", "
 
 #: Default sweep (degrees, START, STOP, STEP): 29 angles from 18° to 32°.
 DEFAULT_RANGE = (18.0, 32.0, 0.5)
-#: Default meshes of the meshed methods, for ``--help`` without loading them (kept equal
-#: to :func:`stzgran.thresholds.sweep.default_intervals` by a test; a run resolves N = None
-#: from the library itself).
-DEFAULT_N = {"linear": 200, "nonlinear": 500, "dynamic": 64}
-#: Default horizon of the dynamic method, for ``--help`` (= stzgran.thresholds.dynamic
-#: .DEFAULT_T_END, kept equal by a test).
-DEFAULT_T_END = 1e4
+#: Default meshes of the meshed methods the CLI offers, for ``--help`` (the registry's).
+DEFAULT_N = {m.name: m.defaults["N"] for m in METHODS if m.cli and "N" in m.defaults}
+#: Default horizon of the dynamic method, for ``--help`` (the registry's).
+DEFAULT_T_END = method("dynamic").defaults["t_end"]
 #: Sweeps up to this size are listed angle by angle on stdout; larger ones are summarised.
 MAX_LISTED = 60
 #: Format of the floats of hstop.csv: 12 significant digits, as the table has always been

@@ -19,12 +19,14 @@ from stzgran.thresholds.result import HstopResult
 from stzgran.parameters import STZParameters
 from stzgran.model.stz import check_angle, linear_gain
 from stzgran.status import Status, Verdict
-from stzgran.solvers.dynamics import (DEFAULT_RTOL, PREDICATE_N, LayerDynamics, classify_arrest,
+from stzgran.solvers.dynamics import (DEFAULT_RTOL, LayerDynamics, classify_arrest,
                                       evolve, jammed_initial_state, uniform_initial_state)
+from stzgran.thresholds.registry import method
 
 # ---------------------------------------------------------------------- dynamic H_stop
-#: Default horizon of the dynamic predicate (model time units).
-DEFAULT_T_END = 1e4
+#: Default horizon and mesh of the dynamic predicate (the registry's, with their reasons).
+DEFAULT_T_END = method("dynamic").defaults["t_end"]
+PREDICATE_N = method("dynamic").defaults["N"]
 
 
 def dynamic_verdict(theta_deg, H, params: STZParameters, t_end=DEFAULT_T_END, N=PREDICATE_N,

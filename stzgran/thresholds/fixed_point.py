@@ -38,9 +38,10 @@ from stzgran.solvers.steady import picard_start_amplitude, solve_picard
 from stzgran.parameters import STZParameters
 from stzgran.model.stz import check_angle
 from stzgran.status import Status, Verdict
+from stzgran.thresholds.registry import method
 
-#: Mesh intervals of the baseline (uniform).
-BASELINE_N = 100
+#: Mesh intervals of the baseline (uniform; the registry's default).
+BASELINE_N = method("fixed-point").defaults["N"]
 #: Picard sweeps allowed per height. Near H_stop convergence needs ~1/|1 − A κ1| sweeps,
 #: so the cap is what stops the iteration there.
 BASELINE_MAX_ITER = 3000

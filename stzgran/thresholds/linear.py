@@ -39,13 +39,11 @@ from stzgran.thresholds.exact import rounding_error
 from stzgran.thresholds.result import HstopResult, from_root
 from stzgran.parameters import STZParameters
 from stzgran.solvers import roots
+from stzgran.thresholds.registry import method
 
 #: Default number of intervals of the uniform mesh on [0, H]. The principal eigenfunction
 #: is one arch of a cosine, kH/2 < π/2, so the relative P1 error of ν is about
-#: (kh)²/12 ≤ (π/N)²/12 whatever H/ℓ, and after Richardson extrapolation from N and 2N
-#: about (2π/N)⁴/1440 ≈ 4e-11 at N = 200 (measured: tests/thresholds/test_linear.py,
-#: benchmarks/hstop_speed.py), far below the default rtol of 1e-8.
-DEFAULT_INTERVALS = 200
+DEFAULT_INTERVALS = method("linear").defaults["N"]
 #: Inverse iterations with zero shift before Rayleigh-quotient iteration. The start is the
 #: constant vector, symmetric like the principal mode, so the first competing mode is the
 #: third (ν1/ν3 ≤ 1/9): two steps leave a contamination below ~1e-2, well inside the

@@ -44,11 +44,10 @@ from stzgran.thresholds.linear import DEFAULT_INTERVALS, linear_hstop
 from stzgran.thresholds.result import HstopResult, from_root
 from stzgran.solvers import roots
 from stzgran.status import Status
+from stzgran.thresholds.registry import method
 
-#: Default intervals of the coarse mesh (the predicate also solves on 2N). The raw
-#: discrete threshold is off by ≈ 2e-6·(1000/N)² (measured at Φ + 0.2°, 24°, 60°);
-#: extrapolated from (500, 1000) by ≤ 2e-9.
-DEFAULT_NONLINEAR_N = 500
+#: Default intervals of the coarse mesh (the registry's, with its reason).
+DEFAULT_NONLINEAR_N = method("nonlinear").defaults["N"]
 #: Mesh of the profile solver: refined at the base (kernel layer) and graded as
 #: √(H − y) at the free surface, which keeps the O(N⁻²) convergence of the threshold.
 NONLINEAR_MESH = "composite"

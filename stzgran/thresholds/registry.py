@@ -14,7 +14,8 @@ methods, and a run loads only the module of the method it uses.
 from __future__ import annotations
 
 import importlib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from types import MappingProxyType
 
 
 @dataclass(frozen=True)
@@ -38,6 +39,9 @@ class Method:
         :class:`~stzgran.thresholds.result.HstopResult` for the sweep, called as
         ``solve(theta, params, *, excess, rtol, N, start, root_method, t_end)``; ``None``
         when the sweep does not offer the method (the fixed-point baseline is bench's).
+    defaults : mapping
+        The method's default settings, their one home (``N``: mesh intervals; ``t_end``:
+        the horizon, model time units); the implementation and ``--help`` read them here.
     """
 
     name: str
@@ -46,6 +50,7 @@ class Method:
     verdict: bool
     module: str
     solve: str | None = None
+    defaults: MappingProxyType = field(default_factory=lambda: MappingProxyType({}))
 
     def load(self):
         """The implementation module (imported now, with whatever it needs)."""
@@ -68,16 +73,30 @@ METHODS = (
            module="stzgran.thresholds.exact", solve="bisection_hstop"),
     Method("linear", "principal eigenvalue of the discretised kernel against 1, "
            "Richardson-extrapolated, root-found on H", cli=True, verdict=True,
-           module="stzgran.thresholds.linear", solve="linear_hstop"),
+           module="stzgran.thresholds.linear", solve="linear_hstop",
+           # (kh)²/12 ≤ (π/N)²/12 whatever H/ℓ, and after Richardson extrapolation from N
+           # and 2N about (2π/N)⁴/1440 ≈ 4e-11 at N = 200 (measured:
+           # tests/thresholds/test_linear.py, benchmarks/hstop_speed.py), far below the
+           # default rtol of 1e-8.
+           defaults=MappingProxyType({"N": 200})),
     Method("nonlinear", "sign of the amplitude b of the steady nonlinear problem, "
            "root-found on H from the linear threshold", cli=True, verdict=True,
-           module="stzgran.thresholds.nonlinear", solve="nonlinear_hstop"),
+           module="stzgran.thresholds.nonlinear", solve="nonlinear_hstop",
+           # The coarse mesh (the predicate also solves on 2N): the raw discrete threshold
+           # is off by ≈ 2e-6·(1000/N)² (measured at Φ + 0.2°, 24°, 60°); extrapolated
+           # from (500, 1000) by ≤ 2e-9.
+           defaults=MappingProxyType({"N": 500})),
     Method("fixed-point", "the straightforward baseline: dense kernel, fixed-point "
            "iteration, bisection", cli=False, verdict=True,
-           module="stzgran.thresholds.fixed_point"),
+           module="stzgran.thresholds.fixed_point",
+           defaults=MappingProxyType({"N": 100})),  # the baseline's uniform mesh
     Method("dynamic", "bisection on the flow/jam verdict of the time integration to a "
            "horizon", cli=True, verdict=True, module="stzgran.thresholds.dynamic",
-           solve="dynamic_hstop"),
+           solve="dynamic_hstop",
+           # N = 64: the predicate's discrete threshold is within 1e-4 of hstop_exact
+           # (measured), far inside the band a finite horizon leaves open; t_end = 1e4
+           # leaves a band about 2.5 % wide (it shrinks like t_end^(-2/3)).
+           defaults=MappingProxyType({"N": 64, "t_end": 1e4})),
 )
 
 _BY_NAME = {m.name: m for m in METHODS}

@@ -99,7 +99,7 @@ def default_intervals(method: str) -> int:
 
         return DEFAULT_NONLINEAR_N
     if method == "dynamic":
-        from stzgran.solvers.dynamics import PREDICATE_N
+        from stzgran.thresholds.dynamic import PREDICATE_N
 
         return PREDICATE_N
     return 0

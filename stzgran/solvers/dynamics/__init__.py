@@ -26,7 +26,7 @@ Reference: A. Lemaître, Phys. Rev. Lett. 89, 064303 (2002).
 """
 
 from stzgran.solvers.dynamics.system import (DEFAULT_N, DEFAULT_PHI_REG, DEFAULT_TAU_REL,
-                                             MIN_MU_ZETA, PREDICATE_N, UNKNOWNS,
+                                             MIN_MU_ZETA, UNKNOWNS,
                                              LayerDynamics, LayerState)
 from stzgran.solvers.dynamics.dense import DenseLayerDynamics
 from stzgran.solvers.dynamics.initial import (DEFAULT_PERTURBATION, STEADY_SOURCE_FACTOR,
@@ -45,7 +45,7 @@ from stzgran.solvers.dynamics.verdict import (DEEP_DECAY, DEEP_WINDOW_START,
 from stzgran.solvers.dynamics.front import FRONT_LEVEL, jamming_front
 
 __all__ = [
-    "UNKNOWNS", "DEFAULT_N", "PREDICATE_N", "DEFAULT_TAU_REL", "DEFAULT_PHI_REG",
+    "UNKNOWNS", "DEFAULT_N", "DEFAULT_TAU_REL", "DEFAULT_PHI_REG",
     "MIN_MU_ZETA", "LayerState", "LayerDynamics", "DenseLayerDynamics",
     "DEFAULT_PERTURBATION", "STEADY_SOURCE_FACTOR", "uniform_initial_state",
     "jammed_initial_state", "profile_initial_state", "steady_initial_state",

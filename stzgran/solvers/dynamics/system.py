@@ -78,9 +78,6 @@ _CHI, _LAM, _PHI, _OMG = range(_NV)
 #: solver's discrete profile on the same mesh) is within ~1e-4 of its N → ∞ limit for
 #: 2 ≤ H ≤ 20 at 24° (measured; docs/evolve.md). The cost per step is O(N).
 DEFAULT_N = 256
-#: Mesh intervals of the dynamic predicate: its discrete threshold is within 1e-4 of
-#: hstop_exact at N = 64 (measured), far inside the band a finite horizon leaves open.
-PREDICATE_N = 64
 #: ω relaxation time as a fraction of the fastest physical time scale (see module doc).
 DEFAULT_TAU_REL = 1e-7
 #: φ_c as a fraction of the temperature scale √T_ref (backward-shear regularisation).

@@ -102,7 +102,7 @@ def _verdict_fixed_point(theta, H, params, N):
 
 def _verdict_dynamic(theta, H, params, N=None):
     from stzgran.thresholds.dynamic import dynamic_verdict
-    from stzgran.solvers.dynamics import PREDICATE_N
+    from stzgran.thresholds.dynamic import PREDICATE_N
 
     # As dynamic_threshold does: below Φ there is no mean-field flow to start from.
     init = "uniform" if gain(theta, params) > 1.0 else "jammed"
