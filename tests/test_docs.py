@@ -73,12 +73,31 @@ def test_every_linked_doc_exists():
             assert (base / target).exists(), (name, target)
 
 
+#: The section of docs/architecture.md that maps the old module paths to the new ones
+#: (the one place that names them on purpose).
+MIGRATION_HEADING = "## Where the old modules went"
+
+
 def test_no_doc_names_an_old_path():
     old = (r"stzgran/numerics|stzgran\.numerics|numerics\.|stzgran/physics\.py|"
            r"stzgran\.physics|\bphysics\.[a-z_]|stzgran/peers\.py|stzgran\.peers|"
-           r"io/plotting_|stzgran\.io\.plotting")
+           r"io/plotting_|stzgran\.io\.plotting|stzgran\.hstop\.[a-z]|stzgran/hstop/")
     for name, text in [("README.md", README), *DOCS.items()]:
+        text = text.split(MIGRATION_HEADING)[0]
         assert not re.search(old, text), (name, re.search(old, text).group(0))
+
+
+def test_the_migration_table_names_modules_that_exist():
+    """Every module the migration table points to can be imported."""
+    import importlib
+
+    table = DOCS["architecture.md"].split(MIGRATION_HEADING)[1]
+    for row in table.splitlines():
+        if not row.startswith("| `stzgran"):
+            continue
+        now = row.split("|")[2]
+        for module in re.findall(r"`(stzgran(?:\.[a-z_]+)+)`", now):
+            importlib.import_module(module)
 
 
 def test_near_coulomb_asymptote_constants():

@@ -34,8 +34,8 @@ from stzgran.model.stz import check_angle, linear_gain
 from stzgran.parameters import STZParameters
 from stzgran.status import Status
 
-__all__ = ["CLOSED_FORM", "DEFAULT_METHOD", "DEFAULT_RTOL", "GRID_SNAP", "HORIZON_LIMITED",
-           "HstopResult", "JAMS_AT_ANY_HEIGHT", "MAX_ANGLES", "METHODS", "RTOL_MAX",
+__all__ = ["DEFAULT_METHOD", "DEFAULT_RTOL", "GRID_SNAP",
+           "HstopResult", "MAX_ANGLES", "METHODS", "RTOL_MAX",
            "RTOL_MIN", "check_intervals", "check_method", "check_rtol", "default_intervals",
            "hstop_at", "hstop_sweep", "theta_grid"]
 
@@ -43,24 +43,6 @@ __all__ = ["CLOSED_FORM", "DEFAULT_METHOD", "DEFAULT_RTOL", "GRID_SNAP", "HORIZO
 METHODS = registry.SWEEP_METHOD_NAMES
 #: The methods on a mesh (they take N).
 MESHED_METHODS = ("linear", "nonlinear", "dynamic")
-#: Former names of the statuses, for callers outside this room.
-HORIZON_LIMITED = Status.HORIZON_LIMITED
-JAMS_AT_ANY_HEIGHT = Status.JAMS_AT_ANY_HEIGHT
-CLOSED_FORM = Status.CLOSED_FORM
-#: Names other rooms import from here, each from the module that owns it, loaded on
-#: first use (they would pull in scipy).
-_LAZY = {"NONLINEAR_GUESS_RTOL": "stzgran.thresholds.nonlinear",
-         "DYNAMIC_MIN_RTOL": "stzgran.thresholds.dynamic",
-         "CLOSED_FORM_ULPS": "stzgran.thresholds.exact",
-         "method_settings": "stzgran.thresholds.settings"}
-
-
-def __getattr__(name):
-    if name in _LAZY:
-        import importlib
-
-        return getattr(importlib.import_module(_LAZY[name]), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def check_method(method: str) -> str:

@@ -435,11 +435,11 @@ def test_evolve_bad_input(tmp_path, args, message, assert_bad_input):
 
 # ---------------------------------------------------------------- hstop --method dynamic
 def test_hstop_at_dynamic_brackets_the_exact_threshold():
-    from stzgran.thresholds.sweep import HORIZON_LIMITED, hstop_at
+    from stzgran.thresholds.sweep import hstop_at
 
     res = hstop_at(30.0, P, method="dynamic")
     hs = float(hstop_exact(30.0, P))
-    assert res.ok and res.status == HORIZON_LIMITED and res.method == "dynamic"
+    assert res.ok and res.status == Status.HORIZON_LIMITED and res.method == "dynamic"
     assert res.bracket_lo < hs < res.bracket_hi
     # The estimate covers the actual error against the exact threshold, and is not
     # inflated beyond the bracket it comes from.

@@ -15,7 +15,8 @@ from stzgran.errors import InputError
 from stzgran.thresholds.fixed_point import BASELINE_STEP_TOL, FORCED, baseline_hstop
 from stzgran.thresholds.linear import LinearPredicate
 from stzgran.thresholds.nonlinear import NONLINEAR_BRACKET_FACTOR, NonlinearPredicate
-from stzgran.thresholds.sweep import DEFAULT_RTOL, NONLINEAR_GUESS_RTOL, hstop_at
+from stzgran.thresholds.nonlinear import NONLINEAR_GUESS_RTOL
+from stzgran.thresholds.sweep import DEFAULT_RTOL, hstop_at
 from stzgran.parameters import STZParameters
 from stzgran.solvers import roots
 from stzgran.status import Status

@@ -11,7 +11,8 @@ import numpy as np
 
 from stzgran.analysis import fitting
 from stzgran.errors import InputError
-from stzgran.thresholds.sweep import DEFAULT_RTOL, default_intervals, hstop_sweep, method_settings
+from stzgran.thresholds.settings import method_settings
+from stzgran.thresholds.sweep import DEFAULT_RTOL, default_intervals, hstop_sweep
 from stzgran.io.data import load_hstop_table
 from stzgran.model.stz import coulomb_angle, hstop_exact
 from stzgran.parameters import HSTOP_PARAMETERS, PAPER_PARAMETERS, STZParameters

@@ -5,7 +5,8 @@ from __future__ import annotations
 
 from stzgran.analysis.features import depth_averaged_velocity
 from stzgran.errors import SolverError
-from stzgran.thresholds.sweep import default_intervals, hstop_at, method_settings
+from stzgran.thresholds.settings import method_settings
+from stzgran.thresholds.sweep import default_intervals, hstop_at
 from stzgran.model.stz import hstop_exact
 from stzgran.parameters import STZParameters
 from stzgran.studies.paper._common import PAPER, solve_steady
