@@ -19,6 +19,7 @@ import numpy as np
 from stzgran.errors import InputError
 from stzgran.thresholds import registry, sweep
 from stzgran.model import stz
+from stzgran.model.stz import DepthProfile
 from stzgran.parameters import STZParameters
 from stzgran.status import Status
 
@@ -121,27 +122,16 @@ def hstop(theta_deg, params=None, method: str = registry.DEFAULT_METHOD, **optio
 
 
 @dataclass(frozen=True)
-class Profile:
+class Profile(DepthProfile):
     """A steady profile of a layer of height H at inclination θ.
 
     Arrays have shape (n,), on the nodes ``y`` (0 at the rough base, H at the surface).
 
     Attributes
     ----------
-    theta_deg, H : float
-        Inclination (degrees) and layer height (length unit of ℓ).
-    y : ndarray
-        Node heights above the base.
-    Delta : ndarray
-        STZ bias Δ (NaN where the layer is jammed: any Δ is then steady).
-    T : ndarray
-        Granular temperature.
-    strain_rate : ndarray
-        ε̇ (du/dy = 2 ε̇).
-    omega : ndarray
-        Nonlocal STZ creation rate ω.
-    u : ndarray
-        Velocity down the slope, u(0) = 0.
+    theta_deg, H, y, Delta, T, strain_rate, omega, u
+        The depth fields (:class:`~stzgran.model.stz.DepthProfile`: angle in degrees,
+        heights in the unit of ℓ; Δ is NaN where the layer is jammed).
     status : str
         ``"converged"`` (every estimate ≤ rtol), ``"jammed"`` (H ≤ H_stop: no flowing
         steady state, zero rate and temperature), ``"tolerance-not-met"`` (the mesh cap
@@ -159,14 +149,6 @@ class Profile:
         One line on what happened.
     """
 
-    theta_deg: float
-    H: float
-    y: np.ndarray
-    Delta: np.ndarray
-    T: np.ndarray
-    strain_rate: np.ndarray
-    omega: np.ndarray
-    u: np.ndarray
     status: str
     rtol: float
     rel_error_estimate: dict

@@ -136,11 +136,6 @@ def test_the_cli_imports_only_studies_io_errors_parameters_and_status(path):
             "and writes; the work belongs in a study")
 
 
-#: Modules allowed above MAX_MODULE_LINES, each with why it reads best whole.
-LONG_MODULES = {
-    "api.py": "the six public functions and their two result types, each with its full "
-              "numpy-style docstring and doctest: the notebook user's one page",
-}
 #: A module of one purpose stays under about this many lines.
 MAX_MODULE_LINES = 400
 
@@ -149,7 +144,4 @@ MAX_MODULE_LINES = 400
 def test_modules_stay_small(path):
     lines = len(path.read_text(encoding="utf-8").splitlines())
     rel = str(path.relative_to(PACKAGE))
-    if rel in LONG_MODULES:
-        assert lines <= MAX_MODULE_LINES * 1.1, f"{rel}: {lines} lines"
-        return
     assert lines <= MAX_MODULE_LINES, f"{rel}: {lines} lines; split it by purpose"

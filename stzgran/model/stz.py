@@ -213,7 +213,40 @@ def shear_cell(theta_deg: float, params: STZParameters) -> ShearCellState:
 
 
 @dataclass(frozen=True)
-class LocalProfile:
+class DepthProfile:
+    """The fields of a layer through its depth: the base of every profile result (the
+    closed form's, the steady solver's, the API's). Arrays have shape (n,), on the nodes.
+
+    Attributes
+    ----------
+    theta_deg, H : float
+        Angle (degrees) and layer height (length unit of ℓ).
+    y : ndarray
+        Heights above the rough base, 0 ≤ y ≤ H.
+    Delta : ndarray
+        STZ bias Δ (NaN where the layer is jammed: any Δ is then steady).
+    T : ndarray
+        Granular temperature.
+    strain_rate : ndarray
+        ε̇ (du/dy = 2 ε̇).
+    omega : ndarray
+        Nonlocal STZ creation rate ω.
+    u : ndarray
+        Velocity down the slope, u(0) = 0.
+    """
+
+    theta_deg: float
+    H: float
+    y: np.ndarray
+    Delta: np.ndarray
+    T: np.ndarray
+    strain_rate: np.ndarray
+    omega: np.ndarray
+    u: np.ndarray
+
+
+@dataclass(frozen=True)
+class LocalProfile(DepthProfile):
     """Closed-form steady profile of a thick layer (scene 2, ω = ω0), all arrays shape (n,).
 
     Attributes
@@ -230,14 +263,6 @@ class LocalProfile:
         θ > Φ.
     """
 
-    theta_deg: float
-    H: float
-    y: np.ndarray
-    Delta: np.ndarray
-    T: np.ndarray
-    strain_rate: np.ndarray
-    omega: np.ndarray
-    u: np.ndarray
     flows: bool
 
 

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from stzgran.discretisation.mesh import Mesh
+from stzgran.model.stz import DepthProfile
 from stzgran.status import Status
 
 #: Profile statuses whose fields can be used as they stand: a flowing state that met its
@@ -76,25 +77,13 @@ class AmplitudeResult:
 
 
 @dataclass(frozen=True)
-class SteadyProfile:
-    """A steady profile of an inclined layer; arrays have shape (n,) on the nodes ``y``.
+class SteadyProfile(DepthProfile):
+    """A steady profile of an inclined layer: the depth fields of
+    :class:`~stzgran.model.stz.DepthProfile` (Δ = ε̇/(γω); ω = ζ ε̇ in the local model),
+    and how they were computed.
 
     Attributes
     ----------
-    theta_deg, H : float
-        Angle (degrees) and layer height (length unit of ℓ).
-    y : ndarray
-        Node heights above the base, 0 … H.
-    Delta : ndarray
-        STZ bias Δ = ε̇/(γω); NaN where the layer is jammed (any Δ is then steady).
-    T : ndarray
-        Granular temperature.
-    strain_rate : ndarray
-        ε̇ (du/dy = 2 ε̇).
-    omega : ndarray
-        Nonlocal creation rate ω (= ζ ε̇ in the local model).
-    u : ndarray
-        Velocity, u(0) = 0.
     status : Status, Verdict or str
         :attr:`Status.CONVERGED` (flowing steady state found), :attr:`Status.JAMMED`
         (H ≤ H_stop by the exact criterion: no flowing steady state; the word
@@ -123,14 +112,6 @@ class SteadyProfile:
         Further per-profile numbers (``local_deviation_measured``); treat as read-only.
     """
 
-    theta_deg: float
-    H: float
-    y: np.ndarray
-    Delta: np.ndarray
-    T: np.ndarray
-    strain_rate: np.ndarray
-    omega: np.ndarray
-    u: np.ndarray
     status: str
     iterations: int
     residual: float
