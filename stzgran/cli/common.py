@@ -87,21 +87,47 @@ class StzgranGroup(click.Group):
             except (Interrupted, KeyboardInterrupt, click.Abort):
                 click.echo("Error: interrupted (Ctrl-C); no files written", err=True)
                 code = EXIT_INTERRUPTED
-            except TimeLimitReached:
-                reached = BUDGET.describe()
-                click.echo(f"Error: time limit of --max-seconds {BUDGET.seconds:g} reached "
-                           f"(status time-limit){': ' + reached if reached else ''}; no files "
-                           "written; raise --max-seconds or ask for less", err=True)
-                code = EXIT_SOLVER_FAILURE
             except Exception as exc:
-                if os.environ.get(DEBUG_VARIABLE):
-                    raise
-                click.echo(f"Error: internal error {type(exc).__name__}: "
-                           f"{_one_line(exc)[:300]}; this is a bug in stzgran, please report "
-                           f"it with the command line ({DEBUG_VARIABLE}=1 shows where)",
-                           err=True)
-                code = EXIT_SOLVER_FAILURE
+                # An interrupt that lands inside library code (matplotlib's layout, say)
+                # can surface as a secondary error raised while that code unwinds: the
+                # interrupt, or a budget that has run out, is then what happened.
+                cause = _interrupt_behind(exc)
+                if cause is None and not BUDGET.expired:
+                    if os.environ.get(DEBUG_VARIABLE):
+                        raise
+                    click.echo(f"Error: internal error {type(exc).__name__}: "
+                               f"{_one_line(exc)[:300]}; this is a bug in stzgran, please "
+                               f"report it with the command line ({DEBUG_VARIABLE}=1 shows "
+                               "where)", err=True)
+                    code = EXIT_SOLVER_FAILURE
+                elif cause is Interrupted:
+                    click.echo("Error: interrupted (Ctrl-C); no files written", err=True)
+                    code = EXIT_INTERRUPTED
+                else:
+                    code = _time_limit_reached()
+            except TimeLimitReached:
+                code = _time_limit_reached()
         sys.exit(code)
+
+
+def _interrupt_behind(exc: BaseException):
+    """Interrupted or TimeLimitReached if one is in ``exc``'s chain of causes, else None."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        seen.add(id(exc))
+        if isinstance(exc, (Interrupted, TimeLimitReached)):
+            return type(exc)
+        exc = exc.__cause__ or exc.__context__
+    return None
+
+
+def _time_limit_reached() -> int:
+    """Report the budget that ran out; the exit code."""
+    reached = BUDGET.describe()
+    click.echo(f"Error: time limit of --max-seconds {BUDGET.seconds:g} reached "
+               f"(status time-limit){': ' + reached if reached else ''}; no files "
+               "written; raise --max-seconds or ask for less", err=True)
+    return EXIT_SOLVER_FAILURE
 
 
 def _positive_float(ctx, param, value):

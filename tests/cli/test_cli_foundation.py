@@ -149,3 +149,29 @@ def test_a_study_result_is_frozen(tmp_path):
     assert result.summary[0].startswith("Coulomb angle Φ = 17.79")
     assert sorted(p.name for p in write_shear(result, tmp_path)) == ["shear.csv",
                                                                       "shear.json"]
+
+
+@pytest.mark.parametrize("interrupt, expected", [
+    ("TimeLimitReached", "Error: time limit of --max-seconds 100 reached"),
+    ("Interrupted", "Error: interrupted (Ctrl-C); no files written")])
+def test_an_error_raised_while_an_interrupt_unwinds_reports_the_interrupt(
+        tmp_path, monkeypatch, interrupt, expected):
+    """An interrupt that lands inside library code can surface as a secondary error (a
+    ValueError from matplotlib's layout, as the fuzz test once found): the command reports
+    the interrupt, not an internal error, and writes nothing."""
+    from stzgran.cli import guard
+    from stzgran.studies import paper
+
+    def interrupted_then_broken(*args, **kwargs):
+        try:
+            raise getattr(guard, interrupt)()
+        finally:
+            raise ValueError("Invalid bounding box")
+
+    monkeypatch.setattr(paper, "run_paper", interrupted_then_broken)
+    out = tmp_path / "out"
+    result = CliRunner().invoke(main, ["paper", "--quick", "--max-seconds", "100",
+                                       "--out", str(out)])
+    lines = [line for line in result.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith(expected), result.output
+    assert "internal error" not in result.output and not out.exists()
