@@ -34,7 +34,7 @@ class _Budget:
         self.seconds = None
         self.expired = False
         self.reached = None    # callable → str: what the command has reached so far
-        self.deferred = None   # signal that arrived while the outputs were being renamed
+        self.deferred = None   # signal that arrived while the outputs were being written
 
     def describe(self) -> str:
         try:
@@ -52,7 +52,7 @@ def note_progress(describe) -> None:
 
 
 def _on_sigint(signum, frame):
-    if _COMMITTING_PROBE[0]():  # let the renames finish: a result set is never half published
+    if _COMMITTING_PROBE[0]():  # let the outputs finish: a result set is never half written
         BUDGET.deferred = "time-limit" if BUDGET.expired else "interrupt"
         return
     if BUDGET.expired:
@@ -62,7 +62,17 @@ def _on_sigint(signum, frame):
     raise Interrupted()
 
 
-#: Tells the handler whether outputs are being renamed into place (set on install).
+def _raise_deferred() -> None:
+    """Raise the interrupt or time limit that arrived while outputs were being staged
+    (called by an output set just before it publishes, so it is discarded whole)."""
+    deferred, BUDGET.deferred = BUDGET.deferred, None
+    if deferred == "time-limit":
+        raise TimeLimitReached()
+    if deferred == "interrupt":
+        raise Interrupted()
+
+
+#: Tells the handler whether outputs are being staged or renamed into place (set on install).
 _COMMITTING_PROBE = [lambda: False]
 
 
@@ -72,14 +82,16 @@ def _interrupt_handler():
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    from stzgran.io.output import committing  # imported here, never inside the handler
+    from stzgran.io.output import before_publish, committing  # never inside the handler
 
     _COMMITTING_PROBE[0] = committing
+    before_publish(_raise_deferred)
     previous = signal.signal(signal.SIGINT, _on_sigint)
     try:
         yield
     finally:
         signal.signal(signal.SIGINT, previous)
+        before_publish(lambda: None)
 
 
 def _one_line(text: str) -> str:

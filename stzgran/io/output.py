@@ -47,13 +47,24 @@ class OutputSet:
         self.written = []
 
     def __enter__(self):
+        global _STAGING
+        _STAGING += 1
         return self
 
     def __exit__(self, exc_type, exc, tb):
-        if exc_type is None:
-            self.commit()
-        else:
-            self.discard()
+        global _STAGING
+        try:
+            if exc_type is None:
+                try:
+                    _BEFORE_PUBLISH[0]()  # an interrupt deferred while staging stops here
+                except BaseException:
+                    self.discard()
+                    raise
+                self.commit()
+            else:
+                self.discard()
+        finally:
+            _STAGING -= 1
         return False
 
     def _stage_path(self, name: str) -> Path:
@@ -147,11 +158,28 @@ class OutputSet:
 STAGING_PREFIX = ".stzgran-staging-"
 #: True while :meth:`OutputSet.commit` renames files into place (Ctrl-C then waits).
 _COMMITTING = False
+#: Output sets open now (files being staged: drawn, written, renamed).
+_STAGING = 0
+#: Called when an output set has staged everything, before it publishes: the command
+#: line installs a hook that raises the interrupt or time limit that arrived meanwhile
+#: (see :func:`committing`), so the set is discarded whole.
+_BEFORE_PUBLISH = [lambda: None]
 
 
 def committing() -> bool:
-    """Whether a result set is being published right now (see :meth:`OutputSet.commit`)."""
-    return _COMMITTING
+    """Whether a result set is being staged or published right now.
+
+    An interrupt that arrives then waits (the command line defers it) until the set has
+    finished writing: a signal landing inside a library that is writing a file (a PNG's
+    layout, say) can leave the file half-written and its handle open, or surface as an
+    unrelated error. It then takes effect before the files are published.
+    """
+    return _COMMITTING or _STAGING > 0
+
+
+def before_publish(hook) -> None:
+    """Install ``hook()``, called by every output set before it publishes its files."""
+    _BEFORE_PUBLISH[0] = hook
 
 
 def _make_folders(path: Path) -> list[Path]:

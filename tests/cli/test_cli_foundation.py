@@ -175,3 +175,30 @@ def test_an_error_raised_while_an_interrupt_unwinds_reports_the_interrupt(
     lines = [line for line in result.stderr.splitlines() if line.strip()]
     assert len(lines) == 1 and lines[0].startswith(expected), result.output
     assert "internal error" not in result.output and not out.exists()
+
+
+def test_a_time_limit_while_the_outputs_are_written_waits_then_writes_nothing(
+        tmp_path, monkeypatch):
+    """The budget running out while a PNG is being saved does not interrupt the library
+    writing it (which could leave a handle open or raise an unrelated error): it takes
+    effect before the files are published, and none are."""
+    import signal
+
+    from stzgran.cli import guard
+    from stzgran.studies import paper
+
+    def write_while_the_budget_runs_out(report, out, argv):
+        guard.BUDGET.expired = True
+        monkeypatch.setitem(guard._WATCHDOG, "timer", object())
+        guard._on_sigint(signal.SIGINT, None)  # what the watchdog delivers
+        out.write_text("summary.md", "half of the outputs")
+
+    monkeypatch.setattr(paper, "run_paper", lambda *args, **kwargs: None)
+    monkeypatch.setattr(paper, "write_paper", write_while_the_budget_runs_out)
+    out = tmp_path / "out"
+    result = CliRunner().invoke(main, ["paper", "--quick", "--max-seconds", "100",
+                                       "--out", str(out)])
+    lines = [line for line in result.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith(
+        "Error: time limit of --max-seconds 100 reached"), result.output
+    assert not out.exists()

@@ -78,3 +78,26 @@ def test_sidecar_records_versions_without_importing_the_libraries():
     out = subprocess.run([sys.executable, "-c", code], cwd=Path(__file__).parents[2],
                          capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["False", scipy.__version__]
+
+
+def test_an_interrupt_deferred_while_staging_discards_the_whole_set(tmp_path):
+    """While a set stages its files an interrupt waits (committing() is true); the hook
+    run before publishing raises it, and nothing is published."""
+    from stzgran.io import output
+
+    class Stop(BaseException):
+        pass
+
+    def deferred_interrupt():
+        raise Stop()
+
+    out_dir = tmp_path / "out"
+    output.before_publish(deferred_interrupt)
+    try:
+        with pytest.raises(Stop):
+            with output.OutputSet(out_dir) as out:
+                assert output.committing()
+                out.write_text("a.txt", "partial")
+    finally:
+        output.before_publish(lambda: None)
+    assert not output.committing() and not out_dir.exists()
