@@ -5,6 +5,8 @@ and a :class:`SolverError` into a one-line message with the solver's status and 
 status 1. Library users catch them like any ``ValueError`` / ``RuntimeError``.
 """
 
+from stzgran.status import Status
+
 
 class InputError(ValueError):
     """Input that cannot be used as given: the message says what is wrong and how to fix it."""
@@ -17,15 +19,16 @@ class SolverError(RuntimeError):
     ----------
     message : str
         What failed, in one line.
-    status : str
-        Short machine-readable status (e.g. ``"max-iterations"``).
+    status : Status
+        Why it failed, a word of :class:`stzgran.status.Status` (e.g.
+        ``Status.MAX_ITERATIONS``); default ``Status.NOT_CONVERGED``.
     iterations : int, optional
         Iterations performed before giving up.
     residual : float, optional
         Last residual norm.
     """
 
-    def __init__(self, message, status="failed", iterations=None, residual=None):
+    def __init__(self, message, status=Status.NOT_CONVERGED, iterations=None, residual=None):
         super().__init__(message)
         self.status = status
         self.iterations = iterations

@@ -20,6 +20,7 @@ from stzgran.analysis.fitting.identifiable import INTERVAL_M_TOL, LIMIT_NAMES
 from stzgran.analysis.fitting.identifiable_fit import TOL as LSQ_TOL
 from stzgran.analysis.fitting.identifiable_fit import fit_identifiable
 from stzgran.analysis.fitting.comparison import compare_models, rounding_level
+from stzgran.status import Status
 from stzgran.parameters import PAPER_PARAMETERS, STZParameters
 from stzgran.model.stz import hstop_exact
 
@@ -114,7 +115,7 @@ def run_fit_study(table: HstopTable, params: STZParameters, *, fixed=None, start
     stz = fit_identifiable(theta, data, sigma=sigma, fixed=fixed, start=start, bounds=bounds)
     if not stz.ok:
         raise SolverError(f"the STZ fit did not converge: {stz.message}",
-                          status="not converged", iterations=stz.nfev, residual=stz.rms)
+                          status=Status.NOT_CONVERGED, iterations=stz.nfev, residual=stz.rms)
     weights = None if sigma is None else data / np.asarray(sigma, dtype=float)
     # The paper's fit (Lemaître 2002, Fig. 1(d); ℓ in bead diameters), scored as a
     # prediction.

@@ -86,9 +86,7 @@ EXAMPLES = {"shear": 60, "profile": 25, "hstop": 40, "evolve": 15, "fit": 8, "be
 RAW_WARNING = re.compile(r"RuntimeWarning|UserWarning|overflow encountered|invalid value "
                          r"encountered|divide by zero encountered|warnings\.warn")
 #: Failure statuses a sidecar may carry when a command exits 1 with its files written.
-FAILURE_STATUSES = (Status.TOLERANCE_NOT_MET,
-                    # the fit's and SolverError's default words, not Status members
-                    "not converged", "failed")
+FAILURE_STATUSES = (Status.TOLERANCE_NOT_MET, Status.NOT_CONVERGED)
 
 
 def _arguments(name):
