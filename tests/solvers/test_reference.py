@@ -168,3 +168,13 @@ def test_every_case_of_the_grid_reaches_twelve_digits_within_its_estimate(params
             for k in KEYS:
                 diff = abs(getattr(res, k) / getattr(other, k) - 1.0)
                 assert diff <= res.error_estimate[k] + other.error_estimate[k], (theta, ratio, k)
+
+
+def test_the_reference_refuses_rates_beyond_double_precision():
+    """Outside the model's domain (μ tan θ > MAX_MU_ZETA) the reference says so, in the
+    model's words, instead of failing inside its Newton iteration."""
+    from stzgran.errors import InputError
+    from stzgran.parameters import STZParameters
+
+    with pytest.raises(InputError, match="μ tan θ = 472.8"):
+        reference_profile(24.0, 10.0, STZParameters(mu=1062.0))

@@ -319,3 +319,13 @@ def test_failures_are_classified_by_status_not_by_message():
     # A status that says nothing about the range of numbers, whatever its message says.
     for status in ("max-iterations", "integrator-failed", "predicate-failed"):
         assert failure_outcome(status) == Outcome.NOT_CONVERGED
+
+
+def test_a_mu_whose_rates_overflow_at_the_profile_angle_is_refused(tmp_path, assert_bad_input):
+    """μ tan 24° > 200 (found by the slow fuzz test at μ = 1062): refused before any work,
+    naming the largest usable μ, not an internal error from the reference's Newton."""
+    out = tmp_path / "out"
+    result = CliRunner().invoke(main, ["bench", "--quick", "--methods", "exact", "--mu",
+                                       "1062", "--out", str(out)])
+    assert_bad_input(result, "the profile study of stzgran bench runs at θ = 24°", out,
+                     also=("μ tan θ = 472.8", "use μ ≤ 449.2"))

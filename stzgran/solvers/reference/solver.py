@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from stzgran.errors import InputError
+from stzgran.model.stz import check_rates
 from stzgran.parameters import STZParameters
 from stzgran.status import Status
 from stzgran.solvers.reference.model import (
@@ -330,6 +331,7 @@ def reference_profile(theta_deg, H, params: STZParameters, *, digits: int = 12,
         raise InputError(f"digits must be an integer from 1 to 16 and the ladder non-empty, "
                          f"got digits = {digits!r}")
     H = float(H)
+    check_rates(theta_deg, params)  # the model's domain: beyond it the rates overflow
     prob = _problem(theta_deg, H, params)
     target = 10.0 ** (-digits)
     rungs, previous, values = [], None, []

@@ -3,6 +3,7 @@ angles of the work-precision study."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from stzgran.errors import InputError
@@ -11,7 +12,7 @@ from stzgran.thresholds.fixed_point import (
 )
 from stzgran.thresholds.linear import DEFAULT_INTERVALS
 from stzgran.thresholds.nonlinear import DEFAULT_NONLINEAR_N
-from stzgran.model.stz import coulomb_angle
+from stzgran.model.stz import MAX_MU_ZETA, check_rates, coulomb_angle
 from stzgran.parameters import STZParameters
 
 #: Angles of the work-precision study: Φ + NEAR_PHI_DEG (near the Coulomb angle, where
@@ -149,6 +150,12 @@ def check_bench_parameters(params: STZParameters) -> float:
     if importlib.util.find_spec("mpmath") is None:
         raise InputError("stzgran bench needs mpmath for the independent reference of its "
                          "profile study: pip install mpmath (or pip install -e '.[test]')")
+    try:
+        check_rates(PROFILE_THETA, params)
+    except InputError as exc:
+        raise InputError(f"the profile study of stzgran bench runs at θ = {PROFILE_THETA:g}°, "
+                         f"where {str(exc).split('; use')[0]}; use μ ≤ "
+                         f"{MAX_MU_ZETA / math.tan(math.radians(PROFILE_THETA)):.4g}") from None
     phi = coulomb_angle(params)
     if phi + max(NEAR_PHI_OFFSETS) >= EXTREME_STEEP_CAP:
         raise InputError(
