@@ -321,17 +321,11 @@ def evolve(theta_deg: float, H: float, t_end: float, params=None, *, init: str =
 
     p = _params(params)
     dyn = dy.LayerDynamics(theta_deg, H, p, N=dy.DEFAULT_N if N is None else N, mesh=mesh)
-    if init == "steady":
-        Delta, Lambda, T, _ = dy.steady_initial_state(dyn, H_init, theta_init, lambda_init)
-    elif init == "uniform":
-        Delta, Lambda, T = dy.uniform_initial_state(dyn, lambda_init)
-    elif init == "jammed":
-        extra = {} if perturbation is None else {"perturbation": perturbation}
-        Delta, Lambda, T = dy.jammed_initial_state(dyn, lambda_init, **extra)
-    else:
-        raise InputError(f"init {init!r}: use one of steady, uniform, jammed")
     if init != "steady" and (H_init is not None or theta_init is not None):
         raise InputError("H_init and theta_init only apply to init='steady'")
+    extra = {} if perturbation is None else {"perturbation": perturbation}
+    Delta, Lambda, T, _ = dy.initial_fields(dyn, init, Lambda0=lambda_init, H0=H_init,
+                                            theta0_deg=theta_init, **extra)
     result = dy.evolve(dyn, dyn.initial_state(Delta, Lambda, T), t_end, n_out=n_out,
                        method=method, rtol=dy.DEFAULT_RTOL if rtol is None else rtol)
     verdict = dy.classify_arrest(result)

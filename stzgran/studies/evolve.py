@@ -157,15 +157,9 @@ def run_evolve(theta, H, params: STZParameters, *, t_end, init="steady", H_init=
         """The run on a mesh of n intervals (the coarse re-runs reuse the steady source)."""
         nonlocal source
         dyn = dy.LayerDynamics(theta, H, params, N=n, mesh=mesh)
-        if init == "steady" and source is None:
-            Delta, Lambda, T, source = dy.steady_initial_state(dyn, H_init, theta_init,
-                                                               lambda_init)
-        elif init == "steady":
-            Delta, Lambda, T = dy.profile_initial_state(dyn, source, lambda_init)
-        elif init == "uniform":
-            Delta, Lambda, T = dy.uniform_initial_state(dyn, lambda_init)
-        else:
-            Delta, Lambda, T = dy.jammed_initial_state(dyn, lambda_init, perturbation)
+        Delta, Lambda, T, source = dy.initial_fields(
+            dyn, init, Lambda0=lambda_init, H0=H_init, theta0_deg=theta_init,
+            perturbation=perturbation, source=source)
         rhs = dyn.fun
 
         def tracked_rhs(t, z):  # the time reached, for the time-limit message

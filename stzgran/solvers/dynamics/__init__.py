@@ -29,7 +29,8 @@ from stzgran.solvers.dynamics.system import (DEFAULT_N, DEFAULT_PHI_REG, DEFAULT
                                              MIN_MU_ZETA, UNKNOWNS,
                                              LayerDynamics, LayerState)
 from stzgran.solvers.dynamics.dense import DenseLayerDynamics
-from stzgran.solvers.dynamics.initial import (DEFAULT_PERTURBATION, STEADY_SOURCE_FACTOR,
+from stzgran.solvers.dynamics.initial import (DEFAULT_PERTURBATION, INITIAL_STATES,
+                                              STEADY_SOURCE_FACTOR, initial_fields,
                                               jammed_initial_state, profile_initial_state,
                                               steady_initial_state, uniform_initial_state)
 from stzgran.solvers.dynamics.integration import (DEFAULT_ATOL_REL, DEFAULT_RTOL,
@@ -47,7 +48,8 @@ from stzgran.solvers.dynamics.front import FRONT_LEVEL, jamming_front
 __all__ = [
     "UNKNOWNS", "DEFAULT_N", "DEFAULT_TAU_REL", "DEFAULT_PHI_REG",
     "MIN_MU_ZETA", "LayerState", "LayerDynamics", "DenseLayerDynamics",
-    "DEFAULT_PERTURBATION", "STEADY_SOURCE_FACTOR", "uniform_initial_state",
+    "DEFAULT_PERTURBATION", "INITIAL_STATES", "STEADY_SOURCE_FACTOR", "initial_fields",
+    "uniform_initial_state",
     "jammed_initial_state", "profile_initial_state", "steady_initial_state",
     "DEFAULT_RTOL", "DEFAULT_ATOL_REL", "RESOLUTION_FACTOR", "SAMPLES_PER_DECADE",
     "FIRST_OUTPUT_FRACTION", "MAX_T_END", "MAX_N_OUT", "MAX_SNAPSHOT_ROWS", "MAX_N",

@@ -130,3 +130,41 @@ def steady_initial_state(dyn: LayerDynamics, H0=None, theta0_deg=None, Lambda0=1
                           residual=source.residual)
     Delta, Lambda, T = profile_initial_state(dyn, source, Lambda0)
     return Delta, Lambda, T, source
+
+
+#: The initial states :func:`initial_fields` builds.
+INITIAL_STATES = ("steady", "uniform", "jammed")
+
+
+def initial_fields(dyn: LayerDynamics, init: str, *, Lambda0=1.0, H0=None, theta0_deg=None,
+                   perturbation=DEFAULT_PERTURBATION, source=None):
+    """Δ, Λ, T of the initial state ``init`` on the mesh of ``dyn``, and its steady source.
+
+    Parameters
+    ----------
+    dyn : LayerDynamics
+    init : {"steady", "uniform", "jammed"}
+        The steady flow of a thicker (or steeper) layer (``H0``, ``theta0_deg``; see
+        :func:`steady_initial_state`), the mean-field flow, or rest with a small
+        temperature (``perturbation``).
+    Lambda0 : float
+        Initial STZ density at every depth.
+    source : SteadyProfile, optional
+        ``init="steady"``: a source profile solved already (a coarser re-run reuses it
+        instead of solving it again).
+
+    Returns
+    -------
+    Delta, Lambda, T : ndarray, shape (N + 1,)
+    source : SteadyProfile or None
+        The steady source layer (None unless ``init="steady"``).
+    """
+    if init == "steady":
+        if source is None:
+            return steady_initial_state(dyn, H0, theta0_deg, Lambda0)
+        return (*profile_initial_state(dyn, source, Lambda0), source)
+    if init == "uniform":
+        return (*uniform_initial_state(dyn, Lambda0), None)
+    if init == "jammed":
+        return (*jammed_initial_state(dyn, Lambda0, perturbation), None)
+    raise InputError(f"init {init!r}: use one of {', '.join(INITIAL_STATES)}")
