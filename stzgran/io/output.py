@@ -9,6 +9,8 @@ was (if the set created it, it is removed too).
 
 from __future__ import annotations
 
+import csv
+import io
 import json
 import math
 import os
@@ -92,6 +94,11 @@ class OutputSet:
         """Write a pandas DataFrame (no index)."""
         frame.to_csv(self._stage_path(name), index=False, float_format=float_format)
 
+    def write_rows(self, name: str, rows, columns, float_format="%.10g") -> None:
+        """Write rows (dicts) under a header of ``columns`` with the stdlib csv module:
+        the bytes :meth:`write_csv` would write for the same table, without pandas."""
+        self.write_text(name, csv_text(rows, columns, float_format))
+
     def save_figure(self, name: str, fig, dpi=120, tight=True) -> None:
         """Save a matplotlib figure and close it (``tight``: crop to the drawn content,
         which costs a second layout pass; a figure laid out with fixed margins skips it)."""
@@ -152,6 +159,25 @@ class OutputSet:
             except OSError:
                 break
         self._created = []
+
+
+def _cell(value, float_format: str) -> str:
+    """One CSV cell as pandas' ``to_csv(float_format=...)`` writes it: floats formatted,
+    NaN as an empty cell (inf stays ``inf``), integers and words as they print."""
+    if isinstance(value, float):  # numpy's float64 included (a float subclass)
+        return "" if math.isnan(value) else float_format % value
+    return str(value)
+
+
+def csv_text(rows, columns, float_format: str = "%.10g") -> str:
+    """The CSV text of ``rows`` (dicts) under a header of ``columns``: the bytes pandas
+    writes for the same table (no index, ``\\n`` line ends, minimal quoting)."""
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(columns)
+    for row in rows:
+        writer.writerow([_cell(row[c], float_format) for c in columns])
+    return buffer.getvalue()
 
 
 #: Prefix of the hidden staging folder inside the output folder.

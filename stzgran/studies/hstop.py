@@ -3,7 +3,7 @@
 :func:`run_hstop` sweeps the angles with one method of :mod:`stzgran.thresholds.registry`
 and assembles everything the command reports: the table rows, the sidecar, the words of
 the figure and the lines printed on stdout (:class:`HstopStudy`). :func:`write_hstop`
-writes them: ``hstop.csv`` (with the stdlib :mod:`csv` module), ``hstop.json`` and
+writes them: ``hstop.csv`` (with the stdlib :mod:`csv` module, no pandas), ``hstop.json`` and
 ``hstop.png`` (:mod:`stzgran.plotting.hstop`).
 
 Importing this module loads no numpy: the command line reads the method names and the
@@ -13,8 +13,6 @@ default closed form: no solver).
 
 from __future__ import annotations
 
-import csv
-import io
 import math
 import time
 from dataclasses import dataclass
@@ -257,32 +255,13 @@ def _summary(results, phi, jammed, seconds, params) -> tuple:
     return tuple(lines)
 
 
-def _cell(value, float_format: str) -> str:
-    """One CSV cell as pandas' ``to_csv(float_format=...)`` writes it: floats formatted,
-    NaN as an empty cell (inf stays ``inf``), integers and words as they print."""
-    if isinstance(value, float):  # numpy's float64 included (a float subclass)
-        return "" if math.isnan(value) else float_format % value
-    return str(value)
-
-
-def csv_text(rows, columns, float_format: str = CSV_FLOAT_FORMAT) -> str:
-    """The CSV text of ``rows`` (dicts) under a header of ``columns``: the bytes pandas
-    wrote for the same table (no index, ``\\n`` line ends, minimal quoting)."""
-    buffer = io.StringIO()
-    writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(columns)
-    for row in rows:
-        writer.writerow([_cell(row[c], float_format) for c in columns])
-    return buffer.getvalue()
-
-
 def write_hstop(study: HstopStudy, out) -> None:
     """Stage ``hstop.csv``, ``hstop.png`` and ``hstop.json`` in ``out`` (an
     :class:`~stzgran.io.output.OutputSet`)."""
     from stzgran.plotting.hstop import plot_hstop
 
     results = study.results
-    out.write_text("hstop.csv", csv_text(study.rows, HSTOP_COLUMNS))
+    out.write_rows("hstop.csv", study.rows, HSTOP_COLUMNS, float_format=CSV_FLOAT_FORMAT)
     fig = plot_hstop([r.theta_deg for r in results], [r.hstop for r in results],
                      study.coulomb_angle_deg, study.params, study.method, study.table,
                      rel_errors=[r.rel_error_estimate for r in results], text=study.text)

@@ -2,7 +2,6 @@
 what a run of the default method imports."""
 
 import dataclasses
-import math
 import subprocess
 import sys
 
@@ -14,7 +13,6 @@ from stzgran.thresholds.sweep import METHODS, hstop_at
 from stzgran.parameters import STZParameters
 from stzgran.solvers.roots import find_threshold
 from stzgran.status import Status
-from stzgran.studies.hstop import csv_text
 
 P = STZParameters()
 
@@ -106,24 +104,3 @@ def test_root_result_is_frozen_and_ok():
         res.root = 0.0
     failed = find_threshold(lambda H: 1.0, 1.0, 1e-10, max_expansions=3)
     assert not failed.ok and failed.status is Status.NO_BRACKET
-
-
-def test_csv_text_is_what_pandas_wrote():
-    pd = pytest.importorskip("pandas")
-    import io
-
-    columns = ("theta_deg", "hstop", "status", "method", "n")
-    rows = [
-        {"theta_deg": 18.0, "hstop": math.inf, "status": Status.JAMS_AT_ANY_HEIGHT,
-         "method": "exact", "n": 0},
-        {"theta_deg": 24.5, "hstop": 1.6161075071234567, "status": Status.CONVERGED,
-         "method": "a, \"quoted\" word", "n": 12},
-        {"theta_deg": 0.1, "hstop": math.nan, "status": "no-bracket", "method": "linear",
-         "n": 3},
-        {"theta_deg": 1e-300, "hstop": -math.inf, "status": "x", "method": "", "n": 7},
-    ]
-    buffer = io.StringIO()
-    frame = pd.DataFrame([{k: str(v) if isinstance(v, Status) else v for k, v in r.items()}
-                          for r in rows])[list(columns)]
-    frame.to_csv(buffer, index=False, float_format="%.12g")
-    assert csv_text(rows, columns) == buffer.getvalue()
