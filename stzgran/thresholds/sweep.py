@@ -32,7 +32,6 @@ from stzgran.thresholds.registry import DEFAULT_METHOD
 from stzgran.thresholds.result import HstopResult, jams_at_any_height
 from stzgran.model.stz import check_angle, linear_gain
 from stzgran.parameters import STZParameters
-from stzgran.status import Status
 
 __all__ = ["DEFAULT_METHOD", "DEFAULT_RTOL", "GRID_SNAP",
            "HstopResult", "MAX_ANGLES", "METHODS", "RTOL_MAX",
@@ -71,20 +70,9 @@ def check_intervals(N) -> int:
 
 
 def default_intervals(method: str) -> int:
-    """Default mesh size N of a method (0 for the closed forms, which have no mesh)."""
-    if method == "linear":
-        from stzgran.thresholds.linear import DEFAULT_INTERVALS
-
-        return DEFAULT_INTERVALS
-    if method == "nonlinear":
-        from stzgran.thresholds.nonlinear import DEFAULT_NONLINEAR_N
-
-        return DEFAULT_NONLINEAR_N
-    if method == "dynamic":
-        from stzgran.thresholds.dynamic import PREDICATE_N
-
-        return PREDICATE_N
-    return 0
+    """Default mesh size N of a method (its registry entry's; 0 for the closed forms,
+    which have no mesh)."""
+    return registry.method(method).defaults["N"] if method in MESHED_METHODS else 0
 
 
 def theta_grid(start: float, stop: float, step: float) -> np.ndarray:
