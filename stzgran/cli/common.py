@@ -85,8 +85,7 @@ class StzgranGroup(click.Group):
                 click.echo(f"Error: {_one_line(exc.format_message())}{hint}", err=True)
                 code = exc.exit_code
             except (Interrupted, KeyboardInterrupt, click.Abort):
-                click.echo("Error: interrupted (Ctrl-C); no files written", err=True)
-                code = EXIT_INTERRUPTED
+                code = _interrupted()
             except Exception as exc:
                 # An interrupt that lands inside library code (matplotlib's layout, say)
                 # can surface as a secondary error raised while that code unwinds: the
@@ -101,8 +100,7 @@ class StzgranGroup(click.Group):
                                "where)", err=True)
                     code = EXIT_SOLVER_FAILURE
                 elif cause is Interrupted:
-                    click.echo("Error: interrupted (Ctrl-C); no files written", err=True)
-                    code = EXIT_INTERRUPTED
+                    code = _interrupted()
                 else:
                     code = _time_limit_reached()
             except TimeLimitReached:
@@ -119,6 +117,12 @@ def _interrupt_behind(exc: BaseException):
             return type(exc)
         exc = exc.__cause__ or exc.__context__
     return None
+
+
+def _interrupted() -> int:
+    """Report Ctrl-C; the exit code."""
+    click.echo("Error: interrupted (Ctrl-C); no files written", err=True)
+    return EXIT_INTERRUPTED
 
 
 def _time_limit_reached() -> int:
