@@ -218,3 +218,19 @@ def make_mesh(kind: str, H: float, N: int, ell: float | None = None) -> Mesh:
             raise InputError("the composite mesh needs the kernel range ell")
         return composite_mesh(H, N, ell)
     raise InputError(f"unknown mesh {kind!r}; use 'uniform', 'graded' or 'composite'")
+
+
+def check_height_over_ell(H: float, ell: float) -> None:
+    """InputError unless H/ℓ lies in :data:`H_OVER_ELL_RANGE` (the meshes' resolvable range)."""
+    ratio = H / ell
+    if not H_OVER_ELL_RANGE[0] <= ratio <= H_OVER_ELL_RANGE[1]:
+        raise InputError(
+            f"H/ℓ = {ratio:.3g} (H = {H:g}, ℓ = {ell:g}) is outside {H_OVER_ELL_RANGE[0]:g} … "
+            f"{H_OVER_ELL_RANGE[1]:g}, the range a mesh of up to 200000 intervals resolves in "
+            "double precision; choose H or ℓ so that H/ℓ lies in it")
+
+
+#: Layer heights, in units of ℓ, that the meshes resolve for every N up to the CLI's
+#: largest (200000): measured, the composite mesh (base layer ~ℓ) keeps its nodes
+#: distinct for 1e-9 ≤ H/ℓ ≤ 1e10 and loses them at 1e-12 and 1e12 (N = 200000).
+H_OVER_ELL_RANGE = (1e-9, 1e10)

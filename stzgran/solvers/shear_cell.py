@@ -24,6 +24,7 @@ when Δ overshoots Λ tanh(μζ)):
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -147,12 +148,17 @@ def integrate_shear_cell(theta_deg: float, sigma: float, params: STZParameters, 
     zeta = float(stress_ratio(theta_deg))
     Delta0, Lambda0, T0_per_sigma = initial
     t_eval = np.concatenate([[0.0], np.geomspace(1.0, t_end, n_out)])
-    sol = solve_ivp(_rhs(zeta, sigma, params), (0.0, t_end),
-                    [Delta0, Lambda0, T0_per_sigma * sigma], method=INTEGRATOR,
-                    t_eval=t_eval, rtol=rtol, atol=atol)
+    # LSODA reports its trouble as a Python warning before it stops; it belongs in the
+    # one-line failure below, not on the user's terminal as a raw warning.
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        sol = solve_ivp(_rhs(zeta, sigma, params), (0.0, t_end),
+                        [Delta0, Lambda0, T0_per_sigma * sigma], method=INTEGRATOR,
+                        t_eval=t_eval, rtol=rtol, atol=atol)
     if sol.status != 0:
+        said = "".join(f" ({w.message})" for w in caught[:1])
         raise SolverError(f"shear-cell integration at θ = {theta_deg:g}°, σ = {sigma:g} "
-                          f"stopped at t = {sol.t[-1]:.3g}: {sol.message}",
+                          f"stopped at t = {sol.t[-1]:.3g}: {sol.message}{said}",
                           status=Status.INTEGRATION_FAILED)
     Delta, Lambda, T = sol.y
     rate = strain_rate(T, Delta, Lambda, zeta, params)

@@ -25,6 +25,9 @@ from stzgran.studies.timing import Timer
 
 #: Integrator tolerances must be below this (a relative error of 1 %) to mean anything.
 MAX_RTOL = 1e-2
+#: Integrator tolerances must be at least this: scipy's BDF and Radau raise any rtol below
+#: 100 eps ≈ 2.2e-14 to it with a warning, and near it the steps are rounding-limited.
+MIN_RTOL = 1e-12
 #: What the verdict rests on, for the sidecar (the closed form is only a reference).
 HSTOP_NOTE = ("hstop_exact is the closed form, for reference; the verdict uses only the "
               "integration")
@@ -91,6 +94,10 @@ def check_setting(H, t_end, init, H_init, theta_init, lambda_init, n_out, N, rto
         check_positive(name, value)
     if not rtol < MAX_RTOL:
         raise InputError(f"--rtol must be below 1e-2 to mean anything, got {rtol:g}")
+    if not rtol >= MIN_RTOL:
+        raise InputError(f"--rtol {rtol:g} is below {MIN_RTOL:g}, the tightest tolerance the "
+                         "integrator reaches in double precision; use --rtol ≥ "
+                         f"{MIN_RTOL:g}")
     if not (math.isfinite(lambda_init) and 0 <= lambda_init <= USABLE_RANGE[1]):
         raise InputError(f"--lambda-init must be finite and ≥ 0 and at most "
                          f"{USABLE_RANGE[1]:g} (the density relaxes to 1), got "

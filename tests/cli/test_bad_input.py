@@ -51,6 +51,12 @@ def test_profile_near_90_degrees_is_refused_with_the_usable_angle(tmp_path,
     (["--gamma", "1e308"], ["gamma", "1e+08"]),
     (["--eps0", "1e-300"], ["eps0", "1e-08"]),
     (["--t-end", "1e308"], ["--t-end", "1e+12"]),
+    # Found by the fuzz test: subnormal or tiny heights and horizons (a singular Jacobian,
+    # a zero in the log-spaced output times, or an integration that never finished).
+    (["--H", "1e-320"], ["H/ℓ", "1e-09"]),
+    (["--H", "1e-30"], ["H/ℓ", "1e-09"]),
+    (["--t-end", "5e-324"], ["--t-end", "1e-290"]),
+    (["--rtol", "1e-300"], ["--rtol", "1e-12"]),
 ])
 def test_evolve_sizes_and_extremes_are_refused_before_any_work(tmp_path, args, words,
                                                                assert_bad_input):

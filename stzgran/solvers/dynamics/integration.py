@@ -100,6 +100,9 @@ FIRST_OUTPUT_FRACTION = 1e-6
 #: tolerance: nothing is left for the verdict to read) and at 1e50 the integration does
 #: not finish in 40 s.
 MAX_T_END = 1e12
+#: Shortest horizon accepted: t_end × FIRST_OUTPUT_FRACTION, the first log-spaced
+#: snapshot, must stay a normal double (≥ 2.2e-308) with room for the sampling grid.
+MIN_T_END = 1e-290
 #: Most snapshots accepted (each is a full profile: 9 columns × (N + 1) rows of the CSV).
 MAX_N_OUT = 10_000
 #: Most rows (snapshots × nodes) of evolve.csv: 2e6 rows of 9 numbers are ~200 MB.
@@ -113,6 +116,10 @@ MAX_N = 16_384
 def _check_horizon(t_end, n_out):
     if not (isinstance(t_end, (int, float)) and math.isfinite(t_end) and t_end > 0):
         raise InputError(f"--t-end must be finite and positive, got {t_end!r}")
+    if t_end < MIN_T_END:
+        raise InputError(f"--t-end {t_end:g} is below the shortest horizon, {MIN_T_END:g}: "
+                         f"the first snapshot, at t_end × {FIRST_OUTPUT_FRACTION:g}, would leave double "
+                         f"precision's normal range; use --t-end ≥ {MIN_T_END:g}")
     if t_end > MAX_T_END:
         raise InputError(f"--t-end {t_end:g} is beyond the longest horizon, {MAX_T_END:g}: "
                          "past it a jamming layer's velocity is below the integrator's "

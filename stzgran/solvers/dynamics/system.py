@@ -64,7 +64,7 @@ from scipy import sparse
 
 from stzgran.errors import InputError
 from stzgran.discretisation.kernel import KernelOperator, tridiagonal_product
-from stzgran.discretisation.mesh import make_mesh
+from stzgran.discretisation.mesh import check_height_over_ell, make_mesh
 from stzgran.parameters import STZParameters
 from stzgran.model.stz import check_angle, check_rates, shear_stress
 
@@ -160,6 +160,7 @@ class LayerDynamics:
             raise InputError(f"phi_reg must be finite and positive, got {phi_reg!r}")
         self.theta_deg = theta_deg
         self.params = params
+        check_height_over_ell(float(H), params.ell)
         self.mesh = make_mesh(mesh, H, N, ell=params.ell)
         self.H = self.mesh.H
         self.y = self.mesh.y

@@ -80,9 +80,8 @@ Modules
 """
 
 from stzgran.solvers.steady.amplitude import steady_amplitude
-from stzgran.solvers.steady.inputs import (
-    DEFAULT_MESH, DEFAULT_N, H_OVER_ELL_RANGE, check_height_over_ell,
-)
+from stzgran.discretisation.mesh import H_OVER_ELL_RANGE, check_height_over_ell
+from stzgran.solvers.steady.inputs import DEFAULT_MESH, DEFAULT_N
 from stzgran.solvers.steady.local_model import (
     boundary_layer_length, local_deviation, local_deviation_estimate,
     local_model_deviation_estimate, pointwise_local_deviation,

@@ -1,10 +1,11 @@
-"""Inputs of the steady solvers: the layer height, its range in ℓ, and the mesh."""
+"""Inputs of the steady solvers: the layer height and the mesh."""
 
 from __future__ import annotations
 
 import math
 
-from stzgran.discretisation.mesh import Mesh, check_grid_size, make_mesh
+from stzgran.discretisation.mesh import (Mesh, check_grid_size, check_height_over_ell,
+                                         make_mesh)
 from stzgran.errors import InputError
 
 #: Default number of mesh intervals. Measured relative errors of u(H), T(0), Δ(0) at this N
@@ -35,19 +36,3 @@ def _resolve_mesh(H, N, mesh, mesh_kind, ell) -> Mesh:
     check_grid_size(N)
     check_height_over_ell(H, ell)
     return make_mesh(mesh_kind, H, int(N), ell=ell)
-
-
-def check_height_over_ell(H: float, ell: float) -> None:
-    """InputError unless H/ℓ lies in :data:`H_OVER_ELL_RANGE` (the meshes' resolvable range)."""
-    ratio = H / ell
-    if not H_OVER_ELL_RANGE[0] <= ratio <= H_OVER_ELL_RANGE[1]:
-        raise InputError(
-            f"H/ℓ = {ratio:.3g} (H = {H:g}, ℓ = {ell:g}) is outside {H_OVER_ELL_RANGE[0]:g} … "
-            f"{H_OVER_ELL_RANGE[1]:g}, the range a mesh of up to 200000 intervals resolves in "
-            "double precision; choose H or ℓ so that H/ℓ lies in it")
-
-
-#: Layer heights, in units of ℓ, that the meshes resolve for every N up to the CLI's
-#: largest (200000): measured, the composite mesh (base layer ~ℓ) keeps its nodes
-#: distinct for 1e-9 ≤ H/ℓ ≤ 1e10 and loses them at 1e-12 and 1e12 (N = 200000).
-H_OVER_ELL_RANGE = (1e-9, 1e10)
