@@ -3,7 +3,7 @@
 For θ ∈ {18, 20, 24, 30, 45, 60}°, H/H_stop ∈ {1 + 1e-6, …, 1e4} and three parameter sets
 (the paper's; an extreme one, γ = 50, μ = 0.2, ℓ = 0.1; a strongly stress-sensitive one,
 γ = 5, μ = 2, ℓ = 2), each case is solved by ``controlled_profile`` at the given rtol and
-by :func:`stzgran.solvers.reference.reference_profile` (12 digits). Printed per case: the actual
+by :func:`stzgran.solvers.reference.reference_profile` (REFERENCE_DIGITS digits). Printed per case: the actual
 relative error of u(H), T(0), Δ(0) (the worst of the three), the estimate of that same
 quantity and the largest estimate, the status, the levels and the wall time. Then:
 
@@ -50,6 +50,30 @@ def _values(prof):
     return np.array([prof.u[-1], prof.T[0], prof.Delta[0]])
 
 
+#: Digits asked of the reference. Its ladder is set by the scalars, so its fields lag:
+#: near the surface of 10³–10⁴ H_stop layers they were 6.7e-10 off at 12 digits (30°,
+#: γ = 5, μ = 2, ℓ = 2) and 1.1e-11 at 13 (20°, 10⁴ H_stop, paper parameters), against
+#: 1.7e-13 at 14, where the spectral solver at two rtols agrees with it; the profiles'
+#: coverage at rtol 1e-8 would read the lag as the solver's error.
+REFERENCE_DIGITS = 14
+#: Fields of the profiles' estimate (the solver's FIELDS), compared at the reported nodes.
+PROFILE_FIELDS = ("Delta", "T", "strain_rate", "omega", "u")
+
+
+def profile_error(prof, ref):
+    """max over PROFILE_FIELDS of max-norm |solver − reference| / max-norm |reference|."""
+    # At the depths the solver used (the spectral points reach H − y ~ 1e-18, which y
+    # itself no longer resolves), else H − y.
+    depth = prof.extra.get("depth", prof.H - prof.y)
+    exact = ref.fields(prof.y, depth)
+    worst = 0.0
+    for name in PROFILE_FIELDS:
+        mine = getattr(prof, name)
+        scale = float(np.max(np.abs(exact[name])))
+        worst = max(worst, float(np.max(np.abs(mine - exact[name]))) / scale)
+    return worst
+
+
 def _timed(fn):
     t0 = time.perf_counter()
     out = fn()
@@ -76,15 +100,18 @@ def main():
     args = ap.parse_args()
     thetas = QUICK_THETAS if args.quick else THETAS
     ratios = QUICK_RATIOS if args.quick else RATIOS
-    print(f"rtol = {args.rtol:g}; reference: stzgran.solvers.reference (12 digits)")
+    print(f"rtol = {args.rtol:g}; reference: stzgran.solvers.reference "
+          f"({REFERENCE_DIGITS} digits)")
     pairs = covered = cases = met = 0
+    profile_pairs = profile_covered = 0
+    worst_profile_cover = 0.0
     cost_ratios, cannot, worst_cover = [], 0, 0.0
     for set_name, params in SETS.items():
         phi = coulomb_angle(params)
         print(f"\n{set_name}: Coulomb angle {phi:.4f}°")
         print(f"  {'θ':>4s} {'H/Hs':>10s} {'H':>11s} {'actual':>8s} {'estim.':>8s} "
               f"{'max est':>8s} {'status':>18s} {'levels':>16s} {'time s':>7s} {'fixed N':>8s} "
-              f"{'cost×':>6s}")
+              f"{'cost×':>6s} {'prof act':>8s} {'scheme':>10s}")
         for theta in thetas:
             if theta <= phi:
                 print(f"  {theta:4g}  skipped: at or below the Coulomb angle (no flow)")
@@ -92,7 +119,7 @@ def main():
             hs = float(hstop_exact(theta, params))
             for ratio in ratios:
                 H = ratio * hs
-                ref = reference_profile(theta, H, params)
+                ref = reference_profile(theta, H, params, digits=REFERENCE_DIGITS)
                 exact = np.array([ref.u_surface, ref.T_base, ref.Delta_base])
                 ctl, dt = _timed(lambda: controlled_profile(theta, H, params, args.rtol))
                 cases += 1
@@ -106,6 +133,12 @@ def main():
                 pairs += ok.size
                 covered += int(ok.sum())
                 worst_cover = max(worst_cover, float(np.max(actual / est)))
+                prof_actual = profile_error(ctl.profile, ref)
+                prof_ok = prof_actual <= ctl.estimate["profiles"]
+                profile_pairs += 1
+                profile_covered += int(prof_ok)
+                worst_profile_cover = max(worst_profile_cover,
+                                          prof_actual / ctl.estimate["profiles"])
                 met += ctl.ok
                 k = int(np.argmax(actual))
                 fixed = ""
@@ -123,10 +156,16 @@ def main():
                 print(f"  {theta:4g} {ratio:10.6g} {H:11.5g} {actual[k]:8.1e} {est[k]:8.1e} "
                       f"{max(ctl.estimate.values()):8.1e} {ctl.profile.status:>18s} "
                       f"{levels:>16s} {dt:7.3f} {fixed:>8s} {ratio_cost:>6s}"
-                      + ("" if ok.all() else "   NOT COVERED"))
+                      + f" {prof_actual:8.1e} {ctl.scheme:>10s}"
+                      + ("" if ok.all() else "   NOT COVERED")
+                      + ("" if prof_ok else "   PROFILES NOT COVERED"))
     print(f"\ncoverage (actual ≤ estimate, u(H), T(0), Δ(0) of every case): "
           f"{covered}/{pairs} = {100.0 * covered / max(pairs, 1):.1f} %; largest actual/estimate "
           f"{worst_cover:.2f}")
+    print(f"coverage of the profiles (actual ≤ estimate, max-norm of every field): "
+          f"{profile_covered}/{profile_pairs} = "
+          f"{100.0 * profile_covered / max(profile_pairs, 1):.1f} %; largest actual/estimate "
+          f"{worst_profile_cover:.2f}")
     print(f"rtol {args.rtol:g} met: {met}/{cases} = {100.0 * met / max(cases, 1):.1f} % of cases")
     if cost_ratios:
         r = np.array(cost_ratios)

@@ -164,13 +164,15 @@ class Profile(DepthProfile):
 
 def profile(theta_deg: float, H: float, params=None, rtol: float | None = None, *,
             N_start: int | None = None, max_N: int | None = None,
-            max_iter: int | None = None) -> Profile:
+            max_iter: int | None = None, method: str = "auto") -> Profile:
     """Steady nonlocal profile Δ, T, u of a layer, with relative error ≤ rtol.
 
     The error-controlled solver of ``stzgran profile`` (:func:`stzgran.solvers.steady.
-    adaptive.controlled_profile`): nested meshes N_start, 2 N_start, … up to ``max_N``,
-    Richardson-type extrapolation and an a-posteriori estimate of u(H), T(0), Δ(0) and
-    the profiles (max-norm). A layer with H ≤ H_stop(θ) is reported ``jammed``.
+    adaptive.controlled_profile`): spectral collocation with the degree raised until the
+    estimate meets rtol, and where it misses, nested meshes N_start, 2 N_start, … up to
+    ``max_N`` with Richardson-type extrapolation; either way an a-posteriori estimate of
+    u(H), T(0), Δ(0) and the profiles (max-norm). A layer with H ≤ H_stop(θ) is reported
+    ``jammed``.
 
     Parameters
     ----------
@@ -187,6 +189,8 @@ def profile(theta_deg: float, H: float, params=None, rtol: float | None = None, 
         Coarsest level and cost cap (intervals of the finest level; default 64 and 16384).
     max_iter : int, optional
         Newton iteration cap per level.
+    method : {"auto", "spectral", "differences"}
+        The discretisation (``auto``: spectral, then finite differences if it misses).
 
     Returns
     -------
@@ -214,7 +218,7 @@ def profile(theta_deg: float, H: float, params=None, rtol: float | None = None, 
     ctl = adaptive.controlled_profile(
         theta, float(H), p, rtol, max_N=max_N,
         N_start=adaptive.N0 if N_start is None else N_start,
-        max_iter=MAX_NEWTON_ITER if max_iter is None else max_iter)
+        max_iter=MAX_NEWTON_ITER if max_iter is None else max_iter, method=method)
     prof = ctl.profile
     return Profile(prof.theta_deg, prof.H, prof.y, prof.Delta, prof.T, prof.strain_rate,
                    prof.omega, prof.u, str(prof.status), rtol, dict(ctl.estimate),

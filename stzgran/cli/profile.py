@@ -14,6 +14,9 @@ DEFAULT_HEIGHTS = "5,10,20,40"
 DEFAULT_THETA = 24.0
 #: Model choices of stzgran.studies.profile.run_profile.
 MODELS = ("auto", "local", "nonlocal")
+#: Discretisations of the nonlocal solve (stzgran.solvers.steady.adaptive.METHODS; kept
+#: literal here so that --help loads no numerics, and checked equal by a test).
+METHODS = ("auto", "spectral", "differences")
 #: Most layer heights in one --H list (each is a full profile of N + 1 rows).
 MAX_HEIGHTS = 100
 
@@ -47,8 +50,8 @@ def _heights(text):
               help="Comma-separated layer heights (length unit of ℓ, bead diameters).")
 @click.option("--rtol", type=float, default=None, metavar="R",
               help="Relative tolerance of u(H), T(0), Δ(0) and the profiles (max-norm), "
-                   "default 1e-6, at least 1e-12. Each height is solved on nested meshes "
-                   "N, 2N, 4N, … and extrapolated, with an a-posteriori error estimate; "
+                   "default 1e-6, at least 1e-12. Each height is solved at rising "
+                   "resolution (see --method) with an a-posteriori error estimate; "
                    "levels are added until the estimate meets R or --max-N is reached "
                    "(then status tolerance-not-met, exit 1, files written and marked).")
 @click.option("--N", "N", type=int, default=None, metavar="INT",
@@ -56,7 +59,14 @@ def _heights(text):
                    "from --rtol, not from N.")
 @click.option("--max-N", "max_N", type=int, default=None, metavar="INT",
               help="Cost cap: intervals of the finest level (default and largest 16384: "
-                   "beyond it rounding errors grow with N).")
+                   "beyond it rounding errors grow with N), and the largest total degree "
+                   "of the spectral levels (at most 1024).")
+@click.option("--method", type=click.Choice(METHODS), default="auto", show_default=True,
+              help="Discretisation of the nonlocal solve. spectral: Chebyshev collocation "
+                   "on elements, degree raised until the estimate meets --rtol "
+                   "(geometric convergence); differences: finite elements on nested "
+                   "meshes N, 2N, 4N, … with Richardson extrapolation; auto: spectral, "
+                   "then differences if it misses --rtol (the smaller estimate wins).")
 @click.option("--model", type=click.Choice(MODELS), default="auto",
               show_default=True,
               help="nonlocal: error-controlled Newton solver; local: closed form (H ≫ ℓ "
@@ -70,13 +80,15 @@ def _heights(text):
 @quiet_option
 @parameter_options
 @out_option
-def profile(theta, heights, rtol, N, max_N, model, max_iter, quiet, params, out_dir):
+def profile(theta, heights, rtol, N, max_N, method, model, max_iter, quiet, params,
+            out_dir):
     """Steady profiles of layers of height H on a plane inclined at θ (Fig. 1 a–c).
 
     Solves the steady nonlocal STZ equations (Λ = 1, ω the exponential kernel integral
-    over the material) for each H by an amplitude-scaled Newton method whose linear
-    algebra is banded, O(N) per step. A layer with H ≤ H_stop(θ) has no flowing steady
-    state: it is reported as jammed (zero rate and temperature), with a warning.
+    over the material) for each H by an amplitude-scaled Newton method, to --rtol with
+    an error estimate: spectral collocation first, finite differences with Richardson
+    extrapolation where it misses (--method). A layer with H ≤ H_stop(θ) has no flowing
+    steady state: it is reported as jammed (zero rate and temperature), with a warning.
 
     Writes profile.csv (long format: one row per height and node, columns theta_deg, H,
     y, y_over_H, Delta, T, strain_rate, omega, u, model, status), profile.png (Δ, T, u
@@ -89,7 +101,7 @@ def profile(theta, heights, rtol, N, max_N, model, max_iter, quiet, params, out_
 
     H_list = _heights(heights)
     result = run_profile(theta, H_list, params, rtol=rtol, N=N, max_N=max_N, model=model,
-                         max_iter=max_iter,
+                         max_iter=max_iter, method=method,
                          progress=lambda items: progress(items, "profiles", quiet))
     report_written(write_profile(result, out_dir))
     warn(result.jammed_warning)

@@ -18,11 +18,13 @@ from stzgran.errors import InputError, SolverError
 from stzgran.io.schemas import PROFILE_COLUMNS
 from stzgran.model.stz import check_angle, check_rates, hstop_exact
 from stzgran.parameters import STZParameters
-from stzgran.plotting.figures import MAX_LEGEND_ENTRIES, FigureText
+from stzgran.plotting.figures import FigureText
 from stzgran.solvers import steady
-from stzgran.solvers.steady import adaptive
+from stzgran.solvers.steady import adaptive, spectral_control
 from stzgran.solvers.steady.local_model import local_model_deviation_estimate
 from stzgran.status import Status
+from stzgran.studies.profile_text import (  # noqa: F401  (profile_figure_text: API)
+    _colour_bar, method_text, profile_figure_text)
 from stzgran.studies.timing import Timer
 
 #: The run's sidecar status when every height met its tolerance and flows.
@@ -32,17 +34,9 @@ SOME_JAMMED = Status.SOME_JAMMED
 #: Intervals of the closed form's mesh, in units of the coarsest level N (the closed form
 #: is exact: its nodes only sample it for the CSV and the figure).
 LOCAL_REFINEMENT = 4
-#: Most heights listed by value in the figure's title (beyond it: the range and count).
-TITLE_HEIGHTS = 12
 #: Jammed heights named inside each panel (beyond it: "…").
 PANEL_JAMMED = 6
 #: How the profiles are computed, for the sidecar.
-METHOD = ("threshold-matched amplitude-scaled Newton on the banded FE system "
-          "(stzgran.solvers.steady) on nested composite meshes N, 2N, 4N, Richardson "
-          "extrapolation with an a-posteriori estimate (stzgran.solvers.steady.adaptive); "
-          "closed form where model = local")
-
-
 @dataclass(frozen=True)
 class HeightSolve:
     """One height's profile and how accurate it is.
@@ -58,12 +52,16 @@ class HeightSolve:
         N of the nested levels used (empty for the closed form).
     cost : int
         Σ N over the levels solved (0 for the closed form).
+    scheme : str
+        ``"spectral"``, the extrapolation's exponents (e.g. ``"N^-2, N^-4"``), ``"plain"``,
+        or ``""`` for the closed form.
     """
 
     profile: object
     estimate: dict
     levels: tuple
     cost: int
+    scheme: str = ""
 
     @property
     def jammed(self) -> bool:
@@ -87,7 +85,10 @@ class HeightSolve:
         out["rtol"] = rtol
         out["rel_error_estimate"] = dict(self.estimate) if not self.jammed else {}
         out["grid"] = {"mesh": p.mesh_kind, "levels": list(self.levels),
-                       "nodes_reported": int(p.y.size), "intervals_solved": int(self.cost)}
+                       "nodes_reported": int(p.y.size), "intervals_solved": int(self.cost),
+                       "scheme": self.scheme}
+        if "collocation_points" in p.extra:     # spectral: solved there, reported here
+            out["grid"]["collocation_points"] = p.extra["collocation_points"]
         return out
 
     def summary_line(self) -> str:
@@ -95,8 +96,10 @@ class HeightSolve:
         if self.jammed:
             return f"H = {p.H:g}: jammed"
         est = max(self.estimate.values()) if self.estimate else math.nan
-        levels = "/".join(str(n) for n in self.levels) or "closed form"
-        return (f"H = {p.H:g}: {p.method}, {p.status}, N = {levels}, estimated error "
+        levels = "/".join(str(n) for n in self.levels)
+        grid = ("closed form" if not levels else f"spectral degree {levels}"
+                if self.scheme == "spectral" else f"N = {levels}")
+        return (f"H = {p.H:g}: {p.method}, {p.status}, {grid}, estimated error "
                 f"{est:.1g}; u(H) = {p.u[-1]:.10g}, T(0) = {p.T[0]:.10g}, "
                 f"Δ(0) = {p.Delta[0]:.10g}")
 
@@ -178,7 +181,8 @@ class ProfileStudy:
 
 
 def run_profile(theta, heights, params: STZParameters, *, rtol=None, N=None, max_N=None,
-                model="auto", max_iter=None, progress=None) -> ProfileStudy:
+                model="auto", max_iter=None, method="auto",
+                progress=None) -> ProfileStudy:
     """Steady profiles of layers of the given heights on a plane inclined at ``theta``.
 
     Parameters
@@ -198,6 +202,9 @@ def run_profile(theta, heights, params: STZParameters, *, rtol=None, N=None, max
         form where its estimated deviation is within ``rtol``.
     max_iter : int, optional
         Newton iteration cap per level (default: the steady solver's).
+    method : {"auto", "spectral", "differences"}
+        Discretisation of the nonlocal solves
+        (:func:`~stzgran.solvers.steady.adaptive.controlled_profile`).
     progress : callable, optional
         ``progress(heights)`` → a context manager yielding the heights (a progress bar).
 
@@ -217,6 +224,8 @@ def run_profile(theta, heights, params: STZParameters, *, rtol=None, N=None, max
         raise InputError(f"--N {N}: the coarsest level needs between {MIN_INTERVALS} and "
                          f"--max-N/4 = {max_N // 4} intervals")
     max_iter = steady.MAX_NEWTON_ITER if max_iter is None else max_iter
+    if method not in adaptive.METHODS:
+        raise InputError(f"--method {method!r}: use one of {', '.join(adaptive.METHODS)}")
     if max_iter < 1:
         raise InputError(f"--max-iter {max_iter}: give at least 1 Newton iteration")
     heights = list(heights)
@@ -226,7 +235,8 @@ def run_profile(theta, heights, params: STZParameters, *, rtol=None, N=None, max
     with Timer() as timer:
         with progress(heights) as bar:
             for H in bar:
-                solves.append(_solve(theta, H, params, rtol, N, max_N, model, max_iter))
+                solves.append(_solve(theta, H, params, rtol, N, max_N, model, max_iter,
+                                     method))
     failed = [s.profile for s in solves if s.failed]
     if failed:
         p = failed[0]
@@ -234,7 +244,10 @@ def run_profile(theta, heights, params: STZParameters, *, rtol=None, N=None, max
                           iterations=p.iterations, residual=p.residual)
     hstop = float(hstop_exact(theta, params))
     settings = {"rtol": rtol, "N_start": N, "max_N": max_N, "model": model,
-                "mesh": "composite", "safety_factor": adaptive.SAFETY,
+                "method": method,
+                "grids": sorted({s.profile.mesh_kind for s in solves if not s.jammed}),
+                "safety_factor": {"differences": adaptive.SAFETY,
+                                  "spectral": spectral_control.SAFETY},
                 "newton_tol": adaptive.LEVEL_NEWTON_TOL,
                 "max_newton_iterations": max_iter, "heights": heights}
     if any(s.missed for s in solves):
@@ -246,7 +259,7 @@ def run_profile(theta, heights, params: STZParameters, *, rtol=None, N=None, max
                          timer.seconds, profile_figure_text(profiles, theta, hstop, params))
 
 
-def _solve(theta, H, params, rtol, N, max_N, model, max_iter) -> HeightSolve:
+def _solve(theta, H, params, rtol, N, max_N, model, max_iter, method) -> HeightSolve:
     """One height: the closed form, or the error-controlled nonlocal solve."""
     deviation = math.nan
     if model == "auto":
@@ -258,50 +271,9 @@ def _solve(theta, H, params, rtol, N, max_N, model, max_iter) -> HeightSolve:
         zero = {name: 0.0 for name in (*adaptive.SCALARS, "profiles")}
         return HeightSolve(replace(prof, local_deviation=deviation), zero, (), 0)
     ctl = adaptive.controlled_profile(theta, H, params, rtol, max_N=max_N, N_start=N,
-                                      max_iter=max_iter)
+                                      max_iter=max_iter, method=method)
     return HeightSolve(replace(ctl.profile, local_deviation=deviation), ctl.estimate,
-                       tuple(ctl.levels), ctl.cost)
-
-
-def profile_figure_text(profiles, theta_deg, hstop, params,
-                        file="profile.png") -> FigureText:
-    """Title and caption of ``profile.png``, from the profiles that were computed.
-
-    Parameters
-    ----------
-    profiles : list of SteadyProfile
-    theta_deg, hstop : float
-        The angle (degrees) and H_stop there (inf at or below Φ).
-    params : STZParameters
-    """
-    flowing = [p for p in profiles if p.status != Status.JAMMED]
-    jammed = [p.H for p in profiles if p.status == Status.JAMMED]
-    hs = ", ".join(f"{p.H:g}" for p in profiles) if len(profiles) <= TITLE_HEIGHTS else \
-        f"{min(p.H for p in profiles):g}–{max(p.H for p in profiles):g} " \
-        f"({len(profiles)} heights)"
-    title = (f"Steady profiles at θ = {theta_deg:g}°, H = {hs} (γ = {params.gamma:g}, "
-             f"μ = {params.mu:g}, ℓ = {params.ell:g}, E0 = {params.E0:g}, "
-             f"α = {params.alpha:g})")
-    stop = f"{hstop:.4g}" if math.isfinite(hstop) else "∞ (θ ≤ Φ)"
-    parts = [f"(a) Δ, (b) T, (c) u against y/H; H_stop = {stop}"]
-    if flowing:
-        models = sorted({p.method for p in flowing})
-        meshes = sorted({f"{p.mesh_kind} mesh, N = {p.N}" for p in flowing
-                         if p.method != "local"})
-        parts.append(f"{len(flowing)} flowing layer(s), {' and '.join(models)} solution"
-                     + (f" ({'; '.join(meshes)})" if meshes else ""))
-    if jammed:
-        parts.append("jammed (H ≤ H_stop, no flowing steady state; T = u = 0, Δ "
-                     f"undefined): H = {', '.join(f'{h:g}' for h in jammed)}")
-    if _colour_bar(profiles):
-        parts.append("colour: H (colour bar)")
-    caption = "; ".join(parts) + ". Units: ρg = 1, lengths in ℓ's unit."
-    return FigureText(file, title, caption)
-
-
-def _colour_bar(profiles) -> bool:
-    """Whether the curves are told apart by a colour bar of H instead of a legend."""
-    return len(profiles) > MAX_LEGEND_ENTRIES
+                       tuple(ctl.levels), ctl.cost, ctl.scheme)
 
 
 def draw_profiles(profiles, text: FigureText):
@@ -353,7 +325,8 @@ def write_profile(result: ProfileStudy, out_dir) -> list:
         out.write_csv("profile.csv", frame)
         out.save_figure("profile.png", fig)
         out.write_json("profile.json", add_figures(sidecar(
-            "profile", result.params, method=METHOD, settings=result.settings,
+            "profile", result.params, method=method_text(result.solves),
+            settings=result.settings,
             status=result.status, wall_time_s=result.wall_time_s,
             results=result.results), result.text))
     return out.written

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from stzgran.discretisation.mesh import H_OVER_ELL_RANGE
 from stzgran.errors import InputError
 from stzgran.thresholds.result import HstopResult
 from stzgran.parameters import STZParameters
@@ -188,11 +189,13 @@ def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=P
         else:
             hi_probe *= step
             H = hi_probe
+        if not H_OVER_ELL_RANGE[0] <= H / params.ell <= H_OVER_ELL_RANGE[1]:
+            break           # beyond the heights a mesh resolves: no bracket to be found
         v = judge(H)
     n_bracket = len(evaluations)
-    # Bisect.
+    # Bisect (only a bracket with both ends found).
     status = Status.MAX_EVALUATIONS
-    while len(evaluations) < max_evaluations:
+    while len(evaluations) < max_evaluations and H_j > 0.0 and math.isfinite(H_f):
         und = sorted(h for h in und if H_j < h < H_f)
         gaps = [(H_j, und[0]), (und[-1], H_f)] if und else [(H_j, H_f)]
         width = [(b - a) / (0.5 * (a + b)) for a, b in gaps]
@@ -264,6 +267,10 @@ def dynamic_hstop(theta: float, params: STZParameters, *, rtol: float, N: int,
     elif found.status in (Status.CONVERGED, Status.HORIZON_LIMITED):
         row.update(status=Status(found.status))
     else:
+        bracketed = found.H_jammed > 0.0 and math.isfinite(found.H_flowing)
+        why = ("bisection stopped at its evaluation cap" if bracketed else
+               "no bracket: the search reached its evaluation cap or the heights a mesh "
+               f"resolves, H/ℓ in {H_OVER_ELL_RANGE[0]:g} … {H_OVER_ELL_RANGE[1]:g}")
         row.update(status=Status(found.status), hstop=math.nan, rel_error_estimate=math.nan,
-                   message=row["message"] + " (bisection stopped at its evaluation cap)")
+                   message=row["message"] + f" ({why})")
     return HstopResult(**row)

@@ -202,3 +202,15 @@ def test_a_time_limit_while_the_outputs_are_written_waits_then_writes_nothing(
     assert len(lines) == 1 and lines[0].startswith(
         "Error: time limit of --max-seconds 100 reached"), result.output
     assert not out.exists()
+
+
+def test_literal_choices_of_the_light_help_match_their_owners():
+    """``stzgran profile`` spells its choice lists out so that --help loads no numerics;
+    each must equal the list of the module that acts on it."""
+    import importlib
+
+    from stzgran.solvers.steady import MODELS, adaptive
+
+    cli_profile = importlib.import_module("stzgran.cli.profile")
+    assert cli_profile.METHODS == adaptive.METHODS
+    assert cli_profile.MODELS == MODELS

@@ -16,7 +16,7 @@ from stzgran.solvers import steady
 from stzgran.solvers.steady import system as newton_system
 from stzgran.discretisation.mesh import make_mesh
 from stzgran.solvers.steady.local_model import local_model_deviation_estimate
-from stzgran.solvers.steady.adaptive import check_rtol, controlled_profile
+from stzgran.solvers.steady.adaptive import _defect_floor, check_rtol, controlled_profile
 from stzgran.parameters import STZParameters
 from stzgran.model.stz import hstop_exact, kernel_principal_eigenvalue
 from stzgran.solvers.reference import reference_profile
@@ -46,8 +46,14 @@ def test_estimate_covers_the_actual_error(theta, ratio, params, rtol):
     est = np.array([ctl.estimate[k] for k in ("u_surface", "T_base", "Delta_base")])
     assert p.status == Status.CONVERGED and ctl.ok
     assert np.all(actual <= est), (actual, est)
-    # Not wildly pessimistic either (measured: estimate/actual 10 … 300).
-    assert np.all(est <= 3e3 * np.maximum(actual, 1e-13)), (actual, est)
+    # Not wildly pessimistic either, except for the gain defect's rounding floor, which
+    # every estimate carries and no level can see. Finite differences: measured
+    # estimate/actual 10 … 300. The spectral estimate is the previous level's error, so
+    # its pessimism is one level's convergence factor (measured up to ~4e3 at 30°,
+    # 20 H_stop).
+    floor = 1e-13 + _defect_floor(theta, H, params)
+    pessimism = 3e4 if ctl.scheme == "spectral" else 3e3
+    assert np.all(est <= pessimism * np.maximum(actual, floor)), (actual, est)
     assert np.all(est <= rtol)
 
 

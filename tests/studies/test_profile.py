@@ -6,6 +6,8 @@ import json
 import numpy as np
 import pandas as pd
 import pytest
+
+from stzgran.solvers.steady import spectral_control
 from click.testing import CliRunner
 
 from stzgran.cli import main
@@ -41,9 +43,12 @@ def test_default_command_writes_the_three_outputs(tmp_path):
         assert set(r["rel_error_estimate"]) == {"u_surface", "T_base", "Delta_base", "profiles"}
         assert all(0 < v <= 1e-6 for v in r["rel_error_estimate"].values())
         levels = r["grid"]["levels"]
-        assert len(levels) >= 2 and all(b == 2 * a for a, b in zip(levels, levels[1:]))
-        assert r["N"] == levels[0] and r["grid"]["intervals_solved"] >= sum(levels)
-        assert len(part) == r["grid"]["nodes_reported"] == levels[0] + 1
+        # The default heights are spectral: the last two degrees (rising); the profile
+        # is reported on the composite output mesh, interpolated.
+        assert r["grid"]["scheme"] == "spectral" and r["mesh"] == "spectral"
+        assert len(levels) == 2 and levels[0] < levels[1] <= 1.5 * levels[0]
+        assert r["N"] == levels[-1] and r["grid"]["intervals_solved"] >= sum(levels)
+        assert len(part) == r["grid"]["nodes_reported"] == spectral_control.OUTPUT_INTERVALS + 1
         assert part["y"].iloc[0] == 0 and part["y"].iloc[-1] == H
         np.testing.assert_allclose(part["y_over_H"], part["y"] / H)
         assert part["u"].iloc[0] == 0 and np.all(np.diff(part["u"]) >= 0)
@@ -72,8 +77,10 @@ def test_jammed_layers_warn_and_exit_zero(tmp_path):
     assert (jammed["strain_rate"] == 0).all() and (jammed["T"] == 0).all()
     assert jammed["Delta"].isna().all()  # any Δ is a jammed steady state
     flowing = frame[np.isclose(frame["H"], 1.01 * hs, rtol=1e-9)]
-    assert len(flowing) >= 401 and flowing["strain_rate"].max() > 0
     meta = json.loads((tmp_path / "profile.json").read_text())
+    entry = meta["results"]["profiles"][2]
+    assert len(flowing) == entry["grid"]["nodes_reported"] > 32
+    assert flowing["strain_rate"].max() > 0
     assert meta["status"] == "some-jammed"
 
 
@@ -138,7 +145,8 @@ def test_bad_input_one_line_exit_2_no_file(tmp_path, args, message, assert_bad_i
 def test_solver_failure_exits_1_without_files(tmp_path):
     # A real failure: one Newton iteration leaves a residual of ~1e-3 at H = 10.
     out = tmp_path / "out"
-    result = run(["--H", "10", "--N", "50", "--max-iter", "1", "--out", str(out), "--quiet"])
+    result = run(["--H", "10", "--N", "50", "--max-iter", "1", "--method", "differences",
+                  "--out", str(out), "--quiet"])
     assert result.exit_code == 1
     assert result.output.count("Error") == 1
     assert "H = 10: level N = 50: Newton failed" in result.output
@@ -147,8 +155,8 @@ def test_solver_failure_exits_1_without_files(tmp_path):
 
 
 def test_newton_cap_is_recorded_and_validated(tmp_path, assert_bad_input):
-    result = run(["--H", "10", "--N", "50", "--max-iter", "7", "--out", str(tmp_path),
-                  "--quiet"])
+    result = run(["--H", "10", "--N", "50", "--max-iter", "7", "--method", "differences",
+                  "--out", str(tmp_path), "--quiet"])
     assert result.exit_code == 0, result.output
     meta = json.loads((tmp_path / "profile.json").read_text())
     assert meta["settings"]["max_newton_iterations"] == 7
@@ -156,6 +164,15 @@ def test_newton_cap_is_recorded_and_validated(tmp_path, assert_bad_input):
     entry = meta["results"]["profiles"][0]
     levels = math.log2(entry["grid"]["intervals_solved"] / 50 + 1)
     assert levels == int(levels) and entry["iterations"] <= 7 * levels
+    # The spectral levels obey the same cap (and fail honestly when it is too small).
+    spectral = run(["--H", "10", "--max-iter", "7", "--method", "spectral",
+                    "--out", str(tmp_path / "s"), "--quiet"])
+    assert spectral.exit_code == 0, spectral.output
+    entry = json.loads((tmp_path / "s" / "profile.json").read_text())["results"]["profiles"][0]
+    assert 0 < entry["iterations"] <= 7 * len(spectral_control.DEGREES)
+    starved = run(["--H", "10", "--max-iter", "1", "--method", "spectral",
+                   "--out", str(tmp_path / "f"), "--quiet"])
+    assert starved.exit_code == 1 and "Traceback" not in starved.output
     out = tmp_path / "bad"
     bad = run(["--max-iter", "0", "--out", str(out)])
     assert_bad_input(bad, "--max-iter 0", out)

@@ -183,11 +183,16 @@ def _solve_level(prob, spec, previous: _Level | None):
 # ------------------------------------------------------------------------ public API
 
 
-def _at(prob: _Problem, y) -> _Points:
+def _at(prob: _Problem, y, depth=None) -> _Points:
     y = np.atleast_1d(np.asarray(y, dtype=float))
     if np.any(~np.isfinite(y)) or np.any((y < 0) | (y > prob.H)):
         raise InputError(f"heights y must lie in [0, H = {prob.H:g}]")
-    z = prob.H - y                 # exact near the surface (Sterbenz), where it matters
+    if depth is None:
+        z = prob.H - y             # exact near the surface (Sterbenz), where it matters
+    else:
+        z = np.atleast_1d(np.asarray(depth, dtype=float))
+        if z.shape != y.shape or np.any(~np.isfinite(z)) or np.any((z < 0) | (z > prob.H)):
+            raise InputError(f"depths must match the heights and lie in [0, H = {prob.H:g}]")
     t = np.sqrt(z / prob.H)
     s = (y / prob.H) / (1.0 + t)
     return _Points(t, s, y, z)
@@ -262,14 +267,19 @@ class ReferenceResult:
         """Every estimate met the digits asked for."""
         return self.status == Status.CONVERGED
 
-    def fields(self, y) -> dict:
+    def fields(self, y, depth=None) -> dict:
         """Profiles at heights y (array_like, shape (n,), 0 ≤ y ≤ H).
+
+        ``depth`` (shape of y), if given, is H − y to full relative precision: near the
+        surface a height rounds to H long before its depth is negligible (at depth
+        1e-12 H, y holds it to 1e-4), and fields that vary there (Δ, ε̇ near H_stop) are
+        then compared at the right depth.
 
         Returns ``{"y", "Delta", "T", "strain_rate", "omega", "u"}``, arrays of shape (n,)
         (Nyström interpolation: as accurate as the nodal values).
         """
         prob, lev = self._prob, self._level
-        pts = _at(prob, y)
+        pts = _at(prob, y, depth)
         phi, psi, Delta = _fields(prob, lev, pts)
         a = lev.b ** 1.5
         T = np.cbrt(pts.z * prob.sin_t / prob.alpha) ** 2 * lev.b * np.cbrt(phi) ** 2

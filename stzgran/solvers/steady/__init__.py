@@ -75,8 +75,11 @@ Modules
 - :mod:`.profile`: :func:`steady_profile`, the physical fields and the model choice.
 - :mod:`.local_model`: deviations of the local closed form, and their calibration.
 - :mod:`.picard`: the Picard baseline :func:`solve_picard` and its start.
-- :mod:`.adaptive`: error-controlled profiles across nested meshes.
+- :mod:`.adaptive`: error-controlled profiles: spectral first, else nested meshes.
 - :mod:`.extrapolation`: Richardson extrapolation across those meshes, and its estimate.
+- :mod:`.spectral`: Chebyshev collocation of the kernel's ODE form on elements.
+- :mod:`.spectral_control`: its degrees raised until the estimate meets rtol.
+- :mod:`.spectral_starts`: its closed-form starts and the surface's inner-layer depth.
 """
 
 from stzgran.solvers.steady.amplitude import steady_amplitude

@@ -1,4 +1,11 @@
-"""Error-controlled steady profiles: extrapolation across nested meshes, a-posteriori estimate.
+"""Error-controlled steady profiles: spectral collocation, else extrapolation across nested
+meshes; an a-posteriori estimate either way.
+
+:func:`controlled_profile` first raises the degree of the spectral collocation
+(:mod:`stzgran.solvers.steady.spectral_control`; geometric convergence, so a few levels
+reach 1e-10). Where that misses rtol within its cap (thick layers near the Coulomb
+angle, layers within ~1e-6 of H_stop), the finite-difference levels below are solved
+too and the result with the smaller estimate is reported.
 
 The nonlocal solver of :mod:`stzgran.solvers.steady` runs in its threshold-matched form
 (the discrete threshold is the exact H_stop, so the O(h²) shift that 1/(H/H_stop − 1)
@@ -31,23 +38,27 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from stzgran.discretisation.mesh import BASE_LAYER_ELLS, composite_mesh
+from stzgran.discretisation.mesh import (BASE_LAYER_ELLS, check_height_over_ell,
+                                         composite_mesh)
 from stzgran.errors import InputError
 from stzgran.model.stz import (
     hstop_exact, kernel_principal_eigenvalue, linear_gain, stress_ratio,
 )
 from stzgran.parameters import STZParameters
 from stzgran.solvers.steady.amplitude import steady_amplitude
-from stzgran.solvers.steady.inputs import check_height_over_ell
 from stzgran.solvers.steady.local_model import boundary_layer_length
 from stzgran.solvers.steady.profile import _profile_from_amplitude, steady_profile
 from stzgran.solvers.steady.extrapolation import (
     CONTROLLED, FIELDS, ROUNDING_FLOOR, SAFETY, SCALARS, _best, _plain,
 )
 from stzgran.solvers.steady.results import SteadyProfile
+from stzgran.solvers.steady.spectral_control import SpectralControl, spectral_profile
 from stzgran.solvers.steady.system import MAX_NEWTON_ITER
 from stzgran.status import Status
 
+#: The discretisations :func:`controlled_profile` can use ("auto": spectral, then
+#: finite differences if it misses rtol).
+METHODS = ("auto", "spectral", "differences")
 #: Smallest rtol accepted: below ~1e-12 the answers are at double precision's rounding
 #: floor (amplified by the mesh's conditioning), so no estimate could certify them.
 MIN_RTOL = 1e-12
@@ -173,7 +184,8 @@ def _defect_floor(theta_deg, H, params) -> float:
 def controlled_profile(theta_deg, H, params: STZParameters, rtol: float = DEFAULT_RTOL, *,
                        max_N: int = DEFAULT_MAX_N, N_start: int = N0,
                        control: tuple = CONTROLLED,
-                       max_iter: int = MAX_NEWTON_ITER) -> ControlledProfile:
+                       max_iter: int = MAX_NEWTON_ITER,
+                       method: str = "auto") -> ControlledProfile:
     """Steady nonlocal profile with relative error ≤ rtol, or an honest estimate.
 
     Parameters
@@ -186,7 +198,7 @@ def controlled_profile(theta_deg, H, params: STZParameters, rtol: float = DEFAUL
     rtol : float
         Relative tolerance of u(H), T(0), Δ(0) and the profiles (max-norm).
     max_N : int
-        Cost cap: the finest level's number of intervals.
+        Cost cap: the finest level's number of intervals (and the spectral levels' Σ n_e).
     N_start : int
         Coarsest level.
     control : tuple of str
@@ -195,6 +207,12 @@ def controlled_profile(theta_deg, H, params: STZParameters, rtol: float = DEFAUL
         estimate is computed and reported either way; ``status`` follows ``control``.
     max_iter : int
         Newton iteration cap of each level (a level that reaches it fails the solve).
+    method : {"auto", "spectral", "differences"}
+        ``"auto"``: the spectral collocation of
+        :mod:`stzgran.solvers.steady.spectral_control` first; if it misses rtol, the
+        finite-difference levels and their extrapolation, and the result with the smaller
+        estimate. ``"spectral"`` or ``"differences"``: only that one (benchmarks and
+        tests of each).
 
     Returns
     -------
@@ -206,15 +224,49 @@ def controlled_profile(theta_deg, H, params: STZParameters, rtol: float = DEFAUL
     """
     rtol = check_rtol(rtol)
     max_N = check_max_n(max_N)
+    if method not in METHODS:
+        raise InputError(f"unknown method {method!r}; use one of {', '.join(METHODS)}")
     hstop = float(hstop_exact(theta_deg, params))
     if H <= hstop:
         return ControlledProfile(steady_profile(theta_deg, H, params, N_start), rtol)
     check_height_over_ell(H, params.ell)
-    N = max(4, min(int(N_start), max_N // 4))
     chosen = np.array([CONTROLLED.index(name) for name in control])
+    floor = ROUNDING_FLOOR + _defect_floor(theta_deg, H, params)
+    spectral = None
+    if method in ("auto", "spectral"):
+        spectral = spectral_profile(theta_deg, H, params, rtol, chosen, floor, hstop,
+                                    max_degree=max_N, max_iter=max_iter)
+        if spectral.profile is not None and (spectral.profile.ok or method == "spectral"):
+            return _from_spectral(spectral, rtol)
+    if method == "spectral":
+        prof = replace(steady_profile(theta_deg, H, params, N_start),
+                       status=Status.NOT_CONVERGED,
+                       message="spectral collocation failed at its first degree")
+        return ControlledProfile(prof, rtol, {}, [], 0, 0, "spectral", spectral.degrees)
+    differences = _extrapolated(theta_deg, H, params, rtol, max_N, N_start, chosen, floor,
+                                hstop, max_iter)
+    if spectral is not None and spectral.profile is not None and differences.estimate:
+        # Both missed rtol: report the one with the smaller controlled estimate.
+        worst = max(spectral.estimate[name] for name in control)
+        if worst < max(differences.estimate[name] for name in control):
+            return _from_spectral(spectral, rtol)
+    return differences
+
+
+def _from_spectral(spectral: SpectralControl, rtol) -> ControlledProfile:
+    return ControlledProfile(spectral.profile, rtol, spectral.estimate, spectral.degrees[-2:],
+                             len(spectral.degrees), sum(spectral.degrees), "spectral",
+                             list(spectral.degrees))
+
+
+def _extrapolated(theta_deg, H, params, rtol, max_N, N_start, chosen, floor, hstop,
+                  max_iter) -> ControlledProfile:
+    """The finite-difference levels and their Richardson extrapolation (see the module
+    docstring)."""
+    control = [CONTROLLED[i] for i in chosen]
+    N = max(4, min(int(N_start), max_N // 4))
     profs, amps = [], []
     best, best_worst, stopped = None, math.inf, ""
-    floor = ROUNDING_FLOOR + _defect_floor(theta_deg, H, params)
     cost = 0
     while True:
         amp = _level(theta_deg, H, params, N, amps[-1] if amps else None, max_iter)
