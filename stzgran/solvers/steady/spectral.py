@@ -36,9 +36,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from stzgran.discretisation import chebyshev
-from stzgran.discretisation.elements import Element  # noqa: F401  (levels hold them)
 from stzgran.model.stz import check_rates, shear_stress, stress_ratio
 from stzgran.parameters import STZParameters
+from stzgran.solvers.line_search import backtrack
 from stzgran.solvers.steady.starts import _positive_cubic_root
 from stzgran.status import Status
 
@@ -57,10 +57,6 @@ MAX_ITER = 30
 #: Fraction of the distance to w = 0 or ψ = 0 that one step may cover (keeps both
 #: positive, as in the finite-difference Newton).
 _TO_BOUNDARY = 0.9
-#: Sufficient-decrease constant of the Armijo backtracking line search.
-_ARMIJO = 1e-4
-#: Smallest damping factor tried before the line search gives up.
-_MIN_DAMPING = 2.0 ** -30
 #: A merit (squared residual) this small is rounding: any step is accepted there.
 _MERIT_FLOOR = 1e-26
 
@@ -322,21 +318,14 @@ def _newton(system: _CollocationSystem, x, max_iter=MAX_ITER):
             return x, Status.SINGULAR_JACOBIAN, it, step
         if not np.all(np.isfinite(dx)):
             return x, Status.SINGULAR_JACOBIAN, it, step
-        lam = system.max_step(x, dx)
-        merit = float(F @ F)
-        while True:
-            x_try = x + lam * dx
-            F_try = system.residual(x_try)
-            merit_try = float(F_try @ F_try)
-            if np.isfinite(merit_try) and (merit_try <= (1.0 - 2.0 * _ARMIJO * lam) * merit
-                                           or merit_try <= _MERIT_FLOOR):
-                break
-            lam *= 0.5
-            if lam < _MIN_DAMPING:
-                # No decrease at all: rounding, if the full step was already negligible.
-                full = system.relative_step(x, dx)
-                status = Status.CONVERGED if full <= STEP_TOL else Status.LINE_SEARCH_FAILED
-                return x, status, it, full
+        accepted = backtrack(system.residual, x, dx, F, system.max_step(x, dx),
+                             merit_floor=_MERIT_FLOOR)
+        if accepted is None:
+            # No decrease at all: rounding, if the full step was already negligible.
+            full = system.relative_step(x, dx)
+            status = Status.CONVERGED if full <= STEP_TOL else Status.LINE_SEARCH_FAILED
+            return x, status, it, full
+        x_try, F_try, lam = accepted
         step = system.relative_step(x, lam * dx)
         x, F = x_try, F_try
         if step <= STEP_TOL and lam == 1.0:

@@ -19,6 +19,7 @@ from stzgran.model.stz import (
     check_rates, kernel_principal_eigenvalue, shear_stress, stress_ratio,
 )
 from stzgran.parameters import STZParameters
+from stzgran.solvers.line_search import backtrack
 from stzgran.solvers.steady.threshold import discrete_threshold_eigenvalue
 from stzgran.status import Status
 
@@ -26,10 +27,6 @@ from stzgran.status import Status
 NEWTON_TOL = 1e-10
 #: Newton iteration cap (quadratic convergence needs ≲ 10 from the default start).
 MAX_NEWTON_ITER = 60
-#: Sufficient-decrease constant of the Armijo backtracking line search.
-_ARMIJO = 1e-4
-#: Smallest damping factor tried before the line search gives up.
-_MIN_DAMPING = 2.0 ** -30
 #: Fraction of the distance to the boundary w = 0 or ψ = 0 that one step may cover
 #: (keeps w and ψ positive; a negative w could satisfy E1 on a spurious branch).
 _TO_BOUNDARY = 0.9
@@ -244,18 +241,10 @@ def _newton(system: _AmplitudeSystem, x0, tol, max_iter):
         dx = system.newton_step(x, F)
         if dx is None or not np.all(np.isfinite(dx)):
             return x, Status.SINGULAR_JACOBIAN, it, res
-        lam = system.max_step(x, dx)
-        merit = float(F @ F)
-        while True:
-            x_try = x + lam * dx
-            F_try = system.residual(x_try)
-            merit_try = float(F_try @ F_try)
-            if np.isfinite(merit_try) and merit_try <= (1.0 - 2.0 * _ARMIJO * lam) * merit:
-                break
-            lam *= 0.5
-            if lam < _MIN_DAMPING:
-                return x, Status.LINE_SEARCH_FAILED, it, res
-        x, F = x_try, F_try
+        accepted = backtrack(system.residual, x, dx, F, system.max_step(x, dx))
+        if accepted is None:
+            return x, Status.LINE_SEARCH_FAILED, it, res
+        x, F, _ = accepted
         res = float(np.max(np.abs(F)))
     if res <= tol:
         return x, Status.CONVERGED, max_iter, res
