@@ -60,7 +60,7 @@ def _heights(text):
 @click.option("--max-N", "max_N", type=int, default=None, metavar="INT",
               help="Cost cap: intervals of the finest level (default and largest 16384: "
                    "beyond it rounding errors grow with N), and the largest total degree "
-                   "of the spectral levels (at most 1024).")
+                   "of the spectral levels (at most 1280).")
 @click.option("--method", type=click.Choice(METHODS), default="auto", show_default=True,
               help="Discretisation of the nonlocal solve. spectral: Chebyshev collocation "
                    "on elements, degree raised until the estimate meets --rtol "

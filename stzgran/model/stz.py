@@ -31,6 +31,7 @@ for θ > Φ (A > 1), and H_stop = ∞ for θ ≤ Φ. H_stop/ℓ depends only on 
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -302,7 +303,8 @@ def local_profile(theta_deg: float, H: float, y, params: STZParameters) -> Local
 
 
 def kernel_principal_eigenvalue(H, ell):
-    """Principal eigenvalue κ1 of the exponential kernel truncated to [0, H].
+    """Principal eigenvalue κ1 of the exponential kernel truncated to [0, H] (cached: the
+    solvers ask for it several times per height).
 
     K_ℓ[f](y) = (1/2ℓ) ∫_0^H f(y') exp(−|y − y'|/ℓ) dy'. Its eigenfunctions are
     cos(k (y − H/2)) with κ = 1/(1 + k²ℓ²); the principal one has x = kH/2 the root in
@@ -319,6 +321,11 @@ def kernel_principal_eigenvalue(H, ell):
     -------
     float
     """
+    return _kernel_principal_eigenvalue(float(H), float(ell))
+
+
+@functools.lru_cache(maxsize=1024)
+def _kernel_principal_eigenvalue(H: float, ell: float) -> float:
     beta = H / (2.0 * ell)
 
     def f(x):

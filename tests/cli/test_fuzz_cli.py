@@ -59,7 +59,9 @@ COMMANDS = {
     "shear": (["--theta", "24"], {"--theta": NUMBERS, **{p: NUMBERS for p in PARAMETERS}}),
     "profile": (["--H", "5", "--N", "200"],
                 {"--theta": NUMBERS, "--H": st.one_of(NUMBERS, LISTS), "--N": NUMBERS,
-                 "--tol": NUMBERS, "--model": TEXT, **{p: NUMBERS for p in PARAMETERS}}),
+                 "--tol": NUMBERS, "--model": TEXT, "--rtol": NUMBERS,
+                 "--method": st.sampled_from(["auto", "spectral", "differences", "nope", ""]),
+                 **{p: NUMBERS for p in PARAMETERS}}),
     "hstop": (["--theta", "24", "--no-data"],
               {"--theta": NUMBERS, "--theta-range": st.one_of(TEXT, st.tuples(
                   NUMBERS, NUMBERS, NUMBERS).map(":".join)), "--rtol": NUMBERS,

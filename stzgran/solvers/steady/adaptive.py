@@ -3,9 +3,9 @@ meshes; an a-posteriori estimate either way.
 
 :func:`controlled_profile` first raises the degree of the spectral collocation
 (:mod:`stzgran.solvers.steady.spectral_control`; geometric convergence, so a few levels
-reach 1e-10). Where that misses rtol within its cap (thick layers near the Coulomb
-angle, layers within ~1e-6 of H_stop), the finite-difference levels below are solved
-too and the result with the smaller estimate is reported.
+reach 1e-10). Where that misses rtol within its cap (layers within ~1e-5 of H_stop,
+where the collocation's rounding floor grows as 1/(G κ1 − 1)), the finite-difference
+levels below are solved too and the result with the smaller estimate is reported.
 
 The nonlocal solver of :mod:`stzgran.solvers.steady` runs in its threshold-matched form
 (the discrete threshold is the exact H_stop, so the O(h²) shift that 1/(H/H_stop − 1)
@@ -38,15 +38,14 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from stzgran.discretisation.mesh import (BASE_LAYER_ELLS, check_height_over_ell,
-                                         composite_mesh)
+from stzgran.discretisation.mesh import check_height_over_ell, composite_mesh
 from stzgran.errors import InputError
 from stzgran.model.stz import (
     hstop_exact, kernel_principal_eigenvalue, linear_gain, stress_ratio,
 )
 from stzgran.parameters import STZParameters
 from stzgran.solvers.steady.amplitude import steady_amplitude
-from stzgran.solvers.steady.local_model import boundary_layer_length
+from stzgran.solvers.steady.local_model import BASE_LAYER_BLS, base_layer_width  # noqa: F401
 from stzgran.solvers.steady.profile import _profile_from_amplitude, steady_profile
 from stzgran.solvers.steady.extrapolation import (
     CONTROLLED, FIELDS, ROUNDING_FLOOR, SAFETY, SCALARS, _best, _plain,
@@ -80,8 +79,6 @@ DEFECT_ROUNDING = 1e-14
 ROUNDING_GROWTH = 4.0
 #: Newton tolerance of every level (scaled residual), far below the estimates.
 LEVEL_NEWTON_TOL = 1e-12
-#: Width of the base refinement in boundary-layer lengths ℓ_bl (see _base_layer).
-BASE_LAYER_BLS = 2.0
 
 
 def check_rtol(rtol) -> float:
@@ -146,20 +143,8 @@ class ControlledProfile:
         return self.profile.status == Status.CONVERGED and bool(self.estimate)
 
 
-def _base_layer(theta_deg, params) -> float:
-    """Width λ of the composite mesh's base refinement: the kernel's 2ℓ, or ℓ_bl if wider.
-
-    Near the Coulomb angle the fields relax to the local solution over ℓ_bl ≫ ℓ
-    (:func:`stzgran.solvers.steady.boundary_layer_length`; 7.9 at 18° with the paper's
-    parameters), which a refinement of width 2ℓ leaves to the bulk spacing ~2H/N (measured
-    at 18°, H = 1.8e5: u(H) off by 8e-8 while successive extrapolations agreed to 5e-9).
-    """
-    lbl = boundary_layer_length(theta_deg, params)
-    return max(BASE_LAYER_ELLS * params.ell, BASE_LAYER_BLS * lbl if math.isfinite(lbl) else 0.0)
-
-
 def _level(theta_deg, H, params, N, initial, max_iter):
-    mesh = composite_mesh(H, N, params.ell, base_layer=_base_layer(theta_deg, params))
+    mesh = composite_mesh(H, N, params.ell, base_layer=base_layer_width(theta_deg, params))
     amp = steady_amplitude(theta_deg, H, params, mesh=mesh, tol=LEVEL_NEWTON_TOL,
                            max_iter=max_iter, initial=initial, match_threshold=True)
     if not amp.ok and initial is not None:

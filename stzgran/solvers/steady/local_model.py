@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 
-from stzgran.discretisation.mesh import trapezoid_weights
+from stzgran.discretisation.mesh import BASE_LAYER_ELLS, trapezoid_weights
 from stzgran.model.stz import (
     bagnold_coefficient, check_angle, hstop_exact, local_profile, stress_ratio,
 )
@@ -180,3 +180,20 @@ def _pointwise_constant(theta_deg, params: STZParameters) -> float:
     prof = steady_profile(theta_deg, _calibration_height(theta_deg, params), params,
                           _POINTWISE_CALIBRATION_N, model="nonlocal")
     return pointwise_local_deviation(prof, params) if prof.flows else math.inf
+
+
+#: Width of the composite mesh's base refinement in boundary-layer lengths ℓ_bl (see
+#: :func:`base_layer_width`).
+BASE_LAYER_BLS = 2.0
+
+
+def base_layer_width(theta_deg, params: STZParameters) -> float:
+    """Width λ of the composite mesh's base refinement: the kernel's 2ℓ, or ℓ_bl if wider.
+
+    Near the Coulomb angle the fields relax to the local solution over ℓ_bl ≫ ℓ
+    (:func:`stzgran.solvers.steady.boundary_layer_length`; 7.9 at 18° with the paper's
+    parameters), which a refinement of width 2ℓ leaves to the bulk spacing ~2H/N (measured
+    at 18°, H = 1.8e5: u(H) off by 8e-8 while successive extrapolations agreed to 5e-9).
+    """
+    lbl = boundary_layer_length(theta_deg, params)
+    return max(BASE_LAYER_ELLS * params.ell, BASE_LAYER_BLS * lbl if math.isfinite(lbl) else 0.0)

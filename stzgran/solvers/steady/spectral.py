@@ -9,19 +9,24 @@ The exponential kernel is the Green's function of 1 − ℓ² d²/dy² with Robi
     ∫_0^H φ dy = H             (the shape has unit mean; b^{3/2} = u(H)/(2H)).
 
 Change of variable. Near the free surface w ∝ (H − y)^{1/6} times a power series in
-(H − y)^{1/6} (E1 with g ∝ (H − y)^{1/3}); the substitution H − y = H s⁶ makes w, φ,
-ψ and u analytic in s, so a polynomial in s converges geometrically where a polynomial in
-y converges algebraically (the finite-difference solver's O(N⁻²), and the N^(−4/3) of its
-near-threshold correction, come from that singularity). The system is written first
-order in s, ψ_s = y_s χ and χ_s = y_s (ψ − ζ φ)/ℓ² with y_s = −6 H s⁵, which keeps
-every coefficient regular at s = 0.
+(H − y)^{1/6} (E1 with g ∝ (H − y)^{1/3}); the surface elements of
+:mod:`stzgran.discretisation.elements` are linear in t = (H − y)^{1/6}, which makes w, φ,
+ψ and u analytic in their variable ξ, so polynomials converge geometrically where
+polynomials in y converge algebraically (the finite-difference solver's O(N⁻²), and the
+N^(−4/3) of its near-threshold correction, come from that singularity). The base's and
+the surface's boundary layers (width ~max(ℓ, ℓ_bl)) get graded elements of their own.
+The system is written first order in each element's ξ, ψ_ξ = y_ξ χ and
+χ_ξ = y_ξ (ψ − ζ φ)/ℓ², which keeps every coefficient regular at the surface (y_ξ → 0).
 
-Collocation. Unknowns (ψ, χ, w) at the n + 1 Chebyshev points of
-:mod:`stzgran.discretisation.chebyshev`, and b: 3n + 4 in all. The ψ equation holds at
-every point, the χ equation at the interior points with the two Robin conditions at the
-ends, E1 at every point (w = 0 at the surface) and the Clenshaw–Curtis normalisation
-once. Newton solves the dense system (LAPACK gesv); the start is the low-order solver's
-solution at a coarse mesh, then the previous degree's solution interpolated.
+Collocation. Unknowns (ψ, χ, w) at the Chebyshev points of each element
+(:mod:`stzgran.discretisation.chebyshev`; an interface twice), and b. The ψ equation
+holds at every point; the χ equation at interior points, with the two Robin conditions
+at the layer's ends and continuity of ψ and ψ' at the interfaces; E1 at every point
+(w = 0 at the surface); the Clenshaw–Curtis normalisation once. Newton's step eliminates
+w exactly (E1's w block is diagonal) and solves the dense (ψ, χ, b) system (LAPACK gesv);
+the first level starts from a closed-form guess
+(:mod:`stzgran.solvers.steady.spectral_starts`), each later one from the previous level
+interpolated.
 
 This discretisation shares nothing with the finite-difference solver (mesh, kernel
 quadrature, variable) nor with the Nyström reference of :mod:`stzgran.solvers.reference`
@@ -338,27 +343,27 @@ def solve_level(theta_deg, H, params: STZParameters, elements, start,
     """Collocation solve on ``elements`` from ``start``.
 
     ``start`` is a :class:`SpectralLevel` on the same elements (interpolated spectrally,
-    element by element, w included), or a function of the system's nodes returning
-    (ψ, b) (a guess: then w comes from E1 node by node, so that the start satisfies E1
-    exactly; an interpolated w near the surface, where ∂E1/∂w → 0 as b → 0, would send
-    Newton's first step far away). χ starts at 0 in a guess: the A rows are linear in
-    it, so Newton's first step puts it in place.
+    element by element, w included), or a function of the collocation system returning
+    (ψ, χ, b) at its points (a guess: then w comes from E1 node by node, so that the
+    start satisfies E1 exactly; an interpolated w near the surface, where ∂E1/∂w → 0 as
+    b → 0, would send Newton's first step far away).
     """
     system = _CollocationSystem(theta_deg, H, params, elements)
-    if isinstance(start, SpectralLevel):
-        degrees = [e.n for e in system.elements]
-        psi, chi, w = start.evaluate_at(np.column_stack((start.psi, start.chi, start.w)),
-                                        degrees).T
-        w = np.where(system.free, np.maximum(w, 0.0), 0.0)
-        b = start.b
-    else:
-        psi, chi, b = start(system)
-        psi = np.maximum(psi, 1e-12 * float(np.max(psi)))
-        quad = np.where(system.free, b / system.g_safe, np.inf)
-        w = _positive_cubic_root(quad, system.ch / (system.gamma * psi), system.sh)
-    # Trial iterates may overflow or divide by zero; Newton reads those as non-finite
-    # residuals and backtracks or fails, so numpy's warnings would only be noise.
+    # Trial iterates (and a far guess) may overflow or divide by zero; Newton reads those
+    # as non-finite residuals and backtracks or fails, so numpy's warnings would only be
+    # noise.
     with np.errstate(all="ignore"):
+        if isinstance(start, SpectralLevel):
+            degrees = [e.n for e in system.elements]
+            psi, chi, w = start.evaluate_at(np.column_stack((start.psi, start.chi, start.w)),
+                                            degrees).T
+            w = np.where(system.free, np.maximum(w, 0.0), 0.0)
+            b = start.b
+        else:
+            psi, chi, b = start(system)
+            psi = np.maximum(psi, 1e-12 * float(np.max(psi)))
+            quad = np.where(system.free, b / system.g_safe, np.inf)
+            w = _positive_cubic_root(quad, system.ch / (system.gamma * psi), system.sh)
         x, status, its, step = _newton(system, system.pack(psi, chi, w, b), max_iter)
         residual = float(np.max(np.abs(system.residual(x))))
     psi, chi, w, b = system.split(x)

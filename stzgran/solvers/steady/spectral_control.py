@@ -46,11 +46,12 @@ DEGREES = (12, 16, 24, 32, 48, 64, 96, 128)
 #: First degree of a single-element layout (thin layers): at 16 its error, ~1e-4, is
 #: too large for a useful first difference (measured at 24°, H = 2 … 8).
 SINGLE_ELEMENT_FIRST_DEGREE = 24
-#: Largest Σ n_e solved: the dense Newton system then has 2 Σ (n_e + 1) + 1 ≈ 2050
-#: unknowns after eliminating w (~0.3 s per step, 33 MB). Thick layers near the Coulomb
-#: angle need it (measured at rtol 1e-8: 18°, 20 H_stop, paper parameters, 0.5 s; 20°,
-#: 10⁴ H_stop, 0.1 s); the finite-difference levels are the fallback beyond it.
-MAX_TOTAL_DEGREE = 1024
+#: Largest Σ n_e solved: the dense Newton system then has 2 Σ (n_e + 1) + 1 ≈ 2580
+#: unknowns after eliminating w (~0.5 s per step, 53 MB). Thick layers near the Coulomb
+#: angle need it (measured at rtol 1e-8, paper parameters: 18° and 10³ H_stop reaches
+#: 2.7e-11 on nine elements of degree 128, total 1152, in 0.6 s; 18°, 20 H_stop, 0.4 s);
+#: the finite-difference levels are the fallback beyond it.
+MAX_TOTAL_DEGREE = 1280
 #: Safety factor on the last difference. Measured on benchmarks/error_control.py: the
 #: actual error of level k is below d_k in every case (geometric convergence makes it far
 #: below); 2 covers a sequence whose last two levels happen to agree too well.

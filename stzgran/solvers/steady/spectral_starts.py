@@ -28,13 +28,15 @@ from stzgran.model.stz import (
 )
 from stzgran.parameters import STZParameters
 from stzgran.solvers.steady.amplitude import steady_amplitude
+from stzgran.solvers.steady.local_model import base_layer_width
 
 #: Below this fraction of the way from H_stop to the thick-layer limit, in linear gain
 #: ((G κ1 − 1)/(G − 1)), the start is the threshold mode; above it, the local solution.
 THRESHOLD_START = 0.5
-#: Mesh intervals of the finite-difference fallback start (its error ~1e-3 is what
-#: Newton removes in two or three steps).
-DIFFERENCE_START_N = 64
+#: Mesh intervals of the finite-difference fallback start. At 64 (error ~1e-3) Newton
+#: still failed for 18°, 10⁴ H_stop (nine elements, near Φ); from 256, with the base
+#: refinement as wide as the boundary layer, it converges in 9 steps (0.03 s).
+DIFFERENCE_START_N = 256
 #: Newton tolerance of the finite-difference fallback start.
 DIFFERENCE_START_TOL = 1e-8
 
@@ -103,7 +105,8 @@ def guess_amplitude(theta_deg, H, params: STZParameters):
 def difference_start(theta_deg, H, params: STZParameters):
     """The threshold-matched finite-difference solution on a coarse composite mesh, as a
     start function (ψ, b interpolated linearly in y), or None if that solve fails."""
-    mesh = composite_mesh(H, DIFFERENCE_START_N, params.ell)
+    mesh = composite_mesh(H, DIFFERENCE_START_N, params.ell,
+                          base_layer=base_layer_width(theta_deg, params))
     amp = steady_amplitude(theta_deg, H, params, mesh=mesh, tol=DIFFERENCE_START_TOL,
                            match_threshold=True)
     if not (amp.ok and amp.b > 0):
