@@ -31,6 +31,7 @@ sys.path.insert(0, str(ROOT))
 
 from stzgran.solvers.steady import steady_profile  # noqa: E402
 from stzgran.solvers.steady.adaptive import SCALARS, controlled_profile  # noqa: E402
+from stzgran.solvers.steady.extrapolation import FIELDS  # noqa: E402
 from stzgran.parameters import STZParameters  # noqa: E402
 from stzgran.model.stz import coulomb_angle, hstop_exact  # noqa: E402
 from stzgran.solvers.reference import reference_profile  # noqa: E402
@@ -56,18 +57,17 @@ def _values(prof):
 #: 1.7e-13 at 14, where the spectral solver at two rtols agrees with it; the profiles'
 #: coverage at rtol 1e-8 would read the lag as the solver's error.
 REFERENCE_DIGITS = 14
-#: Fields of the profiles' estimate (the solver's FIELDS), compared at the reported nodes.
-PROFILE_FIELDS = ("Delta", "T", "strain_rate", "omega", "u")
 
 
 def profile_error(prof, ref):
-    """max over PROFILE_FIELDS of max-norm |solver − reference| / max-norm |reference|."""
+    """max over FIELDS (the profiles' estimate's) of max-norm |solver − reference| over
+    max-norm |reference|."""
     # At the depths the solver used (the spectral points reach H − y ~ 1e-18, which y
     # itself no longer resolves), else H − y.
     depth = prof.extra.get("depth", prof.H - prof.y)
     exact = ref.fields(prof.y, depth)
     worst = 0.0
-    for name in PROFILE_FIELDS:
+    for name in FIELDS:
         mine = getattr(prof, name)
         scale = float(np.max(np.abs(exact[name])))
         worst = max(worst, float(np.max(np.abs(mine - exact[name]))) / scale)

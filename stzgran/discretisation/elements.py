@@ -106,12 +106,13 @@ class Element:
         return (t_b - (self.H - y) ** (1.0 / SURFACE_POWER)) / (t_b - t_a)
 
 
-def _graded_depths(span: float, first: float) -> list:
-    """Boundaries c_k = first (2^k − 1) ... (depths, or heights) of elements of widths
-    first, 2 first, 4 first, … within min(REACH, span/2), ascending, 0 excluded; the
-    last one shortened to end at that reach, or left out if less than half would fit."""
-    top, width, edges, edge = 0.5 * span, first, [], 0.0
-    top = min(top, REACH_DECAYS * first / FIRST_WIDTH_DECAYS)
+def _graded_depths(span: float, decay: float) -> list:
+    """Edges (heights above the base, or depths below the surface) of elements of widths
+    2λ, 4λ, 8λ, … (FIRST_WIDTH_DECAYS λ, doubling) within min(REACH_DECAYS λ, span/2),
+    ascending, 0 excluded; the last one shortened to end at that reach, or left out if
+    less than half of it would fit."""
+    top = min(REACH_DECAYS * decay, 0.5 * span)
+    width, edges, edge = FIRST_WIDTH_DECAYS * decay, [], 0.0
     while top - edge > 0.5 * width:
         edge = min(edge + width, top)
         edges.append(edge)
@@ -151,10 +152,10 @@ def element_layout(H: float, decay: float, n: int, surface_depth: float = 0.0) -
     elements, lower = [], 0.0
     depths = [H]                        # surface-side boundaries, as depths, descending
     if H > SINGLE_ELEMENT_WIDTHS * width:
-        for edge in _graded_depths(H, width):
+        for edge in _graded_depths(H, decay):
             elements.append(Element("linear", lower, edge, n, H))
             lower = edge
-        depths += sorted(_graded_depths(H - lower, width), reverse=True)
+        depths += sorted(_graded_depths(H - lower, decay), reverse=True)
     # Inner grading of the element at the surface, in t = depth^{1/6}.
     p = 1.0 / SURFACE_POWER
     t = depths[-1] ** p

@@ -336,6 +336,16 @@ def _kernel_principal_eigenvalue(H: float, ell: float) -> float:
     return 1.0 / (1.0 + k_ell * k_ell)
 
 
+def gain_defect(theta_deg, H, params: STZParameters) -> float:
+    """A κ1(H) − 1: positive iff a layer of height H flows at θ (zero at H_stop).
+
+    Near H_stop it sets the flowing amplitude (b ∝ A κ1 − 1) and how much the shared
+    rounding errors of the steady solvers are amplified (by 1/(A κ1 − 1)).
+    """
+    return float(linear_gain(stress_ratio(theta_deg), params)) \
+        * kernel_principal_eigenvalue(H, params.ell) - 1.0
+
+
 def hstop_exact(theta_deg, params: STZParameters):
     """Exact jamming height H_stop(θ) = (2ℓ/q) arctan(1/q), q = √(γ tanθ tanh(μ tanθ) − 1).
 

@@ -23,6 +23,8 @@ from stzgran.parameters import STZParameters
 from stzgran.solvers.reference import reference_profile
 from stzgran.solvers.steady import spectral_control, spectral_starts
 from stzgran.solvers.steady.adaptive import controlled_profile
+from stzgran.solvers.steady.extrapolation import FIELDS
+from stzgran.solvers.steady.local_model import decay_length
 from stzgran.solvers.steady.spectral import solve_level
 from stzgran.status import Status
 
@@ -41,13 +43,13 @@ def _profile_error(prof, ref):
     depth = prof.extra.get("depth", prof.H - prof.y)
     exact = ref.fields(prof.y, depth)
     return max(float(np.max(np.abs(getattr(prof, k) - exact[k])))
-               / float(np.max(np.abs(exact[k]))) for k in spectral_control.FIELDS)
+               / float(np.max(np.abs(exact[k]))) for k in FIELDS)
 
 
 def test_collocation_converges_geometrically_against_the_reference():
     H = 2.0 * hstop_exact(24.0, P)
     ref = _reference_scalars(reference_profile(24.0, H, P))
-    decay = spectral_control._decay_length(24.0, P)
+    decay = decay_length(24.0, P)
     start, errors = spectral_starts.guess(24.0, H, P), []
     for n in (16, 24, 32, 48):
         level = solve_level(24.0, H, P, element_layout(H, decay, n), start)

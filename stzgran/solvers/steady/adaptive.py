@@ -40,13 +40,12 @@ import numpy as np
 
 from stzgran.discretisation.mesh import check_height_over_ell, composite_mesh
 from stzgran.errors import InputError
-from stzgran.model.stz import (
-    hstop_exact, kernel_principal_eigenvalue, linear_gain, stress_ratio,
-)
+from stzgran.model.stz import gain_defect, hstop_exact
 from stzgran.parameters import STZParameters
 from stzgran.solvers.steady.amplitude import steady_amplitude
 from stzgran.solvers.steady.local_model import BASE_LAYER_BLS, base_layer_width  # noqa: F401
-from stzgran.solvers.steady.profile import _profile_from_amplitude, steady_profile
+from stzgran.solvers.steady.profile import (_jammed_profile, _profile_from_amplitude,
+                                           steady_profile)
 from stzgran.solvers.steady.extrapolation import (
     CONTROLLED, FIELDS, ROUNDING_FLOOR, SAFETY, SCALARS, _best, _plain,
 )
@@ -161,8 +160,7 @@ def _defect_floor(theta_deg, H, params) -> float:
     (measured at 1 + 1e-6 H_stop, 20°, γ = 5, μ = 2, ℓ = 2: 1.6e-9 against the reference
     while the levels agreed to 1e-11).
     """
-    defect = float(linear_gain(stress_ratio(theta_deg), params)) \
-        * kernel_principal_eigenvalue(H, params.ell) - 1.0
+    defect = gain_defect(theta_deg, H, params)
     return 1.5 * DEFECT_ROUNDING / defect if defect > 0 else math.inf
 
 
@@ -224,9 +222,12 @@ def controlled_profile(theta_deg, H, params: STZParameters, rtol: float = DEFAUL
         if spectral.profile is not None and (spectral.profile.ok or method == "spectral"):
             return _from_spectral(spectral, rtol)
     if method == "spectral":
-        prof = replace(steady_profile(theta_deg, H, params, N_start),
-                       status=Status.NOT_CONVERGED,
-                       message="spectral collocation failed at its first degree")
+        # No level with an estimate: zero fields marked as a failure (no other solve).
+        why = (f"spectral collocation: Newton failed at total degree {spectral.degrees[-1]}"
+               if spectral.degrees else
+               f"spectral collocation: no level fits the cost cap {max_N}")
+        prof = _jammed_profile(theta_deg, H, composite_mesh(H, N_start, params.ell),
+                               "nonlocal", hstop, why, status=Status.NOT_CONVERGED)
         return ControlledProfile(prof, rtol, {}, [], 0, 0, "spectral", spectral.degrees)
     differences = _extrapolated(theta_deg, H, params, rtol, max_N, N_start, chosen, floor,
                                 hstop, max_iter)

@@ -53,7 +53,8 @@ ROUNDING_FLOOR = 1e-13
 SCALARS = ("u_surface", "T_base", "Delta_base")
 #: Every estimate, in the order of the estimate arrays.
 CONTROLLED = (*SCALARS, "profiles")
-#: Fields extrapolated node by node.
+#: The profiles' fields: extrapolated node by node here, compared on the output mesh by
+#: the spectral estimate (:mod:`stzgran.solvers.steady.spectral_control`).
 FIELDS = ("Delta", "T", "strain_rate", "omega", "u")
 
 

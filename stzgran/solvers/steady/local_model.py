@@ -187,6 +187,14 @@ def _pointwise_constant(theta_deg, params: STZParameters) -> float:
 BASE_LAYER_BLS = 2.0
 
 
+def decay_length(theta_deg, params: STZParameters) -> float:
+    """λ = max(ℓ, ℓ_bl): the length over which the nonlocal fields relax towards the local
+    ones at the base (and, mirrored, below the surface); ℓ where ℓ_bl is infinite
+    (θ ≤ Φ)."""
+    lbl = boundary_layer_length(theta_deg, params)
+    return max(params.ell, lbl if math.isfinite(lbl) else params.ell)
+
+
 def base_layer_width(theta_deg, params: STZParameters) -> float:
     """Width λ of the composite mesh's base refinement: the kernel's 2ℓ, or ℓ_bl if wider.
 

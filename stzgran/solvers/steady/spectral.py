@@ -162,7 +162,6 @@ class _CollocationSystem:
         self.m = m = int(self.offsets[-1])
         xi = [chebyshev.points(e.n) for e in self.elements]
         self.y = np.concatenate([e.heights(x) for e, x in zip(self.elements, xi)])
-        self.y[-1] = self.H
         self.depth = np.concatenate([e.depths(x) for e, x in zip(self.elements, xi)])
         self.y_xi = np.concatenate([e.slope(x) for e, x in zip(self.elements, xi)])
         self.D = [chebyshev.differentiation_matrix(e.n) for e in self.elements]

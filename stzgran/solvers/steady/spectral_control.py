@@ -21,7 +21,6 @@ are collocation points too.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -30,10 +29,10 @@ import numpy as np
 from stzgran.discretisation import chebyshev
 from stzgran.discretisation.elements import element_layout
 from stzgran.discretisation.mesh import composite_mesh
-from stzgran.model.stz import (kernel_principal_eigenvalue, linear_gain, shear_stress,
-                               stress_ratio)
+from stzgran.model.stz import gain_defect, shear_stress
 from stzgran.parameters import STZParameters
-from stzgran.solvers.steady.local_model import boundary_layer_length
+from stzgran.solvers.steady.extrapolation import CONTROLLED, FIELDS
+from stzgran.solvers.steady.local_model import decay_length
 from stzgran.solvers.steady.results import SteadyProfile
 from stzgran.solvers.steady import spectral_starts as starts
 from stzgran.solvers.steady.spectral import (MAX_ITER, NEWTON_ERROR_FACTOR, SpectralLevel,
@@ -69,8 +68,6 @@ CONTRACTION = 2.0
 OUTPUT_INTERVALS = 256
 #: Double precision's unit roundoff.
 EPS = float(np.finfo(float).eps)
-#: Fields compared for the profiles' estimate.
-FIELDS = ("Delta", "T", "strain_rate", "omega", "u")
 
 
 @dataclass(frozen=True)
@@ -80,7 +77,8 @@ class SpectralControl:
     Attributes
     ----------
     profile : SteadyProfile or None
-        The last level's fields on its points (None if even the first level failed).
+        The reported level's fields on the output mesh (None if even the first level
+        failed).
     estimate : dict
         Relative error estimates of ``u_surface``, ``T_base``, ``Delta_base`` and
         ``profiles``.
@@ -94,11 +92,6 @@ class SpectralControl:
     estimate: dict
     degrees: list
     elements: int
-
-
-def _decay_length(theta_deg, params) -> float:
-    lbl = boundary_layer_length(theta_deg, params)
-    return max(params.ell, lbl if math.isfinite(lbl) else params.ell)
 
 
 def _cumulative_u(level: SpectralLevel, rate) -> np.ndarray:
@@ -197,13 +190,12 @@ def spectral_profile(theta_deg, H, params: STZParameters, rtol, control, floor, 
         ``profile.status`` is :attr:`Status.CONVERGED` when the controlled estimates met
         rtol, :attr:`Status.TOLERANCE_NOT_MET` otherwise (or a Newton failure status).
     """
-    decay = _decay_length(theta_deg, params)
-    defect = float(linear_gain(stress_ratio(theta_deg), params)) \
-        * kernel_principal_eigenvalue(H, params.ell) - 1.0
+    decay = decay_length(theta_deg, params)
+    defect = gain_defect(theta_deg, H, params)
     start = starts.guess(theta_deg, H, params)
     inner = starts.surface_depth(theta_deg, *starts.guess_amplitude(theta_deg, H, params),
                                  params)
-    names = ("u_surface", "T_base", "Delta_base", "profiles")
+    names = CONTROLLED
     prev_level = prev_fields = prev_diff = None
     best = None
     solved = []
@@ -254,10 +246,9 @@ def spectral_profile(theta_deg, H, params: STZParameters, rtol, control, floor, 
     message = (f"spectral collocation, {n_el} element{'s' if n_el > 1 else ''} of degree "
                f"{level.elements[0].n}: estimated relative errors {shown} "
                f"({'≤' if met else '>'} rtol {rtol:g}{controlled})")
-    out = fields                    # already on the output mesh
-    prof = SteadyProfile(
-        float(theta_deg), float(H), out["y"], out["Delta"], out["T"],
-        out["strain_rate"], out["omega"], out["u"],
+    prof = SteadyProfile(       # the fields are on the output mesh already
+        float(theta_deg), float(H), fields["y"], fields["Delta"], fields["T"],
+        fields["strain_rate"], fields["omega"], fields["u"],
         status=Status.CONVERGED if met else Status.TOLERANCE_NOT_MET,
         iterations=iterations, residual=level.residual, message=message, method="nonlocal",
         N=level.degree, mesh_kind="spectral", b=level.b, hstop=hstop,

@@ -23,8 +23,8 @@ import numpy as np
 
 from stzgran.discretisation.mesh import composite_mesh
 from stzgran.model.stz import (
-    bagnold_coefficient, kernel_principal_eigenvalue, linear_gain, shear_stress,
-    stress_ratio,
+    bagnold_coefficient, gain_defect, kernel_principal_eigenvalue, linear_gain,
+    shear_stress, stress_ratio,
 )
 from stzgran.parameters import STZParameters
 from stzgran.solvers.steady.amplitude import steady_amplitude
@@ -45,7 +45,7 @@ def _gain_fraction(theta_deg, H, params) -> float:
     gain = float(linear_gain(stress_ratio(theta_deg), params))
     if gain <= 1.0:
         return 0.0
-    return (gain * kernel_principal_eigenvalue(H, params.ell) - 1.0) / (gain - 1.0)
+    return gain_defect(theta_deg, H, params) / (gain - 1.0)
 
 
 def _threshold_mode(theta_deg, H, params):
@@ -72,15 +72,15 @@ def guess(theta_deg, H, params: STZParameters):
         return local
 
     k, kappa, mean = _threshold_mode(theta_deg, H, params)
+    defect = gain_defect(theta_deg, H, params)
 
     def threshold(system):
         phi0 = np.cos(k * (system.y - 0.5 * H)) / mean
-        gain = system.gamma * system.zeta * system.sh / system.ch
         free = system.free
         num = float(system.norm_weights @ phi0 ** 2)
         den = float(np.sum((system.norm_weights * np.maximum(phi0, 0.0) ** (8.0 / 3.0))[free]
                            / system.g[free]))
-        b = system.sh * (gain * kappa - 1.0) * num / den
+        b = system.sh * defect * num / den
         chi = -zeta * kappa * k * np.sin(k * (system.y - 0.5 * H)) / mean
         return zeta * kappa * phi0, chi, b
     return threshold
@@ -88,17 +88,16 @@ def guess(theta_deg, H, params: STZParameters):
 
 def guess_amplitude(theta_deg, H, params: STZParameters):
     """(b, ψ(H)) of the closed-form start, for the element layout before any system is
-    built (the threshold guess's b with the points' integrals replaced by exact ones is
-    not needed: the layout only needs its order of magnitude)."""
+    built: only orders of magnitude (the layout's inner depth d* ∝ b³ enters as d*^{1/6}).
+    (inf, 0) far from H_stop, where there is no inner layer."""
     zeta = float(stress_ratio(theta_deg))
     if _gain_fraction(theta_deg, H, params) > THRESHOLD_START:
         return math.inf, 0.0
     k, kappa, mean = _threshold_mode(theta_deg, H, params)
     psi_surface = zeta * kappa * math.cos(0.5 * k * H) / mean
-    gain = float(linear_gain(zeta, params))
     g0 = params.E0 * (float(shear_stress(0.0, H, theta_deg)) / params.alpha) ** (1.0 / 3.0)
     # The perturbation-theory b with φ0 ~ 1 and g ~ its base value: an order of magnitude.
-    b = math.sinh(params.mu * zeta) * (gain * kappa - 1.0) * g0
+    b = math.sinh(params.mu * zeta) * gain_defect(theta_deg, H, params) * g0
     return b, psi_surface
 
 

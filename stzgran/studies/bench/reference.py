@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 
 from stzgran.errors import SolverError
-from stzgran.model.stz import hstop_exact, kernel_principal_eigenvalue, linear_gain
+from stzgran.model.stz import gain_defect, hstop_exact, linear_gain
 from stzgran.parameters import STZParameters
 from stzgran.status import Status, Verdict
 
@@ -52,7 +52,7 @@ def gain(theta_deg: float, params: STZParameters) -> float:
 
 def exact_verdict(theta_deg: float, H: float, params: STZParameters) -> tuple[Verdict, float]:
     """sign(A κ1(H) − 1): the exact verdict and its value (κ1 < 1, so θ ≤ Φ jams)."""
-    value = gain(theta_deg, params) * kernel_principal_eigenvalue(H, params.ell) - 1.0
+    value = gain_defect(theta_deg, H, params)
     return (Verdict.FLOWING if value > 0 else Verdict.JAMMED), value
 
 
