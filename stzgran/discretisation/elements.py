@@ -69,33 +69,37 @@ class Element:
         p = 1.0 / SURFACE_POWER
         return (self.H - self.upper) ** p, (self.H - self.lower) ** p
 
-    def depths(self, xi):
-        """H − y at ξ, computed without cancellation: near the surface y rounds to H long
-        before H − y = (H − lower)(1 − ξ)⁶ underflows (at 1 − ξ ≈ 1e-3 for the top points
-        of degree 48), and the stress there must still be the small positive one."""
-        if self.kind == "linear":
-            return self.H - self.heights(xi)
-        t_a, t_b = self._t_range()
+    def geometry(self, xi):
+        """(heights y, depths H − y, slope dy/dξ) at ξ, each of the shape of xi, from one
+        evaluation of the map.
+
+        The depths are computed without cancellation: near the surface y rounds to H
+        long before H − y = (H − lower)(1 − ξ)⁶ underflows (at 1 − ξ ≈ 1e-3 for the top
+        points of degree 48), and the stress there must still be the small positive one.
+        """
         xi = np.asarray(xi, dtype=float)
-        depth = (t_b - (t_b - t_a) * xi) ** SURFACE_POWER
+        if self.kind == "linear":
+            y = self.lower + (self.upper - self.lower) * xi
+            return y, self.H - y, np.full_like(xi, self.upper - self.lower)
+        t_a, t_b = self._t_range()
+        t = t_b - (t_b - t_a) * xi
         # The ends exactly (t_b⁶ is H − lower only to rounding).
-        return np.where(xi == 0.0, self.H - self.lower,
-                        np.where(xi == 1.0, self.H - self.upper, depth))
+        depth = np.where(xi == 0.0, self.H - self.lower,
+                         np.where(xi == 1.0, self.H - self.upper, t ** SURFACE_POWER))
+        y = np.where(xi == 0.0, self.lower, np.where(xi == 1.0, self.upper, self.H - depth))
+        return y, depth, SURFACE_POWER * (t_b - t_a) * t ** (SURFACE_POWER - 1)
 
     def heights(self, xi):
-        if self.kind == "linear":
-            return self.lower + (self.upper - self.lower) * xi
-        xi = np.asarray(xi, dtype=float)
-        return np.where(xi == 0.0, self.lower, np.where(xi == 1.0, self.upper,
-                                                        self.H - self.depths(xi)))
+        """y at ξ (see :meth:`geometry`)."""
+        return self.geometry(xi)[0]
+
+    def depths(self, xi):
+        """H − y at ξ, without cancellation (see :meth:`geometry`)."""
+        return self.geometry(xi)[1]
 
     def slope(self, xi):
-        """dy/dξ at ξ, shape of xi."""
-        if self.kind == "linear":
-            return np.full_like(xi, self.upper - self.lower)
-        t_a, t_b = self._t_range()
-        p = SURFACE_POWER
-        return p * (t_b - t_a) * (t_b - (t_b - t_a) * xi) ** (p - 1)
+        """dy/dξ at ξ (see :meth:`geometry`)."""
+        return self.geometry(xi)[2]
 
     def to_xi(self, y):
         """ξ of heights y in [lower, upper] (the inverse map)."""

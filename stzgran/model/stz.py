@@ -94,6 +94,8 @@ def check_angle(theta_deg):
     InputError
         If any angle is not a finite number strictly between 0° and 90°.
     """
+    if type(theta_deg) in (float, np.float64) and 0.0 < theta_deg < 90.0:
+        return np.float64(theta_deg)      # the common scalar case, without array checks
     theta = np.asarray(theta_deg, dtype=float)
     bad = ~np.isfinite(theta) | (theta <= 0.0) | (theta >= 90.0)
     if np.any(bad):

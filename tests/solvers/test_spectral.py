@@ -21,7 +21,7 @@ from stzgran.errors import InputError
 from stzgran.model.stz import hstop_exact
 from stzgran.parameters import STZParameters
 from stzgran.solvers.reference import reference_profile
-from stzgran.solvers.steady import spectral_control, spectral_starts
+from stzgran.solvers.steady import spectral_control, spectral_linear, spectral_starts
 from stzgran.solvers.steady.adaptive import controlled_profile
 from stzgran.solvers.steady.extrapolation import FIELDS
 from stzgran.solvers.steady.local_model import decay_length
@@ -82,7 +82,11 @@ def test_estimate_covers_scalars_and_profiles_and_meets_1e_8(theta, ratio, param
     assert np.all(est <= 1e-8)
 
 
-def test_collocation_rounding_near_threshold_is_in_the_estimate():
+@pytest.mark.parametrize("solver", ["banded", "dense"])
+def test_collocation_rounding_near_threshold_is_in_the_estimate(solver, monkeypatch):
+    if solver == "dense":
+        # The dense LU of one- and two-element layouts, forced on this four-element one.
+        monkeypatch.setattr(spectral_linear, "BANDED_MIN_ELEMENTS", 10 ** 9)
     H = (1 + 1e-5) * hstop_exact(60.0, P)
     # rtol 1e-12 drives the degree to its cap, where the rounding is largest.
     ctl = controlled_profile(60.0, H, P, 1e-12, method="spectral")
@@ -91,8 +95,10 @@ def test_collocation_rounding_near_threshold_is_in_the_estimate():
     actual = np.abs(np.array([p.u[-1], p.T[0], p.Delta[0]]) / _reference_scalars(ref) - 1)
     est = np.array([ctl.estimate[k] for k in SCALARS])
     assert np.all(actual <= est), (actual, est)
-    # Without the rounding term the estimate of u(H) was 1.7e-9 against an error of 1.9e-9.
-    assert actual[0] > 1e-9
+    if solver == "dense":
+        # Without the rounding term the estimate of u(H) was 1.7e-9 against an error of
+        # 3.0e-9 here (the banded LU rounds ~14 times less: 2.1e-10).
+        assert actual[0] > 1e-9
 
 
 def test_spectral_and_finite_differences_agree_within_their_estimates():

@@ -170,7 +170,9 @@ def test_newton_cap_is_recorded_and_validated(tmp_path, assert_bad_input):
     assert spectral.exit_code == 0, spectral.output
     entry = json.loads((tmp_path / "s" / "profile.json").read_text())["results"]["profiles"][0]
     assert 0 < entry["iterations"] <= 7 * len(spectral_control.DEGREES)
-    starved = run(["--H", "10", "--max-iter", "1", "--method", "spectral",
+    # One step is too few at rtol 1e-10 (step tolerance 1e-6); at the default rtol one
+    # step from the finite-difference start (~1e-4) is already converged.
+    starved = run(["--H", "10", "--max-iter", "1", "--method", "spectral", "--rtol", "1e-10",
                    "--out", str(tmp_path / "f"), "--quiet"])
     assert starved.exit_code == 1 and "Traceback" not in starved.output
     out = tmp_path / "bad"

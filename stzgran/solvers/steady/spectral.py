@@ -23,7 +23,8 @@ Collocation. Unknowns (ψ, χ, w) at the Chebyshev points of each element
 holds at every point; the χ equation at interior points, with the two Robin conditions
 at the layer's ends and continuity of ψ and ψ' at the interfaces; E1 at every point
 (w = 0 at the surface); the Clenshaw–Curtis normalisation once. Newton's step eliminates
-w exactly (E1's w block is diagonal) and solves the dense (ψ, χ, b) system (LAPACK gesv);
+w exactly (E1's w block is diagonal) and solves the (ψ, χ, b) system, banded in (ψ, χ)
+and bordered by b (:mod:`stzgran.solvers.steady.spectral_linear`);
 the first level starts from a closed-form guess
 (:mod:`stzgran.solvers.steady.spectral_starts`), each later one from the previous level
 interpolated.
@@ -37,6 +38,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -44,17 +46,28 @@ from stzgran.discretisation import chebyshev
 from stzgran.model.stz import check_rates, shear_stress, stress_ratio
 from stzgran.parameters import STZParameters
 from stzgran.solvers.line_search import backtrack
+from stzgran.solvers.steady.spectral_linear import BorderedSolver
 from stzgran.solvers.steady.starts import _positive_cubic_root
 from stzgran.status import Status
 
 #: Newton stops after a full step whose max-norm, relative to each unknown's scale (b
-#: relative to itself), is below this: quadratic convergence leaves ~step² ≤ 1e-12
-#: behind (measured: steps 3e-1, 4e-2, 8e-4, 3e-7, 2e-13 at 24°, H = 5), which the
-#: estimate adds (:data:`NEWTON_ERROR_FACTOR` · step²), so one more step would only
-#: confirm it.
+#: relative to itself), is below the level's step tolerance (:func:`step_tolerance`).
+#: Quadratic convergence leaves ~step² behind (measured: steps 3e-1, 4e-2, 8e-4, 3e-7,
+#: 2e-13 at 24°, H = 5, each ≈ 0.5 × the last one squared), which the estimate adds
+#: (:data:`NEWTON_ERROR_FACTOR` · step²), so one more step would only confirm it.
+#: This is the tightest tolerance, used for rtol ≤ 1e-10: it keeps that term ≤ 1e-11.
 STEP_TOL = 1e-6
+#: The loosest step tolerance: steps below it are well inside the quadratic regime
+#: (the measured constant, ~0.5, holds from steps of 0.3 down).
+MAX_STEP_TOL = 1e-3
+#: Share of rtol the remaining Newton error may take: the step tolerance is
+#: √(NEWTON_SHARE · rtol / NEWTON_ERROR_FACTOR), within [STEP_TOL, MAX_STEP_TOL], so a
+#: loose rtol stops a step earlier (at rtol 1e-6 the second level needs one step, not
+#: two) while the term stays ≤ a tenth of rtol.
+NEWTON_SHARE = 0.1
 #: Bound on the error a converged level keeps from Newton, in units of its last step²
-#: (the quadratic-convergence constant measured above is ~2; 10 gives a margin of 5).
+#: (the quadratic-convergence constant measured above is 0.4 … 0.6 from a closed-form
+#: start and up to 3.4 from an interpolated one (24°, H = 5 … 40); 10 gives a margin of 3).
 NEWTON_ERROR_FACTOR = 10.0
 #: Newton stops at this many iterations (quadratic convergence from an interpolated start
 #: needs ≤ 6).
@@ -88,6 +101,8 @@ class SpectralLevel:
         Relative max-norm of the last Newton step.
     residual : float
         Max-norm of the scaled residual at the returned point.
+    slope : ndarray, shape of y
+        dy/dξ at the points, each element's own map.
     """
 
     elements: tuple
@@ -101,6 +116,7 @@ class SpectralLevel:
     iterations: int
     step: float
     residual: float = math.nan
+    slope: np.ndarray | None = None
 
     @property
     def ok(self) -> bool:
@@ -111,10 +127,14 @@ class SpectralLevel:
         """Σ n_e, the level's size measure."""
         return sum(e.n for e in self.elements)
 
+    @cached_property
+    def _offsets(self):
+        return np.concatenate(([0], np.cumsum([e.n + 1 for e in self.elements])))
+
     def blocks(self, values):
-        """``values`` (shape of y) split element by element."""
-        cuts = np.cumsum([e.n + 1 for e in self.elements])[:-1]
-        return np.split(values, cuts)
+        """``values`` (shape of y) split element by element (views)."""
+        off = self._offsets
+        return [values[off[e]:off[e + 1]] for e in range(len(self.elements))]
 
     def evaluate(self, values, y):
         """The piecewise interpolant of ``values`` (shape (len(self.y),) or (len(self.y),
@@ -143,10 +163,11 @@ class _CollocationSystem:
     Unknowns x = (ψ, χ, w, b), ψ, χ and w of shape (m,) over all points (an interface
     twice), m = Σ (n_e + 1). Rows: A (ψ equation, every point), B (χ equation, interior
     points; Robin and interface conditions at element ends), C (E1, every point), and the
-    normalisation. The step eliminates w: C's block in w is diagonal, so the Schur
-    complement on (ψ, χ, b) is exact, and of its entries only B's ψ-diagonal, B's b
-    column and the normalisation row change from one iterate to the next; the rest is
-    assembled once (``self._base``).
+    normalisation. The A and B rows are linear in (ψ, χ) but for B's ζφ term, so their
+    residual is one product with the static matrix plus that term. The step eliminates
+    w: C's block in w is diagonal, so the Schur complement on (ψ, χ, b) is exact, and of
+    its entries only B's ψ-diagonal, B's b column and the normalisation row change from
+    one iterate to the next (:mod:`stzgran.solvers.steady.spectral_linear` solves it).
     """
 
     def __init__(self, theta_deg, H, params: STZParameters, elements):
@@ -161,41 +182,31 @@ class _CollocationSystem:
         self.offsets = np.concatenate(([0], np.cumsum(sizes)))
         self.m = m = int(self.offsets[-1])
         xi = [chebyshev.points(e.n) for e in self.elements]
-        self.y = np.concatenate([e.heights(x) for e, x in zip(self.elements, xi)])
-        self.depth = np.concatenate([e.depths(x) for e, x in zip(self.elements, xi)])
-        self.y_xi = np.concatenate([e.slope(x) for e, x in zip(self.elements, xi)])
-        self.D = [chebyshev.differentiation_matrix(e.n) for e in self.elements]
+        y, depth, slope = zip(*(e.geometry(x) for e, x in zip(self.elements, xi)))
+        self.y, self.depth, self.y_xi = (np.concatenate(v) for v in (y, depth, slope))
         # The stress at depth d is the base stress of a layer of height d (no H − y).
         sigma = shear_stress(0.0, self.depth, theta_deg)
         self.g = params.E0 * np.cbrt(np.maximum(sigma, 0.0) / params.alpha)
         self.free = self.g > 0.0
         self.g_safe = np.where(self.free, self.g, 1.0)
+        # E1 over s: (b/(g s)) w² + (c/(γ s)) w³/ψ − 1 (zero coefficient where σ = 0).
+        self._b_coefficient = np.where(self.free, 1.0 / (self.g_safe * self.sh), 0.0)
+        self._phi_coefficient = self.ch / (self.gamma * self.sh)
         # ∫_0^H φ dy = Σ_e ∫_0^1 φ y_ξ dξ.
         self.norm_weights = np.concatenate([
-            chebyshev.clenshaw_curtis_weights(e.n) * e.slope(x)
-            for e, x in zip(self.elements, xi)])
+            chebyshev.clenshaw_curtis_weights(e.n) for e in self.elements]) * self.y_xi
         self.size = 3 * m + 1
-        # Scales: ψ ~ ζ, χ ~ ζ/ℓ, w ~ 1, b ~ g s; rows A and B read as errors in ψ.
-        self.b_scale = float(np.max(self.g)) * self.sh
-        self.unknown_scale = np.concatenate((
-            np.full(m, self.zeta), np.full(m, self.zeta / min(ell, self.H)),
-            np.ones(m), [self.b_scale]))
+        # Rows A and B read as errors in ψ (ψ ~ ζ, χ ~ ζ/ℓ).
         self.kA, self.kB = 1.0 / self.zeta, ell / self.zeta
         self._special = self._special_rows()
         self.interior = np.ones(m, dtype=bool)
         self.interior[[row for row, _ in self._special]] = False
-        # The block-diagonal d/dξ over all elements, and the replaced rows as one matrix
-        # on (ψ, χ): each residual is then a few whole-array operations.
-        self.D_all = np.zeros((m, m))
-        for e, D in enumerate(self.D):
-            lo, hi = self.offsets[e], self.offsets[e + 1]
-            self.D_all[lo:hi, lo:hi] = D
-        self._special_index = np.array([row for row, _ in self._special])
-        self._special_matrix = np.zeros((len(self._special), 2 * m))
-        for k, (_, entries) in enumerate(self._special):
-            for col, value in entries:
-                self._special_matrix[k, col] = value * self.kB
-        self._base = self._static_reduced_matrix()
+        # B's ζφ term, per point (zero in the replaced rows).
+        self._phi_row = np.where(self.interior, self.y_xi * self.zeta / ell ** 2 * self.kB,
+                                 0.0)
+        static = self._static_reduced_matrix()
+        self._linear = static[:2 * m, :2 * m].copy()
+        self.solver = BorderedSolver(static, [e.n for e in self.elements])
 
     def split(self, x):
         m = self.m
@@ -217,7 +228,8 @@ class _CollocationSystem:
         """The (2m + 1)² matrix of the eliminated step without its iterate-dependent part."""
         m = self.m
         R = np.zeros((2 * m + 1, 2 * m + 1))
-        for e, D in enumerate(self.D):
+        for e, el in enumerate(self.elements):
+            D = chebyshev.differentiation_matrix(el.n)
             lo, hi = self.offsets[e], self.offsets[e + 1]
             R[lo:hi, lo:hi] = D * self.kA
             R[m + lo:m + hi, m + lo:m + hi] = D * self.kB
@@ -233,55 +245,55 @@ class _CollocationSystem:
 
     def residual(self, x):
         m = self.m
-        psi, chi, w, b = x[:m], x[m:2 * m], x[2 * m:3 * m], x[-1]
+        psi, w, b = x[:m], x[2 * m:3 * m], x[-1]
         phi = w * w * w
         F = np.empty(self.size)
-        F[:m] = (self.D_all @ psi - self.y_xi * chi) * self.kA
-        eqB = (self.D_all @ chi - self.y_xi * (psi - self.zeta * phi) / self.ell ** 2) * self.kB
-        eqB[self._special_index] = self._special_matrix @ x[:2 * m]
-        F[m:2 * m] = eqB
-        e1 = ((b / self.g_safe) * w * w + self.ch * phi / (self.gamma * psi)) / self.sh - 1.0
+        F[:2 * m] = self._linear @ x[:2 * m]
+        F[m:2 * m] += self._phi_row * phi
+        e1 = b * self._b_coefficient * w * w + self._phi_coefficient * phi / psi - 1.0
         F[2 * m:3 * m] = np.where(self.free, e1, w)
         F[-1] = (self.norm_weights @ phi - self.H) / self.H
         return F
 
     def newton_step(self, x, F):
         """Solve J dx = −F with w eliminated (see the class docstring)."""
-        psi, _, w, b = self.split(x)
         m = self.m
-        gp = self.gamma * psi
+        psi, w, b = x[:m], x[2 * m:3 * m], x[-1]
         free = self.free
-        # E1's derivatives: dC = c_w dw + c_psi dψ + c_b db (diagonal in the nodes).
-        c_w = np.where(free, (2.0 * b * w / self.g_safe + 3.0 * self.ch * w * w / gp)
-                       / self.sh, 1.0)
-        c_psi = np.where(free, -self.ch * w ** 3 / (gp * psi) / self.sh, 0.0)
-        c_b = np.where(free, w * w / self.g_safe / self.sh, 0.0)
+        # E1's derivatives: dC = c_w dw + c_psi dψ + c_b db (diagonal in the nodes), each
+        # divided by c_w (w = −(F_C + c_psi dψ + c_b db)/c_w).
+        ww = w * w
+        c_b = self._b_coefficient * ww
+        c_w = np.where(free, 2.0 * b * self._b_coefficient * w
+                       + 3.0 * self._phi_coefficient * ww / psi, 1.0)
+        q_psi = np.where(free, -self._phi_coefficient * ww * w / (psi * psi), 0.0) / c_w
+        q_b = c_b / c_w
+        q_F = F[2 * m:3 * m] / c_w
         # Rows that contain w: B's interior rows (ζ φ term) and the normalisation.
-        b_w = np.where(self.interior, self.y_xi * self.zeta * 3.0 * w * w / self.ell ** 2
-                       * self.kB, 0.0)
-        n_w = self.norm_weights * 3.0 * w * w / self.H
-        F_C = F[2 * m:3 * m]
-        R = self._base.copy()
-        diag = np.arange(m)
-        R[m + diag, diag] -= b_w * c_psi / c_w
-        R[m:2 * m, -1] = -b_w * c_b / c_w
-        R[-1, :m] = -n_w * c_psi / c_w
-        R[-1, -1] = -float(n_w @ (c_b / c_w))
-        rhs = np.concatenate((-F[:m], -F[m:2 * m] + b_w * F_C / c_w,
-                              [-F[-1] + float(n_w @ (F_C / c_w))]))
-        d = np.linalg.solve(R, rhs)
+        b_w = 3.0 * ww * self._phi_row
+        n_w = self.norm_weights * 3.0 * ww / self.H
+        rhs = np.empty(2 * m + 1)
+        rhs[:m] = -F[:m]
+        rhs[m:2 * m] = b_w * q_F - F[m:2 * m]
+        rhs[-1] = float(n_w @ q_F) - F[-1]
+        d = self.solver.solve(-b_w * q_psi, -b_w * q_b, -n_w * q_psi, -float(n_w @ q_b), rhs)
         d_psi, d_b = d[:m], d[-1]
-        d_w = -(F_C + c_psi * d_psi + c_b * d_b) / c_w
-        return np.concatenate((d[:2 * m], d_w, [d_b]))
+        dx = np.empty(self.size)
+        dx[:2 * m] = d[:2 * m]
+        dx[2 * m:3 * m] = -(q_F + q_psi * d_psi + q_b * d_b)
+        dx[-1] = d_b
+        return dx
 
     def max_step(self, x, dx):
-        psi, _, w, _ = self.split(x)
-        dpsi, _, dw, _ = self.split(dx)
+        """Largest damping in (0, 1] that keeps w (where σ > 0) and ψ positive, with
+        _TO_BOUNDARY's margin."""
+        m = self.m
         lam = 1.0
-        for value, step, mask in ((w, dw, self.free), (psi, dpsi, np.ones_like(self.free))):
-            shrink = (step < 0) & mask
+        for value, step in ((x[2 * m:3 * m][self.free], dx[2 * m:3 * m][self.free]),
+                            (x[:m], dx[:m])):
+            shrink = step < 0
             if np.any(shrink):
-                lam = min(lam, _TO_BOUNDARY * float(np.min(-value[shrink] / step[shrink])))
+                lam = min(lam, _TO_BOUNDARY * float(np.min(value[shrink] / -step[shrink])))
         return lam
 
     def relative_step(self, x, dx) -> float:
@@ -289,56 +301,61 @@ class _CollocationSystem:
         out: in the thin elements near the surface it is D ψ / y_ξ with y_ξ ~ 1e-7, so
         its rounding there is far above the solution's and says nothing about it."""
         m = self.m
-        scale = self.unknown_scale.copy()
-        scale[-1] = max(abs(float(x[-1])), 1e-300)
-        ratio = np.abs(dx) / scale
-        return float(max(np.max(ratio[:m]), np.max(ratio[2 * m:])))
+        return max(float(np.max(np.abs(dx[:m]))) / self.zeta,
+                   float(np.max(np.abs(dx[2 * m:3 * m]))),
+                   abs(float(dx[-1])) / max(abs(float(x[-1])), 1e-300))
 
     def kernel(self, phi):
         """(ψ, χ) = (ζ K_ℓ[φ], dψ/dy) on the points for a given φ: the A and B rows with φ
-        held fixed, one dense solve (the guesses' ψ, exact for the discrete kernel)."""
+        held fixed, one linear solve (the guesses' ψ, exact for the discrete kernel)."""
         m = self.m
         rhs = np.zeros(2 * m)
-        rhs[m:] = np.where(self.interior, -self.y_xi * self.zeta * phi / self.ell ** 2
-                           * self.kB, 0.0)
-        sol = np.linalg.solve(self._base[:2 * m, :2 * m], rhs)
+        rhs[m:] = -self._phi_row * phi
+        sol = self.solver.solve_operator(rhs)
         return sol[:m], sol[m:]
 
     def pack(self, psi, chi, w, b):
         return np.concatenate((psi, chi, w, [b]))
 
 
-def _newton(system: _CollocationSystem, x, max_iter=MAX_ITER):
-    """Damped Newton with Armijo backtracking; returns (x, status, iterations, last
+def step_tolerance(rtol: float) -> float:
+    """Newton's step tolerance for a level controlled to ``rtol``: the remaining error,
+    ≤ NEWTON_ERROR_FACTOR · tol², is then ≤ NEWTON_SHARE · rtol (see :data:`STEP_TOL`)."""
+    tol = math.sqrt(NEWTON_SHARE * float(rtol) / NEWTON_ERROR_FACTOR)
+    return min(MAX_STEP_TOL, max(STEP_TOL, tol))
+
+
+def _newton(system: _CollocationSystem, x, max_iter=MAX_ITER, step_tol=STEP_TOL):
+    """Damped Newton with Armijo backtracking; returns (x, F(x), status, iterations, last
     relative step)."""
     step = math.inf
     F = system.residual(x)
     if not np.all(np.isfinite(F)):
-        return x, Status.DIVERGED, 0, step
+        return x, F, Status.DIVERGED, 0, step
     for it in range(1, max_iter + 1):
         try:
             dx = system.newton_step(x, F)
         except np.linalg.LinAlgError:
-            return x, Status.SINGULAR_JACOBIAN, it, step
+            return x, F, Status.SINGULAR_JACOBIAN, it, step
         if not np.all(np.isfinite(dx)):
-            return x, Status.SINGULAR_JACOBIAN, it, step
+            return x, F, Status.SINGULAR_JACOBIAN, it, step
         accepted = backtrack(system.residual, x, dx, F, system.max_step(x, dx),
                              merit_floor=_MERIT_FLOOR)
         if accepted is None:
             # No decrease at all: rounding, if the full step was already negligible.
             full = system.relative_step(x, dx)
-            status = Status.CONVERGED if full <= STEP_TOL else Status.LINE_SEARCH_FAILED
-            return x, status, it, full
+            status = Status.CONVERGED if full <= step_tol else Status.LINE_SEARCH_FAILED
+            return x, F, status, it, full
         x_try, F_try, lam = accepted
         step = system.relative_step(x, lam * dx)
         x, F = x_try, F_try
-        if step <= STEP_TOL and lam == 1.0:
-            return x, Status.CONVERGED, it, step
-    return x, Status.MAX_ITERATIONS, max_iter, step
+        if step <= step_tol and lam == 1.0:
+            return x, F, Status.CONVERGED, it, step
+    return x, F, Status.MAX_ITERATIONS, max_iter, step
 
 
 def solve_level(theta_deg, H, params: STZParameters, elements, start,
-                max_iter: int = MAX_ITER) -> SpectralLevel:
+                max_iter: int = MAX_ITER, step_tol: float = STEP_TOL) -> SpectralLevel:
     """Collocation solve on ``elements`` from ``start``.
 
     ``start`` is a :class:`SpectralLevel` on the same elements (interpolated spectrally,
@@ -363,8 +380,9 @@ def solve_level(theta_deg, H, params: STZParameters, elements, start,
             psi = np.maximum(psi, 1e-12 * float(np.max(psi)))
             quad = np.where(system.free, b / system.g_safe, np.inf)
             w = _positive_cubic_root(quad, system.ch / (system.gamma * psi), system.sh)
-        x, status, its, step = _newton(system, system.pack(psi, chi, w, b), max_iter)
-        residual = float(np.max(np.abs(system.residual(x))))
+        x, F, status, its, step = _newton(system, system.pack(psi, chi, w, b), max_iter,
+                                           step_tol)
+        residual = float(np.max(np.abs(F)))
     psi, chi, w, b = system.split(x)
     return SpectralLevel(system.elements, system.y, system.depth, float(b), psi.copy(),
-                         chi.copy(), w.copy(), status, its, step, residual)
+                         chi.copy(), w.copy(), status, its, step, residual, system.y_xi)

@@ -36,7 +36,7 @@ from stzgran.solvers.steady.local_model import decay_length
 from stzgran.solvers.steady.results import SteadyProfile
 from stzgran.solvers.steady import spectral_starts as starts
 from stzgran.solvers.steady.spectral import (MAX_ITER, NEWTON_ERROR_FACTOR, SpectralLevel,
-                                            solve_level)
+                                            solve_level, step_tolerance)
 from stzgran.status import Status
 
 #: Degrees per element, tried in turn (ratio ≤ 1.5, so each level costs at most ~3.4
@@ -45,11 +45,12 @@ DEGREES = (12, 16, 24, 32, 48, 64, 96, 128)
 #: First degree of a single-element layout (thin layers): at 16 its error, ~1e-4, is
 #: too large for a useful first difference (measured at 24°, H = 2 … 8).
 SINGLE_ELEMENT_FIRST_DEGREE = 24
-#: Largest Σ n_e solved: the dense Newton system then has 2 Σ (n_e + 1) + 1 ≈ 2580
-#: unknowns after eliminating w (~0.5 s per step, 53 MB). Thick layers near the Coulomb
-#: angle need it (measured at rtol 1e-8, paper parameters: 18° and 10³ H_stop reaches
-#: 2.7e-11 on nine elements of degree 128, total 1152, in 0.6 s; 18°, 20 H_stop, 0.4 s);
-#: the finite-difference levels are the fallback beyond it.
+#: Largest Σ n_e solved: the Newton system then has 2 Σ (n_e + 1) + 1 ≈ 2580 unknowns
+#: after eliminating w (its static matrix, kept dense for the residual, 53 MB; the step
+#: is a banded LU of half-bandwidth 2 n_e = 256). Thick layers near the Coulomb angle
+#: need it (measured at rtol 1e-8, paper parameters: 18° and 10³ H_stop reaches 2.7e-11
+#: on nine elements of degree 128, total 1152, in 0.25 s, 0.71 s with dense LU steps;
+#: 18°, 20 H_stop, 0.16 s); the finite-difference levels are the fallback beyond it.
 MAX_TOTAL_DEGREE = 1280
 #: Safety factor on the last difference. Measured on benchmarks/error_control.py: the
 #: actual error of level k is below d_k in every case (geometric convergence makes it far
@@ -97,9 +98,8 @@ class SpectralControl:
 def _cumulative_u(level: SpectralLevel, rate) -> np.ndarray:
     """u(y) = ∫_0^y 2ε̇ dy' on the level's points, element by element (shape of y)."""
     out, offset = [], 0.0
-    for el, block in zip(level.elements, level.blocks(rate)):
-        xi = chebyshev.points(el.n)
-        part = chebyshev.cumulative_integral_matrix(el.n) @ (2.0 * block * el.slope(xi))
+    for el, block in zip(level.elements, level.blocks(2.0 * rate * level.slope)):
+        part = chebyshev.cumulative_integral_matrix(el.n) @ block
         out.append(offset + part)
         offset += part[-1]
     return np.concatenate(out)
@@ -124,14 +124,27 @@ def _scalars(fields) -> np.ndarray:
 
 
 def _on_output_mesh(level: SpectralLevel, fields: np.ndarray, H, params) -> dict:
-    """The fields on the composite mesh of OUTPUT_INTERVALS intervals, by the levels'
-    own (spectral) interpolation: a grid on which a user's trapezoid rule or plot is as
-    good as on the finite-difference solver's nodes (the Chebyshev points crowd the
-    surface and leave ~20 % of them in the lower half of a layer). Base and surface are
-    points of both, so u(H), T(0) and Δ(0) are the collocation's own values."""
+    """The fields (columns in the order of FIELDS) on the composite mesh of
+    OUTPUT_INTERVALS intervals, by the level's own (spectral) interpolation: a grid on
+    which a user's trapezoid rule or plot is as good as on the finite-difference
+    solver's nodes (the Chebyshev points crowd the surface and leave ~20 % of them in the
+    lower half of a layer). Base and surface are points of both, so u(H), T(0) and Δ(0)
+    are the collocation's own values."""
+    y, values = _output_values(level, fields, H, params)
+    return _named(y, values)
+
+
+def _output_values(level: SpectralLevel, columns: np.ndarray, H, params):
+    """(y, values): the output mesh's heights and the level's interpolant of each column
+    of ``columns`` (shape (len(level.y), k)) there, shape (len(y), k), with the base's
+    and the surface's nodal values exactly."""
     y = _output_heights(float(H), float(params.ell))
-    values = level.evaluate(fields, y)
-    values[0], values[-1] = fields[0], fields[-1]
+    values = level.evaluate(columns, y)
+    values[0], values[-1] = columns[0], columns[-1]
+    return y, values
+
+
+def _named(y, values) -> dict:
     out = {"y": y.copy()}
     for k, name in enumerate(FIELDS):
         out[name] = values[:, k]
@@ -196,7 +209,8 @@ def spectral_profile(theta_deg, H, params: STZParameters, rtol, control, floor, 
     inner = starts.surface_depth(theta_deg, *starts.guess_amplitude(theta_deg, H, params),
                                  params)
     names = CONTROLLED
-    prev_level = prev_fields = prev_diff = None
+    step_tol = step_tolerance(rtol)
+    prev_level = prev_nodal = prev_diff = None
     best = None
     solved = []
     iterations = 0
@@ -207,19 +221,28 @@ def spectral_profile(theta_deg, H, params: STZParameters, rtol, control, floor, 
         if n * len(elements) > min(max_degree, MAX_TOTAL_DEGREE):
             break
         level = solve_level(theta_deg, H, params, elements,
-                            prev_level if prev_level is not None else start, max_iter)
+                            prev_level if prev_level is not None else start, max_iter,
+                            step_tol)
         if prev_level is None and not (level.ok and level.b > 0):
             # The closed-form guess was too far: start from the finite differences.
             fallback = starts.difference_start(theta_deg, H, params)
             if fallback is not None:
                 iterations += level.iterations
-                level = solve_level(theta_deg, H, params, elements, fallback, max_iter)
+                level = solve_level(theta_deg, H, params, elements, fallback, max_iter,
+                                    step_tol)
         iterations += level.iterations
         solved.append(level.degree)
         if not (level.ok and level.b > 0):
             break
-        fields = _on_output_mesh(level, _fields(level, theta_deg, params), H, params)
+        nodal = _fields(level, theta_deg, params)
         if prev_level is not None:
+            # Both levels on the output mesh by one interpolation: the previous level's
+            # fields resampled to this level's points (the same elements at a higher
+            # degree, so its interpolant is unchanged) beside this level's own.
+            prev_here = prev_level.evaluate_at(prev_nodal, [e.n for e in level.elements])
+            y, values = _output_values(level, np.hstack((nodal, prev_here)), H, params)
+            k = len(FIELDS)
+            fields, prev_fields = _named(y, values[:, :k]), _named(y, values[:, k:])
             diff = _differences(prev_fields, fields)
             if prev_diff is not None:
                 plateau = diff > prev_diff / CONTRACTION
@@ -233,7 +256,7 @@ def spectral_profile(theta_deg, H, params: STZParameters, rtol, control, floor, 
             prev_diff = diff
             if np.all(est[list(control)] <= rtol):
                 break
-        prev_level, prev_fields = level, fields
+        prev_level, prev_nodal = level, nodal
     if best is None:
         return SpectralControl(None, {}, solved, 0)
     level, fields, est = best
