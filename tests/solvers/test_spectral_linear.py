@@ -8,7 +8,7 @@ Claims guarded:
 * the bordered banded step equals the dense LU's step of the same matrix (the
   Newton step at a real iterate, to ~1e-12 relative);
 * a bordered solve whose A is singular, or that cancels, is solved again densely, and
-  counted.
+  counted, and the level's later steps go dense directly.
 """
 
 import numpy as np
@@ -102,3 +102,9 @@ def test_a_singular_operator_falls_back_on_the_dense_solve():
     R[m:2 * m, -1] = b_column
     R[-1, :m] = norm_row
     np.testing.assert_allclose(R @ x, rhs, rtol=0, atol=1e-12)
+    # The level's later steps go dense without trying the bordered solve again.
+    tried = []
+    solver._bordered = lambda *args: tried.append(1)
+    x = solver.solve(np.zeros(m), b_column, norm_row, 0.0, 2.0 * rhs)
+    assert not tried and solver.dense_fallbacks == 1
+    np.testing.assert_allclose(R @ x, 2.0 * rhs, rtol=0, atol=1e-12)

@@ -20,8 +20,12 @@ Two solvers behind one interface (:class:`BorderedSolver`):
 
 Bordering is exact in exact arithmetic but cancels when A is nearly singular: near H_stop
 the shape's scaling mode (ψ, φ) → λ(ψ, φ) makes A singular as b → 0, and A⁻¹f and
-A⁻¹c d_b then nearly cancel. The cancellation is measured on every step, and a step that
-lost more than :data:`MAX_CANCELLATION` is solved again densely.
+A⁻¹c d_b then nearly cancel. The cancellation is measured on every step; a step that
+lost more than :data:`MAX_CANCELLATION` is solved again densely, and so are the level's
+later steps. Measured over the 204 layers of ``benchmarks/error_control.py`` (rtol 1e-6):
+the ratio ‖A⁻¹c d_b‖/‖d‖ has median 0.7 at 2 H_stop and 0.26 at 5 H_stop, but 1.2e2
+at 1 + 1e-3 H_stop and 1.6e3 at 1 + 1e-5 H_stop; it exceeded 1e3 only at
+H ≤ 1.001 H_stop (65 levels fell back).
 """
 
 from __future__ import annotations
@@ -64,7 +68,7 @@ class BorderedSolver:
         self.size = n = static.shape[0] - 1
         self.m = m = n // 2
         self.banded = len(degrees) >= BANDED_MIN_ELEMENTS
-        #: Steps solved densely after the bordered solve cancelled (a diagnostic).
+        #: Bordered solves that cancelled (then this and every later step is dense).
         self.dense_fallbacks = 0
         if not self.banded:
             return
@@ -90,7 +94,9 @@ class BorderedSolver:
             The normalisation row's b entry.
         rhs : ndarray, shape (2m + 1,)
         """
-        if self.banded:
+        # After one cancellation the level's later steps go dense directly: the
+        # conditioning is the layer's (it grows as 1/(H/H_stop − 1)), not the iterate's.
+        if self.banded and not self.dense_fallbacks:
             step = self._bordered(psi_diagonal, b_column, norm_row, corner, rhs)
             if step is not None:
                 return step
