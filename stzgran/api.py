@@ -83,7 +83,8 @@ def hstop(theta_deg, params=None, method: str = registry.DEFAULT_METHOD, **optio
         closed form H_stop = (2ℓ/q) arctan(1/q), q = √(γ tan θ tanh(μ tan θ) − 1).
     **options
         For the numerical methods, the keywords of :func:`stzgran.thresholds.sweep.hstop_at`:
-        ``rtol`` (relative bracket width, default 1e-8), ``N`` (mesh intervals),
+        ``rtol`` (tolerance on the estimated relative error, default 1e-8; a result that
+        misses it has status ``tolerance-not-met``), ``N`` (mesh intervals),
         ``t_end`` (horizon of the dynamic method, model time units), ``root_method``.
         The exact method takes none.
 

@@ -1,13 +1,14 @@
 """``stzgran hstop``: the H_stop(θ) phase diagram.
 
 Parses the options and hands them to :func:`stzgran.studies.hstop.run_hstop`; writes what
-:func:`~stzgran.studies.hstop.write_hstop` stages and prints the study's summary.
+:func:`~stzgran.studies.hstop.write_hstop` stages, prints the study's summary and its
+tolerance warning, and exits 1 when an angle missed --rtol (files written, marked).
 """
 
 import click
 
-from stzgran.cli.common import (out_option, parameter_options, progress, quiet_option,
-                                report_written)
+from stzgran.cli.common import (echo_lines, out_option, parameter_options, progress,
+                                quiet_option, report_written, warn)
 from stzgran.studies.hstop import (CLI_METHOD_NAMES, DEFAULT_METHOD, DEFAULT_N,
                                    DEFAULT_RANGE, DEFAULT_RTOL, DEFAULT_T_END)
 
@@ -50,7 +51,10 @@ def _parse_range(text):
                    "bisection on the flow/jam verdict of the time integration (stzgran "
                    "evolve) to --t-end, bracketing H_stop as finely as the horizon allows.")
 @click.option("--rtol", type=float, default=DEFAULT_RTOL, show_default=True,
-              help="Relative tolerance on H_stop (root-finder bracket), in (0, 0.1).")
+              help="Tolerance on the estimated relative error of H_stop (root-finder "
+                   "bracket plus the discretisation and rounding estimates), in (0, 0.1). "
+                   "An angle whose estimate exceeds it gets status tolerance-not-met: "
+                   "exit 1, files written and the angle marked.")
 @click.option("--N", "N", type=int, default=None,
               help="Mesh intervals on [0, H] of the linear / nonlinear method (both also use "
                    f"2N for Richardson and N/2 for the error estimate) or of the dynamic "
@@ -76,7 +80,9 @@ def hstop(theta_range, thetas, method, rtol, N, t_end, data_file, no_data, quiet
     at any height: H_stop = inf, status jams-at-any-height.
 
     Writes hstop.csv (theta_deg, hstop, status, method, bracket_lo, bracket_hi,
-    rel_error_estimate, evaluations, iterations), hstop.png and hstop.json.
+    rel_error_estimate, evaluations, iterations), hstop.png and hstop.json. An angle
+    whose rel_error_estimate exceeds --rtol is written with status tolerance-not-met,
+    named in a warning, and the command exits 1.
 
     Example: stzgran hstop --theta-range 18:32:0.5 --method linear
     """
@@ -90,5 +96,7 @@ def hstop(theta_range, thetas, method, rtol, N, t_end, data_file, no_data, quiet
     with OutputSet(out_dir) as out:
         write_hstop(study, out)
     report_written(out.written)
-    for line in study.summary:
-        click.echo(line)
+    echo_lines(study.summary)
+    warn(study.tolerance_warning)
+    if not study.ok:
+        click.get_current_context().exit(1)

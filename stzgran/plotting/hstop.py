@@ -56,7 +56,7 @@ def _table_apart(hstops, table) -> float:
 
 
 def hstop_figure_text(thetas, hstops, rel_errors, coulomb_angle_deg, params, method,
-                      table=None, file="hstop.png") -> FigureText:
+                      table=None, file="hstop.png", rtol=None, missed=()) -> FigureText:
     """Title and caption of ``hstop.png``, from the sweep's results.
 
     Parameters
@@ -69,6 +69,10 @@ def hstop_figure_text(thetas, hstops, rel_errors, coulomb_angle_deg, params, met
     params : STZParameters
     method : str
     table : HstopTable, optional
+    rtol : float, optional
+        The tolerance on each estimate (named with ``missed``).
+    missed : sequence of float
+        Angles (degrees) whose estimate exceeds rtol (status ``tolerance-not-met``).
     """
     import numpy as np
 
@@ -86,6 +90,9 @@ def hstop_figure_text(thetas, hstops, rel_errors, coulomb_angle_deg, params, met
                      "layer flows above the curve and jams below it; error bars: each "
                      f"value's estimated error (largest {np.nanmax(err[finite]):.2g} "
                      "relative)")
+    if len(missed):
+        parts.append(f"{len(missed)} angle(s) from {min(missed):g}° to {max(missed):g}° "
+                     f"with an estimate above rtol {rtol:g} (tolerance-not-met)")
     if n_jam:
         parts.append(f"{n_jam} angle(s) at or below Φ (shaded), where no layer flows at "
                      "any height (H_stop = ∞)")

@@ -4,7 +4,9 @@
 and assembles everything the command reports: the table rows, the sidecar, the words of
 the figure and the lines printed on stdout (:class:`HstopStudy`). :func:`write_hstop`
 writes them: ``hstop.csv`` (with the stdlib :mod:`csv` module, no pandas), ``hstop.json`` and
-``hstop.png`` (:mod:`stzgran.plotting.hstop`).
+``hstop.png`` (:mod:`stzgran.plotting.hstop`). Angles whose error estimate exceeds rtol
+(status ``tolerance-not-met``) are written, marked, and named in one warning
+(:attr:`HstopStudy.tolerance_warning`); the command then exits 1 (:attr:`HstopStudy.ok`).
 
 Importing this module loads no numpy: the command line reads the method names and the
 defaults it shows in ``--help`` from here. A run loads only what its method needs (the
@@ -25,6 +27,7 @@ from stzgran.thresholds.registry import (CLI_METHOD_NAMES, DEFAULT_METHOD, METHO
 from stzgran.io.schemas import HSTOP_COLUMNS
 from stzgran.parameters import STZParameters
 from stzgran.plotting.figures import FigureText
+from stzgran.status import Status
 
 if TYPE_CHECKING:  # the table's module loads numpy: for the annotation only
     from stzgran.io.data import HstopTable
@@ -40,6 +43,8 @@ DEFAULT_N = {m.name: m.defaults["N"] for m in METHODS if m.cli and "N" in m.defa
 DEFAULT_T_END = method("dynamic").defaults["t_end"]
 #: Sweeps up to this size are listed angle by angle on stdout; larger ones are summarised.
 MAX_LISTED = 60
+#: The tolerance warning names up to this many angles; more are given as a count and range.
+MAX_NAMED = 10
 #: Format of the floats of hstop.csv: 12 significant digits, as the table has always been
 #: written (enough to compare methods agreeing to 1e-10).
 CSV_FLOAT_FORMAT = "%.12g"
@@ -68,6 +73,8 @@ class HstopStudy:
         Title and caption of ``hstop.png``.
     summary : tuple of str
         The lines printed on stdout.
+    rtol : float
+        The tolerance on each angle's ``rel_error_estimate``.
     """
 
     method: str
@@ -79,12 +86,33 @@ class HstopStudy:
     sidecar: dict
     text: FigureText
     summary: tuple
+    rtol: float
+
+    @property
+    def missed(self) -> tuple:
+        """The results whose estimate exceeds rtol (status ``tolerance-not-met``)."""
+        return tuple(r for r in self.results if r.status == Status.TOLERANCE_NOT_MET)
 
     @property
     def ok(self) -> bool:
-        """Every angle has a usable value (a failed sweep raises instead, so always
-        True for a study :func:`run_hstop` returned)."""
-        return all(r.ok for r in self.results)
+        """Every angle met its tolerance or has its method's own usable status (a failed
+        sweep raises instead); False when some angle is ``tolerance-not-met``: then
+        the files are written, those angles marked, and the command exits 1."""
+        return not self.missed
+
+    @property
+    def tolerance_warning(self) -> str | None:
+        """One line naming the angles whose estimate exceeds rtol, with the largest
+        estimate (None if there are none)."""
+        missed = self.missed
+        if not missed:
+            return None
+        worst = max(missed, key=lambda r: r.rel_error_estimate)
+        return (f"θ = {_named_angles([r.theta_deg for r in missed])}: tolerance-not-met, "
+                f"estimated relative error up to {worst.rel_error_estimate:.3g} (at "
+                f"{worst.theta_deg:g}°) > --rtol {self.rtol:g}, method {self.method}; "
+                "numbers written, marked tolerance-not-met in hstop.csv and hstop.json, "
+                "whose per-angle message gives the estimate's parts and what can meet rtol")
 
 
 class _NoBar:
@@ -134,7 +162,9 @@ def run_hstop(params: STZParameters, *, theta_range=None, thetas=(),
     method : str
         A method of :data:`CLI_METHOD_NAMES` (any sweep method works).
     rtol : float
-        Relative tolerance on H_stop, in (0, 0.1).
+        Tolerance on each angle's estimated relative error of H_stop (bracket plus
+        discretisation and rounding estimates), in (0, 0.1); an angle that misses it is
+        kept with status ``tolerance-not-met``.
     N : int, optional
         Mesh intervals of a meshed method (default: the method's).
     t_end : float, optional
@@ -156,7 +186,8 @@ def run_hstop(params: STZParameters, *, theta_range=None, thetas=(),
     InputError
         On contradictory or invalid settings.
     SolverError
-        If the method failed at an angle (the first failure is reported).
+        If the method failed at an angle (the first failure is reported); an angle
+        that only missed rtol is no failure (see :attr:`HstopStudy.ok`).
     """
     from stzgran.thresholds.limits import check_rtol
     from stzgran.thresholds.sweep import check_intervals, default_intervals, hstop_sweep
@@ -206,7 +237,9 @@ def _assemble(results, params, method, rtol, N, t_end, table, phi, compute_s,
     rows = tuple({k: r.to_dict()[k] for k in HSTOP_COLUMNS} for r in results)
     text = hstop_figure_text([r.theta_deg for r in results], [r.hstop for r in results],
                              [r.rel_error_estimate for r in results], phi, params, method,
-                             table)
+                             table, rtol=rtol,
+                             missed=[r.theta_deg for r in results
+                                     if r.status == Status.TOLERANCE_NOT_MET])
     jammed = [r.theta_deg for r in results if math.isinf(r.hstop)]
     settings = method_settings(method, rtol=rtol, N=N, t_end=t_end)
     settings.update(
@@ -227,15 +260,24 @@ def _assemble(results, params, method, rtol, N, t_end, table, phi, compute_s,
     }
     # Wall time from the start of the study to the start of writing.
     wall = time.perf_counter() - started
+    missed = any(r.status == Status.TOLERANCE_NOT_MET for r in results)
     doc = add_figures(sidecar("hstop", params, method=method, settings=settings,
+                              status=Status.TOLERANCE_NOT_MET if missed else Status.OK,
                               wall_time_s=wall, results=results_json), text)
     return HstopStudy(method, params, phi, results, table, rows, doc, text,
-                      _summary(results, phi, jammed, compute_s, params))
+                      _summary(results, phi, jammed, compute_s, params, rtol), rtol)
 
 
-def _summary(results, phi, jammed, seconds, params) -> tuple:
+def _named_angles(thetas) -> str:
+    """The angles, listed up to :data:`MAX_NAMED` of them, else their count and range."""
+    if len(thetas) <= MAX_NAMED:
+        return ", ".join(f"{t:g}°" for t in thetas)
+    return f"{len(thetas)} angles, {min(thetas):g}° … {max(thetas):g}°"
+
+
+def _summary(results, phi, jammed, seconds, params, rtol) -> tuple:
     """The lines ``stzgran hstop`` prints: Φ, the jammed angles, each value (or a range
-    for a long sweep) and the compute time."""
+    for a long sweep; an angle that missed rtol marked) and the compute time."""
     lines = [f"Coulomb angle Φ = {phi:.6f}° (γ = {params.gamma:g}, μ = {params.mu:g}); "
              f"H_stop in the length unit of ℓ = {params.ell:g} (bead diameters by default)"]
     if jammed:
@@ -247,6 +289,8 @@ def _summary(results, phi, jammed, seconds, params) -> tuple:
     if len(results) <= MAX_LISTED:
         lines += [f"θ = {r.theta_deg:8.4f}°  H_stop = {r.hstop:.10g}  "
                   f"(±{r.rel_error_estimate:.1e} rel., {r.evaluations} evaluations)"
+                  + (f"  {r.status}: estimate > rtol {rtol:g}"
+                     if r.status == Status.TOLERANCE_NOT_MET else "")
                   for r in finite]
     elif finite:
         lines.append(f"{len(finite)} finite values, H_stop from {finite[-1].hstop:.6g} "

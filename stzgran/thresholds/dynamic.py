@@ -4,7 +4,8 @@ A height is judged flowing or jammed by integrating the full dynamics from a per
 state over a finite horizon (:func:`dynamic_verdict`); :func:`dynamic_threshold` bisects on
 that verdict. A finite horizon leaves a band of undecided heights around H_stop, which the
 result reports as its bracket (status ``horizon-limited`` when the band is wider than the
-requested tolerance).
+requested tolerance; ``tolerance-not-met`` when there is no band but the bisection, which
+stops at :data:`DYNAMIC_MIN_RTOL`, left a bracket coarser than asked).
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ import numpy as np
 
 from stzgran.discretisation.mesh import H_OVER_ELL_RANGE
 from stzgran.errors import InputError
-from stzgran.thresholds.result import HstopResult
+from stzgran.thresholds.result import HstopResult, tolerance_message
 from stzgran.parameters import STZParameters
 from stzgran.model.stz import check_angle, linear_gain
 from stzgran.status import Status, Verdict
@@ -244,7 +245,9 @@ def dynamic_hstop(theta: float, params: STZParameters, *, rtol: float, N: int,
         Inclination (degrees).
     params : STZParameters
     rtol : float
-        Relative precision of the band's edges (at least :data:`DYNAMIC_MIN_RTOL`).
+        Relative precision of the band's edges (at least :data:`DYNAMIC_MIN_RTOL`); a
+        bracket with no undecided height whose estimate exceeds it has status
+        ``tolerance-not-met``.
     N : int
         Intervals of the graded mesh of the integration.
     start : float
@@ -264,6 +267,14 @@ def dynamic_hstop(theta: float, params: STZParameters, *, rtol: float, N: int,
     row = found.as_hstop_row(horizon)
     if found.status == Status.JAMS_AT_ANY_HEIGHT:
         row.update(hstop=math.inf)
+    elif found.status == Status.CONVERGED and row["rel_error_estimate"] > rtol:
+        # A bracket with no undecided height, bisected only to DYNAMIC_MIN_RTOL: finished,
+        # but coarser than asked (a horizon-limited band keeps its own status).
+        row.update(status=Status.TOLERANCE_NOT_MET,
+                   message=tolerance_message(row["rel_error_estimate"], rtol,
+                                             row["rel_error_estimate"], ())
+                   + f" (the bisection stops at gaps of {DYNAMIC_MIN_RTOL:g}); "
+                   + row["message"])
     elif found.status in (Status.CONVERGED, Status.HORIZON_LIMITED):
         row.update(status=Status(found.status))
     else:

@@ -19,7 +19,7 @@ from typing import Callable
 
 import numpy as np
 
-from stzgran.thresholds.result import HstopResult, from_root
+from stzgran.thresholds.result import ErrorPart, HstopResult, from_root
 from stzgran.model.stz import hstop_exact, kernel_principal_eigenvalue, linear_gain
 from stzgran.parameters import STZParameters
 from stzgran.solvers import roots
@@ -59,6 +59,11 @@ def rounding_error(theta: float, params: STZParameters) -> float:
     return float(CLOSED_FORM_ULPS * eps + (2 * eps + 2 * angle) * gain / (gain - 1.0))
 
 
+def rounding_part(theta: float, params: STZParameters) -> ErrorPart:
+    """:func:`rounding_error` as a term of a root's error estimate (no N lowers it)."""
+    return ErrorPart("rounding of A(θ)", rounding_error(theta, params))
+
+
 def closed_form_hstop(theta: float, params: STZParameters, **_settings) -> HstopResult:
     """The ``exact`` method at one angle above Φ: the closed form, bracketed by its
     rounding error (the sweep's other settings do not apply and are ignored)."""
@@ -87,12 +92,14 @@ def bisection_hstop(theta: float, params: STZParameters, *, excess: float, rtol:
     excess : float
         A − 1 > 0 at this angle.
     rtol : float
-        Relative width of the root finder's final bracket.
+        Tolerance on the estimated relative error: the root finder shrinks its bracket
+        to it, and a result whose estimate (bracket plus rounding) exceeds it has status
+        ``tolerance-not-met``.
     start : float
         Starting height of the bracket search (unit of ℓ).
     root_method : {"itp", "bisect"}
     """
     root = roots.find_threshold(exact_predicate(excess + 1.0, params.ell), start, rtol,
                                 method=root_method)
-    return from_root(theta, "exact-bisection", root,
-                     extra_error=rounding_error(theta, params))
+    return from_root(theta, "exact-bisection", root, rtol=rtol,
+                     parts=(rounding_part(theta, params),))

@@ -35,8 +35,8 @@ from scipy.linalg import lapack
 from stzgran.errors import SolverError
 from stzgran.discretisation.kernel import mass_matrix, tridiagonal_product
 from stzgran.discretisation.mesh import MIN_INTERVALS, Mesh, uniform_mesh
-from stzgran.thresholds.exact import rounding_error
-from stzgran.thresholds.result import HstopResult, from_root
+from stzgran.thresholds.exact import rounding_part
+from stzgran.thresholds.result import RICHARDSON_PART, ErrorPart, HstopResult, from_root
 from stzgran.parameters import STZParameters
 from stzgran.solvers import roots
 from stzgran.thresholds.registry import method
@@ -295,7 +295,9 @@ def linear_hstop(theta: float, params: STZParameters, *, excess: float, rtol: fl
     excess : float
         A − 1 > 0 at this angle.
     rtol : float
-        Relative width of the root finder's final bracket.
+        Tolerance on the estimated relative error: the root finder shrinks its bracket
+        to it, and a result whose whole estimate (bracket, discretisation, rounding)
+        exceeds it has status ``tolerance-not-met``.
     N : int
         Intervals of the uniform mesh (Richardson also uses 2N, the estimate N/2).
     start : float
@@ -310,6 +312,8 @@ def linear_hstop(theta: float, params: STZParameters, *, excess: float, rtol: fl
     """
     predicate = LinearPredicate(excess, params.ell, N)
     root = roots.find_threshold(predicate, start, rtol, method=root_method)
-    extra = (discretisation_error(root.root, params.ell, N)
-             + rounding_error(theta, params)) if root.ok else 0.0
-    return from_root(theta, "linear", root, extra_error=extra, widen=True)
+    parts = ((ErrorPart(RICHARDSON_PART, discretisation_error(root.root, params.ell, N),
+                        falls_with_N=True),
+              rounding_part(theta, params))
+             if root.ok else ())
+    return from_root(theta, "linear", root, rtol=rtol, parts=parts, widen=True)

@@ -19,10 +19,12 @@ What this module adds for the root finder:
   b_R(H) = (4 b_2N(H) − b_N(H))/3, whose root is the extrapolated threshold;
 * an error estimate: the Richardson table at the root plus the predicate's rounding
   noise, measured by probing b_R around the root (:meth:`NonlinearPredicate.probe`,
-  :meth:`NonlinearPredicate.discretisation_error`). The noise grows like N² and ℓ/H
-  (the kernel rows hold entries ℓ²/h, and the surface cells of a thin layer are
-  h ~ H/N²), so on steep slopes it dominates: 7e-8 of H at 89.8° with the paper's
-  parameters at N = 500;
+  :meth:`NonlinearPredicate.error_parts`). The noise grew like N² and ℓ/H while the
+  steady solver summed its kernel residual in a form that cancelled (7e-8 of H at 89.8°,
+  paper parameters, N = 500); with the residual summed as differences it is 6.9e-13 of
+  H at 89.7° and 9.2e-13 at 24°, so the Richardson table dominates at every angle (at
+  N = 500 it exceeds the default rtol 1e-8 from ~35° up, 1.2e-8 at 88°, while the
+  actual error stays ≤ 1.5e-9; N = 1000 gives ≤ 1.5e-9);
 * failures: a Newton failure makes the predicate NaN, so the root finder stops with
   status ``predicate-failed`` and the solver's message; no number is made up.
 """
@@ -39,9 +41,9 @@ from stzgran.discretisation.mesh import MIN_INTERVALS
 from stzgran.solvers.steady import MAX_NEWTON_ITER, NEWTON_TOL, steady_amplitude
 from stzgran.parameters import STZParameters
 from stzgran.model.stz import linear_gain
-from stzgran.thresholds.exact import rounding_error
+from stzgran.thresholds.exact import rounding_part
 from stzgran.thresholds.linear import DEFAULT_INTERVALS, linear_hstop
-from stzgran.thresholds.result import HstopResult, from_root
+from stzgran.thresholds.result import RICHARDSON_PART, ErrorPart, HstopResult, from_root
 from stzgran.solvers import roots
 from stzgran.status import Status
 from stzgran.thresholds.registry import method
@@ -61,6 +63,9 @@ PROBE_HALF_WIDTH = 2e-6
 #: the smooth root is |noise| / slope; 6 σ̂ ≥ 3 σ even when σ̂ is at its 1 % low quantile.
 #: Measured over 200 heights at 89.8°: max |noise| = 2.8 σ.
 NOISE_SIGMAS = 6.0
+#: Name of the noise part of the error estimate (:meth:`NonlinearPredicate.error_parts`),
+#: as a tolerance-not-met message states it.
+NOISE_PART = f"rounding noise of b ({NOISE_SIGMAS:g} sigma)"
 #: Newton tolerance asked of the profile solver first (its default is NEWTON_TOL = 1e-10).
 #: Near the root b is small, and the residual-level noise of b decides how far
 #: interpolation can go: at 1e-10 the root finder needed up to 21 evaluations per angle
@@ -191,8 +196,9 @@ class NonlinearPredicate:
         b_R is evaluated at :data:`PROBE_POINTS` heights spread evenly over
         H (1 ± :data:`PROBE_HALF_WIDTH`) and a straight line is fitted by least squares.
         Over that range the curvature of the smooth b_R moves a point by ≲ 1e-11 H, so
-        the residuals are the predicate's rounding noise (measured: it grows like N²
-        and like ℓ/H, from 1e-12 H at 24° to 7e-8 H at 89.8°, paper parameters, N = 500).
+        the residuals are the predicate's rounding noise (measured, paper parameters,
+        N = 500: 9.2e-13 H at 24°, 6.9e-13 H at 89.7°; 7e-8 H at 89.8° before the steady
+        solver summed its kernel residual as differences).
 
         Returns
         -------
@@ -212,17 +218,20 @@ class NonlinearPredicate:
         slope = coeffs[0] / H
         return float(slope), sigma / abs(coeffs[0]) if coeffs[0] != 0 else math.inf
 
-    def discretisation_error(self, H: float, slope: float, noise: float = 0.0) -> float:
-        """Relative error estimate of the extrapolated root H, beyond the root bracket.
+    def error_parts(self, H: float, slope: float, noise: float) -> tuple:
+        """The relative error estimate of the extrapolated root H beyond the root
+        bracket, in its two parts.
 
-        Two parts. (i) The h⁴ remainder, from the Richardson table at the root: the
+        (i) The h⁴ remainder, from the Richardson table at the root: the
         extrapolations from (N/2, N) and (N, 2N) differ by δb, and δb/(|b_R'| H) bounds
-        the finer one's remainder (the coarser pair's is ~16 times larger). (ii) The
-        rounding noise of b_R, ``noise`` (from :meth:`probe`) times
+        the finer one's remainder (the coarser pair's is ~16 times larger); it falls as
+        N grows. (ii) The rounding noise of b_R, ``noise`` (from :meth:`probe`) times
         :data:`NOISE_SIGMAS`: the root finder stops where the *computed* b_R changes
-        sign, which is off the smooth root by the noise at that point over the slope.
-        Part (ii) is what made the old constant floor of 1e-8 miss at steep slopes
-        (measured noise 7e-8 at 89.8°, paper parameters).
+        sign, which is off the smooth root by the noise at that point over the slope;
+        it is rounding, which a finer mesh does not lower (it grew like N² before the
+        steady solver summed its kernel residual as differences). Part (ii) is what
+        made the old constant floor of 1e-8 miss at steep slopes (measured noise 7e-8
+        at 89.8°, paper parameters).
 
         Parameters
         ----------
@@ -235,11 +244,13 @@ class NonlinearPredicate:
 
         Returns
         -------
-        float
-            The estimate, or NaN if a solve fails.
+        (ErrorPart, ErrorPart)
+            The Richardson table's part and the noise part (values NaN if a solve
+            fails, or without Richardson extrapolation).
         """
         if not self.richardson:
-            return math.nan
+            return (ErrorPart(RICHARDSON_PART, math.nan, falls_with_N=True),
+                    ErrorPart(NOISE_PART, math.nan))
         coarse_n = max(MIN_INTERVALS, self.N // 2)
         r2 = (self.N / coarse_n) ** 2
         b_c = _MeshSolver(self.theta, self.params, coarse_n, self._coarse.max_iter).b(H)
@@ -247,7 +258,9 @@ class NonlinearPredicate:
         b_2n = self._fine.b(H)
         r_coarse = (r2 * b_n - b_c) / (r2 - 1.0)
         r_fine = (4.0 * b_2n - b_n) / 3.0
-        return abs(r_coarse - r_fine) / (abs(slope) * H) + NOISE_SIGMAS * noise
+        return (ErrorPart(RICHARDSON_PART, abs(r_coarse - r_fine) / (abs(slope) * H),
+                          falls_with_N=True),
+                ErrorPart(NOISE_PART, NOISE_SIGMAS * noise))
 
 
 def nonlinear_hstop(theta: float, params: STZParameters, *, excess: float, rtol: float,
@@ -263,7 +276,9 @@ def nonlinear_hstop(theta: float, params: STZParameters, *, excess: float, rtol:
     excess : float
         A − 1 > 0 at this angle (for the linear seed).
     rtol : float
-        Relative width of the root finder's final bracket.
+        Tolerance on the estimated relative error: the root finder shrinks its bracket
+        to it, and a result whose whole estimate (bracket, Richardson table, noise,
+        rounding) exceeds it has status ``tolerance-not-met``.
     N : int
         Intervals of the coarse composite mesh (the predicate also solves on 2N).
     start : float
@@ -287,20 +302,19 @@ def nonlinear_hstop(theta: float, params: STZParameters, *, excess: float, rtol:
                                 factor=NONLINEAR_BRACKET_FACTOR)
     if not root.ok:
         failure = predicate.last_failure
-        res = from_root(theta, "nonlinear", root)
+        res = from_root(theta, "nonlinear", root, rtol=rtol)
         return replace(res, message=res.message + (f"; {failure}" if failure else ""))
     # The slope and noise come from probes around the root, not from the secant over the
     # final bracket: that bracket can be narrower than the predicate's rounding noise
     # (steep slopes), and a secant through two noisy values is then meaningless.
     slope, noise = predicate.probe(root.root)
-    extra = (predicate.discretisation_error(root.root, slope, noise)
-             + rounding_error(theta, params)
-             if math.isfinite(slope) and math.isfinite(noise) else math.nan)
-    if not math.isfinite(extra):
+    parts = ((*predicate.error_parts(root.root, slope, noise), rounding_part(theta, params))
+             if math.isfinite(slope) and math.isfinite(noise) else ())
+    if not (parts and all(math.isfinite(p.value) for p in parts)):
         return HstopResult(theta, math.nan, Status.PREDICATE_FAILED, "nonlinear", root.lo,
                            root.hi, math.nan, root.evaluations, root.iterations,
                            f"error estimate failed: {predicate.last_failure}")
-    res = from_root(theta, "nonlinear", root, extra_error=extra, widen=True)
+    res = from_root(theta, "nonlinear", root, rtol=rtol, parts=parts, widen=True)
     return replace(res, evaluations=res.evaluations + PROBE_POINTS,
                    message=res.message
                    + f"; bracket searched from the linear threshold {seed.hstop:.8g}"

@@ -16,7 +16,8 @@ def method_settings(method: str, *, rtol: float, N: int | None = None,
     method : str
         A method name of :mod:`stzgran.thresholds.registry` computed by the sweep.
     rtol : float
-        Relative tolerance of the root finder.
+        Tolerance on each angle's estimated relative error (the root finder's bracket
+        is shrunk to it first).
     N : int, optional
         Mesh intervals (linear, nonlinear, dynamic).
     t_end : float, optional

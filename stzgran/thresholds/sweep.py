@@ -131,7 +131,10 @@ def hstop_at(theta_deg: float, params: STZParameters, method: str = DEFAULT_METH
         One of :data:`METHODS` ("exact", "exact-bisection", "linear", "nonlinear",
         "dynamic").
     rtol : float
-        Relative width of the root finder's final bracket, in (0, 0.1).
+        Tolerance on the estimated relative error ``rel_error_estimate``, in (0, 0.1):
+        the root finder shrinks its bracket to it, and a result whose whole estimate
+        (bracket, discretisation, rounding) exceeds it has status ``tolerance-not-met``
+        (its numbers kept; ``ok`` stays True).
     N : int, optional
         Intervals of the linear method's uniform mesh or of the nonlinear method's
         composite mesh (both also use 2N); default :func:`default_intervals`.
@@ -183,7 +186,8 @@ def hstop_sweep(thetas, params: STZParameters, method: str = DEFAULT_METHOD,
     Returns
     -------
     list of HstopResult
-        One per angle; check ``result.ok`` (a failed angle has ``hstop = nan``).
+        One per angle; check ``result.ok`` (a failed angle has ``hstop = nan``) and
+        ``result.status`` (``tolerance-not-met`` where the estimate exceeds rtol).
     """
     thetas = np.atleast_1d(np.asarray(thetas, dtype=float)).ravel()
     if thetas.size > MAX_ANGLES:

@@ -24,10 +24,11 @@ from stzgran.studies.bench.cases import Case
 from stzgran.studies.bench.reference import gain
 
 #: Statuses whose H_stop is charted and compared: a met tolerance, the closed form, the
-#: baseline's finished (if forced, so biased) bisection, the dynamic method's bracket
-#: limited by its horizon.
+#: baseline's finished (if forced, so biased) bisection, a finished root whose estimate
+#: exceeds the rtol asked (the tight ends of the ladders: its value and estimate are what
+#: the accuracy chart measures), the dynamic method's bracket limited by its horizon.
 USABLE_STATUSES = frozenset({Status.CONVERGED, Status.CLOSED_FORM, FORCED,
-                             Status.HORIZON_LIMITED})
+                             Status.TOLERANCE_NOT_MET, Status.HORIZON_LIMITED})
 #: The dynamic method's statuses that give an estimate (its bracket's midpoint).
 _DYNAMIC_ESTIMATED = frozenset({Status.CONVERGED, Status.HORIZON_LIMITED})
 
