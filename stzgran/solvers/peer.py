@@ -107,12 +107,17 @@ def peer_profile(theta_deg, H, params: STZParameters, tol, nodes=PEER_START_NODE
     Y0 = np.vstack((omega, domega_dy, u)) / scale
     from scipy.integrate import solve_bvp
 
-    sol = solve_bvp(fun, bc, t, Y0, fun_jac=jac, bc_jac=bc_jac, tol=tol,
-                    max_nodes=PEER_MAX_NODES, bc_tol=tol)
-    omega0 = scale * float(sol.y[0, -1])
-    rate0, _ = _rate(np.array([omega0]), g_of(np.array([1.0])), s, c, gamma)
-    rate0 = float(rate0[0])
-    return {"u_surface": scale * float(sol.y[2, 0]),
-            "T_base": (H * sin_t * rate0 / params.alpha) ** (2.0 / 3.0),
-            "Delta_base": rate0 / (gamma * omega0), "nodes": int(sol.x.size),
+    # Far trial iterates overflow the rate's cubic (e.g. ℓ = 2⁻⁷, where ω/ℓ² is huge):
+    # solve_bvp then reports its failure in its status, which the caller reads, so
+    # numpy's warnings would only be noise on the command's output.
+    with np.errstate(all="ignore"):
+        sol = solve_bvp(fun, bc, t, Y0, fun_jac=jac, bc_jac=bc_jac, tol=tol,
+                        max_nodes=PEER_MAX_NODES, bc_tol=tol)
+        omega0 = scale * float(sol.y[0, -1])
+        rate0, _ = _rate(np.array([omega0]), g_of(np.array([1.0])), s, c, gamma)
+        rate0 = float(rate0[0])
+        T_base = (H * sin_t * rate0 / params.alpha) ** (2.0 / 3.0)
+        Delta_base = rate0 / (gamma * omega0)
+    return {"u_surface": scale * float(sol.y[2, 0]), "T_base": T_base,
+            "Delta_base": Delta_base, "nodes": int(sol.x.size),
             "status": int(sol.status), "message": sol.message}
