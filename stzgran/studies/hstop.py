@@ -235,11 +235,10 @@ def _assemble(results, params, method, rtol, N, t_end, table, phi, compute_s,
     from stzgran.plotting.hstop import hstop_figure_text
 
     rows = tuple({k: r.to_dict()[k] for k in HSTOP_COLUMNS} for r in results)
+    missed = [r.theta_deg for r in results if r.status == Status.TOLERANCE_NOT_MET]
     text = hstop_figure_text([r.theta_deg for r in results], [r.hstop for r in results],
                              [r.rel_error_estimate for r in results], phi, params, method,
-                             table, rtol=rtol,
-                             missed=[r.theta_deg for r in results
-                                     if r.status == Status.TOLERANCE_NOT_MET])
+                             table, rtol=rtol, missed=missed)
     jammed = [r.theta_deg for r in results if math.isinf(r.hstop)]
     settings = method_settings(method, rtol=rtol, N=N, t_end=t_end)
     settings.update(
@@ -260,7 +259,6 @@ def _assemble(results, params, method, rtol, N, t_end, table, phi, compute_s,
     }
     # Wall time from the start of the study to the start of writing.
     wall = time.perf_counter() - started
-    missed = any(r.status == Status.TOLERANCE_NOT_MET for r in results)
     doc = add_figures(sidecar("hstop", params, method=method, settings=settings,
                               status=Status.TOLERANCE_NOT_MET if missed else Status.OK,
                               wall_time_s=wall, results=results_json), text)

@@ -54,8 +54,8 @@ def test_collocation_converges_geometrically_against_the_reference():
     for n in (16, 24, 32, 48):
         level = solve_level(24.0, H, P, element_layout(H, decay, n), start)
         assert level.ok, level.status
-        fields = spectral_control._on_output_mesh(
-            level, spectral_control._fields(level, 24.0, P), H, P)
+        fields = spectral_control._named(*spectral_control._on_output_mesh(
+            level, spectral_control._fields(level, 24.0, P), H, P))
         errors.append(float(np.max(np.abs(spectral_control._scalars(fields) / ref - 1))))
         start = level
     # Measured: 3.9e-5, 6.5e-8, 1.2e-9, 6.9e-13.

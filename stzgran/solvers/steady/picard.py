@@ -14,14 +14,16 @@ import numpy as np
 from stzgran.discretisation.mesh import Mesh
 from stzgran.errors import InputError
 from stzgran.model.stz import (
-    bagnold_coefficient, check_angle, check_rates, hstop_exact, shear_stress, stress_ratio,
+    bagnold_coefficient, check_angle, check_rates, hstop_exact, shear_stress,
+    stress_ratio,
 )
+from stzgran.model.steady import rate_coefficient, steady_temperature
 from stzgran.parameters import STZParameters
 from stzgran.solvers.steady.inputs import DEFAULT_N, _check_height, _resolve_mesh
 from stzgran.solvers.steady.profile import _trapezoid_cumulative
 from stzgran.solvers.steady.results import SteadyProfile
 from stzgran.solvers.steady.starts import _positive_cubic_root
-from stzgran.solvers.steady.system import _rate_coefficient, _system_for
+from stzgran.solvers.steady.system import _system_for
 from stzgran.status import Status
 
 #: Fixed-point iteration cap of the Picard baseline.
@@ -59,7 +61,7 @@ def picard_start_amplitude(theta_deg: float, H: float, params: STZParameters) ->
     float
         The start's max strain rate (time⁻¹).
     """
-    g0 = float(_rate_coefficient(shear_stress(0.0, H, theta_deg), params))
+    g0 = float(rate_coefficient(shear_stress(0.0, H, theta_deg), params))
     return (g0 * _start_coefficient(theta_deg, params)) ** 1.5
 
 
@@ -128,7 +130,7 @@ def solve_picard(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
             status = Status.CONVERGED
             break
     Delta = rate / (params.gamma * omega)
-    T = np.cbrt(sigma * rate / params.alpha) ** 2
+    T = steady_temperature(sigma, rate, params)
     u = _trapezoid_cumulative(mesh.y, 2.0 * rate)
     message = {
         Status.CONVERGED: f"Picard converged in {it} sweeps (relative change {change:.2g})",

@@ -16,6 +16,7 @@ import numpy as np
 from stzgran.discretisation.mesh import Mesh, check_grid_size, uniform_mesh
 from stzgran.errors import InputError
 from stzgran.model.stz import check_rates, hstop_exact, local_profile, shear_stress
+from stzgran.model.steady import steady_temperature
 from stzgran.parameters import STZParameters
 from stzgran.solvers.steady.amplitude import steady_amplitude
 from stzgran.solvers.steady.inputs import DEFAULT_MESH, DEFAULT_N, _check_height, _resolve_mesh
@@ -61,7 +62,7 @@ def _profile_from_amplitude(amp: AmplitudeResult, params: STZParameters, hstop,
     rate = a * amp.phi
     omega = a * amp.psi
     Delta = amp.phi / (params.gamma * amp.psi)
-    T = np.cbrt(sigma * rate / params.alpha) ** 2
+    T = steady_temperature(sigma, rate, params)
     u = _trapezoid_cumulative(y, 2.0 * rate)
     base = dict(status=Status.CONVERGED, iterations=amp.iterations, residual=amp.residual,
                 message=amp.message, b=amp.b)

@@ -44,6 +44,7 @@ import numpy as np
 
 from stzgran.discretisation import chebyshev
 from stzgran.model.stz import check_rates, shear_stress, stress_ratio
+from stzgran.model.steady import rate_coefficient
 from stzgran.parameters import STZParameters
 from stzgran.solvers.line_search import backtrack
 from stzgran.solvers.steady.spectral_linear import BorderedSolver
@@ -79,6 +80,12 @@ _TO_BOUNDARY = 0.9
 _MERIT_FLOOR = 1e-26
 
 
+def _point_offsets(elements) -> np.ndarray:
+    """Index of each element's first point in the stacked points (an interface twice),
+    and their total: shape (len(elements) + 1,)."""
+    return np.concatenate(([0], np.cumsum([e.n + 1 for e in elements])))
+
+
 @dataclass(frozen=True)
 class SpectralLevel:
     """The collocation solution on one set of elements.
@@ -91,6 +98,8 @@ class SpectralLevel:
         Heights of the points, element by element (an interface appears twice).
     depth : ndarray, shape of y
         H − y at the points, without the rounding of y near the surface.
+    slope : ndarray, shape of y
+        dy/dξ at the points, each element's own map.
     b : float
         Amplitude b = (u(H)/(2H))^{2/3}.
     psi, chi, w : ndarray, shape of y
@@ -101,13 +110,12 @@ class SpectralLevel:
         Relative max-norm of the last Newton step.
     residual : float
         Max-norm of the scaled residual at the returned point.
-    slope : ndarray, shape of y
-        dy/dξ at the points, each element's own map.
     """
 
     elements: tuple
     y: np.ndarray
     depth: np.ndarray
+    slope: np.ndarray
     b: float
     psi: np.ndarray
     chi: np.ndarray
@@ -116,7 +124,6 @@ class SpectralLevel:
     iterations: int
     step: float
     residual: float = math.nan
-    slope: np.ndarray | None = None
 
     @property
     def ok(self) -> bool:
@@ -129,7 +136,7 @@ class SpectralLevel:
 
     @cached_property
     def _offsets(self):
-        return np.concatenate(([0], np.cumsum([e.n + 1 for e in self.elements])))
+        return _point_offsets(self.elements)
 
     def blocks(self, values):
         """``values`` (shape of y) split element by element (views)."""
@@ -178,15 +185,14 @@ class _CollocationSystem:
         self.zeta = float(stress_ratio(theta_deg))
         self.sh, self.ch = math.sinh(mz), math.cosh(mz)
         self.gamma = float(params.gamma)
-        sizes = [e.n + 1 for e in self.elements]
-        self.offsets = np.concatenate(([0], np.cumsum(sizes)))
+        self.offsets = _point_offsets(self.elements)
         self.m = m = int(self.offsets[-1])
         xi = [chebyshev.points(e.n) for e in self.elements]
         y, depth, slope = zip(*(e.geometry(x) for e, x in zip(self.elements, xi)))
         self.y, self.depth, self.y_xi = (np.concatenate(v) for v in (y, depth, slope))
         # The stress at depth d is the base stress of a layer of height d (no H − y).
         sigma = shear_stress(0.0, self.depth, theta_deg)
-        self.g = params.E0 * np.cbrt(np.maximum(sigma, 0.0) / params.alpha)
+        self.g = rate_coefficient(sigma, params)
         self.free = self.g > 0.0
         self.g_safe = np.where(self.free, self.g, 1.0)
         # E1 over s: (b/(g s)) w² + (c/(γ s)) w³/ψ − 1 (zero coefficient where σ = 0).
@@ -205,7 +211,7 @@ class _CollocationSystem:
         self._phi_row = np.where(self.interior, self.y_xi * self.zeta / ell ** 2 * self.kB,
                                  0.0)
         static = self._static_reduced_matrix()
-        self._linear = static[:2 * m, :2 * m].copy()
+        self._linear = static[:2 * m, :2 * m]       # a view: nothing writes the static matrix
         self.solver = BorderedSolver(static, [e.n for e in self.elements])
 
     def split(self, x):
@@ -384,5 +390,5 @@ def solve_level(theta_deg, H, params: STZParameters, elements, start,
                                            step_tol)
         residual = float(np.max(np.abs(F)))
     psi, chi, w, b = system.split(x)
-    return SpectralLevel(system.elements, system.y, system.depth, float(b), psi.copy(),
-                         chi.copy(), w.copy(), status, its, step, residual, system.y_xi)
+    return SpectralLevel(system.elements, system.y, system.depth, system.y_xi, float(b),
+                         psi.copy(), chi.copy(), w.copy(), status, its, step, residual)

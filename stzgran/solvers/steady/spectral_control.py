@@ -30,6 +30,7 @@ from stzgran.discretisation import chebyshev
 from stzgran.discretisation.elements import element_layout
 from stzgran.discretisation.mesh import composite_mesh
 from stzgran.model.stz import gain_defect, shear_stress
+from stzgran.model.steady import steady_temperature
 from stzgran.parameters import STZParameters
 from stzgran.solvers.steady.extrapolation import CONTROLLED, FIELDS
 from stzgran.solvers.steady.local_model import decay_length
@@ -114,7 +115,7 @@ def _fields(level: SpectralLevel, theta_deg, params) -> np.ndarray:
     # The stress at depth d is the base stress of a layer of height d (no H − y).
     sigma = shear_stress(0.0, level.depth, theta_deg)
     columns = {"Delta": phi / (params.gamma * level.psi),
-               "T": np.cbrt(sigma * rate / params.alpha) ** 2, "strain_rate": rate,
+               "T": steady_temperature(sigma, rate, params), "strain_rate": rate,
                "omega": a * level.psi, "u": _cumulative_u(level, rate)}
     return np.column_stack([columns[name] for name in FIELDS])
 
@@ -123,21 +124,14 @@ def _scalars(fields) -> np.ndarray:
     return np.array([fields["u"][-1], fields["T"][0], fields["Delta"][0]])
 
 
-def _on_output_mesh(level: SpectralLevel, fields: np.ndarray, H, params) -> dict:
-    """The fields (columns in the order of FIELDS) on the composite mesh of
-    OUTPUT_INTERVALS intervals, by the level's own (spectral) interpolation: a grid on
-    which a user's trapezoid rule or plot is as good as on the finite-difference
-    solver's nodes (the Chebyshev points crowd the surface and leave ~20 % of them in the
-    lower half of a layer). Base and surface are points of both, so u(H), T(0) and Δ(0)
-    are the collocation's own values."""
-    y, values = _output_values(level, fields, H, params)
-    return _named(y, values)
-
-
-def _output_values(level: SpectralLevel, columns: np.ndarray, H, params):
-    """(y, values): the output mesh's heights and the level's interpolant of each column
-    of ``columns`` (shape (len(level.y), k)) there, shape (len(y), k), with the base's
-    and the surface's nodal values exactly."""
+def _on_output_mesh(level: SpectralLevel, columns: np.ndarray, H, params):
+    """(y, values): the composite mesh of OUTPUT_INTERVALS intervals, and the level's own
+    (spectral) interpolant of each column of ``columns`` (shape (len(level.y), k)) there,
+    shape (len(y), k). On that grid a user's trapezoid rule or plot is as good as on the
+    finite-difference solver's nodes (the Chebyshev points crowd the surface and leave
+    ~20 % of them in the lower half of a layer). Base and surface are points of both, and
+    their nodal values are kept exactly, so u(H), T(0) and Δ(0) are the collocation's own.
+    """
     y = _output_heights(float(H), float(params.ell))
     values = level.evaluate(columns, y)
     values[0], values[-1] = columns[0], columns[-1]
@@ -145,6 +139,7 @@ def _output_values(level: SpectralLevel, columns: np.ndarray, H, params):
 
 
 def _named(y, values) -> dict:
+    """{"y": heights, field: column} for values whose columns are in the order of FIELDS."""
     out = {"y": y.copy()}
     for k, name in enumerate(FIELDS):
         out[name] = values[:, k]
@@ -240,7 +235,7 @@ def spectral_profile(theta_deg, H, params: STZParameters, rtol, control, floor, 
             # fields resampled to this level's points (the same elements at a higher
             # degree, so its interpolant is unchanged) beside this level's own.
             prev_here = prev_level.evaluate_at(prev_nodal, [e.n for e in level.elements])
-            y, values = _output_values(level, np.hstack((nodal, prev_here)), H, params)
+            y, values = _on_output_mesh(level, np.hstack((nodal, prev_here)), H, params)
             k = len(FIELDS)
             fields, prev_fields = _named(y, values[:, :k]), _named(y, values[:, k:])
             diff = _differences(prev_fields, fields)

@@ -65,7 +65,7 @@ class BorderedSolver:
 
     def __init__(self, static: np.ndarray, degrees):
         self.static = static
-        self.size = n = static.shape[0] - 1
+        n = static.shape[0] - 1
         self.m = m = n // 2
         self.banded = len(degrees) >= BANDED_MIN_ELEMENTS
         #: Bordered solves that cancelled (then this and every later step is dense).
@@ -108,8 +108,7 @@ class BorderedSolver:
         m = self.m
         if self.banded:
             return self._banded(self._band.copy(), rhs[:, None])[:, 0]
-        x = _dense_solve(self.static[:2 * m, :2 * m].copy(), rhs)
-        return x
+        return _dense_solve(self.static[:2 * m, :2 * m].copy(), rhs)
 
     def _dense(self, psi_diagonal, b_column, norm_row, corner, rhs):
         m = self.m

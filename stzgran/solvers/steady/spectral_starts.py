@@ -26,6 +26,7 @@ from stzgran.model.stz import (
     bagnold_coefficient, gain_defect, kernel_principal_eigenvalue, linear_gain,
     shear_stress, stress_ratio,
 )
+from stzgran.model.steady import rate_coefficient
 from stzgran.parameters import STZParameters
 from stzgran.solvers.steady.amplitude import steady_amplitude
 from stzgran.solvers.steady.local_model import base_layer_width
@@ -61,7 +62,7 @@ def guess(theta_deg, H, params: STZParameters):
     returning (ψ, χ = dψ/dy, b) at its points (see the module docstring)."""
     zeta = float(stress_ratio(theta_deg))
     if _gain_fraction(theta_deg, H, params) > THRESHOLD_START:
-        g0 = params.E0 * np.cbrt(float(shear_stress(0.0, H, theta_deg)) / params.alpha)
+        g0 = float(rate_coefficient(shear_stress(0.0, H, theta_deg), params))
         b = (2.0 / 3.0) ** (2.0 / 3.0) * g0 * float(bagnold_coefficient(zeta, params))
 
         def local(system):
@@ -95,7 +96,7 @@ def guess_amplitude(theta_deg, H, params: STZParameters):
         return math.inf, 0.0
     k, kappa, mean = _threshold_mode(theta_deg, H, params)
     psi_surface = zeta * kappa * math.cos(0.5 * k * H) / mean
-    g0 = params.E0 * (float(shear_stress(0.0, H, theta_deg)) / params.alpha) ** (1.0 / 3.0)
+    g0 = float(rate_coefficient(shear_stress(0.0, H, theta_deg), params))
     # The perturbation-theory b with φ0 ~ 1 and g ~ its base value: an order of magnitude.
     b = math.sinh(params.mu * zeta) * gain_defect(theta_deg, H, params) * g0
     return b, psi_surface

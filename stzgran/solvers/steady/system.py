@@ -18,6 +18,7 @@ from stzgran.discretisation.mesh import Mesh
 from stzgran.model.stz import (
     check_rates, kernel_principal_eigenvalue, shear_stress, stress_ratio,
 )
+from stzgran.model.steady import rate_coefficient
 from stzgran.parameters import STZParameters
 from stzgran.solvers.line_search import backtrack
 from stzgran.solvers.steady.threshold import discrete_threshold_eigenvalue
@@ -32,11 +33,6 @@ MAX_NEWTON_ITER = 60
 _TO_BOUNDARY = 0.9
 #: Lower and upper bandwidths of the interleaved Jacobian (see _AmplitudeSystem).
 _BAND = (3, 6)
-
-
-def _rate_coefficient(sigma, params: STZParameters):
-    """g = E0 (σ/α)^{1/3}, shape of sigma."""
-    return params.E0 * np.cbrt(np.maximum(sigma, 0.0) / params.alpha)
 
 
 class _AmplitudeSystem:
@@ -281,7 +277,7 @@ def _system_for(theta_deg, mesh: Mesh, params: STZParameters, sigma=None,
         sigma = shear_stress(mesh.y, mesh.H, theta_deg)
     mz = check_rates(theta_deg, params)
     op = KernelOperator(mesh, params.ell)
-    g = _rate_coefficient(sigma, params)
+    g = rate_coefficient(sigma, params)
     c = math.cosh(mz)
     if match_threshold:
         c *= (discrete_threshold_eigenvalue(op, g > 0.0)
