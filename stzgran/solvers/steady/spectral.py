@@ -67,8 +67,9 @@ MAX_STEP_TOL = 1e-3
 #: two) while the term stays ≤ a tenth of rtol.
 NEWTON_SHARE = 0.1
 #: Bound on the error a converged level keeps from Newton, in units of its last step²
-#: (the quadratic-convergence constant measured above is 0.4 … 0.6 from a closed-form
-#: start and up to 3.4 from an interpolated one (24°, H = 5 … 40); 10 gives a margin of 3).
+#: (the quadratic-convergence constant, step over the previous step², measured 0.33 … 0.93
+#: from a closed-form start and 0.76 … 3.1 from an interpolated one at 24°, H = 5 … 40,
+#: benchmarks/spectral_solves.py; 10 gives a margin of 3).
 NEWTON_ERROR_FACTOR = 10.0
 #: Newton stops at this many iterations (quadratic convergence from an interpolated start
 #: needs ≤ 6).

@@ -50,8 +50,9 @@ SINGLE_ELEMENT_FIRST_DEGREE = 24
 #: after eliminating w (its static matrix, kept dense for the residual, 53 MB; the step
 #: is a banded LU of half-bandwidth 2 n_e = 256). Thick layers near the Coulomb angle
 #: need it (measured at rtol 1e-8, paper parameters: 18° and 10³ H_stop reaches 2.7e-11
-#: on nine elements of degree 128, total 1152, in 0.25 s, 0.71 s with dense LU steps;
-#: 18°, 20 H_stop, 0.16 s); the finite-difference levels are the fallback beyond it.
+#: on nine elements of degree 128, total 1152, in 0.16 s, 0.52 s with every step dense;
+#: 18°, 20 H_stop, 0.18 s; benchmarks/spectral_solves.py); the finite-difference levels
+#: are the fallback beyond it.
 MAX_TOTAL_DEGREE = 1280
 #: Safety factor on the last difference. Measured on benchmarks/error_control.py: the
 #: actual error of level k is below d_k in every case (geometric convergence makes it far

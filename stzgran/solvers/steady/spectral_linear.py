@@ -23,9 +23,10 @@ the shape's scaling mode (ψ, φ) → λ(ψ, φ) makes A singular as b → 0, an
 A⁻¹c d_b then nearly cancel. The cancellation is measured on every step; a step that
 lost more than :data:`MAX_CANCELLATION` is solved again densely, and so are the level's
 later steps. Measured over the 204 layers of ``benchmarks/error_control.py`` (rtol 1e-6):
-the ratio ‖A⁻¹c d_b‖/‖d‖ has median 0.7 at 2 H_stop and 0.26 at 5 H_stop, but 1.2e2
-at 1 + 1e-3 H_stop and 1.6e3 at 1 + 1e-5 H_stop; it exceeded 1e3 only at
-H ≤ 1.001 H_stop (65 levels fell back).
+the ratio ‖A⁻¹c d_b‖/‖d‖ has median 0.72 at 2 H_stop and 0.26 at 5 H_stop (max 2.6e2
+and 31), but 1.3e2 at 1 + 1e-3 H_stop, and it reaches 1.6e5 at 1 + 1e-5 H_stop; it
+exceeded 1e3 only at H ≤ 1.001 H_stop, where 65 levels fell back
+(``python benchmarks/spectral_solves.py --cancellation``).
 """
 
 from __future__ import annotations
@@ -37,8 +38,8 @@ from scipy.linalg.lapack import dgbsv as _gbsv, dgesv as _gesv
 
 #: Banded solves start at this many elements. The dense LU costs ~(2m)³/3 and the banded
 #: one ~2m (2 n_e)² · 3, a ratio of ~n_e_count²/18 before LAPACK's call overheads; measured
-#: (one thread): 205 unknowns on six elements, dense 0.71 ms against banded 0.17 ms; on
-#: two elements the two are within 20 %.
+#: (one thread, benchmarks/spectral_solves.py): 205 unknowns on six elements, dense
+#: 0.39 ms against banded 0.14 ms; on three elements dense/banded is 0.95 … 1.23.
 BANDED_MIN_ELEMENTS = 3
 #: Largest ratio ‖A⁻¹c d_b‖ / ‖d_ψχ‖ (max-norms) accepted from the bordered solve: the
 #: step's relative error is then ≲ this times the banded LU's own (~eps cond A), far
