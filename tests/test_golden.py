@@ -6,6 +6,16 @@ exactly) is compared with the values stored in ``tests/golden/outputs.json``. Wa
 dates, the machine description and the command line are left out: they change from run to
 run without any change of behaviour.
 
+Two tiers. On the floating-point platform that recorded the values (the same numpy and
+scipy, CPU model and SIMD features: the file's ``_platform`` entry) the comparison is strict,
+as above. On another platform the last bits of a sum or a BLAS kernel differ, and adaptive
+solvers amplify them: a time step or a bisection step falls the other way (measured between
+two machines: evolve's fields moved by 2e-7 and its log-slopes of ~1e-5 by 1e-4 relative, a
+bench row at rtol 1e-12 took 11 bisection steps instead of 9, a spread at rounding level read
+2.2e-16 instead of 1.1e-16). There the test compares numbers to a relative 1e-3 (absolute
+1e-12), text with its numbers masked, and leaves out step counts. Set
+``STZGRAN_GOLDEN_TIER=cross-platform`` to run that tier anywhere.
+
 To record new golden values after an intended change of output, run
 ``STZGRAN_REGENERATE_GOLDEN=1 pytest tests/test_golden.py`` and say why in the commit.
 """
@@ -16,6 +26,7 @@ import csv
 import json
 import math
 import os
+import platform
 import re
 from pathlib import Path
 
@@ -34,6 +45,17 @@ REPOSITORY_MARK = "<repository>"
 #: rounding (a residual, a surface Δ).
 REL_TOL = 1e-12
 ABS_TOL = 1e-13
+#: The cross-platform tier (see the module docstring): adaptive solvers turn a last-bit
+#: difference into one at their own tolerance (evolve's integrator runs at rtol 1e-6; its
+#: derived log-slopes and Richardson estimates lose 2–3 more digits), and rounding-level
+#: values (≲ 1e-14) carry no digits at all.
+CROSS_PLATFORM_REL_TOL = 1e-3
+CROSS_PLATFORM_ABS_TOL = 1e-12
+#: Counts of solver steps, which a flipped decision changes by one or two.
+CROSS_PLATFORM_COUNTS = re.compile(r"(^|/|\.json|\.csv)(iterations|evaluations|steps|nfev|njev|nlu)"
+                                   r"(/|\[|$)")
+#: A number inside a text (a message, a caption), masked by the cross-platform tier.
+NUMBER_IN_TEXT = re.compile(r"[-+−]?(\d+\.?\d*|\.\d+)([eE][-+−]?\d+)?")
 
 #: Command name → its arguments (each run writes into its own ``--out`` folder).
 RUNS = {
@@ -122,14 +144,50 @@ def _portable(value):
     return value.replace(REPOSITORY, REPOSITORY_MARK) if isinstance(value, str) else value
 
 
-def _same(stored, now) -> bool:
-    if isinstance(stored, float) and isinstance(now, (int, float)) and not isinstance(now, bool):
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _same(stored, now, strict: bool = True) -> bool:
+    """Whether a stored value and the current one agree, in the strict or the cross-platform
+    tier."""
+    rel, abs_ = (REL_TOL, ABS_TOL) if strict else (CROSS_PLATFORM_REL_TOL,
+                                                    CROSS_PLATFORM_ABS_TOL)
+    if _is_number(stored) and _is_number(now):
         if math.isnan(stored) or math.isnan(now):
             return math.isnan(stored) and math.isnan(now)
-        return math.isclose(stored, now, rel_tol=REL_TOL, abs_tol=ABS_TOL)
-    if isinstance(stored, int) and isinstance(now, float) and not isinstance(stored, bool):
-        return math.isclose(stored, now, rel_tol=REL_TOL, abs_tol=ABS_TOL)
+        return math.isclose(stored, now, rel_tol=rel, abs_tol=abs_)
+    if not strict and isinstance(stored, str) and isinstance(now, str):
+        return NUMBER_IN_TEXT.sub("#", stored) == NUMBER_IN_TEXT.sub("#", now)
     return stored == now
+
+
+def platform_fingerprint() -> dict:
+    """What decides the last bits of the outputs: library versions, CPU and SIMD kernels."""
+    import numpy
+    import scipy
+    from numpy._core._multiarray_umath import __cpu_features__
+
+    model = platform.processor()
+    cpuinfo = Path("/proc/cpuinfo")
+    if cpuinfo.exists():
+        names = [line.split(":", 1)[1].strip() for line in
+                 cpuinfo.read_text(errors="replace").splitlines()
+                 if line.startswith("model name")]
+        model = names[0] if names else model
+    return {"numpy": numpy.__version__, "scipy": scipy.__version__,
+            "machine": platform.machine(), "cpu": model,
+            "simd": sorted(k for k, on in __cpu_features__.items() if on),
+            "overrides": {k: os.environ[k] for k in ("OPENBLAS_CORETYPE",
+                                                     "NPY_DISABLE_CPU_FEATURES")
+                          if k in os.environ}}
+
+
+def _strict_tier(golden: dict) -> bool:
+    forced = os.environ.get("STZGRAN_GOLDEN_TIER")
+    if forced:
+        return forced != "cross-platform"
+    return golden.get("_platform") == platform_fingerprint()
 
 
 def _run(name: str, tmp: Path) -> dict:
@@ -158,9 +216,11 @@ def test_command_writes_its_golden_output(name, golden, tmp_path):
         _RECORDED[name] = now
         stored_all = json.loads(GOLDEN.read_text()) if GOLDEN.exists() else {}
         stored_all[name] = now
+        stored_all["_platform"] = platform_fingerprint()
         GOLDEN.write_text(json.dumps(stored_all, indent=1, sort_keys=True, allow_nan=True))
         pytest.skip("golden values recorded")
     stored = golden[name]
+    strict = _strict_tier(golden)
     assert now["exit_code"] == stored["exit_code"]
     assert sorted(now.get("files", {})) == sorted(stored.get("files", {})), "file list changed"
     diffs = []
@@ -172,6 +232,22 @@ def test_command_writes_its_golden_output(name, golden, tmp_path):
         if missing:
             diffs.append(f"{file}: keys differ: {missing[:5]}")
         for key, value in values.items():
-            if key in current and not _same(value, current[key]):
+            if not strict and CROSS_PLATFORM_COUNTS.search(file + key):
+                continue
+            if key in current and not _same(value, current[key], strict):
                 diffs.append(f"{file}{key}: stored {value!r}, now {current[key]!r}")
-    assert not diffs, f"{len(diffs)} differences, first ones:\n" + "\n".join(diffs[:40])
+    tier = "strict" if strict else "cross-platform"
+    assert not diffs, (f"{len(diffs)} differences ({tier} tier), first ones:\n"
+                       + "\n".join(diffs[:40]))
+
+
+def test_cross_platform_tier_masks_only_numbers_and_counts():
+    assert _same("spread 1.1e-16, criterion ≤ 1e-08", "spread 2.2e-16, criterion ≤ 1e-08",
+                 strict=False)
+    assert not _same("spread 1.1e-16", "spread 1.1e-16 (jammed)", strict=False)
+    assert not _same("spread 1.1e-16", "spread 2.2e-16")
+    assert _same(0.2229955099, 0.22299551, strict=False) and not _same(0.2229955099, 0.22299551)
+    assert not _same(1.0, 1.0011, strict=False)
+    assert _same(2.9e-16, -4.4e-16, strict=False) and not _same(2.0e-12, 4.0e-12, strict=False)
+    assert CROSS_PLATFORM_COUNTS.search("work_precision.csviterations[13]")
+    assert not CROSS_PLATFORM_COUNTS.search("profile.csvu[3]")

@@ -161,6 +161,33 @@ def test_results_are_frozen_and_say_ok():
             res.t_samples[win], res.surface_velocity[win], magnitude=True)
 
 
+def test_a_singular_implicit_step_is_an_integration_failure(monkeypatch):
+    # SuperLU's "Factor is exactly singular" (met by the fuzz at μ = 36 on 8 intervals,
+    # on one machine only) is a failed run, which the spatial estimate reports; any other
+    # RuntimeError is still a bug and propagates.
+    from stzgran.errors import SolverError
+    from stzgran.solvers.dynamics import integration
+
+    dyn = dy.LayerDynamics(THETA, 2.5, P, N=16)
+    z0 = dyn.initial_state(*dy.uniform_initial_state(dyn))
+
+    def singular(*args, **kwargs):
+        raise RuntimeError("Factor is exactly singular")
+
+    monkeypatch.setattr(integration, "solve_ivp", singular)
+    with pytest.raises(SolverError) as caught:
+        dy.evolve(dyn, z0, 10.0, n_out=2)
+    assert caught.value.status == Status.INTEGRATION_FAILED
+    assert "exactly singular" in str(caught.value) and "--N" in str(caught.value)
+
+    def other(*args, **kwargs):
+        raise RuntimeError("something else")
+
+    monkeypatch.setattr(integration, "solve_ivp", other)
+    with pytest.raises(RuntimeError, match="something else"):
+        dy.evolve(dyn, z0, 10.0, n_out=2)
+
+
 def test_shear_cell_slope_is_the_regression_slope_of_the_late_samples():
     from stzgran.regression import loglog_slope
     from stzgran.solvers.shear_cell import late_slope

@@ -66,9 +66,11 @@ def test_the_advice_follows_the_numbers():
 def test_linear_at_24_misses_1e_10_and_meets_1e_8():
     exact = float(hstop_exact(24.0, PAPER))
     tight = hstop_at(24.0, PAPER, "linear", rtol=1e-10)
-    # Measured 1.184e-10: the Richardson table 1.18e-10, the bracket 1e-16.
+    # The Richardson table is 1.18e-10; the root finder's bracket adds anything up to rtol
+    # (measured 1e-16 on one machine, 2.1e-11 on another: where bisection stops within
+    # rtol depends on the last bits of the predicate), so the total is in (1e-10, 2.3e-10).
     assert tight.status == Status.TOLERANCE_NOT_MET
-    assert 1e-10 < tight.rel_error_estimate < 1.3e-10
+    assert 1e-10 < tight.rel_error_estimate < 1.3e-10 + 1e-10
     assert math.isfinite(tight.hstop) and tight.bracket_lo <= tight.hstop <= tight.bracket_hi
     assert abs(tight.hstop / exact - 1) <= tight.rel_error_estimate   # still honest
     assert f"{tight.rel_error_estimate:.3g} > rtol 1e-10" in tight.message

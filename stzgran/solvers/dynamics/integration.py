@@ -185,8 +185,18 @@ def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF", rtol=DEFAULT_R
     t_out = np.concatenate(([0.0], later))
     decades = math.log10(t_end / t_first)
     t_samples = np.geomspace(t_first, t_end, int(round(SAMPLES_PER_DECADE * decades)) + 1)
-    sol = solve_ivp(dyn.fun, (0.0, float(t_end)), z0, method=method, jac=dyn.jac,
-                    rtol=rtol, atol=atol_rel * dyn.scales, dense_output=True)
+    try:
+        sol = solve_ivp(dyn.fun, (0.0, float(t_end)), z0, method=method, jac=dyn.jac,
+                        rtol=rtol, atol=atol_rel * dyn.scales, dense_output=True)
+    except RuntimeError as exc:
+        # SuperLU refuses an exactly singular I − cJ (seen for μ tan θ ≈ 16 on 16
+        # intervals): the integrator cannot take its Newton step, which is a failure
+        # of this run, not a bug.
+        if "singular" not in str(exc):
+            raise
+        raise SolverError(f"time integration failed: the implicit step's matrix I − cJ "
+                          f"is exactly singular ({exc}); try a finer --N or a smaller "
+                          "--rtol", status=Status.INTEGRATION_FAILED) from exc
     if sol.status != 0:
         raise SolverError(f"time integration stopped at t = {sol.t[-1]:.4g} < t_end = "
                           f"{t_end:g}: {sol.message}", status=Status.INTEGRATION_FAILED,
