@@ -49,7 +49,8 @@ ACCURACIES = (1e-4, 1e-6, 1e-8, 1e-10)
 TOLS = tuple(10.0 ** -k for k in range(3, 13))
 #: Timing: best CPU time of this many runs (the machine is shared; CPU time of this
 #: process is far less noisy than wall time there, and both solvers are single-threaded).
-REPEATS = 3
+#: With 3, one setting timed twice in a run read 1.85 and 3.03 ms; 7 costs ~1 min.
+REPEATS = 7
 
 
 def _best_time(fn, repeats=REPEATS):
@@ -91,6 +92,16 @@ def work_precision(theta=THETA, heights=HEIGHTS, accuracies=ACCURACIES, params=N
         r = peer_profile(theta, H, params, tol)
         return (r["u_surface"], r["T_base"], r["Delta_base"]), r
 
+    # Each (solver, H, tolerance) is timed once and reused wherever it recurs (the same
+    # setting often reaches several accuracies), so that one setting has one time in the
+    # table.
+    timed = {}
+
+    def best(name, solve, H, tol):
+        if (name, H, tol) not in timed:
+            timed[name, H, tol] = _best_time(lambda: solve(H, tol), repeats)
+        return timed[name, H, tol]
+
     rows = []
     for H in heights:
         ref = reference_profile(theta, H, params)
@@ -113,12 +124,12 @@ def work_precision(theta=THETA, heights=HEIGHTS, accuracies=ACCURACIES, params=N
                                 f"{name}_tol": None, f"{name}_size": ""})
                     continue
                 tol, err, info = pick
-                seconds, _ = _best_time(lambda: solve(H, tol), repeats)
+                seconds, _ = best(name, solve, H, tol)
                 size = "/".join(str(n) for n in info.solved) if name == "stzgran" else \
                     str(info["nodes"])
                 row.update({f"{name}_s": seconds, f"{name}_error": err, f"{name}_tol": tol,
                             f"{name}_size": size})
-            asked_s, (values, _) = _best_time(lambda: stz(H, acc), repeats)
+            asked_s, (values, _) = best("stzgran", stz, H, acc)
             row.update({"asked_s": asked_s, "asked_error": _error(values, exact),
                         "ratio": row["peer_s"] / row["stzgran_s"],
                         "ratio_asked": row["peer_s"] / asked_s})
