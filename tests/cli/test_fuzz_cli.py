@@ -141,8 +141,11 @@ def _check(name, base, pairs, assert_bad_input):
         shutil.rmtree(root, ignore_errors=True)
 
 
-def _fuzz(name, examples, assert_bad_input):
-    @settings(max_examples=examples, deadline=None, database=None,
+def _fuzz(name, examples, assert_bad_input, derandomize=True):
+    # The default run draws the same examples every time, so that CI is reproducible; the
+    # slow run draws new ones each time, to keep exploring (a new failure it finds becomes a
+    # row of test_bad_input.py).
+    @settings(max_examples=examples, deadline=None, database=None, derandomize=derandomize,
               suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
     @given(case=_arguments(name))
     def run(case):
@@ -160,4 +163,4 @@ def test_fuzz_cli(name, assert_bad_input):
 @pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(COMMANDS))
 def test_fuzz_cli_slow(name, assert_bad_input):
-    _fuzz(name, 10 * EXAMPLES[name], assert_bad_input)
+    _fuzz(name, 10 * EXAMPLES[name], assert_bad_input, derandomize=False)

@@ -188,6 +188,18 @@ def test_a_singular_implicit_step_is_an_integration_failure(monkeypatch):
         dy.evolve(dyn, z0, 10.0, n_out=2)
 
 
+def test_evolve_at_mu_36_on_a_coarse_mesh_is_no_internal_error(tmp_path):
+    # The fuzz's example: on one machine SuperLU found the 8-interval run of the spatial
+    # estimate exactly singular; that run's failure is the estimate's status, not a bug.
+    result = CliRunner().invoke(main, ["evolve", "--t-end", "10", "--N", "32", "--n-out", "3",
+                                       "--mu", "36", "--out", str(tmp_path / "out")])
+    assert result.exit_code in (0, 1) and "internal error" not in result.output
+    sidecar = json.loads((tmp_path / "out" / "evolve.json").read_text())
+    spatial = sidecar["results"]["spatial_error"]
+    if spatial["status"] == Status.NOT_ESTIMATED:
+        assert "exactly singular" in spatial["message"]
+
+
 def test_shear_cell_slope_is_the_regression_slope_of_the_late_samples():
     from stzgran.regression import loglog_slope
     from stzgran.solvers.shear_cell import late_slope
