@@ -15,6 +15,7 @@ their words in JSON and CSV, and format as their words in f-strings.
 
 from __future__ import annotations
 
+import math
 from enum import Enum
 
 
@@ -115,3 +116,32 @@ class Check(Word):
     AGREES = "agrees"
     DISAGREES = "disagrees"
     NOT_COMPUTED = "not computed"
+
+
+#: Most significant digits :func:`shown_against` uses: a double's 17 tell any two apart.
+_MAX_DIGITS = 17
+
+
+def shown_against(value: float, bound: float, digits: int = 2) -> str:
+    """``value`` to ``digits`` significant digits, or to as many more as it takes to read
+    on its own side of ``bound``.
+
+    A status compares an estimate with its tolerance; the text beside it must not
+    contradict it: an estimate of 1.03e-8 against rtol 1e-8 reads "1.03e-08", not
+    "1e-08 > rtol 1e-08", and 9.96e-9 reads "9.96e-09", not "1e-08 ≤ rtol 1e-08".
+
+    Parameters
+    ----------
+    value, bound : float
+        The number shown and the one it is compared with (a tolerance).
+    digits : int
+        Significant digits when they suffice.
+    """
+    if not (math.isfinite(value) and math.isfinite(bound)):
+        return f"{value:.{digits}g}"
+    for d in range(digits, _MAX_DIGITS + 1):
+        text = f"{value:.{d}g}"
+        shown = float(text)
+        if (shown > bound) == (value > bound) and (shown < bound) == (value < bound):
+            return text
+    return repr(value)

@@ -27,7 +27,7 @@ from stzgran.thresholds.registry import (CLI_METHOD_NAMES, DEFAULT_METHOD, METHO
 from stzgran.io.schemas import HSTOP_COLUMNS
 from stzgran.parameters import STZParameters
 from stzgran.plotting.figures import FigureText
-from stzgran.status import Status
+from stzgran.status import Status, shown_against
 
 if TYPE_CHECKING:  # the table's module loads numpy: for the annotation only
     from stzgran.io.data import HstopTable
@@ -109,7 +109,8 @@ class HstopStudy:
             return None
         worst = max(missed, key=lambda r: r.rel_error_estimate)
         return (f"θ = {_named_angles([r.theta_deg for r in missed])}: tolerance-not-met, "
-                f"estimated relative error up to {worst.rel_error_estimate:.3g} (at "
+                "estimated relative error up to "
+                f"{shown_against(worst.rel_error_estimate, self.rtol, 3)} (at "
                 f"{worst.theta_deg:g}°) > --rtol {self.rtol:g}, method {self.method}; "
                 "numbers written, marked tolerance-not-met in hstop.csv and hstop.json, "
                 "whose per-angle message gives the estimate's parts and what can meet rtol")

@@ -22,7 +22,7 @@ from stzgran.plotting.figures import FigureText
 from stzgran.solvers import steady
 from stzgran.solvers.steady import adaptive, spectral_control
 from stzgran.solvers.steady.local_model import local_model_deviation_estimate
-from stzgran.status import Status
+from stzgran.status import Status, shown_against
 from stzgran.studies.profile_text import (  # noqa: F401  (profile_figure_text: API)
     _colour_bar, method_text, profile_figure_text)
 from stzgran.studies.timing import Timer
@@ -91,7 +91,8 @@ class HeightSolve:
             out["grid"]["collocation_points"] = p.extra["collocation_points"]
         return out
 
-    def summary_line(self) -> str:
+    def summary_line(self, rtol: float) -> str:
+        """This height's stdout line; the estimate is shown on its side of ``rtol``."""
         p = self.profile
         if self.jammed:
             return f"H = {p.H:g}: jammed"
@@ -100,7 +101,7 @@ class HeightSolve:
         grid = ("closed form" if not levels else f"spectral degree {levels}"
                 if self.scheme == "spectral" else f"N = {levels}")
         return (f"H = {p.H:g}: {p.method}, {p.status}, {grid}, estimated error "
-                f"{est:.1g}; u(H) = {p.u[-1]:.10g}, T(0) = {p.T[0]:.10g}, "
+                f"{shown_against(est, rtol, 1)}; u(H) = {p.u[-1]:.10g}, T(0) = {p.T[0]:.10g}, "
                 f"Δ(0) = {p.Delta[0]:.10g}")
 
 
@@ -153,7 +154,7 @@ class ProfileStudy:
     def summary(self) -> tuple[str, ...]:
         """The lines printed on stdout: θ and H_stop, then one line per height."""
         head = f"θ = {self.theta_deg:g}°, H_stop = {self.hstop:.6g}"
-        return (head, *(s.summary_line() for s in self.solves))
+        return (head, *(s.summary_line(self.settings["rtol"]) for s in self.solves))
 
     @property
     def jammed_warning(self) -> str | None:
@@ -175,8 +176,9 @@ class ProfileStudy:
             return None
         worst = max(max(s.estimate.values()) for s in missed)
         shown = ", ".join(f"{s.profile.H:g}" for s in missed)
+        rtol = self.settings["rtol"]
         return (f"H = {shown}: tolerance-not-met, estimated relative error up to "
-                f"{worst:.2g} > rtol {self.settings['rtol']:g} at --max-N "
+                f"{shown_against(worst, rtol)} > rtol {rtol:g} at --max-N "
                 f"{self.settings['max_N']} (numbers written, marked tolerance-not-met)")
 
 

@@ -8,7 +8,7 @@ import math
 from dataclasses import asdict, dataclass
 
 from stzgran.solvers.roots import RootResult
-from stzgran.status import Status
+from stzgran.status import Status, shown_against
 
 #: The statuses of a usable H_stop: the closed form, a converged root, ∞ below Φ, and two
 #: finished results that missed the tolerance, their numbers kept and marked: a root whose
@@ -129,7 +129,8 @@ def tolerance_message(estimate: float, rtol: float, bracket: float, parts) -> st
     listed = ", ".join(f"{p.name} {p.value:.2g}" for p in terms)
     if parts:
         listed += f"; largest: {max(terms, key=lambda p: p.value).name}"
-    head = f"estimated relative error {estimate:.3g} > rtol {rtol:g} ({listed})"
+    head = (f"estimated relative error {shown_against(estimate, rtol, 3)} > rtol {rtol:g} "
+            f"({listed})")
     meshed = [p for p in parts if p.falls_with_N]
     if not meshed:
         return f"{head}: loosen rtol"

@@ -2,6 +2,7 @@
 
 import math
 import json
+import re
 
 import numpy as np
 import pandas as pd
@@ -118,6 +119,22 @@ def test_tolerance_not_met_is_written_marked_and_exits_1(tmp_path):
     frame = pd.read_csv(tmp_path / "profile.csv")
     assert list(frame.groupby("H")["status"].first()) == [Status.TOLERANCE_NOT_MET, Status.CONVERGED]
 
+
+
+def test_a_miss_by_a_few_percent_reads_as_a_miss(tmp_path):
+    # Measured: at H = 1.7408837 (1 + 3.3e-6 H_stop), --rtol 1e-8 ends at --max-N 16384 with an estimate of
+    # 1.03e-8; two significant digits printed it as "1e-08 > rtol 1e-08".
+    result = run(["--H", "1.7408837", "--rtol", "1e-8", "--out", str(tmp_path)])
+    assert result.exit_code == 1
+    row = json.loads((tmp_path / "profile.json").read_text())["results"]["profiles"][0]
+    worst = max(row["rel_error_estimate"].values())
+    assert row["status"] == Status.TOLERANCE_NOT_MET and 1e-8 < worst < 1.1e-8
+    assert row["rel_error_estimate"]["u_surface"] > 1e-8
+    shown = [re.search(pattern, text).group(1) for pattern, text in (
+        (r"estimated error (\S+);", result.output),          # the stdout line
+        (r"up to (\S+) > rtol", result.output),               # the warning
+        (r"u_surface (\S+),", row["message"]))]              # the sidecar's message
+    assert all(float(x) > 1e-8 for x in shown), shown
 
 @pytest.mark.parametrize("args,message", [
     (["--H", "5,abc"], "'abc' is not a number"),

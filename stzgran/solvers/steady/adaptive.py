@@ -52,7 +52,7 @@ from stzgran.solvers.steady.extrapolation import (
 from stzgran.solvers.steady.results import SteadyProfile
 from stzgran.solvers.steady.spectral_control import SpectralControl, spectral_profile
 from stzgran.solvers.steady.system import MAX_NEWTON_ITER
-from stzgran.status import Status
+from stzgran.status import Status, shown_against
 
 #: The discretisations :func:`controlled_profile` can use ("auto": spectral, then
 #: finite differences if it misses rtol).
@@ -291,7 +291,7 @@ def _extrapolated(theta_deg, H, params, rtol, max_N, N_start, chosen, floor, hst
     _, fields = value
     # Nodal extrapolation of u leaves u(0) = 0 exact; the scalars are the same numbers.
     met = all(estimate[name] <= rtol for name in control)
-    shown = ", ".join(f"{k} {v:.2g}" for k, v in estimate.items())
+    shown = ", ".join(f"{k} {shown_against(v, rtol)}" for k, v in estimate.items())
     levels = "/".join(str(n) for n in window)
     base = replace(
         base, **fields,

@@ -38,7 +38,7 @@ from stzgran.solvers.steady.results import SteadyProfile
 from stzgran.solvers.steady import spectral_starts as starts
 from stzgran.solvers.steady.spectral import (MAX_ITER, NEWTON_ERROR_FACTOR, SpectralLevel,
                                             solve_level, step_tolerance)
-from stzgran.status import Status
+from stzgran.status import Status, shown_against
 
 #: Degrees per element, tried in turn (ratio ≤ 1.5, so each level costs at most ~3.4
 #: times the one before and the last difference is a tight estimate).
@@ -258,7 +258,7 @@ def spectral_profile(theta_deg, H, params: STZParameters, rtol, control, floor, 
     level, fields, est = best
     estimate = {name: float(v) for name, v in zip(names, est)}
     met = all(est[i] <= rtol for i in control)
-    shown = ", ".join(f"{k} {v:.2g}" for k, v in estimate.items())
+    shown = ", ".join(f"{k} {shown_against(v, rtol)}" for k, v in estimate.items())
     n_el = len(level.elements)
     controlled = ("" if len(control) == len(names) else
                   " for " + ", ".join(names[i] for i in control))
