@@ -30,7 +30,7 @@ from typing import Callable
 
 from stzgran.errors import SolverError
 from stzgran.discretisation.mesh import MIN_INTERVALS
-from stzgran.status import Status
+from stzgran.status import Status, shown_against
 
 #: Quantities of the final state whose error is estimated.
 FINAL_QUANTITIES = ("u_surface", "T_base", "Delta_base")
@@ -173,6 +173,6 @@ def estimate_spatial_error(run: Callable[[int], object], N: int, fine_state,
     worst = max(est, key=lambda q: est[q])
     status = Status.CONVERGED if est[worst] <= rtol else Status.TOLERANCE_NOT_MET
     message = (f"spatial error estimate (N = {N} against {N // COARSENINGS[0]} and "
-               f"{N // COARSENINGS[1]}): largest {est[worst]:.2g} in {worst}, "
+               f"{N // COARSENINGS[1]}): largest {shown_against(est[worst], rtol)} in {worst}, "
                + ("within" if status.ok else "above") + f" the tolerance {rtol:g}")
     return SpatialErrorEstimate(est, values, ratio, asym, rtol, status, seconds, message)
