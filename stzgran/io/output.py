@@ -84,8 +84,14 @@ class OutputSet:
         self._staged[name] = path
         return path
 
+    def _file_done(self) -> None:
+        """A staged file is complete and closed: an interrupt or time limit deferred
+        meanwhile stops the set here, not after every other file is drawn too."""
+        _BEFORE_PUBLISH[0]()
+
     def write_text(self, name: str, text: str) -> None:
         self._stage_path(name).write_text(text, encoding="utf-8")
+        self._file_done()
 
     def write_json(self, name: str, obj) -> None:
         self.write_text(name, to_json(obj))
@@ -93,6 +99,7 @@ class OutputSet:
     def write_csv(self, name: str, frame, float_format="%.10g") -> None:
         """Write a pandas DataFrame (no index)."""
         frame.to_csv(self._stage_path(name), index=False, float_format=float_format)
+        self._file_done()
 
     def write_rows(self, name: str, rows, columns, float_format="%.10g") -> None:
         """Write rows (dicts) under a header of ``columns`` with the stdlib csv module:
@@ -105,8 +112,12 @@ class OutputSet:
         # pyplot is loaded already: the figure was drawn with it (plotting.figures.agg_pyplot).
         from matplotlib import pyplot
 
-        fig.savefig(self._stage_path(name), dpi=dpi, bbox_inches="tight" if tight else None)
-        pyplot.close(fig)
+        try:
+            fig.savefig(self._stage_path(name), dpi=dpi,
+                        bbox_inches="tight" if tight else None)
+        finally:
+            pyplot.close(fig)
+        self._file_done()
 
     def commit(self) -> list[Path]:
         """Move every staged file into the output folder; return the final paths.
@@ -186,19 +197,21 @@ STAGING_PREFIX = ".stzgran-staging-"
 _COMMITTING = False
 #: Output sets open now (files being staged: drawn, written, renamed).
 _STAGING = 0
-#: Called when an output set has staged everything, before it publishes: the command
-#: line installs a hook that raises the interrupt or time limit that arrived meanwhile
-#: (see :func:`committing`), so the set is discarded whole.
+#: Called when an output set has staged a file, and when it has staged everything, before
+#: it publishes: the command line installs a hook that raises the interrupt or time limit
+#: that arrived meanwhile (see :func:`committing`), so the set is discarded whole. Checked
+#: at every file, Ctrl-C waits for one file at most: `paper --quick` took 2.4–4.0 s to stop
+#: when it waited for all its figures.
 _BEFORE_PUBLISH = [lambda: None]
 
 
 def committing() -> bool:
     """Whether a result set is being staged or published right now.
 
-    An interrupt that arrives then waits (the command line defers it) until the set has
-    finished writing: a signal landing inside a library that is writing a file (a PNG's
+    An interrupt that arrives then waits (the command line defers it) until the file being
+    written is complete: a signal landing inside a library that is writing a file (a PNG's
     layout, say) can leave the file half-written and its handle open, or surface as an
-    unrelated error. It then takes effect before the files are published.
+    unrelated error. It then takes effect at that file's end, and the set is discarded.
     """
     return _COMMITTING or _STAGING > 0
 

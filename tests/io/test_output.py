@@ -104,6 +104,37 @@ def test_an_interrupt_deferred_while_staging_discards_the_whole_set(tmp_path):
     assert not output.committing() and not out_dir.exists()
 
 
+def test_a_deferred_interrupt_stops_the_set_at_the_end_of_the_file_being_written(tmp_path):
+    """The hook runs after every staged file: an interrupt deferred while one file was
+    written stops the set there (paper --quick took 2.4-4.0 s to stop when it waited for
+    all its figures), and nothing is published."""
+    from stzgran.io import output
+
+    class Stop(BaseException):
+        pass
+
+    pending = []
+
+    def deferred_interrupt():
+        if pending:
+            raise Stop()
+
+    out_dir = tmp_path / "out"
+    written = []
+    output.before_publish(deferred_interrupt)
+    try:
+        with pytest.raises(Stop):
+            with output.OutputSet(out_dir) as out:
+                out.write_text("a.txt", "first")
+                written.append("a.txt")
+                pending.append("Ctrl-C")          # arrives while b.txt is written
+                out.write_text("b.txt", "second")
+                written.append("b.txt")           # not reached
+    finally:
+        output.before_publish(lambda: None)
+    assert written == ["a.txt"] and not out_dir.exists() and not output.committing()
+
+
 def test_csv_text_is_what_pandas_wrote():
     pd = pytest.importorskip("pandas")
     import io
