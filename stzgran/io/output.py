@@ -85,8 +85,7 @@ class OutputSet:
         return path
 
     def _file_done(self) -> None:
-        """A staged file is complete and closed: an interrupt or time limit deferred
-        meanwhile stops the set here, not after every other file is drawn too."""
+        """A staged file is complete: an interrupt deferred meanwhile stops the set here."""
         _BEFORE_PUBLISH[0]()
 
     def write_text(self, name: str, text: str) -> None:
