@@ -55,8 +55,10 @@ def _heights(text):
                    "levels are added until the estimate meets R or --max-N is reached "
                    "(then status tolerance-not-met, exit 1, files written and marked).")
 @click.option("--N", "N", type=int, default=None, metavar="INT",
-              help="Coarsest level of the nested meshes (default 64); the accuracy comes "
-                   "from --rtol, not from N.")
+              help="Intervals of the coarsest finite-difference mesh (default 64), for "
+                   "--method differences and where auto falls back on it; the spectral "
+                   "levels choose their own degrees. The accuracy comes from --rtol, not "
+                   "from N.")
 @click.option("--max-N", "max_N", type=int, default=None, metavar="INT",
               help="Cost cap: intervals of the finest level (default and largest 16384: "
                    "beyond it rounding errors grow with N), and the largest total degree "
