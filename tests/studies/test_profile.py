@@ -120,10 +120,10 @@ def test_tolerance_not_met_is_written_marked_and_exits_1(tmp_path):
     assert list(frame.groupby("H")["status"].first()) == [Status.TOLERANCE_NOT_MET, Status.CONVERGED]
 
 
-
 def test_a_miss_by_a_few_percent_reads_as_a_miss(tmp_path):
-    # Measured: at H = 1.7408837 (1 + 3.3e-6 H_stop), --rtol 1e-8 ends at --max-N 16384 with an estimate of
-    # 1.03e-8; two significant digits printed it as "1e-08 > rtol 1e-08".
+    # Measured: at H = 1.7408837 (1 + 3.3e-6 H_stop), --rtol 1e-8 ends at --max-N 16384
+    # with an estimate of 1.03e-8; two significant digits printed it as
+    # "1e-08 > rtol 1e-08".
     result = run(["--H", "1.7408837", "--rtol", "1e-8", "--out", str(tmp_path)])
     assert result.exit_code == 1
     row = json.loads((tmp_path / "profile.json").read_text())["results"]["profiles"][0]

@@ -189,7 +189,7 @@ def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF", rtol=DEFAULT_R
         sol = solve_ivp(dyn.fun, (0.0, float(t_end)), z0, method=method, jac=dyn.jac,
                         rtol=rtol, atol=atol_rel * dyn.scales, dense_output=True)
     except RuntimeError as exc:
-        # SuperLU refuses an exactly singular I − cJ (seen for μ tan θ ≈ 16 on 16
+        # SuperLU refuses an exactly singular I − cJ (seen for μ tan θ ≈ 16 on 8
         # intervals): the integrator cannot take its Newton step, which is a failure
         # of this run, not a bug.
         if "singular" not in str(exc):
