@@ -23,6 +23,7 @@ To record new golden values after an intended change of output, run
 from __future__ import annotations
 
 import csv
+import functools
 import json
 import math
 import os
@@ -162,6 +163,7 @@ def _same(stored, now, strict: bool = True) -> bool:
     return stored == now
 
 
+@functools.cache   # one platform per run: read /proc/cpuinfo once, not per command
 def platform_fingerprint() -> dict:
     """What decides the last bits of the outputs: library versions, CPU and SIMD kernels."""
     import numpy
