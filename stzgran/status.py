@@ -102,6 +102,21 @@ _OK = frozenset({Status.CONVERGED, Status.CLOSED_FORM, Status.JAMS_AT_ANY_HEIGHT
                  Status.SOME_JAMMED})
 
 
+class Outcome:
+    """The result protocol every result of stzgran follows: ``status``, ``ok``, ``message``.
+
+    A result class (a dataclass, usually frozen) derives from this and defines the fields
+    ``status`` (a :class:`Status`) and ``message`` (one line, generated from what ran).
+    ``ok`` is never stored: it is ``status.ok``, so a missed tolerance, a horizon-limited
+    bracket or an iteration that did not converge is never ok.
+    """
+
+    @property
+    def ok(self) -> bool:
+        """``status.ok``: the numbers can be used as they stand."""
+        return Status(self.status).ok
+
+
 class Verdict(Word):
     """What a layer of a given height does."""
 
