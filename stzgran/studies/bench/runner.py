@@ -13,7 +13,7 @@ from stzgran.thresholds.fixed_point import (
 from stzgran.thresholds.linear import DEFAULT_INTERVALS
 from stzgran.thresholds.nonlinear import DEFAULT_NONLINEAR_N
 from stzgran.parameters import STZParameters
-from stzgran.studies.bench.budget import VERDICT_BUDGET_S
+from stzgran.budget import VERDICT_BUDGET_S
 from stzgran.studies.bench.cases import (
     MID_DEG, PROFILE_HEIGHTS, PROFILE_THETA, hstop_cases, profile_ladders,
     profile_tolerance_ladders, work_precision_angles,

@@ -10,7 +10,7 @@ from typing import Callable
 from stzgran.model.stz import coulomb_angle, hstop_exact
 from stzgran.parameters import STZParameters
 from stzgran.status import Verdict
-from stzgran.studies.bench.budget import VERDICT_BUDGET_S
+from stzgran.budget import VERDICT_BUDGET_S
 from stzgran.studies.bench.cases import (
     EXTREME_STEEP_CAP, MID_DEG, NEAR_PHI_DEG, NEAR_PHI_OFFSETS, STEEP_DEG,
 )

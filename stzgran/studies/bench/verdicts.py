@@ -21,7 +21,7 @@ from stzgran.thresholds.linear import DEFAULT_INTERVALS, LinearPredicate
 from stzgran.thresholds.nonlinear import DEFAULT_NONLINEAR_N, NonlinearPredicate
 from stzgran.parameters import STZParameters
 from stzgran.status import Status, Verdict
-from stzgran.studies.bench.budget import OverBudget, time_budget
+from stzgran.budget import OverBudget, time_budget
 from stzgran.studies.bench.reference import gain
 from stzgran.studies.bench.vocabulary import (
     Outcome, failure_outcome, judge,

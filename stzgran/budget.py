@@ -1,4 +1,4 @@
-"""A wall-time budget for one verdict, enforced by SIGALRM."""
+"""The one wall-time budget mechanism of stzgran (a block that must finish within its seconds)."""
 
 from __future__ import annotations
 
