@@ -1,17 +1,31 @@
-"""The STZ model's parameter set.
+"""What a run is given: the STZ model's parameter set, the configuration file that sets
+it, and the one check of each kind of numerical setting (relative tolerances, positive
+options).
 
-Units follow the project's conventions (docs/conventions.md, "Units and conventions"): ρg = 1, lengths
-in the unit of the data being compared (bead diameters d by default), so ``ell`` is the
-STZ size in that unit. ``E0`` and ``alpha`` set the velocity and temperature scales and do
-not enter H_stop; ``eps0`` is the fabric's time scale and does not enter any steady state.
+Units follow docs/conventions.md: ρg = 1, lengths in the unit of the data being compared
+(bead diameters d by default), so ``ell`` is the STZ size in that unit. ``E0`` and
+``alpha`` set the velocity and temperature scales and do not enter H_stop; ``eps0`` is the
+fabric's time scale and does not enter any steady state.
+
+A configuration file is TOML with one ``[parameters]`` table (``configs/lemaitre2002.toml``)::
+
+    [parameters]
+    gamma = 10.23
+    mu = 0.98
+    ell = 0.99
+
+Missing parameters take the paper's values; an unknown table or key is an error that
+names it. The checks live here, below the command line and the studies, because a study
+may be called without the command line; their messages name the option as typed.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, fields, replace
+from pathlib import Path
 
-from stzgran.errors import InputError
+from stzgran.status import InputError
 
 #: Parameter names with a one-line meaning each (used in messages and ``--help``).
 PARAMETER_DOCS = {
@@ -61,13 +75,9 @@ class STZParameters:
             try:
                 number = float(value)
             except (TypeError, ValueError):
-                raise InputError(
-                    f"parameter {f.name} must be a number, got {value!r}"
-                ) from None
+                raise InputError(f"parameter {f.name} must be a number, got {value!r}") from None
             if not math.isfinite(number) or number <= 0.0:
-                raise InputError(
-                    f"parameter {f.name} must be finite and positive, got {value!r}"
-                )
+                raise InputError(f"parameter {f.name} must be finite and positive, got {value!r}")
             object.__setattr__(self, f.name, number)
 
     @classmethod
@@ -86,14 +96,11 @@ class STZParameters:
         base : STZParameters, optional
             Values for the names ``mapping`` leaves out (default: the paper's).
         """
-        base = base if base is not None else cls()
         unknown = sorted(set(mapping) - set(cls.names()))
         if unknown:
-            raise InputError(
-                f"unknown parameter {unknown[0]!r}; known parameters are "
-                + ", ".join(cls.names())
-            )
-        return replace(base, **dict(mapping))
+            raise InputError(f"unknown parameter {unknown[0]!r}; known parameters are "
+                             + ", ".join(cls.names()))
+        return replace(base if base is not None else cls(), **dict(mapping))
 
     def with_(self, **changes) -> "STZParameters":
         """A copy with some values changed (validated like the constructor)."""
@@ -104,14 +111,14 @@ class STZParameters:
         return asdict(self)
 
 
+#: The paper's parameter set (Lemaître 2002, Fig. 1(d)): the defaults.
+PAPER_PARAMETERS = STZParameters()
+#: The parameters H_stop depends on, which the paper fits to H_stop data (Fig. 1(d)).
+HSTOP_PARAMETERS = ("gamma", "mu", "ell")
 #: Usable range of every parameter given on the command line or in a config file (the
-#: library itself takes any finite positive value). The model's scales are products of
-#: a few parameters (T ~ σ E0 K/α, ε̇ ~ (E0 K)^{3/2}/√α, relaxation times ε0/(γ ω) and
-#: 1/(α √T)); the time integrator resolves them all at once, and beyond ~1e±8 the ratio
-#: of its fastest to its slowest time scale approaches 1/ε_machine. Measured with
-#: ``stzgran evolve`` (θ = 24°, H = 1.5): γ = 1e8, ε0 = 1e-8, E0 = 1e8, α = 1e8 run in
-#: 48–923 steps; γ = 1e308 and ε0 = 1e-300 make the BDF Newton matrix exactly singular,
-#: μ = 1e-300 underflows the temperature scale to 0.
+#: library itself takes any finite positive value). The model's time scales are products
+#: of a few parameters, which the time integrator resolves all at once; beyond ~1e±8 the
+#: ratio of the fastest to the slowest approaches 1/ε_machine.
 USABLE_RANGE = (1e-8, 1e8)
 
 
@@ -130,9 +137,106 @@ def check_usable(params: STZParameters, source: str = "") -> STZParameters:
     return params
 
 
-#: The paper's parameter set (Lemaître 2002, Fig. 1(d)): the defaults.
-PAPER_PARAMETERS = STZParameters()
-#: The parameters H_stop depends on, which the paper fits to H_stop data (Fig. 1(d)):
-#: E0 and α set the velocity and temperature scales and ε0 the fabric's time scale, and
-#: none of them enters the threshold.
-HSTOP_PARAMETERS = ("gamma", "mu", "ell")
+def load_config(path) -> STZParameters:
+    """Read a configuration file and return its parameter set.
+
+    Parameters
+    ----------
+    path : str or Path
+        A TOML file with a ``[parameters]`` table.
+
+    Raises
+    ------
+    InputError
+        If the file is missing, is not valid TOML, has an unknown table or key, or a
+        value that is not a finite positive number.
+    """
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # pragma: no cover - Python 3.10
+        import tomli as tomllib
+
+    where = f"config file {str(path)!r}"
+    try:
+        data = tomllib.loads(Path(path).read_bytes().decode("utf-8"))
+    except FileNotFoundError:
+        raise InputError(f"{where} not found") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"{where} cannot be read: {exc}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{where} is not valid TOML: {exc}") from None
+    unknown = sorted(set(data) - {"parameters"})
+    if unknown:
+        raise InputError(f"{where}: unknown key {unknown[0]!r}; put parameters in a "
+                         "[parameters] table")
+    table = data.get("parameters", {})
+    if not isinstance(table, dict):
+        raise InputError(f"{where}: 'parameters' must be a table")
+    for key, value in table.items():
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise InputError(f"{where}: parameter {key!r} must be a number, got {value!r}")
+    try:
+        return STZParameters.from_mapping(table)
+    except InputError as exc:
+        raise InputError(f"{where}: {exc}") from None
+
+
+def resolve_parameters(config=None, overrides=None) -> STZParameters:
+    """Parameters from an optional config file, then per-parameter overrides.
+
+    Parameters
+    ----------
+    config : str or Path, optional
+        Configuration file; default: the paper's parameters.
+    overrides : Mapping[str, float or None], optional
+        Values that replace the config's; ``None`` entries are ignored.
+    """
+    params = load_config(config) if config is not None else STZParameters()
+    changes = {k: v for k, v in (overrides or {}).items() if v is not None}
+    return params.with_(**changes) if changes else params
+
+
+def check_positive(option: str, value: float) -> float:
+    """``value`` if it is finite and positive, else an InputError naming ``option`` (as
+    typed, e.g. ``"--t-end"``)."""
+    if not (math.isfinite(value) and value > 0):
+        raise InputError(f"{option} must be finite and positive, got {value:g}")
+    return value
+
+
+#: Tightest relative tolerance any method accepts: a few hundred ulps of a double, the
+#: level below which rounding, not the discretisation, decides the error.
+MIN_RTOL = 1e-12
+#: Loosest relative tolerance accepted: above it a bracket or an estimate no longer
+#: locates a threshold or resolves a profile.
+MAX_RTOL = 0.1
+
+
+def check_rtol(rtol, name: str = "rtol", minimum: float = MIN_RTOL,
+               maximum: float = MAX_RTOL) -> float:
+    """The one validator of a relative tolerance: ``rtol`` as a float in [minimum, maximum].
+
+    Parameters
+    ----------
+    rtol : float
+        The tolerance given (a bool is refused: it is not a number).
+    name : str
+        How the message names it (``"rtol"`` for the API, ``"--rtol"`` for the CLI).
+    minimum, maximum : float
+        The accepted range; a method that cannot reach ``MIN_RTOL`` passes its own floor.
+
+    Raises
+    ------
+    InputError
+        If ``rtol`` is not a real number in the range.
+    """
+    if isinstance(rtol, bool):
+        raise InputError(f"{name} must be a number, got {rtol!r}")
+    try:
+        value = float(rtol)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be a number, e.g. {name} 1e-8, got {rtol!r}") from None
+    if not (math.isfinite(value) and minimum <= value <= maximum):
+        raise InputError(f"{name} {rtol!r} is outside [{minimum:g}, {maximum:g}]; give a "
+                         "relative tolerance such as 1e-8")
+    return value

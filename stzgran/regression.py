@@ -1,11 +1,9 @@
-"""Small least-squares fits used to measure scaling laws: log-log slopes, power laws and
-proportionality. This is the one home of the log-log slope every room measures with
-(decay exponents of the dynamics, convergence orders and cost exponents of bench, the
-paper's exponents).
+"""Least-squares fits of scaling laws (log-log slopes, power laws, proportionality): the
+one home of the slope every room measures exponents with.
 
-Both return the estimate with its standard error from the ordinary least-squares formulas
-(residual variance over the degrees of freedom), so a measured exponent can be compared
-with a claimed one with an error bar rather than by eye.
+Each fit returns its estimate with the ordinary least-squares standard error (residual
+variance over the degrees of freedom), so a measured exponent is compared with a claimed
+one with an error bar rather than by eye.
 """
 
 from __future__ import annotations
@@ -15,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stzgran.errors import InputError
+from stzgran.status import InputError
 
 
 def loglog_slope(x, y, *, magnitude: bool = False) -> float:
@@ -24,9 +22,8 @@ def loglog_slope(x, y, *, magnitude: bool = False) -> float:
     Parameters
     ----------
     x, y : array_like, shape (n,)
-        Abscissae and values. Only the points with x > 0 and y finite and positive enter
-        (with ``magnitude``, y nonzero, and ln|y| is fitted): a decayed or failed sample
-        drops out instead of poisoning the slope.
+        Abscissae and values. Only the points with x > 0 and y finite and positive enter,
+        so a decayed or failed sample drops out instead of poisoning the slope.
     magnitude : bool
         Fit ln|y| (a signed quantity's decay), not ln y.
 
@@ -36,8 +33,7 @@ def loglog_slope(x, y, *, magnitude: bool = False) -> float:
         The slope, NaN when fewer than two points are usable.
     """
     x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
-    if magnitude:
-        y = np.abs(y)
+    y = np.abs(y) if magnitude else y
     with np.errstate(invalid="ignore"):
         usable = np.isfinite(x) & np.isfinite(y) & (x > 0) & (y > 0)
     if usable.sum() < 2:
@@ -68,6 +64,14 @@ class PowerLawFit:
     n: int
 
 
+def _check_pair(x, y, what: str):
+    """x and y as float arrays of one length ≥ 2, else an InputError naming the fit."""
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    if x.shape != y.shape or x.ndim != 1 or x.size < 2:
+        raise InputError(f"a {what} fit needs two 1-D arrays of the same length ≥ 2")
+    return x, y
+
+
 def power_law_fit(x, y) -> PowerLawFit:
     """Fit y = a x^b by least squares on the logarithms.
 
@@ -77,15 +81,11 @@ def power_law_fit(x, y) -> PowerLawFit:
         Positive values, n ≥ 2, x not all equal. Non-positive y gives NaN results (the
         law cannot hold), not an exception, so a failed physical claim stays visible.
     """
-    x = np.asarray(x, dtype=float)
-    y = np.asarray(y, dtype=float)
-    if x.shape != y.shape or x.ndim != 1 or x.size < 2:
-        raise InputError("a power-law fit needs two 1-D arrays of the same length ≥ 2")
+    x, y = _check_pair(x, y, "power-law")
     if np.any(x <= 0):
         raise InputError("a power-law fit needs positive abscissae")
     if np.any(~np.isfinite(y)) or np.any(y <= 0):
-        nan = math.nan
-        return PowerLawFit(nan, nan, nan, nan, int(x.size))
+        return PowerLawFit(math.nan, math.nan, math.nan, math.nan, int(x.size))
     lx, ly = np.log(x), np.log(y)
     sxx = float(np.sum((lx - lx.mean()) ** 2))
     if sxx == 0.0:
@@ -112,6 +112,7 @@ class ProportionalFit:
     max_relative_deviation : float
         Largest |y/(β x) − 1|.
     n : int
+        Number of points.
     """
 
     beta: float
@@ -131,16 +132,12 @@ def proportional_fit(x, y) -> ProportionalFit:
     x, y : array_like, shape (n,)
         n ≥ 2, x positive.
     """
-    x = np.asarray(x, dtype=float)
-    y = np.asarray(y, dtype=float)
-    if x.shape != y.shape or x.ndim != 1 or x.size < 2:
-        raise InputError("a proportional fit needs two 1-D arrays of the same length ≥ 2")
+    x, y = _check_pair(x, y, "proportional")
     if np.any(~np.isfinite(x)) or np.any(x <= 0) or np.any(~np.isfinite(y)):
         raise InputError("a proportional fit needs finite values and positive abscissae")
     sxx = float(np.sum(x * x))
     beta = float(np.sum(x * y) / sxx)
-    resid = y - beta * x
-    se = math.sqrt(float(np.sum(resid ** 2)) / (x.size - 1) / sxx)
+    se = math.sqrt(float(np.sum((y - beta * x) ** 2)) / (x.size - 1) / sxx)
     rel = y / (beta * x) - 1.0 if beta != 0 else np.full_like(x, math.inf)
     return ProportionalFit(beta, se, float(np.sqrt(np.mean(rel ** 2))),
                            float(np.max(np.abs(rel))), int(x.size))

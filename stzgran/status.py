@@ -1,4 +1,5 @@
-"""The one vocabulary of outcomes every room of stzgran reports in.
+"""How a computation ended, in the one vocabulary every output prints, and the two
+exceptions that carry it.
 
 Three questions have three small vocabularies, each an enum whose values are the words
 the outputs print (CSV ``status`` columns, sidecar ``status`` fields):
@@ -11,6 +12,10 @@ the outputs print (CSV ``status`` columns, sidecar ``status`` fields):
 
 The members are ``str`` subclasses, so they compare equal to their words, serialise as
 their words in JSON and CSV, and format as their words in f-strings.
+
+The command line turns an :class:`InputError` into a one-line message and exit status 2,
+and a :class:`SolverError` into a one-line message with the solver's status and exit
+status 1. Library users catch them like any ``ValueError`` / ``RuntimeError``.
 """
 
 from __future__ import annotations
@@ -44,11 +49,8 @@ class Status(Word):
     HORIZON_LIMITED = "horizon-limited"
     #: No layer of any height flows at this angle (below the Coulomb angle): H_stop = ∞.
     JAMS_AT_ANY_HEIGHT = "jams-at-any-height"
-    #: The layer is jammed: H ≤ H_stop, no flowing steady state exists at this height, and
-    #: the state at rest (zero rate and temperature) is the exact answer.
+    #: The layer is jammed (H ≤ H_stop): the state at rest is the exact steady answer.
     JAMMED = "jammed"
-    #: A fixed-point iteration's amplitude decayed to zero (the jammed state).
-    DECAYED = "decayed"
     #: Too close to the threshold for the discretisation to resolve a flowing state.
     UNRESOLVED_THRESHOLD = "unresolved-threshold"
     #: An iteration stopped at its iteration cap.
@@ -83,23 +85,21 @@ class Status(Word):
     TIME_BUDGET = "time-budget"
     #: No error estimate could be formed (too coarse a mesh to coarsen, say).
     NOT_ESTIMATED = "not-estimated"
-
-    # -- statuses of a whole run (a command's sidecar), over all its results
-    #: Every result of the run is usable.
+    #: A whole run (a command's sidecar): every result of it is usable.
     OK = "ok"
-    #: Every result is usable, and some of the layers asked for jam (no profile there).
+    #: A whole run: every result is usable, and some of the layers asked for jam.
     SOME_JAMMED = "some-jammed"
 
     @property
     def ok(self) -> bool:
         """True when the number can be used as it stands (it met its tolerance, or it is
         exact, or it is the exact answer ∞)."""
-        return self in _OK
+        return self in USABLE
 
 
-_OK = frozenset({Status.CONVERGED, Status.CLOSED_FORM, Status.JAMS_AT_ANY_HEIGHT, Status.JAMMED,
-                 Status.OK,
-                 Status.SOME_JAMMED})
+#: The statuses whose numbers can be used as they stand.
+USABLE = frozenset({Status.CONVERGED, Status.CLOSED_FORM, Status.JAMS_AT_ANY_HEIGHT,
+                    Status.JAMMED, Status.OK, Status.SOME_JAMMED})
 
 
 class Outcome:
@@ -130,11 +130,6 @@ class Check(Word):
 
     AGREES = "agrees"
     DISAGREES = "disagrees"
-    NOT_COMPUTED = "not computed"
-
-
-#: Most significant digits :func:`shown_against` uses: a double's 17 tell any two apart.
-_MAX_DIGITS = 17
 
 
 def shown_against(value: float, bound: float, digits: int = 2) -> str:
@@ -143,20 +138,54 @@ def shown_against(value: float, bound: float, digits: int = 2) -> str:
 
     A status compares an estimate with its tolerance; the text beside it must not
     contradict it: an estimate of 1.03e-8 against rtol 1e-8 reads "1.03e-08", not
-    "1e-08 > rtol 1e-08", and 9.96e-9 reads "9.96e-09", not "1e-08 ≤ rtol 1e-08".
+    "1e-08 > rtol 1e-08".
 
     Parameters
     ----------
     value, bound : float
         The number shown and the one it is compared with (a tolerance).
     digits : int
-        Significant digits when they suffice.
+        Significant digits when they suffice (a double needs at most 17).
     """
     if not (math.isfinite(value) and math.isfinite(bound)):
         return f"{value:.{digits}g}"
-    for d in range(digits, _MAX_DIGITS + 1):
+    for d in range(digits, 18):
         text = f"{value:.{d}g}"
         shown = float(text)
         if (shown > bound) == (value > bound) and (shown < bound) == (value < bound):
             return text
     return repr(value)
+
+
+class InputError(ValueError):
+    """Input that cannot be used as given: the message says what is wrong and how to fix it."""
+
+
+class SolverError(RuntimeError):
+    """A numerical method that did not reach its tolerance.
+
+    Parameters
+    ----------
+    message : str
+        What failed, in one line.
+    status : Status
+        Why it failed (e.g. ``Status.MAX_ITERATIONS``); default ``Status.NOT_CONVERGED``.
+    iterations : int, optional
+        Iterations performed before giving up.
+    residual : float, optional
+        Last residual norm.
+    """
+
+    def __init__(self, message, status=Status.NOT_CONVERGED, iterations=None, residual=None):
+        super().__init__(message)
+        self.status = status
+        self.iterations = iterations
+        self.residual = residual
+
+    def __str__(self):
+        details = [f"status={self.status}"]
+        if self.iterations is not None:
+            details.append(f"iterations={self.iterations}")
+        if self.residual is not None:
+            details.append(f"residual={self.residual:.3g}")
+        return f"{super().__str__()} ({', '.join(details)})"

@@ -1,1 +1,1 @@
-"""Input and output: configuration files, reference data, CSV/JSON/PNG results."""
+"""Input and output: data tables (:mod:`.tables`) and a command's results (:mod:`.output`)."""

@@ -1,10 +1,11 @@
-"""Atomic output: a command's files appear together, complete, or not at all.
+"""Writing a command's results: the columns of every CSV, the sidecar every command writes
+beside them, and atomic output (the files appear together, complete, or not at all).
 
 A command checks its output folder before any work (:func:`check_out_dir`), then stages
 every file it writes in an :class:`OutputSet`: a hidden folder inside the output folder,
 renamed file by file into place by :meth:`OutputSet.commit`. If the command fails or is
-interrupted before that, the staging folder is removed and the output folder is left as it
-was (if the set created it, it is removed too).
+interrupted before that, the staging folder is removed and the output folder is left as
+it was (if the set created it, it is removed too).
 """
 
 from __future__ import annotations
@@ -16,13 +17,61 @@ import math
 import os
 import platform
 import shutil
+import stat
 import sys
 import tempfile
 import time
 from pathlib import Path
 
 import stzgran
-from stzgran.errors import InputError
+from stzgran.status import InputError
+
+#: hstop.csv: one row per angle.
+HSTOP_COLUMNS = ("theta_deg", "hstop", "status", "method", "bracket_lo", "bracket_hi",
+                 "rel_error_estimate", "evaluations", "iterations")
+#: profile.csv: one row per mesh node and height.
+PROFILE_COLUMNS = ("theta_deg", "H", "y", "y_over_H", "Delta", "T", "strain_rate", "omega",
+                   "u", "model", "status")
+#: bench's work_precision.csv: one row per (method, variant, case).
+WORK_PRECISION_COLUMNS = ("study", "method", "variant", "label", "baseline", "theta_deg", "H",
+                          "N", "rtol", "options", "value", "reference", "rel_error",
+                          "rel_error_estimate", "time_s", "cpu_s", "repeats", "evaluations",
+                          "iterations", "status", "ok", "reference_kind", "message")
+#: bench's stability.csv: one row per (point, method) of the stability map.
+STABILITY_COLUMNS = ("set", "gamma", "mu", "ell", "coulomb_angle_deg", "theta_deg", "H",
+                     "hstop_exact", "H_over_hstop", "method", "verdict", "exact_verdict",
+                     "outcome", "status", "iterations", "value", "exact_value", "time_s",
+                     "cpu_s", "naive_verdict", "naive_outcome", "message")
+
+#: Prefix of the hidden staging folder inside the output folder.
+STAGING_PREFIX = ".stzgran-staging-"
+#: Mode of result files before the umask (rw for everyone, like open() would give).
+FILE_MODE = 0o666
+#: True while :meth:`OutputSet.commit` renames files into place (Ctrl-C then waits).
+_COMMITTING = False
+#: Output sets open now (files being staged: drawn, written, renamed).
+_STAGING = 0
+#: Called after every staged file and before an output set publishes: the command line
+#: installs a hook that raises the interrupt or time limit that arrived meanwhile (see
+#: :func:`committing`), so Ctrl-C waits for one file at most and the set is discarded whole.
+_BEFORE_PUBLISH = [lambda: None]
+
+
+def committing() -> bool:
+    """Whether a result set is being staged or published right now.
+
+    An interrupt that arrives then waits (the command line defers it) until the file being
+    written is complete: a signal landing inside a library that is writing a file (a PNG's
+    layout, say) can leave the file half-written and its handle open, or surface as an
+    unrelated error. It then takes effect at that file's end, and the set is discarded.
+    """
+    return _COMMITTING or _STAGING > 0
+
+
+def before_publish(hook) -> None:
+    """Install ``hook()``, called by every output set after each file and before it
+    publishes."""
+    _BEFORE_PUBLISH[0] = hook
 
 
 class OutputSet:
@@ -74,49 +123,41 @@ class OutputSet:
             check_out_dir(self.out_dir)
             try:
                 self._created = _make_folders(self.out_dir)
-                self._staging = Path(tempfile.mkdtemp(prefix=STAGING_PREFIX,
-                                                      dir=self.out_dir))
+                self._staging = Path(tempfile.mkdtemp(prefix=STAGING_PREFIX, dir=self.out_dir))
             except OSError as exc:
                 self.discard()
-                raise InputError(f"--out {str(self.out_dir)!r}: cannot write there "
-                                 f"({exc.strerror or exc}); choose another folder") from None
-        path = self._staging / name
-        self._staged[name] = path
-        return path
-
-    def _file_done(self) -> None:
-        """A staged file is complete: an interrupt deferred meanwhile stops the set here."""
-        _BEFORE_PUBLISH[0]()
+                raise _unwritable(self.out_dir, exc) from None
+        self._staged[name] = self._staging / name
+        return self._staged[name]
 
     def write_text(self, name: str, text: str) -> None:
+        """Stage a text file (UTF-8)."""
         self._stage_path(name).write_text(text, encoding="utf-8")
-        self._file_done()
+        _BEFORE_PUBLISH[0]()  # an interrupt deferred while this file was written stops here
 
     def write_json(self, name: str, obj) -> None:
+        """Stage ``obj`` as JSON (:func:`to_json`)."""
         self.write_text(name, to_json(obj))
 
     def write_csv(self, name: str, frame, float_format="%.10g") -> None:
-        """Write a pandas DataFrame (no index)."""
+        """Stage a pandas DataFrame as CSV (no index)."""
         frame.to_csv(self._stage_path(name), index=False, float_format=float_format)
-        self._file_done()
+        _BEFORE_PUBLISH[0]()
 
     def write_rows(self, name: str, rows, columns, float_format="%.10g") -> None:
-        """Write rows (dicts) under a header of ``columns`` with the stdlib csv module:
-        the bytes :meth:`write_csv` would write for the same table, without pandas."""
+        """Stage rows (dicts) under a header of ``columns`` (:func:`csv_text`)."""
         self.write_text(name, csv_text(rows, columns, float_format))
 
     def save_figure(self, name: str, fig, dpi=120, tight=True) -> None:
-        """Save a matplotlib figure and close it (``tight``: crop to the drawn content,
+        """Stage a matplotlib figure and close it (``tight``: crop to the drawn content,
         which costs a second layout pass; a figure laid out with fixed margins skips it)."""
-        # pyplot is loaded already: the figure was drawn with it (plotting.figures.agg_pyplot).
-        from matplotlib import pyplot
+        from matplotlib import pyplot  # loaded already: the figure was drawn with it
 
         try:
-            fig.savefig(self._stage_path(name), dpi=dpi,
-                        bbox_inches="tight" if tight else None)
+            fig.savefig(self._stage_path(name), dpi=dpi, bbox_inches="tight" if tight else None)
         finally:
             pyplot.close(fig)
-        self._file_done()
+        _BEFORE_PUBLISH[0]()
 
     def commit(self) -> list[Path]:
         """Move every staged file into the output folder; return the final paths.
@@ -129,9 +170,6 @@ class OutputSet:
         """
         global _COMMITTING
         final = []
-        if not self._staged:
-            self.discard()
-            return final
         try:
             for name in self._staged:
                 dest = self.out_dir / name
@@ -139,19 +177,18 @@ class OutputSet:
                     raise InputError(f"--out {str(self.out_dir)!r}: {str(dest)!r} is in the "
                                      "way and is not a file; remove it or choose another "
                                      "folder")
-            mode = _FILE_MODE & ~_current_umask()
+            umask = os.umask(0)
+            os.umask(umask)
             for src in self._staged.values():
-                # tempfile creates 0600 files; results get the usual umask-based mode.
-                os.chmod(src, mode)
+                os.chmod(src, FILE_MODE & ~umask)  # tempfile's files are 0600
             _COMMITTING = True
             for name, src in self._staged.items():
-                dest = self.out_dir / name
-                os.replace(src, dest)
-                final.append(dest)
-            self._created = []  # the folders now hold results: keep them
+                os.replace(src, self.out_dir / name)
+                final.append(self.out_dir / name)
+            if final:
+                self._created = []  # the folders now hold results: keep them
         except OSError as exc:
-            raise InputError(f"--out {str(self.out_dir)!r}: cannot write there "
-                             f"({exc.strerror or exc}); choose another folder") from None
+            raise _unwritable(self.out_dir, exc) from None
         finally:
             _COMMITTING = False
             self.discard()
@@ -171,68 +208,17 @@ class OutputSet:
         self._created = []
 
 
-def _cell(value, float_format: str) -> str:
-    """One CSV cell as pandas' ``to_csv(float_format=...)`` writes it: floats formatted,
-    NaN as an empty cell (inf stays ``inf``), integers and words as they print."""
-    if isinstance(value, float):  # numpy's float64 included (a float subclass)
-        return "" if math.isnan(value) else float_format % value
-    return str(value)
-
-
-def csv_text(rows, columns, float_format: str = "%.10g") -> str:
-    """The CSV text of ``rows`` (dicts) under a header of ``columns``: the bytes pandas
-    writes for the same table (no index, ``\\n`` line ends, minimal quoting)."""
-    buffer = io.StringIO()
-    writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(columns)
-    for row in rows:
-        writer.writerow([_cell(row[c], float_format) for c in columns])
-    return buffer.getvalue()
-
-
-#: Prefix of the hidden staging folder inside the output folder.
-STAGING_PREFIX = ".stzgran-staging-"
-#: True while :meth:`OutputSet.commit` renames files into place (Ctrl-C then waits).
-_COMMITTING = False
-#: Output sets open now (files being staged: drawn, written, renamed).
-_STAGING = 0
-#: Called when an output set has staged a file, and when it has staged everything, before
-#: it publishes: the command line installs a hook that raises the interrupt or time limit
-#: that arrived meanwhile (see :func:`committing`), so the set is discarded whole. Checked
-#: at every file, Ctrl-C waits for one file at most: `paper --quick` took 2.4–4.0 s to stop
-#: when it waited for all its figures.
-_BEFORE_PUBLISH = [lambda: None]
-
-
-def committing() -> bool:
-    """Whether a result set is being staged or published right now.
-
-    An interrupt that arrives then waits (the command line defers it) until the file being
-    written is complete: a signal landing inside a library that is writing a file (a PNG's
-    layout, say) can leave the file half-written and its handle open, or surface as an
-    unrelated error. It then takes effect at that file's end, and the set is discarded.
-    """
-    return _COMMITTING or _STAGING > 0
-
-
-def before_publish(hook) -> None:
-    """Install ``hook()``, called by every output set before it publishes its files."""
-    _BEFORE_PUBLISH[0] = hook
+def _unwritable(out_dir: Path, exc: OSError) -> InputError:
+    return InputError(f"--out {str(out_dir)!r}: cannot write there ({exc.strerror or exc}); "
+                      "choose another folder")
 
 
 def _make_folders(path: Path) -> list[Path]:
     """Create ``path`` and its missing parents; return those created, outermost first."""
-    missing = []
-    p = path
-    while not p.exists() and p != p.parent:
-        missing.append(p)
-        p = p.parent
-    missing.reverse()
-    created = []
-    for folder in missing:
+    missing = [p for p in (path, *path.parents) if not p.exists()]
+    for folder in reversed(missing):
         folder.mkdir()
-        created.append(folder)
-    return created
+    return missing[::-1]
 
 
 def check_out_dir(path, stem=None) -> Path:
@@ -267,13 +253,21 @@ def check_out_dir(path, stem=None) -> Path:
                 raise InputError(f"{where} is {kind}, not a folder; choose a folder")
             raise InputError(f"{where}: {str(ancestor)!r} is {kind}, not a folder, so the "
                              "output folder cannot be created there; choose another")
-        _probe_writable(ancestor, where, path)
-        if stem is not None and ancestor == path:
-            for ext in (".csv", ".png", ".json"):
-                dest = path / f"{stem}{ext}"
-                if dest.exists() and not dest.is_file():
-                    raise InputError(f"{where}: {str(dest)!r} is {_kind(dest)} in the way of "
-                                     "an output; remove it or choose another folder")
+        # A probe file is the one test that covers permissions, read-only and pseudo file
+        # systems (/proc, /sys) alike, also for root.
+        try:
+            fd, probe = tempfile.mkstemp(prefix=".stzgran-probe-", dir=ancestor)
+        except OSError as exc:
+            verb = "write in" if ancestor == path else "create a folder in"
+            raise InputError(f"{where}: cannot {verb} {str(ancestor)!r} "
+                             f"({exc.strerror or exc}); choose a writable folder") from None
+        os.close(fd)
+        os.unlink(probe)
+        for ext in (".csv", ".png", ".json") if stem is not None and ancestor == path else ():
+            dest = path / f"{stem}{ext}"
+            if dest.exists() and not dest.is_file():
+                raise InputError(f"{where}: {str(dest)!r} is {_kind(dest)} in the way of "
+                                 "an output; remove it or choose another folder")
     except OSError as exc:  # e.g. a name too long, or a folder we may not even list
         raise InputError(f"{where}: unusable ({exc.strerror or exc}); choose another "
                          "folder") from None
@@ -281,8 +275,7 @@ def check_out_dir(path, stem=None) -> Path:
 
 
 def _kind(path: Path) -> str:
-    import stat
-
+    """What ``path`` is, in words: a folder, a device, a pipe or socket, a file."""
     mode = path.stat().st_mode
     if stat.S_ISDIR(mode):
         return "a folder"
@@ -293,64 +286,44 @@ def _kind(path: Path) -> str:
     return "a file"
 
 
-def _probe_writable(folder: Path, where: str, target: Path) -> None:
-    """Create and remove a probe file in ``folder``: the one test that covers permissions,
-    read-only file systems and pseudo file systems (/proc, /sys) alike, also for root."""
-    try:
-        fd, probe = tempfile.mkstemp(prefix=".stzgran-probe-", dir=folder)
-    except OSError as exc:
-        verb = "write in" if folder == target else "create a folder in"
-        raise InputError(f"{where}: cannot {verb} {str(folder)!r} ({exc.strerror or exc}); "
-                         "choose a writable folder") from None
-    os.close(fd)
-    os.unlink(probe)
-
-
-#: Mode of result files before the umask (rw for everyone, like open() would give).
-_FILE_MODE = 0o666
-
-
-def _current_umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
-def to_json(obj) -> str:
-    """``obj`` as indented JSON text ending in a newline, made JSON-safe by
-    :func:`jsonable`: the one format of the sidecars and of ``--json`` on stdout."""
-    return json.dumps(jsonable(obj), indent=2, sort_keys=False) + "\n"
+def csv_text(rows, columns, float_format: str = "%.10g") -> str:
+    """The CSV text of ``rows`` (dicts) under a header of ``columns``, without pandas: the
+    bytes pandas' ``to_csv(index=False, float_format=...)`` writes for the same table
+    (floats formatted, NaN as an empty cell, ``\\n`` line ends, minimal quoting)."""
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(columns)
+    for row in rows:
+        writer.writerow([("" if math.isnan(v) else float_format % v) if isinstance(v, float)
+                         else str(v) for v in (row[c] for c in columns)])
+    return buffer.getvalue()
 
 
 def jsonable(obj):
-    """Convert numpy scalars/arrays and non-finite floats to JSON-safe values.
-
-    Non-finite floats become the strings "inf", "-inf" and "nan" (JSON has no such
-    numbers, and ``json.dumps`` would write invalid JSON otherwise).
-    """
+    """``obj`` with numpy scalars and arrays as lists and numbers, paths as text, and
+    non-finite floats as the strings "inf", "-inf" and "nan" (JSON has no such numbers)."""
     if isinstance(obj, dict):
         return {str(k): jsonable(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
         return [jsonable(v) for v in obj]
     if hasattr(obj, "tolist"):
         return jsonable(obj.tolist())
-    if isinstance(obj, float):
-        if math.isnan(obj):
-            return "nan"
-        if math.isinf(obj):
-            return "inf" if obj > 0 else "-inf"
-        return obj
-    if isinstance(obj, Path):
-        return str(obj)
-    return obj
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return "nan" if math.isnan(obj) else ("inf" if obj > 0 else "-inf")
+    return str(obj) if isinstance(obj, Path) else obj
+
+
+def to_json(obj) -> str:
+    """``obj`` as indented JSON text ending in a newline (:func:`jsonable`): the one format
+    of the sidecars and of ``--json`` on stdout."""
+    return json.dumps(jsonable(obj), indent=2, sort_keys=False) + "\n"
 
 
 def library_version(name: str) -> str:
     """The version of the library ``name``, without importing it: a command that does not
-    need scipy (``stzgran hstop``) must not load it just to record its version."""
-    module = sys.modules.get(name)
-    if module is not None:
-        return module.__version__
+    need scipy must not load it just to record its version."""
+    if name in sys.modules:
+        return sys.modules[name].__version__
     from importlib import metadata
 
     return metadata.version(name)
@@ -371,9 +344,9 @@ def sidecar(command: str, params, *, method=None, settings=None, status="ok",
     settings : dict, optional
         Method settings (grid, tolerances, …).
     status : str
-        Overall status of the run.
+        Overall status of the run, a :class:`~stzgran.status.Status` word.
     wall_time_s : float, optional
-        Wall time of the computation.
+        Wall time of the computation (seconds).
     results : dict, optional
         Command-specific results.
     argv : list of str, optional
@@ -390,11 +363,9 @@ def sidecar(command: str, params, *, method=None, settings=None, status="ok",
         "settings": settings or {},
         "status": status,
         "wall_time_s": wall_time_s,
-        "environment": {
-            "python": platform.python_version(),
-            "numpy": library_version("numpy"),
-            "scipy": library_version("scipy"),
-            "platform": platform.platform(),
-        },
+        "environment": {"python": platform.python_version(),
+                        "numpy": library_version("numpy"),
+                        "scipy": library_version("scipy"),
+                        "platform": platform.platform()},
         "results": results or {},
     }

@@ -1,21 +1,126 @@
-"""Users' flow/arrest outcome tables and surface-velocity tables (``fit --outcomes``,
-``fit --velocity``): reading and validating the CSV files."""
+"""Reading the tables a user fits: H_stop(θ) tables (the bundled ones and users' own),
+flow/arrest outcome tables and surface-velocity tables.
+
+Every table is a CSV file with a header row; lines starting with ``#`` are comments and
+blank lines are skipped. The reader is the standard library's ``csv`` (no pandas), and
+every bad file, column or cell is one InputError naming the file, the column and the line.
+The bundled tables are *sampled from empirical fit laws* of Pouliquen and co-workers, not
+raw measurements (``stzgran/data/README.md``).
+"""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import csv
+from dataclasses import dataclass, replace
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
-from stzgran.errors import InputError
-from stzgran.io.data import check_angles, check_positive, numeric_column, read_csv_frame
+from stzgran.status import InputError
 
-#: Default column names of an outcomes table and of a velocity table.
+#: Bundled table used by default (``hstop`` overlay, ``fit``), and its column names.
+DEFAULT_TABLE = "hstop_forterre_pouliquen_2003.csv"
+DEFAULT_THETA_COLUMN = "theta_deg"
+DEFAULT_HSTOP_COLUMN = "hstop_d"
+#: Caption to show wherever a bundled table is plotted or reported.
+BUNDLED_CAPTION = "sampled from an empirical fit law (not raw measurements)"
+#: What ``--data`` expects, for its help and its error messages.
+DATA_FORMAT = ("a CSV file with a header row, a column of angles θ in degrees and one column "
+               "of H_stop in any length unit (it becomes the unit of ℓ), one row per angle")
+#: Default column names of an outcomes table and of a velocity table (role → name), and
+#: the labels an outcome cell may hold (case and surrounding blanks ignored).
 OUTCOME_COLUMNS = {"theta": "theta_deg", "H": "H", "outcome": "outcome"}
 VELOCITY_COLUMNS = {"theta": "theta_deg", "H": "H", "u": "u_surface"}
-#: Labels an outcome cell may hold (case and surrounding blanks ignored).
 OUTCOME_LABELS = ("flows", "stops")
+#: Largest data file ``fit`` reads (bytes) and most rows it fits: the leave-one-out
+#: scores and the profile of μ refit a table many times, and measured H_stop tables have
+#: tens of points (``benchmarks/fit_timing.py`` times large ones).
+MAX_TABLE_BYTES = 1_000_000
+MAX_TABLE_ROWS = 20_000
+#: Sanity limits of :func:`sanity_warnings`: below RADIANS_SUSPECT_DEG every angle looks
+#: like radians (1 rad = 57°); measured H_stop tables span one to two decades; replicate
+#: measurements scatter by 10–20 %, not by a factor DUPLICATE_RATIO.
+RADIANS_SUSPECT_DEG = 1.0
+MAX_DECADES = 6.0
+DUPLICATE_RATIO = 2.0
+
+
+@dataclass(frozen=True)
+class BundledTable:
+    """One of the package's H_stop tables, and where its numbers come from.
+
+    Attributes
+    ----------
+    name : str
+        What ``--data`` accepts, e.g. ``"pouliquen-forterre-2002"``.
+    file : str
+        File name in ``stzgran/data``.
+    law : {"rational", "exponential"}
+        The empirical law it was sampled from: L (tan θ2 − tan θ)/(tan θ − tan θ1), or
+        Pouliquen's 1999 exponential law.
+    provenance : str
+        One line: the law, its source and parameters, how it was sampled.
+    """
+
+    name: str
+    file: str
+    law: str
+    provenance: str
+
+
+#: The bundled tables, default first: glass beads of d = 0.5 mm, kept where
+#: 1.5 d ≤ H_stop ≤ 35 d.
+BUNDLED_TABLES = (
+    BundledTable("forterre-pouliquen-2003", DEFAULT_TABLE, "rational",
+                 "rational law L(tanθ2 − tanθ)/(tanθ − tanθ1) of Forterre & Pouliquen, "
+                 "J. Fluid Mech. 486 (2003): θ1 = 20.9°, θ2 = 32.76°, L = 0.825 mm; "
+                 "sampled every 0.5°"),
+    BundledTable("pouliquen-forterre-2002", "hstop_pouliquen_forterre_2002.csv", "rational",
+                 "rational law L(tanθ2 − tanθ)/(tanθ − tanθ1) of Pouliquen & Forterre, "
+                 "J. Fluid Mech. 453 (2002), eq. 3.8: θ1 = 21.0°, θ2 = 30.7°, L = 0.65 mm; "
+                 "sampled every 0.5°"),
+    BundledTable("pouliquen-1999-exponential", "hstop_pouliquen_1999_exponential.csv",
+                 "exponential",
+                 "exponential law tanθ = tanθ1 + (tanθ2 − tanθ1) exp(−H/(A d)) of Pouliquen, "
+                 "Phys. Fluids 11, 542 (1999), Table I: θ1 = 20.7°, θ2 = 32.8°, A = 1.96 "
+                 "(parameters transcribed second-hand); sampled every 0.25°"),
+)
+
+
+@dataclass(frozen=True)
+class HstopTable:
+    """An H_stop(θ) table.
+
+    Attributes
+    ----------
+    theta_deg : ndarray, shape (n,)
+        Angles (degrees), in (0°, 90°).
+    hstop : ndarray, shape (n,)
+        H_stop, positive, in the unit of the column (bead diameters for ``hstop_d``).
+    source : str
+        File the table came from.
+    theta_column, hstop_column : str
+        Columns used.
+    bundled : bool
+        Whether it is one of the package's tables (sampled from a fit law).
+    bundled_entry : BundledTable or None
+        Which one, when ``bundled``.
+    """
+
+    theta_deg: np.ndarray
+    hstop: np.ndarray
+    source: str
+    theta_column: str
+    hstop_column: str
+    bundled: bool
+    bundled_entry: BundledTable | None = None
+
+    @property
+    def label(self) -> str:
+        """The file's name, captioned when it is a bundled table."""
+        name = Path(self.source).name
+        return f"{name} ({BUNDLED_CAPTION})" if self.bundled else name
 
 
 @dataclass(frozen=True)
@@ -27,8 +132,10 @@ class OutcomesTable:
     theta_deg, H : ndarray, shape (n,)
         Angles (degrees) and heights (positive; unit of ℓ).
     flows : ndarray of bool, shape (n,)
-    source, columns : str, dict
-        File and the columns used (role → name).
+    source : str
+        File the table came from.
+    columns : dict
+        The columns used (role → name).
     """
 
     theta_deg: np.ndarray
@@ -45,7 +152,9 @@ class VelocityTable:
     Attributes
     ----------
     theta_deg, H, u : ndarray, shape (n,)
-    source, columns : str, dict
+    source : str
+    columns : dict
+        The columns used (role → name).
     """
 
     theta_deg: np.ndarray
@@ -55,52 +164,326 @@ class VelocityTable:
     columns: dict
 
 
-def _parse_labels(raw, col: str, where: str) -> np.ndarray:
-    flows = np.empty(len(raw), dtype=bool)
-    for i, cell in enumerate(raw):
-        text = str(cell).strip().lower()
-        if text not in OUTCOME_LABELS:
-            raise InputError(f"{where}, column {col!r}, row {i + 2}: outcome {str(cell)!r} is "
-                             f"not one of {', '.join(OUTCOME_LABELS)}")
-        flows[i] = text == "flows"
-    return flows
+def read_columns(path, where: str, columns, min_rows: int = 1) -> tuple[dict, list]:
+    """Read a CSV file's header and rows, and check the columns it must have.
 
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+    where : str
+        Names the file in messages, e.g. ``"data file 'x.csv'"``.
+    columns : sequence of (str, str)
+        Each required column and the option that names it (for the message).
+    min_rows : int
+        Fewest data rows accepted.
 
-def load_outcomes_table(path, theta_col: str, H_col: str, outcome_col: str) -> OutcomesTable:
-    """Read an outcomes CSV (header row; θ in degrees, H > 0, outcome flows/stops).
+    Returns
+    -------
+    cells : dict
+        Column name → list of its cells (text, stripped; a missing cell is empty).
+    lines : list of int
+        The file's line number of each data row, for messages.
 
     Raises
     ------
     InputError
-        Any bad file, column or cell, one line (see :func:`read_csv_frame`).
+        Missing or unreadable file, a header naming a column twice, one column given to
+        two options, a missing column, a row longer than the header, too few rows.
     """
-    where = f"outcomes file {str(path)!r}"
-    frame = read_csv_frame(Path(path), where, ((theta_col, "--theta-col"), (H_col, "--H-col"),
-                                               (outcome_col, "--outcome-col")))
-    theta = numeric_column(frame, theta_col, where)
-    H = numeric_column(frame, H_col, where)
-    check_angles(theta, where)
-    check_positive(H, "H", where)
-    flows = _parse_labels(frame[outcome_col].tolist(), outcome_col, where)
-    return OutcomesTable(theta, H, flows, str(path),
-                         {"theta": theta_col, "H": H_col, "outcome": outcome_col})
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"{where} not found")
+    try:
+        text = path.read_bytes().decode("utf-8-sig")
+        numbered = [(k, line) for k, line in enumerate(text.splitlines(), 1)
+                    if line.strip() and not line.lstrip().startswith("#")]
+        rows = list(csv.reader([line for _, line in numbered], skipinitialspace=True))
+    except (UnicodeDecodeError, OSError, csv.Error) as exc:
+        raise InputError(f"{where} cannot be parsed as CSV: {exc}") from None
+    if not rows:
+        raise InputError(f"{where} is empty; it needs a header row and data rows")
+    header = [c.strip() for c in rows[0]]
+    twice = sorted({c for c in header if header.count(c) > 1})
+    if twice:
+        raise InputError(f"{where}: its header names column {twice[0]!r} twice; give every "
+                         "column its own name")
+    check_distinct_columns(**{option.lstrip("-"): col for col, option in columns})
+    for col, option in columns:
+        if col not in header:
+            raise InputError(f"{where} has no column {col!r} (columns: {', '.join(header)}); "
+                             f"choose one with {option}")
+    for (line, _), row in zip(numbered[1:], rows[1:]):
+        if len(row) > len(header):
+            raise InputError(f"{where} cannot be parsed as CSV: line {line} has {len(row)} "
+                             f"cells, the header {len(header)}")
+    if len(rows) - 1 < min_rows:
+        raise InputError(f"{where} has {len(rows) - 1} data rows; at least {min_rows} needed")
+    cells = {col: [row[header.index(col)].strip() if header.index(col) < len(row) else ""
+                   for row in rows[1:]] for col, _ in columns}
+    return cells, [line for line, _ in numbered[1:]]
+
+
+def numeric_column(cells, col: str, where: str, lines=None) -> np.ndarray:
+    """Cells (text or numbers) as finite floats, shape (n,); one-line InputError naming
+    the first bad cell (empty, NaN, not a number, infinite) by its line (``lines``, else
+    the row number of a file with one header line)."""
+    values = np.empty(len(cells))
+    for i, cell in enumerate(cells):
+        where_cell = f"{where}, column {col!r}, row {lines[i] if lines else i + 2}"
+        text = str(cell).strip()
+        try:
+            values[i] = float(cell)
+        except (TypeError, ValueError):
+            what = "is empty" if not text else f"{text!r} is not a number"
+            raise InputError(f"{where_cell}: {what}; every cell must hold a finite "
+                             "number") from None
+        if np.isnan(values[i]):
+            raise InputError(f"{where_cell}: is NaN; every cell must hold a finite number")
+        if not np.isfinite(values[i]):
+            raise InputError(f"{where_cell}: value is not finite")
+    return values
+
+
+def _check_angles(theta_deg, where: str, lines) -> None:
+    """Refuse angles outside (0°, 90°) (e.g. given in radians), naming the first line."""
+    bad = np.flatnonzero((theta_deg <= 0) | (theta_deg >= 90))
+    if bad.size:
+        i = bad[0]
+        raise InputError(f"{where}, row {lines[i] if lines else i + 2}: angle "
+                         f"{theta_deg[i]:g}° is outside (0°, 90°); angles must be in degrees")
+
+
+def _check_positive(values, what: str, where: str, lines) -> None:
+    """Refuse a value ≤ 0 (``what`` names the quantity), naming the first line."""
+    bad = np.flatnonzero(values <= 0)
+    if bad.size:
+        i = bad[0]
+        raise InputError(f"{where}, row {lines[i] if lines else i + 2}: {what} {values[i]:g} "
+                         "must be positive")
+
+
+def check_distinct_columns(**columns) -> None:
+    """Refuse a column named for two roles (e.g. --theta-col H --hstop-col H); keywords
+    are the options without their dashes, values the column names (None: not given)."""
+    seen = {}
+    for option, name in columns.items():
+        if name is None:
+            continue
+        if name in seen:
+            raise InputError(f"column {name!r} is named by both --{seen[name]} and "
+                             f"--{option}; each role needs its own column")
+        seen[name] = option
+
+
+def bundled_table_path(name: str = DEFAULT_TABLE) -> Path:
+    """Path of a bundled table inside the installed package."""
+    path = Path(str(resources.files("stzgran") / "data" / name))
+    if not path.is_file():
+        raise InputError(f"bundled table {name!r} not found in the installed package")
+    return path
+
+
+def bundled_names() -> tuple:
+    """Names ``--data`` accepts for the bundled tables, default first."""
+    return tuple(t.name for t in BUNDLED_TABLES)
+
+
+def _bundled_by_file(path: Path) -> BundledTable | None:
+    """The registry entry of a file inside the package's data folder, else None."""
+    path = Path(path)
+    if not path.is_file() or path.resolve().parent != bundled_table_path().resolve().parent:
+        return None
+    return next((t for t in BUNDLED_TABLES if t.file == path.name), None)
+
+
+def resolve_data(source=None) -> tuple:
+    """Where ``--data`` reads from: ``(path, bundled entry or None)``.
+
+    Parameters
+    ----------
+    source : str or Path, optional
+        A bundled table's name (:func:`bundled_names`) or a CSV path; default: the
+        bundled default table. A name means the bundled table unless a file of that name
+        exists.
+    """
+    by_name = {t.name: t for t in BUNDLED_TABLES}
+    if source is None or (str(source) in by_name and not Path(str(source)).is_file()):
+        entry = BUNDLED_TABLES[0] if source is None else by_name[str(source)]
+        return bundled_table_path(entry.file), entry
+    path = Path(str(source))
+    if not path.is_file():
+        raise InputError(f"data file {str(source)!r} not found; give the path of "
+                         f"{DATA_FORMAT}, or a bundled table's name "
+                         f"({', '.join(bundled_names())}; see stzgran fit --list-data)")
+    return path, _bundled_by_file(path)
+
+
+def load_hstop_table(path=None, theta_col: str = DEFAULT_THETA_COLUMN,
+                     hstop_col: str = DEFAULT_HSTOP_COLUMN, min_rows: int = 1) -> HstopTable:
+    """Read and validate an H_stop table from CSV.
+
+    Parameters
+    ----------
+    path : str or Path, optional
+        CSV file with a header row, or a bundled table's name (:func:`resolve_data`);
+        default: the bundled Forterre & Pouliquen (2003) table.
+    theta_col, hstop_col : str
+        Columns holding θ (degrees) and H_stop.
+    min_rows : int
+        Fewest rows accepted (e.g. the number of free parameters of a fit).
+
+    Raises
+    ------
+    InputError
+        Missing file or column, a cell that is not a finite number, too few rows, angles
+        outside (0°, 90°) or non-positive H_stop, each with a one-line message.
+    """
+    path, entry = resolve_data(path)
+    where = f"data file {str(path)!r}"
+    cells, lines = read_columns(path, where, ((theta_col, "--theta-col"),
+                                              (hstop_col, "--hstop-col")), min_rows)
+    theta = numeric_column(cells[theta_col], theta_col, where, lines)
+    hstop = numeric_column(cells[hstop_col], hstop_col, where, lines)
+    _check_angles(theta, where, lines)
+    _check_positive(hstop, "H_stop", where, lines)
+    return HstopTable(theta, hstop, str(path), theta_col, hstop_col, entry is not None, entry)
+
+
+def mark_bundled(table: HstopTable) -> HstopTable:
+    """A table read by path from the package's own data folder is a bundled one too
+    (sampled from a fit law), and must be captioned so."""
+    entry = None if table.bundled else _bundled_by_file(Path(table.source))
+    return replace(table, bundled=True, bundled_entry=entry) if entry is not None else table
+
+
+def as_hstop_table(table, theta_col: str | None = None,
+                   hstop_col: str | None = None) -> HstopTable:
+    """An :class:`HstopTable` from a table in any form a user holds one.
+
+    Parameters
+    ----------
+    table : HstopTable, pandas.DataFrame, str, Path or None
+        A DataFrame with the two columns, a CSV path, a bundled table's name, or None
+        (the default bundled table).
+    theta_col, hstop_col : str, optional
+        Columns holding θ (degrees) and H_stop (default: the bundled tables' names).
+    """
+    theta_col = DEFAULT_THETA_COLUMN if theta_col is None else theta_col
+    hstop_col = DEFAULT_HSTOP_COLUMN if hstop_col is None else hstop_col
+    if isinstance(table, HstopTable):
+        return table
+    if not hasattr(table, "columns"):  # a path, a name or None
+        return mark_bundled(load_hstop_table(table, theta_col, hstop_col))
+    where = "the DataFrame"
+    missing = [col for col in (theta_col, hstop_col) if col not in table.columns]
+    if missing:
+        raise InputError(f"{where} has no column {missing[0]!r}; it has "
+                         f"{', '.join(map(str, table.columns))}")
+    theta = numeric_column(table[theta_col].tolist(), theta_col, where)
+    values = numeric_column(table[hstop_col].tolist(), hstop_col, where)
+    _check_angles(theta, where, None)
+    _check_positive(values, "H_stop", where, None)
+    return HstopTable(theta, values, "DataFrame", theta_col, hstop_col, False)
+
+
+def check_file_size(path) -> None:
+    """Refuse a data file larger than :data:`MAX_TABLE_BYTES`, naming its size."""
+    p = Path(path) if path is not None else None
+    if p is not None and p.is_file() and p.stat().st_size > MAX_TABLE_BYTES:
+        raise InputError(f"data file {str(p)!r} is {p.stat().st_size / 1e6:.1f} MB; "
+                         f"stzgran fit reads tables up to {MAX_TABLE_BYTES / 1e6:g} MB "
+                         f"({MAX_TABLE_ROWS} rows): thin or bin the table first")
+
+
+def check_rows(n: int, source) -> None:
+    """Refuse a table of more than :data:`MAX_TABLE_ROWS` rows."""
+    if n > MAX_TABLE_ROWS:
+        raise InputError(f"data file {str(source)!r} has {n} rows; stzgran fit fits at "
+                         f"most {MAX_TABLE_ROWS}: thin or bin the table first")
+
+
+def load_sigma(path, column: str, n: int) -> np.ndarray:
+    """Absolute uncertainties of H_stop (its unit) from ``column`` of the CSV at ``path``,
+    shape (n,); an InputError for a missing column or a cell that is not a number > 0."""
+    where = f"data file {str(path)!r}"
+    cells, lines = read_columns(path, where, ((column, "--sigma-col"),))
+    values = numeric_column(cells[column], column, where, lines)
+    if values.size != n:
+        raise InputError(f"{where}: column {column!r} has {values.size} rows, not {n}")
+    _check_positive(values, "σ", where, lines)
+    return values
+
+
+def sanity_warnings(theta_deg, hstop) -> list:
+    """One-line warnings about a table that parses but looks wrong (the fit goes on)."""
+    theta = np.asarray(theta_deg, dtype=float)
+    h = np.asarray(hstop, dtype=float)
+    out = []
+    if np.all(theta < RADIANS_SUSPECT_DEG):
+        out.append(f"every angle is below {RADIANS_SUSPECT_DEG:g}° (largest "
+                   f"{theta.max():.3g}°): are they in radians? --theta-col must be in degrees")
+    decades = float(np.log10(h.max() / h.min()))
+    if decades > MAX_DECADES:
+        out.append(f"the heights span {decades:.1f} decades ({h.min():.3g} to {h.max():.3g}), "
+                   f"more than {MAX_DECADES:g}: check the H_stop column and its unit")
+    values, inverse, counts = np.unique(theta, return_inverse=True, return_counts=True)
+    bad = [(values[k], h[inverse == k].min(), h[inverse == k].max())
+           for k in np.flatnonzero(counts > 1)
+           if h[inverse == k].max() / h[inverse == k].min() > DUPLICATE_RATIO]
+    if bad:
+        th, lo, hi = bad[0]
+        more = f" (and {len(bad) - 1} more angles)" if len(bad) > 1 else ""
+        out.append(f"angle {th:g}° appears more than once with heights {lo:.4g} to "
+                   f"{hi:.4g}, a factor over {DUPLICATE_RATIO:g}{more}: inconsistent "
+                   "duplicates")
+    return out
+
+
+def _read_table(path, kind: str, roles: dict):
+    """θ and H of an outcomes or velocity table, its text cells and line numbers."""
+    where = f"{kind} file {str(path)!r}"
+    options = {"theta": "--theta-col", "H": "--H-col", "outcome": "--outcome-col",
+               "u": "--u-col"}
+    cells, lines = read_columns(path, where, [(col, options[role])
+                                              for role, col in roles.items()])
+    theta = numeric_column(cells[roles["theta"]], roles["theta"], where, lines)
+    H = numeric_column(cells[roles["H"]], roles["H"], where, lines)
+    _check_angles(theta, where, lines)
+    _check_positive(H, "H", where, lines)
+    return where, theta, H, cells, lines
+
+
+def load_outcomes_table(path, theta_col: str, H_col: str, outcome_col: str) -> OutcomesTable:
+    """Read an outcomes CSV (θ in degrees, H > 0, outcome flows/stops).
+
+    Raises
+    ------
+    InputError
+        Any bad file, column or cell, one line (see :func:`read_columns`).
+    """
+    roles = {"theta": theta_col, "H": H_col, "outcome": outcome_col}
+    where, theta, H, cells, lines = _read_table(path, "outcomes", roles)
+    labels = [cell.lower() for cell in cells[outcome_col]]
+    for i, label in enumerate(labels):
+        if label not in OUTCOME_LABELS:
+            raise InputError(f"{where}, column {outcome_col!r}, row {lines[i]}: outcome "
+                             f"{cells[outcome_col][i]!r} is not one of "
+                             f"{', '.join(OUTCOME_LABELS)}")
+    flows = np.array([label == "flows" for label in labels], dtype=bool)
+    return OutcomesTable(theta, H, flows, str(path), roles)
 
 
 def load_velocity_table(path, theta_col: str, H_col: str, u_col: str) -> VelocityTable:
-    """Read a velocity CSV (header row; θ in degrees, H > 0, surface velocity u > 0).
+    """Read a velocity CSV (θ in degrees, H > 0, surface velocity u > 0).
 
     Raises
     ------
     InputError
         Any bad file, column or cell (NaN, u ≤ 0, …), one line.
     """
-    where = f"velocity file {str(path)!r}"
-    frame = read_csv_frame(Path(path), where, ((theta_col, "--theta-col"), (H_col, "--H-col"),
-                                               (u_col, "--u-col")))
-    theta = numeric_column(frame, theta_col, where)
-    H = numeric_column(frame, H_col, where)
-    u = numeric_column(frame, u_col, where)
-    check_angles(theta, where)
-    check_positive(H, "H", where)
-    check_positive(u, "surface velocity u", where)
-    return VelocityTable(theta, H, u, str(path), {"theta": theta_col, "H": H_col, "u": u_col})
+    roles = {"theta": theta_col, "H": H_col, "u": u_col}
+    where, theta, H, cells, lines = _read_table(path, "velocity", roles)
+    u = numeric_column(cells[u_col], u_col, where, lines)
+    _check_positive(u, "surface velocity u", where, lines)
+    return VelocityTable(theta, H, u, str(path), roles)

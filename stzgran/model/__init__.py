@@ -1,3 +1,505 @@
-"""The model: the STZ theory's rates, stresses and closed forms (:mod:`.stz`), and the
-closed-form H_stop laws it is compared with (:mod:`.empirical`). Nothing here discretises.
+"""The model's formulas: Lemaître's STZ theory of dense granular flow (its rates,
+stresses, closed-form states and exact jamming threshold) and the closed-form H_stop laws
+it is compared with. Everything here is exact (closed form, or one scalar root to machine
+precision); the solvers are checked against it. Nothing here discretises.
+
+Conventions (docs/conventions.md): ρg = 1; x down the slope, y up from the rough base,
+free surface at y = H; angles in degrees; u(0) = 0 and du/dy = 2 ε̇.
+
+Equations (paper's notation; ζ = σ/P, s = sinh(μζ), c = cosh(μζ))::
+
+    ε̇      = E0 √T (Λ s − Δ c)
+    dΔ/dt   = (ε̇ − γ ω Δ) / ε0
+    dΛ/dt   = γ ω (1 − Λ) / ε0
+    dT/dt   = σ ε̇ − α T^{3/2}
+    ω(y)    = (1/2ℓ) ∫ ω0(y') exp(−|y − y'|/ℓ) dy',   ω0 = σ ε̇ / P
+
+At zero amplitude the steady problem linearises to ε̇ = A(θ) K_ℓ[ε̇], with the gain
+A = γ ζ tanh(μζ), ζ = tan θ, and K_ℓ the kernel truncated to [0, H]. A layer flows iff
+A κ1(H) > 1, κ1 the kernel's principal eigenvalue. The kernel is the Green's function of
+1 − ℓ² d²/dy² with Robin conditions w' = ±w/ℓ at the walls, so its eigenfunctions are
+cos(k (y − H/2)) with κ = 1/(1 + k²ℓ²) and tan(kH/2) = 1/(kℓ); A κ1 = 1 gives
+
+    H_stop(θ) = (2ℓ / q) · arctan(1/q),    q = √(γ tanθ tanh(μ tanθ) − 1),
+
+for θ > Φ (A > 1), and H_stop = ∞ for θ ≤ Φ (the Coulomb angle).
 """
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from stzgran.parameters import STZParameters
+from stzgran.status import InputError
+
+#: Largest μ tan θ any solver accepts (the one home of this limit). The rates grow as
+#: cosh(μζ) and the strain rate as cosh(μζ)^{3/2}: cosh itself is finite up to μζ ≈ 710,
+#: but the products the solvers form (the time integrator's kernel residual and BDF
+#: matrix, the squares of the steady solver's diagnostics) overflow well before; this is
+#: the strictest limit of them, one for all commands (``stzgran bench`` measures them).
+MAX_MU_ZETA = 200.0
+
+
+def check_angle(theta_deg):
+    """Validate inclination angles in degrees and return them as a float array.
+
+    Raises
+    ------
+    InputError
+        If any angle is not a finite number strictly between 0° and 90°.
+    """
+    if type(theta_deg) in (float, np.float64) and 0.0 < theta_deg < 90.0:
+        return np.float64(theta_deg)  # the common scalar case, without array checks
+    theta = np.asarray(theta_deg, dtype=float)
+    bad = ~np.isfinite(theta) | (theta <= 0.0) | (theta >= 90.0)
+    if np.any(bad):
+        first = theta.reshape(-1)[np.argmax(bad.reshape(-1))]
+        raise InputError(f"angle {first:g}° is outside (0°, 90°); give the inclination in "
+                         "degrees, strictly between 0 and 90")
+    return theta
+
+
+def check_rates(theta_deg, params: STZParameters) -> float:
+    """The largest μ tan θ among the angles, if the model's rates stay inside double
+    precision there (:data:`MAX_MU_ZETA`), else an InputError that states the usable range.
+
+    Parameters
+    ----------
+    theta_deg : float or array_like
+        Inclination(s) in degrees, each in (0°, 90°).
+    params : STZParameters
+    """
+    worst = float(np.atleast_1d(check_angle(theta_deg)).max())
+    mz = params.mu * math.tan(math.radians(worst))
+    if not mz <= MAX_MU_ZETA:
+        steepest = math.degrees(math.atan(MAX_MU_ZETA / params.mu))
+        raise InputError(
+            f"μ tan θ = {mz:.4g} (μ = {params.mu:g}, θ = {worst:.10g}°) is too large: above "
+            f"{MAX_MU_ZETA:g} the rates ∝ cosh(μ tan θ)^(3/2) overflow double "
+            f"precision; use θ ≤ {steepest:.6g}° with this μ, or μ ≤ "
+            f"{MAX_MU_ZETA / math.tan(math.radians(worst)):.4g} at this angle")
+    return mz
+
+
+def stress_ratio(theta_deg):
+    """Stress ratio ζ = σ/P = tan θ on a plane inclined at θ (degrees)."""
+    return np.tan(np.radians(check_angle(theta_deg)))
+
+
+def pressure(y, H, theta_deg):
+    """Pressure P(y) = (H − y) cos θ (ρg = 1) in a layer of height H."""
+    return (H - np.asarray(y, dtype=float)) * np.cos(np.radians(theta_deg))
+
+
+def shear_stress(y, H, theta_deg):
+    """Shear stress σ(y) = (H − y) sin θ (ρg = 1) in a layer of height H."""
+    return (H - np.asarray(y, dtype=float)) * np.sin(np.radians(theta_deg))
+
+
+def linear_gain(zeta, params: STZParameters):
+    """Gain A(ζ) = γ ζ tanh(μζ) of the zero-amplitude steady map: a uniform system flows
+    iff A > 1 (the Coulomb criterion), a layer of height H iff A κ1(H) > 1."""
+    zeta = np.asarray(zeta, dtype=float)
+    return params.gamma * zeta * np.tanh(params.mu * zeta)
+
+
+def bagnold_coefficient(zeta, params: STZParameters):
+    """K(ζ) = sinh(μζ) − cosh(μζ)/(γζ); positive iff ζ > tan Φ.
+
+    Evaluated as cosh(μζ) (tanh(μζ) − 1/(γζ)), which keeps its sign (and does not turn
+    into inf − inf) when cosh overflows at μζ ≳ 710; at ζ = 0 (an angle so small that
+    tan θ underflows) it is −inf: jammed.
+    """
+    zeta = np.asarray(zeta, dtype=float)
+    mz = params.mu * zeta
+    with np.errstate(over="ignore", divide="ignore"):
+        return np.cosh(mz) * (np.tanh(mz) - 1.0 / (params.gamma * zeta))
+
+
+def strain_rate(T, Delta, Lambda, zeta, params: STZParameters):
+    """ε̇ = E0 √T (Λ sinh(μζ) − Δ cosh(μζ)); T is clipped at 0 (√T needs T ≥ 0).
+
+    Evaluated as E0 √T cosh(μζ) (Λ tanh(μζ) − Δ) for the same reason as
+    :func:`bagnold_coefficient`.
+    """
+    mz = params.mu * np.asarray(zeta, dtype=float)
+    return params.E0 * np.sqrt(np.maximum(T, 0.0)) * np.cosh(mz) * (Lambda * np.tanh(mz) - Delta)
+
+
+def coulomb_angle(params: STZParameters) -> float:
+    """Coulomb yield angle Φ in degrees: the root of tanh(μ tan Φ) = 1/(γ tan Φ).
+
+    t = tan Φ is the root of γ t tanh(μt) − 1, which increases strictly from −1 at t = 0
+    to +∞, so it has exactly one positive root; the bracket [0, hi] doubles until it
+    holds it. scipy's Brent method finds it to a few ulps.
+    """
+    from scipy.optimize import brentq
+
+    def gain_minus_one(t):
+        return params.gamma * t * math.tanh(params.mu * t) - 1.0
+
+    hi = 1.0
+    while gain_minus_one(hi) <= 0.0:
+        hi *= 2.0
+    t = brentq(gain_minus_one, 0.0, hi, xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=200)
+    return math.degrees(math.atan(t))
+
+
+@functools.lru_cache(maxsize=1024)
+def kernel_principal_eigenvalue(H: float, ell: float) -> float:
+    """Principal eigenvalue κ1 of the exponential kernel truncated to [0, H] (cached: the
+    solvers ask for it several times per height).
+
+    K_ℓ[f](y) = (1/2ℓ) ∫_0^H f(y') exp(−|y − y'|/ℓ) dy'. Its eigenfunctions are
+    cos(k (y − H/2)) with κ = 1/(1 + k²ℓ²); the principal one has x = kH/2 the root in
+    (0, π/2) of x tan x = H/(2ℓ). κ1 increases from 0 (H → 0) to 1 (H → ∞).
+
+    Parameters
+    ----------
+    H : float
+        Layer height (> 0).
+    ell : float
+        Kernel range ℓ (> 0).
+    """
+    from scipy.optimize import brentq
+
+    H, ell = float(H), float(ell)
+    beta = H / (2.0 * ell)
+    x = brentq(lambda x: x * math.sin(x) - beta * math.cos(x), 0.0, math.pi / 2.0,
+               xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=200)
+    k_ell = 2.0 * x * ell / H
+    return 1.0 / (1.0 + k_ell * k_ell)
+
+
+def gain_defect(theta_deg, H, params: STZParameters) -> float:
+    """A κ1(H) − 1: positive iff a layer of height H flows at θ (zero at H_stop).
+
+    Near H_stop it sets the flowing amplitude (b ∝ A κ1 − 1) and how much the shared
+    rounding errors of the steady solvers are amplified (by 1/(A κ1 − 1)).
+    """
+    gain = float(linear_gain(stress_ratio(theta_deg), params))
+    return gain * kernel_principal_eigenvalue(H, params.ell) - 1.0
+
+
+def hstop_exact(theta_deg, params: STZParameters):
+    """Exact jamming height H_stop(θ) = (2ℓ/q) arctan(1/q), q = √(γ tanθ tanh(μ tanθ) − 1).
+
+    Parameters
+    ----------
+    theta_deg : float or array_like, shape (n,)
+        Inclination(s) in degrees, in (0°, 90°).
+    params : STZParameters
+
+    Returns
+    -------
+    float or ndarray, shape (n,)
+        H_stop in the length unit of ℓ; ``inf`` where θ ≤ Φ (A ≤ 1: the layer jams at
+        every height).
+    """
+    excess = linear_gain(stress_ratio(theta_deg), params) - 1.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        q = np.sqrt(np.where(excess > 0, excess, np.nan))
+        h = 2.0 * params.ell * np.arctan(1.0 / q) / q
+    return _scalar_or_array(np.where(excess > 0, h, np.inf))
+
+
+def _scalar_or_array(h):
+    """A float for a 0-d result, the array otherwise."""
+    return float(h) if np.ndim(h) == 0 else h
+
+
+@dataclass(frozen=True)
+class ShearCellState:
+    """Steady state of a uniform shear cell at stress ratio ζ = tan θ.
+
+    Attributes
+    ----------
+    theta_deg, zeta : float
+        Angle (degrees) and stress ratio ζ = tan θ.
+    coulomb_angle_deg : float
+        Φ (degrees).
+    flows : bool
+        Whether the flowing branch exists and is stable (ζ > tan Φ).
+    Delta : float
+        Δ = 1/(γζ) on the flowing branch; NaN when jammed (any Δ is then a solution).
+    temperature_per_stress : float
+        T/σ = E0 K(ζ)/α (Bagnold: T ∝ σ); 0 when jammed.
+    strain_rate_per_sqrt_stress : float
+        ε̇/√σ = (E0 K)^{3/2}/√α (Bagnold: ε̇ ∝ √σ); 0 when jammed.
+    """
+
+    theta_deg: float
+    zeta: float
+    coulomb_angle_deg: float
+    flows: bool
+    Delta: float
+    temperature_per_stress: float
+    strain_rate_per_sqrt_stress: float
+
+
+def shear_cell(theta_deg: float, params: STZParameters) -> ShearCellState:
+    """Closed-form steady state of the uniform shear cell (scene 1) at ζ = tan θ."""
+    zeta = float(stress_ratio(theta_deg))
+    check_rates(theta_deg, params)
+    phi = coulomb_angle(params)
+    K = float(bagnold_coefficient(zeta, params))
+    if not float(linear_gain(zeta, params)) > 1.0:
+        return ShearCellState(float(theta_deg), zeta, phi, False, math.nan, 0.0, 0.0)
+    # (E0 K)^{3/2} overflows before K does; the log form tells without raising.
+    log_rate = 1.5 * math.log(params.E0 * K) - 0.5 * math.log(params.alpha) if K > 0 else 0.0
+    if not math.isfinite(K) or log_rate > math.log(np.finfo(float).max):
+        raise InputError(
+            f"the strain rate (E0 K)^(3/2)/√α overflows double precision at θ = "
+            f"{theta_deg:g}° (E0 = {params.E0:g}, α = {params.alpha:g}); use a smaller E0 "
+            "or a larger α")
+    return ShearCellState(float(theta_deg), zeta, phi, True, 1.0 / (params.gamma * zeta),
+                          params.E0 * K / params.alpha, math.exp(log_rate))
+
+
+@dataclass(frozen=True)
+class DepthProfile:
+    """The fields of a layer through its depth: the base of every profile result (the
+    closed form's, the steady solver's, the API's). Arrays have shape (n,), on the nodes.
+
+    Attributes
+    ----------
+    theta_deg, H : float
+        Angle (degrees) and layer height (length unit of ℓ).
+    y : ndarray
+        Heights above the rough base, 0 ≤ y ≤ H.
+    Delta : ndarray
+        STZ bias Δ (NaN where the layer is jammed: any Δ is then steady).
+    T : ndarray
+        Granular temperature.
+    strain_rate : ndarray
+        ε̇ (du/dy = 2 ε̇).
+    omega : ndarray
+        Nonlocal STZ creation rate ω.
+    u : ndarray
+        Velocity down the slope, u(0) = 0.
+    """
+
+    theta_deg: float
+    H: float
+    y: np.ndarray
+    Delta: np.ndarray
+    T: np.ndarray
+    strain_rate: np.ndarray
+    omega: np.ndarray
+    u: np.ndarray
+
+
+@dataclass(frozen=True)
+class LocalProfile(DepthProfile):
+    """Closed-form steady profile of a thick layer (:func:`local_profile`); the fields of
+    :class:`DepthProfile`, all zero (Δ NaN) when the layer jams.
+
+    Attributes
+    ----------
+    flows : bool
+        θ > Φ.
+    """
+
+    flows: bool
+
+
+def local_profile(theta_deg: float, H: float, y, params: STZParameters) -> LocalProfile:
+    """Closed-form local (H ≫ ℓ, ω = ω0) steady solution on the inclined plane (scene 2).
+
+    Δ = 1/(γζ), T = σ E0 K/α, ε̇ = (E0 K)^{3/2} √(σ/α), ω = ζ ε̇ and
+    u = (4/3)(E0 K)^{3/2} √(sin θ/α) (H^{3/2} − (H − y)^{3/2}).
+
+    Parameters
+    ----------
+    theta_deg : float
+        Inclination (degrees).
+    H : float
+        Layer height (> 0), unit of length of ℓ.
+    y : array_like, shape (n,)
+        Heights 0 ≤ y ≤ H where the profile is wanted.
+    params : STZParameters
+    """
+    if not (math.isfinite(H) and H > 0):
+        raise InputError(f"layer height H must be finite and positive, got {H!r}")
+    y = np.asarray(y, dtype=float)
+    if np.any((y < 0) | (y > H)):
+        raise InputError("heights y must lie in [0, H]")
+    zeta = float(stress_ratio(theta_deg))
+    K = float(bagnold_coefficient(zeta, params))
+    if not K > 0.0:
+        zero = np.zeros_like(y)
+        return LocalProfile(float(theta_deg), float(H), y, np.full_like(y, np.nan),
+                            zero, zero, zero, zero.copy(), False)
+    amp = (params.E0 * K) ** 1.5
+    sigma = shear_stress(y, H, theta_deg)
+    rate = amp * np.sqrt(sigma / params.alpha)
+    sin_t = math.sin(math.radians(theta_deg))
+    u = (4.0 / 3.0) * amp * math.sqrt(sin_t / params.alpha) * (H ** 1.5 - (H - y) ** 1.5)
+    return LocalProfile(float(theta_deg), float(H), y, np.full_like(y, 1.0 / (params.gamma * zeta)),
+                        sigma * params.E0 * K / params.alpha, rate, zeta * rate, u, True)
+
+
+def steady_residuals(Delta, T, rate, omega, sigma, zeta, params: STZParameters):
+    """Residuals of the three steady equations with Λ = 1, arrays of one shape.
+
+    Returns
+    -------
+    tuple of ndarray
+        (ε̇ − E0 √T (s − Δ c),  ε̇ − γ ω Δ,  σ ε̇ − α T^{3/2}).
+    """
+    r_rate = rate - strain_rate(T, Delta, 1.0, zeta, params)
+    r_bias = rate - params.gamma * omega * Delta
+    r_temp = sigma * rate - params.alpha * np.maximum(T, 0.0) ** 1.5
+    return r_rate, r_bias, r_temp
+
+
+def rate_coefficient(sigma, params: STZParameters):
+    """g = E0 (σ/α)^{1/3} (σ clipped at 0), shape of sigma: with Λ = 1 and the steady heat
+    balance, the local rate equation reads ε̇^{2/3} = g (s − c Δ)."""
+    return params.E0 * np.cbrt(np.maximum(sigma, 0.0) / params.alpha)
+
+
+def steady_temperature(sigma, rate, params: STZParameters):
+    """T = (σ ε̇/α)^{2/3}, the steady heat balance σ ε̇ = α T^{3/2}; arrays of one shape."""
+    return np.cbrt(sigma * rate / params.alpha) ** 2
+
+
+#: Pouliquen's β for glass beads in his flow rule ū/√(gH) = β H/H_stop(θ) (Phys. Fluids
+#: 11, 542 (1999)).
+POULIQUEN_BETA = 0.136
+
+
+def thick_limit_beta(theta_deg, params: STZParameters) -> float:
+    """β(θ) of Pouliquen's flow rule ū/√(gH) = β H/H_stop(θ) in the thick-layer limit.
+
+    ū = (3/5) u(H) = (4/5)(E0 K)^{3/2} √(sin θ/α) H^{3/2} (g = 1), so
+    β(θ) = (4/5)(E0 K)^{3/2} √(sin θ/α) H_stop(θ), dimensionless.
+
+    Parameters
+    ----------
+    theta_deg : float
+        Angle of the plane (degrees), above the Coulomb angle.
+    params : STZParameters
+    """
+    K = float(bagnold_coefficient(stress_ratio(theta_deg), params))
+    sin_t = math.sin(math.radians(theta_deg))
+    return float(0.8 * (params.E0 * K) ** 1.5 * math.sqrt(sin_t / params.alpha)
+                 * hstop_exact(theta_deg, params))
+
+
+# -- The closed-form H_stop laws ``stzgran fit`` compares the STZ theory with. Lengths are
+# in the unit of the data (bead diameters d for the bundled tables); where a law predicts
+# that no layer flows H_stop is inf, like hstop_exact.
+
+#: The law the default bundled table was sampled from (Forterre & Pouliquen 2003,
+#: glass beads, d = 0.5 mm): L = 0.825 mm = 1.65 d, θ1 = 20.9°, θ2 = 32.76°.
+FORTERRE_POULIQUEN_2003 = {"L": 0.825 / 0.5, "theta1_deg": 20.9, "theta2_deg": 32.76}
+#: The law of another bundled table (Pouliquen & Forterre 2002, eq. 3.8):
+#: L = 0.65 mm = 1.3 d, θ1 = 21.0°, θ2 = 30.7°.
+POULIQUEN_FORTERRE_2002 = {"L": 0.65 / 0.5, "theta1_deg": 21.0, "theta2_deg": 30.7}
+EMPIRICAL_FORMULA = "H_stop = L (tan θ2 − tan θ) / (tan θ − tan θ1)"
+EMPIRICAL_SOURCE = ("Pouliquen & Forterre, J. Fluid Mech. 453 (2002) eq. 3.8; "
+                    "Forterre & Pouliquen, J. Fluid Mech. 486 (2003)")
+EXPONENTIAL_FORMULA = "H_stop = A d ln((tan θ2 − tan θ1)/(tan θ − tan θ1))"
+EXPONENTIAL_SOURCE = ("Pouliquen, Phys. Fluids 11, 542 (1999): tan θ_stop = tan θ1 + "
+                      "(tan θ2 − tan θ1) exp(−H/(A d))")
+NGF_FORMULA = "H_stop = (π/2) A d / √(tan θ − μs)"
+NGF_SOURCE = ("Kamrin & Henann, Soft Matter 11, 179 (2015): nonlocal granular fluidity; "
+              "linear stability of g = 0 with g(0) = 0, g'(H) = 0 (derived in stzgran.model)")
+#: The NGF's glass-bead calibration (nonlocal amplitude A, static friction μs), a
+#: prediction with nothing fitted.
+NGF_GLASS_BEADS = {"A": 0.48, "mu_s": 0.3819}
+NGF_GLASS_BEADS_SOURCE = "Henann & Kamrin, PNAS 110, 6730 (2013), glass beads"
+
+
+def _between_yield_angles(theta_deg, theta1_deg, theta2_deg, law):
+    """``law(tan θ, tan θ1, tan θ2)`` for θ1 < θ < θ2, inf for θ ≤ θ1 (no layer flows)
+    and 0 for θ ≥ θ2 (every layer flows)."""
+    t = stress_ratio(theta_deg)
+    t1, t2 = math.tan(math.radians(theta1_deg)), math.tan(math.radians(theta2_deg))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        h = law(t, t1, t2)
+    return _scalar_or_array(np.where(t <= t1, np.inf, np.where(t >= t2, 0.0, h)))
+
+
+def empirical_hstop(theta_deg, L, theta1_deg, theta2_deg):
+    """H_stop of the empirical law L (tan θ2 − tan θ)/(tan θ − tan θ1) (:data:`EMPIRICAL_SOURCE`).
+
+    It diverges like 1/(θ − θ1) at θ1 and vanishes at θ2; the bundled tables were sampled
+    from it (``stzgran/data/README.md``), so it fits them to their rounding.
+
+    Parameters
+    ----------
+    theta_deg : float or array_like, shape (n,)
+        Inclinations (degrees) in (0°, 90°).
+    L : float
+        Length scale (unit of the result), > 0.
+    theta1_deg, theta2_deg : float
+        Angles (degrees) where H_stop diverges and where it vanishes, θ1 < θ2.
+
+    Returns
+    -------
+    float or ndarray, shape (n,)
+        ``inf`` for θ ≤ θ1, 0 for θ ≥ θ2.
+    """
+    return _between_yield_angles(theta_deg, theta1_deg, theta2_deg,
+                                 lambda t, t1, t2: L * (t2 - t) / (t - t1))
+
+
+def exponential_hstop(theta_deg, A_d, theta1_deg, theta2_deg):
+    """H_stop of Pouliquen's 1999 law, A d ln((tan θ2 − tan θ1)/(tan θ − tan θ1)): his
+    tan θ_stop(H) = tan θ1 + (tan θ2 − tan θ1) exp(−H/(A d)) solved for H. It diverges
+    only logarithmically at θ1.
+
+    Parameters
+    ----------
+    theta_deg : float or array_like, shape (n,)
+        Inclinations (degrees) in (0°, 90°).
+    A_d : float
+        Decay length A·d (unit of the result), > 0.
+    theta1_deg, theta2_deg : float
+        Angles (degrees) where H_stop diverges and where it vanishes, θ1 < θ2.
+
+    Returns
+    -------
+    float or ndarray, shape (n,)
+        ``inf`` for θ ≤ θ1, 0 for θ ≥ θ2.
+    """
+    return _between_yield_angles(theta_deg, theta1_deg, theta2_deg,
+                                 lambda t, t1, t2: A_d * np.log((t2 - t1) / (t - t1)))
+
+
+def ngf_hstop(theta_deg, A_d, mu_s):
+    """H_stop of the nonlocal granular fluidity (NGF) model, (π/2) A d / √(tan θ − μs).
+
+    The dynamical NGF model (Kamrin & Henann 2015) has the fluidity obey
+    t0 ∂g/∂t = A² d² ∇²g − (μs − μ) g − b μ √(ρs d²/P) g², with μ = tan θ uniform on an
+    incline. Linearised about the jammed state g = 0 (the g² term, and with it P, b and
+    ρs, drops out), with g(0) = 0 at the rough base and ∂g/∂y(H) = 0 at the free surface,
+    its least stable mode sin(πy/(2H)) grows iff tan θ − μs > A² d² (π/(2H))². The g² term
+    is stabilising, so the layer flows exactly then. (With g = 0 at both walls the factor
+    would be π; ``tests/analysis/test_fit.py`` checks both against finite differences.)
+    Like the STZ closed form it diverges like (θ − θs)^(-1/2).
+
+    Parameters
+    ----------
+    theta_deg : float or array_like, shape (n,)
+        Inclinations (degrees) in (0°, 90°).
+    A_d : float
+        Nonlocal amplitude times grain size, A·d (unit of the result), > 0.
+    mu_s : float
+        Static friction coefficient μs = tan θs, > 0.
+
+    Returns
+    -------
+    float or ndarray, shape (n,)
+        ``inf`` for tan θ ≤ μs (no layer flows).
+    """
+    excess = stress_ratio(theta_deg) - mu_s
+    with np.errstate(divide="ignore", invalid="ignore"):
+        h = 0.5 * math.pi * A_d / np.sqrt(np.where(excess > 0, excess, np.nan))
+    return _scalar_or_array(np.where(excess > 0, h, np.inf))

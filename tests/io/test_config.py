@@ -5,9 +5,8 @@ from pathlib import Path
 
 import pytest
 
-from stzgran.errors import InputError
-from stzgran.io.config import load_config, resolve_parameters
-from stzgran.parameters import PAPER_PARAMETERS, STZParameters
+from stzgran.parameters import PAPER_PARAMETERS, STZParameters, load_config, resolve_parameters
+from stzgran.status import InputError
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -13,7 +13,7 @@ import pytest
 from click.testing import CliRunner
 
 from stzgran.cli import main
-from stzgran.io.data import BUNDLED_TABLES, bundled_table_path, load_hstop_table, resolve_data
+from stzgran.io.tables import BUNDLED_TABLES, bundled_table_path, load_hstop_table, resolve_data
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -8,10 +8,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.optimize import newton
 
-from stzgran.errors import InputError
 from stzgran.solvers.shear_cell import integrate_shear_cell, late_slope
 from stzgran.parameters import PAPER_PARAMETERS, STZParameters
-from stzgran.model.stz import (
+from stzgran.status import InputError
+from stzgran.model import (
     MAX_MU_ZETA,
     bagnold_coefficient,
     coulomb_angle,
