@@ -1,9 +1,9 @@
-"""The status vocabulary's one formatting rule: an estimate reads on its side of its
-tolerance."""
+"""The status vocabulary: which words are ok, the result protocol, and the one formatting
+rule (an estimate reads on its side of its tolerance)."""
 
 import math
 
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from stzgran.status import shown_against
@@ -20,7 +20,34 @@ def test_an_estimate_just_above_or_below_rtol_gets_the_digits_that_show_it():
     assert shown_against(math.nan, 1e-6) == "nan" and shown_against(math.inf, 1e-6) == "inf"
 
 
+@settings(max_examples=200, derandomize=True)
 @given(st.floats(1e-300, 1e300), st.floats(1e-300, 1e300), st.integers(1, 4))
 def test_the_text_compares_with_the_bound_as_the_value_does(value, bound, digits):
     shown = float(shown_against(value, bound, digits))
     assert (shown > bound) == (value > bound) and (shown < bound) == (value < bound)
+
+
+def test_only_met_tolerances_exact_answers_and_usable_runs_are_ok():
+    from stzgran.status import USABLE, Outcome, Status
+
+    assert {s for s in Status if s.ok} == set(USABLE)
+    for word in ("tolerance-not-met", "horizon-limited", "not-converged", "time-budget"):
+        assert not Status(word).ok
+
+    class Result(Outcome):
+        def __init__(self, status):
+            self.status, self.message = status, "what ran"
+
+    assert Result(Status.CONVERGED).ok and Result("jams-at-any-height").ok
+    assert not Result(Status.TOLERANCE_NOT_MET).ok
+
+
+def test_a_word_is_its_text_and_a_solver_error_names_its_status():
+    import json
+
+    from stzgran.status import SolverError, Status, Verdict
+
+    assert f"{Status.NO_BRACKET}" == "no-bracket" and json.dumps([Verdict.JAMMED]) == '["jammed"]'
+    error = SolverError("no sign change", Status.NO_BRACKET, iterations=3, residual=0.5)
+    assert str(error) == "no sign change (status=no-bracket, iterations=3, residual=0.5)"
+    assert isinstance(error, RuntimeError) and error.status is Status.NO_BRACKET

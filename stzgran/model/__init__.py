@@ -1,7 +1,7 @@
-"""The model's formulas: Lemaître's STZ theory of dense granular flow (its rates,
-stresses, closed-form states and exact jamming threshold) and the closed-form H_stop laws
-it is compared with. Everything here is exact (closed form, or one scalar root to machine
-precision); the solvers are checked against it. Nothing here discretises.
+"""The model's formulas: Lemaître's STZ theory (rates, stresses, closed-form states, the
+exact jamming threshold) and the closed-form H_stop laws it is compared with. All exact
+(closed forms, or one scalar root to machine precision): the solvers are checked against
+them.
 
 Conventions (docs/conventions.md): ρg = 1; x down the slope, y up from the rough base,
 free surface at y = H; angles in degrees; u(0) = 0 and du/dy = 2 ε̇.
@@ -36,11 +36,9 @@ import numpy as np
 from stzgran.parameters import STZParameters
 from stzgran.status import InputError
 
-#: Largest μ tan θ any solver accepts (the one home of this limit). The rates grow as
-#: cosh(μζ) and the strain rate as cosh(μζ)^{3/2}: cosh itself is finite up to μζ ≈ 710,
-#: but the products the solvers form (the time integrator's kernel residual and BDF
-#: matrix, the squares of the steady solver's diagnostics) overflow well before; this is
-#: the strictest limit of them, one for all commands (``stzgran bench`` measures them).
+#: Largest μ tan θ any solver accepts, one limit for all commands. The strain rate grows
+#: as cosh(μζ)^{3/2}: cosh is finite up to μζ ≈ 710, but the products the solvers form
+#: overflow well before (``stzgran bench`` measures where).
 MAX_MU_ZETA = 200.0
 
 
@@ -90,11 +88,6 @@ def stress_ratio(theta_deg):
     return np.tan(np.radians(check_angle(theta_deg)))
 
 
-def pressure(y, H, theta_deg):
-    """Pressure P(y) = (H − y) cos θ (ρg = 1) in a layer of height H."""
-    return (H - np.asarray(y, dtype=float)) * np.cos(np.radians(theta_deg))
-
-
 def shear_stress(y, H, theta_deg):
     """Shear stress σ(y) = (H − y) sin θ (ρg = 1) in a layer of height H."""
     return (H - np.asarray(y, dtype=float)) * np.sin(np.radians(theta_deg))
@@ -133,9 +126,8 @@ def strain_rate(T, Delta, Lambda, zeta, params: STZParameters):
 def coulomb_angle(params: STZParameters) -> float:
     """Coulomb yield angle Φ in degrees: the root of tanh(μ tan Φ) = 1/(γ tan Φ).
 
-    t = tan Φ is the root of γ t tanh(μt) − 1, which increases strictly from −1 at t = 0
-    to +∞, so it has exactly one positive root; the bracket [0, hi] doubles until it
-    holds it. scipy's Brent method finds it to a few ulps.
+    t = tan Φ is the one positive root of γ t tanh(μt) − 1, which increases strictly from
+    −1 at t = 0; the bracket [0, hi] doubles until it holds it.
     """
     from scipy.optimize import brentq
 
@@ -151,11 +143,8 @@ def coulomb_angle(params: STZParameters) -> float:
 
 @functools.lru_cache(maxsize=1024)
 def kernel_principal_eigenvalue(H: float, ell: float) -> float:
-    """Principal eigenvalue κ1 of the exponential kernel truncated to [0, H] (cached: the
-    solvers ask for it several times per height).
-
-    K_ℓ[f](y) = (1/2ℓ) ∫_0^H f(y') exp(−|y − y'|/ℓ) dy'. Its eigenfunctions are
-    cos(k (y − H/2)) with κ = 1/(1 + k²ℓ²); the principal one has x = kH/2 the root in
+    """Principal eigenvalue κ1 of the kernel K_ℓ truncated to [0, H] (cached: the solvers
+    ask for it several times per height): κ1 = 1/(1 + k²ℓ²) with x = kH/2 the root in
     (0, π/2) of x tan x = H/(2ℓ). κ1 increases from 0 (H → 0) to 1 (H → ∞).
 
     Parameters
@@ -176,17 +165,15 @@ def kernel_principal_eigenvalue(H: float, ell: float) -> float:
 
 
 def gain_defect(theta_deg, H, params: STZParameters) -> float:
-    """A κ1(H) − 1: positive iff a layer of height H flows at θ (zero at H_stop).
-
-    Near H_stop it sets the flowing amplitude (b ∝ A κ1 − 1) and how much the shared
-    rounding errors of the steady solvers are amplified (by 1/(A κ1 − 1)).
+    """A κ1(H) − 1: positive iff a layer of height H flows at θ, zero at H_stop. Near
+    H_stop it sets the flowing amplitude and the solvers' rounding amplification 1/(A κ1 − 1).
     """
     gain = float(linear_gain(stress_ratio(theta_deg), params))
     return gain * kernel_principal_eigenvalue(H, params.ell) - 1.0
 
 
 def hstop_exact(theta_deg, params: STZParameters):
-    """Exact jamming height H_stop(θ) = (2ℓ/q) arctan(1/q), q = √(γ tanθ tanh(μ tanθ) − 1).
+    """Exact jamming height H_stop(θ) = (2ℓ/q) arctan(1/q), q = √(γ ζ tanh(μζ) − 1), ζ = tan θ.
 
     Parameters
     ----------
@@ -262,8 +249,8 @@ def shear_cell(theta_deg: float, params: STZParameters) -> ShearCellState:
 
 @dataclass(frozen=True)
 class DepthProfile:
-    """The fields of a layer through its depth: the base of every profile result (the
-    closed form's, the steady solver's, the API's). Arrays have shape (n,), on the nodes.
+    """The fields of a layer through its depth, the base of every profile result; arrays
+    have shape (n,), on the nodes.
 
     Attributes
     ----------
@@ -391,9 +378,8 @@ def thick_limit_beta(theta_deg, params: STZParameters) -> float:
                  * hstop_exact(theta_deg, params))
 
 
-# -- The closed-form H_stop laws ``stzgran fit`` compares the STZ theory with. Lengths are
-# in the unit of the data (bead diameters d for the bundled tables); where a law predicts
-# that no layer flows H_stop is inf, like hstop_exact.
+# -- The H_stop laws ``stzgran fit`` compares the STZ theory with; lengths in the unit of
+# the data (bead diameters d for the bundled tables).
 
 #: The law the default bundled table was sampled from (Forterre & Pouliquen 2003,
 #: glass beads, d = 0.5 mm): L = 0.825 mm = 1.65 d, θ1 = 20.9°, θ2 = 32.76°.
@@ -427,10 +413,8 @@ def _between_yield_angles(theta_deg, theta1_deg, theta2_deg, law):
 
 
 def empirical_hstop(theta_deg, L, theta1_deg, theta2_deg):
-    """H_stop of the empirical law L (tan θ2 − tan θ)/(tan θ − tan θ1) (:data:`EMPIRICAL_SOURCE`).
-
-    It diverges like 1/(θ − θ1) at θ1 and vanishes at θ2; the bundled tables were sampled
-    from it (``stzgran/data/README.md``), so it fits them to their rounding.
+    """H_stop of the empirical law L (tan θ2 − tan θ)/(tan θ − tan θ1) (Pouliquen &
+    Forterre); two bundled tables were sampled from it (``stzgran/data/README.md``).
 
     Parameters
     ----------
@@ -476,14 +460,10 @@ def exponential_hstop(theta_deg, A_d, theta1_deg, theta2_deg):
 def ngf_hstop(theta_deg, A_d, mu_s):
     """H_stop of the nonlocal granular fluidity (NGF) model, (π/2) A d / √(tan θ − μs).
 
-    The dynamical NGF model (Kamrin & Henann 2015) has the fluidity obey
-    t0 ∂g/∂t = A² d² ∇²g − (μs − μ) g − b μ √(ρs d²/P) g², with μ = tan θ uniform on an
-    incline. Linearised about the jammed state g = 0 (the g² term, and with it P, b and
-    ρs, drops out), with g(0) = 0 at the rough base and ∂g/∂y(H) = 0 at the free surface,
-    its least stable mode sin(πy/(2H)) grows iff tan θ − μs > A² d² (π/(2H))². The g² term
-    is stabilising, so the layer flows exactly then. (With g = 0 at both walls the factor
-    would be π; ``tests/analysis/test_fit.py`` checks both against finite differences.)
-    Like the STZ closed form it diverges like (θ − θs)^(-1/2).
+    The NGF fluidity obeys t0 ∂g/∂t = A² d² ∇²g − (μs − μ) g − b μ √(ρs d²/P) g², with
+    μ = tan θ on an incline (Kamrin & Henann 2015). Linearised about g = 0, with g(0) = 0
+    and ∂g/∂y(H) = 0, its least stable mode sin(πy/(2H)) grows iff
+    tan θ − μs > (π A d/(2H))²; the g² term is stabilising, so the layer flows exactly then.
 
     Parameters
     ----------

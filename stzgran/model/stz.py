@@ -2,5 +2,5 @@
 from stzgran.model import (  # noqa: F401
     MAX_MU_ZETA, DepthProfile, LocalProfile, ShearCellState, bagnold_coefficient, check_angle,
     check_rates, coulomb_angle, gain_defect, hstop_exact, kernel_principal_eigenvalue,
-    linear_gain, local_profile, pressure, shear_cell, shear_stress, steady_residuals,
+    linear_gain, local_profile, shear_cell, shear_stress, steady_residuals,
     strain_rate, stress_ratio)

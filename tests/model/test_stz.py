@@ -15,13 +15,15 @@ from stzgran.model import (
     MAX_MU_ZETA,
     bagnold_coefficient,
     coulomb_angle,
+    empirical_hstop,
+    exponential_hstop,
     hstop_exact,
     kernel_principal_eigenvalue,
     linear_gain,
     local_profile,
+    ngf_hstop,
     shear_cell,
     shear_stress,
-    pressure,
     steady_residuals,
     stress_ratio,
 )
@@ -41,7 +43,7 @@ def test_coulomb_angle_of_the_paper():
     assert math.tanh(P.mu * tan_phi) - 1.0 / (P.gamma * tan_phi) == pytest.approx(0, abs=1e-14)
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=60, deadline=None, derandomize=True)
 @given(gamma=positive, mu=positive)
 def test_coulomb_angle_solves_its_equation(gamma, mu):
     params = STZParameters(gamma=gamma, mu=mu)
@@ -49,7 +51,7 @@ def test_coulomb_angle_solves_its_equation(gamma, mu):
     assert gamma * t * math.tanh(mu * t) == pytest.approx(1.0, rel=1e-12)
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=60, deadline=None, derandomize=True)
 @given(gamma=positive, mu=positive, theta=st.floats(min_value=0.5, max_value=89.5))
 def test_shear_cell_flows_iff_above_coulomb_angle(gamma, mu, theta):
     params = STZParameters(gamma=gamma, mu=mu)
@@ -103,9 +105,6 @@ def test_local_profile_solves_the_steady_equations_and_du_dy():
     # du/dy = 2 ε̇: compare a centred difference away from the surface singularity.
     du = np.gradient(prof.u, y)[100:1800]
     np.testing.assert_allclose(du, 2 * prof.strain_rate[100:1800], rtol=1e-4)
-    # ζ = σ/P = tan θ uniform.
-    np.testing.assert_allclose(shear_stress(y[:-1], H, theta) / pressure(y[:-1], H, theta),
-                               zeta, rtol=1e-14)
 
 
 def test_surface_velocity_scales_as_H_to_three_halves():
@@ -199,3 +198,35 @@ def test_the_rate_limit_is_one_number_and_names_the_usable_angle():
     shear_cell(steepest - 1e-9, p)  # just inside: computed
     with pytest.raises(InputError, match=f"θ ≤ {steepest:.6g}°"):
         shear_cell(steepest + 1e-6, p)
+
+
+def _nystrom_top_eigenvalue(H, ell, n):
+    """Top eigenvalue of (1/2ℓ) exp(−|y − y'|/ℓ) on [0, H], Gauss–Legendre Nyström with n
+    nodes (symmetrised); the kernel's kink on the diagonal makes its error O(n⁻²)."""
+    x, w = np.polynomial.legendre.leggauss(n)
+    y, w = H * (x + 1) / 2, np.sqrt(H * w / 2)
+    kernel = np.exp(-np.abs(y[:, None] - y[None, :]) / ell) / (2 * ell)
+    return np.linalg.eigvalsh(w[:, None] * kernel * w[None, :])[-1]
+
+
+@pytest.mark.parametrize("H, ell", [(0.3, 1.0), (2.0, 0.99), (40.0, 1.0)])
+def test_kernel_eigenvalue_is_the_top_eigenvalue_of_the_discretised_kernel(H, ell):
+    # Independent: Nyström at 300 and 600 nodes, Richardson-extrapolated for its O(n⁻²).
+    coarse, fine = (_nystrom_top_eigenvalue(H, ell, n) for n in (300, 600))
+    assert kernel_principal_eigenvalue(H, ell) == pytest.approx((4 * fine - coarse) / 3,
+                                                               rel=1e-6)
+
+
+def test_the_comparison_laws_by_hand_and_at_their_yield_angles():
+    t, t1, t2 = (math.tan(math.radians(a)) for a in (24.0, 20.9, 32.76))
+    assert empirical_hstop(24.0, 1.65, 20.9, 32.76) == pytest.approx(
+        1.65 * (t2 - t) / (t - t1), rel=1e-14)
+    assert exponential_hstop(24.0, 0.98, 20.9, 32.76) == pytest.approx(
+        0.98 * math.log((t2 - t1) / (t - t1)), rel=1e-14)
+    assert ngf_hstop(24.0, 0.48, 0.3819) == pytest.approx(
+        math.pi / 2 * 0.48 / math.sqrt(t - 0.3819), rel=1e-14)
+    np.testing.assert_array_equal(empirical_hstop([20.0, 33.0], 1.65, 20.9, 32.76),
+                                  [math.inf, 0.0])
+    np.testing.assert_array_equal(exponential_hstop([20.0, 33.0], 0.98, 20.9, 32.76),
+                                  [math.inf, 0.0])
+    assert ngf_hstop(20.0, 0.48, 0.3819) == math.inf

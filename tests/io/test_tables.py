@@ -1,4 +1,5 @@
-"""Bundled H_stop tables by name, ``fit --list-data`` and several ``--data`` tables."""
+"""The table readers: comments, bad cells named by their line, bundled H_stop tables by
+name, ``fit --list-data`` and several ``--data`` tables."""
 
 import json
 import math
@@ -13,7 +14,10 @@ import pytest
 from click.testing import CliRunner
 
 from stzgran.cli import main
-from stzgran.io.tables import BUNDLED_TABLES, bundled_table_path, load_hstop_table, resolve_data
+from stzgran.io.tables import (BUNDLED_TABLES, bundled_table_path, load_hstop_table,
+                               load_outcomes_table, load_sigma, load_velocity_table,
+                               resolve_data)
+from stzgran.status import InputError
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -120,3 +124,42 @@ def test_one_column_for_two_roles_is_refused(tmp_path, assert_bad_input):
     out = tmp_path / "o"
     res = CliRunner().invoke(main, ["fit", "--hstop-col", "theta_deg", "--out", str(out)])
     assert_bad_input(res, "column 'theta_deg' is named by both", out)
+
+
+COMMENTED = "# measured 2026\ntheta_deg,H,hstop_d,outcome,u_surface,s\n\n# first angle\n" \
+            "22,3,10,flows,8.5,1\n  # indented comment\n24,2,5,stops,4.25,0.5\n"
+
+
+def test_every_reader_skips_comment_and_blank_lines(tmp_path):
+    path = tmp_path / "t.csv"
+    path.write_text(COMMENTED)
+    table = load_hstop_table(path)
+    np.testing.assert_array_equal(table.theta_deg, [22.0, 24.0])
+    np.testing.assert_array_equal(table.hstop, [10.0, 5.0])
+    outcomes = load_outcomes_table(path, "theta_deg", "H", "outcome")
+    assert outcomes.flows.tolist() == [True, False] and outcomes.H.tolist() == [3.0, 2.0]
+    velocity = load_velocity_table(path, "theta_deg", "H", "u_surface")
+    assert velocity.u.tolist() == [8.5, 4.25]
+    assert load_sigma(path, "s", 2).tolist() == [1.0, 0.5]
+
+
+@pytest.mark.parametrize("text, message", [
+    ("# a\ntheta_deg,hstop_d\n# b\n22,10\n23,abc\n",
+     "column 'hstop_d', row 5: 'abc' is not a number"),
+    ("theta_deg,hstop_d\n22,10\n23,\n", "row 3: is empty"),
+    ("theta_deg,hstop_d\n22,10\n23\n", "row 3: is empty"),
+    ("theta_deg,hstop_d\n22,nan\n", "row 2: is NaN"),
+    ("theta_deg,hstop_d\n22,inf\n", "row 2: value is not finite"),
+    ("theta_deg,hstop_d\n22,10,3\n", "line 2 has 3 cells, the header 2"),
+    ("theta_deg,hstop_d\n95,10\n", "row 2: angle 95° is outside (0°, 90°)"),
+    ("theta_deg,hstop_d\n22,-1\n", "H_stop -1 must be positive"),
+    ("# only a comment\n", "is empty"),
+    ("theta_deg,hstop_d\n", "has 0 data rows"),
+    ("theta,hstop_d\n22,10\n", "no column 'theta_deg' (columns: theta, hstop_d)"),
+])
+def test_a_bad_table_is_one_message_naming_the_line(tmp_path, text, message):
+    path = tmp_path / "t.csv"
+    path.write_text(text)
+    with pytest.raises(InputError) as caught:
+        load_hstop_table(path)
+    assert message in str(caught.value) and "\n" not in str(caught.value)
