@@ -28,10 +28,7 @@ BUNDLED_CAPTION = "sampled from an empirical fit law (not raw measurements)"
 #: What ``--data`` expects, for its help and its error messages.
 DATA_FORMAT = ("a CSV file with a header row, a column of angles θ in degrees and one column "
                "of H_stop in any length unit (it becomes the unit of ℓ), one row per angle")
-#: Default column names of an outcomes table and of a velocity table (role → name), and
-#: the labels an outcome cell may hold (case and surrounding blanks ignored).
-OUTCOME_COLUMNS = {"theta": "theta_deg", "H": "H", "outcome": "outcome"}
-VELOCITY_COLUMNS = {"theta": "theta_deg", "H": "H", "u": "u_surface"}
+#: The labels an outcome cell may hold (case and surrounding blanks ignored).
 OUTCOME_LABELS = ("flows", "stops")
 #: Largest data file ``fit`` reads (bytes) and most rows it fits: the leave-one-out
 #: scores and the profile of μ refit a table many times, and measured H_stop tables have
@@ -57,8 +54,7 @@ class BundledTable:
     file : str
         File name in ``stzgran/data``.
     law : {"rational", "exponential"}
-        The empirical law it was sampled from: L (tan θ2 − tan θ)/(tan θ − tan θ1), or
-        Pouliquen's 1999 exponential law.
+        The empirical law it was sampled from (:mod:`stzgran.model`).
     provenance : str
         One line: the law, its source and parameters, how it was sampled.
     """
@@ -188,8 +184,8 @@ def read_columns(path, where: str, columns, min_rows: int = 1) -> tuple[dict, li
     Raises
     ------
     InputError
-        Missing or unreadable file, a header naming a column twice, one column given to
-        two options, a missing column, a row longer than the header, too few rows.
+        Missing or unreadable file, a column named twice in the header or given to two
+        options, a missing column, a row longer than the header, too few rows.
     """
     path = Path(path)
     if not path.is_file():
@@ -284,11 +280,6 @@ def bundled_table_path(name: str = DEFAULT_TABLE) -> Path:
     return path
 
 
-def bundled_names() -> tuple:
-    """Names ``--data`` accepts for the bundled tables, default first."""
-    return tuple(t.name for t in BUNDLED_TABLES)
-
-
 def _bundled_by_file(path: Path) -> BundledTable | None:
     """The registry entry of a file inside the package's data folder, else None."""
     path = Path(path)
@@ -303,7 +294,7 @@ def resolve_data(source=None) -> tuple:
     Parameters
     ----------
     source : str or Path, optional
-        A bundled table's name (:func:`bundled_names`) or a CSV path; default: the
+        A bundled table's name (:data:`BUNDLED_TABLES`) or a CSV path; default: the
         bundled default table. A name means the bundled table unless a file of that name
         exists.
     """
@@ -315,7 +306,7 @@ def resolve_data(source=None) -> tuple:
     if not path.is_file():
         raise InputError(f"data file {str(source)!r} not found; give the path of "
                          f"{DATA_FORMAT}, or a bundled table's name "
-                         f"({', '.join(bundled_names())}; see stzgran fit --list-data)")
+                         f"({', '.join(by_name)}; see stzgran fit --list-data)")
     return path, _bundled_by_file(path)
 
 
