@@ -1,22 +1,14 @@
-"""What a run is given: the STZ model's parameter set, the configuration file that sets
-it, and the one check of each kind of numerical setting (relative tolerances, positive
-options).
+"""What a run is given: the STZ model's parameters, the configuration file that sets
+them, and the one check of each kind of numerical setting (tolerances, positive options).
 
-Units follow docs/conventions.md: ρg = 1, lengths in the unit of the data being compared
-(bead diameters d by default), so ``ell`` is the STZ size in that unit. ``E0`` and
-``alpha`` set the velocity and temperature scales and do not enter H_stop; ``eps0`` is the
-fabric's time scale and does not enter any steady state.
+Units (docs/conventions.md): ρg = 1, lengths in the unit of the data (bead diameters by
+default), so ``ell`` is the STZ size in that unit. ``E0`` and ``alpha`` set the velocity and
+temperature scales and ``eps0`` the fabric's time scale; none of them enters H_stop.
 
-A configuration file is TOML with one ``[parameters]`` table (``configs/lemaitre2002.toml``)::
-
-    [parameters]
-    gamma = 10.23
-    mu = 0.98
-    ell = 0.99
-
-Missing parameters take the paper's values; an unknown table or key is an error that
-names it. The checks live here, below the command line and the studies, because a study
-may be called without the command line; their messages name the option as typed.
+A configuration file is TOML with one ``[parameters]`` table (``configs/lemaitre2002.toml``);
+missing parameters take the paper's values, an unknown table or key is an error naming it.
+The checks sit below the command line because a study may be called without it; their
+messages name the option as typed.
 """
 
 from __future__ import annotations

@@ -1,21 +1,13 @@
-"""How a computation ended, in the one vocabulary every output prints, and the two
-exceptions that carry it.
+"""How a computation ended: the one vocabulary every output prints, the result protocol,
+and the two exceptions that carry a status.
 
-Three questions have three small vocabularies, each an enum whose values are the words
-the outputs print (CSV ``status`` columns, sidecar ``status`` fields):
-
-- :class:`Status`: how a computation ended. ``Status.ok`` says whether its number can be
-  used as it stands; it is the one success attribute (a result's ``.ok`` reads it).
-- :class:`Verdict`: what a layer does at a given height: it flows, it jams, or the method
-  cannot tell.
-- :class:`Check`: whether a computed number agrees with a statement (the paper study).
-
-The members are ``str`` subclasses, so they compare equal to their words, serialise as
-their words in JSON and CSV, and format as their words in f-strings.
+:class:`Status` says how a computation ended (``Status.ok``: its number can be used as it
+stands), :class:`Verdict` what a layer does at a given height, :class:`Check` whether a
+computed number agrees with a statement. Their members are ``str`` subclasses, so they
+compare equal to, serialise as and format as their words (CSV and sidecar ``status``).
 
 The command line turns an :class:`InputError` into a one-line message and exit status 2,
-and a :class:`SolverError` into a one-line message with the solver's status and exit
-status 1. Library users catch them like any ``ValueError`` / ``RuntimeError``.
+a :class:`SolverError` into a one-line message with the solver's status and exit status 1.
 """
 
 from __future__ import annotations

@@ -53,31 +53,27 @@ class BundledTable:
         What ``--data`` accepts, e.g. ``"pouliquen-forterre-2002"``.
     file : str
         File name in ``stzgran/data``.
-    law : {"rational", "exponential"}
-        The empirical law it was sampled from (:mod:`stzgran.model`).
     provenance : str
         One line: the law, its source and parameters, how it was sampled.
     """
 
     name: str
     file: str
-    law: str
     provenance: str
 
 
 #: The bundled tables, default first: glass beads of d = 0.5 mm, kept where
 #: 1.5 d ≤ H_stop ≤ 35 d.
 BUNDLED_TABLES = (
-    BundledTable("forterre-pouliquen-2003", DEFAULT_TABLE, "rational",
+    BundledTable("forterre-pouliquen-2003", DEFAULT_TABLE,
                  "rational law L(tanθ2 − tanθ)/(tanθ − tanθ1) of Forterre & Pouliquen, "
                  "J. Fluid Mech. 486 (2003): θ1 = 20.9°, θ2 = 32.76°, L = 0.825 mm; "
                  "sampled every 0.5°"),
-    BundledTable("pouliquen-forterre-2002", "hstop_pouliquen_forterre_2002.csv", "rational",
+    BundledTable("pouliquen-forterre-2002", "hstop_pouliquen_forterre_2002.csv",
                  "rational law L(tanθ2 − tanθ)/(tanθ − tanθ1) of Pouliquen & Forterre, "
                  "J. Fluid Mech. 453 (2002), eq. 3.8: θ1 = 21.0°, θ2 = 30.7°, L = 0.65 mm; "
                  "sampled every 0.5°"),
     BundledTable("pouliquen-1999-exponential", "hstop_pouliquen_1999_exponential.csv",
-                 "exponential",
                  "exponential law tanθ = tanθ1 + (tanθ2 − tanθ1) exp(−H/(A d)) of Pouliquen, "
                  "Phys. Fluids 11, 542 (1999), Table I: θ1 = 20.7°, θ2 = 32.8°, A = 1.96 "
                  "(parameters transcribed second-hand); sampled every 0.25°"),
