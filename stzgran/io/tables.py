@@ -216,43 +216,47 @@ def read_columns(path, where: str, columns, min_rows: int = 1) -> tuple[dict, li
     return cells, [line for line, _ in numbered[1:]]
 
 
-def numeric_column(cells, col: str, where: str, lines=None) -> np.ndarray:
-    """Cells (text or numbers) as finite floats, shape (n,); one-line InputError naming
-    the first bad cell (empty, NaN, not a number, infinite) by its line (``lines``, else
-    the row number of a file with one header line)."""
+def numeric_column(cells, col: str, where: str, lines=None, *, angles: bool = False,
+                   positive: str | None = None) -> np.ndarray:
+    """Cells (text or numbers) as finite floats, shape (n,).
+
+    Parameters
+    ----------
+    cells : sequence
+        The column's cells.
+    col, where : str
+        The column's name and the file's, for messages.
+    lines : list of int, optional
+        The line of each cell (default: the row number in a file with one header line).
+    angles : bool
+        Require angles in degrees in (0°, 90°) (e.g. not radians).
+    positive : str, optional
+        Require values > 0, naming the quantity (``"H_stop"``).
+
+    Raises
+    ------
+    InputError
+        One line naming the first bad cell: empty, NaN, not a number, infinite, or outside
+        the range asked for.
+    """
     values = np.empty(len(cells))
     for i, cell in enumerate(cells):
-        where_cell = f"{where}, column {col!r}, row {lines[i] if lines else i + 2}"
-        text = str(cell).strip()
+        at = f"{where}, column {col!r}, row {lines[i] if lines else i + 2}"
         try:
             values[i] = float(cell)
         except (TypeError, ValueError):
-            what = "is empty" if not text else f"{text!r} is not a number"
-            raise InputError(f"{where_cell}: {what}; every cell must hold a finite "
-                             "number") from None
-        if np.isnan(values[i]):
-            raise InputError(f"{where_cell}: is NaN; every cell must hold a finite number")
+            text = str(cell).strip()
+            what = f"{text!r} is not a number" if text else "is empty"
+            raise InputError(f"{at}: {what}; every cell must hold a finite number") from None
         if not np.isfinite(values[i]):
-            raise InputError(f"{where_cell}: value is not finite")
+            what = "is NaN" if np.isnan(values[i]) else "value is not finite"
+            raise InputError(f"{at}: {what}; every cell must hold a finite number")
+        if angles and not 0 < values[i] < 90:
+            raise InputError(f"{at}: angle {values[i]:g}° is outside (0°, 90°); angles must "
+                             "be in degrees")
+        if positive and not values[i] > 0:
+            raise InputError(f"{at}: {positive} {values[i]:g} must be positive")
     return values
-
-
-def _check_angles(theta_deg, where: str, lines) -> None:
-    """Refuse angles outside (0°, 90°) (e.g. given in radians), naming the first line."""
-    bad = np.flatnonzero((theta_deg <= 0) | (theta_deg >= 90))
-    if bad.size:
-        i = bad[0]
-        raise InputError(f"{where}, row {lines[i] if lines else i + 2}: angle "
-                         f"{theta_deg[i]:g}° is outside (0°, 90°); angles must be in degrees")
-
-
-def _check_positive(values, what: str, where: str, lines) -> None:
-    """Refuse a value ≤ 0 (``what`` names the quantity), naming the first line."""
-    bad = np.flatnonzero(values <= 0)
-    if bad.size:
-        i = bad[0]
-        raise InputError(f"{where}, row {lines[i] if lines else i + 2}: {what} {values[i]:g} "
-                         "must be positive")
 
 
 def check_distinct_columns(**columns) -> None:
@@ -330,10 +334,8 @@ def load_hstop_table(path=None, theta_col: str = DEFAULT_THETA_COLUMN,
     where = f"data file {str(path)!r}"
     cells, lines = read_columns(path, where, ((theta_col, "--theta-col"),
                                               (hstop_col, "--hstop-col")), min_rows)
-    theta = numeric_column(cells[theta_col], theta_col, where, lines)
-    hstop = numeric_column(cells[hstop_col], hstop_col, where, lines)
-    _check_angles(theta, where, lines)
-    _check_positive(hstop, "H_stop", where, lines)
+    theta = numeric_column(cells[theta_col], theta_col, where, lines, angles=True)
+    hstop = numeric_column(cells[hstop_col], hstop_col, where, lines, positive="H_stop")
     return HstopTable(theta, hstop, str(path), theta_col, hstop_col, entry is not None, entry)
 
 
@@ -367,10 +369,8 @@ def as_hstop_table(table, theta_col: str | None = None,
     if missing:
         raise InputError(f"{where} has no column {missing[0]!r}; it has "
                          f"{', '.join(map(str, table.columns))}")
-    theta = numeric_column(table[theta_col].tolist(), theta_col, where)
-    values = numeric_column(table[hstop_col].tolist(), hstop_col, where)
-    _check_angles(theta, where, None)
-    _check_positive(values, "H_stop", where, None)
+    theta = numeric_column(table[theta_col].tolist(), theta_col, where, angles=True)
+    values = numeric_column(table[hstop_col].tolist(), hstop_col, where, positive="H_stop")
     return HstopTable(theta, values, "DataFrame", theta_col, hstop_col, False)
 
 
@@ -395,10 +395,9 @@ def load_sigma(path, column: str, n: int) -> np.ndarray:
     shape (n,); an InputError for a missing column or a cell that is not a number > 0."""
     where = f"data file {str(path)!r}"
     cells, lines = read_columns(path, where, ((column, "--sigma-col"),))
-    values = numeric_column(cells[column], column, where, lines)
+    values = numeric_column(cells[column], column, where, lines, positive="σ")
     if values.size != n:
         raise InputError(f"{where}: column {column!r} has {values.size} rows, not {n}")
-    _check_positive(values, "σ", where, lines)
     return values
 
 
@@ -434,10 +433,8 @@ def _read_table(path, kind: str, roles: dict):
                "u": "--u-col"}
     cells, lines = read_columns(path, where, [(col, options[role])
                                               for role, col in roles.items()])
-    theta = numeric_column(cells[roles["theta"]], roles["theta"], where, lines)
-    H = numeric_column(cells[roles["H"]], roles["H"], where, lines)
-    _check_angles(theta, where, lines)
-    _check_positive(H, "H", where, lines)
+    theta = numeric_column(cells[roles["theta"]], roles["theta"], where, lines, angles=True)
+    H = numeric_column(cells[roles["H"]], roles["H"], where, lines, positive="H")
     return where, theta, H, cells, lines
 
 
@@ -471,6 +468,5 @@ def load_velocity_table(path, theta_col: str, H_col: str, u_col: str) -> Velocit
     """
     roles = {"theta": theta_col, "H": H_col, "u": u_col}
     where, theta, H, cells, lines = _read_table(path, "velocity", roles)
-    u = numeric_column(cells[u_col], u_col, where, lines)
-    _check_positive(u, "surface velocity u", where, lines)
+    u = numeric_column(cells[u_col], u_col, where, lines, positive="surface velocity u")
     return VelocityTable(theta, H, u, str(path), roles)
