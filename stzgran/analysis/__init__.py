@@ -1,3 +1,1 @@
-"""Analysis of computed or measured results: fitting the model and the comparison laws to
-H_stop tables, outcomes and velocities (:mod:`.fitting`).
-"""
+"""Analysis of computed results: features of steady profiles (:mod:`.features`)."""

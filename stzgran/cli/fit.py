@@ -1,4 +1,5 @@
-"""``stzgran fit``: fit (γ, μ, ℓ) to an H_stop(θ) table and compare with peer models."""
+"""``stzgran fit``: fit the STZ threshold in (Φ, ℓ, μ) to an H_stop(θ) table, outcomes or
+velocities, and compare it with the other models on the same misfit."""
 
 import math
 
@@ -8,21 +9,8 @@ from stzgran.cli.common import (max_seconds_option, note_progress, out_option,
                                 parameter_options, report_written)
 from stzgran.errors import InputError
 
-#: Names ``--fix``, ``--start`` and ``--bounds`` accept: the fit's coordinates, the
-#: Coulomb angle Φ (degrees), ℓ and μ (H_stop depends on nothing else).
-FIT_NAMES = ("phi", "ell", "mu")
-#: Default wall-time budget (seconds): a fit of the bundled table takes about a second.
+#: Default wall-time budget (seconds): far above what a fit of the bundled table takes.
 DEFAULT_MAX_SECONDS = 600.0
-
-
-def _check_name(option, name):
-    if name not in FIT_NAMES:
-        extra = (" (γ is not a coordinate of the fit: fix phi, the Coulomb angle in "
-                 "degrees, with mu; γ = 1/(tanΦ tanh(μ tanΦ)))" if name == "gamma" else
-                 " (E0, alpha and eps0 do not enter H_stop)"
-                 if name in ("E0", "alpha", "eps0") else "")
-        raise InputError(f"{option} {name!r}: unknown or unfittable parameter; choose among "
-                         f"{', '.join(FIT_NAMES)}{extra}")
 
 
 def _number(option, item, text):
@@ -35,50 +23,26 @@ def _number(option, item, text):
     return value
 
 
-def _assignments(option, items, allow_bare=False):
-    """Parse repeated NAME=VALUE items into a dict (bare NAME → None if allowed).
-
-    ``--fix mu=0`` and ``--fix mu=inf`` fix the μ limits; every other value must be
-    finite and positive.
-    """
+def _items(option, items, form):
+    """Parse repeated NAME=VALUE (``form`` "value"; a bare NAME → None for ``--fix``) or
+    NAME=LO:HI (``form`` "bounds") items into a dict. The names and values are checked
+    by the fit (:func:`stzgran.fitting.check_values`), which the API shares."""
     out = {}
     for item in items:
         name, sep, text = (s.strip() for s in item.partition("="))
-        _check_name(option, name)
         if name in out:
             raise InputError(f"{option}: {name} given twice")
-        if not sep:
-            if not allow_bare:
-                raise InputError(f"{option} {item!r}: expected NAME=VALUE, e.g. mu=0.98")
+        if form == "bounds":
+            lo_text, colon, hi_text = text.partition(":")
+            if not sep or not colon:
+                raise InputError(f"{option} {item!r}: expected NAME=LO:HI, e.g. mu=0.01:10")
+            out[name] = (_number(option, item, lo_text), _number(option, item, hi_text))
+        elif sep:
+            out[name] = _number(option, item, text)
+        elif option == "--fix":
             out[name] = None
-            continue
-        value = _number(option, item, text)
-        limit_ok = option == "--fix" and name == "mu" and value >= 0
-        if not (limit_ok or (math.isfinite(value) and value > 0)):
-            raise InputError(f"{option} {item!r}: value must be finite and positive"
-                             + (" (mu may also be 0 or inf, the limits)"
-                                if option == "--fix" and name == "mu" else ""))
-        out[name] = value
-    return out
-
-
-def _bounds(items):
-    """Parse repeated NAME=LO:HI items (``inf`` allowed for HI)."""
-    out = {}
-    for item in items:
-        name, sep, text = (s.strip() for s in item.partition("="))
-        _check_name("--bounds", name)
-        lo_text, colon, hi_text = text.partition(":")
-        if not sep or not colon:
-            raise InputError(f"--bounds {item!r}: expected NAME=LO:HI, e.g. mu=0.01:10")
-        if name in out:
-            raise InputError(f"--bounds: {name} given twice")
-        lo, hi = _number("--bounds", item, lo_text), _number("--bounds", item, hi_text)
-        if not (0 <= lo < hi) or math.isinf(lo):
-            raise InputError(f"--bounds {item!r}: need 0 ≤ LO < HI with LO finite")
-        if name == "phi" and hi > 90:
-            raise InputError(f"--bounds {item!r}: phi is an angle in degrees, below 90")
-        out[name] = (lo, hi)
+        else:
+            raise InputError(f"{option} {item!r}: expected NAME=VALUE, e.g. mu=0.98")
     return out
 
 
@@ -147,22 +111,23 @@ def fit(data_files, list_data, theta_col, hstop_col, sigma_col, bead_d, outcomes
     Example: stzgran fit --fix mu=0 --out results/
     """
     from stzgran.io.output import OutputSet
-    from stzgran.studies import fit_modes
+    from stzgran.studies import fit as study
 
     if list_data:
-        for line in fit_modes.list_data_lines():
+        for line in study.list_data_lines():
             click.echo(line)
         return
-    fit_modes.check_table_options(bead_d, theta_col, hstop_col, sigma_col)
-    request = fit_modes.FitRequest(
+    study.check_table_options(bead_d, theta_col, hstop_col, sigma_col)
+    request = study.FitRequest(
         data_files=tuple(data_files), theta_col=theta_col, hstop_col=hstop_col,
         sigma_col=sigma_col, bead_d=bead_d, outcomes_file=outcomes_file,
         velocity_file=velocity_file,
         columns={"theta": theta_col, "H": H_col, "outcome": outcome_col, "u": u_col},
-        fixed=_assignments("--fix", fix_items, allow_bare=True),
-        start=_assignments("--start", start_items), bounds=_bounds(bound_items))
-    run = fit_modes.run_fit(request, params, warn=lambda line: click.echo(line, err=True),
-                            progress=note_progress)
+        fixed=_items("--fix", fix_items, "value"),
+        start=_items("--start", start_items, "value"),
+        bounds=_items("--bounds", bound_items, "bounds"))
+    run = study.run_fit(request, params, warn=lambda line: click.echo(line, err=True),
+                        progress=note_progress)
     with OutputSet(out_dir) as out:
         run.write(out)
     report_written(out.written)

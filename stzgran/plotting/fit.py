@@ -1,5 +1,9 @@
-"""The figure of ``stzgran fit``: H_stop(θ) data with the fitted curve, its confidence
-band, and the comparison curves."""
+"""The figures of ``stzgran fit``: H_stop(θ) data with the fitted curve, its confidence
+band and the comparison curves; flow/arrest outcomes; surface velocities; several tables.
+
+Every function takes the title and caption it draws, so that the study computes the words
+and the sidecar records them.
+"""
 
 from __future__ import annotations
 
@@ -90,3 +94,125 @@ def fit_figure(theta, hstop, main, band, curves, *, sigma=None, title, caption, 
     ax.grid(True, which="major", alpha=0.25)
     fig.text(0.02, 0.13, caption, ha="left", va="top", fontsize=7)
     return fig
+
+
+#: Heights per angle of the velocity figure's model curves (one steady solve each).
+VELOCITY_CURVE_POINTS = 25
+
+
+def _grid(theta):
+    lo = max(float(np.min(theta)) - THETA_MARGIN_DEG, 0.1)
+    hi = min(float(np.max(theta)) + THETA_MARGIN_DEG, 89.9)
+    return np.linspace(lo, hi, CURVE_POINTS)
+
+
+def _theta_log_axes(ax, grid, heights, ylabel):
+    """θ on x over the curve grid, heights on a log y axis with a factor 2 of room."""
+    ax.set_yscale("log")
+    ax.set_ylim(0.5 * np.min(heights), 2.0 * np.max(heights))
+    ax.set_xlim(grid[0], grid[-1])
+    ax.set_xlabel("θ (degrees)")
+    ax.set_ylabel(ylabel)
+
+
+def _finish(fig, ax, title, caption, legend_loc="upper right"):
+    ax.set_title(title, fontsize=10)
+    ax.grid(True, which="both", alpha=0.25)
+    ax.legend(fontsize=8, loc=legend_loc)
+    fig.text(0.5, -0.02, caption, ha="center", va="top", fontsize=8, wrap=True)
+    fig.tight_layout()
+    return fig
+
+
+def outcomes_figure(theta, H, flows, correct, curve, band, *, curve_label, title, caption,
+                    ylabel):
+    """Flows and stops as two marker kinds around the fitted H_stop(θ) and its band.
+
+    Parameters
+    ----------
+    theta, H : array_like, shape (n,)
+        The outcomes (degrees; heights).
+    flows, correct : array_like of bool, shape (n,)
+        Which flowed, and which the fitted curve classifies right (the others are ringed).
+    curve : callable
+        θ (degrees, shape (m,)) → H_stop (``inf`` where jammed; not drawn).
+    band : callable or None
+        θ → (lo, hi) of the 95 % band, shape (m,) each.
+    curve_label, title, caption, ylabel : str
+    """
+    plt = agg_pyplot()
+    theta, H = np.asarray(theta, float), np.asarray(H, float)
+    flows, correct = np.asarray(flows, bool), np.asarray(correct, bool)
+    grid = _grid(theta)
+    fig, ax = plt.subplots(figsize=(6.4, 4.8))
+    ax.plot(theta[flows], H[flows], "^", color="C0", mfc="none", label="flows")
+    ax.plot(theta[~flows], H[~flows], "s", color="C3", mfc="none", label="stops")
+    wrong = ~correct
+    if wrong.any():
+        ax.plot(theta[wrong], H[wrong], "o", color="black", mfc="none", ms=11,
+                label=f"misclassified ({int(wrong.sum())})")
+    h = np.asarray(curve(grid), dtype=float)
+    ax.plot(grid, np.where(np.isfinite(h) & (h > 0), h, np.nan), color="black", lw=2,
+            label=curve_label)
+    if band is not None:
+        # Over the data's angles only: beyond them the linearised band means little.
+        inside = grid[(grid >= theta.min()) & (grid <= theta.max())]
+        lo, hi = band(inside)
+        ok = np.isfinite(lo) & np.isfinite(hi)
+        ax.fill_between(inside[ok], lo[ok], hi[ok], color="0.6", alpha=0.35,
+                        label="95 % band (data's angles)")
+    _theta_log_axes(ax, grid, H, ylabel)
+    return _finish(fig, ax, title, caption)
+
+
+def velocity_figure(theta, H, u, model_u, *, title, caption):
+    """Surface velocities against H, one colour per angle: data and the fitted model.
+
+    Parameters
+    ----------
+    theta, H, u : array_like, shape (n,)
+        The table.
+    model_u : callable
+        (θ, H array of shape (m,)) → fitted model surface velocity, shape (m,).
+    title, caption : str
+    """
+    plt = agg_pyplot()
+    theta, H, u = (np.asarray(a, float) for a in (theta, H, u))
+    fig, ax = plt.subplots(figsize=(6.4, 4.8))
+    for k, th in enumerate(np.unique(theta)):
+        sel = theta == th
+        color = f"C{k % 10}"
+        ax.plot(H[sel], u[sel], "o", color=color, mfc="none", label=f"data θ = {th:g}°")
+        hs = np.geomspace(H[sel].min(), H[sel].max(), VELOCITY_CURVE_POINTS)
+        ax.plot(hs, model_u(th, hs), "-", color=color, lw=1, label=f"model θ = {th:g}°")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("H (unit of ℓ)")
+    ax.set_ylabel("surface velocity u(H) (model units, ρg = 1)")
+    return _finish(fig, ax, title, caption, legend_loc="upper left")
+
+
+def tables_figure(tables, *, title, caption, ylabel):
+    """Several H_stop tables and their fitted curves in one figure.
+
+    Parameters
+    ----------
+    tables : list of (str, ndarray, ndarray, callable)
+        Each table's legend label, angles (degrees), H_stop, and fitted θ → H_stop.
+    title, caption, ylabel : str
+    """
+    plt = agg_pyplot()
+    all_theta = np.concatenate([t[1] for t in tables])
+    all_h = np.concatenate([t[2] for t in tables])
+    grid = _grid(all_theta)
+    fig, ax = plt.subplots(figsize=(6.4, 4.8))
+    markers = "osD^v<>"
+    for k, (label, theta, h, curve) in enumerate(tables):
+        color = f"C{k % 10}"
+        ax.plot(theta, h, markers[k % len(markers)], color=color, mfc="none",
+                label=f"{label}: data")
+        model = np.asarray(curve(grid), dtype=float)
+        ax.plot(grid, np.where(np.isfinite(model) & (model > 0), model, np.nan), "-",
+                color=color, lw=1.5, label=f"{label}: STZ fit")
+    _theta_log_axes(ax, grid, all_h, ylabel)
+    return _finish(fig, ax, title, caption)

@@ -1,41 +1,103 @@
-"""The ``fit`` study: fit the STZ threshold in (Φ, ℓ, μ) to an H_stop table, with its
-confidence band, and compare it with other models on the same data and misfit.
+"""The ``fit`` study: the STZ threshold in (Φ, ℓ, μ) fitted to one or several H_stop tables
+(with its band and the model comparison), to flow/arrest outcomes, and the velocity scale
+fitted to surface velocities; the files ``stzgran fit`` writes and the lines it prints.
 
-Application layer: it calls the fitting numerics, scores the comparison models and the
-published predictions, and assembles the results, the per-point table and the figure
-(with its words) that ``stzgran fit`` writes.
+:func:`run_fit` runs the mode a :class:`FitRequest` asks for and returns a :class:`FitRun`
+whose ``write`` puts the files into an :class:`stzgran.io.output.OutputSet` and whose
+``lines`` the command echoes. The numerics (:mod:`stzgran.fitting`) are imported when
+used, so that loading this module (and ``stzgran --help``) costs nothing.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
 
-import numpy as np
-
-from stzgran.errors import SolverError
-from stzgran.io.data import HstopTable
-from stzgran.analysis import fitting
-from stzgran.analysis.fitting.identifiable import INTERVAL_M_TOL, LIMIT_NAMES
-from stzgran.analysis.fitting.identifiable_fit import TOL as LSQ_TOL
-from stzgran.analysis.fitting.identifiable_fit import fit_identifiable
-from stzgran.analysis.fitting.comparison import compare_models, rounding_level
+from stzgran.errors import InputError, SolverError
 from stzgran.status import Status
-from stzgran.parameters import PAPER_PARAMETERS, STZParameters
-from stzgran.model.stz import hstop_exact
 
-#: How the fit is done, for the sidecar.
-FIT_METHOD = ("least_squares (trf) on ln H_stop in (Φ, ln ℓ, m = μτ/(1+μτ)), profile "
-              "likelihood over μ ∈ [0, ∞], exact closed form")
+#: Resolution of fit.png: 7 × 5.6 inches at 100 dpi, enough for its legend and caption.
+FIGURE_DPI = 100
 #: The column name that means H_stop is in bead diameters (the bundled tables').
 BEAD_COLUMN = "hstop_d"
+#: Misclassified outcomes listed in the summary (all are in fit.json and fit.csv).
+MAX_LISTED = 10
+#: How the table fit is done, for the sidecar.
+FIT_METHOD = ("least_squares (trf) on ln H_stop in (Φ, ln ℓ, m = μτ/(1+μτ)), profile "
+              "likelihood over μ ∈ [0, ∞], exact closed form")
+#: Display names of the fit's coordinates (correlations, condition number).
+COORDINATE_NAMES = {"phi": "Φ", "ln_ell": "ln ℓ", "m": "m(μ)"}
+
+
+@dataclass(frozen=True)
+class FitRequest:
+    """What ``stzgran fit`` was asked for (its parsed options).
+
+    Attributes
+    ----------
+    data_files : tuple of str
+        ``--data`` tables (files or bundled names); empty for the default table.
+    theta_col, hstop_col : str
+        Columns of θ (degrees) and H_stop in the tables.
+    sigma_col : str or None
+        Column of absolute uncertainties of H_stop (a weighted fit).
+    bead_d : float or None
+        Bead diameter in the tables' length unit (``--d``).
+    outcomes_file, velocity_file : str or None
+        ``--outcomes`` and ``--velocity`` CSVs.
+    columns : dict
+        ``theta``, ``H``, ``outcome``, ``u``: the columns of those CSVs.
+    fixed : dict
+        ``--fix``: name → value, or None for the --config value.
+    start, bounds : dict
+        ``--start`` (name → value) and ``--bounds`` (name → (lo, hi)).
+    """
+
+    data_files: tuple = ()
+    theta_col: str = "theta_deg"
+    hstop_col: str = "hstop_d"
+    sigma_col: str | None = None
+    bead_d: float | None = None
+    outcomes_file: str | None = None
+    velocity_file: str | None = None
+    columns: dict = field(default_factory=lambda: {"theta": "theta_deg", "H": "H",
+                                                   "outcome": "outcome", "u": "u_surface"})
+    fixed: dict = field(default_factory=dict)
+    start: dict = field(default_factory=dict)
+    bounds: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class FitRun:
+    """A finished ``stzgran fit``: ``write(out)`` writes its files into an open
+    :class:`~stzgran.io.output.OutputSet`; ``lines`` are the summary, in print order."""
+
+    write: Callable
+    lines: tuple
+
+
+@dataclass(frozen=True)
+class Figure:
+    """A figure to write, with the exact title and caption it draws."""
+
+    file: str
+    fig: object
+    title: str
+    caption: str
+    save: dict = field(default_factory=dict)
+
+    def entry(self) -> dict:
+        return {"file": self.file, "title": self.title, "caption": self.caption}
 
 
 class FittedParameters:
     """The fitted parameter set for the sidecar: ``params`` with γ, μ, ℓ of the fit,
     which may be the limits (μ = 0 with γ = inf, or μ = inf)."""
 
-    def __init__(self, params: STZParameters, gamma, mu, ell):
+    def __init__(self, params, gamma, mu, ell):
         self.params, self.values = params, {"gamma": gamma, "mu": mu, "ell": ell}
 
     def to_dict(self) -> dict:
@@ -44,7 +106,7 @@ class FittedParameters:
 
 @dataclass(frozen=True)
 class FitStudy:
-    """Everything ``stzgran fit`` reports.
+    """Everything the fit of one H_stop table reports.
 
     Attributes
     ----------
@@ -55,17 +117,17 @@ class FitStudy:
         Bead diameter in the table's length unit (--d).
     comparison : list of ComparisonEntry
     comparisons : dict
-        Fitted comparison models (key → FitResult or None).
+        Fitted comparison laws (key → LawFit or None).
     results, settings : dict
         The sidecar's ``results`` and ``settings``.
     frame : pandas.DataFrame
         Per point: theta_deg, hstop_data, hstop_model, residual, hstop_model_lo,
-        hstop_model_hi, then each other model's H_stop.
+        hstop_model_hi, [sigma_data, hstop_paper], then each law's H_stop.
     fitted : FittedParameters
     warnings : list of str
     """
 
-    table: HstopTable
+    table: object
     stz: object
     sigma: object
     d: object
@@ -78,13 +140,17 @@ class FitStudy:
     warnings: list
 
 
-def bead_unit(table: HstopTable) -> bool:
+def bead_unit(table) -> bool:
     return table.hstop_column == BEAD_COLUMN
 
 
-def run_fit_study(table: HstopTable, params: STZParameters, *, fixed=None, start=None,
-                  bounds=None, sigma=None, sigma_column=None, d=None,
-                  warnings=()) -> FitStudy:
+def _unit(table, d):
+    """The bead diameter in the table's unit (1 for an hstop_d column), or None."""
+    return 1.0 if bead_unit(table) else d
+
+
+def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=None,
+                  sigma_column=None, d=None, warnings=()) -> FitStudy:
     """Fit (Φ, ℓ, μ) to ``table``, its band, and the comparison models.
 
     Parameters
@@ -94,7 +160,7 @@ def run_fit_study(table: HstopTable, params: STZParameters, *, fixed=None, start
         The rest of the parameter set (E0, α, ε0 do not enter H_stop).
     fixed, start, bounds : dict, optional
         In the fit's coordinates ``phi`` (degrees), ``ell``, ``mu``; see
-        :func:`stzgran.analysis.fitting.identifiable_fit.fit_identifiable`.
+        :func:`stzgran.fitting.fit_identifiable`.
     sigma : ndarray, shape (n,), optional
         Absolute uncertainties of H_stop: a weighted fit with χ².
     sigma_column : str, optional
@@ -109,19 +175,23 @@ def run_fit_study(table: HstopTable, params: STZParameters, *, fixed=None, start
     SolverError
         If the STZ fit does not converge.
     """
+    import numpy as np
     import pandas as pd
 
+    from stzgran import fitting
+    from stzgran.model.stz import hstop_exact
+    from stzgran.parameters import PAPER_PARAMETERS
+
     theta, data = table.theta_deg, table.hstop
-    stz = fit_identifiable(theta, data, sigma=sigma, fixed=fixed, start=start, bounds=bounds)
+    stz = fitting.fit_identifiable(theta, data, sigma=sigma, fixed=fixed, start=start,
+                                   bounds=bounds)
     if not stz.ok:
-        raise SolverError(f"the STZ fit did not converge: {stz.message}",
-                          status=Status.NOT_CONVERGED, iterations=stz.nfev, residual=stz.rms)
+        raise SolverError(f"the STZ fit did not converge: {stz.message}", status=stz.status,
+                          iterations=stz.nfev, residual=stz.rms)
     weights = None if sigma is None else data / np.asarray(sigma, dtype=float)
-    # The paper's fit (Lemaître 2002, Fig. 1(d); ℓ in bead diameters), scored as a
-    # prediction.
-    paper = PAPER_PARAMETERS
-    comparison, fits = compare_models(theta, data, stz, weights=weights, d=d,
-                                      bead_unit=bead_unit(table), paper_params=paper)
+    comparison, fits = fitting.compare_models(theta, data, stz, weights=weights, d=d,
+                                              bead_unit=bead_unit(table),
+                                              paper_params=PAPER_PARAMETERS)
     lo, hi = stz.band(theta)
     h_fit = np.exp(stz.log_h(theta))
     frame = pd.DataFrame({"theta_deg": theta, "hstop_data": data, "hstop_model": h_fit,
@@ -131,40 +201,39 @@ def run_fit_study(table: HstopTable, params: STZParameters, *, fixed=None, start
         frame["sigma_data"] = sigma
     unit = _unit(table, d)
     if unit is not None:
+        paper = PAPER_PARAMETERS
         frame["hstop_paper"] = hstop_exact(theta, paper.with_(ell=paper.ell * unit))
     for key, res in fits.items():
         if res is not None:
-            frame[f"hstop_{key}"] = fitting.predict(res, theta)
+            frame[f"hstop_{key}"] = res.predict(theta)
     rep = stz.report
-    fitted = FittedParameters(params, rep.gamma, rep.mu_value, rep.ell)
-    results = _results(table, stz, comparison, fits, d, list(warnings), sigma is not None)
+    results = _table_results(table, stz, comparison, fits, d, list(warnings),
+                             sigma is not None)
     settings = {"residual_measure": results["residual_measure"],
                 "coordinates": "phi (Coulomb angle, degrees), ell, mu (0 and inf are limits)",
                 "fixed": dict(fixed or {}), "start": dict(start or {}),
                 "bounds": {k: list(v) for k, v in stz.bounds.items()},
                 "sigma_column": sigma_column, "d": d,
-                "tolerances": {"least_squares": LSQ_TOL, "mu_interval_m": INTERVAL_M_TOL}}
+                "tolerances": {"least_squares": fitting.TOL,
+                               "mu_interval_m": fitting.INTERVAL_M_TOL}}
     return FitStudy(table, stz, sigma, d, comparison, fits, results, frame, settings,
-                    fitted, list(warnings))
+                    FittedParameters(params, rep.gamma, rep.mu_value, rep.ell),
+                    list(warnings))
 
 
-def _unit(table, d):
-    """The bead diameter in the table's unit (1 for an hstop_d column), or None."""
-    return 1.0 if bead_unit(table) else d
+def _table_results(table, stz, comparison, fits, d, warnings, weighted):
+    """The sidecar's ``results`` of one table fit."""
+    from stzgran.fitting import rounding_level
 
-
-def _results(table, stz, comparison, fits, d, warnings, weighted):
     rep = stz.report
-    bundled = table.bundled
     comp = {}
     for key, res in fits.items():
         if res is None:
             comp[key] = {"fitted": False, "reason": "fewer data points than its parameters"}
             continue
-        entry = {"fitted": True, **res.to_dict()}
+        comp[key] = {"fitted": True, **res.to_dict()}
         if key == "ngf":
-            entry["theta_s_deg"] = math.degrees(math.atan(res.values["mu_s"]))
-        comp[key] = entry
+            comp[key]["theta_s_deg"] = math.degrees(math.atan(res.values["mu_s"]))
     finite = {k: (v if math.isfinite(v) else None)
               for k, v in (("gamma", rep.gamma), ("mu", rep.mu_value), ("ell", rep.ell))}
     stz_dict = {**stz.to_dict(), "parameters": finite,
@@ -173,18 +242,17 @@ def _results(table, stz, comparison, fits, d, warnings, weighted):
     return {
         "data": {"file": table.source, "theta_column": table.theta_column,
                  "hstop_column": table.hstop_column, "n_points": int(table.theta_deg.size),
-                 "bundled": bundled, "weighted": weighted,
+                 "bundled": table.bundled, "weighted": weighted,
                  "rounding_level_log": rounding_level(table.hstop),
                  "note": ("sampled from an empirical fit law (not raw measurements); "
-                          "see stzgran/data/README.md") if bundled else "user data"},
+                          "see stzgran/data/README.md") if table.bundled else "user data"},
         "warnings": warnings,
         "residual_measure": ("ln(H_model/H_data) per point (natural logarithm), "
                              + ("weighted by H/σ: χ² = Σ (r/σ_ln)²" if weighted else
                                 "unweighted; RMS over the points")),
         "identifiable": rep.to_dict(),
-        "goodness_of_fit": {"rms_log": stz.rms,
-                            "chi2_per_dof": stz.to_dict()["chi2_per_dof"],
-                            "chi2_pvalue": stz.to_dict()["chi2_pvalue"], "dof": stz.dof},
+        "goodness_of_fit": {"rms_log": stz.rms, "chi2_per_dof": stz_dict["chi2_per_dof"],
+                            "chi2_pvalue": stz_dict["chi2_pvalue"], "dof": stz.dof},
         "bead_diameter": None if unit is None else {
             "d": unit, "from": "--d" if d is not None else "column hstop_d (bead diameters)",
             "ell_over_d": rep.ell / unit,
@@ -197,18 +265,20 @@ def _results(table, stz, comparison, fits, d, warnings, weighted):
     }
 
 
-# --------------------------------------------------------------------------- words
+def _num(x) -> str:
+    return "∞" if math.isinf(x) else f"{x:.3g}"
 
 
 def identifiable_label(stz) -> str:
     """The STZ fit's legend entry: Φ, ℓ with errors and μ (or its limit)."""
+    from stzgran.fitting import LIMIT_NAMES
+
     rep = stz.report
     text = (f"STZ fit: Φ = {rep.coulomb_angle_deg:.4g} ± {rep.coulomb_angle_stderr_deg:.2g}°, "
             f"ℓ = {rep.ell:.4g} ± {rep.ell_stderr:.2g}")
     lo, hi = rep.mu_interval
     if rep.fixed and "mu" in rep.fixed:
-        mu = rep.mu_value
-        text += f", μ = {'∞' if math.isinf(mu) else f'{mu:.4g}'} (fixed)"
+        text += f", μ = {'∞' if math.isinf(rep.mu_value) else f'{rep.mu_value:.4g}'} (fixed)"
     elif rep.limit == "mu->0":
         text += f", {LIMIT_NAMES[rep.limit]} limit (μ ≤ {_num(hi)})"
     elif rep.limit == "mu->inf":
@@ -218,66 +288,59 @@ def identifiable_label(stz) -> str:
     return text
 
 
-def _num(x) -> str:
-    return "∞" if math.isinf(x) else f"{x:.3g}"
-
-
 def figure_words(study: FitStudy) -> dict:
-    """Title and caption of fit.png, computed from the results."""
+    """Title and caption of fit.png, computed from the results (the caption wrapped here,
+    so that the sidecar records the string exactly as drawn)."""
     import textwrap
 
     from stzgran.plotting.fit import CAPTION_WIDTH
 
     table, stz = study.table, study.stz
-    n = table.theta_deg.size
-    title = f"H_stop(θ): STZ fit in (Φ, ℓ, μ) and comparison models ({n} points)"
+    title = (f"H_stop(θ): STZ fit in (Φ, ℓ, μ) and comparison models "
+             f"({table.theta_deg.size} points)")
     if table.bundled:
         caption = ("Data: bundled table " + table.label.split(" (")[0] + ", sampled from an "
                    "empirical fit law, not raw measurements.")
     else:
         caption = f"Data: {table.source} (columns {table.theta_column}, {table.hstop_column})."
-    caption += (" Misfit: ln(H_model/H_data)" + (", weighted by H/σ." if study.sigma is not None
-                                                 else ", unweighted."))
+    caption += (" Misfit: ln(H_model/H_data)"
+                + (", weighted by H/σ." if study.sigma is not None else ", unweighted."))
     caption += (" Shaded: 95 % pointwise band of the STZ fit (delta method, "
                 + ("known σ" if stz.weighted else f"t with {stz.dof} dof") + "). STZ fit: "
                 + stz.report.statement() + ".")
     rounded = [e.name for e in study.comparison if e.note]
     if rounded:
         caption += " " + "; ".join(rounded) + " fits the table to its rounding."
-    # Wrapped here, so that the sidecar records the string exactly as drawn.
     return {"title": title, "caption": "\n".join(textwrap.wrap(caption, CAPTION_WIDTH))}
 
 
 def fit_study_figure(study: FitStudy):
     """The fit figure and its words: (Figure, {"title", "caption"})."""
+    import numpy as np
+
+    from stzgran.fitting import predictions
+    from stzgran.parameters import PAPER_PARAMETERS
     from stzgran.plotting.fit import fit_figure
 
     stz, table = study.stz, study.table
     words = figure_words(study)
     by_key = {e.key: e for e in study.comparison}
+    styles = {"ngf": {"color": "C1", "ls": "-."},
+              "empirical_law": {"color": "C2", "ls": ":", "lw": 2},
+              "exponential_law": {"color": "C4", "ls": (0, (5, 1.5))},
+              "stz_paper": {"color": "C3", "ls": "--"},
+              "ngf_published": {"color": "C5", "ls": "--", "lw": 1}}
     curves = []
-    unit = _unit(table, study.d)
-    styles = {"ngf": ({"color": "C1", "ls": "-."}),
-              "empirical_law": ({"color": "C2", "ls": ":", "lw": 2}),
-              "exponential_law": ({"color": "C4", "ls": (0, (5, 1.5))})}
     for key, res in study.comparisons.items():
-        if res is None:
-            continue
-        flag = "" if res.ok else ", did not converge"
-        curves.append((f"{by_key[key].name} (RMS {res.rms:.3g}{flag})",
-                       lambda t, r=res: fitting.predict(r, t), styles[key]))
-    if unit is not None:
-        from stzgran.model import empirical
-
-        paper = PAPER_PARAMETERS
-        p = paper.with_(ell=paper.ell * unit)
-        curves.append((f"STZ, paper's values, predicted (RMS {by_key['stz_paper'].rms_log:.3g})",
-                       lambda t: hstop_exact(t, p), {"color": "C3", "ls": "--"}))
-        a, mu_s = empirical.NGF_GLASS_BEADS["A"], empirical.NGF_GLASS_BEADS["mu_s"]
-        curves.append((f"NGF published calibration, predicted "
-                       f"(RMS {by_key['ngf_published'].rms_log:.3g})",
-                       lambda t: empirical.ngf_hstop(t, a * unit, mu_s),
-                       {"color": "C5", "ls": "--", "lw": 1}))
+        if res is not None:
+            flag = "" if res.ok else f", {res.status}"
+            curves.append((f"{by_key[key].name} (RMS {res.rms:.3g}{flag})", res.predict,
+                           styles[key]))
+    names = {"stz_paper": "STZ, paper's values, predicted",
+             "ngf_published": "NGF published calibration, predicted"}
+    for key, _, predict, _ in sorted(predictions(_unit(table, study.d), PAPER_PARAMETERS),
+                                     reverse=True):
+        curves.append((f"{names[key]} (RMS {by_key[key].rms_log:.3g})", predict, styles[key]))
     main = (identifiable_label(stz) + f" (RMS {stz.rms:.3g})",
             lambda t: np.exp(stz.log_h(t)), {"color": "C0", "lw": 2})
     fig = fit_figure(table.theta_deg, table.hstop, main, stz.band, curves,
@@ -289,3 +352,562 @@ def fit_study_figure(study: FitStudy):
 def _ylabel(column, d):
     units = {"hstop_d": "bead diameters d", "hstop_mm": "mm"}
     return f"H_stop ({units.get(column, 'column ' + column)})"
+
+
+# --------------------------------------------------------------------------- summary lines
+
+
+def fit_summary_lines(study: FitStudy) -> list:
+    """The summary of one H_stop table fit, in print order."""
+    table, stz, results = study.table, study.stz, study.results
+    rep = stz.report
+    lines = [f"data: {Path(table.source).name}, columns {table.theta_column}, "
+             f"{table.hstop_column}; {results['data']['n_points']} points"
+             + ("  [sampled from an empirical fit law, not raw measurements]"
+                if table.bundled else "")]
+    fixed = rep.fixed or {}
+    phi = "(fixed)" if "phi" in fixed else f"± {rep.coulomb_angle_stderr_deg:.2g}°"
+    ell = "(fixed)" if "ell" in fixed else f"± {rep.ell_stderr:.3g}"
+    flags = "".join(f"  [{'Φ' if k == 'phi' else 'ℓ'} at its {side} bound]"
+                    for k, side in (rep.at_bound or {}).items())
+    lines.append(f"STZ fit: Φ = {rep.coulomb_angle_deg:.5g}° {phi}, ℓ = {rep.ell:.5g} {ell}"
+                 + flags)
+    lines.append(f"  {rep.statement()}")
+    gamma, mu = rep.gamma, rep.mu_value
+    parts = [f"γ = {gamma:.5g}" if math.isfinite(gamma) else "γ → ∞",
+             "μ → 0" if rep.limit == "mu->0" else "μ → ∞" if math.isinf(mu)
+             else f"μ = {mu:.5g}", f"ℓ = {rep.ell:.5g}"]
+    if rep.limit == "mu->0":
+        parts.append(f"γμ = 1/tan²Φ = {results['identifiable']['gamma_mu']:.5g}")
+    lines.append(f"  γ, μ, ℓ: {', '.join(parts)}")
+    misfit = f"  misfit: RMS ln(H_model/H_data) {stz.rms:.4g}"
+    if stz.weighted:
+        chi = results["goodness_of_fit"]
+        misfit += (f"; χ²/dof = {stz.cost:.4g}/{stz.dof} = {chi['chi2_per_dof']:.4g}, "
+                   f"p = {chi['chi2_pvalue']:.3g}" if stz.dof > 0 else "; no dof left")
+    lines.append(misfit)
+    names, corr, cov = COORDINATE_NAMES, stz.correlation, stz.cov_coordinates
+    pairs = [f"{names[a]}–{names[b]} {corr[i, j]:+.3f}"
+             for i, a in enumerate(cov) for j, b in enumerate(cov) if j > i]
+    lines.append(f"  correlations: {', '.join(pairs) if pairs else 'one coordinate'}; "
+                 f"condition number {stz.condition_number:.3g} over "
+                 f"({', '.join(names[c] for c in cov)})")
+    bead = results["bead_diameter"]
+    if bead is not None and bead["from"] == "--d":
+        a = bead["ngf_A_per_grain"]
+        lines.append(f"  ℓ/d = {bead['ell_over_d']:.4g}"
+                     + (f"; NGF A per grain = {a:.4g}" if a is not None else ""))
+    return lines + _comparison_lines(study.comparison)
+
+
+def _comparison_lines(comparison) -> list:
+    lines = ["model comparison (same data, same misfit; p = parameters fitted, "
+             "0 = a prediction):"]
+    width = max(len(e.name) for e in comparison)
+    lines.append(f"  {'model':<{width}}  p  {'RMS ln':>9}  {'AIC':>9}  {'BIC':>9}  "
+                 f"{'LOO RMS':>9}")
+    for e in comparison:
+        loo = _cell(e.loo_rms_log)
+        if e.loo_jammed and e.loo_jammed < e.n_points:
+            loo = f"{_cell(e.loo_rms_finite).strip()} + {e.loo_jammed} ∞"
+        lines.append(f"  {e.name:<{width}}  {e.n_params}  {_cell(e.rms_log)}  "
+                     f"{_cell(e.aic)}  {_cell(e.bic)}  {loo:>9}")
+    lines += [f"  {e.name}: {e.note}" for e in comparison if e.note]
+    if any(e.loo_jammed for e in comparison):
+        lines.append("  LOO 'x + k ∞': RMS x over the other points; at k points the model "
+                     "refitted without that point jams at every height there")
+    return lines
+
+
+def _cell(x) -> str:
+    """A table cell: 4 significant digits, ±∞ spelt out, right-aligned in 9 columns."""
+    return f"{'∞' if x == math.inf else '-∞' if x == -math.inf else f'{x:.4g}':>9}"
+
+
+def velocity_summary_lines(velocity) -> list:
+    """The velocity-scale fit's lines (none without a velocity fit)."""
+    if velocity is None:
+        return []
+    f = velocity.fit
+    lines = [f"velocity: {Path(velocity.table.source).name}, {f.u.size} layers, at "
+             f"γ = {f.params.gamma:.6g}, μ = {f.params.mu:.6g}, ℓ = {f.params.ell:.6g} "
+             f"({velocity.parameter_source})"]
+    if f.u.size < 2:
+        lines.append(f"  velocity scale E0^(3/2)/√α = {f.scale:.6g} (one layer: no error "
+                     f"estimate); flow-rule β = {f.beta:.4g} at that layer")
+    else:
+        lines.append(f"  velocity scale E0^(3/2)/√α = {f.scale:.6g} ± {f.stderr:.2g}; RMS "
+                     f"of ln(u_model/u_data) {f.rms:.3g}; flow-rule β = {f.beta:.4g} ± "
+                     f"{f.beta_stderr:.2g} (scatter of the model's flows about β H/H_stop "
+                     f"{f.beta_scatter:.2g})")
+    if not f.ok:
+        lines.append(f"  {f.status}: {f.message}")
+    return lines
+
+
+def outcomes_summary_lines(study) -> list:
+    """The flow/arrest outcomes fit's lines (an :class:`OutcomesStudy`)."""
+    fit, res = study.fit, study.results
+    o, rep = res["outcomes"], fit.report
+    lines = [f"outcomes: {Path(o['file']).name}, {o['n_outcomes']} runs "
+             f"({o['n_flows']} flows, {o['n_stops']} stops); probit on "
+             "ln H − ln H_stop(θ)",
+             f"  Φ = {rep.coulomb_angle_deg:.5g}° ± {rep.coulomb_angle_stderr_deg:.2g}°, "
+             f"ℓ = {rep.ell:.5g} ± {rep.ell_stderr:.2g}; {rep.statement()}",
+             f"  scatter s = {fit.scatter:.4g} ± {fit.scatter_stderr:.2g} in ln H"
+             + ("  [at its lower bound: the outcomes are separable]" if fit.separable
+                else "")]
+    p = res["stz_parameters"]
+    if p["gamma"] is not None:
+        lines.append(f"  γ = {p['gamma']:.6g}, μ = {p['mu']:.6g}, ℓ = {p['ell']:.6g}")
+    c = res["classification"]
+    lines.append(f"  classified right: {c['n_correct']} of {c['n_total']}")
+    shown = c["misclassified"][:MAX_LISTED]
+    lines += [f"    row {m['row']}: θ = {m['theta_deg']:g}°, H = {m['H']:g} "
+              f"{m['outcome']}, fitted H_stop {m['hstop_model']:.4g}" for m in shown]
+    if c["angles_in_reverse_order"]:
+        lines.append("  angles where every stop is thicker than every flow (fitted as "
+                     "scatter): " + ", ".join(f"{t:g}°" for t in c["angles_in_reverse_order"]))
+    if len(c["misclassified"]) > len(shown):
+        lines.append(f"    … and {len(c['misclassified']) - len(shown)} more (fit.json, "
+                     "fit.csv)")
+    return lines
+
+
+# --------------------------------------------------------------------------- outcomes
+
+
+@dataclass(frozen=True)
+class OutcomesStudy:
+    """The outcomes fit: ``fit`` (OutcomesFit), ``params`` (γ, μ, ℓ where finite, else the
+    given ones with the fitted ℓ), ``results`` (JSON-ready), ``frame`` (per outcome) and
+    ``settings``."""
+
+    table: object
+    fit: object
+    params: object
+    results: dict
+    frame: object
+    settings: dict
+
+    def figure(self, ylabel: str) -> Figure:
+        import numpy as np
+
+        from stzgran.plotting.fit import outcomes_figure
+
+        f, t = self.fit, self.table
+        rep = f.report
+        title = (f"Flow/arrest outcomes: STZ fit Φ = {rep.coulomb_angle_deg:.4g}°, "
+                 f"ℓ = {rep.ell:.3g}")
+        caption = (f"{Path(t.source).name}: {int(t.flows.sum())} flows, "
+                   f"{int((~t.flows).sum())} stops; {int(f.correct.sum())} of {t.flows.size} "
+                   f"on the side of the curve their outcome says. Probit fit, scatter s = "
+                   f"{f.scatter:.3g} in ln H. {rep.statement()}. Band: 95 % pointwise, "
+                   "delta method" + (", μ held at the limit" if rep.limit else "") + ".")
+        if f.separable:
+            caption += (" The curve separates the outcomes without overlap: s is at its "
+                        "lower bound and the curve's place in the gap is not determined.")
+        fig = outcomes_figure(
+            t.theta_deg, t.H, t.flows, f.correct, lambda th: np.exp(f.log_hstop(th)),
+            lambda th: tuple(np.exp(b) for b in f.log_band(th)),
+            curve_label=f"fitted H_stop(θ), s = {f.scatter:.3g}", title=title,
+            caption=caption, ylabel=ylabel)
+        return Figure("fit.png", fig, title, caption)
+
+
+def run_outcomes_study(table, params, mu_fixed=None) -> OutcomesStudy:
+    """Fit the STZ threshold to an :class:`stzgran.io.tables.OutcomesTable` (μ held at
+    ``mu_fixed`` if given).
+
+    Raises
+    ------
+    InputError
+        Outcomes that bound nothing or cannot be ordered
+        (:func:`stzgran.fitting.check_outcomes`).
+    """
+    import numpy as np
+    import pandas as pd
+
+    from stzgran import fitting
+
+    fitting.check_outcomes(table.theta_deg, table.H, table.flows,
+                           f"outcomes file {table.source!r}")
+    fit = fitting.fit_outcomes(table.theta_deg, table.H, table.flows, mu_fixed=mu_fixed)
+    rep = fit.report
+    log_h = fit.log_hstop(table.theta_deg)
+    lo, hi = fit.log_band(table.theta_deg)
+    with np.errstate(invalid="ignore"):
+        z = (np.log(table.H) - log_h) / fit.scatter
+    labels = np.where(table.flows, "flows", "stops")
+    frame = pd.DataFrame({"theta_deg": table.theta_deg, "H": table.H, "outcome": labels,
+                          "hstop_model": np.exp(log_h), "hstop_model_lo": np.exp(lo),
+                          "hstop_model_hi": np.exp(hi), "z": z,
+                          "predicted": np.where(fit.predicted_flow, "flows", "stops"),
+                          "correct": fit.correct})
+    finite = rep.limit is None
+    results = {
+        "outcomes": {"file": table.source, "columns": dict(table.columns),
+                     "n_outcomes": int(table.flows.size), "n_flows": int(table.flows.sum()),
+                     "n_stops": int((~table.flows).sum())},
+        "identifiable": rep.to_dict(),
+        "scatter": {"value": fit.scatter, "stderr": fit.scatter_stderr,
+                    "meaning": "standard deviation of ln H about ln H_stop(theta) (probit)"},
+        "stz_parameters": {"gamma": rep.gamma if finite else None,
+                           "mu": fit.mu if finite else None, "ell": fit.ell,
+                           "note": None if finite else
+                           f"{rep.limit}: gamma and mu are not finite there; "
+                           "see identifiable"},
+        "classification": {
+            "n_correct": int(fit.correct.sum()), "n_total": int(fit.correct.size),
+            "rule": "predicted to flow where H > H_stop(theta) of the fit",
+            "angles_in_reverse_order": fitting.reversed_angles(table.theta_deg, table.H,
+                                                               table.flows)[0],
+            "misclassified": [{"row": int(i) + 2, "theta_deg": float(table.theta_deg[i]),
+                               "H": float(table.H[i]), "outcome": str(labels[i]),
+                               "hstop_model": float(np.exp(log_h[i]))}
+                              for i in np.flatnonzero(~fit.correct)]},
+        "separable": fit.separable,
+        "negative_log_likelihood": fit.nll,
+        "band": {"method": "delta method on the inverse Hessian of the NLL",
+                 "level": fitting.LEVEL, "columns": ["hstop_model_lo", "hstop_model_hi"]},
+        "status": fit.status, "success": fit.ok, "message": fit.message,
+    }
+    settings = {"likelihood": fitting.OUTCOMES_METHOD, "tan_ref": fit.tan_ref,
+                "scatter_bounds": list(fitting.SCATTER_BOUNDS),
+                "ell_bounds": list(fitting.OUTCOMES_ELL_BOUNDS),
+                "interval_threshold_chi2_1": fitting.CHI2_1_95}
+    params_fit = (params.with_(gamma=rep.gamma, mu=fit.mu, ell=fit.ell) if finite
+                  else params.with_(ell=fit.ell))
+    return OutcomesStudy(table, fit, params_fit, results, frame, settings)
+
+
+# --------------------------------------------------------------------------- velocities
+
+
+@dataclass(frozen=True)
+class VelocityStudy:
+    """The velocity-scale fit: ``fit`` (VelocityFit), ``results``, ``frame``, and where
+    (γ, μ, ℓ) came from."""
+
+    table: object
+    fit: object
+    results: dict
+    frame: object
+    parameter_source: str
+
+    def figure(self) -> Figure:
+        import numpy as np
+
+        from stzgran.plotting.fit import velocity_figure
+        from stzgran.solvers.steady import steady_profile
+
+        f = self.fit
+        error = f" ± {f.stderr:.2g}" if np.isfinite(f.stderr) else " (one layer, no error)"
+        title = f"Surface velocities: E0^(3/2)/√α = {f.scale:.5g}{error}"
+        caption = (f"{Path(self.table.source).name}: {f.u.size} steady layers; model = "
+                   f"nonlocal steady solver (N = {f.N}) at γ = {f.params.gamma:.4g}, "
+                   f"μ = {f.params.mu:.4g}, ℓ = {f.params.ell:.4g} ({self.parameter_source}),"
+                   f" times the fitted scale; RMS of ln(u_model/u_data) {f.rms:.3g}. "
+                   f"Implied flow-rule slope β = {f.beta:.4g}.")
+
+        def model_u(theta, heights):
+            return np.array([f.scale * steady_profile(theta, h, f.params, f.N).u[-1]
+                             for h in heights])
+
+        fig = velocity_figure(f.theta_deg, f.H, f.u, model_u, title=title, caption=caption)
+        return Figure("velocity.png", fig, title, caption)
+
+
+def velocity_after(vtable, params, results, source, limit=None):
+    """Fit E0^{3/2}/√α to the velocity table at ``params`` and add it to ``results``
+    (None without a table).
+
+    Parameters
+    ----------
+    source : str
+        Where (γ, μ, ℓ) come from, for the report ("fitted to …", "as given").
+    limit : str, optional
+        The H_stop fit's μ limit (default: read from ``results``): velocities need a
+        finite μ, so a limit is refused.
+    """
+    import pandas as pd
+
+    from stzgran.fitting import fit_velocity_scale
+
+    if vtable is None:
+        return None
+    if limit is None:
+        limit = (results.get("identifiable") or {}).get("mu", {}).get("limit")
+    if limit is not None:
+        raise InputError(f"the H_stop fit prefers the {limit} limit, where γ and μ are not "
+                         "finite and the velocities are not defined; hold μ at a finite "
+                         "value with --fix mu=VALUE, or fit the velocities alone at given "
+                         "parameters")
+    fit = fit_velocity_scale(vtable.theta_deg, vtable.H, vtable.u, params,
+                             where=f"velocity file {vtable.source!r}")
+    frame = pd.DataFrame({"theta_deg": fit.theta_deg, "H": fit.H, "u_data": fit.u,
+                          "u_model": fit.scale * fit.u_unit, "residual": fit.residuals,
+                          "hstop_model": fit.hstop, "ubar_model": fit.scale * fit.ubar_unit})
+    vres = {**fit.to_dict(), "file": vtable.source, "columns": dict(vtable.columns),
+            "parameter_source": source}
+    results["velocity_scale"] = vres["velocity_scale"]
+    results["velocity"] = vres
+    return VelocityStudy(vtable, fit, vres, frame, source)
+
+
+# --------------------------------------------------------------------------- the modes
+
+
+def list_data_lines() -> list:
+    """``--list-data``: each bundled table's name, file and provenance."""
+    from stzgran.io.data import BUNDLED_TABLES, DEFAULT_HSTOP_COLUMN, bundled_table_path
+
+    lines = []
+    for k, t in enumerate(BUNDLED_TABLES):
+        n_rows = sum(1 for _ in open(bundled_table_path(t.file), encoding="utf-8")) - 1
+        lines += [f"{t.name}{'  (default)' if k == 0 else ''}",
+                  f"  file {t.file}, {n_rows} rows, columns theta_deg, hstop_mm, "
+                  f"{DEFAULT_HSTOP_COLUMN} (fitted: {DEFAULT_HSTOP_COLUMN})",
+                  f"  {t.provenance}"]
+    lines.append("All are sampled from published fit laws for glass beads (d = 0.5 mm), kept "
+                 "where 1.5 d ≤ H_stop ≤ 35 d: not raw measurements. Full account: "
+                 "stzgran/data/README.md.")
+    return lines
+
+
+def check_table_options(bead_d, theta_col, hstop_col, sigma_col) -> None:
+    """Refuse a bead diameter that is not one, or that contradicts a column already in
+    bead diameters, and columns named twice."""
+    from stzgran.io import data_checks
+
+    if bead_d is not None and not (math.isfinite(bead_d) and bead_d > 0):
+        raise InputError(f"--d {bead_d:g}: the bead diameter must be finite and positive")
+    if bead_d is not None and hstop_col == BEAD_COLUMN and bead_d != 1.0:
+        raise InputError(f"--d {bead_d:g}: column {BEAD_COLUMN} is already in bead "
+                         "diameters (d = 1 in its unit); drop --d or name a column in "
+                         "another unit with --hstop-col")
+    data_checks.check_distinct_columns(**{"theta-col": theta_col, "hstop-col": hstop_col,
+                                          "sigma-col": sigma_col})
+
+
+def load_table(data_file, theta_col, hstop_col, sigma_col, warn=None):
+    """One --data table, checked: (table, σ or None, sanity warnings), each warning also
+    passed to ``warn`` as it is found."""
+    from stzgran.io import data_checks
+    from stzgran.io.data import load_hstop_table, mark_bundled
+
+    data_checks.check_file_size(data_file)
+    table = mark_bundled(load_hstop_table(data_file, theta_col, hstop_col, min_rows=1))
+    data_checks.check_rows(table.theta_deg.size, table.source)
+    sigma = (None if sigma_col is None else
+             data_checks.load_sigma(table.source, sigma_col, table.theta_deg.size))
+    warnings = data_checks.sanity_warnings(table.theta_deg, table.hstop)
+    for line in warnings:
+        if warn is not None:
+            warn(f"Warning: {line}")
+    return table, sigma, warnings
+
+
+def table_name(table) -> str:
+    """The bundled name of a table, else its file name."""
+    return table.bundled_entry.name if table.bundled_entry else Path(table.source).name
+
+
+def run_status(*fits) -> Status:
+    """The sidecar's status: OK when every fit that ran is ok, else the first one's that
+    is not (e.g. a velocity fit whose model missed its tolerance)."""
+    return next((f.status for f in fits if f is not None and not f.ok), Status.OK)
+
+
+def run_fit(request: FitRequest, params, *, warn=None, progress=None) -> FitRun:
+    """Run the mode ``request`` asks for: one table (with ``--velocity`` optionally),
+    several tables, ``--outcomes`` (optionally with ``--velocity``), ``--velocity`` alone.
+
+    Parameters
+    ----------
+    request : FitRequest
+    params : STZParameters
+        The --config values and overrides (bare ``--fix`` values, the rest of the set).
+    warn : callable, optional
+        Called with each data warning line (``"Warning: …"``) as the tables load.
+    progress : callable, optional
+        Called with a ``describe() → str`` as the fit starts (for the time-budget message).
+
+    Raises
+    ------
+    InputError
+        Options that do not combine, or bad tables.
+    SolverError
+        A fit that does not converge.
+    """
+    from stzgran.fitting import check_values
+    from stzgran.io.tables import load_velocity_table
+    from stzgran.model.stz import coulomb_angle
+
+    cols = request.columns
+    config = {"phi": coulomb_angle(params), "ell": params.ell, "mu": params.mu}
+    # Bare ``--fix NAME`` takes the --config value (phi: the Coulomb angle of γ, μ).
+    fixed = {k: (config.get(k, math.nan) if v is None else v)
+             for k, v in request.fixed.items()}
+    if request.outcomes_file is not None and request.data_files:
+        raise InputError("give --data or --outcomes, not both: each fits H_stop(θ) on its own")
+    if request.velocity_file is not None and len(request.data_files) > 1:
+        raise InputError("--velocity with several --data tables: the velocities need one "
+                         "(γ, μ, ℓ); give a single --data")
+    vtable = (None if request.velocity_file is None else
+              load_velocity_table(request.velocity_file, cols["theta"], cols["H"], cols["u"]))
+    if request.outcomes_file is not None:
+        other = sorted(set(fixed) - {"mu"})
+        if other or request.start or request.bounds:
+            what = (f"--fix {other[0]}" if other else "--start" if request.start
+                    else "--bounds")
+            raise InputError(f"{what} does not apply to --outcomes, which fits Φ, ℓ and the "
+                             "scatter and profiles μ; only --fix mu=VALUE is accepted there")
+        check_values(fixed, "--fix", allow_limits=True)
+        return _outcomes_run(request.outcomes_file, cols, vtable, params, fixed.get("mu"))
+    if vtable is not None and not request.data_files:
+        return _velocity_only_run(vtable, params)
+    loaded = [load_table(f, request.theta_col, request.hstop_col, request.sigma_col, warn)
+              for f in (request.data_files or (None,))]
+    kwargs = dict(fixed=fixed, start=request.start, bounds=request.bounds,
+                  sigma_column=request.sigma_col, d=request.bead_d)
+    if len(loaded) > 1:
+        return _tables_run(loaded, params, kwargs)
+    return _table_run(loaded[0], vtable, params, kwargs, progress)
+
+
+def _timed(func):
+    """(func(), wall seconds): the sidecar's ``wall_time_s``."""
+    start = time.perf_counter()
+    value = func()
+    return value, time.perf_counter() - start
+
+
+def _write_all(out, frame, figures, velocity, doc):
+    """fit.csv (``frame``), the figures, velocity.csv/png (with --velocity) and fit.json,
+    whose ``figures`` list records every drawn figure's words."""
+    if frame is not None:
+        out.write_csv("fit.csv", frame)
+    if velocity is not None:
+        out.write_csv("velocity.csv", velocity.frame)
+        figures = list(figures) + [velocity.figure()]
+    for f in figures:
+        out.save_figure(f.file, f.fig, **f.save)
+    if figures:
+        doc["figures"] = [f.entry() for f in figures]
+    out.write_json("fit.json", doc)
+
+
+def _table_run(loaded, vtable, params, kwargs, progress) -> FitRun:
+    """One H_stop table (and its velocities with --velocity)."""
+    from stzgran.io.output import sidecar
+
+    table, sigma, warnings = loaded
+    if progress is not None:
+        progress(lambda: f"fitting {table_name(table)}")
+
+    def compute():
+        study = run_fit_study(table, params, sigma=sigma, warnings=warnings, **kwargs)
+        values = study.fitted.values
+        fitted = (study.fitted.params.with_(**values)
+                  if all(math.isfinite(v) for v in values.values()) else None)
+        return study, velocity_after(vtable, fitted, study.results,
+                                     f"fitted to {table_name(table)}")
+
+    (study, velocity), seconds = _timed(compute)
+    fig, words = fit_study_figure(study)
+    drawn = Figure("fit.png", fig, words["title"], words["caption"],
+                   {"dpi": FIGURE_DPI, "tight": False})
+    doc = sidecar("fit", study.fitted, method=FIT_METHOD, settings=study.settings,
+                  wall_time_s=seconds, results=study.results,
+                  status=run_status(study.stz, velocity and velocity.fit))
+    return FitRun(lambda out: _write_all(out, study.frame, [drawn], velocity, doc),
+                  tuple(fit_summary_lines(study) + velocity_summary_lines(velocity)))
+
+
+def _tables_run(loaded, params, kwargs) -> FitRun:
+    """Several --data tables: each fitted alone, all drawn in one figure; ``loaded``
+    holds (table, σ or None, warnings) per table."""
+    import numpy as np
+    import pandas as pd
+
+    from stzgran.io.output import sidecar
+    from stzgran.plotting.fit import tables_figure
+
+    studies, seconds = _timed(lambda: [run_fit_study(t, params, sigma=sigma, warnings=w,
+                                                     **kwargs) for t, sigma, w in loaded])
+    columns = {s.table.hstop_column for s in studies}
+    ylabel = (_ylabel(columns.pop(), kwargs.get("d")) if len(columns) == 1
+              else "H_stop (column unit)")
+    results = {"n_tables": len(studies),
+               "tables": [dict(name=table_name(s.table), **s.results) for s in studies]}
+    entries, parts, lines = [], [], []
+    for k, s in enumerate(studies, 1):
+        name, rep = table_name(s.table), s.stz.report
+        entries.append((name, s.table.theta_deg, s.table.hstop,
+                        lambda t, f=s.stz: np.exp(f.log_h(t))))
+        parts.append(f"{name}: Φ = {rep.coulomb_angle_deg:.4g}°, ℓ = {rep.ell:.3g}, "
+                     f"RMS {s.stz.rms:.3g}")
+        lines += [f"── table {k} of {len(studies)}: {name} ──"] + fit_summary_lines(s)
+    bundled = [table_name(s.table) for s in studies if s.table.bundled]
+    title = f"H_stop(θ): STZ fits to {len(studies)} tables"
+    caption = "; ".join(parts) + ". Misfit: RMS of ln(H_model/H_data)."
+    if bundled:
+        caption += (" Bundled tables (" + ", ".join(bundled) + ") are sampled from "
+                    "empirical fit laws, not raw measurements.")
+    frame = pd.concat([s.frame.assign(table=table_name(s.table))[
+        ["table", *s.frame.columns]] for s in studies], ignore_index=True)
+    doc = sidecar("fit", params, method=FIT_METHOD, wall_time_s=seconds, results=results,
+                  settings={"tables": [s.settings for s in studies]},
+                  status=run_status(*(s.stz for s in studies)))
+
+    def write(out):
+        fig = tables_figure(entries, title=title, caption=caption, ylabel=ylabel)
+        _write_all(out, frame, [Figure("fit.png", fig, title, caption)], None, doc)
+
+    return FitRun(write, tuple(lines))
+
+
+def _outcomes_run(path, cols, vtable, params, mu_fixed=None) -> FitRun:
+    """--outcomes FILE (and optionally --velocity): the probit fit and its outputs."""
+    from stzgran.fitting import OUTCOMES_METHOD
+    from stzgran.io.output import sidecar
+    from stzgran.io.tables import load_outcomes_table
+
+    table = load_outcomes_table(path, cols["theta"], cols["H"], cols["outcome"])
+
+    def compute():
+        study = run_outcomes_study(table, params, mu_fixed=mu_fixed)
+        return study, velocity_after(vtable, study.params, study.results,
+                                     f"fitted to the outcomes {Path(path).name}",
+                                     limit=study.fit.report.limit)
+
+    (study, velocity), seconds = _timed(compute)
+    if not study.fit.ok:
+        raise SolverError(f"the outcomes fit did not converge: {study.fit.message}",
+                          status=study.fit.status)
+    doc = sidecar("fit", study.params, method=OUTCOMES_METHOD, settings=study.settings,
+                  wall_time_s=seconds, results=study.results,
+                  status=run_status(study.fit, velocity and velocity.fit))
+    return FitRun(lambda out: _write_all(out, study.frame, [study.figure(
+        f"H (column {cols['H']})")], velocity, doc),
+        tuple(outcomes_summary_lines(study) + velocity_summary_lines(velocity)))
+
+
+def _velocity_only_run(vtable, params) -> FitRun:
+    """--velocity alone: the scale at the --config/override (γ, μ, ℓ), no H_stop fit."""
+    from stzgran.fitting import VELOCITY_METHOD
+    from stzgran.io.output import sidecar
+
+    results = {"hstop_fit": None}
+    velocity, seconds = _timed(lambda: velocity_after(
+        vtable, params, results, "as given by --config and the overrides"))
+    f = velocity.fit
+    results["note"] = ("no H_stop table fitted; (γ, μ, ℓ) as given. The parameters block "
+                       "writes the fitted scale as E0 = scale^(2/3) at α = 1 (only "
+                       "E0^(3/2)/√α is determined)")
+    doc = sidecar("fit", params.with_(E0=f.scale ** (2.0 / 3.0), alpha=1.0),
+                  method=VELOCITY_METHOD, settings={"N": f.N}, wall_time_s=seconds,
+                  results=results, status=run_status(f))
+    return FitRun(lambda out: _write_all(out, None, [], velocity, doc),
+                  tuple(velocity_summary_lines(velocity)))

@@ -1,0 +1,1704 @@
+"""The fit: the STZ threshold H_stop(θ) in the parameters data determine, (Φ, ℓ, μ), fitted
+to an H_stop table, to flow/arrest outcomes or (its velocity scale) to surface velocities;
+and the comparison laws, fitted and scored on the same misfit.
+
+The model in (Φ, ℓ, μ)
+----------------------
+At fixed θ the STZ threshold depends on (γ, μ) only through the gain
+A(θ) = γ tanθ tanh(μ tanθ). With the Coulomb angle Φ (where A = 1),
+γ = 1/(tanΦ tanh(μ tanΦ)), so
+
+    A(θ) = tanθ tanh(μ tanθ) / (tanΦ tanh(μ tanΦ)),      H_stop = (2ℓ/q) arctan(1/q),
+    q = √(A − 1).
+
+Both ends of μ are limit models with finite H_stop: μ → 0 gives A = (tanθ/tanΦ)², μ → ∞
+gives A = tanθ/tanΦ. Φ and ℓ are what a table pins down; μ only shapes the approach from
+the squared to the linear law. It is fitted through the bounded coordinate
+m = μτ/(1 + μτ) ∈ [0, 1] (τ = tan of the smallest data angle), where both limits are
+ordinary points, and reported by its profile-likelihood interval (:func:`profile_mu`).
+
+The misfit
+----------
+Every model is fitted on r_i = ln(H_model(θ_i)/H_data(θ_i)) by
+:func:`scipy.optimize.least_squares` ('trf', bounds, analytic Jacobian), weighted by
+1/σ_ln,i = H_i/σ_i when absolute uncertainties σ_i are given (cost χ²), unweighted
+otherwise (cost RSS). Standard errors come from C = s² (JᵀW²J)⁻¹, s² = RSS/(n − p) or 1
+with known σ. For θ ≤ Φ the STZ layer jams at every height (infinite residual): every
+start keeps the data angles above Φ, and 'trf' rejects a step past Φ by shrinking its
+trust region.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import brentq, least_squares, minimize, minimize_scalar
+from scipy.special import chdtri, fdtri, gammaincc, log_ndtr, ndtri, stdtrit
+
+from stzgran.errors import InputError, SolverError
+from stzgran.model import empirical
+from stzgran.status import Outcome, Status
+
+#: Confidence level of every interval and band of the fits.
+LEVEL = 0.95
+#: χ²₁ point at LEVEL: the likelihood-ratio threshold of μ's interval with known σ.
+CHI2_1_95 = float(chdtri(1, 1.0 - LEVEL))
+#: Two-sided normal quantile at LEVEL: the band with known σ.
+Z_975 = float(ndtri(0.5 + 0.5 * LEVEL))
+#: Names --fix, --start and --bounds accept: Φ in degrees, ℓ, μ (0 and inf allowed).
+NAMES = ("phi", "ell", "mu")
+#: Coordinates of the fit, in Jacobian column order: Φ (radians), ln ℓ, m.
+COORDINATES = ("phi", "ln_ell", "m")
+#: least_squares tolerances: far below any error that matters (parameters to ~1e-6
+#: relative when well conditioned), well above rounding in the cost (~1e-16).
+TOL = 1e-12
+MAX_NFEV = 500
+#: Below this argument the series of 2x/sinh(2x) − 1 is used (truncation ~x⁸ < 1e-16).
+SERIES_BELOW = 0.05
+#: m within this distance of 0 or 1 is the limit model (A differs by O(μτ)² ≈ 1e-12).
+LIMIT_M_TOL = 1e-6
+LIMIT_NAMES = {"mu->0": "μ → 0", "mu->inf": "μ → ∞"}
+LIMIT_LAWS = {"mu->0": "A = (tan θ/tan Φ)²", "mu->inf": "A = tan θ/tan Φ"}
+#: Points of the profile scan in m (uniform on [0, 1], ends included).
+PROFILE_POINTS = 21
+#: Tolerance on m of the interval ends (μ relative ≈ 1e-4 away from the limits).
+INTERVAL_M_TOL = 1e-5
+#: Trial Coulomb angles of each inner fit: θ_min minus these (degrees), ℓ projected.
+PHI_OFFSETS_DEG = (0.003, 0.01, 0.03, 0.1, 0.3, 1.0, 3.0, 10.0)
+#: Usable range of ℓ given to --fix, --start or as a finite bound (data units): beyond it
+#: H_stop leaves the range any table or figure axis can hold.
+ELL_RANGE = (1e-30, 1e30)
+#: Rounding of one residual (ln H ~ 1–10 carries ~1e-15; inner fits converge to 1e-12 in
+#: cost): costs closer than Σ w² · this² are a tie.
+COST_ROUNDING = 1e-14
+#: Default lower bound of Φ (degrees): tan Φ must stay positive.
+PHI_MIN_DEG = 1e-3
+BAND_METHOD = ("delta method on ln H_stop: ln H ± t(0.975, n−p) √(g C gᵀ), C the "
+               "covariance of the free coordinates (Φ, ln ℓ, and m when the optimum is "
+               "not a μ limit); with known σ, t → the normal 1.96 and C = (JᵀWJ)⁻¹")
+
+
+def _status_of(sol) -> Status:
+    """The Status of a least_squares run (status 0: its evaluation budget ran out)."""
+    return (Status.CONVERGED if sol.status > 0 else
+            Status.MAX_EVALUATIONS if sol.status == 0 else Status.NOT_CONVERGED)
+
+
+def _lsq(fun, jac, x0, lo, hi):
+    """least_squares ('trf') from x0 moved strictly inside [lo, hi]; the scipy result."""
+    lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+    span = np.where(np.isfinite(hi - lo), hi - lo, 1.0)
+    pad = 1e-9 * np.maximum(span, 1e-300)
+    x0 = np.minimum(np.maximum(np.asarray(x0, dtype=float), lo + pad), hi - pad)
+
+    def finite(x):
+        r = fun(x)
+        # A step past a yield angle gives inf residuals, which 'trf' rejects.
+        return r if np.all(np.isfinite(r)) else np.full(r.shape, np.inf)
+
+    return least_squares(finite, x0, jac=jac, bounds=(lo, hi), method="trf",
+                         x_scale="jac", ftol=TOL, xtol=TOL, gtol=TOL, max_nfev=MAX_NFEV)
+
+
+def _inverse_gram(j):
+    """(JᵀJ)⁻¹ by SVD, shape (p, p); NaN where J is rank-deficient."""
+    if j.shape[1] == 0:
+        return np.zeros((0, 0))
+    _, s, vt = np.linalg.svd(j, full_matrices=False)
+    if s[-1] <= s[0] * 1e-14:
+        return np.full((j.shape[1],) * 2, math.nan)
+    return (vt.T / s ** 2) @ vt
+
+
+def _correlation(cov):
+    with np.errstate(invalid="ignore", divide="ignore"):
+        d = np.sqrt(np.diag(cov))
+        return cov / np.outer(d, d)
+
+
+# --------------------------------------------------------------------------- the model
+
+
+def _km1(x):
+    """2x/sinh(2x) − 1 for x ≥ 0 (0 at x = 0, → −1 as x → ∞), without cancellation."""
+    x = np.asarray(x, dtype=float)
+    small = x < SERIES_BELOW
+    xs = np.where(small, x, 0.0)
+    x2 = xs * xs
+    series = x2 * (-2.0 / 3.0 + x2 * (14.0 / 45.0 - x2 * 62.0 / 945.0))
+    xl = np.where(small, 1.0, x)
+    with np.errstate(over="ignore", invalid="ignore"):
+        # 2x/sinh(2x) = 4x e^{−2x}/(1 − e^{−4x}): no overflow for large x.
+        direct = 4.0 * xl * np.exp(-2.0 * xl) / -np.expm1(-4.0 * xl) - 1.0
+    direct = np.where(np.isinf(xl), -1.0, direct)
+    return np.where(small, series, direct)
+
+
+def mu_to_m(mu, tan_ref):
+    """m = μτ/(1 + μτ); μ = inf gives 1."""
+    mu = float(mu)
+    return 1.0 if math.isinf(mu) else mu * tan_ref / (1.0 + mu * tan_ref)
+
+
+def m_to_mu(m, tan_ref):
+    """μ = m/((1 − m) τ); m = 1 gives inf."""
+    m = float(m)
+    return math.inf if m >= 1.0 else m / ((1.0 - m) * tan_ref)
+
+
+def gamma_of(coulomb_angle_rad, mu):
+    """γ = 1/(tanΦ tanh(μ tanΦ)) (inf for μ = 0, 1/tanΦ for μ = inf)."""
+    t = math.tan(coulomb_angle_rad)
+    if mu == 0:
+        return math.inf
+    return 1.0 / (t * math.tanh(mu * t)) if math.isfinite(mu) else 1.0 / t
+
+
+def log_hstop_model(theta_rad, coulomb_angle_rad, ell, mu, *, jacobian=False, tan_ref=1.0):
+    """ln H_stop(θ; Φ, ℓ, μ) of the STZ closed form, optionally with its Jacobian.
+
+    Parameters
+    ----------
+    theta_rad : array_like, shape (n,)
+        Inclinations (radians), in (0, π/2).
+    coulomb_angle_rad : float
+        Φ (radians), in (0, π/2).
+    ell : float
+        STZ size ℓ (> 0), in the length unit of the result.
+    mu : float
+        μ ≥ 0; 0 and ``inf`` are the limit models A = (tanθ/tanΦ)² and A = tanθ/tanΦ.
+    jacobian : bool
+        Also return ∂ ln H/∂(Φ, ln ℓ, m), shape (n, 3): Φ in radians at fixed μ, and
+        m = μτ/(1 + μτ) with τ = ``tan_ref``.
+    tan_ref : float
+        τ of the coordinate m (> 0).
+
+    Returns
+    -------
+    ndarray, shape (n,), or (ndarray, ndarray of shape (n, 3))
+        ln H_stop; ``inf`` where θ ≤ Φ (the layer jams at every height; the Jacobian
+        row is then NaN).
+    """
+    theta = np.atleast_1d(np.asarray(theta_rad, dtype=float))
+    t = np.tan(theta)
+    tp = math.tan(coulomb_angle_rad)
+    mu = float(mu)
+    ln_r = np.log(t / tp)
+    if mu == 0.0:
+        ln_gain = 2.0 * ln_r
+    elif math.isinf(mu):
+        ln_gain = ln_r
+    else:
+        ln_gain = ln_r + np.log(np.tanh(mu * t)) - math.log(math.tanh(mu * tp))
+    excess = np.expm1(ln_gain)  # A − 1, accurate close to Φ
+    flows = excess > 0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        q = np.sqrt(np.where(flows, excess, np.nan))
+        log_h = math.log(2.0) + math.log(ell) + np.log(np.arctan(1.0 / q)) - np.log(q)
+    log_h = np.where(flows, log_h, np.inf)
+    if not jacobian:
+        return log_h
+    with np.errstate(divide="ignore", invalid="ignore"):
+        # ln H = ln 2ℓ + ln arctan(1/q) − ln q with q² = A − 1: ∂/∂ln A = (A/2q) ∂/∂q.
+        dlnh_dq = -1.0 / ((1.0 + q * q) * np.arctan(1.0 / q)) - 1.0 / q
+        dlnh_dlna = dlnh_dq * (1.0 + q * q) / (2.0 * q)
+    # ∂ln A/∂Φ at fixed μ = −(2/sin 2Φ)(1 + 2u/sinh 2u), u = μ tanΦ.
+    u = mu * tp
+    k_u = 1.0 + float(_km1(u))  # 2u/sinh 2u ∈ (0, 1]
+    dlna_dphi = -2.0 / math.sin(2.0 * coulomb_angle_rad) * (1.0 + k_u)
+    # ∂ln A/∂μ = [k(μ tanθ) − k(μ tanΦ)]/μ, k(x) = 2x/sinh 2x, and dμ/dm = (1 + μτ)²/τ;
+    # both limits are flat in m (O(μ²) at 0 and O(e^{−2μ tanΦ}) at ∞).
+    if mu == 0.0 or math.isinf(mu):
+        dlna_dm = np.zeros_like(t)
+    else:
+        # (1 + μτ)²/(τμ) written so that it cannot overflow for huge μ.
+        factor = (1.0 / mu + tan_ref) * (1.0 + mu * tan_ref) / tan_ref
+        dlna_dm = (_km1(mu * t) - _km1(u)) * factor
+    jac = np.column_stack([dlnh_dlna * dlna_dphi, np.ones_like(t), dlnh_dlna * dlna_dm])
+    jac[~flows] = np.nan
+    return log_h, jac
+
+
+def log_band(theta_deg, coulomb_angle_rad, ell, mu, tan_ref, covariance, cov_coordinates, k):
+    """Pointwise band ln H ± k √(g C gᵀ) of ln H_stop at ``theta_deg`` (delta method):
+    (lo, hi), each shape (m,); C the covariance of ``cov_coordinates``."""
+    log_h, jac = log_hstop_model(np.radians(theta_deg), coulomb_angle_rad, ell, mu,
+                                 jacobian=True, tan_ref=tan_ref)
+    g = jac[:, [COORDINATES.index(c) for c in cov_coordinates]]
+    with np.errstate(invalid="ignore"):
+        half = k * np.sqrt(np.maximum(np.einsum("ij,jk,ik->i", g, covariance, g), 0.0))
+    return log_h - half, log_h + half
+
+
+# --------------------------------------------------------------------------- profile of μ
+
+
+@dataclass(frozen=True)
+class MuProfile:
+    """Profile of a cost (−2 ln likelihood up to a constant) over m.
+
+    Attributes
+    ----------
+    m_best, cost_best : float
+        Where the profile is lowest, and its value.
+    interval_m : tuple of float
+        The m with cost ≤ cost_best + delta, connected to m_best.
+    grid_m, grid_cost : ndarray, shape (PROFILE_POINTS,)
+        The scan, for the record.
+    limit : str or None
+        ``"mu->0"`` / ``"mu->inf"`` when the best m is the limit (0 or 1).
+    """
+
+    m_best: float
+    cost_best: float
+    interval_m: tuple
+    grid_m: np.ndarray
+    grid_cost: np.ndarray
+    limit: str | None
+
+
+def profile_mu(cost_at, delta, m_bounds=(0.0, 1.0), refine=None, tie=0.0) -> MuProfile:
+    """Profile-likelihood scan of m with the interval {m : cost(m) ≤ min + delta}.
+
+    Parameters
+    ----------
+    cost_at : callable
+        m → cost minimised over the other parameters at that m; ``inf`` where no fit
+        exists.
+    delta : float or callable
+        Cost increase that bounds the interval (χ²₁ point for −2 ln L with known σ), or a
+        function of the minimum cost giving it (the F-test form with σ estimated);
+        ``inf``: no bound.
+    m_bounds : tuple of float
+        Range scanned, within [0, 1].
+    refine : callable, optional
+        m_start → (m, cost) of the fit with m free; replaces the grid's best when lower.
+    tie : float
+        Cost differences below this are rounding: a limit within ``tie`` of the minimum
+        is preferred (the simpler model), and the interval's threshold is at least ``tie``.
+    """
+    lo, hi = m_bounds
+    grid = np.linspace(lo, hi, PROFILE_POINTS)
+    costs = np.array([cost_at(m) for m in grid])
+    k = int(np.argmin(costs))
+    m_best, c_best = float(grid[k]), float(costs[k])
+    a, b = grid[max(k - 1, 0)], grid[min(k + 1, grid.size - 1)]
+    if b > a:
+        sol = minimize_scalar(cost_at, bounds=(a, b), method="bounded",
+                              options={"xatol": INTERVAL_M_TOL})
+        if sol.fun < c_best:
+            m_best, c_best = float(sol.x), float(sol.fun)
+    if refine is not None:
+        m_r, c_r = refine(m_best)
+        if c_r <= c_best:
+            m_best, c_best = float(m_r), float(c_r)
+    limit = None
+    ends = [(float(cost_at(e)), e) for e in (lo, hi) if e in (0.0, 1.0)]
+    if ends:
+        c_end, m_end = min(ends)
+        if c_end <= c_best + tie:
+            m_best, c_best = m_end, min(c_best, c_end)
+    if m_best <= LIMIT_M_TOL and lo == 0.0:
+        limit, m_best = "mu->0", 0.0
+    elif m_best >= 1.0 - LIMIT_M_TOL and hi == 1.0:
+        limit, m_best = "mu->inf", 1.0
+    # The profile's own value at the optimum, so that the interval ends bracket a sign
+    # change.
+    c_best = min(c_best, float(cost_at(m_best)))
+    if callable(delta):
+        delta = delta(c_best)
+    level = c_best + max(delta, tie)
+
+    def end(direction):
+        inside = m_best
+        for m in (grid[grid > m_best] if direction > 0 else grid[grid < m_best][::-1]):
+            c = cost_at(float(m))
+            if c > level:
+                if not math.isfinite(c):
+                    return _finite_end(cost_at, inside, float(m), level)
+                if cost_at(inside) > level:
+                    return inside
+                return float(brentq(lambda x: cost_at(x) - level, inside, float(m),
+                                    xtol=INTERVAL_M_TOL))
+            inside = float(m)
+        return hi if direction > 0 else lo
+
+    interval = (end(-1), end(+1)) if math.isfinite(delta) else (lo, hi)
+    return MuProfile(m_best, c_best, interval, grid, costs, limit)
+
+
+def _finite_end(cost_at, inside, outside, level):
+    """Bisect between a point inside the interval and one where the cost is infinite
+    (brentq needs a finite sign change)."""
+    while outside - inside >= INTERVAL_M_TOL:
+        mid = 0.5 * (inside + outside)
+        if cost_at(mid) <= level:
+            inside = mid
+        else:
+            outside = mid
+    return 0.5 * (inside + outside)
+
+
+# --------------------------------------------------------------------------- report
+
+
+@dataclass(frozen=True)
+class IdentifiableReport:
+    """Φ, ℓ with standard errors and μ with its profile-likelihood interval.
+
+    Attributes
+    ----------
+    coulomb_angle_deg, coulomb_angle_stderr_deg : float
+        Φ and its standard error (degrees); ``nan`` error when not estimable.
+    ell, ell_stderr : float
+        ℓ and its standard error (length unit of the data).
+    mu : float or None
+        μ at the optimum; None when the optimum is a limit.
+    mu_interval : tuple of float
+        (lo, hi) of μ, 0 and ``inf`` allowed (one-sided intervals).
+    limit : str or None
+        ``"mu->0"``, ``"mu->inf"`` or None.
+    level : float
+        Confidence level of the interval.
+    fixed : dict
+        Coordinates held fixed (``phi`` in degrees, ``ell``, ``mu``) and their values.
+    at_bound : dict
+        ``phi`` / ``ell`` → "lower" / "upper" when the optimum is on that bound.
+    """
+
+    coulomb_angle_deg: float
+    coulomb_angle_stderr_deg: float
+    ell: float
+    ell_stderr: float
+    mu: float | None
+    mu_interval: tuple
+    limit: str | None
+    level: float = LEVEL
+    fixed: dict | None = None
+    at_bound: dict | None = None
+
+    @classmethod
+    def build(cls, phi_rad, phi_se_rad, ell, ell_se, m_best, interval_m, limit, tan_ref,
+              fixed=None, at_bound=None) -> "IdentifiableReport":
+        """The report of a fit in (Φ, ln ℓ, m) (radians; m ignored at a limit)."""
+        return cls(math.degrees(phi_rad), math.degrees(phi_se_rad), ell, ell_se,
+                   None if limit is not None else m_to_mu(m_best, tan_ref),
+                   (m_to_mu(interval_m[0], tan_ref), m_to_mu(interval_m[1], tan_ref)),
+                   limit, LEVEL, dict(fixed or {}), dict(at_bound or {}))
+
+    @property
+    def mu_value(self) -> float:
+        """μ as a number: 0 or inf at a limit."""
+        if self.limit == "mu->0":
+            return 0.0
+        return math.inf if self.limit == "mu->inf" else float(self.mu)
+
+    @property
+    def gamma(self) -> float:
+        return gamma_of(math.radians(self.coulomb_angle_deg), self.mu_value)
+
+    def statement(self) -> str:
+        """One line on μ: the limit by name, or the value with its interval."""
+        lo, hi = self.mu_interval
+        pct = f"{100 * self.level:.0f} %"
+        if self.fixed and "mu" in self.fixed:
+            return f"μ held fixed at {_fmt(self.mu_value)}"
+        if self.limit is not None:
+            side = (f"μ ≤ {_fmt(hi)}" if self.limit == "mu->0" else f"μ ≥ {_fmt(lo)}")
+            if lo == 0.0 and math.isinf(hi):
+                side = "any μ fits as well"
+            return (f"the data prefer the {LIMIT_NAMES[self.limit]} limit, "
+                    f"{LIMIT_LAWS[self.limit]} ({pct} profile interval: {side})")
+        return f"μ = {self.mu:.4g}, {pct} profile interval [{_fmt(lo)}, {_fmt(hi)}]"
+
+    def to_dict(self) -> dict:
+        gamma = self.gamma
+        return {
+            "coulomb_angle_deg": {"value": self.coulomb_angle_deg,
+                                  "stderr": self.coulomb_angle_stderr_deg},
+            "ell": {"value": self.ell, "stderr": self.ell_stderr},
+            "mu": {"value": self.mu, "interval": list(self.mu_interval),
+                   "limit": self.limit, "level": self.level,
+                   "interval_method": "profile likelihood"},
+            "gamma": gamma if math.isfinite(gamma) else None,
+            "gamma_mu": (1.0 / math.tan(math.radians(self.coulomb_angle_deg)) ** 2
+                         if self.limit == "mu->0" else None),
+            "statement": self.statement(),
+            "fixed": dict(self.fixed or {}),
+            "at_bound": dict(self.at_bound or {}),
+        }
+
+
+def _fmt(x) -> str:
+    return "∞" if math.isinf(x) else f"{x:.4g}"
+
+
+# --------------------------------------------------------------------------- table fit
+
+
+@dataclass(frozen=True)
+class IdentifiableFit(Outcome):
+    """An STZ fit in (Φ, ℓ, μ) of an H_stop table.
+
+    Attributes
+    ----------
+    report : IdentifiableReport
+    coulomb_angle_rad, ell, mu : float
+        The optimum (μ may be 0 or inf).
+    tan_ref : float
+        τ of the coordinate m.
+    theta_rad, residuals, weights : ndarray, shape (n,)
+        Data angles, ln(H_model/H_data), and 1/σ_ln (ones without σ).
+    cost : float
+        RSS (unweighted) or χ² (weighted).
+    dof : int
+        n − (number of free coordinates, m counted even at a limit).
+    weighted : bool
+    covariance, correlation : ndarray, shape (k, k)
+        Of ``cov_coordinates`` (correlation NaN where singular).
+    cov_coordinates, coordinates : tuple of str
+        The coordinates with a covariance (m not at a limit), and all free ones.
+    condition_number : float
+        Of the scaled Jacobian (∂/∂ln Φ, ∂/∂ln ℓ, ∂/∂m) over ``cov_coordinates``.
+    status : Status
+        CONVERGED when the final least-squares polish met its tolerance.
+    message : str
+    nfev : int
+        Residual evaluations of all least-squares runs.
+    profile : MuProfile or None
+    bounds : dict
+        name → (lo, hi) used (``phi`` in degrees).
+    """
+
+    report: IdentifiableReport
+    coulomb_angle_rad: float
+    ell: float
+    mu: float
+    tan_ref: float
+    theta_rad: np.ndarray
+    residuals: np.ndarray
+    weights: np.ndarray
+    cost: float
+    dof: int
+    weighted: bool
+    covariance: np.ndarray
+    cov_coordinates: tuple
+    correlation: np.ndarray
+    coordinates: tuple
+    condition_number: float
+    status: Status
+    message: str
+    nfev: int
+    profile: MuProfile | None = None
+    bounds: dict = field(default_factory=dict)
+
+    @property
+    def n_points(self) -> int:
+        return int(self.residuals.size)
+
+    @property
+    def rms(self) -> float:
+        return float(np.sqrt(np.mean(self.residuals ** 2)))
+
+    @property
+    def chi2_pvalue(self) -> float:
+        """P(χ²_dof ≥ χ²) with known σ; nan otherwise."""
+        if not self.weighted or self.dof <= 0:
+            return math.nan
+        return float(gammaincc(0.5 * self.dof, 0.5 * self.cost))
+
+    def log_h(self, theta_deg, jacobian=False):
+        """ln H_stop of the fit at ``theta_deg`` (degrees), shape (m,) (see
+        :func:`log_hstop_model` for ``jacobian``)."""
+        return log_hstop_model(np.radians(theta_deg), self.coulomb_angle_rad, self.ell,
+                               self.mu, jacobian=jacobian, tan_ref=self.tan_ref)
+
+    def band(self, theta_deg):
+        """95 % pointwise band (lo, hi) of H_stop at ``theta_deg`` (shape (m,)); NaN
+        without a degree of freedom."""
+        if self.weighted:
+            k = Z_975
+        else:
+            k = float(stdtrit(self.dof, 0.5 + 0.5 * LEVEL)) if self.dof > 0 else math.nan
+        lo, hi = log_band(theta_deg, self.coulomb_angle_rad, self.ell, self.mu, self.tan_ref,
+                          self.covariance, self.cov_coordinates, k)
+        with np.errstate(over="ignore", invalid="ignore"):
+            return np.exp(lo), np.exp(hi)
+
+    def to_dict(self) -> dict:
+        known = self.weighted and self.dof > 0
+        return {
+            "coordinates": list(self.coordinates), "tan_ref": self.tan_ref,
+            "correlation": {"names": list(self.cov_coordinates), "matrix": self.correlation},
+            "condition_number": self.condition_number,
+            "covariance": {"names": list(self.cov_coordinates), "matrix": self.covariance},
+            "rms_log_residual": self.rms, "n_points": self.n_points, "dof": self.dof,
+            "weighted": self.weighted, "cost": self.cost,
+            "chi2_per_dof": self.cost / self.dof if known else None,
+            "chi2_pvalue": self.chi2_pvalue if self.weighted else None,
+            "residual_std": (math.sqrt(self.cost / self.dof) if self.dof > 0 and not
+                             self.weighted else None),
+            "status": self.status, "success": self.ok, "message": self.message,
+            "nfev": self.nfev, "bounds": {k: list(v) for k, v in self.bounds.items()},
+            "band_method": BAND_METHOD,
+            "profile": (None if self.profile is None else
+                        {"m": self.profile.grid_m, "cost": self.profile.grid_cost}),
+        }
+
+
+def check_values(mapping, what, allow_limits=False):
+    """Refuse unknown names and values outside their domain (``--fix``, ``--start``)."""
+    for name, value in mapping.items():
+        if name not in NAMES:
+            extra = (" (γ is not a coordinate of this fit: fix phi, the Coulomb angle in "
+                     "degrees, instead; γ = 1/(tanΦ tanh(μ tanΦ)))" if name == "gamma"
+                     else " (E0, alpha and eps0 do not enter H_stop)"
+                     if name in ("E0", "alpha", "eps0") else "")
+            raise InputError(f"{what}: unknown or unfittable parameter {name!r}; choose "
+                             f"among {', '.join(NAMES)}{extra}")
+        limit = allow_limits and name == "mu"
+        if math.isnan(value) or not (value >= 0 if limit else
+                                     math.isfinite(value) and value > 0):
+            raise InputError(f"{what} {name}={value:g}: must be "
+                             + ("≥ 0 (0 and inf are the μ limits)" if limit
+                                else "finite and positive"))
+        if name == "ell" and not ELL_RANGE[0] <= value <= ELL_RANGE[1]:
+            raise InputError(f"{what} ell={value:g} is outside the usable range "
+                             f"[{ELL_RANGE[0]:g}, {ELL_RANGE[1]:g}] (data units)")
+
+
+def _check_bounds(bounds, theta_min):
+    """The bounds of Φ (degrees), ℓ and μ: the defaults, narrowed by ``bounds``."""
+    out = {"phi": (PHI_MIN_DEG, theta_min), "ell": (0.0, math.inf), "mu": (0.0, math.inf)}
+    for name, (a, b) in bounds.items():
+        if name not in NAMES:
+            check_values({name: 1.0}, "--bounds")
+        a, b = float(a), float(b)
+        if not (0 <= a < b) or math.isnan(b) or math.isinf(a):
+            raise InputError(f"--bounds {name}={a:g}:{b:g}: need 0 ≤ LO < HI with LO finite")
+        if name == "ell" and (a > ELL_RANGE[1] or (math.isfinite(b) and b < ELL_RANGE[0])):
+            raise InputError(f"--bounds ell={a:g}:{b:g} lies outside the usable range "
+                             f"[{ELL_RANGE[0]:g}, {ELL_RANGE[1]:g}] (data units)")
+        if name == "phi":
+            if a >= theta_min:
+                raise InputError(f"--bounds phi={a:g}:{b:g} lies at or above the smallest "
+                                 f"data angle {theta_min:g}°; Φ must be below it")
+            a, b = max(a, PHI_MIN_DEG), min(b, theta_min)
+        out[name] = (a, b)
+    return out
+
+
+def _log_or_inf(x):
+    """ln x, with ln 0 = −inf and ln inf = inf (bounds)."""
+    return math.log(x) if x > 0 else -math.inf if x == 0 else math.inf
+
+
+class _TableProblem:
+    """Residuals of ln H in any subset of the coordinates (Φ, ln ℓ, m), with the bounds."""
+
+    def __init__(self, theta, log_data, w, tau, bnd):
+        self.theta, self.log_data, self.w, self.tau = theta, log_data, w, tau
+        self.lo = {"phi": math.radians(bnd["phi"][0]), "ln_ell": _log_or_inf(bnd["ell"][0]),
+                   "m": mu_to_m(bnd["mu"][0], tau)}
+        self.hi = {"phi": math.radians(bnd["phi"][1]), "ln_ell": _log_or_inf(bnd["ell"][1]),
+                   "m": mu_to_m(bnd["mu"][1], tau)}
+        self.nfev = 0
+
+    def residuals(self, v, keep=slice(None)):
+        return self.w[keep] * (log_hstop_model(self.theta[keep], v["phi"],
+                                               math.exp(v["ln_ell"]),
+                                               m_to_mu(v["m"], self.tau)) - self.log_data[keep])
+
+    def solve(self, coords, base, keep=slice(None)):
+        """least_squares over ``coords`` from ``base`` (on the rows ``keep``):
+        (values, cost, status, message)."""
+        if not coords:
+            return base, float(np.sum(self.residuals(base, keep) ** 2)), Status.CONVERGED, \
+                "nothing free"
+        idx = [COORDINATES.index(c) for c in coords]
+
+        def unpack(x):
+            return dict(base, **dict(zip(coords, x)))
+
+        def jac(x):
+            v = unpack(x)
+            _, j = log_hstop_model(self.theta[keep], v["phi"], math.exp(v["ln_ell"]),
+                                   m_to_mu(v["m"], self.tau), jacobian=True, tan_ref=self.tau)
+            return self.w[keep][:, None] * j[:, idx]
+
+        sol = _lsq(lambda x: self.residuals(unpack(x), keep), jac, [base[c] for c in coords],
+                   [self.lo[c] for c in coords], [self.hi[c] for c in coords])
+        self.nfev += int(sol.nfev)
+        return unpack(sol.x), float(2.0 * sol.cost), _status_of(sol), str(sol.message)
+
+
+def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
+                     bounds=None) -> IdentifiableFit:
+    """Fit (Φ, ℓ, μ) of the STZ closed form to an H_stop table.
+
+    A profile over m: at each m of a uniform scan, (Φ, ln ℓ) are fitted, warm-started from
+    the previous m and from a screen of Φ just below θ_min (ℓ at its closed-form optimum,
+    since ln H = ln ℓ + f(θ; Φ, μ)). The scan's minimum is refined by a bounded Brent
+    search in m, then by one fit with m free. μ's interval is the set of m whose profile
+    cost stays within the likelihood-ratio threshold of the minimum: χ²₁(95 %) with known
+    σ, RSS_min · F(1, n − p; 95 %)/(n − p) with σ estimated. Standard errors of Φ and ℓ
+    come from C over the free coordinates (over (Φ, ln ℓ) when μ is fixed or a limit).
+
+    Parameters
+    ----------
+    theta_deg, hstop : array_like, shape (n,)
+        Angles (degrees) and H_stop (> 0, unit of ℓ).
+    sigma : array_like, shape (n,), optional
+        Absolute uncertainties of H_stop (> 0): weighted fit, χ² with known σ.
+    fixed : dict, optional
+        ``phi`` (degrees), ``ell``, ``mu`` (0 and inf are the limits) held fixed.
+    start : dict, optional
+        First start of the inner fits (``phi``, ``ell``) and of the free-m refinement
+        (``mu``); the profile scan of μ still runs, since the interval needs it.
+    bounds : dict, optional
+        name → (lo, hi): ``phi`` (degrees, within (0, θ_min)), ``ell``, ``mu``.
+
+    Returns
+    -------
+    IdentifiableFit
+
+    Raises
+    ------
+    InputError
+        Unknown names, bad values or bounds, nothing to fit, too few points, or a fixed
+        or start Φ at or above the smallest data angle.
+    """
+    theta_deg = np.asarray(theta_deg, dtype=float)
+    log_data = np.log(np.asarray(hstop, dtype=float))
+    fixed = {k: float(v) for k, v in (fixed or {}).items()}
+    start = {k: float(v) for k, v in (start or {}).items()}
+    check_values(fixed, "--fix", allow_limits=True)
+    check_values(start, "--start")
+    both = sorted(set(fixed) & set(start))
+    if both:
+        raise InputError(f"{both[0]} is both fixed and given a start value; drop one")
+    free = [n for n in NAMES if n not in fixed]
+    if not free:
+        raise InputError("phi, ell and mu are all fixed: nothing to fit")
+    if theta_deg.size < len(free):
+        raise InputError(f"{theta_deg.size} data points for {len(free)} free parameters; "
+                         "give more points or fix some parameters with --fix")
+    theta = np.radians(theta_deg)
+    theta_min = float(theta_deg.min())
+    tau = math.tan(math.radians(theta_min))
+    weighted = sigma is not None
+    w = np.exp(log_data) / np.asarray(sigma, dtype=float) if weighted else np.ones_like(theta)
+    bnd = _check_bounds(bounds or {}, theta_min)
+    for name, v in list(fixed.items()) + list(start.items()):
+        if name == "phi" and v >= theta_min:
+            raise InputError(f"phi = {v:g}° is at or above the smallest data angle "
+                             f"{theta_min:g}°, where the model would jam at every height; "
+                             "choose phi below it")
+        if name in start and not bnd[name][0] <= v <= bnd[name][1]:
+            raise InputError(f"--start {name}={v:g} is outside its bounds "
+                             f"[{bnd[name][0]:g}, {bnd[name][1]:g}]")
+    prob = _TableProblem(theta, log_data, w, tau, bnd)
+    m_bounds = (prob.lo["m"], prob.hi["m"])
+    if "mu" not in fixed and not m_bounds[0] < m_bounds[1]:
+        raise InputError(f"--bounds mu={bnd['mu'][0]:g}:{bnd['mu'][1]:g} is empty in double "
+                         "precision (μ tan θ beyond ~1e16 is the μ → ∞ limit); use "
+                         "--fix mu=inf for that limit")
+    inner = [c for c, n in (("phi", "phi"), ("ln_ell", "ell")) if n not in fixed]
+    base = {"phi": math.radians(fixed.get("phi", start.get("phi", theta_min - 1.0))),
+            "ln_ell": math.log(fixed.get("ell", start.get("ell", 1.0))),
+            "m": mu_to_m(fixed.get("mu", start.get("mu", 1.0)), tau)}
+    base["phi"] = min(max(base["phi"], prob.lo["phi"]), prob.hi["phi"])
+    memo, warm = {}, {"v": dict(base) if start else None}
+    scan = set(np.linspace(*m_bounds, PROFILE_POINTS).tolist())
+
+    def screen(m):
+        phis = (math.radians(theta_min - off) for off in PHI_OFFSETS_DEG)
+        return [dict(base, phi=p, m=m) for p in phis if prob.lo["phi"] < p < prob.hi["phi"]]
+
+    def scored_of(candidates):
+        scored = []
+        for c in candidates:
+            r = prob.residuals(c)
+            if not np.all(np.isfinite(r)):
+                continue
+            if "ln_ell" in inner:
+                # ln H = ln ℓ + f: the optimal shift of ln ℓ is −Σw r/Σw², closed form.
+                shift = -float(np.sum(w * r) / np.sum(w * w))
+                new = min(max(c["ln_ell"] + shift, prob.lo["ln_ell"]), prob.hi["ln_ell"])
+                r = r + w * (new - c["ln_ell"])
+                c = dict(c, ln_ell=new)
+            scored.append((float(r @ r), c))
+        return scored
+
+    def inner_fit(m):
+        """(cost, values, status, message) of the fit of (Φ, ln ℓ) at this m (memoised)."""
+        m = float(m)
+        if m in memo:
+            return memo[m]
+        candidates = [] if warm["v"] is None else [dict(warm["v"], m=m)]
+        # The Φ screen guards the scan's points against a wrong basin; the refinement's
+        # points lie next to a solved one and start from it.
+        screened = "phi" in inner and (warm["v"] is None or m in scan)
+        if screened:
+            candidates += screen(m)
+        elif not candidates:
+            candidates.append(dict(base, m=m))
+        scored = scored_of(candidates)
+        if not scored and "phi" in inner and not screened:
+            scored = scored_of(screen(m))
+        if not scored:
+            memo[m] = (math.inf, None, Status.NOT_CONVERGED, "no start keeps every angle "
+                       "above Φ")
+            return memo[m]
+        v, cost, status, msg = prob.solve(inner, min(scored, key=lambda s: s[0])[1])
+        memo[m] = (cost, v, status, msg)
+        warm["v"] = v
+        return memo[m]
+
+    dof = theta.size - len(free)
+    prof = None
+    if "mu" in fixed:
+        m_fixed = mu_to_m(fixed["mu"], tau)
+        cost, v, status, msg = inner_fit(m_fixed)
+        limit = ("mu->0" if fixed["mu"] == 0 else "mu->inf" if math.isinf(fixed["mu"])
+                 else None)
+        interval_m = (m_fixed, m_fixed)
+    else:
+        def refine(m0):
+            v0 = inner_fit(m0)[1]
+            if v0 is None:
+                return m0, math.inf
+            m_start = m0 if start.get("mu") is None else mu_to_m(start["mu"], tau)
+            v1, c1, status1, _ = prob.solve(inner + ["m"], dict(v0, m=m_start))
+            if not status1.ok:
+                return m0, math.inf
+            warm["v"] = v1  # the inner fit at the refined m starts from this point
+            return v1["m"], c1
+
+        if not math.isfinite(min(inner_fit(m)[0] for m in np.linspace(*m_bounds, 3))):
+            raise InputError("no Coulomb angle within the bounds keeps every data angle in "
+                             "the flowing region; widen --bounds for phi")
+        if weighted:
+            delta = CHI2_1_95
+        elif dof > 0:
+            # Unknown σ: the F-test form of the likelihood ratio, s² estimated by RSS/dof.
+            def delta(cost_best):
+                return cost_best * float(fdtri(1, dof, LEVEL)) / dof
+        else:
+            delta = math.inf
+        tie = float(np.sum(w * w)) * COST_ROUNDING ** 2
+        prof = profile_mu(lambda m: inner_fit(m)[0], delta, m_bounds, refine, tie)
+        cost, v, status, msg = inner_fit(prof.m_best)
+        limit, interval_m = prof.limit, prof.interval_m
+    if v is None:
+        raise InputError("no start within the bounds keeps every data angle above the "
+                         "Coulomb angle; widen --bounds for phi")
+    # Polish the optimum once more, for its convergence status.
+    v2, c2, status, msg = prob.solve(inner, v)
+    if c2 <= cost:
+        v, cost = v2, c2
+    return _finish(prob, v, status, msg, free, fixed, limit, interval_m, prof, bnd, dof,
+                   weighted)
+
+
+def _finish(prob, v, status, msg, free, fixed, limit, interval_m, prof, bnd, dof, weighted):
+    """The IdentifiableFit at the optimum ``v``: covariance, condition number, report."""
+    tau, w = prob.tau, prob.w
+    phi, ell = v["phi"], math.exp(v["ln_ell"])
+    mu = 0.0 if limit == "mu->0" else math.inf if limit == "mu->inf" else m_to_mu(v["m"], tau)
+    log_h, jac = log_hstop_model(prob.theta, phi, ell, mu, jacobian=True, tan_ref=tau)
+    residuals = log_h - prob.log_data
+    cost = float(np.sum((w * residuals) ** 2))
+    coords = tuple(c for c, n in zip(COORDINATES, NAMES) if n in free)
+    # At a μ limit ∂ln H/∂m = 0 exactly: the covariance is that of the coordinates left.
+    cov_coords = tuple(c for c in coords if not (c == "m" and limit is not None))
+    wj = (w[:, None] * jac)[:, [COORDINATES.index(c) for c in cov_coords]]
+    scale = 1.0 if weighted else (cost / dof if dof > 0 else math.nan)
+    cov = _inverse_gram(wj) * scale
+    # Scaled columns (relative change for Φ and ℓ, absolute for m ∈ [0, 1]).
+    scaled = wj.copy()
+    if "phi" in cov_coords:
+        scaled[:, 0] *= phi
+    sv = np.linalg.svd(scaled, compute_uv=False) if scaled.size else np.array([1.0])
+    cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
+    se = dict(zip(cov_coords, np.sqrt(np.maximum(np.diag(cov), 0.0))))
+    at_bound = {}
+    for name, x in (("phi", math.degrees(phi)), ("ell", ell)):
+        lo, hi = bnd[name]
+        if name in free and lo > 0 and x <= lo * (1 + 1e-8):
+            at_bound[name] = "lower"
+        elif name in free and math.isfinite(hi) and x >= hi * (1 - 1e-8):
+            at_bound[name] = "upper"
+    report = IdentifiableReport.build(phi, float(se.get("phi", 0.0)), ell,
+                                      ell * float(se.get("ln_ell", 0.0)), mu_to_m(mu, tau),
+                                      interval_m, limit, tau, fixed, at_bound)
+    return IdentifiableFit(report, phi, ell, mu, tau, prob.theta, residuals, w, cost, dof,
+                           weighted, cov, cov_coords, _correlation(cov), coords, cond,
+                           status, msg, prob.nfev, prof, bnd)
+
+
+def loo_log_predictions(fit: IdentifiableFit, log_data):
+    """ln H_stop at each data angle from a refit without that point (shape (n,)), started
+    at the full-data optimum over the same free coordinates."""
+    prob = _TableProblem(fit.theta_rad, np.asarray(log_data, dtype=float), fit.weights,
+                         fit.tan_ref, fit.bounds)
+    base = {"phi": fit.coulomb_angle_rad, "ln_ell": math.log(fit.ell),
+            "m": mu_to_m(fit.mu, fit.tan_ref)}
+    out = np.empty(fit.n_points)
+    for i in range(fit.n_points):
+        keep = np.arange(fit.n_points) != i
+        v = prob.solve(list(fit.coordinates), base, keep)[0]
+        out[i] = log_hstop_model(fit.theta_rad[i:i + 1], v["phi"], math.exp(v["ln_ell"]),
+                                 m_to_mu(v["m"], fit.tan_ref))[0]
+    return out
+
+
+# --------------------------------------------------------------------------- comparison laws
+
+#: Upper bound on θ2 of the two-angle laws (degrees): θ2 → 90° is a degenerate limit of
+#: both (tan θ2 → ∞); stopping there keeps the fit finite and reported ``at_bound``.
+THETA2_MAX_DEG = 89.0
+#: How to read the comparison laws' standard errors (written next to them in fit.json).
+STD_ERROR_NOTE = (
+    "formal linearised errors: sqrt(diag(s^2 (J^T J)^-1)) with J = d(residuals)/dx, "
+    "x = ln p for the length scale and p for angles and friction coefficients, "
+    "s^2 = sum(r^2)/(n - p); they cover the truth about 68 % of the time when the model "
+    "is right and the scatter small, and mean little for a parameter at a bound")
+_PER_DEGREE = math.pi / 180.0
+
+
+def _two_angle_dlog(theta_deg, scale, theta1_deg, theta2_deg, exponential):
+    """∂ln H/∂(ln scale, θ1, θ2) (angles in degrees) of the rational or exponential law."""
+    t = np.tan(np.radians(theta_deg))
+    th1, th2 = math.radians(theta1_deg), math.radians(theta2_deg)
+    t1, t2 = math.tan(th1), math.tan(th2)
+    c1, c2 = _PER_DEGREE / math.cos(th1) ** 2, _PER_DEGREE / math.cos(th2) ** 2
+    if exponential:  # ln H = ln A_d + ln G, G = ln((t2 − t1)/(t − t1))
+        g = np.log((t2 - t1) / (t - t1))
+        d1, d2 = (1.0 / (t - t1) - 1.0 / (t2 - t1)) / g * c1, c2 / ((t2 - t1) * g)
+    else:  # ln H = ln L + ln(t2 − t) − ln(t − t1)
+        d1, d2 = c1 / (t - t1), c2 / (t2 - t)
+    return np.column_stack([np.ones_like(t), d1, d2])
+
+
+@dataclass(frozen=True)
+class Law:
+    """A comparison law: H_stop(θ_deg, *values) and ∂ln H/∂x, x = (ln p₀, p₁, …)."""
+
+    key: str
+    label: str
+    formula: str
+    source: str
+    names: tuple
+    hstop: object
+    dlog: object
+
+
+LAWS = {
+    "ngf": Law("ngf", "NGF (Kamrin & Henann 2015)", empirical.NGF_FORMULA,
+               empirical.NGF_SOURCE, ("A_d", "mu_s"), empirical.ngf_hstop,
+               lambda th, a, mu_s: np.column_stack(
+                   [np.ones(np.size(th)), 0.5 / (np.tan(np.radians(th)) - mu_s)])),
+    "empirical_law": Law("empirical_law", "empirical law (Pouliquen & Forterre)",
+                         empirical.EMPIRICAL_FORMULA, empirical.EMPIRICAL_SOURCE,
+                         ("L", "theta1_deg", "theta2_deg"), empirical.empirical_hstop,
+                         lambda th, *p: _two_angle_dlog(th, *p, exponential=False)),
+    "exponential_law": Law("exponential_law", "exponential law (Pouliquen 1999)",
+                           empirical.EXPONENTIAL_FORMULA, empirical.EXPONENTIAL_SOURCE,
+                           ("A_d", "theta1_deg", "theta2_deg"), empirical.exponential_hstop,
+                           lambda th, *p: _two_angle_dlog(th, *p, exponential=True)),
+}
+
+
+@dataclass(frozen=True)
+class LawFit(Outcome):
+    """A comparison law fitted on ln H_stop.
+
+    Attributes
+    ----------
+    law : Law
+    values, std_errors, relative_std_errors : dict
+        Parameter name → value and formal standard errors (``nan`` with no dof left).
+    bounds, at_bound : dict
+        name → (lo, hi) used, and → "lower" / "upper" for those that ended on a bound.
+    correlation : ndarray, shape (p, p)
+    residuals : ndarray, shape (n,)
+        ln(H_model/H_data).
+    dof : int
+    residual_std : float
+        s = √(Σ r²/(n − p)); 1 with known σ, ``nan`` when dof = 0.
+    x : ndarray, shape (p,)
+        The optimum in the fit coordinates (ln p₀, p₁, …).
+    status : Status
+    message : str
+    nfev : int
+    """
+
+    law: Law
+    values: dict
+    std_errors: dict
+    relative_std_errors: dict
+    bounds: dict
+    at_bound: dict
+    correlation: np.ndarray
+    residuals: np.ndarray
+    dof: int
+    residual_std: float
+    x: np.ndarray
+    status: Status
+    message: str
+    nfev: int
+
+    @property
+    def model(self) -> str:
+        return self.law.key
+
+    @property
+    def names(self) -> tuple:
+        return self.law.names
+
+    @property
+    def rms(self) -> float:
+        return float(np.sqrt(np.mean(self.residuals ** 2)))
+
+    def predict(self, theta_deg):
+        """H_stop of the fitted law at ``theta_deg`` (degrees), shape as given."""
+        return self.law.hstop(theta_deg, *self.values.values())
+
+    def to_dict(self) -> dict:
+        params = {n: {"value": v, "fixed": False, "std_error": self.std_errors[n],
+                      "relative_std_error": self.relative_std_errors[n],
+                      "bounds": list(self.bounds[n]), "at_bound": self.at_bound.get(n)}
+                  for n, v in self.values.items()}
+        return {"model": self.law.label, "formula": self.law.formula,
+                "source": self.law.source, "parameters": params,
+                "std_error_note": STD_ERROR_NOTE,
+                "correlation": {"names": list(self.names), "matrix": self.correlation},
+                "rms_log_residual": self.rms, "n_points": int(self.residuals.size),
+                "n_free_parameters": len(self.names), "dof": self.dof,
+                "residual_std": self.residual_std, "status": self.status,
+                "success": self.ok, "message": self.message, "nfev": self.nfev}
+
+
+def _law_residuals(law, theta, log_data, w):
+    def fun(x):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return w * (np.log(law.hstop(theta, math.exp(x[0]), *x[1:])) - log_data)
+
+    def jac(x):
+        return w[:, None] * law.dlog(theta, math.exp(x[0]), *x[1:])
+
+    return fun, jac
+
+
+def fit_law(key, theta_deg, hstop, weights=None, x0=None) -> LawFit:
+    """Fit the comparison law ``key`` (of :data:`LAWS`) on ln H_stop.
+
+    The two-angle laws diverge at θ1 below every angle and vanish at θ2 above every angle,
+    started from a 2 × 2 grid in (θ1, θ2); NGF's μs stays below tan of every angle. The
+    scale starts at its closed-form optimum (ln H = ln scale + f).
+
+    Parameters
+    ----------
+    key : str
+        ``"ngf"``, ``"empirical_law"`` or ``"exponential_law"``.
+    theta_deg, hstop : array_like, shape (n,)
+    weights : array_like, shape (n,), optional
+        1/σ of ln H_stop (the scale is then known, s = 1).
+    x0 : array_like, shape (p,), optional
+        The one start, in the fit coordinates (a leave-one-out refit).
+    """
+    law = LAWS[key]
+    theta = np.asarray(theta_deg, dtype=float)
+    log_data = np.log(np.asarray(hstop, dtype=float))
+    p = len(law.names)
+    if theta.size < p and x0 is None:
+        raise InputError(f"{theta.size} data points for the {law.label}'s {p} parameters")
+    w = np.ones_like(log_data) if weights is None else np.asarray(weights, dtype=float)
+    tmin, tmax = float(theta.min()), float(theta.max())
+    if key == "ngf":
+        tan_min = math.tan(math.radians(tmin))
+        box = [(0.0, tan_min)]
+        shapes = [(f * tan_min,) for f in (0.5, 0.9, 0.99)]
+    else:
+        theta2_max = THETA2_MAX_DEG if tmax < THETA2_MAX_DEG else 0.5 * (tmax + 90.0)
+        box = [(0.0, tmin), (tmax, theta2_max)]
+        shapes = [(max(tmin - d1, 0.5 * tmin), min(tmax + d2, 0.5 * (tmax + theta2_max)))
+                  for d1 in (0.5, 3.0) for d2 in (2.0, 10.0)]
+    lo, hi = np.array([-np.inf] + [b[0] for b in box]), np.array([np.inf] + [b[1] for b in box])
+    fun, jac = _law_residuals(law, theta, log_data, w)
+    starts = [] if x0 is None else [x0]
+    for shape in shapes if x0 is None else ():
+        r = np.log(law.hstop(theta, 1.0, *shape)) - log_data
+        starts.append([-float(np.mean(r)), *shape])
+    runs = [_lsq(fun, jac, x, lo, hi) for x in starts]
+    best = min(runs, key=lambda s: (not s.status > 0, s.cost))
+    x = best.x
+    residuals = fun(x) / w
+    dof = theta.size - p
+    s = (1.0 if weights is not None else
+         math.sqrt(2.0 * best.cost / dof) if dof > 0 else math.nan)
+    cov = _inverse_gram(jac(x)) * s * s
+    se = np.sqrt(np.diag(cov))
+    values = dict(zip(law.names, [math.exp(x[0]), *map(float, x[1:])]))
+    std = dict(zip(law.names, [values[law.names[0]] * se[0], *map(float, se[1:])]))
+    rel = {n: std[n] / abs(v) for n, v in values.items()}
+    span = np.where(np.isfinite(hi - lo), hi - lo, 1.0)
+    at_bound = {n: side for n, xk, a, b, tol in zip(law.names, x, lo, hi, 1e-8 * span)
+                for side, hit in (("lower", xk - a <= tol), ("upper", b - xk <= tol)) if hit}
+    bounds = dict(zip(law.names, [(0.0, math.inf)] + box))
+    return LawFit(law, values, std, rel, bounds, at_bound, _correlation(cov), residuals, dof,
+                  s, x, _status_of(best), str(best.message),
+                  int(sum(r.nfev for r in runs)))
+
+
+def fit_empirical_law(theta_deg, hstop, weights=None) -> LawFit:
+    """Fit L, θ1, θ2 of the empirical law on ln H_stop (θ1 < every angle < θ2)."""
+    return fit_law("empirical_law", theta_deg, hstop, weights)
+
+
+def fit_exponential_law(theta_deg, hstop, weights=None) -> LawFit:
+    """Fit A·d, θ1, θ2 of Pouliquen's 1999 law on ln H_stop (θ1 < every angle < θ2)."""
+    return fit_law("exponential_law", theta_deg, hstop, weights)
+
+
+def fit_ngf(theta_deg, hstop, weights=None) -> LawFit:
+    """Fit A·d and μs of the NGF closed form on ln H_stop (μs < tan of every angle)."""
+    return fit_law("ngf", theta_deg, hstop, weights)
+
+
+def rms_log_residual(h_model, h_data) -> float:
+    """RMS of ln(H_model/H_data) — the misfit every model is compared on (``inf`` if the
+    model jams at every height at some data angle)."""
+    r = np.log(np.asarray(h_model, dtype=float) / np.asarray(h_data, dtype=float))
+    return float(np.sqrt(np.mean(r * r)))
+
+
+# --------------------------------------------------------------------------- model comparison
+
+#: Tables up to this many points get exact leave-one-out refits; beyond, the one-step
+#: leverage form r_i/(1 − h_ii) (exact for a linear model).
+LOO_EXACT_MAX = 40
+#: A model "fits to rounding" when its RMS is within this factor of the RMS rounding of
+#: ln H (a half unit in the last digit of each value).
+ROUNDING_FACTOR = 2.0
+#: Most decimals looked for when estimating a table's rounding.
+MAX_DECIMALS = 12
+
+
+@dataclass(frozen=True)
+class ComparisonEntry:
+    """One model scored on the table: ``rms_log`` √(Σ r²/n); ``aic``, ``bic`` from
+    n ln(RSS/n) (or χ² with known σ) + 2p / p ln n; ``loo_rms_log`` the RMS of the
+    leave-one-out residuals (``loo_jammed`` of them infinite); ``chi2`` with known σ;
+    ``note`` when the model fits the table to its rounding."""
+
+    key: str
+    name: str
+    n_params: int
+    rms_log: float
+    aic: float
+    bic: float
+    loo_rms_log: float
+    loo_jammed: int
+    chi2: float | None
+    note: str | None
+    parameters: dict
+    loo_residuals: np.ndarray
+
+    @property
+    def n_points(self) -> int:
+        return int(self.loo_residuals.size)
+
+    @property
+    def loo_rms_finite(self) -> float:
+        """LOO RMS over the points the refit does not predict jammed (NaN if none)."""
+        r = self.loo_residuals[np.isfinite(self.loo_residuals)]
+        return float(np.sqrt(np.mean(r * r))) if r.size else math.nan
+
+    def to_dict(self) -> dict:
+        return {"name": self.name, "key": self.key, "n_params": self.n_params,
+                "rms_log": self.rms_log, "aic": self.aic, "bic": self.bic,
+                "loo_rms_log": self.loo_rms_log, "loo_jammed": self.loo_jammed,
+                "loo_rms_log_finite": self.loo_rms_finite, "chi2": self.chi2,
+                "note": self.note, "parameters": self.parameters}
+
+
+def rounding_level(values) -> float:
+    """RMS over the values of the largest rounding error of ln v, 0.5·10^(−k)/v, with k
+    the fewest decimals that reproduce v (a float read from a CSV keeps them)."""
+    v = np.asarray(values, dtype=float)
+    k = np.full(v.shape, MAX_DECIMALS)
+    for dec in range(MAX_DECIMALS, -1, -1):
+        k = np.where(np.abs(np.round(v, dec) - v) <= 1e-12 * np.abs(v), dec, k)
+    return float(np.sqrt(np.mean((0.5 * 10.0 ** (-k) / v) ** 2)))
+
+
+def _leverage_loo(r, w, jac):
+    """r_i/(1 − h_ii) with h = WJ (JᵀW²J)⁻¹ JᵀW."""
+    q, _ = np.linalg.qr(w[:, None] * jac)
+    with np.errstate(divide="ignore"):
+        return r / (1.0 - np.sum(q * q, axis=1))
+
+
+def _law_loo(res: LawFit, theta, h, weights):
+    """ln H at each data angle from a refit of the law without that point (within the
+    bounds of the other points), started at the full-data optimum."""
+    out = np.empty(theta.size)
+    for i in range(theta.size):
+        keep = np.arange(theta.size) != i
+        refit = fit_law(res.law.key, theta[keep], h[keep],
+                        None if weights is None else weights[keep], x0=res.x)
+        with np.errstate(divide="ignore"):
+            out[i] = math.log(refit.predict(theta[i:i + 1])[0])
+    return out
+
+
+def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
+                   bead_unit=False, paper_params=None):
+    """Score the STZ fit, fit and score NGF and the two laws, and score the predictions.
+
+    Every entry is scored on r_i = ln(H_model/H_data) (weighted by ``weights`` = 1/σ_ln
+    when given); p is the number of parameters fitted (0 for a prediction).
+
+    Parameters
+    ----------
+    theta_deg, hstop : ndarray, shape (n,)
+    stz : IdentifiableFit
+        The STZ fit of the same data.
+    weights : ndarray, shape (n,), optional
+        1/σ_ln (weighted fit).
+    d : float, optional
+        Bead diameter in the data's length unit (NGF A per grain, and the published NGF
+        calibration in that unit).
+    bead_unit : bool
+        H_stop is already in bead diameters (d = 1 for the predictions).
+    paper_params : STZParameters, optional
+        The paper's values, scored as a prediction (lengths in bead diameters).
+
+    Returns
+    -------
+    list of ComparisonEntry, dict of fitted laws (key → LawFit or None)
+    """
+    theta = np.asarray(theta_deg, dtype=float)
+    h = np.asarray(hstop, dtype=float)
+    log_data = np.log(h)
+    n = theta.size
+    weighted = weights is not None
+    w = np.ones(n) if weights is None else np.asarray(weights, dtype=float)
+    rounding = rounding_level(h)
+    entries, fits = [], {}
+
+    def entry(key, name, p, r, loo, params, may_note=True):
+        chi2, rss = float(np.sum((w * r) ** 2)), float(np.sum(r * r))
+        with np.errstate(divide="ignore"):
+            base = chi2 if weighted else n * math.log(rss / n) if rss > 0 else -math.inf
+        rms = float(np.sqrt(np.mean(r * r)))
+        note = (f"fits the table to its rounding (RMS {rms:.2g} ≤ {ROUNDING_FACTOR:g} × "
+                f"the rounding level {rounding:.2g}): the table was most likely sampled "
+                "from this law") if may_note and rms <= ROUNDING_FACTOR * rounding else None
+        entries.append(ComparisonEntry(
+            key, name, p, rms, base + 2 * p, base + p * math.log(n),
+            float(np.sqrt(np.mean(loo * loo))), int(np.sum(~np.isfinite(loo))),
+            chi2 if weighted else None, note, params, loo))
+
+    if n <= LOO_EXACT_MAX:
+        loo = loo_log_predictions(stz, log_data) - log_data
+    else:
+        jac = stz.log_h(theta, jacobian=True)[1]
+        loo = _leverage_loo(stz.residuals, w,
+                            jac[:, [COORDINATES.index(c) for c in stz.cov_coordinates]])
+    rep = stz.report
+    entry("stz", "STZ (Φ, ℓ, μ)", len(stz.coordinates), stz.residuals, loo,
+          {"coulomb_angle_deg": rep.coulomb_angle_deg, "ell": rep.ell, "mu": rep.mu_value})
+    for key, name in (("ngf", "NGF (A·d, μs)"),
+                      ("empirical_law", "Pouliquen rational (L, θ1, θ2)"),
+                      ("exponential_law", "Pouliquen 1999 exp. (A·d, θ1, θ2)")):
+        p = len(LAWS[key].names)
+        fits[key] = res = fit_law(key, theta, h, weights) if n >= p else None
+        if res is None:
+            continue
+        if n <= LOO_EXACT_MAX:
+            loo = _law_loo(res, theta, h, weights) - log_data
+        else:
+            _, jac = _law_residuals(res.law, theta, log_data, np.ones(n))
+            loo = _leverage_loo(res.residuals, w, jac(res.x))
+        params = dict(res.values)
+        if d is not None and "A_d" in params:
+            params["A_per_grain"] = params["A_d"] / d
+        entry(key, name, p, res.residuals, loo, params)
+    for key, name, predict, params in predictions(1.0 if bead_unit else d, paper_params):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            r = np.log(predict(theta) / h)
+        entry(key, name, 0, r, r, params, may_note=False)
+    return entries, fits
+
+
+def predictions(unit, paper_params):
+    """Models with nothing fitted, as (key, name, θ_deg → H_stop, parameters): the NGF's
+    published glass-bead calibration and the STZ paper's values, lengths in units of
+    ``unit`` (the bead diameter; none without one)."""
+    if unit is None:
+        return []
+    a, mu_s = empirical.NGF_GLASS_BEADS["A"], empirical.NGF_GLASS_BEADS["mu_s"]
+    out = [("ngf_published", f"NGF published (A = {a:g}, μs = {mu_s:g})",
+            lambda t: empirical.ngf_hstop(t, a * unit, mu_s),
+            {"A": a, "mu_s": mu_s, "A_d": a * unit,
+             "source": empirical.NGF_GLASS_BEADS_SOURCE})]
+    if paper_params is not None:
+        from stzgran.model.stz import hstop_exact
+
+        p = paper_params.with_(ell=paper_params.ell * unit)
+        out.append(("stz_paper", f"STZ paper ({paper_params.gamma:g}, {paper_params.mu:g}, "
+                    f"{paper_params.ell:g} d)", lambda t: hstop_exact(t, p),
+                    {"gamma": p.gamma, "mu": p.mu, "ell": p.ell}))
+    return out
+
+
+# --------------------------------------------------------------------------- outcomes
+#
+# An experiment records at (θ_i, H_i) whether the layer flows or stops. A layer flows when
+# ln H exceeds ln H_stop(θ) up to a Gaussian scatter s in ln H, so
+# P(flows) = Φ_N((ln H − ln H_stop(θ))/s) (a probit), and
+# NLL = − Σ_flows ln Φ_N(z_i) − Σ_stops ln Φ_N(−z_i). At fixed m (τ = tan of the smallest
+# flowing angle) (Φ, ln ℓ, ln s) minimise the NLL; μ is profiled on −2 ln L with the χ²₁
+# threshold. Standard errors come from the inverse Hessian of the NLL (central
+# differences of the analytic gradient), with m included when μ is not a limit.
+
+#: Fewest outcomes accepted: three parameters and a scatter need at least that many.
+MIN_OUTCOMES = 4
+#: Bounds of the scatter s in ln H: 1e-4 (outcomes a curve separates without overlap
+#: drive s towards 0; then reported ``separable``) to 10 (no information at all).
+SCATTER_BOUNDS = (1e-4, 10.0)
+#: Bounds of ℓ (in the unit of H): wide, as in the threshold fit.
+OUTCOMES_ELL_BOUNDS = (1e-3, 1e3)
+#: Smallest Φ tried (degrees) and the gap kept below the smallest flowing angle (a flow
+#: at θ = Φ would have probability 0, an infinite NLL).
+OUTCOMES_PHI_MIN_DEG, PHI_GAP_DEG = 0.5, 1e-6
+#: Offsets below the smallest flowing angle (degrees) of the starts at each μ.
+START_PHI_OFFSETS_DEG = (0.3, 2.0, 6.0)
+#: Start of the scatter s.
+START_SCATTER = 0.2
+#: Step of the Hessian's central differences of the gradient (coordinates of order 1).
+HESSIAN_STEP = 1e-5
+#: Optimiser of the conditional fits and its tolerances. SLSQP, because L-BFGS-B waits
+#: on multithreaded BLAS calls on a loaded machine and stops on line-search failures at
+#: tight tolerances. ftol 1e-13 on an NLL of O(n) is far below its resolution, O(1).
+METHOD = "SLSQP"
+OPTIONS = {"ftol": 1e-13, "maxiter": 2000}
+#: How it is done, for the sidecar.
+OUTCOMES_METHOD = ("probit likelihood P(flows) = Phi_N((ln H - ln H_stop(theta))/s), "
+                   "SLSQP in (Phi, ln ell, ln s) at fixed mu, mu profiled")
+
+
+@dataclass(frozen=True)
+class OutcomesFit(Outcome):
+    """Result of :func:`fit_outcomes`.
+
+    Attributes
+    ----------
+    report : IdentifiableReport
+        Φ and ℓ with standard errors, μ with its 95 % profile-likelihood interval.
+    phi_deg, ell, mu, scatter, scatter_stderr : float
+        Best Coulomb angle Φ (degrees), ℓ, μ (0 or inf at a limit) and scatter s.
+    tan_ref : float
+        τ of the coordinate m.
+    covariance : ndarray, shape (p, p)
+        Covariance of ``cov_coords`` (Φ in radians, ln ℓ[, m]) for the band; s excluded.
+    cov_coords : tuple of str
+    nll : float
+        Minimum negative log-likelihood.
+    predicted_flow, correct : ndarray of bool, shape (n,)
+        H > H_stop(θ) at the best fit, and whether that matches the outcome.
+    separable : bool
+        The fitted curve classifies every outcome right: the likelihood then grows as
+        s → 0, so s is not determined (it ends near its lower bound or wherever the
+        likelihood stops changing), nor is the curve's place within the gap.
+    status : Status
+        CONVERGED when the final conditional fit converged.
+    message : str
+    """
+
+    report: IdentifiableReport
+    phi_deg: float
+    ell: float
+    mu: float
+    scatter: float
+    scatter_stderr: float
+    tan_ref: float
+    covariance: np.ndarray
+    cov_coords: tuple
+    nll: float
+    predicted_flow: np.ndarray
+    correct: np.ndarray
+    separable: bool
+    status: Status
+    message: str
+
+    def log_hstop(self, theta_deg):
+        """ln H_stop at ``theta_deg`` (degrees), shape (m,); inf at θ ≤ Φ."""
+        return log_hstop_model(np.radians(theta_deg), math.radians(self.phi_deg), self.ell,
+                               self.mu)
+
+    def log_band(self, theta_deg):
+        """95 % pointwise band of ln H_stop(θ) by the delta method: (lo, hi), shape (m,)."""
+        return log_band(theta_deg, math.radians(self.phi_deg), self.ell, self.mu,
+                        self.tan_ref, self.covariance, self.cov_coords, Z_975)
+
+
+def check_outcomes(theta_deg, H, flows, where: str) -> None:
+    """Refuse outcomes that bound nothing or that no threshold can order.
+
+    Raises
+    ------
+    InputError
+        Fewer than :data:`MIN_OUTCOMES`; one kind only; or outcomes whose every angle
+        holding both kinds has every stopped layer thicker than every flowing one (a
+        threshold makes thick layers flow: that order contradicts any H_stop(θ)). One
+        such angle among angles in the threshold's order is scatter, and is fitted.
+    """
+    flows = np.asarray(flows, dtype=bool)
+    n = flows.size
+    if n < MIN_OUTCOMES:
+        raise InputError(f"{where} has {n} outcomes; at least {MIN_OUTCOMES} are needed to "
+                         "bound a threshold")
+    if flows.all() or not flows.any():
+        kind = "flows" if flows.all() else "stops"
+        raise InputError(f"{where}: every outcome is '{kind}'; outcomes of one kind bound "
+                         "nothing, give both flows and stops")
+    reversed_at, ordered = reversed_angles(theta_deg, H, flows)
+    if reversed_at and not ordered:
+        th = reversed_at[0]
+        raise InputError(
+            f"{where}: inconsistent outcomes: at every angle with both kinds "
+            f"({', '.join(f'{t:g}°' for t in reversed_at)}) every stopped layer is thicker "
+            f"than every flowing one (first at θ = {th:g}°); no threshold H_stop(θ) orders "
+            "them so (check the outcome column)")
+
+
+def reversed_angles(theta_deg, H, flows):
+    """Angles holding both kinds where every stop is thicker than every flow, and those
+    where some flow is thicker than some stop (the threshold's order): two lists."""
+    theta = np.asarray(theta_deg, dtype=float)
+    H = np.asarray(H, dtype=float)
+    flows = np.asarray(flows, dtype=bool)
+    rev, ordered = [], []
+    for th in np.unique(theta):
+        sel = theta == th
+        f, s = H[sel & flows], H[sel & ~flows]
+        if f.size and s.size:
+            (rev if s.min() > f.max() else ordered).append(float(th))
+    return rev, ordered
+
+
+class _Likelihood:
+    """NLL and gradient in x = (Φ rad, ln ℓ, ln s[, m]); m fixed unless in x."""
+
+    def __init__(self, theta_deg, H, flows, tau):
+        self.theta = np.radians(np.asarray(theta_deg, dtype=float))
+        self.log_H = np.log(np.asarray(H, dtype=float))
+        self.sign = np.where(np.asarray(flows, dtype=bool), 1.0, -1.0)
+        self.tau = tau
+
+    def __call__(self, x, m=None):
+        phi, ell, s = x[0], math.exp(x[1]), math.exp(x[2])
+        m = x[3] if m is None else m
+        log_h, jac = log_hstop_model(self.theta, phi, ell, m_to_mu(m, self.tau),
+                                     jacobian=True, tan_ref=self.tau)
+        finite = np.isfinite(log_h)
+        with np.errstate(invalid="ignore"):
+            z = np.where(finite, (self.log_H - log_h) / s, -np.inf)
+        wz = self.sign * z
+        value = -float(np.sum(log_ndtr(wz)))
+        # d(−ln Φ_N(wz))/dz = −w φ_N(wz)/Φ_N(wz), as exp(ln φ_N − ln Φ_N): stable for wz ≪ 0.
+        with np.errstate(invalid="ignore", over="ignore"):
+            mills = np.exp(-0.5 * wz * wz - 0.5 * math.log(2 * math.pi) - log_ndtr(wz))
+        dz = np.where(finite, -self.sign * mills, 0.0)
+        jz = np.where(finite[:, None], -jac / s, 0.0)  # ∂z/∂(Φ, ln ℓ, m)
+        grad = [float(dz @ jz[:, 0]), float(dz @ jz[:, 1]),
+                float(dz @ np.where(finite, -z, 0.0))]
+        if len(x) > 3:
+            grad.append(float(dz @ jz[:, 2]))
+        return value, np.array(grad)
+
+
+def _minimise(lik, x0, bounds, m=None):
+    x0 = np.array([min(max(v, lo), hi) for v, (lo, hi) in zip(x0, bounds)])
+    return minimize(lik, x0, args=(m,), jac=True, method=METHOD, bounds=bounds,
+                    options=OPTIONS)
+
+
+def _hessian(lik, x):
+    """Central differences of the analytic gradient, symmetrised."""
+    p = x.size
+    hmat = np.empty((p, p))
+    for k in range(p):
+        h = HESSIAN_STEP * max(1.0, abs(x[k]))
+        xp, xm = x.copy(), x.copy()
+        xp[k] += h
+        xm[k] -= h
+        hmat[:, k] = (lik(xp)[1] - lik(xm)[1]) / (2 * h)
+    return 0.5 * (hmat + hmat.T)
+
+
+def fit_outcomes(theta_deg, H, flows, mu_fixed: float | None = None) -> OutcomesFit:
+    """Fit (Φ, ℓ, μ) and the scatter s to flow/arrest outcomes (module docstring).
+
+    Parameters
+    ----------
+    theta_deg, H : array_like, shape (n,)
+        Angles (degrees) and layer heights (positive; their unit becomes ℓ's).
+    flows : array_like of bool, shape (n,)
+        True where the layer flowed, False where it stopped. Check them with
+        :func:`check_outcomes` first.
+    mu_fixed : float, optional
+        Hold μ at this value (0 and inf for the limits) instead of profiling it.
+
+    Returns
+    -------
+    OutcomesFit
+    """
+    theta = np.asarray(theta_deg, dtype=float)
+    flows = np.asarray(flows, dtype=bool)
+    theta_min = float(theta[flows].min())
+    tau = math.tan(math.radians(theta_min))
+    lik = _Likelihood(theta, H, flows, tau)
+    phi_hi = math.radians(theta_min - PHI_GAP_DEG)
+    bounds = [(math.radians(OUTCOMES_PHI_MIN_DEG), phi_hi), tuple(map(math.log, OUTCOMES_ELL_BOUNDS)),
+              tuple(map(math.log, SCATTER_BOUNDS))]
+    memo, warm = {}, {"x": None}
+
+    def inner_fit(m):
+        m = float(m)
+        if m not in memo:
+            mu = m_to_mu(m, tau)
+            # The warm start (the neighbouring m's optimum) and one fresh start; the full
+            # set of fresh starts only for the first m.
+            starts = [] if warm["x"] is None else [warm["x"]]
+            offsets = START_PHI_OFFSETS_DEG if warm["x"] is None else START_PHI_OFFSETS_DEG[1:2]
+            for off in offsets:
+                phi = math.radians(max(theta_min - off, OUTCOMES_PHI_MIN_DEG))
+                shape = log_hstop_model(lik.theta, phi, 1.0, mu)
+                ok = np.isfinite(shape)
+                starts.append((phi, float(np.median(lik.log_H[ok] - shape[ok])),
+                               math.log(START_SCATTER)))
+            sols = [_minimise(lik, x0, bounds, m) for x0 in starts]
+            memo[m] = min(sols, key=lambda s: s.fun)
+            warm["x"] = tuple(memo[m].x)
+        return memo[m]
+
+    def refine(m0):
+        sol0 = inner_fit(m0)
+        sol = _minimise(lik, (*sol0.x, m0), bounds + [(0.0, 1.0)])
+        if not sol.success:
+            return m0, math.inf
+        warm["x"] = tuple(sol.x[:3])
+        return float(sol.x[3]), 2.0 * float(sol.fun)
+
+    if mu_fixed is None:
+        prof = profile_mu(lambda m: 2.0 * inner_fit(m).fun, CHI2_1_95, (0.0, 1.0), refine)
+        m, limit, interval_m = prof.m_best, prof.limit, prof.interval_m
+    else:
+        m = mu_to_m(mu_fixed, tau)
+        limit = "mu->0" if mu_fixed == 0 else "mu->inf" if math.isinf(mu_fixed) else None
+        interval_m = (m, m)
+    best = inner_fit(m)
+    mu = m_to_mu(m, tau)
+    x = np.array(best.x)
+    interior = limit is None and mu_fixed is None
+    if interior:
+        x = np.append(x, m)
+    with np.errstate(all="ignore"):
+        hess = _hessian(lambda y: lik(y, None if interior else m), x)
+        try:
+            cov = np.linalg.inv(hess)
+            if np.any(np.diag(cov) <= 0) or not np.all(np.isfinite(cov)):
+                raise np.linalg.LinAlgError
+        except np.linalg.LinAlgError:
+            cov = np.full_like(hess, np.nan)
+    sd = np.sqrt(np.diag(cov))
+    phi, ell, s = x[0], math.exp(x[1]), math.exp(x[2])
+    report = IdentifiableReport.build(phi, sd[0], ell, ell * float(sd[1]), m, interval_m,
+                                      limit, tau, {} if mu_fixed is None else {"mu": mu_fixed})
+    keep = [0, 1] + ([3] if interior else [])
+    cov_coords = ("phi", "ln_ell") + (("m",) if interior else ())
+    predicted = lik.log_H > log_hstop_model(lik.theta, phi, ell, mu)
+    # A curve that classifies every outcome right makes the likelihood tend to 1 as
+    # s → 0: the maximum is then at s = 0 and the curve's place in the gap is free.
+    separable = bool(np.all(predicted == flows))
+    return OutcomesFit(report, math.degrees(phi), ell, mu, s, s * float(sd[2]), tau,
+                       cov[np.ix_(keep, keep)], cov_coords, float(best.fun), predicted,
+                       predicted == flows, separable,
+                       Status.CONVERGED if best.success else Status.NOT_CONVERGED,
+                       str(best.message))
+
+
+
+# --------------------------------------------------------------------------- velocities
+#
+# H_stop(θ) fixes (γ, μ, ℓ) only. The steady fields scale exactly with E0 and α: from
+# ε̇ = E0 √T (s − Δc) and α T^{3/2} = σ ε̇, ε̇^{2/3} ∝ E0 α^{-1/3}, so every velocity is
+# c = E0^{3/2}/√α times its value u₁ at E0 = α = 1 (the error-controlled steady solver).
+# c is fitted on the log misfit r_i = ln(c u₁,i/u_i): ln c = mean(ln u_i − ln u₁,i), with
+# standard error s/√n (s² = Σ r²/(n − 1)) combined in quadrature with the largest
+# estimated relative error of u₁. The flow rule ū/√(gH) = β H/H_stop(θ) (Pouliquen 1999)
+# follows: β is the least-squares slope through 0 of c ū₁/√H against H/H_stop (g = 1).
+
+#: Relative tolerance of the model's surface velocities u₁: far below any measured scatter,
+#: so the fitted scale's error is the data's (the estimate, when not met, enters stderr).
+MODEL_RTOL = 1e-8
+#: Coarsest mesh level of those solves (the levels double from it until MODEL_RTOL is met).
+MODEL_N_START = 256
+#: The method, for the sidecar.
+VELOCITY_METHOD = ("ln c = mean(ln u_data − ln u₁), u₁ the surface velocity of the "
+                   "error-controlled nonlocal steady solver at E0 = α = 1")
+
+
+@dataclass(frozen=True)
+class VelocityFit(Outcome):
+    """Result of :func:`fit_velocity_scale`.
+
+    Attributes
+    ----------
+    scale, stderr : float
+        c = E0^{3/2}/√α and its formal standard error (``nan`` for one point).
+    theta_deg, H, u : ndarray, shape (n,)
+        The table.
+    hstop : ndarray, shape (n,)
+        The model's H_stop at each angle.
+    u_unit, ubar_unit : ndarray, shape (n,)
+        Model surface and depth-averaged velocities at unit scale.
+    residuals : ndarray, shape (n,)
+        ln(c u₁/u).
+    rms : float
+        RMS of the residuals.
+    beta, beta_stderr, beta_scatter : float
+        Flow-rule slope β of c ū₁/√H against H/H_stop, its standard error (the slope's
+        regression error and the scale's, in quadrature) and the RMS relative deviation
+        of the model's flows from β H/H_stop (nan with fewer than two points).
+    params : STZParameters
+        (γ, μ, ℓ) used, with E0 = α = 1.
+    N : int
+        Coarsest mesh level of the error-controlled steady solver.
+    status : Status
+        CONVERGED when every u₁ met MODEL_RTOL; TOLERANCE_NOT_MET otherwise (the estimated
+        error of u₁ is then in ``stderr``).
+    message : str
+    """
+
+    scale: float
+    stderr: float
+    theta_deg: np.ndarray
+    H: np.ndarray
+    u: np.ndarray
+    hstop: np.ndarray
+    u_unit: np.ndarray
+    ubar_unit: np.ndarray
+    residuals: np.ndarray
+    rms: float
+    beta: float
+    beta_stderr: float
+    beta_scatter: float
+    params: "STZParameters"
+    N: int
+    status: Status
+    message: str
+
+    def to_dict(self) -> dict:
+        return {
+            "velocity_scale": {"value": self.scale, "stderr": self.stderr,
+                               "definition": "E0^(3/2)/sqrt(alpha)"},
+            "flow_rule_beta": {"value": self.beta, "stderr": self.beta_stderr,
+                               "relative_scatter": self.beta_scatter,
+                               "definition": "ubar/sqrt(g H) = beta H/H_stop(theta), least "
+                                             "squares through 0 over the model's flows at "
+                                             "the data's (theta, H), g = 1"},
+            "rms_log_residual": self.rms, "n_points": int(self.u.size),
+            "parameters_used": {"gamma": self.params.gamma, "mu": self.params.mu,
+                                "ell": self.params.ell},
+            "method": VELOCITY_METHOD, "N_start": self.N, "model_rtol": MODEL_RTOL,
+            "status": self.status, "message": self.message,
+        }
+
+
+def check_velocity_rows(theta_deg, H, hstop, where: str) -> None:
+    """Refuse layers that cannot flow in the model: H ≤ H_stop(θ)."""
+    bad = np.flatnonzero(~(np.asarray(H) > np.asarray(hstop)))
+    if bad.size:
+        i = int(bad[0])
+        raise InputError(
+            f"{where}, row {i + 2}: H = {H[i]:g} ≤ H_stop(θ = {theta_deg[i]:g}°) = "
+            f"{hstop[i]:.4g} of the model, where no steady flow exists ({bad.size} such "
+            "rows); drop them or check the parameters")
+
+
+def fit_velocity_scale(theta_deg, H, u_surface, params, *,
+                       N: int = MODEL_N_START,
+                       where: str = "velocity table") -> VelocityFit:
+    """Fit c = E0^{3/2}/√α to surface velocities at the given (γ, μ, ℓ).
+
+    Parameters
+    ----------
+    theta_deg, H, u_surface : array_like, shape (n,)
+        Angles (degrees), layer heights (unit of ℓ) and surface velocities (model units,
+        ρg = 1), u > 0.
+    params : STZParameters
+        γ, μ, ℓ of the model (E0, α are replaced by 1).
+    N : int
+        Coarsest mesh level of the error-controlled steady solver.
+    where : str
+        Names the table in error messages.
+
+    Raises
+    ------
+    InputError
+        A layer at or below the model's H_stop.
+    SolverError
+        The steady solver failed at some row.
+    """
+    from stzgran.discretisation.mesh import trapezoid_weights
+    from stzgran.model.stz import hstop_exact
+    from stzgran.regression import proportional_fit
+    from stzgran.solvers.steady.adaptive import controlled_profile
+
+    theta = np.asarray(theta_deg, dtype=float)
+    H = np.asarray(H, dtype=float)
+    u = np.asarray(u_surface, dtype=float)
+    unit = params.with_(E0=1.0, alpha=1.0)
+    hstop = np.asarray(hstop_exact(theta, unit), dtype=float)
+    check_velocity_rows(theta, H, hstop, where)
+    u1, ubar1 = np.empty_like(u), np.empty_like(u)
+    model_error, missed = 0.0, 0
+    for i, (th, h) in enumerate(zip(theta, H)):
+        ctl = controlled_profile(float(th), float(h), unit, MODEL_RTOL, N_start=int(N))
+        prof = ctl.profile
+        if prof.status not in (Status.CONVERGED, Status.TOLERANCE_NOT_MET):
+            raise SolverError(f"{where}, row {i + 2} (θ = {th:g}°, H = {h:g}): steady solver "
+                              f"{prof.status}: {prof.message}", status=prof.status,
+                              iterations=prof.iterations, residual=prof.residual)
+        missed += prof.status != Status.CONVERGED
+        model_error = max(model_error, float(ctl.estimate["u_surface"]))
+        u1[i] = prof.u[-1]
+        ubar1[i] = float(np.sum(trapezoid_weights(prof.y) * prof.u) / prof.H)
+    d = np.log(u) - np.log(u1)
+    log_c = float(np.mean(d))
+    n = d.size
+    resid = log_c - d
+    s = math.sqrt(float(resid @ resid) / (n - 1)) if n > 1 else math.nan
+    scale = math.exp(log_c)
+    stderr = scale * math.hypot(s / math.sqrt(n) if n > 1 else 0.0, model_error)
+    if n >= 2:
+        fr = proportional_fit(H / hstop, scale * ubar1 / np.sqrt(H))
+        beta_se = fr.beta * math.hypot(fr.beta_se / fr.beta, stderr / scale)
+        beta, beta_scatter = fr.beta, fr.relative_scatter
+    else:
+        beta = float(scale * ubar1[0] / math.sqrt(H[0]) / (H[0] / hstop[0]))
+        beta_se, beta_scatter = math.nan, math.nan
+    return VelocityFit(scale, stderr, theta, H, u, hstop, u1, ubar1, resid,
+                       float(np.sqrt(np.mean(resid * resid))), beta, beta_se, beta_scatter,
+                       unit, N, Status.TOLERANCE_NOT_MET if missed else Status.CONVERGED,
+                       f"{missed} of {n} model velocities missed the relative tolerance "
+                       f"{MODEL_RTOL:g} (their estimated error is in the standard error)"
+                       if missed else f"{n} model velocities within {MODEL_RTOL:g}")
