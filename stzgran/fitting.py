@@ -325,7 +325,10 @@ def profile_mu(cost_at, delta, m_bounds=(0.0, 1.0), refine=None, tie=0.0) -> MuP
             inside = float(m)
         return hi if direction > 0 else lo
 
-    interval = (end(-1), end(+1)) if math.isfinite(delta) else (lo, hi)
+    # The ends are found to INTERVAL_M_TOL: an interval that collapses to a point must
+    # still hold the optimum it was measured from.
+    interval = ((min(end(-1), m_best), max(end(+1), m_best)) if math.isfinite(delta)
+                else (lo, hi))
     return MuProfile(m_best, c_best, interval, grid, costs, limit)
 
 
@@ -1393,7 +1396,7 @@ def reversed_angles(theta_deg, H, flows):
     return rev, ordered
 
 
-class _Likelihood:
+class ProbitLikelihood:
     """NLL and gradient in x = (Φ rad, ln ℓ, ln s[, m]); m fixed unless in x."""
 
     def __init__(self, theta_deg, H, flows, tau):
@@ -1464,7 +1467,7 @@ def fit_outcomes(theta_deg, H, flows, mu_fixed: float | None = None) -> Outcomes
     flows = np.asarray(flows, dtype=bool)
     theta_min = float(theta[flows].min())
     tau = math.tan(math.radians(theta_min))
-    lik = _Likelihood(theta, H, flows, tau)
+    lik = ProbitLikelihood(theta, H, flows, tau)
     phi_hi = math.radians(theta_min - PHI_GAP_DEG)
     bounds = [(math.radians(OUTCOMES_PHI_MIN_DEG), phi_hi), tuple(map(math.log, OUTCOMES_ELL_BOUNDS)),
               tuple(map(math.log, SCATTER_BOUNDS))]

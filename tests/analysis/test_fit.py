@@ -11,22 +11,14 @@ import numpy as np
 import pandas as pd
 import pytest
 from click.testing import CliRunner
-from scipy import stats
 
 from stzgran.model import empirical as peers
 from stzgran.cli import main
 from stzgran.errors import InputError
 from stzgran.io.data import bundled_table_path, load_hstop_table
-from stzgran.analysis import fitting
-from stzgran.analysis.fitting import fit_empirical_law, fit_ngf, fit_stz
+from stzgran.fitting import LAWS, fit_empirical_law, fit_identifiable, fit_ngf
 from stzgran.parameters import STZParameters
 from stzgran.model.stz import coulomb_angle, hstop_exact
-
-NAMES = ("gamma", "mu", "ell")
-#: Relative recovery error asserted on exact tables: 100× the documented ≤ 5e-14
-#: (measured 2e-16 … 4.6e-14).
-RECOVERY_TOL = 5e-12
-
 
 def threshold_by_roots(theta_deg, gamma, mu, ell):
     """H_stop as the root of A κ1(H) = 1, with κ1 = 1/(1 + k²ℓ²) from the kernel's
@@ -58,165 +50,32 @@ def max_relative_error(values, truth):
     return max(abs(values[k] / truth[k] - 1.0) for k in truth)
 
 
-# ----------------------------------------------------------------------------- Jacobian
-
-
-@pytest.mark.parametrize("truth", [(10.23, 0.98, 0.99), (4.0, 3.0, 1.0), (500.0, 0.02, 1.0)])
-def test_stz_jacobian_matches_central_differences_at_second_order(truth):
-    theta, _ = synthetic_table(*truth, n=20, first=0.3, span=15.0)
-    model = fitting._stz_model(theta)
-    v = dict(zip(NAMES, truth))
-    exact = model.dlog_h(v)
-    errors = []
-    for h in (1e-4, 1e-5):
-        numeric = np.column_stack([
-            (model.log_h({**v, k: v[k] * math.exp(h)})
-             - model.log_h({**v, k: v[k] * math.exp(-h)})) / (2 * h) for k in NAMES])
-        errors.append(np.max(np.abs(exact - numeric)) / np.max(np.abs(exact)))
-    # Measured: 2.5e-6 → 2.5e-8 (paper), 4.2e-6 → 4.2e-8: central differences' h² error,
-    # so the analytic Jacobian is right to far better than 1e-7.
-    assert errors[1] < 1e-7
-    assert 80 < errors[0] / errors[1] < 120  # order 2: ratio 100 for h / 10
-
-
-def test_peer_jacobians_match_central_differences():
-    theta = np.linspace(22.0, 30.0, 9)
-    for model, v in ((fitting._empirical_model(theta),
-                      {"L": 1.65, "theta1_deg": 20.9, "theta2_deg": 32.76}),
-                     (fitting._ngf_model(theta), {"A_d": 0.7, "mu_s": 0.38})):
-        exact = model.dlog_h(v)
-        h = 1e-5
-        numeric = np.column_stack([
-            (model.log_h({**v, k: v[k] * math.exp(h)})
-             - model.log_h({**v, k: v[k] * math.exp(-h)})) / (2 * h) for k in model.names])
-        assert np.max(np.abs(exact - numeric)) < 1e-7 * np.max(np.abs(exact))
-
-
-# ----------------------------------------------------------------------------- recovery
-
-
-@pytest.mark.parametrize("truth,degenerate", [
-    ((4.0, 3.0, 1.0), False), ((6.0, 2.0, 0.7), False), ((10.23, 0.98, 0.99), False),
-    # μ tanθ ≈ 3–5: tanh(μζ) ≈ 1, near the μ → ∞ limit; condition number 1.2e3.
-    ((2.5, 8.0, 1.0), True)])
-def test_recovers_known_parameters_from_an_exact_table(truth, degenerate):
-    theta, h = synthetic_table(*truth)
-    # Start from values other than the truth (the paper's when the truth is not them).
-    base = STZParameters(gamma=7.0, mu=1.5, ell=2.0)
-    result = fit_stz(theta, h, base=base)
-    truth_d = dict(zip(NAMES, truth))
-    assert all(s["start"] != truth_d for s in result.starts)
-    assert result.ok
-    # Measured: ≤ 4.6e-14 relative for all four (claimed ≤ 5e-14; asserted within 100×);
-    # (2.5, 8, 1) has a local minimum at μ ≈ 3.8 (RMS 2e-3) that only the screened
-    # multi-start avoids.
-    assert max_relative_error(result.values, truth_d) < RECOVERY_TOL
-    assert result.rms < 1e-10
-    assert result.degeneracy.degenerate is degenerate
-
-
-def test_recovers_free_parameters_with_one_fixed():
-    theta, h = synthetic_table(6.96, 0.98, 1.13)
-    result = fit_stz(theta, h, fixed={"mu": 0.98}, base=STZParameters(gamma=20.0, ell=3.0))
-    assert result.names == ("gamma", "ell")
-    assert result.values["mu"] == 0.98
-    assert max_relative_error(result.values, {"gamma": 6.96, "ell": 1.13}) < RECOVERY_TOL
-
-
-def test_user_start_is_the_only_start():
-    theta, h = synthetic_table(4.0, 3.0, 1.0)
-    result = fit_stz(theta, h, start={"gamma": 5.0, "mu": 2.0, "ell": 1.3})
-    assert len(result.starts) == 1
-    assert max_relative_error(result.values, {"gamma": 4.0, "mu": 3.0, "ell": 1.0}) < RECOVERY_TOL
-
-
-def test_standard_errors_cover_the_truth_at_the_stated_rate():
-    """Monte Carlo: 300 noisy copies (1 % Gaussian noise in ln H) of a 15-point table.
-
-    The interval ln p̂ ± k·se should hold the truth with probability P(|t_12| ≤ k):
-    66.3 % for k = 1 and 93.1 % for k = 2 (12 degrees of freedom). Measured with this
-    seed (γ, μ, ℓ): 68.0, 68.3, 69.3 % and 93.3, 93.7, 93.3 %, within 1.1 binomial
-    standard deviations (2.7 % for k = 1). At 5 % noise the linearisation is poorer and
-    the errors conservative (74.7–81.7 % at k = 1), so the test uses 1 %.
-    """
-    truth = {"gamma": 4.0, "mu": 3.0, "ell": 1.0}
-    theta, h = synthetic_table(**truth)
-    rng = np.random.default_rng(20261212)
-    trials, noise = 300, 0.01
-    z = np.empty((trials, 3))
-    for i in range(trials):
-        noisy = h * np.exp(noise * rng.standard_normal(h.size))
-        res = fit_stz(theta, noisy, start={"gamma": 5.0, "mu": 2.0, "ell": 1.3})
-        assert res.ok
-        z[i] = [abs(math.log(res.values[k] / truth[k])) / res.relative_std_errors[k]
-                for k in NAMES]
-    dof = h.size - 3
-    for k_sigma in (1.0, 2.0):
-        expected = 2 * stats.t.cdf(k_sigma, dof) - 1
-        sd = math.sqrt(expected * (1 - expected) / trials)  # binomial spread of a rate
-        coverage = (z <= k_sigma).mean(axis=0)
-        assert np.all(np.abs(coverage - expected) < 3 * sd), (k_sigma, coverage, expected)
-
-
-# ----------------------------------------------------------------------------- degeneracy
-
-
-def test_degeneracy_detected_when_mu_tan_theta_is_small():
-    """μ tanθ ≈ 0.007–0.011: tanh(μζ) ≈ μζ and only γμ (and ℓ) matter."""
-    theta, h = synthetic_table(500.0, 0.02, 1.0)
-    noisy = h * np.exp(0.01 * np.random.default_rng(1).standard_normal(h.size))
-    result = fit_stz(theta, noisy)
-    deg = result.degeneracy
-    assert deg.degenerate
-    assert deg.condition_number > fitting.COND_DEGENERATE
-    strongest, weakest = deg.directions[0], deg.directions[-1]
-    # The best-determined combination is γ^1 μ^1 (ℓ enters with a small exponent) …
-    assert strongest["exponents"]["gamma"] == pytest.approx(1.0, abs=0.01)
-    assert strongest["exponents"]["mu"] == pytest.approx(1.0, abs=0.01)
-    assert strongest["constrained"]
-    assert strongest["value"] == pytest.approx(10.0 * 1.0 ** strongest["exponents"]["ell"],
-                                               rel=0.01)
-    # … and μ/γ is not constrained.
-    assert weakest["exponents"]["gamma"] == pytest.approx(-1.0, abs=0.01)
-    assert weakest["exponents"]["mu"] == pytest.approx(1.0, abs=0.01)
-    assert not weakest["constrained"]
-    assert "not constrained: γ^-1·μ" in deg.summary
-    assert abs(result.correlation[0, 1]) > 0.99
-
-
-def test_degeneracy_flagged_by_condition_number_on_exact_data():
-    theta, h = synthetic_table(500.0, 0.02, 1.0)
-    result = fit_stz(theta, h)
-    assert result.degeneracy.degenerate
-    assert result.degeneracy.condition_number > 1e5  # measured 4.4e5
-
-
-def test_bundled_table_is_degenerate_and_only_gamma_mu_and_ell_matter():
-    table = load_hstop_table()
-    result = fit_stz(table.theta_deg, table.hstop)
-    deg = result.degeneracy
-    assert deg.degenerate and result.at_bound == {"mu": "lower"}
-    gm = result.values["gamma"] * result.values["mu"]
-    # The limit μ → 0: gain γμ tan²θ; a 2-parameter fit of that limit gives the same
-    # γμ, ℓ and RMS (measured 6.5017, 1.1814, 0.2202323).
-    zeta = np.tan(np.radians(table.theta_deg))
-
-    def limit(x):
-        c, ell = np.exp(x)
-        with np.errstate(invalid="ignore"):  # trial steps past Φ give NaN: rejected
-            q = np.sqrt(c * zeta ** 2 - 1)
-        return np.log(2 * ell * np.arctan(1 / q) / q / table.hstop)
-
-    from scipy.optimize import least_squares
-
-    sol = least_squares(limit, np.log([10.0, 1.0]), xtol=1e-14, ftol=1e-14)
-    c, ell = np.exp(sol.x)
-    assert gm == pytest.approx(c, rel=1e-3)
-    assert result.values["ell"] == pytest.approx(ell, rel=1e-3)
-    assert result.rms == pytest.approx(np.sqrt(np.mean(sol.fun ** 2)), rel=1e-5)
-
-
 # ----------------------------------------------------------------------------- peer models
+
+
+@pytest.mark.parametrize("key,values", [
+    ("empirical_law", (1.65, 20.9, 32.76)), ("exponential_law", (0.7, 20.5, 33.0)),
+    ("ngf", (0.7, 0.38))])
+def test_law_jacobians_match_central_differences(key, values):
+    """∂ln H/∂(ln p₀, p₁, …) against central differences in the same coordinates."""
+    law, theta = LAWS[key], np.linspace(22.0, 30.0, 9)
+    x = np.array([math.log(values[0]), *values[1:]])
+
+    def log_h(x):
+        return np.log(law.hstop(theta, math.exp(x[0]), *x[1:]))
+
+    h = 1e-5
+    numeric = np.column_stack([(log_h(x + h * e) - log_h(x - h * e)) / (2 * h)
+                               for e in np.eye(x.size)])
+    exact = law.dlog(theta, *values)
+    assert np.max(np.abs(exact - numeric)) < 1e-7 * np.max(np.abs(exact))
+
+
+def test_fit_needs_as_many_points_as_free_parameters():
+    with pytest.raises(InputError, match="2 data points for 3 free parameters"):
+        fit_identifiable([22.0, 24.0], [10.0, 5.0])
+    fit = fit_identifiable([22.0, 24.0], [10.0, 5.0], fixed={"mu": 1.0})
+    assert fit.dof == 0 and np.all(np.isnan(fit.band([23.0])[0]))
 
 
 @pytest.mark.parametrize("name,law", [
@@ -280,31 +139,6 @@ def test_ngf_jams_below_its_yield_angle_and_fit_recovers_its_parameters():
     h = peers.ngf_hstop(theta, 0.48, 0.3819)
     result = fit_ngf(theta, h)
     assert max_relative_error(result.values, {"A_d": 0.48, "mu_s": 0.3819}) < 1e-6
-
-
-# ----------------------------------------------------------------------------- library input
-
-
-@pytest.mark.parametrize("kwargs,message", [
-    ({"fixed": {"E0": 1.0}}, "E0, alpha and eps0 do not enter H_stop"),
-    ({"fixed": {"gamma": 1, "mu": 1, "ell": 1}}, "nothing to fit"),
-    ({"fixed": {"mu": 1.0}, "start": {"mu": 2.0}}, "both fixed and given a start"),
-    ({"fixed": {"gamma": 1.0, "mu": 1.0}}, "the model jams at every height"),
-    ({"start": {"gamma": 0.5, "mu": 0.5}}, "at or below the Coulomb angle"),
-    ({"start": {"mu": 500.0}}, "inside the bounds"),
-    ({"bounds": {"mu": (2.0, 1.0)}}, "0 ≤ lo < hi"),
-])
-def test_fit_stz_rejects_bad_requests(kwargs, message):
-    theta, h = synthetic_table(4.0, 3.0, 1.0)
-    with pytest.raises(InputError, match=message):
-        fit_stz(theta, h, **kwargs)
-
-
-def test_fit_stz_needs_as_many_points_as_free_parameters():
-    with pytest.raises(InputError, match="2 data points for 3 free parameters"):
-        fit_stz([22.0, 24.0], [10.0, 5.0])
-    result = fit_stz([22.0, 24.0], [10.0, 5.0], fixed={"mu": 1.0})
-    assert result.dof == 0 and math.isnan(result.residual_std)
 
 
 # ----------------------------------------------------------------------------- CLI
@@ -496,10 +330,12 @@ BAD_INPUTS = [
      "must be positive"),
     (lambda d: ["--fix", "E0=1"], "do not enter H_stop"),
     (lambda d: ["--fix", "mu=abc"], "'abc' is not a number"),
-    (lambda d: ["--fix", "mu=-1"], "finite and positive"),
+    (lambda d: ["--fix", "mu=-1"], "must be ≥ 0"),
+    (lambda d: ["--start", "ell=-1"], "finite and positive"),
     (lambda d: ["--start", "mu"], "expected NAME=VALUE"),
     (lambda d: ["--bounds", "mu=1"], "expected NAME=LO:HI"),
     (lambda d: ["--bounds", "mu=5:1"], "need 0 ≤ LO < HI"),
+    (lambda d: ["--fix", "mu=1", "--fix", "mu=2"], "mu given twice"),
     (lambda d: ["--fix", "phi=20", "--fix", "mu=1", "--fix", "ell=1"], "nothing to fit"),
     (lambda d: ["--start", "phi=30"], "at or above the smallest data angle"),
     (lambda d: ["--fix", "gamma=5"], "γ is not a coordinate"),
@@ -605,16 +441,20 @@ def _random_truths(n):
             yield truth, np.linspace(phi + 0.5, min(phi + 12, 89), 15)
 
 
-#: Relative recovery error asserted over random truths: measured ≤ 6.3e-13 over the
-#: 196 of the slow study (≤ 4.4e-14 over the first 12), asserted within ~100×.
-RANDOM_RECOVERY_TOL = 5e-11
+#: Relative recovery error of Φ and ℓ (μ: RANDOM_MU_TOL) asserted over random exact tables.
+RANDOM_RECOVERY_TOL = 1e-10
+RANDOM_MU_TOL = 1e-6
 
 
 def _check_random_recovery(n):
     tried = 0
     for truth, theta in _random_truths(n):
-        result = fit_stz(theta, hstop_exact(theta, STZParameters(**truth)))
-        assert max_relative_error(result.values, truth) < RANDOM_RECOVERY_TOL, truth
+        p = STZParameters(**truth)
+        rep = fit_identifiable(theta, hstop_exact(theta, p)).report
+        assert rep.coulomb_angle_deg == pytest.approx(coulomb_angle(p),
+                                                      rel=RANDOM_RECOVERY_TOL), truth
+        assert rep.ell == pytest.approx(truth["ell"], rel=RANDOM_RECOVERY_TOL), truth
+        assert rep.mu_value == pytest.approx(truth["mu"], rel=RANDOM_MU_TOL), truth
         tried += 1
     return tried
 

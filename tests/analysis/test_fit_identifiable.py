@@ -12,12 +12,9 @@ from scipy.optimize import least_squares
 from stzgran.model import empirical as peers
 from stzgran.errors import InputError
 from stzgran.io.data import load_hstop_table
-from stzgran.analysis import fitting
-from stzgran.analysis.fitting.identifiable import log_hstop_model, m_to_mu, mu_to_m
-from stzgran.analysis.fitting.identifiable_fit import (CHI2_1_95, fit_identifiable,
-                                               loo_log_predictions)
-from stzgran.analysis.fitting.comparison import compare_models, rounding_level
-from stzgran.solvers.small_lsq import small_least_squares
+from stzgran import fitting
+from stzgran.fitting import (CHI2_1_95, compare_models, fit_identifiable, log_hstop_model,
+                             loo_log_predictions, m_to_mu, mu_to_m, rounding_level)
 from stzgran.parameters import STZParameters
 from stzgran.model.stz import coulomb_angle, hstop_exact
 
@@ -113,7 +110,8 @@ def test_recovers_phi_ell_mu_from_an_exact_table(gamma, mu, ell):
     assert rep.mu == pytest.approx(mu, rel=1e-8)
     assert rep.gamma == pytest.approx(gamma, rel=1e-8)
     lo, hi = rep.mu_interval
-    assert lo <= rep.mu <= hi and hi / lo < 1 + 1e-6  # an exact table pins μ
+    # An exact table pins μ: the interval is a point, to its tolerance, around the estimate.
+    assert lo <= rep.mu * (1 + 1e-12) and rep.mu <= hi * (1 + 1e-12) and hi / lo < 1 + 1e-6
 
 
 @pytest.mark.parametrize("mu,limit,law", [(0.0, "mu->0", "A = (tan θ/tan Φ)²"),
@@ -283,22 +281,6 @@ def test_leave_one_out_predictions_equal_fresh_fits_without_the_point():
         fresh = fit_identifiable(theta[keep], noisy[keep])
         # Measured ≤ 1e-7: both converge to 1e-12 in cost along a shallow μ valley.
         assert loo[i] == pytest.approx(float(fresh.log_h(theta[i:i + 1])[0]), abs=1e-5)
-
-
-def test_small_least_squares_agrees_with_scipy():
-    x = np.linspace(0, 1, 20)
-    y = 2.0 * np.exp(-1.5 * x) + 0.01 * np.sin(40 * x)
-
-    def fun(p):
-        return p[0] * np.exp(-p[1] * x) - y
-
-    def jac(p):
-        e = np.exp(-p[1] * x)
-        return np.column_stack([e, -p[0] * x * e])
-
-    mine, _, _ = small_least_squares(fun, jac, [1.0, 1.0], [0, 0], [10, 10])
-    ref = least_squares(fun, [1.0, 1.0], jac=jac, xtol=1e-15, ftol=1e-15, gtol=1e-15).x
-    assert np.allclose(mine, ref, rtol=1e-9)
 
 
 def test_rounding_level_and_the_computed_note():

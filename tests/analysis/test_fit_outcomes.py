@@ -9,7 +9,7 @@ import pytest
 from click.testing import CliRunner
 
 from stzgran.cli import main
-from stzgran.analysis.fitting.outcomes import _Likelihood, check_outcomes, fit_outcomes
+from stzgran.fitting import ProbitLikelihood, check_outcomes, fit_outcomes
 from stzgran.parameters import STZParameters
 from stzgran.model.stz import coulomb_angle, hstop_exact
 
@@ -48,7 +48,7 @@ def test_recovers_hstop_within_a_few_percent_over_the_data_range(seed):
 
 def test_gradient_of_the_likelihood_matches_finite_differences():
     theta, H, flows = synthetic_outcomes(60, 0.1, 4)
-    lik = _Likelihood(theta, H, flows, 0.4)
+    lik = ProbitLikelihood(theta, H, flows, 0.4)
     x = np.array([math.radians(17.0), 0.1, math.log(0.12), 0.4])
     _, grad = lik(x)
     num = [(lik(x + e)[0] - lik(x - e)[0]) / 2e-6 for e in np.eye(4) * 1e-6]
