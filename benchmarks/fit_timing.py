@@ -57,13 +57,10 @@ def inprocess(func, runs=INPROCESS_RUNS):
 def main():
     import numpy as np
 
-    from stzgran.studies.fit_modes import FIGURE_DPI
+    from stzgran.fitting import compare_models, fit_identifiable, log_hstop_model
     from stzgran.io.data import load_hstop_table
-    from stzgran.analysis.fitting.identifiable import log_hstop_model
-    from stzgran.analysis.fitting.identifiable_fit import fit_identifiable
-    from stzgran.analysis.fitting.comparison import compare_models
     from stzgran.parameters import STZParameters
-    from stzgran.studies.fit import fit_study_figure, run_fit_study
+    from stzgran.studies.fit import FIGURE_DPI, fit_study_figure, run_fit_study
 
     with tempfile.TemporaryDirectory() as tmp:
         med = alternate({"fit": [sys.executable, "-m", "stzgran", "fit", "--out", tmp],
