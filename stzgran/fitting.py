@@ -955,10 +955,6 @@ class LawFit(Outcome):
     nfev: int
 
     @property
-    def model(self) -> str:
-        return self.law.key
-
-    @property
     def names(self) -> tuple:
         return self.law.names
 
@@ -1447,7 +1443,7 @@ def _hessian(lik, x):
 
 
 def fit_outcomes(theta_deg, H, flows, mu_fixed: float | None = None) -> OutcomesFit:
-    """Fit (Φ, ℓ, μ) and the scatter s to flow/arrest outcomes (module docstring).
+    """Fit (Φ, ℓ, μ) and the scatter s to flow/arrest outcomes by the probit likelihood.
 
     Parameters
     ----------
@@ -1469,8 +1465,8 @@ def fit_outcomes(theta_deg, H, flows, mu_fixed: float | None = None) -> Outcomes
     tau = math.tan(math.radians(theta_min))
     lik = ProbitLikelihood(theta, H, flows, tau)
     phi_hi = math.radians(theta_min - PHI_GAP_DEG)
-    bounds = [(math.radians(OUTCOMES_PHI_MIN_DEG), phi_hi), tuple(map(math.log, OUTCOMES_ELL_BOUNDS)),
-              tuple(map(math.log, SCATTER_BOUNDS))]
+    bounds = [(math.radians(OUTCOMES_PHI_MIN_DEG), phi_hi),
+              tuple(map(math.log, OUTCOMES_ELL_BOUNDS)), tuple(map(math.log, SCATTER_BOUNDS))]
     memo, warm = {}, {"x": None}
 
     def inner_fit(m):
@@ -1536,7 +1532,6 @@ def fit_outcomes(theta_deg, H, flows, mu_fixed: float | None = None) -> Outcomes
                        predicted == flows, separable,
                        Status.CONVERGED if best.success else Status.NOT_CONVERGED,
                        str(best.message))
-
 
 
 # --------------------------------------------------------------------------- velocities
