@@ -22,6 +22,31 @@ MARGINS = {"left": 0.11, "right": 0.97, "top": 0.93, "bottom": 0.24}
 #: Caption characters per line (the caller wraps: matplotlib's wrap=True re-measures text).
 CAPTION_WIDTH = 120
 
+#: Heights per angle of the velocity figure's model curves (one steady solve each).
+VELOCITY_CURVE_POINTS = 25
+
+
+def _drawable(h):
+    """H_stop with the points a curve cannot draw on a log axis (∞ where it jams, 0) as NaN."""
+    h = np.asarray(h, dtype=float)
+    return np.where(np.isfinite(h) & (h > 0), h, np.nan)
+
+
+def _grid(theta):
+    """The curves' angles: the data's range and THETA_MARGIN_DEG beyond, in (0°, 90°)."""
+    lo = max(float(np.min(theta)) - THETA_MARGIN_DEG, 0.1)
+    hi = min(float(np.max(theta)) + THETA_MARGIN_DEG, 89.9)
+    return np.linspace(lo, hi, CURVE_POINTS)
+
+
+def _theta_log_axes(ax, grid, heights, ylabel):
+    """θ on x over the curve grid, heights on a log y axis with a factor 2 of room."""
+    ax.set_yscale("log")
+    ax.set_ylim(0.5 * np.min(heights), 2.0 * np.max(heights))
+    ax.set_xlim(grid[0], grid[-1])
+    ax.set_xlabel("θ (degrees)")
+    ax.set_ylabel(ylabel)
+
 
 def fit_figure(theta, hstop, main, band, curves, *, sigma=None, title, caption, ylabel):
     """Data points, the fitted curve with its band and the other curves, log H_stop axis.
@@ -52,9 +77,7 @@ def fit_figure(theta, hstop, main, band, curves, *, sigma=None, title, caption, 
 
     theta = np.asarray(theta, dtype=float)
     hstop = np.asarray(hstop, dtype=float)
-    lo = max(theta.min() - THETA_MARGIN_DEG, 0.1)
-    hi = min(theta.max() + THETA_MARGIN_DEG, 89.9)
-    grid = np.linspace(lo, hi, CURVE_POINTS)
+    grid = _grid(theta)
     fig = plt.figure(figsize=(7.0, 5.6))
     ax = fig.add_axes([MARGINS["left"], MARGINS["bottom"],
                        MARGINS["right"] - MARGINS["left"], MARGINS["top"] - MARGINS["bottom"]])
@@ -64,17 +87,13 @@ def fit_figure(theta, hstop, main, band, curves, *, sigma=None, title, caption, 
         ax.errorbar(theta, hstop, yerr=sigma, fmt="o", color="black", mfc="none",
                     label="data ± σ", zorder=5)
 
-    def finite(h):
-        h = np.asarray(h, dtype=float)
-        return np.where(np.isfinite(h) & (h > 0), h, np.nan)
-
     label, func, style = main
     b_lo, b_hi = band(grid)
-    ax.fill_between(grid, finite(b_lo), finite(b_hi), color=style.get("color", "C0"),
+    ax.fill_between(grid, _drawable(b_lo), _drawable(b_hi), color=style.get("color", "C0"),
                     alpha=0.25, lw=0, label="95 % band of the STZ fit")
-    ax.plot(grid, finite(func(grid)), label=label, **style)
+    ax.plot(grid, _drawable(func(grid)), label=label, **style)
     for label, func, style in curves:
-        ax.plot(grid, finite(func(grid)), label=label, **style)
+        ax.plot(grid, _drawable(func(grid)), label=label, **style)
     ax.set_yscale("log")
     # Plain "%g" tick labels: the default log formatter writes 10^k through mathtext,
     # whose parser costs more to build than the rest of the figure to draw.
@@ -84,7 +103,7 @@ def fit_figure(theta, hstop, main, band, curves, *, sigma=None, title, caption, 
     # major grid lacks.
     ax.yaxis.set_minor_locator(NullLocator())
     ax.set_ylim(0.5 * hstop.min(), 2.0 * hstop.max())
-    ax.set_xlim(lo, hi)
+    ax.set_xlim(grid[0], grid[-1])
     ax.set_xlabel("θ (degrees)")
     ax.set_ylabel(ylabel)
     # The title as figure text at a fixed place: Axes.set_title measures every tick
@@ -94,25 +113,6 @@ def fit_figure(theta, hstop, main, band, curves, *, sigma=None, title, caption, 
     ax.grid(True, which="major", alpha=0.25)
     fig.text(0.02, 0.13, caption, ha="left", va="top", fontsize=7)
     return fig
-
-
-#: Heights per angle of the velocity figure's model curves (one steady solve each).
-VELOCITY_CURVE_POINTS = 25
-
-
-def _grid(theta):
-    lo = max(float(np.min(theta)) - THETA_MARGIN_DEG, 0.1)
-    hi = min(float(np.max(theta)) + THETA_MARGIN_DEG, 89.9)
-    return np.linspace(lo, hi, CURVE_POINTS)
-
-
-def _theta_log_axes(ax, grid, heights, ylabel):
-    """θ on x over the curve grid, heights on a log y axis with a factor 2 of room."""
-    ax.set_yscale("log")
-    ax.set_ylim(0.5 * np.min(heights), 2.0 * np.max(heights))
-    ax.set_xlim(grid[0], grid[-1])
-    ax.set_xlabel("θ (degrees)")
-    ax.set_ylabel(ylabel)
 
 
 def _finish(fig, ax, title, caption, legend_loc="upper right"):
@@ -152,8 +152,7 @@ def outcomes_figure(theta, H, flows, correct, curve, band, *, curve_label, title
         ax.plot(theta[wrong], H[wrong], "o", color="black", mfc="none", ms=11,
                 label=f"misclassified ({int(wrong.sum())})")
     h = np.asarray(curve(grid), dtype=float)
-    ax.plot(grid, np.where(np.isfinite(h) & (h > 0), h, np.nan), color="black", lw=2,
-            label=curve_label)
+    ax.plot(grid, _drawable(h), color="black", lw=2, label=curve_label)
     if band is not None:
         # Over the data's angles only: beyond them the linearised band means little.
         inside = grid[(grid >= theta.min()) & (grid <= theta.max())]
@@ -211,8 +210,7 @@ def tables_figure(tables, *, title, caption, ylabel):
         color = f"C{k % 10}"
         ax.plot(theta, h, markers[k % len(markers)], color=color, mfc="none",
                 label=f"{label}: data")
-        model = np.asarray(curve(grid), dtype=float)
-        ax.plot(grid, np.where(np.isfinite(model) & (model > 0), model, np.nan), "-",
-                color=color, lw=1.5, label=f"{label}: STZ fit")
+        ax.plot(grid, _drawable(curve(grid)), "-", color=color, lw=1.5,
+                label=f"{label}: STZ fit")
     _theta_log_axes(ax, grid, all_h, ylabel)
     return _finish(fig, ax, title, caption)

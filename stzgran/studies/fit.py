@@ -609,6 +609,8 @@ class VelocityStudy:
                    f"μ = {f.params.mu:.4g}, ℓ = {f.params.ell:.4g} ({self.parameter_source}),"
                    f" times the fitted scale; RMS of ln(u_model/u_data) {f.rms:.3g}. "
                    f"Implied flow-rule slope β = {f.beta:.4g}.")
+        if not f.ok:
+            caption += f" {f.status}: {f.message}."
 
         def model_u(theta, heights):
             return np.array([f.scale * steady_profile(theta, h, f.params, f.N).u[-1]
