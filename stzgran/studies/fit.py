@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Callable
 
 from stzgran.errors import InputError, SolverError
-from stzgran.status import Status
+from stzgran.status import Outcome, Status
 
 #: Resolution of fit.png: 7 × 5.6 inches at 100 dpi, enough for its legend and caption.
 FIGURE_DPI = 100
@@ -104,9 +104,10 @@ class FittedParameters:
         return {**self.params.to_dict(), **self.values}
 
 
-@dataclass(frozen=True)
-class FitStudy:
-    """Everything the fit of one H_stop table reports.
+@dataclass(frozen=True, repr=False)
+class FitStudy(Outcome):
+    """Everything the fit of one H_stop table reports; ``status`` and ``message`` are the
+    STZ fit's.
 
     Attributes
     ----------
@@ -138,6 +139,20 @@ class FitStudy:
     settings: dict
     fitted: FittedParameters
     warnings: list
+
+    @property
+    def status(self) -> Status:
+        return self.stz.status
+
+    @property
+    def message(self) -> str:
+        return self.stz.message
+
+    def __repr__(self) -> str:
+        rep = self.stz.report
+        return (f"FitStudy({table_name(self.table)}: Φ = {rep.coulomb_angle_deg:.5g}°, "
+                f"ℓ = {rep.ell:.5g}, {rep.statement()}, RMS {self.stz.rms:.4g}, "
+                f"status {self.status})")
 
 
 def bead_unit(table) -> bool:
@@ -338,8 +353,7 @@ def fit_study_figure(study: FitStudy):
                            styles[key]))
     names = {"stz_paper": "STZ, paper's values, predicted",
              "ngf_published": "NGF published calibration, predicted"}
-    for key, _, predict, _ in sorted(predictions(_unit(table, study.d), PAPER_PARAMETERS),
-                                     reverse=True):
+    for key, _, predict, _ in reversed(predictions(_unit(table, study.d), PAPER_PARAMETERS)):
         curves.append((f"{names[key]} (RMS {by_key[key].rms_log:.3g})", predict, styles[key]))
     main = (identifiable_label(stz) + f" (RMS {stz.rms:.3g})",
             lambda t: np.exp(stz.log_h(t)), {"color": "C0", "lw": 2})
