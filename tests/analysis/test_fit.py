@@ -198,6 +198,9 @@ def test_cli_default_run_writes_the_three_outputs(tmp_path):
         math.sqrt(np.mean(np.log(ref / frame["hstop_data"]) ** 2)), rel=1e-9)
     assert by_key["ngf_published"]["parameters"]["A"] == 0.48
     assert doc["parameters"]["mu"] == 0.0 and doc["parameters"]["gamma"] == "inf"
+    # The status words come from what ran: every fit converged, so the run is ok.
+    assert doc["status"] == "ok" and r["stz_fit"]["status"] == "converged"
+    assert all(m["status"] == "converged" for m in r["comparison_models"].values())
     (fig,) = doc["figures"]
     assert fig["file"] == "fit.png" and "μ → 0 limit" in fig["caption"]
     lines = res.stdout.splitlines()
