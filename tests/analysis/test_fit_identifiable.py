@@ -336,3 +336,16 @@ def test_ngf_factor_is_pi_over_2_with_a_free_surface_and_pi_with_two_walls():
     # g = 0 at both walls: neutral at twice that height (factor π).
     assert abs(_growth_rate(theta, a_d, mu_s, 2 * h, 400, True)) < 1e-4
     assert _growth_rate(theta, a_d, mu_s, h, 400, True) < -0.1
+
+
+def test_a_fit_out_of_evaluations_is_not_ok(monkeypatch):
+    """least_squares stopping at its evaluation cap is a status, never ok."""
+    from stzgran.status import Status
+
+    theta, h = table(21.0, 1.2, 2.0)
+    noisy = h * np.exp(0.02 * np.random.default_rng(3).standard_normal(h.size))
+    monkeypatch.setattr(fitting, "MAX_NFEV", 1)
+    fit = fit_identifiable(theta, noisy)
+    assert fit.status == Status.MAX_EVALUATIONS and not fit.ok
+    law = fitting.fit_ngf(theta, noisy)
+    assert law.status == Status.MAX_EVALUATIONS and not law.ok
