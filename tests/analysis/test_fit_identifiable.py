@@ -12,12 +12,9 @@ from scipy.optimize import least_squares
 from stzgran.model import empirical as peers
 from stzgran.errors import InputError
 from stzgran.io.data import load_hstop_table
-from stzgran.analysis import fitting
-from stzgran.analysis.fitting.identifiable import log_hstop_model, m_to_mu, mu_to_m
-from stzgran.analysis.fitting.identifiable_fit import (CHI2_1_95, fit_identifiable,
-                                               loo_log_predictions)
-from stzgran.analysis.fitting.comparison import compare_models, rounding_level
-from stzgran.solvers.small_lsq import small_least_squares
+from stzgran import fitting
+from stzgran.fitting import (CHI2_1_95, compare_models, fit_identifiable, log_hstop_model,
+                             loo_log_predictions, m_to_mu, mu_to_m, rounding_level)
 from stzgran.parameters import STZParameters
 from stzgran.model.stz import coulomb_angle, hstop_exact
 
@@ -113,7 +110,8 @@ def test_recovers_phi_ell_mu_from_an_exact_table(gamma, mu, ell):
     assert rep.mu == pytest.approx(mu, rel=1e-8)
     assert rep.gamma == pytest.approx(gamma, rel=1e-8)
     lo, hi = rep.mu_interval
-    assert lo <= rep.mu <= hi and hi / lo < 1 + 1e-6  # an exact table pins μ
+    # An exact table pins μ: the interval is a point, to its tolerance, around the estimate.
+    assert lo <= rep.mu * (1 + 1e-12) and rep.mu <= hi * (1 + 1e-12) and hi / lo < 1 + 1e-6
 
 
 @pytest.mark.parametrize("mu,limit,law", [(0.0, "mu->0", "A = (tan θ/tan Φ)²"),
@@ -285,22 +283,6 @@ def test_leave_one_out_predictions_equal_fresh_fits_without_the_point():
         assert loo[i] == pytest.approx(float(fresh.log_h(theta[i:i + 1])[0]), abs=1e-5)
 
 
-def test_small_least_squares_agrees_with_scipy():
-    x = np.linspace(0, 1, 20)
-    y = 2.0 * np.exp(-1.5 * x) + 0.01 * np.sin(40 * x)
-
-    def fun(p):
-        return p[0] * np.exp(-p[1] * x) - y
-
-    def jac(p):
-        e = np.exp(-p[1] * x)
-        return np.column_stack([e, -p[0] * x * e])
-
-    mine, _, _ = small_least_squares(fun, jac, [1.0, 1.0], [0, 0], [10, 10])
-    ref = least_squares(fun, [1.0, 1.0], jac=jac, xtol=1e-15, ftol=1e-15, gtol=1e-15).x
-    assert np.allclose(mine, ref, rtol=1e-9)
-
-
 def test_rounding_level_and_the_computed_note():
     assert rounding_level([1.25, 2.5]) == pytest.approx(
         math.sqrt(((0.005 / 1.25) ** 2 + (0.05 / 2.5) ** 2) / 2))
@@ -354,3 +336,16 @@ def test_ngf_factor_is_pi_over_2_with_a_free_surface_and_pi_with_two_walls():
     # g = 0 at both walls: neutral at twice that height (factor π).
     assert abs(_growth_rate(theta, a_d, mu_s, 2 * h, 400, True)) < 1e-4
     assert _growth_rate(theta, a_d, mu_s, h, 400, True) < -0.1
+
+
+def test_a_fit_out_of_evaluations_is_not_ok(monkeypatch):
+    """least_squares stopping at its evaluation cap is a status, never ok."""
+    from stzgran.status import Status
+
+    theta, h = table(21.0, 1.2, 2.0)
+    noisy = h * np.exp(0.02 * np.random.default_rng(3).standard_normal(h.size))
+    monkeypatch.setattr(fitting, "MAX_NFEV", 1)
+    fit = fit_identifiable(theta, noisy)
+    assert fit.status == Status.MAX_EVALUATIONS and not fit.ok
+    law = fitting.fit_ngf(theta, noisy)
+    assert law.status == Status.MAX_EVALUATIONS and not law.ok
