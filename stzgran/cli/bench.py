@@ -4,10 +4,9 @@ import click
 
 from stzgran.cli.common import (Timer, max_seconds_option, note_progress, out_option,
                                 parameter_options, progress, quiet_option, report_written)
-from stzgran.studies.bench import METHODS as ALL_METHODS  # the registry's; loads no numpy
+from stzgran.studies.bench import METHODS as ALL_METHODS  # loads no numpy
 
-#: Default wall-time budget (seconds): the full run takes ≈ 5 min on an idle machine; an
-#: hour leaves room for a loaded one.
+#: Default wall-time budget (s): an hour leaves room for a loaded machine.
 DEFAULT_MAX_SECONDS = 3600.0
 
 
@@ -26,7 +25,7 @@ def _parse_methods(text):
 
 @click.command()
 @click.option("--quick", is_flag=True,
-              help="Reduced ladders and grids (under 30 s): the structure of the full run.")
+              help="Reduced ladders and grids (seconds): the structure of the full run.")
 @click.option("--methods", "methods_text", default=None, metavar="LIST",
               help=f"Comma-separated subset of {','.join(ALL_METHODS)} [default: all].")
 @quiet_option
@@ -37,14 +36,14 @@ def bench(quick, methods_text, quiet, params, out_dir):
     """Work-precision chart and stability map of every H_stop method.
 
     For each method (exact, exact-bisection, linear, nonlinear = Newton on the steady
-    problem, fixed-point = the dense-kernel Picard baseline, dynamic = the time-dependent
-    integrator) over ladders of N and tolerances: the relative error of H_stop against the
-    exact closed form at three angles and the time of one evaluation; the profile solver's
-    u(H) error on uniform, graded and composite meshes; and each method's flow/jam verdict
-    over θ × H/H_stop and extreme parameter sets against the exact verdict.
+    problem, dynamic = the time-dependent integrator) over ladders of N and tolerances:
+    the relative error of H_stop against the exact closed form at three angles and the
+    time of one evaluation; the profile solver's u(H) error on three meshes and by error
+    control, against the scipy solve_bvp peer; and each method's flow/jam verdict over
+    θ × H/H_stop and extreme parameter sets against the exact verdict.
 
     Writes work_precision.csv/.png, stability.csv/.png and bench.json (machine, settings,
-    orders of convergence, cost exponents, ratios against the baseline at equal accuracy).
+    orders of convergence, cost exponents, speed-ups over the peer at equal accuracy).
 
     Example: stzgran bench --quick --out results/bench
     """
@@ -58,7 +57,6 @@ def bench(quick, methods_text, quiet, params, out_dir):
                                        summary_lines, write_bench)
 
     check_bench_parameters(params)
-
     total = count_tasks(params, quick, methods)
     done = []
     note_progress(lambda: f"{len(done)} of {total} bench tasks done")

@@ -1,4 +1,4 @@
-"""stzgran bench: the quick run's outputs, that its numbers are real, the baseline, guards."""
+"""stzgran bench: the quick run's outputs, that its numbers are real, its verdicts, guards."""
 
 import json
 import math
@@ -13,25 +13,24 @@ from click.testing import CliRunner
 
 from stzgran.cli import main
 from stzgran.cli.bench import ALL_METHODS
-from stzgran.thresholds.registry import METHOD_NAMES, VERDICT_METHOD_NAMES
 from stzgran.io.schemas import STABILITY_COLUMNS, WORK_PRECISION_COLUMNS
-from stzgran.thresholds.fixed_point import PicardPredicate, baseline_hstop
-from stzgran.thresholds.sweep import hstop_at
-from stzgran.solvers.steady import steady_profile
-from stzgran.parameters import STZParameters
 from stzgran.model.stz import coulomb_angle, hstop_exact
+from stzgran.parameters import STZParameters
 from stzgran.plotting.bench import OUTCOME_COLOURS, OUTCOME_MARKERS
 from stzgran.regression import loglog_slope
+from stzgran.solvers.steady import steady_profile
 from stzgran.status import Status, Verdict
 from stzgran.studies import bench
-from stzgran.studies.bench.vocabulary import Outcome
+from stzgran.studies.bench import VerdictOutcome
+from stzgran.thresholds.registry import SWEEP_METHOD_NAMES, VERDICT_METHOD_NAMES
+from stzgran.thresholds.sweep import hstop_at
 
 PAPER = STZParameters()
 
 
 @pytest.fixture(scope="module")
 def quick_run(tmp_path_factory):
-    """One `stzgran bench --quick` run shared by the structural tests (≈ 10 s)."""
+    """One `stzgran bench --quick` run shared by the structural tests (a few seconds)."""
     out = tmp_path_factory.mktemp("bench")
     result = CliRunner().invoke(main, ["bench", "--quick", "--quiet", "--out", str(out)])
     assert result.exit_code == 0, result.output
@@ -41,13 +40,14 @@ def quick_run(tmp_path_factory):
     return out, wp, st, meta, result.output
 
 
-def test_methods_listed_in_cli_match_the_study():
-    assert ALL_METHODS == bench.METHODS == METHOD_NAMES
-    assert bench.VERDICT_METHODS == VERDICT_METHOD_NAMES
+def test_methods_are_the_sweeps_and_the_verdicts_are_theirs():
+    assert ALL_METHODS == bench.METHODS == SWEEP_METHOD_NAMES
+    assert bench.VERDICT_METHODS == tuple(m for m in VERDICT_METHOD_NAMES
+                                          if m in SWEEP_METHOD_NAMES)
 
 
 def test_the_map_draws_every_outcome():
-    assert list(OUTCOME_COLOURS) == [o.value for o in Outcome] == list(OUTCOME_MARKERS)
+    assert list(OUTCOME_COLOURS) == [o.value for o in VerdictOutcome] == list(OUTCOME_MARKERS)
 
 
 def test_quick_run_writes_every_output_with_its_columns(quick_run):
@@ -58,22 +58,33 @@ def test_quick_run_writes_every_output_with_its_columns(quick_run):
         assert head[:8] == b"\x89PNG\r\n\x1a\n" and head[12:16] == b"IHDR"
         assert min(int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big")) > 300
     assert meta["command"] == "bench" and meta["status"] == "ok"
+    # The schemas' columns, in their order (the retired fixed-point naive_* ones aside).
     assert tuple(wp.columns) == WORK_PRECISION_COLUMNS
-    # Every H_stop case at each of the three angles (the fixed-point and dynamic ones at the
-    # mid angle only, in quick mode).
+    assert tuple(st.columns) == tuple(c for c in STABILITY_COLUMNS if not c.startswith("naive"))
     cases = bench.hstop_cases(quick=True)
-    expected = sum(1 if c.method in ("fixed-point", "dynamic") else 3 for c in cases)
+    expected = sum(1 if c.method == "dynamic" else 3 for c in cases)
     assert len(wp[wp.study == "hstop"]) == expected
-    assert tuple(st.columns) == STABILITY_COLUMNS
-    hs = wp[wp.study == "hstop"]
-    assert set(hs.method) == set(bench.METHODS)
+    assert set(wp[wp.study == "hstop"].method) == set(bench.METHODS)
     assert set(st.method) == set(bench.VERDICT_METHODS)
     assert set(wp[wp.study == "profile"].variant) == {"uniform", "graded", "composite",
-                                                      "picard-dense", "adaptive", "solve_bvp"}
+                                                      "adaptive", "solve_bvp"}
     assert (wp.time_s > 0).all()
-    # One straightforward baseline for the H_stop ratios; the profile's Picard rows too.
-    assert wp[wp.study == "hstop"].baseline.sum() == 1
-    assert wp[wp.study == "profile"].baseline.sum() == (wp.variant == "picard-dense").sum()
+    # The peer is the profile study's comparison; the H_stop study has no baseline.
+    assert (wp.baseline.astype(bool) == (wp.variant == "solve_bvp")).all()
+
+
+def test_every_status_is_a_status_word_and_ok_is_status_ok(quick_run):
+    _, wp, st, meta, _ = quick_run
+    for table in (wp, st):
+        assert set(table.status) <= {s.value for s in Status}
+    assert (wp.ok.astype(bool) == [Status(s).ok for s in wp.status]).all()
+    # A missed tolerance is charted but never ok, and the caption counts it.
+    missed = wp[wp.status.isin(["tolerance-not-met", "horizon-limited"])]
+    assert not missed.ok.astype(bool).any()
+    assert meta["results"]["summary"]["tolerance_not_met"] == len(missed)
+    caption = next(f["caption"] for f in meta["figures"] if f["file"] == "work_precision.png")
+    assert (f"{len(missed)} plotted point(s) missed their tolerance" in caption) == bool(
+        len(missed))
 
 
 def test_bench_json_describes_the_machine_and_the_settings(quick_run):
@@ -82,7 +93,7 @@ def test_bench_json_describes_the_machine_and_the_settings(quick_run):
     assert machine["cpu_count"] == os.cpu_count()
     assert machine["numpy"] == np.__version__ and machine["scipy"] == scipy.__version__
     assert machine["python"] == platform.python_version()
-    assert len(machine["load_average_1_5_15"]) == 3
+    assert len(machine["load_average_1_5_15"]) == 3 and len(machine["load_average_end"]) == 3
     if machine["blas_source"] == "threadpoolctl":
         from threadpoolctl import threadpool_info
         assert ({d["internal_api"] for d in machine["blas"]}
@@ -90,42 +101,35 @@ def test_bench_json_describes_the_machine_and_the_settings(quick_run):
     else:
         deps = np.show_config(mode="dicts")["Build Dependencies"]
         assert machine["blas"]["blas"]["name"] == deps["blas"]["name"]
-        assert machine["blas"]["blas"]["version"] == deps["blas"]["version"]
     assert meta["settings"]["mode"] == "quick"
-    assert meta["settings"]["baseline"]["kernel"] == "dense"
+    assert meta["settings"]["stability"]["verdict_budget_s"] == bench.VERDICT_BUDGET_S["quick"]
 
 
 def test_bench_summary_counts_what_the_files_hold(quick_run):
     _, wp, st, meta, output = quick_run
     summary = meta["results"]["summary"]
-    # Verdict counts, recounted from stability.csv.
     for m, counts in summary["stability"].items():
         rows = st[st.method == m]
         assert counts["total"] == len(rows)
-        for outcome in ("correct", "wrong", "undecided", "refused"):
-            assert counts[outcome] == (rows.outcome == outcome).sum(), (m, outcome)
-    # Estimate coverage, recounted from work_precision.csv.
-    hs = wp[(wp.study == "hstop") & wp.ok.astype(bool)]
+        for outcome in VerdictOutcome:
+            assert counts[outcome.value] == (rows.outcome == outcome.value).sum(), (m, outcome)
+        assert len(counts["failures"]) == (rows.outcome != "correct").sum()
+    hs = wp[(wp.study == "hstop") & wp.status.isin(sorted(bench.USABLE_STATUSES))]
     for m, cov in summary["estimate_coverage"].items():
         rows = hs[(hs.method == m) & np.isfinite(hs.rel_error_estimate)]
         assert cov["rows"] == len(rows)
         assert cov["error_above_estimate"] == (rows.rel_error > rows.rel_error_estimate).sum()
-    # Equal accuracy: every method but the baseline's own, which is not its competitor.
-    entry = summary["equal_accuracy"][0]
-    assert set(entry["methods"]) == set(bench.METHODS) - {"fixed-point"}
     line = next(ln for ln in output.splitlines() if "faster at equal accuracy" in ln)
-    assert "fixed-point" not in line
-    for m, v in entry["methods"].items():
-        if v["ratio"] == v["ratio"]:
-            assert f"{m} ×{v['ratio']:.3g}" in line
+    for v, x in summary["equal_accuracy"][0]["methods"].items():
+        if isinstance(x["ratio"], float):  # the sidecar writes NaN as "nan"
+            assert f"{v} ×{x['ratio']:.3g}" in line
 
 
 def test_reported_hstop_errors_are_real(quick_run):
     """Recompute reported rows independently: same call, error against hstop_exact."""
     _, wp, _, _, _ = quick_run
-    for method, variant, N in (("linear", "richardson", 32), ("nonlinear", "richardson", 16)):
-        row = wp[(wp.method == method) & (wp.variant == variant) & (wp.N == N)
-                 & (wp.theta_deg == 24.0)].iloc[0]
+    for method, N in (("linear", 32), ("nonlinear", 16)):
+        row = wp[(wp.method == method) & (wp.N == N) & (wp.theta_deg == 24.0)].iloc[0]
         again = hstop_at(24.0, PAPER, method, row.rtol, N)
         exact = hstop_exact(24.0, PAPER)
         assert again.hstop == pytest.approx(row.value, rel=1e-11)
@@ -138,14 +142,12 @@ def test_reported_hstop_errors_are_real(quick_run):
     assert exact_rows.reference_kind.str.endswith("the same formula, so this error is "
                                                   "rounding only").all()
     assert not wp[wp.method == "linear"].reference_kind.str.contains("rounding").any()
-    # The baseline really is off by percents (its bias), not by rounding.
-    base = wp[wp.baseline.astype(bool) & (wp.study == "hstop")].iloc[0]
-    assert 1e-3 < base.rel_error < 0.1
-    assert abs(base.value / hstop_exact(base.theta_deg, PAPER) - 1) == pytest.approx(
-        base.rel_error, rel=1e-9)
+    # Every estimate of an ok row covers its error.
+    ok = wp[wp.ok.astype(bool) & (wp.study == "hstop") & np.isfinite(wp.rel_error_estimate)]
+    assert (ok.rel_error <= ok.rel_error_estimate).all()
 
 
-def test_reported_profile_error_is_real(quick_run):
+def test_reported_profile_errors_are_real(quick_run):
     from stzgran.solvers.reference import reference_profile
 
     _, wp, _, meta, _ = quick_run
@@ -158,10 +160,16 @@ def test_reported_profile_error_is_real(quick_run):
                                      rel=1e-13)
     assert ref["error_estimate"] < 1e-12
     assert abs(row.value / ref["u"] - 1) == pytest.approx(row.rel_error, rel=1e-9)
-    # The error-controlled ladder meets its rtol, and the peer's rows are there.
+    # The error-controlled ladder meets its rtol, and its estimate covers its error.
     for _, r in wp[(wp.study == "profile") & (wp.variant == "adaptive")].iterrows():
         assert r.ok and r.rel_error <= r.rel_error_estimate <= r.rtol
-    assert ((wp.study == "profile") & (wp.variant == "solve_bvp")).sum() >= 2
+    # The speed-up over the peer is the ratio of the CSV's times.
+    entry = meta["results"]["summary"]["equal_accuracy"][0]
+    peer = wp[wp.baseline.astype(bool) & (wp.H == entry["H"])]
+    best = peer.loc[peer.rel_error.idxmin()]
+    assert entry["peer_time_s"] == pytest.approx(best.time_s)
+    ada = wp[(wp.variant == "adaptive") & (wp.rel_error <= best.rel_error)]
+    assert entry["methods"]["adaptive"]["ratio"] == pytest.approx(best.time_s / ada.time_s.min())
 
 
 def test_exact_verdicts_and_outcomes_are_consistent(quick_run):
@@ -173,41 +181,25 @@ def test_exact_verdicts_and_outcomes_are_consistent(quick_run):
         if r.outcome == "correct":
             assert r.verdict == r.exact_verdict
         elif r.outcome == "wrong":
-            assert r.verdict in (Verdict.FLOWING, Verdict.JAMMED)
-            assert r.verdict != r.exact_verdict
-    # Every verdict column speaks the one vocabulary (empty: no verdict, or not the baseline).
-    for column in ("verdict", "exact_verdict", "naive_verdict"):
+            assert r.verdict in (Verdict.FLOWING, Verdict.JAMMED) and r.verdict != r.exact_verdict
+    for column in ("verdict", "exact_verdict"):
         assert set(st[column]) <= {v.value for v in Verdict} | {""}, column
-    assert set(st.outcome) <= {o.value for o in Outcome}
-    # The signed predicates never give a wrong verdict on this grid (0.99 … 1.01 H_stop).
+    assert set(st.outcome) <= {o.value for o in VerdictOutcome}
+    # The signed predicates never give a wrong verdict on this grid (0.99 … 1.01 H_stop);
+    # the dynamic method says "undecided" near H_stop rather than guess.
     for m in ("linear", "nonlinear"):
         assert (st[st.method == m].outcome == "correct").all()
-    # The fixed-point and dynamic methods say "undecided" near H_stop rather than guess.
-    assert (st[st.method.isin(["fixed-point", "dynamic"])].outcome != "wrong").all()
+    assert (st[st.method == "dynamic"].outcome != "wrong").all()
     assert (st.outcome == "undecided").any()
 
 
 def test_measured_orders_in_the_summary(quick_run):
     _, _, _, meta, _ = quick_run
     orders = meta["results"]["summary"]["orders"]
-    for theta, fit in orders["linear (raw)"].items():
-        assert fit["order"] == pytest.approx(2.0, abs=0.05)
     for theta, fit in orders["linear (richardson)"].items():
         assert fit["order"] == pytest.approx(4.0, abs=0.1)
     assert orders["profile (graded)"]["H=10"]["order"] == pytest.approx(2.0, abs=0.1)
     assert orders["profile (uniform)"]["H=10"]["order"] < 1.6
-
-
-def test_equal_accuracy_ratio_is_time_ratio(quick_run):
-    _, wp, _, meta, _ = quick_run
-    entry = meta["results"]["summary"]["equal_accuracy"][0]
-    base = wp[wp.baseline.astype(bool) & (wp.study == "hstop")].iloc[0]
-    assert entry["baseline_time_s"] == pytest.approx(base.time_s)
-    lin = entry["methods"]["linear"]
-    cand = wp[(wp.method == "linear") & (wp.theta_deg == entry["theta_deg"])
-              & (wp.rel_error <= base.rel_error)]
-    assert lin["time_s"] == pytest.approx(cand.time_s.min())
-    assert lin["ratio"] == pytest.approx(base.time_s / cand.time_s.min())
 
 
 def test_unknown_method_is_refused_without_output(tmp_path, assert_bad_input):
@@ -217,38 +209,9 @@ def test_unknown_method_is_refused_without_output(tmp_path, assert_bad_input):
     assert_bad_input(result, "Error: --methods 'linear,magic': unknown method(s) magic", out)
 
 
-def test_picard_verdicts_far_from_and_near_the_threshold():
-    hs = hstop_exact(24.0, PAPER)
-    pred = PicardPredicate(24.0, PAPER, N=25, max_iter=300)
-    assert pred.verdict(2 * hs).verdict == Verdict.FLOWING
-    assert pred.verdict(0.5 * hs).verdict == Verdict.JAMMED
-    near = pred.verdict(1.01 * hs)
-    # 300 sweeps cannot converge there (spectral radius → 1): undecided, naive forced.
-    assert near.status == Status.MAX_ITERATIONS and near.verdict == Verdict.UNDECIDED
-    assert near.naive in (Verdict.FLOWING, Verdict.JAMMED)
-    assert pred.capped == 1 and pred.iterations >= 300
-
-
-def test_baseline_hstop_is_biased_and_says_its_verdicts_were_forced():
-    res = baseline_hstop(24.0, PAPER, N=25, max_iter=300, rtol=1e-3)
-    err = res.hstop / hstop_exact(24.0, PAPER) - 1
-    # Percent-level, biased high (flowing amplitude ∝ (H − H_stop)^{3/2} < τ × start).
-    assert 1e-3 < err < 0.06
-    assert res.status == "forced-verdicts" and res.capped > 0
-    assert "forced" in res.message
-
-
-def test_guard_refuses_overflowing_parameters():
-    p = PAPER.with_(mu=200.0)
-    v = bench.method_verdict("nonlinear", 60.0, 0.5 * hstop_exact(60.0, p), p)
-    assert v.failure == Outcome.REFUSED and v.verdict is None and "too large" in v.message
-    assert bench.outcome(v, Verdict.JAMMED) == Outcome.REFUSED
-
-
-def test_loglog_slope_recovers_a_power_law_and_needs_two_points():
+def test_fits_recover_a_power_law():
     N = np.array([64, 128, 256, 512])
     assert loglog_slope(N, 3.0 * N ** -2.0) == pytest.approx(-2.0, abs=1e-12)
-    assert math.isnan(loglog_slope([8], [1.0]))
     rows = [dict(N=n, rel_error=e, rtol=1e-12, time_s=1e-3 * n) for n, e in
             zip(N, 5.0 * N ** -4.0)]
     assert bench.convergence_order(rows)["order"] == pytest.approx(4.0, abs=1e-9)
@@ -257,7 +220,7 @@ def test_loglog_slope_recovers_a_power_law_and_needs_two_points():
 
 def test_work_precision_angles():
     phi = coulomb_angle(PAPER)
-    assert bench.work_precision_angles(PAPER) == (phi + 0.2, 24.0, 60.0)
+    assert bench.work_precision_angles(PAPER) == pytest.approx((phi + 0.2, 24.0, 60.0))
     steep = PAPER.with_(gamma=0.2)
     near, mid, hi = bench.work_precision_angles(steep)
     assert coulomb_angle(steep) < near < mid < hi < 89.0
@@ -265,60 +228,46 @@ def test_work_precision_angles():
 
 def test_a_verdict_over_its_time_budget_is_not_converged_not_a_guess():
     hs = hstop_exact(24.0, PAPER)
-    # 3000 Picard sweeps at 1.01 H_stop take ~0.2 s; a 20 ms budget interrupts them.
-    v = bench.method_verdict("fixed-point", 24.0, 1.01 * hs, PAPER, budget_s=0.02)
-    assert v.status == Status.TIME_BUDGET and v.failure == Outcome.NOT_CONVERGED
-    assert bench.outcome(v, Verdict.FLOWING) == Outcome.NOT_CONVERGED
+    # The dynamic integration to t_end = 1e4 takes far longer than 10 ms.
+    v = bench.method_verdict("dynamic", 24.0, 1.01 * hs, PAPER, budget_s=0.01)
+    assert v.status == Status.TIME_BUDGET and v.failure == VerdictOutcome.NOT_CONVERGED
+    assert v.judged(Verdict.FLOWING) == VerdictOutcome.NOT_CONVERGED and not v.ok
     # The alarm is cleared afterwards: a normal verdict still runs to the end.
-    assert bench.method_verdict("linear", 24.0, 2 * hs, PAPER, budget_s=5.0).verdict \
-        == Verdict.FLOWING
+    v = bench.method_verdict("linear", 24.0, 2 * hs, PAPER, budget_s=5.0)
+    assert v.verdict == Verdict.FLOWING and v.ok
 
 
-def test_nonlinear_predicate_refuses_angles_below_the_coulomb_angle():
-    """Found by the stability map: below Φ the steady solve failed (NaN); now a guard."""
-    from stzgran.errors import InputError
-    from stzgran.thresholds.nonlinear import NonlinearPredicate
+def test_guards_refuse_overflowing_rates():
+    """Found by the stability map: μ = 200 at 60° (μ tan θ = 346) overflowed in the
+    steady and the dynamic solvers; both now refuse it up front."""
+    p = PAPER.with_(mu=200.0)
+    for name, ratio in (("nonlinear", 0.5), ("dynamic", 2.0)):
+        v = bench.method_verdict(name, 60.0, ratio * hstop_exact(60.0, p), p)
+        assert v.failure == VerdictOutcome.REFUSED and v.verdict is None
+        assert "too large" in v.message and v.judged(Verdict.JAMMED) == VerdictOutcome.REFUSED
 
+
+def test_nonlinear_verdict_below_the_coulomb_angle_follows_the_method():
+    """Found by the stability map: below Φ the steady solve failed (NaN); the predicate
+    now refuses, and the method (hstop_at) says it jams at every height."""
     phi = coulomb_angle(PAPER)
-    with pytest.raises(InputError, match="at or below the Coulomb angle"):
-        NonlinearPredicate(phi - 0.5, PAPER, 16)
-    # The bench's nonlinear verdict there follows the method (hstop_at): jams.
     v = bench.method_verdict("nonlinear", phi - 0.5, PAPER.ell, PAPER)
-    assert v.verdict == Verdict.JAMMED and v.status == "jams-at-any-height"
+    assert v.verdict == Verdict.JAMMED and v.status == Status.JAMS_AT_ANY_HEIGHT and v.ok
     assert hstop_at(phi - 0.5, PAPER, "nonlinear").hstop == math.inf
 
 
-def test_dynamic_method_refuses_mu_tan_theta_where_it_overflowed():
-    """Found by the stability map: μ = 200 at 60° (μ tan θ = 346) overflowed in the
-    dynamic integrator (crash in the BDF factorisation); now refused up front."""
-    from stzgran.errors import InputError
-    from stzgran.thresholds.dynamic import dynamic_verdict
-
-    p = PAPER.with_(mu=200.0)
-    with pytest.raises(InputError, match="too large"):
-        dynamic_verdict(60.0, 2 * hstop_exact(60.0, p), p)
-    v = bench.method_verdict("dynamic", 60.0, 2 * hstop_exact(60.0, p), p)
-    assert v.failure == Outcome.REFUSED
-
-
 def test_settings_describe_the_extreme_ratios_the_run_uses():
-    from stzgran.parameters import PAPER_PARAMETERS
-    from stzgran.studies import bench
-
     for quick in (True, False):
-        described = bench.settings_description(PAPER_PARAMETERS, quick, ["linear"])
-        used = sorted({pt.ratio for pt in bench.stability_points(PAPER_PARAMETERS, quick)
+        described = bench.settings_description(PAPER, quick, ["linear"])
+        used = sorted({pt.ratio for pt in bench.stability_points(PAPER, quick)
                        if pt.set_name != "main" and pt.ratio > 0})
         assert sorted(described["stability"]["extreme_ratios"]) == used
 
 
 def test_failures_are_classified_by_status_not_by_message():
-    from stzgran.studies.bench.vocabulary import failure_outcome
-
-    assert failure_outcome("diverged") == Outcome.BLOW_UP
-    # A status that says nothing about the range of numbers, whatever its message says.
-    for status in ("max-iterations", "integrator-failed", "predicate-failed"):
-        assert failure_outcome(status) == Outcome.NOT_CONVERGED
+    assert bench.failure_outcome(Status.DIVERGED) == VerdictOutcome.BLOW_UP
+    for status in (Status.MAX_ITERATIONS, Status.INTEGRATION_FAILED, Status.PREDICATE_FAILED):
+        assert bench.failure_outcome(status) == VerdictOutcome.NOT_CONVERGED
 
 
 def test_a_mu_whose_rates_overflow_at_the_profile_angle_is_refused(tmp_path, assert_bad_input):

@@ -1,0 +1,788 @@
+"""``stzgran bench``: speed against accuracy of every H_stop method, and where each fails.
+
+Measured in one run on one machine: the **work-precision** of every H_stop method over
+ladders of mesh size N and tolerance at three angles (relative error against the closed
+form in 40-digit arithmetic, wall time of one evaluation), and of the steady profile's
+u(H) on three meshes, by the error-controlled solver and by its peer, scipy ``solve_bvp``
+(:mod:`stzgran.solvers.peer`), against the independent reference; and the **stability
+map**: each verdict method's flow/jam verdict at single heights over θ × H/H_stop and
+extreme parameter sets against the exact verdict sign(A κ1(H) − 1), each within a
+wall-time budget (:mod:`stzgran.budget`). numpy and the solvers load inside the functions,
+so that ``stzgran bench --help`` lists the methods without numpy.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import platform
+import statistics
+import time
+from dataclasses import dataclass
+from typing import Callable
+
+from stzgran.budget import OverBudget, time_budget
+from stzgran.errors import InputError, SolverError
+from stzgran.parameters import STZParameters
+from stzgran.status import Outcome, Status, Verdict, Word
+from stzgran.thresholds.registry import SWEEP_METHOD_NAMES, VERDICT_METHOD_NAMES, method
+
+#: H_stop methods, in the order of the tables and charts: those ``hstop_at`` computes.
+METHODS = SWEEP_METHOD_NAMES
+#: Methods that give a verdict at one height (the stability map; exact is its reference).
+VERDICT_METHODS = tuple(m for m in VERDICT_METHOD_NAMES if m in METHODS)
+#: Work-precision angles: Φ + NEAR_PHI_DEG (where H_stop diverges), MID_DEG, STEEP_DEG.
+NEAR_PHI_DEG = 0.2
+MID_DEG = 24.0
+STEEP_DEG = 60.0
+#: Offsets above Φ of the full stability grid's near-Φ angles (degrees).
+NEAR_PHI_OFFSETS = (0.05, 0.2, 0.5)
+#: Steepest angle of a parameter set whose Φ is high (degrees).
+EXTREME_STEEP_CAP = 89.0
+#: Root-finder tolerance of the N ladders, below the error they measure (nonlinear: b
+#: has residual-level noise ~1e-12 near its root).
+LADDER_RTOL = {"linear": 1e-12, "nonlinear": 1e-10}
+#: Profile study: angle (degrees), heights (the paper's Fig. 1), fixed-N ladders, and the
+#: tolerances of the error-controlled solver and of the peer.
+PROFILE_THETA = 24.0
+PROFILE_HEIGHTS = {"full": (5.0, 40.0), "quick": (10.0,)}
+PROFILE_LADDERS = ("uniform", "graded", "composite")
+PROFILE_TOLERANCES = {"full": (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10),
+                      "quick": (1e-3, 1e-6)}
+#: Timing: repeat a call until MIN_TIMING_S of wall time is spent, at most MAX_REPEATS
+#: times, and keep the fastest run (the least disturbed by other load).
+MIN_TIMING_S = {"full": 0.3, "quick": 0.02}
+MAX_REPEATS = {"full": 25, "quick": 3}
+#: Wall-time budget of one verdict (s): the dynamic method has no step cap, and near Φ at
+#: μ = 200 its steps grow with the horizon; over budget a verdict is not converged.
+VERDICT_BUDGET_S = {"full": 30.0, "quick": 10.0}
+#: Stability grid: fixed angles of the full grid (those ≤ Φ + 0.5° dropped) and H/H_stop,
+#: dense near the threshold; coarser ratios for the extreme sets.
+STABILITY_ANGLES = (20.0, 22.0, 24.0, 27.0, 30.0, 35.0, 40.0, 45.0, 50.0, 55.0, 60.0)
+STABILITY_RATIOS = {"full": (0.5, 0.7, 0.9, 0.97, 0.99, 0.997, 1.003, 1.01, 1.03, 1.1,
+                             1.4, 2.0), "quick": (0.5, 0.99, 1.01, 2.0)}
+EXTREME_RATIOS = {"full": (0.5, 0.9, 0.99, 1.01, 1.1, 2.0), "quick": (0.5, 2.0)}
+#: Below-Φ probes at θ = Φ − BELOW_PHI_DEG (exact verdict: jams at every height), at H =
+#: BELOW_PHI_HEIGHTS × ℓ on the main grid and EXTREME_BELOW_PHI_HEIGHT × ℓ per extreme set.
+BELOW_PHI_DEG = 0.5
+BELOW_PHI_HEIGHTS = (1.0, 100.0)
+EXTREME_BELOW_PHI_HEIGHT = 10.0
+#: Φ above which an extreme set's steep angle moves from 60° to halfway to 89°.
+EXTREME_STEEP_PHI = 50.0
+#: One parameter of the paper's fit moved far each way: Φ from 1.8° (γ = 1000) to 78.7°
+#: (γ = 0.2); μ = 200 puts μ tan θ above the solvers' overflow guard at steep angles.
+EXTREME_SETS = {"gamma=0.2": dict(gamma=0.2), "gamma=1000": dict(gamma=1000.0),
+                "mu=0.02": dict(mu=0.02), "mu=200": dict(mu=200.0),
+                "ell=0.001": dict(ell=1e-3), "ell=1000": dict(ell=1e3)}
+#: Statuses whose value is charted and fitted: the ok ones, and two finished results
+#: whose estimate missed the tolerance (the tight ends of the ladders), counted apart.
+USABLE_STATUSES = frozenset({Status.CONVERGED, Status.CLOSED_FORM,
+                             Status.TOLERANCE_NOT_MET, Status.HORIZON_LIMITED})
+#: Order fits use the finest FIT_POINTS points above ORDER_FLOOR and above RTOL_CAP_FACTOR
+#: × the ladder's rtol (below it the root finder, not the mesh, limits the error).
+ORDER_FLOOR = 1e-12
+FIT_POINTS = 4
+RTOL_CAP_FACTOR = 10
+#: Cost exponents are fitted on N ≥ COST_MIN_N (below it fixed overheads dominate).
+COST_MIN_N = 64
+#: Working precision (decimal digits) of the mpmath closed form.
+REFERENCE_DPS = 40
+#: Float format of the CSV tables: every digit of a double.
+CSV_FLOAT_FORMAT = "%.15g"
+
+
+class VerdictOutcome(Word):
+    """A method's verdict at one height against the exact verdict (stability.csv's
+    ``outcome``): correct, wrong, undecided (the method cannot tell), or no verdict
+    because its iteration, integration or time budget ran out (not-converged), its
+    iterate left the floating-point range (blow-up) or a guard refused the case."""
+
+    CORRECT = "correct"
+    WRONG = "wrong"
+    UNDECIDED = "undecided"
+    NOT_CONVERGED = "not-converged"
+    BLOW_UP = "blow-up"
+    REFUSED = "refused"
+
+
+#: Solver statuses that mean the iterate left the floating-point range.
+DIVERGED_STATUSES = frozenset({Status.DIVERGED, Status.OVERFLOW, Status.BLOW_UP})
+
+
+def failure_outcome(status) -> VerdictOutcome:
+    """A failed verdict's outcome from its solver status (never from its message)."""
+    return (VerdictOutcome.BLOW_UP if status in DIVERGED_STATUSES
+            else VerdictOutcome.NOT_CONVERGED)
+
+
+@dataclass(frozen=True)
+class Case:
+    """One configuration of one H_stop method (a point of a work-precision ladder):
+    ``method`` (one of :data:`METHODS`), ``variant`` (the ladder: ``closed-form``,
+    ``rtol``, ``richardson``, ``horizon``, ``mesh``), mesh intervals ``N`` (None: the
+    method's default), ``rtol`` (None for the closed form) and the dynamic method's
+    horizon ``t_end`` (model time units)."""
+
+    method: str
+    variant: str
+    N: int | None = None
+    rtol: float | None = None
+    t_end: float | None = None
+
+
+def _ladder(name, variant, Ns=(None,), rtols=(None,), t_end=None) -> list[Case]:
+    return [Case(name, variant, N, r, t_end) for N in Ns for r in rtols]
+
+
+def hstop_cases(quick: bool) -> list[Case]:
+    """The work-precision ladders of every H_stop method (reduced with ``quick``)."""
+    if quick:
+        return (_ladder("exact", "closed-form")
+                + _ladder("exact-bisection", "rtol", rtols=(1e-4, 1e-10))
+                + _ladder("linear", "richardson", (8, 32, 128), (LADDER_RTOL["linear"],))
+                + _ladder("nonlinear", "richardson", (16, 64), (LADDER_RTOL["nonlinear"],))
+                + _ladder("dynamic", "horizon", (32,), (2e-2,), t_end=1e3))
+    return (_ladder("exact", "closed-form")
+            + _ladder("exact-bisection", "rtol", rtols=(1e-2, 1e-4, 1e-6, 1e-8, 1e-10, 1e-12))
+            + _ladder("linear", "richardson", (8, 16, 32, 64, 128, 256, 512, 1024),
+                      (LADDER_RTOL["linear"],))
+            + _ladder("linear", "rtol", rtols=(1e-2, 1e-4, 1e-6, 1e-8, 1e-10))
+            + _ladder("nonlinear", "richardson", (16, 32, 64, 128, 256, 500, 1000),
+                      (LADDER_RTOL["nonlinear"],))
+            + _ladder("nonlinear", "rtol", rtols=(1e-2, 1e-4, 1e-6, 1e-8))
+            + [c for t_end in (1e3, 1e4, 1e5, 1e6)
+               for c in _ladder("dynamic", "horizon", (32,), (2e-3,), t_end=t_end)]
+            + _ladder("dynamic", "mesh", (64, 128), (2e-3,), t_end=1e4))
+
+
+def profile_ladders(quick: bool) -> list[tuple[str, int]]:
+    """(variant, N) pairs of the profile study's fixed-N ladders."""
+    Ns = (25, 100, 400) if quick else (25, 50, 100, 200, 400, 800, 1600, 3200, 6400)
+    return [(m, N) for m in PROFILE_LADDERS for N in Ns]
+
+
+def profile_tolerance_ladders(quick: bool) -> list[tuple[str, float]]:
+    """(variant, tolerance) pairs of the error-controlled solver and of the peer."""
+    tols = PROFILE_TOLERANCES["quick" if quick else "full"]
+    return [("adaptive", t) for t in tols] + [("solve_bvp", t) for t in tols]
+
+
+def check_bench_parameters(params: STZParameters) -> float:
+    """Φ (degrees) if the study's angles fit below :data:`EXTREME_STEEP_CAP`, else an
+    InputError naming Φ; refuses, before any work, a μ whose rates overflow at the profile
+    angle and a missing mpmath (the references need it)."""
+    import importlib.util
+
+    from stzgran.model.stz import MAX_MU_ZETA, check_rates, coulomb_angle
+
+    if importlib.util.find_spec("mpmath") is None:
+        raise InputError("stzgran bench needs mpmath for the independent reference of its "
+                         "profile study: pip install mpmath (or pip install -e '.[test]')")
+    try:
+        check_rates(PROFILE_THETA, params)
+    except InputError as exc:
+        raise InputError(f"the profile study of stzgran bench runs at θ = {PROFILE_THETA:g}°, "
+                         f"where {str(exc).split('; use')[0]}; use μ ≤ "
+                         f"{MAX_MU_ZETA / math.tan(math.radians(PROFILE_THETA)):.4g}") from None
+    phi = coulomb_angle(params)
+    if phi + max(NEAR_PHI_OFFSETS) >= EXTREME_STEEP_CAP:
+        raise InputError(
+            f"the Coulomb angle Φ = {phi:.6g}° (γ = {params.gamma:g}, μ = {params.mu:g}) "
+            f"leaves no flowing angle below {EXTREME_STEEP_CAP:g}° to benchmark; Φ falls as "
+            f"γ μ grows: use a larger γ or μ (Φ ≤ "
+            f"{EXTREME_STEEP_CAP - max(NEAR_PHI_OFFSETS):g}° is needed)")
+    return phi
+
+
+def work_precision_angles(params: STZParameters) -> tuple[float, ...]:
+    """Near-Φ, mid and steep angles (degrees): Φ + 0.2°, 24°, 60°, or for a set whose Φ is
+    above 23° the thirds of (Φ, 89°)."""
+    from stzgran.model.stz import coulomb_angle
+
+    phi = coulomb_angle(params)
+    if phi + 1.0 < MID_DEG:
+        return (phi + NEAR_PHI_DEG, MID_DEG, STEEP_DEG)
+    return (phi + NEAR_PHI_DEG, phi + (EXTREME_STEEP_CAP - phi) / 3,
+            phi + 2 * (EXTREME_STEEP_CAP - phi) / 3)
+
+
+def hstop_reference(theta_deg: float, params: STZParameters) -> tuple[float, str]:
+    """The exact H_stop (ℓ's unit; ∞ at θ ≤ Φ) and its name: the closed form of
+    :func:`~stzgran.model.stz.hstop_exact` in 40-digit arithmetic (mpmath), so that the
+    double-precision closed form's own rounding is measurable."""
+    import mpmath
+
+    with mpmath.workdps(REFERENCE_DPS):
+        z = mpmath.tan(mpmath.mpf(float(theta_deg)) * mpmath.pi / 180)
+        A = mpmath.mpf(params.gamma) * z * mpmath.tanh(mpmath.mpf(params.mu) * z)
+        q = mpmath.sqrt(A - 1) if A > 1 else None
+        value = float(2 * mpmath.mpf(params.ell) * mpmath.atan(1 / q) / q) if q else math.inf
+    return value, f"closed form in {REFERENCE_DPS}-digit arithmetic (mpmath)"
+
+
+def gain(theta_deg: float, params: STZParameters) -> float:
+    """The zero-amplitude gain A = γ tanθ tanh(μ tanθ) (a layer can flow if A > 1)."""
+    from stzgran.model.stz import linear_gain
+
+    return float(linear_gain(math.tan(math.radians(theta_deg)), params))
+
+
+def timed(fn: Callable[[], object], mode: str) -> tuple[object, dict]:
+    """The last value of ``fn()`` called repeatedly (:data:`MIN_TIMING_S`), and ``time_s``
+    (wall, s) and ``cpu_s`` (this process's CPU time, s) of the fastest call, and
+    ``repeats``; ``mode`` is ``"full"`` or ``"quick"``."""
+    runs, spent = [], 0.0
+    while spent < MIN_TIMING_S[mode] and len(runs) < MAX_REPEATS[mode]:
+        c0, t0 = time.process_time(), time.perf_counter()
+        value = fn()
+        runs.append((time.perf_counter() - t0, time.process_time() - c0))
+        spent += runs[-1][0]
+    wall, cpu = min(runs)
+    return value, dict(time_s=wall, cpu_s=cpu, repeats=len(runs))
+
+
+def _wp_row(**fields) -> dict:
+    """A row of work_precision.csv: ``fields`` over the defaults; ``ok`` from status."""
+    row = {**dict(baseline=False, H=math.nan, N=0, rtol=math.nan, options="",
+                  reference=math.nan, reference_kind="", rel_error=math.nan,
+                  rel_error_estimate=math.nan, evaluations=1, iterations=0, message=""),
+           **fields}
+    row["ok"] = Status(row["status"]).ok
+    return row
+
+
+def hstop_work_precision(params: STZParameters, quick: bool, callback=None,
+                         methods=METHODS) -> list[dict]:
+    """Rows (study ``hstop``) of every case of :func:`hstop_cases` by ``hstop_at`` at every
+    angle of :func:`work_precision_angles` (the dynamic cases at the mid angle only in
+    quick mode): value = H_stop, its error against :func:`hstop_reference`, its estimate
+    and the time of one evaluation."""
+    from stzgran.thresholds.sweep import hstop_at
+
+    mode = "quick" if quick else "full"
+    angles = work_precision_angles(params)
+    refs = {t: hstop_reference(t, params) for t in angles}
+    rows = []
+    for case in (c for c in hstop_cases(quick) if c.method in methods):
+        rtol = {} if case.rtol is None else {"rtol": case.rtol}
+        for theta in angles[1:2] if quick and case.method == "dynamic" else angles:
+            r, timing = timed(lambda: hstop_at(theta, params, case.method, N=case.N,
+                                               t_end=case.t_end, **rtol), mode)
+            ref, kind = refs[theta]
+            rows.append(_wp_row(
+                study="hstop", method=case.method, variant=case.variant,
+                label=f"{case.method} ({case.variant})", theta_deg=theta,
+                N=case.N or method(case.method).defaults.get("N", 0),
+                rtol=case.rtol or math.nan, options=f"t_end={case.t_end:g}" if case.t_end
+                else "", value=r.hstop, reference=ref, reference_kind=(
+                    f"{kind}: the same formula, so this error is rounding only"
+                    if case.method == "exact" else kind),
+                rel_error=abs(r.hstop / ref - 1.0) if math.isfinite(r.hstop) else math.nan,
+                rel_error_estimate=r.rel_error_estimate, evaluations=r.evaluations,
+                iterations=r.iterations, status=r.status, message=r.message, **timing))
+            if callback is not None:
+                callback(rows[-1])
+    return rows
+
+
+def profile_reference(theta: float, H: float, params: STZParameters) -> dict:
+    """u(H) (``u``) from the independent reference solver, its ``error_estimate`` and
+    ``kind``; a SolverError if the reference did not converge."""
+    from stzgran.solvers.reference import reference_profile
+
+    r = reference_profile(theta, H, params)
+    if r.status != Status.CONVERGED:
+        raise SolverError(f"profile reference at H = {H:g} did not converge "
+                          f"(estimate {r.error_estimate['u_surface']:.1g})", status=r.status)
+    return dict(u=r.u_surface, error_estimate=r.error_estimate["u_surface"],
+                kind="stzgran.solvers.reference (spectral-element Nyström, 12 digits)")
+
+
+def _profile_solve(variant: str, N, tol, H: float, params: STZParameters) -> dict:
+    """One profile solve: ``value`` = u(H), ``N``, ``status``, ``iterations``,
+    ``message``, ``rel_error_estimate``."""
+    if variant == "solve_bvp":
+        from stzgran.solvers.peer import peer_profile
+
+        out = peer_profile(PROFILE_THETA, H, params, tol)
+        return dict(value=out["u_surface"], N=out["nodes"], iterations=0,
+                    status=Status.CONVERGED if out["status"] == 0 else Status.NOT_CONVERGED,
+                    message=f"solve_bvp status {out['status']}: {out['message']}")
+    if variant == "adaptive":
+        from stzgran.solvers.steady.adaptive import SCALARS, controlled_profile
+
+        out = controlled_profile(PROFILE_THETA, H, params, tol, control=SCALARS)
+        prof = out.profile  # N: the finest level the error control solved
+        return dict(value=float(prof.u[-1]), N=out.solved[-1], status=prof.status,
+                    iterations=prof.iterations, message=prof.message,
+                    rel_error_estimate=out.estimate["u_surface"])
+    from stzgran.solvers.steady import steady_profile
+
+    out = steady_profile(PROFILE_THETA, H, params, N, mesh_kind=variant)
+    return dict(value=float(out.u[-1]), N=N, status=out.status, iterations=out.iterations,
+                message=out.message)
+
+
+def profile_work_precision(params: STZParameters, quick: bool, callback=None):
+    """Rows (study ``profile``) of u(H) at θ = PROFILE_THETA: the fixed-N ladders of
+    :func:`profile_ladders` (``method`` newton), the error-controlled solver (``adaptive``,
+    N its finest level) and the peer (``solve_bvp``, method ``peer``, N its final node
+    count, ``baseline`` True), and {H: :func:`profile_reference`}."""
+    mode = "quick" if quick else "full"
+    rows, refs = [], {}
+    for H in PROFILE_HEIGHTS[mode]:
+        ref = refs[H] = profile_reference(PROFILE_THETA, H, params)
+        for variant, N, tol in ([(v, N, math.nan) for v, N in profile_ladders(quick)]
+                                + [(v, None, t) for v, t in profile_tolerance_ladders(quick)]):
+            out, timing = timed(lambda: _profile_solve(variant, N, tol, H, params), mode)
+            name = "peer" if variant == "solve_bvp" else "newton"
+            rows.append(_wp_row(
+                study="profile", method=name, variant=variant, label=f"profile {name} "
+                f"({variant})", baseline=variant == "solve_bvp", theta_deg=PROFILE_THETA,
+                H=H, rtol=tol, reference=ref["u"], reference_kind=ref["kind"],
+                rel_error=abs(out["value"] / ref["u"] - 1.0), **out, **timing))
+            if callback is not None:
+                callback(rows[-1])
+    return rows, refs
+
+
+@dataclass(frozen=True)
+class MethodVerdict(Outcome):
+    """One method's verdict at one (θ, H).
+
+    Attributes
+    ----------
+    verdict : Verdict or None
+        What the method says the layer does; None when it gave none (see ``failure``).
+    status : Status
+        How the method's computation ended.
+    iterations : int
+        Newton iterations, or integration steps.
+    value : float
+        The predicate (A κ_h − 1, b, or u(H) at t_end); NaN if none.
+    message : str
+    failure : VerdictOutcome or None
+        Why there is no verdict: NOT_CONVERGED, BLOW_UP or REFUSED (None if there is one).
+    """
+
+    verdict: Verdict | None
+    status: Status
+    iterations: int
+    value: float
+    message: str
+    failure: VerdictOutcome | None = None
+
+    def judged(self, exact: Verdict) -> VerdictOutcome:
+        """This verdict against the exact one."""
+        if self.failure is not None:
+            return self.failure
+        if self.verdict == Verdict.UNDECIDED:
+            return VerdictOutcome.UNDECIDED
+        return VerdictOutcome.CORRECT if self.verdict == exact else VerdictOutcome.WRONG
+
+
+def _signed(value: float, status, iterations: int, message: str) -> MethodVerdict:
+    """The verdict of a signed predicate: flowing if positive, a blow-up if not finite."""
+    if not math.isfinite(value):
+        return MethodVerdict(None, status, iterations, value, message,
+                             failure=failure_outcome(status))
+    return MethodVerdict(Verdict.FLOWING if value > 0 else Verdict.JAMMED, Status.CONVERGED,
+                         iterations, value, message)
+
+
+def method_verdict(name: str, theta: float, H: float, params: STZParameters,
+                   budget_s: float | None = None) -> MethodVerdict:
+    """A verdict method's verdict at one height (θ in degrees) with its default settings.
+
+    Over ``budget_s`` seconds of wall time it fails as not converged (status
+    time-budget); a guard (InputError) fails as refused; a SolverError as a blow-up if its
+    status says the iterate diverged, else not converged; a floating-point overflow as a
+    blow-up. Any other exception propagates: it is a bug, not a verdict.
+    """
+    import numpy as np
+
+    N = method(name).defaults["N"]
+    try:
+        with time_budget(budget_s), np.errstate(over="raise", invalid="ignore",
+                                                divide="ignore", under="ignore"):
+            if name == "linear":
+                from stzgran.thresholds.linear import LinearPredicate
+
+                f = LinearPredicate(gain(theta, params) - 1.0, params.ell, N)(H)
+                return _signed(f, Status.PREDICATE_FAILED, 0,
+                               f"A κ_h − 1 = {f:.3g} (Richardson N = {N}, {2 * N})")
+            if name == "nonlinear":
+                from stzgran.thresholds.nonlinear import NonlinearPredicate
+
+                if gain(theta, params) <= 1.0:  # the method's rule (hstop_at): no solve
+                    return MethodVerdict(Verdict.JAMMED, Status.JAMS_AT_ANY_HEIGHT, 0,
+                                         math.nan, "θ ≤ Φ: A κ1(H) < 1 at every H, no "
+                                         "layer flows")
+                pred = NonlinearPredicate(theta, params, N)
+                b = pred(H)
+                return _signed(b, pred.last_failure_status or Status.PREDICATE_FAILED,
+                               pred.newton_iterations, pred.last_failure if math.isnan(b)
+                               else f"b_R = {b:.3g} (Richardson N = {N}, {2 * N})")
+            from stzgran.thresholds.dynamic import dynamic_verdict
+
+            # As dynamic_threshold does: below Φ there is no mean-field flow to start from.
+            init = "uniform" if gain(theta, params) > 1.0 else "jammed"
+            verdict, result = dynamic_verdict(theta, H, params, N=N, init=init)
+            u_end = float(result.surface_velocity[-1])
+            if not math.isfinite(u_end):
+                return MethodVerdict(None, Status.BLOW_UP, result.nsteps, u_end,
+                                     f"surface velocity not finite ({result.message})",
+                                     failure=VerdictOutcome.BLOW_UP)
+            return MethodVerdict(Verdict(verdict.verdict), Status(result.status),
+                                 result.nsteps, u_end, verdict.reason)
+    except OverBudget:
+        return MethodVerdict(None, Status.TIME_BUDGET, 0, math.nan, "no verdict within "
+                             f"the bench's budget of {budget_s:g} s",
+                             failure=VerdictOutcome.NOT_CONVERGED)
+    except InputError as exc:
+        return MethodVerdict(None, Status.REFUSED, 0, math.nan, str(exc),
+                             failure=VerdictOutcome.REFUSED)
+    except SolverError as exc:
+        return MethodVerdict(None, Status(exc.status), exc.iterations or 0, math.nan,
+                             str(exc), failure=failure_outcome(exc.status))
+    except (FloatingPointError, OverflowError) as exc:
+        return MethodVerdict(None, Status.OVERFLOW, 0, math.nan,
+                             f"floating-point overflow: {exc}", failure=VerdictOutcome.BLOW_UP)
+
+
+@dataclass(frozen=True)
+class StabilityPoint:
+    """A point of the stability map: ``set_name`` (``"main"`` or a key of
+    :data:`EXTREME_SETS`), ``params``, ``theta_deg`` (degrees), ``H`` (ℓ's unit) and
+    ``ratio`` = H / H_stop (0 below Φ, where H_stop = ∞)."""
+
+    set_name: str
+    params: STZParameters
+    theta_deg: float
+    H: float
+    ratio: float
+
+
+def extreme_sets(quick: bool) -> dict:
+    """The extreme parameter sets of the run: the first one only in quick mode."""
+    return dict(list(EXTREME_SETS.items())[:1]) if quick else EXTREME_SETS
+
+
+def stability_points(params: STZParameters, quick: bool) -> list[StabilityPoint]:
+    """The main grid for ``params`` and the extreme sets' points (in quick mode fewer
+    angles and ratios, and no below-Φ probe of the extreme set)."""
+    from stzgran.model.stz import coulomb_angle, hstop_exact
+
+    def grid(name, p, thetas, ratios):
+        return [StabilityPoint(name, p, t, r * float(hstop_exact(t, p)), r)
+                for t in thetas for r in ratios]
+
+    mode = "quick" if quick else "full"
+    phi = coulomb_angle(params)
+    thetas = ((phi + NEAR_PHI_DEG, MID_DEG, STEEP_DEG) if quick else
+              [phi + d for d in NEAR_PHI_OFFSETS]
+              + [t for t in STABILITY_ANGLES if t > phi + NEAR_PHI_OFFSETS[-1]])
+    pts = grid("main", params, thetas, STABILITY_RATIOS[mode])
+    if phi > BELOW_PHI_DEG:
+        pts += [StabilityPoint("main", params, phi - BELOW_PHI_DEG, k * params.ell, 0.0)
+                for k in BELOW_PHI_HEIGHTS[:1 if quick else None]]
+    for name, change in extreme_sets(quick).items():
+        p = params.with_(**change)
+        phi = coulomb_angle(p)
+        steep = STEEP_DEG if phi < EXTREME_STEEP_PHI else 0.5 * (phi + EXTREME_STEEP_CAP)
+        thetas = (phi + NEAR_PHI_DEG, 0.5 * (phi + steep), steep)
+        pts += grid(name, p, thetas[1:2] if quick else thetas, EXTREME_RATIOS[mode])
+        if phi > BELOW_PHI_DEG and not quick:
+            pts.append(StabilityPoint(name, p, phi - BELOW_PHI_DEG,
+                                      EXTREME_BELOW_PHI_HEIGHT * p.ell, 0.0))
+    return pts
+
+
+def stability_map(params: STZParameters, quick: bool, callback=None,
+                  methods=VERDICT_METHODS) -> list[dict]:
+    """Rows of stability.csv, one per (point, method), in its schema's columns; the
+    verdict columns hold Verdict words ("" for none)."""
+    from stzgran.model.stz import coulomb_angle, gain_defect, hstop_exact
+
+    rows = []
+    budget = VERDICT_BUDGET_S["quick" if quick else "full"]
+    for pt in stability_points(params, quick):
+        exact_value = gain_defect(pt.theta_deg, pt.H, pt.params)  # A κ1(H) − 1
+        exact = Verdict.FLOWING if exact_value > 0 else Verdict.JAMMED
+        for name in (m for m in VERDICT_METHODS if m in methods):
+            c0, t0 = time.process_time(), time.perf_counter()
+            v = method_verdict(name, pt.theta_deg, pt.H, pt.params, budget)
+            rows.append(dict(
+                set=pt.set_name, gamma=pt.params.gamma, mu=pt.params.mu, ell=pt.params.ell,
+                coulomb_angle_deg=coulomb_angle(pt.params), theta_deg=pt.theta_deg, H=pt.H,
+                hstop_exact=float(hstop_exact(pt.theta_deg, pt.params)),
+                H_over_hstop=pt.ratio, method=name, verdict=v.verdict or "",
+                exact_verdict=exact, outcome=v.judged(exact), status=v.status,
+                iterations=v.iterations, value=v.value, exact_value=float(exact_value),
+                time_s=time.perf_counter() - t0, cpu_s=time.process_time() - c0,
+                message=v.message))
+            if callback is not None:
+                callback(rows[-1])
+    return rows
+
+
+def _fit(rows, y: str) -> dict:
+    """Slope of log ``y`` against log N of ``rows`` (sorted by N), with its points."""
+    from stzgran.regression import loglog_slope
+
+    return dict(slope=loglog_slope([r["N"] for r in rows], [r[y] for r in rows]),
+                N=[r["N"] for r in rows], values=[r[y] for r in rows])
+
+
+def convergence_order(rows) -> dict:
+    """Order p of error ∝ N^(−p) from the finest FIT_POINTS rows (sorted by N) above
+    ORDER_FLOOR and above RTOL_CAP_FACTOR × their rtol: ``order``, ``N``, ``values``."""
+    usable = [r for r in rows if math.isfinite(r["rel_error"]) and r["rel_error"] > ORDER_FLOOR
+              and not (r["rtol"] > 0 and r["rel_error"] < RTOL_CAP_FACTOR * r["rtol"])]
+    fit = _fit(usable[-FIT_POINTS:], "rel_error")
+    return dict(order=-fit.pop("slope"), **fit)
+
+
+def cost_exponent(rows) -> dict:
+    """Exponent k of time ∝ N^k over the finest FIT_POINTS rows (sorted by N) with
+    N ≥ COST_MIN_N: ``exponent``, ``N``, ``values`` (times, s)."""
+    fit = _fit([r for r in rows if r["N"] >= COST_MIN_N][-FIT_POINTS:], "time_s")
+    return dict(exponent=fit.pop("slope"), **fit)
+
+
+def peer_ratios(rows) -> list[dict]:
+    """Per height, against the peer's most accurate converged row: the least time of each
+    other profile ladder at least as accurate, and the ratio peer time / that time."""
+    out = []
+    prows = [r for r in rows if r["study"] == "profile" and r["status"] in USABLE_STATUSES]
+    for H in sorted({r["H"] for r in prows}):
+        peers = [r for r in prows if r["H"] == H and r["baseline"] and r["ok"]]
+        if not peers:
+            continue
+        peer = min(peers, key=lambda r: r["rel_error"])
+        entry = dict(H=H, peer_error=peer["rel_error"], peer_time_s=peer["time_s"],
+                     peer_tol=peer["rtol"], methods={})
+        for variant in dict.fromkeys(r["variant"] for r in prows if not r["baseline"]):
+            cand = [r for r in prows if r["H"] == H and r["variant"] == variant
+                    and r["rel_error"] <= peer["rel_error"]]
+            best = min(cand, key=lambda r: r["time_s"], default=None)
+            entry["methods"][variant] = dict(
+                time_s=best["time_s"] if best else math.nan,
+                ratio=peer["time_s"] / best["time_s"] if best else math.nan,
+                error=best["rel_error"] if best else math.nan,
+                config=f"N={best['N']} rtol={best['rtol']:g}" if best
+                else "none reaches the peer's error")
+        out.append(entry)
+    return out
+
+
+def stability_counts(srows) -> dict:
+    """Per method: the count of each outcome, the total, median and largest time (s) and
+    every point whose verdict is not correct."""
+    counts = {}
+    for m in dict.fromkeys(r["method"] for r in srows):
+        mine = [r for r in srows if r["method"] == m]
+        counts[m] = {o.value: sum(r["outcome"] == o for r in mine) for o in VerdictOutcome}
+        counts[m].update(
+            total=len(mine), median_time_s=float(statistics.median(r["time_s"] for r in mine)),
+            max_time_s=float(max(r["time_s"] for r in mine)),
+            failures=[dict(set=r["set"], theta_deg=round(r["theta_deg"], 4),
+                           H_over_hstop=r["H_over_hstop"], outcome=r["outcome"],
+                           status=r["status"], message=r["message"][:160])
+                      for r in mine if r["outcome"] != VerdictOutcome.CORRECT])
+    return counts
+
+
+def summarise(wp_rows, srows) -> dict:
+    """Orders and cost exponents per ladder and angle (H_stop) or height (profile),
+    error-estimate coverage per method, ratios against the peer, verdict counts, and the
+    rows charted although they missed their tolerance."""
+    usable = [r for r in wp_rows if r["status"] in USABLE_STATUSES]
+    ladders = [(f"{m} (richardson)", "theta_deg", "hstop", m, "richardson")
+               for m in ("linear", "nonlinear")]
+    ladders += [(f"profile ({v})", "H", "profile", "newton", v) for v in PROFILE_LADDERS]
+    orders, costs, coverage = {}, {}, {}
+    for key, at, study, m, v in ladders:
+        for x in sorted({r[at] for r in usable if r["study"] == study}):
+            lad = sorted((r for r in usable if r["study"] == study and r["method"] == m
+                          and r["variant"] == v and r[at] == x), key=lambda r: r["N"])
+            name = f"{x:.4f}" if at == "theta_deg" else f"H={x:g}"
+            if len(lad) >= 2:
+                orders.setdefault(key, {})[name] = convergence_order(lad)
+                costs.setdefault(key, {})[name] = cost_exponent(lad)
+    for m in METHODS:
+        est = [r for r in usable if r["study"] == "hstop" and r["method"] == m
+               and math.isfinite(r["rel_error_estimate"]) and math.isfinite(r["rel_error"])]
+        if est:
+            coverage[m] = dict(rows=len(est), error_above_estimate=sum(
+                r["rel_error"] > r["rel_error_estimate"] for r in est), worst_ratio=max(
+                r["rel_error"] / r["rel_error_estimate"] for r in est))
+    return dict(orders=orders, cost_exponents=costs, estimate_coverage=coverage,
+                equal_accuracy=peer_ratios(wp_rows), stability=stability_counts(srows),
+                tolerance_not_met=sum(not r["ok"] for r in usable))
+
+
+def machine_description() -> dict:
+    """CPU count and affinity, load average, platform, Python, numpy and scipy versions and
+    the BLAS in use (threadpoolctl's view if installed, else numpy's build configuration)."""
+    import numpy
+    import scipy
+
+    info = dict(cpu_count=os.cpu_count(), platform=platform.platform(),
+                processor=platform.processor() or platform.machine(),
+                python=platform.python_version(), numpy=numpy.__version__,
+                scipy=scipy.__version__, load_average_1_5_15=list(os.getloadavg()))
+    if hasattr(os, "sched_getaffinity"):
+        info["cpus_available"] = len(os.sched_getaffinity(0))
+    try:
+        from threadpoolctl import threadpool_info
+
+        info.update(blas=threadpool_info(), blas_source="threadpoolctl")
+    except ImportError:
+        deps = numpy.show_config(mode="dicts").get("Build Dependencies", {})
+        info.update(blas={k: {kk: v.get(kk) for kk in ("name", "version") if kk in v}
+                          for k, v in deps.items() if k in ("blas", "lapack")},
+                    blas_source="numpy.show_config (build configuration)")
+    return info
+
+
+@dataclass(frozen=True)
+class BenchResult(Outcome):
+    """Everything ``stzgran bench`` writes.
+
+    Attributes
+    ----------
+    work_precision : list of dict
+        Rows of work_precision.csv (studies hstop, profile, cost).
+    profile_references : dict
+        {H: :func:`profile_reference` at that height}.
+    stability : list of dict
+        Rows of stability.csv.
+    summary, machine, settings : dict
+        :func:`summarise`, :func:`machine_description` (with the load average at the
+        end) and :func:`settings_description`.
+    methods : tuple of str
+        The methods run.
+    seconds : float
+        Wall time of the run (s).
+    status : Status
+        ``ok`` (every study ran; each row has its own status).
+    message : str
+    """
+
+    work_precision: list
+    profile_references: dict
+    stability: list
+    summary: dict
+    machine: dict
+    settings: dict
+    methods: tuple
+    seconds: float
+    status: Status = Status.OK
+    message: str = ""
+
+
+def settings_description(params: STZParameters, quick: bool, methods) -> dict:
+    """The study's settings, for bench.json."""
+    mode = "quick" if quick else "full"
+    return dict(
+        mode=mode, methods=list(methods),
+        work_precision_angles_deg=list(work_precision_angles(params)),
+        hstop_cases=[vars(c) for c in hstop_cases(quick) if c.method in methods],
+        profile=dict(theta_deg=PROFILE_THETA, heights=list(PROFILE_HEIGHTS[mode]),
+                     ladders=[dict(variant=v, N=n) for v, n in profile_ladders(quick)],
+                     tolerance_ladders=[dict(variant=v, tol=t)
+                                        for v, t in profile_tolerance_ladders(quick)],
+                     reference="stzgran.solvers.reference (12 digits)"),
+        stability=dict(verdict_budget_s=VERDICT_BUDGET_S[mode],
+                       ratios=list(STABILITY_RATIOS[mode]),
+                       extreme_sets=extreme_sets(quick),
+                       extreme_ratios=list(EXTREME_RATIOS[mode]),
+                       verdict_defaults={m: dict(method(m).defaults) for m in VERDICT_METHODS}),
+        timing=dict(min_seconds=MIN_TIMING_S[mode], max_repeats=MAX_REPEATS[mode],
+                    statistic="minimum wall time over repeats (CPU time of that run beside)"))
+
+
+def run_bench(params: STZParameters, quick: bool = False, methods=METHODS,
+              callback: Callable[[dict], None] | None = None) -> BenchResult:
+    """Run the studies and summarise them; ``callback`` gets every row as it is made."""
+    unknown = [m for m in methods if m not in METHODS]
+    if unknown:
+        raise InputError(f"unknown method(s) {', '.join(unknown)}; use any of "
+                         f"{', '.join(METHODS)}")
+    t0 = time.perf_counter()
+    machine = machine_description()
+    rows = hstop_work_precision(params, quick, callback, methods)
+    prows, refs = profile_work_precision(params, quick, callback)
+    rows += prows
+    srows = stability_map(params, quick, callback, methods)
+    machine["load_average_end"] = list(os.getloadavg())
+    return BenchResult(rows, refs, srows, summarise(rows, srows), machine,
+                       settings_description(params, quick, methods), tuple(methods),
+                       time.perf_counter() - t0)
+
+
+def count_tasks(params: STZParameters, quick: bool, methods=METHODS) -> int:
+    """Rows :func:`run_bench` will make (the progress bar's length)."""
+    mode = "quick" if quick else "full"
+    hstop = sum(1 if quick and c.method == "dynamic" else 3
+                for c in hstop_cases(quick) if c.method in methods)
+    profile = len(PROFILE_HEIGHTS[mode]) * (len(profile_ladders(quick))
+                                            + len(profile_tolerance_ladders(quick)))
+    return (hstop + profile + len(stability_points(params, quick))
+            * sum(m in methods for m in VERDICT_METHODS))
+
+
+def write_bench(result: BenchResult, out, params: STZParameters, *, compute_time_s: float,
+                started: float) -> None:
+    """Write work_precision.csv/.png, stability.csv/.png and bench.json into ``out`` (an
+    open OutputSet); ``compute_time_s`` is :func:`run_bench`'s wall time as the command
+    measured it, ``started`` the ``time.perf_counter()`` of the command's start."""
+    import pandas as pd
+
+    from stzgran.io.output import sidecar
+    from stzgran.io.schemas import STABILITY_COLUMNS, WORK_PRECISION_COLUMNS
+    from stzgran.plotting.bench import (plot_stability, plot_work_precision, stability_text,
+                                        work_precision_text)
+    from stzgran.plotting.figures import add_figures
+
+    def table(rows, columns):  # the schema's columns that the rows have, in its order
+        return pd.DataFrame(rows, columns=[c for c in columns if not rows or c in rows[0]])
+
+    text_wp = work_precision_text(result.summary, params)
+    text_st = stability_text(result.summary, result.methods)
+    charted = [r for r in result.work_precision if r["status"] in USABLE_STATUSES]
+    fig_wp = plot_work_precision(charted, work_precision_angles(params), text=text_wp)
+    fig_st = plot_stability(result.stability, result.methods, text=text_st)
+    results = dict(machine=result.machine, compute_time_s=compute_time_s,
+                   profile_references={f"H={h:g}": r for h, r in result.profile_references.items()},
+                   summary=result.summary, n_work_precision_rows=len(result.work_precision),
+                   n_stability_rows=len(result.stability))
+    wall = time.perf_counter() - started
+    out.write_csv("work_precision.csv", table(result.work_precision, WORK_PRECISION_COLUMNS),
+                  float_format=CSV_FLOAT_FORMAT)
+    out.save_figure("work_precision.png", fig_wp)
+    out.write_csv("stability.csv", table(result.stability, STABILITY_COLUMNS),
+                  float_format=CSV_FLOAT_FORMAT)
+    out.save_figure("stability.png", fig_st)
+    out.write_json("bench.json", add_figures(sidecar(
+        "bench", params, method=",".join(result.methods), settings=result.settings,
+        status=result.status, wall_time_s=wall, results=results), text_wp, text_st))
+
+
+def summary_lines(result: BenchResult) -> list[str]:
+    """What the command prints after writing: the speed-ups over the peer per height, the
+    verdict counts per method, and the run's time."""
+    lines = []
+    for e in result.summary["equal_accuracy"]:
+        parts = [f"{v} ×{x['ratio']:.3g}" for v, x in e["methods"].items()
+                 if math.isfinite(x["ratio"])]
+        lines.append(f"profile H = {e['H']:g}: peer solve_bvp error {e['peer_error']:.2e} "
+                     f"in {e['peer_time_s']:.3g} s; faster at equal accuracy: "
+                     + (", ".join(parts) or "none"))
+    for m, c in result.summary["stability"].items():
+        lines.append(f"{m:12s} verdicts: {c['correct']}/{c['total']} correct, {c['wrong']} "
+                     f"wrong, {c['undecided']} undecided, {c['not-converged']} not converged, "
+                     f"{c['blow-up']} blow-up, {c['refused']} refused")
+    lines.append(f"computed in {result.seconds:.3g} s")
+    return lines
