@@ -6,12 +6,6 @@ import signal
 import threading
 from contextlib import contextmanager
 
-#: Wall-time budget of one verdict (seconds). The dynamic method has no step cap, and at
-#: μ = 200 near Φ its integration to t_end = 1e4 ran for minutes (steps growing with the
-#: horizon: 1344, 2641, 5960 steps to t_end = 10, 100, 1000); a verdict over budget is
-#: recorded as not converged (status "time-budget") instead of stalling the study.
-VERDICT_BUDGET_S = {"full": 30.0, "quick": 10.0}
-
 
 class OverBudget(Exception):
     """Raised by SIGALRM inside a block that exceeded its wall-time budget."""
