@@ -26,7 +26,8 @@ OUTCOME_COLOURS = {"correct": "#b9dfb0", "wrong": "#d7191c", "undecided": "#fdae
                    "not-converged": "#2c7bb6", "blow-up": "#000000", "refused": "#9e9ac8"}
 OUTCOME_MARKERS = {"correct": "o", "wrong": "X", "undecided": "s", "not-converged": "D",
                    "blow-up": "*", "refused": "P"}
-#: Names of an extreme set's three angles above its own Φ, in increasing order.
+#: Names of an extreme set's three angles above its own Φ, in increasing order (each set
+#: has its own Φ, so the angles differ from set to set; their roles do not).
 ANGLE_ROLES = ("near Φ", "mid", "steep")
 
 
@@ -65,10 +66,10 @@ def stability_text(summary, methods, file="stability.png") -> FigureText:
             parts.append(f"{m} {c['correct']}/{c['total']} correct"
                          + (f" ({', '.join(bad)})" if bad else ""))
     title = "Stability map against the exact verdict sign(A κ1(H) − 1): " + "; ".join(parts)
-    caption = ("Top: each method's flow/jam verdict on the grid θ × H/H_stop (categorical "
-               "axes; the line marks H = H_stop; θ < Φ in its own column), colour and "
-               "marker by outcome. Bottom: the extreme parameter sets, one row per set, "
-               "one cell per (θ, H/H_stop) point as labelled.")
+    caption = ("Each method's flow/jam verdict at θ × H/H_stop, colour and marker by outcome "
+               "(categorical axes; the solid line marks H = H_stop; θ < Φ in its own column "
+               "and row); left of the dotted line the main grid, right of it the extreme "
+               "parameter sets, each at angles named by their place above its own Φ.")
     return FigureText(file, title, caption)
 
 
@@ -137,29 +138,33 @@ def plot_work_precision(rows, angles, *, text: FigureText):
     return fig
 
 
-def _scatter(ax, rows, x, y, big: float):
-    """Each row at (x(row), y(row)), coloured and shaped by its outcome, labelled with
-    the count of each outcome."""
-    for o in OUTCOME_COLOURS:
-        pts = [r for r in rows if r["outcome"] == o]
-        if pts:
-            ax.scatter([x(r) for r in pts], [y(r) for r in pts], c=OUTCOME_COLOURS[o],
-                       marker=OUTCOME_MARKERS[o], s=big / 2.5 if o == "correct" else big,
-                       edgecolors="k", linewidths=0.4, label=f"{o} ({len(pts)})", zorder=3)
+def _column_labels(rows, keys) -> list[str]:
+    """Tick labels of the map's columns: θ on the main grid (Φ+δ near Φ), and for an
+    extreme set its name and the angle's role above its own Φ; θ<Φ for a below-Φ probe."""
+    labels = []
+    for s, t in keys:
+        r = next(r for r in rows if r["set"] == s and r["theta_deg"] == t)
+        phi = r["coulomb_angle_deg"]
+        above = sorted({q["theta_deg"] for q in rows if q["set"] == s and q["H_over_hstop"]})
+        role = (ANGLE_ROLES[above.index(t)] if len(above) == len(ANGLE_ROLES)
+                else f"θ{above.index(t) + 1}") if t in above else "θ<Φ"
+        labels.append(("θ<Φ" if t < phi else f"Φ+{t - phi:.2g}" if t - phi < 1 else f"{t:.3g}")
+                      if s == "main" else f"{s}: {role}")
+    return labels
 
 
 def plot_stability(rows, methods, *, text: FigureText):
-    """Where each method fails: one column per method with rows; top, the main grid θ ×
-    H/H_stop on categorical axes (the grid is dense near Φ and H_stop, where failures
-    cluster; θ < Φ probes in their own column and row); bottom, the extreme parameter
-    sets, one line per set, one cell per (θ, H) point.
+    """Where each method fails: one panel per method, a marker per point coloured and
+    shaped by its outcome, on categorical axes (the grid is dense near Φ and near H_stop,
+    where failures cluster): columns the main grid's angles (θ < Φ probes in their own
+    column) then each extreme parameter set's angles, rows H/H_stop (0: θ < Φ).
 
     Parameters
     ----------
     rows : list of dict
         Rows of ``stability.csv``.
     methods : sequence of str
-        The verdict methods, in panel order.
+        The verdict methods, in panel order (those without rows are left out).
 
     Returns
     -------
@@ -167,57 +172,32 @@ def plot_stability(rows, methods, *, text: FigureText):
     """
     plt = agg_pyplot()
     methods = [m for m in methods if any(r["method"] == m for r in rows)]
-    fig, axes = plt.subplots(2, max(1, len(methods)), figsize=(14.0, 9.0), squeeze=False,
-                             gridspec_kw=dict(height_ratios=(1.6, 0.8)))
-    sets = list(dict.fromkeys(r["set"] for r in rows if r["set"] != "main"))
-    main = [r for r in rows if r["set"] == "main"]
-    thetas = sorted({r["theta_deg"] for r in main})
-    ratios = sorted({r["H_over_hstop"] for r in main})
-    phi = main[0]["coulomb_angle_deg"] if main else math.nan
-    for j, m in enumerate(methods):
-        ax = axes[0, j]
-        _scatter(ax, [r for r in main if r["method"] == m],
-                 lambda r: thetas.index(r["theta_deg"]),
-                 lambda r: ratios.index(r["H_over_hstop"]), 60)
-        ax.set_xticks(range(len(thetas)))
-        ax.set_xticklabels(["θ<Φ" if t < phi else (f"Φ+{t - phi:.2g}" if t - phi < 1
-                                                   else f"{t:.3g}") for t in thetas],
-                           rotation=90, fontsize=6.5)
+    fig, axes = plt.subplots(1, max(1, len(methods)), figsize=(14.0, 7.5), squeeze=False)
+    keys = sorted({(r["set"], r["theta_deg"]) for r in rows},
+                  key=lambda k: (k[0] != "main", list(dict.fromkeys(
+                      r["set"] for r in rows)).index(k[0]), k[1]))
+    ratios = sorted({r["H_over_hstop"] for r in rows})
+    for ax, m in zip(axes[0], methods):
+        mine = [r for r in rows if r["method"] == m]
+        for o in OUTCOME_COLOURS:
+            pts = [r for r in mine if r["outcome"] == o]
+            if pts:
+                ax.scatter([keys.index((r["set"], r["theta_deg"])) for r in pts],
+                           [ratios.index(r["H_over_hstop"]) for r in pts],
+                           c=OUTCOME_COLOURS[o], marker=OUTCOME_MARKERS[o],
+                           s=22 if o == "correct" else 60, edgecolors="k", linewidths=0.4,
+                           label=f"{o} ({len(pts)})", zorder=3)
+        ax.set_xticks(range(len(keys)))
+        ax.set_xticklabels(_column_labels(rows, keys), rotation=90, fontsize=6)
         ax.set_yticks(range(len(ratios)))
-        ax.set_yticklabels([("θ<Φ" if q == 0 else f"{q:g}") if j == 0 else ""
-                            for q in ratios], fontsize=7)
-        if ratios and min(ratios) < 1.0:
-            ax.axhline(sum(q < 1 for q in ratios) - 0.5, color="0.3", lw=0.8)
+        ax.set_yticklabels(["θ<Φ" if q == 0 else f"{q:g}" for q in ratios], fontsize=7)
+        ax.axhline(sum(q < 1 for q in ratios) - 0.5, color="0.3", lw=0.8)
+        ax.axvline(sum(k[0] == "main" for k in keys) - 0.5, color="0.3", lw=0.8, ls=":")
         ax.set_title(m, fontsize=10)
-        ax.set_xlabel("θ (degrees)", fontsize=8)
-        ax.legend(fontsize=6.5, loc="upper center", bbox_to_anchor=(0.5, -0.22), ncol=2,
+        ax.set_xlabel("θ (degrees): main grid | extreme parameter sets", fontsize=8)
+        ax.legend(fontsize=6.5, loc="upper center", bbox_to_anchor=(0.5, -0.3), ncol=2,
                   frameon=False)
-        ax2, points = axes[1, j], []
-        for i, s in enumerate(sets):
-            pts = [r for r in rows if r["method"] == m and r["set"] == s]
-            points = pts if len(pts) > len(points) else points
-            _scatter(ax2, pts, pts.index, lambda r, i=i: i, 50)
-        ax2.set_yticks(range(len(sets)))
-        ax2.set_yticklabels(sets if j == 0 else [""] * len(sets), fontsize=7)
-        ax2.set_ylim(-0.7, len(sets) - 0.3)
-        ax2.set_xticks(range(len(points)))
-        ax2.set_xticklabels(_point_labels(points), rotation=90, fontsize=6)
-        ax2.set_xlabel("point: angle (relative to each set's Φ) / H/H_stop", fontsize=7)
-        ax2.grid(True, alpha=0.25)
     axes[0, 0].set_ylabel("H / H_stop (line: H_stop)")
-    proxies = [plt.Line2D([], [], ls="none", marker=OUTCOME_MARKERS[o], mfc=OUTCOME_COLOURS[o],
-                          mec="k", mew=0.4, ms=7, label=o) for o in OUTCOME_COLOURS]
-    fig.legend(handles=proxies, loc="lower center", ncol=len(proxies), fontsize=8,
-               frameon=False, bbox_to_anchor=(0.5, -0.01))
     draw_text(fig, text)
-    fig.tight_layout(rect=(0, 0.03, 1, 1))
+    fig.tight_layout()
     return fig
-
-
-def _point_labels(points) -> list[str]:
-    """Tick labels of an extreme set's points: the angle's role and H/H_stop, or θ<Φ."""
-    above = sorted({r["theta_deg"] for r in points if r["H_over_hstop"] != 0})
-    names = ANGLE_ROLES if len(above) == len(ANGLE_ROLES) else [
-        f"θ{k + 1}" for k in range(len(above))]
-    return ["θ<Φ" if r["H_over_hstop"] == 0 else
-            f"{names[above.index(r['theta_deg'])]} / {r['H_over_hstop']:g}" for r in points]

@@ -227,62 +227,60 @@ def gain(theta_deg: float, params: STZParameters) -> float:
     return float(linear_gain(math.tan(math.radians(theta_deg)), params))
 
 
-def timed(fn: Callable[[], object], mode: str) -> tuple[object, dict]:
-    """The last value of ``fn()`` called repeatedly (:data:`MIN_TIMING_S`), and ``time_s``
-    (wall, s) and ``cpu_s`` (this process's CPU time, s) of the fastest call, and
-    ``repeats``; ``mode`` is ``"full"`` or ``"quick"``."""
+def _measure(rows: list, callback, mode: str, solve: Callable[[], dict], reference: float,
+             **fields) -> None:
+    """Append a row of work_precision.csv: ``solve()`` (its value and the fields it
+    returns) called repeatedly until MIN_TIMING_S is spent (at most MAX_REPEATS times),
+    the fastest call's wall time ``time_s`` and CPU time ``cpu_s`` (this process, s), the
+    error against ``reference``, ``fields`` over the defaults, and ``ok`` from status."""
     runs, spent = [], 0.0
     while spent < MIN_TIMING_S[mode] and len(runs) < MAX_REPEATS[mode]:
         c0, t0 = time.process_time(), time.perf_counter()
-        value = fn()
+        out = solve()
         runs.append((time.perf_counter() - t0, time.process_time() - c0))
         spent += runs[-1][0]
-    wall, cpu = min(runs)
-    return value, dict(time_s=wall, cpu_s=cpu, repeats=len(runs))
+    row = dict(baseline=False, H=math.nan, N=0, rtol=math.nan, options="",
+               rel_error_estimate=math.nan, evaluations=1, iterations=0, message="")
+    row.update(fields, **out, reference=reference, time_s=min(runs)[0], cpu_s=min(runs)[1],
+               repeats=len(runs), rel_error=abs(out["value"] / reference - 1.0)
+               if math.isfinite(out["value"]) else math.nan)
+    rows.append({**row, "ok": Status(row["status"]).ok})
+    if callback is not None:
+        callback(rows[-1])
 
 
-def _wp_row(**fields) -> dict:
-    """A row of work_precision.csv: ``fields`` over the defaults; ``ok`` from status."""
-    row = {**dict(baseline=False, H=math.nan, N=0, rtol=math.nan, options="",
-                  reference=math.nan, reference_kind="", rel_error=math.nan,
-                  rel_error_estimate=math.nan, evaluations=1, iterations=0, message=""),
-           **fields}
-    row["ok"] = Status(row["status"]).ok
-    return row
-
-
-def hstop_work_precision(params: STZParameters, quick: bool, callback=None,
-                         methods=METHODS) -> list[dict]:
-    """Rows (study ``hstop``) of every case of :func:`hstop_cases` by ``hstop_at`` at every
-    angle of :func:`work_precision_angles` (the dynamic cases at the mid angle only in
-    quick mode): value = H_stop, its error against :func:`hstop_reference`, its estimate
-    and the time of one evaluation."""
+def _hstop(case: Case, theta: float, params: STZParameters) -> dict:
+    """The fields of one ``hstop_at`` evaluation by one case."""
     from stzgran.thresholds.sweep import hstop_at
 
-    mode = "quick" if quick else "full"
-    angles = work_precision_angles(params)
-    refs = {t: hstop_reference(t, params) for t in angles}
-    rows = []
-    for case in (c for c in hstop_cases(quick) if c.method in methods):
-        rtol = {} if case.rtol is None else {"rtol": case.rtol}
-        for theta in angles[1:2] if quick and case.method == "dynamic" else angles:
-            r, timing = timed(lambda: hstop_at(theta, params, case.method, N=case.N,
-                                               t_end=case.t_end, **rtol), mode)
-            ref, kind = refs[theta]
-            rows.append(_wp_row(
-                study="hstop", method=case.method, variant=case.variant,
-                label=f"{case.method} ({case.variant})", theta_deg=theta,
-                N=case.N or method(case.method).defaults.get("N", 0),
-                rtol=case.rtol or math.nan, options=f"t_end={case.t_end:g}" if case.t_end
-                else "", value=r.hstop, reference=ref, reference_kind=(
-                    f"{kind}: the same formula, so this error is rounding only"
-                    if case.method == "exact" else kind),
-                rel_error=abs(r.hstop / ref - 1.0) if math.isfinite(r.hstop) else math.nan,
-                rel_error_estimate=r.rel_error_estimate, evaluations=r.evaluations,
-                iterations=r.iterations, status=r.status, message=r.message, **timing))
-            if callback is not None:
-                callback(rows[-1])
-    return rows
+    r = hstop_at(theta, params, case.method, N=case.N, t_end=case.t_end,
+                 **({} if case.rtol is None else {"rtol": case.rtol}))
+    return dict(value=r.hstop, rel_error_estimate=r.rel_error_estimate, status=r.status,
+                evaluations=r.evaluations, iterations=r.iterations, message=r.message)
+
+
+def _profile(variant: str, N, tol, H: float, params: STZParameters) -> dict:
+    """The fields of one profile solve: ``value`` = u(H), ``N``, its status."""
+    if variant == "solve_bvp":
+        from stzgran.solvers.peer import peer_profile
+
+        out = peer_profile(PROFILE_THETA, H, params, tol)
+        return dict(value=out["u_surface"], N=out["nodes"], message=f"solve_bvp status "
+                    f"{out['status']}: {out['message']}",
+                    status=Status.CONVERGED if out["status"] == 0 else Status.NOT_CONVERGED)
+    if variant == "adaptive":
+        from stzgran.solvers.steady.adaptive import SCALARS, controlled_profile
+
+        out = controlled_profile(PROFILE_THETA, H, params, tol, control=SCALARS)
+        prof = out.profile  # N: the finest level the error control solved
+        return dict(value=float(prof.u[-1]), N=out.solved[-1], status=prof.status,
+                    iterations=prof.iterations, message=prof.message,
+                    rel_error_estimate=out.estimate["u_surface"])
+    from stzgran.solvers.steady import steady_profile
+
+    out = steady_profile(PROFILE_THETA, H, params, N, mesh_kind=variant)
+    return dict(value=float(out.u[-1]), status=out.status, iterations=out.iterations,
+                message=out.message)
 
 
 def profile_reference(theta: float, H: float, params: STZParameters) -> dict:
@@ -298,72 +296,49 @@ def profile_reference(theta: float, H: float, params: STZParameters) -> dict:
                 kind="stzgran.solvers.reference (spectral-element Nyström, 12 digits)")
 
 
-def _profile_solve(variant: str, N, tol, H: float, params: STZParameters) -> dict:
-    """One profile solve: ``value`` = u(H), ``N``, ``status``, ``iterations``,
-    ``message``, ``rel_error_estimate``."""
-    if variant == "solve_bvp":
-        from stzgran.solvers.peer import peer_profile
+def work_precision(params: STZParameters, quick: bool, callback=None, methods=METHODS):
+    """Rows of work_precision.csv and {H: :func:`profile_reference`}.
 
-        out = peer_profile(PROFILE_THETA, H, params, tol)
-        return dict(value=out["u_surface"], N=out["nodes"], iterations=0,
-                    status=Status.CONVERGED if out["status"] == 0 else Status.NOT_CONVERGED,
-                    message=f"solve_bvp status {out['status']}: {out['message']}")
-    if variant == "adaptive":
-        from stzgran.solvers.steady.adaptive import SCALARS, controlled_profile
-
-        out = controlled_profile(PROFILE_THETA, H, params, tol, control=SCALARS)
-        prof = out.profile  # N: the finest level the error control solved
-        return dict(value=float(prof.u[-1]), N=out.solved[-1], status=prof.status,
-                    iterations=prof.iterations, message=prof.message,
-                    rel_error_estimate=out.estimate["u_surface"])
-    from stzgran.solvers.steady import steady_profile
-
-    out = steady_profile(PROFILE_THETA, H, params, N, mesh_kind=variant)
-    return dict(value=float(out.u[-1]), N=N, status=out.status, iterations=out.iterations,
-                message=out.message)
-
-
-def profile_work_precision(params: STZParameters, quick: bool, callback=None):
-    """Rows (study ``profile``) of u(H) at θ = PROFILE_THETA: the fixed-N ladders of
-    :func:`profile_ladders` (``method`` newton), the error-controlled solver (``adaptive``,
-    N its finest level) and the peer (``solve_bvp``, method ``peer``, N its final node
-    count, ``baseline`` True), and {H: :func:`profile_reference`}."""
+    Study ``hstop``: every case of :func:`hstop_cases` at every angle of
+    :func:`work_precision_angles` (the dynamic cases at the mid angle only in quick mode),
+    value = H_stop against :func:`hstop_reference`. Study ``profile``: u(H) at θ =
+    PROFILE_THETA against :func:`profile_reference`, by the fixed-N ladders (method
+    newton), the error-controlled solver (``adaptive``, N its finest level) and the peer
+    (``solve_bvp``, method peer, N its final node count, ``baseline`` True).
+    """
     mode = "quick" if quick else "full"
-    rows, refs = [], {}
+    rows, refs, angles = [], {}, work_precision_angles(params)
+    for theta in angles:
+        ref, kind = hstop_reference(theta, params)
+        for case in (c for c in hstop_cases(quick) if c.method in methods):
+            if not (quick and case.method == "dynamic" and theta != angles[1]):
+                _measure(rows, callback, mode, lambda: _hstop(case, theta, params), ref,
+                         study="hstop", method=case.method, variant=case.variant,
+                         label=f"{case.method} ({case.variant})", theta_deg=theta,
+                         N=case.N or method(case.method).defaults.get("N", 0),
+                         rtol=case.rtol or math.nan, reference_kind=(
+                             f"{kind}: the same formula, so this error is rounding only"
+                             if case.method == "exact" else kind),
+                         options=f"t_end={case.t_end:g}" if case.t_end else "")
     for H in PROFILE_HEIGHTS[mode]:
         ref = refs[H] = profile_reference(PROFILE_THETA, H, params)
         for variant, N, tol in ([(v, N, math.nan) for v, N in profile_ladders(quick)]
-                                + [(v, None, t) for v, t in profile_tolerance_ladders(quick)]):
-            out, timing = timed(lambda: _profile_solve(variant, N, tol, H, params), mode)
+                                + [(v, 0, t) for v, t in profile_tolerance_ladders(quick)]):
             name = "peer" if variant == "solve_bvp" else "newton"
-            rows.append(_wp_row(
-                study="profile", method=name, variant=variant, label=f"profile {name} "
-                f"({variant})", baseline=variant == "solve_bvp", theta_deg=PROFILE_THETA,
-                H=H, rtol=tol, reference=ref["u"], reference_kind=ref["kind"],
-                rel_error=abs(out["value"] / ref["u"] - 1.0), **out, **timing))
-            if callback is not None:
-                callback(rows[-1])
+            _measure(rows, callback, mode, lambda: _profile(variant, N, tol, H, params),
+                     ref["u"], study="profile", method=name, variant=variant,
+                     label=f"profile {name} ({variant})", baseline=variant == "solve_bvp",
+                     theta_deg=PROFILE_THETA, H=H, N=N, rtol=tol, reference_kind=ref["kind"])
     return rows, refs
 
 
 @dataclass(frozen=True)
 class MethodVerdict(Outcome):
-    """One method's verdict at one (θ, H).
-
-    Attributes
-    ----------
-    verdict : Verdict or None
-        What the method says the layer does; None when it gave none (see ``failure``).
-    status : Status
-        How the method's computation ended.
-    iterations : int
-        Newton iterations, or integration steps.
-    value : float
-        The predicate (A κ_h − 1, b, or u(H) at t_end); NaN if none.
-    message : str
-    failure : VerdictOutcome or None
-        Why there is no verdict: NOT_CONVERGED, BLOW_UP or REFUSED (None if there is one).
-    """
+    """One method's verdict at one (θ, H): ``verdict`` (None when it gave none, see
+    ``failure``), ``status`` (how its computation ended), ``iterations`` (Newton
+    iterations or integration steps), ``value`` (the predicate A κ_h − 1, b or u(H) at
+    t_end; NaN if none), ``message``, and ``failure`` (why there is no verdict:
+    NOT_CONVERGED, BLOW_UP or REFUSED; None if there is one)."""
 
     verdict: Verdict | None
     status: Status
@@ -382,7 +357,7 @@ class MethodVerdict(Outcome):
 
 
 def _signed(value: float, status, iterations: int, message: str) -> MethodVerdict:
-    """The verdict of a signed predicate: flowing if positive, a blow-up if not finite."""
+    """The verdict of a signed predicate: flowing if positive, failed if not finite."""
     if not math.isfinite(value):
         return MethodVerdict(None, status, iterations, value, message,
                              failure=failure_outcome(status))
@@ -463,62 +438,55 @@ class StabilityPoint:
     ratio: float
 
 
-def extreme_sets(quick: bool) -> dict:
-    """The extreme parameter sets of the run: the first one only in quick mode."""
-    return dict(list(EXTREME_SETS.items())[:1]) if quick else EXTREME_SETS
-
-
 def stability_points(params: STZParameters, quick: bool) -> list[StabilityPoint]:
-    """The main grid for ``params`` and the extreme sets' points (in quick mode fewer
-    angles and ratios, and no below-Φ probe of the extreme set)."""
+    """The main grid for ``params`` and the points of the extreme sets (in quick mode
+    fewer angles and ratios, one extreme set and its mid angle only)."""
     from stzgran.model.stz import coulomb_angle, hstop_exact
-
-    def grid(name, p, thetas, ratios):
-        return [StabilityPoint(name, p, t, r * float(hstop_exact(t, p)), r)
-                for t in thetas for r in ratios]
 
     mode = "quick" if quick else "full"
     phi = coulomb_angle(params)
-    thetas = ((phi + NEAR_PHI_DEG, MID_DEG, STEEP_DEG) if quick else
-              [phi + d for d in NEAR_PHI_OFFSETS]
-              + [t for t in STABILITY_ANGLES if t > phi + NEAR_PHI_OFFSETS[-1]])
-    pts = grid("main", params, thetas, STABILITY_RATIOS[mode])
-    if phi > BELOW_PHI_DEG:
-        pts += [StabilityPoint("main", params, phi - BELOW_PHI_DEG, k * params.ell, 0.0)
-                for k in BELOW_PHI_HEIGHTS[:1 if quick else None]]
-    for name, change in extreme_sets(quick).items():
+    main = ((phi + NEAR_PHI_DEG, MID_DEG, STEEP_DEG) if quick else
+            [phi + d for d in NEAR_PHI_OFFSETS]
+            + [t for t in STABILITY_ANGLES if t > phi + NEAR_PHI_OFFSETS[-1]])
+    sets = [("main", params, main, STABILITY_RATIOS[mode], BELOW_PHI_HEIGHTS[:1 if quick else None])]
+    for name, change in list(EXTREME_SETS.items())[:1 if quick else None]:
         p = params.with_(**change)
         phi = coulomb_angle(p)
         steep = STEEP_DEG if phi < EXTREME_STEEP_PHI else 0.5 * (phi + EXTREME_STEEP_CAP)
         thetas = (phi + NEAR_PHI_DEG, 0.5 * (phi + steep), steep)
-        pts += grid(name, p, thetas[1:2] if quick else thetas, EXTREME_RATIOS[mode])
-        if phi > BELOW_PHI_DEG and not quick:
-            pts.append(StabilityPoint(name, p, phi - BELOW_PHI_DEG,
-                                      EXTREME_BELOW_PHI_HEIGHT * p.ell, 0.0))
+        sets.append((name, p, thetas[1:2] if quick else thetas, EXTREME_RATIOS[mode],
+                     () if quick else (EXTREME_BELOW_PHI_HEIGHT,)))
+    pts = []
+    for name, p, thetas, ratios, below in sets:
+        pts += [StabilityPoint(name, p, t, r * float(hstop_exact(t, p)), r)
+                for t in thetas for r in ratios]
+        phi = coulomb_angle(p)
+        if phi > BELOW_PHI_DEG:
+            pts += [StabilityPoint(name, p, phi - BELOW_PHI_DEG, k * p.ell, 0.0) for k in below]
     return pts
 
 
 def stability_map(params: STZParameters, quick: bool, callback=None,
                   methods=VERDICT_METHODS) -> list[dict]:
-    """Rows of stability.csv, one per (point, method), in its schema's columns; the
-    verdict columns hold Verdict words ("" for none)."""
+    """Rows of stability.csv, one per (point, method); the verdict columns hold Verdict
+    words ("" for none)."""
     from stzgran.model.stz import coulomb_angle, gain_defect, hstop_exact
 
     rows = []
-    budget = VERDICT_BUDGET_S["quick" if quick else "full"]
     for pt in stability_points(params, quick):
-        exact_value = gain_defect(pt.theta_deg, pt.H, pt.params)  # A κ1(H) − 1
+        exact_value = float(gain_defect(pt.theta_deg, pt.H, pt.params))  # A κ1(H) − 1
         exact = Verdict.FLOWING if exact_value > 0 else Verdict.JAMMED
         for name in (m for m in VERDICT_METHODS if m in methods):
             c0, t0 = time.process_time(), time.perf_counter()
-            v = method_verdict(name, pt.theta_deg, pt.H, pt.params, budget)
+            v = method_verdict(name, pt.theta_deg, pt.H, pt.params,
+                               VERDICT_BUDGET_S["quick" if quick else "full"])
             rows.append(dict(
                 set=pt.set_name, gamma=pt.params.gamma, mu=pt.params.mu, ell=pt.params.ell,
                 coulomb_angle_deg=coulomb_angle(pt.params), theta_deg=pt.theta_deg, H=pt.H,
                 hstop_exact=float(hstop_exact(pt.theta_deg, pt.params)),
                 H_over_hstop=pt.ratio, method=name, verdict=v.verdict or "",
                 exact_verdict=exact, outcome=v.judged(exact), status=v.status,
-                iterations=v.iterations, value=v.value, exact_value=float(exact_value),
+                iterations=v.iterations, value=v.value, exact_value=exact_value,
                 time_s=time.perf_counter() - t0, cpu_s=time.process_time() - c0,
                 message=v.message))
             if callback is not None:
@@ -555,53 +523,34 @@ def peer_ratios(rows) -> list[dict]:
     other profile ladder at least as accurate, and the ratio peer time / that time."""
     out = []
     prows = [r for r in rows if r["study"] == "profile" and r["status"] in USABLE_STATUSES]
-    for H in sorted({r["H"] for r in prows}):
-        peers = [r for r in prows if r["H"] == H and r["baseline"] and r["ok"]]
-        if not peers:
-            continue
-        peer = min(peers, key=lambda r: r["rel_error"])
+    for H in sorted({r["H"] for r in prows if r["baseline"] and r["ok"]}):
+        peer = min((r for r in prows if r["H"] == H and r["baseline"] and r["ok"]),
+                   key=lambda r: r["rel_error"])
         entry = dict(H=H, peer_error=peer["rel_error"], peer_time_s=peer["time_s"],
                      peer_tol=peer["rtol"], methods={})
         for variant in dict.fromkeys(r["variant"] for r in prows if not r["baseline"]):
-            cand = [r for r in prows if r["H"] == H and r["variant"] == variant
-                    and r["rel_error"] <= peer["rel_error"]]
-            best = min(cand, key=lambda r: r["time_s"], default=None)
+            best = min((r for r in prows if r["H"] == H and r["variant"] == variant
+                        and r["rel_error"] <= peer["rel_error"]),
+                       key=lambda r: r["time_s"], default=None)
             entry["methods"][variant] = dict(
-                time_s=best["time_s"] if best else math.nan,
-                ratio=peer["time_s"] / best["time_s"] if best else math.nan,
-                error=best["rel_error"] if best else math.nan,
-                config=f"N={best['N']} rtol={best['rtol']:g}" if best
-                else "none reaches the peer's error")
+                time_s=best["time_s"], ratio=peer["time_s"] / best["time_s"],
+                error=best["rel_error"], config=f"N={best['N']} rtol={best['rtol']:g}"
+            ) if best else dict(time_s=math.nan, ratio=math.nan, error=math.nan,
+                                config="none reaches the peer's error")
         out.append(entry)
     return out
 
 
-def stability_counts(srows) -> dict:
-    """Per method: the count of each outcome, the total, median and largest time (s) and
-    every point whose verdict is not correct."""
-    counts = {}
-    for m in dict.fromkeys(r["method"] for r in srows):
-        mine = [r for r in srows if r["method"] == m]
-        counts[m] = {o.value: sum(r["outcome"] == o for r in mine) for o in VerdictOutcome}
-        counts[m].update(
-            total=len(mine), median_time_s=float(statistics.median(r["time_s"] for r in mine)),
-            max_time_s=float(max(r["time_s"] for r in mine)),
-            failures=[dict(set=r["set"], theta_deg=round(r["theta_deg"], 4),
-                           H_over_hstop=r["H_over_hstop"], outcome=r["outcome"],
-                           status=r["status"], message=r["message"][:160])
-                      for r in mine if r["outcome"] != VerdictOutcome.CORRECT])
-    return counts
-
-
 def summarise(wp_rows, srows) -> dict:
     """Orders and cost exponents per ladder and angle (H_stop) or height (profile),
-    error-estimate coverage per method, ratios against the peer, verdict counts, and the
-    rows charted although they missed their tolerance."""
+    error-estimate coverage per method, the ratios against the peer, verdict counts
+    (with every point whose verdict is not correct), and the charted rows that missed
+    their tolerance."""
     usable = [r for r in wp_rows if r["status"] in USABLE_STATUSES]
     ladders = [(f"{m} (richardson)", "theta_deg", "hstop", m, "richardson")
                for m in ("linear", "nonlinear")]
     ladders += [(f"profile ({v})", "H", "profile", "newton", v) for v in PROFILE_LADDERS]
-    orders, costs, coverage = {}, {}, {}
+    orders, costs, coverage, counts = {}, {}, {}, {}
     for key, at, study, m, v in ladders:
         for x in sorted({r[at] for r in usable if r["study"] == study}):
             lad = sorted((r for r in usable if r["study"] == study and r["method"] == m
@@ -617,58 +566,44 @@ def summarise(wp_rows, srows) -> dict:
             coverage[m] = dict(rows=len(est), error_above_estimate=sum(
                 r["rel_error"] > r["rel_error_estimate"] for r in est), worst_ratio=max(
                 r["rel_error"] / r["rel_error_estimate"] for r in est))
+    for m in dict.fromkeys(r["method"] for r in srows):
+        mine = [r for r in srows if r["method"] == m]
+        counts[m] = {o.value: sum(r["outcome"] == o for r in mine) for o in VerdictOutcome}
+        counts[m].update(
+            total=len(mine), median_time_s=float(statistics.median(r["time_s"] for r in mine)),
+            max_time_s=float(max(r["time_s"] for r in mine)),
+            failures=[{k: r[k] for k in ("set", "theta_deg", "H_over_hstop", "outcome",
+                                         "status", "message")}
+                      for r in mine if r["outcome"] != VerdictOutcome.CORRECT])
     return dict(orders=orders, cost_exponents=costs, estimate_coverage=coverage,
-                equal_accuracy=peer_ratios(wp_rows), stability=stability_counts(srows),
+                equal_accuracy=peer_ratios(wp_rows), stability=counts,
                 tolerance_not_met=sum(not r["ok"] for r in usable))
 
 
 def machine_description() -> dict:
     """CPU count and affinity, load average, platform, Python, numpy and scipy versions and
-    the BLAS in use (threadpoolctl's view if installed, else numpy's build configuration)."""
+    the BLAS/LAPACK numpy was built with (numpy.show_config)."""
     import numpy
     import scipy
 
-    info = dict(cpu_count=os.cpu_count(), platform=platform.platform(),
+    deps = numpy.show_config(mode="dicts").get("Build Dependencies", {})
+    return dict(cpu_count=os.cpu_count(), cpus_available=len(os.sched_getaffinity(0))
+                if hasattr(os, "sched_getaffinity") else None, platform=platform.platform(),
                 processor=platform.processor() or platform.machine(),
                 python=platform.python_version(), numpy=numpy.__version__,
-                scipy=scipy.__version__, load_average_1_5_15=list(os.getloadavg()))
-    if hasattr(os, "sched_getaffinity"):
-        info["cpus_available"] = len(os.sched_getaffinity(0))
-    try:
-        from threadpoolctl import threadpool_info
-
-        info.update(blas=threadpool_info(), blas_source="threadpoolctl")
-    except ImportError:
-        deps = numpy.show_config(mode="dicts").get("Build Dependencies", {})
-        info.update(blas={k: {kk: v.get(kk) for kk in ("name", "version") if kk in v}
-                          for k, v in deps.items() if k in ("blas", "lapack")},
-                    blas_source="numpy.show_config (build configuration)")
-    return info
+                scipy=scipy.__version__, load_average_1_5_15=list(os.getloadavg()),
+                blas={k: {kk: v.get(kk) for kk in ("name", "version") if kk in v}
+                      for k, v in deps.items() if k in ("blas", "lapack")},
+                blas_source="numpy.show_config (build configuration)")
 
 
 @dataclass(frozen=True)
 class BenchResult(Outcome):
-    """Everything ``stzgran bench`` writes.
-
-    Attributes
-    ----------
-    work_precision : list of dict
-        Rows of work_precision.csv (studies hstop, profile, cost).
-    profile_references : dict
-        {H: :func:`profile_reference` at that height}.
-    stability : list of dict
-        Rows of stability.csv.
-    summary, machine, settings : dict
-        :func:`summarise`, :func:`machine_description` (with the load average at the
-        end) and :func:`settings_description`.
-    methods : tuple of str
-        The methods run.
-    seconds : float
-        Wall time of the run (s).
-    status : Status
-        ``ok`` (every study ran; each row has its own status).
-    message : str
-    """
+    """Everything ``stzgran bench`` writes: the rows of ``work_precision`` and
+    ``stability`` (lists of dict), the ``profile_references`` ({H: reference}), the
+    ``summary`` (:func:`summarise`), the ``machine`` (with the load average at the end),
+    the ``settings``, the ``methods`` run, the run's wall time ``seconds`` (s), and
+    ``status`` ok (every study ran; each row has its own status) with its ``message``."""
 
     work_precision: list
     profile_references: dict
@@ -679,7 +614,7 @@ class BenchResult(Outcome):
     methods: tuple
     seconds: float
     status: Status = Status.OK
-    message: str = ""
+    message: str = "every study ran; each row states its own status"
 
 
 def settings_description(params: STZParameters, quick: bool, methods) -> dict:
@@ -689,15 +624,12 @@ def settings_description(params: STZParameters, quick: bool, methods) -> dict:
         mode=mode, methods=list(methods),
         work_precision_angles_deg=list(work_precision_angles(params)),
         hstop_cases=[vars(c) for c in hstop_cases(quick) if c.method in methods],
-        profile=dict(theta_deg=PROFILE_THETA, heights=list(PROFILE_HEIGHTS[mode]),
-                     ladders=[dict(variant=v, N=n) for v, n in profile_ladders(quick)],
-                     tolerance_ladders=[dict(variant=v, tol=t)
-                                        for v, t in profile_tolerance_ladders(quick)],
+        profile=dict(theta_deg=PROFILE_THETA, heights=PROFILE_HEIGHTS[mode],
+                     ladders=profile_ladders(quick) + profile_tolerance_ladders(quick),
                      reference="stzgran.solvers.reference (12 digits)"),
-        stability=dict(verdict_budget_s=VERDICT_BUDGET_S[mode],
-                       ratios=list(STABILITY_RATIOS[mode]),
-                       extreme_sets=extreme_sets(quick),
-                       extreme_ratios=list(EXTREME_RATIOS[mode]),
+        stability=dict(verdict_budget_s=VERDICT_BUDGET_S[mode], ratios=STABILITY_RATIOS[mode],
+                       extreme_sets=dict(list(EXTREME_SETS.items())[:1 if quick else None]),
+                       extreme_ratios=EXTREME_RATIOS[mode],
                        verdict_defaults={m: dict(method(m).defaults) for m in VERDICT_METHODS}),
         timing=dict(min_seconds=MIN_TIMING_S[mode], max_repeats=MAX_REPEATS[mode],
                     statistic="minimum wall time over repeats (CPU time of that run beside)"))
@@ -712,9 +644,7 @@ def run_bench(params: STZParameters, quick: bool = False, methods=METHODS,
                          f"{', '.join(METHODS)}")
     t0 = time.perf_counter()
     machine = machine_description()
-    rows = hstop_work_precision(params, quick, callback, methods)
-    prows, refs = profile_work_precision(params, quick, callback)
-    rows += prows
+    rows, refs = work_precision(params, quick, callback, methods)
     srows = stability_map(params, quick, callback, methods)
     machine["load_average_end"] = list(os.getloadavg())
     return BenchResult(rows, refs, srows, summarise(rows, srows), machine,
@@ -724,13 +654,12 @@ def run_bench(params: STZParameters, quick: bool = False, methods=METHODS,
 
 def count_tasks(params: STZParameters, quick: bool, methods=METHODS) -> int:
     """Rows :func:`run_bench` will make (the progress bar's length)."""
-    mode = "quick" if quick else "full"
     hstop = sum(1 if quick and c.method == "dynamic" else 3
                 for c in hstop_cases(quick) if c.method in methods)
-    profile = len(PROFILE_HEIGHTS[mode]) * (len(profile_ladders(quick))
-                                            + len(profile_tolerance_ladders(quick)))
-    return (hstop + profile + len(stability_points(params, quick))
-            * sum(m in methods for m in VERDICT_METHODS))
+    profile = len(PROFILE_HEIGHTS["quick" if quick else "full"]) * (
+        len(profile_ladders(quick)) + len(profile_tolerance_ladders(quick)))
+    return hstop + profile + len(stability_points(params, quick)) * sum(
+        m in methods for m in VERDICT_METHODS)
 
 
 def write_bench(result: BenchResult, out, params: STZParameters, *, compute_time_s: float,
@@ -746,28 +675,26 @@ def write_bench(result: BenchResult, out, params: STZParameters, *, compute_time
                                         work_precision_text)
     from stzgran.plotting.figures import add_figures
 
-    def table(rows, columns):  # the schema's columns that the rows have, in its order
-        return pd.DataFrame(rows, columns=[c for c in columns if not rows or c in rows[0]])
-
-    text_wp = work_precision_text(result.summary, params)
-    text_st = stability_text(result.summary, result.methods)
+    texts = (work_precision_text(result.summary, params),
+             stability_text(result.summary, result.methods))
     charted = [r for r in result.work_precision if r["status"] in USABLE_STATUSES]
-    fig_wp = plot_work_precision(charted, work_precision_angles(params), text=text_wp)
-    fig_st = plot_stability(result.stability, result.methods, text=text_st)
+    figures = (plot_work_precision(charted, work_precision_angles(params), text=texts[0]),
+               plot_stability(result.stability, result.methods, text=texts[1]))
     results = dict(machine=result.machine, compute_time_s=compute_time_s,
                    profile_references={f"H={h:g}": r for h, r in result.profile_references.items()},
                    summary=result.summary, n_work_precision_rows=len(result.work_precision),
                    n_stability_rows=len(result.stability))
     wall = time.perf_counter() - started
-    out.write_csv("work_precision.csv", table(result.work_precision, WORK_PRECISION_COLUMNS),
-                  float_format=CSV_FLOAT_FORMAT)
-    out.save_figure("work_precision.png", fig_wp)
-    out.write_csv("stability.csv", table(result.stability, STABILITY_COLUMNS),
-                  float_format=CSV_FLOAT_FORMAT)
-    out.save_figure("stability.png", fig_st)
+    for name, rows, columns, fig in (
+            ("work_precision", result.work_precision, WORK_PRECISION_COLUMNS, figures[0]),
+            ("stability", result.stability, STABILITY_COLUMNS, figures[1])):
+        # The schema's columns that the rows have, in its order.
+        table = pd.DataFrame(rows, columns=[c for c in columns if not rows or c in rows[0]])
+        out.write_csv(f"{name}.csv", table, float_format=CSV_FLOAT_FORMAT)
+        out.save_figure(f"{name}.png", fig)
     out.write_json("bench.json", add_figures(sidecar(
         "bench", params, method=",".join(result.methods), settings=result.settings,
-        status=result.status, wall_time_s=wall, results=results), text_wp, text_st))
+        status=result.status, wall_time_s=wall, results=results), *texts))
 
 
 def summary_lines(result: BenchResult) -> list[str]:
@@ -784,5 +711,4 @@ def summary_lines(result: BenchResult) -> list[str]:
         lines.append(f"{m:12s} verdicts: {c['correct']}/{c['total']} correct, {c['wrong']} "
                      f"wrong, {c['undecided']} undecided, {c['not-converged']} not converged, "
                      f"{c['blow-up']} blow-up, {c['refused']} refused")
-    lines.append(f"computed in {result.seconds:.3g} s")
-    return lines
+    return lines + [f"computed in {result.seconds:.3g} s"]
