@@ -10,19 +10,6 @@ from stzgran.studies.bench import METHODS as ALL_METHODS  # loads no numpy
 DEFAULT_MAX_SECONDS = 3600.0
 
 
-def _parse_methods(text):
-    from stzgran.errors import InputError
-
-    if text is None:
-        return ALL_METHODS
-    names = [t.strip() for t in text.split(",") if t.strip()]
-    bad = [n for n in names if n not in ALL_METHODS]
-    if not names or bad:
-        raise InputError(f"--methods {text!r}: unknown method(s) {', '.join(bad) or '(none)'}; "
-                         f"give a comma-separated subset of {','.join(ALL_METHODS)}")
-    return tuple(n for n in ALL_METHODS if n in names)
-
-
 @click.command()
 @click.option("--quick", is_flag=True,
               help="Reduced ladders and grids (seconds): the structure of the full run.")
@@ -50,12 +37,11 @@ def bench(quick, methods_text, quiet, params, out_dir):
     import time
 
     started = time.perf_counter()
-    methods = _parse_methods(methods_text)
-
     from stzgran.io.output import OutputSet
-    from stzgran.studies.bench import (check_bench_parameters, count_tasks, run_bench,
-                                       summary_lines, write_bench)
+    from stzgran.studies.bench import (check_bench_parameters, check_methods, count_tasks,
+                                       run_bench, summary_lines, write_bench)
 
+    methods = ALL_METHODS if methods_text is None else check_methods(methods_text)
     check_bench_parameters(params)
     total = count_tasks(params, quick, methods)
     done = []

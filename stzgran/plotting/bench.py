@@ -14,8 +14,7 @@ METHOD_COLOURS = {"exact": "C0", "exact-bisection": "C9", "linear": "C1", "nonli
                   "dynamic": "C4", "newton": "C6", "peer": "C5"}
 #: Line style and marker of each ladder, so that two ladders of one method differ in both.
 VARIANT_STYLES = {"closed-form": ("-", "D"), "rtol": (":", "^"), "richardson": ("-", "o"),
-                  "horizon": ("-", "h"), "mesh": ("--", "<"), "uniform": ("--", "s"),
-                  "graded": (":", "^"), "composite": ("-", "o"), "adaptive": ("-", "*"),
+                  "horizon": ("-", "h"), "mesh": ("--", "<"), "adaptive": ("-", "*"),
                   "solve_bvp": ("-.", "d")}
 #: Most labelled ticks on a log axis (quick runs span few decades).
 MAX_LOG_TICKS = 6
@@ -33,15 +32,11 @@ ANGLE_ROLES = ("near Φ", "mid", "steep")
 
 def work_precision_text(summary, params, file="work_precision.png") -> FigureText:
     """Title and caption of the work-precision chart, from the bench's summary."""
-    parts = []
-    for e in summary.get("equal_accuracy", []):
-        ratios = {v: x["ratio"] for v, x in e["methods"].items()}
-        faster = [f"{v} ×{r:.3g}" for v, r in ratios.items() if math.isfinite(r)]
-        never = [v for v, r in ratios.items() if not math.isfinite(r)]
-        parts.append(f"At H = {e['H']:g} the peer (solve_bvp, tol {e['peer_tol']:g}) "
-                     f"reaches {e['peer_error']:.2g} in {e['peer_time_s']:.3g} s; speed-up "
-                     "(peer time / solver time) at that error: " + (", ".join(faster) or "none")
-                     + (f" ({', '.join(never)}: never that accurate)" if never else ""))
+    parts = [f"At H = {e['H']:g} the peer (solve_bvp, tol {e['peer_tol']:g}) reaches "
+             f"{e['peer_error']:.2g} in {e['peer_time_s']:.3g} s; the error-controlled solver "
+             + (f"{e['error']:.2g} in {e['time_s']:.3g} s, ×{e['ratio']:.3g} faster"
+                if math.isfinite(e["ratio"]) else "never that accurate")
+             for e in summary.get("equal_accuracy", [])]
     missed = summary.get("tolerance_not_met", 0)
     if missed:
         parts.append(f"{missed} plotted point(s) missed their tolerance (status "

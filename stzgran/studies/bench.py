@@ -42,11 +42,10 @@ EXTREME_STEEP_CAP = 89.0
 #: Root-finder tolerance of the N ladders, below the error they measure (nonlinear: b
 #: has residual-level noise ~1e-12 near its root).
 LADDER_RTOL = {"linear": 1e-12, "nonlinear": 1e-10}
-#: Profile study: angle (degrees), heights (the paper's Fig. 1), fixed-N ladders, and the
-#: tolerances of the error-controlled solver and of the peer.
+#: Profile study: angle (degrees), heights (the paper's Fig. 1), and the tolerances of
+#: the error-controlled solver and of its peer.
 PROFILE_THETA = 24.0
 PROFILE_HEIGHTS = {"full": (5.0, 40.0), "quick": (10.0,)}
-PROFILE_LADDERS = ("uniform", "graded", "composite")
 PROFILE_TOLERANCES = {"full": (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10),
                       "quick": (1e-3, 1e-6)}
 #: Timing: repeat a call until MIN_TIMING_S of wall time is spent, at most MAX_REPEATS
@@ -155,12 +154,6 @@ def hstop_cases(quick: bool) -> list[Case]:
             + _ladder("dynamic", "mesh", (64, 128), (2e-3,), t_end=1e4))
 
 
-def profile_ladders(quick: bool) -> list[tuple[str, int]]:
-    """(variant, N) pairs of the profile study's fixed-N ladders."""
-    Ns = (25, 100, 400) if quick else (25, 50, 100, 200, 400, 800, 1600, 3200, 6400)
-    return [(m, N) for m in PROFILE_LADDERS for N in Ns]
-
-
 def profile_tolerance_ladders(quick: bool) -> list[tuple[str, float]]:
     """(variant, tolerance) pairs of the error-controlled solver and of the peer."""
     tols = PROFILE_TOLERANCES["quick" if quick else "full"]
@@ -259,8 +252,10 @@ def _hstop(case: Case, theta: float, params: STZParameters) -> dict:
                 evaluations=r.evaluations, iterations=r.iterations, message=r.message)
 
 
-def _profile(variant: str, N, tol, H: float, params: STZParameters) -> dict:
-    """The fields of one profile solve: ``value`` = u(H), ``N``, its status."""
+def _profile(variant: str, tol: float, H: float, params: STZParameters) -> dict:
+    """The fields of one profile solve by the peer or by the error-controlled solver (its
+    default method): ``value`` = u(H), ``N`` (the peer's final nodes, the solver's finest
+    level), its status and estimate."""
     if variant == "solve_bvp":
         from stzgran.solvers.peer import peer_profile
 
@@ -268,19 +263,12 @@ def _profile(variant: str, N, tol, H: float, params: STZParameters) -> dict:
         return dict(value=out["u_surface"], N=out["nodes"], message=f"solve_bvp status "
                     f"{out['status']}: {out['message']}",
                     status=Status.CONVERGED if out["status"] == 0 else Status.NOT_CONVERGED)
-    if variant == "adaptive":
-        from stzgran.solvers.steady.adaptive import SCALARS, controlled_profile
+    from stzgran.solvers.steady.adaptive import SCALARS, controlled_profile
 
-        out = controlled_profile(PROFILE_THETA, H, params, tol, control=SCALARS)
-        prof = out.profile  # N: the finest level the error control solved
-        return dict(value=float(prof.u[-1]), N=out.solved[-1], status=prof.status,
-                    iterations=prof.iterations, message=prof.message,
-                    rel_error_estimate=out.estimate["u_surface"])
-    from stzgran.solvers.steady import steady_profile
-
-    out = steady_profile(PROFILE_THETA, H, params, N, mesh_kind=variant)
-    return dict(value=float(out.u[-1]), status=out.status, iterations=out.iterations,
-                message=out.message)
+    out = controlled_profile(PROFILE_THETA, H, params, tol, control=SCALARS)
+    return dict(value=float(out.profile.u[-1]), N=out.solved[-1], status=out.profile.status,
+                iterations=out.profile.iterations, message=out.profile.message,
+                rel_error_estimate=out.estimate["u_surface"])
 
 
 def profile_reference(theta: float, H: float, params: STZParameters) -> dict:
@@ -302,9 +290,9 @@ def work_precision(params: STZParameters, quick: bool, callback=None, methods=ME
     Study ``hstop``: every case of :func:`hstop_cases` at every angle of
     :func:`work_precision_angles` (the dynamic cases at the mid angle only in quick mode),
     value = H_stop against :func:`hstop_reference`. Study ``profile``: u(H) at θ =
-    PROFILE_THETA against :func:`profile_reference`, by the fixed-N ladders (method
-    newton), the error-controlled solver (``adaptive``, N its finest level) and the peer
-    (``solve_bvp``, method peer, N its final node count, ``baseline`` True).
+    PROFILE_THETA against :func:`profile_reference`, by the error-controlled solver
+    (``adaptive``, method newton) and by its peer (``solve_bvp``, method peer, ``baseline``
+    True), over :func:`profile_tolerance_ladders`.
     """
     mode = "quick" if quick else "full"
     rows, refs, angles = [], {}, work_precision_angles(params)
@@ -322,13 +310,12 @@ def work_precision(params: STZParameters, quick: bool, callback=None, methods=ME
                          options=f"t_end={case.t_end:g}" if case.t_end else "")
     for H in PROFILE_HEIGHTS[mode]:
         ref = refs[H] = profile_reference(PROFILE_THETA, H, params)
-        for variant, N, tol in ([(v, N, math.nan) for v, N in profile_ladders(quick)]
-                                + [(v, 0, t) for v, t in profile_tolerance_ladders(quick)]):
+        for variant, tol in profile_tolerance_ladders(quick):
             name = "peer" if variant == "solve_bvp" else "newton"
-            _measure(rows, callback, mode, lambda: _profile(variant, N, tol, H, params),
+            _measure(rows, callback, mode, lambda: _profile(variant, tol, H, params),
                      ref["u"], study="profile", method=name, variant=variant,
                      label=f"profile {name} ({variant})", baseline=variant == "solve_bvp",
-                     theta_deg=PROFILE_THETA, H=H, N=N, rtol=tol, reference_kind=ref["kind"])
+                     theta_deg=PROFILE_THETA, H=H, rtol=tol, reference_kind=ref["kind"])
     return rows, refs
 
 
@@ -519,25 +506,20 @@ def cost_exponent(rows) -> dict:
 
 
 def peer_ratios(rows) -> list[dict]:
-    """Per height, against the peer's most accurate converged row: the least time of each
-    other profile ladder at least as accurate, and the ratio peer time / that time."""
+    """Per height, the peer's most accurate converged row (its ``peer_tol``, ``peer_error``
+    and ``peer_time_s``), the error-controlled solver's fastest row at least as accurate
+    (``rtol``, ``error``, ``time_s``; NaN if none) and ``ratio`` = peer time / its time."""
     out = []
-    prows = [r for r in rows if r["study"] == "profile" and r["status"] in USABLE_STATUSES]
-    for H in sorted({r["H"] for r in prows if r["baseline"] and r["ok"]}):
-        peer = min((r for r in prows if r["H"] == H and r["baseline"] and r["ok"]),
+    prows = [r for r in rows if r["study"] == "profile" and r["ok"]]
+    for H in sorted({r["H"] for r in prows if r["baseline"]}):
+        peer = min((r for r in prows if r["H"] == H and r["baseline"]),
                    key=lambda r: r["rel_error"])
-        entry = dict(H=H, peer_error=peer["rel_error"], peer_time_s=peer["time_s"],
-                     peer_tol=peer["rtol"], methods={})
-        for variant in dict.fromkeys(r["variant"] for r in prows if not r["baseline"]):
-            best = min((r for r in prows if r["H"] == H and r["variant"] == variant
-                        and r["rel_error"] <= peer["rel_error"]),
-                       key=lambda r: r["time_s"], default=None)
-            entry["methods"][variant] = dict(
-                time_s=best["time_s"], ratio=peer["time_s"] / best["time_s"],
-                error=best["rel_error"], config=f"N={best['N']} rtol={best['rtol']:g}"
-            ) if best else dict(time_s=math.nan, ratio=math.nan, error=math.nan,
-                                config="none reaches the peer's error")
-        out.append(entry)
+        best = min((r for r in prows if r["H"] == H and not r["baseline"]
+                    and r["rel_error"] <= peer["rel_error"]), key=lambda r: r["time_s"],
+                   default=dict(rtol=math.nan, rel_error=math.nan, time_s=math.nan))
+        out.append(dict(H=H, peer_tol=peer["rtol"], peer_error=peer["rel_error"],
+                        peer_time_s=peer["time_s"], rtol=best["rtol"], error=best["rel_error"],
+                        time_s=best["time_s"], ratio=peer["time_s"] / best["time_s"]))
     return out
 
 
@@ -547,18 +529,15 @@ def summarise(wp_rows, srows) -> dict:
     (with every point whose verdict is not correct), and the charted rows that missed
     their tolerance."""
     usable = [r for r in wp_rows if r["status"] in USABLE_STATUSES]
-    ladders = [(f"{m} (richardson)", "theta_deg", "hstop", m, "richardson")
-               for m in ("linear", "nonlinear")]
-    ladders += [(f"profile ({v})", "H", "profile", "newton", v) for v in PROFILE_LADDERS]
     orders, costs, coverage, counts = {}, {}, {}, {}
-    for key, at, study, m, v in ladders:
-        for x in sorted({r[at] for r in usable if r["study"] == study}):
-            lad = sorted((r for r in usable if r["study"] == study and r["method"] == m
-                          and r["variant"] == v and r[at] == x), key=lambda r: r["N"])
-            name = f"{x:.4f}" if at == "theta_deg" else f"H={x:g}"
+    for m in ("linear", "nonlinear"):
+        for theta in sorted({r["theta_deg"] for r in usable if r["study"] == "hstop"}):
+            lad = sorted((r for r in usable if r["method"] == m and r["variant"] == "richardson"
+                          and r["theta_deg"] == theta), key=lambda r: r["N"])
             if len(lad) >= 2:
-                orders.setdefault(key, {})[name] = convergence_order(lad)
-                costs.setdefault(key, {})[name] = cost_exponent(lad)
+                orders.setdefault(f"{m} (richardson)", {})[f"{theta:.4f}"] = \
+                    convergence_order(lad)
+                costs.setdefault(f"{m} (richardson)", {})[f"{theta:.4f}"] = cost_exponent(lad)
     for m in METHODS:
         est = [r for r in usable if r["study"] == "hstop" and r["method"] == m
                and math.isfinite(r["rel_error_estimate"]) and math.isfinite(r["rel_error"])]
@@ -625,7 +604,7 @@ def settings_description(params: STZParameters, quick: bool, methods) -> dict:
         work_precision_angles_deg=list(work_precision_angles(params)),
         hstop_cases=[vars(c) for c in hstop_cases(quick) if c.method in methods],
         profile=dict(theta_deg=PROFILE_THETA, heights=PROFILE_HEIGHTS[mode],
-                     ladders=profile_ladders(quick) + profile_tolerance_ladders(quick),
+                     ladders=profile_tolerance_ladders(quick),
                      reference="stzgran.solvers.reference (12 digits)"),
         stability=dict(verdict_budget_s=VERDICT_BUDGET_S[mode], ratios=STABILITY_RATIOS[mode],
                        extreme_sets=dict(list(EXTREME_SETS.items())[:1 if quick else None]),
@@ -635,13 +614,23 @@ def settings_description(params: STZParameters, quick: bool, methods) -> dict:
                     statistic="minimum wall time over repeats (CPU time of that run beside)"))
 
 
+def check_methods(methods, name: str = "--methods") -> tuple[str, ...]:
+    """The methods named by ``methods`` (a comma-separated string or a sequence of names),
+    in the order of :data:`METHODS`; an InputError naming ``name`` if one is unknown or
+    there are none."""
+    names = [m.strip() for m in (methods.split(",") if isinstance(methods, str) else methods)
+             if m.strip()]
+    bad = [m for m in names if m not in METHODS]
+    if not names or bad:
+        raise InputError(f"{name} {methods!r}: unknown method(s) {', '.join(bad) or '(none)'}; "
+                         f"give a comma-separated subset of {','.join(METHODS)}")
+    return tuple(m for m in METHODS if m in names)
+
+
 def run_bench(params: STZParameters, quick: bool = False, methods=METHODS,
               callback: Callable[[dict], None] | None = None) -> BenchResult:
     """Run the studies and summarise them; ``callback`` gets every row as it is made."""
-    unknown = [m for m in methods if m not in METHODS]
-    if unknown:
-        raise InputError(f"unknown method(s) {', '.join(unknown)}; use any of "
-                         f"{', '.join(METHODS)}")
+    methods = check_methods(methods, "methods")
     t0 = time.perf_counter()
     machine = machine_description()
     rows, refs = work_precision(params, quick, callback, methods)
@@ -656,8 +645,8 @@ def count_tasks(params: STZParameters, quick: bool, methods=METHODS) -> int:
     """Rows :func:`run_bench` will make (the progress bar's length)."""
     hstop = sum(1 if quick and c.method == "dynamic" else 3
                 for c in hstop_cases(quick) if c.method in methods)
-    profile = len(PROFILE_HEIGHTS["quick" if quick else "full"]) * (
-        len(profile_ladders(quick)) + len(profile_tolerance_ladders(quick)))
+    profile = len(PROFILE_HEIGHTS["quick" if quick else "full"]) * len(
+        profile_tolerance_ladders(quick))
     return hstop + profile + len(stability_points(params, quick)) * sum(
         m in methods for m in VERDICT_METHODS)
 
@@ -702,11 +691,10 @@ def summary_lines(result: BenchResult) -> list[str]:
     verdict counts per method, and the run's time."""
     lines = []
     for e in result.summary["equal_accuracy"]:
-        parts = [f"{v} ×{x['ratio']:.3g}" for v, x in e["methods"].items()
-                 if math.isfinite(x["ratio"])]
-        lines.append(f"profile H = {e['H']:g}: peer solve_bvp error {e['peer_error']:.2e} "
-                     f"in {e['peer_time_s']:.3g} s; faster at equal accuracy: "
-                     + (", ".join(parts) or "none"))
+        lines.append(f"profile H = {e['H']:g}: the peer solve_bvp reaches {e['peer_error']:.2e} "
+                     f"in {e['peer_time_s']:.3g} s, stzgran's error control "
+                     + (f"{e['error']:.2e} in {e['time_s']:.3g} s (×{e['ratio']:.3g} faster at "
+                        "equal accuracy)" if math.isfinite(e["ratio"]) else "never as accurate"))
     for m, c in result.summary["stability"].items():
         lines.append(f"{m:12s} verdicts: {c['correct']}/{c['total']} correct, {c['wrong']} "
                      f"wrong, {c['undecided']} undecided, {c['not-converged']} not converged, "

@@ -18,7 +18,6 @@ from stzgran.model.stz import coulomb_angle, hstop_exact
 from stzgran.parameters import STZParameters
 from stzgran.plotting.bench import OUTCOME_COLOURS, OUTCOME_MARKERS
 from stzgran.regression import loglog_slope
-from stzgran.solvers.steady import steady_profile
 from stzgran.status import Status, Verdict
 from stzgran.studies import bench
 from stzgran.studies.bench import VerdictOutcome
@@ -66,8 +65,7 @@ def test_quick_run_writes_every_output_with_its_columns(quick_run):
     assert len(wp[wp.study == "hstop"]) == expected
     assert set(wp[wp.study == "hstop"].method) == set(bench.METHODS)
     assert set(st.method) == set(bench.VERDICT_METHODS)
-    assert set(wp[wp.study == "profile"].variant) == {"uniform", "graded", "composite",
-                                                      "adaptive", "solve_bvp"}
+    assert set(wp[wp.study == "profile"].variant) == {"adaptive", "solve_bvp"}
     assert (wp.time_s > 0).all()
     # The peer is the profile study's comparison; the H_stop study has no baseline.
     assert (wp.baseline.astype(bool) == (wp.variant == "solve_bvp")).all()
@@ -120,9 +118,7 @@ def test_bench_summary_counts_what_the_files_hold(quick_run):
         assert cov["rows"] == len(rows)
         assert cov["error_above_estimate"] == (rows.rel_error > rows.rel_error_estimate).sum()
     line = next(ln for ln in output.splitlines() if "faster at equal accuracy" in ln)
-    for v, x in summary["equal_accuracy"][0]["methods"].items():
-        if isinstance(x["ratio"], float):  # the sidecar writes NaN as "nan"
-            assert f"{v} ×{x['ratio']:.3g}" in line
+    assert f"×{summary['equal_accuracy'][0]['ratio']:.3g} faster" in line
 
 
 def test_reported_hstop_errors_are_real(quick_run):
@@ -148,28 +144,34 @@ def test_reported_hstop_errors_are_real(quick_run):
 
 
 def test_reported_profile_errors_are_real(quick_run):
+    from stzgran.solvers.peer import peer_profile
     from stzgran.solvers.reference import reference_profile
+    from stzgran.solvers.steady.adaptive import SCALARS, controlled_profile
 
     _, wp, _, meta, _ = quick_run
-    row = wp[(wp.study == "profile") & (wp.variant == "graded") & (wp.N == 100)].iloc[0]
-    prof = steady_profile(row.theta_deg, row.H, PAPER, 100, mesh_kind="graded")
-    assert prof.u[-1] == pytest.approx(row.value, rel=1e-12)
+    prof = wp[wp.study == "profile"]
+    row = prof[(prof.variant == "adaptive") & (prof.rtol == 1e-6)].iloc[0]
+    again = controlled_profile(row.theta_deg, row.H, PAPER, 1e-6, control=SCALARS)
+    assert again.profile.u[-1] == pytest.approx(row.value, rel=1e-12)
+    peer = prof[(prof.variant == "solve_bvp") & (prof.rtol == 1e-6)].iloc[0]
+    assert peer_profile(row.theta_deg, row.H, PAPER, 1e-6)["u_surface"] == pytest.approx(
+        peer.value, rel=1e-12)
     ref = meta["results"]["profile_references"][f"H={row.H:g}"]
     # The reference is the independent solver, to its 12 digits.
     assert ref["u"] == pytest.approx(reference_profile(row.theta_deg, row.H, PAPER).u_surface,
                                      rel=1e-13)
     assert ref["error_estimate"] < 1e-12
-    assert abs(row.value / ref["u"] - 1) == pytest.approx(row.rel_error, rel=1e-9)
+    assert abs(row.value / ref["u"] - 1) == pytest.approx(row.rel_error, rel=1e-6, abs=1e-15)
     # The error-controlled ladder meets its rtol, and its estimate covers its error.
-    for _, r in wp[(wp.study == "profile") & (wp.variant == "adaptive")].iterrows():
+    for _, r in prof[prof.variant == "adaptive"].iterrows():
         assert r.ok and r.rel_error <= r.rel_error_estimate <= r.rtol
     # The speed-up over the peer is the ratio of the CSV's times.
     entry = meta["results"]["summary"]["equal_accuracy"][0]
-    peer = wp[wp.baseline.astype(bool) & (wp.H == entry["H"])]
-    best = peer.loc[peer.rel_error.idxmin()]
+    peers = prof[prof.baseline.astype(bool) & (prof.H == entry["H"])]
+    best = peers.loc[peers.rel_error.idxmin()]
     assert entry["peer_time_s"] == pytest.approx(best.time_s)
-    ada = wp[(wp.variant == "adaptive") & (wp.rel_error <= best.rel_error)]
-    assert entry["methods"]["adaptive"]["ratio"] == pytest.approx(best.time_s / ada.time_s.min())
+    ada = prof[(prof.variant == "adaptive") & (prof.rel_error <= best.rel_error)]
+    assert entry["ratio"] == pytest.approx(best.time_s / ada.time_s.min())
 
 
 def test_exact_verdicts_and_outcomes_are_consistent(quick_run):
@@ -196,10 +198,12 @@ def test_exact_verdicts_and_outcomes_are_consistent(quick_run):
 def test_measured_orders_in_the_summary(quick_run):
     _, _, _, meta, _ = quick_run
     orders = meta["results"]["summary"]["orders"]
+    # Richardson extrapolation of a second-order scheme: fourth order for the linear
+    # operator; between 2 and 4 for the nonlinear one (down to its noise floor).
     for theta, fit in orders["linear (richardson)"].items():
         assert fit["order"] == pytest.approx(4.0, abs=0.1)
-    assert orders["profile (graded)"]["H=10"]["order"] == pytest.approx(2.0, abs=0.1)
-    assert orders["profile (uniform)"]["H=10"]["order"] < 1.6
+    for theta, fit in orders["nonlinear (richardson)"].items():
+        assert 2.0 < fit["order"] < 4.2
 
 
 def test_unknown_method_is_refused_without_output(tmp_path, assert_bad_input):
