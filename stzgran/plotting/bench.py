@@ -74,8 +74,8 @@ def _draw_ladders(ax, rows):
 
     for label in dict.fromkeys(r["label"] for r in rows):
         lad = [r for r in rows if r["label"] == label and math.isfinite(r["rel_error"])]
-        by_N = len({r["N"] for r in lad}) > 1  # else a tolerance ladder, loosest first
-        lad.sort(key=lambda r: r["N"] if by_N else -r["rtol"])
+        by_tol = len({r["rtol"] for r in lad}) > 1  # loosest first; else an N ladder
+        lad.sort(key=lambda r: -r["rtol"] if by_tol else r["N"])
         if lad:
             ls, marker = VARIANT_STYLES.get(lad[0]["variant"], ("-", "o"))
             ax.plot([r["time_s"] for r in lad], [max(r["rel_error"], ERROR_FLOOR) for r in lad],
