@@ -435,7 +435,8 @@ def stability_points(params: STZParameters, quick: bool) -> list[StabilityPoint]
     main = ((phi + NEAR_PHI_DEG, MID_DEG, STEEP_DEG) if quick else
             [phi + d for d in NEAR_PHI_OFFSETS]
             + [t for t in STABILITY_ANGLES if t > phi + NEAR_PHI_OFFSETS[-1]])
-    sets = [("main", params, main, STABILITY_RATIOS[mode], BELOW_PHI_HEIGHTS[:1 if quick else None])]
+    below = BELOW_PHI_HEIGHTS[:1] if quick else BELOW_PHI_HEIGHTS
+    sets = [("main", params, main, STABILITY_RATIOS[mode], below)]
     for name, change in list(EXTREME_SETS.items())[:1 if quick else None]:
         p = params.with_(**change)
         phi = coulomb_angle(p)
@@ -524,8 +525,8 @@ def peer_ratios(rows) -> list[dict]:
 
 
 def summarise(wp_rows, srows) -> dict:
-    """Orders and cost exponents per ladder and angle (H_stop) or height (profile),
-    error-estimate coverage per method, the ratios against the peer, verdict counts
+    """Orders and cost exponents of the Richardson N ladders per angle, error-estimate
+    coverage per method, the ratios against the peer, verdict counts
     (with every point whose verdict is not correct), and the charted rows that missed
     their tolerance."""
     usable = [r for r in wp_rows if r["status"] in USABLE_STATUSES]
@@ -544,7 +545,8 @@ def summarise(wp_rows, srows) -> dict:
         if est:
             coverage[m] = dict(rows=len(est), error_above_estimate=sum(
                 r["rel_error"] > r["rel_error_estimate"] for r in est), worst_ratio=max(
-                r["rel_error"] / r["rel_error_estimate"] for r in est))
+                (r["rel_error"] / r["rel_error_estimate"] for r in est
+                 if r["rel_error_estimate"] > 0), default=math.nan))
     for m in dict.fromkeys(r["method"] for r in srows):
         mine = [r for r in srows if r["method"] == m]
         counts[m] = {o.value: sum(r["outcome"] == o for r in mine) for o in VerdictOutcome}
