@@ -14,8 +14,8 @@ from stzgran.cli.common import (max_seconds_option, note_progress, out_option, p
 
 #: Default output folder of this command (a sub-folder: it writes many files).
 DEFAULT_OUT = "results/paper"
-#: Default wall-time budget (seconds): the full run takes ≈ 7 s on an idle machine, so
-#: 600 s leaves room for a loaded one and still stops a run that has gone astray.
+#: Default wall-time budget (seconds): far above a full run (benchmarks/paper_timing.py),
+#: so it only stops a run that has gone astray.
 DEFAULT_MAX_SECONDS = 600.0
 
 
@@ -64,6 +64,5 @@ def _echo_verdicts(report, out_dir) -> None:
     """One line per statement on the terminal: its title and its verdict."""
     width = max(len(s.title) for s in report.statements)
     for s in report.statements:
-        click.echo(f"{s.title:<{width}}  {s.verdict}"
-                   + (f" (needs {s.needs})" if s.needs else ""))
+        click.echo(f"{s.title:<{width}}  {s.verdict}")
     click.echo(f"computed in {report.wall_time_s:.1f} s; summary: {out_dir}/summary.md")

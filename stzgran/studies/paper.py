@@ -1,0 +1,1230 @@
+"""Every result of Lemaître (2002), recomputed and judged; and Pouliquen's flow rule.
+
+Each ``statement_*`` function takes the model's parameters and the study's settings,
+computes what the paper states by a method *independent* of the formula it gives wherever
+one exists (integrating the time-dependent equations rather than evaluating the steady
+closed form, solving the nonlocal problem rather than the local one, a numerical H_stop
+method rather than the exact threshold), and returns a :class:`Statement`: the claim, the
+numbers, and a verdict derived from its :class:`Check` list, never set by hand.
+:func:`run_paper` runs them all; :func:`write_paper` writes one CSV + PNG + JSON sidecar
+per statement, the overview ``paper.csv``, ``summary.md`` (generated from the records)
+and ``paper.json``.
+
+Every steady profile comes from the error-controlled solver
+(:func:`stzgran.solvers.steady.adaptive.controlled_profile`); one that misses its rtol
+stops the study with a :class:`~stzgran.errors.SolverError`.
+
+Units: ρg = 1 and ρ = 1, so g = 1 wherever √(gH) appears; lengths in the unit of ℓ
+(bead diameters with the paper's ℓ); angles in degrees.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from stzgran import status
+from stzgran.errors import InputError, SolverError
+from stzgran.plotting.figures import FigureText
+from stzgran.solvers.steady import MAX_NEWTON_ITER
+
+#: The paper's citation, used in every claim's source.
+PAPER = "Lemaître, PRL 89, 064303 (2002)"
+
+
+# --------------------------------------------------------------------------- records
+
+@dataclass(frozen=True)
+class Check:
+    """One measured number against one criterion.
+
+    Attributes
+    ----------
+    name : str
+        What is measured, e.g. "exponent of ε̇ in σ".
+    value : float
+        The measured number (NaN fails every criterion).
+    criterion : str
+        The criterion with its numbers, e.g. "|value − 0.5| ≤ 1e-06".
+    passed : bool
+        Whether ``value`` meets it (computed by :func:`within`, :func:`at_most`,
+        :func:`at_least`).
+    """
+
+    name: str
+    value: float
+    criterion: str
+    passed: bool
+
+
+def within(name: str, value: float, target: float, tol: float) -> Check:
+    """|value − target| ≤ tol."""
+    value = float(value)
+    return Check(name, value, f"|value − {target:g}| ≤ {tol:g}",
+                 bool(math.isfinite(value) and abs(value - target) <= tol))
+
+
+def at_most(name: str, value: float, bound: float) -> Check:
+    """value ≤ bound."""
+    value = float(value)
+    return Check(name, value, f"value ≤ {bound:g}", bool(math.isfinite(value) and value <= bound))
+
+
+def at_least(name: str, value: float, bound: float) -> Check:
+    """value ≥ bound."""
+    value = float(value)
+    return Check(name, value, f"value ≥ {bound:g}", bool(math.isfinite(value) and value >= bound))
+
+
+@dataclass(frozen=True)
+class Statement:
+    """A claim, the computation that tests it, and the verdict its checks give.
+
+    Attributes
+    ----------
+    key : str
+        File stem of its outputs (``<key>.csv/.png/.json``) and the name of its plot in
+        :data:`stzgran.plotting.paper.PLOTS`.
+    title, claim, source : str
+        Short title; the claim as its source states it (quoted); where it is stated.
+    computed, method : str
+        What stzgran computes to test it (one paragraph); a short label for the sidecar.
+    checks : list of Check
+        The criteria the verdict is derived from.
+    values : dict of str → float
+        Headline numbers for the summary and the sidecar.
+    table : dict of str → array_like, shape (n,) each
+        Columns of its CSV, which its figure draws.
+    settings : dict
+        Method settings for the sidecar.
+    notes : list of str
+        Context shown under the verdict.
+    figure : FigureText, optional
+        File, title and caption of its PNG, generated from the numbers and the verdict.
+    arrays : dict
+        Further arrays and numbers its plot function takes by keyword.
+    wall_time_s : float, optional
+        Time spent computing it (s).
+    """
+
+    key: str
+    title: str
+    claim: str
+    source: str
+    computed: str = ""
+    method: str = ""
+    checks: list = field(default_factory=list)
+    values: dict = field(default_factory=dict)
+    table: dict = field(default_factory=dict)
+    settings: dict = field(default_factory=dict)
+    notes: list = field(default_factory=list)
+    figure: FigureText | None = None
+    arrays: dict = field(default_factory=dict)
+    wall_time_s: float | None = None
+
+    @property
+    def verdict(self) -> status.Check:
+        """"agrees" iff every check passes (a statement without checks is a bug)."""
+        if not self.checks:
+            raise ValueError(f"statement {self.key!r} was computed but has no checks")
+        return status.Check.AGREES if all(c.passed for c in self.checks) else status.Check.DISAGREES
+
+    def verdict_phrase(self) -> str:
+        """"agrees (3 of 3 checks pass)", from the checks."""
+        return f"{self.verdict} ({sum(c.passed for c in self.checks)} of {len(self.checks)} checks pass)"
+
+    def with_figure(self, title: str, caption: str, **arrays) -> "Statement":
+        """The statement with its figure; the title should end on :meth:`verdict_phrase`."""
+        return replace(self, figure=FigureText(f"{self.key}.png", title, caption), arrays=arrays)
+
+    @property
+    def files(self) -> list[str]:
+        return [f"{self.key}.csv", f"{self.key}.png", f"{self.key}.json"]
+
+    def to_dict(self) -> dict:
+        """Everything but the table and the figure's arrays, for the sidecar."""
+        return {"key": self.key, "title": self.title, "claim": self.claim,
+                "source": self.source, "computed": self.computed, "method": self.method,
+                "verdict": self.verdict, "checks": [asdict(c) for c in self.checks],
+                "values": dict(self.values), "notes": list(self.notes), "files": self.files,
+                "wall_time_s": self.wall_time_s}
+
+
+def format_number(value) -> str:
+    """A number for the summary: 6 significant digits, exponent outside [1e-3, 1e6)."""
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    value = float(value)
+    if not math.isfinite(value):
+        return "NaN" if math.isnan(value) else ("∞" if value > 0 else "−∞")
+    if value != 0 and (abs(value) < 1e-3 or abs(value) >= 1e6):
+        return f"{value:.3e}"
+    return f"{value:.6g}"
+
+
+def span(values, digits: int = 7) -> str:
+    """One number if the values agree to ``digits`` decimals, else "min–max"."""
+    lo, hi = f"{min(values):.{digits}f}", f"{max(values):.{digits}f}"
+    return lo if lo == hi else f"{lo}–{hi}"
+
+
+def _listed(values) -> str:
+    return ", ".join(f"{v:g}" for v in values)
+
+
+# --------------------------------------------------------------------------- settings
+
+@dataclass(frozen=True)
+class PaperSettings:
+    """Grids and horizons of the study; :func:`paper_settings` gives the two presets.
+
+    Attributes
+    ----------
+    quick : bool
+        Reduced version (fewer angles, heights and stresses), for tests.
+    coulomb_margins_deg, coulomb_t_end : tuple of float, float
+        The shear cell is integrated at θ = Φ ± each margin (degrees) up to t_end.
+    bagnold_thetas_deg, bagnold_sigmas, bagnold_t_end : tuple, tuple, float
+        Angles and shear stresses of the Bagnold runs; horizon at σ = 1 (scaled by 1/√σ).
+    thick_theta_deg, thick_heights : float, tuple of float
+        Angle and increasing heights (≫ ℓ) of the thick-layer study.
+    steady_rtol : float
+        Relative tolerance of every steady profile (:func:`controlled_profile`).
+    steady_max_iter : int
+        Newton iteration cap of each level of those solves.
+    profile_theta_deg, profile_heights : float, tuple of float
+        Angle and heights of Fig. 1(a–c).
+    profile_N : int
+        Coarsest finite-difference level of Fig. 1(a–c) (see :func:`statement_fig1_profiles`).
+    hstop_thetas_deg : tuple of float
+        Angles of the H_stop(θ) curve (those ≤ Φ are dropped).
+    independence_thetas_deg, independence_sets, independence_rtol : tuple, tuple, float
+        Angles, (E0, α) pairs and H_stop tolerance of the independence study.
+    flow_thetas_deg, flow_ratios : tuple of float
+        The flow-rule grid: angles, and heights as H/H_stop(θ) (all > 1).
+    scaling_E0, scaling_alpha : tuple of float
+        Factors on E0 and on α of the velocity-scale study.
+    """
+
+    quick: bool = False
+    coulomb_margins_deg: tuple = (1.0, 0.25, 0.1)
+    coulomb_t_end: float = 1e7
+    bagnold_thetas_deg: tuple = (20.0, 24.0, 30.0)
+    bagnold_sigmas: tuple = tuple(np.geomspace(0.1, 10.0, 9).tolist())
+    bagnold_t_end: float = 1e4
+    thick_theta_deg: float = 24.0
+    thick_heights: tuple = (20.0, 40.0, 80.0, 160.0, 320.0, 640.0)
+    steady_rtol: float = 1e-8
+    steady_max_iter: int = MAX_NEWTON_ITER
+    profile_theta_deg: float = 24.0
+    profile_heights: tuple = (5.0, 10.0, 20.0, 40.0)
+    profile_N: int = 1024
+    hstop_thetas_deg: tuple = tuple(np.arange(18.0, 32.001, 0.25).tolist())
+    independence_thetas_deg: tuple = (21.0, 24.0, 30.0)
+    independence_sets: tuple = ((1.0, 1.0), (0.1, 1.0), (10.0, 1.0), (1.0, 0.1),
+                                (1.0, 10.0), (5.0, 0.2))
+    independence_rtol: float = 1e-10
+    flow_thetas_deg: tuple = (20.0, 21.0, 22.0, 24.0, 26.0, 28.0, 30.0)
+    flow_ratios: tuple = (1.1, 1.25, 1.5, 2.0, 3.0, 5.0, 8.0, 12.0, 20.0)
+    scaling_E0: tuple = (0.5, 1.0, 2.0, 4.0)
+    scaling_alpha: tuple = (0.25, 1.0, 4.0)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def paper_settings(quick: bool = False) -> PaperSettings:
+    """The full study, or the reduced one (``quick``) the tests run."""
+    if not quick:
+        return PaperSettings()
+    return PaperSettings(quick=True, coulomb_margins_deg=(1.0,), coulomb_t_end=1e6,
+                         bagnold_thetas_deg=(24.0,), bagnold_sigmas=(0.1, 1.0, 10.0),
+                         thick_heights=(40.0, 80.0, 160.0, 320.0),
+                         hstop_thetas_deg=tuple(np.arange(18.0, 32.001, 1.0).tolist()),
+                         independence_thetas_deg=(24.0,),
+                         independence_sets=((1.0, 1.0), (10.0, 1.0), (1.0, 10.0)),
+                         independence_rtol=1e-8,
+                         flow_thetas_deg=(21.0, 24.0, 28.0), flow_ratios=(1.5, 3.0, 8.0),
+                         scaling_E0=(1.0, 4.0), scaling_alpha=(1.0, 4.0))
+
+
+def _steady(theta, H, params, settings: PaperSettings, label: str, method: str = "auto",
+            N_start: int = 64):
+    """The steady nonlocal profile to ``settings.steady_rtol``; anything but a converged
+    flowing state stops the study (SolverError naming ``label``)."""
+    from stzgran.solvers.steady.adaptive import controlled_profile
+
+    run = controlled_profile(theta, H, params, settings.steady_rtol, method=method,
+                             N_start=N_start, max_iter=settings.steady_max_iter)
+    prof = run.profile
+    if prof.status != status.Status.CONVERGED:
+        raise SolverError(f"{label}: steady solve at θ = {theta:g}°, H = {H:g} did not give "
+                          f"a flowing state to rtol {settings.steady_rtol:g}: {prof.message}",
+                          status=prof.status, iterations=prof.iterations,
+                          residual=prof.residual)
+    return prof
+
+
+def depth_averaged_velocity(prof) -> float:
+    """ū = (1/H) ∫_0^H u dy by Simpson's rule on the profile's nodes.
+
+    Parameters
+    ----------
+    prof : object
+        A steady profile with ``y``, ``u`` (shape (n,)) and ``H`` (length).
+    """
+    from scipy.integrate import simpson
+
+    return float(simpson(prof.u, x=prof.y) / prof.H)
+
+
+# --------------------------------------------------------------------------- shear cell
+
+#: Plateau criterion: |d ln ε̇/d ln t| over the last decade. A flowing cell relaxes
+#: exponentially, so this is at round-off there; an arrested one decays algebraically.
+PLATEAU_SLOPE_TOL = 1e-6
+#: |γζΔ − 1| at the end of a flowing run (Δ = 1/(γζ) on the flowing branch).
+BRANCH_TOL = 1e-6
+#: Arrest: ε̇ has fallen below this fraction of its largest value in the run, and T decays
+#: with a log-log slope at most ARREST_SLOPE (T → 4/(α t)², slope −2, once ε̇ ≈ 0).
+ARREST_RATE_FRACTION = 1e-6
+ARREST_SLOPE = -1.0
+#: Exponent tolerance of Bagnold's scaling: the steady values come from integrations at
+#: rtol 1e-10, so a fitted exponent is exact far below it.
+BAGNOLD_EXPONENT_TOL = 1e-6
+
+
+def statement_coulomb(params, settings: PaperSettings, phi_deg: float | None = None) -> Statement:
+    """The Coulomb criterion: the uniform cell flows above Φ and arrests below it.
+
+    Parameters
+    ----------
+    phi_deg : float, optional
+        The angle whose claim is tested (default: Φ of the paper's equation). A test passes
+        a wrong angle to check that the verdict flips.
+    """
+    from stzgran.model.stz import coulomb_angle, stress_ratio
+    from stzgran.solvers.shear_cell import GENERIC_INITIAL_STATE, integrate_shear_cell, late_slope
+
+    phi_eq = coulomb_angle(params)
+    phi = phi_eq if phi_deg is None else float(phi_deg)
+    t_end = settings.coulomb_t_end
+    names = ("side", "margin_deg", "theta_deg", "t", "Delta", "Lambda", "T", "strain_rate")
+    columns, checks, failed, decay = {k: [] for k in names}, [], [], []
+    for margin in settings.coulomb_margins_deg:
+        for side, sign in (("above", 1.0), ("below", -1.0)):
+            theta = phi + sign * margin
+            run = integrate_shear_cell(theta, 1.0, params, t_end)
+            for key, value in zip(names, ([side] * run.t.size, [margin] * run.t.size,
+                                          [theta] * run.t.size, run.t, run.Delta,
+                                          run.Lambda, run.T, run.strain_rate)):
+                columns[key].extend(np.asarray(value).tolist())
+            label = f"θ = Φ {'+' if sign > 0 else '−'} {margin:g}°"
+            if side == "above":
+                zeta = float(stress_ratio(theta))
+                new = [within(f"{label}: flows (d ln ε̇/d ln t, last decade)",
+                              late_slope(run.t, run.strain_rate, t_end / 10), 0.0,
+                              PLATEAU_SLOPE_TOL),
+                       within(f"{label}: on the flowing branch (γζΔ − 1 at t_end)",
+                              params.gamma * zeta * run.Delta[-1] - 1.0, 0.0, BRANCH_TOL)]
+            else:
+                t_slope = late_slope(run.t, run.T, t_end / 10)
+                decay.append((margin, t_slope))
+                new = [at_most(f"{label}: arrests (ε̇(t_end)/max ε̇)",
+                               abs(run.strain_rate[-1]) / np.max(np.abs(run.strain_rate)),
+                               ARREST_RATE_FRACTION),
+                       at_most(f"{label}: T decays algebraically (d ln T/d ln t, last decade)",
+                               t_slope, ARREST_SLOPE)]
+            checks += new
+            if not all(c.passed for c in new):
+                failed.append((side, margin))
+    Delta0, Lambda0, T0 = GENERIC_INITIAL_STATE
+    which = "Φ" if phi_deg is None else "the tested angle"
+    margins = ", ".join(f"{m:g}" for m in settings.coulomb_margins_deg)
+    st = Statement(
+        key="coulomb", title="Shear cell: Coulomb criterion of yield",
+        source=f"{PAPER}, shear cell",
+        claim=("“In the flowing regime, the dynamics of rearrangements […] is stable so "
+               "long as tanh(μζ) > Δ. This condition is equivalent to ζ > tan Φ, where Φ "
+               "is the solution of tanh(μ tan Φ) = 1/(γ tan Φ). It is a Coulomb criterion "
+               "of yield with limit angle Φ.”"),
+        computed=(f"Φ = {phi_eq:.6f}° from the paper's equation (bracketing root finder); "
+                  f"the uniform-cell equations (Δ, Λ, T) integrated with {run.integrator} "
+                  f"(rtol {run.rtol:g}) from Δ = {Delta0:g}, Λ = {Lambda0:g}, T = {T0:g}·σ "
+                  f"at σ = 1 to t = {t_end:g}, at θ = {which} ± {margins}°; judged from "
+                  "where the trajectories end, not from the closed-form steady state."),
+        method=f"closed-form root + {run.integrator} integration of the uniform-cell ODEs",
+        checks=checks, table=columns,
+        values={"Φ from tanh(μ tan Φ) = 1/(γ tan Φ) (°)": phi_eq, "angle tested (°)": phi},
+        settings={"margins_deg": list(settings.coulomb_margins_deg), "t_end": t_end,
+                  "integrator": run.integrator, "rtol": run.rtol, "atol": run.atol},
+        notes=[f"Below Φ, at Φ − {m:g}°, T ~ t^{s:.3f} over the last decade." for m, s in decay])
+
+    def side(name, ok, bad):
+        sign = "+" if name == "above" else "−"
+        where = [m for s, m in failed if s == name]
+        return ok if not where else f"{bad} at {which} {sign} " + ", ".join(f"{m:g}°" for m in where)
+
+    title = (f"Uniform shear cell from a generic state, θ = {which} ± {margins}° ({which} = "
+             f"{phi:.4f}°): {side('above', f'flows above {which}', 'does not settle on the flowing branch')}, "
+             f"{side('below', 'arrests algebraically below', 'does not arrest algebraically')}: "
+             f"{st.verdict_phrase()}")
+    caption = (f"|ε̇|(t) (left) and T(t) (right), log-log, at σ = 1; solid: θ above {which}, "
+               f"dashed: below. Φ of the paper's equation: {phi_eq:.4f}°.")
+    return st.with_figure(title, caption)
+
+
+def statement_bagnold(params, settings: PaperSettings) -> Statement:
+    """Bagnold's scaling: steady T ∝ σ and ε̇ ∝ √σ, measured from integrated steady states."""
+    from stzgran.regression import power_law_fit
+    from stzgran.solvers.shear_cell import integrate_shear_cell, late_slope
+
+    rows = {k: [] for k in ("theta_deg", "sigma", "t_end", "T", "strain_rate", "plateau_slope")}
+    checks, values, rate_fits, T_fits = [], {}, [], []
+    for theta in settings.bagnold_thetas_deg:
+        for sigma in settings.bagnold_sigmas:
+            # The equations are invariant under σ → σ/F0, t → t √F0: time runs as 1/√σ.
+            t_end = max(settings.bagnold_t_end / math.sqrt(sigma), 10.0)
+            run = integrate_shear_cell(theta, sigma, params, t_end, n_out=60)
+            for key, value in zip(rows, (theta, sigma, t_end, run.T[-1], run.strain_rate[-1],
+                                         late_slope(run.t, run.strain_rate, t_end / 10))):
+                rows[key].append(float(value))
+        sel = np.asarray(rows["theta_deg"]) == theta
+        sig = np.asarray(rows["sigma"])[sel]
+        rate_fits.append(power_law_fit(sig, np.asarray(rows["strain_rate"])[sel]))
+        T_fits.append(power_law_fit(sig, np.asarray(rows["T"])[sel]))
+        checks += [within(f"θ = {theta:g}°: steady (max |d ln ε̇/d ln t|, last decade)",
+                          np.max(np.abs(np.asarray(rows["plateau_slope"])[sel])), 0.0,
+                          PLATEAU_SLOPE_TOL),
+                   within(f"θ = {theta:g}°: exponent of ε̇ in σ", rate_fits[-1].exponent, 0.5,
+                          BAGNOLD_EXPONENT_TOL),
+                   within(f"θ = {theta:g}°: exponent of T in σ", T_fits[-1].exponent, 1.0,
+                          BAGNOLD_EXPONENT_TOL)]
+        values[f"θ = {theta:g}°: exponent of ε̇ (− 0.5)"] = rate_fits[-1].exponent - 0.5
+        values[f"θ = {theta:g}°: exponent of T (− 1)"] = T_fits[-1].exponent - 1.0
+    sig, thetas = settings.bagnold_sigmas, settings.bagnold_thetas_deg
+    st = Statement(
+        key="bagnold", title="Shear cell: Bagnold scaling",
+        source=f"{PAPER}, shear cell, eqs. for T and ε̇",
+        claim=("“In the flowing regime, the stationary value of the temperature verifies "
+               "T = σ E0 K(ζ)/α […], whence ε̇ = (E0 K(ζ))^{3/2} √σ/√α, which accounts for "
+               "Bagnold's scaling” (σ ∝ ε̇²)."),
+        computed=(f"The uniform-cell equations integrated ({run.integrator}, rtol {run.rtol:g}) "
+                  f"to their steady state at θ = {_listed(thetas)}° for {len(sig)} stresses "
+                  f"σ from {min(sig):g} to {max(sig):g}; exponents of ε̇ and T in σ fitted by "
+                  "least squares on the logarithms (the closed form is not used)."),
+        method=f"{run.integrator} integration to steady state + log-log least squares",
+        checks=checks, values=values, table=rows,
+        settings={"thetas_deg": list(thetas), "sigmas": list(sig),
+                  "t_end_at_sigma_1": settings.bagnold_t_end, "integrator": run.integrator,
+                  "rtol": run.rtol, "atol": run.atol})
+    unsteady = [c.name.split(":")[0] for c in checks if "steady" in c.name and not c.passed]
+    title = (f"Bagnold scaling from integrated steady states at θ = {_listed(thetas)}°: fitted "
+             f"ε̇ ∝ σ^{span([f.exponent for f in rate_fits])}, T ∝ "
+             f"σ^{span([f.exponent for f in T_fits])} (claim σ^0.5 and σ^1)"
+             + (f"; not steady at {', '.join(unsteady)}" if unsteady else "")
+             + f": {st.verdict_phrase()}")
+    caption = (f"Markers: steady ε̇ (left) and T (right), σ = {min(sig):g}–{max(sig):g}; lines: "
+               f"the fitted power laws. An exponent passes within {BAGNOLD_EXPONENT_TOL:g}.")
+    return st.with_figure(title, caption, fit_thetas=list(thetas),
+                          rate_prefactors=[f.prefactor for f in rate_fits],
+                          rate_exponents=[f.exponent for f in rate_fits],
+                          T_prefactors=[f.prefactor for f in T_fits],
+                          T_exponents=[f.exponent for f in T_fits])
+
+
+# --------------------------------------------------------------------------- inclined layer
+
+#: The bulk of a layer, where the H ≫ ℓ limit is judged: away from the ℓ-wide boundary
+#: layers by many ℓ once H ≫ ℓ.
+BULK = (0.25, 0.75)
+#: T linear in the bulk: largest |T − line|/T there at the largest height (it falls as
+#: H⁻²; 1e-4 still calls a visibly curved T nonlinear).
+THICK_T_BULK_TOL = 1e-4
+#: Boundary layers of width ~ℓ make the whole-layer deviations from the thick-layer laws
+#: fall like ℓ/H; a decay exponent at most this says they vanish in the limit.
+THICK_DECAY_EXPONENT = -0.8
+#: Exponent of u(H) extrapolated to H → ∞ (local exponents fitted as e∞ + c/H over the
+#: three largest pairs): within this of 3/2, well above the extrapolation's own spread.
+THICK_EXPONENT_TOL = 5e-3
+#: Smallest relative size of a feature of Δ counted as present (base rise over 1/(γζ),
+#: bump over the valley below it): far above the profiles' rtol, below the features found.
+FEATURE_TOL = 1e-3
+#: Δ vanishes at the surface as √(H − y): the exponent over the last interior nodes,
+#: within this of 1/2 (the √ regime is reached only within ~1e-4 of the surface).
+TOP_EXPONENT_TOL = 0.1
+#: Interior nodes below the surface over which that exponent is measured.
+TOP_NODES = 3
+
+
+def statement_thick_layer(params, settings: PaperSettings) -> Statement:
+    """Thick layer (H ≫ ℓ): T linear in depth, u ∝ H^{3/2} − (H − y)^{3/2}, u(H) ∝ H^{3/2},
+    judged on the nonlocal steady solution as H grows (the local laws are its limit)."""
+    from stzgran.discretisation.mesh import trapezoid_weights
+    from stzgran.regression import power_law_fit
+
+    theta = settings.thick_theta_deg
+    heights = np.asarray(settings.thick_heights, dtype=float)
+    rows = {k: [] for k in ("H", "y", "y_over_H", "T", "strain_rate", "u", "u_shape_reference")}
+    bulk_dev, t_dev, u_dev, u_top = [], [], [], []
+    for H in heights:
+        prof = _steady(theta, H, params, settings, "thick layer")
+        y, depth, w = prof.y, H - prof.y, trapezoid_weights(prof.y)
+        # Straight line in depth, least squares weighted by dy (the mesh is not uniform).
+        line = np.polyval(np.polyfit(depth, prof.T, 1, w=np.sqrt(w)), depth)
+        t_dev.append(float(np.sum(w * np.abs(prof.T - line)) / np.sum(w * prof.T)))
+        bulk = (y > BULK[0] * H) & (y < BULK[1] * H)
+        bline = np.polyval(np.polyfit(depth[bulk], prof.T[bulk], 1), depth[bulk])
+        bulk_dev.append(float(np.max(np.abs(prof.T[bulk] - bline) / prof.T[bulk])))
+        shape = 1.0 - (1.0 - y / H) ** 1.5
+        u_dev.append(float(np.max(np.abs(prof.u / prof.u[-1] - shape))))
+        u_top.append(float(prof.u[-1]))
+        for key, value in zip(rows, (np.full_like(y, H), y, y / H, prof.T, prof.strain_rate,
+                                     prof.u, shape)):
+            rows[key].extend(value.tolist())
+    local_exp = np.diff(np.log(u_top)) / np.diff(np.log(heights))
+    mid = np.sqrt(heights[1:] * heights[:-1])
+    design = np.column_stack([np.ones(3), 1.0 / mid[-3:]])
+    e_inf = float(np.linalg.lstsq(design, local_exp[-3:], rcond=None)[0][0])
+    t_decay = power_law_fit(heights[-3:], t_dev[-3:]).exponent
+    u_decay = power_law_fit(heights[-3:], u_dev[-3:]).exponent
+    hmax = heights[-1]
+    checks = [
+        at_most(f"T linear in the bulk ({BULK[0]:g}H < y < {BULK[1]:g}H) at H = {hmax:g}: "
+                "max |T − line|/T", bulk_dev[-1], THICK_T_BULK_TOL),
+        at_most("whole-layer deviation of T from a line (∫|T − line| dy/∫T dy) decays "
+                "with H: exponent", t_decay, THICK_DECAY_EXPONENT),
+        at_most("u/u(H) against 1 − (1 − y/H)^{3/2} (max deviation) decays with H: "
+                "exponent", u_decay, THICK_DECAY_EXPONENT),
+        within("exponent of u(H) in H, extrapolated to H → ∞", e_inf, 1.5, THICK_EXPONENT_TOL)]
+    st = Statement(
+        key="thick_layer",
+        title="Thick layer: T linear in depth, u ∝ H^{3/2} − (H − y)^{3/2}, u(H) ∝ H^{3/2}",
+        source=f"{PAPER}, inclined plane, ω = ω0 (H ≫ ℓ)",
+        claim=("“Temperature T grows linearly with the depth. After integration over y […] "
+               "u(y) = (4/3)(E0 K)^{3/2} √(ρg sin θ)/√α (H^{3/2} − (H − y)^{3/2}). The "
+               "linear decrease of T with y, this velocity profile as well as the rheology "
+               "u(H) ∝ H^{3/2} agree remarkably well with experimental and numerical "
+               "findings” (the local limit H ≫ ℓ)."),
+        computed=(f"The nonlocal steady problem (error-controlled, rtol {settings.steady_rtol:g}) "
+                  f"at θ = {theta:g}° for H = {_listed(heights)}; each local law judged as the "
+                  "H ≫ ℓ limit: T against a line in the bulk and over the layer, u/u(H) "
+                  "against the paper's shape, the exponent of u(H) extrapolated in 1/H."),
+        method="error-controlled nonlocal steady solver over increasing H",
+        checks=checks, table=rows,
+        values={f"max |T − line|/T in the bulk, H = {hmax:g}": bulk_dev[-1],
+                f"∫|T − line|/∫T, H = {hmax:g}": t_dev[-1],
+                f"max |u/u(H) − shape|, H = {hmax:g}": u_dev[-1],
+                "exponent of u(H), extrapolated": e_inf},
+        settings={"theta_deg": theta, "heights": heights.tolist(),
+                  "steady_rtol": settings.steady_rtol, "bulk": list(BULK)},
+        notes=[f"The whole-layer deviations from the local laws fall as H^{t_decay:.2f} (T) "
+               f"and H^{u_decay:.2f} (u/u(H))."])
+    t_ok, t_decays, u_decays, _ = (c.passed for c in checks)
+    found = [f"T {'linear' if t_ok else 'not linear'} in the bulk at H = {hmax:g}",
+             "deviations from the local laws "
+             + ("decay" if t_decays and u_decays else "do not all decay") + " with H",
+             f"exponent of u(H) → {e_inf:.4f} (claim 3/2)"]
+    title = (f"Thick layer at θ = {theta:g}°, nonlocal steady solutions, H = {heights[0]:g}–"
+             f"{hmax:g}: {'; '.join(found)}: {st.verdict_phrase()}")
+    caption = ("(a) T/H against depth; (b) u/u(H) with the claimed shape; (c) u(H) with the "
+               "claimed H^3/2 through the largest H; (d) local exponents between successive "
+               f"H and their extrapolation {e_inf:.5f} (criterion: within "
+               f"{THICK_EXPONENT_TOL:g} of 3/2).")
+    return st.with_figure(title, caption, mid_heights=mid, local_exponents=local_exp,
+                          e_inf=e_inf, E0=params.E0, alpha=params.alpha)
+
+
+def find_bump(y, Delta, H):
+    """The bump of Δ below the free surface: the last interior local maximum of Δ in the
+    upper half of the layer, and the minimum of Δ below it (the valley).
+
+    Parameters
+    ----------
+    y, Delta : ndarray, shape (n,)
+        Nodes (length) and Δ there.
+    H : float
+        Layer height (length).
+
+    Returns
+    -------
+    dict or None
+        ``{"y", "Delta", "valley_y", "valley", "height": Δ_bump/Δ_valley − 1}``, or None
+        when Δ has no interior maximum in y > H/2.
+    """
+    inner = np.arange(1, y.size - 1)
+    is_max = ((Delta[inner] >= Delta[inner - 1]) & (Delta[inner] > Delta[inner + 1])
+              & (y[inner] > 0.5 * H))
+    if not np.any(is_max):
+        return None
+    i = int(inner[is_max][-1])
+    j = int(np.argmin(Delta[1:i])) + 1
+    return {"y": float(y[i]), "Delta": float(Delta[i]), "valley_y": float(y[j]),
+            "valley": float(Delta[j]), "height": float(Delta[i] / Delta[j] - 1.0)}
+
+
+def base_rise(y, Delta, bulk_value, ell):
+    """The rise Δ(0)/bulk_value − 1 at the base, and the height (unit ℓ) of the first node
+    where the excess Δ − bulk_value has fallen below half its base value (NaN without an
+    excess). ``y``, ``Delta``: shape (n,), y[0] = 0 the base."""
+    excess = Delta - bulk_value
+    below = np.flatnonzero(excess < 0.5 * excess[0])
+    half = float(y[below[0]] / ell) if below.size and excess[0] > 0 else math.nan
+    return float(Delta[0] / bulk_value - 1.0), half
+
+
+def top_exponent(y, Delta, H, nodes: int = TOP_NODES) -> float:
+    """Exponent e of Δ ∝ (H − y)^e over the last ``nodes`` interior nodes (log-log least
+    squares); NaN unless every Δ and depth used is positive. ``y``, ``Delta``: shape (n,)."""
+    depth, vals = H - y[-1 - nodes:-1], Delta[-1 - nodes:-1]
+    if not (np.all(vals > 0) and np.all(depth > 0)):
+        return math.nan
+    return float(np.polyfit(np.log(depth), np.log(vals), 1)[0])
+
+
+def statement_fig1_profiles(params, settings: PaperSettings) -> Statement:
+    """Fig. 1(a–c): Δ, T, u against y/H at the settings' angle and heights (the paper's
+    θ = 24°, H = 5, 10, 20, 40), and the features of Δ the text names.
+
+    The profiles come from the finite-difference levels of the error-controlled solver
+    (from ``settings.profile_N`` intervals): the features are read from nodal values, and
+    the exponent at the surface needs nodes within the √(H − y) regime.
+    """
+    from stzgran.model.stz import hstop_exact, stress_ratio
+
+    theta = settings.profile_theta_deg
+    bulk_value = 1.0 / (params.gamma * float(stress_ratio(theta)))
+    hstop = float(hstop_exact(theta, params))
+    rows = {k: [] for k in ("theta_deg", "H", "y", "y_over_H", "Delta", "T", "strain_rate",
+                            "omega", "u")}
+    checks, values, bumps, no_rise, no_bump, tops = [], {}, {}, [], [], []
+    for H in settings.profile_heights:
+        prof = _steady(theta, H, params, settings, "Fig. 1(a–c)", method="differences",
+                       N_start=settings.profile_N)
+        rise, half = base_rise(prof.y, prof.Delta, bulk_value, params.ell)
+        bump = find_bump(prof.y, prof.Delta, H)
+        tops.append(top_exponent(prof.y, prof.Delta, H))
+        checks += [at_least(f"H = {H:g}: Δ rises near the base, Δ(0)γζ − 1", rise, FEATURE_TOL),
+                   at_least(f"H = {H:g}: small bump below the surface, Δ_bump/Δ_valley − 1 "
+                            "(0 if none)", bump["height"] if bump else 0.0, FEATURE_TOL),
+                   within(f"H = {H:g}: Δ vanishes at the top as (H − y)^e: e", tops[-1], 0.5,
+                          TOP_EXPONENT_TOL)]
+        no_rise += [] if checks[-3].passed else [H]
+        no_bump += [] if checks[-2].passed else [H]
+        values[f"H = {H:g} (H/H_stop = {H / hstop:.3g}): Δ(0)"] = float(prof.Delta[0])
+        values[f"H = {H:g}: rise half-height (ℓ)"] = half
+        if bump:
+            bumps[H] = bump
+            values[f"H = {H:g}: bump at (H − y)/ℓ"] = (H - bump["y"]) / params.ell
+        for key, value in zip(rows, (np.full_like(prof.y, theta), np.full_like(prof.y, H),
+                                     prof.y, prof.y / H, prof.Delta, prof.T, prof.strain_rate,
+                                     prof.omega, prof.u)):
+            rows[key].extend(value.tolist())
+    heights = _listed(settings.profile_heights)
+    st = Statement(
+        key="fig1_profiles",
+        title=f"Fig. 1(a–c): nonlocal profiles at θ = {theta:g}°, H = {heights}",
+        source=f"{PAPER}, Fig. 1(a–c) and text",
+        claim=("“The main effects of spatial interaction appear at the boundaries, "
+               "resulting in an increase of Δ close to the bottom, while Δ vanishes at the "
+               "very top (after a small bump due to the convexity of √(H − y) near "
+               "y = H).”"),
+        computed=(f"The nonlocal steady profiles (error-controlled finite differences, rtol "
+                  f"{settings.steady_rtol:g}) at θ = {theta:g}° for H = {heights}; from the "
+                  "nodal values: the rise of Δ(0) over the bulk value 1/(γζ), the last "
+                  "interior maximum of Δ in the upper half (the bump) over the valley below "
+                  "it, and the exponent with which Δ → 0 at the surface."),
+        method="error-controlled nonlocal steady solver; features detected on the nodes",
+        checks=checks, values=values, table=rows,
+        settings={"theta_deg": theta, "heights": list(settings.profile_heights),
+                  "steady_rtol": settings.steady_rtol, "N_start": settings.profile_N,
+                  "feature_tol": FEATURE_TOL, "top_nodes": TOP_NODES},
+        notes=[f"Bulk value of Δ: 1/(γζ) = {bulk_value:.6g}; H_stop = {hstop:.6g}."]
+        + [f"No bump at H = {h:g} ({h / hstop:.2g} H_stop): Δ has no interior maximum in "
+           "the upper half of the layer." for h in no_bump])
+    found = ["Δ rises at the base " + ("at every H" if not no_rise else
+                                       "except at H = " + _listed(no_rise)),
+             "bump below the surface " + ("at every H" if not no_bump else
+                                          "missing at H = " + _listed(no_bump)),
+             f"Δ → 0 at the top as (H − y)^e, e = {min(tops):.2f}–{max(tops):.2f}"]
+    title = (f"Fig. 1(a–c): nonlocal steady profiles at θ = {theta:g}°, H = {heights} "
+             f"(H_stop = {hstop:.3g}): {'; '.join(found)}: {st.verdict_phrase()}")
+    caption = (f"(a) Δ, (b) T, (c) u against y/H, one colour and style per H; rings: the "
+               f"bumps detected (≥ {FEATURE_TOL:g} above the valley); dashed: the local "
+               f"value 1/(γζ) = {bulk_value:.4g}. Units: ρg = 1, lengths in ℓ's unit.")
+    return st.with_figure(title, caption, bump_heights=list(bumps),
+                          bump_y=[b["y"] for b in bumps.values()],
+                          bump_Delta=[b["Delta"] for b in bumps.values()],
+                          bulk_value=bulk_value, E0=params.E0, alpha=params.alpha)
+
+
+# --------------------------------------------------------------------------- H_stop
+
+#: Numerical H_stop (linear-stability method) against the exact threshold: the accuracy
+#: every H_stop method is built to.
+HSTOP_NUMERICAL_RTOL = 1e-6
+#: “Fits remarkably well”, read as RMS of ln(H_model/H_data) ≤ 0.1 (about 10 % on
+#: average). Our reading of the words, not a number from the paper.
+FIT_RMS_TOL = 0.1
+#: H_stop for different (E0, α) must agree to this (relative): the scale of the nonlinear
+#: method's own error estimate at moderate angles.
+INDEPENDENCE_RTOL = 1e-8
+#: The (E0, α) sets must change the flow for an unchanged H_stop to mean anything: ū at
+#: 1.5 H_stop must vary by at least this factor over them.
+VELOCITY_CHANGE_MIN = 10.0
+
+
+def statement_fig1d_hstop(params, settings: PaperSettings, table_path=None) -> Statement:
+    """Fig. 1(d): H_stop(θ) by a numerical method against a reference table, and the STZ
+    threshold refitted to the table in its identifiable coordinates (Φ, ℓ, μ).
+
+    Parameters
+    ----------
+    table_path : str or Path, optional
+        Reference H_stop table (default: the bundled Forterre & Pouliquen 2003 table).
+    """
+    from stzgran.analysis.fitting import fit_empirical_law, rms_log_residual
+    from stzgran.analysis.fitting.identifiable_fit import fit_identifiable
+    from stzgran.io.data import load_hstop_table
+    from stzgran.model.stz import coulomb_angle, hstop_exact
+    from stzgran.parameters import PAPER_PARAMETERS as P
+    from stzgran.thresholds.settings import method_settings
+    from stzgran.thresholds.sweep import DEFAULT_RTOL, default_intervals, hstop_sweep
+
+    table = load_hstop_table(table_path)
+    phi = coulomb_angle(params)
+    grid = np.asarray(settings.hstop_thetas_deg, dtype=float)
+    angles = np.unique(np.concatenate([grid[grid > phi], table.theta_deg]))
+    hs = method_settings("linear", rtol=DEFAULT_RTOL, N=default_intervals("linear"))
+    results = hstop_sweep(angles, params, method="linear", rtol=hs["rtol"], N=hs["N"])
+    h_num = np.array([r.hstop for r in results])
+    h_exact = hstop_exact(angles, params)
+    finite = np.isfinite(h_exact)
+    rel_err = (float(np.max(np.abs(h_num[finite] / h_exact[finite] - 1.0)))
+               if all(r.ok for r in results) and np.all(np.isinf(h_num[~finite])) else math.nan)
+    at_table = np.searchsorted(angles, table.theta_deg)
+    run_rms = rms_log_residual(h_num[at_table], table.hstop)
+    fit = fit_identifiable(table.theta_deg, table.hstop)
+    rep = fit.report
+    with np.errstate(over="ignore", invalid="ignore"):
+        h_fit = np.exp(fit.log_h(angles))
+        band_lo, band_hi = fit.band(angles)
+    try:
+        law_rms = float(fit_empirical_law(table.theta_deg, table.hstop).rms)
+    except InputError:  # a table the law cannot be fitted to (too few points)
+        law_rms = math.nan
+    data_col = np.full(angles.size, np.nan)
+    data_col[at_table] = table.hstop
+    papers = all(getattr(params, k) == getattr(P, k) for k in ("gamma", "mu", "ell"))
+    which = "the paper's" if papers else "the given"
+    checks = [
+        at_most("numerical H_stop (linear method) against the exact threshold: max relative "
+                "difference", rel_err, HSTOP_NUMERICAL_RTOL),
+        at_most(f"{which} (γ, μ, ℓ) = ({params.gamma:g}, {params.mu:g}, {params.ell:g}) on "
+                "the reference table: RMS ln(H_model/H_data)", run_rms, FIT_RMS_TOL),
+        at_most("STZ refitted to the reference table in (Φ, ℓ, μ): RMS ln(H_model/H_data)",
+                fit.rms, FIT_RMS_TOL)]
+    lo, hi = rep.mu_interval
+    mu_words = ({"mu->0": f"μ → 0 (μ ≤ {hi:.3g}, 95 %)", "mu->inf": f"μ → ∞ (μ ≥ {lo:.3g}, 95 %)"}
+                .get(rep.limit) or f"μ = {rep.mu_value:.3g} (95 %: {lo:.3g}–{hi:.3g})")
+    fit_words = (f"Φ = {rep.coulomb_angle_deg:.2f} ± {rep.coulomb_angle_stderr_deg:.2g}°, "
+                 f"ℓ = {rep.ell:.3g} ± {rep.ell_stderr:.2g}, {mu_words}")
+    head = (f"Refitted to the table, the STZ threshold leaves RMS {fit.rms:.2g} and the "
+            f"empirical law L (tan θ2 − tan θ)/(tan θ − tan θ1) {law_rms:.2g}")
+    if fit.rms <= FIT_RMS_TOL:
+        shape = head + f": the STZ shape fits this table within {FIT_RMS_TOL:g}."
+    elif law_rms < 0.5 * fit.rms:
+        shape = (head + ": the table has the empirical law's shape (divergence as "
+                 "1/(θ − θ1)); the STZ threshold diverges as (θ − Φ)^(-1/2).")
+    else:
+        shape = head + "."
+    st = Statement(
+        key="fig1d_hstop", title="Fig. 1(d): H_stop(θ) against the reference table, and the fit",
+        source=f"{PAPER}, Fig. 1(d) and abstract",
+        claim=("“For an angle θ of the plane, the system jams below some critical height "
+               "H_stop(θ), and the critical curve obtained fits remarkably well experimental "
+               f"data” (Fig. 1(d): γ = {P.gamma:g}, μ = {P.mu:g}, ℓ = {P.ell:g})."),
+        computed=(f"H_stop(θ) at {angles.size} angles from {angles.min():g}° to "
+                  f"{angles.max():g}° by the linear-stability method (stzgran.thresholds), "
+                  "checked against the exact threshold and compared with the table on RMS of "
+                  "ln(H_model/H_data); the STZ threshold refitted to the table in (Φ, ℓ, μ) "
+                  "(the fit of `stzgran fit`, μ by its profile-likelihood interval)."),
+        method="hstop_sweep(method='linear') + fit_identifiable",
+        checks=checks,
+        values={f"Φ, {which} parameters (°)": phi,
+                "RMS ln(H/H_data), the run's (γ, μ, ℓ)": run_rms,
+                "RMS ln(H/H_data), STZ fit": fit.rms, "fit Φ (°)": rep.coulomb_angle_deg,
+                "fit Φ standard error (°)": rep.coulomb_angle_stderr_deg, "fit ℓ": rep.ell,
+                "fit ℓ standard error": rep.ell_stderr, "fit μ": rep.mu_value,
+                "fit μ interval low": rep.mu_interval[0],
+                "fit μ interval high": rep.mu_interval[1],
+                "RMS ln(H/H_data), empirical law refitted": law_rms},
+        table={"theta_deg": angles, "hstop_paper_linear": h_num, "hstop_paper_exact": h_exact,
+               "hstop_fit": h_fit, "hstop_fit_lo95": band_lo, "hstop_fit_hi95": band_hi,
+               "hstop_table": data_col, "status": [r.status for r in results]},
+        settings={"thetas_deg": angles.tolist(), "hstop_method": "linear",
+                  "hstop_settings": hs, "table": table.source,
+                  "fit": "fit_identifiable (Φ, ℓ, μ), least squares on ln H_stop"},
+        notes=[f"Reference table: {table.label}"
+               + ("; not Pouliquen's 1999 measurements the paper compared with."
+                  if table.bundled else "."),
+               f"The STZ fit in (Φ, ℓ, μ): {fit_words}; {rep.statement()}; {fit.message}", shape,
+               f"“Fits remarkably well” is read as RMS ≤ {FIT_RMS_TOL:g}; that threshold is ours."])
+    title = (f"Fig. 1(d): H_stop(θ), {which} (γ, μ, ℓ) against {Path(table.source).name}: "
+             f"RMS ln(H/H_data) {run_rms:.2g}, refitted {fit.rms:.2g} (criterion ≤ "
+             f"{FIT_RMS_TOL:g}): {st.verdict_phrase()}")
+    caption = (f"Blue: the numerical threshold with {which} parameters (largest difference "
+               f"from the exact one {rel_err:.1e}); green: the STZ fit in (Φ, ℓ, μ) with its "
+               f"95 % band; circles: the table; vertical lines: Φ of each. {shape}")
+    return st.with_figure(title, caption, gamma=params.gamma, mu=params.mu, ell=params.ell,
+                          fit_label=f"STZ fit (Φ, ℓ, μ), RMS {fit.rms:.2g}:\n{fit_words}", phi=phi,
+                          phi_fit=rep.coulomb_angle_deg, table_label=table.label, which=which)
+
+
+def statement_hstop_independence(params, settings: PaperSettings, threshold=None) -> Statement:
+    """H_stop does not depend on E0 and α, checked with the nonlinear threshold, whose
+    equations contain E0 and α.
+
+    Parameters
+    ----------
+    threshold : callable, optional
+        ``threshold(theta, params) -> (H_stop, relative error estimate)`` (default: the
+        nonlinear method of :func:`stzgran.thresholds.sweep.hstop_at`). A test passes one
+        that depends on E0 to check that the verdict flips.
+    """
+    from stzgran.model.stz import hstop_exact
+    from stzgran.thresholds.sweep import hstop_at
+
+    rtol = settings.independence_rtol
+    if threshold is None:
+        def threshold(theta, p):
+            res = hstop_at(theta, p, method="nonlinear", rtol=rtol)
+            if not res.ok:
+                raise SolverError(f"nonlinear H_stop at θ = {theta:g}°, E0 = {p.E0:g}, "
+                                  f"α = {p.alpha:g}: {res.message}", status=res.status)
+            return res.hstop, res.rel_error_estimate
+    rows = {k: [] for k in ("theta_deg", "E0", "alpha", "hstop_nonlinear", "hstop_exact",
+                            "rel_diff_exact", "rel_error_estimate", "ubar_at_1p5_hstop")}
+    spreads, err_ratio, vel_ratio = [], [], []
+    for theta in settings.independence_thetas_deg:
+        first, ubars = None, []
+        for E0, alpha in settings.independence_sets:
+            p = params.with_(E0=E0, alpha=alpha)
+            h, estimate = threshold(theta, p)
+            exact = float(hstop_exact(theta, p))
+            first = h if first is None else first
+            spreads.append(abs(h / first - 1.0))
+            err_ratio.append(abs(h / exact - 1.0) / estimate)
+            ubars.append(depth_averaged_velocity(_steady(theta, 1.5 * exact, p, settings,
+                                                         "H_stop independence")))
+            for key, value in zip(rows, (theta, E0, alpha, h, exact, h / exact - 1.0,
+                                         estimate, ubars[-1])):
+                rows[key].append(value)
+        vel_ratio.append(max(ubars) / min(ubars))
+    sets = ", ".join(f"({e:g}, {a:g})" for e, a in settings.independence_sets)
+    thetas = _listed(settings.independence_thetas_deg)
+    checks = [
+        at_most("spread of H_stop over (E0, α): max |H_stop/H_stop(first set) − 1|",
+                max(spreads), INDEPENDENCE_RTOL),
+        at_most("nonlinear H_stop against the exact threshold, in units of the method's own "
+                "error estimate: max |H/H_exact − 1|/estimate", max(err_ratio), 1.0),
+        at_least("the (E0, α) sets change the flow: min over θ of max/min ū(1.5 H_stop)",
+                 min(vel_ratio), VELOCITY_CHANGE_MIN)]
+    st = Statement(
+        key="hstop_independence", title="H_stop does not depend on E0 and α",
+        source=f"{PAPER}, Fig. 1 caption",
+        claim="“This curve does not depends on parameters E0 and α.”",
+        computed=(f"H_stop at θ = {thetas}° for (E0, α) = {sets} by the nonlinear method "
+                  "(root of the amplitude b(H) of the steady nonlinear problem, whose "
+                  f"equations contain E0 and α; rtol {rtol:g}); ū at 1.5 H_stop of each set "
+                  "shows the sets do change the flow (the linear and exact thresholds "
+                  "contain no E0 or α, so they cannot test the claim)."),
+        method="hstop_at(method='nonlinear') for several (E0, α)",
+        checks=checks, table=rows,
+        values={"max spread over (E0, α)": max(spreads),
+                "max |H_stop/H_exact − 1| / error estimate": max(err_ratio),
+                "min over θ of max/min ū(1.5 H_stop)": min(vel_ratio)},
+        settings={"thetas_deg": list(settings.independence_thetas_deg),
+                  "sets_E0_alpha": [list(x) for x in settings.independence_sets],
+                  "rtol": rtol, "hstop_method": "nonlinear",
+                  "steady_rtol": settings.steady_rtol})
+    title = (f"H_stop over (E0, α) = {sets} at θ = {thetas}°: it "
+             f"{'does not move' if checks[0].passed else 'moves'} (largest spread "
+             f"{max(spreads):.2g}, criterion ≤ {INDEPENDENCE_RTOL:g}), while the flow "
+             f"{'changes' if checks[2].passed else 'barely changes'} (ū at 1.5 H_stop varies "
+             f"×{min(vel_ratio):.3g} or more): {st.verdict_phrase()}")
+    caption = ("Left: H_stop by the nonlinear method relative to the exact threshold per "
+               "(E0, α) set, error bars: the method's own estimate. Right: ū at 1.5 H_stop "
+               "(log scale). ρg = 1, lengths in ℓ's unit.")
+    return st.with_figure(title, caption)
+
+
+# --------------------------------------------------------------------------- flow rule
+
+#: A collapse worth the name: the flows scatter about β H/H_stop by at most 10 % RMS,
+#: overall and at each angle about its own line. Our threshold, not Pouliquen's.
+COLLAPSE_TOL = 0.1
+#: Exponents of ū in E0 and α: the steady equations scale exactly, so only the solver's
+#: tolerance enters.
+SCALING_EXPONENT_TOL = 1e-6
+#: Points (θ, H/H_stop) of the velocity-scale study.
+SCALING_POINTS = ((21.0, 1.5), (24.0, 3.0), (28.0, 8.0))
+
+
+@dataclass(frozen=True)
+class FlowRuleFit:
+    """Pouliquen's flow rule ū/√(gH) = β H/H_stop(θ) fitted to a set of steady flows.
+
+    Attributes
+    ----------
+    beta, beta_se : float
+        Least-squares β of y = β x through the origin (x = H/H_stop, y = ū/√(gH)) over all
+        flows, and its standard error.
+    relative_scatter, max_relative_deviation : float
+        RMS and largest |y/(β x) − 1| over all flows (0 for a perfect collapse).
+    thetas : tuple of float
+        The angles (degrees), sorted.
+    beta_by_theta : tuple of float
+        β fitted at each angle alone.
+    scatter_by_theta, own_scatter_by_theta : tuple of float
+        RMS of y/(β x) − 1 of each angle's flows about the global line, and about their
+        own line (whether ū/√(gH) ∝ H at a fixed angle at all).
+    beta_spread : float
+        (max − min)/β of the per-angle β.
+    n : int
+        Number of flows.
+    """
+
+    beta: float
+    beta_se: float
+    relative_scatter: float
+    max_relative_deviation: float
+    thetas: tuple
+    beta_by_theta: tuple
+    scatter_by_theta: tuple
+    own_scatter_by_theta: tuple
+    beta_spread: float
+    n: int
+
+
+def flow_rule_fit(theta_deg, H, mean_velocity, hstop, g: float = 1.0) -> FlowRuleFit:
+    """Fit β in ū/√(gH) = β H/H_stop(θ), overall and per angle.
+
+    Parameters
+    ----------
+    theta_deg, H, mean_velocity, hstop : array_like, shape (n,)
+        Per steady flow: angle (degrees), height, ū, and H_stop at that angle.
+    g : float
+        Gravity in the model's units (ρg = 1 with ρ = 1 gives g = 1).
+    """
+    from stzgran.regression import proportional_fit
+
+    theta = np.asarray(theta_deg, dtype=float)
+    H = np.asarray(H, dtype=float)
+    x = H / np.asarray(hstop, dtype=float)
+    y = np.asarray(mean_velocity, dtype=float) / np.sqrt(g * H)
+    fit = proportional_fit(x, y)
+    thetas = tuple(sorted(set(theta.tolist())))
+    per = [proportional_fit(x[theta == th], y[theta == th]).beta for th in thetas]
+
+    def rms(sel, beta):
+        return float(np.sqrt(np.mean((y[sel] / (beta * x[sel]) - 1.0) ** 2)))
+
+    return FlowRuleFit(fit.beta, fit.beta_se, fit.relative_scatter,
+                       fit.max_relative_deviation, thetas, tuple(per),
+                       tuple(rms(theta == th, fit.beta) for th in thetas),
+                       tuple(rms(theta == th, b) for th, b in zip(thetas, per)),
+                       float((max(per) - min(per)) / fit.beta), fit.n)
+
+
+def _flow_grid(params, settings: PaperSettings, velocity):
+    """ū at every (θ, H/H_stop(θ)) of the flow-rule grid, as columns (one row per flow)."""
+    from stzgran.model.stz import hstop_exact
+
+    rows = {k: [] for k in ("theta_deg", "H", "hstop", "H_over_hstop", "ubar",
+                            "ubar_over_sqrt_gH")}
+    for theta in settings.flow_thetas_deg:
+        hstop = float(hstop_exact(theta, params))
+        for r in settings.flow_ratios:
+            ubar = velocity(theta, r * hstop, params)
+            for key, value in zip(rows, (theta, r * hstop, hstop, r, ubar,
+                                         ubar / math.sqrt(r * hstop))):
+                rows[key].append(value)
+    return rows, flow_rule_fit(rows["theta_deg"], rows["H"], rows["ubar"], rows["hstop"])
+
+
+def _model_velocity(settings: PaperSettings):
+    def velocity(theta, H, params):
+        return depth_averaged_velocity(_steady(theta, H, params, settings, "flow rule"))
+    return velocity
+
+
+def statement_flow_rule(params, settings: PaperSettings, velocity=None) -> Statement:
+    """Pouliquen's flow rule ū/√(gH) = β H/H_stop(θ) for the model's steady flows.
+
+    Parameters
+    ----------
+    velocity : callable, optional
+        ``velocity(theta, H, params) -> ū`` (default: the nonlocal steady solution). A
+        test passes flows on the rule to check that the verdict flips.
+    """
+    from stzgran.model.flow_rule import POULIQUEN_BETA, thick_limit_beta
+
+    rows, fit = _flow_grid(params, settings, velocity or _model_velocity(settings))
+    thick = [thick_limit_beta(t, params) for t in fit.thetas]
+    checks = [
+        at_most("collapse: RMS of (ū/√(gH))/(β H/H_stop) − 1 over all flows",
+                fit.relative_scatter, COLLAPSE_TOL),
+        at_most("at each angle ū/√(gH) ∝ H: max over θ of the RMS about its own line",
+                max(fit.own_scatter_by_theta), COLLAPSE_TOL)]
+    values = {"β (all flows)": fit.beta, "β standard error": fit.beta_se,
+              "relative scatter about β H/H_stop (RMS)": fit.relative_scatter,
+              "spread of per-angle β, (max − min)/β": fit.beta_spread,
+              f"β/β_Pouliquen ({POULIQUEN_BETA:g})": fit.beta / POULIQUEN_BETA}
+    values.update({f"θ = {th:g}°: β_θ (own fit)": b for th, b in zip(fit.thetas,
+                                                                        fit.beta_by_theta)})
+    st = Statement(
+        key="flow_rule", title="Beyond the paper: Pouliquen's flow rule ū/√(gH) = β H/H_stop(θ)",
+        source="Pouliquen, Phys. Fluids 11, 542 (1999)",
+        claim=("The depth-averaged velocity of steady flows collapses as "
+               f"ū/√(gH) = β H/H_stop(θ), with β ≈ {POULIQUEN_BETA:g} for glass beads."),
+        computed=(f"ū = (1/H)∫u dy of the nonlocal steady solution (rtol "
+                  f"{settings.steady_rtol:g}) at θ = {_listed(settings.flow_thetas_deg)}° "
+                  f"and H/H_stop(θ) = {_listed(settings.flow_ratios)} ({fit.n} flows, H_stop "
+                  "the exact threshold, g = 1); β by least squares through the origin, with "
+                  "its standard error; the RMS relative deviation from the line, overall "
+                  "and per angle."),
+        method="error-controlled nonlocal steady solver over a (θ, H) grid + least squares",
+        checks=checks, values=values, table=rows,
+        settings={"thetas_deg": list(settings.flow_thetas_deg),
+                  "H_over_hstop": list(settings.flow_ratios),
+                  "steady_rtol": settings.steady_rtol, "g": 1.0},
+        notes=[f"The thick-layer limit β(θ) = (4/5)(E0 K)^{{3/2}} √(sin θ/α) H_stop(θ) goes "
+               f"from {thick[0]:.3g} to {thick[-1]:.3g} over the angles; the per-angle fits "
+               f"spread by {fit.beta_spread:.0%}. β scales as E0^{{3/2}}/√α (next "
+               "statement): it is a velocity scale the paper does not fit."])
+    finding = (f"the flows collapse on β H/H_stop (RMS scatter {fit.relative_scatter:.1%})"
+               if checks[0].passed else
+               f"no collapse (RMS scatter {fit.relative_scatter:.0%} about β H/H_stop)")
+    if not checks[1].passed:
+        finding += (f"; at a fixed angle ū/√(gH) is not ∝ H (up to "
+                    f"{max(fit.own_scatter_by_theta):.0%} about its own line)")
+    title = (f"Flow rule of the model's steady flows (E0 = {params.E0:g}, α = "
+             f"{params.alpha:g}): β = {fit.beta:.4f}, {finding}: {st.verdict_phrase()}")
+    caption = (f"Left: ū/√(gH) against H/H_stop(θ), one marker per angle; dashed: the fitted "
+               f"β H/H_stop; dotted: Pouliquen's β = {POULIQUEN_BETA:g}. Right: β per angle "
+               f"and its thick-layer limit. Collapse: RMS ≤ {COLLAPSE_TOL:.0%}; g = 1.")
+    return st.with_figure(title, caption, thetas=fit.thetas, beta=fit.beta,
+                          beta_se=fit.beta_se, relative_scatter=fit.relative_scatter,
+                          beta_by_theta=fit.beta_by_theta, thick=thick,
+                          beta_pouliquen=POULIQUEN_BETA)
+
+
+def statement_velocity_scale(params, settings: PaperSettings, velocity=None) -> Statement:
+    """ū and β scale as E0^{3/2}/√α: derived from the steady equations, measured.
+
+    Parameters
+    ----------
+    velocity : callable, optional
+        ``velocity(theta, H, params) -> ū`` (default: the nonlocal steady solution); a
+        test passes a wrong scaling to check that the verdict flips.
+    """
+    from stzgran.model.stz import hstop_exact
+    from stzgran.regression import power_law_fit
+
+    velocity = velocity or _model_velocity(settings)
+    rows = {k: [] for k in ("series", "theta_deg", "H", "E0", "alpha", "ubar")}
+    checks, exponents = [], {"E0": [], "alpha": []}
+    for theta, ratio in SCALING_POINTS:
+        H = ratio * float(hstop_exact(theta, params))
+        for name, grid, claim in (("E0", settings.scaling_E0, 1.5),
+                                  ("alpha", settings.scaling_alpha, -0.5)):
+            u = []
+            for v in grid:
+                p = params.with_(**{name: v * getattr(params, name)})
+                u.append(velocity(theta, H, p))
+                for key, value in zip(rows, (name, theta, H, p.E0, p.alpha, u[-1])):
+                    rows[key].append(value)
+            exponents[name].append(power_law_fit(grid, u).exponent)
+            checks.append(within(f"θ = {theta:g}°, H = {ratio:g} H_stop: exponent of ū in "
+                                 f"{'α' if name == 'alpha' else name}", exponents[name][-1],
+                                 claim, SCALING_EXPONENT_TOL))
+    # β itself, refitted at another (E0, α) on the flow-rule grid.
+    beta = _flow_grid(params, settings, velocity)[1].beta
+    beta_other = _flow_grid(params.with_(E0=2.0 * params.E0, alpha=4.0 * params.alpha),
+                            settings, velocity)[1].beta
+    checks.append(within("β(2E0, 4α)/β(E0, α) against 2^{3/2}/√4 = √2: ratio − √2",
+                         beta_other / beta - math.sqrt(2.0), 0.0, SCALING_EXPONENT_TOL))
+    points = ", ".join(f"({t:g}°, {r:g})" for t, r in SCALING_POINTS)
+    st = Statement(
+        key="velocity_scale",
+        title="Beyond the paper: β ∝ E0^{3/2}/√α (E0, α set the velocity scale)",
+        source="derived here from the paper's steady equations",
+        claim=("Under E0 → λ_E E0, α → λ_α α the steady equations are solved by the same Δ "
+               "with ε̇ → λ ε̇ and T → λ_E/λ_α T, λ = λ_E^{3/2} λ_α^{-1/2} (ω is linear in "
+               "ε̇, so Δ = ε̇/(γω) is unchanged; α T^{3/2} = σ ε̇ and ε̇ = E0 √T (s − Δc) "
+               "then fix λ). H_stop does not move, so ū and β scale as E0^{3/2}/√α."),
+        computed=(f"ū of the nonlocal steady solution at (θ, H/H_stop) = {points} for E0 × "
+                  f"{_listed(settings.scaling_E0)} and α × {_listed(settings.scaling_alpha)}; "
+                  "exponents fitted on the logarithms; β refitted on the flow-rule grid at "
+                  "(2E0, 4α)."),
+        method="error-controlled nonlocal steady solver; log-log least squares",
+        checks=checks, table=rows, values={"β(2E0, 4α)/β(E0, α)": beta_other / beta},
+        settings={"points": [list(x) for x in SCALING_POINTS],
+                  "E0_factors": list(settings.scaling_E0),
+                  "alpha_factors": list(settings.scaling_alpha),
+                  "steady_rtol": settings.steady_rtol})
+    title = (f"The model's velocity scale at fixed θ, H: fitted ū ∝ "
+             f"E0^{span(exponents['E0'], 6)} α^{span(exponents['alpha'], 6)} (claim E0^1.5 "
+             f"α^-0.5): {st.verdict_phrase()}")
+    caption = (f"ū against E0 (left, α fixed) and α (right, E0 fixed), log-log, at (θ, "
+               f"H/H_stop) = {points}; β(2E0, 4α)/β(E0, α) = {beta_other / beta:.8f} against "
+               f"√2. An exponent passes within {SCALING_EXPONENT_TOL:g} of the claim.")
+    return st.with_figure(title, caption, exponents_E0=exponents["E0"],
+                          exponents_alpha=exponents["alpha"])
+
+
+# --------------------------------------------------------------------------- run, write
+
+#: The statements in the order of the summary.
+STATEMENTS = (statement_coulomb, statement_bagnold, statement_thick_layer,
+              statement_fig1_profiles, statement_fig1d_hstop, statement_hstop_independence,
+              statement_flow_rule, statement_velocity_scale)
+
+
+@dataclass(frozen=True)
+class PaperReport:
+    """All statements of one run (in the summary's order), its parameters and settings,
+    and the time the run took (``wall_time_s``, s)."""
+
+    params: object
+    settings: PaperSettings
+    statements: tuple
+    wall_time_s: float
+
+
+def check_study_angles(params, settings: PaperSettings) -> None:
+    """Refuse parameters with no flow at the study's fixed angles (InputError): Φ at or
+    above the smallest of them, or Φ − the largest Coulomb margin not an angle."""
+    from stzgran.model.stz import coulomb_angle
+
+    angles = (*settings.bagnold_thetas_deg, settings.thick_theta_deg,
+              settings.profile_theta_deg, *settings.independence_thetas_deg,
+              *settings.flow_thetas_deg, *(t for t, _ in SCALING_POINTS))
+    phi, margin = coulomb_angle(params), max(settings.coulomb_margins_deg)
+    if phi >= min(angles):
+        raise InputError(
+            f"with these parameters the Coulomb angle Φ = {phi:.4g}° is not below the "
+            f"study's angles ({min(angles):g}° to {max(angles):g}°, where the paper's "
+            "flows are): no layer would flow; choose γ, μ with Φ below them")
+    if phi - margin <= 0.0:
+        raise InputError(
+            f"with these parameters the Coulomb angle Φ = {phi:.4g}° is within {margin:g}° "
+            f"of 0°: the Coulomb statement needs the angle Φ − {margin:g}°; choose γ, μ "
+            "with a larger Φ (Φ grows as γ μ falls)")
+
+
+def run_paper(params, settings: PaperSettings, statements=STATEMENTS,
+              on_statement=None) -> PaperReport:
+    """Compute every statement (after :func:`check_study_angles`).
+
+    Parameters
+    ----------
+    statements : sequence of callables
+        ``f(params, settings) -> Statement`` (default: all, in the summary's order).
+    on_statement : callable, optional
+        Called with each function before it runs (progress reporting).
+    """
+    check_study_angles(params, settings)
+    start, out = time.perf_counter(), []
+    for func in statements:
+        if on_statement is not None:
+            on_statement(func)
+        t0 = time.perf_counter()
+        st = func(params, settings)
+        st.verdict  # a statement without checks is a bug: fail here, early
+        out.append(replace(st, wall_time_s=time.perf_counter() - t0))
+    return PaperReport(params, settings, tuple(out), time.perf_counter() - start)
+
+
+def draw_statement(statement: Statement):
+    """The matplotlib Figure of a statement's PNG."""
+    from stzgran.plotting.paper import draw
+
+    return draw(statement.key, statement.figure, statement.table, statement.arrays)
+
+
+def summary_markdown(report: PaperReport, argv) -> str:
+    """The summary.md text, generated from the report only."""
+    import stzgran
+
+    p = report.params
+    lines = ["# stzgran paper: each statement against the numbers", "",
+             f"Generated by `{' '.join(argv)}` (stzgran {stzgran.__version__}, "
+             f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}), "
+             f"{'reduced (--quick)' if report.settings.quick else 'full'} run, computed in "
+             f"{report.wall_time_s:.1f} s.", "",
+             f"Parameters: γ = {p.gamma:g}, μ = {p.mu:g}, ℓ = {p.ell:g}, E0 = {p.E0:g}, "
+             f"α = {p.alpha:g}, ε0 = {p.eps0:g}. Units: ρg = 1 and ρ = 1 (so g = 1 in "
+             "√(gH)); lengths in the unit of ℓ (bead diameters); angles in degrees.", "",
+             "Each verdict is derived from the checks listed under it: a statement *agrees* "
+             "when every check passes. This file is generated by the command; do not edit "
+             "it, rerun the command.", "",
+             "| # | statement | source | verdict | checks passed |", "|---|---|---|---|---|"]
+
+    def cell(text):
+        return str(text).replace("|", "\\|").replace("\n", " ")
+
+    for i, st in enumerate(report.statements, 1):
+        lines.append(f"| {i} | [{cell(st.title)}](#{i}) | {cell(st.source)} | "
+                     f"**{st.verdict}** | {sum(c.passed for c in st.checks)} of "
+                     f"{len(st.checks)} |")
+    for i, st in enumerate(report.statements, 1):
+        lines += ["", f"<a id=\"{i}\"></a>", f"## {i}. {st.title}", "",
+                  f"**Claim** ({st.source}): {st.claim}", "", f"**Computed:** {st.computed}", ""]
+        if st.values:
+            lines += ["| quantity | value |", "|---|---|"]
+            lines += [f"| {cell(k)} | {format_number(v)} |" for k, v in st.values.items()]
+            lines.append("")
+        lines += ["| check | value | criterion | passes |", "|---|---|---|---|"]
+        lines += [f"| {cell(c.name)} | {format_number(c.value)} | {cell(c.criterion)} | "
+                  f"{'yes' if c.passed else '**no**'} |" for c in st.checks]
+        lines += ["", f"**Verdict: {st.verdict_phrase()}**.", ""]
+        lines += [f"- {note}" for note in st.notes] + ([""] if st.notes else [])
+        lines.append("Files: " + ", ".join(f"`{n}`" for n in st.files)
+                     + (f"; computed in {st.wall_time_s:.2f} s." if st.wall_time_s else "."))
+    return "\n".join(lines) + "\n"
+
+
+def write_paper(report: PaperReport, out, argv) -> None:
+    """Stage every output of a report in ``out`` (an :class:`~stzgran.io.output.OutputSet`):
+    per statement ``<key>.csv``, ``<key>.png`` and ``<key>.json`` (sidecar), then
+    ``paper.csv`` (one row per statement), ``summary.md`` and ``paper.json``. The sidecars'
+    status is "ok", the word every command's sidecar writes for a completed run."""
+    import pandas as pd
+
+    from stzgran.io.output import sidecar
+    from stzgran.plotting.figures import add_figures
+
+    for st in report.statements:
+        out.write_csv(f"{st.key}.csv", pd.DataFrame(st.table))
+        out.save_figure(st.figure.file, draw_statement(st))
+        out.write_json(f"{st.key}.json", add_figures(sidecar(
+            "paper", report.params, method=st.method, settings=st.settings, status="ok",
+            wall_time_s=st.wall_time_s, results=st.to_dict(), argv=argv), st.figure))
+    sts = report.statements
+    out.write_csv("paper.csv", pd.DataFrame({
+        "key": [s.key for s in sts], "title": [s.title for s in sts],
+        "source": [s.source for s in sts], "verdict": [s.verdict for s in sts],
+        "checks_passed": [sum(c.passed for c in s.checks) for s in sts],
+        "checks": [len(s.checks) for s in sts], "files": [" ".join(s.files) for s in sts]}))
+    out.write_text("summary.md", summary_markdown(report, argv))
+    out.write_json("paper.json", add_figures(sidecar(
+        "paper", report.params, method="one statement per result, see each <key>.json",
+        settings=report.settings.to_dict(), status="ok", wall_time_s=report.wall_time_s,
+        results={"statements": [s.to_dict() for s in sts]}, argv=argv),
+        *(s.figure for s in sts)))
