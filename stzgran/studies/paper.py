@@ -11,8 +11,8 @@ per statement, the overview ``paper.csv``, ``summary.md`` (generated from the re
 and ``paper.json``.
 
 Every steady profile comes from the error-controlled solver
-(:func:`stzgran.solvers.steady.adaptive.controlled_profile`); one that misses its rtol
-stops the study with a :class:`~stzgran.errors.SolverError`.
+(:func:`stzgran.solvers.steady.adaptive.controlled_profile`) at ``steady_rtol``; one that
+misses it stops the study with a :class:`~stzgran.errors.SolverError`.
 
 Units: ρg = 1 and ρ = 1, so g = 1 wherever √(gH) appears; lengths in the unit of ℓ
 (bead diameters with the paper's ℓ); angles in degrees.
@@ -30,6 +30,7 @@ import numpy as np
 from stzgran import status
 from stzgran.errors import InputError, SolverError
 from stzgran.plotting.figures import FigureText
+from stzgran.regression import ProportionalFit, power_law_fit, proportional_fit
 from stzgran.solvers.steady import MAX_NEWTON_ITER
 
 #: The paper's citation, used in every claim's source.
@@ -51,8 +52,7 @@ class Check:
     criterion : str
         The criterion with its numbers, e.g. "|value − 0.5| ≤ 1e-06".
     passed : bool
-        Whether ``value`` meets it (computed by :func:`within`, :func:`at_most`,
-        :func:`at_least`).
+        Whether ``value`` meets it (set by :func:`within`, :func:`at_most`, :func:`at_least`).
     """
 
     name: str
@@ -91,8 +91,8 @@ class Statement:
         :data:`stzgran.plotting.paper.PLOTS`.
     title, claim, source : str
         Short title; the claim as its source states it (quoted); where it is stated.
-    computed, method : str
-        What stzgran computes to test it (one paragraph); a short label for the sidecar.
+    computed : str
+        What stzgran computes to test it, and how (the sidecar's method).
     checks : list of Check
         The criteria the verdict is derived from.
     values : dict of str → float
@@ -116,7 +116,6 @@ class Statement:
     claim: str
     source: str
     computed: str = ""
-    method: str = ""
     checks: list = field(default_factory=list)
     values: dict = field(default_factory=dict)
     table: dict = field(default_factory=dict)
@@ -137,9 +136,10 @@ class Statement:
         """"agrees (3 of 3 checks pass)", from the checks."""
         return f"{self.verdict} ({sum(c.passed for c in self.checks)} of {len(self.checks)} checks pass)"
 
-    def with_figure(self, title: str, caption: str, **arrays) -> "Statement":
-        """The statement with its figure; the title should end on :meth:`verdict_phrase`."""
-        return replace(self, figure=FigureText(f"{self.key}.png", title, caption), arrays=arrays)
+    def with_figure(self, finding: str, caption: str, **arrays) -> "Statement":
+        """The statement with its figure, titled "<finding>: <verdict phrase>"."""
+        text = FigureText(f"{self.key}.png", f"{finding}: {self.verdict_phrase()}", caption)
+        return replace(self, figure=text, arrays=arrays)
 
     @property
     def files(self) -> list[str]:
@@ -148,16 +148,13 @@ class Statement:
     def to_dict(self) -> dict:
         """Everything but the table and the figure's arrays, for the sidecar."""
         return {"key": self.key, "title": self.title, "claim": self.claim,
-                "source": self.source, "computed": self.computed, "method": self.method,
-                "verdict": self.verdict, "checks": [asdict(c) for c in self.checks],
-                "values": dict(self.values), "notes": list(self.notes), "files": self.files,
-                "wall_time_s": self.wall_time_s}
+                "source": self.source, "computed": self.computed, "verdict": self.verdict,
+                "checks": [asdict(c) for c in self.checks], "values": dict(self.values),
+                "notes": list(self.notes), "files": self.files, "wall_time_s": self.wall_time_s}
 
 
 def format_number(value) -> str:
     """A number for the summary: 6 significant digits, exponent outside [1e-3, 1e6)."""
-    if isinstance(value, bool):
-        return "yes" if value else "no"
     value = float(value)
     if not math.isfinite(value):
         return "NaN" if math.isnan(value) else ("∞" if value > 0 else "−∞")
@@ -233,9 +230,6 @@ class PaperSettings:
     scaling_E0: tuple = (0.5, 1.0, 2.0, 4.0)
     scaling_alpha: tuple = (0.25, 1.0, 4.0)
 
-    def to_dict(self) -> dict:
-        return asdict(self)
-
 
 def paper_settings(quick: bool = False) -> PaperSettings:
     """The full study, or the reduced one (``quick``) the tests run."""
@@ -252,15 +246,13 @@ def paper_settings(quick: bool = False) -> PaperSettings:
                          scaling_E0=(1.0, 4.0), scaling_alpha=(1.0, 4.0))
 
 
-def _steady(theta, H, params, settings: PaperSettings, label: str, method: str = "auto",
-            N_start: int = 64):
+def _steady(theta, H, params, settings: PaperSettings, label: str, **method):
     """The steady nonlocal profile to ``settings.steady_rtol``; anything but a converged
     flowing state stops the study (SolverError naming ``label``)."""
     from stzgran.solvers.steady.adaptive import controlled_profile
 
-    run = controlled_profile(theta, H, params, settings.steady_rtol, method=method,
-                             N_start=N_start, max_iter=settings.steady_max_iter)
-    prof = run.profile
+    prof = controlled_profile(theta, H, params, settings.steady_rtol,
+                              max_iter=settings.steady_max_iter, **method).profile
     if prof.status != status.Status.CONVERGED:
         raise SolverError(f"{label}: steady solve at θ = {theta:g}°, H = {H:g} did not give "
                           f"a flowing state to rtol {settings.steady_rtol:g}: {prof.message}",
@@ -270,13 +262,8 @@ def _steady(theta, H, params, settings: PaperSettings, label: str, method: str =
 
 
 def depth_averaged_velocity(prof) -> float:
-    """ū = (1/H) ∫_0^H u dy by Simpson's rule on the profile's nodes.
-
-    Parameters
-    ----------
-    prof : object
-        A steady profile with ``y``, ``u`` (shape (n,)) and ``H`` (length).
-    """
+    """ū = (1/H) ∫_0^H u dy by Simpson's rule on the nodes of ``prof`` (a steady profile
+    with ``y``, ``u`` of shape (n,) and ``H``)."""
     from scipy.integrate import simpson
 
     return float(simpson(prof.u, x=prof.y) / prof.H)
@@ -314,14 +301,14 @@ def statement_coulomb(params, settings: PaperSettings, phi_deg: float | None = N
     phi = phi_eq if phi_deg is None else float(phi_deg)
     t_end = settings.coulomb_t_end
     names = ("side", "margin_deg", "theta_deg", "t", "Delta", "Lambda", "T", "strain_rate")
-    columns, checks, failed, decay = {k: [] for k in names}, [], [], []
+    columns, checks, failed, notes = {k: [] for k in names}, [], [], []
     for margin in settings.coulomb_margins_deg:
         for side, sign in (("above", 1.0), ("below", -1.0)):
             theta = phi + sign * margin
             run = integrate_shear_cell(theta, 1.0, params, t_end)
-            for key, value in zip(names, ([side] * run.t.size, [margin] * run.t.size,
-                                          [theta] * run.t.size, run.t, run.Delta,
-                                          run.Lambda, run.T, run.strain_rate)):
+            n = run.t.size
+            for key, value in zip(names, ([side] * n, [margin] * n, [theta] * n, run.t,
+                                          run.Delta, run.Lambda, run.T, run.strain_rate)):
                 columns[key].extend(np.asarray(value).tolist())
             label = f"θ = Φ {'+' if sign > 0 else '−'} {margin:g}°"
             if side == "above":
@@ -332,19 +319,17 @@ def statement_coulomb(params, settings: PaperSettings, phi_deg: float | None = N
                        within(f"{label}: on the flowing branch (γζΔ − 1 at t_end)",
                               params.gamma * zeta * run.Delta[-1] - 1.0, 0.0, BRANCH_TOL)]
             else:
-                t_slope = late_slope(run.t, run.T, t_end / 10)
-                decay.append((margin, t_slope))
                 new = [at_most(f"{label}: arrests (ε̇(t_end)/max ε̇)",
                                abs(run.strain_rate[-1]) / np.max(np.abs(run.strain_rate)),
                                ARREST_RATE_FRACTION),
                        at_most(f"{label}: T decays algebraically (d ln T/d ln t, last decade)",
-                               t_slope, ARREST_SLOPE)]
+                               late_slope(run.t, run.T, t_end / 10), ARREST_SLOPE)]
+                notes.append(f"At Φ − {margin:g}°, T ~ t^{new[1].value:.3f} over the last decade.")
             checks += new
-            if not all(c.passed for c in new):
-                failed.append((side, margin))
+            failed += [] if all(c.passed for c in new) else [(side, label[6:])]
     Delta0, Lambda0, T0 = GENERIC_INITIAL_STATE
     which = "Φ" if phi_deg is None else "the tested angle"
-    margins = ", ".join(f"{m:g}" for m in settings.coulomb_margins_deg)
+    margins = _listed(settings.coulomb_margins_deg)
     st = Statement(
         key="coulomb", title="Shear cell: Coulomb criterion of yield",
         source=f"{PAPER}, shear cell",
@@ -357,34 +342,29 @@ def statement_coulomb(params, settings: PaperSettings, phi_deg: float | None = N
                   f"(rtol {run.rtol:g}) from Δ = {Delta0:g}, Λ = {Lambda0:g}, T = {T0:g}·σ "
                   f"at σ = 1 to t = {t_end:g}, at θ = {which} ± {margins}°; judged from "
                   "where the trajectories end, not from the closed-form steady state."),
-        method=f"closed-form root + {run.integrator} integration of the uniform-cell ODEs",
-        checks=checks, table=columns,
+        checks=checks, table=columns, notes=notes,
         values={"Φ from tanh(μ tan Φ) = 1/(γ tan Φ) (°)": phi_eq, "angle tested (°)": phi},
         settings={"margins_deg": list(settings.coulomb_margins_deg), "t_end": t_end,
-                  "integrator": run.integrator, "rtol": run.rtol, "atol": run.atol},
-        notes=[f"Below Φ, at Φ − {m:g}°, T ~ t^{s:.3f} over the last decade." for m, s in decay])
+                  "integrator": run.integrator, "rtol": run.rtol, "atol": run.atol})
 
     def side(name, ok, bad):
-        sign = "+" if name == "above" else "−"
         where = [m for s, m in failed if s == name]
-        return ok if not where else f"{bad} at {which} {sign} " + ", ".join(f"{m:g}°" for m in where)
+        return f"{bad} at {which} {where[0][0]} " + ", ".join(m[2:] for m in where) if where else ok
 
-    title = (f"Uniform shear cell from a generic state, θ = {which} ± {margins}° ({which} = "
-             f"{phi:.4f}°): {side('above', f'flows above {which}', 'does not settle on the flowing branch')}, "
-             f"{side('below', 'arrests algebraically below', 'does not arrest algebraically')}: "
-             f"{st.verdict_phrase()}")
+    finding = (f"Uniform shear cell from a generic state, θ = {which} ± {margins}° ({which} = "
+               f"{phi:.4f}°): {side('above', f'flows above {which}', 'does not settle on the flowing branch')}"
+               f", {side('below', 'arrests algebraically below', 'does not arrest algebraically')}")
     caption = (f"|ε̇|(t) (left) and T(t) (right), log-log, at σ = 1; solid: θ above {which}, "
                f"dashed: below. Φ of the paper's equation: {phi_eq:.4f}°.")
-    return st.with_figure(title, caption)
+    return st.with_figure(finding, caption)
 
 
 def statement_bagnold(params, settings: PaperSettings) -> Statement:
     """Bagnold's scaling: steady T ∝ σ and ε̇ ∝ √σ, measured from integrated steady states."""
-    from stzgran.regression import power_law_fit
     from stzgran.solvers.shear_cell import integrate_shear_cell, late_slope
 
     rows = {k: [] for k in ("theta_deg", "sigma", "t_end", "T", "strain_rate", "plateau_slope")}
-    checks, values, rate_fits, T_fits = [], {}, [], []
+    checks, fits = [], {"rate": [], "T": []}
     for theta in settings.bagnold_thetas_deg:
         for sigma in settings.bagnold_sigmas:
             # The equations are invariant under σ → σ/F0, t → t √F0: time runs as 1/√σ.
@@ -395,17 +375,15 @@ def statement_bagnold(params, settings: PaperSettings) -> Statement:
                 rows[key].append(float(value))
         sel = np.asarray(rows["theta_deg"]) == theta
         sig = np.asarray(rows["sigma"])[sel]
-        rate_fits.append(power_law_fit(sig, np.asarray(rows["strain_rate"])[sel]))
-        T_fits.append(power_law_fit(sig, np.asarray(rows["T"])[sel]))
+        fits["rate"].append(power_law_fit(sig, np.asarray(rows["strain_rate"])[sel]))
+        fits["T"].append(power_law_fit(sig, np.asarray(rows["T"])[sel]))
         checks += [within(f"θ = {theta:g}°: steady (max |d ln ε̇/d ln t|, last decade)",
                           np.max(np.abs(np.asarray(rows["plateau_slope"])[sel])), 0.0,
                           PLATEAU_SLOPE_TOL),
-                   within(f"θ = {theta:g}°: exponent of ε̇ in σ", rate_fits[-1].exponent, 0.5,
-                          BAGNOLD_EXPONENT_TOL),
-                   within(f"θ = {theta:g}°: exponent of T in σ", T_fits[-1].exponent, 1.0,
+                   within(f"θ = {theta:g}°: exponent of ε̇ in σ", fits["rate"][-1].exponent,
+                          0.5, BAGNOLD_EXPONENT_TOL),
+                   within(f"θ = {theta:g}°: exponent of T in σ", fits["T"][-1].exponent, 1.0,
                           BAGNOLD_EXPONENT_TOL)]
-        values[f"θ = {theta:g}°: exponent of ε̇ (− 0.5)"] = rate_fits[-1].exponent - 0.5
-        values[f"θ = {theta:g}°: exponent of T (− 1)"] = T_fits[-1].exponent - 1.0
     sig, thetas = settings.bagnold_sigmas, settings.bagnold_thetas_deg
     st = Statement(
         key="bagnold", title="Shear cell: Bagnold scaling",
@@ -417,24 +395,22 @@ def statement_bagnold(params, settings: PaperSettings) -> Statement:
                   f"to their steady state at θ = {_listed(thetas)}° for {len(sig)} stresses "
                   f"σ from {min(sig):g} to {max(sig):g}; exponents of ε̇ and T in σ fitted by "
                   "least squares on the logarithms (the closed form is not used)."),
-        method=f"{run.integrator} integration to steady state + log-log least squares",
-        checks=checks, values=values, table=rows,
+        checks=checks, table=rows,
         settings={"thetas_deg": list(thetas), "sigmas": list(sig),
                   "t_end_at_sigma_1": settings.bagnold_t_end, "integrator": run.integrator,
                   "rtol": run.rtol, "atol": run.atol})
     unsteady = [c.name.split(":")[0] for c in checks if "steady" in c.name and not c.passed]
-    title = (f"Bagnold scaling from integrated steady states at θ = {_listed(thetas)}°: fitted "
-             f"ε̇ ∝ σ^{span([f.exponent for f in rate_fits])}, T ∝ "
-             f"σ^{span([f.exponent for f in T_fits])} (claim σ^0.5 and σ^1)"
-             + (f"; not steady at {', '.join(unsteady)}" if unsteady else "")
-             + f": {st.verdict_phrase()}")
+    finding = (f"Bagnold scaling from integrated steady states at θ = {_listed(thetas)}°: "
+               f"fitted ε̇ ∝ σ^{span([f.exponent for f in fits['rate']])}, T ∝ "
+               f"σ^{span([f.exponent for f in fits['T']])} (claim σ^0.5 and σ^1)"
+               + (f"; not steady at {', '.join(unsteady)}" if unsteady else ""))
     caption = (f"Markers: steady ε̇ (left) and T (right), σ = {min(sig):g}–{max(sig):g}; lines: "
                f"the fitted power laws. An exponent passes within {BAGNOLD_EXPONENT_TOL:g}.")
-    return st.with_figure(title, caption, fit_thetas=list(thetas),
-                          rate_prefactors=[f.prefactor for f in rate_fits],
-                          rate_exponents=[f.exponent for f in rate_fits],
-                          T_prefactors=[f.prefactor for f in T_fits],
-                          T_exponents=[f.exponent for f in T_fits])
+    return st.with_figure(finding, caption, fit_thetas=list(thetas),
+                          rate_prefactors=[f.prefactor for f in fits["rate"]],
+                          rate_exponents=[f.exponent for f in fits["rate"]],
+                          T_prefactors=[f.prefactor for f in fits["T"]],
+                          T_exponents=[f.exponent for f in fits["T"]])
 
 
 # --------------------------------------------------------------------------- inclined layer
@@ -465,7 +441,6 @@ def statement_thick_layer(params, settings: PaperSettings) -> Statement:
     """Thick layer (H ≫ ℓ): T linear in depth, u ∝ H^{3/2} − (H − y)^{3/2}, u(H) ∝ H^{3/2},
     judged on the nonlocal steady solution as H grows (the local laws are its limit)."""
     from stzgran.discretisation.mesh import trapezoid_weights
-    from stzgran.regression import power_law_fit
 
     theta = settings.thick_theta_deg
     heights = np.asarray(settings.thick_heights, dtype=float)
@@ -490,16 +465,16 @@ def statement_thick_layer(params, settings: PaperSettings) -> Statement:
     mid = np.sqrt(heights[1:] * heights[:-1])
     design = np.column_stack([np.ones(3), 1.0 / mid[-3:]])
     e_inf = float(np.linalg.lstsq(design, local_exp[-3:], rcond=None)[0][0])
-    t_decay = power_law_fit(heights[-3:], t_dev[-3:]).exponent
-    u_decay = power_law_fit(heights[-3:], u_dev[-3:]).exponent
     hmax = heights[-1]
     checks = [
         at_most(f"T linear in the bulk ({BULK[0]:g}H < y < {BULK[1]:g}H) at H = {hmax:g}: "
                 "max |T − line|/T", bulk_dev[-1], THICK_T_BULK_TOL),
         at_most("whole-layer deviation of T from a line (∫|T − line| dy/∫T dy) decays "
-                "with H: exponent", t_decay, THICK_DECAY_EXPONENT),
+                "with H: exponent", power_law_fit(heights[-3:], t_dev[-3:]).exponent,
+                THICK_DECAY_EXPONENT),
         at_most("u/u(H) against 1 − (1 − y/H)^{3/2} (max deviation) decays with H: "
-                "exponent", u_decay, THICK_DECAY_EXPONENT),
+                "exponent", power_law_fit(heights[-3:], u_dev[-3:]).exponent,
+                THICK_DECAY_EXPONENT),
         within("exponent of u(H) in H, extrapolated to H → ∞", e_inf, 1.5, THICK_EXPONENT_TOL)]
     st = Statement(
         key="thick_layer",
@@ -514,28 +489,22 @@ def statement_thick_layer(params, settings: PaperSettings) -> Statement:
                   f"at θ = {theta:g}° for H = {_listed(heights)}; each local law judged as the "
                   "H ≫ ℓ limit: T against a line in the bulk and over the layer, u/u(H) "
                   "against the paper's shape, the exponent of u(H) extrapolated in 1/H."),
-        method="error-controlled nonlocal steady solver over increasing H",
         checks=checks, table=rows,
-        values={f"max |T − line|/T in the bulk, H = {hmax:g}": bulk_dev[-1],
-                f"∫|T − line|/∫T, H = {hmax:g}": t_dev[-1],
-                f"max |u/u(H) − shape|, H = {hmax:g}": u_dev[-1],
-                "exponent of u(H), extrapolated": e_inf},
+        values={f"∫|T − line|/∫T, H = {hmax:g}": t_dev[-1],
+                f"max |u/u(H) − shape|, H = {hmax:g}": u_dev[-1]},
         settings={"theta_deg": theta, "heights": heights.tolist(),
-                  "steady_rtol": settings.steady_rtol, "bulk": list(BULK)},
-        notes=[f"The whole-layer deviations from the local laws fall as H^{t_decay:.2f} (T) "
-               f"and H^{u_decay:.2f} (u/u(H))."])
+                  "steady_rtol": settings.steady_rtol, "bulk": list(BULK)})
     t_ok, t_decays, u_decays, _ = (c.passed for c in checks)
-    found = [f"T {'linear' if t_ok else 'not linear'} in the bulk at H = {hmax:g}",
-             "deviations from the local laws "
-             + ("decay" if t_decays and u_decays else "do not all decay") + " with H",
-             f"exponent of u(H) → {e_inf:.4f} (claim 3/2)"]
-    title = (f"Thick layer at θ = {theta:g}°, nonlocal steady solutions, H = {heights[0]:g}–"
-             f"{hmax:g}: {'; '.join(found)}: {st.verdict_phrase()}")
+    finding = (f"Thick layer at θ = {theta:g}°, nonlocal steady solutions, H = {heights[0]:g}–"
+               f"{hmax:g}: T {'linear' if t_ok else 'not linear'} in the bulk at H = {hmax:g}; "
+               "deviations from the local laws "
+               + ("decay" if t_decays and u_decays else "do not all decay")
+               + f" with H; exponent of u(H) → {e_inf:.4f} (claim 3/2)")
     caption = ("(a) T/H against depth; (b) u/u(H) with the claimed shape; (c) u(H) with the "
                "claimed H^3/2 through the largest H; (d) local exponents between successive "
                f"H and their extrapolation {e_inf:.5f} (criterion: within "
                f"{THICK_EXPONENT_TOL:g} of 3/2).")
-    return st.with_figure(title, caption, mid_heights=mid, local_exponents=local_exp,
+    return st.with_figure(finding, caption, mid_heights=mid, local_exponents=local_exp,
                           e_inf=e_inf, E0=params.E0, alpha=params.alpha)
 
 
@@ -615,7 +584,6 @@ def statement_fig1_profiles(params, settings: PaperSettings) -> Statement:
                           TOP_EXPONENT_TOL)]
         no_rise += [] if checks[-3].passed else [H]
         no_bump += [] if checks[-2].passed else [H]
-        values[f"H = {H:g} (H/H_stop = {H / hstop:.3g}): Δ(0)"] = float(prof.Delta[0])
         values[f"H = {H:g}: rise half-height (ℓ)"] = half
         if bump:
             bumps[H] = bump
@@ -638,25 +606,20 @@ def statement_fig1_profiles(params, settings: PaperSettings) -> Statement:
                   "nodal values: the rise of Δ(0) over the bulk value 1/(γζ), the last "
                   "interior maximum of Δ in the upper half (the bump) over the valley below "
                   "it, and the exponent with which Δ → 0 at the surface."),
-        method="error-controlled nonlocal steady solver; features detected on the nodes",
         checks=checks, values=values, table=rows,
         settings={"theta_deg": theta, "heights": list(settings.profile_heights),
-                  "steady_rtol": settings.steady_rtol, "N_start": settings.profile_N,
-                  "feature_tol": FEATURE_TOL, "top_nodes": TOP_NODES},
-        notes=[f"Bulk value of Δ: 1/(γζ) = {bulk_value:.6g}; H_stop = {hstop:.6g}."]
-        + [f"No bump at H = {h:g} ({h / hstop:.2g} H_stop): Δ has no interior maximum in "
-           "the upper half of the layer." for h in no_bump])
-    found = ["Δ rises at the base " + ("at every H" if not no_rise else
-                                       "except at H = " + _listed(no_rise)),
-             "bump below the surface " + ("at every H" if not no_bump else
-                                          "missing at H = " + _listed(no_bump)),
-             f"Δ → 0 at the top as (H − y)^e, e = {min(tops):.2f}–{max(tops):.2f}"]
-    title = (f"Fig. 1(a–c): nonlocal steady profiles at θ = {theta:g}°, H = {heights} "
-             f"(H_stop = {hstop:.3g}): {'; '.join(found)}: {st.verdict_phrase()}")
+                  "steady_rtol": settings.steady_rtol, "N_start": settings.profile_N},
+        notes=[f"Bulk value of Δ: 1/(γζ) = {bulk_value:.6g}; H_stop = {hstop:.6g}."])
+    finding = (f"Fig. 1(a–c): nonlocal steady profiles at θ = {theta:g}°, H = {heights} "
+               f"(H_stop = {hstop:.3g}): Δ rises at the base "
+               + (f"except at H = {_listed(no_rise)}" if no_rise else "at every H")
+               + "; bump below the surface "
+               + (f"missing at H = {_listed(no_bump)}" if no_bump else "at every H")
+               + f"; Δ → 0 at the top as (H − y)^e, e = {min(tops):.2f}–{max(tops):.2f}")
     caption = (f"(a) Δ, (b) T, (c) u against y/H, one colour and style per H; rings: the "
                f"bumps detected (≥ {FEATURE_TOL:g} above the valley); dashed: the local "
                f"value 1/(γζ) = {bulk_value:.4g}. Units: ρg = 1, lengths in ℓ's unit.")
-    return st.with_figure(title, caption, bump_heights=list(bumps),
+    return st.with_figure(finding, caption, bump_heights=list(bumps),
                           bump_y=[b["y"] for b in bumps.values()],
                           bump_Delta=[b["Delta"] for b in bumps.values()],
                           bulk_value=bulk_value, E0=params.E0, alpha=params.alpha)
@@ -701,26 +664,24 @@ def statement_fig1d_hstop(params, settings: PaperSettings, table_path=None) -> S
     angles = np.unique(np.concatenate([grid[grid > phi], table.theta_deg]))
     hs = method_settings("linear", rtol=DEFAULT_RTOL, N=default_intervals("linear"))
     results = hstop_sweep(angles, params, method="linear", rtol=hs["rtol"], N=hs["N"])
-    h_num = np.array([r.hstop for r in results])
-    h_exact = hstop_exact(angles, params)
+    h_num, h_exact = np.array([r.hstop for r in results]), hstop_exact(angles, params)
     finite = np.isfinite(h_exact)
     rel_err = (float(np.max(np.abs(h_num[finite] / h_exact[finite] - 1.0)))
                if all(r.ok for r in results) and np.all(np.isinf(h_num[~finite])) else math.nan)
     at_table = np.searchsorted(angles, table.theta_deg)
     run_rms = rms_log_residual(h_num[at_table], table.hstop)
     fit = fit_identifiable(table.theta_deg, table.hstop)
-    rep = fit.report
+    rep, (lo, hi) = fit.report, fit.report.mu_interval
     with np.errstate(over="ignore", invalid="ignore"):
-        h_fit = np.exp(fit.log_h(angles))
-        band_lo, band_hi = fit.band(angles)
+        h_fit, band = np.exp(fit.log_h(angles)), fit.band(angles)
     try:
         law_rms = float(fit_empirical_law(table.theta_deg, table.hstop).rms)
     except InputError:  # a table the law cannot be fitted to (too few points)
         law_rms = math.nan
     data_col = np.full(angles.size, np.nan)
     data_col[at_table] = table.hstop
-    papers = all(getattr(params, k) == getattr(P, k) for k in ("gamma", "mu", "ell"))
-    which = "the paper's" if papers else "the given"
+    which = ("the paper's" if all(getattr(params, k) == getattr(P, k) for k in
+                                  ("gamma", "mu", "ell")) else "the given")
     checks = [
         at_most("numerical H_stop (linear method) against the exact threshold: max relative "
                 "difference", rel_err, HSTOP_NUMERICAL_RTOL),
@@ -728,20 +689,16 @@ def statement_fig1d_hstop(params, settings: PaperSettings, table_path=None) -> S
                 "the reference table: RMS ln(H_model/H_data)", run_rms, FIT_RMS_TOL),
         at_most("STZ refitted to the reference table in (Φ, ℓ, μ): RMS ln(H_model/H_data)",
                 fit.rms, FIT_RMS_TOL)]
-    lo, hi = rep.mu_interval
     mu_words = ({"mu->0": f"μ → 0 (μ ≤ {hi:.3g}, 95 %)", "mu->inf": f"μ → ∞ (μ ≥ {lo:.3g}, 95 %)"}
                 .get(rep.limit) or f"μ = {rep.mu_value:.3g} (95 %: {lo:.3g}–{hi:.3g})")
     fit_words = (f"Φ = {rep.coulomb_angle_deg:.2f} ± {rep.coulomb_angle_stderr_deg:.2g}°, "
                  f"ℓ = {rep.ell:.3g} ± {rep.ell_stderr:.2g}, {mu_words}")
-    head = (f"Refitted to the table, the STZ threshold leaves RMS {fit.rms:.2g} and the "
-            f"empirical law L (tan θ2 − tan θ)/(tan θ − tan θ1) {law_rms:.2g}")
-    if fit.rms <= FIT_RMS_TOL:
-        shape = head + f": the STZ shape fits this table within {FIT_RMS_TOL:g}."
-    elif law_rms < 0.5 * fit.rms:
-        shape = (head + ": the table has the empirical law's shape (divergence as "
-                 "1/(θ − θ1)); the STZ threshold diverges as (θ − Φ)^(-1/2).")
-    else:
-        shape = head + "."
+    shape = (f"Refitted to the table, the STZ threshold leaves RMS {fit.rms:.2g} and the "
+             f"empirical law L (tan θ2 − tan θ)/(tan θ − tan θ1) {law_rms:.2g}"
+             + (f": the STZ shape fits this table within {FIT_RMS_TOL:g}." if fit.rms <= FIT_RMS_TOL
+                else ": the table has the empirical law's shape (divergence as 1/(θ − θ1)); "
+                "the STZ threshold diverges as (θ − Φ)^(-1/2)." if law_rms < 0.5 * fit.rms
+                else "."))
     st = Statement(
         key="fig1d_hstop", title="Fig. 1(d): H_stop(θ) against the reference table, and the fit",
         source=f"{PAPER}, Fig. 1(d) and abstract",
@@ -753,36 +710,31 @@ def statement_fig1d_hstop(params, settings: PaperSettings, table_path=None) -> S
                   "checked against the exact threshold and compared with the table on RMS of "
                   "ln(H_model/H_data); the STZ threshold refitted to the table in (Φ, ℓ, μ) "
                   "(the fit of `stzgran fit`, μ by its profile-likelihood interval)."),
-        method="hstop_sweep(method='linear') + fit_identifiable",
         checks=checks,
-        values={f"Φ, {which} parameters (°)": phi,
-                "RMS ln(H/H_data), the run's (γ, μ, ℓ)": run_rms,
-                "RMS ln(H/H_data), STZ fit": fit.rms, "fit Φ (°)": rep.coulomb_angle_deg,
+        values={f"Φ, {which} parameters (°)": phi, "fit Φ (°)": rep.coulomb_angle_deg,
                 "fit Φ standard error (°)": rep.coulomb_angle_stderr_deg, "fit ℓ": rep.ell,
                 "fit ℓ standard error": rep.ell_stderr, "fit μ": rep.mu_value,
-                "fit μ interval low": rep.mu_interval[0],
-                "fit μ interval high": rep.mu_interval[1],
+                "fit μ, 95 % interval low": lo, "fit μ, 95 % interval high": hi,
                 "RMS ln(H/H_data), empirical law refitted": law_rms},
         table={"theta_deg": angles, "hstop_paper_linear": h_num, "hstop_paper_exact": h_exact,
-               "hstop_fit": h_fit, "hstop_fit_lo95": band_lo, "hstop_fit_hi95": band_hi,
+               "hstop_fit": h_fit, "hstop_fit_lo95": band[0], "hstop_fit_hi95": band[1],
                "hstop_table": data_col, "status": [r.status for r in results]},
-        settings={"thetas_deg": angles.tolist(), "hstop_method": "linear",
-                  "hstop_settings": hs, "table": table.source,
+        settings={"hstop_method": "linear", "hstop_settings": hs, "table": table.source,
                   "fit": "fit_identifiable (Φ, ℓ, μ), least squares on ln H_stop"},
-        notes=[f"Reference table: {table.label}"
-               + ("; not Pouliquen's 1999 measurements the paper compared with."
-                  if table.bundled else "."),
+        notes=[f"Reference table: {table.label}" + ("; not Pouliquen's 1999 measurements the "
+                                                    "paper compared with." if table.bundled else "."),
                f"The STZ fit in (Φ, ℓ, μ): {fit_words}; {rep.statement()}; {fit.message}", shape,
                f"“Fits remarkably well” is read as RMS ≤ {FIT_RMS_TOL:g}; that threshold is ours."])
-    title = (f"Fig. 1(d): H_stop(θ), {which} (γ, μ, ℓ) against {Path(table.source).name}: "
-             f"RMS ln(H/H_data) {run_rms:.2g}, refitted {fit.rms:.2g} (criterion ≤ "
-             f"{FIT_RMS_TOL:g}): {st.verdict_phrase()}")
+    finding = (f"Fig. 1(d): H_stop(θ), {which} (γ, μ, ℓ) against {Path(table.source).name}: "
+               f"RMS ln(H/H_data) {run_rms:.2g}, refitted {fit.rms:.2g} (criterion ≤ "
+               f"{FIT_RMS_TOL:g})")
     caption = (f"Blue: the numerical threshold with {which} parameters (largest difference "
                f"from the exact one {rel_err:.1e}); green: the STZ fit in (Φ, ℓ, μ) with its "
                f"95 % band; circles: the table; vertical lines: Φ of each. {shape}")
-    return st.with_figure(title, caption, gamma=params.gamma, mu=params.mu, ell=params.ell,
-                          fit_label=f"STZ fit (Φ, ℓ, μ), RMS {fit.rms:.2g}:\n{fit_words}", phi=phi,
-                          phi_fit=rep.coulomb_angle_deg, table_label=table.label, which=which)
+    return st.with_figure(finding, caption, gamma=params.gamma, mu=params.mu, ell=params.ell,
+                          fit_label=f"STZ fit (Φ, ℓ, μ), RMS {fit.rms:.2g}:\n{fit_words}",
+                          phi=phi, phi_fit=rep.coulomb_angle_deg, table_label=table.label,
+                          which=which)
 
 
 def statement_hstop_independence(params, settings: PaperSettings, threshold=None) -> Statement:
@@ -843,24 +795,20 @@ def statement_hstop_independence(params, settings: PaperSettings, threshold=None
                   f"equations contain E0 and α; rtol {rtol:g}); ū at 1.5 H_stop of each set "
                   "shows the sets do change the flow (the linear and exact thresholds "
                   "contain no E0 or α, so they cannot test the claim)."),
-        method="hstop_at(method='nonlinear') for several (E0, α)",
         checks=checks, table=rows,
-        values={"max spread over (E0, α)": max(spreads),
-                "max |H_stop/H_exact − 1| / error estimate": max(err_ratio),
-                "min over θ of max/min ū(1.5 H_stop)": min(vel_ratio)},
         settings={"thetas_deg": list(settings.independence_thetas_deg),
                   "sets_E0_alpha": [list(x) for x in settings.independence_sets],
                   "rtol": rtol, "hstop_method": "nonlinear",
                   "steady_rtol": settings.steady_rtol})
-    title = (f"H_stop over (E0, α) = {sets} at θ = {thetas}°: it "
-             f"{'does not move' if checks[0].passed else 'moves'} (largest spread "
-             f"{max(spreads):.2g}, criterion ≤ {INDEPENDENCE_RTOL:g}), while the flow "
-             f"{'changes' if checks[2].passed else 'barely changes'} (ū at 1.5 H_stop varies "
-             f"×{min(vel_ratio):.3g} or more): {st.verdict_phrase()}")
+    finding = (f"H_stop over (E0, α) = {sets} at θ = {thetas}°: it "
+               f"{'does not move' if checks[0].passed else 'moves'} (largest spread "
+               f"{max(spreads):.2g}, criterion ≤ {INDEPENDENCE_RTOL:g}), while the flow "
+               f"{'changes' if checks[2].passed else 'barely changes'} (ū at 1.5 H_stop "
+               f"varies ×{min(vel_ratio):.3g} or more)")
     caption = ("Left: H_stop by the nonlinear method relative to the exact threshold per "
                "(E0, α) set, error bars: the method's own estimate. Right: ū at 1.5 H_stop "
                "(log scale). ρg = 1, lengths in ℓ's unit.")
-    return st.with_figure(title, caption)
+    return st.with_figure(finding, caption)
 
 
 # --------------------------------------------------------------------------- flow rule
@@ -876,39 +824,28 @@ SCALING_POINTS = ((21.0, 1.5), (24.0, 3.0), (28.0, 8.0))
 
 
 @dataclass(frozen=True)
-class FlowRuleFit:
-    """Pouliquen's flow rule ū/√(gH) = β H/H_stop(θ) fitted to a set of steady flows.
+class FlowRuleFit(ProportionalFit):
+    """Pouliquen's flow rule ū/√(gH) = β H/H_stop(θ) fitted to a set of steady flows: the
+    line y = β x through the origin (x = H/H_stop, y = ū/√(gH)) over all flows, and per
+    angle.
 
     Attributes
     ----------
-    beta, beta_se : float
-        Least-squares β of y = β x through the origin (x = H/H_stop, y = ū/√(gH)) over all
-        flows, and its standard error.
-    relative_scatter, max_relative_deviation : float
-        RMS and largest |y/(β x) − 1| over all flows (0 for a perfect collapse).
     thetas : tuple of float
         The angles (degrees), sorted.
     beta_by_theta : tuple of float
         β fitted at each angle alone.
-    scatter_by_theta, own_scatter_by_theta : tuple of float
-        RMS of y/(β x) − 1 of each angle's flows about the global line, and about their
-        own line (whether ū/√(gH) ∝ H at a fixed angle at all).
+    own_scatter_by_theta : tuple of float
+        RMS of y/(β_θ x) − 1 of each angle's flows about their own line: whether
+        ū/√(gH) ∝ H at a fixed angle at all.
     beta_spread : float
         (max − min)/β of the per-angle β.
-    n : int
-        Number of flows.
     """
 
-    beta: float
-    beta_se: float
-    relative_scatter: float
-    max_relative_deviation: float
-    thetas: tuple
-    beta_by_theta: tuple
-    scatter_by_theta: tuple
-    own_scatter_by_theta: tuple
-    beta_spread: float
-    n: int
+    thetas: tuple = ()
+    beta_by_theta: tuple = ()
+    own_scatter_by_theta: tuple = ()
+    beta_spread: float = math.nan
 
 
 def flow_rule_fit(theta_deg, H, mean_velocity, hstop, g: float = 1.0) -> FlowRuleFit:
@@ -921,28 +858,20 @@ def flow_rule_fit(theta_deg, H, mean_velocity, hstop, g: float = 1.0) -> FlowRul
     g : float
         Gravity in the model's units (ρg = 1 with ρ = 1 gives g = 1).
     """
-    from stzgran.regression import proportional_fit
-
-    theta = np.asarray(theta_deg, dtype=float)
-    H = np.asarray(H, dtype=float)
+    theta, H = np.asarray(theta_deg, dtype=float), np.asarray(H, dtype=float)
     x = H / np.asarray(hstop, dtype=float)
     y = np.asarray(mean_velocity, dtype=float) / np.sqrt(g * H)
-    fit = proportional_fit(x, y)
     thetas = tuple(sorted(set(theta.tolist())))
-    per = [proportional_fit(x[theta == th], y[theta == th]).beta for th in thetas]
-
-    def rms(sel, beta):
-        return float(np.sqrt(np.mean((y[sel] / (beta * x[sel]) - 1.0) ** 2)))
-
-    return FlowRuleFit(fit.beta, fit.beta_se, fit.relative_scatter,
-                       fit.max_relative_deviation, thetas, tuple(per),
-                       tuple(rms(theta == th, fit.beta) for th in thetas),
-                       tuple(rms(theta == th, b) for th, b in zip(thetas, per)),
-                       float((max(per) - min(per)) / fit.beta), fit.n)
+    per = [proportional_fit(x[theta == th], y[theta == th]) for th in thetas]
+    fit = proportional_fit(x, y)
+    return FlowRuleFit(**asdict(fit), thetas=thetas, beta_by_theta=tuple(p.beta for p in per),
+                       own_scatter_by_theta=tuple(p.relative_scatter for p in per),
+                       beta_spread=(max(p.beta for p in per) - min(p.beta for p in per)) / fit.beta)
 
 
 def _flow_grid(params, settings: PaperSettings, velocity):
-    """ū at every (θ, H/H_stop(θ)) of the flow-rule grid, as columns (one row per flow)."""
+    """The flows of the flow-rule grid as columns (one row per (θ, H/H_stop(θ))) and
+    their :func:`flow_rule_fit`."""
     from stzgran.model.stz import hstop_exact
 
     rows = {k: [] for k in ("theta_deg", "H", "hstop", "H_over_hstop", "ubar",
@@ -958,9 +887,9 @@ def _flow_grid(params, settings: PaperSettings, velocity):
 
 
 def _model_velocity(settings: PaperSettings):
-    def velocity(theta, H, params):
-        return depth_averaged_velocity(_steady(theta, H, params, settings, "flow rule"))
-    return velocity
+    """ū(θ, H, params) of the error-controlled nonlocal steady solution."""
+    return lambda theta, H, p: depth_averaged_velocity(_steady(theta, H, p, settings,
+                                                               "flow rule"))
 
 
 def statement_flow_rule(params, settings: PaperSettings, velocity=None) -> Statement:
@@ -981,12 +910,6 @@ def statement_flow_rule(params, settings: PaperSettings, velocity=None) -> State
                 fit.relative_scatter, COLLAPSE_TOL),
         at_most("at each angle ū/√(gH) ∝ H: max over θ of the RMS about its own line",
                 max(fit.own_scatter_by_theta), COLLAPSE_TOL)]
-    values = {"β (all flows)": fit.beta, "β standard error": fit.beta_se,
-              "relative scatter about β H/H_stop (RMS)": fit.relative_scatter,
-              "spread of per-angle β, (max − min)/β": fit.beta_spread,
-              f"β/β_Pouliquen ({POULIQUEN_BETA:g})": fit.beta / POULIQUEN_BETA}
-    values.update({f"θ = {th:g}°: β_θ (own fit)": b for th, b in zip(fit.thetas,
-                                                                        fit.beta_by_theta)})
     st = Statement(
         key="flow_rule", title="Beyond the paper: Pouliquen's flow rule ū/√(gH) = β H/H_stop(θ)",
         source="Pouliquen, Phys. Fluids 11, 542 (1999)",
@@ -998,27 +921,28 @@ def statement_flow_rule(params, settings: PaperSettings, velocity=None) -> State
                   "the exact threshold, g = 1); β by least squares through the origin, with "
                   "its standard error; the RMS relative deviation from the line, overall "
                   "and per angle."),
-        method="error-controlled nonlocal steady solver over a (θ, H) grid + least squares",
-        checks=checks, values=values, table=rows,
+        checks=checks, table=rows,
+        values={"β (all flows)": fit.beta, "β standard error": fit.beta_se,
+                "spread of per-angle β, (max − min)/β": fit.beta_spread,
+                **{f"θ = {th:g}°: β_θ (own fit)": b for th, b in zip(fit.thetas,
+                                                                       fit.beta_by_theta)}},
         settings={"thetas_deg": list(settings.flow_thetas_deg),
                   "H_over_hstop": list(settings.flow_ratios),
                   "steady_rtol": settings.steady_rtol, "g": 1.0},
         notes=[f"The thick-layer limit β(θ) = (4/5)(E0 K)^{{3/2}} √(sin θ/α) H_stop(θ) goes "
-               f"from {thick[0]:.3g} to {thick[-1]:.3g} over the angles; the per-angle fits "
-               f"spread by {fit.beta_spread:.0%}. β scales as E0^{{3/2}}/√α (next "
-               "statement): it is a velocity scale the paper does not fit."])
-    finding = (f"the flows collapse on β H/H_stop (RMS scatter {fit.relative_scatter:.1%})"
-               if checks[0].passed else
-               f"no collapse (RMS scatter {fit.relative_scatter:.0%} about β H/H_stop)")
-    if not checks[1].passed:
-        finding += (f"; at a fixed angle ū/√(gH) is not ∝ H (up to "
-                    f"{max(fit.own_scatter_by_theta):.0%} about its own line)")
-    title = (f"Flow rule of the model's steady flows (E0 = {params.E0:g}, α = "
-             f"{params.alpha:g}): β = {fit.beta:.4f}, {finding}: {st.verdict_phrase()}")
+               f"from {thick[0]:.3g} to {thick[-1]:.3g} over the angles. β scales as "
+               "E0^{3/2}/√α (next statement): a velocity scale the paper does not fit."])
+    finding = (f"Flow rule of the model's steady flows (E0 = {params.E0:g}, α = "
+               f"{params.alpha:g}): β = {fit.beta:.4f}, "
+               + (f"the flows collapse on β H/H_stop (RMS scatter {fit.relative_scatter:.1%})"
+                  if checks[0].passed else
+                  f"no collapse (RMS scatter {fit.relative_scatter:.0%} about β H/H_stop)")
+               + ("" if checks[1].passed else f"; at a fixed angle ū/√(gH) is not ∝ H (up to "
+                  f"{max(fit.own_scatter_by_theta):.0%} about its own line)"))
     caption = (f"Left: ū/√(gH) against H/H_stop(θ), one marker per angle; dashed: the fitted "
                f"β H/H_stop; dotted: Pouliquen's β = {POULIQUEN_BETA:g}. Right: β per angle "
                f"and its thick-layer limit. Collapse: RMS ≤ {COLLAPSE_TOL:.0%}; g = 1.")
-    return st.with_figure(title, caption, thetas=fit.thetas, beta=fit.beta,
+    return st.with_figure(finding, caption, thetas=fit.thetas, beta=fit.beta,
                           beta_se=fit.beta_se, relative_scatter=fit.relative_scatter,
                           beta_by_theta=fit.beta_by_theta, thick=thick,
                           beta_pouliquen=POULIQUEN_BETA)
@@ -1034,7 +958,6 @@ def statement_velocity_scale(params, settings: PaperSettings, velocity=None) -> 
         test passes a wrong scaling to check that the verdict flips.
     """
     from stzgran.model.stz import hstop_exact
-    from stzgran.regression import power_law_fit
 
     velocity = velocity or _model_velocity(settings)
     rows = {k: [] for k in ("series", "theta_deg", "H", "E0", "alpha", "ubar")}
@@ -1055,10 +978,10 @@ def statement_velocity_scale(params, settings: PaperSettings, velocity=None) -> 
                                  claim, SCALING_EXPONENT_TOL))
     # β itself, refitted at another (E0, α) on the flow-rule grid.
     beta = _flow_grid(params, settings, velocity)[1].beta
-    beta_other = _flow_grid(params.with_(E0=2.0 * params.E0, alpha=4.0 * params.alpha),
-                            settings, velocity)[1].beta
+    ratio = _flow_grid(params.with_(E0=2.0 * params.E0, alpha=4.0 * params.alpha), settings,
+                       velocity)[1].beta / beta
     checks.append(within("β(2E0, 4α)/β(E0, α) against 2^{3/2}/√4 = √2: ratio − √2",
-                         beta_other / beta - math.sqrt(2.0), 0.0, SCALING_EXPONENT_TOL))
+                         ratio - math.sqrt(2.0), 0.0, SCALING_EXPONENT_TOL))
     points = ", ".join(f"({t:g}°, {r:g})" for t, r in SCALING_POINTS)
     st = Statement(
         key="velocity_scale",
@@ -1072,19 +995,17 @@ def statement_velocity_scale(params, settings: PaperSettings, velocity=None) -> 
                   f"{_listed(settings.scaling_E0)} and α × {_listed(settings.scaling_alpha)}; "
                   "exponents fitted on the logarithms; β refitted on the flow-rule grid at "
                   "(2E0, 4α)."),
-        method="error-controlled nonlocal steady solver; log-log least squares",
-        checks=checks, table=rows, values={"β(2E0, 4α)/β(E0, α)": beta_other / beta},
-        settings={"points": [list(x) for x in SCALING_POINTS],
-                  "E0_factors": list(settings.scaling_E0),
+        checks=checks, table=rows, values={"β(2E0, 4α)/β(E0, α)": ratio},
+        settings={"E0_factors": list(settings.scaling_E0),
                   "alpha_factors": list(settings.scaling_alpha),
                   "steady_rtol": settings.steady_rtol})
-    title = (f"The model's velocity scale at fixed θ, H: fitted ū ∝ "
-             f"E0^{span(exponents['E0'], 6)} α^{span(exponents['alpha'], 6)} (claim E0^1.5 "
-             f"α^-0.5): {st.verdict_phrase()}")
+    finding = (f"The model's velocity scale at fixed θ, H: fitted ū ∝ "
+               f"E0^{span(exponents['E0'], 6)} α^{span(exponents['alpha'], 6)} (claim E0^1.5 "
+               "α^-0.5)")
     caption = (f"ū against E0 (left, α fixed) and α (right, E0 fixed), log-log, at (θ, "
-               f"H/H_stop) = {points}; β(2E0, 4α)/β(E0, α) = {beta_other / beta:.8f} against "
-               f"√2. An exponent passes within {SCALING_EXPONENT_TOL:g} of the claim.")
-    return st.with_figure(title, caption, exponents_E0=exponents["E0"],
+               f"H/H_stop) = {points}; β(2E0, 4α)/β(E0, α) = {ratio:.8f} against √2. An "
+               f"exponent passes within {SCALING_EXPONENT_TOL:g} of the claim.")
+    return st.with_figure(finding, caption, exponents_E0=exponents["E0"],
                           exponents_alpha=exponents["alpha"])
 
 
@@ -1188,8 +1109,7 @@ def summary_markdown(report: PaperReport, argv) -> str:
                   f"**Claim** ({st.source}): {st.claim}", "", f"**Computed:** {st.computed}", ""]
         if st.values:
             lines += ["| quantity | value |", "|---|---|"]
-            lines += [f"| {cell(k)} | {format_number(v)} |" for k, v in st.values.items()]
-            lines.append("")
+            lines += [f"| {cell(k)} | {format_number(v)} |" for k, v in st.values.items()] + [""]
         lines += ["| check | value | criterion | passes |", "|---|---|---|---|"]
         lines += [f"| {cell(c.name)} | {format_number(c.value)} | {cell(c.criterion)} | "
                   f"{'yes' if c.passed else '**no**'} |" for c in st.checks]
@@ -1210,13 +1130,13 @@ def write_paper(report: PaperReport, out, argv) -> None:
     from stzgran.io.output import sidecar
     from stzgran.plotting.figures import add_figures
 
-    for st in report.statements:
+    sts = report.statements
+    for st in sts:
         out.write_csv(f"{st.key}.csv", pd.DataFrame(st.table))
         out.save_figure(st.figure.file, draw_statement(st))
         out.write_json(f"{st.key}.json", add_figures(sidecar(
-            "paper", report.params, method=st.method, settings=st.settings, status="ok",
+            "paper", report.params, method=st.computed, settings=st.settings, status="ok",
             wall_time_s=st.wall_time_s, results=st.to_dict(), argv=argv), st.figure))
-    sts = report.statements
     out.write_csv("paper.csv", pd.DataFrame({
         "key": [s.key for s in sts], "title": [s.title for s in sts],
         "source": [s.source for s in sts], "verdict": [s.verdict for s in sts],
@@ -1225,6 +1145,6 @@ def write_paper(report: PaperReport, out, argv) -> None:
     out.write_text("summary.md", summary_markdown(report, argv))
     out.write_json("paper.json", add_figures(sidecar(
         "paper", report.params, method="one statement per result, see each <key>.json",
-        settings=report.settings.to_dict(), status="ok", wall_time_s=report.wall_time_s,
+        settings=asdict(report.settings), status="ok", wall_time_s=report.wall_time_s,
         results={"statements": [s.to_dict() for s in sts]}, argv=argv),
         *(s.figure for s in sts)))

@@ -279,7 +279,7 @@ def test_fig1d_verdict_follows_the_table(tmp_path):
     # The table is sampled from the empirical law: that law refits it to rounding, the
     # STZ threshold does not, and the caption says which shape the table has.
     law = bundled.values["RMS ln(H/H_data), empirical law refitted"]
-    assert law < 1e-4 < 0.1 < bundled.values["RMS ln(H/H_data), STZ fit"]
+    assert law < 1e-4 < 0.1 < bundled.checks[2].value
     assert "the table has the empirical law's shape" in bundled.figure.caption
     # A table drawn from the STZ threshold with the paper's parameters: every check passes.
     theta = np.arange(19.0, 30.0, 0.5)
@@ -288,7 +288,7 @@ def test_fig1d_verdict_follows_the_table(tmp_path):
         path, index=False)
     own = study.statement_fig1d_hstop(PAPER, QUICK, table_path=path)
     assert own.verdict == AGREES, [(c.name, c.value) for c in own.checks]
-    assert own.values["RMS ln(H/H_data), the run's (γ, μ, ℓ)"] < 1e-9
+    assert own.checks[1].value < 1e-9
     title = _title(own)
     assert _says(title, AGREES) and "against stz.csv" in title
     # On a table of the STZ shape the note must not say the shapes differ.
@@ -524,7 +524,7 @@ def test_fig1d_reports_the_identifiable_fit_with_readable_ticks():
     phi, se = st.values["fit Φ (°)"], st.values["fit Φ standard error (°)"]
     assert abs(phi - coulomb_angle(params)) <= max(se, 1e-6)
     assert st.values["fit ℓ"] == pytest.approx(1.3, rel=1e-4)
-    assert st.values["RMS ln(H/H_data), STZ fit"] < 1e-6
+    assert st.checks[2].value < 1e-6
     assert not any("γ" in k for k in st.values if k.startswith("fit"))
     assert "(Φ, ℓ, μ)" in st.arrays["fit_label"] and "γ" not in st.arrays["fit_label"]
     fig = study.draw_statement(st)
