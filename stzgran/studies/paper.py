@@ -100,7 +100,7 @@ class Statement:
     table : dict of str → array_like, shape (n,) each
         Columns of its CSV, which its figure draws.
     settings : dict
-        Method settings for the sidecar.
+        Method settings beyond :class:`PaperSettings` for the sidecar (which has both).
     notes : list of str
         Context shown under the verdict.
     figure : FigureText, optional
@@ -215,7 +215,7 @@ class PaperSettings:
     bagnold_t_end: float = 1e4
     thick_theta_deg: float = 24.0
     thick_heights: tuple = (20.0, 40.0, 80.0, 160.0, 320.0, 640.0)
-    steady_rtol: float = 1e-8
+    steady_rtol: float = 1e-6
     steady_max_iter: int = MAX_NEWTON_ITER
     profile_theta_deg: float = 24.0
     profile_heights: tuple = (5.0, 10.0, 20.0, 40.0)
@@ -344,8 +344,7 @@ def statement_coulomb(params, settings: PaperSettings, phi_deg: float | None = N
                   "where the trajectories end, not from the closed-form steady state."),
         checks=checks, table=columns, notes=notes,
         values={"Φ from tanh(μ tan Φ) = 1/(γ tan Φ) (°)": phi_eq, "angle tested (°)": phi},
-        settings={"margins_deg": list(settings.coulomb_margins_deg), "t_end": t_end,
-                  "integrator": run.integrator, "rtol": run.rtol, "atol": run.atol})
+        settings={"integrator": run.integrator, "rtol": run.rtol, "atol": run.atol})
 
     def side(name, ok, bad):
         where = [m for s, m in failed if s == name]
@@ -396,9 +395,7 @@ def statement_bagnold(params, settings: PaperSettings) -> Statement:
                   f"σ from {min(sig):g} to {max(sig):g}; exponents of ε̇ and T in σ fitted by "
                   "least squares on the logarithms (the closed form is not used)."),
         checks=checks, table=rows,
-        settings={"thetas_deg": list(thetas), "sigmas": list(sig),
-                  "t_end_at_sigma_1": settings.bagnold_t_end, "integrator": run.integrator,
-                  "rtol": run.rtol, "atol": run.atol})
+        settings={"integrator": run.integrator, "rtol": run.rtol, "atol": run.atol})
     unsteady = [c.name.split(":")[0] for c in checks if "steady" in c.name and not c.passed]
     finding = (f"Bagnold scaling from integrated steady states at θ = {_listed(thetas)}°: "
                f"fitted ε̇ ∝ σ^{span([f.exponent for f in fits['rate']])}, T ∝ "
@@ -491,9 +488,7 @@ def statement_thick_layer(params, settings: PaperSettings) -> Statement:
                   "against the paper's shape, the exponent of u(H) extrapolated in 1/H."),
         checks=checks, table=rows,
         values={f"∫|T − line|/∫T, H = {hmax:g}": t_dev[-1],
-                f"max |u/u(H) − shape|, H = {hmax:g}": u_dev[-1]},
-        settings={"theta_deg": theta, "heights": heights.tolist(),
-                  "steady_rtol": settings.steady_rtol, "bulk": list(BULK)})
+                f"max |u/u(H) − shape|, H = {hmax:g}": u_dev[-1]}, settings={"bulk": list(BULK)})
     t_ok, t_decays, u_decays, _ = (c.passed for c in checks)
     finding = (f"Thick layer at θ = {theta:g}°, nonlocal steady solutions, H = {heights[0]:g}–"
                f"{hmax:g}: T {'linear' if t_ok else 'not linear'} in the bulk at H = {hmax:g}; "
@@ -607,8 +602,6 @@ def statement_fig1_profiles(params, settings: PaperSettings) -> Statement:
                   "interior maximum of Δ in the upper half (the bump) over the valley below "
                   "it, and the exponent with which Δ → 0 at the surface."),
         checks=checks, values=values, table=rows,
-        settings={"theta_deg": theta, "heights": list(settings.profile_heights),
-                  "steady_rtol": settings.steady_rtol, "N_start": settings.profile_N},
         notes=[f"Bulk value of Δ: 1/(γζ) = {bulk_value:.6g}; H_stop = {hstop:.6g}."])
     finding = (f"Fig. 1(a–c): nonlocal steady profiles at θ = {theta:g}°, H = {heights} "
                f"(H_stop = {hstop:.3g}): Δ rises at the base "
@@ -719,8 +712,7 @@ def statement_fig1d_hstop(params, settings: PaperSettings, table_path=None) -> S
         table={"theta_deg": angles, "hstop_paper_linear": h_num, "hstop_paper_exact": h_exact,
                "hstop_fit": h_fit, "hstop_fit_lo95": band[0], "hstop_fit_hi95": band[1],
                "hstop_table": data_col, "status": [r.status for r in results]},
-        settings={"hstop_method": "linear", "hstop_settings": hs, "table": table.source,
-                  "fit": "fit_identifiable (Φ, ℓ, μ), least squares on ln H_stop"},
+        settings={"hstop_settings": hs, "table": table.source},
         notes=[f"Reference table: {table.label}" + ("; not Pouliquen's 1999 measurements the "
                                                     "paper compared with." if table.bundled else "."),
                f"The STZ fit in (Φ, ℓ, μ): {fit_words}; {rep.statement()}; {fit.message}", shape,
@@ -795,11 +787,7 @@ def statement_hstop_independence(params, settings: PaperSettings, threshold=None
                   f"equations contain E0 and α; rtol {rtol:g}); ū at 1.5 H_stop of each set "
                   "shows the sets do change the flow (the linear and exact thresholds "
                   "contain no E0 or α, so they cannot test the claim)."),
-        checks=checks, table=rows,
-        settings={"thetas_deg": list(settings.independence_thetas_deg),
-                  "sets_E0_alpha": [list(x) for x in settings.independence_sets],
-                  "rtol": rtol, "hstop_method": "nonlinear",
-                  "steady_rtol": settings.steady_rtol})
+        checks=checks, table=rows, settings={"hstop_method": "nonlinear"})
     finding = (f"H_stop over (E0, α) = {sets} at θ = {thetas}°: it "
                f"{'does not move' if checks[0].passed else 'moves'} (largest spread "
                f"{max(spreads):.2g}, criterion ≤ {INDEPENDENCE_RTOL:g}), while the flow "
@@ -926,9 +914,7 @@ def statement_flow_rule(params, settings: PaperSettings, velocity=None) -> State
                 "spread of per-angle β, (max − min)/β": fit.beta_spread,
                 **{f"θ = {th:g}°: β_θ (own fit)": b for th, b in zip(fit.thetas,
                                                                        fit.beta_by_theta)}},
-        settings={"thetas_deg": list(settings.flow_thetas_deg),
-                  "H_over_hstop": list(settings.flow_ratios),
-                  "steady_rtol": settings.steady_rtol, "g": 1.0},
+        settings={"g": 1.0},
         notes=[f"The thick-layer limit β(θ) = (4/5)(E0 K)^{{3/2}} √(sin θ/α) H_stop(θ) goes "
                f"from {thick[0]:.3g} to {thick[-1]:.3g} over the angles. β scales as "
                "E0^{3/2}/√α (next statement): a velocity scale the paper does not fit."])
@@ -996,9 +982,7 @@ def statement_velocity_scale(params, settings: PaperSettings, velocity=None) -> 
                   "exponents fitted on the logarithms; β refitted on the flow-rule grid at "
                   "(2E0, 4α)."),
         checks=checks, table=rows, values={"β(2E0, 4α)/β(E0, α)": ratio},
-        settings={"E0_factors": list(settings.scaling_E0),
-                  "alpha_factors": list(settings.scaling_alpha),
-                  "steady_rtol": settings.steady_rtol})
+        settings={"points": [list(x) for x in SCALING_POINTS]})
     finding = (f"The model's velocity scale at fixed θ, H: fitted ū ∝ "
                f"E0^{span(exponents['E0'], 6)} α^{span(exponents['alpha'], 6)} (claim E0^1.5 "
                "α^-0.5)")
@@ -1135,7 +1119,8 @@ def write_paper(report: PaperReport, out, argv) -> None:
         out.write_csv(f"{st.key}.csv", pd.DataFrame(st.table))
         out.save_figure(st.figure.file, draw_statement(st))
         out.write_json(f"{st.key}.json", add_figures(sidecar(
-            "paper", report.params, method=st.computed, settings=st.settings, status="ok",
+            "paper", report.params, method=st.computed,
+            settings={**asdict(report.settings), **st.settings}, status="ok",
             wall_time_s=st.wall_time_s, results=st.to_dict(), argv=argv), st.figure))
     out.write_csv("paper.csv", pd.DataFrame({
         "key": [s.key for s in sts], "title": [s.title for s in sts],
