@@ -546,6 +546,7 @@ def test_fig1_profiles_are_error_controlled():
     st = study.statement_fig1_profiles(PAPER, replace(QUICK, profile_heights=(10.0,)))
     table = pd.DataFrame(st.table)
     ref = controlled_profile(24.0, 10.0, PAPER, 1e-10, method="spectral").profile
-    assert st.settings["steady_rtol"] <= 1e-6
-    assert table["Delta"].iloc[0] == pytest.approx(ref.Delta[0], rel=st.settings["steady_rtol"])
-    assert table["u"].iloc[-1] == pytest.approx(ref.u[-1], rel=st.settings["steady_rtol"])
+    rtol = QUICK.steady_rtol
+    assert rtol <= 1e-6 and f"rtol {rtol:g}" in st.computed
+    assert table["Delta"].iloc[0] == pytest.approx(ref.Delta[0], rel=rtol)
+    assert table["u"].iloc[-1] == pytest.approx(ref.u[-1], rel=rtol)
