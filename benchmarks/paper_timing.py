@@ -61,7 +61,11 @@ def main():
                                            "--quick", "--quiet", "--out",
                                            os.path.join(tmp, "quick")])
         meta = json.loads(Path(full_out, "paper.json").read_text())
-    print(f"machine: {os.cpu_count()} CPUs, load average "
+    model = next((line.split(":", 1)[1].strip() for line in
+                  Path("/proc/cpuinfo").read_text().splitlines()
+                  if line.startswith("model name")), "unknown CPU") \
+        if Path("/proc/cpuinfo").exists() else "unknown CPU"
+    print(f"machine: {model}, {os.cpu_count()} CPUs, load average "
           f"{', '.join(f'{x:.2f}' for x in os.getloadavg())}")
     print(f"baseline (imports + one empty PNG): wall {base_wall:.2f} s, cpu {base_cpu:.2f} s")
     print(f"stzgran paper (full):   wall {full_wall:.2f} s, cpu {full_cpu:.2f} s, "

@@ -153,16 +153,6 @@ class Statement:
                 "notes": list(self.notes), "files": self.files, "wall_time_s": self.wall_time_s}
 
 
-def format_number(value) -> str:
-    """A number for the summary: 6 significant digits, exponent outside [1e-3, 1e6)."""
-    value = float(value)
-    if not math.isfinite(value):
-        return "NaN" if math.isnan(value) else ("∞" if value > 0 else "−∞")
-    if value != 0 and (abs(value) < 1e-3 or abs(value) >= 1e6):
-        return f"{value:.3e}"
-    return f"{value:.6g}"
-
-
 def span(values, digits: int = 7) -> str:
     """One number if the values agree to ``digits`` decimals, else "min–max"."""
     lo, hi = f"{min(values):.{digits}f}", f"{max(values):.{digits}f}"
@@ -658,9 +648,9 @@ def statement_fig1d_hstop(params, settings: PaperSettings, table_path=None) -> S
     hs = method_settings("linear", rtol=DEFAULT_RTOL, N=default_intervals("linear"))
     results = hstop_sweep(angles, params, method="linear", rtol=hs["rtol"], N=hs["N"])
     h_num, h_exact = np.array([r.hstop for r in results]), hstop_exact(angles, params)
-    finite = np.isfinite(h_exact)
+    finite, missed = np.isfinite(h_exact), sum(not r.ok for r in results)
     rel_err = (float(np.max(np.abs(h_num[finite] / h_exact[finite] - 1.0)))
-               if all(r.ok for r in results) and np.all(np.isinf(h_num[~finite])) else math.nan)
+               if not missed and np.all(np.isinf(h_num[~finite])) else math.nan)
     at_table = np.searchsorted(angles, table.theta_deg)
     run_rms = rms_log_residual(h_num[at_table], table.hstop)
     fit = fit_identifiable(table.theta_deg, table.hstop)
@@ -722,7 +712,9 @@ def statement_fig1d_hstop(params, settings: PaperSettings, table_path=None) -> S
                f"{FIT_RMS_TOL:g})")
     caption = (f"Blue: the numerical threshold with {which} parameters (largest difference "
                f"from the exact one {rel_err:.1e}); green: the STZ fit in (Φ, ℓ, μ) with its "
-               f"95 % band; circles: the table; vertical lines: Φ of each. {shape}")
+               f"95 % band; circles: the table; vertical lines: Φ of each. {shape}"
+               + (f" {missed} of {angles.size} numerical H_stop missed their tolerance "
+                  "(status column of the CSV)." if missed else ""))
     return st.with_figure(finding, caption, gamma=params.gamma, mu=params.mu, ell=params.ell,
                           fit_label=f"STZ fit (Φ, ℓ, μ), RMS {fit.rms:.2g}:\n{fit_words}",
                           phi=phi, phi_fit=rep.coulomb_angle_deg, table_label=table.label,
@@ -1093,9 +1085,9 @@ def summary_markdown(report: PaperReport, argv) -> str:
                   f"**Claim** ({st.source}): {st.claim}", "", f"**Computed:** {st.computed}", ""]
         if st.values:
             lines += ["| quantity | value |", "|---|---|"]
-            lines += [f"| {cell(k)} | {format_number(v)} |" for k, v in st.values.items()] + [""]
+            lines += [f"| {cell(k)} | {float(v):.6g} |" for k, v in st.values.items()] + [""]
         lines += ["| check | value | criterion | passes |", "|---|---|---|---|"]
-        lines += [f"| {cell(c.name)} | {format_number(c.value)} | {cell(c.criterion)} | "
+        lines += [f"| {cell(c.name)} | {c.value:.6g} | {cell(c.criterion)} | "
                   f"{'yes' if c.passed else '**no**'} |" for c in st.checks]
         lines += ["", f"**Verdict: {st.verdict_phrase()}**.", ""]
         lines += [f"- {note}" for note in st.notes] + ([""] if st.notes else [])
