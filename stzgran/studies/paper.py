@@ -134,7 +134,8 @@ class Statement:
 
     def verdict_phrase(self) -> str:
         """"agrees (3 of 3 checks pass)", from the checks."""
-        return f"{self.verdict} ({sum(c.passed for c in self.checks)} of {len(self.checks)} checks pass)"
+        passed = sum(c.passed for c in self.checks)
+        return f"{self.verdict} ({passed} of {len(self.checks)} checks pass)"
 
     def with_figure(self, finding: str, caption: str, **arrays) -> "Statement":
         """The statement with its figure, titled "<finding>: <verdict phrase>"."""
@@ -340,9 +341,10 @@ def statement_coulomb(params, settings: PaperSettings, phi_deg: float | None = N
         where = [m for s, m in failed if s == name]
         return f"{bad} at {which} {where[0][0]} " + ", ".join(m[2:] for m in where) if where else ok
 
+    above = side("above", f"flows above {which}", "does not settle on the flowing branch")
+    below = side("below", "arrests algebraically below", "does not arrest algebraically")
     finding = (f"Uniform shear cell from a generic state, θ = {which} ± {margins}° ({which} = "
-               f"{phi:.4f}°): {side('above', f'flows above {which}', 'does not settle on the flowing branch')}"
-               f", {side('below', 'arrests algebraically below', 'does not arrest algebraically')}")
+               f"{phi:.4f}°): {above}, {below}")
     caption = (f"|ε̇|(t) (left) and T(t) (right), log-log, at σ = 1; solid: θ above {which}, "
                f"dashed: below. Φ of the paper's equation: {phi_eq:.4f}°.")
     return st.with_figure(finding, caption)
@@ -703,8 +705,9 @@ def statement_fig1d_hstop(params, settings: PaperSettings, table_path=None) -> S
                "hstop_fit": h_fit, "hstop_fit_lo95": band[0], "hstop_fit_hi95": band[1],
                "hstop_table": data_col, "status": [r.status for r in results]},
         settings={"hstop_settings": hs, "table": table.source},
-        notes=[f"Reference table: {table.label}" + ("; not Pouliquen's 1999 measurements the "
-                                                    "paper compared with." if table.bundled else "."),
+        notes=[f"Reference table: {table.label}"
+               + ("; not Pouliquen's 1999 measurements the paper compared with."
+                  if table.bundled else "."),
                f"The STZ fit in (Φ, ℓ, μ): {fit_words}; {rep.statement()}; {fit.message}", shape,
                f"“Fits remarkably well” is read as RMS ≤ {FIT_RMS_TOL:g}; that threshold is ours."])
     finding = (f"Fig. 1(d): H_stop(θ), {which} (γ, μ, ℓ) against {Path(table.source).name}: "
