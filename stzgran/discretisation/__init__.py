@@ -1,3 +1,1 @@
-"""Discretisation of the depth: meshes on [0, H] (:mod:`.mesh`) and the nonlocal creation
-kernel's O(N) operator on them (:mod:`.kernel`).
-"""
+"""SHIM (removed at integration): the discretisation now lives in stzgran.solvers.mesh."""

@@ -1,107 +1,1701 @@
-"""Steady profiles of a layer on a rough incline, local (H ≫ ℓ) and nonlocal.
+"""Steady profiles of a layer on a rough incline, with an error estimate that covers them.
+
+One public entry, :func:`controlled_profile` (error-controlled, what ``stzgran profile``,
+the API and ``paper`` run), on two independent discretisations: spectral collocation with
+its degree raised until the estimate meets rtol, and where that misses, finite
+differences on nested meshes with Richardson extrapolation. Beneath it, the
+finite-difference Newton solve at one height (:func:`steady_amplitude`, the flow/jam
+predicate of the nonlinear H_stop, and :func:`steady_profile`, its physical fields or the
+local closed form), and the local model's deviation estimates.
 
 The steady equations (Λ = 1)
 ----------------------------
 With ζ = tan θ, s = sinh(μζ), c = cosh(μζ), σ(y) = (H − y) sin θ and ρg = 1, a flowing
-steady state satisfies ε̇ = E0 √T (s − Δ c), Δ = ε̇/(γω) and α T^{3/2} = σ ε̇, with
-ω = ζ K_ℓ[ε̇] (ω0 = σ ε̇ / P = ζ ε̇). Eliminating T = (σ ε̇/α)^{2/3} and Δ leaves, per depth,
+state has ε̇ = E0 √T (s − Δ c), Δ = ε̇/(γω), α T^{3/2} = σ ε̇ and ω = ζ K_ℓ[ε̇]. Write
+ε̇ = a φ with φ of unit mean (a = u(H)/(2H)), ω = a ψ, ψ = ζ K_ℓ[φ], b = a^{2/3},
+w = φ^{1/3} and g(y) = E0 (σ/α)^{1/3}; per depth
 
-    ε̇^{2/3} = g(y) (s − c ε̇ / (γ ω)),    g(y) = E0 (σ(y)/α)^{1/3},        (1)
+    (b/g) w² + c w³/(γψ) = s,   ψ = ζ K_ℓ[w³],   ∫_0^H w³ dy = H.                 (E)
 
-a nonlinear integral equation for ε̇ that always has the jammed solution ε̇ ≡ 0.
+(E) is regular in b: at b = 0 it is the eigenproblem φ = γζ tanh(μζ) K_ℓ[φ], solvable
+exactly at H = H_stop, so b(H) has a simple root there and sign(b) is a well-conditioned
+flow/jam predicate. Below the threshold the branch continues to b < 0, the smooth
+continuation of the discrete system, not a physical state.
 
-Amplitude-scaled formulation
-----------------------------
-Write ε̇ = a φ with φ of unit mean (∫_0^H φ dy = H, so a = u(H)/(2H) is the depth-averaged
-strain rate) and ω = a ψ, ψ = ζ K_ℓ[φ]. Then Δ = φ/(γψ) does not depend on a, and (1)
-becomes, with b = a^{2/3},
+Finite differences
+------------------
+Unknowns (Q, b, ψ, w) per node, interleaved: E1 is (E) at each node (w_N = 0 at the free
+surface), E2 the P1 kernel A ψ = ζ M w³ (:class:`stzgran.solvers.mesh.KernelOperator`),
+E3 makes b one number (b_i = b_{i−1}) and E4 the mean a running trapezoid integral Q
+(Q_0 = 0, Q_N = H). Every equation couples neighbours only, so each Newton step is one
+O(N) banded LU with pivoting (LAPACK gbsv), well defined at b = 0 itself. Newton is
+damped (Armijo, steps keeping w, ψ > 0) and starts from the local closed form or, near
+H_stop, the kernel's eigenfunction with b from first-order perturbation theory; the last
+resort is continuation in H from 1.5 H_stop. The imposed w_N = 0 shifts the discrete
+threshold by O(h_N); ``match_threshold`` scales c by κ_h/κ1 (discrete over exact
+principal kernel eigenvalue) so that the discrete threshold is the exact H_stop.
 
-    b φ^{2/3} = g (s − c φ / (γ ψ)).                                       (2)
+Error control by extrapolation: levels N_0 2^k on nested composite meshes (every node of
+level k is a node of level k + 1), nodal values extrapolated by Richardson in the
+exponents of :data:`CANDIDATES` (N⁻², N⁻³, N⁻⁴ away from H_stop; the surface correction
+∝ b (H − y)^{−1/3} near it adds N^{−4/3}), and the estimate SAFETY × the difference of
+successive extrapolations (see :func:`_best_extrapolation`).
 
-(2) is regular in b: at b = 0 it is the linear eigenproblem φ = γζ tanh(μζ) K_ℓ[φ] whose
-solvability is H = H_stop (stzgran.model.stz.hstop_exact). The flowing branch b > 0 therefore
-reaches b = 0 with a simple root at H_stop instead of collapsing onto the trivial solution
-ε̇ ≡ 0, and sign(b) is a well-conditioned flow/jam predicate. With w = φ^{1/3} (so
-φ^{2/3} = w²) the discrete equations per node are
+Spectral collocation
+--------------------
+The kernel's ODE form ψ − ℓ²ψ'' = ζφ, ψ'(0) = ψ(0)/ℓ, ψ'(H) = −ψ(H)/ℓ, written first order
+in each element's ξ (ψ_ξ = y_ξ χ, χ_ξ = y_ξ (ψ − ζφ)/ℓ²), E1 at every point and the
+Clenshaw–Curtis mean, collocated at the Chebyshev points of the elements of
+:func:`stzgran.solvers.mesh.element_layout`, where every field is analytic, so the error
+falls geometrically with the degree. Newton eliminates w (E1 is diagonal in it) and solves
+the remaining sparse (ψ, χ, b) system by sparse LU (``scipy.sparse.linalg.splu``). Degrees
+:data:`DEGREES` are tried in turn; level k is reported with SPECTRAL_SAFETY × its
+difference from level k − 1 (both on the output mesh), plus the rounding floors.
 
-    E1_i:  (b_i / g_i) w_i² + c w_i³ / (γ ψ_i) − s = 0      (nodes with g_i > 0),
-           w_N = 0                                           (the free surface, σ = 0),
-    E2_i:  (A ψ)_i − ζ (M w³)_i = 0                          (kernel as P1 elements),
-    E3_i:  b_i − b_{i−1} = 0                                 (b is one number),
-    E4_i:  Q_{i+1} − Q_i − h_i (w_i³ + w_{i+1}³)/2 = 0,  Q_0 = 0,  Q_N = H   (unit mean).
-
-A = M + ℓ²S + ℓB and M are the tridiagonal matrices of
-:class:`stzgran.discretisation.kernel.KernelOperator`. The scalar b is carried as a constant
-nodal field (E3) and the mean as a running integral Q (E4), the classical trick of
-boundary-value solvers for unknown parameters and integral constraints: every equation
-then couples neighbouring nodes only, the Newton Jacobian is banded (3 sub- and 6
-super-diagonals with the unknowns interleaved as (Q, b, ψ, w) per node), and each Newton
-step is one O(N) banded LU solve with partial pivoting (LAPACK gbsv). Pivoting keeps the
-step well defined at b = 0 itself, where the Jacobian with respect to (w, ψ) alone is
-singular (the shape's scale is free there); the bordered system is not.
-
-Newton is damped (Armijo backtracking, steps keeping w, ψ > 0) and starts from the local
-closed form or, near H_stop, from the kernel's principal eigenfunction with b from
-first-order perturbation theory, each polished by three Picard sweeps. If both fail
-(measured: only within ~0.1° of the Coulomb angle, H ≳ 5 H_stop) it continues in H from
-1.5 H_stop.
-
-For b > 0 the physical fields follow: a = b^{3/2}, ε̇ = a w³, ω = a ψ, Δ = w³/(γψ),
-T = (σ ε̇/α)^{2/3}, u(y) = ∫_0^y 2ε̇ dy' (trapezoid rule on the nodes).
-
-Validity of b < 0
------------------
-Below the discrete threshold the Newton branch continues to b < 0; that is the smooth
-continuation of the discrete system (2), not a physical state. It stays regular while
-|b| is small compared with g at the last interior node (the continuum problem has no
-b < 0 solution: there φ would grow as 1/(H − y) near the surface), which is the
-neighbourhood of H_stop where a root finder needs it (measured: converges down to
-0.5 H_stop for 18° ≤ θ ≤ 85° at N = 100 and 1000).
-
-The imposed w_N = 0 represents the surface layer of width ~ b³ (where φ drops from the
-eigenfunction's value to 0) by one mesh interval; this perturbs the discrete threshold
-by O(h_N), which is O(N⁻²) on the graded and composite meshes and O(N⁻¹) on a uniform
-one (measured: the root of b(H) approaches hstop_exact with slopes −2.00 and −1.00).
-
-Modules
--------
-- :mod:`.results`: :class:`AmplitudeResult`, :class:`SteadyProfile` (immutable).
-- :mod:`.inputs`: height and H/ℓ checks, the mesh a solve runs on.
-- :mod:`.threshold`: the kernel's threshold mode and discrete eigenvalue κ_h.
-- :mod:`.system`: the banded Newton system (E1–E4) and damped Newton on it.
-- :mod:`.starts`: Newton's starts (local shape, threshold mode, previous solution).
-- :mod:`.continuation`: continuation in H, the last resort.
-- :mod:`.amplitude`: :func:`steady_amplitude`, the flow/jam predicate b(H).
-- :mod:`.profile`: :func:`steady_profile`, the physical fields and the model choice.
-- :mod:`.local_model`: deviations of the local closed form, and their calibration.
-- :mod:`.picard`: the Picard baseline :func:`solve_picard` and its start.
-- :mod:`.adaptive`: error-controlled profiles: spectral first, else nested meshes.
-- :mod:`.extrapolation`: Richardson extrapolation across those meshes, and its estimate.
-- :mod:`.spectral`: Chebyshev collocation of the kernel's ODE form on elements.
-- :mod:`.spectral_control`: its degrees raised until the estimate meets rtol.
-- :mod:`.spectral_starts`: its closed-form starts and the surface's inner-layer depth.
+This module shares no discretisation with the independent reference
+(:mod:`stzgran.solvers.reference`).
 """
 
-from stzgran.solvers.steady.amplitude import steady_amplitude
-from stzgran.discretisation.mesh import H_OVER_ELL_RANGE, check_height_over_ell
-from stzgran.solvers.steady.inputs import DEFAULT_MESH, DEFAULT_N
-from stzgran.solvers.steady.local_model import (
-    boundary_layer_length, local_deviation, local_deviation_estimate,
-    local_model_deviation_estimate, pointwise_local_deviation,
-)
-from stzgran.solvers.steady.picard import (
-    MAX_PICARD_ITER, PICARD_DECAY, picard_start_amplitude, solve_picard,
-)
-from stzgran.solvers.steady.profile import MODELS, steady_profile
-from stzgran.solvers.steady.results import AmplitudeResult, SteadyProfile
-from stzgran.solvers.steady.system import MAX_NEWTON_ITER, NEWTON_TOL
-from stzgran.solvers.steady.threshold import discrete_threshold_eigenvalue
+from __future__ import annotations
 
-__all__ = [
-    "AmplitudeResult", "DEFAULT_MESH", "DEFAULT_N", "H_OVER_ELL_RANGE", "MAX_NEWTON_ITER",
-    "MAX_PICARD_ITER", "MODELS", "NEWTON_TOL", "PICARD_DECAY", "SteadyProfile",
-    "boundary_layer_length", "check_height_over_ell", "discrete_threshold_eigenvalue",
-    "local_deviation", "local_deviation_estimate", "local_model_deviation_estimate",
-    "picard_start_amplitude", "pointwise_local_deviation", "solve_picard",
-    "steady_amplitude", "steady_profile",
-]
+import functools
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from stzgran.errors import InputError
+from stzgran.io.options import check_rtol
+from stzgran.model.steady import rate_coefficient, steady_temperature
+from stzgran.model.stz import (
+    DepthProfile, bagnold_coefficient, check_angle, check_rates, gain_defect, hstop_exact,
+    kernel_principal_eigenvalue, linear_gain, local_profile, shear_stress, stress_ratio,
+)
+from stzgran.parameters import STZParameters
+from stzgran.solvers.mesh import (
+    BASE_LAYER_ELLS, KernelOperator, Mesh, check_grid_size,
+    check_height_over_ell, chebyshev_interpolate, chebyshev_points, clenshaw_curtis_weights,
+    composite_mesh, cumulative_integral_matrix, differentiation_matrix, element_layout,
+    make_mesh, resample_matrix, trapezoid_weights, uniform_mesh,
+)
+from stzgran.status import Outcome, Status, shown_against
+
+#: The discretisations of :func:`controlled_profile` ("auto": spectral, then finite
+#: differences if it misses rtol).
+METHODS = ("auto", "spectral", "differences")
+#: The models of :func:`steady_profile`.
+MODELS = ("auto", "local", "nonlocal")
+#: Default relative tolerance of u(H), T(0), Δ(0) and the profiles.
+DEFAULT_RTOL = 1e-6
+#: Default intervals and mesh of :func:`steady_profile` and :func:`steady_amplitude`.
+DEFAULT_N = 1000
+DEFAULT_MESH = "composite"
+#: Coarsest finite-difference level.
+N0 = 64
+#: Finest level beyond which rounding, not discretisation, dominates; the largest cap.
+ROUNDING_N = 16384
+DEFAULT_MAX_N = ROUNDING_N
+#: Newton stops when every scaled residual (dimensionless, O(1) quantities) is below this.
+NEWTON_TOL = 1e-10
+#: Newton tolerance of every extrapolation level, far below the estimates.
+LEVEL_NEWTON_TOL = 1e-12
+#: Newton iteration cap per start.
+MAX_NEWTON_ITER = 60
+#: Armijo sufficient-decrease constant and the smallest damping tried.
+ARMIJO = 1e-4
+MIN_DAMPING = 2.0 ** -30
+#: Fraction of the distance to w = 0 or ψ = 0 one Newton step may cover (a negative w
+#: could satisfy E1 on a spurious branch).
+TO_BOUNDARY = 0.9
+#: Lower and upper bandwidths of the interleaved finite-difference Jacobian.
+BAND = (3, 6)
+#: Picard sweeps polishing a closed-form start before Newton.
+GUESS_SWEEPS = 3
+#: Below this fraction of the way from H_stop to the thick-layer limit in linear gain,
+#: (G κ1 − 1)/(G − 1), Newton starts from the threshold mode, above it from the local shape.
+THRESHOLD_START = 0.5
+#: Continuation in H (last resort) starts at this multiple of H_stop, with this first
+#: height ratio, never below the minimum ratio, in at most this many steps.
+CONTINUATION_START, CONTINUATION_FACTOR, CONTINUATION_MIN_FACTOR = 1.5, 1.5, 1.01
+CONTINUATION_MAX_STEPS = 200
+#: Relative rounding of the gain defect G κ1(H) − 1 in double precision (×10 margin).
+DEFECT_ROUNDING = 1e-14
+#: Relative rounding floor added to every estimate.
+ROUNDING_FLOOR = 1e-13
+#: A level whose estimate exceeds the best one by this factor marks the rounding floor.
+ROUNDING_GROWTH = 4.0
+#: Safety factor on the difference of successive extrapolations (covers a sequence that
+#: converges by ≥ 4/3 per level, with a margin).
+SAFETY = 5.0
+#: A candidate's successive differences must shrink by at least this factor, …
+CONVERGING = 4.0 / 3.0
+#: … and are not taken to shrink faster than this per doubling (a stall, not convergence).
+MAX_RATE = 16.0
+#: Exponent sets the extrapolation candidates eliminate.
+CANDIDATES = ((2.0,), (2.0, 4.0), (2.0, 3.0), (2.0, 3.0, 4.0), (4.0 / 3.0, 2.0),
+              (4.0 / 3.0, 2.0, 8.0 / 3.0))
+#: The scalar observables, and every estimate, in the order of the estimate arrays.
+SCALARS = ("u_surface", "T_base", "Delta_base")
+CONTROLLED = (*SCALARS, "profiles")
+#: The profiles' fields.
+FIELDS = ("Delta", "T", "strain_rate", "omega", "u")
+#: Width of the composite mesh's base refinement in boundary-layer lengths ℓ_bl.
+BASE_LAYER_BLS = 2.0
+#: Spectral degrees per element, tried in turn (ratio ≤ 1.5: the last difference is tight).
+DEGREES = (12, 16, 24, 32, 48, 64, 96, 128)
+#: First degree of a single-element layout (at 16 its first difference is too coarse).
+SINGLE_ELEMENT_FIRST_DEGREE = 24
+#: Largest Σ n_e solved; the finite-difference levels are the fallback beyond it.
+MAX_TOTAL_DEGREE = 1280
+#: Safety factor on the last spectral difference (the convergence is geometric).
+SPECTRAL_SAFETY = 2.0
+#: Collocation rounding near H_stop, in units of eps n_e²/(G κ1 − 1): alike at every
+#: degree, so no level difference sees it.
+SPECTRAL_ROUNDING = 0.1
+#: Spectral differences count as contracting when each is this many times the last.
+CONTRACTION = 2.0
+#: Intervals of the composite mesh the spectral profiles are reported on.
+OUTPUT_INTERVALS = 256
+#: Spectral Newton step tolerances: the remaining error is ≤ NEWTON_ERROR_FACTOR · step²
+#: (quadratic convergence) and takes at most NEWTON_SHARE of rtol.
+STEP_TOL, MAX_STEP_TOL, NEWTON_SHARE, NEWTON_ERROR_FACTOR = 1e-6, 1e-3, 0.1, 10.0
+#: Spectral Newton iteration cap.
+SPECTRAL_MAX_ITER = 30
+#: Intervals and Newton tolerance of the finite-difference start of the spectral solve.
+DIFFERENCE_START_N, DIFFERENCE_START_TOL = 256, 1e-8
+#: Local-model calibration: H_ref ≥ these many ℓ, ℓ_bl and H_stop; its solve's N; the
+#: safety factor on C ℓ/H.
+CALIBRATION_ELLS, CALIBRATION_LAYERS, CALIBRATION_HSTOPS = 200.0, 25.0, 10.0
+CALIBRATION_N = 1000
+DEVIATION_SAFETY = 1.25
+#: Fields compared by the local deviations (those of the paper's Fig. 1).
+DEVIATION_FIELDS = ("Delta", "T", "u")
+EPS = float(np.finfo(float).eps)
+
+
+# -- results ------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class AmplitudeResult(Outcome):
+    """Solution of (E) at one height on a finite-difference mesh.
+
+    Attributes
+    ----------
+    theta_deg, H : float
+        Angle (degrees) and layer height.
+    b : float
+        b = a^{2/3}, a = u(H)/(2H); positive on the flowing branch, zero at the discrete
+        H_stop, negative (continuation, not a state) below it.
+    mesh : Mesh
+        The nodes, shape (N + 1,).
+    phi, psi : ndarray, shape (N + 1,)
+        φ = ε̇/a (unit mean) and ψ = ω/a = ζ K_ℓ[φ].
+    status : Status
+        :attr:`Status.CONVERGED` or a Newton failure.
+    iterations : int
+    residual : float
+        Max-norm of the scaled residual at the returned point.
+    message : str
+    """
+
+    theta_deg: float
+    H: float
+    b: float
+    mesh: Mesh
+    phi: np.ndarray
+    psi: np.ndarray
+    status: Status
+    iterations: int
+    residual: float
+    message: str
+
+    @property
+    def N(self) -> int:
+        return self.mesh.N
+
+    @property
+    def flows(self) -> bool:
+        """Converged with b > 0."""
+        return self.ok and self.b > 0.0
+
+
+@dataclass(frozen=True)
+class SteadyProfile(DepthProfile, Outcome):
+    """A steady profile (the fields of :class:`~stzgran.model.stz.DepthProfile`) and how it
+    was computed.
+
+    Attributes
+    ----------
+    status : Status
+        :attr:`Status.CONVERGED`, :attr:`Status.JAMMED` (H ≤ H_stop by the exact
+        criterion: zero fields), :attr:`Status.TOLERANCE_NOT_MET`,
+        :attr:`Status.UNRESOLVED_THRESHOLD` or a failure.
+    iterations : int
+        Newton iterations (0 for closed forms).
+    residual : float
+        Final scaled residual (0 for closed forms).
+    message : str
+    method : str
+        ``"nonlocal"`` or ``"local"`` (the closed form).
+    N : int
+        Mesh intervals (finite differences) or Σ n_e (spectral).
+    mesh_kind : str
+        ``"uniform"``, ``"graded"``, ``"composite"`` or ``"spectral"``.
+    b : float
+        b = (u(H)/2H)^{2/3} (NaN for the closed form).
+    hstop : float
+        The exact H_stop(θ).
+    local_deviation : float
+        Estimated deviation of the local closed form (NaN if not computed).
+    extra : dict
+        ``local_deviation_measured``, ``collocation_points``; read-only.
+    """
+
+    status: Status
+    iterations: int
+    residual: float
+    message: str
+    method: str
+    N: int
+    mesh_kind: str
+    b: float = math.nan
+    hstop: float = math.nan
+    local_deviation: float = math.nan
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def flows(self) -> bool:
+        """A converged flowing steady state."""
+        return self.status == Status.CONVERGED
+
+    def summary(self) -> dict:
+        """Per-profile metadata for sidecars (scalars only)."""
+        return {
+            "theta_deg": self.theta_deg, "H": self.H, "status": self.status,
+            "model": self.method, "iterations": self.iterations, "residual": self.residual,
+            "N": self.N, "mesh": self.mesh_kind, "b": self.b, "hstop": self.hstop,
+            "local_deviation_estimate": self.local_deviation,
+            "local_deviation_measured": self.extra.get("local_deviation_measured", math.nan),
+            "message": self.message,
+            "u_surface": float(self.u[-1]), "T_base": float(self.T[0]),
+            "Delta_base": float(self.Delta[0]),
+        }
+
+
+@dataclass(frozen=True)
+class ControlledProfile(Outcome):
+    """An error-controlled profile and its estimate.
+
+    Attributes
+    ----------
+    profile : SteadyProfile
+        The reported profile; its ``status`` and ``message`` are this result's.
+    rtol : float
+    estimate : dict
+        Relative error estimates of ``u_surface``, ``T_base``, ``Delta_base`` and
+        ``profiles`` (max over FIELDS of the max-norm difference over the max-norm field);
+        empty for a jammed layer or a failure.
+    levels : list of int
+        The level sizes the estimate compared, in the unit of ``method``: Σ n_e (spectral)
+        or intervals N (differences).
+    solves : int
+        Levels solved.
+    cost : int
+        Σ of the sizes of every level solved.
+    scheme : str
+        ``"spectral"``, the extrapolation's exponents (e.g. ``"N^-2, N^-4"``) or
+        ``"plain"``; empty if nothing was estimated.
+    solved : list of int
+        Size of every level solved, in the unit of ``method``.
+    method : str
+        The discretisation that ran: ``"spectral"``, ``"differences"``, or ``""`` (jammed).
+    """
+
+    profile: SteadyProfile
+    rtol: float
+    estimate: dict = field(default_factory=dict)
+    levels: list = field(default_factory=list)
+    solves: int = 0
+    cost: int = 0
+    scheme: str = ""
+    solved: list = field(default_factory=list)
+    method: str = ""
+
+    @property
+    def status(self) -> Status:
+        return Status(self.profile.status)
+
+    @property
+    def message(self) -> str:
+        return self.profile.message
+
+
+# -- inputs -------------------------------------------------------------------------------
+
+def check_max_n(max_N) -> int:
+    """Refuse a cost cap that leaves no room for three levels or exceeds ROUNDING_N."""
+    if int(max_N) != max_N or not 16 <= max_N <= ROUNDING_N:
+        raise InputError(f"--max-N {max_N}: the finest level must be an integer between 16 "
+                         f"and {ROUNDING_N} (beyond it rounding errors grow with N instead of "
+                         "shrinking)")
+    return int(max_N)
+
+
+def _check_height(H) -> float:
+    try:
+        H = float(H)
+    except (TypeError, ValueError):
+        raise InputError(f"layer height H must be a number, got {H!r}") from None
+    if not (math.isfinite(H) and H > 0):
+        raise InputError(f"layer height H must be finite and positive, got {H!r}")
+    return H
+
+
+def _resolve_mesh(H, N, mesh, mesh_kind, ell) -> Mesh:
+    """The given mesh (checked against H), or a new one of ``mesh_kind`` with N intervals."""
+    if mesh is not None:
+        if not math.isclose(mesh.H, H, rel_tol=1e-12):
+            raise InputError(f"mesh height {mesh.H} differs from H = {H}")
+        return mesh
+    check_grid_size(N)
+    check_height_over_ell(H, ell)
+    return make_mesh(mesh_kind, H, int(N), ell=ell)
+
+
+# -- Newton -------------------------------------------------------------------------------
+
+def _backtrack(residual, x, dx, F, lam, merit_floor=0.0):
+    """(x + λdx, F there, λ) for the first λ, λ/2, … with |F(x + λdx)|² ≤ (1 − 2 ARMIJO λ)
+    |F(x)|² (or ≤ merit_floor, rounding); None once λ < MIN_DAMPING."""
+    merit = float(F @ F)
+    while lam >= MIN_DAMPING:
+        x_try = x + lam * dx
+        F_try = residual(x_try)
+        merit_try = float(F_try @ F_try)
+        if np.isfinite(merit_try) and (merit_try <= (1.0 - 2.0 * ARMIJO * lam) * merit
+                                       or merit_try <= merit_floor):
+            return x_try, F_try, lam
+        lam *= 0.5
+    return None
+
+
+def positive_cubic_root(quad, cubic, rhs):
+    """The positive root w of quad·w² + cubic·w³ = rhs (arrays; cubic, rhs > 0, any quad).
+
+    The cubic is increasing and convex beyond its one positive root, so Newton from the
+    upper bound max(0, −quad/cubic) + (rhs/cubic)^{1/3} (or √(rhs/quad) when smaller)
+    decreases monotonically to it. ``quad = inf`` (σ = 0) gives w = 0.
+    """
+    surface = ~np.isfinite(quad)
+    quad = np.where(surface, 0.0, quad)
+    w = np.maximum(0.0, -quad / cubic) + np.cbrt(rhs / cubic)
+    with np.errstate(divide="ignore"):
+        w = np.where(quad > 0, np.minimum(w, np.sqrt(rhs / np.where(quad > 0, quad, 1.0))), w)
+    w = np.where(surface, 0.0, w)
+    for _ in range(60):
+        f = quad * w * w + cubic * w ** 3 - rhs
+        step = np.where(surface, 0.0, f / np.where(surface, 1.0, 2.0 * quad * w
+                                                     + 3.0 * cubic * w * w))
+        w = w - step
+        if np.max(np.abs(step)) <= 4 * EPS * max(1.0, float(np.max(w))):
+            break
+    return w
+
+
+class _DifferenceSystem:
+    """Residual and banded Jacobian of E1–E4 on a mesh, unknowns x[4i:4i+4] = (Q, b, ψ, w).
+
+    Row 4i + k of node i: k = 0, E3 (b_i − b_{i−1})/b_ref (Q_0/H at the base); 1, E2
+    ((Aψ)_i − ζ(M w³)_i)/(A_ii ζ); 2, E1 ((b/g) w² + c w³/(γψ))/s − 1 (w_N at the surface);
+    3, E4 (Q_{i+1} − Q_i − h_i(φ_i + φ_{i+1})/2)/H ((Q_N − H)/H at the top). Of all
+    orderings this one has the smallest banded-LU cost (3 sub-, 6 super-diagonals).
+
+    Parameters
+    ----------
+    g : ndarray, shape (n,)
+        Rate coefficient E0 (σ/α)^{1/3} at the nodes (0 where σ = 0).
+    s, c, gamma, zeta : float
+        sinh(μζ), cosh(μζ) (or its threshold-matched multiple), γ and ζ.
+    op : KernelOperator
+        The P1 kernel on the same nodes.
+    """
+
+    def __init__(self, g, s, c, gamma, zeta, op: KernelOperator):
+        self.g = np.asarray(g, dtype=float)
+        self.n = self.g.size
+        self.s, self.c, self.gamma, self.zeta = float(s), float(c), float(gamma), float(zeta)
+        # The Bagnold coefficient s − c/(γζ) in the direct form (check_rates caps μζ, so
+        # cosh cannot overflow), and the linear gain at b = 0.
+        self.bagnold = self.s - self.c / (self.gamma * self.zeta)
+        self.gain = self.gamma * self.zeta * self.s / self.c
+        self.op, self.mesh = op, op.mesh
+        self.H, self.h = float(op.mesh.H), op.mesh.h
+        self.free = self.g > 0.0
+        self.g_safe = np.where(self.free, self.g, 1.0)
+        # E2 over A_ii ζ reads as an error in ψ (~ζ), resolved to rounding even for h ≪ ℓ.
+        self.kernel_scale = 1.0 / (op.helmholtz[1] * self.zeta)
+        self.b_scale = 1.0 / (float(np.max(self.g)) * self.s)      # b ~ g s
+        self.weights = op.mesh.trapezoid_weights()
+        lo, up = BAND
+        self._ab = np.zeros((2 * lo + up + 1, 4 * self.n), order="F")
+
+    def split(self, x):
+        """Views (Q, b, ψ, w), each shape (n,)."""
+        return x[0::4], x[1::4], x[2::4], x[3::4]
+
+    def pack(self, w, psi, b):
+        """x from (w, ψ, b), with Q the running integral of w³ (E4 exact)."""
+        x = np.empty(4 * self.n)
+        Q, bb, pp, ww = self.split(x)
+        ww[:], pp[:], bb[:] = w, psi, b
+        phi = w ** 3
+        Q[0] = 0.0
+        Q[1:] = np.cumsum(0.5 * self.h * (phi[1:] + phi[:-1]))
+        return x
+
+    def mean(self, phi):
+        """Trapezoid mean of φ over [0, H]."""
+        return float(self.weights @ phi) / self.H
+
+    def residual(self, x):
+        Q, b, psi, w = self.split(x)
+        phi = w ** 3
+        F = np.empty_like(x)
+        F0, F1, F2, F3 = self.split(F)
+        F0[0] = Q[0] / self.H
+        F0[1:] = (b[1:] - b[:-1]) * self.b_scale
+        # A ψ with the stiffness part as differences ℓ²(ψ_{i+1} − ψ_i)/h_i: the tridiagonal
+        # product's terms ~ℓ²ψ/h cancel, and their rounding near the surface (h_N ~ H/N²)
+        # would be amplified by the near-threshold conditioning.
+        ell = self.op.ell
+        flux = ell * ell * np.diff(psi) / self.h
+        a_psi = self.op.mass_product(psi)
+        a_psi[:-1] -= flux
+        a_psi[1:] += flux
+        a_psi[[0, -1]] += ell * psi[[0, -1]]
+        F1[:] = (a_psi - self.zeta * self.op.mass_product(phi)) * self.kernel_scale
+        e1 = ((b / self.g_safe) * w * w + self.c * phi / (self.gamma * psi)) / self.s - 1.0
+        F2[:] = np.where(self.free, e1, w)
+        F3[:-1] = (Q[1:] - Q[:-1] - 0.5 * self.h * (phi[1:] + phi[:-1])) / self.H
+        F3[-1] = (Q[-1] - self.H) / self.H
+        return F
+
+    def _put(self, eq, unknown, node_offset, values, first=0, last=None):
+        """J[4i + eq, 4(i + node_offset) + unknown] = values for nodes first … last − 1."""
+        lo, up = BAND
+        last = self.n if last is None else last
+        row = lo + up + eq - unknown - 4 * node_offset
+        start = 4 * (first + node_offset) + unknown
+        self._ab[row, start:4 * (last - 1 + node_offset) + unknown + 1:4] = values
+
+    def jacobian(self, x):
+        """The Jacobian in LAPACK gbsv band storage, shape (2kl + ku + 1, 4n)."""
+        _, b, psi, w = self.split(x)
+        n, put = self.n, self._put
+        self._ab[BAND[0]:] = 0.0       # gbsv overwrote the band with the last factors
+        put(0, 0, 0, 1.0 / self.H, 0, 1)
+        put(0, 1, 0, self.b_scale, 1, n)
+        put(0, 1, -1, -self.b_scale, 1, n)
+        a_lower, a_diag, a_upper = self.op.helmholtz
+        m_lower, m_diag, m_upper = self.op.mass
+        ks = self.kernel_scale
+        dphi = -self.zeta * 3.0 * w * w
+        put(1, 2, 0, a_diag * ks)
+        put(1, 3, 0, m_diag * dphi * ks)
+        put(1, 2, -1, a_lower * ks[1:], 1, n)
+        put(1, 3, -1, m_lower * dphi[:-1] * ks[1:], 1, n)
+        put(1, 2, 1, a_upper * ks[:-1], 0, n - 1)
+        put(1, 3, 1, m_upper * dphi[1:] * ks[:-1], 0, n - 1)
+        gp, free, inv_s = self.gamma * psi, self.free, 1.0 / self.s
+        put(2, 3, 0, np.where(free, (2.0 * b * w / self.g_safe + 3.0 * self.c * w * w / gp)
+                              * inv_s, 1.0))
+        put(2, 2, 0, np.where(free, -self.c * w ** 3 / (gp * psi) * inv_s, 0.0))
+        put(2, 1, 0, np.where(free, w * w / self.g_safe * inv_s, 0.0))
+        half = 0.5 * self.h / self.H
+        put(3, 0, 1, 1.0 / self.H, 0, n - 1)
+        put(3, 0, 0, -1.0 / self.H, 0, n - 1)
+        put(3, 3, 0, -half * 3.0 * w[:-1] ** 2, 0, n - 1)
+        put(3, 3, 1, -half * 3.0 * w[1:] ** 2, 0, n - 1)
+        put(3, 0, 0, 1.0 / self.H, n - 1, n)
+        return self._ab
+
+    def newton_step(self, x, F):
+        """Solve J dx = −F by banded LU (LAPACK gbsv); None if J is singular."""
+        from scipy.linalg.lapack import dgbsv
+
+        _, _, dx, info = dgbsv(*BAND, self.jacobian(x), -F[:, None], overwrite_ab=1,
+                               overwrite_b=1)
+        return dx[:, 0] if info == 0 else None
+
+    def max_step(self, x, dx):
+        """Largest damping in (0, 1] keeping w (free nodes) and ψ positive."""
+        _, _, psi, w = self.split(x)
+        _, _, dpsi, dw = self.split(dx)
+        return _max_step(((w[self.free], dw[self.free]), (psi, dpsi)))
+
+
+def _max_step(pairs):
+    """Largest λ ≤ 1 keeping every value + λ step above TO_BOUNDARY of the way to 0."""
+    lam = 1.0
+    for value, step in pairs:
+        shrink = step < 0
+        if np.any(shrink):
+            lam = min(lam, TO_BOUNDARY * float(np.min(-value[shrink] / step[shrink])))
+    return lam
+
+
+def _newton(system: _DifferenceSystem, x0, tol, max_iter):
+    """Damped Newton; returns (x, status, iterations, residual)."""
+    x = x0.copy()
+    F = system.residual(x)
+    res = float(np.max(np.abs(F)))
+    if not np.isfinite(res):
+        return x, Status.DIVERGED, 0, res
+    for it in range(1, max_iter + 1):
+        if res <= tol:
+            return x, Status.CONVERGED, it - 1, res
+        dx = system.newton_step(x, F)
+        if dx is None or not np.all(np.isfinite(dx)):
+            return x, Status.SINGULAR_JACOBIAN, it, res
+        accepted = _backtrack(system.residual, x, dx, F, system.max_step(x, dx))
+        if accepted is None:
+            return x, Status.LINE_SEARCH_FAILED, it, res
+        x, F, _ = accepted
+        res = float(np.max(np.abs(F)))
+    return x, (Status.CONVERGED if res <= tol else Status.MAX_ITERATIONS), max_iter, res
+
+
+def _threshold_shape(y, H, ell, kappa):
+    """cos(k(y − H/2)), k = √(1/κ1 − 1)/ℓ: the kernel's principal eigenfunction on [0, H]."""
+    return np.cos(math.sqrt(1.0 / kappa - 1.0) / ell * (y - H / 2.0))
+
+
+def discrete_threshold_eigenvalue(op: KernelOperator, free) -> float:
+    """κ_h: the largest eigenvalue of A⁻¹ M D, the discrete kernel at b = 0 (D = diag(free)).
+
+    Right and left eigenvectors by two shift-invert iterations (shift 1/κ1, start the exact
+    eigenfunction, O(N) each); 1/κ_h is their two-sided quotient vᵀAψ / vᵀMDψ with vᵀAψ
+    summed as ℓ² Σ Δv Δψ/h + vᵀMψ + ℓ(v₀ψ₀ + v_Nψ_N), free of the cancellation of entries
+    ~ℓ²/h_N.
+
+    Parameters
+    ----------
+    op : KernelOperator
+        Kernel on the mesh, N + 1 nodes.
+    free : ndarray of bool, shape (N + 1,)
+        Nodes with σ > 0.
+    """
+    from scipy.linalg.lapack import dgttrf, dgttrs
+
+    mesh, ell = op.mesh, op.ell
+    kappa = kernel_principal_eigenvalue(mesh.H, ell)
+    shift = 1.0 / kappa
+    d = np.asarray(free, dtype=float)
+    a_off, a_diag, _ = op.helmholtz
+    m_off, m_diag, _ = op.mass
+    dl, dd, du, du2, ipiv, info = dgttrf(a_off - shift * m_off * d[:-1],
+                                         a_diag - shift * m_diag * d,
+                                         a_off - shift * m_off * d[1:])
+    if info != 0:
+        return kappa
+    psi = _threshold_shape(mesh.y, mesh.H, ell, kappa)
+    v = psi.copy()
+    for _ in range(2):
+        psi, info_r = dgttrs(dl, dd, du, du2, ipiv, op.mass_product(d * psi))
+        v, info_l = dgttrs(dl, dd, du, du2, ipiv, d * op.mass_product(v), trans="T")
+        if info_r or info_l or not (np.all(np.isfinite(psi)) and np.all(np.isfinite(v))):
+            return kappa
+        psi /= float(np.max(np.abs(psi)))
+        v /= float(np.max(np.abs(v)))
+    form = (ell * ell * float(np.sum(np.diff(v) * np.diff(psi) / mesh.h))
+            + float(v @ op.mass_product(psi)) + ell * (v[0] * psi[0] + v[-1] * psi[-1]))
+    return float(v @ op.mass_product(d * psi)) / form
+
+
+def _system_for(theta_deg, mesh: Mesh, params: STZParameters, match_threshold=False):
+    """The discrete system on a mesh; ``match_threshold`` scales c by κ_h/κ1 so that the
+    discrete threshold G κ_h = 1 is the exact H_stop (the scheme stays second order)."""
+    mz = check_rates(theta_deg, params)
+    op = KernelOperator(mesh, params.ell)
+    g = rate_coefficient(shear_stress(mesh.y, mesh.H, theta_deg), params)
+    c = math.cosh(mz)
+    if match_threshold:
+        c *= (discrete_threshold_eigenvalue(op, g > 0.0)
+              / kernel_principal_eigenvalue(mesh.H, params.ell))
+    return _DifferenceSystem(g, math.sinh(mz), c, params.gamma, float(stress_ratio(theta_deg)),
+                             op)
+
+
+# -- starts -------------------------------------------------------------------------------
+
+def _polish(system: _DifferenceSystem, b, psi, w, sweeps=GUESS_SWEEPS):
+    """Picard sweeps at fixed amplitude (E1 solved node by node, φ rescaled to unit mean,
+    ψ = ζ K[w³]), then packed."""
+    inv_g = np.where(system.free, 1.0 / system.g_safe, np.inf)
+    for _ in range(sweeps):
+        w = positive_cubic_root(b * inv_g, system.c / (system.gamma * psi), system.s)
+        scale = system.mean(w ** 3)
+        w, b = w / np.cbrt(scale), b * scale ** (2.0 / 3.0)
+        psi = system.zeta * system.op.apply(w ** 3)
+    return system.pack(w, psi, b)
+
+
+def _unit_mean(system, phi):
+    phi = np.where(system.free, np.maximum(phi, 0.0), 0.0)
+    return phi / system.mean(phi)
+
+
+def _local_guess(system: _DifferenceSystem):
+    """The local closed form's shape √(1 − y/H) and b = (2/3)^{2/3} g(0) K, polished. A
+    start with b > 0 matters: from b < 0 far above H_stop the surface nodes grow unbounded."""
+    phi = _unit_mean(system, np.sqrt(np.maximum(1.0 - system.mesh.y / system.H, 0.0)))
+    b = (2.0 / 3.0) ** (2.0 / 3.0) * float(system.g[0]) * system.bagnold
+    return _polish(system, b, system.zeta * system.op.apply(phi), np.cbrt(phi))
+
+
+def _threshold_guess(system: _DifferenceSystem):
+    """The eigenfunction φ0 and b ≈ s (G κ1 − 1) ∫φ0² / ∫φ0^{8/3}/g (first-order
+    perturbation theory, of the right sign on both sides of H_stop), polished."""
+    kappa = kernel_principal_eigenvalue(system.H, system.op.ell)
+    phi0 = _unit_mean(system, _threshold_shape(system.mesh.y, system.H, system.op.ell, kappa))
+    free = system.free
+    den = float(np.sum((system.weights * phi0 ** (8.0 / 3.0))[free] / system.g[free]))
+    b = system.s * (system.gain * kappa - 1.0) * float(system.weights @ phi0 ** 2) / den
+    return _polish(system, b, system.zeta * system.op.apply(phi0), np.cbrt(phi0))
+
+
+def _interpolated_guess(system, previous: AmplitudeResult):
+    """A previous solution's shape mapped onto this mesh in y/H; b ∝ H^{1/3} (thick limit)."""
+    eta = previous.mesh.y / previous.mesh.H
+    phi = _unit_mean(system, np.interp(system.mesh.y / system.H, eta, previous.phi))
+    return system.pack(np.cbrt(phi), system.zeta * system.op.apply(phi),
+                       previous.b * (system.H / previous.H) ** (1.0 / 3.0))
+
+
+def _amplitude_on_mesh(theta_deg, mesh, params, tol, max_iter, initial, fallbacks=True,
+                       match_threshold=False) -> AmplitudeResult:
+    """Newton from ``initial``, then (with ``fallbacks``) from the threshold mode and the
+    local shape, the nearer one first."""
+    system = _system_for(theta_deg, mesh, params, match_threshold)
+    starts = []
+    if initial is not None:
+        starts.append(("continuation", lambda: _interpolated_guess(system, initial)))
+    if fallbacks or not starts:
+        threshold = [("threshold mode", lambda: _threshold_guess(system))]
+        local = [] if system.bagnold <= 0 else [("local solution", lambda: _local_guess(system))]
+        gain = system.gain
+        near = gain <= 1.0 or ((gain * kernel_principal_eigenvalue(system.H, system.op.ell)
+                                - 1.0) / (gain - 1.0) <= THRESHOLD_START)
+        starts += threshold + local if near else local + threshold
+    total, attempts, best = 0, [], None
+    for name, make in starts:
+        x, status, its, res = _newton(system, make(), tol, max_iter)
+        total += its
+        attempts.append(f"{name}: {status} after {its} iterations, residual {res:.2g}")
+        if best is None or res < best[2]:
+            best = (x, status, res)
+        if status == Status.CONVERGED:
+            best = (x, status, res)
+            message = f"Newton from the {name} converged in {its} iterations"
+            break
+    else:
+        message = "Newton failed; " + "; ".join(attempts)
+    x, status, res = best
+    _, b, psi, w = system.split(x)
+    return AmplitudeResult(float(theta_deg), mesh.H, float(b[0]), mesh, w ** 3, psi.copy(),
+                           status, total, res, message)
+
+
+def _continue_in_height(theta_deg, mesh: Mesh, params, tol, max_iter, match_threshold):
+    """Natural continuation in H from CONTINUATION_START H_stop (where the threshold start
+    is reliable) on meshes of the same kind and size; the ratio's exponent doubles after a
+    success and halves after a failure. None if it stalls."""
+    hstop = float(hstop_exact(theta_deg, params))
+    H = mesh.H
+    H_cur = CONTINUATION_START * hstop
+    if not (math.isfinite(hstop) and H_cur < H):
+        return None
+
+    def mesh_at(height):
+        return mesh if height >= H else make_mesh(mesh.kind, height, mesh.N, ell=params.ell)
+
+    prev = _amplitude_on_mesh(theta_deg, mesh_at(H_cur), params, tol, max_iter, None,
+                              True, match_threshold)
+    total, steps, factor = prev.iterations, 0, CONTINUATION_FACTOR
+    while prev.ok and steps < CONTINUATION_MAX_STEPS:
+        H_next = min(H, H_cur * factor)
+        trial = _amplitude_on_mesh(theta_deg, mesh_at(H_next), params, tol, max_iter, prev,
+                                   False, match_threshold)
+        total += trial.iterations
+        steps += 1
+        if trial.ok:
+            prev, H_cur = trial, H_next
+            if H_cur >= H:
+                return replace(trial, iterations=total, message=(
+                    f"Newton by continuation in H from {CONTINUATION_START:g} H_stop "
+                    f"converged ({steps} steps, {total} iterations)"))
+            factor = factor ** 2
+        else:
+            factor = math.sqrt(factor)
+            if factor < CONTINUATION_MIN_FACTOR:
+                break
+    return None
+
+
+def steady_amplitude(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
+                     mesh: Mesh | None = None, mesh_kind: str = DEFAULT_MESH,
+                     tol: float = NEWTON_TOL, max_iter: int = MAX_NEWTON_ITER,
+                     initial: AmplitudeResult | None = None,
+                     match_threshold: bool = False) -> AmplitudeResult:
+    """Solve (E) by finite differences: b = (mean ε̇)^{2/3} and the shape φ.
+
+    The flow/jam predicate of root finders: b(H) is smooth with a simple root at the
+    discrete H_stop (O(N⁻²) from :func:`stzgran.model.stz.hstop_exact` on the graded and
+    composite meshes, exact with ``match_threshold``). O(N) per Newton step.
+
+    Parameters
+    ----------
+    theta_deg : float
+        Inclination in degrees, in (0, 90).
+    H : float
+        Layer height (> 0), length unit of ℓ.
+    params : STZParameters
+    N : int
+        Mesh intervals (ignored when ``mesh`` is given).
+    mesh : Mesh, optional
+        Nodes to use instead of ``make_mesh(mesh_kind, H, N)``.
+    mesh_kind : str
+        ``"composite"``, ``"graded"`` or ``"uniform"``.
+    tol : float
+        Newton tolerance on the max-norm of the scaled residual.
+    max_iter : int
+        Newton iteration cap per start.
+    initial : AmplitudeResult, optional
+        A solution at a nearby H (tried first).
+    match_threshold : bool
+        Put the discrete threshold on the exact H_stop.
+
+    Returns
+    -------
+    AmplitudeResult
+        Any status but :attr:`Status.CONVERGED` is a failure (``b`` is the best iterate).
+    """
+    check_angle(theta_deg)
+    H = _check_height(H)
+    mesh = _resolve_mesh(H, N, mesh, mesh_kind, params.ell)
+    result = _amplitude_on_mesh(theta_deg, mesh, params, tol, max_iter, initial, True,
+                                match_threshold)
+    if result.ok or initial is not None:
+        return result
+    continued = _continue_in_height(theta_deg, mesh, params, tol, max_iter, match_threshold)
+    if continued is None:
+        return result
+    return replace(continued, iterations=continued.iterations + result.iterations)
+
+
+# -- profiles -----------------------------------------------------------------------------
+
+def _jammed_profile(theta_deg, H, mesh, method, hstop, message, status=Status.JAMMED,
+                    **fields) -> SteadyProfile:
+    """Zero rate, temperature and velocity on the nodes, Δ undefined (NaN); ``status`` and
+    ``fields`` let a solver report a zero profile that is not an exact jam."""
+    zero = np.zeros_like(mesh.y)
+    base = dict(iterations=0, residual=0.0)
+    base.update(fields)
+    return SteadyProfile(float(theta_deg), H, mesh.y, np.full_like(mesh.y, np.nan), zero,
+                         zero.copy(), zero.copy(), zero.copy(), status=status, message=message,
+                         method=method, N=mesh.N, mesh_kind=mesh.kind, hstop=hstop, **base)
+
+
+def _profile_from_amplitude(amp: AmplitudeResult, params: STZParameters, hstop,
+                            **fields) -> SteadyProfile:
+    """a = b^{3/2}, ε̇ = a φ, ω = a ψ, Δ = φ/(γψ), T = (σ ε̇/α)^{2/3}, u = ∫ 2ε̇ dy (trapezoid);
+    ``fields`` override SteadyProfile fields."""
+    y = amp.mesh.y
+    a = amp.b ** 1.5
+    rate = a * amp.phi
+    u = np.zeros_like(y)
+    u[1:] = np.cumsum((rate[1:] + rate[:-1]) * np.diff(y))
+    base = dict(status=Status.CONVERGED, iterations=amp.iterations, residual=amp.residual,
+                message=amp.message, b=amp.b)
+    base.update(fields)
+    return SteadyProfile(amp.theta_deg, amp.H, y, amp.phi / (params.gamma * amp.psi),
+                         steady_temperature(shear_stress(y, amp.H, amp.theta_deg), rate, params),
+                         rate, a * amp.psi, u, method="nonlocal", N=amp.mesh.N,
+                         mesh_kind=amp.mesh.kind, hstop=hstop, **base)
+
+
+def steady_profile(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
+                   model: str = "nonlocal", mesh: Mesh | None = None,
+                   mesh_kind: str = DEFAULT_MESH, tol: float = NEWTON_TOL,
+                   model_tol: float | None = None, max_iter: int = MAX_NEWTON_ITER,
+                   initial: AmplitudeResult | None = None,
+                   match_threshold: bool = False) -> SteadyProfile:
+    """Steady profile Δ, T, ε̇, ω, u on one finite-difference mesh (no error control).
+
+    A layer with H ≤ H_stop(θ) (the exact criterion) is ``jammed``: zero rate and
+    temperature, Δ undefined.
+
+    Parameters
+    ----------
+    theta_deg : float
+        Inclination (degrees, in (0, 90)).
+    H : float
+        Layer height (> 0).
+    params : STZParameters
+    N : int
+        Mesh intervals.
+    model : {"nonlocal", "local", "auto"}
+        The Newton solve, the closed form :func:`stzgran.model.stz.local_profile`, or the
+        closed form where :func:`local_deviation_estimate` ≤ ``model_tol``.
+    mesh, mesh_kind, tol, max_iter, initial, match_threshold
+        As for :func:`steady_amplitude`.
+    model_tol : float, optional
+        Accuracy asked of the local model under ``"auto"`` (required then).
+
+    Returns
+    -------
+    SteadyProfile
+        ``status`` :attr:`Status.CONVERGED`, :attr:`Status.JAMMED`,
+        :attr:`Status.UNRESOLVED_THRESHOLD` (b ≤ 0 above H_stop: N too coarse) or a failure
+        (then the fields are the last iterate's).
+    """
+    if model not in MODELS:
+        raise InputError(f"unknown model {model!r}; use one of {', '.join(MODELS)}")
+    check_rates(theta_deg, params)
+    H = _check_height(H)
+    if model == "auto" and (model_tol is None or not model_tol > 0):
+        raise InputError("model 'auto' needs a positive tolerance model_tol")
+    hstop = float(hstop_exact(theta_deg, params))
+    if H <= hstop:
+        try:
+            mesh = _resolve_mesh(H, N, mesh, mesh_kind, params.ell)
+        except InputError:      # zero fields need nodes only: any H/ℓ will do
+            check_grid_size(N)
+            mesh = uniform_mesh(H, int(N))
+        why = (f"θ = {theta_deg:g}° is at or below the Coulomb angle: no layer flows"
+               if math.isinf(hstop) else
+               f"H = {H:g} ≤ H_stop(θ = {theta_deg:g}°) = {hstop:.6g}: no flowing steady state")
+        return _jammed_profile(theta_deg, H, mesh, "nonlocal" if model == "auto" else model,
+                               hstop, why)
+    mesh = _resolve_mesh(H, N, mesh, mesh_kind, params.ell)
+    deviation = math.nan
+    if model == "auto":
+        deviation = local_deviation_estimate(theta_deg, H, params)
+        model = "local" if deviation <= model_tol else "nonlocal"
+    if model == "local":
+        loc = local_profile(theta_deg, H, mesh.y, params)
+        return SteadyProfile(float(theta_deg), H, mesh.y, loc.Delta, loc.T, loc.strain_rate,
+                             loc.omega, loc.u, Status.CONVERGED, 0, 0.0,
+                             "closed-form local solution (H ≫ ℓ limit)", "local", mesh.N,
+                             mesh.kind, hstop=hstop, local_deviation=deviation)
+    amp = steady_amplitude(theta_deg, H, params, mesh=mesh, tol=tol, max_iter=max_iter,
+                           initial=initial, match_threshold=match_threshold)
+    solved = dict(iterations=amp.iterations, residual=amp.residual, b=amp.b,
+                  local_deviation=deviation)
+    if amp.flows:
+        prof = _profile_from_amplitude(amp, params, hstop, **solved)
+        return replace(prof, extra={"local_deviation_measured": local_deviation(prof, params)})
+    if amp.ok:
+        return _jammed_profile(
+            theta_deg, H, mesh, "nonlocal", hstop,
+            (f"H = {H:g} exceeds H_stop = {hstop:.6g} but on this N = {mesh.N} mesh the "
+             f"discrete threshold lies above H (b = {amp.b:.3g}); increase N"),
+            status=Status.UNRESOLVED_THRESHOLD, **solved)
+    failed = dict(solved, status=amp.status, message=amp.message)
+    if amp.b > 0:
+        return _profile_from_amplitude(amp, params, hstop, **failed)
+    return _jammed_profile(theta_deg, H, mesh, "nonlocal", hstop, **failed)
+
+
+# -- the local model ----------------------------------------------------------------------
+
+def local_deviation(profile: SteadyProfile, params: STZParameters) -> float:
+    """D = max over X ∈ {Δ, T, u} of ∫|X − X_local| dy / ∫|X_local| dy (trapezoid rule on the
+    profile's nodes): the local closed form's relative L1 deviation; 0 when jammed."""
+    if not profile.flows:
+        return 0.0
+    loc = local_profile(profile.theta_deg, profile.H, profile.y, params)
+    if not loc.flows:
+        return math.inf
+    weights = trapezoid_weights(profile.y)
+    return max(float(weights @ np.abs(getattr(profile, n) - getattr(loc, n)))
+               / float(weights @ np.abs(getattr(loc, n))) for n in DEVIATION_FIELDS)
+
+
+def boundary_layer_length(theta_deg, params: STZParameters) -> float:
+    """ℓ_bl = ℓ/√(1 − r), r = (c/γζ)/(2K/3 + c/γζ): the decay length of the nonlocal fields
+    towards the local ones (linearising about the uniform-stress state); inf for θ ≤ Φ."""
+    zeta = float(stress_ratio(theta_deg))
+    bagnold = float(bagnold_coefficient(zeta, params))
+    if bagnold <= 0:
+        return math.inf
+    weak = math.cosh(params.mu * zeta) / (params.gamma * zeta)
+    return params.ell / math.sqrt(1.0 - weak / (2.0 * bagnold / 3.0 + weak))
+
+
+def decay_length(theta_deg, params: STZParameters) -> float:
+    """λ = max(ℓ, ℓ_bl) (ℓ where ℓ_bl is infinite): the boundary layers' decay length."""
+    lbl = boundary_layer_length(theta_deg, params)
+    return max(params.ell, lbl if math.isfinite(lbl) else params.ell)
+
+
+def base_layer_width(theta_deg, params: STZParameters) -> float:
+    """Width of the composite mesh's base refinement: 2ℓ, or 2ℓ_bl if wider (near the
+    Coulomb angle the fields relax over ℓ_bl ≫ ℓ)."""
+    lbl = boundary_layer_length(theta_deg, params)
+    return max(BASE_LAYER_ELLS * params.ell, BASE_LAYER_BLS * lbl if math.isfinite(lbl) else 0.0)
+
+
+def _calibration_height(theta_deg, params: STZParameters) -> float:
+    return max(CALIBRATION_ELLS * params.ell,
+               CALIBRATION_LAYERS * boundary_layer_length(theta_deg, params),
+               CALIBRATION_HSTOPS * float(hstop_exact(theta_deg, params)))
+
+
+@functools.lru_cache(maxsize=64)
+def _calibration_profile(theta_deg, params: STZParameters):
+    """The nonlocal solve at H_ref both local-model calibrations measure (None on failure)."""
+    H_ref = _calibration_height(theta_deg, params)
+    if not math.isfinite(H_ref):
+        return None
+    prof = steady_profile(theta_deg, H_ref, params, CALIBRATION_N, model="nonlocal")
+    return prof if prof.flows else None
+
+
+def local_deviation_estimate(theta_deg, H, params: STZParameters) -> float:
+    """Estimated L1 deviation D(H) of the local closed form, DEVIATION_SAFETY · C(θ) ℓ/H.
+
+    The nonlocal fields differ from the local ones in layers of width ~ℓ_bl at the base
+    and ~ℓ at the surface, so :func:`local_deviation` behaves as C(θ) ℓ/H for H ≫ ℓ, ℓ_bl;
+    C(θ) is measured once per angle and parameters at H_ref = max(200ℓ, 25ℓ_bl, 10 H_stop).
+    0 for θ ≤ Φ (both models jam); inf if the calibration fails.
+
+    Parameters
+    ----------
+    theta_deg : float
+        Inclination (degrees).
+    H : float
+        Layer height.
+    params : STZParameters
+
+    Returns
+    -------
+    float
+        Estimated D, dimensionless.
+    """
+    check_angle(theta_deg)
+    H = _check_height(H)
+    if not math.isfinite(boundary_layer_length(theta_deg, params)):
+        return 0.0
+    prof = _calibration_profile(float(theta_deg), params)
+    if prof is None:
+        return math.inf
+    constant = local_deviation(prof, params) * prof.H / params.ell
+    return DEVIATION_SAFETY * constant * params.ell / H
+
+
+def pointwise_local_deviation(profile: SteadyProfile, params: STZParameters) -> float:
+    """max over X ∈ {Δ, T, u} of max|X − X_local| / max|X|, and the relative deviations of
+    u(H), T(0), Δ(0): the local form's deviation including the base and surface layers (it
+    tends to a constant, unlike :func:`local_deviation`)."""
+    loc = local_profile(profile.theta_deg, profile.H, profile.y, params)
+    if not loc.flows:
+        return math.inf
+    worst = max(float(np.max(np.abs(getattr(profile, n) - getattr(loc, n))))
+                / float(np.max(np.abs(getattr(profile, n)))) for n in DEVIATION_FIELDS)
+    for mine, theirs in ((profile.u[-1], loc.u[-1]), (profile.T[0], loc.T[0]),
+                         (profile.Delta[0], loc.Delta[0])):
+        worst = max(worst, abs(theirs / mine - 1.0))
+    return worst
+
+
+def local_model_deviation_estimate(theta_deg, H, params: STZParameters) -> float:
+    """The certificate of ``--model auto``: :func:`pointwise_local_deviation` measured at
+    H_ref (cached per angle) for H ≥ H_ref, inf below (never certified there)."""
+    H_ref = _calibration_height(theta_deg, params)
+    if not (math.isfinite(H_ref) and H >= H_ref):
+        return math.inf
+    prof = _calibration_profile(float(theta_deg), params)
+    return math.inf if prof is None else pointwise_local_deviation(prof, params)
+
+
+# -- extrapolation across finite-difference levels -----------------------------------------
+
+def _quantities(prof: SteadyProfile, stride=1):
+    """(u(H), T(0), Δ(0)) and the fields on every ``stride``-th node."""
+    return (np.array([prof.u[-1], prof.T[0], prof.Delta[0]]),
+            {name: getattr(prof, name)[::stride] for name in FIELDS})
+
+
+def _relative_differences(a, b, stride=1):
+    """Relative differences of the scalars and (max-norm) the profiles of two sets of
+    quantities; ``b``'s fields on ``stride`` times as many nodes as ``a``'s."""
+    (sa, fa), (sb, fb) = a, b
+    worst = 0.0
+    for name in FIELDS:
+        scale = float(np.max(np.abs(fb[name])))
+        if scale > 0:
+            worst = max(worst, float(np.max(np.abs(fb[name][::stride] - fa[name]))) / scale)
+    return np.append(np.abs(sb - sa) / np.abs(sb), worst)
+
+
+def _extrapolate(profs, exponents, last):
+    """Richardson's combination of the len(exponents) + 1 levels ending at ``last``
+    (on the window's coarsest nodes): weights c with Σc_j = 1, Σc_j 2^(−j e) = 0."""
+    m = len(exponents)
+    j = np.arange(m + 1)
+    rhs = np.zeros(m + 1)
+    rhs[0] = 1.0
+    c = np.linalg.solve(np.vstack([np.ones(m + 1)] + [2.0 ** (-j * e) for e in exponents]),
+                        rhs)
+    q = [_quantities(profs[k], 2 ** (k - last + m)) for k in range(last - m, last + 1)]
+    return (sum(cj * sj for cj, (sj, _) in zip(c, q)),
+            {name: sum(cj * fj[name] for cj, (_, fj) in zip(c, q)) for name in FIELDS})
+
+
+def _plain(profs, floor):
+    """The finest level with SAFETY × the larger of its last two level differences."""
+    K = len(profs) - 1
+    q = [_quantities(profs[k]) for k in range(max(K - 2, 0), K + 1)]
+    diffs = [_relative_differences(a, b, 2) for a, b in zip(q[:-1], q[1:])]
+    spread = np.maximum(*diffs[-2:]) if len(diffs) >= 2 else np.full(4, np.inf)
+    return q[-1], SAFETY * spread + floor, [profs[K].N], "plain"
+
+
+def _best_extrapolation(profs, chosen, floor):
+    """(value, estimate, window N's, scheme) of the best candidate on the finest window.
+
+    Each candidate's sequence Y_k (one per window) is estimated SAFETY ×
+    max(|Y_K − Y_{K−1}|, |Y_{K−1} − Y_{K−2}|/MAX_RATE) + floor for a quantity whose
+    differences shrink by CONVERGING, SAFETY × their sum otherwise; a candidate with no
+    converging quantity is dropped; the smallest largest estimate (over ``chosen``) wins,
+    raised to SAFETY × its distance from the runner-up (two error models that disagree by
+    δ cannot both be within δ/2). None qualifying: :func:`_plain`.
+    """
+    K = len(profs) - 1
+    found = []
+    for exps in CANDIDATES:
+        m = len(exps)
+        if K < m + 2:
+            continue
+        y = [_extrapolate(profs, exps, k) for k in (K - 2, K - 1, K)]
+        older = _relative_differences(y[0], y[1], 2)
+        newer = _relative_differences(y[1], y[2], 2)
+        converging = (newer <= older / CONVERGING) | (newer <= ROUNDING_FLOOR)
+        if not np.any(converging):
+            continue
+        spread = np.where(converging, np.maximum(newer, older / MAX_RATE), older + newer)
+        est = SAFETY * spread + floor
+        found.append((float(np.max(est[chosen])), y[2], est,
+                      [profs[k].N for k in range(K - m, K + 1)],
+                      ", ".join(f"N^-{e:.3g}" for e in exps), m))
+    if not found:
+        return _plain(profs, floor)
+    found.sort(key=lambda f: f[0])
+    _, value, est, window, name, m = found[0]
+    if len(found) > 1:
+        other = found[1]
+        coarse, fine = (other[1], value) if other[5] > m else (value, other[1])
+        gap = _relative_differences(coarse, fine, 2 ** abs(other[5] - m))
+        est = np.maximum(est, SAFETY * gap + floor)
+    return value, est, window, name
+
+
+def _extrapolated(theta_deg, H, params, rtol, max_N, N_start, chosen, floor, hstop,
+                  max_iter) -> ControlledProfile:
+    """Finite-difference levels N_start 2^k (threshold-matched, nested composite meshes)
+    until the estimate meets rtol, the next level would exceed max_N, or a level makes the
+    estimate grow by ROUNDING_GROWTH (rounding); the smallest estimate seen is reported."""
+    N = max(4, min(int(N_start), max_N // 4))
+    base_layer = base_layer_width(theta_deg, params)
+    profs, amps = [], []
+    best, best_worst, stopped = None, math.inf, ""
+    while True:
+        mesh = composite_mesh(H, N, params.ell, base_layer=base_layer)
+        amp = steady_amplitude(theta_deg, H, params, mesh=mesh, tol=LEVEL_NEWTON_TOL,
+                               max_iter=max_iter, initial=amps[-1] if amps else None,
+                               match_threshold=True)
+        if not amp.ok and amps:
+            amp = steady_amplitude(theta_deg, H, params, mesh=mesh, tol=LEVEL_NEWTON_TOL,
+                                   max_iter=max_iter, match_threshold=True)
+        amps.append(amp)
+        solved = [a.N for a in amps]
+        if not amp.flows:
+            prof = _jammed_profile(
+                theta_deg, H, mesh, "nonlocal", hstop, f"level N = {N}: {amp.message}",
+                status=amp.status if not amp.ok else Status.UNRESOLVED_THRESHOLD,
+                iterations=amp.iterations, residual=amp.residual, b=amp.b)
+            return ControlledProfile(prof, rtol, {}, [N], len(amps), sum(solved), "",
+                                     solved, "differences")
+        profs.append(_profile_from_amplitude(amp, params, hstop))
+        if len(profs) >= 3:
+            result = _best_extrapolation(profs, chosen, floor)
+            worst = float(np.max(result[1][chosen]))
+            if best is None or worst < best_worst:
+                best, best_worst = result, worst
+            elif worst > ROUNDING_GROWTH * best_worst:
+                stopped = f"; the estimate grew at N = {N} (rounding), so no finer level"
+                break
+            if best_worst <= rtol:
+                break
+        if 2 * N > max_N:
+            if best is None:
+                best = _plain(profs, floor)
+            break
+        N *= 2
+    (_, fields), est, window, scheme = best
+    estimate = {name: float(v) for name, v in zip(CONTROLLED, est)}
+    met = all(est[i] <= rtol for i in chosen)
+    shown = ", ".join(f"{k} {shown_against(v, rtol)}" for k, v in estimate.items())
+    levels = "/".join(str(n) for n in window)
+    prof = replace(
+        next(p for p in profs if p.N == window[0]), **fields,
+        status=Status.CONVERGED if met else Status.TOLERANCE_NOT_MET,
+        message=(f"{scheme} extrapolation on N = {levels}: estimated relative errors "
+                 f"{shown} ({'≤' if met else '>'} rtol {rtol:g}){stopped}"),
+        iterations=sum(a.iterations for a in amps))
+    return ControlledProfile(prof, rtol, estimate, window, len(amps), sum(solved), scheme,
+                             solved, "differences")
+
+
+# -- spectral collocation ----------------------------------------------------------------
+
+@dataclass(frozen=True)
+class SpectralLevel(Outcome):
+    """The collocation solution on one set of elements.
+
+    Attributes
+    ----------
+    elements : tuple of Element
+        From the base up; element e has elements[e].n + 1 points.
+    y, depth, slope : ndarray, shape (Σ (n_e + 1),)
+        Heights, depths H − y (without the rounding of y) and dy/dξ at the points,
+        element by element (an interface twice).
+    b : float
+        Amplitude b = (u(H)/(2H))^{2/3}.
+    psi, chi, w : ndarray, shape of y
+        ψ = ω/a, χ = dψ/dy, w = φ^{1/3} at the points.
+    status : Status
+    iterations : int
+    step : float
+        Relative max-norm of the last Newton step.
+    residual : float
+        Max-norm of the scaled residual at the returned point.
+    message : str
+    """
+
+    elements: tuple
+    y: np.ndarray
+    depth: np.ndarray
+    slope: np.ndarray
+    b: float
+    psi: np.ndarray
+    chi: np.ndarray
+    w: np.ndarray
+    status: Status
+    iterations: int
+    step: float
+    residual: float = math.nan
+    message: str = ""
+
+    @property
+    def degree(self) -> int:
+        """Σ n_e, the level's size measure."""
+        return sum(e.n for e in self.elements)
+
+    def blocks(self, values):
+        """``values`` (shape of y) split element by element (views)."""
+        off = _point_offsets(self.elements)
+        return [values[off[e]:off[e + 1]] for e in range(len(self.elements))]
+
+    def evaluate(self, values, y):
+        """The piecewise interpolant of ``values`` (shape (len(self.y),) or (len(self.y), k))
+        at heights y (each in the first element that holds it)."""
+        y = np.asarray(y, dtype=float)
+        values = np.asarray(values, dtype=float)
+        out = np.empty(y.shape + values.shape[1:])
+        done = np.zeros(y.shape, dtype=bool)
+        for el, block in zip(self.elements, self.blocks(values)):
+            inside = ~done & (y >= el.lower) & (y <= el.upper)
+            if np.any(inside):
+                out[inside] = chebyshev_interpolate(el.n, block, el.to_xi(y[inside]))
+                done |= inside
+        return out
+
+    def evaluate_at(self, values, degrees):
+        """The interpolant of ``values`` at the points of the same elements at other
+        ``degrees`` (one per element), concatenated."""
+        return np.concatenate([resample_matrix(el.n, n) @ mine for el, mine, n
+                               in zip(self.elements, self.blocks(values), degrees)])
+
+
+def _point_offsets(elements) -> np.ndarray:
+    """Index of each element's first point in the stacked points, and their total."""
+    return np.concatenate(([0], np.cumsum([e.n + 1 for e in elements])))
+
+
+class _CollocationSystem:
+    """Residual of the collocated equations and the Newton step, unknowns x = (ψ, χ, w, b).
+
+    ψ, χ, w have shape (m,) over all points, m = Σ (n_e + 1). Rows: A (ψ_ξ = y_ξ χ, every
+    point), B (χ_ξ = y_ξ(ψ − ζφ)/ℓ² at interior points; the Robin conditions at the
+    layer's ends, continuity of ψ and ψ' at interfaces), C (E1, every point; w = 0 where
+    σ = 0) and the mean. A and B are linear in (ψ, χ) but for B's ζφ term. The step
+    eliminates w (C is diagonal in it); the remaining (2m + 1)² system is sparse: its
+    static part plus B's ψ diagonal, B's b column and the mean's row, by sparse LU.
+    """
+
+    def __init__(self, theta_deg, H, params: STZParameters, elements):
+        from scipy import sparse
+
+        self.elements = tuple(elements)
+        self.H, self.ell = float(H), float(params.ell)
+        mz = check_rates(theta_deg, params)
+        self.zeta = float(stress_ratio(theta_deg))
+        self.sh, self.ch = math.sinh(mz), math.cosh(mz)
+        self.gamma = float(params.gamma)
+        self.offsets = off = _point_offsets(self.elements)
+        self.m = m = int(off[-1])
+        geometry = [e.geometry(chebyshev_points(e.n)) for e in self.elements]
+        self.y, self.depth, self.y_xi = (np.concatenate(v) for v in zip(*geometry))
+        # The stress at depth d is the base stress of a layer of height d (no H − y).
+        self.g = rate_coefficient(shear_stress(0.0, self.depth, theta_deg), params)
+        self.free = self.g > 0.0
+        self.g_safe = np.where(self.free, self.g, 1.0)
+        # E1 over s: (b/(g s)) w² + (c/(γ s)) w³/ψ − 1.
+        self._b_coefficient = np.where(self.free, 1.0 / (self.g_safe * self.sh), 0.0)
+        self._phi_coefficient = self.ch / (self.gamma * self.sh)
+        self.norm_weights = np.concatenate([
+            clenshaw_curtis_weights(e.n) for e in self.elements]) * self.y_xi
+        self.size = 3 * m + 1
+        # Rows A and B read as errors in ψ (ψ ~ ζ, χ ~ ζ/ℓ).
+        kA, kB, ell = 1.0 / self.zeta, self.ell / self.zeta, self.ell
+        special = [(0, ((m, 1.0), (0, -1.0 / ell))),                  # ψ'(0) = ψ/ℓ
+                   (m - 1, ((2 * m - 1, 1.0), (m - 1, 1.0 / ell)))]   # ψ'(H) = −ψ/ℓ
+        for e in range(len(self.elements) - 1):
+            top, bottom = off[e + 1] - 1, off[e + 1]
+            special += [(top, ((top, 1.0), (bottom, -1.0))),               # ψ continuous
+                        (bottom, ((m + bottom, 1.0), (m + top, -1.0)))]    # ψ' continuous
+        self.interior = np.ones(m, dtype=bool)
+        self.interior[[row for row, _ in special]] = False
+        self._phi_row = np.where(self.interior, self.y_xi * self.zeta / ell ** 2 * kB, 0.0)
+        rows, cols, vals = [], [], []
+        for e, el in enumerate(self.elements):
+            D = differentiation_matrix(el.n)
+            block = np.arange(off[e], off[e + 1])
+            r, c = np.meshgrid(block, block, indexing="ij")
+            keep = self.interior[r]                     # B rows replaced by conditions
+            rows += [r.ravel(), m + r[keep]]
+            cols += [c.ravel(), m + c[keep]]
+            vals += [kA * D.ravel(), kB * D[keep]]
+        diag = np.arange(m)
+        inner = diag[self.interior]
+        rows += [diag, m + inner]
+        cols += [m + diag, inner]
+        vals += [-self.y_xi * kA, -self.y_xi[inner] / ell ** 2 * kB]
+        for row, entries in special:
+            rows.append(np.full(len(entries), m + row))
+            cols.append(np.array([col for col, _ in entries]))
+            vals.append(np.array([value * kB for _, value in entries]))
+        self._static = (np.concatenate(rows), np.concatenate(cols), np.concatenate(vals))
+        # The step's iterate-dependent entries: B's ψ diagonal, the b column, the mean row.
+        corner = np.array([2 * m])
+        self._varying = (np.concatenate((m + diag, m + diag, np.full(m, 2 * m), corner)),
+                         np.concatenate((diag, np.full(m, 2 * m), diag, corner)))
+        self._linear = sparse.csr_matrix((self._static[2], self._static[:2]),
+                                         shape=(2 * m, 2 * m))
+
+    def split(self, x):
+        m = self.m
+        return x[:m], x[m:2 * m], x[2 * m:3 * m], x[-1]
+
+    def pack(self, psi, chi, w, b):
+        return np.concatenate((psi, chi, w, [b]))
+
+    def residual(self, x):
+        m = self.m
+        psi, w, b = x[:m], x[2 * m:3 * m], x[-1]
+        phi = w * w * w
+        F = np.empty(self.size)
+        F[:2 * m] = self._linear @ x[:2 * m]
+        F[m:2 * m] += self._phi_row * phi
+        e1 = b * self._b_coefficient * w * w + self._phi_coefficient * phi / psi - 1.0
+        F[2 * m:3 * m] = np.where(self.free, e1, w)
+        F[-1] = (self.norm_weights @ phi - self.H) / self.H
+        return F
+
+    def _solve(self, varying, rhs, size):
+        """Sparse LU of the static entries plus ``varying`` (at self._varying), shape
+        (size, size); raises np.linalg.LinAlgError if singular."""
+        from scipy import sparse
+        from scipy.sparse.linalg import splu
+
+        rows, cols, vals = self._static
+        if varying is not None:
+            rows = np.concatenate((rows, self._varying[0]))
+            cols = np.concatenate((cols, self._varying[1]))
+            vals = np.concatenate((vals, varying))
+        matrix = sparse.csc_matrix((vals, (rows, cols)), shape=(size, size))
+        try:
+            return splu(matrix).solve(rhs)
+        except RuntimeError as exc:        # SuperLU: "Factor is exactly singular"
+            raise np.linalg.LinAlgError(str(exc)) from None
+
+    def newton_step(self, x, F):
+        """Solve J dx = −F with w eliminated (see the class docstring)."""
+        m = self.m
+        psi, w, b = x[:m], x[2 * m:3 * m], x[-1]
+        free, ww = self.free, w * w
+        # dC = c_w dw + c_ψ dψ + c_b db per point, so dw = −(F_C + c_ψ dψ + c_b db)/c_w.
+        c_w = np.where(free, 2.0 * b * self._b_coefficient * w
+                       + 3.0 * self._phi_coefficient * ww / psi, 1.0)
+        q_psi = np.where(free, -self._phi_coefficient * ww * w / (psi * psi), 0.0) / c_w
+        q_b = self._b_coefficient * ww / c_w
+        q_F = F[2 * m:3 * m] / c_w
+        b_w = 3.0 * ww * self._phi_row                  # w's entries in B's rows, …
+        n_w = self.norm_weights * 3.0 * ww / self.H     # … and in the mean's row
+        rhs = np.empty(2 * m + 1)
+        rhs[:m] = -F[:m]
+        rhs[m:2 * m] = b_w * q_F - F[m:2 * m]
+        rhs[-1] = float(n_w @ q_F) - F[-1]
+        varying = np.concatenate((-b_w * q_psi, -b_w * q_b, -n_w * q_psi,
+                                  [-float(n_w @ q_b)]))
+        d = self._solve(varying, rhs, 2 * m + 1)
+        return np.concatenate((d[:2 * m], -(q_F + q_psi * d[:m] + q_b * d[-1]), d[-1:]))
+
+    def max_step(self, x, dx):
+        """Largest damping in (0, 1] keeping w (where σ > 0) and ψ positive."""
+        m = self.m
+        w, dw = x[2 * m:3 * m], dx[2 * m:3 * m]
+        return _max_step(((w[self.free], dw[self.free]), (x[:m], dx[:m])))
+
+    def relative_step(self, x, dx) -> float:
+        """Max-norm of dx in ψ, w and b relative to their scales. χ is left out: near the
+        surface it is Dψ/y_ξ with y_ξ ≪ 1, its rounding far above the solution's."""
+        m = self.m
+        return max(float(np.max(np.abs(dx[:m]))) / self.zeta,
+                   float(np.max(np.abs(dx[2 * m:3 * m]))),
+                   abs(float(dx[-1])) / max(abs(float(x[-1])), 1e-300))
+
+    def kernel(self, phi):
+        """(ψ, χ) = (ζ K_ℓ[φ], dψ/dy) at the points for a given φ (one linear solve)."""
+        m = self.m
+        rhs = np.zeros(2 * m)
+        rhs[m:] = -self._phi_row * phi
+        sol = self._solve(None, rhs, 2 * m)
+        return sol[:m], sol[m:]
+
+
+def step_tolerance(rtol: float) -> float:
+    """Spectral Newton's step tolerance for ``rtol``: √(NEWTON_SHARE rtol/NEWTON_ERROR_FACTOR)
+    within [STEP_TOL, MAX_STEP_TOL], so the remaining error is ≤ NEWTON_SHARE · rtol."""
+    tol = math.sqrt(NEWTON_SHARE * float(rtol) / NEWTON_ERROR_FACTOR)
+    return min(MAX_STEP_TOL, max(STEP_TOL, tol))
+
+
+def _spectral_newton(system: _CollocationSystem, x, max_iter, step_tol):
+    """Damped Newton; returns (x, F(x), status, iterations, last relative step). It stops
+    after a full step below ``step_tol`` (quadratic convergence leaves ~step²)."""
+    step = math.inf
+    F = system.residual(x)
+    if not np.all(np.isfinite(F)):
+        return x, F, Status.DIVERGED, 0, step
+    for it in range(1, max_iter + 1):
+        try:
+            dx = system.newton_step(x, F)
+        except np.linalg.LinAlgError:
+            return x, F, Status.SINGULAR_JACOBIAN, it, step
+        if not np.all(np.isfinite(dx)):
+            return x, F, Status.SINGULAR_JACOBIAN, it, step
+        accepted = _backtrack(system.residual, x, dx, F, system.max_step(x, dx),
+                              merit_floor=1e-26)
+        if accepted is None:        # no decrease: rounding, if the full step is negligible
+            full = system.relative_step(x, dx)
+            status = Status.CONVERGED if full <= step_tol else Status.LINE_SEARCH_FAILED
+            return x, F, status, it, full
+        x, F, lam = accepted
+        step = system.relative_step(x, lam * dx)   # x moved by λ dx
+        if step <= step_tol and lam == 1.0:
+            return x, F, Status.CONVERGED, it, step
+    return x, F, Status.MAX_ITERATIONS, max_iter, step
+
+
+def solve_level(theta_deg, H, params: STZParameters, elements, start,
+                max_iter: int = SPECTRAL_MAX_ITER, step_tol: float = STEP_TOL) -> SpectralLevel:
+    """Collocation solve on ``elements`` from ``start``: a :class:`SpectralLevel` on the same
+    elements (interpolated, w included), or a function of the system returning (ψ, χ, b)
+    (then w solves E1 node by node: an interpolated w near the surface, where ∂E1/∂w → 0
+    as b → 0, would send Newton's first step far away)."""
+    system = _CollocationSystem(theta_deg, H, params, elements)
+    # Trial iterates may overflow; Newton reads that as a non-finite residual.
+    with np.errstate(all="ignore"):
+        if isinstance(start, SpectralLevel):
+            psi, chi, w = start.evaluate_at(np.column_stack((start.psi, start.chi, start.w)),
+                                            [e.n for e in system.elements]).T
+            w = np.where(system.free, np.maximum(w, 0.0), 0.0)
+            b = start.b
+        else:
+            psi, chi, b = start(system)
+            psi = np.maximum(psi, 1e-12 * float(np.max(psi)))
+            quad = np.where(system.free, b / system.g_safe, np.inf)
+            w = positive_cubic_root(quad, system.ch / (system.gamma * psi), system.sh)
+        x, F, status, its, step = _spectral_newton(system, system.pack(psi, chi, w, b),
+                                                   max_iter, step_tol)
+        residual = float(np.max(np.abs(F)))
+    psi, chi, w, b = system.split(x)
+    return SpectralLevel(system.elements, system.y, system.depth, system.y_xi, float(b),
+                         psi.copy(), chi.copy(), w.copy(), status, its, step, residual,
+                         f"collocation Newton: {status} after {its} iterations")
+
+
+def _threshold_mode(H, params):
+    """(k, κ1, mean of cos(k(y − H/2)) over [0, H]) of the kernel's principal mode."""
+    kappa = kernel_principal_eigenvalue(H, params.ell)
+    k = math.sqrt(1.0 / kappa - 1.0) / params.ell
+    return k, kappa, (2.0 / (k * H) * math.sin(0.5 * k * H) if k * H > 1e-8 else 1.0)
+
+
+def _near_threshold(theta_deg, H, params) -> bool:
+    gain = float(linear_gain(stress_ratio(theta_deg), params))
+    return gain <= 1.0 or gain_defect(theta_deg, H, params) / (gain - 1.0) <= THRESHOLD_START
+
+
+def _spectral_guess(theta_deg, H, params: STZParameters):
+    """(start, b, ψ(H)): the closed-form start as a function of the system returning
+    (ψ, χ, b) at its points (the local shape, or near H_stop the threshold mode with b from
+    perturbation theory), and rough b, ψ(H) for the surface's inner-layer depth (inf, 0 far
+    from H_stop, where there is none)."""
+    zeta = float(stress_ratio(theta_deg))
+    g0 = float(rate_coefficient(shear_stress(0.0, H, theta_deg), params))
+    if not _near_threshold(theta_deg, H, params):
+        b = (2.0 / 3.0) ** (2.0 / 3.0) * g0 * float(bagnold_coefficient(zeta, params))
+
+        def local(system):
+            psi, chi = system.kernel(1.5 * np.sqrt(system.depth / H))
+            return psi, chi, b
+        return local, math.inf, 0.0
+    k, kappa, mean = _threshold_mode(H, params)
+    defect = gain_defect(theta_deg, H, params)
+
+    def threshold(system):
+        phi0 = np.cos(k * (system.y - 0.5 * H)) / mean
+        free = system.free
+        den = float(np.sum((system.norm_weights * np.maximum(phi0, 0.0) ** (8.0 / 3.0))[free]
+                           / system.g[free]))
+        b = system.sh * defect * float(system.norm_weights @ phi0 ** 2) / den
+        chi = -zeta * kappa * k * np.sin(k * (system.y - 0.5 * H)) / mean
+        return zeta * kappa * phi0, chi, b
+    return (threshold, math.sinh(params.mu * zeta) * defect * g0,
+            zeta * kappa * math.cos(0.5 * k * H) / mean)
+
+
+def _surface_depth(theta_deg, b, psi_surface, params: STZParameters) -> float:
+    """Depth d* of the surface's inner layer, where E1's two terms are equal with w the
+    linear-regime value (γψ s/c)^{1/3}; d* ∝ b³ near H_stop; 0 when there is none."""
+    if not (math.isfinite(b) and b > 0 and psi_surface > 0):
+        return 0.0
+    mz = params.mu * float(stress_ratio(theta_deg))
+    gp = params.gamma * psi_surface
+    g_star = b * gp / (math.cosh(mz) * (gp * math.tanh(mz)) ** (1.0 / 3.0))
+    return params.alpha * (g_star / params.E0) ** 3 / math.sin(math.radians(theta_deg))
+
+
+def _difference_start(theta_deg, H, params: STZParameters):
+    """The threshold-matched finite-difference solution on a coarse mesh as a start
+    (ψ interpolated linearly), or None if that solve fails."""
+    mesh = composite_mesh(H, DIFFERENCE_START_N, params.ell,
+                          base_layer=base_layer_width(theta_deg, params))
+    amp = steady_amplitude(theta_deg, H, params, mesh=mesh, tol=DIFFERENCE_START_TOL,
+                           match_threshold=True)
+    if not amp.flows:
+        return None
+
+    def interpolated(system):
+        psi = np.interp(system.y, amp.mesh.y, amp.psi)
+        return psi, np.zeros_like(psi), amp.b
+    return interpolated
+
+
+def _spectral_fields(level: SpectralLevel, theta_deg, params) -> np.ndarray:
+    """The fields at every point, columns in the order of FIELDS; shape (len(level.y), 5)."""
+    a = level.b ** 1.5
+    phi = level.w ** 3
+    rate = a * phi
+    u, offset = [], 0.0
+    for el, block in zip(level.elements, level.blocks(2.0 * rate * level.slope)):
+        part = cumulative_integral_matrix(el.n) @ block
+        u.append(offset + part)
+        offset += part[-1]
+    sigma = shear_stress(0.0, level.depth, theta_deg)
+    return np.column_stack([phi / (params.gamma * level.psi),
+                            steady_temperature(sigma, rate, params), rate, a * level.psi,
+                            np.concatenate(u)])
+
+
+@functools.lru_cache(maxsize=64)
+def _output_heights(H: float, ell: float) -> np.ndarray:
+    """Nodes of the output mesh: there a user's trapezoid rule or plot is as good as on the
+    finite-difference nodes (Chebyshev points crowd the surface)."""
+    y = composite_mesh(H, OUTPUT_INTERVALS, ell).y
+    y.setflags(write=False)
+    return y
+
+
+def _spectral_profile(theta_deg, H, params: STZParameters, rtol, chosen, floor, hstop,
+                      max_degree, max_iter):
+    """(profile or None, estimate, degrees solved): degrees raised until every estimate in
+    ``chosen`` is ≤ rtol.
+
+    Level k's estimate is SPECTRAL_SAFETY d_k, d_k its relative difference from level
+    k − 1 (both interpolated on the output mesh, whose ends are collocation points), or
+    SPECTRAL_SAFETY max(d_k, d_{k−1}) if d_k > d_{k−1}/CONTRACTION (a plateau), plus
+    ``floor``, the collocation's rounding SPECTRAL_ROUNDING eps n_e²/(G κ1 − 1) and the
+    Newton error NEWTON_ERROR_FACTOR step².
+    """
+    decay = decay_length(theta_deg, params)
+    defect = gain_defect(theta_deg, H, params)
+    start, b_guess, psi_surface = _spectral_guess(theta_deg, H, params)
+    inner = _surface_depth(theta_deg, b_guess, psi_surface, params)
+    step_tol = step_tolerance(rtol)
+    y_out = _output_heights(float(H), float(params.ell))
+    prev = prev_nodal = prev_diff = best = None
+    solved, iterations = [], 0
+    for n in DEGREES:
+        elements = element_layout(H, decay, n, inner)
+        if len(elements) == 1 and n < SINGLE_ELEMENT_FIRST_DEGREE:
+            continue
+        if n * len(elements) > min(max_degree, MAX_TOTAL_DEGREE):
+            break
+        level = solve_level(theta_deg, H, params, elements, prev or start, max_iter, step_tol)
+        if prev is None and not (level.ok and level.b > 0):
+            fallback = _difference_start(theta_deg, H, params)
+            if fallback is not None:
+                iterations += level.iterations
+                level = solve_level(theta_deg, H, params, elements, fallback, max_iter,
+                                    step_tol)
+        iterations += level.iterations
+        solved.append(level.degree)
+        if not (level.ok and level.b > 0):
+            break
+        nodal = _spectral_fields(level, theta_deg, params)
+        if prev is not None:
+            # The previous level resampled to this level's points (same elements, so its
+            # interpolant is unchanged), then both on the output mesh by one interpolation;
+            # the ends (base, surface) keep their nodal values exactly.
+            both = np.hstack((nodal, prev.evaluate_at(prev_nodal,
+                                                      [e.n for e in level.elements])))
+            values = level.evaluate(both, y_out)
+            values[0], values[-1] = both[0], both[-1]
+            k = len(FIELDS)
+            fields = {"y": y_out.copy(), **{nm: values[:, i] for i, nm in enumerate(FIELDS)}}
+            prev_fields = {nm: values[:, k + i] for i, nm in enumerate(FIELDS)}
+            diff = _relative_differences(_quantities_of(prev_fields), _quantities_of(fields))
+            charged = diff if prev_diff is None else np.where(
+                diff > prev_diff / CONTRACTION, np.maximum(diff, prev_diff), diff)
+            est = (SPECTRAL_SAFETY * charged + floor
+                   + SPECTRAL_ROUNDING * EPS * level.elements[0].n ** 2 / defect
+                   + NEWTON_ERROR_FACTOR * level.step ** 2)
+            best, prev_diff = (level, fields, est), diff
+            if np.all(est[chosen] <= rtol):
+                break
+        prev, prev_nodal = level, nodal
+    if best is None:
+        return None, {}, solved
+    level, fields, est = best
+    estimate = {name: float(v) for name, v in zip(CONTROLLED, est)}
+    met = bool(np.all(est[chosen] <= rtol))
+    shown = ", ".join(f"{k} {shown_against(v, rtol)}" for k, v in estimate.items())
+    n_el = len(level.elements)
+    controlled = ("" if len(chosen) == len(CONTROLLED) else
+                  " for " + ", ".join(CONTROLLED[i] for i in chosen))
+    message = (f"spectral collocation, {n_el} element{'s' if n_el > 1 else ''} of degree "
+               f"{level.elements[0].n}: estimated relative errors {shown} "
+               f"({'≤' if met else '>'} rtol {rtol:g}{controlled})")
+    prof = SteadyProfile(
+        float(theta_deg), float(H), fields["y"], fields["Delta"], fields["T"],
+        fields["strain_rate"], fields["omega"], fields["u"],
+        status=Status.CONVERGED if met else Status.TOLERANCE_NOT_MET,
+        iterations=iterations, residual=level.residual, message=message, method="nonlocal",
+        N=level.degree, mesh_kind="spectral", b=level.b, hstop=hstop,
+        extra={"collocation_points": int(level.y.size - (n_el - 1))})
+    return prof, estimate, solved
+
+
+def _quantities_of(fields):
+    """(u(H), T(0), Δ(0)) and the fields of a {name: column} mapping."""
+    return (np.array([fields["u"][-1], fields["T"][0], fields["Delta"][0]]), fields)
+
+
+# -- the public entry ---------------------------------------------------------------------
+
+def controlled_profile(theta_deg, H, params: STZParameters, rtol: float = DEFAULT_RTOL, *,
+                       max_N: int = DEFAULT_MAX_N, N_start: int = N0,
+                       control: tuple = CONTROLLED, max_iter: int = MAX_NEWTON_ITER,
+                       method: str = "auto") -> ControlledProfile:
+    """Steady nonlocal profile with relative error ≤ rtol, or an honest estimate.
+
+    Parameters
+    ----------
+    theta_deg : float
+        Inclination (degrees).
+    H : float
+        Layer height (length unit of ℓ).
+    params : STZParameters
+    rtol : float
+        Relative tolerance of u(H), T(0), Δ(0) and the profiles (max-norm), in
+        [1e-12, 0.1].
+    max_N : int
+        Cost cap: the finest finite-difference level's intervals, and the largest Σ n_e
+        of the spectral levels.
+    N_start : int
+        Coarsest finite-difference level.
+    control : tuple of str
+        The estimates that must meet rtol (default all of ``CONTROLLED``); every estimate
+        is reported either way.
+    max_iter : int
+        Newton iteration cap of each level.
+    method : {"auto", "spectral", "differences"}
+        ``"auto"``: spectral collocation; if it misses rtol, the finite-difference levels
+        too, and the result with the smaller estimate. Otherwise only that one.
+
+    Returns
+    -------
+    ControlledProfile
+        ``status`` :attr:`Status.CONVERGED` when the controlled estimates are ≤ rtol,
+        :attr:`Status.TOLERANCE_NOT_MET` when the cap came first (values and estimates
+        kept), :attr:`Status.JAMMED` for H ≤ H_stop, or a solver failure.
+    """
+    rtol = check_rtol(rtol)
+    max_N = check_max_n(max_N)
+    if method not in METHODS:
+        raise InputError(f"unknown method {method!r}; use one of {', '.join(METHODS)}")
+    hstop = float(hstop_exact(theta_deg, params))
+    if H <= hstop:
+        return ControlledProfile(steady_profile(theta_deg, H, params, N_start), rtol)
+    check_height_over_ell(H, params.ell)
+    chosen = np.array([CONTROLLED.index(name) for name in control])
+    # Every level shares the gain defect's rounding: u ∝ (G κ1 − 1)^{3/2} near H_stop.
+    defect = gain_defect(theta_deg, H, params)
+    floor = ROUNDING_FLOOR + (1.5 * DEFECT_ROUNDING / defect if defect > 0 else math.inf)
+    spectral = None
+    if method in ("auto", "spectral"):
+        prof, estimate, degrees = _spectral_profile(theta_deg, H, params, rtol, chosen, floor,
+                                                    hstop, max_N, max_iter)
+        spectral = ControlledProfile(prof, rtol, estimate, degrees[-2:], len(degrees),
+                                     sum(degrees), "spectral", degrees, "spectral")
+        if prof is not None and (prof.ok or method == "spectral"):
+            return spectral
+        if method == "spectral":
+            why = (f"spectral collocation: Newton failed at total degree {degrees[-1]}"
+                   if degrees else f"spectral collocation: no level fits the cost cap {max_N}")
+            failed = _jammed_profile(theta_deg, H, composite_mesh(H, N_start, params.ell),
+                                     "nonlocal", hstop, why, status=Status.NOT_CONVERGED)
+            return replace(spectral, profile=failed, estimate={}, levels=[], scheme="")
+    differences = _extrapolated(theta_deg, H, params, rtol, max_N, N_start, chosen, floor,
+                                hstop, max_iter)
+    if spectral is not None and spectral.profile is not None and differences.estimate:
+        if (max(spectral.estimate[name] for name in control)
+                < max(differences.estimate[name] for name in control)):
+            return spectral
+    return differences

@@ -1,0 +1,522 @@
+"""Discretisation of the depth [0, H]: meshes, the nonlocal kernel on them, and the
+Chebyshev elements of the spectral steady solver.
+
+Finite differences
+------------------
+The steady strain rate behaves as √(H − y) at the free surface. On a uniform mesh that
+limits piecewise-linear approximations to first order; the graded mesh
+y = H (1 − (1 − s)^p), s uniform, makes √(H − y) smooth in s for p = 2 and restores
+second order. The composite mesh also refines the base boundary layer (width ~ℓ, or the
+relaxation length ℓ_bl near the Coulomb angle): with t = (1 − y/H)^{1/p},
+
+    s(t) = (1 − β)(1 − t) + β B(y)/B(H),   B(y) = 1 − exp(−y/λ),
+
+is smooth and strictly decreasing in t, so y(s) is smooth and the error stays O(N⁻²).
+
+The kernel ω = (1/2ℓ) ∫_0^H ω0(y') exp(−|y − y'|/ℓ) dy' is the Green's function of
+ω − ℓ²ω'' = ω0 with ω'(0) = ω(0)/ℓ, ω'(H) = −ω(H)/ℓ. Piecewise-linear finite elements give
+(M + ℓ²S + ℓB) ω = M ω0 with tridiagonal M (mass), S (stiffness) and B = diag(1, 0, …, 1):
+one tridiagonal product and solve, O(N), nodal error O(h²).
+
+Spectral elements
+-----------------
+The spectral solver collocates on Chebyshev–Gauss–Lobatto points of ξ ∈ [0, 1] in each
+element (differentiation: Trefethen, *Spectral Methods in MATLAB*, ch. 6; barycentric
+interpolation: Berrut & Trefethen, SIAM Rev. 46, 501, 2004). Two maps: ``"linear"``, and
+``"surface"``, linear in t = (H − y)^{1/6}: near the free surface w = φ^{1/3} is
+(H − y)^{1/6} times a power series in (H − y)^{1/6}, so in that variable every field is
+analytic and the interpolant converges geometrically. The base boundary layer (decay
+length λ = max(ℓ, ℓ_bl)) gets linear elements of widths 2λ, 4λ, 8λ, …, mirrored below the
+surface (the kernel sees no material above it either).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+from scipy.linalg import lapack
+
+from stzgran.errors import InputError, SolverError
+
+#: Grading exponent p of the graded and composite meshes: √(H − y) becomes linear in s.
+DEFAULT_GRADING = 2.0
+#: Fraction β of the composite mesh's nodes spent on the base boundary layer.
+BASE_FRACTION = 0.3
+#: Default width λ of the composite mesh's base refinement, in kernel ranges ℓ.
+BASE_LAYER_ELLS = 2.0
+#: Fewest intervals accepted (a mesh needs interior nodes to resolve anything).
+MIN_INTERVALS = 4
+#: Most intervals accepted by the steady solvers (their banded Newton matrix takes
+#: 13 × 4(N + 1) doubles).
+MAX_INTERVALS = 200_000
+#: Layer heights, in units of ℓ, whose composite meshes keep distinct nodes in double
+#: precision for every N up to MAX_INTERVALS.
+H_OVER_ELL_RANGE = (1e-9, 1e10)
+#: Highest Chebyshev degree accepted (the differentiation matrix rounds as eps n²).
+MAX_DEGREE = 512
+#: Exponent of the surface map: (H − y)^{1/6} is the variable of w's expansion.
+SURFACE_POWER = 6
+#: Width of the first base element, in decay lengths λ; each next one is twice as wide.
+FIRST_WIDTH_DECAYS = 2.0
+GRADING_RATIO = 2.0
+#: Base elements stop below this height, in decay lengths (exp(−40) is below rounding).
+REACH_DECAYS = 40.0
+#: Layers thinner than this many first-element widths are one surface element.
+SINGLE_ELEMENT_WIDTHS = 2.0
+#: Ratio of successive surface elements' upper ends in t = (H − y)^{1/6} towards the
+#: surface's inner layer of depth d*, …
+SURFACE_RATIO = 4.0
+#: … down to this many t* = d*^{1/6}, …
+SURFACE_REACH = 4.0
+#: … and never to depths below this fraction of H (no element of zero width).
+MIN_BOUNDARY_DEPTH = 1e-13
+
+
+@dataclass(frozen=True)
+class Mesh:
+    """Nodes 0 = y_0 < y_1 < … < y_N = H of a layer.
+
+    Attributes
+    ----------
+    y : ndarray, shape (N + 1,)
+        Node heights above the base.
+    H : float
+        Layer height.
+    kind : str
+        ``"uniform"``, ``"graded"`` or ``"composite"``.
+    grading : float
+        Grading exponent p at the free surface (1 for uniform).
+    """
+
+    y: np.ndarray
+    H: float
+    kind: str
+    grading: float
+
+    @property
+    def N(self) -> int:
+        """Number of intervals."""
+        return self.y.size - 1
+
+    @property
+    def h(self) -> np.ndarray:
+        """Interval widths, shape (N,)."""
+        return np.diff(self.y)
+
+    def trapezoid_weights(self) -> np.ndarray:
+        """Trapezoid-rule weights, shape (N + 1,): ∫ f dy ≈ w · f."""
+        return trapezoid_weights(self.y)
+
+
+def trapezoid_weights(y: np.ndarray) -> np.ndarray:
+    """Trapezoid-rule weights w on the nodes y, shape of y, so that ∫ f dy ≈ w · f."""
+    h = np.diff(y)
+    w = np.zeros(y.size)
+    w[:-1] += 0.5 * h
+    w[1:] += 0.5 * h
+    return w
+
+
+def check_grid_size(N) -> None:
+    """Refuse a number of mesh intervals that is not an integer ≥ MIN_INTERVALS."""
+    if int(N) != N or N < MIN_INTERVALS:
+        raise InputError(f"grid size N must be an integer ≥ {MIN_INTERVALS}, got {N!r}")
+
+
+def check_height_over_ell(H: float, ell: float) -> None:
+    """InputError unless H/ℓ lies in :data:`H_OVER_ELL_RANGE`."""
+    ratio = H / ell
+    low, high = H_OVER_ELL_RANGE
+    if not low <= ratio <= high:
+        raise InputError(
+            f"H/ℓ = {ratio:.3g} (H = {H:g}, ℓ = {ell:g}) is outside {low:g} … {high:g}, the "
+            f"range a mesh of up to {MAX_INTERVALS} intervals resolves in double precision; "
+            "choose H or ℓ so that H/ℓ lies in it")
+
+
+def _check(H, N):
+    if not (np.isfinite(H) and H > 0):
+        raise InputError(f"layer height H must be finite and positive, got {H!r}")
+    check_grid_size(N)
+
+
+def uniform_mesh(H: float, N: int) -> Mesh:
+    """Uniform mesh of N intervals on [0, H]."""
+    _check(H, N)
+    return Mesh(np.linspace(0.0, float(H), int(N) + 1), float(H), "uniform", 1.0)
+
+
+def graded_mesh(H: float, N: int, grading: float = DEFAULT_GRADING) -> Mesh:
+    """Mesh y = H (1 − (1 − s)^p) of N intervals, refined towards the free surface."""
+    _check(H, N)
+    if not grading >= 1.0:
+        raise InputError(f"grading exponent must be ≥ 1, got {grading!r}")
+    s = np.linspace(0.0, 1.0, int(N) + 1)
+    y = float(H) * (1.0 - (1.0 - s) ** grading)
+    y[-1] = float(H)
+    return Mesh(y, float(H), "graded", float(grading))
+
+
+def composite_mesh(H: float, N: int, ell: float, base_fraction: float = BASE_FRACTION,
+                   base_layer: float | None = None,
+                   grading: float = DEFAULT_GRADING) -> Mesh:
+    """Mesh refined at both ends: y ≈ H(1 − t^p) at the surface, a λ-wide layer at the base.
+
+    Parameters
+    ----------
+    H : float
+        Layer height.
+    N : int
+        Number of intervals.
+    ell : float
+        Kernel range ℓ (sets the default λ = BASE_LAYER_ELLS · ℓ).
+    base_fraction : float
+        β in [0, 1): share of the nodes given to the base refinement.
+    base_layer : float, optional
+        λ, the width of the base refinement (same unit as H).
+    grading : float
+        p ≥ 1, the surface grading exponent.
+
+    Returns
+    -------
+    Mesh
+        Kind ``"composite"``, grading p.
+    """
+    _check(H, N)
+    if not (np.isfinite(ell) and ell > 0):
+        raise InputError(f"kernel range ell must be finite and positive, got {ell!r}")
+    if not 0.0 <= base_fraction < 1.0:
+        raise InputError(f"base fraction must lie in [0, 1), got {base_fraction!r}")
+    if not grading >= 1.0:
+        raise InputError(f"grading exponent must be ≥ 1, got {grading!r}")
+    H, p, beta = float(H), float(grading), float(base_fraction)
+    lam = BASE_LAYER_ELLS * float(ell) if base_layer is None else float(base_layer)
+    s = np.linspace(0.0, 1.0, int(N) + 1)
+    b_total = -np.expm1(-H / lam)       # B(H), exact for H ≪ λ
+    # Start from an upper bound on y: s(y) exceeds each of its terms.
+    y_upper = H * (1.0 - np.clip(1.0 - s / (1.0 - beta), 0.0, 1.0) ** p)
+    if beta > 0:
+        in_base = s < beta
+        arg = np.where(in_base, -s * b_total / beta, 0.0)
+        y_upper = np.where(in_base, np.minimum(y_upper, -lam * np.log1p(arg)), y_upper)
+    t = np.clip(1.0 - y_upper / H, 0.0, 1.0) ** (1.0 / p)
+    # Safeguarded Newton on s(t) = s: a step leaving the bracket [lo, hi] is bisection.
+    lo, hi = np.zeros_like(s), np.ones_like(s)
+    for _ in range(30):
+        y = H * (1.0 - t ** p)
+        decay = np.exp(-y / lam)
+        f = (1.0 - beta) * (1.0 - t) + beta * (1.0 - decay) / b_total - s
+        slope = -(1.0 - beta) - beta * decay * (p * H * t ** (p - 1.0) / lam) / b_total
+        hi, lo = np.where(f < 0, t, hi), np.where(f > 0, t, lo)
+        t_new = t - f / slope
+        t_new = np.where((t_new < lo) | (t_new > hi), 0.5 * (lo + hi), t_new)
+        step = np.max(np.abs(t_new - t))
+        t = t_new
+        if step <= 1e-13:
+            break
+    y = H * (1.0 - t ** p)
+    y[0], y[-1] = 0.0, H
+    y = np.maximum.accumulate(y)
+    if np.any(np.diff(y) <= 0):
+        raise InputError(f"grid size N = {N} is too large to resolve the layer in double "
+                         "precision; use a smaller N")
+    return Mesh(y, H, "composite", p)
+
+
+def make_mesh(kind: str, H: float, N: int, ell: float | None = None) -> Mesh:
+    """Mesh by name: ``"uniform"``, ``"graded"`` or ``"composite"`` (needs ``ell``)."""
+    if kind == "uniform":
+        return uniform_mesh(H, N)
+    if kind == "graded":
+        return graded_mesh(H, N)
+    if kind == "composite":
+        if ell is None:
+            raise InputError("the composite mesh needs the kernel range ell")
+        return composite_mesh(H, N, ell)
+    raise InputError(f"unknown mesh {kind!r}; use 'uniform', 'graded' or 'composite'")
+
+
+def tridiagonal_product(off, diag, f: np.ndarray) -> np.ndarray:
+    """T f for the symmetric tridiagonal T with diagonal ``diag`` (shape (n,)) and
+    off-diagonal ``off`` (shape (n − 1,)); f of shape (n,) or (n, k)."""
+    f = np.asarray(f, dtype=float)
+    out = diag.reshape((-1,) + (1,) * (f.ndim - 1)) * f
+    off = np.reshape(off, (-1,) + (1,) * (f.ndim - 1))
+    out[:-1] += off * f[1:]
+    out[1:] += off * f[:-1]
+    return out
+
+
+def mass_matrix(mesh: Mesh):
+    """P1 mass matrix M on a mesh as (off-diagonal, diagonal), shapes (N,) and (N + 1,)."""
+    h = mesh.h
+    diag = np.zeros(mesh.y.size)
+    diag[:-1] += h / 3.0
+    diag[1:] += h / 3.0
+    return h / 6.0, diag
+
+
+class KernelOperator:
+    """The truncated exponential kernel K_ℓ on a mesh, as tridiagonal matrices.
+
+    Parameters
+    ----------
+    mesh : Mesh
+        Nodes of the layer, shape (N + 1,).
+    ell : float
+        Kernel range ℓ (> 0), same length unit as the mesh.
+
+    Attributes
+    ----------
+    mass : tuple of ndarray
+        (lower, diagonal, upper) of M, shapes (N,), (N + 1,), (N,).
+    helmholtz : tuple of ndarray
+        (lower, diagonal, upper) of A = M + ℓ² S + ℓ B.
+    """
+
+    def __init__(self, mesh: Mesh, ell: float):
+        self.mesh = mesh
+        self.ell = float(ell)
+        h = mesh.h
+        m_off, m_diag = mass_matrix(mesh)
+        s_diag = np.zeros(mesh.y.size)
+        s_diag[:-1] += 1.0 / h
+        s_diag[1:] += 1.0 / h
+        a_diag = m_diag + self.ell ** 2 * s_diag
+        a_diag[0] += self.ell
+        a_diag[-1] += self.ell
+        a_off = m_off - self.ell ** 2 / h
+        self.mass = (m_off, m_diag, m_off)
+        self.helmholtz = (a_off, a_diag, a_off)
+        dl, d, du, du2, ipiv, info = lapack.dgttrf(a_off, a_diag, a_off)
+        if info != 0:
+            raise SolverError("kernel matrix factorisation failed", status="singular")
+        self._lu = (dl, d, du, du2, ipiv)
+
+    @property
+    def size(self) -> int:
+        """Number of nodes, N + 1."""
+        return self.mesh.y.size
+
+    def mass_product(self, f: np.ndarray) -> np.ndarray:
+        """M f for f of shape (N + 1,) or (N + 1, k)."""
+        return tridiagonal_product(self.mass[0], self.mass[1], f)
+
+    def helmholtz_product(self, f: np.ndarray) -> np.ndarray:
+        """A f for f of shape (N + 1,) or (N + 1, k)."""
+        return tridiagonal_product(self.helmholtz[0], self.helmholtz[1], f)
+
+    def solve_helmholtz(self, rhs: np.ndarray) -> np.ndarray:
+        """A⁻¹ rhs (rhs of shape (N + 1,) or (N + 1, k))."""
+        x, info = lapack.dgttrs(*self._lu, np.asarray(rhs, dtype=float))
+        if info != 0:
+            raise SolverError("kernel solve failed", status="singular-jacobian")
+        return x
+
+    def apply(self, f: np.ndarray) -> np.ndarray:
+        """ω = K_ℓ[f] at the nodes, A⁻¹ M f, for f of shape (N + 1,) or (N + 1, k)."""
+        return self.solve_helmholtz(self.mass_product(f))
+
+    def dense_matrix(self) -> np.ndarray:
+        """The discrete operator A⁻¹ M as a dense (N + 1, N + 1) array (for tests)."""
+        return self.apply(np.eye(self.size))
+
+    def dense_quadrature_matrix(self) -> np.ndarray:
+        """An independent O(N²) discretisation, shape (N + 1, N + 1), for tests: the exact
+        kernel integrated against the piecewise-linear interpolant of f, ω_i = Σ_j W_ij f_j."""
+        y, ell = self.mesh.y, self.ell
+        n = y.size
+        W = np.zeros((n, n))
+        left, right = y[:-1], y[1:]
+        r = (right - left) / ell
+        g = -np.expm1(-r) / r
+        lower, upper = np.arange(n - 1), np.arange(1, n)
+        for i, yi in enumerate(y):
+            # Per interval: distance d to the end nearer y_i; the hat functions' integrals
+            # against exp(−|y_i − y'|/ℓ)/(2ℓ) give the near and far end's weights.
+            above = left >= yi
+            em = np.exp(-np.where(above, left - yi, yi - right) / ell)
+            np.add.at(W[i], np.where(above, lower, upper), 0.5 * em * (1.0 - g))
+            np.add.at(W[i], np.where(above, upper, lower), 0.5 * em * (g - np.exp(-r)))
+        return W
+
+
+def _check_degree(n: int) -> int:
+    n = int(n)
+    if not 2 <= n <= MAX_DEGREE:
+        raise InputError(f"Chebyshev degree must be in 2 … {MAX_DEGREE}, got {n}")
+    return n
+
+
+@lru_cache(maxsize=64)
+def _chebyshev(n: int):
+    """(points s_j = sin²(πj/2n), ascending in [0, 1]; barycentric weights; d/ds matrix;
+    cumulative-integral matrix), all read-only and cached per degree."""
+    j = np.arange(n + 1)
+    s = np.sin(0.5 * np.pi * j / n) ** 2   # exact ends, symmetric to 2 ulp
+    w = (-1.0) ** j
+    w[[0, -1]] *= 0.5
+    diff = s[:, None] - s[None, :]
+    np.fill_diagonal(diff, 1.0)
+    D = (w[None, :] / w[:, None]) / diff
+    np.fill_diagonal(D, 0.0)
+    # Negative-sum diagonal: D annihilates constants, its rounding stays eps n².
+    np.fill_diagonal(D, -D.sum(axis=1))
+    cheb = np.polynomial.chebyshev
+    x = 2.0 * s - 1.0
+    coefficients = cheb.chebint(np.eye(n + 1), lbnd=-1.0, axis=0)   # of ∫_{-1}^x T_k
+    Q = 0.5 * cheb.chebvander(x, n + 1) @ coefficients @ np.linalg.inv(cheb.chebvander(x, n))
+    Q[0] = 0.0
+    for array in (s, w, D, Q):
+        array.setflags(write=False)
+    return s, w, D, Q
+
+
+def chebyshev_points(n: int) -> np.ndarray:
+    """The n + 1 Chebyshev–Gauss–Lobatto points on [0, 1], ascending; shape (n + 1,)."""
+    return _chebyshev(_check_degree(n))[0].copy()
+
+
+def differentiation_matrix(n: int) -> np.ndarray:
+    """d/ds on the degree-n points; shape (n + 1, n + 1), read-only."""
+    return _chebyshev(_check_degree(n))[2]
+
+
+def cumulative_integral_matrix(n: int) -> np.ndarray:
+    """Q with (Q f)_j = ∫_0^{s_j} f ds for the interpolant of f; shape (n + 1, n + 1)."""
+    return _chebyshev(_check_degree(n))[3]
+
+
+def clenshaw_curtis_weights(n: int) -> np.ndarray:
+    """Weights with Σ w_j f_j = ∫_0^1 f ds for the interpolant of f; shape (n + 1,)."""
+    return cumulative_integral_matrix(n)[-1].copy()
+
+
+def chebyshev_interpolate(n: int, values, targets) -> np.ndarray:
+    """The degree-n interpolant of ``values`` (shape (n + 1, …)) at ``targets`` in [0, 1]
+    (barycentric formula of the second kind, exact at the points); shape (len(targets), …)."""
+    s, w, _, _ = _chebyshev(_check_degree(n))
+    values = np.asarray(values, dtype=float)
+    targets = np.atleast_1d(np.asarray(targets, dtype=float))
+    diff = targets[:, None] - s[None, :]
+    exact = diff == 0.0
+    diff[exact] = 1.0
+    terms = w[None, :] / diff
+    flat = values.reshape(n + 1, -1)
+    out = (terms @ flat) / terms.sum(axis=1)[:, None]
+    rows, cols = np.nonzero(exact)
+    out[rows] = flat[cols]
+    return out.reshape((targets.size,) + values.shape[1:])
+
+
+@lru_cache(maxsize=128)
+def resample_matrix(n_from: int, n_to: int) -> np.ndarray:
+    """Values at the degree-n_from points → the interpolant at the degree-n_to points;
+    shape (n_to + 1, n_from + 1), read-only."""
+    M = chebyshev_interpolate(n_from, np.eye(n_from + 1), chebyshev_points(n_to))
+    M.setflags(write=False)
+    return M
+
+
+@dataclass(frozen=True)
+class Element:
+    """One element [lower, upper] of a layer of height H, and its map from ξ ∈ [0, 1]:
+    ``"linear"``, y = lower + (upper − lower) ξ, or ``"surface"``, linear in
+    t = (H − y)^{1/6} from (H − lower)^{1/6} at ξ = 0 to (H − upper)^{1/6} at ξ = 1.
+    ``n`` is its Chebyshev degree."""
+
+    kind: str
+    lower: float
+    upper: float
+    n: int
+    H: float = 0.0
+
+    def _t_range(self):
+        p = 1.0 / SURFACE_POWER
+        return (self.H - self.upper) ** p, (self.H - self.lower) ** p
+
+    def geometry(self, xi):
+        """(heights y, depths H − y, slope dy/dξ) at ξ, each of the shape of xi.
+
+        The depths are computed without cancellation: near the surface y rounds to H long
+        before H − y = (H − lower)(1 − ξ)⁶ underflows, and the stress there must stay
+        the small positive one.
+        """
+        xi = np.asarray(xi, dtype=float)
+        if self.kind == "linear":
+            y = self.lower + (self.upper - self.lower) * xi
+            return y, self.H - y, np.full_like(xi, self.upper - self.lower)
+        t_a, t_b = self._t_range()
+        t = t_b - (t_b - t_a) * xi
+        depth = np.where(xi == 0.0, self.H - self.lower,
+                         np.where(xi == 1.0, self.H - self.upper, t ** SURFACE_POWER))
+        y = np.where(xi == 0.0, self.lower, np.where(xi == 1.0, self.upper, self.H - depth))
+        return y, depth, SURFACE_POWER * (t_b - t_a) * t ** (SURFACE_POWER - 1)
+
+    def to_xi(self, y):
+        """ξ of heights y in [lower, upper] (the inverse map)."""
+        y = np.clip(y, self.lower, self.upper)
+        if self.kind == "linear":
+            return (y - self.lower) / (self.upper - self.lower)
+        t_a, t_b = self._t_range()
+        return (t_b - (self.H - y) ** (1.0 / SURFACE_POWER)) / (t_b - t_a)
+
+
+def _graded_edges(span: float, decay: float) -> list:
+    """Edges of elements of widths 2λ, 4λ, … within min(REACH_DECAYS λ, span/2), ascending,
+    0 excluded; the last one shortened to that reach, or left out if less than half fits."""
+    top = min(REACH_DECAYS * decay, 0.5 * span)
+    width, edges, edge = FIRST_WIDTH_DECAYS * decay, [], 0.0
+    while top - edge > 0.5 * width:
+        edge = min(edge + width, top)
+        edges.append(edge)
+        width *= GRADING_RATIO
+    return edges
+
+
+def element_layout(H: float, decay: float, n: int, surface_depth: float = 0.0) -> tuple:
+    """The elements of a layer of height H, each of degree n, from the base up.
+
+    Parameters
+    ----------
+    H : float
+        Layer height.
+    decay : float
+        Decay length λ = max(ℓ, ℓ_bl) of the boundary layers, same unit.
+    n : int
+        Chebyshev degree of every element.
+    surface_depth : float
+        Depth d* of the surface's inner layer (near H_stop, where the strain rate turns
+        from its linear to its surface regime); 0 for none.
+
+    Returns
+    -------
+    tuple of Element
+        A thin layer (H ≤ SINGLE_ELEMENT_WIDTHS · 2λ) is surface elements only. A thicker
+        one has linear base elements of widths 2λ, 4λ, … and, mirrored in depth, surface
+        elements below the surface, with one surface element for the bulk between. For
+        d* > 0 the element at the surface is split further: upper ends in t shrink by
+        SURFACE_RATIO until the next would fall below SURFACE_REACH · d*^{1/6}.
+    """
+    H = float(H)
+    elements, lower = [], 0.0
+    depths = [H]                        # surface-side boundaries, as depths, descending
+    if H > SINGLE_ELEMENT_WIDTHS * FIRST_WIDTH_DECAYS * decay:
+        for edge in _graded_edges(H, decay):
+            elements.append(Element("linear", lower, edge, n, H))
+            lower = edge
+        depths += sorted(_graded_edges(H - lower, decay), reverse=True)
+    p = 1.0 / SURFACE_POWER
+    t = depths[-1] ** p
+    t_inner = SURFACE_REACH * surface_depth ** p
+    while t / SURFACE_RATIO > t_inner > 0.0 and \
+            (t / SURFACE_RATIO) ** SURFACE_POWER >= MIN_BOUNDARY_DEPTH * H:
+        t /= SURFACE_RATIO
+        depths.append(t ** SURFACE_POWER)
+    for depth in depths[1:]:
+        elements.append(Element("surface", lower, H - depth, n, H))
+        lower = H - depth
+    elements.append(Element("surface", lower, H, n, H))
+    return tuple(elements)
