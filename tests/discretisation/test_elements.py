@@ -1,7 +1,7 @@
 """Spectral elements of the layer [0, H]: the ξ maps and the element layout.
 
-Guards the claims of :mod:`stzgran.discretisation.elements`: for both kinds of
-:class:`Element`, ``to_xi`` inverts ``heights``, ``slope`` is dy/dξ, ``depths`` is H − y,
+Guards the claims of :mod:`stzgran.solvers.mesh`: for both kinds of
+:class:`Element`, ``to_xi`` inverts its heights, the slope is dy/dξ, the depths are H − y,
 and on a surface element ``depths`` stays positive and accurate, H − y =
 (H − lower)(1 − ξ)⁶, where H − heights(ξ) has rounded to 0; and for
 :func:`element_layout`, contiguous elements from 0 to exactly H, a single surface element
@@ -15,8 +15,8 @@ graded by SURFACE_RATIO in t = (H − y)^{1/6} for d* > 0, and the degree n ever
 import numpy as np
 import pytest
 
-from stzgran.discretisation import elements as el
-from stzgran.discretisation.elements import Element, element_layout
+from stzgran.solvers import mesh as el
+from stzgran.solvers.mesh import Element, element_layout
 
 #: (H, decay, surface_depth): thick (full mirrored grading), thick with an inner layer,
 #: base graded to H/2, moderate with an inner layer, just above thin, thin, thin with an
@@ -25,6 +25,18 @@ LAYOUTS = [(1e4, 1.0, 0.0), (1e4, 1.0, 1e-12), (50.0, 1.0, 0.0), (1.74, 0.05, 1e
            (4.01, 1.0, 0.0), (0.5, 1.0, 0.0), (0.15, 0.05, 1e-15)]
 THIN = el.SINGLE_ELEMENT_WIDTHS * el.FIRST_WIDTH_DECAYS     # thin: H ≤ THIN · decay
 XI = np.linspace(0.0, 1.0, 41)
+
+
+def heights(e, xi):
+    return e.geometry(xi)[0]
+
+
+def depths(e, xi):
+    return e.geometry(xi)[1]
+
+
+def slope(e, xi):
+    return e.geometry(xi)[2]
 
 
 ELEMENTS = [e for H, decay, d in LAYOUTS for e in element_layout(H, decay, 12, d)]
@@ -65,9 +77,9 @@ def t_range(e):
 
 @pytest.mark.parametrize("e", ELEMENTS, ids=element_id)
 def test_ends_map_to_bounds(e):
-    y = e.heights(np.array([0.0, 1.0]))
+    y = heights(e, np.array([0.0, 1.0]))
     np.testing.assert_allclose(y, [e.lower, e.upper], rtol=0.0, atol=4e-16 * e.H)
-    np.testing.assert_allclose(e.depths(np.array([0.0, 1.0])),
+    np.testing.assert_allclose(depths(e, np.array([0.0, 1.0])),
                                [e.H - e.lower, e.H - e.upper], rtol=1e-14, atol=0.0)
 
 
@@ -75,33 +87,33 @@ def test_ends_map_to_bounds(e):
 def test_to_xi_inverts_heights(e):
     y = e.lower + (e.upper - e.lower) * np.linspace(0.0, 1.0, 23)
     # A surface element's map goes through t = (H − y)^{1/6} and back: ~10 eps H.
-    np.testing.assert_allclose(e.heights(e.to_xi(y)), y, rtol=0.0, atol=3e-15 * e.H)
+    np.testing.assert_allclose(heights(e, e.to_xi(y)), y, rtol=0.0, atol=3e-15 * e.H)
     # The other way round, as well as dξ = dy/slope allows (y known to eps H only).
     xi = XI[:-1]
-    tolerance = 3e-15 * e.H / np.abs(e.slope(xi))
-    assert np.all(np.abs(e.to_xi(e.heights(xi)) - xi) <= tolerance)
+    tolerance = 3e-15 * e.H / np.abs(slope(e, xi))
+    assert np.all(np.abs(e.to_xi(heights(e, xi)) - xi) <= tolerance)
 
 
 @pytest.mark.parametrize("e", ELEMENTS, ids=element_id)
 def test_slope_is_the_derivative_of_heights(e):
     xi = np.linspace(0.0, 0.8, 17)
     h = 1e-5
-    slope = e.slope(xi)
-    assert slope.shape == xi.shape
+    dy = slope(e, xi)
+    assert dy.shape == xi.shape
     # −d(depths)/dξ: free of the cancellation in heights = H − depths near the surface.
-    fd = -(e.depths(xi + h) - e.depths(xi - h)) / (2 * h)
-    np.testing.assert_allclose(slope, fd, rtol=1e-6, atol=0.0)
+    fd = -(depths(e, xi + h) - depths(e, xi - h)) / (2 * h)
+    np.testing.assert_allclose(dy, fd, rtol=1e-6, atol=0.0)
     if e.H - e.lower > 1e-3 * e.H:      # heights itself resolves the step
-        fd = (e.heights(xi + h) - e.heights(xi - h)) / (2 * h)
-        np.testing.assert_allclose(slope, fd, rtol=1e-6, atol=0.0)
+        fd = (heights(e, xi + h) - heights(e, xi - h)) / (2 * h)
+        np.testing.assert_allclose(dy, fd, rtol=1e-6, atol=0.0)
 
 
 @pytest.mark.parametrize("e", ELEMENTS, ids=element_id)
 def test_depths_are_H_minus_heights_away_from_the_surface(e):
     xi = np.linspace(0.0, 0.5, 11)
-    d = e.depths(xi)
+    d = depths(e, xi)
     assert np.all(d > 0.0)
-    np.testing.assert_allclose(d, e.H - e.heights(xi), rtol=0.0, atol=4e-16 * e.H)
+    np.testing.assert_allclose(d, e.H - heights(e, xi), rtol=0.0, atol=4e-16 * e.H)
     if e.kind == "linear":
         np.testing.assert_allclose(d, e.H - (e.lower + (e.upper - e.lower) * xi),
                                    rtol=1e-15, atol=0.0)
@@ -114,12 +126,12 @@ def test_depths_are_H_minus_heights_away_from_the_surface(e):
 def test_surface_depths_stay_positive_where_heights_round_to_H(e):
     assert e.kind == "surface"
     xi = 1.0 - 1e-4
-    assert e.H - e.heights(xi) == 0.0              # the cancellation the claim is about
+    assert e.H - heights(e, xi) == 0.0              # the cancellation the claim is about
     exact = (e.H - e.lower) * (1.0 - xi) ** 6
-    d = e.depths(xi)
+    d = depths(e, xi)
     assert d > 0.0
     assert d == pytest.approx(exact, rel=1e-10)
-    assert e.depths(1.0) == 0.0
+    assert depths(e, 1.0) == 0.0
 
 
 @pytest.mark.parametrize("H, decay, d", LAYOUTS)

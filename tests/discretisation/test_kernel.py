@@ -3,8 +3,7 @@
 import numpy as np
 import pytest
 
-from stzgran.discretisation.kernel import KernelOperator
-from stzgran.discretisation.mesh import graded_mesh, make_mesh, uniform_mesh
+from stzgran.solvers.mesh import KernelOperator, graded_mesh, make_mesh, uniform_mesh
 from stzgran.model.stz import kernel_principal_eigenvalue
 
 ELL = 0.99

@@ -13,12 +13,12 @@ import pytest
 from stzgran.status import Status
 from stzgran.errors import InputError
 from stzgran.solvers import steady
-from stzgran.solvers.steady import system as newton_system
-from stzgran.discretisation.mesh import make_mesh
-from stzgran.solvers.steady.local_model import local_model_deviation_estimate
-from stzgran.solvers.steady.adaptive import _defect_floor, check_rtol, controlled_profile
+from stzgran.solvers.mesh import make_mesh
+from stzgran.solvers.steady import (
+    controlled_profile, difference_system, discrete_threshold_eigenvalue,
+    local_model_deviation_estimate)
 from stzgran.parameters import STZParameters
-from stzgran.model.stz import hstop_exact, kernel_principal_eigenvalue
+from stzgran.model.stz import gain_defect, hstop_exact, kernel_principal_eigenvalue
 from stzgran.solvers.reference import reference_profile
 
 P = STZParameters()
@@ -51,7 +51,7 @@ def test_estimate_covers_the_actual_error(theta, ratio, params, rtol):
     # estimate/actual 10 … 300. The spectral estimate is the previous level's error, so
     # its pessimism is one level's convergence factor (measured up to ~4e3 at 30°,
     # 20 H_stop).
-    floor = 1e-13 + _defect_floor(theta, H, params)
+    floor = 1e-13 + 1.5e-14 / gain_defect(theta, H, params)
     pessimism = 3e4 if ctl.scheme == "spectral" else 3e3
     assert np.all(est <= pessimism * np.maximum(actual, floor)), (actual, est)
     assert np.all(est <= rtol)
@@ -60,9 +60,9 @@ def test_estimate_covers_the_actual_error(theta, ratio, params, rtol):
 def test_threshold_matched_scheme_has_the_exact_threshold():
     hs = hstop_exact(24.0, P)
     for N in (50, 400):
-        system = newton_system._system_for(24.0, make_mesh("composite", hs, N, ell=P.ell), P,
-                                    match_threshold=True)
-        kappa_h = steady.discrete_threshold_eigenvalue(system.op, system.free)
+        system = difference_system(24.0, make_mesh("composite", hs, N, ell=P.ell), P,
+                                   match_threshold=True)
+        kappa_h = discrete_threshold_eigenvalue(system.op, system.free)
         assert system.gain * kappa_h == pytest.approx(1.0, abs=1e-13)
         # The plain scheme is O(h²) off: the matching does something.
         assert abs(kappa_h / kernel_principal_eigenvalue(hs, P.ell) - 1) > 1e-7
@@ -92,7 +92,9 @@ def test_auto_never_certifies_the_closed_form_when_base_values_miss_rtol():
     assert local_model_deviation_estimate(24.0, 10.0, P) == math.inf
 
 
-@pytest.mark.parametrize("bad", [0.0, -1e-6, float("nan"), 1e-13, 1.0])
-def test_bad_rtol_is_refused(bad):
-    with pytest.raises(InputError, match="--rtol"):
-        check_rtol(bad)
+@pytest.mark.parametrize("bad", [0.0, -1e-6, float("nan"), 1e-13, 1.0, "x"])
+def test_bad_rtol_and_cap_are_refused(bad):
+    with pytest.raises(InputError, match="rtol"):
+        controlled_profile(24.0, 5.0, P, bad)
+    with pytest.raises(InputError, match="max-N"):
+        controlled_profile(24.0, 5.0, P, 1e-6, max_N=2 * steady.ROUNDING_N)

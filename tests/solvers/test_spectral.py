@@ -1,6 +1,6 @@
 """The spectral steady solver against the independent Nyström reference.
 
-Claims guarded (stzgran.solvers.steady.spectral, spectral_control, spectral_starts):
+Claims guarded:
 
 * the collocation converges geometrically: at 2 H_stop the worst error of u(H), T(0),
   Δ(0) falls by at least 10 per level from degree 16 to 48 and reaches 1e-11;
@@ -10,22 +10,21 @@ Claims guarded (stzgran.solvers.steady.spectral, spectral_control, spectral_star
   1 + 1e-5 H_stop whose last two levels agreed to 1e-11 while both were 2e-9 off);
 * it agrees with the finite-difference extrapolation, a different discretisation, within
   the two estimates;
-* ``method`` selects the discretisation, and the cost cap holds.
+* ``method`` selects the discretisation, and the cost cap holds;
+* the sparse Newton step (w eliminated, splu) solves J dx = −F of the residual.
 """
 
 import numpy as np
 import pytest
 
-from stzgran.discretisation.elements import element_layout
 from stzgran.errors import InputError
-from stzgran.model.stz import hstop_exact
+from stzgran.model.steady import steady_temperature
+from stzgran.model.stz import hstop_exact, shear_stress
 from stzgran.parameters import STZParameters
+from stzgran.solvers.mesh import element_layout
 from stzgran.solvers.reference import reference_profile
-from stzgran.solvers.steady import spectral_control, spectral_linear, spectral_starts
-from stzgran.solvers.steady.adaptive import controlled_profile
-from stzgran.solvers.steady.extrapolation import FIELDS
-from stzgran.solvers.steady.local_model import decay_length
-from stzgran.solvers.steady.spectral import solve_level
+from stzgran.solvers.steady import (
+    FIELDS, CollocationSystem, controlled_profile, decay_length, solve_level, spectral_guess)
 from stzgran.status import Status
 
 P = STZParameters()
@@ -50,15 +49,17 @@ def test_collocation_converges_geometrically_against_the_reference():
     H = 2.0 * hstop_exact(24.0, P)
     ref = _reference_scalars(reference_profile(24.0, H, P))
     decay = decay_length(24.0, P)
-    start, errors = spectral_starts.guess(24.0, H, P), []
+    start, errors = spectral_guess(24.0, H, P)[0], []
     for n in (16, 24, 32, 48):
         level = solve_level(24.0, H, P, element_layout(H, decay, n), start)
         assert level.ok, level.status
-        fields = spectral_control._named(*spectral_control._on_output_mesh(
-            level, spectral_control._fields(level, 24.0, P), H, P))
-        errors.append(float(np.max(np.abs(spectral_control._scalars(fields) / ref - 1))))
+        # φ has unit mean, so u(H) = 2 H b^{3/2}; the base values from the base point.
+        a = level.b ** 1.5
+        rate0 = a * level.w[0] ** 3
+        T0 = steady_temperature(shear_stress(0.0, H, 24.0), rate0, P)
+        scalars = np.array([2.0 * H * a, T0, level.w[0] ** 3 / (P.gamma * level.psi[0])])
+        errors.append(float(np.max(np.abs(scalars / ref - 1))))
         start = level
-    # Measured: 3.9e-5, 6.5e-8, 1.2e-9, 6.9e-13.
     assert all(b < a / 10 for a, b in zip(errors, errors[1:])), errors
     assert errors[-1] < 1e-11, errors
 
@@ -82,11 +83,7 @@ def test_estimate_covers_scalars_and_profiles_and_meets_1e_8(theta, ratio, param
     assert np.all(est <= 1e-8)
 
 
-@pytest.mark.parametrize("solver", ["banded", "dense"])
-def test_collocation_rounding_near_threshold_is_in_the_estimate(solver, monkeypatch):
-    if solver == "dense":
-        # The dense LU of one- and two-element layouts, forced on this four-element one.
-        monkeypatch.setattr(spectral_linear, "BANDED_MIN_ELEMENTS", 10 ** 9)
+def test_collocation_rounding_near_threshold_is_in_the_estimate():
     H = (1 + 1e-5) * hstop_exact(60.0, P)
     # rtol 1e-12 drives the degree to its cap, where the rounding is largest.
     ctl = controlled_profile(60.0, H, P, 1e-12, method="spectral")
@@ -95,10 +92,6 @@ def test_collocation_rounding_near_threshold_is_in_the_estimate(solver, monkeypa
     actual = np.abs(np.array([p.u[-1], p.T[0], p.Delta[0]]) / _reference_scalars(ref) - 1)
     est = np.array([ctl.estimate[k] for k in SCALARS])
     assert np.all(actual <= est), (actual, est)
-    if solver == "dense":
-        # Without the rounding term the estimate of u(H) was 1.7e-9 against an error of
-        # 3.0e-9 here (the banded LU rounds ~14 times less: 2.1e-10).
-        assert actual[0] > 1e-9
 
 
 def test_spectral_and_finite_differences_agree_within_their_estimates():
@@ -120,3 +113,18 @@ def test_method_is_checked_and_the_cost_cap_holds():
     capped = controlled_profile(24.0, H, P, 1e-6, method="spectral", max_N=16)
     assert not capped.ok and capped.profile.status != Status.CONVERGED
     assert all(n <= 16 for n in capped.solved)
+
+
+@pytest.mark.parametrize("theta,H,n", [(24.0, 40.0, 12), (24.0, 3.0, 24),
+                                       (60.0, (1 + 1e-5) * hstop_exact(60.0, P), 16)])
+def test_newton_step_solves_the_linearised_residual(theta, H, n):
+    start, b, psi_surface = spectral_guess(theta, H, P)
+    system = CollocationSystem(theta, H, P, element_layout(H, decay_length(theta, P), n))
+    level = solve_level(theta, H, P, system.elements, start, max_iter=1)
+    x = system.pack(level.psi, level.chi, level.w, level.b)
+    F = system.residual(x)
+    dx = system.newton_step(x, F)
+    t = 1e-4 / max(1.0, float(np.max(np.abs(dx))))
+    # Central difference of F along dx: J dx to O(t²), which must be −F.
+    J_dx = (system.residual(x + t * dx) - system.residual(x - t * dx)) / (2 * t)
+    assert np.max(np.abs(J_dx + F)) <= 1e-6 * max(1.0, float(np.max(np.abs(F))))

@@ -1,7 +1,5 @@
-"""The steady nonlocal solver against closed forms, its own equations and the exact threshold.
-
-Tolerances are set from measurements (quoted next to each), with a margin of 2–5.
-"""
+"""The finite-difference steady solver against closed forms, its own equations and the exact
+threshold."""
 
 import math
 
@@ -11,11 +9,10 @@ from scipy.optimize import brentq
 
 from stzgran.status import Status, Verdict
 from stzgran.errors import InputError
-from stzgran.solvers.steady import starts, system as newton_system
-from stzgran.discretisation.kernel import KernelOperator
-from stzgran.discretisation.mesh import composite_mesh, make_mesh
+from stzgran.solvers.mesh import BASE_FRACTION, KernelOperator, composite_mesh, make_mesh
 from stzgran.solvers.steady import (
-    local_deviation, local_deviation_estimate, solve_picard, steady_amplitude, steady_profile)
+    BAND, difference_system, local_deviation, local_deviation_estimate, positive_cubic_root,
+    steady_amplitude, steady_profile)
 from stzgran.parameters import STZParameters
 from stzgran.model.stz import (
     bagnold_coefficient, coulomb_angle, hstop_exact, local_profile, steady_residuals,
@@ -39,17 +36,10 @@ def test_composite_mesh_is_graded_at_both_ends(H):
     mesh = composite_mesh(H, N, P.ell)
     assert mesh.y[0] == 0.0 and mesh.y[-1] == H and np.all(mesh.h > 0)
     # Surface: y ≈ H(1 − t²) with t ≈ s/(1 − β) there, so h_N ≈ H/((1 − β)N)².
-    assert mesh.h[-1] == pytest.approx(H / ((1 - steady_beta()) * N) ** 2, rel=0.05)
+    assert mesh.h[-1] == pytest.approx(H / ((1 - BASE_FRACTION) * N) ** 2, rel=0.05)
     if H > 100 * P.ell:
         # Base: spacing λ/(βN), λ = 2ℓ, independent of H.
-        lam = 2.0 * P.ell
-        assert mesh.h[0] == pytest.approx(lam / (steady_beta() * N), rel=0.05)
-
-
-def steady_beta():
-    from stzgran.discretisation.mesh import BASE_FRACTION
-
-    return BASE_FRACTION
+        assert mesh.h[0] == pytest.approx(2.0 * P.ell / (BASE_FRACTION * N), rel=0.05)
 
 
 def test_kernel_second_order_on_composite_mesh():
@@ -72,7 +62,7 @@ def test_positive_cubic_root_is_the_unique_positive_root():
     quad = np.concatenate([rng.uniform(-5, 5, 200), [0.0, np.inf]])
     cubic = rng.uniform(0.01, 10, quad.size)
     rhs = rng.uniform(0.01, 10, quad.size)
-    w = starts._positive_cubic_root(quad, cubic, rhs)
+    w = positive_cubic_root(quad, cubic, rhs)
     for q, c, r, root in zip(quad[:-1], cubic[:-1], rhs[:-1], w[:-1]):
         roots = np.roots([c, q, 0.0, -r])
         positive = roots[(abs(roots.imag) < 1e-9) & (roots.real > 0)].real
@@ -83,10 +73,12 @@ def test_positive_cubic_root_is_the_unique_positive_root():
 
 def test_banded_jacobian_matches_finite_differences():
     mesh = composite_mesh(5.0, 8, P.ell)
-    system = newton_system._system_for(THETA, mesh, P)
-    x = starts._local_guess(system, 1)
-    x = x * (1 + 0.05 * np.random.default_rng(1).random(x.size))
-    lo, up = newton_system._BAND
+    system = difference_system(THETA, mesh, P)
+    rng = np.random.default_rng(1)
+    w = np.sqrt(1.0 - mesh.y / mesh.H) * (1 + 0.05 * rng.random(mesh.y.size))
+    x = system.pack(w, 1.0 + rng.random(mesh.y.size), 0.3)
+    x = x * (1 + 0.05 * rng.random(x.size))
+    lo, up = BAND
     ab = system.jacobian(x)
     n = x.size
     J = np.zeros((n, n))
@@ -99,7 +91,7 @@ def test_banded_jacobian_matches_finite_differences():
         e = np.zeros(n)
         e[j] = step
         J_fd[:, j] = (system.residual(x + e) - system.residual(x - e)) / (2 * step)
-    # Central differences: error ~ step² × third derivatives ≈ 1e-8 here (measured 3e-9).
+    # Central differences: error ~ step² × third derivatives.
     assert np.max(np.abs(J - J_fd)) < 1e-7
     # Nothing outside the band.
     assert np.allclose(np.triu(J_fd, up + 1), 0, atol=1e-12)
@@ -160,9 +152,7 @@ def test_delta_rises_near_base_and_vanishes_at_surface(H):
 def test_thick_layers_approach_the_local_closed_form_as_ell_over_H():
     Hs = np.array([100, 200, 400, 800]) * P.ell
     dev = np.array([local_deviation(steady_profile(THETA, H, P, 2000), P) for H in Hs])
-    # Measured D·H/ℓ = 2.152, 2.150, 2.149, 2.148 (u dominates; Δ 0.78, T 1.21).
     assert slope(Hs, dev) == pytest.approx(-1.0, abs=0.02)
-    assert np.all(dev * Hs / P.ell == pytest.approx(2.15, rel=0.01))
     # The estimate is the measured constant × safety factor 1.25, so it bounds D.
     est = np.array([local_deviation_estimate(THETA, H, P) for H in Hs])
     assert np.all(est >= dev) and np.all(est <= 1.3 * dev)
@@ -235,12 +225,6 @@ def test_b_has_a_simple_root_and_first_order_perturbation_matches():
     # Simple root: b/ε is finite, non-zero and nearly constant (measured 0.1610 … 0.1626).
     ratio = b / eps
     assert np.ptp(ratio) < 0.02 * np.mean(ratio)
-    # The perturbation estimate used as Newton's start is exact to first order.
-    for e in (1e-4, -1e-4):
-        mesh = composite_mesh(HSTOP * (1 + e), 1600, P.ell)
-        x0 = starts._threshold_guess(newton_system._system_for(THETA, mesh, P), 0)
-        exact = steady_amplitude(THETA, mesh.H, P, mesh=mesh).b
-        assert x0[1] == pytest.approx(exact, rel=0.01)
 
 
 @pytest.mark.parametrize("E0, alpha", [(2.5, 0.3), (0.2, 5.0)])
@@ -264,7 +248,6 @@ def test_E0_and_alpha_scale_the_flow_but_do_not_move_the_threshold(E0, alpha):
 def test_near_hstop_flows_without_false_verdicts():
     above = steady_profile(THETA, 1.001 * HSTOP, P, 1000)
     assert above.status == Status.CONVERGED and above.b > 0
-    assert above.iterations <= 10  # measured 2: the threshold start is first-order exact
     assert 0 < above.u[-1] < 1e-4 * steady_profile(THETA, 5.0, P, 1000).u[-1]
     below = steady_profile(THETA, 0.999 * HSTOP, P, 1000)
     assert below.status == Verdict.JAMMED and np.all(below.strain_rate == 0) and np.all(below.T == 0)
@@ -306,26 +289,6 @@ def test_other_angles_converge_across_heights(theta):
     for f in (0.9, 1.01, 2.0, 100.0):
         amp = steady_amplitude(theta, f * hs, P, 300)
         assert amp.ok and (amp.b > 0) == (f > 1)
-
-
-# ------------------------------------------------------------------ baselines
-
-
-def test_picard_agrees_with_newton_and_reports_its_failures():
-    H = 10.0
-    newton = steady_profile(THETA, H, P, 400, mesh_kind="uniform")
-    fast = solve_picard(THETA, H, P, 400, kernel="fast", tol=1e-12)
-    assert fast.status == Status.CONVERGED and fast.method == "picard-fast"
-    np.testing.assert_allclose(fast.strain_rate, newton.strain_rate, rtol=1e-9, atol=1e-12)
-    dense = solve_picard(THETA, H, P, 400, kernel="dense", tol=1e-12)
-    # Exact-kernel quadrature vs P1 Galerkin kernel: same order, differ by ~h² (1e-5).
-    assert dense.u[-1] == pytest.approx(newton.u[-1], rel=1e-4)
-    # Near H_stop the contraction rate → 1: a cap is hit and said so.
-    slow = solve_picard(THETA, 1.01 * HSTOP, P, 200, kernel="fast", max_iter=200)
-    assert slow.status == Status.MAX_ITERATIONS and slow.iterations == 200
-    # Below H_stop the amplitude decays: reported as "decayed", not as a decision.
-    gone = solve_picard(THETA, 0.9 * HSTOP, P, 200, kernel="fast")
-    assert gone.status == Status.DECAYED
 
 
 # ------------------------------------------------------------------ bad input

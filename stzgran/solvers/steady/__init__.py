@@ -402,7 +402,7 @@ def positive_cubic_root(quad, cubic, rhs):
     return w
 
 
-class _DifferenceSystem:
+class DifferenceSystem:
     """Residual and banded Jacobian of E1–E4 on a mesh, unknowns x[4i:4i+4] = (Q, b, ψ, w).
 
     Row 4i + k of node i: k = 0, E3 (b_i − b_{i−1})/b_ref (Q_0/H at the base); 1, E2
@@ -544,7 +544,7 @@ def _max_step(pairs):
     return lam
 
 
-def _newton(system: _DifferenceSystem, x0, tol, max_iter):
+def _newton(system: DifferenceSystem, x0, tol, max_iter):
     """Damped Newton; returns (x, status, iterations, residual)."""
     x = x0.copy()
     F = system.residual(x)
@@ -612,7 +612,7 @@ def discrete_threshold_eigenvalue(op: KernelOperator, free) -> float:
     return float(v @ op.mass_product(d * psi)) / form
 
 
-def _system_for(theta_deg, mesh: Mesh, params: STZParameters, match_threshold=False):
+def difference_system(theta_deg, mesh: Mesh, params: STZParameters, match_threshold=False):
     """The discrete system on a mesh; ``match_threshold`` scales c by κ_h/κ1 so that the
     discrete threshold G κ_h = 1 is the exact H_stop (the scheme stays second order)."""
     mz = check_rates(theta_deg, params)
@@ -622,13 +622,13 @@ def _system_for(theta_deg, mesh: Mesh, params: STZParameters, match_threshold=Fa
     if match_threshold:
         c *= (discrete_threshold_eigenvalue(op, g > 0.0)
               / kernel_principal_eigenvalue(mesh.H, params.ell))
-    return _DifferenceSystem(g, math.sinh(mz), c, params.gamma, float(stress_ratio(theta_deg)),
+    return DifferenceSystem(g, math.sinh(mz), c, params.gamma, float(stress_ratio(theta_deg)),
                              op)
 
 
 # -- starts -------------------------------------------------------------------------------
 
-def _polish(system: _DifferenceSystem, b, psi, w, sweeps=GUESS_SWEEPS):
+def _polish(system: DifferenceSystem, b, psi, w, sweeps=GUESS_SWEEPS):
     """Picard sweeps at fixed amplitude (E1 solved node by node, φ rescaled to unit mean,
     ψ = ζ K[w³]), then packed."""
     inv_g = np.where(system.free, 1.0 / system.g_safe, np.inf)
@@ -645,7 +645,7 @@ def _unit_mean(system, phi):
     return phi / system.mean(phi)
 
 
-def _local_guess(system: _DifferenceSystem):
+def _local_guess(system: DifferenceSystem):
     """The local closed form's shape √(1 − y/H) and b = (2/3)^{2/3} g(0) K, polished. A
     start with b > 0 matters: from b < 0 far above H_stop the surface nodes grow unbounded."""
     phi = _unit_mean(system, np.sqrt(np.maximum(1.0 - system.mesh.y / system.H, 0.0)))
@@ -653,7 +653,7 @@ def _local_guess(system: _DifferenceSystem):
     return _polish(system, b, system.zeta * system.op.apply(phi), np.cbrt(phi))
 
 
-def _threshold_guess(system: _DifferenceSystem):
+def _threshold_guess(system: DifferenceSystem):
     """The eigenfunction φ0 and b ≈ s (G κ1 − 1) ∫φ0² / ∫φ0^{8/3}/g (first-order
     perturbation theory, of the right sign on both sides of H_stop), polished."""
     kappa = kernel_principal_eigenvalue(system.H, system.op.ell)
@@ -676,7 +676,7 @@ def _amplitude_on_mesh(theta_deg, mesh, params, tol, max_iter, initial, fallback
                        match_threshold=False) -> AmplitudeResult:
     """Newton from ``initial``, then (with ``fallbacks``) from the threshold mode and the
     local shape, the nearer one first."""
-    system = _system_for(theta_deg, mesh, params, match_threshold)
+    system = difference_system(theta_deg, mesh, params, match_threshold)
     starts = []
     if initial is not None:
         starts.append(("continuation", lambda: _interpolated_guess(system, initial)))
@@ -1235,7 +1235,7 @@ def _point_offsets(elements) -> np.ndarray:
     return np.concatenate(([0], np.cumsum([e.n + 1 for e in elements])))
 
 
-class _CollocationSystem:
+class CollocationSystem:
     """Residual of the collocated equations and the Newton step, unknowns x = (ψ, χ, w, b).
 
     ψ, χ, w have shape (m,) over all points, m = Σ (n_e + 1). Rows: A (ψ_ξ = y_ξ χ, every
@@ -1394,7 +1394,7 @@ def step_tolerance(rtol: float) -> float:
     return min(MAX_STEP_TOL, max(STEP_TOL, tol))
 
 
-def _spectral_newton(system: _CollocationSystem, x, max_iter, step_tol):
+def _spectral_newton(system: CollocationSystem, x, max_iter, step_tol):
     """Damped Newton; returns (x, F(x), status, iterations, last relative step). It stops
     after a full step below ``step_tol`` (quadratic convergence leaves ~step²)."""
     step = math.inf
@@ -1427,7 +1427,7 @@ def solve_level(theta_deg, H, params: STZParameters, elements, start,
     elements (interpolated, w included), or a function of the system returning (ψ, χ, b)
     (then w solves E1 node by node: an interpolated w near the surface, where ∂E1/∂w → 0
     as b → 0, would send Newton's first step far away)."""
-    system = _CollocationSystem(theta_deg, H, params, elements)
+    system = CollocationSystem(theta_deg, H, params, elements)
     # Trial iterates may overflow; Newton reads that as a non-finite residual.
     with np.errstate(all="ignore"):
         if isinstance(start, SpectralLevel):
@@ -1461,7 +1461,7 @@ def _near_threshold(theta_deg, H, params) -> bool:
     return gain <= 1.0 or gain_defect(theta_deg, H, params) / (gain - 1.0) <= THRESHOLD_START
 
 
-def _spectral_guess(theta_deg, H, params: STZParameters):
+def spectral_guess(theta_deg, H, params: STZParameters):
     """(start, b, ψ(H)): the closed-form start as a function of the system returning
     (ψ, χ, b) at its points (the local shape, or near H_stop the threshold mode with b from
     perturbation theory), and rough b, ψ(H) for the surface's inner-layer depth (inf, 0 far
@@ -1555,7 +1555,7 @@ def _spectral_profile(theta_deg, H, params: STZParameters, rtol, chosen, floor, 
     """
     decay = decay_length(theta_deg, params)
     defect = gain_defect(theta_deg, H, params)
-    start, b_guess, psi_surface = _spectral_guess(theta_deg, H, params)
+    start, b_guess, psi_surface = spectral_guess(theta_deg, H, params)
     inner = _surface_depth(theta_deg, b_guess, psi_surface, params)
     step_tol = step_tolerance(rtol)
     y_out = _output_heights(float(H), float(params.ell))
