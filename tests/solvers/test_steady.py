@@ -11,8 +11,9 @@ from stzgran.status import Status, Verdict
 from stzgran.errors import InputError
 from stzgran.solvers.mesh import BASE_FRACTION, KernelOperator, composite_mesh, make_mesh
 from stzgran.solvers.steady import (
-    BAND, difference_system, local_deviation, local_deviation_estimate, positive_cubic_root,
+    BAND, difference_system, local_model_deviation_estimate, positive_cubic_root,
     steady_amplitude, steady_profile)
+from stzgran.solvers.mesh import trapezoid_weights
 from stzgran.parameters import STZParameters
 from stzgran.model.stz import (
     bagnold_coefficient, coulomb_angle, hstop_exact, local_profile, steady_residuals,
@@ -149,30 +150,44 @@ def test_delta_rises_near_base_and_vanishes_at_surface(H):
 # ------------------------------------------------------------------ local limit
 
 
+def l1_deviation(prof):
+    """max over Δ, T, u of ∫|X − X_local| dy / ∫|X_local| dy."""
+    loc = local_profile(THETA, prof.H, prof.y, P)
+    w = trapezoid_weights(prof.y)
+    return max(float(w @ np.abs(getattr(prof, k) - getattr(loc, k)))
+               / float(w @ np.abs(getattr(loc, k))) for k in ("Delta", "T", "u"))
+
+
 def test_thick_layers_approach_the_local_closed_form_as_ell_over_H():
     Hs = np.array([100, 200, 400, 800]) * P.ell
-    dev = np.array([local_deviation(steady_profile(THETA, H, P, 2000), P) for H in Hs])
+    dev = np.array([l1_deviation(steady_profile(THETA, H, P, 2000)) for H in Hs])
     assert slope(Hs, dev) == pytest.approx(-1.0, abs=0.02)
-    # The estimate is the measured constant × safety factor 1.25, so it bounds D.
-    est = np.array([local_deviation_estimate(THETA, H, P) for H in Hs])
-    assert np.all(est >= dev) and np.all(est <= 1.3 * dev)
 
 
-def test_local_deviation_estimate_limits():
+def test_local_model_estimate_is_never_below_the_pointwise_deviation():
     below = coulomb_angle(P) - 1.0
-    assert local_deviation_estimate(below, 10.0, P) == 0.0
-    # Near the Coulomb angle the boundary layer widens and C(θ) grows (21.4 at 18°).
-    assert local_deviation_estimate(18.0, 1e4, P) > 5 * local_deviation_estimate(24.0, 1e4, P)
+    assert local_model_deviation_estimate(below, 10.0, P) == math.inf
+    # At the calibration height and above, the estimate bounds the pointwise deviation
+    # of every field and of the base values (the base layer keeps T(0) far off).
+    for H in (2000.0, 8000.0):
+        nonlocal_ = steady_profile(THETA, H, P, 2000)
+        loc = local_profile(THETA, H, nonlocal_.y, P)
+        worst = max(max(float(np.max(np.abs(getattr(nonlocal_, k) - getattr(loc, k))))
+                        / float(np.max(np.abs(getattr(nonlocal_, k)))) for k in ("Delta", "T", "u")),
+                    abs(loc.T[0] / nonlocal_.T[0] - 1), abs(loc.u[-1] / nonlocal_.u[-1] - 1))
+        assert worst <= local_model_deviation_estimate(THETA, H, P)
 
 
-def test_auto_uses_the_closed_form_only_where_accurate():
-    thick = steady_profile(THETA, 5000.0, P, 200, model="auto", model_tol=1e-3)
-    assert thick.method == "local" and thick.local_deviation <= 1e-3
+def test_auto_uses_the_closed_form_only_where_certified():
+    est = local_model_deviation_estimate(THETA, 5000.0, P)
+    thick = steady_profile(THETA, 5000.0, P, 200, model="auto", model_tol=1.01 * est)
+    assert thick.method == "local" and thick.local_deviation == est
     loc = local_profile(THETA, 5000.0, thick.y, P)
     np.testing.assert_array_equal(thick.u, loc.u)
-    thin = steady_profile(THETA, 40.0, P, 200, model="auto", model_tol=1e-3)
-    assert thin.method == "nonlocal" and thin.local_deviation > 1e-3
-    assert thin.extra["local_deviation_measured"] > 1e-3
+    strict = steady_profile(THETA, 5000.0, P, 200, model="auto", model_tol=0.99 * est)
+    assert strict.method == "nonlocal"
+    thin = steady_profile(THETA, 40.0, P, 200, model="auto", model_tol=0.5)
+    assert thin.method == "nonlocal" and thin.local_deviation == math.inf
     with pytest.raises(InputError, match="model_tol"):
         steady_profile(THETA, 40.0, P, 200, model="auto")
 

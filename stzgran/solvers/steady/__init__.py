@@ -1,59 +1,37 @@
 """Steady profiles of a layer on a rough incline, with an error estimate that covers them.
 
-One public entry, :func:`controlled_profile` (error-controlled, what ``stzgran profile``,
-the API and ``paper`` run), on two independent discretisations: spectral collocation with
-its degree raised until the estimate meets rtol, and where that misses, finite
-differences on nested meshes with Richardson extrapolation. Beneath it, the
-finite-difference Newton solve at one height (:func:`steady_amplitude`, the flow/jam
-predicate of the nonlinear H_stop, and :func:`steady_profile`, its physical fields or the
-local closed form), and the local model's deviation estimates.
+The public entry is :func:`controlled_profile` (``stzgran profile``, the API, ``paper``):
+spectral collocation with its degree raised until the estimate meets rtol, and where that
+misses, finite differences on nested meshes with Richardson extrapolation. Beneath it,
+:func:`steady_amplitude` (one finite-difference Newton solve, the flow/jam predicate of the
+nonlinear H_stop) and :func:`steady_profile` (its physical fields, or the local closed form).
 
-The steady equations (Λ = 1)
-----------------------------
-With ζ = tan θ, s = sinh(μζ), c = cosh(μζ), σ(y) = (H − y) sin θ and ρg = 1, a flowing
-state has ε̇ = E0 √T (s − Δ c), Δ = ε̇/(γω), α T^{3/2} = σ ε̇ and ω = ζ K_ℓ[ε̇]. Write
-ε̇ = a φ with φ of unit mean (a = u(H)/(2H)), ω = a ψ, ψ = ζ K_ℓ[φ], b = a^{2/3},
-w = φ^{1/3} and g(y) = E0 (σ/α)^{1/3}; per depth
+With ζ = tan θ, s = sinh(μζ), c = cosh(μζ), g(y) = E0 (σ/α)^{1/3}, σ = (H − y) sin θ, the
+steady state (Λ = 1) in the amplitude form ε̇ = a φ (φ of unit mean, a = u(H)/(2H)),
+ω = a ψ, b = a^{2/3}, w = φ^{1/3} is
 
     (b/g) w² + c w³/(γψ) = s,   ψ = ζ K_ℓ[w³],   ∫_0^H w³ dy = H.                 (E)
 
 (E) is regular in b: at b = 0 it is the eigenproblem φ = γζ tanh(μζ) K_ℓ[φ], solvable
-exactly at H = H_stop, so b(H) has a simple root there and sign(b) is a well-conditioned
-flow/jam predicate. Below the threshold the branch continues to b < 0, the smooth
-continuation of the discrete system, not a physical state.
+exactly at H = H_stop, so b(H) has a simple root there (b < 0 below it is the smooth
+continuation of the discrete system, not a state).
 
-Finite differences
-------------------
-Unknowns (Q, b, ψ, w) per node, interleaved: E1 is (E) at each node (w_N = 0 at the free
+Finite differences: unknowns (Q, b, ψ, w) per node, E1 = (E) per node (w_N = 0 at the
 surface), E2 the P1 kernel A ψ = ζ M w³ (:class:`stzgran.solvers.mesh.KernelOperator`),
-E3 makes b one number (b_i = b_{i−1}) and E4 the mean a running trapezoid integral Q
-(Q_0 = 0, Q_N = H). Every equation couples neighbours only, so each Newton step is one
-O(N) banded LU with pivoting (LAPACK gbsv), well defined at b = 0 itself. Newton is
-damped (Armijo, steps keeping w, ψ > 0) and starts from the local closed form or, near
-H_stop, the kernel's eigenfunction with b from first-order perturbation theory; the last
-resort is continuation in H from 1.5 H_stop. The imposed w_N = 0 shifts the discrete
-threshold by O(h_N); ``match_threshold`` scales c by κ_h/κ1 (discrete over exact
-principal kernel eigenvalue) so that the discrete threshold is the exact H_stop.
+E3 b_i = b_{i−1}, E4 the running trapezoid integral Q of w³ (Q_0 = 0, Q_N = H). Each
+equation couples neighbours only, so a Newton step is one O(N) banded LU with pivoting,
+well defined at b = 0. ``match_threshold`` scales c by κ_h/κ1 (discrete over exact
+principal kernel eigenvalue): the discrete threshold is then the exact H_stop. Levels
+N_0 2^k on nested composite meshes are extrapolated node by node (:data:`CANDIDATES`: N⁻²,
+N⁻³, N⁻⁴, and N^{−4/3} from the surface correction ∝ b (H − y)^{−1/3} near H_stop).
 
-Error control by extrapolation: levels N_0 2^k on nested composite meshes (every node of
-level k is a node of level k + 1), nodal values extrapolated by Richardson in the
-exponents of :data:`CANDIDATES` (N⁻², N⁻³, N⁻⁴ away from H_stop; the surface correction
-∝ b (H − y)^{−1/3} near it adds N^{−4/3}), and the estimate SAFETY × the difference of
-successive extrapolations (see :func:`_best_extrapolation`).
+Spectral collocation: the kernel as ψ − ℓ²ψ'' = ζφ, ψ'(0) = ψ(0)/ℓ, ψ'(H) = −ψ(H)/ℓ,
+first order in each element's ξ, at the Chebyshev points of
+:func:`stzgran.solvers.mesh.element_layout`, where the fields are analytic: the error
+falls geometrically with the degree. Newton eliminates w (E1 is diagonal in it) and
+solves the sparse rest by ``scipy.sparse.linalg.splu``.
 
-Spectral collocation
---------------------
-The kernel's ODE form ψ − ℓ²ψ'' = ζφ, ψ'(0) = ψ(0)/ℓ, ψ'(H) = −ψ(H)/ℓ, written first order
-in each element's ξ (ψ_ξ = y_ξ χ, χ_ξ = y_ξ (ψ − ζφ)/ℓ²), E1 at every point and the
-Clenshaw–Curtis mean, collocated at the Chebyshev points of the elements of
-:func:`stzgran.solvers.mesh.element_layout`, where every field is analytic, so the error
-falls geometrically with the degree. Newton eliminates w (E1 is diagonal in it) and solves
-the remaining sparse (ψ, χ, b) system by sparse LU (``scipy.sparse.linalg.splu``). Degrees
-:data:`DEGREES` are tried in turn; level k is reported with SPECTRAL_SAFETY × its
-difference from level k − 1 (both on the output mesh), plus the rounding floors.
-
-This module shares no discretisation with the independent reference
-(:mod:`stzgran.solvers.reference`).
+Nothing here is shared with the independent reference (:mod:`stzgran.solvers.reference`).
 """
 
 from __future__ import annotations
@@ -163,12 +141,12 @@ STEP_TOL, MAX_STEP_TOL, NEWTON_SHARE, NEWTON_ERROR_FACTOR = 1e-6, 1e-3, 0.1, 10.
 SPECTRAL_MAX_ITER = 30
 #: Intervals and Newton tolerance of the finite-difference start of the spectral solve.
 DIFFERENCE_START_N, DIFFERENCE_START_TOL = 256, 1e-8
-#: Local-model calibration: H_ref ≥ these many ℓ, ℓ_bl and H_stop; its solve's N; the
-#: safety factor on C ℓ/H.
+#: Local-model calibration: H_ref ≥ these many ℓ, ℓ_bl and H_stop, and its solve's N.
 CALIBRATION_ELLS, CALIBRATION_LAYERS, CALIBRATION_HSTOPS = 200.0, 25.0, 10.0
 CALIBRATION_N = 1000
-DEVIATION_SAFETY = 1.25
-#: Fields compared by the local deviations (those of the paper's Fig. 1).
+#: Safety factor on the calibrated deviation: it drifts slowly with H beyond H_ref.
+DEVIATION_SAFETY = 1.1
+#: Fields compared by the local deviation (those of the paper's Fig. 1).
 DEVIATION_FIELDS = ("Delta", "T", "u")
 EPS = float(np.finfo(float).eps)
 
@@ -248,7 +226,7 @@ class SteadyProfile(DepthProfile, Outcome):
     local_deviation : float
         Estimated deviation of the local closed form (NaN if not computed).
     extra : dict
-        ``local_deviation_measured``, ``collocation_points``; read-only.
+        Further numbers (``collocation_points`` of a spectral profile); read-only.
     """
 
     status: Status
@@ -847,7 +825,7 @@ def steady_profile(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
         Mesh intervals.
     model : {"nonlocal", "local", "auto"}
         The Newton solve, the closed form :func:`stzgran.model.stz.local_profile`, or the
-        closed form where :func:`local_deviation_estimate` ≤ ``model_tol``.
+        closed form where :func:`local_model_deviation_estimate` ≤ ``model_tol``.
     mesh, mesh_kind, tol, max_iter, initial, match_threshold
         As for :func:`steady_amplitude`.
     model_tol : float, optional
@@ -881,7 +859,7 @@ def steady_profile(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
     mesh = _resolve_mesh(H, N, mesh, mesh_kind, params.ell)
     deviation = math.nan
     if model == "auto":
-        deviation = local_deviation_estimate(theta_deg, H, params)
+        deviation = local_model_deviation_estimate(theta_deg, H, params)
         model = "local" if deviation <= model_tol else "nonlocal"
     if model == "local":
         loc = local_profile(theta_deg, H, mesh.y, params)
@@ -894,8 +872,7 @@ def steady_profile(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
     solved = dict(iterations=amp.iterations, residual=amp.residual, b=amp.b,
                   local_deviation=deviation)
     if amp.flows:
-        prof = _profile_from_amplitude(amp, params, hstop, **solved)
-        return replace(prof, extra={"local_deviation_measured": local_deviation(prof, params)})
+        return _profile_from_amplitude(amp, params, hstop, **solved)
     if amp.ok:
         return _jammed_profile(
             theta_deg, H, mesh, "nonlocal", hstop,
@@ -909,19 +886,6 @@ def steady_profile(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
 
 
 # -- the local model ----------------------------------------------------------------------
-
-def local_deviation(profile: SteadyProfile, params: STZParameters) -> float:
-    """D = max over X ∈ {Δ, T, u} of ∫|X − X_local| dy / ∫|X_local| dy (trapezoid rule on the
-    profile's nodes): the local closed form's relative L1 deviation; 0 when jammed."""
-    if not profile.flows:
-        return 0.0
-    loc = local_profile(profile.theta_deg, profile.H, profile.y, params)
-    if not loc.flows:
-        return math.inf
-    weights = trapezoid_weights(profile.y)
-    return max(float(weights @ np.abs(getattr(profile, n) - getattr(loc, n)))
-               / float(weights @ np.abs(getattr(loc, n))) for n in DEVIATION_FIELDS)
-
 
 def boundary_layer_length(theta_deg, params: STZParameters) -> float:
     """ℓ_bl = ℓ/√(1 − r), r = (c/γζ)/(2K/3 + c/γζ): the decay length of the nonlocal fields
@@ -948,6 +912,7 @@ def base_layer_width(theta_deg, params: STZParameters) -> float:
 
 
 def _calibration_height(theta_deg, params: STZParameters) -> float:
+    """H_ref of the local-model calibration (inf at or below the Coulomb angle)."""
     return max(CALIBRATION_ELLS * params.ell,
                CALIBRATION_LAYERS * boundary_layer_length(theta_deg, params),
                CALIBRATION_HSTOPS * float(hstop_exact(theta_deg, params)))
@@ -961,38 +926,6 @@ def _calibration_profile(theta_deg, params: STZParameters):
         return None
     prof = steady_profile(theta_deg, H_ref, params, CALIBRATION_N, model="nonlocal")
     return prof if prof.flows else None
-
-
-def local_deviation_estimate(theta_deg, H, params: STZParameters) -> float:
-    """Estimated L1 deviation D(H) of the local closed form, DEVIATION_SAFETY · C(θ) ℓ/H.
-
-    The nonlocal fields differ from the local ones in layers of width ~ℓ_bl at the base
-    and ~ℓ at the surface, so :func:`local_deviation` behaves as C(θ) ℓ/H for H ≫ ℓ, ℓ_bl;
-    C(θ) is measured once per angle and parameters at H_ref = max(200ℓ, 25ℓ_bl, 10 H_stop).
-    0 for θ ≤ Φ (both models jam); inf if the calibration fails.
-
-    Parameters
-    ----------
-    theta_deg : float
-        Inclination (degrees).
-    H : float
-        Layer height.
-    params : STZParameters
-
-    Returns
-    -------
-    float
-        Estimated D, dimensionless.
-    """
-    check_angle(theta_deg)
-    H = _check_height(H)
-    if not math.isfinite(boundary_layer_length(theta_deg, params)):
-        return 0.0
-    prof = _calibration_profile(float(theta_deg), params)
-    if prof is None:
-        return math.inf
-    constant = local_deviation(prof, params) * prof.H / params.ell
-    return DEVIATION_SAFETY * constant * params.ell / H
 
 
 def pointwise_local_deviation(profile: SteadyProfile, params: STZParameters) -> float:
@@ -1011,13 +944,18 @@ def pointwise_local_deviation(profile: SteadyProfile, params: STZParameters) -> 
 
 
 def local_model_deviation_estimate(theta_deg, H, params: STZParameters) -> float:
-    """The certificate of ``--model auto``: :func:`pointwise_local_deviation` measured at
-    H_ref (cached per angle) for H ≥ H_ref, inf below (never certified there)."""
+    """Estimated deviation of the local closed form at height H, the certificate of the
+    ``auto`` model: :func:`pointwise_local_deviation` of the nonlocal solve at
+    H_ref = max(200ℓ, 25ℓ_bl, 10 H_stop) (cached per angle) for H ≥ H_ref. The base and
+    surface layers keep their width and amplitude as H grows, so the deviation tends to a
+    constant (times DEVIATION_SAFETY for its drift), larger for thinner layers: inf below
+    H_ref (never certified there)."""
     H_ref = _calibration_height(theta_deg, params)
     if not (math.isfinite(H_ref) and H >= H_ref):
         return math.inf
     prof = _calibration_profile(float(theta_deg), params)
-    return math.inf if prof is None else pointwise_local_deviation(prof, params)
+    return math.inf if prof is None else DEVIATION_SAFETY * pointwise_local_deviation(prof,
+                                                                                       params)
 
 
 # -- extrapolation across finite-difference levels -----------------------------------------
