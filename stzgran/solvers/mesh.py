@@ -1,32 +1,21 @@
 """Discretisation of the depth [0, H]: meshes, the nonlocal kernel on them, and the
 Chebyshev elements of the spectral steady solver.
 
-Finite differences
-------------------
-The steady strain rate behaves as √(H − y) at the free surface. On a uniform mesh that
-limits piecewise-linear approximations to first order; the graded mesh
-y = H (1 − (1 − s)^p), s uniform, makes √(H − y) smooth in s for p = 2 and restores
-second order. The composite mesh also refines the base boundary layer (width ~ℓ, or the
-relaxation length ℓ_bl near the Coulomb angle): with t = (1 − y/H)^{1/p},
-
-    s(t) = (1 − β)(1 − t) + β B(y)/B(H),   B(y) = 1 − exp(−y/λ),
-
-is smooth and strictly decreasing in t, so y(s) is smooth and the error stays O(N⁻²).
+The steady strain rate behaves as √(H − y) at the free surface: the graded mesh
+y = H (1 − (1 − s)^p), s uniform, makes it smooth in s for p = 2 (second order where a
+uniform mesh gives first). The composite mesh also refines the base boundary layer: with
+t = (1 − y/H)^{1/p}, s(t) = (1 − β)(1 − t) + β B(y)/B(H), B(y) = 1 − exp(−y/λ), a smooth
+strictly decreasing map, so the error stays O(N⁻²).
 
 The kernel ω = (1/2ℓ) ∫_0^H ω0(y') exp(−|y − y'|/ℓ) dy' is the Green's function of
-ω − ℓ²ω'' = ω0 with ω'(0) = ω(0)/ℓ, ω'(H) = −ω(H)/ℓ. Piecewise-linear finite elements give
-(M + ℓ²S + ℓB) ω = M ω0 with tridiagonal M (mass), S (stiffness) and B = diag(1, 0, …, 1):
-one tridiagonal product and solve, O(N), nodal error O(h²).
+ω − ℓ²ω'' = ω0, ω'(0) = ω(0)/ℓ, ω'(H) = −ω(H)/ℓ; P1 elements give (M + ℓ²S + ℓB) ω = M ω0
+with tridiagonal mass M, stiffness S and B = diag(1, 0, …, 1): O(N), nodal error O(h²).
 
-Spectral elements
------------------
-The spectral solver collocates on Chebyshev–Gauss–Lobatto points of ξ ∈ [0, 1] in each
-element (differentiation: Trefethen, *Spectral Methods in MATLAB*, ch. 6; barycentric
-interpolation: Berrut & Trefethen, SIAM Rev. 46, 501, 2004). Two maps: ``"linear"``, and
-``"surface"``, linear in t = (H − y)^{1/6}: near the free surface w = φ^{1/3} is
-(H − y)^{1/6} times a power series in (H − y)^{1/6}, so in that variable every field is
-analytic and the interpolant converges geometrically. The base boundary layer (decay
-length λ = max(ℓ, ℓ_bl)) gets linear elements of widths 2λ, 4λ, 8λ, …, mirrored below the
+Spectral elements carry Chebyshev–Gauss–Lobatto points of ξ ∈ [0, 1] (Trefethen, *Spectral
+Methods in MATLAB*, ch. 6; barycentric interpolation, Berrut & Trefethen, SIAM Rev. 46,
+501, 2004). The ``"surface"`` map is linear in t = (H − y)^{1/6}: w = φ^{1/3} is (H − y)^{1/6}
+times a power series in (H − y)^{1/6}, so every field is analytic in ξ. Linear base
+elements of widths 2λ, 4λ, … (λ = max(ℓ, ℓ_bl)) resolve the base layer, mirrored below the
 surface (the kernel sees no material above it either).
 """
 
@@ -58,20 +47,16 @@ H_OVER_ELL_RANGE = (1e-9, 1e10)
 MAX_DEGREE = 512
 #: Exponent of the surface map: (H − y)^{1/6} is the variable of w's expansion.
 SURFACE_POWER = 6
-#: Width of the first base element, in decay lengths λ; each next one is twice as wide.
-FIRST_WIDTH_DECAYS = 2.0
-GRADING_RATIO = 2.0
+#: Width of the first base element, in decay lengths λ, and the growth ratio of the next.
+FIRST_WIDTH_DECAYS, GRADING_RATIO = 2.0, 2.0
 #: Base elements stop below this height, in decay lengths (exp(−40) is below rounding).
 REACH_DECAYS = 40.0
 #: Layers thinner than this many first-element widths are one surface element.
 SINGLE_ELEMENT_WIDTHS = 2.0
 #: Ratio of successive surface elements' upper ends in t = (H − y)^{1/6} towards the
-#: surface's inner layer of depth d*, …
-SURFACE_RATIO = 4.0
-#: … down to this many t* = d*^{1/6}, …
-SURFACE_REACH = 4.0
-#: … and never to depths below this fraction of H (no element of zero width).
-MIN_BOUNDARY_DEPTH = 1e-13
+#: inner layer of depth d*, down to SURFACE_REACH t* (t* = d*^{1/6}) and never to depths
+#: below MIN_BOUNDARY_DEPTH H (no element of zero width).
+SURFACE_RATIO, SURFACE_REACH, MIN_BOUNDARY_DEPTH = 4.0, 4.0, 1e-13
 
 
 @dataclass(frozen=True)
@@ -304,20 +289,12 @@ class KernelOperator:
         """M f for f of shape (N + 1,) or (N + 1, k)."""
         return tridiagonal_product(self.mass[0], self.mass[1], f)
 
-    def helmholtz_product(self, f: np.ndarray) -> np.ndarray:
-        """A f for f of shape (N + 1,) or (N + 1, k)."""
-        return tridiagonal_product(self.helmholtz[0], self.helmholtz[1], f)
-
-    def solve_helmholtz(self, rhs: np.ndarray) -> np.ndarray:
-        """A⁻¹ rhs (rhs of shape (N + 1,) or (N + 1, k))."""
-        x, info = lapack.dgttrs(*self._lu, np.asarray(rhs, dtype=float))
-        if info != 0:
-            raise SolverError("kernel solve failed", status="singular-jacobian")
-        return x
-
     def apply(self, f: np.ndarray) -> np.ndarray:
         """ω = K_ℓ[f] at the nodes, A⁻¹ M f, for f of shape (N + 1,) or (N + 1, k)."""
-        return self.solve_helmholtz(self.mass_product(f))
+        x, info = lapack.dgttrs(*self._lu, self.mass_product(f))
+        if info != 0:
+            raise SolverError("kernel solve failed", status="singular")
+        return x
 
     def dense_matrix(self) -> np.ndarray:
         """The discrete operator A⁻¹ M as a dense (N + 1, N + 1) array (for tests)."""

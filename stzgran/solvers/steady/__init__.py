@@ -58,32 +58,24 @@ from stzgran.solvers.mesh import (
 )
 from stzgran.status import Outcome, Status, shown_against
 
-#: The discretisations of :func:`controlled_profile` ("auto": spectral, then finite
-#: differences if it misses rtol).
+#: The discretisations of :func:`controlled_profile`, and the models of the profiles.
 METHODS = ("auto", "spectral", "differences")
-#: The models of :func:`steady_profile`.
 MODELS = ("auto", "local", "nonlocal")
 #: Default relative tolerance of u(H), T(0), Δ(0) and the profiles.
 DEFAULT_RTOL = 1e-6
 #: Default intervals and mesh of :func:`steady_profile` and :func:`steady_amplitude`.
-DEFAULT_N = 1000
-DEFAULT_MESH = "composite"
-#: Coarsest finite-difference level.
-N0 = 64
-#: Finest level beyond which rounding, not discretisation, dominates; the largest cap.
-ROUNDING_N = 16384
+DEFAULT_N, DEFAULT_MESH = 1000, "composite"
+#: Coarsest finite-difference level, and the finest (beyond it rounding, not the
+#: discretisation, dominates): the default and largest cost cap.
+N0, ROUNDING_N = 64, 16384
 DEFAULT_MAX_N = ROUNDING_N
-#: Newton stops when every scaled residual (dimensionless, O(1) quantities) is below this.
-NEWTON_TOL = 1e-10
-#: Newton tolerance of every extrapolation level, far below the estimates.
-LEVEL_NEWTON_TOL = 1e-12
-#: Newton iteration cap per start.
-MAX_NEWTON_ITER = 60
-#: Armijo sufficient-decrease constant and the smallest damping tried.
-ARMIJO = 1e-4
-MIN_DAMPING = 2.0 ** -30
-#: Fraction of the distance to w = 0 or ψ = 0 one Newton step may cover (a negative w
-#: could satisfy E1 on a spurious branch).
+#: Newton tolerance (max-norm of the scaled residual, O(1) quantities), that of the
+#: extrapolated levels (far below their estimates), and the iteration cap per start.
+NEWTON_TOL, LEVEL_NEWTON_TOL, MAX_NEWTON_ITER = 1e-10, 1e-12, 60
+#: Armijo's sufficient-decrease constant, and the smallest damping tried.
+ARMIJO, MIN_DAMPING = 1e-4, 2.0 ** -30
+#: Share of the distance to w = 0 or ψ = 0 one step may cover (a negative w could
+#: satisfy E1 on a spurious branch).
 TO_BOUNDARY = 0.9
 #: Lower and upper bandwidths of the interleaved finite-difference Jacobian.
 BAND = (3, 6)
@@ -92,61 +84,48 @@ GUESS_SWEEPS = 3
 #: Below this fraction of the way from H_stop to the thick-layer limit in linear gain,
 #: (G κ1 − 1)/(G − 1), Newton starts from the threshold mode, above it from the local shape.
 THRESHOLD_START = 0.5
-#: Continuation in H (last resort) starts at this multiple of H_stop, with this first
-#: height ratio, never below the minimum ratio, in at most this many steps.
+#: Continuation in H (the last resort) starts at this multiple of H_stop with this height
+#: ratio, never below the minimum ratio, in at most this many steps.
 CONTINUATION_START, CONTINUATION_FACTOR, CONTINUATION_MIN_FACTOR = 1.5, 1.5, 1.01
 CONTINUATION_MAX_STEPS = 200
-#: Relative rounding of the gain defect G κ1(H) − 1 in double precision (×10 margin).
-DEFECT_ROUNDING = 1e-14
-#: Relative rounding floor added to every estimate.
-ROUNDING_FLOOR = 1e-13
-#: A level whose estimate exceeds the best one by this factor marks the rounding floor.
-ROUNDING_GROWTH = 4.0
-#: Safety factor on the difference of successive extrapolations (covers a sequence that
-#: converges by ≥ 4/3 per level, with a margin).
-SAFETY = 5.0
-#: A candidate's successive differences must shrink by at least this factor, …
-CONVERGING = 4.0 / 3.0
-#: … and are not taken to shrink faster than this per doubling (a stall, not convergence).
-MAX_RATE = 16.0
+#: Relative rounding of the gain defect G κ1(H) − 1 (×10 margin), the relative rounding
+#: floor of every estimate, and the growth of an estimate that marks the rounding floor.
+DEFECT_ROUNDING, ROUNDING_FLOOR, ROUNDING_GROWTH = 1e-14, 1e-13, 4.0
+#: Safety factor on the difference of successive extrapolations; the factor by which a
+#: candidate's differences must shrink, and the fastest shrinking taken for convergence
+#: (faster is a stall).
+SAFETY, CONVERGING, MAX_RATE = 5.0, 4.0 / 3.0, 16.0
 #: Exponent sets the extrapolation candidates eliminate.
 CANDIDATES = ((2.0,), (2.0, 4.0), (2.0, 3.0), (2.0, 3.0, 4.0), (4.0 / 3.0, 2.0),
               (4.0 / 3.0, 2.0, 8.0 / 3.0))
-#: The scalar observables, and every estimate, in the order of the estimate arrays.
+#: The scalar observables, every estimate (in the order of the estimate arrays), the fields.
 SCALARS = ("u_surface", "T_base", "Delta_base")
 CONTROLLED = (*SCALARS, "profiles")
-#: The profiles' fields.
 FIELDS = ("Delta", "T", "strain_rate", "omega", "u")
 #: Width of the composite mesh's base refinement in boundary-layer lengths ℓ_bl.
 BASE_LAYER_BLS = 2.0
-#: Spectral degrees per element, tried in turn (ratio ≤ 1.5: the last difference is tight).
+#: Spectral degrees per element, in turn (ratio ≤ 1.5: the last difference is tight); the
+#: first degree of a single element; the largest Σ n_e (beyond: finite differences).
 DEGREES = (12, 16, 24, 32, 48, 64, 96, 128)
-#: First degree of a single-element layout (at 16 its first difference is too coarse).
-SINGLE_ELEMENT_FIRST_DEGREE = 24
-#: Largest Σ n_e solved; the finite-difference levels are the fallback beyond it.
-MAX_TOTAL_DEGREE = 1280
-#: Safety factor on the last spectral difference (the convergence is geometric).
-SPECTRAL_SAFETY = 2.0
+SINGLE_ELEMENT_FIRST_DEGREE, MAX_TOTAL_DEGREE = 24, 1280
+#: Safety factor on the last spectral difference (geometric convergence), and the factor
+#: by which differences must shrink to count as contracting.
+SPECTRAL_SAFETY, CONTRACTION = 2.0, 2.0
 #: Collocation rounding near H_stop, in units of eps n_e²/(G κ1 − 1): alike at every
 #: degree, so no level difference sees it.
 SPECTRAL_ROUNDING = 0.1
-#: Spectral differences count as contracting when each is this many times the last.
-CONTRACTION = 2.0
 #: Intervals of the composite mesh the spectral profiles are reported on.
 OUTPUT_INTERVALS = 256
-#: Spectral Newton step tolerances: the remaining error is ≤ NEWTON_ERROR_FACTOR · step²
-#: (quadratic convergence) and takes at most NEWTON_SHARE of rtol.
+#: Spectral Newton: step tolerances; the remaining error is ≤ NEWTON_ERROR_FACTOR step²
+#: (quadratic convergence) and takes at most NEWTON_SHARE of rtol; the iteration cap.
 STEP_TOL, MAX_STEP_TOL, NEWTON_SHARE, NEWTON_ERROR_FACTOR = 1e-6, 1e-3, 0.1, 10.0
-#: Spectral Newton iteration cap.
 SPECTRAL_MAX_ITER = 30
 #: Intervals and Newton tolerance of the finite-difference start of the spectral solve.
 DIFFERENCE_START_N, DIFFERENCE_START_TOL = 256, 1e-8
-#: Local-model calibration: H_ref ≥ these many ℓ, ℓ_bl and H_stop, and its solve's N.
+#: Local-model calibration: H_ref ≥ these many ℓ, ℓ_bl and H_stop; its solve's N; the
+#: safety factor for the calibrated deviation's slow drift with H; the fields compared.
 CALIBRATION_ELLS, CALIBRATION_LAYERS, CALIBRATION_HSTOPS = 200.0, 25.0, 10.0
-CALIBRATION_N = 1000
-#: Safety factor on the calibrated deviation: it drifts slowly with H beyond H_ref.
-DEVIATION_SAFETY = 1.1
-#: Fields compared by the local deviation (those of the paper's Fig. 1).
+CALIBRATION_N, DEVIATION_SAFETY = 1000, 1.1
 DEVIATION_FIELDS = ("Delta", "T", "u")
 EPS = float(np.finfo(float).eps)
 
@@ -162,14 +141,13 @@ class AmplitudeResult(Outcome):
     theta_deg, H : float
         Angle (degrees) and layer height.
     b : float
-        b = a^{2/3}, a = u(H)/(2H); positive on the flowing branch, zero at the discrete
-        H_stop, negative (continuation, not a state) below it.
+        b = a^{2/3}, a = u(H)/(2H): > 0 flowing, 0 at the discrete H_stop, < 0 below it.
     mesh : Mesh
         The nodes, shape (N + 1,).
     phi, psi : ndarray, shape (N + 1,)
         φ = ε̇/a (unit mean) and ψ = ω/a = ζ K_ℓ[φ].
     status : Status
-        :attr:`Status.CONVERGED` or a Newton failure.
+        :attr:`Status.CONVERGED` or a Newton failure (then b is the best iterate).
     iterations : int
     residual : float
         Max-norm of the scaled residual at the returned point.
@@ -199,15 +177,14 @@ class AmplitudeResult(Outcome):
 
 @dataclass(frozen=True)
 class SteadyProfile(DepthProfile, Outcome):
-    """A steady profile (the fields of :class:`~stzgran.model.stz.DepthProfile`) and how it
-    was computed.
+    """A steady profile (the fields of :class:`~stzgran.model.stz.DepthProfile`, on the
+    nodes) and how it was computed.
 
     Attributes
     ----------
     status : Status
-        :attr:`Status.CONVERGED`, :attr:`Status.JAMMED` (H ≤ H_stop by the exact
-        criterion: zero fields), :attr:`Status.TOLERANCE_NOT_MET`,
-        :attr:`Status.UNRESOLVED_THRESHOLD` or a failure.
+        :attr:`Status.CONVERGED`, :attr:`Status.JAMMED` (H ≤ H_stop: zero fields, Δ NaN),
+        :attr:`Status.TOLERANCE_NOT_MET`, :attr:`Status.UNRESOLVED_THRESHOLD` or a failure.
     iterations : int
         Newton iterations (0 for closed forms).
     residual : float
@@ -262,31 +239,29 @@ class SteadyProfile(DepthProfile, Outcome):
 
 @dataclass(frozen=True)
 class ControlledProfile(Outcome):
-    """An error-controlled profile and its estimate.
+    """An error-controlled profile and its estimate; ``status`` and ``message`` are its
+    profile's.
 
     Attributes
     ----------
     profile : SteadyProfile
-        The reported profile; its ``status`` and ``message`` are this result's.
     rtol : float
     estimate : dict
         Relative error estimates of ``u_surface``, ``T_base``, ``Delta_base`` and
-        ``profiles`` (max over FIELDS of the max-norm difference over the max-norm field);
-        empty for a jammed layer or a failure.
+        ``profiles`` (max over FIELDS of max-norm difference over max-norm field); empty
+        for a jammed layer or a failure.
     levels : list of int
-        The level sizes the estimate compared, in the unit of ``method``: Σ n_e (spectral)
-        or intervals N (differences).
-    solves : int
-        Levels solved.
-    cost : int
-        Σ of the sizes of every level solved.
+        The level sizes the estimate compared, in the unit of ``method``: Σ n_e
+        (spectral) or intervals N (differences).
+    solves, cost : int
+        Levels solved, and the sum of their sizes.
     scheme : str
         ``"spectral"``, the extrapolation's exponents (e.g. ``"N^-2, N^-4"``) or
         ``"plain"``; empty if nothing was estimated.
     solved : list of int
-        Size of every level solved, in the unit of ``method``.
+        Size of every level solved.
     method : str
-        The discretisation that ran: ``"spectral"``, ``"differences"``, or ``""`` (jammed).
+        The discretisation that ran: ``"spectral"``, ``"differences"`` or ``""`` (jammed).
     """
 
     profile: SteadyProfile
