@@ -47,16 +47,21 @@ H_OVER_ELL_RANGE = (1e-9, 1e10)
 MAX_DEGREE = 512
 #: Exponent of the surface map: (H − y)^{1/6} is the variable of w's expansion.
 SURFACE_POWER = 6
-#: Width of the first base element, in decay lengths λ, and the growth ratio of the next.
-FIRST_WIDTH_DECAYS, GRADING_RATIO = 2.0, 2.0
+#: Width of the first base element, in decay lengths λ.
+FIRST_WIDTH_DECAYS = 2.0
+#: Each base element is this many times wider than the one below it.
+GRADING_RATIO = 2.0
 #: Base elements stop below this height, in decay lengths (exp(−40) is below rounding).
 REACH_DECAYS = 40.0
 #: Layers thinner than this many first-element widths are one surface element.
 SINGLE_ELEMENT_WIDTHS = 2.0
 #: Ratio of successive surface elements' upper ends in t = (H − y)^{1/6} towards the
-#: inner layer of depth d*, down to SURFACE_REACH t* (t* = d*^{1/6}) and never to depths
-#: below MIN_BOUNDARY_DEPTH H (no element of zero width).
-SURFACE_RATIO, SURFACE_REACH, MIN_BOUNDARY_DEPTH = 4.0, 4.0, 1e-13
+#: surface's inner layer of depth d*, …
+SURFACE_RATIO = 4.0
+#: … down to this many t* = d*^{1/6}, …
+SURFACE_REACH = 4.0
+#: … and never to depths below this fraction of H (no element of zero width).
+MIN_BOUNDARY_DEPTH = 1e-13
 
 
 @dataclass(frozen=True)

@@ -58,22 +58,33 @@ from stzgran.solvers.mesh import (
 )
 from stzgran.status import Outcome, Status, shown_against
 
-#: The discretisations of :func:`controlled_profile`, and the models of the profiles.
+#: The discretisations of :func:`controlled_profile` ("auto": spectral, then finite
+#: differences if it misses rtol).
 METHODS = ("auto", "spectral", "differences")
+#: The models of the profiles ("auto": the local closed form where it is certified).
 MODELS = ("auto", "local", "nonlocal")
 #: Default relative tolerance of u(H), T(0), Δ(0) and the profiles.
 DEFAULT_RTOL = 1e-6
-#: Default intervals and mesh of :func:`steady_profile` and :func:`steady_amplitude`.
-DEFAULT_N, DEFAULT_MESH = 1000, "composite"
-#: Coarsest finite-difference level, and the finest (beyond it rounding, not the
-#: discretisation, dominates): the default and largest cost cap.
-N0, ROUNDING_N = 64, 16384
+#: Default intervals of :func:`steady_profile` and :func:`steady_amplitude`.
+DEFAULT_N = 1000
+#: Default mesh of :func:`steady_profile` and :func:`steady_amplitude`.
+DEFAULT_MESH = "composite"
+#: Coarsest finite-difference level.
+N0 = 64
+#: Finest level beyond which rounding, not the discretisation, dominates; the largest cap.
+ROUNDING_N = 16384
+#: Default cost cap of :func:`controlled_profile`.
 DEFAULT_MAX_N = ROUNDING_N
-#: Newton tolerance (max-norm of the scaled residual, O(1) quantities), that of the
-#: extrapolated levels (far below their estimates), and the iteration cap per start.
-NEWTON_TOL, LEVEL_NEWTON_TOL, MAX_NEWTON_ITER = 1e-10, 1e-12, 60
-#: Armijo's sufficient-decrease constant, and the smallest damping tried.
-ARMIJO, MIN_DAMPING = 1e-4, 2.0 ** -30
+#: Newton tolerance: max-norm of the scaled residual (dimensionless, O(1) quantities).
+NEWTON_TOL = 1e-10
+#: Newton tolerance of every extrapolated level, far below the estimates.
+LEVEL_NEWTON_TOL = 1e-12
+#: Newton iteration cap per start.
+MAX_NEWTON_ITER = 60
+#: Armijo's sufficient-decrease constant.
+ARMIJO = 1e-4
+#: Smallest damping tried before a line search gives up.
+MIN_DAMPING = 2.0 ** -30
 #: Share of the distance to w = 0 or ψ = 0 one step may cover (a negative w could
 #: satisfy E1 on a spurious branch).
 TO_BOUNDARY = 0.9
@@ -84,49 +95,78 @@ GUESS_SWEEPS = 3
 #: Below this fraction of the way from H_stop to the thick-layer limit in linear gain,
 #: (G κ1 − 1)/(G − 1), Newton starts from the threshold mode, above it from the local shape.
 THRESHOLD_START = 0.5
-#: Continuation in H (the last resort) starts at this multiple of H_stop with this height
-#: ratio, never below the minimum ratio, in at most this many steps.
-CONTINUATION_START, CONTINUATION_FACTOR, CONTINUATION_MIN_FACTOR = 1.5, 1.5, 1.01
+#: Continuation in H (the last resort) starts at this multiple of H_stop, …
+CONTINUATION_START = 1.5
+#: … with this first height ratio, …
+CONTINUATION_FACTOR = 1.5
+#: … never below this ratio, …
+CONTINUATION_MIN_FACTOR = 1.01
+#: … in at most this many steps.
 CONTINUATION_MAX_STEPS = 200
-#: Relative rounding of the gain defect G κ1(H) − 1 (×10 margin), the relative rounding
-#: floor of every estimate, and the growth of an estimate that marks the rounding floor.
-DEFECT_ROUNDING, ROUNDING_FLOOR, ROUNDING_GROWTH = 1e-14, 1e-13, 4.0
-#: Safety factor on the difference of successive extrapolations; the factor by which a
-#: candidate's differences must shrink, and the fastest shrinking taken for convergence
-#: (faster is a stall).
-SAFETY, CONVERGING, MAX_RATE = 5.0, 4.0 / 3.0, 16.0
+#: Relative rounding of the gain defect G κ1(H) − 1 in double precision (×10 margin).
+DEFECT_ROUNDING = 1e-14
+#: Relative rounding floor added to every estimate.
+ROUNDING_FLOOR = 1e-13
+#: A level whose estimate exceeds the best one by this factor marks the rounding floor.
+ROUNDING_GROWTH = 4.0
+#: Safety factor on the difference of successive extrapolations.
+SAFETY = 5.0
+#: A candidate's successive differences must shrink by at least this factor, …
+CONVERGING = 4.0 / 3.0
+#: … and are not taken to shrink faster than this per doubling (a stall, not convergence).
+MAX_RATE = 16.0
 #: Exponent sets the extrapolation candidates eliminate.
 CANDIDATES = ((2.0,), (2.0, 4.0), (2.0, 3.0), (2.0, 3.0, 4.0), (4.0 / 3.0, 2.0),
               (4.0 / 3.0, 2.0, 8.0 / 3.0))
-#: The scalar observables, every estimate (in the order of the estimate arrays), the fields.
+#: The scalar observables, in the order of the estimate arrays.
 SCALARS = ("u_surface", "T_base", "Delta_base")
+#: Every estimate, in the order of the estimate arrays.
 CONTROLLED = (*SCALARS, "profiles")
+#: The profiles' fields.
 FIELDS = ("Delta", "T", "strain_rate", "omega", "u")
 #: Width of the composite mesh's base refinement in boundary-layer lengths ℓ_bl.
 BASE_LAYER_BLS = 2.0
-#: Spectral degrees per element, in turn (ratio ≤ 1.5: the last difference is tight); the
-#: first degree of a single element; the largest Σ n_e (beyond: finite differences).
+#: Spectral degrees per element, in turn (ratio ≤ 1.5: the last difference is tight).
 DEGREES = (12, 16, 24, 32, 48, 64, 96, 128)
-SINGLE_ELEMENT_FIRST_DEGREE, MAX_TOTAL_DEGREE = 24, 1280
-#: Safety factor on the last spectral difference (geometric convergence), and the factor
-#: by which differences must shrink to count as contracting.
-SPECTRAL_SAFETY, CONTRACTION = 2.0, 2.0
+#: First degree of a single-element layout (at 16 its first difference is too coarse).
+SINGLE_ELEMENT_FIRST_DEGREE = 24
+#: Largest Σ n_e solved; the finite-difference levels are the fallback beyond it.
+MAX_TOTAL_DEGREE = 1280
+#: Safety factor on the last spectral difference (the convergence is geometric).
+SPECTRAL_SAFETY = 2.0
+#: Spectral differences count as contracting when each is this many times the last.
+CONTRACTION = 2.0
 #: Collocation rounding near H_stop, in units of eps n_e²/(G κ1 − 1): alike at every
 #: degree, so no level difference sees it.
 SPECTRAL_ROUNDING = 0.1
 #: Intervals of the composite mesh the spectral profiles are reported on.
 OUTPUT_INTERVALS = 256
-#: Spectral Newton: step tolerances; the remaining error is ≤ NEWTON_ERROR_FACTOR step²
-#: (quadratic convergence) and takes at most NEWTON_SHARE of rtol; the iteration cap.
-STEP_TOL, MAX_STEP_TOL, NEWTON_SHARE, NEWTON_ERROR_FACTOR = 1e-6, 1e-3, 0.1, 10.0
+#: Tightest and loosest spectral Newton step tolerance (see :func:`step_tolerance`).
+STEP_TOL = 1e-6
+MAX_STEP_TOL = 1e-3
+#: Share of rtol the remaining Newton error may take, …
+NEWTON_SHARE = 0.1
+#: … which is at most this factor times the last step² (quadratic convergence).
+NEWTON_ERROR_FACTOR = 10.0
+#: Spectral Newton iteration cap.
 SPECTRAL_MAX_ITER = 30
-#: Intervals and Newton tolerance of the finite-difference start of the spectral solve.
-DIFFERENCE_START_N, DIFFERENCE_START_TOL = 256, 1e-8
-#: Local-model calibration: H_ref ≥ these many ℓ, ℓ_bl and H_stop; its solve's N; the
-#: safety factor for the calibrated deviation's slow drift with H; the fields compared.
-CALIBRATION_ELLS, CALIBRATION_LAYERS, CALIBRATION_HSTOPS = 200.0, 25.0, 10.0
-CALIBRATION_N, DEVIATION_SAFETY = 1000, 1.1
+#: Intervals of the finite-difference start of the spectral solve, …
+DIFFERENCE_START_N = 256
+#: … and its Newton tolerance.
+DIFFERENCE_START_TOL = 1e-8
+#: The local-model calibration height H_ref is at least this many ℓ, …
+CALIBRATION_ELLS = 200.0
+#: … this many boundary-layer lengths ℓ_bl …
+CALIBRATION_LAYERS = 25.0
+#: … and this many H_stop.
+CALIBRATION_HSTOPS = 10.0
+#: Mesh intervals of the calibration solve.
+CALIBRATION_N = 1000
+#: Safety factor for the calibrated deviation's slow drift with H beyond H_ref.
+DEVIATION_SAFETY = 1.1
+#: Fields the local deviation compares (those of the paper's Fig. 1).
 DEVIATION_FIELDS = ("Delta", "T", "u")
+#: Double precision's unit roundoff.
 EPS = float(np.finfo(float).eps)
 
 
@@ -473,7 +513,7 @@ class DifferenceSystem:
         return self._ab
 
     def newton_step(self, x, F):
-        """Solve J dx = −F by banded LU (LAPACK gbsv); None if J is singular."""
+        """Solve J dx = −F by banded LU with pivoting (LAPACK gbsv); None if singular."""
         from scipy.linalg.lapack import dgbsv
 
         _, _, dx, info = dgbsv(*BAND, self.jacobian(x), -F[:, None], overwrite_ab=1,
@@ -497,25 +537,41 @@ def _max_step(pairs):
     return lam
 
 
-def _newton(system: DifferenceSystem, x0, tol, max_iter):
-    """Damped Newton; returns (x, status, iterations, residual)."""
-    x = x0.copy()
+def _newton(system, x, max_iter, tol=None, step_tol=None, merit_floor=0.0):
+    """Damped Newton with Armijo backtracking, steps kept inside ``system.max_step``.
+
+    Converged once the max-norm residual is ≤ ``tol`` (finite differences), or after a
+    full step of relative size ≤ ``step_tol`` (spectral: quadratic convergence leaves
+    ~step², which the estimate adds). Returns (x, F(x), status, iterations, last step).
+    """
+    step = math.inf
     F = system.residual(x)
-    res = float(np.max(np.abs(F)))
-    if not np.isfinite(res):
-        return x, Status.DIVERGED, 0, res
+    if not np.all(np.isfinite(F)):
+        return x, F, Status.DIVERGED, 0, step
     for it in range(1, max_iter + 1):
-        if res <= tol:
-            return x, Status.CONVERGED, it - 1, res
-        dx = system.newton_step(x, F)
+        if tol is not None and np.max(np.abs(F)) <= tol:
+            return x, F, Status.CONVERGED, it - 1, step
+        try:
+            dx = system.newton_step(x, F)
+        except np.linalg.LinAlgError:
+            dx = None
         if dx is None or not np.all(np.isfinite(dx)):
-            return x, Status.SINGULAR_JACOBIAN, it, res
-        accepted = _backtrack(system.residual, x, dx, F, system.max_step(x, dx))
+            return x, F, Status.SINGULAR_JACOBIAN, it, step
+        accepted = _backtrack(system.residual, x, dx, F, system.max_step(x, dx), merit_floor)
         if accepted is None:
-            return x, Status.LINE_SEARCH_FAILED, it, res
-        x, F, _ = accepted
-        res = float(np.max(np.abs(F)))
-    return x, (Status.CONVERGED if res <= tol else Status.MAX_ITERATIONS), max_iter, res
+            # No decrease at all: rounding, if the full step was already negligible.
+            full = system.relative_step(x, dx) if step_tol is not None else math.inf
+            status = (Status.CONVERGED if step_tol is not None and full <= step_tol
+                      else Status.LINE_SEARCH_FAILED)
+            return x, F, status, it, full
+        x_try, F, lam = accepted
+        if step_tol is not None:
+            step = system.relative_step(x, lam * dx)
+        x = x_try
+        if step_tol is not None and step <= step_tol and lam == 1.0:
+            return x, F, Status.CONVERGED, it, step
+    converged = tol is not None and np.max(np.abs(F)) <= tol
+    return x, F, Status.CONVERGED if converged else Status.MAX_ITERATIONS, max_iter, step
 
 
 def _threshold_shape(y, H, ell, kappa):
@@ -606,14 +662,20 @@ def _local_guess(system: DifferenceSystem):
     return _polish(system, b, system.zeta * system.op.apply(phi), np.cbrt(phi))
 
 
+def _perturbation_amplitude(s, defect, weights, phi0, g, free):
+    """b ≈ s (G κ1 − 1) ∫φ0² dy / ∫φ0^{8/3}/g dy (quadrature ``weights`` on the nodes, the
+    integrand over the nodes with g > 0): first-order perturbation theory about the
+    threshold mode φ0, of the right sign on both sides of H_stop."""
+    den = float(np.sum((weights * np.maximum(phi0, 0.0) ** (8.0 / 3.0))[free] / g[free]))
+    return s * defect * float(weights @ phi0 ** 2) / den
+
+
 def _threshold_guess(system: DifferenceSystem):
-    """The eigenfunction φ0 and b ≈ s (G κ1 − 1) ∫φ0² / ∫φ0^{8/3}/g (first-order
-    perturbation theory, of the right sign on both sides of H_stop), polished."""
+    """The threshold mode φ0 and b by :func:`_perturbation_amplitude`, polished."""
     kappa = kernel_principal_eigenvalue(system.H, system.op.ell)
     phi0 = _unit_mean(system, _threshold_shape(system.mesh.y, system.H, system.op.ell, kappa))
-    free = system.free
-    den = float(np.sum((system.weights * phi0 ** (8.0 / 3.0))[free] / system.g[free]))
-    b = system.s * (system.gain * kappa - 1.0) * float(system.weights @ phi0 ** 2) / den
+    b = _perturbation_amplitude(system.s, system.gain * kappa - 1.0, system.weights, phi0,
+                                system.g, system.free)
     return _polish(system, b, system.zeta * system.op.apply(phi0), np.cbrt(phi0))
 
 
@@ -642,7 +704,8 @@ def _amplitude_on_mesh(theta_deg, mesh, params, tol, max_iter, initial, fallback
         starts += threshold + local if near else local + threshold
     total, attempts, best = 0, [], None
     for name, make in starts:
-        x, status, its, res = _newton(system, make(), tol, max_iter)
+        x, F, status, its, _ = _newton(system, make(), max_iter, tol=tol)
+        res = float(np.max(np.abs(F)))
         total += its
         attempts.append(f"{name}: {status} after {its} iterations, residual {res:.2g}")
         if best is None or res < best[2]:
@@ -1307,33 +1370,6 @@ def step_tolerance(rtol: float) -> float:
     return min(MAX_STEP_TOL, max(STEP_TOL, tol))
 
 
-def _spectral_newton(system: CollocationSystem, x, max_iter, step_tol):
-    """Damped Newton; returns (x, F(x), status, iterations, last relative step). It stops
-    after a full step below ``step_tol`` (quadratic convergence leaves ~step²)."""
-    step = math.inf
-    F = system.residual(x)
-    if not np.all(np.isfinite(F)):
-        return x, F, Status.DIVERGED, 0, step
-    for it in range(1, max_iter + 1):
-        try:
-            dx = system.newton_step(x, F)
-        except np.linalg.LinAlgError:
-            return x, F, Status.SINGULAR_JACOBIAN, it, step
-        if not np.all(np.isfinite(dx)):
-            return x, F, Status.SINGULAR_JACOBIAN, it, step
-        accepted = _backtrack(system.residual, x, dx, F, system.max_step(x, dx),
-                              merit_floor=1e-26)
-        if accepted is None:        # no decrease: rounding, if the full step is negligible
-            full = system.relative_step(x, dx)
-            status = Status.CONVERGED if full <= step_tol else Status.LINE_SEARCH_FAILED
-            return x, F, status, it, full
-        x, F, lam = accepted
-        step = system.relative_step(x, lam * dx)   # x moved by λ dx
-        if step <= step_tol and lam == 1.0:
-            return x, F, Status.CONVERGED, it, step
-    return x, F, Status.MAX_ITERATIONS, max_iter, step
-
-
 def solve_level(theta_deg, H, params: STZParameters, elements, start,
                 max_iter: int = SPECTRAL_MAX_ITER, step_tol: float = STEP_TOL) -> SpectralLevel:
     """Collocation solve on ``elements`` from ``start``: a :class:`SpectralLevel` on the same
@@ -1353,8 +1389,8 @@ def solve_level(theta_deg, H, params: STZParameters, elements, start,
             psi = np.maximum(psi, 1e-12 * float(np.max(psi)))
             quad = np.where(system.free, b / system.g_safe, np.inf)
             w = positive_cubic_root(quad, system.ch / (system.gamma * psi), system.sh)
-        x, F, status, its, step = _spectral_newton(system, system.pack(psi, chi, w, b),
-                                                   max_iter, step_tol)
+        x, F, status, its, step = _newton(system, system.pack(psi, chi, w, b), max_iter,
+                                          step_tol=step_tol, merit_floor=1e-26)
         residual = float(np.max(np.abs(F)))
     psi, chi, w, b = system.split(x)
     return SpectralLevel(system.elements, system.y, system.depth, system.y_xi, float(b),
@@ -1393,10 +1429,8 @@ def spectral_guess(theta_deg, H, params: STZParameters):
 
     def threshold(system):
         phi0 = np.cos(k * (system.y - 0.5 * H)) / mean
-        free = system.free
-        den = float(np.sum((system.norm_weights * np.maximum(phi0, 0.0) ** (8.0 / 3.0))[free]
-                           / system.g[free]))
-        b = system.sh * defect * float(system.norm_weights @ phi0 ** 2) / den
+        b = _perturbation_amplitude(system.sh, defect, system.norm_weights, phi0, system.g,
+                                    system.free)
         chi = -zeta * kappa * k * np.sin(k * (system.y - 0.5 * H)) / mean
         return zeta * kappa * phi0, chi, b
     return (threshold, math.sinh(params.mu * zeta) * defect * g0,
