@@ -29,9 +29,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from stzgran.solvers.steady import steady_profile  # noqa: E402
-from stzgran.solvers.steady.adaptive import SCALARS, controlled_profile  # noqa: E402
-from stzgran.solvers.steady.extrapolation import FIELDS  # noqa: E402
+from stzgran.solvers.steady import FIELDS, SCALARS, controlled_profile, steady_profile  # noqa: E402
 from stzgran.parameters import STZParameters  # noqa: E402
 from stzgran.model.stz import coulomb_angle, hstop_exact  # noqa: E402
 from stzgran.solvers.reference import reference_profile  # noqa: E402

@@ -1,4 +1,4 @@
-"""Speed of the steady profile solver: scaling in N, the default command, baselines.
+"""Speed of the steady profile solver: scaling in N and the default command.
 
 Prints:
 
@@ -8,14 +8,12 @@ Prints:
 2. the compute time of the default command's four profiles (H = 5, 10, 20, 40, the
    error-controlled solver at rtol 1e-6) in process (goal: well under 0.2 s), and the
    whole command's wall time in a fresh
-   interpreter next to the bare ``python -m stzgran --help`` import floor;
-3. the ratio to the straightforward baseline at equal accuracy: fixed-point (Picard)
-   iteration with the dense O(N²) product-integration kernel on a uniform mesh, and, to
-   separate the effects, Picard with the dense and with the O(N) kernel on the composite
-   mesh. For each method the smallest N of a doubling ladder reaching the target relative
-   error of u(H) (against stzgran.solvers.reference, 12 digits) is timed.
+   interpreter next to the bare ``python -m stzgran --help`` import floor.
 
-Run from the repository root: ``python benchmarks/profile_speed.py`` (~1–2 min). The
+The comparison with the peer a user would write (scipy's ``solve_bvp``) at equal accuracy
+is ``benchmarks/profile_peer.py``.
+
+Run from the repository root: ``python benchmarks/profile_speed.py`` (~1 min). The
 machine's BLAS thread count matters for the largest N (the banded LU is memory-bound):
 the script reports OPENBLAS_NUM_THREADS as found.
 """
@@ -35,10 +33,7 @@ sys.path.insert(0, str(ROOT))
 
 from stzgran.status import Status  # noqa: E402
 from stzgran.solvers import steady  # noqa: E402
-from stzgran.solvers.steady import local_model  # noqa: E402
 from stzgran.parameters import STZParameters  # noqa: E402
-from stzgran.model.stz import hstop_exact  # noqa: E402
-from stzgran.solvers.reference import reference_profile  # noqa: E402
 
 THETA = 24.0
 SCALING_H = 10.0
@@ -47,11 +42,6 @@ DEFAULT_HEIGHTS = (5.0, 10.0, 20.0, 40.0)
 EXPONENT_GOAL = 1.2
 DEFAULT_GOAL_S = 0.2
 SUBPROCESS_RUNS = 5
-#: Accuracy targets (relative error of u(H)) for the baseline comparison, per height.
-TARGETS = ((10.0, 1e-4), (10.0, 1e-5), ("1.1 H_stop", 1e-3))
-LADDER = tuple(50 * 2 ** k for k in range(12))  # 50 … 102400
-#: Give up on a method beyond this time per solve (the dense baseline is O(N²) per sweep).
-BASELINE_BUDGET_S = 60.0
 
 
 def best_time(func, runs):
@@ -85,12 +75,11 @@ def scaling(params):
 
 
 def default_command(params):
-    from stzgran.solvers.steady.adaptive import DEFAULT_RTOL, controlled_profile
+    from stzgran.solvers.steady import DEFAULT_RTOL, controlled_profile
 
     def four():
         return [controlled_profile(THETA, H, params, DEFAULT_RTOL) for H in DEFAULT_HEIGHTS]
 
-    local_model._deviation_constant.cache_clear()
     t0 = time.perf_counter()
     four()
     cold = time.perf_counter() - t0
@@ -119,61 +108,10 @@ def default_command(params):
     return cold, warm
 
 
-def _methods():
-    return {
-        "Newton, composite mesh (stzgran)": lambda th, H, p, N, tol: steady.steady_profile(
-            th, H, p, N),
-        "Picard + dense kernel, uniform mesh (baseline)": lambda th, H, p, N, tol:
-            steady.solve_picard(th, H, p, N, mesh_kind="uniform", kernel="dense", tol=tol),
-        "Picard + dense kernel, composite mesh": lambda th, H, p, N, tol:
-            steady.solve_picard(th, H, p, N, mesh_kind="composite", kernel="dense", tol=tol),
-        "Picard + O(N) kernel, composite mesh": lambda th, H, p, N, tol:
-            steady.solve_picard(th, H, p, N, mesh_kind="composite", kernel="fast", tol=tol),
-    }
-
-
-def baselines(params):
-    hs = hstop_exact(THETA, params)
-    print("\n3. equal accuracy: smallest N of the ladder 50·2^k reaching the target relative "
-          "error of u(H); time of that solve")
-    ratios = {}
-    for H_label, target in TARGETS:
-        H = 1.1 * hs if H_label == "1.1 H_stop" else H_label
-        ref = reference_profile(THETA, H, params).u_surface  # independent, 12 digits
-        print(f"   H = {H_label} ({H:.5g}), target {target:g}:")
-        base_time = None
-        for name, solve in _methods().items():
-            found = None
-            for N in LADDER:
-                t0 = time.perf_counter()
-                prof = solve(THETA, H, params, N, target * 1e-3)
-                t = time.perf_counter() - t0
-                err = abs(prof.u[-1] / ref - 1)
-                if prof.status == Status.CONVERGED and err <= target:
-                    t, prof = best_time(lambda: solve(THETA, H, params, N, target * 1e-3),
-                                        3 if t < 1 else 1)
-                    found = (N, t, err, prof.iterations)
-                    break
-                if t > BASELINE_BUDGET_S:
-                    break
-            if found is None:
-                print(f"     {name:48s} not reached within N ≤ {LADDER[-1]} / "
-                      f"{BASELINE_BUDGET_S:g} s")
-                continue
-            N, t, err, its = found
-            if base_time is None:
-                base_time = t
-            ratios[(H_label, target, name)] = t / base_time
-            print(f"     {name:48s} N = {N:6d}, {its:5d} iterations, {1e3 * t:9.1f} ms, "
-                  f"error {err:.1e}, × {t / base_time:8.1f} the Newton time")
-    return ratios
-
-
 def main():
     params = STZParameters()
     scaling(params)
     default_command(params)
-    baselines(params)
 
 
 if __name__ == "__main__":
