@@ -178,20 +178,6 @@ def test_local_model_estimate_is_never_below_the_pointwise_deviation():
         assert worst <= local_model_deviation_estimate(THETA, H, P)
 
 
-def test_auto_uses_the_closed_form_only_where_certified():
-    est = local_model_deviation_estimate(THETA, 5000.0, P)
-    thick = steady_profile(THETA, 5000.0, P, 200, model="auto", model_tol=1.01 * est)
-    assert thick.method == "local" and thick.local_deviation == est
-    loc = local_profile(THETA, 5000.0, thick.y, P)
-    np.testing.assert_array_equal(thick.u, loc.u)
-    strict = steady_profile(THETA, 5000.0, P, 200, model="auto", model_tol=0.99 * est)
-    assert strict.method == "nonlocal"
-    thin = steady_profile(THETA, 40.0, P, 200, model="auto", model_tol=0.5)
-    assert thin.method == "nonlocal" and thin.local_deviation == math.inf
-    with pytest.raises(InputError, match="model_tol"):
-        steady_profile(THETA, 40.0, P, 200, model="auto")
-
-
 # ----------------------------------------------------------------- convergence
 
 
@@ -314,6 +300,7 @@ def test_other_angles_converge_across_heights(theta):
     (dict(theta_deg=24.0, H=-1.0), "positive"),
     (dict(theta_deg=24.0, H=5.0, N=2), "grid size"),
     (dict(theta_deg=24.0, H=5.0, model="exotic"), "unknown model"),
+    (dict(theta_deg=24.0, H=5.0, model="auto"), "unknown model"),
     (dict(theta_deg=89.95, H=5.0), "too large"),
 ])
 def test_bad_input_raises_input_error(kwargs, match):

@@ -54,14 +54,15 @@ from stzgran.solvers.mesh import (
     BASE_LAYER_ELLS, KernelOperator, Mesh, check_grid_size,
     check_height_over_ell, chebyshev_interpolate, chebyshev_points, clenshaw_curtis_weights,
     composite_mesh, cumulative_integral_matrix, differentiation_matrix, element_layout,
-    make_mesh, resample_matrix, trapezoid_weights, uniform_mesh,
+    make_mesh, resample_matrix, uniform_mesh,
 )
 from stzgran.status import Outcome, Status, shown_against
 
 #: The discretisations of :func:`controlled_profile` ("auto": spectral, then finite
 #: differences if it misses rtol).
 METHODS = ("auto", "spectral", "differences")
-#: The models of the profiles ("auto": the local closed form where it is certified).
+#: The models of ``stzgran profile`` ("auto": the local closed form where
+#: :func:`local_model_deviation_estimate` certifies it).
 MODELS = ("auto", "local", "nonlocal")
 #: Default relative tolerance of u(H), T(0), Δ(0) and the profiles.
 DEFAULT_RTOL = 1e-6
@@ -844,8 +845,7 @@ def _profile_from_amplitude(amp: AmplitudeResult, params: STZParameters, hstop,
 def steady_profile(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
                    model: str = "nonlocal", mesh: Mesh | None = None,
                    mesh_kind: str = DEFAULT_MESH, tol: float = NEWTON_TOL,
-                   model_tol: float | None = None, max_iter: int = MAX_NEWTON_ITER,
-                   initial: AmplitudeResult | None = None,
+                   max_iter: int = MAX_NEWTON_ITER, initial: AmplitudeResult | None = None,
                    match_threshold: bool = False) -> SteadyProfile:
     """Steady profile Δ, T, ε̇, ω, u on one finite-difference mesh (no error control).
 
@@ -861,13 +861,11 @@ def steady_profile(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
     params : STZParameters
     N : int
         Mesh intervals.
-    model : {"nonlocal", "local", "auto"}
-        The Newton solve, the closed form :func:`stzgran.model.stz.local_profile`, or the
-        closed form where :func:`local_model_deviation_estimate` ≤ ``model_tol``.
+    model : {"nonlocal", "local"}
+        The Newton solve, or the closed form :func:`stzgran.model.stz.local_profile`
+        (whether it is accurate enough: :func:`local_model_deviation_estimate`).
     mesh, mesh_kind, tol, max_iter, initial, match_threshold
         As for :func:`steady_amplitude`.
-    model_tol : float, optional
-        Accuracy asked of the local model under ``"auto"`` (required then).
 
     Returns
     -------
@@ -876,12 +874,10 @@ def steady_profile(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
         :attr:`Status.UNRESOLVED_THRESHOLD` (b ≤ 0 above H_stop: N too coarse) or a failure
         (then the fields are the last iterate's).
     """
-    if model not in MODELS:
-        raise InputError(f"unknown model {model!r}; use one of {', '.join(MODELS)}")
+    if model not in ("local", "nonlocal"):
+        raise InputError(f"unknown model {model!r}; use 'local' or 'nonlocal'")
     check_rates(theta_deg, params)
     H = _check_height(H)
-    if model == "auto" and (model_tol is None or not model_tol > 0):
-        raise InputError("model 'auto' needs a positive tolerance model_tol")
     hstop = float(hstop_exact(theta_deg, params))
     if H <= hstop:
         try:
@@ -892,23 +888,17 @@ def steady_profile(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
         why = (f"θ = {theta_deg:g}° is at or below the Coulomb angle: no layer flows"
                if math.isinf(hstop) else
                f"H = {H:g} ≤ H_stop(θ = {theta_deg:g}°) = {hstop:.6g}: no flowing steady state")
-        return _jammed_profile(theta_deg, H, mesh, "nonlocal" if model == "auto" else model,
-                               hstop, why)
+        return _jammed_profile(theta_deg, H, mesh, model, hstop, why)
     mesh = _resolve_mesh(H, N, mesh, mesh_kind, params.ell)
-    deviation = math.nan
-    if model == "auto":
-        deviation = local_model_deviation_estimate(theta_deg, H, params)
-        model = "local" if deviation <= model_tol else "nonlocal"
     if model == "local":
         loc = local_profile(theta_deg, H, mesh.y, params)
         return SteadyProfile(float(theta_deg), H, mesh.y, loc.Delta, loc.T, loc.strain_rate,
                              loc.omega, loc.u, Status.CONVERGED, 0, 0.0,
                              "closed-form local solution (H ≫ ℓ limit)", "local", mesh.N,
-                             mesh.kind, hstop=hstop, local_deviation=deviation)
+                             mesh.kind, hstop=hstop)
     amp = steady_amplitude(theta_deg, H, params, mesh=mesh, tol=tol, max_iter=max_iter,
                            initial=initial, match_threshold=match_threshold)
-    solved = dict(iterations=amp.iterations, residual=amp.residual, b=amp.b,
-                  local_deviation=deviation)
+    solved = dict(iterations=amp.iterations, residual=amp.residual, b=amp.b)
     if amp.flows:
         return _profile_from_amplitude(amp, params, hstop, **solved)
     if amp.ok:
