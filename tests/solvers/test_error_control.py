@@ -35,8 +35,8 @@ def reference(theta, H, params):
     (24.0, 1 + 1e-5, P, 1e-6), (24.0, 1.01, P, 1e-6), (24.0, 5.0, P, 1e-8),
     (30.0, 20.0, P, 1e-6), (45.0, 2.0, EXTREME, 1e-6), (60.0, 100.0, P, 1e-8),
     (18.0, 20.0, P, 1e-6),
-    # The thick layer near Φ whose wide base layer the 2ℓ refinement missed (~30 s).
-    pytest.param(18.0, 1e3, P, 1e-6, marks=pytest.mark.slow),
+    # The thick layer near Φ whose wide base layer a 2ℓ refinement would miss.
+    (18.0, 1e3, P, 1e-6),
 ])
 def test_estimate_covers_the_actual_error(theta, ratio, params, rtol):
     H = ratio * hstop_exact(theta, params)
