@@ -125,8 +125,6 @@ SCALARS = ("u_surface", "T_base", "Delta_base")
 CONTROLLED = (*SCALARS, "profiles")
 #: The profiles' fields.
 FIELDS = ("Delta", "T", "strain_rate", "omega", "u")
-#: Width of the composite mesh's base refinement in boundary-layer lengths ℓ_bl.
-BASE_LAYER_BLS = 2.0
 #: Spectral degrees per element, in turn (ratio ≤ 1.5: the last difference is tight).
 DEGREES = (12, 16, 24, 32, 48, 64, 96, 128)
 #: First degree of a single-element layout (at 16 its first difference is too coarse).
@@ -575,9 +573,12 @@ def _newton(system, x, max_iter, tol=None, step_tol=None, merit_floor=0.0):
     return x, F, Status.CONVERGED if converged else Status.MAX_ITERATIONS, max_iter, step
 
 
-def _threshold_shape(y, H, ell, kappa):
-    """cos(k(y − H/2)), k = √(1/κ1 − 1)/ℓ: the kernel's principal eigenfunction on [0, H]."""
-    return np.cos(math.sqrt(1.0 / kappa - 1.0) / ell * (y - H / 2.0))
+def _threshold_mode(H, ell):
+    """(k, κ1, mean of cos(k(y − H/2)) over [0, H]): the kernel's principal eigenfunction
+    cos(k(y − H/2)) on [0, H] and eigenvalue κ1 = 1/(1 + k²ℓ²)."""
+    kappa = kernel_principal_eigenvalue(H, ell)
+    k = math.sqrt(1.0 / kappa - 1.0) / ell
+    return k, kappa, (2.0 / (k * H) * math.sin(0.5 * k * H) if k * H > 1e-8 else 1.0)
 
 
 def discrete_threshold_eigenvalue(op: KernelOperator, free) -> float:
@@ -598,7 +599,7 @@ def discrete_threshold_eigenvalue(op: KernelOperator, free) -> float:
     from scipy.linalg.lapack import dgttrf, dgttrs
 
     mesh, ell = op.mesh, op.ell
-    kappa = kernel_principal_eigenvalue(mesh.H, ell)
+    k, kappa, _ = _threshold_mode(mesh.H, ell)
     shift = 1.0 / kappa
     d = np.asarray(free, dtype=float)
     a_off, a_diag, _ = op.helmholtz
@@ -608,7 +609,7 @@ def discrete_threshold_eigenvalue(op: KernelOperator, free) -> float:
                                          a_off - shift * m_off * d[1:])
     if info != 0:
         return kappa
-    psi = _threshold_shape(mesh.y, mesh.H, ell, kappa)
+    psi = np.cos(k * (mesh.y - 0.5 * mesh.H))
     v = psi.copy()
     for _ in range(2):
         psi, info_r = dgttrs(dl, dd, du, du2, ipiv, op.mass_product(d * psi))
@@ -673,8 +674,8 @@ def _perturbation_amplitude(s, defect, weights, phi0, g, free):
 
 def _threshold_guess(system: DifferenceSystem):
     """The threshold mode φ0 and b by :func:`_perturbation_amplitude`, polished."""
-    kappa = kernel_principal_eigenvalue(system.H, system.op.ell)
-    phi0 = _unit_mean(system, _threshold_shape(system.mesh.y, system.H, system.op.ell, kappa))
+    k, kappa, _ = _threshold_mode(system.H, system.op.ell)
+    phi0 = _unit_mean(system, np.cos(k * (system.mesh.y - 0.5 * system.H)))
     b = _perturbation_amplitude(system.s, system.gain * kappa - 1.0, system.weights, phi0,
                                 system.g, system.free)
     return _polish(system, b, system.zeta * system.op.apply(phi0), np.cbrt(phi0))
@@ -688,6 +689,12 @@ def _interpolated_guess(system, previous: AmplitudeResult):
                        previous.b * (system.H / previous.H) ** (1.0 / 3.0))
 
 
+def _near_threshold(theta_deg, H, params) -> bool:
+    """Whether the layer is nearer H_stop than the thick-layer limit (THRESHOLD_START)."""
+    gain = float(linear_gain(stress_ratio(theta_deg), params))
+    return gain <= 1.0 or gain_defect(theta_deg, H, params) / (gain - 1.0) <= THRESHOLD_START
+
+
 def _amplitude_on_mesh(theta_deg, mesh, params, tol, max_iter, initial, fallbacks=True,
                        match_threshold=False) -> AmplitudeResult:
     """Newton from ``initial``, then (with ``fallbacks``) from the threshold mode and the
@@ -699,9 +706,7 @@ def _amplitude_on_mesh(theta_deg, mesh, params, tol, max_iter, initial, fallback
     if fallbacks or not starts:
         threshold = [("threshold mode", lambda: _threshold_guess(system))]
         local = [] if system.bagnold <= 0 else [("local solution", lambda: _local_guess(system))]
-        gain = system.gain
-        near = gain <= 1.0 or ((gain * kernel_principal_eigenvalue(system.H, system.op.ell)
-                                - 1.0) / (gain - 1.0) <= THRESHOLD_START)
+        near = _near_threshold(theta_deg, mesh.H, params)
         starts += threshold + local if near else local + threshold
     total, attempts, best = 0, [], None
     for name, make in starts:
@@ -927,16 +932,11 @@ def boundary_layer_length(theta_deg, params: STZParameters) -> float:
 
 
 def decay_length(theta_deg, params: STZParameters) -> float:
-    """λ = max(ℓ, ℓ_bl) (ℓ where ℓ_bl is infinite): the boundary layers' decay length."""
+    """λ = max(ℓ, ℓ_bl) (ℓ where ℓ_bl is infinite): the boundary layers' decay length. The
+    base refinement of the composite meshes is BASE_LAYER_ELLS λ wide (near the Coulomb
+    angle the fields relax over ℓ_bl ≫ ℓ), and the spectral elements are graded in λ."""
     lbl = boundary_layer_length(theta_deg, params)
     return max(params.ell, lbl if math.isfinite(lbl) else params.ell)
-
-
-def base_layer_width(theta_deg, params: STZParameters) -> float:
-    """Width of the composite mesh's base refinement: 2ℓ, or 2ℓ_bl if wider (near the
-    Coulomb angle the fields relax over ℓ_bl ≫ ℓ)."""
-    lbl = boundary_layer_length(theta_deg, params)
-    return max(BASE_LAYER_ELLS * params.ell, BASE_LAYER_BLS * lbl if math.isfinite(lbl) else 0.0)
 
 
 def _calibration_height(theta_deg, params: STZParameters) -> float:
@@ -1074,7 +1074,7 @@ def _extrapolated(theta_deg, H, params, rtol, max_N, N_start, chosen, floor, hst
     until the estimate meets rtol, the next level would exceed max_N, or a level makes the
     estimate grow by ROUNDING_GROWTH (rounding); the smallest estimate seen is reported."""
     N = max(4, min(int(N_start), max_N // 4))
-    base_layer = base_layer_width(theta_deg, params)
+    base_layer = BASE_LAYER_ELLS * decay_length(theta_deg, params)
     profs, amps = [], []
     best, best_worst, stopped = None, math.inf, ""
     while True:
@@ -1388,18 +1388,6 @@ def solve_level(theta_deg, H, params: STZParameters, elements, start,
                          f"collocation Newton: {status} after {its} iterations")
 
 
-def _threshold_mode(H, params):
-    """(k, κ1, mean of cos(k(y − H/2)) over [0, H]) of the kernel's principal mode."""
-    kappa = kernel_principal_eigenvalue(H, params.ell)
-    k = math.sqrt(1.0 / kappa - 1.0) / params.ell
-    return k, kappa, (2.0 / (k * H) * math.sin(0.5 * k * H) if k * H > 1e-8 else 1.0)
-
-
-def _near_threshold(theta_deg, H, params) -> bool:
-    gain = float(linear_gain(stress_ratio(theta_deg), params))
-    return gain <= 1.0 or gain_defect(theta_deg, H, params) / (gain - 1.0) <= THRESHOLD_START
-
-
 def spectral_guess(theta_deg, H, params: STZParameters):
     """(start, b, ψ(H)): the closed-form start as a function of the system returning
     (ψ, χ, b) at its points (the local shape, or near H_stop the threshold mode with b from
@@ -1414,7 +1402,7 @@ def spectral_guess(theta_deg, H, params: STZParameters):
             psi, chi = system.kernel(1.5 * np.sqrt(system.depth / H))
             return psi, chi, b
         return local, math.inf, 0.0
-    k, kappa, mean = _threshold_mode(H, params)
+    k, kappa, mean = _threshold_mode(H, params.ell)
     defect = gain_defect(theta_deg, H, params)
 
     def threshold(system):
@@ -1442,7 +1430,7 @@ def _difference_start(theta_deg, H, params: STZParameters):
     """The threshold-matched finite-difference solution on a coarse mesh as a start
     (ψ interpolated linearly), or None if that solve fails."""
     mesh = composite_mesh(H, DIFFERENCE_START_N, params.ell,
-                          base_layer=base_layer_width(theta_deg, params))
+                          base_layer=BASE_LAYER_ELLS * decay_length(theta_deg, params))
     amp = steady_amplitude(theta_deg, H, params, mesh=mesh, tol=DIFFERENCE_START_TOL,
                            match_threshold=True)
     if not amp.flows:
