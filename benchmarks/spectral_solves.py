@@ -29,7 +29,7 @@ from stzgran.model.stz import hstop_exact  # noqa: E402
 from stzgran.parameters import STZParameters  # noqa: E402
 from stzgran.solvers.mesh import element_layout  # noqa: E402
 from stzgran.solvers.steady import (  # noqa: E402
-    SCALARS, CollocationSystem, controlled_profile, decay_length, solve_level, spectral_guess,
+    SCALARS, CollocationSystem, controlled_profile, decay_length, spectral_guess,
 )
 
 PAPER = STZParameters()
@@ -41,8 +41,8 @@ def solve_times():
         for n in (12, 16, 24, 32):
             elements = element_layout(H, decay_length(24.0, PAPER), n)
             system = CollocationSystem(24.0, H, PAPER, elements)
-            level = solve_level(24.0, H, PAPER, elements, spectral_guess(24.0, H, PAPER)[0],
-                                max_iter=1)
+            level = CollocationSystem(24.0, H, PAPER, elements).solve(
+                spectral_guess(24.0, H, PAPER)[0], max_iter=1)
             x = system.pack(level.psi, level.chi, level.w, level.b)
             F = system.residual(x)
             step = min(timeit.repeat(lambda: system.newton_step(x, F), number=20,

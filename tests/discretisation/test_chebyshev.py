@@ -14,6 +14,7 @@ import pytest
 from numpy.polynomial import Chebyshev
 
 from stzgran.solvers import mesh as cheb
+from stzgran.solvers.mesh import chebyshev_interpolate, chebyshev_points
 from stzgran.errors import InputError
 
 DEGREES = [2, 3, 8, 17, 32]
@@ -46,7 +47,7 @@ def classical_clenshaw_curtis(n):
 
 @pytest.mark.parametrize("n", DEGREES + [cheb.MAX_DEGREE])
 def test_points_are_ascending_symmetric_gauss_lobatto(n):
-    s = cheb.chebyshev_points(n)
+    s = chebyshev_points(n)
     assert s.shape == (n + 1,)
     assert s[0] == 0.0 and s[-1] == 1.0
     assert np.all(np.diff(s) > 0.0)
@@ -60,7 +61,7 @@ def test_points_are_ascending_symmetric_gauss_lobatto(n):
 @pytest.mark.parametrize("n", DEGREES)
 def test_differentiation_is_exact_for_degree_n(n):
     p = random_polynomial(n, seed=n)
-    s = cheb.chebyshev_points(n)
+    s = chebyshev_points(n)
     D = cheb.differentiation_matrix(n)
     assert D.shape == (n + 1, n + 1)
     assert relative_error(D @ p(s), p.deriv()(s)) < 1e-12
@@ -78,7 +79,7 @@ def test_differentiation_annihilates_constants(n):
 def test_differentiation_converges_geometrically_for_analytic_function():
     errors = {}
     for n in (16, 32):
-        s = cheb.chebyshev_points(n)
+        s = chebyshev_points(n)
         f = np.exp(np.sin(3.0 * s))
         exact = 3.0 * np.cos(3.0 * s) * f
         errors[n] = np.max(np.abs(cheb.differentiation_matrix(n) @ f - exact))
@@ -96,7 +97,7 @@ def test_differentiation_matrix_is_read_only():
 @pytest.mark.parametrize("n", DEGREES)
 def test_cumulative_integral_is_exact_for_degree_n(n):
     p = random_polynomial(n, seed=100 + n)
-    s = cheb.chebyshev_points(n)
+    s = chebyshev_points(n)
     Q = cheb.cumulative_integral_matrix(n)
     assert Q.shape == (n + 1, n + 1)
     assert np.all(Q[0] == 0.0)
@@ -115,7 +116,7 @@ def test_clenshaw_curtis_weights_match_the_classical_formula(n):
     # Exact for degree n (and n + 1 for even n, by symmetry; not claimed, not tested).
     p = random_polynomial(n, seed=200 + n)
     P = p.integ(lbnd=0.0)
-    assert abs(w @ p(cheb.chebyshev_points(n)) - P(1.0)) < 1e-13 * np.max(np.abs(p(cheb.chebyshev_points(n))))
+    assert abs(w @ p(chebyshev_points(n)) - P(1.0)) < 1e-13 * np.max(np.abs(p(chebyshev_points(n))))
 
 
 def test_clenshaw_curtis_weights_are_a_copy():
@@ -125,28 +126,28 @@ def test_clenshaw_curtis_weights_are_a_copy():
 
 @pytest.mark.parametrize("n", DEGREES)
 def test_interpolate_is_exact_at_nodes_and_for_degree_n(n):
-    s = cheb.chebyshev_points(n)
+    s = chebyshev_points(n)
     p = random_polynomial(n, seed=300 + n)
     values = p(s)
-    assert np.array_equal(cheb.chebyshev_interpolate(n, values, s), values)
+    assert np.array_equal(chebyshev_interpolate(n, values, s), values)
     targets = np.random.default_rng(n).uniform(0.0, 1.0, 50)
-    out = cheb.chebyshev_interpolate(n, values, targets)
+    out = chebyshev_interpolate(n, values, targets)
     assert out.shape == (50,)
     assert relative_error(out, p(targets)) < 1e-13
 
 
 def test_interpolate_vector_values():
     n, k = 12, 3
-    s = cheb.chebyshev_points(n)
+    s = chebyshev_points(n)
     polys = [random_polynomial(n, seed=400 + i) for i in range(k)]
     values = np.stack([p(s) for p in polys], axis=1)
     assert values.shape == (n + 1, k)
     targets = np.concatenate([np.linspace(0.0, 1.0, 7), s[3:5]])   # includes nodes
-    out = cheb.chebyshev_interpolate(n, values, targets)
+    out = chebyshev_interpolate(n, values, targets)
     assert out.shape == (targets.size, k)
     for i, p in enumerate(polys):
         assert relative_error(out[:, i], p(targets)) < 1e-13
-        np.testing.assert_allclose(out[:, i], cheb.chebyshev_interpolate(n, values[:, i], targets),
+        np.testing.assert_allclose(out[:, i], chebyshev_interpolate(n, values[:, i], targets),
                                    rtol=0.0, atol=1e-15 * np.max(np.abs(values)))
 
 
@@ -154,8 +155,8 @@ def test_interpolate_vector_values():
 def test_resample_matrix_equals_interpolation(n_from, n_to):
     M = cheb.resample_matrix(n_from, n_to)
     assert M.shape == (n_to + 1, n_from + 1)
-    f = np.cos(2.0 * cheb.chebyshev_points(n_from)) + cheb.chebyshev_points(n_from) ** 3
-    np.testing.assert_allclose(M @ f, cheb.chebyshev_interpolate(n_from, f, cheb.chebyshev_points(n_to)),
+    f = np.cos(2.0 * chebyshev_points(n_from)) + chebyshev_points(n_from) ** 3
+    np.testing.assert_allclose(M @ f, chebyshev_interpolate(n_from, f, chebyshev_points(n_to)),
                                rtol=0.0, atol=1e-14)
     if n_from == n_to:
         np.testing.assert_array_equal(M, np.eye(n_from + 1))
@@ -165,12 +166,12 @@ def test_resample_matrix_equals_interpolation(n_from, n_to):
 
 @pytest.mark.parametrize("n", [-1, 0, 1, cheb.MAX_DEGREE + 1])
 def test_degree_outside_range_is_input_error(n):
-    for call in (cheb.chebyshev_points, cheb.differentiation_matrix, cheb.cumulative_integral_matrix,
+    for call in (chebyshev_points, cheb.differentiation_matrix, cheb.cumulative_integral_matrix,
                  cheb.clenshaw_curtis_weights):
         with pytest.raises(InputError):
             call(n)
     with pytest.raises(InputError):
-        cheb.chebyshev_interpolate(n, np.zeros(4), [0.5])
+        chebyshev_interpolate(n, np.zeros(4), [0.5])
     with pytest.raises(InputError):
         cheb.resample_matrix(n, 8)
     with pytest.raises(InputError):

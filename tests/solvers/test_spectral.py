@@ -24,7 +24,7 @@ from stzgran.parameters import STZParameters
 from stzgran.solvers.mesh import element_layout
 from stzgran.solvers.reference import reference_profile
 from stzgran.solvers.steady import (
-    FIELDS, CollocationSystem, controlled_profile, decay_length, solve_level, spectral_guess)
+    FIELDS, CollocationSystem, controlled_profile, decay_length, spectral_guess)
 from stzgran.status import Status
 
 P = STZParameters()
@@ -51,7 +51,7 @@ def test_collocation_converges_geometrically_against_the_reference():
     decay = decay_length(24.0, P)
     start, errors = spectral_guess(24.0, H, P)[0], []
     for n in (16, 24, 32, 48):
-        level = solve_level(24.0, H, P, element_layout(H, decay, n), start)
+        level = CollocationSystem(24.0, H, P, element_layout(H, decay, n)).solve(start)
         assert level.ok, level.status
         # φ has unit mean, so u(H) = 2 H b^{3/2}; the base values from the base point.
         a = level.b ** 1.5
@@ -120,7 +120,7 @@ def test_method_is_checked_and_the_cost_cap_holds():
 def test_newton_step_solves_the_linearised_residual(theta, H, n):
     start, b, psi_surface = spectral_guess(theta, H, P)
     system = CollocationSystem(theta, H, P, element_layout(H, decay_length(theta, P), n))
-    level = solve_level(theta, H, P, system.elements, start, max_iter=1)
+    level = CollocationSystem(theta, H, P, system.elements).solve(start, max_iter=1)
     x = system.pack(level.psi, level.chi, level.w, level.b)
     F = system.residual(x)
     dx = system.newton_step(x, F)

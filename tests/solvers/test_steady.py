@@ -172,9 +172,10 @@ def test_local_model_estimate_is_never_below_the_pointwise_deviation():
     for H in (2000.0, 8000.0):
         nonlocal_ = steady_profile(THETA, H, P, 2000)
         loc = local_profile(THETA, H, nonlocal_.y, P)
-        worst = max(max(float(np.max(np.abs(getattr(nonlocal_, k) - getattr(loc, k))))
-                        / float(np.max(np.abs(getattr(nonlocal_, k)))) for k in ("Delta", "T", "u")),
-                    abs(loc.T[0] / nonlocal_.T[0] - 1), abs(loc.u[-1] / nonlocal_.u[-1] - 1))
+        fields = max(float(np.max(np.abs(getattr(nonlocal_, k) - getattr(loc, k))))
+                     / float(np.max(np.abs(getattr(nonlocal_, k)))) for k in ("Delta", "T", "u"))
+        worst = max(fields, abs(loc.T[0] / nonlocal_.T[0] - 1),
+                    abs(loc.u[-1] / nonlocal_.u[-1] - 1))
         assert worst <= local_model_deviation_estimate(THETA, H, P)
 
 
@@ -251,7 +252,8 @@ def test_near_hstop_flows_without_false_verdicts():
     assert above.status == Status.CONVERGED and above.b > 0
     assert 0 < above.u[-1] < 1e-4 * steady_profile(THETA, 5.0, P, 1000).u[-1]
     below = steady_profile(THETA, 0.999 * HSTOP, P, 1000)
-    assert below.status == Verdict.JAMMED and np.all(below.strain_rate == 0) and np.all(below.T == 0)
+    assert below.status == Verdict.JAMMED
+    assert np.all(below.strain_rate == 0) and np.all(below.T == 0)
     assert np.all(np.isnan(below.Delta))
     # The amplitude problem itself converges below H_stop, to b < 0 (not to "small").
     amp = steady_amplitude(THETA, 0.999 * HSTOP, P, 1000)

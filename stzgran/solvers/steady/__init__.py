@@ -1127,89 +1127,34 @@ def _extrapolated(theta_deg, H, params, rtol, max_N, N_start, chosen, floor, hst
 
 # -- spectral collocation ----------------------------------------------------------------
 
-@dataclass(frozen=True)
-class SpectralLevel(Outcome):
-    """The collocation solution on one set of elements.
-
-    Attributes
-    ----------
-    elements : tuple of Element
-        From the base up; element e has elements[e].n + 1 points.
-    y, depth, slope : ndarray, shape (Σ (n_e + 1),)
-        Heights, depths H − y (without the rounding of y) and dy/dξ at the points,
-        element by element (an interface twice).
-    b : float
-        Amplitude b = (u(H)/(2H))^{2/3}.
-    psi, chi, w : ndarray, shape of y
-        ψ = ω/a, χ = dψ/dy, w = φ^{1/3} at the points.
-    status : Status
-    iterations : int
-    step : float
-        Relative max-norm of the last Newton step.
-    residual : float
-        Max-norm of the scaled residual at the returned point.
-    message : str
-    """
-
-    elements: tuple
-    y: np.ndarray
-    depth: np.ndarray
-    slope: np.ndarray
-    b: float
-    psi: np.ndarray
-    chi: np.ndarray
-    w: np.ndarray
-    status: Status
-    iterations: int
-    step: float
-    residual: float = math.nan
-    message: str = ""
-
-    @property
-    def degree(self) -> int:
-        """Σ n_e, the level's size measure."""
-        return sum(e.n for e in self.elements)
-
-    def blocks(self, values):
-        """``values`` (shape of y) split element by element (views)."""
-        off = _point_offsets(self.elements)
-        return [values[off[e]:off[e + 1]] for e in range(len(self.elements))]
-
-    def evaluate(self, values, y):
-        """The piecewise interpolant of ``values`` (shape (len(self.y),) or (len(self.y), k))
-        at heights y (each in the first element that holds it)."""
-        y = np.asarray(y, dtype=float)
-        values = np.asarray(values, dtype=float)
-        out = np.empty(y.shape + values.shape[1:])
-        done = np.zeros(y.shape, dtype=bool)
-        for el, block in zip(self.elements, self.blocks(values)):
-            inside = ~done & (y >= el.lower) & (y <= el.upper)
-            if np.any(inside):
-                out[inside] = chebyshev_interpolate(el.n, block, el.to_xi(y[inside]))
-                done |= inside
-        return out
-
-    def evaluate_at(self, values, degrees):
-        """The interpolant of ``values`` at the points of the same elements at other
-        ``degrees`` (one per element), concatenated."""
-        return np.concatenate([resample_matrix(el.n, n) @ mine for el, mine, n
-                               in zip(self.elements, self.blocks(values), degrees)])
-
-
 def _point_offsets(elements) -> np.ndarray:
     """Index of each element's first point in the stacked points, and their total."""
     return np.concatenate(([0], np.cumsum([e.n + 1 for e in elements])))
 
 
-class CollocationSystem:
-    """Residual of the collocated equations and the Newton step, unknowns x = (ψ, χ, w, b).
+class CollocationSystem(Outcome):
+    """One spectral level: the collocated equations on a set of elements, and after
+    :meth:`solve` their solution.
 
-    ψ, χ, w have shape (m,) over all points, m = Σ (n_e + 1). Rows: A (ψ_ξ = y_ξ χ, every
-    point), B (χ_ξ = y_ξ(ψ − ζφ)/ℓ² at interior points; the Robin conditions at the
-    layer's ends, continuity of ψ and ψ' at interfaces), C (E1, every point; w = 0 where
-    σ = 0) and the mean. A and B are linear in (ψ, χ) but for B's ζφ term. The step
-    eliminates w (C is diagonal in it); the remaining (2m + 1)² system is sparse: its
-    static part plus B's ψ diagonal, B's b column and the mean's row, by sparse LU.
+    Unknowns x = (ψ, χ, w, b), ψ, χ, w of shape (m,) over all points, m = Σ (n_e + 1) (an
+    interface twice). Rows: A (ψ_ξ = y_ξ χ, every point), B (χ_ξ = y_ξ(ψ − ζφ)/ℓ² at
+    interior points; the Robin conditions at the layer's ends, continuity of ψ and ψ' at
+    interfaces), C (E1, every point; w = 0 where σ = 0) and the mean. A and B are linear
+    in (ψ, χ) but for B's ζφ term. The step eliminates w (C is diagonal in it); the rest is
+    sparse: its static part plus B's ψ diagonal, B's b column and the mean's row.
+
+    Attributes
+    ----------
+    elements : tuple of Element
+        From the base up; element e has elements[e].n + 1 points.
+    y, depth, y_xi : ndarray, shape (m,)
+        Heights, depths H − y (without the rounding of y) and dy/dξ at the points.
+    b : float
+        Amplitude b = (u(H)/(2H))^{2/3} (after :meth:`solve`).
+    psi, chi, w : ndarray, shape (m,)
+        ψ = ω/a, χ = dψ/dy, w = φ^{1/3} at the points (after :meth:`solve`).
+    status, iterations, step, residual_norm, message
+        Newton's status, iterations, last relative step and max-norm residual.
     """
 
     def __init__(self, theta_deg, H, params: STZParameters, elements):
@@ -1271,6 +1216,63 @@ class CollocationSystem:
                          np.concatenate((diag, np.full(m, 2 * m), diag, corner)))
         self._linear = sparse.csr_matrix((self._static[2], self._static[:2]),
                                          shape=(2 * m, 2 * m))
+
+    @property
+    def degree(self) -> int:
+        """Σ n_e, the level's size measure."""
+        return sum(e.n for e in self.elements)
+
+    def blocks(self, values):
+        """``values`` (shape (m,) or (m, k)) split element by element (views)."""
+        off = self.offsets
+        return [values[off[e]:off[e + 1]] for e in range(len(self.elements))]
+
+    def evaluate(self, values, y):
+        """The piecewise interpolant of ``values`` (shape (m,) or (m, k)) at heights y
+        (each in the first element that holds it)."""
+        y = np.asarray(y, dtype=float)
+        values = np.asarray(values, dtype=float)
+        out = np.empty(y.shape + values.shape[1:])
+        done = np.zeros(y.shape, dtype=bool)
+        for el, block in zip(self.elements, self.blocks(values)):
+            inside = ~done & (y >= el.lower) & (y <= el.upper)
+            if np.any(inside):
+                out[inside] = chebyshev_interpolate(el.n, block, el.to_xi(y[inside]))
+                done |= inside
+        return out
+
+    def evaluate_at(self, values, degrees):
+        """The interpolant of ``values`` at the points of the same elements at other
+        ``degrees`` (one per element), concatenated."""
+        return np.concatenate([resample_matrix(el.n, n) @ mine for el, mine, n
+                               in zip(self.elements, self.blocks(values), degrees)])
+
+    def solve(self, start, max_iter: int = SPECTRAL_MAX_ITER, step_tol: float = STEP_TOL):
+        """Newton from ``start``, and self: a solved level on the same elements
+        (interpolated, w included), or a function of the system returning (ψ, χ, b) (then
+        w solves E1 node by node: an interpolated w near the surface, where ∂E1/∂w → 0 as
+        b → 0, would send Newton's first step far away)."""
+        # Trial iterates may overflow; Newton reads that as a non-finite residual.
+        with np.errstate(all="ignore"):
+            if isinstance(start, CollocationSystem):
+                psi, chi, w = start.evaluate_at(np.column_stack((start.psi, start.chi,
+                                                                 start.w)),
+                                                [e.n for e in self.elements]).T
+                w = np.where(self.free, np.maximum(w, 0.0), 0.0)
+                b = start.b
+            else:
+                psi, chi, b = start(self)
+                psi = np.maximum(psi, 1e-12 * float(np.max(psi)))
+                quad = np.where(self.free, b / self.g_safe, np.inf)
+                w = positive_cubic_root(quad, self.ch / (self.gamma * psi), self.sh)
+            x, F, self.status, self.iterations, self.step = _newton(
+                self, self.pack(psi, chi, w, b), max_iter, step_tol=step_tol,
+                merit_floor=1e-26)
+            self.residual_norm = float(np.max(np.abs(F)))
+        psi, chi, w, b = self.split(x)
+        self.psi, self.chi, self.w, self.b = psi.copy(), chi.copy(), w.copy(), float(b)
+        self.message = f"collocation Newton: {self.status} after {self.iterations} iterations"
+        return self
 
     def split(self, x):
         m = self.m
@@ -1360,34 +1362,6 @@ def step_tolerance(rtol: float) -> float:
     return min(MAX_STEP_TOL, max(STEP_TOL, tol))
 
 
-def solve_level(theta_deg, H, params: STZParameters, elements, start,
-                max_iter: int = SPECTRAL_MAX_ITER, step_tol: float = STEP_TOL) -> SpectralLevel:
-    """Collocation solve on ``elements`` from ``start``: a :class:`SpectralLevel` on the same
-    elements (interpolated, w included), or a function of the system returning (ψ, χ, b)
-    (then w solves E1 node by node: an interpolated w near the surface, where ∂E1/∂w → 0
-    as b → 0, would send Newton's first step far away)."""
-    system = CollocationSystem(theta_deg, H, params, elements)
-    # Trial iterates may overflow; Newton reads that as a non-finite residual.
-    with np.errstate(all="ignore"):
-        if isinstance(start, SpectralLevel):
-            psi, chi, w = start.evaluate_at(np.column_stack((start.psi, start.chi, start.w)),
-                                            [e.n for e in system.elements]).T
-            w = np.where(system.free, np.maximum(w, 0.0), 0.0)
-            b = start.b
-        else:
-            psi, chi, b = start(system)
-            psi = np.maximum(psi, 1e-12 * float(np.max(psi)))
-            quad = np.where(system.free, b / system.g_safe, np.inf)
-            w = positive_cubic_root(quad, system.ch / (system.gamma * psi), system.sh)
-        x, F, status, its, step = _newton(system, system.pack(psi, chi, w, b), max_iter,
-                                          step_tol=step_tol, merit_floor=1e-26)
-        residual = float(np.max(np.abs(F)))
-    psi, chi, w, b = system.split(x)
-    return SpectralLevel(system.elements, system.y, system.depth, system.y_xi, float(b),
-                         psi.copy(), chi.copy(), w.copy(), status, its, step, residual,
-                         f"collocation Newton: {status} after {its} iterations")
-
-
 def spectral_guess(theta_deg, H, params: STZParameters):
     """(start, b, ψ(H)): the closed-form start as a function of the system returning
     (ψ, χ, b) at its points (the local shape, or near H_stop the threshold mode with b from
@@ -1442,13 +1416,13 @@ def _difference_start(theta_deg, H, params: STZParameters):
     return interpolated
 
 
-def _spectral_fields(level: SpectralLevel, theta_deg, params) -> np.ndarray:
+def _spectral_fields(level: CollocationSystem, theta_deg, params) -> np.ndarray:
     """The fields at every point, columns in the order of FIELDS; shape (len(level.y), 5)."""
     a = level.b ** 1.5
     phi = level.w ** 3
     rate = a * phi
     u, offset = [], 0.0
-    for el, block in zip(level.elements, level.blocks(2.0 * rate * level.slope)):
+    for el, block in zip(level.elements, level.blocks(2.0 * rate * level.y_xi)):
         part = cumulative_integral_matrix(el.n) @ block
         u.append(offset + part)
         offset += part[-1]
@@ -1492,13 +1466,14 @@ def _spectral_profile(theta_deg, H, params: STZParameters, rtol, chosen, floor, 
             continue
         if n * len(elements) > min(max_degree, MAX_TOTAL_DEGREE):
             break
-        level = solve_level(theta_deg, H, params, elements, prev or start, max_iter, step_tol)
+        level = CollocationSystem(theta_deg, H, params, elements).solve(prev or start,
+                                                                        max_iter, step_tol)
         if prev is None and not (level.ok and level.b > 0):
             fallback = _difference_start(theta_deg, H, params)
             if fallback is not None:
                 iterations += level.iterations
-                level = solve_level(theta_deg, H, params, elements, fallback, max_iter,
-                                    step_tol)
+                level = CollocationSystem(theta_deg, H, params, elements).solve(
+                    fallback, max_iter, step_tol)
         iterations += level.iterations
         solved.append(level.degree)
         if not (level.ok and level.b > 0):
@@ -1541,7 +1516,7 @@ def _spectral_profile(theta_deg, H, params: STZParameters, rtol, chosen, floor, 
         float(theta_deg), float(H), fields["y"], fields["Delta"], fields["T"],
         fields["strain_rate"], fields["omega"], fields["u"],
         status=Status.CONVERGED if met else Status.TOLERANCE_NOT_MET,
-        iterations=iterations, residual=level.residual, message=message, method="nonlocal",
+        iterations=iterations, residual=level.residual_norm, message=message, method="nonlocal",
         N=level.degree, mesh_kind="spectral", b=level.b, hstop=hstop,
         extra={"collocation_points": int(level.y.size - (n_el - 1))})
     return prof, estimate, solved
