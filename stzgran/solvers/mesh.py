@@ -126,9 +126,19 @@ def check_height_over_ell(H: float, ell: float) -> None:
             "choose H or ℓ so that H/ℓ lies in it")
 
 
-def _check(H, N):
-    if not (np.isfinite(H) and H > 0):
+def check_height(H) -> float:
+    """H as a float, or an InputError unless it is a finite positive number."""
+    try:
+        value = float(H)
+    except (TypeError, ValueError):
+        raise InputError(f"layer height H must be a number, got {H!r}") from None
+    if not (np.isfinite(value) and value > 0):
         raise InputError(f"layer height H must be finite and positive, got {H!r}")
+    return value
+
+
+def _check(H, N):
+    check_height(H)
     check_grid_size(N)
 
 
@@ -138,21 +148,19 @@ def uniform_mesh(H: float, N: int) -> Mesh:
     return Mesh(np.linspace(0.0, float(H), int(N) + 1), float(H), "uniform", 1.0)
 
 
-def graded_mesh(H: float, N: int, grading: float = DEFAULT_GRADING) -> Mesh:
-    """Mesh y = H (1 − (1 − s)^p) of N intervals, refined towards the free surface."""
+def graded_mesh(H: float, N: int) -> Mesh:
+    """Mesh y = H (1 − (1 − s)^p) of N intervals (p = DEFAULT_GRADING), refined towards the
+    free surface."""
     _check(H, N)
-    if not grading >= 1.0:
-        raise InputError(f"grading exponent must be ≥ 1, got {grading!r}")
     s = np.linspace(0.0, 1.0, int(N) + 1)
-    y = float(H) * (1.0 - (1.0 - s) ** grading)
+    y = float(H) * (1.0 - (1.0 - s) ** DEFAULT_GRADING)
     y[-1] = float(H)
-    return Mesh(y, float(H), "graded", float(grading))
+    return Mesh(y, float(H), "graded", DEFAULT_GRADING)
 
 
-def composite_mesh(H: float, N: int, ell: float, base_fraction: float = BASE_FRACTION,
-                   base_layer: float | None = None,
-                   grading: float = DEFAULT_GRADING) -> Mesh:
-    """Mesh refined at both ends: y ≈ H(1 − t^p) at the surface, a λ-wide layer at the base.
+def composite_mesh(H: float, N: int, ell: float, base_layer: float | None = None) -> Mesh:
+    """Mesh refined at both ends: y ≈ H(1 − t^p) at the surface (p = DEFAULT_GRADING), and
+    BASE_FRACTION of the nodes over a base layer of width λ.
 
     Parameters
     ----------
@@ -162,35 +170,26 @@ def composite_mesh(H: float, N: int, ell: float, base_fraction: float = BASE_FRA
         Number of intervals.
     ell : float
         Kernel range ℓ (sets the default λ = BASE_LAYER_ELLS · ℓ).
-    base_fraction : float
-        β in [0, 1): share of the nodes given to the base refinement.
     base_layer : float, optional
         λ, the width of the base refinement (same unit as H).
-    grading : float
-        p ≥ 1, the surface grading exponent.
 
     Returns
     -------
     Mesh
-        Kind ``"composite"``, grading p.
+        Kind ``"composite"``.
     """
     _check(H, N)
     if not (np.isfinite(ell) and ell > 0):
         raise InputError(f"kernel range ell must be finite and positive, got {ell!r}")
-    if not 0.0 <= base_fraction < 1.0:
-        raise InputError(f"base fraction must lie in [0, 1), got {base_fraction!r}")
-    if not grading >= 1.0:
-        raise InputError(f"grading exponent must be ≥ 1, got {grading!r}")
-    H, p, beta = float(H), float(grading), float(base_fraction)
+    H, p, beta = float(H), DEFAULT_GRADING, BASE_FRACTION
     lam = BASE_LAYER_ELLS * float(ell) if base_layer is None else float(base_layer)
     s = np.linspace(0.0, 1.0, int(N) + 1)
     b_total = -np.expm1(-H / lam)       # B(H), exact for H ≪ λ
     # Start from an upper bound on y: s(y) exceeds each of its terms.
     y_upper = H * (1.0 - np.clip(1.0 - s / (1.0 - beta), 0.0, 1.0) ** p)
-    if beta > 0:
-        in_base = s < beta
-        arg = np.where(in_base, -s * b_total / beta, 0.0)
-        y_upper = np.where(in_base, np.minimum(y_upper, -lam * np.log1p(arg)), y_upper)
+    in_base = s < beta
+    arg = np.where(in_base, -s * b_total / beta, 0.0)
+    y_upper = np.where(in_base, np.minimum(y_upper, -lam * np.log1p(arg)), y_upper)
     t = np.clip(1.0 - y_upper / H, 0.0, 1.0) ** (1.0 / p)
     # Safeguarded Newton on s(t) = s: a step leaving the bracket [lo, hi] is bisection.
     lo, hi = np.zeros_like(s), np.ones_like(s)

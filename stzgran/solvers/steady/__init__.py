@@ -51,7 +51,7 @@ from stzgran.model.stz import (
 )
 from stzgran.parameters import STZParameters
 from stzgran.solvers.mesh import (
-    BASE_LAYER_ELLS, KernelOperator, Mesh, check_grid_size,
+    BASE_LAYER_ELLS, KernelOperator, Mesh, check_grid_size, check_height,
     check_height_over_ell, chebyshev_interpolate, chebyshev_points, clenshaw_curtis_weights,
     composite_mesh, cumulative_integral_matrix, differentiation_matrix, element_layout,
     make_mesh, resample_matrix, uniform_mesh,
@@ -331,16 +331,6 @@ def check_max_n(max_N) -> int:
                          f"and {ROUNDING_N} (beyond it rounding errors grow with N instead of "
                          "shrinking)")
     return int(max_N)
-
-
-def _check_height(H) -> float:
-    try:
-        H = float(H)
-    except (TypeError, ValueError):
-        raise InputError(f"layer height H must be a number, got {H!r}") from None
-    if not (math.isfinite(H) and H > 0):
-        raise InputError(f"layer height H must be finite and positive, got {H!r}")
-    return H
 
 
 def _resolve_mesh(H, N, mesh, mesh_kind, ell) -> Mesh:
@@ -803,7 +793,7 @@ def steady_amplitude(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
         Any status but :attr:`Status.CONVERGED` is a failure (``b`` is the best iterate).
     """
     check_angle(theta_deg)
-    H = _check_height(H)
+    H = check_height(H)
     mesh = _resolve_mesh(H, N, mesh, mesh_kind, params.ell)
     result = _amplitude_on_mesh(theta_deg, mesh, params, tol, max_iter, initial, True,
                                 match_threshold)
@@ -882,7 +872,7 @@ def steady_profile(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
     if model not in ("local", "nonlocal"):
         raise InputError(f"unknown model {model!r}; use 'local' or 'nonlocal'")
     check_rates(theta_deg, params)
-    H = _check_height(H)
+    H = check_height(H)
     hstop = float(hstop_exact(theta_deg, params))
     if H <= hstop:
         try:
@@ -1068,6 +1058,17 @@ def _best_extrapolation(profs, chosen, floor):
     return value, est, window, name
 
 
+def _estimate_text(est, chosen, rtol):
+    """(estimate dict, whether the ``chosen`` estimates meet rtol, the message's words)."""
+    estimate = {name: float(v) for name, v in zip(CONTROLLED, est)}
+    met = bool(np.all(est[chosen] <= rtol))
+    shown = ", ".join(f"{k} {shown_against(v, rtol)}" for k, v in estimate.items())
+    controlled = ("" if len(chosen) == len(CONTROLLED) else
+                  " for " + ", ".join(CONTROLLED[i] for i in chosen))
+    return estimate, met, (f"estimated relative errors {shown} "
+                           f"({'≤' if met else '>'} rtol {rtol:g}{controlled})")
+
+
 def _extrapolated(theta_deg, H, params, rtol, max_N, N_start, chosen, floor, hstop,
                   max_iter) -> ControlledProfile:
     """Finite-difference levels N_start 2^k (threshold-matched, nested composite meshes)
@@ -1111,15 +1112,12 @@ def _extrapolated(theta_deg, H, params, rtol, max_N, N_start, chosen, floor, hst
             break
         N *= 2
     (_, fields), est, window, scheme = best
-    estimate = {name: float(v) for name, v in zip(CONTROLLED, est)}
-    met = all(est[i] <= rtol for i in chosen)
-    shown = ", ".join(f"{k} {shown_against(v, rtol)}" for k, v in estimate.items())
+    estimate, met, text = _estimate_text(est, chosen, rtol)
     levels = "/".join(str(n) for n in window)
     prof = replace(
         next(p for p in profs if p.N == window[0]), **fields,
         status=Status.CONVERGED if met else Status.TOLERANCE_NOT_MET,
-        message=(f"{scheme} extrapolation on N = {levels}: estimated relative errors "
-                 f"{shown} ({'≤' if met else '>'} rtol {rtol:g}){stopped}"),
+        message=f"{scheme} extrapolation on N = {levels}: {text}{stopped}",
         iterations=sum(a.iterations for a in amps))
     return ControlledProfile(prof, rtol, estimate, window, len(amps), sum(solved), scheme,
                              solved, "differences")
@@ -1503,15 +1501,10 @@ def _spectral_profile(theta_deg, H, params: STZParameters, rtol, chosen, floor, 
     if best is None:
         return None, {}, solved
     level, fields, est = best
-    estimate = {name: float(v) for name, v in zip(CONTROLLED, est)}
-    met = bool(np.all(est[chosen] <= rtol))
-    shown = ", ".join(f"{k} {shown_against(v, rtol)}" for k, v in estimate.items())
+    estimate, met, text = _estimate_text(est, chosen, rtol)
     n_el = len(level.elements)
-    controlled = ("" if len(chosen) == len(CONTROLLED) else
-                  " for " + ", ".join(CONTROLLED[i] for i in chosen))
     message = (f"spectral collocation, {n_el} element{'s' if n_el > 1 else ''} of degree "
-               f"{level.elements[0].n}: estimated relative errors {shown} "
-               f"({'≤' if met else '>'} rtol {rtol:g}{controlled})")
+               f"{level.elements[0].n}: {text}")
     prof = SteadyProfile(
         float(theta_deg), float(H), fields["y"], fields["Delta"], fields["T"],
         fields["strain_rate"], fields["omega"], fields["u"],
@@ -1566,6 +1559,7 @@ def controlled_profile(theta_deg, H, params: STZParameters, rtol: float = DEFAUL
         :attr:`Status.TOLERANCE_NOT_MET` when the cap came first (values and estimates
         kept), :attr:`Status.JAMMED` for H ≤ H_stop, or a solver failure.
     """
+    H = check_height(H)
     rtol = check_rtol(rtol)
     max_N = check_max_n(max_N)
     if method not in METHODS:
