@@ -7,7 +7,7 @@ N = 64 and 256 (graded, the default), the final u(H), T(0), Δ(0) are compared w
 * for settled flows, the steady solver on a 4000-interval composite mesh (an independent
   solve of the steady equations by Newton, on another mesh),
 
-and the estimate (:mod:`stzgran.solvers.dynamics.spatial_error`: re-runs on N/2 and N/4) is
+and the estimate (:func:`stzgran.solvers.dynamics.estimate_spatial_error`: re-runs on N/2 and N/4) is
 printed next to them with the ratio actual/estimate (≤ 1 means covered). The last
 columns give the cost: the fine run's integration time, the two coarse re-runs' time and
 their ratio.
@@ -27,7 +27,6 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from stzgran.solvers import dynamics as dy  # noqa: E402
-from stzgran.solvers.dynamics import spatial_error as ee  # noqa: E402
 from stzgran.status import Verdict  # noqa: E402
 from stzgran.solvers.steady import steady_profile  # noqa: E402
 from stzgran.parameters import STZParameters  # noqa: E402
@@ -77,20 +76,20 @@ def main(argv=None) -> int:
     worst, covered, total, costs = 0.0, 0, 0, []
     for theta, H, init in CASES:
         run = runner(theta, H, init)
-        ref = ee.final_quantities(run(ref_n).states[-1])
+        ref = dy.final_quantities(run(ref_n).states[-1])
         steady = None
         for N in MESHES[mode]:
             t0 = time.perf_counter()
             result = run(N)
             fine_s = time.perf_counter() - t0
             verdict = dy.classify_arrest(result).verdict
-            est = ee.estimate_spatial_error(run, N, result.states[-1])
+            est = dy.estimate_spatial_error(run, N, result.states[-1])
             if verdict == Verdict.FLOWING and steady is None:
                 prof = steady_profile(theta, H, PARAMS, N=STEADY_REFERENCE_N)
                 steady = {"u_surface": prof.u[-1], "T_base": prof.T[0],
                           "Delta_base": prof.Delta[0]}
             costs.append(est.seconds / fine_s)
-            for q in ee.FINAL_QUANTITIES:
+            for q in dy.FINAL_QUANTITIES:
                 value = est.values[str(N)][q]
                 actual = abs(value / ref[q] - 1)
                 actual_steady = (abs(value / steady[q] - 1) if verdict == Verdict.FLOWING

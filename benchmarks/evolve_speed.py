@@ -4,11 +4,11 @@ Prints
 1. the wall time of the default command ``stzgran evolve`` (θ = 24°, H = 1.5,
    t_end = 1e4, --init steady, N = 256), median of 3 runs in fresh processes: the
    goal is < 10 s on the 2-core machine;
-2. time per BDF step of the fast-ω formulation (block-tridiagonal Jacobian, sparse LU,
-   O(N)) against the baseline that computes ω = K_ℓ[ω0] exactly and so has a dense
-   Jacobian (dense LU, O(N³)), same problem (H = 1.5, uniform start, t_end = 1e4),
-   both measured in this run (single-threaded BLAS), with their ratio and the fitted
-   growth exponents;
+2. time per BDF step of the fast-ω formulation, whose Jacobian scipy forms by grouped
+   finite differences on its block-tridiagonal sparsity (sparse LU, O(N)), against the
+   same equations without the sparsity (a dense finite-difference Jacobian, dense LU),
+   same problem (H = 1.5, uniform start, t_end = 1e4), both measured in this run
+   (single-threaded BLAS), with their ratio and the fitted growth exponents;
 3. the dynamic H_stop bisection at 24° (t_end = 1e4, N = 64).
 
     python benchmarks/evolve_speed.py
@@ -21,7 +21,7 @@ import tempfile
 import time
 from pathlib import Path
 
-# Single-threaded BLAS for both formulations (and the command's subprocess): on a shared
+# Single-threaded BLAS for both Jacobians (and the command's subprocess): on a shared
 # 2-core machine threaded dense LAPACK calls are slowed erratically by the other jobs.
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
@@ -63,14 +63,12 @@ def fast_run(N):
 
 
 def dense_run(dyn, z0):
-    dense = dy.DenseLayerDynamics(dyn)
-    x0 = dense.from_fast(z0)
-    atol = dy.DEFAULT_ATOL_REL * np.tile([dyn.tanh, 1.0, dyn.phi_ref], dyn.n)
+    """The same run without the Jacobian's sparsity: dense finite differences, dense LU."""
     start = time.perf_counter()
-    sol = solve_ivp(dense.fun, (0.0, 1e4), x0, method="BDF", jac=dense.jac,
-                    rtol=dy.DEFAULT_RTOL, atol=atol)
+    sol = solve_ivp(dyn.fun, (0.0, 1e4), z0, method="BDF", rtol=dy.DEFAULT_RTOL,
+                    atol=dy.DEFAULT_ATOL_REL * dyn.scales)
     elapsed = time.perf_counter() - start
-    return elapsed, sol.t.size - 1, sol.nlu, dyn.surface_velocity(dense.to_fast(sol.y[:, -1]))
+    return elapsed, sol.t.size - 1, sol.nlu, sol.status
 
 
 def main():
@@ -87,16 +85,16 @@ def main():
         fast_ms[N] = 1e3 * t_f / steps_f
         line = f"{N:6d} {t_f:8.3f} {steps_f:6d} {lu_f:5d} {fast_ms[N]:8.3f} | "
         if N in DENSE_N:
-            t_d, steps_d, lu_d, _ = dense_run(dyn, z0)
-            dense_ms[N] = 1e3 * t_d / steps_d
+            t_d, steps_d, lu_d, status = dense_run(dyn, z0)
+            dense_ms[N] = 1e3 * t_d / max(steps_d, 1)
             line += (f"{t_d:8.3f} {steps_d:6d} {lu_d:5d} {dense_ms[N]:8.3f} "
-                     f"{t_d / t_f:10.1f}")
+                     f"{t_d / t_f:10.1f}" + ("" if status == 0 else " (failed)"))
         print(line)
     big = [N for N in FAST_N if N >= 256]
     slope_f = np.polyfit(np.log(big), np.log([fast_ms[N] for N in big]), 1)[0]
     bigd = [N for N in DENSE_N if N >= 128]
     slope_d = np.polyfit(np.log(bigd), np.log([dense_ms[N] for N in bigd]), 1)[0]
-    print(f"growth of the time per step with N: fast N^{slope_f:.2f} (N ≥ 256), "
+    print(f"growth of the time per step with N: sparse N^{slope_f:.2f} (N ≥ 256), "
           f"dense N^{slope_d:.2f} (N ≥ 128)")
 
     start = time.perf_counter()

@@ -2,9 +2,10 @@
 
 1. Settling: u(H), T(0), Δ(0) at each rung of the Nyström ladder (p nodes per element),
    for a few cases, with the estimate and the wall time of the whole solve.
-2. Independence: the Nyström route against scipy solve_bvp on the ODE form (a different
-   discretisation and normalisation, stzgran.solvers.reference.bvp): relative differences and
-   both estimates; "agree" means difference ≤ the sum of the two estimates.
+2. Independence: the Nyström route against scipy solve_bvp on the ODE form (another
+   discretisation, variable and mesh: the peer, stzgran.solvers.peer, at tolerance
+   PEER_TOL): relative differences; "agree" means difference ≤ the Nyström estimate plus
+   PEER_AGREE.
 3. Threshold: near H_stop, b/(A κ1 − 1) extrapolated to H → H_stop (quadratic through
    H/H_stop − 1 = 1e-6, 2e-6, 3e-6), against the first-order perturbation coefficient computed by adaptive
    quadrature (scipy quad) of the exact threshold mode.
@@ -32,11 +33,10 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from stzgran.status import Status  # noqa: E402
 from stzgran.parameters import STZParameters  # noqa: E402
 from stzgran.model.stz import coulomb_angle, hstop_exact  # noqa: E402
-from stzgran.solvers.reference import reference_profile  # noqa: E402
-from stzgran.solvers.reference.bvp import bvp_reference, threshold_coefficient  # noqa: E402
+from stzgran.solvers.peer import peer_profile  # noqa: E402
+from stzgran.solvers.reference import reference_profile, threshold_coefficient  # noqa: E402
 
 KEYS = ("u_surface", "T_base", "Delta_base")
 LABELS = ("u(H)", "T(0)", "Δ(0)")
@@ -52,6 +52,9 @@ RATIOS = (1 + 1e-6, 1 + 1e-5, 1 + 1e-4, 1.001, 1.01, 1.1, 1.5, 2.0, 5.0, 20.0, 1
 DIGITS = 12
 #: A second ladder on another mesh family (finer surface grading, coarser base grading).
 OTHER_LADDER = ((14, 0.5, 1.3), (20, 0.5, 1.3))
+#: solve_bvp tolerance of the peer, and the agreement asked of it (10 × its tolerance).
+PEER_TOL = 1e-9
+PEER_AGREE = 1e-8
 
 
 def timed(f, *a, **k):
@@ -80,26 +83,24 @@ def settling(cases):
 def independence(cases):
     print("## 2. Nyström against solve_bvp (ODE form)\n")
     print("| parameters | θ | H/H_stop | " + " | ".join(f"{lab} rel. diff" for lab in LABELS)
-          + " | Nyström est. (max) | bvp est. (max) | agree | bvp nodes | t Nyström | t bvp |")
-    print("|---|---|---|" + "---|" * (len(KEYS) + 7))
+          + " | Nyström est. (max) | agree | bvp nodes | t Nyström | t bvp |")
+    print("|---|---|---|" + "---|" * (len(KEYS) + 5))
     agree_all = True
     for name, theta, ratio in cases:
         params = PARAMETER_SETS[name]
         H = ratio * hstop_exact(theta, params)
         nys, tn = timed(reference_profile, theta, H, params, digits=DIGITS)
-        bvp, tb = timed(bvp_reference, theta, H, params)
-        if bvp.status != Status.CONVERGED:
-            print(f"| {name} | {theta:g} | {ratio:.10g} | solve_bvp: {bvp.message} |")
+        bvp, tb = timed(peer_profile, theta, H, params, PEER_TOL)
+        if bvp["status"] != 0:
+            print(f"| {name} | {theta:g} | {ratio:.10g} | solve_bvp: {bvp['message']} |")
             agree_all = False
             continue
-        diffs = [abs(getattr(bvp, k) / getattr(nys, k) - 1.0) for k in KEYS]
-        ok = all(d <= nys.error_estimate[k] + bvp.error_estimate[k]
-                 for d, k in zip(diffs, KEYS))
+        diffs = [abs(bvp[k] / getattr(nys, k) - 1.0) for k in KEYS]
+        ok = all(d <= nys.error_estimate[k] + PEER_AGREE for d, k in zip(diffs, KEYS))
         agree_all &= ok
         print(f"| {name} | {theta:g} | {ratio:.10g} | " + " | ".join(f"{d:.1e}" for d in diffs)
-              + f" | {max(nys.error_estimate.values()):.1e} | "
-              f"{max(bvp.error_estimate.values()):.1e} | {'yes' if ok else 'NO'} | "
-              f"{bvp.nodes} | {tn:.2f} s | {tb:.1f} s |")
+              + f" | {max(nys.error_estimate.values()):.1e} | {'yes' if ok else 'NO'} | "
+              f"{bvp['nodes']} | {tn:.2f} s | {tb:.1f} s |")
     print(f"\nall cases agree within the estimates: {'yes' if agree_all else 'NO'}\n")
 
 

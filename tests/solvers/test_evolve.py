@@ -39,33 +39,16 @@ def random_state(dyn, rng, chi_low=-0.1):
 
 # ---------------------------------------------------------------- the formulation
 @pytest.mark.parametrize("mesh", ["graded", "composite", "uniform"])
-def test_jacobian_is_exact(mesh):
-    # Central differences have error ~ h² f''' + ε/h ≈ 1e-9 relative here; the analytic
-    # Jacobian (which BDF relies on) must agree to that level, backward shear included.
+def test_the_jacobian_sparsity_holds_every_non_zero(mesh):
+    # scipy forms the Jacobian by grouped finite differences on this pattern: an entry
+    # outside it would be silently wrong, so the full Jacobian (central differences,
+    # backward shear included) must vanish outside it, and the pattern be O(N).
     dyn = dy.LayerDynamics(THETA, 1.5, P, N=12, mesh=mesh)
     z = random_state(dyn, np.random.default_rng(0))
-    J = dyn.jac(0.0, z).toarray()
     Jn = finite_difference_jacobian(dyn.fun, z)
-    assert np.max(np.abs(J - Jn)) < 1e-7 * np.max(np.abs(J))
-
-
-def test_dense_baseline_jacobian_is_exact():
-    dyn = dy.LayerDynamics(THETA, 1.5, P, N=10)
-    dense = dy.DenseLayerDynamics(dyn)
-    x = dense.from_fast(random_state(dyn, np.random.default_rng(1)))
-    J = dense.jac(0.0, x)
-    Jn = finite_difference_jacobian(dense.fun, x)
-    assert np.max(np.abs(J - Jn)) < 1e-7 * np.max(np.abs(J))
-
-
-def test_jacobian_is_block_tridiagonal():
-    dyn = dy.LayerDynamics(THETA, 1.5, P, N=20)
-    J = dyn.jac(0.0, random_state(dyn, np.random.default_rng(2))).tocoo()
-    node_distance = np.abs(J.row // 4 - J.col // 4)
-    assert node_distance.max() == 1
-    # 7 local entries and 9 from the ω row's three neighbours per node: O(N) storage
-    # and an O(N) sparse LU.
-    assert J.nnz <= 16 * dyn.n
+    outside = dyn.jac_sparsity.toarray() == 0
+    assert np.max(np.abs(Jn[outside])) == 0.0
+    assert dyn.jac_sparsity.nnz <= 48 * dyn.n
 
 
 def test_kernel_residual_flux_form_equals_tridiagonal_form():
@@ -82,28 +65,22 @@ def test_kernel_residual_flux_form_equals_tridiagonal_form():
 
 
 def test_fast_omega_lag_is_first_order_in_tau():
-    # The fast-ω formulation against the dense one (ω = K[ω0] exactly): the difference of
-    # u(H, t) is the lag τ dω/dt, so it must scale like tau_rel (measured slope 1.00),
-    # and be negligible at the default 1e-7.
+    # The lag of the fast-ω formulation is τ dω/dt: the difference of u(H, t) from a run
+    # with a 1e3 times smaller τ (a stand-in for ω = K[ω0] exactly) scales like tau_rel,
+    # and is negligible at the default 1e-7.
     def surface_velocity(tau_rel):
         dyn = dy.LayerDynamics(THETA, 1.5, P, N=16, tau_rel=tau_rel)
         z0 = dyn.initial_state(*dy.uniform_initial_state(dyn))
-        sol = solve_ivp(dyn.fun, (0, 50.0), z0, method="BDF", jac=dyn.jac, rtol=1e-10,
-                        atol=1e-14 * dyn.scales, t_eval=[5.0, 20.0, 50.0])
-        return dyn.surface_velocity(sol.y), dyn, z0
+        sol = solve_ivp(dyn.fun, (0, 50.0), z0, method="BDF", jac_sparsity=dyn.jac_sparsity,
+                        rtol=1e-10, atol=1e-14 * dyn.scales, t_eval=[5.0, 20.0, 50.0])
+        return dyn.surface_velocity(sol.y)
 
-    u_def, dyn, z0 = surface_velocity(dy.DEFAULT_TAU_REL)
-    dense = dy.DenseLayerDynamics(dyn)
-    x0 = dense.from_fast(z0)
-    sol = solve_ivp(dense.fun, (0, 50.0), x0, method="BDF", jac=dense.jac, rtol=1e-10,
-                    atol=1e-14 * np.tile([dyn.tanh, 1, dyn.phi_ref], dyn.n),
-                    t_eval=[5.0, 20.0, 50.0])
-    u_ref = dyn.surface_velocity(np.vstack([dense.to_fast(x) for x in sol.y.T]).T)
+    u_ref = surface_velocity(1e-10)
     taus = np.array([1e-2, 1e-3, 1e-4])
-    errors = [np.max(np.abs(surface_velocity(t)[0] - u_ref) / u_ref) for t in taus]
+    errors = [np.max(np.abs(surface_velocity(t) - u_ref) / u_ref) for t in taus]
     slope = np.polyfit(np.log(taus), np.log(errors), 1)[0]
     assert slope == pytest.approx(1.0, abs=0.1)
-    assert np.max(np.abs(u_def - u_ref) / u_ref) < 1e-7
+    assert np.max(np.abs(surface_velocity(dy.DEFAULT_TAU_REL) - u_ref) / u_ref) < 1e-7
 
 
 # ---------------------------------------------------------------- exact laws
@@ -166,7 +143,6 @@ def test_a_singular_implicit_step_is_an_integration_failure(monkeypatch):
     # on one machine only) is a failed run, which the spatial estimate reports; any other
     # RuntimeError is still a bug and propagates.
     from stzgran.errors import SolverError
-    from stzgran.solvers.dynamics import integration
 
     dyn = dy.LayerDynamics(THETA, 2.5, P, N=16)
     z0 = dyn.initial_state(*dy.uniform_initial_state(dyn))
@@ -174,7 +150,7 @@ def test_a_singular_implicit_step_is_an_integration_failure(monkeypatch):
     def singular(*args, **kwargs):
         raise RuntimeError("Factor is exactly singular")
 
-    monkeypatch.setattr(integration, "solve_ivp", singular)
+    monkeypatch.setattr(dy, "solve_ivp", singular)
     with pytest.raises(SolverError) as caught:
         dy.evolve(dyn, z0, 10.0, n_out=2)
     assert caught.value.status == Status.INTEGRATION_FAILED
@@ -183,7 +159,7 @@ def test_a_singular_implicit_step_is_an_integration_failure(monkeypatch):
     def other(*args, **kwargs):
         raise RuntimeError("something else")
 
-    monkeypatch.setattr(integration, "solve_ivp", other)
+    monkeypatch.setattr(dy, "solve_ivp", other)
     with pytest.raises(RuntimeError, match="something else"):
         dy.evolve(dyn, z0, 10.0, n_out=2)
 
@@ -202,15 +178,14 @@ def test_evolve_at_mu_36_on_a_coarse_mesh_is_no_internal_error(tmp_path):
 
 def test_shear_cell_slope_is_the_regression_slope_of_the_late_samples():
     from stzgran.regression import loglog_slope
-    from stzgran.solvers.shear_cell import late_slope
 
     t = np.geomspace(1.0, 1e4, 30)
     f = -3.0 * t ** -2.0
     f[12] = 0.0  # a decayed sample (t ≈ 45) drops out
     late = t >= 10.0
-    assert late_slope(t, f, 10.0) == loglog_slope(t[late], f[late], magnitude=True)
-    assert late_slope(t, f, 10.0) == pytest.approx(-2.0, abs=1e-12)
-    assert math.isnan(late_slope(t, f, 1e5))
+    assert dy.late_slope(t, f, 10.0) == loglog_slope(t[late], f[late], magnitude=True)
+    assert dy.late_slope(t, f, 10.0) == pytest.approx(-2.0, abs=1e-12)
+    assert math.isnan(dy.late_slope(t, f, 1e5))
 
 
 # ---------------------------------------------------------------- the steady limit
@@ -430,7 +405,7 @@ def test_evolve_command_writes_its_outputs(tmp_path):
     first = frame[frame["t"] == 0]
     assert first["u"].iloc[0] == 0.0
     side = json.loads((tmp_path / "evolve.json").read_text())
-    assert side["command"] == "evolve" and side["status"] == Status.CONVERGED
+    assert side["command"] == "evolve" and Status(side["status"]).ok
     res = side["results"]
     assert res["verdict"] == Verdict.JAMMED
     assert res["initial_state"]["kind"] == "steady"
@@ -541,35 +516,31 @@ def _runner(theta, H, init):
     (24.0, 2.5, "uniform", 32, "steady"),
 ])
 def test_spatial_error_estimate_covers_the_actual_error(theta, H, init, N, reference):
-    from stzgran.solvers.dynamics import spatial_error as ee
-
     run = _runner(theta, H, init)
     result = run(N)
-    est = ee.estimate_spatial_error(run, N, result.states[-1])
+    est = dy.estimate_spatial_error(run, N, result.states[-1])
     assert all(est.asymptotic.values())
     if reference == "fine":
-        ref = ee.final_quantities(run(1024).states[-1])
+        ref = dy.final_quantities(run(1024).states[-1])
     else:
         prof = steady_profile(theta, H, P, N=4000)
         ref = {"u_surface": prof.u[-1], "T_base": prof.T[0], "Delta_base": prof.Delta[0]}
-    for q in ee.FINAL_QUANTITIES:
+    for q in dy.FINAL_QUANTITIES:
         actual = abs(est.values[str(N)][q] / ref[q] - 1)
         assert actual <= est.rel_error_estimate[q] <= 10 * actual, q
 
 
 def test_extrapolated_error_rules():
-    from stzgran.solvers.dynamics import spatial_error as ee
-
     # Order 2 (ratio 4): error of f0 = d1/3, estimate SAFETY d1/3.
-    est, ratio, asym = ee.extrapolated_error(1.0 + 1e-4, 1.0 + 4e-4, 1.0 + 16e-4)
+    est, ratio, asym = dy.extrapolated_error(1.0 + 1e-4, 1.0 + 4e-4, 1.0 + 16e-4)
     assert ratio == pytest.approx(4.0) and asym
-    assert est == pytest.approx(ee.SAFETY * 3e-4 / 3 / (1 + 1e-4))
+    assert est == pytest.approx(dy.SAFETY * 3e-4 / 3 / (1 + 1e-4))
     # A ratio above 2^MAX_ORDER is capped (a coincidence would shrink the estimate).
-    est, ratio, _ = ee.extrapolated_error(1.0, 1.0 + 1e-6, 1.0 + 1e-4)
-    assert ratio == pytest.approx(99.0) and est == pytest.approx(ee.SAFETY * 1e-6 / 3)
+    est, ratio, _ = dy.extrapolated_error(1.0, 1.0 + 1e-6, 1.0 + 1e-4)
+    assert ratio == pytest.approx(99.0) and est == pytest.approx(dy.SAFETY * 1e-6 / 3)
     # Not converging (d2 < d1): not asymptotic, a wide estimate from the larger difference.
-    est, _, asym = ee.extrapolated_error(1.0, 1.1, 1.15)
-    assert not asym and est == pytest.approx(ee.SAFETY * 0.1 / (ee.MIN_RATIO - 1))
+    est, _, asym = dy.extrapolated_error(1.0, 1.1, 1.15)
+    assert not asym and est == pytest.approx(dy.SAFETY * 0.1 / (dy.MIN_RATIO - 1))
 
 
 def test_evolve_reports_spatial_error_and_flags_a_coarse_mesh(tmp_path):

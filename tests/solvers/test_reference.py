@@ -1,4 +1,5 @@
-"""The independent reference solver (stzgran.solvers.reference) and its solve_bvp cross-check."""
+"""The independent reference solver (stzgran.solvers.reference), checked against closed forms,
+an independent ladder and the solve_bvp peer (another discretisation of the ODE form)."""
 
 import math
 
@@ -9,8 +10,8 @@ from stzgran.status import Status
 from stzgran.errors import InputError
 from stzgran.parameters import STZParameters
 from stzgran.model.stz import hstop_exact, local_profile
-from stzgran.solvers.reference import reference_profile
-from stzgran.solvers.reference.bvp import bvp_reference, threshold_coefficient
+from stzgran.solvers.peer import peer_profile
+from stzgran.solvers.reference import reference_profile, threshold_coefficient
 
 PAPER = STZParameters()
 EXTREME = STZParameters(gamma=50.0, mu=0.2, ell=0.1)
@@ -57,15 +58,15 @@ def test_coarse_ladder_estimate_covers_its_error_and_says_when_digits_are_missed
         assert 0.5 * error5 <= coarse.error_estimate[k] <= 2.0 * error5
 
 
-def test_the_two_routes_agree_within_their_estimates():
+def test_the_solve_bvp_peer_agrees_within_its_tolerance():
+    """solve_bvp on the ODE form (no kernel quadrature, another variable and mesh)."""
     H = H_at(24.0, 2.0)
     nys = reference_profile(24.0, H, PAPER)
-    bvp = bvp_reference(24.0, H, PAPER, tolerances=(1e-3, 1e-6, 1e-8, 1e-9))
-    assert bvp.status == Status.CONVERGED
-    assert max(bvp.error_estimate.values()) < 1e-10
+    assert nys.ok and "rung" in nys.message
+    peer = peer_profile(24.0, H, PAPER, 1e-9)
+    assert peer["status"] == 0
     for k in KEYS:
-        diff = abs(getattr(bvp, k) / getattr(nys, k) - 1.0)
-        assert diff <= nys.error_estimate[k] + bvp.error_estimate[k], k
+        assert abs(peer[k] / getattr(nys, k) - 1.0) <= 1e-8, k
 
 
 @pytest.mark.parametrize("theta, params", [(24.0, PAPER), (30.0, EXTREME)])
@@ -135,8 +136,8 @@ def test_profiles_at_any_height_agree_between_ladders_and_with_the_end_values():
     assert a["Delta"][0] == pytest.approx(res.Delta_base, rel=1e-13)
     # du/dy = 2 ε̇: a centred difference of the interpolated velocity.
     y0, h = 0.4 * H, 1e-3
-    du = (res.u([y0 + h])[0] - res.u([y0 - h])[0]) / (2 * h)
-    assert du == pytest.approx(2 * res.strain_rate([y0])[0], rel=1e-6)
+    du = np.diff(res.fields([y0 - h, y0 + h])["u"])[0] / (2 * h)
+    assert du == pytest.approx(2 * res.fields([y0])["strain_rate"][0], rel=1e-6)
     with pytest.raises(InputError):
         res.fields([H * 1.01])
 

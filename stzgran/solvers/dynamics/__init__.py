@@ -1,60 +1,1080 @@
-"""Time-dependent STZ equations on the inclined layer, and the dynamic jamming verdict.
+"""Time-dependent STZ equations: the inclined layer (``stzgran evolve``, the dynamic H_stop)
+and the uniform shear cell, with the arrest verdict and the spatial error estimate.
 
-Modules, in the order a run uses them:
+The layer equations (Lemaître 2002 on an incline; ζ = tan θ, s = sinh μζ, c = cosh μζ,
+σ = (H − y) sin θ, :func:`stzgran.model.stz.shear_stress`)::
 
-:mod:`.system`
-    The method-of-lines ODE system (:class:`LayerDynamics`: right-hand side and exact
-    block-tridiagonal Jacobian, with ω carried as a fast unknown) and the physical fields
-    of a state (:class:`LayerState`). Its docstring states the equations and unknowns.
-:mod:`.dense`
-    :class:`DenseLayerDynamics`, the same equations with ω = K_ℓ[ω0] exact (the dense
-    baseline of the tests and the benchmark).
-:mod:`.initial`
-    Initial states: mean-field flow, perturbed jammed state, a steady profile mapped on.
-:mod:`.integration`
-    :func:`evolve` (scipy BDF/Radau), :class:`EvolveResult`, the size and horizon limits
-    (:func:`check_sizes`) and the observables the verdict reads.
-:mod:`.verdict`
-    :func:`classify_arrest`: flowing, jammed or undecided, from the decay law of u(H),
-    and its thresholds.
-:mod:`.front`
-    :func:`jamming_front`: when each height reaches its yield condition.
-:mod:`.spatial_error`
-    The spatial discretisation error of a run's final state (re-runs on N/2 and N/4).
+    ε̇  = E0 √T (Λ s − Δ c)
+    Δ'  = (ε̇ − γ ω Δ) / ε0
+    Λ'  = γ ω (1 − Λ) / ε0
+    T'  = σ ε̇ − α T^{3/2}
+    ω   = K_ℓ[ω0],   ω0 = |σ ε̇| / P = ζ |ε̇|
+
+Unknowns of the method of lines, per node of a mesh y_0 = 0 < … < y_N = H:
+
+``chi`` χ = Λ tanh(μζ) − Δ
+    The distance to the local jamming condition: ε̇ = E0 c √T χ. A jamming layer has
+    χ → 0⁺, which the integrator resolves in its own relative accuracy instead of as the
+    cancellation Λ s − Δ c of two O(1) numbers.
+``Lambda`` Λ
+    The STZ density (passive: χ' does not involve it).
+``phi`` φ = √T
+    √T is not Lipschitz at T = 0; in φ the equation is smooth, φ' = (σ E0 c χ − α φ|φ|)/2,
+    and picks the solution that leaves T = 0 where χ > 0. Where χ < 0 (backward shear)
+    the negative source is multiplied by φ/(|φ| + φ_c), which makes φ = 0 attracting and
+    invariant; φ_c = ``phi_reg`` √T_ref changes the dynamics only where T < φ_c².
+``omega`` ω
+    The nonlocal creation rate, carried as a fast unknown relaxing to A ω = M ω0 (the
+    kernel is the Green's function of that tridiagonal problem,
+    :mod:`stzgran.discretisation.kernel`): τ m ω' = M ω0 − A ω, m the lumped mass. Its
+    fixed point is exactly ω = K_ℓ[ω0]; with τ = ``tau_rel`` / (fastest physical rate) the
+    lag is a relative error of about ``tau_rel`` in the transient and none in a steady
+    state. The Jacobian is block tridiagonal (4 × 4 blocks): scipy forms it by grouped
+    finite differences and factors it by sparse LU, O(N) per step.
+
+The creation rate uses |ε̇| so that it is never negative in backward shear.
 
 Reference: A. Lemaître, Phys. Rev. Lett. 89, 064303 (2002).
 """
 
-from stzgran.solvers.dynamics.system import (DEFAULT_N, DEFAULT_PHI_REG, DEFAULT_TAU_REL,
-                                             MIN_MU_ZETA, UNKNOWNS,
-                                             LayerDynamics, LayerState)
-from stzgran.solvers.dynamics.dense import DenseLayerDynamics
-from stzgran.solvers.dynamics.initial import (DEFAULT_PERTURBATION, INITIAL_STATES,
-                                              STEADY_SOURCE_FACTOR, initial_fields,
-                                              jammed_initial_state, profile_initial_state,
-                                              steady_initial_state, uniform_initial_state)
-from stzgran.solvers.dynamics.integration import (DEFAULT_ATOL_REL, DEFAULT_RTOL,
-                                                  FIRST_OUTPUT_FRACTION, MAX_N, MAX_N_OUT,
-                                                  MAX_SNAPSHOT_ROWS, MAX_T_END,
-                                                  RESOLUTION_FACTOR, SAMPLES_PER_DECADE,
-                                                  EvolveResult, _check_horizon, check_sizes,
-                                                  evolve)
-from stzgran.solvers.dynamics.verdict import (DEEP_DECAY, DEEP_WINDOW_START,
-                                              MIN_WINDOW_START, Q_FLOW, Q_JAM, Q_LEVEL,
-                                              RISE_MIN, SETTLED_SLACK, TREND_SLACK,
-                                              WINDOW_DECADES, ArrestVerdict, classify_arrest)
-from stzgran.solvers.dynamics.front import FRONT_LEVEL, jamming_front
+from __future__ import annotations
 
-__all__ = [
-    "UNKNOWNS", "DEFAULT_N", "DEFAULT_TAU_REL", "DEFAULT_PHI_REG",
-    "MIN_MU_ZETA", "LayerState", "LayerDynamics", "DenseLayerDynamics",
-    "DEFAULT_PERTURBATION", "INITIAL_STATES", "STEADY_SOURCE_FACTOR", "initial_fields",
-    "uniform_initial_state",
-    "jammed_initial_state", "profile_initial_state", "steady_initial_state",
-    "DEFAULT_RTOL", "DEFAULT_ATOL_REL", "RESOLUTION_FACTOR", "SAMPLES_PER_DECADE",
-    "FIRST_OUTPUT_FRACTION", "MAX_T_END", "MAX_N_OUT", "MAX_SNAPSHOT_ROWS", "MAX_N",
-    "EvolveResult", "check_sizes", "evolve", "_check_horizon",
-    "WINDOW_DECADES", "MIN_WINDOW_START", "DEEP_WINDOW_START", "DEEP_DECAY", "Q_JAM",
-    "Q_FLOW", "Q_LEVEL", "RISE_MIN", "TREND_SLACK", "SETTLED_SLACK", "ArrestVerdict",
-    "classify_arrest", "FRONT_LEVEL", "jamming_front",
-]
+import math
+import time
+import warnings
+from dataclasses import asdict, dataclass, field
+from typing import Callable
+
+import numpy as np
+from scipy import sparse
+from scipy.integrate import solve_ivp
+
+from stzgran import regression
+from stzgran.discretisation.kernel import KernelOperator, tridiagonal_product
+from stzgran.discretisation.mesh import MIN_INTERVALS, check_height_over_ell, make_mesh
+from stzgran.errors import InputError, SolverError
+from stzgran.model.stz import (check_angle, check_rates, hstop_exact, local_profile,
+                               shear_stress, strain_rate, stress_ratio)
+from stzgran.parameters import STZParameters
+from stzgran.solvers.steady import steady_profile
+from stzgran.status import Outcome, Status, Verdict, shown_against
+
+#: Unknowns per node, in their order in the state vector (node-major, interleaved).
+UNKNOWNS = ("chi", "Lambda", "phi", "omega")
+_NV = len(UNKNOWNS)
+_CHI, _LAM, _PHI, _OMG = range(_NV)
+#: Default mesh intervals of ``stzgran evolve`` (graded mesh; cost per step O(N)).
+DEFAULT_N = 256
+#: ω relaxation time as a fraction of the fastest physical time scale.
+DEFAULT_TAU_REL = 1e-7
+#: φ_c as a fraction of the temperature scale √T_ref (backward-shear regularisation).
+DEFAULT_PHI_REG = 1e-8
+#: Smallest μ tan θ the integrator accepts: its rate scales (∝ (μζ)^{2.5}) must stay
+#: normal doubles. The upper bound is the model's (``check_rates``).
+MIN_MU_ZETA = 1e-30
+#: Relative tolerance of the integrator.
+DEFAULT_RTOL = 1e-7
+#: Absolute tolerance as a fraction of each unknown's scale: small, because a jamming
+#: layer's χ, φ and ω decay algebraically and the verdict reads their decay laws.
+DEFAULT_ATOL_REL = 1e-14
+#: A sample is resolved while χ and √T at the node of largest strain rate exceed this many
+#: absolute tolerances; it is left out of the verdict otherwise.
+RESOLUTION_FACTOR = 100.0
+#: Samples per decade of time for the verdict's observables.
+SAMPLES_PER_DECADE = 20
+#: The first snapshot after t = 0 is at t_end × this (six decades of log axis).
+FIRST_OUTPUT_FRACTION = 1e-6
+#: Longest horizon accepted: beyond it a jamming layer's u(H) is below the absolute
+#: tolerance, and nothing is left for the verdict to read.
+MAX_T_END = 1e12
+#: Shortest horizon accepted: t_end × FIRST_OUTPUT_FRACTION must stay a normal double.
+MIN_T_END = 1e-290
+#: Most snapshots accepted (each is a full profile in evolve.csv).
+MAX_N_OUT = 10_000
+#: Most rows (snapshots × nodes) of evolve.csv (2e6 rows of 9 numbers are ~200 MB).
+MAX_SNAPSHOT_ROWS = 2_000_000
+#: Most mesh intervals accepted (the integrator's memory grows with N).
+MAX_N = 16_384
+#: Default relative size of the T perturbation of ``init="jammed"``.
+DEFAULT_PERTURBATION = 1e-6
+#: Default source height of ``init="steady"``, in units of max(H, H_stop(θ0)).
+STEADY_SOURCE_FACTOR = 2.0
+#: The initial states :func:`initial_fields` builds.
+INITIAL_STATES = ("steady", "uniform", "jammed")
+
+
+@dataclass(frozen=True)
+class LayerState:
+    """Physical fields of the layer at one time, arrays of shape (N + 1,).
+
+    Attributes
+    ----------
+    y : ndarray
+        Node heights above the base.
+    Delta, Lambda, T : ndarray
+        STZ bias Δ, density Λ and granular temperature T = φ².
+    strain_rate : ndarray
+        ε̇ = E0 c √T χ (negative where the layer shears backwards).
+    omega : ndarray
+        Creation rate ω carried by the integrator.
+    u : ndarray
+        Velocity u(y) = ∫_0^y 2 ε̇ dy' (trapezoid rule on the mesh), u(0) = 0.
+    """
+
+    y: np.ndarray
+    Delta: np.ndarray
+    Lambda: np.ndarray
+    T: np.ndarray
+    strain_rate: np.ndarray
+    omega: np.ndarray
+    u: np.ndarray
+
+    @property
+    def surface_velocity(self) -> float:
+        """u(H)."""
+        return float(self.u[-1])
+
+
+class LayerDynamics:
+    """Method-of-lines right-hand side of the layer equations and its Jacobian's sparsity.
+
+    Parameters
+    ----------
+    theta_deg : float
+        Inclination θ (degrees), in (0°, 90°).
+    H : float
+        Layer height (> 0), in the length unit of ℓ.
+    params : STZParameters
+    N : int
+        Number of mesh intervals.
+    mesh : {"graded", "composite", "uniform"}
+        Mesh kind (:func:`stzgran.discretisation.mesh.make_mesh`); "graded" refines
+        towards the free surface, where the steady strain rate behaves as √(H − y).
+    tau_rel : float
+        ω relaxation time as a fraction of the fastest physical time scale.
+    phi_reg : float
+        φ_c / √T_ref, the backward-shear regularisation (module docstring).
+    """
+
+    def __init__(self, theta_deg, H, params: STZParameters, N=DEFAULT_N, mesh="graded",
+                 tau_rel=DEFAULT_TAU_REL, phi_reg=DEFAULT_PHI_REG):
+        theta_deg = float(check_angle(theta_deg))
+        mz = check_rates(theta_deg, params)
+        if mz < MIN_MU_ZETA:
+            raise InputError(
+                f"μ tan θ = {mz:.3g} (θ = {theta_deg:g}°) is too small for the time "
+                "integrator: its rate scales ∝ (μ tan θ)^2.5 underflow double precision; so "
+                f"flat a layer is far below the Coulomb angle and jams; use μ tan θ ≥ "
+                f"{MIN_MU_ZETA:g}")
+        for name, value in (("tau_rel", tau_rel), ("phi_reg", phi_reg)):
+            if not (math.isfinite(value) and value > 0):
+                raise InputError(f"{name} must be finite and positive, got {value!r}")
+        p = self.params = params
+        self.theta_deg = theta_deg
+        check_height_over_ell(float(H), params.ell)
+        self.mesh = make_mesh(mesh, H, N, ell=params.ell)
+        self.H, self.y = self.mesh.H, self.mesh.y
+        self.n = self.y.size
+        self.kernel = KernelOperator(self.mesh, params.ell)
+        self.zeta = math.tan(math.radians(theta_deg))
+        self.s, self.c, self.tanh = math.sinh(mz), math.cosh(mz), math.tanh(mz)
+        self.sigma = shear_stress(self.y, self.H, theta_deg)
+        self.sigma[-1] = 0.0  # exactly 0 at the free surface, whatever the rounding of y_N
+        self._m_off, self._m_diag, _ = self.kernel.mass
+        self._a_off, self._a_diag, _ = self.kernel.helmholtz
+        self.lumped_mass = tridiagonal_product(self._m_off, self._m_diag, np.ones(self.n))
+        self.weights = self.mesh.trapezoid_weights()
+        # Scales. With Λ ≤ 1 and Δ ≥ 0, χ ≤ tanh μζ, so the source of φ is at most
+        # σ(0) E0 s and φ relaxes below φ_ref = √(σ(0) E0 s / α).
+        self.phi_ref = math.sqrt(self.sigma[0] * p.E0 * self.s / p.alpha)
+        self.omega_ref = self.zeta * p.E0 * self.c * self.phi_ref * self.tanh
+        fastest = max(p.alpha * self.phi_ref,
+                      (p.gamma * self.omega_ref + p.E0 * self.c * self.phi_ref) / p.eps0)
+        self.tau, self.tau_rel = tau_rel / fastest, float(tau_rel)
+        self.phi_c, self.phi_reg = phi_reg * self.phi_ref, float(phi_reg)
+        self.scales = np.tile([self.tanh, 1.0, self.phi_ref, self.omega_ref], self.n)
+        #: Slowest relaxation time of a flowing state at the basal scale (T at α φ, χ at
+        #: E0 c φ/ε0 and γ ω/ε0): the verdict needs a horizon ≫ this.
+        self.relaxation_time = max(1.0 / (p.alpha * self.phi_ref),
+                                   p.eps0 / (p.E0 * self.c * self.phi_ref),
+                                   p.eps0 / (p.gamma * self.omega_ref))
+        #: Non-zeros of the Jacobian: each node couples to itself and, through the
+        #: tridiagonal M ω0 − A ω, to its neighbours (4 × 4 blocks, block tridiagonal).
+        self.jac_sparsity = sparse.kron(
+            sparse.diags([1.0, 1.0, 1.0], [-1, 0, 1], shape=(self.n, self.n)),
+            np.ones((_NV, _NV)), format="csc")
+
+    def pack(self, chi, Lambda, phi, omega) -> np.ndarray:
+        """Interleave per-node unknowns into one state vector, shape (4 (N + 1),)."""
+        z = np.empty(_NV * self.n)
+        z[_CHI::_NV], z[_LAM::_NV], z[_PHI::_NV], z[_OMG::_NV] = chi, Lambda, phi, omega
+        return z
+
+    def unpack(self, z):
+        """(χ, Λ, φ, ω), views of shape (N + 1,) (or (N + 1, k) for z of shape (4n, k))."""
+        return z[_CHI::_NV], z[_LAM::_NV], z[_PHI::_NV], z[_OMG::_NV]
+
+    def strain_rate(self, chi, phi):
+        """ε̇ = E0 c φ χ."""
+        return self.params.E0 * self.c * phi * chi
+
+    def creation_source(self, chi, phi):
+        """ω0 = ζ |ε̇|, never negative."""
+        return self.zeta * np.abs(self.strain_rate(chi, phi))
+
+    def initial_state(self, Delta, Lambda, T) -> np.ndarray:
+        """State vector from physical fields, with ω consistent: ω = K_ℓ[ω0] exactly.
+
+        Parameters
+        ----------
+        Delta, Lambda, T : array_like, shape (N + 1,) or scalar
+            Initial bias, density and temperature (T ≥ 0, Λ ≥ 0).
+        """
+        Delta, Lambda, T = (np.broadcast_to(np.asarray(a, float), (self.n,))
+                            for a in (Delta, Lambda, T))
+        if not (np.all(np.isfinite(Delta)) and np.all(np.isfinite(Lambda))
+                and np.all(np.isfinite(T))):
+            raise InputError("initial Δ, Λ and T must be finite")
+        if np.any(T < 0):
+            raise InputError("initial temperature T must be ≥ 0")
+        if np.any(Lambda < 0):
+            raise InputError("initial STZ density Λ must be ≥ 0")
+        chi = Lambda * self.tanh - Delta
+        phi = np.sqrt(T)
+        return self.pack(chi, Lambda, phi, self.kernel.apply(self.creation_source(chi, phi)))
+
+    def fields(self, z) -> LayerState:
+        """Physical fields of a state vector z, shape (4 (N + 1),)."""
+        chi, Lambda, phi, omega = (np.array(a) for a in self.unpack(z))
+        phi = np.maximum(phi, 0.0)
+        rate = self.strain_rate(chi, phi)
+        u = np.concatenate(([0.0], np.cumsum(np.diff(self.y) * (rate[1:] + rate[:-1]))))
+        return LayerState(self.y.copy(), Lambda * self.tanh - chi, Lambda, phi * phi, rate,
+                          omega, u)
+
+    def surface_velocity(self, z):
+        """u(H) = ∫ 2 ε̇ dy for states z of shape (4 (N + 1),) or (4 (N + 1), k)."""
+        chi, _, phi, _ = self.unpack(z)
+        return 2.0 * (self.weights @ self.strain_rate(chi, np.maximum(phi, 0.0)))
+
+    def _phi_source_factor(self, chi, phi):
+        """G = χ⁺ + χ⁻ φ/(|φ| + φ_c), the factor of σ E0 c in φ'."""
+        return np.where(chi < 0, chi * phi / (np.abs(phi) + self.phi_c), chi)
+
+    def fun(self, t, z):
+        """dz/dt, shape (4 (N + 1),)."""
+        p = self.params
+        chi, Lambda, phi, omega = self.unpack(z)
+        rate = self.strain_rate(chi, phi)
+        G = self._phi_source_factor(chi, phi)
+        out = np.empty_like(z)
+        dchi, dlam, dphi, domg = self.unpack(out)
+        dchi[:] = (p.gamma * omega * (self.tanh - chi) - rate) / p.eps0
+        dlam[:] = p.gamma * omega * (1.0 - Lambda) / p.eps0
+        dphi[:] = 0.5 * (self.sigma * p.E0 * self.c * G - p.alpha * phi * np.abs(phi))
+        domg[:] = self.kernel_residual(self.zeta * np.abs(rate), omega) / (
+            self.tau * self.lumped_mass)
+        return out
+
+    def kernel_residual(self, source, omega):
+        """M ω0 − A ω, evaluated as M (ω0 − ω) − ℓ² S ω − ℓ B ω with S ω from fluxes.
+
+        Forming A ω directly sums terms of size ℓ²/h · ω to a result of size h · ω, whose
+        round-off (relative ε ℓ²/h²) is a noise floor BDF's Newton test can hit;
+        differences of neighbouring values are exact (Sterbenz), so the flux form loses
+        only ε ℓ/h.
+        """
+        ell = self.params.ell
+        flux = np.diff(omega) / self.mesh.h
+        stiff = np.zeros_like(omega)
+        stiff[:-1] -= flux
+        stiff[1:] += flux
+        out = tridiagonal_product(self._m_off, self._m_diag, source - omega) - ell * ell * stiff
+        out[0] -= ell * omega[0]
+        out[-1] -= ell * omega[-1]
+        return out
+
+
+# ------------------------------------------------------------------ initial states
+
+def uniform_initial_state(dyn: LayerDynamics, Lambda0=1.0):
+    """Mean-field state: Δ = 1/(γζ), T = σ E0 K/α at every depth (the local profile).
+
+    Raises
+    ------
+    InputError
+        If θ ≤ Φ, where there is no mean-field flowing state.
+    """
+    prof = local_profile(dyn.theta_deg, dyn.H, dyn.y, dyn.params)
+    if not prof.flows:
+        raise InputError(
+            f"--init uniform needs a mean-field flowing state, which exists only above the "
+            f"Coulomb angle; θ = {dyn.theta_deg:g}° is not; use --init jammed")
+    return prof.Delta, Lambda0, prof.T
+
+
+def jammed_initial_state(dyn: LayerDynamics, Lambda0=1.0, perturbation=DEFAULT_PERTURBATION):
+    """Jammed state Δ = 0 (isotropic fabric) with T = ``perturbation`` · σ E0 s/α.
+
+    Δ = 0 is the jammed state farthest from the yield condition Δ = Λ tanh μζ; any
+    positive T makes it shear, so it shows whether a layer started from rest stays
+    jammed or builds up a flow (T = 0 at the free surface, where σ = 0).
+    """
+    if not (math.isfinite(perturbation) and perturbation > 0):
+        raise InputError(f"the T perturbation must be finite and positive, got {perturbation!r}")
+    p = dyn.params
+    return np.zeros(dyn.n), Lambda0, perturbation * dyn.sigma * p.E0 * dyn.s / p.alpha
+
+
+def profile_initial_state(dyn: LayerDynamics, source, Lambda0=1.0):
+    """The steady state of another layer (height H0, angle θ0) mapped onto this one.
+
+    Fields are taken at the same relative height y/H; T is rescaled by the ratio of basal
+    stresses H sin θ / (H0 sin θ0), which keeps T/σ (the Bagnold ratio) at every y/H.
+
+    Parameters
+    ----------
+    source : object
+        With attributes ``y``, ``Delta``, ``T`` (arrays over [0, H0]), ``H`` and
+        ``theta_deg`` (e.g. a steady profile).
+    """
+    y0, H0 = np.asarray(source.y, float), float(source.H)
+    delta0, T0 = np.asarray(source.Delta, float), np.asarray(source.T, float)
+    if not np.all(np.isfinite(delta0)):
+        raise InputError("the source profile has no Δ (it is jammed); choose a flowing one")
+    x = dyn.y / dyn.H
+    scale = float(shear_stress(0.0, dyn.H, dyn.theta_deg)
+                  / shear_stress(0.0, H0, float(source.theta_deg)))
+    return (np.interp(x, y0 / H0, delta0), Lambda0,
+            np.maximum(np.interp(x, y0 / H0, T0), 0.0) * scale)
+
+
+def steady_initial_state(dyn: LayerDynamics, H0=None, theta0_deg=None, Lambda0=1.0):
+    """The flowing steady state of a thicker (or steeper) layer, mapped onto this one.
+
+    The steady nonlocal profile at (H0, θ0) (:func:`stzgran.solvers.steady.steady_profile`)
+    carried over by :func:`profile_initial_state`: as when a flowing layer is thinned.
+
+    Parameters
+    ----------
+    H0 : float, optional
+        Source height (default 2 max(H, H_stop(θ0))).
+    theta0_deg : float, optional
+        Source angle (default: this layer's θ).
+
+    Returns
+    -------
+    (Delta, Lambda, T, source)
+        The fields and the source steady profile.
+
+    Raises
+    ------
+    InputError
+        If the source layer does not flow (θ0 ≤ Φ, or H0 ≤ H_stop(θ0)).
+    SolverError
+        If the steady solver does not converge.
+    """
+    theta0 = dyn.theta_deg if theta0_deg is None else float(check_angle(theta0_deg))
+    hstop0 = float(hstop_exact(theta0, dyn.params))
+    if not math.isfinite(hstop0):
+        raise InputError(
+            f"--init steady: no layer flows at θ0 = {theta0:g}° (at or below the Coulomb "
+            "angle); give --theta-init above it, or use --init jammed")
+    H0 = float(STEADY_SOURCE_FACTOR * max(dyn.H, hstop0) if H0 is None else H0)
+    if not (math.isfinite(H0) and H0 > 0):
+        raise InputError(f"--H-init must be finite and positive, got {H0!r}")
+    if H0 <= hstop0:
+        raise InputError(
+            f"--init steady: the source layer H0 = {H0:g} at θ0 = {theta0:g}° is below "
+            f"H_stop = {hstop0:.6g} and has no flowing steady state; give --H-init above it")
+    source = steady_profile(theta0, H0, dyn.params)
+    if not source.flows:
+        raise SolverError(f"steady solver for the initial state: {source.message}",
+                          status=source.status, iterations=source.iterations,
+                          residual=source.residual)
+    return (*profile_initial_state(dyn, source, Lambda0), source)
+
+
+def initial_fields(dyn: LayerDynamics, init: str, *, Lambda0=1.0, H0=None, theta0_deg=None,
+                   perturbation=DEFAULT_PERTURBATION, source=None):
+    """Δ, Λ, T of the initial state ``init`` on the mesh of ``dyn``, and its steady source.
+
+    Parameters
+    ----------
+    dyn : LayerDynamics
+    init : {"steady", "uniform", "jammed"}
+        :func:`steady_initial_state` (``H0``, ``theta0_deg``),
+        :func:`uniform_initial_state` or :func:`jammed_initial_state` (``perturbation``).
+    Lambda0 : float
+        Initial STZ density at every depth.
+    source : steady profile, optional
+        ``init="steady"``: a source solved already (a coarser re-run reuses it).
+
+    Returns
+    -------
+    Delta, Lambda, T : ndarray, shape (N + 1,)
+    source : steady profile or None
+        The steady source layer (None unless ``init="steady"``).
+    """
+    if init == "steady":
+        if source is None:
+            return steady_initial_state(dyn, H0, theta0_deg, Lambda0)
+        return (*profile_initial_state(dyn, source, Lambda0), source)
+    if init == "uniform":
+        return (*uniform_initial_state(dyn, Lambda0), None)
+    if init == "jammed":
+        return (*jammed_initial_state(dyn, Lambda0, perturbation), None)
+    raise InputError(f"init {init!r}: use one of {', '.join(INITIAL_STATES)}")
+
+
+# ------------------------------------------------------------------ time integration
+
+@dataclass(frozen=True)
+class EvolveResult(Outcome):
+    """Time integration of the layer, from 0 to ``t_end``.
+
+    Attributes
+    ----------
+    t : ndarray, shape (k,)
+        Snapshot times (0 first, then log-spaced).
+    states : list of LayerState
+        The fields at each snapshot.
+    t_samples : ndarray, shape (m,)
+        Log-spaced times at which the verdict's observables are sampled.
+    surface_velocity : ndarray, shape (m,)
+        u(H, t) at ``t_samples``.
+    log_slope : ndarray, shape (m,)
+        q = d ln u(H)/d ln t at ``t_samples``, from the right-hand side (not differenced).
+    state_rate : ndarray, shape (m,)
+        t · max_y |∂ε̇/∂t| / max_y |ε̇|: the relative change of the whole strain-rate
+        profile per e-fold of time (0 for a steady state).
+    max_T : ndarray, shape (m,)
+        max_y T at ``t_samples``.
+    strain_rate_samples, chi_samples : ndarray, shape (m, N + 1)
+        ε̇(y, t) and χ(y, t) = Λ tanh μζ − Δ at ``t_samples``.
+    resolved : ndarray of bool, shape (m,)
+        Whether χ and φ at the node of largest |ε̇| exceed RESOLUTION_FACTOR times their
+        absolute tolerances, so that u(H) and q carry relative accuracy.
+    status : Status
+        CONVERGED: the integrator reached t_end within its tolerances (a run that stops
+        early raises :class:`stzgran.errors.SolverError` instead).
+    message : str
+        The integrator's message.
+    nfev, njev, nlu, nsteps : int
+        Solver statistics (right-hand sides, Jacobians, LU factorisations, steps).
+    settings : dict
+        Method and settings, for the sidecar.
+    dyn : LayerDynamics
+    """
+
+    t: np.ndarray
+    states: list
+    t_samples: np.ndarray
+    surface_velocity: np.ndarray
+    log_slope: np.ndarray
+    state_rate: np.ndarray
+    max_T: np.ndarray
+    strain_rate_samples: np.ndarray
+    chi_samples: np.ndarray
+    resolved: np.ndarray
+    status: Status
+    message: str
+    nfev: int
+    njev: int
+    nlu: int
+    nsteps: int
+    settings: dict = field(default_factory=dict)
+    dyn: LayerDynamics = None
+
+
+def check_horizon(t_end, n_out) -> None:
+    """Refuse a horizon ``t_end`` outside [MIN_T_END, MAX_T_END] or a snapshot count
+    ``n_out`` outside [2, MAX_N_OUT] (messages name the options of ``stzgran evolve``)."""
+    if not (isinstance(t_end, (int, float)) and math.isfinite(t_end) and t_end > 0):
+        raise InputError(f"--t-end must be finite and positive, got {t_end!r}")
+    if t_end < MIN_T_END:
+        raise InputError(f"--t-end {t_end:g} is below the shortest horizon, {MIN_T_END:g}: "
+                         f"the first snapshot, at t_end × {FIRST_OUTPUT_FRACTION:g}, would "
+                         f"leave double precision's normal range; use --t-end ≥ {MIN_T_END:g}")
+    if t_end > MAX_T_END:
+        raise InputError(f"--t-end {t_end:g} is beyond the longest horizon, {MAX_T_END:g}: "
+                         "past it a jamming layer's velocity is below the integrator's "
+                         f"tolerance and the run only costs time; use --t-end ≤ {MAX_T_END:g}")
+    if int(n_out) != n_out or n_out < 2:
+        raise InputError(f"--n-out must be an integer ≥ 2 (t = 0 and t_end), got {n_out!r}")
+    if n_out > MAX_N_OUT:
+        raise InputError(f"--n-out {n_out} is above the most snapshots written, "
+                         f"{MAX_N_OUT}; use fewer")
+
+
+def check_sizes(N, n_out) -> None:
+    """Refuse a mesh or a snapshot table too large to hold, before any allocation.
+
+    Parameters
+    ----------
+    N : int
+        Mesh intervals (at most :data:`MAX_N`).
+    n_out : int
+        Snapshots (at most :data:`MAX_N_OUT`, and n_out × (N + 1) rows at most
+        :data:`MAX_SNAPSHOT_ROWS`).
+    """
+    if int(N) != N or not MIN_INTERVALS <= N <= MAX_N:
+        raise InputError(f"--N {N}: grid size N must be an integer ≥ {MIN_INTERVALS} and at "
+                         f"most {MAX_N} for the time integrator (its memory grows with N)")
+    check_horizon(1.0, n_out)
+    if n_out * (N + 1) > MAX_SNAPSHOT_ROWS:
+        raise InputError(f"--n-out {n_out} × (N + 1) = {n_out * (N + 1)} rows of evolve.csv "
+                         f"is above {MAX_SNAPSHOT_ROWS}; use fewer snapshots or a coarser "
+                         "mesh")
+
+
+def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF", rtol=DEFAULT_RTOL,
+           atol_rel=DEFAULT_ATOL_REL) -> EvolveResult:
+    """Integrate the layer equations from state z0 over [0, t_end].
+
+    Parameters
+    ----------
+    dyn : LayerDynamics
+    z0 : ndarray, shape (4 (N + 1),)
+        Initial state (see :meth:`LayerDynamics.initial_state`).
+    t_end : float
+        Horizon, in the model's time unit (E0 = α = 1: the collision time at T = 1).
+    n_out : int
+        Number of snapshots: t = 0 and n_out − 1 log-spaced times from
+        t_end × 1e-6 to t_end (just t_end if n_out = 2).
+    method : {"BDF", "Radau"}
+        Implicit scipy integrator; both take the Jacobian's sparsity.
+    rtol, atol_rel : float
+        Relative tolerance; absolute tolerance per unknown as a fraction of its scale.
+
+    Raises
+    ------
+    SolverError
+        If the integrator stops before t_end.
+    """
+    check_horizon(t_end, n_out)
+    if method not in ("BDF", "Radau"):
+        raise InputError(f"unknown method {method!r}; use 'BDF' or 'Radau'")
+    t_first = t_end * FIRST_OUTPUT_FRACTION
+    later = np.geomspace(t_first, t_end, int(n_out) - 1) if n_out > 2 else np.array([t_end])
+    t_out = np.concatenate(([0.0], later))
+    decades = math.log10(t_end / t_first)
+    t_samples = np.geomspace(t_first, t_end, int(round(SAMPLES_PER_DECADE * decades)) + 1)
+    try:
+        sol = solve_ivp(dyn.fun, (0.0, float(t_end)), z0, method=method,
+                        jac_sparsity=dyn.jac_sparsity,
+                        rtol=rtol, atol=atol_rel * dyn.scales, dense_output=True)
+    except RuntimeError as exc:
+        # SuperLU refuses an exactly singular I − cJ: the integrator cannot take its
+        # Newton step, a failure of this run, not a bug.
+        if "singular" not in str(exc):
+            raise
+        raise SolverError(f"time integration failed: the implicit step's matrix I − cJ "
+                          f"is exactly singular ({exc}); try a finer --N or a smaller "
+                          "--rtol", status=Status.INTEGRATION_FAILED) from exc
+    if sol.status != 0:
+        raise SolverError(f"time integration stopped at t = {sol.t[-1]:.4g} < t_end = "
+                          f"{t_end:g}: {sol.message}", status=Status.INTEGRATION_FAILED,
+                          iterations=sol.nfev)
+    snaps = [dyn.fields(z) for z in sol.sol(t_out).T]
+    snaps[0] = dyn.fields(z0)
+    Zs = sol.sol(t_samples)
+    us, q, rate_rel, maxT = _observables(dyn, t_samples, Zs)
+    chi_s = Zs[_CHI::_NV].T.copy()
+    phi_s = np.maximum(Zs[_PHI::_NV].T, 0.0)
+    rate_s = dyn.strain_rate(chi_s, phi_s)
+    peak = np.argmax(np.abs(rate_s), axis=1)
+    rows = np.arange(peak.size)
+    resolved = ((np.abs(chi_s[rows, peak]) > RESOLUTION_FACTOR * atol_rel * dyn.tanh)
+                & (phi_s[rows, peak] > RESOLUTION_FACTOR * atol_rel * dyn.phi_ref))
+    settings = dict(method=method, formulation="fast-omega method of lines",
+                    N=dyn.mesh.N, mesh=dyn.mesh.kind, grading=dyn.mesh.grading,
+                    rtol=rtol, atol_rel=atol_rel, tau_rel=dyn.tau_rel, tau=dyn.tau,
+                    phi_reg=dyn.phi_reg, t_end=float(t_end), n_out=int(n_out),
+                    samples_per_decade=SAMPLES_PER_DECADE)
+    return EvolveResult(t_out, snaps, t_samples, us, q, rate_rel, maxT, rate_s, chi_s,
+                        resolved, Status.CONVERGED, sol.message,
+                        int(sol.nfev), int(sol.njev), int(sol.nlu), int(sol.t.size - 1),
+                        settings, dyn)
+
+
+def _observables(dyn: LayerDynamics, t, Z):
+    """u(H), q = d ln u(H)/d ln t, the relative profile rate and max T at each column of Z."""
+    us, q, rel, maxT = (np.empty(t.size) for _ in range(4))
+    Ec = dyn.params.E0 * dyn.c
+    for k in range(t.size):
+        chi, _, phi, _ = dyn.unpack(Z[:, k])
+        dchi, _, dphi, _ = dyn.unpack(dyn.fun(t[k], Z[:, k]))
+        rate = Ec * phi * chi
+        drate = Ec * (dphi * chi + phi * dchi)
+        us[k] = 2.0 * dyn.weights @ rate
+        q[k] = t[k] * 2.0 * (dyn.weights @ drate) / us[k] if us[k] != 0 else 0.0
+        peak = np.max(np.abs(rate))
+        rel[k] = t[k] * np.max(np.abs(drate)) / peak if peak > 0 else 0.0
+        maxT[k] = np.max(np.maximum(phi, 0.0)) ** 2
+    return us, q, rel, maxT
+
+
+# ------------------------------------------------------------------ the arrest verdict
+
+#: The verdict reads the last half decade of the horizon, [t_end/√10, t_end] ...
+WINDOW_DECADES = 0.5
+#: ... which must start after this many relaxation times (transients of the initial
+#: state have decayed; only the algebraic dynamics is left).
+MIN_WINDOW_START = 100.0
+#: A deep, fast arrest that falls below the integrator's resolution before then may be
+#: judged jammed from an earlier window starting after DEEP_WINDOW_START relaxation
+#: times, if u(H) has fallen below DEEP_DECAY times its largest value
+#: (benchmarks/evolve_verdict_study.py: no flowing layer does).
+DEEP_WINDOW_START = 1.0
+DEEP_DECAY = 1e-8
+#: Jammed: u(H) decays faster than t^Q_JAM throughout the window, its log-slope rising
+#: by less than RISE_MIN (the flowing side's slowest decay is about t^-1).
+Q_JAM = -1.5
+#: Flowing, settled: at t_end u(H) and the strain-rate profile change by less than this
+#: per e-fold of time, and these rates have decreased across the window.
+Q_FLOW = 1e-3
+#: Flowing, levelling off: q ≥ Q_LEVEL at t_end, having risen by at least RISE_MIN and
+#: monotonically across the window.
+Q_LEVEL = -0.5
+RISE_MIN = 0.1
+#: Slack on "q rises monotonically" (sample-to-sample) for the levelling-off test.
+TREND_SLACK = 1e-3
+#: Slack on "the rates of change decrease" for the settled test (the integrator's noise).
+SETTLED_SLACK = 1e-4
+
+
+@dataclass(frozen=True)
+class ArrestVerdict:
+    """Verdict of a finite-horizon integration: does the layer flow or jam?
+
+    Attributes
+    ----------
+    verdict : Verdict
+        FLOWING, JAMMED or UNDECIDED.
+    reason : str
+        One sentence: which criterion decided, or why none could.
+    evidence : dict
+        The numbers the verdict rests on (window, log-slopes, rates, thresholds).
+    """
+
+    verdict: Verdict
+    reason: str
+    evidence: dict
+
+
+def classify_arrest(result: EvolveResult) -> ArrestVerdict:
+    """Decide flowing / jammed / undecided from an integration.
+
+    The decay to the jammed state is algebraic, so "the amplitude looks small" proves
+    nothing. Near the marginal jammed state the nonlinear term alone gives u ∝ 1/t
+    (q = d ln u(H)/d ln t = −1); a layer above H_stop decays more slowly and saturates
+    (q → 0), one below it crosses over to χ ∝ t⁻², u ∝ t⁻³ (q → −3). Over the window
+    [t_end/√10, t_end] (moved back to the last resolved half decade if the strain rate
+    falls below the integrator's resolution):
+
+    * **jammed** if q ≤ Q_JAM at every sample and q rises by less than RISE_MIN, or if
+      T = 0 at every depth (an exact stop);
+    * **flowing** if at t_end |q| ≤ Q_FLOW and the strain-rate profile's relative rate of
+      change is ≤ Q_FLOW, both having decreased across the window (a steady flow);
+    * **flowing** if q ≥ Q_LEVEL at t_end after rising monotonically by ≥ RISE_MIN;
+    * **undecided** otherwise, or if the window starts before MIN_WINDOW_START relaxation
+      times; a deep, fast arrest (u(H) below DEEP_DECAY of its peak, q ≤ Q_JAM, after
+      DEEP_WINDOW_START relaxation times) is jammed even then.
+
+    The margins are checked over θ, ε0, two parameter sets and three initial states by
+    benchmarks/evolve_verdict_study.py.
+    """
+    dyn = result.dyn
+    t, u, q, rate = (result.t_samples, result.surface_velocity, result.log_slope,
+                     result.state_rate)
+    t_end = float(t[-1])
+    thresholds = dict(Q_JAM=Q_JAM, Q_FLOW=Q_FLOW, Q_LEVEL=Q_LEVEL, RISE_MIN=RISE_MIN,
+                      window_decades=WINDOW_DECADES,
+                      min_window_start_relaxation_times=MIN_WINDOW_START,
+                      resolution_factor=RESOLUTION_FACTOR)
+    evidence = dict(t_end=t_end, relaxation_time=dyn.relaxation_time,
+                    surface_velocity_start=float(result.states[0].surface_velocity),
+                    surface_velocity_end=float(u[-1]), max_T_end=float(result.max_T[-1]),
+                    thresholds=thresholds)
+    if result.max_T[-1] == 0.0:
+        return ArrestVerdict(Verdict.JAMMED,
+                             "T = 0 at every depth: the layer has stopped exactly", evidence)
+    resolved = result.resolved & (u != 0)
+    if not resolved.any():
+        return ArrestVerdict(Verdict.UNDECIDED, "the strain rate is below the integrator's "
+                             "resolution at every sample; lower atol_rel", evidence)
+    last = int(np.nonzero(resolved)[0][-1])
+    t_b = float(t[last])
+    t_a = t_b * 10.0 ** (-WINDOW_DECADES)
+    win = (t >= t_a * (1 - 1e-12)) & (t <= t_b)
+    tw, uw, qw, rw = t[win], u[win], q[win], rate[win]
+    relax = dyn.relaxation_time
+    peak = float(np.max(np.abs(u[:last + 1])))
+    depth = float(abs(uw[-1]) / peak) if peak > 0 else 0.0
+    evidence.update(
+        window=[t_a, t_b], window_in_relaxation_times=[t_a / relax, t_b / relax],
+        log_slope_start=float(qw[0]), log_slope_end=float(qw[-1]),
+        log_slope_min=float(qw.min()), log_slope_max=float(qw.max()),
+        profile_rate_end=float(rw[-1]), profile_rate_max=float(rw.max()),
+        surface_velocity_exponent=regression.loglog_slope(tw, uw, magnitude=True),
+        max_T_exponent=regression.loglog_slope(tw, result.max_T[win], magnitude=True),
+        velocity_resolved_to=t_b, decay_from_peak=depth)
+    steep = bool(np.all(qw <= Q_JAM) and qw[-1] <= qw[0] + RISE_MIN)
+    same_sign = bool(np.all(np.sign(uw) == np.sign(uw[0])))
+    early = t_a < MIN_WINDOW_START * relax
+    if early and steep and same_sign and depth <= DEEP_DECAY and t_a >= DEEP_WINDOW_START * relax:
+        until = ("until it dropped below the integrator's resolution at" if last < t.size - 1
+                 else "by t_end =")
+        return ArrestVerdict(
+            Verdict.JAMMED,
+            f"u(H) fell to {depth:.2g} of its peak, decaying like t^{qw[-1]:.3g} (faster "
+            f"than t^{Q_JAM:g}), {until} {t_b / relax:.3g} relaxation "
+            "times: a deep, fast arrest no flowing layer shows", evidence)
+    if early:
+        return ArrestVerdict(
+            Verdict.UNDECIDED,
+            (f"the strain rate fell below the integrator's resolution at "
+             f"{t_b / relax:.3g} relaxation times, before a verdict window "
+             f"could start at {MIN_WINDOW_START:g}; lower atol_rel") if last < t.size - 1
+            else (f"horizon too short: the window starts at {t_a / relax:.3g} relaxation "
+                  f"times, fewer than {MIN_WINDOW_START:g}; raise t_end above "
+                  f"{MIN_WINDOW_START * 10 ** WINDOW_DECADES * relax:.3g}"),
+            evidence)
+    if not same_sign:
+        return ArrestVerdict(Verdict.UNDECIDED,
+                             "the surface velocity changes sign in the window", evidence)
+    if steep:
+        return ArrestVerdict(
+            Verdict.JAMMED,
+            f"u(H) decays like t^{qw[-1]:.2f} at the end, faster than t^{Q_JAM:g} over the "
+            "whole window and not recovering: past the marginal law u ∝ 1/t, on the "
+            "jamming branch (T ~ 1/t², u ~ t⁻³ asymptotically)", evidence)
+    if (abs(qw[-1]) <= Q_FLOW and rw[-1] <= Q_FLOW
+            and abs(qw[-1]) <= abs(qw[0]) + SETTLED_SLACK and rw[-1] <= rw[0] + SETTLED_SLACK):
+        return ArrestVerdict(
+            Verdict.FLOWING,
+            f"u(H) = {uw[-1]:.4g} and the strain-rate profile change by less than "
+            f"{Q_FLOW:g} per e-fold of time at t_end, and less and less: a steady flow",
+            evidence)
+    if (Q_LEVEL <= qw[-1] <= 0.0 and qw[-1] - qw[0] >= RISE_MIN
+            and np.all(np.diff(qw) >= -TREND_SLACK)):
+        return ArrestVerdict(
+            Verdict.FLOWING,
+            f"the decay of u(H) slows from t^{qw[0]:.2f} to t^{qw[-1]:.2f} across the window: "
+            f"slower than the marginal law u ∝ 1/t by more than {Q_LEVEL + 1:g} and "
+            "levelling off towards a steady flow", evidence)
+    return ArrestVerdict(
+        Verdict.UNDECIDED,
+        f"u(H) decays like t^{qw[-1]:.3g} at the end (between t^{Q_JAM:g}, jamming, and "
+        f"steady, |q| ≤ {Q_FLOW:g}); the horizon is too short to tell, raise t_end",
+        evidence)
+
+
+#: Level of χ / tanh μζ that marks a depth as arrested for :func:`jamming_front`.
+FRONT_LEVEL = 1e-2
+
+
+def jamming_front(result: EvolveResult, level=FRONT_LEVEL, heights=(0.0, 0.25, 0.5, 0.75)):
+    """When the distance to yield χ/tanh μζ first falls below ``level`` at given heights.
+
+    Parameters
+    ----------
+    result : EvolveResult
+    level : float
+        Threshold on χ / tanh μζ (0 < level < 1).
+    heights : sequence of float
+        Relative heights y/H (nodes nearest to them are used).
+
+    Returns
+    -------
+    dict
+        ``level``, ``y_over_H`` (the nodes used), ``t`` (crossing times, inf if not
+        reached by t_end), ``base_first`` (crossing times non-decreasing upwards and the
+        base reached), ``base_is_closest_to_yield`` (χ smallest at the base at every
+        sample).
+    """
+    dyn = result.dyn
+    rel = result.chi_samples[:, :-1] / dyn.tanh
+    x = dyn.y[:-1] / dyn.H
+    nodes = sorted({int(np.argmin(np.abs(x - h))) for h in heights})
+    below = rel < level
+    t_cross = np.where(below.any(axis=0), result.t_samples[np.argmax(below, axis=0)], math.inf)
+    # Compared, not subtracted: nodes not reached (inf) may only lie above reached ones.
+    monotone = bool(np.isfinite(t_cross[0]) and np.all(t_cross[1:] >= t_cross[:-1]))
+    return dict(level=level, y_over_H=x[nodes].tolist(), t=t_cross[nodes].tolist(),
+                base_first=monotone,
+                base_is_closest_to_yield=bool(np.all(np.argmin(rel, axis=1) == 0)))
+
+
+# ------------------------------------------------------------------ spatial error
+
+#: Quantities of the final state whose spatial error is estimated.
+FINAL_QUANTITIES = ("u_surface", "T_base", "Delta_base")
+#: The coarser meshes of the estimate have N // 2 and N // 4 intervals.
+COARSENINGS = (2, 4)
+#: Smallest N with an estimate: N/4 must still be a valid mesh.
+MIN_N = COARSENINGS[-1] * MIN_INTERVALS
+#: Multiplier of the extrapolated error d_1/(r − 1), for ratios that have not settled
+#: (a layer still jamming at t_end converges at order ~1, not 2).
+SAFETY = 2.5
+#: Design order of the spatial discretisation: observed ratios above 2^MAX_ORDER are capped.
+MAX_ORDER = 2.0
+#: Observed ratios below this (order < 0.58) count as not yet asymptotic.
+MIN_RATIO = 1.5
+#: Default tolerance on each relative estimate of ``stzgran evolve`` (``--space-rtol``).
+DEFAULT_SPACE_RTOL = 1e-2
+
+
+def final_quantities(state: LayerState) -> dict:
+    """u(H), T(0), Δ(0) of a :class:`LayerState`."""
+    return {"u_surface": float(state.u[-1]), "T_base": float(state.T[0]),
+            "Delta_base": float(state.Delta[0])}
+
+
+@dataclass(frozen=True)
+class SpatialErrorEstimate(Outcome):
+    """Estimated relative spatial error of the final state of a run on N intervals.
+
+    Attributes
+    ----------
+    rel_error_estimate : dict
+        Per quantity of :data:`FINAL_QUANTITIES`: the estimated relative error of the
+        value on N intervals (NaN if not estimated).
+    values : dict
+        Per mesh size (as a string, for JSON): the quantities on that mesh.
+    observed_ratio : dict
+        Per quantity: d_2/d_1 (NaN when d_1 = 0).
+    asymptotic : dict
+        Per quantity: whether the observed ratio reached :data:`MIN_RATIO`.
+    rtol : float
+        The tolerance the estimates are compared with.
+    status : Status
+        CONVERGED (every estimate within ``rtol``), TOLERANCE_NOT_MET or NOT_ESTIMATED.
+    seconds : float
+        Wall time of the coarse integrations.
+    message : str
+        One line on what was done.
+    """
+
+    rel_error_estimate: dict
+    values: dict
+    observed_ratio: dict
+    asymptotic: dict
+    rtol: float
+    status: Status
+    seconds: float
+    message: str
+
+    def to_dict(self) -> dict:
+        """The fields and the method, for the sidecar."""
+        out = asdict(self)
+        out["method"] = (f"re-run on N/{COARSENINGS[0]} and N/{COARSENINGS[1]} intervals; "
+                         f"{SAFETY:g} d1/(r - 1), r = d2/d1 capped at "
+                         f"2^{MAX_ORDER:g}; not asymptotic below r = {MIN_RATIO:g}")
+        return out
+
+
+def extrapolated_error(f0: float, f1: float, f2: float) -> tuple[float, float, bool]:
+    """Relative error estimate of f0 from its values f0, f1, f2 on N, N/2, N/4 intervals.
+
+    With d_1 = |f0 − f1|, d_2 = |f1 − f2| and r = d_2/d_1 (2^p for order p), the estimate
+    is SAFETY · d_1/(min(r, 2^MAX_ORDER) − 1), or SAFETY · max(d_1, d_2)/(MIN_RATIO − 1)
+    when r < MIN_RATIO (not asymptotic).
+
+    Returns
+    -------
+    estimate : float
+        Relative to |f0| (inf if f0 = 0 while the values differ; 0 if all agree).
+    ratio : float
+        Observed d_2/d_1 (NaN if d_1 = 0).
+    asymptotic : bool
+        Whether the ratio reached :data:`MIN_RATIO`.
+    """
+    d1, d2 = abs(f0 - f1), abs(f1 - f2)
+    ratio = d2 / d1 if d1 > 0 else math.nan
+    if d1 > 0 and ratio >= MIN_RATIO:
+        absolute, asymptotic = SAFETY * d1 / (min(ratio, 2.0 ** MAX_ORDER) - 1.0), True
+    else:
+        absolute, asymptotic = SAFETY * max(d1, d2) / (MIN_RATIO - 1.0), d1 == d2 == 0.0
+    if absolute == 0.0:
+        return 0.0, ratio, asymptotic
+    return (absolute / abs(f0) if f0 != 0 else math.inf), ratio, asymptotic
+
+
+def estimate_spatial_error(run: Callable[[int], EvolveResult], N: int, fine_state: LayerState,
+                           rtol: float = DEFAULT_SPACE_RTOL) -> SpatialErrorEstimate:
+    """Estimate the spatial error of ``fine_state`` by re-running on N/2 and N/4 intervals.
+
+    Parameters
+    ----------
+    run : callable
+        ``run(n)`` integrates the same problem (same start, horizon, settings) on a mesh
+        of n intervals and returns its :class:`EvolveResult`.
+    N : int
+        Intervals of the fine run.
+    fine_state : LayerState
+        Final state of the fine run.
+    rtol : float
+        Tolerance on each relative estimate.
+    """
+    nan = {q: math.nan for q in FINAL_QUANTITIES}
+    no = {q: False for q in FINAL_QUANTITIES}
+    values = {str(N): final_quantities(fine_state)}
+    if N < MIN_N:
+        return SpatialErrorEstimate(nan, values, nan, no, rtol, Status.NOT_ESTIMATED, 0.0,
+                                    f"not estimated: needs N ≥ {MIN_N} (N/4 ≥ "
+                                    f"{MIN_INTERVALS} intervals)")
+    t0 = time.perf_counter()
+    try:
+        for k in COARSENINGS:
+            values[str(N // k)] = final_quantities(run(N // k).states[-1])
+    except SolverError as exc:
+        return SpatialErrorEstimate(nan, values, nan, no, rtol, Status.NOT_ESTIMATED,
+                                    time.perf_counter() - t0,
+                                    f"not estimated: the run on {N // k} intervals failed "
+                                    f"({exc})")
+    seconds = time.perf_counter() - t0
+    est, ratio, asym = {}, {}, {}
+    for q in FINAL_QUANTITIES:
+        est[q], ratio[q], asym[q] = extrapolated_error(
+            *(values[str(N // k)][q] for k in (1, *COARSENINGS)))
+    worst = max(est, key=lambda q: est[q])
+    status = Status.CONVERGED if est[worst] <= rtol else Status.TOLERANCE_NOT_MET
+    message = (f"spatial error estimate (N = {N} against {N // COARSENINGS[0]} and "
+               f"{N // COARSENINGS[1]}): largest {shown_against(est[worst], rtol)} in {worst}, "
+               + ("within" if status.ok else "above") + f" the tolerance {rtol:g}")
+    return SpatialErrorEstimate(est, values, ratio, asym, rtol, status, seconds, message)
+
+
+# ------------------------------------------------------------------ uniform shear cell
+
+#: Integrator tolerances of the shear cell (far below the paper study's tolerances ≥ 1e-6);
+#: T decays to ~1e-8 by the end of an arrest run, which atol 1e-16 keeps resolved.
+CELL_RTOL = 1e-10
+CELL_ATOL = 1e-16
+#: Generic initial state (Δ, Λ, T/σ): unbiased, half the steady STZ density, a temperature
+#: of the order of the flowing one; nothing about it is tuned to the answer.
+GENERIC_INITIAL_STATE = (0.0, 0.5, 1.0)
+#: The scipy integrator of the cell (stiff while it relaxes, not once settled).
+CELL_INTEGRATOR = "LSODA"
+
+
+@dataclass(frozen=True)
+class ShearCellRun(Outcome):
+    """A trajectory of the uniform shear cell, arrays of shape (n,).
+
+    In a uniform cell at shear stress σ and pressure σ/ζ the model is three ODEs in
+    (Δ, Λ, T), with ω = ζ |ε̇| (never negative) and T clipped at 0 inside √T and T^{3/2}.
+    Integrating them tests the paper's shear-cell statements (Coulomb criterion, Bagnold
+    scaling) without the closed-form steady state (:func:`stzgran.model.stz.shear_cell`).
+
+    Attributes
+    ----------
+    theta_deg, sigma : float
+        Stress ratio as an angle (ζ = tan θ, degrees) and shear stress σ (ρg = 1 units).
+    t : ndarray
+        Output times (model units).
+    Delta, Lambda, T, strain_rate : ndarray
+        State and ε̇ at those times.
+    status : Status
+        CONVERGED: the integrator reached t_end (a run that stops early raises).
+    message : str
+        The integrator's message.
+    nfev : int
+        Right-hand-side evaluations.
+    integrator, rtol, atol : str, float, float
+        The scipy integrator and the tolerances this run used (for a sidecar).
+    """
+
+    theta_deg: float
+    sigma: float
+    t: np.ndarray
+    Delta: np.ndarray
+    Lambda: np.ndarray
+    T: np.ndarray
+    strain_rate: np.ndarray
+    status: Status
+    message: str
+    nfev: int
+    integrator: str = CELL_INTEGRATOR
+    rtol: float = CELL_RTOL
+    atol: float = CELL_ATOL
+
+    def final(self) -> dict:
+        """The last state as a dict of floats."""
+        return {"Delta": float(self.Delta[-1]), "Lambda": float(self.Lambda[-1]),
+                "T": float(self.T[-1]), "strain_rate": float(self.strain_rate[-1])}
+
+
+def integrate_shear_cell(theta_deg: float, sigma: float, params: STZParameters, t_end: float,
+                         *, n_out: int = 200, initial=GENERIC_INITIAL_STATE,
+                         rtol: float = CELL_RTOL, atol: float = CELL_ATOL) -> ShearCellRun:
+    """Integrate the uniform shear cell from a generic state to ``t_end``.
+
+    Parameters
+    ----------
+    theta_deg : float
+        Stress ratio ζ = σ/P expressed as an angle, ζ = tan θ (degrees).
+    sigma : float
+        Shear stress σ > 0 (ρg = 1 units).
+    params : STZParameters
+    t_end : float
+        Final time (> 1).
+    n_out : int
+        Number of output times, log-spaced from 1 to ``t_end`` (plus t = 0).
+    initial : tuple of float
+        (Δ, Λ, T/σ) at t = 0.
+    rtol, atol : float
+        Integrator tolerances (LSODA).
+
+    Raises
+    ------
+    SolverError
+        If the integrator stops before ``t_end``.
+    """
+    if not (math.isfinite(sigma) and sigma > 0):
+        raise InputError(f"shear stress σ must be finite and positive, got {sigma!r}")
+    if not (math.isfinite(t_end) and t_end > 1.0):
+        raise InputError(f"t_end must be finite and > 1, got {t_end!r}")
+    zeta = float(stress_ratio(theta_deg))
+    gamma, eps0, alpha = params.gamma, params.eps0, params.alpha
+
+    def rhs(t, y):
+        Delta, Lambda, T = y
+        rate = float(strain_rate(T, Delta, Lambda, zeta, params))
+        omega = zeta * abs(rate)
+        return [(rate - gamma * omega * Delta) / eps0, gamma * omega * (1.0 - Lambda) / eps0,
+                sigma * rate - alpha * max(T, 0.0) ** 1.5]
+
+    Delta0, Lambda0, T0_per_sigma = initial
+    t_eval = np.concatenate([[0.0], np.geomspace(1.0, t_end, n_out)])
+    # LSODA reports its trouble as a Python warning before it stops; it belongs in the
+    # one-line failure below, not on the user's terminal.
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        sol = solve_ivp(rhs, (0.0, t_end), [Delta0, Lambda0, T0_per_sigma * sigma],
+                        method=CELL_INTEGRATOR, t_eval=t_eval, rtol=rtol, atol=atol)
+    if sol.status != 0:
+        said = "".join(f" ({w.message})" for w in caught[:1])
+        raise SolverError(f"shear-cell integration at θ = {theta_deg:g}°, σ = {sigma:g} "
+                          f"stopped at t = {sol.t[-1]:.3g}: {sol.message}{said}",
+                          status=Status.INTEGRATION_FAILED)
+    Delta, Lambda, T = sol.y
+    return ShearCellRun(float(theta_deg), float(sigma), sol.t, Delta, Lambda, T,
+                        strain_rate(T, Delta, Lambda, zeta, params), Status.CONVERGED,
+                        str(sol.message), int(sol.nfev), CELL_INTEGRATOR, float(rtol),
+                        float(atol))
+
+
+def late_slope(t: np.ndarray, values: np.ndarray, t_from: float) -> float:
+    """Least-squares slope of log|values| against log t for t ≥ ``t_from``
+    (:func:`stzgran.regression.loglog_slope` of the late samples): ≈ −2 for T after
+    arrest, ≈ 0 when the cell flows."""
+    late = np.asarray(t) >= t_from
+    return regression.loglog_slope(np.asarray(t)[late], np.asarray(values)[late],
+                                   magnitude=True)
+
+
+#: SHIM (removed at integration): stzgran.studies.evolve's name for :func:`check_horizon`.
+_check_horizon = check_horizon

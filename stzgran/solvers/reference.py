@@ -1,0 +1,752 @@
+"""Independent high-order reference for the steady nonlocal profile on an incline.
+
+It exists to measure the errors of :mod:`stzgran.solvers.steady` and shares no
+discretisation with it (no mesh, kernel matrix, quadrature or solver of it is used). Units:
+ρg = 1, lengths in the unit of ℓ, u(0) = 0 and du/dy = 2 ε̇. It needs mpmath
+(``pip install 'stzgran[test]'``). Entry: :func:`reference_profile` → :class:`ReferenceResult`.
+
+Formulation
+-----------
+With ζ = tan θ, τ = tanh(μζ), c = cosh(μζ), g = E0 (σ/α)^{1/3}, σ = (H − y) sin θ and
+A = γζτ (:func:`stzgran.model.stz.linear_gain`), write ε̇ = a φ, ω = a ψ, ψ = ζ K[φ],
+b = a^{2/3}, K the kernel (1/2ℓ) e^{−|y−y'|/ℓ} on [0, H]. The per-depth equation
+ε̇^{2/3} = g (s − c ε̇/(γω)) becomes, for Δ = φ/(γψ) = m³,
+
+    m³ + β m² = τ,   β = b (γψ)^{2/3} / (g c),                              (1)
+
+one positive root. With δ = τ − Δ = β m², φ = γψΔ = A K[φ] − γψδ. Let e1 be the
+kernel's exact principal eigenfunction on [0, H] (K e1 = κ1 e1, e1 = cos(k(y − H/2)),
+tan(kH/2) = 1/(kℓ)) and split φ = e1 + χ with ∫ e1 χ dy = 0. Then
+
+    χ − A K[χ] − (A κ1 − 1) e1 + γ ψ δ(ψ, b) = 0,   ψ = ζ (κ1 e1 + K[χ]).    (2)
+
+K is never applied to e1 numerically, and the defect A κ1(H) − 1, which is O(H/H_stop − 1)
+near the threshold, is evaluated in 40-digit arithmetic: the errors are then relative to
+χ, and b keeps its relative accuracy as H → H_stop (b → 0 linearly).
+
+Discretisation
+--------------
+Nyström in t, y = H(1 − t²), which makes ε̇ ∝ √(H − y) = √H t smooth: [0, 1] is split into
+elements graded geometrically towards the surface (in t) and the base boundary layer (in
+y), each with p Gauss–Legendre nodes. K[χ] at a node is integrated element by element: by
+the element's Gauss rule where the kernel is smooth across it (a bound of that rule's error
+below 1e-18), otherwise by product integration: the element is cut at the node and at the
+distances ℓ·``_BREAKS``, and ``_SUB_NODES`` Gauss points on each piece integrate the
+exponential times the element's interpolant of χ. Newton's method on (2) bordered by
+⟨e1, χ⟩ = 0. Each rung of :data:`LADDER` starts from the previous one; the estimate is the
+relative change between the last two rungs (the error of the coarser one: convergence is
+geometric in p), never below the rounding floor ``_FLOOR``.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from stzgran.errors import InputError
+from stzgran.model.stz import check_angle, check_rates, hstop_exact, linear_gain, stress_ratio
+from stzgran.parameters import STZParameters
+from stzgran.status import Outcome, Status
+
+#: Refinement ladder: (nodes per element p, surface grading ratio in t, base grading
+#: ratio in y); convergence is geometric in p.
+LADDER = ((8, 0.35, 1.6), (12, 0.35, 1.6), (16, 0.35, 1.6), (20, 0.35, 1.6), (24, 0.35, 1.6))
+#: Newton stops when a step changes χ and b by less than this (relative).
+_NEWTON_STEP_TOL = 1e-15
+_NEWTON_MAX = 60
+#: A rung whose final residual of (2) (O(1) terms, at rounding ~1e-16 when converged)
+#: exceeds this did not converge: its values are not used for an estimate.
+_RESIDUAL_TOL = 1e-12
+#: Rounding floor of the relative error estimates (a few ulps of the assembled sums).
+_FLOOR = 2e-15
+#: Product-integration cut points, in units of ℓ from the target (or the element's near
+#: end): pieces of ≤ 8ℓ keep e^{−x/ℓ} resolved by _SUB_NODES points to < 1e-16.
+_BREAKS = np.array([0.0, 0.5, 1.0, 2.0, 3.0, 4.5, 6.5, 9.0, 12.0, 16.0, 21.0, 27.0,
+                    34.0, 42.0, 50.0])
+#: Beyond this many ℓ the kernel is below e^{-50} ≈ 2e-22 and is dropped.
+_CUTOFF = 50.0
+#: Gauss points per product-integration piece.
+_SUB_NODES = 16
+#: Smallest surface breakpoint in t (the surface layer of width ~b^{3/2} in t below it
+#: changes ∫φ by < 1e-14 relative).
+_T_MIN = 1e-7
+#: First base element width in units of ℓ.
+_BASE_FIRST = 0.5
+_QUANTITIES = ("u_surface", "T_base", "Delta_base")
+
+
+# ------------------------------------------------------------------- the problem (2)
+
+@dataclass(frozen=True)
+class _Problem:
+    theta_deg: float
+    H: float
+    zeta: float
+    sin_t: float
+    A: float
+    tau: float
+    cosh: float
+    gamma: float
+    ell: float
+    E0: float
+    alpha: float
+    hstop: float
+    k: float
+    kappa1: float
+    defect: float
+
+
+def _mpmath():
+    """mpmath, for the 40-digit evaluations (no silent fallback: double precision would
+    cost digits near H_stop without the estimate knowing)."""
+    try:
+        import mpmath
+    except ImportError as exc:  # pragma: no cover - mpmath ships with the test extra
+        raise ImportError("stzgran.solvers.reference needs mpmath: pip install 'stzgran[test]'") from exc
+    return mpmath
+
+
+def _defect(A, H, ell):
+    """A κ1(H) − 1 to full double precision (40-digit evaluation of the eigenvalue), and
+    x = kH/2, the root in (0, π/2) of x tan x = H/(2ℓ)."""
+    from scipy.optimize import brentq
+    mpmath = _mpmath()
+    beta = H / (2.0 * ell)
+    x = brentq(lambda x: x * math.sin(x) - beta * math.cos(x), 0.0, math.pi / 2,
+               xtol=1e-16, rtol=1e-15)
+    with mpmath.workdps(40):
+        # Newton polish of x sin x = β cos x from the double root (quadratic: 2 steps).
+        beta = mpmath.mpf(H) / (2 * mpmath.mpf(ell))
+        x = mpmath.mpf(x)
+        for _ in range(3):
+            s, c = mpmath.sin(x), mpmath.cos(x)
+            x -= (x * s - beta * c) / (s + x * c + beta * s)
+        z = 2 * x * mpmath.mpf(ell) / mpmath.mpf(H)
+        return float(mpmath.mpf(A) / (1 + z * z) - 1), float(x)
+
+
+def _problem(theta_deg, H, params: STZParameters) -> _Problem:
+    check_angle(theta_deg)
+    if not (isinstance(H, (int, float)) and math.isfinite(H) and H > 0):
+        raise InputError(f"layer height H must be finite and positive, got {H!r}")
+    zeta = float(stress_ratio(theta_deg))
+    A = float(linear_gain(zeta, params))
+    hstop = float(hstop_exact(theta_deg, params))
+    if not H > hstop:
+        raise InputError(f"H = {H:g} ≤ H_stop(θ = {theta_deg:g}°) = {hstop:.6g}: the layer "
+                         "is jammed and has no flowing profile; give H > H_stop")
+    defect, x = _defect(A, float(H), params.ell)
+    k = 2.0 * x / H
+    mz = params.mu * zeta
+    return _Problem(float(theta_deg), float(H), zeta, math.sin(math.radians(theta_deg)), A,
+                    math.tanh(mz), math.cosh(mz), params.gamma, params.ell, params.E0,
+                    params.alpha, hstop, k, 1.0 / (1.0 + (k * params.ell) ** 2), defect)
+
+
+def _cubic_root(beta, tau):
+    """Positive root m of m³ + β m² = τ (β of any sign), by Newton from an upper bound."""
+    beta = np.asarray(beta, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        up_pos = np.minimum(np.cbrt(tau), np.where(beta > 0, np.sqrt(tau / beta), np.inf))
+    m = np.where(beta >= 0, up_pos, -beta + np.cbrt(tau))
+    # Monotone from above and quadratic near the root: once every step is below 1e-9
+    # relative, one more step reaches rounding (1e-18 would be below it).
+    for _ in range(200):
+        step = (m * m * (m + beta) - tau) / (m * (3.0 * m + 2.0 * beta))
+        m = m - step
+        if np.all(np.abs(step) <= 1e-9 * m):
+            m = m - (m * m * (m + beta) - tau) / (m * (3.0 * m + 2.0 * beta))
+            break
+    return m
+
+
+def _local_relations(prob: _Problem, psi, b, g):
+    """Δ, δ = τ − Δ and the derivatives of G = γψδ for nodes with rate coefficient g > 0."""
+    gp = prob.gamma * psi
+    beta1 = np.cbrt(gp) ** 2 / (g * prob.cosh)
+    beta = b * beta1
+    m = _cubic_root(beta, prob.tau)
+    delta = beta * m * m
+    dd = 3.0 * m ** 3 / (3.0 * m + 2.0 * beta)  # ∂δ/∂β
+    dG_dpsi = prob.gamma * (delta + (2.0 / 3.0) * beta * dd)
+    dG_db = gp * dd * beta1
+    return m ** 3, delta, dG_dpsi, dG_db
+
+
+def _rate_coefficient(prob: _Problem, z):
+    """g = E0 (σ/α)^{1/3} at depth z = H − y (σ = z sin θ)."""
+    return prob.E0 * np.cbrt(np.asarray(z) * prob.sin_t / prob.alpha)
+
+
+def _eigenfunction(prob: _Problem, pts):
+    """The kernel's principal eigenfunction cos(k (y − H/2)) (unit value at mid-height)."""
+    return np.cos(prob.k * np.where(pts.y <= 0.5 * prob.H, pts.y - 0.5 * prob.H,
+                                    0.5 * prob.H - pts.z))
+
+
+# ---------------------------------------------------------------------- Nyström mesh
+
+@dataclass(frozen=True)
+class _Points:
+    """Points in t with both s = 1 − t, height y = H s(2 − s) and depth z = H t² kept to
+    full relative precision (y near the base, z near the surface), shape (n,) each."""
+    t: np.ndarray
+    s: np.ndarray
+    y: np.ndarray
+    z: np.ndarray
+
+
+def _points(H, t, s):
+    t, s = np.asarray(t, dtype=float), np.asarray(s, dtype=float)
+    upper = t * t <= 0.5
+    z = np.where(upper, H * t * t, H - H * s * (2.0 - s))
+    y = np.where(upper, H - H * t * t, H * s * (2.0 - s))
+    return _Points(t, s, y, z)
+
+
+def _distance(H, a: _Points, b: _Points):
+    """|y_a − y_b| (arrays broadcast), from differences of the accurate variable: in the
+    upper half H |t_a − t_b| (t_a + t_b), in the lower half H |s_a − s_b| (2 − s_a − s_b).
+
+    Differencing t or s, not absolute positions, keeps the kernel free of the O(H eps)
+    noise of y itself; only pairs straddling the middle (kernel ~ e^{−dist/ℓ} there) use y.
+    """
+    up_a, up_b = a.t * a.t <= 0.5, b.t * b.t <= 0.5
+    return np.where(up_a & up_b, H * np.abs(a.t - b.t) * (a.t + b.t),
+                    np.where(~up_a & ~up_b, H * np.abs(a.s - b.s) * (2.0 - a.s - b.s),
+                             np.abs(a.y - b.y)))
+
+
+def _sub(pts: _Points, index) -> _Points:
+    return _Points(pts.t[index], pts.s[index], pts.y[index], pts.z[index])
+
+
+@dataclass(frozen=True)
+class _Mesh:
+    t_edges: np.ndarray    # (M + 1,) element ends in t, 0 … 1
+    s_edges: np.ndarray    # (M + 1,) the same as 1 − t
+    p: int
+    nodes: _Points         # (N,) Gauss nodes, N = M p
+    q: np.ndarray          # (N,) weights: ∫_0^H f dy ≈ q · f
+    ref_inv: np.ndarray    # (p, p) Legendre coefficients from nodal values
+    H: float
+
+    @property
+    def elements(self) -> int:
+        return len(self.t_edges) - 1
+
+    def upper(self, e) -> bool:
+        """Element e lies in the upper half (t² ≤ 1/2), where t is the accurate variable."""
+        return self.t_edges[e + 1] ** 2 <= 0.5 + 1e-15
+
+
+@functools.lru_cache(maxsize=None)
+def _gauss(p):
+    """Gauss–Legendre nodes and weights on [−1, 1] polished in 40-digit arithmetic (numpy's
+    carry errors up to ~3e-15 in the moments, visible at the digits this module aims at)."""
+    mpmath = _mpmath()
+    x, w = np.polynomial.legendre.leggauss(p)
+    xs, ws = [], []
+    with mpmath.workdps(40):
+        for x0 in x:
+            r = mpmath.mpf(x0)
+            for _ in range(3):
+                r -= mpmath.legendre(p, r) / mpmath.diff(lambda u: mpmath.legendre(p, u), r)
+            dp = mpmath.diff(lambda u: mpmath.legendre(p, u), r)
+            xs.append(float(r))
+            ws.append(float(2 / ((1 - r * r) * dp * dp)))
+    return np.array(xs), np.array(ws)
+
+
+def _capped(edges, width):
+    out = [edges[0]]
+    for x in edges[1:]:
+        n = max(1, int(math.ceil((x - out[-1]) / width - 1e-9)))
+        out.extend(np.linspace(out[-1], x, n + 1)[1:])
+    return np.array(out)
+
+
+def _mesh(H, ell, p, surface_ratio, base_ratio) -> _Mesh:
+    """Elements graded geometrically in t towards the surface and in y towards the base."""
+    t_mid = math.sqrt(0.5)
+    up = [0.0] + [surface_ratio ** j for j in range(60, 0, -1)
+                  if _T_MIN <= surface_ratio ** j < t_mid] + [t_mid]
+    d = _BASE_FIRST * min(ell, H)
+    lo = [0.0]
+    while d < 0.5 * H * (1.0 - 1e-9):
+        lo.append((d / H) / (1.0 + math.sqrt(1.0 - d / H)))
+        d *= base_ratio
+    lo.append(1.0 - t_mid)
+    lo = sorted(set(lo))
+    # Drop base breakpoints that would make a sliver next to the mid point.
+    if len(lo) > 2 and lo[-1] - lo[-2] < 0.25 * (lo[-2] - lo[-3] if len(lo) > 2 else 1.0):
+        del lo[-2]
+    up = _capped(np.array(up), 0.2)
+    lo = _capped(np.array(lo), 0.1)
+    t_edges = np.concatenate([up, 1.0 - lo[-2::-1]])
+    s_edges = np.concatenate([1.0 - up, lo[-2::-1]])
+    xg, wg = _gauss(p)
+    ts, ss, ws = [], [], []
+    for e in range(len(t_edges) - 1):
+        ta, tb, sa, sb = t_edges[e], t_edges[e + 1], s_edges[e], s_edges[e + 1]
+        hw = 0.5 * (tb - ta) if tb * tb <= 0.5 + 1e-15 else 0.5 * (sa - sb)
+        ts.append(0.5 * (ta + tb) + hw * xg)
+        ss.append(0.5 * (sa + sb) - hw * xg)
+        ws.append(hw * wg)
+    nodes = _points(H, np.concatenate(ts), np.concatenate(ss))
+    inv = np.linalg.inv(np.polynomial.legendre.legvander(xg, p - 1))
+    return _Mesh(t_edges, s_edges, p, nodes, np.concatenate(ws) * 2.0 * H * nodes.t, inv, H)
+
+
+def _offsets(x, v0, upper, sign, H):
+    """Offset δ ≷ 0 (sign) from v0 along the element's variable reaching y-distance x."""
+    r = x / H
+    if upper:                       # x = H |δ| (2 t0 + δ)
+        root = np.sqrt(np.maximum(v0 * v0 + sign * r, 0.0))
+    else:                           # x = H |δ| (2 (1 − s0) − δ)
+        r0 = 1.0 - v0
+        root = np.sqrt(np.maximum(r0 * r0 - sign * r, 0.0))
+        v0 = r0
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(r > 0, sign * r / (v0 + root), 0.0)
+
+
+def _distance_along(v0, v1, upper, H):
+    """y-distance between two points given in the same accurate variable."""
+    if upper:
+        return H * np.abs(v1 - v0) * (v1 + v0)
+    return H * np.abs(v1 - v0) * (2.0 - v1 - v0)
+
+
+def _kernel_rows(H, ell, mesh: _Mesh, tg: _Points):
+    """Matrix W (n_targets, N) with (W f)(y_i) ≈ (1/2ℓ) ∫_0^H e^{−|y_i − y'|/ℓ} f(y') dy'.
+
+    Product-integration points are placed by their offset δ from the target (or the near
+    end) in the element's accurate variable, and their distances are H|δ|(2t0 + δ): the
+    absolute coordinate t has a resolution of only ~H eps in y, which would be an O(H eps/ℓ)
+    relative error in the kernel.
+    """
+    p = mesh.p
+    nd = mesh.nodes
+    dist = _distance(H, _sub(tg, (slice(None), None)), _sub(nd, (None, slice(None))))
+    W = np.exp(-dist / ell) * mesh.q[None, :] / (2.0 * ell)
+    xg, wg = _gauss(_SUB_NODES)
+    log_gauss = math.lgamma(2 * p + 1)
+    for e in range(mesh.elements):
+        ta, tb = mesh.t_edges[e], mesh.t_edges[e + 1]
+        ends = _points(H, [ta, tb], [mesh.s_edges[e], mesh.s_edges[e + 1]])
+        upper = mesh.upper(e)
+        width = ends.z[1] - ends.z[0] if upper else ends.y[0] - ends.y[1]
+        cols = slice(e * p, (e + 1) * p)
+        inside = (tg.t >= ta) & (tg.t <= tb)
+        to_a, to_b = _distance(H, tg, _sub(ends, 0)), _distance(H, tg, _sub(ends, 1))
+        gap = np.where(inside, 0.0, np.minimum(to_a, to_b))
+        W[gap >= _CUTOFF * ell, cols] = 0.0
+        # Native Gauss error ~ w (w/2ℓ)^{2p}/(2p)! e^{−gap/ℓ} (1.5: margin for the t map).
+        with np.errstate(divide="ignore"):
+            native_log = (math.log(width / ell) + 2 * p * math.log(0.75 * width / ell)
+                          - log_gauss - gap / ell)
+        idx = np.nonzero(inside | ((native_log > math.log(1e-18)) & (gap < _CUTOFF * ell)))[0]
+        if idx.size == 0:
+            continue
+        # The element's accurate variable v (t above the middle, s below), its range, and
+        # the near point v0 (the target itself when inside).
+        if upper:
+            v_lo, v_hi, v_t = ta, tb, tg.t[idx]
+        else:
+            v_lo, v_hi, v_t = mesh.s_edges[e + 1], mesh.s_edges[e], tg.s[idx]
+        near_lo = np.where(inside[idx], False, to_a[idx] <= to_b[idx]) if upper else \
+            np.where(inside[idx], False, to_b[idx] <= to_a[idx])
+        v0 = np.where(inside[idx], v_t, np.where(near_lo, v_lo, v_hi))[:, None]
+        g0 = gap[idx][:, None, None]
+        rows = np.zeros((idx.size, p))
+        for sign, v_end in ((-1.0, v_lo), (1.0, v_hi)):
+            span = sign * (v_end - v0)                     # ≥ 0, in the variable v
+            if np.all(span <= 0.0):
+                continue
+            x_end = np.where(span > 0, _distance_along(v0, v_end, upper, H), 0.0)
+            nb = min(len(_BREAKS), int(np.searchsorted(_BREAKS * ell, x_end.max())) + 1)
+            cut_x = np.minimum(_BREAKS[None, :nb] * ell, x_end)
+            dv = _offsets(cut_x, v0, upper, sign, H)
+            dv = sign * np.minimum(sign * dv, span)
+            d0, d1 = dv[:, :-1, None], dv[:, 1:, None]
+            dq = 0.5 * (d0 + d1) + 0.5 * (d1 - d0) * xg
+            vq0 = v0[..., None]
+            if upper:
+                xq, tq = H * np.abs(dq) * (2.0 * vq0 + dq), vq0 + dq
+            else:
+                xq, tq = H * np.abs(dq) * (2.0 * (1.0 - vq0) - dq), 1.0 - (vq0 + dq)
+            wq = 0.5 * np.abs(d1 - d0) * wg * 2.0 * H * tq
+            kern = np.exp(-(g0 + xq) / ell) * wq / (2.0 * ell)
+            vq = vq0 + dq
+            ref = (2.0 * vq - v_lo - v_hi) / (v_hi - v_lo)
+            if not upper:
+                ref = -ref
+            rows += np.einsum("nkq,nkqm->nm", kern, np.polynomial.legendre.legvander(ref, p - 1))
+        W[idx, cols] = rows @ mesh.ref_inv
+    return W
+
+
+def _interpolate(mesh: _Mesh, values, t, s, element=None):
+    """Element-wise polynomial interpolant of nodal values at points (t, s = 1 − t)."""
+    t, s = np.asarray(t, dtype=float), np.asarray(s, dtype=float)
+    e = (np.clip(np.searchsorted(mesh.t_edges, t, side="right") - 1, 0, mesh.elements - 1)
+         if element is None else np.full(t.shape, element))
+    out = np.empty_like(t)
+    for k in np.unique(e):
+        sel = e == k
+        if mesh.upper(k):
+            lo, hi, v = mesh.t_edges[k], mesh.t_edges[k + 1], t[sel]
+        else:
+            lo, hi, v = mesh.s_edges[k], mesh.s_edges[k + 1], s[sel]
+        ref = (2.0 * v - lo - hi) / (hi - lo)
+        basis = np.polynomial.legendre.legvander(ref, mesh.p - 1) @ mesh.ref_inv
+        out[sel] = basis @ values[k * mesh.p:(k + 1) * mesh.p]
+    return out
+
+
+def _integral_from_base(mesh: _Mesh, phi_nodes, pts: _Points):
+    """∫_0^y φ dy' at each point, from the nodal interpolant (Gauss on the partial element)."""
+    e = np.clip(np.searchsorted(mesh.t_edges, pts.t, side="right") - 1, 0, mesh.elements - 1)
+    per_element = (mesh.q * phi_nodes).reshape(mesh.elements, mesh.p).sum(axis=1)
+    below = np.append(np.cumsum(per_element[::-1])[::-1][1:], 0.0)   # elements k+1 … end
+    xg, wg = _gauss(mesh.p)
+    out = np.empty_like(pts.t)
+    for i, k in enumerate(e):
+        # Element k from the point to its base-side end, in the element's accurate variable.
+        if mesh.upper(k):
+            v0, v1 = pts.t[i], mesh.t_edges[k + 1]
+            tq = 0.5 * (v0 + v1) + 0.5 * (v1 - v0) * xg
+            sq = 1.0 - tq
+        else:
+            v0, v1 = pts.s[i], mesh.s_edges[k + 1]
+            sq = 0.5 * (v0 + v1) + 0.5 * (v1 - v0) * xg
+            tq = 1.0 - sq
+        vals = _interpolate(mesh, phi_nodes, tq, sq, element=k)
+        out[i] = below[k] + np.sum(0.5 * abs(v1 - v0) * wg * 2.0 * mesh.H * tq * vals)
+    return out
+
+
+# --------------------------------------------------------------------- Nyström solve
+
+@dataclass(frozen=True)
+class _Level:
+    """One Nyström solve: mesh, solution (χ at nodes, b) and Newton record."""
+    mesh: _Mesh
+    chi: np.ndarray
+    b: float
+    iterations: int
+    residual: float
+
+
+def _residual(prob, W, e1, g, chi, b, jac=False):
+    Wchi = W @ chi
+    psi = prob.zeta * (prob.kappa1 * e1 + Wchi)
+    _, delta, dG_dpsi, dG_db = _local_relations(prob, psi, b, g)
+    R = chi - prob.A * Wchi - prob.defect * e1 + prob.gamma * psi * delta
+    if not jac:
+        return R, psi
+    J = (dG_dpsi * prob.zeta - prob.A)[:, None] * W
+    J[np.diag_indices_from(J)] += 1.0
+    return R, psi, J, dG_db
+
+
+def _start_threshold(prob, mesh, e1, g):
+    """χ = 0 and b from the projection of (2) on e1 (first-order perturbation theory)."""
+    from scipy.optimize import brentq
+    psi = prob.zeta * prob.kappa1 * e1
+    lhs = prob.defect * np.dot(mesh.q, e1 * e1)
+
+    def f(b):
+        return np.dot(mesh.q, e1 * prob.gamma * psi * _local_relations(prob, psi, b, g)[1]) - lhs
+
+    hi = 1e-3
+    while f(hi) < 0 and hi < 1e12:
+        hi *= 10.0
+    lo_value, hi_value = f(0.0), f(hi)
+    if not (np.isfinite(lo_value) and np.isfinite(hi_value) and lo_value * hi_value <= 0):
+        return None  # no bracket (extreme rates): the local start is tried alone
+    return np.zeros_like(e1), brentq(f, 0.0, hi, xtol=1e-300, rtol=1e-14)
+
+
+def _start_local(prob, mesh, e1):
+    """The thick-layer closed form ε̇ = (E0 K)^{3/2} √(σ/α), scaled to ⟨e1, φ⟩ = ⟨e1, e1⟩."""
+    K = prob.cosh * (prob.tau - 1.0 / (prob.gamma * prob.zeta))
+    rate = (prob.E0 * K) ** 1.5 * np.sqrt(mesh.nodes.z * prob.sin_t / prob.alpha)
+    a = np.dot(mesh.q, e1 * rate) / np.dot(mesh.q, e1 * e1)
+    return rate / a - e1, a ** (2.0 / 3.0)
+
+
+def _newton(prob, mesh, W, e1, g, chi, b):
+    """Damped Newton on (2) bordered by ⟨e1, χ⟩ = 0; returns (χ, b, iterations, |R|).
+
+    The factorisation (SuperLU, single-threaded) is kept while it still divides the
+    residual by 10 per step (chord iteration) and refreshed otherwise.
+    """
+    from scipy.sparse import csc_matrix
+    from scipy.sparse.linalg import splu
+
+    n = chi.size
+    row = mesh.q * e1 / np.dot(mesh.q, e1 * e1)
+    M = np.zeros((n + 1, n + 1))
+    M[n, :n] = row
+
+    def norm(R, c):
+        return max(np.max(np.abs(R)), abs(c))
+
+    R, psi = _residual(prob, W, e1, g, chi, b)
+    res, lu = norm(R, row @ chi), None
+    for it in range(1, _NEWTON_MAX + 1):
+        fresh = lu is None
+        if fresh:
+            R, psi, J, dG_db = _residual(prob, W, e1, g, chi, b, jac=True)
+            M[:n, :n] = J
+            M[:n, n] = dG_db
+            lu = splu(csc_matrix(M))
+        step = lu.solve(-np.append(R, row @ chi))
+        lam = 1.0
+        while lam > 1e-6:
+            chi_n, b_n = chi + lam * step[:n], b + lam * step[n]
+            R_n, psi_n = _residual(prob, W, e1, g, chi_n, b_n)
+            res_n = norm(R_n, row @ chi_n)
+            if np.all(psi_n > 0) and np.all(np.isfinite(R_n)) and res_n < (1 - 1e-4 * lam) * res:
+                break
+            lam *= 0.5
+        else:
+            if fresh:           # no descent even along the Newton direction: converged
+                return chi, b, it, res
+            lu = None
+            continue
+        small = (np.max(np.abs(lam * step[:n])) <= _NEWTON_STEP_TOL * np.max(np.abs(e1 + chi_n))
+                 and abs(lam * step[n]) <= _NEWTON_STEP_TOL * abs(b_n))
+        if lam < 1.0 or res_n > 0.1 * res:
+            lu = None
+        chi, b, R, res = chi_n, b_n, R_n, res_n
+        if small or res == 0.0:
+            return chi, b, it, res
+    return chi, b, _NEWTON_MAX, res
+
+
+def _solve_level(prob, spec, previous: _Level | None):
+    mesh = _mesh(prob.H, prob.ell, *spec)
+    W = _kernel_rows(prob.H, prob.ell, mesh, mesh.nodes)
+    e1 = _eigenfunction(prob, mesh.nodes)
+    g = _rate_coefficient(prob, mesh.nodes.z)
+    if previous is not None:
+        starts = [(_interpolate(previous.mesh, previous.chi, mesh.nodes.t, mesh.nodes.s),
+                   previous.b)]
+    else:
+        near = prob.defect < 0.5 * (prob.A - 1.0) / prob.A  # closer to H_stop than to H = ∞
+        starts = [_start_threshold(prob, mesh, e1, g), _start_local(prob, mesh, e1)]
+        if not near:
+            starts.reverse()
+        starts = [start for start in starts if start is not None]
+    best = None
+    for chi0, b0 in starts:
+        chi, b, it, res = _newton(prob, mesh, W, e1, g, chi0, b0)
+        cand = _Level(mesh, chi, b, it, res)
+        if best is None or res < best.residual:
+            best = cand
+        if res < 1e-12:
+            break
+    return best
+
+
+def _at(prob: _Problem, y, depth=None) -> _Points:
+    y = np.atleast_1d(np.asarray(y, dtype=float))
+    if np.any(~np.isfinite(y)) or np.any((y < 0) | (y > prob.H)):
+        raise InputError(f"heights y must lie in [0, H = {prob.H:g}]")
+    if depth is None:
+        z = prob.H - y             # exact near the surface (Sterbenz), where it matters
+    else:
+        z = np.atleast_1d(np.asarray(depth, dtype=float))
+        if z.shape != y.shape or np.any(~np.isfinite(z)) or np.any((z < 0) | (z > prob.H)):
+            raise InputError(f"depths must match the heights and lie in [0, H = {prob.H:g}]")
+    t = np.sqrt(z / prob.H)
+    s = (y / prob.H) / (1.0 + t)
+    return _Points(t, s, y, z)
+
+
+def _fields(prob: _Problem, level: _Level, pts: _Points):
+    """φ, ψ, Δ at points (Nyström interpolation of (2))."""
+    W = _kernel_rows(prob.H, prob.ell, level.mesh, pts)
+    psi = prob.zeta * (prob.kappa1 * _eigenfunction(prob, pts) + W @ level.chi)
+    g = _rate_coefficient(prob, pts.z)
+    Delta = np.zeros_like(psi)
+    pos = g > 0
+    Delta[pos] = _local_relations(prob, psi[pos], level.b, g[pos])[0]
+    return prob.gamma * psi * Delta, psi, Delta
+
+
+def _quantities(prob: _Problem, level: _Level) -> dict:
+    ends = _Points(np.array([0.0, 1.0]), np.array([1.0, 0.0]),
+                   np.array([prob.H, 0.0]), np.array([0.0, prob.H]))
+    phi, _, Delta = _fields(prob, level, ends)
+    phi_nodes = _eigenfunction(prob, level.mesh.nodes) + level.chi
+    T0 = np.cbrt(prob.H * prob.sin_t / prob.alpha) ** 2 * level.b * np.cbrt(phi[1]) ** 2
+    return {"u_surface": float(2.0 * level.b ** 1.5 * np.dot(level.mesh.q, phi_nodes)),
+            "T_base": float(T0), "Delta_base": float(Delta[1])}
+
+
+# ------------------------------------------------------------------------ public API
+
+@dataclass(frozen=True)
+class ReferenceResult(Outcome):
+    """Reference steady profile of a layer of height H on a plane inclined at θ.
+
+    Attributes
+    ----------
+    theta_deg, H : float
+        Angle (degrees) and layer height (length unit of ℓ).
+    hstop : float
+        Exact H_stop(θ) (:func:`stzgran.model.stz.hstop_exact`).
+    u_surface : float
+        u(H), velocity at the free surface (ρg = 1 units; u(0) = 0, du/dy = 2 ε̇).
+    T_base : float
+        T(0), granular temperature at the base.
+    Delta_base : float
+        Δ(0), STZ bias at the base (dimensionless).
+    error_estimate : dict
+        Relative error estimates of the three, keyed by their names: the change between
+        the last two rungs of the ladder, never below the rounding floor.
+    ladder : tuple of dict
+        Each rung solved: ``{"p", "N", "elements", "u_surface", "T_base", "Delta_base",
+        "newton_iterations", "newton_residual"}``. A rung whose Newton residual exceeds
+        ``_RESIDUAL_TOL`` ends the ladder with infinite estimates.
+    digits : int
+        Digits asked for; ``status`` is CONVERGED when every estimate ≤ 10^−digits,
+        TOLERANCE_NOT_MET otherwise.
+    status : Status
+    b : float
+        Amplitude variable b = a^{2/3}, a the scale of ε̇ = a φ with ∫ e1 φ = ∫ e1².
+    defect : float
+        A κ1(H) − 1 (40-digit evaluation): b/defect tends to
+        :func:`threshold_coefficient` as H → H_stop.
+    message : str
+        What ran and the largest estimate against the target.
+    """
+
+    theta_deg: float
+    H: float
+    hstop: float
+    u_surface: float
+    T_base: float
+    Delta_base: float
+    error_estimate: dict
+    ladder: tuple
+    digits: int
+    status: Status
+    b: float
+    defect: float
+    message: str = ""
+    _prob: _Problem = field(default=None, repr=False, compare=False)
+    _level: _Level = field(default=None, repr=False, compare=False)
+
+    def fields(self, y, depth=None) -> dict:
+        """Profiles at heights y (array_like, shape (n,), 0 ≤ y ≤ H).
+
+        ``depth`` (shape of y), if given, is H − y to full relative precision: near the
+        surface a height rounds to H long before its depth is negligible, and fields that
+        vary there (Δ, ε̇ near H_stop) are then compared at the right depth.
+
+        Returns ``{"y", "Delta", "T", "strain_rate", "omega", "u"}``, arrays of shape (n,)
+        (Nyström interpolation: as accurate as the nodal values).
+        """
+        prob, lev = self._prob, self._level
+        pts = _at(prob, y, depth)
+        phi, psi, Delta = _fields(prob, lev, pts)
+        a = lev.b ** 1.5
+        T = np.cbrt(pts.z * prob.sin_t / prob.alpha) ** 2 * lev.b * np.cbrt(phi) ** 2
+        phi_nodes = _eigenfunction(prob, lev.mesh.nodes) + lev.chi
+        u = 2.0 * a * _integral_from_base(lev.mesh, phi_nodes, pts)
+        return {"y": pts.y, "Delta": Delta, "T": T, "strain_rate": a * phi,
+                "omega": a * psi, "u": u}
+
+
+def reference_profile(theta_deg, H, params: STZParameters, *, digits: int = 12,
+                      ladder=LADDER) -> ReferenceResult:
+    """Solve the steady nonlocal problem to ``digits`` correct digits, with estimates.
+
+    Parameters
+    ----------
+    theta_deg : float
+        Inclination (degrees), above the Coulomb angle.
+    H : float
+        Layer height (length unit of ℓ), H > H_stop(θ).
+    params : STZParameters
+    digits : int
+        Relative accuracy asked, 10^−digits, for u(H), T(0) and Δ(0) (1 … 16; above 14
+        the rounding floor 2e-15 makes the status ``"tolerance-not-met"``).
+    ladder : sequence of (p, surface_ratio, base_ratio)
+        Rungs tried in order (each starts from the previous solution); stops at the first
+        rung whose estimate meets the target.
+
+    Returns
+    -------
+    ReferenceResult
+    """
+    if not (isinstance(digits, int) and 1 <= digits <= 16) or not ladder:
+        raise InputError(f"digits must be an integer from 1 to 16 and the ladder non-empty, "
+                         f"got digits = {digits!r}")
+    H = float(H)
+    check_rates(theta_deg, params)  # the model's domain: beyond it the rates overflow
+    prob = _problem(theta_deg, H, params)
+    target = 10.0 ** (-digits)
+    rungs, previous, values = [], None, []
+    estimate = {k: math.inf for k in _QUANTITIES}
+    for spec in ladder:
+        level = _solve_level(prob, spec, previous)
+        vals = _quantities(prob, level)
+        rungs.append({"p": spec[0], "N": level.mesh.nodes.t.size,
+                      "elements": level.mesh.elements, **vals,
+                      "newton_iterations": level.iterations,
+                      "newton_residual": level.residual})
+        previous = level
+        if level.residual > _RESIDUAL_TOL:
+            # Newton did not converge on this rung: no estimate, and do not go on from it.
+            estimate = {k: math.inf for k in _QUANTITIES}
+            values.append(vals)
+            break
+        if values:
+            estimate = {k: max(abs(vals[k] - values[-1][k]) / abs(vals[k]), _FLOOR)
+                        for k in _QUANTITIES}
+        values.append(vals)
+        if len(values) >= 2 and max(estimate.values()) <= target:
+            break
+    worst = max(estimate.values())
+    status = Status.CONVERGED if worst <= target else Status.TOLERANCE_NOT_MET
+    message = (f"Nyström, {len(rungs)} rung(s) up to p = {rungs[-1]['p']}: largest relative "
+               f"estimate {worst:.2g} " + ("≤" if status.ok else ">") + f" {target:g}")
+    return ReferenceResult(prob.theta_deg, H, prob.hstop, values[-1]["u_surface"],
+                           values[-1]["T_base"], values[-1]["Delta_base"], estimate,
+                           tuple(rungs), int(digits), status, previous.b, prob.defect,
+                           message, _prob=prob, _level=previous)
+
+
+def threshold_coefficient(theta_deg, params: STZParameters) -> float:
+    """lim b/(A κ1 − 1) as H → H_stop, from first-order perturbation theory.
+
+    Projecting (2) on e1 with χ → 0 and δ ≈ β τ^{2/3} (b → 0) gives
+    b/(A κ1 − 1) → ∫ e1² dy / ∫ e1 (γζκ1 e1)^{5/3} τ^{2/3}/(g c) dy at H = H_stop, with
+    κ1 = 1/A there. Evaluated by adaptive quadrature (scipy quad, H − y = w³ removing the
+    g ∝ (H − y)^{1/3} singularity): independent of the Nyström discretisation, a check of
+    :func:`reference_profile` near the threshold.
+    """
+    from scipy.integrate import quad
+
+    zeta = float(stress_ratio(theta_deg))
+    A = float(linear_gain(zeta, params))
+    H = float(hstop_exact(theta_deg, params))
+    if not math.isfinite(H):
+        raise InputError(f"θ = {theta_deg:g}° is at or below the Coulomb angle: no threshold")
+    k = 2.0 * math.sqrt(A - 1.0) / (2.0 * params.ell)   # kℓ = q at the threshold
+    mz = params.mu * zeta
+    coef = params.E0 * (math.sin(math.radians(theta_deg)) / params.alpha) ** (1.0 / 3.0)
+    mode = quad(lambda w: 3.0 * w * math.cos(k * (0.5 * H - w ** 3)) ** (8.0 / 3.0) / coef,
+                0.0, H ** (1.0 / 3.0), epsabs=0.0, epsrel=1e-13, limit=200)[0]
+    norm = 0.5 * H + math.sin(k * H) / (2.0 * k)
+    return norm * math.cosh(mz) / ((params.gamma * zeta / A) ** (5.0 / 3.0)
+                                   * math.tanh(mz) ** (2.0 / 3.0) * mode)
