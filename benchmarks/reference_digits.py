@@ -5,7 +5,8 @@
 2. Independence: the Nyström route against scipy solve_bvp on the ODE form (another
    discretisation, variable and mesh: the peer, stzgran.solvers.peer, at tolerance
    PEER_TOL): relative differences; "agree" means difference ≤ the Nyström estimate plus
-   PEER_AGREE.
+   PEER_AGREE / min(1, H/H_stop − 1) (near H_stop the plain ODE form loses digits as
+   1/(H/H_stop − 1): ψ − ζφ is then a small difference of O(1) terms).
 3. Threshold: near H_stop, b/(A κ1 − 1) extrapolated to H → H_stop (quadratic through
    H/H_stop − 1 = 1e-6, 2e-6, 3e-6), against the first-order perturbation coefficient computed by adaptive
    quadrature (scipy quad) of the exact threshold mode.
@@ -96,7 +97,8 @@ def independence(cases):
             agree_all = False
             continue
         diffs = [abs(bvp[k] / getattr(nys, k) - 1.0) for k in KEYS]
-        ok = all(d <= nys.error_estimate[k] + PEER_AGREE for d, k in zip(diffs, KEYS))
+        allowed = PEER_AGREE / min(1.0, ratio - 1.0)
+        ok = all(d <= nys.error_estimate[k] + allowed for d, k in zip(diffs, KEYS))
         agree_all &= ok
         print(f"| {name} | {theta:g} | {ratio:.10g} | " + " | ".join(f"{d:.1e}" for d in diffs)
               + f" | {max(nys.error_estimate.values()):.1e} | {'yes' if ok else 'NO'} | "

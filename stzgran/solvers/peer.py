@@ -1,8 +1,14 @@
 """The steady profile's peer: what a competent user would write instead of stzgran.
 
-scipy ``solve_bvp`` on the kernel's ODE form of the steady problem, written as a user would
-(``benchmarks/profile_peer.py`` and the profile study of ``stzgran bench`` time it against
-stzgran's own solver).
+scipy ``solve_bvp`` on the kernel's ODE form of the steady problem,
+
+    ω − ℓ² ω'' = ζ ε̇(ω),  ω'(0) = ω(0)/ℓ,  ω'(H) = −ω(H)/ℓ,  u' = 2 ε̇,  u(0) = 0,
+
+ε̇(ω) the positive root of ε̇^{2/3} = g(y)(s − c ε̇/(γω)), g = E0 (σ/α)^{1/3}; state
+[ω, ω', u], analytic Jacobian, the local closed form as start, in y = H(1 − t²) (t = 0 at
+the surface), which makes the √(H − y) surface behaviour smooth in t. The profile study of
+``stzgran bench`` and ``benchmarks/profile_peer.py`` time it against stzgran's solver; the
+tests use it as a check of :mod:`stzgran.solvers.reference` (another discretisation).
 """
 
 from __future__ import annotations
@@ -11,23 +17,14 @@ import math
 
 import numpy as np
 
-from stzgran.parameters import STZParameters
 from stzgran.model.stz import local_profile, stress_ratio
-
-
-# ------------------------------------------------------- the steady profile's peer
-# A competent user's alternative to ``stzgran profile`` (benchmarks/profile_peer.py and
-# the profile study of ``stzgran bench``): scipy ``solve_bvp`` on the kernel's ODE form
-#     ω − ℓ² ω'' = ζ ε̇(ω),  ω'(0) = ω(0)/ℓ,  ω'(H) = −ω(H)/ℓ,  u' = 2 ε̇,  u(0) = 0,
-# ε̇(ω) the positive root of ε̇^{2/3} = g(y)(s − c ε̇/(γω)), g = E0 (σ/α)^{1/3}; state
-# [ω, ω', u], analytic Jacobian, the local closed form as start, in y = H(1 − t²)
-# (t = 0 at the surface), which makes the √(H − y) surface behaviour smooth in t.
+from stzgran.parameters import STZParameters
 
 #: Nodes of the peer's initial mesh in t.
 PEER_START_NODES = 41
 #: solve_bvp's node cap (its default, 1000, is what fails first in the y formulation).
 PEER_MAX_NODES = 100_000
-#: Newton iterations of the per-point cubic (monotone from the upper bound; converges in < 10).
+#: Newton iterations of the per-point cubic (monotone from the upper bound).
 _CUBIC_ITER = 40
 
 
@@ -38,9 +35,8 @@ def _rate(omega, g, s, c, gamma):
     rhs = g * s
     w = np.minimum(np.sqrt(rhs), np.cbrt(rhs / np.maximum(q, 1e-300)))
     for _ in range(_CUBIC_ITER):
-        f = w * w + q * w ** 3 - rhs
         dfw = 2.0 * w + 3.0 * q * w * w
-        step = np.where(dfw > 0, f / np.where(dfw > 0, dfw, 1.0), 0.0)
+        step = np.where(dfw > 0, (w * w + q * w ** 3 - rhs) / np.where(dfw > 0, dfw, 1.0), 0.0)
         w = w - step
         if np.max(np.abs(step)) <= 1e-16 * max(1.0, float(np.max(w))):
             break
@@ -49,19 +45,27 @@ def _rate(omega, g, s, c, gamma):
     return w ** 3, 3.0 * w * w * dw
 
 
-def peer_profile(theta_deg, H, params: STZParameters, tol, nodes=PEER_START_NODES, scale=1.0,
-                 start=None):
+def peer_profile(theta_deg, H, params: STZParameters, tol, nodes=PEER_START_NODES):
     """Solve the steady profile with scipy's solve_bvp in t, y = H(1 − t²).
 
-    ``scale`` divides ω and u (solve_bvp's tolerance is relative to 1 + |f|, so tiny
-    amplitudes near H_stop need it); ``start`` = (y, ω, u) arrays replaces the local start.
+    Parameters
+    ----------
+    theta_deg, H : float
+        Inclination (degrees) and layer height (length unit of ℓ).
+    params : STZParameters
+    tol : float
+        solve_bvp's ``tol`` and ``bc_tol`` (relative to 1 + |f|).
+    nodes : int
+        Nodes of the initial mesh.
 
     Returns
     -------
     dict
         ``u_surface``, ``T_base``, ``Delta_base``, ``nodes`` (final mesh size),
-        ``status`` (solve_bvp's), ``message``.
+        ``status`` (solve_bvp's: 0 converged), ``message``.
     """
+    from scipy.integrate import solve_bvp
+
     zeta = float(stress_ratio(theta_deg))
     sin_t = math.sin(math.radians(theta_deg))
     mz = params.mu * zeta
@@ -71,13 +75,12 @@ def peer_profile(theta_deg, H, params: STZParameters, tol, nodes=PEER_START_NODE
         return params.E0 * np.cbrt(H * t * t * sin_t / params.alpha)
 
     def fun(t, Y):
-        rate, _ = _rate(scale * Y[0], g_of(t), s, c, gamma)
-        rate = rate / scale
+        rate = _rate(Y[0], g_of(t), s, c, gamma)[0]
         dy = -2.0 * H * t
         return np.vstack((dy * Y[1], dy * (Y[0] - zeta * rate) / ell ** 2, dy * 2.0 * rate))
 
     def jac(t, Y):
-        _, drate = _rate(scale * Y[0], g_of(t), s, c, gamma)
+        drate = _rate(Y[0], g_of(t), s, c, gamma)[1]
         dy = -2.0 * H * t
         J = np.zeros((3, 3, t.size))
         J[0, 1] = dy
@@ -95,29 +98,17 @@ def peer_profile(theta_deg, H, params: STZParameters, tol, nodes=PEER_START_NODE
 
     t = np.linspace(0.0, 1.0, nodes)
     y = H * (1.0 - t * t)
-    if start is None:
-        loc = local_profile(theta_deg, H, y, params)
-        omega, u = loc.omega, loc.u
-        domega_dy = -0.5 * omega / np.maximum(H - y, 1e-300)  # ω_loc ∝ √(H − y)
-        domega_dy[0] = domega_dy[1]
-    else:
-        ys, omega_s, u_s = start
-        omega, u = np.interp(y, ys, omega_s), np.interp(y, ys, u_s)
-        domega_dy = np.interp(y, ys, np.gradient(omega_s, ys))
-    Y0 = np.vstack((omega, domega_dy, u)) / scale
-    from scipy.integrate import solve_bvp
-
-    # Far trial iterates overflow the rate's cubic (e.g. ℓ = 2⁻⁷, where ω/ℓ² is huge):
-    # solve_bvp then reports its failure in its status, which the caller reads, so
-    # numpy's warnings would only be noise on the command's output.
+    loc = local_profile(theta_deg, H, y, params)
+    domega_dy = -0.5 * loc.omega / np.maximum(H - y, 1e-300)  # ω_loc ∝ √(H − y)
+    domega_dy[0] = domega_dy[1]
+    # Far trial iterates overflow the rate's cubic (e.g. ℓ = 2⁻⁷): solve_bvp then reports
+    # its failure in its status, which the caller reads; numpy's warnings would be noise.
     with np.errstate(all="ignore"):
-        sol = solve_bvp(fun, bc, t, Y0, fun_jac=jac, bc_jac=bc_jac, tol=tol,
-                        max_nodes=PEER_MAX_NODES, bc_tol=tol)
-        omega0 = scale * float(sol.y[0, -1])
-        rate0, _ = _rate(np.array([omega0]), g_of(np.array([1.0])), s, c, gamma)
-        rate0 = float(rate0[0])
+        sol = solve_bvp(fun, bc, t, np.vstack((loc.omega, domega_dy, loc.u)), fun_jac=jac,
+                        bc_jac=bc_jac, tol=tol, max_nodes=PEER_MAX_NODES, bc_tol=tol)
+        omega0 = float(sol.y[0, -1])
+        rate0 = float(_rate(np.array([omega0]), g_of(np.array([1.0])), s, c, gamma)[0][0])
         T_base = (H * sin_t * rate0 / params.alpha) ** (2.0 / 3.0)
         Delta_base = rate0 / (gamma * omega0)
-    return {"u_surface": scale * float(sol.y[2, 0]), "T_base": T_base,
-            "Delta_base": Delta_base, "nodes": int(sol.x.size),
-            "status": int(sol.status), "message": sol.message}
+    return {"u_surface": float(sol.y[2, 0]), "T_base": T_base, "Delta_base": Delta_base,
+            "nodes": int(sol.x.size), "status": int(sol.status), "message": sol.message}
