@@ -48,14 +48,8 @@ def runner(theta, H, init):
 
     def run(n):
         dyn = dy.LayerDynamics(theta, H, PARAMS, N=n)
-        if init == "steady" and not source:
-            Delta, Lambda, T, source["profile"] = dy.steady_initial_state(dyn)
-        elif init == "steady":
-            Delta, Lambda, T = dy.profile_initial_state(dyn, source["profile"])
-        elif init == "uniform":
-            Delta, Lambda, T = dy.uniform_initial_state(dyn)
-        else:
-            Delta, Lambda, T = dy.jammed_initial_state(dyn)
+        Delta, Lambda, T, source["profile"] = dy.initial_fields(
+            dyn, init, source=source.get("profile"))
         return dy.evolve(dyn, dyn.initial_state(Delta, Lambda, T), T_END)
     return run
 

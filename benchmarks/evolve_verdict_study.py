@@ -50,7 +50,7 @@ def truncated(result, t_end):
 def initial_states(dyn):
     states = {"uniform": dy.uniform_initial_state(dyn),
               "jammed": dy.jammed_initial_state(dyn)}
-    states["steady"] = dy.steady_initial_state(dyn)[:3]
+    states["steady"] = dy.initial_fields(dyn, "steady")[:3]
     return states
 
 

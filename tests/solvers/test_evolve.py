@@ -196,7 +196,7 @@ def test_long_time_state_is_the_steady_solvers_profile(H, init):
     # relative, Δ the largest; asserted within ~10×).
     dyn = dy.LayerDynamics(THETA, H, P, N=64)
     fields = {"uniform": dy.uniform_initial_state, "jammed": dy.jammed_initial_state,
-              "steady": lambda d: dy.steady_initial_state(d)[:3]}[init](dyn)
+              "steady": lambda d: dy.initial_fields(d, "steady")[:3]}[init](dyn)
     res = dy.evolve(dyn, dyn.initial_state(*fields), 1e4, n_out=3)
     assert dy.classify_arrest(res).verdict == Verdict.FLOWING
     prof = steady_profile(THETA, H, P, mesh=dyn.mesh)
@@ -243,7 +243,7 @@ def test_steady_state_does_not_depend_on_eps0():
 def test_below_hstop_the_flow_stops_from_the_base_up(init):
     dyn = dy.LayerDynamics(THETA, 1.5, P, N=64)
     fields = {"uniform": dy.uniform_initial_state, "jammed": dy.jammed_initial_state,
-              "steady": lambda d: dy.steady_initial_state(d)[:3]}[init](dyn)
+              "steady": lambda d: dy.initial_fields(d, "steady")[:3]}[init](dyn)
     res = dy.evolve(dyn, dyn.initial_state(*fields), 1e4, n_out=2)
     verdict = dy.classify_arrest(res)
     assert verdict.verdict == Verdict.JAMMED, verdict.reason
@@ -261,7 +261,7 @@ def test_backward_shear_keeps_T_and_the_creation_rate_non_negative():
     # With Λ0 = 0.3 the mapped steady state has Δ > Λ tanh μζ at most depths: the layer
     # shears backwards (ε̇ < 0), T stops at exactly 0 in finite time, ω stays ≥ 0.
     dyn = dy.LayerDynamics(THETA, 3.0, P, N=48)
-    Delta, Lambda, T, _ = dy.steady_initial_state(dyn, Lambda0=0.3)
+    Delta, Lambda, T, _ = dy.initial_fields(dyn, "steady", Lambda0=0.3)
     res = dy.evolve(dyn, dyn.initial_state(Delta, Lambda, T), 1e4, n_out=40)
     assert min(s.strain_rate.min() for s in res.states) < -0.01
     assert min(s.T.min() for s in res.states) >= 0.0
@@ -496,12 +496,8 @@ def _runner(theta, H, init):
 
     def run(n):
         dyn = dy.LayerDynamics(theta, H, P, N=n)
-        if init == "steady" and not source:
-            Delta, Lambda, T, source["profile"] = dy.steady_initial_state(dyn)
-        elif init == "steady":
-            Delta, Lambda, T = dy.profile_initial_state(dyn, source["profile"])
-        else:
-            Delta, Lambda, T = dy.uniform_initial_state(dyn)
+        Delta, Lambda, T, source["profile"] = dy.initial_fields(
+            dyn, init, source=source.get("profile"))
         return dy.evolve(dyn, dyn.initial_state(Delta, Lambda, T), 1e4)
     return run
 

@@ -326,18 +326,9 @@ def jammed_initial_state(dyn: LayerDynamics, Lambda0=1.0, perturbation=DEFAULT_P
     return np.zeros(dyn.n), Lambda0, perturbation * dyn.sigma * p.E0 * dyn.s / p.alpha
 
 
-def profile_initial_state(dyn: LayerDynamics, source, Lambda0=1.0):
-    """The steady state of another layer (height H0, angle θ0) mapped onto this one.
-
-    Fields are taken at the same relative height y/H; T is rescaled by the ratio of basal
-    stresses H sin θ / (H0 sin θ0), which keeps T/σ (the Bagnold ratio) at every y/H.
-
-    Parameters
-    ----------
-    source : object
-        With attributes ``y``, ``Delta``, ``T`` (arrays over [0, H0]), ``H`` and
-        ``theta_deg`` (e.g. a steady profile).
-    """
+def _mapped(dyn: LayerDynamics, source, Lambda0):
+    """Δ, Λ, T of a steady ``source`` layer (height H0, angle θ0) at the same y/H, T scaled
+    by the ratio of basal stresses H sin θ / (H0 sin θ0) (which keeps T/σ at every y/H)."""
     y0, H0 = np.asarray(source.y, float), float(source.H)
     delta0, T0 = np.asarray(source.Delta, float), np.asarray(source.T, float)
     if not np.all(np.isfinite(delta0)):
@@ -349,52 +340,6 @@ def profile_initial_state(dyn: LayerDynamics, source, Lambda0=1.0):
             np.maximum(np.interp(x, y0 / H0, T0), 0.0) * scale)
 
 
-def steady_initial_state(dyn: LayerDynamics, H0=None, theta0_deg=None, Lambda0=1.0):
-    """The flowing steady state of a thicker (or steeper) layer, mapped onto this one.
-
-    The steady nonlocal profile at (H0, θ0) (:func:`stzgran.solvers.steady.steady_profile`)
-    carried over by :func:`profile_initial_state`: as when a flowing layer is thinned.
-
-    Parameters
-    ----------
-    H0 : float, optional
-        Source height (default 2 max(H, H_stop(θ0))).
-    theta0_deg : float, optional
-        Source angle (default: this layer's θ).
-
-    Returns
-    -------
-    (Delta, Lambda, T, source)
-        The fields and the source steady profile.
-
-    Raises
-    ------
-    InputError
-        If the source layer does not flow (θ0 ≤ Φ, or H0 ≤ H_stop(θ0)).
-    SolverError
-        If the steady solver does not converge.
-    """
-    theta0 = dyn.theta_deg if theta0_deg is None else float(check_angle(theta0_deg))
-    hstop0 = float(hstop_exact(theta0, dyn.params))
-    if not math.isfinite(hstop0):
-        raise InputError(
-            f"--init steady: no layer flows at θ0 = {theta0:g}° (at or below the Coulomb "
-            "angle); give --theta-init above it, or use --init jammed")
-    H0 = float(STEADY_SOURCE_FACTOR * max(dyn.H, hstop0) if H0 is None else H0)
-    if not (math.isfinite(H0) and H0 > 0):
-        raise InputError(f"--H-init must be finite and positive, got {H0!r}")
-    if H0 <= hstop0:
-        raise InputError(
-            f"--init steady: the source layer H0 = {H0:g} at θ0 = {theta0:g}° is below "
-            f"H_stop = {hstop0:.6g} and has no flowing steady state; give --H-init above it")
-    source = steady_profile(theta0, H0, dyn.params)
-    if not source.flows:
-        raise SolverError(f"steady solver for the initial state: {source.message}",
-                          status=source.status, iterations=source.iterations,
-                          residual=source.residual)
-    return (*profile_initial_state(dyn, source, Lambda0), source)
-
-
 def initial_fields(dyn: LayerDynamics, init: str, *, Lambda0=1.0, H0=None, theta0_deg=None,
                    perturbation=DEFAULT_PERTURBATION, source=None):
     """Δ, Λ, T of the initial state ``init`` on the mesh of ``dyn``, and its steady source.
@@ -403,28 +348,61 @@ def initial_fields(dyn: LayerDynamics, init: str, *, Lambda0=1.0, H0=None, theta
     ----------
     dyn : LayerDynamics
     init : {"steady", "uniform", "jammed"}
-        :func:`steady_initial_state` (``H0``, ``theta0_deg``),
-        :func:`uniform_initial_state` or :func:`jammed_initial_state` (``perturbation``).
+        "steady": the flowing steady state of a thicker (or steeper) layer, (H0, θ0),
+        mapped onto this one (as when a flowing layer is thinned): the steady nonlocal
+        profile (:func:`stzgran.solvers.steady.steady_profile`) at the same y/H, T scaled
+        by the ratio of basal stresses H sin θ / (H0 sin θ0). "uniform":
+        :func:`uniform_initial_state`; "jammed": :func:`jammed_initial_state`.
     Lambda0 : float
         Initial STZ density at every depth.
+    H0, theta0_deg : float, optional
+        "steady": source height (default 2 max(H, H_stop(θ0))) and angle (default θ).
+    perturbation : float
+        "jammed": relative size of the T perturbation.
     source : steady profile, optional
-        ``init="steady"``: a source solved already (a coarser re-run reuses it).
+        "steady": a source solved already (a coarser re-run reuses it); any object with
+        ``y``, ``Delta``, ``T`` (arrays over [0, H0]), ``H`` and ``theta_deg``.
 
     Returns
     -------
     Delta, Lambda, T : ndarray, shape (N + 1,)
     source : steady profile or None
         The steady source layer (None unless ``init="steady"``).
+
+    Raises
+    ------
+    InputError
+        If the source layer does not flow (θ0 ≤ Φ, or H0 ≤ H_stop(θ0)).
+    SolverError
+        If the steady solver does not converge.
     """
-    if init == "steady":
-        if source is None:
-            return steady_initial_state(dyn, H0, theta0_deg, Lambda0)
-        return (*profile_initial_state(dyn, source, Lambda0), source)
     if init == "uniform":
         return (*uniform_initial_state(dyn, Lambda0), None)
     if init == "jammed":
         return (*jammed_initial_state(dyn, Lambda0, perturbation), None)
-    raise InputError(f"init {init!r}: use one of {', '.join(INITIAL_STATES)}")
+    if init != "steady":
+        raise InputError(f"init {init!r}: use one of {', '.join(INITIAL_STATES)}")
+    if source is None:
+        theta0 = dyn.theta_deg if theta0_deg is None else float(check_angle(theta0_deg))
+        hstop0 = float(hstop_exact(theta0, dyn.params))
+        if not math.isfinite(hstop0):
+            raise InputError(
+                f"--init steady: no layer flows at θ0 = {theta0:g}° (at or below the Coulomb "
+                "angle); give --theta-init above it, or use --init jammed")
+        H0 = float(STEADY_SOURCE_FACTOR * max(dyn.H, hstop0) if H0 is None else H0)
+        if not (math.isfinite(H0) and H0 > 0):
+            raise InputError(f"--H-init must be finite and positive, got {H0!r}")
+        if H0 <= hstop0:
+            raise InputError(
+                f"--init steady: the source layer H0 = {H0:g} at θ0 = {theta0:g}° is below "
+                f"H_stop = {hstop0:.6g} and has no flowing steady state; give --H-init "
+                "above it")
+        source = steady_profile(theta0, H0, dyn.params)
+        if not source.flows:
+            raise SolverError(f"steady solver for the initial state: {source.message}",
+                              status=source.status, iterations=source.iterations,
+                              residual=source.residual)
+    return (*_mapped(dyn, source, Lambda0), source)
 
 
 # ------------------------------------------------------------------ time integration
