@@ -38,7 +38,7 @@ from stzgran.parameters import PAPER_PARAMETERS as P  # noqa: E402
 from stzgran.model.stz import hstop_exact  # noqa: E402
 
 FAST_N = (64, 128, 256, 512, 1024, 2048)
-DENSE_N = (64, 128, 256, 512)
+DENSE_N = (64, 128, 256)
 REPEATS = 3
 
 

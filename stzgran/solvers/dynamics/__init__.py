@@ -181,7 +181,6 @@ class LayerDynamics:
         self.sigma = shear_stress(self.y, self.H, theta_deg)
         self.sigma[-1] = 0.0  # exactly 0 at the free surface, whatever the rounding of y_N
         self._m_off, self._m_diag, _ = self.kernel.mass
-        self._a_off, self._a_diag, _ = self.kernel.helmholtz
         self.lumped_mass = tridiagonal_product(self._m_off, self._m_diag, np.ones(self.n))
         self.weights = self.mesh.trapezoid_weights()
         # Scales. With Λ ≤ 1 and Δ ≥ 0, χ ≤ tanh μζ, so the source of φ is at most
