@@ -35,9 +35,10 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from stzgran.parameters import STZParameters  # noqa: E402
-from stzgran.model.stz import coulomb_angle, hstop_exact  # noqa: E402
+from stzgran.model.stz import coulomb_angle, hstop_exact, linear_gain, stress_ratio  # noqa: E402
 from stzgran.solvers.peer import peer_profile  # noqa: E402
-from stzgran.solvers.reference import reference_profile, threshold_coefficient  # noqa: E402
+from stzgran.errors import InputError  # noqa: E402
+from stzgran.solvers.reference import reference_profile  # noqa: E402
 
 KEYS = ("u_surface", "T_base", "Delta_base")
 LABELS = ("u(H)", "T(0)", "Δ(0)")
@@ -56,6 +57,32 @@ OTHER_LADDER = ((14, 0.5, 1.3), (20, 0.5, 1.3))
 #: solve_bvp tolerance of the peer, and the agreement asked of it (10 × its tolerance).
 PEER_TOL = 1e-9
 PEER_AGREE = 1e-8
+
+
+def threshold_coefficient(theta_deg, params: STZParameters) -> float:
+    """lim b/(A κ1 − 1) as H → H_stop, from first-order perturbation theory.
+
+    Projecting (2) on e1 with χ → 0 and δ ≈ β τ^{2/3} (b → 0) gives
+    b/(A κ1 − 1) → ∫ e1² dy / ∫ e1 (γζκ1 e1)^{5/3} τ^{2/3}/(g c) dy at H = H_stop, with
+    κ1 = 1/A there. Evaluated by adaptive quadrature (scipy quad, H − y = w³ removing the
+    g ∝ (H − y)^{1/3} singularity): independent of the Nyström discretisation, a check of
+    :func:`reference_profile` near the threshold (the tests load it from here).
+    """
+    from scipy.integrate import quad
+
+    zeta = float(stress_ratio(theta_deg))
+    A = float(linear_gain(zeta, params))
+    H = float(hstop_exact(theta_deg, params))
+    if not math.isfinite(H):
+        raise InputError(f"θ = {theta_deg:g}° is at or below the Coulomb angle: no threshold")
+    k = 2.0 * math.sqrt(A - 1.0) / (2.0 * params.ell)   # kℓ = q at the threshold
+    mz = params.mu * zeta
+    coef = params.E0 * (math.sin(math.radians(theta_deg)) / params.alpha) ** (1.0 / 3.0)
+    mode = quad(lambda w: 3.0 * w * math.cos(k * (0.5 * H - w ** 3)) ** (8.0 / 3.0) / coef,
+                0.0, H ** (1.0 / 3.0), epsabs=0.0, epsrel=1e-13, limit=200)[0]
+    norm = 0.5 * H + math.sin(k * H) / (2.0 * k)
+    return norm * math.cosh(mz) / ((params.gamma * zeta / A) ** (5.0 / 3.0)
+                                   * math.tanh(mz) ** (2.0 / 3.0) * mode)
 
 
 def timed(f, *a, **k):

@@ -623,8 +623,8 @@ class ReferenceResult(Outcome):
     b : float
         Amplitude variable b = a^{2/3}, a the scale of ε̇ = a φ with ∫ e1 φ = ∫ e1².
     defect : float
-        A κ1(H) − 1 (40-digit evaluation): b/defect tends to
-        :func:`threshold_coefficient` as H → H_stop.
+        A κ1(H) − 1 (40-digit evaluation): b/defect tends to the first-order
+        perturbation coefficient as H → H_stop (``benchmarks/reference_digits.py``).
     message : str
         What ran and the largest estimate against the target.
     """
@@ -724,29 +724,3 @@ def reference_profile(theta_deg, H, params: STZParameters, *, digits: int = 12,
                            values[-1]["T_base"], values[-1]["Delta_base"], estimate,
                            tuple(rungs), int(digits), status, previous.b, prob.defect,
                            message, _prob=prob, _level=previous)
-
-
-def threshold_coefficient(theta_deg, params: STZParameters) -> float:
-    """lim b/(A κ1 − 1) as H → H_stop, from first-order perturbation theory.
-
-    Projecting (2) on e1 with χ → 0 and δ ≈ β τ^{2/3} (b → 0) gives
-    b/(A κ1 − 1) → ∫ e1² dy / ∫ e1 (γζκ1 e1)^{5/3} τ^{2/3}/(g c) dy at H = H_stop, with
-    κ1 = 1/A there. Evaluated by adaptive quadrature (scipy quad, H − y = w³ removing the
-    g ∝ (H − y)^{1/3} singularity): independent of the Nyström discretisation, a check of
-    :func:`reference_profile` near the threshold.
-    """
-    from scipy.integrate import quad
-
-    zeta = float(stress_ratio(theta_deg))
-    A = float(linear_gain(zeta, params))
-    H = float(hstop_exact(theta_deg, params))
-    if not math.isfinite(H):
-        raise InputError(f"θ = {theta_deg:g}° is at or below the Coulomb angle: no threshold")
-    k = 2.0 * math.sqrt(A - 1.0) / (2.0 * params.ell)   # kℓ = q at the threshold
-    mz = params.mu * zeta
-    coef = params.E0 * (math.sin(math.radians(theta_deg)) / params.alpha) ** (1.0 / 3.0)
-    mode = quad(lambda w: 3.0 * w * math.cos(k * (0.5 * H - w ** 3)) ** (8.0 / 3.0) / coef,
-                0.0, H ** (1.0 / 3.0), epsabs=0.0, epsrel=1e-13, limit=200)[0]
-    norm = 0.5 * H + math.sin(k * H) / (2.0 * k)
-    return norm * math.cosh(mz) / ((params.gamma * zeta / A) ** (5.0 / 3.0)
-                                   * math.tanh(mz) ** (2.0 / 3.0) * mode)

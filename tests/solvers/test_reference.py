@@ -11,7 +11,7 @@ from stzgran.errors import InputError
 from stzgran.parameters import STZParameters
 from stzgran.model.stz import hstop_exact, local_profile
 from stzgran.solvers.peer import peer_profile
-from stzgran.solvers.reference import reference_profile, threshold_coefficient
+from stzgran.solvers.reference import reference_profile
 
 PAPER = STZParameters()
 EXTREME = STZParameters(gamma=50.0, mu=0.2, ell=0.1)
@@ -20,6 +20,18 @@ KEYS = ("u_surface", "T_base", "Delta_base")
 #: higher order than the default: a check of the default's estimate that is not a
 #: continuation of the same sequence of meshes.
 OTHER_LADDER = ((14, 0.5, 1.3), (20, 0.5, 1.3))
+
+
+def threshold_coefficient(theta, params):
+    """The first-order perturbation coefficient, from benchmarks/reference_digits.py."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[2] / "benchmarks" / "reference_digits.py"
+    spec = importlib.util.spec_from_file_location("reference_digits", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.threshold_coefficient(theta, params)
 
 
 def H_at(theta, ratio, params=PAPER):
