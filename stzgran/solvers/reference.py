@@ -454,24 +454,6 @@ def _residual(prob, W, e1, g, chi, b, jac=False):
     return R, psi, J, dG_db
 
 
-def _start_threshold(prob, mesh, e1, g):
-    """χ = 0 and b from the projection of (2) on e1 (first-order perturbation theory)."""
-    from scipy.optimize import brentq
-    psi = prob.zeta * prob.kappa1 * e1
-    lhs = prob.defect * np.dot(mesh.q, e1 * e1)
-
-    def f(b):
-        return np.dot(mesh.q, e1 * prob.gamma * psi * _local_relations(prob, psi, b, g)[1]) - lhs
-
-    hi = 1e-3
-    while f(hi) < 0 and hi < 1e12:
-        hi *= 10.0
-    lo_value, hi_value = f(0.0), f(hi)
-    if not (np.isfinite(lo_value) and np.isfinite(hi_value) and lo_value * hi_value <= 0):
-        return None  # no bracket (extreme rates): the local start is tried alone
-    return np.zeros_like(e1), brentq(f, 0.0, hi, xtol=1e-300, rtol=1e-14)
-
-
 def _start_local(prob, mesh, e1):
     """The thick-layer closed form ε̇ = (E0 K)^{3/2} √(σ/α), scaled to ⟨e1, φ⟩ = ⟨e1, e1⟩."""
     K = prob.cosh * (prob.tau - 1.0 / (prob.gamma * prob.zeta))
@@ -531,28 +513,18 @@ def _newton(prob, mesh, W, e1, g, chi, b):
 
 
 def _solve_level(prob, spec, previous: _Level | None):
+    """One rung: from the previous rung's solution interpolated, or the local closed form
+    (Newton reaches the flowing branch from it even at H = (1 + 1e-6) H_stop)."""
     mesh = _mesh(prob.H, prob.ell, *spec)
     W = _kernel_rows(prob.H, prob.ell, mesh, mesh.nodes)
     e1 = _eigenfunction(prob, mesh.nodes)
     g = _rate_coefficient(prob, mesh.nodes.z)
-    if previous is not None:
-        starts = [(_interpolate(previous.mesh, previous.chi, mesh.nodes.t, mesh.nodes.s),
-                   previous.b)]
+    if previous is None:
+        chi0, b0 = _start_local(prob, mesh, e1)
     else:
-        near = prob.defect < 0.5 * (prob.A - 1.0) / prob.A  # closer to H_stop than to H = ∞
-        starts = [_start_threshold(prob, mesh, e1, g), _start_local(prob, mesh, e1)]
-        if not near:
-            starts.reverse()
-        starts = [start for start in starts if start is not None]
-    best = None
-    for chi0, b0 in starts:
-        chi, b, it, res = _newton(prob, mesh, W, e1, g, chi0, b0)
-        cand = _Level(mesh, chi, b, it, res)
-        if best is None or res < best.residual:
-            best = cand
-        if res < 1e-12:
-            break
-    return best
+        chi0 = _interpolate(previous.mesh, previous.chi, mesh.nodes.t, mesh.nodes.s)
+        b0 = previous.b
+    return _Level(mesh, *_newton(prob, mesh, W, e1, g, chi0, b0))
 
 
 def _at(prob: _Problem, y, depth=None) -> _Points:

@@ -347,11 +347,10 @@ def initial_fields(dyn: LayerDynamics, init: str, *, Lambda0=1.0, H0=None, theta
     ----------
     dyn : LayerDynamics
     init : {"steady", "uniform", "jammed"}
-        "steady": the flowing steady state of a thicker (or steeper) layer, (H0, θ0),
-        mapped onto this one (as when a flowing layer is thinned): the steady nonlocal
-        profile (:func:`stzgran.solvers.steady.steady_profile`) at the same y/H, T scaled
-        by the ratio of basal stresses H sin θ / (H0 sin θ0). "uniform":
-        :func:`uniform_initial_state`; "jammed": :func:`jammed_initial_state`.
+        "steady": the steady profile (:func:`stzgran.solvers.steady.steady_profile`) of a
+        thicker (or steeper) layer (H0, θ0) mapped onto this one, as when a flow is
+        thinned; "uniform": :func:`uniform_initial_state`; "jammed":
+        :func:`jammed_initial_state`.
     Lambda0 : float
         Initial STZ density at every depth.
     H0, theta0_deg : float, optional
@@ -359,8 +358,8 @@ def initial_fields(dyn: LayerDynamics, init: str, *, Lambda0=1.0, H0=None, theta
     perturbation : float
         "jammed": relative size of the T perturbation.
     source : steady profile, optional
-        "steady": a source solved already (a coarser re-run reuses it); any object with
-        ``y``, ``Delta``, ``T`` (arrays over [0, H0]), ``H`` and ``theta_deg``.
+        "steady": a source solved already (``y``, ``Delta``, ``T`` over [0, H0], ``H``,
+        ``theta_deg``), which a coarser re-run reuses.
 
     Returns
     -------
@@ -565,6 +564,7 @@ def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF", rtol=DEFAULT_R
     resolved = ((np.abs(chi_s[rows, peak]) > RESOLUTION_FACTOR * atol_rel * dyn.tanh)
                 & (phi_s[rows, peak] > RESOLUTION_FACTOR * atol_rel * dyn.phi_ref))
     settings = dict(method=method, formulation="fast-omega method of lines",
+                    jacobian="scipy finite differences on the block-tridiagonal sparsity",
                     N=dyn.mesh.N, mesh=dyn.mesh.kind, grading=dyn.mesh.grading,
                     rtol=rtol, atol_rel=atol_rel, tau_rel=dyn.tau_rel, tau=dyn.tau,
                     phi_reg=dyn.phi_reg, t_end=float(t_end), n_out=int(n_out),
@@ -941,10 +941,9 @@ CELL_INTEGRATOR = "LSODA"
 class ShearCellRun(Outcome):
     """A trajectory of the uniform shear cell, arrays of shape (n,).
 
-    In a uniform cell at shear stress σ and pressure σ/ζ the model is three ODEs in
-    (Δ, Λ, T), with ω = ζ |ε̇| (never negative) and T clipped at 0 inside √T and T^{3/2}.
-    Integrating them tests the paper's shear-cell statements (Coulomb criterion, Bagnold
-    scaling) without the closed-form steady state (:func:`stzgran.model.stz.shear_cell`).
+    At shear stress σ and pressure σ/ζ the model is three ODEs in (Δ, Λ, T), ω = ζ |ε̇|
+    (never negative), T clipped at 0 inside √T and T^{3/2}: the paper's shear-cell
+    statements tested without the closed form (:func:`stzgran.model.stz.shear_cell`).
 
     Attributes
     ----------
