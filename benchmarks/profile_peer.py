@@ -10,7 +10,7 @@ g = E0 (σ/α)^{1/3}, σ = (H − y) sin θ; state [ω, ω', u], an analytic Jac
 closed form as the start, and the substitution y = H(1 − t²), which makes the
 √(H − y) surface behaviour smooth in t (t = 0 at the surface, 1 at the base).
 
-This file defines that peer (:func:`peer_profile`) and, run as a script, times it against
+The peer is :func:`stzgran.solvers.peer.peer_profile`; run as a script, this file times it against
 ``stzgran``'s error-controlled solver at θ = 24°, H = 5 … 40, for accuracies 1e-4 … 1e-10
 measured against the independent reference (``stzgran.solvers.reference``), printing the
 work-precision table and the time ratios.

@@ -49,7 +49,7 @@ import numpy as np
 from stzgran.errors import InputError
 from stzgran.model.stz import check_angle, check_rates, hstop_exact, linear_gain, stress_ratio
 from stzgran.parameters import STZParameters
-from stzgran.status import Outcome, Status
+from stzgran.status import Outcome, Status, shown_against
 
 #: Refinement ladder: (nodes per element p, surface grading ratio in t, base grading
 #: ratio in y); convergence is geometric in p.
@@ -691,7 +691,8 @@ def reference_profile(theta_deg, H, params: STZParameters, *, digits: int = 12,
     worst = max(estimate.values())
     status = Status.CONVERGED if worst <= target else Status.TOLERANCE_NOT_MET
     message = (f"Nyström, {len(rungs)} rung(s) up to p = {rungs[-1]['p']}: largest relative "
-               f"estimate {worst:.2g} " + ("≤" if status.ok else ">") + f" {target:g}")
+               f"estimate {shown_against(worst, target)} " + ("≤" if status.ok else ">")
+               + f" {target:g}")
     return ReferenceResult(prob.theta_deg, H, prob.hstop, values[-1]["u_surface"],
                            values[-1]["T_base"], values[-1]["Delta_base"], estimate,
                            tuple(rungs), int(digits), status, previous.b, prob.defect,
