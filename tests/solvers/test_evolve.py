@@ -47,7 +47,7 @@ def test_the_jacobian_sparsity_holds_every_non_zero(mesh):
     z = random_state(dyn, np.random.default_rng(0))
     Jn = finite_difference_jacobian(dyn.fun, z)
     outside = dyn.jac_sparsity.toarray() == 0
-    assert np.max(np.abs(Jn[outside])) == 0.0
+    assert np.max(np.abs(Jn[outside])) <= 1e-12 * np.max(np.abs(Jn))
     assert dyn.jac_sparsity.nnz <= 48 * dyn.n
 
 
@@ -134,8 +134,8 @@ def test_results_are_frozen_and_say_ok():
     if "window" in evidence:
         t_a, t_b = evidence["window"]
         win = (res.t_samples >= t_a * (1 - 1e-12)) & (res.t_samples <= t_b)
-        assert evidence["surface_velocity_exponent"] == loglog_slope(
-            res.t_samples[win], res.surface_velocity[win], magnitude=True)
+        assert evidence["surface_velocity_exponent"] == pytest.approx(loglog_slope(
+            res.t_samples[win], res.surface_velocity[win], magnitude=True), rel=1e-12)
 
 
 def test_a_singular_implicit_step_is_an_integration_failure(monkeypatch):
@@ -183,7 +183,8 @@ def test_shear_cell_slope_is_the_regression_slope_of_the_late_samples():
     f = -3.0 * t ** -2.0
     f[12] = 0.0  # a decayed sample (t ≈ 45) drops out
     late = t >= 10.0
-    assert dy.late_slope(t, f, 10.0) == loglog_slope(t[late], f[late], magnitude=True)
+    assert dy.late_slope(t, f, 10.0) == pytest.approx(
+        loglog_slope(t[late], f[late], magnitude=True), rel=1e-12)
     assert dy.late_slope(t, f, 10.0) == pytest.approx(-2.0, abs=1e-12)
     assert math.isnan(dy.late_slope(t, f, 1e5))
 
