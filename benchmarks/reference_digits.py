@@ -2,9 +2,11 @@
 
 1. Settling: u(H), T(0), Δ(0) at each rung of the Nyström ladder (p nodes per element),
    for a few cases, with the estimate and the wall time of the whole solve.
-2. Independence: the Nyström route against scipy solve_bvp on the ODE form (a different
-   discretisation and normalisation, stzgran.solvers.reference.bvp): relative differences and
-   both estimates; "agree" means difference ≤ the sum of the two estimates.
+2. Independence: the Nyström route against scipy solve_bvp on the ODE form (another
+   discretisation, variable and mesh: the peer, stzgran.solvers.peer, at tolerance
+   PEER_TOL): relative differences; "agree" means difference ≤ the Nyström estimate plus
+   PEER_AGREE / min(1, H/H_stop − 1) (near H_stop the plain ODE form loses digits as
+   1/(H/H_stop − 1): ψ − ζφ is then a small difference of O(1) terms).
 3. Threshold: near H_stop, b/(A κ1 − 1) extrapolated to H → H_stop (quadratic through
    H/H_stop − 1 = 1e-6, 2e-6, 3e-6), against the first-order perturbation coefficient computed by adaptive
    quadrature (scipy quad) of the exact threshold mode.
@@ -32,11 +34,11 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from stzgran.status import Status  # noqa: E402
 from stzgran.parameters import STZParameters  # noqa: E402
-from stzgran.model.stz import coulomb_angle, hstop_exact  # noqa: E402
+from stzgran.model.stz import coulomb_angle, hstop_exact, linear_gain, stress_ratio  # noqa: E402
+from stzgran.solvers.peer import peer_profile  # noqa: E402
+from stzgran.errors import InputError  # noqa: E402
 from stzgran.solvers.reference import reference_profile  # noqa: E402
-from stzgran.solvers.reference.bvp import bvp_reference, threshold_coefficient  # noqa: E402
 
 KEYS = ("u_surface", "T_base", "Delta_base")
 LABELS = ("u(H)", "T(0)", "Δ(0)")
@@ -52,6 +54,35 @@ RATIOS = (1 + 1e-6, 1 + 1e-5, 1 + 1e-4, 1.001, 1.01, 1.1, 1.5, 2.0, 5.0, 20.0, 1
 DIGITS = 12
 #: A second ladder on another mesh family (finer surface grading, coarser base grading).
 OTHER_LADDER = ((14, 0.5, 1.3), (20, 0.5, 1.3))
+#: solve_bvp tolerance of the peer, and the agreement asked of it (10 × its tolerance).
+PEER_TOL = 1e-9
+PEER_AGREE = 1e-8
+
+
+def threshold_coefficient(theta_deg, params: STZParameters) -> float:
+    """lim b/(A κ1 − 1) as H → H_stop, from first-order perturbation theory.
+
+    Projecting (2) on e1 with χ → 0 and δ ≈ β τ^{2/3} (b → 0) gives
+    b/(A κ1 − 1) → ∫ e1² dy / ∫ e1 (γζκ1 e1)^{5/3} τ^{2/3}/(g c) dy at H = H_stop, with
+    κ1 = 1/A there. Evaluated by adaptive quadrature (scipy quad, H − y = w³ removing the
+    g ∝ (H − y)^{1/3} singularity): independent of the Nyström discretisation, a check of
+    :func:`reference_profile` near the threshold (the tests load it from here).
+    """
+    from scipy.integrate import quad
+
+    zeta = float(stress_ratio(theta_deg))
+    A = float(linear_gain(zeta, params))
+    H = float(hstop_exact(theta_deg, params))
+    if not math.isfinite(H):
+        raise InputError(f"θ = {theta_deg:g}° is at or below the Coulomb angle: no threshold")
+    k = 2.0 * math.sqrt(A - 1.0) / (2.0 * params.ell)   # kℓ = q at the threshold
+    mz = params.mu * zeta
+    coef = params.E0 * (math.sin(math.radians(theta_deg)) / params.alpha) ** (1.0 / 3.0)
+    mode = quad(lambda w: 3.0 * w * math.cos(k * (0.5 * H - w ** 3)) ** (8.0 / 3.0) / coef,
+                0.0, H ** (1.0 / 3.0), epsabs=0.0, epsrel=1e-13, limit=200)[0]
+    norm = 0.5 * H + math.sin(k * H) / (2.0 * k)
+    return norm * math.cosh(mz) / ((params.gamma * zeta / A) ** (5.0 / 3.0)
+                                   * math.tanh(mz) ** (2.0 / 3.0) * mode)
 
 
 def timed(f, *a, **k):
@@ -80,26 +111,25 @@ def settling(cases):
 def independence(cases):
     print("## 2. Nyström against solve_bvp (ODE form)\n")
     print("| parameters | θ | H/H_stop | " + " | ".join(f"{lab} rel. diff" for lab in LABELS)
-          + " | Nyström est. (max) | bvp est. (max) | agree | bvp nodes | t Nyström | t bvp |")
-    print("|---|---|---|" + "---|" * (len(KEYS) + 7))
+          + " | Nyström est. (max) | agree | bvp nodes | t Nyström | t bvp |")
+    print("|---|---|---|" + "---|" * (len(KEYS) + 5))
     agree_all = True
     for name, theta, ratio in cases:
         params = PARAMETER_SETS[name]
         H = ratio * hstop_exact(theta, params)
         nys, tn = timed(reference_profile, theta, H, params, digits=DIGITS)
-        bvp, tb = timed(bvp_reference, theta, H, params)
-        if bvp.status != Status.CONVERGED:
-            print(f"| {name} | {theta:g} | {ratio:.10g} | solve_bvp: {bvp.message} |")
+        bvp, tb = timed(peer_profile, theta, H, params, PEER_TOL)
+        if bvp["status"] != 0:
+            print(f"| {name} | {theta:g} | {ratio:.10g} | solve_bvp: {bvp['message']} |")
             agree_all = False
             continue
-        diffs = [abs(getattr(bvp, k) / getattr(nys, k) - 1.0) for k in KEYS]
-        ok = all(d <= nys.error_estimate[k] + bvp.error_estimate[k]
-                 for d, k in zip(diffs, KEYS))
+        diffs = [abs(bvp[k] / getattr(nys, k) - 1.0) for k in KEYS]
+        allowed = PEER_AGREE / min(1.0, ratio - 1.0)
+        ok = all(d <= nys.error_estimate[k] + allowed for d, k in zip(diffs, KEYS))
         agree_all &= ok
         print(f"| {name} | {theta:g} | {ratio:.10g} | " + " | ".join(f"{d:.1e}" for d in diffs)
-              + f" | {max(nys.error_estimate.values()):.1e} | "
-              f"{max(bvp.error_estimate.values()):.1e} | {'yes' if ok else 'NO'} | "
-              f"{bvp.nodes} | {tn:.2f} s | {tb:.1f} s |")
+              + f" | {max(nys.error_estimate.values()):.1e} | {'yes' if ok else 'NO'} | "
+              f"{bvp['nodes']} | {tn:.2f} s | {tb:.1f} s |")
     print(f"\nall cases agree within the estimates: {'yes' if agree_all else 'NO'}\n")
 
 
