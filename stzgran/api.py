@@ -1,27 +1,27 @@
 """The Python API of stzgran: ``Parameters``, ``coulomb_angle``, ``hstop``, ``profile``,
-``evolve`` and ``fit``, thin wrappers over the machinery the commands use.
+``evolve`` and ``fit``, over the solvers the commands call (so the numbers are the
+commands' numbers).
 
-Each function fills in the paper's parameters when none are given, checks its input as
-the command line does (an :class:`stzgran.errors.InputError` for input that cannot be
-used) and calls the same solver the command calls, so the numbers are the commands'
-numbers. Units: ρg = 1, angles in degrees, lengths in the unit of ℓ (bead diameters d by
-default), model time units for t. Loaded on first use of one of its names
-(``stzgran.__getattr__``), so ``import stzgran`` alone stays free of the numpy stack.
+Each function fills in the paper's parameters when none are given and checks its input
+as the command line does (:class:`stzgran.errors.InputError`). Units: ρg = 1, angles in
+degrees, lengths in the unit of ℓ (bead diameters by default), model time units for t.
+Loaded on first use of one of its names (``stzgran.__getattr__``), so ``import stzgran``
+alone stays free of the numpy stack.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Mapping
 
 import numpy as np
 
 from stzgran.errors import InputError
-from stzgran.thresholds import registry, sweep
+from stzgran.io.options import check_rtol
 from stzgran.model import stz
-from stzgran.model.stz import DepthProfile
 from stzgran.parameters import STZParameters
-from stzgran.status import Status
+from stzgran.status import Outcome, Status
+from stzgran.thresholds import registry, sweep
 
 __all__ = ["Parameters", "coulomb_angle", "hstop", "profile", "evolve", "fit",
            "Profile", "Evolution"]
@@ -42,20 +42,13 @@ def _params(params) -> STZParameters:
 
 
 def coulomb_angle(params=None) -> float:
-    """Coulomb yield angle Φ of the shear cell, in degrees.
-
-    The root of tanh(μ tan Φ) = 1/(γ tan Φ): a uniform cell flows iff tan θ > tan Φ, and
-    a layer of any height jams at θ ≤ Φ (H_stop = ∞).
+    """Coulomb yield angle Φ of the shear cell, in degrees: the root of
+    tanh(μ tan Φ) = 1/(γ tan Φ). A layer of any height jams at θ ≤ Φ (H_stop = ∞).
 
     Parameters
     ----------
     params : Parameters or mapping, optional
         Default: the paper's (γ = 10.23, μ = 0.98).
-
-    Returns
-    -------
-    float
-        Φ in degrees.
 
     Examples
     --------
@@ -78,24 +71,19 @@ def hstop(theta_deg, params=None, method: str = registry.DEFAULT_METHOD, **optio
     params : Parameters or mapping, optional
         Default: the paper's.
     method : str
-        One of :data:`stzgran.thresholds.registry.CLI_METHOD_NAMES` (or ``"exact-bisection"``,
-        the closed form's predicate under the root finder). ``"exact"`` (default) is the
-        closed form H_stop = (2ℓ/q) arctan(1/q), q = √(γ tan θ tanh(μ tan θ) − 1).
+        One of :data:`stzgran.thresholds.registry.CLI_METHOD_NAMES` (or
+        ``"exact-bisection"``). ``"exact"`` (default) is the closed form
+        H_stop = (2ℓ/q) arctan(1/q), q = √(γ tan θ tanh(μ tan θ) − 1).
     **options
         For the numerical methods, the keywords of :func:`stzgran.thresholds.sweep.hstop_at`:
-        ``rtol`` (tolerance on the estimated relative error, default 1e-8; a result that
-        misses it has status ``tolerance-not-met``), ``N`` (mesh intervals),
-        ``t_end`` (horizon of the dynamic method, model time units), ``root_method``.
-        The exact method takes none.
+        ``rtol`` (default 1e-8), ``N``, ``t_end``, ``root_method``. ``"exact"`` takes none.
 
     Returns
     -------
     float or ndarray or HstopResult or list of HstopResult
-        For ``"exact"``: H_stop (length unit of ℓ), a float for a scalar angle or an
-        array of shape (n,); ``inf`` at θ ≤ Φ. For the other methods: the sweep's result,
-        one :class:`stzgran.thresholds.sweep.HstopResult` for a scalar angle (``.hstop``,
-        ``.status``, ``.rel_error_estimate``, ``.bracket_lo``/``.bracket_hi``, ``.ok``)
-        or a list of them, one per angle.
+        ``"exact"``: H_stop (unit of ℓ; ``inf`` at θ ≤ Φ), a float or an array of shape
+        (n,). The other methods: one :class:`~stzgran.thresholds.sweep.HstopResult` per
+        angle (``.hstop``, ``.status``, ``.ok``, ``.rel_error_estimate``, the bracket).
 
     Examples
     --------
@@ -114,8 +102,7 @@ def hstop(theta_deg, params=None, method: str = registry.DEFAULT_METHOD, **optio
     if method == "exact":
         if options:
             raise InputError(f"the exact method takes no options, got {sorted(options)}")
-        theta = stz.check_angle(theta_deg)
-        value = stz.hstop_exact(theta, p)
+        value = stz.hstop_exact(stz.check_angle(theta_deg), p)
         return float(value) if np.ndim(theta_deg) == 0 else np.asarray(value, dtype=float)
     if np.ndim(theta_deg) == 0:
         return sweep.hstop_at(float(theta_deg), p, method, **options)
@@ -123,44 +110,51 @@ def hstop(theta_deg, params=None, method: str = registry.DEFAULT_METHOD, **optio
 
 
 @dataclass(frozen=True)
-class Profile(DepthProfile):
+class Profile(Outcome):
     """A steady profile of a layer of height H at inclination θ.
-
-    Arrays have shape (n,), on the nodes ``y`` (0 at the rough base, H at the surface).
 
     Attributes
     ----------
-    theta_deg, H, y, Delta, T, strain_rate, omega, u
-        The depth fields (:class:`~stzgran.model.stz.DepthProfile`: angle in degrees,
-        heights in the unit of ℓ; Δ is NaN where the layer is jammed).
-    status : str
-        ``"converged"`` (every estimate ≤ rtol), ``"jammed"`` (H ≤ H_stop: no flowing
-        steady state, zero rate and temperature), ``"tolerance-not-met"`` (the mesh cap
-        was reached first; the values are the best found) or a solver failure.
+    theta_deg, H : float
+        Inclination (degrees) and layer height (unit of ℓ).
+    y, Delta, T, strain_rate, omega, u : ndarray, shape (n,)
+        The depth fields on the nodes ``y`` (0 at the rough base, H at the surface); Δ is
+        NaN where the layer is jammed.
+    status : Status
+        ``converged`` (every estimate ≤ rtol), ``jammed`` (H ≤ H_stop: zero rate and
+        temperature), ``tolerance-not-met`` (the cap was reached first; not ok) or a
+        solver failure.
+    message : str
     rtol : float
-        The tolerance asked for.
     rel_error_estimate : dict
         Estimated relative errors of ``u_surface``, ``T_base``, ``Delta_base`` and
         ``profiles`` (empty for a jammed layer).
-    levels : tuple of int
-        Intervals of the nested meshes the extrapolation used.
+    scheme : str
+        What ran: ``"spectral"``, the finite-difference extrapolation's exponents (e.g.
+        ``"N^-2, N^-4"``) or ``"plain"``.
+    degrees, intervals : tuple of int
+        Total degrees of the spectral levels, or interval counts of the finite-difference
+        meshes, the estimate used (the other one is empty).
     hstop : float
         The exact H_stop(θ) the jammed decision used.
-    message : str
-        One line on what happened.
     """
 
-    status: str
+    theta_deg: float
+    H: float
+    y: np.ndarray = field(repr=False)
+    Delta: np.ndarray = field(repr=False)
+    T: np.ndarray = field(repr=False)
+    strain_rate: np.ndarray = field(repr=False)
+    omega: np.ndarray = field(repr=False)
+    u: np.ndarray = field(repr=False)
+    status: Status
+    message: str = field(repr=False)
     rtol: float
     rel_error_estimate: dict
-    levels: tuple
+    scheme: str
+    degrees: tuple
+    intervals: tuple
     hstop: float
-    message: str
-
-    @property
-    def ok(self) -> bool:
-        """The profile can be used as it stands: converged within rtol, or jammed."""
-        return self.status in (Status.CONVERGED, Status.JAMMED)
 
 
 def profile(theta_deg: float, H: float, params=None, rtol: float | None = None, *,
@@ -168,26 +162,24 @@ def profile(theta_deg: float, H: float, params=None, rtol: float | None = None, 
             max_iter: int | None = None, method: str = "auto") -> Profile:
     """Steady nonlocal profile Δ, T, u of a layer, with relative error ≤ rtol.
 
-    The error-controlled solver of ``stzgran profile`` (:func:`stzgran.solvers.steady.
-    adaptive.controlled_profile`): spectral collocation with the degree raised until the
-    estimate meets rtol, and where it misses, nested meshes N_start, 2 N_start, … up to
-    ``max_N`` with Richardson-type extrapolation; either way an a-posteriori estimate of
-    u(H), T(0), Δ(0) and the profiles (max-norm). A layer with H ≤ H_stop(θ) is reported
-    ``jammed``.
+    The error-controlled solver of ``stzgran profile``: spectral collocation with the
+    degree raised until the estimate meets rtol, and where it misses, nested meshes
+    N_start, 2 N_start, … up to ``max_N`` with Richardson extrapolation; either way an
+    a-posteriori estimate of u(H), T(0), Δ(0) and the profiles (max-norm). A layer with
+    H ≤ H_stop(θ) is ``jammed``.
 
     Parameters
     ----------
     theta_deg : float
         Inclination (degrees), in (0°, 90°).
     H : float
-        Layer height (length unit of ℓ), positive.
+        Layer height (unit of ℓ), positive.
     params : Parameters or mapping, optional
         Default: the paper's.
     rtol : float, optional
-        Relative tolerance, default 1e-6 (:data:`stzgran.solvers.steady.adaptive.
-        DEFAULT_RTOL`), at least 1e-12.
+        Relative tolerance, default 1e-6, at least 1e-12.
     N_start, max_N : int, optional
-        Coarsest level and cost cap (intervals of the finest level; default 64 and 16384).
+        Coarsest finite-difference level and cost cap (default 64 and 16384).
     max_iter : int, optional
         Newton iteration cap per level.
     method : {"auto", "spectral", "differences"}
@@ -196,44 +188,46 @@ def profile(theta_deg: float, H: float, params=None, rtol: float | None = None, 
     Returns
     -------
     Profile
-        Check ``.ok`` (or ``.status``); the solver does not raise on a missed tolerance.
+        Check ``.ok`` (or ``.status``): a missed tolerance is returned, not raised.
 
     Examples
     --------
     >>> from stzgran import profile
     >>> p = profile(24.0, 5.0)
-    >>> p.status, p.ok
-    ('converged', True)
+    >>> print(p.status, p.ok, p.scheme)
+    converged True spectral
     >>> round(float(p.u[-1]), 5), round(float(p.T[0]), 5)
     (0.56789, 0.19805)
-    >>> profile(24.0, 1.5).status
-    'jammed'
+    >>> print(profile(24.0, 1.5).status)
+    jammed
     """
     from stzgran.solvers.steady import MAX_NEWTON_ITER, adaptive
 
     p = _params(params)
     theta = float(stz.check_angle(theta_deg))
     stz.check_rates(theta, p)
-    rtol = adaptive.check_rtol(adaptive.DEFAULT_RTOL if rtol is None else rtol)
+    rtol = check_rtol(adaptive.DEFAULT_RTOL if rtol is None else rtol)
     max_N = adaptive.check_max_n(adaptive.DEFAULT_MAX_N if max_N is None else max_N)
     ctl = adaptive.controlled_profile(
         theta, float(H), p, rtol, max_N=max_N,
         N_start=adaptive.N0 if N_start is None else N_start,
         max_iter=MAX_NEWTON_ITER if max_iter is None else max_iter, method=method)
-    prof = ctl.profile
+    prof, levels = ctl.profile, tuple(ctl.levels)
+    spectral = ctl.scheme == "spectral"
     return Profile(prof.theta_deg, prof.H, prof.y, prof.Delta, prof.T, prof.strain_rate,
-                   prof.omega, prof.u, str(prof.status), rtol, dict(ctl.estimate),
-                   tuple(ctl.levels), float(prof.hstop), prof.message)
+                   prof.omega, prof.u, Status(prof.status), prof.message, rtol,
+                   dict(ctl.estimate), ctl.scheme, levels if spectral else (),
+                   () if spectral else levels, float(prof.hstop))
 
 
 @dataclass(frozen=True)
-class Evolution:
+class Evolution(Outcome):
     """A time integration of a layer and its verdict.
 
     Attributes
     ----------
     theta_deg, H, t_end : float
-        Inclination (degrees), layer height (length unit of ℓ), horizon (model time).
+        Inclination (degrees), layer height (unit of ℓ), horizon (model time).
     verdict : str
         ``"flowing"``, ``"jammed"`` or ``"undecided"`` (the horizon is too short to tell).
     reason : str
@@ -245,24 +239,24 @@ class Evolution:
         ``omega``, arrays of shape (N + 1,)) at each snapshot.
     surface_velocity : float
         u(H) at ``t_end``.
-    status : str
-        The integrator's status (a failed integration raises
-        :class:`stzgran.errors.SolverError` instead of returning).
+    status : Status
+        The integrator's (a failed integration raises :class:`stzgran.errors.SolverError`).
+    message : str
     result : EvolveResult
-        Everything the integrator returned (:class:`stzgran.solvers.dynamics.
-        EvolveResult`), evidence and solver statistics included.
+        Everything the integrator returned, evidence and solver statistics included.
     """
 
     theta_deg: float
     H: float
     t_end: float
     verdict: str
-    reason: str
-    t: np.ndarray
-    states: list
+    reason: str = field(repr=False)
+    t: np.ndarray = field(repr=False)
+    states: list = field(repr=False)
     surface_velocity: float
-    status: str
-    result: Any
+    status: Status
+    message: str = field(repr=False)
+    result: Any = field(repr=False)
 
 
 def evolve(theta_deg: float, H: float, t_end: float, params=None, *, init: str = "steady",
@@ -272,19 +266,14 @@ def evolve(theta_deg: float, H: float, t_end: float, params=None, *, init: str =
            perturbation: float | None = None) -> Evolution:
     """Integrate Δ, Λ, T in time at every depth and say whether the layer flows or jams.
 
-    The method of lines of ``stzgran evolve`` (:func:`stzgran.solvers.dynamics.evolve`,
-    BDF with the exact block-tridiagonal Jacobian) and its verdict
-    (:func:`stzgran.solvers.dynamics.classify_arrest`); the spatial error estimate of the
-    command (two coarse re-runs) is not made here.
+    The method of lines of ``stzgran evolve`` (scipy BDF with the exact block-tridiagonal
+    Jacobian) and its verdict; the command's spatial error estimate (two coarse re-runs)
+    is not made here.
 
     Parameters
     ----------
-    theta_deg : float
-        Inclination (degrees).
-    H : float
-        Layer height (length unit of ℓ).
-    t_end : float
-        Horizon (model time units), positive.
+    theta_deg, H, t_end : float
+        Inclination (degrees), layer height (unit of ℓ), horizon (model time units).
     params : Parameters or mapping, optional
         Default: the paper's.
     init : {"steady", "uniform", "jammed"}
@@ -292,19 +281,14 @@ def evolve(theta_deg: float, H: float, t_end: float, params=None, *, init: str =
         one (``H_init``, ``theta_init``; default 2 max(H, H_stop)), the mean-field flow,
         or rest with a small temperature (``perturbation``).
     N : int, optional
-        Mesh intervals, default :data:`stzgran.solvers.dynamics.DEFAULT_N`.
-    mesh : {"graded", "composite", "uniform"}
+        Mesh intervals (default 256); ``mesh`` its kind, graded, composite or uniform.
     n_out : int
         Snapshots, t = 0 and log-spaced to ``t_end``.
     method : {"BDF", "Radau"}
     rtol : float, optional
-        Integrator tolerance, default :data:`stzgran.solvers.dynamics.DEFAULT_RTOL`.
+        Integrator tolerance, default 1e-7.
     lambda_init : float
         Initial STZ density Λ.
-
-    Returns
-    -------
-    Evolution
 
     Raises
     ------
@@ -317,8 +301,8 @@ def evolve(theta_deg: float, H: float, t_end: float, params=None, *, init: str =
     --------
     >>> from stzgran import evolve
     >>> run = evolve(24.0, 3.0, 1e3, N=64)
-    >>> run.verdict
-    'flowing'
+    >>> print(run.verdict, run.ok)
+    flowing True
     >>> round(run.surface_velocity, 4)
     0.1406
     """
@@ -334,10 +318,10 @@ def evolve(theta_deg: float, H: float, t_end: float, params=None, *, init: str =
     result = dy.evolve(dyn, dyn.initial_state(Delta, Lambda, T), t_end, n_out=n_out,
                        method=method, rtol=dy.DEFAULT_RTOL if rtol is None else rtol)
     verdict = dy.classify_arrest(result)
-    final = result.states[-1]
     return Evolution(dyn.theta_deg, float(H), float(t_end), str(verdict.verdict),
                      verdict.reason, result.t, result.states,
-                     float(final.surface_velocity), str(result.status), result)
+                     float(result.states[-1].surface_velocity), Status(result.status),
+                     result.message, result)
 
 
 def fit(table=None, params=None, *, theta_col: str | None = None,
@@ -345,9 +329,9 @@ def fit(table=None, params=None, *, theta_col: str | None = None,
         start: dict | None = None, bounds: dict | None = None, d: float | None = None):
     """Fit the STZ threshold H_stop(θ) to a table, in the parameters it determines.
 
-    The study of ``stzgran fit`` (:func:`stzgran.studies.fit.run_fit_study`): least
-    squares on ln H_stop through the closed form, Φ and ℓ with standard errors, μ with
-    its 95 % profile-likelihood interval over [0, ∞], and the model comparison.
+    The study of ``stzgran fit``: least squares on ln H_stop through the closed form,
+    Φ and ℓ with standard errors, μ with its 95 % profile-likelihood interval over
+    [0, ∞], and the model comparison.
 
     Parameters
     ----------
@@ -358,8 +342,7 @@ def fit(table=None, params=None, *, theta_col: str | None = None,
     params : Parameters or mapping, optional
         The rest of the parameter set (E0, α, ε0 do not enter H_stop).
     theta_col, hstop_col : str, optional
-        Columns of θ (degrees) and H_stop; default ``theta_deg`` and ``hstop_d`` (bead
-        diameters).
+        Columns of θ (degrees) and H_stop; default ``theta_deg`` and ``hstop_d``.
     sigma : array_like, shape (n,), optional
         Absolute uncertainties of H_stop: a weighted fit with χ².
     fixed, start, bounds : dict, optional
@@ -373,8 +356,7 @@ def fit(table=None, params=None, *, theta_col: str | None = None,
     FitStudy
         ``.stz.report`` holds Φ (``coulomb_angle_deg``, ``coulomb_angle_stderr_deg``),
         ℓ (``ell``, ``ell_stderr``), γ, μ and the limit the data prefer; ``.stz.rms`` the
-        RMS of ln(H_model/H_data); ``.frame`` the per-point table; ``.comparison`` the
-        other models; ``.results`` everything ``fit.json`` records.
+        RMS of ln(H_model/H_data); ``.results`` everything ``fit.json`` records.
 
     Examples
     --------

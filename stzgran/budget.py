@@ -1,41 +1,163 @@
-"""The one wall-time budget mechanism of stzgran (a block that must finish within its seconds)."""
+"""The one wall-time budget and interrupt mechanism of stzgran.
+
+A budget is a block that must finish within its seconds (:func:`time_budget`): SIGALRM
+rings at the earliest deadline of the blocks open now (they nest: a verdict's 30 s
+inside a command's ``--max-seconds``) and raises that block's exception in the main
+thread, so every loop stops without being wired to a deadline. Ctrl-C raises
+:class:`Interrupted` once :func:`interrupts` is installed (the command line does it).
+
+A command's budget and Ctrl-C are BaseExceptions, which no ``except Exception`` in the
+library swallows. While an output set is staging or publishing its files
+(:func:`stzgran.io.output.committing`), they wait until the file being written is
+complete, and then stop the set, which is discarded whole: a signal landing inside a
+library that writes a file can leave it half written or surface as an unrelated error.
+"""
 
 from __future__ import annotations
 
+import contextlib
 import signal
 import threading
-from contextlib import contextmanager
+import time
 
-#: Wall-time budget of one verdict (seconds). The dynamic method has no step cap, and at
-#: μ = 200 near Φ its integration to t_end = 1e4 ran for minutes (steps growing with the
-#: horizon: 1344, 2641, 5960 steps to t_end = 10, 100, 1000); a verdict over budget is
-#: recorded as not converged (status "time-budget") instead of stalling the study.
+#: Seconds between repeated alarms once a budget has run out: an exception raised while
+#: the main thread runs a callback that swallows it (a gc callback, a ``__del__``) is
+#: lost, so the alarm rings again until the block has been left.
+REPEAT_S = 0.5
+#: SHIM (room F moves it into bench at integration): a bench verdict's budget (s).
 VERDICT_BUDGET_S = {"full": 30.0, "quick": 10.0}
 
 
 class OverBudget(Exception):
-    """Raised by SIGALRM inside a block that exceeded its wall-time budget."""
+    """Raised inside a :func:`time_budget` block that exceeded its wall time (an Exception:
+    the caller catches it and records status ``time-budget``)."""
 
 
-@contextmanager
-def time_budget(seconds: float | None):
-    """Raise :class:`OverBudget` in the block after ``seconds`` of wall time.
+class TimeLimitReached(BaseException):
+    """A command's whole budget (``--max-seconds``) ran out: a BaseException, so neither
+    ``except Exception`` nor an inner block's ``except OverBudget`` takes it."""
 
-    Main thread on Unix only (SIGALRM and setitimer); elsewhere, or with ``seconds``
-    None, the block runs unbounded. The previous SIGALRM handler is restored after.
+
+class Interrupted(BaseException):
+    """Ctrl-C (a BaseException: no ``except Exception`` swallows it, and click does not
+    turn it into "Aborted!")."""
+
+
+#: The open budgets, outermost first: [deadline (time.monotonic, s), exception class].
+_OPEN: list = []
+#: The BaseException that arrived while outputs were being written (raised at the end of
+#: that file by :func:`raise_deferred`), and the probe telling whether they are.
+_DEFERRED: list = [None]
+_COMMITTING: list = [lambda: False]
+#: The SIGALRM handler found when the outermost budget opened.
+_PREVIOUS: list = [None]
+
+
+def _stop_or_wait(error) -> None:
+    """Raise ``error`` now, or, for a command-level one while outputs are being written,
+    at the end of the file being written."""
+    if issubclass(error, BaseException) and not issubclass(error, Exception) \
+            and _COMMITTING[0]():
+        _DEFERRED[0] = _DEFERRED[0] or error
+        return
+    raise error()
+
+
+def _arm() -> None:
+    """Set the alarm to the earliest open deadline (now, for one already passed)."""
+    if not _OPEN:
+        signal.setitimer(signal.ITIMER_REAL, 0.0)
+        return
+    delay = min(deadline for deadline, _ in _OPEN) - time.monotonic()
+    signal.setitimer(signal.ITIMER_REAL, max(delay, 1e-3), REPEAT_S)
+
+
+def _on_alarm(signum, frame) -> None:
+    now = time.monotonic()
+    expired = [error for deadline, error in _OPEN if deadline <= now]
+    if not expired:  # rang for a block that has been left: aim at the next deadline
+        _arm()
+        return
+    _stop_or_wait(expired[0])  # the outermost expired budget wins
+
+
+@contextlib.contextmanager
+def time_budget(seconds: float | None, error: type[BaseException] = OverBudget):
+    """Raise ``error`` in the block after ``seconds`` of wall time, then again every
+    :data:`REPEAT_S` until the block is left.
+
+    Parameters
+    ----------
+    seconds : float or None
+        The budget (s). None, a thread other than the main one, or a platform without
+        SIGALRM: the block runs unbounded.
+    error : exception class
+        :class:`OverBudget` (default) or, for a whole command, :class:`TimeLimitReached`.
     """
     if (seconds is None or not hasattr(signal, "setitimer")
             or threading.current_thread() is not threading.main_thread()):
         yield
         return
-
-    def _alarm(signum, frame):
-        raise OverBudget()
-
-    previous = signal.signal(signal.SIGALRM, _alarm)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
+    if not _OPEN:
+        _PREVIOUS[0] = signal.signal(signal.SIGALRM, _on_alarm)
+    entry = [time.monotonic() + seconds, error]
+    _OPEN.append(entry)
+    _arm()
     try:
         yield
     finally:
-        signal.setitimer(signal.ITIMER_REAL, 0.0)
-        signal.signal(signal.SIGALRM, previous)
+        _OPEN.remove(entry)
+        _arm()
+        if not _OPEN:
+            signal.signal(signal.SIGALRM, _PREVIOUS[0])
+
+
+def raise_deferred() -> None:
+    """Raise the interrupt or time limit that arrived while a file was being written
+    (an output set calls this at the end of each file and before it publishes)."""
+    error, _DEFERRED[0] = _DEFERRED[0], None
+    if error is not None:
+        raise error()
+
+
+def pending() -> type[BaseException] | None:
+    """The interrupt or time limit still deferred (it arrived while files were renamed
+    into place, after the last chance to stop the set)."""
+    return _DEFERRED[0]
+
+
+def _on_sigint(signum, frame) -> None:
+    _stop_or_wait(Interrupted)
+
+
+@contextlib.contextmanager
+def interrupts():
+    """Within the block, Ctrl-C raises :class:`Interrupted` (deferred to the end of the
+    file being written, like a command's time limit). Main thread only."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    from stzgran.io.output import before_publish, committing
+
+    _COMMITTING[0], _DEFERRED[0] = committing, None
+    before_publish(raise_deferred)
+    previous = signal.signal(signal.SIGINT, _on_sigint)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        before_publish(lambda: None)
+        _COMMITTING[0] = lambda: False
+
+
+class Timer:
+    """Wall-clock timer: ``with Timer() as t: ...; t.seconds`` (s; None inside the block)."""
+
+    def __enter__(self):
+        self._start = time.perf_counter()
+        self.seconds = None
+        return self
+
+    def __exit__(self, *exc):
+        self.seconds = time.perf_counter() - self._start
+        return False

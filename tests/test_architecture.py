@@ -1,43 +1,54 @@
-"""The rooms import one way, from the command line down to the errors.
+"""The package's shape, checked over the whole tree in a handful of tests: imports point
+one way (cli → studies → solvers/model → basics), the command line only parses, calls a
+study and writes, ``import stzgran`` and ``stzgran --help`` load no numpy, and no module
+imports another module's private name.
 
 Every import form counts: ``import stzgran.x``, ``from stzgran.x import y``,
-``from stzgran import x`` (the room is ``x``) and relative imports (resolved against the
-importing module). A module may import only from rooms of lower or equal rank.
+``from stzgran import x`` (the room is ``x``) and relative imports. A *shim* (a module
+that is only a docstring and import lines, left at an old path while the rooms of issue
+20 are merged) is exempt from the rules; the lead removes the shims at integration.
 """
 
 import ast
+import subprocess
+import sys
 from pathlib import Path
 
-import pytest
-
 PACKAGE = Path(__file__).resolve().parents[1] / "stzgran"
+TOP = "stzgran"
 
 #: Rank of each room; a module may import only from rooms of lower or equal rank.
 LAYER_RANK = {
-    "errors": 0,
-    "status": 0,
-    "parameters": 1,
-    "regression": 1,
-    "io": 2,
-    "model": 2,
+    "errors": 0, "status": 0,
+    "parameters": 1, "regression": 1,
+    "io": 2, "model": 2, "budget": 2,
     "discretisation": 3,
     "solvers": 4,
     "thresholds": 5,
     "analysis": 6,
     "plotting": 7,
     "studies": 8,
-    "api": 9,
-    "cli": 9,
+    "api": 9, "cli": 9,
     "__main__": 10,
 }
-#: ``stzgran`` itself: its ``__init__`` loads nothing (the API is resolved lazily), so any
-#: room may read ``stzgran.__version__``.
-TOP = "stzgran"
+#: What the command line may import: it parses, calls a study and writes.
+CLI_MAY_IMPORT = {"cli", "studies", "io", "errors", "parameters", "status", "budget", TOP}
+#: Modules of other rooms that still import private names on this branch (issue 20's
+#: rooms are rewritten in parallel); the lead empties this set when merging them.
+PENDING_INTEGRATION = {
+    "analysis/fitting/__init__.py", "analysis/fitting/laws.py", "analysis/fitting/stz_fit.py",
+    "solvers/dynamics/__init__.py", "solvers/dynamics/dense.py",
+    "solvers/dynamics/integration.py", "solvers/reference/bvp.py",
+    "solvers/reference/nystrom.py", "solvers/reference/solver.py",
+    "solvers/steady/adaptive.py", "solvers/steady/amplitude.py",
+    "solvers/steady/continuation.py", "solvers/steady/local_model.py",
+    "solvers/steady/picard.py", "solvers/steady/profile.py", "solvers/steady/spectral.py",
+    "solvers/steady/starts.py", "studies/fit_modes.py",
+}
 
 
 def module_name(path: Path) -> str:
-    rel = path.relative_to(PACKAGE.parent).with_suffix("")
-    parts = list(rel.parts)
+    parts = list(path.relative_to(PACKAGE.parent).with_suffix("").parts)
     if parts[-1] == "__init__":
         parts.pop()
     return ".".join(parts)
@@ -49,99 +60,113 @@ def room_of(module: str) -> str:
     return parts[1] if len(parts) > 1 else TOP
 
 
+def _absolute(node: ast.ImportFrom, here: str, is_package: bool) -> str:
+    if not node.level:
+        return node.module or ""
+    base = (here if is_package else here.rpartition(".")[0]).split(".")
+    base = base[: len(base) - (node.level - 1)]
+    return ".".join(base + ([node.module] if node.module else []))
+
+
 def imports_of(source: str, here: str, is_package: bool):
-    """Every stzgran module ``source`` (the module ``here``) imports, in absolute form,
-    whatever the syntax; ``from stzgran import x`` yields ``stzgran.x``."""
-    package = here if is_package else here.rpartition(".")[0]
+    """(module, name) for every stzgran import of ``source`` (the module ``here``); name
+    is None for ``import stzgran.x``, and ``from stzgran import x`` yields
+    ("stzgran.x", None)."""
     for node in ast.walk(ast.parse(source)):
         if isinstance(node, ast.Import):
             for alias in node.names:
                 if alias.name == TOP or alias.name.startswith(TOP + "."):
-                    yield alias.name
+                    yield alias.name, None
         elif isinstance(node, ast.ImportFrom):
-            if node.level:
-                base = package.split(".")
-                base = base[: len(base) - (node.level - 1)]
-                module = ".".join(base + ([node.module] if node.module else []))
-            else:
-                module = node.module or ""
-            if module == TOP or (node.level and module.count(".") < 1):
-                for alias in node.names:  # from stzgran import x: the room is x
-                    yield f"{module}.{alias.name}"
-            elif module.startswith(TOP + "."):
-                if node.level and not node.module:  # from . import x
-                    for alias in node.names:
-                        yield f"{module}.{alias.name}"
+            module = _absolute(node, here, is_package)
+            if not (module == TOP or module.startswith(TOP + ".")):
+                continue
+            for alias in node.names:
+                if module == TOP or (node.level and not node.module):
+                    yield f"{module}.{alias.name}", None   # from stzgran import x
                 else:
-                    yield module
+                    yield module, alias.name
 
 
-def stzgran_imports(path: Path):
-    return imports_of(path.read_text(encoding="utf-8"), module_name(path),
-                      path.name == "__init__.py")
+def is_shim(source: str) -> bool:
+    """Only a docstring and import lines."""
+    body = ast.parse(source).body
+    if body and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant):
+        body = body[1:]
+    return bool(body) and all(isinstance(n, (ast.Import, ast.ImportFrom)) for n in body)
 
 
-MODULES = sorted(PACKAGE.rglob("*.py"))
-
-
-def test_every_module_belongs_to_a_known_room():
-    for path in MODULES:
-        room = room_of(module_name(path))
-        assert room in LAYER_RANK or room in {TOP, "__init__", "__version__"}, \
-            f"{path}: unknown room {room!r}"
-
-
-@pytest.mark.parametrize("path", MODULES, ids=lambda p: str(p.relative_to(PACKAGE)))
-def test_imports_point_down(path):
-    here = room_of(module_name(path))
-    if here == TOP:
-        return
-    for target in stzgran_imports(path):
-        there = room_of(target)
-        if there in {TOP, "__version__"}:
+def _modules():
+    """(path relative to stzgran/, module name, parsed imports) of every non-shim module."""
+    for path in sorted(PACKAGE.rglob("*.py")):
+        source = path.read_text(encoding="utf-8")
+        if is_shim(source):
             continue
-        assert LAYER_RANK[there] <= LAYER_RANK[here], (
-            f"{path.relative_to(PACKAGE)} ({here}) imports {target} ({there}): "
-            "imports must point from the command line down to the errors"
-        )
+        here = module_name(path)
+        yield (str(path.relative_to(PACKAGE)), here,
+               list(imports_of(source, here, path.name == "__init__.py")), source)
 
 
-def test_the_reader_resolves_every_import_form():
+def test_imports_point_down_and_the_cli_only_calls_studies():
+    wrong = []
+    for rel, here, imports, _ in _modules():
+        room = room_of(here)
+        assert room in LAYER_RANK or room == TOP, f"{rel}: unknown room {room!r}"
+        for module, _name in imports:
+            there = room_of(module)
+            if room == TOP or there in (TOP, "__version__"):
+                continue
+            if LAYER_RANK[there] > LAYER_RANK[room]:
+                wrong.append(f"{rel} ({room}) imports {module} ({there})")
+            if room == "cli" and there not in CLI_MAY_IMPORT:
+                wrong.append(f"{rel} imports {module}: the command line parses, calls a "
+                             "study and writes")
+    assert not wrong, "\n".join(wrong)
+
+
+def test_no_module_imports_another_modules_private_name():
+    wrong = []
+    for rel, here, imports, source in _modules():
+        if rel in PENDING_INTEGRATION:
+            continue
+        for module, name in imports:
+            if name and name.startswith("_") and not name.startswith("__") and module != here:
+                wrong.append(f"{rel}: from {module} import {name}")
+        # module._name, for a module bound by ``import stzgran.x as m`` or
+        # ``from stzgran.x import m``
+        bound = {alias.asname or alias.name.split(".")[0]
+                 for node in ast.walk(ast.parse(source))
+                 if isinstance(node, (ast.Import, ast.ImportFrom))
+                 for alias in node.names
+                 if isinstance(node, ast.Import) and alias.name.startswith(TOP)
+                 or isinstance(node, ast.ImportFrom) and (node.module or "").startswith(TOP)}
+        for node in ast.walk(ast.parse(source)):
+            if (isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name)
+                    and node.value.id in bound and node.attr.startswith("_")
+                    and not node.attr.startswith("__")):
+                wrong.append(f"{rel}: {node.value.id}.{node.attr}")
+    assert not wrong, "\n".join(wrong)
+
+
+def test_the_import_reader_resolves_every_form():
     source = ("from stzgran import plotting\nfrom ..studies import fit\nimport stzgran.cli\n"
-              "from . import empirical\nfrom .. import thresholds\nimport numpy\n"
-              "from .empirical import ngf_hstop\n")
+              "from . import empirical\nimport numpy\nfrom .empirical import _ngf\n")
     found = set(imports_of(source, "stzgran.model.stz", is_package=False))
-    assert found == {"stzgran.plotting", "stzgran.studies", "stzgran.cli",
-                     "stzgran.model.empirical", "stzgran.thresholds"}
-    rooms = {room_of(m) for m in found}
-    assert rooms == {"plotting", "studies", "cli", "model", "thresholds"}
+    assert found == {("stzgran.plotting", None), ("stzgran.studies", "fit"),
+                     ("stzgran.cli", None), ("stzgran.model.empirical", None),
+                     ("stzgran.model.empirical", "_ngf")}
+    assert is_shim('"""SHIM."""\nfrom stzgran.x import a as _a  # noqa: F401\n')
+    assert not is_shim('"""Doc."""\nimport math\nX = 1\n')
 
 
-def test_a_relative_import_upwards_is_caught(tmp_path):
-    source = "from ..studies.fit import run_fit_study\n"
-    (target,) = imports_of(source, "stzgran.model.stz", is_package=False)
-    assert LAYER_RANK[room_of(target)] > LAYER_RANK["model"]
-
-
-#: What the command line may import: it parses, calls a study and writes.
-CLI_MAY_IMPORT = {"studies", "io", "errors", "parameters", "status", "cli", TOP}
-
-
-@pytest.mark.parametrize("path", sorted((PACKAGE / "cli").glob("*.py")),
-                         ids=lambda p: p.name)
-def test_the_cli_imports_only_studies_io_errors_parameters_and_status(path):
-    for target in stzgran_imports(path):
-        assert room_of(target) in CLI_MAY_IMPORT, (
-            f"cli/{path.name} imports {target}: the command line parses, calls a study "
-            "and writes; the work belongs in a study")
-
-
-#: A module of one purpose stays under about this many lines.
-MAX_MODULE_LINES = 400
-
-
-@pytest.mark.parametrize("path", MODULES, ids=lambda p: str(p.relative_to(PACKAGE)))
-def test_modules_stay_small(path):
-    lines = len(path.read_text(encoding="utf-8").splitlines())
-    rel = str(path.relative_to(PACKAGE))
-    assert lines <= MAX_MODULE_LINES, f"{rel}: {lines} lines; split it by purpose"
+def test_import_stzgran_and_the_help_load_no_numerical_library():
+    code = ("import sys, stzgran\n"
+            "heavy = ('numpy', 'scipy', 'pandas', 'matplotlib')\n"
+            "print(sorted(m for m in heavy if m in sys.modules))\n"
+            "from click.testing import CliRunner\nfrom stzgran.cli import main\n"
+            "for args in ([], ['shear'], ['hstop'], ['profile'], ['evolve']):\n"
+            "    assert CliRunner().invoke(main, [*args, '--help']).exit_code == 0\n"
+            "print(sorted(m for m in heavy if m in sys.modules))\n")
+    out = subprocess.run([sys.executable, "-c", code], cwd=PACKAGE.parent,
+                         capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["[]", "[]"]

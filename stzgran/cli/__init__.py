@@ -1,23 +1,255 @@
-"""The ``stzgran`` command line.
+"""The ``stzgran`` command line: it parses options, calls a study and writes what it gives.
 
-The CLI only parses options, calls a study (:mod:`stzgran.studies`) and reports. Each
-subcommand lives in its own module, imports from the studies, io, errors, parameters,
-status and cli rooms only, and imports its study inside its function body (the studies
-load numpy, scipy, pandas and matplotlib), so that ``stzgran --help`` does not pay for
-them.
+This module holds what every command shares (the group and its one-line error contract,
+the parameter, ``--out``, ``--quiet`` and ``--max-seconds`` options) and the commands
+``shear``, ``hstop``, ``profile`` and ``evolve``; ``fit``, ``bench`` and ``paper`` have
+their own modules. Studies are imported inside the commands (they load numpy, scipy,
+pandas and matplotlib), so that ``stzgran --help`` loads none of them.
+
+Exit status: 0 done; 1 a numerical failure, a missed tolerance (files written, marked)
+or a spent ``--max-seconds`` budget (no file); 2 bad input (no file); 130 Ctrl-C.
 """
+
+from __future__ import annotations
+
+import functools
+import math
+import os
+import sys
 
 import click
 
 import stzgran
-from stzgran.cli.common import StzgranGroup
-from stzgran.cli.shear import shear
-from stzgran.cli.hstop import hstop
-from stzgran.cli.profile import profile
-from stzgran.cli.evolve import evolve
-from stzgran.cli.fit import fit
-from stzgran.cli.paper import paper
-from stzgran.cli.bench import bench
+from stzgran import budget
+from stzgran.errors import InputError, SolverError
+from stzgran.studies.hstop import (CLI_METHOD_NAMES, DEFAULT_METHOD, DEFAULT_N, DEFAULT_RANGE,
+                                   DEFAULT_RTOL, DEFAULT_T_END)
+
+#: Exit statuses: bad input (as click's usage errors), a numerical failure or a spent
+#: budget, Ctrl-C (128 + SIGINT, the shell's convention).
+EXIT_BAD_INPUT, EXIT_FAILURE, EXIT_INTERRUPTED = 2, 1, 130
+#: Set this environment variable to see the traceback of an unexpected exception.
+DEBUG_VARIABLE = "STZGRAN_DEBUG"
+#: Largest --max-seconds accepted (one week).
+MAX_BUDGET_SECONDS = 7 * 24 * 3600.0
+#: The running command's budget (s) and what it has reached (a callable → str).
+_RUN = {"seconds": None, "reached": None}
+
+
+class BadInput(click.ClickException):
+    exit_code = EXIT_BAD_INPUT
+
+
+class SolverFailure(click.ClickException):
+    exit_code = EXIT_FAILURE
+
+
+def _one_line(text) -> str:
+    return "; ".join(line.strip() for line in str(text).splitlines() if line.strip())
+
+
+def _interrupt_behind(exc: BaseException):
+    """Interrupted or TimeLimitReached if one is in ``exc``'s chain of causes, else None:
+    an interrupt landing inside library code (matplotlib's layout, say) can surface as a
+    secondary error raised while that code unwinds."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        seen.add(id(exc))
+        if isinstance(exc, (budget.Interrupted, budget.TimeLimitReached)):
+            return type(exc)
+        exc = exc.__cause__ or exc.__context__
+    return None
+
+
+def _report(kind) -> int:
+    """Print the one line for an interrupt or a spent budget; the exit status."""
+    if kind is budget.Interrupted:
+        click.echo("Error: interrupted (Ctrl-C); no files written", err=True)
+        return EXIT_INTERRUPTED
+    reached = ""
+    if _RUN["reached"] is not None:
+        try:
+            reached = ": " + _RUN["reached"]()
+        except Exception:  # a progress note must never hide the time limit itself
+            pass
+    click.echo(f"Error: time limit of --max-seconds {_RUN['seconds']:g} reached (status "
+               f"time-budget){reached}; no files written; raise --max-seconds or ask for "
+               "less", err=True)
+    return EXIT_FAILURE
+
+
+class StzgranGroup(click.Group):
+    """A click group that reports every error in one ``Error: …`` line, never a
+    traceback (``STZGRAN_DEBUG=1`` shows the traceback of a bug)."""
+
+    def invoke(self, ctx):
+        try:
+            return super().invoke(ctx)
+        except InputError as exc:
+            raise BadInput(str(exc)) from None
+        except SolverError as exc:
+            raise SolverFailure(f"solver failed: {exc}") from None
+
+    def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True,
+             **extra):
+        if not standalone_mode:
+            return super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
+        _RUN.update(seconds=None, reached=None)
+        code = 0
+        with budget.interrupts():
+            try:
+                rv = super().main(args, prog_name, complete_var, standalone_mode=False,
+                                  **extra)
+                code = rv if isinstance(rv, int) else 0
+                if budget.pending() is not None:
+                    click.echo("Error: interrupted while the outputs were renamed into "
+                               "place; they are complete", err=True)
+                    code = EXIT_INTERRUPTED
+            except click.ClickException as exc:
+                hint = ""
+                if isinstance(exc, click.UsageError) and exc.ctx is not None:
+                    hint = f" (see {exc.ctx.command_path} --help)"
+                click.echo(f"Error: {_one_line(exc.format_message())}{hint}", err=True)
+                code = exc.exit_code
+            except (budget.Interrupted, KeyboardInterrupt, click.Abort):
+                code = _report(budget.Interrupted)
+            except budget.TimeLimitReached:
+                code = _report(budget.TimeLimitReached)
+            except Exception as exc:
+                cause = _interrupt_behind(exc)
+                if cause is not None:
+                    code = _report(cause)
+                elif os.environ.get(DEBUG_VARIABLE):
+                    raise
+                else:
+                    click.echo(f"Error: internal error {type(exc).__name__}: "
+                               f"{_one_line(exc)[:300]}; this is a bug in stzgran, please "
+                               f"report it with the command line ({DEBUG_VARIABLE}=1 shows "
+                               "where)", err=True)
+                    code = EXIT_FAILURE
+        sys.exit(code)
+
+
+# ------------------------------------------------------------------ shared options
+
+def note_progress(describe) -> None:
+    """Tell the time-limit message what the command has reached: ``describe()`` → str."""
+    _RUN["reached"] = describe
+
+
+def _budget_seconds(ctx, param, value):
+    if not 0 < value <= MAX_BUDGET_SECONDS:
+        raise click.BadParameter(f"must be in (0, {MAX_BUDGET_SECONDS:g}] seconds, got {value}")
+    return value
+
+
+def max_seconds_option(default: float):
+    """Add ``--max-seconds S``: past it the command stops where it is
+    (:func:`stzgran.budget.time_budget`), writes no file and exits 1, status
+    ``time-budget``, saying what it had reached (:func:`note_progress`)."""
+
+    def decorator(func):
+        @functools.wraps(func)
+        def wrapper(*args, max_seconds, **kwargs):
+            _RUN["seconds"] = max_seconds
+            note_progress(lambda: "still starting up (imports and input checks)")
+            with budget.time_budget(max_seconds, error=budget.TimeLimitReached):
+                return func(*args, **kwargs)
+
+        return click.option(
+            "--max-seconds", "max_seconds", type=float, default=default, show_default=True,
+            callback=_budget_seconds, metavar="S",
+            help="Wall-time budget: past it the command stops, writes no file and exits 1 "
+                 "with status time-budget.")(wrapper)
+
+    return decorator
+
+
+def _positive_float(ctx, param, value):
+    if value is not None and not 0 < value < math.inf:
+        raise click.BadParameter(f"must be finite and positive, got {value}")
+    return value
+
+
+def parameter_options(func):
+    """Add ``--config`` and the per-parameter overrides; pass ``params`` to the command."""
+    from stzgran.parameters import PARAMETER_DOCS, USABLE_RANGE
+
+    names = ("gamma", "mu", "ell", "E0", "alpha", "eps0")
+
+    @functools.wraps(func)
+    def wrapper(*args, config, **kwargs):
+        from stzgran.io.config import resolve_parameters
+        from stzgran.parameters import check_usable
+
+        params = resolve_parameters(config, {name: kwargs.pop(name) for name in names})
+        check_usable(params, source="" if config is None else f"from {config}")
+        return func(*args, params=params, **kwargs)
+
+    for name in reversed(names):
+        wrapper = click.option(
+            f"--{name}", name, type=float, default=None, callback=_positive_float,
+            help=f"Override {PARAMETER_DOCS[name]}; usable {USABLE_RANGE[0]:g} … "
+                 f"{USABLE_RANGE[1]:g}.")(wrapper)
+    return click.option("--config", type=click.Path(dir_okay=False), default=None,
+                        help="TOML file with a [parameters] table (default: the paper's "
+                             "fit, configs/lemaitre2002.toml).")(wrapper)
+
+
+def _checked_out_dir(ctx, param, value):
+    """``--out`` checked before any work (a writable folder, or one that can be made)."""
+    from stzgran.io.output import check_out_dir
+
+    try:
+        check_out_dir(value, stem=ctx.info_name)
+    except InputError as exc:
+        raise click.UsageError(str(exc), ctx) from None
+    return value
+
+
+def out_option(func=None, *, default="results",
+               help="Folder for the CSV, PNG and JSON outputs."):
+    """Add ``--out DIR`` (default ``results/``), validated before the command runs."""
+
+    def decorator(f):
+        return click.option("--out", "out_dir", type=click.Path(file_okay=False),
+                            default=default, show_default=True, callback=_checked_out_dir,
+                            help=help)(f)
+
+    return decorator(func) if func is not None else decorator
+
+
+def quiet_option(func):
+    """Add ``--quiet`` (hide the progress bar of :func:`progress`)."""
+    return click.option("--quiet", is_flag=True, help="No progress bar.")(func)
+
+
+def progress(iterable, label: str, quiet: bool, length=None):
+    """A progress bar on stderr (hidden with ``quiet`` or when stderr is not a terminal)."""
+    return click.progressbar(iterable, label=label, length=length, file=sys.stderr,
+                             hidden=quiet or not sys.stderr.isatty())
+
+
+def report_written(paths) -> None:
+    """Name the files written, on stderr (stdout stays for the results)."""
+    for path in paths:
+        click.echo(f"wrote {path}", err=True)
+
+
+def _finish(result, as_json=False) -> None:
+    """Print a study's warnings (stderr) and summary or JSON results (stdout); exit 1
+    when a result missed its tolerance."""
+    for line in result.warnings:
+        click.echo(f"Warning: {line}", err=True)
+    if as_json:
+        from stzgran.io.output import to_json
+
+        sys.stdout.write(to_json(result.results))
+    else:
+        for line in result.summary:
+            click.echo(line)
+    if not result.ok:
+        click.get_current_context().exit(1)
 
 
 @click.group(cls=StzgranGroup, context_settings={"help_option_names": ["-h", "--help"]})
@@ -31,10 +263,256 @@ def main():
     """
 
 
-main.add_command(shear)
-main.add_command(hstop)
+# ------------------------------------------------------------------ the commands
+
+@main.command("shear")
+@click.option("--theta", "thetas", type=float, multiple=True, metavar="DEG",
+              help="Stress ratio as an angle, ζ = tan θ (degrees); repeatable.")
+@click.option("--json", "as_json", is_flag=True, help="Print machine-readable JSON.")
+@parameter_options
+@out_option
+def shear_command(thetas, as_json, params, out_dir):
+    """Shear cell: Coulomb angle Φ and, per θ, the flowing state and Bagnold coefficients.
+
+    Reports Φ (the root of tanh(μ tan Φ) = 1/(γ tan Φ)) and, for each --theta, whether
+    the cell flows (θ > Φ), Δ = 1/(γζ), and the Bagnold coefficients T/σ = E0 K/α and
+    ε̇/√σ = (E0 K)^{3/2}/√α with K = sinh(μζ) − cosh(μζ)/(γζ).
+
+    Writes shear.json (sidecar with the results) and, with --theta, shear.csv.
+
+    Example: stzgran shear --theta 20 --theta 24
+    """
+    from stzgran.studies.shear import run_shear, write_shear
+
+    result = run_shear(thetas, params)
+    report_written(write_shear(result, out_dir))
+    _finish(result, as_json)
+
+
+#: The default sweep as --help writes it.
+DEFAULT_RANGE_TEXT = ":".join(f"{v:g}" for v in DEFAULT_RANGE)
+
+
+def _parse_range(text):
+    """``START:STOP:STEP`` (degrees) → three floats."""
+    if not text.strip():
+        raise InputError("--theta-range is empty; give START:STOP:STEP in degrees, e.g. "
+                         f"{DEFAULT_RANGE_TEXT} (or leave the option out for that default)")
+    try:
+        start, stop, step = (float(p) for p in text.split(":"))
+    except ValueError:
+        raise InputError(f"theta range {text!r} does not parse; give START:STOP:STEP in "
+                         f"degrees, e.g. {DEFAULT_RANGE_TEXT}") from None
+    return start, stop, step
+
+
+@main.command("hstop")
+@click.option("--theta-range", "theta_range", metavar="START:STOP:STEP", default=None,
+              help="Sweep of angles in degrees, STOP included when on the grid "
+                   f"[default: {DEFAULT_RANGE_TEXT} unless --theta is given].")
+@click.option("--theta", "thetas", type=float, multiple=True, metavar="DEG",
+              help="A single angle (degrees); repeatable; combined with --theta-range.")
+@click.option("--method", type=click.Choice(CLI_METHOD_NAMES), default=DEFAULT_METHOD,
+              show_default=True,
+              help="exact: closed form; linear: principal eigenvalue of the discretised "
+                   "linearised operator against 1; nonlinear: sign of the amplitude of the "
+                   "steady nonlinear problem; dynamic: bisection on the flow/jam verdict of "
+                   "the time integration to --t-end (root-found on H in each case).")
+@click.option("--rtol", type=float, default=DEFAULT_RTOL, show_default=True,
+              help="Tolerance on the estimated relative error of H_stop (bracket, "
+                   "discretisation and rounding), in [1e-12, 0.1]; an angle above it gets "
+                   "status tolerance-not-met: exit 1, files written and the angle marked.")
+@click.option("--N", "N", type=int, default=None,
+              help="Mesh intervals of the linear / nonlinear method (with 2N and N/2 for "
+                   "the error estimate) or of the dynamic method [default: "
+                   f"{DEFAULT_N['linear']} / {DEFAULT_N['nonlinear']} / "
+                   f"{DEFAULT_N['dynamic']}].")
+@click.option("--t-end", "t_end", type=float, default=None,
+              help=f"Horizon of the dynamic method (model time units) [default: "
+                   f"{DEFAULT_T_END:g}].")
+@click.option("--data", "data_file", type=click.Path(dir_okay=False), default=None,
+              help="CSV with columns theta_deg, hstop_d to overlay [default: the bundled "
+                   "table, sampled from a fit law].")
+@click.option("--no-data", is_flag=True, help="Overlay no reference table.")
+@quiet_option
+@parameter_options
+@out_option
+def hstop_command(theta_range, thetas, method, rtol, N, t_end, data_file, no_data, quiet,
+                  params, out_dir):
+    """Jamming phase diagram H_stop(θ): the thinnest layer that still flows.
+
+    A layer of height H at angle θ flows iff A(θ) κ1(H) > 1, with A = γ tanθ tanh(μ tanθ)
+    and κ1 the principal eigenvalue of the nonlocal kernel; the closed form is
+    H_stop = (2ℓ/q) arctan(1/q), q = √(A − 1). At θ ≤ Φ (Coulomb angle) no layer flows
+    at any height: H_stop = inf, status jams-at-any-height.
+
+    Writes hstop.csv (theta_deg, hstop, status, method, bracket_lo, bracket_hi,
+    rel_error_estimate, evaluations, iterations), hstop.png and hstop.json. An angle
+    whose rel_error_estimate exceeds --rtol is written with status tolerance-not-met,
+    named in a warning, and the command exits 1.
+
+    Example: stzgran hstop --theta-range 18:32:0.5 --method linear
+    """
+    from stzgran.studies.hstop import run_hstop, write_hstop
+
+    parsed = None if theta_range is None else _parse_range(theta_range)
+    result = run_hstop(params, theta_range=parsed, thetas=thetas, method=method, rtol=rtol,
+                       N=N, t_end=t_end, data_file=data_file, no_data=no_data,
+                       progress=lambda n: progress(None, "hstop", quiet, length=n))
+    report_written(write_hstop(result, out_dir))
+    _finish(result)
+
+
+#: Most layer heights in one --H list.
+MAX_HEIGHTS = 100
+
+
+def _heights(text):
+    """A comma-separated list of finite positive heights → floats."""
+    items = [t.strip() for t in str(text).split(",")]
+    if len(items) > MAX_HEIGHTS:
+        raise InputError(f"--H: {len(items)} heights given, more than {MAX_HEIGHTS}; "
+                         "run several commands")
+    values = []
+    for t in items:
+        try:
+            values.append(float(t))
+        except ValueError:
+            raise InputError(f"--H {text!r}: {t!r} is not a number; give a comma-separated "
+                             "list of layer heights, e.g. --H 5,10,20,40") from None
+        if not (math.isfinite(values[-1]) and values[-1] > 0):
+            raise InputError(f"--H {text!r}: layer height {t} must be finite and positive")
+    return values
+
+
+@main.command("profile")
+@click.option("--theta", type=float, default=24.0, show_default=True, metavar="DEG",
+              help="Inclination θ of the plane (degrees, strictly between 0 and 90).")
+@click.option("--H", "heights", default="5,10,20,40", show_default=True, metavar="LIST",
+              help="Comma-separated layer heights (length unit of ℓ, bead diameters).")
+@click.option("--rtol", type=float, default=None, metavar="R",
+              help="Relative tolerance of u(H), T(0), Δ(0) and the profiles (max-norm), "
+                   "default 1e-6, at least 1e-12; resolution rises until the error "
+                   "estimate meets R, or --max-N is reached (then status "
+                   "tolerance-not-met, exit 1, files written and marked).")
+@click.option("--N", "N", type=int, default=None, metavar="INT",
+              help="Intervals of the coarsest finite-difference mesh (default 64), for "
+                   "--method differences and auto's fallback; the spectral levels choose "
+                   "their own degrees.")
+@click.option("--max-N", "max_N", type=int, default=None, metavar="INT",
+              help="Cost cap: intervals of the finest level (default and largest 16384), "
+                   "and the largest total degree of the spectral levels (at most 1280).")
+@click.option("--method", type=click.Choice(("auto", "spectral", "differences")),
+              default="auto", show_default=True,
+              help="spectral: Chebyshev collocation on elements, degree raised until the "
+                   "estimate meets --rtol; differences: nested meshes N, 2N, 4N, … with "
+                   "Richardson extrapolation; auto: spectral, then differences if it misses.")
+@click.option("--model", type=click.Choice(("auto", "local", "nonlocal")), default="auto",
+              show_default=True,
+              help="nonlocal: the error-controlled solver; local: the closed form (H ≫ ℓ "
+                   "limit); auto: the closed form where its estimated deviation from the "
+                   "nonlocal fields is ≤ --rtol, else nonlocal.")
+@click.option("--max-iter", "max_iter", type=int, default=None, metavar="INT",
+              help="Newton iteration cap per level (default: the steady solver's; a solve "
+                   "that reaches it fails: max-iterations, exit 1).")
+@quiet_option
+@parameter_options
+@out_option
+def profile_command(theta, heights, rtol, N, max_N, method, model, max_iter, quiet, params,
+                    out_dir):
+    """Steady profiles of layers of height H on a plane inclined at θ (Fig. 1 a–c).
+
+    Solves the steady nonlocal STZ equations for each H to --rtol with an error
+    estimate. A layer with H ≤ H_stop(θ) has no flowing steady state: it is reported as
+    jammed (zero rate and temperature), with a warning.
+
+    Writes profile.csv (one row per height and node: theta_deg, H, y, y_over_H, Delta,
+    T, strain_rate, omega, u, model, status), profile.png (Δ, T, u against y/H) and
+    profile.json (per-height status, model, scheme, rtol, rel_error_estimate, grid).
+    ρg = 1, u(0) = 0, du/dy = 2 ε̇.
+
+    Example: stzgran profile --theta 24 --H 5,10,20,40
+    """
+    from stzgran.studies.profile import run_profile, write_profile
+
+    result = run_profile(theta, _heights(heights), params, rtol=rtol, N=N, max_N=max_N,
+                         model=model, max_iter=max_iter, method=method,
+                         progress=lambda items: progress(items, "profiles", quiet))
+    report_written(write_profile(result, out_dir))
+    _finish(result)
+
+
+@main.command("evolve")
+@click.option("--theta", type=float, default=24.0, show_default=True, metavar="DEG",
+              help="Inclination θ in degrees.")
+@click.option("--H", "H", type=float, default=1.5, show_default=True,
+              help="Layer height (length unit of ℓ, bead diameters by default).")
+@click.option("--t-end", type=float, default=1e4, show_default=True,
+              help="Horizon (time unit: E0 = α = 1, ρg = 1).")
+@click.option("--init", type=click.Choice(("steady", "uniform", "jammed")), default="steady",
+              show_default=True,
+              help="Initial state: the steady flow of a thicker layer (steady), the "
+                   "mean-field flow (uniform), or rest with a small T (jammed).")
+@click.option("--H-init", "H_init", type=float, default=None,
+              help="--init steady: height of the source layer [default: 2 max(H, "
+                   "H_stop(θ_init))].")
+@click.option("--theta-init", type=float, default=None, metavar="DEG",
+              help="--init steady: angle of the source layer [default: --theta].")
+@click.option("--perturbation", type=float, default=1e-6, show_default=True,
+              help="--init jammed: T = perturbation · σ E0 sinh(μζ)/α.")
+@click.option("--lambda-init", "lambda_init", type=float, default=1.0, show_default=True,
+              help="Initial STZ density Λ at every depth (it relaxes to 1 while flowing).")
+@click.option("--n-out", type=int, default=25, show_default=True,
+              help="Snapshots in evolve.csv: t = 0 and n-out − 1 log-spaced times "
+                   "from 1e-6 t-end to t-end.")
+@click.option("--N", "N", type=int, default=256, show_default=True,
+              help="Mesh intervals (cost per step is O(N)).")
+@click.option("--mesh", type=click.Choice(("graded", "composite", "uniform")),
+              default="graded", show_default=True,
+              help="Mesh kind (graded: refined towards the free surface).")
+@click.option("--method", type=click.Choice(("BDF", "Radau")), default="BDF",
+              show_default=True, help="Implicit scipy integrator.")
+@click.option("--rtol", type=float, default=1e-7, show_default=True,
+              help="Relative tolerance of the integrator, in [1e-12, 1e-2].")
+@click.option("--space-rtol", type=float, default=1e-2, show_default=True,
+              help="Tolerance on the estimated relative spatial error of u(H), T(0) and "
+                   "Δ(0) at t_end (from re-runs on N/2 and N/4 intervals); above it: a "
+                   "warning, status tolerance-not-met, exit 1.")
+@click.option("--json", "as_json", is_flag=True, help="Print the results as JSON.")
+@parameter_options
+@out_option
+@max_seconds_option(600.0)
+def evolve_command(theta, H, t_end, init, H_init, theta_init, perturbation, lambda_init,
+                   n_out, N, mesh, method, rtol, space_rtol, as_json, params, out_dir):
+    """Integrate Δ, Λ, T in time at every depth and decide whether the layer flows or jams.
+
+    Method of lines (χ = Λ tanh μζ − Δ, Λ, √T and the creation rate ω per node),
+    integrated by scipy's BDF with the exact block-tridiagonal Jacobian. The verdict
+    (flowing / jammed / undecided) reads the log-slope of the surface velocity over the
+    last half decade.
+
+    Writes evolve.csv (t, y, y_over_H, Delta, Lambda, T, strain_rate, u, omega at each
+    snapshot), evolve.png (space-time map of ε̇, surface velocity, log-slope) and
+    evolve.json (the verdict, its evidence and rel_error_estimate, the estimated
+    spatial error at t_end).
+
+    Example: stzgran evolve --theta 24 --H 1.5 --t-end 1e4
+    """
+    from stzgran.studies.evolve import run_evolve, write_evolve
+
+    result = run_evolve(theta, H, params, t_end=t_end, init=init, H_init=H_init,
+                        theta_init=theta_init, perturbation=perturbation,
+                        lambda_init=lambda_init, n_out=n_out, N=N, mesh=mesh, method=method,
+                        rtol=rtol, space_rtol=space_rtol, note_progress=note_progress)
+    report_written(write_evolve(result, out_dir))
+    _finish(result, as_json)
+
+
+# The other rooms' commands use the options above: imported last.
+from stzgran.cli.bench import bench  # noqa: E402
+from stzgran.cli.fit import fit  # noqa: E402
+from stzgran.cli.paper import paper  # noqa: E402
+
 main.add_command(fit)
-main.add_command(profile)
 main.add_command(paper)
-main.add_command(evolve)
 main.add_command(bench)

@@ -1,14 +1,12 @@
-"""The figure of ``stzgran evolve``: how a layer flows on or stops, in space and time.
-
-It draws the samples and words :mod:`stzgran.studies.evolve` hands to it.
-"""
+"""The figure of ``stzgran evolve``: how a layer flows on or stops, in space and time,
+and the words it carries, generated from the run's verdict."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from stzgran.plotting.figures import LEGEND_SIZE, FigureText, agg_pyplot, draw_text
-from stzgran.status import Verdict
+from stzgran.status import Status, Verdict
 
 #: Strain rates below this fraction of the initial maximum share the central colour
 #: (the linear part of the symmetric-log colour scale).
@@ -30,6 +28,38 @@ def has_backward_shear(strain_rate) -> bool:
     maximum): then the map uses a diverging colour scale."""
     ref = np.max(np.abs(strain_rate[0])) or 1.0
     return bool(np.nanmin(np.asarray(strain_rate) / ref) < -MAP_DYNAMIC_RANGE)
+
+
+def evolve_figure_text(setting: str, verdict, backward: bool, space=None,
+                       file="evolve.png") -> FigureText:
+    """Title and caption of ``evolve.png``.
+
+    Parameters
+    ----------
+    setting : str
+        The run in words (angle, height, initial state), the start of the title.
+    verdict : ArrestVerdict
+        The verdict and its reason.
+    backward : bool
+        :func:`has_backward_shear` of the strain-rate samples.
+    space : SpatialErrorEstimate, optional
+        Named in the caption when it missed its tolerance.
+    """
+    levels = ", ".join(f"{v:g}" for v in FRONT_LEVELS)
+    guide = GUIDES.get(verdict.verdict)
+    scale = ("symmetric log colour scale: red forward, blue backward shear, which this run "
+             "has" if backward else "log colour scale; ε̇ ≥ 0 throughout")
+    caption = (f"Top: strain rate ε̇(y, t) relative to the initial maximum ({scale}), and "
+               "the jamming front: contours of the distance to yield χ/tanh μζ = "
+               f"(Λ tanh μζ − Δ)/tanh μζ at {levels}. Middle: surface velocity"
+               + (f", with the {guide[1]} u ∝ t^{guide[0]:g} through its end" if guide
+                  else "")
+               + ". Bottom: its log-slope q and the verdict's thresholds. Gold: the "
+               f"verdict's window. Verdict: {verdict.reason}."
+               + (f" {space.message}." if space is not None
+                  and space.status == Status.TOLERANCE_NOT_MET else "")
+               + " Time in the model's units (ρg = 1).")
+    return FigureText(file, f"{setting}: {verdict.verdict.upper()}", caption)
 
 
 def evolve_figure(t, y_over_H, strain_rate, chi_rel, surface_velocity, log_slope, *,
@@ -55,7 +85,7 @@ def evolve_figure(t, y_over_H, strain_rate, chi_rel, surface_velocity, log_slope
     verdict : str
         "flowing", "jammed" or "undecided": which guide law is drawn (:data:`GUIDES`).
     text : FigureText
-        Title and caption (:func:`stzgran.studies.evolve.evolve_figure_text`).
+        Title and caption (:func:`evolve_figure_text`).
 
     Returns
     -------

@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import math
+import textwrap
 
 from stzgran.plotting.figures import (LEGEND_SIZE, FigureText, agg_pyplot, draw_text,
-                                plain_log_ticks, spaced)
+                                      plain_log_ticks, spaced)
 
 #: Figure size in inches (a single-column figure, readable at 120 dpi).
 FIGSIZE = (6.4, 4.6)
@@ -163,7 +164,7 @@ def plot_hstop(thetas, hstops, coulomb_angle_deg: float, params, method: str,
         shown += list(h * (1.0 + err))
     if table is not None:
         ax.plot(table.theta_deg, table.hstop, "s", mfc="none", color="C3", ms=5,
-                label=_wrap(table.label))
+                label=textwrap.fill(table.label, 48))
         shown += list(table.hstop)
     ax.axvline(coulomb_angle_deg, color="0.3", ls="--", lw=1,
                label=f"Φ = {coulomb_angle_deg:.3f}° (asymptote: H_stop → ∞; no layer "
@@ -211,16 +212,3 @@ def _h_axis(ax, values) -> None:
         if len(ticks) < 3:
             ticks = sorted({float(f"{t:.2g}") for t in np.geomspace(lo, hi, 5)[1:-1]})
         plain_log_ticks(ax.yaxis, spaced(ticks))
-
-
-def _wrap(text: str, width: int = 48) -> str:
-    """Break a long legend label at a space before ``width`` characters per line."""
-    words, lines, line = text.split(" "), [], ""
-    for word in words:
-        if line and len(line) + 1 + len(word) > width:
-            lines.append(line)
-            line = word
-        else:
-            line = f"{line} {word}" if line else word
-    lines.append(line)
-    return "\n".join(lines)

@@ -1,46 +1,81 @@
-"""The figure of ``stzgran profile``: Δ, T and u against y/H, as the paper's Fig. 1(a–c).
-
-It draws the arrays, labels and words :mod:`stzgran.studies.profile` hands to it.
-"""
+"""The figure of ``stzgran profile``: Δ, T and u against y/H, as the paper's Fig. 1(a–c),
+and the words it carries, generated from the profiles that were computed."""
 
 from __future__ import annotations
 
-from stzgran.plotting.figures import LEGEND_SIZE, FigureText, agg_pyplot, draw_text
+import math
+
+from stzgran.plotting.figures import (LEGEND_SIZE, MAX_LEGEND_ENTRIES, FigureText,
+                                      agg_pyplot, draw_text)
+from stzgran.status import Status
 
 #: Line styles in the paper's order (H = 5 solid, 10 dashed, 20 dot-dashed, 40 dotted),
 #: cycled together with the colours so that no two curves share both.
 LINE_STYLES = ("-", "--", "-.", ":")
-#: Panels: (key of the ``fields`` handed in, axis label, panel tag).
-PANELS = (("Delta", "Δ", "(a)"), ("T", "T", "(b)"), ("u", "u", "(c)"))
-#: Figure size (inches): fixed, whatever the number of heights.
-FIGSIZE = (13.0, 4.4)
+#: Panels: (field of the profile, axis label, panel tag).
+PANELS = (("Delta", "Δ", "(a)"), ("T", "T (ρg = 1 units)", "(b)"),
+          ("u", "u (ρg = 1 units)", "(c)"))
+#: Most heights listed by value in the title, and jammed heights named inside each panel.
+TITLE_HEIGHTS, PANEL_JAMMED = 12, 6
 
 
-def profile_figure(heights, y_over_H, fields, labels, *, colour_bar: bool, jammed_note: str,
-                   text: FigureText):
-    """Three panels Δ, T and u against y/H, one curve per flowing layer.
-
-    With a legend, each curve gets a colour and a line style; with ``colour_bar`` (more
-    heights than :data:`~stzgran.plotting.figures.MAX_LEGEND_ENTRIES`), a colour from a
-    colour bar of H. Jammed layers have no curve (Δ is undefined and T = u = 0): each
-    panel carries ``jammed_note`` instead.
+def profile_figure_text(profiles, theta_deg, hstop, params,
+                        file="profile.png") -> FigureText:
+    """Title and caption of ``profile.png``.
 
     Parameters
     ----------
-    heights : sequence of float, length k
-        Heights H of the flowing layers (unit of ℓ).
-    y_over_H : sequence of k ndarrays, shape (n_i,)
-        Node heights over H of each layer.
-    fields : dict
-        ``"Delta"``, ``"T"``, ``"u"`` → sequence of k ndarrays, shape (n_i,).
-    labels : sequence of k str
-        Legend entry of each curve.
-    colour_bar : bool
-        Tell the curves apart by a colour bar of H instead of a legend.
-    jammed_note : str
-        Written in each panel ("" when no layer is jammed).
+    profiles : list of SteadyProfile
+    theta_deg, hstop : float
+        The angle (degrees) and H_stop there (inf at or below Φ).
+    params : STZParameters
+    """
+    flowing = [p for p in profiles if p.status != Status.JAMMED]
+    jammed = [p.H for p in profiles if p.status == Status.JAMMED]
+    hs = (", ".join(f"{p.H:g}" for p in profiles) if len(profiles) <= TITLE_HEIGHTS else
+          f"{min(p.H for p in profiles):g}–{max(p.H for p in profiles):g} "
+          f"({len(profiles)} heights)")
+    title = (f"Steady profiles at θ = {theta_deg:g}°, H = {hs} (γ = {params.gamma:g}, "
+             f"μ = {params.mu:g}, ℓ = {params.ell:g}, E0 = {params.E0:g}, "
+             f"α = {params.alpha:g})")
+    stop = f"{hstop:.4g}" if math.isfinite(hstop) else "∞ (θ ≤ Φ)"
+    parts = [f"(a) Δ, (b) T, (c) u against y/H; H_stop = {stop}"]
+    if flowing:
+        solved = [p for p in flowing if p.method != "local"]
+        meshes = []
+        for kind in sorted({p.mesh_kind for p in solved}):
+            sizes = ", ".join(str(n) for n in sorted({p.N for p in solved
+                                                      if p.mesh_kind == kind}))
+            meshes.append(f"spectral elements of total degree {sizes}" if kind == "spectral"
+                          else f"{kind} mesh, N = {sizes}")
+        parts.append(f"{len(flowing)} flowing layer(s), "
+                     f"{' and '.join(sorted({p.method for p in flowing}))} solution"
+                     + (f" ({'; '.join(meshes)})" if meshes else ""))
+    missed = [p.H for p in flowing if p.status == Status.TOLERANCE_NOT_MET]
+    if missed:
+        parts.append("tolerance-not-met (estimate above rtol): H = "
+                     + ", ".join(f"{h:g}" for h in missed))
+    if jammed:
+        parts.append("jammed (H ≤ H_stop, no flowing steady state; T = u = 0, Δ "
+                     f"undefined): H = {', '.join(f'{h:g}' for h in jammed)}")
+    if len(profiles) > MAX_LEGEND_ENTRIES:
+        parts.append("colour: H (colour bar)")
+    return FigureText(file, title, "; ".join(parts) + ". Units: ρg = 1, lengths in ℓ's unit.")
+
+
+def profile_figure(profiles, text: FigureText):
+    """Three panels Δ, T and u against y/H, one curve per flowing layer.
+
+    Up to :data:`~stzgran.plotting.figures.MAX_LEGEND_ENTRIES` heights, each curve gets a
+    colour and a line style and a legend entry; beyond, a colour from a colour bar of H.
+    Jammed layers have no curve (Δ is undefined, T = u = 0): each panel names them.
+
+    Parameters
+    ----------
+    profiles : list of SteadyProfile
+        Arrays of shape (n_i,) on the nodes ``y``.
     text : FigureText
-        Title and caption.
+        Title and caption (:func:`profile_figure_text`).
 
     Returns
     -------
@@ -49,34 +84,35 @@ def profile_figure(heights, y_over_H, fields, labels, *, colour_bar: bool, jamme
     import matplotlib as mpl
 
     plt = agg_pyplot()
-
-    fig, axes = plt.subplots(1, 3, figsize=FIGSIZE)
-    norm = cmap = None
-    if colour_bar and heights:
-        lo, hi = min(heights), max(heights)
-        norm = (mpl.colors.LogNorm(lo, hi) if hi > lo else mpl.colors.Normalize(lo, hi + 1))
+    flowing = [p for p in profiles if p.status != Status.JAMMED]
+    jammed = [p.H for p in profiles if p.status == Status.JAMMED]
+    colour_bar = len(profiles) > MAX_LEGEND_ENTRIES
+    fig, axes = plt.subplots(1, 3, figsize=(13.0, 4.4))
+    if colour_bar and flowing:
+        lo, hi = min(p.H for p in flowing), max(p.H for p in flowing)
+        norm = mpl.colors.LogNorm(lo, hi) if hi > lo else mpl.colors.Normalize(lo, hi + 1)
         cmap = mpl.colormaps["viridis"]
-    for k, (H, eta, label) in enumerate(zip(heights, y_over_H, labels)):
-        if colour_bar:
-            style = {"color": cmap(norm(H)), "ls": "-", "lw": 1.0}
-        else:
-            style = {"color": f"C{k % 10}", "ls": LINE_STYLES[k % len(LINE_STYLES)],
-                     "lw": 1.4}
+    for k, p in enumerate(flowing):
+        style = ({"color": cmap(norm(p.H)), "ls": "-", "lw": 1.0} if colour_bar else
+                 {"color": f"C{k % 10}", "ls": LINE_STYLES[k % len(LINE_STYLES)], "lw": 1.4})
+        label = f"H = {p.H:g}" + ("" if p.method == "nonlocal" else f", {p.method}")
         for ax, (field, _, _) in zip(axes, PANELS):
-            ax.plot(eta, fields[field][k], label=label, **style)
-    flowing = len(heights) > 0
-    units = ("", " (ρg = 1 units)", " (ρg = 1 units)")
-    for ax, (_, name, tag), unit in zip(axes, PANELS, units):
+            ax.plot(p.y / p.H, getattr(p, field), label=label, **style)
+    note = ""
+    if jammed:
+        note = ("jammed, no curve: H = " + ", ".join(f"{h:g}" for h in jammed[:PANEL_JAMMED])
+                + (" …" if len(jammed) > PANEL_JAMMED else ""))
+    for ax, (_, name, tag) in zip(axes, PANELS):
         ax.set_xlabel("y/H")
-        ax.set_ylabel(name + unit)
+        ax.set_ylabel(name)
         ax.set_xlim(0.0, 1.0)
         ax.set_ylim(bottom=0.0)
         ax.set_title(tag, loc="left")
         ax.grid(alpha=0.3)
-        if jammed_note:
-            ax.text(0.5, 0.5 if not flowing else 0.04, jammed_note,
-                    transform=ax.transAxes, ha="center", va="center" if not flowing
-                    else "bottom", fontsize=9 if not flowing else LEGEND_SIZE, color="C3")
+        if note:
+            ax.text(0.5, 0.04 if flowing else 0.5, note, transform=ax.transAxes,
+                    ha="center", va="bottom" if flowing else "center",
+                    fontsize=LEGEND_SIZE if flowing else 9, color="C3")
     if flowing and colour_bar:
         fig.subplots_adjust(left=0.05, right=0.9, top=0.84, wspace=0.3)
         bar = fig.colorbar(mpl.cm.ScalarMappable(norm=norm, cmap=cmap),

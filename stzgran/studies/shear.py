@@ -1,25 +1,22 @@
 """The ``shear`` study: the uniform shear cell (scene 1) in closed form.
 
 :func:`run_shear` computes the Coulomb angle Φ and, per angle, the cell's steady state;
-:func:`write_shear` writes ``shear.csv`` (with angles) and the sidecar ``shear.json``.
-There is no figure: the sidecar's ``"figures"`` list is empty, the convention of every
-command.
+:func:`write_shear` writes ``shear.csv`` (with angles) and the sidecar ``shear.json``,
+whose ``"figures"`` list is empty (there is no figure).
 """
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 
+from stzgran.budget import Timer
 from stzgran.model.stz import ShearCellState, coulomb_angle, shear_cell
 from stzgran.parameters import STZParameters
-from stzgran.studies.timing import Timer
-
-#: How the numbers are computed, for the sidecar.
-METHOD = "closed-form"
+from stzgran.status import Outcome, Status
 
 
 @dataclass(frozen=True)
-class ShearStudy:
+class ShearStudy(Outcome):
     """Everything ``stzgran shear`` reports.
 
     Attributes
@@ -31,22 +28,24 @@ class ShearStudy:
         One per angle, in the order given.
     wall_time_s : float
         Wall time of the computation (s).
+    status : Status
+        ``closed-form``: nothing is iterated.
+    message : str
     """
 
     params: STZParameters
     coulomb_angle_deg: float
     states: tuple[ShearCellState, ...]
     wall_time_s: float
-
-    @property
-    def rows(self) -> list[dict]:
-        """One row per angle: the CSV's rows and the sidecar's ``states``."""
-        return [asdict(s) for s in self.states]
+    status: Status = Status.CLOSED_FORM
+    message: str = "closed form"
+    warnings: tuple = ()
 
     @property
     def results(self) -> dict:
         """The sidecar's ``results`` (also printed by ``--json``)."""
-        return {"coulomb_angle_deg": self.coulomb_angle_deg, "states": self.rows}
+        return {"coulomb_angle_deg": self.coulomb_angle_deg,
+                "states": [asdict(s) for s in self.states]}
 
     @property
     def summary(self) -> tuple[str, ...]:
@@ -86,13 +85,11 @@ def write_shear(result: ShearStudy, out_dir) -> list:
     from stzgran.io.output import OutputSet, sidecar
     from stzgran.plotting.figures import add_figures
 
-    rows = result.rows
     with OutputSet(out_dir) as out:
-        if rows:
-            import pandas as pd
-
-            out.write_csv("shear.csv", pd.DataFrame(rows))
+        if result.states:
+            out.write_rows("shear.csv", result.results["states"],
+                           [f.name for f in fields(ShearCellState)])
         out.write_json("shear.json", add_figures(sidecar(
-            "shear", result.params, method=METHOD, wall_time_s=result.wall_time_s,
-            results=result.results)))
+            "shear", result.params, method="closed-form", status=Status.OK,
+            wall_time_s=result.wall_time_s, results=result.results)))
     return out.written

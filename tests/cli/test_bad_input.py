@@ -244,7 +244,7 @@ def test_time_limit_stops_cleanly_with_what_was_reached(tmp_path):
     assert time.perf_counter() - start < 10.0  # the run itself takes ~50 s
     assert result.exit_code == 1, result.output
     lines = [ln for ln in result.stderr.splitlines() if ln.strip()]
-    assert len(lines) == 1 and "status time-limit" in lines[0]
+    assert len(lines) == 1 and "status time-budget" in lines[0]
     # What was reached (on a loaded machine the budget may run out before the integration).
     assert re.search(r"integrated to t = [0-9.e+-]+ of t_end = 10000|initial state|starting",
                      lines[0]), lines[0]

@@ -111,21 +111,6 @@ def test_readme_shear_example_is_what_the_command_prints(tmp_path):
         assert line in readme, f"README's shear example is out of date: {line!r}"
 
 
-#: Rooms a command module may import: it parses, calls a study and writes.
-CLI_ROOMS = {"cli", "studies", "io", "errors", "parameters", "status"}
-#: Command modules held to it here (the others follow as their studies move out).
-CHECKED_CLI_MODULES = ("__init__", "common", "guard", "profile", "evolve", "shear")
-
-
-@pytest.mark.parametrize("name", CHECKED_CLI_MODULES)
-def test_a_command_module_imports_only_studies_io_and_the_vocabulary(name):
-    from test_architecture import room_of, stzgran_imports
-
-    path = ROOT / "stzgran" / "cli" / f"{name}.py"
-    rooms = {room_of(m) for m in stzgran_imports(path)} - {"stzgran", "__version__"}
-    assert rooms <= CLI_ROOMS, f"{path.name} imports from {sorted(rooms - CLI_ROOMS)}"
-
-
 @pytest.mark.parametrize("command", ["shear", "profile", "evolve"])
 def test_a_command_loads_no_heavy_library_for_its_help(command):
     code = ("import sys; from click.testing import CliRunner; from stzgran.cli import main; "
@@ -159,12 +144,12 @@ def test_an_error_raised_while_an_interrupt_unwinds_reports_the_interrupt(
     """An interrupt that lands inside library code can surface as a secondary error (a
     ValueError from matplotlib's layout, as the fuzz test once found): the command reports
     the interrupt, not an internal error, and writes nothing."""
-    from stzgran.cli import guard
+    from stzgran import budget
     from stzgran.studies import paper
 
     def interrupted_then_broken(*args, **kwargs):
         try:
-            raise getattr(guard, interrupt)()
+            raise getattr(budget, interrupt)()
         finally:
             raise ValueError("Invalid bounding box")
 
@@ -182,35 +167,55 @@ def test_a_time_limit_while_the_outputs_are_written_waits_then_writes_nothing(
     """The budget running out while a PNG is being saved does not interrupt the library
     writing it (which could leave a handle open or raise an unrelated error): it takes
     effect before the files are published, and none are."""
-    import signal
+    import time
 
-    from stzgran.cli import guard
     from stzgran.studies import paper
 
     def write_while_the_budget_runs_out(report, out, argv):
-        guard.BUDGET.expired = True
-        monkeypatch.setitem(guard._WATCHDOG, "timer", object())
-        guard._on_sigint(signal.SIGINT, None)  # what the watchdog delivers
+        out.write_text("a.md", "the first file")
+        time.sleep(1.2)  # the budget (1 s) runs out while the set is open
         out.write_text("summary.md", "half of the outputs")
 
     monkeypatch.setattr(paper, "run_paper", lambda *args, **kwargs: None)
     monkeypatch.setattr(paper, "write_paper", write_while_the_budget_runs_out)
     out = tmp_path / "out"
-    result = CliRunner().invoke(main, ["paper", "--quick", "--max-seconds", "100",
+    result = CliRunner().invoke(main, ["paper", "--quick", "--max-seconds", "1",
                                        "--out", str(out)])
     lines = [line for line in result.stderr.splitlines() if line.strip()]
     assert len(lines) == 1 and lines[0].startswith(
-        "Error: time limit of --max-seconds 100 reached"), result.output
+        "Error: time limit of --max-seconds 1 reached (status time-budget)"), result.output
     assert not out.exists()
 
 
 def test_literal_choices_of_the_light_help_match_their_owners():
     """``stzgran profile`` spells its choice lists out so that --help loads no numerics;
     each must equal the list of the module that acts on it."""
-    import importlib
-
     from stzgran.solvers.steady import MODELS, adaptive
 
-    cli_profile = importlib.import_module("stzgran.cli.profile")
-    assert cli_profile.METHODS == adaptive.METHODS
-    assert cli_profile.MODELS == MODELS
+    options = {p.name: p for p in main.commands["profile"].params}
+    assert tuple(options["method"].type.choices) == adaptive.METHODS
+    assert tuple(options["model"].type.choices) == MODELS
+
+
+def test_budgets_nest_and_the_outer_one_wins(monkeypatch):
+    """A block's OverBudget inside a command's budget; once the command's runs out it
+    is raised (a BaseException: the inner ``except OverBudget`` does not take it)."""
+    import time
+
+    from stzgran import budget
+
+    with pytest.raises(budget.OverBudget):
+        with budget.time_budget(5.0, error=budget.TimeLimitReached):
+            with budget.time_budget(0.2):
+                time.sleep(2.0)
+    with pytest.raises(budget.TimeLimitReached):
+        with budget.time_budget(0.3, error=budget.TimeLimitReached):
+            for _ in range(20):
+                try:
+                    with budget.time_budget(5.0):
+                        time.sleep(0.1)
+                except budget.OverBudget:
+                    pass
+    import signal
+
+    assert signal.getitimer(signal.ITIMER_REAL) == (0.0, 0.0)  # no alarm left behind

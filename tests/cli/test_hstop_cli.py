@@ -44,7 +44,7 @@ def test_default_sweep_writes_three_files(tmp_path):
     assert side["command"] == "hstop" and side["method"] == "exact"
     assert side["settings"]["rtol"] == 1e-8
     assert side["parameters"]["gamma"] == PAPER.gamma
-    assert len(side["results"]["bisection_counts"]) == 29
+    assert len(side["results"]["angles"]) == 29
     assert side["results"]["coulomb_angle_deg"] == pytest.approx(coulomb_angle(PAPER))
     assert side["settings"]["reference_table_bundled"] is True
     png = (out / "hstop.png").read_bytes()
@@ -63,8 +63,7 @@ def test_linear_method_agrees_with_exact(tmp_path):
     assert np.all(frame["hstop"] <= frame["bracket_hi"])
     side = json.loads((out / "hstop.json").read_text())
     assert side["settings"]["N"] == 200
-    counts = side["results"]["bisection_counts"]
-    assert len(counts) == 5 and all(c > 0 for c in counts)
+    assert len(side["results"]["angles"]) == 5
     assert side["settings"]["reference_table"] is None
 
 
@@ -122,11 +121,10 @@ BAD = [
     (["--theta", "24", "--theta", "120"], "outside (0°, 90°)"),
     (["--theta-range", "1:89:0.0001"], "more than the limit of 100000"),
     (["--theta-range", "0.001:89.999:1e-9"], "more than the limit of 100000"),
-    (["--rtol", "0"], "outside (0, 0.1)"),
-    (["--rtol", "0.1"], "outside (0, 0.1)"),
-    (["--rtol", "-1e-8"], "outside (0, 0.1)"),
-    (["--rtol", "0.5"], "outside (0, 0.1)"),
-    (["--rtol", "nan"], "outside (0, 0.1)"),
+    (["--rtol", "0"], "outside [1e-12, 0.1]"),
+    (["--rtol", "-1e-8"], "outside [1e-12, 0.1]"),
+    (["--rtol", "0.5"], "outside [1e-12, 0.1]"),
+    (["--rtol", "nan"], "outside [1e-12, 0.1]"),
     (["--N", "3", "--method", "linear"], "N must be an integer"),
     (["--method", "magic"], "Invalid value for '--method'"),
     (["--data", "missing.csv"], "not found"),
@@ -162,12 +160,9 @@ def test_grid_includes_stop_when_on_grid(spec, expected):
         assert grid[-1] == stop
 
 
-def test_unreachable_tolerance_is_a_solver_failure_not_a_number(tmp_path):
-    # 1e-17 is inside (0, 0.1) but finer than double precision resolves: exit 1, no file.
+def test_a_tolerance_finer_than_double_precision_is_refused(tmp_path, assert_bad_input):
     result, out = run(["--theta", "24", "--method", "linear", "--rtol", "1e-17"], tmp_path)
-    assert result.exit_code == 1
-    assert "rounding-limit" in result.output and "resolution" in result.output
-    assert not out.exists()
+    assert_bad_input(result, "--rtol", out, also=["1e-12"])
 
 
 def test_cli_module_import_is_light():

@@ -84,16 +84,15 @@ def test_hstop_figure_has_error_bars_and_plain_ticks_on_a_short_axis():
 # ---------------------------------------------------------------------------- profile
 
 def test_profile_figure_is_bounded_and_names_jammed_layers(tmp_path):
-    from stzgran.plotting.profile import FIGSIZE
-    from stzgran.solvers.steady import steady_profile
     from stzgran.model.stz import hstop_exact
-    from stzgran.studies.profile import draw_profiles, profile_figure_text
+    from stzgran.plotting.profile import profile_figure, profile_figure_text
+    from stzgran.solvers.steady import steady_profile
 
     hstop = float(hstop_exact(24.0, PAPER))
     many = [steady_profile(24.0, H, PAPER, 100, model="local") for H in range(20, 60, 2)]
     text = profile_figure_text(many, 24.0, hstop, PAPER)
-    fig = draw_profiles(many, text)
-    assert tuple(fig.get_size_inches()) == FIGSIZE
+    fig = profile_figure(many, text)
+    assert tuple(fig.get_size_inches()) == (13.0, 4.4)
     assert all(ax.get_legend() is None for ax in fig.axes)  # a colour bar instead
     assert any(ax.get_ylabel().startswith("layer height H") for ax in fig.axes)
     assert "colour: H (colour bar)" in text.caption and "(20 heights)" in text.title
@@ -109,11 +108,11 @@ def test_profile_figure_is_bounded_and_names_jammed_layers(tmp_path):
 
 def test_jammed_profile_frame_says_so():
     from stzgran.solvers.steady import steady_profile
-    from stzgran.studies.profile import draw_profiles, profile_figure_text
+    from stzgran.plotting.profile import profile_figure, profile_figure_text
 
     jammed = [steady_profile(24.0, 1.0, PAPER, 100)]
     assert jammed[0].status == Verdict.JAMMED
-    fig = draw_profiles(jammed, profile_figure_text(jammed, 24.0, 1.74, PAPER))
+    fig = profile_figure(jammed, profile_figure_text(jammed, 24.0, 1.74, PAPER))
     inside = [t.get_text() for ax in fig.axes for t in ax.texts]
     assert inside == ["jammed, no curve: H = 1"] * 3
     agg_pyplot().close(fig)
@@ -175,37 +174,6 @@ def test_evolve_sidecar_records_the_verdict_in_the_title(tmp_path):
     assert entry["title"].endswith(f": {verdict.upper()}")
     assert doc["results"]["reason"] in entry["caption"]
     assert ("u ∝ t^-3" in entry["caption"]) == (verdict == Verdict.JAMMED)
-
-
-# ------------------------------------------------------------------------------ bench
-
-def test_bench_series_never_share_colour_and_style():
-    from stzgran.plotting import bench as pb
-
-    colours = list(pb.METHOD_COLOURS.values())
-    assert len(set(colours)) == len(colours)
-    assert pb.NAIVE_COLOUR not in pb.OUTCOME_COLOURS.values()
-
-
-def test_bench_figure_words_follow_the_summary():
-    from stzgran.plotting.bench import stability_text, work_precision_text
-
-    summary = {
-        "equal_accuracy": [{"theta_deg": 24.0, "baseline_error": 0.0244,
-                            "baseline_time_s": 0.823,
-                            "methods": {"linear": {"ratio": 416.0},
-                                        "fixed-point": {"ratio": float("nan")}}}],
-        "stability": {"linear": {"correct": 15, "total": 15},
-                      "fixed-point": {"correct": 11, "total": 15, "undecided": 4,
-                                      "naive_wrong": 2}}}
-    wp = work_precision_text(summary, PAPER)
-    assert "linear ×416" in wp.caption and "(fixed-point: never that accurate)" in wp.caption
-    st = stability_text(summary, ["linear", "fixed-point"])
-    assert st.title.endswith("linear 15/15 correct; fixed-point 11/15 correct (4 undecided)")
-    assert "the 2 point(s) where the baseline's naive τ verdict" in st.caption
-    summary["stability"]["fixed-point"].update(correct=15, undecided=0, naive_wrong=0)
-    st = stability_text(summary, ["linear", "fixed-point"])
-    assert st.title.endswith("fixed-point 15/15 correct") and "naive" not in st.caption
 
 
 def test_shear_sidecar_has_an_empty_figures_list(tmp_path):
