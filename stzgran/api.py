@@ -11,16 +11,15 @@ alone stays free of the numpy stack.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import Mapping
 
 import numpy as np
 
 from stzgran.errors import InputError
-from stzgran.io.options import check_rtol
 from stzgran.model import stz
 from stzgran.parameters import STZParameters
-from stzgran.status import Outcome, Status
+from stzgran.studies.evolve import Evolution
+from stzgran.studies.profile import Profile
 from stzgran.thresholds import registry, sweep
 
 __all__ = ["Parameters", "coulomb_angle", "hstop", "profile", "evolve", "fit",
@@ -109,57 +108,9 @@ def hstop(theta_deg, params=None, method: str = registry.DEFAULT_METHOD, **optio
     return sweep.hstop_sweep(theta_deg, p, method, **options)
 
 
-@dataclass(frozen=True)
-class Profile(Outcome):
-    """A steady profile of a layer of height H at inclination θ.
-
-    Attributes
-    ----------
-    theta_deg, H : float
-        Inclination (degrees) and layer height (unit of ℓ).
-    y, Delta, T, strain_rate, omega, u : ndarray, shape (n,)
-        The depth fields on the nodes ``y`` (0 at the rough base, H at the surface); Δ is
-        NaN where the layer is jammed.
-    status : Status
-        ``converged`` (every estimate ≤ rtol), ``jammed`` (H ≤ H_stop: zero rate and
-        temperature), ``tolerance-not-met`` (the cap was reached first; not ok) or a
-        solver failure.
-    message : str
-    rtol : float
-    rel_error_estimate : dict
-        Estimated relative errors of ``u_surface``, ``T_base``, ``Delta_base`` and
-        ``profiles`` (empty for a jammed layer).
-    scheme : str
-        What ran: ``"spectral"``, the finite-difference extrapolation's exponents (e.g.
-        ``"N^-2, N^-4"``) or ``"plain"``.
-    degrees, intervals : tuple of int
-        Total degrees of the spectral levels, or interval counts of the finite-difference
-        meshes, the estimate used (the other one is empty).
-    hstop : float
-        The exact H_stop(θ) the jammed decision used.
-    """
-
-    theta_deg: float
-    H: float
-    y: np.ndarray = field(repr=False)
-    Delta: np.ndarray = field(repr=False)
-    T: np.ndarray = field(repr=False)
-    strain_rate: np.ndarray = field(repr=False)
-    omega: np.ndarray = field(repr=False)
-    u: np.ndarray = field(repr=False)
-    status: Status
-    message: str = field(repr=False)
-    rtol: float
-    rel_error_estimate: dict
-    scheme: str
-    degrees: tuple
-    intervals: tuple
-    hstop: float
-
-
 def profile(theta_deg: float, H: float, params=None, rtol: float | None = None, *,
             N_start: int | None = None, max_N: int | None = None,
-            max_iter: int | None = None, method: str = "auto") -> Profile:
+            max_iter: int | None = None, method: str = "auto"):
     """Steady nonlocal profile Δ, T, u of a layer, with relative error ≤ rtol.
 
     The error-controlled solver of ``stzgran profile``: spectral collocation with the
@@ -187,8 +138,10 @@ def profile(theta_deg: float, H: float, params=None, rtol: float | None = None, 
 
     Returns
     -------
-    Profile
-        Check ``.ok`` (or ``.status``): a missed tolerance is returned, not raised.
+    stzgran.studies.profile.Profile
+        ``status``, ``ok``, ``message``, the fields (``y``, ``Delta``, ``T``, ``u``, …),
+        ``rel_error_estimate``, ``scheme`` and the levels used (``degrees`` or
+        ``intervals``). A missed tolerance is returned (``ok`` false), not raised.
 
     Examples
     --------
@@ -201,69 +154,18 @@ def profile(theta_deg: float, H: float, params=None, rtol: float | None = None, 
     >>> print(profile(24.0, 1.5).status)
     jammed
     """
-    from stzgran.solvers.steady import MAX_NEWTON_ITER, adaptive
+    from stzgran.studies.profile import check_settings, solve_height
 
-    p = _params(params)
-    theta = float(stz.check_angle(theta_deg))
-    stz.check_rates(theta, p)
-    rtol = check_rtol(adaptive.DEFAULT_RTOL if rtol is None else rtol)
-    max_N = adaptive.check_max_n(adaptive.DEFAULT_MAX_N if max_N is None else max_N)
-    ctl = adaptive.controlled_profile(
-        theta, float(H), p, rtol, max_N=max_N,
-        N_start=adaptive.N0 if N_start is None else N_start,
-        max_iter=MAX_NEWTON_ITER if max_iter is None else max_iter, method=method)
-    prof, levels = ctl.profile, tuple(ctl.levels)
-    spectral = ctl.scheme == "spectral"
-    return Profile(prof.theta_deg, prof.H, prof.y, prof.Delta, prof.T, prof.strain_rate,
-                   prof.omega, prof.u, Status(prof.status), prof.message, rtol,
-                   dict(ctl.estimate), ctl.scheme, levels if spectral else (),
-                   () if spectral else levels, float(prof.hstop))
-
-
-@dataclass(frozen=True)
-class Evolution(Outcome):
-    """A time integration of a layer and its verdict.
-
-    Attributes
-    ----------
-    theta_deg, H, t_end : float
-        Inclination (degrees), layer height (unit of ℓ), horizon (model time).
-    verdict : str
-        ``"flowing"``, ``"jammed"`` or ``"undecided"`` (the horizon is too short to tell).
-    reason : str
-        One sentence: which criterion decided.
-    t : ndarray, shape (k,)
-        Snapshot times, 0 first, then log-spaced to ``t_end``.
-    states : list of LayerState
-        The fields (``y``, ``Delta``, ``Lambda``, ``T``, ``strain_rate``, ``u``,
-        ``omega``, arrays of shape (N + 1,)) at each snapshot.
-    surface_velocity : float
-        u(H) at ``t_end``.
-    status : Status
-        The integrator's (a failed integration raises :class:`stzgran.errors.SolverError`).
-    message : str
-    result : EvolveResult
-        Everything the integrator returned, evidence and solver statistics included.
-    """
-
-    theta_deg: float
-    H: float
-    t_end: float
-    verdict: str
-    reason: str = field(repr=False)
-    t: np.ndarray = field(repr=False)
-    states: list = field(repr=False)
-    surface_velocity: float
-    status: Status
-    message: str = field(repr=False)
-    result: Any = field(repr=False)
+    p, theta = _params(params), float(theta_deg)
+    rtol, N, max_N, max_iter = check_settings(theta, p, rtol, N_start, max_N, max_iter)
+    return solve_height(theta, float(H), p, rtol, N, max_N, "nonlocal", max_iter, method)
 
 
 def evolve(theta_deg: float, H: float, t_end: float, params=None, *, init: str = "steady",
            N: int | None = None, mesh: str = "graded", n_out: int = 25,
            method: str = "BDF", rtol: float | None = None, lambda_init: float = 1.0,
            H_init: float | None = None, theta_init: float | None = None,
-           perturbation: float | None = None) -> Evolution:
+           perturbation: float | None = None):
     """Integrate Δ, Λ, T in time at every depth and say whether the layer flows or jams.
 
     The method of lines of ``stzgran evolve`` (scipy BDF with the exact block-tridiagonal
@@ -290,6 +192,13 @@ def evolve(theta_deg: float, H: float, t_end: float, params=None, *, init: str =
     lambda_init : float
         Initial STZ density Λ.
 
+    Returns
+    -------
+    stzgran.studies.evolve.Evolution
+        ``verdict``, ``reason``, ``status``, ``ok``, ``message``, ``t`` and ``states``
+        (the fields at each snapshot), ``surface_velocity`` (u(H) at ``t_end``) and
+        ``result`` (everything the integrator returned).
+
     Raises
     ------
     InputError
@@ -301,27 +210,21 @@ def evolve(theta_deg: float, H: float, t_end: float, params=None, *, init: str =
     --------
     >>> from stzgran import evolve
     >>> run = evolve(24.0, 3.0, 1e3, N=64)
-    >>> print(run.verdict, run.ok)
-    flowing True
+    >>> run.verdict, run.ok
+    ('flowing', True)
     >>> round(run.surface_velocity, 4)
     0.1406
     """
     from stzgran.solvers import dynamics as dy
+    from stzgran.studies.evolve import run_evolve
 
-    p = _params(params)
-    dyn = dy.LayerDynamics(theta_deg, H, p, N=dy.DEFAULT_N if N is None else N, mesh=mesh)
-    if init != "steady" and (H_init is not None or theta_init is not None):
-        raise InputError("H_init and theta_init only apply to init='steady'")
-    extra = {} if perturbation is None else {"perturbation": perturbation}
-    Delta, Lambda, T, _ = dy.initial_fields(dyn, init, Lambda0=lambda_init, H0=H_init,
-                                            theta0_deg=theta_init, **extra)
-    result = dy.evolve(dyn, dyn.initial_state(Delta, Lambda, T), t_end, n_out=n_out,
-                       method=method, rtol=dy.DEFAULT_RTOL if rtol is None else rtol)
-    verdict = dy.classify_arrest(result)
-    return Evolution(dyn.theta_deg, float(H), float(t_end), str(verdict.verdict),
-                     verdict.reason, result.t, result.states,
-                     float(result.states[-1].surface_velocity), Status(result.status),
-                     result.message, result)
+    if perturbation is None:
+        perturbation = dy.DEFAULT_PERTURBATION
+    return run_evolve(theta_deg, H, _params(params), t_end=t_end, init=init, H_init=H_init,
+                      theta_init=theta_init, perturbation=perturbation,
+                      lambda_init=lambda_init, n_out=n_out,
+                      N=dy.DEFAULT_N if N is None else N, mesh=mesh, method=method,
+                      rtol=dy.DEFAULT_RTOL if rtol is None else rtol, space_rtol=None)
 
 
 def fit(table=None, params=None, *, theta_col: str | None = None,

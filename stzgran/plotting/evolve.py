@@ -20,7 +20,8 @@ FRONT_STYLES = (":", "--", "-")
 #: they describe: jammed → u ∝ t⁻³ (the jamming branch's asymptote); undecided → the
 #: marginal law u ∝ 1/t the verdict could not tell the layer from. A flowing layer gets
 #: no guide (its decay stops).
-GUIDES = {Verdict.JAMMED: (-3.0, "jamming branch"), Verdict.UNDECIDED: (-1.0, "marginal law")}
+GUIDES = {Verdict.JAMMED.value: (-3.0, "jamming branch"),
+          Verdict.UNDECIDED.value: (-1.0, "marginal law")}
 
 
 def has_backward_shear(strain_rate) -> bool:
@@ -30,7 +31,7 @@ def has_backward_shear(strain_rate) -> bool:
     return bool(np.nanmin(np.asarray(strain_rate) / ref) < -MAP_DYNAMIC_RANGE)
 
 
-def evolve_figure_text(setting: str, verdict, backward: bool, space=None,
+def evolve_figure_text(setting: str, verdict: str, reason: str, backward: bool, space=None,
                        file="evolve.png") -> FigureText:
     """Title and caption of ``evolve.png``.
 
@@ -38,15 +39,15 @@ def evolve_figure_text(setting: str, verdict, backward: bool, space=None,
     ----------
     setting : str
         The run in words (angle, height, initial state), the start of the title.
-    verdict : ArrestVerdict
-        The verdict and its reason.
+    verdict, reason : str
+        The verdict (flowing, jammed, undecided) and the criterion that decided it.
     backward : bool
         :func:`has_backward_shear` of the strain-rate samples.
     space : SpatialErrorEstimate, optional
         Named in the caption when it missed its tolerance.
     """
     levels = ", ".join(f"{v:g}" for v in FRONT_LEVELS)
-    guide = GUIDES.get(verdict.verdict)
+    guide = GUIDES.get(str(verdict))
     scale = ("symmetric log colour scale: red forward, blue backward shear, which this run "
              "has" if backward else "log colour scale; ε̇ ≥ 0 throughout")
     caption = (f"Top: strain rate ε̇(y, t) relative to the initial maximum ({scale}), and "
@@ -55,11 +56,11 @@ def evolve_figure_text(setting: str, verdict, backward: bool, space=None,
                + (f", with the {guide[1]} u ∝ t^{guide[0]:g} through its end" if guide
                   else "")
                + ". Bottom: its log-slope q and the verdict's thresholds. Gold: the "
-               f"verdict's window. Verdict: {verdict.reason}."
+               f"verdict's window. Verdict: {reason}."
                + (f" {space.message}." if space is not None
                   and space.status == Status.TOLERANCE_NOT_MET else "")
                + " Time in the model's units (ρg = 1).")
-    return FigureText(file, f"{setting}: {verdict.verdict.upper()}", caption)
+    return FigureText(file, f"{setting}: {verdict.upper()}", caption)
 
 
 def evolve_figure(t, y_over_H, strain_rate, chi_rel, surface_velocity, log_slope, *,
@@ -142,7 +143,7 @@ def evolve_figure(t, y_over_H, strain_rate, chi_rel, surface_velocity, log_slope
         neg = surface_velocity < 0
         ax_u.loglog(t[neg], u[neg], "v", color="C3", ms=4, ls="none",
                     label="u(H) < 0 (backward)")
-    guide = GUIDES.get(verdict)
+    guide = GUIDES.get(str(verdict))
     if guide is not None and u[-1] > 0:
         lo = window[0] if window is not None else t[-1] / 10.0
         tail = t >= lo

@@ -8,7 +8,7 @@ whether the layer flows or jams and estimates the spatial error by coarse re-run
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from stzgran.budget import Timer
 from stzgran.errors import InputError
@@ -24,22 +24,25 @@ MAX_INTEGRATOR_RTOL = 1e-2
 
 
 @dataclass(frozen=True)
-class EvolveStudy(Outcome):
-    """Everything ``stzgran evolve`` reports.
+class Evolution(Outcome):
+    """A time integration of a layer, its verdict and (for the command) its spatial error.
 
     Attributes
     ----------
     theta_deg, H, t_end : float
-        Angle (degrees), layer height (unit of ℓ) and horizon (model time).
+        Inclination (degrees), layer height (unit of ℓ), horizon (model time).
     init : str
         Initial state kind.
+    verdict : str
+        ``"flowing"``, ``"jammed"`` or ``"undecided"`` (the horizon is too short to tell).
+    reason : str
+        One sentence: which criterion decided.
     params : STZParameters
-    run : stzgran.solvers.dynamics.EvolveResult
-        The integration on N intervals (snapshots, samples, solver statistics).
-    verdict : ArrestVerdict
-        Flowing, jammed or undecided, with its reason and evidence.
-    space : SpatialErrorEstimate
-        The estimated spatial error of u(H), T(0), Δ(0) at t_end.
+    result : stzgran.solvers.dynamics.EvolveResult
+        The integration on N intervals: ``t`` (snapshot times, shape (k,)), ``states``
+        (the fields at each, arrays of shape (N + 1,)), samples and solver statistics.
+    space : SpatialErrorEstimate or None
+        The estimated spatial error of u(H), T(0), Δ(0) at t_end (None: not estimated).
     results : dict
         The sidecar's ``results`` (also printed by ``--json``).
     wall_time_s : float
@@ -53,37 +56,49 @@ class EvolveStudy(Outcome):
     H: float
     t_end: float
     init: str
-    params: STZParameters
-    run: object
-    verdict: object
-    space: object
-    results: dict
-    wall_time_s: float
+    verdict: str
+    reason: str = field(repr=False)
+    params: STZParameters = field(repr=False)
+    result: object = field(repr=False)
+    space: object = field(repr=False)
+    results: dict = field(repr=False)
+    wall_time_s: float = field(repr=False)
     status: Status
-    message: str
+    message: str = field(repr=False)
 
     @property
-    def hstop(self) -> float:
-        return self.results["hstop_exact"]
+    def t(self):
+        """Snapshot times, shape (k,): 0, then log-spaced to ``t_end``."""
+        return self.result.t
+
+    @property
+    def states(self) -> list:
+        """The fields at each snapshot (``y``, ``Delta``, ``Lambda``, ``T``, ``u``, …)."""
+        return self.result.states
+
+    @property
+    def surface_velocity(self) -> float:
+        """u(H) at ``t_end``."""
+        return float(self.result.states[-1].surface_velocity)
 
     @property
     def warnings(self) -> tuple:
         """The spatial error's message, when it was not estimated or exceeds its tolerance."""
-        if self.space.status == Status.CONVERGED:
+        if self.space is None or self.space.status == Status.CONVERGED:
             return ()
         missed = self.space.status == Status.TOLERANCE_NOT_MET
         return (self.space.message + ("; increase --N" if missed else ""),)
 
     @property
     def summary(self) -> tuple:
-        final = self.run.states[-1]
-        est = self.space.rel_error_estimate["u_surface"]
+        est = self.results["rel_error_estimate"].get("u_surface", math.nan)
         shown = f" (spatial error ≤ {est:.1g} estimated)" if math.isfinite(est) else ""
-        return (f"θ = {self.theta_deg:g}°, H = {self.H:g} ({ratio_words(self.H, self.hstop)}),"
-                f" init {self.init}, t_end = {self.t_end:g}: {self.verdict.verdict}",
-                f"  {self.verdict.reason}",
-                f"  u(H) = {final.surface_velocity:.6g}{shown} at t_end; {self.run.nsteps} "
-                f"steps, {self.wall_time_s:.2f} s")
+        hstop = self.results["hstop_exact"]
+        return (f"θ = {self.theta_deg:g}°, H = {self.H:g} ({ratio_words(self.H, hstop)}), "
+                f"init {self.init}, t_end = {self.t_end:g}: {self.verdict}",
+                f"  {self.reason}",
+                f"  u(H) = {self.surface_velocity:.6g}{shown} at t_end; "
+                f"{self.result.nsteps} steps, {self.wall_time_s:.2f} s")
 
 
 def ratio_words(H, hstop) -> str:
@@ -95,7 +110,7 @@ def run_evolve(theta, H, params: STZParameters, *, t_end, init="steady", H_init=
                theta_init=None, perturbation=dy.DEFAULT_PERTURBATION, lambda_init=1.0,
                n_out=25, N=dy.DEFAULT_N, mesh="graded", method="BDF",
                rtol=dy.DEFAULT_RTOL, space_rtol=spatial_error.DEFAULT_SPACE_RTOL,
-               note_progress=None) -> EvolveStudy:
+               note_progress=None) -> Evolution:
     """Integrate the layer in time and decide whether it flows or jams.
 
     Parameters
@@ -116,8 +131,11 @@ def run_evolve(theta, H, params: STZParameters, *, t_end, init="steady", H_init=
         Mesh intervals; ``mesh`` its kind.
     method : {"BDF", "Radau"}
         Implicit scipy integrator.
-    rtol, space_rtol : float
-        Integrator tolerance; tolerance of the estimated spatial error at t_end.
+    rtol : float
+        Integrator tolerance.
+    space_rtol : float or None
+        Tolerance of the spatial error at t_end, estimated by re-runs on N/2 and N/4
+        intervals (about as costly again as the run); None: not estimated.
     note_progress : callable, optional
         Called with a function returning what has been reached (for a time-limit message).
 
@@ -129,7 +147,8 @@ def run_evolve(theta, H, params: STZParameters, *, t_end, init="steady", H_init=
         If the integrator stops before t_end.
     """
     for name, value in (("--H", H), ("--t-end", t_end), ("--space-rtol", space_rtol)):
-        check_positive(name, value)
+        if value is not None:
+            check_positive(name, value)
     rtol = check_rtol(rtol, "--rtol", maximum=MAX_INTEGRATOR_RTOL)
     if not (math.isfinite(lambda_init) and 0 <= lambda_init <= USABLE_RANGE[1]):
         raise InputError(f"--lambda-init must be finite and ≥ 0 and at most "
@@ -166,11 +185,11 @@ def run_evolve(theta, H, params: STZParameters, *, t_end, init="steady", H_init=
         note_progress(lambda: f"integrated to t_end = {t_end:g} on N = {N}; estimating the "
                               f"spatial error (coarse re-run at t = {reached['t']:.4g})")
         verdict = dy.classify_arrest(run)
-        space = spatial_error.estimate_spatial_error(integrate, N, run.states[-1],
-                                                     space_rtol)
+        space = (None if space_rtol is None else spatial_error.estimate_spatial_error(
+            integrate, N, run.states[-1], space_rtol))
     hstop = float(hstop_exact(theta, params))
-    status = (Status.TOLERANCE_NOT_MET if space.status == Status.TOLERANCE_NOT_MET
-              else Status.OK if Status(run.status).ok else Status(run.status))
+    status = (Status.TOLERANCE_NOT_MET
+              if space is not None and space.status == Status.TOLERANCE_NOT_MET else Status.OK if Status(run.status).ok else Status(run.status))
     final = run.states[-1]
     info = {"kind": init, "Lambda": lambda_init}
     if init == "steady":
@@ -194,18 +213,20 @@ def run_evolve(theta, H, params: STZParameters, *, t_end, init="steady", H_init=
                   "Lambda_min": float(final.Lambda.min()),
                   "Lambda_max": float(final.Lambda.max()),
                   "Delta_base": float(final.Delta[0])},
-        "rel_error_estimate": space.rel_error_estimate,
-        "spatial_error": space.to_dict(),
+        "rel_error_estimate": {} if space is None else space.rel_error_estimate,
+        "spatial_error": None if space is None else space.to_dict(),
         "jamming_front": dy.jamming_front(run),
         "solver": {"nfev": run.nfev, "njev": run.njev, "nlu": run.nlu, "nsteps": run.nsteps,
                    "message": run.message},
     }
-    message = f"{verdict.verdict} at t_end = {t_end:g}; spatial error {space.status}"
-    return EvolveStudy(float(theta), float(H), float(t_end), init, params, run, verdict,
-                       space, results, timer.seconds, status, message)
+    message = (f"{verdict.verdict} at t_end = {t_end:g}; spatial error "
+               f"{'not estimated' if space is None else space.status}")
+    return Evolution(float(theta), float(H), float(t_end), init, str(verdict.verdict),
+                     verdict.reason, params, run, space, results, timer.seconds, status,
+                     message)
 
 
-def write_evolve(result: EvolveStudy, out_dir) -> list:
+def write_evolve(result: Evolution, out_dir) -> list:
     """Write ``evolve.csv`` (one row per snapshot and node), ``evolve.png`` and
     ``evolve.json`` into ``out_dir``, together or not at all; return the paths written."""
     import numpy as np
@@ -215,20 +236,21 @@ def write_evolve(result: EvolveStudy, out_dir) -> list:
     from stzgran.plotting.evolve import evolve_figure, evolve_figure_text, has_backward_shear
     from stzgran.plotting.figures import add_figures
 
-    run, dyn = result.run, result.run.dyn
+    run, dyn = result.result, result.result.dyn
     frame = pd.concat([pd.DataFrame({
         "t": np.full(s.y.size, t), "y": s.y, "y_over_H": s.y / s.y[-1], "Delta": s.Delta,
         "Lambda": s.Lambda, "T": s.T, "strain_rate": s.strain_rate, "u": s.u,
         "omega": s.omega}) for t, s in zip(run.t, run.states)], ignore_index=True)
+    ratio = ratio_words(result.H, result.results["hstop_exact"])
     text = evolve_figure_text(
-        f"θ = {result.theta_deg:g}°, H = {result.H:g} ({ratio_words(result.H, result.hstop)})"
-        f", init {result.init}", result.verdict, has_backward_shear(run.strain_rate_samples),
+        f"θ = {result.theta_deg:g}°, H = {result.H:g} ({ratio}), init {result.init}",
+        result.verdict, result.reason, has_backward_shear(run.strain_rate_samples),
         result.space)
     figure = evolve_figure(
         run.t_samples, dyn.y / dyn.H, run.strain_rate_samples, run.chi_samples / dyn.tanh,
-        run.surface_velocity, run.log_slope, window=result.verdict.evidence.get("window"),
-        thresholds={"Q_JAM": dy.Q_JAM, "Q_LEVEL": dy.Q_LEVEL},
-        verdict=result.verdict.verdict, text=text)
+        run.surface_velocity, run.log_slope, window=result.results["evidence"].get("window"),
+        thresholds={"Q_JAM": dy.Q_JAM, "Q_LEVEL": dy.Q_LEVEL}, verdict=result.verdict,
+        text=text)
     method = (f"method of lines, fast-ω formulation, scipy {run.settings.get('method', 'BDF')} "
               "with exact block-tridiagonal Jacobian")
     with OutputSet(out_dir) as out:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 from stzgran.budget import Timer
 from stzgran.discretisation.mesh import MIN_INTERVALS
@@ -38,63 +38,80 @@ METHOD_TEXT = {
 
 
 @dataclass(frozen=True)
-class HeightSolve:
-    """One height's profile and how accurate it is.
+class Profile(Outcome):
+    """A steady profile of one layer and how accurate it is (the API's ``profile``).
+
+    The solved profile's attributes read through: ``theta_deg``, ``H``, the fields
+    ``y``, ``Delta``, ``T``, ``strain_rate``, ``omega``, ``u`` (ndarrays of shape (n,) on
+    the nodes ``y``, 0 at the base; Δ is NaN where jammed), ``status`` (``converged``,
+    ``jammed``, ``tolerance-not-met``: not ok, or a solver failure), ``message``,
+    ``method`` (``nonlocal`` or ``local``), ``hstop`` (the exact H_stop(θ)).
 
     Attributes
     ----------
-    profile : SteadyProfile
+    solved : SteadyProfile
         The profile (its ``local_deviation`` set when the model was ``auto``).
-    estimate : dict
-        Estimated relative errors of u(H), T(0), Δ(0) and the profiles (0 for the closed
-        form, the local model's exact solution).
-    levels : tuple of int
-        The nested levels used: total degrees (``scheme`` "spectral") or interval counts
-        (finite differences); empty for the closed form.
+    rtol : float
+    rel_error_estimate : dict
+        Estimated relative errors of ``u_surface``, ``T_base``, ``Delta_base`` and
+        ``profiles`` (0 for the closed form, the local model's exact solution).
+    scheme : str
+        What ran: ``"spectral"``, the finite-difference extrapolation's exponents (e.g.
+        ``"N^-2, N^-4"``), ``"plain"``, or ``"closed-form"``.
+    degrees, intervals : tuple of int
+        Total degrees of the spectral levels, or interval counts of the finite-difference
+        meshes, the estimate used (the other one is empty).
     cost : int
         Σ N over the levels solved (0 for the closed form).
-    scheme : str
-        ``"spectral"``, the extrapolation's exponents (e.g. ``"N^-2, N^-4"``), ``"plain"``,
-        or ``"closed-form"``.
     """
 
-    profile: object
-    estimate: dict
-    levels: tuple
-    cost: int
+    solved: object = field(repr=False)
+    rtol: float
+    rel_error_estimate: dict
     scheme: str
+    degrees: tuple
+    intervals: tuple
+    cost: int = field(repr=False)
+
+    def __getattr__(self, name):
+        if name == "solved" or name.startswith("__"):
+            raise AttributeError(name)
+        return getattr(self.solved, name)
+
+    def __repr__(self) -> str:
+        return (f"Profile(theta_deg={self.theta_deg:g}, H={self.H:g}, status={self.status!s}, "
+                f"scheme={self.scheme!r}, u_surface={float(self.u[-1]):.6g})")
 
     @property
     def kind(self) -> str:
         """The entry of :data:`METHOD_TEXT` that produced it ("" when jammed)."""
-        if self.profile.status == Status.JAMMED:
+        if self.status == Status.JAMMED:
             return ""
-        return "local" if self.profile.method == "local" else (
+        return "local" if self.method == "local" else (
             "spectral" if self.scheme == "spectral" else "differences")
 
-    def sidecar_row(self, rtol: float) -> dict:
+    def sidecar_row(self) -> dict:
         """This height's entry of the sidecar's ``results.profiles``."""
-        p = self.profile
-        jammed = p.status == Status.JAMMED
-        grid = {"mesh": p.mesh_kind, "levels": list(self.levels), "scheme": self.scheme,
-                "nodes_reported": int(p.y.size), "intervals_solved": int(self.cost)}
+        p = self.solved
+        grid = {"mesh": p.mesh_kind, "scheme": self.scheme, "degrees": list(self.degrees),
+                "intervals": list(self.intervals), "nodes_reported": int(p.y.size),
+                "intervals_solved": int(self.cost)}
         if "collocation_points" in p.extra:     # spectral: solved there, reported here
             grid["collocation_points"] = p.extra["collocation_points"]
-        return {**p.summary(), "rtol": rtol, "grid": grid,
-                "rel_error_estimate": {} if jammed else dict(self.estimate)}
+        return {**p.summary(), "rtol": self.rtol, "grid": grid, "rel_error_estimate":
+                {} if self.status == Status.JAMMED else dict(self.rel_error_estimate)}
 
-    def summary_line(self, rtol: float) -> str:
+    def summary_line(self) -> str:
         """This height's stdout line; the estimate is shown on its side of ``rtol``."""
-        p = self.profile
-        if p.status == Status.JAMMED:
-            return f"H = {p.H:g}: jammed"
-        est = max(self.estimate.values()) if self.estimate else math.nan
-        levels = "/".join(str(n) for n in self.levels)
-        grid = ("closed form" if not levels else f"spectral degree {levels}"
-                if self.scheme == "spectral" else f"N = {levels}")
-        return (f"H = {p.H:g}: {p.method}, {p.status}, {grid}, estimated error "
-                f"{shown_against(est, rtol, 1)}; u(H) = {p.u[-1]:.10g}, T(0) = {p.T[0]:.10g}, "
-                f"Δ(0) = {p.Delta[0]:.10g}")
+        if self.status == Status.JAMMED:
+            return f"H = {self.H:g}: jammed"
+        est = max(self.rel_error_estimate.values(), default=math.nan)
+        grid = ("closed form" if self.scheme == "closed-form" else
+                "spectral degree " + "/".join(map(str, self.degrees)) if self.degrees else
+                "N = " + "/".join(map(str, self.intervals)))
+        return (f"H = {self.H:g}: {self.method}, {self.status}, {grid}, estimated error "
+                f"{shown_against(est, self.rtol, 1)}; u(H) = {self.u[-1]:.10g}, "
+                f"T(0) = {self.T[0]:.10g}, Δ(0) = {self.Delta[0]:.10g}")
 
 
 @dataclass(frozen=True)
@@ -107,7 +124,7 @@ class ProfileStudy(Outcome):
     params : STZParameters
     hstop : float
         H_stop(θ), closed form (inf at or below the Coulomb angle).
-    solves : tuple of HeightSolve
+    profiles : tuple of Profile
         One per height, in the order given.
     settings : dict
         The sidecar's ``settings``.
@@ -120,27 +137,23 @@ class ProfileStudy(Outcome):
     theta_deg: float
     params: STZParameters
     hstop: float
-    solves: tuple
+    profiles: tuple
     settings: dict
     wall_time_s: float
     status: Status
     message: str
 
     @property
-    def profiles(self) -> list:
-        return [s.profile for s in self.solves]
-
-    @property
     def results(self) -> dict:
         """The sidecar's ``results``."""
         return {"theta_deg": self.theta_deg, "hstop": self.hstop,
-                "profiles": [s.sidecar_row(self.settings["rtol"]) for s in self.solves]}
+                "profiles": [p.sidecar_row() for p in self.profiles]}
 
     @property
     def summary(self) -> tuple[str, ...]:
         """The lines printed on stdout: θ and H_stop, then one line per height."""
-        head = f"θ = {self.theta_deg:g}°, H_stop = {self.hstop:.6g}"
-        return (head, *(s.summary_line(self.settings["rtol"]) for s in self.solves))
+        return (f"θ = {self.theta_deg:g}°, H_stop = {self.hstop:.6g}",
+                *(p.summary_line() for p in self.profiles))
 
     @property
     def warnings(self) -> tuple:
@@ -153,16 +166,32 @@ class ProfileStudy(Outcome):
             lines.append(f"H = {', '.join(f'{h:g}' for h in jammed)} ≤ H_stop(θ = "
                          f"{self.theta_deg:g}°) = {stop}: jammed, no flowing steady state "
                          "(zero rate and temperature written)")
-        missed = [s for s in self.solves if s.profile.status == Status.TOLERANCE_NOT_MET]
+        missed = [p for p in self.profiles if p.status == Status.TOLERANCE_NOT_MET]
         if missed:
-            worst = max(max(s.estimate.values()) for s in missed)
+            worst = max(max(p.rel_error_estimate.values()) for p in missed)
             rtol = self.settings["rtol"]
-            lines.append(f"H = {', '.join(f'{s.profile.H:g}' for s in missed)}: "
-                         "tolerance-not-met, estimated relative error up to "
-                         f"{shown_against(worst, rtol)} > rtol {rtol:g} at --max-N "
-                         f"{self.settings['max_N']} (numbers written, marked "
-                         "tolerance-not-met)")
+            lines.append(f"H = {', '.join(f'{p.H:g}' for p in missed)}: tolerance-not-met, "
+                         f"estimated relative error up to {shown_against(worst, rtol)} > "
+                         f"rtol {rtol:g} at --max-N {self.settings['max_N']} (numbers "
+                         "written, marked tolerance-not-met)")
         return tuple(lines)
+
+
+def check_settings(theta, params, rtol=None, N=None, max_N=None, max_iter=None) -> tuple:
+    """Refuse, before any work, an angle, rate, tolerance, level or cap outside the
+    usable range; return (rtol, N, max_N, max_iter) with the defaults filled in."""
+    check_angle(theta)
+    check_rates(theta, params)
+    rtol = check_rtol(adaptive.DEFAULT_RTOL if rtol is None else rtol, "--rtol")
+    max_N = adaptive.check_max_n(adaptive.DEFAULT_MAX_N if max_N is None else max_N)
+    N = adaptive.N0 if N is None else N
+    if not MIN_INTERVALS <= N <= max_N // 4:
+        raise InputError(f"--N {N}: the coarsest level needs between {MIN_INTERVALS} and "
+                         f"--max-N/4 = {max_N // 4} intervals")
+    max_iter = steady.MAX_NEWTON_ITER if max_iter is None else max_iter
+    if max_iter < 1:
+        raise InputError(f"--max-iter {max_iter}: give at least 1 Newton iteration")
+    return rtol, N, max_N, max_iter
 
 
 def run_profile(theta, heights, params: STZParameters, *, rtol=None, N=None, max_N=None,
@@ -193,47 +222,36 @@ def run_profile(theta, heights, params: STZParameters, *, rtol=None, N=None, max
     Raises
     ------
     InputError
-        For an angle, rate, tolerance, level or cap outside the usable range.
+        For a setting outside the usable range (:func:`check_settings`).
     SolverError
         For the first height whose solve failed (nothing is reported then).
     """
-    check_angle(theta)
-    check_rates(theta, params)
-    rtol = check_rtol(adaptive.DEFAULT_RTOL if rtol is None else rtol, "--rtol")
-    max_N = adaptive.check_max_n(adaptive.DEFAULT_MAX_N if max_N is None else max_N)
-    N = adaptive.N0 if N is None else N
-    if not MIN_INTERVALS <= N <= max_N // 4:
-        raise InputError(f"--N {N}: the coarsest level needs between {MIN_INTERVALS} and "
-                         f"--max-N/4 = {max_N // 4} intervals")
-    max_iter = steady.MAX_NEWTON_ITER if max_iter is None else max_iter
-    if max_iter < 1:
-        raise InputError(f"--max-iter {max_iter}: give at least 1 Newton iteration")
+    rtol, N, max_N, max_iter = check_settings(theta, params, rtol, N, max_N, max_iter)
     heights = list(heights)
     with Timer() as timer, (progress or contextlib.nullcontext)(heights) as bar:
-        solves = tuple(_solve(theta, H, params, rtol, N, max_N, model, max_iter, method)
-                       for H in bar)
-    for s in solves:
-        p = s.profile
+        profiles = tuple(solve_height(theta, H, params, rtol, N, max_N, model, max_iter,
+                                      method) for H in bar)
+    for p in profiles:
         if p.status not in (Status.CONVERGED, Status.JAMMED, Status.TOLERANCE_NOT_MET):
             raise SolverError(f"H = {p.H:g}: {p.message}", status=p.status,
                               iterations=p.iterations, residual=p.residual)
-    statuses = {s.profile.status for s in solves}
+    statuses = {p.status for p in profiles}
     status = (Status.TOLERANCE_NOT_MET if Status.TOLERANCE_NOT_MET in statuses else
               Status.SOME_JAMMED if Status.JAMMED in statuses else Status.OK)
     settings = {"rtol": rtol, "N_start": N, "max_N": max_N, "model": model, "method": method,
-                "grids": sorted({p.mesh_kind for p in (s.profile for s in solves)
-                                 if p.status != Status.JAMMED}),
+                "grids": sorted({p.mesh_kind for p in profiles if p.status != Status.JAMMED}),
                 "safety_factor": {"differences": adaptive.SAFETY,
                                   "spectral": spectral_control.SAFETY},
                 "newton_tol": adaptive.LEVEL_NEWTON_TOL, "max_newton_iterations": max_iter,
                 "heights": heights}
-    message = f"{len(solves)} height(s) at θ = {theta:g}°: {status}"
-    return ProfileStudy(theta, params, float(hstop_exact(theta, params)), solves, settings,
-                        timer.seconds, status, message)
+    return ProfileStudy(theta, params, float(hstop_exact(theta, params)), profiles, settings,
+                        timer.seconds, status, f"{len(profiles)} height(s): {status}")
 
 
-def _solve(theta, H, params, rtol, N, max_N, model, max_iter, method) -> HeightSolve:
-    """One height: the closed form, or the error-controlled nonlocal solve."""
+def solve_height(theta, H, params, rtol, N, max_N, model, max_iter, method) -> Profile:
+    """One height: the closed form, or the error-controlled nonlocal solve (the settings
+    as :func:`check_settings` returns them; ``model`` and ``method`` as in
+    :func:`run_profile`)."""
     deviation = math.nan
     if model == "auto":
         deviation = local_model_deviation_estimate(theta, H, params)
@@ -242,12 +260,14 @@ def _solve(theta, H, params, rtol, N, max_N, model, max_iter, method) -> HeightS
         prof = steady.steady_profile(theta, H, params, LOCAL_REFINEMENT * N, model="local")
         # The closed form is the local model's exact solution (error: rounding only).
         zero = {name: 0.0 for name in (*adaptive.SCALARS, "profiles")}
-        return HeightSolve(replace(prof, local_deviation=deviation), zero, (), 0,
-                           "closed-form")
+        return Profile(replace(prof, local_deviation=deviation), rtol, zero, "closed-form",
+                       (), (), 0)
     ctl = adaptive.controlled_profile(theta, H, params, rtol, max_N=max_N, N_start=N,
                                       max_iter=max_iter, method=method)
-    return HeightSolve(replace(ctl.profile, local_deviation=deviation), ctl.estimate,
-                       tuple(ctl.levels), ctl.cost, ctl.scheme)
+    levels, spectral = tuple(ctl.levels), ctl.scheme == "spectral"
+    return Profile(replace(ctl.profile, local_deviation=deviation), rtol,
+                   dict(ctl.estimate), ctl.scheme, levels if spectral else (),
+                   () if spectral else levels, ctl.cost)
 
 
 def write_profile(result: ProfileStudy, out_dir) -> list:
@@ -266,7 +286,7 @@ def write_profile(result: ProfileStudy, out_dir) -> list:
         "strain_rate": p.strain_rate, "omega": p.omega, "u": p.u, "model": p.method,
         "status": p.status}) for p in result.profiles], ignore_index=True)
     text = profile_figure_text(result.profiles, result.theta_deg, result.hstop, result.params)
-    kinds = {s.kind for s in result.solves}
+    kinds = {p.kind for p in result.profiles}
     method = ("; ".join(t for k, t in METHOD_TEXT.items() if k in kinds)
               or "none: every layer is jammed (exact criterion H ≤ H_stop)")
     with OutputSet(out_dir) as out:

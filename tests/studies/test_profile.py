@@ -43,10 +43,11 @@ def test_default_command_writes_the_three_outputs(tmp_path):
         assert r["status"] == Status.CONVERGED and r["model"] == "nonlocal" and r["rtol"] == 1e-6
         assert set(r["rel_error_estimate"]) == {"u_surface", "T_base", "Delta_base", "profiles"}
         assert all(0 < v <= 1e-6 for v in r["rel_error_estimate"].values())
-        levels = r["grid"]["levels"]
+        levels = r["grid"]["degrees"]
         # The default heights are spectral: the last two degrees (rising); the profile
         # is reported on the composite output mesh, interpolated.
         assert r["grid"]["scheme"] == "spectral" and r["mesh"] == "spectral"
+        assert r["grid"]["intervals"] == []
         assert len(levels) == 2 and levels[0] < levels[1] <= 1.5 * levels[0]
         assert r["N"] == levels[-1] and r["grid"]["intervals_solved"] >= sum(levels)
         assert len(part) == r["grid"]["nodes_reported"] == spectral_control.OUTPUT_INTERVALS + 1
@@ -59,7 +60,7 @@ def test_default_command_writes_the_three_outputs(tmp_path):
         # Within rtol of the plain fine solve (which is itself ~1e-7 off at N = 4000).
         prof = steady_profile(24.0, H, P, 4000)
         assert r["u_surface"] == pytest.approx(prof.u[-1], rel=1e-6)
-        assert 0 < r["iterations"] <= 30 and r["residual"] < 1e-11
+        assert r["residual"] < 1e-11
     assert meta["results"]["hstop"] == pytest.approx(hstop_exact(24.0, P), rel=1e-12)
     assert "u(H) = " in result.output
 
