@@ -1,16 +1,13 @@
 """The one wall-time budget and interrupt mechanism of stzgran.
 
-A budget is a block that must finish within its seconds (:func:`time_budget`): SIGALRM
-rings at the earliest deadline of the blocks open now (they nest: a verdict's 30 s
-inside a command's ``--max-seconds``) and raises that block's exception in the main
-thread, so every loop stops without being wired to a deadline. Ctrl-C raises
-:class:`Interrupted` once :func:`interrupts` is installed (the command line does it).
-
-A command's budget and Ctrl-C are BaseExceptions, which no ``except Exception`` in the
-library swallows. While an output set is staging or publishing its files
-(:func:`stzgran.io.output.committing`), they wait until the file being written is
-complete, and then stop the set, which is discarded whole: a signal landing inside a
-library that writes a file can leave it half written or surface as an unrelated error.
+:func:`time_budget`: SIGALRM rings at the earliest deadline of the blocks open now (they
+nest: a verdict's inside a command's ``--max-seconds``) and raises that block's
+exception in the main thread, so every loop stops without being wired to a deadline.
+:func:`interrupts`: Ctrl-C raises :class:`Interrupted`. A command's budget and Ctrl-C
+are BaseExceptions, which no ``except Exception`` swallows; while an output set writes a
+file (:func:`stzgran.io.output.committing`) they wait for the file's end, then stop
+the set, which is discarded whole (a signal inside a library writing a file can leave
+it half written or surface as an unrelated error).
 """
 
 from __future__ import annotations
@@ -43,21 +40,19 @@ class Interrupted(BaseException):
     turn it into "Aborted!")."""
 
 
-#: The open budgets, outermost first: [deadline (time.monotonic, s), exception class].
+#: The open budgets, outermost first: [deadline (time.monotonic, s), exception class];
+#: the SIGALRM handler found when the outermost opened; the BaseException that arrived
+#: while a file was written, and the probe telling whether one is.
 _OPEN: list = []
-#: The BaseException that arrived while outputs were being written (raised at the end of
-#: that file by :func:`raise_deferred`), and the probe telling whether they are.
+_PREVIOUS: list = [None]
 _DEFERRED: list = [None]
 _COMMITTING: list = [lambda: False]
-#: The SIGALRM handler found when the outermost budget opened.
-_PREVIOUS: list = [None]
 
 
 def _stop_or_wait(error) -> None:
     """Raise ``error`` now, or, for a command-level one while outputs are being written,
     at the end of the file being written."""
-    if issubclass(error, BaseException) and not issubclass(error, Exception) \
-            and _COMMITTING[0]():
+    if not issubclass(error, Exception) and _COMMITTING[0]():
         _DEFERRED[0] = _DEFERRED[0] or error
         return
     raise error()

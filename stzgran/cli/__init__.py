@@ -1,13 +1,9 @@
-"""The ``stzgran`` command line: it parses options, calls a study and writes what it gives.
+"""The ``stzgran`` command line: it parses options, calls a study and writes.
 
-This module holds what every command shares (the group and its one-line error contract,
-the parameter, ``--out``, ``--quiet`` and ``--max-seconds`` options) and the commands
-``shear``, ``hstop``, ``profile`` and ``evolve``; ``fit``, ``bench`` and ``paper`` have
-their own modules. Studies are imported inside the commands (they load numpy, scipy,
-pandas and matplotlib), so that ``stzgran --help`` loads none of them.
-
-Exit status: 0 done; 1 a numerical failure, a missed tolerance (files written, marked)
-or a spent ``--max-seconds`` budget (no file); 2 bad input (no file); 130 Ctrl-C.
+What every command shares (the group and its one-line error contract, the common
+options) and the commands ``shear``, ``hstop``, ``profile`` and ``evolve``. Studies are
+imported inside the commands, so that ``stzgran --help`` loads no numpy. Exit status:
+1 a numerical failure, a missed tolerance or a spent budget; 2 bad input; 130 Ctrl-C.
 """
 
 from __future__ import annotations
@@ -274,11 +270,7 @@ def main():
 def shear_command(thetas, as_json, params, out_dir):
     """Shear cell: Coulomb angle Φ and, per θ, the flowing state and Bagnold coefficients.
 
-    Reports Φ (the root of tanh(μ tan Φ) = 1/(γ tan Φ)) and, for each --theta, whether
-    the cell flows (θ > Φ), Δ = 1/(γζ), and the Bagnold coefficients T/σ = E0 K/α and
-    ε̇/√σ = (E0 K)^{3/2}/√α with K = sinh(μζ) − cosh(μζ)/(γζ).
-
-    Writes shear.json (sidecar with the results) and, with --theta, shear.csv.
+    Writes shear.json and, with --theta, shear.csv (docs/shear.md).
 
     Example: stzgran shear --theta 20 --theta 24
     """
@@ -308,31 +300,22 @@ def _parse_range(text):
 
 @main.command("hstop")
 @click.option("--theta-range", "theta_range", metavar="START:STOP:STEP", default=None,
-              help="Sweep of angles in degrees, STOP included when on the grid "
-                   f"[default: {DEFAULT_RANGE_TEXT} unless --theta is given].")
+              help=f"Angles in degrees, STOP included [default: {DEFAULT_RANGE_TEXT}].")
 @click.option("--theta", "thetas", type=float, multiple=True, metavar="DEG",
               help="A single angle (degrees); repeatable; combined with --theta-range.")
 @click.option("--method", type=click.Choice(CLI_METHOD_NAMES), default=DEFAULT_METHOD,
-              show_default=True,
-              help="exact: closed form; linear: principal eigenvalue of the discretised "
-                   "linearised operator against 1; nonlinear: sign of the amplitude of the "
-                   "steady nonlinear problem; dynamic: bisection on the flow/jam verdict of "
-                   "the time integration to --t-end (root-found on H in each case).")
+              show_default=True, help="exact: closed form; linear: linear stability; "
+              "nonlinear: the steady solver; dynamic: the time integration to --t-end.")
 @click.option("--rtol", type=float, default=DEFAULT_RTOL, show_default=True,
-              help="Tolerance on the estimated relative error of H_stop (bracket, "
-                   "discretisation and rounding), in [1e-12, 0.1]; an angle above it gets "
-                   "status tolerance-not-met: exit 1, files written and the angle marked.")
+              help="Tolerance on the estimated relative error of H_stop, in [1e-12, 0.1].")
 @click.option("--N", "N", type=int, default=None,
-              help="Mesh intervals of the linear / nonlinear method (with 2N and N/2 for "
-                   "the error estimate) or of the dynamic method [default: "
+              help=f"Mesh intervals of linear / nonlinear / dynamic [default: "
                    f"{DEFAULT_N['linear']} / {DEFAULT_N['nonlinear']} / "
                    f"{DEFAULT_N['dynamic']}].")
 @click.option("--t-end", "t_end", type=float, default=None,
-              help=f"Horizon of the dynamic method (model time units) [default: "
-                   f"{DEFAULT_T_END:g}].")
+              help=f"Horizon of the dynamic method (model time) [default: {DEFAULT_T_END:g}].")
 @click.option("--data", "data_file", type=click.Path(dir_okay=False), default=None,
-              help="CSV with columns theta_deg, hstop_d to overlay [default: the bundled "
-                   "table, sampled from a fit law].")
+              help="CSV (theta_deg, hstop_d) to overlay [default: the bundled table].")
 @click.option("--no-data", is_flag=True, help="Overlay no reference table.")
 @quiet_option
 @parameter_options
@@ -341,15 +324,8 @@ def hstop_command(theta_range, thetas, method, rtol, N, t_end, data_file, no_dat
                   params, out_dir):
     """Jamming phase diagram H_stop(θ): the thinnest layer that still flows.
 
-    A layer of height H at angle θ flows iff A(θ) κ1(H) > 1, with A = γ tanθ tanh(μ tanθ)
-    and κ1 the principal eigenvalue of the nonlocal kernel; the closed form is
-    H_stop = (2ℓ/q) arctan(1/q), q = √(A − 1). At θ ≤ Φ (Coulomb angle) no layer flows
-    at any height: H_stop = inf, status jams-at-any-height.
-
-    Writes hstop.csv (theta_deg, hstop, status, method, bracket_lo, bracket_hi,
-    rel_error_estimate, evaluations, iterations), hstop.png and hstop.json. An angle
-    whose rel_error_estimate exceeds --rtol is written with status tolerance-not-met,
-    named in a warning, and the command exits 1.
+    Writes hstop.csv, hstop.png and hstop.json (docs/hstop.md). An angle whose error
+    estimate exceeds --rtol is written marked tolerance-not-met: exit 1.
 
     Example: stzgran hstop --theta-range 18:32:0.5 --method linear
     """
@@ -387,49 +363,35 @@ def _heights(text):
 
 @main.command("profile")
 @click.option("--theta", type=float, default=24.0, show_default=True, metavar="DEG",
-              help="Inclination θ of the plane (degrees, strictly between 0 and 90).")
+              help="Inclination θ of the plane (degrees).")
 @click.option("--H", "heights", default="5,10,20,40", show_default=True, metavar="LIST",
-              help="Comma-separated layer heights (length unit of ℓ, bead diameters).")
+              help="Comma-separated layer heights (unit of ℓ).")
 @click.option("--rtol", type=float, default=None, metavar="R",
-              help="Relative tolerance of u(H), T(0), Δ(0) and the profiles (max-norm), "
-                   "default 1e-6, at least 1e-12; resolution rises until the error "
-                   "estimate meets R, or --max-N is reached (then status "
-                   "tolerance-not-met, exit 1, files written and marked).")
+              help="Relative tolerance of u(H), T(0), Δ(0) and the profiles [default: "
+                   "1e-6, at least 1e-12].")
 @click.option("--N", "N", type=int, default=None, metavar="INT",
-              help="Intervals of the coarsest finite-difference mesh (default 64), for "
-                   "--method differences and auto's fallback; the spectral levels choose "
-                   "their own degrees.")
+              help="Intervals of the coarsest finite-difference mesh [default: 64].")
 @click.option("--max-N", "max_N", type=int, default=None, metavar="INT",
-              help="Cost cap: intervals of the finest level (default and largest 16384), "
-                   "and the largest total degree of the spectral levels (at most 1280).")
+              help="Cost cap: intervals of the finest level [default and at most 16384].")
 @click.option("--method", type=click.Choice(("auto", "spectral", "differences")),
               default="auto", show_default=True,
-              help="spectral: Chebyshev collocation on elements, degree raised until the "
-                   "estimate meets --rtol; differences: nested meshes N, 2N, 4N, … with "
-                   "Richardson extrapolation; auto: spectral, then differences if it misses.")
+              help="spectral collocation, finite differences with Richardson "
+                   "extrapolation, or spectral then differences if it misses --rtol.")
 @click.option("--model", type=click.Choice(("auto", "local", "nonlocal")), default="auto",
-              show_default=True,
-              help="nonlocal: the error-controlled solver; local: the closed form (H ≫ ℓ "
-                   "limit); auto: the closed form where its estimated deviation from the "
-                   "nonlocal fields is ≤ --rtol, else nonlocal.")
+              show_default=True, help="local: the closed form (H ≫ ℓ); auto: it where "
+              "its estimated deviation is ≤ --rtol, else nonlocal.")
 @click.option("--max-iter", "max_iter", type=int, default=None, metavar="INT",
-              help="Newton iteration cap per level (default: the steady solver's; a solve "
-                   "that reaches it fails: max-iterations, exit 1).")
+              help="Newton iteration cap per level [default: the solver's].")
 @quiet_option
 @parameter_options
 @out_option
 def profile_command(theta, heights, rtol, N, max_N, method, model, max_iter, quiet, params,
                     out_dir):
-    """Steady profiles of layers of height H on a plane inclined at θ (Fig. 1 a–c).
+    """Steady profiles Δ, T, u of layers on a plane inclined at θ (Fig. 1 a–c).
 
-    Solves the steady nonlocal STZ equations for each H to --rtol with an error
-    estimate. A layer with H ≤ H_stop(θ) has no flowing steady state: it is reported as
-    jammed (zero rate and temperature), with a warning.
-
-    Writes profile.csv (one row per height and node: theta_deg, H, y, y_over_H, Delta,
-    T, strain_rate, omega, u, model, status), profile.png (Δ, T, u against y/H) and
-    profile.json (per-height status, model, scheme, rtol, rel_error_estimate, grid).
-    ρg = 1, u(0) = 0, du/dy = 2 ε̇.
+    Writes profile.csv, profile.png and profile.json (docs/profile.md). A layer with
+    H ≤ H_stop(θ) is jammed (a warning); a height that misses --rtol is written marked
+    tolerance-not-met: exit 1.
 
     Example: stzgran profile --theta 24 --H 5,10,20,40
     """
@@ -446,38 +408,32 @@ def profile_command(theta, heights, rtol, N, max_N, method, model, max_iter, qui
 @click.option("--theta", type=float, default=24.0, show_default=True, metavar="DEG",
               help="Inclination θ in degrees.")
 @click.option("--H", "H", type=float, default=1.5, show_default=True,
-              help="Layer height (length unit of ℓ, bead diameters by default).")
+              help="Layer height (unit of ℓ).")
 @click.option("--t-end", type=float, default=1e4, show_default=True,
               help="Horizon (time unit: E0 = α = 1, ρg = 1).")
 @click.option("--init", type=click.Choice(("steady", "uniform", "jammed")), default="steady",
-              show_default=True,
-              help="Initial state: the steady flow of a thicker layer (steady), the "
-                   "mean-field flow (uniform), or rest with a small T (jammed).")
+              show_default=True, help="Initial state: a thicker layer's steady flow, the "
+              "mean-field flow, or rest with a small T.")
 @click.option("--H-init", "H_init", type=float, default=None,
-              help="--init steady: height of the source layer [default: 2 max(H, "
-                   "H_stop(θ_init))].")
+              help="--init steady: the source layer's height [default: 2 max(H, H_stop)].")
 @click.option("--theta-init", type=float, default=None, metavar="DEG",
-              help="--init steady: angle of the source layer [default: --theta].")
+              help="--init steady: the source layer's angle [default: --theta].")
 @click.option("--perturbation", type=float, default=1e-6, show_default=True,
               help="--init jammed: T = perturbation · σ E0 sinh(μζ)/α.")
 @click.option("--lambda-init", "lambda_init", type=float, default=1.0, show_default=True,
-              help="Initial STZ density Λ at every depth (it relaxes to 1 while flowing).")
+              help="Initial STZ density Λ at every depth.")
 @click.option("--n-out", type=int, default=25, show_default=True,
-              help="Snapshots in evolve.csv: t = 0 and n-out − 1 log-spaced times "
-                   "from 1e-6 t-end to t-end.")
-@click.option("--N", "N", type=int, default=256, show_default=True,
-              help="Mesh intervals (cost per step is O(N)).")
+              help="Snapshots in evolve.csv (t = 0, then log-spaced).")
+@click.option("--N", "N", type=int, default=256, show_default=True, help="Mesh intervals.")
 @click.option("--mesh", type=click.Choice(("graded", "composite", "uniform")),
-              default="graded", show_default=True,
-              help="Mesh kind (graded: refined towards the free surface).")
+              default="graded", show_default=True, help="Mesh kind.")
 @click.option("--method", type=click.Choice(("BDF", "Radau")), default="BDF",
               show_default=True, help="Implicit scipy integrator.")
 @click.option("--rtol", type=float, default=1e-7, show_default=True,
               help="Relative tolerance of the integrator, in [1e-12, 1e-2].")
 @click.option("--space-rtol", type=float, default=1e-2, show_default=True,
-              help="Tolerance on the estimated relative spatial error of u(H), T(0) and "
-                   "Δ(0) at t_end (from re-runs on N/2 and N/4 intervals); above it: a "
-                   "warning, status tolerance-not-met, exit 1.")
+              help="Tolerance on the estimated spatial error at t_end (re-runs on N/2, "
+                   "N/4); above it: tolerance-not-met, exit 1.")
 @click.option("--json", "as_json", is_flag=True, help="Print the results as JSON.")
 @parameter_options
 @out_option
@@ -486,15 +442,7 @@ def evolve_command(theta, H, t_end, init, H_init, theta_init, perturbation, lamb
                    n_out, N, mesh, method, rtol, space_rtol, as_json, params, out_dir):
     """Integrate Δ, Λ, T in time at every depth and decide whether the layer flows or jams.
 
-    Method of lines (χ = Λ tanh μζ − Δ, Λ, √T and the creation rate ω per node),
-    integrated by scipy's BDF with the exact block-tridiagonal Jacobian. The verdict
-    (flowing / jammed / undecided) reads the log-slope of the surface velocity over the
-    last half decade.
-
-    Writes evolve.csv (t, y, y_over_H, Delta, Lambda, T, strain_rate, u, omega at each
-    snapshot), evolve.png (space-time map of ε̇, surface velocity, log-slope) and
-    evolve.json (the verdict, its evidence and rel_error_estimate, the estimated
-    spatial error at t_end).
+    Writes evolve.csv, evolve.png and evolve.json (docs/evolve.md).
 
     Example: stzgran evolve --theta 24 --H 1.5 --t-end 1e4
     """

@@ -8,41 +8,17 @@ import textwrap
 from stzgran.plotting.figures import (LEGEND_SIZE, FigureText, agg_pyplot, draw_text,
                                       plain_log_ticks, spaced)
 
-#: Figure size in inches (a single-column figure, readable at 120 dpi).
-FIGSIZE = (6.4, 4.6)
-#: How far (degrees) the θ axis extends beyond the plotted points and Φ.
-THETA_MARGIN = 0.5
-#: Margin of the H axis beyond the plotted values (factor on a log axis).
-H_MARGIN = 1.25
-#: Below this many decades on the H axis, ticks are placed at round values and written
-#: plainly (matplotlib would label a short log axis 1.8×10⁰ … 2.8×10⁰ or not at all).
-FEW_DECADES = 2.0
-#: Mantissas of those round ticks.
-ROUND_TICKS = (1.0, 1.5, 2.0, 3.0, 5.0, 7.0)
+#: How far (degrees) the θ axis extends beyond the points and Φ, and the margin (factor)
+#: of the log H axis beyond the values drawn.
+THETA_MARGIN, H_MARGIN = 0.5, 1.25
+#: Below this many decades the H axis gets plain ticks at these round mantissas
+#: (matplotlib would label a short log axis 1.8×10⁰ … 2.8×10⁰ or not at all).
+FEW_DECADES, ROUND_TICKS = 2.0, (1.0, 1.5, 2.0, 3.0, 5.0, 7.0)
 #: At most this many sweep angles are drawn with markers; beyond, a line only.
 MAX_MARKED = 60
-#: matplotlib's log axes overflow for values near the float range (ℓ = 1e300); beyond
-#: this many decades from 1 the H axis is drawn in units of a power of ten.
-MAX_DRAWN_DECADES = 100
 #: A reference table further than this many decades from the curve (another length
 #: unit) is not drawn: the caption says so.
 TABLE_DECADES_APART = 6.0
-
-
-def _axis_scale(hstops) -> float:
-    """Power of ten the H axis is divided by (1 unless the values are too large or too
-    small for matplotlib's log axes)."""
-    import numpy as np
-
-    h = np.asarray(hstops, dtype=float)
-    h = h[np.isfinite(h) & (h > 0)]
-    if h.size == 0:
-        return 1.0
-    top = math.log10(h.max())
-    bottom = math.log10(h.min())
-    if max(abs(top), abs(bottom)) <= MAX_DRAWN_DECADES:
-        return 1.0
-    return 10.0 ** math.floor(top)
 
 
 def _table_apart(hstops, table) -> float:
@@ -102,9 +78,6 @@ def hstop_figure_text(thetas, hstops, rel_errors, coulomb_angle_deg, params, met
         parts.append(f"squares: {table.label}" if apart <= TABLE_DECADES_APART else
                      f"reference table {table.label} not drawn: its H_stop lies {apart:.0f} "
                      "decades from the curve (another length unit)")
-    scale = _axis_scale(h)
-    if scale != 1.0:
-        parts.append(f"the H axis is in units of {scale:.0e} ℓ")
     caption = ("; ".join(parts) + ". H_stop in the length unit of ℓ (bead diameters by "
                "default); ρg = 1.")
     return FigureText(file, title, caption)
@@ -142,13 +115,11 @@ def plot_hstop(thetas, hstops, coulomb_angle_deg: float, params, method: str,
     thetas = np.asarray(thetas, dtype=float)
     hstops = np.asarray(hstops, dtype=float)
     finite = np.isfinite(hstops)
-    fig, ax = plt.subplots(figsize=FIGSIZE)
+    fig, ax = plt.subplots(figsize=(6.4, 4.6))
     label = (f"STZ theory ({method}): γ = {params.gamma:g}, μ = {params.mu:g}, "
              f"ℓ = {params.ell:g}")
-    scale = _axis_scale(hstops)
     if table is not None and _table_apart(hstops, table) > TABLE_DECADES_APART:
         table = None
-    hstops = hstops / scale
     shown = list(hstops[finite])
     if finite.any():
         err = (np.zeros(finite.sum()) if rel_errors is None
@@ -176,12 +147,9 @@ def plot_hstop(thetas, hstops, coulomb_angle_deg: float, params, method: str,
     ax.set_yscale("log")
     _h_axis(ax, shown)
     ax.set_xlabel("inclination θ (degrees)")
-    ax.set_ylabel("H_stop (unit of ℓ)" if scale == 1.0
-                  else f"H_stop / {scale:.0e} (unit of ℓ)")
-    lo = min([coulomb_angle_deg] + list(thetas)
-             + (list(table.theta_deg) if table is not None else []))
-    hi = max([coulomb_angle_deg] + list(thetas)
-             + (list(table.theta_deg) if table is not None else []))
+    ax.set_ylabel("H_stop (unit of ℓ)")
+    angles = [coulomb_angle_deg, *thetas, *(table.theta_deg if table is not None else [])]
+    lo, hi = min(angles), max(angles)
     ax.set_xlim(lo - THETA_MARGIN, hi + THETA_MARGIN)
     # Shade θ ≤ Φ, where every layer jams.
     ax.axvspan(lo - THETA_MARGIN, coulomb_angle_deg, color="0.85", alpha=0.5, lw=0)
@@ -196,8 +164,7 @@ def plot_hstop(thetas, hstops, coulomb_angle_deg: float, params, method: str,
 
 def _h_axis(ax, values) -> None:
     """Limits of the log H axis from every value drawn (matplotlib's autoscale loses
-    curves far from the rest, e.g. ℓ = 1e300 against a table in bead diameters), and
-    plain round ticks when it spans less than a decade."""
+    curves far from the rest), and plain round ticks on a short axis."""
     import numpy as np
 
     v = np.asarray([x for x in values if math.isfinite(x) and x > 0], dtype=float)

@@ -1,13 +1,9 @@
 """The H_stop(θ) phase-diagram study behind ``stzgran hstop``.
 
 :func:`run_hstop` sweeps the angles with one method of :mod:`stzgran.thresholds.registry`;
-:func:`write_hstop` writes ``hstop.csv``, ``hstop.png`` and ``hstop.json``. Angles whose
-error estimate exceeds rtol (``tolerance-not-met``) or whose horizon leaves too wide a
-band (``horizon-limited``) are written, marked and named in one warning; the study is
-then not ok (the command exits 1).
-
-Importing this module loads no numpy: ``stzgran --help`` reads the method names and
-defaults from here. A run loads only what its method needs.
+:func:`write_hstop` writes ``hstop.csv``, ``hstop.png`` and ``hstop.json``. Angles that
+missed rtol are written, marked and named in one warning; the study is then not ok.
+Importing this module loads no numpy (``stzgran --help`` reads its defaults).
 """
 
 from __future__ import annotations
@@ -53,7 +49,7 @@ class HstopStudy(Outcome):
     params : STZParameters
     coulomb_angle_deg : float
         Φ (degrees).
-    results : tuple of HstopResult, shape (n,)
+    angles : tuple of HstopResult, shape (n,)
         One per angle, in increasing θ.
     table : HstopTable or None
         The reference table overlaid on the figure.
@@ -82,6 +78,7 @@ class HstopStudy(Outcome):
 
     @property
     def marked(self) -> tuple:
+        """The angles written marked (:data:`MARKED`)."""
         return tuple(r for r in self.angles if r.status in MARKED)
 
     @property
@@ -155,17 +152,13 @@ def run_hstop(params: STZParameters, *, theta_range=None, thetas=(),
     params : STZParameters
     theta_range : (float, float, float), optional
         START, STOP, STEP (degrees), STOP included when on the grid; default
-        :data:`DEFAULT_RANGE` unless ``thetas`` are given.
-    thetas : sequence of float
-        Single angles (degrees), combined with the range.
+        :data:`DEFAULT_RANGE` unless ``thetas`` (single angles) are given.
     method : str
         A method of :data:`CLI_METHOD_NAMES` (any sweep method works).
     rtol : float
         Tolerance on each angle's estimated relative error, in [1e-12, 0.1].
-    N : int, optional
-        Mesh intervals of a meshed method (default: the method's).
-    t_end : float, optional
-        Horizon of the dynamic method (model time units; only with it).
+    N, t_end : int, float, optional
+        Mesh intervals of a meshed method, horizon of the dynamic one (their defaults).
     data_file : str, optional
         Reference table to overlay (default: the bundled one); ``no_data``: none.
     progress : callable, optional
