@@ -1,3 +1,1 @@
-"""Plotting: draws the arrays and the text (:class:`~stzgran.plotting.figures.FigureText`)
-a study hands to it; it computes nothing.
-"""
+"""Plotting: draws the arrays and the words a study hands to it; it computes nothing."""

@@ -188,8 +188,9 @@ def run_evolve(theta, H, params: STZParameters, *, t_end, init="steady", H_init=
         space = (None if space_rtol is None else spatial_error.estimate_spatial_error(
             integrate, N, run.states[-1], space_rtol))
     hstop = float(hstop_exact(theta, params))
-    status = (Status.TOLERANCE_NOT_MET
-              if space is not None and space.status == Status.TOLERANCE_NOT_MET else Status.OK if Status(run.status).ok else Status(run.status))
+    missed = space is not None and space.status == Status.TOLERANCE_NOT_MET
+    status = (Status.TOLERANCE_NOT_MET if missed else
+              Status.OK if Status(run.status).ok else Status(run.status))
     final = run.states[-1]
     info = {"kind": init, "Lambda": lambda_init}
     if init == "steady":
