@@ -101,6 +101,7 @@ def time_budget(seconds: float | None, error: type[BaseException] = OverBudget):
     try:
         yield
     finally:
+        signal.setitimer(signal.ITIMER_REAL, 0.0)  # no repeat may land in the clean-up
         _OPEN.remove(entry)
         _arm()
         if not _OPEN:
