@@ -33,6 +33,8 @@ import tempfile
 import time
 from pathlib import Path
 
+#: The checkout whose stzgran is run (unless PYTHONPATH names another one).
+ROOT = Path(__file__).resolve().parents[1]
 WARNING_TEXT = re.compile(r"RuntimeWarning|UserWarning|DeprecationWarning|overflow encountered|"
                           r"invalid value encountered|divide by zero encountered|"
                           r"warnings\.warn")
@@ -204,6 +206,7 @@ def run_case(label, argv, setup, check, timeout, interrupt_after=None):
         if setup:
             setup(folder)
         env = dict(os.environ, TMPDIR=str(tmp), MPLBACKEND="Agg")
+        env.setdefault("PYTHONPATH", str(ROOT))  # this checkout, whatever the folder
         start = time.perf_counter()
         proc = subprocess.Popen([sys.executable, "-m", "stzgran", *argv], cwd=folder, env=env,
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
