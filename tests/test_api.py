@@ -124,3 +124,14 @@ def test_evolve_jams_below_hstop():
     run = evolve(24.0, 1.5, 1e4, N=64)
     assert run.verdict == "jammed"
     assert run.t[0] == 0.0 and run.t[-1] == pytest.approx(1e4)
+
+
+def test_a_missed_tolerance_is_never_ok():
+    """The result protocol: ``ok`` is ``status.ok``, false for tolerance-not-met."""
+    from stzgran import profile
+    from stzgran.status import Status
+
+    p = profile(24.0, 5.0, rtol=1e-12, max_N=64, method="differences", N_start=16)
+    assert p.status == Status.TOLERANCE_NOT_MET and not p.ok
+    assert max(p.rel_error_estimate.values()) > 1e-12
+    assert len(repr(p)) < 200

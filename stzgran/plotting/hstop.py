@@ -33,7 +33,8 @@ def _table_apart(hstops, table) -> float:
 
 
 def hstop_figure_text(thetas, hstops, rel_errors, coulomb_angle_deg, params, method,
-                      table=None, file="hstop.png", rtol=None, missed=()) -> FigureText:
+                      table=None, file="hstop.png", rtol=None, missed=(),
+                      missed_words="tolerance-not-met") -> FigureText:
     """Title and caption of ``hstop.png``, from the sweep's results.
 
     Parameters
@@ -49,7 +50,7 @@ def hstop_figure_text(thetas, hstops, rel_errors, coulomb_angle_deg, params, met
     rtol : float, optional
         The tolerance on each estimate (named with ``missed``).
     missed : sequence of float
-        Angles (degrees) whose estimate exceeds rtol (status ``tolerance-not-met``).
+        Angles (degrees) whose estimate exceeds rtol, with the statuses ``missed_words``.
     """
     import numpy as np
 
@@ -69,7 +70,7 @@ def hstop_figure_text(thetas, hstops, rel_errors, coulomb_angle_deg, params, met
                      "relative)")
     if len(missed):
         parts.append(f"{len(missed)} angle(s) from {min(missed):g}° to {max(missed):g}° "
-                     f"with an estimate above rtol {rtol:g} (tolerance-not-met)")
+                     f"with an estimate above rtol {rtol:g} ({missed_words})")
     if n_jam:
         parts.append(f"{n_jam} angle(s) at or below Φ (shaded), where no layer flows at "
                      "any height (H_stop = ∞)")

@@ -235,7 +235,8 @@ def write_hstop(study: HstopStudy, out_dir) -> list:
     errors = [r.rel_error_estimate for r in rs]
     text = hstop_figure_text(thetas, hstops, errors, study.coulomb_angle_deg, study.params,
                              study.method, study.table, rtol=study.rtol,
-                             missed=[r.theta_deg for r in study.marked])
+                             missed=[r.theta_deg for r in study.marked],
+                             missed_words="/".join(sorted({str(r.status) for r in study.marked})))
     with OutputSet(out_dir) as out:
         out.write_rows("hstop.csv", study.rows, HSTOP_COLUMNS, float_format="%.12g")
         out.save_figure("hstop.png", plot_hstop(

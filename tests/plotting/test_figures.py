@@ -180,3 +180,15 @@ def test_shear_sidecar_has_an_empty_figures_list(tmp_path):
     out = tmp_path / "s"
     assert CliRunner().invoke(main, ["shear", "--theta", "24", "--out", str(out)]).exit_code == 0
     assert _figures(out, "shear.json") == []
+
+
+def test_a_missed_tolerance_is_written_marked_and_said_in_the_caption(tmp_path):
+    out = tmp_path / "miss"
+    result = CliRunner().invoke(main, ["hstop", "--theta", "24", "--method", "linear",
+                                       "--rtol", "1e-12", "--N", "20", "--no-data",
+                                       "--quiet", "--out", str(out)])
+    assert result.exit_code == 1, result.output
+    doc = json.loads((out / "hstop.json").read_text())
+    assert doc["status"] == "tolerance-not-met"
+    assert "(tolerance-not-met)" in doc["figures"][0]["caption"]
+    assert "Warning: θ = 24°: tolerance-not-met" in result.stderr
