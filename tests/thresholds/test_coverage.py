@@ -6,8 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from stzgran.thresholds import nonlinear as nt
-from stzgran.thresholds.sweep import hstop_at
+from stzgran.solvers import thresholds as nt
+from stzgran.solvers.thresholds import USABLE_STATUSES, hstop_at
 from stzgran.parameters import STZParameters
 from stzgran.model.stz import coulomb_angle
 
@@ -26,7 +26,7 @@ def reference(theta, p):
 
 
 def check_covers(res, p):
-    assert res.ok, res.message
+    assert res.status in USABLE_STATUSES, res.message
     exact = reference(res.theta_deg, p)
     err = abs(res.hstop / exact - 1)
     assert err <= res.rel_error_estimate, (res.theta_deg, err, res.rel_error_estimate)

@@ -9,11 +9,10 @@ import scipy.linalg
 from scipy.optimize import brentq
 
 from stzgran.errors import InputError
-from stzgran.thresholds.sweep import hstop_at, hstop_sweep
 from stzgran.discretisation.kernel import KernelOperator
-from stzgran.thresholds.linear import (
-    DEFAULT_INTERVALS, LinearPredicate, discrete_nu, principal_eigenpair, richardson_nu,
-    robin_pencil,
+from stzgran.solvers.thresholds import (
+    LINEAR_N, LinearPredicate, default_intervals, discrete_nu, find_threshold, hstop_at,
+    hstop_sweep, principal_eigenpair, richardson_nu, robin_pencil,
 )
 from stzgran.discretisation.mesh import graded_mesh, uniform_mesh
 from stzgran.parameters import STZParameters
@@ -53,12 +52,15 @@ def test_principal_eigenvalue_equals_dense_eigenvalue_of_K_h(kind, H):
     mesh = uniform_mesh(H, 60) if kind == "uniform" else graded_mesh(H, 60)
     K = KernelOperator(mesh, ELL).dense_matrix()
     kappa_dense = np.max(np.linalg.eigvals(K).real)
-    res = principal_eigenpair(mesh, ELL)
-    assert res.kappa == pytest.approx(kappa_dense, rel=1e-12)
+    nu, vector = principal_eigenpair(mesh, ELL)
+    kappa = 1.0 / (1.0 + nu)
+    assert kappa == pytest.approx(kappa_dense, rel=1e-12)
     # Eigenvector of K_h too, positive (Perron), M-normalised.
-    np.testing.assert_allclose(K @ res.vector, res.kappa * res.vector, rtol=1e-10, atol=1e-12)
-    assert np.all(res.vector > 0)
-    assert res.residual < 1e-14
+    np.testing.assert_allclose(K @ vector, kappa * vector, rtol=1e-10, atol=1e-12)
+    assert np.all(vector > 0)
+    (_, _), (m_off, m_diag) = robin_pencil(mesh, ELL)
+    mass = np.diag(m_diag) + np.diag(m_off, 1) + np.diag(m_off, -1)
+    assert vector @ mass @ vector == pytest.approx(1.0, rel=1e-12)
 
 
 @pytest.mark.parametrize("H", [1e-4, 0.3, 1.74, 18.4, 1e3, 1e5])
@@ -70,7 +72,7 @@ def test_second_order_and_richardson_fourth_order(H):
     orders = np.log2(raw[:-1] / raw[1:])
     np.testing.assert_allclose(orders, 2.0, atol=0.01)
     assert np.all(raw > 0) and raw[-1] < (math.pi / Ns[-1]) ** 2 / 12 * 1.01
-    rich = np.array([richardson_nu(H, ELL, N)[0] / nu - 1 for N in Ns])
+    rich = np.array([richardson_nu(H, ELL, N) / nu - 1 for N in Ns])
     # The remainder is ν (2kh)⁴/1440 ≤ (2π/N)⁴/1440 (derived from the uniform-mesh P1
     # dispersion relation); measured 3.9e-11 at N = 200, H = 18.4.
     assert np.all(np.abs(rich) <= (2 * math.pi / Ns) ** 4 / 1440 * 1.05 + 4e-15)
@@ -82,12 +84,12 @@ def test_second_order_and_richardson_fourth_order(H):
 def test_eigenvector_is_the_closed_form_cosine():
     H = 4.0
     mesh = uniform_mesh(H, 400)
-    res = principal_eigenpair(mesh, ELL)
+    _, vector = principal_eigenpair(mesh, ELL)
     k = math.sqrt(exact_nu(H, ELL)) / ELL
     phi = np.cos(k * (mesh.y - H / 2))
-    phi *= res.vector[200] / phi[200]
-    # Nodal error O(h²): measured 1.3e-6 relative at N = 400.
-    assert np.max(np.abs(res.vector - phi)) / np.max(phi) < 5e-6
+    phi *= vector[200] / phi[200]
+    # Nodal error O(h²) = O((kh)²): (π/400)² = 6e-6.
+    assert np.max(np.abs(vector - phi)) / np.max(phi) < 5e-6
 
 
 def test_predicate_is_signed_smooth_and_monotone():
@@ -114,7 +116,7 @@ def test_linear_threshold_within_1e6_of_exact_from_phi_plus_02_to_60(p):
     for res in hstop_sweep(thetas, p, "linear"):
         exact = hstop_exact(res.theta_deg, p)
         err = abs(res.hstop / exact - 1)
-        # Goal 1e-6; measured ≤ 2e-11 (Richardson at N = 200 plus the interpolated root).
+        # Goal 1e-6; Richardson at N = 200 leaves ≤ (2π/200)⁴/1440 ≈ 7e-10.
         assert err < 1e-9
         # The reported estimate covers the actual error.
         assert err <= res.rel_error_estimate
@@ -122,16 +124,14 @@ def test_linear_threshold_within_1e6_of_exact_from_phi_plus_02_to_60(p):
 
 
 def test_linear_meets_its_tolerance_with_a_fine_mesh():
-    # At rtol = 1e-6 the bracket dominates; the returned root is still accurate.
+    # At loose rtol the root finder's bound dominates; the root is still within rtol.
     for rtol in (1e-3, 1e-6):
         res = hstop_at(21.0, PAPER, "linear", rtol=rtol)
         assert res.bracket_hi / res.bracket_lo - 1 <= rtol
         assert abs(res.hstop / hstop_exact(21.0, PAPER) - 1) < rtol
-    # Without Richardson on a coarse mesh the discretisation error shows (6.8e-4 at
+    # Without Richardson on a coarse mesh the discretisation error shows (≈ (kh)²/12 at
     # N = 20), and the root is the discrete threshold: the same P1 pencil assembled here
-    # and solved by a dense generalised eigen-solver agrees to 1.2e-14.
-    from stzgran.solvers.roots import find_threshold
-
+    # and solved by a dense generalised eigen-solver agrees with it.
     excess = gain_minus_one_mp(20.0, PAPER)
     raw = find_threshold(LinearPredicate(excess, PAPER.ell, 20, richardson=False), 1.0,
                          1e-12).root
@@ -181,8 +181,6 @@ def test_bad_N():
 def test_default_mesh_is_documented_value():
     import importlib
 
-    from stzgran.thresholds.sweep import default_intervals
-
     cli_hstop = importlib.import_module("stzgran.cli.hstop")
-    assert cli_hstop.DEFAULT_N["linear"] == DEFAULT_INTERVALS == default_intervals("linear")
+    assert cli_hstop.DEFAULT_N["linear"] == LINEAR_N == default_intervals("linear")
     assert cli_hstop.DEFAULT_N["nonlinear"] == default_intervals("nonlinear")

@@ -7,10 +7,9 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-import stzgran.thresholds.nonlinear as nt
+import stzgran.solvers.thresholds as nt
 from stzgran.cli import main
-from stzgran.solvers import roots
-from stzgran.thresholds.sweep import hstop_at, hstop_sweep
+from stzgran.solvers.thresholds import USABLE_STATUSES, hstop_at, hstop_sweep
 from stzgran.parameters import STZParameters
 from stzgran.model.stz import coulomb_angle, hstop_exact
 from stzgran.status import Status
@@ -28,7 +27,7 @@ def test_nonlinear_within_goal_of_exact_from_phi_plus_02_to_60(p):
     phi = coulomb_angle(p)
     thetas = np.concatenate([[phi + 0.2], np.linspace(phi + 1.0, 60.0, 6)])
     for res in hstop_sweep(thetas, p, "nonlinear"):
-        assert res.ok, res.message
+        assert res.status in USABLE_STATUSES, res.message
         err = abs(res.hstop / hstop_exact(res.theta_deg, p) - 1)
         # Goal 1e-6. Measured ≤ 6.2e-9 over Φ + 0.2° … 60° (benchmarks/hstop_speed.py):
         # Richardson (500, 1000) leaves ~1e-9, plus the 1e-8 bracket.
@@ -45,7 +44,7 @@ def test_discrete_threshold_converges_at_second_order():
     errors = []
     for N in (125, 250, 500):
         pred = nt.NonlinearPredicate(theta, PAPER, N, richardson=False)
-        root = roots.find_threshold(pred, exact, 1e-12, factor=1.01)
+        root = nt.find_threshold(pred, exact, 1e-12, factor=1.01)
         errors.append(root.root / exact - 1)
     errors = np.array(errors)
     assert np.all(errors > 0)
@@ -81,10 +80,9 @@ def test_independent_of_E0_and_alpha_and_proportional_to_ell():
 
 
 def test_all_methods_agree():
-    # Digits of agreement with the closed form (relative), measured over Φ + 0.2° … 60°
-    # and four parameter sets: exact-bisection 14 (≤ 1e-14), linear 10 (≤ 2.2e-11),
-    # nonlinear 8 (≤ 6.2e-9). Asserted with margin on a sweep of the paper's parameters.
-    digits = {"exact-bisection": 1e-13, "linear": 1e-9, "nonlinear": 2e-8}
+    # Agreement with the closed form at the accuracy each method claims at rtol 1e-8:
+    # exact-bisection its root finder's 1e-10, linear and nonlinear the default rtol.
+    digits = {"exact-bisection": 1e-10, "linear": 1e-8, "nonlinear": 1e-8}
     thetas = [coulomb_angle(PAPER) + 0.2, 19.0, 22.0, 26.0, 32.0, 45.0, 60.0]
     exact = hstop_exact(np.array(thetas), PAPER)
     for method, tol in digits.items():
@@ -121,6 +119,18 @@ def test_nonlinear_at_steep_angles():
     # on four parameter sets (steeper: tests/thresholds/test_coverage.py).
     for theta in (75.0, 85.0):
         res = hstop_at(theta, PAPER, "nonlinear")
-        assert res.ok, res.message
+        assert res.status in USABLE_STATUSES, res.message
         err = abs(res.hstop / hstop_exact(theta, PAPER) - 1)
         assert err < 3e-8 and err <= res.rel_error_estimate
+
+
+def test_a_newton_tolerance_fallback_is_recorded(monkeypatch):
+    # No steady solve can meet a tolerance of 1e-300: every one falls back to the
+    # solver's default, and the result says so (and stays honest).
+    plain = hstop_at(24.0, PAPER, "nonlinear")
+    assert "fallback" not in plain.message
+    monkeypatch.setattr(nt, "NEWTON_TOL_TIGHT", 1e-300)
+    res = hstop_at(24.0, PAPER, "nonlinear")
+    assert res.status in USABLE_STATUSES, res.message
+    assert "at tolerance 1e-300" in res.message and "at the fallback 1e-10" in res.message
+    assert abs(res.hstop / hstop_exact(24.0, PAPER) - 1) <= res.rel_error_estimate

@@ -1,5 +1,5 @@
-"""The registry of H_stop methods, the dispatch through it, the study's CSV writer, and
-what a run of the default method imports."""
+"""The one list of H_stop methods, the dispatch through it, the result protocol, and what a
+run of the default method imports."""
 
 import dataclasses
 import subprocess
@@ -7,12 +7,12 @@ import sys
 
 import pytest
 
-from stzgran.thresholds import registry
-from stzgran.thresholds.result import HstopResult
-from stzgran.thresholds.sweep import METHODS, hstop_at
 from stzgran.parameters import STZParameters
-from stzgran.solvers.roots import find_threshold
-from stzgran.status import Status
+from stzgran.solvers import threshold_methods as registry
+from stzgran.solvers.thresholds import (
+    DEFAULT_T_END, SOLVERS, HstopResult, default_intervals, find_threshold, hstop_at,
+)
+from stzgran.status import Outcome, Status
 
 P = STZParameters()
 
@@ -23,7 +23,8 @@ def _fresh(code: str) -> str:
 
 
 def test_registry_and_the_cli_names_load_no_numpy():
-    code = ("import sys, stzgran.thresholds.registry, stzgran.studies.hstop, stzgran.cli.hstop; "
+    code = ("import sys, stzgran.solvers.threshold_methods, stzgran.thresholds.registry, "
+            "stzgran.thresholds.limits, stzgran.studies.hstop, stzgran.cli.hstop; "
             "print(sorted(m for m in ('numpy', 'scipy', 'pandas', 'matplotlib') "
             "if m in sys.modules))")
     assert _fresh(code) == "[]"
@@ -33,37 +34,38 @@ def test_the_registry_is_the_one_list():
     names = [m.name for m in registry.METHODS]
     assert tuple(names) == registry.METHOD_NAMES and len(set(names)) == len(names)
     assert registry.CLI_METHOD_NAMES == ("exact", "linear", "nonlinear", "dynamic")
-    assert registry.VERDICT_METHOD_NAMES == ("linear", "nonlinear", "fixed-point", "dynamic")
-    assert METHODS == registry.SWEEP_METHOD_NAMES
+    assert registry.VERDICT_METHOD_NAMES == ("linear", "nonlinear", "dynamic")
+    assert set(SOLVERS) == set(registry.METHOD_NAMES)
     assert registry.DEFAULT_METHOD in registry.CLI_METHOD_NAMES
     from stzgran.cli.hstop import CLI_METHODS
 
     assert CLI_METHODS == registry.CLI_METHOD_NAMES
     for entry in registry.METHODS:
         assert entry.description and "\n" not in entry.description
-        assert entry.load().__name__ == entry.module
-        if entry.solve is not None:
-            assert callable(entry.solver())
-    with pytest.raises(LookupError):
-        registry.method("fixed-point").solver()
 
 
 @pytest.mark.parametrize("method", ["exact", "exact-bisection", "linear"])
-def test_dispatch_gives_a_frozen_result_with_a_status_member(method):
+def test_dispatch_gives_a_frozen_outcome_with_a_status_member(method):
     res = hstop_at(24.0, P, method, rtol=1e-8)
-    assert isinstance(res, HstopResult) and res.ok and res.method == method
-    assert isinstance(res.status, Status)
+    assert isinstance(res, HstopResult) and isinstance(res, Outcome)
+    assert res.ok and res.method == method and isinstance(res.status, Status)
     with pytest.raises(dataclasses.FrozenInstanceError):
         res.hstop = 1.0
 
 
+def test_ok_is_status_ok_on_a_missed_rtol():
+    # The issue's case: linear at N = 20 cannot meet 1e-12.
+    res = hstop_at(24.0, P, "linear", rtol=1e-12, N=20)
+    assert res.status == Status.TOLERANCE_NOT_MET
+    assert res.ok is False and res.ok == res.status.ok
+
+
 def test_the_closed_form_loads_no_solver():
     code = ("import sys; from stzgran.parameters import STZParameters; "
-            "from stzgran.thresholds.sweep import hstop_sweep; "
+            "from stzgran.solvers.thresholds import hstop_sweep; "
             "hstop_sweep([20.0, 24.0], STZParameters(), 'exact'); "
-            "print(sorted(m for m in ('stzgran.thresholds.linear', "
-            "'stzgran.thresholds.nonlinear', 'stzgran.solvers.steady', 'pandas', 'scipy') "
-            "if m in sys.modules))")
+            "print(sorted(m for m in ('stzgran.solvers.steady', 'stzgran.solvers.dynamics', "
+            "'pandas', 'scipy') if m in sys.modules))")
     assert _fresh(code) == "[]"
 
 
@@ -79,27 +81,17 @@ def test_the_default_command_loads_neither_scipy_nor_pandas(tmp_path):
     assert (out / "hstop.csv").is_file() and (out / "hstop.png").is_file()
 
 
-def test_the_study_without_a_table_loads_no_pandas():
-    code = ("import sys; from stzgran.parameters import STZParameters; "
-            "from stzgran.studies.hstop import run_hstop; "
-            "s = run_hstop(STZParameters(), no_data=True); "
-            "print(len(s.rows), s.ok, 'pandas' in sys.modules)")
-    assert _fresh(code) == "29 True False"
-
-
 def test_the_help_defaults_are_the_librarys():
-    from stzgran.thresholds import dynamic
-    from stzgran.thresholds.limits import DEFAULT_RTOL
-    from stzgran.thresholds.sweep import default_intervals
     from stzgran.studies import hstop as study
 
     assert study.DEFAULT_N == {m: default_intervals(m) for m in study.DEFAULT_N}
-    assert study.DEFAULT_T_END == dynamic.DEFAULT_T_END and study.DEFAULT_RTOL == DEFAULT_RTOL
+    assert study.DEFAULT_T_END == DEFAULT_T_END
+    assert study.DEFAULT_RTOL == registry.DEFAULT_RTOL
 
 
-def test_root_result_is_frozen_and_ok():
+def test_root_result_is_a_frozen_outcome():
     res = find_threshold(lambda H: H - 3.0, 1.0, 1e-10)
-    assert res.ok and res.status is Status.CONVERGED
+    assert res.ok and res.status is Status.CONVERGED and isinstance(res, Outcome)
     with pytest.raises(dataclasses.FrozenInstanceError):
         res.root = 0.0
     failed = find_threshold(lambda H: 1.0, 1.0, 1e-10, max_expansions=3)

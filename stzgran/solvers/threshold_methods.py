@@ -1,0 +1,86 @@
+"""The H_stop methods: the one list of them, with their defaults.
+
+The command line (``stzgran hstop --method``, ``--help``, ``stzgran bench --methods``)
+reads the methods and their defaults from here without loading numpy; the computation is
+:mod:`stzgran.solvers.thresholds`, imported by a run.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from types import MappingProxyType
+
+#: Default relative tolerance on H_stop: far above rounding (the closed form meets it
+#: exactly) and below any experimental precision.
+DEFAULT_RTOL = 1e-8
+#: Largest sweep accepted (a sweep is a list of per-angle results, kept in memory).
+MAX_ANGLES = 100_000
+
+
+@dataclass(frozen=True)
+class Method:
+    """One H_stop method.
+
+    Attributes
+    ----------
+    name : str
+        The name given to ``method=`` and ``--method``.
+    description : str
+        One line: what the method computes.
+    cli : bool
+        ``stzgran hstop --method`` offers it.
+    verdict : bool
+        It gives a flows/jams verdict at one height (bench's stability map).
+    defaults : mapping
+        The method's default settings, their one home (``N``: mesh intervals; ``t_end``:
+        the horizon, model time units).
+    """
+
+    name: str
+    description: str
+    cli: bool
+    verdict: bool
+    defaults: MappingProxyType = field(default_factory=lambda: MappingProxyType({}))
+
+
+#: Every method, in the order bench reports them.
+METHODS = (
+    Method("exact", "closed form H_stop = (2 ell/q) arctan(1/q), rounding-accurate",
+           cli=True, verdict=False),
+    Method("exact-bisection", "the root finder on the exact predicate A kappa1(H) - 1 "
+           "(a check of the root finder)", cli=False, verdict=False),
+    # N = 200: after Richardson extrapolation from N and 2N the error of ν is about
+    # (2π/N)⁴/1440 whatever H/ℓ, far below the default rtol.
+    Method("linear", "principal eigenvalue of the discretised kernel against 1, "
+           "Richardson-extrapolated, root-found on H", cli=True, verdict=True,
+           defaults=MappingProxyType({"N": 200})),
+    # N = 500 (the predicate also solves on 2N): the discrete threshold is off by
+    # O(N⁻²), and extrapolation from (N, 2N) leaves about the default rtol.
+    Method("nonlinear", "sign of the amplitude b of the steady nonlinear problem, "
+           "root-found on H from the linear threshold", cli=True, verdict=True,
+           defaults=MappingProxyType({"N": 500})),
+    # N = 64 puts the predicate's discrete threshold far inside the band a finite horizon
+    # leaves open; the band shrinks like t_end^(-2/3).
+    Method("dynamic", "bisection on the flow/jam verdict of the time integration to a "
+           "horizon", cli=True, verdict=True,
+           defaults=MappingProxyType({"N": 64, "t_end": 1e4})),
+)
+
+_BY_NAME = {m.name: m for m in METHODS}
+
+#: Every method's name, in the order bench reports them.
+METHOD_NAMES = tuple(m.name for m in METHODS)
+#: The methods ``stzgran hstop --method`` offers.
+CLI_METHOD_NAMES = tuple(m.name for m in METHODS if m.cli)
+#: The methods that give a flows/jams verdict at one height.
+VERDICT_METHOD_NAMES = tuple(m.name for m in METHODS if m.verdict)
+#: The methods on a mesh (they take N).
+MESHED_METHOD_NAMES = tuple(m.name for m in METHODS if "N" in m.defaults)
+#: The method ``stzgran hstop`` uses by default: the fastest, and it meets any tolerance
+#: down to rounding.
+DEFAULT_METHOD = "exact"
+
+
+def method(name: str) -> Method:
+    """The entry of method ``name``; ``KeyError`` if there is none."""
+    return _BY_NAME[name]

@@ -1,0 +1,926 @@
+"""H_stop(θ), the thinnest layer that flows at inclination θ, by four methods behind one sweep.
+
+``exact`` is the closed form (2ℓ/q) arctan(1/q), q = √(A − 1), A = γ tanθ tanh(μ tanθ);
+``exact-bisection`` the root finder on A κ1(H) − 1 (a check of the root finder);
+``linear`` the root of A κ_h(H) − 1, κ_h the principal eigenvalue of the P1 kernel;
+``nonlinear`` the root of the steady solver's amplitude variable b(H); ``dynamic`` bisection
+on the time integrator's flow/jam verdict at a horizon. Each predicate is negative where a
+layer jams and positive where it flows; :func:`find_threshold` brackets its root on log H
+and calls :func:`scipy.optimize.brentq`. Every :class:`HstopResult` carries an estimate of
+its relative error against the exact threshold, and is ``tolerance-not-met`` (never ok)
+when the estimate exceeds rtol. Below the Coulomb angle (A ≤ 1) H_stop = ∞.
+
+The method list and defaults are :mod:`stzgran.solvers.threshold_methods` (no numpy);
+scipy and the solvers are imported by the functions that use them, so the closed form
+loads none.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import asdict, dataclass, replace
+from typing import Callable
+
+import numpy as np
+
+from stzgran.errors import InputError, SolverError
+from stzgran.io.options import check_rtol
+from stzgran.model.stz import check_angle, hstop_exact, kernel_principal_eigenvalue, linear_gain
+from stzgran.parameters import STZParameters
+from stzgran.solvers.threshold_methods import (DEFAULT_METHOD, DEFAULT_RTOL, MAX_ANGLES,
+                                               MESHED_METHOD_NAMES, METHOD_NAMES, method)
+from stzgran.status import Outcome, Status, Verdict, shown_against
+
+EPS = sys.float_info.epsilon
+#: Default mesh intervals of the linear and nonlinear methods (the registry's).
+LINEAR_N, NONLINEAR_N = method("linear").defaults["N"], method("nonlinear").defaults["N"]
+#: Statuses whose H_stop is written: the ok ones, and two marked ones whose
+#: ``rel_error_estimate`` says how far they are from rtol. Any other is a failure.
+USABLE_STATUSES = frozenset({Status.CLOSED_FORM, Status.CONVERGED, Status.JAMS_AT_ANY_HEIGHT,
+                             Status.TOLERANCE_NOT_MET, Status.HORIZON_LIMITED})
+#: The discretisation part of the linear and nonlinear estimates: the difference of the
+#: Richardson extrapolations from (N/2, N) and (N, 2N).
+RICHARDSON_PART = "discretisation (Richardson table)"
+
+
+@dataclass(frozen=True)
+class HstopResult(Outcome):
+    """H_stop at one angle.
+
+    Attributes
+    ----------
+    theta_deg : float
+        Inclination (degrees).
+    hstop : float
+        H_stop (length unit of ℓ); ``inf`` at θ ≤ Φ; ``nan`` if the method failed.
+    status : Status
+        ``closed-form``, ``converged``, ``jams-at-any-height`` (ok); ``tolerance-not-met``,
+        ``horizon-limited`` (numbers kept, marked); or a failure.
+    method : str
+    bracket_lo, bracket_hi : float
+        An interval holding the exact threshold when the estimate holds.
+    rel_error_estimate : float
+        Estimated relative error of hstop against the exact threshold (what rtol bounds).
+    evaluations : int
+        Predicate evaluations, bracket search and error estimate included.
+    iterations : int
+        Root-finding steps after the bracket search.
+    message : str
+        What ran; when rtol is missed, the estimate's parts and what can meet rtol.
+    """
+
+    theta_deg: float
+    hstop: float
+    status: Status
+    method: str
+    bracket_lo: float
+    bracket_hi: float
+    rel_error_estimate: float
+    evaluations: int
+    iterations: int
+    message: str
+
+    def to_dict(self) -> dict:
+        """The fields, for a CSV row or a JSON sidecar."""
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class ErrorPart:
+    """One part of an error estimate beyond the root finder's bound: its name, relative
+    size, and whether a finer mesh lowers it (``falls_with_N``)."""
+
+    name: str
+    value: float
+    falls_with_N: bool = False
+
+
+def tolerance_message(estimate: float, rtol: float, bracket: float, parts) -> str:
+    """One line on an estimate above rtol: its parts (``bracket``, the root finder's bound,
+    and the :class:`ErrorPart` s), and what can meet rtol: a larger N only if the parts
+    that fall with N exceed the excess ``estimate − rtol``, else a looser rtol."""
+    terms = [ErrorPart("root-finder bracket", bracket), *parts]
+    listed = ", ".join(f"{p.name} {p.value:.2g}" for p in terms)
+    if parts:
+        listed += f"; largest: {max(terms, key=lambda p: p.value).name}"
+    head = (f"estimated relative error {shown_against(estimate, rtol, 3)} > rtol {rtol:g} "
+            f"({listed})")
+    meshed = [p for p in parts if p.falls_with_N]
+    if not meshed:
+        return f"{head}: loosen rtol"
+    falling = sum(p.value for p in meshed)
+    if falling > estimate - rtol:
+        return (f"{head}: raise N, which lowers the {' and '.join(p.name for p in meshed)}, "
+                "or loosen rtol")
+    floor = [p.name for p in parts if not p.falls_with_N and p.value > 0.0]
+    return (f"{head}: raising N cannot meet rtol (the parts that fall with N add up to "
+            f"{falling:.2g}, less than the excess {estimate - rtol:.2g}; "
+            f"{' and '.join(floor) or 'the bracket'} do not fall with N): loosen rtol")
+
+
+def from_root(theta: float, method: str, root: RootResult, *, rtol: float, parts=(),
+              widen: bool = False) -> HstopResult:
+    """The result of a root search at angle ``theta`` (degrees), its estimate the root
+    finder's bound plus ``parts`` (ErrorPart), ``tolerance-not-met`` above ``rtol``.
+    ``widen``: widen the bracket, of the *discrete* threshold, by the parts on each side,
+    so that it holds the exact one whenever the estimate holds."""
+    if not root.ok:
+        return HstopResult(theta, math.nan, root.status, method, root.lo, root.hi, math.nan,
+                           root.evaluations, root.iterations, root.message)
+    extra = float(sum(p.value for p in parts))
+    lo, hi = (root.lo * (1.0 - extra), root.hi * (1.0 + extra)) if widen else (root.lo, root.hi)
+    estimate = root.relative_error_bound + extra
+    status, message = Status.CONVERGED, root.message
+    if estimate > rtol:
+        status = Status.TOLERANCE_NOT_MET
+        message = (f"{tolerance_message(estimate, rtol, root.relative_error_bound, parts)}; "
+                   f"{root.message}")
+    return HstopResult(theta, root.root, status, method, lo, hi, estimate, root.evaluations,
+                       root.iterations, message)
+
+
+# ---------------------------------------------------------------------- root finding
+#: The scipy.optimize root finders offered on log H.
+ROOT_METHODS = ("brentq", "bisect")
+#: Bracket expansion: a doubling of H per step, at most 2^120 ≈ 1e36 in all.
+EXPANSION_FACTOR = 2.0
+MAX_EXPANSIONS = 120
+MAX_ROOT_ITERATIONS = 200
+#: The methods ask the root finder for this share of rtol, leaving the rest to the other
+#: parts of the estimate (cheap: Brent converges superlinearly), but for no less than
+#: ROOT_FLOOR, which double precision resolves on log H.
+ROOT_SHARE = 0.01
+ROOT_FLOOR = 1e-13
+#: scipy's relative tolerance on x = log H: the smallest it accepts.
+X_RTOL = 4 * EPS
+
+
+@dataclass(frozen=True)
+class RootResult(Outcome):
+    """A bracketed search for the root of a monotone predicate in H.
+
+    Attributes
+    ----------
+    root : float
+        The estimate (``nan`` unless ok).
+    lo, hi : float
+        An interval holding the predicate's root (``nan`` if none was found).
+    relative_error_bound : float
+        Bound on |root / (predicate's root) − 1|, from scipy's guarantee on log H.
+    evaluations, iterations : int
+        Predicate evaluations (bracket search included); steps after the bracket search.
+    status : Status
+        ``converged``, ``no-bracket``, ``predicate-failed``, ``max-iterations`` or
+        ``rounding-limit``.
+    message : str
+    """
+
+    root: float
+    lo: float
+    hi: float
+    relative_error_bound: float
+    evaluations: int
+    iterations: int
+    status: Status
+    message: str
+
+
+class _NotANumber(Exception):
+    """The predicate returned NaN at H = ``args[0]``."""
+
+
+def find_threshold(f: Callable[[float], float], guess: float, rtol: float = 1e-8,
+                   method: str = "brentq", factor: float = EXPANSION_FACTOR,
+                   max_expansions: int = MAX_EXPANSIONS) -> RootResult:
+    """Bracket the root of a monotone predicate from ``guess``, then shrink it to ``rtol``.
+
+    The search moves down from ``guess`` by ``factor`` per step if f(guess) > 0 (flows),
+    else up, until the sign changes; then ``scipy.optimize.brentq`` (or ``bisect``) runs
+    on log H, so that the root is within ``rtol`` (relative) of the predicate's root.
+
+    Parameters
+    ----------
+    f : callable
+        f(H) → float (< 0: jams, > 0: flows) or bool (True: flows), increasing.
+    guess : float
+        Starting height (> 0, unit of ℓ).
+    rtol : float
+        Bound on the relative error against the predicate's root.
+    method : {"brentq", "bisect"}
+    factor, max_expansions : float, int
+        Expansion factor per step (> 1) and the steps allowed.
+    """
+    from scipy.optimize import bisect, brentq
+
+    rtol = check_rtol(rtol, "root-finder rtol", minimum=EPS, maximum=0.5)
+    if method not in ROOT_METHODS:
+        raise InputError(f"unknown root-finding method {method!r}; use one of "
+                         f"{', '.join(ROOT_METHODS)}")
+    if not (math.isfinite(guess) and guess > 0 and math.isfinite(factor) and factor > 1):
+        raise InputError(f"bracket guess must be finite and positive and the factor > 1, "
+                         f"got guess {guess!r}, factor {factor!r}")
+    values, calls, lo, hi = {}, 0, math.nan, math.nan
+
+    def g(x):
+        nonlocal calls
+        if x not in values:     # scipy evaluates the bracket ends again: they are known
+            calls += 1
+            v = f(math.exp(x))
+            v = (1.0 if v else -1.0) if isinstance(v, (bool, np.bool_)) else float(v)
+            if math.isnan(v):
+                raise _NotANumber(math.exp(x))
+            values[x] = v
+        return values[x]
+
+    def result(root, status, message, bound=math.nan, iterations=0):
+        return RootResult(root, lo, hi, bound, calls, iterations, status, message)
+
+    try:
+        a = b = math.log(guess)
+        step = math.log(factor) * (-1.0 if g(a) > 0 else 1.0)
+        for _ in range(max_expansions):
+            if g(a) == 0.0:
+                lo = hi = math.exp(a)
+                return result(lo, Status.CONVERGED, "predicate is zero", EPS)
+            b = a + step
+            if (g(b) > 0) != (g(a) > 0) or g(b) == 0.0:
+                break
+            a = b
+        else:
+            return result(math.nan, Status.NO_BRACKET,
+                          f"no sign change: the layer {'jams' if step > 0 else 'flows'} at "
+                          f"every H from {guess:.6g} to {math.exp(b):.6g} "
+                          f"({max_expansions} expansions)")
+        a, b = min(a, b), max(a, b)
+        lo, hi = math.exp(a), math.exp(b)
+        xtol = math.log1p(rtol) - X_RTOL * max(abs(a), abs(b)) - 2 * EPS
+        if xtol <= 0.0:
+            return result(math.nan, Status.ROUNDING_LIMIT, f"rtol = {rtol:g} is below the "
+                          f"resolution of double precision at H = {lo:.6g}")
+        x, info = (brentq if method == "brentq" else bisect)(
+            g, a, b, xtol=xtol, rtol=X_RTOL, maxiter=MAX_ROOT_ITERATIONS, full_output=True,
+            disp=False)
+    except _NotANumber as nan:
+        return result(math.nan, Status.PREDICATE_FAILED,
+                      f"predicate is NaN at H = {nan.args[0]:.6g}")
+    if not info.converged:
+        return result(math.nan, Status.MAX_ITERATIONS,
+                      f"no convergence in {info.iterations} steps", iterations=info.iterations)
+    delta = xtol + X_RTOL * abs(x)      # scipy's guarantee: |x − x*| ≤ delta
+    lo, hi = math.exp(max(x - delta, a)), math.exp(min(x + delta, b))
+    bound = math.expm1(delta) + EPS
+    return result(math.exp(x), Status.CONVERGED, f"{method} on log H: within {bound:.2g} of "
+                  f"the predicate's root after {info.iterations} steps", bound, info.iterations)
+
+
+# ---------------------------------------------------------------------- the methods
+# Each is called by hstop_at at an angle θ (degrees) above Φ, as
+# solve(theta, params, *, excess=A − 1, rtol, N, start, root_method, t_end): start is the
+# first height of the bracket search (unit of ℓ); settings a method has no use for are
+# ignored.
+
+#: Rounding-error multiplier of the closed form's estimate: tan, tanh, sqrt, arctan and
+#: the division each add about one ulp; the cancellation in A − 1 is counted apart.
+CLOSED_FORM_ULPS = 8
+
+
+def rounding_error(theta: float, params: STZParameters) -> float:
+    """Relative rounding error of H_stop from A = γ tanθ tanh(μ tanθ) in doubles, a floor
+    of every method's estimate (θ in degrees, above Φ).
+
+    |d ln H / d ln(A − 1)| ≤ 1, so the relative error of A − 1 bounds that of H: the
+    cancellation in A − 1 (ε A/(A − 1)) and the one ulp of θ in radians, amplified by
+    d ln tanθ/dθ = 1/(sinθ cosθ) and by d ln A/d ln tanθ ≤ 2.
+    """
+    rad = math.radians(theta)
+    gain = float(linear_gain(math.tan(rad), params))
+    angle = EPS * rad / (math.sin(rad) * math.cos(rad))
+    return float(CLOSED_FORM_ULPS * EPS + (2 * EPS + 2 * angle) * gain / (gain - 1.0))
+
+
+def rounding_part(theta: float, params: STZParameters) -> ErrorPart:
+    """:func:`rounding_error` as a part of an estimate (no N lowers it)."""
+    return ErrorPart("rounding of A(θ)", rounding_error(theta, params))
+
+
+def closed_form_hstop(theta: float, params: STZParameters, **_settings) -> HstopResult:
+    """The ``exact`` method: the closed form, bracketed by its rounding error."""
+    h = float(hstop_exact(theta, params))
+    err = rounding_error(theta, params)
+    return HstopResult(theta, h, Status.CLOSED_FORM, "exact", h * (1.0 - err),
+                       h * (1.0 + err), err, 0, 0, "closed form (2ℓ/q) arctan(1/q)")
+
+
+def bisection_hstop(theta: float, params: STZParameters, *, excess: float, rtol: float,
+                    start: float, root_method: str, **_settings) -> HstopResult:
+    """The ``exact-bisection`` method: the root of A κ1(H) − 1 with the exact κ1."""
+    gain = excess + 1.0
+    root = find_threshold(lambda H: gain * kernel_principal_eigenvalue(H, params.ell) - 1.0,
+                          start, max(ROOT_SHARE * rtol, ROOT_FLOOR), method=root_method)
+    return from_root(theta, "exact-bisection", root, rtol=rtol,
+                     parts=(rounding_part(theta, params),))
+
+
+# linear: the Robin pencil (ℓ²S + ℓB) w = ν M w, the P1 form of −ℓ² w'' = ν w with
+# w' = ±w/ℓ, whose smallest ν gives the discrete kernel's κ_h = 1/(1 + ν) (working with ν
+# avoids the cancellation 1/κ − 1 in thick layers).
+#: Zero-shift inverse iterations before Rayleigh-quotient iteration: from the constant
+#: vector the first competing mode is the third (ν1/ν3 ≤ 1/9), so two suffice.
+PRE_ITERATIONS = 2
+#: Rayleigh-quotient iterations allowed (cubic convergence: 3 normally suffice), and
+#: their stop: the quotient changes by less than RQI_RTOL, relatively.
+MAX_RQI = 12
+RQI_RTOL = 1e-12
+#: Relative shifts tried away from a quotient that makes the shifted matrix singular to
+#: working precision (its last pivot rounds to zero when h ≪ ℓ).
+SHIFT_NUDGES = (0.0, 64 * EPS, 1e-12, 1e-9)
+#: Largest relative backward error accepted (ν is well separated, so this bounds its
+#: relative error far below any rtol).
+BACKWARD_TOL = 1e-12
+
+
+def robin_pencil(mesh, ell: float):
+    """The P1 matrices ℓ²S + ℓB and M on ``mesh``, as tridiagonal (off, diag) pairs of
+    shapes (N,) and (N + 1,); assembled apart so that ν stays accurate when h ≫ ℓ."""
+    from stzgran.discretisation.kernel import mass_matrix
+
+    ell = float(ell)
+    stiff_diag = np.zeros(mesh.y.size)
+    stiff_diag[:-1] += ell * ell / mesh.h
+    stiff_diag[1:] += ell * ell / mesh.h
+    stiff_diag[[0, -1]] += ell
+    mass = mass_matrix(mesh)
+    return (np.broadcast_to(-ell * ell / mesh.h, mass[0].shape), stiff_diag), mass
+
+
+def principal_eigenpair(mesh, ell: float):
+    """The smallest eigenvalue ν of (ℓ²S + ℓB) w = ν M w on ``mesh`` and its eigenvector
+    (shape (N + 1,), positive, wᵀMw = 1), at O(N) per step.
+
+    Two inverse iterations from the constant vector, then Rayleigh-quotient iteration,
+    each step one tridiagonal LAPACK solve. ℓ²S + ℓB is an irreducible M-matrix, so the
+    principal eigenvector is the only one of one sign (Perron–Frobenius): the sign and the
+    backward error are checked (SolverError otherwise). scipy's shift-invert ``eigsh`` is
+    about 10 times slower and loses digits at H ≪ ℓ (benchmarks/hstop_speed.py).
+    """
+    from scipy.linalg import lapack
+
+    from stzgran.discretisation.kernel import tridiagonal_product as product
+
+    def solve(off, diag, rhs):      # dgtsv overwrites its inputs; None if singular
+        *_, x, info = lapack.dgtsv(off.copy(), diag.copy(), off.copy(), rhs)
+        return x if info == 0 and np.all(np.isfinite(x)) else None
+
+    ell = float(ell)
+    (s_off, s_diag), (m_off, m_diag) = robin_pencil(mesh, ell)
+    w = np.ones(mesh.y.size)
+    for _ in range(PRE_ITERATIONS):
+        w = solve(s_off, s_diag, product(m_off, m_diag, w))
+        w /= np.max(np.abs(w))
+    rho = math.nan
+    for _ in range(MAX_RQI):
+        mw = product(m_off, m_diag, w)
+        dw = np.diff(w)     # the stiffness form as squares of differences: no cancellation
+        rho_new = (ell * ell * float(np.sum(dw * dw / mesh.h))
+                   + ell * (w[0] ** 2 + w[-1] ** 2)) / float(w @ mw)
+        change, rho = abs(rho_new - rho), rho_new
+        if change <= RQI_RTOL * rho:
+            break
+        for nudge in SHIFT_NUDGES:
+            shift = rho * (1.0 + nudge)
+            z = solve(s_off - shift * m_off, s_diag - shift * m_diag, mw)
+            if z is not None:
+                break
+        if z is None:
+            break
+        w = z / np.max(np.abs(z))
+    aw = np.abs(w)
+    r = product(s_off, s_diag, w) - rho * product(m_off, m_diag, w)
+    scale = product(np.abs(s_off), s_diag, aw) + rho * product(m_off, m_diag, aw)
+    residual = float(np.max(np.abs(r)) / np.max(scale))
+    if not residual <= BACKWARD_TOL or not (np.all(w > 0) or np.all(w < 0)):
+        raise SolverError("principal eigenvalue: no eigenvector of one sign with a backward "
+                          f"error ≤ {BACKWARD_TOL:g}", residual=residual)
+    return rho, aw / math.sqrt(float(aw @ product(m_off, m_diag, aw)))
+
+
+def discrete_nu(H: float, ell: float, N: int) -> float:
+    """ν_h of the uniform N-interval mesh on [0, H] (κ_h = 1/(1 + ν_h))."""
+    from stzgran.discretisation.mesh import uniform_mesh
+
+    return principal_eigenpair(uniform_mesh(H, N), ell)[0]
+
+
+def richardson_nu(H: float, ell: float, N: int) -> float:
+    """(4 ν_2N − ν_N)/3, which removes the O(h²) term of ν_h."""
+    return (4.0 * discrete_nu(H, ell, 2 * N) - discrete_nu(H, ell, N)) / 3.0
+
+
+class LinearPredicate:
+    """f(H) = A κ_h(H) − 1 = (A − 1 − ν)/(1 + ν), given ``gain_minus_one`` = A − 1 and ℓ,
+    with ν Richardson-extrapolated from N and 2N intervals (or ν_N if not ``richardson``)."""
+
+    def __init__(self, gain_minus_one: float, ell: float, N: int = LINEAR_N,
+                 richardson: bool = True):
+        self.excess, self.ell, self.N = float(gain_minus_one), float(ell), int(N)
+        self.richardson = bool(richardson)
+
+    def __call__(self, H: float) -> float:
+        nu = (richardson_nu if self.richardson else discrete_nu)(H, self.ell, self.N)
+        return (self.excess - nu) / (1.0 + nu)
+
+
+def discretisation_error(H: float, ell: float, N: int) -> float:
+    """The Richardson table |R(N/2, N) − R(N, 2N)| / R(N, 2N) of ν at H: the coarser
+    extrapolation's h⁴ remainder is 16 times the finer one's, so it bounds that with a
+    wide margin, and |d ln H / d ln ν| ≤ 1 at the root makes it an estimate for H_stop."""
+    from stzgran.discretisation.mesh import MIN_INTERVALS
+
+    coarse = max(MIN_INTERVALS, N // 2)
+    r2 = (N / coarse) ** 2
+    r1 = (r2 * discrete_nu(H, ell, N) - discrete_nu(H, ell, coarse)) / (r2 - 1.0)
+    fine = richardson_nu(H, ell, N)
+    return abs(r1 - fine) / abs(fine)
+
+
+def linear_hstop(theta: float, params: STZParameters, *, excess: float, rtol: float, N: int,
+                 start: float, root_method: str, **_settings) -> HstopResult:
+    """The ``linear`` method: the root of A κ_h(H) − 1, its estimate the root finder's
+    bound, the Richardson table and rounding."""
+    root = find_threshold(LinearPredicate(excess, params.ell, N), start,
+                          max(ROOT_SHARE * rtol, ROOT_FLOOR), method=root_method)
+    parts = ((ErrorPart(RICHARDSON_PART, discretisation_error(root.root, params.ell, N),
+                        falls_with_N=True), rounding_part(theta, params)) if root.ok else ())
+    return from_root(theta, "linear", root, rtol=rtol, parts=parts, widen=True)
+
+
+# nonlinear: b = (mean strain rate)^(2/3) of the steady problem, regular through b = 0,
+# with a simple root at the discrete H_stop (stzgran.solvers.steady.steady_amplitude).
+#: The steady solver's mesh: refined at the base, graded at the surface (O(N⁻²)).
+NONLINEAR_MESH = "composite"
+#: The noise probe: b_R at this many heights over H (1 ± PROBE_HALF_WIDTH), where its
+#: curvature is far below its rounding noise; 12 points leave 10 degrees of freedom.
+PROBE_POINTS = 12
+PROBE_HALF_WIDTH = 2e-6
+#: The noise part is this many σ̂: 6 σ̂ ≥ 3 σ even with σ̂ at its 1 % low quantile.
+NOISE_SIGMAS = 6.0
+NOISE_PART = f"rounding noise of b ({NOISE_SIGMAS:g} sigma)"
+#: Newton tolerance asked first: near the root b is small, and a tight residual keeps it
+#: smooth for the root finder. A solve that fails at it is retried at the solver's
+#: default, and the message says how many were.
+NEWTON_TOL_TIGHT = 1e-12
+#: Bracket expansion from the linear threshold, within O(N⁻²) of the nonlinear one: 1 %
+#: steps stay where the solver's b < 0 continuation is valid (far below H_stop it is not).
+NONLINEAR_BRACKET_FACTOR = 1.01
+#: Relative tolerance of the linear solve that starts the bracket search.
+NONLINEAR_GUESS_RTOL = 1e-6
+
+
+class _MeshSolver:
+    """steady_amplitude on one mesh size, with continuation from the last solution."""
+
+    def __init__(self, theta, params, N, max_iter):
+        self.theta, self.params, self.N, self.max_iter = theta, params, N, max_iter
+        self.previous, self.last_failure = None, ""
+        self.newton_iterations = self.solves = self.fallbacks = 0
+
+    def b(self, H: float) -> float:
+        from stzgran.solvers.steady import NEWTON_TOL, steady_amplitude
+
+        self.solves += 1
+        attempts = [(NEWTON_TOL_TIGHT, self.previous), (NEWTON_TOL, self.previous)]
+        for tol, initial in attempts + ([(NEWTON_TOL, None)] if self.previous else []):
+            with np.errstate(all="ignore"):     # a failing Newton run may overflow
+                res = steady_amplitude(self.theta, H, self.params, self.N, initial=initial,
+                                       mesh_kind=NONLINEAR_MESH, tol=tol, max_iter=self.max_iter)
+            self.newton_iterations += res.iterations
+            if res.ok:
+                self.fallbacks += tol != NEWTON_TOL_TIGHT
+                self.previous = res
+                return res.b
+        self.last_failure = (f"steady solver (N = {self.N}) failed at H = {H:.6g}: "
+                             f"{res.status}; {res.message}")
+        return math.nan
+
+
+class NonlinearPredicate:
+    """The signed flow predicate b(H) at ``theta_deg`` (degrees, above Φ): (4 b_2N − b_N)/3,
+    or b_N if not ``richardson``; NaN when a steady solve (Newton capped at ``max_iter``)
+    fails, ``last_failure`` then saying how."""
+
+    def __init__(self, theta_deg: float, params: STZParameters, N: int = NONLINEAR_N,
+                 richardson: bool = True, max_iter: int | None = None):
+        from stzgran.solvers.steady import MAX_NEWTON_ITER
+
+        if float(linear_gain(math.tan(math.radians(float(theta_deg))), params)) <= 1.0:
+            raise InputError(f"θ = {float(theta_deg):g}° is at or below the Coulomb angle: no "
+                             "layer flows at any height, and b(H) is defined above Φ only")
+        self.theta, self.params, self.N = float(theta_deg), params, int(N)
+        self.richardson = bool(richardson)
+        self.max_iter = MAX_NEWTON_ITER if max_iter is None else max_iter
+        self._solvers = [_MeshSolver(self.theta, params, n, self.max_iter)
+                         for n in ((self.N, 2 * self.N) if richardson else (self.N,))]
+
+    @property
+    def last_failure(self) -> str:
+        return next((s.last_failure for s in self._solvers if s.last_failure), "")
+
+    def __call__(self, H: float) -> float:
+        b_n = self._solvers[0].b(H)
+        if not self.richardson or math.isnan(b_n):
+            return b_n
+        return (4.0 * self._solvers[1].b(H) - b_n) / 3.0
+
+    def record(self) -> str:
+        """What the steady solves took, Newton tolerance fallbacks included."""
+        from stzgran.solvers.steady import NEWTON_TOL
+
+        fallbacks = sum(s.fallbacks for s in self._solvers)
+        return (f"{sum(s.newton_iterations for s in self._solvers)} Newton iterations in "
+                f"{sum(s.solves for s in self._solvers)} solves at tolerance "
+                f"{NEWTON_TOL_TIGHT:g}"
+                + (f", {fallbacks} of them at the fallback {NEWTON_TOL:g}" if fallbacks else ""))
+
+    def probe(self, H: float) -> tuple[float, float]:
+        """(slope d b_R/dH, noise) near a root H from a line fitted to b_R at
+        :data:`PROBE_POINTS` heights over H (1 ± :data:`PROBE_HALF_WIDTH`): the noise is
+        the residuals' standard deviation as a relative error in H (NaN if a solve fails)."""
+        x = np.linspace(-PROBE_HALF_WIDTH, PROBE_HALF_WIDTH, PROBE_POINTS)
+        values = np.array([self(H * (1.0 + xi)) for xi in x])
+        if not np.all(np.isfinite(values)):
+            return math.nan, math.nan
+        coeffs = np.polyfit(x, values, 1)
+        resid = values - np.polyval(coeffs, x)
+        sigma = math.sqrt(float(resid @ resid) / (PROBE_POINTS - 2))
+        return float(coeffs[0] / H), sigma / abs(coeffs[0]) if coeffs[0] != 0 else math.inf
+
+    def error_parts(self, H: float, slope: float, noise: float) -> tuple:
+        """The (Richardson table, noise) parts of the estimate at a root H: the table
+        |R(N/2, N) − R(N, 2N)| / (|slope| H) falls with N; :data:`NOISE_SIGMAS` times the
+        probed ``noise`` does not (NaN values without Richardson extrapolation)."""
+        if not self.richardson:
+            return (ErrorPart(RICHARDSON_PART, math.nan, True), ErrorPart(NOISE_PART, math.nan))
+        from stzgran.discretisation.mesh import MIN_INTERVALS
+
+        coarse_n = max(MIN_INTERVALS, self.N // 2)
+        r2 = (self.N / coarse_n) ** 2
+        b_c = _MeshSolver(self.theta, self.params, coarse_n, self.max_iter).b(H)
+        b_n, b_2n = self._solvers[0].b(H), self._solvers[1].b(H)
+        table = abs((r2 * b_n - b_c) / (r2 - 1.0) - (4.0 * b_2n - b_n) / 3.0)
+        return (ErrorPart(RICHARDSON_PART, table / (abs(slope) * H), falls_with_N=True),
+                ErrorPart(NOISE_PART, NOISE_SIGMAS * noise))
+
+
+def nonlinear_hstop(theta: float, params: STZParameters, *, excess: float, rtol: float,
+                    N: int, start: float, root_method: str, **_settings) -> HstopResult:
+    """The ``nonlinear`` method: the root of b(H), searched from the linear threshold in
+    steps of 1 %, its estimate the root finder's bound, the Richardson table, the probed
+    noise and rounding."""
+    seed = linear_hstop(theta, params, excess=excess, rtol=max(rtol, NONLINEAR_GUESS_RTOL),
+                        N=LINEAR_N, start=start, root_method=root_method)
+    if seed.status not in USABLE_STATUSES:
+        return replace(seed, method="nonlinear", message=f"linear start failed: {seed.message}")
+    predicate = NonlinearPredicate(theta, params, N)
+    root = find_threshold(predicate, seed.hstop, max(ROOT_SHARE * rtol, ROOT_FLOOR),
+                          method=root_method, factor=NONLINEAR_BRACKET_FACTOR)
+    if not root.ok:
+        res = from_root(theta, "nonlinear", root, rtol=rtol)
+        return replace(res, message="; ".join(filter(None, (res.message, predicate.last_failure))))
+    # Slope and noise from probes, not from the secant over the final bracket, which on a
+    # steep slope can be narrower than the noise.
+    slope, noise = predicate.probe(root.root)
+    parts = ((*predicate.error_parts(root.root, slope, noise), rounding_part(theta, params))
+             if math.isfinite(slope) and math.isfinite(noise) else ())
+    if not (parts and all(math.isfinite(p.value) for p in parts)):
+        return HstopResult(theta, math.nan, Status.PREDICATE_FAILED, "nonlinear", root.lo,
+                           root.hi, math.nan, root.evaluations, root.iterations,
+                           f"error estimate failed: {predicate.last_failure}")
+    res = from_root(theta, "nonlinear", root, rtol=rtol, parts=parts, widen=True)
+    return replace(res, evaluations=res.evaluations + PROBE_POINTS + 1,
+                   message=f"{res.message}; bracket searched from the linear threshold "
+                           f"{seed.hstop:.8g}; {predicate.record()}")
+
+
+# dynamic: the verdict of the time integration to a horizon, which leaves a band of
+# undecided heights around H_stop.
+#: The gaps beside the undecided band are bisected to at least this relative width (finer
+#: costs integrations without narrowing the band, which the horizon sets).
+DYNAMIC_MIN_RTOL = 1e-3
+DEFAULT_T_END = method("dynamic").defaults["t_end"]
+PREDICATE_N = method("dynamic").defaults["N"]
+
+
+def dynamic_verdict(theta_deg, H, params: STZParameters, t_end=DEFAULT_T_END, N=PREDICATE_N,
+                    init="uniform", rtol=None, **dynamics_options):
+    """(ArrestVerdict, EvolveResult) of a layer of height H at ``theta_deg`` (degrees)
+    integrated to ``t_end`` on N intervals from the mean-field flow (``init="uniform"``)
+    or the perturbed jammed state (``"jammed"``); ``rtol``: the integrator's (default its
+    own); ``dynamics_options`` go to ``LayerDynamics``."""
+    from stzgran.solvers import dynamics
+
+    starts = {"uniform": dynamics.uniform_initial_state, "jammed": dynamics.jammed_initial_state}
+    if init not in starts:
+        raise InputError(f"unknown initial state {init!r} for the dynamic predicate; "
+                         "use 'uniform' or 'jammed'")
+    dyn = dynamics.LayerDynamics(theta_deg, H, params, N=N, **dynamics_options)
+    result = dynamics.evolve(dyn, dyn.initial_state(*starts[init](dyn)), t_end, n_out=2,
+                             rtol=dynamics.DEFAULT_RTOL if rtol is None else rtol)
+    return dynamics.classify_arrest(result), result
+
+
+@dataclass(frozen=True)
+class DynamicThreshold(Outcome):
+    """H_stop bracketed by the dynamic predicate: ``H_jammed`` (largest jammed height, 0 if
+    none) and ``H_flowing`` (smallest flowing, inf if none), the ``undecided`` heights
+    between, their midpoint ``estimate`` and relative width ``resolution``; ``status``
+    ``converged``, ``horizon-limited`` (an undecided band), ``jams-at-any-height`` or
+    ``max-evaluations``; ``evaluations`` the (H, verdict, reason) of every integration,
+    the first ``bracket_evaluations`` of them growing the bracket."""
+
+    theta_deg: float
+    H_jammed: float
+    H_flowing: float
+    undecided: list
+    estimate: float
+    resolution: float
+    status: Status
+    evaluations: list
+    bracket_evaluations: int = 0
+
+    @property
+    def message(self) -> str:
+        if self.status == Status.JAMS_AT_ANY_HEIGHT:
+            return ("no layer flows at any height (θ ≤ Φ); confirmed by one integration "
+                    f"at H = {self.H_jammed:g} from the jammed state")
+        return (f"jammed at H ≤ {self.H_jammed:.6g}, flowing at H ≥ {self.H_flowing:.6g}, "
+                f"{len(self.undecided)} undecided in between")
+
+    def as_hstop_row(self, t_end) -> dict:
+        """The fields of its :class:`HstopResult`: the estimate is half the relative width."""
+        return dict(theta_deg=self.theta_deg, hstop=self.estimate, status=self.status,
+                    method="dynamic", bracket_lo=self.H_jammed, bracket_hi=self.H_flowing,
+                    rel_error_estimate=0.5 * self.resolution, evaluations=len(self.evaluations),
+                    iterations=len(self.evaluations) - self.bracket_evaluations,
+                    message=f"dynamic predicate, horizon t_end = {t_end:g}: {self.message}")
+
+
+def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=PREDICATE_N,
+                      H_guess=None, rel_tol=2e-3, max_evaluations=40, progress=None,
+                      **predicate_options) -> DynamicThreshold:
+    """Bisection on H with the dynamic predicate (no use of the exact threshold).
+
+    The bracket grows by factors of 2 from ``H_guess`` (default 2ℓ) until it holds both
+    verdicts; then the wider gap beside the undecided band is halved until both are
+    ≤ ``rel_tol``. At θ ≤ Φ one integration from the jammed state at H = 1000 ℓ confirms
+    that nothing flows. ``progress(H, verdict)`` is called after every integration.
+    """
+    from stzgran.discretisation.mesh import H_OVER_ELL_RANGE
+
+    theta_deg = float(check_angle(theta_deg))
+    rel_tol = check_rtol(rel_tol, "rel_tol", maximum=0.5)
+    evaluations = []
+
+    def judge(H, init="uniform"):
+        verdict, _ = dynamic_verdict(theta_deg, H, params, t_end=t_end, N=N, init=init,
+                                     **predicate_options)
+        evaluations.append(dict(H=H, verdict=verdict.verdict, reason=verdict.reason))
+        if progress is not None:
+            progress(H, verdict.verdict)
+        return verdict.verdict
+
+    if float(linear_gain(math.tan(math.radians(theta_deg)), params)) <= 1.0:
+        far = 1000.0 * params.ell
+        jams = judge(far, init="jammed") == Verdict.JAMMED
+        return DynamicThreshold(theta_deg, far if jams else 0.0, math.inf, [], math.inf,
+                                math.nan, Status.JAMS_AT_ANY_HEIGHT if jams
+                                else Status.MAX_EVALUATIONS, evaluations, len(evaluations))
+    H = low = high = 2.0 * params.ell if H_guess is None else float(H_guess)
+    H_j, H_f, und = 0.0, math.inf, []
+    v = judge(H)
+    while len(evaluations) < max_evaluations:
+        if v == Verdict.JAMMED:
+            H_j = max(H_j, H)
+        elif v == Verdict.FLOWING:
+            H_f = min(H_f, H)
+        else:
+            und.append(H)
+        if H_j > 0 and math.isfinite(H_f):
+            break
+        if H_j == 0.0 and v != Verdict.JAMMED:
+            H = low = low / 2.0
+        else:
+            H = high = high * 2.0
+        if not H_OVER_ELL_RANGE[0] <= H / params.ell <= H_OVER_ELL_RANGE[1]:
+            break           # beyond the heights a mesh resolves: no bracket to be found
+        v = judge(H)
+    n_bracket, status = len(evaluations), Status.MAX_EVALUATIONS
+    while len(evaluations) < max_evaluations and H_j > 0.0 and math.isfinite(H_f):
+        und = sorted(h for h in und if H_j < h < H_f)
+        gaps = [(H_j, und[0]), (und[-1], H_f)] if und else [(H_j, H_f)]
+        width = [(b - a) / (0.5 * (a + b)) for a, b in gaps]
+        k = width.index(max(width))
+        if width[k] <= rel_tol:
+            status = Status.HORIZON_LIMITED if und else Status.CONVERGED
+            break
+        H = 0.5 * sum(gaps[k])
+        v = judge(H)
+        if v == Verdict.JAMMED:
+            H_j = H
+        elif v == Verdict.FLOWING:
+            H_f = H
+        else:
+            und.append(H)
+    und = sorted(h for h in und if H_j < h < H_f)
+    est = 0.5 * (H_j + H_f)
+    return DynamicThreshold(theta_deg, H_j, H_f, und, est, (H_f - H_j) / est, status,
+                            evaluations, n_bracket)
+
+
+def check_t_end(t_end: float | None, name: str = "t_end") -> float:
+    """The horizon (model time units), the default for None; an InputError naming the
+    setting ``name`` unless it is finite and positive."""
+    horizon = DEFAULT_T_END if t_end is None else float(t_end)
+    if not (math.isfinite(horizon) and horizon > 0):
+        shown = f"{horizon:g}" if name.startswith("--") else repr(t_end)
+        raise InputError(f"{name} must be finite and positive, got {shown}")
+    return horizon
+
+
+def dynamic_hstop(theta: float, params: STZParameters, *, rtol: float, N: int,
+                  start: float, t_end: float | None, **_settings) -> HstopResult:
+    """The ``dynamic`` method: gaps bisected to max(rtol, :data:`DYNAMIC_MIN_RTOL`); a
+    bracket left wider than rtol is ``tolerance-not-met``, or ``horizon-limited`` when an
+    undecided band is the reason."""
+    horizon = check_t_end(t_end)
+    found = dynamic_threshold(theta, params, t_end=horizon, N=N, H_guess=start,
+                              rel_tol=max(rtol, DYNAMIC_MIN_RTOL))
+    row = found.as_hstop_row(horizon)
+    estimate = row["rel_error_estimate"]
+    if found.status == Status.CONVERGED and estimate > rtol:
+        row.update(status=Status.TOLERANCE_NOT_MET,
+                   message=f"{tolerance_message(estimate, rtol, estimate, ())} (the bisection "
+                           f"stops at gaps of {DYNAMIC_MIN_RTOL:g}); {row['message']}")
+    elif found.status == Status.MAX_EVALUATIONS:
+        why = ("bisection stopped at its evaluation cap" if math.isfinite(found.resolution)
+               else "no bracket within the evaluation cap and the heights a mesh resolves")
+        row.update(hstop=math.nan, rel_error_estimate=math.nan,
+                   message=f"{row['message']} ({why})")
+    return HstopResult(**row)
+
+
+# ---------------------------------------------------------------------- the sweep
+#: Each method's function at one angle above Φ.
+SOLVERS = {"exact": closed_form_hstop, "exact-bisection": bisection_hstop,
+           "linear": linear_hstop, "nonlinear": nonlinear_hstop, "dynamic": dynamic_hstop}
+#: Relative tolerance of "STOP lies on the grid START + k·STEP" (for decimal steps such
+#: as 0.1, not exact in binary).
+GRID_SNAP = 1e-9
+
+
+def check_method(name: str) -> str:
+    """``name`` if it is a method of the sweep, else an InputError listing them."""
+    if name not in SOLVERS:
+        raise InputError(f"unknown method {name!r}; use one of {', '.join(METHOD_NAMES)}")
+    return name
+
+
+def check_intervals(N) -> int:
+    """The mesh size N: an integer ≥ 2·MIN_INTERVALS (the estimates also use N/2) with
+    2N ≤ MAX_INTERVALS (Richardson uses 2N)."""
+    from stzgran.discretisation.mesh import MAX_INTERVALS, MIN_INTERVALS
+
+    try:
+        ok = not isinstance(N, bool) and int(N) == N and N >= 2 * MIN_INTERVALS
+    except (TypeError, ValueError, OverflowError):
+        ok = False
+    if not ok:
+        raise InputError(f"N must be an integer ≥ {2 * MIN_INTERVALS}, got {N!r}")
+    if 2 * N > MAX_INTERVALS:
+        raise InputError(f"N = {N} is too large: the methods also solve on 2N intervals, and "
+                         f"at most {MAX_INTERVALS} are accepted; use N ≤ {MAX_INTERVALS // 2}")
+    return int(N)
+
+
+def default_intervals(name: str) -> int:
+    """Default mesh size N of a method (0 for the closed forms, which have no mesh)."""
+    return method(name).defaults["N"] if name in MESHED_METHOD_NAMES else 0
+
+
+def theta_grid(start: float, stop: float, step: float) -> np.ndarray:
+    """The angles START, START + STEP, … ≤ STOP (degrees, STOP included when on the grid),
+    shape (n,); an InputError for STEP ≤ 0, STOP < START, more than :data:`MAX_ANGLES`
+    angles or an angle outside (0°, 90°)."""
+    if not all(math.isfinite(v) for v in (start, stop, step)):
+        raise InputError(f"theta range {start:g}:{stop:g}:{step:g} must be finite numbers")
+    if step <= 0:
+        raise InputError(f"theta range step must be positive, got {step:g}")
+    if stop < start:
+        raise InputError(f"theta range stop {stop:g} is below start {start:g}; "
+                         "give START:STOP:STEP with STOP ≥ START")
+    # Counted before building, so that a huge range is refused without allocating it.
+    ratio = (stop - start) / step * (1 + GRID_SNAP) + GRID_SNAP
+    if ratio >= MAX_ANGLES:
+        raise InputError(f"theta range {start:g}:{stop:g}:{step:g} has about {ratio:.3g} "
+                         f"angles, more than the limit of {MAX_ANGLES}; use a larger step")
+    grid = start + step * np.arange(math.floor(ratio) + 1)
+    if abs(grid[-1] - stop) <= GRID_SNAP * max(step, abs(stop)):
+        grid[-1] = stop     # exactly STOP (not 31.999999999) when it is on the grid
+    return check_angle(grid)
+
+
+def hstop_at(theta_deg: float, params: STZParameters, method: str = DEFAULT_METHOD,
+             rtol: float = DEFAULT_RTOL, N: int | None = None, guess: float | None = None,
+             root_method: str = "brentq", t_end: float | None = None) -> HstopResult:
+    """H_stop at one angle.
+
+    Parameters
+    ----------
+    theta_deg : float
+        Inclination (degrees), in (0°, 90°).
+    params : STZParameters
+    method : str
+        One of :data:`~stzgran.solvers.threshold_methods.METHOD_NAMES`.
+    rtol : float
+        Tolerance on ``rel_error_estimate`` (:func:`~stzgran.io.options.check_rtol`).
+    N : int, optional
+        Mesh intervals of a meshed method (default :func:`default_intervals`).
+    guess : float, optional
+        First height of the bracket search (default ℓ; a sweep passes the last H_stop).
+    root_method : {"brentq", "bisect"}
+        The scipy root finder on log H.
+    t_end : float, optional
+        Horizon of the dynamic method (model time units; default :data:`DEFAULT_T_END`).
+    """
+    theta = float(check_angle(theta_deg))
+    rtol = check_rtol(rtol)
+    check_method(method)
+    excess = float(linear_gain(math.tan(math.radians(theta)), params)) - 1.0
+    if excess <= 0.0:
+        return HstopResult(theta, math.inf, Status.JAMS_AT_ANY_HEIGHT, method, math.inf,
+                           math.inf, 0.0, 0, 0, "θ ≤ Φ: A κ1(H) < 1 at every H, no layer flows")
+    start = params.ell if guess is None or not math.isfinite(guess) else guess
+    if method in MESHED_METHOD_NAMES:
+        N = check_intervals(default_intervals(method) if N is None else N)
+    return SOLVERS[method](theta, params, excess=excess, rtol=rtol, N=N, start=start,
+                           root_method=root_method, t_end=t_end)
+
+
+def hstop_sweep(thetas, params: STZParameters, method: str = DEFAULT_METHOD,
+                rtol: float = DEFAULT_RTOL, N: int | None = None,
+                callback: Callable[[HstopResult], None] | None = None,
+                root_method: str = "brentq", t_end: float | None = None) -> list[HstopResult]:
+    """:func:`hstop_at` at each angle of ``thetas`` (degrees, shape (n,)), in order, each
+    bracket search starting from the last finite H_stop; ``callback(result)`` after each."""
+    thetas = np.atleast_1d(np.asarray(thetas, dtype=float)).ravel()
+    if thetas.size > MAX_ANGLES:
+        raise InputError(f"{thetas.size} angles is more than the limit of {MAX_ANGLES}")
+    check_angle(thetas)
+    rtol = check_rtol(rtol)
+    check_method(method)
+    if method in MESHED_METHOD_NAMES and N is not None:
+        check_intervals(N)
+    results, guess = [], None
+    for theta in thetas:
+        res = hstop_at(float(theta), params, method, rtol, N, guess, root_method, t_end)
+        guess = res.hstop if math.isfinite(res.hstop) else guess
+        results.append(res)
+        if callback is not None:
+            callback(res)
+    return results
+
+
+def method_settings(name: str, *, rtol: float, N: int | None = None,
+                    t_end: float | None = None) -> dict:
+    """What method ``name`` does and with which settings (rtol, mesh intervals N, the
+    dynamic horizon t_end), JSON-ready, for a results sidecar."""
+    settings = {"rtol": rtol, "root_finder": "bracket by doubling H from ell (then from the "
+                "previous angle's H_stop), then scipy.optimize.brentq on log H to "
+                f"max({ROOT_SHARE:g} rtol, {ROOT_FLOOR:g})"}
+    if name == "exact":
+        settings.update(root_finder=None, formula="H_stop = (2 ell/q) arctan(1/q), q = "
+                        "sqrt(A - 1), A = gamma tan(theta) tanh(mu tan(theta)); rtol unused")
+    elif name in ("linear", "nonlinear"):
+        settings.update(N=N, richardson_meshes=[N, 2 * N], error_estimate_mesh=N // 2,
+                        mesh="uniform" if name == "linear" else NONLINEAR_MESH)
+    if name == "nonlinear":
+        settings.update(noise_probe={"points": PROBE_POINTS, "sigmas": NOISE_SIGMAS,
+                                     "relative_half_width": PROBE_HALF_WIDTH},
+                        newton_tol=NEWTON_TOL_TIGHT, predicate="b = (mean strain rate)^(2/3) "
+                        "of the steady nonlinear problem (stzgran.solvers.steady)",
+                        bracket="searched from the linear threshold in steps of 1 %")
+    elif name == "dynamic":
+        from stzgran.solvers import dynamics
+
+        settings.update(
+            N=N, mesh="graded", t_end=t_end, initial_state="uniform (mean-field flow)",
+            predicate="verdict of stzgran.solvers.dynamics.classify_arrest on the time "
+                      "integration to t_end (flowing / jammed / undecided)",
+            root_finder="bracket grown by factors of 2, then bisection of the gaps either "
+                        "side of the undecided band until each is <= edge_rtol",
+            edge_rtol=max(rtol, DYNAMIC_MIN_RTOL),
+            verdict_thresholds={k: getattr(dynamics, k) for k in (
+                "Q_JAM", "Q_LEVEL", "Q_FLOW", "RISE_MIN", "WINDOW_DECADES", "MIN_WINDOW_START")},
+            rel_error_estimate="half the relative width of [largest jammed H, smallest "
+                               "flowing H]: the resolution of the horizon")
+    return settings
