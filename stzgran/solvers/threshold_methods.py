@@ -1,8 +1,7 @@
 """The H_stop methods: the one list of them, with their defaults.
 
-The command line (``stzgran hstop --method``, ``--help``, ``stzgran bench --methods``)
-reads the methods and their defaults from here without loading numpy; the computation is
-:mod:`stzgran.solvers.thresholds`, imported by a run.
+``stzgran hstop --method``, its ``--help`` and ``stzgran bench --methods`` read it without
+loading numpy; the computation is :mod:`stzgran.solvers.thresholds`.
 """
 
 from __future__ import annotations
@@ -19,22 +18,11 @@ MAX_ANGLES = 100_000
 
 @dataclass(frozen=True)
 class Method:
-    """One H_stop method.
-
-    Attributes
-    ----------
-    name : str
-        The name given to ``method=`` and ``--method``.
-    description : str
-        One line: what the method computes.
-    cli : bool
-        ``stzgran hstop --method`` offers it.
-    verdict : bool
-        It gives a flows/jams verdict at one height (bench's stability map).
-    defaults : mapping
-        The method's default settings, their one home (``N``: mesh intervals; ``t_end``:
-        the horizon, model time units).
-    """
+    """One H_stop method: its ``name`` (for ``method=`` and ``--method``), a one-line
+    ``description``, whether ``stzgran hstop --method`` offers it (``cli``) and whether it
+    gives a flows/jams ``verdict`` at one height (bench's stability map), and its
+    ``defaults``, their one home (``N``: mesh intervals; ``t_end``: the horizon, model
+    time units)."""
 
     name: str
     description: str
@@ -43,24 +31,22 @@ class Method:
     defaults: MappingProxyType = field(default_factory=lambda: MappingProxyType({}))
 
 
-#: Every method, in the order bench reports them.
+#: Every method, in the order bench reports them. The meshes: after Richardson
+#: extrapolation the linear method's ν is off by about (2π/N)⁴/1440 whatever H/ℓ; the
+#: nonlinear threshold converges like N⁻² and its extrapolation from (N, 2N) leaves about
+#: the default rtol at N = 500; the dynamic predicate's discrete threshold lies far inside
+#: the band a finite horizon leaves open (it shrinks like t_end^(-2/3)).
 METHODS = (
     Method("exact", "closed form H_stop = (2 ell/q) arctan(1/q), rounding-accurate",
            cli=True, verdict=False),
     Method("exact-bisection", "the root finder on the exact predicate A kappa1(H) - 1 "
            "(a check of the root finder)", cli=False, verdict=False),
-    # N = 200: after Richardson extrapolation from N and 2N the error of ν is about
-    # (2π/N)⁴/1440 whatever H/ℓ, far below the default rtol.
     Method("linear", "principal eigenvalue of the discretised kernel against 1, "
            "Richardson-extrapolated, root-found on H", cli=True, verdict=True,
            defaults=MappingProxyType({"N": 200})),
-    # N = 500 (the predicate also solves on 2N): the discrete threshold is off by
-    # O(N⁻²), and extrapolation from (N, 2N) leaves about the default rtol.
     Method("nonlinear", "sign of the amplitude b of the steady nonlinear problem, "
            "root-found on H from the linear threshold", cli=True, verdict=True,
            defaults=MappingProxyType({"N": 500})),
-    # N = 64 puts the predicate's discrete threshold far inside the band a finite horizon
-    # leaves open; the band shrinks like t_end^(-2/3).
     Method("dynamic", "bisection on the flow/jam verdict of the time integration to a "
            "horizon", cli=True, verdict=True,
            defaults=MappingProxyType({"N": 64, "t_end": 1e4})),

@@ -1,18 +1,12 @@
-"""H_stop(θ), the thinnest layer that flows at inclination θ, by four methods behind one sweep.
+"""H_stop(θ), the thinnest layer that flows at inclination θ, by the methods of
+:mod:`stzgran.solvers.threshold_methods`, behind one sweep (:func:`hstop_sweep`).
 
-``exact`` is the closed form (2ℓ/q) arctan(1/q), q = √(A − 1), A = γ tanθ tanh(μ tanθ);
-``exact-bisection`` the root finder on A κ1(H) − 1 (a check of the root finder);
-``linear`` the root of A κ_h(H) − 1, κ_h the principal eigenvalue of the P1 kernel;
-``nonlinear`` the root of the steady solver's amplitude variable b(H); ``dynamic`` bisection
-on the time integrator's flow/jam verdict at a horizon. Each predicate is negative where a
-layer jams and positive where it flows; :func:`find_threshold` brackets its root on log H
-and calls :func:`scipy.optimize.brentq`. Every :class:`HstopResult` carries an estimate of
-its relative error against the exact threshold, and is ``tolerance-not-met`` (never ok)
-when the estimate exceeds rtol. Below the Coulomb angle (A ≤ 1) H_stop = ∞.
-
-The method list and defaults are :mod:`stzgran.solvers.threshold_methods` (no numpy);
-scipy and the solvers are imported by the functions that use them, so the closed form
-loads none.
+Each method's predicate is negative where a layer jams and positive where it flows;
+:func:`find_threshold` brackets its root on log H and calls :func:`scipy.optimize.brentq`.
+Every :class:`HstopResult` carries an estimate of its relative error against the exact
+threshold and is ``tolerance-not-met``, never ok, when that exceeds rtol. Below the Coulomb
+angle H_stop = ∞. scipy and the solvers are imported by the functions that use them, so
+the closed form loads none.
 """
 
 from __future__ import annotations
@@ -58,14 +52,11 @@ class HstopResult(Outcome):
         ``closed-form``, ``converged``, ``jams-at-any-height`` (ok); ``tolerance-not-met``,
         ``horizon-limited`` (numbers kept, marked); or a failure.
     method : str
-    bracket_lo, bracket_hi : float
-        An interval holding the exact threshold when the estimate holds.
-    rel_error_estimate : float
-        Estimated relative error of hstop against the exact threshold (what rtol bounds).
-    evaluations : int
-        Predicate evaluations, bracket search and error estimate included.
-    iterations : int
-        Root-finding steps after the bracket search.
+    bracket_lo, bracket_hi, rel_error_estimate : float
+        An interval holding the exact threshold, and the estimated relative error of hstop
+        against it (what rtol bounds).
+    evaluations, iterations : int
+        Predicate evaluations (bracket search and estimate included); steps after it.
     message : str
         What ran; when rtol is missed, the estimate's parts and what can meet rtol.
     """
@@ -119,17 +110,17 @@ def tolerance_message(estimate: float, rtol: float, bracket: float, parts) -> st
             f"{' and '.join(floor) or 'the bracket'} do not fall with N): loosen rtol")
 
 
-def from_root(theta: float, method: str, root: RootResult, *, rtol: float, parts=(),
-              widen: bool = False) -> HstopResult:
+def from_root(theta: float, method: str, root: RootResult, *, rtol: float,
+              parts=()) -> HstopResult:
     """The result of a root search at angle ``theta`` (degrees), its estimate the root
-    finder's bound plus ``parts`` (ErrorPart), ``tolerance-not-met`` above ``rtol``.
-    ``widen``: widen the bracket, of the *discrete* threshold, by the parts on each side,
-    so that it holds the exact one whenever the estimate holds."""
+    finder's bound plus ``parts`` (ErrorPart), ``tolerance-not-met`` above ``rtol``; the
+    root finder's bracket, of the predicate's root, is widened by the parts on each side,
+    so that it holds the exact threshold whenever the estimate holds."""
     if not root.ok:
         return HstopResult(theta, math.nan, root.status, method, root.lo, root.hi, math.nan,
                            root.evaluations, root.iterations, root.message)
     extra = float(sum(p.value for p in parts))
-    lo, hi = (root.lo * (1.0 - extra), root.hi * (1.0 + extra)) if widen else (root.lo, root.hi)
+    lo, hi = root.lo * (1.0 - extra), root.hi * (1.0 + extra)
     estimate = root.relative_error_bound + extra
     status, message = Status.CONVERGED, root.message
     if estimate > rtol:
@@ -141,8 +132,6 @@ def from_root(theta: float, method: str, root: RootResult, *, rtol: float, parts
 
 
 # ---------------------------------------------------------------------- root finding
-#: The scipy.optimize root finders offered on log H.
-ROOT_METHODS = ("brentq", "bisect")
 #: Bracket expansion: a doubling of H per step, at most 2^120 ≈ 1e36 in all.
 EXPANSION_FACTOR = 2.0
 MAX_EXPANSIONS = 120
@@ -158,23 +147,12 @@ X_RTOL = 4 * EPS
 
 @dataclass(frozen=True)
 class RootResult(Outcome):
-    """A bracketed search for the root of a monotone predicate in H.
-
-    Attributes
-    ----------
-    root : float
-        The estimate (``nan`` unless ok).
-    lo, hi : float
-        An interval holding the predicate's root (``nan`` if none was found).
-    relative_error_bound : float
-        Bound on |root / (predicate's root) − 1|, from scipy's guarantee on log H.
-    evaluations, iterations : int
-        Predicate evaluations (bracket search included); steps after the bracket search.
-    status : Status
-        ``converged``, ``no-bracket``, ``predicate-failed``, ``max-iterations`` or
-        ``rounding-limit``.
-    message : str
-    """
+    """A bracketed search for the root of a monotone predicate in H: the ``root`` (nan
+    unless ok), an interval [``lo``, ``hi``] holding the predicate's root, the
+    ``relative_error_bound`` of ``root`` (scipy's guarantee on log H), the predicate
+    ``evaluations`` (bracket search included) and ``iterations`` after the bracket search;
+    ``status`` ``converged``, ``no-bracket``, ``predicate-failed``, ``max-iterations`` or
+    ``rounding-limit``, and a ``message``."""
 
     root: float
     lo: float
@@ -193,30 +171,15 @@ class _NotANumber(Exception):
 def find_threshold(f: Callable[[float], float], guess: float, rtol: float = 1e-8,
                    method: str = "brentq", factor: float = EXPANSION_FACTOR,
                    max_expansions: int = MAX_EXPANSIONS) -> RootResult:
-    """Bracket the root of a monotone predicate from ``guess``, then shrink it to ``rtol``.
-
-    The search moves down from ``guess`` by ``factor`` per step if f(guess) > 0 (flows),
-    else up, until the sign changes; then ``scipy.optimize.brentq`` (or ``bisect``) runs
-    on log H, so that the root is within ``rtol`` (relative) of the predicate's root.
-
-    Parameters
-    ----------
-    f : callable
-        f(H) → float (< 0: jams, > 0: flows) or bool (True: flows), increasing.
-    guess : float
-        Starting height (> 0, unit of ℓ).
-    rtol : float
-        Bound on the relative error against the predicate's root.
-    method : {"brentq", "bisect"}
-    factor, max_expansions : float, int
-        Expansion factor per step (> 1) and the steps allowed.
-    """
-    from scipy.optimize import bisect, brentq
+    """The root of a monotone predicate f(H) (< 0 or False: jams, > 0 or True: flows) to
+    ``rtol`` (relative), bracketed first from ``guess`` (> 0, unit of ℓ): down by
+    ``factor`` per step (at most ``max_expansions``) if the layer flows there, else up,
+    until the sign changes; then ``scipy.optimize.brentq`` or ``bisect`` on log H."""
+    import scipy.optimize
 
     rtol = check_rtol(rtol, "root-finder rtol", minimum=EPS, maximum=0.5)
-    if method not in ROOT_METHODS:
-        raise InputError(f"unknown root-finding method {method!r}; use one of "
-                         f"{', '.join(ROOT_METHODS)}")
+    if method not in ("brentq", "bisect"):
+        raise InputError(f"unknown root-finding method {method!r}; use brentq or bisect")
     if not (math.isfinite(guess) and guess > 0 and math.isfinite(factor) and factor > 1):
         raise InputError(f"bracket guess must be finite and positive and the factor > 1, "
                          f"got guess {guess!r}, factor {factor!r}")
@@ -258,7 +221,7 @@ def find_threshold(f: Callable[[float], float], guess: float, rtol: float = 1e-8
         if xtol <= 0.0:
             return result(math.nan, Status.ROUNDING_LIMIT, f"rtol = {rtol:g} is below the "
                           f"resolution of double precision at H = {lo:.6g}")
-        x, info = (brentq if method == "brentq" else bisect)(
+        x, info = getattr(scipy.optimize, method)(
             g, a, b, xtol=xtol, rtol=X_RTOL, maxiter=MAX_ROOT_ITERATIONS, full_output=True,
             disp=False)
     except _NotANumber as nan:
@@ -275,19 +238,17 @@ def find_threshold(f: Callable[[float], float], guess: float, rtol: float = 1e-8
 
 
 # ---------------------------------------------------------------------- the methods
-# Each is called by hstop_at at an angle θ (degrees) above Φ, as
-# solve(theta, params, *, excess=A − 1, rtol, N, start, root_method, t_end): start is the
-# first height of the bracket search (unit of ℓ); settings a method has no use for are
-# ignored.
+# hstop_at calls each at θ (degrees) above Φ as solve(theta, params, *, excess=A − 1,
+# rtol, N, start, root_method, t_end), start the first height tried (unit of ℓ).
 
 #: Rounding-error multiplier of the closed form's estimate: tan, tanh, sqrt, arctan and
 #: the division each add about one ulp; the cancellation in A − 1 is counted apart.
 CLOSED_FORM_ULPS = 8
 
 
-def rounding_error(theta: float, params: STZParameters) -> float:
-    """Relative rounding error of H_stop from A = γ tanθ tanh(μ tanθ) in doubles, a floor
-    of every method's estimate (θ in degrees, above Φ).
+def rounding_part(theta: float, params: STZParameters) -> ErrorPart:
+    """The relative rounding error of H_stop from A = γ tanθ tanh(μ tanθ) in doubles (θ in
+    degrees, above Φ), a part of every method's estimate that no N lowers.
 
     |d ln H / d ln(A − 1)| ≤ 1, so the relative error of A − 1 bounds that of H: the
     cancellation in A − 1 (ε A/(A − 1)) and the one ulp of θ in radians, amplified by
@@ -296,18 +257,14 @@ def rounding_error(theta: float, params: STZParameters) -> float:
     rad = math.radians(theta)
     gain = float(linear_gain(math.tan(rad), params))
     angle = EPS * rad / (math.sin(rad) * math.cos(rad))
-    return float(CLOSED_FORM_ULPS * EPS + (2 * EPS + 2 * angle) * gain / (gain - 1.0))
-
-
-def rounding_part(theta: float, params: STZParameters) -> ErrorPart:
-    """:func:`rounding_error` as a part of an estimate (no N lowers it)."""
-    return ErrorPart("rounding of A(θ)", rounding_error(theta, params))
+    return ErrorPart("rounding of A(θ)", float(CLOSED_FORM_ULPS * EPS
+                                              + (2 * EPS + 2 * angle) * gain / (gain - 1.0)))
 
 
 def closed_form_hstop(theta: float, params: STZParameters, **_settings) -> HstopResult:
     """The ``exact`` method: the closed form, bracketed by its rounding error."""
     h = float(hstop_exact(theta, params))
-    err = rounding_error(theta, params)
+    err = rounding_part(theta, params).value
     return HstopResult(theta, h, Status.CLOSED_FORM, "exact", h * (1.0 - err),
                        h * (1.0 + err), err, 0, 0, "closed form (2ℓ/q) arctan(1/q)")
 
@@ -325,11 +282,11 @@ def bisection_hstop(theta: float, params: STZParameters, *, excess: float, rtol:
 # linear: the Robin pencil (ℓ²S + ℓB) w = ν M w, the P1 form of −ℓ² w'' = ν w with
 # w' = ±w/ℓ, whose smallest ν gives the discrete kernel's κ_h = 1/(1 + ν) (working with ν
 # avoids the cancellation 1/κ − 1 in thick layers).
-#: Zero-shift inverse iterations before Rayleigh-quotient iteration: from the constant
-#: vector the first competing mode is the third (ν1/ν3 ≤ 1/9), so two suffice.
+#: Zero-shift inverse iterations from the constant vector (the first competing mode is the
+#: third, ν1/ν3 ≤ 1/9).
 PRE_ITERATIONS = 2
-#: Rayleigh-quotient iterations allowed (cubic convergence: 3 normally suffice), and
-#: their stop: the quotient changes by less than RQI_RTOL, relatively.
+#: Rayleigh-quotient iterations allowed (cubic: 3 normally do), stopped when the quotient
+#: changes by less than RQI_RTOL, relatively.
 MAX_RQI = 12
 RQI_RTOL = 1e-12
 #: Relative shifts tried away from a quotient that makes the shifted matrix singular to
@@ -356,14 +313,11 @@ def robin_pencil(mesh, ell: float):
 
 def principal_eigenpair(mesh, ell: float):
     """The smallest eigenvalue ν of (ℓ²S + ℓB) w = ν M w on ``mesh`` and its eigenvector
-    (shape (N + 1,), positive, wᵀMw = 1), at O(N) per step.
-
-    Two inverse iterations from the constant vector, then Rayleigh-quotient iteration,
-    each step one tridiagonal LAPACK solve. ℓ²S + ℓB is an irreducible M-matrix, so the
-    principal eigenvector is the only one of one sign (Perron–Frobenius): the sign and the
-    backward error are checked (SolverError otherwise). scipy's shift-invert ``eigsh`` is
-    about 10 times slower and loses digits at H ≪ ℓ (benchmarks/hstop_speed.py).
-    """
+    (shape (N + 1,), positive, wᵀMw = 1), by inverse and Rayleigh-quotient iteration, one
+    O(N) tridiagonal LAPACK solve a step. ℓ²S + ℓB is an irreducible M-matrix, so the
+    principal eigenvector is the only one of one sign: sign and backward error are checked
+    (SolverError). scipy's shift-invert ``eigsh`` is slower and loses digits at H ≪ ℓ
+    (benchmarks/hstop_speed.py)."""
     from scipy.linalg import lapack
 
     from stzgran.discretisation.kernel import tridiagonal_product as product
@@ -452,18 +406,16 @@ def linear_hstop(theta: float, params: STZParameters, *, excess: float, rtol: fl
                           max(ROOT_SHARE * rtol, ROOT_FLOOR), method=root_method)
     parts = ((ErrorPart(RICHARDSON_PART, discretisation_error(root.root, params.ell, N),
                         falls_with_N=True), rounding_part(theta, params)) if root.ok else ())
-    return from_root(theta, "linear", root, rtol=rtol, parts=parts, widen=True)
+    return from_root(theta, "linear", root, rtol=rtol, parts=parts)
 
 
-# nonlinear: b = (mean strain rate)^(2/3) of the steady problem, regular through b = 0,
-# with a simple root at the discrete H_stop (stzgran.solvers.steady.steady_amplitude).
 #: The steady solver's mesh: refined at the base, graded at the surface (O(N⁻²)).
 NONLINEAR_MESH = "composite"
-#: The noise probe: b_R at this many heights over H (1 ± PROBE_HALF_WIDTH), where its
-#: curvature is far below its rounding noise; 12 points leave 10 degrees of freedom.
+#: The noise probe: b_R at PROBE_POINTS heights over H (1 ± PROBE_HALF_WIDTH), where its
+#: curvature is far below its rounding noise (10 degrees of freedom).
 PROBE_POINTS = 12
 PROBE_HALF_WIDTH = 2e-6
-#: The noise part is this many σ̂: 6 σ̂ ≥ 3 σ even with σ̂ at its 1 % low quantile.
+#: The noise part is this many σ̂: ≥ 3 σ even with σ̂ at its 1 % low quantile.
 NOISE_SIGMAS = 6.0
 NOISE_PART = f"rounding noise of b ({NOISE_SIGMAS:g} sigma)"
 #: Newton tolerance asked first: near the root b is small, and a tight residual keeps it
@@ -477,37 +429,13 @@ NONLINEAR_BRACKET_FACTOR = 1.01
 NONLINEAR_GUESS_RTOL = 1e-6
 
 
-class _MeshSolver:
-    """steady_amplitude on one mesh size, with continuation from the last solution."""
-
-    def __init__(self, theta, params, N, max_iter):
-        self.theta, self.params, self.N, self.max_iter = theta, params, N, max_iter
-        self.previous, self.last_failure = None, ""
-        self.newton_iterations = self.solves = self.fallbacks = 0
-
-    def b(self, H: float) -> float:
-        from stzgran.solvers.steady import NEWTON_TOL, steady_amplitude
-
-        self.solves += 1
-        attempts = [(NEWTON_TOL_TIGHT, self.previous), (NEWTON_TOL, self.previous)]
-        for tol, initial in attempts + ([(NEWTON_TOL, None)] if self.previous else []):
-            with np.errstate(all="ignore"):     # a failing Newton run may overflow
-                res = steady_amplitude(self.theta, H, self.params, self.N, initial=initial,
-                                       mesh_kind=NONLINEAR_MESH, tol=tol, max_iter=self.max_iter)
-            self.newton_iterations += res.iterations
-            if res.ok:
-                self.fallbacks += tol != NEWTON_TOL_TIGHT
-                self.previous = res
-                return res.b
-        self.last_failure = (f"steady solver (N = {self.N}) failed at H = {H:.6g}: "
-                             f"{res.status}; {res.message}")
-        return math.nan
-
-
 class NonlinearPredicate:
-    """The signed flow predicate b(H) at ``theta_deg`` (degrees, above Φ): (4 b_2N − b_N)/3,
-    or b_N if not ``richardson``; NaN when a steady solve (Newton capped at ``max_iter``)
-    fails, ``last_failure`` then saying how."""
+    """The signed flow predicate b(H) at ``theta_deg`` (degrees, above Φ), b = (mean strain
+    rate)^(2/3) of the steady problem (:func:`stzgran.solvers.steady.steady_amplitude`),
+    regular through b = 0 with a simple root at the discrete H_stop: (4 b_2N − b_N)/3,
+    or b_N if not ``richardson``. Each mesh size continues Newton from its last solution;
+    a solve that fails (Newton capped at ``max_iter``) makes b NaN, ``last_failure``
+    saying how."""
 
     def __init__(self, theta_deg: float, params: STZParameters, N: int = NONLINEAR_N,
                  richardson: bool = True, max_iter: int | None = None):
@@ -519,28 +447,36 @@ class NonlinearPredicate:
         self.theta, self.params, self.N = float(theta_deg), params, int(N)
         self.richardson = bool(richardson)
         self.max_iter = MAX_NEWTON_ITER if max_iter is None else max_iter
-        self._solvers = [_MeshSolver(self.theta, params, n, self.max_iter)
-                         for n in ((self.N, 2 * self.N) if richardson else (self.N,))]
+        self.last_failure, self._previous = "", {}
+        self.newton_iterations = self.solves = self.fallbacks = 0
 
-    @property
-    def last_failure(self) -> str:
-        return next((s.last_failure for s in self._solvers if s.last_failure), "")
+    def b(self, H: float, N: int) -> float:
+        """b at H on N intervals: at the tight Newton tolerance from the last solution on
+        N, else at the solver's default from it, else at the default afresh (a poor
+        continuation start)."""
+        from stzgran.solvers.steady import NEWTON_TOL, steady_amplitude
+
+        self.solves += 1
+        previous = self._previous.get(N)
+        attempts = [(NEWTON_TOL_TIGHT, previous), (NEWTON_TOL, previous)]
+        for tol, initial in attempts + ([(NEWTON_TOL, None)] if previous else []):
+            with np.errstate(all="ignore"):     # a failing Newton run may overflow
+                res = steady_amplitude(self.theta, H, self.params, N, initial=initial,
+                                       mesh_kind=NONLINEAR_MESH, tol=tol, max_iter=self.max_iter)
+            self.newton_iterations += res.iterations
+            if res.ok:
+                self.fallbacks += tol != NEWTON_TOL_TIGHT
+                self._previous[N] = res
+                return res.b
+        self.last_failure = (f"steady solver (N = {N}) failed at H = {H:.6g}: "
+                             f"{res.status}; {res.message}")
+        return math.nan
 
     def __call__(self, H: float) -> float:
-        b_n = self._solvers[0].b(H)
+        b_n = self.b(H, self.N)
         if not self.richardson or math.isnan(b_n):
             return b_n
-        return (4.0 * self._solvers[1].b(H) - b_n) / 3.0
-
-    def record(self) -> str:
-        """What the steady solves took, Newton tolerance fallbacks included."""
-        from stzgran.solvers.steady import NEWTON_TOL
-
-        fallbacks = sum(s.fallbacks for s in self._solvers)
-        return (f"{sum(s.newton_iterations for s in self._solvers)} Newton iterations in "
-                f"{sum(s.solves for s in self._solvers)} solves at tolerance "
-                f"{NEWTON_TOL_TIGHT:g}"
-                + (f", {fallbacks} of them at the fallback {NEWTON_TOL:g}" if fallbacks else ""))
+        return (4.0 * self.b(H, 2 * self.N) - b_n) / 3.0
 
     def probe(self, H: float) -> tuple[float, float]:
         """(slope d b_R/dH, noise) near a root H from a line fitted to b_R at
@@ -556,17 +492,14 @@ class NonlinearPredicate:
         return float(coeffs[0] / H), sigma / abs(coeffs[0]) if coeffs[0] != 0 else math.inf
 
     def error_parts(self, H: float, slope: float, noise: float) -> tuple:
-        """The (Richardson table, noise) parts of the estimate at a root H: the table
-        |R(N/2, N) − R(N, 2N)| / (|slope| H) falls with N; :data:`NOISE_SIGMAS` times the
-        probed ``noise`` does not (NaN values without Richardson extrapolation)."""
-        if not self.richardson:
-            return (ErrorPart(RICHARDSON_PART, math.nan, True), ErrorPart(NOISE_PART, math.nan))
+        """The (Richardson table, noise) parts of the estimate at a root H of a Richardson
+        predicate: the table |R(N/2, N) − R(N, 2N)| / (|slope| H) falls with N;
+        :data:`NOISE_SIGMAS` times the probed ``noise`` does not."""
         from stzgran.discretisation.mesh import MIN_INTERVALS
 
-        coarse_n = max(MIN_INTERVALS, self.N // 2)
-        r2 = (self.N / coarse_n) ** 2
-        b_c = _MeshSolver(self.theta, self.params, coarse_n, self.max_iter).b(H)
-        b_n, b_2n = self._solvers[0].b(H), self._solvers[1].b(H)
+        coarse = max(MIN_INTERVALS, self.N // 2)
+        r2 = (self.N / coarse) ** 2
+        b_c, b_n, b_2n = (self.b(H, n) for n in (coarse, self.N, 2 * self.N))
         table = abs((r2 * b_n - b_c) / (r2 - 1.0) - (4.0 * b_2n - b_n) / 3.0)
         return (ErrorPart(RICHARDSON_PART, table / (abs(slope) * H), falls_with_N=True),
                 ErrorPart(NOISE_PART, NOISE_SIGMAS * noise))
@@ -590,20 +523,23 @@ def nonlinear_hstop(theta: float, params: STZParameters, *, excess: float, rtol:
     # Slope and noise from probes, not from the secant over the final bracket, which on a
     # steep slope can be narrower than the noise.
     slope, noise = predicate.probe(root.root)
-    parts = ((*predicate.error_parts(root.root, slope, noise), rounding_part(theta, params))
-             if math.isfinite(slope) and math.isfinite(noise) else ())
-    if not (parts and all(math.isfinite(p.value) for p in parts)):
+    parts = (*predicate.error_parts(root.root, slope, noise), rounding_part(theta, params))
+    if not all(math.isfinite(p.value) for p in parts):
         return HstopResult(theta, math.nan, Status.PREDICATE_FAILED, "nonlinear", root.lo,
                            root.hi, math.nan, root.evaluations, root.iterations,
                            f"error estimate failed: {predicate.last_failure}")
-    res = from_root(theta, "nonlinear", root, rtol=rtol, parts=parts, widen=True)
+    res = from_root(theta, "nonlinear", root, rtol=rtol, parts=parts)
+    from stzgran.solvers.steady import NEWTON_TOL
+
+    fallbacks = (f", {predicate.fallbacks} of them at the fallback tolerance {NEWTON_TOL:g}"
+                 if predicate.fallbacks else "")
     return replace(res, evaluations=res.evaluations + PROBE_POINTS + 1,
                    message=f"{res.message}; bracket searched from the linear threshold "
-                           f"{seed.hstop:.8g}; {predicate.record()}")
+                           f"{seed.hstop:.8g}; {predicate.newton_iterations} Newton iterations "
+                           f"in {predicate.solves} solves at tolerance {NEWTON_TOL_TIGHT:g}"
+                           f"{fallbacks}")
 
 
-# dynamic: the verdict of the time integration to a horizon, which leaves a band of
-# undecided heights around H_stop.
 #: The gaps beside the undecided band are bisected to at least this relative width (finer
 #: costs integrations without narrowing the band, which the horizon sets).
 DYNAMIC_MIN_RTOL = 1e-3
@@ -612,11 +548,11 @@ PREDICATE_N = method("dynamic").defaults["N"]
 
 
 def dynamic_verdict(theta_deg, H, params: STZParameters, t_end=DEFAULT_T_END, N=PREDICATE_N,
-                    init="uniform", rtol=None, **dynamics_options):
+                    init="uniform", **dynamics_options):
     """(ArrestVerdict, EvolveResult) of a layer of height H at ``theta_deg`` (degrees)
     integrated to ``t_end`` on N intervals from the mean-field flow (``init="uniform"``)
-    or the perturbed jammed state (``"jammed"``); ``rtol``: the integrator's (default its
-    own); ``dynamics_options`` go to ``LayerDynamics``."""
+    or the perturbed jammed state (``"jammed"``); ``dynamics_options`` go to
+    ``LayerDynamics``."""
     from stzgran.solvers import dynamics
 
     starts = {"uniform": dynamics.uniform_initial_state, "jammed": dynamics.jammed_initial_state}
@@ -624,8 +560,7 @@ def dynamic_verdict(theta_deg, H, params: STZParameters, t_end=DEFAULT_T_END, N=
         raise InputError(f"unknown initial state {init!r} for the dynamic predicate; "
                          "use 'uniform' or 'jammed'")
     dyn = dynamics.LayerDynamics(theta_deg, H, params, N=N, **dynamics_options)
-    result = dynamics.evolve(dyn, dyn.initial_state(*starts[init](dyn)), t_end, n_out=2,
-                             rtol=dynamics.DEFAULT_RTOL if rtol is None else rtol)
+    result = dynamics.evolve(dyn, dyn.initial_state(*starts[init](dyn)), t_end, n_out=2)
     return dynamics.classify_arrest(result), result
 
 
@@ -636,7 +571,7 @@ class DynamicThreshold(Outcome):
     between, their midpoint ``estimate`` and relative width ``resolution``; ``status``
     ``converged``, ``horizon-limited`` (an undecided band), ``jams-at-any-height`` or
     ``max-evaluations``; ``evaluations`` the (H, verdict, reason) of every integration,
-    the first ``bracket_evaluations`` of them growing the bracket."""
+    the first ``bracket_evaluations`` of them the lower edge's bracket search."""
 
     theta_deg: float
     H_jammed: float
@@ -650,9 +585,7 @@ class DynamicThreshold(Outcome):
 
     @property
     def message(self) -> str:
-        if self.status == Status.JAMS_AT_ANY_HEIGHT:
-            return ("no layer flows at any height (θ ≤ Φ); confirmed by one integration "
-                    f"at H = {self.H_jammed:g} from the jammed state")
+        """One line on the bracket found."""
         return (f"jammed at H ≤ {self.H_jammed:.6g}, flowing at H ≥ {self.H_flowing:.6g}, "
                 f"{len(self.undecided)} undecided in between")
 
@@ -666,75 +599,59 @@ class DynamicThreshold(Outcome):
 
 
 def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=PREDICATE_N,
-                      H_guess=None, rel_tol=2e-3, max_evaluations=40, progress=None,
+                      H_guess=None, rel_tol=2e-3, max_evaluations=40,
                       **predicate_options) -> DynamicThreshold:
-    """Bisection on H with the dynamic predicate (no use of the exact threshold).
+    """Bracket H_stop with the dynamic predicate (no use of the exact threshold).
 
-    The bracket grows by factors of 2 from ``H_guess`` (default 2ℓ) until it holds both
-    verdicts; then the wider gap beside the undecided band is halved until both are
-    ≤ ``rel_tol``. At θ ≤ Φ one integration from the jammed state at H = 1000 ℓ confirms
-    that nothing flows. ``progress(H, verdict)`` is called after every integration.
+    Two bisections of :func:`find_threshold` from ``H_guess`` (default 2ℓ), sharing their
+    integrations, locate to ``rel_tol`` the lower edge (jammed below) and the upper edge
+    (flowing above) of the band the horizon leaves undecided, in at most
+    ``max_evaluations`` integrations. At θ ≤ Φ one integration from the jammed state at
+    H = 1000 ℓ confirms that nothing flows.
     """
     from stzgran.discretisation.mesh import H_OVER_ELL_RANGE
 
     theta_deg = float(check_angle(theta_deg))
     rel_tol = check_rtol(rel_tol, "rel_tol", maximum=0.5)
-    evaluations = []
+    verdicts = {}
 
     def judge(H, init="uniform"):
-        verdict, _ = dynamic_verdict(theta_deg, H, params, t_end=t_end, N=N, init=init,
-                                     **predicate_options)
-        evaluations.append(dict(H=H, verdict=verdict.verdict, reason=verdict.reason))
-        if progress is not None:
-            progress(H, verdict.verdict)
-        return verdict.verdict
+        """The verdict at H, None beyond the evaluation cap or the heights a mesh resolves."""
+        if H not in verdicts:
+            if len(verdicts) >= max_evaluations or not (
+                    H_OVER_ELL_RANGE[0] <= H / params.ell <= H_OVER_ELL_RANGE[1]):
+                return None
+            verdicts[H], _ = dynamic_verdict(theta_deg, H, params, t_end=t_end, N=N, init=init,
+                                             **predicate_options)
+        return verdicts[H].verdict
+
+    def evaluations():
+        return [dict(H=H, verdict=v.verdict, reason=v.reason) for H, v in verdicts.items()]
+
+    def edge(above):
+        def flows(H):
+            verdict = judge(H)
+            return math.nan if verdict is None else verdict in above
+        return find_threshold(flows, start, rel_tol, method="bisect")
 
     if float(linear_gain(math.tan(math.radians(theta_deg)), params)) <= 1.0:
         far = 1000.0 * params.ell
         jams = judge(far, init="jammed") == Verdict.JAMMED
+        status = Status.JAMS_AT_ANY_HEIGHT if jams else Status.MAX_EVALUATIONS
         return DynamicThreshold(theta_deg, far if jams else 0.0, math.inf, [], math.inf,
-                                math.nan, Status.JAMS_AT_ANY_HEIGHT if jams
-                                else Status.MAX_EVALUATIONS, evaluations, len(evaluations))
-    H = low = high = 2.0 * params.ell if H_guess is None else float(H_guess)
-    H_j, H_f, und = 0.0, math.inf, []
-    v = judge(H)
-    while len(evaluations) < max_evaluations:
-        if v == Verdict.JAMMED:
-            H_j = max(H_j, H)
-        elif v == Verdict.FLOWING:
-            H_f = min(H_f, H)
-        else:
-            und.append(H)
-        if H_j > 0 and math.isfinite(H_f):
-            break
-        if H_j == 0.0 and v != Verdict.JAMMED:
-            H = low = low / 2.0
-        else:
-            H = high = high * 2.0
-        if not H_OVER_ELL_RANGE[0] <= H / params.ell <= H_OVER_ELL_RANGE[1]:
-            break           # beyond the heights a mesh resolves: no bracket to be found
-        v = judge(H)
-    n_bracket, status = len(evaluations), Status.MAX_EVALUATIONS
-    while len(evaluations) < max_evaluations and H_j > 0.0 and math.isfinite(H_f):
-        und = sorted(h for h in und if H_j < h < H_f)
-        gaps = [(H_j, und[0]), (und[-1], H_f)] if und else [(H_j, H_f)]
-        width = [(b - a) / (0.5 * (a + b)) for a, b in gaps]
-        k = width.index(max(width))
-        if width[k] <= rel_tol:
-            status = Status.HORIZON_LIMITED if und else Status.CONVERGED
-            break
-        H = 0.5 * sum(gaps[k])
-        v = judge(H)
-        if v == Verdict.JAMMED:
-            H_j = H
-        elif v == Verdict.FLOWING:
-            H_f = H
-        else:
-            und.append(H)
-    und = sorted(h for h in und if H_j < h < H_f)
+                                math.nan, status, evaluations(), len(verdicts))
+    start = 2.0 * params.ell if H_guess is None else float(H_guess)
+    lower = edge((Verdict.FLOWING, Verdict.UNDECIDED))
+    upper = edge((Verdict.FLOWING,))
+    seen = [(H, v.verdict) for H, v in verdicts.items()]
+    H_j = max((H for H, v in seen if v == Verdict.JAMMED), default=0.0)
+    H_f = min((H for H, v in seen if v == Verdict.FLOWING), default=math.inf)
+    und = sorted(H for H, v in seen if v == Verdict.UNDECIDED and H_j < H < H_f)
+    status = (Status.MAX_EVALUATIONS if not (lower.ok and upper.ok)
+              else Status.HORIZON_LIMITED if und else Status.CONVERGED)
     est = 0.5 * (H_j + H_f)
     return DynamicThreshold(theta_deg, H_j, H_f, und, est, (H_f - H_j) / est, status,
-                            evaluations, n_bracket)
+                            evaluations(), lower.evaluations - lower.iterations)
 
 
 def check_t_end(t_end: float | None, name: str = "t_end") -> float:
@@ -762,10 +679,8 @@ def dynamic_hstop(theta: float, params: STZParameters, *, rtol: float, N: int,
                    message=f"{tolerance_message(estimate, rtol, estimate, ())} (the bisection "
                            f"stops at gaps of {DYNAMIC_MIN_RTOL:g}); {row['message']}")
     elif found.status == Status.MAX_EVALUATIONS:
-        why = ("bisection stopped at its evaluation cap" if math.isfinite(found.resolution)
-               else "no bracket within the evaluation cap and the heights a mesh resolves")
-        row.update(hstop=math.nan, rel_error_estimate=math.nan,
-                   message=f"{row['message']} ({why})")
+        row.update(hstop=math.nan, rel_error_estimate=math.nan, message=f"{row['message']} "
+                   "(stopped at the evaluation cap or the heights a mesh resolves)")
     return HstopResult(**row)
 
 
@@ -776,13 +691,6 @@ SOLVERS = {"exact": closed_form_hstop, "exact-bisection": bisection_hstop,
 #: Relative tolerance of "STOP lies on the grid START + k·STEP" (for decimal steps such
 #: as 0.1, not exact in binary).
 GRID_SNAP = 1e-9
-
-
-def check_method(name: str) -> str:
-    """``name`` if it is a method of the sweep, else an InputError listing them."""
-    if name not in SOLVERS:
-        raise InputError(f"unknown method {name!r}; use one of {', '.join(METHOD_NAMES)}")
-    return name
 
 
 def check_intervals(N) -> int:
@@ -832,29 +740,16 @@ def theta_grid(start: float, stop: float, step: float) -> np.ndarray:
 def hstop_at(theta_deg: float, params: STZParameters, method: str = DEFAULT_METHOD,
              rtol: float = DEFAULT_RTOL, N: int | None = None, guess: float | None = None,
              root_method: str = "brentq", t_end: float | None = None) -> HstopResult:
-    """H_stop at one angle.
-
-    Parameters
-    ----------
-    theta_deg : float
-        Inclination (degrees), in (0°, 90°).
-    params : STZParameters
-    method : str
-        One of :data:`~stzgran.solvers.threshold_methods.METHOD_NAMES`.
-    rtol : float
-        Tolerance on ``rel_error_estimate`` (:func:`~stzgran.io.options.check_rtol`).
-    N : int, optional
-        Mesh intervals of a meshed method (default :func:`default_intervals`).
-    guess : float, optional
-        First height of the bracket search (default ℓ; a sweep passes the last H_stop).
-    root_method : {"brentq", "bisect"}
-        The scipy root finder on log H.
-    t_end : float, optional
-        Horizon of the dynamic method (model time units; default :data:`DEFAULT_T_END`).
-    """
+    """H_stop at ``theta_deg`` (degrees, in (0°, 90°)) by ``method`` (a name of
+    :data:`~stzgran.solvers.threshold_methods.METHOD_NAMES`), ``rel_error_estimate`` to
+    ``rtol``; ``N``: mesh intervals of a meshed method (default :func:`default_intervals`);
+    ``guess``: first height of the bracket search (default ℓ; a sweep passes the last
+    H_stop); ``root_method``: ``"brentq"`` or ``"bisect"`` on log H; ``t_end``: the
+    dynamic method's horizon (model time units, default :data:`DEFAULT_T_END`)."""
     theta = float(check_angle(theta_deg))
     rtol = check_rtol(rtol)
-    check_method(method)
+    if method not in SOLVERS:
+        raise InputError(f"unknown method {method!r}; use one of {', '.join(METHOD_NAMES)}")
     excess = float(linear_gain(math.tan(math.radians(theta)), params)) - 1.0
     if excess <= 0.0:
         return HstopResult(theta, math.inf, Status.JAMS_AT_ANY_HEIGHT, method, math.inf,
@@ -876,8 +771,6 @@ def hstop_sweep(thetas, params: STZParameters, method: str = DEFAULT_METHOD,
     if thetas.size > MAX_ANGLES:
         raise InputError(f"{thetas.size} angles is more than the limit of {MAX_ANGLES}")
     check_angle(thetas)
-    rtol = check_rtol(rtol)
-    check_method(method)
     if method in MESHED_METHOD_NAMES and N is not None:
         check_intervals(N)
     results, guess = [], None
@@ -906,21 +799,14 @@ def method_settings(name: str, *, rtol: float, N: int | None = None,
     if name == "nonlinear":
         settings.update(noise_probe={"points": PROBE_POINTS, "sigmas": NOISE_SIGMAS,
                                      "relative_half_width": PROBE_HALF_WIDTH},
-                        newton_tol=NEWTON_TOL_TIGHT, predicate="b = (mean strain rate)^(2/3) "
-                        "of the steady nonlinear problem (stzgran.solvers.steady)",
-                        bracket="searched from the linear threshold in steps of 1 %")
+                        newton_tol=NEWTON_TOL_TIGHT, bracket_factor=NONLINEAR_BRACKET_FACTOR)
     elif name == "dynamic":
         from stzgran.solvers import dynamics
 
         settings.update(
             N=N, mesh="graded", t_end=t_end, initial_state="uniform (mean-field flow)",
-            predicate="verdict of stzgran.solvers.dynamics.classify_arrest on the time "
-                      "integration to t_end (flowing / jammed / undecided)",
-            root_finder="bracket grown by factors of 2, then bisection of the gaps either "
-                        "side of the undecided band until each is <= edge_rtol",
-            edge_rtol=max(rtol, DYNAMIC_MIN_RTOL),
+            root_finder="scipy.optimize.bisect on log H for each edge of the undecided band, "
+                        "to edge_rtol", edge_rtol=max(rtol, DYNAMIC_MIN_RTOL),
             verdict_thresholds={k: getattr(dynamics, k) for k in (
-                "Q_JAM", "Q_LEVEL", "Q_FLOW", "RISE_MIN", "WINDOW_DECADES", "MIN_WINDOW_START")},
-            rel_error_estimate="half the relative width of [largest jammed H, smallest "
-                               "flowing H]: the resolution of the horizon")
+                "Q_JAM", "Q_LEVEL", "Q_FLOW", "RISE_MIN", "WINDOW_DECADES", "MIN_WINDOW_START")})
     return settings

@@ -132,5 +132,5 @@ def test_a_newton_tolerance_fallback_is_recorded(monkeypatch):
     monkeypatch.setattr(nt, "NEWTON_TOL_TIGHT", 1e-300)
     res = hstop_at(24.0, PAPER, "nonlinear")
     assert res.status in USABLE_STATUSES, res.message
-    assert "at tolerance 1e-300" in res.message and "at the fallback 1e-10" in res.message
+    assert "at tolerance 1e-300" in res.message and "at the fallback tolerance 1e-10" in res.message
     assert abs(res.hstop / hstop_exact(24.0, PAPER) - 1) <= res.rel_error_estimate

@@ -33,9 +33,9 @@ def test_from_root_marks_an_estimate_above_rtol_and_keeps_the_numbers():
     root = _root(1.0, 1.0 + 2e-9)     # bracket bound 1e-9 about the midpoint
     parts = (ErrorPart("discretisation (Richardson table)", 3e-9, falls_with_N=True),
              ErrorPart("rounding of A(θ)", 1e-15))
-    met = from_root(24.0, "linear", root, rtol=1e-8, parts=parts, widen=True)
+    met = from_root(24.0, "linear", root, rtol=1e-8, parts=parts)
     assert met.status == Status.CONVERGED and met.message == "bracket met rtol"
-    missed = from_root(24.0, "linear", root, rtol=2e-9, parts=parts, widen=True)
+    missed = from_root(24.0, "linear", root, rtol=2e-9, parts=parts)
     assert missed.status == Status.TOLERANCE_NOT_MET and missed.status in USABLE_STATUSES
     assert met.ok and not missed.ok
     # Same value, bracket and estimate either way: only the verdict differs.
