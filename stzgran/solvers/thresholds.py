@@ -98,16 +98,14 @@ def tolerance_message(estimate: float, rtol: float, bracket: float, parts) -> st
     head = (f"estimated relative error {shown_against(estimate, rtol, 3)} > rtol {rtol:g} "
             f"({listed})")
     meshed = [p for p in parts if p.falls_with_N]
-    if not meshed:
-        return f"{head}: loosen rtol"
     falling = sum(p.value for p in meshed)
-    if falling > estimate - rtol:
+    if meshed and falling > estimate - rtol:
         return (f"{head}: raise N, which lowers the {' and '.join(p.name for p in meshed)}, "
                 "or loosen rtol")
-    floor = [p.name for p in parts if not p.falls_with_N and p.value > 0.0]
-    return (f"{head}: raising N cannot meet rtol (the parts that fall with N add up to "
-            f"{falling:.2g}, less than the excess {estimate - rtol:.2g}; "
-            f"{' and '.join(floor) or 'the bracket'} do not fall with N): loosen rtol")
+    if meshed:
+        head += (f": raising N cannot meet rtol (the parts that fall with N add up to "
+                 f"{falling:.2g}, less than the excess {estimate - rtol:.2g})")
+    return f"{head}: loosen rtol"
 
 
 def from_root(theta: float, method: str, root: RootResult, *, rtol: float,
@@ -135,7 +133,6 @@ def from_root(theta: float, method: str, root: RootResult, *, rtol: float,
 #: Bracket expansion: a doubling of H per step, at most 2^120 ≈ 1e36 in all.
 EXPANSION_FACTOR = 2.0
 MAX_EXPANSIONS = 120
-MAX_ROOT_ITERATIONS = 200
 #: The methods ask the root finder for this share of rtol, leaving the rest to the other
 #: parts of the estimate (cheap: Brent converges superlinearly), but for no less than
 #: ROOT_FLOOR, which double precision resolves on log H.
@@ -164,10 +161,6 @@ class RootResult(Outcome):
     message: str
 
 
-class _NotANumber(Exception):
-    """The predicate returned NaN at H = ``args[0]``."""
-
-
 def find_threshold(f: Callable[[float], float], guess: float, rtol: float = 1e-8,
                    method: str = "brentq", factor: float = EXPANSION_FACTOR,
                    max_expansions: int = MAX_EXPANSIONS) -> RootResult:
@@ -192,7 +185,7 @@ def find_threshold(f: Callable[[float], float], guess: float, rtol: float = 1e-8
             v = f(math.exp(x))
             v = (1.0 if v else -1.0) if isinstance(v, (bool, np.bool_)) else float(v)
             if math.isnan(v):
-                raise _NotANumber(math.exp(x))
+                raise FloatingPointError(math.exp(x))
             values[x] = v
         return values[x]
 
@@ -221,10 +214,9 @@ def find_threshold(f: Callable[[float], float], guess: float, rtol: float = 1e-8
         if xtol <= 0.0:
             return result(math.nan, Status.ROUNDING_LIMIT, f"rtol = {rtol:g} is below the "
                           f"resolution of double precision at H = {lo:.6g}")
-        x, info = getattr(scipy.optimize, method)(
-            g, a, b, xtol=xtol, rtol=X_RTOL, maxiter=MAX_ROOT_ITERATIONS, full_output=True,
-            disp=False)
-    except _NotANumber as nan:
+        x, info = getattr(scipy.optimize, method)(g, a, b, xtol=xtol, rtol=X_RTOL,
+                                                  full_output=True, disp=False)
+    except FloatingPointError as nan:     # raised by g, or by f under np.errstate
         return result(math.nan, Status.PREDICATE_FAILED,
                       f"predicate is NaN at H = {nan.args[0]:.6g}")
     if not info.converged:
@@ -248,12 +240,9 @@ CLOSED_FORM_ULPS = 8
 
 def rounding_part(theta: float, params: STZParameters) -> ErrorPart:
     """The relative rounding error of H_stop from A = γ tanθ tanh(μ tanθ) in doubles (θ in
-    degrees, above Φ), a part of every method's estimate that no N lowers.
-
-    |d ln H / d ln(A − 1)| ≤ 1, so the relative error of A − 1 bounds that of H: the
-    cancellation in A − 1 (ε A/(A − 1)) and the one ulp of θ in radians, amplified by
-    d ln tanθ/dθ = 1/(sinθ cosθ) and by d ln A/d ln tanθ ≤ 2.
-    """
+    degrees, above Φ), a part of every estimate that no N lowers: |d ln H/d ln(A − 1)| ≤ 1,
+    so it is that of A − 1, the cancellation ε A/(A − 1) and the one ulp of θ in radians
+    amplified by d ln tanθ/dθ = 1/(sinθ cosθ) and by d ln A/d ln tanθ ≤ 2."""
     rad = math.radians(theta)
     gain = float(linear_gain(math.tan(rad), params))
     angle = EPS * rad / (math.sin(rad) * math.cos(rad))
@@ -279,9 +268,6 @@ def bisection_hstop(theta: float, params: STZParameters, *, excess: float, rtol:
                      parts=(rounding_part(theta, params),))
 
 
-# linear: the Robin pencil (ℓ²S + ℓB) w = ν M w, the P1 form of −ℓ² w'' = ν w with
-# w' = ±w/ℓ, whose smallest ν gives the discrete kernel's κ_h = 1/(1 + ν) (working with ν
-# avoids the cancellation 1/κ − 1 in thick layers).
 #: Zero-shift inverse iterations from the constant vector (the first competing mode is the
 #: third, ν1/ν3 ≤ 1/9).
 PRE_ITERATIONS = 2
@@ -298,8 +284,10 @@ BACKWARD_TOL = 1e-12
 
 
 def robin_pencil(mesh, ell: float):
-    """The P1 matrices ℓ²S + ℓB and M on ``mesh``, as tridiagonal (off, diag) pairs of
-    shapes (N,) and (N + 1,); assembled apart so that ν stays accurate when h ≫ ℓ."""
+    """The P1 matrices ℓ²S + ℓB and M on ``mesh``, tridiagonal (off, diag) pairs of shapes
+    (N,) and (N + 1,): (ℓ²S + ℓB) w = ν M w is −ℓ² w'' = ν w with w' = ±w/ℓ, whose smallest
+    ν gives the discrete kernel's κ_h = 1/(1 + ν). Working with ν, assembled apart, avoids
+    the cancellation 1/κ − 1 in thick layers and keeps ν accurate when h ≫ ℓ."""
     from stzgran.discretisation.kernel import mass_matrix
 
     ell = float(ell)
@@ -694,19 +682,18 @@ GRID_SNAP = 1e-9
 
 
 def check_intervals(N) -> int:
-    """The mesh size N: an integer ≥ 2·MIN_INTERVALS (the estimates also use N/2) with
+    """The mesh size N: an integer with N/2 ≥ MIN_INTERVALS (the estimates use N/2) and
     2N ≤ MAX_INTERVALS (Richardson uses 2N)."""
     from stzgran.discretisation.mesh import MAX_INTERVALS, MIN_INTERVALS
 
     try:
-        ok = not isinstance(N, bool) and int(N) == N and N >= 2 * MIN_INTERVALS
+        ok = (not isinstance(N, bool) and int(N) == N
+              and 2 * MIN_INTERVALS <= N <= MAX_INTERVALS // 2)
     except (TypeError, ValueError, OverflowError):
         ok = False
     if not ok:
-        raise InputError(f"N must be an integer ≥ {2 * MIN_INTERVALS}, got {N!r}")
-    if 2 * N > MAX_INTERVALS:
-        raise InputError(f"N = {N} is too large: the methods also solve on 2N intervals, and "
-                         f"at most {MAX_INTERVALS} are accepted; use N ≤ {MAX_INTERVALS // 2}")
+        raise InputError(f"N must be an integer in [{2 * MIN_INTERVALS}, {MAX_INTERVALS // 2}] "
+                         f"(the methods also solve on N/2 and 2N intervals), got {N!r}")
     return int(N)
 
 

@@ -53,7 +53,6 @@ def test_the_advice_follows_the_numbers():
     floor = tolerance_message(1.2e-8, 1e-8, 3e-9, (rich, noise))
     assert "largest: rounding noise of b (6 sigma)" in floor
     assert "raising N cannot meet rtol" in floor and floor.endswith("loosen rtol")
-    assert "rounding noise of b (6 sigma) do not fall with N" in floor
     reducible = tolerance_message(1.2e-8, 1.15e-8, 3e-9, (rich, noise))   # excess 5e-10
     assert "raise N" in reducible and "cannot" not in reducible
     # No mesh (exact-bisection): only rtol can move.
