@@ -31,11 +31,9 @@ class Method:
     defaults: MappingProxyType = field(default_factory=lambda: MappingProxyType({}))
 
 
-#: Every method, in the order bench reports them. The meshes: after Richardson
-#: extrapolation the linear method's ν is off by about (2π/N)⁴/1440 whatever H/ℓ; the
-#: nonlinear threshold converges like N⁻² and its extrapolation from (N, 2N) leaves about
-#: the default rtol at N = 500; the dynamic predicate's discrete threshold lies far inside
-#: the band a finite horizon leaves open (it shrinks like t_end^(-2/3)).
+#: Every method, in the order bench reports them. Default meshes: Richardson leaves the
+#: linear ν off by ≈ (2π/N)⁴/1440 whatever H/ℓ, and the nonlinear threshold about the
+#: default rtol at N = 500; the dynamic band (∝ t_end^(-2/3)) is far wider than its mesh error.
 METHODS = (
     Method("exact", "closed form H_stop = (2 ell/q) arctan(1/q), rounding-accurate",
            cli=True, verdict=False),
@@ -52,8 +50,6 @@ METHODS = (
            defaults=MappingProxyType({"N": 64, "t_end": 1e4})),
 )
 
-_BY_NAME = {m.name: m for m in METHODS}
-
 #: Every method's name, in the order bench reports them.
 METHOD_NAMES = tuple(m.name for m in METHODS)
 #: The methods ``stzgran hstop --method`` offers.
@@ -62,11 +58,10 @@ CLI_METHOD_NAMES = tuple(m.name for m in METHODS if m.cli)
 VERDICT_METHOD_NAMES = tuple(m.name for m in METHODS if m.verdict)
 #: The methods on a mesh (they take N).
 MESHED_METHOD_NAMES = tuple(m.name for m in METHODS if "N" in m.defaults)
-#: The method ``stzgran hstop`` uses by default: the fastest, and it meets any tolerance
-#: down to rounding.
+#: The method ``stzgran hstop`` uses by default: the fastest, and exact to rounding.
 DEFAULT_METHOD = "exact"
 
 
 def method(name: str) -> Method:
     """The entry of method ``name``; ``KeyError`` if there is none."""
-    return _BY_NAME[name]
+    return {m.name: m for m in METHODS}[name]

@@ -12,29 +12,27 @@ the closed form loads none.
 from __future__ import annotations
 
 import math
-import sys
 from dataclasses import asdict, dataclass, replace
 from typing import Callable
 
 import numpy as np
 
 from stzgran.errors import InputError, SolverError
-from stzgran.io.options import check_rtol
+from stzgran.io.options import check_positive, check_rtol
 from stzgran.model.stz import check_angle, hstop_exact, kernel_principal_eigenvalue, linear_gain
 from stzgran.parameters import STZParameters
 from stzgran.solvers.threshold_methods import (DEFAULT_METHOD, DEFAULT_RTOL, MAX_ANGLES,
                                                MESHED_METHOD_NAMES, METHOD_NAMES, method)
 from stzgran.status import Outcome, Status, Verdict, shown_against
 
-EPS = sys.float_info.epsilon
+EPS = float(np.finfo(float).eps)
 #: Default mesh intervals of the linear and nonlinear methods (the registry's).
 LINEAR_N, NONLINEAR_N = method("linear").defaults["N"], method("nonlinear").defaults["N"]
 #: Statuses whose H_stop is written: the ok ones, and two marked ones whose
 #: ``rel_error_estimate`` says how far they are from rtol. Any other is a failure.
 USABLE_STATUSES = frozenset({Status.CLOSED_FORM, Status.CONVERGED, Status.JAMS_AT_ANY_HEIGHT,
                              Status.TOLERANCE_NOT_MET, Status.HORIZON_LIMITED})
-#: The discretisation part of the linear and nonlinear estimates: the difference of the
-#: Richardson extrapolations from (N/2, N) and (N, 2N).
+#: The linear and nonlinear estimates' part |R(N/2, N) − R(N, 2N)| of Richardson values.
 RICHARDSON_PART = "discretisation (Richardson table)"
 
 
@@ -44,21 +42,19 @@ class HstopResult(Outcome):
 
     Attributes
     ----------
-    theta_deg : float
-        Inclination (degrees).
-    hstop : float
-        H_stop (length unit of ℓ); ``inf`` at θ ≤ Φ; ``nan`` if the method failed.
+    theta_deg, hstop : float
+        Inclination (degrees) and H_stop (length unit of ℓ; ``inf`` at θ ≤ Φ, ``nan`` if
+        the method failed).
     status : Status
         ``closed-form``, ``converged``, ``jams-at-any-height`` (ok); ``tolerance-not-met``,
         ``horizon-limited`` (numbers kept, marked); or a failure.
-    method : str
+    method, message : str
+        The method, and what ran (when rtol is missed: the estimate's parts, what can meet it).
     bracket_lo, bracket_hi, rel_error_estimate : float
         An interval holding the exact threshold, and the estimated relative error of hstop
         against it (what rtol bounds).
     evaluations, iterations : int
         Predicate evaluations (bracket search and estimate included); steps after it.
-    message : str
-        What ran; when rtol is missed, the estimate's parts and what can meet rtol.
     """
 
     theta_deg: float
@@ -144,12 +140,11 @@ X_RTOL = 4 * EPS
 
 @dataclass(frozen=True)
 class RootResult(Outcome):
-    """A bracketed search for the root of a monotone predicate in H: the ``root`` (nan
-    unless ok), an interval [``lo``, ``hi``] holding the predicate's root, the
-    ``relative_error_bound`` of ``root`` (scipy's guarantee on log H), the predicate
-    ``evaluations`` (bracket search included) and ``iterations`` after the bracket search;
-    ``status`` ``converged``, ``no-bracket``, ``predicate-failed``, ``max-iterations`` or
-    ``rounding-limit``, and a ``message``."""
+    """A bracketed search for the root of a monotone predicate in H: ``root`` (nan unless
+    ok), [``lo``, ``hi``] holding the predicate's root, the ``relative_error_bound`` of root
+    (scipy's guarantee on log H), ``evaluations`` (bracket search included), ``iterations``
+    after it, ``status`` (``converged``, ``no-bracket``, ``predicate-failed``,
+    ``max-iterations``, ``rounding-limit``) and ``message``."""
 
     root: float
     lo: float
@@ -230,8 +225,6 @@ def find_threshold(f: Callable[[float], float], guess: float, rtol: float = 1e-8
 
 
 # ---------------------------------------------------------------------- the methods
-# hstop_at calls each at θ (degrees) above Φ as solve(theta, params, *, excess=A − 1,
-# rtol, N, start, root_method, t_end), start the first height tried (unit of ℓ).
 
 #: Rounding-error multiplier of the closed form's estimate: tan, tanh, sqrt, arctan and
 #: the division each add about one ulp; the cancellation in A − 1 is counted apart.
@@ -314,7 +307,6 @@ def principal_eigenpair(mesh, ell: float):
         *_, x, info = lapack.dgtsv(off.copy(), diag.copy(), off.copy(), rhs)
         return x if info == 0 and np.all(np.isfinite(x)) else None
 
-    ell = float(ell)
     (s_off, s_diag), (m_off, m_diag) = robin_pencil(mesh, ell)
     w = np.ones(mesh.y.size)
     for _ in range(PRE_ITERATIONS):
@@ -374,9 +366,8 @@ class LinearPredicate:
 
 
 def discretisation_error(H: float, ell: float, N: int) -> float:
-    """The Richardson table |R(N/2, N) − R(N, 2N)| / R(N, 2N) of ν at H: the coarser
-    extrapolation's h⁴ remainder is 16 times the finer one's, so it bounds that with a
-    wide margin, and |d ln H / d ln ν| ≤ 1 at the root makes it an estimate for H_stop."""
+    """The Richardson table |R(N/2, N) − R(N, 2N)| / R(N, 2N) of ν at H, a wide bound on the
+    finer one's h⁴ remainder (16 times smaller), and so on H_stop's (|d ln H/d ln ν| ≤ 1)."""
     from stzgran.discretisation.mesh import MIN_INTERVALS
 
     coarse = max(MIN_INTERVALS, N // 2)
@@ -517,15 +508,11 @@ def nonlinear_hstop(theta: float, params: STZParameters, *, excess: float, rtol:
                            root.hi, math.nan, root.evaluations, root.iterations,
                            f"error estimate failed: {predicate.last_failure}")
     res = from_root(theta, "nonlinear", root, rtol=rtol, parts=parts)
-    from stzgran.solvers.steady import NEWTON_TOL
-
-    fallbacks = (f", {predicate.fallbacks} of them at the fallback tolerance {NEWTON_TOL:g}"
-                 if predicate.fallbacks else "")
     return replace(res, evaluations=res.evaluations + PROBE_POINTS + 1,
                    message=f"{res.message}; bracket searched from the linear threshold "
                            f"{seed.hstop:.8g}; {predicate.newton_iterations} Newton iterations "
-                           f"in {predicate.solves} solves at tolerance {NEWTON_TOL_TIGHT:g}"
-                           f"{fallbacks}")
+                           f"in {predicate.solves} solves at tolerance {NEWTON_TOL_TIGHT:g}, "
+                           f"{predicate.fallbacks} of them at the solver's default")
 
 
 #: The gaps beside the undecided band are bisected to at least this relative width (finer
@@ -643,13 +630,9 @@ def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=P
 
 
 def check_t_end(t_end: float | None, name: str = "t_end") -> float:
-    """The horizon (model time units), the default for None; an InputError naming the
-    setting ``name`` unless it is finite and positive."""
-    horizon = DEFAULT_T_END if t_end is None else float(t_end)
-    if not (math.isfinite(horizon) and horizon > 0):
-        shown = f"{horizon:g}" if name.startswith("--") else repr(t_end)
-        raise InputError(f"{name} must be finite and positive, got {shown}")
-    return horizon
+    """The horizon (model time units): the default for None, else ``t_end`` checked by
+    :func:`~stzgran.io.options.check_positive`, its message naming the setting ``name``."""
+    return DEFAULT_T_END if t_end is None else check_positive(name, float(t_end))
 
 
 def dynamic_hstop(theta: float, params: STZParameters, *, rtol: float, N: int,
@@ -673,7 +656,8 @@ def dynamic_hstop(theta: float, params: STZParameters, *, rtol: float, N: int,
 
 
 # ---------------------------------------------------------------------- the sweep
-#: Each method's function at one angle above Φ.
+#: Each method's function, called by hstop_at at θ (degrees) above Φ as solve(theta,
+#: params, *, excess=A − 1, rtol, N, start, root_method, t_end), start the first H tried.
 SOLVERS = {"exact": closed_form_hstop, "exact-bisection": bisection_hstop,
            "linear": linear_hstop, "nonlinear": nonlinear_hstop, "dynamic": dynamic_hstop}
 #: Relative tolerance of "STOP lies on the grid START + k·STEP" (for decimal steps such
