@@ -7,7 +7,7 @@ H_stop diverges) plus the steep angles 88°, 89°, 89.5°, 89.8°, 89.9°. For e
 prints the number of angles, how many the estimate covers (actual ≤ estimate), how many
 have the exact value inside [bracket_lo, bracket_hi], the worst ratio actual/estimate,
 the largest actual error, and the angles the method refuses (the steady solver of the
-nonlinear method accepts μ tan θ ≤ 300 only).
+nonlinear method accepts μ tan θ ≤ 200 only, stzgran.model.stz.MAX_MU_ZETA).
 
 The reference is the closed form evaluated in 40-digit arithmetic (mpmath), so the
 linear, nonlinear and dynamic errors are discretisation errors against the exact
@@ -37,7 +37,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from stzgran.errors import InputError  # noqa: E402
-from stzgran.thresholds.sweep import hstop_at  # noqa: E402
+from stzgran.solvers.thresholds import USABLE_STATUSES, hstop_at  # noqa: E402
 from stzgran.parameters import STZParameters  # noqa: E402
 from stzgran.model.stz import coulomb_angle  # noqa: E402
 from stzgran.studies.bench import EXTREME_SETS  # noqa: E402
@@ -93,7 +93,8 @@ def sweep(name, p, method, thetas, **kw) -> list[dict]:
             rows.append(dict(set=name, method=method, theta=theta, refused=str(exc)))
             continue
         ref = reference(float(theta), p)
-        rows.append(dict(set=name, method=method, theta=theta, ok=res.ok,
+        rows.append(dict(set=name, method=method, theta=theta,
+                         ok=res.status in USABLE_STATUSES,
                          error=abs(res.hstop / ref - 1.0), estimate=res.rel_error_estimate,
                          inside=res.bracket_lo <= ref <= res.bracket_hi,
                          seconds=time.perf_counter() - t0, status=res.status))

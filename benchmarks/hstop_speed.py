@@ -1,4 +1,5 @@
-"""Speed and accuracy of ``stzgran hstop`` against a straightforward baseline, in one run.
+"""Speed and accuracy of ``stzgran hstop``, and why its linear method keeps its own
+eigen-solver, in one run.
 
 Prints:
 
@@ -13,12 +14,14 @@ Prints:
 3. accuracy of every method against the closed form over θ = Φ + 0.2° … 60°, for the
    paper's parameters and three other sets (goal: 1e-6; the default 1e-8), and the linear
    method's error against its mesh with and without Richardson extrapolation;
-4. a straightforward baseline, dense kernel matrix + fixed-point (Picard) iteration of
-   the steady nonlinear problem + bisection on "the amplitude looks small", on a few
-   angles: its time per angle, its error, and the ratio to the default and linear methods.
+4. the linear method's eigen-solver (inverse + Rayleigh-quotient iteration, one O(N)
+   tridiagonal LAPACK solve a step, ``principal_eigenpair``) against scipy's
+   ``scipy.sparse.linalg.eigsh`` in shift-invert mode and scipy.linalg.eigh on the dense
+   pencil: time per eigenvalue and relative difference from the closed-form ν of the
+   continuous problem's discretisation error, at H/ℓ from 1e-4 to 1e5.
 
-Run from the repository root: ``python benchmarks/hstop_speed.py`` (about 1–2 minutes;
-``--quick`` runs the baseline on one angle only; ``--startup`` only the start-up ratio).
+Run from the repository root: ``python benchmarks/hstop_speed.py`` (about a minute;
+``--quick`` skips section 2; ``--startup`` runs only the start-up ratio).
 """
 
 from __future__ import annotations
@@ -38,13 +41,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from stzgran.thresholds.fixed_point import (  # noqa: E402
-    BASELINE_FLOW_FRACTION, BASELINE_MAX_ITER, BASELINE_N, BASELINE_RTOL, BASELINE_STEP_TOL,
-    baseline_hstop,
+from stzgran.discretisation.mesh import uniform_mesh  # noqa: E402
+from stzgran.solvers.thresholds import (  # noqa: E402
+    LinearPredicate, find_threshold, hstop_sweep, principal_eigenpair, robin_pencil, theta_grid,
 )
-from stzgran.solvers.roots import find_threshold  # noqa: E402
-from stzgran.thresholds.sweep import hstop_sweep, theta_grid  # noqa: E402
-from stzgran.thresholds.linear import LinearPredicate  # noqa: E402
 from stzgran.parameters import STZParameters  # noqa: E402
 from stzgran.studies.bench import hstop_reference as bench_reference  # noqa: E402
 from stzgran.model.stz import coulomb_angle, hstop_exact, linear_gain  # noqa: E402
@@ -85,11 +85,6 @@ def hstop_reference(thetas, p):
     ``stzgran bench``: stzgran.studies.bench.hstop_reference)."""
     pairs = [bench_reference(float(t), p) for t in np.atleast_1d(thetas)]
     return np.array([v for v, _ in pairs]), pairs[0][1]
-
-
-# ----------------------------------------------------------------------------- baseline
-# The baseline (dense kernel + Picard + bisection on "amplitude > τ × start") lives in the
-# library, stzgran.thresholds.fixed_point, shared with ``stzgran bench``.
 
 
 # ----------------------------------------------------------------------------- sections
@@ -202,44 +197,38 @@ def accuracy():
     return worst
 
 
-def baseline(grid, sweep_times, quick):
-    section("4. Baseline: dense kernel matrix + Picard iteration + bisection on amplitude")
-    print(f"  settings: uniform mesh N = {BASELINE_N}, Picard ≤ {BASELINE_MAX_ITER} "
-          f"iterations (stop at step < {BASELINE_STEP_TOL:g}·amplitude), flows iff amplitude "
-          f"> {BASELINE_FLOW_FRACTION:g} × start, bisection to rtol {BASELINE_RTOL:g}")
-    angles = [24.0] if quick else [20.0, 24.0, 28.0]
-    per_angle_default = sweep_times["exact"] / len(grid)
-    per_angle_linear = sweep_times["linear"] / len(grid)
-    per_angle_nonlinear = sweep_times["nonlinear"] / len(grid)
-    times, errors = [], []
-    for theta in angles:
-        t0 = time.perf_counter()
-        res = baseline_hstop(theta, PAPER)
-        dt = time.perf_counter() - t0
-        exact = hstop_exact(theta, PAPER)
-        err = res.hstop / exact - 1
-        times.append(dt)
-        errors.append(err)
-        print(f"  θ = {theta:4.1f}°: baseline H_stop = {res.hstop:.6g} vs exact {exact:.6g} "
-              f"(error {err:+.2%}), {dt:.1f} s, {res.evaluations} predicate evaluations, "
-              f"{res.picard_iterations} Picard iterations, {res.capped} heights hit the cap "
-              f"(status {res.status})")
-    mean = statistics.mean(times)
-    print(f"  baseline: {mean:.1f} s per angle (mean), errors "
-          + ", ".join(f"{e:+.2%}" for e in errors))
-    print(f"  default (exact) method: {per_angle_default * 1e6:.1f} µs per angle → ratio "
-          f"{mean / per_angle_default:.2e}")
-    print(f"  linear method:          {per_angle_linear * 1e3:.2f} ms per angle → ratio "
-          f"{mean / per_angle_linear:.2e}")
-    print(f"  nonlinear method:       {per_angle_nonlinear * 1e3:.2f} ms per angle → ratio "
-          f"{mean / per_angle_nonlinear:.2e}")
-    print(f"  default sweep of {len(grid)} angles: baseline ≈ {mean * len(grid):.0f} s "
-          f"(extrapolated from the per-angle mean) vs {sweep_times['exact'] * 1e3:.2f} ms")
+def eigen_solvers():
+    section("4. The linear method's eigen-solver against scipy's (N = 200 and 400)")
+    import scipy.linalg
+    import scipy.sparse
+    import scipy.sparse.linalg
+    from scipy.optimize import brentq
+
+    ell = PAPER.ell
+    for H in (1e-4, 1.74, 1e3, 1e5):
+        beta = H / (2 * ell)     # the exact ν: x tan x = H/(2ℓ), ν = (2xℓ/H)²
+        x = brentq(lambda x: x * math.sin(x) - beta * math.cos(x), 0.0, math.pi / 2,
+                   xtol=1e-300, rtol=1e-15)
+        exact = (2 * x * ell / H) ** 2
+        for N in (200, 400):
+            mesh = uniform_mesh(H, N)
+            (s_off, s_diag), (m_off, m_diag) = robin_pencil(mesh, ell)
+            S = scipy.sparse.diags([s_off, s_diag, s_off], [-1, 0, 1], format="csc")
+            M = scipy.sparse.diags([m_off, m_diag, m_off], [-1, 0, 1], format="csc")
+            own = timed(lambda: principal_eigenpair(mesh, ell)[0], 20)
+            arpack = timed(lambda: scipy.sparse.linalg.eigsh(
+                S, k=1, M=M, sigma=0, which="LM", v0=np.ones(N + 1))[0][0], 20)
+            dense = timed(lambda: scipy.linalg.eigh(
+                S.toarray(), M.toarray(), eigvals_only=True, subset_by_index=[0, 0])[0], 5)
+            print(f"  H/ℓ = {H / ell:8.3g}, N = {N}: own {own[0] * 1e3:6.3f} ms, eigsh "
+                  f"{arpack[0] * 1e3:6.3f} ms, dense eigh {dense[0] * 1e3:6.3f} ms; ν_h/ν − 1 "
+                  f"= {own[2] / exact - 1:.3e} (own), eigsh − own {arpack[2] / own[2] - 1:+.1e}, "
+                  f"dense − own {dense[2] / own[2] - 1:+.1e}")
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="baseline on one angle only")
+    parser.add_argument("--quick", action="store_true", help="skip the whole-command runs")
     parser.add_argument("--startup", action="store_true",
                         help="only the start-up ratio of the default command")
     args = parser.parse_args()
@@ -248,11 +237,12 @@ def main():
         return
     print(f"python {sys.version.split()[0]}, numpy {np.__version__}; "
           f"Φ = {coulomb_angle(PAPER):.6f}° for the paper's parameters")
-    grid, sweep_times = default_sweep()
-    whole_command()
-    startup_ratio()
+    default_sweep()
+    if not args.quick:
+        whole_command()
+        startup_ratio()
     accuracy()
-    baseline(grid, sweep_times, args.quick)
+    eigen_solvers()
 
 
 if __name__ == "__main__":
