@@ -17,6 +17,7 @@ from typing import Callable
 
 import numpy as np
 
+from stzgran.discretisation.mesh import H_OVER_ELL_RANGE, MAX_INTERVALS, MIN_INTERVALS, uniform_mesh
 from stzgran.errors import InputError, SolverError
 from stzgran.io.options import check_positive, check_rtol
 from stzgran.model.stz import check_angle, hstop_exact, kernel_principal_eigenvalue, linear_gain
@@ -27,7 +28,8 @@ from stzgran.status import Outcome, Status, Verdict, shown_against
 
 EPS = float(np.finfo(float).eps)
 #: Default mesh intervals of the linear and nonlinear methods (the registry's).
-LINEAR_N, NONLINEAR_N = method("linear").defaults["N"], method("nonlinear").defaults["N"]
+LINEAR_N = method("linear").defaults["N"]
+NONLINEAR_N = method("nonlinear").defaults["N"]
 #: Statuses whose H_stop is written: the ok ones, and two marked ones whose
 #: ``rel_error_estimate`` says how far they are from rtol. Any other is a failure.
 USABLE_STATUSES = frozenset({Status.CLOSED_FORM, Status.CONVERGED, Status.JAMS_AT_ANY_HEIGHT,
@@ -341,8 +343,6 @@ def principal_eigenpair(mesh, ell: float):
 
 def discrete_nu(H: float, ell: float, N: int) -> float:
     """ν_h of the uniform N-interval mesh on [0, H] (κ_h = 1/(1 + ν_h))."""
-    from stzgran.discretisation.mesh import uniform_mesh
-
     return principal_eigenpair(uniform_mesh(H, N), ell)[0]
 
 
@@ -368,8 +368,6 @@ class LinearPredicate:
 def discretisation_error(H: float, ell: float, N: int) -> float:
     """The Richardson table |R(N/2, N) − R(N, 2N)| / R(N, 2N) of ν at H, a wide bound on the
     finer one's h⁴ remainder (16 times smaller), and so on H_stop's (|d ln H/d ln ν| ≤ 1)."""
-    from stzgran.discretisation.mesh import MIN_INTERVALS
-
     coarse = max(MIN_INTERVALS, N // 2)
     r2 = (N / coarse) ** 2
     r1 = (r2 * discrete_nu(H, ell, N) - discrete_nu(H, ell, coarse)) / (r2 - 1.0)
@@ -426,7 +424,8 @@ class NonlinearPredicate:
         self.theta, self.params, self.N = float(theta_deg), params, int(N)
         self.richardson = bool(richardson)
         self.max_iter = MAX_NEWTON_ITER if max_iter is None else max_iter
-        self.last_failure, self._previous = "", {}
+        self.last_failure = ""
+        self._previous = {}
         self.newton_iterations = self.solves = self.fallbacks = 0
 
     def b(self, H: float, N: int) -> float:
@@ -474,8 +473,6 @@ class NonlinearPredicate:
         """The (Richardson table, noise) parts of the estimate at a root H of a Richardson
         predicate: the table |R(N/2, N) − R(N, 2N)| / (|slope| H) falls with N;
         :data:`NOISE_SIGMAS` times the probed ``noise`` does not."""
-        from stzgran.discretisation.mesh import MIN_INTERVALS
-
         coarse = max(MIN_INTERVALS, self.N // 2)
         r2 = (self.N / coarse) ** 2
         b_c, b_n, b_2n = (self.b(H, n) for n in (coarse, self.N, 2 * self.N))
@@ -584,8 +581,6 @@ def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=P
     ``max_evaluations`` integrations. At θ ≤ Φ one integration from the jammed state at
     H = 1000 ℓ confirms that nothing flows.
     """
-    from stzgran.discretisation.mesh import H_OVER_ELL_RANGE
-
     theta_deg = float(check_angle(theta_deg))
     rel_tol = check_rtol(rel_tol, "rel_tol", maximum=0.5)
     verdicts = {}
@@ -668,8 +663,6 @@ GRID_SNAP = 1e-9
 def check_intervals(N) -> int:
     """The mesh size N: an integer with N/2 ≥ MIN_INTERVALS (the estimates use N/2) and
     2N ≤ MAX_INTERVALS (Richardson uses 2N)."""
-    from stzgran.discretisation.mesh import MAX_INTERVALS, MIN_INTERVALS
-
     try:
         ok = (not isinstance(N, bool) and int(N) == N
               and 2 * MIN_INTERVALS <= N <= MAX_INTERVALS // 2)
