@@ -22,12 +22,13 @@ def _fresh(code: str) -> str:
                           check=True).stdout.strip()
 
 
-def test_registry_and_the_cli_names_load_no_numpy():
+def test_registry_and_hstop_help_load_no_numpy():
     code = ("import sys, stzgran.solvers.threshold_methods, stzgran.thresholds.registry, "
-            "stzgran.thresholds.limits, stzgran.studies.hstop, stzgran.cli.hstop; "
+            "stzgran.thresholds.limits\nfrom stzgran.cli import main\n"
+            "try:\n    main(['hstop', '--help'])\nexcept SystemExit:\n    pass\n"
             "print(sorted(m for m in ('numpy', 'scipy', 'pandas', 'matplotlib') "
             "if m in sys.modules))")
-    assert _fresh(code) == "[]"
+    assert _fresh(code).splitlines()[-1] == "[]"
 
 
 def test_the_registry_is_the_one_list():
