@@ -9,8 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from types import MappingProxyType
 
-#: Default relative tolerance on H_stop: far above rounding (the closed form meets it
-#: exactly) and below any experimental precision.
+#: Default relative tolerance on H_stop: far above rounding, below any measurement's.
 DEFAULT_RTOL = 1e-8
 #: Largest sweep accepted (a sweep is a list of per-angle results, kept in memory).
 MAX_ANGLES = 100_000

@@ -245,12 +245,18 @@ def rounding_part(theta: float, params: STZParameters) -> ErrorPart:
                                               + (2 * EPS + 2 * angle) * gain / (gain - 1.0)))
 
 
-def closed_form_hstop(theta: float, params: STZParameters, **_settings) -> HstopResult:
-    """The ``exact`` method: the closed form, bracketed by its rounding error."""
+def closed_form_hstop(theta: float, params: STZParameters, *, rtol: float,
+                      **_settings) -> HstopResult:
+    """The ``exact`` method: the closed form, bracketed by its rounding error (> rtol near Φ)."""
     h = float(hstop_exact(theta, params))
     err = rounding_part(theta, params).value
-    return HstopResult(theta, h, Status.CLOSED_FORM, "exact", h * (1.0 - err),
-                       h * (1.0 + err), err, 0, 0, "closed form (2ℓ/q) arctan(1/q)")
+    status, message = Status.CLOSED_FORM, "closed form (2ℓ/q) arctan(1/q)"
+    if err > rtol:
+        status = Status.TOLERANCE_NOT_MET
+        message += (f"; its rounding error {shown_against(err, rtol, 3)} > rtol {rtol:g}: "
+                    "loosen rtol")
+    return HstopResult(theta, h, status, "exact", h * (1.0 - err), h * (1.0 + err), err, 0, 0,
+                       message)
 
 
 def bisection_hstop(theta: float, params: STZParameters, *, excess: float, rtol: float,
@@ -640,7 +646,9 @@ def dynamic_hstop(theta: float, params: STZParameters, *, rtol: float, N: int,
                               rel_tol=max(rtol, DYNAMIC_MIN_RTOL))
     row = found.as_hstop_row(horizon)
     estimate = row["rel_error_estimate"]
-    if found.status == Status.CONVERGED and estimate > rtol:
+    if found.status in (Status.CONVERGED, Status.HORIZON_LIMITED) and estimate <= rtol:
+        row.update(status=Status.CONVERGED)     # a band, if any, narrower than rtol
+    elif found.status == Status.CONVERGED:
         row.update(status=Status.TOLERANCE_NOT_MET,
                    message=f"{tolerance_message(estimate, rtol, estimate, ())} (the bisection "
                            f"stops at gaps of {DYNAMIC_MIN_RTOL:g}); {row['message']}")
@@ -756,7 +764,7 @@ def method_settings(name: str, *, rtol: float, N: int | None = None,
                 f"max({ROOT_SHARE:g} rtol, {ROOT_FLOOR:g})"}
     if name == "exact":
         settings.update(root_finder=None, formula="H_stop = (2 ell/q) arctan(1/q), q = "
-                        "sqrt(A - 1), A = gamma tan(theta) tanh(mu tan(theta)); rtol unused")
+                        "sqrt(A - 1), A = gamma tan(theta) tanh(mu tan(theta))")
     elif name in ("linear", "nonlinear"):
         settings.update(N=N, richardson_meshes=[N, 2 * N], error_estimate_mesh=N // 2,
                         mesh="uniform" if name == "linear" else NONLINEAR_MESH)

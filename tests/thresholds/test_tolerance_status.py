@@ -10,7 +10,7 @@ import pytest
 from click.testing import CliRunner
 
 from stzgran.cli import main
-from stzgran.model.stz import hstop_exact
+from stzgran.model.stz import coulomb_angle, hstop_exact
 from stzgran.parameters import STZParameters
 from stzgran.solvers import thresholds
 from stzgran.solvers.thresholds import (
@@ -147,3 +147,27 @@ def test_cli_met_rtol_exits_0(tmp_path):
     side = json.loads((out / "hstop.json").read_text())
     assert side["status"] == "ok"
     assert "tolerance-not-met" not in side["figures"][0]["caption"]
+
+
+def test_closed_form_rounding_above_rtol_is_tolerance_not_met():
+    # Near Φ the cancellation in A − 1 makes the rounding estimate ≈ 2ε/(A − 1): at
+    # Φ + 1e-7° it is ~1e-8, above rtol 1e-12 (and below 1e-6).
+    theta = coulomb_angle(PAPER) + 1e-7
+    tight = hstop_at(theta, PAPER, "exact", rtol=1e-12)
+    assert tight.status == Status.TOLERANCE_NOT_MET and not tight.ok
+    assert tight.rel_error_estimate > 1e-12 and "> rtol 1e-12" in tight.message
+    loose = hstop_at(theta, PAPER, "exact", rtol=1e-6)
+    assert loose.status == Status.CLOSED_FORM and loose.ok
+    assert loose.hstop == tight.hstop
+
+
+def test_dynamic_band_narrower_than_rtol_is_converged(monkeypatch):
+    def found(theta_deg, params, **_kw):
+        return thresholds.DynamicThreshold(theta_deg, 1.0, 1.02, [1.01], 1.01, 0.02 / 1.01,
+                                           Status.HORIZON_LIMITED, [{}] * 9, 3)
+
+    monkeypatch.setattr(thresholds, "dynamic_threshold", found)
+    wide = thresholds.dynamic_hstop(24.0, PAPER, rtol=1e-3, N=64, start=1.0, t_end=None)
+    assert wide.status == Status.HORIZON_LIMITED and not wide.ok
+    narrow = thresholds.dynamic_hstop(24.0, PAPER, rtol=0.05, N=64, start=1.0, t_end=None)
+    assert narrow.status == Status.CONVERGED and narrow.ok
