@@ -1,6 +1,6 @@
-"""rtol is a tolerance on the whole error estimate: a root that converged but whose
-rel_error_estimate exceeds rtol is ``tolerance-not-met`` (numbers kept, marked, never ok),
-and the command exits 1 with its files written (docs/hstop.md, "When rtol is missed")."""
+"""rtol is a tolerance on the whole error estimate: a result whose rel_error_estimate
+exceeds rtol is ``tolerance-not-met``, its numbers kept and marked, never ok (docs/hstop.md,
+"How accurate, and when rtol is missed")."""
 
 import json
 import math
