@@ -162,9 +162,8 @@ def find_threshold(f: Callable[[float], float], guess: float, rtol: float = 1e-8
                    method: str = "brentq", factor: float = EXPANSION_FACTOR,
                    max_expansions: int = MAX_EXPANSIONS) -> RootResult:
     """The root of a monotone predicate f(H) (< 0 or False: jams, > 0 or True: flows) to
-    ``rtol`` (relative), bracketed first from ``guess`` (> 0, unit of ℓ): down by
-    ``factor`` per step (at most ``max_expansions``) if the layer flows there, else up,
-    until the sign changes; then ``scipy.optimize.brentq`` or ``bisect`` on log H."""
+    ``rtol`` (relative), bracketed from ``guess`` (> 0, unit of ℓ) by ``factor`` per step
+    (≤ ``max_expansions``), down where the layer flows, else up; then brentq/bisect on log H."""
     import scipy.optimize
 
     rtol = check_rtol(rtol, "root-finder rtol", minimum=EPS, maximum=0.5)
@@ -417,8 +416,8 @@ class NonlinearPredicate:
     rate)^(2/3) of the steady problem (:func:`stzgran.solvers.steady.steady_amplitude`),
     regular through b = 0 with a simple root at the discrete H_stop: (4 b_2N − b_N)/3,
     or b_N if not ``richardson``. Each mesh size continues Newton from its last solution;
-    a solve that fails (Newton capped at ``max_iter``) makes b NaN, ``last_failure``
-    saying how."""
+    a solve that fails (Newton capped at ``max_iter``) makes b NaN, ``last_failure`` and
+    ``last_failure_status`` saying how."""
 
     def __init__(self, theta_deg: float, params: STZParameters, N: int = NONLINEAR_N,
                  richardson: bool = True, max_iter: int | None = None):
@@ -430,7 +429,7 @@ class NonlinearPredicate:
         self.theta, self.params, self.N = float(theta_deg), params, int(N)
         self.richardson = bool(richardson)
         self.max_iter = MAX_NEWTON_ITER if max_iter is None else max_iter
-        self.last_failure = ""
+        self.last_failure, self.last_failure_status = "", None
         self._previous = {}
         self.newton_iterations = self.solves = self.fallbacks = 0
 
@@ -454,6 +453,7 @@ class NonlinearPredicate:
                 return res.b
         self.last_failure = (f"steady solver (N = {N}) failed at H = {H:.6g}: "
                              f"{res.status}; {res.message}")
+        self.last_failure_status = res.status
         return math.nan
 
     def __call__(self, H: float) -> float:
@@ -527,10 +527,9 @@ PREDICATE_N = method("dynamic").defaults["N"]
 
 def dynamic_verdict(theta_deg, H, params: STZParameters, t_end=DEFAULT_T_END, N=PREDICATE_N,
                     init="uniform", **dynamics_options):
-    """(ArrestVerdict, EvolveResult) of a layer of height H at ``theta_deg`` (degrees)
-    integrated to ``t_end`` on N intervals from the mean-field flow (``init="uniform"``)
-    or the perturbed jammed state (``"jammed"``); ``dynamics_options`` go to
-    ``LayerDynamics``."""
+    """(ArrestVerdict, EvolveResult) of a layer of height H at ``theta_deg`` (degrees) run to
+    ``t_end`` on N intervals from the mean-field flow (``init="uniform"``) or the perturbed
+    jammed state (``"jammed"``), ``dynamics_options`` going to ``LayerDynamics``."""
     from stzgran.solvers import dynamics
 
     starts = {"uniform": dynamics.uniform_initial_state, "jammed": dynamics.jammed_initial_state}

@@ -98,7 +98,8 @@ def test_below_coulomb_angle_needs_no_solve():
 def test_solver_failure_is_reported_not_a_number(monkeypatch, tmp_path):
     # A real failure: steady solves capped at one Newton iteration do not converge.
     capped = functools.partial(nt.NonlinearPredicate, max_iter=1)
-    assert math.isnan(capped(24.0, PAPER, 100)(1.8))
+    predicate = capped(24.0, PAPER, 100)
+    assert math.isnan(predicate(1.8)) and predicate.last_failure_status == Status.MAX_ITERATIONS
     monkeypatch.setattr(nt, "NonlinearPredicate", capped)
     res = hstop_at(24.0, PAPER, "nonlinear")
     assert not res.ok and math.isnan(res.hstop)
