@@ -31,7 +31,7 @@ sys.path.insert(0, str(ROOT))
 
 from stzgran.solvers.steady import FIELDS, SCALARS, controlled_profile, steady_profile  # noqa: E402
 from stzgran.parameters import STZParameters  # noqa: E402
-from stzgran.model.stz import coulomb_angle, hstop_exact  # noqa: E402
+from stzgran.model import coulomb_angle, hstop_exact
 from stzgran.solvers.reference import reference_profile  # noqa: E402
 
 THETAS = (18.0, 20.0, 24.0, 30.0, 45.0, 60.0)

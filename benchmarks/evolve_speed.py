@@ -32,10 +32,10 @@ from scipy.integrate import solve_ivp  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from stzgran.thresholds.dynamic import PREDICATE_N, dynamic_threshold  # noqa: E402
+from stzgran.solvers.thresholds import PREDICATE_N, dynamic_threshold
 from stzgran.solvers import dynamics as dy  # noqa: E402
 from stzgran.parameters import PAPER_PARAMETERS as P  # noqa: E402
-from stzgran.model.stz import hstop_exact  # noqa: E402
+from stzgran.model import hstop_exact
 
 FAST_N = (64, 128, 256, 512, 1024, 2048)
 DENSE_N = (64, 128, 256)

@@ -25,7 +25,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from stzgran.solvers import dynamics as dy  # noqa: E402
 from stzgran.parameters import PAPER_PARAMETERS  # noqa: E402
-from stzgran.model.stz import hstop_exact  # noqa: E402
+from stzgran.model import hstop_exact
 from stzgran.status import Verdict  # noqa: E402
 
 PARAMETER_SETS = {"paper": PAPER_PARAMETERS,

@@ -58,7 +58,7 @@ def main():
     import numpy as np
 
     from stzgran.fitting import compare_models, fit_identifiable, log_hstop_model
-    from stzgran.io.data import load_hstop_table
+    from stzgran.io.tables import load_hstop_table
     from stzgran.parameters import STZParameters
     from stzgran.studies.fit import FIGURE_DPI, fit_study_figure, run_fit_study
 

@@ -36,10 +36,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from stzgran.errors import InputError  # noqa: E402
+from stzgran.status import InputError
 from stzgran.solvers.thresholds import USABLE_STATUSES, hstop_at  # noqa: E402
 from stzgran.parameters import STZParameters  # noqa: E402
-from stzgran.model.stz import coulomb_angle  # noqa: E402
+from stzgran.model import coulomb_angle
 from stzgran.studies.bench import EXTREME_SETS  # noqa: E402
 
 #: Digits of the reference evaluation of the closed form.

@@ -41,13 +41,13 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from stzgran.discretisation.mesh import uniform_mesh  # noqa: E402
+from stzgran.solvers.mesh import uniform_mesh
 from stzgran.solvers.thresholds import (  # noqa: E402
     LinearPredicate, find_threshold, hstop_sweep, principal_eigenpair, robin_pencil, theta_grid,
 )
 from stzgran.parameters import STZParameters  # noqa: E402
 from stzgran.studies.bench import hstop_reference as bench_reference  # noqa: E402
-from stzgran.model.stz import coulomb_angle, hstop_exact, linear_gain  # noqa: E402
+from stzgran.model import coulomb_angle, hstop_exact, linear_gain
 
 PAPER = STZParameters()
 OTHERS = {

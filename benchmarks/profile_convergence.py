@@ -24,7 +24,7 @@ sys.path.insert(0, str(ROOT))
 from stzgran.status import Status  # noqa: E402
 from stzgran.solvers.steady import steady_profile  # noqa: E402
 from stzgran.parameters import STZParameters  # noqa: E402
-from stzgran.model.stz import hstop_exact  # noqa: E402
+from stzgran.model import hstop_exact
 from stzgran.solvers.reference import reference_profile  # noqa: E402
 
 THETA = 24.0

@@ -78,7 +78,7 @@ def work_precision(theta=THETA, heights=HEIGHTS, accuracies=ACCURACIES, params=N
     the three scalars (what the peer's accuracy is measured on); its rtol = accuracy run
     is reported too (``asked_*``), as a user who sets --rtol to the accuracy gets it.
     """
-    from stzgran.solvers.steady.adaptive import SCALARS, controlled_profile
+    from stzgran.solvers.steady import SCALARS, controlled_profile
     from stzgran.solvers.reference import reference_profile
 
     params = STZParameters() if params is None else params

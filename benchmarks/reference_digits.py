@@ -35,9 +35,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from stzgran.parameters import STZParameters  # noqa: E402
-from stzgran.model.stz import coulomb_angle, hstop_exact, linear_gain, stress_ratio  # noqa: E402
+from stzgran.model import coulomb_angle, hstop_exact, linear_gain, stress_ratio
 from stzgran.solvers.peer import peer_profile  # noqa: E402
-from stzgran.errors import InputError  # noqa: E402
+from stzgran.status import InputError
 from stzgran.solvers.reference import reference_profile  # noqa: E402
 
 KEYS = ("u_surface", "T_base", "Delta_base")

@@ -15,12 +15,12 @@ from typing import Mapping
 
 import numpy as np
 
-from stzgran.errors import InputError
-from stzgran.model import stz
+from stzgran.status import InputError
+from stzgran import model as stz
 from stzgran.parameters import STZParameters
 from stzgran.studies.evolve import Evolution
 from stzgran.studies.profile import Profile
-from stzgran.thresholds import registry, sweep
+from stzgran.solvers import threshold_methods as registry, thresholds as sweep
 
 __all__ = ["Parameters", "coulomb_angle", "hstop", "profile", "evolve", "fit",
            "Profile", "Evolution"]
@@ -269,7 +269,7 @@ def fit(table=None, params=None, *, theta_col: str | None = None,
     >>> round(rep.coulomb_angle_deg, 2), round(rep.ell, 2), round(study.stz.rms, 3)
     (21.41, 1.18, 0.22)
     """
-    from stzgran.io import data
+    from stzgran.io import tables as data
     from stzgran.studies.fit import run_fit_study
 
     hstop_table = data.as_hstop_table(table, theta_col, hstop_col)

@@ -37,8 +37,8 @@ import numpy as np
 from scipy.optimize import brentq, least_squares, minimize, minimize_scalar
 from scipy.special import chdtri, fdtri, gammaincc, log_ndtr, ndtri, stdtrit
 
-from stzgran.errors import InputError, SolverError
-from stzgran.model import empirical
+from stzgran.status import InputError, SolverError
+from stzgran import model as empirical
 from stzgran.status import Outcome, Status
 
 #: Confidence level of every interval and band of the fits.
@@ -1247,7 +1247,7 @@ def predictions(unit, paper_params):
             {"A": a, "mu_s": mu_s, "A_d": a * unit,
              "source": empirical.NGF_GLASS_BEADS_SOURCE})]
     if paper_params is not None:
-        from stzgran.model.stz import hstop_exact
+        from stzgran.model import hstop_exact
 
         p = paper_params.with_(ell=paper_params.ell * unit)
         out.append(("stz_paper", f"STZ paper ({paper_params.gamma:g}, {paper_params.mu:g}, "
@@ -1656,10 +1656,10 @@ def fit_velocity_scale(theta_deg, H, u_surface, params, *,
     SolverError
         The steady solver failed at some row.
     """
-    from stzgran.discretisation.mesh import trapezoid_weights
-    from stzgran.model.stz import hstop_exact
+    from stzgran.solvers.mesh import trapezoid_weights
+    from stzgran.model import hstop_exact
     from stzgran.regression import proportional_fit
-    from stzgran.solvers.steady.adaptive import controlled_profile
+    from stzgran.solvers.steady import controlled_profile
 
     theta = np.asarray(theta_deg, dtype=float)
     H = np.asarray(H, dtype=float)

@@ -67,8 +67,8 @@ def test_hstop_methods_agree_with_the_sweep():
     import numpy as np
 
     from stzgran import Parameters, hstop
-    from stzgran.thresholds.sweep import hstop_sweep
-    from stzgran.model.stz import hstop_exact
+    from stzgran.solvers.thresholds import hstop_sweep
+    from stzgran.model import hstop_exact
 
     p = Parameters(mu=2.0)
     thetas = np.array([20.0, 24.0, 40.0])
@@ -77,7 +77,7 @@ def test_hstop_methods_agree_with_the_sweep():
     assert [r.hstop for r in rows] == [r.hstop for r in hstop_sweep(thetas, p, "linear")]
     assert all(r.ok for r in rows)
     assert math.isinf(hstop(10.0))
-    from stzgran.errors import InputError
+    from stzgran.status import InputError
 
     with pytest.raises(InputError):
         hstop(24.0, method="exact", rtol=1e-3)
@@ -88,7 +88,7 @@ def test_hstop_methods_agree_with_the_sweep():
 def test_profile_is_the_controlled_solver_of_the_command():
     from stzgran import profile
     from stzgran.parameters import PAPER_PARAMETERS
-    from stzgran.solvers.steady.adaptive import controlled_profile
+    from stzgran.solvers.steady import controlled_profile
 
     p = profile(30.0, 3.0, {"mu": 1.5}, rtol=1e-7)
     ref = controlled_profile(30.0, 3.0, PAPER_PARAMETERS.with_(mu=1.5), 1e-7).profile
@@ -102,7 +102,7 @@ def test_fit_takes_a_dataframe_a_name_or_nothing():
     import pandas as pd
 
     from stzgran import fit
-    from stzgran.io.data import bundled_table_path
+    from stzgran.io.tables import bundled_table_path
 
     frame = pd.read_csv(bundled_table_path())
     by_frame = fit(frame).stz.report
@@ -112,7 +112,7 @@ def test_fit_takes_a_dataframe_a_name_or_nothing():
     assert by_frame.ell == by_name.ell
     renamed = frame.rename(columns={"theta_deg": "angle", "hstop_d": "H"})
     assert fit(renamed, theta_col="angle", hstop_col="H").stz.report.ell == by_frame.ell
-    from stzgran.errors import InputError
+    from stzgran.status import InputError
 
     with pytest.raises(InputError):
         fit(renamed)

@@ -12,7 +12,7 @@ import pytest
 from click.testing import CliRunner
 
 from stzgran.cli import main
-from stzgran.model.stz import hstop_exact
+from stzgran.model import hstop_exact
 from stzgran.parameters import PAPER_PARAMETERS as P
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -17,7 +17,7 @@ import click
 
 import stzgran
 from stzgran import budget
-from stzgran.errors import InputError, SolverError
+from stzgran.status import InputError, SolverError
 from stzgran.studies.hstop import (CLI_METHOD_NAMES, DEFAULT_METHOD, DEFAULT_N, DEFAULT_RANGE,
                                    DEFAULT_RTOL, DEFAULT_T_END)
 
@@ -175,7 +175,7 @@ def parameter_options(func):
 
     @functools.wraps(func)
     def wrapper(*args, config, **kwargs):
-        from stzgran.io.config import resolve_parameters
+        from stzgran.parameters import resolve_parameters
         from stzgran.parameters import check_usable
 
         params = resolve_parameters(config, {name: kwargs.pop(name) for name in names})

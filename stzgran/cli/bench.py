@@ -2,8 +2,8 @@
 
 import click
 
-from stzgran.cli.common import (Timer, max_seconds_option, note_progress, out_option,
-                                parameter_options, progress, quiet_option, report_written)
+from stzgran.budget import Timer
+from stzgran.cli import max_seconds_option, note_progress, out_option, parameter_options, progress, quiet_option, report_written
 from stzgran.studies.bench import METHODS as ALL_METHODS  # loads no numpy
 
 #: Default wall-time budget (s): an hour leaves room for a loaded machine.

@@ -5,9 +5,8 @@ import math
 
 import click
 
-from stzgran.cli.common import (max_seconds_option, note_progress, out_option,
-                                parameter_options, report_written)
-from stzgran.errors import InputError
+from stzgran.cli import max_seconds_option, note_progress, out_option, parameter_options, report_written
+from stzgran.status import InputError
 
 #: Default wall-time budget (seconds): far above what a fit of the bundled table takes.
 DEFAULT_MAX_SECONDS = 600.0

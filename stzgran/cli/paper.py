@@ -9,8 +9,7 @@ import sys
 
 import click
 
-from stzgran.cli.common import (max_seconds_option, note_progress, out_option, parameter_options,
-                                progress, quiet_option, report_written)
+from stzgran.cli import max_seconds_option, note_progress, out_option, parameter_options, progress, quiet_option, report_written
 
 #: Default output folder of this command (a sub-folder: it writes many files).
 DEFAULT_OUT = "results/paper"

@@ -27,7 +27,7 @@ from functools import lru_cache
 import numpy as np
 from scipy.linalg import lapack
 
-from stzgran.errors import InputError, SolverError
+from stzgran.status import InputError, SolverError
 
 #: Grading exponent p of the graded and composite meshes: √(H − y) becomes linear in s.
 DEFAULT_GRADING = 2.0

@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from stzgran.model.stz import local_profile, stress_ratio
+from stzgran.model import local_profile, stress_ratio
 from stzgran.parameters import STZParameters
 
 #: Nodes of the peer's initial mesh in t.

@@ -46,8 +46,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from stzgran.errors import InputError
-from stzgran.model.stz import check_angle, check_rates, hstop_exact, linear_gain, stress_ratio
+from stzgran.status import InputError
+from stzgran.model import check_angle, check_rates, hstop_exact, linear_gain, stress_ratio
 from stzgran.parameters import STZParameters
 from stzgran.status import Outcome, Status, shown_against
 

@@ -17,10 +17,10 @@ from typing import Callable
 
 import numpy as np
 
-from stzgran.discretisation.mesh import H_OVER_ELL_RANGE, MAX_INTERVALS, MIN_INTERVALS, uniform_mesh
-from stzgran.errors import InputError, SolverError
-from stzgran.io.options import check_positive, check_rtol
-from stzgran.model.stz import check_angle, hstop_exact, kernel_principal_eigenvalue, linear_gain
+from stzgran.solvers.mesh import H_OVER_ELL_RANGE, MAX_INTERVALS, MIN_INTERVALS, uniform_mesh
+from stzgran.status import InputError, SolverError
+from stzgran.parameters import check_positive, check_rtol
+from stzgran.model import check_angle, hstop_exact, kernel_principal_eigenvalue, linear_gain
 from stzgran.parameters import STZParameters
 from stzgran.solvers.threshold_methods import (DEFAULT_METHOD, DEFAULT_RTOL, MAX_ANGLES,
                                                MESHED_METHOD_NAMES, METHOD_NAMES, method)
@@ -288,7 +288,7 @@ def robin_pencil(mesh, ell: float):
     (N,) and (N + 1,): (ℓ²S + ℓB) w = ν M w is −ℓ² w'' = ν w with w' = ±w/ℓ, whose smallest
     ν gives the discrete kernel's κ_h = 1/(1 + ν). Working with ν, assembled apart, avoids
     the cancellation 1/κ − 1 in thick layers and keeps ν accurate when h ≫ ℓ."""
-    from stzgran.discretisation.kernel import mass_matrix
+    from stzgran.solvers.mesh import mass_matrix
 
     ell = float(ell)
     stiff_diag = np.zeros(mesh.y.size)
@@ -308,7 +308,7 @@ def principal_eigenpair(mesh, ell: float):
     (benchmarks/hstop_speed.py)."""
     from scipy.linalg import lapack
 
-    from stzgran.discretisation.kernel import tridiagonal_product as product
+    from stzgran.solvers.mesh import tridiagonal_product as product
 
     def solve(off, diag, rhs):      # dgtsv overwrites its inputs; None if singular
         *_, x, info = lapack.dgtsv(off.copy(), diag.copy(), off.copy(), rhs)

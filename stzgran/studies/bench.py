@@ -22,13 +22,13 @@ from dataclasses import dataclass
 from typing import Callable
 
 from stzgran.budget import OverBudget, time_budget
-from stzgran.errors import InputError, SolverError
+from stzgran.status import InputError, SolverError
 from stzgran.parameters import STZParameters
 from stzgran.status import Outcome, Status, Verdict, Word
-from stzgran.thresholds.registry import SWEEP_METHOD_NAMES, VERDICT_METHOD_NAMES, method
+from stzgran.solvers.threshold_methods import METHOD_NAMES, VERDICT_METHOD_NAMES, method
 
 #: H_stop methods, in the order of the tables and charts: those ``hstop_at`` computes.
-METHODS = SWEEP_METHOD_NAMES
+METHODS = METHOD_NAMES
 #: Methods that give a verdict at one height (the stability map; exact is its reference).
 VERDICT_METHODS = tuple(m for m in VERDICT_METHOD_NAMES if m in METHODS)
 #: Work-precision angles: Φ + NEAR_PHI_DEG (where H_stop diverges), MID_DEG, STEEP_DEG.
@@ -166,7 +166,7 @@ def check_bench_parameters(params: STZParameters) -> float:
     angle and a missing mpmath (the references need it)."""
     import importlib.util
 
-    from stzgran.model.stz import MAX_MU_ZETA, check_rates, coulomb_angle
+    from stzgran.model import MAX_MU_ZETA, check_rates, coulomb_angle
 
     if importlib.util.find_spec("mpmath") is None:
         raise InputError("stzgran bench needs mpmath for the independent reference of its "
@@ -190,7 +190,7 @@ def check_bench_parameters(params: STZParameters) -> float:
 def work_precision_angles(params: STZParameters) -> tuple[float, ...]:
     """Near-Φ, mid and steep angles (degrees): Φ + 0.2°, 24°, 60°, or for a set whose Φ is
     above 23° the thirds of (Φ, 89°)."""
-    from stzgran.model.stz import coulomb_angle
+    from stzgran.model import coulomb_angle
 
     phi = coulomb_angle(params)
     if phi + 1.0 < MID_DEG:
@@ -215,7 +215,7 @@ def hstop_reference(theta_deg: float, params: STZParameters) -> tuple[float, str
 
 def gain(theta_deg: float, params: STZParameters) -> float:
     """The zero-amplitude gain A = γ tanθ tanh(μ tanθ) (a layer can flow if A > 1)."""
-    from stzgran.model.stz import linear_gain
+    from stzgran.model import linear_gain
 
     return float(linear_gain(math.tan(math.radians(theta_deg)), params))
 
@@ -244,7 +244,7 @@ def _measure(rows: list, callback, mode: str, solve: Callable[[], dict], referen
 
 def _hstop(case: Case, theta: float, params: STZParameters) -> dict:
     """The fields of one ``hstop_at`` evaluation by one case."""
-    from stzgran.thresholds.sweep import hstop_at
+    from stzgran.solvers.thresholds import hstop_at
 
     r = hstop_at(theta, params, case.method, N=case.N, t_end=case.t_end,
                  **({} if case.rtol is None else {"rtol": case.rtol}))
@@ -263,7 +263,7 @@ def _profile(variant: str, tol: float, H: float, params: STZParameters) -> dict:
         return dict(value=out["u_surface"], N=out["nodes"], message=f"solve_bvp status "
                     f"{out['status']}: {out['message']}",
                     status=Status.CONVERGED if out["status"] == 0 else Status.NOT_CONVERGED)
-    from stzgran.solvers.steady.adaptive import SCALARS, controlled_profile
+    from stzgran.solvers.steady import SCALARS, controlled_profile
 
     out = controlled_profile(PROFILE_THETA, H, params, tol, control=SCALARS)
     return dict(value=float(out.profile.u[-1]), N=out.solved[-1], status=out.profile.status,
@@ -368,13 +368,13 @@ def method_verdict(name: str, theta: float, H: float, params: STZParameters,
         with time_budget(budget_s), np.errstate(over="raise", invalid="ignore",
                                                 divide="ignore", under="ignore"):
             if name == "linear":
-                from stzgran.thresholds.linear import LinearPredicate
+                from stzgran.solvers.thresholds import LinearPredicate
 
                 f = LinearPredicate(gain(theta, params) - 1.0, params.ell, N)(H)
                 return _signed(f, Status.PREDICATE_FAILED, 0,
                                f"A κ_h − 1 = {f:.3g} (Richardson N = {N}, {2 * N})")
             if name == "nonlinear":
-                from stzgran.thresholds.nonlinear import NonlinearPredicate
+                from stzgran.solvers.thresholds import NonlinearPredicate
 
                 if gain(theta, params) <= 1.0:  # the method's rule (hstop_at): no solve
                     return MethodVerdict(Verdict.JAMMED, Status.JAMS_AT_ANY_HEIGHT, 0,
@@ -385,7 +385,7 @@ def method_verdict(name: str, theta: float, H: float, params: STZParameters,
                 return _signed(b, pred.last_failure_status or Status.PREDICATE_FAILED,
                                pred.newton_iterations, pred.last_failure if math.isnan(b)
                                else f"b_R = {b:.3g} (Richardson N = {N}, {2 * N})")
-            from stzgran.thresholds.dynamic import dynamic_verdict
+            from stzgran.solvers.thresholds import dynamic_verdict
 
             # As dynamic_threshold does: below Φ there is no mean-field flow to start from.
             init = "uniform" if gain(theta, params) > 1.0 else "jammed"
@@ -428,7 +428,7 @@ class StabilityPoint:
 def stability_points(params: STZParameters, quick: bool) -> list[StabilityPoint]:
     """The main grid for ``params`` and the points of the extreme sets (in quick mode
     fewer angles and ratios, one extreme set and its mid angle only)."""
-    from stzgran.model.stz import coulomb_angle, hstop_exact
+    from stzgran.model import coulomb_angle, hstop_exact
 
     mode = "quick" if quick else "full"
     phi = coulomb_angle(params)
@@ -458,7 +458,7 @@ def stability_map(params: STZParameters, quick: bool, callback=None,
                   methods=VERDICT_METHODS) -> list[dict]:
     """Rows of stability.csv, one per (point, method); the verdict columns hold Verdict
     words ("" for none)."""
-    from stzgran.model.stz import coulomb_angle, gain_defect, hstop_exact
+    from stzgran.model import coulomb_angle, gain_defect, hstop_exact
 
     rows = []
     for pt in stability_points(params, quick):
@@ -661,7 +661,7 @@ def write_bench(result: BenchResult, out, params: STZParameters, *, compute_time
     import pandas as pd
 
     from stzgran.io.output import sidecar
-    from stzgran.io.schemas import STABILITY_COLUMNS, WORK_PRECISION_COLUMNS
+    from stzgran.io.output import STABILITY_COLUMNS, WORK_PRECISION_COLUMNS
     from stzgran.plotting.bench import (plot_stability, plot_work_precision, stability_text,
                                         work_precision_text)
     from stzgran.plotting.figures import add_figures

@@ -11,12 +11,12 @@ import math
 from dataclasses import dataclass, field
 
 from stzgran.budget import Timer
-from stzgran.errors import InputError
-from stzgran.io.options import check_positive, check_rtol
-from stzgran.model.stz import coulomb_angle, hstop_exact
+from stzgran.status import InputError
+from stzgran.parameters import check_positive, check_rtol
+from stzgran.model import coulomb_angle, hstop_exact
 from stzgran.parameters import USABLE_RANGE, STZParameters
 from stzgran.solvers import dynamics as dy
-from stzgran.solvers.dynamics import spatial_error
+from stzgran.solvers import dynamics as spatial_error
 from stzgran.status import Outcome, Status
 
 #: Loosest integrator tolerance that means anything (a relative error of 1 %).

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
-from stzgran.errors import InputError, SolverError
+from stzgran.status import InputError, SolverError
 from stzgran.status import Outcome, Status
 
 #: Resolution of fit.png: 7 × 5.6 inches at 100 dpi, enough for its legend and caption.
@@ -194,7 +194,7 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
     import pandas as pd
 
     from stzgran import fitting
-    from stzgran.model.stz import hstop_exact
+    from stzgran.model import hstop_exact
     from stzgran.parameters import PAPER_PARAMETERS
 
     theta, data = table.theta_deg, table.hstop
@@ -676,7 +676,7 @@ def velocity_after(vtable, params, results, source, limit=None):
 
 def list_data_lines() -> list:
     """``--list-data``: each bundled table's name, file and provenance."""
-    from stzgran.io.data import BUNDLED_TABLES, DEFAULT_HSTOP_COLUMN, bundled_table_path
+    from stzgran.io.tables import BUNDLED_TABLES, DEFAULT_HSTOP_COLUMN, bundled_table_path
 
     lines = []
     for k, t in enumerate(BUNDLED_TABLES):
@@ -694,7 +694,7 @@ def list_data_lines() -> list:
 def check_table_options(bead_d, theta_col, hstop_col, sigma_col) -> None:
     """Refuse a bead diameter that is not one, or that contradicts a column already in
     bead diameters, and columns named twice."""
-    from stzgran.io import data_checks
+    from stzgran.io import tables as data_checks
 
     if bead_d is not None and not (math.isfinite(bead_d) and bead_d > 0):
         raise InputError(f"--d {bead_d:g}: the bead diameter must be finite and positive")
@@ -709,8 +709,8 @@ def check_table_options(bead_d, theta_col, hstop_col, sigma_col) -> None:
 def load_table(data_file, theta_col, hstop_col, sigma_col, warn=None):
     """One --data table, checked: (table, σ or None, sanity warnings), each warning also
     passed to ``warn`` as it is found."""
-    from stzgran.io import data_checks
-    from stzgran.io.data import load_hstop_table, mark_bundled
+    from stzgran.io import tables as data_checks
+    from stzgran.io.tables import load_hstop_table, mark_bundled
 
     data_checks.check_file_size(data_file)
     table = mark_bundled(load_hstop_table(data_file, theta_col, hstop_col, min_rows=1))
@@ -758,7 +758,7 @@ def run_fit(request: FitRequest, params, *, warn=None, progress=None) -> FitRun:
     """
     from stzgran.fitting import check_values
     from stzgran.io.tables import load_velocity_table
-    from stzgran.model.stz import coulomb_angle
+    from stzgran.model import coulomb_angle
 
     cols = request.columns
     config = {"phi": coulomb_angle(params), "ell": params.ell, "mu": params.mu}

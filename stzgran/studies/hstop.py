@@ -13,13 +13,13 @@ import time
 from dataclasses import dataclass
 from types import SimpleNamespace
 
-from stzgran.errors import InputError, SolverError
-from stzgran.io.options import check_rtol
-from stzgran.io.schemas import HSTOP_COLUMNS
+from stzgran.status import InputError, SolverError
+from stzgran.parameters import check_rtol
+from stzgran.io.output import HSTOP_COLUMNS
 from stzgran.parameters import STZParameters
 from stzgran.status import Outcome, Status, shown_against
-from stzgran.thresholds.limits import DEFAULT_RTOL
-from stzgran.thresholds.registry import CLI_METHOD_NAMES, DEFAULT_METHOD, METHODS, method
+from stzgran.solvers.threshold_methods import DEFAULT_RTOL
+from stzgran.solvers.threshold_methods import CLI_METHOD_NAMES, DEFAULT_METHOD, METHODS, method
 
 __all__ = ["CLI_METHOD_NAMES", "DEFAULT_METHOD", "DEFAULT_N", "DEFAULT_RANGE", "DEFAULT_RTOL",
            "DEFAULT_T_END", "HstopStudy", "run_hstop", "write_hstop"]
@@ -175,10 +175,9 @@ def run_hstop(params: STZParameters, *, theta_range=None, thetas=(),
 
     import numpy as np
 
-    from stzgran.model.stz import check_angle, coulomb_angle
-    from stzgran.thresholds.settings import method_settings
-    from stzgran.thresholds.sweep import (check_intervals, default_intervals, hstop_sweep,
-                                          theta_grid)
+    from stzgran.model import check_angle, coulomb_angle
+    from stzgran.solvers.thresholds import method_settings
+    from stzgran.solvers.thresholds import check_intervals, default_intervals, hstop_sweep, theta_grid
 
     started = time.perf_counter()
     rtol = check_rtol(rtol, "--rtol")
@@ -188,7 +187,7 @@ def run_hstop(params: STZParameters, *, theta_range=None, thetas=(),
     if t_end is not None and method != "dynamic":
         raise InputError("--t-end only applies to --method dynamic")
     if method == "dynamic":
-        from stzgran.thresholds.dynamic import check_t_end
+        from stzgran.solvers.thresholds import check_t_end
 
         t_end = check_t_end(t_end, "--t-end")
     grid = []
@@ -197,7 +196,7 @@ def run_hstop(params: STZParameters, *, theta_range=None, thetas=(),
     angles = np.array(sorted(set(grid) | set(check_angle(list(thetas)).tolist())))
     table = None
     if not no_data:
-        from stzgran.io.data import load_hstop_table
+        from stzgran.io.tables import load_hstop_table
 
         table = load_hstop_table(data_file)
     phi = coulomb_angle(params)

@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from stzgran import status
-from stzgran.errors import InputError, SolverError
+from stzgran.status import InputError, SolverError
 from stzgran.plotting.figures import FigureText
 from stzgran.regression import ProportionalFit, power_law_fit, proportional_fit
 from stzgran.solvers.steady import MAX_NEWTON_ITER
@@ -240,7 +240,7 @@ def paper_settings(quick: bool = False) -> PaperSettings:
 def _steady(theta, H, params, settings: PaperSettings, label: str, **method):
     """The steady nonlocal profile to ``settings.steady_rtol``; anything but a converged
     flowing state stops the study (SolverError naming ``label``)."""
-    from stzgran.solvers.steady.adaptive import controlled_profile
+    from stzgran.solvers.steady import controlled_profile
 
     prof = controlled_profile(theta, H, params, settings.steady_rtol,
                               max_iter=settings.steady_max_iter, **method).profile
@@ -285,8 +285,8 @@ def statement_coulomb(params, settings: PaperSettings, phi_deg: float | None = N
         The angle whose claim is tested (default: Φ of the paper's equation). A test passes
         a wrong angle to check that the verdict flips.
     """
-    from stzgran.model.stz import coulomb_angle, stress_ratio
-    from stzgran.solvers.shear_cell import GENERIC_INITIAL_STATE, integrate_shear_cell, late_slope
+    from stzgran.model import coulomb_angle, stress_ratio
+    from stzgran.solvers.dynamics import GENERIC_INITIAL_STATE, integrate_shear_cell, late_slope
 
     phi_eq = coulomb_angle(params)
     phi = phi_eq if phi_deg is None else float(phi_deg)
@@ -352,7 +352,7 @@ def statement_coulomb(params, settings: PaperSettings, phi_deg: float | None = N
 
 def statement_bagnold(params, settings: PaperSettings) -> Statement:
     """Bagnold's scaling: steady T ∝ σ and ε̇ ∝ √σ, measured from integrated steady states."""
-    from stzgran.solvers.shear_cell import integrate_shear_cell, late_slope
+    from stzgran.solvers.dynamics import integrate_shear_cell, late_slope
 
     rows = {k: [] for k in ("theta_deg", "sigma", "t_end", "T", "strain_rate", "plateau_slope")}
     checks, fits = [], {"rate": [], "T": []}
@@ -429,7 +429,7 @@ TOP_NODES = 3
 def statement_thick_layer(params, settings: PaperSettings) -> Statement:
     """Thick layer (H ≫ ℓ): T linear in depth, u ∝ H^{3/2} − (H − y)^{3/2}, u(H) ∝ H^{3/2},
     judged on the nonlocal steady solution as H grows (the local laws are its limit)."""
-    from stzgran.discretisation.mesh import trapezoid_weights
+    from stzgran.solvers.mesh import trapezoid_weights
 
     theta = settings.thick_theta_deg
     heights = np.asarray(settings.thick_heights, dtype=float)
@@ -550,7 +550,7 @@ def statement_fig1_profiles(params, settings: PaperSettings) -> Statement:
     (from ``settings.profile_N`` intervals): the features are read from nodal values, and
     the exponent at the surface needs nodes within the √(H − y) regime.
     """
-    from stzgran.model.stz import hstop_exact, stress_ratio
+    from stzgran.model import hstop_exact, stress_ratio
 
     theta = settings.profile_theta_deg
     bulk_value = 1.0 / (params.gamma * float(stress_ratio(theta)))
@@ -635,13 +635,14 @@ def statement_fig1d_hstop(params, settings: PaperSettings, table_path=None) -> S
     table_path : str or Path, optional
         Reference H_stop table (default: the bundled Forterre & Pouliquen 2003 table).
     """
-    from stzgran.analysis.fitting import fit_empirical_law, rms_log_residual
-    from stzgran.analysis.fitting.identifiable_fit import fit_identifiable
-    from stzgran.io.data import load_hstop_table
-    from stzgran.model.stz import coulomb_angle, hstop_exact
+    from stzgran.fitting import fit_empirical_law, rms_log_residual
+    from stzgran.fitting import fit_identifiable
+    from stzgran.io.tables import load_hstop_table
+    from stzgran.model import coulomb_angle, hstop_exact
     from stzgran.parameters import PAPER_PARAMETERS as P
-    from stzgran.thresholds.settings import method_settings
-    from stzgran.thresholds.sweep import DEFAULT_RTOL, default_intervals, hstop_sweep
+    from stzgran.solvers.thresholds import method_settings
+    from stzgran.solvers.threshold_methods import DEFAULT_RTOL
+    from stzgran.solvers.thresholds import default_intervals, hstop_sweep
 
     table = load_hstop_table(table_path)
     phi = coulomb_angle(params)
@@ -735,8 +736,8 @@ def statement_hstop_independence(params, settings: PaperSettings, threshold=None
         nonlinear method of :func:`stzgran.thresholds.sweep.hstop_at`). A test passes one
         that depends on E0 to check that the verdict flips.
     """
-    from stzgran.model.stz import hstop_exact
-    from stzgran.thresholds.sweep import hstop_at
+    from stzgran.model import hstop_exact
+    from stzgran.solvers.thresholds import hstop_at
 
     rtol = settings.independence_rtol
     if threshold is None:
@@ -855,7 +856,7 @@ def flow_rule_fit(theta_deg, H, mean_velocity, hstop, g: float = 1.0) -> FlowRul
 def _flow_grid(params, settings: PaperSettings, velocity):
     """The flows of the flow-rule grid as columns (one row per (θ, H/H_stop(θ))) and
     their :func:`flow_rule_fit`."""
-    from stzgran.model.stz import hstop_exact
+    from stzgran.model import hstop_exact
 
     rows = {k: [] for k in ("theta_deg", "H", "hstop", "H_over_hstop", "ubar",
                             "ubar_over_sqrt_gH")}
@@ -884,7 +885,7 @@ def statement_flow_rule(params, settings: PaperSettings, velocity=None) -> State
         ``velocity(theta, H, params) -> ū`` (default: the nonlocal steady solution). A
         test passes flows on the rule to check that the verdict flips.
     """
-    from stzgran.model.flow_rule import POULIQUEN_BETA, thick_limit_beta
+    from stzgran.model import POULIQUEN_BETA, thick_limit_beta
 
     rows, fit = _flow_grid(params, settings, velocity or _model_velocity(settings))
     thick = [thick_limit_beta(t, params) for t in fit.thetas]
@@ -938,7 +939,7 @@ def statement_velocity_scale(params, settings: PaperSettings, velocity=None) -> 
         ``velocity(theta, H, params) -> ū`` (default: the nonlocal steady solution); a
         test passes a wrong scaling to check that the verdict flips.
     """
-    from stzgran.model.stz import hstop_exact
+    from stzgran.model import hstop_exact
 
     velocity = velocity or _model_velocity(settings)
     rows = {k: [] for k in ("series", "theta_deg", "H", "E0", "alpha", "ubar")}
@@ -1010,7 +1011,7 @@ class PaperReport:
 def check_study_angles(params, settings: PaperSettings) -> None:
     """Refuse parameters with no flow at the study's fixed angles (InputError): Φ at or
     above the smallest of them, or Φ − the largest Coulomb margin not an angle."""
-    from stzgran.model.stz import coulomb_angle
+    from stzgran.model import coulomb_angle
 
     angles = (*settings.bagnold_thetas_deg, settings.thick_theta_deg,
               settings.profile_theta_deg, *settings.independence_thetas_deg,

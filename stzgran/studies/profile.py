@@ -12,15 +12,15 @@ import math
 from dataclasses import dataclass, field, replace
 
 from stzgran.budget import Timer
-from stzgran.discretisation.mesh import MIN_INTERVALS
-from stzgran.errors import InputError, SolverError
-from stzgran.io.options import check_rtol
-from stzgran.io.schemas import PROFILE_COLUMNS
-from stzgran.model.stz import check_angle, check_rates, hstop_exact
+from stzgran.solvers.mesh import MIN_INTERVALS
+from stzgran.status import InputError, SolverError
+from stzgran.parameters import check_rtol
+from stzgran.io.output import PROFILE_COLUMNS
+from stzgran.model import check_angle, check_rates, hstop_exact
 from stzgran.parameters import STZParameters
 from stzgran.solvers import steady
-from stzgran.solvers.steady import adaptive, spectral_control
-from stzgran.solvers.steady.local_model import local_model_deviation_estimate
+from stzgran.solvers import steady as adaptive, steady as spectral_control
+from stzgran.solvers.steady import local_model_deviation_estimate
 from stzgran.status import Outcome, Status, shown_against
 
 #: Intervals of the closed form's mesh, in units of the coarsest level N (the closed form
@@ -241,7 +241,7 @@ def run_profile(theta, heights, params: STZParameters, *, rtol=None, N=None, max
     settings = {"rtol": rtol, "N_start": N, "max_N": max_N, "model": model, "method": method,
                 "grids": sorted({p.mesh_kind for p in profiles if p.status != Status.JAMMED}),
                 "safety_factor": {"differences": adaptive.SAFETY,
-                                  "spectral": spectral_control.SAFETY},
+                                  "spectral": spectral_control.SPECTRAL_SAFETY},
                 "newton_tol": adaptive.LEVEL_NEWTON_TOL, "max_newton_iterations": max_iter,
                 "heights": heights}
     return ProfileStudy(theta, params, float(hstop_exact(theta, params)), profiles, settings,

@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, fields
 
 from stzgran.budget import Timer
-from stzgran.model.stz import ShearCellState, coulomb_angle, shear_cell
+from stzgran.model import ShearCellState, coulomb_angle, shear_cell
 from stzgran.parameters import STZParameters
 from stzgran.status import Outcome, Status
 

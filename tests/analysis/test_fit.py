@@ -12,13 +12,13 @@ import pandas as pd
 import pytest
 from click.testing import CliRunner
 
-from stzgran.model import empirical as peers
+from stzgran import model as peers
 from stzgran.cli import main
-from stzgran.errors import InputError
-from stzgran.io.data import bundled_table_path, load_hstop_table
+from stzgran.status import InputError
+from stzgran.io.tables import bundled_table_path, load_hstop_table
 from stzgran.fitting import LAWS, fit_empirical_law, fit_identifiable, fit_ngf
 from stzgran.parameters import STZParameters
-from stzgran.model.stz import coulomb_angle, hstop_exact
+from stzgran.model import coulomb_angle, hstop_exact
 
 def threshold_by_roots(theta_deg, gamma, mu, ell):
     """H_stop as the root of A κ1(H) = 1, with κ1 = 1/(1 + k²ℓ²) from the kernel's
@@ -282,7 +282,7 @@ def test_cli_data_sanity_warnings_are_one_line_and_the_fit_goes_on(tmp_path, row
 
 
 def test_cli_refuses_a_table_over_the_size_limit_naming_its_size(tmp_path, assert_bad_input):
-    from stzgran.io.data_checks import MAX_TABLE_BYTES
+    from stzgran.io.tables import MAX_TABLE_BYTES
 
     path = tmp_path / "big.csv"
     row = "22.5,10.0\n"
@@ -418,7 +418,7 @@ def test_non_editable_install_finds_the_bundled_data(tmp_path):
     doc = json.loads((tmp_path / "o" / "fit.json").read_text())
     assert doc["results"]["data"]["file"].startswith(str(site))
     # Every bundled table by name, and their list, from the wheel too.
-    from stzgran.io.data import BUNDLED_TABLES
+    from stzgran.io.tables import BUNDLED_TABLES
 
     res = subprocess.run([sys.executable, "-m", "stzgran", "fit", "--list-data"],
                          capture_output=True, text=True, cwd=tmp_path, env=env)

@@ -11,7 +11,7 @@ from click.testing import CliRunner
 from stzgran.cli import main
 from stzgran.fitting import ProbitLikelihood, check_outcomes, fit_outcomes
 from stzgran.parameters import STZParameters
-from stzgran.model.stz import coulomb_angle, hstop_exact
+from stzgran.model import coulomb_angle, hstop_exact
 
 TRUTH = STZParameters()  # the paper's (10.23, 0.98, 0.99)
 

@@ -9,8 +9,8 @@ import pytest
 from click.testing import CliRunner
 
 from stzgran.cli import main
-from stzgran.discretisation.mesh import trapezoid_weights
-from stzgran.model.stz import hstop_exact
+from stzgran.solvers.mesh import trapezoid_weights
+from stzgran.model import hstop_exact
 from stzgran.parameters import STZParameters
 from stzgran.studies.paper import flow_rule_fit
 

@@ -15,7 +15,7 @@ import pytest
 from click.testing import CliRunner
 
 from stzgran.cli import main
-from stzgran.errors import InputError
+from stzgran.status import InputError
 from stzgran.io.output import OutputSet, check_out_dir
 
 ROOT = Path(__file__).resolve().parents[2]

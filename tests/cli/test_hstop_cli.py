@@ -11,9 +11,10 @@ import pytest
 from click.testing import CliRunner
 
 from stzgran.cli import main
-from stzgran.thresholds.sweep import MAX_ANGLES, theta_grid
+from stzgran.solvers.threshold_methods import MAX_ANGLES
+from stzgran.solvers.thresholds import theta_grid
 from stzgran.parameters import STZParameters
-from stzgran.model.stz import coulomb_angle, hstop_exact
+from stzgran.model import coulomb_angle, hstop_exact
 from stzgran.status import Status
 
 PAPER = STZParameters()

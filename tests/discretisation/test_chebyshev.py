@@ -15,7 +15,7 @@ from numpy.polynomial import Chebyshev
 
 from stzgran.solvers import mesh as cheb
 from stzgran.solvers.mesh import chebyshev_interpolate, chebyshev_points
-from stzgran.errors import InputError
+from stzgran.status import InputError
 
 DEGREES = [2, 3, 8, 17, 32]
 

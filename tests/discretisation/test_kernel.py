@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from stzgran.solvers.mesh import KernelOperator, graded_mesh, make_mesh, uniform_mesh
-from stzgran.model.stz import kernel_principal_eigenvalue
+from stzgran.model import kernel_principal_eigenvalue
 
 ELL = 0.99
 

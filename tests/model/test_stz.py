@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.optimize import newton
 
-from stzgran.solvers.shear_cell import integrate_shear_cell, late_slope
+from stzgran.solvers.dynamics import integrate_shear_cell, late_slope
 from stzgran.parameters import PAPER_PARAMETERS, STZParameters
 from stzgran.status import InputError
 from stzgran.model import (

@@ -84,7 +84,7 @@ def test_hstop_figure_has_error_bars_and_plain_ticks_on_a_short_axis():
 # ---------------------------------------------------------------------------- profile
 
 def test_profile_figure_is_bounded_and_names_jammed_layers(tmp_path):
-    from stzgran.model.stz import hstop_exact
+    from stzgran.model import hstop_exact
     from stzgran.plotting.profile import profile_figure, profile_figure_text
     from stzgran.solvers.steady import steady_profile
 

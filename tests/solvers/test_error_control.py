@@ -11,14 +11,14 @@ import numpy as np
 import pytest
 
 from stzgran.status import Status
-from stzgran.errors import InputError
+from stzgran.status import InputError
 from stzgran.solvers import steady
 from stzgran.solvers.mesh import make_mesh
 from stzgran.solvers.steady import (
     controlled_profile, difference_system, discrete_threshold_eigenvalue,
     local_model_deviation_estimate)
 from stzgran.parameters import STZParameters
-from stzgran.model.stz import gain_defect, hstop_exact, kernel_principal_eigenvalue
+from stzgran.model import gain_defect, hstop_exact, kernel_principal_eigenvalue
 from stzgran.solvers.reference import reference_profile
 
 P = STZParameters()

@@ -9,12 +9,12 @@ from click.testing import CliRunner
 from scipy.integrate import solve_ivp
 
 from stzgran.cli import main
-from stzgran.thresholds.dynamic import DynamicThreshold, dynamic_threshold, dynamic_verdict
+from stzgran.solvers.thresholds import DynamicThreshold, dynamic_threshold, dynamic_verdict
 from stzgran.solvers import dynamics as dy
-from stzgran.discretisation.kernel import tridiagonal_product
+from stzgran.solvers.mesh import tridiagonal_product
 from stzgran.solvers.steady import steady_profile
 from stzgran.parameters import PAPER_PARAMETERS as P
-from stzgran.model.stz import hstop_exact
+from stzgran.model import hstop_exact
 from stzgran.status import Status, Verdict
 
 THETA = 24.0
@@ -142,7 +142,7 @@ def test_a_singular_implicit_step_is_an_integration_failure(monkeypatch):
     # SuperLU's "Factor is exactly singular" (met by the fuzz at μ = 36 on 8 intervals,
     # on one machine only) is a failed run, which the spatial estimate reports; any other
     # RuntimeError is still a bug and propagates.
-    from stzgran.errors import SolverError
+    from stzgran.status import SolverError
 
     dyn = dy.LayerDynamics(THETA, 2.5, P, N=16)
     z0 = dyn.initial_state(*dy.uniform_initial_state(dyn))
@@ -212,7 +212,7 @@ def test_long_time_state_matches_the_converged_steady_profile_to_1e4():
     # Against the steady solver on a 4× finer graded mesh, which contains the N = 256
     # nodes (s = i/N): what remains is the O(N⁻²) mesh error of N = 256 (measured
     # 4e-5 in ε̇ at H = 5, 2.5e-5 in Δ).
-    from stzgran.discretisation.mesh import graded_mesh
+    from stzgran.solvers.mesh import graded_mesh
 
     H = 5.0
     dyn = dy.LayerDynamics(THETA, H, P)
@@ -450,7 +450,7 @@ def test_evolve_bad_input(tmp_path, args, message, assert_bad_input):
 
 # ---------------------------------------------------------------- hstop --method dynamic
 def test_hstop_at_dynamic_brackets_the_exact_threshold():
-    from stzgran.thresholds.sweep import hstop_at
+    from stzgran.solvers.thresholds import hstop_at
 
     res = hstop_at(30.0, P, method="dynamic")
     hs = float(hstop_exact(30.0, P))

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from stzgran.status import Status
-from stzgran.errors import InputError
+from stzgran.status import InputError
 from stzgran.parameters import STZParameters
-from stzgran.model.stz import hstop_exact, local_profile
+from stzgran.model import hstop_exact, local_profile
 from stzgran.solvers.peer import peer_profile
 from stzgran.solvers.reference import reference_profile
 
@@ -166,7 +166,7 @@ def test_bad_digits_are_refused():
 def test_every_case_of_the_grid_reaches_twelve_digits_within_its_estimate(params):
     """θ above Φ (plus Φ + 0.5° when Φ > 20°) × H/H_stop from 1 + 1e-6 to 1e4: 12 digits,
     and the estimate covers the difference from the other ladder."""
-    from stzgran.model.stz import coulomb_angle
+    from stzgran.model import coulomb_angle
     phi = coulomb_angle(params)
     thetas = [th for th in (18.0, 20.0, 24.0, 30.0, 45.0, 60.0) if th > phi + 0.05]
     if thetas[0] > 20.0:
@@ -186,7 +186,7 @@ def test_every_case_of_the_grid_reaches_twelve_digits_within_its_estimate(params
 def test_the_reference_refuses_rates_beyond_double_precision():
     """Outside the model's domain (μ tan θ > MAX_MU_ZETA) the reference says so, in the
     model's words, instead of failing inside its Newton iteration."""
-    from stzgran.errors import InputError
+    from stzgran.status import InputError
     from stzgran.parameters import STZParameters
 
     with pytest.raises(InputError, match="μ tan θ = 472.8"):

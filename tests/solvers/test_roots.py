@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from stzgran.errors import InputError
+from stzgran.status import InputError
 from stzgran.solvers.thresholds import find_threshold
 from stzgran.status import Status
 

@@ -17,9 +17,9 @@ Claims guarded:
 import numpy as np
 import pytest
 
-from stzgran.errors import InputError
-from stzgran.model.steady import steady_temperature
-from stzgran.model.stz import hstop_exact, shear_stress
+from stzgran.status import InputError
+from stzgran.model import steady_temperature
+from stzgran.model import hstop_exact, shear_stress
 from stzgran.parameters import STZParameters
 from stzgran.solvers.mesh import element_layout
 from stzgran.solvers.reference import reference_profile

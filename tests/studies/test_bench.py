@@ -13,16 +13,17 @@ from click.testing import CliRunner
 
 from stzgran.cli import main
 from stzgran.cli.bench import ALL_METHODS
-from stzgran.io.schemas import STABILITY_COLUMNS, WORK_PRECISION_COLUMNS
-from stzgran.model.stz import coulomb_angle, hstop_exact
+from stzgran.io.output import STABILITY_COLUMNS, WORK_PRECISION_COLUMNS
+from stzgran.model import coulomb_angle, hstop_exact
 from stzgran.parameters import STZParameters
 from stzgran.plotting.bench import OUTCOME_COLOURS, OUTCOME_MARKERS
 from stzgran.regression import loglog_slope
 from stzgran.status import Status, Verdict
 from stzgran.studies import bench
 from stzgran.studies.bench import VerdictOutcome
-from stzgran.thresholds.registry import SWEEP_METHOD_NAMES, VERDICT_METHOD_NAMES
-from stzgran.thresholds.sweep import hstop_at
+from stzgran.solvers.threshold_methods import METHOD_NAMES as SWEEP_METHOD_NAMES
+from stzgran.solvers.threshold_methods import VERDICT_METHOD_NAMES
+from stzgran.solvers.thresholds import hstop_at
 
 PAPER = STZParameters()
 
@@ -146,7 +147,7 @@ def test_reported_hstop_errors_are_real(quick_run):
 def test_reported_profile_errors_are_real(quick_run):
     from stzgran.solvers.peer import peer_profile
     from stzgran.solvers.reference import reference_profile
-    from stzgran.solvers.steady.adaptive import SCALARS, controlled_profile
+    from stzgran.solvers.steady import SCALARS, controlled_profile
 
     _, wp, _, meta, _ = quick_run
     prof = wp[wp.study == "profile"]

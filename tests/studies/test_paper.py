@@ -10,11 +10,11 @@ import pytest
 from click.testing import CliRunner
 
 from stzgran.cli import main
-from stzgran.errors import InputError, SolverError
+from stzgran.status import InputError, SolverError
 from stzgran.regression import power_law_fit, proportional_fit
-from stzgran.solvers.shear_cell import integrate_shear_cell, late_slope
+from stzgran.solvers.dynamics import integrate_shear_cell, late_slope
 from stzgran.parameters import PAPER_PARAMETERS, STZParameters
-from stzgran.model.stz import coulomb_angle, hstop_exact, shear_cell
+from stzgran.model import coulomb_angle, hstop_exact, shear_cell
 from stzgran.status import Check
 from stzgran.studies import paper as study
 from stzgran.studies.paper import (Statement, at_least, at_most, base_rise, find_bump,
@@ -471,8 +471,8 @@ def test_flow_rule_fit_recovers_beta_and_measures_the_collapse():
 
 
 def test_thick_limit_beta_is_the_local_profiles_flow_rule():
-    from stzgran.model.flow_rule import thick_limit_beta
-    from stzgran.model.stz import local_profile
+    from stzgran.model import thick_limit_beta
+    from stzgran.model import local_profile
 
     # ū/√(gH) of the local closed-form profile, averaged numerically (fine trapezoid
     # rule), against β(θ) H/H_stop(θ) of the closed form, at two heights and E0, α ≠ 1.
@@ -541,7 +541,7 @@ def test_fig1d_reports_the_identifiable_fit_with_readable_ticks():
 def test_fig1_profiles_are_error_controlled():
     """The profiles of Fig. 1(a–c) meet the study's rtol against an independent scheme (the
     spectral collocation, solved here to 1e-10)."""
-    from stzgran.solvers.steady.adaptive import controlled_profile
+    from stzgran.solvers.steady import controlled_profile
 
     st = study.statement_fig1_profiles(PAPER, replace(QUICK, profile_heights=(10.0,)))
     table = pd.DataFrame(st.table)

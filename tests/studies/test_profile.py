@@ -8,14 +8,14 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from stzgran.solvers.steady import spectral_control
+from stzgran.solvers import steady as spectral_control
 from click.testing import CliRunner
 
 from stzgran.cli import main
-from stzgran.io.schemas import PROFILE_COLUMNS as CSV_COLUMNS
+from stzgran.io.output import PROFILE_COLUMNS as CSV_COLUMNS
 from stzgran.solvers.steady import steady_profile
 from stzgran.parameters import STZParameters
-from stzgran.model.stz import hstop_exact
+from stzgran.model import hstop_exact
 from stzgran.status import Status, Verdict
 
 P = STZParameters()

@@ -9,7 +9,7 @@ import pytest
 from stzgran.solvers import thresholds as nt
 from stzgran.solvers.thresholds import USABLE_STATUSES, hstop_at
 from stzgran.parameters import STZParameters
-from stzgran.model.stz import coulomb_angle
+from stzgran.model import coulomb_angle
 
 mpmath = pytest.importorskip("mpmath")
 

@@ -15,10 +15,10 @@ import pytest
 from scipy.integrate import quad
 
 from stzgran.solvers.thresholds import hstop_at, hstop_sweep
-from stzgran.discretisation.kernel import KernelOperator
-from stzgran.discretisation.mesh import uniform_mesh
+from stzgran.solvers.mesh import KernelOperator
+from stzgran.solvers.mesh import uniform_mesh
 from stzgran.parameters import STZParameters
-from stzgran.model.stz import coulomb_angle, hstop_exact, linear_gain
+from stzgran.model import coulomb_angle, hstop_exact, linear_gain
 from stzgran.status import Status
 
 PAPER = STZParameters()

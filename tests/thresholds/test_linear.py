@@ -8,15 +8,15 @@ import pytest
 import scipy.linalg
 from scipy.optimize import brentq
 
-from stzgran.errors import InputError
-from stzgran.discretisation.kernel import KernelOperator
+from stzgran.status import InputError
+from stzgran.solvers.mesh import KernelOperator
 from stzgran.solvers.thresholds import (
     LINEAR_N, LinearPredicate, default_intervals, discrete_nu, find_threshold, hstop_at,
     hstop_sweep, principal_eigenpair, richardson_nu, robin_pencil,
 )
-from stzgran.discretisation.mesh import graded_mesh, uniform_mesh
+from stzgran.solvers.mesh import graded_mesh, uniform_mesh
 from stzgran.parameters import STZParameters
-from stzgran.model.stz import coulomb_angle, hstop_exact
+from stzgran.model import coulomb_angle, hstop_exact
 
 ELL = 0.99
 PAPER = STZParameters()

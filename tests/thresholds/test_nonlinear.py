@@ -11,7 +11,7 @@ import stzgran.solvers.thresholds as nt
 from stzgran.cli import main
 from stzgran.solvers.thresholds import USABLE_STATUSES, hstop_at, hstop_sweep
 from stzgran.parameters import STZParameters
-from stzgran.model.stz import coulomb_angle, hstop_exact
+from stzgran.model import coulomb_angle, hstop_exact
 from stzgran.status import Status
 
 PAPER = STZParameters()

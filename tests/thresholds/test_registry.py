@@ -38,9 +38,9 @@ def test_the_registry_is_the_one_list():
     assert registry.VERDICT_METHOD_NAMES == ("linear", "nonlinear", "dynamic")
     assert set(SOLVERS) == set(registry.METHOD_NAMES)
     assert registry.DEFAULT_METHOD in registry.CLI_METHOD_NAMES
-    from stzgran.cli.hstop import CLI_METHODS
+    from stzgran.studies.hstop import CLI_METHOD_NAMES
 
-    assert CLI_METHODS == registry.CLI_METHOD_NAMES
+    assert CLI_METHOD_NAMES == registry.CLI_METHOD_NAMES
     for entry in registry.METHODS:
         assert entry.description and "\n" not in entry.description
 

@@ -10,7 +10,7 @@ import pytest
 from click.testing import CliRunner
 
 from stzgran.cli import main
-from stzgran.model.stz import coulomb_angle, hstop_exact
+from stzgran.model import coulomb_angle, hstop_exact
 from stzgran.parameters import STZParameters
 from stzgran.solvers import thresholds
 from stzgran.solvers.thresholds import (

@@ -42,13 +42,10 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from stzgran.errors import InputError
-from stzgran.io.options import check_rtol
-from stzgran.model.steady import rate_coefficient, steady_temperature
-from stzgran.model.stz import (
-    DepthProfile, bagnold_coefficient, check_angle, check_rates, gain_defect, hstop_exact,
-    kernel_principal_eigenvalue, linear_gain, local_profile, shear_stress, stress_ratio,
-)
+from stzgran.status import InputError
+from stzgran.parameters import check_rtol
+from stzgran.model import rate_coefficient, steady_temperature
+from stzgran.model import DepthProfile, bagnold_coefficient, check_angle, check_rates, gain_defect, hstop_exact, kernel_principal_eigenvalue, linear_gain, local_profile, shear_stress, stress_ratio
 from stzgran.parameters import STZParameters
 from stzgran.solvers.mesh import (
     BASE_LAYER_ELLS, KernelOperator, Mesh, check_grid_size, check_height,

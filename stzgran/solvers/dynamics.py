@@ -50,11 +50,10 @@ from scipy import sparse
 from scipy.integrate import solve_ivp
 
 from stzgran import regression
-from stzgran.discretisation.kernel import KernelOperator, tridiagonal_product
-from stzgran.discretisation.mesh import MIN_INTERVALS, check_height_over_ell, make_mesh
-from stzgran.errors import InputError, SolverError
-from stzgran.model.stz import (check_angle, check_rates, hstop_exact, local_profile,
-                               shear_stress, strain_rate, stress_ratio)
+from stzgran.solvers.mesh import KernelOperator, tridiagonal_product
+from stzgran.solvers.mesh import MIN_INTERVALS, check_height_over_ell, make_mesh
+from stzgran.status import InputError, SolverError
+from stzgran.model import check_angle, check_rates, hstop_exact, local_profile, shear_stress, strain_rate, stress_ratio
 from stzgran.parameters import STZParameters
 from stzgran.solvers.steady import steady_profile
 from stzgran.status import Outcome, Status, Verdict, shown_against
@@ -1050,7 +1049,3 @@ def late_slope(t: np.ndarray, values: np.ndarray, t_from: float) -> float:
     late = np.asarray(t) >= t_from
     return regression.loglog_slope(np.asarray(t)[late], np.asarray(values)[late],
                                    magnitude=True)
-
-
-#: SHIM (removed at integration): stzgran.studies.evolve's name for :func:`check_horizon`.
-_check_horizon = check_horizon

@@ -1,1 +1,0 @@
-"""Analysis of computed results: features of steady profiles (:mod:`.features`)."""

@@ -1,1 +1,0 @@
-"""SHIM (removed at integration): the discretisation now lives in stzgran.solvers.mesh."""
