@@ -43,17 +43,18 @@ def test_the_api_names_load_on_first_use():
     assert _run(code) == "1.7409 17.7945"
 
 
-@pytest.mark.parametrize("first", ["import stzgran.thresholds.sweep", "import stzgran.api",
+@pytest.mark.parametrize("first", ["import stzgran.solvers.thresholds", "import stzgran.api",
                                    "import stzgran.cli", "pass"])
 def test_hstop_is_the_function_whatever_is_imported_first(first):
-    """The function ``stzgran.hstop`` and the room of the methods (``stzgran.thresholds``)
+    """The function ``stzgran.hstop`` and the module of the methods
+    (``stzgran.solvers.thresholds``)
     have different names, so no import order shadows one with the other."""
     code = (f"{first}\n"
             "from stzgran import hstop\n"
-            "import stzgran.thresholds.registry as registry\n"
-            "from stzgran.thresholds import sweep\n"
+            "import stzgran.solvers.threshold_methods as registry\n"
+            "from stzgran.solvers import thresholds as sweep\n"
             "print(round(hstop(24.0), 4), registry.DEFAULT_METHOD, sweep.__name__)\n")
-    assert _run(code) == "1.7409 exact stzgran.thresholds.sweep"
+    assert _run(code) == "1.7409 exact stzgran.solvers.thresholds"
 
 
 def test_unknown_attribute_is_an_attribute_error():

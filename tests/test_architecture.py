@@ -4,9 +4,7 @@ study and writes, ``import stzgran`` and ``stzgran --help`` load no numpy, and n
 imports another module's private name.
 
 Every import form counts: ``import stzgran.x``, ``from stzgran.x import y``,
-``from stzgran import x`` (the room is ``x``) and relative imports. A *shim* (a module
-that is only a docstring and import lines, left at an old path while the rooms of issue
-20 are merged) is exempt from the rules; the lead removes the shims at integration.
+``from stzgran import x`` (the room is ``x``) and relative imports.
 """
 
 import ast
@@ -19,33 +17,18 @@ TOP = "stzgran"
 
 #: Rank of each room; a module may import only from rooms of lower or equal rank.
 LAYER_RANK = {
-    "errors": 0, "status": 0,
+    "status": 0,
     "parameters": 1, "regression": 1,
     "io": 2, "model": 2, "budget": 2,
-    "discretisation": 3,
     "solvers": 4,
-    "thresholds": 5,
-    "analysis": 6,
+    "fitting": 5,
     "plotting": 7,
     "studies": 8,
     "api": 9, "cli": 9,
     "__main__": 10,
 }
 #: What the command line may import: it parses, calls a study and writes.
-CLI_MAY_IMPORT = {"cli", "studies", "io", "errors", "parameters", "status", "budget", TOP}
-#: Modules of other rooms that still import private names on this branch (issue 20's
-#: rooms are rewritten in parallel); the lead empties this set when merging them.
-PENDING_INTEGRATION = {
-    "analysis/fitting/__init__.py", "analysis/fitting/laws.py", "analysis/fitting/stz_fit.py",
-    "solvers/dynamics/__init__.py", "solvers/dynamics/dense.py",
-    "solvers/dynamics/integration.py", "solvers/reference/bvp.py",
-    "solvers/reference/nystrom.py", "solvers/reference/solver.py",
-    "solvers/steady/adaptive.py", "solvers/steady/amplitude.py",
-    "solvers/steady/continuation.py", "solvers/steady/local_model.py",
-    "solvers/steady/picard.py", "solvers/steady/profile.py", "solvers/steady/spectral.py",
-    "solvers/steady/starts.py", "studies/fit_modes.py",
-}
-
+CLI_MAY_IMPORT = {"cli", "studies", "io", "parameters", "status", "budget", TOP}
 
 def module_name(path: Path) -> str:
     parts = list(path.relative_to(PACKAGE.parent).with_suffix("").parts)
@@ -55,7 +38,7 @@ def module_name(path: Path) -> str:
 
 
 def room_of(module: str) -> str:
-    """'stzgran.discretisation.kernel' → 'discretisation'; 'stzgran' → 'stzgran'."""
+    """'stzgran.solvers.mesh' → 'solvers'; 'stzgran' → 'stzgran'."""
     parts = module.split(".")
     return parts[1] if len(parts) > 1 else TOP
 
@@ -88,20 +71,10 @@ def imports_of(source: str, here: str, is_package: bool):
                     yield module, alias.name
 
 
-def is_shim(source: str) -> bool:
-    """Only a docstring and import lines."""
-    body = ast.parse(source).body
-    if body and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant):
-        body = body[1:]
-    return bool(body) and all(isinstance(n, (ast.Import, ast.ImportFrom)) for n in body)
-
-
 def _modules():
-    """(path relative to stzgran/, module name, parsed imports) of every non-shim module."""
+    """(path relative to stzgran/, module name, parsed imports, source) of every module."""
     for path in sorted(PACKAGE.rglob("*.py")):
         source = path.read_text(encoding="utf-8")
-        if is_shim(source):
-            continue
         here = module_name(path)
         yield (str(path.relative_to(PACKAGE)), here,
                list(imports_of(source, here, path.name == "__init__.py")), source)
@@ -127,8 +100,6 @@ def test_imports_point_down_and_the_cli_only_calls_studies():
 def test_no_module_imports_another_modules_private_name():
     wrong = []
     for rel, here, imports, source in _modules():
-        if rel in PENDING_INTEGRATION:
-            continue
         for module, name in imports:
             if name and name.startswith("_") and not name.startswith("__") and module != here:
                 wrong.append(f"{rel}: from {module} import {name}")
@@ -155,8 +126,6 @@ def test_the_import_reader_resolves_every_form():
     assert found == {("stzgran.plotting", None), ("stzgran.studies", "fit"),
                      ("stzgran.cli", None), ("stzgran.model.empirical", None),
                      ("stzgran.model.empirical", "_ngf")}
-    assert is_shim('"""SHIM."""\nfrom stzgran.x import a as _a  # noqa: F401\n')
-    assert not is_shim('"""Doc."""\nimport math\nX = 1\n')
 
 
 def test_import_stzgran_and_the_help_load_no_numerical_library():

@@ -167,7 +167,7 @@ def test_a_tolerance_finer_than_double_precision_is_refused(tmp_path, assert_bad
 
 
 def test_cli_module_import_is_light():
-    code = ("import sys, stzgran.cli, stzgran.cli.hstop; "
+    code = ("import sys, stzgran.cli; "
             "print(any(m in sys.modules for m in ('numpy', 'pandas', 'matplotlib')))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True)

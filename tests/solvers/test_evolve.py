@@ -428,7 +428,7 @@ def test_evolve_flowing_and_json_output(tmp_path):
     (["--H", "-1"], "--H must be finite and positive"),
     (["--t-end", "0"], "--t-end must be finite and positive"),
     (["--theta", "95"], "outside (0°, 90°)"),
-    (["--n-out", "1"], "--n-out must be ≥ 2"),
+    (["--n-out", "1"], "--n-out must be an integer ≥ 2"),
     (["--N", "2"], "grid size N must be an integer ≥ 4"),
     (["--init", "jammed", "--H-init", "3"], "only apply to --init steady"),
     (["--init", "jammed", "--perturbation", "-1"], "perturbation must be finite and positive"),
@@ -436,7 +436,7 @@ def test_evolve_flowing_and_json_output(tmp_path):
     (["--theta", "10"], "no layer flows at θ0 = 10°"),
     (["--H-init", "1.0"], "below H_stop"),
     (["--lambda-init", "-0.5"], "--lambda-init must be finite and ≥ 0"),
-    (["--rtol", "0.5"], "--rtol must be below 1e-2"),
+    (["--rtol", "0.5"], "--rtol 0.5 is outside [1e-12, 0.01]"),
     (["--space-rtol", "0"], "--space-rtol must be finite and positive"),
     (["--eps0", "-1"], "must be finite and positive"),
 ])
@@ -454,7 +454,7 @@ def test_hstop_at_dynamic_brackets_the_exact_threshold():
 
     res = hstop_at(30.0, P, method="dynamic")
     hs = float(hstop_exact(30.0, P))
-    assert res.ok and res.status == Status.HORIZON_LIMITED and res.method == "dynamic"
+    assert not res.ok and res.status == Status.HORIZON_LIMITED and res.method == "dynamic"
     assert res.bracket_lo < hs < res.bracket_hi
     # The estimate covers the actual error against the exact threshold, and is not
     # inflated beyond the bracket it comes from.
@@ -467,7 +467,9 @@ def test_hstop_command_dynamic_method(tmp_path):
     result = run(["hstop", "--method", "dynamic", "--theta", "28", "--theta", "15",
                   "--t-end", "3e3", "--N", "32", "--no-data", "--quiet", "--out",
                   str(tmp_path)])
-    assert result.exit_code == 0, result.output
+    # A horizon-limited bracket misses rtol: it is written, marked and warned of, exit 1.
+    assert result.exit_code == 1, result.output
+    assert "Warning:" in result.output and "horizon-limited" in result.output
     import pandas as pd
 
     frame = pd.read_csv(tmp_path / "hstop.csv")

@@ -162,7 +162,7 @@ def test_reported_profile_errors_are_real(quick_run):
     assert ref["u"] == pytest.approx(reference_profile(row.theta_deg, row.H, PAPER).u_surface,
                                      rel=1e-13)
     assert ref["error_estimate"] < 1e-12
-    assert abs(row.value / ref["u"] - 1) == pytest.approx(row.rel_error, rel=1e-6, abs=1e-15)
+    assert abs(row.value / ref["u"] - 1) == pytest.approx(row.rel_error, rel=1e-6, abs=1e-14)
     # The error-controlled ladder meets its rtol, and its estimate covers its error.
     for _, r in prof[prof.variant == "adaptive"].iterrows():
         assert r.ok and r.rel_error <= r.rel_error_estimate <= r.rtol

@@ -181,6 +181,6 @@ def test_bad_N():
 def test_default_mesh_is_documented_value():
     import importlib
 
-    cli_hstop = importlib.import_module("stzgran.cli.hstop")
+    cli_hstop = importlib.import_module("stzgran.studies.hstop")
     assert cli_hstop.DEFAULT_N["linear"] == LINEAR_N == default_intervals("linear")
     assert cli_hstop.DEFAULT_N["nonlinear"] == default_intervals("nonlinear")

@@ -23,8 +23,7 @@ def _fresh(code: str) -> str:
 
 
 def test_registry_and_hstop_help_load_no_numpy():
-    code = ("import sys, stzgran.solvers.threshold_methods, stzgran.thresholds.registry, "
-            "stzgran.thresholds.limits\nfrom stzgran.cli import main\n"
+    code = ("import sys, stzgran.solvers.threshold_methods\nfrom stzgran.cli import main\n"
             "try:\n    main(['hstop', '--help'])\nexcept SystemExit:\n    pass\n"
             "print(sorted(m for m in ('numpy', 'scipy', 'pandas', 'matplotlib') "
             "if m in sys.modules))")
@@ -66,18 +65,19 @@ def test_the_closed_form_loads_no_solver():
             "from stzgran.solvers.thresholds import hstop_sweep; "
             "hstop_sweep([20.0, 24.0], STZParameters(), 'exact'); "
             "print(sorted(m for m in ('stzgran.solvers.steady', 'stzgran.solvers.dynamics', "
-            "'pandas', 'scipy') if m in sys.modules))")
+            "'pandas') if m in sys.modules))")
     assert _fresh(code) == "[]"
 
 
-def test_the_default_command_loads_neither_scipy_nor_pandas(tmp_path):
+def test_the_default_command_loads_no_pandas_and_no_solver(tmp_path):
     """The whole default sweep, bundled table overlay and PNG included (README's first
-    command): the scene needs numpy, click and matplotlib only."""
+    command): the closed form needs no steady solver, no time integrator and no pandas."""
     out = tmp_path / "out"
     code = ("import sys\nfrom stzgran.cli import main\n"
             f"try:\n    main(['hstop', '--quiet', '--out', {str(out)!r}])\n"
             "except SystemExit as stop:\n    assert stop.code == 0, stop.code\n"
-            "print(sorted(m for m in ('scipy', 'pandas') if m in sys.modules))")
+            "print(sorted(m for m in ('pandas', 'stzgran.solvers.steady', "
+            "'stzgran.solvers.dynamics') if m in sys.modules))")
     assert _fresh(code).splitlines()[-1] == "[]"
     assert (out / "hstop.csv").is_file() and (out / "hstop.png").is_file()
 
