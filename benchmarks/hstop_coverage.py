@@ -7,7 +7,7 @@ H_stop diverges) plus the steep angles 88°, 89°, 89.5°, 89.8°, 89.9°. For e
 prints the number of angles, how many the estimate covers (actual ≤ estimate), how many
 have the exact value inside [bracket_lo, bracket_hi], the worst ratio actual/estimate,
 the largest actual error, and the angles the method refuses (the steady solver of the
-nonlinear method accepts μ tan θ ≤ 200 only, stzgran.model.stz.MAX_MU_ZETA).
+nonlinear method accepts μ tan θ ≤ 200 only, stzgran.model.MAX_MU_ZETA).
 
 The reference is the closed form evaluated in 40-digit arithmetic (mpmath), so the
 linear, nonlinear and dynamic errors are discretisation errors against the exact

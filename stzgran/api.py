@@ -3,7 +3,7 @@
 commands' numbers).
 
 Each function fills in the paper's parameters when none are given and checks its input
-as the command line does (:class:`stzgran.errors.InputError`). Units: ρg = 1, angles in
+as the command line does (:class:`stzgran.status.InputError`). Units: ρg = 1, angles in
 degrees, lengths in the unit of ℓ (bead diameters by default), model time units for t.
 Loaded on first use of one of its names (``stzgran.__getattr__``), so ``import stzgran``
 alone stays free of the numpy stack.
@@ -16,11 +16,11 @@ from typing import Mapping
 import numpy as np
 
 from stzgran.status import InputError
-from stzgran import model as stz
+from stzgran import model
 from stzgran.parameters import STZParameters
 from stzgran.studies.evolve import Evolution
 from stzgran.studies.profile import Profile
-from stzgran.solvers import threshold_methods as registry, thresholds as sweep
+from stzgran.solvers import threshold_methods, thresholds
 
 __all__ = ["Parameters", "coulomb_angle", "hstop", "profile", "evolve", "fit",
            "Profile", "Evolution"]
@@ -57,10 +57,10 @@ def coulomb_angle(params=None) -> float:
     >>> round(coulomb_angle({"gamma": 5.0}), 3)
     25.035
     """
-    return float(stz.coulomb_angle(_params(params)))
+    return float(model.coulomb_angle(_params(params)))
 
 
-def hstop(theta_deg, params=None, method: str = registry.DEFAULT_METHOD, **options):
+def hstop(theta_deg, params=None, method: str = threshold_methods.DEFAULT_METHOD, **options):
     """The jamming height H_stop(θ): the thinnest layer that flows at inclination θ.
 
     Parameters
@@ -70,18 +70,18 @@ def hstop(theta_deg, params=None, method: str = registry.DEFAULT_METHOD, **optio
     params : Parameters or mapping, optional
         Default: the paper's.
     method : str
-        One of :data:`stzgran.thresholds.registry.CLI_METHOD_NAMES` (or
+        One of :data:`stzgran.solvers.threshold_methods.CLI_METHOD_NAMES` (or
         ``"exact-bisection"``). ``"exact"`` (default) is the closed form
         H_stop = (2ℓ/q) arctan(1/q), q = √(γ tan θ tanh(μ tan θ) − 1).
     **options
-        For the numerical methods, the keywords of :func:`stzgran.thresholds.sweep.hstop_at`:
+        For the numerical methods, the keywords of :func:`stzgran.solvers.thresholds.hstop_at`:
         ``rtol`` (default 1e-8), ``N``, ``t_end``, ``root_method``. ``"exact"`` takes none.
 
     Returns
     -------
     float or ndarray or HstopResult or list of HstopResult
         ``"exact"``: H_stop (unit of ℓ; ``inf`` at θ ≤ Φ), a float or an array of shape
-        (n,). The other methods: one :class:`~stzgran.thresholds.sweep.HstopResult` per
+        (n,). The other methods: one :class:`~stzgran.solvers.thresholds.HstopResult` per
         angle (``.hstop``, ``.status``, ``.ok``, ``.rel_error_estimate``, the bracket).
 
     Examples
@@ -101,11 +101,11 @@ def hstop(theta_deg, params=None, method: str = registry.DEFAULT_METHOD, **optio
     if method == "exact":
         if options:
             raise InputError(f"the exact method takes no options, got {sorted(options)}")
-        value = stz.hstop_exact(stz.check_angle(theta_deg), p)
+        value = model.hstop_exact(model.check_angle(theta_deg), p)
         return float(value) if np.ndim(theta_deg) == 0 else np.asarray(value, dtype=float)
     if np.ndim(theta_deg) == 0:
-        return sweep.hstop_at(float(theta_deg), p, method, **options)
-    return sweep.hstop_sweep(theta_deg, p, method, **options)
+        return thresholds.hstop_at(float(theta_deg), p, method, **options)
+    return thresholds.hstop_sweep(theta_deg, p, method, **options)
 
 
 def profile(theta_deg: float, H: float, params=None, rtol: float | None = None, *,
@@ -269,10 +269,10 @@ def fit(table=None, params=None, *, theta_col: str | None = None,
     >>> round(rep.coulomb_angle_deg, 2), round(rep.ell, 2), round(study.stz.rms, 3)
     (21.41, 1.18, 0.22)
     """
-    from stzgran.io import tables as data
+    from stzgran.io import tables
     from stzgran.studies.fit import run_fit_study
 
-    hstop_table = data.as_hstop_table(table, theta_col, hstop_col)
+    hstop_table = tables.as_hstop_table(table, theta_col, hstop_col)
     if sigma is not None:
         sigma = np.asarray(sigma, dtype=float)
         if sigma.shape != hstop_table.hstop.shape or not np.all(np.isfinite(sigma) & (sigma > 0)):

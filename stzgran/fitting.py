@@ -38,7 +38,7 @@ from scipy.optimize import brentq, least_squares, minimize, minimize_scalar
 from scipy.special import chdtri, fdtri, gammaincc, log_ndtr, ndtri, stdtrit
 
 from stzgran.status import InputError, SolverError
-from stzgran import model as empirical
+from stzgran import model
 from stzgran.status import Outcome, Status
 
 #: Confidence level of every interval and band of the fits.
@@ -900,17 +900,17 @@ class Law:
 
 
 LAWS = {
-    "ngf": Law("ngf", "NGF (Kamrin & Henann 2015)", empirical.NGF_FORMULA,
-               empirical.NGF_SOURCE, ("A_d", "mu_s"), empirical.ngf_hstop,
+    "ngf": Law("ngf", "NGF (Kamrin & Henann 2015)", model.NGF_FORMULA,
+               model.NGF_SOURCE, ("A_d", "mu_s"), model.ngf_hstop,
                lambda th, a, mu_s: np.column_stack(
                    [np.ones(np.size(th)), 0.5 / (np.tan(np.radians(th)) - mu_s)])),
     "empirical_law": Law("empirical_law", "empirical law (Pouliquen & Forterre)",
-                         empirical.EMPIRICAL_FORMULA, empirical.EMPIRICAL_SOURCE,
-                         ("L", "theta1_deg", "theta2_deg"), empirical.empirical_hstop,
+                         model.EMPIRICAL_FORMULA, model.EMPIRICAL_SOURCE,
+                         ("L", "theta1_deg", "theta2_deg"), model.empirical_hstop,
                          lambda th, *p: _two_angle_dlog(th, *p, exponential=False)),
     "exponential_law": Law("exponential_law", "exponential law (Pouliquen 1999)",
-                           empirical.EXPONENTIAL_FORMULA, empirical.EXPONENTIAL_SOURCE,
-                           ("A_d", "theta1_deg", "theta2_deg"), empirical.exponential_hstop,
+                           model.EXPONENTIAL_FORMULA, model.EXPONENTIAL_SOURCE,
+                           ("A_d", "theta1_deg", "theta2_deg"), model.exponential_hstop,
                            lambda th, *p: _two_angle_dlog(th, *p, exponential=True)),
 }
 
@@ -1241,11 +1241,11 @@ def predictions(unit, paper_params):
     ``unit`` (the bead diameter; none without one)."""
     if unit is None:
         return []
-    a, mu_s = empirical.NGF_GLASS_BEADS["A"], empirical.NGF_GLASS_BEADS["mu_s"]
+    a, mu_s = model.NGF_GLASS_BEADS["A"], model.NGF_GLASS_BEADS["mu_s"]
     out = [("ngf_published", f"NGF published (A = {a:g}, μs = {mu_s:g})",
-            lambda t: empirical.ngf_hstop(t, a * unit, mu_s),
+            lambda t: model.ngf_hstop(t, a * unit, mu_s),
             {"A": a, "mu_s": mu_s, "A_d": a * unit,
-             "source": empirical.NGF_GLASS_BEADS_SOURCE})]
+             "source": model.NGF_GLASS_BEADS_SOURCE})]
     if paper_params is not None:
         from stzgran.model import hstop_exact
 

@@ -120,12 +120,12 @@ def test_no_module_imports_another_modules_private_name():
 
 
 def test_the_import_reader_resolves_every_form():
-    source = ("from stzgran import plotting\nfrom ..studies import fit\nimport stzgran.cli\n"
-              "from . import empirical\nimport numpy\nfrom .empirical import _ngf\n")
-    found = set(imports_of(source, "stzgran.model.stz", is_package=False))
-    assert found == {("stzgran.plotting", None), ("stzgran.studies", "fit"),
-                     ("stzgran.cli", None), ("stzgran.model.empirical", None),
-                     ("stzgran.model.empirical", "_ngf")}
+    source = ("from stzgran import plotting\nfrom .. import fitting\nimport stzgran.cli\n"
+              "from . import mesh\nimport numpy\nfrom .mesh import _grading\n")
+    found = set(imports_of(source, "stzgran.solvers.steady", is_package=False))
+    assert found == {("stzgran.plotting", None), ("stzgran.fitting", None),
+                     ("stzgran.cli", None), ("stzgran.solvers.mesh", None),
+                     ("stzgran.solvers.mesh", "_grading")}
 
 
 def test_import_stzgran_and_the_help_load_no_numerical_library():

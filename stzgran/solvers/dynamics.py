@@ -2,7 +2,7 @@
 and the uniform shear cell, with the arrest verdict and the spatial error estimate.
 
 The layer equations (Lemaître 2002 on an incline; ζ = tan θ, s = sinh μζ, c = cosh μζ,
-σ = (H − y) sin θ, :func:`stzgran.model.stz.shear_stress`)::
+σ = (H − y) sin θ, :func:`stzgran.model.shear_stress`)::
 
     ε̇  = E0 √T (Λ s − Δ c)
     Δ'  = (ε̇ − γ ω Δ) / ε0
@@ -26,7 +26,7 @@ Unknowns of the method of lines, per node of a mesh y_0 = 0 < … < y_N = H:
 ``omega`` ω
     The nonlocal creation rate, carried as a fast unknown relaxing to A ω = M ω0 (the
     kernel is the Green's function of that tridiagonal problem,
-    :mod:`stzgran.discretisation.kernel`): τ m ω' = M ω0 − A ω, m the lumped mass. Its
+    :mod:`stzgran.solvers.mesh`): τ m ω' = M ω0 − A ω, m the lumped mass. Its
     fixed point is exactly ω = K_ℓ[ω0]; with τ = ``tau_rel`` / (fastest physical rate) the
     lag is a relative error of about ``tau_rel`` in the transient and none in a steady
     state. The Jacobian is block tridiagonal (4 × 4 blocks): scipy forms it by grouped
@@ -147,7 +147,7 @@ class LayerDynamics:
     N : int
         Number of mesh intervals.
     mesh : {"graded", "composite", "uniform"}
-        Mesh kind (:func:`stzgran.discretisation.mesh.make_mesh`); "graded" refines
+        Mesh kind (:func:`stzgran.solvers.mesh.make_mesh`); "graded" refines
         towards the free surface, where the steady strain rate behaves as √(H − y).
     tau_rel : float
         ω relaxation time as a fraction of the fastest physical time scale.
@@ -432,7 +432,7 @@ class EvolveResult(Outcome):
         absolute tolerances, so that u(H) and q carry relative accuracy.
     status : Status
         CONVERGED: the integrator reached t_end within its tolerances (a run that stops
-        early raises :class:`stzgran.errors.SolverError` instead).
+        early raises :class:`stzgran.status.SolverError` instead).
     message : str
         The integrator's message.
     nfev, njev, nlu, nsteps : int
@@ -942,7 +942,7 @@ class ShearCellRun(Outcome):
 
     At shear stress σ and pressure σ/ζ the model is three ODEs in (Δ, Λ, T), ω = ζ |ε̇|
     (never negative), T clipped at 0 inside √T and T^{3/2}: the paper's shear-cell
-    statements tested without the closed form (:func:`stzgran.model.stz.shear_cell`).
+    statements tested without the closed form (:func:`stzgran.model.shear_cell`).
 
     Attributes
     ----------

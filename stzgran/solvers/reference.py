@@ -8,7 +8,7 @@ discretisation with it (no mesh, kernel matrix, quadrature or solver of it is us
 Formulation
 -----------
 With ζ = tan θ, τ = tanh(μζ), c = cosh(μζ), g = E0 (σ/α)^{1/3}, σ = (H − y) sin θ and
-A = γζτ (:func:`stzgran.model.stz.linear_gain`), write ε̇ = a φ, ω = a ψ, ψ = ζ K[φ],
+A = γζτ (:func:`stzgran.model.linear_gain`), write ε̇ = a φ, ω = a ψ, ψ = ζ K[φ],
 b = a^{2/3}, K the kernel (1/2ℓ) e^{−|y−y'|/ℓ} on [0, H]. The per-depth equation
 ε̇^{2/3} = g (s − c ε̇/(γω)) becomes, for Δ = φ/(γψ) = m³,
 
@@ -574,7 +574,7 @@ class ReferenceResult(Outcome):
     theta_deg, H : float
         Angle (degrees) and layer height (length unit of ℓ).
     hstop : float
-        Exact H_stop(θ) (:func:`stzgran.model.stz.hstop_exact`).
+        Exact H_stop(θ) (:func:`stzgran.model.hstop_exact`).
     u_surface : float
         u(H), velocity at the free surface (ρg = 1 units; u(0) = 0, du/dy = 2 ε̇).
     T_base : float

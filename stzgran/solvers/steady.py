@@ -213,7 +213,7 @@ class AmplitudeResult(Outcome):
 
 @dataclass(frozen=True)
 class SteadyProfile(DepthProfile, Outcome):
-    """A steady profile (the fields of :class:`~stzgran.model.stz.DepthProfile`, on the
+    """A steady profile (the fields of :class:`~stzgran.model.DepthProfile`, on the
     nodes) and how it was computed.
 
     Attributes
@@ -759,7 +759,7 @@ def steady_amplitude(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
     """Solve (E) by finite differences: b = (mean ε̇)^{2/3} and the shape φ.
 
     The flow/jam predicate of root finders: b(H) is smooth with a simple root at the
-    discrete H_stop (O(N⁻²) from :func:`stzgran.model.stz.hstop_exact` on the graded and
+    discrete H_stop (O(N⁻²) from :func:`stzgran.model.hstop_exact` on the graded and
     composite meshes, exact with ``match_threshold``). O(N) per Newton step.
 
     Parameters
@@ -854,7 +854,7 @@ def steady_profile(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
     N : int
         Mesh intervals.
     model : {"nonlocal", "local"}
-        The Newton solve, or the closed form :func:`stzgran.model.stz.local_profile`
+        The Newton solve, or the closed form :func:`stzgran.model.local_profile`
         (whether it is accurate enough: :func:`local_model_deviation_estimate`).
     mesh, mesh_kind, tol, max_iter, initial, match_threshold
         As for :func:`steady_amplitude`.

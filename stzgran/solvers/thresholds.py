@@ -631,7 +631,7 @@ def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=P
 
 def check_t_end(t_end: float | None, name: str = "t_end") -> float:
     """The horizon (model time units): the default for None, else ``t_end`` checked by
-    :func:`~stzgran.io.options.check_positive`, its message naming the setting ``name``."""
+    :func:`~stzgran.parameters.check_positive`, its message naming the setting ``name``."""
     return DEFAULT_T_END if t_end is None else check_positive(name, float(t_end))
 
 

@@ -201,7 +201,7 @@ def work_precision_angles(params: STZParameters) -> tuple[float, ...]:
 
 def hstop_reference(theta_deg: float, params: STZParameters) -> tuple[float, str]:
     """The exact H_stop (ℓ's unit; ∞ at θ ≤ Φ) and its name: the closed form of
-    :func:`~stzgran.model.stz.hstop_exact` in 40-digit arithmetic (mpmath), so that the
+    :func:`~stzgran.model.hstop_exact` in 40-digit arithmetic (mpmath), so that the
     double-precision closed form's own rounding is measurable."""
     import mpmath
 

@@ -16,7 +16,6 @@ from stzgran.parameters import check_positive, check_rtol
 from stzgran.model import coulomb_angle, hstop_exact
 from stzgran.parameters import USABLE_RANGE, STZParameters
 from stzgran.solvers import dynamics as dy
-from stzgran.solvers import dynamics as spatial_error
 from stzgran.status import Outcome, Status
 
 #: Loosest integrator tolerance that means anything (a relative error of 1 %).
@@ -109,7 +108,7 @@ def ratio_words(H, hstop) -> str:
 def run_evolve(theta, H, params: STZParameters, *, t_end, init="steady", H_init=None,
                theta_init=None, perturbation=dy.DEFAULT_PERTURBATION, lambda_init=1.0,
                n_out=25, N=dy.DEFAULT_N, mesh="graded", method="BDF",
-               rtol=dy.DEFAULT_RTOL, space_rtol=spatial_error.DEFAULT_SPACE_RTOL,
+               rtol=dy.DEFAULT_RTOL, space_rtol=dy.DEFAULT_SPACE_RTOL,
                note_progress=None) -> Evolution:
     """Integrate the layer in time and decide whether it flows or jams.
 
@@ -185,7 +184,7 @@ def run_evolve(theta, H, params: STZParameters, *, t_end, init="steady", H_init=
         note_progress(lambda: f"integrated to t_end = {t_end:g} on N = {N}; estimating the "
                               f"spatial error (coarse re-run at t = {reached['t']:.4g})")
         verdict = dy.classify_arrest(run)
-        space = (None if space_rtol is None else spatial_error.estimate_spatial_error(
+        space = (None if space_rtol is None else dy.estimate_spatial_error(
             integrate, N, run.states[-1], space_rtol))
     hstop = float(hstop_exact(theta, params))
     missed = space is not None and space.status == Status.TOLERANCE_NOT_MET

@@ -694,7 +694,7 @@ def list_data_lines() -> list:
 def check_table_options(bead_d, theta_col, hstop_col, sigma_col) -> None:
     """Refuse a bead diameter that is not one, or that contradicts a column already in
     bead diameters, and columns named twice."""
-    from stzgran.io import tables as data_checks
+    from stzgran.io import tables
 
     if bead_d is not None and not (math.isfinite(bead_d) and bead_d > 0):
         raise InputError(f"--d {bead_d:g}: the bead diameter must be finite and positive")
@@ -702,22 +702,22 @@ def check_table_options(bead_d, theta_col, hstop_col, sigma_col) -> None:
         raise InputError(f"--d {bead_d:g}: column {BEAD_COLUMN} is already in bead "
                          "diameters (d = 1 in its unit); drop --d or name a column in "
                          "another unit with --hstop-col")
-    data_checks.check_distinct_columns(**{"theta-col": theta_col, "hstop-col": hstop_col,
+    tables.check_distinct_columns(**{"theta-col": theta_col, "hstop-col": hstop_col,
                                           "sigma-col": sigma_col})
 
 
 def load_table(data_file, theta_col, hstop_col, sigma_col, warn=None):
     """One --data table, checked: (table, σ or None, sanity warnings), each warning also
     passed to ``warn`` as it is found."""
-    from stzgran.io import tables as data_checks
+    from stzgran.io import tables
     from stzgran.io.tables import load_hstop_table, mark_bundled
 
-    data_checks.check_file_size(data_file)
+    tables.check_file_size(data_file)
     table = mark_bundled(load_hstop_table(data_file, theta_col, hstop_col, min_rows=1))
-    data_checks.check_rows(table.theta_deg.size, table.source)
+    tables.check_rows(table.theta_deg.size, table.source)
     sigma = (None if sigma_col is None else
-             data_checks.load_sigma(table.source, sigma_col, table.theta_deg.size))
-    warnings = data_checks.sanity_warnings(table.theta_deg, table.hstop)
+             tables.load_sigma(table.source, sigma_col, table.theta_deg.size))
+    warnings = tables.sanity_warnings(table.theta_deg, table.hstop)
     for line in warnings:
         if warn is not None:
             warn(f"Warning: {line}")

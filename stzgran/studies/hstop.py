@@ -1,6 +1,6 @@
 """The H_stop(θ) phase-diagram study behind ``stzgran hstop``.
 
-:func:`run_hstop` sweeps the angles with one method of :mod:`stzgran.thresholds.registry`;
+:func:`run_hstop` sweeps the angles with one method of :mod:`stzgran.solvers.threshold_methods`;
 :func:`write_hstop` writes ``hstop.csv``, ``hstop.png`` and ``hstop.json``. Angles that
 missed rtol are written, marked and named in one warning; the study is then not ok.
 Importing this module loads no numpy (``stzgran --help`` reads its defaults).
@@ -83,7 +83,7 @@ class HstopStudy(Outcome):
 
     @property
     def rows(self) -> tuple:
-        """The rows of ``hstop.csv`` (keys :data:`stzgran.io.schemas.HSTOP_COLUMNS`)."""
+        """The rows of ``hstop.csv`` (keys :data:`stzgran.io.output.HSTOP_COLUMNS`)."""
         return tuple({k: r.to_dict()[k] for k in HSTOP_COLUMNS} for r in self.angles)
 
     @property

@@ -11,8 +11,8 @@ per statement, the overview ``paper.csv``, ``summary.md`` (generated from the re
 and ``paper.json``.
 
 Every steady profile comes from the error-controlled solver
-(:func:`stzgran.solvers.steady.adaptive.controlled_profile`) at ``steady_rtol``; one that
-misses it stops the study with a :class:`~stzgran.errors.SolverError`.
+(:func:`stzgran.solvers.steady.controlled_profile`) at ``steady_rtol``; one that
+misses it stops the study with a :class:`~stzgran.status.SolverError`.
 
 Units: ρg = 1 and ρ = 1, so g = 1 wherever √(gH) appears; lengths in the unit of ℓ
 (bead diameters with the paper's ℓ); angles in degrees.
@@ -692,7 +692,7 @@ def statement_fig1d_hstop(params, settings: PaperSettings, table_path=None) -> S
                "H_stop(θ), and the critical curve obtained fits remarkably well experimental "
                f"data” (Fig. 1(d): γ = {P.gamma:g}, μ = {P.mu:g}, ℓ = {P.ell:g})."),
         computed=(f"H_stop(θ) at {angles.size} angles from {angles.min():g}° to "
-                  f"{angles.max():g}° by the linear-stability method (stzgran.thresholds), "
+                  f"{angles.max():g}° by the linear-stability method (stzgran.solvers.thresholds), "
                   "checked against the exact threshold and compared with the table on RMS of "
                   "ln(H_model/H_data); the STZ threshold refitted to the table in (Φ, ℓ, μ) "
                   "(the fit of `stzgran fit`, μ by its profile-likelihood interval)."),
@@ -733,7 +733,7 @@ def statement_hstop_independence(params, settings: PaperSettings, threshold=None
     ----------
     threshold : callable, optional
         ``threshold(theta, params) -> (H_stop, relative error estimate)`` (default: the
-        nonlinear method of :func:`stzgran.thresholds.sweep.hstop_at`). A test passes one
+        nonlinear method of :func:`stzgran.solvers.thresholds.hstop_at`). A test passes one
         that depends on E0 to check that the verdict flips.
     """
     from stzgran.model import hstop_exact

@@ -19,7 +19,6 @@ from stzgran.io.output import PROFILE_COLUMNS
 from stzgran.model import check_angle, check_rates, hstop_exact
 from stzgran.parameters import STZParameters
 from stzgran.solvers import steady
-from stzgran.solvers import steady as adaptive, steady as spectral_control
 from stzgran.solvers.steady import local_model_deviation_estimate
 from stzgran.status import Outcome, Status, shown_against
 
@@ -182,9 +181,9 @@ def check_settings(theta, params, rtol=None, N=None, max_N=None, max_iter=None) 
     usable range; return (rtol, N, max_N, max_iter) with the defaults filled in."""
     check_angle(theta)
     check_rates(theta, params)
-    rtol = check_rtol(adaptive.DEFAULT_RTOL if rtol is None else rtol, "--rtol")
-    max_N = adaptive.check_max_n(adaptive.DEFAULT_MAX_N if max_N is None else max_N)
-    N = adaptive.N0 if N is None else N
+    rtol = check_rtol(steady.DEFAULT_RTOL if rtol is None else rtol, "--rtol")
+    max_N = steady.check_max_n(steady.DEFAULT_MAX_N if max_N is None else max_N)
+    N = steady.N0 if N is None else N
     if not MIN_INTERVALS <= N <= max_N // 4:
         raise InputError(f"--N {N}: the coarsest level needs between {MIN_INTERVALS} and "
                          f"--max-N/4 = {max_N // 4} intervals")
@@ -240,9 +239,9 @@ def run_profile(theta, heights, params: STZParameters, *, rtol=None, N=None, max
               Status.SOME_JAMMED if Status.JAMMED in statuses else Status.OK)
     settings = {"rtol": rtol, "N_start": N, "max_N": max_N, "model": model, "method": method,
                 "grids": sorted({p.mesh_kind for p in profiles if p.status != Status.JAMMED}),
-                "safety_factor": {"differences": adaptive.SAFETY,
-                                  "spectral": spectral_control.SPECTRAL_SAFETY},
-                "newton_tol": adaptive.LEVEL_NEWTON_TOL, "max_newton_iterations": max_iter,
+                "safety_factor": {"differences": steady.SAFETY,
+                                  "spectral": steady.SPECTRAL_SAFETY},
+                "newton_tol": steady.LEVEL_NEWTON_TOL, "max_newton_iterations": max_iter,
                 "heights": heights}
     return ProfileStudy(theta, params, float(hstop_exact(theta, params)), profiles, settings,
                         timer.seconds, status, f"{len(profiles)} height(s): {status}")
@@ -259,10 +258,10 @@ def solve_height(theta, H, params, rtol, N, max_N, model, max_iter, method) -> P
     if model == "local":
         prof = steady.steady_profile(theta, H, params, LOCAL_REFINEMENT * N, model="local")
         # The closed form is the local model's exact solution (error: rounding only).
-        zero = {name: 0.0 for name in (*adaptive.SCALARS, "profiles")}
+        zero = {name: 0.0 for name in (*steady.SCALARS, "profiles")}
         return Profile(replace(prof, local_deviation=deviation), rtol, zero, "closed-form",
                        (), (), 0)
-    ctl = adaptive.controlled_profile(theta, H, params, rtol, max_N=max_N, N_start=N,
+    ctl = steady.controlled_profile(theta, H, params, rtol, max_N=max_N, N_start=N,
                                       max_iter=max_iter, method=method)
     levels, spectral = tuple(ctl.levels), ctl.scheme == "spectral"
     return Profile(replace(ctl.profile, local_deviation=deviation), rtol,

@@ -190,11 +190,10 @@ def test_a_time_limit_while_the_outputs_are_written_waits_then_writes_nothing(
 def test_literal_choices_of_the_light_help_match_their_owners():
     """``stzgran profile`` spells its choice lists out so that --help loads no numerics;
     each must equal the list of the module that acts on it."""
-    from stzgran.solvers.steady import MODELS
-    from stzgran.solvers import steady as adaptive
+    from stzgran.solvers.steady import METHODS, MODELS
 
     options = {p.name: p for p in main.commands["profile"].params}
-    assert tuple(options["method"].type.choices) == adaptive.METHODS
+    assert tuple(options["method"].type.choices) == METHODS
     assert tuple(options["model"].type.choices) == MODELS
 
 

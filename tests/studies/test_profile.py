@@ -8,11 +8,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from stzgran.solvers import steady as spectral_control
 from click.testing import CliRunner
 
 from stzgran.cli import main
 from stzgran.io.output import PROFILE_COLUMNS as CSV_COLUMNS
+from stzgran.solvers import steady
 from stzgran.solvers.steady import steady_profile
 from stzgran.parameters import STZParameters
 from stzgran.model import hstop_exact
@@ -50,7 +50,7 @@ def test_default_command_writes_the_three_outputs(tmp_path):
         assert r["grid"]["intervals"] == []
         assert len(levels) == 2 and levels[0] < levels[1] <= 1.5 * levels[0]
         assert r["N"] == levels[-1] and r["grid"]["intervals_solved"] >= sum(levels)
-        assert len(part) == r["grid"]["nodes_reported"] == spectral_control.OUTPUT_INTERVALS + 1
+        assert len(part) == r["grid"]["nodes_reported"] == steady.OUTPUT_INTERVALS + 1
         assert part["y"].iloc[0] == 0 and part["y"].iloc[-1] == H
         np.testing.assert_allclose(part["y_over_H"], part["y"] / H)
         assert part["u"].iloc[0] == 0 and np.all(np.diff(part["u"]) >= 0)
@@ -187,7 +187,7 @@ def test_newton_cap_is_recorded_and_validated(tmp_path, assert_bad_input):
                     "--out", str(tmp_path / "s"), "--quiet"])
     assert spectral.exit_code == 0, spectral.output
     entry = json.loads((tmp_path / "s" / "profile.json").read_text())["results"]["profiles"][0]
-    assert 0 < entry["iterations"] <= 7 * len(spectral_control.DEGREES)
+    assert 0 < entry["iterations"] <= 7 * len(steady.DEGREES)
     # One step is too few at rtol 1e-10 (step tolerance 1e-6); at the default rtol one
     # step from the finite-difference start (~1e-4) is already converged.
     starved = run(["--H", "10", "--max-iter", "1", "--method", "spectral", "--rtol", "1e-10",
