@@ -1,16 +1,11 @@
-"""stzgran: the jamming phase diagram H_stop(θ) of dense granular flow from STZ theory.
+"""stzgran: the jamming phase diagram H_stop(θ) of dense granular flow from STZ theory
+(A. Lemaître, Phys. Rev. Lett. 89, 064303 (2002)).
 
-The model is A. Lemaître, "The origin of a repose angle: kinetics of rearrangement for
-granular materials", Phys. Rev. Lett. 89, 064303 (2002).
-
-The Python API (``stzgran.api``) is six names::
+The API (``docs/api.md``)::
 
     from stzgran import Parameters, coulomb_angle, hstop, profile, evolve, fit
 
-They are resolved on first use (a module ``__getattr__``), so ``import stzgran`` alone
-loads neither numpy nor scipy, pandas or matplotlib, and ``stzgran --help`` stays
-instant. The package's rooms and their import rule: ``docs/architecture.md``; the API
-walk-through: ``docs/api.md``.
+Its names load ``stzgran.api`` on first use, so ``import stzgran`` loads no numpy.
 """
 
 __version__ = "0.1.0"

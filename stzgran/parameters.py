@@ -1,14 +1,8 @@
-"""What a run is given: the STZ model's parameters, the configuration file that sets
-them, and the one check of each kind of numerical setting (tolerances, positive options).
+"""What a run is given: the STZ parameters, the TOML configuration file that sets them
+(``configs/lemaitre2002.toml``), and the one check of each kind of numerical setting.
 
-Units (docs/conventions.md): ρg = 1, lengths in the unit of the data (bead diameters by
-default), so ``ell`` is the STZ size in that unit. ``E0`` and ``alpha`` set the velocity and
-temperature scales and ``eps0`` the fabric's time scale; none of them enters H_stop.
-
-A configuration file is TOML with one ``[parameters]`` table (``configs/lemaitre2002.toml``);
-missing parameters take the paper's values, an unknown table or key is an error naming it.
-The checks sit below the command line because a study may be called without it; their
-messages name the option as typed.
+Units: ``docs/conventions.md``. The checks sit below the command line, since a study may be
+called without it; their messages name the option as typed.
 """
 
 from __future__ import annotations
@@ -32,26 +26,19 @@ PARAMETER_DOCS = {
 
 @dataclass(frozen=True)
 class STZParameters:
-    """Parameters of Lemaître's STZ model of dense granular flow.
+    """Parameters of Lemaître's STZ model; every value finite and positive.
 
-    The defaults are the paper's parameters, and this is their one home: (γ, μ, ℓ) its
-    fit of Fig. 1(d), with E0 = α = ε0 = 1 (they set scales the paper does not fit).
-    Every value must be finite and positive.
+    The defaults, and their one home, are the paper's: (γ, μ, ℓ) its fit of Fig. 1(d),
+    E0 = α = ε0 = 1 (scales the paper does not fit).
 
     Attributes
     ----------
-    gamma : float
-        γ, STZ creation/annihilation coefficient (dimensionless).
-    mu : float
-        μ, stress sensitivity of the rates R± ∝ exp(±μ σ/P) (dimensionless).
-    ell : float
-        ℓ, STZ size: the range of the exponential creation kernel (length).
-    E0 : float
-        E0, prefactor of the strain rate (velocity scale).
-    alpha : float
-        α, dissipation coefficient in dT/dt = σ ε̇ − α T^{3/2}.
-    eps0 : float
-        ε0, time scale of the fabric equations for Δ and Λ.
+    gamma : float — γ, STZ creation/annihilation coefficient (dimensionless)
+    mu : float — μ, stress sensitivity of the rates R± ∝ exp(±μ σ/P) (dimensionless)
+    ell : float — ℓ, STZ size: the range of the exponential creation kernel (length)
+    E0 : float — prefactor of the strain rate (velocity scale)
+    alpha : float — α, dissipation coefficient in dT/dt = σ ε̇ − α T^{3/2}
+    eps0 : float — ε0, time scale of the fabric equations for Δ and Λ
     """
 
     gamma: float = 10.23
@@ -79,15 +66,8 @@ class STZParameters:
 
     @classmethod
     def from_mapping(cls, mapping, base: "STZParameters | None" = None) -> "STZParameters":
-        """Build a parameter set from a mapping, rejecting unknown keys.
-
-        Parameters
-        ----------
-        mapping : Mapping[str, float]
-            Parameter values by name; missing names keep the value of ``base``.
-        base : STZParameters, optional
-            Values for the names ``mapping`` leaves out (default: the paper's).
-        """
+        """Build a parameter set from ``{name: value}``, rejecting unknown keys; missing
+        names keep the value of ``base`` (default: the paper's)."""
         unknown = sorted(set(mapping) - set(cls.names()))
         if unknown:
             raise InputError(f"unknown parameter {unknown[0]!r}; known parameters are "
@@ -105,18 +85,14 @@ class STZParameters:
 
 #: The paper's parameter set (Lemaître 2002, Fig. 1(d)): the defaults.
 PAPER_PARAMETERS = STZParameters()
-#: The parameters H_stop depends on, which the paper fits to H_stop data (Fig. 1(d)).
-HSTOP_PARAMETERS = ("gamma", "mu", "ell")
-#: Usable range of every parameter given on the command line or in a config file (the
-#: library itself takes any finite positive value). The model's time scales are products
-#: of a few parameters, which the time integrator resolves all at once; beyond ~1e±8 the
-#: ratio of the fastest to the slowest approaches 1/ε_machine.
+#: Usable range of a parameter given on the command line or in a config file: beyond it
+#: the ratio of the model's fastest to slowest time scale approaches 1/ε_machine.
 USABLE_RANGE = (1e-8, 1e8)
 
 
 def check_usable(params: STZParameters, source: str = "") -> STZParameters:
     """``params`` if every value lies in :data:`USABLE_RANGE`, else an InputError naming
-    the first that does not (``source``, e.g. a config file, is named in the message)."""
+    the first that does not (and ``source``, e.g. a config file)."""
     lo, hi = USABLE_RANGE
     for name in STZParameters.names():
         value = getattr(params, name)
@@ -130,18 +106,13 @@ def check_usable(params: STZParameters, source: str = "") -> STZParameters:
 
 
 def load_config(path) -> STZParameters:
-    """Read a configuration file and return its parameter set.
-
-    Parameters
-    ----------
-    path : str or Path
-        A TOML file with a ``[parameters]`` table.
+    """The parameter set of a TOML file's ``[parameters]`` table.
 
     Raises
     ------
     InputError
-        If the file is missing, is not valid TOML, has an unknown table or key, or a
-        value that is not a finite positive number.
+        A missing or invalid file, an unknown table or key, a value that is not a finite
+        positive number.
     """
     try:
         import tomllib
@@ -174,33 +145,23 @@ def load_config(path) -> STZParameters:
 
 
 def resolve_parameters(config=None, overrides=None) -> STZParameters:
-    """Parameters from an optional config file, then per-parameter overrides.
-
-    Parameters
-    ----------
-    config : str or Path, optional
-        Configuration file; default: the paper's parameters.
-    overrides : Mapping[str, float or None], optional
-        Values that replace the config's; ``None`` entries are ignored.
-    """
+    """Parameters from an optional config file (default: the paper's), then the
+    ``overrides`` mapping (its ``None`` entries ignored)."""
     params = load_config(config) if config is not None else STZParameters()
     changes = {k: v for k, v in (overrides or {}).items() if v is not None}
     return params.with_(**changes) if changes else params
 
 
 def check_positive(option: str, value: float) -> float:
-    """``value`` if it is finite and positive, else an InputError naming ``option`` (as
-    typed, e.g. ``"--t-end"``)."""
+    """``value`` if finite and positive, else an InputError naming ``option`` as typed."""
     if not (math.isfinite(value) and value > 0):
         raise InputError(f"{option} must be finite and positive, got {value:g}")
     return value
 
 
-#: Tightest relative tolerance any method accepts: a few hundred ulps of a double, the
-#: level below which rounding, not the discretisation, decides the error.
+#: Tightest relative tolerance: below a few hundred ulps rounding decides the error.
 MIN_RTOL = 1e-12
-#: Loosest relative tolerance accepted: above it a bracket or an estimate no longer
-#: locates a threshold or resolves a profile.
+#: Loosest relative tolerance: above it a bracket or an estimate locates nothing.
 MAX_RTOL = 0.1
 
 
@@ -210,17 +171,9 @@ def check_rtol(rtol, name: str = "rtol", minimum: float = MIN_RTOL,
 
     Parameters
     ----------
-    rtol : float
-        The tolerance given (a bool is refused: it is not a number).
-    name : str
-        How the message names it (``"rtol"`` for the API, ``"--rtol"`` for the CLI).
-    minimum, maximum : float
-        The accepted range; a method that cannot reach ``MIN_RTOL`` passes its own floor.
-
-    Raises
-    ------
-    InputError
-        If ``rtol`` is not a real number in the range.
+    rtol : float — the tolerance given (a bool is refused)
+    name : str — how the message names it (``"rtol"``, ``"--rtol"``)
+    minimum, maximum : float — the range; a method that cannot reach ``MIN_RTOL`` passes its floor
     """
     if isinstance(rtol, bool):
         raise InputError(f"{name} must be a number, got {rtol!r}")

@@ -1,9 +1,6 @@
-"""Least-squares fits of scaling laws (log-log slopes, power laws, proportionality): the
-one home of the slope every room measures exponents with.
-
-Each fit returns its estimate with the ordinary least-squares standard error (residual
-variance over the degrees of freedom), so a measured exponent is compared with a claimed
-one with an error bar rather than by eye.
+"""Least-squares fits of scaling laws (log-log slopes, power laws, proportionality), each
+with its ordinary least-squares standard error: the one home of the slope every room
+measures exponents with.
 """
 
 from __future__ import annotations
@@ -17,20 +14,12 @@ from stzgran.status import InputError
 
 
 def loglog_slope(x, y, *, magnitude: bool = False) -> float:
-    """Least-squares slope of ln y against ln x: the exponent b of y ∝ x^b.
+    """Least-squares slope b of ln y against ln x (y ∝ x^b), NaN with < 2 usable points.
 
     Parameters
     ----------
-    x, y : array_like, shape (n,)
-        Abscissae and values. Only the points with x > 0 and y finite and positive enter,
-        so a decayed or failed sample drops out instead of poisoning the slope.
-    magnitude : bool
-        Fit ln|y| (a signed quantity's decay), not ln y.
-
-    Returns
-    -------
-    float
-        The slope, NaN when fewer than two points are usable.
+    x, y : array_like, shape (n,) — only points with x > 0 and y finite and > 0 enter
+    magnitude : bool — fit ln|y| (a signed quantity's decay)
     """
     x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
     y = np.abs(y) if magnitude else y
@@ -47,20 +36,14 @@ class PowerLawFit:
 
     Attributes
     ----------
-    exponent, exponent_se : float
-        Slope of log y against log x and its standard error (NaN with two points).
-    prefactor : float
-        exp(intercept).
-    max_log_residual : float
-        Largest |log y − fit| over the points: how far the data are from a power law.
-    n : int
-        Number of points.
+    exponent, exponent_se : float — slope and its standard error (NaN with two points)
+    prefactor : float — exp(intercept)
+    n : int — number of points
     """
 
     exponent: float
     exponent_se: float
     prefactor: float
-    max_log_residual: float
     n: int
 
 
@@ -77,15 +60,13 @@ def power_law_fit(x, y) -> PowerLawFit:
 
     Parameters
     ----------
-    x, y : array_like, shape (n,)
-        Positive values, n ≥ 2, x not all equal. Non-positive y gives NaN results (the
-        law cannot hold), not an exception, so a failed physical claim stays visible.
+    x, y : array_like, shape (n,) — x > 0 not all equal; y ≤ 0 gives NaN results, not an error
     """
     x, y = _check_pair(x, y, "power-law")
     if np.any(x <= 0):
         raise InputError("a power-law fit needs positive abscissae")
     if np.any(~np.isfinite(y)) or np.any(y <= 0):
-        return PowerLawFit(math.nan, math.nan, math.nan, math.nan, int(x.size))
+        return PowerLawFit(math.nan, math.nan, math.nan, int(x.size))
     lx, ly = np.log(x), np.log(y)
     sxx = float(np.sum((lx - lx.mean()) ** 2))
     if sxx == 0.0:
@@ -95,8 +76,7 @@ def power_law_fit(x, y) -> PowerLawFit:
     resid = ly - (intercept + slope * lx)
     dof = x.size - 2
     se = math.sqrt(float(np.sum(resid ** 2)) / dof / sxx) if dof > 0 else math.nan
-    return PowerLawFit(slope, se, math.exp(intercept), float(np.max(np.abs(resid))),
-                       int(x.size))
+    return PowerLawFit(slope, se, math.exp(intercept), int(x.size))
 
 
 @dataclass(frozen=True)
@@ -105,14 +85,10 @@ class ProportionalFit:
 
     Attributes
     ----------
-    beta, beta_se : float
-        Least-squares slope and its standard error.
-    relative_scatter : float
-        RMS of y/(β x) − 1: the spread of the data about the line, as a fraction.
-    max_relative_deviation : float
-        Largest |y/(β x) − 1|.
-    n : int
-        Number of points.
+    beta, beta_se : float — least-squares slope and its standard error
+    relative_scatter : float — RMS of y/(β x) − 1
+    max_relative_deviation : float — largest |y/(β x) − 1|
+    n : int — number of points
     """
 
     beta: float
@@ -123,14 +99,11 @@ class ProportionalFit:
 
 
 def proportional_fit(x, y) -> ProportionalFit:
-    """Fit y = β x by ordinary least squares through the origin.
-
-    β = Σxy / Σx², and se(β) = s / √Σx² with s² = Σ(y − βx)² / (n − 1).
+    """Fit y = β x through the origin: β = Σxy/Σx², se(β) = s/√Σx², s² = Σ(y − βx)²/(n − 1).
 
     Parameters
     ----------
-    x, y : array_like, shape (n,)
-        n ≥ 2, x positive.
+    x, y : array_like, shape (n,) — n ≥ 2, x positive
     """
     x, y = _check_pair(x, y, "proportional")
     if np.any(~np.isfinite(x)) or np.any(x <= 0) or np.any(~np.isfinite(y)):

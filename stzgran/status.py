@@ -1,13 +1,10 @@
-"""How a computation ended: the one vocabulary every output prints, the result protocol,
-and the two exceptions that carry a status.
+"""How a computation ended: the status vocabulary, the result protocol and the two
+exceptions that carry a status.
 
-:class:`Status` says how a computation ended (``Status.ok``: its number can be used as it
-stands), :class:`Verdict` what a layer does at a given height, :class:`Check` whether a
-computed number agrees with a statement. Their members are ``str`` subclasses, so they
-compare equal to, serialise as and format as their words (CSV and sidecar ``status``).
-
-The command line turns an :class:`InputError` into a one-line message and exit status 2,
-a :class:`SolverError` into a one-line message with the solver's status and exit status 1.
+Members of :class:`Status`, :class:`Verdict` and :class:`Check` are ``str`` subclasses:
+they compare, serialise and format as their words (the CSV and sidecar ``status``). The
+command line turns an :class:`InputError` into one line and exit 2, a
+:class:`SolverError` into one line with the solver's status and exit 1.
 """
 
 from __future__ import annotations
@@ -27,65 +24,56 @@ class Word(str, Enum):
 
 
 class Status(Word):
-    """How a computation ended."""
+    """How a computation ended; ``Status.ok``: its number can be used as it stands."""
 
-    #: The iteration met its tolerance (and the error estimate is within it).
     CONVERGED = "converged"
     #: Exact: a closed form, nothing iterated.
     CLOSED_FORM = "closed-form"
-    #: The computation finished, but its error estimate exceeds the requested tolerance;
-    #: the numbers are written, marked.
+    #: Finished, but the error estimate exceeds the tolerance; numbers written, marked.
     TOLERANCE_NOT_MET = "tolerance-not-met"
-    #: A finite time horizon leaves a band of undecided heights wider than the tolerance
-    #: (dynamic H_stop); the band is the reported bracket.
+    #: A finite horizon leaves an undecided band wider than the tolerance (dynamic H_stop).
     HORIZON_LIMITED = "horizon-limited"
-    #: No layer of any height flows at this angle (below the Coulomb angle): H_stop = ∞.
+    #: Below the Coulomb angle no layer flows: H_stop = ∞.
     JAMS_AT_ANY_HEIGHT = "jams-at-any-height"
-    #: The layer is jammed (H ≤ H_stop): the state at rest is the exact steady answer.
+    #: H ≤ H_stop: the state at rest is the exact steady answer.
     JAMMED = "jammed"
     #: Too close to the threshold for the discretisation to resolve a flowing state.
     UNRESOLVED_THRESHOLD = "unresolved-threshold"
-    #: An iteration stopped at its iteration cap.
     MAX_ITERATIONS = "max-iterations"
-    #: A root finder stopped at its evaluation cap.
     MAX_EVALUATIONS = "max-evaluations"
     #: A root finder found no sign change in its search range.
     NO_BRACKET = "no-bracket"
     #: The predicate a root finder bisects on raised or returned no verdict.
     PREDICATE_FAILED = "predicate-failed"
-    #: The bracket reached the rounding level of the predicate before the tolerance.
+    #: The bracket reached the predicate's rounding level before the tolerance.
     ROUNDING_LIMIT = "rounding-limit"
-    #: An iteration did not converge (no finer diagnosis).
     NOT_CONVERGED = "not-converged"
-    #: The time integrator failed.
     INTEGRATION_FAILED = "integration-failed"
     #: A linear solve met a singular matrix.
     SINGULAR = "singular"
-    #: A Newton iteration's residual left the floating-point range.
+    #: A Newton residual left the floating-point range.
     DIVERGED = "diverged"
-    #: A Newton iteration met a singular Jacobian.
     SINGULAR_JACOBIAN = "singular-jacobian"
     #: A damped Newton step found no decrease of the residual.
     LINE_SEARCH_FAILED = "line-search-failed"
-    #: A floating-point overflow was trapped (a rate or an iterate beyond double range).
+    #: A trapped floating-point overflow (a rate or an iterate beyond double range).
     OVERFLOW = "overflow"
     #: A time integration ended with non-finite values.
     BLOW_UP = "blow-up"
-    #: A guard refused the case (its input is outside the method's domain).
+    #: A guard refused the case (outside the method's domain).
     REFUSED = "refused"
-    #: The computation did not finish within its wall-time budget.
+    #: Not finished within the wall-time budget.
     TIME_BUDGET = "time-budget"
-    #: No error estimate could be formed (too coarse a mesh to coarsen, say).
+    #: No error estimate could be formed (a mesh too coarse to coarsen, say).
     NOT_ESTIMATED = "not-estimated"
-    #: A whole run (a command's sidecar): every result of it is usable.
+    #: A whole run (a sidecar): every result is usable.
     OK = "ok"
-    #: A whole run: every result is usable, and some of the layers asked for jam.
+    #: A whole run: every result is usable, and some layers jam.
     SOME_JAMMED = "some-jammed"
 
     @property
     def ok(self) -> bool:
-        """True when the number can be used as it stands (it met its tolerance, or it is
-        exact, or it is the exact answer ∞)."""
+        """True when the number can be used as it stands (converged, exact, or ∞ exactly)."""
         return self in USABLE
 
 
@@ -95,13 +83,8 @@ USABLE = frozenset({Status.CONVERGED, Status.CLOSED_FORM, Status.JAMS_AT_ANY_HEI
 
 
 class Outcome:
-    """The result protocol every result of stzgran follows: ``status``, ``ok``, ``message``.
-
-    A result class (a dataclass, usually frozen) derives from this and defines the fields
-    ``status`` (a :class:`Status`) and ``message`` (one line, generated from what ran).
-    ``ok`` is never stored: it is ``status.ok``, so a missed tolerance, a horizon-limited
-    bracket or an iteration that did not converge is never ok.
-    """
+    """The result protocol: a result class defines ``status`` (a :class:`Status`) and
+    ``message`` (one line); ``ok`` is never stored, it is ``status.ok``."""
 
     @property
     def ok(self) -> bool:
@@ -125,19 +108,13 @@ class Check(Word):
 
 
 def shown_against(value: float, bound: float, digits: int = 2) -> str:
-    """``value`` to ``digits`` significant digits, or to as many more as it takes to read
-    on its own side of ``bound``.
-
-    A status compares an estimate with its tolerance; the text beside it must not
-    contradict it: an estimate of 1.03e-8 against rtol 1e-8 reads "1.03e-08", not
-    "1e-08 > rtol 1e-08".
+    """``value`` to ``digits`` significant digits, or as many more as it takes to read on
+    its own side of ``bound`` (1.03e-8 against 1e-8 reads "1.03e-08", not "1e-08").
 
     Parameters
     ----------
-    value, bound : float
-        The number shown and the one it is compared with (a tolerance).
-    digits : int
-        Significant digits when they suffice (a double needs at most 17).
+    value, bound : float — the number shown and the one it is compared with (a tolerance)
+    digits : int — significant digits when they suffice
     """
     if not (math.isfinite(value) and math.isfinite(bound)):
         return f"{value:.{digits}g}"
@@ -158,14 +135,10 @@ class SolverError(RuntimeError):
 
     Parameters
     ----------
-    message : str
-        What failed, in one line.
-    status : Status
-        Why it failed (e.g. ``Status.MAX_ITERATIONS``); default ``Status.NOT_CONVERGED``.
-    iterations : int, optional
-        Iterations performed before giving up.
-    residual : float, optional
-        Last residual norm.
+    message : str — what failed, in one line
+    status : Status — why it failed; default ``Status.NOT_CONVERGED``
+    iterations : int, optional — iterations performed before giving up
+    residual : float, optional — last residual norm
     """
 
     def __init__(self, message, status=Status.NOT_CONVERGED, iterations=None, residual=None):
