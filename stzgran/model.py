@@ -1,28 +1,9 @@
-"""The model's formulas: Lemaître's STZ theory (rates, stresses, closed-form states, the
-exact jamming threshold) and the closed-form H_stop laws it is compared with. All exact
-(closed forms, or one scalar root to machine precision): the solvers are checked against
-them.
+"""The model's formulas: Lemaître's STZ rates and stresses, the closed-form steady states,
+the exact jamming threshold H_stop(θ) = (2ℓ/q) arctan(1/q), q = √(γ tanθ tanh(μ tanθ) − 1),
+and the closed-form H_stop laws it is compared with. All exact (closed forms, or one scalar
+root to machine precision): the solvers are checked against them.
 
-Conventions (docs/conventions.md): ρg = 1; x down the slope, y up from the rough base,
-free surface at y = H; angles in degrees; u(0) = 0 and du/dy = 2 ε̇.
-
-Equations (paper's notation; ζ = σ/P, s = sinh(μζ), c = cosh(μζ))::
-
-    ε̇      = E0 √T (Λ s − Δ c)
-    dΔ/dt   = (ε̇ − γ ω Δ) / ε0
-    dΛ/dt   = γ ω (1 − Λ) / ε0
-    dT/dt   = σ ε̇ − α T^{3/2}
-    ω(y)    = (1/2ℓ) ∫ ω0(y') exp(−|y − y'|/ℓ) dy',   ω0 = σ ε̇ / P
-
-At zero amplitude the steady problem linearises to ε̇ = A(θ) K_ℓ[ε̇], with the gain
-A = γ ζ tanh(μζ), ζ = tan θ, and K_ℓ the kernel truncated to [0, H]. A layer flows iff
-A κ1(H) > 1, κ1 the kernel's principal eigenvalue. The kernel is the Green's function of
-1 − ℓ² d²/dy² with Robin conditions w' = ±w/ℓ at the walls, so its eigenfunctions are
-cos(k (y − H/2)) with κ = 1/(1 + k²ℓ²) and tan(kH/2) = 1/(kℓ); A κ1 = 1 gives
-
-    H_stop(θ) = (2ℓ / q) · arctan(1/q),    q = √(γ tanθ tanh(μ tanθ) − 1),
-
-for θ > Φ (A > 1), and H_stop = ∞ for θ ≤ Φ (the Coulomb angle).
+Equations, conventions and the derivation of the threshold: ``docs/model.md``.
 """
 
 from __future__ import annotations
@@ -36,20 +17,13 @@ import numpy as np
 from stzgran.parameters import STZParameters
 from stzgran.status import InputError
 
-#: Largest μ tan θ any solver accepts, one limit for all commands. The strain rate grows
-#: as cosh(μζ)^{3/2}: cosh is finite up to μζ ≈ 710, but the products the solvers form
-#: overflow well before (``stzgran bench`` measures where).
+#: Largest μ tan θ any solver accepts: the rates grow as cosh(μζ)^{3/2}, and the products
+#: the solvers form overflow well before cosh does (``stzgran bench`` measures where).
 MAX_MU_ZETA = 200.0
 
 
 def check_angle(theta_deg):
-    """Validate inclination angles in degrees and return them as a float array.
-
-    Raises
-    ------
-    InputError
-        If any angle is not a finite number strictly between 0° and 90°.
-    """
+    """Angles in degrees as a float array; an InputError unless each is finite in (0°, 90°)."""
     if type(theta_deg) in (float, np.float64) and 0.0 < theta_deg < 90.0:
         return np.float64(theta_deg)  # the common scalar case, without array checks
     theta = np.asarray(theta_deg, dtype=float)
@@ -62,15 +36,8 @@ def check_angle(theta_deg):
 
 
 def check_rates(theta_deg, params: STZParameters) -> float:
-    """The largest μ tan θ among the angles, if the model's rates stay inside double
-    precision there (:data:`MAX_MU_ZETA`), else an InputError that states the usable range.
-
-    Parameters
-    ----------
-    theta_deg : float or array_like
-        Inclination(s) in degrees, each in (0°, 90°).
-    params : STZParameters
-    """
+    """The largest μ tan θ among the angles (degrees), or an InputError stating the usable
+    range when it exceeds :data:`MAX_MU_ZETA`."""
     worst = float(np.atleast_1d(check_angle(theta_deg)).max())
     mz = params.mu * math.tan(math.radians(worst))
     if not mz <= MAX_MU_ZETA:
@@ -94,46 +61,34 @@ def shear_stress(y, H, theta_deg):
 
 
 def linear_gain(zeta, params: STZParameters):
-    """Gain A(ζ) = γ ζ tanh(μζ) of the zero-amplitude steady map: a uniform system flows
-    iff A > 1 (the Coulomb criterion), a layer of height H iff A κ1(H) > 1."""
+    """Gain A(ζ) = γ ζ tanh(μζ): a uniform system flows iff A > 1, a layer iff A κ1(H) > 1."""
     zeta = np.asarray(zeta, dtype=float)
     return params.gamma * zeta * np.tanh(params.mu * zeta)
 
 
 def bagnold_coefficient(zeta, params: STZParameters):
-    """K(ζ) = sinh(μζ) − cosh(μζ)/(γζ); positive iff ζ > tan Φ.
-
-    Evaluated as cosh(μζ) (tanh(μζ) − 1/(γζ)), which keeps its sign (and does not turn
-    into inf − inf) when cosh overflows at μζ ≳ 710; at ζ = 0 (an angle so small that
-    tan θ underflows) it is −inf: jammed.
-    """
+    """K(ζ) = sinh(μζ) − cosh(μζ)/(γζ), positive iff ζ > tan Φ (−inf at ζ = 0)."""
     zeta = np.asarray(zeta, dtype=float)
     mz = params.mu * zeta
+    # The tanh form keeps its sign where cosh overflows (μζ ≳ 710), not inf − inf.
     with np.errstate(over="ignore", divide="ignore"):
         return np.cosh(mz) * (np.tanh(mz) - 1.0 / (params.gamma * zeta))
 
 
 def strain_rate(T, Delta, Lambda, zeta, params: STZParameters):
-    """ε̇ = E0 √T (Λ sinh(μζ) − Δ cosh(μζ)); T is clipped at 0 (√T needs T ≥ 0).
-
-    Evaluated as E0 √T cosh(μζ) (Λ tanh(μζ) − Δ) for the same reason as
-    :func:`bagnold_coefficient`.
-    """
+    """ε̇ = E0 √T (Λ sinh(μζ) − Δ cosh(μζ)), T clipped at 0 (tanh form, as K(ζ))."""
     mz = params.mu * np.asarray(zeta, dtype=float)
     return params.E0 * np.sqrt(np.maximum(T, 0.0)) * np.cosh(mz) * (Lambda * np.tanh(mz) - Delta)
 
 
 def coulomb_angle(params: STZParameters) -> float:
-    """Coulomb yield angle Φ in degrees: the root of tanh(μ tan Φ) = 1/(γ tan Φ).
-
-    t = tan Φ is the one positive root of γ t tanh(μt) − 1, which increases strictly from
-    −1 at t = 0; the bracket [0, hi] doubles until it holds it.
-    """
+    """Coulomb yield angle Φ in degrees: the root of tanh(μ tan Φ) = 1/(γ tan Φ)."""
     from scipy.optimize import brentq
 
     def gain_minus_one(t):
         return params.gamma * t * math.tanh(params.mu * t) - 1.0
 
+    # γ t tanh(μt) − 1 increases strictly from −1 at t = 0: double hi until it brackets.
     hi = 1.0
     while gain_minus_one(hi) <= 0.0:
         hi *= 2.0
@@ -143,16 +98,13 @@ def coulomb_angle(params: STZParameters) -> float:
 
 @functools.lru_cache(maxsize=1024)
 def kernel_principal_eigenvalue(H: float, ell: float) -> float:
-    """Principal eigenvalue κ1 of the kernel K_ℓ truncated to [0, H] (cached: the solvers
-    ask for it several times per height): κ1 = 1/(1 + k²ℓ²) with x = kH/2 the root in
-    (0, π/2) of x tan x = H/(2ℓ). κ1 increases from 0 (H → 0) to 1 (H → ∞).
+    """Principal eigenvalue κ1 = 1/(1 + k²ℓ²) of the kernel K_ℓ on [0, H], x = kH/2 the root
+    in (0, π/2) of x tan x = H/(2ℓ); cached, as the solvers ask for it repeatedly.
 
     Parameters
     ----------
-    H : float
-        Layer height (> 0).
-    ell : float
-        Kernel range ℓ (> 0).
+    H : float — layer height (> 0)
+    ell : float — kernel range ℓ (> 0)
     """
     from scipy.optimize import brentq
 
@@ -165,9 +117,7 @@ def kernel_principal_eigenvalue(H: float, ell: float) -> float:
 
 
 def gain_defect(theta_deg, H, params: STZParameters) -> float:
-    """A κ1(H) − 1: positive iff a layer of height H flows at θ, zero at H_stop. Near
-    H_stop it sets the flowing amplitude and the solvers' rounding amplification 1/(A κ1 − 1).
-    """
+    """A κ1(H) − 1: positive iff a layer of height H flows at θ, zero at H_stop."""
     gain = float(linear_gain(stress_ratio(theta_deg), params))
     return gain * kernel_principal_eigenvalue(H, params.ell) - 1.0
 
@@ -177,15 +127,12 @@ def hstop_exact(theta_deg, params: STZParameters):
 
     Parameters
     ----------
-    theta_deg : float or array_like, shape (n,)
-        Inclination(s) in degrees, in (0°, 90°).
+    theta_deg : float or array_like, shape (n,) — inclinations (degrees)
     params : STZParameters
 
     Returns
     -------
-    float or ndarray, shape (n,)
-        H_stop in the length unit of ℓ; ``inf`` where θ ≤ Φ (A ≤ 1: the layer jams at
-        every height).
+    float or ndarray, shape (n,) — H_stop (unit of ℓ); ``inf`` where θ ≤ Φ
     """
     excess = linear_gain(stress_ratio(theta_deg), params) - 1.0
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -205,18 +152,12 @@ class ShearCellState:
 
     Attributes
     ----------
-    theta_deg, zeta : float
-        Angle (degrees) and stress ratio ζ = tan θ.
-    coulomb_angle_deg : float
-        Φ (degrees).
-    flows : bool
-        Whether the flowing branch exists and is stable (ζ > tan Φ).
-    Delta : float
-        Δ = 1/(γζ) on the flowing branch; NaN when jammed (any Δ is then a solution).
-    temperature_per_stress : float
-        T/σ = E0 K(ζ)/α (Bagnold: T ∝ σ); 0 when jammed.
-    strain_rate_per_sqrt_stress : float
-        ε̇/√σ = (E0 K)^{3/2}/√α (Bagnold: ε̇ ∝ √σ); 0 when jammed.
+    theta_deg, zeta : float — angle (degrees) and ζ = tan θ
+    coulomb_angle_deg : float — Φ (degrees)
+    flows : bool — whether the stable flowing branch exists (ζ > tan Φ)
+    Delta : float — Δ = 1/(γζ) on the flowing branch; NaN when jammed
+    temperature_per_stress : float — T/σ = E0 K(ζ)/α; 0 when jammed
+    strain_rate_per_sqrt_stress : float — ε̇/√σ = (E0 K)^{3/2}/√α; 0 when jammed
     """
 
     theta_deg: float
@@ -249,25 +190,17 @@ def shear_cell(theta_deg: float, params: STZParameters) -> ShearCellState:
 
 @dataclass(frozen=True)
 class DepthProfile:
-    """The fields of a layer through its depth, the base of every profile result; arrays
-    have shape (n,), on the nodes.
+    """The fields of a layer through its depth, the base of every profile result.
 
     Attributes
     ----------
-    theta_deg, H : float
-        Angle (degrees) and layer height (length unit of ℓ).
-    y : ndarray
-        Heights above the rough base, 0 ≤ y ≤ H.
-    Delta : ndarray
-        STZ bias Δ (NaN where the layer is jammed: any Δ is then steady).
-    T : ndarray
-        Granular temperature.
-    strain_rate : ndarray
-        ε̇ (du/dy = 2 ε̇).
-    omega : ndarray
-        Nonlocal STZ creation rate ω.
-    u : ndarray
-        Velocity down the slope, u(0) = 0.
+    theta_deg, H : float — angle (degrees) and layer height (unit of ℓ)
+    y : ndarray, shape (n,) — heights of the nodes above the rough base, 0 ≤ y ≤ H
+    Delta : ndarray, shape (n,) — STZ bias Δ (NaN where jammed: any Δ is then steady)
+    T : ndarray, shape (n,) — granular temperature
+    strain_rate : ndarray, shape (n,) — ε̇ (du/dy = 2 ε̇)
+    omega : ndarray, shape (n,) — nonlocal STZ creation rate ω
+    u : ndarray, shape (n,) — velocity down the slope, u(0) = 0
     """
 
     theta_deg: float
@@ -282,32 +215,22 @@ class DepthProfile:
 
 @dataclass(frozen=True)
 class LocalProfile(DepthProfile):
-    """Closed-form steady profile of a thick layer (:func:`local_profile`); the fields of
-    :class:`DepthProfile`, all zero (Δ NaN) when the layer jams.
-
-    Attributes
-    ----------
-    flows : bool
-        θ > Φ.
-    """
+    """Closed-form thick-layer profile (:func:`local_profile`): zero (Δ NaN) when it jams;
+    ``flows`` : bool — θ > Φ."""
 
     flows: bool
 
 
 def local_profile(theta_deg: float, H: float, y, params: STZParameters) -> LocalProfile:
-    """Closed-form local (H ≫ ℓ, ω = ω0) steady solution on the inclined plane (scene 2).
-
-    Δ = 1/(γζ), T = σ E0 K/α, ε̇ = (E0 K)^{3/2} √(σ/α), ω = ζ ε̇ and
+    """Closed-form local (H ≫ ℓ, ω = ω0) steady solution on the inclined plane (scene 2):
+    Δ = 1/(γζ), T = σ E0 K/α, ε̇ = (E0 K)^{3/2} √(σ/α), ω = ζ ε̇,
     u = (4/3)(E0 K)^{3/2} √(sin θ/α) (H^{3/2} − (H − y)^{3/2}).
 
     Parameters
     ----------
-    theta_deg : float
-        Inclination (degrees).
-    H : float
-        Layer height (> 0), unit of length of ℓ.
-    y : array_like, shape (n,)
-        Heights 0 ≤ y ≤ H where the profile is wanted.
+    theta_deg : float — inclination (degrees)
+    H : float — layer height (> 0, unit of ℓ)
+    y : array_like, shape (n,) — heights 0 ≤ y ≤ H
     params : STZParameters
     """
     if not (math.isfinite(H) and H > 0):
@@ -326,18 +249,14 @@ def local_profile(theta_deg: float, H: float, y, params: STZParameters) -> Local
     rate = amp * np.sqrt(sigma / params.alpha)
     sin_t = math.sin(math.radians(theta_deg))
     u = (4.0 / 3.0) * amp * math.sqrt(sin_t / params.alpha) * (H ** 1.5 - (H - y) ** 1.5)
-    return LocalProfile(float(theta_deg), float(H), y, np.full_like(y, 1.0 / (params.gamma * zeta)),
+    return LocalProfile(float(theta_deg), float(H), y,
+                        np.full_like(y, 1.0 / (params.gamma * zeta)),
                         sigma * params.E0 * K / params.alpha, rate, zeta * rate, u, True)
 
 
 def steady_residuals(Delta, T, rate, omega, sigma, zeta, params: STZParameters):
-    """Residuals of the three steady equations with Λ = 1, arrays of one shape.
-
-    Returns
-    -------
-    tuple of ndarray
-        (ε̇ − E0 √T (s − Δ c),  ε̇ − γ ω Δ,  σ ε̇ − α T^{3/2}).
-    """
+    """Residuals of the steady equations with Λ = 1, arrays of one shape:
+    (ε̇ − E0 √T (s − Δ c),  ε̇ − γ ω Δ,  σ ε̇ − α T^{3/2})."""
     r_rate = rate - strain_rate(T, Delta, 1.0, zeta, params)
     r_bias = rate - params.gamma * omega * Delta
     r_temp = sigma * rate - params.alpha * np.maximum(T, 0.0) ** 1.5
@@ -345,8 +264,7 @@ def steady_residuals(Delta, T, rate, omega, sigma, zeta, params: STZParameters):
 
 
 def rate_coefficient(sigma, params: STZParameters):
-    """g = E0 (σ/α)^{1/3} (σ clipped at 0), shape of sigma: with Λ = 1 and the steady heat
-    balance, the local rate equation reads ε̇^{2/3} = g (s − c Δ)."""
+    """g = E0 (σ/α)^{1/3}, σ clipped at 0: the steady rate equation is ε̇^{2/3} = g (s − c Δ)."""
     return params.E0 * np.cbrt(np.maximum(sigma, 0.0) / params.alpha)
 
 
@@ -355,31 +273,20 @@ def steady_temperature(sigma, rate, params: STZParameters):
     return np.cbrt(sigma * rate / params.alpha) ** 2
 
 
-#: Pouliquen's β for glass beads in his flow rule ū/√(gH) = β H/H_stop(θ) (Phys. Fluids
-#: 11, 542 (1999)).
+#: Pouliquen's β for glass beads in ū/√(gH) = β H/H_stop(θ) (Phys. Fluids 11, 542 (1999)).
 POULIQUEN_BETA = 0.136
 
 
 def thick_limit_beta(theta_deg, params: STZParameters) -> float:
-    """β(θ) of Pouliquen's flow rule ū/√(gH) = β H/H_stop(θ) in the thick-layer limit.
-
-    ū = (3/5) u(H) = (4/5)(E0 K)^{3/2} √(sin θ/α) H^{3/2} (g = 1), so
-    β(θ) = (4/5)(E0 K)^{3/2} √(sin θ/α) H_stop(θ), dimensionless.
-
-    Parameters
-    ----------
-    theta_deg : float
-        Angle of the plane (degrees), above the Coulomb angle.
-    params : STZParameters
-    """
+    """β(θ) = (4/5)(E0 K)^{3/2} √(sin θ/α) H_stop(θ) of Pouliquen's flow rule
+    ū/√(gH) = β H/H_stop(θ) in the thick-layer limit (ū = (3/5) u(H), g = 1); θ > Φ."""
     K = float(bagnold_coefficient(stress_ratio(theta_deg), params))
     sin_t = math.sin(math.radians(theta_deg))
     return float(0.8 * (params.E0 * K) ** 1.5 * math.sqrt(sin_t / params.alpha)
                  * hstop_exact(theta_deg, params))
 
 
-# -- The H_stop laws ``stzgran fit`` compares the STZ theory with; lengths in the unit of
-# the data (bead diameters d for the bundled tables).
+# -- The H_stop laws ``stzgran fit`` compares the STZ theory with (lengths in the data's unit).
 
 #: The law the default bundled table was sampled from (Forterre & Pouliquen 2003,
 #: glass beads, d = 0.5 mm): L = 0.825 mm = 1.65 d, θ1 = 20.9°, θ2 = 32.76°.
@@ -395,7 +302,7 @@ EXPONENTIAL_SOURCE = ("Pouliquen, Phys. Fluids 11, 542 (1999): tan θ_stop = tan
                       "(tan θ2 − tan θ1) exp(−H/(A d))")
 NGF_FORMULA = "H_stop = (π/2) A d / √(tan θ − μs)"
 NGF_SOURCE = ("Kamrin & Henann, Soft Matter 11, 179 (2015): nonlocal granular fluidity; "
-              "linear stability of g = 0 with g(0) = 0, g'(H) = 0 (derived in stzgran.model)")
+              "linear stability of g = 0 with g(0) = 0, g'(H) = 0 (derived in docs/model.md)")
 #: The NGF's glass-bead calibration (nonlocal amplitude A, static friction μs), a
 #: prediction with nothing fitted.
 NGF_GLASS_BEADS = {"A": 0.48, "mu_s": 0.3819}
@@ -403,8 +310,7 @@ NGF_GLASS_BEADS_SOURCE = "Henann & Kamrin, PNAS 110, 6730 (2013), glass beads"
 
 
 def _between_yield_angles(theta_deg, theta1_deg, theta2_deg, law):
-    """``law(tan θ, tan θ1, tan θ2)`` for θ1 < θ < θ2, inf for θ ≤ θ1 (no layer flows)
-    and 0 for θ ≥ θ2 (every layer flows)."""
+    """``law(tan θ, tan θ1, tan θ2)`` for θ1 < θ < θ2, inf for θ ≤ θ1, 0 for θ ≥ θ2."""
     t = stress_ratio(theta_deg)
     t1, t2 = math.tan(math.radians(theta1_deg)), math.tan(math.radians(theta2_deg))
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -413,71 +319,53 @@ def _between_yield_angles(theta_deg, theta1_deg, theta2_deg, law):
 
 
 def empirical_hstop(theta_deg, L, theta1_deg, theta2_deg):
-    """H_stop of the empirical law L (tan θ2 − tan θ)/(tan θ − tan θ1) (Pouliquen &
-    Forterre); two bundled tables were sampled from it (``stzgran/data/README.md``).
+    """Pouliquen & Forterre's empirical H_stop = L (tan θ2 − tan θ)/(tan θ − tan θ1).
 
     Parameters
     ----------
-    theta_deg : float or array_like, shape (n,)
-        Inclinations (degrees) in (0°, 90°).
-    L : float
-        Length scale (unit of the result), > 0.
-    theta1_deg, theta2_deg : float
-        Angles (degrees) where H_stop diverges and where it vanishes, θ1 < θ2.
+    theta_deg : float or array_like, shape (n,) — inclinations (degrees)
+    L : float — length scale (unit of the result), > 0
+    theta1_deg, theta2_deg : float — where H_stop diverges and where it vanishes, θ1 < θ2
 
     Returns
     -------
-    float or ndarray, shape (n,)
-        ``inf`` for θ ≤ θ1, 0 for θ ≥ θ2.
+    float or ndarray, shape (n,) — ``inf`` for θ ≤ θ1, 0 for θ ≥ θ2
     """
     return _between_yield_angles(theta_deg, theta1_deg, theta2_deg,
                                  lambda t, t1, t2: L * (t2 - t) / (t - t1))
 
 
 def exponential_hstop(theta_deg, A_d, theta1_deg, theta2_deg):
-    """H_stop of Pouliquen's 1999 law, A d ln((tan θ2 − tan θ1)/(tan θ − tan θ1)): his
-    tan θ_stop(H) = tan θ1 + (tan θ2 − tan θ1) exp(−H/(A d)) solved for H. It diverges
-    only logarithmically at θ1.
+    """Pouliquen's 1999 H_stop = A d ln((tan θ2 − tan θ1)/(tan θ − tan θ1)), his
+    tan θ_stop(H) = tan θ1 + (tan θ2 − tan θ1) exp(−H/(A d)) solved for H.
 
     Parameters
     ----------
-    theta_deg : float or array_like, shape (n,)
-        Inclinations (degrees) in (0°, 90°).
-    A_d : float
-        Decay length A·d (unit of the result), > 0.
-    theta1_deg, theta2_deg : float
-        Angles (degrees) where H_stop diverges and where it vanishes, θ1 < θ2.
+    theta_deg : float or array_like, shape (n,) — inclinations (degrees)
+    A_d : float — decay length A·d (unit of the result), > 0
+    theta1_deg, theta2_deg : float — where H_stop diverges and where it vanishes, θ1 < θ2
 
     Returns
     -------
-    float or ndarray, shape (n,)
-        ``inf`` for θ ≤ θ1, 0 for θ ≥ θ2.
+    float or ndarray, shape (n,) — ``inf`` for θ ≤ θ1, 0 for θ ≥ θ2
     """
     return _between_yield_angles(theta_deg, theta1_deg, theta2_deg,
                                  lambda t, t1, t2: A_d * np.log((t2 - t1) / (t - t1)))
 
 
 def ngf_hstop(theta_deg, A_d, mu_s):
-    """H_stop of the nonlocal granular fluidity (NGF) model, (π/2) A d / √(tan θ − μs).
-
-    The NGF fluidity obeys t0 ∂g/∂t = A² d² ∇²g − (μs − μ) g − b μ √(ρs d²/P) g², with
-    μ = tan θ on an incline (Kamrin & Henann 2015). Linearised about g = 0, with g(0) = 0
-    and ∂g/∂y(H) = 0, its least stable mode sin(πy/(2H)) grows iff
-    tan θ − μs > (π A d/(2H))²; the g² term is stabilising, so the layer flows exactly then.
+    """H_stop = (π/2) A d / √(tan θ − μs) of the nonlocal granular fluidity (NGF) model
+    (derived in ``docs/model.md``).
 
     Parameters
     ----------
-    theta_deg : float or array_like, shape (n,)
-        Inclinations (degrees) in (0°, 90°).
-    A_d : float
-        Nonlocal amplitude times grain size, A·d (unit of the result), > 0.
-    mu_s : float
-        Static friction coefficient μs = tan θs, > 0.
+    theta_deg : float or array_like, shape (n,) — inclinations (degrees)
+    A_d : float — nonlocal amplitude times grain size, A·d (unit of the result), > 0
+    mu_s : float — static friction coefficient μs = tan θs, > 0
 
     Returns
     -------
-    float or ndarray, shape (n,)
-        ``inf`` for tan θ ≤ μs (no layer flows).
+    float or ndarray, shape (n,) — ``inf`` for tan θ ≤ μs (no layer flows)
     """
     excess = stress_ratio(theta_deg) - mu_s
     with np.errstate(divide="ignore", invalid="ignore"):

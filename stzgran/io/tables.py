@@ -1,11 +1,10 @@
-"""Reading the tables a user fits: H_stop(θ) tables (the bundled ones and users' own),
-flow/arrest outcome tables and surface-velocity tables.
+"""Reading the tables a user fits: H_stop(θ) tables (bundled or the user's own), flow/arrest
+outcome tables and surface-velocity tables.
 
-Every table is a CSV file with a header row; lines starting with ``#`` are comments and
-blank lines are skipped. The reader is the standard library's ``csv`` (no pandas), and
-every bad file, column or cell is one InputError naming the file, the column and the line.
-The bundled tables are *sampled from empirical fit laws* of Pouliquen and co-workers, not
-raw measurements (``stzgran/data/README.md``).
+Each is a CSV file with a header row; ``#`` lines are comments, blank lines skipped. Every
+bad file, column or cell is one InputError naming the file, the column and the line. The
+bundled tables are sampled from empirical fit laws, not raw measurements
+(``stzgran/data/README.md``).
 """
 
 from __future__ import annotations
@@ -23,24 +22,12 @@ from stzgran.status import InputError
 DEFAULT_TABLE = "hstop_forterre_pouliquen_2003.csv"
 DEFAULT_THETA_COLUMN = "theta_deg"
 DEFAULT_HSTOP_COLUMN = "hstop_d"
-#: Caption to show wherever a bundled table is plotted or reported.
-BUNDLED_CAPTION = "sampled from an empirical fit law (not raw measurements)"
-#: What ``--data`` expects, for its help and its error messages.
-DATA_FORMAT = ("a CSV file with a header row, a column of angles θ in degrees and one column "
-               "of H_stop in any length unit (it becomes the unit of ℓ), one row per angle")
 #: The labels an outcome cell may hold (case and surrounding blanks ignored).
 OUTCOME_LABELS = ("flows", "stops")
-#: Largest data file ``fit`` reads (bytes) and most rows it fits: the leave-one-out
-#: scores and the profile of μ refit a table many times, and measured H_stop tables have
-#: tens of points (``benchmarks/fit_timing.py`` times large ones).
+#: Largest data file ``fit`` reads (bytes) and most rows it fits: its leave-one-out scores
+#: refit a table many times (``benchmarks/fit_timing.py``).
 MAX_TABLE_BYTES = 1_000_000
 MAX_TABLE_ROWS = 20_000
-#: Sanity limits of :func:`sanity_warnings`: below RADIANS_SUSPECT_DEG every angle looks
-#: like radians (1 rad = 57°); measured H_stop tables span one to two decades; replicate
-#: measurements scatter by 10–20 %, not by a factor DUPLICATE_RATIO.
-RADIANS_SUSPECT_DEG = 1.0
-MAX_DECADES = 6.0
-DUPLICATE_RATIO = 2.0
 
 
 @dataclass(frozen=True)
@@ -49,12 +36,9 @@ class BundledTable:
 
     Attributes
     ----------
-    name : str
-        What ``--data`` accepts, e.g. ``"pouliquen-forterre-2002"``.
-    file : str
-        File name in ``stzgran/data``.
-    provenance : str
-        One line: the law, its source and parameters, how it was sampled.
+    name : str — what ``--data`` accepts, e.g. ``"pouliquen-forterre-2002"``
+    file : str — file name in ``stzgran/data``
+    provenance : str — one line: the law, its source and parameters, how it was sampled
     """
 
     name: str
@@ -62,8 +46,7 @@ class BundledTable:
     provenance: str
 
 
-#: The bundled tables, default first: glass beads of d = 0.5 mm, kept where
-#: 1.5 d ≤ H_stop ≤ 35 d.
+#: The bundled tables, default first: glass beads of d = 0.5 mm, 1.5 d ≤ H_stop ≤ 35 d.
 BUNDLED_TABLES = (
     BundledTable("forterre-pouliquen-2003", DEFAULT_TABLE,
                  "rational law L(tanθ2 − tanθ)/(tanθ − tanθ1) of Forterre & Pouliquen, "
@@ -86,18 +69,12 @@ class HstopTable:
 
     Attributes
     ----------
-    theta_deg : ndarray, shape (n,)
-        Angles (degrees), in (0°, 90°).
-    hstop : ndarray, shape (n,)
-        H_stop, positive, in the unit of the column (bead diameters for ``hstop_d``).
-    source : str
-        File the table came from.
-    theta_column, hstop_column : str
-        Columns used.
-    bundled : bool
-        Whether it is one of the package's tables (sampled from a fit law).
-    bundled_entry : BundledTable or None
-        Which one, when ``bundled``.
+    theta_deg : ndarray, shape (n,) — angles (degrees), in (0°, 90°)
+    hstop : ndarray, shape (n,) — H_stop > 0, in the column's unit (bead diameters for ``hstop_d``)
+    source : str — file the table came from
+    theta_column, hstop_column : str — columns used
+    bundled : bool — whether it is one of the package's tables (sampled from a fit law)
+    bundled_entry : BundledTable or None — which one, when ``bundled``
     """
 
     theta_deg: np.ndarray
@@ -112,7 +89,9 @@ class HstopTable:
     def label(self) -> str:
         """The file's name, captioned when it is a bundled table."""
         name = Path(self.source).name
-        return f"{name} ({BUNDLED_CAPTION})" if self.bundled else name
+        if self.bundled:
+            return f"{name} (sampled from an empirical fit law (not raw measurements))"
+        return name
 
 
 @dataclass(frozen=True)
@@ -121,13 +100,10 @@ class OutcomesTable:
 
     Attributes
     ----------
-    theta_deg, H : ndarray, shape (n,)
-        Angles (degrees) and heights (positive; unit of ℓ).
-    flows : ndarray of bool, shape (n,)
-    source : str
-        File the table came from.
-    columns : dict
-        The columns used (role → name).
+    theta_deg, H : ndarray, shape (n,) — angles (degrees) and heights (> 0, unit of ℓ)
+    flows : ndarray of bool, shape (n,) — whether the layer flowed
+    source : str — file the table came from
+    columns : dict — the columns used (role → name)
     """
 
     theta_deg: np.ndarray
@@ -143,10 +119,9 @@ class VelocityTable:
 
     Attributes
     ----------
-    theta_deg, H, u : ndarray, shape (n,)
-    source : str
-    columns : dict
-        The columns used (role → name).
+    theta_deg, H, u : ndarray, shape (n,) — angles (degrees), heights, surface velocities
+    source : str — file the table came from
+    columns : dict — the columns used (role → name)
     """
 
     theta_deg: np.ndarray
@@ -157,31 +132,19 @@ class VelocityTable:
 
 
 def read_columns(path, where: str, columns, min_rows: int = 1) -> tuple[dict, list]:
-    """Read a CSV file's header and rows, and check the columns it must have.
+    """A CSV file's cells by column, after checking the columns it must have.
 
     Parameters
     ----------
-    path : str or Path
-        The file.
-    where : str
-        Names the file in messages, e.g. ``"data file 'x.csv'"``.
-    columns : sequence of (str, str)
-        Each required column and the option that names it (for the message).
-    min_rows : int
-        Fewest data rows accepted.
+    path : str or Path — the file
+    where : str — names the file in messages, e.g. ``"data file 'x.csv'"``
+    columns : sequence of (str, str) — each required column and the option that names it
+    min_rows : int — fewest data rows accepted
 
     Returns
     -------
-    cells : dict
-        Column name → list of its cells (text, stripped; a missing cell is empty).
-    lines : list of int
-        The file's line number of each data row, for messages.
-
-    Raises
-    ------
-    InputError
-        Missing or unreadable file, a column named twice in the header or given to two
-        options, a missing column, a row longer than the header, too few rows.
+    cells : dict — column name → its cells (text, stripped; a missing cell is empty)
+    lines : list of int — the file's line number of each data row
     """
     path = Path(path)
     if not path.is_file():
@@ -218,26 +181,16 @@ def read_columns(path, where: str, columns, min_rows: int = 1) -> tuple[dict, li
 
 def numeric_column(cells, col: str, where: str, lines=None, *, angles: bool = False,
                    positive: str | None = None) -> np.ndarray:
-    """Cells (text or numbers) as finite floats, shape (n,).
+    """Cells (text or numbers) as finite floats, shape (n,); an InputError names the first
+    bad cell.
 
     Parameters
     ----------
-    cells : sequence
-        The column's cells.
-    col, where : str
-        The column's name and the file's, for messages.
-    lines : list of int, optional
-        The line of each cell (default: the row number in a file with one header line).
-    angles : bool
-        Require angles in degrees in (0°, 90°) (e.g. not radians).
-    positive : str, optional
-        Require values > 0, naming the quantity (``"H_stop"``).
-
-    Raises
-    ------
-    InputError
-        One line naming the first bad cell: empty, NaN, not a number, infinite, or outside
-        the range asked for.
+    cells : sequence — the column's cells
+    col, where : str — the column's name and the file's, for messages
+    lines : list of int, optional — each cell's line (default: row number after one header)
+    angles : bool — require angles in degrees in (0°, 90°)
+    positive : str, optional — require values > 0, naming the quantity (``"H_stop"``)
     """
     values = np.empty(len(cells))
     for i, cell in enumerate(cells):
@@ -260,8 +213,8 @@ def numeric_column(cells, col: str, where: str, lines=None, *, angles: bool = Fa
 
 
 def check_distinct_columns(**columns) -> None:
-    """Refuse a column named for two roles (e.g. --theta-col H --hstop-col H); keywords
-    are the options without their dashes, values the column names (None: not given)."""
+    """Refuse a column named for two roles; keywords are the options without their dashes,
+    values the column names (None: not given)."""
     seen = {}
     for option, name in columns.items():
         if name is None:
@@ -289,24 +242,19 @@ def _bundled_by_file(path: Path) -> BundledTable | None:
 
 
 def resolve_data(source=None) -> tuple:
-    """Where ``--data`` reads from: ``(path, bundled entry or None)``.
-
-    Parameters
-    ----------
-    source : str or Path, optional
-        A bundled table's name (:data:`BUNDLED_TABLES`) or a CSV path; default: the
-        bundled default table. A name means the bundled table unless a file of that name
-        exists.
-    """
+    """``(path, bundled entry or None)`` of ``--data``: a bundled table's name (unless a
+    file of that name exists), a CSV path, or None for the default bundled table."""
     by_name = {t.name: t for t in BUNDLED_TABLES}
     if source is None or (str(source) in by_name and not Path(str(source)).is_file()):
         entry = BUNDLED_TABLES[0] if source is None else by_name[str(source)]
         return bundled_table_path(entry.file), entry
     path = Path(str(source))
     if not path.is_file():
-        raise InputError(f"data file {str(source)!r} not found; give the path of "
-                         f"{DATA_FORMAT}, or a bundled table's name "
-                         f"({', '.join(by_name)}; see stzgran fit --list-data)")
+        raise InputError(f"data file {str(source)!r} not found; give the path of a CSV file "
+                         "with a header row, a column of angles θ in degrees and one column "
+                         "of H_stop in any length unit (it becomes the unit of ℓ), one row "
+                         f"per angle, or a bundled table's name ({', '.join(by_name)}; see "
+                         "stzgran fit --list-data)")
     return path, _bundled_by_file(path)
 
 
@@ -316,19 +264,9 @@ def load_hstop_table(path=None, theta_col: str = DEFAULT_THETA_COLUMN,
 
     Parameters
     ----------
-    path : str or Path, optional
-        CSV file with a header row, or a bundled table's name (:func:`resolve_data`);
-        default: the bundled Forterre & Pouliquen (2003) table.
-    theta_col, hstop_col : str
-        Columns holding θ (degrees) and H_stop.
-    min_rows : int
-        Fewest rows accepted (e.g. the number of free parameters of a fit).
-
-    Raises
-    ------
-    InputError
-        Missing file or column, a cell that is not a finite number, too few rows, angles
-        outside (0°, 90°) or non-positive H_stop, each with a one-line message.
+    path : str or Path, optional — a CSV file or a bundled table's name (:func:`resolve_data`)
+    theta_col, hstop_col : str — columns holding θ (degrees) and H_stop
+    min_rows : int — fewest rows accepted (e.g. the number of free parameters of a fit)
     """
     path, entry = resolve_data(path)
     where = f"data file {str(path)!r}"
@@ -340,24 +278,15 @@ def load_hstop_table(path=None, theta_col: str = DEFAULT_THETA_COLUMN,
 
 
 def mark_bundled(table: HstopTable) -> HstopTable:
-    """A table read by path from the package's own data folder is a bundled one too
-    (sampled from a fit law), and must be captioned so."""
+    """The table, marked bundled when read by path from the package's own data folder."""
     entry = None if table.bundled else _bundled_by_file(Path(table.source))
     return replace(table, bundled=True, bundled_entry=entry) if entry is not None else table
 
 
 def as_hstop_table(table, theta_col: str | None = None,
                    hstop_col: str | None = None) -> HstopTable:
-    """An :class:`HstopTable` from a table in any form a user holds one.
-
-    Parameters
-    ----------
-    table : HstopTable, pandas.DataFrame, str, Path or None
-        A DataFrame with the two columns, a CSV path, a bundled table's name, or None
-        (the default bundled table).
-    theta_col, hstop_col : str, optional
-        Columns holding θ (degrees) and H_stop (default: the bundled tables' names).
-    """
+    """An :class:`HstopTable` from an HstopTable, a pandas DataFrame, a CSV path, a bundled
+    table's name or None (the default table); columns default to the bundled tables'."""
     theta_col = DEFAULT_THETA_COLUMN if theta_col is None else theta_col
     hstop_col = DEFAULT_HSTOP_COLUMN if hstop_col is None else hstop_col
     if isinstance(table, HstopTable):
@@ -391,8 +320,7 @@ def check_rows(n: int, source) -> None:
 
 
 def load_sigma(path, column: str, n: int) -> np.ndarray:
-    """Absolute uncertainties of H_stop (its unit) from ``column`` of the CSV at ``path``,
-    shape (n,); an InputError for a missing column or a cell that is not a number > 0."""
+    """Absolute uncertainties of H_stop (its unit) from ``column`` of a CSV, shape (n,)."""
     where = f"data file {str(path)!r}"
     cells, lines = read_columns(path, where, ((column, "--sigma-col"),))
     values = numeric_column(cells[column], column, where, lines, positive="σ")
@@ -406,23 +334,23 @@ def sanity_warnings(theta_deg, hstop) -> list:
     theta = np.asarray(theta_deg, dtype=float)
     h = np.asarray(hstop, dtype=float)
     out = []
-    if np.all(theta < RADIANS_SUSPECT_DEG):
-        out.append(f"every angle is below {RADIANS_SUSPECT_DEG:g}° (largest "
-                   f"{theta.max():.3g}°): are they in radians? --theta-col must be in degrees")
+    # 1 rad = 57°; measured tables span one to two decades; replicates scatter by 10–20 %.
+    if np.all(theta < 1.0):
+        out.append(f"every angle is below 1° (largest {theta.max():.3g}°): are they in "
+                   "radians? --theta-col must be in degrees")
     decades = float(np.log10(h.max() / h.min()))
-    if decades > MAX_DECADES:
+    if decades > 6.0:
         out.append(f"the heights span {decades:.1f} decades ({h.min():.3g} to {h.max():.3g}), "
-                   f"more than {MAX_DECADES:g}: check the H_stop column and its unit")
+                   "more than 6: check the H_stop column and its unit")
     values, inverse, counts = np.unique(theta, return_inverse=True, return_counts=True)
     bad = [(values[k], h[inverse == k].min(), h[inverse == k].max())
            for k in np.flatnonzero(counts > 1)
-           if h[inverse == k].max() / h[inverse == k].min() > DUPLICATE_RATIO]
+           if h[inverse == k].max() / h[inverse == k].min() > 2.0]
     if bad:
         th, lo, hi = bad[0]
         more = f" (and {len(bad) - 1} more angles)" if len(bad) > 1 else ""
         out.append(f"angle {th:g}° appears more than once with heights {lo:.4g} to "
-                   f"{hi:.4g}, a factor over {DUPLICATE_RATIO:g}{more}: inconsistent "
-                   "duplicates")
+                   f"{hi:.4g}, a factor over 2{more}: inconsistent duplicates")
     return out
 
 
@@ -439,13 +367,7 @@ def _read_table(path, kind: str, roles: dict):
 
 
 def load_outcomes_table(path, theta_col: str, H_col: str, outcome_col: str) -> OutcomesTable:
-    """Read an outcomes CSV (θ in degrees, H > 0, outcome flows/stops).
-
-    Raises
-    ------
-    InputError
-        Any bad file, column or cell, one line (see :func:`read_columns`).
-    """
+    """Read an outcomes CSV (θ in degrees, H > 0, outcome flows/stops)."""
     roles = {"theta": theta_col, "H": H_col, "outcome": outcome_col}
     where, theta, H, cells, lines = _read_table(path, "outcomes", roles)
     labels = [cell.lower() for cell in cells[outcome_col]]
@@ -459,13 +381,7 @@ def load_outcomes_table(path, theta_col: str, H_col: str, outcome_col: str) -> O
 
 
 def load_velocity_table(path, theta_col: str, H_col: str, u_col: str) -> VelocityTable:
-    """Read a velocity CSV (θ in degrees, H > 0, surface velocity u > 0).
-
-    Raises
-    ------
-    InputError
-        Any bad file, column or cell (NaN, u ≤ 0, …), one line.
-    """
+    """Read a velocity CSV (θ in degrees, H > 0, surface velocity u > 0)."""
     roles = {"theta": theta_col, "H": H_col, "u": u_col}
     where, theta, H, cells, lines = _read_table(path, "velocity", roles)
     u = numeric_column(cells[u_col], u_col, where, lines, positive="surface velocity u")
