@@ -1,11 +1,9 @@
 """Writing a command's results: the columns of every CSV, the sidecar every command writes
-beside them, and atomic output (the files appear together, complete, or not at all).
+beside them, and atomic output.
 
 A command checks its output folder before any work (:func:`check_out_dir`), then stages
-every file it writes in an :class:`OutputSet`: a hidden folder inside the output folder,
-renamed file by file into place by :meth:`OutputSet.commit`. If the command fails or is
-interrupted before that, the staging folder is removed and the output folder is left as
-it was (if the set created it, it is removed too).
+its files in an :class:`OutputSet` (a hidden folder inside the output folder) and renames
+them into place together: a failed or interrupted command leaves the folder as it was.
 """
 
 from __future__ import annotations
@@ -43,50 +41,37 @@ STABILITY_COLUMNS = ("set", "gamma", "mu", "ell", "coulomb_angle_deg", "theta_de
                      "outcome", "status", "iterations", "value", "exact_value", "time_s",
                      "cpu_s", "naive_verdict", "naive_outcome", "message")
 
-#: Prefix of the hidden staging folder inside the output folder.
-STAGING_PREFIX = ".stzgran-staging-"
-#: Mode of result files before the umask (rw for everyone, like open() would give).
-FILE_MODE = 0o666
-#: True while :meth:`OutputSet.commit` renames files into place (Ctrl-C then waits).
+#: True while :meth:`OutputSet.commit` renames files into place.
 _COMMITTING = False
 #: Output sets open now (files being staged: drawn, written, renamed).
 _STAGING = 0
-#: Called after every staged file and before an output set publishes: the command line
-#: installs a hook that raises the interrupt or time limit that arrived meanwhile (see
-#: :func:`committing`), so Ctrl-C waits for one file at most and the set is discarded whole.
+#: Called after every staged file and before a set publishes; the command line's hook
+#: raises an interrupt or time limit deferred meanwhile, and the set is discarded whole.
 _BEFORE_PUBLISH = [lambda: None]
 
 
 def committing() -> bool:
-    """Whether a result set is being staged or published right now.
-
-    An interrupt that arrives then waits (the command line defers it) until the file being
-    written is complete: a signal landing inside a library that is writing a file (a PNG's
-    layout, say) can leave the file half-written and its handle open, or surface as an
-    unrelated error. It then takes effect at that file's end, and the set is discarded.
-    """
+    """Whether a result set is being staged or published right now: an interrupt then waits
+    for the end of the file being written (a signal inside a library writing a PNG can leave
+    it half-written or surface as an unrelated error)."""
     return _COMMITTING or _STAGING > 0
 
 
 def before_publish(hook) -> None:
-    """Install ``hook()``, called by every output set after each file and before it
-    publishes."""
+    """Install ``hook()``, called by every output set after each file and before it publishes."""
     _BEFORE_PUBLISH[0] = hook
 
 
 class OutputSet:
     """Stage output files and publish them together.
 
-    Use as a context manager: leaving the block normally commits, an exception (any,
-    including Ctrl-C) discards. Files are staged in a hidden folder inside the output
-    folder, so that publishing is one atomic rename per file on one file system; the
-    staging folder, and any output folder this set created, are removed on every path
-    out.
+    A context manager: leaving the block normally commits, any exception (Ctrl-C too)
+    discards. The staging folder sits inside the output folder, so publishing is one atomic
+    rename per file; it, and any output folder this set created, go on every path out.
 
     Parameters
     ----------
-    out_dir : str or Path
-        Destination folder (created when the first file is staged, if missing).
+    out_dir : str or Path — destination folder (created at the first staged file)
     """
 
     def __init__(self, out_dir):
@@ -122,8 +107,12 @@ class OutputSet:
         if self._staging is None:
             check_out_dir(self.out_dir)
             try:
-                self._created = _make_folders(self.out_dir)
-                self._staging = Path(tempfile.mkdtemp(prefix=STAGING_PREFIX, dir=self.out_dir))
+                missing = [p for p in (self.out_dir, *self.out_dir.parents) if not p.exists()]
+                for folder in reversed(missing):
+                    folder.mkdir()
+                self._created = missing[::-1]
+                self._staging = Path(tempfile.mkdtemp(prefix=".stzgran-staging-",
+                                                      dir=self.out_dir))
             except OSError as exc:
                 self.discard()
                 raise _unwritable(self.out_dir, exc) from None
@@ -149,8 +138,8 @@ class OutputSet:
         self.write_text(name, csv_text(rows, columns, float_format))
 
     def save_figure(self, name: str, fig, dpi=120, tight=True) -> None:
-        """Stage a matplotlib figure and close it (``tight``: crop to the drawn content,
-        which costs a second layout pass; a figure laid out with fixed margins skips it)."""
+        """Stage a matplotlib figure and close it (``tight``: crop to the drawn content, at
+        the cost of a second layout pass)."""
         from matplotlib import pyplot  # loaded already: the figure was drawn with it
 
         try:
@@ -160,14 +149,8 @@ class OutputSet:
         _BEFORE_PUBLISH[0]()
 
     def commit(self) -> list[Path]:
-        """Move every staged file into the output folder; return the final paths.
-
-        Raises
-        ------
-        InputError
-            If something that is not a regular file is in the way of an output (nothing
-            is published then).
-        """
+        """Move every staged file into the output folder and return the final paths; an
+        InputError, and nothing published, if a non-file is in the way of an output."""
         global _COMMITTING
         final = []
         try:
@@ -180,7 +163,7 @@ class OutputSet:
             umask = os.umask(0)
             os.umask(umask)
             for src in self._staged.values():
-                os.chmod(src, FILE_MODE & ~umask)  # tempfile's files are 0600
+                os.chmod(src, 0o666 & ~umask)  # tempfile's files are 0600
             _COMMITTING = True
             for name, src in self._staged.items():
                 os.replace(src, self.out_dir / name)
@@ -213,26 +196,12 @@ def _unwritable(out_dir: Path, exc: OSError) -> InputError:
                       "choose another folder")
 
 
-def _make_folders(path: Path) -> list[Path]:
-    """Create ``path`` and its missing parents; return those created, outermost first."""
-    missing = [p for p in (path, *path.parents) if not p.exists()]
-    for folder in reversed(missing):
-        folder.mkdir()
-    return missing[::-1]
-
-
 def check_out_dir(path, stem=None) -> Path:
-    """Check that ``path`` can take a command's outputs, before any work is done.
+    """``path`` if it can take a command's outputs, else an InputError saying what is in the
+    way and what to do; nothing is left behind.
 
-    It must be a folder or creatable as one (its nearest existing ancestor a folder in
-    which we can create files), writable, and not a device or other special file. With
-    ``stem``, an existing ``<stem>.csv``, ``.png`` or ``.json`` inside it must be a regular
-    file (a folder in the way of an output is named). Nothing is left behind.
-
-    Raises
-    ------
-    InputError
-        Saying what is in the way and what to do.
+    It must be a writable folder or creatable as one, not a device or special file; with
+    ``stem``, an existing ``<stem>.csv``, ``.png`` or ``.json`` in it must be a regular file.
     """
     if not str(path).strip():  # Path("") would be the current folder
         raise InputError("--out is empty; give a folder, e.g. --out results")
@@ -253,8 +222,7 @@ def check_out_dir(path, stem=None) -> Path:
                 raise InputError(f"{where} is {kind}, not a folder; choose a folder")
             raise InputError(f"{where}: {str(ancestor)!r} is {kind}, not a folder, so the "
                              "output folder cannot be created there; choose another")
-        # A probe file is the one test that covers permissions, read-only and pseudo file
-        # systems (/proc, /sys) alike, also for root.
+        # A probe file covers permissions, read-only and pseudo file systems, also for root.
         try:
             fd, probe = tempfile.mkstemp(prefix=".stzgran-probe-", dir=ancestor)
         except OSError as exc:
@@ -287,9 +255,8 @@ def _kind(path: Path) -> str:
 
 
 def csv_text(rows, columns, float_format: str = "%.10g") -> str:
-    """The CSV text of ``rows`` (dicts) under a header of ``columns``, without pandas: the
-    bytes pandas' ``to_csv(index=False, float_format=...)`` writes for the same table
-    (floats formatted, NaN as an empty cell, ``\\n`` line ends, minimal quoting)."""
+    """The CSV text of ``rows`` (dicts) under a header of ``columns``: the bytes pandas'
+    ``to_csv(index=False, float_format=...)`` writes, without pandas (NaN an empty cell)."""
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow(columns)
@@ -300,8 +267,8 @@ def csv_text(rows, columns, float_format: str = "%.10g") -> str:
 
 
 def jsonable(obj):
-    """``obj`` with numpy scalars and arrays as lists and numbers, paths as text, and
-    non-finite floats as the strings "inf", "-inf" and "nan" (JSON has no such numbers)."""
+    """``obj`` with numpy values as lists and numbers, paths as text, and non-finite floats
+    as "inf", "-inf" and "nan" (JSON has no such numbers)."""
     if isinstance(obj, dict):
         return {str(k): jsonable(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
@@ -314,14 +281,12 @@ def jsonable(obj):
 
 
 def to_json(obj) -> str:
-    """``obj`` as indented JSON text ending in a newline (:func:`jsonable`): the one format
-    of the sidecars and of ``--json`` on stdout."""
+    """``obj`` as indented JSON text ending in a newline: the sidecars' and ``--json``'s format."""
     return json.dumps(jsonable(obj), indent=2, sort_keys=False) + "\n"
 
 
 def library_version(name: str) -> str:
-    """The version of the library ``name``, without importing it: a command that does not
-    need scipy must not load it just to record its version."""
+    """The version of the library ``name``, without importing it (for the sidecar)."""
     if name in sys.modules:
         return sys.modules[name].__version__
     from importlib import metadata
@@ -335,22 +300,14 @@ def sidecar(command: str, params, *, method=None, settings=None, status="ok",
 
     Parameters
     ----------
-    command : str
-        Subcommand name.
-    params : STZParameters
-        The full parameter set used.
-    method : str, optional
-        Numerical method (or "closed-form").
-    settings : dict, optional
-        Method settings (grid, tolerances, …).
-    status : str
-        Overall status of the run, a :class:`~stzgran.status.Status` word.
-    wall_time_s : float, optional
-        Wall time of the computation (seconds).
-    results : dict, optional
-        Command-specific results.
-    argv : list of str, optional
-        Command line (default: ``sys.argv``).
+    command : str — subcommand name
+    params : STZParameters — the full parameter set used
+    method : str, optional — numerical method (or "closed-form")
+    settings : dict, optional — method settings (grid, tolerances, …)
+    status : str — overall status of the run, a :class:`~stzgran.status.Status` word
+    wall_time_s : float, optional — wall time of the computation (seconds)
+    results : dict, optional — command-specific results
+    argv : list of str, optional — command line (default: ``sys.argv``)
     """
     return {
         "stzgran_version": stzgran.__version__,
@@ -358,7 +315,8 @@ def sidecar(command: str, params, *, method=None, settings=None, status="ok",
         "command_line": list(sys.argv if argv is None else argv),
         "created_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         "parameters": params.to_dict(),
-        "units": "rho*g = 1; lengths in the unit of ell (bead diameters by default); angles in degrees",
+        "units": ("rho*g = 1; lengths in the unit of ell (bead diameters by default); "
+                  "angles in degrees"),
         "method": method,
         "settings": settings or {},
         "status": status,
