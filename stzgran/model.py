@@ -319,54 +319,23 @@ def _between_yield_angles(theta_deg, theta1_deg, theta2_deg, law):
 
 
 def empirical_hstop(theta_deg, L, theta1_deg, theta2_deg):
-    """Pouliquen & Forterre's empirical H_stop = L (tan θ2 − tan θ)/(tan θ − tan θ1).
-
-    Parameters
-    ----------
-    theta_deg : float or array_like, shape (n,) — inclinations (degrees)
-    L : float — length scale (unit of the result), > 0
-    theta1_deg, theta2_deg : float — where H_stop diverges and where it vanishes, θ1 < θ2
-
-    Returns
-    -------
-    float or ndarray, shape (n,) — ``inf`` for θ ≤ θ1, 0 for θ ≥ θ2
-    """
+    """Pouliquen & Forterre's empirical H_stop = L (tan θ2 − tan θ)/(tan θ − tan θ1): θ in
+    degrees, θ1 < θ2, the result in the unit of L; ``inf`` for θ ≤ θ1, 0 for θ ≥ θ2."""
     return _between_yield_angles(theta_deg, theta1_deg, theta2_deg,
                                  lambda t, t1, t2: L * (t2 - t) / (t - t1))
 
 
 def exponential_hstop(theta_deg, A_d, theta1_deg, theta2_deg):
-    """Pouliquen's 1999 H_stop = A d ln((tan θ2 − tan θ1)/(tan θ − tan θ1)), his
-    tan θ_stop(H) = tan θ1 + (tan θ2 − tan θ1) exp(−H/(A d)) solved for H.
-
-    Parameters
-    ----------
-    theta_deg : float or array_like, shape (n,) — inclinations (degrees)
-    A_d : float — decay length A·d (unit of the result), > 0
-    theta1_deg, theta2_deg : float — where H_stop diverges and where it vanishes, θ1 < θ2
-
-    Returns
-    -------
-    float or ndarray, shape (n,) — ``inf`` for θ ≤ θ1, 0 for θ ≥ θ2
-    """
+    """Pouliquen's 1999 H_stop = A d ln((tan θ2 − tan θ1)/(tan θ − tan θ1)) (his tan θ_stop(H)
+    solved for H): θ in degrees, the result in the unit of ``A_d``; as :func:`empirical_hstop`."""
     return _between_yield_angles(theta_deg, theta1_deg, theta2_deg,
                                  lambda t, t1, t2: A_d * np.log((t2 - t1) / (t - t1)))
 
 
 def ngf_hstop(theta_deg, A_d, mu_s):
-    """H_stop = (π/2) A d / √(tan θ − μs) of the nonlocal granular fluidity (NGF) model
-    (derived in ``docs/model.md``).
-
-    Parameters
-    ----------
-    theta_deg : float or array_like, shape (n,) — inclinations (degrees)
-    A_d : float — nonlocal amplitude times grain size, A·d (unit of the result), > 0
-    mu_s : float — static friction coefficient μs = tan θs, > 0
-
-    Returns
-    -------
-    float or ndarray, shape (n,) — ``inf`` for tan θ ≤ μs (no layer flows)
-    """
+    """H_stop = (π/2) A d / √(tan θ − μs) of the nonlocal granular fluidity model
+    (``docs/model.md``): θ in degrees, the result in the unit of ``A_d``; ``inf`` for
+    tan θ ≤ μs."""
     excess = stress_ratio(theta_deg) - mu_s
     with np.errstate(divide="ignore", invalid="ignore"):
         h = 0.5 * math.pi * A_d / np.sqrt(np.where(excess > 0, excess, np.nan))

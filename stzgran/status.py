@@ -24,51 +24,33 @@ class Word(str, Enum):
 
 
 class Status(Word):
-    """How a computation ended; ``Status.ok``: its number can be used as it stands."""
+    """How a computation ended (the words' meanings: ``docs/conventions.md``);
+    ``Status.ok``: its number can be used as it stands."""
 
     CONVERGED = "converged"
-    #: Exact: a closed form, nothing iterated.
     CLOSED_FORM = "closed-form"
-    #: Finished, but the error estimate exceeds the tolerance; numbers written, marked.
     TOLERANCE_NOT_MET = "tolerance-not-met"
-    #: A finite horizon leaves an undecided band wider than the tolerance (dynamic H_stop).
     HORIZON_LIMITED = "horizon-limited"
-    #: Below the Coulomb angle no layer flows: H_stop = ∞.
     JAMS_AT_ANY_HEIGHT = "jams-at-any-height"
-    #: H ≤ H_stop: the state at rest is the exact steady answer.
     JAMMED = "jammed"
-    #: Too close to the threshold for the discretisation to resolve a flowing state.
     UNRESOLVED_THRESHOLD = "unresolved-threshold"
     MAX_ITERATIONS = "max-iterations"
     MAX_EVALUATIONS = "max-evaluations"
-    #: A root finder found no sign change in its search range.
     NO_BRACKET = "no-bracket"
-    #: The predicate a root finder bisects on raised or returned no verdict.
     PREDICATE_FAILED = "predicate-failed"
-    #: The bracket reached the predicate's rounding level before the tolerance.
     ROUNDING_LIMIT = "rounding-limit"
     NOT_CONVERGED = "not-converged"
     INTEGRATION_FAILED = "integration-failed"
-    #: A linear solve met a singular matrix.
     SINGULAR = "singular"
-    #: A Newton residual left the floating-point range.
     DIVERGED = "diverged"
     SINGULAR_JACOBIAN = "singular-jacobian"
-    #: A damped Newton step found no decrease of the residual.
     LINE_SEARCH_FAILED = "line-search-failed"
-    #: A trapped floating-point overflow (a rate or an iterate beyond double range).
     OVERFLOW = "overflow"
-    #: A time integration ended with non-finite values.
     BLOW_UP = "blow-up"
-    #: A guard refused the case (outside the method's domain).
     REFUSED = "refused"
-    #: Not finished within the wall-time budget.
     TIME_BUDGET = "time-budget"
-    #: No error estimate could be formed (a mesh too coarse to coarsen, say).
     NOT_ESTIMATED = "not-estimated"
-    #: A whole run (a sidecar): every result is usable.
     OK = "ok"
-    #: A whole run: every result is usable, and some layers jam.
     SOME_JAMMED = "some-jammed"
 
     @property

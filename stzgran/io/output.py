@@ -91,15 +91,10 @@ class OutputSet:
         global _STAGING
         try:
             if exc_type is None:
-                try:
-                    _BEFORE_PUBLISH[0]()  # an interrupt deferred while staging stops here
-                except BaseException:
-                    self.discard()
-                    raise
+                _BEFORE_PUBLISH[0]()  # an interrupt deferred while staging stops here
                 self.commit()
-            else:
-                self.discard()
         finally:
+            self.discard()  # a no-op after a commit
             _STAGING -= 1
         return False
 
@@ -245,13 +240,9 @@ def check_out_dir(path, stem=None) -> Path:
 def _kind(path: Path) -> str:
     """What ``path`` is, in words: a folder, a device, a pipe or socket, a file."""
     mode = path.stat().st_mode
-    if stat.S_ISDIR(mode):
-        return "a folder"
-    if stat.S_ISCHR(mode) or stat.S_ISBLK(mode):
-        return "a device"
-    if stat.S_ISFIFO(mode) or stat.S_ISSOCK(mode):
-        return "a pipe or socket"
-    return "a file"
+    kinds = ((stat.S_ISDIR, "a folder"), (stat.S_ISCHR, "a device"), (stat.S_ISBLK, "a device"),
+             (stat.S_ISFIFO, "a pipe or socket"), (stat.S_ISSOCK, "a pipe or socket"))
+    return next((word for test, word in kinds if test(mode)), "a file")
 
 
 def csv_text(rows, columns, float_format: str = "%.10g") -> str:
