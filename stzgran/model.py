@@ -229,15 +229,11 @@ def local_profile(theta_deg: float, H: float, y, params: STZParameters) -> Local
     Parameters
     ----------
     theta_deg : float — inclination (degrees)
-    H : float — layer height (> 0, unit of ℓ)
+    H : float — layer height (> 0, unit of ℓ), validated by the caller
     y : array_like, shape (n,) — heights 0 ≤ y ≤ H
     params : STZParameters
     """
-    if not (math.isfinite(H) and H > 0):
-        raise InputError(f"layer height H must be finite and positive, got {H!r}")
     y = np.asarray(y, dtype=float)
-    if np.any((y < 0) | (y > H)):
-        raise InputError("heights y must lie in [0, H]")
     zeta = float(stress_ratio(theta_deg))
     K = float(bagnold_coefficient(zeta, params))
     if not K > 0.0:

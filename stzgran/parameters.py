@@ -26,20 +26,9 @@ PARAMETER_DOCS = {
 
 @dataclass(frozen=True)
 class STZParameters:
-    """Parameters of Lemaître's STZ model; every value finite and positive.
-
-    The defaults, and their one home, are the paper's: (γ, μ, ℓ) its fit of Fig. 1(d),
-    E0 = α = ε0 = 1 (scales the paper does not fit).
-
-    Attributes
-    ----------
-    gamma : float — γ, STZ creation/annihilation coefficient (dimensionless)
-    mu : float — μ, stress sensitivity of the rates R± ∝ exp(±μ σ/P) (dimensionless)
-    ell : float — ℓ, STZ size: the range of the exponential creation kernel (length)
-    E0 : float — prefactor of the strain rate (velocity scale)
-    alpha : float — α, dissipation coefficient in dT/dt = σ ε̇ − α T^{3/2}
-    eps0 : float — ε0, time scale of the fabric equations for Δ and Λ
-    """
+    """Parameters of Lemaître's STZ model (meanings: :data:`PARAMETER_DOCS`), each finite
+    and positive. The defaults, and their one home, are the paper's: (γ, μ, ℓ) its fit of
+    Fig. 1(d), E0 = α = ε0 = 1 (scales the paper does not fit)."""
 
     gamma: float = 10.23
     mu: float = 0.98
@@ -106,14 +95,8 @@ def check_usable(params: STZParameters, source: str = "") -> STZParameters:
 
 
 def load_config(path) -> STZParameters:
-    """The parameter set of a TOML file's ``[parameters]`` table.
-
-    Raises
-    ------
-    InputError
-        A missing or invalid file, an unknown table or key, a value that is not a finite
-        positive number.
-    """
+    """The parameter set of a TOML file's ``[parameters]`` table; an InputError for a missing
+    or invalid file, an unknown table or key, or a value that is not a positive number."""
     try:
         import tomllib
     except ModuleNotFoundError:  # pragma: no cover - Python 3.10

@@ -32,14 +32,8 @@ MAX_TABLE_ROWS = 20_000
 
 @dataclass(frozen=True)
 class BundledTable:
-    """One of the package's H_stop tables, and where its numbers come from.
-
-    Attributes
-    ----------
-    name : str — what ``--data`` accepts, e.g. ``"pouliquen-forterre-2002"``
-    file : str — file name in ``stzgran/data``
-    provenance : str — one line: the law, its source and parameters, how it was sampled
-    """
+    """One of the package's H_stop tables: ``name`` (what ``--data`` accepts), ``file`` (in
+    ``stzgran/data``) and ``provenance`` (one line: the law, its source, how it was sampled)."""
 
     name: str
     file: str
@@ -96,15 +90,8 @@ class HstopTable:
 
 @dataclass(frozen=True)
 class OutcomesTable:
-    """Flow/arrest outcomes: at (θ_i, H_i) the layer flowed (``flows[i]``) or stopped.
-
-    Attributes
-    ----------
-    theta_deg, H : ndarray, shape (n,) — angles (degrees) and heights (> 0, unit of ℓ)
-    flows : ndarray of bool, shape (n,) — whether the layer flowed
-    source : str — file the table came from
-    columns : dict — the columns used (role → name)
-    """
+    """Flow/arrest outcomes: at (θ_i, H_i) the layer flowed (``flows[i]``) or stopped;
+    arrays of shape (n,), θ in degrees; ``columns`` maps role → column of ``source``."""
 
     theta_deg: np.ndarray
     H: np.ndarray
@@ -115,14 +102,8 @@ class OutcomesTable:
 
 @dataclass(frozen=True)
 class VelocityTable:
-    """Surface velocities u_i of steady layers (θ_i, H_i), model units at ρg = 1.
-
-    Attributes
-    ----------
-    theta_deg, H, u : ndarray, shape (n,) — angles (degrees), heights, surface velocities
-    source : str — file the table came from
-    columns : dict — the columns used (role → name)
-    """
+    """Surface velocities u_i of steady layers (θ_i, H_i), model units at ρg = 1; arrays of
+    shape (n,), θ in degrees; ``columns`` maps role → column of ``source``."""
 
     theta_deg: np.ndarray
     H: np.ndarray
@@ -292,7 +273,7 @@ def as_hstop_table(table, theta_col: str | None = None,
     if isinstance(table, HstopTable):
         return table
     if not hasattr(table, "columns"):  # a path, a name or None
-        return mark_bundled(load_hstop_table(table, theta_col, hstop_col))
+        return load_hstop_table(table, theta_col, hstop_col)
     where = "the DataFrame"
     missing = [col for col in (theta_col, hstop_col) if col not in table.columns]
     if missing:
