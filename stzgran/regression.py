@@ -38,13 +38,11 @@ class PowerLawFit:
     ----------
     exponent, exponent_se : float — slope and its standard error (NaN with two points)
     prefactor : float — exp(intercept)
-    n : int — number of points
     """
 
     exponent: float
     exponent_se: float
     prefactor: float
-    n: int
 
 
 def _check_pair(x, y, what: str):
@@ -66,7 +64,7 @@ def power_law_fit(x, y) -> PowerLawFit:
     if np.any(x <= 0):
         raise InputError("a power-law fit needs positive abscissae")
     if np.any(~np.isfinite(y)) or np.any(y <= 0):
-        return PowerLawFit(math.nan, math.nan, math.nan, int(x.size))
+        return PowerLawFit(math.nan, math.nan, math.nan)
     lx, ly = np.log(x), np.log(y)
     sxx = float(np.sum((lx - lx.mean()) ** 2))
     if sxx == 0.0:
@@ -76,7 +74,7 @@ def power_law_fit(x, y) -> PowerLawFit:
     resid = ly - (intercept + slope * lx)
     dof = x.size - 2
     se = math.sqrt(float(np.sum(resid ** 2)) / dof / sxx) if dof > 0 else math.nan
-    return PowerLawFit(slope, se, math.exp(intercept), int(x.size))
+    return PowerLawFit(slope, se, math.exp(intercept))
 
 
 @dataclass(frozen=True)

@@ -22,6 +22,8 @@ from stzgran.status import InputError
 DEFAULT_TABLE = "hstop_forterre_pouliquen_2003.csv"
 DEFAULT_THETA_COLUMN = "theta_deg"
 DEFAULT_HSTOP_COLUMN = "hstop_d"
+#: Caption wherever a bundled table is plotted or reported.
+BUNDLED_CAPTION = "sampled from an empirical fit law (not raw measurements)"
 #: The labels an outcome cell may hold (case and surrounding blanks ignored).
 OUTCOME_LABELS = ("flows", "stops")
 #: Largest data file ``fit`` reads (bytes) and most rows it fits: its leave-one-out scores
@@ -83,9 +85,7 @@ class HstopTable:
     def label(self) -> str:
         """The file's name, captioned when it is a bundled table."""
         name = Path(self.source).name
-        if self.bundled:
-            return f"{name} (sampled from an empirical fit law (not raw measurements))"
-        return name
+        return f"{name} ({BUNDLED_CAPTION})" if self.bundled else name
 
 
 @dataclass(frozen=True)
@@ -113,20 +113,9 @@ class VelocityTable:
 
 
 def read_columns(path, where: str, columns, min_rows: int = 1) -> tuple[dict, list]:
-    """A CSV file's cells by column, after checking the columns it must have.
-
-    Parameters
-    ----------
-    path : str or Path — the file
-    where : str — names the file in messages, e.g. ``"data file 'x.csv'"``
-    columns : sequence of (str, str) — each required column and the option that names it
-    min_rows : int — fewest data rows accepted
-
-    Returns
-    -------
-    cells : dict — column name → its cells (text, stripped; a missing cell is empty)
-    lines : list of int — the file's line number of each data row
-    """
+    """``(cells, lines)`` of a CSV file: each required column's stripped text cells (a
+    missing cell empty) and each data row's line number. ``columns`` holds (column, option
+    naming it) pairs; ``where`` names the file in messages."""
     path = Path(path)
     if not path.is_file():
         raise InputError(f"{where} not found")
@@ -162,17 +151,9 @@ def read_columns(path, where: str, columns, min_rows: int = 1) -> tuple[dict, li
 
 def numeric_column(cells, col: str, where: str, lines=None, *, angles: bool = False,
                    positive: str | None = None) -> np.ndarray:
-    """Cells (text or numbers) as finite floats, shape (n,); an InputError names the first
-    bad cell.
-
-    Parameters
-    ----------
-    cells : sequence — the column's cells
-    col, where : str — the column's name and the file's, for messages
-    lines : list of int, optional — each cell's line (default: row number after one header)
-    angles : bool — require angles in degrees in (0°, 90°)
-    positive : str, optional — require values > 0, naming the quantity (``"H_stop"``)
-    """
+    """Cells (text or numbers) of column ``col`` as finite floats, shape (n,), else an
+    InputError naming the first bad cell by its line; ``angles``: each in (0°, 90°);
+    ``positive``: each > 0, naming the quantity (``"H_stop"``)."""
     values = np.empty(len(cells))
     for i, cell in enumerate(cells):
         at = f"{where}, column {col!r}, row {lines[i] if lines else i + 2}"
