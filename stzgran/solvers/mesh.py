@@ -1,22 +1,9 @@
-"""Discretisation of the depth [0, H]: meshes, the nonlocal kernel on them, and the
+"""Discretisation of the depth [0, H]: meshes, the P1 nonlocal kernel on them, and the
 Chebyshev elements of the spectral steady solver.
 
-The steady strain rate behaves as √(H − y) at the free surface: the graded mesh
-y = H (1 − (1 − s)^p), s uniform, makes it smooth in s for p = 2 (second order where a
-uniform mesh gives first). The composite mesh also refines the base boundary layer: with
-t = (1 − y/H)^{1/p}, s(t) = (1 − β)(1 − t) + β B(y)/B(H), B(y) = 1 − exp(−y/λ), a smooth
-strictly decreasing map, so the error stays O(N⁻²).
-
-The kernel ω = (1/2ℓ) ∫_0^H ω0(y') exp(−|y − y'|/ℓ) dy' is the Green's function of
-ω − ℓ²ω'' = ω0, ω'(0) = ω(0)/ℓ, ω'(H) = −ω(H)/ℓ; P1 elements give (M + ℓ²S + ℓB) ω = M ω0
-with tridiagonal mass M, stiffness S and B = diag(1, 0, …, 1): O(N), nodal error O(h²).
-
-Spectral elements carry Chebyshev–Gauss–Lobatto points of ξ ∈ [0, 1] (Trefethen, *Spectral
-Methods in MATLAB*, ch. 6; barycentric interpolation, Berrut & Trefethen, SIAM Rev. 46,
-501, 2004). The ``"surface"`` map is linear in t = (H − y)^{1/6}: w = φ^{1/3} is (H − y)^{1/6}
-times a power series in (H − y)^{1/6}, so every field is analytic in ξ. Linear base
-elements of widths 2λ, 4λ, … (λ = max(ℓ, ℓ_bl)) resolve the base layer, mirrored below the
-surface (the kernel sees no material above it either).
+Public entries: :func:`make_mesh` (uniform, graded and composite meshes),
+:class:`KernelOperator` (ω = K_ℓ[f] as (M + ℓ²S + ℓB) ω = M f) and
+:func:`element_layout` (the spectral elements). Derivations: ``docs/profile.md``.
 """
 
 from __future__ import annotations
@@ -29,19 +16,17 @@ from scipy.linalg import lapack
 
 from stzgran.status import InputError, SolverError
 
-#: Grading exponent p of the graded and composite meshes: √(H − y) becomes linear in s.
+#: Grading exponent p of the graded and composite meshes (√(H − y) becomes linear in s).
 DEFAULT_GRADING = 2.0
 #: Fraction β of the composite mesh's nodes spent on the base boundary layer.
 BASE_FRACTION = 0.3
 #: Default width λ of the composite mesh's base refinement, in kernel ranges ℓ.
 BASE_LAYER_ELLS = 2.0
-#: Fewest intervals accepted (a mesh needs interior nodes to resolve anything).
+#: Fewest intervals accepted.
 MIN_INTERVALS = 4
-#: Most intervals accepted by the steady solvers (their banded Newton matrix takes
-#: 13 × 4(N + 1) doubles).
+#: Most intervals accepted (the banded Newton matrix takes 13 × 4(N + 1) doubles).
 MAX_INTERVALS = 200_000
-#: Layer heights, in units of ℓ, whose composite meshes keep distinct nodes in double
-#: precision for every N up to MAX_INTERVALS.
+#: H/ℓ whose composite meshes keep distinct nodes up to MAX_INTERVALS.
 H_OVER_ELL_RANGE = (1e-9, 1e10)
 #: Highest Chebyshev degree accepted (the differentiation matrix rounds as eps n²).
 MAX_DEGREE = 512
@@ -55,29 +40,24 @@ GRADING_RATIO = 2.0
 REACH_DECAYS = 40.0
 #: Layers thinner than this many first-element widths are one surface element.
 SINGLE_ELEMENT_WIDTHS = 2.0
-#: Ratio of successive surface elements' upper ends in t = (H − y)^{1/6} towards the
-#: surface's inner layer of depth d*, …
+#: Ratio of successive surface elements' upper ends in t towards the inner layer, …
 SURFACE_RATIO = 4.0
 #: … down to this many t* = d*^{1/6}, …
 SURFACE_REACH = 4.0
-#: … and never to depths below this fraction of H (no element of zero width).
+#: … and never to depths below this fraction of H.
 MIN_BOUNDARY_DEPTH = 1e-13
 
 
 @dataclass(frozen=True)
 class Mesh:
-    """Nodes 0 = y_0 < y_1 < … < y_N = H of a layer.
+    """Nodes 0 = y_0 < … < y_N = H of a layer.
 
     Attributes
     ----------
-    y : ndarray, shape (N + 1,)
-        Node heights above the base.
-    H : float
-        Layer height.
-    kind : str
-        ``"uniform"``, ``"graded"`` or ``"composite"``.
-    grading : float
-        Grading exponent p at the free surface (1 for uniform).
+    y : ndarray, shape (N + 1,) — node heights above the base
+    H : float — layer height
+    kind : str — ``"uniform"``, ``"graded"`` or ``"composite"``
+    grading : float — grading exponent p at the free surface (1 for uniform)
     """
 
     y: np.ndarray
@@ -101,7 +81,7 @@ class Mesh:
 
 
 def trapezoid_weights(y: np.ndarray) -> np.ndarray:
-    """Trapezoid-rule weights w on the nodes y, shape of y, so that ∫ f dy ≈ w · f."""
+    """Trapezoid-rule weights w on the nodes y (shape of y): ∫ f dy ≈ w · f."""
     h = np.diff(y)
     w = np.zeros(y.size)
     w[:-1] += 0.5 * h
@@ -110,7 +90,7 @@ def trapezoid_weights(y: np.ndarray) -> np.ndarray:
 
 
 def check_grid_size(N) -> None:
-    """Refuse a number of mesh intervals that is not an integer ≥ MIN_INTERVALS."""
+    """InputError unless N is an integer ≥ MIN_INTERVALS."""
     if int(N) != N or N < MIN_INTERVALS:
         raise InputError(f"grid size N must be an integer ≥ {MIN_INTERVALS}, got {N!r}")
 
@@ -137,21 +117,17 @@ def check_height(H) -> float:
     return value
 
 
-def _check(H, N):
-    check_height(H)
-    check_grid_size(N)
-
-
 def uniform_mesh(H: float, N: int) -> Mesh:
     """Uniform mesh of N intervals on [0, H]."""
-    _check(H, N)
+    check_height(H)
+    check_grid_size(N)
     return Mesh(np.linspace(0.0, float(H), int(N) + 1), float(H), "uniform", 1.0)
 
 
 def graded_mesh(H: float, N: int) -> Mesh:
-    """Mesh y = H (1 − (1 − s)^p) of N intervals (p = DEFAULT_GRADING), refined towards the
-    free surface."""
-    _check(H, N)
+    """Mesh y = H (1 − (1 − s)^p) of N intervals (p = DEFAULT_GRADING)."""
+    check_height(H)
+    check_grid_size(N)
     s = np.linspace(0.0, 1.0, int(N) + 1)
     y = float(H) * (1.0 - (1.0 - s) ** DEFAULT_GRADING)
     y[-1] = float(H)
@@ -159,26 +135,21 @@ def graded_mesh(H: float, N: int) -> Mesh:
 
 
 def composite_mesh(H: float, N: int, ell: float, base_layer: float | None = None) -> Mesh:
-    """Mesh refined at both ends: y ≈ H(1 − t^p) at the surface (p = DEFAULT_GRADING), and
-    BASE_FRACTION of the nodes over a base layer of width λ.
+    """Mesh graded at the surface and with BASE_FRACTION of its nodes over a base layer.
 
     Parameters
     ----------
-    H : float
-        Layer height.
-    N : int
-        Number of intervals.
-    ell : float
-        Kernel range ℓ (sets the default λ = BASE_LAYER_ELLS · ℓ).
-    base_layer : float, optional
-        λ, the width of the base refinement (same unit as H).
+    H : float — layer height
+    N : int — number of intervals
+    ell : float — kernel range ℓ (default λ = BASE_LAYER_ELLS · ℓ)
+    base_layer : float, optional — λ, the width of the base refinement (unit of H)
 
     Returns
     -------
-    Mesh
-        Kind ``"composite"``.
+    Mesh — kind ``"composite"``
     """
-    _check(H, N)
+    check_height(H)
+    check_grid_size(N)
     if not (np.isfinite(ell) and ell > 0):
         raise InputError(f"kernel range ell must be finite and positive, got {ell!r}")
     H, p, beta = float(H), DEFAULT_GRADING, BASE_FRACTION
@@ -228,8 +199,7 @@ def make_mesh(kind: str, H: float, N: int, ell: float | None = None) -> Mesh:
 
 
 def tridiagonal_product(off, diag, f: np.ndarray) -> np.ndarray:
-    """T f for the symmetric tridiagonal T with diagonal ``diag`` (shape (n,)) and
-    off-diagonal ``off`` (shape (n − 1,)); f of shape (n,) or (n, k)."""
+    """T f, T symmetric tridiagonal (diag (n,), off (n − 1,)); f of shape (n,) or (n, k)."""
     f = np.asarray(f, dtype=float)
     out = diag.reshape((-1,) + (1,) * (f.ndim - 1)) * f
     off = np.reshape(off, (-1,) + (1,) * (f.ndim - 1))
@@ -248,21 +218,17 @@ def mass_matrix(mesh: Mesh):
 
 
 class KernelOperator:
-    """The truncated exponential kernel K_ℓ on a mesh, as tridiagonal matrices.
+    """The truncated exponential kernel K_ℓ on a mesh, ω = A⁻¹ M f.
 
     Parameters
     ----------
-    mesh : Mesh
-        Nodes of the layer, shape (N + 1,).
-    ell : float
-        Kernel range ℓ (> 0), same length unit as the mesh.
+    mesh : Mesh — nodes of the layer, shape (N + 1,)
+    ell : float — kernel range ℓ (> 0), unit of the mesh
 
     Attributes
     ----------
-    mass : tuple of ndarray
-        (lower, diagonal, upper) of M, shapes (N,), (N + 1,), (N,).
-    helmholtz : tuple of ndarray
-        (lower, diagonal, upper) of A = M + ℓ² S + ℓ B.
+    mass : tuple of ndarray — (lower, diagonal, upper) of M, shapes (N,), (N + 1,), (N,)
+    helmholtz : tuple of ndarray — (lower, diagonal, upper) of A = M + ℓ² S + ℓ B
     """
 
     def __init__(self, mesh: Mesh, ell: float):
@@ -305,8 +271,8 @@ class KernelOperator:
         return self.apply(np.eye(self.size))
 
     def dense_quadrature_matrix(self) -> np.ndarray:
-        """An independent O(N²) discretisation, shape (N + 1, N + 1), for tests: the exact
-        kernel integrated against the piecewise-linear interpolant of f, ω_i = Σ_j W_ij f_j."""
+        """The exact kernel on the piecewise-linear interpolant, ω = W f, shape (N + 1, N + 1)
+        (an independent O(N²) discretisation, for tests)."""
         y, ell = self.mesh.y, self.ell
         n = y.size
         W = np.zeros((n, n))
@@ -315,8 +281,7 @@ class KernelOperator:
         g = -np.expm1(-r) / r
         lower, upper = np.arange(n - 1), np.arange(1, n)
         for i, yi in enumerate(y):
-            # Per interval: distance d to the end nearer y_i; the hat functions' integrals
-            # against exp(−|y_i − y'|/ℓ)/(2ℓ) give the near and far end's weights.
+            # Hat functions against exp(−|y_i − y'|/ℓ)/(2ℓ): near and far end's weights.
             above = left >= yi
             em = np.exp(-np.where(above, left - yi, yi - right) / ell)
             np.add.at(W[i], np.where(above, lower, upper), 0.5 * em * (1.0 - g))
@@ -333,8 +298,7 @@ def _check_degree(n: int) -> int:
 
 @lru_cache(maxsize=64)
 def _chebyshev(n: int):
-    """(points s_j = sin²(πj/2n), ascending in [0, 1]; barycentric weights; d/ds matrix;
-    cumulative-integral matrix), all read-only and cached per degree."""
+    """(points sin²(πj/2n), barycentric weights, d/ds, cumulative integral), read-only."""
     j = np.arange(n + 1)
     s = np.sin(0.5 * np.pi * j / n) ** 2   # exact ends, symmetric to 2 ulp
     w = (-1.0) ** j
@@ -376,8 +340,8 @@ def clenshaw_curtis_weights(n: int) -> np.ndarray:
 
 
 def chebyshev_interpolate(n: int, values, targets) -> np.ndarray:
-    """The degree-n interpolant of ``values`` (shape (n + 1, …)) at ``targets`` in [0, 1]
-    (barycentric formula of the second kind, exact at the points); shape (len(targets), …)."""
+    """Barycentric interpolant of ``values`` (shape (n + 1, …)) at ``targets`` in [0, 1];
+    shape (len(targets), …)."""
     s, w, _, _ = _chebyshev(_check_degree(n))
     values = np.asarray(values, dtype=float)
     targets = np.atleast_1d(np.asarray(targets, dtype=float))
@@ -394,8 +358,7 @@ def chebyshev_interpolate(n: int, values, targets) -> np.ndarray:
 
 @lru_cache(maxsize=128)
 def resample_matrix(n_from: int, n_to: int) -> np.ndarray:
-    """Values at the degree-n_from points → the interpolant at the degree-n_to points;
-    shape (n_to + 1, n_from + 1), read-only."""
+    """Degree-n_from point values → interpolant at degree-n_to points, read-only."""
     M = chebyshev_interpolate(n_from, np.eye(n_from + 1), chebyshev_points(n_to))
     M.setflags(write=False)
     return M
@@ -403,10 +366,8 @@ def resample_matrix(n_from: int, n_to: int) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Element:
-    """One element [lower, upper] of a layer of height H, and its map from ξ ∈ [0, 1]:
-    ``"linear"``, y = lower + (upper − lower) ξ, or ``"surface"``, linear in
-    t = (H − y)^{1/6} from (H − lower)^{1/6} at ξ = 0 to (H − upper)^{1/6} at ξ = 1.
-    ``n`` is its Chebyshev degree."""
+    """Element [lower, upper] of degree n, mapped from ξ ∈ [0, 1] linearly in y
+    (``"linear"``) or in t = (H − y)^{1/6} (``"surface"``)."""
 
     kind: str
     lower: float
@@ -419,12 +380,7 @@ class Element:
         return (self.H - self.upper) ** p, (self.H - self.lower) ** p
 
     def geometry(self, xi):
-        """(heights y, depths H − y, slope dy/dξ) at ξ, each of the shape of xi.
-
-        The depths are computed without cancellation: near the surface y rounds to H long
-        before H − y = (H − lower)(1 − ξ)⁶ underflows, and the stress there must stay
-        the small positive one.
-        """
+        """(heights y, depths H − y without cancellation, dy/dξ) at ξ, shapes of xi."""
         xi = np.asarray(xi, dtype=float)
         if self.kind == "linear":
             y = self.lower + (self.upper - self.lower) * xi
@@ -437,7 +393,7 @@ class Element:
         return y, depth, SURFACE_POWER * (t_b - t_a) * t ** (SURFACE_POWER - 1)
 
     def to_xi(self, y):
-        """ξ of heights y in [lower, upper] (the inverse map)."""
+        """ξ of heights y in [lower, upper]."""
         y = np.clip(y, self.lower, self.upper)
         if self.kind == "linear":
             return (y - self.lower) / (self.upper - self.lower)
@@ -446,8 +402,7 @@ class Element:
 
 
 def _graded_edges(span: float, decay: float) -> list:
-    """Edges of elements of widths 2λ, 4λ, … within min(REACH_DECAYS λ, span/2), ascending,
-    0 excluded; the last one shortened to that reach, or left out if less than half fits."""
+    """Ascending edges (0 excluded) of widths 2λ, 4λ, … up to min(REACH_DECAYS λ, span/2)."""
     top = min(REACH_DECAYS * decay, 0.5 * span)
     width, edges, edge = FIRST_WIDTH_DECAYS * decay, [], 0.0
     while top - edge > 0.5 * width:
@@ -458,28 +413,18 @@ def _graded_edges(span: float, decay: float) -> list:
 
 
 def element_layout(H: float, decay: float, n: int, surface_depth: float = 0.0) -> tuple:
-    """The elements of a layer of height H, each of degree n, from the base up.
+    """The elements of a layer, each of degree n, from the base up (``docs/profile.md``).
 
     Parameters
     ----------
-    H : float
-        Layer height.
-    decay : float
-        Decay length λ = max(ℓ, ℓ_bl) of the boundary layers, same unit.
-    n : int
-        Chebyshev degree of every element.
-    surface_depth : float
-        Depth d* of the surface's inner layer (near H_stop, where the strain rate turns
-        from its linear to its surface regime); 0 for none.
+    H : float — layer height
+    decay : float — decay length λ = max(ℓ, ℓ_bl) of the boundary layers
+    n : int — Chebyshev degree of every element
+    surface_depth : float — depth d* of the surface's inner layer (0 for none)
 
     Returns
     -------
-    tuple of Element
-        A thin layer (H ≤ SINGLE_ELEMENT_WIDTHS · 2λ) is surface elements only. A thicker
-        one has linear base elements of widths 2λ, 4λ, … and, mirrored in depth, surface
-        elements below the surface, with one surface element for the bulk between. For
-        d* > 0 the element at the surface is split further: upper ends in t shrink by
-        SURFACE_RATIO until the next would fall below SURFACE_REACH · d*^{1/6}.
+    tuple of Element — linear base elements, then surface elements up to H
     """
     H = float(H)
     elements, lower = [], 0.0
