@@ -1,37 +1,12 @@
 """Steady profiles of a layer on a rough incline, with an error estimate that covers them.
 
-The public entry is :func:`controlled_profile` (``stzgran profile``, the API, ``paper``):
-spectral collocation with its degree raised until the estimate meets rtol, and where that
-misses, finite differences on nested meshes with Richardson extrapolation. Beneath it,
-:func:`steady_amplitude` (one finite-difference Newton solve, the flow/jam predicate of the
-nonlinear H_stop) and :func:`steady_profile` (its physical fields, or the local closed form).
-
-With ζ = tan θ, s = sinh(μζ), c = cosh(μζ), g(y) = E0 (σ/α)^{1/3}, σ = (H − y) sin θ, the
-steady state (Λ = 1) in the amplitude form ε̇ = a φ (φ of unit mean, a = u(H)/(2H)),
-ω = a ψ, b = a^{2/3}, w = φ^{1/3} is
-
-    (b/g) w² + c w³/(γψ) = s,   ψ = ζ K_ℓ[w³],   ∫_0^H w³ dy = H.                 (E)
-
-(E) is regular in b: at b = 0 it is the eigenproblem φ = γζ tanh(μζ) K_ℓ[φ], solvable
-exactly at H = H_stop, so b(H) has a simple root there (b < 0 below it is the smooth
-continuation of the discrete system, not a state).
-
-Finite differences: unknowns (Q, b, ψ, w) per node, E1 = (E) per node (w_N = 0 at the
-surface), E2 the P1 kernel A ψ = ζ M w³ (:class:`stzgran.solvers.mesh.KernelOperator`),
-E3 b_i = b_{i−1}, E4 the running trapezoid integral Q of w³ (Q_0 = 0, Q_N = H). Each
-equation couples neighbours only, so a Newton step is one O(N) banded LU with pivoting,
-well defined at b = 0. ``match_threshold`` scales c by κ_h/κ1 (discrete over exact
-principal kernel eigenvalue): the discrete threshold is then the exact H_stop. Levels
-N_0 2^k on nested composite meshes are extrapolated node by node (:data:`CANDIDATES`: N⁻²,
-N⁻³, N⁻⁴, and N^{−4/3} from the surface correction ∝ b (H − y)^{−1/3} near H_stop).
-
-Spectral collocation: the kernel as ψ − ℓ²ψ'' = ζφ, ψ'(0) = ψ(0)/ℓ, ψ'(H) = −ψ(H)/ℓ,
-first order in each element's ξ, at the Chebyshev points of
-:func:`stzgran.solvers.mesh.element_layout`, where the fields are analytic: the error
-falls geometrically with the degree. Newton eliminates w (E1 is diagonal in it) and
-solves the sparse rest by ``scipy.sparse.linalg.splu``.
-
-Nothing here is shared with the independent reference (:mod:`stzgran.solvers.reference`).
+Public entry: :func:`controlled_profile` (``stzgran profile``, the API, ``paper``): spectral
+collocation with its degree raised until the estimate meets rtol, else finite differences
+on nested meshes with Richardson extrapolation. Beneath it :func:`steady_amplitude` (one
+finite-difference Newton solve, the flow/jam predicate of the nonlinear H_stop) and
+:func:`steady_profile` (its physical fields, or the local closed form). Equations,
+discretisations and estimates: ``docs/profile.md``. Nothing here is shared with the
+independent reference (:mod:`stzgran.solvers.reference`).
 """
 
 from __future__ import annotations
@@ -42,66 +17,43 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from stzgran.status import InputError
-from stzgran.parameters import check_rtol
-from stzgran.model import rate_coefficient, steady_temperature
-from stzgran.model import DepthProfile, bagnold_coefficient, check_angle, check_rates, gain_defect, hstop_exact, kernel_principal_eigenvalue, linear_gain, local_profile, shear_stress, stress_ratio
-from stzgran.parameters import STZParameters
+from stzgran.model import (
+    DepthProfile, bagnold_coefficient, check_angle, check_rates, gain_defect, hstop_exact,
+    kernel_principal_eigenvalue, linear_gain, local_profile, rate_coefficient, shear_stress,
+    steady_temperature, stress_ratio,
+)
+from stzgran.parameters import STZParameters, check_rtol
 from stzgran.solvers.mesh import (
     BASE_LAYER_ELLS, KernelOperator, Mesh, check_grid_size, check_height,
     check_height_over_ell, chebyshev_interpolate, chebyshev_points, clenshaw_curtis_weights,
     composite_mesh, cumulative_integral_matrix, differentiation_matrix, element_layout,
     make_mesh, resample_matrix, uniform_mesh,
 )
-from stzgran.status import Outcome, Status, shown_against
+from stzgran.status import InputError, Outcome, Status, shown_against
 
-#: The discretisations of :func:`controlled_profile` ("auto": spectral, then finite
-#: differences if it misses rtol).
+#: The discretisations of :func:`controlled_profile` ("auto": spectral, then differences).
 METHODS = ("auto", "spectral", "differences")
-#: The models of ``stzgran profile`` ("auto": the local closed form where
-#: :func:`local_model_deviation_estimate` certifies it).
+#: The models of ``stzgran profile`` ("auto": local where it is certified).
 MODELS = ("auto", "local", "nonlocal")
 #: Default relative tolerance of u(H), T(0), Δ(0) and the profiles.
 DEFAULT_RTOL = 1e-6
-#: Default intervals of :func:`steady_profile` and :func:`steady_amplitude`.
+#: Default intervals and mesh of :func:`steady_profile` and :func:`steady_amplitude`.
 DEFAULT_N = 1000
-#: Default mesh of :func:`steady_profile` and :func:`steady_amplitude`.
 DEFAULT_MESH = "composite"
 #: Coarsest finite-difference level.
 N0 = 64
-#: Finest level beyond which rounding, not the discretisation, dominates; the largest cap.
+#: Finest level beyond which rounding dominates; the largest and default cost cap.
 ROUNDING_N = 16384
-#: Default cost cap of :func:`controlled_profile`.
 DEFAULT_MAX_N = ROUNDING_N
-#: Newton tolerance: max-norm of the scaled residual (dimensionless, O(1) quantities).
+#: Newton tolerance: max-norm of the scaled residual.
 NEWTON_TOL = 1e-10
 #: Newton tolerance of every extrapolated level, far below the estimates.
 LEVEL_NEWTON_TOL = 1e-12
 #: Newton iteration cap per start.
 MAX_NEWTON_ITER = 60
-#: Armijo's sufficient-decrease constant.
-ARMIJO = 1e-4
-#: Smallest damping tried before a line search gives up.
-MIN_DAMPING = 2.0 ** -30
-#: Share of the distance to w = 0 or ψ = 0 one step may cover (a negative w could
-#: satisfy E1 on a spurious branch).
-TO_BOUNDARY = 0.9
 #: Lower and upper bandwidths of the interleaved finite-difference Jacobian.
 BAND = (3, 6)
-#: Picard sweeps polishing a closed-form start before Newton.
-GUESS_SWEEPS = 3
-#: Below this fraction of the way from H_stop to the thick-layer limit in linear gain,
-#: (G κ1 − 1)/(G − 1), Newton starts from the threshold mode, above it from the local shape.
-THRESHOLD_START = 0.5
-#: Continuation in H (the last resort) starts at this multiple of H_stop, …
-CONTINUATION_START = 1.5
-#: … with this first height ratio, …
-CONTINUATION_FACTOR = 1.5
-#: … never below this ratio, …
-CONTINUATION_MIN_FACTOR = 1.01
-#: … in at most this many steps.
-CONTINUATION_MAX_STEPS = 200
-#: Relative rounding of the gain defect G κ1(H) − 1 in double precision (×10 margin).
+#: Relative rounding of the gain defect G κ1(H) − 1 (×10 margin).
 DEFECT_ROUNDING = 1e-14
 #: Relative rounding floor added to every estimate.
 ROUNDING_FLOOR = 1e-13
@@ -109,11 +61,11 @@ ROUNDING_FLOOR = 1e-13
 ROUNDING_GROWTH = 4.0
 #: Safety factor on the difference of successive extrapolations.
 SAFETY = 5.0
-#: A candidate's successive differences must shrink by at least this factor, …
+#: A candidate's differences must shrink by this factor, and are not taken to shrink
+#: faster than MAX_RATE per doubling (a stall).
 CONVERGING = 4.0 / 3.0
-#: … and are not taken to shrink faster than this per doubling (a stall, not convergence).
 MAX_RATE = 16.0
-#: Exponent sets the extrapolation candidates eliminate.
+#: Exponent sets the extrapolation candidates eliminate (N^{-4/3}: the surface correction).
 CANDIDATES = ((2.0,), (2.0, 4.0), (2.0, 3.0), (2.0, 3.0, 4.0), (4.0 / 3.0, 2.0),
               (4.0 / 3.0, 2.0, 8.0 / 3.0))
 #: The scalar observables, in the order of the estimate arrays.
@@ -124,44 +76,26 @@ CONTROLLED = (*SCALARS, "profiles")
 FIELDS = ("Delta", "T", "strain_rate", "omega", "u")
 #: Spectral degrees per element, in turn (ratio ≤ 1.5: the last difference is tight).
 DEGREES = (12, 16, 24, 32, 48, 64, 96, 128)
-#: First degree of a single-element layout (at 16 its first difference is too coarse).
-SINGLE_ELEMENT_FIRST_DEGREE = 24
 #: Largest Σ n_e solved; the finite-difference levels are the fallback beyond it.
 MAX_TOTAL_DEGREE = 1280
 #: Safety factor on the last spectral difference (the convergence is geometric).
 SPECTRAL_SAFETY = 2.0
 #: Spectral differences count as contracting when each is this many times the last.
 CONTRACTION = 2.0
-#: Collocation rounding near H_stop, in units of eps n_e²/(G κ1 − 1): alike at every
-#: degree, so no level difference sees it.
+#: Collocation rounding near H_stop, in units of eps n_e²/(G κ1 − 1).
 SPECTRAL_ROUNDING = 0.1
 #: Intervals of the composite mesh the spectral profiles are reported on.
 OUTPUT_INTERVALS = 256
 #: Tightest and loosest spectral Newton step tolerance (see :func:`step_tolerance`).
 STEP_TOL = 1e-6
 MAX_STEP_TOL = 1e-3
-#: Share of rtol the remaining Newton error may take, …
+#: Share of rtol the remaining Newton error may take, at most this factor times step².
 NEWTON_SHARE = 0.1
-#: … which is at most this factor times the last step² (quadratic convergence).
 NEWTON_ERROR_FACTOR = 10.0
 #: Spectral Newton iteration cap.
 SPECTRAL_MAX_ITER = 30
-#: Intervals of the finite-difference start of the spectral solve, …
-DIFFERENCE_START_N = 256
-#: … and its Newton tolerance.
-DIFFERENCE_START_TOL = 1e-8
-#: The local-model calibration height H_ref is at least this many ℓ, …
-CALIBRATION_ELLS = 200.0
-#: … this many boundary-layer lengths ℓ_bl …
-CALIBRATION_LAYERS = 25.0
-#: … and this many H_stop.
-CALIBRATION_HSTOPS = 10.0
-#: Mesh intervals of the calibration solve.
-CALIBRATION_N = 1000
-#: Safety factor for the calibrated deviation's slow drift with H beyond H_ref.
+#: Safety factor for the calibrated local deviation's drift with H beyond H_ref.
 DEVIATION_SAFETY = 1.1
-#: Fields the local deviation compares (those of the paper's Fig. 1).
-DEVIATION_FIELDS = ("Delta", "T", "u")
 #: Double precision's unit roundoff.
 EPS = float(np.finfo(float).eps)
 
@@ -170,24 +104,18 @@ EPS = float(np.finfo(float).eps)
 
 @dataclass(frozen=True)
 class AmplitudeResult(Outcome):
-    """Solution of (E) at one height on a finite-difference mesh.
+    """Solution of the amplitude form at one height on a finite-difference mesh.
 
     Attributes
     ----------
-    theta_deg, H : float
-        Angle (degrees) and layer height.
-    b : float
-        b = a^{2/3}, a = u(H)/(2H): > 0 flowing, 0 at the discrete H_stop, < 0 below it.
-    mesh : Mesh
-        The nodes, shape (N + 1,).
-    phi, psi : ndarray, shape (N + 1,)
-        φ = ε̇/a (unit mean) and ψ = ω/a = ζ K_ℓ[φ].
-    status : Status
-        :attr:`Status.CONVERGED` or a Newton failure (then b is the best iterate).
-    iterations : int
-    residual : float
-        Max-norm of the scaled residual at the returned point.
-    message : str
+    theta_deg, H : float — angle (degrees) and layer height
+    b : float — a^{2/3}, a = u(H)/(2H): > 0 flowing, < 0 below the discrete H_stop
+    mesh : Mesh — the nodes, shape (N + 1,)
+    phi, psi : ndarray, shape (N + 1,) — φ = ε̇/a (unit mean) and ψ = ω/a = ζ K_ℓ[φ]
+    status : Status — :attr:`Status.CONVERGED` or a Newton failure (b the best iterate)
+    iterations : int — Newton iterations
+    residual : float — max-norm of the scaled residual
+    message : str — how it went
     """
 
     theta_deg: float
@@ -213,33 +141,21 @@ class AmplitudeResult(Outcome):
 
 @dataclass(frozen=True)
 class SteadyProfile(DepthProfile, Outcome):
-    """A steady profile (the fields of :class:`~stzgran.model.DepthProfile`, on the
-    nodes) and how it was computed.
+    """A steady profile (the :class:`~stzgran.model.DepthProfile` fields) and its solve.
 
     Attributes
     ----------
-    status : Status
-        :attr:`Status.CONVERGED`, :attr:`Status.JAMMED` (H ≤ H_stop: zero fields, Δ NaN),
-        :attr:`Status.TOLERANCE_NOT_MET`, :attr:`Status.UNRESOLVED_THRESHOLD` or a failure.
-    iterations : int
-        Newton iterations (0 for closed forms).
-    residual : float
-        Final scaled residual (0 for closed forms).
-    message : str
-    method : str
-        ``"nonlocal"`` or ``"local"`` (the closed form).
-    N : int
-        Mesh intervals (finite differences) or Σ n_e (spectral).
-    mesh_kind : str
-        ``"uniform"``, ``"graded"``, ``"composite"`` or ``"spectral"``.
-    b : float
-        b = (u(H)/2H)^{2/3} (NaN for the closed form).
-    hstop : float
-        The exact H_stop(θ).
-    local_deviation : float
-        Estimated deviation of the local closed form (NaN if not computed).
-    extra : dict
-        Further numbers (``collocation_points`` of a spectral profile); read-only.
+    status : Status — converged, jammed (zero fields, Δ NaN), tolerance-not-met, …
+    iterations : int — Newton iterations (0 for closed forms)
+    residual : float — final scaled residual (0 for closed forms)
+    message : str — how it went
+    method : str — ``"nonlocal"`` or ``"local"`` (the closed form)
+    N : int — mesh intervals (finite differences) or Σ n_e (spectral)
+    mesh_kind : str — ``"uniform"``, ``"graded"``, ``"composite"`` or ``"spectral"``
+    b : float — (u(H)/2H)^{2/3} (NaN for the closed form)
+    hstop : float — the exact H_stop(θ)
+    local_deviation : float — estimated deviation of the local form (NaN if not computed)
+    extra : dict — further numbers (``collocation_points`` of a spectral profile)
     """
 
     status: Status
@@ -275,29 +191,18 @@ class SteadyProfile(DepthProfile, Outcome):
 
 @dataclass(frozen=True)
 class ControlledProfile(Outcome):
-    """An error-controlled profile and its estimate; ``status`` and ``message`` are its
-    profile's.
+    """An error-controlled profile and its estimate (``status``, ``message``: the profile's).
 
     Attributes
     ----------
-    profile : SteadyProfile
-    rtol : float
-    estimate : dict
-        Relative error estimates of ``u_surface``, ``T_base``, ``Delta_base`` and
-        ``profiles`` (max over FIELDS of max-norm difference over max-norm field); empty
-        for a jammed layer or a failure.
-    levels : list of int
-        The level sizes the estimate compared, in the unit of ``method``: Σ n_e
-        (spectral) or intervals N (differences).
-    solves, cost : int
-        Levels solved, and the sum of their sizes.
-    scheme : str
-        ``"spectral"``, the extrapolation's exponents (e.g. ``"N^-2, N^-4"``) or
-        ``"plain"``; empty if nothing was estimated.
-    solved : list of int
-        Size of every level solved.
-    method : str
-        The discretisation that ran: ``"spectral"``, ``"differences"`` or ``""`` (jammed).
+    profile : SteadyProfile — the profile
+    rtol : float — the tolerance asked for
+    estimate : dict — relative error estimate per name of CONTROLLED (empty if none)
+    levels : list of int — the level sizes compared (Σ n_e or intervals N)
+    solves, cost : int — levels solved, and the sum of their sizes
+    scheme : str — ``"spectral"``, the exponents (``"N^-2, N^-4"``), ``"plain"`` or ``""``
+    solved : list of int — size of every level solved
+    method : str — ``"spectral"``, ``"differences"`` or ``""`` (jammed)
     """
 
     profile: SteadyProfile
@@ -322,7 +227,7 @@ class ControlledProfile(Outcome):
 # -- inputs -------------------------------------------------------------------------------
 
 def check_max_n(max_N) -> int:
-    """Refuse a cost cap that leaves no room for three levels or exceeds ROUNDING_N."""
+    """max_N as an int, or an InputError unless it is an integer in 16 … ROUNDING_N."""
     if int(max_N) != max_N or not 16 <= max_N <= ROUNDING_N:
         raise InputError(f"--max-N {max_N}: the finest level must be an integer between 16 "
                          f"and {ROUNDING_N} (beyond it rounding errors grow with N instead of "
@@ -344,14 +249,14 @@ def _resolve_mesh(H, N, mesh, mesh_kind, ell) -> Mesh:
 # -- Newton -------------------------------------------------------------------------------
 
 def _backtrack(residual, x, dx, F, lam, merit_floor=0.0):
-    """(x + λdx, F there, λ) for the first λ, λ/2, … with |F(x + λdx)|² ≤ (1 − 2 ARMIJO λ)
-    |F(x)|² (or ≤ merit_floor, rounding); None once λ < MIN_DAMPING."""
+    """(x + λdx, F there, λ) for the first λ, λ/2, … meeting Armijo's condition (or
+    merit ≤ merit_floor, rounding); None once λ < 2⁻³⁰."""
     merit = float(F @ F)
-    while lam >= MIN_DAMPING:
+    while lam >= 2.0 ** -30:
         x_try = x + lam * dx
         F_try = residual(x_try)
         merit_try = float(F_try @ F_try)
-        if np.isfinite(merit_try) and (merit_try <= (1.0 - 2.0 * ARMIJO * lam) * merit
+        if np.isfinite(merit_try) and (merit_try <= (1.0 - 2e-4 * lam) * merit
                                        or merit_try <= merit_floor):
             return x_try, F_try, lam
         lam *= 0.5
@@ -359,12 +264,8 @@ def _backtrack(residual, x, dx, F, lam, merit_floor=0.0):
 
 
 def positive_cubic_root(quad, cubic, rhs):
-    """The positive root w of quad·w² + cubic·w³ = rhs (arrays; cubic, rhs > 0, any quad).
-
-    The cubic is increasing and convex beyond its one positive root, so Newton from the
-    upper bound max(0, −quad/cubic) + (rhs/cubic)^{1/3} (or √(rhs/quad) when smaller)
-    decreases monotonically to it. ``quad = inf`` (σ = 0) gives w = 0.
-    """
+    """The positive root w of quad·w² + cubic·w³ = rhs (arrays; cubic, rhs > 0; quad = inf
+    gives 0), by Newton from an upper bound (monotone: the cubic is convex there)."""
     surface = ~np.isfinite(quad)
     quad = np.where(surface, 0.0, quad)
     w = np.maximum(0.0, -quad / cubic) + np.cbrt(rhs / cubic)
@@ -382,29 +283,21 @@ def positive_cubic_root(quad, cubic, rhs):
 
 
 class DifferenceSystem:
-    """Residual and banded Jacobian of E1–E4 on a mesh, unknowns x[4i:4i+4] = (Q, b, ψ, w).
-
-    Row 4i + k of node i: k = 0, E3 (b_i − b_{i−1})/b_ref (Q_0/H at the base); 1, E2
-    ((Aψ)_i − ζ(M w³)_i)/(A_ii ζ); 2, E1 ((b/g) w² + c w³/(γψ))/s − 1 (w_N at the surface);
-    3, E4 (Q_{i+1} − Q_i − h_i(φ_i + φ_{i+1})/2)/H ((Q_N − H)/H at the top). Of all
-    orderings this one has the smallest banded-LU cost (3 sub-, 6 super-diagonals).
+    """Residual and banded Jacobian of E1–E4 on a mesh, unknowns x[4i:4i+4] = (Q, b, ψ, w);
+    row 4i + k holds E3, E2, E1, E4 for k = 0 … 3 (the cheapest banded LU).
 
     Parameters
     ----------
-    g : ndarray, shape (n,)
-        Rate coefficient E0 (σ/α)^{1/3} at the nodes (0 where σ = 0).
-    s, c, gamma, zeta : float
-        sinh(μζ), cosh(μζ) (or its threshold-matched multiple), γ and ζ.
-    op : KernelOperator
-        The P1 kernel on the same nodes.
+    g : ndarray, shape (n,) — rate coefficient E0 (σ/α)^{1/3} at the nodes (0 where σ = 0)
+    s, c, gamma, zeta : float — sinh(μζ), cosh(μζ) (maybe threshold-matched), γ and ζ
+    op : KernelOperator — the P1 kernel on the same nodes
     """
 
     def __init__(self, g, s, c, gamma, zeta, op: KernelOperator):
         self.g = np.asarray(g, dtype=float)
         self.n = self.g.size
         self.s, self.c, self.gamma, self.zeta = float(s), float(c), float(gamma), float(zeta)
-        # The Bagnold coefficient s − c/(γζ) in the direct form (check_rates caps μζ, so
-        # cosh cannot overflow), and the linear gain at b = 0.
+        # Bagnold coefficient and linear gain (check_rates caps μζ: no overflow).
         self.bagnold = self.s - self.c / (self.gamma * self.zeta)
         self.gain = self.gamma * self.zeta * self.s / self.c
         self.op, self.mesh = op, op.mesh
@@ -443,9 +336,7 @@ class DifferenceSystem:
         F0, F1, F2, F3 = self.split(F)
         F0[0] = Q[0] / self.H
         F0[1:] = (b[1:] - b[:-1]) * self.b_scale
-        # A ψ with the stiffness part as differences ℓ²(ψ_{i+1} − ψ_i)/h_i: the tridiagonal
-        # product's terms ~ℓ²ψ/h cancel, and their rounding near the surface (h_N ~ H/N²)
-        # would be amplified by the near-threshold conditioning.
+        # Stiffness as fluxes ℓ²Δψ/h: the product's terms ~ℓ²ψ/h would cancel and round.
         ell = self.op.ell
         flux = ell * ell * np.diff(psi) / self.h
         a_psi = self.op.mass_product(psi)
@@ -514,22 +405,19 @@ class DifferenceSystem:
 
 
 def _max_step(pairs):
-    """Largest λ ≤ 1 keeping every value + λ step above TO_BOUNDARY of the way to 0."""
+    """Largest λ ≤ 1 covering at most 0.9 of the way to 0 of every value + λ step (a
+    negative w could satisfy E1 on a spurious branch)."""
     lam = 1.0
     for value, step in pairs:
         shrink = step < 0
         if np.any(shrink):
-            lam = min(lam, TO_BOUNDARY * float(np.min(-value[shrink] / step[shrink])))
+            lam = min(lam, 0.9 * float(np.min(-value[shrink] / step[shrink])))
     return lam
 
 
 def _newton(system, x, max_iter, tol=None, step_tol=None, merit_floor=0.0):
-    """Damped Newton with Armijo backtracking, steps kept inside ``system.max_step``.
-
-    Converged once the max-norm residual is ≤ ``tol`` (finite differences), or after a
-    full step of relative size ≤ ``step_tol`` (spectral: quadratic convergence leaves
-    ~step², which the estimate adds). Returns (x, F(x), status, iterations, last step).
-    """
+    """Damped Newton with backtracking: converged at max-norm residual ≤ ``tol`` or after
+    a full step of relative size ≤ ``step_tol``; (x, F(x), status, iterations, last step)."""
     step = math.inf
     F = system.residual(x)
     if not np.all(np.isfinite(F)):
@@ -561,27 +449,20 @@ def _newton(system, x, max_iter, tol=None, step_tol=None, merit_floor=0.0):
 
 
 def _threshold_mode(H, ell):
-    """(k, κ1, mean of cos(k(y − H/2)) over [0, H]): the kernel's principal eigenfunction
-    cos(k(y − H/2)) on [0, H] and eigenvalue κ1 = 1/(1 + k²ℓ²)."""
+    """(k, κ1, mean over [0, H]) of the kernel's principal mode cos(k(y − H/2))."""
     kappa = kernel_principal_eigenvalue(H, ell)
     k = math.sqrt(1.0 / kappa - 1.0) / ell
     return k, kappa, (2.0 / (k * H) * math.sin(0.5 * k * H) if k * H > 1e-8 else 1.0)
 
 
 def discrete_threshold_eigenvalue(op: KernelOperator, free) -> float:
-    """κ_h: the largest eigenvalue of A⁻¹ M D, the discrete kernel at b = 0 (D = diag(free)).
-
-    Right and left eigenvectors by two shift-invert iterations (shift 1/κ1, start the exact
-    eigenfunction, O(N) each); 1/κ_h is their two-sided quotient vᵀAψ / vᵀMDψ with vᵀAψ
-    summed as ℓ² Σ Δv Δψ/h + vᵀMψ + ℓ(v₀ψ₀ + v_Nψ_N), free of the cancellation of entries
-    ~ℓ²/h_N.
+    """κ_h, the largest eigenvalue of A⁻¹ M D (D = diag(free)), by two shift-invert steps
+    and a two-sided quotient.
 
     Parameters
     ----------
-    op : KernelOperator
-        Kernel on the mesh, N + 1 nodes.
-    free : ndarray of bool, shape (N + 1,)
-        Nodes with σ > 0.
+    op : KernelOperator — kernel on the mesh, N + 1 nodes
+    free : ndarray of bool, shape (N + 1,) — nodes with σ > 0
     """
     from scipy.linalg.lapack import dgttrf, dgttrs
 
@@ -612,7 +493,7 @@ def discrete_threshold_eigenvalue(op: KernelOperator, free) -> float:
 
 def difference_system(theta_deg, mesh: Mesh, params: STZParameters, match_threshold=False):
     """The discrete system on a mesh; ``match_threshold`` scales c by κ_h/κ1 so that the
-    discrete threshold G κ_h = 1 is the exact H_stop (the scheme stays second order)."""
+    discrete threshold is the exact H_stop."""
     mz = check_rates(theta_deg, params)
     op = KernelOperator(mesh, params.ell)
     g = rate_coefficient(shear_stress(mesh.y, mesh.H, theta_deg), params)
@@ -626,9 +507,8 @@ def difference_system(theta_deg, mesh: Mesh, params: STZParameters, match_thresh
 
 # -- starts -------------------------------------------------------------------------------
 
-def _polish(system: DifferenceSystem, b, psi, w, sweeps=GUESS_SWEEPS):
-    """Picard sweeps at fixed amplitude (E1 solved node by node, φ rescaled to unit mean,
-    ψ = ζ K[w³]), then packed."""
+def _polish(system: DifferenceSystem, b, psi, w, sweeps=3):
+    """Picard sweeps (E1 node by node, φ rescaled to unit mean, ψ = ζ K[w³]), packed."""
     inv_g = np.where(system.free, 1.0 / system.g_safe, np.inf)
     for _ in range(sweeps):
         w = positive_cubic_root(b * inv_g, system.c / (system.gamma * psi), system.s)
@@ -644,17 +524,15 @@ def _unit_mean(system, phi):
 
 
 def _local_guess(system: DifferenceSystem):
-    """The local closed form's shape √(1 − y/H) and b = (2/3)^{2/3} g(0) K, polished. A
-    start with b > 0 matters: from b < 0 far above H_stop the surface nodes grow unbounded."""
+    """The local closed form's shape and b > 0, polished (from b < 0 the surface blows up)."""
     phi = _unit_mean(system, np.sqrt(np.maximum(1.0 - system.mesh.y / system.H, 0.0)))
     b = (2.0 / 3.0) ** (2.0 / 3.0) * float(system.g[0]) * system.bagnold
     return _polish(system, b, system.zeta * system.op.apply(phi), np.cbrt(phi))
 
 
 def _perturbation_amplitude(s, defect, weights, phi0, g, free):
-    """b ≈ s (G κ1 − 1) ∫φ0² dy / ∫φ0^{8/3}/g dy (quadrature ``weights`` on the nodes, the
-    integrand over the nodes with g > 0): first-order perturbation theory about the
-    threshold mode φ0, of the right sign on both sides of H_stop."""
+    """b ≈ s (G κ1 − 1) ∫φ0² dy / ∫φ0^{8/3}/g dy: first-order perturbation theory about
+    the threshold mode φ0."""
     den = float(np.sum((weights * np.maximum(phi0, 0.0) ** (8.0 / 3.0))[free] / g[free]))
     return s * defect * float(weights @ phi0 ** 2) / den
 
@@ -669,7 +547,7 @@ def _threshold_guess(system: DifferenceSystem):
 
 
 def _interpolated_guess(system, previous: AmplitudeResult):
-    """A previous solution's shape mapped onto this mesh in y/H; b ∝ H^{1/3} (thick limit)."""
+    """A previous solution's shape in y/H, b ∝ H^{1/3} (thick limit)."""
     eta = previous.mesh.y / previous.mesh.H
     phi = _unit_mean(system, np.interp(system.mesh.y / system.H, eta, previous.phi))
     return system.pack(np.cbrt(phi), system.zeta * system.op.apply(phi),
@@ -677,15 +555,14 @@ def _interpolated_guess(system, previous: AmplitudeResult):
 
 
 def _near_threshold(theta_deg, H, params) -> bool:
-    """Whether the layer is nearer H_stop than the thick-layer limit (THRESHOLD_START)."""
+    """Whether the layer is nearer H_stop than the thick-layer limit, in linear gain."""
     gain = float(linear_gain(stress_ratio(theta_deg), params))
-    return gain <= 1.0 or gain_defect(theta_deg, H, params) / (gain - 1.0) <= THRESHOLD_START
+    return gain <= 1.0 or gain_defect(theta_deg, H, params) / (gain - 1.0) <= 0.5
 
 
 def _amplitude_on_mesh(theta_deg, mesh, params, tol, max_iter, initial, fallbacks=True,
                        match_threshold=False) -> AmplitudeResult:
-    """Newton from ``initial``, then (with ``fallbacks``) from the threshold mode and the
-    local shape, the nearer one first."""
+    """Newton from ``initial``, then (``fallbacks``) the threshold mode and the local shape."""
     system = difference_system(theta_deg, mesh, params, match_threshold)
     starts = []
     if initial is not None:
@@ -716,12 +593,12 @@ def _amplitude_on_mesh(theta_deg, mesh, params, tol, max_iter, initial, fallback
 
 
 def _continue_in_height(theta_deg, mesh: Mesh, params, tol, max_iter, match_threshold):
-    """Natural continuation in H from CONTINUATION_START H_stop (where the threshold start
-    is reliable) on meshes of the same kind and size; the ratio's exponent doubles after a
-    success and halves after a failure. None if it stalls."""
+    """Continuation in H from 1.5 H_stop (where the threshold start is reliable) on meshes
+    of the same kind and size, the step ratio squared on success, rooted on failure; None
+    if it stalls."""
     hstop = float(hstop_exact(theta_deg, params))
     H = mesh.H
-    H_cur = CONTINUATION_START * hstop
+    H_cur = 1.5 * hstop
     if not (math.isfinite(hstop) and H_cur < H):
         return None
 
@@ -730,8 +607,8 @@ def _continue_in_height(theta_deg, mesh: Mesh, params, tol, max_iter, match_thre
 
     prev = _amplitude_on_mesh(theta_deg, mesh_at(H_cur), params, tol, max_iter, None,
                               True, match_threshold)
-    total, steps, factor = prev.iterations, 0, CONTINUATION_FACTOR
-    while prev.ok and steps < CONTINUATION_MAX_STEPS:
+    total, steps, factor = prev.iterations, 0, 1.5
+    while prev.ok and steps < 200:
         H_next = min(H, H_cur * factor)
         trial = _amplitude_on_mesh(theta_deg, mesh_at(H_next), params, tol, max_iter, prev,
                                    False, match_threshold)
@@ -741,12 +618,12 @@ def _continue_in_height(theta_deg, mesh: Mesh, params, tol, max_iter, match_thre
             prev, H_cur = trial, H_next
             if H_cur >= H:
                 return replace(trial, iterations=total, message=(
-                    f"Newton by continuation in H from {CONTINUATION_START:g} H_stop "
+                    "Newton by continuation in H from 1.5 H_stop "
                     f"converged ({steps} steps, {total} iterations)"))
             factor = factor ** 2
         else:
             factor = math.sqrt(factor)
-            if factor < CONTINUATION_MIN_FACTOR:
+            if factor < 1.01:
                 break
     return None
 
@@ -756,38 +633,25 @@ def steady_amplitude(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
                      tol: float = NEWTON_TOL, max_iter: int = MAX_NEWTON_ITER,
                      initial: AmplitudeResult | None = None,
                      match_threshold: bool = False) -> AmplitudeResult:
-    """Solve (E) by finite differences: b = (mean ε̇)^{2/3} and the shape φ.
-
-    The flow/jam predicate of root finders: b(H) is smooth with a simple root at the
-    discrete H_stop (O(N⁻²) from :func:`stzgran.model.hstop_exact` on the graded and
-    composite meshes, exact with ``match_threshold``). O(N) per Newton step.
+    """The amplitude b = (mean ε̇)^{2/3} and shape φ by finite differences: b(H) has a
+    simple root at the discrete H_stop (the flow/jam predicate of root finders).
 
     Parameters
     ----------
-    theta_deg : float
-        Inclination in degrees, in (0, 90).
-    H : float
-        Layer height (> 0), length unit of ℓ.
-    params : STZParameters
-    N : int
-        Mesh intervals (ignored when ``mesh`` is given).
-    mesh : Mesh, optional
-        Nodes to use instead of ``make_mesh(mesh_kind, H, N)``.
-    mesh_kind : str
-        ``"composite"``, ``"graded"`` or ``"uniform"``.
-    tol : float
-        Newton tolerance on the max-norm of the scaled residual.
-    max_iter : int
-        Newton iteration cap per start.
-    initial : AmplitudeResult, optional
-        A solution at a nearby H (tried first).
-    match_threshold : bool
-        Put the discrete threshold on the exact H_stop.
+    theta_deg : float — inclination (degrees, in (0, 90))
+    H : float — layer height (> 0, unit of ℓ)
+    params : STZParameters — the model's parameters
+    N : int — mesh intervals (ignored when ``mesh`` is given)
+    mesh : Mesh, optional — nodes to use instead of ``make_mesh(mesh_kind, H, N)``
+    mesh_kind : str — ``"composite"``, ``"graded"`` or ``"uniform"``
+    tol : float — Newton tolerance on the max-norm of the scaled residual
+    max_iter : int — Newton iteration cap per start
+    initial : AmplitudeResult, optional — a solution at a nearby H (tried first)
+    match_threshold : bool — put the discrete threshold on the exact H_stop
 
     Returns
     -------
-    AmplitudeResult
-        Any status but :attr:`Status.CONVERGED` is a failure (``b`` is the best iterate).
+    AmplitudeResult — any status but converged is a failure (``b`` the best iterate)
     """
     check_angle(theta_deg)
     H = check_height(H)
@@ -806,8 +670,8 @@ def steady_amplitude(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
 
 def _jammed_profile(theta_deg, H, mesh, method, hstop, message, status=Status.JAMMED,
                     **fields) -> SteadyProfile:
-    """Zero rate, temperature and velocity on the nodes, Δ undefined (NaN); ``status`` and
-    ``fields`` let a solver report a zero profile that is not an exact jam."""
+    """Zero rate, temperature and velocity on the nodes, Δ NaN; ``status`` and ``fields``
+    report a zero profile that is not an exact jam."""
     zero = np.zeros_like(mesh.y)
     base = dict(iterations=0, residual=0.0)
     base.update(fields)
@@ -818,8 +682,7 @@ def _jammed_profile(theta_deg, H, mesh, method, hstop, message, status=Status.JA
 
 def _profile_from_amplitude(amp: AmplitudeResult, params: STZParameters, hstop,
                             **fields) -> SteadyProfile:
-    """a = b^{3/2}, ε̇ = a φ, ω = a ψ, Δ = φ/(γψ), T = (σ ε̇/α)^{2/3}, u = ∫ 2ε̇ dy (trapezoid);
-    ``fields`` override SteadyProfile fields."""
+    """The physical fields of an amplitude solution; ``fields`` override SteadyProfile's."""
     y = amp.mesh.y
     a = amp.b ** 1.5
     rate = a * amp.phi
@@ -839,32 +702,21 @@ def steady_profile(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
                    mesh_kind: str = DEFAULT_MESH, tol: float = NEWTON_TOL,
                    max_iter: int = MAX_NEWTON_ITER, initial: AmplitudeResult | None = None,
                    match_threshold: bool = False) -> SteadyProfile:
-    """Steady profile Δ, T, ε̇, ω, u on one finite-difference mesh (no error control).
-
-    A layer with H ≤ H_stop(θ) (the exact criterion) is ``jammed``: zero rate and
-    temperature, Δ undefined.
+    """Steady profile Δ, T, ε̇, ω, u on one finite-difference mesh (no error control);
+    jammed (zero fields, Δ NaN) for H ≤ H_stop(θ).
 
     Parameters
     ----------
-    theta_deg : float
-        Inclination (degrees, in (0, 90)).
-    H : float
-        Layer height (> 0).
-    params : STZParameters
-    N : int
-        Mesh intervals.
-    model : {"nonlocal", "local"}
-        The Newton solve, or the closed form :func:`stzgran.model.local_profile`
-        (whether it is accurate enough: :func:`local_model_deviation_estimate`).
-    mesh, mesh_kind, tol, max_iter, initial, match_threshold
-        As for :func:`steady_amplitude`.
+    theta_deg : float — inclination (degrees, in (0, 90))
+    H : float — layer height (> 0)
+    params : STZParameters — the model's parameters
+    N : int — mesh intervals
+    model : {"nonlocal", "local"} — the Newton solve, or the closed form
+    mesh, mesh_kind, tol, max_iter, initial, match_threshold — as for :func:`steady_amplitude`
 
     Returns
     -------
-    SteadyProfile
-        ``status`` :attr:`Status.CONVERGED`, :attr:`Status.JAMMED`,
-        :attr:`Status.UNRESOLVED_THRESHOLD` (b ≤ 0 above H_stop: N too coarse) or a failure
-        (then the fields are the last iterate's).
+    SteadyProfile — converged, jammed, unresolved-threshold (N too coarse) or a failure
     """
     if model not in ("local", "nonlocal"):
         raise InputError(f"unknown model {model!r}; use 'local' or 'nonlocal'")
@@ -908,8 +760,7 @@ def steady_profile(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
 # -- the local model ----------------------------------------------------------------------
 
 def boundary_layer_length(theta_deg, params: STZParameters) -> float:
-    """ℓ_bl = ℓ/√(1 − r), r = (c/γζ)/(2K/3 + c/γζ): the decay length of the nonlocal fields
-    towards the local ones (linearising about the uniform-stress state); inf for θ ≤ Φ."""
+    """ℓ_bl, the decay length of the nonlocal fields towards the local ones; inf for θ ≤ Φ."""
     zeta = float(stress_ratio(theta_deg))
     bagnold = float(bagnold_coefficient(zeta, params))
     if bagnold <= 0:
@@ -919,39 +770,34 @@ def boundary_layer_length(theta_deg, params: STZParameters) -> float:
 
 
 def decay_length(theta_deg, params: STZParameters) -> float:
-    """λ = max(ℓ, ℓ_bl) (ℓ where ℓ_bl is infinite): the boundary layers' decay length. The
-    base refinement of the composite meshes is BASE_LAYER_ELLS λ wide (near the Coulomb
-    angle the fields relax over ℓ_bl ≫ ℓ), and the spectral elements are graded in λ."""
+    """λ = max(ℓ, ℓ_bl) (ℓ where ℓ_bl is infinite): the boundary layers' decay length."""
     lbl = boundary_layer_length(theta_deg, params)
     return max(params.ell, lbl if math.isfinite(lbl) else params.ell)
 
 
 def _calibration_height(theta_deg, params: STZParameters) -> float:
-    """H_ref of the local-model calibration (inf at or below the Coulomb angle)."""
-    return max(CALIBRATION_ELLS * params.ell,
-               CALIBRATION_LAYERS * boundary_layer_length(theta_deg, params),
-               CALIBRATION_HSTOPS * float(hstop_exact(theta_deg, params)))
+    """H_ref = max(200ℓ, 25ℓ_bl, 10 H_stop) of the local-model calibration (inf for θ ≤ Φ)."""
+    return max(200.0 * params.ell, 25.0 * boundary_layer_length(theta_deg, params),
+               10.0 * float(hstop_exact(theta_deg, params)))
 
 
 @functools.lru_cache(maxsize=64)
 def _calibration_profile(theta_deg, params: STZParameters):
-    """The nonlocal solve at H_ref both local-model calibrations measure (None on failure)."""
+    """The nonlocal solve at H_ref (None on failure)."""
     H_ref = _calibration_height(theta_deg, params)
     if not math.isfinite(H_ref):
         return None
-    prof = steady_profile(theta_deg, H_ref, params, CALIBRATION_N, model="nonlocal")
+    prof = steady_profile(theta_deg, H_ref, params, 1000, model="nonlocal")
     return prof if prof.flows else None
 
 
 def pointwise_local_deviation(profile: SteadyProfile, params: STZParameters) -> float:
-    """max over X ∈ {Δ, T, u} of max|X − X_local| / max|X|, and the relative deviations of
-    u(H), T(0), Δ(0): the local form's deviation including the base and surface layers (it
-    tends to a constant, unlike :func:`local_deviation`)."""
+    """The local form's largest relative deviation in Δ, T, u (max-norm), u(H), T(0), Δ(0)."""
     loc = local_profile(profile.theta_deg, profile.H, profile.y, params)
     if not loc.flows:
         return math.inf
     worst = max(float(np.max(np.abs(getattr(profile, n) - getattr(loc, n))))
-                / float(np.max(np.abs(getattr(profile, n)))) for n in DEVIATION_FIELDS)
+                / float(np.max(np.abs(getattr(profile, n)))) for n in ("Delta", "T", "u"))
     for mine, theirs in ((profile.u[-1], loc.u[-1]), (profile.T[0], loc.T[0]),
                          (profile.Delta[0], loc.Delta[0])):
         worst = max(worst, abs(theirs / mine - 1.0))
@@ -959,12 +805,8 @@ def pointwise_local_deviation(profile: SteadyProfile, params: STZParameters) -> 
 
 
 def local_model_deviation_estimate(theta_deg, H, params: STZParameters) -> float:
-    """Estimated deviation of the local closed form at height H, the certificate of the
-    ``auto`` model: :func:`pointwise_local_deviation` of the nonlocal solve at
-    H_ref = max(200ℓ, 25ℓ_bl, 10 H_stop) (cached per angle) for H ≥ H_ref. The base and
-    surface layers keep their width and amplitude as H grows, so the deviation tends to a
-    constant (times DEVIATION_SAFETY for its drift), larger for thinner layers: inf below
-    H_ref (never certified there)."""
+    """Estimated deviation of the local closed form at H (the ``auto`` model's certificate):
+    DEVIATION_SAFETY × its deviation at H_ref for H ≥ H_ref, inf below."""
     H_ref = _calibration_height(theta_deg, params)
     if not (math.isfinite(H_ref) and H >= H_ref):
         return math.inf
