@@ -817,15 +817,17 @@ def local_model_deviation_estimate(theta_deg, H, params: STZParameters) -> float
 
 # -- extrapolation across finite-difference levels -----------------------------------------
 
-def _quantities(prof: SteadyProfile, stride=1):
-    """(u(H), T(0), Δ(0)) and the fields on every ``stride``-th node."""
-    return (np.array([prof.u[-1], prof.T[0], prof.Delta[0]]),
-            {name: getattr(prof, name)[::stride] for name in FIELDS})
+def _quantities(prof, stride=1):
+    """(u(H), T(0), Δ(0)) and the fields on every ``stride``-th node of a profile or a
+    {name: column} mapping."""
+    fields = prof if isinstance(prof, dict) else vars(prof)
+    return (np.array([fields["u"][-1], fields["T"][0], fields["Delta"][0]]),
+            {name: fields[name][::stride] for name in FIELDS})
 
 
 def _relative_differences(a, b, stride=1):
-    """Relative differences of the scalars and (max-norm) the profiles of two sets of
-    quantities; ``b``'s fields on ``stride`` times as many nodes as ``a``'s."""
+    """Relative differences of the scalars and (max-norm) the profiles; ``b``'s fields on
+    ``stride`` times as many nodes as ``a``'s."""
     (sa, fa), (sb, fb) = a, b
     worst = 0.0
     for name in FIELDS:
@@ -836,8 +838,8 @@ def _relative_differences(a, b, stride=1):
 
 
 def _extrapolate(profs, exponents, last):
-    """Richardson's combination of the len(exponents) + 1 levels ending at ``last``
-    (on the window's coarsest nodes): weights c with Σc_j = 1, Σc_j 2^(−j e) = 0."""
+    """Richardson's combination of the len(exponents) + 1 levels ending at ``last``, on
+    the window's coarsest nodes."""
     m = len(exponents)
     j = np.arange(m + 1)
     rhs = np.zeros(m + 1)
@@ -859,15 +861,8 @@ def _plain(profs, floor):
 
 
 def _best_extrapolation(profs, chosen, floor):
-    """(value, estimate, window N's, scheme) of the best candidate on the finest window.
-
-    Each candidate's sequence Y_k (one per window) is estimated SAFETY ×
-    max(|Y_K − Y_{K−1}|, |Y_{K−1} − Y_{K−2}|/MAX_RATE) + floor for a quantity whose
-    differences shrink by CONVERGING, SAFETY × their sum otherwise; a candidate with no
-    converging quantity is dropped; the smallest largest estimate (over ``chosen``) wins,
-    raised to SAFETY × its distance from the runner-up (two error models that disagree by
-    δ cannot both be within δ/2). None qualifying: :func:`_plain`.
-    """
+    """(value, estimate, window N's, scheme) of the candidate with the smallest estimate,
+    raised to SAFETY × its distance from the runner-up; :func:`_plain` if none converges."""
     K = len(profs) - 1
     found = []
     for exps in CANDIDATES:
@@ -898,7 +893,7 @@ def _best_extrapolation(profs, chosen, floor):
 
 
 def _estimate_text(est, chosen, rtol):
-    """(estimate dict, whether the ``chosen`` estimates meet rtol, the message's words)."""
+    """(estimate dict, whether the ``chosen`` ones meet rtol, the message's words)."""
     estimate = {name: float(v) for name, v in zip(CONTROLLED, est)}
     met = bool(np.all(est[chosen] <= rtol))
     shown = ", ".join(f"{k} {shown_against(v, rtol)}" for k, v in estimate.items())
@@ -910,9 +905,8 @@ def _estimate_text(est, chosen, rtol):
 
 def _extrapolated(theta_deg, H, params, rtol, max_N, N_start, chosen, floor, hstop,
                   max_iter) -> ControlledProfile:
-    """Finite-difference levels N_start 2^k (threshold-matched, nested composite meshes)
-    until the estimate meets rtol, the next level would exceed max_N, or a level makes the
-    estimate grow by ROUNDING_GROWTH (rounding); the smallest estimate seen is reported."""
+    """Finite-difference levels N_start 2^k until the estimate meets rtol, max_N, or the
+    estimate grows by ROUNDING_GROWTH (rounding); the smallest estimate is reported."""
     N = max(4, min(int(N_start), max_N // 4))
     base_layer = BASE_LAYER_ELLS * decay_length(theta_deg, params)
     profs, amps = [], []
@@ -964,34 +958,19 @@ def _extrapolated(theta_deg, H, params, rtol, max_N, N_start, chosen, floor, hst
 
 # -- spectral collocation ----------------------------------------------------------------
 
-def _point_offsets(elements) -> np.ndarray:
-    """Index of each element's first point in the stacked points, and their total."""
-    return np.concatenate(([0], np.cumsum([e.n + 1 for e in elements])))
-
-
 class CollocationSystem(Outcome):
     """One spectral level: the collocated equations on a set of elements, and after
-    :meth:`solve` their solution.
-
-    Unknowns x = (ψ, χ, w, b), ψ, χ, w of shape (m,) over all points, m = Σ (n_e + 1) (an
-    interface twice). Rows: A (ψ_ξ = y_ξ χ, every point), B (χ_ξ = y_ξ(ψ − ζφ)/ℓ² at
-    interior points; the Robin conditions at the layer's ends, continuity of ψ and ψ' at
-    interfaces), C (E1, every point; w = 0 where σ = 0) and the mean. A and B are linear
-    in (ψ, χ) but for B's ζφ term. The step eliminates w (C is diagonal in it); the rest is
-    sparse: its static part plus B's ψ diagonal, B's b column and the mean's row.
+    :meth:`solve` their solution. Unknowns x = (ψ, χ, w, b) over all m = Σ (n_e + 1)
+    points; rows A (ψ_ξ = y_ξ χ), B (χ_ξ = y_ξ(ψ − ζφ)/ℓ², or the end and interface
+    conditions), C (E1) and the mean.
 
     Attributes
     ----------
-    elements : tuple of Element
-        From the base up; element e has elements[e].n + 1 points.
-    y, depth, y_xi : ndarray, shape (m,)
-        Heights, depths H − y (without the rounding of y) and dy/dξ at the points.
-    b : float
-        Amplitude b = (u(H)/(2H))^{2/3} (after :meth:`solve`).
-    psi, chi, w : ndarray, shape (m,)
-        ψ = ω/a, χ = dψ/dy, w = φ^{1/3} at the points (after :meth:`solve`).
-    status, iterations, step, residual_norm, message
-        Newton's status, iterations, last relative step and max-norm residual.
+    elements : tuple of Element — from the base up
+    y, depth, y_xi : ndarray, shape (m,) — heights, depths H − y and dy/dξ at the points
+    b : float — amplitude (u(H)/(2H))^{2/3} (after :meth:`solve`)
+    psi, chi, w : ndarray, shape (m,) — ψ = ω/a, χ = dψ/dy, w = φ^{1/3} (after :meth:`solve`)
+    status, iterations, step, residual_norm, message — Newton's outcome
     """
 
     def __init__(self, theta_deg, H, params: STZParameters, elements):
@@ -1003,7 +982,8 @@ class CollocationSystem(Outcome):
         self.zeta = float(stress_ratio(theta_deg))
         self.sh, self.ch = math.sinh(mz), math.cosh(mz)
         self.gamma = float(params.gamma)
-        self.offsets = off = _point_offsets(self.elements)
+        # Index of each element's first point in the stacked points, and their total.
+        self.offsets = off = np.concatenate(([0], np.cumsum([e.n + 1 for e in elements])))
         self.m = m = int(off[-1])
         geometry = [e.geometry(chebyshev_points(e.n)) for e in self.elements]
         self.y, self.depth, self.y_xi = (np.concatenate(v) for v in zip(*geometry))
@@ -1065,8 +1045,7 @@ class CollocationSystem(Outcome):
         return [values[off[e]:off[e + 1]] for e in range(len(self.elements))]
 
     def evaluate(self, values, y):
-        """The piecewise interpolant of ``values`` (shape (m,) or (m, k)) at heights y
-        (each in the first element that holds it)."""
+        """The piecewise interpolant of ``values`` (shape (m,) or (m, k)) at heights y."""
         y = np.asarray(y, dtype=float)
         values = np.asarray(values, dtype=float)
         out = np.empty(y.shape + values.shape[1:])
@@ -1079,16 +1058,13 @@ class CollocationSystem(Outcome):
         return out
 
     def evaluate_at(self, values, degrees):
-        """The interpolant of ``values`` at the points of the same elements at other
-        ``degrees`` (one per element), concatenated."""
+        """The interpolant of ``values`` at the points of these elements at ``degrees``."""
         return np.concatenate([resample_matrix(el.n, n) @ mine for el, mine, n
                                in zip(self.elements, self.blocks(values), degrees)])
 
     def solve(self, start, max_iter: int = SPECTRAL_MAX_ITER, step_tol: float = STEP_TOL):
-        """Newton from ``start``, and self: a solved level on the same elements
-        (interpolated, w included), or a function of the system returning (ψ, χ, b) (then
-        w solves E1 node by node: an interpolated w near the surface, where ∂E1/∂w → 0 as
-        b → 0, would send Newton's first step far away)."""
+        """Newton from ``start`` (a solved level on the same elements, or a function of the
+        system returning (ψ, χ, b), w then solving E1 node by node); returns self."""
         # Trial iterates may overflow; Newton reads that as a non-finite residual.
         with np.errstate(all="ignore"):
             if isinstance(start, CollocationSystem):
@@ -1131,8 +1107,7 @@ class CollocationSystem(Outcome):
         return F
 
     def _solve(self, varying, rhs, size):
-        """Sparse LU of the static entries plus ``varying`` (at self._varying), shape
-        (size, size); raises np.linalg.LinAlgError if singular."""
+        """Solve with the static entries plus ``varying``; LinAlgError if singular."""
         from scipy import sparse
         from scipy.sparse.linalg import splu
 
@@ -1148,7 +1123,7 @@ class CollocationSystem(Outcome):
             raise np.linalg.LinAlgError(str(exc)) from None
 
     def newton_step(self, x, F):
-        """Solve J dx = −F with w eliminated (see the class docstring)."""
+        """Solve J dx = −F with w eliminated (E1 is diagonal in it)."""
         m = self.m
         psi, w, b = x[:m], x[2 * m:3 * m], x[-1]
         free, ww = self.free, w * w
@@ -1176,15 +1151,14 @@ class CollocationSystem(Outcome):
         return _max_step(((w[self.free], dw[self.free]), (x[:m], dx[:m])))
 
     def relative_step(self, x, dx) -> float:
-        """Max-norm of dx in ψ, w and b relative to their scales. χ is left out: near the
-        surface it is Dψ/y_ξ with y_ξ ≪ 1, its rounding far above the solution's."""
+        """Max-norm of dx in ψ, w and b relative to their scales (χ's rounding is large)."""
         m = self.m
         return max(float(np.max(np.abs(dx[:m]))) / self.zeta,
                    float(np.max(np.abs(dx[2 * m:3 * m]))),
                    abs(float(dx[-1])) / max(abs(float(x[-1])), 1e-300))
 
     def kernel(self, phi):
-        """(ψ, χ) = (ζ K_ℓ[φ], dψ/dy) at the points for a given φ (one linear solve)."""
+        """(ψ, χ) = (ζ K_ℓ[φ], dψ/dy) at the points."""
         m = self.m
         rhs = np.zeros(2 * m)
         rhs[m:] = -self._phi_row * phi
@@ -1193,17 +1167,14 @@ class CollocationSystem(Outcome):
 
 
 def step_tolerance(rtol: float) -> float:
-    """Spectral Newton's step tolerance for ``rtol``: √(NEWTON_SHARE rtol/NEWTON_ERROR_FACTOR)
-    within [STEP_TOL, MAX_STEP_TOL], so the remaining error is ≤ NEWTON_SHARE · rtol."""
+    """Spectral Newton's step tolerance: the remaining error is ≤ NEWTON_SHARE · rtol."""
     tol = math.sqrt(NEWTON_SHARE * float(rtol) / NEWTON_ERROR_FACTOR)
     return min(MAX_STEP_TOL, max(STEP_TOL, tol))
 
 
 def spectral_guess(theta_deg, H, params: STZParameters):
-    """(start, b, ψ(H)): the closed-form start as a function of the system returning
-    (ψ, χ, b) at its points (the local shape, or near H_stop the threshold mode with b from
-    perturbation theory), and rough b, ψ(H) for the surface's inner-layer depth (inf, 0 far
-    from H_stop, where there is none)."""
+    """(start, b, ψ(H)): the closed-form start (a function of the system returning
+    (ψ, χ, b)) and rough b, ψ(H) for the surface's inner layer (inf, 0 far from H_stop)."""
     zeta = float(stress_ratio(theta_deg))
     g0 = float(rate_coefficient(shear_stress(0.0, H, theta_deg), params))
     if not _near_threshold(theta_deg, H, params):
@@ -1227,8 +1198,7 @@ def spectral_guess(theta_deg, H, params: STZParameters):
 
 
 def _surface_depth(theta_deg, b, psi_surface, params: STZParameters) -> float:
-    """Depth d* of the surface's inner layer, where E1's two terms are equal with w the
-    linear-regime value (γψ s/c)^{1/3}; d* ∝ b³ near H_stop; 0 when there is none."""
+    """Depth d* of the surface's inner layer, where E1's two terms are equal; 0 if none."""
     if not (math.isfinite(b) and b > 0 and psi_surface > 0):
         return 0.0
     mz = params.mu * float(stress_ratio(theta_deg))
@@ -1238,12 +1208,11 @@ def _surface_depth(theta_deg, b, psi_surface, params: STZParameters) -> float:
 
 
 def _difference_start(theta_deg, H, params: STZParameters):
-    """The threshold-matched finite-difference solution on a coarse mesh as a start
-    (ψ interpolated linearly), or None if that solve fails."""
-    mesh = composite_mesh(H, DIFFERENCE_START_N, params.ell,
+    """The threshold-matched finite-difference solution on 256 intervals as a start, or
+    None if that solve fails."""
+    mesh = composite_mesh(H, 256, params.ell,
                           base_layer=BASE_LAYER_ELLS * decay_length(theta_deg, params))
-    amp = steady_amplitude(theta_deg, H, params, mesh=mesh, tol=DIFFERENCE_START_TOL,
-                           match_threshold=True)
+    amp = steady_amplitude(theta_deg, H, params, mesh=mesh, tol=1e-8, match_threshold=True)
     if not amp.flows:
         return None
 
@@ -1254,7 +1223,7 @@ def _difference_start(theta_deg, H, params: STZParameters):
 
 
 def _spectral_fields(level: CollocationSystem, theta_deg, params) -> np.ndarray:
-    """The fields at every point, columns in the order of FIELDS; shape (len(level.y), 5)."""
+    """The fields at every point, columns in the order of FIELDS; shape (m, 5)."""
     a = level.b ** 1.5
     phi = level.w ** 3
     rate = a * phi
@@ -1271,8 +1240,7 @@ def _spectral_fields(level: CollocationSystem, theta_deg, params) -> np.ndarray:
 
 @functools.lru_cache(maxsize=64)
 def _output_heights(H: float, ell: float) -> np.ndarray:
-    """Nodes of the output mesh: there a user's trapezoid rule or plot is as good as on the
-    finite-difference nodes (Chebyshev points crowd the surface)."""
+    """Nodes of the output mesh (Chebyshev points crowd the surface), read-only."""
     y = composite_mesh(H, OUTPUT_INTERVALS, ell).y
     y.setflags(write=False)
     return y
@@ -1281,14 +1249,7 @@ def _output_heights(H: float, ell: float) -> np.ndarray:
 def _spectral_profile(theta_deg, H, params: STZParameters, rtol, chosen, floor, hstop,
                       max_degree, max_iter):
     """(profile or None, estimate, degrees solved): degrees raised until every estimate in
-    ``chosen`` is ≤ rtol.
-
-    Level k's estimate is SPECTRAL_SAFETY d_k, d_k its relative difference from level
-    k − 1 (both interpolated on the output mesh, whose ends are collocation points), or
-    SPECTRAL_SAFETY max(d_k, d_{k−1}) if d_k > d_{k−1}/CONTRACTION (a plateau), plus
-    ``floor``, the collocation's rounding SPECTRAL_ROUNDING eps n_e²/(G κ1 − 1) and the
-    Newton error NEWTON_ERROR_FACTOR step².
-    """
+    ``chosen`` is ≤ rtol (the estimate: ``docs/profile.md``)."""
     decay = decay_length(theta_deg, params)
     defect = gain_defect(theta_deg, H, params)
     start, b_guess, psi_surface = spectral_guess(theta_deg, H, params)
@@ -1299,7 +1260,7 @@ def _spectral_profile(theta_deg, H, params: STZParameters, rtol, chosen, floor, 
     solved, iterations = [], 0
     for n in DEGREES:
         elements = element_layout(H, decay, n, inner)
-        if len(elements) == 1 and n < SINGLE_ELEMENT_FIRST_DEGREE:
+        if len(elements) == 1 and n < 24:       # a coarser first difference is too loose
             continue
         if n * len(elements) > min(max_degree, MAX_TOTAL_DEGREE):
             break
@@ -1317,9 +1278,7 @@ def _spectral_profile(theta_deg, H, params: STZParameters, rtol, chosen, floor, 
             break
         nodal = _spectral_fields(level, theta_deg, params)
         if prev is not None:
-            # The previous level resampled to this level's points (same elements, so its
-            # interpolant is unchanged), then both on the output mesh by one interpolation;
-            # the ends (base, surface) keep their nodal values exactly.
+            # Both levels on the output mesh by one interpolation; the ends stay nodal.
             both = np.hstack((nodal, prev.evaluate_at(prev_nodal,
                                                       [e.n for e in level.elements])))
             values = level.evaluate(both, y_out)
@@ -1327,7 +1286,7 @@ def _spectral_profile(theta_deg, H, params: STZParameters, rtol, chosen, floor, 
             k = len(FIELDS)
             fields = {"y": y_out.copy(), **{nm: values[:, i] for i, nm in enumerate(FIELDS)}}
             prev_fields = {nm: values[:, k + i] for i, nm in enumerate(FIELDS)}
-            diff = _relative_differences(_quantities_of(prev_fields), _quantities_of(fields))
+            diff = _relative_differences(_quantities(prev_fields), _quantities(fields))
             charged = diff if prev_diff is None else np.where(
                 diff > prev_diff / CONTRACTION, np.maximum(diff, prev_diff), diff)
             est = (SPECTRAL_SAFETY * charged + floor
@@ -1354,11 +1313,6 @@ def _spectral_profile(theta_deg, H, params: STZParameters, rtol, chosen, floor, 
     return prof, estimate, solved
 
 
-def _quantities_of(fields):
-    """(u(H), T(0), Δ(0)) and the fields of a {name: column} mapping."""
-    return (np.array([fields["u"][-1], fields["T"][0], fields["Delta"][0]]), fields)
-
-
 # -- the public entry ---------------------------------------------------------------------
 
 def controlled_profile(theta_deg, H, params: STZParameters, rtol: float = DEFAULT_RTOL, *,
@@ -1369,34 +1323,21 @@ def controlled_profile(theta_deg, H, params: STZParameters, rtol: float = DEFAUL
 
     Parameters
     ----------
-    theta_deg : float
-        Inclination (degrees).
-    H : float
-        Layer height (length unit of ℓ).
-    params : STZParameters
-    rtol : float
-        Relative tolerance of u(H), T(0), Δ(0) and the profiles (max-norm), in
-        [1e-12, 0.1].
-    max_N : int
-        Cost cap: the finest finite-difference level's intervals, and the largest Σ n_e
-        of the spectral levels.
-    N_start : int
-        Coarsest finite-difference level.
-    control : tuple of str
-        The estimates that must meet rtol (default all of ``CONTROLLED``); every estimate
-        is reported either way.
-    max_iter : int
-        Newton iteration cap of each level.
-    method : {"auto", "spectral", "differences"}
-        ``"auto"``: spectral collocation; if it misses rtol, the finite-difference levels
-        too, and the result with the smaller estimate. Otherwise only that one.
+    theta_deg : float — inclination (degrees)
+    H : float — layer height (unit of ℓ)
+    params : STZParameters — the model's parameters
+    rtol : float — relative tolerance of u(H), T(0), Δ(0) and the profiles, in [1e-12, 0.1]
+    max_N : int — cost cap: finest level's intervals, and largest Σ n_e
+    N_start : int — coarsest finite-difference level
+    control : tuple of str — the estimates that must meet rtol (all are reported)
+    max_iter : int — Newton iteration cap of each level
+    method : {"auto", "spectral", "differences"} — ``"auto"``: spectral, and where it
+        misses rtol the finite differences too, the smaller estimate winning
 
     Returns
     -------
-    ControlledProfile
-        ``status`` :attr:`Status.CONVERGED` when the controlled estimates are ≤ rtol,
-        :attr:`Status.TOLERANCE_NOT_MET` when the cap came first (values and estimates
-        kept), :attr:`Status.JAMMED` for H ≤ H_stop, or a solver failure.
+    ControlledProfile — converged, tolerance-not-met (values and estimates kept), jammed
+    for H ≤ H_stop, or a solver failure
     """
     H = check_height(H)
     rtol = check_rtol(rtol)
@@ -1408,7 +1349,7 @@ def controlled_profile(theta_deg, H, params: STZParameters, rtol: float = DEFAUL
         return ControlledProfile(steady_profile(theta_deg, H, params, N_start), rtol)
     check_height_over_ell(H, params.ell)
     chosen = np.array([CONTROLLED.index(name) for name in control])
-    # Every level shares the gain defect's rounding: u ∝ (G κ1 − 1)^{3/2} near H_stop.
+    # Every level shares the gain defect's rounding (u ∝ (G κ1 − 1)^{3/2}).
     defect = gain_defect(theta_deg, H, params)
     floor = ROUNDING_FLOOR + (1.5 * DEFECT_ROUNDING / defect if defect > 0 else math.inf)
     spectral = None
