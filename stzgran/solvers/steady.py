@@ -86,7 +86,7 @@ CONTRACTION = 2.0
 SPECTRAL_ROUNDING = 0.1
 #: Intervals of the composite mesh the spectral profiles are reported on.
 OUTPUT_INTERVALS = 256
-#: Tightest and loosest spectral Newton step tolerance (see :func:`step_tolerance`).
+#: Tightest and loosest spectral Newton step tolerance.
 STEP_TOL = 1e-6
 MAX_STEP_TOL = 1e-3
 #: Share of rtol the remaining Newton error may take, at most this factor times step².
@@ -578,10 +578,9 @@ def _amplitude_on_mesh(theta_deg, mesh, params, tol, max_iter, initial, fallback
         res = float(np.max(np.abs(F)))
         total += its
         attempts.append(f"{name}: {status} after {its} iterations, residual {res:.2g}")
-        if best is None or res < best[2]:
+        if best is None or res < best[2] or status == Status.CONVERGED:
             best = (x, status, res)
         if status == Status.CONVERGED:
-            best = (x, status, res)
             message = f"Newton from the {name} converged in {its} iterations"
             break
     else:
@@ -673,8 +672,7 @@ def _jammed_profile(theta_deg, H, mesh, method, hstop, message, status=Status.JA
     """Zero rate, temperature and velocity on the nodes, Δ NaN; ``status`` and ``fields``
     report a zero profile that is not an exact jam."""
     zero = np.zeros_like(mesh.y)
-    base = dict(iterations=0, residual=0.0)
-    base.update(fields)
+    base = dict(iterations=0, residual=0.0) | fields
     return SteadyProfile(float(theta_deg), H, mesh.y, np.full_like(mesh.y, np.nan), zero,
                          zero.copy(), zero.copy(), zero.copy(), status=status, message=message,
                          method=method, N=mesh.N, mesh_kind=mesh.kind, hstop=hstop, **base)
@@ -689,8 +687,7 @@ def _profile_from_amplitude(amp: AmplitudeResult, params: STZParameters, hstop,
     u = np.zeros_like(y)
     u[1:] = np.cumsum((rate[1:] + rate[:-1]) * np.diff(y))
     base = dict(status=Status.CONVERGED, iterations=amp.iterations, residual=amp.residual,
-                message=amp.message, b=amp.b)
-    base.update(fields)
+                message=amp.message, b=amp.b) | fields
     return SteadyProfile(amp.theta_deg, amp.H, y, amp.phi / (params.gamma * amp.psi),
                          steady_temperature(shear_stress(y, amp.H, amp.theta_deg), rate, params),
                          rate, a * amp.psi, u, method="nonlocal", N=amp.mesh.N,
@@ -1166,12 +1163,6 @@ class CollocationSystem(Outcome):
         return sol[:m], sol[m:]
 
 
-def step_tolerance(rtol: float) -> float:
-    """Spectral Newton's step tolerance: the remaining error is ≤ NEWTON_SHARE · rtol."""
-    tol = math.sqrt(NEWTON_SHARE * float(rtol) / NEWTON_ERROR_FACTOR)
-    return min(MAX_STEP_TOL, max(STEP_TOL, tol))
-
-
 def spectral_guess(theta_deg, H, params: STZParameters):
     """(start, b, ψ(H)): the closed-form start (a function of the system returning
     (ψ, χ, b)) and rough b, ψ(H) for the surface's inner layer (inf, 0 far from H_stop)."""
@@ -1254,7 +1245,9 @@ def _spectral_profile(theta_deg, H, params: STZParameters, rtol, chosen, floor, 
     defect = gain_defect(theta_deg, H, params)
     start, b_guess, psi_surface = spectral_guess(theta_deg, H, params)
     inner = _surface_depth(theta_deg, b_guess, psi_surface, params)
-    step_tol = step_tolerance(rtol)
+    # Newton's remaining error NEWTON_ERROR_FACTOR step² is then ≤ NEWTON_SHARE · rtol.
+    step_tol = min(MAX_STEP_TOL, max(STEP_TOL, math.sqrt(NEWTON_SHARE * rtol
+                                                         / NEWTON_ERROR_FACTOR)))
     y_out = _output_heights(float(H), float(params.ell))
     prev = prev_nodal = prev_diff = best = None
     solved, iterations = [], 0
