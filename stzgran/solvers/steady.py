@@ -248,21 +248,6 @@ def _resolve_mesh(H, N, mesh, mesh_kind, ell) -> Mesh:
 
 # -- Newton -------------------------------------------------------------------------------
 
-def _backtrack(residual, x, dx, F, lam, merit_floor=0.0):
-    """(x + λdx, F there, λ) for the first λ, λ/2, … meeting Armijo's condition (or
-    merit ≤ merit_floor, rounding); None once λ < 2⁻³⁰."""
-    merit = float(F @ F)
-    while lam >= 2.0 ** -30:
-        x_try = x + lam * dx
-        F_try = residual(x_try)
-        merit_try = float(F_try @ F_try)
-        if np.isfinite(merit_try) and (merit_try <= (1.0 - 2e-4 * lam) * merit
-                                       or merit_try <= merit_floor):
-            return x_try, F_try, lam
-        lam *= 0.5
-    return None
-
-
 def positive_cubic_root(quad, cubic, rhs):
     """The positive root w of quad·w² + cubic·w³ = rhs (arrays; cubic, rhs > 0; quad = inf
     gives 0), by Newton from an upper bound (monotone: the cubic is convex there)."""
@@ -431,14 +416,23 @@ def _newton(system, x, max_iter, tol=None, step_tol=None, merit_floor=0.0):
             dx = None
         if dx is None or not np.all(np.isfinite(dx)):
             return x, F, Status.SINGULAR_JACOBIAN, it, step
-        accepted = _backtrack(system.residual, x, dx, F, system.max_step(x, dx), merit_floor)
-        if accepted is None:
+        # Armijo backtracking (or merit ≤ merit_floor, rounding) down to λ = 2⁻³⁰.
+        merit, lam = float(F @ F), system.max_step(x, dx)
+        while lam >= 2.0 ** -30:
+            x_try = x + lam * dx
+            F_try = system.residual(x_try)
+            merit_try = float(F_try @ F_try)
+            if np.isfinite(merit_try) and (merit_try <= (1.0 - 2e-4 * lam) * merit
+                                           or merit_try <= merit_floor):
+                break
+            lam *= 0.5
+        else:
             # No decrease at all: rounding, if the full step was already negligible.
             full = system.relative_step(x, dx) if step_tol is not None else math.inf
             status = (Status.CONVERGED if step_tol is not None and full <= step_tol
                       else Status.LINE_SEARCH_FAILED)
             return x, F, status, it, full
-        x_try, F, lam = accepted
+        F = F_try
         if step_tol is not None:
             step = system.relative_step(x, lam * dx)
         x = x_try
