@@ -1355,8 +1355,8 @@ def controlled_profile(theta_deg, H, params: STZParameters, rtol: float = DEFAUL
             return replace(spectral, profile=failed, estimate={}, levels=[], scheme="")
     differences = _extrapolated(theta_deg, H, params, rtol, max_N, N_start, chosen, floor,
                                 hstop, max_iter)
-    if spectral is not None and spectral.profile is not None and differences.estimate:
-        if (max(spectral.estimate[name] for name in control)
-                < max(differences.estimate[name] for name in control)):
-            return spectral
+    if (spectral is not None and spectral.profile is not None and differences.estimate
+            and (max(spectral.estimate[name] for name in control)
+                 < max(differences.estimate[name] for name in control))):
+        return spectral
     return differences
