@@ -390,8 +390,7 @@ class DifferenceSystem:
 
 
 def _max_step(pairs):
-    """Largest λ ≤ 1 covering at most 0.9 of the way to 0 of every value + λ step (a
-    negative w could satisfy E1 on a spurious branch)."""
+    """Largest λ ≤ 1 covering ≤ 0.9 of the way to 0 of each value (no spurious branch)."""
     lam = 1.0
     for value, step in pairs:
         shrink = step < 0
@@ -401,8 +400,8 @@ def _max_step(pairs):
 
 
 def _newton(system, x, max_iter, tol=None, step_tol=None, merit_floor=0.0):
-    """Damped Newton with backtracking: converged at max-norm residual ≤ ``tol`` or after
-    a full step of relative size ≤ ``step_tol``; (x, F(x), status, iterations, last step)."""
+    """Damped Newton to residual ≤ ``tol`` or a full step ≤ ``step_tol``; returns
+    (x, F(x), status, iterations, last step)."""
     step = math.inf
     F = system.residual(x)
     if not np.all(np.isfinite(F)):
@@ -525,8 +524,7 @@ def _local_guess(system: DifferenceSystem):
 
 
 def _perturbation_amplitude(s, defect, weights, phi0, g, free):
-    """b ≈ s (G κ1 − 1) ∫φ0² dy / ∫φ0^{8/3}/g dy: first-order perturbation theory about
-    the threshold mode φ0."""
+    """b ≈ s (G κ1 − 1) ∫φ0² dy / ∫φ0^{8/3}/g dy (perturbation about the mode φ0)."""
     den = float(np.sum((weights * np.maximum(phi0, 0.0) ** (8.0 / 3.0))[free] / g[free]))
     return s * defect * float(weights @ phi0 ** 2) / den
 
@@ -586,8 +584,7 @@ def _amplitude_on_mesh(theta_deg, mesh, params, tol, max_iter, initial, fallback
 
 
 def _continue_in_height(theta_deg, mesh: Mesh, params, tol, max_iter, match_threshold):
-    """Continuation in H from 1.5 H_stop (where the threshold start is reliable) on meshes
-    of the same kind and size, the step ratio squared on success, rooted on failure; None
+    """Continuation in H from 1.5 H_stop (a reliable threshold start) on alike meshes; None
     if it stalls."""
     hstop = float(hstop_exact(theta_deg, params))
     H = mesh.H
@@ -663,8 +660,7 @@ def steady_amplitude(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
 
 def _jammed_profile(theta_deg, H, mesh, method, hstop, message, status=Status.JAMMED,
                     **fields) -> SteadyProfile:
-    """Zero rate, temperature and velocity on the nodes, Δ NaN; ``status`` and ``fields``
-    report a zero profile that is not an exact jam."""
+    """Zero rate, temperature and velocity on the nodes, Δ NaN (``status`` may say why)."""
     zero = np.zeros_like(mesh.y)
     base = dict(iterations=0, residual=0.0) | fields
     return SteadyProfile(float(theta_deg), H, mesh.y, np.full_like(mesh.y, np.nan), zero,
@@ -734,18 +730,16 @@ def steady_profile(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
     amp = steady_amplitude(theta_deg, H, params, mesh=mesh, tol=tol, max_iter=max_iter,
                            initial=initial, match_threshold=match_threshold)
     solved = dict(iterations=amp.iterations, residual=amp.residual, b=amp.b)
-    if amp.flows:
-        return _profile_from_amplitude(amp, params, hstop, **solved)
+    if amp.flows or (not amp.ok and amp.b > 0):
+        return _profile_from_amplitude(amp, params, hstop, status=amp.status)
     if amp.ok:
         return _jammed_profile(
             theta_deg, H, mesh, "nonlocal", hstop,
             (f"H = {H:g} exceeds H_stop = {hstop:.6g} but on this N = {mesh.N} mesh the "
              f"discrete threshold lies above H (b = {amp.b:.3g}); increase N"),
             status=Status.UNRESOLVED_THRESHOLD, **solved)
-    failed = dict(solved, status=amp.status, message=amp.message)
-    if amp.b > 0:
-        return _profile_from_amplitude(amp, params, hstop, **failed)
-    return _jammed_profile(theta_deg, H, mesh, "nonlocal", hstop, **failed)
+    return _jammed_profile(theta_deg, H, mesh, "nonlocal", hstop, amp.message,
+                           status=amp.status, **solved)
 
 
 # -- the local model ----------------------------------------------------------------------
@@ -767,7 +761,7 @@ def decay_length(theta_deg, params: STZParameters) -> float:
 
 
 def _calibration_height(theta_deg, params: STZParameters) -> float:
-    """H_ref = max(200ℓ, 25ℓ_bl, 10 H_stop) of the local-model calibration (inf for θ ≤ Φ)."""
+    """H_ref = max(200ℓ, 25ℓ_bl, 10 H_stop) of the local-model calibration (inf, θ ≤ Φ)."""
     return max(200.0 * params.ell, 25.0 * boundary_layer_length(theta_deg, params),
                10.0 * float(hstop_exact(theta_deg, params)))
 
@@ -809,16 +803,14 @@ def local_model_deviation_estimate(theta_deg, H, params: STZParameters) -> float
 # -- extrapolation across finite-difference levels -----------------------------------------
 
 def _quantities(prof, stride=1):
-    """(u(H), T(0), Δ(0)) and the fields on every ``stride``-th node of a profile or a
-    {name: column} mapping."""
+    """(u(H), T(0), Δ(0)) and the fields on every ``stride``-th node (profile or mapping)."""
     fields = prof if isinstance(prof, dict) else vars(prof)
     return (np.array([fields["u"][-1], fields["T"][0], fields["Delta"][0]]),
             {name: fields[name][::stride] for name in FIELDS})
 
 
 def _relative_differences(a, b, stride=1):
-    """Relative differences of the scalars and (max-norm) the profiles; ``b``'s fields on
-    ``stride`` times as many nodes as ``a``'s."""
+    """Relative differences of scalars and profiles, ``b`` on ``stride`` × ``a``'s nodes."""
     (sa, fa), (sb, fb) = a, b
     worst = 0.0
     for name in FIELDS:
@@ -829,8 +821,7 @@ def _relative_differences(a, b, stride=1):
 
 
 def _extrapolate(profs, exponents, last):
-    """Richardson's combination of the len(exponents) + 1 levels ending at ``last``, on
-    the window's coarsest nodes."""
+    """Richardson's combination of the levels ending at ``last``, on the coarsest nodes."""
     m = len(exponents)
     j = np.arange(m + 1)
     rhs = np.zeros(m + 1)
@@ -852,8 +843,7 @@ def _plain(profs, floor):
 
 
 def _best_extrapolation(profs, chosen, floor):
-    """(value, estimate, window N's, scheme) of the candidate with the smallest estimate,
-    raised to SAFETY × its distance from the runner-up; :func:`_plain` if none converges."""
+    """(value, estimate, window N's, scheme) of the best candidate (``docs/profile.md``)."""
     K = len(profs) - 1
     found = []
     for exps in CANDIDATES:
@@ -896,8 +886,7 @@ def _estimate_text(est, chosen, rtol):
 
 def _extrapolated(theta_deg, H, params, rtol, max_N, N_start, chosen, floor, hstop,
                   max_iter) -> ControlledProfile:
-    """Finite-difference levels N_start 2^k until the estimate meets rtol, max_N, or the
-    estimate grows by ROUNDING_GROWTH (rounding); the smallest estimate is reported."""
+    """Finite-difference levels N_start 2^k until rtol, max_N or rounding stops them."""
     N = max(4, min(int(N_start), max_N // 4))
     base_layer = BASE_LAYER_ELLS * decay_length(theta_deg, params)
     profs, amps = [], []
@@ -1193,8 +1182,7 @@ def _surface_depth(theta_deg, b, psi_surface, params: STZParameters) -> float:
 
 
 def _difference_start(theta_deg, H, params: STZParameters):
-    """The threshold-matched finite-difference solution on 256 intervals as a start, or
-    None if that solve fails."""
+    """A threshold-matched finite-difference start on 256 intervals, or None."""
     mesh = composite_mesh(H, 256, params.ell,
                           base_layer=BASE_LAYER_ELLS * decay_length(theta_deg, params))
     amp = steady_amplitude(theta_deg, H, params, mesh=mesh, tol=1e-8, match_threshold=True)
@@ -1233,8 +1221,7 @@ def _output_heights(H: float, ell: float) -> np.ndarray:
 
 def _spectral_profile(theta_deg, H, params: STZParameters, rtol, chosen, floor, hstop,
                       max_degree, max_iter):
-    """(profile or None, estimate, degrees solved): degrees raised until every estimate in
-    ``chosen`` is ≤ rtol (the estimate: ``docs/profile.md``)."""
+    """(profile or None, estimate, degrees solved): degrees raised until ``chosen`` ≤ rtol."""
     decay = decay_length(theta_deg, params)
     defect = gain_defect(theta_deg, H, params)
     start, b_guess, psi_surface = spectral_guess(theta_deg, H, params)
