@@ -1,37 +1,12 @@
 """Steady profiles of a layer on a rough incline, with an error estimate that covers them.
 
-The public entry is :func:`controlled_profile` (``stzgran profile``, the API, ``paper``):
-spectral collocation with its degree raised until the estimate meets rtol, and where that
-misses, finite differences on nested meshes with Richardson extrapolation. Beneath it,
-:func:`steady_amplitude` (one finite-difference Newton solve, the flow/jam predicate of the
-nonlinear H_stop) and :func:`steady_profile` (its physical fields, or the local closed form).
-
-With ζ = tan θ, s = sinh(μζ), c = cosh(μζ), g(y) = E0 (σ/α)^{1/3}, σ = (H − y) sin θ, the
-steady state (Λ = 1) in the amplitude form ε̇ = a φ (φ of unit mean, a = u(H)/(2H)),
-ω = a ψ, b = a^{2/3}, w = φ^{1/3} is
-
-    (b/g) w² + c w³/(γψ) = s,   ψ = ζ K_ℓ[w³],   ∫_0^H w³ dy = H.                 (E)
-
-(E) is regular in b: at b = 0 it is the eigenproblem φ = γζ tanh(μζ) K_ℓ[φ], solvable
-exactly at H = H_stop, so b(H) has a simple root there (b < 0 below it is the smooth
-continuation of the discrete system, not a state).
-
-Finite differences: unknowns (Q, b, ψ, w) per node, E1 = (E) per node (w_N = 0 at the
-surface), E2 the P1 kernel A ψ = ζ M w³ (:class:`stzgran.solvers.mesh.KernelOperator`),
-E3 b_i = b_{i−1}, E4 the running trapezoid integral Q of w³ (Q_0 = 0, Q_N = H). Each
-equation couples neighbours only, so a Newton step is one O(N) banded LU with pivoting,
-well defined at b = 0. ``match_threshold`` scales c by κ_h/κ1 (discrete over exact
-principal kernel eigenvalue): the discrete threshold is then the exact H_stop. Levels
-N_0 2^k on nested composite meshes are extrapolated node by node (:data:`CANDIDATES`: N⁻²,
-N⁻³, N⁻⁴, and N^{−4/3} from the surface correction ∝ b (H − y)^{−1/3} near H_stop).
-
-Spectral collocation: the kernel as ψ − ℓ²ψ'' = ζφ, ψ'(0) = ψ(0)/ℓ, ψ'(H) = −ψ(H)/ℓ,
-first order in each element's ξ, at the Chebyshev points of
-:func:`stzgran.solvers.mesh.element_layout`, where the fields are analytic: the error
-falls geometrically with the degree. Newton eliminates w (E1 is diagonal in it) and
-solves the sparse rest by ``scipy.sparse.linalg.splu``.
-
-Nothing here is shared with the independent reference (:mod:`stzgran.solvers.reference`).
+Public entry: :func:`controlled_profile` (``stzgran profile``, the API, ``paper``): spectral
+collocation with its degree raised until the estimate meets rtol, else finite differences
+on nested meshes with Richardson extrapolation. Beneath it :func:`steady_amplitude` (one
+finite-difference Newton solve, the flow/jam predicate of the nonlinear H_stop) and
+:func:`steady_profile` (its physical fields, or the local closed form). Equations,
+discretisations and estimates: ``docs/profile.md``. Nothing here is shared with the
+independent reference (:mod:`stzgran.solvers.reference`).
 """
 
 from __future__ import annotations
@@ -42,66 +17,43 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from stzgran.status import InputError
-from stzgran.parameters import check_rtol
-from stzgran.model import rate_coefficient, steady_temperature
-from stzgran.model import DepthProfile, bagnold_coefficient, check_angle, check_rates, gain_defect, hstop_exact, kernel_principal_eigenvalue, linear_gain, local_profile, shear_stress, stress_ratio
-from stzgran.parameters import STZParameters
+from stzgran.model import (
+    DepthProfile, bagnold_coefficient, check_angle, check_rates, gain_defect, hstop_exact,
+    kernel_principal_eigenvalue, linear_gain, local_profile, rate_coefficient, shear_stress,
+    steady_temperature, stress_ratio,
+)
+from stzgran.parameters import STZParameters, check_rtol
 from stzgran.solvers.mesh import (
     BASE_LAYER_ELLS, KernelOperator, Mesh, check_grid_size, check_height,
     check_height_over_ell, chebyshev_interpolate, chebyshev_points, clenshaw_curtis_weights,
     composite_mesh, cumulative_integral_matrix, differentiation_matrix, element_layout,
     make_mesh, resample_matrix, uniform_mesh,
 )
-from stzgran.status import Outcome, Status, shown_against
+from stzgran.status import InputError, Outcome, Status, shown_against
 
-#: The discretisations of :func:`controlled_profile` ("auto": spectral, then finite
-#: differences if it misses rtol).
+#: The discretisations of :func:`controlled_profile` ("auto": spectral, then differences).
 METHODS = ("auto", "spectral", "differences")
-#: The models of ``stzgran profile`` ("auto": the local closed form where
-#: :func:`local_model_deviation_estimate` certifies it).
+#: The models of ``stzgran profile`` ("auto": local where it is certified).
 MODELS = ("auto", "local", "nonlocal")
 #: Default relative tolerance of u(H), T(0), Δ(0) and the profiles.
 DEFAULT_RTOL = 1e-6
-#: Default intervals of :func:`steady_profile` and :func:`steady_amplitude`.
+#: Default intervals and mesh of :func:`steady_profile` and :func:`steady_amplitude`.
 DEFAULT_N = 1000
-#: Default mesh of :func:`steady_profile` and :func:`steady_amplitude`.
 DEFAULT_MESH = "composite"
 #: Coarsest finite-difference level.
 N0 = 64
-#: Finest level beyond which rounding, not the discretisation, dominates; the largest cap.
+#: Finest level beyond which rounding dominates; the largest and default cost cap.
 ROUNDING_N = 16384
-#: Default cost cap of :func:`controlled_profile`.
 DEFAULT_MAX_N = ROUNDING_N
-#: Newton tolerance: max-norm of the scaled residual (dimensionless, O(1) quantities).
+#: Newton tolerance: max-norm of the scaled residual.
 NEWTON_TOL = 1e-10
 #: Newton tolerance of every extrapolated level, far below the estimates.
 LEVEL_NEWTON_TOL = 1e-12
 #: Newton iteration cap per start.
 MAX_NEWTON_ITER = 60
-#: Armijo's sufficient-decrease constant.
-ARMIJO = 1e-4
-#: Smallest damping tried before a line search gives up.
-MIN_DAMPING = 2.0 ** -30
-#: Share of the distance to w = 0 or ψ = 0 one step may cover (a negative w could
-#: satisfy E1 on a spurious branch).
-TO_BOUNDARY = 0.9
 #: Lower and upper bandwidths of the interleaved finite-difference Jacobian.
 BAND = (3, 6)
-#: Picard sweeps polishing a closed-form start before Newton.
-GUESS_SWEEPS = 3
-#: Below this fraction of the way from H_stop to the thick-layer limit in linear gain,
-#: (G κ1 − 1)/(G − 1), Newton starts from the threshold mode, above it from the local shape.
-THRESHOLD_START = 0.5
-#: Continuation in H (the last resort) starts at this multiple of H_stop, …
-CONTINUATION_START = 1.5
-#: … with this first height ratio, …
-CONTINUATION_FACTOR = 1.5
-#: … never below this ratio, …
-CONTINUATION_MIN_FACTOR = 1.01
-#: … in at most this many steps.
-CONTINUATION_MAX_STEPS = 200
-#: Relative rounding of the gain defect G κ1(H) − 1 in double precision (×10 margin).
+#: Relative rounding of the gain defect G κ1(H) − 1 (×10 margin).
 DEFECT_ROUNDING = 1e-14
 #: Relative rounding floor added to every estimate.
 ROUNDING_FLOOR = 1e-13
@@ -109,11 +61,11 @@ ROUNDING_FLOOR = 1e-13
 ROUNDING_GROWTH = 4.0
 #: Safety factor on the difference of successive extrapolations.
 SAFETY = 5.0
-#: A candidate's successive differences must shrink by at least this factor, …
+#: A candidate's differences must shrink by this factor, and are not taken to shrink
+#: faster than MAX_RATE per doubling (a stall).
 CONVERGING = 4.0 / 3.0
-#: … and are not taken to shrink faster than this per doubling (a stall, not convergence).
 MAX_RATE = 16.0
-#: Exponent sets the extrapolation candidates eliminate.
+#: Exponent sets the extrapolation candidates eliminate (N^{-4/3}: the surface correction).
 CANDIDATES = ((2.0,), (2.0, 4.0), (2.0, 3.0), (2.0, 3.0, 4.0), (4.0 / 3.0, 2.0),
               (4.0 / 3.0, 2.0, 8.0 / 3.0))
 #: The scalar observables, in the order of the estimate arrays.
@@ -124,44 +76,26 @@ CONTROLLED = (*SCALARS, "profiles")
 FIELDS = ("Delta", "T", "strain_rate", "omega", "u")
 #: Spectral degrees per element, in turn (ratio ≤ 1.5: the last difference is tight).
 DEGREES = (12, 16, 24, 32, 48, 64, 96, 128)
-#: First degree of a single-element layout (at 16 its first difference is too coarse).
-SINGLE_ELEMENT_FIRST_DEGREE = 24
 #: Largest Σ n_e solved; the finite-difference levels are the fallback beyond it.
 MAX_TOTAL_DEGREE = 1280
 #: Safety factor on the last spectral difference (the convergence is geometric).
 SPECTRAL_SAFETY = 2.0
 #: Spectral differences count as contracting when each is this many times the last.
 CONTRACTION = 2.0
-#: Collocation rounding near H_stop, in units of eps n_e²/(G κ1 − 1): alike at every
-#: degree, so no level difference sees it.
+#: Collocation rounding near H_stop, in units of eps n_e²/(G κ1 − 1).
 SPECTRAL_ROUNDING = 0.1
 #: Intervals of the composite mesh the spectral profiles are reported on.
 OUTPUT_INTERVALS = 256
-#: Tightest and loosest spectral Newton step tolerance (see :func:`step_tolerance`).
+#: Tightest and loosest spectral Newton step tolerance.
 STEP_TOL = 1e-6
 MAX_STEP_TOL = 1e-3
-#: Share of rtol the remaining Newton error may take, …
+#: Share of rtol the remaining Newton error may take, at most this factor times step².
 NEWTON_SHARE = 0.1
-#: … which is at most this factor times the last step² (quadratic convergence).
 NEWTON_ERROR_FACTOR = 10.0
 #: Spectral Newton iteration cap.
 SPECTRAL_MAX_ITER = 30
-#: Intervals of the finite-difference start of the spectral solve, …
-DIFFERENCE_START_N = 256
-#: … and its Newton tolerance.
-DIFFERENCE_START_TOL = 1e-8
-#: The local-model calibration height H_ref is at least this many ℓ, …
-CALIBRATION_ELLS = 200.0
-#: … this many boundary-layer lengths ℓ_bl …
-CALIBRATION_LAYERS = 25.0
-#: … and this many H_stop.
-CALIBRATION_HSTOPS = 10.0
-#: Mesh intervals of the calibration solve.
-CALIBRATION_N = 1000
-#: Safety factor for the calibrated deviation's slow drift with H beyond H_ref.
+#: Safety factor for the calibrated local deviation's drift with H beyond H_ref.
 DEVIATION_SAFETY = 1.1
-#: Fields the local deviation compares (those of the paper's Fig. 1).
-DEVIATION_FIELDS = ("Delta", "T", "u")
 #: Double precision's unit roundoff.
 EPS = float(np.finfo(float).eps)
 
@@ -170,24 +104,18 @@ EPS = float(np.finfo(float).eps)
 
 @dataclass(frozen=True)
 class AmplitudeResult(Outcome):
-    """Solution of (E) at one height on a finite-difference mesh.
+    """Solution of the amplitude form at one height on a finite-difference mesh.
 
     Attributes
     ----------
-    theta_deg, H : float
-        Angle (degrees) and layer height.
-    b : float
-        b = a^{2/3}, a = u(H)/(2H): > 0 flowing, 0 at the discrete H_stop, < 0 below it.
-    mesh : Mesh
-        The nodes, shape (N + 1,).
-    phi, psi : ndarray, shape (N + 1,)
-        φ = ε̇/a (unit mean) and ψ = ω/a = ζ K_ℓ[φ].
-    status : Status
-        :attr:`Status.CONVERGED` or a Newton failure (then b is the best iterate).
-    iterations : int
-    residual : float
-        Max-norm of the scaled residual at the returned point.
-    message : str
+    theta_deg, H : float — angle (degrees) and layer height
+    b : float — a^{2/3}, a = u(H)/(2H): > 0 flowing, < 0 below the discrete H_stop
+    mesh : Mesh — the nodes, shape (N + 1,)
+    phi, psi : ndarray, shape (N + 1,) — φ = ε̇/a (unit mean) and ψ = ω/a = ζ K_ℓ[φ]
+    status : Status — :attr:`Status.CONVERGED` or a Newton failure (b the best iterate)
+    iterations : int — Newton iterations
+    residual : float — max-norm of the scaled residual
+    message : str — how it went
     """
 
     theta_deg: float
@@ -213,33 +141,21 @@ class AmplitudeResult(Outcome):
 
 @dataclass(frozen=True)
 class SteadyProfile(DepthProfile, Outcome):
-    """A steady profile (the fields of :class:`~stzgran.model.DepthProfile`, on the
-    nodes) and how it was computed.
+    """A steady profile (the :class:`~stzgran.model.DepthProfile` fields) and its solve.
 
     Attributes
     ----------
-    status : Status
-        :attr:`Status.CONVERGED`, :attr:`Status.JAMMED` (H ≤ H_stop: zero fields, Δ NaN),
-        :attr:`Status.TOLERANCE_NOT_MET`, :attr:`Status.UNRESOLVED_THRESHOLD` or a failure.
-    iterations : int
-        Newton iterations (0 for closed forms).
-    residual : float
-        Final scaled residual (0 for closed forms).
-    message : str
-    method : str
-        ``"nonlocal"`` or ``"local"`` (the closed form).
-    N : int
-        Mesh intervals (finite differences) or Σ n_e (spectral).
-    mesh_kind : str
-        ``"uniform"``, ``"graded"``, ``"composite"`` or ``"spectral"``.
-    b : float
-        b = (u(H)/2H)^{2/3} (NaN for the closed form).
-    hstop : float
-        The exact H_stop(θ).
-    local_deviation : float
-        Estimated deviation of the local closed form (NaN if not computed).
-    extra : dict
-        Further numbers (``collocation_points`` of a spectral profile); read-only.
+    status : Status — converged, jammed (zero fields, Δ NaN), tolerance-not-met, …
+    iterations : int — Newton iterations (0 for closed forms)
+    residual : float — final scaled residual (0 for closed forms)
+    message : str — how it went
+    method : str — ``"nonlocal"`` or ``"local"`` (the closed form)
+    N : int — mesh intervals (finite differences) or Σ n_e (spectral)
+    mesh_kind : str — ``"uniform"``, ``"graded"``, ``"composite"`` or ``"spectral"``
+    b : float — (u(H)/2H)^{2/3} (NaN for the closed form)
+    hstop : float — the exact H_stop(θ)
+    local_deviation : float — estimated deviation of the local form (NaN if not computed)
+    extra : dict — further numbers (``collocation_points`` of a spectral profile)
     """
 
     status: Status
@@ -275,29 +191,18 @@ class SteadyProfile(DepthProfile, Outcome):
 
 @dataclass(frozen=True)
 class ControlledProfile(Outcome):
-    """An error-controlled profile and its estimate; ``status`` and ``message`` are its
-    profile's.
+    """An error-controlled profile and its estimate (``status``, ``message``: the profile's).
 
     Attributes
     ----------
-    profile : SteadyProfile
-    rtol : float
-    estimate : dict
-        Relative error estimates of ``u_surface``, ``T_base``, ``Delta_base`` and
-        ``profiles`` (max over FIELDS of max-norm difference over max-norm field); empty
-        for a jammed layer or a failure.
-    levels : list of int
-        The level sizes the estimate compared, in the unit of ``method``: Σ n_e
-        (spectral) or intervals N (differences).
-    solves, cost : int
-        Levels solved, and the sum of their sizes.
-    scheme : str
-        ``"spectral"``, the extrapolation's exponents (e.g. ``"N^-2, N^-4"``) or
-        ``"plain"``; empty if nothing was estimated.
-    solved : list of int
-        Size of every level solved.
-    method : str
-        The discretisation that ran: ``"spectral"``, ``"differences"`` or ``""`` (jammed).
+    profile : SteadyProfile — the profile
+    rtol : float — the tolerance asked for
+    estimate : dict — relative error estimate per name of CONTROLLED (empty if none)
+    levels : list of int — the level sizes compared (Σ n_e or intervals N)
+    solves, cost : int — levels solved, and the sum of their sizes
+    scheme : str — ``"spectral"``, the exponents (``"N^-2, N^-4"``), ``"plain"`` or ``""``
+    solved : list of int — size of every level solved
+    method : str — ``"spectral"``, ``"differences"`` or ``""`` (jammed)
     """
 
     profile: SteadyProfile
@@ -322,7 +227,7 @@ class ControlledProfile(Outcome):
 # -- inputs -------------------------------------------------------------------------------
 
 def check_max_n(max_N) -> int:
-    """Refuse a cost cap that leaves no room for three levels or exceeds ROUNDING_N."""
+    """max_N as an int, or an InputError unless it is an integer in 16 … ROUNDING_N."""
     if int(max_N) != max_N or not 16 <= max_N <= ROUNDING_N:
         raise InputError(f"--max-N {max_N}: the finest level must be an integer between 16 "
                          f"and {ROUNDING_N} (beyond it rounding errors grow with N instead of "
@@ -343,28 +248,9 @@ def _resolve_mesh(H, N, mesh, mesh_kind, ell) -> Mesh:
 
 # -- Newton -------------------------------------------------------------------------------
 
-def _backtrack(residual, x, dx, F, lam, merit_floor=0.0):
-    """(x + λdx, F there, λ) for the first λ, λ/2, … with |F(x + λdx)|² ≤ (1 − 2 ARMIJO λ)
-    |F(x)|² (or ≤ merit_floor, rounding); None once λ < MIN_DAMPING."""
-    merit = float(F @ F)
-    while lam >= MIN_DAMPING:
-        x_try = x + lam * dx
-        F_try = residual(x_try)
-        merit_try = float(F_try @ F_try)
-        if np.isfinite(merit_try) and (merit_try <= (1.0 - 2.0 * ARMIJO * lam) * merit
-                                       or merit_try <= merit_floor):
-            return x_try, F_try, lam
-        lam *= 0.5
-    return None
-
-
 def positive_cubic_root(quad, cubic, rhs):
-    """The positive root w of quad·w² + cubic·w³ = rhs (arrays; cubic, rhs > 0, any quad).
-
-    The cubic is increasing and convex beyond its one positive root, so Newton from the
-    upper bound max(0, −quad/cubic) + (rhs/cubic)^{1/3} (or √(rhs/quad) when smaller)
-    decreases monotonically to it. ``quad = inf`` (σ = 0) gives w = 0.
-    """
+    """The positive root w of quad·w² + cubic·w³ = rhs (arrays; cubic, rhs > 0; quad = inf
+    gives 0), by Newton from an upper bound (monotone: the cubic is convex there)."""
     surface = ~np.isfinite(quad)
     quad = np.where(surface, 0.0, quad)
     w = np.maximum(0.0, -quad / cubic) + np.cbrt(rhs / cubic)
@@ -382,29 +268,21 @@ def positive_cubic_root(quad, cubic, rhs):
 
 
 class DifferenceSystem:
-    """Residual and banded Jacobian of E1–E4 on a mesh, unknowns x[4i:4i+4] = (Q, b, ψ, w).
-
-    Row 4i + k of node i: k = 0, E3 (b_i − b_{i−1})/b_ref (Q_0/H at the base); 1, E2
-    ((Aψ)_i − ζ(M w³)_i)/(A_ii ζ); 2, E1 ((b/g) w² + c w³/(γψ))/s − 1 (w_N at the surface);
-    3, E4 (Q_{i+1} − Q_i − h_i(φ_i + φ_{i+1})/2)/H ((Q_N − H)/H at the top). Of all
-    orderings this one has the smallest banded-LU cost (3 sub-, 6 super-diagonals).
+    """Residual and banded Jacobian of E1–E4 on a mesh, unknowns x[4i:4i+4] = (Q, b, ψ, w);
+    row 4i + k holds E3, E2, E1, E4 for k = 0 … 3 (the cheapest banded LU).
 
     Parameters
     ----------
-    g : ndarray, shape (n,)
-        Rate coefficient E0 (σ/α)^{1/3} at the nodes (0 where σ = 0).
-    s, c, gamma, zeta : float
-        sinh(μζ), cosh(μζ) (or its threshold-matched multiple), γ and ζ.
-    op : KernelOperator
-        The P1 kernel on the same nodes.
+    g : ndarray, shape (n,) — rate coefficient E0 (σ/α)^{1/3} at the nodes (0 where σ = 0)
+    s, c, gamma, zeta : float — sinh(μζ), cosh(μζ) (maybe threshold-matched), γ and ζ
+    op : KernelOperator — the P1 kernel on the same nodes
     """
 
     def __init__(self, g, s, c, gamma, zeta, op: KernelOperator):
         self.g = np.asarray(g, dtype=float)
         self.n = self.g.size
         self.s, self.c, self.gamma, self.zeta = float(s), float(c), float(gamma), float(zeta)
-        # The Bagnold coefficient s − c/(γζ) in the direct form (check_rates caps μζ, so
-        # cosh cannot overflow), and the linear gain at b = 0.
+        # Bagnold coefficient and linear gain (check_rates caps μζ: no overflow).
         self.bagnold = self.s - self.c / (self.gamma * self.zeta)
         self.gain = self.gamma * self.zeta * self.s / self.c
         self.op, self.mesh = op, op.mesh
@@ -443,9 +321,7 @@ class DifferenceSystem:
         F0, F1, F2, F3 = self.split(F)
         F0[0] = Q[0] / self.H
         F0[1:] = (b[1:] - b[:-1]) * self.b_scale
-        # A ψ with the stiffness part as differences ℓ²(ψ_{i+1} − ψ_i)/h_i: the tridiagonal
-        # product's terms ~ℓ²ψ/h cancel, and their rounding near the surface (h_N ~ H/N²)
-        # would be amplified by the near-threshold conditioning.
+        # Stiffness as fluxes ℓ²Δψ/h: the product's terms ~ℓ²ψ/h would cancel and round.
         ell = self.op.ell
         flux = ell * ell * np.diff(psi) / self.h
         a_psi = self.op.mass_product(psi)
@@ -514,22 +390,18 @@ class DifferenceSystem:
 
 
 def _max_step(pairs):
-    """Largest λ ≤ 1 keeping every value + λ step above TO_BOUNDARY of the way to 0."""
+    """Largest λ ≤ 1 covering ≤ 0.9 of the way to 0 of each value (no spurious branch)."""
     lam = 1.0
     for value, step in pairs:
         shrink = step < 0
         if np.any(shrink):
-            lam = min(lam, TO_BOUNDARY * float(np.min(-value[shrink] / step[shrink])))
+            lam = min(lam, 0.9 * float(np.min(-value[shrink] / step[shrink])))
     return lam
 
 
 def _newton(system, x, max_iter, tol=None, step_tol=None, merit_floor=0.0):
-    """Damped Newton with Armijo backtracking, steps kept inside ``system.max_step``.
-
-    Converged once the max-norm residual is ≤ ``tol`` (finite differences), or after a
-    full step of relative size ≤ ``step_tol`` (spectral: quadratic convergence leaves
-    ~step², which the estimate adds). Returns (x, F(x), status, iterations, last step).
-    """
+    """Damped Newton to residual ≤ ``tol`` or a full step ≤ ``step_tol``; returns
+    (x, F(x), status, iterations, last step)."""
     step = math.inf
     F = system.residual(x)
     if not np.all(np.isfinite(F)):
@@ -543,14 +415,23 @@ def _newton(system, x, max_iter, tol=None, step_tol=None, merit_floor=0.0):
             dx = None
         if dx is None or not np.all(np.isfinite(dx)):
             return x, F, Status.SINGULAR_JACOBIAN, it, step
-        accepted = _backtrack(system.residual, x, dx, F, system.max_step(x, dx), merit_floor)
-        if accepted is None:
+        # Armijo backtracking (or merit ≤ merit_floor, rounding) down to λ = 2⁻³⁰.
+        merit, lam = float(F @ F), system.max_step(x, dx)
+        while lam >= 2.0 ** -30:
+            x_try = x + lam * dx
+            F_try = system.residual(x_try)
+            merit_try = float(F_try @ F_try)
+            if np.isfinite(merit_try) and (merit_try <= (1.0 - 2e-4 * lam) * merit
+                                           or merit_try <= merit_floor):
+                break
+            lam *= 0.5
+        else:
             # No decrease at all: rounding, if the full step was already negligible.
             full = system.relative_step(x, dx) if step_tol is not None else math.inf
             status = (Status.CONVERGED if step_tol is not None and full <= step_tol
                       else Status.LINE_SEARCH_FAILED)
             return x, F, status, it, full
-        x_try, F, lam = accepted
+        F = F_try
         if step_tol is not None:
             step = system.relative_step(x, lam * dx)
         x = x_try
@@ -561,27 +442,20 @@ def _newton(system, x, max_iter, tol=None, step_tol=None, merit_floor=0.0):
 
 
 def _threshold_mode(H, ell):
-    """(k, κ1, mean of cos(k(y − H/2)) over [0, H]): the kernel's principal eigenfunction
-    cos(k(y − H/2)) on [0, H] and eigenvalue κ1 = 1/(1 + k²ℓ²)."""
+    """(k, κ1, mean over [0, H]) of the kernel's principal mode cos(k(y − H/2))."""
     kappa = kernel_principal_eigenvalue(H, ell)
     k = math.sqrt(1.0 / kappa - 1.0) / ell
     return k, kappa, (2.0 / (k * H) * math.sin(0.5 * k * H) if k * H > 1e-8 else 1.0)
 
 
 def discrete_threshold_eigenvalue(op: KernelOperator, free) -> float:
-    """κ_h: the largest eigenvalue of A⁻¹ M D, the discrete kernel at b = 0 (D = diag(free)).
-
-    Right and left eigenvectors by two shift-invert iterations (shift 1/κ1, start the exact
-    eigenfunction, O(N) each); 1/κ_h is their two-sided quotient vᵀAψ / vᵀMDψ with vᵀAψ
-    summed as ℓ² Σ Δv Δψ/h + vᵀMψ + ℓ(v₀ψ₀ + v_Nψ_N), free of the cancellation of entries
-    ~ℓ²/h_N.
+    """κ_h, the largest eigenvalue of A⁻¹ M D (D = diag(free)), by two shift-invert steps
+    and a two-sided quotient.
 
     Parameters
     ----------
-    op : KernelOperator
-        Kernel on the mesh, N + 1 nodes.
-    free : ndarray of bool, shape (N + 1,)
-        Nodes with σ > 0.
+    op : KernelOperator — kernel on the mesh, N + 1 nodes
+    free : ndarray of bool, shape (N + 1,) — nodes with σ > 0
     """
     from scipy.linalg.lapack import dgttrf, dgttrs
 
@@ -612,7 +486,7 @@ def discrete_threshold_eigenvalue(op: KernelOperator, free) -> float:
 
 def difference_system(theta_deg, mesh: Mesh, params: STZParameters, match_threshold=False):
     """The discrete system on a mesh; ``match_threshold`` scales c by κ_h/κ1 so that the
-    discrete threshold G κ_h = 1 is the exact H_stop (the scheme stays second order)."""
+    discrete threshold is the exact H_stop."""
     mz = check_rates(theta_deg, params)
     op = KernelOperator(mesh, params.ell)
     g = rate_coefficient(shear_stress(mesh.y, mesh.H, theta_deg), params)
@@ -626,9 +500,8 @@ def difference_system(theta_deg, mesh: Mesh, params: STZParameters, match_thresh
 
 # -- starts -------------------------------------------------------------------------------
 
-def _polish(system: DifferenceSystem, b, psi, w, sweeps=GUESS_SWEEPS):
-    """Picard sweeps at fixed amplitude (E1 solved node by node, φ rescaled to unit mean,
-    ψ = ζ K[w³]), then packed."""
+def _polish(system: DifferenceSystem, b, psi, w, sweeps=3):
+    """Picard sweeps (E1 node by node, φ rescaled to unit mean, ψ = ζ K[w³]), packed."""
     inv_g = np.where(system.free, 1.0 / system.g_safe, np.inf)
     for _ in range(sweeps):
         w = positive_cubic_root(b * inv_g, system.c / (system.gamma * psi), system.s)
@@ -644,17 +517,14 @@ def _unit_mean(system, phi):
 
 
 def _local_guess(system: DifferenceSystem):
-    """The local closed form's shape √(1 − y/H) and b = (2/3)^{2/3} g(0) K, polished. A
-    start with b > 0 matters: from b < 0 far above H_stop the surface nodes grow unbounded."""
+    """The local closed form's shape and b > 0, polished (from b < 0 the surface blows up)."""
     phi = _unit_mean(system, np.sqrt(np.maximum(1.0 - system.mesh.y / system.H, 0.0)))
     b = (2.0 / 3.0) ** (2.0 / 3.0) * float(system.g[0]) * system.bagnold
     return _polish(system, b, system.zeta * system.op.apply(phi), np.cbrt(phi))
 
 
 def _perturbation_amplitude(s, defect, weights, phi0, g, free):
-    """b ≈ s (G κ1 − 1) ∫φ0² dy / ∫φ0^{8/3}/g dy (quadrature ``weights`` on the nodes, the
-    integrand over the nodes with g > 0): first-order perturbation theory about the
-    threshold mode φ0, of the right sign on both sides of H_stop."""
+    """b ≈ s (G κ1 − 1) ∫φ0² dy / ∫φ0^{8/3}/g dy (perturbation about the mode φ0)."""
     den = float(np.sum((weights * np.maximum(phi0, 0.0) ** (8.0 / 3.0))[free] / g[free]))
     return s * defect * float(weights @ phi0 ** 2) / den
 
@@ -669,7 +539,7 @@ def _threshold_guess(system: DifferenceSystem):
 
 
 def _interpolated_guess(system, previous: AmplitudeResult):
-    """A previous solution's shape mapped onto this mesh in y/H; b ∝ H^{1/3} (thick limit)."""
+    """A previous solution's shape in y/H, b ∝ H^{1/3} (thick limit)."""
     eta = previous.mesh.y / previous.mesh.H
     phi = _unit_mean(system, np.interp(system.mesh.y / system.H, eta, previous.phi))
     return system.pack(np.cbrt(phi), system.zeta * system.op.apply(phi),
@@ -677,15 +547,14 @@ def _interpolated_guess(system, previous: AmplitudeResult):
 
 
 def _near_threshold(theta_deg, H, params) -> bool:
-    """Whether the layer is nearer H_stop than the thick-layer limit (THRESHOLD_START)."""
+    """Whether the layer is nearer H_stop than the thick-layer limit, in linear gain."""
     gain = float(linear_gain(stress_ratio(theta_deg), params))
-    return gain <= 1.0 or gain_defect(theta_deg, H, params) / (gain - 1.0) <= THRESHOLD_START
+    return gain <= 1.0 or gain_defect(theta_deg, H, params) / (gain - 1.0) <= 0.5
 
 
 def _amplitude_on_mesh(theta_deg, mesh, params, tol, max_iter, initial, fallbacks=True,
                        match_threshold=False) -> AmplitudeResult:
-    """Newton from ``initial``, then (with ``fallbacks``) from the threshold mode and the
-    local shape, the nearer one first."""
+    """Newton from ``initial``, then (``fallbacks``) the threshold mode and the local shape."""
     system = difference_system(theta_deg, mesh, params, match_threshold)
     starts = []
     if initial is not None:
@@ -701,10 +570,9 @@ def _amplitude_on_mesh(theta_deg, mesh, params, tol, max_iter, initial, fallback
         res = float(np.max(np.abs(F)))
         total += its
         attempts.append(f"{name}: {status} after {its} iterations, residual {res:.2g}")
-        if best is None or res < best[2]:
+        if best is None or res < best[2] or status == Status.CONVERGED:
             best = (x, status, res)
         if status == Status.CONVERGED:
-            best = (x, status, res)
             message = f"Newton from the {name} converged in {its} iterations"
             break
     else:
@@ -716,12 +584,11 @@ def _amplitude_on_mesh(theta_deg, mesh, params, tol, max_iter, initial, fallback
 
 
 def _continue_in_height(theta_deg, mesh: Mesh, params, tol, max_iter, match_threshold):
-    """Natural continuation in H from CONTINUATION_START H_stop (where the threshold start
-    is reliable) on meshes of the same kind and size; the ratio's exponent doubles after a
-    success and halves after a failure. None if it stalls."""
+    """Continuation in H from 1.5 H_stop (a reliable threshold start) on alike meshes; None
+    if it stalls."""
     hstop = float(hstop_exact(theta_deg, params))
     H = mesh.H
-    H_cur = CONTINUATION_START * hstop
+    H_cur = 1.5 * hstop
     if not (math.isfinite(hstop) and H_cur < H):
         return None
 
@@ -730,8 +597,8 @@ def _continue_in_height(theta_deg, mesh: Mesh, params, tol, max_iter, match_thre
 
     prev = _amplitude_on_mesh(theta_deg, mesh_at(H_cur), params, tol, max_iter, None,
                               True, match_threshold)
-    total, steps, factor = prev.iterations, 0, CONTINUATION_FACTOR
-    while prev.ok and steps < CONTINUATION_MAX_STEPS:
+    total, steps, factor = prev.iterations, 0, 1.5
+    while prev.ok and steps < 200:
         H_next = min(H, H_cur * factor)
         trial = _amplitude_on_mesh(theta_deg, mesh_at(H_next), params, tol, max_iter, prev,
                                    False, match_threshold)
@@ -741,12 +608,12 @@ def _continue_in_height(theta_deg, mesh: Mesh, params, tol, max_iter, match_thre
             prev, H_cur = trial, H_next
             if H_cur >= H:
                 return replace(trial, iterations=total, message=(
-                    f"Newton by continuation in H from {CONTINUATION_START:g} H_stop "
+                    "Newton by continuation in H from 1.5 H_stop "
                     f"converged ({steps} steps, {total} iterations)"))
             factor = factor ** 2
         else:
             factor = math.sqrt(factor)
-            if factor < CONTINUATION_MIN_FACTOR:
+            if factor < 1.01:
                 break
     return None
 
@@ -756,38 +623,25 @@ def steady_amplitude(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
                      tol: float = NEWTON_TOL, max_iter: int = MAX_NEWTON_ITER,
                      initial: AmplitudeResult | None = None,
                      match_threshold: bool = False) -> AmplitudeResult:
-    """Solve (E) by finite differences: b = (mean ε̇)^{2/3} and the shape φ.
-
-    The flow/jam predicate of root finders: b(H) is smooth with a simple root at the
-    discrete H_stop (O(N⁻²) from :func:`stzgran.model.hstop_exact` on the graded and
-    composite meshes, exact with ``match_threshold``). O(N) per Newton step.
+    """The amplitude b = (mean ε̇)^{2/3} and shape φ by finite differences: b(H) has a
+    simple root at the discrete H_stop (the flow/jam predicate of root finders).
 
     Parameters
     ----------
-    theta_deg : float
-        Inclination in degrees, in (0, 90).
-    H : float
-        Layer height (> 0), length unit of ℓ.
-    params : STZParameters
-    N : int
-        Mesh intervals (ignored when ``mesh`` is given).
-    mesh : Mesh, optional
-        Nodes to use instead of ``make_mesh(mesh_kind, H, N)``.
-    mesh_kind : str
-        ``"composite"``, ``"graded"`` or ``"uniform"``.
-    tol : float
-        Newton tolerance on the max-norm of the scaled residual.
-    max_iter : int
-        Newton iteration cap per start.
-    initial : AmplitudeResult, optional
-        A solution at a nearby H (tried first).
-    match_threshold : bool
-        Put the discrete threshold on the exact H_stop.
+    theta_deg : float — inclination (degrees, in (0, 90))
+    H : float — layer height (> 0, unit of ℓ)
+    params : STZParameters — the model's parameters
+    N : int — mesh intervals (ignored when ``mesh`` is given)
+    mesh : Mesh, optional — nodes to use instead of ``make_mesh(mesh_kind, H, N)``
+    mesh_kind : str — ``"composite"``, ``"graded"`` or ``"uniform"``
+    tol : float — Newton tolerance on the max-norm of the scaled residual
+    max_iter : int — Newton iteration cap per start
+    initial : AmplitudeResult, optional — a solution at a nearby H (tried first)
+    match_threshold : bool — put the discrete threshold on the exact H_stop
 
     Returns
     -------
-    AmplitudeResult
-        Any status but :attr:`Status.CONVERGED` is a failure (``b`` is the best iterate).
+    AmplitudeResult — any status but converged is a failure (``b`` the best iterate)
     """
     check_angle(theta_deg)
     H = check_height(H)
@@ -806,11 +660,9 @@ def steady_amplitude(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
 
 def _jammed_profile(theta_deg, H, mesh, method, hstop, message, status=Status.JAMMED,
                     **fields) -> SteadyProfile:
-    """Zero rate, temperature and velocity on the nodes, Δ undefined (NaN); ``status`` and
-    ``fields`` let a solver report a zero profile that is not an exact jam."""
+    """Zero rate, temperature and velocity on the nodes, Δ NaN (``status`` may say why)."""
     zero = np.zeros_like(mesh.y)
-    base = dict(iterations=0, residual=0.0)
-    base.update(fields)
+    base = dict(iterations=0, residual=0.0) | fields
     return SteadyProfile(float(theta_deg), H, mesh.y, np.full_like(mesh.y, np.nan), zero,
                          zero.copy(), zero.copy(), zero.copy(), status=status, message=message,
                          method=method, N=mesh.N, mesh_kind=mesh.kind, hstop=hstop, **base)
@@ -818,16 +670,14 @@ def _jammed_profile(theta_deg, H, mesh, method, hstop, message, status=Status.JA
 
 def _profile_from_amplitude(amp: AmplitudeResult, params: STZParameters, hstop,
                             **fields) -> SteadyProfile:
-    """a = b^{3/2}, ε̇ = a φ, ω = a ψ, Δ = φ/(γψ), T = (σ ε̇/α)^{2/3}, u = ∫ 2ε̇ dy (trapezoid);
-    ``fields`` override SteadyProfile fields."""
+    """The physical fields of an amplitude solution; ``fields`` override SteadyProfile's."""
     y = amp.mesh.y
     a = amp.b ** 1.5
     rate = a * amp.phi
     u = np.zeros_like(y)
     u[1:] = np.cumsum((rate[1:] + rate[:-1]) * np.diff(y))
     base = dict(status=Status.CONVERGED, iterations=amp.iterations, residual=amp.residual,
-                message=amp.message, b=amp.b)
-    base.update(fields)
+                message=amp.message, b=amp.b) | fields
     return SteadyProfile(amp.theta_deg, amp.H, y, amp.phi / (params.gamma * amp.psi),
                          steady_temperature(shear_stress(y, amp.H, amp.theta_deg), rate, params),
                          rate, a * amp.psi, u, method="nonlocal", N=amp.mesh.N,
@@ -839,32 +689,21 @@ def steady_profile(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
                    mesh_kind: str = DEFAULT_MESH, tol: float = NEWTON_TOL,
                    max_iter: int = MAX_NEWTON_ITER, initial: AmplitudeResult | None = None,
                    match_threshold: bool = False) -> SteadyProfile:
-    """Steady profile Δ, T, ε̇, ω, u on one finite-difference mesh (no error control).
-
-    A layer with H ≤ H_stop(θ) (the exact criterion) is ``jammed``: zero rate and
-    temperature, Δ undefined.
+    """Steady profile Δ, T, ε̇, ω, u on one finite-difference mesh (no error control);
+    jammed (zero fields, Δ NaN) for H ≤ H_stop(θ).
 
     Parameters
     ----------
-    theta_deg : float
-        Inclination (degrees, in (0, 90)).
-    H : float
-        Layer height (> 0).
-    params : STZParameters
-    N : int
-        Mesh intervals.
-    model : {"nonlocal", "local"}
-        The Newton solve, or the closed form :func:`stzgran.model.local_profile`
-        (whether it is accurate enough: :func:`local_model_deviation_estimate`).
-    mesh, mesh_kind, tol, max_iter, initial, match_threshold
-        As for :func:`steady_amplitude`.
+    theta_deg : float — inclination (degrees, in (0, 90))
+    H : float — layer height (> 0)
+    params : STZParameters — the model's parameters
+    N : int — mesh intervals
+    model : {"nonlocal", "local"} — the Newton solve, or the closed form
+    mesh, mesh_kind, tol, max_iter, initial, match_threshold — as for :func:`steady_amplitude`
 
     Returns
     -------
-    SteadyProfile
-        ``status`` :attr:`Status.CONVERGED`, :attr:`Status.JAMMED`,
-        :attr:`Status.UNRESOLVED_THRESHOLD` (b ≤ 0 above H_stop: N too coarse) or a failure
-        (then the fields are the last iterate's).
+    SteadyProfile — converged, jammed, unresolved-threshold (N too coarse) or a failure
     """
     if model not in ("local", "nonlocal"):
         raise InputError(f"unknown model {model!r}; use 'local' or 'nonlocal'")
@@ -891,25 +730,22 @@ def steady_profile(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
     amp = steady_amplitude(theta_deg, H, params, mesh=mesh, tol=tol, max_iter=max_iter,
                            initial=initial, match_threshold=match_threshold)
     solved = dict(iterations=amp.iterations, residual=amp.residual, b=amp.b)
-    if amp.flows:
-        return _profile_from_amplitude(amp, params, hstop, **solved)
+    if amp.flows or (not amp.ok and amp.b > 0):
+        return _profile_from_amplitude(amp, params, hstop, status=amp.status)
     if amp.ok:
         return _jammed_profile(
             theta_deg, H, mesh, "nonlocal", hstop,
             (f"H = {H:g} exceeds H_stop = {hstop:.6g} but on this N = {mesh.N} mesh the "
              f"discrete threshold lies above H (b = {amp.b:.3g}); increase N"),
             status=Status.UNRESOLVED_THRESHOLD, **solved)
-    failed = dict(solved, status=amp.status, message=amp.message)
-    if amp.b > 0:
-        return _profile_from_amplitude(amp, params, hstop, **failed)
-    return _jammed_profile(theta_deg, H, mesh, "nonlocal", hstop, **failed)
+    return _jammed_profile(theta_deg, H, mesh, "nonlocal", hstop, amp.message,
+                           status=amp.status, **solved)
 
 
 # -- the local model ----------------------------------------------------------------------
 
 def boundary_layer_length(theta_deg, params: STZParameters) -> float:
-    """ℓ_bl = ℓ/√(1 − r), r = (c/γζ)/(2K/3 + c/γζ): the decay length of the nonlocal fields
-    towards the local ones (linearising about the uniform-stress state); inf for θ ≤ Φ."""
+    """ℓ_bl, the decay length of the nonlocal fields towards the local ones; inf for θ ≤ Φ."""
     zeta = float(stress_ratio(theta_deg))
     bagnold = float(bagnold_coefficient(zeta, params))
     if bagnold <= 0:
@@ -919,39 +755,34 @@ def boundary_layer_length(theta_deg, params: STZParameters) -> float:
 
 
 def decay_length(theta_deg, params: STZParameters) -> float:
-    """λ = max(ℓ, ℓ_bl) (ℓ where ℓ_bl is infinite): the boundary layers' decay length. The
-    base refinement of the composite meshes is BASE_LAYER_ELLS λ wide (near the Coulomb
-    angle the fields relax over ℓ_bl ≫ ℓ), and the spectral elements are graded in λ."""
+    """λ = max(ℓ, ℓ_bl) (ℓ where ℓ_bl is infinite): the boundary layers' decay length."""
     lbl = boundary_layer_length(theta_deg, params)
     return max(params.ell, lbl if math.isfinite(lbl) else params.ell)
 
 
 def _calibration_height(theta_deg, params: STZParameters) -> float:
-    """H_ref of the local-model calibration (inf at or below the Coulomb angle)."""
-    return max(CALIBRATION_ELLS * params.ell,
-               CALIBRATION_LAYERS * boundary_layer_length(theta_deg, params),
-               CALIBRATION_HSTOPS * float(hstop_exact(theta_deg, params)))
+    """H_ref = max(200ℓ, 25ℓ_bl, 10 H_stop) of the local-model calibration (inf, θ ≤ Φ)."""
+    return max(200.0 * params.ell, 25.0 * boundary_layer_length(theta_deg, params),
+               10.0 * float(hstop_exact(theta_deg, params)))
 
 
 @functools.lru_cache(maxsize=64)
 def _calibration_profile(theta_deg, params: STZParameters):
-    """The nonlocal solve at H_ref both local-model calibrations measure (None on failure)."""
+    """The nonlocal solve at H_ref (None on failure)."""
     H_ref = _calibration_height(theta_deg, params)
     if not math.isfinite(H_ref):
         return None
-    prof = steady_profile(theta_deg, H_ref, params, CALIBRATION_N, model="nonlocal")
+    prof = steady_profile(theta_deg, H_ref, params, 1000, model="nonlocal")
     return prof if prof.flows else None
 
 
 def pointwise_local_deviation(profile: SteadyProfile, params: STZParameters) -> float:
-    """max over X ∈ {Δ, T, u} of max|X − X_local| / max|X|, and the relative deviations of
-    u(H), T(0), Δ(0): the local form's deviation including the base and surface layers (it
-    tends to a constant, unlike :func:`local_deviation`)."""
+    """The local form's largest relative deviation in Δ, T, u (max-norm), u(H), T(0), Δ(0)."""
     loc = local_profile(profile.theta_deg, profile.H, profile.y, params)
     if not loc.flows:
         return math.inf
     worst = max(float(np.max(np.abs(getattr(profile, n) - getattr(loc, n))))
-                / float(np.max(np.abs(getattr(profile, n)))) for n in DEVIATION_FIELDS)
+                / float(np.max(np.abs(getattr(profile, n)))) for n in ("Delta", "T", "u"))
     for mine, theirs in ((profile.u[-1], loc.u[-1]), (profile.T[0], loc.T[0]),
                          (profile.Delta[0], loc.Delta[0])):
         worst = max(worst, abs(theirs / mine - 1.0))
@@ -959,12 +790,8 @@ def pointwise_local_deviation(profile: SteadyProfile, params: STZParameters) -> 
 
 
 def local_model_deviation_estimate(theta_deg, H, params: STZParameters) -> float:
-    """Estimated deviation of the local closed form at height H, the certificate of the
-    ``auto`` model: :func:`pointwise_local_deviation` of the nonlocal solve at
-    H_ref = max(200ℓ, 25ℓ_bl, 10 H_stop) (cached per angle) for H ≥ H_ref. The base and
-    surface layers keep their width and amplitude as H grows, so the deviation tends to a
-    constant (times DEVIATION_SAFETY for its drift), larger for thinner layers: inf below
-    H_ref (never certified there)."""
+    """Estimated deviation of the local closed form at H (the ``auto`` model's certificate):
+    DEVIATION_SAFETY × its deviation at H_ref for H ≥ H_ref, inf below."""
     H_ref = _calibration_height(theta_deg, params)
     if not (math.isfinite(H_ref) and H >= H_ref):
         return math.inf
@@ -975,15 +802,15 @@ def local_model_deviation_estimate(theta_deg, H, params: STZParameters) -> float
 
 # -- extrapolation across finite-difference levels -----------------------------------------
 
-def _quantities(prof: SteadyProfile, stride=1):
-    """(u(H), T(0), Δ(0)) and the fields on every ``stride``-th node."""
-    return (np.array([prof.u[-1], prof.T[0], prof.Delta[0]]),
-            {name: getattr(prof, name)[::stride] for name in FIELDS})
+def _quantities(prof, stride=1):
+    """(u(H), T(0), Δ(0)) and the fields on every ``stride``-th node (profile or mapping)."""
+    fields = prof if isinstance(prof, dict) else vars(prof)
+    return (np.array([fields["u"][-1], fields["T"][0], fields["Delta"][0]]),
+            {name: fields[name][::stride] for name in FIELDS})
 
 
 def _relative_differences(a, b, stride=1):
-    """Relative differences of the scalars and (max-norm) the profiles of two sets of
-    quantities; ``b``'s fields on ``stride`` times as many nodes as ``a``'s."""
+    """Relative differences of scalars and profiles, ``b`` on ``stride`` × ``a``'s nodes."""
     (sa, fa), (sb, fb) = a, b
     worst = 0.0
     for name in FIELDS:
@@ -994,8 +821,7 @@ def _relative_differences(a, b, stride=1):
 
 
 def _extrapolate(profs, exponents, last):
-    """Richardson's combination of the len(exponents) + 1 levels ending at ``last``
-    (on the window's coarsest nodes): weights c with Σc_j = 1, Σc_j 2^(−j e) = 0."""
+    """Richardson's combination of the levels ending at ``last``, on the coarsest nodes."""
     m = len(exponents)
     j = np.arange(m + 1)
     rhs = np.zeros(m + 1)
@@ -1017,15 +843,7 @@ def _plain(profs, floor):
 
 
 def _best_extrapolation(profs, chosen, floor):
-    """(value, estimate, window N's, scheme) of the best candidate on the finest window.
-
-    Each candidate's sequence Y_k (one per window) is estimated SAFETY ×
-    max(|Y_K − Y_{K−1}|, |Y_{K−1} − Y_{K−2}|/MAX_RATE) + floor for a quantity whose
-    differences shrink by CONVERGING, SAFETY × their sum otherwise; a candidate with no
-    converging quantity is dropped; the smallest largest estimate (over ``chosen``) wins,
-    raised to SAFETY × its distance from the runner-up (two error models that disagree by
-    δ cannot both be within δ/2). None qualifying: :func:`_plain`.
-    """
+    """(value, estimate, window N's, scheme) of the best candidate (``docs/profile.md``)."""
     K = len(profs) - 1
     found = []
     for exps in CANDIDATES:
@@ -1056,7 +874,7 @@ def _best_extrapolation(profs, chosen, floor):
 
 
 def _estimate_text(est, chosen, rtol):
-    """(estimate dict, whether the ``chosen`` estimates meet rtol, the message's words)."""
+    """(estimate dict, whether the ``chosen`` ones meet rtol, the message's words)."""
     estimate = {name: float(v) for name, v in zip(CONTROLLED, est)}
     met = bool(np.all(est[chosen] <= rtol))
     shown = ", ".join(f"{k} {shown_against(v, rtol)}" for k, v in estimate.items())
@@ -1068,9 +886,7 @@ def _estimate_text(est, chosen, rtol):
 
 def _extrapolated(theta_deg, H, params, rtol, max_N, N_start, chosen, floor, hstop,
                   max_iter) -> ControlledProfile:
-    """Finite-difference levels N_start 2^k (threshold-matched, nested composite meshes)
-    until the estimate meets rtol, the next level would exceed max_N, or a level makes the
-    estimate grow by ROUNDING_GROWTH (rounding); the smallest estimate seen is reported."""
+    """Finite-difference levels N_start 2^k until rtol, max_N or rounding stops them."""
     N = max(4, min(int(N_start), max_N // 4))
     base_layer = BASE_LAYER_ELLS * decay_length(theta_deg, params)
     profs, amps = [], []
@@ -1122,34 +938,19 @@ def _extrapolated(theta_deg, H, params, rtol, max_N, N_start, chosen, floor, hst
 
 # -- spectral collocation ----------------------------------------------------------------
 
-def _point_offsets(elements) -> np.ndarray:
-    """Index of each element's first point in the stacked points, and their total."""
-    return np.concatenate(([0], np.cumsum([e.n + 1 for e in elements])))
-
-
 class CollocationSystem(Outcome):
     """One spectral level: the collocated equations on a set of elements, and after
-    :meth:`solve` their solution.
-
-    Unknowns x = (ψ, χ, w, b), ψ, χ, w of shape (m,) over all points, m = Σ (n_e + 1) (an
-    interface twice). Rows: A (ψ_ξ = y_ξ χ, every point), B (χ_ξ = y_ξ(ψ − ζφ)/ℓ² at
-    interior points; the Robin conditions at the layer's ends, continuity of ψ and ψ' at
-    interfaces), C (E1, every point; w = 0 where σ = 0) and the mean. A and B are linear
-    in (ψ, χ) but for B's ζφ term. The step eliminates w (C is diagonal in it); the rest is
-    sparse: its static part plus B's ψ diagonal, B's b column and the mean's row.
+    :meth:`solve` their solution. Unknowns x = (ψ, χ, w, b) over all m = Σ (n_e + 1)
+    points; rows A (ψ_ξ = y_ξ χ), B (χ_ξ = y_ξ(ψ − ζφ)/ℓ², or the end and interface
+    conditions), C (E1) and the mean.
 
     Attributes
     ----------
-    elements : tuple of Element
-        From the base up; element e has elements[e].n + 1 points.
-    y, depth, y_xi : ndarray, shape (m,)
-        Heights, depths H − y (without the rounding of y) and dy/dξ at the points.
-    b : float
-        Amplitude b = (u(H)/(2H))^{2/3} (after :meth:`solve`).
-    psi, chi, w : ndarray, shape (m,)
-        ψ = ω/a, χ = dψ/dy, w = φ^{1/3} at the points (after :meth:`solve`).
-    status, iterations, step, residual_norm, message
-        Newton's status, iterations, last relative step and max-norm residual.
+    elements : tuple of Element — from the base up
+    y, depth, y_xi : ndarray, shape (m,) — heights, depths H − y and dy/dξ at the points
+    b : float — amplitude (u(H)/(2H))^{2/3} (after :meth:`solve`)
+    psi, chi, w : ndarray, shape (m,) — ψ = ω/a, χ = dψ/dy, w = φ^{1/3} (after :meth:`solve`)
+    status, iterations, step, residual_norm, message — Newton's outcome
     """
 
     def __init__(self, theta_deg, H, params: STZParameters, elements):
@@ -1161,7 +962,8 @@ class CollocationSystem(Outcome):
         self.zeta = float(stress_ratio(theta_deg))
         self.sh, self.ch = math.sinh(mz), math.cosh(mz)
         self.gamma = float(params.gamma)
-        self.offsets = off = _point_offsets(self.elements)
+        # Index of each element's first point in the stacked points, and their total.
+        self.offsets = off = np.concatenate(([0], np.cumsum([e.n + 1 for e in elements])))
         self.m = m = int(off[-1])
         geometry = [e.geometry(chebyshev_points(e.n)) for e in self.elements]
         self.y, self.depth, self.y_xi = (np.concatenate(v) for v in zip(*geometry))
@@ -1223,8 +1025,7 @@ class CollocationSystem(Outcome):
         return [values[off[e]:off[e + 1]] for e in range(len(self.elements))]
 
     def evaluate(self, values, y):
-        """The piecewise interpolant of ``values`` (shape (m,) or (m, k)) at heights y
-        (each in the first element that holds it)."""
+        """The piecewise interpolant of ``values`` (shape (m,) or (m, k)) at heights y."""
         y = np.asarray(y, dtype=float)
         values = np.asarray(values, dtype=float)
         out = np.empty(y.shape + values.shape[1:])
@@ -1237,16 +1038,13 @@ class CollocationSystem(Outcome):
         return out
 
     def evaluate_at(self, values, degrees):
-        """The interpolant of ``values`` at the points of the same elements at other
-        ``degrees`` (one per element), concatenated."""
+        """The interpolant of ``values`` at the points of these elements at ``degrees``."""
         return np.concatenate([resample_matrix(el.n, n) @ mine for el, mine, n
                                in zip(self.elements, self.blocks(values), degrees)])
 
     def solve(self, start, max_iter: int = SPECTRAL_MAX_ITER, step_tol: float = STEP_TOL):
-        """Newton from ``start``, and self: a solved level on the same elements
-        (interpolated, w included), or a function of the system returning (ψ, χ, b) (then
-        w solves E1 node by node: an interpolated w near the surface, where ∂E1/∂w → 0 as
-        b → 0, would send Newton's first step far away)."""
+        """Newton from ``start`` (a solved level on the same elements, or a function of the
+        system returning (ψ, χ, b), w then solving E1 node by node); returns self."""
         # Trial iterates may overflow; Newton reads that as a non-finite residual.
         with np.errstate(all="ignore"):
             if isinstance(start, CollocationSystem):
@@ -1289,8 +1087,7 @@ class CollocationSystem(Outcome):
         return F
 
     def _solve(self, varying, rhs, size):
-        """Sparse LU of the static entries plus ``varying`` (at self._varying), shape
-        (size, size); raises np.linalg.LinAlgError if singular."""
+        """Solve with the static entries plus ``varying``; LinAlgError if singular."""
         from scipy import sparse
         from scipy.sparse.linalg import splu
 
@@ -1306,7 +1103,7 @@ class CollocationSystem(Outcome):
             raise np.linalg.LinAlgError(str(exc)) from None
 
     def newton_step(self, x, F):
-        """Solve J dx = −F with w eliminated (see the class docstring)."""
+        """Solve J dx = −F with w eliminated (E1 is diagonal in it)."""
         m = self.m
         psi, w, b = x[:m], x[2 * m:3 * m], x[-1]
         free, ww = self.free, w * w
@@ -1334,15 +1131,14 @@ class CollocationSystem(Outcome):
         return _max_step(((w[self.free], dw[self.free]), (x[:m], dx[:m])))
 
     def relative_step(self, x, dx) -> float:
-        """Max-norm of dx in ψ, w and b relative to their scales. χ is left out: near the
-        surface it is Dψ/y_ξ with y_ξ ≪ 1, its rounding far above the solution's."""
+        """Max-norm of dx in ψ, w and b relative to their scales (χ's rounding is large)."""
         m = self.m
         return max(float(np.max(np.abs(dx[:m]))) / self.zeta,
                    float(np.max(np.abs(dx[2 * m:3 * m]))),
                    abs(float(dx[-1])) / max(abs(float(x[-1])), 1e-300))
 
     def kernel(self, phi):
-        """(ψ, χ) = (ζ K_ℓ[φ], dψ/dy) at the points for a given φ (one linear solve)."""
+        """(ψ, χ) = (ζ K_ℓ[φ], dψ/dy) at the points."""
         m = self.m
         rhs = np.zeros(2 * m)
         rhs[m:] = -self._phi_row * phi
@@ -1350,18 +1146,9 @@ class CollocationSystem(Outcome):
         return sol[:m], sol[m:]
 
 
-def step_tolerance(rtol: float) -> float:
-    """Spectral Newton's step tolerance for ``rtol``: √(NEWTON_SHARE rtol/NEWTON_ERROR_FACTOR)
-    within [STEP_TOL, MAX_STEP_TOL], so the remaining error is ≤ NEWTON_SHARE · rtol."""
-    tol = math.sqrt(NEWTON_SHARE * float(rtol) / NEWTON_ERROR_FACTOR)
-    return min(MAX_STEP_TOL, max(STEP_TOL, tol))
-
-
 def spectral_guess(theta_deg, H, params: STZParameters):
-    """(start, b, ψ(H)): the closed-form start as a function of the system returning
-    (ψ, χ, b) at its points (the local shape, or near H_stop the threshold mode with b from
-    perturbation theory), and rough b, ψ(H) for the surface's inner-layer depth (inf, 0 far
-    from H_stop, where there is none)."""
+    """(start, b, ψ(H)): the closed-form start (a function of the system returning
+    (ψ, χ, b)) and rough b, ψ(H) for the surface's inner layer (inf, 0 far from H_stop)."""
     zeta = float(stress_ratio(theta_deg))
     g0 = float(rate_coefficient(shear_stress(0.0, H, theta_deg), params))
     if not _near_threshold(theta_deg, H, params):
@@ -1385,8 +1172,7 @@ def spectral_guess(theta_deg, H, params: STZParameters):
 
 
 def _surface_depth(theta_deg, b, psi_surface, params: STZParameters) -> float:
-    """Depth d* of the surface's inner layer, where E1's two terms are equal with w the
-    linear-regime value (γψ s/c)^{1/3}; d* ∝ b³ near H_stop; 0 when there is none."""
+    """Depth d* of the surface's inner layer, where E1's two terms are equal; 0 if none."""
     if not (math.isfinite(b) and b > 0 and psi_surface > 0):
         return 0.0
     mz = params.mu * float(stress_ratio(theta_deg))
@@ -1396,12 +1182,10 @@ def _surface_depth(theta_deg, b, psi_surface, params: STZParameters) -> float:
 
 
 def _difference_start(theta_deg, H, params: STZParameters):
-    """The threshold-matched finite-difference solution on a coarse mesh as a start
-    (ψ interpolated linearly), or None if that solve fails."""
-    mesh = composite_mesh(H, DIFFERENCE_START_N, params.ell,
+    """A threshold-matched finite-difference start on 256 intervals, or None."""
+    mesh = composite_mesh(H, 256, params.ell,
                           base_layer=BASE_LAYER_ELLS * decay_length(theta_deg, params))
-    amp = steady_amplitude(theta_deg, H, params, mesh=mesh, tol=DIFFERENCE_START_TOL,
-                           match_threshold=True)
+    amp = steady_amplitude(theta_deg, H, params, mesh=mesh, tol=1e-8, match_threshold=True)
     if not amp.flows:
         return None
 
@@ -1412,7 +1196,7 @@ def _difference_start(theta_deg, H, params: STZParameters):
 
 
 def _spectral_fields(level: CollocationSystem, theta_deg, params) -> np.ndarray:
-    """The fields at every point, columns in the order of FIELDS; shape (len(level.y), 5)."""
+    """The fields at every point, columns in the order of FIELDS; shape (m, 5)."""
     a = level.b ** 1.5
     phi = level.w ** 3
     rate = a * phi
@@ -1429,8 +1213,7 @@ def _spectral_fields(level: CollocationSystem, theta_deg, params) -> np.ndarray:
 
 @functools.lru_cache(maxsize=64)
 def _output_heights(H: float, ell: float) -> np.ndarray:
-    """Nodes of the output mesh: there a user's trapezoid rule or plot is as good as on the
-    finite-difference nodes (Chebyshev points crowd the surface)."""
+    """Nodes of the output mesh (Chebyshev points crowd the surface), read-only."""
     y = composite_mesh(H, OUTPUT_INTERVALS, ell).y
     y.setflags(write=False)
     return y
@@ -1438,26 +1221,20 @@ def _output_heights(H: float, ell: float) -> np.ndarray:
 
 def _spectral_profile(theta_deg, H, params: STZParameters, rtol, chosen, floor, hstop,
                       max_degree, max_iter):
-    """(profile or None, estimate, degrees solved): degrees raised until every estimate in
-    ``chosen`` is ≤ rtol.
-
-    Level k's estimate is SPECTRAL_SAFETY d_k, d_k its relative difference from level
-    k − 1 (both interpolated on the output mesh, whose ends are collocation points), or
-    SPECTRAL_SAFETY max(d_k, d_{k−1}) if d_k > d_{k−1}/CONTRACTION (a plateau), plus
-    ``floor``, the collocation's rounding SPECTRAL_ROUNDING eps n_e²/(G κ1 − 1) and the
-    Newton error NEWTON_ERROR_FACTOR step².
-    """
+    """(profile or None, estimate, degrees solved): degrees raised until ``chosen`` ≤ rtol."""
     decay = decay_length(theta_deg, params)
     defect = gain_defect(theta_deg, H, params)
     start, b_guess, psi_surface = spectral_guess(theta_deg, H, params)
     inner = _surface_depth(theta_deg, b_guess, psi_surface, params)
-    step_tol = step_tolerance(rtol)
+    # Newton's remaining error NEWTON_ERROR_FACTOR step² is then ≤ NEWTON_SHARE · rtol.
+    step_tol = min(MAX_STEP_TOL, max(STEP_TOL, math.sqrt(NEWTON_SHARE * rtol
+                                                         / NEWTON_ERROR_FACTOR)))
     y_out = _output_heights(float(H), float(params.ell))
     prev = prev_nodal = prev_diff = best = None
     solved, iterations = [], 0
     for n in DEGREES:
         elements = element_layout(H, decay, n, inner)
-        if len(elements) == 1 and n < SINGLE_ELEMENT_FIRST_DEGREE:
+        if len(elements) == 1 and n < 24:       # a coarser first difference is too loose
             continue
         if n * len(elements) > min(max_degree, MAX_TOTAL_DEGREE):
             break
@@ -1475,9 +1252,7 @@ def _spectral_profile(theta_deg, H, params: STZParameters, rtol, chosen, floor, 
             break
         nodal = _spectral_fields(level, theta_deg, params)
         if prev is not None:
-            # The previous level resampled to this level's points (same elements, so its
-            # interpolant is unchanged), then both on the output mesh by one interpolation;
-            # the ends (base, surface) keep their nodal values exactly.
+            # Both levels on the output mesh by one interpolation; the ends stay nodal.
             both = np.hstack((nodal, prev.evaluate_at(prev_nodal,
                                                       [e.n for e in level.elements])))
             values = level.evaluate(both, y_out)
@@ -1485,7 +1260,7 @@ def _spectral_profile(theta_deg, H, params: STZParameters, rtol, chosen, floor, 
             k = len(FIELDS)
             fields = {"y": y_out.copy(), **{nm: values[:, i] for i, nm in enumerate(FIELDS)}}
             prev_fields = {nm: values[:, k + i] for i, nm in enumerate(FIELDS)}
-            diff = _relative_differences(_quantities_of(prev_fields), _quantities_of(fields))
+            diff = _relative_differences(_quantities(prev_fields), _quantities(fields))
             charged = diff if prev_diff is None else np.where(
                 diff > prev_diff / CONTRACTION, np.maximum(diff, prev_diff), diff)
             est = (SPECTRAL_SAFETY * charged + floor
@@ -1512,11 +1287,6 @@ def _spectral_profile(theta_deg, H, params: STZParameters, rtol, chosen, floor, 
     return prof, estimate, solved
 
 
-def _quantities_of(fields):
-    """(u(H), T(0), Δ(0)) and the fields of a {name: column} mapping."""
-    return (np.array([fields["u"][-1], fields["T"][0], fields["Delta"][0]]), fields)
-
-
 # -- the public entry ---------------------------------------------------------------------
 
 def controlled_profile(theta_deg, H, params: STZParameters, rtol: float = DEFAULT_RTOL, *,
@@ -1527,34 +1297,21 @@ def controlled_profile(theta_deg, H, params: STZParameters, rtol: float = DEFAUL
 
     Parameters
     ----------
-    theta_deg : float
-        Inclination (degrees).
-    H : float
-        Layer height (length unit of ℓ).
-    params : STZParameters
-    rtol : float
-        Relative tolerance of u(H), T(0), Δ(0) and the profiles (max-norm), in
-        [1e-12, 0.1].
-    max_N : int
-        Cost cap: the finest finite-difference level's intervals, and the largest Σ n_e
-        of the spectral levels.
-    N_start : int
-        Coarsest finite-difference level.
-    control : tuple of str
-        The estimates that must meet rtol (default all of ``CONTROLLED``); every estimate
-        is reported either way.
-    max_iter : int
-        Newton iteration cap of each level.
-    method : {"auto", "spectral", "differences"}
-        ``"auto"``: spectral collocation; if it misses rtol, the finite-difference levels
-        too, and the result with the smaller estimate. Otherwise only that one.
+    theta_deg : float — inclination (degrees)
+    H : float — layer height (unit of ℓ)
+    params : STZParameters — the model's parameters
+    rtol : float — relative tolerance of u(H), T(0), Δ(0) and the profiles, in [1e-12, 0.1]
+    max_N : int — cost cap: finest level's intervals, and largest Σ n_e
+    N_start : int — coarsest finite-difference level
+    control : tuple of str — the estimates that must meet rtol (all are reported)
+    max_iter : int — Newton iteration cap of each level
+    method : {"auto", "spectral", "differences"} — ``"auto"``: spectral, and where it
+        misses rtol the finite differences too, the smaller estimate winning
 
     Returns
     -------
-    ControlledProfile
-        ``status`` :attr:`Status.CONVERGED` when the controlled estimates are ≤ rtol,
-        :attr:`Status.TOLERANCE_NOT_MET` when the cap came first (values and estimates
-        kept), :attr:`Status.JAMMED` for H ≤ H_stop, or a solver failure.
+    ControlledProfile — converged, tolerance-not-met (values and estimates kept), jammed
+    for H ≤ H_stop, or a solver failure
     """
     H = check_height(H)
     rtol = check_rtol(rtol)
@@ -1566,7 +1323,7 @@ def controlled_profile(theta_deg, H, params: STZParameters, rtol: float = DEFAUL
         return ControlledProfile(steady_profile(theta_deg, H, params, N_start), rtol)
     check_height_over_ell(H, params.ell)
     chosen = np.array([CONTROLLED.index(name) for name in control])
-    # Every level shares the gain defect's rounding: u ∝ (G κ1 − 1)^{3/2} near H_stop.
+    # Every level shares the gain defect's rounding (u ∝ (G κ1 − 1)^{3/2}).
     defect = gain_defect(theta_deg, H, params)
     floor = ROUNDING_FLOOR + (1.5 * DEFECT_ROUNDING / defect if defect > 0 else math.inf)
     spectral = None
@@ -1585,8 +1342,8 @@ def controlled_profile(theta_deg, H, params: STZParameters, rtol: float = DEFAUL
             return replace(spectral, profile=failed, estimate={}, levels=[], scheme="")
     differences = _extrapolated(theta_deg, H, params, rtol, max_N, N_start, chosen, floor,
                                 hstop, max_iter)
-    if spectral is not None and spectral.profile is not None and differences.estimate:
-        if (max(spectral.estimate[name] for name in control)
-                < max(differences.estimate[name] for name in control)):
-            return spectral
+    if (spectral is not None and spectral.profile is not None and differences.estimate
+            and (max(spectral.estimate[name] for name in control)
+                 < max(differences.estimate[name] for name in control))):
+        return spectral
     return differences
