@@ -1,12 +1,10 @@
-"""H_stop(θ), the thinnest layer that flows at inclination θ, by the methods of
-:mod:`stzgran.solvers.threshold_methods`, behind one sweep (:func:`hstop_sweep`).
+"""H_stop(θ), the thinnest layer that flows at inclination θ, by each method of
+:mod:`stzgran.solvers.threshold_methods`; the entry is :func:`hstop_sweep`.
 
-Each method's predicate is negative where a layer jams and positive where it flows;
-:func:`find_threshold` brackets its root on log H and calls :func:`scipy.optimize.brentq`.
-Every :class:`HstopResult` carries an estimate of its relative error against the exact
-threshold and is ``tolerance-not-met``, never ok, when that exceeds rtol. Below the Coulomb
-angle H_stop = ∞. scipy and the solvers are imported by the functions that use them, so
-the closed form loads none.
+A method's predicate is < 0 where a layer jams and > 0 where it flows; :func:`find_threshold`
+brackets its root on log H and runs brentq. Each :class:`HstopResult` carries its estimated
+relative error and is ``tolerance-not-met`` above rtol. Derivations: ``docs/hstop.md``.
+scipy and the solvers load on use, so the closed form needs neither.
 """
 
 from __future__ import annotations
@@ -17,24 +15,20 @@ from typing import Callable
 
 import numpy as np
 
-from stzgran.solvers.mesh import H_OVER_ELL_RANGE, MAX_INTERVALS, MIN_INTERVALS, uniform_mesh
-from stzgran.status import InputError, SolverError
-from stzgran.parameters import check_positive, check_rtol
 from stzgran.model import check_angle, hstop_exact, kernel_principal_eigenvalue, linear_gain
-from stzgran.parameters import STZParameters
+from stzgran.parameters import STZParameters, check_positive, check_rtol
+from stzgran.solvers.mesh import H_OVER_ELL_RANGE, MAX_INTERVALS, MIN_INTERVALS, uniform_mesh
 from stzgran.solvers.threshold_methods import (DEFAULT_METHOD, DEFAULT_RTOL, MAX_ANGLES,
                                                MESHED_METHOD_NAMES, METHOD_NAMES, method)
-from stzgran.status import Outcome, Status, Verdict, shown_against
+from stzgran.status import (InputError, Outcome, SolverError, Status, Verdict,
+                            shown_against)
 
 EPS = float(np.finfo(float).eps)
-#: Default mesh intervals of the linear and nonlinear methods (the registry's).
 LINEAR_N = method("linear").defaults["N"]
 NONLINEAR_N = method("nonlinear").defaults["N"]
-#: Statuses whose H_stop is written: the ok ones, and two marked ones whose
-#: ``rel_error_estimate`` says how far they are from rtol. Any other is a failure.
+#: Statuses whose H_stop is written: the ok ones and the two marked ones.
 USABLE_STATUSES = frozenset({Status.CLOSED_FORM, Status.CONVERGED, Status.JAMS_AT_ANY_HEIGHT,
                              Status.TOLERANCE_NOT_MET, Status.HORIZON_LIMITED})
-#: The linear and nonlinear estimates' part |R(N/2, N) − R(N, 2N)| of Richardson values.
 RICHARDSON_PART = "discretisation (Richardson table)"
 
 
@@ -45,16 +39,14 @@ class HstopResult(Outcome):
     Attributes
     ----------
     theta_deg, hstop : float
-        Inclination (degrees) and H_stop (length unit of ℓ; ``inf`` at θ ≤ Φ, ``nan`` if
-        the method failed).
+        Inclination (degrees); H_stop (unit of ℓ; ``inf`` at θ ≤ Φ, ``nan`` on failure).
     status : Status
         ``closed-form``, ``converged``, ``jams-at-any-height`` (ok); ``tolerance-not-met``,
-        ``horizon-limited`` (numbers kept, marked); or a failure.
+        ``horizon-limited`` (kept, marked); or a failure.
     method, message : str
-        The method, and what ran (when rtol is missed: the estimate's parts, what can meet it).
+        The method; what ran (when rtol is missed: the estimate's parts, what can meet it).
     bracket_lo, bracket_hi, rel_error_estimate : float
-        An interval holding the exact threshold, and the estimated relative error of hstop
-        against it (what rtol bounds).
+        An interval holding the exact threshold; hstop's estimated relative error.
     evaluations, iterations : int
         Predicate evaluations (bracket search and estimate included); steps after it.
     """
@@ -77,8 +69,7 @@ class HstopResult(Outcome):
 
 @dataclass(frozen=True)
 class ErrorPart:
-    """One part of an error estimate beyond the root finder's bound: its name, relative
-    size, and whether a finer mesh lowers it (``falls_with_N``)."""
+    """A named relative part of an error estimate; ``falls_with_N`` if a finer mesh lowers it."""
 
     name: str
     value: float
@@ -86,9 +77,8 @@ class ErrorPart:
 
 
 def tolerance_message(estimate: float, rtol: float, bracket: float, parts) -> str:
-    """One line on an estimate above rtol: its parts (``bracket``, the root finder's bound,
-    and the :class:`ErrorPart` s), and what can meet rtol: a larger N only if the parts
-    that fall with N exceed the excess ``estimate − rtol``, else a looser rtol."""
+    """One line on an estimate above rtol: its parts, and whether a larger N (when the parts
+    that fall with N exceed ``estimate − rtol``) or only a looser rtol can meet it."""
     terms = [ErrorPart("root-finder bracket", bracket), *parts]
     listed = ", ".join(f"{p.name} {p.value:.2g}" for p in terms)
     if parts:
@@ -108,10 +98,8 @@ def tolerance_message(estimate: float, rtol: float, bracket: float, parts) -> st
 
 def from_root(theta: float, method: str, root: RootResult, *, rtol: float,
               parts=()) -> HstopResult:
-    """The result of a root search at angle ``theta`` (degrees), its estimate the root
-    finder's bound plus ``parts`` (ErrorPart), ``tolerance-not-met`` above ``rtol``; the
-    root finder's bracket, of the predicate's root, is widened by the parts on each side,
-    so that it holds the exact threshold whenever the estimate holds."""
+    """The result of a root search at ``theta`` (degrees): estimate and bracket are the root
+    finder's widened by the ``parts`` (ErrorPart), ``tolerance-not-met`` above ``rtol``."""
     if not root.ok:
         return HstopResult(theta, math.nan, root.status, method, root.lo, root.hi, math.nan,
                            root.evaluations, root.iterations, root.message)
@@ -128,12 +116,8 @@ def from_root(theta: float, method: str, root: RootResult, *, rtol: float,
 
 
 # ---------------------------------------------------------------------- root finding
-#: Bracket expansion: a doubling of H per step, at most 2^120 ≈ 1e36 in all.
-EXPANSION_FACTOR = 2.0
-MAX_EXPANSIONS = 120
-#: The methods ask the root finder for this share of rtol, leaving the rest to the other
-#: parts of the estimate (cheap: Brent converges superlinearly), but for no less than
-#: ROOT_FLOOR, which double precision resolves on log H.
+#: The methods ask the root finder for this share of rtol (Brent converges superlinearly),
+#: but for no less than ROOT_FLOOR, which double precision resolves on log H.
 ROOT_SHARE = 0.01
 ROOT_FLOOR = 1e-13
 #: scipy's relative tolerance on x = log H: the smallest it accepts.
@@ -142,11 +126,9 @@ X_RTOL = 4 * EPS
 
 @dataclass(frozen=True)
 class RootResult(Outcome):
-    """A bracketed search for the root of a monotone predicate in H: ``root`` (nan unless
-    ok), [``lo``, ``hi``] holding the predicate's root, the ``relative_error_bound`` of root
-    (scipy's guarantee on log H), ``evaluations`` (bracket search included), ``iterations``
-    after it, ``status`` (``converged``, ``no-bracket``, ``predicate-failed``,
-    ``max-iterations``, ``rounding-limit``) and ``message``."""
+    """A bracketed root search in H: ``root`` (nan unless ok), [``lo``, ``hi``] holding the
+    predicate's root, ``relative_error_bound`` (scipy's guarantee on log H), ``evaluations``
+    (bracket search included), ``iterations`` after it, ``status`` and ``message``."""
 
     root: float
     lo: float
@@ -159,11 +141,11 @@ class RootResult(Outcome):
 
 
 def find_threshold(f: Callable[[float], float], guess: float, rtol: float = 1e-8,
-                   method: str = "brentq", factor: float = EXPANSION_FACTOR,
-                   max_expansions: int = MAX_EXPANSIONS) -> RootResult:
-    """The root of a monotone predicate f(H) (< 0 or False: jams, > 0 or True: flows) to
-    ``rtol`` (relative), bracketed from ``guess`` (> 0, unit of ℓ) by ``factor`` per step
-    (≤ ``max_expansions``), down where the layer flows, else up; then brentq/bisect on log H."""
+                   method: str = "brentq", factor: float = 2.0,
+                   max_expansions: int = 120) -> RootResult:
+    """The root of a monotone predicate f(H) (< 0 or False: jams; > 0 or True: flows) to
+    ``rtol``, bracketed from ``guess`` (> 0, unit of ℓ) by ``factor`` per step (at most
+    ``max_expansions``), down where the layer flows, else up; then brentq/bisect on log H."""
     import scipy.optimize
 
     rtol = check_rtol(rtol, "root-finder rtol", minimum=EPS, maximum=0.5)
@@ -226,21 +208,14 @@ def find_threshold(f: Callable[[float], float], guess: float, rtol: float = 1e-8
 
 
 # ---------------------------------------------------------------------- the methods
-
-#: Rounding-error multiplier of the closed form's estimate: tan, tanh, sqrt, arctan and
-#: the division each add about one ulp; the cancellation in A − 1 is counted apart.
-CLOSED_FORM_ULPS = 8
-
-
 def rounding_part(theta: float, params: STZParameters) -> ErrorPart:
-    """The relative rounding error of H_stop from A = γ tanθ tanh(μ tanθ) in doubles (θ in
-    degrees, above Φ), a part of every estimate that no N lowers: |d ln H/d ln(A − 1)| ≤ 1,
-    so it is that of A − 1, the cancellation ε A/(A − 1) and the one ulp of θ in radians
-    amplified by d ln tanθ/dθ = 1/(sinθ cosθ) and by d ln A/d ln tanθ ≤ 2."""
+    """The relative rounding error of H_stop at ``theta`` (degrees, above Φ), which no N
+    lowers: that of A − 1, from A's ulps, the cancellation and the ulp of θ in radians."""
     rad = math.radians(theta)
     gain = float(linear_gain(math.tan(rad), params))
     angle = EPS * rad / (math.sin(rad) * math.cos(rad))
-    return ErrorPart("rounding of A(θ)", float(CLOSED_FORM_ULPS * EPS
+    # 8 ulps: tan, tanh, sqrt, arctan and the division each add about one.
+    return ErrorPart("rounding of A(θ)", float(8 * EPS
                                               + (2 * EPS + 2 * angle) * gain / (gain - 1.0)))
 
 
@@ -268,26 +243,13 @@ def bisection_hstop(theta: float, params: STZParameters, *, excess: float, rtol:
                      parts=(rounding_part(theta, params),))
 
 
-#: Zero-shift inverse iterations from the constant vector (the first competing mode is the
-#: third, ν1/ν3 ≤ 1/9).
-PRE_ITERATIONS = 2
-#: Rayleigh-quotient iterations allowed (cubic: 3 normally do), stopped when the quotient
-#: changes by less than RQI_RTOL, relatively.
-MAX_RQI = 12
-RQI_RTOL = 1e-12
-#: Relative shifts tried away from a quotient that makes the shifted matrix singular to
-#: working precision (its last pivot rounds to zero when h ≪ ℓ).
-SHIFT_NUDGES = (0.0, 64 * EPS, 1e-12, 1e-9)
-#: Largest relative backward error accepted (ν is well separated, so this bounds its
-#: relative error far below any rtol).
+#: Largest relative backward error accepted of the principal eigenpair.
 BACKWARD_TOL = 1e-12
 
 
 def robin_pencil(mesh, ell: float):
-    """The P1 matrices ℓ²S + ℓB and M on ``mesh``, tridiagonal (off, diag) pairs of shapes
-    (N,) and (N + 1,): (ℓ²S + ℓB) w = ν M w is −ℓ² w'' = ν w with w' = ±w/ℓ, whose smallest
-    ν gives the discrete kernel's κ_h = 1/(1 + ν). Working with ν, assembled apart, avoids
-    the cancellation 1/κ − 1 in thick layers and keeps ν accurate when h ≫ ℓ."""
+    """The P1 matrices ℓ²S + ℓB and M on ``mesh`` as tridiagonal (off, diag) pairs of shapes
+    (N,) and (N + 1,); their smallest ν gives κ_h = 1/(1 + ν) (ν kept apart: no cancellation)."""
     from stzgran.solvers.mesh import mass_matrix
 
     ell = float(ell)
@@ -300,12 +262,9 @@ def robin_pencil(mesh, ell: float):
 
 
 def principal_eigenpair(mesh, ell: float):
-    """The smallest eigenvalue ν of (ℓ²S + ℓB) w = ν M w on ``mesh`` and its eigenvector
-    (shape (N + 1,), positive, wᵀMw = 1), by inverse and Rayleigh-quotient iteration, one
-    O(N) tridiagonal LAPACK solve a step. ℓ²S + ℓB is an irreducible M-matrix, so the
-    principal eigenvector is the only one of one sign: sign and backward error are checked
-    (SolverError). scipy's shift-invert ``eigsh`` is slower and loses digits at H ≪ ℓ
-    (benchmarks/hstop_speed.py)."""
+    """(ν, w): the smallest eigenvalue of (ℓ²S + ℓB) w = ν M w on ``mesh`` and its positive
+    eigenvector (shape (N + 1,), wᵀMw = 1), by inverse and Rayleigh-quotient iteration on
+    tridiagonal LAPACK solves; a SolverError unless w has one sign and a small backward error."""
     from scipy.linalg import lapack
 
     from stzgran.solvers.mesh import tridiagonal_product as product
@@ -316,19 +275,20 @@ def principal_eigenpair(mesh, ell: float):
 
     (s_off, s_diag), (m_off, m_diag) = robin_pencil(mesh, ell)
     w = np.ones(mesh.y.size)
-    for _ in range(PRE_ITERATIONS):
+    for _ in range(2):      # zero-shift steps: the first competing mode is the third, ν1/ν3 ≤ 1/9
         w = solve(s_off, s_diag, product(m_off, m_diag, w))
         w /= np.max(np.abs(w))
     rho = math.nan
-    for _ in range(MAX_RQI):
+    for _ in range(12):     # cubic convergence: 3 normally do
         mw = product(m_off, m_diag, w)
         dw = np.diff(w)     # the stiffness form as squares of differences: no cancellation
         rho_new = (ell * ell * float(np.sum(dw * dw / mesh.h))
                    + ell * (w[0] ** 2 + w[-1] ** 2)) / float(w @ mw)
         change, rho = abs(rho_new - rho), rho_new
-        if change <= RQI_RTOL * rho:
+        if change <= 1e-12 * rho:
             break
-        for nudge in SHIFT_NUDGES:
+        # Nudge a shift that makes the matrix singular to working precision (h ≪ ℓ).
+        for nudge in (0.0, 64 * EPS, 1e-12, 1e-9):
             shift = rho * (1.0 + nudge)
             z = solve(s_off - shift * m_off, s_diag - shift * m_diag, mw)
             if z is not None:
@@ -356,9 +316,18 @@ def richardson_nu(H: float, ell: float, N: int) -> float:
     return (4.0 * discrete_nu(H, ell, 2 * N) - discrete_nu(H, ell, N)) / 3.0
 
 
+def richardson_table(value: Callable[[int], float], N: int) -> tuple[float, float]:
+    """(|R(N/2, N) − R(N, 2N)|, R(N, 2N)) of ``value(n)`` on n intervals, O(h²) removed."""
+    coarse = max(MIN_INTERVALS, N // 2)
+    r2 = (N / coarse) ** 2
+    v_c, v_n, v_2n = (value(n) for n in (coarse, N, 2 * N))
+    fine = (4.0 * v_2n - v_n) / 3.0
+    return abs((r2 * v_n - v_c) / (r2 - 1.0) - fine), fine
+
+
 class LinearPredicate:
-    """f(H) = A κ_h(H) − 1 = (A − 1 − ν)/(1 + ν), given ``gain_minus_one`` = A − 1 and ℓ,
-    with ν Richardson-extrapolated from N and 2N intervals (or ν_N if not ``richardson``)."""
+    """f(H) = A κ_h(H) − 1 = (A − 1 − ν)/(1 + ν) from ``gain_minus_one`` = A − 1 and ℓ, ν
+    Richardson-extrapolated from N and 2N intervals (ν_N if not ``richardson``)."""
 
     def __init__(self, gain_minus_one: float, ell: float, N: int = LINEAR_N,
                  richardson: bool = True):
@@ -370,54 +339,39 @@ class LinearPredicate:
         return (self.excess - nu) / (1.0 + nu)
 
 
-def discretisation_error(H: float, ell: float, N: int) -> float:
-    """The Richardson table |R(N/2, N) − R(N, 2N)| / R(N, 2N) of ν at H, a wide bound on the
-    finer one's h⁴ remainder (16 times smaller), and so on H_stop's (|d ln H/d ln ν| ≤ 1)."""
-    coarse = max(MIN_INTERVALS, N // 2)
-    r2 = (N / coarse) ** 2
-    r1 = (r2 * discrete_nu(H, ell, N) - discrete_nu(H, ell, coarse)) / (r2 - 1.0)
-    fine = richardson_nu(H, ell, N)
-    return abs(r1 - fine) / abs(fine)
-
-
 def linear_hstop(theta: float, params: STZParameters, *, excess: float, rtol: float, N: int,
                  start: float, root_method: str, **_settings) -> HstopResult:
-    """The ``linear`` method: the root of A κ_h(H) − 1, its estimate the root finder's
-    bound, the Richardson table and rounding."""
+    """The ``linear`` method: the root of A κ_h(H) − 1; estimate: the root finder's bound, the
+    Richardson table of ν (which bounds H_stop's, |d ln H/d ln ν| ≤ 1) and rounding."""
     root = find_threshold(LinearPredicate(excess, params.ell, N), start,
                           max(ROOT_SHARE * rtol, ROOT_FLOOR), method=root_method)
-    parts = ((ErrorPart(RICHARDSON_PART, discretisation_error(root.root, params.ell, N),
-                        falls_with_N=True), rounding_part(theta, params)) if root.ok else ())
+    parts = ()
+    if root.ok:
+        table, nu = richardson_table(lambda n: discrete_nu(root.root, params.ell, n), N)
+        parts = (ErrorPart(RICHARDSON_PART, table / abs(nu), falls_with_N=True),
+                 rounding_part(theta, params))
     return from_root(theta, "linear", root, rtol=rtol, parts=parts)
 
 
-#: The steady solver's mesh: refined at the base, graded at the surface (O(N⁻²)).
+#: The steady solver's mesh: refined at the base, graded at the surface.
 NONLINEAR_MESH = "composite"
 #: The noise probe: b_R at PROBE_POINTS heights over H (1 ± PROBE_HALF_WIDTH), where its
-#: curvature is far below its rounding noise (10 degrees of freedom).
+#: curvature is far below its rounding noise; the noise part is NOISE_SIGMAS times σ̂.
 PROBE_POINTS = 12
 PROBE_HALF_WIDTH = 2e-6
-#: The noise part is this many σ̂: ≥ 3 σ even with σ̂ at its 1 % low quantile.
 NOISE_SIGMAS = 6.0
-NOISE_PART = f"rounding noise of b ({NOISE_SIGMAS:g} sigma)"
-#: Newton tolerance asked first: near the root b is small, and a tight residual keeps it
-#: smooth for the root finder. A solve that fails at it is retried at the solver's
-#: default, and the message says how many were.
+#: Newton tolerance asked first (a tight residual keeps b smooth near its root), then the
+#: solver's default.
 NEWTON_TOL_TIGHT = 1e-12
-#: Bracket expansion from the linear threshold, within O(N⁻²) of the nonlinear one: 1 %
-#: steps stay where the solver's b < 0 continuation is valid (far below H_stop it is not).
+#: Bracket steps from the linear threshold: 1 % stays where the b < 0 continuation is valid.
 NONLINEAR_BRACKET_FACTOR = 1.01
-#: Relative tolerance of the linear solve that starts the bracket search.
-NONLINEAR_GUESS_RTOL = 1e-6
 
 
 class NonlinearPredicate:
-    """The signed flow predicate b(H) at ``theta_deg`` (degrees, above Φ), b = (mean strain
-    rate)^(2/3) of the steady problem (:func:`stzgran.solvers.steady.steady_amplitude`),
-    regular through b = 0 with a simple root at the discrete H_stop: (4 b_2N − b_N)/3,
-    or b_N if not ``richardson``. Each mesh size continues Newton from its last solution;
-    a solve that fails (Newton capped at ``max_iter``) makes b NaN, ``last_failure`` and
-    ``last_failure_status`` saying how."""
+    """The signed flow predicate b(H) at ``theta_deg`` (degrees, above Φ): the steady
+    amplitude (:func:`stzgran.solvers.steady.steady_amplitude`), (4 b_2N − b_N)/3 (b_N if not
+    ``richardson``), Newton continued per mesh size; NaN when a solve fails (capped at
+    ``max_iter``), ``last_failure`` and ``last_failure_status`` saying how."""
 
     def __init__(self, theta_deg: float, params: STZParameters, N: int = NONLINEAR_N,
                  richardson: bool = True, max_iter: int | None = None):
@@ -434,9 +388,8 @@ class NonlinearPredicate:
         self.newton_iterations = self.solves = self.fallbacks = 0
 
     def b(self, H: float, N: int) -> float:
-        """b at H on N intervals: at the tight Newton tolerance from the last solution on
-        N, else at the solver's default from it, else at the default afresh (a poor
-        continuation start)."""
+        """b at H on N intervals: tight from the last solution on N, else at the default from
+        it, else at the default afresh."""
         from stzgran.solvers.steady import NEWTON_TOL, steady_amplitude
 
         self.solves += 1
@@ -463,9 +416,8 @@ class NonlinearPredicate:
         return (4.0 * self.b(H, 2 * self.N) - b_n) / 3.0
 
     def probe(self, H: float) -> tuple[float, float]:
-        """(slope d b_R/dH, noise) near a root H from a line fitted to b_R at
-        :data:`PROBE_POINTS` heights over H (1 ± :data:`PROBE_HALF_WIDTH`): the noise is
-        the residuals' standard deviation as a relative error in H (NaN if a solve fails)."""
+        """(slope d b_R/dH, noise as a relative error in H) from a line fitted to the probe
+        values of b_R near a root H; NaN if a solve fails."""
         x = np.linspace(-PROBE_HALF_WIDTH, PROBE_HALF_WIDTH, PROBE_POINTS)
         values = np.array([self(H * (1.0 + xi)) for xi in x])
         if not np.all(np.isfinite(values)):
@@ -476,24 +428,18 @@ class NonlinearPredicate:
         return float(coeffs[0] / H), sigma / abs(coeffs[0]) if coeffs[0] != 0 else math.inf
 
     def error_parts(self, H: float, slope: float, noise: float) -> tuple:
-        """The (Richardson table, noise) parts of the estimate at a root H of a Richardson
-        predicate: the table |R(N/2, N) − R(N, 2N)| / (|slope| H) falls with N;
-        :data:`NOISE_SIGMAS` times the probed ``noise`` does not."""
-        coarse = max(MIN_INTERVALS, self.N // 2)
-        r2 = (self.N / coarse) ** 2
-        b_c, b_n, b_2n = (self.b(H, n) for n in (coarse, self.N, 2 * self.N))
-        table = abs((r2 * b_n - b_c) / (r2 - 1.0) - (4.0 * b_2n - b_n) / 3.0)
+        """The (Richardson table / (|slope| H), NOISE_SIGMAS · noise) parts at a root H."""
+        table, _ = richardson_table(lambda n: self.b(H, n), self.N)
         return (ErrorPart(RICHARDSON_PART, table / (abs(slope) * H), falls_with_N=True),
-                ErrorPart(NOISE_PART, NOISE_SIGMAS * noise))
+                ErrorPart(f"rounding noise of b ({NOISE_SIGMAS:g} sigma)", NOISE_SIGMAS * noise))
 
 
 def nonlinear_hstop(theta: float, params: STZParameters, *, excess: float, rtol: float,
                     N: int, start: float, root_method: str, **_settings) -> HstopResult:
-    """The ``nonlinear`` method: the root of b(H), searched from the linear threshold in
-    steps of 1 %, its estimate the root finder's bound, the Richardson table, the probed
-    noise and rounding."""
-    seed = linear_hstop(theta, params, excess=excess, rtol=max(rtol, NONLINEAR_GUESS_RTOL),
-                        N=LINEAR_N, start=start, root_method=root_method)
+    """The ``nonlinear`` method: the root of b(H) from the linear threshold; estimate: the
+    root finder's bound, the Richardson table, the probed noise and rounding."""
+    seed = linear_hstop(theta, params, excess=excess, rtol=max(rtol, 1e-6), N=LINEAR_N,
+                        start=start, root_method=root_method)
     if seed.status not in USABLE_STATUSES:
         return replace(seed, method="nonlinear", message=f"linear start failed: {seed.message}")
     predicate = NonlinearPredicate(theta, params, N)
@@ -502,8 +448,7 @@ def nonlinear_hstop(theta: float, params: STZParameters, *, excess: float, rtol:
     if not root.ok:
         res = from_root(theta, "nonlinear", root, rtol=rtol)
         return replace(res, message="; ".join(filter(None, (res.message, predicate.last_failure))))
-    # Slope and noise from probes, not from the secant over the final bracket, which on a
-    # steep slope can be narrower than the noise.
+    # Probed, not the final bracket's secant, which on a steep slope can be inside the noise.
     slope, noise = predicate.probe(root.root)
     parts = (*predicate.error_parts(root.root, slope, noise), rounding_part(theta, params))
     if not all(math.isfinite(p.value) for p in parts):
@@ -518,8 +463,7 @@ def nonlinear_hstop(theta: float, params: STZParameters, *, excess: float, rtol:
                            f"{predicate.fallbacks} of them at the solver's default")
 
 
-#: The gaps beside the undecided band are bisected to at least this relative width (finer
-#: costs integrations without narrowing the band, which the horizon sets).
+#: Smallest relative gap bisected beside the undecided band (the horizon sets the band).
 DYNAMIC_MIN_RTOL = 1e-3
 DEFAULT_T_END = method("dynamic").defaults["t_end"]
 PREDICATE_N = method("dynamic").defaults["N"]
@@ -527,9 +471,9 @@ PREDICATE_N = method("dynamic").defaults["N"]
 
 def dynamic_verdict(theta_deg, H, params: STZParameters, t_end=DEFAULT_T_END, N=PREDICATE_N,
                     init="uniform", **dynamics_options):
-    """(ArrestVerdict, EvolveResult) of a layer of height H at ``theta_deg`` (degrees) run to
-    ``t_end`` on N intervals from the mean-field flow (``init="uniform"``) or the perturbed
-    jammed state (``"jammed"``), ``dynamics_options`` going to ``LayerDynamics``."""
+    """(ArrestVerdict, EvolveResult) of height H at ``theta_deg`` (degrees) run to ``t_end``
+    on N intervals from the mean-field flow (``"uniform"``) or the jammed state (``"jammed"``);
+    ``dynamics_options`` go to ``LayerDynamics``."""
     from stzgran.solvers import dynamics
 
     starts = {"uniform": dynamics.uniform_initial_state, "jammed": dynamics.jammed_initial_state}
@@ -543,12 +487,10 @@ def dynamic_verdict(theta_deg, H, params: STZParameters, t_end=DEFAULT_T_END, N=
 
 @dataclass(frozen=True)
 class DynamicThreshold(Outcome):
-    """H_stop bracketed by the dynamic predicate: ``H_jammed`` (largest jammed height, 0 if
-    none) and ``H_flowing`` (smallest flowing, inf if none), the ``undecided`` heights
-    between, their midpoint ``estimate`` and relative width ``resolution``; ``status``
-    ``converged``, ``horizon-limited`` (an undecided band), ``jams-at-any-height`` or
-    ``max-evaluations``; ``evaluations`` the (H, verdict, reason) of every integration,
-    the first ``bracket_evaluations`` of them the lower edge's bracket search."""
+    """H_stop bracketed by the dynamic predicate: ``H_jammed`` (largest jammed H, 0 if none),
+    ``H_flowing`` (smallest flowing, inf if none), the ``undecided`` heights between, their
+    midpoint ``estimate`` and relative width ``resolution``, ``status``, and ``evaluations``,
+    (H, verdict, reason) of each integration, the first ``bracket_evaluations`` bracketing."""
 
     theta_deg: float
     H_jammed: float
@@ -578,13 +520,11 @@ class DynamicThreshold(Outcome):
 def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=PREDICATE_N,
                       H_guess=None, rel_tol=2e-3, max_evaluations=40,
                       **predicate_options) -> DynamicThreshold:
-    """Bracket H_stop with the dynamic predicate (no use of the exact threshold).
+    """Bracket H_stop with the dynamic predicate, without the exact threshold.
 
-    Two bisections of :func:`find_threshold` from ``H_guess`` (default 2ℓ), sharing their
-    integrations, locate to ``rel_tol`` the lower edge (jammed below) and the upper edge
-    (flowing above) of the band the horizon leaves undecided, in at most
-    ``max_evaluations`` integrations. At θ ≤ Φ one integration from the jammed state at
-    H = 1000 ℓ confirms that nothing flows.
+    Two bisections from ``H_guess`` (default 2ℓ), sharing integrations, locate to ``rel_tol``
+    the edges of the band the horizon leaves undecided, in at most ``max_evaluations``
+    integrations. At θ ≤ Φ one integration from the jammed state at H = 1000 ℓ.
     """
     theta_deg = float(check_angle(theta_deg))
     rel_tol = check_rtol(rel_tol, "rel_tol", maximum=0.5)
@@ -630,16 +570,14 @@ def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=P
 
 
 def check_t_end(t_end: float | None, name: str = "t_end") -> float:
-    """The horizon (model time units): the default for None, else ``t_end`` checked by
-    :func:`~stzgran.parameters.check_positive`, its message naming the setting ``name``."""
+    """The horizon (model time units): the default for None, else checked as positive."""
     return DEFAULT_T_END if t_end is None else check_positive(name, float(t_end))
 
 
 def dynamic_hstop(theta: float, params: STZParameters, *, rtol: float, N: int,
                   start: float, t_end: float | None, **_settings) -> HstopResult:
-    """The ``dynamic`` method: gaps bisected to max(rtol, :data:`DYNAMIC_MIN_RTOL`); a
-    bracket left wider than rtol is ``tolerance-not-met``, or ``horizon-limited`` when an
-    undecided band is the reason."""
+    """The ``dynamic`` method: gaps bisected to max(rtol, DYNAMIC_MIN_RTOL); a bracket wider
+    than rtol is ``tolerance-not-met``, or ``horizon-limited`` when an undecided band is why."""
     horizon = check_t_end(t_end)
     found = dynamic_threshold(theta, params, t_end=horizon, N=N, H_guess=start,
                               rel_tol=max(rtol, DYNAMIC_MIN_RTOL))
@@ -658,18 +596,16 @@ def dynamic_hstop(theta: float, params: STZParameters, *, rtol: float, N: int,
 
 
 # ---------------------------------------------------------------------- the sweep
-#: Each method's function, called by hstop_at at θ (degrees) above Φ as solve(theta,
-#: params, *, excess=A − 1, rtol, N, start, root_method, t_end), start the first H tried.
+#: Each method's function, called by hstop_at above Φ as solve(theta, params, *, excess=A − 1,
+#: rtol, N, start, root_method, t_end).
 SOLVERS = {"exact": closed_form_hstop, "exact-bisection": bisection_hstop,
            "linear": linear_hstop, "nonlinear": nonlinear_hstop, "dynamic": dynamic_hstop}
-#: Relative tolerance of "STOP lies on the grid START + k·STEP" (for decimal steps such
-#: as 0.1, not exact in binary).
+#: Relative tolerance of "STOP is on the grid START + k·STEP" (0.1 is not exact in binary).
 GRID_SNAP = 1e-9
 
 
 def check_intervals(N) -> int:
-    """The mesh size N: an integer with N/2 ≥ MIN_INTERVALS (the estimates use N/2) and
-    2N ≤ MAX_INTERVALS (Richardson uses 2N)."""
+    """The mesh size N: an integer with N/2 ≥ MIN_INTERVALS and 2N ≤ MAX_INTERVALS."""
     try:
         ok = (not isinstance(N, bool) and int(N) == N
               and 2 * MIN_INTERVALS <= N <= MAX_INTERVALS // 2)
@@ -688,8 +624,7 @@ def default_intervals(name: str) -> int:
 
 def theta_grid(start: float, stop: float, step: float) -> np.ndarray:
     """The angles START, START + STEP, … ≤ STOP (degrees, STOP included when on the grid),
-    shape (n,); an InputError for STEP ≤ 0, STOP < START, more than :data:`MAX_ANGLES`
-    angles or an angle outside (0°, 90°)."""
+    shape (n,); an InputError for a bad range, more than MAX_ANGLES or one outside (0°, 90°)."""
     if not all(math.isfinite(v) for v in (start, stop, step)):
         raise InputError(f"theta range {start:g}:{stop:g}:{step:g} must be finite numbers")
     if step <= 0:
@@ -711,12 +646,26 @@ def theta_grid(start: float, stop: float, step: float) -> np.ndarray:
 def hstop_at(theta_deg: float, params: STZParameters, method: str = DEFAULT_METHOD,
              rtol: float = DEFAULT_RTOL, N: int | None = None, guess: float | None = None,
              root_method: str = "brentq", t_end: float | None = None) -> HstopResult:
-    """H_stop at ``theta_deg`` (degrees, in (0°, 90°)) by ``method`` (a name of
-    :data:`~stzgran.solvers.threshold_methods.METHOD_NAMES`), ``rel_error_estimate`` to
-    ``rtol``; ``N``: mesh intervals of a meshed method (default :func:`default_intervals`);
-    ``guess``: first height of the bracket search (default ℓ; a sweep passes the last
-    H_stop); ``root_method``: ``"brentq"`` or ``"bisect"`` on log H; ``t_end``: the
-    dynamic method's horizon (model time units, default :data:`DEFAULT_T_END`)."""
+    """H_stop at one angle, its ``rel_error_estimate`` held to ``rtol``.
+
+    Parameters
+    ----------
+    theta_deg : float
+        Inclination (degrees, in (0°, 90°)).
+    params : STZParameters
+    method : str
+        A name of :data:`~stzgran.solvers.threshold_methods.METHOD_NAMES`.
+    rtol : float
+        Tolerance on the estimated relative error.
+    N : int, optional
+        Mesh intervals of a meshed method (default :func:`default_intervals`).
+    guess : float, optional
+        First height of the bracket search (default ℓ; a sweep passes the last H_stop).
+    root_method : str
+        ``"brentq"`` or ``"bisect"`` on log H.
+    t_end : float, optional
+        The dynamic method's horizon (model time units, default :data:`DEFAULT_T_END`).
+    """
     theta = float(check_angle(theta_deg))
     rtol = check_rtol(rtol)
     if method not in SOLVERS:
@@ -737,7 +686,7 @@ def hstop_sweep(thetas, params: STZParameters, method: str = DEFAULT_METHOD,
                 callback: Callable[[HstopResult], None] | None = None,
                 root_method: str = "brentq", t_end: float | None = None) -> list[HstopResult]:
     """:func:`hstop_at` at each angle of ``thetas`` (degrees, shape (n,)), in order, each
-    bracket search starting from the last finite H_stop; ``callback(result)`` after each."""
+    bracket search from the last finite H_stop; ``callback(result)`` after each."""
     thetas = np.atleast_1d(np.asarray(thetas, dtype=float)).ravel()
     if thetas.size > MAX_ANGLES:
         raise InputError(f"{thetas.size} angles is more than the limit of {MAX_ANGLES}")
@@ -756,8 +705,7 @@ def hstop_sweep(thetas, params: STZParameters, method: str = DEFAULT_METHOD,
 
 def method_settings(name: str, *, rtol: float, N: int | None = None,
                     t_end: float | None = None) -> dict:
-    """What method ``name`` does and with which settings (rtol, mesh intervals N, the
-    dynamic horizon t_end), JSON-ready, for a results sidecar."""
+    """What method ``name`` does and with which settings, JSON-ready, for a sidecar."""
     settings = {"rtol": rtol, "root_finder": "bracket by doubling H from ell (then from the "
                 "previous angle's H_stop), then scipy.optimize.brentq on log H to "
                 f"max({ROOT_SHARE:g} rtol, {ROOT_FLOOR:g})"}
