@@ -1,7 +1,6 @@
-"""The H_stop methods: the one list of them, with their defaults.
-
-``stzgran hstop --method``, its ``--help`` and ``stzgran bench --methods`` read it without
-loading numpy; the computation is :mod:`stzgran.solvers.thresholds`.
+"""The H_stop methods: the one list of them, with their defaults, numpy-free for
+``stzgran hstop --help`` and ``stzgran bench``; the computation is
+:mod:`stzgran.solvers.thresholds`.
 """
 
 from __future__ import annotations
@@ -11,17 +10,15 @@ from types import MappingProxyType
 
 #: Default relative tolerance on H_stop: far above rounding, below any measurement's.
 DEFAULT_RTOL = 1e-8
-#: Largest sweep accepted (a sweep is a list of per-angle results, kept in memory).
+#: Largest sweep accepted (its per-angle results are kept in memory).
 MAX_ANGLES = 100_000
 
 
 @dataclass(frozen=True)
 class Method:
-    """One H_stop method: its ``name`` (for ``method=`` and ``--method``), a one-line
-    ``description``, whether ``stzgran hstop --method`` offers it (``cli``) and whether it
-    gives a flows/jams ``verdict`` at one height (bench's stability map), and its
-    ``defaults``, their one home (``N``: mesh intervals; ``t_end``: the horizon, model
-    time units)."""
+    """One H_stop method: ``name``, one-line ``description``, whether ``stzgran hstop
+    --method`` offers it (``cli``), whether it gives a flows/jams ``verdict`` at one height,
+    and its ``defaults`` (``N``: mesh intervals; ``t_end``: horizon, model time units)."""
 
     name: str
     description: str
@@ -30,9 +27,7 @@ class Method:
     defaults: MappingProxyType = field(default_factory=lambda: MappingProxyType({}))
 
 
-#: Every method, in the order bench reports them. Default meshes: Richardson leaves the
-#: linear ν off by ≈ (2π/N)⁴/1440 whatever H/ℓ, and the nonlinear threshold about the
-#: default rtol at N = 500; the dynamic band (∝ t_end^(-2/3)) is far wider than its mesh error.
+#: Every method, in the order bench reports them.
 METHODS = (
     Method("exact", "closed form H_stop = (2 ell/q) arctan(1/q), rounding-accurate",
            cli=True, verdict=False),
@@ -49,13 +44,9 @@ METHODS = (
            defaults=MappingProxyType({"N": 64, "t_end": 1e4})),
 )
 
-#: Every method's name, in the order bench reports them.
 METHOD_NAMES = tuple(m.name for m in METHODS)
-#: The methods ``stzgran hstop --method`` offers.
 CLI_METHOD_NAMES = tuple(m.name for m in METHODS if m.cli)
-#: The methods that give a flows/jams verdict at one height.
 VERDICT_METHOD_NAMES = tuple(m.name for m in METHODS if m.verdict)
-#: The methods on a mesh (they take N).
 MESHED_METHOD_NAMES = tuple(m.name for m in METHODS if "N" in m.defaults)
 #: The method ``stzgran hstop`` uses by default: the fastest, and exact to rounding.
 DEFAULT_METHOD = "exact"

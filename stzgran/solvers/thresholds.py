@@ -1,10 +1,7 @@
-"""H_stop(θ), the thinnest layer that flows at inclination θ, by each method of
-:mod:`stzgran.solvers.threshold_methods`; the entry is :func:`hstop_sweep`.
-
-A method's predicate is < 0 where a layer jams and > 0 where it flows; :func:`find_threshold`
-brackets its root on log H and runs brentq. Each :class:`HstopResult` carries its estimated
-relative error and is ``tolerance-not-met`` above rtol. Derivations: ``docs/hstop.md``.
-scipy and the solvers load on use, so the closed form needs neither.
+"""H_stop(θ), the thinnest layer that flows at θ, by the methods of
+:mod:`stzgran.solvers.threshold_methods`; the entry is :func:`hstop_sweep` (``docs/hstop.md``).
+Each result carries its estimated relative error, ``tolerance-not-met`` above rtol. scipy and
+the solvers are imported on use, so the closed form loads neither.
 """
 
 from __future__ import annotations
@@ -20,8 +17,7 @@ from stzgran.parameters import STZParameters, check_positive, check_rtol
 from stzgran.solvers.mesh import H_OVER_ELL_RANGE, MAX_INTERVALS, MIN_INTERVALS, uniform_mesh
 from stzgran.solvers.threshold_methods import (DEFAULT_METHOD, DEFAULT_RTOL, MAX_ANGLES,
                                                MESHED_METHOD_NAMES, METHOD_NAMES, method)
-from stzgran.status import (InputError, Outcome, SolverError, Status, Verdict,
-                            shown_against)
+from stzgran.status import InputError, Outcome, SolverError, Status, Verdict, shown_against
 
 EPS = float(np.finfo(float).eps)
 LINEAR_N = method("linear").defaults["N"]
@@ -34,21 +30,16 @@ RICHARDSON_PART = "discretisation (Richardson table)"
 
 @dataclass(frozen=True)
 class HstopResult(Outcome):
-    """H_stop at one angle.
+    """H_stop at one angle: a row of ``hstop.csv``.
 
     Attributes
     ----------
-    theta_deg, hstop : float
-        Inclination (degrees); H_stop (unit of ℓ; ``inf`` at θ ≤ Φ, ``nan`` on failure).
-    status : Status
-        ``closed-form``, ``converged``, ``jams-at-any-height`` (ok); ``tolerance-not-met``,
-        ``horizon-limited`` (kept, marked); or a failure.
-    method, message : str
-        The method; what ran (when rtol is missed: the estimate's parts, what can meet it).
-    bracket_lo, bracket_hi, rel_error_estimate : float
-        An interval holding the exact threshold; hstop's estimated relative error.
-    evaluations, iterations : int
-        Predicate evaluations (bracket search and estimate included); steps after it.
+    theta_deg, hstop : float — degrees; unit of ℓ (``inf`` at θ ≤ Φ, ``nan`` on failure)
+    status : Status — ok, ``tolerance-not-met`` / ``horizon-limited`` (kept), or a failure
+    method, message : str — the method; what ran, and what can meet a missed rtol
+    bracket_lo, bracket_hi : float — an interval holding the exact threshold
+    rel_error_estimate : float — hstop's estimated relative error (what rtol bounds)
+    evaluations, iterations : int — predicate calls in all; steps after the bracket search
     """
 
     theta_deg: float
@@ -116,11 +107,9 @@ def from_root(theta: float, method: str, root: RootResult, *, rtol: float,
 
 
 # ---------------------------------------------------------------------- root finding
-#: The methods ask the root finder for this share of rtol (Brent converges superlinearly),
-#: but for no less than ROOT_FLOOR, which double precision resolves on log H.
+#: The root finder's share of rtol, but no less than what doubles resolve on log H.
 ROOT_SHARE = 0.01
 ROOT_FLOOR = 1e-13
-#: scipy's relative tolerance on x = log H: the smallest it accepts.
 X_RTOL = 4 * EPS
 
 
@@ -353,25 +342,20 @@ def linear_hstop(theta: float, params: STZParameters, *, excess: float, rtol: fl
     return from_root(theta, "linear", root, rtol=rtol, parts=parts)
 
 
-#: The steady solver's mesh: refined at the base, graded at the surface.
 NONLINEAR_MESH = "composite"
-#: The noise probe: b_R at PROBE_POINTS heights over H (1 ± PROBE_HALF_WIDTH), where its
-#: curvature is far below its rounding noise; the noise part is NOISE_SIGMAS times σ̂.
+#: The noise probe: b_R at PROBE_POINTS heights over H (1 ± PROBE_HALF_WIDTH); NOISE_SIGMAS σ̂.
 PROBE_POINTS = 12
 PROBE_HALF_WIDTH = 2e-6
 NOISE_SIGMAS = 6.0
-#: Newton tolerance asked first (a tight residual keeps b smooth near its root), then the
-#: solver's default.
+#: Newton tolerance asked first (keeps b smooth near its root), then the solver's default.
 NEWTON_TOL_TIGHT = 1e-12
 #: Bracket steps from the linear threshold: 1 % stays where the b < 0 continuation is valid.
 NONLINEAR_BRACKET_FACTOR = 1.01
 
 
 class NonlinearPredicate:
-    """The signed flow predicate b(H) at ``theta_deg`` (degrees, above Φ): the steady
-    amplitude (:func:`stzgran.solvers.steady.steady_amplitude`), (4 b_2N − b_N)/3 (b_N if not
-    ``richardson``), Newton continued per mesh size; NaN when a solve fails (capped at
-    ``max_iter``), ``last_failure`` and ``last_failure_status`` saying how."""
+    """The steady amplitude b(H) at ``theta_deg`` (degrees, above Φ), (4 b_2N − b_N)/3 (b_N if
+    not ``richardson``); NaN if a solve fails, ``last_failure`` (``_status``) saying how."""
 
     def __init__(self, theta_deg: float, params: STZParameters, N: int = NONLINEAR_N,
                  richardson: bool = True, max_iter: int | None = None):
@@ -448,7 +432,6 @@ def nonlinear_hstop(theta: float, params: STZParameters, *, excess: float, rtol:
     if not root.ok:
         res = from_root(theta, "nonlinear", root, rtol=rtol)
         return replace(res, message="; ".join(filter(None, (res.message, predicate.last_failure))))
-    # Probed, not the final bracket's secant, which on a steep slope can be inside the noise.
     slope, noise = predicate.probe(root.root)
     parts = (*predicate.error_parts(root.root, slope, noise), rounding_part(theta, params))
     if not all(math.isfinite(p.value) for p in parts):
@@ -472,8 +455,7 @@ PREDICATE_N = method("dynamic").defaults["N"]
 def dynamic_verdict(theta_deg, H, params: STZParameters, t_end=DEFAULT_T_END, N=PREDICATE_N,
                     init="uniform", **dynamics_options):
     """(ArrestVerdict, EvolveResult) of height H at ``theta_deg`` (degrees) run to ``t_end``
-    on N intervals from the mean-field flow (``"uniform"``) or the jammed state (``"jammed"``);
-    ``dynamics_options`` go to ``LayerDynamics``."""
+    on N intervals from ``init`` (``"uniform"`` or ``"jammed"``), options to LayerDynamics."""
     from stzgran.solvers import dynamics
 
     starts = {"uniform": dynamics.uniform_initial_state, "jammed": dynamics.jammed_initial_state}
@@ -487,10 +469,9 @@ def dynamic_verdict(theta_deg, H, params: STZParameters, t_end=DEFAULT_T_END, N=
 
 @dataclass(frozen=True)
 class DynamicThreshold(Outcome):
-    """H_stop bracketed by the dynamic predicate: ``H_jammed`` (largest jammed H, 0 if none),
-    ``H_flowing`` (smallest flowing, inf if none), the ``undecided`` heights between, their
-    midpoint ``estimate`` and relative width ``resolution``, ``status``, and ``evaluations``,
-    (H, verdict, reason) of each integration, the first ``bracket_evaluations`` bracketing."""
+    """H_stop bracketed by the dynamic predicate: ``H_jammed`` (0 if none) < ``undecided`` <
+    ``H_flowing`` (inf if none), midpoint ``estimate``, relative width ``resolution``; the
+    (H, verdict, reason) ``evaluations``, the first ``bracket_evaluations`` bracketing."""
 
     theta_deg: float
     H_jammed: float
@@ -520,12 +501,9 @@ class DynamicThreshold(Outcome):
 def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=PREDICATE_N,
                       H_guess=None, rel_tol=2e-3, max_evaluations=40,
                       **predicate_options) -> DynamicThreshold:
-    """Bracket H_stop with the dynamic predicate, without the exact threshold.
-
-    Two bisections from ``H_guess`` (default 2ℓ), sharing integrations, locate to ``rel_tol``
-    the edges of the band the horizon leaves undecided, in at most ``max_evaluations``
-    integrations. At θ ≤ Φ one integration from the jammed state at H = 1000 ℓ.
-    """
+    """Bracket H_stop by the dynamic predicate: two bisections from ``H_guess`` (default 2ℓ)
+    locate the edges of the undecided band to ``rel_tol`` in ≤ ``max_evaluations`` runs
+    (at θ ≤ Φ one run from the jammed state at H = 1000 ℓ)."""
     theta_deg = float(check_angle(theta_deg))
     rel_tol = check_rtol(rel_tol, "rel_tol", maximum=0.5)
     verdicts = {}
@@ -650,21 +628,12 @@ def hstop_at(theta_deg: float, params: STZParameters, method: str = DEFAULT_METH
 
     Parameters
     ----------
-    theta_deg : float
-        Inclination (degrees, in (0°, 90°)).
-    params : STZParameters
-    method : str
-        A name of :data:`~stzgran.solvers.threshold_methods.METHOD_NAMES`.
-    rtol : float
-        Tolerance on the estimated relative error.
-    N : int, optional
-        Mesh intervals of a meshed method (default :func:`default_intervals`).
-    guess : float, optional
-        First height of the bracket search (default ℓ; a sweep passes the last H_stop).
-    root_method : str
-        ``"brentq"`` or ``"bisect"`` on log H.
-    t_end : float, optional
-        The dynamic method's horizon (model time units, default :data:`DEFAULT_T_END`).
+    theta_deg : float — inclination (degrees, in (0°, 90°))
+    method : str — a name of :data:`~stzgran.solvers.threshold_methods.METHOD_NAMES`
+    N : int, optional — mesh intervals of a meshed method (default :func:`default_intervals`)
+    guess : float, optional — first height of the bracket search (default ℓ)
+    root_method : str — ``"brentq"`` or ``"bisect"`` on log H
+    t_end : float, optional — the dynamic horizon (model time units, default 1e4)
     """
     theta = float(check_angle(theta_deg))
     rtol = check_rtol(rtol)
