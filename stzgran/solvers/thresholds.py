@@ -14,18 +14,37 @@ import numpy as np
 
 from stzgran.model import check_angle, hstop_exact, kernel_principal_eigenvalue, linear_gain
 from stzgran.parameters import STZParameters, check_positive, check_rtol
-from stzgran.solvers.mesh import H_OVER_ELL_RANGE, MAX_INTERVALS, MIN_INTERVALS, uniform_mesh
+from stzgran.solvers.mesh import (H_OVER_ELL_RANGE, MAX_INTERVALS, MIN_INTERVALS, mass_matrix,
+                                  uniform_mesh)
 from stzgran.solvers.threshold_methods import (DEFAULT_METHOD, DEFAULT_RTOL, MAX_ANGLES,
                                                MESHED_METHOD_NAMES, METHOD_NAMES, method)
 from stzgran.status import InputError, Outcome, SolverError, Status, Verdict, shown_against
 
 EPS = float(np.finfo(float).eps)
 LINEAR_N = method("linear").defaults["N"]
-NONLINEAR_N = method("nonlinear").defaults["N"]
+DEFAULT_T_END = method("dynamic").defaults["t_end"]
+PREDICATE_N = method("dynamic").defaults["N"]
 #: Statuses whose H_stop is written: the ok ones and the two marked ones.
 USABLE_STATUSES = frozenset({Status.CLOSED_FORM, Status.CONVERGED, Status.JAMS_AT_ANY_HEIGHT,
                              Status.TOLERANCE_NOT_MET, Status.HORIZON_LIMITED})
 RICHARDSON_PART = "discretisation (Richardson table)"
+#: The root finder's share of rtol, but no less than what doubles resolve on log H.
+ROOT_SHARE = 0.01
+ROOT_FLOOR = 1e-13
+X_RTOL = 4 * EPS    # scipy's smallest relative tolerance on x = log H
+#: Largest relative backward error accepted of the principal eigenpair.
+BACKWARD_TOL = 1e-12
+NONLINEAR_MESH = "composite"
+#: The noise probe: b_R at PROBE_POINTS heights over H (1 ± PROBE_HALF_WIDTH); NOISE_SIGMAS σ̂.
+PROBE_POINTS = 12
+PROBE_HALF_WIDTH = 2e-6
+NOISE_SIGMAS = 6.0
+#: Newton tolerance asked first (keeps b smooth near its root), then the solver's default.
+NEWTON_TOL_TIGHT = 1e-12
+#: Bracket steps from the linear threshold: 1 % stays where the b < 0 continuation is valid.
+NONLINEAR_BRACKET_FACTOR = 1.01
+#: Smallest relative gap bisected beside the undecided band (the horizon sets the band).
+DYNAMIC_MIN_RTOL = 1e-3
 
 
 @dataclass(frozen=True)
@@ -68,8 +87,8 @@ class ErrorPart:
 
 
 def tolerance_message(estimate: float, rtol: float, bracket: float, parts) -> str:
-    """One line on an estimate above rtol: its parts, and whether a larger N (when the parts
-    that fall with N exceed ``estimate − rtol``) or only a looser rtol can meet it."""
+    """One line on an estimate above rtol: its parts, and if a larger N or only a looser rtol
+    can meet it (N can when the parts that fall with N exceed ``estimate − rtol``)."""
     terms = [ErrorPart("root-finder bracket", bracket), *parts]
     listed = ", ".join(f"{p.name} {p.value:.2g}" for p in terms)
     if parts:
@@ -89,8 +108,7 @@ def tolerance_message(estimate: float, rtol: float, bracket: float, parts) -> st
 
 def from_root(theta: float, method: str, root: RootResult, *, rtol: float,
               parts=()) -> HstopResult:
-    """The result of a root search at ``theta`` (degrees): estimate and bracket are the root
-    finder's widened by the ``parts`` (ErrorPart), ``tolerance-not-met`` above ``rtol``."""
+    """The HstopResult of ``root`` at ``theta`` (degrees), bound and bracket widened by parts."""
     if not root.ok:
         return HstopResult(theta, math.nan, root.status, method, root.lo, root.hi, math.nan,
                            root.evaluations, root.iterations, root.message)
@@ -106,18 +124,10 @@ def from_root(theta: float, method: str, root: RootResult, *, rtol: float,
                        root.iterations, message)
 
 
-# ---------------------------------------------------------------------- root finding
-#: The root finder's share of rtol, but no less than what doubles resolve on log H.
-ROOT_SHARE = 0.01
-ROOT_FLOOR = 1e-13
-X_RTOL = 4 * EPS
-
-
 @dataclass(frozen=True)
 class RootResult(Outcome):
-    """A bracketed root search in H: ``root`` (nan unless ok), [``lo``, ``hi``] holding the
-    predicate's root, ``relative_error_bound`` (scipy's guarantee on log H), ``evaluations``
-    (bracket search included), ``iterations`` after it, ``status`` and ``message``."""
+    """A root search in H: ``root`` (nan unless ok) in [``lo``, ``hi``], its relative error bound
+    (scipy's on log H), ``evaluations`` (bracket search included) and ``iterations`` after it."""
 
     root: float
     lo: float
@@ -196,10 +206,8 @@ def find_threshold(f: Callable[[float], float], guess: float, rtol: float = 1e-8
                   f"the predicate's root after {info.iterations} steps", bound, info.iterations)
 
 
-# ---------------------------------------------------------------------- the methods
 def rounding_part(theta: float, params: STZParameters) -> ErrorPart:
-    """The relative rounding error of H_stop at ``theta`` (degrees, above Φ), which no N
-    lowers: that of A − 1, from A's ulps, the cancellation and the ulp of θ in radians."""
+    """H_stop's relative rounding error at ``theta`` (degrees, > Φ), that of A − 1: N-free."""
     rad = math.radians(theta)
     gain = float(linear_gain(math.tan(rad), params))
     angle = EPS * rad / (math.sin(rad) * math.cos(rad))
@@ -232,15 +240,9 @@ def bisection_hstop(theta: float, params: STZParameters, *, excess: float, rtol:
                      parts=(rounding_part(theta, params),))
 
 
-#: Largest relative backward error accepted of the principal eigenpair.
-BACKWARD_TOL = 1e-12
-
-
 def robin_pencil(mesh, ell: float):
     """The P1 matrices ℓ²S + ℓB and M on ``mesh`` as tridiagonal (off, diag) pairs of shapes
     (N,) and (N + 1,); their smallest ν gives κ_h = 1/(1 + ν) (ν kept apart: no cancellation)."""
-    from stzgran.solvers.mesh import mass_matrix
-
     ell = float(ell)
     stiff_diag = np.zeros(mesh.y.size)
     stiff_diag[:-1] += ell * ell / mesh.h
@@ -251,9 +253,8 @@ def robin_pencil(mesh, ell: float):
 
 
 def principal_eigenpair(mesh, ell: float):
-    """(ν, w): the smallest eigenvalue of (ℓ²S + ℓB) w = ν M w on ``mesh`` and its positive
-    eigenvector (shape (N + 1,), wᵀMw = 1), by inverse and Rayleigh-quotient iteration on
-    tridiagonal LAPACK solves; a SolverError unless w has one sign and a small backward error."""
+    """(ν, w): the smallest eigenpair of (ℓ²S + ℓB) w = ν M w on ``mesh`` (w > 0, shape (N + 1,),
+    wᵀMw = 1) by Rayleigh-quotient iteration; SolverError unless w has one sign and is accurate."""
     from scipy.linalg import lapack
 
     from stzgran.solvers.mesh import tridiagonal_product as product
@@ -276,8 +277,7 @@ def principal_eigenpair(mesh, ell: float):
         change, rho = abs(rho_new - rho), rho_new
         if change <= 1e-12 * rho:
             break
-        # Nudge a shift that makes the matrix singular to working precision (h ≪ ℓ).
-        for nudge in (0.0, 64 * EPS, 1e-12, 1e-9):
+        for nudge in (0.0, 64 * EPS, 1e-12, 1e-9):     # off a shift singular to rounding (h ≪ ℓ)
             shift = rho * (1.0 + nudge)
             z = solve(s_off - shift * m_off, s_diag - shift * m_diag, mw)
             if z is not None:
@@ -342,22 +342,12 @@ def linear_hstop(theta: float, params: STZParameters, *, excess: float, rtol: fl
     return from_root(theta, "linear", root, rtol=rtol, parts=parts)
 
 
-NONLINEAR_MESH = "composite"
-#: The noise probe: b_R at PROBE_POINTS heights over H (1 ± PROBE_HALF_WIDTH); NOISE_SIGMAS σ̂.
-PROBE_POINTS = 12
-PROBE_HALF_WIDTH = 2e-6
-NOISE_SIGMAS = 6.0
-#: Newton tolerance asked first (keeps b smooth near its root), then the solver's default.
-NEWTON_TOL_TIGHT = 1e-12
-#: Bracket steps from the linear threshold: 1 % stays where the b < 0 continuation is valid.
-NONLINEAR_BRACKET_FACTOR = 1.01
-
-
 class NonlinearPredicate:
     """The steady amplitude b(H) at ``theta_deg`` (degrees, above Φ), (4 b_2N − b_N)/3 (b_N if
     not ``richardson``); NaN if a solve fails, ``last_failure`` (``_status``) saying how."""
 
-    def __init__(self, theta_deg: float, params: STZParameters, N: int = NONLINEAR_N,
+    def __init__(self, theta_deg: float, params: STZParameters,
+                 N: int = method("nonlinear").defaults["N"],
                  richardson: bool = True, max_iter: int | None = None):
         from stzgran.solvers.steady import MAX_NEWTON_ITER
 
@@ -372,8 +362,7 @@ class NonlinearPredicate:
         self.newton_iterations = self.solves = self.fallbacks = 0
 
     def b(self, H: float, N: int) -> float:
-        """b at H on N intervals: tight from the last solution on N, else at the default from
-        it, else at the default afresh."""
+        """b at H on N intervals: tight from the last solution on N, then default, then afresh."""
         from stzgran.solvers.steady import NEWTON_TOL, steady_amplitude
 
         self.solves += 1
@@ -400,8 +389,7 @@ class NonlinearPredicate:
         return (4.0 * self.b(H, 2 * self.N) - b_n) / 3.0
 
     def probe(self, H: float) -> tuple[float, float]:
-        """(slope d b_R/dH, noise as a relative error in H) from a line fitted to the probe
-        values of b_R near a root H; NaN if a solve fails."""
+        """(slope d b_R/dH, noise as a relative error in H) of a line fitted to b_R near H."""
         x = np.linspace(-PROBE_HALF_WIDTH, PROBE_HALF_WIDTH, PROBE_POINTS)
         values = np.array([self(H * (1.0 + xi)) for xi in x])
         if not np.all(np.isfinite(values)):
@@ -411,17 +399,12 @@ class NonlinearPredicate:
         sigma = math.sqrt(float(resid @ resid) / (PROBE_POINTS - 2))
         return float(coeffs[0] / H), sigma / abs(coeffs[0]) if coeffs[0] != 0 else math.inf
 
-    def error_parts(self, H: float, slope: float, noise: float) -> tuple:
-        """The (Richardson table / (|slope| H), NOISE_SIGMAS · noise) parts at a root H."""
-        table, _ = richardson_table(lambda n: self.b(H, n), self.N)
-        return (ErrorPart(RICHARDSON_PART, table / (abs(slope) * H), falls_with_N=True),
-                ErrorPart(f"rounding noise of b ({NOISE_SIGMAS:g} sigma)", NOISE_SIGMAS * noise))
 
 
 def nonlinear_hstop(theta: float, params: STZParameters, *, excess: float, rtol: float,
                     N: int, start: float, root_method: str, **_settings) -> HstopResult:
-    """The ``nonlinear`` method: the root of b(H) from the linear threshold; estimate: the
-    root finder's bound, the Richardson table, the probed noise and rounding."""
+    """The ``nonlinear`` method: the root of b(H) from the linear threshold, its estimate
+    the root finder's bound, the Richardson table, the probed noise and rounding."""
     seed = linear_hstop(theta, params, excess=excess, rtol=max(rtol, 1e-6), N=LINEAR_N,
                         start=start, root_method=root_method)
     if seed.status not in USABLE_STATUSES:
@@ -433,7 +416,10 @@ def nonlinear_hstop(theta: float, params: STZParameters, *, excess: float, rtol:
         res = from_root(theta, "nonlinear", root, rtol=rtol)
         return replace(res, message="; ".join(filter(None, (res.message, predicate.last_failure))))
     slope, noise = predicate.probe(root.root)
-    parts = (*predicate.error_parts(root.root, slope, noise), rounding_part(theta, params))
+    table, _ = richardson_table(lambda n: predicate.b(root.root, n), N)
+    parts = (ErrorPart(RICHARDSON_PART, table / (abs(slope) * root.root), falls_with_N=True),
+             ErrorPart(f"rounding noise of b ({NOISE_SIGMAS:g} sigma)", NOISE_SIGMAS * noise),
+             rounding_part(theta, params))
     if not all(math.isfinite(p.value) for p in parts):
         return HstopResult(theta, math.nan, Status.PREDICATE_FAILED, "nonlinear", root.lo,
                            root.hi, math.nan, root.evaluations, root.iterations,
@@ -444,12 +430,6 @@ def nonlinear_hstop(theta: float, params: STZParameters, *, excess: float, rtol:
                            f"{seed.hstop:.8g}; {predicate.newton_iterations} Newton iterations "
                            f"in {predicate.solves} solves at tolerance {NEWTON_TOL_TIGHT:g}, "
                            f"{predicate.fallbacks} of them at the solver's default")
-
-
-#: Smallest relative gap bisected beside the undecided band (the horizon sets the band).
-DYNAMIC_MIN_RTOL = 1e-3
-DEFAULT_T_END = method("dynamic").defaults["t_end"]
-PREDICATE_N = method("dynamic").defaults["N"]
 
 
 def dynamic_verdict(theta_deg, H, params: STZParameters, t_end=DEFAULT_T_END, N=PREDICATE_N,
@@ -573,7 +553,6 @@ def dynamic_hstop(theta: float, params: STZParameters, *, rtol: float, N: int,
     return HstopResult(**row)
 
 
-# ---------------------------------------------------------------------- the sweep
 #: Each method's function, called by hstop_at above Φ as solve(theta, params, *, excess=A − 1,
 #: rtol, N, start, root_method, t_end).
 SOLVERS = {"exact": closed_form_hstop, "exact-bisection": bisection_hstop,
