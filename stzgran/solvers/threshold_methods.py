@@ -1,7 +1,5 @@
-"""The H_stop methods: the one list of them, with their defaults, numpy-free for
-``stzgran hstop --help`` and ``stzgran bench``; the computation is
-:mod:`stzgran.solvers.thresholds`.
-"""
+"""The H_stop methods and their defaults, numpy-free for ``--help``; the computation is
+:mod:`stzgran.solvers.thresholds`."""
 
 from __future__ import annotations
 

@@ -1,12 +1,12 @@
-"""H_stop(θ), the thinnest layer that flows at θ, by the methods of
-:mod:`stzgran.solvers.threshold_methods`; the entry is :func:`hstop_sweep` (``docs/hstop.md``).
-Each result carries its estimated relative error, ``tolerance-not-met`` above rtol. scipy and
-the solvers are imported on use, so the closed form loads neither.
+"""H_stop(θ), the thinnest layer that flows at θ, by each method of
+:mod:`stzgran.solvers.threshold_methods`, behind :func:`hstop_sweep` (``docs/hstop.md``).
+scipy and the solvers are imported on use, so the closed form loads neither.
 """
 
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import asdict, dataclass, replace
 from typing import Callable
 
@@ -49,17 +49,10 @@ DYNAMIC_MIN_RTOL = 1e-3
 
 @dataclass(frozen=True)
 class HstopResult(Outcome):
-    """H_stop at one angle: a row of ``hstop.csv``.
-
-    Attributes
-    ----------
-    theta_deg, hstop : float — degrees; unit of ℓ (``inf`` at θ ≤ Φ, ``nan`` on failure)
-    status : Status — ok, ``tolerance-not-met`` / ``horizon-limited`` (kept), or a failure
-    method, message : str — the method; what ran, and what can meet a missed rtol
-    bracket_lo, bracket_hi : float — an interval holding the exact threshold
-    rel_error_estimate : float — hstop's estimated relative error (what rtol bounds)
-    evaluations, iterations : int — predicate calls in all; steps after the bracket search
-    """
+    """H_stop at one angle, a row of ``hstop.csv``: ``theta_deg`` (degrees), ``hstop`` (unit of
+    ℓ; inf at θ ≤ Φ, nan on failure), ``status``, ``method``, [``bracket_lo``, ``bracket_hi``]
+    holding the exact threshold, ``rel_error_estimate`` (what rtol bounds), ``evaluations`` (in
+    all), ``iterations`` (after the bracket search), ``message`` (what can meet a missed rtol)."""
 
     theta_deg: float
     hstop: float
@@ -87,8 +80,7 @@ class ErrorPart:
 
 
 def tolerance_message(estimate: float, rtol: float, bracket: float, parts) -> str:
-    """One line on an estimate above rtol: its parts, and if a larger N or only a looser rtol
-    can meet it (N can when the parts that fall with N exceed ``estimate − rtol``)."""
+    """One line on an estimate above rtol: its parts, and if raising N or only rtol can meet it."""
     terms = [ErrorPart("root-finder bracket", bracket), *parts]
     listed = ", ".join(f"{p.name} {p.value:.2g}" for p in terms)
     if parts:
@@ -126,8 +118,7 @@ def from_root(theta: float, method: str, root: RootResult, *, rtol: float,
 
 @dataclass(frozen=True)
 class RootResult(Outcome):
-    """A root search in H: ``root`` (nan unless ok) in [``lo``, ``hi``], its relative error bound
-    (scipy's on log H), ``evaluations`` (bracket search included) and ``iterations`` after it."""
+    """A root search in H: ``root`` (nan unless ok) in [``lo``, ``hi``], its bound and counts."""
 
     root: float
     lo: float
@@ -241,8 +232,7 @@ def bisection_hstop(theta: float, params: STZParameters, *, excess: float, rtol:
 
 
 def robin_pencil(mesh, ell: float):
-    """The P1 matrices ℓ²S + ℓB and M on ``mesh`` as tridiagonal (off, diag) pairs of shapes
-    (N,) and (N + 1,); their smallest ν gives κ_h = 1/(1 + ν) (ν kept apart: no cancellation)."""
+    """The P1 pencil (ℓ²S + ℓB, M) on ``mesh`` as (off, diag) pairs of shapes (N,) and (N + 1,)."""
     ell = float(ell)
     stiff_diag = np.zeros(mesh.y.size)
     stiff_diag[:-1] += ell * ell / mesh.h
@@ -315,8 +305,7 @@ def richardson_table(value: Callable[[int], float], N: int) -> tuple[float, floa
 
 
 class LinearPredicate:
-    """f(H) = A κ_h(H) − 1 = (A − 1 − ν)/(1 + ν) from ``gain_minus_one`` = A − 1 and ℓ, ν
-    Richardson-extrapolated from N and 2N intervals (ν_N if not ``richardson``)."""
+    """f(H) = A κ_h(H) − 1 = (A − 1 − ν)/(1 + ν), ν from N and 2N (ν_N if not richardson)."""
 
     def __init__(self, gain_minus_one: float, ell: float, N: int = LINEAR_N,
                  richardson: bool = True):
@@ -330,8 +319,7 @@ class LinearPredicate:
 
 def linear_hstop(theta: float, params: STZParameters, *, excess: float, rtol: float, N: int,
                  start: float, root_method: str, **_settings) -> HstopResult:
-    """The ``linear`` method: the root of A κ_h(H) − 1; estimate: the root finder's bound, the
-    Richardson table of ν (which bounds H_stop's, |d ln H/d ln ν| ≤ 1) and rounding."""
+    """The ``linear`` method: the root of A κ_h(H) − 1, ν's Richardson table in its estimate."""
     root = find_threshold(LinearPredicate(excess, params.ell, N), start,
                           max(ROOT_SHARE * rtol, ROOT_FLOOR), method=root_method)
     parts = ()
@@ -352,8 +340,7 @@ class NonlinearPredicate:
         from stzgran.solvers.steady import MAX_NEWTON_ITER
 
         if float(linear_gain(math.tan(math.radians(float(theta_deg))), params)) <= 1.0:
-            raise InputError(f"θ = {float(theta_deg):g}° is at or below the Coulomb angle: no "
-                             "layer flows at any height, and b(H) is defined above Φ only")
+            raise InputError(f"θ = {float(theta_deg):g}° ≤ Φ: b(H) is defined above Φ only")
         self.theta, self.params, self.N = float(theta_deg), params, int(N)
         self.richardson = bool(richardson)
         self.max_iter = MAX_NEWTON_ITER if max_iter is None else max_iter
@@ -403,8 +390,7 @@ class NonlinearPredicate:
 
 def nonlinear_hstop(theta: float, params: STZParameters, *, excess: float, rtol: float,
                     N: int, start: float, root_method: str, **_settings) -> HstopResult:
-    """The ``nonlinear`` method: the root of b(H) from the linear threshold, its estimate
-    the root finder's bound, the Richardson table, the probed noise and rounding."""
+    """The ``nonlinear`` method: the root of b(H), from the linear threshold in steps of 1 %."""
     seed = linear_hstop(theta, params, excess=excess, rtol=max(rtol, 1e-6), N=LINEAR_N,
                         start=start, root_method=root_method)
     if seed.status not in USABLE_STATUSES:
@@ -434,14 +420,12 @@ def nonlinear_hstop(theta: float, params: STZParameters, *, excess: float, rtol:
 
 def dynamic_verdict(theta_deg, H, params: STZParameters, t_end=DEFAULT_T_END, N=PREDICATE_N,
                     init="uniform", **dynamics_options):
-    """(ArrestVerdict, EvolveResult) of height H at ``theta_deg`` (degrees) run to ``t_end``
-    on N intervals from ``init`` (``"uniform"`` or ``"jammed"``), options to LayerDynamics."""
+    """(ArrestVerdict, EvolveResult) of H at ``theta_deg`` (degrees) run from ``init`` to t_end."""
     from stzgran.solvers import dynamics
 
     starts = {"uniform": dynamics.uniform_initial_state, "jammed": dynamics.jammed_initial_state}
     if init not in starts:
-        raise InputError(f"unknown initial state {init!r} for the dynamic predicate; "
-                         "use 'uniform' or 'jammed'")
+        raise InputError(f"unknown initial state {init!r}; use 'uniform' or 'jammed'")
     dyn = dynamics.LayerDynamics(theta_deg, H, params, N=N, **dynamics_options)
     result = dynamics.evolve(dyn, dyn.initial_state(*starts[init](dyn)), t_end, n_out=2)
     return dynamics.classify_arrest(result), result
@@ -534,8 +518,7 @@ def check_t_end(t_end: float | None, name: str = "t_end") -> float:
 
 def dynamic_hstop(theta: float, params: STZParameters, *, rtol: float, N: int,
                   start: float, t_end: float | None, **_settings) -> HstopResult:
-    """The ``dynamic`` method: gaps bisected to max(rtol, DYNAMIC_MIN_RTOL); a bracket wider
-    than rtol is ``tolerance-not-met``, or ``horizon-limited`` when an undecided band is why."""
+    """The ``dynamic`` method: the band's gaps bisected to max(rtol, DYNAMIC_MIN_RTOL)."""
     horizon = check_t_end(t_end)
     found = dynamic_threshold(theta, params, t_end=horizon, N=N, H_guess=start,
                               rel_tol=max(rtol, DYNAMIC_MIN_RTOL))
@@ -553,8 +536,7 @@ def dynamic_hstop(theta: float, params: STZParameters, *, rtol: float, N: int,
     return HstopResult(**row)
 
 
-#: Each method's function, called by hstop_at above Φ as solve(theta, params, *, excess=A − 1,
-#: rtol, N, start, root_method, t_end).
+#: Each method's solve(theta, params, *, excess=A − 1, rtol, N, start, root_method, t_end).
 SOLVERS = {"exact": closed_form_hstop, "exact-bisection": bisection_hstop,
            "linear": linear_hstop, "nonlinear": nonlinear_hstop, "dynamic": dynamic_hstop}
 #: Relative tolerance of "STOP is on the grid START + k·STEP" (0.1 is not exact in binary).
@@ -563,12 +545,8 @@ GRID_SNAP = 1e-9
 
 def check_intervals(N) -> int:
     """The mesh size N: an integer with N/2 ≥ MIN_INTERVALS and 2N ≤ MAX_INTERVALS."""
-    try:
-        ok = (not isinstance(N, bool) and int(N) == N
-              and 2 * MIN_INTERVALS <= N <= MAX_INTERVALS // 2)
-    except (TypeError, ValueError, OverflowError):
-        ok = False
-    if not ok:
+    if (isinstance(N, bool) or not isinstance(N, numbers.Real)
+            or not 2 * MIN_INTERVALS <= N <= MAX_INTERVALS // 2 or int(N) != N):
         raise InputError(f"N must be an integer in [{2 * MIN_INTERVALS}, {MAX_INTERVALS // 2}] "
                          f"(the methods also solve on N/2 and 2N intervals), got {N!r}")
     return int(N)
