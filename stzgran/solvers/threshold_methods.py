@@ -6,17 +6,14 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from types import MappingProxyType
 
-#: Default relative tolerance on H_stop: far above rounding, below any measurement's.
-DEFAULT_RTOL = 1e-8
-#: Largest sweep accepted (its per-angle results are kept in memory).
-MAX_ANGLES = 100_000
+DEFAULT_RTOL = 1e-8     #: far above rounding, below any measurement's error
+MAX_ANGLES = 100_000    #: largest sweep accepted (its results are kept in memory)
 
 
 @dataclass(frozen=True)
 class Method:
-    """One H_stop method: ``name``, one-line ``description``, whether ``stzgran hstop
-    --method`` offers it (``cli``), whether it gives a flows/jams ``verdict`` at one height,
-    and its ``defaults`` (``N``: mesh intervals; ``t_end``: horizon, model time units)."""
+    """One H_stop method: ``name``, ``description``, if ``--method`` offers it (``cli``), if it
+    gives a one-height ``verdict``, its ``defaults`` (``N`` intervals, ``t_end`` model time)."""
 
     name: str
     description: str
@@ -46,8 +43,7 @@ METHOD_NAMES = tuple(m.name for m in METHODS)
 CLI_METHOD_NAMES = tuple(m.name for m in METHODS if m.cli)
 VERDICT_METHOD_NAMES = tuple(m.name for m in METHODS if m.verdict)
 MESHED_METHOD_NAMES = tuple(m.name for m in METHODS if "N" in m.defaults)
-#: The method ``stzgran hstop`` uses by default: the fastest, and exact to rounding.
-DEFAULT_METHOD = "exact"
+DEFAULT_METHOD = "exact"    #: the fastest, and exact to rounding
 
 
 def method(name: str) -> Method:

@@ -32,19 +32,15 @@ RICHARDSON_PART = "discretisation (Richardson table)"
 ROOT_SHARE = 0.01
 ROOT_FLOOR = 1e-13
 X_RTOL = 4 * EPS    # scipy's smallest relative tolerance on x = log H
-#: Largest relative backward error accepted of the principal eigenpair.
-BACKWARD_TOL = 1e-12
+BACKWARD_TOL = 1e-12    #: largest relative backward error of the principal eigenpair
 NONLINEAR_MESH = "composite"
 #: The noise probe: b_R at PROBE_POINTS heights over H (1 ± PROBE_HALF_WIDTH); NOISE_SIGMAS σ̂.
 PROBE_POINTS = 12
 PROBE_HALF_WIDTH = 2e-6
 NOISE_SIGMAS = 6.0
-#: Newton tolerance asked first (keeps b smooth near its root), then the solver's default.
-NEWTON_TOL_TIGHT = 1e-12
-#: Bracket steps from the linear threshold: 1 % stays where the b < 0 continuation is valid.
-NONLINEAR_BRACKET_FACTOR = 1.01
-#: Smallest relative gap bisected beside the undecided band (the horizon sets the band).
-DYNAMIC_MIN_RTOL = 1e-3
+NEWTON_TOL_TIGHT = 1e-12    #: asked first (keeps b smooth near its root), then the default
+NONLINEAR_BRACKET_FACTOR = 1.01     #: 1 % steps stay where the b < 0 continuation is valid
+DYNAMIC_MIN_RTOL = 1e-3     #: smallest gap bisected beside the band (the horizon sets it)
 
 
 @dataclass(frozen=True)
@@ -133,9 +129,8 @@ class RootResult(Outcome):
 def find_threshold(f: Callable[[float], float], guess: float, rtol: float = 1e-8,
                    method: str = "brentq", factor: float = 2.0,
                    max_expansions: int = 120) -> RootResult:
-    """The root of a monotone predicate f(H) (< 0 or False: jams; > 0 or True: flows) to
-    ``rtol``, bracketed from ``guess`` (> 0, unit of ℓ) by ``factor`` per step (at most
-    ``max_expansions``), down where the layer flows, else up; then brentq/bisect on log H."""
+    """The root of a monotone f(H) (< 0 or False: jams) to ``rtol``, bracketed from ``guess``
+    (unit of ℓ) by ``factor`` a step (≤ ``max_expansions``), then ``method`` on log H."""
     import scipy.optimize
 
     rtol = check_rtol(rtol, "root-finder rtol", minimum=EPS, maximum=0.5)
@@ -407,9 +402,9 @@ def nonlinear_hstop(theta: float, params: STZParameters, *, excess: float, rtol:
              ErrorPart(f"rounding noise of b ({NOISE_SIGMAS:g} sigma)", NOISE_SIGMAS * noise),
              rounding_part(theta, params))
     if not all(math.isfinite(p.value) for p in parts):
-        return HstopResult(theta, math.nan, Status.PREDICATE_FAILED, "nonlinear", root.lo,
-                           root.hi, math.nan, root.evaluations, root.iterations,
-                           f"error estimate failed: {predicate.last_failure}")
+        failed = replace(root, status=Status.PREDICATE_FAILED,
+                         message=f"error estimate failed: {predicate.last_failure}")
+        return from_root(theta, "nonlinear", failed, rtol=rtol)
     res = from_root(theta, "nonlinear", root, rtol=rtol, parts=parts)
     return replace(res, evaluations=res.evaluations + PROBE_POINTS + 1,
                    message=f"{res.message}; bracket searched from the linear threshold "
@@ -465,9 +460,8 @@ class DynamicThreshold(Outcome):
 def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=PREDICATE_N,
                       H_guess=None, rel_tol=2e-3, max_evaluations=40,
                       **predicate_options) -> DynamicThreshold:
-    """Bracket H_stop by the dynamic predicate: two bisections from ``H_guess`` (default 2ℓ)
-    locate the edges of the undecided band to ``rel_tol`` in ≤ ``max_evaluations`` runs
-    (at θ ≤ Φ one run from the jammed state at H = 1000 ℓ)."""
+    """Bracket H_stop by bisecting both edges of the undecided band from ``H_guess`` (default
+    2ℓ) to ``rel_tol`` in ≤ ``max_evaluations`` runs (θ ≤ Φ: one jammed run at H = 1000 ℓ)."""
     theta_deg = float(check_angle(theta_deg))
     rel_tol = check_rtol(rel_tol, "rel_tol", maximum=0.5)
     verdicts = {}
@@ -539,8 +533,7 @@ def dynamic_hstop(theta: float, params: STZParameters, *, rtol: float, N: int,
 #: Each method's solve(theta, params, *, excess=A − 1, rtol, N, start, root_method, t_end).
 SOLVERS = {"exact": closed_form_hstop, "exact-bisection": bisection_hstop,
            "linear": linear_hstop, "nonlinear": nonlinear_hstop, "dynamic": dynamic_hstop}
-#: Relative tolerance of "STOP is on the grid START + k·STEP" (0.1 is not exact in binary).
-GRID_SNAP = 1e-9
+GRID_SNAP = 1e-9    #: relative tolerance of "STOP is on the grid" (0.1 is inexact in binary)
 
 
 def check_intervals(N) -> int:
