@@ -229,12 +229,10 @@ def bisection_hstop(theta: float, params: STZParameters, *, excess: float, rtol:
 def robin_pencil(mesh, ell: float):
     """The P1 pencil (ℓ²S + ℓB, M) on ``mesh`` as (off, diag) pairs of shapes (N,) and (N + 1,)."""
     ell = float(ell)
-    stiff_diag = np.zeros(mesh.y.size)
-    stiff_diag[:-1] += ell * ell / mesh.h
-    stiff_diag[1:] += ell * ell / mesh.h
+    link = ell * ell / mesh.h
+    stiff_diag = np.append(link, 0.0) + np.insert(link, 0, 0.0)
     stiff_diag[[0, -1]] += ell
-    mass = mass_matrix(mesh)
-    return (np.broadcast_to(-ell * ell / mesh.h, mass[0].shape), stiff_diag), mass
+    return (-link, stiff_diag), mass_matrix(mesh)
 
 
 def principal_eigenpair(mesh, ell: float):
