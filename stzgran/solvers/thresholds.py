@@ -31,7 +31,7 @@ RICHARDSON_PART = "discretisation (Richardson table)"
 #: The root finder's share of rtol, but no less than what doubles resolve on log H.
 ROOT_SHARE = 0.01
 ROOT_FLOOR = 1e-13
-X_RTOL = 4 * EPS    # scipy's smallest relative tolerance on x = log H
+X_RTOL = 4 * EPS    #: scipy's smallest relative tolerance on x = log H
 BACKWARD_TOL = 1e-12    #: largest relative backward error of the principal eigenpair
 NONLINEAR_MESH = "composite"
 #: The noise probe: b_R at PROBE_POINTS heights over H (1 ± PROBE_HALF_WIDTH); NOISE_SIGMAS σ̂.
