@@ -76,7 +76,7 @@ class ErrorPart:
 
 
 def tolerance_message(estimate: float, rtol: float, bracket: float, parts) -> str:
-    """One line on an estimate above rtol: its parts, and if raising N or only rtol can meet it."""
+    """One line on an estimate above rtol: its parts, and whether raising N can meet rtol."""
     terms = [ErrorPart("root-finder bracket", bracket), *parts]
     listed = ", ".join(f"{p.name} {p.value:.2g}" for p in terms)
     if parts:
@@ -193,7 +193,7 @@ def find_threshold(f: Callable[[float], float], guess: float, rtol: float = 1e-8
 
 
 def rounding_part(theta: float, params: STZParameters) -> ErrorPart:
-    """H_stop's relative rounding error at ``theta`` (degrees, > Φ), that of A − 1: N-free."""
+    """H_stop's relative rounding error at ``theta`` (degrees, > Φ): A − 1's, which no N lowers."""
     rad = math.radians(theta)
     gain = float(linear_gain(math.tan(rad), params))
     angle = EPS * rad / (math.sin(rad) * math.cos(rad))
