@@ -94,8 +94,7 @@ def tolerance_message(estimate: float, rtol: float, bracket: float, parts) -> st
     return f"{head}: loosen rtol"
 
 
-def from_root(theta: float, method: str, root: RootResult, *, rtol: float,
-              parts=()) -> HstopResult:
+def from_root(theta: float, method: str, root: RootResult, *, rtol: float, parts=()) -> HstopResult:
     """The HstopResult of ``root`` at ``theta`` (degrees), bound and bracket widened by parts."""
     if not root.ok:
         return HstopResult(theta, math.nan, root.status, method, root.lo, root.hi, math.nan,
