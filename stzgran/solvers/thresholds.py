@@ -1,63 +1,54 @@
-"""H_stop(θ), the thinnest layer that flows at inclination θ, by the methods of
-:mod:`stzgran.solvers.threshold_methods`, behind one sweep (:func:`hstop_sweep`).
-
-Each method's predicate is negative where a layer jams and positive where it flows;
-:func:`find_threshold` brackets its root on log H and calls :func:`scipy.optimize.brentq`.
-Every :class:`HstopResult` carries an estimate of its relative error against the exact
-threshold and is ``tolerance-not-met``, never ok, when that exceeds rtol. Below the Coulomb
-angle H_stop = ∞. scipy and the solvers are imported by the functions that use them, so
-the closed form loads none.
+"""H_stop(θ), the thinnest layer that flows at θ, by each method of
+:mod:`stzgran.solvers.threshold_methods`, behind :func:`hstop_sweep` (``docs/hstop.md``).
+scipy and the solvers are imported on use, so the closed form loads neither.
 """
 
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import asdict, dataclass, replace
 from typing import Callable
 
 import numpy as np
 
-from stzgran.solvers.mesh import H_OVER_ELL_RANGE, MAX_INTERVALS, MIN_INTERVALS, uniform_mesh
-from stzgran.status import InputError, SolverError
-from stzgran.parameters import check_positive, check_rtol
 from stzgran.model import check_angle, hstop_exact, kernel_principal_eigenvalue, linear_gain
-from stzgran.parameters import STZParameters
+from stzgran.parameters import STZParameters, check_positive, check_rtol
+from stzgran.solvers.mesh import (H_OVER_ELL_RANGE, MAX_INTERVALS, MIN_INTERVALS, mass_matrix,
+                                  uniform_mesh)
 from stzgran.solvers.threshold_methods import (DEFAULT_METHOD, DEFAULT_RTOL, MAX_ANGLES,
                                                MESHED_METHOD_NAMES, METHOD_NAMES, method)
-from stzgran.status import Outcome, Status, Verdict, shown_against
+from stzgran.status import InputError, Outcome, SolverError, Status, Verdict, shown_against
 
 EPS = float(np.finfo(float).eps)
-#: Default mesh intervals of the linear and nonlinear methods (the registry's).
 LINEAR_N = method("linear").defaults["N"]
-NONLINEAR_N = method("nonlinear").defaults["N"]
-#: Statuses whose H_stop is written: the ok ones, and two marked ones whose
-#: ``rel_error_estimate`` says how far they are from rtol. Any other is a failure.
+DEFAULT_T_END = method("dynamic").defaults["t_end"]
+PREDICATE_N = method("dynamic").defaults["N"]
+#: Statuses whose H_stop is written: the ok ones and the two marked ones.
 USABLE_STATUSES = frozenset({Status.CLOSED_FORM, Status.CONVERGED, Status.JAMS_AT_ANY_HEIGHT,
                              Status.TOLERANCE_NOT_MET, Status.HORIZON_LIMITED})
-#: The linear and nonlinear estimates' part |R(N/2, N) − R(N, 2N)| of Richardson values.
 RICHARDSON_PART = "discretisation (Richardson table)"
+#: The root finder's share of rtol, but no less than what doubles resolve on log H.
+ROOT_SHARE = 0.01
+ROOT_FLOOR = 1e-13
+X_RTOL = 4 * EPS    #: scipy's smallest relative tolerance on x = log H
+BACKWARD_TOL = 1e-12    #: largest relative backward error of the principal eigenpair
+NONLINEAR_MESH = "composite"
+#: The noise probe: b_R at PROBE_POINTS heights over H (1 ± PROBE_HALF_WIDTH); NOISE_SIGMAS σ̂.
+PROBE_POINTS = 12
+PROBE_HALF_WIDTH = 2e-6
+NOISE_SIGMAS = 6.0
+NEWTON_TOL_TIGHT = 1e-12    #: asked first (keeps b smooth near its root), then the default
+NONLINEAR_BRACKET_FACTOR = 1.01     #: 1 % steps stay where the b < 0 continuation is valid
+DYNAMIC_MIN_RTOL = 1e-3     #: smallest gap bisected beside the band (the horizon sets it)
 
 
 @dataclass(frozen=True)
 class HstopResult(Outcome):
-    """H_stop at one angle.
-
-    Attributes
-    ----------
-    theta_deg, hstop : float
-        Inclination (degrees) and H_stop (length unit of ℓ; ``inf`` at θ ≤ Φ, ``nan`` if
-        the method failed).
-    status : Status
-        ``closed-form``, ``converged``, ``jams-at-any-height`` (ok); ``tolerance-not-met``,
-        ``horizon-limited`` (numbers kept, marked); or a failure.
-    method, message : str
-        The method, and what ran (when rtol is missed: the estimate's parts, what can meet it).
-    bracket_lo, bracket_hi, rel_error_estimate : float
-        An interval holding the exact threshold, and the estimated relative error of hstop
-        against it (what rtol bounds).
-    evaluations, iterations : int
-        Predicate evaluations (bracket search and estimate included); steps after it.
-    """
+    """H_stop at one angle, a row of ``hstop.csv``: ``theta_deg`` (degrees), ``hstop`` (unit of
+    ℓ; inf at θ ≤ Φ, nan on failure), ``status``, ``method``, [``bracket_lo``, ``bracket_hi``]
+    holding the exact threshold, ``rel_error_estimate`` (what rtol bounds), ``evaluations`` (in
+    all), ``iterations`` (after the bracket search), ``message`` (what can meet a missed rtol)."""
 
     theta_deg: float
     hstop: float
@@ -77,8 +68,7 @@ class HstopResult(Outcome):
 
 @dataclass(frozen=True)
 class ErrorPart:
-    """One part of an error estimate beyond the root finder's bound: its name, relative
-    size, and whether a finer mesh lowers it (``falls_with_N``)."""
+    """A named relative part of an error estimate; ``falls_with_N`` if a finer mesh lowers it."""
 
     name: str
     value: float
@@ -86,9 +76,7 @@ class ErrorPart:
 
 
 def tolerance_message(estimate: float, rtol: float, bracket: float, parts) -> str:
-    """One line on an estimate above rtol: its parts (``bracket``, the root finder's bound,
-    and the :class:`ErrorPart` s), and what can meet rtol: a larger N only if the parts
-    that fall with N exceed the excess ``estimate − rtol``, else a looser rtol."""
+    """One line on an estimate above rtol: its parts, and whether raising N can meet rtol."""
     terms = [ErrorPart("root-finder bracket", bracket), *parts]
     listed = ", ".join(f"{p.name} {p.value:.2g}" for p in terms)
     if parts:
@@ -106,12 +94,8 @@ def tolerance_message(estimate: float, rtol: float, bracket: float, parts) -> st
     return f"{head}: loosen rtol"
 
 
-def from_root(theta: float, method: str, root: RootResult, *, rtol: float,
-              parts=()) -> HstopResult:
-    """The result of a root search at angle ``theta`` (degrees), its estimate the root
-    finder's bound plus ``parts`` (ErrorPart), ``tolerance-not-met`` above ``rtol``; the
-    root finder's bracket, of the predicate's root, is widened by the parts on each side,
-    so that it holds the exact threshold whenever the estimate holds."""
+def from_root(theta: float, method: str, root: RootResult, *, rtol: float, parts=()) -> HstopResult:
+    """The HstopResult of ``root`` at ``theta`` (degrees), bound and bracket widened by parts."""
     if not root.ok:
         return HstopResult(theta, math.nan, root.status, method, root.lo, root.hi, math.nan,
                            root.evaluations, root.iterations, root.message)
@@ -127,26 +111,9 @@ def from_root(theta: float, method: str, root: RootResult, *, rtol: float,
                        root.iterations, message)
 
 
-# ---------------------------------------------------------------------- root finding
-#: Bracket expansion: a doubling of H per step, at most 2^120 ≈ 1e36 in all.
-EXPANSION_FACTOR = 2.0
-MAX_EXPANSIONS = 120
-#: The methods ask the root finder for this share of rtol, leaving the rest to the other
-#: parts of the estimate (cheap: Brent converges superlinearly), but for no less than
-#: ROOT_FLOOR, which double precision resolves on log H.
-ROOT_SHARE = 0.01
-ROOT_FLOOR = 1e-13
-#: scipy's relative tolerance on x = log H: the smallest it accepts.
-X_RTOL = 4 * EPS
-
-
 @dataclass(frozen=True)
 class RootResult(Outcome):
-    """A bracketed search for the root of a monotone predicate in H: ``root`` (nan unless
-    ok), [``lo``, ``hi``] holding the predicate's root, the ``relative_error_bound`` of root
-    (scipy's guarantee on log H), ``evaluations`` (bracket search included), ``iterations``
-    after it, ``status`` (``converged``, ``no-bracket``, ``predicate-failed``,
-    ``max-iterations``, ``rounding-limit``) and ``message``."""
+    """A root search in H: ``root`` (nan unless ok) in [``lo``, ``hi``], its bound and counts."""
 
     root: float
     lo: float
@@ -159,11 +126,10 @@ class RootResult(Outcome):
 
 
 def find_threshold(f: Callable[[float], float], guess: float, rtol: float = 1e-8,
-                   method: str = "brentq", factor: float = EXPANSION_FACTOR,
-                   max_expansions: int = MAX_EXPANSIONS) -> RootResult:
-    """The root of a monotone predicate f(H) (< 0 or False: jams, > 0 or True: flows) to
-    ``rtol`` (relative), bracketed from ``guess`` (> 0, unit of ℓ) by ``factor`` per step
-    (≤ ``max_expansions``), down where the layer flows, else up; then brentq/bisect on log H."""
+                   method: str = "brentq", factor: float = 2.0,
+                   max_expansions: int = 120) -> RootResult:
+    """The root of a monotone f(H) (< 0 or False: jams) to ``rtol``, bracketed from ``guess``
+    (unit of ℓ) by ``factor`` a step (≤ ``max_expansions``), then ``method`` on log H."""
     import scipy.optimize
 
     rtol = check_rtol(rtol, "root-finder rtol", minimum=EPS, maximum=0.5)
@@ -225,22 +191,13 @@ def find_threshold(f: Callable[[float], float], guess: float, rtol: float = 1e-8
                   f"the predicate's root after {info.iterations} steps", bound, info.iterations)
 
 
-# ---------------------------------------------------------------------- the methods
-
-#: Rounding-error multiplier of the closed form's estimate: tan, tanh, sqrt, arctan and
-#: the division each add about one ulp; the cancellation in A − 1 is counted apart.
-CLOSED_FORM_ULPS = 8
-
-
 def rounding_part(theta: float, params: STZParameters) -> ErrorPart:
-    """The relative rounding error of H_stop from A = γ tanθ tanh(μ tanθ) in doubles (θ in
-    degrees, above Φ), a part of every estimate that no N lowers: |d ln H/d ln(A − 1)| ≤ 1,
-    so it is that of A − 1, the cancellation ε A/(A − 1) and the one ulp of θ in radians
-    amplified by d ln tanθ/dθ = 1/(sinθ cosθ) and by d ln A/d ln tanθ ≤ 2."""
+    """H_stop's relative rounding error at ``theta`` (degrees, > Φ): A − 1's, which no N lowers."""
     rad = math.radians(theta)
     gain = float(linear_gain(math.tan(rad), params))
     angle = EPS * rad / (math.sin(rad) * math.cos(rad))
-    return ErrorPart("rounding of A(θ)", float(CLOSED_FORM_ULPS * EPS
+    # 8 ulps: tan, tanh, sqrt, arctan and the division each add about one.
+    return ErrorPart("rounding of A(θ)", float(8 * EPS
                                               + (2 * EPS + 2 * angle) * gain / (gain - 1.0)))
 
 
@@ -268,44 +225,18 @@ def bisection_hstop(theta: float, params: STZParameters, *, excess: float, rtol:
                      parts=(rounding_part(theta, params),))
 
 
-#: Zero-shift inverse iterations from the constant vector (the first competing mode is the
-#: third, ν1/ν3 ≤ 1/9).
-PRE_ITERATIONS = 2
-#: Rayleigh-quotient iterations allowed (cubic: 3 normally do), stopped when the quotient
-#: changes by less than RQI_RTOL, relatively.
-MAX_RQI = 12
-RQI_RTOL = 1e-12
-#: Relative shifts tried away from a quotient that makes the shifted matrix singular to
-#: working precision (its last pivot rounds to zero when h ≪ ℓ).
-SHIFT_NUDGES = (0.0, 64 * EPS, 1e-12, 1e-9)
-#: Largest relative backward error accepted (ν is well separated, so this bounds its
-#: relative error far below any rtol).
-BACKWARD_TOL = 1e-12
-
-
 def robin_pencil(mesh, ell: float):
-    """The P1 matrices ℓ²S + ℓB and M on ``mesh``, tridiagonal (off, diag) pairs of shapes
-    (N,) and (N + 1,): (ℓ²S + ℓB) w = ν M w is −ℓ² w'' = ν w with w' = ±w/ℓ, whose smallest
-    ν gives the discrete kernel's κ_h = 1/(1 + ν). Working with ν, assembled apart, avoids
-    the cancellation 1/κ − 1 in thick layers and keeps ν accurate when h ≫ ℓ."""
-    from stzgran.solvers.mesh import mass_matrix
-
+    """The P1 pencil (ℓ²S + ℓB, M) on ``mesh`` as (off, diag) pairs of shapes (N,) and (N + 1,)."""
     ell = float(ell)
-    stiff_diag = np.zeros(mesh.y.size)
-    stiff_diag[:-1] += ell * ell / mesh.h
-    stiff_diag[1:] += ell * ell / mesh.h
+    link = ell * ell / mesh.h
+    stiff_diag = np.append(link, 0.0) + np.insert(link, 0, 0.0)
     stiff_diag[[0, -1]] += ell
-    mass = mass_matrix(mesh)
-    return (np.broadcast_to(-ell * ell / mesh.h, mass[0].shape), stiff_diag), mass
+    return (-link, stiff_diag), mass_matrix(mesh)
 
 
 def principal_eigenpair(mesh, ell: float):
-    """The smallest eigenvalue ν of (ℓ²S + ℓB) w = ν M w on ``mesh`` and its eigenvector
-    (shape (N + 1,), positive, wᵀMw = 1), by inverse and Rayleigh-quotient iteration, one
-    O(N) tridiagonal LAPACK solve a step. ℓ²S + ℓB is an irreducible M-matrix, so the
-    principal eigenvector is the only one of one sign: sign and backward error are checked
-    (SolverError). scipy's shift-invert ``eigsh`` is slower and loses digits at H ≪ ℓ
-    (benchmarks/hstop_speed.py)."""
+    """(ν, w): the smallest eigenpair of (ℓ²S + ℓB) w = ν M w on ``mesh`` (w > 0, shape (N + 1,),
+    wᵀMw = 1) by Rayleigh-quotient iteration; SolverError unless w has one sign and is accurate."""
     from scipy.linalg import lapack
 
     from stzgran.solvers.mesh import tridiagonal_product as product
@@ -316,19 +247,19 @@ def principal_eigenpair(mesh, ell: float):
 
     (s_off, s_diag), (m_off, m_diag) = robin_pencil(mesh, ell)
     w = np.ones(mesh.y.size)
-    for _ in range(PRE_ITERATIONS):
+    for _ in range(2):      # zero-shift steps: the first competing mode is the third, ν1/ν3 ≤ 1/9
         w = solve(s_off, s_diag, product(m_off, m_diag, w))
         w /= np.max(np.abs(w))
     rho = math.nan
-    for _ in range(MAX_RQI):
+    for _ in range(12):     # cubic convergence: 3 normally do
         mw = product(m_off, m_diag, w)
         dw = np.diff(w)     # the stiffness form as squares of differences: no cancellation
         rho_new = (ell * ell * float(np.sum(dw * dw / mesh.h))
                    + ell * (w[0] ** 2 + w[-1] ** 2)) / float(w @ mw)
         change, rho = abs(rho_new - rho), rho_new
-        if change <= RQI_RTOL * rho:
+        if change <= 1e-12 * rho:
             break
-        for nudge in SHIFT_NUDGES:
+        for nudge in (0.0, 64 * EPS, 1e-12, 1e-9):     # off a shift singular to rounding (h ≪ ℓ)
             shift = rho * (1.0 + nudge)
             z = solve(s_off - shift * m_off, s_diag - shift * m_diag, mw)
             if z is not None:
@@ -356,9 +287,17 @@ def richardson_nu(H: float, ell: float, N: int) -> float:
     return (4.0 * discrete_nu(H, ell, 2 * N) - discrete_nu(H, ell, N)) / 3.0
 
 
+def richardson_table(value: Callable[[int], float], N: int) -> tuple[float, float]:
+    """(|R(N/2, N) − R(N, 2N)|, R(N, 2N)) of ``value(n)`` on n intervals, O(h²) removed."""
+    coarse = max(MIN_INTERVALS, N // 2)
+    r2 = (N / coarse) ** 2
+    v_c, v_n, v_2n = (value(n) for n in (coarse, N, 2 * N))
+    fine = (4.0 * v_2n - v_n) / 3.0
+    return abs((r2 * v_n - v_c) / (r2 - 1.0) - fine), fine
+
+
 class LinearPredicate:
-    """f(H) = A κ_h(H) − 1 = (A − 1 − ν)/(1 + ν), given ``gain_minus_one`` = A − 1 and ℓ,
-    with ν Richardson-extrapolated from N and 2N intervals (or ν_N if not ``richardson``)."""
+    """f(H) = A κ_h(H) − 1 = (A − 1 − ν)/(1 + ν), ν from N and 2N (ν_N if not richardson)."""
 
     def __init__(self, gain_minus_one: float, ell: float, N: int = LINEAR_N,
                  richardson: bool = True):
@@ -370,62 +309,30 @@ class LinearPredicate:
         return (self.excess - nu) / (1.0 + nu)
 
 
-def discretisation_error(H: float, ell: float, N: int) -> float:
-    """The Richardson table |R(N/2, N) − R(N, 2N)| / R(N, 2N) of ν at H, a wide bound on the
-    finer one's h⁴ remainder (16 times smaller), and so on H_stop's (|d ln H/d ln ν| ≤ 1)."""
-    coarse = max(MIN_INTERVALS, N // 2)
-    r2 = (N / coarse) ** 2
-    r1 = (r2 * discrete_nu(H, ell, N) - discrete_nu(H, ell, coarse)) / (r2 - 1.0)
-    fine = richardson_nu(H, ell, N)
-    return abs(r1 - fine) / abs(fine)
-
-
 def linear_hstop(theta: float, params: STZParameters, *, excess: float, rtol: float, N: int,
                  start: float, root_method: str, **_settings) -> HstopResult:
-    """The ``linear`` method: the root of A κ_h(H) − 1, its estimate the root finder's
-    bound, the Richardson table and rounding."""
+    """The ``linear`` method: the root of A κ_h(H) − 1, ν's Richardson table in its estimate."""
     root = find_threshold(LinearPredicate(excess, params.ell, N), start,
                           max(ROOT_SHARE * rtol, ROOT_FLOOR), method=root_method)
-    parts = ((ErrorPart(RICHARDSON_PART, discretisation_error(root.root, params.ell, N),
-                        falls_with_N=True), rounding_part(theta, params)) if root.ok else ())
+    parts = ()
+    if root.ok:
+        table, nu = richardson_table(lambda n: discrete_nu(root.root, params.ell, n), N)
+        parts = (ErrorPart(RICHARDSON_PART, table / abs(nu), falls_with_N=True),
+                 rounding_part(theta, params))
     return from_root(theta, "linear", root, rtol=rtol, parts=parts)
 
 
-#: The steady solver's mesh: refined at the base, graded at the surface (O(N⁻²)).
-NONLINEAR_MESH = "composite"
-#: The noise probe: b_R at PROBE_POINTS heights over H (1 ± PROBE_HALF_WIDTH), where its
-#: curvature is far below its rounding noise (10 degrees of freedom).
-PROBE_POINTS = 12
-PROBE_HALF_WIDTH = 2e-6
-#: The noise part is this many σ̂: ≥ 3 σ even with σ̂ at its 1 % low quantile.
-NOISE_SIGMAS = 6.0
-NOISE_PART = f"rounding noise of b ({NOISE_SIGMAS:g} sigma)"
-#: Newton tolerance asked first: near the root b is small, and a tight residual keeps it
-#: smooth for the root finder. A solve that fails at it is retried at the solver's
-#: default, and the message says how many were.
-NEWTON_TOL_TIGHT = 1e-12
-#: Bracket expansion from the linear threshold, within O(N⁻²) of the nonlinear one: 1 %
-#: steps stay where the solver's b < 0 continuation is valid (far below H_stop it is not).
-NONLINEAR_BRACKET_FACTOR = 1.01
-#: Relative tolerance of the linear solve that starts the bracket search.
-NONLINEAR_GUESS_RTOL = 1e-6
-
-
 class NonlinearPredicate:
-    """The signed flow predicate b(H) at ``theta_deg`` (degrees, above Φ), b = (mean strain
-    rate)^(2/3) of the steady problem (:func:`stzgran.solvers.steady.steady_amplitude`),
-    regular through b = 0 with a simple root at the discrete H_stop: (4 b_2N − b_N)/3,
-    or b_N if not ``richardson``. Each mesh size continues Newton from its last solution;
-    a solve that fails (Newton capped at ``max_iter``) makes b NaN, ``last_failure`` and
-    ``last_failure_status`` saying how."""
+    """The steady amplitude b(H) at ``theta_deg`` (degrees, above Φ), (4 b_2N − b_N)/3 (b_N if
+    not ``richardson``); NaN if a solve fails, ``last_failure`` (``_status``) saying how."""
 
-    def __init__(self, theta_deg: float, params: STZParameters, N: int = NONLINEAR_N,
+    def __init__(self, theta_deg: float, params: STZParameters,
+                 N: int = method("nonlinear").defaults["N"],
                  richardson: bool = True, max_iter: int | None = None):
         from stzgran.solvers.steady import MAX_NEWTON_ITER
 
         if float(linear_gain(math.tan(math.radians(float(theta_deg))), params)) <= 1.0:
-            raise InputError(f"θ = {float(theta_deg):g}° is at or below the Coulomb angle: no "
-                             "layer flows at any height, and b(H) is defined above Φ only")
+            raise InputError(f"θ = {float(theta_deg):g}° ≤ Φ: b(H) is defined above Φ only")
         self.theta, self.params, self.N = float(theta_deg), params, int(N)
         self.richardson = bool(richardson)
         self.max_iter = MAX_NEWTON_ITER if max_iter is None else max_iter
@@ -434,9 +341,7 @@ class NonlinearPredicate:
         self.newton_iterations = self.solves = self.fallbacks = 0
 
     def b(self, H: float, N: int) -> float:
-        """b at H on N intervals: at the tight Newton tolerance from the last solution on
-        N, else at the solver's default from it, else at the default afresh (a poor
-        continuation start)."""
+        """b at H on N intervals: tight from the last solution on N, then default, then afresh."""
         from stzgran.solvers.steady import NEWTON_TOL, steady_amplitude
 
         self.solves += 1
@@ -463,9 +368,7 @@ class NonlinearPredicate:
         return (4.0 * self.b(H, 2 * self.N) - b_n) / 3.0
 
     def probe(self, H: float) -> tuple[float, float]:
-        """(slope d b_R/dH, noise) near a root H from a line fitted to b_R at
-        :data:`PROBE_POINTS` heights over H (1 ± :data:`PROBE_HALF_WIDTH`): the noise is
-        the residuals' standard deviation as a relative error in H (NaN if a solve fails)."""
+        """(slope d b_R/dH, noise as a relative error in H) of a line fitted to b_R near H."""
         x = np.linspace(-PROBE_HALF_WIDTH, PROBE_HALF_WIDTH, PROBE_POINTS)
         values = np.array([self(H * (1.0 + xi)) for xi in x])
         if not np.all(np.isfinite(values)):
@@ -475,25 +378,13 @@ class NonlinearPredicate:
         sigma = math.sqrt(float(resid @ resid) / (PROBE_POINTS - 2))
         return float(coeffs[0] / H), sigma / abs(coeffs[0]) if coeffs[0] != 0 else math.inf
 
-    def error_parts(self, H: float, slope: float, noise: float) -> tuple:
-        """The (Richardson table, noise) parts of the estimate at a root H of a Richardson
-        predicate: the table |R(N/2, N) − R(N, 2N)| / (|slope| H) falls with N;
-        :data:`NOISE_SIGMAS` times the probed ``noise`` does not."""
-        coarse = max(MIN_INTERVALS, self.N // 2)
-        r2 = (self.N / coarse) ** 2
-        b_c, b_n, b_2n = (self.b(H, n) for n in (coarse, self.N, 2 * self.N))
-        table = abs((r2 * b_n - b_c) / (r2 - 1.0) - (4.0 * b_2n - b_n) / 3.0)
-        return (ErrorPart(RICHARDSON_PART, table / (abs(slope) * H), falls_with_N=True),
-                ErrorPart(NOISE_PART, NOISE_SIGMAS * noise))
 
 
 def nonlinear_hstop(theta: float, params: STZParameters, *, excess: float, rtol: float,
                     N: int, start: float, root_method: str, **_settings) -> HstopResult:
-    """The ``nonlinear`` method: the root of b(H), searched from the linear threshold in
-    steps of 1 %, its estimate the root finder's bound, the Richardson table, the probed
-    noise and rounding."""
-    seed = linear_hstop(theta, params, excess=excess, rtol=max(rtol, NONLINEAR_GUESS_RTOL),
-                        N=LINEAR_N, start=start, root_method=root_method)
+    """The ``nonlinear`` method: the root of b(H), from the linear threshold in steps of 1 %."""
+    seed = linear_hstop(theta, params, excess=excess, rtol=max(rtol, 1e-6), N=LINEAR_N,
+                        start=start, root_method=root_method)
     if seed.status not in USABLE_STATUSES:
         return replace(seed, method="nonlinear", message=f"linear start failed: {seed.message}")
     predicate = NonlinearPredicate(theta, params, N)
@@ -502,14 +393,15 @@ def nonlinear_hstop(theta: float, params: STZParameters, *, excess: float, rtol:
     if not root.ok:
         res = from_root(theta, "nonlinear", root, rtol=rtol)
         return replace(res, message="; ".join(filter(None, (res.message, predicate.last_failure))))
-    # Slope and noise from probes, not from the secant over the final bracket, which on a
-    # steep slope can be narrower than the noise.
     slope, noise = predicate.probe(root.root)
-    parts = (*predicate.error_parts(root.root, slope, noise), rounding_part(theta, params))
+    table, _ = richardson_table(lambda n: predicate.b(root.root, n), N)
+    parts = (ErrorPart(RICHARDSON_PART, table / (abs(slope) * root.root), falls_with_N=True),
+             ErrorPart(f"rounding noise of b ({NOISE_SIGMAS:g} sigma)", NOISE_SIGMAS * noise),
+             rounding_part(theta, params))
     if not all(math.isfinite(p.value) for p in parts):
-        return HstopResult(theta, math.nan, Status.PREDICATE_FAILED, "nonlinear", root.lo,
-                           root.hi, math.nan, root.evaluations, root.iterations,
-                           f"error estimate failed: {predicate.last_failure}")
+        failed = replace(root, status=Status.PREDICATE_FAILED,
+                         message=f"error estimate failed: {predicate.last_failure}")
+        return from_root(theta, "nonlinear", failed, rtol=rtol)
     res = from_root(theta, "nonlinear", root, rtol=rtol, parts=parts)
     return replace(res, evaluations=res.evaluations + PROBE_POINTS + 1,
                    message=f"{res.message}; bracket searched from the linear threshold "
@@ -518,24 +410,14 @@ def nonlinear_hstop(theta: float, params: STZParameters, *, excess: float, rtol:
                            f"{predicate.fallbacks} of them at the solver's default")
 
 
-#: The gaps beside the undecided band are bisected to at least this relative width (finer
-#: costs integrations without narrowing the band, which the horizon sets).
-DYNAMIC_MIN_RTOL = 1e-3
-DEFAULT_T_END = method("dynamic").defaults["t_end"]
-PREDICATE_N = method("dynamic").defaults["N"]
-
-
 def dynamic_verdict(theta_deg, H, params: STZParameters, t_end=DEFAULT_T_END, N=PREDICATE_N,
                     init="uniform", **dynamics_options):
-    """(ArrestVerdict, EvolveResult) of a layer of height H at ``theta_deg`` (degrees) run to
-    ``t_end`` on N intervals from the mean-field flow (``init="uniform"``) or the perturbed
-    jammed state (``"jammed"``), ``dynamics_options`` going to ``LayerDynamics``."""
+    """(ArrestVerdict, EvolveResult) of H at ``theta_deg`` (degrees) run from ``init`` to t_end."""
     from stzgran.solvers import dynamics
 
     starts = {"uniform": dynamics.uniform_initial_state, "jammed": dynamics.jammed_initial_state}
     if init not in starts:
-        raise InputError(f"unknown initial state {init!r} for the dynamic predicate; "
-                         "use 'uniform' or 'jammed'")
+        raise InputError(f"unknown initial state {init!r}; use 'uniform' or 'jammed'")
     dyn = dynamics.LayerDynamics(theta_deg, H, params, N=N, **dynamics_options)
     result = dynamics.evolve(dyn, dyn.initial_state(*starts[init](dyn)), t_end, n_out=2)
     return dynamics.classify_arrest(result), result
@@ -543,12 +425,9 @@ def dynamic_verdict(theta_deg, H, params: STZParameters, t_end=DEFAULT_T_END, N=
 
 @dataclass(frozen=True)
 class DynamicThreshold(Outcome):
-    """H_stop bracketed by the dynamic predicate: ``H_jammed`` (largest jammed height, 0 if
-    none) and ``H_flowing`` (smallest flowing, inf if none), the ``undecided`` heights
-    between, their midpoint ``estimate`` and relative width ``resolution``; ``status``
-    ``converged``, ``horizon-limited`` (an undecided band), ``jams-at-any-height`` or
-    ``max-evaluations``; ``evaluations`` the (H, verdict, reason) of every integration,
-    the first ``bracket_evaluations`` of them the lower edge's bracket search."""
+    """H_stop bracketed by the dynamic predicate: ``H_jammed`` (0 if none) < ``undecided`` <
+    ``H_flowing`` (inf if none), midpoint ``estimate``, relative width ``resolution``; the
+    (H, verdict, reason) ``evaluations``, the first ``bracket_evaluations`` bracketing."""
 
     theta_deg: float
     H_jammed: float
@@ -578,14 +457,8 @@ class DynamicThreshold(Outcome):
 def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=PREDICATE_N,
                       H_guess=None, rel_tol=2e-3, max_evaluations=40,
                       **predicate_options) -> DynamicThreshold:
-    """Bracket H_stop with the dynamic predicate (no use of the exact threshold).
-
-    Two bisections of :func:`find_threshold` from ``H_guess`` (default 2ℓ), sharing their
-    integrations, locate to ``rel_tol`` the lower edge (jammed below) and the upper edge
-    (flowing above) of the band the horizon leaves undecided, in at most
-    ``max_evaluations`` integrations. At θ ≤ Φ one integration from the jammed state at
-    H = 1000 ℓ confirms that nothing flows.
-    """
+    """Bracket H_stop by bisecting both edges of the undecided band from ``H_guess`` (default
+    2ℓ) to ``rel_tol`` in ≤ ``max_evaluations`` runs (θ ≤ Φ: one jammed run at H = 1000 ℓ)."""
     theta_deg = float(check_angle(theta_deg))
     rel_tol = check_rtol(rel_tol, "rel_tol", maximum=0.5)
     verdicts = {}
@@ -630,16 +503,13 @@ def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=P
 
 
 def check_t_end(t_end: float | None, name: str = "t_end") -> float:
-    """The horizon (model time units): the default for None, else ``t_end`` checked by
-    :func:`~stzgran.parameters.check_positive`, its message naming the setting ``name``."""
+    """The horizon (model time units): the default for None, else checked as positive."""
     return DEFAULT_T_END if t_end is None else check_positive(name, float(t_end))
 
 
 def dynamic_hstop(theta: float, params: STZParameters, *, rtol: float, N: int,
                   start: float, t_end: float | None, **_settings) -> HstopResult:
-    """The ``dynamic`` method: gaps bisected to max(rtol, :data:`DYNAMIC_MIN_RTOL`); a
-    bracket left wider than rtol is ``tolerance-not-met``, or ``horizon-limited`` when an
-    undecided band is the reason."""
+    """The ``dynamic`` method: the band's gaps bisected to max(rtol, DYNAMIC_MIN_RTOL)."""
     horizon = check_t_end(t_end)
     found = dynamic_threshold(theta, params, t_end=horizon, N=N, H_guess=start,
                               rel_tol=max(rtol, DYNAMIC_MIN_RTOL))
@@ -657,25 +527,16 @@ def dynamic_hstop(theta: float, params: STZParameters, *, rtol: float, N: int,
     return HstopResult(**row)
 
 
-# ---------------------------------------------------------------------- the sweep
-#: Each method's function, called by hstop_at at θ (degrees) above Φ as solve(theta,
-#: params, *, excess=A − 1, rtol, N, start, root_method, t_end), start the first H tried.
+#: Each method's solve(theta, params, *, excess=A − 1, rtol, N, start, root_method, t_end).
 SOLVERS = {"exact": closed_form_hstop, "exact-bisection": bisection_hstop,
            "linear": linear_hstop, "nonlinear": nonlinear_hstop, "dynamic": dynamic_hstop}
-#: Relative tolerance of "STOP lies on the grid START + k·STEP" (for decimal steps such
-#: as 0.1, not exact in binary).
-GRID_SNAP = 1e-9
+GRID_SNAP = 1e-9    #: relative tolerance of "STOP is on the grid" (0.1 is inexact in binary)
 
 
 def check_intervals(N) -> int:
-    """The mesh size N: an integer with N/2 ≥ MIN_INTERVALS (the estimates use N/2) and
-    2N ≤ MAX_INTERVALS (Richardson uses 2N)."""
-    try:
-        ok = (not isinstance(N, bool) and int(N) == N
-              and 2 * MIN_INTERVALS <= N <= MAX_INTERVALS // 2)
-    except (TypeError, ValueError, OverflowError):
-        ok = False
-    if not ok:
+    """The mesh size N: an integer with N/2 ≥ MIN_INTERVALS and 2N ≤ MAX_INTERVALS."""
+    if (isinstance(N, bool) or not isinstance(N, numbers.Real)
+            or not 2 * MIN_INTERVALS <= N <= MAX_INTERVALS // 2 or int(N) != N):
         raise InputError(f"N must be an integer in [{2 * MIN_INTERVALS}, {MAX_INTERVALS // 2}] "
                          f"(the methods also solve on N/2 and 2N intervals), got {N!r}")
     return int(N)
@@ -688,8 +549,7 @@ def default_intervals(name: str) -> int:
 
 def theta_grid(start: float, stop: float, step: float) -> np.ndarray:
     """The angles START, START + STEP, … ≤ STOP (degrees, STOP included when on the grid),
-    shape (n,); an InputError for STEP ≤ 0, STOP < START, more than :data:`MAX_ANGLES`
-    angles or an angle outside (0°, 90°)."""
+    shape (n,); an InputError for a bad range, more than MAX_ANGLES or one outside (0°, 90°)."""
     if not all(math.isfinite(v) for v in (start, stop, step)):
         raise InputError(f"theta range {start:g}:{stop:g}:{step:g} must be finite numbers")
     if step <= 0:
@@ -711,12 +571,17 @@ def theta_grid(start: float, stop: float, step: float) -> np.ndarray:
 def hstop_at(theta_deg: float, params: STZParameters, method: str = DEFAULT_METHOD,
              rtol: float = DEFAULT_RTOL, N: int | None = None, guess: float | None = None,
              root_method: str = "brentq", t_end: float | None = None) -> HstopResult:
-    """H_stop at ``theta_deg`` (degrees, in (0°, 90°)) by ``method`` (a name of
-    :data:`~stzgran.solvers.threshold_methods.METHOD_NAMES`), ``rel_error_estimate`` to
-    ``rtol``; ``N``: mesh intervals of a meshed method (default :func:`default_intervals`);
-    ``guess``: first height of the bracket search (default ℓ; a sweep passes the last
-    H_stop); ``root_method``: ``"brentq"`` or ``"bisect"`` on log H; ``t_end``: the
-    dynamic method's horizon (model time units, default :data:`DEFAULT_T_END`)."""
+    """H_stop at one angle, its ``rel_error_estimate`` held to ``rtol``.
+
+    Parameters
+    ----------
+    theta_deg : float — inclination (degrees, in (0°, 90°))
+    method : str — a name of :data:`~stzgran.solvers.threshold_methods.METHOD_NAMES`
+    N : int, optional — mesh intervals of a meshed method (default :func:`default_intervals`)
+    guess : float, optional — first height of the bracket search (default ℓ)
+    root_method : str — ``"brentq"`` or ``"bisect"`` on log H
+    t_end : float, optional — the dynamic horizon (model time units, default 1e4)
+    """
     theta = float(check_angle(theta_deg))
     rtol = check_rtol(rtol)
     if method not in SOLVERS:
@@ -737,7 +602,7 @@ def hstop_sweep(thetas, params: STZParameters, method: str = DEFAULT_METHOD,
                 callback: Callable[[HstopResult], None] | None = None,
                 root_method: str = "brentq", t_end: float | None = None) -> list[HstopResult]:
     """:func:`hstop_at` at each angle of ``thetas`` (degrees, shape (n,)), in order, each
-    bracket search starting from the last finite H_stop; ``callback(result)`` after each."""
+    bracket search from the last finite H_stop; ``callback(result)`` after each."""
     thetas = np.atleast_1d(np.asarray(thetas, dtype=float)).ravel()
     if thetas.size > MAX_ANGLES:
         raise InputError(f"{thetas.size} angles is more than the limit of {MAX_ANGLES}")
@@ -756,8 +621,7 @@ def hstop_sweep(thetas, params: STZParameters, method: str = DEFAULT_METHOD,
 
 def method_settings(name: str, *, rtol: float, N: int | None = None,
                     t_end: float | None = None) -> dict:
-    """What method ``name`` does and with which settings (rtol, mesh intervals N, the
-    dynamic horizon t_end), JSON-ready, for a results sidecar."""
+    """What method ``name`` does and with which settings, JSON-ready, for a sidecar."""
     settings = {"rtol": rtol, "root_finder": "bracket by doubling H from ell (then from the "
                 "previous angle's H_stop), then scipy.optimize.brentq on log H to "
                 f"max({ROOT_SHARE:g} rtol, {ROOT_FLOOR:g})"}
