@@ -1,31 +1,11 @@
-"""The fit: the STZ threshold H_stop(θ) in the parameters data determine, (Φ, ℓ, μ), fitted
-to an H_stop table, to flow/arrest outcomes or (its velocity scale) to surface velocities;
-and the comparison laws, fitted and scored on the same misfit.
+"""The fit: the STZ threshold H_stop(θ) in the parameters data determine, (Φ, ℓ, μ).
 
-The model in (Φ, ℓ, μ)
-----------------------
-At fixed θ the STZ threshold depends on (γ, μ) only through the gain
-A(θ) = γ tanθ tanh(μ tanθ). With the Coulomb angle Φ (where A = 1),
-γ = 1/(tanΦ tanh(μ tanΦ)), so
-
-    A(θ) = tanθ tanh(μ tanθ) / (tanΦ tanh(μ tanΦ)),      H_stop = (2ℓ/q) arctan(1/q),
-    q = √(A − 1).
-
-Both ends of μ are limit models with finite H_stop: μ → 0 gives A = (tanθ/tanΦ)², μ → ∞
-gives A = tanθ/tanΦ. Φ and ℓ are what a table pins down; μ only shapes the approach from
-the squared to the linear law. It is fitted through the bounded coordinate
-m = μτ/(1 + μτ) ∈ [0, 1] (τ = tan of the smallest data angle), where both limits are
-ordinary points, and reported by its profile-likelihood interval (:func:`profile_mu`).
-
-The misfit
-----------
-Every model is fitted on r_i = ln(H_model(θ_i)/H_data(θ_i)) by
-:func:`scipy.optimize.least_squares` ('trf', bounds, analytic Jacobian), weighted by
-1/σ_ln,i = H_i/σ_i when absolute uncertainties σ_i are given (cost χ²), unweighted
-otherwise (cost RSS). Standard errors come from C = s² (JᵀW²J)⁻¹, s² = RSS/(n − p) or 1
-with known σ. For θ ≤ Φ the STZ layer jams at every height (infinite residual): every
-start keeps the data angles above Φ, and 'trf' rejects a step past Φ by shrinking its
-trust region.
+:func:`fit_identifiable` fits an H_stop table, :func:`fit_outcomes` flow/arrest outcomes,
+:func:`fit_velocity_scale` the velocity scale to surface velocities, and
+:func:`compare_models` scores the comparison laws on the same misfit r = ln(H_model/H_data).
+The model is A(θ) = tanθ tanh(μ tanθ)/(tanΦ tanh(μ tanΦ)), H_stop = (2ℓ/q) arctan(1/q),
+q = √(A − 1), with μ fitted through m = μτ/(1 + μτ) ∈ [0, 1] (τ = tan θ_min), where both
+limits μ → 0 and μ → ∞ are ordinary points. Method and derivation: docs/fit.md.
 """
 
 from __future__ import annotations
@@ -51,30 +31,19 @@ Z_975 = float(ndtri(0.5 + 0.5 * LEVEL))
 NAMES = ("phi", "ell", "mu")
 #: Coordinates of the fit, in Jacobian column order: Φ (radians), ln ℓ, m.
 COORDINATES = ("phi", "ln_ell", "m")
-#: least_squares tolerances: far below any error that matters (parameters to ~1e-6
-#: relative when well conditioned), well above rounding in the cost (~1e-16).
+#: least_squares tolerances and evaluation budget.
 TOL = 1e-12
 MAX_NFEV = 500
-#: Below this argument the series of 2x/sinh(2x) − 1 is used (truncation ~x⁸ < 1e-16).
-SERIES_BELOW = 0.05
-#: m within this distance of 0 or 1 is the limit model (A differs by O(μτ)² ≈ 1e-12).
+#: m within this distance of 0 or 1 is the limit model.
 LIMIT_M_TOL = 1e-6
 LIMIT_NAMES = {"mu->0": "μ → 0", "mu->inf": "μ → ∞"}
 LIMIT_LAWS = {"mu->0": "A = (tan θ/tan Φ)²", "mu->inf": "A = tan θ/tan Φ"}
 #: Points of the profile scan in m (uniform on [0, 1], ends included).
 PROFILE_POINTS = 21
-#: Tolerance on m of the interval ends (μ relative ≈ 1e-4 away from the limits).
+#: Tolerance on m of the interval ends.
 INTERVAL_M_TOL = 1e-5
-#: Trial Coulomb angles of each inner fit: θ_min minus these (degrees), ℓ projected.
-PHI_OFFSETS_DEG = (0.003, 0.01, 0.03, 0.1, 0.3, 1.0, 3.0, 10.0)
-#: Usable range of ℓ given to --fix, --start or as a finite bound (data units): beyond it
-#: H_stop leaves the range any table or figure axis can hold.
+#: Usable range of ℓ (data units) for --fix, --start and finite bounds.
 ELL_RANGE = (1e-30, 1e30)
-#: Rounding of one residual (ln H ~ 1–10 carries ~1e-15; inner fits converge to 1e-12 in
-#: cost): costs closer than Σ w² · this² are a tie.
-COST_ROUNDING = 1e-14
-#: Default lower bound of Φ (degrees): tan Φ must stay positive.
-PHI_MIN_DEG = 1e-3
 BAND_METHOD = ("delta method on ln H_stop: ln H ± t(0.975, n−p) √(g C gᵀ), C the "
                "covariance of the free coordinates (Φ, ln ℓ, and m when the optimum is "
                "not a μ limit); with known σ, t → the normal 1.96 and C = (JᵀWJ)⁻¹")
@@ -87,7 +56,7 @@ def _status_of(sol) -> Status:
 
 
 def _lsq(fun, jac, x0, lo, hi):
-    """least_squares ('trf') from x0 moved strictly inside [lo, hi]; the scipy result."""
+    """least_squares ('trf') from x0 moved strictly inside [lo, hi]."""
     lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
     span = np.where(np.isfinite(hi - lo), hi - lo, 1.0)
     pad = 1e-9 * np.maximum(span, 1e-300)
@@ -118,13 +87,11 @@ def _correlation(cov):
         return cov / np.outer(d, d)
 
 
-# --------------------------------------------------------------------------- the model
-
 
 def _km1(x):
-    """2x/sinh(2x) − 1 for x ≥ 0 (0 at x = 0, → −1 as x → ∞), without cancellation."""
+    """2x/sinh(2x) − 1 for x ≥ 0, without cancellation."""
     x = np.asarray(x, dtype=float)
-    small = x < SERIES_BELOW
+    small = x < 0.05
     xs = np.where(small, x, 0.0)
     x2 = xs * xs
     series = x2 * (-2.0 / 3.0 + x2 * (14.0 / 45.0 - x2 * 62.0 / 945.0))
@@ -148,38 +115,28 @@ def m_to_mu(m, tan_ref):
     return math.inf if m >= 1.0 else m / ((1.0 - m) * tan_ref)
 
 
-def gamma_of(coulomb_angle_rad, mu):
-    """γ = 1/(tanΦ tanh(μ tanΦ)) (inf for μ = 0, 1/tanΦ for μ = inf)."""
-    t = math.tan(coulomb_angle_rad)
-    if mu == 0:
-        return math.inf
-    return 1.0 / (t * math.tanh(mu * t)) if math.isfinite(mu) else 1.0 / t
-
-
 def log_hstop_model(theta_rad, coulomb_angle_rad, ell, mu, *, jacobian=False, tan_ref=1.0):
     """ln H_stop(θ; Φ, ℓ, μ) of the STZ closed form, optionally with its Jacobian.
 
     Parameters
     ----------
     theta_rad : array_like, shape (n,)
-        Inclinations (radians), in (0, π/2).
+        Inclinations (radians).
     coulomb_angle_rad : float
-        Φ (radians), in (0, π/2).
+        Φ (radians).
     ell : float
         STZ size ℓ (> 0), in the length unit of the result.
     mu : float
-        μ ≥ 0; 0 and ``inf`` are the limit models A = (tanθ/tanΦ)² and A = tanθ/tanΦ.
+        μ ≥ 0; 0 and ``inf`` are the limit models.
     jacobian : bool
-        Also return ∂ ln H/∂(Φ, ln ℓ, m), shape (n, 3): Φ in radians at fixed μ, and
-        m = μτ/(1 + μτ) with τ = ``tan_ref``.
+        Also return ∂ ln H/∂(Φ, ln ℓ, m), shape (n, 3), Φ in radians at fixed μ.
     tan_ref : float
-        τ of the coordinate m (> 0).
+        τ of the coordinate m = μτ/(1 + μτ).
 
     Returns
     -------
     ndarray, shape (n,), or (ndarray, ndarray of shape (n, 3))
-        ln H_stop; ``inf`` where θ ≤ Φ (the layer jams at every height; the Jacobian
-        row is then NaN).
+        ln H_stop, ``inf`` where θ ≤ Φ (Jacobian row NaN there).
     """
     theta = np.atleast_1d(np.asarray(theta_rad, dtype=float))
     t = np.tan(theta)
@@ -201,15 +158,12 @@ def log_hstop_model(theta_rad, coulomb_angle_rad, ell, mu, *, jacobian=False, ta
     if not jacobian:
         return log_h
     with np.errstate(divide="ignore", invalid="ignore"):
-        # ln H = ln 2ℓ + ln arctan(1/q) − ln q with q² = A − 1: ∂/∂ln A = (A/2q) ∂/∂q.
         dlnh_dq = -1.0 / ((1.0 + q * q) * np.arctan(1.0 / q)) - 1.0 / q
         dlnh_dlna = dlnh_dq * (1.0 + q * q) / (2.0 * q)
-    # ∂ln A/∂Φ at fixed μ = −(2/sin 2Φ)(1 + 2u/sinh 2u), u = μ tanΦ.
     u = mu * tp
-    k_u = 1.0 + float(_km1(u))  # 2u/sinh 2u ∈ (0, 1]
+    k_u = 1.0 + float(_km1(u))
     dlna_dphi = -2.0 / math.sin(2.0 * coulomb_angle_rad) * (1.0 + k_u)
-    # ∂ln A/∂μ = [k(μ tanθ) − k(μ tanΦ)]/μ, k(x) = 2x/sinh 2x, and dμ/dm = (1 + μτ)²/τ;
-    # both limits are flat in m (O(μ²) at 0 and O(e^{−2μ tanΦ}) at ∞).
+    # Both μ limits are flat in m.
     if mu == 0.0 or math.isinf(mu):
         dlna_dm = np.zeros_like(t)
     else:
@@ -222,8 +176,7 @@ def log_hstop_model(theta_rad, coulomb_angle_rad, ell, mu, *, jacobian=False, ta
 
 
 def log_band(theta_deg, coulomb_angle_rad, ell, mu, tan_ref, covariance, cov_coordinates, k):
-    """Pointwise band ln H ± k √(g C gᵀ) of ln H_stop at ``theta_deg`` (delta method):
-    (lo, hi), each shape (m,); C the covariance of ``cov_coordinates``."""
+    """Pointwise band ln H ± k √(g C gᵀ) at ``theta_deg``: (lo, hi), each shape (m,)."""
     log_h, jac = log_hstop_model(np.radians(theta_deg), coulomb_angle_rad, ell, mu,
                                  jacobian=True, tan_ref=tan_ref)
     g = jac[:, [COORDINATES.index(c) for c in cov_coordinates]]
@@ -232,24 +185,10 @@ def log_band(theta_deg, coulomb_angle_rad, ell, mu, tan_ref, covariance, cov_coo
     return log_h - half, log_h + half
 
 
-# --------------------------------------------------------------------------- profile of μ
-
 
 @dataclass(frozen=True)
 class MuProfile:
-    """Profile of a cost (−2 ln likelihood up to a constant) over m.
-
-    Attributes
-    ----------
-    m_best, cost_best : float
-        Where the profile is lowest, and its value.
-    interval_m : tuple of float
-        The m with cost ≤ cost_best + delta, connected to m_best.
-    grid_m, grid_cost : ndarray, shape (PROFILE_POINTS,)
-        The scan, for the record.
-    limit : str or None
-        ``"mu->0"`` / ``"mu->inf"`` when the best m is the limit (0 or 1).
-    """
+    """Profile of a cost over m: its best point, interval, scan and limit (or None)."""
 
     m_best: float
     cost_best: float
@@ -265,19 +204,15 @@ def profile_mu(cost_at, delta, m_bounds=(0.0, 1.0), refine=None, tie=0.0) -> MuP
     Parameters
     ----------
     cost_at : callable
-        m → cost minimised over the other parameters at that m; ``inf`` where no fit
-        exists.
+        m → cost minimised over the other parameters (``inf`` where no fit exists).
     delta : float or callable
-        Cost increase that bounds the interval (χ²₁ point for −2 ln L with known σ), or a
-        function of the minimum cost giving it (the F-test form with σ estimated);
-        ``inf``: no bound.
+        Cost increase bounding the interval, or a function of the minimum cost giving it.
     m_bounds : tuple of float
         Range scanned, within [0, 1].
     refine : callable, optional
-        m_start → (m, cost) of the fit with m free; replaces the grid's best when lower.
+        m_start → (m, cost) of the fit with m free; replaces the best when lower.
     tie : float
-        Cost differences below this are rounding: a limit within ``tie`` of the minimum
-        is preferred (the simpler model), and the interval's threshold is at least ``tie``.
+        Cost differences below this are rounding (a limit that close is preferred).
     """
     lo, hi = m_bounds
     grid = np.linspace(lo, hi, PROFILE_POINTS)
@@ -304,12 +239,21 @@ def profile_mu(cost_at, delta, m_bounds=(0.0, 1.0), refine=None, tie=0.0) -> MuP
         limit, m_best = "mu->0", 0.0
     elif m_best >= 1.0 - LIMIT_M_TOL and hi == 1.0:
         limit, m_best = "mu->inf", 1.0
-    # The profile's own value at the optimum, so that the interval ends bracket a sign
-    # change.
+    # The profile's own value at the optimum, so that the ends bracket a sign change.
     c_best = min(c_best, float(cost_at(m_best)))
     if callable(delta):
         delta = delta(c_best)
     level = c_best + max(delta, tie)
+
+    def bisect(inside, outside):
+        # brentq needs a finite sign change; the cost is infinite at ``outside``.
+        while outside - inside >= INTERVAL_M_TOL:
+            mid = 0.5 * (inside + outside)
+            if cost_at(mid) <= level:
+                inside = mid
+            else:
+                outside = mid
+        return 0.5 * (inside + outside)
 
     def end(direction):
         inside = m_best
@@ -317,7 +261,7 @@ def profile_mu(cost_at, delta, m_bounds=(0.0, 1.0), refine=None, tie=0.0) -> MuP
             c = cost_at(float(m))
             if c > level:
                 if not math.isfinite(c):
-                    return _finite_end(cost_at, inside, float(m), level)
+                    return bisect(inside, float(m))
                 if cost_at(inside) > level:
                     return inside
                 return float(brentq(lambda x: cost_at(x) - level, inside, float(m),
@@ -325,50 +269,20 @@ def profile_mu(cost_at, delta, m_bounds=(0.0, 1.0), refine=None, tie=0.0) -> MuP
             inside = float(m)
         return hi if direction > 0 else lo
 
-    # The ends are found to INTERVAL_M_TOL: an interval that collapses to a point must
-    # still hold the optimum it was measured from.
+    # An interval that collapses to a point must still hold its optimum.
     interval = ((min(end(-1), m_best), max(end(+1), m_best)) if math.isfinite(delta)
                 else (lo, hi))
     return MuProfile(m_best, c_best, interval, grid, costs, limit)
 
 
-def _finite_end(cost_at, inside, outside, level):
-    """Bisect between a point inside the interval and one where the cost is infinite
-    (brentq needs a finite sign change)."""
-    while outside - inside >= INTERVAL_M_TOL:
-        mid = 0.5 * (inside + outside)
-        if cost_at(mid) <= level:
-            inside = mid
-        else:
-            outside = mid
-    return 0.5 * (inside + outside)
-
-
-# --------------------------------------------------------------------------- report
-
 
 @dataclass(frozen=True)
 class IdentifiableReport:
-    """Φ, ℓ with standard errors and μ with its profile-likelihood interval.
+    """Φ, ℓ with standard errors (degrees; data length unit) and μ with its interval.
 
-    Attributes
-    ----------
-    coulomb_angle_deg, coulomb_angle_stderr_deg : float
-        Φ and its standard error (degrees); ``nan`` error when not estimable.
-    ell, ell_stderr : float
-        ℓ and its standard error (length unit of the data).
-    mu : float or None
-        μ at the optimum; None when the optimum is a limit.
-    mu_interval : tuple of float
-        (lo, hi) of μ, 0 and ``inf`` allowed (one-sided intervals).
-    limit : str or None
-        ``"mu->0"``, ``"mu->inf"`` or None.
-    level : float
-        Confidence level of the interval.
-    fixed : dict
-        Coordinates held fixed (``phi`` in degrees, ``ell``, ``mu``) and their values.
-    at_bound : dict
-        ``phi`` / ``ell`` → "lower" / "upper" when the optimum is on that bound.
+    ``mu`` is None and ``limit`` is ``"mu->0"`` or ``"mu->inf"`` at a limit;
+    ``mu_interval`` is (lo, hi), 0 and ``inf`` allowed; ``fixed`` holds the coordinates
+    held fixed and ``at_bound`` maps ``phi``/``ell`` to "lower"/"upper" on a bound.
     """
 
     coulomb_angle_deg: float
@@ -400,7 +314,11 @@ class IdentifiableReport:
 
     @property
     def gamma(self) -> float:
-        return gamma_of(math.radians(self.coulomb_angle_deg), self.mu_value)
+        """γ = 1/(tanΦ tanh(μ tanΦ)) (inf for μ = 0, 1/tanΦ for μ = inf)."""
+        t, mu = math.tan(math.radians(self.coulomb_angle_deg)), self.mu_value
+        if mu == 0:
+            return math.inf
+        return 1.0 / (t * math.tanh(mu * t)) if math.isfinite(mu) else 1.0 / t
 
     def statement(self) -> str:
         """One line on μ: the limit by name, or the value with its interval."""
@@ -438,41 +356,15 @@ def _fmt(x) -> str:
     return "∞" if math.isinf(x) else f"{x:.4g}"
 
 
-# --------------------------------------------------------------------------- table fit
-
 
 @dataclass(frozen=True)
 class IdentifiableFit(Outcome):
     """An STZ fit in (Φ, ℓ, μ) of an H_stop table.
 
-    Attributes
-    ----------
-    report : IdentifiableReport
-    coulomb_angle_rad, ell, mu : float
-        The optimum (μ may be 0 or inf).
-    tan_ref : float
-        τ of the coordinate m.
-    theta_rad, residuals, weights : ndarray, shape (n,)
-        Data angles, ln(H_model/H_data), and 1/σ_ln (ones without σ).
-    cost : float
-        RSS (unweighted) or χ² (weighted).
-    dof : int
-        n − (number of free coordinates, m counted even at a limit).
-    weighted : bool
-    covariance, correlation : ndarray, shape (k, k)
-        Of ``cov_coordinates`` (correlation NaN where singular).
-    cov_coordinates, coordinates : tuple of str
-        The coordinates with a covariance (m not at a limit), and all free ones.
-    condition_number : float
-        Of the scaled Jacobian (∂/∂ln Φ, ∂/∂ln ℓ, ∂/∂m) over ``cov_coordinates``.
-    status : Status
-        CONVERGED when the final least-squares polish met its tolerance.
-    message : str
-    nfev : int
-        Residual evaluations of all least-squares runs.
-    profile : MuProfile or None
-    bounds : dict
-        name → (lo, hi) used (``phi`` in degrees).
+    ``residuals`` are ln(H_model/H_data) at ``theta_rad``, ``weights`` 1/σ_ln (ones
+    without σ), ``cost`` RSS or χ²; ``covariance`` and ``correlation`` are over
+    ``cov_coordinates`` (the free ``coordinates``, m dropped at a limit); ``bounds`` maps
+    each name to the (lo, hi) used (``phi`` in degrees); ``nfev`` counts all evaluations.
     """
 
     report: IdentifiableReport
@@ -513,14 +405,12 @@ class IdentifiableFit(Outcome):
         return float(gammaincc(0.5 * self.dof, 0.5 * self.cost))
 
     def log_h(self, theta_deg, jacobian=False):
-        """ln H_stop of the fit at ``theta_deg`` (degrees), shape (m,) (see
-        :func:`log_hstop_model` for ``jacobian``)."""
+        """ln H_stop of the fit at ``theta_deg`` (degrees), shape (m,)."""
         return log_hstop_model(np.radians(theta_deg), self.coulomb_angle_rad, self.ell,
                                self.mu, jacobian=jacobian, tan_ref=self.tan_ref)
 
     def band(self, theta_deg):
-        """95 % pointwise band (lo, hi) of H_stop at ``theta_deg`` (shape (m,)); NaN
-        without a degree of freedom."""
+        """95 % pointwise band (lo, hi) of H_stop at ``theta_deg``, shape (m,) each."""
         if self.weighted:
             k = Z_975
         else:
@@ -574,7 +464,8 @@ def check_values(mapping, what, allow_limits=False):
 
 def _check_bounds(bounds, theta_min):
     """The bounds of Φ (degrees), ℓ and μ: the defaults, narrowed by ``bounds``."""
-    out = {"phi": (PHI_MIN_DEG, theta_min), "ell": (0.0, math.inf), "mu": (0.0, math.inf)}
+    # tan Φ must stay positive: Φ ≥ 1e-3°.
+    out = {"phi": (1e-3, theta_min), "ell": (0.0, math.inf), "mu": (0.0, math.inf)}
     for name, (a, b) in bounds.items():
         if name not in NAMES:
             check_values({name: 1.0}, "--bounds")
@@ -588,7 +479,7 @@ def _check_bounds(bounds, theta_min):
             if a >= theta_min:
                 raise InputError(f"--bounds phi={a:g}:{b:g} lies at or above the smallest "
                                  f"data angle {theta_min:g}°; Φ must be below it")
-            a, b = max(a, PHI_MIN_DEG), min(b, theta_min)
+            a, b = max(a, 1e-3), min(b, theta_min)
         out[name] = (a, b)
     return out
 
@@ -615,7 +506,7 @@ class _TableProblem:
                                                m_to_mu(v["m"], self.tau)) - self.log_data[keep])
 
     def solve(self, coords, base, keep=slice(None)):
-        """least_squares over ``coords`` from ``base`` (on the rows ``keep``):
+        """least_squares over ``coords`` from ``base`` on the rows ``keep``:
         (values, cost, status, message)."""
         if not coords:
             return base, float(np.sum(self.residuals(base, keep) ** 2)), Status.CONVERGED, \
@@ -639,15 +530,7 @@ class _TableProblem:
 
 def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
                      bounds=None) -> IdentifiableFit:
-    """Fit (Φ, ℓ, μ) of the STZ closed form to an H_stop table.
-
-    A profile over m: at each m of a uniform scan, (Φ, ln ℓ) are fitted, warm-started from
-    the previous m and from a screen of Φ just below θ_min (ℓ at its closed-form optimum,
-    since ln H = ln ℓ + f(θ; Φ, μ)). The scan's minimum is refined by a bounded Brent
-    search in m, then by one fit with m free. μ's interval is the set of m whose profile
-    cost stays within the likelihood-ratio threshold of the minimum: χ²₁(95 %) with known
-    σ, RSS_min · F(1, n − p; 95 %)/(n − p) with σ estimated. Standard errors of Φ and ℓ
-    come from C over the free coordinates (over (Φ, ln ℓ) when μ is fixed or a limit).
+    """Fit (Φ, ℓ, μ) of the STZ closed form to an H_stop table (method: docs/fit.md).
 
     Parameters
     ----------
@@ -658,8 +541,7 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
     fixed : dict, optional
         ``phi`` (degrees), ``ell``, ``mu`` (0 and inf are the limits) held fixed.
     start : dict, optional
-        First start of the inner fits (``phi``, ``ell``) and of the free-m refinement
-        (``mu``); the profile scan of μ still runs, since the interval needs it.
+        First start of ``phi``, ``ell`` and ``mu`` (the profile scan of μ still runs).
     bounds : dict, optional
         name → (lo, hi): ``phi`` (degrees, within (0, θ_min)), ``ell``, ``mu``.
 
@@ -717,7 +599,9 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
     scan = set(np.linspace(*m_bounds, PROFILE_POINTS).tolist())
 
     def screen(m):
-        phis = (math.radians(theta_min - off) for off in PHI_OFFSETS_DEG)
+        # Trial Coulomb angles just below θ_min (degrees).
+        phis = (math.radians(theta_min - off)
+                for off in (0.003, 0.01, 0.03, 0.1, 0.3, 1.0, 3.0, 10.0))
         return [dict(base, phi=p, m=m) for p in phis if prob.lo["phi"] < p < prob.hi["phi"]]
 
     def scored_of(candidates):
@@ -741,8 +625,7 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
         if m in memo:
             return memo[m]
         candidates = [] if warm["v"] is None else [dict(warm["v"], m=m)]
-        # The Φ screen guards the scan's points against a wrong basin; the refinement's
-        # points lie next to a solved one and start from it.
+        # The Φ screen guards the scan's points against a wrong basin.
         screened = "phi" in inner and (warm["v"] is None or m in scan)
         if screened:
             candidates += screen(m)
@@ -777,7 +660,7 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
             v1, c1, status1, _ = prob.solve(inner + ["m"], dict(v0, m=m_start))
             if not status1.ok:
                 return m0, math.inf
-            warm["v"] = v1  # the inner fit at the refined m starts from this point
+            warm["v"] = v1
             return v1["m"], c1
 
         if not math.isfinite(min(inner_fit(m)[0] for m in np.linspace(*m_bounds, 3))):
@@ -791,7 +674,8 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
                 return cost_best * float(fdtri(1, dof, LEVEL)) / dof
         else:
             delta = math.inf
-        tie = float(np.sum(w * w)) * COST_ROUNDING ** 2
+        # Costs closer than Σ w² · (1e-14)² (rounding of the residuals) are a tie.
+        tie = float(np.sum(w * w)) * 1e-14 ** 2
         prof = profile_mu(lambda m: inner_fit(m)[0], delta, m_bounds, refine, tie)
         cost, v, status, msg = inner_fit(prof.m_best)
         limit, interval_m = prof.limit, prof.interval_m
@@ -801,7 +685,7 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
     # Polish the optimum once more, for its convergence status.
     v2, c2, status, msg = prob.solve(inner, v)
     if c2 <= cost:
-        v, cost = v2, c2
+        v = v2
     return _finish(prob, v, status, msg, free, fixed, limit, interval_m, prof, bnd, dof,
                    weighted)
 
@@ -820,7 +704,7 @@ def _finish(prob, v, status, msg, free, fixed, limit, interval_m, prof, bnd, dof
     wj = (w[:, None] * jac)[:, [COORDINATES.index(c) for c in cov_coords]]
     scale = 1.0 if weighted else (cost / dof if dof > 0 else math.nan)
     cov = _inverse_gram(wj) * scale
-    # Scaled columns (relative change for Φ and ℓ, absolute for m ∈ [0, 1]).
+    # Scaled columns: relative change for Φ and ℓ, absolute for m ∈ [0, 1].
     scaled = wj.copy()
     if "phi" in cov_coords:
         scaled[:, 0] *= phi
@@ -843,8 +727,7 @@ def _finish(prob, v, status, msg, free, fixed, limit, interval_m, prof, bnd, dof
 
 
 def loo_log_predictions(fit: IdentifiableFit, log_data):
-    """ln H_stop at each data angle from a refit without that point (shape (n,)), started
-    at the full-data optimum over the same free coordinates."""
+    """ln H_stop at each data angle from a refit without that point, shape (n,)."""
     prob = _TableProblem(fit.theta_rad, np.asarray(log_data, dtype=float), fit.weights,
                          fit.tan_ref, fit.bounds)
     base = {"phi": fit.coulomb_angle_rad, "ln_ell": math.log(fit.ell),
@@ -858,10 +741,7 @@ def loo_log_predictions(fit: IdentifiableFit, log_data):
     return out
 
 
-# --------------------------------------------------------------------------- comparison laws
-
-#: Upper bound on θ2 of the two-angle laws (degrees): θ2 → 90° is a degenerate limit of
-#: both (tan θ2 → ∞); stopping there keeps the fit finite and reported ``at_bound``.
+#: Upper bound on θ2 of the two-angle laws (degrees): θ2 → 90° is a degenerate limit.
 THETA2_MAX_DEG = 89.0
 #: How to read the comparison laws' standard errors (written next to them in fit.json).
 STD_ERROR_NOTE = (
@@ -869,7 +749,6 @@ STD_ERROR_NOTE = (
     "x = ln p for the length scale and p for angles and friction coefficients, "
     "s^2 = sum(r^2)/(n - p); they cover the truth about 68 % of the time when the model "
     "is right and the scatter small, and mean little for a parameter at a bound")
-_PER_DEGREE = math.pi / 180.0
 
 
 def _two_angle_dlog(theta_deg, scale, theta1_deg, theta2_deg, exponential):
@@ -877,7 +756,7 @@ def _two_angle_dlog(theta_deg, scale, theta1_deg, theta2_deg, exponential):
     t = np.tan(np.radians(theta_deg))
     th1, th2 = math.radians(theta1_deg), math.radians(theta2_deg)
     t1, t2 = math.tan(th1), math.tan(th2)
-    c1, c2 = _PER_DEGREE / math.cos(th1) ** 2, _PER_DEGREE / math.cos(th2) ** 2
+    c1, c2 = (math.pi / 180.0) / math.cos(th1) ** 2, (math.pi / 180.0) / math.cos(th2) ** 2
     if exponential:  # ln H = ln A_d + ln G, G = ln((t2 − t1)/(t − t1))
         g = np.log((t2 - t1) / (t - t1))
         d1, d2 = (1.0 / (t - t1) - 1.0 / (t2 - t1)) / g * c1, c2 / ((t2 - t1) * g)
@@ -917,27 +796,8 @@ LAWS = {
 
 @dataclass(frozen=True)
 class LawFit(Outcome):
-    """A comparison law fitted on ln H_stop.
-
-    Attributes
-    ----------
-    law : Law
-    values, std_errors, relative_std_errors : dict
-        Parameter name → value and formal standard errors (``nan`` with no dof left).
-    bounds, at_bound : dict
-        name → (lo, hi) used, and → "lower" / "upper" for those that ended on a bound.
-    correlation : ndarray, shape (p, p)
-    residuals : ndarray, shape (n,)
-        ln(H_model/H_data).
-    dof : int
-    residual_std : float
-        s = √(Σ r²/(n − p)); 1 with known σ, ``nan`` when dof = 0.
-    x : ndarray, shape (p,)
-        The optimum in the fit coordinates (ln p₀, p₁, …).
-    status : Status
-    message : str
-    nfev : int
-    """
+    """A comparison law fitted on ln H_stop: values, formal standard errors, the bounds
+    used and hit, ``residuals`` ln(H_model/H_data), ``x`` the optimum in (ln p₀, p₁, …)."""
 
     law: Law
     values: dict
@@ -995,10 +855,6 @@ def _law_residuals(law, theta, log_data, w):
 def fit_law(key, theta_deg, hstop, weights=None, x0=None) -> LawFit:
     """Fit the comparison law ``key`` (of :data:`LAWS`) on ln H_stop.
 
-    The two-angle laws diverge at θ1 below every angle and vanish at θ2 above every angle,
-    started from a 2 × 2 grid in (θ1, θ2); NGF's μs stays below tan of every angle. The
-    scale starts at its closed-form optimum (ln H = ln scale + f).
-
     Parameters
     ----------
     key : str
@@ -1017,6 +873,7 @@ def fit_law(key, theta_deg, hstop, weights=None, x0=None) -> LawFit:
         raise InputError(f"{theta.size} data points for the {law.label}'s {p} parameters")
     w = np.ones_like(log_data) if weights is None else np.asarray(weights, dtype=float)
     tmin, tmax = float(theta.min()), float(theta.max())
+    # Starts in the shape parameters; the scale starts at its closed-form optimum.
     if key == "ngf":
         tan_min = math.tan(math.radians(tmin))
         box = [(0.0, tan_min)]
@@ -1069,30 +926,22 @@ def fit_ngf(theta_deg, hstop, weights=None) -> LawFit:
 
 
 def rms_log_residual(h_model, h_data) -> float:
-    """RMS of ln(H_model/H_data) — the misfit every model is compared on (``inf`` if the
-    model jams at every height at some data angle)."""
+    """RMS of ln(H_model/H_data), the misfit every model is compared on."""
     r = np.log(np.asarray(h_model, dtype=float) / np.asarray(h_data, dtype=float))
     return float(np.sqrt(np.mean(r * r)))
 
 
-# --------------------------------------------------------------------------- model comparison
-
-#: Tables up to this many points get exact leave-one-out refits; beyond, the one-step
-#: leverage form r_i/(1 − h_ii) (exact for a linear model).
+#: Tables up to this many points get exact leave-one-out refits, larger ones the leverage
+#: form r_i/(1 − h_ii).
 LOO_EXACT_MAX = 40
-#: A model "fits to rounding" when its RMS is within this factor of the RMS rounding of
-#: ln H (a half unit in the last digit of each value).
+#: A model "fits to rounding" when its RMS is within this factor of the table's rounding.
 ROUNDING_FACTOR = 2.0
-#: Most decimals looked for when estimating a table's rounding.
-MAX_DECIMALS = 12
 
 
 @dataclass(frozen=True)
 class ComparisonEntry:
-    """One model scored on the table: ``rms_log`` √(Σ r²/n); ``aic``, ``bic`` from
-    n ln(RSS/n) (or χ² with known σ) + 2p / p ln n; ``loo_rms_log`` the RMS of the
-    leave-one-out residuals (``loo_jammed`` of them infinite); ``chi2`` with known σ;
-    ``note`` when the model fits the table to its rounding."""
+    """One model scored on the table: RMS, AIC, BIC, leave-one-out RMS (``loo_jammed`` of
+    its residuals infinite), χ² with known σ, and ``note`` when it fits to rounding."""
 
     key: str
     name: str
@@ -1126,11 +975,11 @@ class ComparisonEntry:
 
 
 def rounding_level(values) -> float:
-    """RMS over the values of the largest rounding error of ln v, 0.5·10^(−k)/v, with k
-    the fewest decimals that reproduce v (a float read from a CSV keeps them)."""
+    """RMS of the largest rounding error of ln v, 0.5·10^(−k)/v, k the fewest decimals
+    (up to 12) that reproduce v."""
     v = np.asarray(values, dtype=float)
-    k = np.full(v.shape, MAX_DECIMALS)
-    for dec in range(MAX_DECIMALS, -1, -1):
+    k = np.full(v.shape, 12)
+    for dec in range(12, -1, -1):
         k = np.where(np.abs(np.round(v, dec) - v) <= 1e-12 * np.abs(v), dec, k)
     return float(np.sqrt(np.mean((0.5 * 10.0 ** (-k) / v) ** 2)))
 
@@ -1142,25 +991,9 @@ def _leverage_loo(r, w, jac):
         return r / (1.0 - np.sum(q * q, axis=1))
 
 
-def _law_loo(res: LawFit, theta, h, weights):
-    """ln H at each data angle from a refit of the law without that point (within the
-    bounds of the other points), started at the full-data optimum."""
-    out = np.empty(theta.size)
-    for i in range(theta.size):
-        keep = np.arange(theta.size) != i
-        refit = fit_law(res.law.key, theta[keep], h[keep],
-                        None if weights is None else weights[keep], x0=res.x)
-        with np.errstate(divide="ignore"):
-            out[i] = math.log(refit.predict(theta[i:i + 1])[0])
-    return out
-
-
 def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
                    bead_unit=False, paper_params=None):
     """Score the STZ fit, fit and score NGF and the two laws, and score the predictions.
-
-    Every entry is scored on r_i = ln(H_model/H_data) (weighted by ``weights`` = 1/σ_ln
-    when given); p is the number of parameters fitted (0 for a prediction).
 
     Parameters
     ----------
@@ -1170,8 +1003,7 @@ def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
     weights : ndarray, shape (n,), optional
         1/σ_ln (weighted fit).
     d : float, optional
-        Bead diameter in the data's length unit (NGF A per grain, and the published NGF
-        calibration in that unit).
+        Bead diameter in the data's length unit.
     bead_unit : bool
         H_stop is already in bead diameters (d = 1 for the predictions).
     paper_params : STZParameters, optional
@@ -1220,7 +1052,15 @@ def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
         if res is None:
             continue
         if n <= LOO_EXACT_MAX:
-            loo = _law_loo(res, theta, h, weights) - log_data
+            # Refits without each point, started at the full-data optimum.
+            loo = np.empty(n)
+            for i in range(n):
+                keep = np.arange(n) != i
+                refit = fit_law(key, theta[keep], h[keep],
+                                None if weights is None else weights[keep], x0=res.x)
+                with np.errstate(divide="ignore"):
+                    loo[i] = math.log(refit.predict(theta[i:i + 1])[0])
+            loo -= log_data
         else:
             _, jac = _law_residuals(res.law, theta, log_data, np.ones(n))
             loo = _leverage_loo(res.residuals, w, jac(res.x))
@@ -1236,9 +1076,8 @@ def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
 
 
 def predictions(unit, paper_params):
-    """Models with nothing fitted, as (key, name, θ_deg → H_stop, parameters): the NGF's
-    published glass-bead calibration and the STZ paper's values, lengths in units of
-    ``unit`` (the bead diameter; none without one)."""
+    """The NGF's published glass-bead calibration and the STZ paper's values as
+    (key, name, θ_deg → H_stop, parameters), lengths in ``unit`` (none without one)."""
     if unit is None:
         return []
     a, mu_s = model.NGF_GLASS_BEADS["A"], model.NGF_GLASS_BEADS["mu_s"]
@@ -1247,47 +1086,28 @@ def predictions(unit, paper_params):
             {"A": a, "mu_s": mu_s, "A_d": a * unit,
              "source": model.NGF_GLASS_BEADS_SOURCE})]
     if paper_params is not None:
-        from stzgran.model import hstop_exact
-
         p = paper_params.with_(ell=paper_params.ell * unit)
         out.append(("stz_paper", f"STZ paper ({paper_params.gamma:g}, {paper_params.mu:g}, "
-                    f"{paper_params.ell:g} d)", lambda t: hstop_exact(t, p),
+                    f"{paper_params.ell:g} d)", lambda t: model.hstop_exact(t, p),
                     {"gamma": p.gamma, "mu": p.mu, "ell": p.ell}))
     return out
 
 
-# --------------------------------------------------------------------------- outcomes
-#
-# An experiment records at (θ_i, H_i) whether the layer flows or stops. A layer flows when
-# ln H exceeds ln H_stop(θ) up to a Gaussian scatter s in ln H, so
-# P(flows) = Φ_N((ln H − ln H_stop(θ))/s) (a probit), and
-# NLL = − Σ_flows ln Φ_N(z_i) − Σ_stops ln Φ_N(−z_i). At fixed m (τ = tan of the smallest
-# flowing angle) (Φ, ln ℓ, ln s) minimise the NLL; μ is profiled on −2 ln L with the χ²₁
-# threshold. Standard errors come from the inverse Hessian of the NLL (central
-# differences of the analytic gradient), with m included when μ is not a limit.
+# Outcomes: P(flows) = Φ_N((ln H − ln H_stop(θ))/s), a probit (docs/fit.md).
 
 #: Fewest outcomes accepted: three parameters and a scatter need at least that many.
 MIN_OUTCOMES = 4
-#: Bounds of the scatter s in ln H: 1e-4 (outcomes a curve separates without overlap
-#: drive s towards 0; then reported ``separable``) to 10 (no information at all).
+#: Bounds of the scatter s in ln H (separable outcomes drive s to the lower one).
 SCATTER_BOUNDS = (1e-4, 10.0)
-#: Bounds of ℓ (in the unit of H): wide, as in the threshold fit.
+#: Bounds of ℓ (in the unit of H).
 OUTCOMES_ELL_BOUNDS = (1e-3, 1e3)
-#: Smallest Φ tried (degrees) and the gap kept below the smallest flowing angle (a flow
-#: at θ = Φ would have probability 0, an infinite NLL).
+#: Smallest Φ tried (degrees) and the gap kept below the smallest flowing angle.
 OUTCOMES_PHI_MIN_DEG, PHI_GAP_DEG = 0.5, 1e-6
 #: Offsets below the smallest flowing angle (degrees) of the starts at each μ.
 START_PHI_OFFSETS_DEG = (0.3, 2.0, 6.0)
-#: Start of the scatter s.
-START_SCATTER = 0.2
-#: Step of the Hessian's central differences of the gradient (coordinates of order 1).
-HESSIAN_STEP = 1e-5
-#: Optimiser of the conditional fits and its tolerances. SLSQP, because L-BFGS-B waits
-#: on multithreaded BLAS calls on a loaded machine and stops on line-search failures at
-#: tight tolerances. ftol 1e-13 on an NLL of O(n) is far below its resolution, O(1).
+#: SLSQP: L-BFGS-B stalls on multithreaded BLAS under load and on line-search failures.
 METHOD = "SLSQP"
 OPTIONS = {"ftol": 1e-13, "maxiter": 2000}
-#: How it is done, for the sidecar.
 OUTCOMES_METHOD = ("probit likelihood P(flows) = Phi_N((ln H - ln H_stop(theta))/s), "
                    "SLSQP in (Phi, ln ell, ln s) at fixed mu, mu profiled")
 
@@ -1296,28 +1116,11 @@ OUTCOMES_METHOD = ("probit likelihood P(flows) = Phi_N((ln H - ln H_stop(theta))
 class OutcomesFit(Outcome):
     """Result of :func:`fit_outcomes`.
 
-    Attributes
-    ----------
-    report : IdentifiableReport
-        Φ and ℓ with standard errors, μ with its 95 % profile-likelihood interval.
-    phi_deg, ell, mu, scatter, scatter_stderr : float
-        Best Coulomb angle Φ (degrees), ℓ, μ (0 or inf at a limit) and scatter s.
-    tan_ref : float
-        τ of the coordinate m.
-    covariance : ndarray, shape (p, p)
-        Covariance of ``cov_coords`` (Φ in radians, ln ℓ[, m]) for the band; s excluded.
-    cov_coords : tuple of str
-    nll : float
-        Minimum negative log-likelihood.
-    predicted_flow, correct : ndarray of bool, shape (n,)
-        H > H_stop(θ) at the best fit, and whether that matches the outcome.
-    separable : bool
-        The fitted curve classifies every outcome right: the likelihood then grows as
-        s → 0, so s is not determined (it ends near its lower bound or wherever the
-        likelihood stops changing), nor is the curve's place within the gap.
-    status : Status
-        CONVERGED when the final conditional fit converged.
-    message : str
+    ``phi_deg``, ``ell``, ``mu`` (0 or inf at a limit) and ``scatter`` s are the optimum;
+    ``covariance`` is over ``cov_coords`` (Φ in radians, ln ℓ[, m]) for the band;
+    ``predicted_flow`` is H > H_stop(θ) and ``correct`` whether that matches; ``separable``
+    when the curve classifies every outcome right (then s and the curve's place in the gap
+    are not determined).
     """
 
     report: IdentifiableReport
@@ -1353,10 +1156,8 @@ def check_outcomes(theta_deg, H, flows, where: str) -> None:
     Raises
     ------
     InputError
-        Fewer than :data:`MIN_OUTCOMES`; one kind only; or outcomes whose every angle
-        holding both kinds has every stopped layer thicker than every flowing one (a
-        threshold makes thick layers flow: that order contradicts any H_stop(θ)). One
-        such angle among angles in the threshold's order is scatter, and is fitted.
+        Fewer than :data:`MIN_OUTCOMES`; one kind only; or every angle holding both kinds
+        has every stopped layer thicker than every flowing one.
     """
     flows = np.asarray(flows, dtype=bool)
     n = flows.size
@@ -1379,7 +1180,7 @@ def check_outcomes(theta_deg, H, flows, where: str) -> None:
 
 def reversed_angles(theta_deg, H, flows):
     """Angles holding both kinds where every stop is thicker than every flow, and those
-    where some flow is thicker than some stop (the threshold's order): two lists."""
+    in the threshold's order: two lists."""
     theta = np.asarray(theta_deg, dtype=float)
     H = np.asarray(H, dtype=float)
     flows = np.asarray(flows, dtype=bool)
@@ -1411,7 +1212,7 @@ class ProbitLikelihood:
             z = np.where(finite, (self.log_H - log_h) / s, -np.inf)
         wz = self.sign * z
         value = -float(np.sum(log_ndtr(wz)))
-        # d(−ln Φ_N(wz))/dz = −w φ_N(wz)/Φ_N(wz), as exp(ln φ_N − ln Φ_N): stable for wz ≪ 0.
+        # The inverse Mills ratio as exp(ln φ_N − ln Φ_N): stable for wz ≪ 0.
         with np.errstate(invalid="ignore", over="ignore"):
             mills = np.exp(-0.5 * wz * wz - 0.5 * math.log(2 * math.pi) - log_ndtr(wz))
         dz = np.where(finite, -self.sign * mills, 0.0)
@@ -1429,29 +1230,15 @@ def _minimise(lik, x0, bounds, m=None):
                     options=OPTIONS)
 
 
-def _hessian(lik, x):
-    """Central differences of the analytic gradient, symmetrised."""
-    p = x.size
-    hmat = np.empty((p, p))
-    for k in range(p):
-        h = HESSIAN_STEP * max(1.0, abs(x[k]))
-        xp, xm = x.copy(), x.copy()
-        xp[k] += h
-        xm[k] -= h
-        hmat[:, k] = (lik(xp)[1] - lik(xm)[1]) / (2 * h)
-    return 0.5 * (hmat + hmat.T)
-
-
 def fit_outcomes(theta_deg, H, flows, mu_fixed: float | None = None) -> OutcomesFit:
     """Fit (Φ, ℓ, μ) and the scatter s to flow/arrest outcomes by the probit likelihood.
 
     Parameters
     ----------
     theta_deg, H : array_like, shape (n,)
-        Angles (degrees) and layer heights (positive; their unit becomes ℓ's).
+        Angles (degrees) and layer heights (their unit becomes ℓ's).
     flows : array_like of bool, shape (n,)
-        True where the layer flowed, False where it stopped. Check them with
-        :func:`check_outcomes` first.
+        True where the layer flowed (checked by :func:`check_outcomes`).
     mu_fixed : float, optional
         Hold μ at this value (0 and inf for the limits) instead of profiling it.
 
@@ -1473,16 +1260,16 @@ def fit_outcomes(theta_deg, H, flows, mu_fixed: float | None = None) -> Outcomes
         m = float(m)
         if m not in memo:
             mu = m_to_mu(m, tau)
-            # The warm start (the neighbouring m's optimum) and one fresh start; the full
-            # set of fresh starts only for the first m.
+            # The warm start and one fresh start; every fresh start only for the first m.
             starts = [] if warm["x"] is None else [warm["x"]]
             offsets = START_PHI_OFFSETS_DEG if warm["x"] is None else START_PHI_OFFSETS_DEG[1:2]
             for off in offsets:
                 phi = math.radians(max(theta_min - off, OUTCOMES_PHI_MIN_DEG))
                 shape = log_hstop_model(lik.theta, phi, 1.0, mu)
                 ok = np.isfinite(shape)
+                # The scatter starts at 0.2.
                 starts.append((phi, float(np.median(lik.log_H[ok] - shape[ok])),
-                               math.log(START_SCATTER)))
+                               math.log(0.2)))
             sols = [_minimise(lik, x0, bounds, m) for x0 in starts]
             memo[m] = min(sols, key=lambda s: s.fun)
             warm["x"] = tuple(memo[m].x)
@@ -1510,7 +1297,16 @@ def fit_outcomes(theta_deg, H, flows, mu_fixed: float | None = None) -> Outcomes
     if interior:
         x = np.append(x, m)
     with np.errstate(all="ignore"):
-        hess = _hessian(lambda y: lik(y, None if interior else m), x)
+        # The Hessian by central differences of the analytic gradient, symmetrised.
+        hess = np.empty((x.size, x.size))
+        for k in range(x.size):
+            h = 1e-5 * max(1.0, abs(x[k]))
+            xp, xm = x.copy(), x.copy()
+            xp[k] += h
+            xm[k] -= h
+            hess[:, k] = (lik(xp, None if interior else m)[1]
+                          - lik(xm, None if interior else m)[1]) / (2 * h)
+        hess = 0.5 * (hess + hess.T)
         try:
             cov = np.linalg.inv(hess)
             if np.any(np.diag(cov) <= 0) or not np.all(np.isfinite(cov)):
@@ -1524,8 +1320,6 @@ def fit_outcomes(theta_deg, H, flows, mu_fixed: float | None = None) -> Outcomes
     keep = [0, 1] + ([3] if interior else [])
     cov_coords = ("phi", "ln_ell") + (("m",) if interior else ())
     predicted = lik.log_H > log_hstop_model(lik.theta, phi, ell, mu)
-    # A curve that classifies every outcome right makes the likelihood tend to 1 as
-    # s → 0: the maximum is then at s = 0 and the curve's place in the gap is free.
     separable = bool(np.all(predicted == flows))
     return OutcomesFit(report, math.degrees(phi), ell, mu, s, s * float(sd[2]), tau,
                        cov[np.ix_(keep, keep)], cov_coords, float(best.fun), predicted,
@@ -1534,22 +1328,13 @@ def fit_outcomes(theta_deg, H, flows, mu_fixed: float | None = None) -> Outcomes
                        str(best.message))
 
 
-# --------------------------------------------------------------------------- velocities
-#
-# H_stop(θ) fixes (γ, μ, ℓ) only. The steady fields scale exactly with E0 and α: from
-# ε̇ = E0 √T (s − Δc) and α T^{3/2} = σ ε̇, ε̇^{2/3} ∝ E0 α^{-1/3}, so every velocity is
-# c = E0^{3/2}/√α times its value u₁ at E0 = α = 1 (the error-controlled steady solver).
-# c is fitted on the log misfit r_i = ln(c u₁,i/u_i): ln c = mean(ln u_i − ln u₁,i), with
-# standard error s/√n (s² = Σ r²/(n − 1)) combined in quadrature with the largest
-# estimated relative error of u₁. The flow rule ū/√(gH) = β H/H_stop(θ) (Pouliquen 1999)
-# follows: β is the least-squares slope through 0 of c ū₁/√H against H/H_stop (g = 1).
+# Velocities: every steady velocity is c = E0^{3/2}/√α times its value u₁ at E0 = α = 1,
+# so ln c = mean(ln u_i − ln u₁,i); the flow rule's β is a slope through 0 (docs/fit.md).
 
-#: Relative tolerance of the model's surface velocities u₁: far below any measured scatter,
-#: so the fitted scale's error is the data's (the estimate, when not met, enters stderr).
+#: Relative tolerance of the model's surface velocities u₁ (far below measured scatter).
 MODEL_RTOL = 1e-8
-#: Coarsest mesh level of those solves (the levels double from it until MODEL_RTOL is met).
+#: Coarsest mesh level of those solves.
 MODEL_N_START = 256
-#: The method, for the sidecar.
 VELOCITY_METHOD = ("ln c = mean(ln u_data − ln u₁), u₁ the surface velocity of the "
                    "error-controlled nonlocal steady solver at E0 = α = 1")
 
@@ -1558,32 +1343,11 @@ VELOCITY_METHOD = ("ln c = mean(ln u_data − ln u₁), u₁ the surface velocit
 class VelocityFit(Outcome):
     """Result of :func:`fit_velocity_scale`.
 
-    Attributes
-    ----------
-    scale, stderr : float
-        c = E0^{3/2}/√α and its formal standard error (``nan`` for one point).
-    theta_deg, H, u : ndarray, shape (n,)
-        The table.
-    hstop : ndarray, shape (n,)
-        The model's H_stop at each angle.
-    u_unit, ubar_unit : ndarray, shape (n,)
-        Model surface and depth-averaged velocities at unit scale.
-    residuals : ndarray, shape (n,)
-        ln(c u₁/u).
-    rms : float
-        RMS of the residuals.
-    beta, beta_stderr, beta_scatter : float
-        Flow-rule slope β of c ū₁/√H against H/H_stop, its standard error (the slope's
-        regression error and the scale's, in quadrature) and the RMS relative deviation
-        of the model's flows from β H/H_stop (nan with fewer than two points).
-    params : STZParameters
-        (γ, μ, ℓ) used, with E0 = α = 1.
-    N : int
-        Coarsest mesh level of the error-controlled steady solver.
-    status : Status
-        CONVERGED when every u₁ met MODEL_RTOL; TOLERANCE_NOT_MET otherwise (the estimated
-        error of u₁ is then in ``stderr``).
-    message : str
+    ``scale`` c = E0^{3/2}/√α with ``stderr`` (nan for one point); ``u_unit``,
+    ``ubar_unit`` the model's surface and mean velocities at unit scale; ``residuals``
+    ln(c u₁/u); ``beta`` the flow-rule slope with its error and relative scatter; ``params``
+    the (γ, μ, ℓ) used at E0 = α = 1; ``N`` the coarsest mesh level; status
+    TOLERANCE_NOT_MET when some u₁ missed MODEL_RTOL.
     """
 
     scale: float
@@ -1621,17 +1385,6 @@ class VelocityFit(Outcome):
         }
 
 
-def check_velocity_rows(theta_deg, H, hstop, where: str) -> None:
-    """Refuse layers that cannot flow in the model: H ≤ H_stop(θ)."""
-    bad = np.flatnonzero(~(np.asarray(H) > np.asarray(hstop)))
-    if bad.size:
-        i = int(bad[0])
-        raise InputError(
-            f"{where}, row {i + 2}: H = {H[i]:g} ≤ H_stop(θ = {theta_deg[i]:g}°) = "
-            f"{hstop[i]:.4g} of the model, where no steady flow exists ({bad.size} such "
-            "rows); drop them or check the parameters")
-
-
 def fit_velocity_scale(theta_deg, H, u_surface, params, *,
                        N: int = MODEL_N_START,
                        where: str = "velocity table") -> VelocityFit:
@@ -1640,8 +1393,7 @@ def fit_velocity_scale(theta_deg, H, u_surface, params, *,
     Parameters
     ----------
     theta_deg, H, u_surface : array_like, shape (n,)
-        Angles (degrees), layer heights (unit of ℓ) and surface velocities (model units,
-        ρg = 1), u > 0.
+        Angles (degrees), layer heights (unit of ℓ), surface velocities (ρg = 1), u > 0.
     params : STZParameters
         γ, μ, ℓ of the model (E0, α are replaced by 1).
     N : int
@@ -1666,7 +1418,13 @@ def fit_velocity_scale(theta_deg, H, u_surface, params, *,
     u = np.asarray(u_surface, dtype=float)
     unit = params.with_(E0=1.0, alpha=1.0)
     hstop = np.asarray(hstop_exact(theta, unit), dtype=float)
-    check_velocity_rows(theta, H, hstop, where)
+    bad = np.flatnonzero(~(H > hstop))
+    if bad.size:
+        i = int(bad[0])
+        raise InputError(
+            f"{where}, row {i + 2}: H = {H[i]:g} ≤ H_stop(θ = {theta[i]:g}°) = "
+            f"{hstop[i]:.4g} of the model, where no steady flow exists ({bad.size} such "
+            "rows); drop them or check the parameters")
     u1, ubar1 = np.empty_like(u), np.empty_like(u)
     model_error, missed = 0.0, 0
     for i, (th, h) in enumerate(zip(theta, H)):
@@ -1686,6 +1444,7 @@ def fit_velocity_scale(theta_deg, H, u_surface, params, *,
     resid = log_c - d
     s = math.sqrt(float(resid @ resid) / (n - 1)) if n > 1 else math.nan
     scale = math.exp(log_c)
+    # The data's scatter and the model's largest estimated error, in quadrature.
     stderr = scale * math.hypot(s / math.sqrt(n) if n > 1 else 0.0, model_error)
     if n >= 2:
         fr = proportional_fit(H / hstop, scale * ubar1 / np.sqrt(H))
