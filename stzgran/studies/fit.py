@@ -1,11 +1,8 @@
-"""The ``fit`` study: the STZ threshold in (Φ, ℓ, μ) fitted to one or several H_stop tables
-(with its band and the model comparison), to flow/arrest outcomes, and the velocity scale
-fitted to surface velocities; the files ``stzgran fit`` writes and the lines it prints.
+"""The ``fit`` study: the files ``stzgran fit`` writes and the lines it prints.
 
-:func:`run_fit` runs the mode a :class:`FitRequest` asks for and returns a :class:`FitRun`
-whose ``write`` puts the files into an :class:`stzgran.io.output.OutputSet` and whose
-``lines`` the command echoes. The numerics (:mod:`stzgran.fitting`) are imported when
-used, so that loading this module (and ``stzgran --help``) costs nothing.
+:func:`run_fit` runs the mode a :class:`FitRequest` asks for (one or several H_stop
+tables, outcomes, velocities) and returns a :class:`FitRun`. The numerics
+(:mod:`stzgran.fitting`) are imported when used, so that ``stzgran --help`` loads no numpy.
 """
 
 from __future__ import annotations
@@ -19,7 +16,7 @@ from typing import Callable
 from stzgran.status import InputError, SolverError
 from stzgran.status import Outcome, Status
 
-#: Resolution of fit.png: 7 × 5.6 inches at 100 dpi, enough for its legend and caption.
+#: Resolution of fit.png (7 × 5.6 inches).
 FIGURE_DPI = 100
 #: The column name that means H_stop is in bead diameters (the bundled tables').
 BEAD_COLUMN = "hstop_d"
@@ -34,27 +31,8 @@ COORDINATE_NAMES = {"phi": "Φ", "ln_ell": "ln ℓ", "m": "m(μ)"}
 
 @dataclass(frozen=True)
 class FitRequest:
-    """What ``stzgran fit`` was asked for (its parsed options).
-
-    Attributes
-    ----------
-    data_files : tuple of str
-        ``--data`` tables (files or bundled names); empty for the default table.
-    theta_col, hstop_col : str
-        Columns of θ (degrees) and H_stop in the tables.
-    sigma_col : str or None
-        Column of absolute uncertainties of H_stop (a weighted fit).
-    bead_d : float or None
-        Bead diameter in the tables' length unit (``--d``).
-    outcomes_file, velocity_file : str or None
-        ``--outcomes`` and ``--velocity`` CSVs.
-    columns : dict
-        ``theta``, ``H``, ``outcome``, ``u``: the columns of those CSVs.
-    fixed : dict
-        ``--fix``: name → value, or None for the --config value.
-    start, bounds : dict
-        ``--start`` (name → value) and ``--bounds`` (name → (lo, hi)).
-    """
+    """What ``stzgran fit`` was asked for: its parsed options (``columns`` those of the
+    outcomes and velocity CSVs; ``fixed`` maps a name to None for the --config value)."""
 
     data_files: tuple = ()
     theta_col: str = "theta_deg"
@@ -72,8 +50,7 @@ class FitRequest:
 
 @dataclass(frozen=True)
 class FitRun:
-    """A finished ``stzgran fit``: ``write(out)`` writes its files into an open
-    :class:`~stzgran.io.output.OutputSet`; ``lines`` are the summary, in print order."""
+    """A finished ``stzgran fit``: ``write(out)`` writes its files, ``lines`` the summary."""
 
     write: Callable
     lines: tuple
@@ -94,8 +71,7 @@ class Figure:
 
 
 class FittedParameters:
-    """The fitted parameter set for the sidecar: ``params`` with γ, μ, ℓ of the fit,
-    which may be the limits (μ = 0 with γ = inf, or μ = inf)."""
+    """``params`` with the fitted γ, μ, ℓ (possibly the limits) for the sidecar."""
 
     def __init__(self, params, gamma, mu, ell):
         self.params, self.values = params, {"gamma": gamma, "mu": mu, "ell": ell}
@@ -106,27 +82,9 @@ class FittedParameters:
 
 @dataclass(frozen=True, repr=False)
 class FitStudy(Outcome):
-    """Everything the fit of one H_stop table reports; ``status`` and ``message`` are the
-    STZ fit's.
-
-    Attributes
-    ----------
-    table : HstopTable
-    stz : IdentifiableFit
-    sigma : ndarray or None, shape (n,)
-    d : float or None
-        Bead diameter in the table's length unit (--d).
-    comparison : list of ComparisonEntry
-    comparisons : dict
-        Fitted comparison laws (key → LawFit or None).
-    results, settings : dict
-        The sidecar's ``results`` and ``settings``.
-    frame : pandas.DataFrame
-        Per point: theta_deg, hstop_data, hstop_model, residual, hstop_model_lo,
-        hstop_model_hi, [sigma_data, hstop_paper], then each law's H_stop.
-    fitted : FittedParameters
-    warnings : list of str
-    """
+    """Everything the fit of one H_stop table reports (``stz`` an IdentifiableFit,
+    ``comparisons`` key → LawFit or None, ``frame`` the rows of fit.csv); ``status`` and
+    ``message`` are the STZ fit's."""
 
     table: object
     stz: object
@@ -155,13 +113,9 @@ class FitStudy(Outcome):
                 f"status {self.status})")
 
 
-def bead_unit(table) -> bool:
-    return table.hstop_column == BEAD_COLUMN
-
-
 def _unit(table, d):
     """The bead diameter in the table's unit (1 for an hstop_d column), or None."""
-    return 1.0 if bead_unit(table) else d
+    return 1.0 if table.hstop_column == BEAD_COLUMN else d
 
 
 def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=None,
@@ -174,8 +128,7 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
     params : STZParameters
         The rest of the parameter set (E0, α, ε0 do not enter H_stop).
     fixed, start, bounds : dict, optional
-        In the fit's coordinates ``phi`` (degrees), ``ell``, ``mu``; see
-        :func:`stzgran.fitting.fit_identifiable`.
+        ``phi`` (degrees), ``ell``, ``mu``; see :func:`stzgran.fitting.fit_identifiable`.
     sigma : ndarray, shape (n,), optional
         Absolute uncertainties of H_stop: a weighted fit with χ².
     sigma_column : str, optional
@@ -205,7 +158,7 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
                           iterations=stz.nfev, residual=stz.rms)
     weights = None if sigma is None else data / np.asarray(sigma, dtype=float)
     comparison, fits = fitting.compare_models(theta, data, stz, weights=weights, d=d,
-                                              bead_unit=bead_unit(table),
+                                              bead_unit=table.hstop_column == BEAD_COLUMN,
                                               paper_params=PAPER_PARAMETERS)
     lo, hi = stz.band(theta)
     h_fit = np.exp(stz.log_h(theta))
@@ -304,8 +257,7 @@ def identifiable_label(stz) -> str:
 
 
 def figure_words(study: FitStudy) -> dict:
-    """Title and caption of fit.png, computed from the results (the caption wrapped here,
-    so that the sidecar records the string exactly as drawn)."""
+    """Title and caption of fit.png (the caption wrapped here, as drawn)."""
     import textwrap
 
     from stzgran.plotting.fit import CAPTION_WIDTH
@@ -330,7 +282,7 @@ def figure_words(study: FitStudy) -> dict:
 
 
 def fit_study_figure(study: FitStudy):
-    """The fit figure and its words: (Figure, {"title", "caption"})."""
+    """The fit figure and its words: (matplotlib Figure, {"title", "caption"})."""
     import numpy as np
 
     from stzgran.fitting import predictions
@@ -367,8 +319,6 @@ def _ylabel(column, d):
     units = {"hstop_d": "bead diameters d", "hstop_mm": "mm"}
     return f"H_stop ({units.get(column, 'column ' + column)})"
 
-
-# --------------------------------------------------------------------------- summary lines
 
 
 def fit_summary_lines(study: FitStudy) -> list:
@@ -488,14 +438,11 @@ def outcomes_summary_lines(study) -> list:
     return lines
 
 
-# --------------------------------------------------------------------------- outcomes
-
 
 @dataclass(frozen=True)
 class OutcomesStudy:
-    """The outcomes fit: ``fit`` (OutcomesFit), ``params`` (γ, μ, ℓ where finite, else the
-    given ones with the fitted ℓ), ``results`` (JSON-ready), ``frame`` (per outcome) and
-    ``settings``."""
+    """The outcomes fit (``params``: γ, μ, ℓ where finite, else the given ones with the
+    fitted ℓ)."""
 
     table: object
     fit: object
@@ -530,15 +477,7 @@ class OutcomesStudy:
 
 
 def run_outcomes_study(table, params, mu_fixed=None) -> OutcomesStudy:
-    """Fit the STZ threshold to an :class:`stzgran.io.tables.OutcomesTable` (μ held at
-    ``mu_fixed`` if given).
-
-    Raises
-    ------
-    InputError
-        Outcomes that bound nothing or cannot be ordered
-        (:func:`stzgran.fitting.check_outcomes`).
-    """
+    """Fit the STZ threshold to an OutcomesTable (μ held at ``mu_fixed`` if given)."""
     import numpy as np
     import pandas as pd
 
@@ -595,13 +534,10 @@ def run_outcomes_study(table, params, mu_fixed=None) -> OutcomesStudy:
     return OutcomesStudy(table, fit, params_fit, results, frame, settings)
 
 
-# --------------------------------------------------------------------------- velocities
-
 
 @dataclass(frozen=True)
 class VelocityStudy:
-    """The velocity-scale fit: ``fit`` (VelocityFit), ``results``, ``frame``, and where
-    (γ, μ, ℓ) came from."""
+    """The velocity-scale fit and where (γ, μ, ℓ) came from."""
 
     table: object
     fit: object
@@ -635,17 +571,8 @@ class VelocityStudy:
 
 
 def velocity_after(vtable, params, results, source, limit=None):
-    """Fit E0^{3/2}/√α to the velocity table at ``params`` and add it to ``results``
-    (None without a table).
-
-    Parameters
-    ----------
-    source : str
-        Where (γ, μ, ℓ) come from, for the report ("fitted to …", "as given").
-    limit : str, optional
-        The H_stop fit's μ limit (default: read from ``results``): velocities need a
-        finite μ, so a limit is refused.
-    """
+    """Fit E0^{3/2}/√α to ``vtable`` at ``params`` into ``results`` (None without a
+    table); ``source`` says where (γ, μ, ℓ) come from; a μ ``limit`` is refused."""
     import pandas as pd
 
     from stzgran.fitting import fit_velocity_scale
@@ -671,8 +598,6 @@ def velocity_after(vtable, params, results, source, limit=None):
     return VelocityStudy(vtable, fit, vres, frame, source)
 
 
-# --------------------------------------------------------------------------- the modes
-
 
 def list_data_lines() -> list:
     """``--list-data``: each bundled table's name, file and provenance."""
@@ -692,8 +617,8 @@ def list_data_lines() -> list:
 
 
 def check_table_options(bead_d, theta_col, hstop_col, sigma_col) -> None:
-    """Refuse a bead diameter that is not one, or that contradicts a column already in
-    bead diameters, and columns named twice."""
+    """Refuse a bad bead diameter, one that contradicts an hstop_d column, and columns
+    named twice."""
     from stzgran.io import tables
 
     if bead_d is not None and not (math.isfinite(bead_d) and bead_d > 0):
@@ -707,8 +632,7 @@ def check_table_options(bead_d, theta_col, hstop_col, sigma_col) -> None:
 
 
 def load_table(data_file, theta_col, hstop_col, sigma_col, warn=None):
-    """One --data table, checked: (table, σ or None, sanity warnings), each warning also
-    passed to ``warn`` as it is found."""
+    """One --data table, checked: (table, σ or None, sanity warnings, each also warned)."""
     from stzgran.io import tables
     from stzgran.io.tables import load_hstop_table, mark_bundled
 
@@ -730,24 +654,22 @@ def table_name(table) -> str:
 
 
 def run_status(*fits) -> Status:
-    """The sidecar's status: OK when every fit that ran is ok, else the first one's that
-    is not (e.g. a velocity fit whose model missed its tolerance)."""
+    """OK when every fit that ran is ok, else the first not-ok one's status."""
     return next((f.status for f in fits if f is not None and not f.ok), Status.OK)
 
 
 def run_fit(request: FitRequest, params, *, warn=None, progress=None) -> FitRun:
-    """Run the mode ``request`` asks for: one table (with ``--velocity`` optionally),
-    several tables, ``--outcomes`` (optionally with ``--velocity``), ``--velocity`` alone.
+    """Run the mode ``request`` asks for: one table, several, outcomes or velocities.
 
     Parameters
     ----------
     request : FitRequest
     params : STZParameters
-        The --config values and overrides (bare ``--fix`` values, the rest of the set).
+        The --config values and overrides.
     warn : callable, optional
-        Called with each data warning line (``"Warning: …"``) as the tables load.
+        Called with each data warning line as the tables load.
     progress : callable, optional
-        Called with a ``describe() → str`` as the fit starts (for the time-budget message).
+        Called with a ``describe() → str`` as the fit starts.
 
     Raises
     ------
@@ -793,15 +715,14 @@ def run_fit(request: FitRequest, params, *, warn=None, progress=None) -> FitRun:
 
 
 def _timed(func):
-    """(func(), wall seconds): the sidecar's ``wall_time_s``."""
+    """(func(), wall seconds)."""
     start = time.perf_counter()
     value = func()
     return value, time.perf_counter() - start
 
 
 def _write_all(out, frame, figures, velocity, doc):
-    """fit.csv (``frame``), the figures, velocity.csv/png (with --velocity) and fit.json,
-    whose ``figures`` list records every drawn figure's words."""
+    """fit.csv, the figures, velocity.csv/png and fit.json (with every figure's words)."""
     if frame is not None:
         out.write_csv("fit.csv", frame)
     if velocity is not None:
@@ -842,8 +763,7 @@ def _table_run(loaded, vtable, params, kwargs, progress) -> FitRun:
 
 
 def _tables_run(loaded, params, kwargs) -> FitRun:
-    """Several --data tables: each fitted alone, all drawn in one figure; ``loaded``
-    holds (table, σ or None, warnings) per table."""
+    """Several --data tables: each fitted alone, all drawn in one figure."""
     import numpy as np
     import pandas as pd
 
