@@ -8,7 +8,7 @@ import click
 from stzgran.cli import max_seconds_option, note_progress, out_option, parameter_options, report_written
 from stzgran.status import InputError
 
-#: Default wall-time budget (seconds): far above what a fit of the bundled table takes.
+#: Default wall-time budget (seconds).
 DEFAULT_MAX_SECONDS = 600.0
 
 
@@ -23,9 +23,8 @@ def _number(option, item, text):
 
 
 def _items(option, items, form):
-    """Parse repeated NAME=VALUE (``form`` "value"; a bare NAME → None for ``--fix``) or
-    NAME=LO:HI (``form`` "bounds") items into a dict. The names and values are checked
-    by the fit (:func:`stzgran.fitting.check_values`), which the API shares."""
+    """Parse NAME=VALUE (a bare NAME → None for ``--fix``) or NAME=LO:HI items (``form``
+    "bounds") into a dict; the fit checks the names and values."""
     out = {}
     for item in items:
         name, sep, text = (s.strip() for s in item.partition("="))

@@ -1,8 +1,6 @@
-"""The figures of ``stzgran fit``: H_stop(θ) data with the fitted curve, its confidence
-band and the comparison curves; flow/arrest outcomes; surface velocities; several tables.
+"""The figures of ``stzgran fit``: the table fit, outcomes, velocities, several tables.
 
-Every function takes the title and caption it draws, so that the study computes the words
-and the sidecar records them.
+Every function draws the title and caption it is given (the study records them).
 """
 
 from __future__ import annotations
@@ -11,29 +9,21 @@ import numpy as np
 
 from stzgran.plotting.figures import agg_pyplot
 
-#: Points per curve: the curves are smooth (two derivatives) and 200 points on a 6-inch
-#: axis are ~0.03 inch apart, below what the eye resolves at 100 dpi.
+#: Points per curve and degrees shown beyond the data on each side.
 CURVE_POINTS = 200
-#: Degrees shown beyond the data on each side (room for the curves' divergence).
 THETA_MARGIN_DEG = 1.5
-#: Fixed margins (figure fractions) instead of tight_layout, which measures every text
-#: artist and costs more than drawing: room for the labels and a two-line caption.
-MARGINS = {"left": 0.11, "right": 0.97, "top": 0.93, "bottom": 0.24}
-#: Caption characters per line (the caller wraps: matplotlib's wrap=True re-measures text).
+#: Caption characters per line (the caller wraps: wrap=True re-measures text).
 CAPTION_WIDTH = 120
-
-#: Heights per angle of the velocity figure's model curves (one steady solve each).
-VELOCITY_CURVE_POINTS = 25
 
 
 def _drawable(h):
-    """H_stop with the points a curve cannot draw on a log axis (∞ where it jams, 0) as NaN."""
+    """H_stop with the points a log axis cannot draw (∞, 0) as NaN."""
     h = np.asarray(h, dtype=float)
     return np.where(np.isfinite(h) & (h > 0), h, np.nan)
 
 
 def _grid(theta):
-    """The curves' angles: the data's range and THETA_MARGIN_DEG beyond, in (0°, 90°)."""
+    """The curves' angles: the data's range and a margin, in (0°, 90°)."""
     lo = max(float(np.min(theta)) - THETA_MARGIN_DEG, 0.1)
     hi = min(float(np.max(theta)) + THETA_MARGIN_DEG, 89.9)
     return np.linspace(lo, hi, CURVE_POINTS)
@@ -60,16 +50,11 @@ def fit_figure(theta, hstop, main, band, curves, *, sigma=None, title, caption, 
     band : callable
         θ (degrees, shape (m,)) → (lo, hi), the pointwise band drawn shaded.
     curves : list of (label, callable, dict)
-        Other models, like ``main`` (``inf`` where a model jams at every height: not drawn).
+        Other models, like ``main``.
     sigma : array_like, shape (n,), optional
         Error bars of the data.
     title, caption, ylabel : str
-        Drawn as given (the study computes them, wraps the caption at
-        :data:`CAPTION_WIDTH`, and records them in the sidecar).
-
-    Returns
-    -------
-    matplotlib.figure.Figure
+        Drawn as given (the caption wrapped at :data:`CAPTION_WIDTH`).
     """
     from matplotlib.ticker import FormatStrFormatter, LogLocator, NullLocator
 
@@ -79,8 +64,8 @@ def fit_figure(theta, hstop, main, band, curves, *, sigma=None, title, caption, 
     hstop = np.asarray(hstop, dtype=float)
     grid = _grid(theta)
     fig = plt.figure(figsize=(7.0, 5.6))
-    ax = fig.add_axes([MARGINS["left"], MARGINS["bottom"],
-                       MARGINS["right"] - MARGINS["left"], MARGINS["top"] - MARGINS["bottom"]])
+    # Fixed margins: tight_layout measures every text artist and costs more than drawing.
+    ax = fig.add_axes([0.11, 0.24, 0.97 - 0.11, 0.93 - 0.24])
     if sigma is None:
         ax.plot(theta, hstop, "o", color="black", mfc="none", label="data", zorder=5)
     else:
@@ -94,20 +79,12 @@ def fit_figure(theta, hstop, main, band, curves, *, sigma=None, title, caption, 
     ax.plot(grid, _drawable(func(grid)), label=label, **style)
     for label, func, style in curves:
         ax.plot(grid, _drawable(func(grid)), label=label, **style)
-    ax.set_yscale("log")
-    # Plain "%g" tick labels: the default log formatter writes 10^k through mathtext,
-    # whose parser costs more to build than the rest of the figure to draw.
+    _theta_log_axes(ax, grid, hstop, ylabel)
+    # Plain "%g" tick labels and no minor ticks: mathtext and tick artists cost time.
     ax.yaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
     ax.yaxis.set_major_formatter(FormatStrFormatter("%g"))
-    # No minor ticks: each is an artist with a label to lay out, for no information the
-    # major grid lacks.
     ax.yaxis.set_minor_locator(NullLocator())
-    ax.set_ylim(0.5 * hstop.min(), 2.0 * hstop.max())
-    ax.set_xlim(grid[0], grid[-1])
-    ax.set_xlabel("θ (degrees)")
-    ax.set_ylabel(ylabel)
-    # The title as figure text at a fixed place: Axes.set_title measures every tick
-    # label to avoid them, which costs as much as drawing the rest.
+    # Figure text, not Axes.set_title, which measures every tick label.
     fig.text(0.5, 0.965, title, ha="center", va="center", fontsize=10)
     ax.legend(fontsize=7, loc="upper right")
     ax.grid(True, which="major", alpha=0.25)
@@ -126,16 +103,16 @@ def _finish(fig, ax, title, caption, legend_loc="upper right"):
 
 def outcomes_figure(theta, H, flows, correct, curve, band, *, curve_label, title, caption,
                     ylabel):
-    """Flows and stops as two marker kinds around the fitted H_stop(θ) and its band.
+    """Flows and stops around the fitted H_stop(θ) and its band (misclassified ringed).
 
     Parameters
     ----------
     theta, H : array_like, shape (n,)
         The outcomes (degrees; heights).
     flows, correct : array_like of bool, shape (n,)
-        Which flowed, and which the fitted curve classifies right (the others are ringed).
+        Which flowed, and which the fitted curve classifies right.
     curve : callable
-        θ (degrees, shape (m,)) → H_stop (``inf`` where jammed; not drawn).
+        θ (degrees, shape (m,)) → H_stop.
     band : callable or None
         θ → (lo, hi) of the 95 % band, shape (m,) each.
     curve_label, title, caption, ylabel : str
@@ -182,7 +159,7 @@ def velocity_figure(theta, H, u, model_u, *, title, caption):
         sel = theta == th
         color = f"C{k % 10}"
         ax.plot(H[sel], u[sel], "o", color=color, mfc="none", label=f"data θ = {th:g}°")
-        hs = np.geomspace(H[sel].min(), H[sel].max(), VELOCITY_CURVE_POINTS)
+        hs = np.geomspace(H[sel].min(), H[sel].max(), 25)  # one steady solve each
         ax.plot(hs, model_u(th, hs), "-", color=color, lw=1, label=f"model θ = {th:g}°")
     ax.set_xscale("log")
     ax.set_yscale("log")
