@@ -411,10 +411,8 @@ class IdentifiableFit(Outcome):
 
     def band(self, theta_deg):
         """95 % pointwise band (lo, hi) of H_stop at ``theta_deg``, shape (m,) each."""
-        if self.weighted:
-            k = Z_975
-        else:
-            k = float(stdtrit(self.dof, 0.5 + 0.5 * LEVEL)) if self.dof > 0 else math.nan
+        t = float(stdtrit(self.dof, 0.5 + 0.5 * LEVEL)) if self.dof > 0 else math.nan
+        k = Z_975 if self.weighted else t
         lo, hi = log_band(theta_deg, self.coulomb_angle_rad, self.ell, self.mu, self.tan_ref,
                           self.covariance, self.cov_coordinates, k)
         with np.errstate(over="ignore", invalid="ignore"):
@@ -1105,9 +1103,6 @@ OUTCOMES_ELL_BOUNDS = (1e-3, 1e3)
 OUTCOMES_PHI_MIN_DEG, PHI_GAP_DEG = 0.5, 1e-6
 #: Offsets below the smallest flowing angle (degrees) of the starts at each μ.
 START_PHI_OFFSETS_DEG = (0.3, 2.0, 6.0)
-#: SLSQP: L-BFGS-B stalls on multithreaded BLAS under load and on line-search failures.
-METHOD = "SLSQP"
-OPTIONS = {"ftol": 1e-13, "maxiter": 2000}
 OUTCOMES_METHOD = ("probit likelihood P(flows) = Phi_N((ln H - ln H_stop(theta))/s), "
                    "SLSQP in (Phi, ln ell, ln s) at fixed mu, mu profiled")
 
@@ -1226,8 +1221,9 @@ class ProbitLikelihood:
 
 def _minimise(lik, x0, bounds, m=None):
     x0 = np.array([min(max(v, lo), hi) for v, (lo, hi) in zip(x0, bounds)])
-    return minimize(lik, x0, args=(m,), jac=True, method=METHOD, bounds=bounds,
-                    options=OPTIONS)
+    # SLSQP: L-BFGS-B stalls on multithreaded BLAS under load and on line-search failures.
+    return minimize(lik, x0, args=(m,), jac=True, method="SLSQP", bounds=bounds,
+                    options={"ftol": 1e-13, "maxiter": 2000})
 
 
 def fit_outcomes(theta_deg, H, flows, mu_fixed: float | None = None) -> OutcomesFit:
