@@ -543,10 +543,6 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
     bounds : dict, optional
         name → (lo, hi): ``phi`` (degrees, within (0, θ_min)), ``ell``, ``mu``.
 
-    Returns
-    -------
-    IdentifiableFit
-
     Raises
     ------
     InputError
@@ -1033,12 +1029,24 @@ def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
             float(np.sqrt(np.mean(loo * loo))), int(np.sum(~np.isfinite(loo))),
             chi2 if weighted else None, note, params, loo))
 
-    if n <= LOO_EXACT_MAX:
-        loo = loo_log_predictions(stz, log_data) - log_data
-    else:
-        jac = stz.log_h(theta, jacobian=True)[1]
-        loo = _leverage_loo(stz.residuals, w,
-                            jac[:, [COORDINATES.index(c) for c in stz.cov_coordinates]])
+    def law_loo(res):
+        # Refits without each point, started at the full-data optimum.
+        out = np.empty(n)
+        for i in range(n):
+            keep = np.arange(n) != i
+            refit = fit_law(res.law.key, theta[keep], h[keep],
+                            None if weights is None else weights[keep], x0=res.x)
+            with np.errstate(divide="ignore"):
+                out[i] = math.log(refit.predict(theta[i:i + 1])[0])
+        return out
+
+    def loo_of(exact, r, jac):
+        """Leave-one-out residuals: exact refits up to LOO_EXACT_MAX points, else leverage."""
+        return exact() - log_data if n <= LOO_EXACT_MAX else _leverage_loo(r, w, jac())
+
+    cols = [COORDINATES.index(c) for c in stz.cov_coordinates]
+    loo = loo_of(lambda: loo_log_predictions(stz, log_data), stz.residuals,
+                 lambda: stz.log_h(theta, jacobian=True)[1][:, cols])
     rep = stz.report
     entry("stz", "STZ (Φ, ℓ, μ)", len(stz.coordinates), stz.residuals, loo,
           {"coulomb_angle_deg": rep.coulomb_angle_deg, "ell": rep.ell, "mu": rep.mu_value})
@@ -1049,19 +1057,8 @@ def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
         fits[key] = res = fit_law(key, theta, h, weights) if n >= p else None
         if res is None:
             continue
-        if n <= LOO_EXACT_MAX:
-            # Refits without each point, started at the full-data optimum.
-            loo = np.empty(n)
-            for i in range(n):
-                keep = np.arange(n) != i
-                refit = fit_law(key, theta[keep], h[keep],
-                                None if weights is None else weights[keep], x0=res.x)
-                with np.errstate(divide="ignore"):
-                    loo[i] = math.log(refit.predict(theta[i:i + 1])[0])
-            loo -= log_data
-        else:
-            _, jac = _law_residuals(res.law, theta, log_data, np.ones(n))
-            loo = _leverage_loo(res.residuals, w, jac(res.x))
+        loo = loo_of(lambda: law_loo(res), res.residuals,
+                     lambda: _law_residuals(res.law, theta, log_data, np.ones(n))[1](res.x))
         params = dict(res.values)
         if d is not None and "A_d" in params:
             params["A_per_grain"] = params["A_d"] / d
@@ -1237,10 +1234,6 @@ def fit_outcomes(theta_deg, H, flows, mu_fixed: float | None = None) -> Outcomes
         True where the layer flowed (checked by :func:`check_outcomes`).
     mu_fixed : float, optional
         Hold μ at this value (0 and inf for the limits) instead of profiling it.
-
-    Returns
-    -------
-    OutcomesFit
     """
     theta = np.asarray(theta_deg, dtype=float)
     flows = np.asarray(flows, dtype=bool)
