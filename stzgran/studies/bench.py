@@ -1,14 +1,10 @@
 """``stzgran bench``: speed against accuracy of every H_stop method, and where each fails.
 
-Measured in one run on one machine: the **work-precision** of every H_stop method over
-ladders of mesh size N and tolerance at three angles (relative error against the closed
-form in 40-digit arithmetic, wall time of one evaluation), and of the steady profile's
-u(H) on three meshes, by the error-controlled solver and by its peer, scipy ``solve_bvp``
-(:mod:`stzgran.solvers.peer`), against the independent reference; and the **stability
-map**: each verdict method's flow/jam verdict at single heights over θ × H/H_stop and
-extreme parameter sets against the exact verdict sign(A κ1(H) − 1), each within a
-wall-time budget (:mod:`stzgran.budget`). numpy and the solvers load inside the functions,
-so that ``stzgran bench --help`` lists the methods without numpy.
+Work-precision of every H_stop method (error against the 40-digit closed form, wall time)
+and of the profile's u(H) against its peer ``solve_bvp``; and the stability map: each
+verdict method's flow/jam verdict against the exact one, each within a time budget. Entry:
+:func:`run_bench`; see ``docs/bench.md``. numpy loads inside the functions, so that
+``stzgran bench --help`` needs none.
 """
 
 from __future__ import annotations
@@ -27,11 +23,11 @@ from stzgran.parameters import STZParameters
 from stzgran.status import Outcome, Status, Verdict, Word
 from stzgran.solvers.threshold_methods import METHOD_NAMES, VERDICT_METHOD_NAMES, method
 
-#: H_stop methods, in the order of the tables and charts: those ``hstop_at`` computes.
+#: H_stop methods, in the order of the tables and charts.
 METHODS = METHOD_NAMES
-#: Methods that give a verdict at one height (the stability map; exact is its reference).
+#: Methods that give a verdict at one height (the stability map).
 VERDICT_METHODS = tuple(m for m in VERDICT_METHOD_NAMES if m in METHODS)
-#: Work-precision angles: Φ + NEAR_PHI_DEG (where H_stop diverges), MID_DEG, STEEP_DEG.
+#: Work-precision angles (degrees): Φ + NEAR_PHI_DEG, MID_DEG, STEEP_DEG.
 NEAR_PHI_DEG = 0.2
 MID_DEG = 24.0
 STEEP_DEG = 60.0
@@ -39,62 +35,48 @@ STEEP_DEG = 60.0
 NEAR_PHI_OFFSETS = (0.05, 0.2, 0.5)
 #: Steepest angle of a parameter set whose Φ is high (degrees).
 EXTREME_STEEP_CAP = 89.0
-#: Root-finder tolerance of the N ladders, below the error they measure (nonlinear: b
-#: has residual-level noise ~1e-12 near its root).
+#: Root-finder tolerance of the N ladders, below the error they measure.
 LADDER_RTOL = {"linear": 1e-12, "nonlinear": 1e-10}
-#: Profile study: angle (degrees), heights (the paper's Fig. 1), and the tolerances of
-#: the error-controlled solver and of its peer.
+#: Profile study: angle (degrees), heights and tolerances of both solvers.
 PROFILE_THETA = 24.0
 PROFILE_HEIGHTS = {"full": (5.0, 40.0), "quick": (10.0,)}
 PROFILE_TOLERANCES = {"full": (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10),
                       "quick": (1e-3, 1e-6)}
-#: Timing: repeat a call until MIN_TIMING_S of wall time is spent, at most MAX_REPEATS
-#: times, and keep the fastest run (the least disturbed by other load).
+#: Timing: repeat until MIN_TIMING_S (s) is spent, at most MAX_REPEATS; keep the fastest.
 MIN_TIMING_S = {"full": 0.3, "quick": 0.02}
 MAX_REPEATS = {"full": 25, "quick": 3}
-#: Wall-time budget of one verdict (s): the dynamic method has no step cap, and near Φ at
-#: μ = 200 its steps grow with the horizon; over budget a verdict is not converged.
+#: Wall-time budget of one verdict (s): the dynamic method's steps grow near Φ at μ = 200.
 VERDICT_BUDGET_S = {"full": 30.0, "quick": 10.0}
-#: Stability grid: fixed angles of the full grid (those ≤ Φ + 0.5° dropped) and H/H_stop,
-#: dense near the threshold; coarser ratios for the extreme sets.
+#: Stability grid: fixed angles (degrees) and H/H_stop, dense near the threshold.
 STABILITY_ANGLES = (20.0, 22.0, 24.0, 27.0, 30.0, 35.0, 40.0, 45.0, 50.0, 55.0, 60.0)
 STABILITY_RATIOS = {"full": (0.5, 0.7, 0.9, 0.97, 0.99, 0.997, 1.003, 1.01, 1.03, 1.1,
                              1.4, 2.0), "quick": (0.5, 0.99, 1.01, 2.0)}
 EXTREME_RATIOS = {"full": (0.5, 0.9, 0.99, 1.01, 1.1, 2.0), "quick": (0.5, 2.0)}
-#: Below-Φ probes at θ = Φ − BELOW_PHI_DEG (exact verdict: jams at every height), at H =
-#: BELOW_PHI_HEIGHTS × ℓ on the main grid and EXTREME_BELOW_PHI_HEIGHT × ℓ per extreme set.
+#: Below-Φ probes at θ = Φ − BELOW_PHI_DEG, at these heights (units of ℓ).
 BELOW_PHI_DEG = 0.5
 BELOW_PHI_HEIGHTS = (1.0, 100.0)
 EXTREME_BELOW_PHI_HEIGHT = 10.0
-#: Φ above which an extreme set's steep angle moves from 60° to halfway to 89°.
+#: Φ (degrees) above which an extreme set's steep angle moves halfway to 89°.
 EXTREME_STEEP_PHI = 50.0
-#: One parameter of the paper's fit moved far each way: Φ from 1.8° (γ = 1000) to 78.7°
-#: (γ = 0.2); μ = 200 puts μ tan θ above the solvers' overflow guard at steep angles.
+#: One parameter of the paper's fit moved far each way (Φ from 1.8° to 78.7°).
 EXTREME_SETS = {"gamma=0.2": dict(gamma=0.2), "gamma=1000": dict(gamma=1000.0),
                 "mu=0.02": dict(mu=0.02), "mu=200": dict(mu=200.0),
                 "ell=0.001": dict(ell=1e-3), "ell=1000": dict(ell=1e3)}
-#: Statuses whose value is charted and fitted: the ok ones, and two finished results
-#: whose estimate missed the tolerance (the tight ends of the ladders), counted apart.
+#: Statuses whose value is charted and fitted (the last two counted as missed).
 USABLE_STATUSES = frozenset({Status.CONVERGED, Status.CLOSED_FORM,
                              Status.TOLERANCE_NOT_MET, Status.HORIZON_LIMITED})
-#: Order fits use the finest FIT_POINTS points above ORDER_FLOOR and above RTOL_CAP_FACTOR
-#: × the ladder's rtol (below it the root finder, not the mesh, limits the error).
+#: Order fits: the finest FIT_POINTS points above ORDER_FLOOR and RTOL_CAP_FACTOR × rtol.
 ORDER_FLOOR = 1e-12
 FIT_POINTS = 4
 RTOL_CAP_FACTOR = 10
 #: Cost exponents are fitted on N ≥ COST_MIN_N (below it fixed overheads dominate).
 COST_MIN_N = 64
-#: Working precision (decimal digits) of the mpmath closed form.
+#: Decimal digits of the mpmath closed form.
 REFERENCE_DPS = 40
-#: Float format of the CSV tables: every digit of a double.
-CSV_FLOAT_FORMAT = "%.15g"
 
 
 class VerdictOutcome(Word):
-    """A method's verdict at one height against the exact verdict (stability.csv's
-    ``outcome``): correct, wrong, undecided (the method cannot tell), or no verdict
-    because its iteration, integration or time budget ran out (not-converged), its
-    iterate left the floating-point range (blow-up) or a guard refused the case."""
+    """A method's verdict against the exact one (stability.csv's ``outcome``)."""
 
     CORRECT = "correct"
     WRONG = "wrong"
@@ -116,11 +98,7 @@ def failure_outcome(status) -> VerdictOutcome:
 
 @dataclass(frozen=True)
 class Case:
-    """One configuration of one H_stop method (a point of a work-precision ladder):
-    ``method`` (one of :data:`METHODS`), ``variant`` (the ladder: ``closed-form``,
-    ``rtol``, ``richardson``, ``horizon``, ``mesh``), mesh intervals ``N`` (None: the
-    method's default), ``rtol`` (None for the closed form) and the dynamic method's
-    horizon ``t_end`` (model time units)."""
+    """One point of a work-precision ladder (None: the method's default)."""
 
     method: str
     variant: str
@@ -161,9 +139,8 @@ def profile_tolerance_ladders(quick: bool) -> list[tuple[str, float]]:
 
 
 def check_bench_parameters(params: STZParameters) -> float:
-    """Φ (degrees) if the study's angles fit below :data:`EXTREME_STEEP_CAP`, else an
-    InputError naming Φ; refuses, before any work, a μ whose rates overflow at the profile
-    angle and a missing mpmath (the references need it)."""
+    """Φ (degrees); an InputError before any work if mpmath is missing, the rates overflow
+    at the profile angle, or no flowing angle is left below 89°."""
     import importlib.util
 
     from stzgran.model import MAX_MU_ZETA, check_rates, coulomb_angle
@@ -188,8 +165,8 @@ def check_bench_parameters(params: STZParameters) -> float:
 
 
 def work_precision_angles(params: STZParameters) -> tuple[float, ...]:
-    """Near-Φ, mid and steep angles (degrees): Φ + 0.2°, 24°, 60°, or for a set whose Φ is
-    above 23° the thirds of (Φ, 89°)."""
+    """Near-Φ, mid and steep angles (degrees): Φ + 0.2°, 24°, 60°, or for Φ > 23° the
+    thirds of (Φ, 89°)."""
     from stzgran.model import coulomb_angle
 
     phi = coulomb_angle(params)
@@ -200,9 +177,7 @@ def work_precision_angles(params: STZParameters) -> tuple[float, ...]:
 
 
 def hstop_reference(theta_deg: float, params: STZParameters) -> tuple[float, str]:
-    """The exact H_stop (ℓ's unit; ∞ at θ ≤ Φ) and its name: the closed form of
-    :func:`~stzgran.model.hstop_exact` in 40-digit arithmetic (mpmath), so that the
-    double-precision closed form's own rounding is measurable."""
+    """The exact H_stop (units of ℓ; ∞ at θ ≤ Φ) in 40-digit arithmetic, and its name."""
     import mpmath
 
     with mpmath.workdps(REFERENCE_DPS):
@@ -213,19 +188,9 @@ def hstop_reference(theta_deg: float, params: STZParameters) -> tuple[float, str
     return value, f"closed form in {REFERENCE_DPS}-digit arithmetic (mpmath)"
 
 
-def gain(theta_deg: float, params: STZParameters) -> float:
-    """The zero-amplitude gain A = γ tanθ tanh(μ tanθ) (a layer can flow if A > 1)."""
-    from stzgran.model import linear_gain
-
-    return float(linear_gain(math.tan(math.radians(theta_deg)), params))
-
-
 def _measure(rows: list, callback, mode: str, solve: Callable[[], dict], reference: float,
              **fields) -> None:
-    """Append a row of work_precision.csv: ``solve()`` (its value and the fields it
-    returns) called repeatedly until MIN_TIMING_S is spent (at most MAX_REPEATS times),
-    the fastest call's wall time ``time_s`` and CPU time ``cpu_s`` (this process, s), the
-    error against ``reference``, ``fields`` over the defaults, and ``ok`` from status."""
+    """Append a work_precision.csv row: ``solve()`` timed over repeats (the fastest kept)."""
     runs, spent = [], 0.0
     while spent < MIN_TIMING_S[mode] and len(runs) < MAX_REPEATS[mode]:
         c0, t0 = time.process_time(), time.perf_counter()
@@ -243,7 +208,6 @@ def _measure(rows: list, callback, mode: str, solve: Callable[[], dict], referen
 
 
 def _hstop(case: Case, theta: float, params: STZParameters) -> dict:
-    """The fields of one ``hstop_at`` evaluation by one case."""
     from stzgran.solvers.thresholds import hstop_at
 
     r = hstop_at(theta, params, case.method, N=case.N, t_end=case.t_end,
@@ -253,9 +217,7 @@ def _hstop(case: Case, theta: float, params: STZParameters) -> dict:
 
 
 def _profile(variant: str, tol: float, H: float, params: STZParameters) -> dict:
-    """The fields of one profile solve by the peer or by the error-controlled solver (its
-    default method): ``value`` = u(H), ``N`` (the peer's final nodes, the solver's finest
-    level), its status and estimate."""
+    """One profile solve by the peer or the error-controlled solver: u(H) as ``value``."""
     if variant == "solve_bvp":
         from stzgran.solvers.peer import peer_profile
 
@@ -272,8 +234,7 @@ def _profile(variant: str, tol: float, H: float, params: STZParameters) -> dict:
 
 
 def profile_reference(theta: float, H: float, params: STZParameters) -> dict:
-    """u(H) (``u``) from the independent reference solver, its ``error_estimate`` and
-    ``kind``; a SolverError if the reference did not converge."""
+    """u(H) by the independent reference solver; a SolverError if it did not converge."""
     from stzgran.solvers.reference import reference_profile
 
     r = reference_profile(theta, H, params)
@@ -285,20 +246,13 @@ def profile_reference(theta: float, H: float, params: STZParameters) -> dict:
 
 
 def work_precision(params: STZParameters, quick: bool, callback=None, methods=METHODS):
-    """Rows of work_precision.csv and {H: :func:`profile_reference`}.
-
-    Study ``hstop``: every case of :func:`hstop_cases` at every angle of
-    :func:`work_precision_angles` (the dynamic cases at the mid angle only in quick mode),
-    value = H_stop against :func:`hstop_reference`. Study ``profile``: u(H) at θ =
-    PROFILE_THETA against :func:`profile_reference`, by the error-controlled solver
-    (``adaptive``, method newton) and by its peer (``solve_bvp``, method peer, ``baseline``
-    True), over :func:`profile_tolerance_ladders`.
-    """
+    """Rows of work_precision.csv (studies ``hstop`` and ``profile``) and {H: reference}."""
     mode = "quick" if quick else "full"
     rows, refs, angles = [], {}, work_precision_angles(params)
     for theta in angles:
         ref, kind = hstop_reference(theta, params)
         for case in (c for c in hstop_cases(quick) if c.method in methods):
+            # Quick mode runs the slow dynamic cases at the mid angle only.
             if not (quick and case.method == "dynamic" and theta != angles[1]):
                 _measure(rows, callback, mode, lambda: _hstop(case, theta, params), ref,
                          study="hstop", method=case.method, variant=case.variant,
@@ -321,11 +275,12 @@ def work_precision(params: STZParameters, quick: bool, callback=None, methods=ME
 
 @dataclass(frozen=True)
 class MethodVerdict(Outcome):
-    """One method's verdict at one (θ, H): ``verdict`` (None when it gave none, see
-    ``failure``), ``status`` (how its computation ended), ``iterations`` (Newton
-    iterations or integration steps), ``value`` (the predicate A κ_h − 1, b or u(H) at
-    t_end; NaN if none), ``message``, and ``failure`` (why there is no verdict:
-    NOT_CONVERGED, BLOW_UP or REFUSED; None if there is one)."""
+    """One method's verdict at one (θ, H).
+
+    ``verdict`` is None when there is none, and ``failure`` then says why; ``value`` is the
+    predicate (A κ_h − 1, b or u(H) at t_end; NaN if none); ``iterations`` are Newton
+    iterations or integration steps.
+    """
 
     verdict: Verdict | None
     status: Status
@@ -343,11 +298,17 @@ class MethodVerdict(Outcome):
         return VerdictOutcome.CORRECT if self.verdict == exact else VerdictOutcome.WRONG
 
 
+def _failed(status, message: str, iterations: int = 0, value: float = math.nan,
+            failure: VerdictOutcome | None = None) -> MethodVerdict:
+    """No verdict; the failure from ``status`` unless given."""
+    return MethodVerdict(None, status, iterations, value, message,
+                         failure=failure or failure_outcome(status))
+
+
 def _signed(value: float, status, iterations: int, message: str) -> MethodVerdict:
     """The verdict of a signed predicate: flowing if positive, failed if not finite."""
     if not math.isfinite(value):
-        return MethodVerdict(None, status, iterations, value, message,
-                             failure=failure_outcome(status))
+        return _failed(status, message, iterations, value)
     return MethodVerdict(Verdict.FLOWING if value > 0 else Verdict.JAMMED, Status.CONVERGED,
                          iterations, value, message)
 
@@ -356,67 +317,55 @@ def method_verdict(name: str, theta: float, H: float, params: STZParameters,
                    budget_s: float | None = None) -> MethodVerdict:
     """A verdict method's verdict at one height (θ in degrees) with its default settings.
 
-    Over ``budget_s`` seconds of wall time it fails as not converged (status
-    time-budget); a guard (InputError) fails as refused; a SolverError as a blow-up if its
-    status says the iterate diverged, else not converged; a floating-point overflow as a
-    blow-up. Any other exception propagates: it is a bug, not a verdict.
+    Over ``budget_s`` seconds (wall time) it is not converged, on a guard refused, on a
+    SolverError or an overflow failed by status; other exceptions propagate (bugs).
     """
     import numpy as np
+
+    from stzgran.model import linear_gain
+    from stzgran.solvers.thresholds import LinearPredicate, NonlinearPredicate, dynamic_verdict
 
     N = method(name).defaults["N"]
     try:
         with time_budget(budget_s), np.errstate(over="raise", invalid="ignore",
                                                 divide="ignore", under="ignore"):
+            A = float(linear_gain(math.tan(math.radians(theta)), params))
             if name == "linear":
-                from stzgran.solvers.thresholds import LinearPredicate
-
-                f = LinearPredicate(gain(theta, params) - 1.0, params.ell, N)(H)
+                f = LinearPredicate(A - 1.0, params.ell, N)(H)
                 return _signed(f, Status.PREDICATE_FAILED, 0,
                                f"A κ_h − 1 = {f:.3g} (Richardson N = {N}, {2 * N})")
+            if name == "nonlinear" and A <= 1.0:  # the method's rule (hstop_at): no solve
+                return MethodVerdict(Verdict.JAMMED, Status.JAMS_AT_ANY_HEIGHT, 0, math.nan,
+                                     "θ ≤ Φ: A κ1(H) < 1 at every H, no layer flows")
             if name == "nonlinear":
-                from stzgran.solvers.thresholds import NonlinearPredicate
-
-                if gain(theta, params) <= 1.0:  # the method's rule (hstop_at): no solve
-                    return MethodVerdict(Verdict.JAMMED, Status.JAMS_AT_ANY_HEIGHT, 0,
-                                         math.nan, "θ ≤ Φ: A κ1(H) < 1 at every H, no "
-                                         "layer flows")
                 pred = NonlinearPredicate(theta, params, N)
                 b = pred(H)
                 return _signed(b, pred.last_failure_status or Status.PREDICATE_FAILED,
                                pred.newton_iterations, pred.last_failure if math.isnan(b)
                                else f"b_R = {b:.3g} (Richardson N = {N}, {2 * N})")
-            from stzgran.solvers.thresholds import dynamic_verdict
-
             # As dynamic_threshold does: below Φ there is no mean-field flow to start from.
-            init = "uniform" if gain(theta, params) > 1.0 else "jammed"
-            verdict, result = dynamic_verdict(theta, H, params, N=N, init=init)
+            verdict, result = dynamic_verdict(theta, H, params, N=N,
+                                              init="uniform" if A > 1.0 else "jammed")
             u_end = float(result.surface_velocity[-1])
             if not math.isfinite(u_end):
-                return MethodVerdict(None, Status.BLOW_UP, result.nsteps, u_end,
-                                     f"surface velocity not finite ({result.message})",
-                                     failure=VerdictOutcome.BLOW_UP)
+                return _failed(Status.BLOW_UP, f"surface velocity not finite "
+                               f"({result.message})", result.nsteps, u_end)
             return MethodVerdict(Verdict(verdict.verdict), Status(result.status),
                                  result.nsteps, u_end, verdict.reason)
     except OverBudget:
-        return MethodVerdict(None, Status.TIME_BUDGET, 0, math.nan, "no verdict within "
-                             f"the bench's budget of {budget_s:g} s",
-                             failure=VerdictOutcome.NOT_CONVERGED)
+        return _failed(Status.TIME_BUDGET, f"no verdict within the bench's budget of "
+                       f"{budget_s:g} s")
     except InputError as exc:
-        return MethodVerdict(None, Status.REFUSED, 0, math.nan, str(exc),
-                             failure=VerdictOutcome.REFUSED)
+        return _failed(Status.REFUSED, str(exc), failure=VerdictOutcome.REFUSED)
     except SolverError as exc:
-        return MethodVerdict(None, Status(exc.status), exc.iterations or 0, math.nan,
-                             str(exc), failure=failure_outcome(exc.status))
+        return _failed(Status(exc.status), str(exc), exc.iterations or 0)
     except (FloatingPointError, OverflowError) as exc:
-        return MethodVerdict(None, Status.OVERFLOW, 0, math.nan,
-                             f"floating-point overflow: {exc}", failure=VerdictOutcome.BLOW_UP)
+        return _failed(Status.OVERFLOW, f"floating-point overflow: {exc}")
 
 
 @dataclass(frozen=True)
 class StabilityPoint:
-    """A point of the stability map: ``set_name`` (``"main"`` or a key of
-    :data:`EXTREME_SETS`), ``params``, ``theta_deg`` (degrees), ``H`` (ℓ's unit) and
-    ``ratio`` = H / H_stop (0 below Φ, where H_stop = ∞)."""
+    """A point of the stability map; ``ratio`` = H / H_stop (0 below Φ)."""
 
     set_name: str
     params: STZParameters
@@ -426,8 +375,7 @@ class StabilityPoint:
 
 
 def stability_points(params: STZParameters, quick: bool) -> list[StabilityPoint]:
-    """The main grid for ``params`` and the points of the extreme sets (in quick mode
-    fewer angles and ratios, one extreme set and its mid angle only)."""
+    """The main grid for ``params`` and the extreme sets' points (fewer with ``quick``)."""
     from stzgran.model import coulomb_angle, hstop_exact
 
     mode = "quick" if quick else "full"
@@ -435,8 +383,7 @@ def stability_points(params: STZParameters, quick: bool) -> list[StabilityPoint]
     main = ((phi + NEAR_PHI_DEG, MID_DEG, STEEP_DEG) if quick else
             [phi + d for d in NEAR_PHI_OFFSETS]
             + [t for t in STABILITY_ANGLES if t > phi + NEAR_PHI_OFFSETS[-1]])
-    below = BELOW_PHI_HEIGHTS[:1] if quick else BELOW_PHI_HEIGHTS
-    sets = [("main", params, main, STABILITY_RATIOS[mode], below)]
+    sets = [("main", params, main, STABILITY_RATIOS[mode], BELOW_PHI_HEIGHTS[:1 if quick else 2])]
     for name, change in list(EXTREME_SETS.items())[:1 if quick else None]:
         p = params.with_(**change)
         phi = coulomb_angle(p)
@@ -456,8 +403,7 @@ def stability_points(params: STZParameters, quick: bool) -> list[StabilityPoint]
 
 def stability_map(params: STZParameters, quick: bool, callback=None,
                   methods=VERDICT_METHODS) -> list[dict]:
-    """Rows of stability.csv, one per (point, method); the verdict columns hold Verdict
-    words ("" for none)."""
+    """Rows of stability.csv, one per (point, method); no verdict is ""."""
     from stzgran.model import coulomb_angle, gain_defect, hstop_exact
 
     rows = []
@@ -483,7 +429,7 @@ def stability_map(params: STZParameters, quick: bool, callback=None,
 
 
 def _fit(rows, y: str) -> dict:
-    """Slope of log ``y`` against log N of ``rows`` (sorted by N), with its points."""
+    """Slope of log ``y`` against log N of ``rows``, with its points."""
     from stzgran.regression import loglog_slope
 
     return dict(slope=loglog_slope([r["N"] for r in rows], [r[y] for r in rows]),
@@ -491,8 +437,8 @@ def _fit(rows, y: str) -> dict:
 
 
 def convergence_order(rows) -> dict:
-    """Order p of error ∝ N^(−p) from the finest FIT_POINTS rows (sorted by N) above
-    ORDER_FLOOR and above RTOL_CAP_FACTOR × their rtol: ``order``, ``N``, ``values``."""
+    """Order p of error ∝ N^(−p) from rows sorted by N: ``order``, ``N``, ``values``."""
+    # Below the floor or near the rtol the root finder, not the mesh, limits the error.
     usable = [r for r in rows if math.isfinite(r["rel_error"]) and r["rel_error"] > ORDER_FLOOR
               and not (r["rtol"] > 0 and r["rel_error"] < RTOL_CAP_FACTOR * r["rtol"])]
     fit = _fit(usable[-FIT_POINTS:], "rel_error")
@@ -500,16 +446,13 @@ def convergence_order(rows) -> dict:
 
 
 def cost_exponent(rows) -> dict:
-    """Exponent k of time ∝ N^k over the finest FIT_POINTS rows (sorted by N) with
-    N ≥ COST_MIN_N: ``exponent``, ``N``, ``values`` (times, s)."""
+    """Exponent k of time ∝ N^k from rows sorted by N: ``exponent``, ``N``, ``values`` (s)."""
     fit = _fit([r for r in rows if r["N"] >= COST_MIN_N][-FIT_POINTS:], "time_s")
     return dict(exponent=fit.pop("slope"), **fit)
 
 
 def peer_ratios(rows) -> list[dict]:
-    """Per height, the peer's most accurate converged row (its ``peer_tol``, ``peer_error``
-    and ``peer_time_s``), the error-controlled solver's fastest row at least as accurate
-    (``rtol``, ``error``, ``time_s``; NaN if none) and ``ratio`` = peer time / its time."""
+    """Per height, the peer's most accurate row against the solver's fastest as accurate."""
     out = []
     prows = [r for r in rows if r["study"] == "profile" and r["ok"]]
     for H in sorted({r["H"] for r in prows if r["baseline"]}):
@@ -525,10 +468,8 @@ def peer_ratios(rows) -> list[dict]:
 
 
 def summarise(wp_rows, srows) -> dict:
-    """Orders and cost exponents of the Richardson N ladders per angle, error-estimate
-    coverage per method, the ratios against the peer, verdict counts
-    (with every point whose verdict is not correct), and the charted rows that missed
-    their tolerance."""
+    """bench.json's summary: orders, cost exponents, estimate coverage, peer ratios, verdict
+    counts with every failure, and the charted rows that missed their tolerance."""
     usable = [r for r in wp_rows if r["status"] in USABLE_STATUSES]
     orders, costs, coverage, counts = {}, {}, {}, {}
     for m in ("linear", "nonlinear"):
@@ -562,8 +503,7 @@ def summarise(wp_rows, srows) -> dict:
 
 
 def machine_description() -> dict:
-    """CPU count and affinity, load average, platform, Python, numpy and scipy versions and
-    the BLAS/LAPACK numpy was built with (numpy.show_config)."""
+    """CPUs, load average, platform, Python, numpy, scipy and numpy's BLAS/LAPACK."""
     import numpy
     import scipy
 
@@ -580,11 +520,7 @@ def machine_description() -> dict:
 
 @dataclass(frozen=True)
 class BenchResult(Outcome):
-    """Everything ``stzgran bench`` writes: the rows of ``work_precision`` and
-    ``stability`` (lists of dict), the ``profile_references`` ({H: reference}), the
-    ``summary`` (:func:`summarise`), the ``machine`` (with the load average at the end),
-    the ``settings``, the ``methods`` run, the run's wall time ``seconds`` (s), and
-    ``status`` ok (every study ran; each row has its own status) with its ``message``."""
+    """Everything ``stzgran bench`` writes (rows as lists of dict); ``seconds`` in s."""
 
     work_precision: list
     profile_references: dict
@@ -617,9 +553,8 @@ def settings_description(params: STZParameters, quick: bool, methods) -> dict:
 
 
 def check_methods(methods, name: str = "--methods") -> tuple[str, ...]:
-    """The methods named by ``methods`` (a comma-separated string or a sequence of names),
-    in the order of :data:`METHODS`; an InputError naming ``name`` if one is unknown or
-    there are none."""
+    """The methods of a comma-separated string or sequence, in :data:`METHODS` order; an
+    InputError naming ``name`` if one is unknown or there are none."""
     names = [m.strip() for m in (methods.split(",") if isinstance(methods, str) else methods)
              if m.strip()]
     bad = [m for m in names if m not in METHODS]
@@ -655,9 +590,11 @@ def count_tasks(params: STZParameters, quick: bool, methods=METHODS) -> int:
 
 def write_bench(result: BenchResult, out, params: STZParameters, *, compute_time_s: float,
                 started: float) -> None:
-    """Write work_precision.csv/.png, stability.csv/.png and bench.json into ``out`` (an
-    open OutputSet); ``compute_time_s`` is :func:`run_bench`'s wall time as the command
-    measured it, ``started`` the ``time.perf_counter()`` of the command's start."""
+    """Write the CSVs, figures and bench.json into ``out`` (an open OutputSet).
+
+    ``compute_time_s`` is the run's wall time (s), ``started`` the command's
+    ``time.perf_counter()`` at its start.
+    """
     import pandas as pd
 
     from stzgran.io.output import sidecar
@@ -681,7 +618,7 @@ def write_bench(result: BenchResult, out, params: STZParameters, *, compute_time
             ("stability", result.stability, STABILITY_COLUMNS, figures[1])):
         # The schema's columns that the rows have, in its order.
         table = pd.DataFrame(rows, columns=[c for c in columns if not rows or c in rows[0]])
-        out.write_csv(f"{name}.csv", table, float_format=CSV_FLOAT_FORMAT)
+        out.write_csv(f"{name}.csv", table, float_format="%.15g")  # every digit of a double
         out.save_figure(f"{name}.png", fig)
     out.write_json("bench.json", add_figures(sidecar(
         "bench", params, method=",".join(result.methods), settings=result.settings,
@@ -689,8 +626,7 @@ def write_bench(result: BenchResult, out, params: STZParameters, *, compute_time
 
 
 def summary_lines(result: BenchResult) -> list[str]:
-    """What the command prints after writing: the speed-ups over the peer per height, the
-    verdict counts per method, and the run's time."""
+    """What the command prints: speed-ups over the peer, verdict counts, the run's time."""
     lines = []
     for e in result.summary["equal_accuracy"]:
         lines.append(f"profile H = {e['H']:g}: the peer solve_bvp reaches {e['peer_error']:.2e} "
