@@ -14,6 +14,7 @@ import os
 import platform
 import statistics
 import time
+from collections import namedtuple
 from dataclasses import dataclass
 from typing import Callable
 
@@ -35,29 +36,20 @@ STEEP_DEG = 60.0
 NEAR_PHI_OFFSETS = (0.05, 0.2, 0.5)
 #: Steepest angle of a parameter set whose Φ is high (degrees).
 EXTREME_STEEP_CAP = 89.0
-#: Root-finder tolerance of the N ladders, below the error they measure.
-LADDER_RTOL = {"linear": 1e-12, "nonlinear": 1e-10}
-#: Profile study: angle (degrees), heights and tolerances of both solvers.
+#: Profile study: angle (degrees) and heights (units of ℓ).
 PROFILE_THETA = 24.0
 PROFILE_HEIGHTS = {"full": (5.0, 40.0), "quick": (10.0,)}
-PROFILE_TOLERANCES = {"full": (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10),
-                      "quick": (1e-3, 1e-6)}
 #: Timing: repeat until MIN_TIMING_S (s) is spent, at most MAX_REPEATS; keep the fastest.
 MIN_TIMING_S = {"full": 0.3, "quick": 0.02}
 MAX_REPEATS = {"full": 25, "quick": 3}
 #: Wall-time budget of one verdict (s): the dynamic method's steps grow near Φ at μ = 200.
 VERDICT_BUDGET_S = {"full": 30.0, "quick": 10.0}
-#: Stability grid: fixed angles (degrees) and H/H_stop, dense near the threshold.
-STABILITY_ANGLES = (20.0, 22.0, 24.0, 27.0, 30.0, 35.0, 40.0, 45.0, 50.0, 55.0, 60.0)
+#: Stability grid: H/H_stop, dense near the threshold.
 STABILITY_RATIOS = {"full": (0.5, 0.7, 0.9, 0.97, 0.99, 0.997, 1.003, 1.01, 1.03, 1.1,
                              1.4, 2.0), "quick": (0.5, 0.99, 1.01, 2.0)}
 EXTREME_RATIOS = {"full": (0.5, 0.9, 0.99, 1.01, 1.1, 2.0), "quick": (0.5, 2.0)}
-#: Below-Φ probes at θ = Φ − BELOW_PHI_DEG, at these heights (units of ℓ).
+#: Below-Φ probes at θ = Φ − BELOW_PHI_DEG (degrees).
 BELOW_PHI_DEG = 0.5
-BELOW_PHI_HEIGHTS = (1.0, 100.0)
-EXTREME_BELOW_PHI_HEIGHT = 10.0
-#: Φ (degrees) above which an extreme set's steep angle moves halfway to 89°.
-EXTREME_STEEP_PHI = 50.0
 #: One parameter of the paper's fit moved far each way (Φ from 1.8° to 78.7°).
 EXTREME_SETS = {"gamma=0.2": dict(gamma=0.2), "gamma=1000": dict(gamma=1000.0),
                 "mu=0.02": dict(mu=0.02), "mu=200": dict(mu=200.0),
@@ -65,14 +57,8 @@ EXTREME_SETS = {"gamma=0.2": dict(gamma=0.2), "gamma=1000": dict(gamma=1000.0),
 #: Statuses whose value is charted and fitted (the last two counted as missed).
 USABLE_STATUSES = frozenset({Status.CONVERGED, Status.CLOSED_FORM,
                              Status.TOLERANCE_NOT_MET, Status.HORIZON_LIMITED})
-#: Order fits: the finest FIT_POINTS points above ORDER_FLOOR and RTOL_CAP_FACTOR × rtol.
-ORDER_FLOOR = 1e-12
+#: Points of an order or cost fit: the finest ones.
 FIT_POINTS = 4
-RTOL_CAP_FACTOR = 10
-#: Cost exponents are fitted on N ≥ COST_MIN_N (below it fixed overheads dominate).
-COST_MIN_N = 64
-#: Decimal digits of the mpmath closed form.
-REFERENCE_DPS = 40
 
 
 class VerdictOutcome(Word):
@@ -86,55 +72,43 @@ class VerdictOutcome(Word):
     REFUSED = "refused"
 
 
-#: Solver statuses that mean the iterate left the floating-point range.
-DIVERGED_STATUSES = frozenset({Status.DIVERGED, Status.OVERFLOW, Status.BLOW_UP})
-
-
 def failure_outcome(status) -> VerdictOutcome:
     """A failed verdict's outcome from its solver status (never from its message)."""
-    return (VerdictOutcome.BLOW_UP if status in DIVERGED_STATUSES
-            else VerdictOutcome.NOT_CONVERGED)
+    diverged = status in (Status.DIVERGED, Status.OVERFLOW, Status.BLOW_UP)
+    return VerdictOutcome.BLOW_UP if diverged else VerdictOutcome.NOT_CONVERGED
 
 
-@dataclass(frozen=True)
-class Case:
-    """One point of a work-precision ladder (None: the method's default)."""
-
-    method: str
-    variant: str
-    N: int | None = None
-    rtol: float | None = None
-    t_end: float | None = None
-
-
-def _ladder(name, variant, Ns=(None,), rtols=(None,), t_end=None) -> list[Case]:
-    return [Case(name, variant, N, r, t_end) for N in Ns for r in rtols]
+#: One point of a work-precision ladder (None: the method's default).
+Case = namedtuple("Case", "method variant N rtol t_end", defaults=(None, None, None))
+#: Ladders per mode: (method, variant, Ns, rtols, horizons t_end); the N ladders' rtol is
+#: below the error they measure.
+LADDERS = {"quick": (("exact", "closed-form", (None,), (None,), (None,)),
+                     ("exact-bisection", "rtol", (None,), (1e-4, 1e-10), (None,)),
+                     ("linear", "richardson", (8, 32, 128), (1e-12,), (None,)),
+                     ("nonlinear", "richardson", (16, 64), (1e-10,), (None,)),
+                     ("dynamic", "horizon", (32,), (2e-2,), (1e3,))),
+           "full": (("exact", "closed-form", (None,), (None,), (None,)),
+                    ("exact-bisection", "rtol", (None,), (1e-2, 1e-4, 1e-6, 1e-8, 1e-10, 1e-12),
+                     (None,)),
+                    ("linear", "richardson", (8, 16, 32, 64, 128, 256, 512, 1024), (1e-12,),
+                     (None,)),
+                    ("linear", "rtol", (None,), (1e-2, 1e-4, 1e-6, 1e-8, 1e-10), (None,)),
+                    ("nonlinear", "richardson", (16, 32, 64, 128, 256, 500, 1000), (1e-10,),
+                     (None,)),
+                    ("nonlinear", "rtol", (None,), (1e-2, 1e-4, 1e-6, 1e-8), (None,)),
+                    ("dynamic", "horizon", (32,), (2e-3,), (1e3, 1e4, 1e5, 1e6)),
+                    ("dynamic", "mesh", (64, 128), (2e-3,), (1e4,)))}
 
 
 def hstop_cases(quick: bool) -> list[Case]:
     """The work-precision ladders of every H_stop method (reduced with ``quick``)."""
-    if quick:
-        return (_ladder("exact", "closed-form")
-                + _ladder("exact-bisection", "rtol", rtols=(1e-4, 1e-10))
-                + _ladder("linear", "richardson", (8, 32, 128), (LADDER_RTOL["linear"],))
-                + _ladder("nonlinear", "richardson", (16, 64), (LADDER_RTOL["nonlinear"],))
-                + _ladder("dynamic", "horizon", (32,), (2e-2,), t_end=1e3))
-    return (_ladder("exact", "closed-form")
-            + _ladder("exact-bisection", "rtol", rtols=(1e-2, 1e-4, 1e-6, 1e-8, 1e-10, 1e-12))
-            + _ladder("linear", "richardson", (8, 16, 32, 64, 128, 256, 512, 1024),
-                      (LADDER_RTOL["linear"],))
-            + _ladder("linear", "rtol", rtols=(1e-2, 1e-4, 1e-6, 1e-8, 1e-10))
-            + _ladder("nonlinear", "richardson", (16, 32, 64, 128, 256, 500, 1000),
-                      (LADDER_RTOL["nonlinear"],))
-            + _ladder("nonlinear", "rtol", rtols=(1e-2, 1e-4, 1e-6, 1e-8))
-            + [c for t_end in (1e3, 1e4, 1e5, 1e6)
-               for c in _ladder("dynamic", "horizon", (32,), (2e-3,), t_end=t_end)]
-            + _ladder("dynamic", "mesh", (64, 128), (2e-3,), t_end=1e4))
+    return [Case(m, variant, N, r, t_end) for m, variant, Ns, rtols, t_ends in
+            LADDERS["quick" if quick else "full"] for t_end in t_ends for N in Ns for r in rtols]
 
 
 def profile_tolerance_ladders(quick: bool) -> list[tuple[str, float]]:
     """(variant, tolerance) pairs of the error-controlled solver and of the peer."""
-    tols = PROFILE_TOLERANCES["quick" if quick else "full"]
+    tols = ((1e-3, 1e-6) if quick else (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10))
     return [("adaptive", t) for t in tols] + [("solve_bvp", t) for t in tols]
 
 
@@ -155,12 +129,12 @@ def check_bench_parameters(params: STZParameters) -> float:
                          f"where {str(exc).split('; use')[0]}; use μ ≤ "
                          f"{MAX_MU_ZETA / math.tan(math.radians(PROFILE_THETA)):.4g}") from None
     phi = coulomb_angle(params)
-    if phi + max(NEAR_PHI_OFFSETS) >= EXTREME_STEEP_CAP:
+    if phi + NEAR_PHI_OFFSETS[-1] >= EXTREME_STEEP_CAP:
         raise InputError(
             f"the Coulomb angle Φ = {phi:.6g}° (γ = {params.gamma:g}, μ = {params.mu:g}) "
             f"leaves no flowing angle below {EXTREME_STEEP_CAP:g}° to benchmark; Φ falls as "
             f"γ μ grows: use a larger γ or μ (Φ ≤ "
-            f"{EXTREME_STEEP_CAP - max(NEAR_PHI_OFFSETS):g}° is needed)")
+            f"{EXTREME_STEEP_CAP - NEAR_PHI_OFFSETS[-1]:g}° is needed)")
     return phi
 
 
@@ -180,12 +154,12 @@ def hstop_reference(theta_deg: float, params: STZParameters) -> tuple[float, str
     """The exact H_stop (units of ℓ; ∞ at θ ≤ Φ) in 40-digit arithmetic, and its name."""
     import mpmath
 
-    with mpmath.workdps(REFERENCE_DPS):
+    with mpmath.workdps(40):
         z = mpmath.tan(mpmath.mpf(float(theta_deg)) * mpmath.pi / 180)
         A = mpmath.mpf(params.gamma) * z * mpmath.tanh(mpmath.mpf(params.mu) * z)
         q = mpmath.sqrt(A - 1) if A > 1 else None
         value = float(2 * mpmath.mpf(params.ell) * mpmath.atan(1 / q) / q) if q else math.inf
-    return value, f"closed form in {REFERENCE_DPS}-digit arithmetic (mpmath)"
+    return value, "closed form in 40-digit arithmetic (mpmath)"
 
 
 def _measure(rows: list, callback, mode: str, solve: Callable[[], dict], reference: float,
@@ -233,20 +207,10 @@ def _profile(variant: str, tol: float, H: float, params: STZParameters) -> dict:
                 rel_error_estimate=out.estimate["u_surface"])
 
 
-def profile_reference(theta: float, H: float, params: STZParameters) -> dict:
-    """u(H) by the independent reference solver; a SolverError if it did not converge."""
-    from stzgran.solvers.reference import reference_profile
-
-    r = reference_profile(theta, H, params)
-    if r.status != Status.CONVERGED:
-        raise SolverError(f"profile reference at H = {H:g} did not converge "
-                          f"(estimate {r.error_estimate['u_surface']:.1g})", status=r.status)
-    return dict(u=r.u_surface, error_estimate=r.error_estimate["u_surface"],
-                kind="stzgran.solvers.reference (spectral-element Nyström, 12 digits)")
-
-
 def work_precision(params: STZParameters, quick: bool, callback=None, methods=METHODS):
     """Rows of work_precision.csv (studies ``hstop`` and ``profile``) and {H: reference}."""
+    from stzgran.solvers.reference import reference_profile
+
     mode = "quick" if quick else "full"
     rows, refs, angles = [], {}, work_precision_angles(params)
     for theta in angles:
@@ -263,7 +227,13 @@ def work_precision(params: STZParameters, quick: bool, callback=None, methods=ME
                              if case.method == "exact" else kind),
                          options=f"t_end={case.t_end:g}" if case.t_end else "")
     for H in PROFILE_HEIGHTS[mode]:
-        ref = refs[H] = profile_reference(PROFILE_THETA, H, params)
+        r = reference_profile(PROFILE_THETA, H, params)
+        if r.status != Status.CONVERGED:
+            raise SolverError(f"profile reference at H = {H:g} did not converge "
+                              f"(estimate {r.error_estimate['u_surface']:.1g})", status=r.status)
+        ref = refs[H] = dict(
+            u=r.u_surface, error_estimate=r.error_estimate["u_surface"],
+            kind="stzgran.solvers.reference (spectral-element Nyström, 12 digits)")
         for variant, tol in profile_tolerance_ladders(quick):
             name = "peer" if variant == "solve_bvp" else "newton"
             _measure(rows, callback, mode, lambda: _profile(variant, tol, H, params),
@@ -275,12 +245,8 @@ def work_precision(params: STZParameters, quick: bool, callback=None, methods=ME
 
 @dataclass(frozen=True)
 class MethodVerdict(Outcome):
-    """One method's verdict at one (θ, H).
-
-    ``verdict`` is None when there is none, and ``failure`` then says why; ``value`` is the
-    predicate (A κ_h − 1, b or u(H) at t_end; NaN if none); ``iterations`` are Newton
-    iterations or integration steps.
-    """
+    """One method's verdict at one (θ, H): None with a ``failure`` if there is none;
+    ``value`` the predicate (A κ_h − 1, b or u(H) at t_end; NaN if none)."""
 
     verdict: Verdict | None
     status: Status
@@ -363,15 +329,8 @@ def method_verdict(name: str, theta: float, H: float, params: STZParameters,
         return _failed(Status.OVERFLOW, f"floating-point overflow: {exc}")
 
 
-@dataclass(frozen=True)
-class StabilityPoint:
-    """A point of the stability map; ``ratio`` = H / H_stop (0 below Φ)."""
-
-    set_name: str
-    params: STZParameters
-    theta_deg: float
-    H: float
-    ratio: float
+#: A point of the stability map: θ in degrees, H in units of ℓ, ratio = H/H_stop (0 below Φ).
+StabilityPoint = namedtuple("StabilityPoint", "set_name params theta_deg H ratio")
 
 
 def stability_points(params: STZParameters, quick: bool) -> list[StabilityPoint]:
@@ -382,15 +341,17 @@ def stability_points(params: STZParameters, quick: bool) -> list[StabilityPoint]
     phi = coulomb_angle(params)
     main = ((phi + NEAR_PHI_DEG, MID_DEG, STEEP_DEG) if quick else
             [phi + d for d in NEAR_PHI_OFFSETS]
-            + [t for t in STABILITY_ANGLES if t > phi + NEAR_PHI_OFFSETS[-1]])
-    sets = [("main", params, main, STABILITY_RATIOS[mode], BELOW_PHI_HEIGHTS[:1 if quick else 2])]
+            + [t for t in (20.0, 22.0, 24.0, 27.0, 30.0, 35.0, 40.0, 45.0, 50.0, 55.0, 60.0)
+               if t > phi + NEAR_PHI_OFFSETS[-1]])
+    # Below-Φ probes at these heights (units of ℓ), the extreme sets' at 10.
+    sets = [("main", params, main, STABILITY_RATIOS[mode], (1.0,) if quick else (1.0, 100.0))]
     for name, change in list(EXTREME_SETS.items())[:1 if quick else None]:
         p = params.with_(**change)
         phi = coulomb_angle(p)
-        steep = STEEP_DEG if phi < EXTREME_STEEP_PHI else 0.5 * (phi + EXTREME_STEEP_CAP)
+        steep = STEEP_DEG if phi < 50.0 else 0.5 * (phi + EXTREME_STEEP_CAP)
         thetas = (phi + NEAR_PHI_DEG, 0.5 * (phi + steep), steep)
         sets.append((name, p, thetas[1:2] if quick else thetas, EXTREME_RATIOS[mode],
-                     () if quick else (EXTREME_BELOW_PHI_HEIGHT,)))
+                     () if quick else (10.0,)))
     pts = []
     for name, p, thetas, ratios, below in sets:
         pts += [StabilityPoint(name, p, t, r * float(hstop_exact(t, p)), r)
@@ -438,16 +399,17 @@ def _fit(rows, y: str) -> dict:
 
 def convergence_order(rows) -> dict:
     """Order p of error ∝ N^(−p) from rows sorted by N: ``order``, ``N``, ``values``."""
-    # Below the floor or near the rtol the root finder, not the mesh, limits the error.
-    usable = [r for r in rows if math.isfinite(r["rel_error"]) and r["rel_error"] > ORDER_FLOOR
-              and not (r["rtol"] > 0 and r["rel_error"] < RTOL_CAP_FACTOR * r["rtol"])]
+    # Below 1e-12 or 10 rtol the root finder, not the mesh, limits the error.
+    usable = [r for r in rows if math.isfinite(r["rel_error"]) and r["rel_error"] > 1e-12
+              and not (r["rtol"] > 0 and r["rel_error"] < 10 * r["rtol"])]
     fit = _fit(usable[-FIT_POINTS:], "rel_error")
     return dict(order=-fit.pop("slope"), **fit)
 
 
 def cost_exponent(rows) -> dict:
     """Exponent k of time ∝ N^k from rows sorted by N: ``exponent``, ``N``, ``values`` (s)."""
-    fit = _fit([r for r in rows if r["N"] >= COST_MIN_N][-FIT_POINTS:], "time_s")
+    # Below N = 64 fixed overheads dominate.
+    fit = _fit([r for r in rows if r["N"] >= 64][-FIT_POINTS:], "time_s")
     return dict(exponent=fit.pop("slope"), **fit)
 
 
@@ -540,7 +502,7 @@ def settings_description(params: STZParameters, quick: bool, methods) -> dict:
     return dict(
         mode=mode, methods=list(methods),
         work_precision_angles_deg=list(work_precision_angles(params)),
-        hstop_cases=[vars(c) for c in hstop_cases(quick) if c.method in methods],
+        hstop_cases=[c._asdict() for c in hstop_cases(quick) if c.method in methods],
         profile=dict(theta_deg=PROFILE_THETA, heights=PROFILE_HEIGHTS[mode],
                      ladders=profile_tolerance_ladders(quick),
                      reference="stzgran.solvers.reference (12 digits)"),
