@@ -8,26 +8,19 @@ from stzgran.plotting.figures import LEGEND_SIZE, FigureText, agg_pyplot, draw_t
 
 #: Errors below this are drawn at it (the closed form can be exact to the last bit).
 ERROR_FLOOR = 1e-16
-#: Colour of each method, one each (the profile solver's Newton is not the H_stop method
-#: "nonlinear"; "peer" is scipy's solve_bvp).
+#: Colour of each method ("newton": the profile solver; "peer": scipy's solve_bvp).
 METHOD_COLOURS = {"exact": "C0", "exact-bisection": "C9", "linear": "C1", "nonlinear": "C2",
                   "dynamic": "C4", "newton": "C6", "peer": "C5"}
-#: Line style and marker of each ladder, so that two ladders of one method differ in both.
+#: Line style and marker of each ladder.
 VARIANT_STYLES = {"closed-form": ("-", "D"), "rtol": (":", "^"), "richardson": ("-", "o"),
                   "horizon": ("-", "h"), "mesh": ("--", "<"), "adaptive": ("-", "*"),
                   "solve_bvp": ("-.", "d")}
-#: Most labelled ticks on a log axis (quick runs span few decades).
-MAX_LOG_TICKS = 6
-#: Colour and marker of each outcome of the stability map, in the order of
-#: stzgran.studies.bench.VerdictOutcome (plotting ranks below studies and cannot import it;
-#: tests/studies/test_bench.py keeps the two equal).
+#: Colour and marker of each outcome, in VerdictOutcome's order (studies ranks above
+#: plotting; tests/studies/test_bench.py keeps the two equal).
 OUTCOME_COLOURS = {"correct": "#b9dfb0", "wrong": "#d7191c", "undecided": "#fdae61",
                    "not-converged": "#2c7bb6", "blow-up": "#000000", "refused": "#9e9ac8"}
 OUTCOME_MARKERS = {"correct": "o", "wrong": "X", "undecided": "s", "not-converged": "D",
                    "blow-up": "*", "refused": "P"}
-#: Names of an extreme set's three angles above its own Φ, in increasing order (each set
-#: has its own Φ, so the angles differ from set to set; their roles do not).
-ANGLE_ROLES = ("near Φ", "mid", "steep")
 
 
 def work_precision_text(summary, params, file="work_precision.png") -> FigureText:
@@ -69,7 +62,7 @@ def stability_text(summary, methods, file="stability.png") -> FigureText:
 
 
 def _draw_ladders(ax, rows):
-    """One line per ladder (label) of ``rows``, error against time, log-log."""
+    """One line per ladder (label) of ``rows``: error against time, log-log."""
     from matplotlib.ticker import LogLocator, NullFormatter
 
     for label in dict.fromkeys(r["label"] for r in rows):
@@ -85,22 +78,20 @@ def _draw_ladders(ax, rows):
     ax.set_xscale("log")
     ax.set_yscale("log")
     for axis in (ax.xaxis, ax.yaxis):
-        axis.set_major_locator(LogLocator(numticks=MAX_LOG_TICKS))
+        axis.set_major_locator(LogLocator(numticks=6))  # quick runs span few decades
         axis.set_minor_formatter(NullFormatter())
     ax.grid(True, which="major", alpha=0.3)
     ax.set_xlabel("wall time of one evaluation (s)")
 
 
 def plot_work_precision(rows, angles, *, text: FigureText):
-    """Error against time, log-log, one line per method and ladder: H_stop at each of the
-    three ``angles`` (degrees) and the profile's u(H) at its largest height.
+    """Error against time per ladder: H_stop at three angles, u(H) at the largest height.
 
     Parameters
     ----------
-    rows : list of dict
-        The charted rows of ``work_precision.csv`` (studies ``hstop`` and ``profile``).
-    angles : sequence of float
-        The H_stop panels' angles (degrees), in order.
+    rows : list of dict — the charted rows of ``work_precision.csv``
+    angles : sequence of float — the H_stop panels' angles (degrees)
+    text : FigureText — title and caption
 
     Returns
     -------
@@ -122,10 +113,8 @@ def plot_work_precision(rows, angles, *, text: FigureText):
         axes[1, 1].set_title(f"profile solver: u(H) at θ = {prows[0]['theta_deg']:g}°, "
                              f"H = {H:g}", fontsize=9)
         axes[1, 1].set_ylabel("relative error of u(H)")
-    handles = {}
-    for a in axes.flat:
-        for h, lab in zip(*a.get_legend_handles_labels()):
-            handles.setdefault(lab, h)
+    # One entry per label, in the order of first appearance (equal labels look alike).
+    handles = {lab: h for a in axes.flat for h, lab in zip(*a.get_legend_handles_labels())}
     fig.legend(list(handles.values()), list(handles), loc="lower center", ncol=4,
                fontsize=LEGEND_SIZE, frameon=False, bbox_to_anchor=(0.5, -0.02))
     draw_text(fig, text)
@@ -134,14 +123,14 @@ def plot_work_precision(rows, angles, *, text: FigureText):
 
 
 def _column_labels(rows, keys) -> list[str]:
-    """Tick labels of the map's columns: θ on the main grid (Φ+δ near Φ), and for an
-    extreme set its name and the angle's role above its own Φ; θ<Φ for a below-Φ probe."""
+    """Column labels: θ on the main grid, an extreme set's name and the angle's role."""
     labels = []
     for s, t in keys:
         r = next(r for r in rows if r["set"] == s and r["theta_deg"] == t)
         phi = r["coulomb_angle_deg"]
         above = sorted({q["theta_deg"] for q in rows if q["set"] == s and q["H_over_hstop"]})
-        role = (ANGLE_ROLES[above.index(t)] if len(above) == len(ANGLE_ROLES)
+        roles = ("near Φ", "mid", "steep")  # each set's angles above its own Φ
+        role = (roles[above.index(t)] if len(above) == len(roles)
                 else f"θ{above.index(t) + 1}") if t in above else "θ<Φ"
         labels.append(("θ<Φ" if t < phi else f"Φ+{t - phi:.2g}" if t - phi < 1 else f"{t:.3g}")
                       if s == "main" else f"{s}: {role}")
@@ -149,17 +138,15 @@ def _column_labels(rows, keys) -> list[str]:
 
 
 def plot_stability(rows, methods, *, text: FigureText):
-    """Where each method fails: one panel per method, a marker per point coloured and
-    shaped by its outcome, on categorical axes (the grid is dense near Φ and near H_stop,
-    where failures cluster): columns the main grid's angles (θ < Φ probes in their own
-    column) then each extreme parameter set's angles, rows H/H_stop (0: θ < Φ).
+    """One panel per method, a marker per point by outcome, on categorical axes.
+
+    Columns are the main grid's angles then the extreme sets', rows H/H_stop (0: θ < Φ).
 
     Parameters
     ----------
-    rows : list of dict
-        Rows of ``stability.csv``.
-    methods : sequence of str
-        The verdict methods, in panel order (those without rows are left out).
+    rows : list of dict — rows of ``stability.csv``
+    methods : sequence of str — the verdict methods, in panel order (those without rows go)
+    text : FigureText — title and caption
 
     Returns
     -------

@@ -19,9 +19,8 @@ from dataclasses import dataclass
 from typing import Callable
 
 from stzgran.budget import OverBudget, time_budget
-from stzgran.status import InputError, SolverError
 from stzgran.parameters import STZParameters
-from stzgran.status import Outcome, Status, Verdict, Word
+from stzgran.status import InputError, Outcome, SolverError, Status, Verdict, Word
 from stzgran.solvers.threshold_methods import METHOD_NAMES, VERDICT_METHOD_NAMES, method
 
 #: H_stop methods, in the order of the tables and charts.
@@ -528,8 +527,8 @@ def check_methods(methods, name: str = "--methods") -> tuple[str, ...]:
 
 def run_bench(params: STZParameters, quick: bool = False, methods=METHODS,
               callback: Callable[[dict], None] | None = None) -> BenchResult:
-    """Run the studies and summarise them; ``callback`` gets every row as it is made."""
-    methods = check_methods(methods, "methods")
+    """Run the studies of ``methods`` (checked by :func:`check_methods`) and summarise them;
+    ``callback`` gets every row as it is made."""
     t0 = time.perf_counter()
     machine = machine_description()
     rows, refs = work_precision(params, quick, callback, methods)
@@ -552,15 +551,11 @@ def count_tasks(params: STZParameters, quick: bool, methods=METHODS) -> int:
 
 def write_bench(result: BenchResult, out, params: STZParameters, *, compute_time_s: float,
                 started: float) -> None:
-    """Write the CSVs, figures and bench.json into ``out`` (an open OutputSet).
-
-    ``compute_time_s`` is the run's wall time (s), ``started`` the command's
-    ``time.perf_counter()`` at its start.
-    """
+    """Write the CSVs, figures and bench.json into ``out`` (an open OutputSet); the run took
+    ``compute_time_s`` (s), the command started at ``time.perf_counter()`` = ``started``."""
     import pandas as pd
 
-    from stzgran.io.output import sidecar
-    from stzgran.io.output import STABILITY_COLUMNS, WORK_PRECISION_COLUMNS
+    from stzgran.io.output import STABILITY_COLUMNS, WORK_PRECISION_COLUMNS, sidecar
     from stzgran.plotting.bench import (plot_stability, plot_work_precision, stability_text,
                                         work_precision_text)
     from stzgran.plotting.figures import add_figures
