@@ -1,10 +1,7 @@
 """``stzgran bench``: speed against accuracy of every H_stop method, and where each fails.
 
-Work-precision of every H_stop method (error against the 40-digit closed form, wall time)
-and of the profile's u(H) against its peer ``solve_bvp``; and the stability map: each
-verdict method's flow/jam verdict against the exact one, each within a time budget. Entry:
-:func:`run_bench`; see ``docs/bench.md``. numpy loads inside the functions, so that
-``stzgran bench --help`` needs none.
+Entry :func:`run_bench`: the work-precision and stability-map studies of ``docs/bench.md``.
+numpy loads inside the functions, so that ``stzgran bench --help`` needs none.
 """
 
 from __future__ import annotations
@@ -79,30 +76,28 @@ def failure_outcome(status) -> VerdictOutcome:
 
 #: One point of a work-precision ladder (None: the method's default).
 Case = namedtuple("Case", "method variant N rtol t_end", defaults=(None, None, None))
-#: Ladders per mode: (method, variant, Ns, rtols, horizons t_end); the N ladders' rtol is
-#: below the error they measure.
-LADDERS = {"quick": (("exact", "closed-form", (None,), (None,), (None,)),
-                     ("exact-bisection", "rtol", (None,), (1e-4, 1e-10), (None,)),
-                     ("linear", "richardson", (8, 32, 128), (1e-12,), (None,)),
-                     ("nonlinear", "richardson", (16, 64), (1e-10,), (None,)),
+#: Ladders per mode: (method, variant, Ns, rtols, horizons t_end), None for the default;
+#: the N ladders' rtol is below the error they measure.
+LADDERS = {"quick": (("exact", "closed-form", None, None, None),
+                     ("exact-bisection", "rtol", None, (1e-4, 1e-10), None),
+                     ("linear", "richardson", (8, 32, 128), (1e-12,), None),
+                     ("nonlinear", "richardson", (16, 64), (1e-10,), None),
                      ("dynamic", "horizon", (32,), (2e-2,), (1e3,))),
-           "full": (("exact", "closed-form", (None,), (None,), (None,)),
-                    ("exact-bisection", "rtol", (None,), (1e-2, 1e-4, 1e-6, 1e-8, 1e-10, 1e-12),
-                     (None,)),
-                    ("linear", "richardson", (8, 16, 32, 64, 128, 256, 512, 1024), (1e-12,),
-                     (None,)),
-                    ("linear", "rtol", (None,), (1e-2, 1e-4, 1e-6, 1e-8, 1e-10), (None,)),
-                    ("nonlinear", "richardson", (16, 32, 64, 128, 256, 500, 1000), (1e-10,),
-                     (None,)),
-                    ("nonlinear", "rtol", (None,), (1e-2, 1e-4, 1e-6, 1e-8), (None,)),
+           "full": (("exact", "closed-form", None, None, None),
+                    ("exact-bisection", "rtol", None, (1e-2, 1e-4, 1e-6, 1e-8, 1e-10, 1e-12), None),
+                    ("linear", "richardson", (8, 16, 32, 64, 128, 256, 512, 1024), (1e-12,), None),
+                    ("linear", "rtol", None, (1e-2, 1e-4, 1e-6, 1e-8, 1e-10), None),
+                    ("nonlinear", "richardson", (16, 32, 64, 128, 256, 500, 1000), (1e-10,), None),
+                    ("nonlinear", "rtol", None, (1e-2, 1e-4, 1e-6, 1e-8), None),
                     ("dynamic", "horizon", (32,), (2e-3,), (1e3, 1e4, 1e5, 1e6)),
                     ("dynamic", "mesh", (64, 128), (2e-3,), (1e4,)))}
 
 
 def hstop_cases(quick: bool) -> list[Case]:
     """The work-precision ladders of every H_stop method (reduced with ``quick``)."""
-    return [Case(m, variant, N, r, t_end) for m, variant, Ns, rtols, t_ends in
-            LADDERS["quick" if quick else "full"] for t_end in t_ends for N in Ns for r in rtols]
+    return [Case(m, variant, N, r, t_end)
+            for m, variant, Ns, rtols, t_ends in LADDERS["quick" if quick else "full"]
+            for t_end in t_ends or (None,) for N in Ns or (None,) for r in rtols or (None,)]
 
 
 def profile_tolerance_ladders(quick: bool) -> list[tuple[str, float]]:
@@ -176,8 +171,7 @@ def _measure(rows: list, callback, mode: str, solve: Callable[[], dict], referen
                repeats=len(runs), rel_error=abs(out["value"] / reference - 1.0)
                if math.isfinite(out["value"]) else math.nan)
     rows.append({**row, "ok": Status(row["status"]).ok})
-    if callback is not None:
-        callback(rows[-1])
+    callback(rows[-1])
 
 
 def _hstop(case: Case, theta: float, params: STZParameters) -> dict:
@@ -206,7 +200,7 @@ def _profile(variant: str, tol: float, H: float, params: STZParameters) -> dict:
                 rel_error_estimate=out.estimate["u_surface"])
 
 
-def work_precision(params: STZParameters, quick: bool, callback=None, methods=METHODS):
+def work_precision(params: STZParameters, quick: bool, callback, methods=METHODS):
     """Rows of work_precision.csv (studies ``hstop`` and ``profile``) and {H: reference}."""
     from stzgran.solvers.reference import reference_profile
 
@@ -361,7 +355,7 @@ def stability_points(params: STZParameters, quick: bool) -> list[StabilityPoint]
     return pts
 
 
-def stability_map(params: STZParameters, quick: bool, callback=None,
+def stability_map(params: STZParameters, quick: bool, callback,
                   methods=VERDICT_METHODS) -> list[dict]:
     """Rows of stability.csv, one per (point, method); no verdict is ""."""
     from stzgran.model import coulomb_angle, gain_defect, hstop_exact
@@ -383,8 +377,7 @@ def stability_map(params: STZParameters, quick: bool, callback=None,
                 iterations=v.iterations, value=v.value, exact_value=exact_value,
                 time_s=time.perf_counter() - t0, cpu_s=time.process_time() - c0,
                 message=v.message))
-            if callback is not None:
-                callback(rows[-1])
+            callback(rows[-1])
     return rows
 
 
@@ -412,27 +405,11 @@ def cost_exponent(rows) -> dict:
     return dict(exponent=fit.pop("slope"), **fit)
 
 
-def peer_ratios(rows) -> list[dict]:
-    """Per height, the peer's most accurate row against the solver's fastest as accurate."""
-    out = []
-    prows = [r for r in rows if r["study"] == "profile" and r["ok"]]
-    for H in sorted({r["H"] for r in prows if r["baseline"]}):
-        peer = min((r for r in prows if r["H"] == H and r["baseline"]),
-                   key=lambda r: r["rel_error"])
-        best = min((r for r in prows if r["H"] == H and not r["baseline"]
-                    and r["rel_error"] <= peer["rel_error"]), key=lambda r: r["time_s"],
-                   default=dict(rtol=math.nan, rel_error=math.nan, time_s=math.nan))
-        out.append(dict(H=H, peer_tol=peer["rtol"], peer_error=peer["rel_error"],
-                        peer_time_s=peer["time_s"], rtol=best["rtol"], error=best["rel_error"],
-                        time_s=best["time_s"], ratio=peer["time_s"] / best["time_s"]))
-    return out
-
-
 def summarise(wp_rows, srows) -> dict:
     """bench.json's summary: orders, cost exponents, estimate coverage, peer ratios, verdict
     counts with every failure, and the charted rows that missed their tolerance."""
     usable = [r for r in wp_rows if r["status"] in USABLE_STATUSES]
-    orders, costs, coverage, counts = {}, {}, {}, {}
+    orders, costs, coverage, counts, equal = {}, {}, {}, {}, []
     for m in ("linear", "nonlinear"):
         for theta in sorted({r["theta_deg"] for r in usable if r["study"] == "hstop"}):
             lad = sorted((r for r in usable if r["method"] == m and r["variant"] == "richardson"
@@ -458,8 +435,19 @@ def summarise(wp_rows, srows) -> dict:
             failures=[{k: r[k] for k in ("set", "theta_deg", "H_over_hstop", "outcome",
                                          "status", "message")}
                       for r in mine if r["outcome"] != VerdictOutcome.CORRECT])
+    # Per height, the peer's most accurate row against the solver's fastest as accurate.
+    prows = [r for r in wp_rows if r["study"] == "profile" and r["ok"]]
+    for H in sorted({r["H"] for r in prows if r["baseline"]}):
+        peer = min((r for r in prows if r["H"] == H and r["baseline"]),
+                   key=lambda r: r["rel_error"])
+        best = min((r for r in prows if r["H"] == H and not r["baseline"]
+                    and r["rel_error"] <= peer["rel_error"]), key=lambda r: r["time_s"],
+                   default=dict(rtol=math.nan, rel_error=math.nan, time_s=math.nan))
+        equal.append(dict(H=H, peer_tol=peer["rtol"], peer_error=peer["rel_error"],
+                          peer_time_s=peer["time_s"], rtol=best["rtol"], error=best["rel_error"],
+                          time_s=best["time_s"], ratio=peer["time_s"] / best["time_s"]))
     return dict(orders=orders, cost_exponents=costs, estimate_coverage=coverage,
-                equal_accuracy=peer_ratios(wp_rows), stability=counts,
+                equal_accuracy=equal, stability=counts,
                 tolerance_not_met=sum(not r["ok"] for r in usable))
 
 
@@ -529,6 +517,7 @@ def run_bench(params: STZParameters, quick: bool = False, methods=METHODS,
               callback: Callable[[dict], None] | None = None) -> BenchResult:
     """Run the studies of ``methods`` (checked by :func:`check_methods`) and summarise them;
     ``callback`` gets every row as it is made."""
+    callback = callback or (lambda row: None)
     t0 = time.perf_counter()
     machine = machine_description()
     rows, refs = work_precision(params, quick, callback, methods)
