@@ -122,21 +122,6 @@ def plot_work_precision(rows, angles, *, text: FigureText):
     return fig
 
 
-def _column_labels(rows, keys) -> list[str]:
-    """Column labels: θ on the main grid, an extreme set's name and the angle's role."""
-    labels = []
-    for s, t in keys:
-        r = next(r for r in rows if r["set"] == s and r["theta_deg"] == t)
-        phi = r["coulomb_angle_deg"]
-        above = sorted({q["theta_deg"] for q in rows if q["set"] == s and q["H_over_hstop"]})
-        roles = ("near Φ", "mid", "steep")  # each set's angles above its own Φ
-        role = (roles[above.index(t)] if len(above) == len(roles)
-                else f"θ{above.index(t) + 1}") if t in above else "θ<Φ"
-        labels.append(("θ<Φ" if t < phi else f"Φ+{t - phi:.2g}" if t - phi < 1 else f"{t:.3g}")
-                      if s == "main" else f"{s}: {role}")
-    return labels
-
-
 def plot_stability(rows, methods, *, text: FigureText):
     """One panel per method, a marker per point by outcome, on categorical axes.
 
@@ -159,6 +144,16 @@ def plot_stability(rows, methods, *, text: FigureText):
                   key=lambda k: (k[0] != "main", list(dict.fromkeys(
                       r["set"] for r in rows)).index(k[0]), k[1]))
     ratios = sorted({r["H_over_hstop"] for r in rows})
+    # Column labels: θ on the main grid, an extreme set's name and its angle's role.
+    labels = []
+    for s, t in keys:
+        phi = next(r for r in rows if r["set"] == s and r["theta_deg"] == t)["coulomb_angle_deg"]
+        above = sorted({q["theta_deg"] for q in rows if q["set"] == s and q["H_over_hstop"]})
+        roles = ("near Φ", "mid", "steep")  # each set's angles above its own Φ
+        role = (roles[above.index(t)] if len(above) == len(roles)
+                else f"θ{above.index(t) + 1}") if t in above else "θ<Φ"
+        labels.append(("θ<Φ" if t < phi else f"Φ+{t - phi:.2g}" if t - phi < 1 else f"{t:.3g}")
+                      if s == "main" else f"{s}: {role}")
     for ax, m in zip(axes[0], methods):
         mine = [r for r in rows if r["method"] == m]
         for o in OUTCOME_COLOURS:
@@ -170,7 +165,7 @@ def plot_stability(rows, methods, *, text: FigureText):
                            s=22 if o == "correct" else 60, edgecolors="k", linewidths=0.4,
                            label=f"{o} ({len(pts)})", zorder=3)
         ax.set_xticks(range(len(keys)))
-        ax.set_xticklabels(_column_labels(rows, keys), rotation=90, fontsize=6)
+        ax.set_xticklabels(labels, rotation=90, fontsize=6)
         ax.set_yticks(range(len(ratios)))
         ax.set_yticklabels(["θ<Φ" if q == 0 else f"{q:g}" for q in ratios], fontsize=7)
         ax.axhline(sum(q < 1 for q in ratios) - 0.5, color="0.3", lw=0.8)
