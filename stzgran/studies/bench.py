@@ -501,11 +501,10 @@ def settings_description(params: STZParameters, quick: bool, methods) -> dict:
                     statistic="minimum wall time over repeats (CPU time of that run beside)"))
 
 
-def check_methods(methods, name: str = "--methods") -> tuple[str, ...]:
-    """The methods of a comma-separated string or sequence, in :data:`METHODS` order; an
-    InputError naming ``name`` if one is unknown or there are none."""
-    names = [m.strip() for m in (methods.split(",") if isinstance(methods, str) else methods)
-             if m.strip()]
+def check_methods(methods: str, name: str = "--methods") -> tuple[str, ...]:
+    """The methods of a comma-separated string, in :data:`METHODS` order; an InputError
+    naming ``name`` if one is unknown or there are none."""
+    names = [m.strip() for m in methods.split(",") if m.strip()]
     bad = [m for m in names if m not in METHODS]
     if not names or bad:
         raise InputError(f"{name} {methods!r}: unknown method(s) {', '.join(bad) or '(none)'}; "
