@@ -1,21 +1,12 @@
 """Every result of Lemaître (2002), recomputed and judged; and Pouliquen's flow rule.
 
-Each ``statement_*`` function takes the model's parameters and the study's settings,
-computes what the paper states by a method *independent* of the formula it gives wherever
-one exists (integrating the time-dependent equations rather than evaluating the steady
-closed form, solving the nonlocal problem rather than the local one, a numerical H_stop
-method rather than the exact threshold), and returns a :class:`Statement`: the claim, the
-numbers, and a verdict derived from its :class:`Check` list, never set by hand.
-:func:`run_paper` runs them all; :func:`write_paper` writes one CSV + PNG + JSON sidecar
-per statement, the overview ``paper.csv``, ``summary.md`` (generated from the records)
-and ``paper.json``.
-
-Every steady profile comes from the error-controlled solver
-(:func:`stzgran.solvers.steady.controlled_profile`) at ``steady_rtol``; one that
-misses it stops the study with a :class:`~stzgran.status.SolverError`.
-
-Units: ρg = 1 and ρ = 1, so g = 1 wherever √(gH) appears; lengths in the unit of ℓ
-(bead diameters with the paper's ℓ); angles in degrees.
+Each ``statement_*(params, settings)`` computes what the paper states by a method
+independent of the formula it gives and returns a :class:`Statement`, whose verdict is
+derived from its :class:`Check` list, never set by hand. :func:`run_paper` runs them all;
+:func:`write_paper` writes one CSV + PNG + JSON sidecar per statement, ``paper.csv``,
+``summary.md`` and ``paper.json``. Every steady profile is error-controlled at
+``steady_rtol``; one that misses it stops the study (SolverError). Units: ρg = ρ = 1
+(g = 1), lengths in the unit of ℓ, angles in degrees. Methods and criteria: docs/paper.md.
 """
 
 from __future__ import annotations
@@ -26,18 +17,29 @@ from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 
+import stzgran
 from stzgran import status
-from stzgran.status import InputError, SolverError
-from stzgran.plotting.figures import FigureText
+from stzgran.fitting import fit_empirical_law, fit_identifiable, rms_log_residual
+from stzgran.io.output import sidecar
+from stzgran.io.tables import load_hstop_table
+from stzgran.model import (POULIQUEN_BETA, coulomb_angle, hstop_exact, stress_ratio,
+                           thick_limit_beta)
+from stzgran.parameters import PAPER_PARAMETERS
+from stzgran.plotting.figures import FigureText, add_figures
+from stzgran.plotting.paper import draw
 from stzgran.regression import ProportionalFit, power_law_fit, proportional_fit
-from stzgran.solvers.steady import MAX_NEWTON_ITER
+from stzgran.solvers.dynamics import GENERIC_INITIAL_STATE, integrate_shear_cell, late_slope
+from stzgran.solvers.mesh import trapezoid_weights
+from stzgran.solvers.steady import MAX_NEWTON_ITER, controlled_profile
+from stzgran.solvers.threshold_methods import DEFAULT_RTOL
+from stzgran.solvers.thresholds import default_intervals, hstop_at, hstop_sweep, method_settings
+from stzgran.status import InputError, SolverError
 
 #: The paper's citation, used in every claim's source.
 PAPER = "Lemaître, PRL 89, 064303 (2002)"
 
-
-# --------------------------------------------------------------------------- records
 
 @dataclass(frozen=True)
 class Check:
@@ -45,14 +47,10 @@ class Check:
 
     Attributes
     ----------
-    name : str
-        What is measured, e.g. "exponent of ε̇ in σ".
-    value : float
-        The measured number (NaN fails every criterion).
-    criterion : str
-        The criterion with its numbers, e.g. "|value − 0.5| ≤ 1e-06".
-    passed : bool
-        Whether ``value`` meets it (set by :func:`within`, :func:`at_most`, :func:`at_least`).
+    name : str — what is measured, e.g. "exponent of ε̇ in σ"
+    value : float — the measured number (NaN fails every criterion)
+    criterion : str — the criterion with its numbers, e.g. "|value − 0.5| ≤ 1e-06"
+    passed : bool — whether ``value`` meets it
     """
 
     name: str
@@ -86,29 +84,17 @@ class Statement:
 
     Attributes
     ----------
-    key : str
-        File stem of its outputs (``<key>.csv/.png/.json``) and the name of its plot in
-        :data:`stzgran.plotting.paper.PLOTS`.
-    title, claim, source : str
-        Short title; the claim as its source states it (quoted); where it is stated.
-    computed : str
-        What stzgran computes to test it, and how (the sidecar's method).
-    checks : list of Check
-        The criteria the verdict is derived from.
-    values : dict of str → float
-        Headline numbers for the summary and the sidecar.
-    table : dict of str → array_like, shape (n,) each
-        Columns of its CSV, which its figure draws.
-    settings : dict
-        Method settings beyond :class:`PaperSettings` for the sidecar (which has both).
-    notes : list of str
-        Context shown under the verdict.
-    figure : FigureText, optional
-        File, title and caption of its PNG, generated from the numbers and the verdict.
-    arrays : dict
-        Further arrays and numbers its plot function takes by keyword.
-    wall_time_s : float, optional
-        Time spent computing it (s).
+    key : str — stem of its outputs (``<key>.csv/.png/.json``) and key of its plot
+    title, claim, source : str — short title; the claim as its source states it; where
+    computed : str — what stzgran computes to test it, and how
+    checks : list of Check — the criteria the verdict is derived from
+    values : dict of str → float — headline numbers for the summary and the sidecar
+    table : dict of str → array_like, shape (n,) each — columns of its CSV, drawn by its plot
+    settings : dict — method settings beyond :class:`PaperSettings`, for the sidecar
+    notes : list of str — context shown under the verdict
+    figure : FigureText, optional — file, title and caption of its PNG
+    arrays : dict — further arrays and numbers its plot function takes by keyword
+    wall_time_s : float, optional — time spent computing it (s)
     """
 
     key: str
@@ -164,38 +150,29 @@ def _listed(values) -> str:
     return ", ".join(f"{v:g}" for v in values)
 
 
-# --------------------------------------------------------------------------- settings
+def _extend(rows: dict, *values) -> None:
+    """Extend the columns of ``rows``, in order, by ``values`` (scalars or arrays, broadcast)."""
+    n = max(np.size(v) for v in values)
+    for key, value in zip(rows, values):
+        rows[key].extend(np.broadcast_to(value, n).tolist())
+
 
 @dataclass(frozen=True)
 class PaperSettings:
-    """Grids and horizons of the study; :func:`paper_settings` gives the two presets.
+    """Grids and horizons of the study (angles in degrees); :func:`paper_settings` gives both.
 
     Attributes
     ----------
-    quick : bool
-        Reduced version (fewer angles, heights and stresses), for tests.
-    coulomb_margins_deg, coulomb_t_end : tuple of float, float
-        The shear cell is integrated at θ = Φ ± each margin (degrees) up to t_end.
-    bagnold_thetas_deg, bagnold_sigmas, bagnold_t_end : tuple, tuple, float
-        Angles and shear stresses of the Bagnold runs; horizon at σ = 1 (scaled by 1/√σ).
-    thick_theta_deg, thick_heights : float, tuple of float
-        Angle and increasing heights (≫ ℓ) of the thick-layer study.
-    steady_rtol : float
-        Relative tolerance of every steady profile (:func:`controlled_profile`).
-    steady_max_iter : int
-        Newton iteration cap of each level of those solves.
-    profile_theta_deg, profile_heights : float, tuple of float
-        Angle and heights of Fig. 1(a–c).
-    profile_N : int
-        Coarsest finite-difference level of Fig. 1(a–c) (see :func:`statement_fig1_profiles`).
-    hstop_thetas_deg : tuple of float
-        Angles of the H_stop(θ) curve (those ≤ Φ are dropped).
+    quick : bool — the reduced version (fewer angles, heights and stresses), for tests
+    coulomb_margins_deg, coulomb_t_end : tuple, float — cell runs at θ = Φ ± margin to t_end
+    bagnold_thetas_deg, bagnold_sigmas, bagnold_t_end : tuple, tuple, float — t_end at σ = 1
+    thick_theta_deg, thick_heights : float, tuple — angle and increasing heights (≫ ℓ)
+    steady_rtol, steady_max_iter : float, int — rtol and Newton cap of every steady profile
+    profile_theta_deg, profile_heights, profile_N : float, tuple, int — Fig. 1(a–c); coarsest N
+    hstop_thetas_deg : tuple — angles of the H_stop(θ) curve (those ≤ Φ are dropped)
     independence_thetas_deg, independence_sets, independence_rtol : tuple, tuple, float
-        Angles, (E0, α) pairs and H_stop tolerance of the independence study.
-    flow_thetas_deg, flow_ratios : tuple of float
-        The flow-rule grid: angles, and heights as H/H_stop(θ) (all > 1).
-    scaling_E0, scaling_alpha : tuple of float
-        Factors on E0 and on α of the velocity-scale study.
+    flow_thetas_deg, flow_ratios : tuple — the flow-rule grid: angles, and H/H_stop(θ) > 1
+    scaling_E0, scaling_alpha : tuple — factors on E0 and on α of the velocity-scale study
     """
 
     quick: bool = False
@@ -238,10 +215,7 @@ def paper_settings(quick: bool = False) -> PaperSettings:
 
 
 def _steady(theta, H, params, settings: PaperSettings, label: str, **method):
-    """The steady nonlocal profile to ``settings.steady_rtol``; anything but a converged
-    flowing state stops the study (SolverError naming ``label``)."""
-    from stzgran.solvers.steady import controlled_profile
-
+    """The converged steady profile at ``settings.steady_rtol``, else a SolverError."""
     prof = controlled_profile(theta, H, params, settings.steady_rtol,
                               max_iter=settings.steady_max_iter, **method).profile
     if prof.status != status.Status.CONVERGED:
@@ -253,26 +227,18 @@ def _steady(theta, H, params, settings: PaperSettings, label: str, **method):
 
 
 def depth_averaged_velocity(prof) -> float:
-    """ū = (1/H) ∫_0^H u dy by Simpson's rule on the nodes of ``prof`` (a steady profile
-    with ``y``, ``u`` of shape (n,) and ``H``)."""
+    """ū = (1/H) ∫_0^H u dy by Simpson's rule on the nodes of a steady profile ``prof``."""
     from scipy.integrate import simpson
 
     return float(simpson(prof.u, x=prof.y) / prof.H)
-
-
-# --------------------------------------------------------------------------- shear cell
-
-#: Plateau criterion: |d ln ε̇/d ln t| over the last decade. A flowing cell relaxes
-#: exponentially, so this is at round-off there; an arrested one decays algebraically.
+#: Flowing: |d ln ε̇/d ln t| over the last decade (a flowing cell relaxes exponentially).
 PLATEAU_SLOPE_TOL = 1e-6
 #: |γζΔ − 1| at the end of a flowing run (Δ = 1/(γζ) on the flowing branch).
 BRANCH_TOL = 1e-6
-#: Arrest: ε̇ has fallen below this fraction of its largest value in the run, and T decays
-#: with a log-log slope at most ARREST_SLOPE (T → 4/(α t)², slope −2, once ε̇ ≈ 0).
+#: Arrest: ε̇ below this fraction of its maximum, and d ln T/d ln t ≤ ARREST_SLOPE (T ~ t⁻²).
 ARREST_RATE_FRACTION = 1e-6
 ARREST_SLOPE = -1.0
-#: Exponent tolerance of Bagnold's scaling: the steady values come from integrations at
-#: rtol 1e-10, so a fitted exponent is exact far below it.
+#: Bagnold exponents: the steady values are integrated at rtol 1e-10, far below this.
 BAGNOLD_EXPONENT_TOL = 1e-6
 
 
@@ -281,26 +247,20 @@ def statement_coulomb(params, settings: PaperSettings, phi_deg: float | None = N
 
     Parameters
     ----------
-    phi_deg : float, optional
-        The angle whose claim is tested (default: Φ of the paper's equation). A test passes
-        a wrong angle to check that the verdict flips.
+    phi_deg : float, optional — angle tested (default: Φ of the paper's equation)
     """
-    from stzgran.model import coulomb_angle, stress_ratio
-    from stzgran.solvers.dynamics import GENERIC_INITIAL_STATE, integrate_shear_cell, late_slope
-
     phi_eq = coulomb_angle(params)
     phi = phi_eq if phi_deg is None else float(phi_deg)
     t_end = settings.coulomb_t_end
-    names = ("side", "margin_deg", "theta_deg", "t", "Delta", "Lambda", "T", "strain_rate")
-    columns, checks, failed, notes = {k: [] for k in names}, [], [], []
+    columns = {k: [] for k in ("side", "margin_deg", "theta_deg", "t", "Delta", "Lambda", "T",
+                               "strain_rate")}
+    checks, failed, notes = [], [], []
     for margin in settings.coulomb_margins_deg:
         for side, sign in (("above", 1.0), ("below", -1.0)):
             theta = phi + sign * margin
             run = integrate_shear_cell(theta, 1.0, params, t_end)
-            n = run.t.size
-            for key, value in zip(names, ([side] * n, [margin] * n, [theta] * n, run.t,
-                                          run.Delta, run.Lambda, run.T, run.strain_rate)):
-                columns[key].extend(np.asarray(value).tolist())
+            _extend(columns, side, margin, theta, run.t, run.Delta, run.Lambda, run.T,
+                    run.strain_rate)
             label = f"θ = Φ {'+' if sign > 0 else '−'} {margin:g}°"
             if side == "above":
                 zeta = float(stress_ratio(theta))
@@ -309,6 +269,7 @@ def statement_coulomb(params, settings: PaperSettings, phi_deg: float | None = N
                               PLATEAU_SLOPE_TOL),
                        within(f"{label}: on the flowing branch (γζΔ − 1 at t_end)",
                               params.gamma * zeta * run.Delta[-1] - 1.0, 0.0, BRANCH_TOL)]
+
             else:
                 new = [at_most(f"{label}: arrests (ε̇(t_end)/max ε̇)",
                                abs(run.strain_rate[-1]) / np.max(np.abs(run.strain_rate)),
@@ -352,25 +313,21 @@ def statement_coulomb(params, settings: PaperSettings, phi_deg: float | None = N
 
 def statement_bagnold(params, settings: PaperSettings) -> Statement:
     """Bagnold's scaling: steady T ∝ σ and ε̇ ∝ √σ, measured from integrated steady states."""
-    from stzgran.solvers.dynamics import integrate_shear_cell, late_slope
-
     rows = {k: [] for k in ("theta_deg", "sigma", "t_end", "T", "strain_rate", "plateau_slope")}
-    checks, fits = [], {"rate": [], "T": []}
+    checks, fits, n = [], {"rate": [], "T": []}, len(settings.bagnold_sigmas)
     for theta in settings.bagnold_thetas_deg:
         for sigma in settings.bagnold_sigmas:
             # The equations are invariant under σ → σ/F0, t → t √F0: time runs as 1/√σ.
             t_end = max(settings.bagnold_t_end / math.sqrt(sigma), 10.0)
             run = integrate_shear_cell(theta, sigma, params, t_end, n_out=60)
-            for key, value in zip(rows, (theta, sigma, t_end, run.T[-1], run.strain_rate[-1],
-                                         late_slope(run.t, run.strain_rate, t_end / 10))):
-                rows[key].append(float(value))
-        sel = np.asarray(rows["theta_deg"]) == theta
-        sig = np.asarray(rows["sigma"])[sel]
-        fits["rate"].append(power_law_fit(sig, np.asarray(rows["strain_rate"])[sel]))
-        fits["T"].append(power_law_fit(sig, np.asarray(rows["T"])[sel]))
+            _extend(rows, theta, sigma, t_end, float(run.T[-1]), float(run.strain_rate[-1]),
+                    float(late_slope(run.t, run.strain_rate, t_end / 10)))
+        last = {k: np.asarray(v[-n:]) for k, v in rows.items()}  # this angle's runs
+        fits["rate"].append(power_law_fit(last["sigma"], last["strain_rate"]))
+        fits["T"].append(power_law_fit(last["sigma"], last["T"]))
         checks += [within(f"θ = {theta:g}°: steady (max |d ln ε̇/d ln t|, last decade)",
-                          np.max(np.abs(np.asarray(rows["plateau_slope"])[sel])), 0.0,
-                          PLATEAU_SLOPE_TOL),
+                          np.max(np.abs(last["plateau_slope"])), 0.0, PLATEAU_SLOPE_TOL),
+
                    within(f"θ = {theta:g}°: exponent of ε̇ in σ", fits["rate"][-1].exponent,
                           0.5, BAGNOLD_EXPONENT_TOL),
                    within(f"θ = {theta:g}°: exponent of T in σ", fits["T"][-1].exponent, 1.0,
@@ -402,35 +359,24 @@ def statement_bagnold(params, settings: PaperSettings) -> Statement:
                           T_exponents=[f.exponent for f in fits["T"]])
 
 
-# --------------------------------------------------------------------------- inclined layer
-
-#: The bulk of a layer, where the H ≫ ℓ limit is judged: away from the ℓ-wide boundary
-#: layers by many ℓ once H ≫ ℓ.
+#: The bulk of a layer (fractions of H): many ℓ from the ℓ-wide boundary layers once H ≫ ℓ.
 BULK = (0.25, 0.75)
-#: T linear in the bulk: largest |T − line|/T there at the largest height (it falls as
-#: H⁻²; 1e-4 still calls a visibly curved T nonlinear).
+#: T linear in the bulk: max |T − line|/T there at the largest H (it falls as H⁻²).
 THICK_T_BULK_TOL = 1e-4
-#: Boundary layers of width ~ℓ make the whole-layer deviations from the thick-layer laws
-#: fall like ℓ/H; a decay exponent at most this says they vanish in the limit.
+#: Whole-layer deviations from the thick-layer laws fall like ℓ/H: decay exponent at most.
 THICK_DECAY_EXPONENT = -0.8
-#: Exponent of u(H) extrapolated to H → ∞ (local exponents fitted as e∞ + c/H over the
-#: three largest pairs): within this of 3/2, well above the extrapolation's own spread.
+#: Exponent of u(H) extrapolated to H → ∞ (e∞ + c/H over the three largest pairs) vs 3/2.
 THICK_EXPONENT_TOL = 5e-3
-#: Smallest relative size of a feature of Δ counted as present (base rise over 1/(γζ),
-#: bump over the valley below it): far above the profiles' rtol, below the features found.
+#: Smallest relative feature of Δ counted as present: far above the profiles' rtol.
 FEATURE_TOL = 1e-3
-#: Δ vanishes at the surface as √(H − y): the exponent over the last interior nodes,
-#: within this of 1/2 (the √ regime is reached only within ~1e-4 of the surface).
+#: Δ ∝ (H − y)^e at the surface: e within this of 1/2, over TOP_NODES interior nodes.
 TOP_EXPONENT_TOL = 0.1
-#: Interior nodes below the surface over which that exponent is measured.
 TOP_NODES = 3
 
 
 def statement_thick_layer(params, settings: PaperSettings) -> Statement:
     """Thick layer (H ≫ ℓ): T linear in depth, u ∝ H^{3/2} − (H − y)^{3/2}, u(H) ∝ H^{3/2},
-    judged on the nonlocal steady solution as H grows (the local laws are its limit)."""
-    from stzgran.solvers.mesh import trapezoid_weights
-
+    judged on the nonlocal steady solution as H grows."""
     theta = settings.thick_theta_deg
     heights = np.asarray(settings.thick_heights, dtype=float)
     rows = {k: [] for k in ("H", "y", "y_over_H", "T", "strain_rate", "u", "u_shape_reference")}
@@ -438,7 +384,7 @@ def statement_thick_layer(params, settings: PaperSettings) -> Statement:
     for H in heights:
         prof = _steady(theta, H, params, settings, "thick layer")
         y, depth, w = prof.y, H - prof.y, trapezoid_weights(prof.y)
-        # Straight line in depth, least squares weighted by dy (the mesh is not uniform).
+        # Weighted by dy: the mesh is not uniform.
         line = np.polyval(np.polyfit(depth, prof.T, 1, w=np.sqrt(w)), depth)
         t_dev.append(float(np.sum(w * np.abs(prof.T - line)) / np.sum(w * prof.T)))
         bulk = (y > BULK[0] * H) & (y < BULK[1] * H)
@@ -447,9 +393,7 @@ def statement_thick_layer(params, settings: PaperSettings) -> Statement:
         shape = 1.0 - (1.0 - y / H) ** 1.5
         u_dev.append(float(np.max(np.abs(prof.u / prof.u[-1] - shape))))
         u_top.append(float(prof.u[-1]))
-        for key, value in zip(rows, (np.full_like(y, H), y, y / H, prof.T, prof.strain_rate,
-                                     prof.u, shape)):
-            rows[key].extend(value.tolist())
+        _extend(rows, H, y, y / H, prof.T, prof.strain_rate, prof.u, shape)
     local_exp = np.diff(np.log(u_top)) / np.diff(np.log(heights))
     mid = np.sqrt(heights[1:] * heights[:-1])
     design = np.column_stack([np.ones(3), 1.0 / mid[-3:]])
@@ -496,21 +440,17 @@ def statement_thick_layer(params, settings: PaperSettings) -> Statement:
 
 
 def find_bump(y, Delta, H):
-    """The bump of Δ below the free surface: the last interior local maximum of Δ in the
-    upper half of the layer, and the minimum of Δ below it (the valley).
+    """The bump of Δ below the surface: its last interior maximum in y > H/2, and the
+    minimum below it (the valley).
 
     Parameters
     ----------
-    y, Delta : ndarray, shape (n,)
-        Nodes (length) and Δ there.
-    H : float
-        Layer height (length).
+    y, Delta : ndarray, shape (n,) — nodes (length) and Δ there
+    H : float — layer height (length)
 
     Returns
     -------
-    dict or None
-        ``{"y", "Delta", "valley_y", "valley", "height": Δ_bump/Δ_valley − 1}``, or None
-        when Δ has no interior maximum in y > H/2.
+    dict or None — ``{"y", "Delta", "valley_y", "valley", "height": Δ_bump/Δ_valley − 1}``
     """
     inner = np.arange(1, y.size - 1)
     is_max = ((Delta[inner] >= Delta[inner - 1]) & (Delta[inner] > Delta[inner + 1])
@@ -524,9 +464,8 @@ def find_bump(y, Delta, H):
 
 
 def base_rise(y, Delta, bulk_value, ell):
-    """The rise Δ(0)/bulk_value − 1 at the base, and the height (unit ℓ) of the first node
-    where the excess Δ − bulk_value has fallen below half its base value (NaN without an
-    excess). ``y``, ``Delta``: shape (n,), y[0] = 0 the base."""
+    """Δ(0)/bulk_value − 1, and the height (unit ℓ) where Δ − bulk_value first falls below
+    half its base value (NaN without an excess); ``y``, ``Delta``: shape (n,), y[0] = 0."""
     excess = Delta - bulk_value
     below = np.flatnonzero(excess < 0.5 * excess[0])
     half = float(y[below[0]] / ell) if below.size and excess[0] > 0 else math.nan
@@ -534,8 +473,8 @@ def base_rise(y, Delta, bulk_value, ell):
 
 
 def top_exponent(y, Delta, H, nodes: int = TOP_NODES) -> float:
-    """Exponent e of Δ ∝ (H − y)^e over the last ``nodes`` interior nodes (log-log least
-    squares); NaN unless every Δ and depth used is positive. ``y``, ``Delta``: shape (n,)."""
+    """Exponent e of Δ ∝ (H − y)^e over the last ``nodes`` interior nodes (log-log fit);
+    NaN unless every Δ and depth used is positive. ``y``, ``Delta``: shape (n,)."""
     depth, vals = H - y[-1 - nodes:-1], Delta[-1 - nodes:-1]
     if not (np.all(vals > 0) and np.all(depth > 0)):
         return math.nan
@@ -543,15 +482,9 @@ def top_exponent(y, Delta, H, nodes: int = TOP_NODES) -> float:
 
 
 def statement_fig1_profiles(params, settings: PaperSettings) -> Statement:
-    """Fig. 1(a–c): Δ, T, u against y/H at the settings' angle and heights (the paper's
-    θ = 24°, H = 5, 10, 20, 40), and the features of Δ the text names.
-
-    The profiles come from the finite-difference levels of the error-controlled solver
-    (from ``settings.profile_N`` intervals): the features are read from nodal values, and
-    the exponent at the surface needs nodes within the √(H − y) regime.
-    """
-    from stzgran.model import hstop_exact, stress_ratio
-
+    """Fig. 1(a–c): Δ, T, u against y/H, and the features of Δ the text names, read from
+    the nodes of finite-difference levels from ``settings.profile_N`` (the surface exponent
+    needs nodes within the √(H − y) regime)."""
     theta = settings.profile_theta_deg
     bulk_value = 1.0 / (params.gamma * float(stress_ratio(theta)))
     hstop = float(hstop_exact(theta, params))
@@ -575,10 +508,9 @@ def statement_fig1_profiles(params, settings: PaperSettings) -> Statement:
         if bump:
             bumps[H] = bump
             values[f"H = {H:g}: bump at (H − y)/ℓ"] = (H - bump["y"]) / params.ell
-        for key, value in zip(rows, (np.full_like(prof.y, theta), np.full_like(prof.y, H),
-                                     prof.y, prof.y / H, prof.Delta, prof.T, prof.strain_rate,
-                                     prof.omega, prof.u)):
-            rows[key].extend(value.tolist())
+        _extend(rows, theta, H, prof.y, prof.y / H, prof.Delta, prof.T, prof.strain_rate,
+                prof.omega, prof.u)
+
     heights = _listed(settings.profile_heights)
     st = Statement(
         key="fig1_profiles",
@@ -610,40 +542,25 @@ def statement_fig1_profiles(params, settings: PaperSettings) -> Statement:
                           bulk_value=bulk_value, E0=params.E0, alpha=params.alpha)
 
 
-# --------------------------------------------------------------------------- H_stop
-
-#: Numerical H_stop (linear-stability method) against the exact threshold: the accuracy
-#: every H_stop method is built to.
+#: Numerical H_stop against the exact threshold: the accuracy every method is built to.
 HSTOP_NUMERICAL_RTOL = 1e-6
-#: “Fits remarkably well”, read as RMS of ln(H_model/H_data) ≤ 0.1 (about 10 % on
-#: average). Our reading of the words, not a number from the paper.
+#: “Fits remarkably well” read as RMS ln(H_model/H_data) ≤ 0.1: our reading, not the paper's.
 FIT_RMS_TOL = 0.1
-#: H_stop for different (E0, α) must agree to this (relative): the scale of the nonlinear
-#: method's own error estimate at moderate angles.
+#: Spread of H_stop over (E0, α): the scale of the nonlinear method's own error estimate.
 INDEPENDENCE_RTOL = 1e-8
-#: The (E0, α) sets must change the flow for an unchanged H_stop to mean anything: ū at
-#: 1.5 H_stop must vary by at least this factor over them.
+#: For an unchanged H_stop to mean anything, ū(1.5 H_stop) must vary by this factor.
 VELOCITY_CHANGE_MIN = 10.0
 
 
 def statement_fig1d_hstop(params, settings: PaperSettings, table_path=None) -> Statement:
-    """Fig. 1(d): H_stop(θ) by a numerical method against a reference table, and the STZ
-    threshold refitted to the table in its identifiable coordinates (Φ, ℓ, μ).
+    """Fig. 1(d): numerical H_stop(θ) against a reference table, and the STZ threshold
+    refitted to the table in (Φ, ℓ, μ).
 
     Parameters
     ----------
-    table_path : str or Path, optional
-        Reference H_stop table (default: the bundled Forterre & Pouliquen 2003 table).
+    table_path : str or Path, optional — H_stop table (default: the bundled one)
     """
-    from stzgran.fitting import fit_empirical_law, rms_log_residual
-    from stzgran.fitting import fit_identifiable
-    from stzgran.io.tables import load_hstop_table
-    from stzgran.model import coulomb_angle, hstop_exact
-    from stzgran.parameters import PAPER_PARAMETERS as P
-    from stzgran.solvers.thresholds import method_settings
-    from stzgran.solvers.threshold_methods import DEFAULT_RTOL
-    from stzgran.solvers.thresholds import default_intervals, hstop_sweep
-
+    P = PAPER_PARAMETERS
     table = load_hstop_table(table_path)
     phi = coulomb_angle(params)
     grid = np.asarray(settings.hstop_thetas_deg, dtype=float)
@@ -726,19 +643,13 @@ def statement_fig1d_hstop(params, settings: PaperSettings, table_path=None) -> S
 
 
 def statement_hstop_independence(params, settings: PaperSettings, threshold=None) -> Statement:
-    """H_stop does not depend on E0 and α, checked with the nonlinear threshold, whose
-    equations contain E0 and α.
+    """H_stop does not depend on E0 and α, checked with the nonlinear threshold (whose
+    equations contain them).
 
     Parameters
     ----------
-    threshold : callable, optional
-        ``threshold(theta, params) -> (H_stop, relative error estimate)`` (default: the
-        nonlinear method of :func:`stzgran.solvers.thresholds.hstop_at`). A test passes one
-        that depends on E0 to check that the verdict flips.
+    threshold : callable, optional — ``(theta, params) -> (H_stop, rel. error estimate)``
     """
-    from stzgran.model import hstop_exact
-    from stzgran.solvers.thresholds import hstop_at
-
     rtol = settings.independence_rtol
     if threshold is None:
         def threshold(theta, p):
@@ -761,9 +672,7 @@ def statement_hstop_independence(params, settings: PaperSettings, threshold=None
             err_ratio.append(abs(h / exact - 1.0) / estimate)
             ubars.append(depth_averaged_velocity(_steady(theta, 1.5 * exact, p, settings,
                                                          "H_stop independence")))
-            for key, value in zip(rows, (theta, E0, alpha, h, exact, h / exact - 1.0,
-                                         estimate, ubars[-1])):
-                rows[key].append(value)
+            _extend(rows, theta, E0, alpha, h, exact, h / exact - 1.0, estimate, ubars[-1])
         vel_ratio.append(max(ubars) / min(ubars))
     sets = ", ".join(f"({e:g}, {a:g})" for e, a in settings.independence_sets)
     thetas = _listed(settings.independence_thetas_deg)
@@ -795,13 +704,9 @@ def statement_hstop_independence(params, settings: PaperSettings, threshold=None
     return st.with_figure(finding, caption)
 
 
-# --------------------------------------------------------------------------- flow rule
-
-#: A collapse worth the name: the flows scatter about β H/H_stop by at most 10 % RMS,
-#: overall and at each angle about its own line. Our threshold, not Pouliquen's.
+#: Collapse: RMS scatter about β H/H_stop ≤ 10 %, overall and per angle (our threshold).
 COLLAPSE_TOL = 0.1
-#: Exponents of ū in E0 and α: the steady equations scale exactly, so only the solver's
-#: tolerance enters.
+#: Exponents of ū in E0 and α: the equations scale exactly, so only the solver's rtol enters.
 SCALING_EXPONENT_TOL = 1e-6
 #: Points (θ, H/H_stop) of the velocity-scale study.
 SCALING_POINTS = ((21.0, 1.5), (24.0, 3.0), (28.0, 8.0))
@@ -809,21 +714,14 @@ SCALING_POINTS = ((21.0, 1.5), (24.0, 3.0), (28.0, 8.0))
 
 @dataclass(frozen=True)
 class FlowRuleFit(ProportionalFit):
-    """Pouliquen's flow rule ū/√(gH) = β H/H_stop(θ) fitted to a set of steady flows: the
-    line y = β x through the origin (x = H/H_stop, y = ū/√(gH)) over all flows, and per
-    angle.
+    """The line y = β x (x = H/H_stop, y = ū/√(gH)) fitted over all flows, and per angle.
 
     Attributes
     ----------
-    thetas : tuple of float
-        The angles (degrees), sorted.
-    beta_by_theta : tuple of float
-        β fitted at each angle alone.
-    own_scatter_by_theta : tuple of float
-        RMS of y/(β_θ x) − 1 of each angle's flows about their own line: whether
-        ū/√(gH) ∝ H at a fixed angle at all.
-    beta_spread : float
-        (max − min)/β of the per-angle β.
+    thetas : tuple of float — the angles (degrees), sorted
+    beta_by_theta : tuple of float — β fitted at each angle alone
+    own_scatter_by_theta : tuple of float — RMS of y/(β_θ x) − 1 about each angle's own line
+    beta_spread : float — (max − min)/β of the per-angle β
     """
 
     thetas: tuple = ()
@@ -837,10 +735,8 @@ def flow_rule_fit(theta_deg, H, mean_velocity, hstop, g: float = 1.0) -> FlowRul
 
     Parameters
     ----------
-    theta_deg, H, mean_velocity, hstop : array_like, shape (n,)
-        Per steady flow: angle (degrees), height, ū, and H_stop at that angle.
-    g : float
-        Gravity in the model's units (ρg = 1 with ρ = 1 gives g = 1).
+    theta_deg, H, mean_velocity, hstop : array_like, shape (n,) — per flow: θ (°), H, ū, H_stop
+    g : float — gravity in the model's units (1 with ρg = ρ = 1)
     """
     theta, H = np.asarray(theta_deg, dtype=float), np.asarray(H, dtype=float)
     x = H / np.asarray(hstop, dtype=float)
@@ -854,19 +750,15 @@ def flow_rule_fit(theta_deg, H, mean_velocity, hstop, g: float = 1.0) -> FlowRul
 
 
 def _flow_grid(params, settings: PaperSettings, velocity):
-    """The flows of the flow-rule grid as columns (one row per (θ, H/H_stop(θ))) and
-    their :func:`flow_rule_fit`."""
-    from stzgran.model import hstop_exact
-
+    """The flow-rule grid's flows as columns (a row per (θ, H/H_stop)), and their fit."""
     rows = {k: [] for k in ("theta_deg", "H", "hstop", "H_over_hstop", "ubar",
                             "ubar_over_sqrt_gH")}
     for theta in settings.flow_thetas_deg:
         hstop = float(hstop_exact(theta, params))
         for r in settings.flow_ratios:
             ubar = velocity(theta, r * hstop, params)
-            for key, value in zip(rows, (theta, r * hstop, hstop, r, ubar,
-                                         ubar / math.sqrt(r * hstop))):
-                rows[key].append(value)
+            _extend(rows, theta, r * hstop, hstop, r, ubar, ubar / math.sqrt(r * hstop))
+
     return rows, flow_rule_fit(rows["theta_deg"], rows["H"], rows["ubar"], rows["hstop"])
 
 
@@ -881,12 +773,8 @@ def statement_flow_rule(params, settings: PaperSettings, velocity=None) -> State
 
     Parameters
     ----------
-    velocity : callable, optional
-        ``velocity(theta, H, params) -> ū`` (default: the nonlocal steady solution). A
-        test passes flows on the rule to check that the verdict flips.
+    velocity : callable, optional — ``(theta, H, params) -> ū`` (default: the steady solution)
     """
-    from stzgran.model import POULIQUEN_BETA, thick_limit_beta
-
     rows, fit = _flow_grid(params, settings, velocity or _model_velocity(settings))
     thick = [thick_limit_beta(t, params) for t in fit.thetas]
     checks = [
@@ -935,12 +823,8 @@ def statement_velocity_scale(params, settings: PaperSettings, velocity=None) -> 
 
     Parameters
     ----------
-    velocity : callable, optional
-        ``velocity(theta, H, params) -> ū`` (default: the nonlocal steady solution); a
-        test passes a wrong scaling to check that the verdict flips.
+    velocity : callable, optional — ``(theta, H, params) -> ū`` (default: the steady solution)
     """
-    from stzgran.model import hstop_exact
-
     velocity = velocity or _model_velocity(settings)
     rows = {k: [] for k in ("series", "theta_deg", "H", "E0", "alpha", "ubar")}
     checks, exponents = [], {"E0": [], "alpha": []}
@@ -952,8 +836,7 @@ def statement_velocity_scale(params, settings: PaperSettings, velocity=None) -> 
             for v in grid:
                 p = params.with_(**{name: v * getattr(params, name)})
                 u.append(velocity(theta, H, p))
-                for key, value in zip(rows, (name, theta, H, p.E0, p.alpha, u[-1])):
-                    rows[key].append(value)
+                _extend(rows, name, theta, H, p.E0, p.alpha, u[-1])
             exponents[name].append(power_law_fit(grid, u).exponent)
             checks.append(within(f"θ = {theta:g}°, H = {ratio:g} H_stop: exponent of ū in "
                                  f"{'α' if name == 'alpha' else name}", exponents[name][-1],
@@ -989,8 +872,6 @@ def statement_velocity_scale(params, settings: PaperSettings, velocity=None) -> 
                           exponents_alpha=exponents["alpha"])
 
 
-# --------------------------------------------------------------------------- run, write
-
 #: The statements in the order of the summary.
 STATEMENTS = (statement_coulomb, statement_bagnold, statement_thick_layer,
               statement_fig1_profiles, statement_fig1d_hstop, statement_hstop_independence,
@@ -999,8 +880,7 @@ STATEMENTS = (statement_coulomb, statement_bagnold, statement_thick_layer,
 
 @dataclass(frozen=True)
 class PaperReport:
-    """All statements of one run (in the summary's order), its parameters and settings,
-    and the time the run took (``wall_time_s``, s)."""
+    """One run: parameters, settings, statements (in the summary's order), wall time (s)."""
 
     params: object
     settings: PaperSettings
@@ -1011,8 +891,6 @@ class PaperReport:
 def check_study_angles(params, settings: PaperSettings) -> None:
     """Refuse parameters with no flow at the study's fixed angles (InputError): Φ at or
     above the smallest of them, or Φ − the largest Coulomb margin not an angle."""
-    from stzgran.model import coulomb_angle
-
     angles = (*settings.bagnold_thetas_deg, settings.thick_theta_deg,
               settings.profile_theta_deg, *settings.independence_thetas_deg,
               *settings.flow_thetas_deg, *(t for t, _ in SCALING_POINTS))
@@ -1035,11 +913,10 @@ def run_paper(params, settings: PaperSettings, statements=STATEMENTS,
 
     Parameters
     ----------
-    statements : sequence of callables
-        ``f(params, settings) -> Statement`` (default: all, in the summary's order).
-    on_statement : callable, optional
-        Called with each function before it runs (progress reporting).
+    statements : sequence of callables — ``f(params, settings) -> Statement`` (default: all)
+    on_statement : callable, optional — called with each function before it runs (progress)
     """
+
     check_study_angles(params, settings)
     start, out = time.perf_counter(), []
     for func in statements:
@@ -1054,15 +931,11 @@ def run_paper(params, settings: PaperSettings, statements=STATEMENTS,
 
 def draw_statement(statement: Statement):
     """The matplotlib Figure of a statement's PNG."""
-    from stzgran.plotting.paper import draw
-
     return draw(statement.key, statement.figure, statement.table, statement.arrays)
 
 
 def summary_markdown(report: PaperReport, argv) -> str:
     """The summary.md text, generated from the report only."""
-    import stzgran
-
     p = report.params
     lines = ["# stzgran paper: each statement against the numbers", "",
              f"Generated by `{' '.join(argv)}` (stzgran {stzgran.__version__}, "
@@ -1101,15 +974,8 @@ def summary_markdown(report: PaperReport, argv) -> str:
 
 
 def write_paper(report: PaperReport, out, argv) -> None:
-    """Stage every output of a report in ``out`` (an :class:`~stzgran.io.output.OutputSet`):
-    per statement ``<key>.csv``, ``<key>.png`` and ``<key>.json`` (sidecar), then
-    ``paper.csv`` (one row per statement), ``summary.md`` and ``paper.json``. The sidecars'
-    status is "ok", the word every command's sidecar writes for a completed run."""
-    import pandas as pd
-
-    from stzgran.io.output import sidecar
-    from stzgran.plotting.figures import add_figures
-
+    """Stage in ``out`` (an :class:`~stzgran.io.output.OutputSet`) each statement's CSV, PNG
+    and sidecar, then ``paper.csv``, ``summary.md`` and ``paper.json``."""
     sts = report.statements
     for st in sts:
         out.write_csv(f"{st.key}.csv", pd.DataFrame(st.table))
@@ -1118,11 +984,11 @@ def write_paper(report: PaperReport, out, argv) -> None:
             "paper", report.params, method=st.computed,
             settings={**asdict(report.settings), **st.settings}, status="ok",
             wall_time_s=st.wall_time_s, results=st.to_dict(), argv=argv), st.figure))
-    out.write_csv("paper.csv", pd.DataFrame({
-        "key": [s.key for s in sts], "title": [s.title for s in sts],
-        "source": [s.source for s in sts], "verdict": [s.verdict for s in sts],
-        "checks_passed": [sum(c.passed for c in s.checks) for s in sts],
-        "checks": [len(s.checks) for s in sts], "files": [" ".join(s.files) for s in sts]}))
+    out.write_csv("paper.csv", pd.DataFrame([
+        {"key": s.key, "title": s.title, "source": s.source, "verdict": s.verdict,
+         "checks_passed": sum(c.passed for c in s.checks), "checks": len(s.checks),
+         "files": " ".join(s.files)} for s in sts]))
+
     out.write_text("summary.md", summary_markdown(report, argv))
     out.write_json("paper.json", add_figures(sidecar(
         "paper", report.params, method="one statement per result, see each <key>.json",
