@@ -1,20 +1,15 @@
-"""``stzgran paper``: every result of the paper, recomputed and judged, and the flow rule.
-
-The command parses its options, runs the study (:mod:`stzgran.studies.paper`) and writes
-what the study hands back; the study and the output helpers are imported when it runs,
-so that ``stzgran --help`` loads no numerical library.
-"""
+"""``stzgran paper``: parses, runs :mod:`stzgran.studies.paper` (imported on use) and writes."""
 
 import sys
 
 import click
 
-from stzgran.cli import max_seconds_option, note_progress, out_option, parameter_options, progress, quiet_option, report_written
+from stzgran.cli import (max_seconds_option, note_progress, out_option, parameter_options,
+                         progress, quiet_option, report_written)
 
-#: Default output folder of this command (a sub-folder: it writes many files).
+#: A sub-folder: the command writes many files.
 DEFAULT_OUT = "results/paper"
-#: Default wall-time budget (seconds): far above a full run (benchmarks/paper_timing.py),
-#: so it only stops a run that has gone astray.
+#: Far above a full run (benchmarks/paper_timing.py): it only stops a run gone astray (s).
 DEFAULT_MAX_SECONDS = 600.0
 
 
@@ -43,7 +38,6 @@ def paper(quick, quiet, params, out_dir):
     from stzgran.io.output import OutputSet
     from stzgran.studies.paper import STATEMENTS, paper_settings, run_paper, write_paper
 
-    settings = paper_settings(quick)
     done = []
     note_progress(lambda: f"{len(done)} of {len(STATEMENTS)} statements checked")
 
@@ -52,15 +46,10 @@ def paper(quick, quiet, params, out_dir):
         bar.update(1)
 
     with progress(None, "paper", quiet, length=len(STATEMENTS)) as bar:
-        report = run_paper(params, settings, on_statement=on_statement)
+        report = run_paper(params, paper_settings(quick), on_statement=on_statement)
     with OutputSet(out_dir) as out:
         write_paper(report, out, _command_line())
     report_written(out.written)
-    _echo_verdicts(report, out_dir)
-
-
-def _echo_verdicts(report, out_dir) -> None:
-    """One line per statement on the terminal: its title and its verdict."""
     width = max(len(s.title) for s in report.statements)
     for s in report.statements:
         click.echo(f"{s.title:<{width}}  {s.verdict}")

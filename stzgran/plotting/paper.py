@@ -1,12 +1,9 @@
 """Figures of ``stzgran paper``: one function per statement, drawing what it is handed.
 
-Each ``plot_x(columns, text, **arrays) -> Figure`` draws ``columns`` (the statement's
-table, the numbers of its CSV, name → array of shape (n,)), the keyword arrays the study
-computed for it, and ``text`` (title and caption, a
-:class:`~stzgran.plotting.figures.FigureText`); it states no result of its own.
-:func:`draw` picks the function by the statement's key (:data:`PLOTS`). Style: units on
-the axes, series told apart by colour, marker and line style, bounded legends.
-Units: ρg = 1, ρ = 1 (g = 1), lengths in the unit of ℓ, angles in degrees.
+Each ``plot_x(columns, text, **arrays) -> Figure`` draws the statement's table
+(``columns``: name → array, shape (n,)), the arrays the study computed for it and its
+:class:`~stzgran.plotting.figures.FigureText`; it states no result of its own. :func:`draw`
+picks the function by the statement's key. Style rules: docs/figures.md.
 """
 
 from __future__ import annotations
@@ -16,7 +13,7 @@ import numpy as np
 from stzgran.plotting.figures import (LEGEND_SIZE, agg_pyplot, draw_text, plain_log_ticks,
                                       spaced)
 
-#: Markers and line styles cycled with the colours: two series never share all three.
+#: Cycled with the colours: two series never share all three.
 MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
 STYLES = ("-", "--", "-.", ":")
 
@@ -34,13 +31,13 @@ def _groups(values):
 
 
 def _figure(ncols, size, nrows=1):
+    """A figure of nrows × ncols panels and its axes, flattened."""
     fig, axes = agg_pyplot().subplots(nrows, ncols, figsize=size)
     return fig, np.ravel(axes)
 
 
 def _finish(fig, axes, text, legends=None):
-    """Grids, legends (on ``legends``, default every axis with labelled artists), then the
-    title and caption, and the layout."""
+    """Grids, legends (on ``legends``, default: every axis), title, caption and layout."""
     for ax in axes:
         ax.grid(True, which="major", alpha=0.25)
     for ax in axes if legends is None else legends:
@@ -56,9 +53,7 @@ def _units(E0: float, alpha: float) -> str:
 
 
 def plot_coulomb(columns, text):
-    """|ε̇|(t) and T(t) of the uniform cell above (solid) and below (dashed) Φ, log-log.
-
-    ``columns``: side ("above"/"below"), margin_deg, t, strain_rate, T."""
+    """|ε̇|(t) and T(t) of the uniform cell above (solid) and below (dashed) Φ, log-log."""
     fig, axes = _figure(2, (9, 3.8))
     side, t = np.asarray(columns["side"]), np.asarray(columns["t"])
     for k, m, at in _groups(columns["margin_deg"]):
@@ -77,10 +72,7 @@ def plot_coulomb(columns, text):
 
 def plot_bagnold(columns, text, *, fit_thetas, rate_prefactors, rate_exponents,
                  T_prefactors, T_exponents):
-    """Steady ε̇ and T against σ (log-log) with the power laws a σ^b fitted at each angle
-    of ``fit_thetas`` (prefactors and exponents: shape (m,) each).
-
-    ``columns``: theta_deg, sigma, strain_rate, T (one row per run)."""
+    """Steady ε̇ and T against σ (log-log) with the power laws a σ^b fitted per angle."""
     fig, axes = _figure(2, (9, 3.8))
     theta, sigma = np.asarray(columns["theta_deg"]), np.asarray(columns["sigma"])
     for k, th in enumerate(fit_thetas):
@@ -100,11 +92,8 @@ def plot_bagnold(columns, text, *, fit_thetas, rate_prefactors, rate_exponents,
 
 
 def plot_thick_layer(columns, text, *, mid_heights, local_exponents, e_inf, E0, alpha):
-    """(a) T/H against depth, (b) u/u(H) against the paper's shape, (c) u(H), (d) the local
-    exponents of u(H) between successive heights (at ``mid_heights``, shape (m,)) and
-    their extrapolation ``e_inf``.
-
-    ``columns``: H, y, y_over_H, T, u, u_shape_reference (one row per node and height)."""
+    """(a) T/H against depth, (b) u/u(H) and the claimed shape, (c) u(H), (d) the local
+    exponents of u(H) at ``mid_heights`` (shape (m,)) and their extrapolation ``e_inf``."""
     fig, axes = _figure(2, (10, 7.4), nrows=2)
     H, y, u = (np.asarray(columns[k]) for k in ("H", "y", "u"))
     heights = np.array(sorted(set(H.tolist())))
@@ -122,8 +111,7 @@ def plot_thick_layer(columns, text, *, mid_heights, local_exponents, e_inf, E0, 
                    alpha=0.3, label="claim: ∝ H$^{3/2}$ (through the largest H)")
     plain_log_ticks(axes[2].xaxis, spaced(heights))
     axes[3].semilogx(mid_heights, local_exponents, "o-", label="d ln u(H)/d ln H")
-    # The claim as a wide grey band, the extrapolation as a thin line on top: the two may
-    # lie within a line width of each other.
+    # A wide grey claim under a thin extrapolation: they may lie a line width apart.
     axes[3].axhline(1.5, color="k", lw=4, alpha=0.25, label="claim: 3/2")
     axes[3].axhline(e_inf, color="C3", ls="--", label=f"extrapolated to H → ∞: {e_inf:.5f}")
     plain_log_ticks(axes[3].xaxis, spaced(np.round(mid_heights, 1)))
@@ -137,11 +125,8 @@ def plot_thick_layer(columns, text, *, mid_heights, local_exponents, e_inf, E0, 
 
 def plot_fig1_profiles(columns, text, *, bump_heights, bump_y, bump_Delta, bulk_value, E0,
                        alpha):
-    """Fig. 1(a–c): Δ, T and u against y/H, one curve per H; rings at the bumps detected
-    (at ``bump_heights``, the node ``bump_y`` and Δ there, shape (m,) each); dashed: the
-    local bulk value ``bulk_value`` = 1/(γζ).
-
-    ``columns``: H, y_over_H, Delta, T, u (one row per node and height)."""
+    """Fig. 1(a–c): Δ, T and u against y/H per H; rings at the bumps detected (shape (m,)
+    each); dashed: the bulk value 1/(γζ)."""
     fig, axes = _figure(3, (12, 4.0))
     x = np.asarray(columns["y_over_H"])
     for k, h, sel in _groups(columns["H"]):
@@ -162,12 +147,8 @@ def plot_fig1_profiles(columns, text, *, bump_heights, bump_y, bump_Delta, bulk_
 
 def plot_fig1d_hstop(columns, text, *, gamma, mu, ell, fit_label, phi, phi_fit, table_label,
                      which):
-    """H_stop(θ): the numerical curve with the run's (γ, μ, ℓ), the (Φ, ℓ, μ) fit with its
-    95 % band, the table; vertical lines at both Coulomb angles (degrees).
-
-    ``columns``: theta_deg, hstop_paper_linear, hstop_fit, hstop_fit_lo95, hstop_fit_hi95,
-    hstop_table (NaN where the table has no point). ``fit_label``: the fit in words;
-    ``which``: "the paper's" or "the given" (parameters)."""
+    """H_stop(θ) with the run's (γ, μ, ℓ), the (Φ, ℓ, μ) fit with its 95 % band, the table
+    (NaN where it has no point) and both Coulomb angles; ``which``: "the paper's"/"the given"."""
     from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
     fig, axes = _figure(1, (6.6, 5.0))
@@ -185,7 +166,7 @@ def plot_fig1d_hstop(columns, text, *, gamma, mu, ell, fit_label, phi, phi_fit, 
                 label=table_label.replace(" (", "\n("))
     ax.axvline(phi, color="C0", ls=":", lw=1, label=f"Φ = {phi:.2f}° ({who})")
     ax.axvline(phi_fit, color="C2", ls="-.", lw=1, label=f"Φ = {phi_fit:.2f}° (fit)")
-    # Labelled ticks at 1, 2, 5 of each decade: the curve spans about one decade.
+    # The curve spans about one decade: label 1, 2, 5 of each.
     ax.yaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
     ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
     ax.yaxis.set_minor_formatter(NullFormatter())
@@ -199,15 +180,12 @@ def plot_fig1d_hstop(columns, text, *, gamma, mu, ell, fit_label, phi, phi_fit, 
 
 
 def plot_hstop_independence(columns, text):
-    """H_stop relative to exact per (E0, α) set and angle, with the method's error
-    estimate as error bars; ū at 1.5 H_stop. The sets are categories: markers, no lines.
-
-    ``columns``: theta_deg, E0, alpha, rel_diff_exact, rel_error_estimate,
-    ubar_at_1p5_hstop."""
+    """H_stop/H_exact − 1 per (E0, α) set and angle, error bars the method's estimate, and
+    ū at 1.5 H_stop; the sets are categories: markers, no lines."""
     fig, axes = _figure(2, (10, 4.0))
     theta = np.asarray(columns["theta_deg"])
     rel, est = np.asarray(columns["rel_diff_exact"]), np.asarray(columns["rel_error_estimate"])
-    # One explicit scale factor in the axis label instead of matplotlib's detached offset.
+    # A scale factor in the label, not matplotlib's detached offset.
     scale = 10.0 ** np.floor(np.log10(float(np.max(np.abs(np.r_[rel, est]))) or 1.0))
     groups = _groups(theta)
     first = groups[0][2]
@@ -234,11 +212,8 @@ def plot_hstop_independence(columns, text):
 
 def plot_flow_rule(columns, text, *, thetas, beta, beta_se, relative_scatter,
                    beta_by_theta, thick, beta_pouliquen):
-    """ū/√(gH) against H/H_stop(θ) per angle with β H/H_stop (β ± ``beta_se``, RMS
-    scatter) and Pouliquen's β; right: β per angle of ``thetas`` (shape (m,)) and its
-    thick-layer limit ``thick``.
-
-    ``columns``: theta_deg, H_over_hstop, ubar_over_sqrt_gH (one row per flow)."""
+    """ū/√(gH) against H/H_stop(θ) per angle with the fitted and Pouliquen's β H/H_stop;
+    right: β per angle of ``thetas`` (shape (m,)) and its thick-layer limit."""
     fig, axes = _figure(2, (10, 4.2))
     x, y = np.asarray(columns["H_over_hstop"]), np.asarray(columns["ubar_over_sqrt_gH"])
     for k, th, sel in _groups(columns["theta_deg"]):
@@ -262,10 +237,7 @@ def plot_flow_rule(columns, text, *, thetas, beta, beta_se, relative_scatter,
 
 
 def plot_velocity_scale(columns, text, *, exponents_E0, exponents_alpha):
-    """ū against E0 (α fixed) and against α (E0 fixed), log-log, one series per angle
-    with its fitted slope (``exponents_*``: shape (m,), one per angle, sorted).
-
-    ``columns``: series ("E0" or "alpha"), theta_deg, H, E0, alpha, ubar."""
+    """ū against E0 (α fixed) and α (E0 fixed), log-log, a series per angle with its slope."""
     fig, axes = _figure(2, (10, 4.0))
     series, H, u = (np.asarray(columns[k]) for k in ("series", "H", "ubar"))
     for ax, name, slopes, claim in ((axes[0], "E0", exponents_E0, "3/2"),
@@ -290,6 +262,6 @@ PLOTS = {"coulomb": plot_coulomb, "bagnold": plot_bagnold, "thick_layer": plot_t
 
 
 def draw(plot: str, text, columns: dict, arrays: dict):
-    """Draw the figure ``plot`` (a key of :data:`PLOTS`) with its title and caption
-    ``text``, table ``columns`` (name → array, shape (n,)) and keyword ``arrays``."""
+    """The Figure of ``plot`` (a key of :data:`PLOTS`) from its text, table and arrays."""
+
     return PLOTS[plot](columns, text, **arrays)
