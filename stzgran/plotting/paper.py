@@ -2,8 +2,8 @@
 
 Each ``plot_x(columns, text, **arrays) -> Figure`` draws the statement's table
 (``columns``: name → array, shape (n,)), the arrays the study computed for it and its
-:class:`~stzgran.plotting.figures.FigureText`; it states no result of its own. :func:`draw`
-picks the function by the statement's key. Style rules: docs/figures.md.
+:class:`~stzgran.plotting.figures.FigureText`; it states no result of its own.
+:data:`PLOTS` holds them by the statement's key. Style rules: docs/figures.md.
 """
 
 from __future__ import annotations
@@ -259,9 +259,3 @@ PLOTS = {"coulomb": plot_coulomb, "bagnold": plot_bagnold, "thick_layer": plot_t
          "fig1_profiles": plot_fig1_profiles, "fig1d_hstop": plot_fig1d_hstop,
          "hstop_independence": plot_hstop_independence, "flow_rule": plot_flow_rule,
          "velocity_scale": plot_velocity_scale}
-
-
-def draw(plot: str, text, columns: dict, arrays: dict):
-    """The Figure of ``plot`` (a key of :data:`PLOTS`) from its text, table and arrays."""
-
-    return PLOTS[plot](columns, text, **arrays)

@@ -18,6 +18,8 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from scipy.integrate import simpson
+
 
 import stzgran
 from stzgran import status
@@ -28,7 +30,7 @@ from stzgran.model import (POULIQUEN_BETA, coulomb_angle, hstop_exact, stress_ra
                            thick_limit_beta)
 from stzgran.parameters import PAPER_PARAMETERS
 from stzgran.plotting.figures import FigureText, add_figures
-from stzgran.plotting.paper import draw
+from stzgran.plotting.paper import PLOTS
 from stzgran.regression import ProportionalFit, power_law_fit, proportional_fit
 from stzgran.solvers.dynamics import GENERIC_INITIAL_STATE, integrate_shear_cell, late_slope
 from stzgran.solvers.mesh import trapezoid_weights
@@ -226,11 +228,6 @@ def _steady(theta, H, params, settings: PaperSettings, label: str, **method):
     return prof
 
 
-def depth_averaged_velocity(prof) -> float:
-    """ū = (1/H) ∫_0^H u dy by Simpson's rule on the nodes of a steady profile ``prof``."""
-    from scipy.integrate import simpson
-
-    return float(simpson(prof.u, x=prof.y) / prof.H)
 #: Flowing: |d ln ε̇/d ln t| over the last decade (a flowing cell relaxes exponentially).
 PLATEAU_SLOPE_TOL = 1e-6
 #: |γζΔ − 1| at the end of a flowing run (Δ = 1/(γζ) on the flowing branch).
@@ -243,12 +240,8 @@ BAGNOLD_EXPONENT_TOL = 1e-6
 
 
 def statement_coulomb(params, settings: PaperSettings, phi_deg: float | None = None) -> Statement:
-    """The Coulomb criterion: the uniform cell flows above Φ and arrests below it.
-
-    Parameters
-    ----------
-    phi_deg : float, optional — angle tested (default: Φ of the paper's equation)
-    """
+    """The uniform cell flows above Φ and arrests below it; ``phi_deg``: the angle tested
+    (default: Φ of the paper's equation)."""
     phi_eq = coulomb_angle(params)
     phi = phi_eq if phi_deg is None else float(phi_deg)
     t_end = settings.coulomb_t_end
@@ -440,18 +433,8 @@ def statement_thick_layer(params, settings: PaperSettings) -> Statement:
 
 
 def find_bump(y, Delta, H):
-    """The bump of Δ below the surface: its last interior maximum in y > H/2, and the
-    minimum below it (the valley).
-
-    Parameters
-    ----------
-    y, Delta : ndarray, shape (n,) — nodes (length) and Δ there
-    H : float — layer height (length)
-
-    Returns
-    -------
-    dict or None — ``{"y", "Delta", "valley_y", "valley", "height": Δ_bump/Δ_valley − 1}``
-    """
+    """The last interior maximum of Δ (``y``, ``Delta``: shape (n,)) in y > H/2 and the
+    minimum below it: ``{"y", "Delta", "valley_y", "valley", "height"}``, or None."""
     inner = np.arange(1, y.size - 1)
     is_max = ((Delta[inner] >= Delta[inner - 1]) & (Delta[inner] > Delta[inner + 1])
               & (y[inner] > 0.5 * H))
@@ -553,13 +536,8 @@ VELOCITY_CHANGE_MIN = 10.0
 
 
 def statement_fig1d_hstop(params, settings: PaperSettings, table_path=None) -> Statement:
-    """Fig. 1(d): numerical H_stop(θ) against a reference table, and the STZ threshold
-    refitted to the table in (Φ, ℓ, μ).
-
-    Parameters
-    ----------
-    table_path : str or Path, optional — H_stop table (default: the bundled one)
-    """
+    """Fig. 1(d): numerical H_stop(θ) against the H_stop table at ``table_path`` (default:
+    the bundled one), and the STZ threshold refitted to it in (Φ, ℓ, μ)."""
     P = PAPER_PARAMETERS
     table = load_hstop_table(table_path)
     phi = coulomb_angle(params)
@@ -643,13 +621,8 @@ def statement_fig1d_hstop(params, settings: PaperSettings, table_path=None) -> S
 
 
 def statement_hstop_independence(params, settings: PaperSettings, threshold=None) -> Statement:
-    """H_stop does not depend on E0 and α, checked with the nonlinear threshold (whose
-    equations contain them).
-
-    Parameters
-    ----------
-    threshold : callable, optional — ``(theta, params) -> (H_stop, rel. error estimate)``
-    """
+    """H_stop does not depend on E0 and α, by the nonlinear threshold (whose equations
+    contain them) or ``threshold(theta, params) -> (H_stop, relative error estimate)``."""
     rtol = settings.independence_rtol
     if threshold is None:
         def threshold(theta, p):
@@ -658,6 +631,7 @@ def statement_hstop_independence(params, settings: PaperSettings, threshold=None
                 raise SolverError(f"nonlinear H_stop at θ = {theta:g}°, E0 = {p.E0:g}, "
                                   f"α = {p.alpha:g}: {res.message}", status=res.status)
             return res.hstop, res.rel_error_estimate
+    flow = _model_velocity(settings, "H_stop independence")
     rows = {k: [] for k in ("theta_deg", "E0", "alpha", "hstop_nonlinear", "hstop_exact",
                             "rel_diff_exact", "rel_error_estimate", "ubar_at_1p5_hstop")}
     spreads, err_ratio, vel_ratio = [], [], []
@@ -670,8 +644,7 @@ def statement_hstop_independence(params, settings: PaperSettings, threshold=None
             first = h if first is None else first
             spreads.append(abs(h / first - 1.0))
             err_ratio.append(abs(h / exact - 1.0) / estimate)
-            ubars.append(depth_averaged_velocity(_steady(theta, 1.5 * exact, p, settings,
-                                                         "H_stop independence")))
+            ubars.append(flow(theta, 1.5 * exact, p))
             _extend(rows, theta, E0, alpha, h, exact, h / exact - 1.0, estimate, ubars[-1])
         vel_ratio.append(max(ubars) / min(ubars))
     sets = ", ".join(f"({e:g}, {a:g})" for e, a in settings.independence_sets)
@@ -762,19 +735,17 @@ def _flow_grid(params, settings: PaperSettings, velocity):
     return rows, flow_rule_fit(rows["theta_deg"], rows["H"], rows["ubar"], rows["hstop"])
 
 
-def _model_velocity(settings: PaperSettings):
-    """ū(θ, H, params) of the error-controlled nonlocal steady solution."""
-    return lambda theta, H, p: depth_averaged_velocity(_steady(theta, H, p, settings,
-                                                               "flow rule"))
+def _model_velocity(settings: PaperSettings, label: str = "flow rule"):
+    """ū(θ, H, params) = (1/H)∫u dy (Simpson's rule on the nodes) of the steady solution."""
+    def velocity(theta, H, p):
+        prof = _steady(theta, H, p, settings, label)
+        return float(simpson(prof.u, x=prof.y) / prof.H)
+    return velocity
 
 
 def statement_flow_rule(params, settings: PaperSettings, velocity=None) -> Statement:
-    """Pouliquen's flow rule ū/√(gH) = β H/H_stop(θ) for the model's steady flows.
-
-    Parameters
-    ----------
-    velocity : callable, optional — ``(theta, H, params) -> ū`` (default: the steady solution)
-    """
+    """Pouliquen's flow rule ū/√(gH) = β H/H_stop(θ) for the model's steady flows, or for
+    ``velocity(theta, H, params) -> ū``."""
     rows, fit = _flow_grid(params, settings, velocity or _model_velocity(settings))
     thick = [thick_limit_beta(t, params) for t in fit.thetas]
     checks = [
@@ -819,12 +790,8 @@ def statement_flow_rule(params, settings: PaperSettings, velocity=None) -> State
 
 
 def statement_velocity_scale(params, settings: PaperSettings, velocity=None) -> Statement:
-    """ū and β scale as E0^{3/2}/√α: derived from the steady equations, measured.
-
-    Parameters
-    ----------
-    velocity : callable, optional — ``(theta, H, params) -> ū`` (default: the steady solution)
-    """
+    """ū and β scale as E0^{3/2}/√α (derived from the steady equations), measured on the
+    steady flows or on ``velocity(theta, H, params) -> ū``."""
     velocity = velocity or _model_velocity(settings)
     rows = {k: [] for k in ("series", "theta_deg", "H", "E0", "alpha", "ubar")}
     checks, exponents = [], {"E0": [], "alpha": []}
@@ -888,9 +855,10 @@ class PaperReport:
     wall_time_s: float
 
 
-def check_study_angles(params, settings: PaperSettings) -> None:
-    """Refuse parameters with no flow at the study's fixed angles (InputError): Φ at or
-    above the smallest of them, or Φ − the largest Coulomb margin not an angle."""
+def run_paper(params, settings: PaperSettings, statements=STATEMENTS,
+              on_statement=None) -> PaperReport:
+    """Compute each of ``statements`` (``f(params, settings) -> Statement``), calling
+    ``on_statement(f)`` before each; InputError if Φ leaves no flow at the study's angles."""
     angles = (*settings.bagnold_thetas_deg, settings.thick_theta_deg,
               settings.profile_theta_deg, *settings.independence_thetas_deg,
               *settings.flow_thetas_deg, *(t for t, _ in SCALING_POINTS))
@@ -905,19 +873,6 @@ def check_study_angles(params, settings: PaperSettings) -> None:
             f"with these parameters the Coulomb angle Φ = {phi:.4g}° is within {margin:g}° "
             f"of 0°: the Coulomb statement needs the angle Φ − {margin:g}°; choose γ, μ "
             "with a larger Φ (Φ grows as γ μ falls)")
-
-
-def run_paper(params, settings: PaperSettings, statements=STATEMENTS,
-              on_statement=None) -> PaperReport:
-    """Compute every statement (after :func:`check_study_angles`).
-
-    Parameters
-    ----------
-    statements : sequence of callables — ``f(params, settings) -> Statement`` (default: all)
-    on_statement : callable, optional — called with each function before it runs (progress)
-    """
-
-    check_study_angles(params, settings)
     start, out = time.perf_counter(), []
     for func in statements:
         if on_statement is not None:
@@ -931,7 +886,7 @@ def run_paper(params, settings: PaperSettings, statements=STATEMENTS,
 
 def draw_statement(statement: Statement):
     """The matplotlib Figure of a statement's PNG."""
-    return draw(statement.key, statement.figure, statement.table, statement.arrays)
+    return PLOTS[statement.key](statement.table, statement.figure, **statement.arrays)
 
 
 def summary_markdown(report: PaperReport, argv) -> str:
