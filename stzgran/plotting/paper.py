@@ -36,9 +36,12 @@ def _figure(ncols, size, nrows=1):
     return fig, np.ravel(axes)
 
 
-def _finish(fig, axes, text, legends=None):
-    """Grids, legends (on ``legends``, default: every axis), title, caption and layout."""
-    for ax in axes:
+def _finish(fig, axes, text, xlabels, ylabels, legends=None):
+    """Axis labels, grids, legends (on ``legends``, default: every axis), title, caption and
+    layout."""
+    for ax, xlabel, ylabel in zip(axes, xlabels, ylabels):
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel(ylabel)
         ax.grid(True, which="major", alpha=0.25)
     for ax in axes if legends is None else legends:
         if ax.get_legend_handles_labels()[0]:
@@ -63,11 +66,8 @@ def plot_coulomb(columns, text):
                 ax.loglog(t[sel], np.abs(np.asarray(columns[name])[sel]), ls=ls,
                           color=f"C{k % 10}",
                           label=f"θ = Φ {'+' if s == 'above' else '−'} {m:g}°")
-    axes[0].set_ylabel("|ε̇| (σ = 1 units)")
-    axes[1].set_ylabel("T (σ = 1 units)")
-    for ax in axes:
-        ax.set_xlabel("time t (ε0 = E0 = α = 1 units)")
-    return _finish(fig, axes, text, legends=axes[1:])
+    return _finish(fig, axes, text, ["time t (ε0 = E0 = α = 1 units)"] * 2,
+                   ["|ε̇| (σ = 1 units)", "T (σ = 1 units)"], legends=axes[1:])
 
 
 def plot_bagnold(columns, text, *, fit_thetas, rate_prefactors, rate_exponents,
@@ -84,11 +84,8 @@ def plot_bagnold(columns, text, *, fit_thetas, rate_prefactors, rate_exponents,
                       color=st["color"])
             ax.loglog(grid, a * grid ** b, ls=st["ls"], color=st["color"],
                       label=f"θ = {th:g}°: fitted exponent {b:.8f}")
-    axes[0].set_ylabel("steady ε̇")
-    axes[1].set_ylabel("steady T")
-    for ax in axes:
-        ax.set_xlabel("shear stress σ (ρg = 1 units)")
-    return _finish(fig, axes, text)
+    return _finish(fig, axes, text, ["shear stress σ (ρg = 1 units)"] * 2,
+                   ["steady ε̇", "steady T"])
 
 
 def plot_thick_layer(columns, text, *, mid_heights, local_exponents, e_inf, E0, alpha):
@@ -115,12 +112,9 @@ def plot_thick_layer(columns, text, *, mid_heights, local_exponents, e_inf, E0, 
     axes[3].axhline(1.5, color="k", lw=4, alpha=0.25, label="claim: 3/2")
     axes[3].axhline(e_inf, color="C3", ls="--", label=f"extrapolated to H → ∞: {e_inf:.5f}")
     plain_log_ticks(axes[3].xaxis, spaced(np.round(mid_heights, 1)))
-    for ax, x, yl in zip(axes, ("depth (H − y)/H", "y/H", "H (unit of ℓ)", "H (unit of ℓ)"),
-                         ("T/H (ρg = 1 units)", "u/u(H)", f"u(H) ({_units(E0, alpha)})",
-                          "local exponent of u(H)")):
-        ax.set_xlabel(x)
-        ax.set_ylabel(yl)
-    return _finish(fig, axes, text)
+    return _finish(fig, axes, text, ("depth (H − y)/H", "y/H", "H (unit of ℓ)", "H (unit of ℓ)"),
+                   ("T/H (ρg = 1 units)", "u/u(H)", f"u(H) ({_units(E0, alpha)})",
+                    "local exponent of u(H)"))
 
 
 def plot_fig1_profiles(columns, text, *, bump_heights, bump_y, bump_Delta, bulk_value, E0,
@@ -137,12 +131,11 @@ def plot_fig1_profiles(columns, text, *, bump_heights, bump_y, bump_Delta, bulk_
     axes[0].plot(np.divide(bump_y, bump_heights), bump_Delta, "o", color="k", ms=6,
                  mfc="none", mew=1.5, label="bump (detected)")
     axes[0].axhline(bulk_value, color="0.4", lw=0.8, ls="--", label="1/(γζ) (local value)")
-    for ax, name, tag in zip(axes, ("Δ", f"T ({_units(E0, alpha)})", f"u ({_units(E0, alpha)})"),
-                             "abc"):
-        ax.set_xlabel("y/H")
-        ax.set_ylabel(name)
+    for ax, tag in zip(axes, "abc"):
         ax.set_title(f"({tag})", fontsize=9, loc="left")
-    return _finish(fig, axes, text, legends=axes[:1])
+    return _finish(fig, axes, text, ["y/H"] * 3,
+                   ["Δ", f"T ({_units(E0, alpha)})", f"u ({_units(E0, alpha)})"],
+                   legends=axes[:1])
 
 
 def plot_fig1d_hstop(columns, text, *, gamma, mu, ell, fit_label, phi, phi_fit, table_label,
@@ -173,10 +166,9 @@ def plot_fig1d_hstop(columns, text, *, gamma, mu, ell, fit_label, phi, phi_fit, 
     finite = data[keep]
     ax.set_ylim(0.5 * min(np.nanmin(columns["hstop_paper_linear"]), finite.min()),
                 2.0 * finite.max())
-    ax.set_xlabel("θ (degrees)")
-    ax.set_ylabel("H_stop (unit of ℓ: bead diameters)")
     ax.legend(fontsize=LEGEND_SIZE, loc="upper right")
-    return _finish(fig, axes, text, legends=())
+    return _finish(fig, axes, text, ["θ (degrees)"], ["H_stop (unit of ℓ: bead diameters)"],
+                   legends=())
 
 
 def plot_hstop_independence(columns, text):
@@ -204,10 +196,8 @@ def plot_hstop_independence(columns, text):
         ax.set_xticklabels([f"({e:g}, {a:g})" for e, a in zip(np.asarray(columns["E0"])[first],
                                                               np.asarray(columns["alpha"])[first])],
                            fontsize=LEGEND_SIZE, rotation=30)
-        ax.set_xlabel("(E0, α)")
-    axes[0].set_ylabel(f"(H_stop/H_stop,exact − 1) / {scale:.0e}")
-    axes[1].set_ylabel("ū at H = 1.5 H_stop (ρg = 1 units)")
-    return _finish(fig, axes, text)
+    return _finish(fig, axes, text, ["(E0, α)"] * 2, [f"(H_stop/H_stop,exact − 1) / {scale:.0e}",
+                                                      "ū at H = 1.5 H_stop (ρg = 1 units)"])
 
 
 def plot_flow_rule(columns, text, *, thetas, beta, beta_se, relative_scatter,
@@ -226,14 +216,10 @@ def plot_flow_rule(columns, text, *, thetas, beta, beta_se, relative_scatter,
     axes[0].loglog(grid, beta_pouliquen * grid, "k:",
                    label=f"Pouliquen, β = {beta_pouliquen:g} (glass beads)")
     plain_log_ticks(axes[0].xaxis, spaced(x))
-    axes[0].set_xlabel("H/H_stop(θ)")
-    axes[0].set_ylabel("ū/√(gH)  (g = 1)")
     axes[1].plot(thetas, beta_by_theta, "o-", label="β_θ fitted at each angle")
     axes[1].plot(thetas, thick, "s--", label="thick-layer limit (4/5)(E0K)$^{3/2}$√(sinθ/α) H_stop")
     axes[1].axhline(beta, color="k", ls="-.", lw=0.8, label="β, all flows")
-    axes[1].set_xlabel("θ (degrees)")
-    axes[1].set_ylabel("β")
-    return _finish(fig, axes, text)
+    return _finish(fig, axes, text, ["H/H_stop(θ)", "θ (degrees)"], ["ū/√(gH)  (g = 1)", "β"])
 
 
 def plot_velocity_scale(columns, text, *, exponents_E0, exponents_alpha):
@@ -247,11 +233,10 @@ def plot_velocity_scale(columns, text, *, exponents_E0, exponents_alpha):
             ax.loglog(np.asarray(columns[name])[sel], u[sel], **st,
                       label=f"θ = {th:g}°, H = {H[sel][0]:.3g}: slope {slopes[k]:.6f}")
         plain_log_ticks(ax.xaxis, spaced(np.asarray(columns[name])[series == name]))
-        ax.set_xlabel(f"{'E0 (α' if name == 'E0' else 'α (E0'} fixed)")
-        ax.set_ylabel("ū (ρg = 1 units)")
         ax.legend(fontsize=LEGEND_SIZE, title=f"claimed slope {claim}",
                   title_fontsize=LEGEND_SIZE)
-    return _finish(fig, axes, text, legends=())
+    return _finish(fig, axes, text, ["E0 (α fixed)", "α (E0 fixed)"], ["ū (ρg = 1 units)"] * 2,
+                   legends=())
 
 
 #: Plot functions by statement key.

@@ -230,11 +230,6 @@ def _steady(theta, H, params, settings: PaperSettings, label: str, **method):
 
 #: Flowing: |d ln ε̇/d ln t| over the last decade (a flowing cell relaxes exponentially).
 PLATEAU_SLOPE_TOL = 1e-6
-#: |γζΔ − 1| at the end of a flowing run (Δ = 1/(γζ) on the flowing branch).
-BRANCH_TOL = 1e-6
-#: Arrest: ε̇ below this fraction of its maximum, and d ln T/d ln t ≤ ARREST_SLOPE (T ~ t⁻²).
-ARREST_RATE_FRACTION = 1e-6
-ARREST_SLOPE = -1.0
 #: Bagnold exponents: the steady values are integrated at rtol 1e-10, far below this.
 BAGNOLD_EXPONENT_TOL = 1e-6
 
@@ -261,14 +256,14 @@ def statement_coulomb(params, settings: PaperSettings, phi_deg: float | None = N
                               late_slope(run.t, run.strain_rate, t_end / 10), 0.0,
                               PLATEAU_SLOPE_TOL),
                        within(f"{label}: on the flowing branch (γζΔ − 1 at t_end)",
-                              params.gamma * zeta * run.Delta[-1] - 1.0, 0.0, BRANCH_TOL)]
+                              params.gamma * zeta * run.Delta[-1] - 1.0, 0.0, 1e-6)]
 
             else:
                 new = [at_most(f"{label}: arrests (ε̇(t_end)/max ε̇)",
                                abs(run.strain_rate[-1]) / np.max(np.abs(run.strain_rate)),
-                               ARREST_RATE_FRACTION),
+                               1e-6),
                        at_most(f"{label}: T decays algebraically (d ln T/d ln t, last decade)",
-                               late_slope(run.t, run.T, t_end / 10), ARREST_SLOPE)]
+                               late_slope(run.t, run.T, t_end / 10), -1.0)]  # T ~ t⁻²
                 notes.append(f"At Φ − {margin:g}°, T ~ t^{new[1].value:.3f} over the last decade.")
             checks += new
             failed += [] if all(c.passed for c in new) else [(side, label[6:])]
@@ -354,17 +349,12 @@ def statement_bagnold(params, settings: PaperSettings) -> Statement:
 
 #: The bulk of a layer (fractions of H): many ℓ from the ℓ-wide boundary layers once H ≫ ℓ.
 BULK = (0.25, 0.75)
-#: T linear in the bulk: max |T − line|/T there at the largest H (it falls as H⁻²).
-THICK_T_BULK_TOL = 1e-4
 #: Whole-layer deviations from the thick-layer laws fall like ℓ/H: decay exponent at most.
 THICK_DECAY_EXPONENT = -0.8
 #: Exponent of u(H) extrapolated to H → ∞ (e∞ + c/H over the three largest pairs) vs 3/2.
 THICK_EXPONENT_TOL = 5e-3
 #: Smallest relative feature of Δ counted as present: far above the profiles' rtol.
 FEATURE_TOL = 1e-3
-#: Δ ∝ (H − y)^e at the surface: e within this of 1/2, over TOP_NODES interior nodes.
-TOP_EXPONENT_TOL = 0.1
-TOP_NODES = 3
 
 
 def statement_thick_layer(params, settings: PaperSettings) -> Statement:
@@ -394,7 +384,7 @@ def statement_thick_layer(params, settings: PaperSettings) -> Statement:
     hmax = heights[-1]
     checks = [
         at_most(f"T linear in the bulk ({BULK[0]:g}H < y < {BULK[1]:g}H) at H = {hmax:g}: "
-                "max |T − line|/T", bulk_dev[-1], THICK_T_BULK_TOL),
+                "max |T − line|/T", bulk_dev[-1], 1e-4),
         at_most("whole-layer deviation of T from a line (∫|T − line| dy/∫T dy) decays "
                 "with H: exponent", power_law_fit(heights[-3:], t_dev[-3:]).exponent,
                 THICK_DECAY_EXPONENT),
@@ -455,7 +445,7 @@ def base_rise(y, Delta, bulk_value, ell):
     return float(Delta[0] / bulk_value - 1.0), half
 
 
-def top_exponent(y, Delta, H, nodes: int = TOP_NODES) -> float:
+def top_exponent(y, Delta, H, nodes: int = 3) -> float:
     """Exponent e of Δ ∝ (H − y)^e over the last ``nodes`` interior nodes (log-log fit);
     NaN unless every Δ and depth used is positive. ``y``, ``Delta``: shape (n,)."""
     depth, vals = H - y[-1 - nodes:-1], Delta[-1 - nodes:-1]
@@ -484,7 +474,7 @@ def statement_fig1_profiles(params, settings: PaperSettings) -> Statement:
                    at_least(f"H = {H:g}: small bump below the surface, Δ_bump/Δ_valley − 1 "
                             "(0 if none)", bump["height"] if bump else 0.0, FEATURE_TOL),
                    within(f"H = {H:g}: Δ vanishes at the top as (H − y)^e: e", tops[-1], 0.5,
-                          TOP_EXPONENT_TOL)]
+                          0.1)]
         no_rise += [] if checks[-3].passed else [H]
         no_bump += [] if checks[-2].passed else [H]
         values[f"H = {H:g}: rise half-height (ℓ)"] = half
@@ -525,14 +515,10 @@ def statement_fig1_profiles(params, settings: PaperSettings) -> Statement:
                           bulk_value=bulk_value, E0=params.E0, alpha=params.alpha)
 
 
-#: Numerical H_stop against the exact threshold: the accuracy every method is built to.
-HSTOP_NUMERICAL_RTOL = 1e-6
 #: “Fits remarkably well” read as RMS ln(H_model/H_data) ≤ 0.1: our reading, not the paper's.
 FIT_RMS_TOL = 0.1
 #: Spread of H_stop over (E0, α): the scale of the nonlinear method's own error estimate.
 INDEPENDENCE_RTOL = 1e-8
-#: For an unchanged H_stop to mean anything, ū(1.5 H_stop) must vary by this factor.
-VELOCITY_CHANGE_MIN = 10.0
 
 
 def statement_fig1d_hstop(params, settings: PaperSettings, table_path=None) -> Statement:
@@ -565,7 +551,7 @@ def statement_fig1d_hstop(params, settings: PaperSettings, table_path=None) -> S
                                   ("gamma", "mu", "ell")) else "the given")
     checks = [
         at_most("numerical H_stop (linear method) against the exact threshold: max relative "
-                "difference", rel_err, HSTOP_NUMERICAL_RTOL),
+                "difference", rel_err, 1e-6),
         at_most(f"{which} (γ, μ, ℓ) = ({params.gamma:g}, {params.mu:g}, {params.ell:g}) on "
                 "the reference table: RMS ln(H_model/H_data)", run_rms, FIT_RMS_TOL),
         at_most("STZ refitted to the reference table in (Φ, ℓ, μ): RMS ln(H_model/H_data)",
@@ -655,7 +641,7 @@ def statement_hstop_independence(params, settings: PaperSettings, threshold=None
         at_most("nonlinear H_stop against the exact threshold, in units of the method's own "
                 "error estimate: max |H/H_exact − 1|/estimate", max(err_ratio), 1.0),
         at_least("the (E0, α) sets change the flow: min over θ of max/min ū(1.5 H_stop)",
-                 min(vel_ratio), VELOCITY_CHANGE_MIN)]
+                 min(vel_ratio), 10.0)]
     st = Statement(
         key="hstop_independence", title="H_stop does not depend on E0 and α",
         source=f"{PAPER}, Fig. 1 caption",
