@@ -1,11 +1,8 @@
 """Every result of Lemaître (2002), recomputed and judged; and Pouliquen's flow rule.
 
-Each ``statement_*(params, settings)`` computes what the paper states by a method
-independent of the formula it gives and returns a :class:`Statement`, whose verdict is
-derived from its :class:`Check` list, never set by hand. :func:`run_paper` runs them all;
-:func:`write_paper` writes one CSV + PNG + JSON sidecar per statement, ``paper.csv``,
-``summary.md`` and ``paper.json``. Every steady profile is error-controlled at
-``steady_rtol``; one that misses it stops the study (SolverError). Units: ρg = ρ = 1
+Each ``statement_*(params, settings)`` tests a claim by a method independent of the
+paper's formula and returns a :class:`Statement` whose verdict its :class:`Check` list
+gives. :func:`run_paper` runs them, :func:`write_paper` writes the outputs. Units: ρg = ρ = 1
 (g = 1), lengths in the unit of ℓ, angles in degrees. Methods and criteria: docs/paper.md.
 """
 
@@ -87,15 +84,12 @@ class Statement:
     Attributes
     ----------
     key : str — stem of its outputs (``<key>.csv/.png/.json``) and key of its plot
-    title, claim, source : str — short title; the claim as its source states it; where
-    computed : str — what stzgran computes to test it, and how
+    title, claim, source, computed : str — title; the claim quoted; where; how it is tested
     checks : list of Check — the criteria the verdict is derived from
-    values : dict of str → float — headline numbers for the summary and the sidecar
+    values, settings : dict — headline numbers (str → float); method settings (sidecar)
     table : dict of str → array_like, shape (n,) each — columns of its CSV, drawn by its plot
-    settings : dict — method settings beyond :class:`PaperSettings`, for the sidecar
     notes : list of str — context shown under the verdict
-    figure : FigureText, optional — file, title and caption of its PNG
-    arrays : dict — further arrays and numbers its plot function takes by keyword
+    figure, arrays : FigureText, dict — file, title and caption of its PNG; its plot's keywords
     wall_time_s : float, optional — time spent computing it (s)
     """
 
@@ -161,11 +155,11 @@ def _extend(rows: dict, *values) -> None:
 
 @dataclass(frozen=True)
 class PaperSettings:
-    """Grids and horizons of the study (angles in degrees); :func:`paper_settings` gives both.
+    """Grids and horizons of the study (angles in degrees); :func:`paper_settings` gives the
+    full and the reduced (``quick``) one.
 
     Attributes
     ----------
-    quick : bool — the reduced version (fewer angles, heights and stresses), for tests
     coulomb_margins_deg, coulomb_t_end : tuple, float — cell runs at θ = Φ ± margin to t_end
     bagnold_thetas_deg, bagnold_sigmas, bagnold_t_end : tuple, tuple, float — t_end at σ = 1
     thick_theta_deg, thick_heights : float, tuple — angle and increasing heights (≫ ℓ)
