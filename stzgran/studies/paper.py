@@ -42,15 +42,8 @@ PAPER = "Lemaître, PRL 89, 064303 (2002)"
 
 @dataclass(frozen=True)
 class Check:
-    """One measured number against one criterion.
-
-    Attributes
-    ----------
-    name : str — what is measured, e.g. "exponent of ε̇ in σ"
-    value : float — the measured number (NaN fails every criterion)
-    criterion : str — the criterion with its numbers, e.g. "|value − 0.5| ≤ 1e-06"
-    passed : bool — whether ``value`` meets it
-    """
+    """One measured number against one criterion: ``name`` (what is measured), ``value``
+    (NaN fails every criterion), ``criterion`` (with its numbers) and ``passed``."""
 
     name: str
     value: float
