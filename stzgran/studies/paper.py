@@ -244,11 +244,9 @@ def statement_coulomb(params, settings: PaperSettings, phi_deg: float | None = N
                               PLATEAU_SLOPE_TOL),
                        within(f"{label}: on the flowing branch (γζΔ − 1 at t_end)",
                               params.gamma * zeta * run.Delta[-1] - 1.0, 0.0, 1e-6)]
-
             else:
                 new = [at_most(f"{label}: arrests (ε̇(t_end)/max ε̇)",
-                               abs(run.strain_rate[-1]) / np.max(np.abs(run.strain_rate)),
-                               1e-6),
+                               abs(run.strain_rate[-1]) / np.max(np.abs(run.strain_rate)), 1e-6),
                        at_most(f"{label}: T decays algebraically (d ln T/d ln t, last decade)",
                                late_slope(run.t, run.T, t_end / 10), -1.0)]  # T ~ t⁻²
                 notes.append(f"At Φ − {margin:g}°, T ~ t^{new[1].value:.3f} over the last decade.")
@@ -460,8 +458,8 @@ def statement_fig1_profiles(params, settings: PaperSettings) -> Statement:
         checks += [at_least(f"H = {H:g}: Δ rises near the base, Δ(0)γζ − 1", rise, FEATURE_TOL),
                    at_least(f"H = {H:g}: small bump below the surface, Δ_bump/Δ_valley − 1 "
                             "(0 if none)", bump["height"] if bump else 0.0, FEATURE_TOL),
-                   within(f"H = {H:g}: Δ vanishes at the top as (H − y)^e: e", tops[-1], 0.5,
-                          0.1)]
+                   within(f"H = {H:g}: Δ vanishes at the top as (H − y)^e: e", tops[-1],
+                          0.5, 0.1)]
         no_rise += [] if checks[-3].passed else [H]
         no_bump += [] if checks[-2].passed else [H]
         values[f"H = {H:g}: rise half-height (ℓ)"] = half
