@@ -13,12 +13,6 @@ DEFAULT_OUT = "results/paper"
 DEFAULT_MAX_SECONDS = 600.0
 
 
-def _command_line():
-    """The command line as typed (``stzgran paper …``) when it can be told from sys.argv."""
-    args = sys.argv[1:]
-    return ["stzgran", *args] if args[:1] == ["paper"] else list(sys.argv)
-
-
 @click.command()
 @click.option("--quick", is_flag=True,
               help="Reduced version (fewer angles, heights and stresses); what the tests run.")
@@ -47,8 +41,9 @@ def paper(quick, quiet, params, out_dir):
 
     with progress(None, "paper", quiet, length=len(STATEMENTS)) as bar:
         report = run_paper(params, paper_settings(quick), on_statement=on_statement)
+    args = sys.argv[1:]  # the command line as typed, when sys.argv tells it
     with OutputSet(out_dir) as out:
-        write_paper(report, out, _command_line())
+        write_paper(report, out, ["stzgran", *args] if args[:1] == ["paper"] else list(sys.argv))
     report_written(out.written)
     width = max(len(s.title) for s in report.statements)
     for s in report.statements:
