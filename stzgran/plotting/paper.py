@@ -1,12 +1,9 @@
 """Figures of ``stzgran paper``: one function per statement, drawing what it is handed.
 
-Each ``plot_x(columns, text, **arrays) -> Figure`` draws ``columns`` (the statement's
-table, the numbers of its CSV, name → array of shape (n,)), the keyword arrays the study
-computed for it, and ``text`` (title and caption, a
-:class:`~stzgran.plotting.figures.FigureText`); it states no result of its own.
-:func:`draw` picks the function by the statement's key (:data:`PLOTS`). Style: units on
-the axes, series told apart by colour, marker and line style, bounded legends.
-Units: ρg = 1, ρ = 1 (g = 1), lengths in the unit of ℓ, angles in degrees.
+Each ``plot_x(columns, text, **arrays) -> Figure`` draws the statement's table
+(``columns``: name → array, shape (n,)), the arrays the study computed for it and its
+:class:`~stzgran.plotting.figures.FigureText`; it states no result of its own.
+:data:`PLOTS` holds them by the statement's key. Style rules: docs/figures.md.
 """
 
 from __future__ import annotations
@@ -16,7 +13,7 @@ import numpy as np
 from stzgran.plotting.figures import (LEGEND_SIZE, agg_pyplot, draw_text, plain_log_ticks,
                                       spaced)
 
-#: Markers and line styles cycled with the colours: two series never share all three.
+#: Cycled with the colours: two series never share all three.
 MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
 STYLES = ("-", "--", "-.", ":")
 
@@ -34,14 +31,17 @@ def _groups(values):
 
 
 def _figure(ncols, size, nrows=1):
+    """A figure of nrows × ncols panels and its axes, flattened."""
     fig, axes = agg_pyplot().subplots(nrows, ncols, figsize=size)
     return fig, np.ravel(axes)
 
 
-def _finish(fig, axes, text, legends=None):
-    """Grids, legends (on ``legends``, default every axis with labelled artists), then the
-    title and caption, and the layout."""
-    for ax in axes:
+def _finish(fig, axes, text, xlabels, ylabels, legends=None):
+    """Axis labels, grids, legends (on ``legends``, default: every axis), title, caption and
+    layout."""
+    for ax, xlabel, ylabel in zip(axes, xlabels, ylabels):
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel(ylabel)
         ax.grid(True, which="major", alpha=0.25)
     for ax in axes if legends is None else legends:
         if ax.get_legend_handles_labels()[0]:
@@ -56,9 +56,7 @@ def _units(E0: float, alpha: float) -> str:
 
 
 def plot_coulomb(columns, text):
-    """|ε̇|(t) and T(t) of the uniform cell above (solid) and below (dashed) Φ, log-log.
-
-    ``columns``: side ("above"/"below"), margin_deg, t, strain_rate, T."""
+    """|ε̇|(t) and T(t) of the uniform cell above (solid) and below (dashed) Φ, log-log."""
     fig, axes = _figure(2, (9, 3.8))
     side, t = np.asarray(columns["side"]), np.asarray(columns["t"])
     for k, m, at in _groups(columns["margin_deg"]):
@@ -68,19 +66,13 @@ def plot_coulomb(columns, text):
                 ax.loglog(t[sel], np.abs(np.asarray(columns[name])[sel]), ls=ls,
                           color=f"C{k % 10}",
                           label=f"θ = Φ {'+' if s == 'above' else '−'} {m:g}°")
-    axes[0].set_ylabel("|ε̇| (σ = 1 units)")
-    axes[1].set_ylabel("T (σ = 1 units)")
-    for ax in axes:
-        ax.set_xlabel("time t (ε0 = E0 = α = 1 units)")
-    return _finish(fig, axes, text, legends=axes[1:])
+    return _finish(fig, axes, text, ["time t (ε0 = E0 = α = 1 units)"] * 2,
+                   ["|ε̇| (σ = 1 units)", "T (σ = 1 units)"], legends=axes[1:])
 
 
 def plot_bagnold(columns, text, *, fit_thetas, rate_prefactors, rate_exponents,
                  T_prefactors, T_exponents):
-    """Steady ε̇ and T against σ (log-log) with the power laws a σ^b fitted at each angle
-    of ``fit_thetas`` (prefactors and exponents: shape (m,) each).
-
-    ``columns``: theta_deg, sigma, strain_rate, T (one row per run)."""
+    """Steady ε̇ and T against σ (log-log) with the power laws a σ^b fitted per angle."""
     fig, axes = _figure(2, (9, 3.8))
     theta, sigma = np.asarray(columns["theta_deg"]), np.asarray(columns["sigma"])
     for k, th in enumerate(fit_thetas):
@@ -92,19 +84,13 @@ def plot_bagnold(columns, text, *, fit_thetas, rate_prefactors, rate_exponents,
                       color=st["color"])
             ax.loglog(grid, a * grid ** b, ls=st["ls"], color=st["color"],
                       label=f"θ = {th:g}°: fitted exponent {b:.8f}")
-    axes[0].set_ylabel("steady ε̇")
-    axes[1].set_ylabel("steady T")
-    for ax in axes:
-        ax.set_xlabel("shear stress σ (ρg = 1 units)")
-    return _finish(fig, axes, text)
+    return _finish(fig, axes, text, ["shear stress σ (ρg = 1 units)"] * 2,
+                   ["steady ε̇", "steady T"])
 
 
 def plot_thick_layer(columns, text, *, mid_heights, local_exponents, e_inf, E0, alpha):
-    """(a) T/H against depth, (b) u/u(H) against the paper's shape, (c) u(H), (d) the local
-    exponents of u(H) between successive heights (at ``mid_heights``, shape (m,)) and
-    their extrapolation ``e_inf``.
-
-    ``columns``: H, y, y_over_H, T, u, u_shape_reference (one row per node and height)."""
+    """(a) T/H against depth, (b) u/u(H) and the claimed shape, (c) u(H), (d) the local
+    exponents of u(H) at ``mid_heights`` (shape (m,)) and their extrapolation ``e_inf``."""
     fig, axes = _figure(2, (10, 7.4), nrows=2)
     H, y, u = (np.asarray(columns[k]) for k in ("H", "y", "u"))
     heights = np.array(sorted(set(H.tolist())))
@@ -122,26 +108,19 @@ def plot_thick_layer(columns, text, *, mid_heights, local_exponents, e_inf, E0, 
                    alpha=0.3, label="claim: ∝ H$^{3/2}$ (through the largest H)")
     plain_log_ticks(axes[2].xaxis, spaced(heights))
     axes[3].semilogx(mid_heights, local_exponents, "o-", label="d ln u(H)/d ln H")
-    # The claim as a wide grey band, the extrapolation as a thin line on top: the two may
-    # lie within a line width of each other.
+    # A wide grey claim under a thin extrapolation: they may lie a line width apart.
     axes[3].axhline(1.5, color="k", lw=4, alpha=0.25, label="claim: 3/2")
     axes[3].axhline(e_inf, color="C3", ls="--", label=f"extrapolated to H → ∞: {e_inf:.5f}")
     plain_log_ticks(axes[3].xaxis, spaced(np.round(mid_heights, 1)))
-    for ax, x, yl in zip(axes, ("depth (H − y)/H", "y/H", "H (unit of ℓ)", "H (unit of ℓ)"),
-                         ("T/H (ρg = 1 units)", "u/u(H)", f"u(H) ({_units(E0, alpha)})",
-                          "local exponent of u(H)")):
-        ax.set_xlabel(x)
-        ax.set_ylabel(yl)
-    return _finish(fig, axes, text)
+    return _finish(fig, axes, text, ("depth (H − y)/H", "y/H", "H (unit of ℓ)", "H (unit of ℓ)"),
+                   ("T/H (ρg = 1 units)", "u/u(H)", f"u(H) ({_units(E0, alpha)})",
+                    "local exponent of u(H)"))
 
 
 def plot_fig1_profiles(columns, text, *, bump_heights, bump_y, bump_Delta, bulk_value, E0,
                        alpha):
-    """Fig. 1(a–c): Δ, T and u against y/H, one curve per H; rings at the bumps detected
-    (at ``bump_heights``, the node ``bump_y`` and Δ there, shape (m,) each); dashed: the
-    local bulk value ``bulk_value`` = 1/(γζ).
-
-    ``columns``: H, y_over_H, Delta, T, u (one row per node and height)."""
+    """Fig. 1(a–c): Δ, T and u against y/H per H; rings at the bumps detected (shape (m,)
+    each); dashed: the bulk value 1/(γζ)."""
     fig, axes = _figure(3, (12, 4.0))
     x = np.asarray(columns["y_over_H"])
     for k, h, sel in _groups(columns["H"]):
@@ -152,22 +131,17 @@ def plot_fig1_profiles(columns, text, *, bump_heights, bump_y, bump_Delta, bulk_
     axes[0].plot(np.divide(bump_y, bump_heights), bump_Delta, "o", color="k", ms=6,
                  mfc="none", mew=1.5, label="bump (detected)")
     axes[0].axhline(bulk_value, color="0.4", lw=0.8, ls="--", label="1/(γζ) (local value)")
-    for ax, name, tag in zip(axes, ("Δ", f"T ({_units(E0, alpha)})", f"u ({_units(E0, alpha)})"),
-                             "abc"):
-        ax.set_xlabel("y/H")
-        ax.set_ylabel(name)
+    for ax, tag in zip(axes, "abc"):
         ax.set_title(f"({tag})", fontsize=9, loc="left")
-    return _finish(fig, axes, text, legends=axes[:1])
+    return _finish(fig, axes, text, ["y/H"] * 3,
+                   ["Δ", f"T ({_units(E0, alpha)})", f"u ({_units(E0, alpha)})"],
+                   legends=axes[:1])
 
 
 def plot_fig1d_hstop(columns, text, *, gamma, mu, ell, fit_label, phi, phi_fit, table_label,
                      which):
-    """H_stop(θ): the numerical curve with the run's (γ, μ, ℓ), the (Φ, ℓ, μ) fit with its
-    95 % band, the table; vertical lines at both Coulomb angles (degrees).
-
-    ``columns``: theta_deg, hstop_paper_linear, hstop_fit, hstop_fit_lo95, hstop_fit_hi95,
-    hstop_table (NaN where the table has no point). ``fit_label``: the fit in words;
-    ``which``: "the paper's" or "the given" (parameters)."""
+    """H_stop(θ) with the run's (γ, μ, ℓ), the (Φ, ℓ, μ) fit with its 95 % band, the table
+    (NaN where it has no point) and both Coulomb angles; ``which``: "the paper's"/"the given"."""
     from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
     fig, axes = _figure(1, (6.6, 5.0))
@@ -185,29 +159,25 @@ def plot_fig1d_hstop(columns, text, *, gamma, mu, ell, fit_label, phi, phi_fit, 
                 label=table_label.replace(" (", "\n("))
     ax.axvline(phi, color="C0", ls=":", lw=1, label=f"Φ = {phi:.2f}° ({who})")
     ax.axvline(phi_fit, color="C2", ls="-.", lw=1, label=f"Φ = {phi_fit:.2f}° (fit)")
-    # Labelled ticks at 1, 2, 5 of each decade: the curve spans about one decade.
+    # The curve spans about one decade: label 1, 2, 5 of each.
     ax.yaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
     ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
     ax.yaxis.set_minor_formatter(NullFormatter())
     finite = data[keep]
     ax.set_ylim(0.5 * min(np.nanmin(columns["hstop_paper_linear"]), finite.min()),
                 2.0 * finite.max())
-    ax.set_xlabel("θ (degrees)")
-    ax.set_ylabel("H_stop (unit of ℓ: bead diameters)")
     ax.legend(fontsize=LEGEND_SIZE, loc="upper right")
-    return _finish(fig, axes, text, legends=())
+    return _finish(fig, axes, text, ["θ (degrees)"], ["H_stop (unit of ℓ: bead diameters)"],
+                   legends=())
 
 
 def plot_hstop_independence(columns, text):
-    """H_stop relative to exact per (E0, α) set and angle, with the method's error
-    estimate as error bars; ū at 1.5 H_stop. The sets are categories: markers, no lines.
-
-    ``columns``: theta_deg, E0, alpha, rel_diff_exact, rel_error_estimate,
-    ubar_at_1p5_hstop."""
+    """H_stop/H_exact − 1 per (E0, α) set and angle, error bars the method's estimate, and
+    ū at 1.5 H_stop; the sets are categories: markers, no lines."""
     fig, axes = _figure(2, (10, 4.0))
     theta = np.asarray(columns["theta_deg"])
     rel, est = np.asarray(columns["rel_diff_exact"]), np.asarray(columns["rel_error_estimate"])
-    # One explicit scale factor in the axis label instead of matplotlib's detached offset.
+    # A scale factor in the label, not matplotlib's detached offset.
     scale = 10.0 ** np.floor(np.log10(float(np.max(np.abs(np.r_[rel, est]))) or 1.0))
     groups = _groups(theta)
     first = groups[0][2]
@@ -226,19 +196,14 @@ def plot_hstop_independence(columns, text):
         ax.set_xticklabels([f"({e:g}, {a:g})" for e, a in zip(np.asarray(columns["E0"])[first],
                                                               np.asarray(columns["alpha"])[first])],
                            fontsize=LEGEND_SIZE, rotation=30)
-        ax.set_xlabel("(E0, α)")
-    axes[0].set_ylabel(f"(H_stop/H_stop,exact − 1) / {scale:.0e}")
-    axes[1].set_ylabel("ū at H = 1.5 H_stop (ρg = 1 units)")
-    return _finish(fig, axes, text)
+    return _finish(fig, axes, text, ["(E0, α)"] * 2, [f"(H_stop/H_stop,exact − 1) / {scale:.0e}",
+                                                      "ū at H = 1.5 H_stop (ρg = 1 units)"])
 
 
 def plot_flow_rule(columns, text, *, thetas, beta, beta_se, relative_scatter,
                    beta_by_theta, thick, beta_pouliquen):
-    """ū/√(gH) against H/H_stop(θ) per angle with β H/H_stop (β ± ``beta_se``, RMS
-    scatter) and Pouliquen's β; right: β per angle of ``thetas`` (shape (m,)) and its
-    thick-layer limit ``thick``.
-
-    ``columns``: theta_deg, H_over_hstop, ubar_over_sqrt_gH (one row per flow)."""
+    """ū/√(gH) against H/H_stop(θ) per angle with the fitted and Pouliquen's β H/H_stop;
+    right: β per angle of ``thetas`` (shape (m,)) and its thick-layer limit."""
     fig, axes = _figure(2, (10, 4.2))
     x, y = np.asarray(columns["H_over_hstop"]), np.asarray(columns["ubar_over_sqrt_gH"])
     for k, th, sel in _groups(columns["theta_deg"]):
@@ -251,21 +216,14 @@ def plot_flow_rule(columns, text, *, thetas, beta, beta_se, relative_scatter,
     axes[0].loglog(grid, beta_pouliquen * grid, "k:",
                    label=f"Pouliquen, β = {beta_pouliquen:g} (glass beads)")
     plain_log_ticks(axes[0].xaxis, spaced(x))
-    axes[0].set_xlabel("H/H_stop(θ)")
-    axes[0].set_ylabel("ū/√(gH)  (g = 1)")
     axes[1].plot(thetas, beta_by_theta, "o-", label="β_θ fitted at each angle")
     axes[1].plot(thetas, thick, "s--", label="thick-layer limit (4/5)(E0K)$^{3/2}$√(sinθ/α) H_stop")
     axes[1].axhline(beta, color="k", ls="-.", lw=0.8, label="β, all flows")
-    axes[1].set_xlabel("θ (degrees)")
-    axes[1].set_ylabel("β")
-    return _finish(fig, axes, text)
+    return _finish(fig, axes, text, ["H/H_stop(θ)", "θ (degrees)"], ["ū/√(gH)  (g = 1)", "β"])
 
 
 def plot_velocity_scale(columns, text, *, exponents_E0, exponents_alpha):
-    """ū against E0 (α fixed) and against α (E0 fixed), log-log, one series per angle
-    with its fitted slope (``exponents_*``: shape (m,), one per angle, sorted).
-
-    ``columns``: series ("E0" or "alpha"), theta_deg, H, E0, alpha, ubar."""
+    """ū against E0 (α fixed) and α (E0 fixed), log-log, a series per angle with its slope."""
     fig, axes = _figure(2, (10, 4.0))
     series, H, u = (np.asarray(columns[k]) for k in ("series", "H", "ubar"))
     for ax, name, slopes, claim in ((axes[0], "E0", exponents_E0, "3/2"),
@@ -275,11 +233,10 @@ def plot_velocity_scale(columns, text, *, exponents_E0, exponents_alpha):
             ax.loglog(np.asarray(columns[name])[sel], u[sel], **st,
                       label=f"θ = {th:g}°, H = {H[sel][0]:.3g}: slope {slopes[k]:.6f}")
         plain_log_ticks(ax.xaxis, spaced(np.asarray(columns[name])[series == name]))
-        ax.set_xlabel(f"{'E0 (α' if name == 'E0' else 'α (E0'} fixed)")
-        ax.set_ylabel("ū (ρg = 1 units)")
         ax.legend(fontsize=LEGEND_SIZE, title=f"claimed slope {claim}",
                   title_fontsize=LEGEND_SIZE)
-    return _finish(fig, axes, text, legends=())
+    return _finish(fig, axes, text, ["E0 (α fixed)", "α (E0 fixed)"], ["ū (ρg = 1 units)"] * 2,
+                   legends=())
 
 
 #: Plot functions by statement key.
@@ -287,9 +244,3 @@ PLOTS = {"coulomb": plot_coulomb, "bagnold": plot_bagnold, "thick_layer": plot_t
          "fig1_profiles": plot_fig1_profiles, "fig1d_hstop": plot_fig1d_hstop,
          "hstop_independence": plot_hstop_independence, "flow_rule": plot_flow_rule,
          "velocity_scale": plot_velocity_scale}
-
-
-def draw(plot: str, text, columns: dict, arrays: dict):
-    """Draw the figure ``plot`` (a key of :data:`PLOTS`) with its title and caption
-    ``text``, table ``columns`` (name → array, shape (n,)) and keyword ``arrays``."""
-    return PLOTS[plot](columns, text, **arrays)
