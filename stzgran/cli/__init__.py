@@ -1,9 +1,8 @@
-"""The ``stzgran`` command line: it parses options, calls a study and writes.
+"""The ``stzgran`` command line: the group, its one-line error contract, the shared
+options and the commands ``shear``, ``hstop``, ``profile`` and ``evolve``.
 
-What every command shares (the group and its one-line error contract, the common
-options) and the commands ``shear``, ``hstop``, ``profile`` and ``evolve``. Studies are
-imported inside the commands, so that ``stzgran --help`` loads no numpy. Exit status:
-1 a numerical failure, a missed tolerance or a spent budget; 2 bad input; 130 Ctrl-C.
+Studies are imported inside the commands, so ``stzgran --help`` loads no numpy. Exit
+status: 1 a failure, a missed tolerance or a spent budget; 2 bad input; 130 Ctrl-C.
 """
 
 from __future__ import annotations
@@ -21,10 +20,8 @@ from stzgran.status import InputError, SolverError
 from stzgran.studies.hstop import (CLI_METHOD_NAMES, DEFAULT_METHOD, DEFAULT_N, DEFAULT_RANGE,
                                    DEFAULT_RTOL, DEFAULT_T_END)
 
-#: Exit statuses: bad input (as click's usage errors), a numerical failure or a spent
-#: budget, Ctrl-C (128 + SIGINT, the shell's convention).
 EXIT_BAD_INPUT, EXIT_FAILURE, EXIT_INTERRUPTED = 2, 1, 130
-#: Set this environment variable to see the traceback of an unexpected exception.
+#: Set to see the traceback of an unexpected exception.
 DEBUG_VARIABLE = "STZGRAN_DEBUG"
 #: Largest --max-seconds accepted (one week).
 MAX_BUDGET_SECONDS = 7 * 24 * 3600.0
@@ -45,9 +42,7 @@ def _one_line(text) -> str:
 
 
 def _interrupt_behind(exc: BaseException):
-    """Interrupted or TimeLimitReached if one is in ``exc``'s chain of causes, else None:
-    an interrupt landing inside library code (matplotlib's layout, say) can surface as a
-    secondary error raised while that code unwinds."""
+    """The Interrupted or TimeLimitReached class in ``exc``'s chain of causes, else None."""
     seen = set()
     while exc is not None and id(exc) not in seen:
         seen.add(id(exc))
@@ -75,8 +70,7 @@ def _report(kind) -> int:
 
 
 class StzgranGroup(click.Group):
-    """A click group that reports every error in one ``Error: …`` line, never a
-    traceback (``STZGRAN_DEBUG=1`` shows the traceback of a bug)."""
+    """A click group that reports every error in one ``Error: …`` line, no traceback."""
 
     def invoke(self, ctx):
         try:
@@ -126,8 +120,6 @@ class StzgranGroup(click.Group):
         sys.exit(code)
 
 
-# ------------------------------------------------------------------ shared options
-
 def note_progress(describe) -> None:
     """Tell the time-limit message what the command has reached: ``describe()`` → str."""
     _RUN["reached"] = describe
@@ -140,9 +132,7 @@ def _budget_seconds(ctx, param, value):
 
 
 def max_seconds_option(default: float):
-    """Add ``--max-seconds S``: past it the command stops where it is
-    (:func:`stzgran.budget.time_budget`), writes no file and exits 1, status
-    ``time-budget``, saying what it had reached (:func:`note_progress`)."""
+    """Add ``--max-seconds S`` (:func:`stzgran.budget.time_budget`) with this default."""
 
     def decorator(func):
         @functools.wraps(func)
@@ -175,8 +165,7 @@ def parameter_options(func):
 
     @functools.wraps(func)
     def wrapper(*args, config, **kwargs):
-        from stzgran.parameters import resolve_parameters
-        from stzgran.parameters import check_usable
+        from stzgran.parameters import check_usable, resolve_parameters
 
         params = resolve_parameters(config, {name: kwargs.pop(name) for name in names})
         check_usable(params, source="" if config is None else f"from {config}")
@@ -193,7 +182,6 @@ def parameter_options(func):
 
 
 def _checked_out_dir(ctx, param, value):
-    """``--out`` checked before any work (a writable folder, or one that can be made)."""
     from stzgran.io.output import check_out_dir
 
     try:
@@ -216,7 +204,7 @@ def out_option(func=None, *, default="results",
 
 
 def quiet_option(func):
-    """Add ``--quiet`` (hide the progress bar of :func:`progress`)."""
+    """Add ``--quiet`` (no progress bar)."""
     return click.option("--quiet", is_flag=True, help="No progress bar.")(func)
 
 
@@ -227,14 +215,13 @@ def progress(iterable, label: str, quiet: bool, length=None):
 
 
 def report_written(paths) -> None:
-    """Name the files written, on stderr (stdout stays for the results)."""
+    """Name the files written, on stderr."""
     for path in paths:
         click.echo(f"wrote {path}", err=True)
 
 
 def _finish(result, as_json=False) -> None:
-    """Print a study's warnings (stderr) and summary or JSON results (stdout); exit 1
-    when a result missed its tolerance."""
+    """Print a study's warnings, then its summary or JSON; exit 1 when it is not ok."""
     for line in result.warnings:
         click.echo(f"Warning: {line}", err=True)
     if as_json:
@@ -259,8 +246,6 @@ def main():
     """
 
 
-# ------------------------------------------------------------------ the commands
-
 @main.command("shear")
 @click.option("--theta", "thetas", type=float, multiple=True, metavar="DEG",
               help="Stress ratio as an angle, ζ = tan θ (degrees); repeatable.")
@@ -281,12 +266,10 @@ def shear_command(thetas, as_json, params, out_dir):
     _finish(result, as_json)
 
 
-#: The default sweep as --help writes it.
 DEFAULT_RANGE_TEXT = ":".join(f"{v:g}" for v in DEFAULT_RANGE)
 
 
 def _parse_range(text):
-    """``START:STOP:STEP`` (degrees) → three floats."""
     if not text.strip():
         raise InputError("--theta-range is empty; give START:STOP:STEP in degrees, e.g. "
                          f"{DEFAULT_RANGE_TEXT} (or leave the option out for that default)")
@@ -320,8 +303,7 @@ def _parse_range(text):
 @quiet_option
 @parameter_options
 @out_option
-def hstop_command(theta_range, thetas, method, rtol, N, t_end, data_file, no_data, quiet,
-                  params, out_dir):
+def hstop_command(theta_range, quiet, params, out_dir, **options):
     """Jamming phase diagram H_stop(θ): the thinnest layer that still flows.
 
     Writes hstop.csv, hstop.png and hstop.json (docs/hstop.md). An angle whose error
@@ -332,33 +314,29 @@ def hstop_command(theta_range, thetas, method, rtol, N, t_end, data_file, no_dat
     from stzgran.studies.hstop import run_hstop, write_hstop
 
     parsed = None if theta_range is None else _parse_range(theta_range)
-    result = run_hstop(params, theta_range=parsed, thetas=thetas, method=method, rtol=rtol,
-                       N=N, t_end=t_end, data_file=data_file, no_data=no_data,
+    result = run_hstop(params, theta_range=parsed, **options,
                        progress=lambda n: progress(None, "hstop", quiet, length=n))
     report_written(write_hstop(result, out_dir))
     _finish(result)
 
 
-#: Most layer heights in one --H list.
 MAX_HEIGHTS = 100
 
 
 def _heights(text):
-    """A comma-separated list of finite positive heights → floats."""
     items = [t.strip() for t in str(text).split(",")]
     if len(items) > MAX_HEIGHTS:
         raise InputError(f"--H: {len(items)} heights given, more than {MAX_HEIGHTS}; "
                          "run several commands")
-    values = []
     for t in items:
         try:
-            values.append(float(t))
+            value = float(t)
         except ValueError:
             raise InputError(f"--H {text!r}: {t!r} is not a number; give a comma-separated "
                              "list of layer heights, e.g. --H 5,10,20,40") from None
-        if not (math.isfinite(values[-1]) and values[-1] > 0):
+        if not (math.isfinite(value) and value > 0):
             raise InputError(f"--H {text!r}: layer height {t} must be finite and positive")
-    return values
+    return [float(t) for t in items]
 
 
 @main.command("profile")
@@ -385,8 +363,7 @@ def _heights(text):
 @quiet_option
 @parameter_options
 @out_option
-def profile_command(theta, heights, rtol, N, max_N, method, model, max_iter, quiet, params,
-                    out_dir):
+def profile_command(heights, quiet, params, out_dir, **options):
     """Steady profiles Δ, T, u of layers on a plane inclined at θ (Fig. 1 a–c).
 
     Writes profile.csv, profile.png and profile.json (docs/profile.md). A layer with
@@ -397,8 +374,7 @@ def profile_command(theta, heights, rtol, N, max_N, method, model, max_iter, qui
     """
     from stzgran.studies.profile import run_profile, write_profile
 
-    result = run_profile(theta, _heights(heights), params, rtol=rtol, N=N, max_N=max_N,
-                         model=model, max_iter=max_iter, method=method,
+    result = run_profile(heights=_heights(heights), params=params, **options,
                          progress=lambda items: progress(items, "profiles", quiet))
     report_written(write_profile(result, out_dir))
     _finish(result)
@@ -438,8 +414,7 @@ def profile_command(theta, heights, rtol, N, max_N, method, model, max_iter, qui
 @parameter_options
 @out_option
 @max_seconds_option(600.0)
-def evolve_command(theta, H, t_end, init, H_init, theta_init, perturbation, lambda_init,
-                   n_out, N, mesh, method, rtol, space_rtol, as_json, params, out_dir):
+def evolve_command(as_json, params, out_dir, **options):
     """Integrate Δ, Λ, T in time at every depth and decide whether the layer flows or jams.
 
     Writes evolve.csv, evolve.png and evolve.json (docs/evolve.md).
@@ -448,15 +423,12 @@ def evolve_command(theta, H, t_end, init, H_init, theta_init, perturbation, lamb
     """
     from stzgran.studies.evolve import run_evolve, write_evolve
 
-    result = run_evolve(theta, H, params, t_end=t_end, init=init, H_init=H_init,
-                        theta_init=theta_init, perturbation=perturbation,
-                        lambda_init=lambda_init, n_out=n_out, N=N, mesh=mesh, method=method,
-                        rtol=rtol, space_rtol=space_rtol, note_progress=note_progress)
+    result = run_evolve(params=params, **options, note_progress=note_progress)
     report_written(write_evolve(result, out_dir))
     _finish(result, as_json)
 
 
-# The other rooms' commands use the options above: imported last.
+# These use the options above: imported last.
 from stzgran.cli.bench import bench  # noqa: E402
 from stzgran.cli.fit import fit  # noqa: E402
 from stzgran.cli.paper import paper  # noqa: E402
