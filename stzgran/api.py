@@ -1,12 +1,9 @@
 """The Python API of stzgran: ``Parameters``, ``coulomb_angle``, ``hstop``, ``profile``,
-``evolve`` and ``fit``, over the solvers the commands call (so the numbers are the
-commands' numbers).
+``evolve`` and ``fit``, over the solvers the commands call (docs/api.md).
 
-Each function fills in the paper's parameters when none are given and checks its input
-as the command line does (:class:`stzgran.status.InputError`). Units: ρg = 1, angles in
-degrees, lengths in the unit of ℓ (bead diameters by default), model time units for t.
-Loaded on first use of one of its names (``stzgran.__getattr__``), so ``import stzgran``
-alone stays free of the numpy stack.
+Each function defaults to the paper's parameters and checks its input as the command
+line does. Units: ρg = 1, angles in degrees, lengths in the unit of ℓ. Loaded on first
+use of one of its names, so ``import stzgran`` stays free of numpy.
 """
 
 from __future__ import annotations
@@ -15,12 +12,12 @@ from typing import Mapping
 
 import numpy as np
 
-from stzgran.status import InputError
 from stzgran import model
 from stzgran.parameters import STZParameters
+from stzgran.solvers import threshold_methods, thresholds
+from stzgran.status import InputError
 from stzgran.studies.evolve import Evolution
 from stzgran.studies.profile import Profile
-from stzgran.solvers import threshold_methods, thresholds
 
 __all__ = ["Parameters", "coulomb_angle", "hstop", "profile", "evolve", "fit",
            "Profile", "Evolution"]
@@ -41,13 +38,11 @@ def _params(params) -> STZParameters:
 
 
 def coulomb_angle(params=None) -> float:
-    """Coulomb yield angle Φ of the shear cell, in degrees: the root of
-    tanh(μ tan Φ) = 1/(γ tan Φ). A layer of any height jams at θ ≤ Φ (H_stop = ∞).
+    """Coulomb yield angle Φ (degrees), the root of tanh(μ tan Φ) = 1/(γ tan Φ).
 
     Parameters
     ----------
     params : Parameters or mapping, optional
-        Default: the paper's (γ = 10.23, μ = 0.98).
 
     Examples
     --------
@@ -66,23 +61,18 @@ def hstop(theta_deg, params=None, method: str = threshold_methods.DEFAULT_METHOD
     Parameters
     ----------
     theta_deg : float or array_like, shape (n,)
-        Inclination(s) in degrees, strictly between 0° and 90°.
+        Inclination(s) in degrees.
     params : Parameters or mapping, optional
-        Default: the paper's.
     method : str
-        One of :data:`stzgran.solvers.threshold_methods.CLI_METHOD_NAMES` (or
-        ``"exact-bisection"``). ``"exact"`` (default) is the closed form
-        H_stop = (2ℓ/q) arctan(1/q), q = √(γ tan θ tanh(μ tan θ) − 1).
+        One of :data:`stzgran.solvers.threshold_methods.CLI_METHOD_NAMES` or
+        ``"exact-bisection"``; ``"exact"`` is the closed form.
     **options
-        For the numerical methods, the keywords of :func:`stzgran.solvers.thresholds.hstop_at`:
-        ``rtol`` (default 1e-8), ``N``, ``t_end``, ``root_method``. ``"exact"`` takes none.
+        Keywords of :func:`stzgran.solvers.thresholds.hstop_at` (numerical methods).
 
     Returns
     -------
     float or ndarray or HstopResult or list of HstopResult
-        ``"exact"``: H_stop (unit of ℓ; ``inf`` at θ ≤ Φ), a float or an array of shape
-        (n,). The other methods: one :class:`~stzgran.solvers.thresholds.HstopResult` per
-        angle (``.hstop``, ``.status``, ``.ok``, ``.rel_error_estimate``, the bracket).
+        ``"exact"``: H_stop (unit of ℓ; inf at θ ≤ Φ); else one ``HstopResult`` per angle.
 
     Examples
     --------
@@ -111,37 +101,25 @@ def hstop(theta_deg, params=None, method: str = threshold_methods.DEFAULT_METHOD
 def profile(theta_deg: float, H: float, params=None, rtol: float | None = None, *,
             N_start: int | None = None, max_N: int | None = None,
             max_iter: int | None = None, method: str = "auto"):
-    """Steady nonlocal profile Δ, T, u of a layer, with relative error ≤ rtol.
-
-    The error-controlled solver of ``stzgran profile``: spectral collocation with the
-    degree raised until the estimate meets rtol, and where it misses, nested meshes
-    N_start, 2 N_start, … up to ``max_N`` with Richardson extrapolation; either way an
-    a-posteriori estimate of u(H), T(0), Δ(0) and the profiles (max-norm). A layer with
-    H ≤ H_stop(θ) is ``jammed``.
+    """Steady nonlocal profile Δ, T, u of a layer, error-controlled as ``stzgran profile``.
 
     Parameters
     ----------
-    theta_deg : float
-        Inclination (degrees), in (0°, 90°).
-    H : float
-        Layer height (unit of ℓ), positive.
+    theta_deg, H : float
+        Inclination (degrees) and layer height (unit of ℓ).
     params : Parameters or mapping, optional
-        Default: the paper's.
     rtol : float, optional
-        Relative tolerance, default 1e-6, at least 1e-12.
+        Relative tolerance (default 1e-6).
     N_start, max_N : int, optional
         Coarsest finite-difference level and cost cap (default 64 and 16384).
     max_iter : int, optional
         Newton iteration cap per level.
     method : {"auto", "spectral", "differences"}
-        The discretisation (``auto``: spectral, then finite differences if it misses).
 
     Returns
     -------
     stzgran.studies.profile.Profile
-        ``status``, ``ok``, ``message``, the fields (``y``, ``Delta``, ``T``, ``u``, …),
-        ``rel_error_estimate``, ``scheme`` and the levels used (``degrees`` or
-        ``intervals``). A missed tolerance is returned (``ok`` false), not raised.
+        A missed tolerance is returned (``ok`` false), not raised.
 
     Examples
     --------
@@ -166,45 +144,28 @@ def evolve(theta_deg: float, H: float, t_end: float, params=None, *, init: str =
            method: str = "BDF", rtol: float | None = None, lambda_init: float = 1.0,
            H_init: float | None = None, theta_init: float | None = None,
            perturbation: float | None = None):
-    """Integrate Δ, Λ, T in time at every depth and say whether the layer flows or jams.
-
-    The method of lines of ``stzgran evolve`` (scipy BDF with the exact block-tridiagonal
-    Jacobian) and its verdict; the command's spatial error estimate (two coarse re-runs)
-    is not made here.
+    """Integrate Δ, Λ, T in time and say whether the layer flows or jams (no spatial estimate).
 
     Parameters
     ----------
     theta_deg, H, t_end : float
-        Inclination (degrees), layer height (unit of ℓ), horizon (model time units).
+        Inclination (degrees), layer height (unit of ℓ), horizon (model time).
     params : Parameters or mapping, optional
-        Default: the paper's.
     init : {"steady", "uniform", "jammed"}
-        Initial state: the steady flow of a thicker (or steeper) layer mapped onto this
-        one (``H_init``, ``theta_init``; default 2 max(H, H_stop)), the mean-field flow,
-        or rest with a small temperature (``perturbation``).
+        Initial state (``H_init``, ``theta_init`` for steady; ``perturbation`` for jammed).
     N : int, optional
-        Mesh intervals (default 256); ``mesh`` its kind, graded, composite or uniform.
+        Mesh intervals (default 256); ``mesh`` its kind.
     n_out : int
         Snapshots, t = 0 and log-spaced to ``t_end``.
     method : {"BDF", "Radau"}
     rtol : float, optional
-        Integrator tolerance, default 1e-7.
+        Integrator tolerance (default 1e-7).
     lambda_init : float
         Initial STZ density Λ.
 
     Returns
     -------
     stzgran.studies.evolve.Evolution
-        ``verdict``, ``reason``, ``status``, ``ok``, ``message``, ``t`` and ``states``
-        (the fields at each snapshot), ``surface_velocity`` (u(H) at ``t_end``) and
-        ``result`` (everything the integrator returned).
-
-    Raises
-    ------
-    InputError
-        Input the command would refuse (e.g. ``init="uniform"`` at θ ≤ Φ).
-    SolverError
-        If the integrator stops before ``t_end``.
 
     Examples
     --------
@@ -230,36 +191,26 @@ def evolve(theta_deg: float, H: float, t_end: float, params=None, *, init: str =
 def fit(table=None, params=None, *, theta_col: str | None = None,
         hstop_col: str | None = None, sigma=None, fixed: dict | None = None,
         start: dict | None = None, bounds: dict | None = None, d: float | None = None):
-    """Fit the STZ threshold H_stop(θ) to a table, in the parameters it determines.
-
-    The study of ``stzgran fit``: least squares on ln H_stop through the closed form,
-    Φ and ℓ with standard errors, μ with its 95 % profile-likelihood interval over
-    [0, ∞], and the model comparison.
+    """Fit the STZ threshold H_stop(θ) to a table, as ``stzgran fit``.
 
     Parameters
     ----------
     table : DataFrame or str or path, optional
-        A pandas DataFrame, a CSV file, or a bundled table's name
-        (``"forterre-pouliquen-2003"``, the default, ``"pouliquen-forterre-2002"``,
-        ``"pouliquen-1999-exponential"``).
+        A DataFrame, a CSV file or a bundled table's name (default
+        ``"forterre-pouliquen-2003"``).
     params : Parameters or mapping, optional
-        The rest of the parameter set (E0, α, ε0 do not enter H_stop).
     theta_col, hstop_col : str, optional
-        Columns of θ (degrees) and H_stop; default ``theta_deg`` and ``hstop_d``.
+        Columns of θ (degrees) and H_stop (default ``theta_deg``, ``hstop_d``).
     sigma : array_like, shape (n,), optional
-        Absolute uncertainties of H_stop: a weighted fit with χ².
+        Absolute uncertainties of H_stop.
     fixed, start, bounds : dict, optional
-        In the fit's coordinates ``phi`` (degrees), ``ell`` and ``mu`` (0 and ``inf`` are
-        the limits), e.g. ``fixed={"mu": 0.0}``; bounds as (lo, hi) pairs.
+        Keyed by ``phi`` (degrees), ``ell``, ``mu``; bounds as (lo, hi) pairs.
     d : float, optional
         Bead diameter in the table's length unit.
 
     Returns
     -------
     FitStudy
-        ``.stz.report`` holds Φ (``coulomb_angle_deg``, ``coulomb_angle_stderr_deg``),
-        ℓ (``ell``, ``ell_stderr``), γ, μ and the limit the data prefer; ``.stz.rms`` the
-        RMS of ln(H_model/H_data); ``.results`` everything ``fit.json`` records.
 
     Examples
     --------

@@ -1,13 +1,9 @@
 """The one wall-time budget and interrupt mechanism of stzgran.
 
-:func:`time_budget`: SIGALRM rings at the earliest deadline of the blocks open now (they
-nest: a verdict's inside a command's ``--max-seconds``) and raises that block's
-exception in the main thread, so every loop stops without being wired to a deadline.
-:func:`interrupts`: Ctrl-C raises :class:`Interrupted`. A command's budget and Ctrl-C
-are BaseExceptions, which no ``except Exception`` swallows; while an output set writes a
-file (:func:`stzgran.io.output.committing`) they wait for the file's end, then stop
-the set, which is discarded whole (a signal inside a library writing a file can leave
-it half written or surface as an unrelated error).
+:func:`time_budget` (nested blocks; SIGALRM raises the earliest expired block's exception)
+and :func:`interrupts` (Ctrl-C raises :class:`Interrupted`). A command's budget and
+Ctrl-C wait for the end of a file being written, then stop the output set, which is
+discarded whole.
 """
 
 from __future__ import annotations
@@ -17,30 +13,24 @@ import signal
 import threading
 import time
 
-#: Seconds between repeated alarms once a budget has run out: an exception raised while
-#: the main thread runs a callback that swallows it (a gc callback, a ``__del__``) is
-#: lost, so the alarm rings again until the block has been left.
+#: Seconds between repeated alarms once a budget has run out (a callback may swallow one).
 REPEAT_S = 0.5
 
 
 class OverBudget(Exception):
-    """Raised inside a :func:`time_budget` block that exceeded its wall time (an Exception:
-    the caller catches it and records status ``time-budget``)."""
+    """A :func:`time_budget` block exceeded its wall time."""
 
 
 class TimeLimitReached(BaseException):
-    """A command's whole budget (``--max-seconds``) ran out: a BaseException, so neither
-    ``except Exception`` nor an inner block's ``except OverBudget`` takes it."""
+    """A command's ``--max-seconds`` ran out (a BaseException: no ``except`` takes it)."""
 
 
 class Interrupted(BaseException):
-    """Ctrl-C (a BaseException: no ``except Exception`` swallows it, and click does not
-    turn it into "Aborted!")."""
+    """Ctrl-C (a BaseException, which click does not turn into "Aborted!")."""
 
 
-#: The open budgets, outermost first: [deadline (time.monotonic, s), exception class];
-#: the SIGALRM handler found when the outermost opened; the BaseException that arrived
-#: while a file was written, and the probe telling whether one is.
+#: Open budgets [deadline, exception class], outermost first; the previous SIGALRM
+#: handler; the BaseException deferred while a file is written; the probe whether one is.
 _OPEN: list = []
 _PREVIOUS: list = [None]
 _DEFERRED: list = [None]
@@ -48,8 +38,7 @@ _COMMITTING: list = [lambda: False]
 
 
 def _stop_or_wait(error) -> None:
-    """Raise ``error`` now, or, for a command-level one while outputs are being written,
-    at the end of the file being written."""
+    """Raise ``error`` now, or (a BaseException while a file is written) at its end."""
     if not issubclass(error, Exception) and _COMMITTING[0]():
         _DEFERRED[0] = _DEFERRED[0] or error
         return
@@ -57,7 +46,6 @@ def _stop_or_wait(error) -> None:
 
 
 def _arm() -> None:
-    """Set the alarm to the earliest open deadline (now, for one already passed)."""
     if not _OPEN:
         signal.setitimer(signal.ITIMER_REAL, 0.0)
         return
@@ -68,7 +56,7 @@ def _arm() -> None:
 def _on_alarm(signum, frame) -> None:
     now = time.monotonic()
     expired = [error for deadline, error in _OPEN if deadline <= now]
-    if not expired:  # rang for a block that has been left: aim at the next deadline
+    if not expired:  # rang for a block that has been left
         _arm()
         return
     _stop_or_wait(expired[0])  # the outermost expired budget wins
@@ -76,16 +64,14 @@ def _on_alarm(signum, frame) -> None:
 
 @contextlib.contextmanager
 def time_budget(seconds: float | None, error: type[BaseException] = OverBudget):
-    """Raise ``error`` in the block after ``seconds`` of wall time, then again every
-    :data:`REPEAT_S` until the block is left.
+    """Raise ``error`` in the block after ``seconds`` of wall time, repeated until it is left.
 
     Parameters
     ----------
     seconds : float or None
-        The budget (s). None, a thread other than the main one, or a platform without
-        SIGALRM: the block runs unbounded.
+        The budget (s); None, off the main thread or without SIGALRM: unbounded.
     error : exception class
-        :class:`OverBudget` (default) or, for a whole command, :class:`TimeLimitReached`.
+        :class:`OverBudget` or, for a whole command, :class:`TimeLimitReached`.
     """
     if (seconds is None or not hasattr(signal, "setitimer")
             or threading.current_thread() is not threading.main_thread()):
@@ -107,16 +93,14 @@ def time_budget(seconds: float | None, error: type[BaseException] = OverBudget):
 
 
 def raise_deferred() -> None:
-    """Raise the interrupt or time limit that arrived while a file was being written
-    (an output set calls this at the end of each file and before it publishes)."""
+    """Raise the interrupt or time limit deferred while a file was written."""
     error, _DEFERRED[0] = _DEFERRED[0], None
     if error is not None:
         raise error()
 
 
 def pending() -> type[BaseException] | None:
-    """The interrupt or time limit still deferred (it arrived while files were renamed
-    into place, after the last chance to stop the set)."""
+    """The interrupt or time limit still deferred (it came while files were renamed)."""
     return _DEFERRED[0]
 
 
@@ -126,8 +110,7 @@ def _on_sigint(signum, frame) -> None:
 
 @contextlib.contextmanager
 def interrupts():
-    """Within the block, Ctrl-C raises :class:`Interrupted` (deferred to the end of the
-    file being written, like a command's time limit). Main thread only."""
+    """Within the block, Ctrl-C raises :class:`Interrupted` (main thread only)."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return

@@ -1,8 +1,7 @@
 """The ``profile`` study: steady profiles Δ, T, u of layers on an incline (Fig. 1 a–c).
 
-:func:`run_profile` solves each height (the closed form where the local model is within
-the tolerance, else the error-controlled nonlocal solver); :func:`write_profile` writes
-``profile.csv``, ``profile.png`` and ``profile.json``.
+:func:`run_profile` solves each height; :func:`write_profile` writes ``profile.csv``,
+``profile.png`` and ``profile.json`` (docs/profile.md).
 """
 
 from __future__ import annotations
@@ -12,21 +11,16 @@ import math
 from dataclasses import dataclass, field, replace
 
 from stzgran.budget import Timer
-from stzgran.solvers.mesh import MIN_INTERVALS
-from stzgran.status import InputError, SolverError
-from stzgran.parameters import check_rtol
 from stzgran.io.output import PROFILE_COLUMNS
 from stzgran.model import check_angle, check_rates, hstop_exact
-from stzgran.parameters import STZParameters
+from stzgran.parameters import STZParameters, check_rtol
 from stzgran.solvers import steady
-from stzgran.solvers.steady import local_model_deviation_estimate
-from stzgran.status import Outcome, Status, shown_against
+from stzgran.solvers.mesh import MIN_INTERVALS
+from stzgran.status import InputError, Outcome, SolverError, Status, shown_against
 
-#: Intervals of the closed form's mesh, in units of the coarsest level N (the closed form
-#: is exact: its nodes only sample it for the CSV and the figure).
+#: Intervals of the closed form's sampling mesh, in units of the coarsest level N.
 LOCAL_REFINEMENT = 4
-#: How each kind of height solve works, for the sidecar's ``method`` (only the kinds
-#: that ran are named there).
+#: The sidecar's ``method`` text of each kind of solve that ran.
 METHOD_TEXT = {
     "spectral": ("spectral collocation of the kernel's ODE form on Chebyshev elements, "
                  "degree raised until the difference of the last two levels meets rtol"),
@@ -38,30 +32,24 @@ METHOD_TEXT = {
 
 @dataclass(frozen=True)
 class Profile(Outcome):
-    """A steady profile of one layer and how accurate it is (the API's ``profile``).
+    """A steady profile of one layer and its accuracy (the API's ``profile``).
 
-    The solved profile's attributes read through: ``theta_deg``, ``H``, the fields
-    ``y``, ``Delta``, ``T``, ``strain_rate``, ``omega``, ``u`` (ndarrays of shape (n,) on
-    the nodes ``y``, 0 at the base; Δ is NaN where jammed), ``status`` (``converged``,
-    ``jammed``, ``tolerance-not-met``: not ok, or a solver failure), ``message``,
-    ``method`` (``nonlocal`` or ``local``), ``hstop`` (the exact H_stop(θ)).
+    The attributes of ``solved`` read through (``y``, ``Delta``, ``T``, ``u``, … of
+    shape (n,), ``status``, ``message``, ``method``, ``hstop``).
 
     Attributes
     ----------
     solved : SteadyProfile
-        The profile (its ``local_deviation`` set when the model was ``auto``).
     rtol : float
     rel_error_estimate : dict
-        Estimated relative errors of ``u_surface``, ``T_base``, ``Delta_base`` and
-        ``profiles`` (0 for the closed form, the local model's exact solution).
+        Estimated relative errors of u_surface, T_base, Delta_base and profiles.
     scheme : str
-        What ran: ``"spectral"``, the finite-difference extrapolation's exponents (e.g.
-        ``"N^-2, N^-4"``), ``"plain"``, or ``"closed-form"``.
+        ``"spectral"``, the extrapolation's exponents (``"N^-2, N^-4"``), ``"plain"`` or
+        ``"closed-form"``.
     degrees, intervals : tuple of int
-        Total degrees of the spectral levels, or interval counts of the finite-difference
-        meshes, the estimate used (the other one is empty).
+        Spectral degrees or finite-difference intervals of the levels (one is empty).
     cost : int
-        Σ N over the levels solved (0 for the closed form).
+        Σ N over the levels solved.
     """
 
     solved: object = field(repr=False)
@@ -83,25 +71,25 @@ class Profile(Outcome):
 
     @property
     def kind(self) -> str:
-        """The entry of :data:`METHOD_TEXT` that produced it ("" when jammed)."""
+        """Its key of :data:`METHOD_TEXT` ("" when jammed)."""
         if self.status == Status.JAMMED:
             return ""
         return "local" if self.method == "local" else (
             "spectral" if self.scheme == "spectral" else "differences")
 
     def sidecar_row(self) -> dict:
-        """This height's entry of the sidecar's ``results.profiles``."""
+        """Its entry of the sidecar's ``results.profiles``."""
         p = self.solved
         grid = {"mesh": p.mesh_kind, "scheme": self.scheme, "degrees": list(self.degrees),
                 "intervals": list(self.intervals), "nodes_reported": int(p.y.size),
                 "intervals_solved": int(self.cost)}
-        if "collocation_points" in p.extra:     # spectral: solved there, reported here
+        if "collocation_points" in p.extra:
             grid["collocation_points"] = p.extra["collocation_points"]
         return {**p.summary(), "rtol": self.rtol, "grid": grid, "rel_error_estimate":
                 {} if self.status == Status.JAMMED else dict(self.rel_error_estimate)}
 
     def summary_line(self) -> str:
-        """This height's stdout line; the estimate is shown on its side of ``rtol``."""
+        """Its stdout line."""
         if self.status == Status.JAMMED:
             return f"H = {self.H:g}: jammed"
         est = max(self.rel_error_estimate.values(), default=math.nan)
@@ -119,17 +107,16 @@ class ProfileStudy(Outcome):
 
     Attributes
     ----------
-    theta_deg : float
+    theta_deg, hstop : float
+        The angle (degrees) and the closed-form H_stop there (inf at θ ≤ Φ).
     params : STZParameters
-    hstop : float
-        H_stop(θ), closed form (inf at or below the Coulomb angle).
     profiles : tuple of Profile
         One per height, in the order given.
     settings : dict
         The sidecar's ``settings``.
     wall_time_s : float
     status : Status
-        ``tolerance-not-met`` (some height missed rtol: not ok), ``some-jammed`` or ``ok``.
+        ``tolerance-not-met`` (not ok), ``some-jammed`` or ``ok``.
     message : str
     """
 
@@ -144,19 +131,16 @@ class ProfileStudy(Outcome):
 
     @property
     def results(self) -> dict:
-        """The sidecar's ``results``."""
         return {"theta_deg": self.theta_deg, "hstop": self.hstop,
                 "profiles": [p.sidecar_row() for p in self.profiles]}
 
     @property
     def summary(self) -> tuple[str, ...]:
-        """The lines printed on stdout: θ and H_stop, then one line per height."""
         return (f"θ = {self.theta_deg:g}°, H_stop = {self.hstop:.6g}",
                 *(p.summary_line() for p in self.profiles))
 
     @property
     def warnings(self) -> tuple:
-        """The jammed heights, and the heights whose estimate exceeds rtol."""
         lines = []
         jammed = [p.H for p in self.profiles if p.status == Status.JAMMED]
         if jammed:
@@ -177,8 +161,7 @@ class ProfileStudy(Outcome):
 
 
 def check_settings(theta, params, rtol=None, N=None, max_N=None, max_iter=None) -> tuple:
-    """Refuse, before any work, an angle, rate, tolerance, level or cap outside the
-    usable range; return (rtol, N, max_N, max_iter) with the defaults filled in."""
+    """Check the settings before any work; (rtol, N, max_N, max_iter), defaults filled in."""
     check_angle(theta)
     check_rates(theta, params)
     rtol = check_rtol(steady.DEFAULT_RTOL if rtol is None else rtol, "--rtol")
@@ -202,28 +185,25 @@ def run_profile(theta, heights, params: STZParameters, *, rtol=None, N=None, max
     theta : float
         Inclination (degrees).
     heights : sequence of float
-        Layer heights (unit of ℓ), each finite and positive.
+        Layer heights (unit of ℓ).
     params : STZParameters
     rtol : float, optional
         Relative tolerance of u(H), T(0), Δ(0) and the profiles (default 1e-6).
     N, max_N : int, optional
-        Coarsest and finest finite-difference levels (defaults: the adaptive solver's).
+        Coarsest and finest finite-difference levels.
     model : {"auto", "local", "nonlocal"}
-        The error-controlled nonlocal solver, the closed form, or per height the closed
-        form where its estimated deviation is within ``rtol``.
+        ``auto``: the closed form where its estimated deviation is ≤ rtol.
     max_iter : int, optional
-        Newton iteration cap per level (default: the steady solver's).
+        Newton iteration cap per level.
     method : {"auto", "spectral", "differences"}
         Discretisation of the nonlocal solves.
     progress : callable, optional
-        ``progress(heights)`` → a context manager yielding the heights (a progress bar).
+        ``progress(heights)`` → a context manager yielding the heights.
 
     Raises
     ------
-    InputError
-        For a setting outside the usable range (:func:`check_settings`).
-    SolverError
-        For the first height whose solve failed (nothing is reported then).
+    InputError, SolverError
+        For a setting out of range; for the first height whose solve failed.
     """
     rtol, N, max_N, max_iter = check_settings(theta, params, rtol, N, max_N, max_iter)
     heights = list(heights)
@@ -248,16 +228,14 @@ def run_profile(theta, heights, params: STZParameters, *, rtol=None, N=None, max
 
 
 def solve_height(theta, H, params, rtol, N, max_N, model, max_iter, method) -> Profile:
-    """One height: the closed form, or the error-controlled nonlocal solve (the settings
-    as :func:`check_settings` returns them; ``model`` and ``method`` as in
-    :func:`run_profile`)."""
+    """One height, the settings as :func:`check_settings` returns them."""
     deviation = math.nan
     if model == "auto":
-        deviation = local_model_deviation_estimate(theta, H, params)
+        deviation = steady.local_model_deviation_estimate(theta, H, params)
         model = "local" if deviation <= rtol else "nonlocal"
     if model == "local":
         prof = steady.steady_profile(theta, H, params, LOCAL_REFINEMENT * N, model="local")
-        # The closed form is the local model's exact solution (error: rounding only).
+        # The closed form is the local model's exact solution.
         zero = {name: 0.0 for name in (*steady.SCALARS, "profiles")}
         return Profile(replace(prof, local_deviation=deviation), rtol, zero, "closed-form",
                        (), (), 0)
@@ -270,8 +248,7 @@ def solve_height(theta, H, params, rtol, N, max_N, model, max_iter, method) -> P
 
 
 def write_profile(result: ProfileStudy, out_dir) -> list:
-    """Write ``profile.csv``, ``profile.png`` and ``profile.json`` into ``out_dir``,
-    together or not at all; return the paths written."""
+    """Write ``profile.csv``, ``profile.png`` and ``profile.json``; the paths written."""
     import numpy as np
     import pandas as pd
 
