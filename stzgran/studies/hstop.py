@@ -1,9 +1,7 @@
-"""The H_stop(θ) phase-diagram study behind ``stzgran hstop``.
+"""The H_stop(θ) phase-diagram study behind ``stzgran hstop`` (docs/hstop.md).
 
-:func:`run_hstop` sweeps the angles with one method of :mod:`stzgran.solvers.threshold_methods`;
-:func:`write_hstop` writes ``hstop.csv``, ``hstop.png`` and ``hstop.json``. Angles that
-missed rtol are written, marked and named in one warning; the study is then not ok.
-Importing this module loads no numpy (``stzgran --help`` reads its defaults).
+:func:`run_hstop` sweeps the angles; :func:`write_hstop` writes ``hstop.csv``,
+``hstop.png`` and ``hstop.json``. Importing it loads no numpy (``--help`` reads it).
 """
 
 from __future__ import annotations
@@ -13,29 +11,24 @@ import time
 from dataclasses import dataclass
 from types import SimpleNamespace
 
-from stzgran.status import InputError, SolverError
-from stzgran.parameters import check_rtol
 from stzgran.io.output import HSTOP_COLUMNS
-from stzgran.parameters import STZParameters
-from stzgran.status import Outcome, Status, shown_against
-from stzgran.solvers.threshold_methods import DEFAULT_RTOL
-from stzgran.solvers.threshold_methods import CLI_METHOD_NAMES, DEFAULT_METHOD, METHODS, method
+from stzgran.parameters import STZParameters, check_rtol
+from stzgran.solvers.threshold_methods import (CLI_METHOD_NAMES, DEFAULT_METHOD, DEFAULT_RTOL,
+                                               METHODS, method)
+from stzgran.status import InputError, Outcome, SolverError, Status, shown_against
 
 __all__ = ["CLI_METHOD_NAMES", "DEFAULT_METHOD", "DEFAULT_N", "DEFAULT_RANGE", "DEFAULT_RTOL",
            "DEFAULT_T_END", "HstopStudy", "run_hstop", "write_hstop"]
 
-#: Default sweep (degrees, START, STOP, STEP): 29 angles from 18° to 32°.
+#: Default sweep (degrees): START, STOP, STEP.
 DEFAULT_RANGE = (18.0, 32.0, 0.5)
-#: Default meshes of the meshed methods the CLI offers (the registry's).
+#: Default meshes of the CLI's meshed methods, and the dynamic horizon (the registry's).
 DEFAULT_N = {m.name: m.defaults["N"] for m in METHODS if m.cli and "N" in m.defaults}
-#: Default horizon of the dynamic method (the registry's).
 DEFAULT_T_END = method("dynamic").defaults["t_end"]
-#: Sweeps up to this size are listed angle by angle on stdout; larger ones are summarised.
+#: Most angles listed one by one on stdout, and named in a warning.
 MAX_LISTED = 60
-#: The warning names up to this many angles; more are given as a count and range.
 MAX_NAMED = 10
-#: Statuses written and marked (the study is then not ok); any other status that is not
-#: ok is a failure of the method, reported instead of a number.
+#: Statuses written and marked (not ok); any other status not ok is a failure.
 MARKED = (Status.TOLERANCE_NOT_MET, Status.HORIZON_LIMITED)
 
 
@@ -54,7 +47,6 @@ class HstopStudy(Outcome):
     table : HstopTable or None
         The reference table overlaid on the figure.
     rtol : float
-        The tolerance on each angle's ``rel_error_estimate``.
     settings : dict
         The sidecar's ``settings``.
     compute_s, wall_time_s : float
@@ -78,17 +70,14 @@ class HstopStudy(Outcome):
 
     @property
     def marked(self) -> tuple:
-        """The angles written marked (:data:`MARKED`)."""
         return tuple(r for r in self.angles if r.status in MARKED)
 
     @property
     def rows(self) -> tuple:
-        """The rows of ``hstop.csv`` (keys :data:`stzgran.io.output.HSTOP_COLUMNS`)."""
         return tuple({k: r.to_dict()[k] for k in HSTOP_COLUMNS} for r in self.angles)
 
     @property
     def results(self) -> dict:
-        """The sidecar's ``results``."""
         return {"coulomb_angle_deg": self.coulomb_angle_deg, "compute_time_s": self.compute_s,
                 "n_angles": len(self.angles),
                 "n_jams_at_any_height": sum(math.isinf(r.hstop) for r in self.angles),
@@ -97,7 +86,6 @@ class HstopStudy(Outcome):
 
     @property
     def warnings(self) -> tuple:
-        """One line naming the marked angles, with the largest estimate."""
         if not self.marked:
             return ()
         worst = max(self.marked, key=lambda r: r.rel_error_estimate)
@@ -111,8 +99,6 @@ class HstopStudy(Outcome):
 
     @property
     def summary(self) -> tuple:
-        """The lines printed: Φ, the jammed angles, each value (or a range for a long
-        sweep) and the compute time."""
         p = self.params
         lines = [f"Coulomb angle Φ = {self.coulomb_angle_deg:.6f}° (γ = {p.gamma:g}, μ = "
                  f"{p.mu:g}); H_stop in the length unit of ℓ = {p.ell:g} (bead diameters "
@@ -135,7 +121,6 @@ class HstopStudy(Outcome):
 
 
 def _named(thetas) -> str:
-    """The angles, listed up to :data:`MAX_NAMED` of them, else their count and range."""
     if len(thetas) <= MAX_NAMED:
         return ", ".join(f"{t:g}°" for t in thetas)
     return f"{len(thetas)} angles, {min(thetas):g}° … {max(thetas):g}°"
@@ -151,33 +136,34 @@ def run_hstop(params: STZParameters, *, theta_range=None, thetas=(),
     ----------
     params : STZParameters
     theta_range : (float, float, float), optional
-        START, STOP, STEP (degrees), STOP included when on the grid; default
-        :data:`DEFAULT_RANGE` unless ``thetas`` (single angles) are given.
+        START, STOP, STEP (degrees); default :data:`DEFAULT_RANGE` unless ``thetas``.
+    thetas : sequence of float
+        Single angles (degrees).
     method : str
-        A method of :data:`CLI_METHOD_NAMES` (any sweep method works).
+        A method of :data:`CLI_METHOD_NAMES`.
     rtol : float
-        Tolerance on each angle's estimated relative error, in [1e-12, 0.1].
+        Tolerance on each angle's estimated relative error.
     N, t_end : int, float, optional
-        Mesh intervals of a meshed method, horizon of the dynamic one (their defaults).
+        Mesh intervals of a meshed method, horizon of the dynamic one.
     data_file : str, optional
-        Reference table to overlay (default: the bundled one); ``no_data``: none.
+        Reference table to overlay (default: the bundled one; ``no_data``: none).
     progress : callable, optional
         ``progress(n)`` → a context manager giving a bar with ``update(k)``.
 
     Raises
     ------
-    InputError
-        On contradictory or invalid settings.
-    SolverError
-        If the method failed at an angle (the first failure is reported).
+    InputError, SolverError
+        On invalid settings; if the method failed at an angle.
     """
     import contextlib
 
     import numpy as np
 
+    from stzgran.budget import Timer
+    from stzgran.io.tables import load_hstop_table
     from stzgran.model import check_angle, coulomb_angle
-    from stzgran.solvers.thresholds import method_settings
-    from stzgran.solvers.thresholds import check_intervals, default_intervals, hstop_sweep, theta_grid
+    from stzgran.solvers.thresholds import (check_intervals, check_t_end, default_intervals,
+                                            hstop_sweep, method_settings, theta_grid)
 
     started = time.perf_counter()
     rtol = check_rtol(rtol, "--rtol")
@@ -187,26 +173,16 @@ def run_hstop(params: STZParameters, *, theta_range=None, thetas=(),
     if t_end is not None and method != "dynamic":
         raise InputError("--t-end only applies to --method dynamic")
     if method == "dynamic":
-        from stzgran.solvers.thresholds import check_t_end
-
         t_end = check_t_end(t_end, "--t-end")
     grid = []
     if theta_range is not None or not thetas:
         grid = list(theta_grid(*(DEFAULT_RANGE if theta_range is None else theta_range)))
     angles = np.array(sorted(set(grid) | set(check_angle(list(thetas)).tolist())))
-    table = None
-    if not no_data:
-        from stzgran.io.tables import load_hstop_table
-
-        table = load_hstop_table(data_file)
-    phi = coulomb_angle(params)
-
+    table = None if no_data else load_hstop_table(data_file)
     no_bar = contextlib.nullcontext(SimpleNamespace(update=lambda k: None))
-    with (progress or (lambda n: no_bar))(len(angles)) as bar:
-        compute_start = time.perf_counter()
+    with (progress or (lambda n: no_bar))(len(angles)) as bar, Timer() as compute:
         results = tuple(hstop_sweep(angles, params, method=method, rtol=rtol, N=N or None,
                                     callback=lambda _: bar.update(1), t_end=t_end))
-        compute_s = time.perf_counter() - compute_start
     for r in results:
         if not (Status(r.status).ok or r.status in MARKED):
             raise SolverError(f"H_stop at θ = {r.theta_deg:g}°: {r.message}",
@@ -218,13 +194,12 @@ def run_hstop(params: STZParameters, *, theta_range=None, thetas=(),
                     reference_table_bundled=None if table is None else table.bundled)
     message = (f"{len(results)} angle(s) by the {method} method"
                + (f", {len(marked)} marked {status}" if marked else ""))
-    return HstopStudy(method, params, phi, results, table, rtol, settings, compute_s,
-                      time.perf_counter() - started, status, message)
+    return HstopStudy(method, params, coulomb_angle(params), results, table, rtol, settings,
+                      compute.seconds, time.perf_counter() - started, status, message)
 
 
 def write_hstop(study: HstopStudy, out_dir) -> list:
-    """Write ``hstop.csv`` (12 significant digits), ``hstop.png`` and ``hstop.json`` into
-    ``out_dir``, together or not at all; return the paths written."""
+    """Write ``hstop.csv``, ``hstop.png`` and ``hstop.json``; the paths written."""
     from stzgran.io.output import OutputSet, sidecar
     from stzgran.plotting.figures import add_figures
     from stzgran.plotting.hstop import hstop_figure_text, plot_hstop
