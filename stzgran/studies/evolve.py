@@ -1,8 +1,8 @@
 """The ``evolve`` study: the time-dependent STZ equations on an inclined layer.
 
-:func:`run_evolve` integrates Δ, Λ, T in time from the chosen initial state, decides
-whether the layer flows or jams and estimates the spatial error by coarse re-runs;
-:func:`write_evolve` writes ``evolve.csv``, ``evolve.png`` and ``evolve.json``.
+:func:`run_evolve` integrates Δ, Λ, T, gives the verdict and the spatial error estimate;
+:func:`write_evolve` writes ``evolve.csv``, ``evolve.png`` and ``evolve.json``
+(docs/evolve.md).
 """
 
 from __future__ import annotations
@@ -11,14 +11,12 @@ import math
 from dataclasses import dataclass, field
 
 from stzgran.budget import Timer
-from stzgran.status import InputError
-from stzgran.parameters import check_positive, check_rtol
 from stzgran.model import coulomb_angle, hstop_exact
-from stzgran.parameters import USABLE_RANGE, STZParameters
+from stzgran.parameters import USABLE_RANGE, STZParameters, check_positive, check_rtol
 from stzgran.solvers import dynamics as dy
-from stzgran.status import Outcome, Status
+from stzgran.status import InputError, Outcome, Status
 
-#: Loosest integrator tolerance that means anything (a relative error of 1 %).
+#: Loosest integrator tolerance accepted.
 MAX_INTEGRATOR_RTOL = 1e-2
 
 
@@ -31,23 +29,20 @@ class Evolution(Outcome):
     theta_deg, H, t_end : float
         Inclination (degrees), layer height (unit of ℓ), horizon (model time).
     init : str
-        Initial state kind.
     verdict : str
-        ``"flowing"``, ``"jammed"`` or ``"undecided"`` (the horizon is too short to tell).
+        ``"flowing"``, ``"jammed"`` or ``"undecided"``.
     reason : str
-        One sentence: which criterion decided.
+        Which criterion decided.
     params : STZParameters
     result : stzgran.solvers.dynamics.EvolveResult
-        The integration on N intervals: ``t`` (snapshot times, shape (k,)), ``states``
-        (the fields at each, arrays of shape (N + 1,)), samples and solver statistics.
+        The integration on N intervals.
     space : SpatialErrorEstimate or None
-        The estimated spatial error of u(H), T(0), Δ(0) at t_end (None: not estimated).
+        The spatial error of u(H), T(0), Δ(0) at t_end (None: not estimated).
     results : dict
-        The sidecar's ``results`` (also printed by ``--json``).
+        The sidecar's ``results``.
     wall_time_s : float
     status : Status
-        ``tolerance-not-met`` when the spatial error exceeds its tolerance (not ok), else
-        ``ok`` (the run-level word every sidecar writes) or the integration's status.
+        ``tolerance-not-met`` (spatial error, not ok), ``ok`` or the integration's status.
     message : str
     """
 
@@ -67,12 +62,12 @@ class Evolution(Outcome):
 
     @property
     def t(self):
-        """Snapshot times, shape (k,): 0, then log-spaced to ``t_end``."""
+        """Snapshot times, shape (k,)."""
         return self.result.t
 
     @property
     def states(self) -> list:
-        """The fields at each snapshot (``y``, ``Delta``, ``Lambda``, ``T``, ``u``, …)."""
+        """The fields at each snapshot."""
         return self.result.states
 
     @property
@@ -82,7 +77,6 @@ class Evolution(Outcome):
 
     @property
     def warnings(self) -> tuple:
-        """The spatial error's message, when it was not estimated or exceeds its tolerance."""
         if self.space is None or self.space.status == Status.CONVERGED:
             return ()
         missed = self.space.status == Status.TOLERANCE_NOT_MET
@@ -118,32 +112,27 @@ def run_evolve(theta, H, params: STZParameters, *, t_end, init="steady", H_init=
         Inclination (degrees) and layer height (unit of ℓ).
     params : STZParameters
     t_end : float
-        Horizon (time unit: E0 = α = 1, ρg = 1).
+        Horizon (model time).
     init : {"steady", "uniform", "jammed"}
-        Initial state: the steady flow of a thicker layer (``H_init``, ``theta_init``),
-        the mean-field flow, or rest with T = perturbation · σ E0 sinh(μζ)/α.
+        Initial state (``H_init``, ``theta_init``: the steady source; ``perturbation``).
     lambda_init : float
-        Initial STZ density Λ at every depth.
+        Initial STZ density Λ.
     n_out : int
-        Snapshots in evolve.csv (t = 0 and n_out − 1 log-spaced times).
+        Snapshots in evolve.csv.
     N : int
         Mesh intervals; ``mesh`` its kind.
     method : {"BDF", "Radau"}
-        Implicit scipy integrator.
     rtol : float
         Integrator tolerance.
     space_rtol : float or None
-        Tolerance of the spatial error at t_end, estimated by re-runs on N/2 and N/4
-        intervals (about as costly again as the run); None: not estimated.
+        Tolerance of the spatial error (re-runs on N/2, N/4); None: not estimated.
     note_progress : callable, optional
-        Called with a function returning what has been reached (for a time-limit message).
+        Called with a function saying what has been reached.
 
     Raises
     ------
-    InputError
-        For a setting outside the usable range (before any work but the horizon's).
-    SolverError
-        If the integrator stops before t_end.
+    InputError, SolverError
+        For a setting out of range; if the integrator stops before t_end.
     """
     for name, value in (("--H", H), ("--t-end", t_end), ("--space-rtol", space_rtol)):
         if value is not None:
@@ -161,7 +150,7 @@ def run_evolve(theta, H, params: STZParameters, *, t_end, init="steady", H_init=
     reached = {"t": 0.0}
 
     def integrate(n):
-        """The run on a mesh of n intervals (the coarse re-runs reuse the steady source)."""
+        """The run on n intervals (the coarse re-runs reuse the steady source)."""
         nonlocal source
         dyn = dy.LayerDynamics(theta, H, params, N=n, mesh=mesh)
         Delta, Lambda, T, source = dy.initial_fields(
@@ -227,8 +216,7 @@ def run_evolve(theta, H, params: STZParameters, *, t_end, init="steady", H_init=
 
 
 def write_evolve(result: Evolution, out_dir) -> list:
-    """Write ``evolve.csv`` (one row per snapshot and node), ``evolve.png`` and
-    ``evolve.json`` into ``out_dir``, together or not at all; return the paths written."""
+    """Write ``evolve.csv``, ``evolve.png`` and ``evolve.json``; the paths written."""
     import numpy as np
     import pandas as pd
 
