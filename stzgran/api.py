@@ -14,10 +14,11 @@ import numpy as np
 
 from stzgran import model
 from stzgran.parameters import STZParameters
+from stzgran.solvers import dynamics as dy
 from stzgran.solvers import threshold_methods, thresholds
 from stzgran.status import InputError
-from stzgran.studies.evolve import Evolution
-from stzgran.studies.profile import Profile
+from stzgran.studies.evolve import Evolution, run_evolve
+from stzgran.studies.profile import Profile, check_settings, solve_height
 
 __all__ = ["Parameters", "coulomb_angle", "hstop", "profile", "evolve", "fit",
            "Profile", "Evolution"]
@@ -132,8 +133,6 @@ def profile(theta_deg: float, H: float, params=None, rtol: float | None = None, 
     >>> print(profile(24.0, 1.5).status)
     jammed
     """
-    from stzgran.studies.profile import check_settings, solve_height
-
     p, theta = _params(params), float(theta_deg)
     rtol, N, max_N, max_iter = check_settings(theta, p, rtol, N_start, max_N, max_iter)
     return solve_height(theta, float(H), p, rtol, N, max_N, "nonlocal", max_iter, method)
@@ -166,6 +165,7 @@ def evolve(theta_deg: float, H: float, t_end: float, params=None, *, init: str =
     Returns
     -------
     stzgran.studies.evolve.Evolution
+        ``verdict``, ``reason``, ``status``, ``t``, ``states``, ``surface_velocity``.
 
     Examples
     --------
@@ -176,9 +176,6 @@ def evolve(theta_deg: float, H: float, t_end: float, params=None, *, init: str =
     >>> round(run.surface_velocity, 4)
     0.1406
     """
-    from stzgran.solvers import dynamics as dy
-    from stzgran.studies.evolve import run_evolve
-
     if perturbation is None:
         perturbation = dy.DEFAULT_PERTURBATION
     return run_evolve(theta_deg, H, _params(params), t_end=t_end, init=init, H_init=H_init,

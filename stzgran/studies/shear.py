@@ -1,8 +1,7 @@
-"""The ``shear`` study: the uniform shear cell (scene 1) in closed form.
+"""The ``shear`` study: the uniform shear cell in closed form (docs/shear.md).
 
-:func:`run_shear` computes the Coulomb angle Φ and, per angle, the cell's steady state;
-:func:`write_shear` writes ``shear.csv`` (with angles) and the sidecar ``shear.json``,
-whose ``"figures"`` list is empty (there is no figure).
+:func:`run_shear` computes Φ and each angle's steady state; :func:`write_shear` writes
+``shear.csv`` (with angles) and ``shear.json``.
 """
 
 from __future__ import annotations
@@ -17,21 +16,7 @@ from stzgran.status import Outcome, Status
 
 @dataclass(frozen=True)
 class ShearStudy(Outcome):
-    """Everything ``stzgran shear`` reports.
-
-    Attributes
-    ----------
-    params : STZParameters
-    coulomb_angle_deg : float
-        Φ (degrees).
-    states : tuple of ShearCellState
-        One per angle, in the order given.
-    wall_time_s : float
-        Wall time of the computation (s).
-    status : Status
-        ``closed-form``: nothing is iterated.
-    message : str
-    """
+    """Everything ``stzgran shear`` reports: Φ (degrees) and one state per angle."""
 
     params: STZParameters
     coulomb_angle_deg: float
@@ -43,13 +28,11 @@ class ShearStudy(Outcome):
 
     @property
     def results(self) -> dict:
-        """The sidecar's ``results`` (also printed by ``--json``)."""
         return {"coulomb_angle_deg": self.coulomb_angle_deg,
                 "states": [asdict(s) for s in self.states]}
 
     @property
     def summary(self) -> tuple[str, ...]:
-        """The lines printed on stdout: Φ, then one line per angle."""
         p = self.params
         lines = [f"Coulomb angle Φ = {self.coulomb_angle_deg:.6f}° (γ = {p.gamma:g}, "
                  f"μ = {p.mu:g})"]
@@ -65,14 +48,7 @@ class ShearStudy(Outcome):
 
 
 def run_shear(thetas, params: STZParameters) -> ShearStudy:
-    """Coulomb angle and the shear cell's steady state at each angle.
-
-    Parameters
-    ----------
-    thetas : sequence of float
-        Stress ratios as angles, ζ = tan θ (degrees); may be empty.
-    params : STZParameters
-    """
+    """Φ and the shear cell's state at each angle ``thetas`` (degrees, ζ = tan θ)."""
     with Timer() as timer:
         phi = coulomb_angle(params)
         states = tuple(shear_cell(t, params) for t in thetas)
@@ -80,8 +56,7 @@ def run_shear(thetas, params: STZParameters) -> ShearStudy:
 
 
 def write_shear(result: ShearStudy, out_dir) -> list:
-    """Write ``shear.csv`` (when there are angles) and ``shear.json`` into ``out_dir``,
-    together or not at all; return the paths written."""
+    """Write ``shear.csv`` (when there are angles) and ``shear.json``; the paths written."""
     from stzgran.io.output import OutputSet, sidecar
     from stzgran.plotting.figures import add_figures
 
