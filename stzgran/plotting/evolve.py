@@ -1,5 +1,4 @@
-"""The figure of ``stzgran evolve``: how a layer flows on or stops, in space and time,
-and the words it carries, generated from the run's verdict."""
+"""The figure of ``stzgran evolve``: how a layer flows on or stops, in space and time."""
 
 from __future__ import annotations
 
@@ -8,44 +7,26 @@ import numpy as np
 from stzgran.plotting.figures import LEGEND_SIZE, FigureText, agg_pyplot, draw_text
 from stzgran.status import Status, Verdict
 
-#: Strain rates below this fraction of the initial maximum share the central colour
-#: (the linear part of the symmetric-log colour scale).
+#: Strain rates below this fraction of the initial maximum share the central colour.
 MAP_DYNAMIC_RANGE = 1e-8
-#: Levels of χ / tanh(μζ) (distance to the yield condition) drawn as the jamming front,
-#: each with its own line style (listed in the legend, not written on the map, where
-#: labels pile up or are clipped at the edges).
+#: Levels of χ / tanh(μζ) drawn as the jamming front, and their line styles.
 FRONT_LEVELS = (1e-3, 1e-2, 1e-1)
 FRONT_STYLES = (":", "--", "-")
-#: Guide laws of u(H, t) on the jamming side, drawn only when the verdict is the one
-#: they describe: jammed → u ∝ t⁻³ (the jamming branch's asymptote); undecided → the
-#: marginal law u ∝ 1/t the verdict could not tell the layer from. A flowing layer gets
-#: no guide (its decay stops).
+#: Guide law (power of t, name) of u(H, t) drawn for each verdict.
 GUIDES = {Verdict.JAMMED.value: (-3.0, "jamming branch"),
           Verdict.UNDECIDED.value: (-1.0, "marginal law")}
 
 
 def has_backward_shear(strain_rate) -> bool:
-    """Whether ε̇ < 0 anywhere beyond the map's dynamic range (relative to the initial
-    maximum): then the map uses a diverging colour scale."""
+    """Whether ε̇ < 0 anywhere beyond the map's dynamic range (a diverging colour scale)."""
     ref = np.max(np.abs(strain_rate[0])) or 1.0
     return bool(np.nanmin(np.asarray(strain_rate) / ref) < -MAP_DYNAMIC_RANGE)
 
 
 def evolve_figure_text(setting: str, verdict: str, reason: str, backward: bool, space=None,
                        file="evolve.png") -> FigureText:
-    """Title and caption of ``evolve.png``.
-
-    Parameters
-    ----------
-    setting : str
-        The run in words (angle, height, initial state), the start of the title.
-    verdict, reason : str
-        The verdict (flowing, jammed, undecided) and the criterion that decided it.
-    backward : bool
-        :func:`has_backward_shear` of the strain-rate samples.
-    space : SpatialErrorEstimate, optional
-        Named in the caption when it missed its tolerance.
-    """
+    """Title and caption of ``evolve.png``; ``setting``: the run in words, ``backward``:
+    :func:`has_backward_shear`, ``space``: named when it missed its tolerance."""
     levels = ", ".join(f"{v:g}" for v in FRONT_LEVELS)
     guide = GUIDES.get(str(verdict))
     scale = ("symmetric log colour scale: red forward, blue backward shear, which this run "
@@ -70,33 +51,23 @@ def evolve_figure(t, y_over_H, strain_rate, chi_rel, surface_velocity, log_slope
     Parameters
     ----------
     t : ndarray, shape (m,)
-        Sample times (> 0, log-spaced).
+        Sample times (> 0).
     y_over_H : ndarray, shape (n,)
-        Node heights over H.
-    strain_rate : ndarray, shape (m, n)
-        ε̇(y, t) (negative where the layer shears backwards).
-    chi_rel : ndarray, shape (m, n)
-        χ / tanh(μζ): 1 far from yield, → 0 where the layer jams.
+    strain_rate, chi_rel : ndarray, shape (m, n)
+        ε̇(y, t) and χ / tanh(μζ).
     surface_velocity, log_slope : ndarray, shape (m,)
         u(H, t) and q = d ln u(H)/d ln t.
     window : (float, float) or None
         The verdict's time window, shaded.
     thresholds : dict
-        With keys Q_JAM and Q_LEVEL (drawn on the log-slope panel).
+        Q_JAM and Q_LEVEL.
     verdict : str
-        "flowing", "jammed" or "undecided": which guide law is drawn (:data:`GUIDES`).
     text : FigureText
-        Title and caption (:func:`evolve_figure_text`).
-
-    Returns
-    -------
-    matplotlib.figure.Figure
     """
     from matplotlib.colors import LogNorm, SymLogNorm
     from matplotlib.lines import Line2D
 
     plt = agg_pyplot()
-
     fig, axes = plt.subplots(3, 1, figsize=(7.4, 9.6), sharex=True,
                              gridspec_kw={"height_ratios": [2.2, 1.3, 1.1]})
     ax_map, ax_u, ax_q = axes
@@ -105,7 +76,6 @@ def evolve_figure(t, y_over_H, strain_rate, chi_rel, surface_velocity, log_slope
     top = max(float(np.nanmax(np.abs(rel))), 1.0)
     backward = has_backward_shear(strain_rate)
     if backward:
-        # Diverging: red forward, blue backward, white where |ε̇| is below the range.
         norm = SymLogNorm(linthresh=MAP_DYNAMIC_RANGE, vmin=-top, vmax=top, base=10)
         shown, cmap = rel, "RdBu_r"
         bar_label = "ε̇(y, t) / max ε̇(y, 0)  (red: forward, blue: backward shear)"
@@ -116,20 +86,18 @@ def evolve_figure(t, y_over_H, strain_rate, chi_rel, surface_velocity, log_slope
     mesh = ax_map.pcolormesh(t, y_over_H, shown.T, shading="nearest", norm=norm, cmap=cmap)
     cbar = fig.colorbar(mesh, ax=ax_map, pad=0.01)
     cbar.set_label(bar_label, fontsize=8)
-    if backward:  # a tick every four decades each side, or the labels pile up
+    if backward:  # a tick every four decades each side
         ticks = [10.0 ** k for k in range(int(np.ceil(np.log10(top))),
                                           int(np.log10(MAP_DYNAMIC_RANGE)) - 1, -4)]
         cbar.set_ticks([-v for v in ticks] + [0.0] + ticks[::-1])
     finite = np.isfinite(chi_rel)
-    handles = []
     if finite.any() and np.nanmin(chi_rel) < max(FRONT_LEVELS):
+        colour = "k" if backward else "cyan"
         ax_map.contour(t, y_over_H, np.where(finite, chi_rel, np.nan).T,
-                       levels=list(FRONT_LEVELS), colors="cyan" if not backward else "k",
+                       levels=list(FRONT_LEVELS), colors=colour,
                        linewidths=1.0, linestyles=list(FRONT_STYLES))
-        handles = [Line2D([], [], color="cyan" if not backward else "k", ls=s, lw=1.0,
-                          label=f"χ/tanh μζ = {v:g}")
+        handles = [Line2D([], [], color=colour, ls=s, lw=1.0, label=f"χ/tanh μζ = {v:g}")
                    for v, s in zip(FRONT_LEVELS, FRONT_STYLES)]
-    if handles:
         ax_map.legend(handles=handles, fontsize=LEGEND_SIZE, loc="upper left",
                       framealpha=0.85, title="jamming front", title_fontsize=LEGEND_SIZE)
     ax_map.set_xscale("log")
@@ -150,7 +118,7 @@ def evolve_figure(t, y_over_H, strain_rate, chi_rel, surface_velocity, log_slope
         power, name = guide
         ax_u.loglog(t[tail], u[-1] * (t[tail] / t[-1]) ** power, color="0.35", ls="--",
                     lw=1.2, label=f"{name}: ∝ t^{power:g}")
-    if positive.any():  # limits from the data, so a guide cannot squash the curve
+    if positive.any():  # so a guide cannot squash the curve
         ax_u.set_ylim(u[positive].min() / 2.0, u[positive].max() * 2.0)
     ax_u.set_ylabel("surface velocity |u(H)|")
     ax_u.legend(fontsize=LEGEND_SIZE, loc="lower left")

@@ -5,26 +5,23 @@ from __future__ import annotations
 import math
 import textwrap
 
+import numpy as np
+
 from stzgran.plotting.figures import (LEGEND_SIZE, FigureText, agg_pyplot, draw_text,
                                       plain_log_ticks, spaced)
 
-#: How far (degrees) the θ axis extends beyond the points and Φ, and the margin (factor)
-#: of the log H axis beyond the values drawn.
+#: Margins of the θ axis (degrees) and of the log H axis (factor).
 THETA_MARGIN, H_MARGIN = 0.5, 1.25
-#: Below this many decades the H axis gets plain ticks at these round mantissas
-#: (matplotlib would label a short log axis 1.8×10⁰ … 2.8×10⁰ or not at all).
+#: An H axis shorter than this many decades gets plain ticks at these mantissas.
 FEW_DECADES, ROUND_TICKS = 2.0, (1.0, 1.5, 2.0, 3.0, 5.0, 7.0)
-#: At most this many sweep angles are drawn with markers; beyond, a line only.
+#: Most angles drawn with markers.
 MAX_MARKED = 60
-#: A reference table further than this many decades from the curve (another length
-#: unit) is not drawn: the caption says so.
+#: A reference table this many decades from the curve (another unit) is not drawn.
 TABLE_DECADES_APART = 6.0
 
 
 def _table_apart(hstops, table) -> float:
-    """Decades between the curve's and the table's median H_stop (0 with no curve)."""
-    import numpy as np
-
+    """Decades between the curve's and the table's median H_stop (0 without either)."""
     h = np.asarray(hstops, dtype=float)
     h = h[np.isfinite(h) & (h > 0)]
     if table is None or h.size == 0:
@@ -35,25 +32,15 @@ def _table_apart(hstops, table) -> float:
 def hstop_figure_text(thetas, hstops, rel_errors, coulomb_angle_deg, params, method,
                       table=None, file="hstop.png", rtol=None, missed=(),
                       missed_words="tolerance-not-met") -> FigureText:
-    """Title and caption of ``hstop.png``, from the sweep's results.
+    """Title and caption of ``hstop.png``.
 
     Parameters
     ----------
     thetas, hstops, rel_errors : array_like, shape (n,)
-        Angles (degrees), H_stop (unit of ℓ; inf where θ ≤ Φ) and each value's relative
-        error estimate.
-    coulomb_angle_deg : float
-        Φ (degrees).
-    params : STZParameters
-    method : str
-    table : HstopTable, optional
-    rtol : float, optional
-        The tolerance on each estimate (named with ``missed``).
+        Angles (degrees), H_stop (unit of ℓ; inf at θ ≤ Φ), relative error estimates.
     missed : sequence of float
-        Angles (degrees) whose estimate exceeds rtol, with the statuses ``missed_words``.
+        Angles whose estimate exceeds ``rtol``, with the statuses ``missed_words``.
     """
-    import numpy as np
-
     h = np.asarray(hstops, dtype=float)
     err = np.asarray(rel_errors, dtype=float)
     finite = np.isfinite(h)
@@ -86,33 +73,16 @@ def hstop_figure_text(thetas, hstops, rel_errors, coulomb_angle_deg, params, met
 
 def plot_hstop(thetas, hstops, coulomb_angle_deg: float, params, method: str,
                table=None, *, rel_errors=None, text: FigureText):
-    """H_stop against θ on a log scale in H, with Φ and an optional reference table.
+    """H_stop against θ on a log H axis, with Φ, error bars and a reference table.
 
     Parameters
     ----------
-    thetas, hstops : array_like, shape (n,)
-        Angles (degrees) and H_stop (unit of ℓ); infinite values (θ ≤ Φ) are not drawn.
-    coulomb_angle_deg : float
-        Φ, drawn as the vertical asymptote H_stop → ∞.
-    params : STZParameters
-        For the legend (γ, μ, ℓ).
-    method : str
-        Method name, for the legend.
-    table : HstopTable, optional
-        Reference data to overlay (its label says when it is sampled from a fit law).
-    rel_errors : array_like, shape (n,), optional
-        Relative error estimate of each value, drawn as error bars.
+    thetas, hstops, rel_errors : array_like, shape (n,)
+        Angles (degrees), H_stop (unit of ℓ; inf is not drawn), relative error estimates.
     text : FigureText
         Title and caption (:func:`hstop_figure_text`).
-
-    Returns
-    -------
-    matplotlib.figure.Figure
     """
-    import numpy as np
-
     plt = agg_pyplot()
-
     thetas = np.asarray(thetas, dtype=float)
     hstops = np.asarray(hstops, dtype=float)
     finite = np.isfinite(hstops)
@@ -128,8 +98,7 @@ def plot_hstop(thetas, hstops, coulomb_angle_deg: float, params, method: str,
         h = hstops[finite]
         yerr = np.vstack([h - h / (1.0 + err), h * err])
         marker = "o" if finite.sum() <= MAX_MARKED else None
-        # A line joins neighbouring angles only when there are enough of them to
-        # outline a curve; two or three points are shown as points.
+        # Two or three points are no curve: no line.
         ls = "-" if finite.sum() > 3 else "none"
         ax.errorbar(thetas[finite], h, yerr=yerr, color="C0", marker=marker, ms=3.5,
                     lw=1.2, ls=ls, capsize=2.5, elinewidth=1, label=label)
@@ -152,10 +121,9 @@ def plot_hstop(thetas, hstops, coulomb_angle_deg: float, params, method: str,
     angles = [coulomb_angle_deg, *thetas, *(table.theta_deg if table is not None else [])]
     lo, hi = min(angles), max(angles)
     ax.set_xlim(lo - THETA_MARGIN, hi + THETA_MARGIN)
-    # Shade θ ≤ Φ, where every layer jams.
     ax.axvspan(lo - THETA_MARGIN, coulomb_angle_deg, color="0.85", alpha=0.5, lw=0)
     ax.grid(True, which="both", alpha=0.25)
-    # Below the axes: inside, the legend would hide the steep part of the curves.
+    # Below the axes: inside, it would hide the steep part of the curve.
     ax.legend(fontsize=LEGEND_SIZE, loc="upper center", bbox_to_anchor=(0.5, -0.13),
               frameon=False)
     draw_text(fig, text)
@@ -164,10 +132,7 @@ def plot_hstop(thetas, hstops, coulomb_angle_deg: float, params, method: str,
 
 
 def _h_axis(ax, values) -> None:
-    """Limits of the log H axis from every value drawn (matplotlib's autoscale loses
-    curves far from the rest), and plain round ticks on a short axis."""
-    import numpy as np
-
+    """Limits of the log H axis from every value drawn; plain round ticks on a short one."""
     v = np.asarray([x for x in values if math.isfinite(x) and x > 0], dtype=float)
     if v.size == 0:
         return

@@ -1,5 +1,4 @@
-"""The figure of ``stzgran profile``: Δ, T and u against y/H, as the paper's Fig. 1(a–c),
-and the words it carries, generated from the profiles that were computed."""
+"""The figure of ``stzgran profile``: Δ, T and u against y/H (the paper's Fig. 1 a–c)."""
 
 from __future__ import annotations
 
@@ -9,27 +8,18 @@ from stzgran.plotting.figures import (LEGEND_SIZE, MAX_LEGEND_ENTRIES, FigureTex
                                       agg_pyplot, draw_text)
 from stzgran.status import Status
 
-#: Line styles in the paper's order (H = 5 solid, 10 dashed, 20 dot-dashed, 40 dotted),
-#: cycled together with the colours so that no two curves share both.
+#: Line styles in the paper's order, cycled with the colours.
 LINE_STYLES = ("-", "--", "-.", ":")
 #: Panels: (field of the profile, axis label, panel tag).
 PANELS = (("Delta", "Δ", "(a)"), ("T", "T (ρg = 1 units)", "(b)"),
           ("u", "u (ρg = 1 units)", "(c)"))
-#: Most heights listed by value in the title, and jammed heights named inside each panel.
+#: Most heights listed in the title, and jammed heights named in each panel.
 TITLE_HEIGHTS, PANEL_JAMMED = 12, 6
 
 
 def profile_figure_text(profiles, theta_deg, hstop, params,
                         file="profile.png") -> FigureText:
-    """Title and caption of ``profile.png``.
-
-    Parameters
-    ----------
-    profiles : list of SteadyProfile
-    theta_deg, hstop : float
-        The angle (degrees) and H_stop there (inf at or below Φ).
-    params : STZParameters
-    """
+    """Title and caption of ``profile.png`` (``hstop``: inf at θ ≤ Φ)."""
     flowing = [p for p in profiles if p.status != Status.JAMMED]
     jammed = [p.H for p in profiles if p.status == Status.JAMMED]
     hs = (", ".join(f"{p.H:g}" for p in profiles) if len(profiles) <= TITLE_HEIGHTS else
@@ -64,23 +54,8 @@ def profile_figure_text(profiles, theta_deg, hstop, params,
 
 
 def profile_figure(profiles, text: FigureText):
-    """Three panels Δ, T and u against y/H, one curve per flowing layer.
-
-    Up to :data:`~stzgran.plotting.figures.MAX_LEGEND_ENTRIES` heights, each curve gets a
-    colour and a line style and a legend entry; beyond, a colour from a colour bar of H.
-    Jammed layers have no curve (Δ is undefined, T = u = 0): each panel names them.
-
-    Parameters
-    ----------
-    profiles : list of SteadyProfile
-        Arrays of shape (n_i,) on the nodes ``y``.
-    text : FigureText
-        Title and caption (:func:`profile_figure_text`).
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-    """
+    """Three panels Δ, T and u against y/H, one curve per flowing layer (a legend, or a
+    colour bar beyond MAX_LEGEND_ENTRIES heights); each panel names the jammed layers."""
     import matplotlib as mpl
 
     plt = agg_pyplot()
@@ -121,6 +96,6 @@ def profile_figure(profiles, text: FigureText):
     elif flowing:
         axes[2].legend(fontsize=LEGEND_SIZE, loc="upper left")
     draw_text(fig, text)
-    if not (colour_bar and flowing):  # the colour bar's own axes rule tight_layout out
+    if not (colour_bar and flowing):  # the colour bar's axes rule tight_layout out
         fig.tight_layout()
     return fig
