@@ -29,14 +29,6 @@ MAX_BUDGET_SECONDS = 7 * 24 * 3600.0
 _RUN = {"seconds": None, "reached": None}
 
 
-class BadInput(click.ClickException):
-    exit_code = EXIT_BAD_INPUT
-
-
-class SolverFailure(click.ClickException):
-    exit_code = EXIT_FAILURE
-
-
 def _one_line(text) -> str:
     return "; ".join(line.strip() for line in str(text).splitlines() if line.strip())
 
@@ -72,14 +64,6 @@ def _report(kind) -> int:
 class StzgranGroup(click.Group):
     """A click group that reports every error in one ``Error: …`` line, no traceback."""
 
-    def invoke(self, ctx):
-        try:
-            return super().invoke(ctx)
-        except InputError as exc:
-            raise BadInput(str(exc)) from None
-        except SolverError as exc:
-            raise SolverFailure(f"solver failed: {exc}") from None
-
     def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True,
              **extra):
         if not standalone_mode:
@@ -101,6 +85,12 @@ class StzgranGroup(click.Group):
                     hint = f" (see {exc.ctx.command_path} --help)"
                 click.echo(f"Error: {_one_line(exc.format_message())}{hint}", err=True)
                 code = exc.exit_code
+            except InputError as exc:
+                click.echo(f"Error: {_one_line(exc)}", err=True)
+                code = EXIT_BAD_INPUT
+            except SolverError as exc:
+                click.echo(f"Error: solver failed: {_one_line(exc)}", err=True)
+                code = EXIT_FAILURE
             except (budget.Interrupted, KeyboardInterrupt, click.Abort):
                 code = _report(budget.Interrupted)
             except budget.TimeLimitReached:
