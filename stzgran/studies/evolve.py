@@ -26,24 +26,16 @@ class Evolution(Outcome):
 
     Attributes
     ----------
-    theta_deg, H, t_end : float
-        Inclination (degrees), layer height (unit of ℓ), horizon (model time).
-    init : str
-    verdict : str
-        ``"flowing"``, ``"jammed"`` or ``"undecided"``.
-    reason : str
-        Which criterion decided.
-    params : STZParameters
+    verdict, reason : str
+        ``"flowing"``, ``"jammed"`` or ``"undecided"``, and which criterion decided.
     result : stzgran.solvers.dynamics.EvolveResult
         The integration on N intervals.
     space : SpatialErrorEstimate or None
         The spatial error of u(H), T(0), Δ(0) at t_end (None: not estimated).
     results : dict
         The sidecar's ``results``.
-    wall_time_s : float
     status : Status
         ``tolerance-not-met`` (spatial error, not ok), ``ok`` or the integration's status.
-    message : str
     """
 
     theta_deg: float
@@ -108,22 +100,11 @@ def run_evolve(theta, H, params: STZParameters, *, t_end, init="steady", H_init=
 
     Parameters
     ----------
-    theta, H : float
-        Inclination (degrees) and layer height (unit of ℓ).
+    theta, H, t_end : float
+        Inclination (degrees), layer height (unit of ℓ), horizon (model time).
     params : STZParameters
-    t_end : float
-        Horizon (model time).
-    init : {"steady", "uniform", "jammed"}
-        Initial state (``H_init``, ``theta_init``: the steady source; ``perturbation``).
-    lambda_init : float
-        Initial STZ density Λ.
-    n_out : int
-        Snapshots in evolve.csv.
-    N : int
-        Mesh intervals; ``mesh`` its kind.
-    method : {"BDF", "Radau"}
-    rtol : float
-        Integrator tolerance.
+    init, H_init, theta_init, perturbation, lambda_init, n_out, N, mesh, method, rtol
+        As the options of ``stzgran evolve``.
     space_rtol : float or None
         Tolerance of the spatial error (re-runs on N/2, N/4); None: not estimated.
     note_progress : callable, optional

@@ -38,22 +38,16 @@ class HstopStudy(Outcome):
 
     Attributes
     ----------
-    method : str
-    params : STZParameters
-    coulomb_angle_deg : float
-        Φ (degrees).
     angles : tuple of HstopResult, shape (n,)
-        One per angle, in increasing θ.
+        One per angle, in increasing θ (Φ is ``coulomb_angle_deg``).
     table : HstopTable or None
         The reference table overlaid on the figure.
-    rtol : float
     settings : dict
         The sidecar's ``settings``.
     compute_s, wall_time_s : float
         Time of the sweep, and of the whole study (s).
     status : Status
         ``ok``, or the first of :data:`MARKED` some angle has.
-    message : str
     """
 
     method: str
@@ -137,16 +131,8 @@ def run_hstop(params: STZParameters, *, theta_range=None, thetas=(),
     params : STZParameters
     theta_range : (float, float, float), optional
         START, STOP, STEP (degrees); default :data:`DEFAULT_RANGE` unless ``thetas``.
-    thetas : sequence of float
-        Single angles (degrees).
-    method : str
-        A method of :data:`CLI_METHOD_NAMES`.
-    rtol : float
-        Tolerance on each angle's estimated relative error.
-    N, t_end : int, float, optional
-        Mesh intervals of a meshed method, horizon of the dynamic one.
-    data_file : str, optional
-        Reference table to overlay (default: the bundled one; ``no_data``: none).
+    thetas, method, rtol, N, t_end, data_file, no_data
+        As the options of ``stzgran hstop``.
     progress : callable, optional
         ``progress(n)`` → a context manager giving a bar with ``update(k)``.
 

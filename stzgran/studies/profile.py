@@ -107,17 +107,14 @@ class ProfileStudy(Outcome):
 
     Attributes
     ----------
-    theta_deg, hstop : float
-        The angle (degrees) and the closed-form H_stop there (inf at θ ≤ Φ).
-    params : STZParameters
+    hstop : float
+        The closed-form H_stop at ``theta_deg`` (inf at θ ≤ Φ).
     profiles : tuple of Profile
         One per height, in the order given.
     settings : dict
         The sidecar's ``settings``.
-    wall_time_s : float
     status : Status
         ``tolerance-not-met`` (not ok), ``some-jammed`` or ``ok``.
-    message : str
     """
 
     theta_deg: float
@@ -187,16 +184,8 @@ def run_profile(theta, heights, params: STZParameters, *, rtol=None, N=None, max
     heights : sequence of float
         Layer heights (unit of ℓ).
     params : STZParameters
-    rtol : float, optional
-        Relative tolerance of u(H), T(0), Δ(0) and the profiles (default 1e-6).
-    N, max_N : int, optional
-        Coarsest and finest finite-difference levels.
-    model : {"auto", "local", "nonlocal"}
-        ``auto``: the closed form where its estimated deviation is ≤ rtol.
-    max_iter : int, optional
-        Newton iteration cap per level.
-    method : {"auto", "spectral", "differences"}
-        Discretisation of the nonlocal solves.
+    rtol, N, max_N, model, max_iter, method
+        As the options of ``stzgran profile`` (None: the default).
     progress : callable, optional
         ``progress(heights)`` → a context manager yielding the heights.
 
