@@ -67,10 +67,6 @@ class HstopStudy(Outcome):
         return tuple(r for r in self.angles if r.status in MARKED)
 
     @property
-    def rows(self) -> tuple:
-        return tuple({k: r.to_dict()[k] for k in HSTOP_COLUMNS} for r in self.angles)
-
-    @property
     def results(self) -> dict:
         return {"coulomb_angle_deg": self.coulomb_angle_deg, "compute_time_s": self.compute_s,
                 "n_angles": len(self.angles),
@@ -198,7 +194,8 @@ def write_hstop(study: HstopStudy, out_dir) -> list:
                              missed=[r.theta_deg for r in study.marked],
                              missed_words="/".join(sorted({str(r.status) for r in study.marked})))
     with OutputSet(out_dir) as out:
-        out.write_rows("hstop.csv", study.rows, HSTOP_COLUMNS, float_format="%.12g")
+        out.write_rows("hstop.csv", [r.to_dict() for r in rs], HSTOP_COLUMNS,
+                       float_format="%.12g")
         out.save_figure("hstop.png", plot_hstop(
             thetas, hstops, study.coulomb_angle_deg, study.params, study.method, study.table,
             rel_errors=errors, text=text))
