@@ -22,7 +22,7 @@ class OverBudget(Exception):
 
 
 class TimeLimitReached(BaseException):
-    """A command's ``--max-seconds`` ran out (a BaseException: no ``except`` takes it)."""
+    """A command's ``--max-seconds`` ran out (no ``except Exception`` takes it)."""
 
 
 class Interrupted(BaseException):
