@@ -1,14 +1,9 @@
 """The steady profile's peer: what a competent user would write instead of stzgran.
 
-scipy ``solve_bvp`` on the kernel's ODE form of the steady problem,
-
-    ω − ℓ² ω'' = ζ ε̇(ω),  ω'(0) = ω(0)/ℓ,  ω'(H) = −ω(H)/ℓ,  u' = 2 ε̇,  u(0) = 0,
-
-ε̇(ω) the positive root of ε̇^{2/3} = g(y)(s − c ε̇/(γω)), g = E0 (σ/α)^{1/3}; state
-[ω, ω', u], analytic Jacobian, the local closed form as start, in y = H(1 − t²) (t = 0 at
-the surface), which makes the √(H − y) surface behaviour smooth in t. The profile study of
-``stzgran bench`` and ``benchmarks/profile_peer.py`` time it against stzgran's solver; the
-tests use it as a check of :mod:`stzgran.solvers.reference` (another discretisation).
+scipy ``solve_bvp`` on the kernel's ODE form ω − ℓ² ω'' = ζ ε̇(ω), ω'(0) = ω(0)/ℓ,
+ω'(H) = −ω(H)/ℓ, u' = 2 ε̇, in t with y = H(1 − t²), from the local closed form. ``stzgran
+bench`` and ``benchmarks/profile_peer.py`` time it; the tests check the reference against it
+(``docs/reference.md``). Entry: :func:`peer_profile`.
 """
 
 from __future__ import annotations
@@ -20,21 +15,14 @@ import numpy as np
 from stzgran.model import local_profile, stress_ratio
 from stzgran.parameters import STZParameters
 
-#: Nodes of the peer's initial mesh in t.
-PEER_START_NODES = 41
-#: solve_bvp's node cap (its default, 1000, is what fails first in the y formulation).
-PEER_MAX_NODES = 100_000
-#: Newton iterations of the per-point cubic (monotone from the upper bound).
-_CUBIC_ITER = 40
-
 
 def _rate(omega, g, s, c, gamma):
-    """ε̇(ω) and dε̇/dω from w² + (g c/(γω)) w³ = g s, w = ε̇^{1/3}; arrays of one shape."""
+    """ε̇(ω) and dε̇/dω from w² + (g c/(γω)) w³ = g s, w = ε̇^{1/3}."""
     omega = np.maximum(omega, 1e-300)
     q = g * c / (gamma * omega)
     rhs = g * s
     w = np.minimum(np.sqrt(rhs), np.cbrt(rhs / np.maximum(q, 1e-300)))
-    for _ in range(_CUBIC_ITER):
+    for _ in range(40):  # Newton, monotone from the upper bound
         dfw = 2.0 * w + 3.0 * q * w * w
         step = np.where(dfw > 0, (w * w + q * w ** 3 - rhs) / np.where(dfw > 0, dfw, 1.0), 0.0)
         w = w - step
@@ -45,24 +33,24 @@ def _rate(omega, g, s, c, gamma):
     return w ** 3, 3.0 * w * w * dw
 
 
-def peer_profile(theta_deg, H, params: STZParameters, tol, nodes=PEER_START_NODES):
+def peer_profile(theta_deg, H, params: STZParameters, tol, nodes=41):
     """Solve the steady profile with scipy's solve_bvp in t, y = H(1 − t²).
 
     Parameters
     ----------
     theta_deg, H : float
-        Inclination (degrees) and layer height (length unit of ℓ).
+        Inclination (degrees) and layer height (units of ℓ).
     params : STZParameters
     tol : float
-        solve_bvp's ``tol`` and ``bc_tol`` (relative to 1 + |f|).
+        solve_bvp's ``tol`` and ``bc_tol``.
     nodes : int
         Nodes of the initial mesh.
 
     Returns
     -------
     dict
-        ``u_surface``, ``T_base``, ``Delta_base``, ``nodes`` (final mesh size),
-        ``status`` (solve_bvp's: 0 converged), ``message``.
+        ``u_surface``, ``T_base``, ``Delta_base``, ``nodes`` (final mesh size), ``status``
+        (solve_bvp's, 0 converged), ``message``.
     """
     from scipy.integrate import solve_bvp
 
@@ -101,11 +89,11 @@ def peer_profile(theta_deg, H, params: STZParameters, tol, nodes=PEER_START_NODE
     loc = local_profile(theta_deg, H, y, params)
     domega_dy = -0.5 * loc.omega / np.maximum(H - y, 1e-300)  # ω_loc ∝ √(H − y)
     domega_dy[0] = domega_dy[1]
-    # Far trial iterates overflow the rate's cubic (e.g. ℓ = 2⁻⁷): solve_bvp then reports
-    # its failure in its status, which the caller reads; numpy's warnings would be noise.
+    # Far trial iterates can overflow the cubic; solve_bvp's status reports the failure.
+    # Its default node cap, 1000, is what fails first.
     with np.errstate(all="ignore"):
         sol = solve_bvp(fun, bc, t, np.vstack((loc.omega, domega_dy, loc.u)), fun_jac=jac,
-                        bc_jac=bc_jac, tol=tol, max_nodes=PEER_MAX_NODES, bc_tol=tol)
+                        bc_jac=bc_jac, tol=tol, max_nodes=100_000, bc_tol=tol)
         omega0 = float(sol.y[0, -1])
         rate0 = float(_rate(np.array([omega0]), g_of(np.array([1.0])), s, c, gamma)[0][0])
         T_base = (H * sin_t * rate0 / params.alpha) ** (2.0 / 3.0)
