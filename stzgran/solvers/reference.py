@@ -1,41 +1,12 @@
 """Independent high-order reference for the steady nonlocal profile on an incline.
 
-It exists to measure the errors of :mod:`stzgran.solvers.steady` and shares no
-discretisation with it (no mesh, kernel matrix, quadrature or solver of it is used). Units:
-ρg = 1, lengths in the unit of ℓ, u(0) = 0 and du/dy = 2 ε̇. It needs mpmath
-(``pip install 'stzgran[test]'``). Entry: :func:`reference_profile` → :class:`ReferenceResult`.
-
-Formulation
------------
-With ζ = tan θ, τ = tanh(μζ), c = cosh(μζ), g = E0 (σ/α)^{1/3}, σ = (H − y) sin θ and
-A = γζτ (:func:`stzgran.model.linear_gain`), write ε̇ = a φ, ω = a ψ, ψ = ζ K[φ],
-b = a^{2/3}, K the kernel (1/2ℓ) e^{−|y−y'|/ℓ} on [0, H]. The per-depth equation
-ε̇^{2/3} = g (s − c ε̇/(γω)) becomes, for Δ = φ/(γψ) = m³,
-
-    m³ + β m² = τ,   β = b (γψ)^{2/3} / (g c),                              (1)
-
-one positive root. With δ = τ − Δ = β m², φ = γψΔ = A K[φ] − γψδ. Let e1 be the
-kernel's exact principal eigenfunction on [0, H] (K e1 = κ1 e1, e1 = cos(k(y − H/2)),
-tan(kH/2) = 1/(kℓ)) and split φ = e1 + χ with ∫ e1 χ dy = 0. Then
-
-    χ − A K[χ] − (A κ1 − 1) e1 + γ ψ δ(ψ, b) = 0,   ψ = ζ (κ1 e1 + K[χ]).    (2)
-
-K is never applied to e1 numerically, and the defect A κ1(H) − 1, which is O(H/H_stop − 1)
-near the threshold, is evaluated in 40-digit arithmetic: the errors are then relative to
-χ, and b keeps its relative accuracy as H → H_stop (b → 0 linearly).
-
-Discretisation
---------------
-Nyström in t, y = H(1 − t²), which makes ε̇ ∝ √(H − y) = √H t smooth: [0, 1] is split into
-elements graded geometrically towards the surface (in t) and the base boundary layer (in
-y), each with p Gauss–Legendre nodes. K[χ] at a node is integrated element by element: by
-the element's Gauss rule where the kernel is smooth across it (a bound of that rule's error
-below 1e-18), otherwise by product integration: the element is cut at the node and at the
-distances ℓ·``_BREAKS``, and ``_SUB_NODES`` Gauss points on each piece integrate the
-exponential times the element's interpolant of χ. Newton's method on (2) bordered by
-⟨e1, χ⟩ = 0. Each rung of :data:`LADDER` starts from the previous one; the estimate is the
-relative change between the last two rungs (the error of the coarser one: convergence is
-geometric in p), never below the rounding floor ``_FLOOR``.
+It measures the errors of :mod:`stzgran.solvers.steady` and shares no discretisation with
+it: Nyström on the kernel itself in t, y = H(1 − t²), split around the kernel's exact
+principal eigenfunction, with the defect A κ1(H) − 1 in 40 digits, on Gauss–Legendre
+elements of p nodes; each rung of :data:`LADDER` starts from the previous one and the
+estimate is the relative change between the last two. Equations (1) and (2) below are those
+of ``docs/reference.md``. Units: ρg = 1, lengths in ℓ, u(0) = 0, du/dy = 2 ε̇. Needs mpmath
+(``pip install 'stzgran[test]'``). Entry: :func:`reference_profile`.
 """
 
 from __future__ import annotations
@@ -51,30 +22,18 @@ from stzgran.model import check_angle, check_rates, hstop_exact, linear_gain, st
 from stzgran.parameters import STZParameters
 from stzgran.status import Outcome, Status, shown_against
 
-#: Refinement ladder: (nodes per element p, surface grading ratio in t, base grading
-#: ratio in y); convergence is geometric in p.
+#: Refinement ladder: (nodes per element p, surface grading ratio in t, base ratio in y).
 LADDER = ((8, 0.35, 1.6), (12, 0.35, 1.6), (16, 0.35, 1.6), (20, 0.35, 1.6), (24, 0.35, 1.6))
 #: Newton stops when a step changes χ and b by less than this (relative).
 _NEWTON_STEP_TOL = 1e-15
 _NEWTON_MAX = 60
-#: A rung whose final residual of (2) (O(1) terms, at rounding ~1e-16 when converged)
-#: exceeds this did not converge: its values are not used for an estimate.
+#: A rung whose final residual of (2) exceeds this did not converge (no estimate from it).
 _RESIDUAL_TOL = 1e-12
-#: Rounding floor of the relative error estimates (a few ulps of the assembled sums).
-_FLOOR = 2e-15
-#: Product-integration cut points, in units of ℓ from the target (or the element's near
-#: end): pieces of ≤ 8ℓ keep e^{−x/ℓ} resolved by _SUB_NODES points to < 1e-16.
+#: Product-integration cut points in units of ℓ: pieces of ≤ 8ℓ keep e^{−x/ℓ} resolved.
 _BREAKS = np.array([0.0, 0.5, 1.0, 2.0, 3.0, 4.5, 6.5, 9.0, 12.0, 16.0, 21.0, 27.0,
                     34.0, 42.0, 50.0])
 #: Beyond this many ℓ the kernel is below e^{-50} ≈ 2e-22 and is dropped.
 _CUTOFF = 50.0
-#: Gauss points per product-integration piece.
-_SUB_NODES = 16
-#: Smallest surface breakpoint in t (the surface layer of width ~b^{3/2} in t below it
-#: changes ∫φ by < 1e-14 relative).
-_T_MIN = 1e-7
-#: First base element width in units of ℓ.
-_BASE_FIRST = 0.5
 _QUANTITIES = ("u_surface", "T_base", "Delta_base")
 
 
@@ -100,8 +59,7 @@ class _Problem:
 
 
 def _mpmath():
-    """mpmath, for the 40-digit evaluations (no silent fallback: double precision would
-    cost digits near H_stop without the estimate knowing)."""
+    """mpmath, for the 40-digit evaluations (no double-precision fallback)."""
     try:
         import mpmath
     except ImportError as exc:  # pragma: no cover - mpmath ships with the test extra
@@ -110,15 +68,15 @@ def _mpmath():
 
 
 def _defect(A, H, ell):
-    """A κ1(H) − 1 to full double precision (40-digit evaluation of the eigenvalue), and
-    x = kH/2, the root in (0, π/2) of x tan x = H/(2ℓ)."""
+    """A κ1(H) − 1 (eigenvalue in 40 digits) and x = kH/2, the root in (0, π/2) of
+    x tan x = H/(2ℓ)."""
     from scipy.optimize import brentq
     mpmath = _mpmath()
     beta = H / (2.0 * ell)
     x = brentq(lambda x: x * math.sin(x) - beta * math.cos(x), 0.0, math.pi / 2,
                xtol=1e-16, rtol=1e-15)
     with mpmath.workdps(40):
-        # Newton polish of x sin x = β cos x from the double root (quadratic: 2 steps).
+        # Newton polish of x sin x = β cos x from the double root.
         beta = mpmath.mpf(H) / (2 * mpmath.mpf(ell))
         x = mpmath.mpf(x)
         for _ in range(3):
@@ -152,8 +110,7 @@ def _cubic_root(beta, tau):
     with np.errstate(divide="ignore", invalid="ignore"):
         up_pos = np.minimum(np.cbrt(tau), np.where(beta > 0, np.sqrt(tau / beta), np.inf))
     m = np.where(beta >= 0, up_pos, -beta + np.cbrt(tau))
-    # Monotone from above and quadratic near the root: once every step is below 1e-9
-    # relative, one more step reaches rounding (1e-18 would be below it).
+    # Monotone from above and quadratic: one step after 1e-9 reaches rounding.
     for _ in range(200):
         step = (m * m * (m + beta) - tau) / (m * (3.0 * m + 2.0 * beta))
         m = m - step
@@ -164,7 +121,7 @@ def _cubic_root(beta, tau):
 
 
 def _local_relations(prob: _Problem, psi, b, g):
-    """Δ, δ = τ − Δ and the derivatives of G = γψδ for nodes with rate coefficient g > 0."""
+    """Δ, δ = τ − Δ and the derivatives of G = γψδ (nodes with g > 0)."""
     gp = prob.gamma * psi
     beta1 = np.cbrt(gp) ** 2 / (g * prob.cosh)
     beta = b * beta1
@@ -182,7 +139,7 @@ def _rate_coefficient(prob: _Problem, z):
 
 
 def _eigenfunction(prob: _Problem, pts):
-    """The kernel's principal eigenfunction cos(k (y − H/2)) (unit value at mid-height)."""
+    """The kernel's principal eigenfunction cos(k (y − H/2))."""
     return np.cos(prob.k * np.where(pts.y <= 0.5 * prob.H, pts.y - 0.5 * prob.H,
                                     0.5 * prob.H - pts.z))
 
@@ -191,8 +148,7 @@ def _eigenfunction(prob: _Problem, pts):
 
 @dataclass(frozen=True)
 class _Points:
-    """Points in t with both s = 1 − t, height y = H s(2 − s) and depth z = H t² kept to
-    full relative precision (y near the base, z near the surface), shape (n,) each."""
+    """Points t, s = 1 − t, height y and depth z = H t², each to full relative precision."""
     t: np.ndarray
     s: np.ndarray
     y: np.ndarray
@@ -208,12 +164,7 @@ def _points(H, t, s):
 
 
 def _distance(H, a: _Points, b: _Points):
-    """|y_a − y_b| (arrays broadcast), from differences of the accurate variable: in the
-    upper half H |t_a − t_b| (t_a + t_b), in the lower half H |s_a − s_b| (2 − s_a − s_b).
-
-    Differencing t or s, not absolute positions, keeps the kernel free of the O(H eps)
-    noise of y itself; only pairs straddling the middle (kernel ~ e^{−dist/ℓ} there) use y.
-    """
+    """|y_a − y_b| from differences of t (upper half) or s (lower half), free of y's noise."""
     up_a, up_b = a.t * a.t <= 0.5, b.t * b.t <= 0.5
     return np.where(up_a & up_b, H * np.abs(a.t - b.t) * (a.t + b.t),
                     np.where(~up_a & ~up_b, H * np.abs(a.s - b.s) * (2.0 - a.s - b.s),
@@ -245,8 +196,7 @@ class _Mesh:
 
 @functools.lru_cache(maxsize=None)
 def _gauss(p):
-    """Gauss–Legendre nodes and weights on [−1, 1] polished in 40-digit arithmetic (numpy's
-    carry errors up to ~3e-15 in the moments, visible at the digits this module aims at)."""
+    """Gauss–Legendre nodes and weights on [−1, 1], polished in 40 digits."""
     mpmath = _mpmath()
     x, w = np.polynomial.legendre.leggauss(p)
     xs, ws = [], []
@@ -272,9 +222,10 @@ def _capped(edges, width):
 def _mesh(H, ell, p, surface_ratio, base_ratio) -> _Mesh:
     """Elements graded geometrically in t towards the surface and in y towards the base."""
     t_mid = math.sqrt(0.5)
+    # Below t = 1e-7 the surface layer changes ∫φ by < 1e-14 relative.
     up = [0.0] + [surface_ratio ** j for j in range(60, 0, -1)
-                  if _T_MIN <= surface_ratio ** j < t_mid] + [t_mid]
-    d = _BASE_FIRST * min(ell, H)
+                  if 1e-7 <= surface_ratio ** j < t_mid] + [t_mid]
+    d = 0.5 * min(ell, H)
     lo = [0.0]
     while d < 0.5 * H * (1.0 - 1e-9):
         lo.append((d / H) / (1.0 + math.sqrt(1.0 - d / H)))
@@ -282,23 +233,18 @@ def _mesh(H, ell, p, surface_ratio, base_ratio) -> _Mesh:
     lo.append(1.0 - t_mid)
     lo = sorted(set(lo))
     # Drop base breakpoints that would make a sliver next to the mid point.
-    if len(lo) > 2 and lo[-1] - lo[-2] < 0.25 * (lo[-2] - lo[-3] if len(lo) > 2 else 1.0):
+    if len(lo) > 2 and lo[-1] - lo[-2] < 0.25 * (lo[-2] - lo[-3]):
         del lo[-2]
     up = _capped(np.array(up), 0.2)
     lo = _capped(np.array(lo), 0.1)
     t_edges = np.concatenate([up, 1.0 - lo[-2::-1]])
     s_edges = np.concatenate([1.0 - up, lo[-2::-1]])
     xg, wg = _gauss(p)
-    ts, ss, ws = [], [], []
-    for e in range(len(t_edges) - 1):
-        ta, tb, sa, sb = t_edges[e], t_edges[e + 1], s_edges[e], s_edges[e + 1]
-        hw = 0.5 * (tb - ta) if tb * tb <= 0.5 + 1e-15 else 0.5 * (sa - sb)
-        ts.append(0.5 * (ta + tb) + hw * xg)
-        ss.append(0.5 * (sa + sb) - hw * xg)
-        ws.append(hw * wg)
-    nodes = _points(H, np.concatenate(ts), np.concatenate(ss))
+    ta, tb, sa, sb = t_edges[:-1, None], t_edges[1:, None], s_edges[:-1, None], s_edges[1:, None]
+    hw = np.where(tb * tb <= 0.5 + 1e-15, 0.5 * (tb - ta), 0.5 * (sa - sb))
+    nodes = _points(H, (0.5 * (ta + tb) + hw * xg).ravel(), (0.5 * (sa + sb) - hw * xg).ravel())
     inv = np.linalg.inv(np.polynomial.legendre.legvander(xg, p - 1))
-    return _Mesh(t_edges, s_edges, p, nodes, np.concatenate(ws) * 2.0 * H * nodes.t, inv, H)
+    return _Mesh(t_edges, s_edges, p, nodes, (hw * wg).ravel() * 2.0 * H * nodes.t, inv, H)
 
 
 def _offsets(x, v0, upper, sign, H):
@@ -314,26 +260,17 @@ def _offsets(x, v0, upper, sign, H):
         return np.where(r > 0, sign * r / (v0 + root), 0.0)
 
 
-def _distance_along(v0, v1, upper, H):
-    """y-distance between two points given in the same accurate variable."""
-    if upper:
-        return H * np.abs(v1 - v0) * (v1 + v0)
-    return H * np.abs(v1 - v0) * (2.0 - v1 - v0)
-
-
 def _kernel_rows(H, ell, mesh: _Mesh, tg: _Points):
-    """Matrix W (n_targets, N) with (W f)(y_i) ≈ (1/2ℓ) ∫_0^H e^{−|y_i − y'|/ℓ} f(y') dy'.
+    """W, shape (n_targets, N): (W f)(y_i) ≈ (1/2ℓ) ∫_0^H e^{−|y_i − y'|/ℓ} f(y') dy'.
 
-    Product-integration points are placed by their offset δ from the target (or the near
-    end) in the element's accurate variable, and their distances are H|δ|(2t0 + δ): the
-    absolute coordinate t has a resolution of only ~H eps in y, which would be an O(H eps/ℓ)
-    relative error in the kernel.
+    Product-integration points are placed by their offset from the target in the element's
+    accurate variable, so their distances carry no O(H eps) error.
     """
     p = mesh.p
     nd = mesh.nodes
     dist = _distance(H, _sub(tg, (slice(None), None)), _sub(nd, (None, slice(None))))
     W = np.exp(-dist / ell) * mesh.q[None, :] / (2.0 * ell)
-    xg, wg = _gauss(_SUB_NODES)
+    xg, wg = _gauss(16)
     log_gauss = math.lgamma(2 * p + 1)
     for e in range(mesh.elements):
         ta, tb = mesh.t_edges[e], mesh.t_edges[e + 1]
@@ -345,15 +282,14 @@ def _kernel_rows(H, ell, mesh: _Mesh, tg: _Points):
         to_a, to_b = _distance(H, tg, _sub(ends, 0)), _distance(H, tg, _sub(ends, 1))
         gap = np.where(inside, 0.0, np.minimum(to_a, to_b))
         W[gap >= _CUTOFF * ell, cols] = 0.0
-        # Native Gauss error ~ w (w/2ℓ)^{2p}/(2p)! e^{−gap/ℓ} (1.5: margin for the t map).
+        # Native Gauss error ~ w (w/2ℓ)^{2p}/(2p)! e^{−gap/ℓ}, with a margin for the t map.
         with np.errstate(divide="ignore"):
             native_log = (math.log(width / ell) + 2 * p * math.log(0.75 * width / ell)
                           - log_gauss - gap / ell)
         idx = np.nonzero(inside | ((native_log > math.log(1e-18)) & (gap < _CUTOFF * ell)))[0]
         if idx.size == 0:
             continue
-        # The element's accurate variable v (t above the middle, s below), its range, and
-        # the near point v0 (the target itself when inside).
+        # Variable v (t above the middle, s below), its range and the near point v0.
         if upper:
             v_lo, v_hi, v_t = ta, tb, tg.t[idx]
         else:
@@ -367,7 +303,8 @@ def _kernel_rows(H, ell, mesh: _Mesh, tg: _Points):
             span = sign * (v_end - v0)                     # ≥ 0, in the variable v
             if np.all(span <= 0.0):
                 continue
-            x_end = np.where(span > 0, _distance_along(v0, v_end, upper, H), 0.0)
+            along = (v_end + v0) if upper else (2.0 - v_end - v0)
+            x_end = np.where(span > 0, H * np.abs(v_end - v0) * along, 0.0)
             nb = min(len(_BREAKS), int(np.searchsorted(_BREAKS * ell, x_end.max())) + 1)
             cut_x = np.minimum(_BREAKS[None, :nb] * ell, x_end)
             dv = _offsets(cut_x, v0, upper, sign, H)
@@ -416,7 +353,6 @@ def _integral_from_base(mesh: _Mesh, phi_nodes, pts: _Points):
     xg, wg = _gauss(mesh.p)
     out = np.empty_like(pts.t)
     for i, k in enumerate(e):
-        # Element k from the point to its base-side end, in the element's accurate variable.
         if mesh.upper(k):
             v0, v1 = pts.t[i], mesh.t_edges[k + 1]
             tq = 0.5 * (v0 + v1) + 0.5 * (v1 - v0) * xg
@@ -434,7 +370,7 @@ def _integral_from_base(mesh: _Mesh, phi_nodes, pts: _Points):
 
 @dataclass(frozen=True)
 class _Level:
-    """One Nyström solve: mesh, solution (χ at nodes, b) and Newton record."""
+    """One rung: mesh, χ at the nodes, b, Newton iterations and residual."""
     mesh: _Mesh
     chi: np.ndarray
     b: float
@@ -465,8 +401,7 @@ def _start_local(prob, mesh, e1):
 def _newton(prob, mesh, W, e1, g, chi, b):
     """Damped Newton on (2) bordered by ⟨e1, χ⟩ = 0; returns (χ, b, iterations, |R|).
 
-    The factorisation (SuperLU, single-threaded) is kept while it still divides the
-    residual by 10 per step (chord iteration) and refreshed otherwise.
+    The LU factors are kept while a step still divides the residual by 10 (chord iteration).
     """
     from scipy.sparse import csc_matrix
     from scipy.sparse.linalg import splu
@@ -513,8 +448,7 @@ def _newton(prob, mesh, W, e1, g, chi, b):
 
 
 def _solve_level(prob, spec, previous: _Level | None):
-    """One rung: from the previous rung's solution interpolated, or the local closed form
-    (Newton reaches the flowing branch from it even at H = (1 + 1e-6) H_stop)."""
+    """One rung, from the previous rung's solution interpolated or the local closed form."""
     mesh = _mesh(prob.H, prob.ell, *spec)
     W = _kernel_rows(prob.H, prob.ell, mesh, mesh.nodes)
     e1 = _eigenfunction(prob, mesh.nodes)
@@ -532,7 +466,7 @@ def _at(prob: _Problem, y, depth=None) -> _Points:
     if np.any(~np.isfinite(y)) or np.any((y < 0) | (y > prob.H)):
         raise InputError(f"heights y must lie in [0, H = {prob.H:g}]")
     if depth is None:
-        z = prob.H - y             # exact near the surface (Sterbenz), where it matters
+        z = prob.H - y             # exact near the surface (Sterbenz)
     else:
         z = np.atleast_1d(np.asarray(depth, dtype=float))
         if z.shape != y.shape or np.any(~np.isfinite(z)) or np.any((z < 0) | (z > prob.H)):
@@ -543,7 +477,7 @@ def _at(prob: _Problem, y, depth=None) -> _Points:
 
 
 def _fields(prob: _Problem, level: _Level, pts: _Points):
-    """φ, ψ, Δ at points (Nyström interpolation of (2))."""
+    """φ, ψ, Δ at points (Nyström interpolation)."""
     W = _kernel_rows(prob.H, prob.ell, level.mesh, pts)
     psi = prob.zeta * (prob.kappa1 * _eigenfunction(prob, pts) + W @ level.chi)
     g = _rate_coefficient(prob, pts.z)
@@ -572,31 +506,24 @@ class ReferenceResult(Outcome):
     Attributes
     ----------
     theta_deg, H : float
-        Angle (degrees) and layer height (length unit of ℓ).
+        Angle (degrees) and layer height (units of ℓ).
     hstop : float
-        Exact H_stop(θ) (:func:`stzgran.model.hstop_exact`).
-    u_surface : float
-        u(H), velocity at the free surface (ρg = 1 units; u(0) = 0, du/dy = 2 ε̇).
-    T_base : float
-        T(0), granular temperature at the base.
-    Delta_base : float
-        Δ(0), STZ bias at the base (dimensionless).
+        Exact H_stop(θ).
+    u_surface, T_base, Delta_base : float
+        u(H), T(0) and Δ(0).
     error_estimate : dict
-        Relative error estimates of the three, keyed by their names: the change between
-        the last two rungs of the ladder, never below the rounding floor.
+        Relative error estimate of each of the three (change over the last two rungs).
     ladder : tuple of dict
-        Each rung solved: ``{"p", "N", "elements", "u_surface", "T_base", "Delta_base",
-        "newton_iterations", "newton_residual"}``. A rung whose Newton residual exceeds
-        ``_RESIDUAL_TOL`` ends the ladder with infinite estimates.
+        Per rung: ``p``, ``N``, ``elements``, the three values, ``newton_iterations``,
+        ``newton_residual`` (a rung above ``_RESIDUAL_TOL`` ends it, estimates infinite).
     digits : int
-        Digits asked for; ``status`` is CONVERGED when every estimate ≤ 10^−digits,
-        TOLERANCE_NOT_MET otherwise.
+        Digits asked for; ``status`` CONVERGED when every estimate ≤ 10^−digits, else
+        TOLERANCE_NOT_MET.
     status : Status
     b : float
-        Amplitude variable b = a^{2/3}, a the scale of ε̇ = a φ with ∫ e1 φ = ∫ e1².
+        Amplitude b = a^{2/3}, ε̇ = a φ with ∫ e1 φ = ∫ e1².
     defect : float
-        A κ1(H) − 1 (40-digit evaluation): b/defect tends to the first-order
-        perturbation coefficient as H → H_stop (``benchmarks/reference_digits.py``).
+        A κ1(H) − 1 (40 digits).
     message : str
         What ran and the largest estimate against the target.
     """
@@ -618,14 +545,19 @@ class ReferenceResult(Outcome):
     _level: _Level = field(default=None, repr=False, compare=False)
 
     def fields(self, y, depth=None) -> dict:
-        """Profiles at heights y (array_like, shape (n,), 0 ≤ y ≤ H).
+        """Profiles at heights y, shape (n,), 0 ≤ y ≤ H.
 
-        ``depth`` (shape of y), if given, is H − y to full relative precision: near the
-        surface a height rounds to H long before its depth is negligible, and fields that
-        vary there (Δ, ε̇ near H_stop) are then compared at the right depth.
+        Parameters
+        ----------
+        y : array_like
+            Heights (units of ℓ).
+        depth : array_like, optional
+            H − y to full relative precision (it matters near the surface).
 
-        Returns ``{"y", "Delta", "T", "strain_rate", "omega", "u"}``, arrays of shape (n,)
-        (Nyström interpolation: as accurate as the nodal values).
+        Returns
+        -------
+        dict
+            ``y``, ``Delta``, ``T``, ``strain_rate``, ``omega``, ``u``: arrays of shape (n,).
         """
         prob, lev = self._prob, self._level
         pts = _at(prob, y, depth)
@@ -650,11 +582,9 @@ def reference_profile(theta_deg, H, params: STZParameters, *, digits: int = 12,
         Layer height (length unit of ℓ), H > H_stop(θ).
     params : STZParameters
     digits : int
-        Relative accuracy asked, 10^−digits, for u(H), T(0) and Δ(0) (1 … 16; above 14
-        the rounding floor 2e-15 makes the status ``"tolerance-not-met"``).
+        Relative accuracy asked for u(H), T(0) and Δ(0), 10^−digits (1 … 16).
     ladder : sequence of (p, surface_ratio, base_ratio)
-        Rungs tried in order (each starts from the previous solution); stops at the first
-        rung whose estimate meets the target.
+        Rungs tried in order; stops at the first whose estimate meets the target.
 
     Returns
     -------
@@ -664,7 +594,7 @@ def reference_profile(theta_deg, H, params: STZParameters, *, digits: int = 12,
         raise InputError(f"digits must be an integer from 1 to 16 and the ladder non-empty, "
                          f"got digits = {digits!r}")
     H = float(H)
-    check_rates(theta_deg, params)  # the model's domain: beyond it the rates overflow
+    check_rates(theta_deg, params)
     prob = _problem(theta_deg, H, params)
     target = 10.0 ** (-digits)
     rungs, previous, values = [], None, []
@@ -678,12 +608,12 @@ def reference_profile(theta_deg, H, params: STZParameters, *, digits: int = 12,
                       "newton_residual": level.residual})
         previous = level
         if level.residual > _RESIDUAL_TOL:
-            # Newton did not converge on this rung: no estimate, and do not go on from it.
             estimate = {k: math.inf for k in _QUANTITIES}
             values.append(vals)
             break
         if values:
-            estimate = {k: max(abs(vals[k] - values[-1][k]) / abs(vals[k]), _FLOOR)
+            # Floor: a few ulps of the assembled sums.
+            estimate = {k: max(abs(vals[k] - values[-1][k]) / abs(vals[k]), 2e-15)
                         for k in _QUANTITIES}
         values.append(vals)
         if len(values) >= 2 and max(estimate.values()) <= target:
