@@ -1,38 +1,11 @@
 """Time-dependent STZ equations: the inclined layer (``stzgran evolve``, the dynamic H_stop)
 and the uniform shear cell, with the arrest verdict and the spatial error estimate.
 
-The layer equations (Lemaître 2002 on an incline; ζ = tan θ, s = sinh μζ, c = cosh μζ,
-σ = (H − y) sin θ, :func:`stzgran.model.shear_stress`)::
-
-    ε̇  = E0 √T (Λ s − Δ c)
-    Δ'  = (ε̇ − γ ω Δ) / ε0
-    Λ'  = γ ω (1 − Λ) / ε0
-    T'  = σ ε̇ − α T^{3/2}
-    ω   = K_ℓ[ω0],   ω0 = |σ ε̇| / P = ζ |ε̇|
-
-Unknowns of the method of lines, per node of a mesh y_0 = 0 < … < y_N = H:
-
-``chi`` χ = Λ tanh(μζ) − Δ
-    The distance to the local jamming condition: ε̇ = E0 c √T χ. A jamming layer has
-    χ → 0⁺, which the integrator resolves in its own relative accuracy instead of as the
-    cancellation Λ s − Δ c of two O(1) numbers.
-``Lambda`` Λ
-    The STZ density (passive: χ' does not involve it).
-``phi`` φ = √T
-    √T is not Lipschitz at T = 0; in φ the equation is smooth, φ' = (σ E0 c χ − α φ|φ|)/2,
-    and picks the solution that leaves T = 0 where χ > 0. Where χ < 0 (backward shear)
-    the negative source is multiplied by φ/(|φ| + φ_c), which makes φ = 0 attracting and
-    invariant; φ_c = ``phi_reg`` √T_ref changes the dynamics only where T < φ_c².
-``omega`` ω
-    The nonlocal creation rate, carried as a fast unknown relaxing to A ω = M ω0 (the
-    kernel is the Green's function of that tridiagonal problem,
-    :mod:`stzgran.solvers.mesh`): τ m ω' = M ω0 − A ω, m the lumped mass. Its
-    fixed point is exactly ω = K_ℓ[ω0]; with τ = ``tau_rel`` / (fastest physical rate) the
-    lag is a relative error of about ``tau_rel`` in the transient and none in a steady
-    state. The Jacobian is block tridiagonal (4 × 4 blocks): scipy forms it by grouped
-    finite differences and factors it by sparse LU, O(N) per step.
-
-The creation rate uses |ε̇| so that it is never negative in backward shear.
+The layer is integrated by the method of lines in (χ = Λ tanh μζ − Δ, Λ, φ = √T, ω) per
+node, ω relaxing as a fast unknown to the kernel's tridiagonal form A ω = M ω0; the
+equations, the unknowns and the verdict are derived in ``docs/evolve.md``. Entries:
+:class:`LayerDynamics`, :func:`evolve`, :func:`classify_arrest`,
+:func:`estimate_spatial_error`, :func:`integrate_shear_cell`.
 
 Reference: A. Lemaître, Phys. Rev. Lett. 89, 064303 (2002).
 """
@@ -58,48 +31,37 @@ from stzgran.parameters import STZParameters
 from stzgran.solvers.steady import steady_profile
 from stzgran.status import Outcome, Status, Verdict, shown_against
 
-#: Unknowns per node, in their order in the state vector (node-major, interleaved).
-UNKNOWNS = ("chi", "Lambda", "phi", "omega")
-_NV = len(UNKNOWNS)
+#: Unknowns per node (χ, Λ, φ, ω), interleaved node-major in the state vector.
+_NV = 4
 _CHI, _LAM, _PHI, _OMG = range(_NV)
-#: Default mesh intervals of ``stzgran evolve`` (graded mesh; cost per step O(N)).
+#: Default mesh intervals of ``stzgran evolve``.
 DEFAULT_N = 256
 #: ω relaxation time as a fraction of the fastest physical time scale.
 DEFAULT_TAU_REL = 1e-7
-#: φ_c as a fraction of the temperature scale √T_ref (backward-shear regularisation).
+#: φ_c as a fraction of √T_ref (backward-shear regularisation).
 DEFAULT_PHI_REG = 1e-8
-#: Smallest μ tan θ the integrator accepts: its rate scales (∝ (μζ)^{2.5}) must stay
-#: normal doubles. The upper bound is the model's (``check_rates``).
+#: Smallest μ tan θ accepted: the rate scales (∝ (μζ)^{2.5}) must stay normal doubles.
 MIN_MU_ZETA = 1e-30
 #: Relative tolerance of the integrator.
 DEFAULT_RTOL = 1e-7
-#: Absolute tolerance as a fraction of each unknown's scale: small, because a jamming
-#: layer's χ, φ and ω decay algebraically and the verdict reads their decay laws.
+#: Absolute tolerance per unknown as a fraction of its scale (the verdict reads decay laws).
 DEFAULT_ATOL_REL = 1e-14
-#: A sample is resolved while χ and √T at the node of largest strain rate exceed this many
-#: absolute tolerances; it is left out of the verdict otherwise.
+#: A sample is resolved while χ and √T at the peak of ε̇ exceed this many absolute tolerances.
 RESOLUTION_FACTOR = 100.0
 #: Samples per decade of time for the verdict's observables.
 SAMPLES_PER_DECADE = 20
-#: The first snapshot after t = 0 is at t_end × this (six decades of log axis).
+#: The first snapshot after t = 0 is at t_end × this.
 FIRST_OUTPUT_FRACTION = 1e-6
-#: Longest horizon accepted: beyond it a jamming layer's u(H) is below the absolute
-#: tolerance, and nothing is left for the verdict to read.
+#: Horizon bounds: beyond the longest a jamming u(H) is below the tolerance; below the
+#: shortest t_end × FIRST_OUTPUT_FRACTION leaves the normal doubles.
 MAX_T_END = 1e12
-#: Shortest horizon accepted: t_end × FIRST_OUTPUT_FRACTION must stay a normal double.
 MIN_T_END = 1e-290
-#: Most snapshots accepted (each is a full profile in evolve.csv).
+#: Most snapshots, rows of evolve.csv (snapshots × nodes) and mesh intervals accepted.
 MAX_N_OUT = 10_000
-#: Most rows (snapshots × nodes) of evolve.csv (2e6 rows of 9 numbers are ~200 MB).
 MAX_SNAPSHOT_ROWS = 2_000_000
-#: Most mesh intervals accepted (the integrator's memory grows with N).
 MAX_N = 16_384
 #: Default relative size of the T perturbation of ``init="jammed"``.
 DEFAULT_PERTURBATION = 1e-6
-#: Default source height of ``init="steady"``, in units of max(H, H_stop(θ0)).
-STEADY_SOURCE_FACTOR = 2.0
-#: The initial states :func:`initial_fields` builds.
-INITIAL_STATES = ("steady", "uniform", "jammed")
 
 
 @dataclass(frozen=True)
@@ -113,11 +75,11 @@ class LayerState:
     Delta, Lambda, T : ndarray
         STZ bias Δ, density Λ and granular temperature T = φ².
     strain_rate : ndarray
-        ε̇ = E0 c √T χ (negative where the layer shears backwards).
+        ε̇ = E0 c √T χ.
     omega : ndarray
-        Creation rate ω carried by the integrator.
+        Creation rate ω.
     u : ndarray
-        Velocity u(y) = ∫_0^y 2 ε̇ dy' (trapezoid rule on the mesh), u(0) = 0.
+        Velocity u(y) = ∫_0^y 2 ε̇ dy' (trapezoid rule), u(0) = 0.
     """
 
     y: np.ndarray
@@ -142,17 +104,16 @@ class LayerDynamics:
     theta_deg : float
         Inclination θ (degrees), in (0°, 90°).
     H : float
-        Layer height (> 0), in the length unit of ℓ.
+        Layer height (units of ℓ), > 0.
     params : STZParameters
     N : int
         Number of mesh intervals.
     mesh : {"graded", "composite", "uniform"}
-        Mesh kind (:func:`stzgran.solvers.mesh.make_mesh`); "graded" refines
-        towards the free surface, where the steady strain rate behaves as √(H − y).
+        Mesh kind (:func:`stzgran.solvers.mesh.make_mesh`).
     tau_rel : float
         ω relaxation time as a fraction of the fastest physical time scale.
     phi_reg : float
-        φ_c / √T_ref, the backward-shear regularisation (module docstring).
+        φ_c / √T_ref, the backward-shear regularisation.
     """
 
     def __init__(self, theta_deg, H, params: STZParameters, N=DEFAULT_N, mesh="graded",
@@ -178,12 +139,11 @@ class LayerDynamics:
         self.zeta = math.tan(math.radians(theta_deg))
         self.s, self.c, self.tanh = math.sinh(mz), math.cosh(mz), math.tanh(mz)
         self.sigma = shear_stress(self.y, self.H, theta_deg)
-        self.sigma[-1] = 0.0  # exactly 0 at the free surface, whatever the rounding of y_N
+        self.sigma[-1] = 0.0  # exactly 0 at the free surface, whatever the rounding
         self._m_off, self._m_diag, _ = self.kernel.mass
         self.lumped_mass = tridiagonal_product(self._m_off, self._m_diag, np.ones(self.n))
         self.weights = self.mesh.trapezoid_weights()
-        # Scales. With Λ ≤ 1 and Δ ≥ 0, χ ≤ tanh μζ, so the source of φ is at most
-        # σ(0) E0 s and φ relaxes below φ_ref = √(σ(0) E0 s / α).
+        # χ ≤ tanh μζ, so φ relaxes below φ_ref = √(σ(0) E0 s / α).
         self.phi_ref = math.sqrt(self.sigma[0] * p.E0 * self.s / p.alpha)
         self.omega_ref = self.zeta * p.E0 * self.c * self.phi_ref * self.tanh
         fastest = max(p.alpha * self.phi_ref,
@@ -191,13 +151,11 @@ class LayerDynamics:
         self.tau, self.tau_rel = tau_rel / fastest, float(tau_rel)
         self.phi_c, self.phi_reg = phi_reg * self.phi_ref, float(phi_reg)
         self.scales = np.tile([self.tanh, 1.0, self.phi_ref, self.omega_ref], self.n)
-        #: Slowest relaxation time of a flowing state at the basal scale (T at α φ, χ at
-        #: E0 c φ/ε0 and γ ω/ε0): the verdict needs a horizon ≫ this.
+        #: Slowest relaxation time of a flowing state at the basal scale.
         self.relaxation_time = max(1.0 / (p.alpha * self.phi_ref),
                                    p.eps0 / (p.E0 * self.c * self.phi_ref),
                                    p.eps0 / (p.gamma * self.omega_ref))
-        #: Non-zeros of the Jacobian: each node couples to itself and, through the
-        #: tridiagonal M ω0 − A ω, to its neighbours (4 × 4 blocks, block tridiagonal).
+        #: Non-zeros of the Jacobian: 4 × 4 blocks, block tridiagonal.
         self.jac_sparsity = sparse.kron(
             sparse.diags([1.0, 1.0, 1.0], [-1, 0, 1], shape=(self.n, self.n)),
             np.ones((_NV, _NV)), format="csc")
@@ -215,10 +173,6 @@ class LayerDynamics:
     def strain_rate(self, chi, phi):
         """ε̇ = E0 c φ χ."""
         return self.params.E0 * self.c * phi * chi
-
-    def creation_source(self, chi, phi):
-        """ω0 = ζ |ε̇|, never negative."""
-        return self.zeta * np.abs(self.strain_rate(chi, phi))
 
     def initial_state(self, Delta, Lambda, T) -> np.ndarray:
         """State vector from physical fields, with ω consistent: ω = K_ℓ[ω0] exactly.
@@ -239,7 +193,8 @@ class LayerDynamics:
             raise InputError("initial STZ density Λ must be ≥ 0")
         chi = Lambda * self.tanh - Delta
         phi = np.sqrt(T)
-        return self.pack(chi, Lambda, phi, self.kernel.apply(self.creation_source(chi, phi)))
+        source = self.zeta * np.abs(self.strain_rate(chi, phi))
+        return self.pack(chi, Lambda, phi, self.kernel.apply(source))
 
     def fields(self, z) -> LayerState:
         """Physical fields of a state vector z, shape (4 (N + 1),)."""
@@ -255,16 +210,12 @@ class LayerDynamics:
         chi, _, phi, _ = self.unpack(z)
         return 2.0 * (self.weights @ self.strain_rate(chi, np.maximum(phi, 0.0)))
 
-    def _phi_source_factor(self, chi, phi):
-        """G = χ⁺ + χ⁻ φ/(|φ| + φ_c), the factor of σ E0 c in φ'."""
-        return np.where(chi < 0, chi * phi / (np.abs(phi) + self.phi_c), chi)
-
     def fun(self, t, z):
         """dz/dt, shape (4 (N + 1),)."""
         p = self.params
         chi, Lambda, phi, omega = self.unpack(z)
         rate = self.strain_rate(chi, phi)
-        G = self._phi_source_factor(chi, phi)
+        G = np.where(chi < 0, chi * phi / (np.abs(phi) + self.phi_c), chi)  # φ = 0 invariant
         out = np.empty_like(z)
         dchi, dlam, dphi, domg = self.unpack(out)
         dchi[:] = (p.gamma * omega * (self.tanh - chi) - rate) / p.eps0
@@ -275,13 +226,7 @@ class LayerDynamics:
         return out
 
     def kernel_residual(self, source, omega):
-        """M ω0 − A ω, evaluated as M (ω0 − ω) − ℓ² S ω − ℓ B ω with S ω from fluxes.
-
-        Forming A ω directly sums terms of size ℓ²/h · ω to a result of size h · ω, whose
-        round-off (relative ε ℓ²/h²) is a noise floor BDF's Newton test can hit;
-        differences of neighbouring values are exact (Sterbenz), so the flux form loses
-        only ε ℓ/h.
-        """
+        """M ω0 − A ω as M (ω0 − ω) − ℓ² S ω − ℓ B ω, S ω from fluxes (round-off ε ℓ/h)."""
         ell = self.params.ell
         flux = np.diff(omega) / self.mesh.h
         stiff = np.zeros_like(omega)
@@ -312,30 +257,11 @@ def uniform_initial_state(dyn: LayerDynamics, Lambda0=1.0):
 
 
 def jammed_initial_state(dyn: LayerDynamics, Lambda0=1.0, perturbation=DEFAULT_PERTURBATION):
-    """Jammed state Δ = 0 (isotropic fabric) with T = ``perturbation`` · σ E0 s/α.
-
-    Δ = 0 is the jammed state farthest from the yield condition Δ = Λ tanh μζ; any
-    positive T makes it shear, so it shows whether a layer started from rest stays
-    jammed or builds up a flow (T = 0 at the free surface, where σ = 0).
-    """
+    """Jammed state Δ = 0, the farthest from yield, with T = ``perturbation`` · σ E0 s/α."""
     if not (math.isfinite(perturbation) and perturbation > 0):
         raise InputError(f"the T perturbation must be finite and positive, got {perturbation!r}")
     p = dyn.params
     return np.zeros(dyn.n), Lambda0, perturbation * dyn.sigma * p.E0 * dyn.s / p.alpha
-
-
-def _mapped(dyn: LayerDynamics, source, Lambda0):
-    """Δ, Λ, T of a steady ``source`` layer (height H0, angle θ0) at the same y/H, T scaled
-    by the ratio of basal stresses H sin θ / (H0 sin θ0) (which keeps T/σ at every y/H)."""
-    y0, H0 = np.asarray(source.y, float), float(source.H)
-    delta0, T0 = np.asarray(source.Delta, float), np.asarray(source.T, float)
-    if not np.all(np.isfinite(delta0)):
-        raise InputError("the source profile has no Δ (it is jammed); choose a flowing one")
-    x = dyn.y / dyn.H
-    scale = float(shear_stress(0.0, dyn.H, dyn.theta_deg)
-                  / shear_stress(0.0, H0, float(source.theta_deg)))
-    return (np.interp(x, y0 / H0, delta0), Lambda0,
-            np.maximum(np.interp(x, y0 / H0, T0), 0.0) * scale)
 
 
 def initial_fields(dyn: LayerDynamics, init: str, *, Lambda0=1.0, H0=None, theta0_deg=None,
@@ -346,9 +272,8 @@ def initial_fields(dyn: LayerDynamics, init: str, *, Lambda0=1.0, H0=None, theta
     ----------
     dyn : LayerDynamics
     init : {"steady", "uniform", "jammed"}
-        "steady": the steady profile (:func:`stzgran.solvers.steady.steady_profile`) of a
-        thicker (or steeper) layer (H0, θ0) mapped onto this one, as when a flow is
-        thinned; "uniform": :func:`uniform_initial_state`; "jammed":
+        "steady": the steady profile of a layer (H0, θ0) at the same y/H, T scaled by
+        H sin θ/(H0 sin θ0); "uniform": :func:`uniform_initial_state`; "jammed":
         :func:`jammed_initial_state`.
     Lambda0 : float
         Initial STZ density at every depth.
@@ -357,8 +282,7 @@ def initial_fields(dyn: LayerDynamics, init: str, *, Lambda0=1.0, H0=None, theta
     perturbation : float
         "jammed": relative size of the T perturbation.
     source : steady profile, optional
-        "steady": a source solved already (``y``, ``Delta``, ``T`` over [0, H0], ``H``,
-        ``theta_deg``), which a coarser re-run reuses.
+        "steady": a source solved already (a coarser re-run reuses it).
 
     Returns
     -------
@@ -369,7 +293,7 @@ def initial_fields(dyn: LayerDynamics, init: str, *, Lambda0=1.0, H0=None, theta
     Raises
     ------
     InputError
-        If the source layer does not flow (θ0 ≤ Φ, or H0 ≤ H_stop(θ0)).
+        If the source layer does not flow.
     SolverError
         If the steady solver does not converge.
     """
@@ -378,7 +302,7 @@ def initial_fields(dyn: LayerDynamics, init: str, *, Lambda0=1.0, H0=None, theta
     if init == "jammed":
         return (*jammed_initial_state(dyn, Lambda0, perturbation), None)
     if init != "steady":
-        raise InputError(f"init {init!r}: use one of {', '.join(INITIAL_STATES)}")
+        raise InputError(f"init {init!r}: use one of steady, uniform, jammed")
     if source is None:
         theta0 = dyn.theta_deg if theta0_deg is None else float(check_angle(theta0_deg))
         hstop0 = float(hstop_exact(theta0, dyn.params))
@@ -386,7 +310,7 @@ def initial_fields(dyn: LayerDynamics, init: str, *, Lambda0=1.0, H0=None, theta
             raise InputError(
                 f"--init steady: no layer flows at θ0 = {theta0:g}° (at or below the Coulomb "
                 "angle); give --theta-init above it, or use --init jammed")
-        H0 = float(STEADY_SOURCE_FACTOR * max(dyn.H, hstop0) if H0 is None else H0)
+        H0 = float(2.0 * max(dyn.H, hstop0) if H0 is None else H0)
         if not (math.isfinite(H0) and H0 > 0):
             raise InputError(f"--H-init must be finite and positive, got {H0!r}")
         if H0 <= hstop0:
@@ -399,7 +323,15 @@ def initial_fields(dyn: LayerDynamics, init: str, *, Lambda0=1.0, H0=None, theta
             raise SolverError(f"steady solver for the initial state: {source.message}",
                               status=source.status, iterations=source.iterations,
                               residual=source.residual)
-    return (*_mapped(dyn, source, Lambda0), source)
+    y0, H0 = np.asarray(source.y, float), float(source.H)
+    delta0, T0 = np.asarray(source.Delta, float), np.asarray(source.T, float)
+    if not np.all(np.isfinite(delta0)):
+        raise InputError("the source profile has no Δ (it is jammed); choose a flowing one")
+    x = dyn.y / dyn.H
+    scale = float(shear_stress(0.0, dyn.H, dyn.theta_deg)
+                  / shear_stress(0.0, H0, float(source.theta_deg)))
+    return (np.interp(x, y0 / H0, delta0), Lambda0,
+            np.maximum(np.interp(x, y0 / H0, T0), 0.0) * scale, source)
 
 
 # ------------------------------------------------------------------ time integration
@@ -415,28 +347,25 @@ class EvolveResult(Outcome):
     states : list of LayerState
         The fields at each snapshot.
     t_samples : ndarray, shape (m,)
-        Log-spaced times at which the verdict's observables are sampled.
+        Log-spaced times of the verdict's observables.
     surface_velocity : ndarray, shape (m,)
-        u(H, t) at ``t_samples``.
+        u(H, t).
     log_slope : ndarray, shape (m,)
-        q = d ln u(H)/d ln t at ``t_samples``, from the right-hand side (not differenced).
+        q = d ln u(H)/d ln t, from the right-hand side.
     state_rate : ndarray, shape (m,)
-        t · max_y |∂ε̇/∂t| / max_y |ε̇|: the relative change of the whole strain-rate
-        profile per e-fold of time (0 for a steady state).
+        t · max_y |∂ε̇/∂t| / max_y |ε̇|, 0 for a steady state.
     max_T : ndarray, shape (m,)
-        max_y T at ``t_samples``.
+        max_y T.
     strain_rate_samples, chi_samples : ndarray, shape (m, N + 1)
-        ε̇(y, t) and χ(y, t) = Λ tanh μζ − Δ at ``t_samples``.
+        ε̇(y, t) and χ(y, t).
     resolved : ndarray of bool, shape (m,)
-        Whether χ and φ at the node of largest |ε̇| exceed RESOLUTION_FACTOR times their
-        absolute tolerances, so that u(H) and q carry relative accuracy.
+        Whether χ and φ at the peak of |ε̇| exceed RESOLUTION_FACTOR absolute tolerances.
     status : Status
-        CONVERGED: the integrator reached t_end within its tolerances (a run that stops
-        early raises :class:`stzgran.status.SolverError` instead).
+        CONVERGED (a run that stops early raises SolverError).
     message : str
         The integrator's message.
     nfev, njev, nlu, nsteps : int
-        Solver statistics (right-hand sides, Jacobians, LU factorisations, steps).
+        Solver statistics.
     settings : dict
         Method and settings, for the sidecar.
     dyn : LayerDynamics
@@ -463,8 +392,7 @@ class EvolveResult(Outcome):
 
 
 def check_horizon(t_end, n_out) -> None:
-    """Refuse a horizon ``t_end`` outside [MIN_T_END, MAX_T_END] or a snapshot count
-    ``n_out`` outside [2, MAX_N_OUT] (messages name the options of ``stzgran evolve``)."""
+    """Refuse ``t_end`` outside [MIN_T_END, MAX_T_END] or ``n_out`` outside [2, MAX_N_OUT]."""
     if not (isinstance(t_end, (int, float)) and math.isfinite(t_end) and t_end > 0):
         raise InputError(f"--t-end must be finite and positive, got {t_end!r}")
     if t_end < MIN_T_END:
@@ -483,16 +411,7 @@ def check_horizon(t_end, n_out) -> None:
 
 
 def check_sizes(N, n_out) -> None:
-    """Refuse a mesh or a snapshot table too large to hold, before any allocation.
-
-    Parameters
-    ----------
-    N : int
-        Mesh intervals (at most :data:`MAX_N`).
-    n_out : int
-        Snapshots (at most :data:`MAX_N_OUT`, and n_out × (N + 1) rows at most
-        :data:`MAX_SNAPSHOT_ROWS`).
-    """
+    """Refuse N intervals or n_out snapshots too large to hold, before any allocation."""
     if int(N) != N or not MIN_INTERVALS <= N <= MAX_N:
         raise InputError(f"--N {N}: grid size N must be an integer ≥ {MIN_INTERVALS} and at "
                          f"most {MAX_N} for the time integrator (its memory grows with N)")
@@ -511,14 +430,13 @@ def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF", rtol=DEFAULT_R
     ----------
     dyn : LayerDynamics
     z0 : ndarray, shape (4 (N + 1),)
-        Initial state (see :meth:`LayerDynamics.initial_state`).
+        Initial state (:meth:`LayerDynamics.initial_state`).
     t_end : float
-        Horizon, in the model's time unit (E0 = α = 1: the collision time at T = 1).
+        Horizon (model time: E0 = α = 1).
     n_out : int
-        Number of snapshots: t = 0 and n_out − 1 log-spaced times from
-        t_end × 1e-6 to t_end (just t_end if n_out = 2).
+        Snapshots: t = 0 and n_out − 1 log-spaced times from t_end × 1e-6 to t_end.
     method : {"BDF", "Radau"}
-        Implicit scipy integrator; both take the Jacobian's sparsity.
+        Implicit scipy integrator.
     rtol, atol_rel : float
         Relative tolerance; absolute tolerance per unknown as a fraction of its scale.
 
@@ -540,8 +458,7 @@ def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF", rtol=DEFAULT_R
                         jac_sparsity=dyn.jac_sparsity,
                         rtol=rtol, atol=atol_rel * dyn.scales, dense_output=True)
     except RuntimeError as exc:
-        # SuperLU refuses an exactly singular I − cJ: the integrator cannot take its
-        # Newton step, a failure of this run, not a bug.
+        # SuperLU refuses an exactly singular I − cJ: a failure of this run, not a bug.
         if "singular" not in str(exc):
             raise
         raise SolverError(f"time integration failed: the implicit step's matrix I − cJ "
@@ -554,7 +471,18 @@ def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF", rtol=DEFAULT_R
     snaps = [dyn.fields(z) for z in sol.sol(t_out).T]
     snaps[0] = dyn.fields(z0)
     Zs = sol.sol(t_samples)
-    us, q, rate_rel, maxT = _observables(dyn, t_samples, Zs)
+    us, q, rate_rel, maxT = (np.empty(t_samples.size) for _ in range(4))
+    Ec = dyn.params.E0 * dyn.c
+    for k, tk in enumerate(t_samples):
+        chi, _, phi, _ = dyn.unpack(Zs[:, k])
+        dchi, _, dphi, _ = dyn.unpack(dyn.fun(tk, Zs[:, k]))
+        rate = Ec * phi * chi
+        drate = Ec * (dphi * chi + phi * dchi)
+        us[k] = 2.0 * dyn.weights @ rate
+        q[k] = tk * 2.0 * (dyn.weights @ drate) / us[k] if us[k] != 0 else 0.0
+        peak = np.max(np.abs(rate))
+        rate_rel[k] = tk * np.max(np.abs(drate)) / peak if peak > 0 else 0.0
+        maxT[k] = np.max(np.maximum(phi, 0.0)) ** 2
     chi_s = Zs[_CHI::_NV].T.copy()
     phi_s = np.maximum(Zs[_PHI::_NV].T, 0.0)
     rate_s = dyn.strain_rate(chi_s, phi_s)
@@ -572,23 +500,6 @@ def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF", rtol=DEFAULT_R
                         resolved, Status.CONVERGED, sol.message,
                         int(sol.nfev), int(sol.njev), int(sol.nlu), int(sol.t.size - 1),
                         settings, dyn)
-
-
-def _observables(dyn: LayerDynamics, t, Z):
-    """u(H), q = d ln u(H)/d ln t, the relative profile rate and max T at each column of Z."""
-    us, q, rel, maxT = (np.empty(t.size) for _ in range(4))
-    Ec = dyn.params.E0 * dyn.c
-    for k in range(t.size):
-        chi, _, phi, _ = dyn.unpack(Z[:, k])
-        dchi, _, dphi, _ = dyn.unpack(dyn.fun(t[k], Z[:, k]))
-        rate = Ec * phi * chi
-        drate = Ec * (dphi * chi + phi * dchi)
-        us[k] = 2.0 * dyn.weights @ rate
-        q[k] = t[k] * 2.0 * (dyn.weights @ drate) / us[k] if us[k] != 0 else 0.0
-        peak = np.max(np.abs(rate))
-        rel[k] = t[k] * np.max(np.abs(drate)) / peak if peak > 0 else 0.0
-        maxT[k] = np.max(np.maximum(phi, 0.0)) ** 2
-    return us, q, rel, maxT
 
 
 # ------------------------------------------------------------------ the arrest verdict
