@@ -504,30 +504,23 @@ def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF", rtol=DEFAULT_R
 
 # ------------------------------------------------------------------ the arrest verdict
 
-#: The verdict reads the last half decade of the horizon, [t_end/√10, t_end] ...
+#: The verdict reads the last half decade of the horizon, which must start after
+#: MIN_WINDOW_START relaxation times (``docs/evolve.md``).
 WINDOW_DECADES = 0.5
-#: ... which must start after this many relaxation times (transients of the initial
-#: state have decayed; only the algebraic dynamics is left).
 MIN_WINDOW_START = 100.0
-#: A deep, fast arrest that falls below the integrator's resolution before then may be
-#: judged jammed from an earlier window starting after DEEP_WINDOW_START relaxation
-#: times, if u(H) has fallen below DEEP_DECAY times its largest value
-#: (benchmarks/evolve_verdict_study.py: no flowing layer does).
+#: A deep, fast arrest (u(H) below DEEP_DECAY of its peak) may be judged jammed from a
+#: window starting after DEEP_WINDOW_START relaxation times.
 DEEP_WINDOW_START = 1.0
 DEEP_DECAY = 1e-8
-#: Jammed: u(H) decays faster than t^Q_JAM throughout the window, its log-slope rising
-#: by less than RISE_MIN (the flowing side's slowest decay is about t^-1).
+#: Jammed: q ≤ Q_JAM throughout the window, rising by less than RISE_MIN.
 Q_JAM = -1.5
-#: Flowing, settled: at t_end u(H) and the strain-rate profile change by less than this
-#: per e-fold of time, and these rates have decreased across the window.
+#: Flowing, settled: |q| and the profile rate ≤ Q_FLOW at t_end, both decreasing.
 Q_FLOW = 1e-3
-#: Flowing, levelling off: q ≥ Q_LEVEL at t_end, having risen by at least RISE_MIN and
-#: monotonically across the window.
+#: Flowing, levelling off: q ≥ Q_LEVEL at t_end after rising monotonically by ≥ RISE_MIN.
 Q_LEVEL = -0.5
 RISE_MIN = 0.1
-#: Slack on "q rises monotonically" (sample-to-sample) for the levelling-off test.
+#: Slacks on "q rises monotonically" and "the rates decrease" (the integrator's noise).
 TREND_SLACK = 1e-3
-#: Slack on "the rates of change decrease" for the settled test (the integrator's noise).
 SETTLED_SLACK = 1e-4
 
 
@@ -551,26 +544,10 @@ class ArrestVerdict:
 
 
 def classify_arrest(result: EvolveResult) -> ArrestVerdict:
-    """Decide flowing / jammed / undecided from an integration.
+    """Decide flowing / jammed / undecided from an integration (criteria: ``docs/evolve.md``).
 
-    The decay to the jammed state is algebraic, so "the amplitude looks small" proves
-    nothing. Near the marginal jammed state the nonlinear term alone gives u ∝ 1/t
-    (q = d ln u(H)/d ln t = −1); a layer above H_stop decays more slowly and saturates
-    (q → 0), one below it crosses over to χ ∝ t⁻², u ∝ t⁻³ (q → −3). Over the window
-    [t_end/√10, t_end] (moved back to the last resolved half decade if the strain rate
-    falls below the integrator's resolution):
-
-    * **jammed** if q ≤ Q_JAM at every sample and q rises by less than RISE_MIN, or if
-      T = 0 at every depth (an exact stop);
-    * **flowing** if at t_end |q| ≤ Q_FLOW and the strain-rate profile's relative rate of
-      change is ≤ Q_FLOW, both having decreased across the window (a steady flow);
-    * **flowing** if q ≥ Q_LEVEL at t_end after rising monotonically by ≥ RISE_MIN;
-    * **undecided** otherwise, or if the window starts before MIN_WINDOW_START relaxation
-      times; a deep, fast arrest (u(H) below DEEP_DECAY of its peak, q ≤ Q_JAM, after
-      DEEP_WINDOW_START relaxation times) is jammed even then.
-
-    The margins are checked over θ, ε0, two parameter sets and three initial states by
-    benchmarks/evolve_verdict_study.py.
+    The window is the last resolved half decade; its margins are checked by
+    ``benchmarks/evolve_verdict_study.py``.
     """
     dyn = result.dyn
     t, u, q, rate = (result.t_samples, result.surface_velocity, result.log_slope,
@@ -658,11 +635,7 @@ def classify_arrest(result: EvolveResult) -> ArrestVerdict:
         evidence)
 
 
-#: Level of χ / tanh μζ that marks a depth as arrested for :func:`jamming_front`.
-FRONT_LEVEL = 1e-2
-
-
-def jamming_front(result: EvolveResult, level=FRONT_LEVEL, heights=(0.0, 0.25, 0.5, 0.75)):
+def jamming_front(result: EvolveResult, level=1e-2, heights=(0.0, 0.25, 0.5, 0.75)):
     """When the distance to yield χ/tanh μζ first falls below ``level`` at given heights.
 
     Parameters
@@ -676,10 +649,8 @@ def jamming_front(result: EvolveResult, level=FRONT_LEVEL, heights=(0.0, 0.25, 0
     Returns
     -------
     dict
-        ``level``, ``y_over_H`` (the nodes used), ``t`` (crossing times, inf if not
-        reached by t_end), ``base_first`` (crossing times non-decreasing upwards and the
-        base reached), ``base_is_closest_to_yield`` (χ smallest at the base at every
-        sample).
+        ``level``, ``y_over_H`` (nodes used), ``t`` (crossing times, inf if not reached),
+        ``base_first`` (non-decreasing upwards, base reached), ``base_is_closest_to_yield``.
     """
     dyn = result.dyn
     rel = result.chi_samples[:, :-1] / dyn.tanh
@@ -687,7 +658,6 @@ def jamming_front(result: EvolveResult, level=FRONT_LEVEL, heights=(0.0, 0.25, 0
     nodes = sorted({int(np.argmin(np.abs(x - h))) for h in heights})
     below = rel < level
     t_cross = np.where(below.any(axis=0), result.t_samples[np.argmax(below, axis=0)], math.inf)
-    # Compared, not subtracted: nodes not reached (inf) may only lie above reached ones.
     monotone = bool(np.isfinite(t_cross[0]) and np.all(t_cross[1:] >= t_cross[:-1]))
     return dict(level=level, y_over_H=x[nodes].tolist(), t=t_cross[nodes].tolist(),
                 base_first=monotone,
@@ -702,14 +672,13 @@ FINAL_QUANTITIES = ("u_surface", "T_base", "Delta_base")
 COARSENINGS = (2, 4)
 #: Smallest N with an estimate: N/4 must still be a valid mesh.
 MIN_N = COARSENINGS[-1] * MIN_INTERVALS
-#: Multiplier of the extrapolated error d_1/(r − 1), for ratios that have not settled
-#: (a layer still jamming at t_end converges at order ~1, not 2).
+#: Multiplier of the extrapolated error (a layer still jamming converges at order ~1).
 SAFETY = 2.5
-#: Design order of the spatial discretisation: observed ratios above 2^MAX_ORDER are capped.
+#: Design order of the discretisation: observed ratios above 2^MAX_ORDER are capped.
 MAX_ORDER = 2.0
-#: Observed ratios below this (order < 0.58) count as not yet asymptotic.
+#: Observed ratios below this count as not yet asymptotic.
 MIN_RATIO = 1.5
-#: Default tolerance on each relative estimate of ``stzgran evolve`` (``--space-rtol``).
+#: Default tolerance on each relative estimate (``--space-rtol``).
 DEFAULT_SPACE_RTOL = 1e-2
 
 
@@ -726,10 +695,9 @@ class SpatialErrorEstimate(Outcome):
     Attributes
     ----------
     rel_error_estimate : dict
-        Per quantity of :data:`FINAL_QUANTITIES`: the estimated relative error of the
-        value on N intervals (NaN if not estimated).
+        Per quantity of :data:`FINAL_QUANTITIES`: the relative error estimate (NaN if none).
     values : dict
-        Per mesh size (as a string, for JSON): the quantities on that mesh.
+        Per mesh size (a string, for JSON): the quantities on that mesh.
     observed_ratio : dict
         Per quantity: d_2/d_1 (NaN when d_1 = 0).
     asymptotic : dict
@@ -737,11 +705,10 @@ class SpatialErrorEstimate(Outcome):
     rtol : float
         The tolerance the estimates are compared with.
     status : Status
-        CONVERGED (every estimate within ``rtol``), TOLERANCE_NOT_MET or NOT_ESTIMATED.
+        CONVERGED, TOLERANCE_NOT_MET or NOT_ESTIMATED.
     seconds : float
         Wall time of the coarse integrations.
     message : str
-        One line on what was done.
     """
 
     rel_error_estimate: dict
@@ -765,9 +732,8 @@ class SpatialErrorEstimate(Outcome):
 def extrapolated_error(f0: float, f1: float, f2: float) -> tuple[float, float, bool]:
     """Relative error estimate of f0 from its values f0, f1, f2 on N, N/2, N/4 intervals.
 
-    With d_1 = |f0 − f1|, d_2 = |f1 − f2| and r = d_2/d_1 (2^p for order p), the estimate
-    is SAFETY · d_1/(min(r, 2^MAX_ORDER) − 1), or SAFETY · max(d_1, d_2)/(MIN_RATIO − 1)
-    when r < MIN_RATIO (not asymptotic).
+    SAFETY · d_1/(min(r, 2^MAX_ORDER) − 1), d_1 = |f0 − f1|, r = d_2/d_1, or
+    SAFETY · max(d_1, d_2)/(MIN_RATIO − 1) when r < MIN_RATIO.
 
     Returns
     -------
@@ -796,8 +762,7 @@ def estimate_spatial_error(run: Callable[[int], EvolveResult], N: int, fine_stat
     Parameters
     ----------
     run : callable
-        ``run(n)`` integrates the same problem (same start, horizon, settings) on a mesh
-        of n intervals and returns its :class:`EvolveResult`.
+        ``run(n)``: the same problem on n intervals, an :class:`EvolveResult`.
     N : int
         Intervals of the fine run.
     fine_state : LayerState
@@ -836,41 +801,34 @@ def estimate_spatial_error(run: Callable[[int], EvolveResult], N: int, fine_stat
 
 # ------------------------------------------------------------------ uniform shear cell
 
-#: Integrator tolerances of the shear cell (far below the paper study's tolerances ≥ 1e-6);
-#: T decays to ~1e-8 by the end of an arrest run, which atol 1e-16 keeps resolved.
+#: Integrator tolerances of the shear cell (T decays to ~1e-8 in an arrest run).
 CELL_RTOL = 1e-10
 CELL_ATOL = 1e-16
-#: Generic initial state (Δ, Λ, T/σ): unbiased, half the steady STZ density, a temperature
-#: of the order of the flowing one; nothing about it is tuned to the answer.
+#: Generic initial state (Δ, Λ, T/σ), not tuned to the answer.
 GENERIC_INITIAL_STATE = (0.0, 0.5, 1.0)
-#: The scipy integrator of the cell (stiff while it relaxes, not once settled).
 CELL_INTEGRATOR = "LSODA"
 
 
 @dataclass(frozen=True)
 class ShearCellRun(Outcome):
-    """A trajectory of the uniform shear cell, arrays of shape (n,).
-
-    At shear stress σ and pressure σ/ζ the model is three ODEs in (Δ, Λ, T), ω = ζ |ε̇|
-    (never negative), T clipped at 0 inside √T and T^{3/2}: the paper's shear-cell
-    statements tested without the closed form (:func:`stzgran.model.shear_cell`).
+    """A trajectory of the uniform shear cell (ω = ζ |ε̇|), arrays of shape (n,).
 
     Attributes
     ----------
     theta_deg, sigma : float
-        Stress ratio as an angle (ζ = tan θ, degrees) and shear stress σ (ρg = 1 units).
+        Stress ratio ζ = tan θ (degrees) and shear stress σ.
     t : ndarray
-        Output times (model units).
+        Output times.
     Delta, Lambda, T, strain_rate : ndarray
         State and ε̇ at those times.
     status : Status
-        CONVERGED: the integrator reached t_end (a run that stops early raises).
+        CONVERGED (a run that stops early raises).
     message : str
         The integrator's message.
     nfev : int
         Right-hand-side evaluations.
     integrator, rtol, atol : str, float, float
-        The scipy integrator and the tolerances this run used (for a sidecar).
+        The scipy integrator and its tolerances.
     """
 
     theta_deg: float
@@ -901,9 +859,9 @@ def integrate_shear_cell(theta_deg: float, sigma: float, params: STZParameters, 
     Parameters
     ----------
     theta_deg : float
-        Stress ratio ζ = σ/P expressed as an angle, ζ = tan θ (degrees).
+        Stress ratio as an angle, ζ = tan θ (degrees).
     sigma : float
-        Shear stress σ > 0 (ρg = 1 units).
+        Shear stress σ > 0.
     params : STZParameters
     t_end : float
         Final time (> 1).
@@ -935,8 +893,7 @@ def integrate_shear_cell(theta_deg: float, sigma: float, params: STZParameters, 
 
     Delta0, Lambda0, T0_per_sigma = initial
     t_eval = np.concatenate([[0.0], np.geomspace(1.0, t_end, n_out)])
-    # LSODA reports its trouble as a Python warning before it stops; it belongs in the
-    # one-line failure below, not on the user's terminal.
+    # LSODA warns before it stops: the warning goes into the one-line failure.
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         sol = solve_ivp(rhs, (0.0, t_end), [Delta0, Lambda0, T0_per_sigma * sigma],
@@ -954,9 +911,7 @@ def integrate_shear_cell(theta_deg: float, sigma: float, params: STZParameters, 
 
 
 def late_slope(t: np.ndarray, values: np.ndarray, t_from: float) -> float:
-    """Least-squares slope of log|values| against log t for t ≥ ``t_from``
-    (:func:`stzgran.regression.loglog_slope` of the late samples): ≈ −2 for T after
-    arrest, ≈ 0 when the cell flows."""
+    """Least-squares slope of log|values| against log t for t ≥ ``t_from``."""
     late = np.asarray(t) >= t_from
     return regression.loglog_slope(np.asarray(t)[late], np.asarray(values)[late],
                                    magnitude=True)
