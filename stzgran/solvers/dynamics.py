@@ -26,7 +26,8 @@ from stzgran import regression
 from stzgran.solvers.mesh import KernelOperator, tridiagonal_product
 from stzgran.solvers.mesh import MIN_INTERVALS, check_height_over_ell, make_mesh
 from stzgran.status import InputError, SolverError
-from stzgran.model import check_angle, check_rates, hstop_exact, local_profile, shear_stress, strain_rate, stress_ratio
+from stzgran.model import check_angle, check_rates, hstop_exact, local_profile, shear_stress
+from stzgran.model import strain_rate, stress_ratio
 from stzgran.parameters import STZParameters
 from stzgran.solvers.steady import steady_profile
 from stzgran.status import Outcome, Status, Verdict, shown_against
@@ -70,16 +71,11 @@ class LayerState:
 
     Attributes
     ----------
-    y : ndarray
-        Node heights above the base.
-    Delta, Lambda, T : ndarray
-        STZ bias Δ, density Λ and granular temperature T = φ².
-    strain_rate : ndarray
-        ε̇ = E0 c √T χ.
-    omega : ndarray
-        Creation rate ω.
-    u : ndarray
-        Velocity u(y) = ∫_0^y 2 ε̇ dy' (trapezoid rule), u(0) = 0.
+    y : ndarray — node heights above the base.
+    Delta, Lambda, T : ndarray — STZ bias Δ, density Λ and granular temperature T = φ².
+    strain_rate : ndarray — ε̇ = E0 c √T χ.
+    omega : ndarray — creation rate ω.
+    u : ndarray — velocity u(y) = ∫_0^y 2 ε̇ dy' (trapezoid rule), u(0) = 0.
     """
 
     y: np.ndarray
@@ -101,19 +97,13 @@ class LayerDynamics:
 
     Parameters
     ----------
-    theta_deg : float
-        Inclination θ (degrees), in (0°, 90°).
-    H : float
-        Layer height (units of ℓ), > 0.
+    theta_deg : float — inclination θ (degrees), in (0°, 90°).
+    H : float — layer height (units of ℓ), > 0.
     params : STZParameters
-    N : int
-        Number of mesh intervals.
-    mesh : {"graded", "composite", "uniform"}
-        Mesh kind (:func:`stzgran.solvers.mesh.make_mesh`).
-    tau_rel : float
-        ω relaxation time as a fraction of the fastest physical time scale.
-    phi_reg : float
-        φ_c / √T_ref, the backward-shear regularisation.
+    N : int — number of mesh intervals.
+    mesh : {"graded", "composite", "uniform"} — mesh kind (:func:`stzgran.solvers.mesh.make_mesh`).
+    tau_rel : float — ω relaxation time as a fraction of the fastest physical time scale.
+    phi_reg : float — φ_c / √T_ref, the backward-shear regularisation.
     """
 
     def __init__(self, theta_deg, H, params: STZParameters, N=DEFAULT_N, mesh="graded",
@@ -245,8 +235,7 @@ def uniform_initial_state(dyn: LayerDynamics, Lambda0=1.0):
 
     Raises
     ------
-    InputError
-        If θ ≤ Φ, where there is no mean-field flowing state.
+    InputError — if θ ≤ Φ, where there is no mean-field flowing state.
     """
     prof = local_profile(dyn.theta_deg, dyn.H, dyn.y, dyn.params)
     if not prof.flows:
@@ -275,27 +264,22 @@ def initial_fields(dyn: LayerDynamics, init: str, *, Lambda0=1.0, H0=None, theta
         "steady": the steady profile of a layer (H0, θ0) at the same y/H, T scaled by
         H sin θ/(H0 sin θ0); "uniform": :func:`uniform_initial_state`; "jammed":
         :func:`jammed_initial_state`.
-    Lambda0 : float
-        Initial STZ density at every depth.
+    Lambda0 : float — initial STZ density at every depth.
     H0, theta0_deg : float, optional
         "steady": source height (default 2 max(H, H_stop(θ0))) and angle (default θ).
-    perturbation : float
-        "jammed": relative size of the T perturbation.
+    perturbation : float — "jammed": relative size of the T perturbation.
     source : steady profile, optional
         "steady": a source solved already (a coarser re-run reuses it).
 
     Returns
     -------
     Delta, Lambda, T : ndarray, shape (N + 1,)
-    source : steady profile or None
-        The steady source layer (None unless ``init="steady"``).
+    source : steady profile or None — the steady source layer (None unless ``init="steady"``).
 
     Raises
     ------
-    InputError
-        If the source layer does not flow.
-    SolverError
-        If the steady solver does not converge.
+    InputError — if the source layer does not flow.
+    SolverError — if the steady solver does not converge.
     """
     if init == "uniform":
         return (*uniform_initial_state(dyn, Lambda0), None)
@@ -342,32 +326,20 @@ class EvolveResult(Outcome):
 
     Attributes
     ----------
-    t : ndarray, shape (k,)
-        Snapshot times (0 first, then log-spaced).
-    states : list of LayerState
-        The fields at each snapshot.
-    t_samples : ndarray, shape (m,)
-        Log-spaced times of the verdict's observables.
-    surface_velocity : ndarray, shape (m,)
-        u(H, t).
-    log_slope : ndarray, shape (m,)
-        q = d ln u(H)/d ln t, from the right-hand side.
-    state_rate : ndarray, shape (m,)
-        t · max_y |∂ε̇/∂t| / max_y |ε̇|, 0 for a steady state.
-    max_T : ndarray, shape (m,)
-        max_y T.
-    strain_rate_samples, chi_samples : ndarray, shape (m, N + 1)
-        ε̇(y, t) and χ(y, t).
+    t : ndarray, shape (k,) — snapshot times (0 first, then log-spaced).
+    states : list of LayerState — the fields at each snapshot.
+    t_samples : ndarray, shape (m,) — log-spaced times of the verdict's observables.
+    surface_velocity : ndarray, shape (m,) — u(H, t).
+    log_slope : ndarray, shape (m,) — q = d ln u(H)/d ln t, from the right-hand side.
+    state_rate : ndarray, shape (m,) — t · max_y |∂ε̇/∂t| / max_y |ε̇|, 0 for a steady state.
+    max_T : ndarray, shape (m,) — max_y T.
+    strain_rate_samples, chi_samples : ndarray, shape (m, N + 1) — ε̇(y, t) and χ(y, t).
     resolved : ndarray of bool, shape (m,)
         Whether χ and φ at the peak of |ε̇| exceed RESOLUTION_FACTOR absolute tolerances.
-    status : Status
-        CONVERGED (a run that stops early raises SolverError).
-    message : str
-        The integrator's message.
-    nfev, njev, nlu, nsteps : int
-        Solver statistics.
-    settings : dict
-        Method and settings, for the sidecar.
+    status : Status — CONVERGED (a run that stops early raises SolverError).
+    message : str — the integrator's message.
+    nfev, njev, nlu, nsteps : int — solver statistics.
+    settings : dict — method and settings, for the sidecar.
     dyn : LayerDynamics
     """
 
@@ -429,21 +401,16 @@ def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF", rtol=DEFAULT_R
     Parameters
     ----------
     dyn : LayerDynamics
-    z0 : ndarray, shape (4 (N + 1),)
-        Initial state (:meth:`LayerDynamics.initial_state`).
-    t_end : float
-        Horizon (model time: E0 = α = 1).
-    n_out : int
-        Snapshots: t = 0 and n_out − 1 log-spaced times from t_end × 1e-6 to t_end.
-    method : {"BDF", "Radau"}
-        Implicit scipy integrator.
+    z0 : ndarray, shape (4 (N + 1),) — initial state (:meth:`LayerDynamics.initial_state`).
+    t_end : float — horizon (model time: E0 = α = 1).
+    n_out : int — snapshots: t = 0 and n_out − 1 log-spaced times from t_end × 1e-6 to t_end.
+    method : {"BDF", "Radau"} — implicit scipy integrator.
     rtol, atol_rel : float
         Relative tolerance; absolute tolerance per unknown as a fraction of its scale.
 
     Raises
     ------
-    SolverError
-        If the integrator stops before t_end.
+    SolverError — if the integrator stops before t_end.
     """
     check_horizon(t_end, n_out)
     if method not in ("BDF", "Radau"):
@@ -530,12 +497,9 @@ class ArrestVerdict:
 
     Attributes
     ----------
-    verdict : Verdict
-        FLOWING, JAMMED or UNDECIDED.
-    reason : str
-        One sentence: which criterion decided, or why none could.
-    evidence : dict
-        The numbers the verdict rests on (window, log-slopes, rates, thresholds).
+    verdict : Verdict — FLOWING, JAMMED or UNDECIDED.
+    reason : str — one sentence: which criterion decided, or why none could.
+    evidence : dict — the numbers the verdict rests on (window, log-slopes, rates, thresholds).
     """
 
     verdict: Verdict
@@ -641,10 +605,8 @@ def jamming_front(result: EvolveResult, level=1e-2, heights=(0.0, 0.25, 0.5, 0.7
     Parameters
     ----------
     result : EvolveResult
-    level : float
-        Threshold on χ / tanh μζ (0 < level < 1).
-    heights : sequence of float
-        Relative heights y/H (nodes nearest to them are used).
+    level : float — threshold on χ / tanh μζ (0 < level < 1).
+    heights : sequence of float — relative heights y/H (nodes nearest to them are used).
 
     Returns
     -------
@@ -696,18 +658,12 @@ class SpatialErrorEstimate(Outcome):
     ----------
     rel_error_estimate : dict
         Per quantity of :data:`FINAL_QUANTITIES`: the relative error estimate (NaN if none).
-    values : dict
-        Per mesh size (a string, for JSON): the quantities on that mesh.
-    observed_ratio : dict
-        Per quantity: d_2/d_1 (NaN when d_1 = 0).
-    asymptotic : dict
-        Per quantity: whether the observed ratio reached :data:`MIN_RATIO`.
-    rtol : float
-        The tolerance the estimates are compared with.
-    status : Status
-        CONVERGED, TOLERANCE_NOT_MET or NOT_ESTIMATED.
-    seconds : float
-        Wall time of the coarse integrations.
+    values : dict — per mesh size (a string, for JSON): the quantities on that mesh.
+    observed_ratio : dict — per quantity: d_2/d_1 (NaN when d_1 = 0).
+    asymptotic : dict — per quantity: whether the observed ratio reached :data:`MIN_RATIO`.
+    rtol : float — the tolerance the estimates are compared with.
+    status : Status — CONVERGED, TOLERANCE_NOT_MET or NOT_ESTIMATED.
+    seconds : float — wall time of the coarse integrations.
     message : str
     """
 
@@ -737,12 +693,9 @@ def extrapolated_error(f0: float, f1: float, f2: float) -> tuple[float, float, b
 
     Returns
     -------
-    estimate : float
-        Relative to |f0| (inf if f0 = 0 while the values differ; 0 if all agree).
-    ratio : float
-        Observed d_2/d_1 (NaN if d_1 = 0).
-    asymptotic : bool
-        Whether the ratio reached :data:`MIN_RATIO`.
+    estimate : float — relative to |f0| (inf if f0 = 0 while the values differ; 0 if all agree).
+    ratio : float — observed d_2/d_1 (NaN if d_1 = 0).
+    asymptotic : bool — whether the ratio reached :data:`MIN_RATIO`.
     """
     d1, d2 = abs(f0 - f1), abs(f1 - f2)
     ratio = d2 / d1 if d1 > 0 else math.nan
@@ -761,14 +714,10 @@ def estimate_spatial_error(run: Callable[[int], EvolveResult], N: int, fine_stat
 
     Parameters
     ----------
-    run : callable
-        ``run(n)``: the same problem on n intervals, an :class:`EvolveResult`.
-    N : int
-        Intervals of the fine run.
-    fine_state : LayerState
-        Final state of the fine run.
-    rtol : float
-        Tolerance on each relative estimate.
+    run : callable — ``run(n)``: the same problem on n intervals, an :class:`EvolveResult`.
+    N : int — intervals of the fine run.
+    fine_state : LayerState — final state of the fine run.
+    rtol : float — tolerance on each relative estimate.
     """
     nan = {q: math.nan for q in FINAL_QUANTITIES}
     no = {q: False for q in FINAL_QUANTITIES}
@@ -815,20 +764,13 @@ class ShearCellRun(Outcome):
 
     Attributes
     ----------
-    theta_deg, sigma : float
-        Stress ratio ζ = tan θ (degrees) and shear stress σ.
-    t : ndarray
-        Output times.
-    Delta, Lambda, T, strain_rate : ndarray
-        State and ε̇ at those times.
-    status : Status
-        CONVERGED (a run that stops early raises).
-    message : str
-        The integrator's message.
-    nfev : int
-        Right-hand-side evaluations.
-    integrator, rtol, atol : str, float, float
-        The scipy integrator and its tolerances.
+    theta_deg, sigma : float — stress ratio ζ = tan θ (degrees) and shear stress σ.
+    t : ndarray — output times.
+    Delta, Lambda, T, strain_rate : ndarray — state and ε̇ at those times.
+    status : Status — CONVERGED (a run that stops early raises).
+    message : str — the integrator's message.
+    nfev : int — right-hand-side evaluations.
+    integrator, rtol, atol : str, float, float — the scipy integrator and its tolerances.
     """
 
     theta_deg: float
@@ -858,24 +800,17 @@ def integrate_shear_cell(theta_deg: float, sigma: float, params: STZParameters, 
 
     Parameters
     ----------
-    theta_deg : float
-        Stress ratio as an angle, ζ = tan θ (degrees).
-    sigma : float
-        Shear stress σ > 0.
+    theta_deg : float — stress ratio as an angle, ζ = tan θ (degrees).
+    sigma : float — shear stress σ > 0.
     params : STZParameters
-    t_end : float
-        Final time (> 1).
-    n_out : int
-        Number of output times, log-spaced from 1 to ``t_end`` (plus t = 0).
-    initial : tuple of float
-        (Δ, Λ, T/σ) at t = 0.
-    rtol, atol : float
-        Integrator tolerances (LSODA).
+    t_end : float — final time (> 1).
+    n_out : int — number of output times, log-spaced from 1 to ``t_end`` (plus t = 0).
+    initial : tuple of float — (Δ, Λ, T/σ) at t = 0.
+    rtol, atol : float — integrator tolerances (LSODA).
 
     Raises
     ------
-    SolverError
-        If the integrator stops before ``t_end``.
+    SolverError — if the integrator stops before ``t_end``.
     """
     if not (math.isfinite(sigma) and sigma > 0):
         raise InputError(f"shear stress σ must be finite and positive, got {sigma!r}")

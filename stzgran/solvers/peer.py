@@ -38,13 +38,10 @@ def peer_profile(theta_deg, H, params: STZParameters, tol, nodes=41):
 
     Parameters
     ----------
-    theta_deg, H : float
-        Inclination (degrees) and layer height (units of ℓ).
+    theta_deg, H : float — inclination (degrees) and layer height (units of ℓ).
     params : STZParameters
-    tol : float
-        solve_bvp's ``tol`` and ``bc_tol``.
-    nodes : int
-        Nodes of the initial mesh.
+    tol : float — solve_bvp's ``tol`` and ``bc_tol``.
+    nodes : int — nodes of the initial mesh.
 
     Returns
     -------

@@ -63,7 +63,8 @@ def _mpmath():
     try:
         import mpmath
     except ImportError as exc:  # pragma: no cover - mpmath ships with the test extra
-        raise ImportError("stzgran.solvers.reference needs mpmath: pip install 'stzgran[test]'") from exc
+        raise ImportError("stzgran.solvers.reference needs mpmath: "
+                          "pip install 'stzgran[test]'") from exc
     return mpmath
 
 
@@ -505,12 +506,9 @@ class ReferenceResult(Outcome):
 
     Attributes
     ----------
-    theta_deg, H : float
-        Angle (degrees) and layer height (units of ℓ).
-    hstop : float
-        Exact H_stop(θ).
-    u_surface, T_base, Delta_base : float
-        u(H), T(0) and Δ(0).
+    theta_deg, H : float — angle (degrees) and layer height (units of ℓ).
+    hstop : float — exact H_stop(θ).
+    u_surface, T_base, Delta_base : float — u(H), T(0) and Δ(0).
     error_estimate : dict
         Relative error estimate of each of the three (change over the last two rungs).
     ladder : tuple of dict
@@ -520,12 +518,9 @@ class ReferenceResult(Outcome):
         Digits asked for; ``status`` CONVERGED when every estimate ≤ 10^−digits, else
         TOLERANCE_NOT_MET.
     status : Status
-    b : float
-        Amplitude b = a^{2/3}, ε̇ = a φ with ∫ e1 φ = ∫ e1².
-    defect : float
-        A κ1(H) − 1 (40 digits).
-    message : str
-        What ran and the largest estimate against the target.
+    b : float — amplitude b = a^{2/3}, ε̇ = a φ with ∫ e1 φ = ∫ e1².
+    defect : float — A κ1(H) − 1 (40 digits).
+    message : str — what ran and the largest estimate against the target.
     """
 
     theta_deg: float
@@ -549,15 +544,13 @@ class ReferenceResult(Outcome):
 
         Parameters
         ----------
-        y : array_like
-            Heights (units of ℓ).
+        y : array_like — heights (units of ℓ).
         depth : array_like, optional
             H − y to full relative precision (it matters near the surface).
 
         Returns
         -------
-        dict
-            ``y``, ``Delta``, ``T``, ``strain_rate``, ``omega``, ``u``: arrays of shape (n,).
+        dict — ``y``, ``Delta``, ``T``, ``strain_rate``, ``omega``, ``u``: arrays of shape (n,).
         """
         prob, lev = self._prob, self._level
         pts = _at(prob, y, depth)
@@ -576,13 +569,10 @@ def reference_profile(theta_deg, H, params: STZParameters, *, digits: int = 12,
 
     Parameters
     ----------
-    theta_deg : float
-        Inclination (degrees), above the Coulomb angle.
-    H : float
-        Layer height (length unit of ℓ), H > H_stop(θ).
+    theta_deg : float — inclination (degrees), above the Coulomb angle.
+    H : float — layer height (length unit of ℓ), H > H_stop(θ).
     params : STZParameters
-    digits : int
-        Relative accuracy asked for u(H), T(0) and Δ(0), 10^−digits (1 … 16).
+    digits : int — relative accuracy asked for u(H), T(0) and Δ(0), 10^−digits (1 … 16).
     ladder : sequence of (p, surface_ratio, base_ratio)
         Rungs tried in order; stops at the first whose estimate meets the target.
 
