@@ -228,8 +228,6 @@ class LayerDynamics:
         return out
 
 
-# ------------------------------------------------------------------ initial states
-
 def uniform_initial_state(dyn: LayerDynamics, Lambda0=1.0):
     """Mean-field state: Δ = 1/(γζ), T = σ E0 K/α at every depth (the local profile).
 
@@ -317,8 +315,6 @@ def initial_fields(dyn: LayerDynamics, init: str, *, Lambda0=1.0, H0=None, theta
     return (np.interp(x, y0 / H0, delta0), Lambda0,
             np.maximum(np.interp(x, y0 / H0, T0), 0.0) * scale, source)
 
-
-# ------------------------------------------------------------------ time integration
 
 @dataclass(frozen=True)
 class EvolveResult(Outcome):
@@ -468,8 +464,6 @@ def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF", rtol=DEFAULT_R
                         int(sol.nfev), int(sol.njev), int(sol.nlu), int(sol.t.size - 1),
                         settings, dyn)
 
-
-# ------------------------------------------------------------------ the arrest verdict
 
 #: The verdict reads the last half decade of the horizon, which must start after
 #: MIN_WINDOW_START relaxation times (``docs/evolve.md``).
@@ -626,8 +620,6 @@ def jamming_front(result: EvolveResult, level=1e-2, heights=(0.0, 0.25, 0.5, 0.7
                 base_is_closest_to_yield=bool(np.all(np.argmin(rel, axis=1) == 0)))
 
 
-# ------------------------------------------------------------------ spatial error
-
 #: Quantities of the final state whose spatial error is estimated.
 FINAL_QUANTITIES = ("u_surface", "T_base", "Delta_base")
 #: The coarser meshes of the estimate have N // 2 and N // 4 intervals.
@@ -747,8 +739,6 @@ def estimate_spatial_error(run: Callable[[int], EvolveResult], N: int, fine_stat
                + ("within" if status.ok else "above") + f" the tolerance {rtol:g}")
     return SpatialErrorEstimate(est, values, ratio, asym, rtol, status, seconds, message)
 
-
-# ------------------------------------------------------------------ uniform shear cell
 
 #: Integrator tolerances of the shear cell (T decays to ~1e-8 in an arrest run).
 CELL_RTOL = 1e-10

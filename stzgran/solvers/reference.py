@@ -13,12 +13,13 @@ from __future__ import annotations
 
 import functools
 import math
+from collections import namedtuple
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from stzgran.status import InputError
-from stzgran.model import check_angle, check_rates, hstop_exact, linear_gain, stress_ratio
+from stzgran.model import check_rates, hstop_exact, linear_gain, stress_ratio
 from stzgran.parameters import STZParameters
 from stzgran.status import Outcome, Status, shown_against
 
@@ -37,25 +38,9 @@ _CUTOFF = 50.0
 _QUANTITIES = ("u_surface", "T_base", "Delta_base")
 
 
-# ------------------------------------------------------------------- the problem (2)
-
-@dataclass(frozen=True)
-class _Problem:
-    theta_deg: float
-    H: float
-    zeta: float
-    sin_t: float
-    A: float
-    tau: float
-    cosh: float
-    gamma: float
-    ell: float
-    E0: float
-    alpha: float
-    hstop: float
-    k: float
-    kappa1: float
-    defect: float
+#: The constants of the problem (2) at (θ, H).
+_Problem = namedtuple("_Problem", "theta_deg H zeta sin_t A tau cosh gamma ell E0 alpha hstop k "
+                                  "kappa1 defect")
 
 
 def _mpmath():
@@ -77,18 +62,13 @@ def _defect(A, H, ell):
     x = brentq(lambda x: x * math.sin(x) - beta * math.cos(x), 0.0, math.pi / 2,
                xtol=1e-16, rtol=1e-15)
     with mpmath.workdps(40):
-        # Newton polish of x sin x = β cos x from the double root.
         beta = mpmath.mpf(H) / (2 * mpmath.mpf(ell))
-        x = mpmath.mpf(x)
-        for _ in range(3):
-            s, c = mpmath.sin(x), mpmath.cos(x)
-            x -= (x * s - beta * c) / (s + x * c + beta * s)
+        x = mpmath.findroot(lambda x: x * mpmath.sin(x) - beta * mpmath.cos(x), x)
         z = 2 * x * mpmath.mpf(ell) / mpmath.mpf(H)
         return float(mpmath.mpf(A) / (1 + z * z) - 1), float(x)
 
 
 def _problem(theta_deg, H, params: STZParameters) -> _Problem:
-    check_angle(theta_deg)
     if not (isinstance(H, (int, float)) and math.isfinite(H) and H > 0):
         raise InputError(f"layer height H must be finite and positive, got {H!r}")
     zeta = float(stress_ratio(theta_deg))
@@ -145,15 +125,8 @@ def _eigenfunction(prob: _Problem, pts):
                                     0.5 * prob.H - pts.z))
 
 
-# ---------------------------------------------------------------------- Nyström mesh
-
-@dataclass(frozen=True)
-class _Points:
-    """Points t, s = 1 − t, height y and depth z = H t², each to full relative precision."""
-    t: np.ndarray
-    s: np.ndarray
-    y: np.ndarray
-    z: np.ndarray
+#: Points t, s = 1 − t, height y and depth z = H t², each to full relative precision.
+_Points = namedtuple("_Points", "t s y z")
 
 
 def _points(H, t, s):
@@ -173,7 +146,7 @@ def _distance(H, a: _Points, b: _Points):
 
 
 def _sub(pts: _Points, index) -> _Points:
-    return _Points(pts.t[index], pts.s[index], pts.y[index], pts.z[index])
+    return _Points(*(a[index] for a in pts))
 
 
 @dataclass(frozen=True)
@@ -367,16 +340,8 @@ def _integral_from_base(mesh: _Mesh, phi_nodes, pts: _Points):
     return out
 
 
-# --------------------------------------------------------------------- Nyström solve
-
-@dataclass(frozen=True)
-class _Level:
-    """One rung: mesh, χ at the nodes, b, Newton iterations and residual."""
-    mesh: _Mesh
-    chi: np.ndarray
-    b: float
-    iterations: int
-    residual: float
+#: One rung: mesh, χ at the nodes, b, Newton iterations and residual.
+_Level = namedtuple("_Level", "mesh chi b iterations residual")
 
 
 def _residual(prob, W, e1, g, chi, b, jac=False):
@@ -498,8 +463,6 @@ def _quantities(prob: _Problem, level: _Level) -> dict:
             "T_base": float(T0), "Delta_base": float(Delta[1])}
 
 
-# ------------------------------------------------------------------------ public API
-
 @dataclass(frozen=True)
 class ReferenceResult(Outcome):
     """Reference steady profile of a layer of height H on a plane inclined at θ.
@@ -587,33 +550,29 @@ def reference_profile(theta_deg, H, params: STZParameters, *, digits: int = 12,
     check_rates(theta_deg, params)
     prob = _problem(theta_deg, H, params)
     target = 10.0 ** (-digits)
-    rungs, previous, values = [], None, []
+    rungs, level = [], None
     estimate = {k: math.inf for k in _QUANTITIES}
     for spec in ladder:
-        level = _solve_level(prob, spec, previous)
+        level = _solve_level(prob, spec, level)
         vals = _quantities(prob, level)
         rungs.append({"p": spec[0], "N": level.mesh.nodes.t.size,
                       "elements": level.mesh.elements, **vals,
                       "newton_iterations": level.iterations,
                       "newton_residual": level.residual})
-        previous = level
         if level.residual > _RESIDUAL_TOL:
             estimate = {k: math.inf for k in _QUANTITIES}
-            values.append(vals)
             break
-        if values:
+        if len(rungs) >= 2:
             # Floor: a few ulps of the assembled sums.
-            estimate = {k: max(abs(vals[k] - values[-1][k]) / abs(vals[k]), 2e-15)
+            estimate = {k: max(abs(vals[k] - rungs[-2][k]) / abs(vals[k]), 2e-15)
                         for k in _QUANTITIES}
-        values.append(vals)
-        if len(values) >= 2 and max(estimate.values()) <= target:
-            break
+            if max(estimate.values()) <= target:
+                break
     worst = max(estimate.values())
     status = Status.CONVERGED if worst <= target else Status.TOLERANCE_NOT_MET
     message = (f"Nyström, {len(rungs)} rung(s) up to p = {rungs[-1]['p']}: largest relative "
                f"estimate {shown_against(worst, target)} " + ("≤" if status.ok else ">")
                + f" {target:g}")
-    return ReferenceResult(prob.theta_deg, H, prob.hstop, values[-1]["u_surface"],
-                           values[-1]["T_base"], values[-1]["Delta_base"], estimate,
-                           tuple(rungs), int(digits), status, previous.b, prob.defect,
-                           message, _prob=prob, _level=previous)
+    return ReferenceResult(prob.theta_deg, H, prob.hstop, vals["u_surface"], vals["T_base"],
+                           vals["Delta_base"], estimate, tuple(rungs), int(digits), status,
+                           level.b, prob.defect, message, _prob=prob, _level=level)
