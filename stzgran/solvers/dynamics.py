@@ -67,24 +67,15 @@ DEFAULT_PERTURBATION = 1e-6
 
 @dataclass(frozen=True)
 class LayerState:
-    """Physical fields of the layer at one time, arrays of shape (N + 1,).
+    """Physical fields of the layer at one time, arrays of shape (N + 1,)."""
 
-    Attributes
-    ----------
-    y : ndarray — node heights above the base.
-    Delta, Lambda, T : ndarray — STZ bias Δ, density Λ and granular temperature T = φ².
-    strain_rate : ndarray — ε̇ = E0 c √T χ.
-    omega : ndarray — creation rate ω.
-    u : ndarray — velocity u(y) = ∫_0^y 2 ε̇ dy' (trapezoid rule), u(0) = 0.
-    """
-
-    y: np.ndarray
-    Delta: np.ndarray
-    Lambda: np.ndarray
-    T: np.ndarray
-    strain_rate: np.ndarray
-    omega: np.ndarray
-    u: np.ndarray
+    y: np.ndarray            # node heights above the base
+    Delta: np.ndarray        # STZ bias Δ
+    Lambda: np.ndarray       # STZ density Λ
+    T: np.ndarray            # granular temperature T = φ²
+    strain_rate: np.ndarray  # ε̇ = E0 c √T χ
+    omega: np.ndarray        # creation rate ω
+    u: np.ndarray            # velocity u(y) = ∫_0^y 2 ε̇ dy' (trapezoid rule), u(0) = 0
 
     @property
     def surface_velocity(self) -> float:
@@ -318,44 +309,25 @@ def initial_fields(dyn: LayerDynamics, init: str, *, Lambda0=1.0, H0=None, theta
 
 @dataclass(frozen=True)
 class EvolveResult(Outcome):
-    """Time integration of the layer, from 0 to ``t_end``.
+    """Time integration of the layer from 0 to ``t_end``; samples have shape (m,)."""
 
-    Attributes
-    ----------
-    t : ndarray, shape (k,) — snapshot times (0 first, then log-spaced).
-    states : list of LayerState — the fields at each snapshot.
-    t_samples : ndarray, shape (m,) — log-spaced times of the verdict's observables.
-    surface_velocity : ndarray, shape (m,) — u(H, t).
-    log_slope : ndarray, shape (m,) — q = d ln u(H)/d ln t, from the right-hand side.
-    state_rate : ndarray, shape (m,) — t · max_y |∂ε̇/∂t| / max_y |ε̇|, 0 for a steady state.
-    max_T : ndarray, shape (m,) — max_y T.
-    strain_rate_samples, chi_samples : ndarray, shape (m, N + 1) — ε̇(y, t) and χ(y, t).
-    resolved : ndarray of bool, shape (m,)
-        Whether χ and φ at the peak of |ε̇| exceed RESOLUTION_FACTOR absolute tolerances.
-    status : Status — CONVERGED (a run that stops early raises SolverError).
-    message : str — the integrator's message.
-    nfev, njev, nlu, nsteps : int — solver statistics.
-    settings : dict — method and settings, for the sidecar.
-    dyn : LayerDynamics
-    """
-
-    t: np.ndarray
-    states: list
-    t_samples: np.ndarray
-    surface_velocity: np.ndarray
-    log_slope: np.ndarray
-    state_rate: np.ndarray
-    max_T: np.ndarray
-    strain_rate_samples: np.ndarray
-    chi_samples: np.ndarray
-    resolved: np.ndarray
-    status: Status
-    message: str
+    t: np.ndarray                    # snapshot times, shape (k,): 0, then log-spaced
+    states: list                     # LayerState at each snapshot
+    t_samples: np.ndarray            # log-spaced times of the verdict's observables
+    surface_velocity: np.ndarray     # u(H, t)
+    log_slope: np.ndarray            # q = d ln u(H)/d ln t, from the right-hand side
+    state_rate: np.ndarray           # t max_y |∂ε̇/∂t| / max_y |ε̇| (0 when steady)
+    max_T: np.ndarray                # max_y T
+    strain_rate_samples: np.ndarray  # ε̇(y, t), shape (m, N + 1)
+    chi_samples: np.ndarray          # χ(y, t), shape (m, N + 1)
+    resolved: np.ndarray             # χ, φ at the peak of |ε̇| above RESOLUTION_FACTOR atol
+    status: Status                   # CONVERGED (a run that stops early raises)
+    message: str                     # the integrator's message
     nfev: int
     njev: int
     nlu: int
     nsteps: int
-    settings: dict = field(default_factory=dict)
+    settings: dict = field(default_factory=dict)  # method and settings, for the sidecar
     dyn: LayerDynamics = None
 
 
@@ -487,18 +459,11 @@ SETTLED_SLACK = 1e-4
 
 @dataclass(frozen=True)
 class ArrestVerdict:
-    """Verdict of a finite-horizon integration: does the layer flow or jam?
+    """Verdict of a finite-horizon integration: does the layer flow or jam?"""
 
-    Attributes
-    ----------
-    verdict : Verdict — FLOWING, JAMMED or UNDECIDED.
-    reason : str — one sentence: which criterion decided, or why none could.
-    evidence : dict — the numbers the verdict rests on (window, log-slopes, rates, thresholds).
-    """
-
-    verdict: Verdict
-    reason: str
-    evidence: dict
+    verdict: Verdict  # FLOWING, JAMMED or UNDECIDED
+    reason: str       # one sentence: which criterion decided, or why none could
+    evidence: dict    # the numbers the verdict rests on (window, log-slopes, thresholds)
 
 
 def classify_arrest(result: EvolveResult) -> ArrestVerdict:
@@ -644,28 +609,15 @@ def final_quantities(state: LayerState) -> dict:
 
 @dataclass(frozen=True)
 class SpatialErrorEstimate(Outcome):
-    """Estimated relative spatial error of the final state of a run on N intervals.
+    """Estimated relative spatial error of the final state of a run on N intervals."""
 
-    Attributes
-    ----------
-    rel_error_estimate : dict
-        Per quantity of :data:`FINAL_QUANTITIES`: the relative error estimate (NaN if none).
-    values : dict — per mesh size (a string, for JSON): the quantities on that mesh.
-    observed_ratio : dict — per quantity: d_2/d_1 (NaN when d_1 = 0).
-    asymptotic : dict — per quantity: whether the observed ratio reached :data:`MIN_RATIO`.
-    rtol : float — the tolerance the estimates are compared with.
-    status : Status — CONVERGED, TOLERANCE_NOT_MET or NOT_ESTIMATED.
-    seconds : float — wall time of the coarse integrations.
-    message : str
-    """
-
-    rel_error_estimate: dict
-    values: dict
-    observed_ratio: dict
-    asymptotic: dict
+    rel_error_estimate: dict  # per quantity of FINAL_QUANTITIES (NaN if not estimated)
+    values: dict              # per mesh size (a string, for JSON): the quantities on it
+    observed_ratio: dict      # per quantity: d_2/d_1 (NaN when d_1 = 0)
+    asymptotic: dict          # per quantity: whether the ratio reached MIN_RATIO
     rtol: float
-    status: Status
-    seconds: float
+    status: Status            # CONVERGED, TOLERANCE_NOT_MET or NOT_ESTIMATED
+    seconds: float            # wall time of the coarse integrations
     message: str
 
     def to_dict(self) -> dict:
@@ -750,29 +702,18 @@ CELL_INTEGRATOR = "LSODA"
 
 @dataclass(frozen=True)
 class ShearCellRun(Outcome):
-    """A trajectory of the uniform shear cell (ω = ζ |ε̇|), arrays of shape (n,).
+    """A trajectory of the uniform shear cell (ω = ζ |ε̇|), arrays of shape (n,)."""
 
-    Attributes
-    ----------
-    theta_deg, sigma : float — stress ratio ζ = tan θ (degrees) and shear stress σ.
-    t : ndarray — output times.
-    Delta, Lambda, T, strain_rate : ndarray — state and ε̇ at those times.
-    status : Status — CONVERGED (a run that stops early raises).
-    message : str — the integrator's message.
-    nfev : int — right-hand-side evaluations.
-    integrator, rtol, atol : str, float, float — the scipy integrator and its tolerances.
-    """
-
-    theta_deg: float
-    sigma: float
-    t: np.ndarray
+    theta_deg: float           # stress ratio as an angle, ζ = tan θ (degrees)
+    sigma: float               # shear stress σ
+    t: np.ndarray              # output times
     Delta: np.ndarray
     Lambda: np.ndarray
     T: np.ndarray
     strain_rate: np.ndarray
-    status: Status
-    message: str
-    nfev: int
+    status: Status             # CONVERGED (a run that stops early raises)
+    message: str               # the integrator's message
+    nfev: int                  # right-hand-side evaluations
     integrator: str = CELL_INTEGRATOR
     rtol: float = CELL_RTOL
     atol: float = CELL_ATOL

@@ -465,40 +465,21 @@ def _quantities(prob: _Problem, level: _Level) -> dict:
 
 @dataclass(frozen=True)
 class ReferenceResult(Outcome):
-    """Reference steady profile of a layer of height H on a plane inclined at θ.
+    """Reference steady profile of a layer of height H on a plane inclined at θ."""
 
-    Attributes
-    ----------
-    theta_deg, H : float — angle (degrees) and layer height (units of ℓ).
-    hstop : float — exact H_stop(θ).
-    u_surface, T_base, Delta_base : float — u(H), T(0) and Δ(0).
-    error_estimate : dict
-        Relative error estimate of each of the three (change over the last two rungs).
-    ladder : tuple of dict
-        Per rung: ``p``, ``N``, ``elements``, the three values, ``newton_iterations``,
-        ``newton_residual`` (a rung above ``_RESIDUAL_TOL`` ends it, estimates infinite).
-    digits : int
-        Digits asked for; ``status`` CONVERGED when every estimate ≤ 10^−digits, else
-        TOLERANCE_NOT_MET.
-    status : Status
-    b : float — amplitude b = a^{2/3}, ε̇ = a φ with ∫ e1 φ = ∫ e1².
-    defect : float — A κ1(H) − 1 (40 digits).
-    message : str — what ran and the largest estimate against the target.
-    """
-
-    theta_deg: float
-    H: float
-    hstop: float
-    u_surface: float
-    T_base: float
-    Delta_base: float
-    error_estimate: dict
-    ladder: tuple
-    digits: int
+    theta_deg: float       # angle (degrees)
+    H: float               # layer height (units of ℓ)
+    hstop: float           # exact H_stop(θ)
+    u_surface: float       # u(H)
+    T_base: float          # T(0)
+    Delta_base: float      # Δ(0)
+    error_estimate: dict   # relative estimate of each of the three (last two rungs)
+    ladder: tuple          # per rung: p, N, elements, the three, Newton iterations, residual
+    digits: int            # digits asked for: CONVERGED when every estimate ≤ 10^−digits
     status: Status
-    b: float
-    defect: float
-    message: str = ""
+    b: float               # amplitude b = a^{2/3}, ε̇ = a φ with ∫ e1 φ = ∫ e1²
+    defect: float          # A κ1(H) − 1 (40 digits)
+    message: str = ""      # what ran and the largest estimate against the target
     _prob: _Problem = field(default=None, repr=False, compare=False)
     _level: _Level = field(default=None, repr=False, compare=False)
 
