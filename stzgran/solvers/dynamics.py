@@ -102,11 +102,9 @@ class LayerDynamics:
         theta_deg = float(check_angle(theta_deg))
         mz = check_rates(theta_deg, params)
         if mz < MIN_MU_ZETA:
-            raise InputError(
-                f"μ tan θ = {mz:.3g} (θ = {theta_deg:g}°) is too small for the time "
-                "integrator: its rate scales ∝ (μ tan θ)^2.5 underflow double precision; so "
-                f"flat a layer is far below the Coulomb angle and jams; use μ tan θ ≥ "
-                f"{MIN_MU_ZETA:g}")
+            raise InputError(f"μ tan θ = {mz:.3g} (θ = {theta_deg:g}°) is too small for the "
+                             "time integrator (its rates underflow; so flat a layer jams); "
+                             f"use μ tan θ ≥ {MIN_MU_ZETA:g}")
         for name, value in (("tau_rel", tau_rel), ("phi_reg", phi_reg)):
             if not (math.isfinite(value) and value > 0):
                 raise InputError(f"{name} must be finite and positive, got {value!r}")
@@ -156,13 +154,7 @@ class LayerDynamics:
         return self.params.E0 * self.c * phi * chi
 
     def initial_state(self, Delta, Lambda, T) -> np.ndarray:
-        """State vector from physical fields, with ω consistent: ω = K_ℓ[ω0] exactly.
-
-        Parameters
-        ----------
-        Delta, Lambda, T : array_like, shape (N + 1,) or scalar
-            Initial bias, density and temperature (T ≥ 0, Λ ≥ 0).
-        """
+        """State vector from Δ, Λ, T (arrays of shape (N + 1,) or scalars), ω = K_ℓ[ω0]."""
         Delta, Lambda, T = (np.broadcast_to(np.asarray(a, float), (self.n,))
                             for a in (Delta, Lambda, T))
         if not (np.all(np.isfinite(Delta)) and np.all(np.isfinite(Lambda))
@@ -220,17 +212,11 @@ class LayerDynamics:
 
 
 def uniform_initial_state(dyn: LayerDynamics, Lambda0=1.0):
-    """Mean-field state: Δ = 1/(γζ), T = σ E0 K/α at every depth (the local profile).
-
-    Raises
-    ------
-    InputError — if θ ≤ Φ, where there is no mean-field flowing state.
-    """
+    """Mean-field state Δ = 1/(γζ), T = σ E0 K/α (the local profile); θ ≤ Φ is refused."""
     prof = local_profile(dyn.theta_deg, dyn.H, dyn.y, dyn.params)
     if not prof.flows:
-        raise InputError(
-            f"--init uniform needs a mean-field flowing state, which exists only above the "
-            f"Coulomb angle; θ = {dyn.theta_deg:g}° is not; use --init jammed")
+        raise InputError(f"--init uniform needs a flowing mean-field state, only above the "
+                         f"Coulomb angle; θ = {dyn.theta_deg:g}° is not; use --init jammed")
     return prof.Delta, Lambda0, prof.T
 
 
@@ -249,26 +235,16 @@ def initial_fields(dyn: LayerDynamics, init: str, *, Lambda0=1.0, H0=None, theta
     Parameters
     ----------
     dyn : LayerDynamics
-    init : {"steady", "uniform", "jammed"}
-        "steady": the steady profile of a layer (H0, θ0) at the same y/H, T scaled by
-        H sin θ/(H0 sin θ0); "uniform": :func:`uniform_initial_state`; "jammed":
-        :func:`jammed_initial_state`.
+    init : {"steady", "uniform", "jammed"} — initial state kind (``docs/evolve.md``).
     Lambda0 : float — initial STZ density at every depth.
-    H0, theta0_deg : float, optional
-        "steady": source height (default 2 max(H, H_stop(θ0))) and angle (default θ).
+    H0, theta0_deg : float, optional — "steady": source height (2 max(H, H_stop)) and angle (θ).
     perturbation : float — "jammed": relative size of the T perturbation.
-    source : steady profile, optional
-        "steady": a source solved already (a coarser re-run reuses it).
+    source : steady profile, optional — "steady": a source solved already (a re-run reuses it).
 
     Returns
     -------
     Delta, Lambda, T : ndarray, shape (N + 1,)
-    source : steady profile or None — the steady source layer (None unless ``init="steady"``).
-
-    Raises
-    ------
-    InputError — if the source layer does not flow.
-    SolverError — if the steady solver does not converge.
+    source : steady profile or None — the source layer (None unless ``init="steady"``).
     """
     if init == "uniform":
         return (*uniform_initial_state(dyn, Lambda0), None)
@@ -280,17 +256,14 @@ def initial_fields(dyn: LayerDynamics, init: str, *, Lambda0=1.0, H0=None, theta
         theta0 = dyn.theta_deg if theta0_deg is None else float(check_angle(theta0_deg))
         hstop0 = float(hstop_exact(theta0, dyn.params))
         if not math.isfinite(hstop0):
-            raise InputError(
-                f"--init steady: no layer flows at θ0 = {theta0:g}° (at or below the Coulomb "
-                "angle); give --theta-init above it, or use --init jammed")
+            raise InputError(f"--init steady: no layer flows at θ0 = {theta0:g}° (at or below "
+                             "the Coulomb angle); give --theta-init above it, or --init jammed")
         H0 = float(2.0 * max(dyn.H, hstop0) if H0 is None else H0)
         if not (math.isfinite(H0) and H0 > 0):
             raise InputError(f"--H-init must be finite and positive, got {H0!r}")
         if H0 <= hstop0:
-            raise InputError(
-                f"--init steady: the source layer H0 = {H0:g} at θ0 = {theta0:g}° is below "
-                f"H_stop = {hstop0:.6g} and has no flowing steady state; give --H-init "
-                "above it")
+            raise InputError(f"--init steady: the source layer H0 = {H0:g} at θ0 = {theta0:g}° "
+                             f"is below H_stop = {hstop0:.6g}; give --H-init above it")
         source = steady_profile(theta0, H0, dyn.params)
         if not source.flows:
             raise SolverError(f"steady solver for the initial state: {source.message}",
@@ -336,13 +309,11 @@ def check_horizon(t_end, n_out) -> None:
     if not (isinstance(t_end, (int, float)) and math.isfinite(t_end) and t_end > 0):
         raise InputError(f"--t-end must be finite and positive, got {t_end!r}")
     if t_end < MIN_T_END:
-        raise InputError(f"--t-end {t_end:g} is below the shortest horizon, {MIN_T_END:g}: "
-                         f"the first snapshot, at t_end × {FIRST_OUTPUT_FRACTION:g}, would "
-                         f"leave double precision's normal range; use --t-end ≥ {MIN_T_END:g}")
+        raise InputError(f"--t-end {t_end:g} is below the shortest horizon (the first "
+                         f"snapshot would underflow); use --t-end ≥ {MIN_T_END:g}")
     if t_end > MAX_T_END:
-        raise InputError(f"--t-end {t_end:g} is beyond the longest horizon, {MAX_T_END:g}: "
-                         "past it a jamming layer's velocity is below the integrator's "
-                         f"tolerance and the run only costs time; use --t-end ≤ {MAX_T_END:g}")
+        raise InputError(f"--t-end {t_end:g} is beyond the longest horizon (past it a "
+                         f"jamming u(H) is below the tolerance); use --t-end ≤ {MAX_T_END:g}")
     if int(n_out) != n_out or n_out < 2:
         raise InputError(f"--n-out must be an integer ≥ 2 (t = 0 and t_end), got {n_out!r}")
     if n_out > MAX_N_OUT:
@@ -358,13 +329,12 @@ def check_sizes(N, n_out) -> None:
     check_horizon(1.0, n_out)
     if n_out * (N + 1) > MAX_SNAPSHOT_ROWS:
         raise InputError(f"--n-out {n_out} × (N + 1) = {n_out * (N + 1)} rows of evolve.csv "
-                         f"is above {MAX_SNAPSHOT_ROWS}; use fewer snapshots or a coarser "
-                         "mesh")
+                         f"is above {MAX_SNAPSHOT_ROWS}; use fewer snapshots or a coarser mesh")
 
 
 def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF", rtol=DEFAULT_RTOL,
            atol_rel=DEFAULT_ATOL_REL) -> EvolveResult:
-    """Integrate the layer equations from state z0 over [0, t_end].
+    """Integrate the layer equations from state z0 over [0, t_end]; SolverError if it stops.
 
     Parameters
     ----------
@@ -373,12 +343,7 @@ def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF", rtol=DEFAULT_R
     t_end : float — horizon (model time: E0 = α = 1).
     n_out : int — snapshots: t = 0 and n_out − 1 log-spaced times from t_end × 1e-6 to t_end.
     method : {"BDF", "Radau"} — implicit scipy integrator.
-    rtol, atol_rel : float
-        Relative tolerance; absolute tolerance per unknown as a fraction of its scale.
-
-    Raises
-    ------
-    SolverError — if the integrator stops before t_end.
+    rtol, atol_rel : float — relative tolerance; absolute one as a fraction of each scale.
     """
     check_horizon(t_end, n_out)
     if method not in ("BDF", "Radau"):
@@ -565,13 +530,12 @@ def jamming_front(result: EvolveResult, level=1e-2, heights=(0.0, 0.25, 0.5, 0.7
     ----------
     result : EvolveResult
     level : float — threshold on χ / tanh μζ (0 < level < 1).
-    heights : sequence of float — relative heights y/H (nodes nearest to them are used).
+    heights : sequence of float — relative heights y/H (the nearest nodes are used).
 
     Returns
     -------
-    dict
-        ``level``, ``y_over_H`` (nodes used), ``t`` (crossing times, inf if not reached),
-        ``base_first`` (non-decreasing upwards, base reached), ``base_is_closest_to_yield``.
+    dict — ``level``, ``y_over_H``, ``t`` (crossing times, inf if not reached), ``base_first``
+        (non-decreasing upwards, base reached), ``base_is_closest_to_yield``.
     """
     dyn = result.dyn
     rel = result.chi_samples[:, :-1] / dyn.tanh
@@ -633,13 +597,8 @@ def extrapolated_error(f0: float, f1: float, f2: float) -> tuple[float, float, b
     """Relative error estimate of f0 from its values f0, f1, f2 on N, N/2, N/4 intervals.
 
     SAFETY · d_1/(min(r, 2^MAX_ORDER) − 1), d_1 = |f0 − f1|, r = d_2/d_1, or
-    SAFETY · max(d_1, d_2)/(MIN_RATIO − 1) when r < MIN_RATIO.
-
-    Returns
-    -------
-    estimate : float — relative to |f0| (inf if f0 = 0 while the values differ; 0 if all agree).
-    ratio : float — observed d_2/d_1 (NaN if d_1 = 0).
-    asymptotic : bool — whether the ratio reached :data:`MIN_RATIO`.
+    SAFETY · max(d_1, d_2)/(MIN_RATIO − 1) when r < MIN_RATIO. Returns (estimate relative to
+    |f0|, inf if f0 = 0 alone; ratio r, NaN if d_1 = 0; whether r reached MIN_RATIO).
     """
     d1, d2 = abs(f0 - f1), abs(f1 - f2)
     ratio = d2 / d1 if d1 > 0 else math.nan
@@ -737,11 +696,7 @@ def integrate_shear_cell(theta_deg: float, sigma: float, params: STZParameters, 
     t_end : float — final time (> 1).
     n_out : int — number of output times, log-spaced from 1 to ``t_end`` (plus t = 0).
     initial : tuple of float — (Δ, Λ, T/σ) at t = 0.
-    rtol, atol : float — integrator tolerances (LSODA).
-
-    Raises
-    ------
-    SolverError — if the integrator stops before ``t_end``.
+    rtol, atol : float — LSODA's tolerances (SolverError if it stops before ``t_end``).
     """
     if not (math.isfinite(sigma) and sigma > 0):
         raise InputError(f"shear stress σ must be finite and positive, got {sigma!r}")
