@@ -53,21 +53,6 @@ def _mpmath():
     return mpmath
 
 
-def _defect(A, H, ell):
-    """A κ1(H) − 1 (eigenvalue in 40 digits) and x = kH/2, the root in (0, π/2) of
-    x tan x = H/(2ℓ)."""
-    from scipy.optimize import brentq
-    mpmath = _mpmath()
-    beta = H / (2.0 * ell)
-    x = brentq(lambda x: x * math.sin(x) - beta * math.cos(x), 0.0, math.pi / 2,
-               xtol=1e-16, rtol=1e-15)
-    with mpmath.workdps(40):
-        beta = mpmath.mpf(H) / (2 * mpmath.mpf(ell))
-        x = mpmath.findroot(lambda x: x * mpmath.sin(x) - beta * mpmath.cos(x), x)
-        z = 2 * x * mpmath.mpf(ell) / mpmath.mpf(H)
-        return float(mpmath.mpf(A) / (1 + z * z) - 1), float(x)
-
-
 def _problem(theta_deg, H, params: STZParameters) -> _Problem:
     if not (isinstance(H, (int, float)) and math.isfinite(H) and H > 0):
         raise InputError(f"layer height H must be finite and positive, got {H!r}")
@@ -77,7 +62,17 @@ def _problem(theta_deg, H, params: STZParameters) -> _Problem:
     if not H > hstop:
         raise InputError(f"H = {H:g} ≤ H_stop(θ = {theta_deg:g}°) = {hstop:.6g}: the layer "
                          "is jammed and has no flowing profile; give H > H_stop")
-    defect, x = _defect(A, float(H), params.ell)
+    from scipy.optimize import brentq
+    mpmath = _mpmath()
+    beta = H / (2.0 * params.ell)
+    # x = kH/2, the root in (0, π/2) of x tan x = H/(2ℓ); A κ1 − 1 in 40 digits.
+    x = brentq(lambda x: x * math.sin(x) - beta * math.cos(x), 0.0, math.pi / 2,
+               xtol=1e-16, rtol=1e-15)
+    with mpmath.workdps(40):
+        beta = mpmath.mpf(H) / (2 * mpmath.mpf(params.ell))
+        x = mpmath.findroot(lambda x: x * mpmath.sin(x) - beta * mpmath.cos(x), x)
+        z = 2 * x * mpmath.mpf(params.ell) / mpmath.mpf(H)
+        defect, x = float(mpmath.mpf(A) / (1 + z * z) - 1), float(x)
     k = 2.0 * x / H
     mz = params.mu * zeta
     return _Problem(float(theta_deg), float(H), zeta, math.sin(math.radians(theta_deg)), A,
@@ -85,28 +80,21 @@ def _problem(theta_deg, H, params: STZParameters) -> _Problem:
                     params.alpha, hstop, k, 1.0 / (1.0 + (k * params.ell) ** 2), defect)
 
 
-def _cubic_root(beta, tau):
-    """Positive root m of m³ + β m² = τ (β of any sign), by Newton from an upper bound."""
-    beta = np.asarray(beta, dtype=float)
+def _local_relations(prob: _Problem, psi, b, g):
+    """Δ, δ = τ − Δ and the derivatives of G = γψδ (nodes with g > 0)."""
+    gp = prob.gamma * psi
+    beta1 = np.cbrt(gp) ** 2 / (g * prob.cosh)
+    beta, tau = b * beta1, prob.tau
+    # m³ + β m² = τ by Newton from an upper bound (monotone; quadratic near the root).
     with np.errstate(divide="ignore", invalid="ignore"):
         up_pos = np.minimum(np.cbrt(tau), np.where(beta > 0, np.sqrt(tau / beta), np.inf))
     m = np.where(beta >= 0, up_pos, -beta + np.cbrt(tau))
-    # Monotone from above and quadratic: one step after 1e-9 reaches rounding.
     for _ in range(200):
         step = (m * m * (m + beta) - tau) / (m * (3.0 * m + 2.0 * beta))
         m = m - step
         if np.all(np.abs(step) <= 1e-9 * m):
             m = m - (m * m * (m + beta) - tau) / (m * (3.0 * m + 2.0 * beta))
             break
-    return m
-
-
-def _local_relations(prob: _Problem, psi, b, g):
-    """Δ, δ = τ − Δ and the derivatives of G = γψδ (nodes with g > 0)."""
-    gp = prob.gamma * psi
-    beta1 = np.cbrt(gp) ** 2 / (g * prob.cosh)
-    beta = b * beta1
-    m = _cubic_root(beta, prob.tau)
     delta = beta * m * m
     dd = 3.0 * m ** 3 / (3.0 * m + 2.0 * beta)  # ∂δ/∂β
     dG_dpsi = prob.gamma * (delta + (2.0 / 3.0) * beta * dd)
@@ -221,19 +209,6 @@ def _mesh(H, ell, p, surface_ratio, base_ratio) -> _Mesh:
     return _Mesh(t_edges, s_edges, p, nodes, (hw * wg).ravel() * 2.0 * H * nodes.t, inv, H)
 
 
-def _offsets(x, v0, upper, sign, H):
-    """Offset δ ≷ 0 (sign) from v0 along the element's variable reaching y-distance x."""
-    r = x / H
-    if upper:                       # x = H |δ| (2 t0 + δ)
-        root = np.sqrt(np.maximum(v0 * v0 + sign * r, 0.0))
-    else:                           # x = H |δ| (2 (1 − s0) − δ)
-        r0 = 1.0 - v0
-        root = np.sqrt(np.maximum(r0 * r0 - sign * r, 0.0))
-        v0 = r0
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(r > 0, sign * r / (v0 + root), 0.0)
-
-
 def _kernel_rows(H, ell, mesh: _Mesh, tg: _Points):
     """W, shape (n_targets, N): (W f)(y_i) ≈ (1/2ℓ) ∫_0^H e^{−|y_i − y'|/ℓ} f(y') dy'.
 
@@ -281,7 +256,12 @@ def _kernel_rows(H, ell, mesh: _Mesh, tg: _Points):
             x_end = np.where(span > 0, H * np.abs(v_end - v0) * along, 0.0)
             nb = min(len(_BREAKS), int(np.searchsorted(_BREAKS * ell, x_end.max())) + 1)
             cut_x = np.minimum(_BREAKS[None, :nb] * ell, x_end)
-            dv = _offsets(cut_x, v0, upper, sign, H)
+            # Offsets δ from v0, in the element's variable, that reach the distances cut_x.
+            r = cut_x / H
+            r0 = v0 if upper else 1.0 - v0
+            root = np.sqrt(np.maximum(r0 * r0 + (sign if upper else -sign) * r, 0.0))
+            with np.errstate(invalid="ignore", divide="ignore"):
+                dv = np.where(r > 0, sign * r / (r0 + root), 0.0)
             dv = sign * np.minimum(sign * dv, span)
             d0, d1 = dv[:, :-1, None], dv[:, 1:, None]
             dq = 0.5 * (d0 + d1) + 0.5 * (d1 - d0) * xg
@@ -356,14 +336,6 @@ def _residual(prob, W, e1, g, chi, b, jac=False):
     return R, psi, J, dG_db
 
 
-def _start_local(prob, mesh, e1):
-    """The thick-layer closed form ε̇ = (E0 K)^{3/2} √(σ/α), scaled to ⟨e1, φ⟩ = ⟨e1, e1⟩."""
-    K = prob.cosh * (prob.tau - 1.0 / (prob.gamma * prob.zeta))
-    rate = (prob.E0 * K) ** 1.5 * np.sqrt(mesh.nodes.z * prob.sin_t / prob.alpha)
-    a = np.dot(mesh.q, e1 * rate) / np.dot(mesh.q, e1 * e1)
-    return rate / a - e1, a ** (2.0 / 3.0)
-
-
 def _newton(prob, mesh, W, e1, g, chi, b):
     """Damped Newton on (2) bordered by ⟨e1, χ⟩ = 0; returns (χ, b, iterations, |R|).
 
@@ -419,8 +391,11 @@ def _solve_level(prob, spec, previous: _Level | None):
     W = _kernel_rows(prob.H, prob.ell, mesh, mesh.nodes)
     e1 = _eigenfunction(prob, mesh.nodes)
     g = _rate_coefficient(prob, mesh.nodes.z)
-    if previous is None:
-        chi0, b0 = _start_local(prob, mesh, e1)
+    if previous is None:  # the thick-layer closed form, scaled to ⟨e1, φ⟩ = ⟨e1, e1⟩
+        K = prob.cosh * (prob.tau - 1.0 / (prob.gamma * prob.zeta))
+        rate = (prob.E0 * K) ** 1.5 * np.sqrt(mesh.nodes.z * prob.sin_t / prob.alpha)
+        a = np.dot(mesh.q, e1 * rate) / np.dot(mesh.q, e1 * e1)
+        chi0, b0 = rate / a - e1, a ** (2.0 / 3.0)
     else:
         chi0 = _interpolate(previous.mesh, previous.chi, mesh.nodes.t, mesh.nodes.s)
         b0 = previous.b
