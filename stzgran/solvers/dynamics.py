@@ -25,17 +25,15 @@ from scipy.integrate import solve_ivp
 from stzgran import regression
 from stzgran.solvers.mesh import KernelOperator, tridiagonal_product
 from stzgran.solvers.mesh import MIN_INTERVALS, check_height_over_ell, make_mesh
-from stzgran.status import InputError, SolverError
 from stzgran.model import check_angle, check_rates, hstop_exact, local_profile, shear_stress
 from stzgran.model import strain_rate, stress_ratio
 from stzgran.parameters import STZParameters
 from stzgran.solvers.steady import steady_profile
-from stzgran.status import Outcome, Status, Verdict, shown_against
+from stzgran.status import InputError, Outcome, SolverError, Status, Verdict, shown_against
 
 #: Unknowns per node (χ, Λ, φ, ω), interleaved node-major in the state vector.
 _NV = 4
 _CHI, _LAM, _PHI, _OMG = range(_NV)
-#: Default mesh intervals of ``stzgran evolve``.
 DEFAULT_N = 256
 #: ω relaxation time as a fraction of the fastest physical time scale.
 DEFAULT_TAU_REL = 1e-7
@@ -43,13 +41,11 @@ DEFAULT_TAU_REL = 1e-7
 DEFAULT_PHI_REG = 1e-8
 #: Smallest μ tan θ accepted: the rate scales (∝ (μζ)^{2.5}) must stay normal doubles.
 MIN_MU_ZETA = 1e-30
-#: Relative tolerance of the integrator.
 DEFAULT_RTOL = 1e-7
 #: Absolute tolerance per unknown as a fraction of its scale (the verdict reads decay laws).
 DEFAULT_ATOL_REL = 1e-14
 #: A sample is resolved while χ and √T at the peak of ε̇ exceed this many absolute tolerances.
 RESOLUTION_FACTOR = 100.0
-#: Samples per decade of time for the verdict's observables.
 SAMPLES_PER_DECADE = 20
 #: The first snapshot after t = 0 is at t_end × this.
 FIRST_OUTPUT_FRACTION = 1e-6
@@ -61,7 +57,6 @@ MIN_T_END = 1e-290
 MAX_N_OUT = 10_000
 MAX_SNAPSHOT_ROWS = 2_000_000
 MAX_N = 16_384
-#: Default relative size of the T perturbation of ``init="jammed"``.
 DEFAULT_PERTURBATION = 1e-6
 
 
@@ -549,7 +544,6 @@ def jamming_front(result: EvolveResult, level=1e-2, heights=(0.0, 0.25, 0.5, 0.7
                 base_is_closest_to_yield=bool(np.all(np.argmin(rel, axis=1) == 0)))
 
 
-#: Quantities of the final state whose spatial error is estimated.
 FINAL_QUANTITIES = ("u_surface", "T_base", "Delta_base")
 #: The coarser meshes of the estimate have N // 2 and N // 4 intervals.
 COARSENINGS = (2, 4)
@@ -561,7 +555,6 @@ SAFETY = 2.5
 MAX_ORDER = 2.0
 #: Observed ratios below this count as not yet asymptotic.
 MIN_RATIO = 1.5
-#: Default tolerance on each relative estimate (``--space-rtol``).
 DEFAULT_SPACE_RTOL = 1e-2
 
 

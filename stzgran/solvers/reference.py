@@ -4,8 +4,8 @@ It measures the errors of :mod:`stzgran.solvers.steady` and shares no discretisa
 it: Nyström on the kernel itself in t, y = H(1 − t²), split around the kernel's exact
 principal eigenfunction, with the defect A κ1(H) − 1 in 40 digits, on Gauss–Legendre
 elements of p nodes; each rung of :data:`LADDER` starts from the previous one and the
-estimate is the relative change between the last two. Equations (1) and (2) below are those
-of ``docs/reference.md``. Units: ρg = 1, lengths in ℓ, u(0) = 0, du/dy = 2 ε̇. Needs mpmath
+estimate is the relative change between the last two. Equations (1) and (2) are those of
+``docs/reference.md``. Units: ρg = 1, lengths in ℓ, u(0) = 0, du/dy = 2 ε̇. Needs mpmath
 (``pip install 'stzgran[test]'``). Entry: :func:`reference_profile`.
 """
 
@@ -18,10 +18,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from stzgran.status import InputError
 from stzgran.model import check_rates, hstop_exact, linear_gain, stress_ratio
 from stzgran.parameters import STZParameters
-from stzgran.status import Outcome, Status, shown_against
+from stzgran.status import InputError, Outcome, Status, shown_against
 
 #: Refinement ladder: (nodes per element p, surface grading ratio in t, base ratio in y).
 LADDER = ((8, 0.35, 1.6), (12, 0.35, 1.6), (16, 0.35, 1.6), (20, 0.35, 1.6), (24, 0.35, 1.6))
