@@ -47,10 +47,8 @@ DEFAULT_ATOL_REL = 1e-14
 #: A sample is resolved while χ and √T at the peak of ε̇ exceed this many absolute tolerances.
 RESOLUTION_FACTOR = 100.0
 SAMPLES_PER_DECADE = 20
-#: The first snapshot after t = 0 is at t_end × this.
 FIRST_OUTPUT_FRACTION = 1e-6
-#: Horizon bounds: beyond the longest a jamming u(H) is below the tolerance; below the
-#: shortest t_end × FIRST_OUTPUT_FRACTION leaves the normal doubles.
+#: Horizon bounds: past the longest a jamming u(H) is below the tolerance.
 MAX_T_END = 1e12
 MIN_T_END = 1e-290
 #: Most snapshots, rows of evolve.csv (snapshots × nodes) and mesh intervals accepted.
@@ -125,11 +123,9 @@ class LayerDynamics:
         self.tau, self.tau_rel = tau_rel / fastest, float(tau_rel)
         self.phi_c, self.phi_reg = phi_reg * self.phi_ref, float(phi_reg)
         self.scales = np.tile([self.tanh, 1.0, self.phi_ref, self.omega_ref], self.n)
-        #: Slowest relaxation time of a flowing state at the basal scale.
         self.relaxation_time = max(1.0 / (p.alpha * self.phi_ref),
                                    p.eps0 / (p.E0 * self.c * self.phi_ref),
                                    p.eps0 / (p.gamma * self.omega_ref))
-        #: Non-zeros of the Jacobian: 4 × 4 blocks, block tridiagonal.
         self.jac_sparsity = sparse.kron(
             sparse.diags([1.0, 1.0, 1.0], [-1, 0, 1], shape=(self.n, self.n)),
             np.ones((_NV, _NV)), format="csc")
@@ -397,12 +393,10 @@ def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF", rtol=DEFAULT_R
                         settings, dyn)
 
 
-#: The verdict reads the last half decade of the horizon, which must start after
-#: MIN_WINDOW_START relaxation times (``docs/evolve.md``).
+#: The verdict's window and its criteria (``docs/evolve.md``), in relaxation times.
 WINDOW_DECADES = 0.5
 MIN_WINDOW_START = 100.0
-#: A deep, fast arrest (u(H) below DEEP_DECAY of its peak) may be judged jammed from a
-#: window starting after DEEP_WINDOW_START relaxation times.
+#: A deep, fast arrest (u(H) below DEEP_DECAY of its peak) may be judged from earlier.
 DEEP_WINDOW_START = 1.0
 DEEP_DECAY = 1e-8
 #: Jammed: q ≤ Q_JAM throughout the window, rising by less than RISE_MIN.
@@ -545,15 +539,12 @@ def jamming_front(result: EvolveResult, level=1e-2, heights=(0.0, 0.25, 0.5, 0.7
 
 
 FINAL_QUANTITIES = ("u_surface", "T_base", "Delta_base")
-#: The coarser meshes of the estimate have N // 2 and N // 4 intervals.
 COARSENINGS = (2, 4)
-#: Smallest N with an estimate: N/4 must still be a valid mesh.
 MIN_N = COARSENINGS[-1] * MIN_INTERVALS
 #: Multiplier of the extrapolated error (a layer still jamming converges at order ~1).
 SAFETY = 2.5
 #: Design order of the discretisation: observed ratios above 2^MAX_ORDER are capped.
 MAX_ORDER = 2.0
-#: Observed ratios below this count as not yet asymptotic.
 MIN_RATIO = 1.5
 DEFAULT_SPACE_RTOL = 1e-2
 

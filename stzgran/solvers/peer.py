@@ -86,8 +86,7 @@ def peer_profile(theta_deg, H, params: STZParameters, tol, nodes=41):
     loc = local_profile(theta_deg, H, y, params)
     domega_dy = -0.5 * loc.omega / np.maximum(H - y, 1e-300)  # ω_loc ∝ √(H − y)
     domega_dy[0] = domega_dy[1]
-    # Far trial iterates can overflow the cubic; solve_bvp's status reports the failure.
-    # Its default node cap, 1000, is what fails first.
+    # Far trial iterates overflow the cubic; solve_bvp's status reports the failure.
     with np.errstate(all="ignore"):
         sol = solve_bvp(fun, bc, t, np.vstack((loc.omega, domega_dy, loc.u)), fun_jac=jac,
                         bc_jac=bc_jac, tol=tol, max_nodes=100_000, bc_tol=tol)
