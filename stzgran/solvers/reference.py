@@ -101,11 +101,6 @@ def _local_relations(prob: _Problem, psi, b, g):
     return m ** 3, delta, dG_dpsi, dG_db
 
 
-def _rate_coefficient(prob: _Problem, z):
-    """g = E0 (σ/α)^{1/3} at depth z = H − y (σ = z sin θ)."""
-    return prob.E0 * np.cbrt(np.asarray(z) * prob.sin_t / prob.alpha)
-
-
 def _eigenfunction(prob: _Problem, pts):
     """The kernel's principal eigenfunction cos(k (y − H/2))."""
     return np.cos(prob.k * np.where(pts.y <= 0.5 * prob.H, pts.y - 0.5 * prob.H,
@@ -384,57 +379,17 @@ def _newton(prob, mesh, W, e1, g, chi, b):
     return chi, b, _NEWTON_MAX, res
 
 
-def _solve_level(prob, spec, previous: _Level | None):
-    """One rung, from the previous rung's solution interpolated or the local closed form."""
-    mesh = _mesh(prob.H, prob.ell, *spec)
-    W = _kernel_rows(prob.H, prob.ell, mesh, mesh.nodes)
-    e1 = _eigenfunction(prob, mesh.nodes)
-    g = _rate_coefficient(prob, mesh.nodes.z)
-    if previous is None:  # the thick-layer closed form, scaled to ⟨e1, φ⟩ = ⟨e1, e1⟩
-        K = prob.cosh * (prob.tau - 1.0 / (prob.gamma * prob.zeta))
-        rate = (prob.E0 * K) ** 1.5 * np.sqrt(mesh.nodes.z * prob.sin_t / prob.alpha)
-        a = np.dot(mesh.q, e1 * rate) / np.dot(mesh.q, e1 * e1)
-        chi0, b0 = rate / a - e1, a ** (2.0 / 3.0)
-    else:
-        chi0 = _interpolate(previous.mesh, previous.chi, mesh.nodes.t, mesh.nodes.s)
-        b0 = previous.b
-    return _Level(mesh, *_newton(prob, mesh, W, e1, g, chi0, b0))
-
-
-def _at(prob: _Problem, y, depth=None) -> _Points:
-    y = np.atleast_1d(np.asarray(y, dtype=float))
-    if np.any(~np.isfinite(y)) or np.any((y < 0) | (y > prob.H)):
-        raise InputError(f"heights y must lie in [0, H = {prob.H:g}]")
-    if depth is None:
-        z = prob.H - y             # exact near the surface (Sterbenz)
-    else:
-        z = np.atleast_1d(np.asarray(depth, dtype=float))
-        if z.shape != y.shape or np.any(~np.isfinite(z)) or np.any((z < 0) | (z > prob.H)):
-            raise InputError(f"depths must match the heights and lie in [0, H = {prob.H:g}]")
-    t = np.sqrt(z / prob.H)
-    s = (y / prob.H) / (1.0 + t)
-    return _Points(t, s, y, z)
-
-
 def _fields(prob: _Problem, level: _Level, pts: _Points):
-    """φ, ψ, Δ at points (Nyström interpolation)."""
+    """φ, ψ, Δ and T at points (Nyström interpolation)."""
     W = _kernel_rows(prob.H, prob.ell, level.mesh, pts)
     psi = prob.zeta * (prob.kappa1 * _eigenfunction(prob, pts) + W @ level.chi)
-    g = _rate_coefficient(prob, pts.z)
+    g = prob.E0 * np.cbrt(pts.z * prob.sin_t / prob.alpha)
     Delta = np.zeros_like(psi)
     pos = g > 0
     Delta[pos] = _local_relations(prob, psi[pos], level.b, g[pos])[0]
-    return prob.gamma * psi * Delta, psi, Delta
-
-
-def _quantities(prob: _Problem, level: _Level) -> dict:
-    ends = _Points(np.array([0.0, 1.0]), np.array([1.0, 0.0]),
-                   np.array([prob.H, 0.0]), np.array([0.0, prob.H]))
-    phi, _, Delta = _fields(prob, level, ends)
-    phi_nodes = _eigenfunction(prob, level.mesh.nodes) + level.chi
-    T0 = np.cbrt(prob.H * prob.sin_t / prob.alpha) ** 2 * level.b * np.cbrt(phi[1]) ** 2
-    return {"u_surface": float(2.0 * level.b ** 1.5 * np.dot(level.mesh.q, phi_nodes)),
-            "T_base": float(T0), "Delta_base": float(Delta[1])}
+    phi = prob.gamma * psi * Delta
+    T = np.cbrt(pts.z * prob.sin_t / prob.alpha) ** 2 * level.b * np.cbrt(phi) ** 2
+    return phi, psi, Delta, T
 
 
 @dataclass(frozen=True)
@@ -471,10 +426,19 @@ class ReferenceResult(Outcome):
         dict — ``y``, ``Delta``, ``T``, ``strain_rate``, ``omega``, ``u``: arrays of shape (n,).
         """
         prob, lev = self._prob, self._level
-        pts = _at(prob, y, depth)
-        phi, psi, Delta = _fields(prob, lev, pts)
+        y = np.atleast_1d(np.asarray(y, dtype=float))
+        if np.any(~np.isfinite(y)) or np.any((y < 0) | (y > prob.H)):
+            raise InputError(f"heights y must lie in [0, H = {prob.H:g}]")
+        if depth is None:
+            z = prob.H - y             # exact near the surface (Sterbenz)
+        else:
+            z = np.atleast_1d(np.asarray(depth, dtype=float))
+            if z.shape != y.shape or np.any(~np.isfinite(z)) or np.any((z < 0) | (z > prob.H)):
+                raise InputError(f"depths must match the heights and lie in [0, H = {prob.H:g}]")
+        t = np.sqrt(z / prob.H)
+        pts = _Points(t, (y / prob.H) / (1.0 + t), y, z)
+        phi, psi, Delta, T = _fields(prob, lev, pts)
         a = lev.b ** 1.5
-        T = np.cbrt(pts.z * prob.sin_t / prob.alpha) ** 2 * lev.b * np.cbrt(phi) ** 2
         phi_nodes = _eigenfunction(prob, lev.mesh.nodes) + lev.chi
         u = 2.0 * a * _integral_from_base(lev.mesh, phi_nodes, pts)
         return {"y": pts.y, "Delta": Delta, "T": T, "strain_rate": a * phi,
@@ -507,9 +471,25 @@ def reference_profile(theta_deg, H, params: STZParameters, *, digits: int = 12,
     target = 10.0 ** (-digits)
     rungs, level = [], None
     estimate = {k: math.inf for k in _QUANTITIES}
+    ends = _Points(np.array([0.0, 1.0]), np.array([1.0, 0.0]),
+                   np.array([H, 0.0]), np.array([0.0, H]))
     for spec in ladder:
-        level = _solve_level(prob, spec, level)
-        vals = _quantities(prob, level)
+        mesh = _mesh(H, prob.ell, *spec)
+        e1 = _eigenfunction(prob, mesh.nodes)
+        if level is None:  # the thick-layer closed form, scaled to ⟨e1, φ⟩ = ⟨e1, e1⟩
+            K = prob.cosh * (prob.tau - 1.0 / (prob.gamma * prob.zeta))
+            rate = (prob.E0 * K) ** 1.5 * np.sqrt(mesh.nodes.z * prob.sin_t / prob.alpha)
+            a = np.dot(mesh.q, e1 * rate) / np.dot(mesh.q, e1 * e1)
+            chi0, b0 = rate / a - e1, a ** (2.0 / 3.0)
+        else:  # the previous rung, interpolated
+            chi0 = _interpolate(level.mesh, level.chi, mesh.nodes.t, mesh.nodes.s)
+            b0 = level.b
+        g = prob.E0 * np.cbrt(mesh.nodes.z * prob.sin_t / prob.alpha)
+        W = _kernel_rows(H, prob.ell, mesh, mesh.nodes)
+        level = _Level(mesh, *_newton(prob, mesh, W, e1, g, chi0, b0))
+        _, _, Delta, T = _fields(prob, level, ends)
+        u = 2.0 * level.b ** 1.5 * np.dot(mesh.q, e1 + level.chi)
+        vals = {"u_surface": float(u), "T_base": float(T[1]), "Delta_base": float(Delta[1])}
         rungs.append({"p": spec[0], "N": level.mesh.nodes.t.size,
                       "elements": level.mesh.elements, **vals,
                       "newton_iterations": level.iterations,
