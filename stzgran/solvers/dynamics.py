@@ -169,11 +169,6 @@ class LayerDynamics:
         return LayerState(self.y.copy(), Lambda * self.tanh - chi, Lambda, phi * phi, rate,
                           omega, u)
 
-    def surface_velocity(self, z):
-        """u(H) = ∫ 2 ε̇ dy for states z of shape (4 (N + 1),) or (4 (N + 1), k)."""
-        chi, _, phi, _ = self.unpack(z)
-        return 2.0 * (self.weights @ self.strain_rate(chi, np.maximum(phi, 0.0)))
-
     def fun(self, t, z):
         """dz/dt, shape (4 (N + 1),)."""
         p = self.params

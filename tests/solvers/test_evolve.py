@@ -73,7 +73,7 @@ def test_fast_omega_lag_is_first_order_in_tau():
         z0 = dyn.initial_state(*dy.uniform_initial_state(dyn))
         sol = solve_ivp(dyn.fun, (0, 50.0), z0, method="BDF", jac_sparsity=dyn.jac_sparsity,
                         rtol=1e-10, atol=1e-14 * dyn.scales, t_eval=[5.0, 20.0, 50.0])
-        return dyn.surface_velocity(sol.y)
+        return np.array([dyn.fields(z).surface_velocity for z in sol.y.T])
 
     u_ref = surface_velocity(1e-10)
     taus = np.array([1e-2, 1e-3, 1e-4])
