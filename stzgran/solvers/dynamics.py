@@ -533,6 +533,7 @@ def jamming_front(result: EvolveResult, level=1e-2, heights=(0.0, 0.25, 0.5, 0.7
                 base_is_closest_to_yield=bool(np.all(np.argmin(rel, axis=1) == 0)))
 
 
+#: Spatial error estimate: re-runs on N // 2 and N // 4; not asymptotic below MIN_RATIO.
 FINAL_QUANTITIES = ("u_surface", "T_base", "Delta_base")
 COARSENINGS = (2, 4)
 MIN_N = COARSENINGS[-1] * MIN_INTERVALS
