@@ -424,12 +424,11 @@ def classify_arrest(result: EvolveResult) -> ArrestVerdict:
     dyn = result.dyn
     t, u, q, rate = (result.t_samples, result.surface_velocity, result.log_slope,
                      result.state_rate)
-    t_end = float(t[-1])
     thresholds = dict(Q_JAM=Q_JAM, Q_FLOW=Q_FLOW, Q_LEVEL=Q_LEVEL, RISE_MIN=RISE_MIN,
                       window_decades=WINDOW_DECADES,
                       min_window_start_relaxation_times=MIN_WINDOW_START,
                       resolution_factor=RESOLUTION_FACTOR)
-    evidence = dict(t_end=t_end, relaxation_time=dyn.relaxation_time,
+    evidence = dict(t_end=float(t[-1]), relaxation_time=dyn.relaxation_time,
                     surface_velocity_start=float(result.states[0].surface_velocity),
                     surface_velocity_end=float(u[-1]), max_T_end=float(result.max_T[-1]),
                     thresholds=thresholds)

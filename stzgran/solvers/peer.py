@@ -45,8 +45,7 @@ def peer_profile(theta_deg, H, params: STZParameters, tol, nodes=41):
 
     Returns
     -------
-    dict
-        ``u_surface``, ``T_base``, ``Delta_base``, ``nodes`` (final mesh size), ``status``
+    dict — ``u_surface``, ``T_base``, ``Delta_base``, ``nodes`` (final mesh size), ``status``
         (solve_bvp's, 0 converged), ``message``.
     """
     from scipy.integrate import solve_bvp

@@ -237,8 +237,7 @@ def _kernel_rows(H, ell, mesh: _Mesh, tg: _Points):
             v_lo, v_hi, v_t = ta, tb, tg.t[idx]
         else:
             v_lo, v_hi, v_t = mesh.s_edges[e + 1], mesh.s_edges[e], tg.s[idx]
-        near_lo = np.where(inside[idx], False, to_a[idx] <= to_b[idx]) if upper else \
-            np.where(inside[idx], False, to_b[idx] <= to_a[idx])
+        near_lo = to_a[idx] <= to_b[idx] if upper else to_b[idx] <= to_a[idx]
         v0 = np.where(inside[idx], v_t, np.where(near_lo, v_lo, v_hi))[:, None]
         g0 = gap[idx][:, None, None]
         rows = np.zeros((idx.size, p))
