@@ -154,10 +154,9 @@ class _Mesh:
 def _gauss(p):
     """Gauss–Legendre nodes and weights on [−1, 1], polished in 40 digits."""
     mpmath = _mpmath()
-    x, w = np.polynomial.legendre.leggauss(p)
     xs, ws = [], []
     with mpmath.workdps(40):
-        for x0 in x:
+        for x0 in np.polynomial.legendre.leggauss(p)[0]:
             r = mpmath.mpf(x0)
             for _ in range(3):
                 r -= mpmath.legendre(p, r) / mpmath.diff(lambda u: mpmath.legendre(p, u), r)
@@ -210,8 +209,7 @@ def _kernel_rows(H, ell, mesh: _Mesh, tg: _Points):
     accurate variable, so their distances carry no O(H eps) error.
     """
     p = mesh.p
-    nd = mesh.nodes
-    dist = _distance(H, _sub(tg, (slice(None), None)), _sub(nd, (None, slice(None))))
+    dist = _distance(H, _sub(tg, (slice(None), None)), _sub(mesh.nodes, (None, slice(None))))
     W = np.exp(-dist / ell) * mesh.q[None, :] / (2.0 * ell)
     xg, wg = _gauss(16)
     log_gauss = math.lgamma(2 * p + 1)
