@@ -1,13 +1,10 @@
 """Time-dependent STZ equations: the inclined layer (``stzgran evolve``, the dynamic H_stop)
 and the uniform shear cell, with the arrest verdict and the spatial error estimate.
 
-The layer is integrated by the method of lines in (χ = Λ tanh μζ − Δ, Λ, φ = √T, ω) per
-node, ω relaxing as a fast unknown to the kernel's tridiagonal form A ω = M ω0; the
-equations, the unknowns and the verdict are derived in ``docs/evolve.md``. Entries:
-:class:`LayerDynamics`, :func:`evolve`, :func:`classify_arrest`,
-:func:`estimate_spatial_error`, :func:`integrate_shear_cell`.
-
-Reference: A. Lemaître, Phys. Rev. Lett. 89, 064303 (2002).
+Method of lines in (χ = Λ tanh μζ − Δ, Λ, φ = √T, ω) per node, ω relaxing as a fast unknown
+to the kernel's tridiagonal form; equations and verdict: ``docs/evolve.md`` (Lemaître, Phys.
+Rev. Lett. 89, 064303, 2002). Entries: :class:`LayerDynamics`, :func:`evolve`,
+:func:`classify_arrest`, :func:`estimate_spatial_error`, :func:`integrate_shear_cell`.
 """
 
 from __future__ import annotations
