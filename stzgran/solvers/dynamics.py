@@ -1,40 +1,10 @@
 """Time-dependent STZ equations: the inclined layer (``stzgran evolve``, the dynamic H_stop)
 and the uniform shear cell, with the arrest verdict and the spatial error estimate.
 
-The layer equations (Lemaître 2002 on an incline; ζ = tan θ, s = sinh μζ, c = cosh μζ,
-σ = (H − y) sin θ, :func:`stzgran.model.shear_stress`)::
-
-    ε̇  = E0 √T (Λ s − Δ c)
-    Δ'  = (ε̇ − γ ω Δ) / ε0
-    Λ'  = γ ω (1 − Λ) / ε0
-    T'  = σ ε̇ − α T^{3/2}
-    ω   = K_ℓ[ω0],   ω0 = |σ ε̇| / P = ζ |ε̇|
-
-Unknowns of the method of lines, per node of a mesh y_0 = 0 < … < y_N = H:
-
-``chi`` χ = Λ tanh(μζ) − Δ
-    The distance to the local jamming condition: ε̇ = E0 c √T χ. A jamming layer has
-    χ → 0⁺, which the integrator resolves in its own relative accuracy instead of as the
-    cancellation Λ s − Δ c of two O(1) numbers.
-``Lambda`` Λ
-    The STZ density (passive: χ' does not involve it).
-``phi`` φ = √T
-    √T is not Lipschitz at T = 0; in φ the equation is smooth, φ' = (σ E0 c χ − α φ|φ|)/2,
-    and picks the solution that leaves T = 0 where χ > 0. Where χ < 0 (backward shear)
-    the negative source is multiplied by φ/(|φ| + φ_c), which makes φ = 0 attracting and
-    invariant; φ_c = ``phi_reg`` √T_ref changes the dynamics only where T < φ_c².
-``omega`` ω
-    The nonlocal creation rate, carried as a fast unknown relaxing to A ω = M ω0 (the
-    kernel is the Green's function of that tridiagonal problem,
-    :mod:`stzgran.solvers.mesh`): τ m ω' = M ω0 − A ω, m the lumped mass. Its
-    fixed point is exactly ω = K_ℓ[ω0]; with τ = ``tau_rel`` / (fastest physical rate) the
-    lag is a relative error of about ``tau_rel`` in the transient and none in a steady
-    state. The Jacobian is block tridiagonal (4 × 4 blocks): scipy forms it by grouped
-    finite differences and factors it by sparse LU, O(N) per step.
-
-The creation rate uses |ε̇| so that it is never negative in backward shear.
-
-Reference: A. Lemaître, Phys. Rev. Lett. 89, 064303 (2002).
+Method of lines in (χ = Λ tanh μζ − Δ, Λ, φ = √T, ω) per node, ω relaxing as a fast unknown
+to the kernel's tridiagonal form; equations and verdict: ``docs/evolve.md`` (Lemaître, Phys.
+Rev. Lett. 89, 064303, 2002). Entries: :class:`LayerDynamics`, :func:`evolve`,
+:func:`classify_arrest`, :func:`estimate_spatial_error`, :func:`integrate_shear_cell`.
 """
 
 from __future__ import annotations
@@ -52,81 +22,50 @@ from scipy.integrate import solve_ivp
 from stzgran import regression
 from stzgran.solvers.mesh import KernelOperator, tridiagonal_product
 from stzgran.solvers.mesh import MIN_INTERVALS, check_height_over_ell, make_mesh
-from stzgran.status import InputError, SolverError
-from stzgran.model import check_angle, check_rates, hstop_exact, local_profile, shear_stress, strain_rate, stress_ratio
+from stzgran.model import check_angle, check_rates, hstop_exact, local_profile, shear_stress
+from stzgran.model import strain_rate, stress_ratio
 from stzgran.parameters import STZParameters
 from stzgran.solvers.steady import steady_profile
-from stzgran.status import Outcome, Status, Verdict, shown_against
+from stzgran.status import InputError, Outcome, SolverError, Status, Verdict, shown_against
 
-#: Unknowns per node, in their order in the state vector (node-major, interleaved).
-UNKNOWNS = ("chi", "Lambda", "phi", "omega")
-_NV = len(UNKNOWNS)
+#: Unknowns per node (χ, Λ, φ, ω), interleaved node-major in the state vector.
+_NV = 4
 _CHI, _LAM, _PHI, _OMG = range(_NV)
-#: Default mesh intervals of ``stzgran evolve`` (graded mesh; cost per step O(N)).
 DEFAULT_N = 256
 #: ω relaxation time as a fraction of the fastest physical time scale.
 DEFAULT_TAU_REL = 1e-7
-#: φ_c as a fraction of the temperature scale √T_ref (backward-shear regularisation).
+#: φ_c as a fraction of √T_ref (backward-shear regularisation).
 DEFAULT_PHI_REG = 1e-8
-#: Smallest μ tan θ the integrator accepts: its rate scales (∝ (μζ)^{2.5}) must stay
-#: normal doubles. The upper bound is the model's (``check_rates``).
+#: Smallest μ tan θ accepted: the rate scales (∝ (μζ)^{2.5}) must stay normal doubles.
 MIN_MU_ZETA = 1e-30
-#: Relative tolerance of the integrator.
 DEFAULT_RTOL = 1e-7
-#: Absolute tolerance as a fraction of each unknown's scale: small, because a jamming
-#: layer's χ, φ and ω decay algebraically and the verdict reads their decay laws.
+#: Absolute tolerance per unknown as a fraction of its scale (the verdict reads decay laws).
 DEFAULT_ATOL_REL = 1e-14
-#: A sample is resolved while χ and √T at the node of largest strain rate exceed this many
-#: absolute tolerances; it is left out of the verdict otherwise.
+#: A sample is resolved while χ and √T at the peak of ε̇ exceed this many absolute tolerances.
 RESOLUTION_FACTOR = 100.0
-#: Samples per decade of time for the verdict's observables.
 SAMPLES_PER_DECADE = 20
-#: The first snapshot after t = 0 is at t_end × this (six decades of log axis).
 FIRST_OUTPUT_FRACTION = 1e-6
-#: Longest horizon accepted: beyond it a jamming layer's u(H) is below the absolute
-#: tolerance, and nothing is left for the verdict to read.
+#: Horizon bounds: past the longest a jamming u(H) is below the tolerance.
 MAX_T_END = 1e12
-#: Shortest horizon accepted: t_end × FIRST_OUTPUT_FRACTION must stay a normal double.
 MIN_T_END = 1e-290
-#: Most snapshots accepted (each is a full profile in evolve.csv).
+#: Most snapshots, rows of evolve.csv (snapshots × nodes) and mesh intervals accepted.
 MAX_N_OUT = 10_000
-#: Most rows (snapshots × nodes) of evolve.csv (2e6 rows of 9 numbers are ~200 MB).
 MAX_SNAPSHOT_ROWS = 2_000_000
-#: Most mesh intervals accepted (the integrator's memory grows with N).
 MAX_N = 16_384
-#: Default relative size of the T perturbation of ``init="jammed"``.
 DEFAULT_PERTURBATION = 1e-6
-#: Default source height of ``init="steady"``, in units of max(H, H_stop(θ0)).
-STEADY_SOURCE_FACTOR = 2.0
-#: The initial states :func:`initial_fields` builds.
-INITIAL_STATES = ("steady", "uniform", "jammed")
 
 
 @dataclass(frozen=True)
 class LayerState:
-    """Physical fields of the layer at one time, arrays of shape (N + 1,).
+    """Physical fields of the layer at one time, arrays of shape (N + 1,)."""
 
-    Attributes
-    ----------
-    y : ndarray
-        Node heights above the base.
-    Delta, Lambda, T : ndarray
-        STZ bias Δ, density Λ and granular temperature T = φ².
-    strain_rate : ndarray
-        ε̇ = E0 c √T χ (negative where the layer shears backwards).
-    omega : ndarray
-        Creation rate ω carried by the integrator.
-    u : ndarray
-        Velocity u(y) = ∫_0^y 2 ε̇ dy' (trapezoid rule on the mesh), u(0) = 0.
-    """
-
-    y: np.ndarray
-    Delta: np.ndarray
-    Lambda: np.ndarray
-    T: np.ndarray
-    strain_rate: np.ndarray
-    omega: np.ndarray
-    u: np.ndarray
+    y: np.ndarray            # node heights above the base
+    Delta: np.ndarray        # STZ bias Δ
+    Lambda: np.ndarray       # STZ density Λ
+    T: np.ndarray            # granular temperature T = φ²
+    strain_rate: np.ndarray  # ε̇ = E0 c √T χ
+    omega: np.ndarray        # creation rate ω
+    u: np.ndarray            # velocity u(y) = ∫_0^y 2 ε̇ dy' (trapezoid rule), u(0) = 0
 
     @property
     def surface_velocity(self) -> float:
@@ -139,20 +78,13 @@ class LayerDynamics:
 
     Parameters
     ----------
-    theta_deg : float
-        Inclination θ (degrees), in (0°, 90°).
-    H : float
-        Layer height (> 0), in the length unit of ℓ.
+    theta_deg : float — inclination θ (degrees), in (0°, 90°).
+    H : float — layer height (units of ℓ), > 0.
     params : STZParameters
-    N : int
-        Number of mesh intervals.
-    mesh : {"graded", "composite", "uniform"}
-        Mesh kind (:func:`stzgran.solvers.mesh.make_mesh`); "graded" refines
-        towards the free surface, where the steady strain rate behaves as √(H − y).
-    tau_rel : float
-        ω relaxation time as a fraction of the fastest physical time scale.
-    phi_reg : float
-        φ_c / √T_ref, the backward-shear regularisation (module docstring).
+    N : int — number of mesh intervals.
+    mesh : {"graded", "composite", "uniform"} — mesh kind (:func:`stzgran.solvers.mesh.make_mesh`).
+    tau_rel : float — ω relaxation time as a fraction of the fastest physical time scale.
+    phi_reg : float — φ_c / √T_ref, the backward-shear regularisation.
     """
 
     def __init__(self, theta_deg, H, params: STZParameters, N=DEFAULT_N, mesh="graded",
@@ -160,11 +92,9 @@ class LayerDynamics:
         theta_deg = float(check_angle(theta_deg))
         mz = check_rates(theta_deg, params)
         if mz < MIN_MU_ZETA:
-            raise InputError(
-                f"μ tan θ = {mz:.3g} (θ = {theta_deg:g}°) is too small for the time "
-                "integrator: its rate scales ∝ (μ tan θ)^2.5 underflow double precision; so "
-                f"flat a layer is far below the Coulomb angle and jams; use μ tan θ ≥ "
-                f"{MIN_MU_ZETA:g}")
+            raise InputError(f"μ tan θ = {mz:.3g} (θ = {theta_deg:g}°) is too small for the "
+                             "time integrator (its rates underflow; so flat a layer jams); "
+                             f"use μ tan θ ≥ {MIN_MU_ZETA:g}")
         for name, value in (("tau_rel", tau_rel), ("phi_reg", phi_reg)):
             if not (math.isfinite(value) and value > 0):
                 raise InputError(f"{name} must be finite and positive, got {value!r}")
@@ -178,12 +108,11 @@ class LayerDynamics:
         self.zeta = math.tan(math.radians(theta_deg))
         self.s, self.c, self.tanh = math.sinh(mz), math.cosh(mz), math.tanh(mz)
         self.sigma = shear_stress(self.y, self.H, theta_deg)
-        self.sigma[-1] = 0.0  # exactly 0 at the free surface, whatever the rounding of y_N
+        self.sigma[-1] = 0.0  # exactly 0 at the free surface, whatever the rounding
         self._m_off, self._m_diag, _ = self.kernel.mass
         self.lumped_mass = tridiagonal_product(self._m_off, self._m_diag, np.ones(self.n))
         self.weights = self.mesh.trapezoid_weights()
-        # Scales. With Λ ≤ 1 and Δ ≥ 0, χ ≤ tanh μζ, so the source of φ is at most
-        # σ(0) E0 s and φ relaxes below φ_ref = √(σ(0) E0 s / α).
+        # χ ≤ tanh μζ, so φ relaxes below φ_ref = √(σ(0) E0 s / α).
         self.phi_ref = math.sqrt(self.sigma[0] * p.E0 * self.s / p.alpha)
         self.omega_ref = self.zeta * p.E0 * self.c * self.phi_ref * self.tanh
         fastest = max(p.alpha * self.phi_ref,
@@ -191,13 +120,9 @@ class LayerDynamics:
         self.tau, self.tau_rel = tau_rel / fastest, float(tau_rel)
         self.phi_c, self.phi_reg = phi_reg * self.phi_ref, float(phi_reg)
         self.scales = np.tile([self.tanh, 1.0, self.phi_ref, self.omega_ref], self.n)
-        #: Slowest relaxation time of a flowing state at the basal scale (T at α φ, χ at
-        #: E0 c φ/ε0 and γ ω/ε0): the verdict needs a horizon ≫ this.
         self.relaxation_time = max(1.0 / (p.alpha * self.phi_ref),
                                    p.eps0 / (p.E0 * self.c * self.phi_ref),
                                    p.eps0 / (p.gamma * self.omega_ref))
-        #: Non-zeros of the Jacobian: each node couples to itself and, through the
-        #: tridiagonal M ω0 − A ω, to its neighbours (4 × 4 blocks, block tridiagonal).
         self.jac_sparsity = sparse.kron(
             sparse.diags([1.0, 1.0, 1.0], [-1, 0, 1], shape=(self.n, self.n)),
             np.ones((_NV, _NV)), format="csc")
@@ -216,18 +141,8 @@ class LayerDynamics:
         """ε̇ = E0 c φ χ."""
         return self.params.E0 * self.c * phi * chi
 
-    def creation_source(self, chi, phi):
-        """ω0 = ζ |ε̇|, never negative."""
-        return self.zeta * np.abs(self.strain_rate(chi, phi))
-
     def initial_state(self, Delta, Lambda, T) -> np.ndarray:
-        """State vector from physical fields, with ω consistent: ω = K_ℓ[ω0] exactly.
-
-        Parameters
-        ----------
-        Delta, Lambda, T : array_like, shape (N + 1,) or scalar
-            Initial bias, density and temperature (T ≥ 0, Λ ≥ 0).
-        """
+        """State vector from Δ, Λ, T (arrays of shape (N + 1,) or scalars), ω = K_ℓ[ω0]."""
         Delta, Lambda, T = (np.broadcast_to(np.asarray(a, float), (self.n,))
                             for a in (Delta, Lambda, T))
         if not (np.all(np.isfinite(Delta)) and np.all(np.isfinite(Lambda))
@@ -239,7 +154,8 @@ class LayerDynamics:
             raise InputError("initial STZ density Λ must be ≥ 0")
         chi = Lambda * self.tanh - Delta
         phi = np.sqrt(T)
-        return self.pack(chi, Lambda, phi, self.kernel.apply(self.creation_source(chi, phi)))
+        source = self.zeta * np.abs(self.strain_rate(chi, phi))
+        return self.pack(chi, Lambda, phi, self.kernel.apply(source))
 
     def fields(self, z) -> LayerState:
         """Physical fields of a state vector z, shape (4 (N + 1),)."""
@@ -250,21 +166,12 @@ class LayerDynamics:
         return LayerState(self.y.copy(), Lambda * self.tanh - chi, Lambda, phi * phi, rate,
                           omega, u)
 
-    def surface_velocity(self, z):
-        """u(H) = ∫ 2 ε̇ dy for states z of shape (4 (N + 1),) or (4 (N + 1), k)."""
-        chi, _, phi, _ = self.unpack(z)
-        return 2.0 * (self.weights @ self.strain_rate(chi, np.maximum(phi, 0.0)))
-
-    def _phi_source_factor(self, chi, phi):
-        """G = χ⁺ + χ⁻ φ/(|φ| + φ_c), the factor of σ E0 c in φ'."""
-        return np.where(chi < 0, chi * phi / (np.abs(phi) + self.phi_c), chi)
-
     def fun(self, t, z):
         """dz/dt, shape (4 (N + 1),)."""
         p = self.params
         chi, Lambda, phi, omega = self.unpack(z)
         rate = self.strain_rate(chi, phi)
-        G = self._phi_source_factor(chi, phi)
+        G = np.where(chi < 0, chi * phi / (np.abs(phi) + self.phi_c), chi)  # φ = 0 invariant
         out = np.empty_like(z)
         dchi, dlam, dphi, domg = self.unpack(out)
         dchi[:] = (p.gamma * omega * (self.tanh - chi) - rate) / p.eps0
@@ -275,13 +182,7 @@ class LayerDynamics:
         return out
 
     def kernel_residual(self, source, omega):
-        """M ω0 − A ω, evaluated as M (ω0 − ω) − ℓ² S ω − ℓ B ω with S ω from fluxes.
-
-        Forming A ω directly sums terms of size ℓ²/h · ω to a result of size h · ω, whose
-        round-off (relative ε ℓ²/h²) is a noise floor BDF's Newton test can hit;
-        differences of neighbouring values are exact (Sterbenz), so the flux form loses
-        only ε ℓ/h.
-        """
+        """M ω0 − A ω as M (ω0 − ω) − ℓ² S ω − ℓ B ω, S ω from fluxes (round-off ε ℓ/h)."""
         ell = self.params.ell
         flux = np.diff(omega) / self.mesh.h
         stiff = np.zeros_like(omega)
@@ -293,49 +194,21 @@ class LayerDynamics:
         return out
 
 
-# ------------------------------------------------------------------ initial states
-
 def uniform_initial_state(dyn: LayerDynamics, Lambda0=1.0):
-    """Mean-field state: Δ = 1/(γζ), T = σ E0 K/α at every depth (the local profile).
-
-    Raises
-    ------
-    InputError
-        If θ ≤ Φ, where there is no mean-field flowing state.
-    """
+    """Mean-field state Δ = 1/(γζ), T = σ E0 K/α (the local profile); θ ≤ Φ is refused."""
     prof = local_profile(dyn.theta_deg, dyn.H, dyn.y, dyn.params)
     if not prof.flows:
-        raise InputError(
-            f"--init uniform needs a mean-field flowing state, which exists only above the "
-            f"Coulomb angle; θ = {dyn.theta_deg:g}° is not; use --init jammed")
+        raise InputError(f"--init uniform needs a flowing mean-field state, only above the "
+                         f"Coulomb angle; θ = {dyn.theta_deg:g}° is not; use --init jammed")
     return prof.Delta, Lambda0, prof.T
 
 
 def jammed_initial_state(dyn: LayerDynamics, Lambda0=1.0, perturbation=DEFAULT_PERTURBATION):
-    """Jammed state Δ = 0 (isotropic fabric) with T = ``perturbation`` · σ E0 s/α.
-
-    Δ = 0 is the jammed state farthest from the yield condition Δ = Λ tanh μζ; any
-    positive T makes it shear, so it shows whether a layer started from rest stays
-    jammed or builds up a flow (T = 0 at the free surface, where σ = 0).
-    """
+    """Jammed state Δ = 0, the farthest from yield, with T = ``perturbation`` · σ E0 s/α."""
     if not (math.isfinite(perturbation) and perturbation > 0):
         raise InputError(f"the T perturbation must be finite and positive, got {perturbation!r}")
     p = dyn.params
     return np.zeros(dyn.n), Lambda0, perturbation * dyn.sigma * p.E0 * dyn.s / p.alpha
-
-
-def _mapped(dyn: LayerDynamics, source, Lambda0):
-    """Δ, Λ, T of a steady ``source`` layer (height H0, angle θ0) at the same y/H, T scaled
-    by the ratio of basal stresses H sin θ / (H0 sin θ0) (which keeps T/σ at every y/H)."""
-    y0, H0 = np.asarray(source.y, float), float(source.H)
-    delta0, T0 = np.asarray(source.Delta, float), np.asarray(source.T, float)
-    if not np.all(np.isfinite(delta0)):
-        raise InputError("the source profile has no Δ (it is jammed); choose a flowing one")
-    x = dyn.y / dyn.H
-    scale = float(shear_stress(0.0, dyn.H, dyn.theta_deg)
-                  / shear_stress(0.0, H0, float(source.theta_deg)))
-    return (np.interp(x, y0 / H0, delta0), Lambda0,
-            np.maximum(np.interp(x, y0 / H0, T0), 0.0) * scale)
 
 
 def initial_fields(dyn: LayerDynamics, init: str, *, Lambda0=1.0, H0=None, theta0_deg=None,
@@ -345,136 +218,85 @@ def initial_fields(dyn: LayerDynamics, init: str, *, Lambda0=1.0, H0=None, theta
     Parameters
     ----------
     dyn : LayerDynamics
-    init : {"steady", "uniform", "jammed"}
-        "steady": the steady profile (:func:`stzgran.solvers.steady.steady_profile`) of a
-        thicker (or steeper) layer (H0, θ0) mapped onto this one, as when a flow is
-        thinned; "uniform": :func:`uniform_initial_state`; "jammed":
-        :func:`jammed_initial_state`.
-    Lambda0 : float
-        Initial STZ density at every depth.
-    H0, theta0_deg : float, optional
-        "steady": source height (default 2 max(H, H_stop(θ0))) and angle (default θ).
-    perturbation : float
-        "jammed": relative size of the T perturbation.
-    source : steady profile, optional
-        "steady": a source solved already (``y``, ``Delta``, ``T`` over [0, H0], ``H``,
-        ``theta_deg``), which a coarser re-run reuses.
+    init : {"steady", "uniform", "jammed"} — initial state kind (``docs/evolve.md``).
+    Lambda0 : float — initial STZ density at every depth.
+    H0, theta0_deg : float, optional — "steady": source height (2 max(H, H_stop)) and angle (θ).
+    perturbation : float — "jammed": relative size of the T perturbation.
+    source : steady profile, optional — "steady": a source solved already (a re-run reuses it).
 
     Returns
     -------
     Delta, Lambda, T : ndarray, shape (N + 1,)
-    source : steady profile or None
-        The steady source layer (None unless ``init="steady"``).
-
-    Raises
-    ------
-    InputError
-        If the source layer does not flow (θ0 ≤ Φ, or H0 ≤ H_stop(θ0)).
-    SolverError
-        If the steady solver does not converge.
+    source : steady profile or None — the source layer (None unless ``init="steady"``).
     """
     if init == "uniform":
         return (*uniform_initial_state(dyn, Lambda0), None)
     if init == "jammed":
         return (*jammed_initial_state(dyn, Lambda0, perturbation), None)
     if init != "steady":
-        raise InputError(f"init {init!r}: use one of {', '.join(INITIAL_STATES)}")
+        raise InputError(f"init {init!r}: use one of steady, uniform, jammed")
     if source is None:
         theta0 = dyn.theta_deg if theta0_deg is None else float(check_angle(theta0_deg))
         hstop0 = float(hstop_exact(theta0, dyn.params))
         if not math.isfinite(hstop0):
-            raise InputError(
-                f"--init steady: no layer flows at θ0 = {theta0:g}° (at or below the Coulomb "
-                "angle); give --theta-init above it, or use --init jammed")
-        H0 = float(STEADY_SOURCE_FACTOR * max(dyn.H, hstop0) if H0 is None else H0)
+            raise InputError(f"--init steady: no layer flows at θ0 = {theta0:g}° (at or below "
+                             "the Coulomb angle); give --theta-init above it, or --init jammed")
+        H0 = float(2.0 * max(dyn.H, hstop0) if H0 is None else H0)
         if not (math.isfinite(H0) and H0 > 0):
             raise InputError(f"--H-init must be finite and positive, got {H0!r}")
         if H0 <= hstop0:
-            raise InputError(
-                f"--init steady: the source layer H0 = {H0:g} at θ0 = {theta0:g}° is below "
-                f"H_stop = {hstop0:.6g} and has no flowing steady state; give --H-init "
-                "above it")
+            raise InputError(f"--init steady: the source layer H0 = {H0:g} at θ0 = {theta0:g}° "
+                             f"is below H_stop = {hstop0:.6g}; give --H-init above it")
         source = steady_profile(theta0, H0, dyn.params)
         if not source.flows:
             raise SolverError(f"steady solver for the initial state: {source.message}",
                               status=source.status, iterations=source.iterations,
                               residual=source.residual)
-    return (*_mapped(dyn, source, Lambda0), source)
+    y0, H0 = np.asarray(source.y, float), float(source.H)
+    delta0, T0 = np.asarray(source.Delta, float), np.asarray(source.T, float)
+    if not np.all(np.isfinite(delta0)):
+        raise InputError("the source profile has no Δ (it is jammed); choose a flowing one")
+    x = dyn.y / dyn.H
+    scale = float(shear_stress(0.0, dyn.H, dyn.theta_deg)
+                  / shear_stress(0.0, H0, float(source.theta_deg)))
+    return (np.interp(x, y0 / H0, delta0), Lambda0,
+            np.maximum(np.interp(x, y0 / H0, T0), 0.0) * scale, source)
 
-
-# ------------------------------------------------------------------ time integration
 
 @dataclass(frozen=True)
 class EvolveResult(Outcome):
-    """Time integration of the layer, from 0 to ``t_end``.
+    """Time integration of the layer from 0 to ``t_end``; samples have shape (m,)."""
 
-    Attributes
-    ----------
-    t : ndarray, shape (k,)
-        Snapshot times (0 first, then log-spaced).
-    states : list of LayerState
-        The fields at each snapshot.
-    t_samples : ndarray, shape (m,)
-        Log-spaced times at which the verdict's observables are sampled.
-    surface_velocity : ndarray, shape (m,)
-        u(H, t) at ``t_samples``.
-    log_slope : ndarray, shape (m,)
-        q = d ln u(H)/d ln t at ``t_samples``, from the right-hand side (not differenced).
-    state_rate : ndarray, shape (m,)
-        t · max_y |∂ε̇/∂t| / max_y |ε̇|: the relative change of the whole strain-rate
-        profile per e-fold of time (0 for a steady state).
-    max_T : ndarray, shape (m,)
-        max_y T at ``t_samples``.
-    strain_rate_samples, chi_samples : ndarray, shape (m, N + 1)
-        ε̇(y, t) and χ(y, t) = Λ tanh μζ − Δ at ``t_samples``.
-    resolved : ndarray of bool, shape (m,)
-        Whether χ and φ at the node of largest |ε̇| exceed RESOLUTION_FACTOR times their
-        absolute tolerances, so that u(H) and q carry relative accuracy.
-    status : Status
-        CONVERGED: the integrator reached t_end within its tolerances (a run that stops
-        early raises :class:`stzgran.status.SolverError` instead).
-    message : str
-        The integrator's message.
-    nfev, njev, nlu, nsteps : int
-        Solver statistics (right-hand sides, Jacobians, LU factorisations, steps).
-    settings : dict
-        Method and settings, for the sidecar.
-    dyn : LayerDynamics
-    """
-
-    t: np.ndarray
-    states: list
-    t_samples: np.ndarray
-    surface_velocity: np.ndarray
-    log_slope: np.ndarray
-    state_rate: np.ndarray
-    max_T: np.ndarray
-    strain_rate_samples: np.ndarray
-    chi_samples: np.ndarray
-    resolved: np.ndarray
-    status: Status
-    message: str
+    t: np.ndarray                    # snapshot times, shape (k,): 0, then log-spaced
+    states: list                     # LayerState at each snapshot
+    t_samples: np.ndarray            # log-spaced times of the verdict's observables
+    surface_velocity: np.ndarray     # u(H, t)
+    log_slope: np.ndarray            # q = d ln u(H)/d ln t, from the right-hand side
+    state_rate: np.ndarray           # t max_y |∂ε̇/∂t| / max_y |ε̇| (0 when steady)
+    max_T: np.ndarray                # max_y T
+    strain_rate_samples: np.ndarray  # ε̇(y, t), shape (m, N + 1)
+    chi_samples: np.ndarray          # χ(y, t), shape (m, N + 1)
+    resolved: np.ndarray             # χ, φ at the peak of |ε̇| above RESOLUTION_FACTOR atol
+    status: Status                   # CONVERGED (a run that stops early raises)
+    message: str                     # the integrator's message
     nfev: int
     njev: int
     nlu: int
     nsteps: int
-    settings: dict = field(default_factory=dict)
+    settings: dict = field(default_factory=dict)  # method and settings, for the sidecar
     dyn: LayerDynamics = None
 
 
 def check_horizon(t_end, n_out) -> None:
-    """Refuse a horizon ``t_end`` outside [MIN_T_END, MAX_T_END] or a snapshot count
-    ``n_out`` outside [2, MAX_N_OUT] (messages name the options of ``stzgran evolve``)."""
+    """Refuse ``t_end`` outside [MIN_T_END, MAX_T_END] or ``n_out`` outside [2, MAX_N_OUT]."""
     if not (isinstance(t_end, (int, float)) and math.isfinite(t_end) and t_end > 0):
         raise InputError(f"--t-end must be finite and positive, got {t_end!r}")
     if t_end < MIN_T_END:
-        raise InputError(f"--t-end {t_end:g} is below the shortest horizon, {MIN_T_END:g}: "
-                         f"the first snapshot, at t_end × {FIRST_OUTPUT_FRACTION:g}, would "
-                         f"leave double precision's normal range; use --t-end ≥ {MIN_T_END:g}")
+        raise InputError(f"--t-end {t_end:g} is below the shortest horizon (the first "
+                         f"snapshot would underflow); use --t-end ≥ {MIN_T_END:g}")
     if t_end > MAX_T_END:
-        raise InputError(f"--t-end {t_end:g} is beyond the longest horizon, {MAX_T_END:g}: "
-                         "past it a jamming layer's velocity is below the integrator's "
-                         f"tolerance and the run only costs time; use --t-end ≤ {MAX_T_END:g}")
+        raise InputError(f"--t-end {t_end:g} is beyond the longest horizon (past it a "
+                         f"jamming u(H) is below the tolerance); use --t-end ≤ {MAX_T_END:g}")
     if int(n_out) != n_out or n_out < 2:
         raise InputError(f"--n-out must be an integer ≥ 2 (t = 0 and t_end), got {n_out!r}")
     if n_out > MAX_N_OUT:
@@ -483,49 +305,28 @@ def check_horizon(t_end, n_out) -> None:
 
 
 def check_sizes(N, n_out) -> None:
-    """Refuse a mesh or a snapshot table too large to hold, before any allocation.
-
-    Parameters
-    ----------
-    N : int
-        Mesh intervals (at most :data:`MAX_N`).
-    n_out : int
-        Snapshots (at most :data:`MAX_N_OUT`, and n_out × (N + 1) rows at most
-        :data:`MAX_SNAPSHOT_ROWS`).
-    """
+    """Refuse N intervals or n_out snapshots too large to hold, before any allocation."""
     if int(N) != N or not MIN_INTERVALS <= N <= MAX_N:
         raise InputError(f"--N {N}: grid size N must be an integer ≥ {MIN_INTERVALS} and at "
                          f"most {MAX_N} for the time integrator (its memory grows with N)")
     check_horizon(1.0, n_out)
     if n_out * (N + 1) > MAX_SNAPSHOT_ROWS:
         raise InputError(f"--n-out {n_out} × (N + 1) = {n_out * (N + 1)} rows of evolve.csv "
-                         f"is above {MAX_SNAPSHOT_ROWS}; use fewer snapshots or a coarser "
-                         "mesh")
+                         f"is above {MAX_SNAPSHOT_ROWS}; use fewer snapshots or a coarser mesh")
 
 
 def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF", rtol=DEFAULT_RTOL,
            atol_rel=DEFAULT_ATOL_REL) -> EvolveResult:
-    """Integrate the layer equations from state z0 over [0, t_end].
+    """Integrate the layer equations from state z0 over [0, t_end]; SolverError if it stops.
 
     Parameters
     ----------
     dyn : LayerDynamics
-    z0 : ndarray, shape (4 (N + 1),)
-        Initial state (see :meth:`LayerDynamics.initial_state`).
-    t_end : float
-        Horizon, in the model's time unit (E0 = α = 1: the collision time at T = 1).
-    n_out : int
-        Number of snapshots: t = 0 and n_out − 1 log-spaced times from
-        t_end × 1e-6 to t_end (just t_end if n_out = 2).
-    method : {"BDF", "Radau"}
-        Implicit scipy integrator; both take the Jacobian's sparsity.
-    rtol, atol_rel : float
-        Relative tolerance; absolute tolerance per unknown as a fraction of its scale.
-
-    Raises
-    ------
-    SolverError
-        If the integrator stops before t_end.
+    z0 : ndarray, shape (4 (N + 1),) — initial state (:meth:`LayerDynamics.initial_state`).
+    t_end : float — horizon (model time: E0 = α = 1).
+    n_out : int — snapshots: t = 0 and n_out − 1 log-spaced times from t_end × 1e-6 to t_end.
+    method : {"BDF", "Radau"} — implicit scipy integrator.
+    rtol, atol_rel : float — relative tolerance; absolute one as a fraction of each scale.
     """
     check_horizon(t_end, n_out)
     if method not in ("BDF", "Radau"):
@@ -540,8 +341,7 @@ def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF", rtol=DEFAULT_R
                         jac_sparsity=dyn.jac_sparsity,
                         rtol=rtol, atol=atol_rel * dyn.scales, dense_output=True)
     except RuntimeError as exc:
-        # SuperLU refuses an exactly singular I − cJ: the integrator cannot take its
-        # Newton step, a failure of this run, not a bug.
+        # SuperLU refuses an exactly singular I − cJ: a failure of this run, not a bug.
         if "singular" not in str(exc):
             raise
         raise SolverError(f"time integration failed: the implicit step's matrix I − cJ "
@@ -554,7 +354,18 @@ def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF", rtol=DEFAULT_R
     snaps = [dyn.fields(z) for z in sol.sol(t_out).T]
     snaps[0] = dyn.fields(z0)
     Zs = sol.sol(t_samples)
-    us, q, rate_rel, maxT = _observables(dyn, t_samples, Zs)
+    us, q, rate_rel, maxT = (np.empty(t_samples.size) for _ in range(4))
+    Ec = dyn.params.E0 * dyn.c
+    for k, tk in enumerate(t_samples):
+        chi, _, phi, _ = dyn.unpack(Zs[:, k])
+        dchi, _, dphi, _ = dyn.unpack(dyn.fun(tk, Zs[:, k]))
+        rate = Ec * phi * chi
+        drate = Ec * (dphi * chi + phi * dchi)
+        us[k] = 2.0 * dyn.weights @ rate
+        q[k] = tk * 2.0 * (dyn.weights @ drate) / us[k] if us[k] != 0 else 0.0
+        peak = np.max(np.abs(rate))
+        rate_rel[k] = tk * np.max(np.abs(drate)) / peak if peak > 0 else 0.0
+        maxT[k] = np.max(np.maximum(phi, 0.0)) ** 2
     chi_s = Zs[_CHI::_NV].T.copy()
     phi_s = np.maximum(Zs[_PHI::_NV].T, 0.0)
     rate_s = dyn.strain_rate(chi_s, phi_s)
@@ -574,102 +385,47 @@ def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF", rtol=DEFAULT_R
                         settings, dyn)
 
 
-def _observables(dyn: LayerDynamics, t, Z):
-    """u(H), q = d ln u(H)/d ln t, the relative profile rate and max T at each column of Z."""
-    us, q, rel, maxT = (np.empty(t.size) for _ in range(4))
-    Ec = dyn.params.E0 * dyn.c
-    for k in range(t.size):
-        chi, _, phi, _ = dyn.unpack(Z[:, k])
-        dchi, _, dphi, _ = dyn.unpack(dyn.fun(t[k], Z[:, k]))
-        rate = Ec * phi * chi
-        drate = Ec * (dphi * chi + phi * dchi)
-        us[k] = 2.0 * dyn.weights @ rate
-        q[k] = t[k] * 2.0 * (dyn.weights @ drate) / us[k] if us[k] != 0 else 0.0
-        peak = np.max(np.abs(rate))
-        rel[k] = t[k] * np.max(np.abs(drate)) / peak if peak > 0 else 0.0
-        maxT[k] = np.max(np.maximum(phi, 0.0)) ** 2
-    return us, q, rel, maxT
-
-
-# ------------------------------------------------------------------ the arrest verdict
-
-#: The verdict reads the last half decade of the horizon, [t_end/√10, t_end] ...
+#: The verdict's window and its criteria (``docs/evolve.md``), in relaxation times.
 WINDOW_DECADES = 0.5
-#: ... which must start after this many relaxation times (transients of the initial
-#: state have decayed; only the algebraic dynamics is left).
 MIN_WINDOW_START = 100.0
-#: A deep, fast arrest that falls below the integrator's resolution before then may be
-#: judged jammed from an earlier window starting after DEEP_WINDOW_START relaxation
-#: times, if u(H) has fallen below DEEP_DECAY times its largest value
-#: (benchmarks/evolve_verdict_study.py: no flowing layer does).
+#: A deep, fast arrest (u(H) below DEEP_DECAY of its peak) may be judged from earlier.
 DEEP_WINDOW_START = 1.0
 DEEP_DECAY = 1e-8
-#: Jammed: u(H) decays faster than t^Q_JAM throughout the window, its log-slope rising
-#: by less than RISE_MIN (the flowing side's slowest decay is about t^-1).
+#: Jammed: q ≤ Q_JAM throughout the window, rising by less than RISE_MIN.
 Q_JAM = -1.5
-#: Flowing, settled: at t_end u(H) and the strain-rate profile change by less than this
-#: per e-fold of time, and these rates have decreased across the window.
+#: Flowing, settled: |q| and the profile rate ≤ Q_FLOW at t_end, both decreasing.
 Q_FLOW = 1e-3
-#: Flowing, levelling off: q ≥ Q_LEVEL at t_end, having risen by at least RISE_MIN and
-#: monotonically across the window.
+#: Flowing, levelling off: q ≥ Q_LEVEL at t_end after rising monotonically by ≥ RISE_MIN.
 Q_LEVEL = -0.5
 RISE_MIN = 0.1
-#: Slack on "q rises monotonically" (sample-to-sample) for the levelling-off test.
+#: Slacks on "q rises monotonically" and "the rates decrease" (the integrator's noise).
 TREND_SLACK = 1e-3
-#: Slack on "the rates of change decrease" for the settled test (the integrator's noise).
 SETTLED_SLACK = 1e-4
 
 
 @dataclass(frozen=True)
 class ArrestVerdict:
-    """Verdict of a finite-horizon integration: does the layer flow or jam?
+    """Verdict of a finite-horizon integration: does the layer flow or jam?"""
 
-    Attributes
-    ----------
-    verdict : Verdict
-        FLOWING, JAMMED or UNDECIDED.
-    reason : str
-        One sentence: which criterion decided, or why none could.
-    evidence : dict
-        The numbers the verdict rests on (window, log-slopes, rates, thresholds).
-    """
-
-    verdict: Verdict
-    reason: str
-    evidence: dict
+    verdict: Verdict  # FLOWING, JAMMED or UNDECIDED
+    reason: str       # one sentence: which criterion decided, or why none could
+    evidence: dict    # the numbers the verdict rests on (window, log-slopes, thresholds)
 
 
 def classify_arrest(result: EvolveResult) -> ArrestVerdict:
-    """Decide flowing / jammed / undecided from an integration.
+    """Decide flowing / jammed / undecided from an integration (criteria: ``docs/evolve.md``).
 
-    The decay to the jammed state is algebraic, so "the amplitude looks small" proves
-    nothing. Near the marginal jammed state the nonlinear term alone gives u ∝ 1/t
-    (q = d ln u(H)/d ln t = −1); a layer above H_stop decays more slowly and saturates
-    (q → 0), one below it crosses over to χ ∝ t⁻², u ∝ t⁻³ (q → −3). Over the window
-    [t_end/√10, t_end] (moved back to the last resolved half decade if the strain rate
-    falls below the integrator's resolution):
-
-    * **jammed** if q ≤ Q_JAM at every sample and q rises by less than RISE_MIN, or if
-      T = 0 at every depth (an exact stop);
-    * **flowing** if at t_end |q| ≤ Q_FLOW and the strain-rate profile's relative rate of
-      change is ≤ Q_FLOW, both having decreased across the window (a steady flow);
-    * **flowing** if q ≥ Q_LEVEL at t_end after rising monotonically by ≥ RISE_MIN;
-    * **undecided** otherwise, or if the window starts before MIN_WINDOW_START relaxation
-      times; a deep, fast arrest (u(H) below DEEP_DECAY of its peak, q ≤ Q_JAM, after
-      DEEP_WINDOW_START relaxation times) is jammed even then.
-
-    The margins are checked over θ, ε0, two parameter sets and three initial states by
-    benchmarks/evolve_verdict_study.py.
+    The window is the last resolved half decade; its margins are checked by
+    ``benchmarks/evolve_verdict_study.py``.
     """
     dyn = result.dyn
     t, u, q, rate = (result.t_samples, result.surface_velocity, result.log_slope,
                      result.state_rate)
-    t_end = float(t[-1])
     thresholds = dict(Q_JAM=Q_JAM, Q_FLOW=Q_FLOW, Q_LEVEL=Q_LEVEL, RISE_MIN=RISE_MIN,
                       window_decades=WINDOW_DECADES,
                       min_window_start_relaxation_times=MIN_WINDOW_START,
                       resolution_factor=RESOLUTION_FACTOR)
-    evidence = dict(t_end=t_end, relaxation_time=dyn.relaxation_time,
+    evidence = dict(t_end=float(t[-1]), relaxation_time=dyn.relaxation_time,
                     surface_velocity_start=float(result.states[0].surface_velocity),
                     surface_velocity_end=float(u[-1]), max_T_end=float(result.max_T[-1]),
                     thresholds=thresholds)
@@ -747,28 +503,19 @@ def classify_arrest(result: EvolveResult) -> ArrestVerdict:
         evidence)
 
 
-#: Level of χ / tanh μζ that marks a depth as arrested for :func:`jamming_front`.
-FRONT_LEVEL = 1e-2
-
-
-def jamming_front(result: EvolveResult, level=FRONT_LEVEL, heights=(0.0, 0.25, 0.5, 0.75)):
+def jamming_front(result: EvolveResult, level=1e-2, heights=(0.0, 0.25, 0.5, 0.75)):
     """When the distance to yield χ/tanh μζ first falls below ``level`` at given heights.
 
     Parameters
     ----------
     result : EvolveResult
-    level : float
-        Threshold on χ / tanh μζ (0 < level < 1).
-    heights : sequence of float
-        Relative heights y/H (nodes nearest to them are used).
+    level : float — threshold on χ / tanh μζ (0 < level < 1).
+    heights : sequence of float — relative heights y/H (the nearest nodes are used).
 
     Returns
     -------
-    dict
-        ``level``, ``y_over_H`` (the nodes used), ``t`` (crossing times, inf if not
-        reached by t_end), ``base_first`` (crossing times non-decreasing upwards and the
-        base reached), ``base_is_closest_to_yield`` (χ smallest at the base at every
-        sample).
+    dict — ``level``, ``y_over_H``, ``t`` (crossing times, inf if not reached), ``base_first``
+        (non-decreasing upwards, base reached), ``base_is_closest_to_yield``.
     """
     dyn = result.dyn
     rel = result.chi_samples[:, :-1] / dyn.tanh
@@ -776,29 +523,21 @@ def jamming_front(result: EvolveResult, level=FRONT_LEVEL, heights=(0.0, 0.25, 0
     nodes = sorted({int(np.argmin(np.abs(x - h))) for h in heights})
     below = rel < level
     t_cross = np.where(below.any(axis=0), result.t_samples[np.argmax(below, axis=0)], math.inf)
-    # Compared, not subtracted: nodes not reached (inf) may only lie above reached ones.
     monotone = bool(np.isfinite(t_cross[0]) and np.all(t_cross[1:] >= t_cross[:-1]))
     return dict(level=level, y_over_H=x[nodes].tolist(), t=t_cross[nodes].tolist(),
                 base_first=monotone,
                 base_is_closest_to_yield=bool(np.all(np.argmin(rel, axis=1) == 0)))
 
 
-# ------------------------------------------------------------------ spatial error
-
-#: Quantities of the final state whose spatial error is estimated.
+#: Spatial error estimate: re-runs on N // 2 and N // 4; not asymptotic below MIN_RATIO.
 FINAL_QUANTITIES = ("u_surface", "T_base", "Delta_base")
-#: The coarser meshes of the estimate have N // 2 and N // 4 intervals.
 COARSENINGS = (2, 4)
-#: Smallest N with an estimate: N/4 must still be a valid mesh.
 MIN_N = COARSENINGS[-1] * MIN_INTERVALS
-#: Multiplier of the extrapolated error d_1/(r − 1), for ratios that have not settled
-#: (a layer still jamming at t_end converges at order ~1, not 2).
+#: Multiplier of the extrapolated error (a layer still jamming converges at order ~1).
 SAFETY = 2.5
-#: Design order of the spatial discretisation: observed ratios above 2^MAX_ORDER are capped.
+#: Design order of the discretisation: observed ratios above 2^MAX_ORDER are capped.
 MAX_ORDER = 2.0
-#: Observed ratios below this (order < 0.58) count as not yet asymptotic.
 MIN_RATIO = 1.5
-#: Default tolerance on each relative estimate of ``stzgran evolve`` (``--space-rtol``).
 DEFAULT_SPACE_RTOL = 1e-2
 
 
@@ -810,36 +549,15 @@ def final_quantities(state: LayerState) -> dict:
 
 @dataclass(frozen=True)
 class SpatialErrorEstimate(Outcome):
-    """Estimated relative spatial error of the final state of a run on N intervals.
+    """Estimated relative spatial error of the final state of a run on N intervals."""
 
-    Attributes
-    ----------
-    rel_error_estimate : dict
-        Per quantity of :data:`FINAL_QUANTITIES`: the estimated relative error of the
-        value on N intervals (NaN if not estimated).
-    values : dict
-        Per mesh size (as a string, for JSON): the quantities on that mesh.
-    observed_ratio : dict
-        Per quantity: d_2/d_1 (NaN when d_1 = 0).
-    asymptotic : dict
-        Per quantity: whether the observed ratio reached :data:`MIN_RATIO`.
-    rtol : float
-        The tolerance the estimates are compared with.
-    status : Status
-        CONVERGED (every estimate within ``rtol``), TOLERANCE_NOT_MET or NOT_ESTIMATED.
-    seconds : float
-        Wall time of the coarse integrations.
-    message : str
-        One line on what was done.
-    """
-
-    rel_error_estimate: dict
-    values: dict
-    observed_ratio: dict
-    asymptotic: dict
+    rel_error_estimate: dict  # per quantity of FINAL_QUANTITIES (NaN if not estimated)
+    values: dict              # per mesh size (a string, for JSON): the quantities on it
+    observed_ratio: dict      # per quantity: d_2/d_1 (NaN when d_1 = 0)
+    asymptotic: dict          # per quantity: whether the ratio reached MIN_RATIO
     rtol: float
-    status: Status
-    seconds: float
+    status: Status            # CONVERGED, TOLERANCE_NOT_MET or NOT_ESTIMATED
+    seconds: float            # wall time of the coarse integrations
     message: str
 
     def to_dict(self) -> dict:
@@ -854,18 +572,9 @@ class SpatialErrorEstimate(Outcome):
 def extrapolated_error(f0: float, f1: float, f2: float) -> tuple[float, float, bool]:
     """Relative error estimate of f0 from its values f0, f1, f2 on N, N/2, N/4 intervals.
 
-    With d_1 = |f0 − f1|, d_2 = |f1 − f2| and r = d_2/d_1 (2^p for order p), the estimate
-    is SAFETY · d_1/(min(r, 2^MAX_ORDER) − 1), or SAFETY · max(d_1, d_2)/(MIN_RATIO − 1)
-    when r < MIN_RATIO (not asymptotic).
-
-    Returns
-    -------
-    estimate : float
-        Relative to |f0| (inf if f0 = 0 while the values differ; 0 if all agree).
-    ratio : float
-        Observed d_2/d_1 (NaN if d_1 = 0).
-    asymptotic : bool
-        Whether the ratio reached :data:`MIN_RATIO`.
+    SAFETY · d_1/(min(r, 2^MAX_ORDER) − 1), d_1 = |f0 − f1|, r = d_2/d_1, or
+    SAFETY · max(d_1, d_2)/(MIN_RATIO − 1) when r < MIN_RATIO. Returns (estimate relative to
+    |f0|, inf if f0 = 0 alone; ratio r, NaN if d_1 = 0; whether r reached MIN_RATIO).
     """
     d1, d2 = abs(f0 - f1), abs(f1 - f2)
     ratio = d2 / d1 if d1 > 0 else math.nan
@@ -884,15 +593,10 @@ def estimate_spatial_error(run: Callable[[int], EvolveResult], N: int, fine_stat
 
     Parameters
     ----------
-    run : callable
-        ``run(n)`` integrates the same problem (same start, horizon, settings) on a mesh
-        of n intervals and returns its :class:`EvolveResult`.
-    N : int
-        Intervals of the fine run.
-    fine_state : LayerState
-        Final state of the fine run.
-    rtol : float
-        Tolerance on each relative estimate.
+    run : callable — ``run(n)``: the same problem on n intervals, an :class:`EvolveResult`.
+    N : int — intervals of the fine run.
+    fine_state : LayerState — final state of the fine run.
+    rtol : float — tolerance on each relative estimate.
     """
     nan = {q: math.nan for q in FINAL_QUANTITIES}
     no = {q: False for q in FINAL_QUANTITIES}
@@ -923,55 +627,28 @@ def estimate_spatial_error(run: Callable[[int], EvolveResult], N: int, fine_stat
     return SpatialErrorEstimate(est, values, ratio, asym, rtol, status, seconds, message)
 
 
-# ------------------------------------------------------------------ uniform shear cell
-
-#: Integrator tolerances of the shear cell (far below the paper study's tolerances ≥ 1e-6);
-#: T decays to ~1e-8 by the end of an arrest run, which atol 1e-16 keeps resolved.
+#: Integrator tolerances of the shear cell (T decays to ~1e-8 in an arrest run).
 CELL_RTOL = 1e-10
 CELL_ATOL = 1e-16
-#: Generic initial state (Δ, Λ, T/σ): unbiased, half the steady STZ density, a temperature
-#: of the order of the flowing one; nothing about it is tuned to the answer.
+#: Generic initial state (Δ, Λ, T/σ), not tuned to the answer.
 GENERIC_INITIAL_STATE = (0.0, 0.5, 1.0)
-#: The scipy integrator of the cell (stiff while it relaxes, not once settled).
 CELL_INTEGRATOR = "LSODA"
 
 
 @dataclass(frozen=True)
 class ShearCellRun(Outcome):
-    """A trajectory of the uniform shear cell, arrays of shape (n,).
+    """A trajectory of the uniform shear cell (ω = ζ |ε̇|), arrays of shape (n,)."""
 
-    At shear stress σ and pressure σ/ζ the model is three ODEs in (Δ, Λ, T), ω = ζ |ε̇|
-    (never negative), T clipped at 0 inside √T and T^{3/2}: the paper's shear-cell
-    statements tested without the closed form (:func:`stzgran.model.shear_cell`).
-
-    Attributes
-    ----------
-    theta_deg, sigma : float
-        Stress ratio as an angle (ζ = tan θ, degrees) and shear stress σ (ρg = 1 units).
-    t : ndarray
-        Output times (model units).
-    Delta, Lambda, T, strain_rate : ndarray
-        State and ε̇ at those times.
-    status : Status
-        CONVERGED: the integrator reached t_end (a run that stops early raises).
-    message : str
-        The integrator's message.
-    nfev : int
-        Right-hand-side evaluations.
-    integrator, rtol, atol : str, float, float
-        The scipy integrator and the tolerances this run used (for a sidecar).
-    """
-
-    theta_deg: float
-    sigma: float
-    t: np.ndarray
+    theta_deg: float           # stress ratio as an angle, ζ = tan θ (degrees)
+    sigma: float               # shear stress σ
+    t: np.ndarray              # output times
     Delta: np.ndarray
     Lambda: np.ndarray
     T: np.ndarray
     strain_rate: np.ndarray
-    status: Status
-    message: str
-    nfev: int
+    status: Status             # CONVERGED (a run that stops early raises)
+    message: str               # the integrator's message
+    nfev: int                  # right-hand-side evaluations
     integrator: str = CELL_INTEGRATOR
     rtol: float = CELL_RTOL
     atol: float = CELL_ATOL
@@ -989,24 +666,13 @@ def integrate_shear_cell(theta_deg: float, sigma: float, params: STZParameters, 
 
     Parameters
     ----------
-    theta_deg : float
-        Stress ratio ζ = σ/P expressed as an angle, ζ = tan θ (degrees).
-    sigma : float
-        Shear stress σ > 0 (ρg = 1 units).
+    theta_deg : float — stress ratio as an angle, ζ = tan θ (degrees).
+    sigma : float — shear stress σ > 0.
     params : STZParameters
-    t_end : float
-        Final time (> 1).
-    n_out : int
-        Number of output times, log-spaced from 1 to ``t_end`` (plus t = 0).
-    initial : tuple of float
-        (Δ, Λ, T/σ) at t = 0.
-    rtol, atol : float
-        Integrator tolerances (LSODA).
-
-    Raises
-    ------
-    SolverError
-        If the integrator stops before ``t_end``.
+    t_end : float — final time (> 1).
+    n_out : int — number of output times, log-spaced from 1 to ``t_end`` (plus t = 0).
+    initial : tuple of float — (Δ, Λ, T/σ) at t = 0.
+    rtol, atol : float — LSODA's tolerances (SolverError if it stops before ``t_end``).
     """
     if not (math.isfinite(sigma) and sigma > 0):
         raise InputError(f"shear stress σ must be finite and positive, got {sigma!r}")
@@ -1024,8 +690,7 @@ def integrate_shear_cell(theta_deg: float, sigma: float, params: STZParameters, 
 
     Delta0, Lambda0, T0_per_sigma = initial
     t_eval = np.concatenate([[0.0], np.geomspace(1.0, t_end, n_out)])
-    # LSODA reports its trouble as a Python warning before it stops; it belongs in the
-    # one-line failure below, not on the user's terminal.
+    # LSODA warns before it stops: the warning goes into the one-line failure.
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         sol = solve_ivp(rhs, (0.0, t_end), [Delta0, Lambda0, T0_per_sigma * sigma],
@@ -1043,9 +708,7 @@ def integrate_shear_cell(theta_deg: float, sigma: float, params: STZParameters, 
 
 
 def late_slope(t: np.ndarray, values: np.ndarray, t_from: float) -> float:
-    """Least-squares slope of log|values| against log t for t ≥ ``t_from``
-    (:func:`stzgran.regression.loglog_slope` of the late samples): ≈ −2 for T after
-    arrest, ≈ 0 when the cell flows."""
+    """Least-squares slope of log|values| against log t for t ≥ ``t_from``."""
     late = np.asarray(t) >= t_from
     return regression.loglog_slope(np.asarray(t)[late], np.asarray(values)[late],
                                    magnitude=True)

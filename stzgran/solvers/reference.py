@@ -1,135 +1,58 @@
 """Independent high-order reference for the steady nonlocal profile on an incline.
 
-It exists to measure the errors of :mod:`stzgran.solvers.steady` and shares no
-discretisation with it (no mesh, kernel matrix, quadrature or solver of it is used). Units:
-ρg = 1, lengths in the unit of ℓ, u(0) = 0 and du/dy = 2 ε̇. It needs mpmath
-(``pip install 'stzgran[test]'``). Entry: :func:`reference_profile` → :class:`ReferenceResult`.
-
-Formulation
------------
-With ζ = tan θ, τ = tanh(μζ), c = cosh(μζ), g = E0 (σ/α)^{1/3}, σ = (H − y) sin θ and
-A = γζτ (:func:`stzgran.model.linear_gain`), write ε̇ = a φ, ω = a ψ, ψ = ζ K[φ],
-b = a^{2/3}, K the kernel (1/2ℓ) e^{−|y−y'|/ℓ} on [0, H]. The per-depth equation
-ε̇^{2/3} = g (s − c ε̇/(γω)) becomes, for Δ = φ/(γψ) = m³,
-
-    m³ + β m² = τ,   β = b (γψ)^{2/3} / (g c),                              (1)
-
-one positive root. With δ = τ − Δ = β m², φ = γψΔ = A K[φ] − γψδ. Let e1 be the
-kernel's exact principal eigenfunction on [0, H] (K e1 = κ1 e1, e1 = cos(k(y − H/2)),
-tan(kH/2) = 1/(kℓ)) and split φ = e1 + χ with ∫ e1 χ dy = 0. Then
-
-    χ − A K[χ] − (A κ1 − 1) e1 + γ ψ δ(ψ, b) = 0,   ψ = ζ (κ1 e1 + K[χ]).    (2)
-
-K is never applied to e1 numerically, and the defect A κ1(H) − 1, which is O(H/H_stop − 1)
-near the threshold, is evaluated in 40-digit arithmetic: the errors are then relative to
-χ, and b keeps its relative accuracy as H → H_stop (b → 0 linearly).
-
-Discretisation
---------------
-Nyström in t, y = H(1 − t²), which makes ε̇ ∝ √(H − y) = √H t smooth: [0, 1] is split into
-elements graded geometrically towards the surface (in t) and the base boundary layer (in
-y), each with p Gauss–Legendre nodes. K[χ] at a node is integrated element by element: by
-the element's Gauss rule where the kernel is smooth across it (a bound of that rule's error
-below 1e-18), otherwise by product integration: the element is cut at the node and at the
-distances ℓ·``_BREAKS``, and ``_SUB_NODES`` Gauss points on each piece integrate the
-exponential times the element's interpolant of χ. Newton's method on (2) bordered by
-⟨e1, χ⟩ = 0. Each rung of :data:`LADDER` starts from the previous one; the estimate is the
-relative change between the last two rungs (the error of the coarser one: convergence is
-geometric in p), never below the rounding floor ``_FLOOR``.
+It measures the errors of :mod:`stzgran.solvers.steady` and shares no discretisation with
+it: Nyström on the kernel itself in t, y = H(1 − t²), split around the kernel's exact
+principal eigenfunction, with the defect A κ1(H) − 1 in 40 digits, on Gauss–Legendre
+elements of p nodes; each rung of :data:`LADDER` starts from the previous one and the
+estimate is the relative change between the last two. Equations (1) and (2) are those of
+``docs/reference.md``. Units: ρg = 1, lengths in ℓ, u(0) = 0, du/dy = 2 ε̇. Needs mpmath
+(``pip install 'stzgran[test]'``). Entry: :func:`reference_profile`.
 """
 
 from __future__ import annotations
 
 import functools
 import math
+from collections import namedtuple
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from stzgran.status import InputError
-from stzgran.model import check_angle, check_rates, hstop_exact, linear_gain, stress_ratio
+from stzgran.model import check_rates, hstop_exact, linear_gain, stress_ratio
 from stzgran.parameters import STZParameters
-from stzgran.status import Outcome, Status, shown_against
+from stzgran.status import InputError, Outcome, Status, shown_against
 
-#: Refinement ladder: (nodes per element p, surface grading ratio in t, base grading
-#: ratio in y); convergence is geometric in p.
+#: Refinement ladder: (nodes per element p, surface grading ratio in t, base ratio in y).
 LADDER = ((8, 0.35, 1.6), (12, 0.35, 1.6), (16, 0.35, 1.6), (20, 0.35, 1.6), (24, 0.35, 1.6))
 #: Newton stops when a step changes χ and b by less than this (relative).
 _NEWTON_STEP_TOL = 1e-15
 _NEWTON_MAX = 60
-#: A rung whose final residual of (2) (O(1) terms, at rounding ~1e-16 when converged)
-#: exceeds this did not converge: its values are not used for an estimate.
+#: A rung whose final residual of (2) exceeds this did not converge (no estimate from it).
 _RESIDUAL_TOL = 1e-12
-#: Rounding floor of the relative error estimates (a few ulps of the assembled sums).
-_FLOOR = 2e-15
-#: Product-integration cut points, in units of ℓ from the target (or the element's near
-#: end): pieces of ≤ 8ℓ keep e^{−x/ℓ} resolved by _SUB_NODES points to < 1e-16.
+#: Product-integration cut points in units of ℓ: pieces of ≤ 8ℓ keep e^{−x/ℓ} resolved.
 _BREAKS = np.array([0.0, 0.5, 1.0, 2.0, 3.0, 4.5, 6.5, 9.0, 12.0, 16.0, 21.0, 27.0,
                     34.0, 42.0, 50.0])
 #: Beyond this many ℓ the kernel is below e^{-50} ≈ 2e-22 and is dropped.
 _CUTOFF = 50.0
-#: Gauss points per product-integration piece.
-_SUB_NODES = 16
-#: Smallest surface breakpoint in t (the surface layer of width ~b^{3/2} in t below it
-#: changes ∫φ by < 1e-14 relative).
-_T_MIN = 1e-7
-#: First base element width in units of ℓ.
-_BASE_FIRST = 0.5
 _QUANTITIES = ("u_surface", "T_base", "Delta_base")
 
 
-# ------------------------------------------------------------------- the problem (2)
-
-@dataclass(frozen=True)
-class _Problem:
-    theta_deg: float
-    H: float
-    zeta: float
-    sin_t: float
-    A: float
-    tau: float
-    cosh: float
-    gamma: float
-    ell: float
-    E0: float
-    alpha: float
-    hstop: float
-    k: float
-    kappa1: float
-    defect: float
+#: The constants of the problem (2) at (θ, H).
+_Problem = namedtuple("_Problem", "theta_deg H zeta sin_t A tau cosh gamma ell E0 alpha hstop k "
+                                  "kappa1 defect")
 
 
 def _mpmath():
-    """mpmath, for the 40-digit evaluations (no silent fallback: double precision would
-    cost digits near H_stop without the estimate knowing)."""
+    """mpmath, for the 40-digit evaluations (no double-precision fallback)."""
     try:
         import mpmath
     except ImportError as exc:  # pragma: no cover - mpmath ships with the test extra
-        raise ImportError("stzgran.solvers.reference needs mpmath: pip install 'stzgran[test]'") from exc
+        raise ImportError("stzgran.solvers.reference needs mpmath: "
+                          "pip install 'stzgran[test]'") from exc
     return mpmath
 
 
-def _defect(A, H, ell):
-    """A κ1(H) − 1 to full double precision (40-digit evaluation of the eigenvalue), and
-    x = kH/2, the root in (0, π/2) of x tan x = H/(2ℓ)."""
-    from scipy.optimize import brentq
-    mpmath = _mpmath()
-    beta = H / (2.0 * ell)
-    x = brentq(lambda x: x * math.sin(x) - beta * math.cos(x), 0.0, math.pi / 2,
-               xtol=1e-16, rtol=1e-15)
-    with mpmath.workdps(40):
-        # Newton polish of x sin x = β cos x from the double root (quadratic: 2 steps).
-        beta = mpmath.mpf(H) / (2 * mpmath.mpf(ell))
-        x = mpmath.mpf(x)
-        for _ in range(3):
-            s, c = mpmath.sin(x), mpmath.cos(x)
-            x -= (x * s - beta * c) / (s + x * c + beta * s)
-        z = 2 * x * mpmath.mpf(ell) / mpmath.mpf(H)
-        return float(mpmath.mpf(A) / (1 + z * z) - 1), float(x)
-
-
 def _problem(theta_deg, H, params: STZParameters) -> _Problem:
-    check_angle(theta_deg)
     if not (isinstance(H, (int, float)) and math.isfinite(H) and H > 0):
         raise InputError(f"layer height H must be finite and positive, got {H!r}")
     zeta = float(stress_ratio(theta_deg))
@@ -138,7 +61,17 @@ def _problem(theta_deg, H, params: STZParameters) -> _Problem:
     if not H > hstop:
         raise InputError(f"H = {H:g} ≤ H_stop(θ = {theta_deg:g}°) = {hstop:.6g}: the layer "
                          "is jammed and has no flowing profile; give H > H_stop")
-    defect, x = _defect(A, float(H), params.ell)
+    from scipy.optimize import brentq
+    mpmath = _mpmath()
+    beta = H / (2.0 * params.ell)
+    # x = kH/2, the root in (0, π/2) of x tan x = H/(2ℓ); A κ1 − 1 in 40 digits.
+    x = brentq(lambda x: x * math.sin(x) - beta * math.cos(x), 0.0, math.pi / 2,
+               xtol=1e-16, rtol=1e-15)
+    with mpmath.workdps(40):
+        beta = mpmath.mpf(H) / (2 * mpmath.mpf(params.ell))
+        x = mpmath.findroot(lambda x: x * mpmath.sin(x) - beta * mpmath.cos(x), x)
+        z = 2 * x * mpmath.mpf(params.ell) / mpmath.mpf(H)
+        defect, x = float(mpmath.mpf(A) / (1 + z * z) - 1), float(x)
     k = 2.0 * x / H
     mz = params.mu * zeta
     return _Problem(float(theta_deg), float(H), zeta, math.sin(math.radians(theta_deg)), A,
@@ -146,29 +79,21 @@ def _problem(theta_deg, H, params: STZParameters) -> _Problem:
                     params.alpha, hstop, k, 1.0 / (1.0 + (k * params.ell) ** 2), defect)
 
 
-def _cubic_root(beta, tau):
-    """Positive root m of m³ + β m² = τ (β of any sign), by Newton from an upper bound."""
-    beta = np.asarray(beta, dtype=float)
+def _local_relations(prob: _Problem, psi, b, g):
+    """Δ, δ = τ − Δ and the derivatives of G = γψδ (nodes with g > 0)."""
+    gp = prob.gamma * psi
+    beta1 = np.cbrt(gp) ** 2 / (g * prob.cosh)
+    beta, tau = b * beta1, prob.tau
+    # m³ + β m² = τ by Newton from an upper bound (monotone; quadratic near the root).
     with np.errstate(divide="ignore", invalid="ignore"):
         up_pos = np.minimum(np.cbrt(tau), np.where(beta > 0, np.sqrt(tau / beta), np.inf))
     m = np.where(beta >= 0, up_pos, -beta + np.cbrt(tau))
-    # Monotone from above and quadratic near the root: once every step is below 1e-9
-    # relative, one more step reaches rounding (1e-18 would be below it).
     for _ in range(200):
         step = (m * m * (m + beta) - tau) / (m * (3.0 * m + 2.0 * beta))
         m = m - step
         if np.all(np.abs(step) <= 1e-9 * m):
             m = m - (m * m * (m + beta) - tau) / (m * (3.0 * m + 2.0 * beta))
             break
-    return m
-
-
-def _local_relations(prob: _Problem, psi, b, g):
-    """Δ, δ = τ − Δ and the derivatives of G = γψδ for nodes with rate coefficient g > 0."""
-    gp = prob.gamma * psi
-    beta1 = np.cbrt(gp) ** 2 / (g * prob.cosh)
-    beta = b * beta1
-    m = _cubic_root(beta, prob.tau)
     delta = beta * m * m
     dd = 3.0 * m ** 3 / (3.0 * m + 2.0 * beta)  # ∂δ/∂β
     dG_dpsi = prob.gamma * (delta + (2.0 / 3.0) * beta * dd)
@@ -176,27 +101,14 @@ def _local_relations(prob: _Problem, psi, b, g):
     return m ** 3, delta, dG_dpsi, dG_db
 
 
-def _rate_coefficient(prob: _Problem, z):
-    """g = E0 (σ/α)^{1/3} at depth z = H − y (σ = z sin θ)."""
-    return prob.E0 * np.cbrt(np.asarray(z) * prob.sin_t / prob.alpha)
-
-
 def _eigenfunction(prob: _Problem, pts):
-    """The kernel's principal eigenfunction cos(k (y − H/2)) (unit value at mid-height)."""
+    """The kernel's principal eigenfunction cos(k (y − H/2))."""
     return np.cos(prob.k * np.where(pts.y <= 0.5 * prob.H, pts.y - 0.5 * prob.H,
                                     0.5 * prob.H - pts.z))
 
 
-# ---------------------------------------------------------------------- Nyström mesh
-
-@dataclass(frozen=True)
-class _Points:
-    """Points in t with both s = 1 − t, height y = H s(2 − s) and depth z = H t² kept to
-    full relative precision (y near the base, z near the surface), shape (n,) each."""
-    t: np.ndarray
-    s: np.ndarray
-    y: np.ndarray
-    z: np.ndarray
+#: Points t, s = 1 − t, height y and depth z = H t², each to full relative precision.
+_Points = namedtuple("_Points", "t s y z")
 
 
 def _points(H, t, s):
@@ -208,12 +120,7 @@ def _points(H, t, s):
 
 
 def _distance(H, a: _Points, b: _Points):
-    """|y_a − y_b| (arrays broadcast), from differences of the accurate variable: in the
-    upper half H |t_a − t_b| (t_a + t_b), in the lower half H |s_a − s_b| (2 − s_a − s_b).
-
-    Differencing t or s, not absolute positions, keeps the kernel free of the O(H eps)
-    noise of y itself; only pairs straddling the middle (kernel ~ e^{−dist/ℓ} there) use y.
-    """
+    """|y_a − y_b| from differences of t (upper half) or s (lower half), free of y's noise."""
     up_a, up_b = a.t * a.t <= 0.5, b.t * b.t <= 0.5
     return np.where(up_a & up_b, H * np.abs(a.t - b.t) * (a.t + b.t),
                     np.where(~up_a & ~up_b, H * np.abs(a.s - b.s) * (2.0 - a.s - b.s),
@@ -221,7 +128,7 @@ def _distance(H, a: _Points, b: _Points):
 
 
 def _sub(pts: _Points, index) -> _Points:
-    return _Points(pts.t[index], pts.s[index], pts.y[index], pts.z[index])
+    return _Points(*(a[index] for a in pts))
 
 
 @dataclass(frozen=True)
@@ -245,13 +152,11 @@ class _Mesh:
 
 @functools.lru_cache(maxsize=None)
 def _gauss(p):
-    """Gauss–Legendre nodes and weights on [−1, 1] polished in 40-digit arithmetic (numpy's
-    carry errors up to ~3e-15 in the moments, visible at the digits this module aims at)."""
+    """Gauss–Legendre nodes and weights on [−1, 1], polished in 40 digits."""
     mpmath = _mpmath()
-    x, w = np.polynomial.legendre.leggauss(p)
     xs, ws = [], []
     with mpmath.workdps(40):
-        for x0 in x:
+        for x0 in np.polynomial.legendre.leggauss(p)[0]:
             r = mpmath.mpf(x0)
             for _ in range(3):
                 r -= mpmath.legendre(p, r) / mpmath.diff(lambda u: mpmath.legendre(p, u), r)
@@ -272,9 +177,10 @@ def _capped(edges, width):
 def _mesh(H, ell, p, surface_ratio, base_ratio) -> _Mesh:
     """Elements graded geometrically in t towards the surface and in y towards the base."""
     t_mid = math.sqrt(0.5)
+    # Below t = 1e-7 the surface layer changes ∫φ by < 1e-14 relative.
     up = [0.0] + [surface_ratio ** j for j in range(60, 0, -1)
-                  if _T_MIN <= surface_ratio ** j < t_mid] + [t_mid]
-    d = _BASE_FIRST * min(ell, H)
+                  if 1e-7 <= surface_ratio ** j < t_mid] + [t_mid]
+    d = 0.5 * min(ell, H)
     lo = [0.0]
     while d < 0.5 * H * (1.0 - 1e-9):
         lo.append((d / H) / (1.0 + math.sqrt(1.0 - d / H)))
@@ -282,58 +188,30 @@ def _mesh(H, ell, p, surface_ratio, base_ratio) -> _Mesh:
     lo.append(1.0 - t_mid)
     lo = sorted(set(lo))
     # Drop base breakpoints that would make a sliver next to the mid point.
-    if len(lo) > 2 and lo[-1] - lo[-2] < 0.25 * (lo[-2] - lo[-3] if len(lo) > 2 else 1.0):
+    if len(lo) > 2 and lo[-1] - lo[-2] < 0.25 * (lo[-2] - lo[-3]):
         del lo[-2]
     up = _capped(np.array(up), 0.2)
     lo = _capped(np.array(lo), 0.1)
     t_edges = np.concatenate([up, 1.0 - lo[-2::-1]])
     s_edges = np.concatenate([1.0 - up, lo[-2::-1]])
     xg, wg = _gauss(p)
-    ts, ss, ws = [], [], []
-    for e in range(len(t_edges) - 1):
-        ta, tb, sa, sb = t_edges[e], t_edges[e + 1], s_edges[e], s_edges[e + 1]
-        hw = 0.5 * (tb - ta) if tb * tb <= 0.5 + 1e-15 else 0.5 * (sa - sb)
-        ts.append(0.5 * (ta + tb) + hw * xg)
-        ss.append(0.5 * (sa + sb) - hw * xg)
-        ws.append(hw * wg)
-    nodes = _points(H, np.concatenate(ts), np.concatenate(ss))
+    ta, tb, sa, sb = t_edges[:-1, None], t_edges[1:, None], s_edges[:-1, None], s_edges[1:, None]
+    hw = np.where(tb * tb <= 0.5 + 1e-15, 0.5 * (tb - ta), 0.5 * (sa - sb))
+    nodes = _points(H, (0.5 * (ta + tb) + hw * xg).ravel(), (0.5 * (sa + sb) - hw * xg).ravel())
     inv = np.linalg.inv(np.polynomial.legendre.legvander(xg, p - 1))
-    return _Mesh(t_edges, s_edges, p, nodes, np.concatenate(ws) * 2.0 * H * nodes.t, inv, H)
-
-
-def _offsets(x, v0, upper, sign, H):
-    """Offset δ ≷ 0 (sign) from v0 along the element's variable reaching y-distance x."""
-    r = x / H
-    if upper:                       # x = H |δ| (2 t0 + δ)
-        root = np.sqrt(np.maximum(v0 * v0 + sign * r, 0.0))
-    else:                           # x = H |δ| (2 (1 − s0) − δ)
-        r0 = 1.0 - v0
-        root = np.sqrt(np.maximum(r0 * r0 - sign * r, 0.0))
-        v0 = r0
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(r > 0, sign * r / (v0 + root), 0.0)
-
-
-def _distance_along(v0, v1, upper, H):
-    """y-distance between two points given in the same accurate variable."""
-    if upper:
-        return H * np.abs(v1 - v0) * (v1 + v0)
-    return H * np.abs(v1 - v0) * (2.0 - v1 - v0)
+    return _Mesh(t_edges, s_edges, p, nodes, (hw * wg).ravel() * 2.0 * H * nodes.t, inv, H)
 
 
 def _kernel_rows(H, ell, mesh: _Mesh, tg: _Points):
-    """Matrix W (n_targets, N) with (W f)(y_i) ≈ (1/2ℓ) ∫_0^H e^{−|y_i − y'|/ℓ} f(y') dy'.
+    """W, shape (n_targets, N): (W f)(y_i) ≈ (1/2ℓ) ∫_0^H e^{−|y_i − y'|/ℓ} f(y') dy'.
 
-    Product-integration points are placed by their offset δ from the target (or the near
-    end) in the element's accurate variable, and their distances are H|δ|(2t0 + δ): the
-    absolute coordinate t has a resolution of only ~H eps in y, which would be an O(H eps/ℓ)
-    relative error in the kernel.
+    Product-integration points are placed by their offset from the target in the element's
+    accurate variable, so their distances carry no O(H eps) error.
     """
     p = mesh.p
-    nd = mesh.nodes
-    dist = _distance(H, _sub(tg, (slice(None), None)), _sub(nd, (None, slice(None))))
+    dist = _distance(H, _sub(tg, (slice(None), None)), _sub(mesh.nodes, (None, slice(None))))
     W = np.exp(-dist / ell) * mesh.q[None, :] / (2.0 * ell)
-    xg, wg = _gauss(_SUB_NODES)
+    xg, wg = _gauss(16)
     log_gauss = math.lgamma(2 * p + 1)
     for e in range(mesh.elements):
         ta, tb = mesh.t_edges[e], mesh.t_edges[e + 1]
@@ -345,21 +223,19 @@ def _kernel_rows(H, ell, mesh: _Mesh, tg: _Points):
         to_a, to_b = _distance(H, tg, _sub(ends, 0)), _distance(H, tg, _sub(ends, 1))
         gap = np.where(inside, 0.0, np.minimum(to_a, to_b))
         W[gap >= _CUTOFF * ell, cols] = 0.0
-        # Native Gauss error ~ w (w/2ℓ)^{2p}/(2p)! e^{−gap/ℓ} (1.5: margin for the t map).
+        # Native Gauss error ~ w (w/2ℓ)^{2p}/(2p)! e^{−gap/ℓ}, with a margin for the t map.
         with np.errstate(divide="ignore"):
             native_log = (math.log(width / ell) + 2 * p * math.log(0.75 * width / ell)
                           - log_gauss - gap / ell)
         idx = np.nonzero(inside | ((native_log > math.log(1e-18)) & (gap < _CUTOFF * ell)))[0]
         if idx.size == 0:
             continue
-        # The element's accurate variable v (t above the middle, s below), its range, and
-        # the near point v0 (the target itself when inside).
+        # Variable v (t above the middle, s below), its range and the near point v0.
         if upper:
             v_lo, v_hi, v_t = ta, tb, tg.t[idx]
         else:
             v_lo, v_hi, v_t = mesh.s_edges[e + 1], mesh.s_edges[e], tg.s[idx]
-        near_lo = np.where(inside[idx], False, to_a[idx] <= to_b[idx]) if upper else \
-            np.where(inside[idx], False, to_b[idx] <= to_a[idx])
+        near_lo = to_a[idx] <= to_b[idx] if upper else to_b[idx] <= to_a[idx]
         v0 = np.where(inside[idx], v_t, np.where(near_lo, v_lo, v_hi))[:, None]
         g0 = gap[idx][:, None, None]
         rows = np.zeros((idx.size, p))
@@ -367,10 +243,16 @@ def _kernel_rows(H, ell, mesh: _Mesh, tg: _Points):
             span = sign * (v_end - v0)                     # ≥ 0, in the variable v
             if np.all(span <= 0.0):
                 continue
-            x_end = np.where(span > 0, _distance_along(v0, v_end, upper, H), 0.0)
+            along = (v_end + v0) if upper else (2.0 - v_end - v0)
+            x_end = np.where(span > 0, H * np.abs(v_end - v0) * along, 0.0)
             nb = min(len(_BREAKS), int(np.searchsorted(_BREAKS * ell, x_end.max())) + 1)
             cut_x = np.minimum(_BREAKS[None, :nb] * ell, x_end)
-            dv = _offsets(cut_x, v0, upper, sign, H)
+            # Offsets δ from v0, in the element's variable, that reach the distances cut_x.
+            r = cut_x / H
+            r0 = v0 if upper else 1.0 - v0
+            root = np.sqrt(np.maximum(r0 * r0 + (sign if upper else -sign) * r, 0.0))
+            with np.errstate(invalid="ignore", divide="ignore"):
+                dv = np.where(r > 0, sign * r / (r0 + root), 0.0)
             dv = sign * np.minimum(sign * dv, span)
             d0, d1 = dv[:, :-1, None], dv[:, 1:, None]
             dq = 0.5 * (d0 + d1) + 0.5 * (d1 - d0) * xg
@@ -416,7 +298,6 @@ def _integral_from_base(mesh: _Mesh, phi_nodes, pts: _Points):
     xg, wg = _gauss(mesh.p)
     out = np.empty_like(pts.t)
     for i, k in enumerate(e):
-        # Element k from the point to its base-side end, in the element's accurate variable.
         if mesh.upper(k):
             v0, v1 = pts.t[i], mesh.t_edges[k + 1]
             tq = 0.5 * (v0 + v1) + 0.5 * (v1 - v0) * xg
@@ -430,16 +311,8 @@ def _integral_from_base(mesh: _Mesh, phi_nodes, pts: _Points):
     return out
 
 
-# --------------------------------------------------------------------- Nyström solve
-
-@dataclass(frozen=True)
-class _Level:
-    """One Nyström solve: mesh, solution (χ at nodes, b) and Newton record."""
-    mesh: _Mesh
-    chi: np.ndarray
-    b: float
-    iterations: int
-    residual: float
+#: One rung: mesh, χ at the nodes, b, Newton iterations and residual.
+_Level = namedtuple("_Level", "mesh chi b iterations residual")
 
 
 def _residual(prob, W, e1, g, chi, b, jac=False):
@@ -454,19 +327,10 @@ def _residual(prob, W, e1, g, chi, b, jac=False):
     return R, psi, J, dG_db
 
 
-def _start_local(prob, mesh, e1):
-    """The thick-layer closed form ε̇ = (E0 K)^{3/2} √(σ/α), scaled to ⟨e1, φ⟩ = ⟨e1, e1⟩."""
-    K = prob.cosh * (prob.tau - 1.0 / (prob.gamma * prob.zeta))
-    rate = (prob.E0 * K) ** 1.5 * np.sqrt(mesh.nodes.z * prob.sin_t / prob.alpha)
-    a = np.dot(mesh.q, e1 * rate) / np.dot(mesh.q, e1 * e1)
-    return rate / a - e1, a ** (2.0 / 3.0)
-
-
 def _newton(prob, mesh, W, e1, g, chi, b):
     """Damped Newton on (2) bordered by ⟨e1, χ⟩ = 0; returns (χ, b, iterations, |R|).
 
-    The factorisation (SuperLU, single-threaded) is kept while it still divides the
-    residual by 10 per step (chord iteration) and refreshed otherwise.
+    The LU factors are kept while a step still divides the residual by 10 (chord iteration).
     """
     from scipy.sparse import csc_matrix
     from scipy.sparse.linalg import splu
@@ -512,126 +376,66 @@ def _newton(prob, mesh, W, e1, g, chi, b):
     return chi, b, _NEWTON_MAX, res
 
 
-def _solve_level(prob, spec, previous: _Level | None):
-    """One rung: from the previous rung's solution interpolated, or the local closed form
-    (Newton reaches the flowing branch from it even at H = (1 + 1e-6) H_stop)."""
-    mesh = _mesh(prob.H, prob.ell, *spec)
-    W = _kernel_rows(prob.H, prob.ell, mesh, mesh.nodes)
-    e1 = _eigenfunction(prob, mesh.nodes)
-    g = _rate_coefficient(prob, mesh.nodes.z)
-    if previous is None:
-        chi0, b0 = _start_local(prob, mesh, e1)
-    else:
-        chi0 = _interpolate(previous.mesh, previous.chi, mesh.nodes.t, mesh.nodes.s)
-        b0 = previous.b
-    return _Level(mesh, *_newton(prob, mesh, W, e1, g, chi0, b0))
-
-
-def _at(prob: _Problem, y, depth=None) -> _Points:
-    y = np.atleast_1d(np.asarray(y, dtype=float))
-    if np.any(~np.isfinite(y)) or np.any((y < 0) | (y > prob.H)):
-        raise InputError(f"heights y must lie in [0, H = {prob.H:g}]")
-    if depth is None:
-        z = prob.H - y             # exact near the surface (Sterbenz), where it matters
-    else:
-        z = np.atleast_1d(np.asarray(depth, dtype=float))
-        if z.shape != y.shape or np.any(~np.isfinite(z)) or np.any((z < 0) | (z > prob.H)):
-            raise InputError(f"depths must match the heights and lie in [0, H = {prob.H:g}]")
-    t = np.sqrt(z / prob.H)
-    s = (y / prob.H) / (1.0 + t)
-    return _Points(t, s, y, z)
-
-
 def _fields(prob: _Problem, level: _Level, pts: _Points):
-    """φ, ψ, Δ at points (Nyström interpolation of (2))."""
+    """φ, ψ, Δ and T at points (Nyström interpolation)."""
     W = _kernel_rows(prob.H, prob.ell, level.mesh, pts)
     psi = prob.zeta * (prob.kappa1 * _eigenfunction(prob, pts) + W @ level.chi)
-    g = _rate_coefficient(prob, pts.z)
+    g = prob.E0 * np.cbrt(pts.z * prob.sin_t / prob.alpha)
     Delta = np.zeros_like(psi)
     pos = g > 0
     Delta[pos] = _local_relations(prob, psi[pos], level.b, g[pos])[0]
-    return prob.gamma * psi * Delta, psi, Delta
+    phi = prob.gamma * psi * Delta
+    T = np.cbrt(pts.z * prob.sin_t / prob.alpha) ** 2 * level.b * np.cbrt(phi) ** 2
+    return phi, psi, Delta, T
 
-
-def _quantities(prob: _Problem, level: _Level) -> dict:
-    ends = _Points(np.array([0.0, 1.0]), np.array([1.0, 0.0]),
-                   np.array([prob.H, 0.0]), np.array([0.0, prob.H]))
-    phi, _, Delta = _fields(prob, level, ends)
-    phi_nodes = _eigenfunction(prob, level.mesh.nodes) + level.chi
-    T0 = np.cbrt(prob.H * prob.sin_t / prob.alpha) ** 2 * level.b * np.cbrt(phi[1]) ** 2
-    return {"u_surface": float(2.0 * level.b ** 1.5 * np.dot(level.mesh.q, phi_nodes)),
-            "T_base": float(T0), "Delta_base": float(Delta[1])}
-
-
-# ------------------------------------------------------------------------ public API
 
 @dataclass(frozen=True)
 class ReferenceResult(Outcome):
-    """Reference steady profile of a layer of height H on a plane inclined at θ.
+    """Reference steady profile of a layer of height H on a plane inclined at θ."""
 
-    Attributes
-    ----------
-    theta_deg, H : float
-        Angle (degrees) and layer height (length unit of ℓ).
-    hstop : float
-        Exact H_stop(θ) (:func:`stzgran.model.hstop_exact`).
-    u_surface : float
-        u(H), velocity at the free surface (ρg = 1 units; u(0) = 0, du/dy = 2 ε̇).
-    T_base : float
-        T(0), granular temperature at the base.
-    Delta_base : float
-        Δ(0), STZ bias at the base (dimensionless).
-    error_estimate : dict
-        Relative error estimates of the three, keyed by their names: the change between
-        the last two rungs of the ladder, never below the rounding floor.
-    ladder : tuple of dict
-        Each rung solved: ``{"p", "N", "elements", "u_surface", "T_base", "Delta_base",
-        "newton_iterations", "newton_residual"}``. A rung whose Newton residual exceeds
-        ``_RESIDUAL_TOL`` ends the ladder with infinite estimates.
-    digits : int
-        Digits asked for; ``status`` is CONVERGED when every estimate ≤ 10^−digits,
-        TOLERANCE_NOT_MET otherwise.
-    status : Status
-    b : float
-        Amplitude variable b = a^{2/3}, a the scale of ε̇ = a φ with ∫ e1 φ = ∫ e1².
-    defect : float
-        A κ1(H) − 1 (40-digit evaluation): b/defect tends to the first-order
-        perturbation coefficient as H → H_stop (``benchmarks/reference_digits.py``).
-    message : str
-        What ran and the largest estimate against the target.
-    """
-
-    theta_deg: float
-    H: float
-    hstop: float
-    u_surface: float
-    T_base: float
-    Delta_base: float
-    error_estimate: dict
-    ladder: tuple
-    digits: int
+    theta_deg: float       # angle (degrees)
+    H: float               # layer height (units of ℓ)
+    hstop: float           # exact H_stop(θ)
+    u_surface: float       # u(H)
+    T_base: float          # T(0)
+    Delta_base: float      # Δ(0)
+    error_estimate: dict   # relative estimate of each of the three (last two rungs)
+    ladder: tuple          # per rung: p, N, elements, the three, Newton iterations, residual
+    digits: int            # digits asked for: CONVERGED when every estimate ≤ 10^−digits
     status: Status
-    b: float
-    defect: float
-    message: str = ""
+    b: float               # amplitude b = a^{2/3}, ε̇ = a φ with ∫ e1 φ = ∫ e1²
+    defect: float          # A κ1(H) − 1 (40 digits)
+    message: str = ""      # what ran and the largest estimate against the target
     _prob: _Problem = field(default=None, repr=False, compare=False)
     _level: _Level = field(default=None, repr=False, compare=False)
 
     def fields(self, y, depth=None) -> dict:
-        """Profiles at heights y (array_like, shape (n,), 0 ≤ y ≤ H).
+        """Profiles at heights y, shape (n,), 0 ≤ y ≤ H.
 
-        ``depth`` (shape of y), if given, is H − y to full relative precision: near the
-        surface a height rounds to H long before its depth is negligible, and fields that
-        vary there (Δ, ε̇ near H_stop) are then compared at the right depth.
+        Parameters
+        ----------
+        y : array_like — heights (units of ℓ).
+        depth : array_like, optional
+            H − y to full relative precision (it matters near the surface).
 
-        Returns ``{"y", "Delta", "T", "strain_rate", "omega", "u"}``, arrays of shape (n,)
-        (Nyström interpolation: as accurate as the nodal values).
+        Returns
+        -------
+        dict — ``y``, ``Delta``, ``T``, ``strain_rate``, ``omega``, ``u``: arrays of shape (n,).
         """
         prob, lev = self._prob, self._level
-        pts = _at(prob, y, depth)
-        phi, psi, Delta = _fields(prob, lev, pts)
+        y = np.atleast_1d(np.asarray(y, dtype=float))
+        if np.any(~np.isfinite(y)) or np.any((y < 0) | (y > prob.H)):
+            raise InputError(f"heights y must lie in [0, H = {prob.H:g}]")
+        if depth is None:
+            z = prob.H - y             # exact near the surface (Sterbenz)
+        else:
+            z = np.atleast_1d(np.asarray(depth, dtype=float))
+            if z.shape != y.shape or np.any(~np.isfinite(z)) or np.any((z < 0) | (z > prob.H)):
+                raise InputError(f"depths must match the heights and lie in [0, H = {prob.H:g}]")
+        t = np.sqrt(z / prob.H)
+        pts = _Points(t, (y / prob.H) / (1.0 + t), y, z)
+        phi, psi, Delta, T = _fields(prob, lev, pts)
         a = lev.b ** 1.5
-        T = np.cbrt(pts.z * prob.sin_t / prob.alpha) ** 2 * lev.b * np.cbrt(phi) ** 2
         phi_nodes = _eigenfunction(prob, lev.mesh.nodes) + lev.chi
         u = 2.0 * a * _integral_from_base(lev.mesh, phi_nodes, pts)
         return {"y": pts.y, "Delta": Delta, "T": T, "strain_rate": a * phi,
@@ -644,17 +448,12 @@ def reference_profile(theta_deg, H, params: STZParameters, *, digits: int = 12,
 
     Parameters
     ----------
-    theta_deg : float
-        Inclination (degrees), above the Coulomb angle.
-    H : float
-        Layer height (length unit of ℓ), H > H_stop(θ).
+    theta_deg : float — inclination (degrees), above the Coulomb angle.
+    H : float — layer height (length unit of ℓ), H > H_stop(θ).
     params : STZParameters
-    digits : int
-        Relative accuracy asked, 10^−digits, for u(H), T(0) and Δ(0) (1 … 16; above 14
-        the rounding floor 2e-15 makes the status ``"tolerance-not-met"``).
+    digits : int — relative accuracy asked for u(H), T(0) and Δ(0), 10^−digits (1 … 16).
     ladder : sequence of (p, surface_ratio, base_ratio)
-        Rungs tried in order (each starts from the previous solution); stops at the first
-        rung whose estimate meets the target.
+        Rungs tried in order; stops at the first whose estimate meets the target.
 
     Returns
     -------
@@ -664,36 +463,48 @@ def reference_profile(theta_deg, H, params: STZParameters, *, digits: int = 12,
         raise InputError(f"digits must be an integer from 1 to 16 and the ladder non-empty, "
                          f"got digits = {digits!r}")
     H = float(H)
-    check_rates(theta_deg, params)  # the model's domain: beyond it the rates overflow
+    check_rates(theta_deg, params)
     prob = _problem(theta_deg, H, params)
     target = 10.0 ** (-digits)
-    rungs, previous, values = [], None, []
+    rungs, level = [], None
     estimate = {k: math.inf for k in _QUANTITIES}
+    ends = _Points(np.array([0.0, 1.0]), np.array([1.0, 0.0]),
+                   np.array([H, 0.0]), np.array([0.0, H]))
     for spec in ladder:
-        level = _solve_level(prob, spec, previous)
-        vals = _quantities(prob, level)
+        mesh = _mesh(H, prob.ell, *spec)
+        e1 = _eigenfunction(prob, mesh.nodes)
+        if level is None:  # the thick-layer closed form, scaled to ⟨e1, φ⟩ = ⟨e1, e1⟩
+            K = prob.cosh * (prob.tau - 1.0 / (prob.gamma * prob.zeta))
+            rate = (prob.E0 * K) ** 1.5 * np.sqrt(mesh.nodes.z * prob.sin_t / prob.alpha)
+            a = np.dot(mesh.q, e1 * rate) / np.dot(mesh.q, e1 * e1)
+            chi0, b0 = rate / a - e1, a ** (2.0 / 3.0)
+        else:  # the previous rung, interpolated
+            chi0 = _interpolate(level.mesh, level.chi, mesh.nodes.t, mesh.nodes.s)
+            b0 = level.b
+        g = prob.E0 * np.cbrt(mesh.nodes.z * prob.sin_t / prob.alpha)
+        W = _kernel_rows(H, prob.ell, mesh, mesh.nodes)
+        level = _Level(mesh, *_newton(prob, mesh, W, e1, g, chi0, b0))
+        _, _, Delta, T = _fields(prob, level, ends)
+        u = 2.0 * level.b ** 1.5 * np.dot(mesh.q, e1 + level.chi)
+        vals = {"u_surface": float(u), "T_base": float(T[1]), "Delta_base": float(Delta[1])}
         rungs.append({"p": spec[0], "N": level.mesh.nodes.t.size,
                       "elements": level.mesh.elements, **vals,
                       "newton_iterations": level.iterations,
                       "newton_residual": level.residual})
-        previous = level
         if level.residual > _RESIDUAL_TOL:
-            # Newton did not converge on this rung: no estimate, and do not go on from it.
             estimate = {k: math.inf for k in _QUANTITIES}
-            values.append(vals)
             break
-        if values:
-            estimate = {k: max(abs(vals[k] - values[-1][k]) / abs(vals[k]), _FLOOR)
+        if len(rungs) >= 2:
+            # Floor: a few ulps of the assembled sums.
+            estimate = {k: max(abs(vals[k] - rungs[-2][k]) / abs(vals[k]), 2e-15)
                         for k in _QUANTITIES}
-        values.append(vals)
-        if len(values) >= 2 and max(estimate.values()) <= target:
-            break
+            if max(estimate.values()) <= target:
+                break
     worst = max(estimate.values())
     status = Status.CONVERGED if worst <= target else Status.TOLERANCE_NOT_MET
     message = (f"Nyström, {len(rungs)} rung(s) up to p = {rungs[-1]['p']}: largest relative "
                f"estimate {shown_against(worst, target)} " + ("≤" if status.ok else ">")
                + f" {target:g}")
-    return ReferenceResult(prob.theta_deg, H, prob.hstop, values[-1]["u_surface"],
-                           values[-1]["T_base"], values[-1]["Delta_base"], estimate,
-                           tuple(rungs), int(digits), status, previous.b, prob.defect,
-                           message, _prob=prob, _level=previous)
+    return ReferenceResult(prob.theta_deg, H, prob.hstop, vals["u_surface"], vals["T_base"],
+                           vals["Delta_base"], estimate, tuple(rungs), int(digits), status,
+                           level.b, prob.defect, message, _prob=prob, _level=level)
