@@ -1,12 +1,8 @@
 """Steady profiles of a layer on a rough incline, with an error estimate that covers them.
 
-Public entry: :func:`controlled_profile` (``stzgran profile``, the API, ``paper``): spectral
-collocation with its degree raised until the estimate meets rtol, else finite differences
-on nested meshes with Richardson extrapolation. Beneath it :func:`steady_amplitude` (one
-finite-difference Newton solve, the flow/jam predicate of the nonlinear H_stop) and
-:func:`steady_profile` (its physical fields, or the local closed form). Equations,
-discretisations and estimates: ``docs/profile.md``. Nothing here is shared with the
-independent reference (:mod:`stzgran.solvers.reference`).
+Public entry: :func:`controlled_profile` (spectral collocation, else finite differences with
+Richardson extrapolation); beneath it :func:`steady_amplitude` (one finite-difference Newton
+solve, the flow/jam predicate of H_stop) and :func:`steady_profile`. See ``docs/profile.md``.
 """
 
 from __future__ import annotations
@@ -37,65 +33,41 @@ METHODS = ("auto", "spectral", "differences")
 MODELS = ("auto", "local", "nonlocal")
 #: Default relative tolerance of u(H), T(0), Δ(0) and the profiles.
 DEFAULT_RTOL = 1e-6
-#: Default intervals and mesh of :func:`steady_profile` and :func:`steady_amplitude`.
+#: Default intervals of :func:`steady_profile` and :func:`steady_amplitude`.
 DEFAULT_N = 1000
-DEFAULT_MESH = "composite"
 #: Coarsest finite-difference level.
 N0 = 64
 #: Finest level beyond which rounding dominates; the largest and default cost cap.
 ROUNDING_N = 16384
 DEFAULT_MAX_N = ROUNDING_N
-#: Newton tolerance: max-norm of the scaled residual.
+#: Newton tolerance (max-norm of the scaled residual), and that of every extrapolated level.
 NEWTON_TOL = 1e-10
-#: Newton tolerance of every extrapolated level, far below the estimates.
 LEVEL_NEWTON_TOL = 1e-12
 #: Newton iteration cap per start.
 MAX_NEWTON_ITER = 60
 #: Lower and upper bandwidths of the interleaved finite-difference Jacobian.
 BAND = (3, 6)
-#: Relative rounding of the gain defect G κ1(H) − 1 (×10 margin).
-DEFECT_ROUNDING = 1e-14
 #: Relative rounding floor added to every estimate.
 ROUNDING_FLOOR = 1e-13
-#: A level whose estimate exceeds the best one by this factor marks the rounding floor.
-ROUNDING_GROWTH = 4.0
 #: Safety factor on the difference of successive extrapolations.
 SAFETY = 5.0
-#: A candidate's differences must shrink by this factor, and are not taken to shrink
-#: faster than MAX_RATE per doubling (a stall).
-CONVERGING = 4.0 / 3.0
-MAX_RATE = 16.0
 #: Exponent sets the extrapolation candidates eliminate (N^{-4/3}: the surface correction).
 CANDIDATES = ((2.0,), (2.0, 4.0), (2.0, 3.0), (2.0, 3.0, 4.0), (4.0 / 3.0, 2.0),
               (4.0 / 3.0, 2.0, 8.0 / 3.0))
-#: The scalar observables, in the order of the estimate arrays.
+#: The scalar observables, then every estimate, in the order of the estimate arrays.
 SCALARS = ("u_surface", "T_base", "Delta_base")
-#: Every estimate, in the order of the estimate arrays.
 CONTROLLED = (*SCALARS, "profiles")
 #: The profiles' fields.
 FIELDS = ("Delta", "T", "strain_rate", "omega", "u")
 #: Spectral degrees per element, in turn (ratio ≤ 1.5: the last difference is tight).
 DEGREES = (12, 16, 24, 32, 48, 64, 96, 128)
-#: Largest Σ n_e solved; the finite-difference levels are the fallback beyond it.
-MAX_TOTAL_DEGREE = 1280
 #: Safety factor on the last spectral difference (the convergence is geometric).
 SPECTRAL_SAFETY = 2.0
-#: Spectral differences count as contracting when each is this many times the last.
-CONTRACTION = 2.0
-#: Collocation rounding near H_stop, in units of eps n_e²/(G κ1 − 1).
-SPECTRAL_ROUNDING = 0.1
 #: Intervals of the composite mesh the spectral profiles are reported on.
 OUTPUT_INTERVALS = 256
-#: Tightest and loosest spectral Newton step tolerance.
+#: Tightest spectral Newton step tolerance; Newton's remaining error is ≤ this factor × step².
 STEP_TOL = 1e-6
-MAX_STEP_TOL = 1e-3
-#: Share of rtol the remaining Newton error may take, at most this factor times step².
-NEWTON_SHARE = 0.1
 NEWTON_ERROR_FACTOR = 10.0
-#: Spectral Newton iteration cap.
-SPECTRAL_MAX_ITER = 30
-#: Safety factor for the calibrated local deviation's drift with H beyond H_ref.
-DEVIATION_SAFETY = 1.1
 #: Double precision's unit roundoff.
 EPS = float(np.finfo(float).eps)
 
@@ -619,7 +591,7 @@ def _continue_in_height(theta_deg, mesh: Mesh, params, tol, max_iter, match_thre
 
 
 def steady_amplitude(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
-                     mesh: Mesh | None = None, mesh_kind: str = DEFAULT_MESH,
+                     mesh: Mesh | None = None, mesh_kind: str = "composite",
                      tol: float = NEWTON_TOL, max_iter: int = MAX_NEWTON_ITER,
                      initial: AmplitudeResult | None = None,
                      match_threshold: bool = False) -> AmplitudeResult:
@@ -686,7 +658,7 @@ def _profile_from_amplitude(amp: AmplitudeResult, params: STZParameters, hstop,
 
 def steady_profile(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
                    model: str = "nonlocal", mesh: Mesh | None = None,
-                   mesh_kind: str = DEFAULT_MESH, tol: float = NEWTON_TOL,
+                   mesh_kind: str = "composite", tol: float = NEWTON_TOL,
                    max_iter: int = MAX_NEWTON_ITER, initial: AmplitudeResult | None = None,
                    match_threshold: bool = False) -> SteadyProfile:
     """Steady profile Δ, T, ε̇, ω, u on one finite-difference mesh (no error control);
@@ -791,12 +763,12 @@ def pointwise_local_deviation(profile: SteadyProfile, params: STZParameters) -> 
 
 def local_model_deviation_estimate(theta_deg, H, params: STZParameters) -> float:
     """Estimated deviation of the local closed form at H (the ``auto`` model's certificate):
-    DEVIATION_SAFETY × its deviation at H_ref for H ≥ H_ref, inf below."""
+    1.1 × its deviation at H_ref for H ≥ H_ref, inf below."""
     H_ref = _calibration_height(theta_deg, params)
     if not (math.isfinite(H_ref) and H >= H_ref):
         return math.inf
     prof = _calibration_profile(float(theta_deg), params)
-    return math.inf if prof is None else DEVIATION_SAFETY * pointwise_local_deviation(prof,
+    return math.inf if prof is None else 1.1 * pointwise_local_deviation(prof,
                                                                                        params)
 
 
@@ -853,10 +825,10 @@ def _best_extrapolation(profs, chosen, floor):
         y = [_extrapolate(profs, exps, k) for k in (K - 2, K - 1, K)]
         older = _relative_differences(y[0], y[1], 2)
         newer = _relative_differences(y[1], y[2], 2)
-        converging = (newer <= older / CONVERGING) | (newer <= ROUNDING_FLOOR)
+        converging = (newer <= older / (4.0 / 3.0)) | (newer <= ROUNDING_FLOOR)
         if not np.any(converging):
             continue
-        spread = np.where(converging, np.maximum(newer, older / MAX_RATE), older + newer)
+        spread = np.where(converging, np.maximum(newer, older / 16.0), older + newer)
         est = SAFETY * spread + floor
         found.append((float(np.max(est[chosen])), y[2], est,
                       [profs[k].N for k in range(K - m, K + 1)],
@@ -914,7 +886,7 @@ def _extrapolated(theta_deg, H, params, rtol, max_N, N_start, chosen, floor, hst
             worst = float(np.max(result[1][chosen]))
             if best is None or worst < best_worst:
                 best, best_worst = result, worst
-            elif worst > ROUNDING_GROWTH * best_worst:
+            elif worst > 4.0 * best_worst:       # the rounding floor
                 stopped = f"; the estimate grew at N = {N} (rounding), so no finer level"
                 break
             if best_worst <= rtol:
@@ -1042,7 +1014,7 @@ class CollocationSystem(Outcome):
         return np.concatenate([resample_matrix(el.n, n) @ mine for el, mine, n
                                in zip(self.elements, self.blocks(values), degrees)])
 
-    def solve(self, start, max_iter: int = SPECTRAL_MAX_ITER, step_tol: float = STEP_TOL):
+    def solve(self, start, max_iter: int = 30, step_tol: float = STEP_TOL):
         """Newton from ``start`` (a solved level on the same elements, or a function of the
         system returning (ψ, χ, b), w then solving E1 node by node); returns self."""
         # Trial iterates may overflow; Newton reads that as a non-finite residual.
@@ -1226,9 +1198,8 @@ def _spectral_profile(theta_deg, H, params: STZParameters, rtol, chosen, floor, 
     defect = gain_defect(theta_deg, H, params)
     start, b_guess, psi_surface = spectral_guess(theta_deg, H, params)
     inner = _surface_depth(theta_deg, b_guess, psi_surface, params)
-    # Newton's remaining error NEWTON_ERROR_FACTOR step² is then ≤ NEWTON_SHARE · rtol.
-    step_tol = min(MAX_STEP_TOL, max(STEP_TOL, math.sqrt(NEWTON_SHARE * rtol
-                                                         / NEWTON_ERROR_FACTOR)))
+    # Newton's remaining error NEWTON_ERROR_FACTOR step² is then ≤ rtol/10.
+    step_tol = min(1e-3, max(STEP_TOL, math.sqrt(0.1 * rtol / NEWTON_ERROR_FACTOR)))
     y_out = _output_heights(float(H), float(params.ell))
     prev = prev_nodal = prev_diff = best = None
     solved, iterations = [], 0
@@ -1236,7 +1207,7 @@ def _spectral_profile(theta_deg, H, params: STZParameters, rtol, chosen, floor, 
         elements = element_layout(H, decay, n, inner)
         if len(elements) == 1 and n < 24:       # a coarser first difference is too loose
             continue
-        if n * len(elements) > min(max_degree, MAX_TOTAL_DEGREE):
+        if n * len(elements) > min(max_degree, 1280):
             break
         level = CollocationSystem(theta_deg, H, params, elements).solve(prev or start,
                                                                         max_iter, step_tol)
@@ -1262,9 +1233,9 @@ def _spectral_profile(theta_deg, H, params: STZParameters, rtol, chosen, floor, 
             prev_fields = {nm: values[:, k + i] for i, nm in enumerate(FIELDS)}
             diff = _relative_differences(_quantities(prev_fields), _quantities(fields))
             charged = diff if prev_diff is None else np.where(
-                diff > prev_diff / CONTRACTION, np.maximum(diff, prev_diff), diff)
+                diff > prev_diff / 2.0, np.maximum(diff, prev_diff), diff)
             est = (SPECTRAL_SAFETY * charged + floor
-                   + SPECTRAL_ROUNDING * EPS * level.elements[0].n ** 2 / defect
+                   + 0.1 * EPS * level.elements[0].n ** 2 / defect
                    + NEWTON_ERROR_FACTOR * level.step ** 2)
             best, prev_diff = (level, fields, est), diff
             if np.all(est[chosen] <= rtol):
@@ -1325,7 +1296,7 @@ def controlled_profile(theta_deg, H, params: STZParameters, rtol: float = DEFAUL
     chosen = np.array([CONTROLLED.index(name) for name in control])
     # Every level shares the gain defect's rounding (u ∝ (G κ1 − 1)^{3/2}).
     defect = gain_defect(theta_deg, H, params)
-    floor = ROUNDING_FLOOR + (1.5 * DEFECT_ROUNDING / defect if defect > 0 else math.inf)
+    floor = ROUNDING_FLOOR + (1.5e-14 / defect if defect > 0 else math.inf)
     spectral = None
     if method in ("auto", "spectral"):
         prof, estimate, degrees = _spectral_profile(theta_deg, H, params, rtol, chosen, floor,
