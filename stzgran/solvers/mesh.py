@@ -1,9 +1,6 @@
-"""Discretisation of the depth [0, H]: meshes, the P1 nonlocal kernel on them, and the
-Chebyshev elements of the spectral steady solver.
-
-Public entries: :func:`make_mesh` (uniform, graded and composite meshes),
-:class:`KernelOperator` (ω = K_ℓ[f] as (M + ℓ²S + ℓB) ω = M f) and
-:func:`element_layout` (the spectral elements). Derivations: ``docs/profile.md``.
+"""Discretisation of the depth [0, H]: :func:`make_mesh`, the P1 kernel
+:class:`KernelOperator` (ω = K_ℓ[f] as (M + ℓ²S + ℓB) ω = M f) and the spectral elements
+:func:`element_layout`. Derivations: ``docs/profile.md``.
 """
 
 from __future__ import annotations
@@ -83,10 +80,7 @@ class Mesh:
 def trapezoid_weights(y: np.ndarray) -> np.ndarray:
     """Trapezoid-rule weights w on the nodes y (shape of y): ∫ f dy ≈ w · f."""
     h = np.diff(y)
-    w = np.zeros(y.size)
-    w[:-1] += 0.5 * h
-    w[1:] += 0.5 * h
-    return w
+    return np.append(0.5 * h, 0.0) + np.insert(0.5 * h, 0, 0.0)
 
 
 def check_grid_size(N) -> None:
@@ -100,10 +94,9 @@ def check_height_over_ell(H: float, ell: float) -> None:
     ratio = H / ell
     low, high = H_OVER_ELL_RANGE
     if not low <= ratio <= high:
-        raise InputError(
-            f"H/ℓ = {ratio:.3g} (H = {H:g}, ℓ = {ell:g}) is outside {low:g} … {high:g}, the "
-            f"range a mesh of up to {MAX_INTERVALS} intervals resolves in double precision; "
-            "choose H or ℓ so that H/ℓ lies in it")
+        raise InputError(f"H/ℓ = {ratio:.3g} (H = {H:g}, ℓ = {ell:g}) is outside {low:g} … "
+                         f"{high:g}, the range a mesh of up to {MAX_INTERVALS} intervals "
+                         "resolves in double precision; choose H or ℓ so that H/ℓ lies in it")
 
 
 def check_height(H) -> float:
@@ -135,19 +128,8 @@ def graded_mesh(H: float, N: int) -> Mesh:
 
 
 def composite_mesh(H: float, N: int, ell: float, base_layer: float | None = None) -> Mesh:
-    """Mesh graded at the surface and with BASE_FRACTION of its nodes over a base layer.
-
-    Parameters
-    ----------
-    H : float — layer height
-    N : int — number of intervals
-    ell : float — kernel range ℓ (default λ = BASE_LAYER_ELLS · ℓ)
-    base_layer : float, optional — λ, the width of the base refinement (unit of H)
-
-    Returns
-    -------
-    Mesh — kind ``"composite"``
-    """
+    """Mesh of N intervals graded at the surface, BASE_FRACTION of its nodes over a base
+    layer of width ``base_layer`` (default BASE_LAYER_ELLS · ``ell``); kind ``"composite"``."""
     check_height(H)
     check_grid_size(N)
     if not (np.isfinite(ell) and ell > 0):
@@ -211,10 +193,7 @@ def tridiagonal_product(off, diag, f: np.ndarray) -> np.ndarray:
 def mass_matrix(mesh: Mesh):
     """P1 mass matrix M on a mesh as (off-diagonal, diagonal), shapes (N,) and (N + 1,)."""
     h = mesh.h
-    diag = np.zeros(mesh.y.size)
-    diag[:-1] += h / 3.0
-    diag[1:] += h / 3.0
-    return h / 6.0, diag
+    return h / 6.0, np.append(h / 3.0, 0.0) + np.insert(h / 3.0, 0, 0.0)
 
 
 class KernelOperator:
@@ -236,9 +215,7 @@ class KernelOperator:
         self.ell = float(ell)
         h = mesh.h
         m_off, m_diag = mass_matrix(mesh)
-        s_diag = np.zeros(mesh.y.size)
-        s_diag[:-1] += 1.0 / h
-        s_diag[1:] += 1.0 / h
+        s_diag = np.append(1.0 / h, 0.0) + np.insert(1.0 / h, 0, 0.0)
         a_diag = m_diag + self.ell ** 2 * s_diag
         a_diag[0] += self.ell
         a_diag[-1] += self.ell
