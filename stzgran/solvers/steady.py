@@ -72,8 +72,6 @@ NEWTON_ERROR_FACTOR = 10.0
 EPS = float(np.finfo(float).eps)
 
 
-# -- results ------------------------------------------------------------------------------
-
 @dataclass(frozen=True)
 class AmplitudeResult(Outcome):
     """Solution of the amplitude form at one height on a finite-difference mesh.
@@ -84,10 +82,8 @@ class AmplitudeResult(Outcome):
     b : float — a^{2/3}, a = u(H)/(2H): > 0 flowing, < 0 below the discrete H_stop
     mesh : Mesh — the nodes, shape (N + 1,)
     phi, psi : ndarray, shape (N + 1,) — φ = ε̇/a (unit mean) and ψ = ω/a = ζ K_ℓ[φ]
-    status : Status — :attr:`Status.CONVERGED` or a Newton failure (b the best iterate)
-    iterations : int — Newton iterations
-    residual : float — max-norm of the scaled residual
-    message : str — how it went
+    status, iterations, residual, message — Newton's outcome (on failure b the best iterate),
+        residual the max-norm of the scaled residual
     """
 
     theta_deg: float
@@ -117,10 +113,8 @@ class SteadyProfile(DepthProfile, Outcome):
 
     Attributes
     ----------
-    status : Status — converged, jammed (zero fields, Δ NaN), tolerance-not-met, …
-    iterations : int — Newton iterations (0 for closed forms)
-    residual : float — final scaled residual (0 for closed forms)
-    message : str — how it went
+    status, iterations, residual, message — the solve's outcome (0 iterations and residual
+        for closed forms; jammed: zero fields, Δ NaN)
     method : str — ``"nonlocal"`` or ``"local"`` (the closed form)
     N : int — mesh intervals (finite differences) or Σ n_e (spectral)
     mesh_kind : str — ``"uniform"``, ``"graded"``, ``"composite"`` or ``"spectral"``
@@ -167,8 +161,7 @@ class ControlledProfile(Outcome):
 
     Attributes
     ----------
-    profile : SteadyProfile — the profile
-    rtol : float — the tolerance asked for
+    profile, rtol : SteadyProfile, float — the profile and the tolerance asked for
     estimate : dict — relative error estimate per name of CONTROLLED (empty if none)
     levels : list of int — the level sizes compared (Σ n_e or intervals N)
     solves, cost : int — levels solved, and the sum of their sizes
@@ -196,8 +189,6 @@ class ControlledProfile(Outcome):
         return self.profile.message
 
 
-# -- inputs -------------------------------------------------------------------------------
-
 def check_max_n(max_N) -> int:
     """max_N as an int, or an InputError unless it is an integer in 16 … ROUNDING_N."""
     if int(max_N) != max_N or not 16 <= max_N <= ROUNDING_N:
@@ -217,8 +208,6 @@ def _resolve_mesh(H, N, mesh, mesh_kind, ell) -> Mesh:
     check_height_over_ell(H, ell)
     return make_mesh(mesh_kind, H, int(N), ell=ell)
 
-
-# -- Newton -------------------------------------------------------------------------------
 
 def positive_cubic_root(quad, cubic, rhs):
     """The positive root w of quad·w² + cubic·w³ = rhs (arrays; cubic, rhs > 0; quad = inf
@@ -470,8 +459,6 @@ def difference_system(theta_deg, mesh: Mesh, params: STZParameters, match_thresh
                              op)
 
 
-# -- starts -------------------------------------------------------------------------------
-
 def _polish(system: DifferenceSystem, b, psi, w, sweeps=3):
     """Picard sweeps (E1 node by node, φ rescaled to unit mean, ψ = ζ K[w³]), packed."""
     inv_g = np.where(system.free, 1.0 / system.g_safe, np.inf)
@@ -628,8 +615,6 @@ def steady_amplitude(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
     return replace(continued, iterations=continued.iterations + result.iterations)
 
 
-# -- profiles -----------------------------------------------------------------------------
-
 def _jammed_profile(theta_deg, H, mesh, method, hstop, message, status=Status.JAMMED,
                     **fields) -> SteadyProfile:
     """Zero rate, temperature and velocity on the nodes, Δ NaN (``status`` may say why)."""
@@ -714,8 +699,6 @@ def steady_profile(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
                            status=amp.status, **solved)
 
 
-# -- the local model ----------------------------------------------------------------------
-
 def boundary_layer_length(theta_deg, params: STZParameters) -> float:
     """ℓ_bl, the decay length of the nonlocal fields towards the local ones; inf for θ ≤ Φ."""
     zeta = float(stress_ratio(theta_deg))
@@ -771,8 +754,6 @@ def local_model_deviation_estimate(theta_deg, H, params: STZParameters) -> float
     return math.inf if prof is None else 1.1 * pointwise_local_deviation(prof,
                                                                                        params)
 
-
-# -- extrapolation across finite-difference levels -----------------------------------------
 
 def _quantities(prof, stride=1):
     """(u(H), T(0), Δ(0)) and the fields on every ``stride``-th node (profile or mapping)."""
@@ -907,8 +888,6 @@ def _extrapolated(theta_deg, H, params, rtol, max_N, N_start, chosen, floor, hst
     return ControlledProfile(prof, rtol, estimate, window, len(amps), sum(solved), scheme,
                              solved, "differences")
 
-
-# -- spectral collocation ----------------------------------------------------------------
 
 class CollocationSystem(Outcome):
     """One spectral level: the collocated equations on a set of elements, and after
@@ -1257,8 +1236,6 @@ def _spectral_profile(theta_deg, H, params: STZParameters, rtol, chosen, floor, 
         extra={"collocation_points": int(level.y.size - (n_el - 1))})
     return prof, estimate, solved
 
-
-# -- the public entry ---------------------------------------------------------------------
 
 def controlled_profile(theta_deg, H, params: STZParameters, rtol: float = DEFAULT_RTOL, *,
                        max_N: int = DEFAULT_MAX_N, N_start: int = N0,
