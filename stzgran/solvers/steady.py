@@ -607,9 +607,8 @@ def steady_amplitude(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
     mesh = _resolve_mesh(H, N, mesh, mesh_kind, params.ell)
     result = _amplitude_on_mesh(theta_deg, mesh, params, tol, max_iter, initial, True,
                                 match_threshold)
-    if result.ok or initial is not None:
-        return result
-    continued = _continue_in_height(theta_deg, mesh, params, tol, max_iter, match_threshold)
+    continued = None if result.ok or initial is not None else _continue_in_height(
+        theta_deg, mesh, params, tol, max_iter, match_threshold)
     if continued is None:
         return result
     return replace(continued, iterations=continued.iterations + result.iterations)
@@ -623,6 +622,13 @@ def _jammed_profile(theta_deg, H, mesh, method, hstop, message, status=Status.JA
     return SteadyProfile(float(theta_deg), H, mesh.y, np.full_like(mesh.y, np.nan), zero,
                          zero.copy(), zero.copy(), zero.copy(), status=status, message=message,
                          method=method, N=mesh.N, mesh_kind=mesh.kind, hstop=hstop, **base)
+
+
+def _unflowing_profile(amp: AmplitudeResult, H, hstop, message) -> SteadyProfile:
+    """A solve that does not flow: its failure, or unresolved-threshold if it converged."""
+    return _jammed_profile(amp.theta_deg, H, amp.mesh, "nonlocal", hstop, message,
+                           status=amp.status if not amp.ok else Status.UNRESOLVED_THRESHOLD,
+                           iterations=amp.iterations, residual=amp.residual, b=amp.b)
 
 
 def _profile_from_amplitude(amp: AmplitudeResult, params: STZParameters, hstop,
@@ -686,17 +692,11 @@ def steady_profile(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
                              mesh.kind, hstop=hstop)
     amp = steady_amplitude(theta_deg, H, params, mesh=mesh, tol=tol, max_iter=max_iter,
                            initial=initial, match_threshold=match_threshold)
-    solved = dict(iterations=amp.iterations, residual=amp.residual, b=amp.b)
     if amp.flows or (not amp.ok and amp.b > 0):
         return _profile_from_amplitude(amp, params, hstop, status=amp.status)
-    if amp.ok:
-        return _jammed_profile(
-            theta_deg, H, mesh, "nonlocal", hstop,
-            (f"H = {H:g} exceeds H_stop = {hstop:.6g} but on this N = {mesh.N} mesh the "
-             f"discrete threshold lies above H (b = {amp.b:.3g}); increase N"),
-            status=Status.UNRESOLVED_THRESHOLD, **solved)
-    return _jammed_profile(theta_deg, H, mesh, "nonlocal", hstop, amp.message,
-                           status=amp.status, **solved)
+    return _unflowing_profile(amp, H, hstop, amp.message if not amp.ok else (
+        f"H = {H:g} exceeds H_stop = {hstop:.6g} but on this N = {mesh.N} mesh the "
+        f"discrete threshold lies above H (b = {amp.b:.3g}); increase N"))
 
 
 def boundary_layer_length(theta_deg, params: STZParameters) -> float:
@@ -777,10 +777,8 @@ def _extrapolate(profs, exponents, last):
     """Richardson's combination of the levels ending at ``last``, on the coarsest nodes."""
     m = len(exponents)
     j = np.arange(m + 1)
-    rhs = np.zeros(m + 1)
-    rhs[0] = 1.0
     c = np.linalg.solve(np.vstack([np.ones(m + 1)] + [2.0 ** (-j * e) for e in exponents]),
-                        rhs)
+                        np.eye(m + 1)[0])
     q = [_quantities(profs[k], 2 ** (k - last + m)) for k in range(last - m, last + 1)]
     return (sum(cj * sj for cj, (sj, _) in zip(c, q)),
             {name: sum(cj * fj[name] for cj, (_, fj) in zip(c, q)) for name in FIELDS})
@@ -855,10 +853,7 @@ def _extrapolated(theta_deg, H, params, rtol, max_N, N_start, chosen, floor, hst
         amps.append(amp)
         solved = [a.N for a in amps]
         if not amp.flows:
-            prof = _jammed_profile(
-                theta_deg, H, mesh, "nonlocal", hstop, f"level N = {N}: {amp.message}",
-                status=amp.status if not amp.ok else Status.UNRESOLVED_THRESHOLD,
-                iterations=amp.iterations, residual=amp.residual, b=amp.b)
+            prof = _unflowing_profile(amp, H, hstop, f"level N = {N}: {amp.message}")
             return ControlledProfile(prof, rtol, {}, [N], len(amps), sum(solved), "",
                                      solved, "differences")
         profs.append(_profile_from_amplitude(amp, params, hstop))
