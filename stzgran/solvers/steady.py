@@ -1157,14 +1157,6 @@ def _spectral_fields(level: CollocationSystem, theta_deg, params) -> np.ndarray:
                             np.concatenate(u)])
 
 
-@functools.lru_cache(maxsize=64)
-def _output_heights(H: float, ell: float) -> np.ndarray:
-    """Nodes of the output mesh (Chebyshev points crowd the surface), read-only."""
-    y = composite_mesh(H, OUTPUT_INTERVALS, ell).y
-    y.setflags(write=False)
-    return y
-
-
 def _spectral_profile(theta_deg, H, params: STZParameters, rtol, chosen, floor, hstop,
                       max_degree, max_iter):
     """(profile or None, estimate, degrees solved): degrees raised until ``chosen`` ≤ rtol."""
@@ -1174,7 +1166,7 @@ def _spectral_profile(theta_deg, H, params: STZParameters, rtol, chosen, floor, 
     inner = _surface_depth(theta_deg, b_guess, psi_surface, params)
     # Newton's remaining error NEWTON_ERROR_FACTOR step² is then ≤ rtol/10.
     step_tol = min(1e-3, max(STEP_TOL, math.sqrt(0.1 * rtol / NEWTON_ERROR_FACTOR)))
-    y_out = _output_heights(float(H), float(params.ell))
+    y_out = composite_mesh(H, OUTPUT_INTERVALS, params.ell).y   # Chebyshev points crowd H
     prev = prev_nodal = prev_diff = best = None
     solved, iterations = [], 0
     for n in DEGREES:
@@ -1203,7 +1195,7 @@ def _spectral_profile(theta_deg, H, params: STZParameters, rtol, chosen, floor, 
             values = level.evaluate(both, y_out)
             values[0], values[-1] = both[0], both[-1]
             k = len(FIELDS)
-            fields = {"y": y_out.copy(), **{nm: values[:, i] for i, nm in enumerate(FIELDS)}}
+            fields = {"y": y_out, **{nm: values[:, i] for i, nm in enumerate(FIELDS)}}
             prev_fields = {nm: values[:, k + i] for i, nm in enumerate(FIELDS)}
             diff = _relative_differences(_quantities(prev_fields), _quantities(fields))
             charged = diff if prev_diff is None else np.where(
@@ -1223,8 +1215,7 @@ def _spectral_profile(theta_deg, H, params: STZParameters, rtol, chosen, floor, 
     message = (f"spectral collocation, {n_el} element{'s' if n_el > 1 else ''} of degree "
                f"{level.elements[0].n}: {text}")
     prof = SteadyProfile(
-        float(theta_deg), float(H), fields["y"], fields["Delta"], fields["T"],
-        fields["strain_rate"], fields["omega"], fields["u"],
+        float(theta_deg), float(H), *(fields[name] for name in ("y", *FIELDS)),
         status=Status.CONVERGED if met else Status.TOLERANCE_NOT_MET,
         iterations=iterations, residual=level.residual_norm, message=message, method="nonlocal",
         N=level.degree, mesh_kind="spectral", b=level.b, hstop=hstop,
