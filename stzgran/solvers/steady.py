@@ -267,8 +267,7 @@ class DifferenceSystem:
         Q, bb, pp, ww = self.split(x)
         ww[:], pp[:], bb[:] = w, psi, b
         phi = w ** 3
-        Q[0] = 0.0
-        Q[1:] = np.cumsum(0.5 * self.h * (phi[1:] + phi[:-1]))
+        Q[:] = np.append(0.0, np.cumsum(0.5 * self.h * (phi[1:] + phi[:-1])))
         return x
 
     def mean(self, phi):
@@ -410,14 +409,8 @@ def _threshold_mode(H, ell):
 
 
 def discrete_threshold_eigenvalue(op: KernelOperator, free) -> float:
-    """κ_h, the largest eigenvalue of A⁻¹ M D (D = diag(free)), by two shift-invert steps
-    and a two-sided quotient.
-
-    Parameters
-    ----------
-    op : KernelOperator — kernel on the mesh, N + 1 nodes
-    free : ndarray of bool, shape (N + 1,) — nodes with σ > 0
-    """
+    """κ_h, the largest eigenvalue of A⁻¹ M D (D = diag(free), ``free`` the nodes with σ > 0,
+    shape (N + 1,)), by two shift-invert steps and a two-sided quotient."""
     from scipy.linalg.lapack import dgttrf, dgttrs
 
     mesh, ell = op.mesh, op.ell
@@ -637,8 +630,7 @@ def _profile_from_amplitude(amp: AmplitudeResult, params: STZParameters, hstop,
     y = amp.mesh.y
     a = amp.b ** 1.5
     rate = a * amp.phi
-    u = np.zeros_like(y)
-    u[1:] = np.cumsum((rate[1:] + rate[:-1]) * np.diff(y))
+    u = np.append(0.0, np.cumsum((rate[1:] + rate[:-1]) * np.diff(y)))
     base = dict(status=Status.CONVERGED, iterations=amp.iterations, residual=amp.residual,
                 message=amp.message, b=amp.b) | fields
     return SteadyProfile(amp.theta_deg, amp.H, y, amp.phi / (params.gamma * amp.psi),
@@ -657,12 +649,9 @@ def steady_profile(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
 
     Parameters
     ----------
-    theta_deg : float — inclination (degrees, in (0, 90))
-    H : float — layer height (> 0)
-    params : STZParameters — the model's parameters
-    N : int — mesh intervals
     model : {"nonlocal", "local"} — the Newton solve, or the closed form
-    mesh, mesh_kind, tol, max_iter, initial, match_threshold — as for :func:`steady_amplitude`
+    theta_deg, H, params, N, mesh, mesh_kind, tol, max_iter, initial, match_threshold — as
+        for :func:`steady_amplitude`
 
     Returns
     -------
@@ -751,8 +740,7 @@ def local_model_deviation_estimate(theta_deg, H, params: STZParameters) -> float
     if not (math.isfinite(H_ref) and H >= H_ref):
         return math.inf
     prof = _calibration_profile(float(theta_deg), params)
-    return math.inf if prof is None else 1.1 * pointwise_local_deviation(prof,
-                                                                                       params)
+    return math.inf if prof is None else 1.1 * pointwise_local_deviation(prof, params)
 
 
 def _quantities(prof, stride=1):
@@ -967,8 +955,7 @@ class CollocationSystem(Outcome):
 
     def blocks(self, values):
         """``values`` (shape (m,) or (m, k)) split element by element (views)."""
-        off = self.offsets
-        return [values[off[e]:off[e + 1]] for e in range(len(self.elements))]
+        return np.split(values, self.offsets[1:-1])
 
     def evaluate(self, values, y):
         """The piecewise interpolant of ``values`` (shape (m,) or (m, k)) at heights y."""
@@ -1086,9 +1073,7 @@ class CollocationSystem(Outcome):
     def kernel(self, phi):
         """(ψ, χ) = (ζ K_ℓ[φ], dψ/dy) at the points."""
         m = self.m
-        rhs = np.zeros(2 * m)
-        rhs[m:] = -self._phi_row * phi
-        sol = self._solve(None, rhs, 2 * m)
+        sol = self._solve(None, np.append(np.zeros(m), -self._phi_row * phi), 2 * m)
         return sol[:m], sol[m:]
 
 
@@ -1231,9 +1216,7 @@ def controlled_profile(theta_deg, H, params: STZParameters, rtol: float = DEFAUL
 
     Parameters
     ----------
-    theta_deg : float — inclination (degrees)
-    H : float — layer height (unit of ℓ)
-    params : STZParameters — the model's parameters
+    theta_deg, H, params — as for :func:`steady_amplitude`
     rtol : float — relative tolerance of u(H), T(0), Δ(0) and the profiles, in [1e-12, 0.1]
     max_N : int — cost cap: finest level's intervals, and largest Σ n_e
     N_start : int — coarsest finite-difference level
