@@ -19,9 +19,8 @@ DEFAULT_GRADING = 2.0
 BASE_FRACTION = 0.3
 #: Default width λ of the composite mesh's base refinement, in kernel ranges ℓ.
 BASE_LAYER_ELLS = 2.0
-#: Fewest intervals accepted.
+#: Fewest and most intervals accepted (the banded Newton matrix takes 13 × 4(N + 1) doubles).
 MIN_INTERVALS = 4
-#: Most intervals accepted (the banded Newton matrix takes 13 × 4(N + 1) doubles).
 MAX_INTERVALS = 200_000
 #: H/ℓ whose composite meshes keep distinct nodes up to MAX_INTERVALS.
 H_OVER_ELL_RANGE = (1e-9, 1e10)
@@ -29,19 +28,17 @@ H_OVER_ELL_RANGE = (1e-9, 1e10)
 MAX_DEGREE = 512
 #: Exponent of the surface map: (H − y)^{1/6} is the variable of w's expansion.
 SURFACE_POWER = 6
-#: Width of the first base element, in decay lengths λ.
+#: Base elements: the first FIRST_WIDTH_DECAYS λ wide, each GRADING_RATIO times the one
+#: below, none above REACH_DECAYS λ (exp(−40) is below rounding).
 FIRST_WIDTH_DECAYS = 2.0
-#: Each base element is this many times wider than the one below it.
 GRADING_RATIO = 2.0
-#: Base elements stop below this height, in decay lengths (exp(−40) is below rounding).
 REACH_DECAYS = 40.0
 #: Layers thinner than this many first-element widths are one surface element.
 SINGLE_ELEMENT_WIDTHS = 2.0
-#: Ratio of successive surface elements' upper ends in t towards the inner layer, …
+#: Surface elements' upper ends in t in ratios SURFACE_RATIO towards the inner layer, down
+#: to SURFACE_REACH t* (t* = d*^{1/6}), never to depths below MIN_BOUNDARY_DEPTH H.
 SURFACE_RATIO = 4.0
-#: … down to this many t* = d*^{1/6}, …
 SURFACE_REACH = 4.0
-#: … and never to depths below this fraction of H.
 MIN_BOUNDARY_DEPTH = 1e-13
 
 
