@@ -12,6 +12,7 @@ import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+from scipy.linalg.lapack import dgbsv, dgttrf, dgttrs
 
 from stzgran.model import (
     DepthProfile, bagnold_coefficient, check_angle, check_rates, gain_defect, hstop_exact,
@@ -254,8 +255,7 @@ class DifferenceSystem:
         self.kernel_scale = 1.0 / (op.helmholtz[1] * self.zeta)
         self.b_scale = 1.0 / (float(np.max(self.g)) * self.s)      # b ~ g s
         self.weights = op.mesh.trapezoid_weights()
-        lo, up = BAND
-        self._ab = np.zeros((2 * lo + up + 1, 4 * self.n), order="F")
+        self._ab = np.zeros((2 * BAND[0] + BAND[1] + 1, 4 * self.n), order="F")
 
     def split(self, x):
         """Views (Q, b, ψ, w), each shape (n,)."""
@@ -297,9 +297,8 @@ class DifferenceSystem:
 
     def _put(self, eq, unknown, node_offset, values, first=0, last=None):
         """J[4i + eq, 4(i + node_offset) + unknown] = values for nodes first … last − 1."""
-        lo, up = BAND
         last = self.n if last is None else last
-        row = lo + up + eq - unknown - 4 * node_offset
+        row = sum(BAND) + eq - unknown - 4 * node_offset
         start = 4 * (first + node_offset) + unknown
         self._ab[row, start:4 * (last - 1 + node_offset) + unknown + 1:4] = values
 
@@ -336,8 +335,6 @@ class DifferenceSystem:
 
     def newton_step(self, x, F):
         """Solve J dx = −F by banded LU with pivoting (LAPACK gbsv); None if singular."""
-        from scipy.linalg.lapack import dgbsv
-
         _, _, dx, info = dgbsv(*BAND, self.jacobian(x), -F[:, None], overwrite_ab=1,
                                overwrite_b=1)
         return dx[:, 0] if info == 0 else None
@@ -411,8 +408,6 @@ def _threshold_mode(H, ell):
 def discrete_threshold_eigenvalue(op: KernelOperator, free) -> float:
     """κ_h, the largest eigenvalue of A⁻¹ M D (D = diag(free), ``free`` the nodes with σ > 0,
     shape (N + 1,)), by two shift-invert steps and a two-sided quotient."""
-    from scipy.linalg.lapack import dgttrf, dgttrs
-
     mesh, ell = op.mesh, op.ell
     k, kappa, _ = _threshold_mode(mesh.H, ell)
     shift = 1.0 / kappa
