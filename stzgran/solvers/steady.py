@@ -12,7 +12,9 @@ import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+from scipy import sparse
 from scipy.linalg.lapack import dgbsv, dgttrf, dgttrs
+from scipy.sparse.linalg import splu
 
 from stzgran.model import (
     DepthProfile, bagnold_coefficient, check_angle, check_rates, gain_defect, hstop_exact,
@@ -883,8 +885,6 @@ class CollocationSystem(Outcome):
     """
 
     def __init__(self, theta_deg, H, params: STZParameters, elements):
-        from scipy import sparse
-
         self.elements = tuple(elements)
         self.H, self.ell = float(H), float(params.ell)
         mz = check_rates(theta_deg, params)
@@ -1016,9 +1016,6 @@ class CollocationSystem(Outcome):
 
     def _solve(self, varying, rhs, size):
         """Solve with the static entries plus ``varying``; LinAlgError if singular."""
-        from scipy import sparse
-        from scipy.sparse.linalg import splu
-
         rows, cols, vals = self._static
         if varying is not None:
             rows = np.concatenate((rows, self._varying[0]))
