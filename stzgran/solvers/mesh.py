@@ -194,12 +194,8 @@ def mass_matrix(mesh: Mesh):
 
 
 class KernelOperator:
-    """The truncated exponential kernel K_ℓ on a mesh, ω = A⁻¹ M f.
-
-    Parameters
-    ----------
-    mesh : Mesh — nodes of the layer, shape (N + 1,)
-    ell : float — kernel range ℓ (> 0), unit of the mesh
+    """The truncated exponential kernel K_ℓ of range ``ell`` (unit of the mesh) on ``mesh``,
+    ω = A⁻¹ M f.
 
     Attributes
     ----------

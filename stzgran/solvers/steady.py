@@ -359,8 +359,7 @@ def _max_step(pairs):
 
 
 def _newton(system, x, max_iter, tol=None, step_tol=None, merit_floor=0.0):
-    """Damped Newton to residual ≤ ``tol`` or a full step ≤ ``step_tol``; returns
-    (x, F(x), status, iterations, last step)."""
+    """Damped Newton to residual ≤ tol or full step ≤ step_tol: (x, F, status, its, step)."""
     step = math.inf
     F = system.residual(x)
     if not np.all(np.isfinite(F)):
@@ -436,8 +435,7 @@ def discrete_threshold_eigenvalue(op: KernelOperator, free) -> float:
 
 
 def difference_system(theta_deg, mesh: Mesh, params: STZParameters, match_threshold=False):
-    """The discrete system on a mesh; ``match_threshold`` scales c by κ_h/κ1 so that the
-    discrete threshold is the exact H_stop."""
+    """The discrete system; ``match_threshold`` scales c by κ_h/κ1 (threshold at H_stop)."""
     mz = check_rates(theta_deg, params)
     op = KernelOperator(mesh, params.ell)
     g = rate_coefficient(shear_stress(mesh.y, mesh.H, theta_deg), params)
@@ -533,8 +531,7 @@ def _amplitude_on_mesh(theta_deg, mesh, params, tol, max_iter, initial, fallback
 
 
 def _continue_in_height(theta_deg, mesh: Mesh, params, tol, max_iter, match_threshold):
-    """Continuation in H from 1.5 H_stop (a reliable threshold start) on alike meshes; None
-    if it stalls."""
+    """Continuation in H from 1.5 H_stop on alike meshes; None if it stalls."""
     hstop = float(hstop_exact(theta_deg, params))
     H = mesh.H
     H_cur = 1.5 * hstop
@@ -731,8 +728,7 @@ def pointwise_local_deviation(profile: SteadyProfile, params: STZParameters) -> 
 
 
 def local_model_deviation_estimate(theta_deg, H, params: STZParameters) -> float:
-    """Estimated deviation of the local closed form at H (the ``auto`` model's certificate):
-    1.1 × its deviation at H_ref for H ≥ H_ref, inf below."""
+    """The local form's estimated deviation at H: 1.1 × that at H_ref if H ≥ H_ref, else inf."""
     H_ref = _calibration_height(theta_deg, params)
     if not (math.isfinite(H_ref) and H >= H_ref):
         return math.inf
