@@ -705,24 +705,20 @@ def _calibration_height(theta_deg, params: STZParameters) -> float:
 
 
 @functools.lru_cache(maxsize=64)
-def _calibration_profile(theta_deg, params: STZParameters):
-    """The nonlocal solve at H_ref (None on failure)."""
-    H_ref = _calibration_height(theta_deg, params)
-    if not math.isfinite(H_ref):
-        return None
-    prof = steady_profile(theta_deg, H_ref, params, 1000, model="nonlocal")
-    return prof if prof.flows else None
-
-
-def pointwise_local_deviation(profile: SteadyProfile, params: STZParameters) -> float:
-    """The local form's largest relative deviation in Δ, T, u (max-norm), u(H), T(0), Δ(0)."""
-    loc = local_profile(profile.theta_deg, profile.H, profile.y, params)
+def _calibration_deviation(theta_deg, params: STZParameters) -> float:
+    """The local form's largest relative deviation from the nonlocal solve at H_ref in Δ, T, u
+    (max-norm), u(H), T(0), Δ(0); inf on failure."""
+    prof = steady_profile(theta_deg, _calibration_height(theta_deg, params), params, 1000,
+                          model="nonlocal")
+    if not prof.flows:
+        return math.inf
+    loc = local_profile(prof.theta_deg, prof.H, prof.y, params)
     if not loc.flows:
         return math.inf
-    worst = max(float(np.max(np.abs(getattr(profile, n) - getattr(loc, n))))
-                / float(np.max(np.abs(getattr(profile, n)))) for n in ("Delta", "T", "u"))
-    for mine, theirs in ((profile.u[-1], loc.u[-1]), (profile.T[0], loc.T[0]),
-                         (profile.Delta[0], loc.Delta[0])):
+    worst = max(float(np.max(np.abs(getattr(prof, n) - getattr(loc, n))))
+                / float(np.max(np.abs(getattr(prof, n)))) for n in ("Delta", "T", "u"))
+    for mine, theirs in ((prof.u[-1], loc.u[-1]), (prof.T[0], loc.T[0]),
+                         (prof.Delta[0], loc.Delta[0])):
         worst = max(worst, abs(theirs / mine - 1.0))
     return worst
 
@@ -732,8 +728,7 @@ def local_model_deviation_estimate(theta_deg, H, params: STZParameters) -> float
     H_ref = _calibration_height(theta_deg, params)
     if not (math.isfinite(H_ref) and H >= H_ref):
         return math.inf
-    prof = _calibration_profile(float(theta_deg), params)
-    return math.inf if prof is None else 1.1 * pointwise_local_deviation(prof, params)
+    return 1.1 * _calibration_deviation(float(theta_deg), params)
 
 
 def _quantities(prof, stride=1):
