@@ -118,11 +118,10 @@ class SteadyProfile(DepthProfile, Outcome):
     ----------
     status, iterations, residual, message — the solve's outcome (0 iterations and residual
         for closed forms; jammed: zero fields, Δ NaN)
-    method : str — ``"nonlocal"`` or ``"local"`` (the closed form)
+    method, mesh_kind : str — ``"nonlocal"`` or ``"local"`` (the closed form); ``"uniform"``,
+        ``"graded"``, ``"composite"`` or ``"spectral"``
     N : int — mesh intervals (finite differences) or Σ n_e (spectral)
-    mesh_kind : str — ``"uniform"``, ``"graded"``, ``"composite"`` or ``"spectral"``
-    b : float — (u(H)/2H)^{2/3} (NaN for the closed form)
-    hstop : float — the exact H_stop(θ)
+    b, hstop : float — (u(H)/2H)^{2/3} (NaN for the closed form) and the exact H_stop(θ)
     local_deviation : float — estimated deviation of the local form (NaN if not computed)
     extra : dict — further numbers (``collocation_points`` of a spectral profile)
     """
@@ -167,9 +166,9 @@ class ControlledProfile(Outcome):
     profile, rtol : SteadyProfile, float — the profile and the tolerance asked for
     estimate : dict — relative error estimate per name of CONTROLLED (empty if none)
     levels : list of int — the level sizes compared (Σ n_e or intervals N)
-    solves, cost : int — levels solved, and the sum of their sizes
+    solved, solves, cost : list of int, int, int — size of every level solved, their number
+        and sum
     scheme : str — ``"spectral"``, the exponents (``"N^-2, N^-4"``), ``"plain"`` or ``""``
-    solved : list of int — size of every level solved
     method : str — ``"spectral"``, ``"differences"`` or ``""`` (jammed)
     """
 
