@@ -849,11 +849,10 @@ def _extrapolated(theta_deg, H, params, rtol, max_N, N_start, chosen, floor, hst
         N *= 2
     (_, fields), est, window, scheme = best
     estimate, met, text = _estimate_text(est, chosen, rtol)
-    levels = "/".join(str(n) for n in window)
     prof = replace(
         next(p for p in profs if p.N == window[0]), **fields,
         status=Status.CONVERGED if met else Status.TOLERANCE_NOT_MET,
-        message=f"{scheme} extrapolation on N = {levels}: {text}{stopped}",
+        message=f"{scheme} extrapolation on N = {'/'.join(map(str, window))}: {text}{stopped}",
         iterations=sum(a.iterations for a in amps))
     return ControlledProfile(prof, rtol, estimate, window, len(amps), sum(solved), scheme,
                              solved, "differences")
@@ -1161,9 +1160,8 @@ def _spectral_profile(theta_deg, H, params: STZParameters, rtol, chosen, floor, 
                                                       [e.n for e in level.elements])))
             values = level.evaluate(both, y_out)
             values[0], values[-1] = both[0], both[-1]
-            k = len(FIELDS)
             fields = {"y": y_out, **{nm: values[:, i] for i, nm in enumerate(FIELDS)}}
-            prev_fields = {nm: values[:, k + i] for i, nm in enumerate(FIELDS)}
+            prev_fields = {nm: values[:, len(FIELDS) + i] for i, nm in enumerate(FIELDS)}
             diff = _relative_differences(_quantities(prev_fields), _quantities(fields))
             charged = diff if prev_diff is None else np.where(
                 diff > prev_diff / 2.0, np.maximum(diff, prev_diff), diff)
