@@ -215,10 +215,9 @@ class KernelOperator:
         a_off = m_off - self.ell ** 2 / h
         self.mass = (m_off, m_diag, m_off)
         self.helmholtz = (a_off, a_diag, a_off)
-        dl, d, du, du2, ipiv, info = lapack.dgttrf(a_off, a_diag, a_off)
+        *self._lu, info = lapack.dgttrf(a_off, a_diag, a_off)
         if info != 0:
             raise SolverError("kernel matrix factorisation failed", status="singular")
-        self._lu = (dl, d, du, du2, ipiv)
 
     def mass_product(self, f: np.ndarray) -> np.ndarray:
         """M f for f of shape (N + 1,) or (N + 1, k)."""
