@@ -531,10 +531,8 @@ def _amplitude_on_mesh(theta_deg, mesh, params, tol, max_iter, initial, fallback
 
 def _continue_in_height(theta_deg, mesh: Mesh, params, tol, max_iter, match_threshold):
     """Continuation in H from 1.5 H_stop on alike meshes; None if it stalls."""
-    hstop = float(hstop_exact(theta_deg, params))
-    H = mesh.H
-    H_cur = 1.5 * hstop
-    if not (math.isfinite(hstop) and H_cur < H):
+    H, H_cur = mesh.H, 1.5 * float(hstop_exact(theta_deg, params))
+    if not (math.isfinite(H_cur) and H_cur < H):
         return None
 
     def mesh_at(height):
