@@ -940,9 +940,7 @@ class CollocationSystem(Outcome):
         return np.split(values, self.offsets[1:-1])
 
     def evaluate(self, values, y):
-        """The piecewise interpolant of ``values`` (shape (m,) or (m, k)) at heights y."""
-        y = np.asarray(y, dtype=float)
-        values = np.asarray(values, dtype=float)
+        """The piecewise interpolant of ``values`` (shape (m,) or (m, k)) at heights y (arrays)."""
         out = np.empty(y.shape + values.shape[1:])
         done = np.zeros(y.shape, dtype=bool)
         for el, block in zip(self.elements, self.blocks(values)):
@@ -963,9 +961,8 @@ class CollocationSystem(Outcome):
         # Trial iterates may overflow; Newton reads that as a non-finite residual.
         with np.errstate(all="ignore"):
             if isinstance(start, CollocationSystem):
-                psi, chi, w = start.evaluate_at(np.column_stack((start.psi, start.chi,
-                                                                 start.w)),
-                                                [e.n for e in self.elements]).T
+                stacked = np.column_stack((start.psi, start.chi, start.w))
+                psi, chi, w = start.evaluate_at(stacked, [e.n for e in self.elements]).T
                 w = np.where(self.free, np.maximum(w, 0.0), 0.0)
                 b = start.b
             else:
