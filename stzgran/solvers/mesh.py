@@ -381,8 +381,7 @@ def element_layout(H: float, decay: float, n: int, surface_depth: float = 0.0) -
 
     Parameters
     ----------
-    H : float — layer height
-    decay : float — decay length λ = max(ℓ, ℓ_bl) of the boundary layers
+    H, decay : float — layer height, and decay length λ = max(ℓ, ℓ_bl) of the boundary layers
     n : int — Chebyshev degree of every element
     surface_depth : float — depth d* of the surface's inner layer (0 for none)
 

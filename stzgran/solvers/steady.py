@@ -571,8 +571,7 @@ def steady_amplitude(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
 
     Parameters
     ----------
-    theta_deg : float — inclination (degrees, in (0, 90))
-    H : float — layer height (> 0, unit of ℓ)
+    theta_deg, H : float — inclination (degrees, in (0, 90)) and layer height (> 0, unit of ℓ)
     params : STZParameters — the model's parameters
     N : int — mesh intervals (ignored when ``mesh`` is given)
     mesh : Mesh, optional — nodes to use instead of ``make_mesh(mesh_kind, H, N)``
