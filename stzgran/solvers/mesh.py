@@ -1,9 +1,6 @@
-"""Discretisation of the depth [0, H]: meshes, the P1 nonlocal kernel on them, and the
-Chebyshev elements of the spectral steady solver.
-
-Public entries: :func:`make_mesh` (uniform, graded and composite meshes),
-:class:`KernelOperator` (ω = K_ℓ[f] as (M + ℓ²S + ℓB) ω = M f) and
-:func:`element_layout` (the spectral elements). Derivations: ``docs/profile.md``.
+"""Discretisation of the depth [0, H]: :func:`make_mesh`, the P1 kernel
+:class:`KernelOperator` (ω = K_ℓ[f] as (M + ℓ²S + ℓB) ω = M f) and the spectral elements
+:func:`element_layout`. Derivations: ``docs/profile.md``.
 """
 
 from __future__ import annotations
@@ -22,9 +19,8 @@ DEFAULT_GRADING = 2.0
 BASE_FRACTION = 0.3
 #: Default width λ of the composite mesh's base refinement, in kernel ranges ℓ.
 BASE_LAYER_ELLS = 2.0
-#: Fewest intervals accepted.
+#: Fewest and most intervals accepted (the banded Newton matrix takes 13 × 4(N + 1) doubles).
 MIN_INTERVALS = 4
-#: Most intervals accepted (the banded Newton matrix takes 13 × 4(N + 1) doubles).
 MAX_INTERVALS = 200_000
 #: H/ℓ whose composite meshes keep distinct nodes up to MAX_INTERVALS.
 H_OVER_ELL_RANGE = (1e-9, 1e10)
@@ -32,19 +28,17 @@ H_OVER_ELL_RANGE = (1e-9, 1e10)
 MAX_DEGREE = 512
 #: Exponent of the surface map: (H − y)^{1/6} is the variable of w's expansion.
 SURFACE_POWER = 6
-#: Width of the first base element, in decay lengths λ.
+#: Base elements: the first FIRST_WIDTH_DECAYS λ wide, each GRADING_RATIO times the one
+#: below, none above REACH_DECAYS λ (exp(−40) is below rounding).
 FIRST_WIDTH_DECAYS = 2.0
-#: Each base element is this many times wider than the one below it.
 GRADING_RATIO = 2.0
-#: Base elements stop below this height, in decay lengths (exp(−40) is below rounding).
 REACH_DECAYS = 40.0
 #: Layers thinner than this many first-element widths are one surface element.
 SINGLE_ELEMENT_WIDTHS = 2.0
-#: Ratio of successive surface elements' upper ends in t towards the inner layer, …
+#: Surface elements' upper ends in t in ratios SURFACE_RATIO towards the inner layer, down
+#: to SURFACE_REACH t* (t* = d*^{1/6}), never to depths below MIN_BOUNDARY_DEPTH H.
 SURFACE_RATIO = 4.0
-#: … down to this many t* = d*^{1/6}, …
 SURFACE_REACH = 4.0
-#: … and never to depths below this fraction of H.
 MIN_BOUNDARY_DEPTH = 1e-13
 
 
@@ -83,10 +77,7 @@ class Mesh:
 def trapezoid_weights(y: np.ndarray) -> np.ndarray:
     """Trapezoid-rule weights w on the nodes y (shape of y): ∫ f dy ≈ w · f."""
     h = np.diff(y)
-    w = np.zeros(y.size)
-    w[:-1] += 0.5 * h
-    w[1:] += 0.5 * h
-    return w
+    return np.append(0.5 * h, 0.0) + np.insert(0.5 * h, 0, 0.0)
 
 
 def check_grid_size(N) -> None:
@@ -100,10 +91,9 @@ def check_height_over_ell(H: float, ell: float) -> None:
     ratio = H / ell
     low, high = H_OVER_ELL_RANGE
     if not low <= ratio <= high:
-        raise InputError(
-            f"H/ℓ = {ratio:.3g} (H = {H:g}, ℓ = {ell:g}) is outside {low:g} … {high:g}, the "
-            f"range a mesh of up to {MAX_INTERVALS} intervals resolves in double precision; "
-            "choose H or ℓ so that H/ℓ lies in it")
+        raise InputError(f"H/ℓ = {ratio:.3g} (H = {H:g}, ℓ = {ell:g}) is outside {low:g} … "
+                         f"{high:g}, the range a mesh of up to {MAX_INTERVALS} intervals "
+                         "resolves in double precision; choose H or ℓ so that H/ℓ lies in it")
 
 
 def check_height(H) -> float:
@@ -135,19 +125,8 @@ def graded_mesh(H: float, N: int) -> Mesh:
 
 
 def composite_mesh(H: float, N: int, ell: float, base_layer: float | None = None) -> Mesh:
-    """Mesh graded at the surface and with BASE_FRACTION of its nodes over a base layer.
-
-    Parameters
-    ----------
-    H : float — layer height
-    N : int — number of intervals
-    ell : float — kernel range ℓ (default λ = BASE_LAYER_ELLS · ℓ)
-    base_layer : float, optional — λ, the width of the base refinement (unit of H)
-
-    Returns
-    -------
-    Mesh — kind ``"composite"``
-    """
+    """Mesh of N intervals graded at the surface, BASE_FRACTION of its nodes over a base
+    layer of width ``base_layer`` (default BASE_LAYER_ELLS · ``ell``); kind ``"composite"``."""
     check_height(H)
     check_grid_size(N)
     if not (np.isfinite(ell) and ell > 0):
@@ -211,19 +190,12 @@ def tridiagonal_product(off, diag, f: np.ndarray) -> np.ndarray:
 def mass_matrix(mesh: Mesh):
     """P1 mass matrix M on a mesh as (off-diagonal, diagonal), shapes (N,) and (N + 1,)."""
     h = mesh.h
-    diag = np.zeros(mesh.y.size)
-    diag[:-1] += h / 3.0
-    diag[1:] += h / 3.0
-    return h / 6.0, diag
+    return h / 6.0, np.append(h / 3.0, 0.0) + np.insert(h / 3.0, 0, 0.0)
 
 
 class KernelOperator:
-    """The truncated exponential kernel K_ℓ on a mesh, ω = A⁻¹ M f.
-
-    Parameters
-    ----------
-    mesh : Mesh — nodes of the layer, shape (N + 1,)
-    ell : float — kernel range ℓ (> 0), unit of the mesh
+    """The truncated exponential kernel K_ℓ of range ``ell`` (unit of the mesh) on ``mesh``,
+    ω = A⁻¹ M f.
 
     Attributes
     ----------
@@ -236,19 +208,16 @@ class KernelOperator:
         self.ell = float(ell)
         h = mesh.h
         m_off, m_diag = mass_matrix(mesh)
-        s_diag = np.zeros(mesh.y.size)
-        s_diag[:-1] += 1.0 / h
-        s_diag[1:] += 1.0 / h
+        s_diag = np.append(1.0 / h, 0.0) + np.insert(1.0 / h, 0, 0.0)
         a_diag = m_diag + self.ell ** 2 * s_diag
         a_diag[0] += self.ell
         a_diag[-1] += self.ell
         a_off = m_off - self.ell ** 2 / h
         self.mass = (m_off, m_diag, m_off)
         self.helmholtz = (a_off, a_diag, a_off)
-        dl, d, du, du2, ipiv, info = lapack.dgttrf(a_off, a_diag, a_off)
+        *self._lu, info = lapack.dgttrf(a_off, a_diag, a_off)
         if info != 0:
             raise SolverError("kernel matrix factorisation failed", status="singular")
-        self._lu = (dl, d, du, du2, ipiv)
 
     def mass_product(self, f: np.ndarray) -> np.ndarray:
         """M f for f of shape (N + 1,) or (N + 1, k)."""
@@ -412,8 +381,7 @@ def element_layout(H: float, decay: float, n: int, surface_depth: float = 0.0) -
 
     Parameters
     ----------
-    H : float — layer height
-    decay : float — decay length λ = max(ℓ, ℓ_bl) of the boundary layers
+    H, decay : float — layer height, and decay length λ = max(ℓ, ℓ_bl) of the boundary layers
     n : int — Chebyshev degree of every element
     surface_depth : float — depth d* of the surface's inner layer (0 for none)
 

@@ -1,12 +1,8 @@
 """Steady profiles of a layer on a rough incline, with an error estimate that covers them.
 
-Public entry: :func:`controlled_profile` (``stzgran profile``, the API, ``paper``): spectral
-collocation with its degree raised until the estimate meets rtol, else finite differences
-on nested meshes with Richardson extrapolation. Beneath it :func:`steady_amplitude` (one
-finite-difference Newton solve, the flow/jam predicate of the nonlinear H_stop) and
-:func:`steady_profile` (its physical fields, or the local closed form). Equations,
-discretisations and estimates: ``docs/profile.md``. Nothing here is shared with the
-independent reference (:mod:`stzgran.solvers.reference`).
+Public entry: :func:`controlled_profile` (spectral collocation, else finite differences with
+Richardson extrapolation); beneath it :func:`steady_amplitude` (one finite-difference Newton
+solve, the flow/jam predicate of H_stop) and :func:`steady_profile`. See ``docs/profile.md``.
 """
 
 from __future__ import annotations
@@ -16,6 +12,9 @@ import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+from scipy import sparse
+from scipy.linalg.lapack import dgbsv, dgttrf, dgttrs
+from scipy.sparse.linalg import splu
 
 from stzgran.model import (
     DepthProfile, bagnold_coefficient, check_angle, check_rates, gain_defect, hstop_exact,
@@ -37,70 +36,44 @@ METHODS = ("auto", "spectral", "differences")
 MODELS = ("auto", "local", "nonlocal")
 #: Default relative tolerance of u(H), T(0), Δ(0) and the profiles.
 DEFAULT_RTOL = 1e-6
-#: Default intervals and mesh of :func:`steady_profile` and :func:`steady_amplitude`.
+#: Default intervals of :func:`steady_profile` and :func:`steady_amplitude`.
 DEFAULT_N = 1000
-DEFAULT_MESH = "composite"
 #: Coarsest finite-difference level.
 N0 = 64
 #: Finest level beyond which rounding dominates; the largest and default cost cap.
 ROUNDING_N = 16384
 DEFAULT_MAX_N = ROUNDING_N
-#: Newton tolerance: max-norm of the scaled residual.
+#: Newton tolerance (max-norm of the scaled residual), and that of every extrapolated level.
 NEWTON_TOL = 1e-10
-#: Newton tolerance of every extrapolated level, far below the estimates.
 LEVEL_NEWTON_TOL = 1e-12
 #: Newton iteration cap per start.
 MAX_NEWTON_ITER = 60
 #: Lower and upper bandwidths of the interleaved finite-difference Jacobian.
 BAND = (3, 6)
-#: Relative rounding of the gain defect G κ1(H) − 1 (×10 margin).
-DEFECT_ROUNDING = 1e-14
 #: Relative rounding floor added to every estimate.
 ROUNDING_FLOOR = 1e-13
-#: A level whose estimate exceeds the best one by this factor marks the rounding floor.
-ROUNDING_GROWTH = 4.0
 #: Safety factor on the difference of successive extrapolations.
 SAFETY = 5.0
-#: A candidate's differences must shrink by this factor, and are not taken to shrink
-#: faster than MAX_RATE per doubling (a stall).
-CONVERGING = 4.0 / 3.0
-MAX_RATE = 16.0
 #: Exponent sets the extrapolation candidates eliminate (N^{-4/3}: the surface correction).
 CANDIDATES = ((2.0,), (2.0, 4.0), (2.0, 3.0), (2.0, 3.0, 4.0), (4.0 / 3.0, 2.0),
               (4.0 / 3.0, 2.0, 8.0 / 3.0))
-#: The scalar observables, in the order of the estimate arrays.
+#: The scalar observables, then every estimate, in the order of the estimate arrays.
 SCALARS = ("u_surface", "T_base", "Delta_base")
-#: Every estimate, in the order of the estimate arrays.
 CONTROLLED = (*SCALARS, "profiles")
 #: The profiles' fields.
 FIELDS = ("Delta", "T", "strain_rate", "omega", "u")
 #: Spectral degrees per element, in turn (ratio ≤ 1.5: the last difference is tight).
 DEGREES = (12, 16, 24, 32, 48, 64, 96, 128)
-#: Largest Σ n_e solved; the finite-difference levels are the fallback beyond it.
-MAX_TOTAL_DEGREE = 1280
 #: Safety factor on the last spectral difference (the convergence is geometric).
 SPECTRAL_SAFETY = 2.0
-#: Spectral differences count as contracting when each is this many times the last.
-CONTRACTION = 2.0
-#: Collocation rounding near H_stop, in units of eps n_e²/(G κ1 − 1).
-SPECTRAL_ROUNDING = 0.1
 #: Intervals of the composite mesh the spectral profiles are reported on.
 OUTPUT_INTERVALS = 256
-#: Tightest and loosest spectral Newton step tolerance.
+#: Tightest spectral Newton step tolerance; Newton's remaining error is ≤ this factor × step².
 STEP_TOL = 1e-6
-MAX_STEP_TOL = 1e-3
-#: Share of rtol the remaining Newton error may take, at most this factor times step².
-NEWTON_SHARE = 0.1
 NEWTON_ERROR_FACTOR = 10.0
-#: Spectral Newton iteration cap.
-SPECTRAL_MAX_ITER = 30
-#: Safety factor for the calibrated local deviation's drift with H beyond H_ref.
-DEVIATION_SAFETY = 1.1
 #: Double precision's unit roundoff.
 EPS = float(np.finfo(float).eps)
 
-
-# -- results ------------------------------------------------------------------------------
 
 @dataclass(frozen=True)
 class AmplitudeResult(Outcome):
@@ -112,10 +85,8 @@ class AmplitudeResult(Outcome):
     b : float — a^{2/3}, a = u(H)/(2H): > 0 flowing, < 0 below the discrete H_stop
     mesh : Mesh — the nodes, shape (N + 1,)
     phi, psi : ndarray, shape (N + 1,) — φ = ε̇/a (unit mean) and ψ = ω/a = ζ K_ℓ[φ]
-    status : Status — :attr:`Status.CONVERGED` or a Newton failure (b the best iterate)
-    iterations : int — Newton iterations
-    residual : float — max-norm of the scaled residual
-    message : str — how it went
+    status, iterations, residual, message — Newton's outcome (on failure b the best iterate),
+        residual the max-norm of the scaled residual
     """
 
     theta_deg: float
@@ -145,15 +116,12 @@ class SteadyProfile(DepthProfile, Outcome):
 
     Attributes
     ----------
-    status : Status — converged, jammed (zero fields, Δ NaN), tolerance-not-met, …
-    iterations : int — Newton iterations (0 for closed forms)
-    residual : float — final scaled residual (0 for closed forms)
-    message : str — how it went
-    method : str — ``"nonlocal"`` or ``"local"`` (the closed form)
+    status, iterations, residual, message — the solve's outcome (0 iterations and residual
+        for closed forms; jammed: zero fields, Δ NaN)
+    method, mesh_kind : str — ``"nonlocal"`` or ``"local"`` (the closed form); ``"uniform"``,
+        ``"graded"``, ``"composite"`` or ``"spectral"``
     N : int — mesh intervals (finite differences) or Σ n_e (spectral)
-    mesh_kind : str — ``"uniform"``, ``"graded"``, ``"composite"`` or ``"spectral"``
-    b : float — (u(H)/2H)^{2/3} (NaN for the closed form)
-    hstop : float — the exact H_stop(θ)
+    b, hstop : float — (u(H)/2H)^{2/3} (NaN for the closed form) and the exact H_stop(θ)
     local_deviation : float — estimated deviation of the local form (NaN if not computed)
     extra : dict — further numbers (``collocation_points`` of a spectral profile)
     """
@@ -195,13 +163,12 @@ class ControlledProfile(Outcome):
 
     Attributes
     ----------
-    profile : SteadyProfile — the profile
-    rtol : float — the tolerance asked for
+    profile, rtol : SteadyProfile, float — the profile and the tolerance asked for
     estimate : dict — relative error estimate per name of CONTROLLED (empty if none)
     levels : list of int — the level sizes compared (Σ n_e or intervals N)
-    solves, cost : int — levels solved, and the sum of their sizes
+    solved, solves, cost : list of int, int, int — size of every level solved, their number
+        and sum
     scheme : str — ``"spectral"``, the exponents (``"N^-2, N^-4"``), ``"plain"`` or ``""``
-    solved : list of int — size of every level solved
     method : str — ``"spectral"``, ``"differences"`` or ``""`` (jammed)
     """
 
@@ -224,8 +191,6 @@ class ControlledProfile(Outcome):
         return self.profile.message
 
 
-# -- inputs -------------------------------------------------------------------------------
-
 def check_max_n(max_N) -> int:
     """max_N as an int, or an InputError unless it is an integer in 16 … ROUNDING_N."""
     if int(max_N) != max_N or not 16 <= max_N <= ROUNDING_N:
@@ -245,8 +210,6 @@ def _resolve_mesh(H, N, mesh, mesh_kind, ell) -> Mesh:
     check_height_over_ell(H, ell)
     return make_mesh(mesh_kind, H, int(N), ell=ell)
 
-
-# -- Newton -------------------------------------------------------------------------------
 
 def positive_cubic_root(quad, cubic, rhs):
     """The positive root w of quad·w² + cubic·w³ = rhs (arrays; cubic, rhs > 0; quad = inf
@@ -293,8 +256,7 @@ class DifferenceSystem:
         self.kernel_scale = 1.0 / (op.helmholtz[1] * self.zeta)
         self.b_scale = 1.0 / (float(np.max(self.g)) * self.s)      # b ~ g s
         self.weights = op.mesh.trapezoid_weights()
-        lo, up = BAND
-        self._ab = np.zeros((2 * lo + up + 1, 4 * self.n), order="F")
+        self._ab = np.zeros((2 * BAND[0] + BAND[1] + 1, 4 * self.n), order="F")
 
     def split(self, x):
         """Views (Q, b, ψ, w), each shape (n,)."""
@@ -306,8 +268,7 @@ class DifferenceSystem:
         Q, bb, pp, ww = self.split(x)
         ww[:], pp[:], bb[:] = w, psi, b
         phi = w ** 3
-        Q[0] = 0.0
-        Q[1:] = np.cumsum(0.5 * self.h * (phi[1:] + phi[:-1]))
+        Q[:] = np.append(0.0, np.cumsum(0.5 * self.h * (phi[1:] + phi[:-1])))
         return x
 
     def mean(self, phi):
@@ -337,9 +298,8 @@ class DifferenceSystem:
 
     def _put(self, eq, unknown, node_offset, values, first=0, last=None):
         """J[4i + eq, 4(i + node_offset) + unknown] = values for nodes first … last − 1."""
-        lo, up = BAND
         last = self.n if last is None else last
-        row = lo + up + eq - unknown - 4 * node_offset
+        row = sum(BAND) + eq - unknown - 4 * node_offset
         start = 4 * (first + node_offset) + unknown
         self._ab[row, start:4 * (last - 1 + node_offset) + unknown + 1:4] = values
 
@@ -376,8 +336,6 @@ class DifferenceSystem:
 
     def newton_step(self, x, F):
         """Solve J dx = −F by banded LU with pivoting (LAPACK gbsv); None if singular."""
-        from scipy.linalg.lapack import dgbsv
-
         _, _, dx, info = dgbsv(*BAND, self.jacobian(x), -F[:, None], overwrite_ab=1,
                                overwrite_b=1)
         return dx[:, 0] if info == 0 else None
@@ -400,8 +358,7 @@ def _max_step(pairs):
 
 
 def _newton(system, x, max_iter, tol=None, step_tol=None, merit_floor=0.0):
-    """Damped Newton to residual ≤ ``tol`` or a full step ≤ ``step_tol``; returns
-    (x, F(x), status, iterations, last step)."""
+    """Damped Newton to residual ≤ tol or full step ≤ step_tol: (x, F, status, its, step)."""
     step = math.inf
     F = system.residual(x)
     if not np.all(np.isfinite(F)):
@@ -449,16 +406,8 @@ def _threshold_mode(H, ell):
 
 
 def discrete_threshold_eigenvalue(op: KernelOperator, free) -> float:
-    """κ_h, the largest eigenvalue of A⁻¹ M D (D = diag(free)), by two shift-invert steps
-    and a two-sided quotient.
-
-    Parameters
-    ----------
-    op : KernelOperator — kernel on the mesh, N + 1 nodes
-    free : ndarray of bool, shape (N + 1,) — nodes with σ > 0
-    """
-    from scipy.linalg.lapack import dgttrf, dgttrs
-
+    """κ_h, the largest eigenvalue of A⁻¹ M D (D = diag(free), ``free`` the nodes with σ > 0,
+    shape (N + 1,)), by two shift-invert steps and a two-sided quotient."""
     mesh, ell = op.mesh, op.ell
     k, kappa, _ = _threshold_mode(mesh.H, ell)
     shift = 1.0 / kappa
@@ -485,8 +434,7 @@ def discrete_threshold_eigenvalue(op: KernelOperator, free) -> float:
 
 
 def difference_system(theta_deg, mesh: Mesh, params: STZParameters, match_threshold=False):
-    """The discrete system on a mesh; ``match_threshold`` scales c by κ_h/κ1 so that the
-    discrete threshold is the exact H_stop."""
+    """The discrete system; ``match_threshold`` scales c by κ_h/κ1 (threshold at H_stop)."""
     mz = check_rates(theta_deg, params)
     op = KernelOperator(mesh, params.ell)
     g = rate_coefficient(shear_stress(mesh.y, mesh.H, theta_deg), params)
@@ -497,8 +445,6 @@ def difference_system(theta_deg, mesh: Mesh, params: STZParameters, match_thresh
     return DifferenceSystem(g, math.sinh(mz), c, params.gamma, float(stress_ratio(theta_deg)),
                              op)
 
-
-# -- starts -------------------------------------------------------------------------------
 
 def _polish(system: DifferenceSystem, b, psi, w, sweeps=3):
     """Picard sweeps (E1 node by node, φ rescaled to unit mean, ψ = ζ K[w³]), packed."""
@@ -584,12 +530,9 @@ def _amplitude_on_mesh(theta_deg, mesh, params, tol, max_iter, initial, fallback
 
 
 def _continue_in_height(theta_deg, mesh: Mesh, params, tol, max_iter, match_threshold):
-    """Continuation in H from 1.5 H_stop (a reliable threshold start) on alike meshes; None
-    if it stalls."""
-    hstop = float(hstop_exact(theta_deg, params))
-    H = mesh.H
-    H_cur = 1.5 * hstop
-    if not (math.isfinite(hstop) and H_cur < H):
+    """Continuation in H from 1.5 H_stop on alike meshes; None if it stalls."""
+    H, H_cur = mesh.H, 1.5 * float(hstop_exact(theta_deg, params))
+    if not (math.isfinite(H_cur) and H_cur < H):
         return None
 
     def mesh_at(height):
@@ -619,7 +562,7 @@ def _continue_in_height(theta_deg, mesh: Mesh, params, tol, max_iter, match_thre
 
 
 def steady_amplitude(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
-                     mesh: Mesh | None = None, mesh_kind: str = DEFAULT_MESH,
+                     mesh: Mesh | None = None, mesh_kind: str = "composite",
                      tol: float = NEWTON_TOL, max_iter: int = MAX_NEWTON_ITER,
                      initial: AmplitudeResult | None = None,
                      match_threshold: bool = False) -> AmplitudeResult:
@@ -628,8 +571,7 @@ def steady_amplitude(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
 
     Parameters
     ----------
-    theta_deg : float — inclination (degrees, in (0, 90))
-    H : float — layer height (> 0, unit of ℓ)
+    theta_deg, H : float — inclination (degrees, in (0, 90)) and layer height (> 0, unit of ℓ)
     params : STZParameters — the model's parameters
     N : int — mesh intervals (ignored when ``mesh`` is given)
     mesh : Mesh, optional — nodes to use instead of ``make_mesh(mesh_kind, H, N)``
@@ -648,15 +590,12 @@ def steady_amplitude(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
     mesh = _resolve_mesh(H, N, mesh, mesh_kind, params.ell)
     result = _amplitude_on_mesh(theta_deg, mesh, params, tol, max_iter, initial, True,
                                 match_threshold)
-    if result.ok or initial is not None:
-        return result
-    continued = _continue_in_height(theta_deg, mesh, params, tol, max_iter, match_threshold)
+    continued = None if result.ok or initial is not None else _continue_in_height(
+        theta_deg, mesh, params, tol, max_iter, match_threshold)
     if continued is None:
         return result
     return replace(continued, iterations=continued.iterations + result.iterations)
 
-
-# -- profiles -----------------------------------------------------------------------------
 
 def _jammed_profile(theta_deg, H, mesh, method, hstop, message, status=Status.JAMMED,
                     **fields) -> SteadyProfile:
@@ -668,14 +607,20 @@ def _jammed_profile(theta_deg, H, mesh, method, hstop, message, status=Status.JA
                          method=method, N=mesh.N, mesh_kind=mesh.kind, hstop=hstop, **base)
 
 
+def _unflowing_profile(amp: AmplitudeResult, H, hstop, message) -> SteadyProfile:
+    """A solve that does not flow: its failure, or unresolved-threshold if it converged."""
+    return _jammed_profile(amp.theta_deg, H, amp.mesh, "nonlocal", hstop, message,
+                           status=amp.status if not amp.ok else Status.UNRESOLVED_THRESHOLD,
+                           iterations=amp.iterations, residual=amp.residual, b=amp.b)
+
+
 def _profile_from_amplitude(amp: AmplitudeResult, params: STZParameters, hstop,
                             **fields) -> SteadyProfile:
     """The physical fields of an amplitude solution; ``fields`` override SteadyProfile's."""
     y = amp.mesh.y
     a = amp.b ** 1.5
     rate = a * amp.phi
-    u = np.zeros_like(y)
-    u[1:] = np.cumsum((rate[1:] + rate[:-1]) * np.diff(y))
+    u = np.append(0.0, np.cumsum((rate[1:] + rate[:-1]) * np.diff(y)))
     base = dict(status=Status.CONVERGED, iterations=amp.iterations, residual=amp.residual,
                 message=amp.message, b=amp.b) | fields
     return SteadyProfile(amp.theta_deg, amp.H, y, amp.phi / (params.gamma * amp.psi),
@@ -686,7 +631,7 @@ def _profile_from_amplitude(amp: AmplitudeResult, params: STZParameters, hstop,
 
 def steady_profile(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
                    model: str = "nonlocal", mesh: Mesh | None = None,
-                   mesh_kind: str = DEFAULT_MESH, tol: float = NEWTON_TOL,
+                   mesh_kind: str = "composite", tol: float = NEWTON_TOL,
                    max_iter: int = MAX_NEWTON_ITER, initial: AmplitudeResult | None = None,
                    match_threshold: bool = False) -> SteadyProfile:
     """Steady profile Δ, T, ε̇, ω, u on one finite-difference mesh (no error control);
@@ -694,12 +639,9 @@ def steady_profile(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
 
     Parameters
     ----------
-    theta_deg : float — inclination (degrees, in (0, 90))
-    H : float — layer height (> 0)
-    params : STZParameters — the model's parameters
-    N : int — mesh intervals
     model : {"nonlocal", "local"} — the Newton solve, or the closed form
-    mesh, mesh_kind, tol, max_iter, initial, match_threshold — as for :func:`steady_amplitude`
+    theta_deg, H, params, N, mesh, mesh_kind, tol, max_iter, initial, match_threshold — as
+        for :func:`steady_amplitude`
 
     Returns
     -------
@@ -729,20 +671,12 @@ def steady_profile(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
                              mesh.kind, hstop=hstop)
     amp = steady_amplitude(theta_deg, H, params, mesh=mesh, tol=tol, max_iter=max_iter,
                            initial=initial, match_threshold=match_threshold)
-    solved = dict(iterations=amp.iterations, residual=amp.residual, b=amp.b)
     if amp.flows or (not amp.ok and amp.b > 0):
         return _profile_from_amplitude(amp, params, hstop, status=amp.status)
-    if amp.ok:
-        return _jammed_profile(
-            theta_deg, H, mesh, "nonlocal", hstop,
-            (f"H = {H:g} exceeds H_stop = {hstop:.6g} but on this N = {mesh.N} mesh the "
-             f"discrete threshold lies above H (b = {amp.b:.3g}); increase N"),
-            status=Status.UNRESOLVED_THRESHOLD, **solved)
-    return _jammed_profile(theta_deg, H, mesh, "nonlocal", hstop, amp.message,
-                           status=amp.status, **solved)
+    return _unflowing_profile(amp, H, hstop, amp.message if not amp.ok else (
+        f"H = {H:g} exceeds H_stop = {hstop:.6g} but on this N = {mesh.N} mesh the "
+        f"discrete threshold lies above H (b = {amp.b:.3g}); increase N"))
 
-
-# -- the local model ----------------------------------------------------------------------
 
 def boundary_layer_length(theta_deg, params: STZParameters) -> float:
     """ℓ_bl, the decay length of the nonlocal fields towards the local ones; inf for θ ≤ Φ."""
@@ -767,40 +701,31 @@ def _calibration_height(theta_deg, params: STZParameters) -> float:
 
 
 @functools.lru_cache(maxsize=64)
-def _calibration_profile(theta_deg, params: STZParameters):
-    """The nonlocal solve at H_ref (None on failure)."""
-    H_ref = _calibration_height(theta_deg, params)
-    if not math.isfinite(H_ref):
-        return None
-    prof = steady_profile(theta_deg, H_ref, params, 1000, model="nonlocal")
-    return prof if prof.flows else None
-
-
-def pointwise_local_deviation(profile: SteadyProfile, params: STZParameters) -> float:
-    """The local form's largest relative deviation in Δ, T, u (max-norm), u(H), T(0), Δ(0)."""
-    loc = local_profile(profile.theta_deg, profile.H, profile.y, params)
+def _calibration_deviation(theta_deg, params: STZParameters) -> float:
+    """The local form's largest relative deviation from the nonlocal solve at H_ref in Δ, T, u
+    (max-norm), u(H), T(0), Δ(0); inf on failure."""
+    prof = steady_profile(theta_deg, _calibration_height(theta_deg, params), params, 1000,
+                          model="nonlocal")
+    if not prof.flows:
+        return math.inf
+    loc = local_profile(prof.theta_deg, prof.H, prof.y, params)
     if not loc.flows:
         return math.inf
-    worst = max(float(np.max(np.abs(getattr(profile, n) - getattr(loc, n))))
-                / float(np.max(np.abs(getattr(profile, n)))) for n in ("Delta", "T", "u"))
-    for mine, theirs in ((profile.u[-1], loc.u[-1]), (profile.T[0], loc.T[0]),
-                         (profile.Delta[0], loc.Delta[0])):
+    worst = max(float(np.max(np.abs(getattr(prof, n) - getattr(loc, n))))
+                / float(np.max(np.abs(getattr(prof, n)))) for n in ("Delta", "T", "u"))
+    for mine, theirs in ((prof.u[-1], loc.u[-1]), (prof.T[0], loc.T[0]),
+                         (prof.Delta[0], loc.Delta[0])):
         worst = max(worst, abs(theirs / mine - 1.0))
     return worst
 
 
 def local_model_deviation_estimate(theta_deg, H, params: STZParameters) -> float:
-    """Estimated deviation of the local closed form at H (the ``auto`` model's certificate):
-    DEVIATION_SAFETY × its deviation at H_ref for H ≥ H_ref, inf below."""
+    """The local form's estimated deviation at H: 1.1 × that at H_ref if H ≥ H_ref, else inf."""
     H_ref = _calibration_height(theta_deg, params)
     if not (math.isfinite(H_ref) and H >= H_ref):
         return math.inf
-    prof = _calibration_profile(float(theta_deg), params)
-    return math.inf if prof is None else DEVIATION_SAFETY * pointwise_local_deviation(prof,
-                                                                                       params)
+    return 1.1 * _calibration_deviation(float(theta_deg), params)
 
-
-# -- extrapolation across finite-difference levels -----------------------------------------
 
 def _quantities(prof, stride=1):
     """(u(H), T(0), Δ(0)) and the fields on every ``stride``-th node (profile or mapping)."""
@@ -824,10 +749,8 @@ def _extrapolate(profs, exponents, last):
     """Richardson's combination of the levels ending at ``last``, on the coarsest nodes."""
     m = len(exponents)
     j = np.arange(m + 1)
-    rhs = np.zeros(m + 1)
-    rhs[0] = 1.0
     c = np.linalg.solve(np.vstack([np.ones(m + 1)] + [2.0 ** (-j * e) for e in exponents]),
-                        rhs)
+                        np.eye(m + 1)[0])
     q = [_quantities(profs[k], 2 ** (k - last + m)) for k in range(last - m, last + 1)]
     return (sum(cj * sj for cj, (sj, _) in zip(c, q)),
             {name: sum(cj * fj[name] for cj, (_, fj) in zip(c, q)) for name in FIELDS})
@@ -853,10 +776,10 @@ def _best_extrapolation(profs, chosen, floor):
         y = [_extrapolate(profs, exps, k) for k in (K - 2, K - 1, K)]
         older = _relative_differences(y[0], y[1], 2)
         newer = _relative_differences(y[1], y[2], 2)
-        converging = (newer <= older / CONVERGING) | (newer <= ROUNDING_FLOOR)
+        converging = (newer <= older / (4.0 / 3.0)) | (newer <= ROUNDING_FLOOR)
         if not np.any(converging):
             continue
-        spread = np.where(converging, np.maximum(newer, older / MAX_RATE), older + newer)
+        spread = np.where(converging, np.maximum(newer, older / 16.0), older + newer)
         est = SAFETY * spread + floor
         found.append((float(np.max(est[chosen])), y[2], est,
                       [profs[k].N for k in range(K - m, K + 1)],
@@ -902,10 +825,7 @@ def _extrapolated(theta_deg, H, params, rtol, max_N, N_start, chosen, floor, hst
         amps.append(amp)
         solved = [a.N for a in amps]
         if not amp.flows:
-            prof = _jammed_profile(
-                theta_deg, H, mesh, "nonlocal", hstop, f"level N = {N}: {amp.message}",
-                status=amp.status if not amp.ok else Status.UNRESOLVED_THRESHOLD,
-                iterations=amp.iterations, residual=amp.residual, b=amp.b)
+            prof = _unflowing_profile(amp, H, hstop, f"level N = {N}: {amp.message}")
             return ControlledProfile(prof, rtol, {}, [N], len(amps), sum(solved), "",
                                      solved, "differences")
         profs.append(_profile_from_amplitude(amp, params, hstop))
@@ -914,7 +834,7 @@ def _extrapolated(theta_deg, H, params, rtol, max_N, N_start, chosen, floor, hst
             worst = float(np.max(result[1][chosen]))
             if best is None or worst < best_worst:
                 best, best_worst = result, worst
-            elif worst > ROUNDING_GROWTH * best_worst:
+            elif worst > 4.0 * best_worst:       # the rounding floor
                 stopped = f"; the estimate grew at N = {N} (rounding), so no finer level"
                 break
             if best_worst <= rtol:
@@ -926,17 +846,14 @@ def _extrapolated(theta_deg, H, params, rtol, max_N, N_start, chosen, floor, hst
         N *= 2
     (_, fields), est, window, scheme = best
     estimate, met, text = _estimate_text(est, chosen, rtol)
-    levels = "/".join(str(n) for n in window)
     prof = replace(
         next(p for p in profs if p.N == window[0]), **fields,
         status=Status.CONVERGED if met else Status.TOLERANCE_NOT_MET,
-        message=f"{scheme} extrapolation on N = {levels}: {text}{stopped}",
+        message=f"{scheme} extrapolation on N = {'/'.join(map(str, window))}: {text}{stopped}",
         iterations=sum(a.iterations for a in amps))
     return ControlledProfile(prof, rtol, estimate, window, len(amps), sum(solved), scheme,
                              solved, "differences")
 
-
-# -- spectral collocation ----------------------------------------------------------------
 
 class CollocationSystem(Outcome):
     """One spectral level: the collocated equations on a set of elements, and after
@@ -954,8 +871,6 @@ class CollocationSystem(Outcome):
     """
 
     def __init__(self, theta_deg, H, params: STZParameters, elements):
-        from scipy import sparse
-
         self.elements = tuple(elements)
         self.H, self.ell = float(H), float(params.ell)
         mz = check_rates(theta_deg, params)
@@ -1021,13 +936,10 @@ class CollocationSystem(Outcome):
 
     def blocks(self, values):
         """``values`` (shape (m,) or (m, k)) split element by element (views)."""
-        off = self.offsets
-        return [values[off[e]:off[e + 1]] for e in range(len(self.elements))]
+        return np.split(values, self.offsets[1:-1])
 
     def evaluate(self, values, y):
-        """The piecewise interpolant of ``values`` (shape (m,) or (m, k)) at heights y."""
-        y = np.asarray(y, dtype=float)
-        values = np.asarray(values, dtype=float)
+        """The piecewise interpolant of ``values`` (shape (m,) or (m, k)) at heights y (arrays)."""
         out = np.empty(y.shape + values.shape[1:])
         done = np.zeros(y.shape, dtype=bool)
         for el, block in zip(self.elements, self.blocks(values)):
@@ -1042,15 +954,14 @@ class CollocationSystem(Outcome):
         return np.concatenate([resample_matrix(el.n, n) @ mine for el, mine, n
                                in zip(self.elements, self.blocks(values), degrees)])
 
-    def solve(self, start, max_iter: int = SPECTRAL_MAX_ITER, step_tol: float = STEP_TOL):
+    def solve(self, start, max_iter: int = 30, step_tol: float = STEP_TOL):
         """Newton from ``start`` (a solved level on the same elements, or a function of the
         system returning (ψ, χ, b), w then solving E1 node by node); returns self."""
         # Trial iterates may overflow; Newton reads that as a non-finite residual.
         with np.errstate(all="ignore"):
             if isinstance(start, CollocationSystem):
-                psi, chi, w = start.evaluate_at(np.column_stack((start.psi, start.chi,
-                                                                 start.w)),
-                                                [e.n for e in self.elements]).T
+                stacked = np.column_stack((start.psi, start.chi, start.w))
+                psi, chi, w = start.evaluate_at(stacked, [e.n for e in self.elements]).T
                 w = np.where(self.free, np.maximum(w, 0.0), 0.0)
                 b = start.b
             else:
@@ -1088,9 +999,6 @@ class CollocationSystem(Outcome):
 
     def _solve(self, varying, rhs, size):
         """Solve with the static entries plus ``varying``; LinAlgError if singular."""
-        from scipy import sparse
-        from scipy.sparse.linalg import splu
-
         rows, cols, vals = self._static
         if varying is not None:
             rows = np.concatenate((rows, self._varying[0]))
@@ -1140,9 +1048,7 @@ class CollocationSystem(Outcome):
     def kernel(self, phi):
         """(ψ, χ) = (ζ K_ℓ[φ], dψ/dy) at the points."""
         m = self.m
-        rhs = np.zeros(2 * m)
-        rhs[m:] = -self._phi_row * phi
-        sol = self._solve(None, rhs, 2 * m)
+        sol = self._solve(None, np.append(np.zeros(m), -self._phi_row * phi), 2 * m)
         return sol[:m], sol[m:]
 
 
@@ -1211,14 +1117,6 @@ def _spectral_fields(level: CollocationSystem, theta_deg, params) -> np.ndarray:
                             np.concatenate(u)])
 
 
-@functools.lru_cache(maxsize=64)
-def _output_heights(H: float, ell: float) -> np.ndarray:
-    """Nodes of the output mesh (Chebyshev points crowd the surface), read-only."""
-    y = composite_mesh(H, OUTPUT_INTERVALS, ell).y
-    y.setflags(write=False)
-    return y
-
-
 def _spectral_profile(theta_deg, H, params: STZParameters, rtol, chosen, floor, hstop,
                       max_degree, max_iter):
     """(profile or None, estimate, degrees solved): degrees raised until ``chosen`` ≤ rtol."""
@@ -1226,17 +1124,16 @@ def _spectral_profile(theta_deg, H, params: STZParameters, rtol, chosen, floor, 
     defect = gain_defect(theta_deg, H, params)
     start, b_guess, psi_surface = spectral_guess(theta_deg, H, params)
     inner = _surface_depth(theta_deg, b_guess, psi_surface, params)
-    # Newton's remaining error NEWTON_ERROR_FACTOR step² is then ≤ NEWTON_SHARE · rtol.
-    step_tol = min(MAX_STEP_TOL, max(STEP_TOL, math.sqrt(NEWTON_SHARE * rtol
-                                                         / NEWTON_ERROR_FACTOR)))
-    y_out = _output_heights(float(H), float(params.ell))
+    # Newton's remaining error NEWTON_ERROR_FACTOR step² is then ≤ rtol/10.
+    step_tol = min(1e-3, max(STEP_TOL, math.sqrt(0.1 * rtol / NEWTON_ERROR_FACTOR)))
+    y_out = composite_mesh(H, OUTPUT_INTERVALS, params.ell).y   # Chebyshev points crowd H
     prev = prev_nodal = prev_diff = best = None
     solved, iterations = [], 0
     for n in DEGREES:
         elements = element_layout(H, decay, n, inner)
         if len(elements) == 1 and n < 24:       # a coarser first difference is too loose
             continue
-        if n * len(elements) > min(max_degree, MAX_TOTAL_DEGREE):
+        if n * len(elements) > min(max_degree, 1280):
             break
         level = CollocationSystem(theta_deg, H, params, elements).solve(prev or start,
                                                                         max_iter, step_tol)
@@ -1257,14 +1154,13 @@ def _spectral_profile(theta_deg, H, params: STZParameters, rtol, chosen, floor, 
                                                       [e.n for e in level.elements])))
             values = level.evaluate(both, y_out)
             values[0], values[-1] = both[0], both[-1]
-            k = len(FIELDS)
-            fields = {"y": y_out.copy(), **{nm: values[:, i] for i, nm in enumerate(FIELDS)}}
-            prev_fields = {nm: values[:, k + i] for i, nm in enumerate(FIELDS)}
+            fields = {"y": y_out, **{nm: values[:, i] for i, nm in enumerate(FIELDS)}}
+            prev_fields = {nm: values[:, len(FIELDS) + i] for i, nm in enumerate(FIELDS)}
             diff = _relative_differences(_quantities(prev_fields), _quantities(fields))
             charged = diff if prev_diff is None else np.where(
-                diff > prev_diff / CONTRACTION, np.maximum(diff, prev_diff), diff)
+                diff > prev_diff / 2.0, np.maximum(diff, prev_diff), diff)
             est = (SPECTRAL_SAFETY * charged + floor
-                   + SPECTRAL_ROUNDING * EPS * level.elements[0].n ** 2 / defect
+                   + 0.1 * EPS * level.elements[0].n ** 2 / defect
                    + NEWTON_ERROR_FACTOR * level.step ** 2)
             best, prev_diff = (level, fields, est), diff
             if np.all(est[chosen] <= rtol):
@@ -1278,16 +1174,13 @@ def _spectral_profile(theta_deg, H, params: STZParameters, rtol, chosen, floor, 
     message = (f"spectral collocation, {n_el} element{'s' if n_el > 1 else ''} of degree "
                f"{level.elements[0].n}: {text}")
     prof = SteadyProfile(
-        float(theta_deg), float(H), fields["y"], fields["Delta"], fields["T"],
-        fields["strain_rate"], fields["omega"], fields["u"],
+        float(theta_deg), float(H), *(fields[name] for name in ("y", *FIELDS)),
         status=Status.CONVERGED if met else Status.TOLERANCE_NOT_MET,
         iterations=iterations, residual=level.residual_norm, message=message, method="nonlocal",
         N=level.degree, mesh_kind="spectral", b=level.b, hstop=hstop,
         extra={"collocation_points": int(level.y.size - (n_el - 1))})
     return prof, estimate, solved
 
-
-# -- the public entry ---------------------------------------------------------------------
 
 def controlled_profile(theta_deg, H, params: STZParameters, rtol: float = DEFAULT_RTOL, *,
                        max_N: int = DEFAULT_MAX_N, N_start: int = N0,
@@ -1297,9 +1190,7 @@ def controlled_profile(theta_deg, H, params: STZParameters, rtol: float = DEFAUL
 
     Parameters
     ----------
-    theta_deg : float — inclination (degrees)
-    H : float — layer height (unit of ℓ)
-    params : STZParameters — the model's parameters
+    theta_deg, H, params — as for :func:`steady_amplitude`
     rtol : float — relative tolerance of u(H), T(0), Δ(0) and the profiles, in [1e-12, 0.1]
     max_N : int — cost cap: finest level's intervals, and largest Σ n_e
     N_start : int — coarsest finite-difference level
@@ -1325,7 +1216,7 @@ def controlled_profile(theta_deg, H, params: STZParameters, rtol: float = DEFAUL
     chosen = np.array([CONTROLLED.index(name) for name in control])
     # Every level shares the gain defect's rounding (u ∝ (G κ1 − 1)^{3/2}).
     defect = gain_defect(theta_deg, H, params)
-    floor = ROUNDING_FLOOR + (1.5 * DEFECT_ROUNDING / defect if defect > 0 else math.inf)
+    floor = ROUNDING_FLOOR + (1.5e-14 / defect if defect > 0 else math.inf)
     spectral = None
     if method in ("auto", "spectral"):
         prof, estimate, degrees = _spectral_profile(theta_deg, H, params, rtol, chosen, floor,
