@@ -1,9 +1,7 @@
-"""Time-dependent STZ equations: the inclined layer (``stzgran evolve``, the dynamic H_stop)
-and the uniform shear cell, with the arrest verdict and the spatial error estimate.
+"""Time-dependent STZ equations of the inclined layer and of the uniform shear cell.
 
-Method of lines in (χ = Λ tanh μζ − Δ, Λ, φ = √T, ω) per node, ω relaxing as a fast unknown
-to the kernel's tridiagonal form; equations and verdict: ``docs/evolve.md`` (Lemaître, Phys.
-Rev. Lett. 89, 064303, 2002). Entries: :class:`LayerDynamics`, :func:`evolve`,
+Method of lines in (χ = Λ tanh μζ − Δ, Λ, φ = √T, ω) per node, ω a fast unknown; equations and
+verdict: ``docs/evolve.md``. Entries: :class:`LayerDynamics`, :func:`evolve`,
 :func:`classify_arrest`, :func:`estimate_spatial_error`, :func:`integrate_shear_cell`.
 """
 
@@ -44,7 +42,6 @@ DEFAULT_ATOL_REL = 1e-14
 #: A sample is resolved while χ and √T at the peak of ε̇ exceed this many absolute tolerances.
 RESOLUTION_FACTOR = 100.0
 SAMPLES_PER_DECADE = 20
-FIRST_OUTPUT_FRACTION = 1e-6
 #: Horizon bounds: past the longest a jamming u(H) is below the tolerance.
 MAX_T_END = 1e12
 MIN_T_END = 1e-290
@@ -129,9 +126,7 @@ class LayerDynamics:
 
     def pack(self, chi, Lambda, phi, omega) -> np.ndarray:
         """Interleave per-node unknowns into one state vector, shape (4 (N + 1),)."""
-        z = np.empty(_NV * self.n)
-        z[_CHI::_NV], z[_LAM::_NV], z[_PHI::_NV], z[_OMG::_NV] = chi, Lambda, phi, omega
-        return z
+        return np.stack(np.broadcast_arrays(chi, Lambda, phi, omega), axis=1).ravel()
 
     def unpack(self, z):
         """(χ, Λ, φ, ω), views of shape (N + 1,) (or (N + 1, k) for z of shape (4n, k))."""
@@ -145,8 +140,7 @@ class LayerDynamics:
         """State vector from Δ, Λ, T (arrays of shape (N + 1,) or scalars), ω = K_ℓ[ω0]."""
         Delta, Lambda, T = (np.broadcast_to(np.asarray(a, float), (self.n,))
                             for a in (Delta, Lambda, T))
-        if not (np.all(np.isfinite(Delta)) and np.all(np.isfinite(Lambda))
-                and np.all(np.isfinite(T))):
+        if not np.all(np.isfinite([Delta, Lambda, T])):
             raise InputError("initial Δ, Λ and T must be finite")
         if np.any(T < 0):
             raise InputError("initial temperature T must be ≥ 0")
@@ -331,7 +325,7 @@ def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF", rtol=DEFAULT_R
     check_horizon(t_end, n_out)
     if method not in ("BDF", "Radau"):
         raise InputError(f"unknown method {method!r}; use 'BDF' or 'Radau'")
-    t_first = t_end * FIRST_OUTPUT_FRACTION
+    t_first = t_end * 1e-6
     later = np.geomspace(t_first, t_end, int(n_out) - 1) if n_out > 2 else np.array([t_end])
     t_out = np.concatenate(([0.0], later))
     decades = math.log10(t_end / t_first)
@@ -598,23 +592,19 @@ def estimate_spatial_error(run: Callable[[int], EvolveResult], N: int, fine_stat
     fine_state : LayerState — final state of the fine run.
     rtol : float — tolerance on each relative estimate.
     """
-    nan = {q: math.nan for q in FINAL_QUANTITIES}
-    no = {q: False for q in FINAL_QUANTITIES}
     values = {str(N): final_quantities(fine_state)}
-    if N < MIN_N:
-        return SpatialErrorEstimate(nan, values, nan, no, rtol, Status.NOT_ESTIMATED, 0.0,
-                                    f"not estimated: needs N ≥ {MIN_N} (N/4 ≥ "
-                                    f"{MIN_INTERVALS} intervals)")
+    failure = f"needs N ≥ {MIN_N} (N/4 ≥ {MIN_INTERVALS} intervals)" if N < MIN_N else ""
     t0 = time.perf_counter()
     try:
-        for k in COARSENINGS:
+        for k in () if failure else COARSENINGS:
             values[str(N // k)] = final_quantities(run(N // k).states[-1])
     except SolverError as exc:
-        return SpatialErrorEstimate(nan, values, nan, no, rtol, Status.NOT_ESTIMATED,
-                                    time.perf_counter() - t0,
-                                    f"not estimated: the run on {N // k} intervals failed "
-                                    f"({exc})")
-    seconds = time.perf_counter() - t0
+        failure = f"the run on {N // k} intervals failed ({exc})"
+    seconds = time.perf_counter() - t0 if N >= MIN_N else 0.0
+    if failure:
+        nan = dict.fromkeys(FINAL_QUANTITIES, math.nan)
+        return SpatialErrorEstimate(nan, values, nan, dict.fromkeys(FINAL_QUANTITIES, False),
+                                    rtol, Status.NOT_ESTIMATED, seconds, f"not estimated: {failure}")
     est, ratio, asym = {}, {}, {}
     for q in FINAL_QUANTITIES:
         est[q], ratio[q], asym[q] = extrapolated_error(

@@ -1,12 +1,10 @@
 """Independent high-order reference for the steady nonlocal profile on an incline.
 
-It measures the errors of :mod:`stzgran.solvers.steady` and shares no discretisation with
-it: Nyström on the kernel itself in t, y = H(1 − t²), split around the kernel's exact
-principal eigenfunction, with the defect A κ1(H) − 1 in 40 digits, on Gauss–Legendre
-elements of p nodes; each rung of :data:`LADDER` starts from the previous one and the
-estimate is the relative change between the last two. Equations (1) and (2) are those of
-``docs/reference.md``. Units: ρg = 1, lengths in ℓ, u(0) = 0, du/dy = 2 ε̇. Needs mpmath
-(``pip install 'stzgran[test]'``). Entry: :func:`reference_profile`.
+It shares no discretisation with :mod:`stzgran.solvers.steady`: Nyström on the kernel in t,
+y = H(1 − t²), around the kernel's principal eigenfunction, on Gauss–Legendre elements; the
+estimate is the change between the last two rungs of :data:`LADDER`. Equations (1), (2):
+``docs/reference.md``. Needs mpmath (``pip install 'stzgran[test]'``).
+Entry: :func:`reference_profile`.
 """
 
 from __future__ import annotations
@@ -17,6 +15,12 @@ from collections import namedtuple
 from dataclasses import dataclass, field
 
 import numpy as np
+
+try:
+    import mpmath
+except ImportError as exc:  # pragma: no cover - mpmath ships with the test extra
+    raise ImportError("stzgran.solvers.reference needs mpmath: "
+                      "pip install 'stzgran[test]'") from exc
 
 from stzgran.model import check_rates, hstop_exact, linear_gain, stress_ratio
 from stzgran.parameters import STZParameters
@@ -42,16 +46,6 @@ _Problem = namedtuple("_Problem", "theta_deg H zeta sin_t A tau cosh gamma ell E
                                   "kappa1 defect")
 
 
-def _mpmath():
-    """mpmath, for the 40-digit evaluations (no double-precision fallback)."""
-    try:
-        import mpmath
-    except ImportError as exc:  # pragma: no cover - mpmath ships with the test extra
-        raise ImportError("stzgran.solvers.reference needs mpmath: "
-                          "pip install 'stzgran[test]'") from exc
-    return mpmath
-
-
 def _problem(theta_deg, H, params: STZParameters) -> _Problem:
     if not (isinstance(H, (int, float)) and math.isfinite(H) and H > 0):
         raise InputError(f"layer height H must be finite and positive, got {H!r}")
@@ -62,7 +56,6 @@ def _problem(theta_deg, H, params: STZParameters) -> _Problem:
         raise InputError(f"H = {H:g} ≤ H_stop(θ = {theta_deg:g}°) = {hstop:.6g}: the layer "
                          "is jammed and has no flowing profile; give H > H_stop")
     from scipy.optimize import brentq
-    mpmath = _mpmath()
     beta = H / (2.0 * params.ell)
     # x = kH/2, the root in (0, π/2) of x tan x = H/(2ℓ); A κ1 − 1 in 40 digits.
     x = brentq(lambda x: x * math.sin(x) - beta * math.cos(x), 0.0, math.pi / 2,
@@ -153,7 +146,6 @@ class _Mesh:
 @functools.lru_cache(maxsize=None)
 def _gauss(p):
     """Gauss–Legendre nodes and weights on [−1, 1], polished in 40 digits."""
-    mpmath = _mpmath()
     xs, ws = [], []
     with mpmath.workdps(40):
         for x0 in np.polynomial.legendre.leggauss(p)[0]:
@@ -203,11 +195,7 @@ def _mesh(H, ell, p, surface_ratio, base_ratio) -> _Mesh:
 
 
 def _kernel_rows(H, ell, mesh: _Mesh, tg: _Points):
-    """W, shape (n_targets, N): (W f)(y_i) ≈ (1/2ℓ) ∫_0^H e^{−|y_i − y'|/ℓ} f(y') dy'.
-
-    Product-integration points are placed by their offset from the target in the element's
-    accurate variable, so their distances carry no O(H eps) error.
-    """
+    """W, shape (n_targets, N): (W f)(y_i) ≈ (1/2ℓ) ∫_0^H e^{−|y_i − y'|/ℓ} f(y') dy'."""
     p = mesh.p
     dist = _distance(H, _sub(tg, (slice(None), None)), _sub(mesh.nodes, (None, slice(None))))
     W = np.exp(-dist / ell) * mesh.q[None, :] / (2.0 * ell)
@@ -264,9 +252,7 @@ def _kernel_rows(H, ell, mesh: _Mesh, tg: _Points):
             wq = 0.5 * np.abs(d1 - d0) * wg * 2.0 * H * tq
             kern = np.exp(-(g0 + xq) / ell) * wq / (2.0 * ell)
             vq = vq0 + dq
-            ref = (2.0 * vq - v_lo - v_hi) / (v_hi - v_lo)
-            if not upper:
-                ref = -ref
+            ref = (2.0 * vq - v_lo - v_hi) / (v_hi - v_lo) * (1.0 if upper else -1.0)
             rows += np.einsum("nkq,nkqm->nm", kern, np.polynomial.legendre.legvander(ref, p - 1))
         W[idx, cols] = rows @ mesh.ref_inv
     return W
@@ -328,10 +314,7 @@ def _residual(prob, W, e1, g, chi, b, jac=False):
 
 
 def _newton(prob, mesh, W, e1, g, chi, b):
-    """Damped Newton on (2) bordered by ⟨e1, χ⟩ = 0; returns (χ, b, iterations, |R|).
-
-    The LU factors are kept while a step still divides the residual by 10 (chord iteration).
-    """
+    """Damped chord-Newton on (2) bordered by ⟨e1, χ⟩ = 0; returns (χ, b, iterations, |R|)."""
     from scipy.sparse import csc_matrix
     from scipy.sparse.linalg import splu
 
@@ -468,8 +451,7 @@ def reference_profile(theta_deg, H, params: STZParameters, *, digits: int = 12,
     target = 10.0 ** (-digits)
     rungs, level = [], None
     estimate = {k: math.inf for k in _QUANTITIES}
-    ends = _Points(np.array([0.0, 1.0]), np.array([1.0, 0.0]),
-                   np.array([H, 0.0]), np.array([0.0, H]))
+    ends = _points(H, [0.0, 1.0], [1.0, 0.0])
     for spec in ladder:
         mesh = _mesh(H, prob.ell, *spec)
         e1 = _eigenfunction(prob, mesh.nodes)
