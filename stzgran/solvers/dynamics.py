@@ -604,7 +604,8 @@ def estimate_spatial_error(run: Callable[[int], EvolveResult], N: int, fine_stat
     if failure:
         nan = dict.fromkeys(FINAL_QUANTITIES, math.nan)
         return SpatialErrorEstimate(nan, values, nan, dict.fromkeys(FINAL_QUANTITIES, False),
-                                    rtol, Status.NOT_ESTIMATED, seconds, f"not estimated: {failure}")
+                                    rtol, Status.NOT_ESTIMATED, seconds,
+                                    f"not estimated: {failure}")
     est, ratio, asym = {}, {}, {}
     for q in FINAL_QUANTITIES:
         est[q], ratio[q], asym[q] = extrapolated_error(

@@ -142,6 +142,11 @@ class _Mesh:
         """Element e lies in the upper half (t² ≤ 1/2), where t is the accurate variable."""
         return self.t_edges[e + 1] ** 2 <= 0.5 + 1e-15
 
+    def ends(self, e) -> tuple:
+        """Ends of element e in its accurate variable (t upper, s = 1 − t lower)."""
+        edges = self.t_edges if self.upper(e) else self.s_edges
+        return edges[e], edges[e + 1]
+
 
 @functools.lru_cache(maxsize=None)
 def _gauss(p):
@@ -219,10 +224,8 @@ def _kernel_rows(H, ell, mesh: _Mesh, tg: _Points):
         if idx.size == 0:
             continue
         # Variable v (t above the middle, s below), its range and the near point v0.
-        if upper:
-            v_lo, v_hi, v_t = ta, tb, tg.t[idx]
-        else:
-            v_lo, v_hi, v_t = mesh.s_edges[e + 1], mesh.s_edges[e], tg.s[idx]
+        v_lo, v_hi = sorted(mesh.ends(e))
+        v_t = (tg.t if upper else tg.s)[idx]
         near_lo = to_a[idx] <= to_b[idx] if upper else to_b[idx] <= to_a[idx]
         v0 = np.where(inside[idx], v_t, np.where(near_lo, v_lo, v_hi))[:, None]
         g0 = gap[idx][:, None, None]
@@ -266,10 +269,8 @@ def _interpolate(mesh: _Mesh, values, t, s, element=None):
     out = np.empty_like(t)
     for k in np.unique(e):
         sel = e == k
-        if mesh.upper(k):
-            lo, hi, v = mesh.t_edges[k], mesh.t_edges[k + 1], t[sel]
-        else:
-            lo, hi, v = mesh.s_edges[k], mesh.s_edges[k + 1], s[sel]
+        lo, hi = mesh.ends(k)
+        v = (t if mesh.upper(k) else s)[sel]
         ref = (2.0 * v - lo - hi) / (hi - lo)
         basis = np.polynomial.legendre.legvander(ref, mesh.p - 1) @ mesh.ref_inv
         out[sel] = basis @ values[k * mesh.p:(k + 1) * mesh.p]
@@ -284,14 +285,10 @@ def _integral_from_base(mesh: _Mesh, phi_nodes, pts: _Points):
     xg, wg = _gauss(mesh.p)
     out = np.empty_like(pts.t)
     for i, k in enumerate(e):
-        if mesh.upper(k):
-            v0, v1 = pts.t[i], mesh.t_edges[k + 1]
-            tq = 0.5 * (v0 + v1) + 0.5 * (v1 - v0) * xg
-            sq = 1.0 - tq
-        else:
-            v0, v1 = pts.s[i], mesh.s_edges[k + 1]
-            sq = 0.5 * (v0 + v1) + 0.5 * (v1 - v0) * xg
-            tq = 1.0 - sq
+        upper = mesh.upper(k)
+        v0, v1 = (pts.t if upper else pts.s)[i], mesh.ends(k)[1]
+        vq = 0.5 * (v0 + v1) + 0.5 * (v1 - v0) * xg
+        tq, sq = (vq, 1.0 - vq) if upper else (1.0 - vq, vq)
         vals = _interpolate(mesh, phi_nodes, tq, sq, element=k)
         out[i] = below[k] + np.sum(0.5 * abs(v1 - v0) * wg * 2.0 * mesh.H * tq * vals)
     return out
