@@ -89,9 +89,8 @@ class LayerDynamics:
         theta_deg = float(check_angle(theta_deg))
         mz = check_rates(theta_deg, params)
         if mz < MIN_MU_ZETA:
-            raise InputError(f"μ tan θ = {mz:.3g} (θ = {theta_deg:g}°) is too small for the "
-                             "time integrator (its rates underflow; so flat a layer jams); "
-                             f"use μ tan θ ≥ {MIN_MU_ZETA:g}")
+            raise InputError(f"μ tan θ = {mz:.3g} (θ = {theta_deg:g}°) is too small for the time "
+                             f"integrator (its rates underflow); use μ tan θ ≥ {MIN_MU_ZETA:g}")
         for name, value in (("tau_rel", tau_rel), ("phi_reg", phi_reg)):
             if not (math.isfinite(value) and value > 0):
                 raise InputError(f"{name} must be finite and positive, got {value!r}")
@@ -407,11 +406,7 @@ class ArrestVerdict:
 
 
 def classify_arrest(result: EvolveResult) -> ArrestVerdict:
-    """Decide flowing / jammed / undecided from an integration (criteria: ``docs/evolve.md``).
-
-    The window is the last resolved half decade; its margins are checked by
-    ``benchmarks/evolve_verdict_study.py``.
-    """
+    """Decide flowing / jammed / undecided over the last resolved half decade (docs/evolve.md)."""
     dyn = result.dyn
     t, u, q, rate = (result.t_samples, result.surface_velocity, result.log_slope,
                      result.state_rate)
@@ -564,11 +559,9 @@ class SpatialErrorEstimate(Outcome):
 
 
 def extrapolated_error(f0: float, f1: float, f2: float) -> tuple[float, float, bool]:
-    """Relative error estimate of f0 from its values f0, f1, f2 on N, N/2, N/4 intervals.
+    """Relative error of f0 from its values f0, f1, f2 on N, N/2, N/4 intervals (docs/evolve.md).
 
-    SAFETY · d_1/(min(r, 2^MAX_ORDER) − 1), d_1 = |f0 − f1|, r = d_2/d_1, or
-    SAFETY · max(d_1, d_2)/(MIN_RATIO − 1) when r < MIN_RATIO. Returns (estimate relative to
-    |f0|, inf if f0 = 0 alone; ratio r, NaN if d_1 = 0; whether r reached MIN_RATIO).
+    Returns (estimate, inf if f0 = 0 alone; r = d_2/d_1, NaN if d_1 = 0; whether r ≥ MIN_RATIO).
     """
     d1, d2 = abs(f0 - f1), abs(f1 - f2)
     ratio = d2 / d1 if d1 > 0 else math.nan

@@ -76,9 +76,8 @@ def peer_profile(theta_deg, H, params: STZParameters, tol, nodes=41):
         return np.array([ya[1] + ya[0] / ell, yb[1] - yb[0] / ell, yb[2]])
 
     def bc_jac(ya, yb):
-        Ja = np.array([[1.0 / ell, 1.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
-        Jb = np.array([[0.0, 0.0, 0.0], [-1.0 / ell, 1.0, 0.0], [0.0, 0.0, 1.0]])
-        return Ja, Jb
+        return (np.array([[1.0 / ell, 1.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]),
+                np.array([[0.0, 0.0, 0.0], [-1.0 / ell, 1.0, 0.0], [0.0, 0.0, 1.0]]))
 
     t = np.linspace(0.0, 1.0, nodes)
     y = H * (1.0 - t * t)

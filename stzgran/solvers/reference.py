@@ -230,6 +230,7 @@ def _kernel_rows(H, ell, mesh: _Mesh, tg: _Points):
         v0 = np.where(inside[idx], v_t, np.where(near_lo, v_lo, v_hi))[:, None]
         g0 = gap[idx][:, None, None]
         rows = np.zeros((idx.size, p))
+        orient = 1.0 if upper else -1.0
         for sign, v_end in ((-1.0, v_lo), (1.0, v_hi)):
             span = sign * (v_end - v0)                     # ≥ 0, in the variable v
             if np.all(span <= 0.0):
@@ -241,21 +242,17 @@ def _kernel_rows(H, ell, mesh: _Mesh, tg: _Points):
             # Offsets δ from v0, in the element's variable, that reach the distances cut_x.
             r = cut_x / H
             r0 = v0 if upper else 1.0 - v0
-            root = np.sqrt(np.maximum(r0 * r0 + (sign if upper else -sign) * r, 0.0))
+            root = np.sqrt(np.maximum(r0 * r0 + sign * orient * r, 0.0))
             with np.errstate(invalid="ignore", divide="ignore"):
                 dv = np.where(r > 0, sign * r / (r0 + root), 0.0)
             dv = sign * np.minimum(sign * dv, span)
             d0, d1 = dv[:, :-1, None], dv[:, 1:, None]
             dq = 0.5 * (d0 + d1) + 0.5 * (d1 - d0) * xg
-            vq0 = v0[..., None]
-            if upper:
-                xq, tq = H * np.abs(dq) * (2.0 * vq0 + dq), vq0 + dq
-            else:
-                xq, tq = H * np.abs(dq) * (2.0 * (1.0 - vq0) - dq), 1.0 - (vq0 + dq)
-            wq = 0.5 * np.abs(d1 - d0) * wg * 2.0 * H * tq
+            vq = v0[..., None] + dq
+            xq = H * np.abs(dq) * (2.0 * r0[..., None] + orient * dq)
+            wq = 0.5 * np.abs(d1 - d0) * wg * 2.0 * H * (vq if upper else 1.0 - vq)
             kern = np.exp(-(g0 + xq) / ell) * wq / (2.0 * ell)
-            vq = vq0 + dq
-            ref = (2.0 * vq - v_lo - v_hi) / (v_hi - v_lo) * (1.0 if upper else -1.0)
+            ref = (2.0 * vq - v_lo - v_hi) / (v_hi - v_lo) * orient
             rows += np.einsum("nkq,nkqm->nm", kern, np.polynomial.legendre.legvander(ref, p - 1))
         W[idx, cols] = rows @ mesh.ref_inv
     return W
@@ -466,10 +463,8 @@ def reference_profile(theta_deg, H, params: STZParameters, *, digits: int = 12,
         _, _, Delta, T = _fields(prob, level, ends)
         u = 2.0 * level.b ** 1.5 * np.dot(mesh.q, e1 + level.chi)
         vals = {"u_surface": float(u), "T_base": float(T[1]), "Delta_base": float(Delta[1])}
-        rungs.append({"p": spec[0], "N": level.mesh.nodes.t.size,
-                      "elements": level.mesh.elements, **vals,
-                      "newton_iterations": level.iterations,
-                      "newton_residual": level.residual})
+        rungs.append({"p": spec[0], "N": mesh.nodes.t.size, "elements": mesh.elements, **vals,
+                      "newton_iterations": level.iterations, "newton_residual": level.residual})
         if level.residual > _RESIDUAL_TOL:
             estimate = {k: math.inf for k in _QUANTITIES}
             break
