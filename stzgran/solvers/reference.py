@@ -55,14 +55,11 @@ def _problem(theta_deg, H, params: STZParameters) -> _Problem:
     if not H > hstop:
         raise InputError(f"H = {H:g} ≤ H_stop(θ = {theta_deg:g}°) = {hstop:.6g}: the layer "
                          "is jammed and has no flowing profile; give H > H_stop")
-    from scipy.optimize import brentq
-    beta = H / (2.0 * params.ell)
     # x = kH/2, the root in (0, π/2) of x tan x = H/(2ℓ); A κ1 − 1 in 40 digits.
-    x = brentq(lambda x: x * math.sin(x) - beta * math.cos(x), 0.0, math.pi / 2,
-               xtol=1e-16, rtol=1e-15)
     with mpmath.workdps(40):
         beta = mpmath.mpf(H) / (2 * mpmath.mpf(params.ell))
-        x = mpmath.findroot(lambda x: x * mpmath.sin(x) - beta * mpmath.cos(x), x)
+        x = mpmath.findroot(lambda x: x * mpmath.sin(x) - beta * mpmath.cos(x),
+                            (0, mpmath.pi / 2), solver="anderson")
         z = 2 * x * mpmath.mpf(params.ell) / mpmath.mpf(H)
         defect, x = float(mpmath.mpf(A) / (1 + z * z) - 1), float(x)
     k = 2.0 * x / H
