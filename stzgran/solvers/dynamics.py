@@ -285,16 +285,13 @@ def check_horizon(t_end, n_out) -> None:
     if not (isinstance(t_end, (int, float)) and math.isfinite(t_end) and t_end > 0):
         raise InputError(f"--t-end must be finite and positive, got {t_end!r}")
     if t_end < MIN_T_END:
-        raise InputError(f"--t-end {t_end:g} is below the shortest horizon (the first "
-                         f"snapshot would underflow); use --t-end ≥ {MIN_T_END:g}")
+        raise InputError(f"--t-end {t_end:g} is below the shortest horizon; use ≥ {MIN_T_END:g}")
     if t_end > MAX_T_END:
-        raise InputError(f"--t-end {t_end:g} is beyond the longest horizon (past it a "
-                         f"jamming u(H) is below the tolerance); use --t-end ≤ {MAX_T_END:g}")
+        raise InputError(f"--t-end {t_end:g} is beyond the longest horizon; use ≤ {MAX_T_END:g}")
     if int(n_out) != n_out or n_out < 2:
         raise InputError(f"--n-out must be an integer ≥ 2 (t = 0 and t_end), got {n_out!r}")
     if n_out > MAX_N_OUT:
-        raise InputError(f"--n-out {n_out} is above the most snapshots written, "
-                         f"{MAX_N_OUT}; use fewer")
+        raise InputError(f"--n-out {n_out} is above the most snapshots written, {MAX_N_OUT}")
 
 
 def check_sizes(N, n_out) -> None:
@@ -327,8 +324,7 @@ def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF", rtol=DEFAULT_R
     t_first = t_end * 1e-6
     later = np.geomspace(t_first, t_end, int(n_out) - 1) if n_out > 2 else np.array([t_end])
     t_out = np.concatenate(([0.0], later))
-    decades = math.log10(t_end / t_first)
-    t_samples = np.geomspace(t_first, t_end, int(round(SAMPLES_PER_DECADE * decades)) + 1)
+    t_samples = np.geomspace(t_first, t_end, 6 * SAMPLES_PER_DECADE + 1)  # the six decades
     try:
         sol = solve_ivp(dyn.fun, (0.0, float(t_end)), z0, method=method,
                         jac_sparsity=dyn.jac_sparsity,
@@ -337,9 +333,9 @@ def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF", rtol=DEFAULT_R
         # SuperLU refuses an exactly singular I − cJ: a failure of this run, not a bug.
         if "singular" not in str(exc):
             raise
-        raise SolverError(f"time integration failed: the implicit step's matrix I − cJ "
-                          f"is exactly singular ({exc}); try a finer --N or a smaller "
-                          "--rtol", status=Status.INTEGRATION_FAILED) from exc
+        raise SolverError(f"time integration failed: I − cJ is exactly singular ({exc}); "
+                          "try a finer --N or a smaller --rtol",
+                          status=Status.INTEGRATION_FAILED) from exc
     if sol.status != 0:
         raise SolverError(f"time integration stopped at t = {sol.t[-1]:.4g} < t_end = "
                           f"{t_end:g}: {sol.message}", status=Status.INTEGRATION_FAILED,

@@ -426,12 +426,7 @@ def reference_profile(theta_deg, H, params: STZParameters, *, digits: int = 12,
     H : float — layer height (length unit of ℓ), H > H_stop(θ).
     params : STZParameters
     digits : int — relative accuracy asked for u(H), T(0) and Δ(0), 10^−digits (1 … 16).
-    ladder : sequence of (p, surface_ratio, base_ratio)
-        Rungs tried in order; stops at the first whose estimate meets the target.
-
-    Returns
-    -------
-    ReferenceResult
+    ladder : sequence of (p, surface_ratio, base_ratio) — rungs, until an estimate meets digits.
     """
     if not (isinstance(digits, int) and 1 <= digits <= 16) or not ladder:
         raise InputError(f"digits must be an integer from 1 to 16 and the ladder non-empty, "
