@@ -340,8 +340,7 @@ def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF", rtol=DEFAULT_R
         raise SolverError(f"time integration stopped at t = {sol.t[-1]:.4g} < t_end = "
                           f"{t_end:g}: {sol.message}", status=Status.INTEGRATION_FAILED,
                           iterations=sol.nfev)
-    snaps = [dyn.fields(z) for z in sol.sol(t_out).T]
-    snaps[0] = dyn.fields(z0)
+    snaps = [dyn.fields(z0)] + [dyn.fields(z) for z in sol.sol(t_out[1:]).T]
     Zs = sol.sol(t_samples)
     us, q, rate_rel, maxT = (np.empty(t_samples.size) for _ in range(4))
     Ec = dyn.params.E0 * dyn.c
@@ -508,9 +507,8 @@ def jamming_front(result: EvolveResult, level=1e-2, heights=(0.0, 0.25, 0.5, 0.7
     nodes = sorted({int(np.argmin(np.abs(x - h))) for h in heights})
     below = rel < level
     t_cross = np.where(below.any(axis=0), result.t_samples[np.argmax(below, axis=0)], math.inf)
-    monotone = bool(np.isfinite(t_cross[0]) and np.all(t_cross[1:] >= t_cross[:-1]))
     return dict(level=level, y_over_H=x[nodes].tolist(), t=t_cross[nodes].tolist(),
-                base_first=monotone,
+                base_first=bool(np.isfinite(t_cross[0]) and np.all(t_cross[1:] >= t_cross[:-1])),
                 base_is_closest_to_yield=bool(np.all(np.argmin(rel, axis=1) == 0)))
 
 
@@ -635,8 +633,7 @@ class ShearCellRun(Outcome):
 
     def final(self) -> dict:
         """The last state as a dict of floats."""
-        return {"Delta": float(self.Delta[-1]), "Lambda": float(self.Lambda[-1]),
-                "T": float(self.T[-1]), "strain_rate": float(self.strain_rate[-1])}
+        return {k: float(getattr(self, k)[-1]) for k in ("Delta", "Lambda", "T", "strain_rate")}
 
 
 def integrate_shear_cell(theta_deg: float, sigma: float, params: STZParameters, t_end: float,
