@@ -1,9 +1,8 @@
 """The steady profile's peer: what a competent user would write instead of stzgran.
 
-scipy ``solve_bvp`` on the kernel's ODE form ω − ℓ² ω'' = ζ ε̇(ω), ω'(0) = ω(0)/ℓ,
-ω'(H) = −ω(H)/ℓ, u' = 2 ε̇, in t with y = H(1 − t²), from the local closed form. ``stzgran
-bench`` and ``benchmarks/profile_peer.py`` time it; the tests check the reference against it
-(``docs/reference.md``). Entry: :func:`peer_profile`.
+scipy ``solve_bvp`` on the kernel's ODE form ω − ℓ² ω'' = ζ ε̇(ω) with Robin ends, u' = 2 ε̇,
+in t, y = H(1 − t²), from the local closed form (``docs/reference.md``).
+Entry: :func:`peer_profile`.
 """
 
 from __future__ import annotations

@@ -389,8 +389,7 @@ class ReferenceResult(Outcome):
         Parameters
         ----------
         y : array_like — heights (units of ℓ).
-        depth : array_like, optional
-            H − y to full relative precision (it matters near the surface).
+        depth : array_like, optional — H − y to full relative precision (near the surface).
 
         Returns
         -------
@@ -436,7 +435,7 @@ def reference_profile(theta_deg, H, params: STZParameters, *, digits: int = 12,
     prob = _problem(theta_deg, H, params)
     target = 10.0 ** (-digits)
     rungs, level = [], None
-    estimate = {k: math.inf for k in _QUANTITIES}
+    estimate = dict.fromkeys(_QUANTITIES, math.inf)
     ends = _points(H, [0.0, 1.0], [1.0, 0.0])
     for spec in ladder:
         mesh = _mesh(H, prob.ell, *spec)
@@ -458,10 +457,9 @@ def reference_profile(theta_deg, H, params: STZParameters, *, digits: int = 12,
         rungs.append({"p": spec[0], "N": mesh.nodes.t.size, "elements": mesh.elements, **vals,
                       "newton_iterations": level.iterations, "newton_residual": level.residual})
         if level.residual > _RESIDUAL_TOL:
-            estimate = {k: math.inf for k in _QUANTITIES}
+            estimate = dict.fromkeys(_QUANTITIES, math.inf)
             break
-        if len(rungs) >= 2:
-            # Floor: a few ulps of the assembled sums.
+        if len(rungs) >= 2:  # floored at a few ulps of the assembled sums
             estimate = {k: max(abs(vals[k] - rungs[-2][k]) / abs(vals[k]), 2e-15)
                         for k in _QUANTITIES}
             if max(estimate.values()) <= target:
