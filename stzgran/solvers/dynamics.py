@@ -545,11 +545,9 @@ class SpatialErrorEstimate(Outcome):
 
     def to_dict(self) -> dict:
         """The fields and the method, for the sidecar."""
-        out = asdict(self)
-        out["method"] = (f"re-run on N/{COARSENINGS[0]} and N/{COARSENINGS[1]} intervals; "
-                         f"{SAFETY:g} d1/(r - 1), r = d2/d1 capped at "
-                         f"2^{MAX_ORDER:g}; not asymptotic below r = {MIN_RATIO:g}")
-        return out
+        return {**asdict(self), "method": f"re-run on N/{COARSENINGS[0]} and N/{COARSENINGS[1]} "
+                f"intervals; {SAFETY:g} d1/(r - 1), r = d2/d1 capped at 2^{MAX_ORDER:g}; "
+                f"not asymptotic below r = {MIN_RATIO:g}"}
 
 
 def extrapolated_error(f0: float, f1: float, f2: float) -> tuple[float, float, bool]:

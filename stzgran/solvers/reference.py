@@ -467,8 +467,7 @@ def reference_profile(theta_deg, H, params: STZParameters, *, digits: int = 12,
     worst = max(estimate.values())
     status = Status.CONVERGED if worst <= target else Status.TOLERANCE_NOT_MET
     message = (f"Nyström, {len(rungs)} rung(s) up to p = {rungs[-1]['p']}: largest relative "
-               f"estimate {shown_against(worst, target)} " + ("≤" if status.ok else ">")
-               + f" {target:g}")
+               f"estimate {shown_against(worst, target)} {'≤' if status.ok else '>'} {target:g}")
     return ReferenceResult(prob.theta_deg, H, prob.hstop, vals["u_surface"], vals["T_base"],
                            vals["Delta_base"], estimate, tuple(rungs), int(digits), status,
                            level.b, prob.defect, message, _prob=prob, _level=level)
