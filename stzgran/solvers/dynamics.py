@@ -22,7 +22,7 @@ from stzgran.solvers.mesh import KernelOperator, tridiagonal_product
 from stzgran.solvers.mesh import MIN_INTERVALS, check_height_over_ell, make_mesh
 from stzgran.model import check_angle, check_rates, hstop_exact, local_profile, shear_stress
 from stzgran.model import strain_rate, stress_ratio
-from stzgran.parameters import STZParameters
+from stzgran.parameters import STZParameters, check_positive
 from stzgran.solvers.steady import steady_profile
 from stzgran.status import InputError, Outcome, SolverError, Status, Verdict, shown_against
 
@@ -91,9 +91,8 @@ class LayerDynamics:
         if mz < MIN_MU_ZETA:
             raise InputError(f"μ tan θ = {mz:.3g} (θ = {theta_deg:g}°) is too small for the time "
                              f"integrator (its rates underflow); use μ tan θ ≥ {MIN_MU_ZETA:g}")
-        for name, value in (("tau_rel", tau_rel), ("phi_reg", phi_reg)):
-            if not (math.isfinite(value) and value > 0):
-                raise InputError(f"{name} must be finite and positive, got {value!r}")
+        check_positive("tau_rel", tau_rel)
+        check_positive("phi_reg", phi_reg)
         p = self.params = params
         self.theta_deg = theta_deg
         check_height_over_ell(float(H), params.ell)
@@ -198,8 +197,7 @@ def uniform_initial_state(dyn: LayerDynamics, Lambda0=1.0):
 
 def jammed_initial_state(dyn: LayerDynamics, Lambda0=1.0, perturbation=DEFAULT_PERTURBATION):
     """Jammed state Δ = 0, the farthest from yield, with T = ``perturbation`` · σ E0 s/α."""
-    if not (math.isfinite(perturbation) and perturbation > 0):
-        raise InputError(f"the T perturbation must be finite and positive, got {perturbation!r}")
+    check_positive("the T perturbation", perturbation)
     p = dyn.params
     return np.zeros(dyn.n), Lambda0, perturbation * dyn.sigma * p.E0 * dyn.s / p.alpha
 
@@ -235,8 +233,7 @@ def initial_fields(dyn: LayerDynamics, init: str, *, Lambda0=1.0, H0=None, theta
             raise InputError(f"--init steady: no layer flows at θ0 = {theta0:g}° (at or below "
                              "the Coulomb angle); give --theta-init above it, or --init jammed")
         H0 = float(2.0 * max(dyn.H, hstop0) if H0 is None else H0)
-        if not (math.isfinite(H0) and H0 > 0):
-            raise InputError(f"--H-init must be finite and positive, got {H0!r}")
+        check_positive("--H-init", H0)
         if H0 <= hstop0:
             raise InputError(f"--init steady: the source layer H0 = {H0:g} at θ0 = {theta0:g}° "
                              f"is below H_stop = {hstop0:.6g}; give --H-init above it")
@@ -649,8 +646,7 @@ def integrate_shear_cell(theta_deg: float, sigma: float, params: STZParameters, 
     initial : tuple of float — (Δ, Λ, T/σ) at t = 0.
     rtol, atol : float — LSODA's tolerances (SolverError if it stops before ``t_end``).
     """
-    if not (math.isfinite(sigma) and sigma > 0):
-        raise InputError(f"shear stress σ must be finite and positive, got {sigma!r}")
+    check_positive("shear stress σ", sigma)
     if not (math.isfinite(t_end) and t_end > 1.0):
         raise InputError(f"t_end must be finite and > 1, got {t_end!r}")
     zeta = float(stress_ratio(theta_deg))
