@@ -23,7 +23,7 @@ except ImportError as exc:  # pragma: no cover - mpmath ships with the test extr
                       "pip install 'stzgran[test]'") from exc
 
 from stzgran.model import check_rates, hstop_exact, linear_gain, stress_ratio
-from stzgran.parameters import STZParameters
+from stzgran.parameters import STZParameters, check_positive
 from stzgran.status import InputError, Outcome, Status, shown_against
 
 #: Refinement ladder: (nodes per element p, surface grading ratio in t, base ratio in y).
@@ -47,8 +47,7 @@ _Problem = namedtuple("_Problem", "theta_deg H zeta sin_t A tau cosh gamma ell E
 
 
 def _problem(theta_deg, H, params: STZParameters) -> _Problem:
-    if not (isinstance(H, (int, float)) and math.isfinite(H) and H > 0):
-        raise InputError(f"layer height H must be finite and positive, got {H!r}")
+    check_positive("layer height H", H)
     zeta = float(stress_ratio(theta_deg))
     A = float(linear_gain(zeta, params))
     hstop = float(hstop_exact(theta_deg, params))
