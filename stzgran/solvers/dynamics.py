@@ -1,9 +1,7 @@
-"""Time-dependent STZ equations: the inclined layer (``stzgran evolve``, the dynamic H_stop)
-and the uniform shear cell, with the arrest verdict and the spatial error estimate.
+"""Time-dependent STZ equations of the inclined layer and of the uniform shear cell.
 
-Method of lines in (χ = Λ tanh μζ − Δ, Λ, φ = √T, ω) per node, ω relaxing as a fast unknown
-to the kernel's tridiagonal form; equations and verdict: ``docs/evolve.md`` (Lemaître, Phys.
-Rev. Lett. 89, 064303, 2002). Entries: :class:`LayerDynamics`, :func:`evolve`,
+Method of lines in (χ = Λ tanh μζ − Δ, Λ, φ = √T, ω) per node, ω a fast unknown; equations and
+verdict: ``docs/evolve.md``. Entries: :class:`LayerDynamics`, :func:`evolve`,
 :func:`classify_arrest`, :func:`estimate_spatial_error`, :func:`integrate_shear_cell`.
 """
 
@@ -24,7 +22,7 @@ from stzgran.solvers.mesh import KernelOperator, tridiagonal_product
 from stzgran.solvers.mesh import MIN_INTERVALS, check_height_over_ell, make_mesh
 from stzgran.model import check_angle, check_rates, hstop_exact, local_profile, shear_stress
 from stzgran.model import strain_rate, stress_ratio
-from stzgran.parameters import STZParameters
+from stzgran.parameters import STZParameters, check_positive
 from stzgran.solvers.steady import steady_profile
 from stzgran.status import InputError, Outcome, SolverError, Status, Verdict, shown_against
 
@@ -44,7 +42,6 @@ DEFAULT_ATOL_REL = 1e-14
 #: A sample is resolved while χ and √T at the peak of ε̇ exceed this many absolute tolerances.
 RESOLUTION_FACTOR = 100.0
 SAMPLES_PER_DECADE = 20
-FIRST_OUTPUT_FRACTION = 1e-6
 #: Horizon bounds: past the longest a jamming u(H) is below the tolerance.
 MAX_T_END = 1e12
 MIN_T_END = 1e-290
@@ -92,12 +89,10 @@ class LayerDynamics:
         theta_deg = float(check_angle(theta_deg))
         mz = check_rates(theta_deg, params)
         if mz < MIN_MU_ZETA:
-            raise InputError(f"μ tan θ = {mz:.3g} (θ = {theta_deg:g}°) is too small for the "
-                             "time integrator (its rates underflow; so flat a layer jams); "
-                             f"use μ tan θ ≥ {MIN_MU_ZETA:g}")
-        for name, value in (("tau_rel", tau_rel), ("phi_reg", phi_reg)):
-            if not (math.isfinite(value) and value > 0):
-                raise InputError(f"{name} must be finite and positive, got {value!r}")
+            raise InputError(f"μ tan θ = {mz:.3g} (θ = {theta_deg:g}°) is too small for the time "
+                             f"integrator (its rates underflow); use μ tan θ ≥ {MIN_MU_ZETA:g}")
+        check_positive("tau_rel", tau_rel)
+        check_positive("phi_reg", phi_reg)
         p = self.params = params
         self.theta_deg = theta_deg
         check_height_over_ell(float(H), params.ell)
@@ -129,9 +124,7 @@ class LayerDynamics:
 
     def pack(self, chi, Lambda, phi, omega) -> np.ndarray:
         """Interleave per-node unknowns into one state vector, shape (4 (N + 1),)."""
-        z = np.empty(_NV * self.n)
-        z[_CHI::_NV], z[_LAM::_NV], z[_PHI::_NV], z[_OMG::_NV] = chi, Lambda, phi, omega
-        return z
+        return np.stack(np.broadcast_arrays(chi, Lambda, phi, omega), axis=1).ravel()
 
     def unpack(self, z):
         """(χ, Λ, φ, ω), views of shape (N + 1,) (or (N + 1, k) for z of shape (4n, k))."""
@@ -145,8 +138,7 @@ class LayerDynamics:
         """State vector from Δ, Λ, T (arrays of shape (N + 1,) or scalars), ω = K_ℓ[ω0]."""
         Delta, Lambda, T = (np.broadcast_to(np.asarray(a, float), (self.n,))
                             for a in (Delta, Lambda, T))
-        if not (np.all(np.isfinite(Delta)) and np.all(np.isfinite(Lambda))
-                and np.all(np.isfinite(T))):
+        if not np.all(np.isfinite([Delta, Lambda, T])):
             raise InputError("initial Δ, Λ and T must be finite")
         if np.any(T < 0):
             raise InputError("initial temperature T must be ≥ 0")
@@ -205,8 +197,7 @@ def uniform_initial_state(dyn: LayerDynamics, Lambda0=1.0):
 
 def jammed_initial_state(dyn: LayerDynamics, Lambda0=1.0, perturbation=DEFAULT_PERTURBATION):
     """Jammed state Δ = 0, the farthest from yield, with T = ``perturbation`` · σ E0 s/α."""
-    if not (math.isfinite(perturbation) and perturbation > 0):
-        raise InputError(f"the T perturbation must be finite and positive, got {perturbation!r}")
+    check_positive("the T perturbation", perturbation)
     p = dyn.params
     return np.zeros(dyn.n), Lambda0, perturbation * dyn.sigma * p.E0 * dyn.s / p.alpha
 
@@ -242,8 +233,7 @@ def initial_fields(dyn: LayerDynamics, init: str, *, Lambda0=1.0, H0=None, theta
             raise InputError(f"--init steady: no layer flows at θ0 = {theta0:g}° (at or below "
                              "the Coulomb angle); give --theta-init above it, or --init jammed")
         H0 = float(2.0 * max(dyn.H, hstop0) if H0 is None else H0)
-        if not (math.isfinite(H0) and H0 > 0):
-            raise InputError(f"--H-init must be finite and positive, got {H0!r}")
+        check_positive("--H-init", H0)
         if H0 <= hstop0:
             raise InputError(f"--init steady: the source layer H0 = {H0:g} at θ0 = {theta0:g}° "
                              f"is below H_stop = {hstop0:.6g}; give --H-init above it")
@@ -292,16 +282,13 @@ def check_horizon(t_end, n_out) -> None:
     if not (isinstance(t_end, (int, float)) and math.isfinite(t_end) and t_end > 0):
         raise InputError(f"--t-end must be finite and positive, got {t_end!r}")
     if t_end < MIN_T_END:
-        raise InputError(f"--t-end {t_end:g} is below the shortest horizon (the first "
-                         f"snapshot would underflow); use --t-end ≥ {MIN_T_END:g}")
+        raise InputError(f"--t-end {t_end:g} is below the shortest horizon; use ≥ {MIN_T_END:g}")
     if t_end > MAX_T_END:
-        raise InputError(f"--t-end {t_end:g} is beyond the longest horizon (past it a "
-                         f"jamming u(H) is below the tolerance); use --t-end ≤ {MAX_T_END:g}")
+        raise InputError(f"--t-end {t_end:g} is beyond the longest horizon; use ≤ {MAX_T_END:g}")
     if int(n_out) != n_out or n_out < 2:
         raise InputError(f"--n-out must be an integer ≥ 2 (t = 0 and t_end), got {n_out!r}")
     if n_out > MAX_N_OUT:
-        raise InputError(f"--n-out {n_out} is above the most snapshots written, "
-                         f"{MAX_N_OUT}; use fewer")
+        raise InputError(f"--n-out {n_out} is above the most snapshots written, {MAX_N_OUT}")
 
 
 def check_sizes(N, n_out) -> None:
@@ -331,11 +318,10 @@ def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF", rtol=DEFAULT_R
     check_horizon(t_end, n_out)
     if method not in ("BDF", "Radau"):
         raise InputError(f"unknown method {method!r}; use 'BDF' or 'Radau'")
-    t_first = t_end * FIRST_OUTPUT_FRACTION
+    t_first = t_end * 1e-6
     later = np.geomspace(t_first, t_end, int(n_out) - 1) if n_out > 2 else np.array([t_end])
     t_out = np.concatenate(([0.0], later))
-    decades = math.log10(t_end / t_first)
-    t_samples = np.geomspace(t_first, t_end, int(round(SAMPLES_PER_DECADE * decades)) + 1)
+    t_samples = np.geomspace(t_first, t_end, 6 * SAMPLES_PER_DECADE + 1)  # the six decades
     try:
         sol = solve_ivp(dyn.fun, (0.0, float(t_end)), z0, method=method,
                         jac_sparsity=dyn.jac_sparsity,
@@ -344,15 +330,14 @@ def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF", rtol=DEFAULT_R
         # SuperLU refuses an exactly singular I − cJ: a failure of this run, not a bug.
         if "singular" not in str(exc):
             raise
-        raise SolverError(f"time integration failed: the implicit step's matrix I − cJ "
-                          f"is exactly singular ({exc}); try a finer --N or a smaller "
-                          "--rtol", status=Status.INTEGRATION_FAILED) from exc
+        raise SolverError(f"time integration failed: I − cJ is exactly singular ({exc}); "
+                          "try a finer --N or a smaller --rtol",
+                          status=Status.INTEGRATION_FAILED) from exc
     if sol.status != 0:
         raise SolverError(f"time integration stopped at t = {sol.t[-1]:.4g} < t_end = "
                           f"{t_end:g}: {sol.message}", status=Status.INTEGRATION_FAILED,
                           iterations=sol.nfev)
-    snaps = [dyn.fields(z) for z in sol.sol(t_out).T]
-    snaps[0] = dyn.fields(z0)
+    snaps = [dyn.fields(z0)] + [dyn.fields(z) for z in sol.sol(t_out[1:]).T]
     Zs = sol.sol(t_samples)
     us, q, rate_rel, maxT = (np.empty(t_samples.size) for _ in range(4))
     Ec = dyn.params.E0 * dyn.c
@@ -413,11 +398,7 @@ class ArrestVerdict:
 
 
 def classify_arrest(result: EvolveResult) -> ArrestVerdict:
-    """Decide flowing / jammed / undecided from an integration (criteria: ``docs/evolve.md``).
-
-    The window is the last resolved half decade; its margins are checked by
-    ``benchmarks/evolve_verdict_study.py``.
-    """
+    """Decide flowing / jammed / undecided over the last resolved half decade (docs/evolve.md)."""
     dyn = result.dyn
     t, u, q, rate = (result.t_samples, result.surface_velocity, result.log_slope,
                      result.state_rate)
@@ -523,9 +504,8 @@ def jamming_front(result: EvolveResult, level=1e-2, heights=(0.0, 0.25, 0.5, 0.7
     nodes = sorted({int(np.argmin(np.abs(x - h))) for h in heights})
     below = rel < level
     t_cross = np.where(below.any(axis=0), result.t_samples[np.argmax(below, axis=0)], math.inf)
-    monotone = bool(np.isfinite(t_cross[0]) and np.all(t_cross[1:] >= t_cross[:-1]))
     return dict(level=level, y_over_H=x[nodes].tolist(), t=t_cross[nodes].tolist(),
-                base_first=monotone,
+                base_first=bool(np.isfinite(t_cross[0]) and np.all(t_cross[1:] >= t_cross[:-1])),
                 base_is_closest_to_yield=bool(np.all(np.argmin(rel, axis=1) == 0)))
 
 
@@ -562,19 +542,15 @@ class SpatialErrorEstimate(Outcome):
 
     def to_dict(self) -> dict:
         """The fields and the method, for the sidecar."""
-        out = asdict(self)
-        out["method"] = (f"re-run on N/{COARSENINGS[0]} and N/{COARSENINGS[1]} intervals; "
-                         f"{SAFETY:g} d1/(r - 1), r = d2/d1 capped at "
-                         f"2^{MAX_ORDER:g}; not asymptotic below r = {MIN_RATIO:g}")
-        return out
+        return {**asdict(self), "method": f"re-run on N/{COARSENINGS[0]} and N/{COARSENINGS[1]} "
+                f"intervals; {SAFETY:g} d1/(r - 1), r = d2/d1 capped at 2^{MAX_ORDER:g}; "
+                f"not asymptotic below r = {MIN_RATIO:g}"}
 
 
 def extrapolated_error(f0: float, f1: float, f2: float) -> tuple[float, float, bool]:
-    """Relative error estimate of f0 from its values f0, f1, f2 on N, N/2, N/4 intervals.
+    """Relative error of f0 from its values f0, f1, f2 on N, N/2, N/4 intervals (docs/evolve.md).
 
-    SAFETY · d_1/(min(r, 2^MAX_ORDER) − 1), d_1 = |f0 − f1|, r = d_2/d_1, or
-    SAFETY · max(d_1, d_2)/(MIN_RATIO − 1) when r < MIN_RATIO. Returns (estimate relative to
-    |f0|, inf if f0 = 0 alone; ratio r, NaN if d_1 = 0; whether r reached MIN_RATIO).
+    Returns (estimate, inf if f0 = 0 alone; r = d_2/d_1, NaN if d_1 = 0; whether r ≥ MIN_RATIO).
     """
     d1, d2 = abs(f0 - f1), abs(f1 - f2)
     ratio = d2 / d1 if d1 > 0 else math.nan
@@ -598,23 +574,20 @@ def estimate_spatial_error(run: Callable[[int], EvolveResult], N: int, fine_stat
     fine_state : LayerState — final state of the fine run.
     rtol : float — tolerance on each relative estimate.
     """
-    nan = {q: math.nan for q in FINAL_QUANTITIES}
-    no = {q: False for q in FINAL_QUANTITIES}
     values = {str(N): final_quantities(fine_state)}
-    if N < MIN_N:
-        return SpatialErrorEstimate(nan, values, nan, no, rtol, Status.NOT_ESTIMATED, 0.0,
-                                    f"not estimated: needs N ≥ {MIN_N} (N/4 ≥ "
-                                    f"{MIN_INTERVALS} intervals)")
+    failure = f"needs N ≥ {MIN_N} (N/4 ≥ {MIN_INTERVALS} intervals)" if N < MIN_N else ""
     t0 = time.perf_counter()
     try:
-        for k in COARSENINGS:
+        for k in () if failure else COARSENINGS:
             values[str(N // k)] = final_quantities(run(N // k).states[-1])
     except SolverError as exc:
-        return SpatialErrorEstimate(nan, values, nan, no, rtol, Status.NOT_ESTIMATED,
-                                    time.perf_counter() - t0,
-                                    f"not estimated: the run on {N // k} intervals failed "
-                                    f"({exc})")
-    seconds = time.perf_counter() - t0
+        failure = f"the run on {N // k} intervals failed ({exc})"
+    seconds = time.perf_counter() - t0 if N >= MIN_N else 0.0
+    if failure:
+        nan = dict.fromkeys(FINAL_QUANTITIES, math.nan)
+        return SpatialErrorEstimate(nan, values, nan, dict.fromkeys(FINAL_QUANTITIES, False),
+                                    rtol, Status.NOT_ESTIMATED, seconds,
+                                    f"not estimated: {failure}")
     est, ratio, asym = {}, {}, {}
     for q in FINAL_QUANTITIES:
         est[q], ratio[q], asym[q] = extrapolated_error(
@@ -655,8 +628,7 @@ class ShearCellRun(Outcome):
 
     def final(self) -> dict:
         """The last state as a dict of floats."""
-        return {"Delta": float(self.Delta[-1]), "Lambda": float(self.Lambda[-1]),
-                "T": float(self.T[-1]), "strain_rate": float(self.strain_rate[-1])}
+        return {k: float(getattr(self, k)[-1]) for k in ("Delta", "Lambda", "T", "strain_rate")}
 
 
 def integrate_shear_cell(theta_deg: float, sigma: float, params: STZParameters, t_end: float,
@@ -674,8 +646,7 @@ def integrate_shear_cell(theta_deg: float, sigma: float, params: STZParameters, 
     initial : tuple of float — (Δ, Λ, T/σ) at t = 0.
     rtol, atol : float — LSODA's tolerances (SolverError if it stops before ``t_end``).
     """
-    if not (math.isfinite(sigma) and sigma > 0):
-        raise InputError(f"shear stress σ must be finite and positive, got {sigma!r}")
+    check_positive("shear stress σ", sigma)
     if not (math.isfinite(t_end) and t_end > 1.0):
         raise InputError(f"t_end must be finite and > 1, got {t_end!r}")
     zeta = float(stress_ratio(theta_deg))

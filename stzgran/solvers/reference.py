@@ -1,12 +1,10 @@
 """Independent high-order reference for the steady nonlocal profile on an incline.
 
-It measures the errors of :mod:`stzgran.solvers.steady` and shares no discretisation with
-it: Nyström on the kernel itself in t, y = H(1 − t²), split around the kernel's exact
-principal eigenfunction, with the defect A κ1(H) − 1 in 40 digits, on Gauss–Legendre
-elements of p nodes; each rung of :data:`LADDER` starts from the previous one and the
-estimate is the relative change between the last two. Equations (1) and (2) are those of
-``docs/reference.md``. Units: ρg = 1, lengths in ℓ, u(0) = 0, du/dy = 2 ε̇. Needs mpmath
-(``pip install 'stzgran[test]'``). Entry: :func:`reference_profile`.
+It shares no discretisation with :mod:`stzgran.solvers.steady`: Nyström on the kernel in t,
+y = H(1 − t²), around the kernel's principal eigenfunction, on Gauss–Legendre elements; the
+estimate is the change between the last two rungs of :data:`LADDER`. Equations (1), (2):
+``docs/reference.md``. Needs mpmath (``pip install 'stzgran[test]'``).
+Entry: :func:`reference_profile`.
 """
 
 from __future__ import annotations
@@ -18,8 +16,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+try:
+    import mpmath
+except ImportError as exc:  # pragma: no cover - mpmath ships with the test extra
+    raise ImportError("stzgran.solvers.reference needs mpmath: "
+                      "pip install 'stzgran[test]'") from exc
+
 from stzgran.model import check_rates, hstop_exact, linear_gain, stress_ratio
-from stzgran.parameters import STZParameters
+from stzgran.parameters import STZParameters, check_positive
 from stzgran.status import InputError, Outcome, Status, shown_against
 
 #: Refinement ladder: (nodes per element p, surface grading ratio in t, base ratio in y).
@@ -42,34 +46,19 @@ _Problem = namedtuple("_Problem", "theta_deg H zeta sin_t A tau cosh gamma ell E
                                   "kappa1 defect")
 
 
-def _mpmath():
-    """mpmath, for the 40-digit evaluations (no double-precision fallback)."""
-    try:
-        import mpmath
-    except ImportError as exc:  # pragma: no cover - mpmath ships with the test extra
-        raise ImportError("stzgran.solvers.reference needs mpmath: "
-                          "pip install 'stzgran[test]'") from exc
-    return mpmath
-
-
 def _problem(theta_deg, H, params: STZParameters) -> _Problem:
-    if not (isinstance(H, (int, float)) and math.isfinite(H) and H > 0):
-        raise InputError(f"layer height H must be finite and positive, got {H!r}")
+    check_positive("layer height H", H)
     zeta = float(stress_ratio(theta_deg))
     A = float(linear_gain(zeta, params))
     hstop = float(hstop_exact(theta_deg, params))
     if not H > hstop:
         raise InputError(f"H = {H:g} ≤ H_stop(θ = {theta_deg:g}°) = {hstop:.6g}: the layer "
                          "is jammed and has no flowing profile; give H > H_stop")
-    from scipy.optimize import brentq
-    mpmath = _mpmath()
-    beta = H / (2.0 * params.ell)
     # x = kH/2, the root in (0, π/2) of x tan x = H/(2ℓ); A κ1 − 1 in 40 digits.
-    x = brentq(lambda x: x * math.sin(x) - beta * math.cos(x), 0.0, math.pi / 2,
-               xtol=1e-16, rtol=1e-15)
     with mpmath.workdps(40):
         beta = mpmath.mpf(H) / (2 * mpmath.mpf(params.ell))
-        x = mpmath.findroot(lambda x: x * mpmath.sin(x) - beta * mpmath.cos(x), x)
+        x = mpmath.findroot(lambda x: x * mpmath.sin(x) - beta * mpmath.cos(x),
+                            (0, mpmath.pi / 2), solver="anderson")
         z = 2 * x * mpmath.mpf(params.ell) / mpmath.mpf(H)
         defect, x = float(mpmath.mpf(A) / (1 + z * z) - 1), float(x)
     k = 2.0 * x / H
@@ -149,11 +138,15 @@ class _Mesh:
         """Element e lies in the upper half (t² ≤ 1/2), where t is the accurate variable."""
         return self.t_edges[e + 1] ** 2 <= 0.5 + 1e-15
 
+    def ends(self, e) -> tuple:
+        """Ends of element e in its accurate variable (t upper, s = 1 − t lower)."""
+        edges = self.t_edges if self.upper(e) else self.s_edges
+        return edges[e], edges[e + 1]
+
 
 @functools.lru_cache(maxsize=None)
 def _gauss(p):
     """Gauss–Legendre nodes and weights on [−1, 1], polished in 40 digits."""
-    mpmath = _mpmath()
     xs, ws = [], []
     with mpmath.workdps(40):
         for x0 in np.polynomial.legendre.leggauss(p)[0]:
@@ -203,11 +196,7 @@ def _mesh(H, ell, p, surface_ratio, base_ratio) -> _Mesh:
 
 
 def _kernel_rows(H, ell, mesh: _Mesh, tg: _Points):
-    """W, shape (n_targets, N): (W f)(y_i) ≈ (1/2ℓ) ∫_0^H e^{−|y_i − y'|/ℓ} f(y') dy'.
-
-    Product-integration points are placed by their offset from the target in the element's
-    accurate variable, so their distances carry no O(H eps) error.
-    """
+    """W, shape (n_targets, N): (W f)(y_i) ≈ (1/2ℓ) ∫_0^H e^{−|y_i − y'|/ℓ} f(y') dy'."""
     p = mesh.p
     dist = _distance(H, _sub(tg, (slice(None), None)), _sub(mesh.nodes, (None, slice(None))))
     W = np.exp(-dist / ell) * mesh.q[None, :] / (2.0 * ell)
@@ -231,14 +220,13 @@ def _kernel_rows(H, ell, mesh: _Mesh, tg: _Points):
         if idx.size == 0:
             continue
         # Variable v (t above the middle, s below), its range and the near point v0.
-        if upper:
-            v_lo, v_hi, v_t = ta, tb, tg.t[idx]
-        else:
-            v_lo, v_hi, v_t = mesh.s_edges[e + 1], mesh.s_edges[e], tg.s[idx]
+        v_lo, v_hi = sorted(mesh.ends(e))
+        v_t = (tg.t if upper else tg.s)[idx]
         near_lo = to_a[idx] <= to_b[idx] if upper else to_b[idx] <= to_a[idx]
         v0 = np.where(inside[idx], v_t, np.where(near_lo, v_lo, v_hi))[:, None]
         g0 = gap[idx][:, None, None]
         rows = np.zeros((idx.size, p))
+        orient = 1.0 if upper else -1.0
         for sign, v_end in ((-1.0, v_lo), (1.0, v_hi)):
             span = sign * (v_end - v0)                     # ≥ 0, in the variable v
             if np.all(span <= 0.0):
@@ -250,23 +238,17 @@ def _kernel_rows(H, ell, mesh: _Mesh, tg: _Points):
             # Offsets δ from v0, in the element's variable, that reach the distances cut_x.
             r = cut_x / H
             r0 = v0 if upper else 1.0 - v0
-            root = np.sqrt(np.maximum(r0 * r0 + (sign if upper else -sign) * r, 0.0))
+            root = np.sqrt(np.maximum(r0 * r0 + sign * orient * r, 0.0))
             with np.errstate(invalid="ignore", divide="ignore"):
                 dv = np.where(r > 0, sign * r / (r0 + root), 0.0)
             dv = sign * np.minimum(sign * dv, span)
             d0, d1 = dv[:, :-1, None], dv[:, 1:, None]
             dq = 0.5 * (d0 + d1) + 0.5 * (d1 - d0) * xg
-            vq0 = v0[..., None]
-            if upper:
-                xq, tq = H * np.abs(dq) * (2.0 * vq0 + dq), vq0 + dq
-            else:
-                xq, tq = H * np.abs(dq) * (2.0 * (1.0 - vq0) - dq), 1.0 - (vq0 + dq)
-            wq = 0.5 * np.abs(d1 - d0) * wg * 2.0 * H * tq
+            vq = v0[..., None] + dq
+            xq = H * np.abs(dq) * (2.0 * r0[..., None] + orient * dq)
+            wq = 0.5 * np.abs(d1 - d0) * wg * 2.0 * H * (vq if upper else 1.0 - vq)
             kern = np.exp(-(g0 + xq) / ell) * wq / (2.0 * ell)
-            vq = vq0 + dq
-            ref = (2.0 * vq - v_lo - v_hi) / (v_hi - v_lo)
-            if not upper:
-                ref = -ref
+            ref = (2.0 * vq - v_lo - v_hi) / (v_hi - v_lo) * orient
             rows += np.einsum("nkq,nkqm->nm", kern, np.polynomial.legendre.legvander(ref, p - 1))
         W[idx, cols] = rows @ mesh.ref_inv
     return W
@@ -280,10 +262,8 @@ def _interpolate(mesh: _Mesh, values, t, s, element=None):
     out = np.empty_like(t)
     for k in np.unique(e):
         sel = e == k
-        if mesh.upper(k):
-            lo, hi, v = mesh.t_edges[k], mesh.t_edges[k + 1], t[sel]
-        else:
-            lo, hi, v = mesh.s_edges[k], mesh.s_edges[k + 1], s[sel]
+        lo, hi = mesh.ends(k)
+        v = (t if mesh.upper(k) else s)[sel]
         ref = (2.0 * v - lo - hi) / (hi - lo)
         basis = np.polynomial.legendre.legvander(ref, mesh.p - 1) @ mesh.ref_inv
         out[sel] = basis @ values[k * mesh.p:(k + 1) * mesh.p]
@@ -298,14 +278,10 @@ def _integral_from_base(mesh: _Mesh, phi_nodes, pts: _Points):
     xg, wg = _gauss(mesh.p)
     out = np.empty_like(pts.t)
     for i, k in enumerate(e):
-        if mesh.upper(k):
-            v0, v1 = pts.t[i], mesh.t_edges[k + 1]
-            tq = 0.5 * (v0 + v1) + 0.5 * (v1 - v0) * xg
-            sq = 1.0 - tq
-        else:
-            v0, v1 = pts.s[i], mesh.s_edges[k + 1]
-            sq = 0.5 * (v0 + v1) + 0.5 * (v1 - v0) * xg
-            tq = 1.0 - sq
+        upper = mesh.upper(k)
+        v0, v1 = (pts.t if upper else pts.s)[i], mesh.ends(k)[1]
+        vq = 0.5 * (v0 + v1) + 0.5 * (v1 - v0) * xg
+        tq, sq = (vq, 1.0 - vq) if upper else (1.0 - vq, vq)
         vals = _interpolate(mesh, phi_nodes, tq, sq, element=k)
         out[i] = below[k] + np.sum(0.5 * abs(v1 - v0) * wg * 2.0 * mesh.H * tq * vals)
     return out
@@ -328,10 +304,7 @@ def _residual(prob, W, e1, g, chi, b, jac=False):
 
 
 def _newton(prob, mesh, W, e1, g, chi, b):
-    """Damped Newton on (2) bordered by ⟨e1, χ⟩ = 0; returns (χ, b, iterations, |R|).
-
-    The LU factors are kept while a step still divides the residual by 10 (chord iteration).
-    """
+    """Damped chord-Newton on (2) bordered by ⟨e1, χ⟩ = 0; returns (χ, b, iterations, |R|)."""
     from scipy.sparse import csc_matrix
     from scipy.sparse.linalg import splu
 
@@ -415,8 +388,7 @@ class ReferenceResult(Outcome):
         Parameters
         ----------
         y : array_like — heights (units of ℓ).
-        depth : array_like, optional
-            H − y to full relative precision (it matters near the surface).
+        depth : array_like, optional — H − y to full relative precision (near the surface).
 
         Returns
         -------
@@ -452,12 +424,7 @@ def reference_profile(theta_deg, H, params: STZParameters, *, digits: int = 12,
     H : float — layer height (length unit of ℓ), H > H_stop(θ).
     params : STZParameters
     digits : int — relative accuracy asked for u(H), T(0) and Δ(0), 10^−digits (1 … 16).
-    ladder : sequence of (p, surface_ratio, base_ratio)
-        Rungs tried in order; stops at the first whose estimate meets the target.
-
-    Returns
-    -------
-    ReferenceResult
+    ladder : sequence of (p, surface_ratio, base_ratio) — rungs, until an estimate meets digits.
     """
     if not (isinstance(digits, int) and 1 <= digits <= 16) or not ladder:
         raise InputError(f"digits must be an integer from 1 to 16 and the ladder non-empty, "
@@ -467,9 +434,8 @@ def reference_profile(theta_deg, H, params: STZParameters, *, digits: int = 12,
     prob = _problem(theta_deg, H, params)
     target = 10.0 ** (-digits)
     rungs, level = [], None
-    estimate = {k: math.inf for k in _QUANTITIES}
-    ends = _Points(np.array([0.0, 1.0]), np.array([1.0, 0.0]),
-                   np.array([H, 0.0]), np.array([0.0, H]))
+    estimate = dict.fromkeys(_QUANTITIES, math.inf)
+    ends = _points(H, [0.0, 1.0], [1.0, 0.0])
     for spec in ladder:
         mesh = _mesh(H, prob.ell, *spec)
         e1 = _eigenfunction(prob, mesh.nodes)
@@ -487,15 +453,12 @@ def reference_profile(theta_deg, H, params: STZParameters, *, digits: int = 12,
         _, _, Delta, T = _fields(prob, level, ends)
         u = 2.0 * level.b ** 1.5 * np.dot(mesh.q, e1 + level.chi)
         vals = {"u_surface": float(u), "T_base": float(T[1]), "Delta_base": float(Delta[1])}
-        rungs.append({"p": spec[0], "N": level.mesh.nodes.t.size,
-                      "elements": level.mesh.elements, **vals,
-                      "newton_iterations": level.iterations,
-                      "newton_residual": level.residual})
+        rungs.append({"p": spec[0], "N": mesh.nodes.t.size, "elements": mesh.elements, **vals,
+                      "newton_iterations": level.iterations, "newton_residual": level.residual})
         if level.residual > _RESIDUAL_TOL:
-            estimate = {k: math.inf for k in _QUANTITIES}
+            estimate = dict.fromkeys(_QUANTITIES, math.inf)
             break
-        if len(rungs) >= 2:
-            # Floor: a few ulps of the assembled sums.
+        if len(rungs) >= 2:  # floored at a few ulps of the assembled sums
             estimate = {k: max(abs(vals[k] - rungs[-2][k]) / abs(vals[k]), 2e-15)
                         for k in _QUANTITIES}
             if max(estimate.values()) <= target:
@@ -503,8 +466,7 @@ def reference_profile(theta_deg, H, params: STZParameters, *, digits: int = 12,
     worst = max(estimate.values())
     status = Status.CONVERGED if worst <= target else Status.TOLERANCE_NOT_MET
     message = (f"Nyström, {len(rungs)} rung(s) up to p = {rungs[-1]['p']}: largest relative "
-               f"estimate {shown_against(worst, target)} " + ("≤" if status.ok else ">")
-               + f" {target:g}")
+               f"estimate {shown_against(worst, target)} {'≤' if status.ok else '>'} {target:g}")
     return ReferenceResult(prob.theta_deg, H, prob.hstop, vals["u_surface"], vals["T_base"],
                            vals["Delta_base"], estimate, tuple(rungs), int(digits), status,
                            level.b, prob.defect, message, _prob=prob, _level=level)
