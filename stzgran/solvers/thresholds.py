@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 import numbers
+from collections import namedtuple
 from dataclasses import asdict, dataclass, replace
 from typing import Callable
 
@@ -15,7 +16,7 @@ import numpy as np
 from stzgran.model import check_angle, hstop_exact, kernel_principal_eigenvalue, linear_gain
 from stzgran.parameters import STZParameters, check_positive, check_rtol
 from stzgran.solvers.mesh import (H_OVER_ELL_RANGE, MAX_INTERVALS, MIN_INTERVALS, mass_matrix,
-                                  uniform_mesh)
+                                  tridiagonal_product, uniform_mesh)
 from stzgran.solvers.threshold_methods import (DEFAULT_METHOD, DEFAULT_RTOL, MAX_ANGLES,
                                                MESHED_METHOD_NAMES, METHOD_NAMES, method)
 from stzgran.status import InputError, Outcome, SolverError, Status, Verdict, shown_against
@@ -32,7 +33,6 @@ RICHARDSON_PART = "discretisation (Richardson table)"
 ROOT_SHARE = 0.01
 ROOT_FLOOR = 1e-13
 X_RTOL = 4 * EPS    #: scipy's smallest relative tolerance on x = log H
-BACKWARD_TOL = 1e-12    #: largest relative backward error of the principal eigenpair
 NONLINEAR_MESH = "composite"
 #: The noise probe: b_R at PROBE_POINTS heights over H (1 ± PROBE_HALF_WIDTH); NOISE_SIGMAS σ̂.
 PROBE_POINTS = 12
@@ -45,10 +45,8 @@ DYNAMIC_MIN_RTOL = 1e-3     #: smallest gap bisected beside the band (the horizo
 
 @dataclass(frozen=True)
 class HstopResult(Outcome):
-    """H_stop at one angle, a row of ``hstop.csv``: ``theta_deg`` (degrees), ``hstop`` (unit of
-    ℓ; inf at θ ≤ Φ, nan on failure), ``status``, ``method``, [``bracket_lo``, ``bracket_hi``]
-    holding the exact threshold, ``rel_error_estimate`` (what rtol bounds), ``evaluations`` (in
-    all), ``iterations`` (after the bracket search), ``message`` (what can meet a missed rtol)."""
+    """H_stop at one angle, a row of ``hstop.csv`` (its columns in ``docs/hstop.md``); the
+    ``message`` says what can meet a missed rtol."""
 
     theta_deg: float
     hstop: float
@@ -66,13 +64,8 @@ class HstopResult(Outcome):
         return asdict(self)
 
 
-@dataclass(frozen=True)
-class ErrorPart:
-    """A named relative part of an error estimate; ``falls_with_N`` if a finer mesh lowers it."""
-
-    name: str
-    value: float
-    falls_with_N: bool = False
+#: A named relative part of an error estimate; ``falls_with_N`` if a finer mesh lowers it.
+ErrorPart = namedtuple("ErrorPart", ["name", "value", "falls_with_N"], defaults=[False])
 
 
 def tolerance_message(estimate: float, rtol: float, bracket: float, parts) -> str:
@@ -239,8 +232,7 @@ def principal_eigenpair(mesh, ell: float):
     wᵀMw = 1) by Rayleigh-quotient iteration; SolverError unless w has one sign and is accurate."""
     from scipy.linalg import lapack
 
-    from stzgran.solvers.mesh import tridiagonal_product as product
-
+    product = tridiagonal_product
     def solve(off, diag, rhs):      # dgtsv overwrites its inputs; None if singular
         *_, x, info = lapack.dgtsv(off.copy(), diag.copy(), off.copy(), rhs)
         return x if info == 0 and np.all(np.isfinite(x)) else None
@@ -271,20 +263,15 @@ def principal_eigenpair(mesh, ell: float):
     r = product(s_off, s_diag, w) - rho * product(m_off, m_diag, w)
     scale = product(np.abs(s_off), s_diag, aw) + rho * product(m_off, m_diag, aw)
     residual = float(np.max(np.abs(r)) / np.max(scale))
-    if not residual <= BACKWARD_TOL or not (np.all(w > 0) or np.all(w < 0)):
+    if not residual <= 1e-12 or not (np.all(w > 0) or np.all(w < 0)):
         raise SolverError("principal eigenvalue: no eigenvector of one sign with a backward "
-                          f"error ≤ {BACKWARD_TOL:g}", residual=residual)
+                          "error ≤ 1e-12", residual=residual)
     return rho, aw / math.sqrt(float(aw @ product(m_off, m_diag, aw)))
 
 
 def discrete_nu(H: float, ell: float, N: int) -> float:
     """ν_h of the uniform N-interval mesh on [0, H] (κ_h = 1/(1 + ν_h))."""
     return principal_eigenpair(uniform_mesh(H, N), ell)[0]
-
-
-def richardson_nu(H: float, ell: float, N: int) -> float:
-    """(4 ν_2N − ν_N)/3, which removes the O(h²) term of ν_h."""
-    return (4.0 * discrete_nu(H, ell, 2 * N) - discrete_nu(H, ell, N)) / 3.0
 
 
 def richardson_table(value: Callable[[int], float], N: int) -> tuple[float, float]:
@@ -305,7 +292,9 @@ class LinearPredicate:
         self.richardson = bool(richardson)
 
     def __call__(self, H: float) -> float:
-        nu = (richardson_nu if self.richardson else discrete_nu)(H, self.ell, self.N)
+        nu = discrete_nu(H, self.ell, self.N)
+        if self.richardson:     # (4 ν_2N − ν_N)/3 removes the O(h²) term of ν_h
+            nu = (4.0 * discrete_nu(H, self.ell, 2 * self.N) - nu) / 3.0
         return (self.excess - nu) / (1.0 + nu)
 
 
@@ -463,8 +452,7 @@ def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=P
     rel_tol = check_rtol(rel_tol, "rel_tol", maximum=0.5)
     verdicts = {}
 
-    def judge(H, init="uniform"):
-        """The verdict at H, None beyond the evaluation cap or the heights a mesh resolves."""
+    def judge(H, init="uniform"):     # None beyond the evaluation cap or the meshed heights
         if H not in verdicts:
             if len(verdicts) >= max_evaluations or not (
                     H_OVER_ELL_RANGE[0] <= H / params.ell <= H_OVER_ELL_RANGE[1]):

@@ -12,7 +12,7 @@ from stzgran.status import InputError
 from stzgran.solvers.mesh import KernelOperator
 from stzgran.solvers.thresholds import (
     LINEAR_N, LinearPredicate, default_intervals, discrete_nu, find_threshold, hstop_at,
-    hstop_sweep, principal_eigenpair, richardson_nu, robin_pencil,
+    hstop_sweep, principal_eigenpair, robin_pencil,
 )
 from stzgran.solvers.mesh import graded_mesh, uniform_mesh
 from stzgran.parameters import STZParameters
@@ -72,7 +72,9 @@ def test_second_order_and_richardson_fourth_order(H):
     orders = np.log2(raw[:-1] / raw[1:])
     np.testing.assert_allclose(orders, 2.0, atol=0.01)
     assert np.all(raw > 0) and raw[-1] < (math.pi / Ns[-1]) ** 2 / 12 * 1.01
-    rich = np.array([richardson_nu(H, ELL, N) / nu - 1 for N in Ns])
+    # LinearPredicate's Richardson step, (4 ν_2N − ν_N)/3
+    rich = np.array([(4 * discrete_nu(H, ELL, 2 * N) - discrete_nu(H, ELL, N)) / 3 / nu - 1
+                     for N in Ns])
     # The remainder is ν (2kh)⁴/1440 ≤ (2π/N)⁴/1440 (derived from the uniform-mesh P1
     # dispersion relation); measured 3.9e-11 at N = 200, H = 18.4.
     assert np.all(np.abs(rich) <= (2 * math.pi / Ns) ** 4 / 1440 * 1.05 + 4e-15)
