@@ -17,26 +17,23 @@ class Method:
 
     name: str
     description: str
-    cli: bool
-    verdict: bool
+    cli: bool = True
+    verdict: bool = True
     defaults: MappingProxyType = field(default_factory=lambda: MappingProxyType({}))
 
 
 #: Every method, in the order bench reports them.
 METHODS = (
     Method("exact", "closed form H_stop = (2 ell/q) arctan(1/q), rounding-accurate",
-           cli=True, verdict=False),
+           verdict=False),
     Method("exact-bisection", "the root finder on the exact predicate A kappa1(H) - 1 "
            "(a check of the root finder)", cli=False, verdict=False),
     Method("linear", "principal eigenvalue of the discretised kernel against 1, "
-           "Richardson-extrapolated, root-found on H", cli=True, verdict=True,
-           defaults=MappingProxyType({"N": 200})),
+           "Richardson-extrapolated, root-found on H", defaults=MappingProxyType({"N": 200})),
     Method("nonlinear", "sign of the amplitude b of the steady nonlinear problem, "
-           "root-found on H from the linear threshold", cli=True, verdict=True,
-           defaults=MappingProxyType({"N": 500})),
+           "root-found on H from the linear threshold", defaults=MappingProxyType({"N": 500})),
     Method("dynamic", "bisection on the flow/jam verdict of the time integration to a "
-           "horizon", cli=True, verdict=True,
-           defaults=MappingProxyType({"N": 64, "t_end": 1e4})),
+           "horizon", defaults=MappingProxyType({"N": 64, "t_end": 1e4})),
 )
 
 METHOD_NAMES = tuple(m.name for m in METHODS)

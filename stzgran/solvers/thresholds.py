@@ -574,13 +574,13 @@ def hstop_at(theta_deg: float, params: STZParameters, method: str = DEFAULT_METH
     rtol = check_rtol(rtol)
     if method not in SOLVERS:
         raise InputError(f"unknown method {method!r}; use one of {', '.join(METHOD_NAMES)}")
+    if method in MESHED_METHOD_NAMES:
+        N = check_intervals(default_intervals(method) if N is None else N)
     excess = float(linear_gain(math.tan(math.radians(theta)), params)) - 1.0
     if excess <= 0.0:
         return HstopResult(theta, math.inf, Status.JAMS_AT_ANY_HEIGHT, method, math.inf,
                            math.inf, 0.0, 0, 0, "θ ≤ Φ: A κ1(H) < 1 at every H, no layer flows")
     start = params.ell if guess is None or not math.isfinite(guess) else guess
-    if method in MESHED_METHOD_NAMES:
-        N = check_intervals(default_intervals(method) if N is None else N)
     return SOLVERS[method](theta, params, excess=excess, rtol=rtol, N=N, start=start,
                            root_method=root_method, t_end=t_end)
 
@@ -594,9 +594,7 @@ def hstop_sweep(thetas, params: STZParameters, method: str = DEFAULT_METHOD,
     thetas = np.atleast_1d(np.asarray(thetas, dtype=float)).ravel()
     if thetas.size > MAX_ANGLES:
         raise InputError(f"{thetas.size} angles is more than the limit of {MAX_ANGLES}")
-    check_angle(thetas)
-    if method in MESHED_METHOD_NAMES and N is not None:
-        check_intervals(N)
+    check_angle(thetas)     # every angle before the first solve
     results, guess = [], None
     for theta in thetas:
         res = hstop_at(float(theta), params, method, rtol, N, guess, root_method, t_end)
