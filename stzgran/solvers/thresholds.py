@@ -1,7 +1,6 @@
 """H_stop(θ), the thinnest layer that flows at θ, by each method of
 :mod:`stzgran.solvers.threshold_methods`, behind :func:`hstop_sweep` (``docs/hstop.md``).
-scipy and the solvers are imported on use, so the closed form loads neither.
-"""
+scipy and the solvers are imported on use, so the closed form loads neither."""
 
 from __future__ import annotations
 
@@ -29,9 +28,8 @@ PREDICATE_N = method("dynamic").defaults["N"]
 USABLE_STATUSES = frozenset({Status.CLOSED_FORM, Status.CONVERGED, Status.JAMS_AT_ANY_HEIGHT,
                              Status.TOLERANCE_NOT_MET, Status.HORIZON_LIMITED})
 RICHARDSON_PART = "discretisation (Richardson table)"
-#: The root finder's share of rtol, but no less than what doubles resolve on log H.
-ROOT_SHARE = 0.01
-ROOT_FLOOR = 1e-13
+ROOT_SHARE = 0.01    #: the root finder's share of rtol
+ROOT_FLOOR = 1e-13    #: but no less than what doubles resolve on log H
 X_RTOL = 4 * EPS    #: scipy's smallest relative tolerance on x = log H
 NONLINEAR_MESH = "composite"
 #: The noise probe: b_R at PROBE_POINTS heights over H (1 ± PROBE_HALF_WIDTH); NOISE_SIGMAS σ̂.
@@ -74,8 +72,7 @@ def tolerance_message(estimate: float, rtol: float, bracket: float, parts) -> st
     listed = ", ".join(f"{p.name} {p.value:.2g}" for p in terms)
     if parts:
         listed += f"; largest: {max(terms, key=lambda p: p.value).name}"
-    head = (f"estimated relative error {shown_against(estimate, rtol, 3)} > rtol {rtol:g} "
-            f"({listed})")
+    head = f"estimated relative error {shown_against(estimate, rtol, 3)} > rtol {rtol:g} ({listed})"
     meshed = [p for p in parts if p.falls_with_N]
     falling = sum(p.value for p in meshed)
     if meshed and falling > estimate - rtol:
@@ -190,8 +187,7 @@ def rounding_part(theta: float, params: STZParameters) -> ErrorPart:
     gain = float(linear_gain(math.tan(rad), params))
     angle = EPS * rad / (math.sin(rad) * math.cos(rad))
     # 8 ulps: tan, tanh, sqrt, arctan and the division each add about one.
-    return ErrorPart("rounding of A(θ)", float(8 * EPS
-                                              + (2 * EPS + 2 * angle) * gain / (gain - 1.0)))
+    return ErrorPart("rounding of A(θ)", 8 * EPS + (2 * EPS + 2 * angle) * gain / (gain - 1.0))
 
 
 def closed_form_hstop(theta: float, params: STZParameters, *, rtol: float,
@@ -318,28 +314,27 @@ class NonlinearPredicate:
     def __init__(self, theta_deg: float, params: STZParameters,
                  N: int = method("nonlinear").defaults["N"],
                  richardson: bool = True, max_iter: int | None = None):
-        from stzgran.solvers.steady import MAX_NEWTON_ITER
-
         if float(linear_gain(math.tan(math.radians(float(theta_deg))), params)) <= 1.0:
             raise InputError(f"θ = {float(theta_deg):g}° ≤ Φ: b(H) is defined above Φ only")
         self.theta, self.params, self.N = float(theta_deg), params, int(N)
         self.richardson = bool(richardson)
-        self.max_iter = MAX_NEWTON_ITER if max_iter is None else max_iter
+        self.max_iter = max_iter
         self.last_failure, self.last_failure_status = "", None
         self._previous = {}
         self.newton_iterations = self.solves = self.fallbacks = 0
 
     def b(self, H: float, N: int) -> float:
         """b at H on N intervals: tight from the last solution on N, then default, then afresh."""
-        from stzgran.solvers.steady import NEWTON_TOL, steady_amplitude
+        from stzgran.solvers.steady import MAX_NEWTON_ITER, NEWTON_TOL, steady_amplitude
 
+        max_iter = MAX_NEWTON_ITER if self.max_iter is None else self.max_iter
         self.solves += 1
         previous = self._previous.get(N)
         attempts = [(NEWTON_TOL_TIGHT, previous), (NEWTON_TOL, previous)]
         for tol, initial in attempts + ([(NEWTON_TOL, None)] if previous else []):
             with np.errstate(all="ignore"):     # a failing Newton run may overflow
                 res = steady_amplitude(self.theta, H, self.params, N, initial=initial,
-                                       mesh_kind=NONLINEAR_MESH, tol=tol, max_iter=self.max_iter)
+                                       mesh_kind=NONLINEAR_MESH, tol=tol, max_iter=max_iter)
             self.newton_iterations += res.iterations
             if res.ok:
                 self.fallbacks += tol != NEWTON_TOL_TIGHT
@@ -366,7 +361,6 @@ class NonlinearPredicate:
         resid = values - np.polyval(coeffs, x)
         sigma = math.sqrt(float(resid @ resid) / (PROBE_POINTS - 2))
         return float(coeffs[0] / H), sigma / abs(coeffs[0]) if coeffs[0] != 0 else math.inf
-
 
 
 def nonlinear_hstop(theta: float, params: STZParameters, *, excess: float, rtol: float,
