@@ -3,24 +3,16 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from collections import namedtuple
 from types import MappingProxyType
 
 DEFAULT_RTOL = 1e-8     #: far above rounding, below any measurement's error
 MAX_ANGLES = 100_000    #: largest sweep accepted (its results are kept in memory)
 
-
-@dataclass(frozen=True)
-class Method:
-    """One H_stop method: ``name``, ``description``, if ``--method`` offers it (``cli``), if it
-    gives a one-height ``verdict``, its ``defaults`` (``N`` intervals, ``t_end`` model time)."""
-
-    name: str
-    description: str
-    cli: bool = True
-    verdict: bool = True
-    defaults: MappingProxyType = field(default_factory=lambda: MappingProxyType({}))
-
+#: One H_stop method: ``name``, ``description``, if ``--method`` offers it (``cli``), if it
+#: gives a one-height ``verdict``, its ``defaults`` (``N`` intervals, ``t_end`` model time).
+Method = namedtuple("Method", ["name", "description", "cli", "verdict", "defaults"],
+                    defaults=[True, True, MappingProxyType({})])
 
 #: Every method, in the order bench reports them.
 METHODS = (
