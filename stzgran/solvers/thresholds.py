@@ -86,13 +86,10 @@ def tolerance_message(estimate: float, rtol: float, bracket: float, parts) -> st
 
 def from_root(theta: float, method: str, root: RootResult, *, rtol: float, parts=()) -> HstopResult:
     """The HstopResult of ``root`` at ``theta`` (degrees), bound and bracket widened by parts."""
-    if not root.ok:
-        return HstopResult(theta, math.nan, root.status, method, root.lo, root.hi, math.nan,
-                           root.evaluations, root.iterations, root.message)
-    extra = float(sum(p.value for p in parts))
+    extra = float(sum(p.value for p in parts)) if root.ok else 0.0
     lo, hi = root.lo * (1.0 - extra), root.hi * (1.0 + extra)
-    estimate = root.relative_error_bound + extra
-    status, message = Status.CONVERGED, root.message
+    estimate = root.relative_error_bound + extra    # nan, as the root, unless ok
+    status, message = root.status, root.message
     if estimate > rtol:
         status = Status.TOLERANCE_NOT_MET
         message = (f"{tolerance_message(estimate, rtol, root.relative_error_bound, parts)}; "
@@ -382,7 +379,8 @@ def nonlinear_hstop(theta: float, params: STZParameters, *, excess: float, rtol:
              ErrorPart(f"rounding noise of b ({NOISE_SIGMAS:g} sigma)", NOISE_SIGMAS * noise),
              rounding_part(theta, params))
     if not all(math.isfinite(p.value) for p in parts):
-        failed = replace(root, status=Status.PREDICATE_FAILED,
+        failed = replace(root, root=math.nan, relative_error_bound=math.nan,
+                         status=Status.PREDICATE_FAILED,
                          message=f"error estimate failed: {predicate.last_failure}")
         return from_root(theta, "nonlinear", failed, rtol=rtol)
     res = from_root(theta, "nonlinear", root, rtol=rtol, parts=parts)
