@@ -225,7 +225,6 @@ def principal_eigenpair(mesh, ell: float):
     wᵀMw = 1) by Rayleigh-quotient iteration; SolverError unless w has one sign and is accurate."""
     from scipy.linalg import lapack
 
-    product = tridiagonal_product
     def solve(off, diag, rhs):      # dgtsv overwrites its inputs; None if singular
         *_, x, info = lapack.dgtsv(off.copy(), diag.copy(), off.copy(), rhs)
         return x if info == 0 and np.all(np.isfinite(x)) else None
@@ -233,11 +232,11 @@ def principal_eigenpair(mesh, ell: float):
     (s_off, s_diag), (m_off, m_diag) = robin_pencil(mesh, ell)
     w = np.ones(mesh.y.size)
     for _ in range(2):      # zero-shift steps: the first competing mode is the third, ν1/ν3 ≤ 1/9
-        w = solve(s_off, s_diag, product(m_off, m_diag, w))
+        w = solve(s_off, s_diag, tridiagonal_product(m_off, m_diag, w))
         w /= np.max(np.abs(w))
     rho = math.nan
     for _ in range(12):     # cubic convergence: 3 normally do
-        mw = product(m_off, m_diag, w)
+        mw = tridiagonal_product(m_off, m_diag, w)
         dw = np.diff(w)     # the stiffness form as squares of differences: no cancellation
         rho_new = (ell * ell * float(np.sum(dw * dw / mesh.h))
                    + ell * (w[0] ** 2 + w[-1] ** 2)) / float(w @ mw)
@@ -253,13 +252,14 @@ def principal_eigenpair(mesh, ell: float):
             break
         w = z / np.max(np.abs(z))
     aw = np.abs(w)
-    r = product(s_off, s_diag, w) - rho * product(m_off, m_diag, w)
-    scale = product(np.abs(s_off), s_diag, aw) + rho * product(m_off, m_diag, aw)
+    r = tridiagonal_product(s_off, s_diag, w) - rho * tridiagonal_product(m_off, m_diag, w)
+    scale = (tridiagonal_product(np.abs(s_off), s_diag, aw)
+             + rho * tridiagonal_product(m_off, m_diag, aw))
     residual = float(np.max(np.abs(r)) / np.max(scale))
     if not residual <= 1e-12 or not (np.all(w > 0) or np.all(w < 0)):
         raise SolverError("principal eigenvalue: no eigenvector of one sign with a backward "
                           "error ≤ 1e-12", residual=residual)
-    return rho, aw / math.sqrt(float(aw @ product(m_off, m_diag, aw)))
+    return rho, aw / math.sqrt(float(aw @ tridiagonal_product(m_off, m_diag, aw)))
 
 
 def discrete_nu(H: float, ell: float, N: int) -> float:
