@@ -1,12 +1,12 @@
 """H_stop(θ), the thinnest layer that flows at θ, by each method of
 :mod:`stzgran.solvers.threshold_methods`, behind :func:`hstop_sweep` (``docs/hstop.md``).
-scipy and the solvers are imported on use, so the closed form loads neither.
-"""
+scipy and the solvers are imported on use, so the closed form loads neither."""
 
 from __future__ import annotations
 
 import math
 import numbers
+from collections import namedtuple
 from dataclasses import asdict, dataclass, replace
 from typing import Callable
 
@@ -15,7 +15,7 @@ import numpy as np
 from stzgran.model import check_angle, hstop_exact, kernel_principal_eigenvalue, linear_gain
 from stzgran.parameters import STZParameters, check_positive, check_rtol
 from stzgran.solvers.mesh import (H_OVER_ELL_RANGE, MAX_INTERVALS, MIN_INTERVALS, mass_matrix,
-                                  uniform_mesh)
+                                  tridiagonal_product, uniform_mesh)
 from stzgran.solvers.threshold_methods import (DEFAULT_METHOD, DEFAULT_RTOL, MAX_ANGLES,
                                                MESHED_METHOD_NAMES, METHOD_NAMES, method)
 from stzgran.status import InputError, Outcome, SolverError, Status, Verdict, shown_against
@@ -28,11 +28,9 @@ PREDICATE_N = method("dynamic").defaults["N"]
 USABLE_STATUSES = frozenset({Status.CLOSED_FORM, Status.CONVERGED, Status.JAMS_AT_ANY_HEIGHT,
                              Status.TOLERANCE_NOT_MET, Status.HORIZON_LIMITED})
 RICHARDSON_PART = "discretisation (Richardson table)"
-#: The root finder's share of rtol, but no less than what doubles resolve on log H.
-ROOT_SHARE = 0.01
-ROOT_FLOOR = 1e-13
+ROOT_SHARE = 0.01    #: the root finder's share of rtol
+ROOT_FLOOR = 1e-13    #: but no less than what doubles resolve on log H
 X_RTOL = 4 * EPS    #: scipy's smallest relative tolerance on x = log H
-BACKWARD_TOL = 1e-12    #: largest relative backward error of the principal eigenpair
 NONLINEAR_MESH = "composite"
 #: The noise probe: b_R at PROBE_POINTS heights over H (1 ± PROBE_HALF_WIDTH); NOISE_SIGMAS σ̂.
 PROBE_POINTS = 12
@@ -45,10 +43,8 @@ DYNAMIC_MIN_RTOL = 1e-3     #: smallest gap bisected beside the band (the horizo
 
 @dataclass(frozen=True)
 class HstopResult(Outcome):
-    """H_stop at one angle, a row of ``hstop.csv``: ``theta_deg`` (degrees), ``hstop`` (unit of
-    ℓ; inf at θ ≤ Φ, nan on failure), ``status``, ``method``, [``bracket_lo``, ``bracket_hi``]
-    holding the exact threshold, ``rel_error_estimate`` (what rtol bounds), ``evaluations`` (in
-    all), ``iterations`` (after the bracket search), ``message`` (what can meet a missed rtol)."""
+    """H_stop at one angle, a row of ``hstop.csv`` (its columns in ``docs/hstop.md``); the
+    ``message`` says what can meet a missed rtol."""
 
     theta_deg: float
     hstop: float
@@ -66,13 +62,8 @@ class HstopResult(Outcome):
         return asdict(self)
 
 
-@dataclass(frozen=True)
-class ErrorPart:
-    """A named relative part of an error estimate; ``falls_with_N`` if a finer mesh lowers it."""
-
-    name: str
-    value: float
-    falls_with_N: bool = False
+#: A named relative part of an error estimate; ``falls_with_N`` if a finer mesh lowers it.
+ErrorPart = namedtuple("ErrorPart", ["name", "value", "falls_with_N"], defaults=[False])
 
 
 def tolerance_message(estimate: float, rtol: float, bracket: float, parts) -> str:
@@ -81,8 +72,7 @@ def tolerance_message(estimate: float, rtol: float, bracket: float, parts) -> st
     listed = ", ".join(f"{p.name} {p.value:.2g}" for p in terms)
     if parts:
         listed += f"; largest: {max(terms, key=lambda p: p.value).name}"
-    head = (f"estimated relative error {shown_against(estimate, rtol, 3)} > rtol {rtol:g} "
-            f"({listed})")
+    head = f"estimated relative error {shown_against(estimate, rtol, 3)} > rtol {rtol:g} ({listed})"
     meshed = [p for p in parts if p.falls_with_N]
     falling = sum(p.value for p in meshed)
     if meshed and falling > estimate - rtol:
@@ -96,13 +86,10 @@ def tolerance_message(estimate: float, rtol: float, bracket: float, parts) -> st
 
 def from_root(theta: float, method: str, root: RootResult, *, rtol: float, parts=()) -> HstopResult:
     """The HstopResult of ``root`` at ``theta`` (degrees), bound and bracket widened by parts."""
-    if not root.ok:
-        return HstopResult(theta, math.nan, root.status, method, root.lo, root.hi, math.nan,
-                           root.evaluations, root.iterations, root.message)
-    extra = float(sum(p.value for p in parts))
+    extra = float(sum(p.value for p in parts)) if root.ok else 0.0
     lo, hi = root.lo * (1.0 - extra), root.hi * (1.0 + extra)
-    estimate = root.relative_error_bound + extra
-    status, message = Status.CONVERGED, root.message
+    estimate = root.relative_error_bound + extra    # nan, as the root, unless ok
+    status, message = root.status, root.message
     if estimate > rtol:
         status = Status.TOLERANCE_NOT_MET
         message = (f"{tolerance_message(estimate, rtol, root.relative_error_bound, parts)}; "
@@ -197,8 +184,7 @@ def rounding_part(theta: float, params: STZParameters) -> ErrorPart:
     gain = float(linear_gain(math.tan(rad), params))
     angle = EPS * rad / (math.sin(rad) * math.cos(rad))
     # 8 ulps: tan, tanh, sqrt, arctan and the division each add about one.
-    return ErrorPart("rounding of A(θ)", float(8 * EPS
-                                              + (2 * EPS + 2 * angle) * gain / (gain - 1.0)))
+    return ErrorPart("rounding of A(θ)", 8 * EPS + (2 * EPS + 2 * angle) * gain / (gain - 1.0))
 
 
 def closed_form_hstop(theta: float, params: STZParameters, *, rtol: float,
@@ -239,8 +225,6 @@ def principal_eigenpair(mesh, ell: float):
     wᵀMw = 1) by Rayleigh-quotient iteration; SolverError unless w has one sign and is accurate."""
     from scipy.linalg import lapack
 
-    from stzgran.solvers.mesh import tridiagonal_product as product
-
     def solve(off, diag, rhs):      # dgtsv overwrites its inputs; None if singular
         *_, x, info = lapack.dgtsv(off.copy(), diag.copy(), off.copy(), rhs)
         return x if info == 0 and np.all(np.isfinite(x)) else None
@@ -248,11 +232,11 @@ def principal_eigenpair(mesh, ell: float):
     (s_off, s_diag), (m_off, m_diag) = robin_pencil(mesh, ell)
     w = np.ones(mesh.y.size)
     for _ in range(2):      # zero-shift steps: the first competing mode is the third, ν1/ν3 ≤ 1/9
-        w = solve(s_off, s_diag, product(m_off, m_diag, w))
+        w = solve(s_off, s_diag, tridiagonal_product(m_off, m_diag, w))
         w /= np.max(np.abs(w))
     rho = math.nan
     for _ in range(12):     # cubic convergence: 3 normally do
-        mw = product(m_off, m_diag, w)
+        mw = tridiagonal_product(m_off, m_diag, w)
         dw = np.diff(w)     # the stiffness form as squares of differences: no cancellation
         rho_new = (ell * ell * float(np.sum(dw * dw / mesh.h))
                    + ell * (w[0] ** 2 + w[-1] ** 2)) / float(w @ mw)
@@ -268,23 +252,19 @@ def principal_eigenpair(mesh, ell: float):
             break
         w = z / np.max(np.abs(z))
     aw = np.abs(w)
-    r = product(s_off, s_diag, w) - rho * product(m_off, m_diag, w)
-    scale = product(np.abs(s_off), s_diag, aw) + rho * product(m_off, m_diag, aw)
+    r = tridiagonal_product(s_off, s_diag, w) - rho * tridiagonal_product(m_off, m_diag, w)
+    scale = (tridiagonal_product(np.abs(s_off), s_diag, aw)
+             + rho * tridiagonal_product(m_off, m_diag, aw))
     residual = float(np.max(np.abs(r)) / np.max(scale))
-    if not residual <= BACKWARD_TOL or not (np.all(w > 0) or np.all(w < 0)):
+    if not residual <= 1e-12 or not (np.all(w > 0) or np.all(w < 0)):
         raise SolverError("principal eigenvalue: no eigenvector of one sign with a backward "
-                          f"error ≤ {BACKWARD_TOL:g}", residual=residual)
-    return rho, aw / math.sqrt(float(aw @ product(m_off, m_diag, aw)))
+                          "error ≤ 1e-12", residual=residual)
+    return rho, aw / math.sqrt(float(aw @ tridiagonal_product(m_off, m_diag, aw)))
 
 
 def discrete_nu(H: float, ell: float, N: int) -> float:
     """ν_h of the uniform N-interval mesh on [0, H] (κ_h = 1/(1 + ν_h))."""
     return principal_eigenpair(uniform_mesh(H, N), ell)[0]
-
-
-def richardson_nu(H: float, ell: float, N: int) -> float:
-    """(4 ν_2N − ν_N)/3, which removes the O(h²) term of ν_h."""
-    return (4.0 * discrete_nu(H, ell, 2 * N) - discrete_nu(H, ell, N)) / 3.0
 
 
 def richardson_table(value: Callable[[int], float], N: int) -> tuple[float, float]:
@@ -305,7 +285,9 @@ class LinearPredicate:
         self.richardson = bool(richardson)
 
     def __call__(self, H: float) -> float:
-        nu = (richardson_nu if self.richardson else discrete_nu)(H, self.ell, self.N)
+        nu = discrete_nu(H, self.ell, self.N)
+        if self.richardson:     # (4 ν_2N − ν_N)/3 removes the O(h²) term of ν_h
+            nu = (4.0 * discrete_nu(H, self.ell, 2 * self.N) - nu) / 3.0
         return (self.excess - nu) / (1.0 + nu)
 
 
@@ -329,28 +311,27 @@ class NonlinearPredicate:
     def __init__(self, theta_deg: float, params: STZParameters,
                  N: int = method("nonlinear").defaults["N"],
                  richardson: bool = True, max_iter: int | None = None):
-        from stzgran.solvers.steady import MAX_NEWTON_ITER
-
         if float(linear_gain(math.tan(math.radians(float(theta_deg))), params)) <= 1.0:
             raise InputError(f"θ = {float(theta_deg):g}° ≤ Φ: b(H) is defined above Φ only")
         self.theta, self.params, self.N = float(theta_deg), params, int(N)
         self.richardson = bool(richardson)
-        self.max_iter = MAX_NEWTON_ITER if max_iter is None else max_iter
+        self.max_iter = max_iter
         self.last_failure, self.last_failure_status = "", None
         self._previous = {}
         self.newton_iterations = self.solves = self.fallbacks = 0
 
     def b(self, H: float, N: int) -> float:
         """b at H on N intervals: tight from the last solution on N, then default, then afresh."""
-        from stzgran.solvers.steady import NEWTON_TOL, steady_amplitude
+        from stzgran.solvers.steady import MAX_NEWTON_ITER, NEWTON_TOL, steady_amplitude
 
+        max_iter = MAX_NEWTON_ITER if self.max_iter is None else self.max_iter
         self.solves += 1
         previous = self._previous.get(N)
         attempts = [(NEWTON_TOL_TIGHT, previous), (NEWTON_TOL, previous)]
         for tol, initial in attempts + ([(NEWTON_TOL, None)] if previous else []):
             with np.errstate(all="ignore"):     # a failing Newton run may overflow
                 res = steady_amplitude(self.theta, H, self.params, N, initial=initial,
-                                       mesh_kind=NONLINEAR_MESH, tol=tol, max_iter=self.max_iter)
+                                       mesh_kind=NONLINEAR_MESH, tol=tol, max_iter=max_iter)
             self.newton_iterations += res.iterations
             if res.ok:
                 self.fallbacks += tol != NEWTON_TOL_TIGHT
@@ -379,7 +360,6 @@ class NonlinearPredicate:
         return float(coeffs[0] / H), sigma / abs(coeffs[0]) if coeffs[0] != 0 else math.inf
 
 
-
 def nonlinear_hstop(theta: float, params: STZParameters, *, excess: float, rtol: float,
                     N: int, start: float, root_method: str, **_settings) -> HstopResult:
     """The ``nonlinear`` method: the root of b(H), from the linear threshold in steps of 1 %."""
@@ -399,7 +379,8 @@ def nonlinear_hstop(theta: float, params: STZParameters, *, excess: float, rtol:
              ErrorPart(f"rounding noise of b ({NOISE_SIGMAS:g} sigma)", NOISE_SIGMAS * noise),
              rounding_part(theta, params))
     if not all(math.isfinite(p.value) for p in parts):
-        failed = replace(root, status=Status.PREDICATE_FAILED,
+        failed = replace(root, root=math.nan, relative_error_bound=math.nan,
+                         status=Status.PREDICATE_FAILED,
                          message=f"error estimate failed: {predicate.last_failure}")
         return from_root(theta, "nonlinear", failed, rtol=rtol)
     res = from_root(theta, "nonlinear", root, rtol=rtol, parts=parts)
@@ -463,8 +444,7 @@ def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=P
     rel_tol = check_rtol(rel_tol, "rel_tol", maximum=0.5)
     verdicts = {}
 
-    def judge(H, init="uniform"):
-        """The verdict at H, None beyond the evaluation cap or the heights a mesh resolves."""
+    def judge(H, init="uniform"):     # None beyond the evaluation cap or the meshed heights
         if H not in verdicts:
             if len(verdicts) >= max_evaluations or not (
                     H_OVER_ELL_RANGE[0] <= H / params.ell <= H_OVER_ELL_RANGE[1]):
@@ -586,13 +566,13 @@ def hstop_at(theta_deg: float, params: STZParameters, method: str = DEFAULT_METH
     rtol = check_rtol(rtol)
     if method not in SOLVERS:
         raise InputError(f"unknown method {method!r}; use one of {', '.join(METHOD_NAMES)}")
+    if method in MESHED_METHOD_NAMES:
+        N = check_intervals(default_intervals(method) if N is None else N)
     excess = float(linear_gain(math.tan(math.radians(theta)), params)) - 1.0
     if excess <= 0.0:
         return HstopResult(theta, math.inf, Status.JAMS_AT_ANY_HEIGHT, method, math.inf,
                            math.inf, 0.0, 0, 0, "θ ≤ Φ: A κ1(H) < 1 at every H, no layer flows")
     start = params.ell if guess is None or not math.isfinite(guess) else guess
-    if method in MESHED_METHOD_NAMES:
-        N = check_intervals(default_intervals(method) if N is None else N)
     return SOLVERS[method](theta, params, excess=excess, rtol=rtol, N=N, start=start,
                            root_method=root_method, t_end=t_end)
 
@@ -606,9 +586,7 @@ def hstop_sweep(thetas, params: STZParameters, method: str = DEFAULT_METHOD,
     thetas = np.atleast_1d(np.asarray(thetas, dtype=float)).ravel()
     if thetas.size > MAX_ANGLES:
         raise InputError(f"{thetas.size} angles is more than the limit of {MAX_ANGLES}")
-    check_angle(thetas)
-    if method in MESHED_METHOD_NAMES and N is not None:
-        check_intervals(N)
+    check_angle(thetas)     # every angle before the first solve
     results, guess = [], None
     for theta in thetas:
         res = hstop_at(float(theta), params, method, rtol, N, guess, root_method, t_end)
