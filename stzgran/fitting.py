@@ -10,6 +10,7 @@ limits μ → 0 and μ → ∞ are ordinary points. Method and derivation: docs/
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -17,9 +18,8 @@ import numpy as np
 from scipy.optimize import brentq, least_squares, minimize, minimize_scalar
 from scipy.special import chdtri, fdtri, gammaincc, log_ndtr, ndtri, stdtrit
 
-from stzgran.status import InputError, SolverError
 from stzgran import model
-from stzgran.status import Outcome, Status
+from stzgran.status import InputError, Outcome, SolverError, Status
 
 #: Confidence level of every interval and band of the fits.
 LEVEL = 0.95
@@ -87,7 +87,6 @@ def _correlation(cov):
         return cov / np.outer(d, d)
 
 
-
 def _km1(x):
     """2x/sinh(2x) − 1 for x ≥ 0, without cancellation."""
     x = np.asarray(x, dtype=float)
@@ -120,18 +119,12 @@ def log_hstop_model(theta_rad, coulomb_angle_rad, ell, mu, *, jacobian=False, ta
 
     Parameters
     ----------
-    theta_rad : array_like, shape (n,)
-        Inclinations (radians).
-    coulomb_angle_rad : float
-        Φ (radians).
-    ell : float
-        STZ size ℓ (> 0), in the length unit of the result.
-    mu : float
-        μ ≥ 0; 0 and ``inf`` are the limit models.
-    jacobian : bool
-        Also return ∂ ln H/∂(Φ, ln ℓ, m), shape (n, 3), Φ in radians at fixed μ.
-    tan_ref : float
-        τ of the coordinate m = μτ/(1 + μτ).
+    theta_rad : array_like, shape (n,) — inclinations (radians)
+    coulomb_angle_rad : float — Φ (radians)
+    ell : float — STZ size ℓ (> 0), in the length unit of the result
+    mu : float — μ ≥ 0; 0 and ``inf`` are the limit models
+    jacobian : bool — also return ∂ ln H/∂(Φ, ln ℓ, m), shape (n, 3), at fixed μ
+    tan_ref : float — τ of the coordinate m = μτ/(1 + μτ)
 
     Returns
     -------
@@ -185,7 +178,6 @@ def log_band(theta_deg, coulomb_angle_rad, ell, mu, tan_ref, covariance, cov_coo
     return log_h - half, log_h + half
 
 
-
 @dataclass(frozen=True)
 class MuProfile:
     """Profile of a cost over m: its best point, interval, scan and limit (or None)."""
@@ -203,16 +195,11 @@ def profile_mu(cost_at, delta, m_bounds=(0.0, 1.0), refine=None, tie=0.0) -> MuP
 
     Parameters
     ----------
-    cost_at : callable
-        m → cost minimised over the other parameters (``inf`` where no fit exists).
-    delta : float or callable
-        Cost increase bounding the interval, or a function of the minimum cost giving it.
-    m_bounds : tuple of float
-        Range scanned, within [0, 1].
-    refine : callable, optional
-        m_start → (m, cost) of the fit with m free; replaces the best when lower.
-    tie : float
-        Cost differences below this are rounding (a limit that close is preferred).
+    cost_at : callable — m → cost minimised over the other parameters (``inf``: no fit)
+    delta : float or callable — cost increase bounding the interval (or min cost → it)
+    m_bounds : tuple of float — range scanned, within [0, 1]
+    refine : callable, optional — m_start → (m, cost) of the fit with m free
+    tie : float — cost differences below this are rounding (a limit that close wins)
     """
     lo, hi = m_bounds
     grid = np.linspace(lo, hi, PROFILE_POINTS)
@@ -274,6 +261,19 @@ def profile_mu(cost_at, delta, m_bounds=(0.0, 1.0), refine=None, tie=0.0) -> MuP
                 else (lo, hi))
     return MuProfile(m_best, c_best, interval, grid, costs, limit)
 
+
+def _limit_of(mu) -> str | None:
+    """The limit model μ is, or None."""
+    return "mu->0" if mu == 0 else "mu->inf" if math.isinf(mu) else None
+
+
+def _profile_or_fix(cost_at, mu_fixed, tau, delta, m_bounds=(0.0, 1.0), refine=None, tie=0.0):
+    """Profile m, or hold μ at ``mu_fixed``: (m, limit, interval_m, MuProfile or None)."""
+    if mu_fixed is None:
+        prof = profile_mu(cost_at, delta, m_bounds, refine, tie)
+        return prof.m_best, prof.limit, prof.interval_m, prof
+    m = mu_to_m(mu_fixed, tau)
+    return m, _limit_of(mu_fixed), (m, m), None
 
 
 @dataclass(frozen=True)
@@ -356,7 +356,6 @@ def _fmt(x) -> str:
     return "∞" if math.isinf(x) else f"{x:.4g}"
 
 
-
 @dataclass(frozen=True)
 class IdentifiableFit(Outcome):
     """An STZ fit in (Φ, ℓ, μ) of an H_stop table.
@@ -380,7 +379,6 @@ class IdentifiableFit(Outcome):
     weighted: bool
     covariance: np.ndarray
     cov_coordinates: tuple
-    correlation: np.ndarray
     coordinates: tuple
     condition_number: float
     status: Status
@@ -392,6 +390,10 @@ class IdentifiableFit(Outcome):
     @property
     def n_points(self) -> int:
         return int(self.residuals.size)
+
+    @property
+    def correlation(self) -> np.ndarray:
+        return _correlation(self.covariance)
 
     @property
     def rms(self) -> float:
@@ -532,16 +534,11 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
 
     Parameters
     ----------
-    theta_deg, hstop : array_like, shape (n,)
-        Angles (degrees) and H_stop (> 0, unit of ℓ).
-    sigma : array_like, shape (n,), optional
-        Absolute uncertainties of H_stop (> 0): weighted fit, χ² with known σ.
-    fixed : dict, optional
-        ``phi`` (degrees), ``ell``, ``mu`` (0 and inf are the limits) held fixed.
-    start : dict, optional
-        First start of ``phi``, ``ell`` and ``mu`` (the profile scan of μ still runs).
-    bounds : dict, optional
-        name → (lo, hi): ``phi`` (degrees, within (0, θ_min)), ``ell``, ``mu``.
+    theta_deg, hstop : array_like, shape (n,) — angles (degrees), H_stop (> 0, unit of ℓ)
+    sigma : array_like, shape (n,), optional — absolute uncertainties of H_stop: χ² fit
+    fixed : dict, optional — ``phi`` (degrees), ``ell``, ``mu`` (0, inf: limits) held fixed
+    start : dict, optional — first start of ``phi``, ``ell``, ``mu`` (the μ scan still runs)
+    bounds : dict, optional — name → (lo, hi): ``phi`` (degrees, in (0, θ_min)), ``ell``, ``mu``
 
     Raises
     ------
@@ -589,7 +586,7 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
             "ln_ell": math.log(fixed.get("ell", start.get("ell", 1.0))),
             "m": mu_to_m(fixed.get("mu", start.get("mu", 1.0)), tau)}
     base["phi"] = min(max(base["phi"], prob.lo["phi"]), prob.hi["phi"])
-    memo, warm = {}, {"v": dict(base) if start else None}
+    warm = dict(base) if start else None
     scan = set(np.linspace(*m_bounds, PROFILE_POINTS).tolist())
 
     def screen(m):
@@ -613,14 +610,14 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
             scored.append((float(r @ r), c))
         return scored
 
+    @functools.lru_cache(maxsize=None)
     def inner_fit(m):
-        """(cost, values, status, message) of the fit of (Φ, ln ℓ) at this m (memoised)."""
+        """(cost, values, status, message) of the fit of (Φ, ln ℓ) at this m."""
+        nonlocal warm
         m = float(m)
-        if m in memo:
-            return memo[m]
-        candidates = [] if warm["v"] is None else [dict(warm["v"], m=m)]
+        candidates = [] if warm is None else [dict(warm, m=m)]
         # The Φ screen guards the scan's points against a wrong basin.
-        screened = "phi" in inner and (warm["v"] is None or m in scan)
+        screened = "phi" in inner and (warm is None or m in scan)
         if screened:
             candidates += screen(m)
         elif not candidates:
@@ -629,50 +626,41 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
         if not scored and "phi" in inner and not screened:
             scored = scored_of(screen(m))
         if not scored:
-            memo[m] = (math.inf, None, Status.NOT_CONVERGED, "no start keeps every angle "
-                       "above Φ")
-            return memo[m]
+            return math.inf, None, Status.NOT_CONVERGED, "no start keeps every angle above Φ"
         v, cost, status, msg = prob.solve(inner, min(scored, key=lambda s: s[0])[1])
-        memo[m] = (cost, v, status, msg)
-        warm["v"] = v
-        return memo[m]
+        warm = v
+        return cost, v, status, msg
+
+    def refine(m0):
+        nonlocal warm
+        v0 = inner_fit(m0)[1]
+        if v0 is None:
+            return m0, math.inf
+        m_start = m0 if start.get("mu") is None else mu_to_m(start["mu"], tau)
+        v1, c1, status1, _ = prob.solve(inner + ["m"], dict(v0, m=m_start))
+        if not status1.ok:
+            return m0, math.inf
+        warm = v1
+        return v1["m"], c1
 
     dof = theta.size - len(free)
-    prof = None
-    if "mu" in fixed:
-        m_fixed = mu_to_m(fixed["mu"], tau)
-        cost, v, status, msg = inner_fit(m_fixed)
-        limit = ("mu->0" if fixed["mu"] == 0 else "mu->inf" if math.isinf(fixed["mu"])
-                 else None)
-        interval_m = (m_fixed, m_fixed)
+    if "mu" not in fixed and not math.isfinite(min(inner_fit(m)[0]
+                                                    for m in np.linspace(*m_bounds, 3))):
+        raise InputError("no Coulomb angle within the bounds keeps every data angle in "
+                         "the flowing region; widen --bounds for phi")
+    if weighted:
+        delta = CHI2_1_95
+    elif dof > 0:
+        # Unknown σ: the F-test form of the likelihood ratio, s² estimated by RSS/dof.
+        def delta(cost_best):
+            return cost_best * float(fdtri(1, dof, LEVEL)) / dof
     else:
-        def refine(m0):
-            v0 = inner_fit(m0)[1]
-            if v0 is None:
-                return m0, math.inf
-            m_start = m0 if start.get("mu") is None else mu_to_m(start["mu"], tau)
-            v1, c1, status1, _ = prob.solve(inner + ["m"], dict(v0, m=m_start))
-            if not status1.ok:
-                return m0, math.inf
-            warm["v"] = v1
-            return v1["m"], c1
-
-        if not math.isfinite(min(inner_fit(m)[0] for m in np.linspace(*m_bounds, 3))):
-            raise InputError("no Coulomb angle within the bounds keeps every data angle in "
-                             "the flowing region; widen --bounds for phi")
-        if weighted:
-            delta = CHI2_1_95
-        elif dof > 0:
-            # Unknown σ: the F-test form of the likelihood ratio, s² estimated by RSS/dof.
-            def delta(cost_best):
-                return cost_best * float(fdtri(1, dof, LEVEL)) / dof
-        else:
-            delta = math.inf
-        # Costs closer than Σ w² · (1e-14)² (rounding of the residuals) are a tie.
-        tie = float(np.sum(w * w)) * 1e-14 ** 2
-        prof = profile_mu(lambda m: inner_fit(m)[0], delta, m_bounds, refine, tie)
-        cost, v, status, msg = inner_fit(prof.m_best)
-        limit, interval_m = prof.limit, prof.interval_m
+        delta = math.inf
+    # Costs closer than Σ w² · (1e-14)² (rounding of the residuals) are a tie.
+    tie = float(np.sum(w * w)) * 1e-14 ** 2
+    m, limit, interval_m, prof = _profile_or_fix(lambda m: inner_fit(m)[0], fixed.get("mu"),
+                                                 tau, delta, m_bounds, refine, tie)
+    cost, v, status, msg = inner_fit(m)
     if v is None:
         raise InputError("no start within the bounds keeps every data angle above the "
                          "Coulomb angle; widen --bounds for phi")
@@ -716,8 +704,8 @@ def _finish(prob, v, status, msg, free, fixed, limit, interval_m, prof, bnd, dof
                                       ell * float(se.get("ln_ell", 0.0)), mu_to_m(mu, tau),
                                       interval_m, limit, tau, fixed, at_bound)
     return IdentifiableFit(report, phi, ell, mu, tau, prob.theta, residuals, w, cost, dof,
-                           weighted, cov, cov_coords, _correlation(cov), coords, cond,
-                           status, msg, prob.nfev, prof, bnd)
+                           weighted, cov, cov_coords, coords, cond, status, msg, prob.nfev,
+                           prof, bnd)
 
 
 def loo_log_predictions(fit: IdentifiableFit, log_data):
@@ -1108,16 +1096,14 @@ OUTCOMES_METHOD = ("probit likelihood P(flows) = Phi_N((ln H - ln H_stop(theta))
 class OutcomesFit(Outcome):
     """Result of :func:`fit_outcomes`.
 
-    ``phi_deg``, ``ell``, ``mu`` (0 or inf at a limit) and ``scatter`` s are the optimum;
+    ``mu`` (0 or inf at a limit) and ``scatter`` s are the optimum with ``report``'s Φ, ℓ;
     ``covariance`` is over ``cov_coords`` (Φ in radians, ln ℓ[, m]) for the band;
     ``predicted_flow`` is H > H_stop(θ) and ``correct`` whether that matches; ``separable``
-    when the curve classifies every outcome right (then s and the curve's place in the gap
-    are not determined).
+    when every outcome is classified right (then s and the curve's place in the gap are not
+    determined).
     """
 
     report: IdentifiableReport
-    phi_deg: float
-    ell: float
     mu: float
     scatter: float
     scatter_stderr: float
@@ -1127,9 +1113,20 @@ class OutcomesFit(Outcome):
     nll: float
     predicted_flow: np.ndarray
     correct: np.ndarray
-    separable: bool
     status: Status
     message: str
+
+    @property
+    def phi_deg(self) -> float:
+        return self.report.coulomb_angle_deg
+
+    @property
+    def ell(self) -> float:
+        return self.report.ell
+
+    @property
+    def separable(self) -> bool:
+        return bool(np.all(self.correct))
 
     def log_hstop(self, theta_deg):
         """ln H_stop at ``theta_deg`` (degrees), shape (m,); inf at θ ≤ Φ."""
@@ -1228,12 +1225,9 @@ def fit_outcomes(theta_deg, H, flows, mu_fixed: float | None = None) -> Outcomes
 
     Parameters
     ----------
-    theta_deg, H : array_like, shape (n,)
-        Angles (degrees) and layer heights (their unit becomes ℓ's).
-    flows : array_like of bool, shape (n,)
-        True where the layer flowed (checked by :func:`check_outcomes`).
-    mu_fixed : float, optional
-        Hold μ at this value (0 and inf for the limits) instead of profiling it.
+    theta_deg, H : array_like, shape (n,) — angles (degrees), layer heights (unit of ℓ)
+    flows : array_like of bool, shape (n,) — where the layer flowed (see check_outcomes)
+    mu_fixed : float, optional — hold μ at this value (0 and inf: the limits)
     """
     theta = np.asarray(theta_deg, dtype=float)
     flows = np.asarray(flows, dtype=bool)
@@ -1243,42 +1237,35 @@ def fit_outcomes(theta_deg, H, flows, mu_fixed: float | None = None) -> Outcomes
     phi_hi = math.radians(theta_min - PHI_GAP_DEG)
     bounds = [(math.radians(OUTCOMES_PHI_MIN_DEG), phi_hi),
               tuple(map(math.log, OUTCOMES_ELL_BOUNDS)), tuple(map(math.log, SCATTER_BOUNDS))]
-    memo, warm = {}, {"x": None}
+    warm = None
 
+    @functools.lru_cache(maxsize=None)
     def inner_fit(m):
+        nonlocal warm
         m = float(m)
-        if m not in memo:
-            mu = m_to_mu(m, tau)
-            # The warm start and one fresh start; every fresh start only for the first m.
-            starts = [] if warm["x"] is None else [warm["x"]]
-            offsets = START_PHI_OFFSETS_DEG if warm["x"] is None else START_PHI_OFFSETS_DEG[1:2]
-            for off in offsets:
-                phi = math.radians(max(theta_min - off, OUTCOMES_PHI_MIN_DEG))
-                shape = log_hstop_model(lik.theta, phi, 1.0, mu)
-                ok = np.isfinite(shape)
-                # The scatter starts at 0.2.
-                starts.append((phi, float(np.median(lik.log_H[ok] - shape[ok])),
-                               math.log(0.2)))
-            sols = [_minimise(lik, x0, bounds, m) for x0 in starts]
-            memo[m] = min(sols, key=lambda s: s.fun)
-            warm["x"] = tuple(memo[m].x)
-        return memo[m]
+        mu = m_to_mu(m, tau)
+        # The warm start and one fresh start; every fresh start only for the first m.
+        starts = [] if warm is None else [warm]
+        for off in START_PHI_OFFSETS_DEG if warm is None else START_PHI_OFFSETS_DEG[1:2]:
+            phi = math.radians(max(theta_min - off, OUTCOMES_PHI_MIN_DEG))
+            shape = log_hstop_model(lik.theta, phi, 1.0, mu)
+            ok = np.isfinite(shape)
+            # The scatter starts at 0.2.
+            starts.append((phi, float(np.median(lik.log_H[ok] - shape[ok])), math.log(0.2)))
+        best = min((_minimise(lik, x0, bounds, m) for x0 in starts), key=lambda s: s.fun)
+        warm = tuple(best.x)
+        return best
 
     def refine(m0):
-        sol0 = inner_fit(m0)
-        sol = _minimise(lik, (*sol0.x, m0), bounds + [(0.0, 1.0)])
+        nonlocal warm
+        sol = _minimise(lik, (*inner_fit(m0).x, m0), bounds + [(0.0, 1.0)])
         if not sol.success:
             return m0, math.inf
-        warm["x"] = tuple(sol.x[:3])
+        warm = tuple(sol.x[:3])
         return float(sol.x[3]), 2.0 * float(sol.fun)
 
-    if mu_fixed is None:
-        prof = profile_mu(lambda m: 2.0 * inner_fit(m).fun, CHI2_1_95, (0.0, 1.0), refine)
-        m, limit, interval_m = prof.m_best, prof.limit, prof.interval_m
-    else:
-        m = mu_to_m(mu_fixed, tau)
-        limit = "mu->0" if mu_fixed == 0 else "mu->inf" if math.isinf(mu_fixed) else None
-        interval_m = (m, m)
+    m, limit, interval_m, _ = _profile_or_fix(lambda m: 2.0 * inner_fit(m).fun, mu_fixed, tau,
+                                              CHI2_1_95, refine=refine)
     best = inner_fit(m)
     mu = m_to_mu(m, tau)
     x = np.array(best.x)
@@ -1309,10 +1296,8 @@ def fit_outcomes(theta_deg, H, flows, mu_fixed: float | None = None) -> Outcomes
     keep = [0, 1] + ([3] if interior else [])
     cov_coords = ("phi", "ln_ell") + (("m",) if interior else ())
     predicted = lik.log_H > log_hstop_model(lik.theta, phi, ell, mu)
-    separable = bool(np.all(predicted == flows))
-    return OutcomesFit(report, math.degrees(phi), ell, mu, s, s * float(sd[2]), tau,
-                       cov[np.ix_(keep, keep)], cov_coords, float(best.fun), predicted,
-                       predicted == flows, separable,
+    return OutcomesFit(report, mu, s, s * float(sd[2]), tau, cov[np.ix_(keep, keep)],
+                       cov_coords, float(best.fun), predicted, predicted == flows,
                        Status.CONVERGED if best.success else Status.NOT_CONVERGED,
                        str(best.message))
 
