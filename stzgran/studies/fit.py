@@ -721,24 +721,31 @@ def _timed(func):
     return value, time.perf_counter() - start
 
 
-def _write_all(out, frame, figures, velocity, doc):
-    """fit.csv, the figures, velocity.csv/png and fit.json (with every figure's words)."""
-    if frame is not None:
-        out.write_csv("fit.csv", frame)
-    if velocity is not None:
-        out.write_csv("velocity.csv", velocity.frame)
-        figures = list(figures) + [velocity.figure()]
-    for f in figures:
-        out.save_figure(f.file, f.fig, **f.save)
-    if figures:
-        doc["figures"] = [f.entry() for f in figures]
-    out.write_json("fit.json", doc)
+def _run(params, method, settings, results, seconds, fits, frame, figures, velocity, lines):
+    """The FitRun: fit.csv, ``figures()``, velocity.csv/png, fit.json and the summary."""
+    from stzgran.io.output import sidecar
+
+    doc = sidecar("fit", params, method=method, settings=settings, wall_time_s=seconds,
+                  results=results, status=run_status(*fits, velocity and velocity.fit))
+
+    def write(out):
+        drawn = figures()
+        if frame is not None:
+            out.write_csv("fit.csv", frame)
+        if velocity is not None:
+            out.write_csv("velocity.csv", velocity.frame)
+            drawn.append(velocity.figure())
+        for f in drawn:
+            out.save_figure(f.file, f.fig, **f.save)
+        if drawn:
+            doc["figures"] = [f.entry() for f in drawn]
+        out.write_json("fit.json", doc)
+
+    return FitRun(write, tuple(lines + velocity_summary_lines(velocity)))
 
 
 def _table_run(loaded, vtable, params, kwargs, progress) -> FitRun:
     """One H_stop table (and its velocities with --velocity)."""
-    from stzgran.io.output import sidecar
-
     table, sigma, warnings = loaded
     if progress is not None:
         progress(lambda: f"fitting {table_name(table)}")
@@ -751,15 +758,14 @@ def _table_run(loaded, vtable, params, kwargs, progress) -> FitRun:
         return study, velocity_after(vtable, fitted, study.results,
                                      f"fitted to {table_name(table)}")
 
+    def figures():
+        fig, words = fit_study_figure(study)
+        return [Figure("fit.png", fig, words["title"], words["caption"],
+                       {"dpi": FIGURE_DPI, "tight": False})]
+
     (study, velocity), seconds = _timed(compute)
-    fig, words = fit_study_figure(study)
-    drawn = Figure("fit.png", fig, words["title"], words["caption"],
-                   {"dpi": FIGURE_DPI, "tight": False})
-    doc = sidecar("fit", study.fitted, method=FIT_METHOD, settings=study.settings,
-                  wall_time_s=seconds, results=study.results,
-                  status=run_status(study.stz, velocity and velocity.fit))
-    return FitRun(lambda out: _write_all(out, study.frame, [drawn], velocity, doc),
-                  tuple(fit_summary_lines(study) + velocity_summary_lines(velocity)))
+    return _run(study.fitted, FIT_METHOD, study.settings, study.results, seconds, [study.stz],
+                study.frame, figures, velocity, fit_summary_lines(study))
 
 
 def _tables_run(loaded, params, kwargs) -> FitRun:
@@ -767,7 +773,6 @@ def _tables_run(loaded, params, kwargs) -> FitRun:
     import numpy as np
     import pandas as pd
 
-    from stzgran.io.output import sidecar
     from stzgran.plotting.fit import tables_figure
 
     studies, seconds = _timed(lambda: [run_fit_study(t, params, sigma=sigma, warnings=w,
@@ -793,21 +798,18 @@ def _tables_run(loaded, params, kwargs) -> FitRun:
                     "empirical fit laws, not raw measurements.")
     frame = pd.concat([s.frame.assign(table=table_name(s.table))[
         ["table", *s.frame.columns]] for s in studies], ignore_index=True)
-    doc = sidecar("fit", params, method=FIT_METHOD, wall_time_s=seconds, results=results,
-                  settings={"tables": [s.settings for s in studies]},
-                  status=run_status(*(s.stz for s in studies)))
 
-    def write(out):
+    def figures():
         fig = tables_figure(entries, title=title, caption=caption, ylabel=ylabel)
-        _write_all(out, frame, [Figure("fit.png", fig, title, caption)], None, doc)
+        return [Figure("fit.png", fig, title, caption)]
 
-    return FitRun(write, tuple(lines))
+    return _run(params, FIT_METHOD, {"tables": [s.settings for s in studies]}, results,
+                seconds, [s.stz for s in studies], frame, figures, None, lines)
 
 
 def _outcomes_run(path, cols, vtable, params, mu_fixed=None) -> FitRun:
     """--outcomes FILE (and optionally --velocity): the probit fit and its outputs."""
     from stzgran.fitting import OUTCOMES_METHOD
-    from stzgran.io.output import sidecar
     from stzgran.io.tables import load_outcomes_table
 
     table = load_outcomes_table(path, cols["theta"], cols["H"], cols["outcome"])
@@ -822,18 +824,14 @@ def _outcomes_run(path, cols, vtable, params, mu_fixed=None) -> FitRun:
     if not study.fit.ok:
         raise SolverError(f"the outcomes fit did not converge: {study.fit.message}",
                           status=study.fit.status)
-    doc = sidecar("fit", study.params, method=OUTCOMES_METHOD, settings=study.settings,
-                  wall_time_s=seconds, results=study.results,
-                  status=run_status(study.fit, velocity and velocity.fit))
-    return FitRun(lambda out: _write_all(out, study.frame, [study.figure(
-        f"H (column {cols['H']})")], velocity, doc),
-        tuple(outcomes_summary_lines(study) + velocity_summary_lines(velocity)))
+    return _run(study.params, OUTCOMES_METHOD, study.settings, study.results, seconds,
+                [study.fit], study.frame, lambda: [study.figure(f"H (column {cols['H']})")],
+                velocity, outcomes_summary_lines(study))
 
 
 def _velocity_only_run(vtable, params) -> FitRun:
     """--velocity alone: the scale at the --config/override (γ, μ, ℓ), no H_stop fit."""
     from stzgran.fitting import VELOCITY_METHOD
-    from stzgran.io.output import sidecar
 
     results = {"hstop_fit": None}
     velocity, seconds = _timed(lambda: velocity_after(
@@ -842,8 +840,5 @@ def _velocity_only_run(vtable, params) -> FitRun:
     results["note"] = ("no H_stop table fitted; (γ, μ, ℓ) as given. The parameters block "
                        "writes the fitted scale as E0 = scale^(2/3) at α = 1 (only "
                        "E0^(3/2)/√α is determined)")
-    doc = sidecar("fit", params.with_(E0=f.scale ** (2.0 / 3.0), alpha=1.0),
-                  method=VELOCITY_METHOD, settings={"N": f.N}, wall_time_s=seconds,
-                  results=results, status=run_status(f))
-    return FitRun(lambda out: _write_all(out, None, [], velocity, doc),
-                  tuple(velocity_summary_lines(velocity)))
+    return _run(params.with_(E0=f.scale ** (2.0 / 3.0), alpha=1.0), VELOCITY_METHOD,
+                {"N": f.N}, results, seconds, [f], None, list, velocity, [])
