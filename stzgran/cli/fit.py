@@ -46,29 +46,21 @@ def _items(option, items, form):
 
 @click.command()
 @click.option("--data", "data_files", multiple=True, metavar="FILE|NAME",
-              help="H_stop table: a CSV with a header row, a θ column in degrees and one "
-                   "H_stop column (its unit becomes the unit of ℓ), one row per angle; or a "
-                   "bundled table's name (see --list-data). Repeat to fit several tables "
-                   "into one figure (default: forterre-pouliquen-2003).")
-@click.option("--list-data", is_flag=True,
-              help="List the bundled tables' names with their provenance, and exit.")
+              help="H_stop table: a CSV with a header row, θ in degrees and one H_stop column, "
+                   "or a bundled table's name; repeatable (default: forterre-pouliquen-2003).")
+@click.option("--list-data", is_flag=True, help="List the bundled tables, and exit.")
 @click.option("--theta-col", default="theta_deg", show_default=True,
               help="Column holding θ in degrees.")
 @click.option("--hstop-col", default="hstop_d", show_default=True,
               help="Column holding H_stop (its unit becomes the unit of ℓ).")
 @click.option("--sigma-col", default=None, metavar="NAME",
-              help="Column of absolute uncertainties of H_stop (its unit, > 0): weighted "
-                   "fit, with χ²/dof and its p-value.")
+              help="Column of absolute uncertainties of H_stop: a weighted fit with χ².")
 @click.option("--d", "bead_d", type=float, default=None, metavar="VALUE",
-              help="Bead diameter in the table's length unit (> 0): also report ℓ/d and "
-                   "the NGF A per grain.")
+              help="Bead diameter in the table's length unit: also report ℓ/d, NGF A per grain.")
 @click.option("--outcomes", "outcomes_file", type=click.Path(dir_okay=False), default=None,
-              help="Fit flow/arrest outcomes instead of a table: a CSV with a header row and "
-                   "columns θ (degrees), H and outcome (flows or stops), one row per run.")
+              help="Fit flow/arrest outcomes instead: a CSV of θ, H and flows|stops per run.")
 @click.option("--velocity", "velocity_file", type=click.Path(dir_okay=False), default=None,
-              help="Also fit the velocity scale E0^(3/2)/√α to a CSV of steady surface "
-                   "velocities (columns θ in degrees, H, u_surface; model units at ρg = 1), "
-                   "at the fitted (γ, μ, ℓ), or at the given ones without --data/--outcomes.")
+              help="Also fit E0^(3/2)/√α to a CSV of steady surface velocities (θ, H, u).")
 @click.option("--H-col", "H_col", default="H", show_default=True,
               help="Column holding the layer height H (--outcomes, --velocity).")
 @click.option("--outcome-col", default="outcome", show_default=True,
@@ -76,15 +68,12 @@ def _items(option, items, form):
 @click.option("--u-col", default="u_surface", show_default=True,
               help="Column holding the surface velocity (--velocity).")
 @click.option("--fix", "fix_items", multiple=True, metavar="NAME[=VALUE]",
-              help="Hold phi (Coulomb angle, degrees), ell or mu fixed, at VALUE or at "
-                   "the --config value; mu=0 and mu=inf are the two limit models; "
-                   "repeatable.")
+              help="Hold phi (degrees), ell or mu at VALUE or the --config value; mu=0, "
+                   "mu=inf are the limits.")
 @click.option("--start", "start_items", multiple=True, metavar="NAME=VALUE",
-              help="First start of phi, ell or mu (the scan over μ still runs); "
-                   "repeatable.")
+              help="First start of phi, ell or mu; repeatable.")
 @click.option("--bounds", "bound_items", multiple=True, metavar="NAME=LO:HI",
-              help="Bounds of phi (degrees, default 0:θ_min), ell (default 0:inf) or "
-                   "mu (default 0:inf); repeatable.")
+              help="Bounds of phi (degrees), ell or mu; repeatable.")
 @parameter_options
 @out_option
 @max_seconds_option(DEFAULT_MAX_SECONDS)
@@ -93,18 +82,10 @@ def fit(data_files, list_data, theta_col, hstop_col, sigma_col, bead_d, outcomes
         out_dir):
     """Fit the STZ H_stop(θ) to a table in the parameters it determines, Φ, ℓ and μ.
 
-    Least squares on ln H_stop through the exact closed form H_stop = (2ℓ/q) arctan(1/q),
-    q² = A − 1, A = tanθ tanh(μ tanθ)/(tanΦ tanh(μ tanΦ)), with Φ the Coulomb angle.
-    Reports Φ and ℓ with standard errors, μ with its 95 % profile-likelihood interval
-    over [0, ∞] (or the limit the data prefer, μ → 0: A = (tanθ/tanΦ)², μ → ∞:
-    A = tanθ/tanΦ), γ, μ, ℓ where finite, correlations and the condition number; a 95 %
-    pointwise band of H_stop(θ); and a comparison, on the same misfit, with the NGF
-    model, Pouliquen's rational and 1999 exponential laws, and the predictions of the
-    STZ paper's values and of the NGF's published glass-bead calibration.
-
-    Writes fit.json (sidecar with all results), fit.csv (theta_deg, hstop_data,
-    hstop_model, residual, hstop_model_lo, hstop_model_hi, then the other models'
-    H_stop) and fit.png.
+    Least squares on ln H_stop through the exact closed form; reports Φ and ℓ with
+    standard errors, μ with its 95 % profile interval over [0, ∞] (or the limit the data
+    prefer), a 95 % band, and the comparison models on the same misfit (docs/fit.md).
+    Writes fit.json, fit.csv and fit.png.
 
     Example: stzgran fit --fix mu=0 --out results/
     """

@@ -96,7 +96,6 @@ class FitStudy(Outcome):
     frame: object
     settings: dict
     fitted: FittedParameters
-    warnings: list
 
     @property
     def status(self) -> Status:
@@ -125,18 +124,12 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
     Parameters
     ----------
     table : HstopTable
-    params : STZParameters
-        The rest of the parameter set (E0, α, ε0 do not enter H_stop).
-    fixed, start, bounds : dict, optional
-        ``phi`` (degrees), ``ell``, ``mu``; see :func:`stzgran.fitting.fit_identifiable`.
-    sigma : ndarray, shape (n,), optional
-        Absolute uncertainties of H_stop: a weighted fit with χ².
-    sigma_column : str, optional
-        Where ``sigma`` came from (for the record).
-    d : float, optional
-        Bead diameter in the table's length unit.
-    warnings : sequence of str
-        Data sanity warnings, recorded in the results.
+    params : STZParameters — the rest of the parameter set (E0, α, ε0 do not enter H_stop)
+    fixed, start, bounds : dict, optional — see :func:`stzgran.fitting.fit_identifiable`
+    sigma : ndarray, shape (n,), optional — absolute uncertainties of H_stop (χ² fit)
+    sigma_column : str, optional — where ``sigma`` came from (for the record)
+    d : float, optional — bead diameter in the table's length unit
+    warnings : sequence of str — data sanity warnings, recorded in the results
 
     Raises
     ------
@@ -185,8 +178,7 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
                 "tolerances": {"least_squares": fitting.TOL,
                                "mu_interval_m": fitting.INTERVAL_M_TOL}}
     return FitStudy(table, stz, sigma, d, comparison, fits, results, frame, settings,
-                    FittedParameters(params, rep.gamma, rep.mu_value, rep.ell),
-                    list(warnings))
+                    FittedParameters(params, rep.gamma, rep.mu_value, rep.ell))
 
 
 def _table_results(table, stz, comparison, fits, d, warnings, weighted):
@@ -320,7 +312,6 @@ def _ylabel(column, d):
     return f"H_stop ({units.get(column, 'column ' + column)})"
 
 
-
 def fit_summary_lines(study: FitStudy) -> list:
     """The summary of one H_stop table fit, in print order."""
     table, stz, results = study.table, study.stz, study.results
@@ -438,7 +429,6 @@ def outcomes_summary_lines(study) -> list:
     return lines
 
 
-
 @dataclass(frozen=True)
 class OutcomesStudy:
     """The outcomes fit (``params``: γ, μ, ℓ where finite, else the given ones with the
@@ -534,7 +524,6 @@ def run_outcomes_study(table, params, mu_fixed=None) -> OutcomesStudy:
     return OutcomesStudy(table, fit, params_fit, results, frame, settings)
 
 
-
 @dataclass(frozen=True)
 class VelocityStudy:
     """The velocity-scale fit and where (γ, μ, ℓ) came from."""
@@ -596,7 +585,6 @@ def velocity_after(vtable, params, results, source, limit=None):
     results["velocity_scale"] = vres["velocity_scale"]
     results["velocity"] = vres
     return VelocityStudy(vtable, fit, vres, frame, source)
-
 
 
 def list_data_lines() -> list:
@@ -664,12 +652,9 @@ def run_fit(request: FitRequest, params, *, warn=None, progress=None) -> FitRun:
     Parameters
     ----------
     request : FitRequest
-    params : STZParameters
-        The --config values and overrides.
-    warn : callable, optional
-        Called with each data warning line as the tables load.
-    progress : callable, optional
-        Called with a ``describe() → str`` as the fit starts.
+    params : STZParameters — the --config values and overrides
+    warn : callable, optional — called with each data warning line as the tables load
+    progress : callable, optional — called with a ``describe() → str`` as the fit starts
 
     Raises
     ------
