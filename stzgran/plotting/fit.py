@@ -23,14 +23,13 @@ def _drawable(h):
 
 
 def _grid(theta):
-    """The curves' angles: the data's range and a margin, in (0°, 90°)."""
     lo = max(float(np.min(theta)) - THETA_MARGIN_DEG, 0.1)
     hi = min(float(np.max(theta)) + THETA_MARGIN_DEG, 89.9)
     return np.linspace(lo, hi, CURVE_POINTS)
 
 
 def _theta_log_axes(ax, grid, heights, ylabel):
-    """θ on x over the curve grid, heights on a log y axis with a factor 2 of room."""
+    """θ on x, heights on a log y axis with a factor 2 of room."""
     ax.set_yscale("log")
     ax.set_ylim(0.5 * np.min(heights), 2.0 * np.max(heights))
     ax.set_xlim(grid[0], grid[-1])
@@ -43,23 +42,16 @@ def fit_figure(theta, hstop, main, band, curves, *, sigma=None, title, caption, 
 
     Parameters
     ----------
-    theta, hstop : array_like, shape (n,)
-        The table (degrees; H_stop in its unit).
-    main : (label, callable, dict)
-        The fitted model: legend label, θ (degrees, shape (m,)) → H_stop, line options.
-    band : callable
-        θ (degrees, shape (m,)) → (lo, hi), the pointwise band drawn shaded.
-    curves : list of (label, callable, dict)
-        Other models, like ``main``.
-    sigma : array_like, shape (n,), optional
-        Error bars of the data.
-    title, caption, ylabel : str
-        Drawn as given (the caption wrapped at :data:`CAPTION_WIDTH`).
+    theta, hstop : array_like, shape (n,) — the table (degrees; H_stop in its unit)
+    main : (label, callable, dict) — the fit: label, θ (degrees) → H_stop, line options
+    band : callable — θ (degrees, shape (m,)) → (lo, hi), the band drawn shaded
+    curves : list of (label, callable, dict) — other models, like ``main``
+    sigma : array_like, shape (n,), optional — error bars of the data
+    title, caption, ylabel : str — drawn as given (the caption wrapped by the caller)
     """
     from matplotlib.ticker import FormatStrFormatter, LogLocator, NullLocator
 
     plt = agg_pyplot()
-
     theta = np.asarray(theta, dtype=float)
     hstop = np.asarray(hstop, dtype=float)
     grid = _grid(theta)
@@ -107,14 +99,10 @@ def outcomes_figure(theta, H, flows, correct, curve, band, *, curve_label, title
 
     Parameters
     ----------
-    theta, H : array_like, shape (n,)
-        The outcomes (degrees; heights).
-    flows, correct : array_like of bool, shape (n,)
-        Which flowed, and which the fitted curve classifies right.
-    curve : callable
-        θ (degrees, shape (m,)) → H_stop.
-    band : callable or None
-        θ → (lo, hi) of the 95 % band, shape (m,) each.
+    theta, H : array_like, shape (n,) — the outcomes (degrees; heights)
+    flows, correct : array_like of bool, shape (n,) — which flowed, which are classified right
+    curve : callable — θ (degrees, shape (m,)) → H_stop
+    band : callable or None — θ → (lo, hi) of the 95 % band, shape (m,) each
     curve_label, title, caption, ylabel : str
     """
     plt = agg_pyplot()
@@ -146,10 +134,8 @@ def velocity_figure(theta, H, u, model_u, *, title, caption):
 
     Parameters
     ----------
-    theta, H, u : array_like, shape (n,)
-        The table.
-    model_u : callable
-        (θ, H array of shape (m,)) → fitted model surface velocity, shape (m,).
+    theta, H, u : array_like, shape (n,) — the table
+    model_u : callable — (θ, H of shape (m,)) → the fitted model's surface velocity, (m,)
     title, caption : str
     """
     plt = agg_pyplot()
@@ -173,8 +159,7 @@ def tables_figure(tables, *, title, caption, ylabel):
 
     Parameters
     ----------
-    tables : list of (str, ndarray, ndarray, callable)
-        Each table's legend label, angles (degrees), H_stop, and fitted θ → H_stop.
+    tables : list of (str, ndarray, ndarray, callable) — label, θ (degrees), H_stop, fit
     title, caption, ylabel : str
     """
     plt = agg_pyplot()
