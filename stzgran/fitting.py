@@ -839,13 +839,10 @@ def fit_law(key, theta_deg, hstop, weights=None, x0=None) -> LawFit:
 
     Parameters
     ----------
-    key : str
-        ``"ngf"``, ``"empirical_law"`` or ``"exponential_law"``.
+    key : str — ``"ngf"``, ``"empirical_law"`` or ``"exponential_law"``
     theta_deg, hstop : array_like, shape (n,)
-    weights : array_like, shape (n,), optional
-        1/σ of ln H_stop (the scale is then known, s = 1).
-    x0 : array_like, shape (p,), optional
-        The one start, in the fit coordinates (a leave-one-out refit).
+    weights : array_like, shape (n,), optional — 1/σ of ln H_stop (known scale, s = 1)
+    x0 : array_like, shape (p,), optional — the one start, in the fit coordinates (LOO)
     """
     law = LAWS[key]
     theta = np.asarray(theta_deg, dtype=float)
@@ -980,16 +977,11 @@ def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
     Parameters
     ----------
     theta_deg, hstop : ndarray, shape (n,)
-    stz : IdentifiableFit
-        The STZ fit of the same data.
-    weights : ndarray, shape (n,), optional
-        1/σ_ln (weighted fit).
-    d : float, optional
-        Bead diameter in the data's length unit.
-    bead_unit : bool
-        H_stop is already in bead diameters (d = 1 for the predictions).
-    paper_params : STZParameters, optional
-        The paper's values, scored as a prediction (lengths in bead diameters).
+    stz : IdentifiableFit — the STZ fit of the same data
+    weights : ndarray, shape (n,), optional — 1/σ_ln (weighted fit)
+    d : float, optional — bead diameter in the data's length unit
+    bead_unit : bool — H_stop is already in bead diameters (d = 1 for the predictions)
+    paper_params : STZParameters, optional — the paper's values, scored as a prediction
 
     Returns
     -------
@@ -1140,14 +1132,8 @@ class OutcomesFit(Outcome):
 
 
 def check_outcomes(theta_deg, H, flows, where: str) -> None:
-    """Refuse outcomes that bound nothing or that no threshold can order.
-
-    Raises
-    ------
-    InputError
-        Fewer than :data:`MIN_OUTCOMES`; one kind only; or every angle holding both kinds
-        has every stopped layer thicker than every flowing one.
-    """
+    """Refuse fewer than MIN_OUTCOMES outcomes, one kind only, or outcomes where every angle
+    holding both kinds has every stop thicker than every flow (InputError)."""
     flows = np.asarray(flows, dtype=bool)
     n = flows.size
     if n < MIN_OUTCOMES:
@@ -1366,14 +1352,10 @@ def fit_velocity_scale(theta_deg, H, u_surface, params, *,
 
     Parameters
     ----------
-    theta_deg, H, u_surface : array_like, shape (n,)
-        Angles (degrees), layer heights (unit of ℓ), surface velocities (ρg = 1), u > 0.
-    params : STZParameters
-        γ, μ, ℓ of the model (E0, α are replaced by 1).
-    N : int
-        Coarsest mesh level of the error-controlled steady solver.
-    where : str
-        Names the table in error messages.
+    theta_deg, H, u_surface : array_like, shape (n,) — θ (degrees), H (unit of ℓ), u > 0
+    params : STZParameters — γ, μ, ℓ of the model (E0, α are replaced by 1)
+    N : int — coarsest mesh level of the error-controlled steady solver
+    where : str — names the table in error messages
 
     Raises
     ------
