@@ -13,8 +13,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
-from stzgran.status import InputError, SolverError
-from stzgran.status import Outcome, Status
+from stzgran.status import InputError, Outcome, SolverError, Status
 
 #: Resolution of fit.png (7 × 5.6 inches).
 FIGURE_DPI = 100
@@ -568,8 +567,6 @@ def velocity_after(vtable, params, results, source, limit=None):
 
     if vtable is None:
         return None
-    if limit is None:
-        limit = (results.get("identifiable") or {}).get("mu", {}).get("limit")
     if limit is not None:
         raise InputError(f"the H_stop fit prefers the {limit} limit, where γ and μ are not "
                          "finite and the velocities are not defined; hold μ at a finite "
@@ -741,7 +738,7 @@ def _table_run(loaded, vtable, params, kwargs, progress) -> FitRun:
         fitted = (study.fitted.params.with_(**values)
                   if all(math.isfinite(v) for v in values.values()) else None)
         return study, velocity_after(vtable, fitted, study.results,
-                                     f"fitted to {table_name(table)}")
+                                     f"fitted to {table_name(table)}", study.stz.report.limit)
 
     def figures():
         fig, words = fit_study_figure(study)
