@@ -262,18 +262,14 @@ def profile_mu(cost_at, delta, m_bounds=(0.0, 1.0), refine=None, tie=0.0) -> MuP
     return MuProfile(m_best, c_best, interval, grid, costs, limit)
 
 
-def _limit_of(mu) -> str | None:
-    """The limit model μ is, or None."""
-    return "mu->0" if mu == 0 else "mu->inf" if math.isinf(mu) else None
-
-
 def _profile_or_fix(cost_at, mu_fixed, tau, delta, m_bounds=(0.0, 1.0), refine=None, tie=0.0):
     """Profile m, or hold μ at ``mu_fixed``: (m, limit, interval_m, MuProfile or None)."""
     if mu_fixed is None:
         prof = profile_mu(cost_at, delta, m_bounds, refine, tie)
         return prof.m_best, prof.limit, prof.interval_m, prof
     m = mu_to_m(mu_fixed, tau)
-    return m, _limit_of(mu_fixed), (m, m), None
+    limit = "mu->0" if mu_fixed == 0 else "mu->inf" if math.isinf(mu_fixed) else None
+    return m, limit, (m, m), None
 
 
 @dataclass(frozen=True)
@@ -590,7 +586,6 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
     scan = set(np.linspace(*m_bounds, PROFILE_POINTS).tolist())
 
     def screen(m):
-        # Trial Coulomb angles just below θ_min (degrees).
         phis = (math.radians(theta_min - off)
                 for off in (0.003, 0.01, 0.03, 0.1, 0.3, 1.0, 3.0, 10.0))
         return [dict(base, phi=p, m=m) for p in phis if prob.lo["phi"] < p < prob.hi["phi"]]
@@ -660,7 +655,7 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
     tie = float(np.sum(w * w)) * 1e-14 ** 2
     m, limit, interval_m, prof = _profile_or_fix(lambda m: inner_fit(m)[0], fixed.get("mu"),
                                                  tau, delta, m_bounds, refine, tie)
-    cost, v, status, msg = inner_fit(m)
+    cost, v = inner_fit(m)[:2]
     if v is None:
         raise InputError("no start within the bounds keeps every data angle above the "
                          "Coulomb angle; widen --bounds for phi")
@@ -963,13 +958,6 @@ def rounding_level(values) -> float:
     return float(np.sqrt(np.mean((0.5 * 10.0 ** (-k) / v) ** 2)))
 
 
-def _leverage_loo(r, w, jac):
-    """r_i/(1 − h_ii) with h = WJ (JᵀW²J)⁻¹ JᵀW."""
-    q, _ = np.linalg.qr(w[:, None] * jac)
-    with np.errstate(divide="ignore"):
-        return r / (1.0 - np.sum(q * q, axis=1))
-
-
 def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
                    bead_unit=False, paper_params=None):
     """Score the STZ fit, fit and score NGF and the two laws, and score the predictions.
@@ -1010,7 +998,6 @@ def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
             chi2 if weighted else None, note, params, loo))
 
     def law_loo(res):
-        # Refits without each point, started at the full-data optimum.
         out = np.empty(n)
         for i in range(n):
             keep = np.arange(n) != i
@@ -1021,8 +1008,13 @@ def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
         return out
 
     def loo_of(exact, r, jac):
-        """Leave-one-out residuals: exact refits up to LOO_EXACT_MAX points, else leverage."""
-        return exact() - log_data if n <= LOO_EXACT_MAX else _leverage_loo(r, w, jac())
+        """Leave-one-out residuals: exact refits up to LOO_EXACT_MAX points, else the
+        leverage form r_i/(1 − h_ii), h = WJ (JᵀW²J)⁻¹ JᵀW."""
+        if n <= LOO_EXACT_MAX:
+            return exact() - log_data
+        q, _ = np.linalg.qr(w[:, None] * jac())
+        with np.errstate(divide="ignore"):
+            return r / (1.0 - np.sum(q * q, axis=1))
 
     cols = [COORDINATES.index(c) for c in stz.cov_coordinates]
     loo = loo_of(lambda: loo_log_predictions(stz, log_data), stz.residuals,
@@ -1236,7 +1228,6 @@ def fit_outcomes(theta_deg, H, flows, mu_fixed: float | None = None) -> Outcomes
             phi = math.radians(max(theta_min - off, OUTCOMES_PHI_MIN_DEG))
             shape = log_hstop_model(lik.theta, phi, 1.0, mu)
             ok = np.isfinite(shape)
-            # The scatter starts at 0.2.
             starts.append((phi, float(np.median(lik.log_H[ok] - shape[ok])), math.log(0.2)))
         best = min((_minimise(lik, x0, bounds, m) for x0 in starts), key=lambda s: s.fun)
         warm = tuple(best.x)
@@ -1259,7 +1250,6 @@ def fit_outcomes(theta_deg, H, flows, mu_fixed: float | None = None) -> Outcomes
     if interior:
         x = np.append(x, m)
     with np.errstate(all="ignore"):
-        # The Hessian by central differences of the analytic gradient, symmetrised.
         hess = np.empty((x.size, x.size))
         for k in range(x.size):
             h = 1e-5 * max(1.0, abs(x[k]))

@@ -167,24 +167,6 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
         if res is not None:
             frame[f"hstop_{key}"] = res.predict(theta)
     rep = stz.report
-    results = _table_results(table, stz, comparison, fits, d, list(warnings),
-                             sigma is not None)
-    settings = {"residual_measure": results["residual_measure"],
-                "coordinates": "phi (Coulomb angle, degrees), ell, mu (0 and inf are limits)",
-                "fixed": dict(fixed or {}), "start": dict(start or {}),
-                "bounds": {k: list(v) for k, v in stz.bounds.items()},
-                "sigma_column": sigma_column, "d": d,
-                "tolerances": {"least_squares": fitting.TOL,
-                               "mu_interval_m": fitting.INTERVAL_M_TOL}}
-    return FitStudy(table, stz, sigma, d, comparison, fits, results, frame, settings,
-                    FittedParameters(params, rep.gamma, rep.mu_value, rep.ell))
-
-
-def _table_results(table, stz, comparison, fits, d, warnings, weighted):
-    """The sidecar's ``results`` of one table fit."""
-    from stzgran.fitting import rounding_level
-
-    rep = stz.report
     comp = {}
     for key, res in fits.items():
         if res is None:
@@ -197,15 +179,15 @@ def _table_results(table, stz, comparison, fits, d, warnings, weighted):
               for k, v in (("gamma", rep.gamma), ("mu", rep.mu_value), ("ell", rep.ell))}
     stz_dict = {**stz.to_dict(), "parameters": finite,
                 "coulomb_angle_deg": rep.coulomb_angle_deg}
-    unit = _unit(table, d)
-    return {
+    weighted = sigma is not None
+    results = {
         "data": {"file": table.source, "theta_column": table.theta_column,
                  "hstop_column": table.hstop_column, "n_points": int(table.theta_deg.size),
                  "bundled": table.bundled, "weighted": weighted,
-                 "rounding_level_log": rounding_level(table.hstop),
+                 "rounding_level_log": fitting.rounding_level(table.hstop),
                  "note": ("sampled from an empirical fit law (not raw measurements); "
                           "see stzgran/data/README.md") if table.bundled else "user data"},
-        "warnings": warnings,
+        "warnings": list(warnings),
         "residual_measure": ("ln(H_model/H_data) per point (natural logarithm), "
                              + ("weighted by H/σ: χ² = Σ (r/σ_ln)²" if weighted else
                                 "unweighted; RMS over the points")),
@@ -222,6 +204,15 @@ def _table_results(table, stz, comparison, fits, d, warnings, weighted):
         "comparison_models": comp,
         "rms_log_residual_by_model": {e.key: e.rms_log for e in comparison},
     }
+    settings = {"residual_measure": results["residual_measure"],
+                "coordinates": "phi (Coulomb angle, degrees), ell, mu (0 and inf are limits)",
+                "fixed": dict(fixed or {}), "start": dict(start or {}),
+                "bounds": {k: list(v) for k, v in stz.bounds.items()},
+                "sigma_column": sigma_column, "d": d,
+                "tolerances": {"least_squares": fitting.TOL,
+                               "mu_interval_m": fitting.INTERVAL_M_TOL}}
+    return FitStudy(table, stz, sigma, d, comparison, fits, results, frame, settings,
+                    FittedParameters(params, rep.gamma, rep.mu_value, rep.ell))
 
 
 def _num(x) -> str:
@@ -351,12 +342,9 @@ def fit_summary_lines(study: FitStudy) -> list:
         a = bead["ngf_A_per_grain"]
         lines.append(f"  ℓ/d = {bead['ell_over_d']:.4g}"
                      + (f"; NGF A per grain = {a:.4g}" if a is not None else ""))
-    return lines + _comparison_lines(study.comparison)
-
-
-def _comparison_lines(comparison) -> list:
-    lines = ["model comparison (same data, same misfit; p = parameters fitted, "
-             "0 = a prediction):"]
+    comparison = study.comparison
+    lines.append("model comparison (same data, same misfit; p = parameters fitted, "
+                 "0 = a prediction):")
     width = max(len(e.name) for e in comparison)
     lines.append(f"  {'model':<{width}}  p  {'RMS ln':>9}  {'AIC':>9}  {'BIC':>9}  "
                  f"{'LOO RMS':>9}")
