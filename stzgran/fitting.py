@@ -183,7 +183,6 @@ class MuProfile:
     """Profile of a cost over m: its best point, interval, scan and limit (or None)."""
 
     m_best: float
-    cost_best: float
     interval_m: tuple
     grid_m: np.ndarray
     grid_cost: np.ndarray
@@ -259,7 +258,7 @@ def profile_mu(cost_at, delta, m_bounds=(0.0, 1.0), refine=None, tie=0.0) -> MuP
     # An interval that collapses to a point must still hold its optimum.
     interval = ((min(end(-1), m_best), max(end(+1), m_best)) if math.isfinite(delta)
                 else (lo, hi))
-    return MuProfile(m_best, c_best, interval, grid, costs, limit)
+    return MuProfile(m_best, interval, grid, costs, limit)
 
 
 def _profile_or_fix(cost_at, mu_fixed, tau, delta, m_bounds=(0.0, 1.0), refine=None, tie=0.0):
@@ -1249,15 +1248,13 @@ def fit_outcomes(theta_deg, H, flows, mu_fixed: float | None = None) -> Outcomes
     interior = limit is None and mu_fixed is None
     if interior:
         x = np.append(x, m)
+    m_arg = None if interior else m
     with np.errstate(all="ignore"):
         hess = np.empty((x.size, x.size))
         for k in range(x.size):
-            h = 1e-5 * max(1.0, abs(x[k]))
-            xp, xm = x.copy(), x.copy()
-            xp[k] += h
-            xm[k] -= h
-            hess[:, k] = (lik(xp, None if interior else m)[1]
-                          - lik(xm, None if interior else m)[1]) / (2 * h)
+            step = np.zeros(x.size)
+            step[k] = 1e-5 * max(1.0, abs(x[k]))
+            hess[:, k] = (lik(x + step, m_arg)[1] - lik(x - step, m_arg)[1]) / (2 * step[k])
         hess = 0.5 * (hess + hess.T)
         try:
             cov = np.linalg.inv(hess)

@@ -517,7 +517,6 @@ class VelocityStudy:
 
     table: object
     fit: object
-    results: dict
     frame: object
     parameter_source: str
 
@@ -569,7 +568,7 @@ def velocity_after(vtable, params, results, source, limit=None):
             "parameter_source": source}
     results["velocity_scale"] = vres["velocity_scale"]
     results["velocity"] = vres
-    return VelocityStudy(vtable, fit, vres, frame, source)
+    return VelocityStudy(vtable, fit, frame, source)
 
 
 def list_data_lines() -> list:
