@@ -206,11 +206,10 @@ def profile_mu(cost_at, delta, m_bounds=(0.0, 1.0), refine=None, tie=0.0) -> MuP
     k = int(np.argmin(costs))
     m_best, c_best = float(grid[k]), float(costs[k])
     a, b = grid[max(k - 1, 0)], grid[min(k + 1, grid.size - 1)]
-    if b > a:
-        sol = minimize_scalar(cost_at, bounds=(a, b), method="bounded",
-                              options={"xatol": INTERVAL_M_TOL})
-        if sol.fun < c_best:
-            m_best, c_best = float(sol.x), float(sol.fun)
+    sol = minimize_scalar(cost_at, bounds=(a, b), method="bounded",
+                          options={"xatol": INTERVAL_M_TOL})
+    if sol.fun < c_best:
+        m_best, c_best = float(sol.x), float(sol.fun)
     if refine is not None:
         m_r, c_r = refine(m_best)
         if c_r <= c_best:
