@@ -13,8 +13,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
-from stzgran.status import InputError, SolverError
-from stzgran.status import Outcome, Status
+from stzgran.status import InputError, Outcome, SolverError, Status
 
 #: Resolution of fit.png (7 × 5.6 inches).
 FIGURE_DPI = 100
@@ -96,7 +95,6 @@ class FitStudy(Outcome):
     frame: object
     settings: dict
     fitted: FittedParameters
-    warnings: list
 
     @property
     def status(self) -> Status:
@@ -125,18 +123,12 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
     Parameters
     ----------
     table : HstopTable
-    params : STZParameters
-        The rest of the parameter set (E0, α, ε0 do not enter H_stop).
-    fixed, start, bounds : dict, optional
-        ``phi`` (degrees), ``ell``, ``mu``; see :func:`stzgran.fitting.fit_identifiable`.
-    sigma : ndarray, shape (n,), optional
-        Absolute uncertainties of H_stop: a weighted fit with χ².
-    sigma_column : str, optional
-        Where ``sigma`` came from (for the record).
-    d : float, optional
-        Bead diameter in the table's length unit.
-    warnings : sequence of str
-        Data sanity warnings, recorded in the results.
+    params : STZParameters — the rest of the parameter set (E0, α, ε0 do not enter H_stop)
+    fixed, start, bounds : dict, optional — see :func:`stzgran.fitting.fit_identifiable`
+    sigma : ndarray, shape (n,), optional — absolute uncertainties of H_stop (χ² fit)
+    sigma_column : str, optional — where ``sigma`` came from (for the record)
+    d : float, optional — bead diameter in the table's length unit
+    warnings : sequence of str — data sanity warnings, recorded in the results
 
     Raises
     ------
@@ -175,25 +167,6 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
         if res is not None:
             frame[f"hstop_{key}"] = res.predict(theta)
     rep = stz.report
-    results = _table_results(table, stz, comparison, fits, d, list(warnings),
-                             sigma is not None)
-    settings = {"residual_measure": results["residual_measure"],
-                "coordinates": "phi (Coulomb angle, degrees), ell, mu (0 and inf are limits)",
-                "fixed": dict(fixed or {}), "start": dict(start or {}),
-                "bounds": {k: list(v) for k, v in stz.bounds.items()},
-                "sigma_column": sigma_column, "d": d,
-                "tolerances": {"least_squares": fitting.TOL,
-                               "mu_interval_m": fitting.INTERVAL_M_TOL}}
-    return FitStudy(table, stz, sigma, d, comparison, fits, results, frame, settings,
-                    FittedParameters(params, rep.gamma, rep.mu_value, rep.ell),
-                    list(warnings))
-
-
-def _table_results(table, stz, comparison, fits, d, warnings, weighted):
-    """The sidecar's ``results`` of one table fit."""
-    from stzgran.fitting import rounding_level
-
-    rep = stz.report
     comp = {}
     for key, res in fits.items():
         if res is None:
@@ -206,15 +179,15 @@ def _table_results(table, stz, comparison, fits, d, warnings, weighted):
               for k, v in (("gamma", rep.gamma), ("mu", rep.mu_value), ("ell", rep.ell))}
     stz_dict = {**stz.to_dict(), "parameters": finite,
                 "coulomb_angle_deg": rep.coulomb_angle_deg}
-    unit = _unit(table, d)
-    return {
+    weighted = sigma is not None
+    results = {
         "data": {"file": table.source, "theta_column": table.theta_column,
                  "hstop_column": table.hstop_column, "n_points": int(table.theta_deg.size),
                  "bundled": table.bundled, "weighted": weighted,
-                 "rounding_level_log": rounding_level(table.hstop),
+                 "rounding_level_log": fitting.rounding_level(table.hstop),
                  "note": ("sampled from an empirical fit law (not raw measurements); "
                           "see stzgran/data/README.md") if table.bundled else "user data"},
-        "warnings": warnings,
+        "warnings": list(warnings),
         "residual_measure": ("ln(H_model/H_data) per point (natural logarithm), "
                              + ("weighted by H/σ: χ² = Σ (r/σ_ln)²" if weighted else
                                 "unweighted; RMS over the points")),
@@ -231,6 +204,15 @@ def _table_results(table, stz, comparison, fits, d, warnings, weighted):
         "comparison_models": comp,
         "rms_log_residual_by_model": {e.key: e.rms_log for e in comparison},
     }
+    settings = {"residual_measure": results["residual_measure"],
+                "coordinates": "phi (Coulomb angle, degrees), ell, mu (0 and inf are limits)",
+                "fixed": dict(fixed or {}), "start": dict(start or {}),
+                "bounds": {k: list(v) for k, v in stz.bounds.items()},
+                "sigma_column": sigma_column, "d": d,
+                "tolerances": {"least_squares": fitting.TOL,
+                               "mu_interval_m": fitting.INTERVAL_M_TOL}}
+    return FitStudy(table, stz, sigma, d, comparison, fits, results, frame, settings,
+                    FittedParameters(params, rep.gamma, rep.mu_value, rep.ell))
 
 
 def _num(x) -> str:
@@ -320,7 +302,6 @@ def _ylabel(column, d):
     return f"H_stop ({units.get(column, 'column ' + column)})"
 
 
-
 def fit_summary_lines(study: FitStudy) -> list:
     """The summary of one H_stop table fit, in print order."""
     table, stz, results = study.table, study.stz, study.results
@@ -361,12 +342,9 @@ def fit_summary_lines(study: FitStudy) -> list:
         a = bead["ngf_A_per_grain"]
         lines.append(f"  ℓ/d = {bead['ell_over_d']:.4g}"
                      + (f"; NGF A per grain = {a:.4g}" if a is not None else ""))
-    return lines + _comparison_lines(study.comparison)
-
-
-def _comparison_lines(comparison) -> list:
-    lines = ["model comparison (same data, same misfit; p = parameters fitted, "
-             "0 = a prediction):"]
+    comparison = study.comparison
+    lines.append("model comparison (same data, same misfit; p = parameters fitted, "
+                 "0 = a prediction):")
     width = max(len(e.name) for e in comparison)
     lines.append(f"  {'model':<{width}}  p  {'RMS ln':>9}  {'AIC':>9}  {'BIC':>9}  "
                  f"{'LOO RMS':>9}")
@@ -436,7 +414,6 @@ def outcomes_summary_lines(study) -> list:
         lines.append(f"    … and {len(c['misclassified']) - len(shown)} more (fit.json, "
                      "fit.csv)")
     return lines
-
 
 
 @dataclass(frozen=True)
@@ -534,14 +511,12 @@ def run_outcomes_study(table, params, mu_fixed=None) -> OutcomesStudy:
     return OutcomesStudy(table, fit, params_fit, results, frame, settings)
 
 
-
 @dataclass(frozen=True)
 class VelocityStudy:
     """The velocity-scale fit and where (γ, μ, ℓ) came from."""
 
     table: object
     fit: object
-    results: dict
     frame: object
     parameter_source: str
 
@@ -579,8 +554,6 @@ def velocity_after(vtable, params, results, source, limit=None):
 
     if vtable is None:
         return None
-    if limit is None:
-        limit = (results.get("identifiable") or {}).get("mu", {}).get("limit")
     if limit is not None:
         raise InputError(f"the H_stop fit prefers the {limit} limit, where γ and μ are not "
                          "finite and the velocities are not defined; hold μ at a finite "
@@ -595,8 +568,7 @@ def velocity_after(vtable, params, results, source, limit=None):
             "parameter_source": source}
     results["velocity_scale"] = vres["velocity_scale"]
     results["velocity"] = vres
-    return VelocityStudy(vtable, fit, vres, frame, source)
-
+    return VelocityStudy(vtable, fit, frame, source)
 
 
 def list_data_lines() -> list:
@@ -664,12 +636,9 @@ def run_fit(request: FitRequest, params, *, warn=None, progress=None) -> FitRun:
     Parameters
     ----------
     request : FitRequest
-    params : STZParameters
-        The --config values and overrides.
-    warn : callable, optional
-        Called with each data warning line as the tables load.
-    progress : callable, optional
-        Called with a ``describe() → str`` as the fit starts.
+    params : STZParameters — the --config values and overrides
+    warn : callable, optional — called with each data warning line as the tables load
+    progress : callable, optional — called with a ``describe() → str`` as the fit starts
 
     Raises
     ------
@@ -721,24 +690,31 @@ def _timed(func):
     return value, time.perf_counter() - start
 
 
-def _write_all(out, frame, figures, velocity, doc):
-    """fit.csv, the figures, velocity.csv/png and fit.json (with every figure's words)."""
-    if frame is not None:
-        out.write_csv("fit.csv", frame)
-    if velocity is not None:
-        out.write_csv("velocity.csv", velocity.frame)
-        figures = list(figures) + [velocity.figure()]
-    for f in figures:
-        out.save_figure(f.file, f.fig, **f.save)
-    if figures:
-        doc["figures"] = [f.entry() for f in figures]
-    out.write_json("fit.json", doc)
+def _run(params, method, settings, results, seconds, fits, frame, figures, velocity, lines):
+    """The FitRun: fit.csv, ``figures()``, velocity.csv/png, fit.json and the summary."""
+    from stzgran.io.output import sidecar
+
+    doc = sidecar("fit", params, method=method, settings=settings, wall_time_s=seconds,
+                  results=results, status=run_status(*fits, velocity and velocity.fit))
+
+    def write(out):
+        drawn = figures()
+        if frame is not None:
+            out.write_csv("fit.csv", frame)
+        if velocity is not None:
+            out.write_csv("velocity.csv", velocity.frame)
+            drawn.append(velocity.figure())
+        for f in drawn:
+            out.save_figure(f.file, f.fig, **f.save)
+        if drawn:
+            doc["figures"] = [f.entry() for f in drawn]
+        out.write_json("fit.json", doc)
+
+    return FitRun(write, tuple(lines + velocity_summary_lines(velocity)))
 
 
 def _table_run(loaded, vtable, params, kwargs, progress) -> FitRun:
     """One H_stop table (and its velocities with --velocity)."""
-    from stzgran.io.output import sidecar
-
     table, sigma, warnings = loaded
     if progress is not None:
         progress(lambda: f"fitting {table_name(table)}")
@@ -749,17 +725,16 @@ def _table_run(loaded, vtable, params, kwargs, progress) -> FitRun:
         fitted = (study.fitted.params.with_(**values)
                   if all(math.isfinite(v) for v in values.values()) else None)
         return study, velocity_after(vtable, fitted, study.results,
-                                     f"fitted to {table_name(table)}")
+                                     f"fitted to {table_name(table)}", study.stz.report.limit)
+
+    def figures():
+        fig, words = fit_study_figure(study)
+        return [Figure("fit.png", fig, words["title"], words["caption"],
+                       {"dpi": FIGURE_DPI, "tight": False})]
 
     (study, velocity), seconds = _timed(compute)
-    fig, words = fit_study_figure(study)
-    drawn = Figure("fit.png", fig, words["title"], words["caption"],
-                   {"dpi": FIGURE_DPI, "tight": False})
-    doc = sidecar("fit", study.fitted, method=FIT_METHOD, settings=study.settings,
-                  wall_time_s=seconds, results=study.results,
-                  status=run_status(study.stz, velocity and velocity.fit))
-    return FitRun(lambda out: _write_all(out, study.frame, [drawn], velocity, doc),
-                  tuple(fit_summary_lines(study) + velocity_summary_lines(velocity)))
+    return _run(study.fitted, FIT_METHOD, study.settings, study.results, seconds, [study.stz],
+                study.frame, figures, velocity, fit_summary_lines(study))
 
 
 def _tables_run(loaded, params, kwargs) -> FitRun:
@@ -767,7 +742,6 @@ def _tables_run(loaded, params, kwargs) -> FitRun:
     import numpy as np
     import pandas as pd
 
-    from stzgran.io.output import sidecar
     from stzgran.plotting.fit import tables_figure
 
     studies, seconds = _timed(lambda: [run_fit_study(t, params, sigma=sigma, warnings=w,
@@ -793,21 +767,18 @@ def _tables_run(loaded, params, kwargs) -> FitRun:
                     "empirical fit laws, not raw measurements.")
     frame = pd.concat([s.frame.assign(table=table_name(s.table))[
         ["table", *s.frame.columns]] for s in studies], ignore_index=True)
-    doc = sidecar("fit", params, method=FIT_METHOD, wall_time_s=seconds, results=results,
-                  settings={"tables": [s.settings for s in studies]},
-                  status=run_status(*(s.stz for s in studies)))
 
-    def write(out):
+    def figures():
         fig = tables_figure(entries, title=title, caption=caption, ylabel=ylabel)
-        _write_all(out, frame, [Figure("fit.png", fig, title, caption)], None, doc)
+        return [Figure("fit.png", fig, title, caption)]
 
-    return FitRun(write, tuple(lines))
+    return _run(params, FIT_METHOD, {"tables": [s.settings for s in studies]}, results,
+                seconds, [s.stz for s in studies], frame, figures, None, lines)
 
 
 def _outcomes_run(path, cols, vtable, params, mu_fixed=None) -> FitRun:
     """--outcomes FILE (and optionally --velocity): the probit fit and its outputs."""
     from stzgran.fitting import OUTCOMES_METHOD
-    from stzgran.io.output import sidecar
     from stzgran.io.tables import load_outcomes_table
 
     table = load_outcomes_table(path, cols["theta"], cols["H"], cols["outcome"])
@@ -822,18 +793,14 @@ def _outcomes_run(path, cols, vtable, params, mu_fixed=None) -> FitRun:
     if not study.fit.ok:
         raise SolverError(f"the outcomes fit did not converge: {study.fit.message}",
                           status=study.fit.status)
-    doc = sidecar("fit", study.params, method=OUTCOMES_METHOD, settings=study.settings,
-                  wall_time_s=seconds, results=study.results,
-                  status=run_status(study.fit, velocity and velocity.fit))
-    return FitRun(lambda out: _write_all(out, study.frame, [study.figure(
-        f"H (column {cols['H']})")], velocity, doc),
-        tuple(outcomes_summary_lines(study) + velocity_summary_lines(velocity)))
+    return _run(study.params, OUTCOMES_METHOD, study.settings, study.results, seconds,
+                [study.fit], study.frame, lambda: [study.figure(f"H (column {cols['H']})")],
+                velocity, outcomes_summary_lines(study))
 
 
 def _velocity_only_run(vtable, params) -> FitRun:
     """--velocity alone: the scale at the --config/override (γ, μ, ℓ), no H_stop fit."""
     from stzgran.fitting import VELOCITY_METHOD
-    from stzgran.io.output import sidecar
 
     results = {"hstop_fit": None}
     velocity, seconds = _timed(lambda: velocity_after(
@@ -842,8 +809,5 @@ def _velocity_only_run(vtable, params) -> FitRun:
     results["note"] = ("no H_stop table fitted; (γ, μ, ℓ) as given. The parameters block "
                        "writes the fitted scale as E0 = scale^(2/3) at α = 1 (only "
                        "E0^(3/2)/√α is determined)")
-    doc = sidecar("fit", params.with_(E0=f.scale ** (2.0 / 3.0), alpha=1.0),
-                  method=VELOCITY_METHOD, settings={"N": f.N}, wall_time_s=seconds,
-                  results=results, status=run_status(f))
-    return FitRun(lambda out: _write_all(out, None, [], velocity, doc),
-                  tuple(velocity_summary_lines(velocity)))
+    return _run(params.with_(E0=f.scale ** (2.0 / 3.0), alpha=1.0), VELOCITY_METHOD,
+                {"N": f.N}, results, seconds, [f], None, list, velocity, [])
