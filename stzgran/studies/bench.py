@@ -32,18 +32,16 @@ STEEP_DEG = 60.0
 NEAR_PHI_OFFSETS = (0.05, 0.2, 0.5)
 #: Steepest angle of a parameter set whose Φ is high (degrees).
 EXTREME_STEEP_CAP = 89.0
-#: Profile study: angle (degrees) and heights (units of ℓ).
+#: Angle (degrees) of the profile study.
 PROFILE_THETA = 24.0
-PROFILE_HEIGHTS = {"full": (5.0, 40.0), "quick": (10.0,)}
-#: Timing: repeat until MIN_TIMING_S (s) is spent, at most MAX_REPEATS; keep the fastest.
-MIN_TIMING_S = {"full": 0.3, "quick": 0.02}
-MAX_REPEATS = {"full": 25, "quick": 3}
-#: Wall-time budget of one verdict (s): the dynamic method's steps grow near Φ at μ = 200.
-VERDICT_BUDGET_S = {"full": 30.0, "quick": 10.0}
-#: Stability grid: H/H_stop, dense near the threshold.
-STABILITY_RATIOS = {"full": (0.5, 0.7, 0.9, 0.97, 0.99, 0.997, 1.003, 1.01, 1.03, 1.1,
-                             1.4, 2.0), "quick": (0.5, 0.99, 1.01, 2.0)}
-EXTREME_RATIOS = {"full": (0.5, 0.9, 0.99, 1.01, 1.1, 2.0), "quick": (0.5, 2.0)}
+#: Per mode: the profile heights (units of ℓ); timing (repeat until min_timing_s (s) is spent,
+#: at most max_repeats, keep the fastest); a verdict's wall-time budget (s: the dynamic
+#: method's steps grow near Φ at μ = 200); the stability grids' H/H_stop, dense near 1.
+MODES = {"full": dict(heights=(5.0, 40.0), min_timing_s=0.3, max_repeats=25, budget_s=30.0,
+                      ratios=(0.5, 0.7, 0.9, 0.97, 0.99, 0.997, 1.003, 1.01, 1.03, 1.1, 1.4, 2.0),
+                      extreme_ratios=(0.5, 0.9, 0.99, 1.01, 1.1, 2.0)),
+         "quick": dict(heights=(10.0,), min_timing_s=0.02, max_repeats=3, budget_s=10.0,
+                       ratios=(0.5, 0.99, 1.01, 2.0), extreme_ratios=(0.5, 2.0))}
 #: Below-Φ probes at θ = Φ − BELOW_PHI_DEG (degrees).
 BELOW_PHI_DEG = 0.5
 #: One parameter of the paper's fit moved far each way (Φ from 1.8° to 78.7°).
@@ -66,12 +64,6 @@ class VerdictOutcome(Word):
     NOT_CONVERGED = "not-converged"
     BLOW_UP = "blow-up"
     REFUSED = "refused"
-
-
-def failure_outcome(status) -> VerdictOutcome:
-    """A failed verdict's outcome from its solver status (never from its message)."""
-    diverged = status in (Status.DIVERGED, Status.OVERFLOW, Status.BLOW_UP)
-    return VerdictOutcome.BLOW_UP if diverged else VerdictOutcome.NOT_CONVERGED
 
 
 #: One point of a work-precision ladder (None: the method's default).
@@ -156,11 +148,11 @@ def hstop_reference(theta_deg: float, params: STZParameters) -> tuple[float, str
     return value, "closed form in 40-digit arithmetic (mpmath)"
 
 
-def _measure(rows: list, callback, mode: str, solve: Callable[[], dict], reference: float,
+def _measure(rows: list, callback, mode: dict, solve: Callable[[], dict], reference: float,
              **fields) -> None:
     """Append a work_precision.csv row: ``solve()`` timed over repeats (the fastest kept)."""
     runs, spent = [], 0.0
-    while spent < MIN_TIMING_S[mode] and len(runs) < MAX_REPEATS[mode]:
+    while spent < mode["min_timing_s"] and len(runs) < mode["max_repeats"]:
         c0, t0 = time.process_time(), time.perf_counter()
         out = solve()
         runs.append((time.perf_counter() - t0, time.process_time() - c0))
@@ -204,7 +196,7 @@ def work_precision(params: STZParameters, quick: bool, callback, methods=METHODS
     """Rows of work_precision.csv (studies ``hstop`` and ``profile``) and {H: reference}."""
     from stzgran.solvers.reference import reference_profile
 
-    mode = "quick" if quick else "full"
+    mode = MODES["quick" if quick else "full"]
     rows, refs, angles = [], {}, work_precision_angles(params)
     for theta in angles:
         ref, kind = hstop_reference(theta, params)
@@ -219,7 +211,7 @@ def work_precision(params: STZParameters, quick: bool, callback, methods=METHODS
                              f"{kind}: the same formula, so this error is rounding only"
                              if case.method == "exact" else kind),
                          options=f"t_end={case.t_end:g}" if case.t_end else "")
-    for H in PROFILE_HEIGHTS[mode]:
+    for H in mode["heights"]:
         r = reference_profile(PROFILE_THETA, H, params)
         if r.status != Status.CONVERGED:
             raise SolverError(f"profile reference at H = {H:g} did not converge "
@@ -259,9 +251,11 @@ class MethodVerdict(Outcome):
 
 def _failed(status, message: str, iterations: int = 0, value: float = math.nan,
             failure: VerdictOutcome | None = None) -> MethodVerdict:
-    """No verdict; the failure from ``status`` unless given."""
-    return MethodVerdict(None, status, iterations, value, message,
-                         failure=failure or failure_outcome(status))
+    """No verdict; unless given, the failure from ``status`` (never from the message)."""
+    if failure is None:
+        diverged = status in (Status.DIVERGED, Status.OVERFLOW, Status.BLOW_UP)
+        failure = VerdictOutcome.BLOW_UP if diverged else VerdictOutcome.NOT_CONVERGED
+    return MethodVerdict(None, status, iterations, value, message, failure=failure)
 
 
 def _signed(value: float, status, iterations: int, message: str) -> MethodVerdict:
@@ -330,20 +324,20 @@ def stability_points(params: STZParameters, quick: bool) -> list[StabilityPoint]
     """The main grid for ``params`` and the extreme sets' points (fewer with ``quick``)."""
     from stzgran.model import coulomb_angle, hstop_exact
 
-    mode = "quick" if quick else "full"
+    mode = MODES["quick" if quick else "full"]
     phi = coulomb_angle(params)
     main = ((phi + NEAR_PHI_DEG, MID_DEG, STEEP_DEG) if quick else
             [phi + d for d in NEAR_PHI_OFFSETS]
             + [t for t in (20.0, 22.0, 24.0, 27.0, 30.0, 35.0, 40.0, 45.0, 50.0, 55.0, 60.0)
                if t > phi + NEAR_PHI_OFFSETS[-1]])
     # Below-Φ probes at these heights (units of ℓ), the extreme sets' at 10.
-    sets = [("main", params, main, STABILITY_RATIOS[mode], (1.0,) if quick else (1.0, 100.0))]
+    sets = [("main", params, main, mode["ratios"], (1.0,) if quick else (1.0, 100.0))]
     for name, change in list(EXTREME_SETS.items())[:1 if quick else None]:
         p = params.with_(**change)
         phi = coulomb_angle(p)
         steep = STEEP_DEG if phi < 50.0 else 0.5 * (phi + EXTREME_STEEP_CAP)
         thetas = (phi + NEAR_PHI_DEG, 0.5 * (phi + steep), steep)
-        sets.append((name, p, thetas[1:2] if quick else thetas, EXTREME_RATIOS[mode],
+        sets.append((name, p, thetas[1:2] if quick else thetas, mode["extreme_ratios"],
                      () if quick else (10.0,)))
     pts = []
     for name, p, thetas, ratios, below in sets:
@@ -367,7 +361,7 @@ def stability_map(params: STZParameters, quick: bool, callback,
         for name in (m for m in VERDICT_METHODS if m in methods):
             c0, t0 = time.process_time(), time.perf_counter()
             v = method_verdict(name, pt.theta_deg, pt.H, pt.params,
-                               VERDICT_BUDGET_S["quick" if quick else "full"])
+                               MODES["quick" if quick else "full"]["budget_s"])
             rows.append(dict(
                 set=pt.set_name, gamma=pt.params.gamma, mu=pt.params.mu, ell=pt.params.ell,
                 coulomb_angle_deg=coulomb_angle(pt.params), theta_deg=pt.theta_deg, H=pt.H,
@@ -486,18 +480,19 @@ class BenchResult(Outcome):
 def settings_description(params: STZParameters, quick: bool, methods) -> dict:
     """The study's settings, for bench.json."""
     mode = "quick" if quick else "full"
+    config = MODES[mode]
     return dict(
         mode=mode, methods=list(methods),
         work_precision_angles_deg=list(work_precision_angles(params)),
         hstop_cases=[c._asdict() for c in hstop_cases(quick) if c.method in methods],
-        profile=dict(theta_deg=PROFILE_THETA, heights=PROFILE_HEIGHTS[mode],
+        profile=dict(theta_deg=PROFILE_THETA, heights=config["heights"],
                      ladders=profile_tolerance_ladders(quick),
                      reference="stzgran.solvers.reference (12 digits)"),
-        stability=dict(verdict_budget_s=VERDICT_BUDGET_S[mode], ratios=STABILITY_RATIOS[mode],
+        stability=dict(verdict_budget_s=config["budget_s"], ratios=config["ratios"],
                        extreme_sets=dict(list(EXTREME_SETS.items())[:1 if quick else None]),
-                       extreme_ratios=EXTREME_RATIOS[mode],
+                       extreme_ratios=config["extreme_ratios"],
                        verdict_defaults={m: dict(method(m).defaults) for m in VERDICT_METHODS}),
-        timing=dict(min_seconds=MIN_TIMING_S[mode], max_repeats=MAX_REPEATS[mode],
+        timing=dict(min_seconds=config["min_timing_s"], max_repeats=config["max_repeats"],
                     statistic="minimum wall time over repeats (CPU time of that run beside)"))
 
 
@@ -531,7 +526,7 @@ def count_tasks(params: STZParameters, quick: bool, methods=METHODS) -> int:
     """Rows :func:`run_bench` will make (the progress bar's length)."""
     hstop = sum(1 if quick and c.method == "dynamic" else 3
                 for c in hstop_cases(quick) if c.method in methods)
-    profile = len(PROFILE_HEIGHTS["quick" if quick else "full"]) * len(
+    profile = len(MODES["quick" if quick else "full"]["heights"]) * len(
         profile_tolerance_ladders(quick))
     return hstop + profile + len(stability_points(params, quick)) * sum(
         m in methods for m in VERDICT_METHODS)

@@ -101,7 +101,7 @@ def test_bench_json_describes_the_machine_and_the_settings(quick_run):
         deps = np.show_config(mode="dicts")["Build Dependencies"]
         assert machine["blas"]["blas"]["name"] == deps["blas"]["name"]
     assert meta["settings"]["mode"] == "quick"
-    assert meta["settings"]["stability"]["verdict_budget_s"] == bench.VERDICT_BUDGET_S["quick"]
+    assert meta["settings"]["stability"]["verdict_budget_s"] == bench.MODES["quick"]["budget_s"]
 
 
 def test_bench_summary_counts_what_the_files_hold(quick_run):
@@ -270,9 +270,9 @@ def test_settings_describe_the_extreme_ratios_the_run_uses():
 
 
 def test_failures_are_classified_by_status_not_by_message():
-    assert bench.failure_outcome(Status.DIVERGED) == VerdictOutcome.BLOW_UP
+    assert bench._failed(Status.DIVERGED, "").failure == VerdictOutcome.BLOW_UP
     for status in (Status.MAX_ITERATIONS, Status.INTEGRATION_FAILED, Status.PREDICATE_FAILED):
-        assert bench.failure_outcome(status) == VerdictOutcome.NOT_CONVERGED
+        assert bench._failed(status, "").failure == VerdictOutcome.NOT_CONVERGED
 
 
 def test_a_mu_whose_rates_overflow_at_the_profile_angle_is_refused(tmp_path, assert_bad_input):
