@@ -99,8 +99,7 @@ def profile_tolerance_ladders(quick: bool) -> list[tuple[str, float]]:
 
 
 def check_bench_parameters(params: STZParameters) -> float:
-    """Φ (degrees); an InputError before any work if mpmath is missing, the rates overflow
-    at the profile angle, or no flowing angle is left below 89°."""
+    """Φ (degrees); an InputError if mpmath is missing or the study cannot run at ``params``."""
     import importlib.util
 
     from stzgran.model import MAX_MU_ZETA, check_rates, coulomb_angle
@@ -118,15 +117,13 @@ def check_bench_parameters(params: STZParameters) -> float:
     if phi + NEAR_PHI_OFFSETS[-1] >= EXTREME_STEEP_CAP:
         raise InputError(
             f"the Coulomb angle Φ = {phi:.6g}° (γ = {params.gamma:g}, μ = {params.mu:g}) "
-            f"leaves no flowing angle below {EXTREME_STEEP_CAP:g}° to benchmark; Φ falls as "
-            f"γ μ grows: use a larger γ or μ (Φ ≤ "
-            f"{EXTREME_STEEP_CAP - NEAR_PHI_OFFSETS[-1]:g}° is needed)")
+            f"leaves no flowing angle below {EXTREME_STEEP_CAP:g}° to benchmark; use a larger "
+            f"γ or μ (Φ ≤ {EXTREME_STEEP_CAP - NEAR_PHI_OFFSETS[-1]:g}° is needed)")
     return phi
 
 
 def work_precision_angles(params: STZParameters) -> tuple[float, ...]:
-    """Near-Φ, mid and steep angles (degrees): Φ + 0.2°, 24°, 60°, or for Φ > 23° the
-    thirds of (Φ, 89°)."""
+    """Near-Φ, mid, steep angles (degrees): Φ + 0.2°, 24°, 60° (Φ > 23°: thirds to 89°)."""
     from stzgran.model import coulomb_angle
 
     phi = coulomb_angle(params)
@@ -268,11 +265,8 @@ def _signed(value: float, status, iterations: int, message: str) -> MethodVerdic
 
 def method_verdict(name: str, theta: float, H: float, params: STZParameters,
                    budget_s: float | None = None) -> MethodVerdict:
-    """A verdict method's verdict at one height (θ in degrees) with its default settings.
-
-    Over ``budget_s`` seconds (wall time) it is not converged, on a guard refused, on a
-    SolverError or an overflow failed by status; other exceptions propagate (bugs).
-    """
+    """A verdict method's verdict at one height (θ in degrees) with its default settings;
+    failed if over ``budget_s`` (s, wall time), refused by a guard or failing (not bugs)."""
     import numpy as np
 
     from stzgran.model import linear_gain
@@ -354,14 +348,13 @@ def stability_map(params: STZParameters, quick: bool, callback,
     """Rows of stability.csv, one per (point, method); no verdict is ""."""
     from stzgran.model import coulomb_angle, gain_defect, hstop_exact
 
-    rows = []
+    rows, budget_s = [], MODES["quick" if quick else "full"]["budget_s"]
     for pt in stability_points(params, quick):
         exact_value = float(gain_defect(pt.theta_deg, pt.H, pt.params))  # A κ1(H) − 1
         exact = Verdict.FLOWING if exact_value > 0 else Verdict.JAMMED
         for name in (m for m in VERDICT_METHODS if m in methods):
             c0, t0 = time.process_time(), time.perf_counter()
-            v = method_verdict(name, pt.theta_deg, pt.H, pt.params,
-                               MODES["quick" if quick else "full"]["budget_s"])
+            v = method_verdict(name, pt.theta_deg, pt.H, pt.params, budget_s)
             rows.append(dict(
                 set=pt.set_name, gamma=pt.params.gamma, mu=pt.params.mu, ell=pt.params.ell,
                 coulomb_angle_deg=coulomb_angle(pt.params), theta_deg=pt.theta_deg, H=pt.H,
@@ -375,12 +368,12 @@ def stability_map(params: STZParameters, quick: bool, callback,
     return rows
 
 
-def _fit(rows, y: str) -> dict:
-    """Slope of log ``y`` against log N of ``rows``, with its points."""
+def _fit(rows, y: str, name: str, sign: float) -> dict:
+    """``name``: sign × slope of log ``y`` against log N of ``rows``, with its points."""
     from stzgran.regression import loglog_slope
 
-    return dict(slope=loglog_slope([r["N"] for r in rows], [r[y] for r in rows]),
-                N=[r["N"] for r in rows], values=[r[y] for r in rows])
+    return {name: sign * loglog_slope([r["N"] for r in rows], [r[y] for r in rows]),
+            "N": [r["N"] for r in rows], "values": [r[y] for r in rows]}
 
 
 def convergence_order(rows) -> dict:
@@ -388,32 +381,31 @@ def convergence_order(rows) -> dict:
     # Below 1e-12 or 10 rtol the root finder, not the mesh, limits the error.
     usable = [r for r in rows if math.isfinite(r["rel_error"]) and r["rel_error"] > 1e-12
               and not (r["rtol"] > 0 and r["rel_error"] < 10 * r["rtol"])]
-    fit = _fit(usable[-FIT_POINTS:], "rel_error")
-    return dict(order=-fit.pop("slope"), **fit)
+    return _fit(usable[-FIT_POINTS:], "rel_error", "order", -1.0)
 
 
 def cost_exponent(rows) -> dict:
     """Exponent k of time ∝ N^k from rows sorted by N: ``exponent``, ``N``, ``values`` (s)."""
     # Below N = 64 fixed overheads dominate.
-    fit = _fit([r for r in rows if r["N"] >= 64][-FIT_POINTS:], "time_s")
-    return dict(exponent=fit.pop("slope"), **fit)
+    return _fit([r for r in rows if r["N"] >= 64][-FIT_POINTS:], "time_s", "exponent", 1.0)
 
 
 def summarise(wp_rows, srows) -> dict:
     """bench.json's summary: orders, cost exponents, estimate coverage, peer ratios, verdict
     counts with every failure, and the charted rows that missed their tolerance."""
     usable = [r for r in wp_rows if r["status"] in USABLE_STATUSES]
+    hstop = [r for r in usable if r["study"] == "hstop"]
     orders, costs, coverage, counts, equal = {}, {}, {}, {}, []
     for m in ("linear", "nonlinear"):
-        for theta in sorted({r["theta_deg"] for r in usable if r["study"] == "hstop"}):
-            lad = sorted((r for r in usable if r["method"] == m and r["variant"] == "richardson"
+        for theta in sorted({r["theta_deg"] for r in hstop}):
+            lad = sorted((r for r in hstop if r["method"] == m and r["variant"] == "richardson"
                           and r["theta_deg"] == theta), key=lambda r: r["N"])
             if len(lad) >= 2:
-                orders.setdefault(f"{m} (richardson)", {})[f"{theta:.4f}"] = \
-                    convergence_order(lad)
-                costs.setdefault(f"{m} (richardson)", {})[f"{theta:.4f}"] = cost_exponent(lad)
+                key = f"{theta:.4f}"
+                orders.setdefault(f"{m} (richardson)", {})[key] = convergence_order(lad)
+                costs.setdefault(f"{m} (richardson)", {})[key] = cost_exponent(lad)
     for m in METHODS:
-        est = [r for r in usable if r["study"] == "hstop" and r["method"] == m
+        est = [r for r in hstop if r["method"] == m
                and math.isfinite(r["rel_error_estimate"]) and math.isfinite(r["rel_error"])]
         if est:
             coverage[m] = dict(rows=len(est), error_above_estimate=sum(
@@ -497,8 +489,7 @@ def settings_description(params: STZParameters, quick: bool, methods) -> dict:
 
 
 def check_methods(methods: str, name: str = "--methods") -> tuple[str, ...]:
-    """The methods of a comma-separated string, in :data:`METHODS` order; an InputError
-    naming ``name`` if one is unknown or there are none."""
+    """The methods of a comma-separated string, in :data:`METHODS` order (else InputError)."""
     names = [m.strip() for m in methods.split(",") if m.strip()]
     bad = [m for m in names if m not in METHODS]
     if not names or bad:
@@ -509,8 +500,7 @@ def check_methods(methods: str, name: str = "--methods") -> tuple[str, ...]:
 
 def run_bench(params: STZParameters, quick: bool = False, methods=METHODS,
               callback: Callable[[dict], None] | None = None) -> BenchResult:
-    """Run the studies of ``methods`` (checked by :func:`check_methods`) and summarise them;
-    ``callback`` gets every row as it is made."""
+    """Run and summarise the studies of ``methods``; ``callback`` gets every row when made."""
     callback = callback or (lambda row: None)
     t0 = time.perf_counter()
     machine = machine_description()
