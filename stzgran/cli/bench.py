@@ -3,13 +3,13 @@
 import click
 
 from stzgran.budget import Timer
-from stzgran.cli import max_seconds_option, note_progress, out_option, parameter_options, progress, quiet_option, report_written
+from stzgran.cli import (max_seconds_option, note_progress, out_option, parameter_options,
+                         progress, quiet_option, report_written)
 from stzgran.studies.bench import METHODS as ALL_METHODS  # loads no numpy
 
 
 @click.command()
-@click.option("--quick", is_flag=True,
-              help="Reduced ladders and grids (seconds): the structure of the full run.")
+@click.option("--quick", is_flag=True, help="Reduced ladders and grids (seconds, not minutes).")
 @click.option("--methods", "methods_text", default=None, metavar="LIST",
               help=f"Comma-separated subset of {','.join(ALL_METHODS)} [default: all].")
 @quiet_option
@@ -17,12 +17,9 @@ from stzgran.studies.bench import METHODS as ALL_METHODS  # loads no numpy
 @out_option
 @max_seconds_option(3600.0)  # an hour leaves room for a loaded machine
 def bench(quick, methods_text, quiet, params, out_dir):
-    """Work-precision chart and stability map of every H_stop method.
+    """Work-precision chart and stability map of every H_stop method (docs/bench.md).
 
-    Error of H_stop against the exact closed form and time of one evaluation, over ladders
-    of N and tolerance at three angles; the profile solver's u(H) against the scipy
-    solve_bvp peer; each method's flow/jam verdict over θ × H/H_stop and extreme parameter
-    sets. Writes work_precision.csv/.png, stability.csv/.png and bench.json.
+    Writes work_precision.csv/.png, stability.csv/.png and bench.json.
 
     Example: stzgran bench --quick --out results/bench
     """

@@ -227,15 +227,24 @@ def work_precision(params: STZParameters, quick: bool, callback, methods=METHODS
 
 @dataclass(frozen=True)
 class MethodVerdict(Outcome):
-    """One method's verdict at one (θ, H): None with a ``failure`` if there is none;
-    ``value`` the predicate (A κ_h − 1, b or u(H) at t_end; NaN if none)."""
+    """One method's verdict at one (θ, H), None if there is none; ``value`` the predicate
+    (A κ_h − 1, b or u(H) at t_end; NaN if none)."""
 
     verdict: Verdict | None
     status: Status
     iterations: int
     value: float
     message: str
-    failure: VerdictOutcome | None = None
+
+    @property
+    def failure(self) -> VerdictOutcome | None:
+        """Why there is no verdict, from the status (never from the message); None if one."""
+        if self.verdict is not None:
+            return None
+        if self.status == Status.REFUSED:
+            return VerdictOutcome.REFUSED
+        diverged = self.status in (Status.DIVERGED, Status.OVERFLOW, Status.BLOW_UP)
+        return VerdictOutcome.BLOW_UP if diverged else VerdictOutcome.NOT_CONVERGED
 
     def judged(self, exact: Verdict) -> VerdictOutcome:
         """This verdict against the exact one."""
@@ -246,19 +255,10 @@ class MethodVerdict(Outcome):
         return VerdictOutcome.CORRECT if self.verdict == exact else VerdictOutcome.WRONG
 
 
-def _failed(status, message: str, iterations: int = 0, value: float = math.nan,
-            failure: VerdictOutcome | None = None) -> MethodVerdict:
-    """No verdict; unless given, the failure from ``status`` (never from the message)."""
-    if failure is None:
-        diverged = status in (Status.DIVERGED, Status.OVERFLOW, Status.BLOW_UP)
-        failure = VerdictOutcome.BLOW_UP if diverged else VerdictOutcome.NOT_CONVERGED
-    return MethodVerdict(None, status, iterations, value, message, failure=failure)
-
-
 def _signed(value: float, status, iterations: int, message: str) -> MethodVerdict:
     """The verdict of a signed predicate: flowing if positive, failed if not finite."""
     if not math.isfinite(value):
-        return _failed(status, message, iterations, value)
+        return MethodVerdict(None, status, iterations, value, message)
     return MethodVerdict(Verdict.FLOWING if value > 0 else Verdict.JAMMED, Status.CONVERGED,
                          iterations, value, message)
 
@@ -295,19 +295,19 @@ def method_verdict(name: str, theta: float, H: float, params: STZParameters,
                                               init="uniform" if A > 1.0 else "jammed")
             u_end = float(result.surface_velocity[-1])
             if not math.isfinite(u_end):
-                return _failed(Status.BLOW_UP, f"surface velocity not finite "
-                               f"({result.message})", result.nsteps, u_end)
+                return MethodVerdict(None, Status.BLOW_UP, result.nsteps, u_end,
+                                     f"surface velocity not finite ({result.message})")
             return MethodVerdict(Verdict(verdict.verdict), Status(result.status),
                                  result.nsteps, u_end, verdict.reason)
     except OverBudget:
-        return _failed(Status.TIME_BUDGET, f"no verdict within the bench's budget of "
-                       f"{budget_s:g} s")
+        return MethodVerdict(None, Status.TIME_BUDGET, 0, math.nan,
+                             f"no verdict within the bench's budget of {budget_s:g} s")
     except InputError as exc:
-        return _failed(Status.REFUSED, str(exc), failure=VerdictOutcome.REFUSED)
+        return MethodVerdict(None, Status.REFUSED, 0, math.nan, str(exc))
     except SolverError as exc:
-        return _failed(Status(exc.status), str(exc), exc.iterations or 0)
+        return MethodVerdict(None, Status(exc.status), exc.iterations or 0, math.nan, str(exc))
     except (FloatingPointError, OverflowError) as exc:
-        return _failed(Status.OVERFLOW, f"floating-point overflow: {exc}")
+        return MethodVerdict(None, Status.OVERFLOW, 0, math.nan, f"floating-point overflow: {exc}")
 
 
 #: A point of the stability map: θ in degrees, H in units of ℓ, ratio = H/H_stop (0 below Φ).

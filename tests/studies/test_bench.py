@@ -270,9 +270,13 @@ def test_settings_describe_the_extreme_ratios_the_run_uses():
 
 
 def test_failures_are_classified_by_status_not_by_message():
-    assert bench._failed(Status.DIVERGED, "").failure == VerdictOutcome.BLOW_UP
+    def failure(status):
+        return bench.MethodVerdict(None, status, 0, math.nan, "a message").failure
+
+    assert failure(Status.DIVERGED) == VerdictOutcome.BLOW_UP
+    assert failure(Status.REFUSED) == VerdictOutcome.REFUSED
     for status in (Status.MAX_ITERATIONS, Status.INTEGRATION_FAILED, Status.PREDICATE_FAILED):
-        assert bench._failed(status, "").failure == VerdictOutcome.NOT_CONVERGED
+        assert failure(status) == VerdictOutcome.NOT_CONVERGED
 
 
 def test_a_mu_whose_rates_overflow_at_the_profile_angle_is_refused(tmp_path, assert_bad_input):
