@@ -144,7 +144,6 @@ def plot_stability(rows, methods, *, text: FigureText):
                   key=lambda k: (k[0] != "main", list(dict.fromkeys(
                       r["set"] for r in rows)).index(k[0]), k[1]))
     ratios = sorted({r["H_over_hstop"] for r in rows})
-    # Column labels: θ on the main grid, an extreme set's name and its angle's role.
     labels = []
     for s, t in keys:
         phi = next(r for r in rows if r["set"] == s and r["theta_deg"] == t)["coulomb_angle_deg"]

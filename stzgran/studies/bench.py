@@ -23,7 +23,7 @@ from stzgran.solvers.threshold_methods import METHOD_NAMES, VERDICT_METHOD_NAMES
 #: H_stop methods, in the order of the tables and charts.
 METHODS = METHOD_NAMES
 #: Methods that give a verdict at one height (the stability map).
-VERDICT_METHODS = tuple(m for m in VERDICT_METHOD_NAMES if m in METHODS)
+VERDICT_METHODS = VERDICT_METHOD_NAMES
 #: Work-precision angles (degrees): Φ + NEAR_PHI_DEG, MID_DEG, STEEP_DEG.
 NEAR_PHI_DEG = 0.2
 MID_DEG = 24.0
@@ -421,7 +421,6 @@ def summarise(wp_rows, srows) -> dict:
             failures=[{k: r[k] for k in ("set", "theta_deg", "H_over_hstop", "outcome",
                                          "status", "message")}
                       for r in mine if r["outcome"] != VerdictOutcome.CORRECT])
-    # Per height, the peer's most accurate row against the solver's fastest as accurate.
     prows = [r for r in wp_rows if r["study"] == "profile" and r["ok"]]
     for H in sorted({r["H"] for r in prows if r["baseline"]}):
         peer = min((r for r in prows if r["H"] == H and r["baseline"]),
@@ -546,7 +545,6 @@ def write_bench(result: BenchResult, out, params: STZParameters, *, compute_time
     for name, rows, columns, fig in (
             ("work_precision", result.work_precision, WORK_PRECISION_COLUMNS, figures[0]),
             ("stability", result.stability, STABILITY_COLUMNS, figures[1])):
-        # The schema's columns that the rows have, in its order.
         table = pd.DataFrame(rows, columns=[c for c in columns if not rows or c in rows[0]])
         out.write_csv(f"{name}.csv", table, float_format="%.15g")  # every digit of a double
         out.save_figure(f"{name}.png", fig)
@@ -557,14 +555,13 @@ def write_bench(result: BenchResult, out, params: STZParameters, *, compute_time
 
 def summary_lines(result: BenchResult) -> list[str]:
     """What the command prints: speed-ups over the peer, verdict counts, the run's time."""
-    lines = []
-    for e in result.summary["equal_accuracy"]:
-        lines.append(f"profile H = {e['H']:g}: the peer solve_bvp reaches {e['peer_error']:.2e} "
-                     f"in {e['peer_time_s']:.3g} s, stzgran's error control "
-                     + (f"{e['error']:.2e} in {e['time_s']:.3g} s (×{e['ratio']:.3g} faster at "
-                        "equal accuracy)" if math.isfinite(e["ratio"]) else "never as accurate"))
-    for m, c in result.summary["stability"].items():
-        lines.append(f"{m:12s} verdicts: {c['correct']}/{c['total']} correct, {c['wrong']} "
-                     f"wrong, {c['undecided']} undecided, {c['not-converged']} not converged, "
-                     f"{c['blow-up']} blow-up, {c['refused']} refused")
+    lines = [f"profile H = {e['H']:g}: the peer solve_bvp reaches {e['peer_error']:.2e} "
+             f"in {e['peer_time_s']:.3g} s, stzgran's error control "
+             + (f"{e['error']:.2e} in {e['time_s']:.3g} s (×{e['ratio']:.3g} faster at "
+                "equal accuracy)" if math.isfinite(e["ratio"]) else "never as accurate")
+             for e in result.summary["equal_accuracy"]]
+    lines += [f"{m:12s} verdicts: {c['correct']}/{c['total']} correct, {c['wrong']} "
+              f"wrong, {c['undecided']} undecided, {c['not-converged']} not converged, "
+              f"{c['blow-up']} blow-up, {c['refused']} refused"
+              for m, c in result.summary["stability"].items()]
     return lines + [f"computed in {result.seconds:.3g} s"]
