@@ -46,13 +46,11 @@ def work_precision_text(summary, params, file="work_precision.png") -> FigureTex
 
 def stability_text(summary, methods, file="stability.png") -> FigureText:
     """Title and caption of the stability map, from the bench's verdict counts."""
-    parts = []
-    for m in methods:
-        c = summary.get("stability", {}).get(m)
-        if c:
-            bad = [f"{c[k]} {k}" for k in OUTCOME_COLOURS if k != "correct" and c.get(k)]
-            parts.append(f"{m} {c['correct']}/{c['total']} correct"
-                         + (f" ({', '.join(bad)})" if bad else ""))
+    counts = summary.get("stability", {})
+    bad = {m: [f"{c[k]} {k}" for k in OUTCOME_COLOURS if k != "correct" and c.get(k)]
+           for m, c in counts.items()}
+    parts = [f"{m} {counts[m]['correct']}/{counts[m]['total']} correct"
+             + (f" ({', '.join(bad[m])})" if bad[m] else "") for m in methods if counts.get(m)]
     title = "Stability map against the exact verdict sign(A κ1(H) − 1): " + "; ".join(parts)
     caption = ("Each method's flow/jam verdict at θ × H/H_stop, colour and marker by outcome "
                "(categorical axes; the solid line marks H = H_stop; θ < Φ in its own column "
