@@ -236,20 +236,13 @@ class MethodVerdict(Outcome):
     value: float
     message: str
 
-    @property
-    def failure(self) -> VerdictOutcome | None:
-        """Why there is no verdict, from the status (never from the message); None if one."""
-        if self.verdict is not None:
-            return None
-        if self.status == Status.REFUSED:
-            return VerdictOutcome.REFUSED
-        diverged = self.status in (Status.DIVERGED, Status.OVERFLOW, Status.BLOW_UP)
-        return VerdictOutcome.BLOW_UP if diverged else VerdictOutcome.NOT_CONVERGED
-
     def judged(self, exact: Verdict) -> VerdictOutcome:
-        """This verdict against the exact one."""
-        if self.failure is not None:
-            return self.failure
+        """This verdict against the exact one; if none, why not (by status, never by message)."""
+        if self.verdict is None and self.status == Status.REFUSED:
+            return VerdictOutcome.REFUSED
+        if self.verdict is None:
+            diverged = self.status in (Status.DIVERGED, Status.OVERFLOW, Status.BLOW_UP)
+            return VerdictOutcome.BLOW_UP if diverged else VerdictOutcome.NOT_CONVERGED
         if self.verdict == Verdict.UNDECIDED:
             return VerdictOutcome.UNDECIDED
         return VerdictOutcome.CORRECT if self.verdict == exact else VerdictOutcome.WRONG

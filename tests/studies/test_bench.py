@@ -235,7 +235,7 @@ def test_a_verdict_over_its_time_budget_is_not_converged_not_a_guess():
     hs = hstop_exact(24.0, PAPER)
     # The dynamic integration to t_end = 1e4 takes far longer than 10 ms.
     v = bench.method_verdict("dynamic", 24.0, 1.01 * hs, PAPER, budget_s=0.01)
-    assert v.status == Status.TIME_BUDGET and v.failure == VerdictOutcome.NOT_CONVERGED
+    assert v.status == Status.TIME_BUDGET and v.verdict is None
     assert v.judged(Verdict.FLOWING) == VerdictOutcome.NOT_CONVERGED and not v.ok
     # The alarm is cleared afterwards: a normal verdict still runs to the end.
     v = bench.method_verdict("linear", 24.0, 2 * hs, PAPER, budget_s=5.0)
@@ -248,7 +248,7 @@ def test_guards_refuse_overflowing_rates():
     p = PAPER.with_(mu=200.0)
     for name, ratio in (("nonlinear", 0.5), ("dynamic", 2.0)):
         v = bench.method_verdict(name, 60.0, ratio * hstop_exact(60.0, p), p)
-        assert v.failure == VerdictOutcome.REFUSED and v.verdict is None
+        assert v.judged(Verdict.FLOWING) == VerdictOutcome.REFUSED and v.verdict is None
         assert "too large" in v.message and v.judged(Verdict.JAMMED) == VerdictOutcome.REFUSED
 
 
@@ -271,7 +271,7 @@ def test_settings_describe_the_extreme_ratios_the_run_uses():
 
 def test_failures_are_classified_by_status_not_by_message():
     def failure(status):
-        return bench.MethodVerdict(None, status, 0, math.nan, "a message").failure
+        return bench.MethodVerdict(None, status, 0, math.nan, "a message").judged(Verdict.FLOWING)
 
     assert failure(Status.DIVERGED) == VerdictOutcome.BLOW_UP
     assert failure(Status.REFUSED) == VerdictOutcome.REFUSED
