@@ -31,9 +31,8 @@ def work_precision_text(summary, params, file="work_precision.png") -> FigureTex
                 if math.isfinite(e["ratio"]) else "never that accurate")
              for e in summary.get("equal_accuracy", [])]
     missed = summary.get("tolerance_not_met", 0)
-    if missed:
-        parts.append(f"{missed} plotted point(s) missed their tolerance (status "
-                     "tolerance-not-met or horizon-limited: value and estimate kept)")
+    parts += [f"{missed} plotted point(s) missed their tolerance (status tolerance-not-met "
+              "or horizon-limited: value and estimate kept)"] if missed else []
     title = (f"Work-precision of the H_stop methods and the profile solver: γ = "
              f"{params.gamma:g}, μ = {params.mu:g}, ℓ = {params.ell:g}")
     caption = ("Relative error against the exact closed form (H_stop) or the independent "
