@@ -31,9 +31,8 @@ def work_precision_text(summary, params, file="work_precision.png") -> FigureTex
                 if math.isfinite(e["ratio"]) else "never that accurate")
              for e in summary.get("equal_accuracy", [])]
     missed = summary.get("tolerance_not_met", 0)
-    if missed:
-        parts.append(f"{missed} plotted point(s) missed their tolerance (status "
-                     "tolerance-not-met or horizon-limited: value and estimate kept)")
+    parts += [f"{missed} plotted point(s) missed their tolerance (status tolerance-not-met "
+              "or horizon-limited: value and estimate kept)"] if missed else []
     title = (f"Work-precision of the H_stop methods and the profile solver: γ = "
              f"{params.gamma:g}, μ = {params.mu:g}, ℓ = {params.ell:g}")
     caption = ("Relative error against the exact closed form (H_stop) or the independent "
@@ -46,13 +45,11 @@ def work_precision_text(summary, params, file="work_precision.png") -> FigureTex
 
 def stability_text(summary, methods, file="stability.png") -> FigureText:
     """Title and caption of the stability map, from the bench's verdict counts."""
-    parts = []
-    for m in methods:
-        c = summary.get("stability", {}).get(m)
-        if c:
-            bad = [f"{c[k]} {k}" for k in OUTCOME_COLOURS if k != "correct" and c.get(k)]
-            parts.append(f"{m} {c['correct']}/{c['total']} correct"
-                         + (f" ({', '.join(bad)})" if bad else ""))
+    counts = summary.get("stability", {})
+    bad = {m: [f"{c[k]} {k}" for k in OUTCOME_COLOURS if k != "correct" and c.get(k)]
+           for m, c in counts.items()}
+    parts = [f"{m} {counts[m]['correct']}/{counts[m]['total']} correct"
+             + (f" ({', '.join(bad[m])})" if bad[m] else "") for m in methods if counts.get(m)]
     title = "Stability map against the exact verdict sign(A κ1(H) − 1): " + "; ".join(parts)
     caption = ("Each method's flow/jam verdict at θ × H/H_stop, colour and marker by outcome "
                "(categorical axes; the solid line marks H = H_stop; θ < Φ in its own column "
@@ -144,7 +141,6 @@ def plot_stability(rows, methods, *, text: FigureText):
                   key=lambda k: (k[0] != "main", list(dict.fromkeys(
                       r["set"] for r in rows)).index(k[0]), k[1]))
     ratios = sorted({r["H_over_hstop"] for r in rows})
-    # Column labels: θ on the main grid, an extreme set's name and its angle's role.
     labels = []
     for s, t in keys:
         phi = next(r for r in rows if r["set"] == s and r["theta_deg"] == t)["coulomb_angle_deg"]

@@ -23,7 +23,7 @@ from stzgran.solvers.threshold_methods import METHOD_NAMES, VERDICT_METHOD_NAMES
 #: H_stop methods, in the order of the tables and charts.
 METHODS = METHOD_NAMES
 #: Methods that give a verdict at one height (the stability map).
-VERDICT_METHODS = tuple(m for m in VERDICT_METHOD_NAMES if m in METHODS)
+VERDICT_METHODS = VERDICT_METHOD_NAMES
 #: Work-precision angles (degrees): Φ + NEAR_PHI_DEG, MID_DEG, STEEP_DEG.
 NEAR_PHI_DEG = 0.2
 MID_DEG = 24.0
@@ -32,18 +32,16 @@ STEEP_DEG = 60.0
 NEAR_PHI_OFFSETS = (0.05, 0.2, 0.5)
 #: Steepest angle of a parameter set whose Φ is high (degrees).
 EXTREME_STEEP_CAP = 89.0
-#: Profile study: angle (degrees) and heights (units of ℓ).
+#: Angle (degrees) of the profile study.
 PROFILE_THETA = 24.0
-PROFILE_HEIGHTS = {"full": (5.0, 40.0), "quick": (10.0,)}
-#: Timing: repeat until MIN_TIMING_S (s) is spent, at most MAX_REPEATS; keep the fastest.
-MIN_TIMING_S = {"full": 0.3, "quick": 0.02}
-MAX_REPEATS = {"full": 25, "quick": 3}
-#: Wall-time budget of one verdict (s): the dynamic method's steps grow near Φ at μ = 200.
-VERDICT_BUDGET_S = {"full": 30.0, "quick": 10.0}
-#: Stability grid: H/H_stop, dense near the threshold.
-STABILITY_RATIOS = {"full": (0.5, 0.7, 0.9, 0.97, 0.99, 0.997, 1.003, 1.01, 1.03, 1.1,
-                             1.4, 2.0), "quick": (0.5, 0.99, 1.01, 2.0)}
-EXTREME_RATIOS = {"full": (0.5, 0.9, 0.99, 1.01, 1.1, 2.0), "quick": (0.5, 2.0)}
+#: Per mode: the profile heights (units of ℓ); timing (repeat until min_timing_s (s) is spent,
+#: at most max_repeats, keep the fastest); a verdict's wall-time budget (s: the dynamic
+#: method's steps grow near Φ at μ = 200); the stability grids' H/H_stop, dense near 1.
+MODES = {"full": dict(heights=(5.0, 40.0), min_timing_s=0.3, max_repeats=25, budget_s=30.0,
+                      ratios=(0.5, 0.7, 0.9, 0.97, 0.99, 0.997, 1.003, 1.01, 1.03, 1.1, 1.4, 2.0),
+                      extreme_ratios=(0.5, 0.9, 0.99, 1.01, 1.1, 2.0)),
+         "quick": dict(heights=(10.0,), min_timing_s=0.02, max_repeats=3, budget_s=10.0,
+                       ratios=(0.5, 0.99, 1.01, 2.0), extreme_ratios=(0.5, 2.0))}
 #: Below-Φ probes at θ = Φ − BELOW_PHI_DEG (degrees).
 BELOW_PHI_DEG = 0.5
 #: One parameter of the paper's fit moved far each way (Φ from 1.8° to 78.7°).
@@ -66,12 +64,6 @@ class VerdictOutcome(Word):
     NOT_CONVERGED = "not-converged"
     BLOW_UP = "blow-up"
     REFUSED = "refused"
-
-
-def failure_outcome(status) -> VerdictOutcome:
-    """A failed verdict's outcome from its solver status (never from its message)."""
-    diverged = status in (Status.DIVERGED, Status.OVERFLOW, Status.BLOW_UP)
-    return VerdictOutcome.BLOW_UP if diverged else VerdictOutcome.NOT_CONVERGED
 
 
 #: One point of a work-precision ladder (None: the method's default).
@@ -107,8 +99,7 @@ def profile_tolerance_ladders(quick: bool) -> list[tuple[str, float]]:
 
 
 def check_bench_parameters(params: STZParameters) -> float:
-    """Φ (degrees); an InputError before any work if mpmath is missing, the rates overflow
-    at the profile angle, or no flowing angle is left below 89°."""
+    """Φ (degrees); an InputError if mpmath is missing or the study cannot run at ``params``."""
     import importlib.util
 
     from stzgran.model import MAX_MU_ZETA, check_rates, coulomb_angle
@@ -126,15 +117,13 @@ def check_bench_parameters(params: STZParameters) -> float:
     if phi + NEAR_PHI_OFFSETS[-1] >= EXTREME_STEEP_CAP:
         raise InputError(
             f"the Coulomb angle Φ = {phi:.6g}° (γ = {params.gamma:g}, μ = {params.mu:g}) "
-            f"leaves no flowing angle below {EXTREME_STEEP_CAP:g}° to benchmark; Φ falls as "
-            f"γ μ grows: use a larger γ or μ (Φ ≤ "
-            f"{EXTREME_STEEP_CAP - NEAR_PHI_OFFSETS[-1]:g}° is needed)")
+            f"leaves no flowing angle below {EXTREME_STEEP_CAP:g}° to benchmark; use a larger "
+            f"γ or μ (Φ ≤ {EXTREME_STEEP_CAP - NEAR_PHI_OFFSETS[-1]:g}° is needed)")
     return phi
 
 
 def work_precision_angles(params: STZParameters) -> tuple[float, ...]:
-    """Near-Φ, mid and steep angles (degrees): Φ + 0.2°, 24°, 60°, or for Φ > 23° the
-    thirds of (Φ, 89°)."""
+    """Near-Φ, mid, steep angles (degrees): Φ + 0.2°, 24°, 60° (Φ > 23°: thirds to 89°)."""
     from stzgran.model import coulomb_angle
 
     phi = coulomb_angle(params)
@@ -156,11 +145,11 @@ def hstop_reference(theta_deg: float, params: STZParameters) -> tuple[float, str
     return value, "closed form in 40-digit arithmetic (mpmath)"
 
 
-def _measure(rows: list, callback, mode: str, solve: Callable[[], dict], reference: float,
+def _measure(rows: list, callback, mode: dict, solve: Callable[[], dict], reference: float,
              **fields) -> None:
     """Append a work_precision.csv row: ``solve()`` timed over repeats (the fastest kept)."""
     runs, spent = [], 0.0
-    while spent < MIN_TIMING_S[mode] and len(runs) < MAX_REPEATS[mode]:
+    while spent < mode["min_timing_s"] and len(runs) < mode["max_repeats"]:
         c0, t0 = time.process_time(), time.perf_counter()
         out = solve()
         runs.append((time.perf_counter() - t0, time.process_time() - c0))
@@ -204,7 +193,7 @@ def work_precision(params: STZParameters, quick: bool, callback, methods=METHODS
     """Rows of work_precision.csv (studies ``hstop`` and ``profile``) and {H: reference}."""
     from stzgran.solvers.reference import reference_profile
 
-    mode = "quick" if quick else "full"
+    mode = MODES["quick" if quick else "full"]
     rows, refs, angles = [], {}, work_precision_angles(params)
     for theta in angles:
         ref, kind = hstop_reference(theta, params)
@@ -219,7 +208,7 @@ def work_precision(params: STZParameters, quick: bool, callback, methods=METHODS
                              f"{kind}: the same formula, so this error is rounding only"
                              if case.method == "exact" else kind),
                          options=f"t_end={case.t_end:g}" if case.t_end else "")
-    for H in PROFILE_HEIGHTS[mode]:
+    for H in mode["heights"]:
         r = reference_profile(PROFILE_THETA, H, params)
         if r.status != Status.CONVERGED:
             raise SolverError(f"profile reference at H = {H:g} did not converge "
@@ -238,47 +227,39 @@ def work_precision(params: STZParameters, quick: bool, callback, methods=METHODS
 
 @dataclass(frozen=True)
 class MethodVerdict(Outcome):
-    """One method's verdict at one (θ, H): None with a ``failure`` if there is none;
-    ``value`` the predicate (A κ_h − 1, b or u(H) at t_end; NaN if none)."""
+    """One method's verdict at one (θ, H), None if there is none; ``value`` the predicate
+    (A κ_h − 1, b or u(H) at t_end; NaN if none)."""
 
     verdict: Verdict | None
     status: Status
     iterations: int
     value: float
     message: str
-    failure: VerdictOutcome | None = None
 
     def judged(self, exact: Verdict) -> VerdictOutcome:
-        """This verdict against the exact one."""
-        if self.failure is not None:
-            return self.failure
+        """This verdict against the exact one; if none, why not (by status, never by message)."""
+        if self.verdict is None and self.status == Status.REFUSED:
+            return VerdictOutcome.REFUSED
+        if self.verdict is None:
+            diverged = self.status in (Status.DIVERGED, Status.OVERFLOW, Status.BLOW_UP)
+            return VerdictOutcome.BLOW_UP if diverged else VerdictOutcome.NOT_CONVERGED
         if self.verdict == Verdict.UNDECIDED:
             return VerdictOutcome.UNDECIDED
         return VerdictOutcome.CORRECT if self.verdict == exact else VerdictOutcome.WRONG
 
 
-def _failed(status, message: str, iterations: int = 0, value: float = math.nan,
-            failure: VerdictOutcome | None = None) -> MethodVerdict:
-    """No verdict; the failure from ``status`` unless given."""
-    return MethodVerdict(None, status, iterations, value, message,
-                         failure=failure or failure_outcome(status))
-
-
 def _signed(value: float, status, iterations: int, message: str) -> MethodVerdict:
     """The verdict of a signed predicate: flowing if positive, failed if not finite."""
     if not math.isfinite(value):
-        return _failed(status, message, iterations, value)
+        return MethodVerdict(None, status, iterations, value, message)
     return MethodVerdict(Verdict.FLOWING if value > 0 else Verdict.JAMMED, Status.CONVERGED,
                          iterations, value, message)
 
 
 def method_verdict(name: str, theta: float, H: float, params: STZParameters,
                    budget_s: float | None = None) -> MethodVerdict:
-    """A verdict method's verdict at one height (θ in degrees) with its default settings.
-
-    Over ``budget_s`` seconds (wall time) it is not converged, on a guard refused, on a
-    SolverError or an overflow failed by status; other exceptions propagate (bugs).
-    """
+    """A verdict method's verdict at one height (θ in degrees) with its default settings;
+    failed if over ``budget_s`` (s, wall time), refused by a guard or failing (not bugs)."""
     import numpy as np
 
     from stzgran.model import linear_gain
@@ -307,19 +288,19 @@ def method_verdict(name: str, theta: float, H: float, params: STZParameters,
                                               init="uniform" if A > 1.0 else "jammed")
             u_end = float(result.surface_velocity[-1])
             if not math.isfinite(u_end):
-                return _failed(Status.BLOW_UP, f"surface velocity not finite "
-                               f"({result.message})", result.nsteps, u_end)
+                return MethodVerdict(None, Status.BLOW_UP, result.nsteps, u_end,
+                                     f"surface velocity not finite ({result.message})")
             return MethodVerdict(Verdict(verdict.verdict), Status(result.status),
                                  result.nsteps, u_end, verdict.reason)
     except OverBudget:
-        return _failed(Status.TIME_BUDGET, f"no verdict within the bench's budget of "
-                       f"{budget_s:g} s")
+        return MethodVerdict(None, Status.TIME_BUDGET, 0, math.nan,
+                             f"no verdict within the bench's budget of {budget_s:g} s")
     except InputError as exc:
-        return _failed(Status.REFUSED, str(exc), failure=VerdictOutcome.REFUSED)
+        return MethodVerdict(None, Status.REFUSED, 0, math.nan, str(exc))
     except SolverError as exc:
-        return _failed(Status(exc.status), str(exc), exc.iterations or 0)
+        return MethodVerdict(None, Status(exc.status), exc.iterations or 0, math.nan, str(exc))
     except (FloatingPointError, OverflowError) as exc:
-        return _failed(Status.OVERFLOW, f"floating-point overflow: {exc}")
+        return MethodVerdict(None, Status.OVERFLOW, 0, math.nan, f"floating-point overflow: {exc}")
 
 
 #: A point of the stability map: θ in degrees, H in units of ℓ, ratio = H/H_stop (0 below Φ).
@@ -330,20 +311,20 @@ def stability_points(params: STZParameters, quick: bool) -> list[StabilityPoint]
     """The main grid for ``params`` and the extreme sets' points (fewer with ``quick``)."""
     from stzgran.model import coulomb_angle, hstop_exact
 
-    mode = "quick" if quick else "full"
+    mode = MODES["quick" if quick else "full"]
     phi = coulomb_angle(params)
     main = ((phi + NEAR_PHI_DEG, MID_DEG, STEEP_DEG) if quick else
             [phi + d for d in NEAR_PHI_OFFSETS]
             + [t for t in (20.0, 22.0, 24.0, 27.0, 30.0, 35.0, 40.0, 45.0, 50.0, 55.0, 60.0)
                if t > phi + NEAR_PHI_OFFSETS[-1]])
     # Below-Φ probes at these heights (units of ℓ), the extreme sets' at 10.
-    sets = [("main", params, main, STABILITY_RATIOS[mode], (1.0,) if quick else (1.0, 100.0))]
+    sets = [("main", params, main, mode["ratios"], (1.0,) if quick else (1.0, 100.0))]
     for name, change in list(EXTREME_SETS.items())[:1 if quick else None]:
         p = params.with_(**change)
         phi = coulomb_angle(p)
         steep = STEEP_DEG if phi < 50.0 else 0.5 * (phi + EXTREME_STEEP_CAP)
         thetas = (phi + NEAR_PHI_DEG, 0.5 * (phi + steep), steep)
-        sets.append((name, p, thetas[1:2] if quick else thetas, EXTREME_RATIOS[mode],
+        sets.append((name, p, thetas[1:2] if quick else thetas, mode["extreme_ratios"],
                      () if quick else (10.0,)))
     pts = []
     for name, p, thetas, ratios, below in sets:
@@ -360,14 +341,13 @@ def stability_map(params: STZParameters, quick: bool, callback,
     """Rows of stability.csv, one per (point, method); no verdict is ""."""
     from stzgran.model import coulomb_angle, gain_defect, hstop_exact
 
-    rows = []
+    rows, budget_s = [], MODES["quick" if quick else "full"]["budget_s"]
     for pt in stability_points(params, quick):
         exact_value = float(gain_defect(pt.theta_deg, pt.H, pt.params))  # A κ1(H) − 1
         exact = Verdict.FLOWING if exact_value > 0 else Verdict.JAMMED
         for name in (m for m in VERDICT_METHODS if m in methods):
             c0, t0 = time.process_time(), time.perf_counter()
-            v = method_verdict(name, pt.theta_deg, pt.H, pt.params,
-                               VERDICT_BUDGET_S["quick" if quick else "full"])
+            v = method_verdict(name, pt.theta_deg, pt.H, pt.params, budget_s)
             rows.append(dict(
                 set=pt.set_name, gamma=pt.params.gamma, mu=pt.params.mu, ell=pt.params.ell,
                 coulomb_angle_deg=coulomb_angle(pt.params), theta_deg=pt.theta_deg, H=pt.H,
@@ -381,12 +361,12 @@ def stability_map(params: STZParameters, quick: bool, callback,
     return rows
 
 
-def _fit(rows, y: str) -> dict:
-    """Slope of log ``y`` against log N of ``rows``, with its points."""
+def _fit(rows, y: str, name: str, sign: float) -> dict:
+    """``name``: sign × slope of log ``y`` against log N of ``rows``, with its points."""
     from stzgran.regression import loglog_slope
 
-    return dict(slope=loglog_slope([r["N"] for r in rows], [r[y] for r in rows]),
-                N=[r["N"] for r in rows], values=[r[y] for r in rows])
+    return {name: sign * loglog_slope([r["N"] for r in rows], [r[y] for r in rows]),
+            "N": [r["N"] for r in rows], "values": [r[y] for r in rows]}
 
 
 def convergence_order(rows) -> dict:
@@ -394,32 +374,31 @@ def convergence_order(rows) -> dict:
     # Below 1e-12 or 10 rtol the root finder, not the mesh, limits the error.
     usable = [r for r in rows if math.isfinite(r["rel_error"]) and r["rel_error"] > 1e-12
               and not (r["rtol"] > 0 and r["rel_error"] < 10 * r["rtol"])]
-    fit = _fit(usable[-FIT_POINTS:], "rel_error")
-    return dict(order=-fit.pop("slope"), **fit)
+    return _fit(usable[-FIT_POINTS:], "rel_error", "order", -1.0)
 
 
 def cost_exponent(rows) -> dict:
     """Exponent k of time ∝ N^k from rows sorted by N: ``exponent``, ``N``, ``values`` (s)."""
     # Below N = 64 fixed overheads dominate.
-    fit = _fit([r for r in rows if r["N"] >= 64][-FIT_POINTS:], "time_s")
-    return dict(exponent=fit.pop("slope"), **fit)
+    return _fit([r for r in rows if r["N"] >= 64][-FIT_POINTS:], "time_s", "exponent", 1.0)
 
 
 def summarise(wp_rows, srows) -> dict:
     """bench.json's summary: orders, cost exponents, estimate coverage, peer ratios, verdict
     counts with every failure, and the charted rows that missed their tolerance."""
     usable = [r for r in wp_rows if r["status"] in USABLE_STATUSES]
+    hstop = [r for r in usable if r["study"] == "hstop"]
     orders, costs, coverage, counts, equal = {}, {}, {}, {}, []
     for m in ("linear", "nonlinear"):
-        for theta in sorted({r["theta_deg"] for r in usable if r["study"] == "hstop"}):
-            lad = sorted((r for r in usable if r["method"] == m and r["variant"] == "richardson"
+        for theta in sorted({r["theta_deg"] for r in hstop}):
+            lad = sorted((r for r in hstop if r["method"] == m and r["variant"] == "richardson"
                           and r["theta_deg"] == theta), key=lambda r: r["N"])
             if len(lad) >= 2:
-                orders.setdefault(f"{m} (richardson)", {})[f"{theta:.4f}"] = \
-                    convergence_order(lad)
-                costs.setdefault(f"{m} (richardson)", {})[f"{theta:.4f}"] = cost_exponent(lad)
+                key = f"{theta:.4f}"
+                orders.setdefault(f"{m} (richardson)", {})[key] = convergence_order(lad)
+                costs.setdefault(f"{m} (richardson)", {})[key] = cost_exponent(lad)
     for m in METHODS:
-        est = [r for r in usable if r["study"] == "hstop" and r["method"] == m
+        est = [r for r in hstop if r["method"] == m
                and math.isfinite(r["rel_error_estimate"]) and math.isfinite(r["rel_error"])]
         if est:
             coverage[m] = dict(rows=len(est), error_above_estimate=sum(
@@ -435,7 +414,6 @@ def summarise(wp_rows, srows) -> dict:
             failures=[{k: r[k] for k in ("set", "theta_deg", "H_over_hstop", "outcome",
                                          "status", "message")}
                       for r in mine if r["outcome"] != VerdictOutcome.CORRECT])
-    # Per height, the peer's most accurate row against the solver's fastest as accurate.
     prows = [r for r in wp_rows if r["study"] == "profile" and r["ok"]]
     for H in sorted({r["H"] for r in prows if r["baseline"]}):
         peer = min((r for r in prows if r["H"] == H and r["baseline"]),
@@ -486,24 +464,24 @@ class BenchResult(Outcome):
 def settings_description(params: STZParameters, quick: bool, methods) -> dict:
     """The study's settings, for bench.json."""
     mode = "quick" if quick else "full"
+    config = MODES[mode]
     return dict(
         mode=mode, methods=list(methods),
         work_precision_angles_deg=list(work_precision_angles(params)),
         hstop_cases=[c._asdict() for c in hstop_cases(quick) if c.method in methods],
-        profile=dict(theta_deg=PROFILE_THETA, heights=PROFILE_HEIGHTS[mode],
+        profile=dict(theta_deg=PROFILE_THETA, heights=config["heights"],
                      ladders=profile_tolerance_ladders(quick),
                      reference="stzgran.solvers.reference (12 digits)"),
-        stability=dict(verdict_budget_s=VERDICT_BUDGET_S[mode], ratios=STABILITY_RATIOS[mode],
+        stability=dict(verdict_budget_s=config["budget_s"], ratios=config["ratios"],
                        extreme_sets=dict(list(EXTREME_SETS.items())[:1 if quick else None]),
-                       extreme_ratios=EXTREME_RATIOS[mode],
+                       extreme_ratios=config["extreme_ratios"],
                        verdict_defaults={m: dict(method(m).defaults) for m in VERDICT_METHODS}),
-        timing=dict(min_seconds=MIN_TIMING_S[mode], max_repeats=MAX_REPEATS[mode],
+        timing=dict(min_seconds=config["min_timing_s"], max_repeats=config["max_repeats"],
                     statistic="minimum wall time over repeats (CPU time of that run beside)"))
 
 
 def check_methods(methods: str, name: str = "--methods") -> tuple[str, ...]:
-    """The methods of a comma-separated string, in :data:`METHODS` order; an InputError
-    naming ``name`` if one is unknown or there are none."""
+    """The methods of a comma-separated string, in :data:`METHODS` order (else InputError)."""
     names = [m.strip() for m in methods.split(",") if m.strip()]
     bad = [m for m in names if m not in METHODS]
     if not names or bad:
@@ -514,8 +492,7 @@ def check_methods(methods: str, name: str = "--methods") -> tuple[str, ...]:
 
 def run_bench(params: STZParameters, quick: bool = False, methods=METHODS,
               callback: Callable[[dict], None] | None = None) -> BenchResult:
-    """Run the studies of ``methods`` (checked by :func:`check_methods`) and summarise them;
-    ``callback`` gets every row as it is made."""
+    """Run and summarise the studies of ``methods``; ``callback`` gets every row when made."""
     callback = callback or (lambda row: None)
     t0 = time.perf_counter()
     machine = machine_description()
@@ -531,7 +508,7 @@ def count_tasks(params: STZParameters, quick: bool, methods=METHODS) -> int:
     """Rows :func:`run_bench` will make (the progress bar's length)."""
     hstop = sum(1 if quick and c.method == "dynamic" else 3
                 for c in hstop_cases(quick) if c.method in methods)
-    profile = len(PROFILE_HEIGHTS["quick" if quick else "full"]) * len(
+    profile = len(MODES["quick" if quick else "full"]["heights"]) * len(
         profile_tolerance_ladders(quick))
     return hstop + profile + len(stability_points(params, quick)) * sum(
         m in methods for m in VERDICT_METHODS)
@@ -561,7 +538,6 @@ def write_bench(result: BenchResult, out, params: STZParameters, *, compute_time
     for name, rows, columns, fig in (
             ("work_precision", result.work_precision, WORK_PRECISION_COLUMNS, figures[0]),
             ("stability", result.stability, STABILITY_COLUMNS, figures[1])):
-        # The schema's columns that the rows have, in its order.
         table = pd.DataFrame(rows, columns=[c for c in columns if not rows or c in rows[0]])
         out.write_csv(f"{name}.csv", table, float_format="%.15g")  # every digit of a double
         out.save_figure(f"{name}.png", fig)
@@ -572,14 +548,13 @@ def write_bench(result: BenchResult, out, params: STZParameters, *, compute_time
 
 def summary_lines(result: BenchResult) -> list[str]:
     """What the command prints: speed-ups over the peer, verdict counts, the run's time."""
-    lines = []
-    for e in result.summary["equal_accuracy"]:
-        lines.append(f"profile H = {e['H']:g}: the peer solve_bvp reaches {e['peer_error']:.2e} "
-                     f"in {e['peer_time_s']:.3g} s, stzgran's error control "
-                     + (f"{e['error']:.2e} in {e['time_s']:.3g} s (×{e['ratio']:.3g} faster at "
-                        "equal accuracy)" if math.isfinite(e["ratio"]) else "never as accurate"))
-    for m, c in result.summary["stability"].items():
-        lines.append(f"{m:12s} verdicts: {c['correct']}/{c['total']} correct, {c['wrong']} "
-                     f"wrong, {c['undecided']} undecided, {c['not-converged']} not converged, "
-                     f"{c['blow-up']} blow-up, {c['refused']} refused")
+    lines = [f"profile H = {e['H']:g}: the peer solve_bvp reaches {e['peer_error']:.2e} "
+             f"in {e['peer_time_s']:.3g} s, stzgran's error control "
+             + (f"{e['error']:.2e} in {e['time_s']:.3g} s (×{e['ratio']:.3g} faster at "
+                "equal accuracy)" if math.isfinite(e["ratio"]) else "never as accurate")
+             for e in result.summary["equal_accuracy"]]
+    lines += [f"{m:12s} verdicts: {c['correct']}/{c['total']} correct, {c['wrong']} "
+              f"wrong, {c['undecided']} undecided, {c['not-converged']} not converged, "
+              f"{c['blow-up']} blow-up, {c['refused']} refused"
+              for m, c in result.summary["stability"].items()]
     return lines + [f"computed in {result.seconds:.3g} s"]
