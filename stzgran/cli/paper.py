@@ -7,25 +7,19 @@ import click
 from stzgran.cli import (max_seconds_option, note_progress, out_option, parameter_options,
                          progress, quiet_option, report_written)
 
-#: A sub-folder: the command writes many files.
-DEFAULT_OUT = "results/paper"
-#: Far above a full run (benchmarks/paper_timing.py): it only stops a run gone astray (s).
-DEFAULT_MAX_SECONDS = 600.0
-
 
 @click.command()
 @click.option("--quick", is_flag=True,
               help="Reduced version (fewer angles, heights and stresses); what the tests run.")
 @quiet_option
 @parameter_options
-@out_option(default=DEFAULT_OUT, help="Folder for the CSV, PNG, JSON and summary.md outputs.")
-@max_seconds_option(DEFAULT_MAX_SECONDS)
+@out_option(default="results/paper", help="Folder for the CSV, PNG, JSON and summary.md outputs.")
+@max_seconds_option(600.0)  # far above a full run (benchmarks/paper_timing.py)
 def paper(quick, quiet, params, out_dir):
     """Each statement of Lemaître (2002) against the numbers stzgran computes.
 
-    Writes, per statement, <key>.csv, <key>.png and <key>.json (sidecar), then paper.csv
-    (one row per statement with its verdict), summary.md (claim, computed numbers, checks
-    and verdict side by side, generated from the numbers) and paper.json.
+    Writes <key>.csv, <key>.png and <key>.json per statement, then paper.csv (the verdicts),
+    summary.md and paper.json (docs/paper.md).
 
     Example: stzgran paper --out results/paper
     """

@@ -1,9 +1,6 @@
-"""Figures of ``stzgran paper``: one function per statement, drawing what it is handed.
-
-Each ``plot_x(columns, text, **arrays) -> Figure`` draws the statement's table
-(``columns``: name → array, shape (n,)), the arrays the study computed for it and its
-:class:`~stzgran.plotting.figures.FigureText`; it states no result of its own.
-:data:`PLOTS` holds them by the statement's key. Style rules: docs/figures.md.
+"""Figures of ``stzgran paper``: :data:`PLOTS` holds, by statement key, a
+``plot_x(columns, text, **arrays) -> Figure`` drawing the statement's table (name → array,
+shape (n,)), its arrays and its FigureText; it states no result of its own (docs/figures.md).
 """
 
 from __future__ import annotations
@@ -25,20 +22,19 @@ def _series(k: int) -> dict:
 
 
 def _groups(values):
-    """(k, value, mask) for each distinct value of ``values``, sorted."""
+    """(k, value, mask) per distinct value, sorted."""
     values = np.asarray(values)
     return [(k, v, values == v) for k, v in enumerate(sorted(set(values.tolist())))]
 
 
 def _figure(ncols, size, nrows=1):
-    """A figure of nrows × ncols panels and its axes, flattened."""
+    """A figure of nrows × ncols panels and its flattened axes."""
     fig, axes = agg_pyplot().subplots(nrows, ncols, figsize=size)
     return fig, np.ravel(axes)
 
 
 def _finish(fig, axes, text, xlabels, ylabels, legends=None):
-    """Axis labels, grids, legends (on ``legends``, default: every axis), title, caption and
-    layout."""
+    """Labels, grids, legends (on ``legends``, default: every axis), title, caption, layout."""
     for ax, xlabel, ylabel in zip(axes, xlabels, ylabels):
         ax.set_xlabel(xlabel)
         ax.set_ylabel(ylabel)
@@ -70,20 +66,19 @@ def plot_coulomb(columns, text):
                    ["|ε̇| (σ = 1 units)", "T (σ = 1 units)"], legends=axes[1:])
 
 
-def plot_bagnold(columns, text, *, fit_thetas, rate_prefactors, rate_exponents,
-                 T_prefactors, T_exponents):
-    """Steady ε̇ and T against σ (log-log) with the power laws a σ^b fitted per angle."""
+def plot_bagnold(columns, text, *, fit_thetas, fits):
+    """Steady ε̇ and T against σ (log-log) with the power laws a σ^b fitted per angle
+    (``fits``: {"rate": [...], "T": [...]} of PowerLawFit, one per angle)."""
     fig, axes = _figure(2, (9, 3.8))
     theta, sigma = np.asarray(columns["theta_deg"]), np.asarray(columns["sigma"])
     for k, th in enumerate(fit_thetas):
         s, st = sigma[theta == th], _series(k)
         grid = np.geomspace(s.min(), s.max(), 50)
-        for ax, name, a, b in ((axes[0], "strain_rate", rate_prefactors[k], rate_exponents[k]),
-                               (axes[1], "T", T_prefactors[k], T_exponents[k])):
+        for ax, name, fit in zip(axes, ("strain_rate", "T"), (fits["rate"][k], fits["T"][k])):
             ax.loglog(s, np.asarray(columns[name])[theta == th], st["marker"], mfc="none",
                       color=st["color"])
-            ax.loglog(grid, a * grid ** b, ls=st["ls"], color=st["color"],
-                      label=f"θ = {th:g}°: fitted exponent {b:.8f}")
+            ax.loglog(grid, fit.prefactor * grid ** fit.exponent, ls=st["ls"], color=st["color"],
+                      label=f"θ = {th:g}°: fitted exponent {fit.exponent:.8f}")
     return _finish(fig, axes, text, ["shear stress σ (ρg = 1 units)"] * 2,
                    ["steady ε̇", "steady T"])
 

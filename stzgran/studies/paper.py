@@ -325,11 +325,7 @@ def statement_bagnold(params, settings: PaperSettings) -> Statement:
                + (f"; not steady at {', '.join(unsteady)}" if unsteady else ""))
     caption = (f"Markers: steady ε̇ (left) and T (right), σ = {min(sig):g}–{max(sig):g}; lines: "
                f"the fitted power laws. An exponent passes within {BAGNOLD_EXPONENT_TOL:g}.")
-    return st.with_figure(finding, caption, fit_thetas=list(thetas),
-                          rate_prefactors=[f.prefactor for f in fits["rate"]],
-                          rate_exponents=[f.exponent for f in fits["rate"]],
-                          T_prefactors=[f.prefactor for f in fits["T"]],
-                          T_exponents=[f.exponent for f in fits["T"]])
+    return st.with_figure(finding, caption, fit_thetas=list(thetas), fits=fits)
 
 
 #: The bulk of a layer (fractions of H): many ℓ from the ℓ-wide boundary layers once H ≫ ℓ.
