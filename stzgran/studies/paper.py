@@ -17,7 +17,6 @@ import numpy as np
 import pandas as pd
 from scipy.integrate import simpson
 
-
 import stzgran
 from stzgran import status
 from stzgran.fitting import fit_empirical_law, fit_identifiable, rms_log_residual
@@ -38,6 +37,28 @@ from stzgran.status import InputError, SolverError
 
 #: The paper's citation, used in every claim's source.
 PAPER = "Lemaître, PRL 89, 064303 (2002)"
+#: Flowing: |d ln ε̇/d ln t| over the last decade (a flowing cell relaxes exponentially).
+PLATEAU_SLOPE_TOL = 1e-6
+#: Bagnold exponents: the steady values are integrated at rtol 1e-10, far below this.
+BAGNOLD_EXPONENT_TOL = 1e-6
+#: The bulk of a layer (fractions of H): many ℓ from the ℓ-wide boundary layers once H ≫ ℓ.
+BULK = (0.25, 0.75)
+#: Whole-layer deviations from the thick-layer laws fall like ℓ/H: decay exponent at most.
+THICK_DECAY_EXPONENT = -0.8
+#: Exponent of u(H) extrapolated to H → ∞ (e∞ + c/H over the three largest pairs) vs 3/2.
+THICK_EXPONENT_TOL = 5e-3
+#: Smallest relative feature of Δ counted as present: far above the profiles' rtol.
+FEATURE_TOL = 1e-3
+#: “Fits remarkably well” read as RMS ln(H_model/H_data) ≤ 0.1: our reading, not the paper's.
+FIT_RMS_TOL = 0.1
+#: Spread of H_stop over (E0, α): the scale of the nonlinear method's own error estimate.
+INDEPENDENCE_RTOL = 1e-8
+#: Collapse: RMS scatter about β H/H_stop ≤ 10 %, overall and per angle (our threshold).
+COLLAPSE_TOL = 0.1
+#: Exponents of ū in E0 and α: the equations scale exactly, so only the solver's rtol enters.
+SCALING_EXPONENT_TOL = 1e-6
+#: Points (θ, H/H_stop) of the velocity-scale study.
+SCALING_POINTS = ((21.0, 1.5), (24.0, 3.0), (28.0, 8.0))
 
 
 @dataclass(frozen=True)
@@ -215,12 +236,6 @@ def _steady(theta, H, params, settings: PaperSettings, label: str, **method):
     return prof
 
 
-#: Flowing: |d ln ε̇/d ln t| over the last decade (a flowing cell relaxes exponentially).
-PLATEAU_SLOPE_TOL = 1e-6
-#: Bagnold exponents: the steady values are integrated at rtol 1e-10, far below this.
-BAGNOLD_EXPONENT_TOL = 1e-6
-
-
 def statement_coulomb(params, settings: PaperSettings, phi_deg: float | None = None) -> Statement:
     """The uniform cell flows above Φ and arrests below it; ``phi_deg``: the angle tested
     (default: Φ of the paper's equation)."""
@@ -229,14 +244,14 @@ def statement_coulomb(params, settings: PaperSettings, phi_deg: float | None = N
     t_end = settings.coulomb_t_end
     columns = {k: [] for k in ("side", "margin_deg", "theta_deg", "t", "Delta", "Lambda", "T",
                                "strain_rate")}
-    checks, failed, notes = [], [], []
+    checks, notes, failed = [], [], {"+": [], "−": []}
     for margin in settings.coulomb_margins_deg:
-        for side, sign in (("above", 1.0), ("below", -1.0)):
-            theta = phi + sign * margin
+        for side, sign in (("above", "+"), ("below", "−")):
+            theta = phi + margin if sign == "+" else phi - margin
             run = integrate_shear_cell(theta, 1.0, params, t_end)
             _extend(columns, side, margin, theta, run.t, run.Delta, run.Lambda, run.T,
                     run.strain_rate)
-            label = f"θ = Φ {'+' if sign > 0 else '−'} {margin:g}°"
+            label = f"θ = Φ {sign} {margin:g}°"
             if side == "above":
                 zeta = float(stress_ratio(theta))
                 new = [within(f"{label}: flows (d ln ε̇/d ln t, last decade)",
@@ -251,7 +266,7 @@ def statement_coulomb(params, settings: PaperSettings, phi_deg: float | None = N
                                late_slope(run.t, run.T, t_end / 10), -1.0)]  # T ~ t⁻²
                 notes.append(f"At Φ − {margin:g}°, T ~ t^{new[1].value:.3f} over the last decade.")
             checks += new
-            failed += [] if all(c.passed for c in new) else [(side, label[6:])]
+            failed[sign] += [] if all(c.passed for c in new) else [f"{margin:g}°"]
     Delta0, Lambda0, T0 = GENERIC_INITIAL_STATE
     which = "Φ" if phi_deg is None else "the tested angle"
     margins = _listed(settings.coulomb_margins_deg)
@@ -271,12 +286,11 @@ def statement_coulomb(params, settings: PaperSettings, phi_deg: float | None = N
         values={"Φ from tanh(μ tan Φ) = 1/(γ tan Φ) (°)": phi_eq, "angle tested (°)": phi},
         settings={"integrator": run.integrator, "rtol": run.rtol, "atol": run.atol})
 
-    def side(name, ok, bad):
-        where = [m for s, m in failed if s == name]
-        return f"{bad} at {which} {where[0][0]} " + ", ".join(m[2:] for m in where) if where else ok
+    def side(sign, ok, bad):
+        return f"{bad} at {which} {sign} {', '.join(failed[sign])}" if failed[sign] else ok
 
-    above = side("above", f"flows above {which}", "does not settle on the flowing branch")
-    below = side("below", "arrests algebraically below", "does not arrest algebraically")
+    above = side("+", f"flows above {which}", "does not settle on the flowing branch")
+    below = side("−", "arrests algebraically below", "does not arrest algebraically")
     finding = (f"Uniform shear cell from a generic state, θ = {which} ± {margins}° ({which} = "
                f"{phi:.4f}°): {above}, {below}")
     caption = (f"|ε̇|(t) (left) and T(t) (right), log-log, at σ = 1; solid: θ above {which}, "
@@ -326,16 +340,6 @@ def statement_bagnold(params, settings: PaperSettings) -> Statement:
     caption = (f"Markers: steady ε̇ (left) and T (right), σ = {min(sig):g}–{max(sig):g}; lines: "
                f"the fitted power laws. An exponent passes within {BAGNOLD_EXPONENT_TOL:g}.")
     return st.with_figure(finding, caption, fit_thetas=list(thetas), fits=fits)
-
-
-#: The bulk of a layer (fractions of H): many ℓ from the ℓ-wide boundary layers once H ≫ ℓ.
-BULK = (0.25, 0.75)
-#: Whole-layer deviations from the thick-layer laws fall like ℓ/H: decay exponent at most.
-THICK_DECAY_EXPONENT = -0.8
-#: Exponent of u(H) extrapolated to H → ∞ (e∞ + c/H over the three largest pairs) vs 3/2.
-THICK_EXPONENT_TOL = 5e-3
-#: Smallest relative feature of Δ counted as present: far above the profiles' rtol.
-FEATURE_TOL = 1e-3
 
 
 def statement_thick_layer(params, settings: PaperSettings) -> Statement:
@@ -496,12 +500,6 @@ def statement_fig1_profiles(params, settings: PaperSettings) -> Statement:
                           bulk_value=bulk_value, E0=params.E0, alpha=params.alpha)
 
 
-#: “Fits remarkably well” read as RMS ln(H_model/H_data) ≤ 0.1: our reading, not the paper's.
-FIT_RMS_TOL = 0.1
-#: Spread of H_stop over (E0, α): the scale of the nonlinear method's own error estimate.
-INDEPENDENCE_RTOL = 1e-8
-
-
 def statement_fig1d_hstop(params, settings: PaperSettings, table_path=None) -> Statement:
     """Fig. 1(d): numerical H_stop(θ) against the H_stop table at ``table_path`` (default:
     the bundled one), and the STZ threshold refitted to it in (Φ, ℓ, μ)."""
@@ -642,14 +640,6 @@ def statement_hstop_independence(params, settings: PaperSettings, threshold=None
                "(E0, α) set, error bars: the method's own estimate. Right: ū at 1.5 H_stop "
                "(log scale). ρg = 1, lengths in ℓ's unit.")
     return st.with_figure(finding, caption)
-
-
-#: Collapse: RMS scatter about β H/H_stop ≤ 10 %, overall and per angle (our threshold).
-COLLAPSE_TOL = 0.1
-#: Exponents of ū in E0 and α: the equations scale exactly, so only the solver's rtol enters.
-SCALING_EXPONENT_TOL = 1e-6
-#: Points (θ, H/H_stop) of the velocity-scale study.
-SCALING_POINTS = ((21.0, 1.5), (24.0, 3.0), (28.0, 8.0))
 
 
 @dataclass(frozen=True)
