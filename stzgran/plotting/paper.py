@@ -47,8 +47,8 @@ def _finish(fig, axes, text, xlabels, ylabels, legends=None):
     return fig
 
 
-def _units(E0: float, alpha: float) -> str:
-    return f"ρg = 1, E0 = {E0:g}, α = {alpha:g}"
+def _units(params) -> str:
+    return f"ρg = 1, E0 = {params.E0:g}, α = {params.alpha:g}"
 
 
 def plot_coulomb(columns, text):
@@ -83,7 +83,7 @@ def plot_bagnold(columns, text, *, fit_thetas, fits):
                    ["steady ε̇", "steady T"])
 
 
-def plot_thick_layer(columns, text, *, mid_heights, local_exponents, e_inf, E0, alpha):
+def plot_thick_layer(columns, text, *, mid_heights, local_exponents, e_inf, params):
     """(a) T/H against depth, (b) u/u(H) and the claimed shape, (c) u(H), (d) the local
     exponents of u(H) at ``mid_heights`` (shape (m,)) and their extrapolation ``e_inf``."""
     fig, axes = _figure(2, (10, 7.4), nrows=2)
@@ -108,14 +108,13 @@ def plot_thick_layer(columns, text, *, mid_heights, local_exponents, e_inf, E0, 
     axes[3].axhline(e_inf, color="C3", ls="--", label=f"extrapolated to H → ∞: {e_inf:.5f}")
     plain_log_ticks(axes[3].xaxis, spaced(np.round(mid_heights, 1)))
     return _finish(fig, axes, text, ("depth (H − y)/H", "y/H", "H (unit of ℓ)", "H (unit of ℓ)"),
-                   ("T/H (ρg = 1 units)", "u/u(H)", f"u(H) ({_units(E0, alpha)})",
+                   ("T/H (ρg = 1 units)", "u/u(H)", f"u(H) ({_units(params)})",
                     "local exponent of u(H)"))
 
 
-def plot_fig1_profiles(columns, text, *, bump_heights, bump_y, bump_Delta, bulk_value, E0,
-                       alpha):
-    """Fig. 1(a–c): Δ, T and u against y/H per H; rings at the bumps detected (shape (m,)
-    each); dashed: the bulk value 1/(γζ)."""
+def plot_fig1_profiles(columns, text, *, bumps, bulk_value, params):
+    """Fig. 1(a–c): Δ, T and u against y/H per H; rings at the ``bumps`` detected (H → the
+    bump's {"y", "Delta", …}); dashed: the bulk value 1/(γζ)."""
     fig, axes = _figure(3, (12, 4.0))
     x = np.asarray(columns["y_over_H"])
     for k, h, sel in _groups(columns["H"]):
@@ -123,18 +122,18 @@ def plot_fig1_profiles(columns, text, *, bump_heights, bump_y, bump_Delta, bulk_
         for ax, name in zip(axes, ("Delta", "T", "u")):
             ax.plot(x[sel], np.asarray(columns[name])[sel], ls=st["ls"], color=st["color"],
                     lw=1.3, label=f"H = {h:g}")
-    axes[0].plot(np.divide(bump_y, bump_heights), bump_Delta, "o", color="k", ms=6,
+    axes[0].plot([b["y"] / h for h, b in bumps.items()], [b["Delta"] for b in bumps.values()],
+                 "o", color="k", ms=6,
                  mfc="none", mew=1.5, label="bump (detected)")
     axes[0].axhline(bulk_value, color="0.4", lw=0.8, ls="--", label="1/(γζ) (local value)")
     for ax, tag in zip(axes, "abc"):
         ax.set_title(f"({tag})", fontsize=9, loc="left")
     return _finish(fig, axes, text, ["y/H"] * 3,
-                   ["Δ", f"T ({_units(E0, alpha)})", f"u ({_units(E0, alpha)})"],
+                   ["Δ", f"T ({_units(params)})", f"u ({_units(params)})"],
                    legends=axes[:1])
 
 
-def plot_fig1d_hstop(columns, text, *, gamma, mu, ell, fit_label, phi, phi_fit, table_label,
-                     which):
+def plot_fig1d_hstop(columns, text, *, params, fit_label, phi, phi_fit, table_label, which):
     """H_stop(θ) with the run's (γ, μ, ℓ), the (Φ, ℓ, μ) fit with its 95 % band, the table
     (NaN where it has no point) and both Coulomb angles; ``which``: "the paper's"/"the given"."""
     from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
@@ -144,7 +143,8 @@ def plot_fig1d_hstop(columns, text, *, gamma, mu, ell, fit_label, phi, phi_fit, 
     theta = np.asarray(columns["theta_deg"])
     who = which.replace("the ", "")
     ax.semilogy(theta, columns["hstop_paper_linear"], "-", color="C0",
-                label=f"STZ, {who} γ = {gamma:g}, μ = {mu:g}, ℓ = {ell:g} (linear method)")
+                label=f"STZ, {who} γ = {params.gamma:g}, μ = {params.mu:g}, ℓ = {params.ell:g} "
+                "(linear method)")
     ax.semilogy(theta, columns["hstop_fit"], "--", color="C2", label=fit_label)
     ax.fill_between(theta, columns["hstop_fit_lo95"], columns["hstop_fit_hi95"], color="C2",
                     alpha=0.2, lw=0, label="95 % band of the fit")
@@ -195,10 +195,9 @@ def plot_hstop_independence(columns, text):
                                                       "ū at H = 1.5 H_stop (ρg = 1 units)"])
 
 
-def plot_flow_rule(columns, text, *, thetas, beta, beta_se, relative_scatter,
-                   beta_by_theta, thick, beta_pouliquen):
-    """ū/√(gH) against H/H_stop(θ) per angle with the fitted and Pouliquen's β H/H_stop;
-    right: β per angle of ``thetas`` (shape (m,)) and its thick-layer limit."""
+def plot_flow_rule(columns, text, *, fit, thick, beta_pouliquen):
+    """ū/√(gH) against H/H_stop(θ) per angle with the fitted (``fit``: a FlowRuleFit) and
+    Pouliquen's β H/H_stop; right: β per angle and its thick-layer limit (shape (m,))."""
     fig, axes = _figure(2, (10, 4.2))
     x, y = np.asarray(columns["H_over_hstop"]), np.asarray(columns["ubar_over_sqrt_gH"])
     for k, th, sel in _groups(columns["theta_deg"]):
@@ -206,27 +205,27 @@ def plot_flow_rule(columns, text, *, thetas, beta, beta_se, relative_scatter,
         axes[0].loglog(x[sel], y[sel], st["marker"], color=st["color"], mfc="none",
                        label=f"θ = {th:g}°")
     grid = np.geomspace(x.min(), x.max(), 50)
-    axes[0].loglog(grid, beta * grid, "k--", label=f"β H/H_stop, β = {beta:.4f} ± "
-                   f"{beta_se:.4f}\n(RMS scatter {100 * relative_scatter:.0f} %)")
+    axes[0].loglog(grid, fit.beta * grid, "k--", label=f"β H/H_stop, β = {fit.beta:.4f} ± "
+                   f"{fit.beta_se:.4f}\n(RMS scatter {100 * fit.relative_scatter:.0f} %)")
     axes[0].loglog(grid, beta_pouliquen * grid, "k:",
                    label=f"Pouliquen, β = {beta_pouliquen:g} (glass beads)")
     plain_log_ticks(axes[0].xaxis, spaced(x))
-    axes[1].plot(thetas, beta_by_theta, "o-", label="β_θ fitted at each angle")
-    axes[1].plot(thetas, thick, "s--", label="thick-layer limit (4/5)(E0K)$^{3/2}$√(sinθ/α) H_stop")
-    axes[1].axhline(beta, color="k", ls="-.", lw=0.8, label="β, all flows")
+    axes[1].plot(fit.thetas, fit.beta_by_theta, "o-", label="β_θ fitted at each angle")
+    axes[1].plot(fit.thetas, thick, "s--",
+                 label="thick-layer limit (4/5)(E0K)$^{3/2}$√(sinθ/α) H_stop")
+    axes[1].axhline(fit.beta, color="k", ls="-.", lw=0.8, label="β, all flows")
     return _finish(fig, axes, text, ["H/H_stop(θ)", "θ (degrees)"], ["ū/√(gH)  (g = 1)", "β"])
 
 
-def plot_velocity_scale(columns, text, *, exponents_E0, exponents_alpha):
+def plot_velocity_scale(columns, text, *, exponents):
     """ū against E0 (α fixed) and α (E0 fixed), log-log, a series per angle with its slope."""
     fig, axes = _figure(2, (10, 4.0))
     series, H, u = (np.asarray(columns[k]) for k in ("series", "H", "ubar"))
-    for ax, name, slopes, claim in ((axes[0], "E0", exponents_E0, "3/2"),
-                                    (axes[1], "alpha", exponents_alpha, "−1/2")):
+    for ax, name, claim in zip(axes, ("E0", "alpha"), ("3/2", "−1/2")):
         for k, th, at in _groups(columns["theta_deg"]):
             sel, st = at & (series == name), _series(k)
             ax.loglog(np.asarray(columns[name])[sel], u[sel], **st,
-                      label=f"θ = {th:g}°, H = {H[sel][0]:.3g}: slope {slopes[k]:.6f}")
+                      label=f"θ = {th:g}°, H = {H[sel][0]:.3g}: slope {exponents[name][k]:.6f}")
         plain_log_ticks(ax.xaxis, spaced(np.asarray(columns[name])[series == name]))
         ax.legend(fontsize=LEGEND_SIZE, title=f"claimed slope {claim}",
                   title_fontsize=LEGEND_SIZE)

@@ -404,7 +404,7 @@ def statement_thick_layer(params, settings: PaperSettings) -> Statement:
                f"H and their extrapolation {e_inf:.5f} (criterion: within "
                f"{THICK_EXPONENT_TOL:g} of 3/2).")
     return st.with_figure(finding, caption, mid_heights=mid, local_exponents=local_exp,
-                          e_inf=e_inf, E0=params.E0, alpha=params.alpha)
+                          e_inf=e_inf, params=params)
 
 
 def find_bump(y, Delta, H):
@@ -494,10 +494,7 @@ def statement_fig1_profiles(params, settings: PaperSettings) -> Statement:
     caption = (f"(a) Δ, (b) T, (c) u against y/H, one colour and style per H; rings: the "
                f"bumps detected (≥ {FEATURE_TOL:g} above the valley); dashed: the local "
                f"value 1/(γζ) = {bulk_value:.4g}. Units: ρg = 1, lengths in ℓ's unit.")
-    return st.with_figure(finding, caption, bump_heights=list(bumps),
-                          bump_y=[b["y"] for b in bumps.values()],
-                          bump_Delta=[b["Delta"] for b in bumps.values()],
-                          bulk_value=bulk_value, E0=params.E0, alpha=params.alpha)
+    return st.with_figure(finding, caption, bumps=bumps, bulk_value=bulk_value, params=params)
 
 
 def statement_fig1d_hstop(params, settings: PaperSettings, table_path=None) -> Statement:
@@ -579,10 +576,9 @@ def statement_fig1d_hstop(params, settings: PaperSettings, table_path=None) -> S
                f"95 % band; circles: the table; vertical lines: Φ of each. {shape}"
                + (f" {missed} of {angles.size} numerical H_stop missed their tolerance "
                   "(status column of the CSV)." if missed else ""))
-    return st.with_figure(finding, caption, gamma=params.gamma, mu=params.mu, ell=params.ell,
+    return st.with_figure(finding, caption, params=params, phi=phi, which=which,
                           fit_label=f"STZ fit (Φ, ℓ, μ), RMS {fit.rms:.2g}:\n{fit_words}",
-                          phi=phi, phi_fit=rep.coulomb_angle_deg, table_label=table.label,
-                          which=which)
+                          phi_fit=rep.coulomb_angle_deg, table_label=table.label)
 
 
 def statement_hstop_independence(params, settings: PaperSettings, threshold=None) -> Statement:
@@ -740,10 +736,7 @@ def statement_flow_rule(params, settings: PaperSettings, velocity=None) -> State
     caption = (f"Left: ū/√(gH) against H/H_stop(θ), one marker per angle; dashed: the fitted "
                f"β H/H_stop; dotted: Pouliquen's β = {POULIQUEN_BETA:g}. Right: β per angle "
                f"and its thick-layer limit. Collapse: RMS ≤ {COLLAPSE_TOL:.0%}; g = 1.")
-    return st.with_figure(finding, caption, thetas=fit.thetas, beta=fit.beta,
-                          beta_se=fit.beta_se, relative_scatter=fit.relative_scatter,
-                          beta_by_theta=fit.beta_by_theta, thick=thick,
-                          beta_pouliquen=POULIQUEN_BETA)
+    return st.with_figure(finding, caption, fit=fit, thick=thick, beta_pouliquen=POULIQUEN_BETA)
 
 
 def statement_velocity_scale(params, settings: PaperSettings, velocity=None) -> Statement:
@@ -792,8 +785,7 @@ def statement_velocity_scale(params, settings: PaperSettings, velocity=None) -> 
     caption = (f"ū against E0 (left, α fixed) and α (right, E0 fixed), log-log, at (θ, "
                f"H/H_stop) = {points}; β(2E0, 4α)/β(E0, α) = {ratio:.8f} against √2. An "
                f"exponent passes within {SCALING_EXPONENT_TOL:g} of the claim.")
-    return st.with_figure(finding, caption, exponents_E0=exponents["E0"],
-                          exponents_alpha=exponents["alpha"])
+    return st.with_figure(finding, caption, exponents=exponents)
 
 
 #: The statements in the order of the summary.
