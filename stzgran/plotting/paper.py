@@ -1,6 +1,6 @@
 """Figures of ``stzgran paper``: :data:`PLOTS` holds, by statement key, a
-``plot_x(columns, text, **arrays) -> Figure`` drawing the statement's table (name → array,
-shape (n,)), its arrays and its FigureText; it states no result of its own (docs/figures.md).
+``plot_x(columns, text, **arrays) -> Figure`` drawing the statement's table (name → numpy
+array, shape (n,)), its arrays and its FigureText; it states no result of its own (docs/figures.md).
 """
 
 from __future__ import annotations
@@ -54,13 +54,12 @@ def _units(params) -> str:
 def plot_coulomb(columns, text):
     """|ε̇|(t) and T(t) of the uniform cell above (solid) and below (dashed) Φ, log-log."""
     fig, axes = _figure(2, (9, 3.8))
-    side, t = np.asarray(columns["side"]), np.asarray(columns["t"])
+    side, t = columns["side"], columns["t"]
     for k, m, at in _groups(columns["margin_deg"]):
         for s, ls in (("above", "-"), ("below", "--")):
             sel = at & (side == s) & (t > 0)
             for ax, name in zip(axes, ("strain_rate", "T")):
-                ax.loglog(t[sel], np.abs(np.asarray(columns[name])[sel]), ls=ls,
-                          color=f"C{k % 10}",
+                ax.loglog(t[sel], np.abs(columns[name][sel]), ls=ls, color=f"C{k % 10}",
                           label=f"θ = Φ {'+' if s == 'above' else '−'} {m:g}°")
     return _finish(fig, axes, text, ["time t (ε0 = E0 = α = 1 units)"] * 2,
                    ["|ε̇| (σ = 1 units)", "T (σ = 1 units)"], legends=axes[1:])
@@ -70,13 +69,12 @@ def plot_bagnold(columns, text, *, fit_thetas, fits):
     """Steady ε̇ and T against σ (log-log) with the power laws a σ^b fitted per angle
     (``fits``: {"rate": [...], "T": [...]} of PowerLawFit, one per angle)."""
     fig, axes = _figure(2, (9, 3.8))
-    theta, sigma = np.asarray(columns["theta_deg"]), np.asarray(columns["sigma"])
+    theta, sigma = columns["theta_deg"], columns["sigma"]
     for k, th in enumerate(fit_thetas):
         s, st = sigma[theta == th], _series(k)
         grid = np.geomspace(s.min(), s.max(), 50)
         for ax, name, fit in zip(axes, ("strain_rate", "T"), (fits["rate"][k], fits["T"][k])):
-            ax.loglog(s, np.asarray(columns[name])[theta == th], st["marker"], mfc="none",
-                      color=st["color"])
+            ax.loglog(s, columns[name][theta == th], st["marker"], mfc="none", color=st["color"])
             ax.loglog(grid, fit.prefactor * grid ** fit.exponent, ls=st["ls"], color=st["color"],
                       label=f"θ = {th:g}°: fitted exponent {fit.exponent:.8f}")
     return _finish(fig, axes, text, ["shear stress σ (ρg = 1 units)"] * 2,
@@ -87,15 +85,15 @@ def plot_thick_layer(columns, text, *, mid_heights, local_exponents, e_inf, para
     """(a) T/H against depth, (b) u/u(H) and the claimed shape, (c) u(H), (d) the local
     exponents of u(H) at ``mid_heights`` (shape (m,)) and their extrapolation ``e_inf``."""
     fig, axes = _figure(2, (10, 7.4), nrows=2)
-    H, y, u = (np.asarray(columns[k]) for k in ("H", "y", "u"))
+    H, y, u = columns["H"], columns["y"], columns["u"]
     heights = np.array(sorted(set(H.tolist())))
     for k, h, sel in _groups(H):
         st = dict(_series(k), markevery=max(1, sel.sum() // 12), ms=4, mfc="none",
                   label=f"H = {h:g}")
-        axes[0].plot((h - y[sel]) / h, np.asarray(columns["T"])[sel] / h, **st)
+        axes[0].plot((h - y[sel]) / h, columns["T"][sel] / h, **st)
         axes[1].plot(y[sel] / h, u[sel] / u[sel][-1], **st)
     top = H == heights.max()
-    axes[1].plot(y[top] / heights.max(), np.asarray(columns["u_shape_reference"])[top],
+    axes[1].plot(y[top] / heights.max(), columns["u_shape_reference"][top],
                  color="k", lw=3, alpha=0.3, label="claim: 1 − (1 − y/H)$^{3/2}$")
     tops = np.array([u[H == h][-1] for h in heights])
     axes[2].loglog(heights, tops, "o", label="u(H), nonlocal solutions")
@@ -116,15 +114,14 @@ def plot_fig1_profiles(columns, text, *, bumps, bulk_value, params):
     """Fig. 1(a–c): Δ, T and u against y/H per H; rings at the ``bumps`` detected (H → the
     bump's {"y", "Delta", …}); dashed: the bulk value 1/(γζ)."""
     fig, axes = _figure(3, (12, 4.0))
-    x = np.asarray(columns["y_over_H"])
+    x = columns["y_over_H"]
     for k, h, sel in _groups(columns["H"]):
         st = _series(k)
         for ax, name in zip(axes, ("Delta", "T", "u")):
-            ax.plot(x[sel], np.asarray(columns[name])[sel], ls=st["ls"], color=st["color"],
-                    lw=1.3, label=f"H = {h:g}")
+            ax.plot(x[sel], columns[name][sel], ls=st["ls"], color=st["color"], lw=1.3,
+                    label=f"H = {h:g}")
     axes[0].plot([b["y"] / h for h, b in bumps.items()], [b["Delta"] for b in bumps.values()],
-                 "o", color="k", ms=6,
-                 mfc="none", mew=1.5, label="bump (detected)")
+                 "o", color="k", ms=6, mfc="none", mew=1.5, label="bump (detected)")
     axes[0].axhline(bulk_value, color="0.4", lw=0.8, ls="--", label="1/(γζ) (local value)")
     for ax, tag in zip(axes, "abc"):
         ax.set_title(f"({tag})", fontsize=9, loc="left")
@@ -140,7 +137,7 @@ def plot_fig1d_hstop(columns, text, *, params, fit_label, phi, phi_fit, table_la
 
     fig, axes = _figure(1, (6.6, 5.0))
     ax = axes[0]
-    theta = np.asarray(columns["theta_deg"])
+    theta = columns["theta_deg"]
     who = which.replace("the ", "")
     ax.semilogy(theta, columns["hstop_paper_linear"], "-", color="C0",
                 label=f"STZ, {who} γ = {params.gamma:g}, μ = {params.mu:g}, ℓ = {params.ell:g} "
@@ -148,7 +145,7 @@ def plot_fig1d_hstop(columns, text, *, params, fit_label, phi, phi_fit, table_la
     ax.semilogy(theta, columns["hstop_fit"], "--", color="C2", label=fit_label)
     ax.fill_between(theta, columns["hstop_fit_lo95"], columns["hstop_fit_hi95"], color="C2",
                     alpha=0.2, lw=0, label="95 % band of the fit")
-    data = np.asarray(columns["hstop_table"], dtype=float)
+    data = columns["hstop_table"]
     keep = np.isfinite(data)
     ax.semilogy(theta[keep], data[keep], "o", mfc="none", color="C3",
                 label=table_label.replace(" (", "\n("))
@@ -170,12 +167,12 @@ def plot_hstop_independence(columns, text):
     """H_stop/H_exact − 1 per (E0, α) set and angle, error bars the method's estimate, and
     ū at 1.5 H_stop; the sets are categories: markers, no lines."""
     fig, axes = _figure(2, (10, 4.0))
-    theta = np.asarray(columns["theta_deg"])
-    rel, est = np.asarray(columns["rel_diff_exact"]), np.asarray(columns["rel_error_estimate"])
+    rel, est = columns["rel_diff_exact"], columns["rel_error_estimate"]
     # A scale factor in the label, not matplotlib's detached offset.
     scale = 10.0 ** np.floor(np.log10(float(np.max(np.abs(np.r_[rel, est]))) or 1.0))
-    groups = _groups(theta)
+    groups = _groups(columns["theta_deg"])
     first = groups[0][2]
+    labels = [f"({e:g}, {a:g})" for e, a in zip(columns["E0"][first], columns["alpha"][first])]
     width = 0.6 / len(groups)
     for k, th, sel in groups:
         st = _series(k)
@@ -183,14 +180,12 @@ def plot_hstop_independence(columns, text):
         axes[0].errorbar(x, rel[sel] / scale, yerr=est[sel] / scale, fmt=st["marker"],
                          color=st["color"], capsize=3, ls="none",
                          label=f"θ = {th:g}°: spread {np.ptp(rel[sel]):.2g}")
-        axes[1].semilogy(x, np.asarray(columns["ubar_at_1p5_hstop"])[sel], st["marker"],
-                         color=st["color"], ls="none", label=f"θ = {th:g}°")
+        axes[1].semilogy(x, columns["ubar_at_1p5_hstop"][sel], st["marker"], color=st["color"],
+                         ls="none", label=f"θ = {th:g}°")
     axes[0].axhline(0.0, color="0.5", lw=0.8)
     for ax in axes:
         ax.set_xticks(np.arange(first.sum()))
-        ax.set_xticklabels([f"({e:g}, {a:g})" for e, a in zip(np.asarray(columns["E0"])[first],
-                                                              np.asarray(columns["alpha"])[first])],
-                           fontsize=LEGEND_SIZE, rotation=30)
+        ax.set_xticklabels(labels, fontsize=LEGEND_SIZE, rotation=30)
     return _finish(fig, axes, text, ["(E0, α)"] * 2, [f"(H_stop/H_stop,exact − 1) / {scale:.0e}",
                                                       "ū at H = 1.5 H_stop (ρg = 1 units)"])
 
@@ -199,7 +194,7 @@ def plot_flow_rule(columns, text, *, fit, thick, beta_pouliquen):
     """ū/√(gH) against H/H_stop(θ) per angle with the fitted (``fit``: a FlowRuleFit) and
     Pouliquen's β H/H_stop; right: β per angle and its thick-layer limit (shape (m,))."""
     fig, axes = _figure(2, (10, 4.2))
-    x, y = np.asarray(columns["H_over_hstop"]), np.asarray(columns["ubar_over_sqrt_gH"])
+    x, y = columns["H_over_hstop"], columns["ubar_over_sqrt_gH"]
     for k, th, sel in _groups(columns["theta_deg"]):
         st = _series(k)
         axes[0].loglog(x[sel], y[sel], st["marker"], color=st["color"], mfc="none",
@@ -220,13 +215,13 @@ def plot_flow_rule(columns, text, *, fit, thick, beta_pouliquen):
 def plot_velocity_scale(columns, text, *, exponents):
     """ū against E0 (α fixed) and α (E0 fixed), log-log, a series per angle with its slope."""
     fig, axes = _figure(2, (10, 4.0))
-    series, H, u = (np.asarray(columns[k]) for k in ("series", "H", "ubar"))
+    series, H, u = columns["series"], columns["H"], columns["ubar"]
     for ax, name, claim in zip(axes, ("E0", "alpha"), ("3/2", "−1/2")):
         for k, th, at in _groups(columns["theta_deg"]):
             sel, st = at & (series == name), _series(k)
-            ax.loglog(np.asarray(columns[name])[sel], u[sel], **st,
+            ax.loglog(columns[name][sel], u[sel], **st,
                       label=f"θ = {th:g}°, H = {H[sel][0]:.3g}: slope {exponents[name][k]:.6f}")
-        plain_log_ticks(ax.xaxis, spaced(np.asarray(columns[name])[series == name]))
+        plain_log_ticks(ax.xaxis, spaced(columns[name][series == name]))
         ax.legend(fontsize=LEGEND_SIZE, title=f"claimed slope {claim}",
                   title_fontsize=LEGEND_SIZE)
     return _finish(fig, axes, text, ["E0 (α fixed)", "α (E0 fixed)"], ["ū (ρg = 1 units)"] * 2,

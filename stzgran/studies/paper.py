@@ -835,7 +835,8 @@ def run_paper(params, settings: PaperSettings, statements=STATEMENTS,
 
 def draw_statement(statement: Statement):
     """The matplotlib Figure of a statement's PNG."""
-    return PLOTS[statement.key](statement.table, statement.figure, **statement.arrays)
+    columns = {k: np.asarray(v) for k, v in statement.table.items()}
+    return PLOTS[statement.key](columns, statement.figure, **statement.arrays)
 
 
 def summary_markdown(report: PaperReport, argv) -> str:
