@@ -22,9 +22,9 @@ def _series(k: int) -> dict:
 
 
 def _groups(values):
-    """(k, value, mask) per distinct value, sorted."""
+    """(k, value, mask, style of series k) per distinct value, sorted."""
     values = np.asarray(values)
-    return [(k, v, values == v) for k, v in enumerate(sorted(set(values.tolist())))]
+    return [(k, v, values == v, _series(k)) for k, v in enumerate(sorted(set(values.tolist())))]
 
 
 def _figure(ncols, size, nrows=1):
@@ -55,7 +55,7 @@ def plot_coulomb(columns, text):
     """|ε̇|(t) and T(t) of the uniform cell above (solid) and below (dashed) Φ, log-log."""
     fig, axes = _figure(2, (9, 3.8))
     side, t = columns["side"], columns["t"]
-    for k, m, at in _groups(columns["margin_deg"]):
+    for k, m, at, _ in _groups(columns["margin_deg"]):
         for s, ls in (("above", "-"), ("below", "--")):
             sel = at & (side == s) & (t > 0)
             for ax, name in zip(axes, ("strain_rate", "T")):
@@ -87,8 +87,8 @@ def plot_thick_layer(columns, text, *, mid_heights, local_exponents, e_inf, para
     fig, axes = _figure(2, (10, 7.4), nrows=2)
     H, y, u = columns["H"], columns["y"], columns["u"]
     heights = np.array(sorted(set(H.tolist())))
-    for k, h, sel in _groups(H):
-        st = dict(_series(k), markevery=max(1, sel.sum() // 12), ms=4, mfc="none",
+    for k, h, sel, style in _groups(H):
+        st = dict(style, markevery=max(1, sel.sum() // 12), ms=4, mfc="none",
                   label=f"H = {h:g}")
         axes[0].plot((h - y[sel]) / h, columns["T"][sel] / h, **st)
         axes[1].plot(y[sel] / h, u[sel] / u[sel][-1], **st)
@@ -115,8 +115,7 @@ def plot_fig1_profiles(columns, text, *, bumps, bulk_value, params):
     bump's {"y", "Delta", …}); dashed: the bulk value 1/(γζ)."""
     fig, axes = _figure(3, (12, 4.0))
     x = columns["y_over_H"]
-    for k, h, sel in _groups(columns["H"]):
-        st = _series(k)
+    for k, h, sel, st in _groups(columns["H"]):
         for ax, name in zip(axes, ("Delta", "T", "u")):
             ax.plot(x[sel], columns[name][sel], ls=st["ls"], color=st["color"], lw=1.3,
                     label=f"H = {h:g}")
@@ -174,8 +173,7 @@ def plot_hstop_independence(columns, text):
     first = groups[0][2]
     labels = [f"({e:g}, {a:g})" for e, a in zip(columns["E0"][first], columns["alpha"][first])]
     width = 0.6 / len(groups)
-    for k, th, sel in groups:
-        st = _series(k)
+    for k, th, sel, st in groups:
         x = np.arange(sel.sum()) + (k - (len(groups) - 1) / 2) * width
         axes[0].errorbar(x, rel[sel] / scale, yerr=est[sel] / scale, fmt=st["marker"],
                          color=st["color"], capsize=3, ls="none",
@@ -195,8 +193,7 @@ def plot_flow_rule(columns, text, *, fit, thick, beta_pouliquen):
     Pouliquen's β H/H_stop; right: β per angle and its thick-layer limit (shape (m,))."""
     fig, axes = _figure(2, (10, 4.2))
     x, y = columns["H_over_hstop"], columns["ubar_over_sqrt_gH"]
-    for k, th, sel in _groups(columns["theta_deg"]):
-        st = _series(k)
+    for k, th, sel, st in _groups(columns["theta_deg"]):
         axes[0].loglog(x[sel], y[sel], st["marker"], color=st["color"], mfc="none",
                        label=f"θ = {th:g}°")
     grid = np.geomspace(x.min(), x.max(), 50)
@@ -217,8 +214,8 @@ def plot_velocity_scale(columns, text, *, exponents):
     fig, axes = _figure(2, (10, 4.0))
     series, H, u = columns["series"], columns["H"], columns["ubar"]
     for ax, name, claim in zip(axes, ("E0", "alpha"), ("3/2", "−1/2")):
-        for k, th, at in _groups(columns["theta_deg"]):
-            sel, st = at & (series == name), _series(k)
+        for k, th, at, st in _groups(columns["theta_deg"]):
+            sel = at & (series == name)
             ax.loglog(columns[name][sel], u[sel], **st,
                       label=f"θ = {th:g}°, H = {H[sel][0]:.3g}: slope {exponents[name][k]:.6f}")
         plain_log_ticks(ax.xaxis, spaced(columns[name][series == name]))

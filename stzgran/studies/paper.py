@@ -314,7 +314,6 @@ def statement_bagnold(params, settings: PaperSettings) -> Statement:
         fits["T"].append(power_law_fit(last["sigma"], last["T"]))
         checks += [within(f"θ = {theta:g}°: steady (max |d ln ε̇/d ln t|, last decade)",
                           np.max(np.abs(last["plateau_slope"])), 0.0, PLATEAU_SLOPE_TOL),
-
                    within(f"θ = {theta:g}°: exponent of ε̇ in σ", fits["rate"][-1].exponent,
                           0.5, BAGNOLD_EXPONENT_TOL),
                    within(f"θ = {theta:g}°: exponent of T in σ", fits["T"][-1].exponent, 1.0,
@@ -813,15 +812,12 @@ def run_paper(params, settings: PaperSettings, statements=STATEMENTS,
               *settings.flow_thetas_deg, *(t for t, _ in SCALING_POINTS))
     phi, margin = coulomb_angle(params), max(settings.coulomb_margins_deg)
     if phi >= min(angles):
-        raise InputError(
-            f"with these parameters the Coulomb angle Φ = {phi:.4g}° is not below the "
-            f"study's angles ({min(angles):g}° to {max(angles):g}°, where the paper's "
-            "flows are): no layer would flow; choose γ, μ with Φ below them")
+        raise InputError(f"with these parameters the Coulomb angle Φ = {phi:.4g}° is not below "
+                         f"the study's angles ({min(angles):g}° to {max(angles):g}°): no "
+                         "layer would flow; choose γ, μ with Φ below them")
     if phi - margin <= 0.0:
-        raise InputError(
-            f"with these parameters the Coulomb angle Φ = {phi:.4g}° is within {margin:g}° "
-            f"of 0°: the Coulomb statement needs the angle Φ − {margin:g}°; choose γ, μ "
-            "with a larger Φ (Φ grows as γ μ falls)")
+        raise InputError(f"with these parameters the Coulomb angle Φ = {phi:.4g}° is within "
+                         f"{margin:g}° of 0°; choose γ, μ with a larger Φ (Φ grows as γ μ falls)")
     start, out = time.perf_counter(), []
     for func in statements:
         if on_statement is not None:
@@ -893,7 +889,6 @@ def write_paper(report: PaperReport, out, argv) -> None:
         {"key": s.key, "title": s.title, "source": s.source, "verdict": s.verdict,
          "checks_passed": sum(c.passed for c in s.checks), "checks": len(s.checks),
          "files": " ".join(s.files)} for s in sts]))
-
     out.write_text("summary.md", summary_markdown(report, argv))
     out.write_json("paper.json", add_figures(sidecar(
         "paper", report.params, method="one statement per result, see each <key>.json",
