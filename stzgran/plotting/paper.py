@@ -154,9 +154,8 @@ def plot_fig1d_hstop(columns, text, *, params, fit_label, phi, phi_fit, table_la
     ax.yaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
     ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
     ax.yaxis.set_minor_formatter(NullFormatter())
-    finite = data[keep]
-    ax.set_ylim(0.5 * min(np.nanmin(columns["hstop_paper_linear"]), finite.min()),
-                2.0 * finite.max())
+    ax.set_ylim(0.5 * min(np.nanmin(columns["hstop_paper_linear"]), data[keep].min()),
+                2.0 * data[keep].max())
     ax.legend(fontsize=LEGEND_SIZE, loc="upper right")
     return _finish(fig, axes, text, ["θ (degrees)"], ["H_stop (unit of ℓ: bead diameters)"],
                    legends=())

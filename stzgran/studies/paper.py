@@ -231,8 +231,7 @@ def _steady(theta, H, params, settings: PaperSettings, label: str, **method):
     if prof.status != status.Status.CONVERGED:
         raise SolverError(f"{label}: steady solve at θ = {theta:g}°, H = {H:g} did not give "
                           f"a flowing state to rtol {settings.steady_rtol:g}: {prof.message}",
-                          status=prof.status, iterations=prof.iterations,
-                          residual=prof.residual)
+                          status=prof.status, iterations=prof.iterations, residual=prof.residual)
     return prof
 
 
@@ -467,7 +466,6 @@ def statement_fig1_profiles(params, settings: PaperSettings) -> Statement:
             values[f"H = {H:g}: bump at (H − y)/ℓ"] = (H - bump["y"]) / params.ell
         _extend(rows, theta, H, prof.y, prof.y / H, prof.Delta, prof.T, prof.strain_rate,
                 prof.omega, prof.u)
-
     heights = _listed(settings.profile_heights)
     st = Statement(
         key="fig1_profiles",
@@ -683,7 +681,6 @@ def _flow_grid(params, settings: PaperSettings, velocity):
         for r in settings.flow_ratios:
             ubar = velocity(theta, r * hstop, params)
             _extend(rows, theta, r * hstop, hstop, r, ubar, ubar / math.sqrt(r * hstop))
-
     return rows, flow_rule_fit(rows["theta_deg"], rows["H"], rows["ubar"], rows["hstop"])
 
 
