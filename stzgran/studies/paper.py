@@ -801,7 +801,7 @@ class PaperReport:
 
 
 def run_paper(params, settings: PaperSettings, statements=STATEMENTS,
-              on_statement=None) -> PaperReport:
+              on_statement=lambda func: None) -> PaperReport:
     """Compute each of ``statements`` (``f(params, settings) -> Statement``), calling
     ``on_statement(f)`` before each; InputError if Φ leaves no flow at the study's angles."""
     angles = (*settings.bagnold_thetas_deg, settings.thick_theta_deg,
@@ -817,12 +817,9 @@ def run_paper(params, settings: PaperSettings, statements=STATEMENTS,
                          f"{margin:g}° of 0°; choose γ, μ with a larger Φ (Φ grows as γ μ falls)")
     start, out = time.perf_counter(), []
     for func in statements:
-        if on_statement is not None:
-            on_statement(func)
+        on_statement(func)
         t0 = time.perf_counter()
-        st = func(params, settings)
-        st.verdict  # a statement without checks is a bug: fail here, early
-        out.append(replace(st, wall_time_s=time.perf_counter() - t0))
+        out.append(replace(func(params, settings), wall_time_s=time.perf_counter() - t0))
     return PaperReport(params, settings, tuple(out), time.perf_counter() - start)
 
 
