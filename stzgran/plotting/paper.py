@@ -87,9 +87,8 @@ def plot_thick_layer(columns, text, *, mid_heights, local_exponents, e_inf, para
     fig, axes = _figure(2, (10, 7.4), nrows=2)
     H, y, u = columns["H"], columns["y"], columns["u"]
     heights = np.array(sorted(set(H.tolist())))
-    for k, h, sel, style in _groups(H):
-        st = dict(style, markevery=max(1, sel.sum() // 12), ms=4, mfc="none",
-                  label=f"H = {h:g}")
+    for _, h, sel, style in _groups(H):
+        st = dict(style, markevery=max(1, sel.sum() // 12), ms=4, mfc="none", label=f"H = {h:g}")
         axes[0].plot((h - y[sel]) / h, columns["T"][sel] / h, **st)
         axes[1].plot(y[sel] / h, u[sel] / u[sel][-1], **st)
     top = H == heights.max()
@@ -115,7 +114,7 @@ def plot_fig1_profiles(columns, text, *, bumps, bulk_value, params):
     bump's {"y", "Delta", …}); dashed: the bulk value 1/(γζ)."""
     fig, axes = _figure(3, (12, 4.0))
     x = columns["y_over_H"]
-    for k, h, sel, st in _groups(columns["H"]):
+    for _, h, sel, st in _groups(columns["H"]):
         for ax, name in zip(axes, ("Delta", "T", "u")):
             ax.plot(x[sel], columns[name][sel], ls=st["ls"], color=st["color"], lw=1.3,
                     label=f"H = {h:g}")
@@ -192,7 +191,7 @@ def plot_flow_rule(columns, text, *, fit, thick, beta_pouliquen):
     Pouliquen's β H/H_stop; right: β per angle and its thick-layer limit (shape (m,))."""
     fig, axes = _figure(2, (10, 4.2))
     x, y = columns["H_over_hstop"], columns["ubar_over_sqrt_gH"]
-    for k, th, sel, st in _groups(columns["theta_deg"]):
+    for _, th, sel, st in _groups(columns["theta_deg"]):
         axes[0].loglog(x[sel], y[sel], st["marker"], color=st["color"], mfc="none",
                        label=f"θ = {th:g}°")
     grid = np.geomspace(x.min(), x.max(), 50)
