@@ -1,9 +1,6 @@
-"""Figures of ``stzgran paper``: one function per statement, drawing what it is handed.
-
-Each ``plot_x(columns, text, **arrays) -> Figure`` draws the statement's table
-(``columns``: name → array, shape (n,)), the arrays the study computed for it and its
-:class:`~stzgran.plotting.figures.FigureText`; it states no result of its own.
-:data:`PLOTS` holds them by the statement's key. Style rules: docs/figures.md.
+"""Figures of ``stzgran paper``: :data:`PLOTS` holds, by statement key, a
+``plot_x(columns, text, **arrays) -> Figure`` drawing the statement's table (name → numpy
+array, shape (n,)), its arrays and its FigureText; it states no result of its own (docs/figures.md).
 """
 
 from __future__ import annotations
@@ -25,20 +22,19 @@ def _series(k: int) -> dict:
 
 
 def _groups(values):
-    """(k, value, mask) for each distinct value of ``values``, sorted."""
+    """(k, value, mask, style of series k) per distinct value, sorted."""
     values = np.asarray(values)
-    return [(k, v, values == v) for k, v in enumerate(sorted(set(values.tolist())))]
+    return [(k, v, values == v, _series(k)) for k, v in enumerate(sorted(set(values.tolist())))]
 
 
 def _figure(ncols, size, nrows=1):
-    """A figure of nrows × ncols panels and its axes, flattened."""
+    """A figure of nrows × ncols panels and its flattened axes."""
     fig, axes = agg_pyplot().subplots(nrows, ncols, figsize=size)
     return fig, np.ravel(axes)
 
 
 def _finish(fig, axes, text, xlabels, ylabels, legends=None):
-    """Axis labels, grids, legends (on ``legends``, default: every axis), title, caption and
-    layout."""
+    """Labels, grids, legends (on ``legends``, default: every axis), title, caption, layout."""
     for ax, xlabel, ylabel in zip(axes, xlabels, ylabels):
         ax.set_xlabel(xlabel)
         ax.set_ylabel(ylabel)
@@ -51,56 +47,52 @@ def _finish(fig, axes, text, xlabels, ylabels, legends=None):
     return fig
 
 
-def _units(E0: float, alpha: float) -> str:
-    return f"ρg = 1, E0 = {E0:g}, α = {alpha:g}"
+def _units(params) -> str:
+    return f"ρg = 1, E0 = {params.E0:g}, α = {params.alpha:g}"
 
 
 def plot_coulomb(columns, text):
     """|ε̇|(t) and T(t) of the uniform cell above (solid) and below (dashed) Φ, log-log."""
     fig, axes = _figure(2, (9, 3.8))
-    side, t = np.asarray(columns["side"]), np.asarray(columns["t"])
-    for k, m, at in _groups(columns["margin_deg"]):
+    side, t = columns["side"], columns["t"]
+    for k, m, at, _ in _groups(columns["margin_deg"]):
         for s, ls in (("above", "-"), ("below", "--")):
             sel = at & (side == s) & (t > 0)
             for ax, name in zip(axes, ("strain_rate", "T")):
-                ax.loglog(t[sel], np.abs(np.asarray(columns[name])[sel]), ls=ls,
-                          color=f"C{k % 10}",
+                ax.loglog(t[sel], np.abs(columns[name][sel]), ls=ls, color=f"C{k % 10}",
                           label=f"θ = Φ {'+' if s == 'above' else '−'} {m:g}°")
     return _finish(fig, axes, text, ["time t (ε0 = E0 = α = 1 units)"] * 2,
                    ["|ε̇| (σ = 1 units)", "T (σ = 1 units)"], legends=axes[1:])
 
 
-def plot_bagnold(columns, text, *, fit_thetas, rate_prefactors, rate_exponents,
-                 T_prefactors, T_exponents):
-    """Steady ε̇ and T against σ (log-log) with the power laws a σ^b fitted per angle."""
+def plot_bagnold(columns, text, *, fit_thetas, fits):
+    """Steady ε̇ and T against σ (log-log) with the power laws a σ^b fitted per angle
+    (``fits``: {"rate": [...], "T": [...]} of PowerLawFit, one per angle)."""
     fig, axes = _figure(2, (9, 3.8))
-    theta, sigma = np.asarray(columns["theta_deg"]), np.asarray(columns["sigma"])
+    theta, sigma = columns["theta_deg"], columns["sigma"]
     for k, th in enumerate(fit_thetas):
         s, st = sigma[theta == th], _series(k)
         grid = np.geomspace(s.min(), s.max(), 50)
-        for ax, name, a, b in ((axes[0], "strain_rate", rate_prefactors[k], rate_exponents[k]),
-                               (axes[1], "T", T_prefactors[k], T_exponents[k])):
-            ax.loglog(s, np.asarray(columns[name])[theta == th], st["marker"], mfc="none",
-                      color=st["color"])
-            ax.loglog(grid, a * grid ** b, ls=st["ls"], color=st["color"],
-                      label=f"θ = {th:g}°: fitted exponent {b:.8f}")
+        for ax, name, fit in zip(axes, ("strain_rate", "T"), (fits["rate"][k], fits["T"][k])):
+            ax.loglog(s, columns[name][theta == th], st["marker"], mfc="none", color=st["color"])
+            ax.loglog(grid, fit.prefactor * grid ** fit.exponent, ls=st["ls"], color=st["color"],
+                      label=f"θ = {th:g}°: fitted exponent {fit.exponent:.8f}")
     return _finish(fig, axes, text, ["shear stress σ (ρg = 1 units)"] * 2,
                    ["steady ε̇", "steady T"])
 
 
-def plot_thick_layer(columns, text, *, mid_heights, local_exponents, e_inf, E0, alpha):
+def plot_thick_layer(columns, text, *, mid_heights, local_exponents, e_inf, params):
     """(a) T/H against depth, (b) u/u(H) and the claimed shape, (c) u(H), (d) the local
     exponents of u(H) at ``mid_heights`` (shape (m,)) and their extrapolation ``e_inf``."""
     fig, axes = _figure(2, (10, 7.4), nrows=2)
-    H, y, u = (np.asarray(columns[k]) for k in ("H", "y", "u"))
+    H, y, u = columns["H"], columns["y"], columns["u"]
     heights = np.array(sorted(set(H.tolist())))
-    for k, h, sel in _groups(H):
-        st = dict(_series(k), markevery=max(1, sel.sum() // 12), ms=4, mfc="none",
-                  label=f"H = {h:g}")
-        axes[0].plot((h - y[sel]) / h, np.asarray(columns["T"])[sel] / h, **st)
+    for _, h, sel, style in _groups(H):
+        st = dict(style, markevery=max(1, sel.sum() // 12), ms=4, mfc="none", label=f"H = {h:g}")
+        axes[0].plot((h - y[sel]) / h, columns["T"][sel] / h, **st)
         axes[1].plot(y[sel] / h, u[sel] / u[sel][-1], **st)
     top = H == heights.max()
-    axes[1].plot(y[top] / heights.max(), np.asarray(columns["u_shape_reference"])[top],
+    axes[1].plot(y[top] / heights.max(), columns["u_shape_reference"][top],
                  color="k", lw=3, alpha=0.3, label="claim: 1 − (1 − y/H)$^{3/2}$")
     tops = np.array([u[H == h][-1] for h in heights])
     axes[2].loglog(heights, tops, "o", label="u(H), nonlocal solutions")
@@ -113,47 +105,45 @@ def plot_thick_layer(columns, text, *, mid_heights, local_exponents, e_inf, E0, 
     axes[3].axhline(e_inf, color="C3", ls="--", label=f"extrapolated to H → ∞: {e_inf:.5f}")
     plain_log_ticks(axes[3].xaxis, spaced(np.round(mid_heights, 1)))
     return _finish(fig, axes, text, ("depth (H − y)/H", "y/H", "H (unit of ℓ)", "H (unit of ℓ)"),
-                   ("T/H (ρg = 1 units)", "u/u(H)", f"u(H) ({_units(E0, alpha)})",
+                   ("T/H (ρg = 1 units)", "u/u(H)", f"u(H) ({_units(params)})",
                     "local exponent of u(H)"))
 
 
-def plot_fig1_profiles(columns, text, *, bump_heights, bump_y, bump_Delta, bulk_value, E0,
-                       alpha):
-    """Fig. 1(a–c): Δ, T and u against y/H per H; rings at the bumps detected (shape (m,)
-    each); dashed: the bulk value 1/(γζ)."""
+def plot_fig1_profiles(columns, text, *, bumps, bulk_value, params):
+    """Fig. 1(a–c): Δ, T and u against y/H per H; rings at the ``bumps`` detected (H → the
+    bump's {"y", "Delta", …}); dashed: the bulk value 1/(γζ)."""
     fig, axes = _figure(3, (12, 4.0))
-    x = np.asarray(columns["y_over_H"])
-    for k, h, sel in _groups(columns["H"]):
-        st = _series(k)
+    x = columns["y_over_H"]
+    for _, h, sel, st in _groups(columns["H"]):
         for ax, name in zip(axes, ("Delta", "T", "u")):
-            ax.plot(x[sel], np.asarray(columns[name])[sel], ls=st["ls"], color=st["color"],
-                    lw=1.3, label=f"H = {h:g}")
-    axes[0].plot(np.divide(bump_y, bump_heights), bump_Delta, "o", color="k", ms=6,
-                 mfc="none", mew=1.5, label="bump (detected)")
+            ax.plot(x[sel], columns[name][sel], ls=st["ls"], color=st["color"], lw=1.3,
+                    label=f"H = {h:g}")
+    axes[0].plot([b["y"] / h for h, b in bumps.items()], [b["Delta"] for b in bumps.values()],
+                 "o", color="k", ms=6, mfc="none", mew=1.5, label="bump (detected)")
     axes[0].axhline(bulk_value, color="0.4", lw=0.8, ls="--", label="1/(γζ) (local value)")
     for ax, tag in zip(axes, "abc"):
         ax.set_title(f"({tag})", fontsize=9, loc="left")
     return _finish(fig, axes, text, ["y/H"] * 3,
-                   ["Δ", f"T ({_units(E0, alpha)})", f"u ({_units(E0, alpha)})"],
+                   ["Δ", f"T ({_units(params)})", f"u ({_units(params)})"],
                    legends=axes[:1])
 
 
-def plot_fig1d_hstop(columns, text, *, gamma, mu, ell, fit_label, phi, phi_fit, table_label,
-                     which):
+def plot_fig1d_hstop(columns, text, *, params, fit_label, phi, phi_fit, table_label, which):
     """H_stop(θ) with the run's (γ, μ, ℓ), the (Φ, ℓ, μ) fit with its 95 % band, the table
     (NaN where it has no point) and both Coulomb angles; ``which``: "the paper's"/"the given"."""
     from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
     fig, axes = _figure(1, (6.6, 5.0))
     ax = axes[0]
-    theta = np.asarray(columns["theta_deg"])
+    theta = columns["theta_deg"]
     who = which.replace("the ", "")
     ax.semilogy(theta, columns["hstop_paper_linear"], "-", color="C0",
-                label=f"STZ, {who} γ = {gamma:g}, μ = {mu:g}, ℓ = {ell:g} (linear method)")
+                label=f"STZ, {who} γ = {params.gamma:g}, μ = {params.mu:g}, ℓ = {params.ell:g} "
+                "(linear method)")
     ax.semilogy(theta, columns["hstop_fit"], "--", color="C2", label=fit_label)
     ax.fill_between(theta, columns["hstop_fit_lo95"], columns["hstop_fit_hi95"], color="C2",
                     alpha=0.2, lw=0, label="95 % band of the fit")
-    data = np.asarray(columns["hstop_table"], dtype=float)
+    data = columns["hstop_table"]
     keep = np.isfinite(data)
     ax.semilogy(theta[keep], data[keep], "o", mfc="none", color="C3",
                 label=table_label.replace(" (", "\n("))
@@ -163,9 +153,8 @@ def plot_fig1d_hstop(columns, text, *, gamma, mu, ell, fit_label, phi, phi_fit, 
     ax.yaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
     ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
     ax.yaxis.set_minor_formatter(NullFormatter())
-    finite = data[keep]
-    ax.set_ylim(0.5 * min(np.nanmin(columns["hstop_paper_linear"]), finite.min()),
-                2.0 * finite.max())
+    ax.set_ylim(0.5 * min(np.nanmin(columns["hstop_paper_linear"]), data[keep].min()),
+                2.0 * data[keep].max())
     ax.legend(fontsize=LEGEND_SIZE, loc="upper right")
     return _finish(fig, axes, text, ["θ (degrees)"], ["H_stop (unit of ℓ: bead diameters)"],
                    legends=())
@@ -175,64 +164,59 @@ def plot_hstop_independence(columns, text):
     """H_stop/H_exact − 1 per (E0, α) set and angle, error bars the method's estimate, and
     ū at 1.5 H_stop; the sets are categories: markers, no lines."""
     fig, axes = _figure(2, (10, 4.0))
-    theta = np.asarray(columns["theta_deg"])
-    rel, est = np.asarray(columns["rel_diff_exact"]), np.asarray(columns["rel_error_estimate"])
+    rel, est = columns["rel_diff_exact"], columns["rel_error_estimate"]
     # A scale factor in the label, not matplotlib's detached offset.
     scale = 10.0 ** np.floor(np.log10(float(np.max(np.abs(np.r_[rel, est]))) or 1.0))
-    groups = _groups(theta)
+    groups = _groups(columns["theta_deg"])
     first = groups[0][2]
+    labels = [f"({e:g}, {a:g})" for e, a in zip(columns["E0"][first], columns["alpha"][first])]
     width = 0.6 / len(groups)
-    for k, th, sel in groups:
-        st = _series(k)
+    for k, th, sel, st in groups:
         x = np.arange(sel.sum()) + (k - (len(groups) - 1) / 2) * width
         axes[0].errorbar(x, rel[sel] / scale, yerr=est[sel] / scale, fmt=st["marker"],
                          color=st["color"], capsize=3, ls="none",
                          label=f"θ = {th:g}°: spread {np.ptp(rel[sel]):.2g}")
-        axes[1].semilogy(x, np.asarray(columns["ubar_at_1p5_hstop"])[sel], st["marker"],
-                         color=st["color"], ls="none", label=f"θ = {th:g}°")
+        axes[1].semilogy(x, columns["ubar_at_1p5_hstop"][sel], st["marker"], color=st["color"],
+                         ls="none", label=f"θ = {th:g}°")
     axes[0].axhline(0.0, color="0.5", lw=0.8)
     for ax in axes:
         ax.set_xticks(np.arange(first.sum()))
-        ax.set_xticklabels([f"({e:g}, {a:g})" for e, a in zip(np.asarray(columns["E0"])[first],
-                                                              np.asarray(columns["alpha"])[first])],
-                           fontsize=LEGEND_SIZE, rotation=30)
+        ax.set_xticklabels(labels, fontsize=LEGEND_SIZE, rotation=30)
     return _finish(fig, axes, text, ["(E0, α)"] * 2, [f"(H_stop/H_stop,exact − 1) / {scale:.0e}",
                                                       "ū at H = 1.5 H_stop (ρg = 1 units)"])
 
 
-def plot_flow_rule(columns, text, *, thetas, beta, beta_se, relative_scatter,
-                   beta_by_theta, thick, beta_pouliquen):
-    """ū/√(gH) against H/H_stop(θ) per angle with the fitted and Pouliquen's β H/H_stop;
-    right: β per angle of ``thetas`` (shape (m,)) and its thick-layer limit."""
+def plot_flow_rule(columns, text, *, fit, thick, beta_pouliquen):
+    """ū/√(gH) against H/H_stop(θ) per angle with the fitted (``fit``: a FlowRuleFit) and
+    Pouliquen's β H/H_stop; right: β per angle and its thick-layer limit (shape (m,))."""
     fig, axes = _figure(2, (10, 4.2))
-    x, y = np.asarray(columns["H_over_hstop"]), np.asarray(columns["ubar_over_sqrt_gH"])
-    for k, th, sel in _groups(columns["theta_deg"]):
-        st = _series(k)
+    x, y = columns["H_over_hstop"], columns["ubar_over_sqrt_gH"]
+    for _, th, sel, st in _groups(columns["theta_deg"]):
         axes[0].loglog(x[sel], y[sel], st["marker"], color=st["color"], mfc="none",
                        label=f"θ = {th:g}°")
     grid = np.geomspace(x.min(), x.max(), 50)
-    axes[0].loglog(grid, beta * grid, "k--", label=f"β H/H_stop, β = {beta:.4f} ± "
-                   f"{beta_se:.4f}\n(RMS scatter {100 * relative_scatter:.0f} %)")
+    axes[0].loglog(grid, fit.beta * grid, "k--", label=f"β H/H_stop, β = {fit.beta:.4f} ± "
+                   f"{fit.beta_se:.4f}\n(RMS scatter {100 * fit.relative_scatter:.0f} %)")
     axes[0].loglog(grid, beta_pouliquen * grid, "k:",
                    label=f"Pouliquen, β = {beta_pouliquen:g} (glass beads)")
     plain_log_ticks(axes[0].xaxis, spaced(x))
-    axes[1].plot(thetas, beta_by_theta, "o-", label="β_θ fitted at each angle")
-    axes[1].plot(thetas, thick, "s--", label="thick-layer limit (4/5)(E0K)$^{3/2}$√(sinθ/α) H_stop")
-    axes[1].axhline(beta, color="k", ls="-.", lw=0.8, label="β, all flows")
+    axes[1].plot(fit.thetas, fit.beta_by_theta, "o-", label="β_θ fitted at each angle")
+    axes[1].plot(fit.thetas, thick, "s--",
+                 label="thick-layer limit (4/5)(E0K)$^{3/2}$√(sinθ/α) H_stop")
+    axes[1].axhline(fit.beta, color="k", ls="-.", lw=0.8, label="β, all flows")
     return _finish(fig, axes, text, ["H/H_stop(θ)", "θ (degrees)"], ["ū/√(gH)  (g = 1)", "β"])
 
 
-def plot_velocity_scale(columns, text, *, exponents_E0, exponents_alpha):
+def plot_velocity_scale(columns, text, *, exponents):
     """ū against E0 (α fixed) and α (E0 fixed), log-log, a series per angle with its slope."""
     fig, axes = _figure(2, (10, 4.0))
-    series, H, u = (np.asarray(columns[k]) for k in ("series", "H", "ubar"))
-    for ax, name, slopes, claim in ((axes[0], "E0", exponents_E0, "3/2"),
-                                    (axes[1], "alpha", exponents_alpha, "−1/2")):
-        for k, th, at in _groups(columns["theta_deg"]):
-            sel, st = at & (series == name), _series(k)
-            ax.loglog(np.asarray(columns[name])[sel], u[sel], **st,
-                      label=f"θ = {th:g}°, H = {H[sel][0]:.3g}: slope {slopes[k]:.6f}")
-        plain_log_ticks(ax.xaxis, spaced(np.asarray(columns[name])[series == name]))
+    series, H, u = columns["series"], columns["H"], columns["ubar"]
+    for ax, name, claim in zip(axes, ("E0", "alpha"), ("3/2", "−1/2")):
+        for k, th, at, st in _groups(columns["theta_deg"]):
+            sel = at & (series == name)
+            ax.loglog(columns[name][sel], u[sel], **st,
+                      label=f"θ = {th:g}°, H = {H[sel][0]:.3g}: slope {exponents[name][k]:.6f}")
+        plain_log_ticks(ax.xaxis, spaced(columns[name][series == name]))
         ax.legend(fontsize=LEGEND_SIZE, title=f"claimed slope {claim}",
                   title_fontsize=LEGEND_SIZE)
     return _finish(fig, axes, text, ["E0 (α fixed)", "α (E0 fixed)"], ["ū (ρg = 1 units)"] * 2,

@@ -17,7 +17,6 @@ import numpy as np
 import pandas as pd
 from scipy.integrate import simpson
 
-
 import stzgran
 from stzgran import status
 from stzgran.fitting import fit_empirical_law, fit_identifiable, rms_log_residual
@@ -38,6 +37,28 @@ from stzgran.status import InputError, SolverError
 
 #: The paper's citation, used in every claim's source.
 PAPER = "Lemaître, PRL 89, 064303 (2002)"
+#: Flowing: |d ln ε̇/d ln t| over the last decade (a flowing cell relaxes exponentially).
+PLATEAU_SLOPE_TOL = 1e-6
+#: Bagnold exponents: the steady values are integrated at rtol 1e-10, far below this.
+BAGNOLD_EXPONENT_TOL = 1e-6
+#: The bulk of a layer (fractions of H): many ℓ from the ℓ-wide boundary layers once H ≫ ℓ.
+BULK = (0.25, 0.75)
+#: Whole-layer deviations from the thick-layer laws fall like ℓ/H: decay exponent at most.
+THICK_DECAY_EXPONENT = -0.8
+#: Exponent of u(H) extrapolated to H → ∞ (e∞ + c/H over the three largest pairs) vs 3/2.
+THICK_EXPONENT_TOL = 5e-3
+#: Smallest relative feature of Δ counted as present: far above the profiles' rtol.
+FEATURE_TOL = 1e-3
+#: “Fits remarkably well” read as RMS ln(H_model/H_data) ≤ 0.1: our reading, not the paper's.
+FIT_RMS_TOL = 0.1
+#: Spread of H_stop over (E0, α): the scale of the nonlinear method's own error estimate.
+INDEPENDENCE_RTOL = 1e-8
+#: Collapse: RMS scatter about β H/H_stop ≤ 10 %, overall and per angle (our threshold).
+COLLAPSE_TOL = 0.1
+#: Exponents of ū in E0 and α: the equations scale exactly, so only the solver's rtol enters.
+SCALING_EXPONENT_TOL = 1e-6
+#: Points (θ, H/H_stop) of the velocity-scale study.
+SCALING_POINTS = ((21.0, 1.5), (24.0, 3.0), (28.0, 8.0))
 
 
 @dataclass(frozen=True)
@@ -210,15 +231,8 @@ def _steady(theta, H, params, settings: PaperSettings, label: str, **method):
     if prof.status != status.Status.CONVERGED:
         raise SolverError(f"{label}: steady solve at θ = {theta:g}°, H = {H:g} did not give "
                           f"a flowing state to rtol {settings.steady_rtol:g}: {prof.message}",
-                          status=prof.status, iterations=prof.iterations,
-                          residual=prof.residual)
+                          status=prof.status, iterations=prof.iterations, residual=prof.residual)
     return prof
-
-
-#: Flowing: |d ln ε̇/d ln t| over the last decade (a flowing cell relaxes exponentially).
-PLATEAU_SLOPE_TOL = 1e-6
-#: Bagnold exponents: the steady values are integrated at rtol 1e-10, far below this.
-BAGNOLD_EXPONENT_TOL = 1e-6
 
 
 def statement_coulomb(params, settings: PaperSettings, phi_deg: float | None = None) -> Statement:
@@ -229,14 +243,14 @@ def statement_coulomb(params, settings: PaperSettings, phi_deg: float | None = N
     t_end = settings.coulomb_t_end
     columns = {k: [] for k in ("side", "margin_deg", "theta_deg", "t", "Delta", "Lambda", "T",
                                "strain_rate")}
-    checks, failed, notes = [], [], []
+    checks, notes, failed = [], [], {"+": [], "−": []}
     for margin in settings.coulomb_margins_deg:
-        for side, sign in (("above", 1.0), ("below", -1.0)):
-            theta = phi + sign * margin
+        for side, sign in (("above", "+"), ("below", "−")):
+            theta = phi + margin if sign == "+" else phi - margin
             run = integrate_shear_cell(theta, 1.0, params, t_end)
             _extend(columns, side, margin, theta, run.t, run.Delta, run.Lambda, run.T,
                     run.strain_rate)
-            label = f"θ = Φ {'+' if sign > 0 else '−'} {margin:g}°"
+            label = f"θ = Φ {sign} {margin:g}°"
             if side == "above":
                 zeta = float(stress_ratio(theta))
                 new = [within(f"{label}: flows (d ln ε̇/d ln t, last decade)",
@@ -251,7 +265,7 @@ def statement_coulomb(params, settings: PaperSettings, phi_deg: float | None = N
                                late_slope(run.t, run.T, t_end / 10), -1.0)]  # T ~ t⁻²
                 notes.append(f"At Φ − {margin:g}°, T ~ t^{new[1].value:.3f} over the last decade.")
             checks += new
-            failed += [] if all(c.passed for c in new) else [(side, label[6:])]
+            failed[sign] += [] if all(c.passed for c in new) else [f"{margin:g}°"]
     Delta0, Lambda0, T0 = GENERIC_INITIAL_STATE
     which = "Φ" if phi_deg is None else "the tested angle"
     margins = _listed(settings.coulomb_margins_deg)
@@ -271,12 +285,11 @@ def statement_coulomb(params, settings: PaperSettings, phi_deg: float | None = N
         values={"Φ from tanh(μ tan Φ) = 1/(γ tan Φ) (°)": phi_eq, "angle tested (°)": phi},
         settings={"integrator": run.integrator, "rtol": run.rtol, "atol": run.atol})
 
-    def side(name, ok, bad):
-        where = [m for s, m in failed if s == name]
-        return f"{bad} at {which} {where[0][0]} " + ", ".join(m[2:] for m in where) if where else ok
+    def side(sign, ok, bad):
+        return f"{bad} at {which} {sign} {', '.join(failed[sign])}" if failed[sign] else ok
 
-    above = side("above", f"flows above {which}", "does not settle on the flowing branch")
-    below = side("below", "arrests algebraically below", "does not arrest algebraically")
+    above = side("+", f"flows above {which}", "does not settle on the flowing branch")
+    below = side("−", "arrests algebraically below", "does not arrest algebraically")
     finding = (f"Uniform shear cell from a generic state, θ = {which} ± {margins}° ({which} = "
                f"{phi:.4f}°): {above}, {below}")
     caption = (f"|ε̇|(t) (left) and T(t) (right), log-log, at σ = 1; solid: θ above {which}, "
@@ -300,7 +313,6 @@ def statement_bagnold(params, settings: PaperSettings) -> Statement:
         fits["T"].append(power_law_fit(last["sigma"], last["T"]))
         checks += [within(f"θ = {theta:g}°: steady (max |d ln ε̇/d ln t|, last decade)",
                           np.max(np.abs(last["plateau_slope"])), 0.0, PLATEAU_SLOPE_TOL),
-
                    within(f"θ = {theta:g}°: exponent of ε̇ in σ", fits["rate"][-1].exponent,
                           0.5, BAGNOLD_EXPONENT_TOL),
                    within(f"θ = {theta:g}°: exponent of T in σ", fits["T"][-1].exponent, 1.0,
@@ -325,21 +337,7 @@ def statement_bagnold(params, settings: PaperSettings) -> Statement:
                + (f"; not steady at {', '.join(unsteady)}" if unsteady else ""))
     caption = (f"Markers: steady ε̇ (left) and T (right), σ = {min(sig):g}–{max(sig):g}; lines: "
                f"the fitted power laws. An exponent passes within {BAGNOLD_EXPONENT_TOL:g}.")
-    return st.with_figure(finding, caption, fit_thetas=list(thetas),
-                          rate_prefactors=[f.prefactor for f in fits["rate"]],
-                          rate_exponents=[f.exponent for f in fits["rate"]],
-                          T_prefactors=[f.prefactor for f in fits["T"]],
-                          T_exponents=[f.exponent for f in fits["T"]])
-
-
-#: The bulk of a layer (fractions of H): many ℓ from the ℓ-wide boundary layers once H ≫ ℓ.
-BULK = (0.25, 0.75)
-#: Whole-layer deviations from the thick-layer laws fall like ℓ/H: decay exponent at most.
-THICK_DECAY_EXPONENT = -0.8
-#: Exponent of u(H) extrapolated to H → ∞ (e∞ + c/H over the three largest pairs) vs 3/2.
-THICK_EXPONENT_TOL = 5e-3
-#: Smallest relative feature of Δ counted as present: far above the profiles' rtol.
-FEATURE_TOL = 1e-3
+    return st.with_figure(finding, caption, fit_thetas=list(thetas), fits=fits)
 
 
 def statement_thick_layer(params, settings: PaperSettings) -> Statement:
@@ -404,7 +402,7 @@ def statement_thick_layer(params, settings: PaperSettings) -> Statement:
                f"H and their extrapolation {e_inf:.5f} (criterion: within "
                f"{THICK_EXPONENT_TOL:g} of 3/2).")
     return st.with_figure(finding, caption, mid_heights=mid, local_exponents=local_exp,
-                          e_inf=e_inf, E0=params.E0, alpha=params.alpha)
+                          e_inf=e_inf, params=params)
 
 
 def find_bump(y, Delta, H):
@@ -468,7 +466,6 @@ def statement_fig1_profiles(params, settings: PaperSettings) -> Statement:
             values[f"H = {H:g}: bump at (H − y)/ℓ"] = (H - bump["y"]) / params.ell
         _extend(rows, theta, H, prof.y, prof.y / H, prof.Delta, prof.T, prof.strain_rate,
                 prof.omega, prof.u)
-
     heights = _listed(settings.profile_heights)
     st = Statement(
         key="fig1_profiles",
@@ -494,16 +491,7 @@ def statement_fig1_profiles(params, settings: PaperSettings) -> Statement:
     caption = (f"(a) Δ, (b) T, (c) u against y/H, one colour and style per H; rings: the "
                f"bumps detected (≥ {FEATURE_TOL:g} above the valley); dashed: the local "
                f"value 1/(γζ) = {bulk_value:.4g}. Units: ρg = 1, lengths in ℓ's unit.")
-    return st.with_figure(finding, caption, bump_heights=list(bumps),
-                          bump_y=[b["y"] for b in bumps.values()],
-                          bump_Delta=[b["Delta"] for b in bumps.values()],
-                          bulk_value=bulk_value, E0=params.E0, alpha=params.alpha)
-
-
-#: “Fits remarkably well” read as RMS ln(H_model/H_data) ≤ 0.1: our reading, not the paper's.
-FIT_RMS_TOL = 0.1
-#: Spread of H_stop over (E0, α): the scale of the nonlinear method's own error estimate.
-INDEPENDENCE_RTOL = 1e-8
+    return st.with_figure(finding, caption, bumps=bumps, bulk_value=bulk_value, params=params)
 
 
 def statement_fig1d_hstop(params, settings: PaperSettings, table_path=None) -> Statement:
@@ -585,10 +573,9 @@ def statement_fig1d_hstop(params, settings: PaperSettings, table_path=None) -> S
                f"95 % band; circles: the table; vertical lines: Φ of each. {shape}"
                + (f" {missed} of {angles.size} numerical H_stop missed their tolerance "
                   "(status column of the CSV)." if missed else ""))
-    return st.with_figure(finding, caption, gamma=params.gamma, mu=params.mu, ell=params.ell,
+    return st.with_figure(finding, caption, params=params, phi=phi, which=which,
                           fit_label=f"STZ fit (Φ, ℓ, μ), RMS {fit.rms:.2g}:\n{fit_words}",
-                          phi=phi, phi_fit=rep.coulomb_angle_deg, table_label=table.label,
-                          which=which)
+                          phi_fit=rep.coulomb_angle_deg, table_label=table.label)
 
 
 def statement_hstop_independence(params, settings: PaperSettings, threshold=None) -> Statement:
@@ -648,14 +635,6 @@ def statement_hstop_independence(params, settings: PaperSettings, threshold=None
     return st.with_figure(finding, caption)
 
 
-#: Collapse: RMS scatter about β H/H_stop ≤ 10 %, overall and per angle (our threshold).
-COLLAPSE_TOL = 0.1
-#: Exponents of ū in E0 and α: the equations scale exactly, so only the solver's rtol enters.
-SCALING_EXPONENT_TOL = 1e-6
-#: Points (θ, H/H_stop) of the velocity-scale study.
-SCALING_POINTS = ((21.0, 1.5), (24.0, 3.0), (28.0, 8.0))
-
-
 @dataclass(frozen=True)
 class FlowRuleFit(ProportionalFit):
     """The line y = β x (x = H/H_stop, y = ū/√(gH)) fitted over all flows, and per angle.
@@ -702,7 +681,6 @@ def _flow_grid(params, settings: PaperSettings, velocity):
         for r in settings.flow_ratios:
             ubar = velocity(theta, r * hstop, params)
             _extend(rows, theta, r * hstop, hstop, r, ubar, ubar / math.sqrt(r * hstop))
-
     return rows, flow_rule_fit(rows["theta_deg"], rows["H"], rows["ubar"], rows["hstop"])
 
 
@@ -754,10 +732,7 @@ def statement_flow_rule(params, settings: PaperSettings, velocity=None) -> State
     caption = (f"Left: ū/√(gH) against H/H_stop(θ), one marker per angle; dashed: the fitted "
                f"β H/H_stop; dotted: Pouliquen's β = {POULIQUEN_BETA:g}. Right: β per angle "
                f"and its thick-layer limit. Collapse: RMS ≤ {COLLAPSE_TOL:.0%}; g = 1.")
-    return st.with_figure(finding, caption, thetas=fit.thetas, beta=fit.beta,
-                          beta_se=fit.beta_se, relative_scatter=fit.relative_scatter,
-                          beta_by_theta=fit.beta_by_theta, thick=thick,
-                          beta_pouliquen=POULIQUEN_BETA)
+    return st.with_figure(finding, caption, fit=fit, thick=thick, beta_pouliquen=POULIQUEN_BETA)
 
 
 def statement_velocity_scale(params, settings: PaperSettings, velocity=None) -> Statement:
@@ -806,8 +781,7 @@ def statement_velocity_scale(params, settings: PaperSettings, velocity=None) -> 
     caption = (f"ū against E0 (left, α fixed) and α (right, E0 fixed), log-log, at (θ, "
                f"H/H_stop) = {points}; β(2E0, 4α)/β(E0, α) = {ratio:.8f} against √2. An "
                f"exponent passes within {SCALING_EXPONENT_TOL:g} of the claim.")
-    return st.with_figure(finding, caption, exponents_E0=exponents["E0"],
-                          exponents_alpha=exponents["alpha"])
+    return st.with_figure(finding, caption, exponents=exponents)
 
 
 #: The statements in the order of the summary.
@@ -827,7 +801,7 @@ class PaperReport:
 
 
 def run_paper(params, settings: PaperSettings, statements=STATEMENTS,
-              on_statement=None) -> PaperReport:
+              on_statement=lambda func: None) -> PaperReport:
     """Compute each of ``statements`` (``f(params, settings) -> Statement``), calling
     ``on_statement(f)`` before each; InputError if Φ leaves no flow at the study's angles."""
     angles = (*settings.bagnold_thetas_deg, settings.thick_theta_deg,
@@ -835,29 +809,24 @@ def run_paper(params, settings: PaperSettings, statements=STATEMENTS,
               *settings.flow_thetas_deg, *(t for t, _ in SCALING_POINTS))
     phi, margin = coulomb_angle(params), max(settings.coulomb_margins_deg)
     if phi >= min(angles):
-        raise InputError(
-            f"with these parameters the Coulomb angle Φ = {phi:.4g}° is not below the "
-            f"study's angles ({min(angles):g}° to {max(angles):g}°, where the paper's "
-            "flows are): no layer would flow; choose γ, μ with Φ below them")
+        raise InputError(f"with these parameters the Coulomb angle Φ = {phi:.4g}° is not below "
+                         f"the study's angles ({min(angles):g}° to {max(angles):g}°): no "
+                         "layer would flow; choose γ, μ with Φ below them")
     if phi - margin <= 0.0:
-        raise InputError(
-            f"with these parameters the Coulomb angle Φ = {phi:.4g}° is within {margin:g}° "
-            f"of 0°: the Coulomb statement needs the angle Φ − {margin:g}°; choose γ, μ "
-            "with a larger Φ (Φ grows as γ μ falls)")
+        raise InputError(f"with these parameters the Coulomb angle Φ = {phi:.4g}° is within "
+                         f"{margin:g}° of 0°; choose γ, μ with a larger Φ (Φ grows as γ μ falls)")
     start, out = time.perf_counter(), []
     for func in statements:
-        if on_statement is not None:
-            on_statement(func)
+        on_statement(func)
         t0 = time.perf_counter()
-        st = func(params, settings)
-        st.verdict  # a statement without checks is a bug: fail here, early
-        out.append(replace(st, wall_time_s=time.perf_counter() - t0))
+        out.append(replace(func(params, settings), wall_time_s=time.perf_counter() - t0))
     return PaperReport(params, settings, tuple(out), time.perf_counter() - start)
 
 
 def draw_statement(statement: Statement):
     """The matplotlib Figure of a statement's PNG."""
-    return PLOTS[statement.key](statement.table, statement.figure, **statement.arrays)
+    columns = {k: np.asarray(v) for k, v in statement.table.items()}
+    return PLOTS[statement.key](columns, statement.figure, **statement.arrays)
 
 
 def summary_markdown(report: PaperReport, argv) -> str:
@@ -914,7 +883,6 @@ def write_paper(report: PaperReport, out, argv) -> None:
         {"key": s.key, "title": s.title, "source": s.source, "verdict": s.verdict,
          "checks_passed": sum(c.passed for c in s.checks), "checks": len(s.checks),
          "files": " ".join(s.files)} for s in sts]))
-
     out.write_text("summary.md", summary_markdown(report, argv))
     out.write_json("paper.json", add_figures(sidecar(
         "paper", report.params, method="one statement per result, see each <key>.json",
