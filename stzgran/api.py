@@ -1,9 +1,7 @@
-"""The Python API of stzgran: ``Parameters``, ``coulomb_angle``, ``hstop``, ``profile``,
-``evolve`` and ``fit``, over the solvers the commands call (docs/api.md).
+"""The Python API: ``Parameters``, ``coulomb_angle``, ``hstop``, ``profile``, ``evolve`` and
+``fit``, over the solvers the commands call, checked as they are (docs/api.md).
 
-Each function defaults to the paper's parameters and checks its input as the command
-line does. Units: ρg = 1, angles in degrees, lengths in the unit of ℓ. Loaded on first
-use of one of its names, so ``import stzgran`` stays free of numpy.
+Defaults: the paper's parameters. Units: ρg = 1, angles in degrees, lengths in ℓ's unit.
 """
 
 from __future__ import annotations
@@ -28,7 +26,7 @@ Parameters = STZParameters
 
 
 def _params(params) -> STZParameters:
-    """The paper's parameters for ``None``, a mapping's values over them, or ``params``."""
+    """The paper's parameters for None, a mapping's values over them, or ``params``."""
     if params is None:
         return STZParameters()
     if isinstance(params, STZParameters):
@@ -40,10 +38,6 @@ def _params(params) -> STZParameters:
 
 def coulomb_angle(params=None) -> float:
     """Coulomb yield angle Φ (degrees), the root of tanh(μ tan Φ) = 1/(γ tan Φ).
-
-    Parameters
-    ----------
-    params : Parameters or mapping, optional
 
     Examples
     --------
@@ -61,19 +55,14 @@ def hstop(theta_deg, params=None, method: str = threshold_methods.DEFAULT_METHOD
 
     Parameters
     ----------
-    theta_deg : float or array_like, shape (n,)
-        Inclination(s) in degrees.
+    theta_deg : float or array_like, shape (n,) — inclination(s) (degrees)
     params : Parameters or mapping, optional
-    method : str
-        One of :data:`stzgran.solvers.threshold_methods.CLI_METHOD_NAMES` or
-        ``"exact-bisection"``; ``"exact"`` is the closed form.
-    **options
-        Keywords of :func:`stzgran.solvers.thresholds.hstop_at` (numerical methods).
+    method : str — a ``stzgran hstop --method`` or ``"exact-bisection"``
+    **options — keywords of :func:`stzgran.solvers.thresholds.hstop_at`
 
     Returns
     -------
-    float or ndarray or HstopResult or list of HstopResult
-        ``"exact"``: H_stop (unit of ℓ; inf at θ ≤ Φ); else one ``HstopResult`` per angle.
+    float or ndarray (``"exact"``: inf at θ ≤ Φ), else an HstopResult per angle
 
     Examples
     --------
@@ -104,23 +93,9 @@ def profile(theta_deg: float, H: float, params=None, rtol: float | None = None, 
             max_iter: int | None = None, method: str = "auto"):
     """Steady nonlocal profile Δ, T, u of a layer, error-controlled as ``stzgran profile``.
 
-    Parameters
-    ----------
-    theta_deg, H : float
-        Inclination (degrees) and layer height (unit of ℓ).
-    params : Parameters or mapping, optional
-    rtol : float, optional
-        Relative tolerance (default 1e-6).
-    N_start, max_N : int, optional
-        Coarsest finite-difference level and cost cap (default 64 and 16384).
-    max_iter : int, optional
-        Newton iteration cap per level.
-    method : {"auto", "spectral", "differences"}
-
-    Returns
-    -------
-    stzgran.studies.profile.Profile
-        A missed tolerance is returned (``ok`` false), not raised.
+    ``rtol``, ``N_start`` (``--N``), ``max_N``, ``max_iter`` and ``method`` are the options of
+    ``stzgran profile``. Returns a :class:`stzgran.studies.profile.Profile`; a missed
+    tolerance is returned (``ok`` false), not raised.
 
     Examples
     --------
@@ -145,27 +120,9 @@ def evolve(theta_deg: float, H: float, t_end: float, params=None, *, init: str =
            perturbation: float | None = None):
     """Integrate Δ, Λ, T in time and say whether the layer flows or jams (no spatial estimate).
 
-    Parameters
-    ----------
-    theta_deg, H, t_end : float
-        Inclination (degrees), layer height (unit of ℓ), horizon (model time).
-    params : Parameters or mapping, optional
-    init : {"steady", "uniform", "jammed"}
-        Initial state (``H_init``, ``theta_init`` for steady; ``perturbation`` for jammed).
-    N : int, optional
-        Mesh intervals (default 256); ``mesh`` its kind.
-    n_out : int
-        Snapshots, t = 0 and log-spaced to ``t_end``.
-    method : {"BDF", "Radau"}
-    rtol : float, optional
-        Integrator tolerance (default 1e-7).
-    lambda_init : float
-        Initial STZ density Λ.
-
-    Returns
-    -------
-    stzgran.studies.evolve.Evolution
-        ``verdict``, ``reason``, ``status``, ``t``, ``states``, ``surface_velocity``.
+    The keywords are the options of ``stzgran evolve``. Returns a
+    :class:`stzgran.studies.evolve.Evolution` (``verdict``, ``reason``, ``status``, ``t``,
+    ``states``, ``surface_velocity``).
 
     Examples
     --------
@@ -192,18 +149,12 @@ def fit(table=None, params=None, *, theta_col: str | None = None,
 
     Parameters
     ----------
-    table : DataFrame or str or path, optional
-        A DataFrame, a CSV file or a bundled table's name (default
-        ``"forterre-pouliquen-2003"``).
+    table : DataFrame, CSV path or bundled name [default ``"forterre-pouliquen-2003"``]
     params : Parameters or mapping, optional
-    theta_col, hstop_col : str, optional
-        Columns of θ (degrees) and H_stop (default ``theta_deg``, ``hstop_d``).
-    sigma : array_like, shape (n,), optional
-        Absolute uncertainties of H_stop.
-    fixed, start, bounds : dict, optional
-        Keyed by ``phi`` (degrees), ``ell``, ``mu``; bounds as (lo, hi) pairs.
-    d : float, optional
-        Bead diameter in the table's length unit.
+    theta_col, hstop_col : str, optional — columns of θ (degrees) and H_stop
+    sigma : array_like, shape (n,), optional — absolute uncertainties of H_stop
+    fixed, start, bounds : dict, optional — keyed by ``phi`` (degrees), ``ell``, ``mu``
+    d : float, optional — bead diameter in the table's length unit
 
     Returns
     -------

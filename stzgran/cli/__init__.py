@@ -1,8 +1,8 @@
 """The ``stzgran`` command line: the group, its one-line error contract, the shared
 options and the commands ``shear``, ``hstop``, ``profile`` and ``evolve``.
 
-Studies are imported inside the commands, so ``stzgran --help`` loads no numpy. Exit
-status: 1 a failure, a missed tolerance or a spent budget; 2 bad input; 130 Ctrl-C.
+Studies are imported inside the commands, so ``--help`` loads no numpy. Exit status: 1 a
+failure, a missed tolerance or a spent budget; 2 bad input; 130 Ctrl-C.
 """
 
 from __future__ import annotations
@@ -91,11 +91,9 @@ class StzgranGroup(click.Group):
             except SolverError as exc:
                 click.echo(f"Error: solver failed: {_one_line(exc)}", err=True)
                 code = EXIT_FAILURE
-            except (budget.Interrupted, KeyboardInterrupt, click.Abort):
+            except (KeyboardInterrupt, click.Abort):
                 code = _report(budget.Interrupted)
-            except budget.TimeLimitReached:
-                code = _report(budget.TimeLimitReached)
-            except Exception as exc:
+            except (budget.Interrupted, budget.TimeLimitReached, Exception) as exc:
                 cause = _interrupt_behind(exc)
                 if cause is not None:
                     code = _report(cause)
@@ -135,8 +133,7 @@ def max_seconds_option(default: float):
         return click.option(
             "--max-seconds", "max_seconds", type=float, default=default, show_default=True,
             callback=_budget_seconds, metavar="S",
-            help="Wall-time budget: past it the command stops, writes no file and exits 1 "
-                 "with status time-budget.")(wrapper)
+            help="Wall-time budget: past it the command stops and writes no file.")(wrapper)
 
     return decorator
 
@@ -167,8 +164,7 @@ def parameter_options(func):
             help=f"Override {PARAMETER_DOCS[name]}; usable {USABLE_RANGE[0]:g} … "
                  f"{USABLE_RANGE[1]:g}.")(wrapper)
     return click.option("--config", type=click.Path(dir_okay=False), default=None,
-                        help="TOML file with a [parameters] table (default: the paper's "
-                             "fit, configs/lemaitre2002.toml).")(wrapper)
+                        help="TOML file of the parameters [default: the paper's fit].")(wrapper)
 
 
 def _checked_out_dir(ctx, param, value):
@@ -210,8 +206,10 @@ def report_written(paths) -> None:
         click.echo(f"wrote {path}", err=True)
 
 
-def _finish(result, as_json=False) -> None:
-    """Print a study's warnings, then its summary or JSON; exit 1 when it is not ok."""
+def _finish(result, written, as_json=False) -> None:
+    """Name the files written, print a study's warnings, then its summary or JSON; exit 1
+    when it is not ok."""
+    report_written(written)
     for line in result.warnings:
         click.echo(f"Warning: {line}", err=True)
     if as_json:
@@ -252,11 +250,11 @@ def shear_command(thetas, as_json, params, out_dir):
     from stzgran.studies.shear import run_shear, write_shear
 
     result = run_shear(thetas, params)
-    report_written(write_shear(result, out_dir))
-    _finish(result, as_json)
+    _finish(result, write_shear(result, out_dir), as_json)
 
 
 DEFAULT_RANGE_TEXT = ":".join(f"{v:g}" for v in DEFAULT_RANGE)
+DEFAULT_N_TEXT = ", ".join(f"{name} {n}" for name, n in DEFAULT_N.items())
 
 
 def _parse_range(text):
@@ -277,14 +275,11 @@ def _parse_range(text):
 @click.option("--theta", "thetas", type=float, multiple=True, metavar="DEG",
               help="A single angle (degrees); repeatable; combined with --theta-range.")
 @click.option("--method", type=click.Choice(CLI_METHOD_NAMES), default=DEFAULT_METHOD,
-              show_default=True, help="exact: closed form; linear: linear stability; "
-              "nonlinear: the steady solver; dynamic: the time integration to --t-end.")
+              show_default=True, help="How H_stop is computed (docs/hstop.md).")
 @click.option("--rtol", type=float, default=DEFAULT_RTOL, show_default=True,
               help="Tolerance on the estimated relative error of H_stop, in [1e-12, 0.1].")
 @click.option("--N", "N", type=int, default=None,
-              help=f"Mesh intervals of linear / nonlinear / dynamic [default: "
-                   f"{DEFAULT_N['linear']} / {DEFAULT_N['nonlinear']} / "
-                   f"{DEFAULT_N['dynamic']}].")
+              help=f"Mesh intervals [default: {DEFAULT_N_TEXT}].")
 @click.option("--t-end", "t_end", type=float, default=None,
               help=f"Horizon of the dynamic method (model time) [default: {DEFAULT_T_END:g}].")
 @click.option("--data", "data_file", type=click.Path(dir_okay=False), default=None,
@@ -306,8 +301,7 @@ def hstop_command(theta_range, quiet, params, out_dir, **options):
     parsed = None if theta_range is None else _parse_range(theta_range)
     result = run_hstop(params, theta_range=parsed, **options,
                        progress=lambda n: progress(None, "hstop", quiet, length=n))
-    report_written(write_hstop(result, out_dir))
-    _finish(result)
+    _finish(result, write_hstop(result, out_dir))
 
 
 MAX_HEIGHTS = 100
@@ -335,19 +329,15 @@ def _heights(text):
 @click.option("--H", "heights", default="5,10,20,40", show_default=True, metavar="LIST",
               help="Comma-separated layer heights (unit of ℓ).")
 @click.option("--rtol", type=float, default=None, metavar="R",
-              help="Relative tolerance of u(H), T(0), Δ(0) and the profiles [default: "
-                   "1e-6, at least 1e-12].")
+              help="Relative tolerance of u(H), T(0), Δ(0) and the profiles [default: 1e-6].")
 @click.option("--N", "N", type=int, default=None, metavar="INT",
               help="Intervals of the coarsest finite-difference mesh [default: 64].")
 @click.option("--max-N", "max_N", type=int, default=None, metavar="INT",
               help="Cost cap: intervals of the finest level [default and at most 16384].")
 @click.option("--method", type=click.Choice(("auto", "spectral", "differences")),
-              default="auto", show_default=True,
-              help="spectral collocation, finite differences with Richardson "
-                   "extrapolation, or spectral then differences if it misses --rtol.")
+              default="auto", show_default=True, help="Discretisation (docs/profile.md).")
 @click.option("--model", type=click.Choice(("auto", "local", "nonlocal")), default="auto",
-              show_default=True, help="local: the closed form (H ≫ ℓ); auto: it where "
-              "its estimated deviation is ≤ --rtol, else nonlocal.")
+              show_default=True, help="local: the closed form (H ≫ ℓ); auto: it within --rtol.")
 @click.option("--max-iter", "max_iter", type=int, default=None, metavar="INT",
               help="Newton iteration cap per level [default: the solver's].")
 @quiet_option
@@ -366,8 +356,7 @@ def profile_command(heights, quiet, params, out_dir, **options):
 
     result = run_profile(heights=_heights(heights), params=params, **options,
                          progress=lambda items: progress(items, "profiles", quiet))
-    report_written(write_profile(result, out_dir))
-    _finish(result)
+    _finish(result, write_profile(result, out_dir))
 
 
 @main.command("evolve")
@@ -378,8 +367,7 @@ def profile_command(heights, quiet, params, out_dir, **options):
 @click.option("--t-end", type=float, default=1e4, show_default=True,
               help="Horizon (time unit: E0 = α = 1, ρg = 1).")
 @click.option("--init", type=click.Choice(("steady", "uniform", "jammed")), default="steady",
-              show_default=True, help="Initial state: a thicker layer's steady flow, the "
-              "mean-field flow, or rest with a small T.")
+              show_default=True, help="Initial state (docs/evolve.md).")
 @click.option("--H-init", "H_init", type=float, default=None,
               help="--init steady: the source layer's height [default: 2 max(H, H_stop)].")
 @click.option("--theta-init", type=float, default=None, metavar="DEG",
@@ -398,8 +386,7 @@ def profile_command(heights, quiet, params, out_dir, **options):
 @click.option("--rtol", type=float, default=1e-7, show_default=True,
               help="Relative tolerance of the integrator, in [1e-12, 1e-2].")
 @click.option("--space-rtol", type=float, default=1e-2, show_default=True,
-              help="Tolerance on the estimated spatial error at t_end (re-runs on N/2, "
-                   "N/4); above it: tolerance-not-met, exit 1.")
+              help="Tolerance on the estimated spatial error at t_end.")
 @click.option("--json", "as_json", is_flag=True, help="Print the results as JSON.")
 @parameter_options
 @out_option
@@ -414,8 +401,7 @@ def evolve_command(as_json, params, out_dir, **options):
     from stzgran.studies.evolve import run_evolve, write_evolve
 
     result = run_evolve(params=params, **options, note_progress=note_progress)
-    report_written(write_evolve(result, out_dir))
-    _finish(result, as_json)
+    _finish(result, write_evolve(result, out_dir), as_json)
 
 
 # These use the options above: imported last.
