@@ -1,1 +1,29 @@
 """Studies: one per command; each runs the numerics, returns one result and writes it."""
+
+
+def write_study(out_dir, command, result, *, method, settings=None, status=None, csv=None,
+                figure=None, text=None) -> list:
+    """Write ``<command>.csv``, the figure ``text.file`` and ``<command>.json``; the paths.
+
+    Parameters
+    ----------
+    result : Outcome — with ``params``, ``status``, ``wall_time_s`` and ``results``
+    csv : DataFrame or (rows, columns, float_format), optional — the table
+    figure, text : matplotlib Figure and FigureText, optional
+    status : Status, optional — the sidecar's, if not ``result.status``
+    """
+    from stzgran.io.output import OutputSet, sidecar
+    from stzgran.plotting.figures import add_figures
+
+    with OutputSet(out_dir) as out:
+        if isinstance(csv, tuple):
+            out.write_rows(f"{command}.csv", *csv)
+        elif csv is not None:
+            out.write_csv(f"{command}.csv", csv)
+        if figure is not None:
+            out.save_figure(text.file, figure)
+        out.write_json(f"{command}.json", add_figures(sidecar(
+            command, result.params, method=method, settings=settings,
+            status=result.status if status is None else status,
+            wall_time_s=result.wall_time_s, results=result.results), *filter(None, [text])))
+    return out.written

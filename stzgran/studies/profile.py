@@ -1,8 +1,5 @@
-"""The ``profile`` study: steady profiles Δ, T, u of layers on an incline (Fig. 1 a–c).
-
-:func:`run_profile` solves each height; :func:`write_profile` writes ``profile.csv``,
-``profile.png`` and ``profile.json`` (docs/profile.md).
-"""
+"""The ``profile`` study: steady profiles Δ, T, u of layers on an incline (Fig. 1 a–c),
+written to ``profile.csv``, ``profile.png`` and ``profile.json`` (docs/profile.md)."""
 
 from __future__ import annotations
 
@@ -17,6 +14,7 @@ from stzgran.parameters import STZParameters, check_rtol
 from stzgran.solvers import steady
 from stzgran.solvers.mesh import MIN_INTERVALS
 from stzgran.status import InputError, Outcome, SolverError, Status, shown_against
+from stzgran.studies import write_study
 
 #: Intervals of the closed form's sampling mesh, in units of the coarsest level N.
 LOCAL_REFINEMENT = 4
@@ -32,24 +30,16 @@ METHOD_TEXT = {
 
 @dataclass(frozen=True)
 class Profile(Outcome):
-    """A steady profile of one layer and its accuracy (the API's ``profile``).
-
-    The attributes of ``solved`` read through (``y``, ``Delta``, ``T``, ``u``, … of
-    shape (n,), ``status``, ``message``, ``method``, ``hstop``).
+    """A steady profile of one layer and its accuracy (the API's ``profile``); the
+    attributes of ``solved`` (``y``, ``Delta``, ``T``, ``u``, ``status``, …) read through.
 
     Attributes
     ----------
     solved : SteadyProfile
-    rtol : float
-    rel_error_estimate : dict
-        Estimated relative errors of u_surface, T_base, Delta_base and profiles.
-    scheme : str
-        ``"spectral"``, the extrapolation's exponents (``"N^-2, N^-4"``), ``"plain"`` or
-        ``"closed-form"``.
-    degrees, intervals : tuple of int
-        Spectral degrees or finite-difference intervals of the levels (one is empty).
-    cost : int
-        Σ N over the levels solved.
+    rel_error_estimate : dict — of u_surface, T_base, Delta_base and profiles
+    scheme : str — ``"spectral"``, the extrapolation's exponents, ``"plain"`` or ``"closed-form"``
+    degrees, intervals : tuple of int — of the spectral or difference levels (one is empty)
+    cost : int — Σ N over the levels solved
     """
 
     solved: object = field(repr=False)
@@ -78,7 +68,6 @@ class Profile(Outcome):
             "spectral" if self.scheme == "spectral" else "differences")
 
     def sidecar_row(self) -> dict:
-        """Its entry of the sidecar's ``results.profiles``."""
         p = self.solved
         grid = {"mesh": p.mesh_kind, "scheme": self.scheme, "degrees": list(self.degrees),
                 "intervals": list(self.intervals), "nodes_reported": int(p.y.size),
@@ -89,7 +78,6 @@ class Profile(Outcome):
                 {} if self.status == Status.JAMMED else dict(self.rel_error_estimate)}
 
     def summary_line(self) -> str:
-        """Its stdout line."""
         if self.status == Status.JAMMED:
             return f"H = {self.H:g}: jammed"
         est = max(self.rel_error_estimate.values(), default=math.nan)
@@ -103,19 +91,9 @@ class Profile(Outcome):
 
 @dataclass(frozen=True)
 class ProfileStudy(Outcome):
-    """Everything ``stzgran profile`` reports.
-
-    Attributes
-    ----------
-    hstop : float
-        The closed-form H_stop at ``theta_deg`` (inf at θ ≤ Φ).
-    profiles : tuple of Profile
-        One per height, in the order given.
-    settings : dict
-        The sidecar's ``settings``.
-    status : Status
-        ``tolerance-not-met`` (not ok), ``some-jammed`` or ``ok``.
-    """
+    """Everything ``stzgran profile`` reports: the closed-form ``hstop`` (inf at θ ≤ Φ), a
+    Profile per height in the order given, the sidecar's ``settings`` and a status
+    ``tolerance-not-met`` (not ok), ``some-jammed`` or ``ok``."""
 
     theta_deg: float
     params: STZParameters
@@ -175,24 +153,11 @@ def check_settings(theta, params, rtol=None, N=None, max_N=None, max_iter=None) 
 
 def run_profile(theta, heights, params: STZParameters, *, rtol=None, N=None, max_N=None,
                 model="auto", max_iter=None, method="auto", progress=None) -> ProfileStudy:
-    """Steady profiles of layers of the given heights on a plane inclined at ``theta``.
+    """Steady profiles of layers of ``heights`` (unit of ℓ) at ``theta`` (degrees).
 
-    Parameters
-    ----------
-    theta : float
-        Inclination (degrees).
-    heights : sequence of float
-        Layer heights (unit of ℓ).
-    params : STZParameters
-    rtol, N, max_N, model, max_iter, method
-        As the options of ``stzgran profile`` (None: the default).
-    progress : callable, optional
-        ``progress(heights)`` → a context manager yielding the heights.
-
-    Raises
-    ------
-    InputError, SolverError
-        For a setting out of range; for the first height whose solve failed.
+    The keywords are the options of ``stzgran profile`` (None: the default);
+    ``progress(heights)`` → a context manager yielding the heights. Raises InputError for a
+    setting out of range, SolverError for the first height whose solve failed.
     """
     rtol, N, max_N, max_iter = check_settings(theta, params, rtol, N, max_N, max_iter)
     heights = list(heights)
@@ -241,8 +206,6 @@ def write_profile(result: ProfileStudy, out_dir) -> list:
     import numpy as np
     import pandas as pd
 
-    from stzgran.io.output import OutputSet, sidecar
-    from stzgran.plotting.figures import add_figures
     from stzgran.plotting.profile import profile_figure, profile_figure_text
 
     frame = pd.concat([pd.DataFrame({
@@ -254,11 +217,6 @@ def write_profile(result: ProfileStudy, out_dir) -> list:
     kinds = {p.kind for p in result.profiles}
     method = ("; ".join(t for k, t in METHOD_TEXT.items() if k in kinds)
               or "none: every layer is jammed (exact criterion H ≤ H_stop)")
-    with OutputSet(out_dir) as out:
-        out.write_csv("profile.csv", frame[list(PROFILE_COLUMNS)])
-        out.save_figure("profile.png", profile_figure(result.profiles, text))
-        out.write_json("profile.json", add_figures(sidecar(
-            "profile", result.params, method=method, settings=result.settings,
-            status=result.status, wall_time_s=result.wall_time_s, results=result.results),
-            text))
-    return out.written
+    return write_study(out_dir, "profile", result, method=method, settings=result.settings,
+                       csv=frame[list(PROFILE_COLUMNS)],
+                       figure=profile_figure(result.profiles, text), text=text)

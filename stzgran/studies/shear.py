@@ -1,8 +1,5 @@
-"""The ``shear`` study: the uniform shear cell in closed form (docs/shear.md).
-
-:func:`run_shear` computes Φ and each angle's steady state; :func:`write_shear` writes
-``shear.csv`` (with angles) and ``shear.json``.
-"""
+"""The ``shear`` study: the uniform shear cell in closed form (docs/shear.md): Φ and each
+angle's steady state, written to ``shear.csv`` (with angles) and ``shear.json``."""
 
 from __future__ import annotations
 
@@ -12,6 +9,7 @@ from stzgran.budget import Timer
 from stzgran.model import ShearCellState, coulomb_angle, shear_cell
 from stzgran.parameters import STZParameters
 from stzgran.status import Outcome, Status
+from stzgran.studies import write_study
 
 
 @dataclass(frozen=True)
@@ -57,14 +55,7 @@ def run_shear(thetas, params: STZParameters) -> ShearStudy:
 
 def write_shear(result: ShearStudy, out_dir) -> list:
     """Write ``shear.csv`` (when there are angles) and ``shear.json``; the paths written."""
-    from stzgran.io.output import OutputSet, sidecar
-    from stzgran.plotting.figures import add_figures
-
-    with OutputSet(out_dir) as out:
-        if result.states:
-            out.write_rows("shear.csv", result.results["states"],
-                           [f.name for f in fields(ShearCellState)])
-        out.write_json("shear.json", add_figures(sidecar(
-            "shear", result.params, method="closed-form", status=Status.OK,
-            wall_time_s=result.wall_time_s, results=result.results)))
-    return out.written
+    rows = result.results["states"]
+    return write_study(out_dir, "shear", result, method="closed-form", status=Status.OK,
+                       csv=(rows, [f.name for f in fields(ShearCellState)], "%.10g")
+                       if rows else None)
