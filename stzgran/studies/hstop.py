@@ -1,8 +1,5 @@
-"""The H_stop(θ) phase-diagram study behind ``stzgran hstop`` (docs/hstop.md).
-
-:func:`run_hstop` sweeps the angles; :func:`write_hstop` writes ``hstop.csv``,
-``hstop.png`` and ``hstop.json``. Importing it loads no numpy (``--help`` reads it).
-"""
+"""The H_stop(θ) sweep of ``stzgran hstop``, written to ``hstop.csv``, ``hstop.png`` and
+``hstop.json`` (docs/hstop.md). Importing it loads no numpy (``--help`` reads it)."""
 
 from __future__ import annotations
 
@@ -16,6 +13,7 @@ from stzgran.parameters import STZParameters, check_rtol
 from stzgran.solvers.threshold_methods import (CLI_METHOD_NAMES, DEFAULT_METHOD, DEFAULT_RTOL,
                                                METHODS, method)
 from stzgran.status import InputError, Outcome, SolverError, Status, shown_against
+from stzgran.studies import write_study
 
 __all__ = ["CLI_METHOD_NAMES", "DEFAULT_METHOD", "DEFAULT_N", "DEFAULT_RANGE", "DEFAULT_RTOL",
            "DEFAULT_T_END", "HstopStudy", "run_hstop", "write_hstop"]
@@ -34,21 +32,10 @@ MARKED = (Status.TOLERANCE_NOT_MET, Status.HORIZON_LIMITED)
 
 @dataclass(frozen=True)
 class HstopStudy(Outcome):
-    """A finished sweep and everything ``stzgran hstop`` reports about it.
-
-    Attributes
-    ----------
-    angles : tuple of HstopResult, shape (n,)
-        One per angle, in increasing θ (Φ is ``coulomb_angle_deg``).
-    table : HstopTable or None
-        The reference table overlaid on the figure.
-    settings : dict
-        The sidecar's ``settings``.
-    compute_s, wall_time_s : float
-        Time of the sweep, and of the whole study (s).
-    status : Status
-        ``ok``, or the first of :data:`MARKED` some angle has.
-    """
+    """A finished sweep and everything ``stzgran hstop`` reports about it: an HstopResult
+    per angle in increasing θ, the reference ``table`` overlaid (or None), the sidecar's
+    ``settings``, the times (s) of the sweep and of the study, and a status ``ok`` or the
+    first of :data:`MARKED` some angle has."""
 
     method: str
     params: STZParameters
@@ -120,22 +107,12 @@ def run_hstop(params: STZParameters, *, theta_range=None, thetas=(),
               method: str = DEFAULT_METHOD, rtol: float = DEFAULT_RTOL, N: int | None = None,
               t_end: float | None = None, data_file=None, no_data: bool = False,
               progress=None) -> HstopStudy:
-    """Sweep H_stop(θ).
+    """Sweep H_stop(θ) over ``theta_range`` (START, STOP, STEP in degrees; default
+    :data:`DEFAULT_RANGE` unless ``thetas``) and ``thetas``.
 
-    Parameters
-    ----------
-    params : STZParameters
-    theta_range : (float, float, float), optional
-        START, STOP, STEP (degrees); default :data:`DEFAULT_RANGE` unless ``thetas``.
-    thetas, method, rtol, N, t_end, data_file, no_data
-        As the options of ``stzgran hstop``.
-    progress : callable, optional
-        ``progress(n)`` → a context manager giving a bar with ``update(k)``.
-
-    Raises
-    ------
-    InputError, SolverError
-        On invalid settings; if the method failed at an angle.
+    The keywords are the options of ``stzgran hstop``; ``progress(n)`` → a context manager
+    giving a bar with ``update(k)``. Raises InputError on invalid settings, SolverError if
+    the method failed at an angle.
     """
     import contextlib
 
@@ -182,8 +159,6 @@ def run_hstop(params: STZParameters, *, theta_range=None, thetas=(),
 
 def write_hstop(study: HstopStudy, out_dir) -> list:
     """Write ``hstop.csv``, ``hstop.png`` and ``hstop.json``; the paths written."""
-    from stzgran.io.output import OutputSet, sidecar
-    from stzgran.plotting.figures import add_figures
     from stzgran.plotting.hstop import hstop_figure_text, plot_hstop
 
     rs = study.angles
@@ -193,13 +168,8 @@ def write_hstop(study: HstopStudy, out_dir) -> list:
                              study.method, study.table, rtol=study.rtol,
                              missed=[r.theta_deg for r in study.marked],
                              missed_words="/".join(sorted({str(r.status) for r in study.marked})))
-    with OutputSet(out_dir) as out:
-        out.write_rows("hstop.csv", [r.to_dict() for r in rs], HSTOP_COLUMNS,
-                       float_format="%.12g")
-        out.save_figure("hstop.png", plot_hstop(
-            thetas, hstops, study.coulomb_angle_deg, study.params, study.method, study.table,
-            rel_errors=errors, text=text))
-        out.write_json("hstop.json", add_figures(sidecar(
-            "hstop", study.params, method=study.method, settings=study.settings,
-            status=study.status, wall_time_s=study.wall_time_s, results=study.results), text))
-    return out.written
+    figure = plot_hstop(thetas, hstops, study.coulomb_angle_deg, study.params, study.method,
+                        study.table, rel_errors=errors, text=text)
+    return write_study(out_dir, "hstop", study, method=study.method, settings=study.settings,
+                       csv=([r.to_dict() for r in rs], HSTOP_COLUMNS, "%.12g"),
+                       figure=figure, text=text)
