@@ -1,9 +1,6 @@
-"""The ``evolve`` study: the time-dependent STZ equations on an inclined layer.
-
-:func:`run_evolve` integrates Δ, Λ, T, gives the verdict and the spatial error estimate;
-:func:`write_evolve` writes ``evolve.csv``, ``evolve.png`` and ``evolve.json``
-(docs/evolve.md).
-"""
+"""The ``evolve`` study: Δ, Λ, T of an inclined layer in time, the verdict and the spatial
+error estimate, written to ``evolve.csv``, ``evolve.png`` and ``evolve.json``
+(docs/evolve.md)."""
 
 from __future__ import annotations
 
@@ -15,6 +12,7 @@ from stzgran.model import coulomb_angle, hstop_exact
 from stzgran.parameters import USABLE_RANGE, STZParameters, check_positive, check_rtol
 from stzgran.solvers import dynamics as dy
 from stzgran.status import InputError, Outcome, Status
+from stzgran.studies import write_study
 
 #: Loosest integrator tolerance accepted.
 MAX_INTEGRATOR_RTOL = 1e-2
@@ -26,16 +24,11 @@ class Evolution(Outcome):
 
     Attributes
     ----------
-    verdict, reason : str
-        ``"flowing"``, ``"jammed"`` or ``"undecided"``, and which criterion decided.
-    result : stzgran.solvers.dynamics.EvolveResult
-        The integration on N intervals.
-    space : SpatialErrorEstimate or None
-        The spatial error of u(H), T(0), Δ(0) at t_end (None: not estimated).
-    results : dict
-        The sidecar's ``results``.
-    status : Status
-        ``tolerance-not-met`` (spatial error, not ok), ``ok`` or the integration's status.
+    verdict, reason : str — ``"flowing"``, ``"jammed"`` or ``"undecided"``, and why
+    result : stzgran.solvers.dynamics.EvolveResult — the integration on N intervals
+    space : SpatialErrorEstimate or None — of u(H), T(0), Δ(0) at t_end
+    results : dict — the sidecar's ``results``
+    status : Status — ``tolerance-not-met`` (spatial), ``ok`` or the integration's status
     """
 
     theta_deg: float
@@ -96,24 +89,12 @@ def run_evolve(theta, H, params: STZParameters, *, t_end, init="steady", H_init=
                n_out=25, N=dy.DEFAULT_N, mesh="graded", method="BDF",
                rtol=dy.DEFAULT_RTOL, space_rtol=dy.DEFAULT_SPACE_RTOL,
                note_progress=None) -> Evolution:
-    """Integrate the layer in time and decide whether it flows or jams.
+    """Integrate the layer (θ in degrees, H in ℓ's unit, to ``t_end``) and decide whether it
+    flows or jams.
 
-    Parameters
-    ----------
-    theta, H, t_end : float
-        Inclination (degrees), layer height (unit of ℓ), horizon (model time).
-    params : STZParameters
-    init, H_init, theta_init, perturbation, lambda_init, n_out, N, mesh, method, rtol
-        As the options of ``stzgran evolve``.
-    space_rtol : float or None
-        Tolerance of the spatial error (re-runs on N/2, N/4); None: not estimated.
-    note_progress : callable, optional
-        Called with a function saying what has been reached.
-
-    Raises
-    ------
-    InputError, SolverError
-        For a setting out of range; if the integrator stops before t_end.
+    The keywords are the options of ``stzgran evolve`` (``space_rtol`` None: no spatial
+    estimate); ``note_progress`` is given a function saying what has been reached. Raises
+    InputError for a setting out of range, SolverError if the integrator stops early.
     """
     for name, value in (("--H", H), ("--t-end", t_end), ("--space-rtol", space_rtol)):
         if value is not None:
@@ -201,9 +182,7 @@ def write_evolve(result: Evolution, out_dir) -> list:
     import numpy as np
     import pandas as pd
 
-    from stzgran.io.output import OutputSet, sidecar
     from stzgran.plotting.evolve import evolve_figure, evolve_figure_text, has_backward_shear
-    from stzgran.plotting.figures import add_figures
 
     run, dyn = result.result, result.result.dyn
     frame = pd.concat([pd.DataFrame({
@@ -222,11 +201,5 @@ def write_evolve(result: Evolution, out_dir) -> list:
         text=text)
     method = (f"method of lines, fast-ω formulation, scipy {run.settings.get('method', 'BDF')} "
               "with exact block-tridiagonal Jacobian")
-    with OutputSet(out_dir) as out:
-        out.write_csv("evolve.csv", frame)
-        out.save_figure("evolve.png", figure)
-        out.write_json("evolve.json", add_figures(sidecar(
-            "evolve", result.params, method=method, settings=run.settings,
-            wall_time_s=result.wall_time_s, status=result.status, results=result.results),
-            text))
-    return out.written
+    return write_study(out_dir, "evolve", result, method=method, settings=run.settings,
+                       csv=frame, figure=figure, text=text)
