@@ -50,19 +50,12 @@ def evolve_figure(t, y_over_H, strain_rate, chi_rel, surface_velocity, log_slope
 
     Parameters
     ----------
-    t : ndarray, shape (m,)
-        Sample times (> 0).
+    t : ndarray, shape (m,) — sample times (> 0)
     y_over_H : ndarray, shape (n,)
-    strain_rate, chi_rel : ndarray, shape (m, n)
-        ε̇(y, t) and χ / tanh(μζ).
-    surface_velocity, log_slope : ndarray, shape (m,)
-        u(H, t) and q = d ln u(H)/d ln t.
-    window : (float, float) or None
-        The verdict's time window, shaded.
-    thresholds : dict
-        Q_JAM and Q_LEVEL.
-    verdict : str
-    text : FigureText
+    strain_rate, chi_rel : ndarray, shape (m, n) — ε̇(y, t) and χ / tanh(μζ)
+    surface_velocity, log_slope : ndarray, shape (m,) — u(H, t) and q = d ln u(H)/d ln t
+    window : (float, float) or None — the verdict's time window, shaded
+    thresholds : dict — Q_JAM and Q_LEVEL
     """
     from matplotlib.colors import LogNorm, SymLogNorm
     from matplotlib.lines import Line2D

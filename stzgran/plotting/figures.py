@@ -1,8 +1,6 @@
-"""What every figure shares: matplotlib behind Agg, and the words a figure carries.
-
-A :class:`FigureText` (title, caption) is drawn by :func:`draw_text` and recorded in the
-sidecar's ``"figures"`` list by :func:`add_figures` (docs/figures.md).
-"""
+"""What every figure shares: matplotlib behind Agg, and the words a figure carries (a
+:class:`FigureText`, drawn by :func:`draw_text`, recorded by :func:`add_figures`;
+docs/figures.md)."""
 
 from __future__ import annotations
 
@@ -34,9 +32,6 @@ class FigureText:
     title: str
     caption: str = ""
 
-    def to_dict(self) -> dict:
-        return asdict(self)
-
 
 def _wrap(fig, text: str, size: float) -> str:
     """``text`` broken at spaces into lines that fit across ``fig``."""
@@ -47,8 +42,8 @@ def _wrap(fig, text: str, size: float) -> str:
 
 def draw_text(fig, text: FigureText, *, title_size: float = TITLE_SIZE,
               caption_size: float = CAPTION_SIZE) -> None:
-    """Draw ``text.title`` above the figure and ``text.caption`` under it (before
-    ``tight_layout``; the caption is kept by saving with ``bbox_inches="tight"``)."""
+    """Draw ``text.title`` above the figure and ``text.caption`` under it (kept by saving
+    with ``bbox_inches="tight"``)."""
     fig.suptitle(_wrap(fig, text.title, title_size), fontsize=title_size)
     if text.caption:
         fig.text(0.5, -0.01, _wrap(fig, text.caption, caption_size), ha="center",
@@ -65,7 +60,7 @@ def drawn_strings(fig) -> list[str]:
 
 def add_figures(doc: dict, *texts: FigureText) -> dict:
     """A copy of the sidecar ``doc`` with its ``"figures"`` list set."""
-    return {**doc, "figures": [t.to_dict() for t in texts]}
+    return {**doc, "figures": [asdict(t) for t in texts]}
 
 
 def plain_log_ticks(axis, values) -> None:

@@ -32,15 +32,9 @@ def _table_apart(hstops, table) -> float:
 def hstop_figure_text(thetas, hstops, rel_errors, coulomb_angle_deg, params, method,
                       table=None, file="hstop.png", rtol=None, missed=(),
                       missed_words="tolerance-not-met") -> FigureText:
-    """Title and caption of ``hstop.png``.
-
-    Parameters
-    ----------
-    thetas, hstops, rel_errors : array_like, shape (n,)
-        Angles (degrees), H_stop (unit of ℓ; inf at θ ≤ Φ), relative error estimates.
-    missed : sequence of float
-        Angles whose estimate exceeds ``rtol``, with the statuses ``missed_words``.
-    """
+    """Title and caption of ``hstop.png``: ``thetas``, ``hstops`` (inf at θ ≤ Φ) and
+    ``rel_errors`` of shape (n,); ``missed``: the angles above ``rtol``, ``missed_words``
+    their statuses."""
     h = np.asarray(hstops, dtype=float)
     err = np.asarray(rel_errors, dtype=float)
     finite = np.isfinite(h)
@@ -73,15 +67,8 @@ def hstop_figure_text(thetas, hstops, rel_errors, coulomb_angle_deg, params, met
 
 def plot_hstop(thetas, hstops, coulomb_angle_deg: float, params, method: str,
                table=None, *, rel_errors=None, text: FigureText):
-    """H_stop against θ on a log H axis, with Φ, error bars and a reference table.
-
-    Parameters
-    ----------
-    thetas, hstops, rel_errors : array_like, shape (n,)
-        Angles (degrees), H_stop (unit of ℓ; inf is not drawn), relative error estimates.
-    text : FigureText
-        Title and caption (:func:`hstop_figure_text`).
-    """
+    """H_stop against θ on a log H axis, with Φ, error bars and a reference table
+    (arguments as :func:`hstop_figure_text`'s; inf is not drawn)."""
     plt = agg_pyplot()
     thetas = np.asarray(thetas, dtype=float)
     hstops = np.asarray(hstops, dtype=float)
