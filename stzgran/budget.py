@@ -1,10 +1,6 @@
-"""The one wall-time budget and interrupt mechanism of stzgran.
-
-:func:`time_budget` (nested blocks; SIGALRM raises the earliest expired block's exception)
-and :func:`interrupts` (Ctrl-C raises :class:`Interrupted`). A command's budget and
-Ctrl-C wait for the end of a file being written, then stop the output set, which is
-discarded whole.
-"""
+"""The one wall-time budget (:func:`time_budget`, SIGALRM) and interrupt mechanism
+(:func:`interrupts`) of stzgran. A command's budget and Ctrl-C wait for the end of a file
+being written; the output set is then discarded whole."""
 
 from __future__ import annotations
 
@@ -12,9 +8,6 @@ import contextlib
 import signal
 import threading
 import time
-
-#: Seconds between repeated alarms once a budget has run out (a callback may swallow one).
-REPEAT_S = 0.5
 
 
 class OverBudget(Exception):
@@ -29,8 +22,8 @@ class Interrupted(BaseException):
     """Ctrl-C (a BaseException, which click does not turn into "Aborted!")."""
 
 
-#: Open budgets [deadline, exception class], outermost first; the previous SIGALRM
-#: handler; the BaseException deferred while a file is written; the probe whether one is.
+#: Open budgets [deadline, error], outermost first; the previous SIGALRM handler; the
+#: BaseException deferred while a file is written; the probe whether one is.
 _OPEN: list = []
 _PREVIOUS: list = [None]
 _DEFERRED: list = [None]
@@ -50,7 +43,8 @@ def _arm() -> None:
         signal.setitimer(signal.ITIMER_REAL, 0.0)
         return
     delay = min(deadline for deadline, _ in _OPEN) - time.monotonic()
-    signal.setitimer(signal.ITIMER_REAL, max(delay, 1e-3), REPEAT_S)
+    # repeated every 0.5 s once out: a callback may swallow one alarm
+    signal.setitimer(signal.ITIMER_REAL, max(delay, 1e-3), 0.5)
 
 
 def _on_alarm(signum, frame) -> None:
@@ -64,15 +58,9 @@ def _on_alarm(signum, frame) -> None:
 
 @contextlib.contextmanager
 def time_budget(seconds: float | None, error: type[BaseException] = OverBudget):
-    """Raise ``error`` in the block after ``seconds`` of wall time, repeated until it is left.
-
-    Parameters
-    ----------
-    seconds : float or None
-        The budget (s); None, off the main thread or without SIGALRM: unbounded.
-    error : exception class
-        :class:`OverBudget` or, for a whole command, :class:`TimeLimitReached`.
-    """
+    """Raise ``error`` (:class:`OverBudget`, or :class:`TimeLimitReached` for a command) in
+    the block after ``seconds`` of wall time, repeated until it is left; None, off the main
+    thread or without SIGALRM: unbounded."""
     if (seconds is None or not hasattr(signal, "setitimer")
             or threading.current_thread() is not threading.main_thread()):
         yield

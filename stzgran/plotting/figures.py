@@ -10,8 +10,6 @@ from dataclasses import asdict, dataclass
 #: Font sizes (points); the most legend entries before a colour bar.
 TITLE_SIZE, CAPTION_SIZE, LEGEND_SIZE = 10, 8, 7
 MAX_LEGEND_ENTRIES = 8
-#: Average character width in units of the font size (DejaVu Sans).
-CHAR_WIDTH_EM = 0.55
 
 
 def agg_pyplot():
@@ -35,7 +33,8 @@ class FigureText:
 
 def _wrap(fig, text: str, size: float) -> str:
     """``text`` broken at spaces into lines that fit across ``fig``."""
-    width = max(20, int(fig.get_figwidth() * 72.0 / (CHAR_WIDTH_EM * size)))
+    # 0.55: DejaVu Sans' average character width in units of the font size
+    width = max(20, int(fig.get_figwidth() * 72.0 / (0.55 * size)))
     return "\n".join(textwrap.wrap(text, width, break_on_hyphens=False,
                                    break_long_words=False))
 

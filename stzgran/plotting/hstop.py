@@ -14,8 +14,6 @@ from stzgran.plotting.figures import (LEGEND_SIZE, FigureText, agg_pyplot, draw_
 THETA_MARGIN, H_MARGIN = 0.5, 1.25
 #: An H axis shorter than this many decades gets plain ticks at these mantissas.
 FEW_DECADES, ROUND_TICKS = 2.0, (1.0, 1.5, 2.0, 3.0, 5.0, 7.0)
-#: Most angles drawn with markers.
-MAX_MARKED = 60
 #: A reference table this many decades from the curve (another unit) is not drawn.
 TABLE_DECADES_APART = 6.0
 
@@ -84,7 +82,7 @@ def plot_hstop(thetas, hstops, coulomb_angle_deg: float, params, method: str,
                else np.nan_to_num(np.asarray(rel_errors, dtype=float)[finite]))
         h = hstops[finite]
         yerr = np.vstack([h - h / (1.0 + err), h * err])
-        marker = "o" if finite.sum() <= MAX_MARKED else None
+        marker = "o" if finite.sum() <= 60 else None
         # Two or three points are no curve: no line.
         ls = "-" if finite.sum() > 3 else "none"
         ax.errorbar(thetas[finite], h, yerr=yerr, color="C0", marker=marker, ms=3.5,

@@ -14,9 +14,6 @@ from stzgran.solvers import dynamics as dy
 from stzgran.status import InputError, Outcome, Status
 from stzgran.studies import write_study
 
-#: Loosest integrator tolerance accepted.
-MAX_INTEGRATOR_RTOL = 1e-2
-
 
 @dataclass(frozen=True)
 class Evolution(Outcome):
@@ -99,7 +96,7 @@ def run_evolve(theta, H, params: STZParameters, *, t_end, init="steady", H_init=
     for name, value in (("--H", H), ("--t-end", t_end), ("--space-rtol", space_rtol)):
         if value is not None:
             check_positive(name, value)
-    rtol = check_rtol(rtol, "--rtol", maximum=MAX_INTEGRATOR_RTOL)
+    rtol = check_rtol(rtol, "--rtol", maximum=1e-2)
     if not (math.isfinite(lambda_init) and 0 <= lambda_init <= USABLE_RANGE[1]):
         raise InputError(f"--lambda-init must be finite and ≥ 0 and at most "
                          f"{USABLE_RANGE[1]:g} (the density relaxes to 1), got "

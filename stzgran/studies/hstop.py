@@ -23,9 +23,6 @@ DEFAULT_RANGE = (18.0, 32.0, 0.5)
 #: Default meshes of the CLI's meshed methods, and the dynamic horizon (the registry's).
 DEFAULT_N = {m.name: m.defaults["N"] for m in METHODS if m.cli and "N" in m.defaults}
 DEFAULT_T_END = method("dynamic").defaults["t_end"]
-#: Most angles listed one by one on stdout, and named in a warning.
-MAX_LISTED = 60
-MAX_NAMED = 10
 #: Statuses written and marked (not ok); any other status not ok is a failure.
 MARKED = (Status.TOLERANCE_NOT_MET, Status.HORIZON_LIMITED)
 
@@ -85,7 +82,7 @@ class HstopStudy(Outcome):
             lines.append(f"θ ≤ Φ at {_named(jammed)}: no layer flows at any height, "
                          "H_stop = inf (status jams-at-any-height)")
         finite = [r for r in self.angles if math.isfinite(r.hstop)]
-        if len(self.angles) <= MAX_LISTED:
+        if len(self.angles) <= 60:  # else one line for them all
             lines += [f"θ = {r.theta_deg:8.4f}°  H_stop = {r.hstop:.10g}  "
                       f"(±{r.rel_error_estimate:.1e} rel., {r.evaluations} evaluations)"
                       + (f"  {r.status}: estimate > rtol {self.rtol:g}"
@@ -98,7 +95,7 @@ class HstopStudy(Outcome):
 
 
 def _named(thetas) -> str:
-    if len(thetas) <= MAX_NAMED:
+    if len(thetas) <= 10:
         return ", ".join(f"{t:g}°" for t in thetas)
     return f"{len(thetas)} angles, {min(thetas):g}° … {max(thetas):g}°"
 

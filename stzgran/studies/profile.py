@@ -16,8 +16,6 @@ from stzgran.solvers.mesh import MIN_INTERVALS
 from stzgran.status import InputError, Outcome, SolverError, Status, shown_against
 from stzgran.studies import write_study
 
-#: Intervals of the closed form's sampling mesh, in units of the coarsest level N.
-LOCAL_REFINEMENT = 4
 #: The sidecar's ``method`` text of each kind of solve that ran.
 METHOD_TEXT = {
     "spectral": ("spectral collocation of the kernel's ODE form on Chebyshev elements, "
@@ -188,8 +186,8 @@ def solve_height(theta, H, params, rtol, N, max_N, model, max_iter, method) -> P
         deviation = steady.local_model_deviation_estimate(theta, H, params)
         model = "local" if deviation <= rtol else "nonlocal"
     if model == "local":
-        prof = steady.steady_profile(theta, H, params, LOCAL_REFINEMENT * N, model="local")
-        # The closed form is the local model's exact solution.
+        # The closed form, sampled on 4N intervals, is the local model's exact solution.
+        prof = steady.steady_profile(theta, H, params, 4 * N, model="local")
         zero = {name: 0.0 for name in (*steady.SCALARS, "profiles")}
         return Profile(replace(prof, local_deviation=deviation), rtol, zero, "closed-form",
                        (), (), 0)
