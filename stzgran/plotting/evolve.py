@@ -46,17 +46,9 @@ def evolve_figure_text(setting: str, verdict: str, reason: str, backward: bool, 
 
 def evolve_figure(t, y_over_H, strain_rate, chi_rel, surface_velocity, log_slope, *,
                   window, thresholds, verdict, text: FigureText):
-    """Space-time map of ε̇, the surface velocity and its log-slope, with the verdict.
-
-    Parameters
-    ----------
-    t : ndarray, shape (m,) — sample times (> 0)
-    y_over_H : ndarray, shape (n,)
-    strain_rate, chi_rel : ndarray, shape (m, n) — ε̇(y, t) and χ / tanh(μζ)
-    surface_velocity, log_slope : ndarray, shape (m,) — u(H, t) and q = d ln u(H)/d ln t
-    window : (float, float) or None — the verdict's time window, shaded
-    thresholds : dict — Q_JAM and Q_LEVEL
-    """
+    """Space-time map of ε̇ (shape (m, n) over ``t`` (m,) and ``y_over_H`` (n,)) and of
+    ``chi_rel`` = χ / tanh μζ, the surface velocity and its log-slope q (shape (m,)), with
+    the verdict's ``window`` (or None) and ``thresholds`` (Q_JAM, Q_LEVEL)."""
     from matplotlib.colors import LogNorm, SymLogNorm
     from matplotlib.lines import Line2D
 

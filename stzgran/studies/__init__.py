@@ -3,15 +3,8 @@
 
 def write_study(out_dir, command, result, *, method, settings=None, status=None, csv=None,
                 figure=None, text=None) -> list:
-    """Write ``<command>.csv``, the figure ``text.file`` and ``<command>.json``; the paths.
-
-    Parameters
-    ----------
-    result : Outcome — with ``params``, ``status``, ``wall_time_s`` and ``results``
-    csv : DataFrame or (rows, columns, float_format), optional — the table
-    figure, text : matplotlib Figure and FigureText, optional
-    status : Status, optional — the sidecar's, if not ``result.status``
-    """
+    """Write ``<command>.csv`` (a DataFrame or (rows, columns, float_format)), the figure
+    as ``text.file`` and the sidecar of ``result`` (its ``status`` unless given); the paths."""
     from stzgran.io.output import OutputSet, sidecar
     from stzgran.plotting.figures import add_figures
 

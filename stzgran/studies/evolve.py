@@ -17,16 +17,9 @@ from stzgran.studies import write_study
 
 @dataclass(frozen=True)
 class Evolution(Outcome):
-    """A time integration of a layer, its verdict and (for the command) its spatial error.
-
-    Attributes
-    ----------
-    verdict, reason : str — ``"flowing"``, ``"jammed"`` or ``"undecided"``, and why
-    result : stzgran.solvers.dynamics.EvolveResult — the integration on N intervals
-    space : SpatialErrorEstimate or None — of u(H), T(0), Δ(0) at t_end
-    results : dict — the sidecar's ``results``
-    status : Status — ``tolerance-not-met`` (spatial), ``ok`` or the integration's status
-    """
+    """A time integration of a layer (``result``, an EvolveResult), its ``verdict``
+    (``"flowing"``, ``"jammed"`` or ``"undecided"``) and ``reason``, its spatial error
+    ``space`` at t_end (None: not estimated) and the sidecar's ``results``."""
 
     theta_deg: float
     H: float
@@ -86,13 +79,8 @@ def run_evolve(theta, H, params: STZParameters, *, t_end, init="steady", H_init=
                n_out=25, N=dy.DEFAULT_N, mesh="graded", method="BDF",
                rtol=dy.DEFAULT_RTOL, space_rtol=dy.DEFAULT_SPACE_RTOL,
                note_progress=None) -> Evolution:
-    """Integrate the layer (θ in degrees, H in ℓ's unit, to ``t_end``) and decide whether it
-    flows or jams.
-
-    The keywords are the options of ``stzgran evolve`` (``space_rtol`` None: no spatial
-    estimate); ``note_progress`` is given a function saying what has been reached. Raises
-    InputError for a setting out of range, SolverError if the integrator stops early.
-    """
+    """Integrate the layer to ``t_end`` and decide whether it flows or jams; the keywords are
+    the options of ``stzgran evolve`` (``space_rtol`` None: no spatial estimate)."""
     for name, value in (("--H", H), ("--t-end", t_end), ("--space-rtol", space_rtol)):
         if value is not None:
             check_positive(name, value)

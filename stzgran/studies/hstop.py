@@ -6,7 +6,6 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
-from types import SimpleNamespace
 
 from stzgran.io.output import HSTOP_COLUMNS
 from stzgran.parameters import STZParameters, check_rtol
@@ -29,10 +28,8 @@ MARKED = (Status.TOLERANCE_NOT_MET, Status.HORIZON_LIMITED)
 
 @dataclass(frozen=True)
 class HstopStudy(Outcome):
-    """A finished sweep and everything ``stzgran hstop`` reports about it: an HstopResult
-    per angle in increasing θ, the reference ``table`` overlaid (or None), the sidecar's
-    ``settings``, the times (s) of the sweep and of the study, and a status ``ok`` or the
-    first of :data:`MARKED` some angle has."""
+    """A finished sweep and everything ``stzgran hstop`` reports: an HstopResult per angle in
+    increasing θ, the reference ``table`` overlaid (or None) and the sidecar's ``settings``."""
 
     method: str
     params: STZParameters
@@ -103,16 +100,9 @@ def _named(thetas) -> str:
 def run_hstop(params: STZParameters, *, theta_range=None, thetas=(),
               method: str = DEFAULT_METHOD, rtol: float = DEFAULT_RTOL, N: int | None = None,
               t_end: float | None = None, data_file=None, no_data: bool = False,
-              progress=None) -> HstopStudy:
-    """Sweep H_stop(θ) over ``theta_range`` (START, STOP, STEP in degrees; default
-    :data:`DEFAULT_RANGE` unless ``thetas``) and ``thetas``.
-
-    The keywords are the options of ``stzgran hstop``; ``progress(n)`` → a context manager
-    giving a bar with ``update(k)``. Raises InputError on invalid settings, SolverError if
-    the method failed at an angle.
-    """
-    import contextlib
-
+              progress) -> HstopStudy:
+    """Sweep H_stop(θ), the keywords those of ``stzgran hstop`` (``theta_range`` parsed);
+    ``progress(n)`` → a context manager giving a bar with ``update(k)``."""
     import numpy as np
 
     from stzgran.budget import Timer
@@ -135,8 +125,7 @@ def run_hstop(params: STZParameters, *, theta_range=None, thetas=(),
         grid = list(theta_grid(*(DEFAULT_RANGE if theta_range is None else theta_range)))
     angles = np.array(sorted(set(grid) | set(check_angle(list(thetas)).tolist())))
     table = None if no_data else load_hstop_table(data_file)
-    no_bar = contextlib.nullcontext(SimpleNamespace(update=lambda k: None))
-    with (progress or (lambda n: no_bar))(len(angles)) as bar, Timer() as compute:
+    with progress(len(angles)) as bar, Timer() as compute:
         results = tuple(hstop_sweep(angles, params, method=method, rtol=rtol, N=N or None,
                                     callback=lambda _: bar.update(1), t_end=t_end))
     for r in results:

@@ -3,7 +3,6 @@ written to ``profile.csv``, ``profile.png`` and ``profile.json`` (docs/profile.m
 
 from __future__ import annotations
 
-import contextlib
 import math
 from dataclasses import dataclass, field, replace
 
@@ -28,17 +27,10 @@ METHOD_TEXT = {
 
 @dataclass(frozen=True)
 class Profile(Outcome):
-    """A steady profile of one layer and its accuracy (the API's ``profile``); the
-    attributes of ``solved`` (``y``, ``Delta``, ``T``, ``u``, ``status``, …) read through.
-
-    Attributes
-    ----------
-    solved : SteadyProfile
-    rel_error_estimate : dict — of u_surface, T_base, Delta_base and profiles
-    scheme : str — ``"spectral"``, the extrapolation's exponents, ``"plain"`` or ``"closed-form"``
-    degrees, intervals : tuple of int — of the spectral or difference levels (one is empty)
-    cost : int — Σ N over the levels solved
-    """
+    """A steady profile of one layer and its accuracy (the API's ``profile``): the attributes
+    of ``solved`` (``y``, ``Delta``, ``T``, ``u``, ``status``, …) read through; ``scheme`` is
+    ``"spectral"``, the extrapolation's exponents, ``"plain"`` or ``"closed-form"``; the
+    levels' ``degrees`` or ``intervals`` (one is empty); ``cost``: Σ N over the levels."""
 
     solved: object = field(repr=False)
     rtol: float
@@ -150,16 +142,12 @@ def check_settings(theta, params, rtol=None, N=None, max_N=None, max_iter=None) 
 
 
 def run_profile(theta, heights, params: STZParameters, *, rtol=None, N=None, max_N=None,
-                model="auto", max_iter=None, method="auto", progress=None) -> ProfileStudy:
-    """Steady profiles of layers of ``heights`` (unit of ℓ) at ``theta`` (degrees).
-
-    The keywords are the options of ``stzgran profile`` (None: the default);
-    ``progress(heights)`` → a context manager yielding the heights. Raises InputError for a
-    setting out of range, SolverError for the first height whose solve failed.
-    """
+                model="auto", max_iter=None, method="auto", progress) -> ProfileStudy:
+    """Steady profiles of layers of ``heights`` at ``theta``, the keywords those of
+    ``stzgran profile``; ``progress(heights)`` → a context manager yielding the heights."""
     rtol, N, max_N, max_iter = check_settings(theta, params, rtol, N, max_N, max_iter)
     heights = list(heights)
-    with Timer() as timer, (progress or contextlib.nullcontext)(heights) as bar:
+    with Timer() as timer, progress(heights) as bar:
         profiles = tuple(solve_height(theta, H, params, rtol, N, max_N, model, max_iter,
                                       method) for H in bar)
     for p in profiles:
