@@ -53,26 +53,16 @@ def coulomb_angle(params=None) -> float:
 def hstop(theta_deg, params=None, method: str = threshold_methods.DEFAULT_METHOD, **options):
     """The jamming height H_stop(θ): the thinnest layer that flows at inclination θ.
 
-    Parameters
-    ----------
-    theta_deg : float or array_like, shape (n,) — inclination(s) (degrees)
-    params : Parameters or mapping, optional
-    method : str — a ``stzgran hstop --method`` or ``"exact-bisection"``
-    **options — keywords of :func:`stzgran.solvers.thresholds.hstop_at`
-
-    Returns
-    -------
-    float or ndarray (``"exact"``: inf at θ ≤ Φ), else an HstopResult per angle
+    ``theta_deg``: a float or an array (degrees); ``method``: a ``stzgran hstop --method`` or
+    ``"exact-bisection"``, ``options`` the keywords of
+    :func:`stzgran.solvers.thresholds.hstop_at`. Returns the closed form's float or array
+    (inf at θ ≤ Φ), else an HstopResult per angle.
 
     Examples
     --------
     >>> from stzgran import hstop
-    >>> round(hstop(24.0), 4)
-    1.7409
-    >>> [round(float(h), 3) for h in hstop([21.0, 30.0])]
-    [3.089, 0.852]
-    >>> hstop(15.0)
-    inf
+    >>> round(hstop(24.0), 4), hstop(15.0)
+    (1.7409, inf)
     >>> r = hstop(24.0, method="linear", rtol=1e-6)
     >>> r.ok, round(r.hstop, 4)
     (True, 1.7409)
@@ -145,20 +135,12 @@ def evolve(theta_deg: float, H: float, t_end: float, params=None, *, init: str =
 def fit(table=None, params=None, *, theta_col: str | None = None,
         hstop_col: str | None = None, sigma=None, fixed: dict | None = None,
         start: dict | None = None, bounds: dict | None = None, d: float | None = None):
-    """Fit the STZ threshold H_stop(θ) to a table, as ``stzgran fit``.
+    """Fit the STZ threshold H_stop(θ) to a table, as ``stzgran fit``; a FitStudy.
 
-    Parameters
-    ----------
-    table : DataFrame, CSV path or bundled name [default ``"forterre-pouliquen-2003"``]
-    params : Parameters or mapping, optional
-    theta_col, hstop_col : str, optional — columns of θ (degrees) and H_stop
-    sigma : array_like, shape (n,), optional — absolute uncertainties of H_stop
-    fixed, start, bounds : dict, optional — keyed by ``phi`` (degrees), ``ell``, ``mu``
-    d : float, optional — bead diameter in the table's length unit
-
-    Returns
-    -------
-    FitStudy
+    ``table``: a DataFrame, a CSV path or a bundled name (default
+    ``"forterre-pouliquen-2003"``); ``sigma``: absolute uncertainties of H_stop;
+    ``fixed``, ``start``, ``bounds``: keyed by ``phi`` (degrees), ``ell``, ``mu``; ``d``:
+    the bead diameter in the table's length unit; the rest as the options of ``stzgran fit``.
 
     Examples
     --------
