@@ -33,32 +33,27 @@ def _one_line(text) -> str:
     return "; ".join(line.strip() for line in str(text).splitlines() if line.strip())
 
 
-def _interrupt_behind(exc: BaseException):
-    """The Interrupted or TimeLimitReached class in ``exc``'s chain of causes, else None."""
+def _report_stop(exc: BaseException):
+    """Print the one line for an interrupt or a spent budget in ``exc``'s chain of causes;
+    the exit status, or None if there is none."""
     seen = set()
     while exc is not None and id(exc) not in seen:
         seen.add(id(exc))
-        if isinstance(exc, (budget.Interrupted, budget.TimeLimitReached)):
-            return type(exc)
+        if isinstance(exc, (budget.Interrupted, KeyboardInterrupt, click.Abort)):
+            click.echo("Error: interrupted (Ctrl-C); no files written", err=True)
+            return EXIT_INTERRUPTED
+        if isinstance(exc, budget.TimeLimitReached):
+            reached = ""
+            try:
+                reached = "" if _RUN["reached"] is None else ": " + _RUN["reached"]()
+            except Exception:  # a progress note must never hide the time limit itself
+                pass
+            click.echo(f"Error: time limit of --max-seconds {_RUN['seconds']:g} reached "
+                       f"(status time-budget){reached}; no files written; raise "
+                       "--max-seconds or ask for less", err=True)
+            return EXIT_FAILURE
         exc = exc.__cause__ or exc.__context__
     return None
-
-
-def _report(kind) -> int:
-    """Print the one line for an interrupt or a spent budget; the exit status."""
-    if kind is budget.Interrupted:
-        click.echo("Error: interrupted (Ctrl-C); no files written", err=True)
-        return EXIT_INTERRUPTED
-    reached = ""
-    if _RUN["reached"] is not None:
-        try:
-            reached = ": " + _RUN["reached"]()
-        except Exception:  # a progress note must never hide the time limit itself
-            pass
-    click.echo(f"Error: time limit of --max-seconds {_RUN['seconds']:g} reached (status "
-               f"time-budget){reached}; no files written; raise --max-seconds or ask for "
-               "less", err=True)
-    return EXIT_FAILURE
 
 
 class StzgranGroup(click.Group):
@@ -91,15 +86,12 @@ class StzgranGroup(click.Group):
             except SolverError as exc:
                 click.echo(f"Error: solver failed: {_one_line(exc)}", err=True)
                 code = EXIT_FAILURE
-            except (KeyboardInterrupt, click.Abort):
-                code = _report(budget.Interrupted)
-            except (budget.Interrupted, budget.TimeLimitReached, Exception) as exc:
-                cause = _interrupt_behind(exc)
-                if cause is not None:
-                    code = _report(cause)
-                elif os.environ.get(DEBUG_VARIABLE):
-                    raise
-                else:
+            except (KeyboardInterrupt, click.Abort, budget.Interrupted,
+                    budget.TimeLimitReached, Exception) as exc:
+                code = _report_stop(exc)
+                if code is None:
+                    if os.environ.get(DEBUG_VARIABLE):
+                        raise
                     click.echo(f"Error: internal error {type(exc).__name__}: "
                                f"{_one_line(exc)[:300]}; this is a bug in stzgran, please "
                                f"report it with the command line ({DEBUG_VARIABLE}=1 shows "
