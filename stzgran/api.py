@@ -12,7 +12,6 @@ import numpy as np
 
 from stzgran import model
 from stzgran.parameters import STZParameters
-from stzgran.solvers import dynamics as dy
 from stzgran.solvers import threshold_methods, thresholds
 from stzgran.status import InputError
 from stzgran.studies.evolve import Evolution, run_evolve
@@ -42,10 +41,8 @@ def coulomb_angle(params=None) -> float:
     Examples
     --------
     >>> from stzgran import coulomb_angle
-    >>> round(coulomb_angle(), 4)
-    17.7945
-    >>> round(coulomb_angle({"gamma": 5.0}), 3)
-    25.035
+    >>> round(coulomb_angle(), 4), round(coulomb_angle({"gamma": 5.0}), 3)
+    (17.7945, 25.035)
     """
     return float(model.coulomb_angle(_params(params)))
 
@@ -123,13 +120,11 @@ def evolve(theta_deg: float, H: float, t_end: float, params=None, *, init: str =
     >>> round(run.surface_velocity, 4)
     0.1406
     """
-    if perturbation is None:
-        perturbation = dy.DEFAULT_PERTURBATION
+    given = {"N": N, "rtol": rtol, "perturbation": perturbation}
     return run_evolve(theta_deg, H, _params(params), t_end=t_end, init=init, H_init=H_init,
-                      theta_init=theta_init, perturbation=perturbation,
-                      lambda_init=lambda_init, n_out=n_out,
-                      N=dy.DEFAULT_N if N is None else N, mesh=mesh, method=method,
-                      rtol=dy.DEFAULT_RTOL if rtol is None else rtol, space_rtol=None)
+                      theta_init=theta_init, lambda_init=lambda_init, n_out=n_out, mesh=mesh,
+                      method=method, space_rtol=None,
+                      **{name: v for name, v in given.items() if v is not None})
 
 
 def fit(table=None, params=None, *, theta_col: str | None = None,

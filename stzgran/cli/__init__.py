@@ -23,7 +23,6 @@ from stzgran.studies.hstop import (CLI_METHOD_NAMES, DEFAULT_METHOD, DEFAULT_N, 
 EXIT_BAD_INPUT, EXIT_FAILURE, EXIT_INTERRUPTED = 2, 1, 130
 #: Set to see the traceback of an unexpected exception.
 DEBUG_VARIABLE = "STZGRAN_DEBUG"
-#: Largest --max-seconds accepted (one week).
 MAX_BUDGET_SECONDS = 7 * 24 * 3600.0
 #: The running command's budget (s) and what it has reached (a callable → str).
 _RUN = {"seconds": None, "reached": None}

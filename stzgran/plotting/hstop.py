@@ -12,8 +12,6 @@ from stzgran.plotting.figures import (LEGEND_SIZE, FigureText, agg_pyplot, draw_
 
 #: Margins of the θ axis (degrees) and of the log H axis (factor).
 THETA_MARGIN, H_MARGIN = 0.5, 1.25
-#: An H axis shorter than this many decades gets plain ticks at these mantissas.
-FEW_DECADES, ROUND_TICKS = 2.0, (1.0, 1.5, 2.0, 3.0, 5.0, 7.0)
 #: A reference table this many decades from the curve (another unit) is not drawn.
 TABLE_DECADES_APART = 6.0
 
@@ -123,9 +121,9 @@ def _h_axis(ax, values) -> None:
         return
     lo, hi = v.min() / H_MARGIN, v.max() * H_MARGIN
     ax.set_ylim(lo, hi)
-    if math.log10(hi / lo) < FEW_DECADES:
+    if math.log10(hi / lo) < 2.0:  # a short axis: plain ticks at round mantissas
         k0, k1 = math.floor(math.log10(lo)), math.ceil(math.log10(hi))
-        ticks = [m * 10.0 ** k for k in range(k0, k1 + 1) for m in ROUND_TICKS
+        ticks = [m * 10.0 ** k for k in range(k0, k1 + 1) for m in (1.0, 1.5, 2.0, 3.0, 5.0, 7.0)
                  if lo <= m * 10.0 ** k <= hi]
         if len(ticks) < 3:
             ticks = sorted({float(f"{t:.2g}") for t in np.geomspace(lo, hi, 5)[1:-1]})

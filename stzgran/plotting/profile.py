@@ -8,8 +8,6 @@ from stzgran.plotting.figures import (LEGEND_SIZE, MAX_LEGEND_ENTRIES, FigureTex
                                       agg_pyplot, draw_text)
 from stzgran.status import Status
 
-#: Line styles in the paper's order, cycled with the colours.
-LINE_STYLES = ("-", "--", "-.", ":")
 #: Panels: (field of the profile, axis label, panel tag).
 PANELS = (("Delta", "Δ", "(a)"), ("T", "T (ρg = 1 units)", "(b)"),
           ("u", "u (ρg = 1 units)", "(c)"))
@@ -69,7 +67,7 @@ def profile_figure(profiles, text: FigureText):
         cmap = mpl.colormaps["viridis"]
     for k, p in enumerate(flowing):
         style = ({"color": cmap(norm(p.H)), "ls": "-", "lw": 1.0} if colour_bar else
-                 {"color": f"C{k % 10}", "ls": LINE_STYLES[k % len(LINE_STYLES)], "lw": 1.4})
+                 {"color": f"C{k % 10}", "ls": ("-", "--", "-.", ":")[k % 4], "lw": 1.4})
         label = f"H = {p.H:g}" + ("" if p.method == "nonlocal" else f", {p.method}")
         for ax, (field, _, _) in zip(axes, PANELS):
             ax.plot(p.y / p.H, getattr(p, field), label=label, **style)
