@@ -171,13 +171,10 @@ def _checked_out_dir(ctx, param, value):
 def out_option(func=None, *, default="results",
                help="Folder for the CSV, PNG and JSON outputs."):
     """Add ``--out DIR`` (default ``results/``), validated before the command runs."""
-
-    def decorator(f):
-        return click.option("--out", "out_dir", type=click.Path(file_okay=False),
-                            default=default, show_default=True, callback=_checked_out_dir,
-                            help=help)(f)
-
-    return decorator(func) if func is not None else decorator
+    option = click.option("--out", "out_dir", type=click.Path(file_okay=False),
+                          default=default, show_default=True, callback=_checked_out_dir,
+                          help=help)
+    return option(func) if func is not None else option
 
 
 def quiet_option(func):

@@ -92,8 +92,8 @@ def evolve_figure(t, y_over_H, strain_rate, chi_rel, surface_velocity, log_slope
     u = np.abs(surface_velocity)
     positive = u > 0
     ax_u.loglog(t, np.where(positive, u, np.nan), color="C0", lw=2, label="|u(H, t)|")
-    if np.any(surface_velocity < 0):
-        neg = surface_velocity < 0
+    neg = surface_velocity < 0
+    if neg.any():
         ax_u.loglog(t[neg], u[neg], "v", color="C3", ms=4, ls="none",
                     label="u(H) < 0 (backward)")
     guide = GUIDES.get(str(verdict))
