@@ -164,14 +164,13 @@ def run_evolve(theta, H, params: STZParameters, *, t_end, init="steady", H_init=
 
 def write_evolve(result: Evolution, out_dir) -> list:
     """Write ``evolve.csv``, ``evolve.png`` and ``evolve.json``; the paths written."""
-    import numpy as np
     import pandas as pd
 
     from stzgran.plotting.evolve import evolve_figure, evolve_figure_text, has_backward_shear
 
     run, dyn = result.result, result.result.dyn
     frame = pd.concat([pd.DataFrame({
-        "t": np.full(s.y.size, t), "y": s.y, "y_over_H": s.y / s.y[-1], "Delta": s.Delta,
+        "t": t, "y": s.y, "y_over_H": s.y / s.y[-1], "Delta": s.Delta,
         "Lambda": s.Lambda, "T": s.T, "strain_rate": s.strain_rate, "u": s.u,
         "omega": s.omega}) for t, s in zip(run.t, run.states)], ignore_index=True)
     ratio = ratio_words(result.H, result.results["hstop_exact"])

@@ -189,16 +189,14 @@ def solve_height(theta, H, params, rtol, N, max_N, model, max_iter, method) -> P
 
 def write_profile(result: ProfileStudy, out_dir) -> list:
     """Write ``profile.csv``, ``profile.png`` and ``profile.json``; the paths written."""
-    import numpy as np
     import pandas as pd
 
     from stzgran.plotting.profile import profile_figure, profile_figure_text
 
-    frame = pd.concat([pd.DataFrame({
-        "theta_deg": np.full(p.y.size, float(result.theta_deg)), "H": np.full(p.y.size, p.H),
-        "y": p.y, "y_over_H": p.y / p.H, "Delta": p.Delta, "T": p.T,
-        "strain_rate": p.strain_rate, "omega": p.omega, "u": p.u, "model": p.method,
-        "status": p.status}) for p in result.profiles], ignore_index=True)
+    frame = pd.concat([pd.DataFrame({  # the scalars fill their columns
+        "theta_deg": float(result.theta_deg), "H": p.H, "y": p.y, "y_over_H": p.y / p.H,
+        "Delta": p.Delta, "T": p.T, "strain_rate": p.strain_rate, "omega": p.omega, "u": p.u,
+        "model": p.method, "status": p.status}) for p in result.profiles], ignore_index=True)
     text = profile_figure_text(result.profiles, result.theta_deg, result.hstop, result.params)
     kinds = {p.kind for p in result.profiles}
     method = ("; ".join(t for k, t in METHOD_TEXT.items() if k in kinds)
