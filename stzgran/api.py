@@ -115,10 +115,8 @@ def evolve(theta_deg: float, H: float, t_end: float, params=None, *, init: str =
     --------
     >>> from stzgran import evolve
     >>> run = evolve(24.0, 3.0, 1e3, N=64)
-    >>> run.verdict, run.ok
-    ('flowing', True)
-    >>> round(run.surface_velocity, 4)
-    0.1406
+    >>> run.verdict, run.ok, round(run.surface_velocity, 4)
+    ('flowing', True, 0.1406)
     """
     given = {"N": N, "rtol": rtol, "perturbation": perturbation}
     return run_evolve(theta_deg, H, _params(params), t_end=t_end, init=init, H_init=H_init,

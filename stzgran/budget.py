@@ -92,10 +92,6 @@ def pending() -> type[BaseException] | None:
     return _DEFERRED[0]
 
 
-def _on_sigint(signum, frame) -> None:
-    _stop_or_wait(Interrupted)
-
-
 @contextlib.contextmanager
 def interrupts():
     """Within the block, Ctrl-C raises :class:`Interrupted` (main thread only)."""
@@ -106,7 +102,7 @@ def interrupts():
 
     _COMMITTING[0], _DEFERRED[0] = committing, None
     before_publish(raise_deferred)
-    previous = signal.signal(signal.SIGINT, _on_sigint)
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: _stop_or_wait(Interrupted))
     try:
         yield
     finally:

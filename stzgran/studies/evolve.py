@@ -170,9 +170,9 @@ def write_evolve(result: Evolution, out_dir) -> list:
 
     run, dyn = result.result, result.result.dyn
     frame = pd.concat([pd.DataFrame({
-        "t": t, "y": s.y, "y_over_H": s.y / s.y[-1], "Delta": s.Delta,
-        "Lambda": s.Lambda, "T": s.T, "strain_rate": s.strain_rate, "u": s.u,
-        "omega": s.omega}) for t, s in zip(run.t, run.states)], ignore_index=True)
+        "t": t, "y": s.y, "y_over_H": s.y / s.y[-1], "Delta": s.Delta, "Lambda": s.Lambda,
+        "T": s.T, "strain_rate": s.strain_rate, "u": s.u, "omega": s.omega})
+        for t, s in zip(run.t, run.states)], ignore_index=True)
     ratio = ratio_words(result.H, result.results["hstop_exact"])
     text = evolve_figure_text(
         f"θ = {result.theta_deg:g}°, H = {result.H:g} ({ratio}), init {result.init}",
