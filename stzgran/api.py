@@ -1,9 +1,7 @@
-"""The Python API of stzgran: ``Parameters``, ``coulomb_angle``, ``hstop``, ``profile``,
-``evolve`` and ``fit``, over the solvers the commands call (docs/api.md).
+"""The Python API: ``Parameters``, ``coulomb_angle``, ``hstop``, ``profile``, ``evolve`` and
+``fit``, over the solvers the commands call, checked as they are (docs/api.md).
 
-Each function defaults to the paper's parameters and checks its input as the command
-line does. Units: ρg = 1, angles in degrees, lengths in the unit of ℓ. Loaded on first
-use of one of its names, so ``import stzgran`` stays free of numpy.
+Defaults: the paper's parameters. Units: ρg = 1, angles in degrees, lengths in ℓ's unit.
 """
 
 from __future__ import annotations
@@ -14,7 +12,6 @@ import numpy as np
 
 from stzgran import model
 from stzgran.parameters import STZParameters
-from stzgran.solvers import dynamics as dy
 from stzgran.solvers import threshold_methods, thresholds
 from stzgran.status import InputError
 from stzgran.studies.evolve import Evolution, run_evolve
@@ -28,7 +25,7 @@ Parameters = STZParameters
 
 
 def _params(params) -> STZParameters:
-    """The paper's parameters for ``None``, a mapping's values over them, or ``params``."""
+    """The paper's parameters for None, a mapping's values over them, or ``params``."""
     if params is None:
         return STZParameters()
     if isinstance(params, STZParameters):
@@ -41,17 +38,11 @@ def _params(params) -> STZParameters:
 def coulomb_angle(params=None) -> float:
     """Coulomb yield angle Φ (degrees), the root of tanh(μ tan Φ) = 1/(γ tan Φ).
 
-    Parameters
-    ----------
-    params : Parameters or mapping, optional
-
     Examples
     --------
     >>> from stzgran import coulomb_angle
-    >>> round(coulomb_angle(), 4)
-    17.7945
-    >>> round(coulomb_angle({"gamma": 5.0}), 3)
-    25.035
+    >>> round(coulomb_angle(), 4), round(coulomb_angle({"gamma": 5.0}), 3)
+    (17.7945, 25.035)
     """
     return float(model.coulomb_angle(_params(params)))
 
@@ -59,31 +50,16 @@ def coulomb_angle(params=None) -> float:
 def hstop(theta_deg, params=None, method: str = threshold_methods.DEFAULT_METHOD, **options):
     """The jamming height H_stop(θ): the thinnest layer that flows at inclination θ.
 
-    Parameters
-    ----------
-    theta_deg : float or array_like, shape (n,)
-        Inclination(s) in degrees.
-    params : Parameters or mapping, optional
-    method : str
-        One of :data:`stzgran.solvers.threshold_methods.CLI_METHOD_NAMES` or
-        ``"exact-bisection"``; ``"exact"`` is the closed form.
-    **options
-        Keywords of :func:`stzgran.solvers.thresholds.hstop_at` (numerical methods).
-
-    Returns
-    -------
-    float or ndarray or HstopResult or list of HstopResult
-        ``"exact"``: H_stop (unit of ℓ; inf at θ ≤ Φ); else one ``HstopResult`` per angle.
+    ``theta_deg``: a float or an array (degrees); ``method``: a ``stzgran hstop --method`` or
+    ``"exact-bisection"``, ``options`` the keywords of
+    :func:`stzgran.solvers.thresholds.hstop_at`. Returns the closed form's float or array
+    (inf at θ ≤ Φ), else an HstopResult per angle.
 
     Examples
     --------
     >>> from stzgran import hstop
-    >>> round(hstop(24.0), 4)
-    1.7409
-    >>> [round(float(h), 3) for h in hstop([21.0, 30.0])]
-    [3.089, 0.852]
-    >>> hstop(15.0)
-    inf
+    >>> round(hstop(24.0), 4), hstop(15.0)
+    (1.7409, inf)
     >>> r = hstop(24.0, method="linear", rtol=1e-6)
     >>> r.ok, round(r.hstop, 4)
     (True, 1.7409)
@@ -104,23 +80,9 @@ def profile(theta_deg: float, H: float, params=None, rtol: float | None = None, 
             max_iter: int | None = None, method: str = "auto"):
     """Steady nonlocal profile Δ, T, u of a layer, error-controlled as ``stzgran profile``.
 
-    Parameters
-    ----------
-    theta_deg, H : float
-        Inclination (degrees) and layer height (unit of ℓ).
-    params : Parameters or mapping, optional
-    rtol : float, optional
-        Relative tolerance (default 1e-6).
-    N_start, max_N : int, optional
-        Coarsest finite-difference level and cost cap (default 64 and 16384).
-    max_iter : int, optional
-        Newton iteration cap per level.
-    method : {"auto", "spectral", "differences"}
-
-    Returns
-    -------
-    stzgran.studies.profile.Profile
-        A missed tolerance is returned (``ok`` false), not raised.
+    ``rtol``, ``N_start`` (``--N``), ``max_N``, ``max_iter`` and ``method`` are the options of
+    ``stzgran profile``. Returns a :class:`stzgran.studies.profile.Profile`; a missed
+    tolerance is returned (``ok`` false), not raised.
 
     Examples
     --------
@@ -145,69 +107,33 @@ def evolve(theta_deg: float, H: float, t_end: float, params=None, *, init: str =
            perturbation: float | None = None):
     """Integrate Δ, Λ, T in time and say whether the layer flows or jams (no spatial estimate).
 
-    Parameters
-    ----------
-    theta_deg, H, t_end : float
-        Inclination (degrees), layer height (unit of ℓ), horizon (model time).
-    params : Parameters or mapping, optional
-    init : {"steady", "uniform", "jammed"}
-        Initial state (``H_init``, ``theta_init`` for steady; ``perturbation`` for jammed).
-    N : int, optional
-        Mesh intervals (default 256); ``mesh`` its kind.
-    n_out : int
-        Snapshots, t = 0 and log-spaced to ``t_end``.
-    method : {"BDF", "Radau"}
-    rtol : float, optional
-        Integrator tolerance (default 1e-7).
-    lambda_init : float
-        Initial STZ density Λ.
-
-    Returns
-    -------
-    stzgran.studies.evolve.Evolution
-        ``verdict``, ``reason``, ``status``, ``t``, ``states``, ``surface_velocity``.
+    The keywords are the options of ``stzgran evolve``. Returns a
+    :class:`stzgran.studies.evolve.Evolution` (``verdict``, ``reason``, ``status``, ``t``,
+    ``states``, ``surface_velocity``).
 
     Examples
     --------
     >>> from stzgran import evolve
     >>> run = evolve(24.0, 3.0, 1e3, N=64)
-    >>> run.verdict, run.ok
-    ('flowing', True)
-    >>> round(run.surface_velocity, 4)
-    0.1406
+    >>> run.verdict, run.ok, round(run.surface_velocity, 4)
+    ('flowing', True, 0.1406)
     """
-    if perturbation is None:
-        perturbation = dy.DEFAULT_PERTURBATION
+    given = {"N": N, "rtol": rtol, "perturbation": perturbation}
     return run_evolve(theta_deg, H, _params(params), t_end=t_end, init=init, H_init=H_init,
-                      theta_init=theta_init, perturbation=perturbation,
-                      lambda_init=lambda_init, n_out=n_out,
-                      N=dy.DEFAULT_N if N is None else N, mesh=mesh, method=method,
-                      rtol=dy.DEFAULT_RTOL if rtol is None else rtol, space_rtol=None)
+                      theta_init=theta_init, lambda_init=lambda_init, n_out=n_out, mesh=mesh,
+                      method=method, space_rtol=None,
+                      **{name: v for name, v in given.items() if v is not None})
 
 
 def fit(table=None, params=None, *, theta_col: str | None = None,
         hstop_col: str | None = None, sigma=None, fixed: dict | None = None,
         start: dict | None = None, bounds: dict | None = None, d: float | None = None):
-    """Fit the STZ threshold H_stop(θ) to a table, as ``stzgran fit``.
+    """Fit the STZ threshold H_stop(θ) to a table, as ``stzgran fit``; a FitStudy.
 
-    Parameters
-    ----------
-    table : DataFrame or str or path, optional
-        A DataFrame, a CSV file or a bundled table's name (default
-        ``"forterre-pouliquen-2003"``).
-    params : Parameters or mapping, optional
-    theta_col, hstop_col : str, optional
-        Columns of θ (degrees) and H_stop (default ``theta_deg``, ``hstop_d``).
-    sigma : array_like, shape (n,), optional
-        Absolute uncertainties of H_stop.
-    fixed, start, bounds : dict, optional
-        Keyed by ``phi`` (degrees), ``ell``, ``mu``; bounds as (lo, hi) pairs.
-    d : float, optional
-        Bead diameter in the table's length unit.
-
-    Returns
-    -------
-    FitStudy
+    ``table``: a DataFrame, a CSV path or a bundled name (default
+    ``"forterre-pouliquen-2003"``); ``sigma``: absolute uncertainties of H_stop;
+    ``fixed``, ``start``, ``bounds``: keyed by ``phi`` (degrees), ``ell``, ``mu``; ``d``:
+    the bead diameter in the table's length unit; the rest as the options of ``stzgran fit``.
 
     Examples
     --------

@@ -12,10 +12,6 @@ from stzgran.plotting.figures import (LEGEND_SIZE, FigureText, agg_pyplot, draw_
 
 #: Margins of the θ axis (degrees) and of the log H axis (factor).
 THETA_MARGIN, H_MARGIN = 0.5, 1.25
-#: An H axis shorter than this many decades gets plain ticks at these mantissas.
-FEW_DECADES, ROUND_TICKS = 2.0, (1.0, 1.5, 2.0, 3.0, 5.0, 7.0)
-#: Most angles drawn with markers.
-MAX_MARKED = 60
 #: A reference table this many decades from the curve (another unit) is not drawn.
 TABLE_DECADES_APART = 6.0
 
@@ -32,15 +28,9 @@ def _table_apart(hstops, table) -> float:
 def hstop_figure_text(thetas, hstops, rel_errors, coulomb_angle_deg, params, method,
                       table=None, file="hstop.png", rtol=None, missed=(),
                       missed_words="tolerance-not-met") -> FigureText:
-    """Title and caption of ``hstop.png``.
-
-    Parameters
-    ----------
-    thetas, hstops, rel_errors : array_like, shape (n,)
-        Angles (degrees), H_stop (unit of ℓ; inf at θ ≤ Φ), relative error estimates.
-    missed : sequence of float
-        Angles whose estimate exceeds ``rtol``, with the statuses ``missed_words``.
-    """
+    """Title and caption of ``hstop.png``: ``thetas``, ``hstops`` (inf at θ ≤ Φ) and
+    ``rel_errors`` of shape (n,); ``missed``: the angles above ``rtol``, ``missed_words``
+    their statuses."""
     h = np.asarray(hstops, dtype=float)
     err = np.asarray(rel_errors, dtype=float)
     finite = np.isfinite(h)
@@ -73,15 +63,8 @@ def hstop_figure_text(thetas, hstops, rel_errors, coulomb_angle_deg, params, met
 
 def plot_hstop(thetas, hstops, coulomb_angle_deg: float, params, method: str,
                table=None, *, rel_errors=None, text: FigureText):
-    """H_stop against θ on a log H axis, with Φ, error bars and a reference table.
-
-    Parameters
-    ----------
-    thetas, hstops, rel_errors : array_like, shape (n,)
-        Angles (degrees), H_stop (unit of ℓ; inf is not drawn), relative error estimates.
-    text : FigureText
-        Title and caption (:func:`hstop_figure_text`).
-    """
+    """H_stop against θ on a log H axis, with Φ, error bars and a reference table
+    (arguments as :func:`hstop_figure_text`'s; inf is not drawn)."""
     plt = agg_pyplot()
     thetas = np.asarray(thetas, dtype=float)
     hstops = np.asarray(hstops, dtype=float)
@@ -97,7 +80,7 @@ def plot_hstop(thetas, hstops, coulomb_angle_deg: float, params, method: str,
                else np.nan_to_num(np.asarray(rel_errors, dtype=float)[finite]))
         h = hstops[finite]
         yerr = np.vstack([h - h / (1.0 + err), h * err])
-        marker = "o" if finite.sum() <= MAX_MARKED else None
+        marker = "o" if finite.sum() <= 60 else None
         # Two or three points are no curve: no line.
         ls = "-" if finite.sum() > 3 else "none"
         ax.errorbar(thetas[finite], h, yerr=yerr, color="C0", marker=marker, ms=3.5,
@@ -138,9 +121,9 @@ def _h_axis(ax, values) -> None:
         return
     lo, hi = v.min() / H_MARGIN, v.max() * H_MARGIN
     ax.set_ylim(lo, hi)
-    if math.log10(hi / lo) < FEW_DECADES:
+    if math.log10(hi / lo) < 2.0:  # a short axis: plain ticks at round mantissas
         k0, k1 = math.floor(math.log10(lo)), math.ceil(math.log10(hi))
-        ticks = [m * 10.0 ** k for k in range(k0, k1 + 1) for m in ROUND_TICKS
+        ticks = [m * 10.0 ** k for k in range(k0, k1 + 1) for m in (1.0, 1.5, 2.0, 3.0, 5.0, 7.0)
                  if lo <= m * 10.0 ** k <= hi]
         if len(ticks) < 3:
             ticks = sorted({float(f"{t:.2g}") for t in np.geomspace(lo, hi, 5)[1:-1]})

@@ -1,9 +1,6 @@
-"""The ``evolve`` study: the time-dependent STZ equations on an inclined layer.
-
-:func:`run_evolve` integrates Δ, Λ, T, gives the verdict and the spatial error estimate;
-:func:`write_evolve` writes ``evolve.csv``, ``evolve.png`` and ``evolve.json``
-(docs/evolve.md).
-"""
+"""The ``evolve`` study: Δ, Λ, T of an inclined layer in time, the verdict and the spatial
+error estimate, written to ``evolve.csv``, ``evolve.png`` and ``evolve.json``
+(docs/evolve.md)."""
 
 from __future__ import annotations
 
@@ -15,28 +12,14 @@ from stzgran.model import coulomb_angle, hstop_exact
 from stzgran.parameters import USABLE_RANGE, STZParameters, check_positive, check_rtol
 from stzgran.solvers import dynamics as dy
 from stzgran.status import InputError, Outcome, Status
-
-#: Loosest integrator tolerance accepted.
-MAX_INTEGRATOR_RTOL = 1e-2
+from stzgran.studies import write_study
 
 
 @dataclass(frozen=True)
 class Evolution(Outcome):
-    """A time integration of a layer, its verdict and (for the command) its spatial error.
-
-    Attributes
-    ----------
-    verdict, reason : str
-        ``"flowing"``, ``"jammed"`` or ``"undecided"``, and which criterion decided.
-    result : stzgran.solvers.dynamics.EvolveResult
-        The integration on N intervals.
-    space : SpatialErrorEstimate or None
-        The spatial error of u(H), T(0), Δ(0) at t_end (None: not estimated).
-    results : dict
-        The sidecar's ``results``.
-    status : Status
-        ``tolerance-not-met`` (spatial error, not ok), ``ok`` or the integration's status.
-    """
+    """A time integration of a layer (``result``, an EvolveResult), its ``verdict``
+    (``"flowing"``, ``"jammed"`` or ``"undecided"``) and ``reason``, its spatial error
+    ``space`` at t_end (None: not estimated) and the sidecar's ``results``."""
 
     theta_deg: float
     H: float
@@ -96,29 +79,12 @@ def run_evolve(theta, H, params: STZParameters, *, t_end, init="steady", H_init=
                n_out=25, N=dy.DEFAULT_N, mesh="graded", method="BDF",
                rtol=dy.DEFAULT_RTOL, space_rtol=dy.DEFAULT_SPACE_RTOL,
                note_progress=None) -> Evolution:
-    """Integrate the layer in time and decide whether it flows or jams.
-
-    Parameters
-    ----------
-    theta, H, t_end : float
-        Inclination (degrees), layer height (unit of ℓ), horizon (model time).
-    params : STZParameters
-    init, H_init, theta_init, perturbation, lambda_init, n_out, N, mesh, method, rtol
-        As the options of ``stzgran evolve``.
-    space_rtol : float or None
-        Tolerance of the spatial error (re-runs on N/2, N/4); None: not estimated.
-    note_progress : callable, optional
-        Called with a function saying what has been reached.
-
-    Raises
-    ------
-    InputError, SolverError
-        For a setting out of range; if the integrator stops before t_end.
-    """
+    """Integrate the layer to ``t_end`` and decide whether it flows or jams; the keywords are
+    the options of ``stzgran evolve`` (``space_rtol`` None: no spatial estimate)."""
     for name, value in (("--H", H), ("--t-end", t_end), ("--space-rtol", space_rtol)):
         if value is not None:
             check_positive(name, value)
-    rtol = check_rtol(rtol, "--rtol", maximum=MAX_INTEGRATOR_RTOL)
+    rtol = check_rtol(rtol, "--rtol", maximum=1e-2)
     if not (math.isfinite(lambda_init) and 0 <= lambda_init <= USABLE_RANGE[1]):
         raise InputError(f"--lambda-init must be finite and ≥ 0 and at most "
                          f"{USABLE_RANGE[1]:g} (the density relaxes to 1), got "
@@ -198,18 +164,15 @@ def run_evolve(theta, H, params: STZParameters, *, t_end, init="steady", H_init=
 
 def write_evolve(result: Evolution, out_dir) -> list:
     """Write ``evolve.csv``, ``evolve.png`` and ``evolve.json``; the paths written."""
-    import numpy as np
     import pandas as pd
 
-    from stzgran.io.output import OutputSet, sidecar
     from stzgran.plotting.evolve import evolve_figure, evolve_figure_text, has_backward_shear
-    from stzgran.plotting.figures import add_figures
 
     run, dyn = result.result, result.result.dyn
     frame = pd.concat([pd.DataFrame({
-        "t": np.full(s.y.size, t), "y": s.y, "y_over_H": s.y / s.y[-1], "Delta": s.Delta,
-        "Lambda": s.Lambda, "T": s.T, "strain_rate": s.strain_rate, "u": s.u,
-        "omega": s.omega}) for t, s in zip(run.t, run.states)], ignore_index=True)
+        "t": t, "y": s.y, "y_over_H": s.y / s.y[-1], "Delta": s.Delta, "Lambda": s.Lambda,
+        "T": s.T, "strain_rate": s.strain_rate, "u": s.u, "omega": s.omega})
+        for t, s in zip(run.t, run.states)], ignore_index=True)
     ratio = ratio_words(result.H, result.results["hstop_exact"])
     text = evolve_figure_text(
         f"θ = {result.theta_deg:g}°, H = {result.H:g} ({ratio}), init {result.init}",
@@ -222,11 +185,5 @@ def write_evolve(result: Evolution, out_dir) -> list:
         text=text)
     method = (f"method of lines, fast-ω formulation, scipy {run.settings.get('method', 'BDF')} "
               "with exact block-tridiagonal Jacobian")
-    with OutputSet(out_dir) as out:
-        out.write_csv("evolve.csv", frame)
-        out.save_figure("evolve.png", figure)
-        out.write_json("evolve.json", add_figures(sidecar(
-            "evolve", result.params, method=method, settings=run.settings,
-            wall_time_s=result.wall_time_s, status=result.status, results=result.results),
-            text))
-    return out.written
+    return write_study(out_dir, "evolve", result, method=method, settings=run.settings,
+                       csv=frame, figure=figure, text=text)

@@ -1,21 +1,18 @@
-"""The H_stop(θ) phase-diagram study behind ``stzgran hstop`` (docs/hstop.md).
-
-:func:`run_hstop` sweeps the angles; :func:`write_hstop` writes ``hstop.csv``,
-``hstop.png`` and ``hstop.json``. Importing it loads no numpy (``--help`` reads it).
-"""
+"""The H_stop(θ) sweep of ``stzgran hstop``, written to ``hstop.csv``, ``hstop.png`` and
+``hstop.json`` (docs/hstop.md). Importing it loads no numpy (``--help`` reads it)."""
 
 from __future__ import annotations
 
 import math
 import time
 from dataclasses import dataclass
-from types import SimpleNamespace
 
 from stzgran.io.output import HSTOP_COLUMNS
 from stzgran.parameters import STZParameters, check_rtol
 from stzgran.solvers.threshold_methods import (CLI_METHOD_NAMES, DEFAULT_METHOD, DEFAULT_RTOL,
                                                METHODS, method)
 from stzgran.status import InputError, Outcome, SolverError, Status, shown_against
+from stzgran.studies import write_study
 
 __all__ = ["CLI_METHOD_NAMES", "DEFAULT_METHOD", "DEFAULT_N", "DEFAULT_RANGE", "DEFAULT_RTOL",
            "DEFAULT_T_END", "HstopStudy", "run_hstop", "write_hstop"]
@@ -25,30 +22,14 @@ DEFAULT_RANGE = (18.0, 32.0, 0.5)
 #: Default meshes of the CLI's meshed methods, and the dynamic horizon (the registry's).
 DEFAULT_N = {m.name: m.defaults["N"] for m in METHODS if m.cli and "N" in m.defaults}
 DEFAULT_T_END = method("dynamic").defaults["t_end"]
-#: Most angles listed one by one on stdout, and named in a warning.
-MAX_LISTED = 60
-MAX_NAMED = 10
 #: Statuses written and marked (not ok); any other status not ok is a failure.
 MARKED = (Status.TOLERANCE_NOT_MET, Status.HORIZON_LIMITED)
 
 
 @dataclass(frozen=True)
 class HstopStudy(Outcome):
-    """A finished sweep and everything ``stzgran hstop`` reports about it.
-
-    Attributes
-    ----------
-    angles : tuple of HstopResult, shape (n,)
-        One per angle, in increasing θ (Φ is ``coulomb_angle_deg``).
-    table : HstopTable or None
-        The reference table overlaid on the figure.
-    settings : dict
-        The sidecar's ``settings``.
-    compute_s, wall_time_s : float
-        Time of the sweep, and of the whole study (s).
-    status : Status
-        ``ok``, or the first of :data:`MARKED` some angle has.
-    """
+    """A finished sweep and everything ``stzgran hstop`` reports: an HstopResult per angle in
+    increasing θ, the reference ``table`` overlaid (or None) and the sidecar's ``settings``."""
 
     method: str
     params: STZParameters
@@ -98,7 +79,7 @@ class HstopStudy(Outcome):
             lines.append(f"θ ≤ Φ at {_named(jammed)}: no layer flows at any height, "
                          "H_stop = inf (status jams-at-any-height)")
         finite = [r for r in self.angles if math.isfinite(r.hstop)]
-        if len(self.angles) <= MAX_LISTED:
+        if len(self.angles) <= 60:  # else one line for them all
             lines += [f"θ = {r.theta_deg:8.4f}°  H_stop = {r.hstop:.10g}  "
                       f"(±{r.rel_error_estimate:.1e} rel., {r.evaluations} evaluations)"
                       + (f"  {r.status}: estimate > rtol {self.rtol:g}"
@@ -111,7 +92,7 @@ class HstopStudy(Outcome):
 
 
 def _named(thetas) -> str:
-    if len(thetas) <= MAX_NAMED:
+    if len(thetas) <= 10:
         return ", ".join(f"{t:g}°" for t in thetas)
     return f"{len(thetas)} angles, {min(thetas):g}° … {max(thetas):g}°"
 
@@ -119,26 +100,9 @@ def _named(thetas) -> str:
 def run_hstop(params: STZParameters, *, theta_range=None, thetas=(),
               method: str = DEFAULT_METHOD, rtol: float = DEFAULT_RTOL, N: int | None = None,
               t_end: float | None = None, data_file=None, no_data: bool = False,
-              progress=None) -> HstopStudy:
-    """Sweep H_stop(θ).
-
-    Parameters
-    ----------
-    params : STZParameters
-    theta_range : (float, float, float), optional
-        START, STOP, STEP (degrees); default :data:`DEFAULT_RANGE` unless ``thetas``.
-    thetas, method, rtol, N, t_end, data_file, no_data
-        As the options of ``stzgran hstop``.
-    progress : callable, optional
-        ``progress(n)`` → a context manager giving a bar with ``update(k)``.
-
-    Raises
-    ------
-    InputError, SolverError
-        On invalid settings; if the method failed at an angle.
-    """
-    import contextlib
-
+              progress) -> HstopStudy:
+    """Sweep H_stop(θ), the keywords those of ``stzgran hstop`` (``theta_range`` parsed);
+    ``progress(n)`` → a context manager giving a bar with ``update(k)``."""
     import numpy as np
 
     from stzgran.budget import Timer
@@ -161,8 +125,7 @@ def run_hstop(params: STZParameters, *, theta_range=None, thetas=(),
         grid = list(theta_grid(*(DEFAULT_RANGE if theta_range is None else theta_range)))
     angles = np.array(sorted(set(grid) | set(check_angle(list(thetas)).tolist())))
     table = None if no_data else load_hstop_table(data_file)
-    no_bar = contextlib.nullcontext(SimpleNamespace(update=lambda k: None))
-    with (progress or (lambda n: no_bar))(len(angles)) as bar, Timer() as compute:
+    with progress(len(angles)) as bar, Timer() as compute:
         results = tuple(hstop_sweep(angles, params, method=method, rtol=rtol, N=N or None,
                                     callback=lambda _: bar.update(1), t_end=t_end))
     for r in results:
@@ -182,8 +145,6 @@ def run_hstop(params: STZParameters, *, theta_range=None, thetas=(),
 
 def write_hstop(study: HstopStudy, out_dir) -> list:
     """Write ``hstop.csv``, ``hstop.png`` and ``hstop.json``; the paths written."""
-    from stzgran.io.output import OutputSet, sidecar
-    from stzgran.plotting.figures import add_figures
     from stzgran.plotting.hstop import hstop_figure_text, plot_hstop
 
     rs = study.angles
@@ -193,13 +154,8 @@ def write_hstop(study: HstopStudy, out_dir) -> list:
                              study.method, study.table, rtol=study.rtol,
                              missed=[r.theta_deg for r in study.marked],
                              missed_words="/".join(sorted({str(r.status) for r in study.marked})))
-    with OutputSet(out_dir) as out:
-        out.write_rows("hstop.csv", [r.to_dict() for r in rs], HSTOP_COLUMNS,
-                       float_format="%.12g")
-        out.save_figure("hstop.png", plot_hstop(
-            thetas, hstops, study.coulomb_angle_deg, study.params, study.method, study.table,
-            rel_errors=errors, text=text))
-        out.write_json("hstop.json", add_figures(sidecar(
-            "hstop", study.params, method=study.method, settings=study.settings,
-            status=study.status, wall_time_s=study.wall_time_s, results=study.results), text))
-    return out.written
+    figure = plot_hstop(thetas, hstops, study.coulomb_angle_deg, study.params, study.method,
+                        study.table, rel_errors=errors, text=text)
+    return write_study(out_dir, "hstop", study, method=study.method, settings=study.settings,
+                       csv=([r.to_dict() for r in rs], HSTOP_COLUMNS, "%.12g"),
+                       figure=figure, text=text)
