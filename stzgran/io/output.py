@@ -1,9 +1,5 @@
-"""Writing a command's results: the columns of every CSV, the sidecar every command writes
-beside them, and atomic output.
-
-A command checks its output folder before any work (:func:`check_out_dir`), then stages
-its files in an :class:`OutputSet` (a hidden folder inside the output folder) and renames
-them into place together: a failed or interrupted command leaves the folder as it was.
+"""Writing a command's results: the columns of every CSV, the sidecar beside them, and atomic
+output (:class:`OutputSet`): a failed or interrupted command leaves its folder as it was.
 """
 
 from __future__ import annotations
@@ -41,20 +37,17 @@ STABILITY_COLUMNS = ("set", "gamma", "mu", "ell", "coulomb_angle_deg", "theta_de
                      "outcome", "status", "iterations", "value", "exact_value", "time_s",
                      "cpu_s", "naive_verdict", "naive_outcome", "message")
 
-#: True while :meth:`OutputSet.commit` renames files into place.
-_COMMITTING = False
 #: Output sets open now (files being staged: drawn, written, renamed).
 _STAGING = 0
-#: Called after every staged file and before a set publishes; the command line's hook
-#: raises an interrupt or time limit deferred meanwhile, and the set is discarded whole.
+#: Called after every staged file and before a set publishes: the command line's hook raises
+#: an interrupt or time limit deferred meanwhile, and the set is discarded whole.
 _BEFORE_PUBLISH = [lambda: None]
 
 
 def committing() -> bool:
-    """Whether a result set is being staged or published right now: an interrupt then waits
-    for the end of the file being written (a signal inside a library writing a PNG can leave
-    it half-written or surface as an unrelated error)."""
-    return _COMMITTING or _STAGING > 0
+    """Whether a result set is being staged or published: an interrupt then waits for the end
+    of the file being written (a signal inside a library writing a PNG can corrupt it)."""
+    return _STAGING > 0
 
 
 def before_publish(hook) -> None:
@@ -63,24 +56,16 @@ def before_publish(hook) -> None:
 
 
 class OutputSet:
-    """Stage output files and publish them together.
-
-    A context manager: leaving the block normally commits, any exception (Ctrl-C too)
-    discards. The staging folder sits inside the output folder, so publishing is one atomic
-    rename per file; it, and any output folder this set created, go on every path out.
-
-    Parameters
-    ----------
-    out_dir : str or Path — destination folder (created at the first staged file)
-    """
+    """Stage output files in a hidden folder inside ``out_dir`` (created at the first file) and
+    publish them together, one atomic rename each, when the ``with`` block ends normally; any
+    exception (Ctrl-C too) discards them and any folder the set created."""
 
     def __init__(self, out_dir):
         self.out_dir = Path(out_dir)
         self._staging = None
         self._created = []
         self._staged = {}
-        #: Final paths, filled in by :meth:`commit`.
-        self.written = []
+        self.written = []  # the final paths, filled in by commit()
 
     def __enter__(self):
         global _STAGING
@@ -94,7 +79,7 @@ class OutputSet:
                 _BEFORE_PUBLISH[0]()  # an interrupt deferred while staging stops here
                 self.commit()
         finally:
-            self.discard()  # a no-op after a commit
+            self.discard()
             _STAGING -= 1
         return False
 
@@ -133,8 +118,7 @@ class OutputSet:
         self.write_text(name, csv_text(rows, columns, float_format))
 
     def save_figure(self, name: str, fig, dpi=120, tight=True) -> None:
-        """Stage a matplotlib figure and close it (``tight``: crop to the drawn content, at
-        the cost of a second layout pass)."""
+        """Stage a matplotlib figure and close it (``tight``: crop to the drawn content)."""
         from matplotlib import pyplot  # loaded already: the figure was drawn with it
 
         try:
@@ -146,7 +130,6 @@ class OutputSet:
     def commit(self) -> list[Path]:
         """Move every staged file into the output folder and return the final paths; an
         InputError, and nothing published, if a non-file is in the way of an output."""
-        global _COMMITTING
         final = []
         try:
             for name in self._staged:
@@ -159,7 +142,6 @@ class OutputSet:
             os.umask(umask)
             for src in self._staged.values():
                 os.chmod(src, 0o666 & ~umask)  # tempfile's files are 0600
-            _COMMITTING = True
             for name, src in self._staged.items():
                 os.replace(src, self.out_dir / name)
                 final.append(self.out_dir / name)
@@ -167,9 +149,6 @@ class OutputSet:
                 self._created = []  # the folders now hold results: keep them
         except OSError as exc:
             raise _unwritable(self.out_dir, exc) from None
-        finally:
-            _COMMITTING = False
-            self.discard()
         self.written = final
         return final
 
@@ -192,12 +171,8 @@ def _unwritable(out_dir: Path, exc: OSError) -> InputError:
 
 
 def check_out_dir(path, stem=None) -> Path:
-    """``path`` if it can take a command's outputs, else an InputError saying what is in the
-    way and what to do; nothing is left behind.
-
-    It must be a writable folder or creatable as one, not a device or special file; with
-    ``stem``, an existing ``<stem>.csv``, ``.png`` or ``.json`` in it must be a regular file.
-    """
+    """``path`` if it is a writable folder or can be created as one (and, with ``stem``, any
+    ``<stem>.csv/.png/.json`` in it is a regular file), else an InputError saying what to do."""
     if not str(path).strip():  # Path("") would be the current folder
         raise InputError("--out is empty; give a folder, e.g. --out results")
     path = Path(path)
@@ -277,7 +252,7 @@ def to_json(obj) -> str:
 
 
 def library_version(name: str) -> str:
-    """The version of the library ``name``, without importing it (for the sidecar)."""
+    """The version of the library ``name``, without importing it."""
     if name in sys.modules:
         return sys.modules[name].__version__
     from importlib import metadata
@@ -293,8 +268,7 @@ def sidecar(command: str, params, *, method=None, settings=None, status="ok",
     ----------
     command : str — subcommand name
     params : STZParameters — the full parameter set used
-    method : str, optional — numerical method (or "closed-form")
-    settings : dict, optional — method settings (grid, tolerances, …)
+    method, settings : str and dict, optional — numerical method and its settings
     status : str — overall status of the run, a :class:`~stzgran.status.Status` word
     wall_time_s : float, optional — wall time of the computation (seconds)
     results : dict, optional — command-specific results

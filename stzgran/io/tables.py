@@ -1,10 +1,6 @@
 """Reading the tables a user fits: H_stop(θ) tables (bundled or the user's own), flow/arrest
-outcome tables and surface-velocity tables.
-
-Each is a CSV file with a header row; ``#`` lines are comments, blank lines skipped. Every
-bad file, column or cell is one InputError naming the file, the column and the line. The
-bundled tables are sampled from empirical fit laws, not raw measurements
-(``stzgran/data/README.md``).
+outcomes and surface velocities. CSV with a header row, ``#`` comments and blank lines
+skipped; every bad file, column or cell is one InputError naming file, column and line.
 """
 
 from __future__ import annotations
@@ -26,16 +22,14 @@ DEFAULT_HSTOP_COLUMN = "hstop_d"
 BUNDLED_CAPTION = "sampled from an empirical fit law (not raw measurements)"
 #: The labels an outcome cell may hold (case and surrounding blanks ignored).
 OUTCOME_LABELS = ("flows", "stops")
-#: Largest data file ``fit`` reads (bytes) and most rows it fits: its leave-one-out scores
-#: refit a table many times (``benchmarks/fit_timing.py``).
+#: Largest data file ``fit`` reads (bytes) and most rows it fits (its leave-one-out refits).
 MAX_TABLE_BYTES = 1_000_000
 MAX_TABLE_ROWS = 20_000
 
 
 @dataclass(frozen=True)
 class BundledTable:
-    """One of the package's H_stop tables: ``name`` (what ``--data`` accepts), ``file`` (in
-    ``stzgran/data``) and ``provenance`` (one line: the law, its source, how it was sampled)."""
+    """A bundled H_stop table: ``--data`` name, file in ``stzgran/data``, one-line provenance."""
 
     name: str
     file: str
@@ -69,8 +63,7 @@ class HstopTable:
     hstop : ndarray, shape (n,) — H_stop > 0, in the column's unit (bead diameters for ``hstop_d``)
     source : str — file the table came from
     theta_column, hstop_column : str — columns used
-    bundled : bool — whether it is one of the package's tables (sampled from a fit law)
-    bundled_entry : BundledTable or None — which one, when ``bundled``
+    bundled_entry : BundledTable or None — the bundled table it is, if one
     """
 
     theta_deg: np.ndarray
@@ -78,8 +71,12 @@ class HstopTable:
     source: str
     theta_column: str
     hstop_column: str
-    bundled: bool
     bundled_entry: BundledTable | None = None
+
+    @property
+    def bundled(self) -> bool:
+        """Whether it is one of the package's tables (sampled from a fit law)."""
+        return self.bundled_entry is not None
 
     @property
     def label(self) -> str:
@@ -236,13 +233,13 @@ def load_hstop_table(path=None, theta_col: str = DEFAULT_THETA_COLUMN,
                                               (hstop_col, "--hstop-col")), min_rows)
     theta = numeric_column(cells[theta_col], theta_col, where, lines, angles=True)
     hstop = numeric_column(cells[hstop_col], hstop_col, where, lines, positive="H_stop")
-    return HstopTable(theta, hstop, str(path), theta_col, hstop_col, entry is not None, entry)
+    return HstopTable(theta, hstop, str(path), theta_col, hstop_col, entry)
 
 
 def mark_bundled(table: HstopTable) -> HstopTable:
     """The table, marked bundled when read by path from the package's own data folder."""
     entry = None if table.bundled else _bundled_by_file(Path(table.source))
-    return replace(table, bundled=True, bundled_entry=entry) if entry is not None else table
+    return replace(table, bundled_entry=entry) if entry is not None else table
 
 
 def as_hstop_table(table, theta_col: str | None = None,
@@ -262,7 +259,7 @@ def as_hstop_table(table, theta_col: str | None = None,
                          f"{', '.join(map(str, table.columns))}")
     theta = numeric_column(table[theta_col].tolist(), theta_col, where, angles=True)
     values = numeric_column(table[hstop_col].tolist(), hstop_col, where, positive="H_stop")
-    return HstopTable(theta, values, "DataFrame", theta_col, hstop_col, False)
+    return HstopTable(theta, values, "DataFrame", theta_col, hstop_col)
 
 
 def check_file_size(path) -> None:
