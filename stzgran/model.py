@@ -1,9 +1,6 @@
-"""The model's formulas: Lemaître's STZ rates and stresses, the closed-form steady states,
-the exact jamming threshold H_stop(θ) = (2ℓ/q) arctan(1/q), q = √(γ tanθ tanh(μ tanθ) − 1),
-and the closed-form H_stop laws it is compared with. All exact (closed forms, or one scalar
-root to machine precision): the solvers are checked against them.
-
-Equations, conventions and the derivation of the threshold: ``docs/model.md``.
+"""The model's formulas, all exact: Lemaître's STZ rates and stresses, the closed-form steady
+states, the jamming threshold H_stop(θ) = (2ℓ/q) arctan(1/q), q = √(γ tanθ tanh(μ tanθ) − 1),
+and the H_stop laws it is compared with. Equations and derivations: ``docs/model.md``.
 """
 
 from __future__ import annotations
@@ -17,8 +14,7 @@ import numpy as np
 from stzgran.parameters import STZParameters
 from stzgran.status import InputError
 
-#: Largest μ tan θ any solver accepts: the rates grow as cosh(μζ)^{3/2}, and the products
-#: the solvers form overflow well before cosh does (``stzgran bench`` measures where).
+#: Largest μ tan θ any solver accepts: the solvers' products of cosh(μζ)^{3/2} overflow above.
 MAX_MU_ZETA = 200.0
 
 
@@ -36,8 +32,7 @@ def check_angle(theta_deg):
 
 
 def check_rates(theta_deg, params: STZParameters) -> float:
-    """The largest μ tan θ among the angles (degrees), or an InputError stating the usable
-    range when it exceeds :data:`MAX_MU_ZETA`."""
+    """The largest μ tan θ among the angles (degrees); an InputError above :data:`MAX_MU_ZETA`."""
     worst = float(np.atleast_1d(check_angle(theta_deg)).max())
     mz = params.mu * math.tan(math.radians(worst))
     if not mz <= MAX_MU_ZETA:
@@ -98,14 +93,8 @@ def coulomb_angle(params: STZParameters) -> float:
 
 @functools.lru_cache(maxsize=1024)
 def kernel_principal_eigenvalue(H: float, ell: float) -> float:
-    """Principal eigenvalue κ1 = 1/(1 + k²ℓ²) of the kernel K_ℓ on [0, H], x = kH/2 the root
-    in (0, π/2) of x tan x = H/(2ℓ); cached, as the solvers ask for it repeatedly.
-
-    Parameters
-    ----------
-    H : float — layer height (> 0)
-    ell : float — kernel range ℓ (> 0)
-    """
+    """Principal eigenvalue κ1 = 1/(1 + k²ℓ²) of the kernel K_ℓ on [0, H] (H, ℓ > 0), x = kH/2
+    the root in (0, π/2) of x tan x = H/(2ℓ); cached, as the solvers ask for it repeatedly."""
     from scipy.optimize import brentq
 
     H, ell = float(H), float(ell)
@@ -215,21 +204,17 @@ class DepthProfile:
 
 @dataclass(frozen=True)
 class LocalProfile(DepthProfile):
-    """Closed-form thick-layer profile (:func:`local_profile`): zero (Δ NaN) when it jams;
-    ``flows`` : bool — θ > Φ."""
+    """Closed-form thick-layer profile (:func:`local_profile`), zero (Δ NaN) unless ``flows``."""
 
     flows: bool
 
 
 def local_profile(theta_deg: float, H: float, y, params: STZParameters) -> LocalProfile:
-    """Closed-form local (H ≫ ℓ, ω = ω0) steady solution on the inclined plane (scene 2):
-    Δ = 1/(γζ), T = σ E0 K/α, ε̇ = (E0 K)^{3/2} √(σ/α), ω = ζ ε̇,
-    u = (4/3)(E0 K)^{3/2} √(sin θ/α) (H^{3/2} − (H − y)^{3/2}).
+    """Closed-form local (H ≫ ℓ) steady solution on the inclined plane (``docs/model.md``).
 
     Parameters
     ----------
-    theta_deg : float — inclination (degrees)
-    H : float — layer height (> 0, unit of ℓ), validated by the caller
+    theta_deg, H : float — inclination (degrees) and layer height (> 0, unit of ℓ)
     y : array_like, shape (n,) — heights 0 ≤ y ≤ H
     params : STZParameters
     """
@@ -274,8 +259,8 @@ POULIQUEN_BETA = 0.136
 
 
 def thick_limit_beta(theta_deg, params: STZParameters) -> float:
-    """β(θ) = (4/5)(E0 K)^{3/2} √(sin θ/α) H_stop(θ) of Pouliquen's flow rule
-    ū/√(gH) = β H/H_stop(θ) in the thick-layer limit (ū = (3/5) u(H), g = 1); θ > Φ."""
+    """β(θ) = (4/5)(E0 K)^{3/2} √(sin θ/α) H_stop(θ) of Pouliquen's flow rule in the thick-layer
+    limit (ū = (3/5) u(H), g = 1); θ > Φ."""
     K = float(bagnold_coefficient(stress_ratio(theta_deg), params))
     sin_t = math.sin(math.radians(theta_deg))
     return float(0.8 * (params.E0 * K) ** 1.5 * math.sqrt(sin_t / params.alpha)
@@ -283,12 +268,9 @@ def thick_limit_beta(theta_deg, params: STZParameters) -> float:
 
 
 # -- The H_stop laws ``stzgran fit`` compares the STZ theory with (lengths in the data's unit).
-
-#: The law the default bundled table was sampled from (Forterre & Pouliquen 2003,
-#: glass beads, d = 0.5 mm): L = 0.825 mm = 1.65 d, θ1 = 20.9°, θ2 = 32.76°.
+#: The default bundled table's law (Forterre & Pouliquen 2003, glass beads, d = 0.5 mm).
 FORTERRE_POULIQUEN_2003 = {"L": 0.825 / 0.5, "theta1_deg": 20.9, "theta2_deg": 32.76}
-#: The law of another bundled table (Pouliquen & Forterre 2002, eq. 3.8):
-#: L = 0.65 mm = 1.3 d, θ1 = 21.0°, θ2 = 30.7°.
+#: Another bundled table's law (Pouliquen & Forterre 2002, eq. 3.8).
 POULIQUEN_FORTERRE_2002 = {"L": 0.65 / 0.5, "theta1_deg": 21.0, "theta2_deg": 30.7}
 EMPIRICAL_FORMULA = "H_stop = L (tan θ2 − tan θ) / (tan θ − tan θ1)"
 EMPIRICAL_SOURCE = ("Pouliquen & Forterre, J. Fluid Mech. 453 (2002) eq. 3.8; "
@@ -299,8 +281,7 @@ EXPONENTIAL_SOURCE = ("Pouliquen, Phys. Fluids 11, 542 (1999): tan θ_stop = tan
 NGF_FORMULA = "H_stop = (π/2) A d / √(tan θ − μs)"
 NGF_SOURCE = ("Kamrin & Henann, Soft Matter 11, 179 (2015): nonlocal granular fluidity; "
               "linear stability of g = 0 with g(0) = 0, g'(H) = 0 (derived in docs/model.md)")
-#: The NGF's glass-bead calibration (nonlocal amplitude A, static friction μs), a
-#: prediction with nothing fitted.
+#: The NGF's glass-bead calibration (nonlocal amplitude A, static friction μs): nothing fitted.
 NGF_GLASS_BEADS = {"A": 0.48, "mu_s": 0.3819}
 NGF_GLASS_BEADS_SOURCE = "Henann & Kamrin, PNAS 110, 6730 (2013), glass beads"
 
@@ -315,23 +296,22 @@ def _between_yield_angles(theta_deg, theta1_deg, theta2_deg, law):
 
 
 def empirical_hstop(theta_deg, L, theta1_deg, theta2_deg):
-    """Pouliquen & Forterre's empirical H_stop = L (tan θ2 − tan θ)/(tan θ − tan θ1): θ in
-    degrees, θ1 < θ2, the result in the unit of L; ``inf`` for θ ≤ θ1, 0 for θ ≥ θ2."""
+    """Pouliquen & Forterre's H_stop = L (tan θ2 − tan θ)/(tan θ − tan θ1) (θ in degrees, the
+    unit of L); ``inf`` for θ ≤ θ1, 0 for θ ≥ θ2."""
     return _between_yield_angles(theta_deg, theta1_deg, theta2_deg,
                                  lambda t, t1, t2: L * (t2 - t) / (t - t1))
 
 
 def exponential_hstop(theta_deg, A_d, theta1_deg, theta2_deg):
-    """Pouliquen's 1999 H_stop = A d ln((tan θ2 − tan θ1)/(tan θ − tan θ1)) (his tan θ_stop(H)
-    solved for H): θ in degrees, the result in the unit of ``A_d``; as :func:`empirical_hstop`."""
+    """Pouliquen's 1999 H_stop = A d ln((tan θ2 − tan θ1)/(tan θ − tan θ1)), otherwise as
+    :func:`empirical_hstop`."""
     return _between_yield_angles(theta_deg, theta1_deg, theta2_deg,
                                  lambda t, t1, t2: A_d * np.log((t2 - t1) / (t - t1)))
 
 
 def ngf_hstop(theta_deg, A_d, mu_s):
-    """H_stop = (π/2) A d / √(tan θ − μs) of the nonlocal granular fluidity model
-    (``docs/model.md``): θ in degrees, the result in the unit of ``A_d``; ``inf`` for
-    tan θ ≤ μs."""
+    """The nonlocal granular fluidity's H_stop = (π/2) A d / √(tan θ − μs) (θ in degrees, the
+    unit of ``A_d``); ``inf`` for tan θ ≤ μs."""
     excess = stress_ratio(theta_deg) - mu_s
     with np.errstate(divide="ignore", invalid="ignore"):
         h = 0.5 * math.pi * A_d / np.sqrt(np.where(excess > 0, excess, np.nan))

@@ -1,8 +1,6 @@
-"""What a run is given: the STZ parameters, the TOML configuration file that sets them
-(``configs/lemaitre2002.toml``), and the one check of each kind of numerical setting.
-
-Units: ``docs/conventions.md``. The checks sit below the command line, since a study may be
-called without it; their messages name the option as typed.
+"""What a run is given: the STZ parameters, the TOML file that sets them
+(``configs/lemaitre2002.toml``) and the one check of each kind of numerical setting (its
+message names the option as typed). Units: ``docs/conventions.md``.
 """
 
 from __future__ import annotations
@@ -26,9 +24,8 @@ PARAMETER_DOCS = {
 
 @dataclass(frozen=True)
 class STZParameters:
-    """Parameters of Lemaître's STZ model (meanings: :data:`PARAMETER_DOCS`), each finite
-    and positive. The defaults, and their one home, are the paper's: (γ, μ, ℓ) its fit of
-    Fig. 1(d), E0 = α = ε0 = 1 (scales the paper does not fit)."""
+    """Parameters of Lemaître's STZ model (:data:`PARAMETER_DOCS`), each finite and positive;
+    the defaults are the paper's fit of Fig. 1(d), E0 = α = ε0 = 1 (scales it does not fit)."""
 
     gamma: float = 10.23
     mu: float = 0.98
@@ -74,14 +71,13 @@ class STZParameters:
 
 #: The paper's parameter set (Lemaître 2002, Fig. 1(d)): the defaults.
 PAPER_PARAMETERS = STZParameters()
-#: Usable range of a parameter given on the command line or in a config file: beyond it
-#: the ratio of the model's fastest to slowest time scale approaches 1/ε_machine.
+#: Usable range of a given parameter: beyond it the model's time scales span 1/ε_machine.
 USABLE_RANGE = (1e-8, 1e8)
 
 
 def check_usable(params: STZParameters, source: str = "") -> STZParameters:
-    """``params`` if every value lies in :data:`USABLE_RANGE`, else an InputError naming
-    the first that does not (and ``source``, e.g. a config file)."""
+    """``params`` if every value lies in :data:`USABLE_RANGE`, else an InputError naming the
+    first that does not (and ``source``, e.g. a config file)."""
     lo, hi = USABLE_RANGE
     for name in STZParameters.names():
         value = getattr(params, name)
@@ -142,22 +138,16 @@ def check_positive(option: str, value: float) -> float:
     return value
 
 
-#: Tightest relative tolerance: below a few hundred ulps rounding decides the error.
+#: Range of a relative tolerance: below, rounding decides the error; above, it locates nothing.
 MIN_RTOL = 1e-12
-#: Loosest relative tolerance: above it a bracket or an estimate locates nothing.
 MAX_RTOL = 0.1
 
 
 def check_rtol(rtol, name: str = "rtol", minimum: float = MIN_RTOL,
                maximum: float = MAX_RTOL) -> float:
-    """The one validator of a relative tolerance: ``rtol`` as a float in [minimum, maximum].
-
-    Parameters
-    ----------
-    rtol : float — the tolerance given (a bool is refused)
-    name : str — how the message names it (``"rtol"``, ``"--rtol"``)
-    minimum, maximum : float — the range; a method that cannot reach ``MIN_RTOL`` passes its floor
-    """
+    """The one validator of a relative tolerance: ``rtol`` (not a bool) as a float in
+    [minimum, maximum] (a method that cannot reach ``MIN_RTOL`` passes its floor), else an
+    InputError naming it ``name`` (``"rtol"``, ``"--rtol"``)."""
     if isinstance(rtol, bool):
         raise InputError(f"{name} must be a number, got {rtol!r}")
     try:

@@ -1,7 +1,5 @@
-"""Least-squares fits of scaling laws (log-log slopes, power laws, proportionality), each
-with its ordinary least-squares standard error: the one home of the slope every room
-measures exponents with.
-"""
+"""Least-squares fits of scaling laws (log-log slopes, power laws, proportionality), each with
+its ordinary least-squares standard error: the one home of every measured exponent."""
 
 from __future__ import annotations
 
@@ -32,13 +30,8 @@ def loglog_slope(x, y, *, magnitude: bool = False) -> float:
 
 @dataclass(frozen=True)
 class PowerLawFit:
-    """y ≈ prefactor · x^exponent, fitted on (log x, log y).
-
-    Attributes
-    ----------
-    exponent, exponent_se : float — slope and its standard error (NaN with two points)
-    prefactor : float — exp(intercept)
-    """
+    """y ≈ prefactor · x^exponent fitted on (log x, log y); ``exponent_se`` is the slope's
+    standard error (NaN with two points), ``prefactor`` exp(intercept)."""
 
     exponent: float
     exponent_se: float
@@ -54,12 +47,8 @@ def _check_pair(x, y, what: str):
 
 
 def power_law_fit(x, y) -> PowerLawFit:
-    """Fit y = a x^b by least squares on the logarithms.
-
-    Parameters
-    ----------
-    x, y : array_like, shape (n,) — x > 0 not all equal; y ≤ 0 gives NaN results, not an error
-    """
+    """Fit y = a x^b by least squares on the logarithms; x, y : array_like, shape (n,), x > 0
+    not all equal (y ≤ 0 gives NaN results, not an error)."""
     x, y = _check_pair(x, y, "power-law")
     if np.any(x <= 0):
         raise InputError("a power-law fit needs positive abscissae")
@@ -79,15 +68,8 @@ def power_law_fit(x, y) -> PowerLawFit:
 
 @dataclass(frozen=True)
 class ProportionalFit:
-    """y ≈ β x (a line through the origin).
-
-    Attributes
-    ----------
-    beta, beta_se : float — least-squares slope and its standard error
-    relative_scatter : float — RMS of y/(β x) − 1
-    max_relative_deviation : float — largest |y/(β x) − 1|
-    n : int — number of points
-    """
+    """y ≈ β x through the origin: slope ``beta`` and its standard error, RMS and largest
+    |y/(β x) − 1| (``relative_scatter``, ``max_relative_deviation``), ``n`` points."""
 
     beta: float
     beta_se: float
@@ -97,12 +79,8 @@ class ProportionalFit:
 
 
 def proportional_fit(x, y) -> ProportionalFit:
-    """Fit y = β x through the origin: β = Σxy/Σx², se(β) = s/√Σx², s² = Σ(y − βx)²/(n − 1).
-
-    Parameters
-    ----------
-    x, y : array_like, shape (n,) — n ≥ 2, x positive
-    """
+    """Fit y = β x through the origin (β = Σxy/Σx², se(β) = s/√Σx², s² = Σ(y − βx)²/(n − 1));
+    x, y : array_like, shape (n,), n ≥ 2, x positive."""
     x, y = _check_pair(x, y, "proportional")
     if np.any(~np.isfinite(x)) or np.any(x <= 0) or np.any(~np.isfinite(y)):
         raise InputError("a proportional fit needs finite values and positive abscissae")
