@@ -93,8 +93,13 @@ def coulomb_angle(params: STZParameters) -> float:
 
 @functools.lru_cache(maxsize=1024)
 def kernel_principal_eigenvalue(H: float, ell: float) -> float:
-    """Principal eigenvalue κ1 = 1/(1 + k²ℓ²) of the kernel K_ℓ on [0, H] (H, ℓ > 0), x = kH/2
-    the root in (0, π/2) of x tan x = H/(2ℓ); cached, as the solvers ask for it repeatedly."""
+    """Principal eigenvalue κ1 = 1/(1 + k²ℓ²) of the kernel K_ℓ on [0, H], x = kH/2 the root
+    in (0, π/2) of x tan x = H/(2ℓ); cached, as the solvers ask for it repeatedly.
+
+    Parameters
+    ----------
+    H, ell : float — layer height and kernel range ℓ (> 0)
+    """
     from scipy.optimize import brentq
 
     H, ell = float(H), float(ell)
@@ -141,12 +146,10 @@ class ShearCellState:
 
     Attributes
     ----------
-    theta_deg, zeta : float — angle (degrees) and ζ = tan θ
-    coulomb_angle_deg : float — Φ (degrees)
+    theta_deg, zeta, coulomb_angle_deg : float — θ (degrees), ζ = tan θ and Φ (degrees)
     flows : bool — whether the stable flowing branch exists (ζ > tan Φ)
-    Delta : float — Δ = 1/(γζ) on the flowing branch; NaN when jammed
-    temperature_per_stress : float — T/σ = E0 K(ζ)/α; 0 when jammed
-    strain_rate_per_sqrt_stress : float — ε̇/√σ = (E0 K)^{3/2}/√α; 0 when jammed
+    Delta, temperature_per_stress, strain_rate_per_sqrt_stress : float — Δ = 1/(γζ),
+        T/σ = E0 K(ζ)/α and ε̇/√σ = (E0 K)^{3/2}/√α when it flows; NaN, 0 and 0 when jammed
     """
 
     theta_deg: float
@@ -185,11 +188,8 @@ class DepthProfile:
     ----------
     theta_deg, H : float — angle (degrees) and layer height (unit of ℓ)
     y : ndarray, shape (n,) — heights of the nodes above the rough base, 0 ≤ y ≤ H
-    Delta : ndarray, shape (n,) — STZ bias Δ (NaN where jammed: any Δ is then steady)
-    T : ndarray, shape (n,) — granular temperature
-    strain_rate : ndarray, shape (n,) — ε̇ (du/dy = 2 ε̇)
-    omega : ndarray, shape (n,) — nonlocal STZ creation rate ω
-    u : ndarray, shape (n,) — velocity down the slope, u(0) = 0
+    Delta, T, strain_rate, omega, u : ndarray, shape (n,) — STZ bias Δ (NaN where jammed),
+        temperature, ε̇ (du/dy = 2 ε̇), nonlocal creation rate ω, velocity (u(0) = 0)
     """
 
     theta_deg: float

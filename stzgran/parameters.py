@@ -145,9 +145,14 @@ MAX_RTOL = 0.1
 
 def check_rtol(rtol, name: str = "rtol", minimum: float = MIN_RTOL,
                maximum: float = MAX_RTOL) -> float:
-    """The one validator of a relative tolerance: ``rtol`` (not a bool) as a float in
-    [minimum, maximum] (a method that cannot reach ``MIN_RTOL`` passes its floor), else an
-    InputError naming it ``name`` (``"rtol"``, ``"--rtol"``)."""
+    """The one validator of a relative tolerance: ``rtol`` as a float in [minimum, maximum].
+
+    Parameters
+    ----------
+    rtol : float — the tolerance given (a bool is refused)
+    name : str — how the message names it (``"rtol"``, ``"--rtol"``)
+    minimum, maximum : float — the range; a method that cannot reach ``MIN_RTOL`` passes its floor
+    """
     if isinstance(rtol, bool):
         raise InputError(f"{name} must be a number, got {rtol!r}")
     try:

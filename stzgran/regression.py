@@ -47,8 +47,12 @@ def _check_pair(x, y, what: str):
 
 
 def power_law_fit(x, y) -> PowerLawFit:
-    """Fit y = a x^b by least squares on the logarithms; x, y : array_like, shape (n,), x > 0
-    not all equal (y ≤ 0 gives NaN results, not an error)."""
+    """Fit y = a x^b by least squares on the logarithms.
+
+    Parameters
+    ----------
+    x, y : array_like, shape (n,) — x > 0 not all equal; y ≤ 0 gives NaN results, not an error
+    """
     x, y = _check_pair(x, y, "power-law")
     if np.any(x <= 0):
         raise InputError("a power-law fit needs positive abscissae")
@@ -79,8 +83,12 @@ class ProportionalFit:
 
 
 def proportional_fit(x, y) -> ProportionalFit:
-    """Fit y = β x through the origin (β = Σxy/Σx², se(β) = s/√Σx², s² = Σ(y − βx)²/(n − 1));
-    x, y : array_like, shape (n,), n ≥ 2, x positive."""
+    """Fit y = β x through the origin: β = Σxy/Σx², se(β) = s/√Σx², s² = Σ(y − βx)²/(n − 1).
+
+    Parameters
+    ----------
+    x, y : array_like, shape (n,) — n ≥ 2, x positive
+    """
     x, y = _check_pair(x, y, "proportional")
     if np.any(~np.isfinite(x)) or np.any(x <= 0) or np.any(~np.isfinite(y)):
         raise InputError("a proportional fit needs finite values and positive abscissae")

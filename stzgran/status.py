@@ -1,11 +1,6 @@
-"""How a computation ended: the status vocabulary, the result protocol and the two
-exceptions that carry a status.
-
-Members of :class:`Status`, :class:`Verdict` and :class:`Check` are ``str`` subclasses:
-they compare, serialise and format as their words (the CSV and sidecar ``status``). The
-command line turns an :class:`InputError` into one line and exit 2, a
-:class:`SolverError` into one line with the solver's status and exit 1.
-"""
+"""How a computation ended: the status vocabulary (words that compare, serialise and format as
+``str``), the result protocol and the two exceptions the command line reports in one line
+(:class:`InputError`: exit 2, :class:`SolverError`: exit 1)."""
 
 from __future__ import annotations
 
@@ -70,7 +65,6 @@ class Outcome:
 
     @property
     def ok(self) -> bool:
-        """``status.ok``: the numbers can be used as they stand."""
         return Status(self.status).ok
 
 
@@ -119,8 +113,7 @@ class SolverError(RuntimeError):
     ----------
     message : str — what failed, in one line
     status : Status — why it failed; default ``Status.NOT_CONVERGED``
-    iterations : int, optional — iterations performed before giving up
-    residual : float, optional — last residual norm
+    iterations, residual : int and float, optional — iterations performed, last residual norm
     """
 
     def __init__(self, message, status=Status.NOT_CONVERGED, iterations=None, residual=None):

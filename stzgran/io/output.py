@@ -251,15 +251,6 @@ def to_json(obj) -> str:
     return json.dumps(jsonable(obj), indent=2, sort_keys=False) + "\n"
 
 
-def library_version(name: str) -> str:
-    """The version of the library ``name``, without importing it."""
-    if name in sys.modules:
-        return sys.modules[name].__version__
-    from importlib import metadata
-
-    return metadata.version(name)
-
-
 def sidecar(command: str, params, *, method=None, settings=None, status="ok",
             wall_time_s=None, results=None, argv=None) -> dict:
     """The metadata every command writes next to its results (``<command>.json``).
@@ -274,6 +265,8 @@ def sidecar(command: str, params, *, method=None, settings=None, status="ok",
     results : dict, optional — command-specific results
     argv : list of str, optional — command line (default: ``sys.argv``)
     """
+    from importlib import metadata  # the libraries' versions without importing them
+
     return {
         "stzgran_version": stzgran.__version__,
         "command": command,
@@ -287,8 +280,8 @@ def sidecar(command: str, params, *, method=None, settings=None, status="ok",
         "status": status,
         "wall_time_s": wall_time_s,
         "environment": {"python": platform.python_version(),
-                        "numpy": library_version("numpy"),
-                        "scipy": library_version("scipy"),
+                        "numpy": metadata.version("numpy"),
+                        "scipy": metadata.version("scipy"),
                         "platform": platform.platform()},
         "results": results or {},
     }
