@@ -11,11 +11,8 @@ from enum import Enum
 class Word(str, Enum):
     """An enum member that is its word wherever a string is expected."""
 
-    def __str__(self) -> str:
+    def __str__(self) -> str:  # Enum formats with str() once it is overridden
         return self.value
-
-    def __format__(self, spec: str) -> str:
-        return format(self.value, spec)
 
 
 class Status(Word):

@@ -61,8 +61,7 @@ class HstopTable:
     ----------
     theta_deg : ndarray, shape (n,) — angles (degrees), in (0°, 90°)
     hstop : ndarray, shape (n,) — H_stop > 0, in the column's unit (bead diameters for ``hstop_d``)
-    source : str — file the table came from
-    theta_column, hstop_column : str — columns used
+    source, theta_column, hstop_column : str — file the table came from, columns used
     bundled_entry : BundledTable or None — the bundled table it is, if one
     """
 
@@ -176,9 +175,7 @@ def check_distinct_columns(**columns) -> None:
     values the column names (None: not given)."""
     seen = {}
     for option, name in columns.items():
-        if name is None:
-            continue
-        if name in seen:
+        if name is not None and name in seen:
             raise InputError(f"column {name!r} is named by both --{seen[name]} and "
                              f"--{option}; each role needs its own column")
         seen[name] = option
@@ -186,10 +183,7 @@ def check_distinct_columns(**columns) -> None:
 
 def bundled_table_path(name: str = DEFAULT_TABLE) -> Path:
     """Path of a bundled table inside the installed package."""
-    path = Path(str(resources.files("stzgran") / "data" / name))
-    if not path.is_file():
-        raise InputError(f"bundled table {name!r} not found in the installed package")
-    return path
+    return Path(str(resources.files("stzgran") / "data" / name))
 
 
 def _bundled_by_file(path: Path) -> BundledTable | None:
@@ -209,11 +203,9 @@ def resolve_data(source=None) -> tuple:
         return bundled_table_path(entry.file), entry
     path = Path(str(source))
     if not path.is_file():
-        raise InputError(f"data file {str(source)!r} not found; give the path of a CSV file "
-                         "with a header row, a column of angles θ in degrees and one column "
-                         "of H_stop in any length unit (it becomes the unit of ℓ), one row "
-                         f"per angle, or a bundled table's name ({', '.join(by_name)}; see "
-                         "stzgran fit --list-data)")
+        raise InputError(f"data file {str(source)!r} not found; give a CSV file with a header "
+                         "row, a column of θ in degrees and one of H_stop, or a bundled "
+                         f"table's name ({', '.join(by_name)}; see stzgran fit --list-data)")
     return path, _bundled_by_file(path)
 
 
