@@ -83,10 +83,9 @@ def check_usable(params: STZParameters, source: str = "") -> STZParameters:
         value = getattr(params, name)
         if not lo <= value <= hi:
             where = f" ({source})" if source else ""
-            raise InputError(
-                f"parameter {name} = {value:g}{where} is outside the usable range "
-                f"{lo:g} … {hi:g}: beyond it the model's rates and time scales leave double "
-                "precision; give a value in that range")
+            raise InputError(f"parameter {name} = {value:g}{where} is outside the usable range "
+                             f"{lo:g} … {hi:g}, where the model's time scales fit in double "
+                             "precision; give a value in that range")
     return params
 
 
@@ -124,8 +123,8 @@ def load_config(path) -> STZParameters:
 
 
 def resolve_parameters(config=None, overrides=None) -> STZParameters:
-    """Parameters from an optional config file (default: the paper's), then the
-    ``overrides`` mapping (its ``None`` entries ignored)."""
+    """Parameters of an optional config file (default: the paper's) with ``overrides``
+    (``{name: value}``, ``None`` values ignored)."""
     params = load_config(config) if config is not None else STZParameters()
     changes = {k: v for k, v in (overrides or {}).items() if v is not None}
     return params.with_(**changes) if changes else params

@@ -81,14 +81,8 @@ class Check(Word):
 
 
 def shown_against(value: float, bound: float, digits: int = 2) -> str:
-    """``value`` to ``digits`` significant digits, or as many more as it takes to read on
-    its own side of ``bound`` (1.03e-8 against 1e-8 reads "1.03e-08", not "1e-08").
-
-    Parameters
-    ----------
-    value, bound : float — the number shown and the one it is compared with (a tolerance)
-    digits : int — significant digits when they suffice
-    """
+    """``value`` to ``digits`` significant digits, or as many more as it takes to read on its
+    own side of ``bound``, a tolerance (1.03e-8 against 1e-8 reads "1.03e-08", not "1e-08")."""
     if not (math.isfinite(value) and math.isfinite(bound)):
         return f"{value:.{digits}g}"
     for d in range(digits, 18):

@@ -88,8 +88,7 @@ class OutputSet:
             check_out_dir(self.out_dir)
             try:
                 missing = [p for p in (self.out_dir, *self.out_dir.parents) if not p.exists()]
-                for folder in reversed(missing):
-                    folder.mkdir()
+                self.out_dir.mkdir(parents=True, exist_ok=True)
                 self._created = missing[::-1]
                 self._staging = Path(tempfile.mkdtemp(prefix=".stzgran-staging-",
                                                       dir=self.out_dir))
@@ -110,8 +109,7 @@ class OutputSet:
 
     def write_csv(self, name: str, frame, float_format="%.10g") -> None:
         """Stage a pandas DataFrame as CSV (no index)."""
-        frame.to_csv(self._stage_path(name), index=False, float_format=float_format)
-        _BEFORE_PUBLISH[0]()
+        self.write_text(name, frame.to_csv(index=False, float_format=float_format))
 
     def write_rows(self, name: str, rows, columns, float_format="%.10g") -> None:
         """Stage rows (dicts) under a header of ``columns`` (:func:`csv_text`)."""
@@ -135,9 +133,8 @@ class OutputSet:
             for name in self._staged:
                 dest = self.out_dir / name
                 if dest.exists() and not dest.is_file():
-                    raise InputError(f"--out {str(self.out_dir)!r}: {str(dest)!r} is in the "
-                                     "way and is not a file; remove it or choose another "
-                                     "folder")
+                    raise InputError(f"--out {str(self.out_dir)!r}: {str(dest)!r} is not a "
+                                     "file; remove it or choose another folder")
             umask = os.umask(0)
             os.umask(umask)
             for src in self._staged.values():

@@ -59,8 +59,8 @@ class HstopTable:
 
     Attributes
     ----------
-    theta_deg : ndarray, shape (n,) — angles (degrees), in (0°, 90°)
-    hstop : ndarray, shape (n,) — H_stop > 0, in the column's unit (bead diameters for ``hstop_d``)
+    theta_deg, hstop : ndarray, shape (n,) — angles in (0°, 90°) (degrees); H_stop > 0 (unit
+        of its column: bead diameters for ``hstop_d``)
     source, theta_column, hstop_column : str — file the table came from, columns used
     bundled_entry : BundledTable or None — the bundled table it is, if one
     """
@@ -188,10 +188,8 @@ def bundled_table_path(name: str = DEFAULT_TABLE) -> Path:
 
 def _bundled_by_file(path: Path) -> BundledTable | None:
     """The registry entry of a file inside the package's data folder, else None."""
-    path = Path(path)
-    if not path.is_file() or path.resolve().parent != bundled_table_path().resolve().parent:
-        return None
-    return next((t for t in BUNDLED_TABLES if t.file == path.name), None)
+    inside = Path(path).resolve().parent == bundled_table_path().resolve().parent
+    return next((t for t in BUNDLED_TABLES if inside and t.file == Path(path).name), None)
 
 
 def resolve_data(source=None) -> tuple:
@@ -217,7 +215,7 @@ def load_hstop_table(path=None, theta_col: str = DEFAULT_THETA_COLUMN,
     ----------
     path : str or Path, optional — a CSV file or a bundled table's name (:func:`resolve_data`)
     theta_col, hstop_col : str — columns holding θ (degrees) and H_stop
-    min_rows : int — fewest rows accepted (e.g. the number of free parameters of a fit)
+    min_rows : int — fewest rows accepted (e.g. a fit's number of free parameters)
     """
     path, entry = resolve_data(path)
     where = f"data file {str(path)!r}"
@@ -282,10 +280,8 @@ def load_sigma(path, column: str, n: int) -> np.ndarray:
 
 def sanity_warnings(theta_deg, hstop) -> list:
     """One-line warnings about a table that parses but looks wrong (the fit goes on)."""
-    theta = np.asarray(theta_deg, dtype=float)
-    h = np.asarray(hstop, dtype=float)
-    out = []
-    # 1 rad = 57°; measured tables span one to two decades; replicates scatter by 10–20 %.
+    theta, h = np.asarray(theta_deg, dtype=float), np.asarray(hstop, dtype=float)
+    out = []  # 1 rad = 57°; measured tables span 1–2 decades, replicates scatter 10–20 %
     if np.all(theta < 1.0):
         out.append(f"every angle is below 1° (largest {theta.max():.3g}°): are they in "
                    "radians? --theta-col must be in degrees")
@@ -293,10 +289,8 @@ def sanity_warnings(theta_deg, hstop) -> list:
     if decades > 6.0:
         out.append(f"the heights span {decades:.1f} decades ({h.min():.3g} to {h.max():.3g}), "
                    "more than 6: check the H_stop column and its unit")
-    values, inverse, counts = np.unique(theta, return_inverse=True, return_counts=True)
-    bad = [(values[k], h[inverse == k].min(), h[inverse == k].max())
-           for k in np.flatnonzero(counts > 1)
-           if h[inverse == k].max() / h[inverse == k].min() > 2.0]
+    spans = [(t, h[theta == t].min(), h[theta == t].max()) for t in np.unique(theta)]
+    bad = [(t, lo, hi) for t, lo, hi in spans if hi / lo > 2.0]
     if bad:
         th, lo, hi = bad[0]
         more = f" (and {len(bad) - 1} more angles)" if len(bad) > 1 else ""
