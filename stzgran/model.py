@@ -37,11 +37,10 @@ def check_rates(theta_deg, params: STZParameters) -> float:
     mz = params.mu * math.tan(math.radians(worst))
     if not mz <= MAX_MU_ZETA:
         steepest = math.degrees(math.atan(MAX_MU_ZETA / params.mu))
-        raise InputError(
-            f"μ tan θ = {mz:.4g} (μ = {params.mu:g}, θ = {worst:.10g}°) is too large: above "
-            f"{MAX_MU_ZETA:g} the rates ∝ cosh(μ tan θ)^(3/2) overflow double "
-            f"precision; use θ ≤ {steepest:.6g}° with this μ, or μ ≤ "
-            f"{MAX_MU_ZETA / math.tan(math.radians(worst)):.4g} at this angle")
+        raise InputError(f"μ tan θ = {mz:.4g} (μ = {params.mu:g}, θ = {worst:.10g}°) is too "
+                         f"large: above {MAX_MU_ZETA:g} the rates overflow double precision; "
+                         f"use θ ≤ {steepest:.6g}° with this μ, or μ ≤ "
+                         f"{MAX_MU_ZETA / math.tan(math.radians(worst)):.4g} at this angle")
     return mz
 
 
@@ -172,10 +171,9 @@ def shear_cell(theta_deg: float, params: STZParameters) -> ShearCellState:
     # (E0 K)^{3/2} overflows before K does; the log form tells without raising.
     log_rate = 1.5 * math.log(params.E0 * K) - 0.5 * math.log(params.alpha) if K > 0 else 0.0
     if not math.isfinite(K) or log_rate > math.log(np.finfo(float).max):
-        raise InputError(
-            f"the strain rate (E0 K)^(3/2)/√α overflows double precision at θ = "
-            f"{theta_deg:g}° (E0 = {params.E0:g}, α = {params.alpha:g}); use a smaller E0 "
-            "or a larger α")
+        raise InputError(f"the strain rate (E0 K)^(3/2)/√α overflows double precision at θ = "
+                         f"{theta_deg:g}° (E0 = {params.E0:g}, α = {params.alpha:g}); use a "
+                         "smaller E0 or a larger α")
     return ShearCellState(float(theta_deg), zeta, phi, True, 1.0 / (params.gamma * zeta),
                           params.E0 * K / params.alpha, math.exp(log_rate))
 

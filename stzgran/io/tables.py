@@ -319,8 +319,7 @@ def load_outcomes_table(path, theta_col: str, H_col: str, outcome_col: str) -> O
     for i, label in enumerate(labels):
         if label not in OUTCOME_LABELS:
             raise InputError(f"{where}, column {outcome_col!r}, row {lines[i]}: outcome "
-                             f"{cells[outcome_col][i]!r} is not one of "
-                             f"{', '.join(OUTCOME_LABELS)}")
+                             f"{cells[outcome_col][i]!r} is not one of {', '.join(OUTCOME_LABELS)}")
     flows = np.array([label == "flows" for label in labels], dtype=bool)
     return OutcomesTable(theta, H, flows, str(path), roles)
 
