@@ -3,8 +3,6 @@ states, the jamming threshold H_stop(θ) = (2ℓ/q) arctan(1/q), q = √(γ tan�
 and the H_stop laws it is compared with. Equations and derivations: ``docs/model.md``.
 """
 
-from __future__ import annotations
-
 import functools
 import math
 from dataclasses import dataclass

@@ -3,8 +3,6 @@
 message names the option as typed). Units: ``docs/conventions.md``.
 """
 
-from __future__ import annotations
-
 import math
 from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path

@@ -1,8 +1,6 @@
 """Least-squares fits of scaling laws (log-log slopes, power laws, proportionality), each with
 its ordinary least-squares standard error: the one home of every measured exponent."""
 
-from __future__ import annotations
-
 import math
 from dataclasses import dataclass
 

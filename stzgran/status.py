@@ -2,8 +2,6 @@
 ``str``), the result protocol and the two exceptions the command line reports in one line
 (:class:`InputError`: exit 2, :class:`SolverError`: exit 1)."""
 
-from __future__ import annotations
-
 import math
 from enum import Enum
 

@@ -2,8 +2,6 @@
 output (:class:`OutputSet`): a failed or interrupted command leaves its folder as it was.
 """
 
-from __future__ import annotations
-
 import csv
 import io
 import json
@@ -11,7 +9,6 @@ import math
 import os
 import platform
 import shutil
-import stat
 import sys
 import tempfile
 import time
@@ -133,8 +130,8 @@ class OutputSet:
             for name in self._staged:
                 dest = self.out_dir / name
                 if dest.exists() and not dest.is_file():
-                    raise InputError(f"--out {str(self.out_dir)!r}: {str(dest)!r} is not a "
-                                     "file; remove it or choose another folder")
+                    raise InputError(f"--out {str(self.out_dir)!r}: {str(dest)!r} is in the "
+                                     "way, not a file; remove it or choose another folder")
             umask = os.umask(0)
             os.umask(umask)
             for src in self._staged.values():
@@ -211,10 +208,10 @@ def check_out_dir(path, stem=None) -> Path:
 
 def _kind(path: Path) -> str:
     """What ``path`` is, in words: a folder, a device, a pipe or socket, a file."""
-    mode = path.stat().st_mode
-    kinds = ((stat.S_ISDIR, "a folder"), (stat.S_ISCHR, "a device"), (stat.S_ISBLK, "a device"),
-             (stat.S_ISFIFO, "a pipe or socket"), (stat.S_ISSOCK, "a pipe or socket"))
-    return next((word for test, word in kinds if test(mode)), "a file")
+    kinds = ((path.is_dir, "a folder"), (path.is_char_device, "a device"),
+             (path.is_block_device, "a device"), (path.is_fifo, "a pipe or socket"),
+             (path.is_socket, "a pipe or socket"))
+    return next((word for test, word in kinds if test()), "a file")
 
 
 def csv_text(rows, columns, float_format: str = "%.10g") -> str:

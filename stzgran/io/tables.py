@@ -3,8 +3,6 @@ outcomes and surface velocities. CSV with a header row, ``#`` comments and blank
 skipped; every bad file, column or cell is one InputError naming file, column and line.
 """
 
-from __future__ import annotations
-
 import csv
 from dataclasses import dataclass, replace
 from importlib import resources
