@@ -139,15 +139,9 @@ def _scalar_or_array(h):
 
 @dataclass(frozen=True)
 class ShearCellState:
-    """Steady state of a uniform shear cell at stress ratio ζ = tan θ.
-
-    Attributes
-    ----------
-    theta_deg, zeta, coulomb_angle_deg : float — θ (degrees), ζ = tan θ and Φ (degrees)
-    flows : bool — whether the stable flowing branch exists (ζ > tan Φ)
-    Delta, temperature_per_stress, strain_rate_per_sqrt_stress : float — Δ = 1/(γζ),
-        T/σ = E0 K(ζ)/α and ε̇/√σ = (E0 K)^{3/2}/√α when it flows; NaN, 0 and 0 when jammed
-    """
+    """Steady state of a uniform shear cell at θ (degrees), ζ = tan θ, Coulomb angle Φ (degrees):
+    when it ``flows`` (ζ > tan Φ), Δ = 1/(γζ), T/σ = E0 K(ζ)/α and ε̇/√σ = (E0 K)^{3/2}/√α;
+    NaN, 0 and 0 when jammed."""
 
     theta_deg: float
     zeta: float
@@ -178,15 +172,9 @@ def shear_cell(theta_deg: float, params: STZParameters) -> ShearCellState:
 
 @dataclass(frozen=True)
 class DepthProfile:
-    """The fields of a layer through its depth, the base of every profile result.
-
-    Attributes
-    ----------
-    theta_deg, H : float — angle (degrees) and layer height (unit of ℓ)
-    y : ndarray, shape (n,) — heights of the nodes above the rough base, 0 ≤ y ≤ H
-    Delta, T, strain_rate, omega, u : ndarray, shape (n,) — STZ bias Δ (NaN where jammed),
-        temperature, ε̇ (du/dy = 2 ε̇), nonlocal creation rate ω, velocity (u(0) = 0)
-    """
+    """The fields of a layer through its depth, the base of every profile result: angle θ
+    (degrees), height H (unit of ℓ), node heights 0 ≤ y ≤ H above the rough base and there Δ
+    (NaN where jammed), T, ε̇ (du/dy = 2 ε̇), ω and u (u(0) = 0), arrays of shape (n,)."""
 
     theta_deg: float
     H: float

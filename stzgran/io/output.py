@@ -36,8 +36,7 @@ STABILITY_COLUMNS = ("set", "gamma", "mu", "ell", "coulomb_angle_deg", "theta_de
 
 #: Output sets open now (files being staged: drawn, written, renamed).
 _STAGING = 0
-#: Called after every staged file and before a set publishes: the command line's hook raises
-#: an interrupt or time limit deferred meanwhile, and the set is discarded whole.
+#: Called after each staged file and before publishing: raises a deferred interrupt or time limit.
 _BEFORE_PUBLISH = [lambda: None]
 
 
@@ -127,14 +126,13 @@ class OutputSet:
         InputError, and nothing published, if a non-file is in the way of an output."""
         final = []
         try:
-            for name in self._staged:
+            umask = os.umask(0)
+            os.umask(umask)
+            for name, src in self._staged.items():
                 dest = self.out_dir / name
                 if dest.exists() and not dest.is_file():
                     raise InputError(f"--out {str(self.out_dir)!r}: {str(dest)!r} is in the "
                                      "way, not a file; remove it or choose another folder")
-            umask = os.umask(0)
-            os.umask(umask)
-            for src in self._staged.values():
                 os.chmod(src, 0o666 & ~umask)  # tempfile's files are 0600
             for name, src in self._staged.items():
                 os.replace(src, self.out_dir / name)

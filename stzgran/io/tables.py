@@ -53,15 +53,9 @@ BUNDLED_TABLES = (
 
 @dataclass(frozen=True)
 class HstopTable:
-    """An H_stop(θ) table.
-
-    Attributes
-    ----------
-    theta_deg, hstop : ndarray, shape (n,) — angles in (0°, 90°) (degrees); H_stop > 0 (unit
-        of its column: bead diameters for ``hstop_d``)
-    source, theta_column, hstop_column : str — file the table came from, columns used
-    bundled_entry : BundledTable or None — the bundled table it is, if one
-    """
+    """An H_stop(θ) table of ``source``: angles ``theta_deg`` in (0°, 90°) and heights ``hstop`` > 0
+    (the unit of ``hstop_column``: bead diameters for ``hstop_d``), arrays of shape (n,);
+    ``bundled_entry`` is the bundled table it is, if one."""
 
     theta_deg: np.ndarray
     hstop: np.ndarray
