@@ -74,8 +74,7 @@ USABLE_RANGE = (1e-8, 1e8)
 
 
 def check_usable(params: STZParameters, source: str = "") -> STZParameters:
-    """``params`` if every value lies in :data:`USABLE_RANGE`, else an InputError naming the
-    first that does not (and ``source``, e.g. a config file)."""
+    """``params`` if each value is in :data:`USABLE_RANGE`, else an InputError naming ``source``."""
     lo, hi = USABLE_RANGE
     for name in STZParameters.names():
         value = getattr(params, name)

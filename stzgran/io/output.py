@@ -77,7 +77,6 @@ class OutputSet:
         finally:
             self.discard()
             _STAGING -= 1
-        return False
 
     def _stage_path(self, name: str) -> Path:
         if self._staging is None:
@@ -88,8 +87,7 @@ class OutputSet:
                 self._created = missing[::-1]
                 self._staging = Path(tempfile.mkdtemp(prefix=".stzgran-staging-",
                                                       dir=self.out_dir))
-            except OSError as exc:
-                self.discard()
+            except OSError as exc:  # __exit__ removes what was created
                 raise _unwritable(self.out_dir, exc) from None
         self._staged[name] = self._staging / name
         return self._staged[name]
@@ -225,8 +223,7 @@ def csv_text(rows, columns, float_format: str = "%.10g") -> str:
 
 
 def jsonable(obj):
-    """``obj`` with numpy values as lists and numbers, paths as text, and non-finite floats
-    as "inf", "-inf" and "nan" (JSON has no such numbers)."""
+    """``obj`` with numpy values as lists and numbers, paths as text, non-finite floats as words."""
     if isinstance(obj, dict):
         return {str(k): jsonable(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
