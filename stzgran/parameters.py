@@ -1,11 +1,7 @@
-"""What a run is given: the STZ parameters, the TOML configuration file that sets them
-(``configs/lemaitre2002.toml``), and the one check of each kind of numerical setting.
-
-Units: ``docs/conventions.md``. The checks sit below the command line, since a study may be
-called without it; their messages name the option as typed.
+"""What a run is given: the STZ parameters, the TOML file that sets them
+(``configs/lemaitre2002.toml``) and the one check of each kind of numerical setting (its
+message names the option as typed). Units: ``docs/conventions.md``.
 """
-
-from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, fields, replace
@@ -26,9 +22,8 @@ PARAMETER_DOCS = {
 
 @dataclass(frozen=True)
 class STZParameters:
-    """Parameters of Lemaître's STZ model (meanings: :data:`PARAMETER_DOCS`), each finite
-    and positive. The defaults, and their one home, are the paper's: (γ, μ, ℓ) its fit of
-    Fig. 1(d), E0 = α = ε0 = 1 (scales the paper does not fit)."""
+    """Parameters of Lemaître's STZ model (:data:`PARAMETER_DOCS`), each finite and positive;
+    the defaults are the paper's fit of Fig. 1(d), E0 = α = ε0 = 1 (scales it does not fit)."""
 
     gamma: float = 10.23
     mu: float = 0.98
@@ -74,23 +69,20 @@ class STZParameters:
 
 #: The paper's parameter set (Lemaître 2002, Fig. 1(d)): the defaults.
 PAPER_PARAMETERS = STZParameters()
-#: Usable range of a parameter given on the command line or in a config file: beyond it
-#: the ratio of the model's fastest to slowest time scale approaches 1/ε_machine.
+#: Usable range of a given parameter: beyond it the model's time scales span 1/ε_machine.
 USABLE_RANGE = (1e-8, 1e8)
 
 
 def check_usable(params: STZParameters, source: str = "") -> STZParameters:
-    """``params`` if every value lies in :data:`USABLE_RANGE`, else an InputError naming
-    the first that does not (and ``source``, e.g. a config file)."""
+    """``params`` if each value is in :data:`USABLE_RANGE`, else an InputError naming ``source``."""
     lo, hi = USABLE_RANGE
     for name in STZParameters.names():
         value = getattr(params, name)
         if not lo <= value <= hi:
             where = f" ({source})" if source else ""
-            raise InputError(
-                f"parameter {name} = {value:g}{where} is outside the usable range "
-                f"{lo:g} … {hi:g}: beyond it the model's rates and time scales leave double "
-                "precision; give a value in that range")
+            raise InputError(f"parameter {name} = {value:g}{where} is outside the usable range "
+                             f"{lo:g} … {hi:g}, where the model's time scales fit in double "
+                             "precision; give a value in that range")
     return params
 
 
@@ -128,8 +120,8 @@ def load_config(path) -> STZParameters:
 
 
 def resolve_parameters(config=None, overrides=None) -> STZParameters:
-    """Parameters from an optional config file (default: the paper's), then the
-    ``overrides`` mapping (its ``None`` entries ignored)."""
+    """Parameters of an optional config file (default: the paper's) with ``overrides``
+    (``{name: value}``, ``None`` values ignored)."""
     params = load_config(config) if config is not None else STZParameters()
     changes = {k: v for k, v in (overrides or {}).items() if v is not None}
     return params.with_(**changes) if changes else params
@@ -142,9 +134,8 @@ def check_positive(option: str, value: float) -> float:
     return value
 
 
-#: Tightest relative tolerance: below a few hundred ulps rounding decides the error.
+#: Range of a relative tolerance: below, rounding decides the error; above, it locates nothing.
 MIN_RTOL = 1e-12
-#: Loosest relative tolerance: above it a bracket or an estimate locates nothing.
 MAX_RTOL = 0.1
 
 

@@ -1,9 +1,5 @@
-"""Least-squares fits of scaling laws (log-log slopes, power laws, proportionality), each
-with its ordinary least-squares standard error: the one home of the slope every room
-measures exponents with.
-"""
-
-from __future__ import annotations
+"""Least-squares fits of scaling laws (log-log slopes, power laws, proportionality), each with
+its ordinary least-squares standard error: the one home of every measured exponent."""
 
 import math
 from dataclasses import dataclass
@@ -32,13 +28,8 @@ def loglog_slope(x, y, *, magnitude: bool = False) -> float:
 
 @dataclass(frozen=True)
 class PowerLawFit:
-    """y ≈ prefactor · x^exponent, fitted on (log x, log y).
-
-    Attributes
-    ----------
-    exponent, exponent_se : float — slope and its standard error (NaN with two points)
-    prefactor : float — exp(intercept)
-    """
+    """y ≈ prefactor · x^exponent fitted on (log x, log y); ``exponent_se`` is the slope's
+    standard error (NaN with two points), ``prefactor`` exp(intercept)."""
 
     exponent: float
     exponent_se: float
@@ -79,15 +70,8 @@ def power_law_fit(x, y) -> PowerLawFit:
 
 @dataclass(frozen=True)
 class ProportionalFit:
-    """y ≈ β x (a line through the origin).
-
-    Attributes
-    ----------
-    beta, beta_se : float — least-squares slope and its standard error
-    relative_scatter : float — RMS of y/(β x) − 1
-    max_relative_deviation : float — largest |y/(β x) − 1|
-    n : int — number of points
-    """
+    """y ≈ β x through the origin: slope ``beta`` and its standard error, RMS and largest
+    |y/(β x) − 1| (``relative_scatter``, ``max_relative_deviation``), ``n`` points."""
 
     beta: float
     beta_se: float

@@ -1,13 +1,6 @@
-"""How a computation ended: the status vocabulary, the result protocol and the two
-exceptions that carry a status.
-
-Members of :class:`Status`, :class:`Verdict` and :class:`Check` are ``str`` subclasses:
-they compare, serialise and format as their words (the CSV and sidecar ``status``). The
-command line turns an :class:`InputError` into one line and exit 2, a
-:class:`SolverError` into one line with the solver's status and exit 1.
-"""
-
-from __future__ import annotations
+"""How a computation ended: the status vocabulary (words that compare, serialise and format as
+``str``), the result protocol and the two exceptions the command line reports in one line
+(:class:`InputError`: exit 2, :class:`SolverError`: exit 1)."""
 
 import math
 from enum import Enum
@@ -16,11 +9,8 @@ from enum import Enum
 class Word(str, Enum):
     """An enum member that is its word wherever a string is expected."""
 
-    def __str__(self) -> str:
+    def __str__(self) -> str:  # Enum formats with str() once it is overridden
         return self.value
-
-    def __format__(self, spec: str) -> str:
-        return format(self.value, spec)
 
 
 class Status(Word):
@@ -70,7 +60,6 @@ class Outcome:
 
     @property
     def ok(self) -> bool:
-        """``status.ok``: the numbers can be used as they stand."""
         return Status(self.status).ok
 
 
@@ -90,14 +79,8 @@ class Check(Word):
 
 
 def shown_against(value: float, bound: float, digits: int = 2) -> str:
-    """``value`` to ``digits`` significant digits, or as many more as it takes to read on
-    its own side of ``bound`` (1.03e-8 against 1e-8 reads "1.03e-08", not "1e-08").
-
-    Parameters
-    ----------
-    value, bound : float — the number shown and the one it is compared with (a tolerance)
-    digits : int — significant digits when they suffice
-    """
+    """``value`` to ``digits`` significant digits, or as many more as it takes to read on its
+    own side of ``bound``, a tolerance (1.03e-8 against 1e-8 reads "1.03e-08", not "1e-08")."""
     if not (math.isfinite(value) and math.isfinite(bound)):
         return f"{value:.{digits}g}"
     for d in range(digits, 18):
@@ -119,8 +102,7 @@ class SolverError(RuntimeError):
     ----------
     message : str — what failed, in one line
     status : Status — why it failed; default ``Status.NOT_CONVERGED``
-    iterations : int, optional — iterations performed before giving up
-    residual : float, optional — last residual norm
+    iterations, residual : int and float, optional — iterations performed, last residual norm
     """
 
     def __init__(self, message, status=Status.NOT_CONVERGED, iterations=None, residual=None):

@@ -1,12 +1,6 @@
-"""Writing a command's results: the columns of every CSV, the sidecar every command writes
-beside them, and atomic output.
-
-A command checks its output folder before any work (:func:`check_out_dir`), then stages
-its files in an :class:`OutputSet` (a hidden folder inside the output folder) and renames
-them into place together: a failed or interrupted command leaves the folder as it was.
+"""Writing a command's results: the columns of every CSV, the sidecar beside them, and atomic
+output (:class:`OutputSet`): a failed or interrupted command leaves its folder as it was.
 """
-
-from __future__ import annotations
 
 import csv
 import io
@@ -15,7 +9,6 @@ import math
 import os
 import platform
 import shutil
-import stat
 import sys
 import tempfile
 import time
@@ -41,20 +34,16 @@ STABILITY_COLUMNS = ("set", "gamma", "mu", "ell", "coulomb_angle_deg", "theta_de
                      "outcome", "status", "iterations", "value", "exact_value", "time_s",
                      "cpu_s", "naive_verdict", "naive_outcome", "message")
 
-#: True while :meth:`OutputSet.commit` renames files into place.
-_COMMITTING = False
 #: Output sets open now (files being staged: drawn, written, renamed).
 _STAGING = 0
-#: Called after every staged file and before a set publishes; the command line's hook
-#: raises an interrupt or time limit deferred meanwhile, and the set is discarded whole.
+#: Called after each staged file and before publishing: raises a deferred interrupt or time limit.
 _BEFORE_PUBLISH = [lambda: None]
 
 
 def committing() -> bool:
-    """Whether a result set is being staged or published right now: an interrupt then waits
-    for the end of the file being written (a signal inside a library writing a PNG can leave
-    it half-written or surface as an unrelated error)."""
-    return _COMMITTING or _STAGING > 0
+    """Whether a result set is being staged or published: an interrupt then waits for the end
+    of the file being written (a signal inside a library writing a PNG can corrupt it)."""
+    return _STAGING > 0
 
 
 def before_publish(hook) -> None:
@@ -63,24 +52,16 @@ def before_publish(hook) -> None:
 
 
 class OutputSet:
-    """Stage output files and publish them together.
-
-    A context manager: leaving the block normally commits, any exception (Ctrl-C too)
-    discards. The staging folder sits inside the output folder, so publishing is one atomic
-    rename per file; it, and any output folder this set created, go on every path out.
-
-    Parameters
-    ----------
-    out_dir : str or Path — destination folder (created at the first staged file)
-    """
+    """Stage output files in a hidden folder inside ``out_dir`` (created at the first file) and
+    publish them together, one atomic rename each, when the ``with`` block ends normally; any
+    exception (Ctrl-C too) discards them and any folder the set created."""
 
     def __init__(self, out_dir):
         self.out_dir = Path(out_dir)
         self._staging = None
         self._created = []
         self._staged = {}
-        #: Final paths, filled in by :meth:`commit`.
-        self.written = []
+        self.written = []  # the final paths, filled in by commit()
 
     def __enter__(self):
         global _STAGING
@@ -94,22 +75,19 @@ class OutputSet:
                 _BEFORE_PUBLISH[0]()  # an interrupt deferred while staging stops here
                 self.commit()
         finally:
-            self.discard()  # a no-op after a commit
+            self.discard()
             _STAGING -= 1
-        return False
 
     def _stage_path(self, name: str) -> Path:
         if self._staging is None:
             check_out_dir(self.out_dir)
             try:
                 missing = [p for p in (self.out_dir, *self.out_dir.parents) if not p.exists()]
-                for folder in reversed(missing):
-                    folder.mkdir()
+                self.out_dir.mkdir(parents=True, exist_ok=True)
                 self._created = missing[::-1]
                 self._staging = Path(tempfile.mkdtemp(prefix=".stzgran-staging-",
                                                       dir=self.out_dir))
-            except OSError as exc:
-                self.discard()
+            except OSError as exc:  # __exit__ removes what was created
                 raise _unwritable(self.out_dir, exc) from None
         self._staged[name] = self._staging / name
         return self._staged[name]
@@ -125,16 +103,14 @@ class OutputSet:
 
     def write_csv(self, name: str, frame, float_format="%.10g") -> None:
         """Stage a pandas DataFrame as CSV (no index)."""
-        frame.to_csv(self._stage_path(name), index=False, float_format=float_format)
-        _BEFORE_PUBLISH[0]()
+        self.write_text(name, frame.to_csv(index=False, float_format=float_format))
 
     def write_rows(self, name: str, rows, columns, float_format="%.10g") -> None:
         """Stage rows (dicts) under a header of ``columns`` (:func:`csv_text`)."""
         self.write_text(name, csv_text(rows, columns, float_format))
 
     def save_figure(self, name: str, fig, dpi=120, tight=True) -> None:
-        """Stage a matplotlib figure and close it (``tight``: crop to the drawn content, at
-        the cost of a second layout pass)."""
+        """Stage a matplotlib figure and close it (``tight``: crop to the drawn content)."""
         from matplotlib import pyplot  # loaded already: the figure was drawn with it
 
         try:
@@ -146,20 +122,16 @@ class OutputSet:
     def commit(self) -> list[Path]:
         """Move every staged file into the output folder and return the final paths; an
         InputError, and nothing published, if a non-file is in the way of an output."""
-        global _COMMITTING
         final = []
         try:
-            for name in self._staged:
+            umask = os.umask(0)
+            os.umask(umask)
+            for name, src in self._staged.items():
                 dest = self.out_dir / name
                 if dest.exists() and not dest.is_file():
                     raise InputError(f"--out {str(self.out_dir)!r}: {str(dest)!r} is in the "
-                                     "way and is not a file; remove it or choose another "
-                                     "folder")
-            umask = os.umask(0)
-            os.umask(umask)
-            for src in self._staged.values():
+                                     "way, not a file; remove it or choose another folder")
                 os.chmod(src, 0o666 & ~umask)  # tempfile's files are 0600
-            _COMMITTING = True
             for name, src in self._staged.items():
                 os.replace(src, self.out_dir / name)
                 final.append(self.out_dir / name)
@@ -167,9 +139,6 @@ class OutputSet:
                 self._created = []  # the folders now hold results: keep them
         except OSError as exc:
             raise _unwritable(self.out_dir, exc) from None
-        finally:
-            _COMMITTING = False
-            self.discard()
         self.written = final
         return final
 
@@ -192,12 +161,8 @@ def _unwritable(out_dir: Path, exc: OSError) -> InputError:
 
 
 def check_out_dir(path, stem=None) -> Path:
-    """``path`` if it can take a command's outputs, else an InputError saying what is in the
-    way and what to do; nothing is left behind.
-
-    It must be a writable folder or creatable as one, not a device or special file; with
-    ``stem``, an existing ``<stem>.csv``, ``.png`` or ``.json`` in it must be a regular file.
-    """
+    """``path`` if it is a writable folder or can be created as one (and, with ``stem``, any
+    ``<stem>.csv/.png/.json`` in it is a regular file), else an InputError saying what to do."""
     if not str(path).strip():  # Path("") would be the current folder
         raise InputError("--out is empty; give a folder, e.g. --out results")
     path = Path(path)
@@ -239,10 +204,10 @@ def check_out_dir(path, stem=None) -> Path:
 
 def _kind(path: Path) -> str:
     """What ``path`` is, in words: a folder, a device, a pipe or socket, a file."""
-    mode = path.stat().st_mode
-    kinds = ((stat.S_ISDIR, "a folder"), (stat.S_ISCHR, "a device"), (stat.S_ISBLK, "a device"),
-             (stat.S_ISFIFO, "a pipe or socket"), (stat.S_ISSOCK, "a pipe or socket"))
-    return next((word for test, word in kinds if test(mode)), "a file")
+    kinds = ((path.is_dir, "a folder"), (path.is_char_device, "a device"),
+             (path.is_block_device, "a device"), (path.is_fifo, "a pipe or socket"),
+             (path.is_socket, "a pipe or socket"))
+    return next((word for test, word in kinds if test()), "a file")
 
 
 def csv_text(rows, columns, float_format: str = "%.10g") -> str:
@@ -258,8 +223,7 @@ def csv_text(rows, columns, float_format: str = "%.10g") -> str:
 
 
 def jsonable(obj):
-    """``obj`` with numpy values as lists and numbers, paths as text, and non-finite floats
-    as "inf", "-inf" and "nan" (JSON has no such numbers)."""
+    """``obj`` with numpy values as lists and numbers, paths as text, non-finite floats as words."""
     if isinstance(obj, dict):
         return {str(k): jsonable(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
@@ -276,15 +240,6 @@ def to_json(obj) -> str:
     return json.dumps(jsonable(obj), indent=2, sort_keys=False) + "\n"
 
 
-def library_version(name: str) -> str:
-    """The version of the library ``name``, without importing it (for the sidecar)."""
-    if name in sys.modules:
-        return sys.modules[name].__version__
-    from importlib import metadata
-
-    return metadata.version(name)
-
-
 def sidecar(command: str, params, *, method=None, settings=None, status="ok",
             wall_time_s=None, results=None, argv=None) -> dict:
     """The metadata every command writes next to its results (``<command>.json``).
@@ -293,13 +248,14 @@ def sidecar(command: str, params, *, method=None, settings=None, status="ok",
     ----------
     command : str — subcommand name
     params : STZParameters — the full parameter set used
-    method : str, optional — numerical method (or "closed-form")
-    settings : dict, optional — method settings (grid, tolerances, …)
+    method, settings : str and dict, optional — numerical method and its settings
     status : str — overall status of the run, a :class:`~stzgran.status.Status` word
     wall_time_s : float, optional — wall time of the computation (seconds)
     results : dict, optional — command-specific results
     argv : list of str, optional — command line (default: ``sys.argv``)
     """
+    from importlib import metadata  # the libraries' versions without importing them
+
     return {
         "stzgran_version": stzgran.__version__,
         "command": command,
@@ -313,8 +269,8 @@ def sidecar(command: str, params, *, method=None, settings=None, status="ok",
         "status": status,
         "wall_time_s": wall_time_s,
         "environment": {"python": platform.python_version(),
-                        "numpy": library_version("numpy"),
-                        "scipy": library_version("scipy"),
+                        "numpy": metadata.version("numpy"),
+                        "scipy": metadata.version("scipy"),
                         "platform": platform.platform()},
         "results": results or {},
     }

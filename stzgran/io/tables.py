@@ -1,13 +1,7 @@
 """Reading the tables a user fits: H_stop(θ) tables (bundled or the user's own), flow/arrest
-outcome tables and surface-velocity tables.
-
-Each is a CSV file with a header row; ``#`` lines are comments, blank lines skipped. Every
-bad file, column or cell is one InputError naming the file, the column and the line. The
-bundled tables are sampled from empirical fit laws, not raw measurements
-(``stzgran/data/README.md``).
+outcomes and surface velocities. CSV with a header row, ``#`` comments and blank lines
+skipped; every bad file, column or cell is one InputError naming file, column and line.
 """
-
-from __future__ import annotations
 
 import csv
 from dataclasses import dataclass, replace
@@ -26,16 +20,14 @@ DEFAULT_HSTOP_COLUMN = "hstop_d"
 BUNDLED_CAPTION = "sampled from an empirical fit law (not raw measurements)"
 #: The labels an outcome cell may hold (case and surrounding blanks ignored).
 OUTCOME_LABELS = ("flows", "stops")
-#: Largest data file ``fit`` reads (bytes) and most rows it fits: its leave-one-out scores
-#: refit a table many times (``benchmarks/fit_timing.py``).
+#: Largest data file ``fit`` reads (bytes) and most rows it fits (its leave-one-out refits).
 MAX_TABLE_BYTES = 1_000_000
 MAX_TABLE_ROWS = 20_000
 
 
 @dataclass(frozen=True)
 class BundledTable:
-    """One of the package's H_stop tables: ``name`` (what ``--data`` accepts), ``file`` (in
-    ``stzgran/data``) and ``provenance`` (one line: the law, its source, how it was sampled)."""
+    """A bundled H_stop table: ``--data`` name, file in ``stzgran/data``, one-line provenance."""
 
     name: str
     file: str
@@ -61,25 +53,21 @@ BUNDLED_TABLES = (
 
 @dataclass(frozen=True)
 class HstopTable:
-    """An H_stop(θ) table.
-
-    Attributes
-    ----------
-    theta_deg : ndarray, shape (n,) — angles (degrees), in (0°, 90°)
-    hstop : ndarray, shape (n,) — H_stop > 0, in the column's unit (bead diameters for ``hstop_d``)
-    source : str — file the table came from
-    theta_column, hstop_column : str — columns used
-    bundled : bool — whether it is one of the package's tables (sampled from a fit law)
-    bundled_entry : BundledTable or None — which one, when ``bundled``
-    """
+    """An H_stop(θ) table of ``source``: angles ``theta_deg`` in (0°, 90°) and heights ``hstop`` > 0
+    (the unit of ``hstop_column``: bead diameters for ``hstop_d``), arrays of shape (n,);
+    ``bundled_entry`` is the bundled table it is, if one."""
 
     theta_deg: np.ndarray
     hstop: np.ndarray
     source: str
     theta_column: str
     hstop_column: str
-    bundled: bool
     bundled_entry: BundledTable | None = None
+
+    @property
+    def bundled(self) -> bool:
+        """Whether it is one of the package's tables (sampled from a fit law)."""
+        return self.bundled_entry is not None
 
     @property
     def label(self) -> str:
@@ -179,9 +167,7 @@ def check_distinct_columns(**columns) -> None:
     values the column names (None: not given)."""
     seen = {}
     for option, name in columns.items():
-        if name is None:
-            continue
-        if name in seen:
+        if name is not None and name in seen:
             raise InputError(f"column {name!r} is named by both --{seen[name]} and "
                              f"--{option}; each role needs its own column")
         seen[name] = option
@@ -189,18 +175,13 @@ def check_distinct_columns(**columns) -> None:
 
 def bundled_table_path(name: str = DEFAULT_TABLE) -> Path:
     """Path of a bundled table inside the installed package."""
-    path = Path(str(resources.files("stzgran") / "data" / name))
-    if not path.is_file():
-        raise InputError(f"bundled table {name!r} not found in the installed package")
-    return path
+    return Path(str(resources.files("stzgran") / "data" / name))
 
 
 def _bundled_by_file(path: Path) -> BundledTable | None:
     """The registry entry of a file inside the package's data folder, else None."""
-    path = Path(path)
-    if not path.is_file() or path.resolve().parent != bundled_table_path().resolve().parent:
-        return None
-    return next((t for t in BUNDLED_TABLES if t.file == path.name), None)
+    inside = Path(path).resolve().parent == bundled_table_path().resolve().parent
+    return next((t for t in BUNDLED_TABLES if inside and t.file == Path(path).name), None)
 
 
 def resolve_data(source=None) -> tuple:
@@ -212,11 +193,9 @@ def resolve_data(source=None) -> tuple:
         return bundled_table_path(entry.file), entry
     path = Path(str(source))
     if not path.is_file():
-        raise InputError(f"data file {str(source)!r} not found; give the path of a CSV file "
-                         "with a header row, a column of angles θ in degrees and one column "
-                         "of H_stop in any length unit (it becomes the unit of ℓ), one row "
-                         f"per angle, or a bundled table's name ({', '.join(by_name)}; see "
-                         "stzgran fit --list-data)")
+        raise InputError(f"data file {str(source)!r} not found; give a CSV file with a header "
+                         "row, a column of θ in degrees and one of H_stop, or a bundled "
+                         f"table's name ({', '.join(by_name)}; see stzgran fit --list-data)")
     return path, _bundled_by_file(path)
 
 
@@ -228,7 +207,7 @@ def load_hstop_table(path=None, theta_col: str = DEFAULT_THETA_COLUMN,
     ----------
     path : str or Path, optional — a CSV file or a bundled table's name (:func:`resolve_data`)
     theta_col, hstop_col : str — columns holding θ (degrees) and H_stop
-    min_rows : int — fewest rows accepted (e.g. the number of free parameters of a fit)
+    min_rows : int — fewest rows accepted (e.g. a fit's number of free parameters)
     """
     path, entry = resolve_data(path)
     where = f"data file {str(path)!r}"
@@ -236,13 +215,13 @@ def load_hstop_table(path=None, theta_col: str = DEFAULT_THETA_COLUMN,
                                               (hstop_col, "--hstop-col")), min_rows)
     theta = numeric_column(cells[theta_col], theta_col, where, lines, angles=True)
     hstop = numeric_column(cells[hstop_col], hstop_col, where, lines, positive="H_stop")
-    return HstopTable(theta, hstop, str(path), theta_col, hstop_col, entry is not None, entry)
+    return HstopTable(theta, hstop, str(path), theta_col, hstop_col, entry)
 
 
 def mark_bundled(table: HstopTable) -> HstopTable:
     """The table, marked bundled when read by path from the package's own data folder."""
     entry = None if table.bundled else _bundled_by_file(Path(table.source))
-    return replace(table, bundled=True, bundled_entry=entry) if entry is not None else table
+    return replace(table, bundled_entry=entry) if entry is not None else table
 
 
 def as_hstop_table(table, theta_col: str | None = None,
@@ -262,7 +241,7 @@ def as_hstop_table(table, theta_col: str | None = None,
                          f"{', '.join(map(str, table.columns))}")
     theta = numeric_column(table[theta_col].tolist(), theta_col, where, angles=True)
     values = numeric_column(table[hstop_col].tolist(), hstop_col, where, positive="H_stop")
-    return HstopTable(theta, values, "DataFrame", theta_col, hstop_col, False)
+    return HstopTable(theta, values, "DataFrame", theta_col, hstop_col)
 
 
 def check_file_size(path) -> None:
@@ -293,10 +272,8 @@ def load_sigma(path, column: str, n: int) -> np.ndarray:
 
 def sanity_warnings(theta_deg, hstop) -> list:
     """One-line warnings about a table that parses but looks wrong (the fit goes on)."""
-    theta = np.asarray(theta_deg, dtype=float)
-    h = np.asarray(hstop, dtype=float)
-    out = []
-    # 1 rad = 57°; measured tables span one to two decades; replicates scatter by 10–20 %.
+    theta, h = np.asarray(theta_deg, dtype=float), np.asarray(hstop, dtype=float)
+    out = []  # 1 rad = 57°; measured tables span 1–2 decades, replicates scatter 10–20 %
     if np.all(theta < 1.0):
         out.append(f"every angle is below 1° (largest {theta.max():.3g}°): are they in "
                    "radians? --theta-col must be in degrees")
@@ -304,10 +281,8 @@ def sanity_warnings(theta_deg, hstop) -> list:
     if decades > 6.0:
         out.append(f"the heights span {decades:.1f} decades ({h.min():.3g} to {h.max():.3g}), "
                    "more than 6: check the H_stop column and its unit")
-    values, inverse, counts = np.unique(theta, return_inverse=True, return_counts=True)
-    bad = [(values[k], h[inverse == k].min(), h[inverse == k].max())
-           for k in np.flatnonzero(counts > 1)
-           if h[inverse == k].max() / h[inverse == k].min() > 2.0]
+    spans = [(t, h[theta == t].min(), h[theta == t].max()) for t in np.unique(theta)]
+    bad = [(t, lo, hi) for t, lo, hi in spans if hi / lo > 2.0]
     if bad:
         th, lo, hi = bad[0]
         more = f" (and {len(bad) - 1} more angles)" if len(bad) > 1 else ""
@@ -336,8 +311,7 @@ def load_outcomes_table(path, theta_col: str, H_col: str, outcome_col: str) -> O
     for i, label in enumerate(labels):
         if label not in OUTCOME_LABELS:
             raise InputError(f"{where}, column {outcome_col!r}, row {lines[i]}: outcome "
-                             f"{cells[outcome_col][i]!r} is not one of "
-                             f"{', '.join(OUTCOME_LABELS)}")
+                             f"{cells[outcome_col][i]!r} is not one of {', '.join(OUTCOME_LABELS)}")
     flows = np.array([label == "flows" for label in labels], dtype=bool)
     return OutcomesTable(theta, H, flows, str(path), roles)
 
