@@ -69,7 +69,9 @@ class StzgranGroup(click.Group):
                 rv = super().main(args, prog_name, complete_var, standalone_mode=False,
                                   **extra)
                 code = rv if isinstance(rv, int) else 0
-                if budget.pending() is not None:
+                # A budget spent while the finished outputs were renamed into place stopped
+                # nothing: the command completed. A Ctrl-C then is still the user's stop.
+                if budget.pending() is budget.Interrupted:
                     click.echo("Error: interrupted while the outputs were renamed into "
                                "place; they are complete", err=True)
                     code = EXIT_INTERRUPTED

@@ -149,7 +149,10 @@ def find_threshold(f: Callable[[float], float], guess: float, rtol: float = 1e-8
                 lo = hi = math.exp(a)
                 return result(lo, Status.CONVERGED, "predicate is zero", EPS)
             b = a + step
-            if (g(b) > 0) != (g(a) > 0) or g(b) == 0.0:
+            if g(b) == 0.0:     # brentq would return at once, with no iteration count
+                lo = hi = math.exp(b)
+                return result(lo, Status.CONVERGED, "predicate is zero", EPS)
+            if (g(b) > 0) != (g(a) > 0):
                 break
             a = b
         else:

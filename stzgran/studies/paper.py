@@ -202,7 +202,7 @@ class PaperSettings:
     independence_thetas_deg: tuple = (21.0, 24.0, 30.0)
     independence_sets: tuple = ((1.0, 1.0), (0.1, 1.0), (10.0, 1.0), (1.0, 0.1),
                                 (1.0, 10.0), (5.0, 0.2))
-    independence_rtol: float = 1e-10
+    independence_rtol: float = 1e-8
     flow_thetas_deg: tuple = (20.0, 21.0, 22.0, 24.0, 26.0, 28.0, 30.0)
     flow_ratios: tuple = (1.1, 1.25, 1.5, 2.0, 3.0, 5.0, 8.0, 12.0, 20.0)
     scaling_E0: tuple = (0.5, 1.0, 2.0, 4.0)

@@ -219,3 +219,17 @@ def test_budgets_nest_and_the_outer_one_wins(monkeypatch):
     import signal
 
     assert signal.getitimer(signal.ITIMER_REAL) == (0.0, 0.0)  # no alarm left behind
+
+
+@pytest.mark.parametrize("late, code", [("TimeLimitReached", 0), ("Interrupted", 130)])
+def test_a_stop_during_the_final_renames_is_reported_for_what_it_is(monkeypatch, tmp_path,
+                                                                     late, code):
+    """The outputs are complete once renamed: a budget spent then stopped nothing (exit 0,
+    no error line); a Ctrl-C then is still reported as the user's stop (exit 130)."""
+    from stzgran import budget
+
+    monkeypatch.setattr(budget, "pending", lambda: getattr(budget, late))
+    result = CliRunner().invoke(main, ["shear", "--theta", "24", "--out", str(tmp_path)])
+    assert result.exit_code == code, result.output
+    assert (tmp_path / "shear.csv").is_file()
+    assert ("interrupted while the outputs were renamed" in result.stderr) == (code == 130)

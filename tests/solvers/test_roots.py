@@ -82,3 +82,10 @@ def test_bad_guess(guess):
 def test_unknown_method():
     with pytest.raises(InputError, match="brentq"):
         find_threshold(PREDICATES["log"], 1.0, 1e-8, method="itp")
+
+
+def test_a_bracket_end_on_the_root_is_the_root():
+    # The expansion from H = 1 by factor 2 lands exactly on the root H = 2.
+    r = find_threshold(lambda H: H - 2.0, 1.0)
+    assert r.ok and r.iterations >= 0 and r.message == "predicate is zero"
+    assert abs(r.root - 2.0) <= 4e-16 * 2.0 and r.lo <= 2.0 <= r.hi
