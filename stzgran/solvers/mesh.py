@@ -234,24 +234,6 @@ class KernelOperator:
         """The discrete operator A⁻¹ M as a dense (N + 1, N + 1) array (for tests)."""
         return self.apply(np.eye(self.mesh.y.size))
 
-    def dense_quadrature_matrix(self) -> np.ndarray:
-        """The exact kernel on the piecewise-linear interpolant, ω = W f, shape (N + 1, N + 1)
-        (an independent O(N²) discretisation, for tests)."""
-        y, ell = self.mesh.y, self.ell
-        n = y.size
-        W = np.zeros((n, n))
-        left, right = y[:-1], y[1:]
-        r = (right - left) / ell
-        g = -np.expm1(-r) / r
-        lower, upper = np.arange(n - 1), np.arange(1, n)
-        for i, yi in enumerate(y):
-            # Hat functions against exp(−|y_i − y'|/ℓ)/(2ℓ): near and far end's weights.
-            above = left >= yi
-            em = np.exp(-np.where(above, left - yi, yi - right) / ell)
-            np.add.at(W[i], np.where(above, lower, upper), 0.5 * em * (1.0 - g))
-            np.add.at(W[i], np.where(above, upper, lower), 0.5 * em * (g - np.exp(-r)))
-        return W
-
 
 def _check_degree(n: int) -> int:
     n = int(n)

@@ -15,11 +15,30 @@ import pytest
 from scipy.integrate import quad
 
 from stzgran.solvers.thresholds import hstop_at, hstop_sweep
-from stzgran.solvers.mesh import KernelOperator
 from stzgran.solvers.mesh import uniform_mesh
 from stzgran.parameters import STZParameters
 from stzgran.model import coulomb_angle, hstop_exact, linear_gain
 from stzgran.status import Status
+
+
+def dense_quadrature_matrix(mesh, ell):
+    """The exact kernel on the piecewise-linear interpolant, ω = W f, shape (N + 1, N + 1)
+    (an independent O(N²) discretisation)."""
+    y = mesh.y
+    n = y.size
+    W = np.zeros((n, n))
+    left, right = y[:-1], y[1:]
+    r = (right - left) / ell
+    g = -np.expm1(-r) / r
+    lower, upper = np.arange(n - 1), np.arange(1, n)
+    for i, yi in enumerate(y):
+        # Hat functions against exp(−|y_i − y'|/ℓ)/(2ℓ): near and far end's weights.
+        above = left >= yi
+        em = np.exp(-np.where(above, left - yi, yi - right) / ell)
+        np.add.at(W[i], np.where(above, lower, upper), 0.5 * em * (1.0 - g))
+        np.add.at(W[i], np.where(above, upper, lower), 0.5 * em * (g - np.exp(-r)))
+    return W
+
 
 PAPER = STZParameters()
 #: Other parameter sets (Φ = 18.72°, 37.66°, 17.62°), spanning γ (2–20), μ (0.5–2) and
@@ -74,8 +93,8 @@ def test_closed_form_eigenfunction_solves_the_integral_equation(p, offset):
 
 
 def principal_dense(H, ell, N):
-    op = KernelOperator(uniform_mesh(H, N), ell)
-    return float(np.max(np.linalg.eigvals(op.dense_quadrature_matrix()).real))
+    W = dense_quadrature_matrix(uniform_mesh(H, N), ell)
+    return float(np.max(np.linalg.eigvals(W).real))
 
 
 @pytest.mark.parametrize("theta", [18.5, 24.0, 45.0])
