@@ -1,8 +1,8 @@
 """Steady profiles of a layer on a rough incline, with an error estimate that covers them.
 
-Public entry: :func:`controlled_profile` (spectral collocation, else finite differences with
-Richardson extrapolation); beneath it :func:`steady_amplitude` (one finite-difference Newton
-solve, the flow/jam predicate of H_stop) and :func:`steady_profile`. See ``docs/profile.md``.
+Entry: :func:`controlled_profile` (spectral, else extrapolated finite differences); beneath it
+:func:`steady_amplitude` (the flow/jam predicate of H_stop) and :func:`steady_profile`.
+See ``docs/profile.md``.
 """
 
 from __future__ import annotations
@@ -36,31 +36,25 @@ METHODS = ("auto", "spectral", "differences")
 MODELS = ("auto", "local", "nonlocal")
 #: Default relative tolerance of u(H), T(0), Δ(0) and the profiles.
 DEFAULT_RTOL = 1e-6
-#: Default intervals of :func:`steady_profile` and :func:`steady_amplitude`.
+#: Default intervals of :func:`steady_profile` and :func:`steady_amplitude`; coarsest level.
 DEFAULT_N = 1000
-#: Coarsest finite-difference level.
 N0 = 64
 #: Finest level beyond which rounding dominates; the largest and default cost cap.
 ROUNDING_N = 16384
 DEFAULT_MAX_N = ROUNDING_N
-#: Newton tolerance (max-norm of the scaled residual), and that of every extrapolated level.
+#: Newton tolerance (max-norm of the scaled residual), that of every extrapolated level, and
+#: the iteration cap per start.
 NEWTON_TOL = 1e-10
 LEVEL_NEWTON_TOL = 1e-12
-#: Newton iteration cap per start.
 MAX_NEWTON_ITER = 60
 #: Lower and upper bandwidths of the interleaved finite-difference Jacobian.
 BAND = (3, 6)
-#: Relative rounding floor added to every estimate.
+#: Relative rounding floor added to every estimate; safety factor on extrapolations' spread.
 ROUNDING_FLOOR = 1e-13
-#: Safety factor on the difference of successive extrapolations.
 SAFETY = 5.0
-#: Exponent sets the extrapolation candidates eliminate (N^{-4/3}: the surface correction).
-CANDIDATES = ((2.0,), (2.0, 4.0), (2.0, 3.0), (2.0, 3.0, 4.0), (4.0 / 3.0, 2.0),
-              (4.0 / 3.0, 2.0, 8.0 / 3.0))
-#: The scalar observables, then every estimate, in the order of the estimate arrays.
+#: The scalar observables, then every estimate (the estimate arrays' order); the fields.
 SCALARS = ("u_surface", "T_base", "Delta_base")
 CONTROLLED = (*SCALARS, "profiles")
-#: The profiles' fields.
 FIELDS = ("Delta", "T", "strain_rate", "omega", "u")
 #: Spectral degrees per element, in turn (ratio ≤ 1.5: the last difference is tight).
 DEGREES = (12, 16, 24, 32, 48, 64, 96, 128)
@@ -71,7 +65,6 @@ OUTPUT_INTERVALS = 256
 #: Tightest spectral Newton step tolerance; Newton's remaining error is ≤ this factor × step².
 STEP_TOL = 1e-6
 NEWTON_ERROR_FACTOR = 10.0
-#: Double precision's unit roundoff.
 EPS = float(np.finfo(float).eps)
 
 
@@ -81,12 +74,10 @@ class AmplitudeResult(Outcome):
 
     Attributes
     ----------
-    theta_deg, H : float — angle (degrees) and layer height
+    theta_deg, H, mesh : float, float, Mesh — angle (degrees), layer height, nodes
     b : float — a^{2/3}, a = u(H)/(2H): > 0 flowing, < 0 below the discrete H_stop
-    mesh : Mesh — the nodes, shape (N + 1,)
     phi, psi : ndarray, shape (N + 1,) — φ = ε̇/a (unit mean) and ψ = ω/a = ζ K_ℓ[φ]
-    status, iterations, residual, message — Newton's outcome (on failure b the best iterate),
-        residual the max-norm of the scaled residual
+    status, iterations, residual, message — Newton's outcome (residual: scaled, max-norm)
     """
 
     theta_deg: float
@@ -116,10 +107,8 @@ class SteadyProfile(DepthProfile, Outcome):
 
     Attributes
     ----------
-    status, iterations, residual, message — the solve's outcome (0 iterations and residual
-        for closed forms; jammed: zero fields, Δ NaN)
-    method, mesh_kind : str — ``"nonlocal"`` or ``"local"`` (the closed form); ``"uniform"``,
-        ``"graded"``, ``"composite"`` or ``"spectral"``
+    status, iterations, residual, message — the solve's outcome (jammed: zero fields, Δ NaN)
+    method, mesh_kind : str — ``"nonlocal"`` or ``"local"``; a mesh kind or ``"spectral"``
     N : int — mesh intervals (finite differences) or Σ n_e (spectral)
     b, hstop : float — (u(H)/2H)^{2/3} (NaN for the closed form) and the exact H_stop(θ)
     local_deviation : float — estimated deviation of the local form (NaN if not computed)
@@ -166,8 +155,7 @@ class ControlledProfile(Outcome):
     profile, rtol : SteadyProfile, float — the profile and the tolerance asked for
     estimate : dict — relative error estimate per name of CONTROLLED (empty if none)
     levels : list of int — the level sizes compared (Σ n_e or intervals N)
-    solved, solves, cost : list of int, int, int — size of every level solved, their number
-        and sum
+    solved, solves, cost : list of int, int, int — every level's size, their number and sum
     scheme : str — ``"spectral"``, the exponents (``"N^-2, N^-4"``), ``"plain"`` or ``""``
     method : str — ``"spectral"``, ``"differences"`` or ``""`` (jammed)
     """
@@ -462,10 +450,17 @@ def _unit_mean(system, phi):
     return phi / system.mean(phi)
 
 
-def _local_guess(system: DifferenceSystem):
-    """The local closed form's shape and b > 0, polished (from b < 0 the surface blows up)."""
-    phi = _unit_mean(system, np.sqrt(np.maximum(1.0 - system.mesh.y / system.H, 0.0)))
-    b = (2.0 / 3.0) ** (2.0 / 3.0) * float(system.g[0]) * system.bagnold
+def _closed_form_guess(system: DifferenceSystem, local: bool):
+    """The local closed form's shape and b > 0 (from b < 0 the surface blows up), or the
+    threshold mode φ0 and b by :func:`_perturbation_amplitude`; polished."""
+    if local:
+        phi = _unit_mean(system, np.sqrt(np.maximum(1.0 - system.mesh.y / system.H, 0.0)))
+        b = (2.0 / 3.0) ** (2.0 / 3.0) * float(system.g[0]) * system.bagnold
+    else:
+        k, kappa, _ = _threshold_mode(system.H, system.op.ell)
+        phi = _unit_mean(system, np.cos(k * (system.mesh.y - 0.5 * system.H)))
+        b = _perturbation_amplitude(system.s, system.gain * kappa - 1.0, system.weights, phi,
+                                    system.g, system.free)
     return _polish(system, b, system.zeta * system.op.apply(phi), np.cbrt(phi))
 
 
@@ -473,15 +468,6 @@ def _perturbation_amplitude(s, defect, weights, phi0, g, free):
     """b ≈ s (G κ1 − 1) ∫φ0² dy / ∫φ0^{8/3}/g dy (perturbation about the mode φ0)."""
     den = float(np.sum((weights * np.maximum(phi0, 0.0) ** (8.0 / 3.0))[free] / g[free]))
     return s * defect * float(weights @ phi0 ** 2) / den
-
-
-def _threshold_guess(system: DifferenceSystem):
-    """The threshold mode φ0 and b by :func:`_perturbation_amplitude`, polished."""
-    k, kappa, _ = _threshold_mode(system.H, system.op.ell)
-    phi0 = _unit_mean(system, np.cos(k * (system.mesh.y - 0.5 * system.H)))
-    b = _perturbation_amplitude(system.s, system.gain * kappa - 1.0, system.weights, phi0,
-                                system.g, system.free)
-    return _polish(system, b, system.zeta * system.op.apply(phi0), np.cbrt(phi0))
 
 
 def _interpolated_guess(system, previous: AmplitudeResult):
@@ -506,8 +492,9 @@ def _amplitude_on_mesh(theta_deg, mesh, params, tol, max_iter, initial, fallback
     if initial is not None:
         starts.append(("continuation", lambda: _interpolated_guess(system, initial)))
     if fallbacks or not starts:
-        threshold = [("threshold mode", lambda: _threshold_guess(system))]
-        local = [] if system.bagnold <= 0 else [("local solution", lambda: _local_guess(system))]
+        threshold = [("threshold mode", lambda: _closed_form_guess(system, False))]
+        local = [("local solution", lambda: _closed_form_guess(system, True))]
+        local = local if system.bagnold > 0 else []
         near = _near_threshold(theta_deg, mesh.H, params)
         starts += threshold + local if near else local + threshold
     total, attempts, best = 0, [], None
@@ -550,9 +537,8 @@ def _continue_in_height(theta_deg, mesh: Mesh, params, tol, max_iter, match_thre
         if trial.ok:
             prev, H_cur = trial, H_next
             if H_cur >= H:
-                return replace(trial, iterations=total, message=(
-                    "Newton by continuation in H from 1.5 H_stop "
-                    f"converged ({steps} steps, {total} iterations)"))
+                return replace(trial, iterations=total, message="Newton by continuation in H "
+                               f"from 1.5 H_stop converged ({steps} steps, {total} iterations)")
             factor = factor ** 2
         else:
             factor = math.sqrt(factor)
@@ -566,8 +552,7 @@ def steady_amplitude(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
                      tol: float = NEWTON_TOL, max_iter: int = MAX_NEWTON_ITER,
                      initial: AmplitudeResult | None = None,
                      match_threshold: bool = False) -> AmplitudeResult:
-    """The amplitude b = (mean ε̇)^{2/3} and shape φ by finite differences: b(H) has a
-    simple root at the discrete H_stop (the flow/jam predicate of root finders).
+    """Amplitude b = (mean ε̇)^{2/3} and shape φ by finite differences (b(H) = 0: H_stop).
 
     Parameters
     ----------
@@ -634,8 +619,7 @@ def steady_profile(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
                    mesh_kind: str = "composite", tol: float = NEWTON_TOL,
                    max_iter: int = MAX_NEWTON_ITER, initial: AmplitudeResult | None = None,
                    match_threshold: bool = False) -> SteadyProfile:
-    """Steady profile Δ, T, ε̇, ω, u on one finite-difference mesh (no error control);
-    jammed (zero fields, Δ NaN) for H ≤ H_stop(θ).
+    """Steady profile Δ, T, ε̇, ω, u on one finite-difference mesh (no error control).
 
     Parameters
     ----------
@@ -713,10 +697,8 @@ def _calibration_deviation(theta_deg, params: STZParameters) -> float:
         return math.inf
     worst = max(float(np.max(np.abs(getattr(prof, n) - getattr(loc, n))))
                 / float(np.max(np.abs(getattr(prof, n)))) for n in ("Delta", "T", "u"))
-    for mine, theirs in ((prof.u[-1], loc.u[-1]), (prof.T[0], loc.T[0]),
-                         (prof.Delta[0], loc.Delta[0])):
-        worst = max(worst, abs(theirs / mine - 1.0))
-    return worst
+    scalars = _quantities(loc)[0] / _quantities(prof)[0]
+    return max(worst, *np.abs(scalars - 1.0))
 
 
 def local_model_deviation_estimate(theta_deg, H, params: STZParameters) -> float:
@@ -769,7 +751,9 @@ def _best_extrapolation(profs, chosen, floor):
     """(value, estimate, window N's, scheme) of the best candidate (``docs/profile.md``)."""
     K = len(profs) - 1
     found = []
-    for exps in CANDIDATES:
+    # The exponent sets eliminated (N^{-4/3}: the surface correction).
+    for exps in ((2.0,), (2.0, 4.0), (2.0, 3.0), (2.0, 3.0, 4.0), (4.0 / 3.0, 2.0),
+                 (4.0 / 3.0, 2.0, 8.0 / 3.0)):
         m = len(exps)
         if K < m + 2:
             continue
@@ -856,10 +840,9 @@ def _extrapolated(theta_deg, H, params, rtol, max_N, N_start, chosen, floor, hst
 
 
 class CollocationSystem(Outcome):
-    """One spectral level: the collocated equations on a set of elements, and after
-    :meth:`solve` their solution. Unknowns x = (ψ, χ, w, b) over all m = Σ (n_e + 1)
-    points; rows A (ψ_ξ = y_ξ χ), B (χ_ξ = y_ξ(ψ − ζφ)/ℓ², or the end and interface
-    conditions), C (E1) and the mean.
+    """One spectral level: the collocated equations on elements and (:meth:`solve`) their
+    solution; x = (ψ, χ, w, b) on m = Σ (n_e + 1) points, rows A (ψ_ξ = y_ξ χ), B (χ_ξ =
+    y_ξ(ψ − ζφ)/ℓ², or end and interface conditions), C (E1) and the mean.
 
     Attributes
     ----------
