@@ -92,8 +92,7 @@ def check_height_over_ell(H: float, ell: float) -> None:
     low, high = H_OVER_ELL_RANGE
     if not low <= ratio <= high:
         raise InputError(f"H/ℓ = {ratio:.3g} (H = {H:g}, ℓ = {ell:g}) is outside {low:g} … "
-                         f"{high:g}, the range a mesh of up to {MAX_INTERVALS} intervals "
-                         "resolves in double precision; choose H or ℓ so that H/ℓ lies in it")
+                         f"{high:g} (unresolved in double precision): choose H or ℓ inside it")
 
 
 def check_height(H) -> float:

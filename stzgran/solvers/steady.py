@@ -23,10 +23,10 @@ from stzgran.model import (
 )
 from stzgran.parameters import STZParameters, check_rtol
 from stzgran.solvers.mesh import (
-    BASE_LAYER_ELLS, KernelOperator, Mesh, check_grid_size, check_height,
-    check_height_over_ell, chebyshev_interpolate, chebyshev_points, clenshaw_curtis_weights,
-    composite_mesh, cumulative_integral_matrix, differentiation_matrix, element_layout,
-    make_mesh, resample_matrix, uniform_mesh,
+    BASE_LAYER_ELLS, KernelOperator, Mesh, check_height, check_height_over_ell,
+    chebyshev_interpolate, chebyshev_points, clenshaw_curtis_weights, composite_mesh,
+    cumulative_integral_matrix, differentiation_matrix, element_layout, make_mesh,
+    resample_matrix, uniform_mesh,
 )
 from stzgran.status import InputError, Outcome, Status, shown_against
 
@@ -141,8 +141,7 @@ class SteadyProfile(DepthProfile, Outcome):
             "local_deviation_estimate": self.local_deviation,
             "local_deviation_measured": self.extra.get("local_deviation_measured", math.nan),
             "message": self.message,
-            "u_surface": float(self.u[-1]), "T_base": float(self.T[0]),
-            "Delta_base": float(self.Delta[0]),
+            **dict(zip(SCALARS, map(float, _quantities(self)[0]))),
         }
 
 
@@ -182,9 +181,8 @@ class ControlledProfile(Outcome):
 def check_max_n(max_N) -> int:
     """max_N as an int, or an InputError unless it is an integer in 16 … ROUNDING_N."""
     if int(max_N) != max_N or not 16 <= max_N <= ROUNDING_N:
-        raise InputError(f"--max-N {max_N}: the finest level must be an integer between 16 "
-                         f"and {ROUNDING_N} (beyond it rounding errors grow with N instead of "
-                         "shrinking)")
+        raise InputError(f"--max-N {max_N}: give an integer in 16 … {ROUNDING_N} (beyond it "
+                         "rounding grows with N)")
     return int(max_N)
 
 
@@ -194,9 +192,8 @@ def _resolve_mesh(H, N, mesh, mesh_kind, ell) -> Mesh:
         if not math.isclose(mesh.H, H, rel_tol=1e-12):
             raise InputError(f"mesh height {mesh.H} differs from H = {H}")
         return mesh
-    check_grid_size(N)
     check_height_over_ell(H, ell)
-    return make_mesh(mesh_kind, H, int(N), ell=ell)
+    return make_mesh(mesh_kind, H, N, ell=ell)
 
 
 def positive_cubic_root(quad, cubic, rhs):
@@ -640,8 +637,7 @@ def steady_profile(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
         try:
             mesh = _resolve_mesh(H, N, mesh, mesh_kind, params.ell)
         except InputError:      # zero fields need nodes only: any H/ℓ will do
-            check_grid_size(N)
-            mesh = uniform_mesh(H, int(N))
+            mesh = uniform_mesh(H, N)
         why = (f"θ = {theta_deg:g}° is at or below the Coulomb angle: no layer flows"
                if math.isinf(hstop) else
                f"H = {H:g} ≤ H_stop(θ = {theta_deg:g}°) = {hstop:.6g}: no flowing steady state")
