@@ -202,8 +202,7 @@ def positive_cubic_root(quad, cubic, rhs):
     surface = ~np.isfinite(quad)
     quad = np.where(surface, 0.0, quad)
     w = np.maximum(0.0, -quad / cubic) + np.cbrt(rhs / cubic)
-    with np.errstate(divide="ignore"):
-        w = np.where(quad > 0, np.minimum(w, np.sqrt(rhs / np.where(quad > 0, quad, 1.0))), w)
+    w = np.where(quad > 0, np.minimum(w, np.sqrt(rhs / np.where(quad > 0, quad, 1.0))), w)
     w = np.where(surface, 0.0, w)
     for _ in range(60):
         f = quad * w * w + cubic * w ** 3 - rhs
@@ -952,14 +951,11 @@ class CollocationSystem(Outcome):
                 self, self.pack(psi, chi, w, b), max_iter, step_tol=step_tol,
                 merit_floor=1e-26)
             self.residual_norm = float(np.max(np.abs(F)))
-        psi, chi, w, b = self.split(x)
-        self.psi, self.chi, self.w, self.b = psi.copy(), chi.copy(), w.copy(), float(b)
+        m = self.m
+        self.psi, self.chi, self.w = (x[k * m:(k + 1) * m].copy() for k in range(3))
+        self.b = float(x[-1])
         self.message = f"collocation Newton: {self.status} after {self.iterations} iterations"
         return self
-
-    def split(self, x):
-        m = self.m
-        return x[:m], x[m:2 * m], x[2 * m:3 * m], x[-1]
 
     def pack(self, psi, chi, w, b):
         return np.concatenate((psi, chi, w, [b]))
