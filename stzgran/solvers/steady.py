@@ -430,17 +430,6 @@ def difference_system(theta_deg, mesh: Mesh, params: STZParameters, match_thresh
                              op)
 
 
-def _polish(system: DifferenceSystem, b, psi, w, sweeps=3):
-    """Picard sweeps (E1 node by node, φ rescaled to unit mean, ψ = ζ K[w³]), packed."""
-    inv_g = np.where(system.free, 1.0 / system.g_safe, np.inf)
-    for _ in range(sweeps):
-        w = positive_cubic_root(b * inv_g, system.c / (system.gamma * psi), system.s)
-        scale = system.mean(w ** 3)
-        w, b = w / np.cbrt(scale), b * scale ** (2.0 / 3.0)
-        psi = system.zeta * system.op.apply(w ** 3)
-    return system.pack(w, psi, b)
-
-
 def _unit_mean(system, phi):
     phi = np.where(system.free, np.maximum(phi, 0.0), 0.0)
     return phi / system.mean(phi)
@@ -448,7 +437,8 @@ def _unit_mean(system, phi):
 
 def _closed_form_guess(system: DifferenceSystem, local: bool):
     """The local closed form's shape and b > 0 (from b < 0 the surface blows up), or the
-    threshold mode φ0 and b by :func:`_perturbation_amplitude`; polished."""
+    threshold mode φ0 and b by :func:`_perturbation_amplitude`; polished by Picard sweeps
+    (E1 node by node, φ rescaled to unit mean, ψ = ζ K[w³]), packed."""
     if local:
         phi = _unit_mean(system, np.sqrt(np.maximum(1.0 - system.mesh.y / system.H, 0.0)))
         b = (2.0 / 3.0) ** (2.0 / 3.0) * float(system.g[0]) * system.bagnold
@@ -457,7 +447,14 @@ def _closed_form_guess(system: DifferenceSystem, local: bool):
         phi = _unit_mean(system, np.cos(k * (system.mesh.y - 0.5 * system.H)))
         b = _perturbation_amplitude(system.s, system.gain * kappa - 1.0, system.weights, phi,
                                     system.g, system.free)
-    return _polish(system, b, system.zeta * system.op.apply(phi), np.cbrt(phi))
+    psi, w = system.zeta * system.op.apply(phi), np.cbrt(phi)
+    inv_g = np.where(system.free, 1.0 / system.g_safe, np.inf)
+    for _ in range(3):
+        w = positive_cubic_root(b * inv_g, system.c / (system.gamma * psi), system.s)
+        scale = system.mean(w ** 3)
+        w, b = w / np.cbrt(scale), b * scale ** (2.0 / 3.0)
+        psi = system.zeta * system.op.apply(w ** 3)
+    return system.pack(w, psi, b)
 
 
 def _perturbation_amplitude(s, defect, weights, phi0, g, free):
