@@ -281,14 +281,11 @@ def check_horizon(t_end, n_out) -> None:
     """Refuse ``t_end`` outside [MIN_T_END, MAX_T_END] or ``n_out`` outside [2, MAX_N_OUT]."""
     if not (isinstance(t_end, (int, float)) and math.isfinite(t_end) and t_end > 0):
         raise InputError(f"--t-end must be finite and positive, got {t_end!r}")
-    if t_end < MIN_T_END:
-        raise InputError(f"--t-end {t_end:g} is below the shortest horizon; use ≥ {MIN_T_END:g}")
-    if t_end > MAX_T_END:
-        raise InputError(f"--t-end {t_end:g} is beyond the longest horizon; use ≤ {MAX_T_END:g}")
-    if int(n_out) != n_out or n_out < 2:
-        raise InputError(f"--n-out must be an integer ≥ 2 (t = 0 and t_end), got {n_out!r}")
-    if n_out > MAX_N_OUT:
-        raise InputError(f"--n-out {n_out} is above the most snapshots written, {MAX_N_OUT}")
+    if not MIN_T_END <= t_end <= MAX_T_END:
+        raise InputError(f"--t-end {t_end:g}: use {MIN_T_END:g} ≤ t_end ≤ {MAX_T_END:g}")
+    if int(n_out) != n_out or not 2 <= n_out <= MAX_N_OUT:
+        raise InputError(f"--n-out must be an integer ≥ 2 (t = 0 and t_end) and ≤ {MAX_N_OUT}, "
+                         f"got {n_out!r}")
 
 
 def check_sizes(N, n_out) -> None:
@@ -410,13 +407,15 @@ def classify_arrest(result: EvolveResult) -> ArrestVerdict:
                     surface_velocity_start=float(result.states[0].surface_velocity),
                     surface_velocity_end=float(u[-1]), max_T_end=float(result.max_T[-1]),
                     thresholds=thresholds)
+    def done(verdict, reason):
+        return ArrestVerdict(verdict, reason, evidence)
+
     if result.max_T[-1] == 0.0:
-        return ArrestVerdict(Verdict.JAMMED,
-                             "T = 0 at every depth: the layer has stopped exactly", evidence)
+        return done(Verdict.JAMMED, "T = 0 at every depth: the layer has stopped exactly")
     resolved = result.resolved & (u != 0)
     if not resolved.any():
-        return ArrestVerdict(Verdict.UNDECIDED, "the strain rate is below the integrator's "
-                             "resolution at every sample; lower atol_rel", evidence)
+        return done(Verdict.UNDECIDED, "the strain rate is below the integrator's resolution at "
+                    "every sample; lower atol_rel")
     last = int(np.nonzero(resolved)[0][-1])
     t_b = float(t[last])
     t_a = t_b * 10.0 ** (-WINDOW_DECADES)
@@ -436,52 +435,40 @@ def classify_arrest(result: EvolveResult) -> ArrestVerdict:
     steep = bool(np.all(qw <= Q_JAM) and qw[-1] <= qw[0] + RISE_MIN)
     same_sign = bool(np.all(np.sign(uw) == np.sign(uw[0])))
     early = t_a < MIN_WINDOW_START * relax
+    cut_short = last < t.size - 1
     if early and steep and same_sign and depth <= DEEP_DECAY and t_a >= DEEP_WINDOW_START * relax:
-        until = ("until it dropped below the integrator's resolution at" if last < t.size - 1
+        until = ("until it dropped below the integrator's resolution at" if cut_short
                  else "by t_end =")
-        return ArrestVerdict(
-            Verdict.JAMMED,
-            f"u(H) fell to {depth:.2g} of its peak, decaying like t^{qw[-1]:.3g} (faster "
-            f"than t^{Q_JAM:g}), {until} {t_b / relax:.3g} relaxation "
-            "times: a deep, fast arrest no flowing layer shows", evidence)
+        return done(Verdict.JAMMED, f"u(H) fell to {depth:.2g} of its peak, decaying like "
+                    f"t^{qw[-1]:.3g} (faster than t^{Q_JAM:g}), {until} {t_b / relax:.3g} "
+                    "relaxation times: a deep, fast arrest no flowing layer shows")
+    if early and cut_short:
+        return done(Verdict.UNDECIDED, f"the strain rate fell below the integrator's resolution "
+                    f"at {t_b / relax:.3g} relaxation times, before a verdict window could start "
+                    f"at {MIN_WINDOW_START:g}; lower atol_rel")
     if early:
-        return ArrestVerdict(
-            Verdict.UNDECIDED,
-            (f"the strain rate fell below the integrator's resolution at "
-             f"{t_b / relax:.3g} relaxation times, before a verdict window "
-             f"could start at {MIN_WINDOW_START:g}; lower atol_rel") if last < t.size - 1
-            else (f"horizon too short: the window starts at {t_a / relax:.3g} relaxation "
-                  f"times, fewer than {MIN_WINDOW_START:g}; raise t_end above "
-                  f"{MIN_WINDOW_START * 10 ** WINDOW_DECADES * relax:.3g}"),
-            evidence)
+        return done(Verdict.UNDECIDED, f"horizon too short: the window starts at "
+                    f"{t_a / relax:.3g} relaxation times, fewer than {MIN_WINDOW_START:g}; "
+                    f"raise t_end above {MIN_WINDOW_START * 10 ** WINDOW_DECADES * relax:.3g}")
     if not same_sign:
-        return ArrestVerdict(Verdict.UNDECIDED,
-                             "the surface velocity changes sign in the window", evidence)
+        return done(Verdict.UNDECIDED, "the surface velocity changes sign in the window")
     if steep:
-        return ArrestVerdict(
-            Verdict.JAMMED,
-            f"u(H) decays like t^{qw[-1]:.2f} at the end, faster than t^{Q_JAM:g} over the "
-            "whole window and not recovering: past the marginal law u ∝ 1/t, on the "
-            "jamming branch (T ~ 1/t², u ~ t⁻³ asymptotically)", evidence)
+        return done(Verdict.JAMMED, f"u(H) decays like t^{qw[-1]:.2f} at the end, faster than "
+                    f"t^{Q_JAM:g} over the whole window and not recovering: past the marginal "
+                    "law u ∝ 1/t, on the jamming branch (T ~ 1/t², u ~ t⁻³ asymptotically)")
     if (abs(qw[-1]) <= Q_FLOW and rw[-1] <= Q_FLOW
             and abs(qw[-1]) <= abs(qw[0]) + SETTLED_SLACK and rw[-1] <= rw[0] + SETTLED_SLACK):
-        return ArrestVerdict(
-            Verdict.FLOWING,
-            f"u(H) = {uw[-1]:.4g} and the strain-rate profile change by less than "
-            f"{Q_FLOW:g} per e-fold of time at t_end, and less and less: a steady flow",
-            evidence)
+        return done(Verdict.FLOWING, f"u(H) = {uw[-1]:.4g} and the strain-rate profile change "
+                    f"by less than {Q_FLOW:g} per e-fold of time at t_end, and less and less: "
+                    "a steady flow")
     if (Q_LEVEL <= qw[-1] <= 0.0 and qw[-1] - qw[0] >= RISE_MIN
             and np.all(np.diff(qw) >= -TREND_SLACK)):
-        return ArrestVerdict(
-            Verdict.FLOWING,
-            f"the decay of u(H) slows from t^{qw[0]:.2f} to t^{qw[-1]:.2f} across the window: "
-            f"slower than the marginal law u ∝ 1/t by more than {Q_LEVEL + 1:g} and "
-            "levelling off towards a steady flow", evidence)
-    return ArrestVerdict(
-        Verdict.UNDECIDED,
-        f"u(H) decays like t^{qw[-1]:.3g} at the end (between t^{Q_JAM:g}, jamming, and "
-        f"steady, |q| ≤ {Q_FLOW:g}); the horizon is too short to tell, raise t_end",
-        evidence)
+        return done(Verdict.FLOWING, f"the decay of u(H) slows from t^{qw[0]:.2f} to "
+                    f"t^{qw[-1]:.2f} across the window: slower than the marginal law u ∝ 1/t "
+                    f"by more than {Q_LEVEL + 1:g} and levelling off towards a steady flow")
+    return done(Verdict.UNDECIDED, f"u(H) decays like t^{qw[-1]:.3g} at the end (between "
+                f"t^{Q_JAM:g}, jamming, and steady, |q| ≤ {Q_FLOW:g}); the horizon is too "
+                "short to tell, raise t_end")
 
 
 def jamming_front(result: EvolveResult, level=1e-2, heights=(0.0, 0.25, 0.5, 0.75)):
