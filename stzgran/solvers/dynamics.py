@@ -661,8 +661,7 @@ def integrate_shear_cell(theta_deg: float, sigma: float, params: STZParameters, 
     Delta, Lambda, T = sol.y
     return ShearCellRun(float(theta_deg), float(sigma), sol.t, Delta, Lambda, T,
                         strain_rate(T, Delta, Lambda, zeta, params), Status.CONVERGED,
-                        str(sol.message), int(sol.nfev), CELL_INTEGRATOR, float(rtol),
-                        float(atol))
+                        str(sol.message), int(sol.nfev), rtol=float(rtol), atol=float(atol))
 
 
 def late_slope(t: np.ndarray, values: np.ndarray, t_from: float) -> float:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy.integrate import solve_bvp
 
 from stzgran.model import local_profile, stress_ratio
 from stzgran.parameters import STZParameters
@@ -47,8 +48,6 @@ def peer_profile(theta_deg, H, params: STZParameters, tol, nodes=41):
     dict — ``u_surface``, ``T_base``, ``Delta_base``, ``nodes`` (final mesh size), ``status``
         (solve_bvp's, 0 converged), ``message``.
     """
-    from scipy.integrate import solve_bvp
-
     zeta = float(stress_ratio(theta_deg))
     sin_t = math.sin(math.radians(theta_deg))
     mz = params.mu * zeta

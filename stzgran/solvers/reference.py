@@ -15,6 +15,8 @@ from collections import namedtuple
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.sparse import csc_matrix
+from scipy.sparse.linalg import splu
 
 try:
     import mpmath
@@ -305,9 +307,6 @@ def _residual(prob, W, e1, g, chi, b, jac=False):
 
 def _newton(prob, mesh, W, e1, g, chi, b):
     """Damped chord-Newton on (2) bordered by ⟨e1, χ⟩ = 0; returns (χ, b, iterations, |R|)."""
-    from scipy.sparse import csc_matrix
-    from scipy.sparse.linalg import splu
-
     n = chi.size
     row = mesh.q * e1 / np.dot(mesh.q, e1 * e1)
     M = np.zeros((n + 1, n + 1))
