@@ -1,10 +1,9 @@
 """Independent high-order reference for the steady nonlocal profile on an incline.
 
-It shares no discretisation with :mod:`stzgran.solvers.steady`: Nyström on the kernel in t,
+No discretisation shared with :mod:`stzgran.solvers.steady`: Nyström on the kernel in t,
 y = H(1 − t²), around the kernel's principal eigenfunction, on Gauss–Legendre elements; the
-estimate is the change between the last two rungs of :data:`LADDER`. Equations (1), (2):
-``docs/reference.md``. Needs mpmath (``pip install 'stzgran[test]'``).
-Entry: :func:`reference_profile`.
+estimate is the change between the last two rungs of :data:`LADDER`. Equations (1), (2) in
+``docs/reference.md``; mpmath: ``pip install 'stzgran[test]'``. Entry: :func:`reference_profile`.
 """
 
 from __future__ import annotations
