@@ -1,10 +1,9 @@
 """Independent high-order reference for the steady nonlocal profile on an incline.
 
-It shares no discretisation with :mod:`stzgran.solvers.steady`: Nyström on the kernel in t,
+No discretisation shared with :mod:`stzgran.solvers.steady`: Nyström on the kernel in t,
 y = H(1 − t²), around the kernel's principal eigenfunction, on Gauss–Legendre elements; the
-estimate is the change between the last two rungs of :data:`LADDER`. Equations (1), (2):
-``docs/reference.md``. Needs mpmath (``pip install 'stzgran[test]'``).
-Entry: :func:`reference_profile`.
+estimate is the change between the last two rungs of :data:`LADDER`. Equations (1), (2) in
+``docs/reference.md``; mpmath: ``pip install 'stzgran[test]'``. Entry: :func:`reference_profile`.
 """
 
 from __future__ import annotations
@@ -15,6 +14,8 @@ from collections import namedtuple
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.sparse import csc_matrix
+from scipy.sparse.linalg import splu
 
 try:
     import mpmath
@@ -305,9 +306,6 @@ def _residual(prob, W, e1, g, chi, b, jac=False):
 
 def _newton(prob, mesh, W, e1, g, chi, b):
     """Damped chord-Newton on (2) bordered by ⟨e1, χ⟩ = 0; returns (χ, b, iterations, |R|)."""
-    from scipy.sparse import csc_matrix
-    from scipy.sparse.linalg import splu
-
     n = chi.size
     row = mesh.q * e1 / np.dot(mesh.q, e1 * e1)
     M = np.zeros((n + 1, n + 1))
