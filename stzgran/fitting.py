@@ -1,11 +1,9 @@
-"""The fit: the STZ threshold H_stop(θ) in the parameters data determine, (Φ, ℓ, μ).
+"""The fit of the STZ threshold H_stop(θ) in the parameters data determine, (Φ, ℓ, μ).
 
 :func:`fit_identifiable` fits an H_stop table, :func:`fit_outcomes` flow/arrest outcomes,
-:func:`fit_velocity_scale` the velocity scale to surface velocities, and
-:func:`compare_models` scores the comparison laws on the same misfit r = ln(H_model/H_data).
-The model is A(θ) = tanθ tanh(μ tanθ)/(tanΦ tanh(μ tanΦ)), H_stop = (2ℓ/q) arctan(1/q),
-q = √(A − 1), with μ fitted through m = μτ/(1 + μτ) ∈ [0, 1] (τ = tan θ_min), where both
-limits μ → 0 and μ → ∞ are ordinary points. Method and derivation: docs/fit.md.
+:func:`fit_velocity_scale` the velocity scale, and :func:`compare_models` scores the
+comparison laws on the same misfit ln(H_model/H_data). μ is fitted through
+m = μτ/(1 + μτ) ∈ [0, 1], τ = tan θ_min. Method: docs/fit.md.
 """
 
 from __future__ import annotations
@@ -23,9 +21,7 @@ from stzgran.status import InputError, Outcome, SolverError, Status
 
 #: Confidence level of every interval and band of the fits.
 LEVEL = 0.95
-#: χ²₁ point at LEVEL: the likelihood-ratio threshold of μ's interval with known σ.
 CHI2_1_95 = float(chdtri(1, 1.0 - LEVEL))
-#: Two-sided normal quantile at LEVEL: the band with known σ.
 Z_975 = float(ndtri(0.5 + 0.5 * LEVEL))
 #: Names --fix, --start and --bounds accept: Φ in degrees, ℓ, μ (0 and inf allowed).
 NAMES = ("phi", "ell", "mu")
@@ -34,13 +30,9 @@ COORDINATES = ("phi", "ln_ell", "m")
 #: least_squares tolerances and evaluation budget.
 TOL = 1e-12
 MAX_NFEV = 500
-#: m within this distance of 0 or 1 is the limit model.
-LIMIT_M_TOL = 1e-6
 LIMIT_NAMES = {"mu->0": "μ → 0", "mu->inf": "μ → ∞"}
 LIMIT_LAWS = {"mu->0": "A = (tan θ/tan Φ)²", "mu->inf": "A = tan θ/tan Φ"}
-#: Points of the profile scan in m (uniform on [0, 1], ends included).
 PROFILE_POINTS = 21
-#: Tolerance on m of the interval ends.
 INTERVAL_M_TOL = 1e-5
 #: Usable range of ℓ (data units) for --fix, --start and finite bounds.
 ELL_RANGE = (1e-30, 1e30)
@@ -50,7 +42,7 @@ BAND_METHOD = ("delta method on ln H_stop: ln H ± t(0.975, n−p) √(g C gᵀ)
 
 
 def _status_of(sol) -> Status:
-    """The Status of a least_squares run (status 0: its evaluation budget ran out)."""
+    """The Status of a least_squares run."""
     return (Status.CONVERGED if sol.status > 0 else
             Status.MAX_EVALUATIONS if sol.status == 0 else Status.NOT_CONVERGED)
 
@@ -120,16 +112,13 @@ def log_hstop_model(theta_rad, coulomb_angle_rad, ell, mu, *, jacobian=False, ta
     Parameters
     ----------
     theta_rad : array_like, shape (n,) — inclinations (radians)
-    coulomb_angle_rad : float — Φ (radians)
-    ell : float — STZ size ℓ (> 0), in the length unit of the result
-    mu : float — μ ≥ 0; 0 and ``inf`` are the limit models
-    jacobian : bool — also return ∂ ln H/∂(Φ, ln ℓ, m), shape (n, 3), at fixed μ
+    coulomb_angle_rad, ell, mu : float — Φ (radians), ℓ > 0, μ ≥ 0 (0, ``inf``: limits)
+    jacobian : bool — also return ∂ ln H/∂(Φ, ln ℓ, m), shape (n, 3)
     tan_ref : float — τ of the coordinate m = μτ/(1 + μτ)
 
     Returns
     -------
-    ndarray, shape (n,), or (ndarray, ndarray of shape (n, 3))
-        ln H_stop, ``inf`` where θ ≤ Φ (Jacobian row NaN there).
+    ndarray, shape (n,) — ln H_stop, ``inf`` where θ ≤ Φ (Jacobian row NaN there)
     """
     theta = np.atleast_1d(np.asarray(theta_rad, dtype=float))
     t = np.tan(theta)
@@ -220,9 +209,9 @@ def profile_mu(cost_at, delta, m_bounds=(0.0, 1.0), refine=None, tie=0.0) -> MuP
         c_end, m_end = min(ends)
         if c_end <= c_best + tie:
             m_best, c_best = m_end, min(c_best, c_end)
-    if m_best <= LIMIT_M_TOL and lo == 0.0:
+    if m_best <= 1e-6 and lo == 0.0:
         limit, m_best = "mu->0", 0.0
-    elif m_best >= 1.0 - LIMIT_M_TOL and hi == 1.0:
+    elif m_best >= 1.0 - 1e-6 and hi == 1.0:
         limit, m_best = "mu->inf", 1.0
     # The profile's own value at the optimum, so that the ends bracket a sign change.
     c_best = min(c_best, float(cost_at(m_best)))
@@ -272,12 +261,10 @@ def _profile_or_fix(cost_at, mu_fixed, tau, delta, m_bounds=(0.0, 1.0), refine=N
 
 @dataclass(frozen=True)
 class IdentifiableReport:
-    """Φ, ℓ with standard errors (degrees; data length unit) and μ with its interval.
+    """Φ (degrees), ℓ with standard errors and μ with its interval (0, ``inf`` allowed).
 
-    ``mu`` is None and ``limit`` is ``"mu->0"`` or ``"mu->inf"`` at a limit;
-    ``mu_interval`` is (lo, hi), 0 and ``inf`` allowed; ``fixed`` holds the coordinates
-    held fixed and ``at_bound`` maps ``phi``/``ell`` to "lower"/"upper" on a bound.
-    """
+    At a limit ``mu`` is None and ``limit`` ``"mu->0"`` or ``"mu->inf"``; ``at_bound`` maps
+    ``phi``/``ell`` to "lower"/"upper"."""
 
     coulomb_angle_deg: float
     coulomb_angle_stderr_deg: float
@@ -354,11 +341,8 @@ def _fmt(x) -> str:
 class IdentifiableFit(Outcome):
     """An STZ fit in (Φ, ℓ, μ) of an H_stop table.
 
-    ``residuals`` are ln(H_model/H_data) at ``theta_rad``, ``weights`` 1/σ_ln (ones
-    without σ), ``cost`` RSS or χ²; ``covariance`` and ``correlation`` are over
-    ``cov_coordinates`` (the free ``coordinates``, m dropped at a limit); ``bounds`` maps
-    each name to the (lo, hi) used (``phi`` in degrees); ``nfev`` counts all evaluations.
-    """
+    ``residuals`` ln(H_model/H_data), ``weights`` 1/σ_ln (ones without σ), ``cost`` RSS or
+    χ²; ``covariance`` is over ``cov_coordinates`` (m dropped at a limit)."""
 
     report: IdentifiableReport
     coulomb_angle_rad: float
@@ -500,8 +484,7 @@ class _TableProblem:
                                                m_to_mu(v["m"], self.tau)) - self.log_data[keep])
 
     def solve(self, coords, base, keep=slice(None)):
-        """least_squares over ``coords`` from ``base`` on the rows ``keep``:
-        (values, cost, status, message)."""
+        """least_squares over ``coords`` on the rows ``keep``: (values, cost, status, msg)."""
         if not coords:
             return base, float(np.sum(self.residuals(base, keep) ** 2)), Status.CONVERGED, \
                 "nothing free"
@@ -536,9 +519,7 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
 
     Raises
     ------
-    InputError
-        Unknown names, bad values or bounds, nothing to fit, too few points, or a fixed
-        or start Φ at or above the smallest data angle.
+    InputError — bad names, values or bounds, too few points, Φ at or above θ_min
     """
     theta_deg = np.asarray(theta_deg, dtype=float)
     log_data = np.log(np.asarray(hstop, dtype=float))
@@ -771,8 +752,7 @@ LAWS = {
 
 @dataclass(frozen=True)
 class LawFit(Outcome):
-    """A comparison law fitted on ln H_stop: values, formal standard errors, the bounds
-    used and hit, ``residuals`` ln(H_model/H_data), ``x`` the optimum in (ln p₀, p₁, …)."""
+    """A comparison law fitted on ln H_stop; ``x`` the optimum in (ln p₀, p₁, …)."""
 
     law: Law
     values: dict
@@ -912,8 +892,7 @@ ROUNDING_FACTOR = 2.0
 
 @dataclass(frozen=True)
 class ComparisonEntry:
-    """One model scored on the table: RMS, AIC, BIC, leave-one-out RMS (``loo_jammed`` of
-    its residuals infinite), χ² with known σ, and ``note`` when it fits to rounding."""
+    """One model scored on the table (``loo_jammed``: LOO residuals that are infinite)."""
 
     key: str
     name: str
@@ -947,8 +926,7 @@ class ComparisonEntry:
 
 
 def rounding_level(values) -> float:
-    """RMS of the largest rounding error of ln v, 0.5·10^(−k)/v, k the fewest decimals
-    (up to 12) that reproduce v."""
+    """RMS of the rounding error 0.5·10^(−k)/v of ln v, k the fewest decimals (≤ 12) of v."""
     v = np.asarray(values, dtype=float)
     k = np.full(v.shape, 12)
     for dec in range(12, -1, -1):
@@ -971,7 +949,7 @@ def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
 
     Returns
     -------
-    list of ComparisonEntry, dict of fitted laws (key → LawFit or None)
+    list of ComparisonEntry, dict of key → LawFit (None when too few points)
     """
     theta = np.asarray(theta_deg, dtype=float)
     h = np.asarray(hstop, dtype=float)
@@ -1041,8 +1019,7 @@ def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
 
 
 def predictions(unit, paper_params):
-    """The NGF's published glass-bead calibration and the STZ paper's values as
-    (key, name, θ_deg → H_stop, parameters), lengths in ``unit`` (none without one)."""
+    """The published NGF and STZ-paper predictions: (key, name, θ_deg → H_stop, params)."""
     if unit is None:
         return []
     a, mu_s = model.NGF_GLASS_BEADS["A"], model.NGF_GLASS_BEADS["mu_s"]
@@ -1076,14 +1053,8 @@ OUTCOMES_METHOD = ("probit likelihood P(flows) = Phi_N((ln H - ln H_stop(theta))
 
 @dataclass(frozen=True)
 class OutcomesFit(Outcome):
-    """Result of :func:`fit_outcomes`.
-
-    ``mu`` (0 or inf at a limit) and ``scatter`` s are the optimum with ``report``'s Φ, ℓ;
-    ``covariance`` is over ``cov_coords`` (Φ in radians, ln ℓ[, m]) for the band;
-    ``predicted_flow`` is H > H_stop(θ) and ``correct`` whether that matches; ``separable``
-    when every outcome is classified right (then s and the curve's place in the gap are not
-    determined).
-    """
+    """Result of :func:`fit_outcomes`: ``covariance`` over ``cov_coords`` (Φ rad, ln ℓ[, m]);
+    ``separable`` when every outcome is classified right (s is then not determined)."""
 
     report: IdentifiableReport
     mu: float
@@ -1122,8 +1093,7 @@ class OutcomesFit(Outcome):
 
 
 def check_outcomes(theta_deg, H, flows, where: str) -> None:
-    """Refuse fewer than MIN_OUTCOMES outcomes, one kind only, or outcomes where every angle
-    holding both kinds has every stop thicker than every flow (InputError)."""
+    """Refuse too few outcomes, one kind only, or outcomes no threshold orders (InputError)."""
     flows = np.asarray(flows, dtype=bool)
     n = flows.size
     if n < MIN_OUTCOMES:
@@ -1144,8 +1114,7 @@ def check_outcomes(theta_deg, H, flows, where: str) -> None:
 
 
 def reversed_angles(theta_deg, H, flows):
-    """Angles holding both kinds where every stop is thicker than every flow, and those
-    in the threshold's order: two lists."""
+    """Angles with both kinds, every stop thicker than every flow, and the others: two lists."""
     theta = np.asarray(theta_deg, dtype=float)
     H = np.asarray(H, dtype=float)
     flows = np.asarray(flows, dtype=bool)
@@ -1287,14 +1256,8 @@ VELOCITY_METHOD = ("ln c = mean(ln u_data − ln u₁), u₁ the surface velocit
 
 @dataclass(frozen=True)
 class VelocityFit(Outcome):
-    """Result of :func:`fit_velocity_scale`.
-
-    ``scale`` c = E0^{3/2}/√α with ``stderr`` (nan for one point); ``u_unit``,
-    ``ubar_unit`` the model's surface and mean velocities at unit scale; ``residuals``
-    ln(c u₁/u); ``beta`` the flow-rule slope with its error and relative scatter; ``params``
-    the (γ, μ, ℓ) used at E0 = α = 1; ``N`` the coarsest mesh level; status
-    TOLERANCE_NOT_MET when some u₁ missed MODEL_RTOL.
-    """
+    """Result of :func:`fit_velocity_scale`: ``scale`` c = E0^{3/2}/√α; ``u_unit``,
+    ``ubar_unit`` the model's velocities at c = 1; ``residuals`` ln(c u₁/u)."""
 
     scale: float
     stderr: float
@@ -1345,10 +1308,7 @@ def fit_velocity_scale(theta_deg, H, u_surface, params, *,
 
     Raises
     ------
-    InputError
-        A layer at or below the model's H_stop.
-    SolverError
-        The steady solver failed at some row.
+    InputError — a layer at or below the model's H_stop; SolverError — a steady solve failed
     """
     from stzgran.solvers.mesh import trapezoid_weights
     from stzgran.model import hstop_exact
