@@ -472,10 +472,8 @@ class _TableProblem:
 
     def __init__(self, theta, log_data, w, tau, bnd):
         self.theta, self.log_data, self.w, self.tau = theta, log_data, w, tau
-        self.lo = {"phi": math.radians(bnd["phi"][0]), "ln_ell": _log_or_inf(bnd["ell"][0]),
-                   "m": mu_to_m(bnd["mu"][0], tau)}
-        self.hi = {"phi": math.radians(bnd["phi"][1]), "ln_ell": _log_or_inf(bnd["ell"][1]),
-                   "m": mu_to_m(bnd["mu"][1], tau)}
+        self.lo, self.hi = ({"phi": math.radians(bnd["phi"][k]), "m": mu_to_m(bnd["mu"][k], tau),
+                             "ln_ell": _log_or_inf(bnd["ell"][k])} for k in (0, 1))
         self.nfev = 0
 
     def residuals(self, v, keep=slice(None)):
@@ -515,7 +513,7 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
     sigma : array_like, shape (n,), optional — absolute uncertainties of H_stop: χ² fit
     fixed : dict, optional — ``phi`` (degrees), ``ell``, ``mu`` (0, inf: limits) held fixed
     start : dict, optional — first start of ``phi``, ``ell``, ``mu`` (the μ scan still runs)
-    bounds : dict, optional — name → (lo, hi): ``phi`` (degrees, in (0, θ_min)), ``ell``, ``mu``
+    bounds : dict, optional — name → (lo, hi); ``phi`` in degrees, within (0, θ_min)
 
     Raises
     ------
@@ -883,10 +881,8 @@ def rms_log_residual(h_model, h_data) -> float:
     return float(np.sqrt(np.mean(r * r)))
 
 
-#: Tables up to this many points get exact leave-one-out refits, larger ones the leverage
-#: form r_i/(1 − h_ii).
+#: Largest table with exact leave-one-out refits (larger: the leverage form).
 LOO_EXACT_MAX = 40
-#: A model "fits to rounding" when its RMS is within this factor of the table's rounding.
 ROUNDING_FACTOR = 2.0
 
 
@@ -1037,15 +1033,13 @@ def predictions(unit, paper_params):
 
 # Outcomes: P(flows) = Φ_N((ln H − ln H_stop(θ))/s), a probit (docs/fit.md).
 
-#: Fewest outcomes accepted: three parameters and a scatter need at least that many.
+#: Three parameters and a scatter need at least four outcomes.
 MIN_OUTCOMES = 4
-#: Bounds of the scatter s in ln H (separable outcomes drive s to the lower one).
+#: Bounds of the scatter s in ln H and of ℓ (unit of H).
 SCATTER_BOUNDS = (1e-4, 10.0)
-#: Bounds of ℓ (in the unit of H).
 OUTCOMES_ELL_BOUNDS = (1e-3, 1e3)
-#: Smallest Φ tried (degrees) and the gap kept below the smallest flowing angle.
+#: Smallest Φ (degrees), the gap below θ_min and the start offsets below θ_min.
 OUTCOMES_PHI_MIN_DEG, PHI_GAP_DEG = 0.5, 1e-6
-#: Offsets below the smallest flowing angle (degrees) of the starts at each μ.
 START_PHI_OFFSETS_DEG = (0.3, 2.0, 6.0)
 OUTCOMES_METHOD = ("probit likelihood P(flows) = Phi_N((ln H - ln H_stop(theta))/s), "
                    "SLSQP in (Phi, ln ell, ln s) at fixed mu, mu profiled")
@@ -1070,10 +1064,6 @@ class OutcomesFit(Outcome):
     message: str
 
     @property
-    def phi_deg(self) -> float:
-        return self.report.coulomb_angle_deg
-
-    @property
     def ell(self) -> float:
         return self.report.ell
 
@@ -1083,12 +1073,12 @@ class OutcomesFit(Outcome):
 
     def log_hstop(self, theta_deg):
         """ln H_stop at ``theta_deg`` (degrees), shape (m,); inf at θ ≤ Φ."""
-        return log_hstop_model(np.radians(theta_deg), math.radians(self.phi_deg), self.ell,
-                               self.mu)
+        phi = math.radians(self.report.coulomb_angle_deg)
+        return log_hstop_model(np.radians(theta_deg), phi, self.ell, self.mu)
 
     def log_band(self, theta_deg):
         """95 % pointwise band of ln H_stop(θ) by the delta method: (lo, hi), shape (m,)."""
-        return log_band(theta_deg, math.radians(self.phi_deg), self.ell, self.mu,
+        return log_band(theta_deg, math.radians(self.report.coulomb_angle_deg), self.ell, self.mu,
                         self.tan_ref, self.covariance, self.cov_coords, Z_975)
 
 
@@ -1243,12 +1233,9 @@ def fit_outcomes(theta_deg, H, flows, mu_fixed: float | None = None) -> Outcomes
                        str(best.message))
 
 
-# Velocities: every steady velocity is c = E0^{3/2}/√α times its value u₁ at E0 = α = 1,
-# so ln c = mean(ln u_i − ln u₁,i); the flow rule's β is a slope through 0 (docs/fit.md).
-
-#: Relative tolerance of the model's surface velocities u₁ (far below measured scatter).
+# Velocities: u = c u₁, u₁ the velocity at E0 = α = 1, c = E0^{3/2}/√α (docs/fit.md).
+#: Relative tolerance and coarsest mesh level of the model's velocities u₁.
 MODEL_RTOL = 1e-8
-#: Coarsest mesh level of those solves.
 MODEL_N_START = 256
 VELOCITY_METHOD = ("ln c = mean(ln u_data − ln u₁), u₁ the surface velocity of the "
                    "error-controlled nonlocal steady solver at E0 = α = 1")
