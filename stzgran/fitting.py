@@ -640,13 +640,6 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
     v2, c2, status, msg = prob.solve(inner, v)
     if c2 <= cost:
         v = v2
-    return _finish(prob, v, status, msg, free, fixed, limit, interval_m, prof, bnd, dof,
-                   weighted)
-
-
-def _finish(prob, v, status, msg, free, fixed, limit, interval_m, prof, bnd, dof, weighted):
-    """The IdentifiableFit at the optimum ``v``: covariance, condition number, report."""
-    tau, w = prob.tau, prob.w
     phi, ell = v["phi"], math.exp(v["ln_ell"])
     mu = 0.0 if limit == "mu->0" else math.inf if limit == "mu->inf" else m_to_mu(v["m"], tau)
     log_h, jac = log_hstop_model(prob.theta, phi, ell, mu, jacobian=True, tan_ref=tau)
