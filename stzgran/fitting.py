@@ -748,7 +748,6 @@ class LawFit(Outcome):
     law: Law
     values: dict
     std_errors: dict
-    relative_std_errors: dict
     bounds: dict
     at_bound: dict
     correlation: np.ndarray
@@ -774,7 +773,7 @@ class LawFit(Outcome):
 
     def to_dict(self) -> dict:
         params = {n: {"value": v, "fixed": False, "std_error": self.std_errors[n],
-                      "relative_std_error": self.relative_std_errors[n],
+                      "relative_std_error": self.std_errors[n] / abs(v),
                       "bounds": list(self.bounds[n]), "at_bound": self.at_bound.get(n)}
                   for n, v in self.values.items()}
         return {"model": self.law.label, "formula": self.law.formula,
@@ -843,12 +842,11 @@ def fit_law(key, theta_deg, hstop, weights=None, x0=None) -> LawFit:
     se = np.sqrt(np.diag(cov))
     values = dict(zip(law.names, [math.exp(x[0]), *map(float, x[1:])]))
     std = dict(zip(law.names, [values[law.names[0]] * se[0], *map(float, se[1:])]))
-    rel = {n: std[n] / abs(v) for n, v in values.items()}
     span = np.where(np.isfinite(hi - lo), hi - lo, 1.0)
     at_bound = {n: side for n, xk, a, b, tol in zip(law.names, x, lo, hi, 1e-8 * span)
                 for side, hit in (("lower", xk - a <= tol), ("upper", b - xk <= tol)) if hit}
     bounds = dict(zip(law.names, [(0.0, math.inf)] + box))
-    return LawFit(law, values, std, rel, bounds, at_bound, _correlation(cov), residuals, dof,
+    return LawFit(law, values, std, bounds, at_bound, _correlation(cov), residuals, dof,
                   s, x, _status_of(best), str(best.message),
                   int(sum(r.nfev for r in runs)))
 
@@ -973,8 +971,7 @@ def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
         return out
 
     def loo_of(exact, r, jac):
-        """Leave-one-out residuals: exact refits up to LOO_EXACT_MAX points, else the
-        leverage form r_i/(1 − h_ii), h = WJ (JᵀW²J)⁻¹ JᵀW."""
+        """LOO residuals: exact refits, or r_i/(1 − h_ii), h = WJ (JᵀW²J)⁻¹ JᵀW."""
         if n <= LOO_EXACT_MAX:
             return exact() - log_data
         q, _ = np.linalg.qr(w[:, None] * jac())
@@ -1088,12 +1085,10 @@ def check_outcomes(theta_deg, H, flows, where: str) -> None:
                          "nothing, give both flows and stops")
     reversed_at, ordered = reversed_angles(theta_deg, H, flows)
     if reversed_at and not ordered:
-        th = reversed_at[0]
         raise InputError(
             f"{where}: inconsistent outcomes: at every angle with both kinds "
-            f"({', '.join(f'{t:g}°' for t in reversed_at)}) every stopped layer is thicker "
-            f"than every flowing one (first at θ = {th:g}°); no threshold H_stop(θ) orders "
-            "them so (check the outcome column)")
+            f"({', '.join(f'{t:g}°' for t in reversed_at)}) every stop is thicker than every "
+            "flow, which no threshold H_stop(θ) allows (check the outcome column)")
 
 
 def reversed_angles(theta_deg, H, flows):
@@ -1162,8 +1157,7 @@ def fit_outcomes(theta_deg, H, flows, mu_fixed: float | None = None) -> Outcomes
     theta_min = float(theta[flows].min())
     tau = math.tan(math.radians(theta_min))
     lik = ProbitLikelihood(theta, H, flows, tau)
-    phi_hi = math.radians(theta_min - PHI_GAP_DEG)
-    bounds = [(math.radians(OUTCOMES_PHI_MIN_DEG), phi_hi),
+    bounds = [(math.radians(OUTCOMES_PHI_MIN_DEG), math.radians(theta_min - PHI_GAP_DEG)),
               tuple(map(math.log, OUTCOMES_ELL_BOUNDS)), tuple(map(math.log, SCATTER_BOUNDS))]
     warm = None
 
