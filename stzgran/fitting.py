@@ -297,9 +297,7 @@ class IdentifiableReport:
     def gamma(self) -> float:
         """γ = 1/(tanΦ tanh(μ tanΦ)) (inf for μ = 0, 1/tanΦ for μ = inf)."""
         t, mu = math.tan(math.radians(self.coulomb_angle_deg)), self.mu_value
-        if mu == 0:
-            return math.inf
-        return 1.0 / (t * math.tanh(mu * t)) if math.isfinite(mu) else 1.0 / t
+        return math.inf if mu == 0 else 1.0 / (t * math.tanh(mu * t))
 
     def statement(self) -> str:
         """One line on μ: the limit by name, or the value with its interval."""
