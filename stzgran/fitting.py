@@ -1,11 +1,9 @@
-"""The fit: the STZ threshold H_stop(θ) in the parameters data determine, (Φ, ℓ, μ).
+"""The fit of the STZ threshold H_stop(θ) in the parameters data determine, (Φ, ℓ, μ).
 
 :func:`fit_identifiable` fits an H_stop table, :func:`fit_outcomes` flow/arrest outcomes,
-:func:`fit_velocity_scale` the velocity scale to surface velocities, and
-:func:`compare_models` scores the comparison laws on the same misfit r = ln(H_model/H_data).
-The model is A(θ) = tanθ tanh(μ tanθ)/(tanΦ tanh(μ tanΦ)), H_stop = (2ℓ/q) arctan(1/q),
-q = √(A − 1), with μ fitted through m = μτ/(1 + μτ) ∈ [0, 1] (τ = tan θ_min), where both
-limits μ → 0 and μ → ∞ are ordinary points. Method and derivation: docs/fit.md.
+:func:`fit_velocity_scale` the velocity scale, and :func:`compare_models` scores the
+comparison laws on the same misfit ln(H_model/H_data). μ is fitted through
+m = μτ/(1 + μτ) ∈ [0, 1], τ = tan θ_min. Method: docs/fit.md.
 """
 
 from __future__ import annotations
@@ -23,9 +21,7 @@ from stzgran.status import InputError, Outcome, SolverError, Status
 
 #: Confidence level of every interval and band of the fits.
 LEVEL = 0.95
-#: χ²₁ point at LEVEL: the likelihood-ratio threshold of μ's interval with known σ.
 CHI2_1_95 = float(chdtri(1, 1.0 - LEVEL))
-#: Two-sided normal quantile at LEVEL: the band with known σ.
 Z_975 = float(ndtri(0.5 + 0.5 * LEVEL))
 #: Names --fix, --start and --bounds accept: Φ in degrees, ℓ, μ (0 and inf allowed).
 NAMES = ("phi", "ell", "mu")
@@ -34,13 +30,9 @@ COORDINATES = ("phi", "ln_ell", "m")
 #: least_squares tolerances and evaluation budget.
 TOL = 1e-12
 MAX_NFEV = 500
-#: m within this distance of 0 or 1 is the limit model.
-LIMIT_M_TOL = 1e-6
 LIMIT_NAMES = {"mu->0": "μ → 0", "mu->inf": "μ → ∞"}
 LIMIT_LAWS = {"mu->0": "A = (tan θ/tan Φ)²", "mu->inf": "A = tan θ/tan Φ"}
-#: Points of the profile scan in m (uniform on [0, 1], ends included).
 PROFILE_POINTS = 21
-#: Tolerance on m of the interval ends.
 INTERVAL_M_TOL = 1e-5
 #: Usable range of ℓ (data units) for --fix, --start and finite bounds.
 ELL_RANGE = (1e-30, 1e30)
@@ -50,7 +42,7 @@ BAND_METHOD = ("delta method on ln H_stop: ln H ± t(0.975, n−p) √(g C gᵀ)
 
 
 def _status_of(sol) -> Status:
-    """The Status of a least_squares run (status 0: its evaluation budget ran out)."""
+    """The Status of a least_squares run."""
     return (Status.CONVERGED if sol.status > 0 else
             Status.MAX_EVALUATIONS if sol.status == 0 else Status.NOT_CONVERGED)
 
@@ -120,16 +112,13 @@ def log_hstop_model(theta_rad, coulomb_angle_rad, ell, mu, *, jacobian=False, ta
     Parameters
     ----------
     theta_rad : array_like, shape (n,) — inclinations (radians)
-    coulomb_angle_rad : float — Φ (radians)
-    ell : float — STZ size ℓ (> 0), in the length unit of the result
-    mu : float — μ ≥ 0; 0 and ``inf`` are the limit models
-    jacobian : bool — also return ∂ ln H/∂(Φ, ln ℓ, m), shape (n, 3), at fixed μ
+    coulomb_angle_rad, ell, mu : float — Φ (radians), ℓ > 0, μ ≥ 0 (0, ``inf``: limits)
+    jacobian : bool — also return ∂ ln H/∂(Φ, ln ℓ, m), shape (n, 3)
     tan_ref : float — τ of the coordinate m = μτ/(1 + μτ)
 
     Returns
     -------
-    ndarray, shape (n,), or (ndarray, ndarray of shape (n, 3))
-        ln H_stop, ``inf`` where θ ≤ Φ (Jacobian row NaN there).
+    ndarray, shape (n,) — ln H_stop, ``inf`` where θ ≤ Φ (Jacobian row NaN there)
     """
     theta = np.atleast_1d(np.asarray(theta_rad, dtype=float))
     t = np.tan(theta)
@@ -220,9 +209,9 @@ def profile_mu(cost_at, delta, m_bounds=(0.0, 1.0), refine=None, tie=0.0) -> MuP
         c_end, m_end = min(ends)
         if c_end <= c_best + tie:
             m_best, c_best = m_end, min(c_best, c_end)
-    if m_best <= LIMIT_M_TOL and lo == 0.0:
+    if m_best <= 1e-6 and lo == 0.0:
         limit, m_best = "mu->0", 0.0
-    elif m_best >= 1.0 - LIMIT_M_TOL and hi == 1.0:
+    elif m_best >= 1.0 - 1e-6 and hi == 1.0:
         limit, m_best = "mu->inf", 1.0
     # The profile's own value at the optimum, so that the ends bracket a sign change.
     c_best = min(c_best, float(cost_at(m_best)))
@@ -272,12 +261,10 @@ def _profile_or_fix(cost_at, mu_fixed, tau, delta, m_bounds=(0.0, 1.0), refine=N
 
 @dataclass(frozen=True)
 class IdentifiableReport:
-    """Φ, ℓ with standard errors (degrees; data length unit) and μ with its interval.
+    """Φ (degrees), ℓ with standard errors and μ with its interval (0, ``inf`` allowed).
 
-    ``mu`` is None and ``limit`` is ``"mu->0"`` or ``"mu->inf"`` at a limit;
-    ``mu_interval`` is (lo, hi), 0 and ``inf`` allowed; ``fixed`` holds the coordinates
-    held fixed and ``at_bound`` maps ``phi``/``ell`` to "lower"/"upper" on a bound.
-    """
+    At a limit ``mu`` is None and ``limit`` ``"mu->0"`` or ``"mu->inf"``; ``at_bound`` maps
+    ``phi``/``ell`` to "lower"/"upper"."""
 
     coulomb_angle_deg: float
     coulomb_angle_stderr_deg: float
@@ -310,9 +297,7 @@ class IdentifiableReport:
     def gamma(self) -> float:
         """γ = 1/(tanΦ tanh(μ tanΦ)) (inf for μ = 0, 1/tanΦ for μ = inf)."""
         t, mu = math.tan(math.radians(self.coulomb_angle_deg)), self.mu_value
-        if mu == 0:
-            return math.inf
-        return 1.0 / (t * math.tanh(mu * t)) if math.isfinite(mu) else 1.0 / t
+        return math.inf if mu == 0 else 1.0 / (t * math.tanh(mu * t))
 
     def statement(self) -> str:
         """One line on μ: the limit by name, or the value with its interval."""
@@ -354,11 +339,8 @@ def _fmt(x) -> str:
 class IdentifiableFit(Outcome):
     """An STZ fit in (Φ, ℓ, μ) of an H_stop table.
 
-    ``residuals`` are ln(H_model/H_data) at ``theta_rad``, ``weights`` 1/σ_ln (ones
-    without σ), ``cost`` RSS or χ²; ``covariance`` and ``correlation`` are over
-    ``cov_coordinates`` (the free ``coordinates``, m dropped at a limit); ``bounds`` maps
-    each name to the (lo, hi) used (``phi`` in degrees); ``nfev`` counts all evaluations.
-    """
+    ``residuals`` ln(H_model/H_data), ``weights`` 1/σ_ln (ones without σ), ``cost`` RSS or
+    χ²; ``covariance`` is over ``cov_coordinates`` (m dropped at a limit)."""
 
     report: IdentifiableReport
     coulomb_angle_rad: float
@@ -488,10 +470,8 @@ class _TableProblem:
 
     def __init__(self, theta, log_data, w, tau, bnd):
         self.theta, self.log_data, self.w, self.tau = theta, log_data, w, tau
-        self.lo = {"phi": math.radians(bnd["phi"][0]), "ln_ell": _log_or_inf(bnd["ell"][0]),
-                   "m": mu_to_m(bnd["mu"][0], tau)}
-        self.hi = {"phi": math.radians(bnd["phi"][1]), "ln_ell": _log_or_inf(bnd["ell"][1]),
-                   "m": mu_to_m(bnd["mu"][1], tau)}
+        self.lo, self.hi = ({"phi": math.radians(bnd["phi"][k]), "m": mu_to_m(bnd["mu"][k], tau),
+                             "ln_ell": _log_or_inf(bnd["ell"][k])} for k in (0, 1))
         self.nfev = 0
 
     def residuals(self, v, keep=slice(None)):
@@ -500,8 +480,7 @@ class _TableProblem:
                                                m_to_mu(v["m"], self.tau)) - self.log_data[keep])
 
     def solve(self, coords, base, keep=slice(None)):
-        """least_squares over ``coords`` from ``base`` on the rows ``keep``:
-        (values, cost, status, message)."""
+        """least_squares over ``coords`` on the rows ``keep``: (values, cost, status, msg)."""
         if not coords:
             return base, float(np.sum(self.residuals(base, keep) ** 2)), Status.CONVERGED, \
                 "nothing free"
@@ -532,13 +511,11 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
     sigma : array_like, shape (n,), optional — absolute uncertainties of H_stop: χ² fit
     fixed : dict, optional — ``phi`` (degrees), ``ell``, ``mu`` (0, inf: limits) held fixed
     start : dict, optional — first start of ``phi``, ``ell``, ``mu`` (the μ scan still runs)
-    bounds : dict, optional — name → (lo, hi): ``phi`` (degrees, in (0, θ_min)), ``ell``, ``mu``
+    bounds : dict, optional — name → (lo, hi); ``phi`` in degrees, within (0, θ_min)
 
     Raises
     ------
-    InputError
-        Unknown names, bad values or bounds, nothing to fit, too few points, or a fixed
-        or start Φ at or above the smallest data angle.
+    InputError — bad names, values or bounds, too few points, Φ at or above θ_min
     """
     theta_deg = np.asarray(theta_deg, dtype=float)
     log_data = np.log(np.asarray(hstop, dtype=float))
@@ -661,13 +638,6 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
     v2, c2, status, msg = prob.solve(inner, v)
     if c2 <= cost:
         v = v2
-    return _finish(prob, v, status, msg, free, fixed, limit, interval_m, prof, bnd, dof,
-                   weighted)
-
-
-def _finish(prob, v, status, msg, free, fixed, limit, interval_m, prof, bnd, dof, weighted):
-    """The IdentifiableFit at the optimum ``v``: covariance, condition number, report."""
-    tau, w = prob.tau, prob.w
     phi, ell = v["phi"], math.exp(v["ln_ell"])
     mu = 0.0 if limit == "mu->0" else math.inf if limit == "mu->inf" else m_to_mu(v["m"], tau)
     log_h, jac = log_hstop_model(prob.theta, phi, ell, mu, jacobian=True, tan_ref=tau)
@@ -771,13 +741,11 @@ LAWS = {
 
 @dataclass(frozen=True)
 class LawFit(Outcome):
-    """A comparison law fitted on ln H_stop: values, formal standard errors, the bounds
-    used and hit, ``residuals`` ln(H_model/H_data), ``x`` the optimum in (ln p₀, p₁, …)."""
+    """A comparison law fitted on ln H_stop; ``x`` the optimum in (ln p₀, p₁, …)."""
 
     law: Law
     values: dict
     std_errors: dict
-    relative_std_errors: dict
     bounds: dict
     at_bound: dict
     correlation: np.ndarray
@@ -803,7 +771,7 @@ class LawFit(Outcome):
 
     def to_dict(self) -> dict:
         params = {n: {"value": v, "fixed": False, "std_error": self.std_errors[n],
-                      "relative_std_error": self.relative_std_errors[n],
+                      "relative_std_error": self.std_errors[n] / abs(v),
                       "bounds": list(self.bounds[n]), "at_bound": self.at_bound.get(n)}
                   for n, v in self.values.items()}
         return {"model": self.law.label, "formula": self.law.formula,
@@ -872,12 +840,11 @@ def fit_law(key, theta_deg, hstop, weights=None, x0=None) -> LawFit:
     se = np.sqrt(np.diag(cov))
     values = dict(zip(law.names, [math.exp(x[0]), *map(float, x[1:])]))
     std = dict(zip(law.names, [values[law.names[0]] * se[0], *map(float, se[1:])]))
-    rel = {n: std[n] / abs(v) for n, v in values.items()}
     span = np.where(np.isfinite(hi - lo), hi - lo, 1.0)
     at_bound = {n: side for n, xk, a, b, tol in zip(law.names, x, lo, hi, 1e-8 * span)
                 for side, hit in (("lower", xk - a <= tol), ("upper", b - xk <= tol)) if hit}
     bounds = dict(zip(law.names, [(0.0, math.inf)] + box))
-    return LawFit(law, values, std, rel, bounds, at_bound, _correlation(cov), residuals, dof,
+    return LawFit(law, values, std, bounds, at_bound, _correlation(cov), residuals, dof,
                   s, x, _status_of(best), str(best.message),
                   int(sum(r.nfev for r in runs)))
 
@@ -903,17 +870,14 @@ def rms_log_residual(h_model, h_data) -> float:
     return float(np.sqrt(np.mean(r * r)))
 
 
-#: Tables up to this many points get exact leave-one-out refits, larger ones the leverage
-#: form r_i/(1 − h_ii).
+#: Largest table with exact leave-one-out refits (larger: the leverage form).
 LOO_EXACT_MAX = 40
-#: A model "fits to rounding" when its RMS is within this factor of the table's rounding.
 ROUNDING_FACTOR = 2.0
 
 
 @dataclass(frozen=True)
 class ComparisonEntry:
-    """One model scored on the table: RMS, AIC, BIC, leave-one-out RMS (``loo_jammed`` of
-    its residuals infinite), χ² with known σ, and ``note`` when it fits to rounding."""
+    """One model scored on the table (``loo_jammed``: LOO residuals that are infinite)."""
 
     key: str
     name: str
@@ -947,8 +911,7 @@ class ComparisonEntry:
 
 
 def rounding_level(values) -> float:
-    """RMS of the largest rounding error of ln v, 0.5·10^(−k)/v, k the fewest decimals
-    (up to 12) that reproduce v."""
+    """RMS of the rounding error 0.5·10^(−k)/v of ln v, k the fewest decimals (≤ 12) of v."""
     v = np.asarray(values, dtype=float)
     k = np.full(v.shape, 12)
     for dec in range(12, -1, -1):
@@ -971,7 +934,7 @@ def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
 
     Returns
     -------
-    list of ComparisonEntry, dict of fitted laws (key → LawFit or None)
+    list of ComparisonEntry, dict of key → LawFit (None when too few points)
     """
     theta = np.asarray(theta_deg, dtype=float)
     h = np.asarray(hstop, dtype=float)
@@ -1006,8 +969,7 @@ def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
         return out
 
     def loo_of(exact, r, jac):
-        """Leave-one-out residuals: exact refits up to LOO_EXACT_MAX points, else the
-        leverage form r_i/(1 − h_ii), h = WJ (JᵀW²J)⁻¹ JᵀW."""
+        """LOO residuals: exact refits, or r_i/(1 − h_ii), h = WJ (JᵀW²J)⁻¹ JᵀW."""
         if n <= LOO_EXACT_MAX:
             return exact() - log_data
         q, _ = np.linalg.qr(w[:, None] * jac())
@@ -1041,8 +1003,7 @@ def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
 
 
 def predictions(unit, paper_params):
-    """The NGF's published glass-bead calibration and the STZ paper's values as
-    (key, name, θ_deg → H_stop, parameters), lengths in ``unit`` (none without one)."""
+    """The published NGF and STZ-paper predictions: (key, name, θ_deg → H_stop, params)."""
     if unit is None:
         return []
     a, mu_s = model.NGF_GLASS_BEADS["A"], model.NGF_GLASS_BEADS["mu_s"]
@@ -1060,15 +1021,13 @@ def predictions(unit, paper_params):
 
 # Outcomes: P(flows) = Φ_N((ln H − ln H_stop(θ))/s), a probit (docs/fit.md).
 
-#: Fewest outcomes accepted: three parameters and a scatter need at least that many.
+#: Three parameters and a scatter need at least four outcomes.
 MIN_OUTCOMES = 4
-#: Bounds of the scatter s in ln H (separable outcomes drive s to the lower one).
+#: Bounds of the scatter s in ln H and of ℓ (unit of H).
 SCATTER_BOUNDS = (1e-4, 10.0)
-#: Bounds of ℓ (in the unit of H).
 OUTCOMES_ELL_BOUNDS = (1e-3, 1e3)
-#: Smallest Φ tried (degrees) and the gap kept below the smallest flowing angle.
+#: Smallest Φ (degrees), the gap below θ_min and the start offsets below θ_min.
 OUTCOMES_PHI_MIN_DEG, PHI_GAP_DEG = 0.5, 1e-6
-#: Offsets below the smallest flowing angle (degrees) of the starts at each μ.
 START_PHI_OFFSETS_DEG = (0.3, 2.0, 6.0)
 OUTCOMES_METHOD = ("probit likelihood P(flows) = Phi_N((ln H - ln H_stop(theta))/s), "
                    "SLSQP in (Phi, ln ell, ln s) at fixed mu, mu profiled")
@@ -1076,14 +1035,8 @@ OUTCOMES_METHOD = ("probit likelihood P(flows) = Phi_N((ln H - ln H_stop(theta))
 
 @dataclass(frozen=True)
 class OutcomesFit(Outcome):
-    """Result of :func:`fit_outcomes`.
-
-    ``mu`` (0 or inf at a limit) and ``scatter`` s are the optimum with ``report``'s Φ, ℓ;
-    ``covariance`` is over ``cov_coords`` (Φ in radians, ln ℓ[, m]) for the band;
-    ``predicted_flow`` is H > H_stop(θ) and ``correct`` whether that matches; ``separable``
-    when every outcome is classified right (then s and the curve's place in the gap are not
-    determined).
-    """
+    """Result of :func:`fit_outcomes`: ``covariance`` over ``cov_coords`` (Φ rad, ln ℓ[, m]);
+    ``separable`` when every outcome is classified right (s is then not determined)."""
 
     report: IdentifiableReport
     mu: float
@@ -1099,10 +1052,6 @@ class OutcomesFit(Outcome):
     message: str
 
     @property
-    def phi_deg(self) -> float:
-        return self.report.coulomb_angle_deg
-
-    @property
     def ell(self) -> float:
         return self.report.ell
 
@@ -1112,18 +1061,17 @@ class OutcomesFit(Outcome):
 
     def log_hstop(self, theta_deg):
         """ln H_stop at ``theta_deg`` (degrees), shape (m,); inf at θ ≤ Φ."""
-        return log_hstop_model(np.radians(theta_deg), math.radians(self.phi_deg), self.ell,
-                               self.mu)
+        phi = math.radians(self.report.coulomb_angle_deg)
+        return log_hstop_model(np.radians(theta_deg), phi, self.ell, self.mu)
 
     def log_band(self, theta_deg):
         """95 % pointwise band of ln H_stop(θ) by the delta method: (lo, hi), shape (m,)."""
-        return log_band(theta_deg, math.radians(self.phi_deg), self.ell, self.mu,
+        return log_band(theta_deg, math.radians(self.report.coulomb_angle_deg), self.ell, self.mu,
                         self.tan_ref, self.covariance, self.cov_coords, Z_975)
 
 
 def check_outcomes(theta_deg, H, flows, where: str) -> None:
-    """Refuse fewer than MIN_OUTCOMES outcomes, one kind only, or outcomes where every angle
-    holding both kinds has every stop thicker than every flow (InputError)."""
+    """Refuse too few outcomes, one kind only, or outcomes no threshold orders (InputError)."""
     flows = np.asarray(flows, dtype=bool)
     n = flows.size
     if n < MIN_OUTCOMES:
@@ -1135,17 +1083,14 @@ def check_outcomes(theta_deg, H, flows, where: str) -> None:
                          "nothing, give both flows and stops")
     reversed_at, ordered = reversed_angles(theta_deg, H, flows)
     if reversed_at and not ordered:
-        th = reversed_at[0]
         raise InputError(
             f"{where}: inconsistent outcomes: at every angle with both kinds "
-            f"({', '.join(f'{t:g}°' for t in reversed_at)}) every stopped layer is thicker "
-            f"than every flowing one (first at θ = {th:g}°); no threshold H_stop(θ) orders "
-            "them so (check the outcome column)")
+            f"({', '.join(f'{t:g}°' for t in reversed_at)}) every stop is thicker than every "
+            "flow, which no threshold H_stop(θ) allows (check the outcome column)")
 
 
 def reversed_angles(theta_deg, H, flows):
-    """Angles holding both kinds where every stop is thicker than every flow, and those
-    in the threshold's order: two lists."""
+    """Angles with both kinds, every stop thicker than every flow, and the others: two lists."""
     theta = np.asarray(theta_deg, dtype=float)
     H = np.asarray(H, dtype=float)
     flows = np.asarray(flows, dtype=bool)
@@ -1210,8 +1155,7 @@ def fit_outcomes(theta_deg, H, flows, mu_fixed: float | None = None) -> Outcomes
     theta_min = float(theta[flows].min())
     tau = math.tan(math.radians(theta_min))
     lik = ProbitLikelihood(theta, H, flows, tau)
-    phi_hi = math.radians(theta_min - PHI_GAP_DEG)
-    bounds = [(math.radians(OUTCOMES_PHI_MIN_DEG), phi_hi),
+    bounds = [(math.radians(OUTCOMES_PHI_MIN_DEG), math.radians(theta_min - PHI_GAP_DEG)),
               tuple(map(math.log, OUTCOMES_ELL_BOUNDS)), tuple(map(math.log, SCATTER_BOUNDS))]
     warm = None
 
@@ -1274,12 +1218,9 @@ def fit_outcomes(theta_deg, H, flows, mu_fixed: float | None = None) -> Outcomes
                        str(best.message))
 
 
-# Velocities: every steady velocity is c = E0^{3/2}/√α times its value u₁ at E0 = α = 1,
-# so ln c = mean(ln u_i − ln u₁,i); the flow rule's β is a slope through 0 (docs/fit.md).
-
-#: Relative tolerance of the model's surface velocities u₁ (far below measured scatter).
+# Velocities: u = c u₁, u₁ the velocity at E0 = α = 1, c = E0^{3/2}/√α (docs/fit.md).
+#: Relative tolerance and coarsest mesh level of the model's velocities u₁.
 MODEL_RTOL = 1e-8
-#: Coarsest mesh level of those solves.
 MODEL_N_START = 256
 VELOCITY_METHOD = ("ln c = mean(ln u_data − ln u₁), u₁ the surface velocity of the "
                    "error-controlled nonlocal steady solver at E0 = α = 1")
@@ -1287,14 +1228,8 @@ VELOCITY_METHOD = ("ln c = mean(ln u_data − ln u₁), u₁ the surface velocit
 
 @dataclass(frozen=True)
 class VelocityFit(Outcome):
-    """Result of :func:`fit_velocity_scale`.
-
-    ``scale`` c = E0^{3/2}/√α with ``stderr`` (nan for one point); ``u_unit``,
-    ``ubar_unit`` the model's surface and mean velocities at unit scale; ``residuals``
-    ln(c u₁/u); ``beta`` the flow-rule slope with its error and relative scatter; ``params``
-    the (γ, μ, ℓ) used at E0 = α = 1; ``N`` the coarsest mesh level; status
-    TOLERANCE_NOT_MET when some u₁ missed MODEL_RTOL.
-    """
+    """Result of :func:`fit_velocity_scale`: ``scale`` c = E0^{3/2}/√α; ``u_unit``,
+    ``ubar_unit`` the model's velocities at c = 1; ``residuals`` ln(c u₁/u)."""
 
     scale: float
     stderr: float
@@ -1345,10 +1280,7 @@ def fit_velocity_scale(theta_deg, H, u_surface, params, *,
 
     Raises
     ------
-    InputError
-        A layer at or below the model's H_stop.
-    SolverError
-        The steady solver failed at some row.
+    InputError — a layer at or below the model's H_stop; SolverError — a steady solve failed
     """
     from stzgran.solvers.mesh import trapezoid_weights
     from stzgran.model import hstop_exact
