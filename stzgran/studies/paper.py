@@ -72,39 +72,33 @@ class Check:
     passed: bool
 
 
+def _check(name: str, value: float, criterion: str, passes) -> Check:
+    value = float(value)
+    return Check(name, value, criterion, bool(math.isfinite(value) and passes(value)))
+
+
 def within(name: str, value: float, target: float, tol: float) -> Check:
     """|value − target| ≤ tol."""
-    value = float(value)
-    return Check(name, value, f"|value − {target:g}| ≤ {tol:g}",
-                 bool(math.isfinite(value) and abs(value - target) <= tol))
+    return _check(name, value, f"|value − {target:g}| ≤ {tol:g}", lambda v: abs(v - target) <= tol)
 
 
 def at_most(name: str, value: float, bound: float) -> Check:
     """value ≤ bound."""
-    value = float(value)
-    return Check(name, value, f"value ≤ {bound:g}", bool(math.isfinite(value) and value <= bound))
+    return _check(name, value, f"value ≤ {bound:g}", lambda v: v <= bound)
 
 
 def at_least(name: str, value: float, bound: float) -> Check:
     """value ≥ bound."""
-    value = float(value)
-    return Check(name, value, f"value ≥ {bound:g}", bool(math.isfinite(value) and value >= bound))
+    return _check(name, value, f"value ≥ {bound:g}", lambda v: v >= bound)
 
 
 @dataclass(frozen=True)
 class Statement:
     """A claim, the computation that tests it, and the verdict its checks give.
 
-    Attributes
-    ----------
-    key : str — stem of its outputs (``<key>.csv/.png/.json``) and key of its plot
-    title, claim, source, computed : str — title; the claim quoted; where; how it is tested
-    checks : list of Check — the criteria the verdict is derived from
-    values, settings : dict — headline numbers (str → float); method settings (sidecar)
-    table : dict of str → array_like, shape (n,) each — columns of its CSV, drawn by its plot
-    notes : list of str — context shown under the verdict
-    figure, arrays : FigureText, dict — file, title and caption of its PNG; its plot's keywords
-    wall_time_s : float, optional — time spent computing it (s)
+    ``key`` is the stem of its outputs and of its plot; ``values`` (str → float) and
+    ``settings`` go to the sidecar; ``table`` (str → array, shape (n,)) is its CSV, drawn by
+    its plot with ``arrays``; ``figure`` is its PNG's FigureText; ``wall_time_s`` in s.
     """
 
     key: str
@@ -169,20 +163,10 @@ def _extend(rows: dict, *values) -> None:
 
 @dataclass(frozen=True)
 class PaperSettings:
-    """Grids and horizons of the study (angles in degrees); :func:`paper_settings` gives the
-    full and the reduced (``quick``) one.
-
-    Attributes
-    ----------
-    coulomb_margins_deg, coulomb_t_end : tuple, float — cell runs at θ = Φ ± margin to t_end
-    bagnold_thetas_deg, bagnold_sigmas, bagnold_t_end : tuple, tuple, float — t_end at σ = 1
-    thick_theta_deg, thick_heights : float, tuple — angle and increasing heights (≫ ℓ)
-    steady_rtol, steady_max_iter : float, int — rtol and Newton cap of every steady profile
-    profile_theta_deg, profile_heights, profile_N : float, tuple, int — Fig. 1(a–c); coarsest N
-    hstop_thetas_deg : tuple — angles of the H_stop(θ) curve (those ≤ Φ are dropped)
-    independence_thetas_deg, independence_sets, independence_rtol : tuple, tuple, float
-    flow_thetas_deg, flow_ratios : tuple — the flow-rule grid: angles, and H/H_stop(θ) > 1
-    scaling_E0, scaling_alpha : tuple — factors on E0 and on α of the velocity-scale study
+    """Grids and horizons of the study (angles in degrees, heights in ℓ); :func:`paper_settings`
+    gives the full and the reduced (``quick``) one. ``coulomb_margins_deg``: θ = Φ ± margin;
+    ``bagnold_t_end``: at σ = 1; ``profile_N``: the coarsest N; ``hstop_thetas_deg``: those ≤ Φ
+    are dropped; ``flow_ratios``: H/H_stop(θ) > 1; ``scaling_*``: factors on E0 and α.
     """
 
     quick: bool = False
