@@ -260,11 +260,10 @@ def statement_coulomb(params, settings: PaperSettings, phi_deg: float | None = N
                "long as tanh(μζ) > Δ. This condition is equivalent to ζ > tan Φ, where Φ "
                "is the solution of tanh(μ tan Φ) = 1/(γ tan Φ). It is a Coulomb criterion "
                "of yield with limit angle Φ.”"),
-        computed=(f"Φ = {phi_eq:.6f}° from the paper's equation (bracketing root finder); "
-                  f"the uniform-cell equations (Δ, Λ, T) integrated with {run.integrator} "
-                  f"(rtol {run.rtol:g}) from Δ = {Delta0:g}, Λ = {Lambda0:g}, T = {T0:g}·σ "
-                  f"at σ = 1 to t = {t_end:g}, at θ = {which} ± {margins}°; judged from "
-                  "where the trajectories end, not from the closed-form steady state."),
+        computed=(f"Φ = {phi_eq:.6f}° from the paper's equation (bracketing root finder); the "
+                  f"uniform cell integrated ({run.integrator}, rtol {run.rtol:g}) from Δ = "
+                  f"{Delta0:g}, Λ = {Lambda0:g}, T = {T0:g}·σ at σ = 1 to t = {t_end:g}, θ = "
+                  f"{which} ± {margins}°; judged where the runs end, not by the steady state."),
         checks=checks, table=columns, notes=notes,
         values={"Φ from tanh(μ tan Φ) = 1/(γ tan Φ) (°)": phi_eq, "angle tested (°)": phi},
         settings={"integrator": run.integrator, "rtol": run.rtol, "atol": run.atol})
@@ -276,8 +275,8 @@ def statement_coulomb(params, settings: PaperSettings, phi_deg: float | None = N
     below = side("−", "arrests algebraically below", "does not arrest algebraically")
     finding = (f"Uniform shear cell from a generic state, θ = {which} ± {margins}° ({which} = "
                f"{phi:.4f}°): {above}, {below}")
-    caption = (f"|ε̇|(t) (left) and T(t) (right), log-log, at σ = 1; solid: θ above {which}, "
-               f"dashed: below. Φ of the paper's equation: {phi_eq:.4f}°.")
+    caption = (f"|ε̇|(t) (left), T(t) (right), log-log, σ = 1; solid: above {which}, dashed: "
+               f"below. Φ of the paper's equation: {phi_eq:.4f}°.")
     return st.with_figure(finding, caption)
 
 
@@ -308,10 +307,9 @@ def statement_bagnold(params, settings: PaperSettings) -> Statement:
         claim=("“In the flowing regime, the stationary value of the temperature verifies "
                "T = σ E0 K(ζ)/α […], whence ε̇ = (E0 K(ζ))^{3/2} √σ/√α, which accounts for "
                "Bagnold's scaling” (σ ∝ ε̇²)."),
-        computed=(f"The uniform-cell equations integrated ({run.integrator}, rtol {run.rtol:g}) "
-                  f"to their steady state at θ = {_listed(thetas)}° for {len(sig)} stresses "
-                  f"σ from {min(sig):g} to {max(sig):g}; exponents of ε̇ and T in σ fitted by "
-                  "least squares on the logarithms (the closed form is not used)."),
+        computed=(f"The uniform cell integrated ({run.integrator}, rtol {run.rtol:g}) to steady "
+                  f"state at θ = {_listed(thetas)}°, {len(sig)} σ from {min(sig):g} to "
+                  f"{max(sig):g}; exponents of ε̇, T in σ fitted on logs (not the closed form)."),
         checks=checks, table=rows,
         settings={"integrator": run.integrator, "rtol": run.rtol, "atol": run.atol})
     unsteady = [c.name.split(":")[0] for c in checks if "steady" in c.name and not c.passed]
@@ -319,8 +317,8 @@ def statement_bagnold(params, settings: PaperSettings) -> Statement:
                f"fitted ε̇ ∝ σ^{span([f.exponent for f in fits['rate']])}, T ∝ "
                f"σ^{span([f.exponent for f in fits['T']])} (claim σ^0.5 and σ^1)"
                + (f"; not steady at {', '.join(unsteady)}" if unsteady else ""))
-    caption = (f"Markers: steady ε̇ (left) and T (right), σ = {min(sig):g}–{max(sig):g}; lines: "
-               f"the fitted power laws. An exponent passes within {BAGNOLD_EXPONENT_TOL:g}.")
+    caption = (f"Markers: steady ε̇ (left), T (right), σ = {min(sig):g}–{max(sig):g}; lines: "
+               f"fitted power laws. An exponent passes within {BAGNOLD_EXPONENT_TOL:g}.")
     return st.with_figure(finding, caption, fit_thetas=list(thetas), fits=fits)
 
 
@@ -368,10 +366,9 @@ def statement_thick_layer(params, settings: PaperSettings) -> Statement:
                "linear decrease of T with y, this velocity profile as well as the rheology "
                "u(H) ∝ H^{3/2} agree remarkably well with experimental and numerical "
                "findings” (the local limit H ≫ ℓ)."),
-        computed=(f"The nonlocal steady problem (error-controlled, rtol {settings.steady_rtol:g}) "
-                  f"at θ = {theta:g}° for H = {_listed(heights)}; each local law judged as the "
-                  "H ≫ ℓ limit: T against a line in the bulk and over the layer, u/u(H) "
-                  "against the paper's shape, the exponent of u(H) extrapolated in 1/H."),
+        computed=(f"Nonlocal steady profiles (rtol {settings.steady_rtol:g}) at θ = {theta:g}°, "
+                  f"H = {_listed(heights)}; each local law as the H ≫ ℓ limit: T against a line "
+                  "(bulk, layer), u/u(H) against the shape, u(H)'s exponent extrapolated in 1/H."),
         checks=checks, table=rows,
         values={f"∫|T − line|/∫T, H = {hmax:g}": t_dev[-1],
                 f"max |u/u(H) − shape|, H = {hmax:g}": u_dev[-1]}, settings={"bulk": list(BULK)})
@@ -381,10 +378,9 @@ def statement_thick_layer(params, settings: PaperSettings) -> Statement:
                "deviations from the local laws "
                + ("decay" if t_decays and u_decays else "do not all decay")
                + f" with H; exponent of u(H) → {e_inf:.4f} (claim 3/2)")
-    caption = ("(a) T/H against depth; (b) u/u(H) with the claimed shape; (c) u(H) with the "
-               "claimed H^3/2 through the largest H; (d) local exponents between successive "
-               f"H and their extrapolation {e_inf:.5f} (criterion: within "
-               f"{THICK_EXPONENT_TOL:g} of 3/2).")
+    caption = ("(a) T/H against depth; (b) u/u(H), claimed shape; (c) u(H), claimed H^3/2 through "
+               f"the largest H; (d) local exponents and their extrapolation {e_inf:.5f} (within "
+               f"{THICK_EXPONENT_TOL:g} of 3/2 passes).")
     return st.with_figure(finding, caption, mid_heights=mid, local_exponents=local_exp,
                           e_inf=e_inf, params=params)
 
@@ -459,11 +455,9 @@ def statement_fig1_profiles(params, settings: PaperSettings) -> Statement:
                "resulting in an increase of Δ close to the bottom, while Δ vanishes at the "
                "very top (after a small bump due to the convexity of √(H − y) near "
                "y = H).”"),
-        computed=(f"The nonlocal steady profiles (error-controlled finite differences, rtol "
-                  f"{settings.steady_rtol:g}) at θ = {theta:g}° for H = {heights}; from the "
-                  "nodal values: the rise of Δ(0) over the bulk value 1/(γζ), the last "
-                  "interior maximum of Δ in the upper half (the bump) over the valley below "
-                  "it, and the exponent with which Δ → 0 at the surface."),
+        computed=(f"Nonlocal steady profiles (finite differences, rtol {settings.steady_rtol:g}) "
+                  f"at θ = {theta:g}°, H = {heights}; from the nodes: Δ(0) over 1/(γζ), the last "
+                  "maximum of Δ in the upper half (bump) over the valley below, Δ's top exponent."),
         checks=checks, values=values, table=rows,
         notes=[f"Bulk value of Δ: 1/(γζ) = {bulk_value:.6g}; H_stop = {hstop:.6g}."])
     finding = (f"Fig. 1(a–c): nonlocal steady profiles at θ = {theta:g}°, H = {heights} "
@@ -472,9 +466,8 @@ def statement_fig1_profiles(params, settings: PaperSettings) -> Statement:
                + "; bump below the surface "
                + (f"missing at H = {_listed(no_bump)}" if no_bump else "at every H")
                + f"; Δ → 0 at the top as (H − y)^e, e = {min(tops):.2f}–{max(tops):.2f}")
-    caption = (f"(a) Δ, (b) T, (c) u against y/H, one colour and style per H; rings: the "
-               f"bumps detected (≥ {FEATURE_TOL:g} above the valley); dashed: the local "
-               f"value 1/(γζ) = {bulk_value:.4g}. Units: ρg = 1, lengths in ℓ's unit.")
+    caption = (f"(a) Δ, (b) T, (c) u against y/H, a style per H; rings: bumps detected (≥ "
+               f"{FEATURE_TOL:g} above the valley); dashed: 1/(γζ) = {bulk_value:.4g}. ρg = ℓ = 1.")
     return st.with_figure(finding, caption, bumps=bumps, bulk_value=bulk_value, params=params)
 
 
@@ -529,11 +522,9 @@ def statement_fig1d_hstop(params, settings: PaperSettings, table_path=None) -> S
         claim=("“For an angle θ of the plane, the system jams below some critical height "
                "H_stop(θ), and the critical curve obtained fits remarkably well experimental "
                f"data” (Fig. 1(d): γ = {P.gamma:g}, μ = {P.mu:g}, ℓ = {P.ell:g})."),
-        computed=(f"H_stop(θ) at {angles.size} angles from {angles.min():g}° to "
-                  f"{angles.max():g}° by the linear-stability method (stzgran.solvers.thresholds), "
-                  "checked against the exact threshold and compared with the table on RMS of "
-                  "ln(H_model/H_data); the STZ threshold refitted to the table in (Φ, ℓ, μ) "
-                  "(the fit of `stzgran fit`, μ by its profile-likelihood interval)."),
+        computed=(f"H_stop(θ) at {angles.size} angles, {angles.min():g}°–{angles.max():g}°, by the "
+                  "linear method, against the exact threshold and the table (RMS ln(H/H_data)); "
+                  "the STZ threshold refitted in (Φ, ℓ, μ) as `stzgran fit` (μ: profile CI)."),
         checks=checks,
         values={f"Φ, {which} parameters (°)": phi, "fit Φ (°)": rep.coulomb_angle_deg,
                 "fit Φ standard error (°)": rep.coulomb_angle_stderr_deg, "fit ℓ": rep.ell,
@@ -552,9 +543,9 @@ def statement_fig1d_hstop(params, settings: PaperSettings, table_path=None) -> S
     finding = (f"Fig. 1(d): H_stop(θ), {which} (γ, μ, ℓ) against {Path(table.source).name}: "
                f"RMS ln(H/H_data) {run_rms:.2g}, refitted {fit.rms:.2g} (criterion ≤ "
                f"{FIT_RMS_TOL:g})")
-    caption = (f"Blue: the numerical threshold with {which} parameters (largest difference "
-               f"from the exact one {rel_err:.1e}); green: the STZ fit in (Φ, ℓ, μ) with its "
-               f"95 % band; circles: the table; vertical lines: Φ of each. {shape}"
+    caption = (f"Blue: numerical threshold, {which} parameters (off the exact one by ≤ "
+               f"{rel_err:.1e}); green: STZ fit (Φ, ℓ, μ), 95 % band; circles: table; lines: Φ. "
+               f"{shape}"
                + (f" {missed} of {angles.size} numerical H_stop missed their tolerance "
                   "(status column of the CSV)." if missed else ""))
     return st.with_figure(finding, caption, params=params, phi=phi, which=which,
@@ -602,20 +593,17 @@ def statement_hstop_independence(params, settings: PaperSettings, threshold=None
         key="hstop_independence", title="H_stop does not depend on E0 and α",
         source=f"{PAPER}, Fig. 1 caption",
         claim="“This curve does not depends on parameters E0 and α.”",
-        computed=(f"H_stop at θ = {thetas}° for (E0, α) = {sets} by the nonlinear method "
-                  "(root of the amplitude b(H) of the steady nonlinear problem, whose "
-                  f"equations contain E0 and α; rtol {rtol:g}); ū at 1.5 H_stop of each set "
-                  "shows the sets do change the flow (the linear and exact thresholds "
-                  "contain no E0 or α, so they cannot test the claim)."),
+        computed=(f"H_stop at θ = {thetas}°, (E0, α) = {sets}, by the nonlinear method (its "
+                  f"equations contain E0, α; the linear and exact do not), rtol {rtol:g}; ū at "
+                  "1.5 H_stop shows each set changes the flow."),
         checks=checks, table=rows, settings={"hstop_method": "nonlinear"})
     finding = (f"H_stop over (E0, α) = {sets} at θ = {thetas}°: it "
                f"{'does not move' if checks[0].passed else 'moves'} (largest spread "
                f"{max(spreads):.2g}, criterion ≤ {INDEPENDENCE_RTOL:g}), while the flow "
                f"{'changes' if checks[2].passed else 'barely changes'} (ū at 1.5 H_stop "
                f"varies ×{min(vel_ratio):.3g} or more)")
-    caption = ("Left: H_stop by the nonlinear method relative to the exact threshold per "
-               "(E0, α) set, error bars: the method's own estimate. Right: ū at 1.5 H_stop "
-               "(log scale). ρg = 1, lengths in ℓ's unit.")
+    caption = ("Left: nonlinear H_stop/exact − 1 per (E0, α), bars: the method's estimate. Right: "
+               "ū at 1.5 H_stop (log). ρg = ℓ = 1.")
     return st.with_figure(finding, caption)
 
 
@@ -691,12 +679,10 @@ def statement_flow_rule(params, settings: PaperSettings, velocity=None) -> State
         source="Pouliquen, Phys. Fluids 11, 542 (1999)",
         claim=("The depth-averaged velocity of steady flows collapses as "
                f"ū/√(gH) = β H/H_stop(θ), with β ≈ {POULIQUEN_BETA:g} for glass beads."),
-        computed=(f"ū = (1/H)∫u dy of the nonlocal steady solution (rtol "
-                  f"{settings.steady_rtol:g}) at θ = {_listed(settings.flow_thetas_deg)}° "
-                  f"and H/H_stop(θ) = {_listed(settings.flow_ratios)} ({fit.n} flows, H_stop "
-                  "the exact threshold, g = 1); β by least squares through the origin, with "
-                  "its standard error; the RMS relative deviation from the line, overall "
-                  "and per angle."),
+        computed=(f"ū = (1/H)∫u dy of steady profiles (rtol {settings.steady_rtol:g}), θ = "
+                  f"{_listed(settings.flow_thetas_deg)}°, H/H_stop = "
+                  f"{_listed(settings.flow_ratios)} ({fit.n} flows, exact H_stop, g = 1); β ± SE "
+                  "through the origin; RMS relative deviation, overall and per angle."),
         checks=checks, table=rows,
         values={"β (all flows)": fit.beta, "β standard error": fit.beta_se,
                 "spread of per-angle β, (max − min)/β": fit.beta_spread,
@@ -713,9 +699,9 @@ def statement_flow_rule(params, settings: PaperSettings, velocity=None) -> State
                   f"no collapse (RMS scatter {fit.relative_scatter:.0%} about β H/H_stop)")
                + ("" if checks[1].passed else f"; at a fixed angle ū/√(gH) is not ∝ H (up to "
                   f"{max(fit.own_scatter_by_theta):.0%} about its own line)"))
-    caption = (f"Left: ū/√(gH) against H/H_stop(θ), one marker per angle; dashed: the fitted "
-               f"β H/H_stop; dotted: Pouliquen's β = {POULIQUEN_BETA:g}. Right: β per angle "
-               f"and its thick-layer limit. Collapse: RMS ≤ {COLLAPSE_TOL:.0%}; g = 1.")
+    caption = (f"Left: ū/√(gH) against H/H_stop(θ) per angle; dashed: fitted β H/H_stop; dotted: "
+               f"Pouliquen's β = {POULIQUEN_BETA:g}. Right: β per angle, thick-layer limit. "
+               f"Collapse: RMS ≤ {COLLAPSE_TOL:.0%}; g = 1.")
     return st.with_figure(finding, caption, fit=fit, thick=thick, beta_pouliquen=POULIQUEN_BETA)
 
 
@@ -753,18 +739,17 @@ def statement_velocity_scale(params, settings: PaperSettings, velocity=None) -> 
                "with ε̇ → λ ε̇ and T → λ_E/λ_α T, λ = λ_E^{3/2} λ_α^{-1/2} (ω is linear in "
                "ε̇, so Δ = ε̇/(γω) is unchanged; α T^{3/2} = σ ε̇ and ε̇ = E0 √T (s − Δc) "
                "then fix λ). H_stop does not move, so ū and β scale as E0^{3/2}/√α."),
-        computed=(f"ū of the nonlocal steady solution at (θ, H/H_stop) = {points} for E0 × "
-                  f"{_listed(settings.scaling_E0)} and α × {_listed(settings.scaling_alpha)}; "
-                  "exponents fitted on the logarithms; β refitted on the flow-rule grid at "
-                  "(2E0, 4α)."),
+        computed=(f"Steady ū at (θ, H/H_stop) = {points}, E0 × {_listed(settings.scaling_E0)}, "
+                  f"α × {_listed(settings.scaling_alpha)}; exponents fitted on the logarithms; β "
+                  "refitted on the flow-rule grid at (2E0, 4α)."),
         checks=checks, table=rows, values={"β(2E0, 4α)/β(E0, α)": ratio},
         settings={"points": [list(x) for x in SCALING_POINTS]})
     finding = (f"The model's velocity scale at fixed θ, H: fitted ū ∝ "
                f"E0^{span(exponents['E0'], 6)} α^{span(exponents['alpha'], 6)} (claim E0^1.5 "
                "α^-0.5)")
-    caption = (f"ū against E0 (left, α fixed) and α (right, E0 fixed), log-log, at (θ, "
-               f"H/H_stop) = {points}; β(2E0, 4α)/β(E0, α) = {ratio:.8f} against √2. An "
-               f"exponent passes within {SCALING_EXPONENT_TOL:g} of the claim.")
+    caption = (f"ū against E0 (left) and α (right), log-log, at (θ, H/H_stop) = {points}; "
+               f"β(2E0, 4α)/β(E0, α) = {ratio:.8f} vs √2. Exponents pass within "
+               f"{SCALING_EXPONENT_TOL:g}.")
     return st.with_figure(finding, caption, exponents=exponents)
 
 
