@@ -66,8 +66,7 @@ def plot_coulomb(columns, text):
 
 
 def plot_bagnold(columns, text, *, fit_thetas, fits):
-    """Steady ε̇ and T against σ (log-log) with the power laws a σ^b fitted per angle
-    (``fits``: {"rate": [...], "T": [...]} of PowerLawFit, one per angle)."""
+    """Steady ε̇, T against σ (log-log), ``fits`` ({"rate", "T"}: a PowerLawFit per angle)."""
     fig, axes = _figure(2, (9, 3.8))
     theta, sigma = columns["theta_deg"], columns["sigma"]
     for k, th in enumerate(fit_thetas):
@@ -82,8 +81,7 @@ def plot_bagnold(columns, text, *, fit_thetas, fits):
 
 
 def plot_thick_layer(columns, text, *, mid_heights, local_exponents, e_inf, params):
-    """(a) T/H against depth, (b) u/u(H) and the claimed shape, (c) u(H), (d) the local
-    exponents of u(H) at ``mid_heights`` (shape (m,)) and their extrapolation ``e_inf``."""
+    """T/H, u/u(H), u(H) and u(H)'s local exponents at ``mid_heights`` (shape (m,))."""
     fig, axes = _figure(2, (10, 7.4), nrows=2)
     H, y, u = columns["H"], columns["y"], columns["u"]
     heights = np.array(sorted(set(H.tolist())))
@@ -110,8 +108,7 @@ def plot_thick_layer(columns, text, *, mid_heights, local_exponents, e_inf, para
 
 
 def plot_fig1_profiles(columns, text, *, bumps, bulk_value, params):
-    """Fig. 1(a–c): Δ, T and u against y/H per H; rings at the ``bumps`` detected (H → the
-    bump's {"y", "Delta", …}); dashed: the bulk value 1/(γζ)."""
+    """Fig. 1(a–c): Δ, T, u against y/H per H; rings at ``bumps`` (H → {"y", "Delta", …})."""
     fig, axes = _figure(3, (12, 4.0))
     x = columns["y_over_H"]
     for _, h, sel, st in _groups(columns["H"]):
@@ -129,8 +126,7 @@ def plot_fig1_profiles(columns, text, *, bumps, bulk_value, params):
 
 
 def plot_fig1d_hstop(columns, text, *, params, fit_label, phi, phi_fit, table_label, which):
-    """H_stop(θ) with the run's (γ, μ, ℓ), the (Φ, ℓ, μ) fit with its 95 % band, the table
-    (NaN where it has no point) and both Coulomb angles; ``which``: "the paper's"/"the given"."""
+    """H_stop(θ) of the run, of the fit (95 % band), of the table (NaN: no point), and Φ."""
     from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
     fig, axes = _figure(1, (6.6, 5.0))
@@ -161,8 +157,7 @@ def plot_fig1d_hstop(columns, text, *, params, fit_label, phi, phi_fit, table_la
 
 
 def plot_hstop_independence(columns, text):
-    """H_stop/H_exact − 1 per (E0, α) set and angle, error bars the method's estimate, and
-    ū at 1.5 H_stop; the sets are categories: markers, no lines."""
+    """H_stop/H_exact − 1 (bars: the estimate) and ū(1.5 H_stop) per (E0, α) set and angle."""
     fig, axes = _figure(2, (10, 4.0))
     rel, est = columns["rel_diff_exact"], columns["rel_error_estimate"]
     # A scale factor in the label, not matplotlib's detached offset.
@@ -187,8 +182,7 @@ def plot_hstop_independence(columns, text):
 
 
 def plot_flow_rule(columns, text, *, fit, thick, beta_pouliquen):
-    """ū/√(gH) against H/H_stop(θ) per angle with the fitted (``fit``: a FlowRuleFit) and
-    Pouliquen's β H/H_stop; right: β per angle and its thick-layer limit (shape (m,))."""
+    """ū/√(gH) against H/H_stop(θ) with ``fit`` (a FlowRuleFit); β per angle and ``thick``."""
     fig, axes = _figure(2, (10, 4.2))
     x, y = columns["H_over_hstop"], columns["ubar_over_sqrt_gH"]
     for _, th, sel, st in _groups(columns["theta_deg"]):
@@ -208,7 +202,7 @@ def plot_flow_rule(columns, text, *, fit, thick, beta_pouliquen):
 
 
 def plot_velocity_scale(columns, text, *, exponents):
-    """ū against E0 (α fixed) and α (E0 fixed), log-log, a series per angle with its slope."""
+    """ū against E0 and α, log-log, a series per angle with its slope."""
     fig, axes = _figure(2, (10, 4.0))
     series, H, u = columns["series"], columns["H"], columns["ubar"]
     for ax, name, claim in zip(axes, ("E0", "alpha"), ("3/2", "−1/2")):

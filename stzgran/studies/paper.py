@@ -138,10 +138,10 @@ class Statement:
 
     def to_dict(self) -> dict:
         """Everything but the table and the figure's arrays, for the sidecar."""
-        return {"key": self.key, "title": self.title, "claim": self.claim,
-                "source": self.source, "computed": self.computed, "verdict": self.verdict,
-                "checks": [asdict(c) for c in self.checks], "values": dict(self.values),
-                "notes": list(self.notes), "files": self.files, "wall_time_s": self.wall_time_s}
+        text = {k: getattr(self, k) for k in ("key", "title", "claim", "source", "computed")}
+        return {**text, "verdict": self.verdict, "checks": [asdict(c) for c in self.checks],
+                "values": dict(self.values), "notes": list(self.notes), "files": self.files,
+                "wall_time_s": self.wall_time_s}
 
 
 def span(values, digits: int = 7) -> str:
@@ -203,7 +203,6 @@ def paper_settings(quick: bool = False) -> PaperSettings:
                          hstop_thetas_deg=tuple(np.arange(18.0, 32.001, 1.0).tolist()),
                          independence_thetas_deg=(24.0,),
                          independence_sets=((1.0, 1.0), (10.0, 1.0), (1.0, 10.0)),
-                         independence_rtol=1e-8,
                          flow_thetas_deg=(21.0, 24.0, 28.0), flow_ratios=(1.5, 3.0, 8.0),
                          scaling_E0=(1.0, 4.0), scaling_alpha=(1.0, 4.0))
 
@@ -609,15 +608,9 @@ def statement_hstop_independence(params, settings: PaperSettings, threshold=None
 
 @dataclass(frozen=True)
 class FlowRuleFit(ProportionalFit):
-    """The line y = β x (x = H/H_stop, y = ū/√(gH)) fitted over all flows, and per angle.
-
-    Attributes
-    ----------
-    thetas : tuple of float — the angles (degrees), sorted
-    beta_by_theta : tuple of float — β fitted at each angle alone
-    own_scatter_by_theta : tuple of float — RMS of y/(β_θ x) − 1 about each angle's own line
-    beta_spread : float — (max − min)/β of the per-angle β
-    """
+    """The line y = β x (x = H/H_stop, y = ū/√(gH)) fitted over all flows, and per angle:
+    at the sorted ``thetas`` (°), ``beta_by_theta`` and ``own_scatter_by_theta`` (RMS of
+    y/(β_θ x) − 1); ``beta_spread`` = (max − min)/β of the per-angle β."""
 
     thetas: tuple = ()
     beta_by_theta: tuple = ()
