@@ -219,8 +219,7 @@ def _steady(theta, H, params, settings: PaperSettings, label: str, **method):
 
 
 def statement_coulomb(params, settings: PaperSettings, phi_deg: float | None = None) -> Statement:
-    """The uniform cell flows above Φ and arrests below it; ``phi_deg``: the angle tested
-    (default: Φ of the paper's equation)."""
+    """The uniform cell flows above Φ (or ``phi_deg``) and arrests below it."""
     phi_eq = coulomb_angle(params)
     phi = phi_eq if phi_deg is None else float(phi_deg)
     t_end = settings.coulomb_t_end
@@ -322,8 +321,7 @@ def statement_bagnold(params, settings: PaperSettings) -> Statement:
 
 
 def statement_thick_layer(params, settings: PaperSettings) -> Statement:
-    """Thick layer (H ≫ ℓ): T linear in depth, u ∝ H^{3/2} − (H − y)^{3/2}, u(H) ∝ H^{3/2},
-    judged on the nonlocal steady solution as H grows."""
+    """Thick layer (H ≫ ℓ): the local laws of T, u and u(H) as the nonlocal H grows."""
     theta = settings.thick_theta_deg
     heights = np.asarray(settings.thick_heights, dtype=float)
     rows = {k: [] for k in ("H", "y", "y_over_H", "T", "strain_rate", "u", "u_shape_reference")}
@@ -417,9 +415,8 @@ def top_exponent(y, Delta, H, nodes: int = 3) -> float:
 
 
 def statement_fig1_profiles(params, settings: PaperSettings) -> Statement:
-    """Fig. 1(a–c): Δ, T, u against y/H, and the features of Δ the text names, read from
-    the nodes of finite-difference levels from ``settings.profile_N`` (the surface exponent
-    needs nodes within the √(H − y) regime)."""
+    """Fig. 1(a–c): Δ, T, u, and the features of Δ the text names, read from the nodes
+    (finite differences from N = ``settings.profile_N``: the top exponent needs fine nodes)."""
     theta = settings.profile_theta_deg
     bulk_value = 1.0 / (params.gamma * float(stress_ratio(theta)))
     hstop = float(hstop_exact(theta, params))
@@ -471,8 +468,7 @@ def statement_fig1_profiles(params, settings: PaperSettings) -> Statement:
 
 
 def statement_fig1d_hstop(params, settings: PaperSettings, table_path=None) -> Statement:
-    """Fig. 1(d): numerical H_stop(θ) against the H_stop table at ``table_path`` (default:
-    the bundled one), and the STZ threshold refitted to it in (Φ, ℓ, μ)."""
+    """Fig. 1(d): H_stop(θ) against the table at ``table_path`` (default bundled), and the fit."""
     P = PAPER_PARAMETERS
     table = load_hstop_table(table_path)
     phi = coulomb_angle(params)
@@ -509,12 +505,11 @@ def statement_fig1d_hstop(params, settings: PaperSettings, table_path=None) -> S
                 .get(rep.limit) or f"μ = {rep.mu_value:.3g} (95 %: {lo:.3g}–{hi:.3g})")
     fit_words = (f"Φ = {rep.coulomb_angle_deg:.2f} ± {rep.coulomb_angle_stderr_deg:.2g}°, "
                  f"ℓ = {rep.ell:.3g} ± {rep.ell_stderr:.2g}, {mu_words}")
-    shape = (f"Refitted to the table, the STZ threshold leaves RMS {fit.rms:.2g} and the "
-             f"empirical law L (tan θ2 − tan θ)/(tan θ − tan θ1) {law_rms:.2g}"
+    shape = (f"Refitted, the STZ threshold leaves RMS {fit.rms:.2g}, the law L (tan θ2 − tan θ)/"
+             f"(tan θ − tan θ1) {law_rms:.2g}"
              + (f": the STZ shape fits this table within {FIT_RMS_TOL:g}." if fit.rms <= FIT_RMS_TOL
-                else ": the table has the empirical law's shape (divergence as 1/(θ − θ1)); "
-                "the STZ threshold diverges as (θ − Φ)^(-1/2)." if law_rms < 0.5 * fit.rms
-                else "."))
+                else ": the table has the empirical law's shape (1/(θ − θ1), STZ: (θ − Φ)^-1/2)."
+                if law_rms < 0.5 * fit.rms else "."))
     st = Statement(
         key="fig1d_hstop", title="Fig. 1(d): H_stop(θ) against the reference table, and the fit",
         source=f"{PAPER}, Fig. 1(d) and abstract",
@@ -535,8 +530,7 @@ def statement_fig1d_hstop(params, settings: PaperSettings, table_path=None) -> S
                "hstop_table": data_col, "status": [r.status for r in results]},
         settings={"hstop_settings": hs, "table": table.source},
         notes=[f"Reference table: {table.label}"
-               + ("; not Pouliquen's 1999 measurements the paper compared with."
-                  if table.bundled else "."),
+               + ("; not Pouliquen's 1999 data the paper used." if table.bundled else "."),
                f"The STZ fit in (Φ, ℓ, μ): {fit_words}; {rep.statement()}; {fit.message}", shape,
                f"“Fits remarkably well” is read as RMS ≤ {FIT_RMS_TOL:g}; that threshold is ours."])
     finding = (f"Fig. 1(d): H_stop(θ), {which} (γ, μ, ℓ) against {Path(table.source).name}: "
@@ -553,8 +547,7 @@ def statement_fig1d_hstop(params, settings: PaperSettings, table_path=None) -> S
 
 
 def statement_hstop_independence(params, settings: PaperSettings, threshold=None) -> Statement:
-    """H_stop does not depend on E0 and α, by the nonlinear threshold (whose equations
-    contain them) or ``threshold(theta, params) -> (H_stop, relative error estimate)``."""
+    """H_stop is independent of E0, α: nonlinear method, or ``threshold(θ, p) -> (H, rel err)``."""
     rtol = settings.independence_rtol
     if threshold is None:
         def threshold(theta, p):
@@ -658,8 +651,7 @@ def _model_velocity(settings: PaperSettings, label: str = "flow rule"):
 
 
 def statement_flow_rule(params, settings: PaperSettings, velocity=None) -> Statement:
-    """Pouliquen's flow rule ū/√(gH) = β H/H_stop(θ) for the model's steady flows, or for
-    ``velocity(theta, H, params) -> ū``."""
+    """Pouliquen's flow rule for the steady flows, or for ``velocity(theta, H, params) -> ū``."""
     rows, fit = _flow_grid(params, settings, velocity or _model_velocity(settings))
     thick = [thick_limit_beta(t, params) for t in fit.thetas]
     checks = [
@@ -699,8 +691,7 @@ def statement_flow_rule(params, settings: PaperSettings, velocity=None) -> State
 
 
 def statement_velocity_scale(params, settings: PaperSettings, velocity=None) -> Statement:
-    """ū and β scale as E0^{3/2}/√α (derived from the steady equations), measured on the
-    steady flows or on ``velocity(theta, H, params) -> ū``."""
+    """ū and β scale as E0^{3/2}/√α, on the steady flows or ``velocity(theta, H, params)``."""
     velocity = velocity or _model_velocity(settings)
     rows = {k: [] for k in ("series", "theta_deg", "H", "E0", "alpha", "ubar")}
     checks, exponents = [], {"E0": [], "alpha": []}
@@ -802,9 +793,8 @@ def summary_markdown(report: PaperReport, argv) -> str:
              f"Parameters: γ = {p.gamma:g}, μ = {p.mu:g}, ℓ = {p.ell:g}, E0 = {p.E0:g}, "
              f"α = {p.alpha:g}, ε0 = {p.eps0:g}. Units: ρg = 1 and ρ = 1 (so g = 1 in "
              "√(gH)); lengths in the unit of ℓ (bead diameters); angles in degrees.", "",
-             "Each verdict is derived from the checks listed under it: a statement *agrees* "
-             "when every check passes. This file is generated by the command; do not edit "
-             "it, rerun the command.", "",
+             "A statement *agrees* when every check listed under it passes. This file is "
+             "generated by the command: rerun it, do not edit it.", "",
              "| # | statement | source | verdict | checks passed |", "|---|---|---|---|---|"]
 
     def cell(text):
