@@ -26,15 +26,9 @@ def paper(quick, quiet, params, out_dir):
     from stzgran.io.output import OutputSet
     from stzgran.studies.paper import STATEMENTS, paper_settings, run_paper, write_paper
 
-    done = []
-    note_progress(lambda: f"{len(done)} of {len(STATEMENTS)} statements checked")
-
-    def on_statement(func):
-        done.append(func)
-        bar.update(1)
-
     with progress(None, "paper", quiet, length=len(STATEMENTS)) as bar:
-        report = run_paper(params, paper_settings(quick), on_statement=on_statement)
+        note_progress(lambda: f"{bar.pos} of {len(STATEMENTS)} statements checked")
+        report = run_paper(params, paper_settings(quick), on_statement=lambda f: bar.update(1))
     args = sys.argv[1:]  # the command line as typed, when sys.argv tells it
     with OutputSet(out_dir) as out:
         write_paper(report, out, ["stzgran", *args] if args[:1] == ["paper"] else list(sys.argv))

@@ -708,7 +708,6 @@ def statement_velocity_scale(params, settings: PaperSettings, velocity=None) -> 
             checks.append(within(f"θ = {theta:g}°, H = {ratio:g} H_stop: exponent of ū in "
                                  f"{'α' if name == 'alpha' else name}", exponents[name][-1],
                                  claim, SCALING_EXPONENT_TOL))
-    # β itself, refitted at another (E0, α) on the flow-rule grid.
     beta = _flow_grid(params, settings, velocity)[1].beta
     ratio = _flow_grid(params.with_(E0=2.0 * params.E0, alpha=4.0 * params.alpha), settings,
                        velocity)[1].beta / beta
