@@ -534,13 +534,11 @@ def statement_fig1d_hstop(params, settings: PaperSettings, table_path=None) -> S
                f"The STZ fit in (Φ, ℓ, μ): {fit_words}; {rep.statement()}; {fit.message}", shape,
                f"“Fits remarkably well” is read as RMS ≤ {FIT_RMS_TOL:g}; that threshold is ours."])
     finding = (f"Fig. 1(d): H_stop(θ), {which} (γ, μ, ℓ) against {Path(table.source).name}: "
-               f"RMS ln(H/H_data) {run_rms:.2g}, refitted {fit.rms:.2g} (criterion ≤ "
-               f"{FIT_RMS_TOL:g})")
+               f"RMS ln(H/H_data) {run_rms:.2g}, refitted {fit.rms:.2g} (≤ {FIT_RMS_TOL:g} passes)")
     caption = (f"Blue: numerical threshold, {which} parameters (off the exact one by ≤ "
                f"{rel_err:.1e}); green: STZ fit (Φ, ℓ, μ), 95 % band; circles: table; lines: Φ. "
-               f"{shape}"
-               + (f" {missed} of {angles.size} numerical H_stop missed their tolerance "
-                  "(status column of the CSV)." if missed else ""))
+               + shape + (f" {missed} of {angles.size} numerical H_stop missed their tolerance "
+                          "(CSV status column)." if missed else ""))
     return st.with_figure(finding, caption, params=params, phi=phi, which=which,
                           fit_label=f"STZ fit (Φ, ℓ, μ), RMS {fit.rms:.2g}:\n{fit_words}",
                           phi_fit=rep.coulomb_angle_deg, table_label=table.label)
@@ -594,8 +592,8 @@ def statement_hstop_independence(params, settings: PaperSettings, threshold=None
                f"{max(spreads):.2g}, criterion ≤ {INDEPENDENCE_RTOL:g}), while the flow "
                f"{'changes' if checks[2].passed else 'barely changes'} (ū at 1.5 H_stop "
                f"varies ×{min(vel_ratio):.3g} or more)")
-    caption = ("Left: nonlinear H_stop/exact − 1 per (E0, α), bars: the method's estimate. Right: "
-               "ū at 1.5 H_stop (log). ρg = ℓ = 1.")
+    caption = ("Left: nonlinear H_stop/exact − 1 per (E0, α), bars: its own estimate; right: ū at "
+               "1.5 H_stop (log). ρg = ℓ = 1.")
     return st.with_figure(finding, caption)
 
 
@@ -727,12 +725,10 @@ def statement_velocity_scale(params, settings: PaperSettings, velocity=None) -> 
                   "refitted on the flow-rule grid at (2E0, 4α)."),
         checks=checks, table=rows, values={"β(2E0, 4α)/β(E0, α)": ratio},
         settings={"points": [list(x) for x in SCALING_POINTS]})
-    finding = (f"The model's velocity scale at fixed θ, H: fitted ū ∝ "
-               f"E0^{span(exponents['E0'], 6)} α^{span(exponents['alpha'], 6)} (claim E0^1.5 "
-               "α^-0.5)")
-    caption = (f"ū against E0 (left) and α (right), log-log, at (θ, H/H_stop) = {points}; "
-               f"β(2E0, 4α)/β(E0, α) = {ratio:.8f} vs √2. Exponents pass within "
-               f"{SCALING_EXPONENT_TOL:g}.")
+    finding = (f"Velocity scale at fixed θ, H: fitted ū ∝ E0^{span(exponents['E0'], 6)} "
+               f"α^{span(exponents['alpha'], 6)} (claim E0^1.5 α^-0.5)")
+    caption = (f"ū against E0 (left), α (right), log-log, at (θ, H/H_stop) = {points}; β(2E0, 4α)/"
+               f"β(E0, α) = {ratio:.8f} vs √2. Exponents pass within {SCALING_EXPONENT_TOL:g}.")
     return st.with_figure(finding, caption, exponents=exponents)
 
 
