@@ -1,9 +1,6 @@
-"""The ``stzgran`` command line: the group, its one-line error contract, the shared
-options and the commands ``shear``, ``hstop``, ``profile`` and ``evolve``.
-
-Studies are imported inside the commands, so ``--help`` loads no numpy. Exit status: 1 a
-failure, a missed tolerance or a spent budget; 2 bad input; 130 Ctrl-C.
-"""
+"""The ``stzgran`` command line: the group (one ``Error:`` line per error; exit 1 a failure,
+2 bad input, 130 Ctrl-C), the shared options and ``shear``, ``hstop``, ``profile``, ``evolve``.
+Studies are imported inside the commands, so ``--help`` loads no numpy."""
 
 from __future__ import annotations
 
@@ -33,8 +30,7 @@ def _one_line(text) -> str:
 
 
 def _report_stop(exc: BaseException):
-    """Print the one line for an interrupt or a spent budget in ``exc``'s chain of causes;
-    the exit status, or None if there is none."""
+    """Report an interrupt or spent budget in ``exc``'s causes: the exit status, else None."""
     seen = set()
     while exc is not None and id(exc) not in seen:
         seen.add(id(exc))
@@ -106,12 +102,6 @@ def note_progress(describe) -> None:
     _RUN["reached"] = describe
 
 
-def _budget_seconds(ctx, param, value):
-    if not 0 < value <= MAX_BUDGET_SECONDS:
-        raise click.BadParameter(f"must be in (0, {MAX_BUDGET_SECONDS:g}] seconds, got {value}")
-    return value
-
-
 def max_seconds_option(default: float):
     """Add ``--max-seconds S`` (:func:`stzgran.budget.time_budget`) with this default."""
 
@@ -125,7 +115,7 @@ def max_seconds_option(default: float):
 
         return click.option(
             "--max-seconds", "max_seconds", type=float, default=default, show_default=True,
-            callback=_budget_seconds, metavar="S",
+            callback=_positive_float, metavar="S",
             help="Wall-time budget: past it the command stops and writes no file.")(wrapper)
 
     return decorator
@@ -134,6 +124,8 @@ def max_seconds_option(default: float):
 def _positive_float(ctx, param, value):
     if value is not None and not 0 < value < math.inf:
         raise click.BadParameter(f"must be finite and positive, got {value}")
+    if param.name == "max_seconds" and value > MAX_BUDGET_SECONDS:
+        raise click.BadParameter(f"must be at most {MAX_BUDGET_SECONDS:g} seconds, got {value}")
     return value
 
 
@@ -197,8 +189,7 @@ def report_written(paths) -> None:
 
 
 def _finish(result, written, as_json=False) -> None:
-    """Name the files written, print a study's warnings, then its summary or JSON; exit 1
-    when it is not ok."""
+    """Name the files written, print the warnings, the summary or JSON; exit 1 if not ok."""
     report_written(written)
     for line in result.warnings:
         click.echo(f"Warning: {line}", err=True)
@@ -218,9 +209,8 @@ def _finish(result, written, as_json=False) -> None:
 def main():
     """Jamming phase diagram of dense granular flow from STZ theory (Lemaître 2002).
 
-    Every command takes the model's parameters from --config FILE (TOML, default: the
-    paper's fit, configs/lemaitre2002.toml) with per-parameter overrides, and writes its
-    results (CSV, PNG, JSON sidecar) into --out (default results/).
+    Parameters: --config FILE (TOML; default the paper's fit) and per-parameter overrides;
+    results (CSV, PNG, JSON) go into --out (default results/).
     """
 
 
@@ -248,13 +238,10 @@ DEFAULT_N_TEXT = ", ".join(f"{name} {n}" for name, n in DEFAULT_N.items())
 
 
 def _parse_range(text):
-    if not text.strip():
-        raise InputError("--theta-range is empty; give START:STOP:STEP in degrees, e.g. "
-                         f"{DEFAULT_RANGE_TEXT} (or leave the option out for that default)")
     try:
         start, stop, step = (float(p) for p in text.split(":"))
     except ValueError:
-        raise InputError(f"theta range {text!r} does not parse; give START:STOP:STEP in "
+        raise InputError(f"--theta-range {text!r} does not parse; give START:STOP:STEP in "
                          f"degrees, e.g. {DEFAULT_RANGE_TEXT}") from None
     return start, stop, step
 
@@ -294,14 +281,10 @@ def hstop_command(theta_range, quiet, params, out_dir, **options):
     _finish(result, write_hstop(result, out_dir))
 
 
-MAX_HEIGHTS = 100
-
-
 def _heights(text):
     items = [t.strip() for t in str(text).split(",")]
-    if len(items) > MAX_HEIGHTS:
-        raise InputError(f"--H: {len(items)} heights given, more than {MAX_HEIGHTS}; "
-                         "run several commands")
+    if len(items) > 100:
+        raise InputError(f"--H: {len(items)} heights given, more than 100; run several commands")
     for t in items:
         try:
             value = float(t)

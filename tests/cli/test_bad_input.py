@@ -168,7 +168,7 @@ def test_a_folder_in_the_way_at_commit_publishes_nothing(tmp_path):
 
 @pytest.mark.parametrize("args, words", [
     (["--theta-range", "18:32:1e-320"], ["angles", "larger step"]),
-    (["--theta-range", ""], ["empty"]),
+    (["--theta-range", ""], ["--theta-range ''", "does not parse"]),
     (["--N", "100000000", "--method", "linear", "--theta", "24"], ["N must be an integer in [8, 100000]"]),
     (["--gamma", "1e308", "--method", "linear", "--theta", "24"], ["gamma", "usable range"]),
 ])
