@@ -1,8 +1,6 @@
-"""The Python API: ``Parameters``, ``coulomb_angle``, ``hstop``, ``profile``, ``evolve`` and
-``fit``, over the solvers the commands call, checked as they are (docs/api.md).
-
-Defaults: the paper's parameters. Units: ρg = 1, angles in degrees, lengths in ℓ's unit.
-"""
+"""The Python API: ``Parameters``, ``coulomb_angle``, ``hstop``, ``profile``, ``evolve``, ``fit``
+over the commands' solvers and checks (docs/api.md). Defaults: the paper's parameters; units:
+ρg = 1, angles in degrees, lengths in ℓ's unit."""
 
 from __future__ import annotations
 
@@ -50,10 +48,9 @@ def coulomb_angle(params=None) -> float:
 def hstop(theta_deg, params=None, method: str = threshold_methods.DEFAULT_METHOD, **options):
     """The jamming height H_stop(θ): the thinnest layer that flows at inclination θ.
 
-    ``theta_deg``: a float or an array (degrees); ``method``: a ``stzgran hstop --method`` or
-    ``"exact-bisection"``, ``options`` the keywords of
-    :func:`stzgran.solvers.thresholds.hstop_at`. Returns the closed form's float or array
-    (inf at θ ≤ Φ), else an HstopResult per angle.
+    ``theta_deg``: degrees, a float or an array; ``method``: a ``stzgran hstop --method`` or
+    ``"exact-bisection"``; ``options``: keywords of :func:`stzgran.solvers.thresholds.hstop_at`.
+    Returns the closed form's float or array (inf at θ ≤ Φ), else an HstopResult per angle.
 
     Examples
     --------
@@ -80,9 +77,8 @@ def profile(theta_deg: float, H: float, params=None, rtol: float | None = None, 
             max_iter: int | None = None, method: str = "auto"):
     """Steady nonlocal profile Δ, T, u of a layer, error-controlled as ``stzgran profile``.
 
-    ``rtol``, ``N_start`` (``--N``), ``max_N``, ``max_iter`` and ``method`` are the options of
-    ``stzgran profile``. Returns a :class:`stzgran.studies.profile.Profile`; a missed
-    tolerance is returned (``ok`` false), not raised.
+    The keywords are the options of ``stzgran profile`` (``N_start``: ``--N``). Returns a
+    :class:`stzgran.studies.profile.Profile`; a missed tolerance is returned (``ok`` false).
 
     Examples
     --------
@@ -107,9 +103,8 @@ def evolve(theta_deg: float, H: float, t_end: float, params=None, *, init: str =
            perturbation: float | None = None):
     """Integrate Δ, Λ, T in time and say whether the layer flows or jams (no spatial estimate).
 
-    The keywords are the options of ``stzgran evolve``. Returns a
-    :class:`stzgran.studies.evolve.Evolution` (``verdict``, ``reason``, ``status``, ``t``,
-    ``states``, ``surface_velocity``).
+    The keywords are the options of ``stzgran evolve``; returns a
+    :class:`stzgran.studies.evolve.Evolution`.
 
     Examples
     --------
@@ -130,10 +125,9 @@ def fit(table=None, params=None, *, theta_col: str | None = None,
         start: dict | None = None, bounds: dict | None = None, d: float | None = None):
     """Fit the STZ threshold H_stop(θ) to a table, as ``stzgran fit``; a FitStudy.
 
-    ``table``: a DataFrame, a CSV path or a bundled name (default
-    ``"forterre-pouliquen-2003"``); ``sigma``: absolute uncertainties of H_stop;
-    ``fixed``, ``start``, ``bounds``: keyed by ``phi`` (degrees), ``ell``, ``mu``; ``d``:
-    the bead diameter in the table's length unit; the rest as the options of ``stzgran fit``.
+    ``table``: a DataFrame, a CSV path or a bundled name (default ``"forterre-pouliquen-2003"``);
+    ``sigma``: absolute uncertainties of H_stop; ``fixed``, ``start``, ``bounds``: keyed by
+    ``phi`` (degrees), ``ell``, ``mu``; ``d``: the bead diameter in the table's length unit.
 
     Examples
     --------

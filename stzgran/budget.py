@@ -22,18 +22,17 @@ class Interrupted(BaseException):
     """Ctrl-C (a BaseException, which click does not turn into "Aborted!")."""
 
 
-#: Open budgets [deadline, error], outermost first; the previous SIGALRM handler; the
-#: BaseException deferred while a file is written; the probe whether one is.
+#: Open budgets [deadline, error], outermost first.
 _OPEN: list = []
-_PREVIOUS: list = [None]
-_DEFERRED: list = [None]
-_COMMITTING: list = [lambda: False]
+#: The previous SIGALRM handler; the BaseException deferred while a file is written; the
+#: probe whether one is.
+_STATE = {"previous": None, "deferred": None, "committing": lambda: False}
 
 
 def _stop_or_wait(error) -> None:
     """Raise ``error`` now, or (a BaseException while a file is written) at its end."""
-    if not issubclass(error, Exception) and _COMMITTING[0]():
-        _DEFERRED[0] = _DEFERRED[0] or error
+    if not issubclass(error, Exception) and _STATE["committing"]():
+        _STATE["deferred"] = _STATE["deferred"] or error
         return
     raise error()
 
@@ -66,7 +65,7 @@ def time_budget(seconds: float | None, error: type[BaseException] = OverBudget):
         yield
         return
     if not _OPEN:
-        _PREVIOUS[0] = signal.signal(signal.SIGALRM, _on_alarm)
+        _STATE["previous"] = signal.signal(signal.SIGALRM, _on_alarm)
     entry = [time.monotonic() + seconds, error]
     _OPEN.append(entry)
     _arm()
@@ -77,19 +76,19 @@ def time_budget(seconds: float | None, error: type[BaseException] = OverBudget):
         _OPEN.remove(entry)
         _arm()
         if not _OPEN:
-            signal.signal(signal.SIGALRM, _PREVIOUS[0])
+            signal.signal(signal.SIGALRM, _STATE["previous"])
 
 
 def raise_deferred() -> None:
     """Raise the interrupt or time limit deferred while a file was written."""
-    error, _DEFERRED[0] = _DEFERRED[0], None
+    error, _STATE["deferred"] = _STATE["deferred"], None
     if error is not None:
         raise error()
 
 
 def pending() -> type[BaseException] | None:
     """The interrupt or time limit still deferred (it came while files were renamed)."""
-    return _DEFERRED[0]
+    return _STATE["deferred"]
 
 
 @contextlib.contextmanager
@@ -100,7 +99,7 @@ def interrupts():
         return
     from stzgran.io.output import before_publish, committing
 
-    _COMMITTING[0], _DEFERRED[0] = committing, None
+    _STATE["committing"], _STATE["deferred"] = committing, None
     before_publish(raise_deferred)
     previous = signal.signal(signal.SIGINT, lambda signum, frame: _stop_or_wait(Interrupted))
     try:
@@ -108,7 +107,7 @@ def interrupts():
     finally:
         signal.signal(signal.SIGINT, previous)
         before_publish(lambda: None)
-        _COMMITTING[0] = lambda: False
+        _STATE["committing"] = lambda: False
 
 
 class Timer:

@@ -90,9 +90,8 @@ class StzgranGroup(click.Group):
                     if os.environ.get(DEBUG_VARIABLE):
                         raise
                     click.echo(f"Error: internal error {type(exc).__name__}: "
-                               f"{_one_line(exc)[:300]}; this is a bug in stzgran, please "
-                               f"report it with the command line ({DEBUG_VARIABLE}=1 shows "
-                               "where)", err=True)
+                               f"{_one_line(exc)[:300]}; a bug in stzgran: please report it "
+                               f"with the command line ({DEBUG_VARIABLE}=1 shows where)", err=True)
                     code = EXIT_FAILURE
         sys.exit(code)
 
@@ -335,10 +334,8 @@ def profile_command(heights, quiet, params, out_dir, **options):
 @main.command("evolve")
 @click.option("--theta", type=float, default=24.0, show_default=True, metavar="DEG",
               help="Inclination θ in degrees.")
-@click.option("--H", "H", type=float, default=1.5, show_default=True,
-              help="Layer height (unit of ℓ).")
-@click.option("--t-end", type=float, default=1e4, show_default=True,
-              help="Horizon (time unit: E0 = α = 1, ρg = 1).")
+@click.option("--H", "H", type=float, default=1.5, show_default=True, help="Layer height (ℓ).")
+@click.option("--t-end", type=float, default=1e4, show_default=True, help="Horizon (model time).")
 @click.option("--init", type=click.Choice(("steady", "uniform", "jammed")), default="steady",
               show_default=True, help="Initial state (docs/evolve.md).")
 @click.option("--H-init", "H_init", type=float, default=None,
@@ -349,8 +346,7 @@ def profile_command(heights, quiet, params, out_dir, **options):
               help="--init jammed: T = perturbation · σ E0 sinh(μζ)/α.")
 @click.option("--lambda-init", "lambda_init", type=float, default=1.0, show_default=True,
               help="Initial STZ density Λ at every depth.")
-@click.option("--n-out", type=int, default=25, show_default=True,
-              help="Snapshots in evolve.csv (t = 0, then log-spaced).")
+@click.option("--n-out", type=int, default=25, show_default=True, help="Snapshots in evolve.csv.")
 @click.option("--N", "N", type=int, default=256, show_default=True, help="Mesh intervals.")
 @click.option("--mesh", type=click.Choice(("graded", "composite", "uniform")),
               default="graded", show_default=True, help="Mesh kind.")
