@@ -154,10 +154,7 @@ def parameter_options(func):
 def _checked_out_dir(ctx, param, value):
     from stzgran.io.output import check_out_dir
 
-    try:
-        check_out_dir(value, stem=ctx.info_name)
-    except InputError as exc:
-        raise click.UsageError(str(exc), ctx) from None
+    check_out_dir(value, stem=ctx.info_name)
     return value
 
 
@@ -223,8 +220,6 @@ def shear_command(thetas, as_json, params, out_dir):
     """Shear cell: Coulomb angle Φ and, per θ, the flowing state and Bagnold coefficients.
 
     Writes shear.json and, with --theta, shear.csv (docs/shear.md).
-
-    Example: stzgran shear --theta 20 --theta 24
     """
     from stzgran.studies.shear import run_shear, write_shear
 
@@ -269,8 +264,6 @@ def hstop_command(theta_range, quiet, params, out_dir, **options):
 
     Writes hstop.csv, hstop.png and hstop.json (docs/hstop.md). An angle whose error
     estimate exceeds --rtol is written marked tolerance-not-met: exit 1.
-
-    Example: stzgran hstop --theta-range 18:32:0.5 --method linear
     """
     from stzgran.studies.hstop import run_hstop, write_hstop
 
@@ -321,8 +314,6 @@ def profile_command(heights, quiet, params, out_dir, **options):
     Writes profile.csv, profile.png and profile.json (docs/profile.md). A layer with
     H ≤ H_stop(θ) is jammed (a warning); a height that misses --rtol is written marked
     tolerance-not-met: exit 1.
-
-    Example: stzgran profile --theta 24 --H 5,10,20,40
     """
     from stzgran.studies.profile import run_profile, write_profile
 
@@ -364,8 +355,6 @@ def evolve_command(as_json, params, out_dir, **options):
     """Integrate Δ, Λ, T in time at every depth and decide whether the layer flows or jams.
 
     Writes evolve.csv, evolve.png and evolve.json (docs/evolve.md).
-
-    Example: stzgran evolve --theta 24 --H 1.5 --t-end 1e4
     """
     from stzgran.studies.evolve import run_evolve, write_evolve
 
