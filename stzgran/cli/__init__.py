@@ -4,6 +4,7 @@ Studies are imported inside the commands, so ``--help`` loads no numpy."""
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import math
 import os
@@ -39,10 +40,8 @@ def _report_stop(exc: BaseException):
             return EXIT_INTERRUPTED
         if isinstance(exc, budget.TimeLimitReached):
             reached = ""
-            try:
+            with contextlib.suppress(Exception):  # a progress note must never hide the limit
                 reached = "" if _RUN["reached"] is None else ": " + _RUN["reached"]()
-            except Exception:  # a progress note must never hide the time limit itself
-                pass
             click.echo(f"Error: time limit of --max-seconds {_RUN['seconds']:g} reached "
                        f"(status time-budget){reached}; no files written; raise "
                        "--max-seconds or ask for less", err=True)
@@ -83,8 +82,8 @@ class StzgranGroup(click.Group):
             except SolverError as exc:
                 click.echo(f"Error: solver failed: {_one_line(exc)}", err=True)
                 code = EXIT_FAILURE
-            except (KeyboardInterrupt, click.Abort, budget.Interrupted,
-                    budget.TimeLimitReached, Exception) as exc:
+            except (KeyboardInterrupt, budget.Interrupted, budget.TimeLimitReached,
+                    Exception) as exc:
                 code = _report_stop(exc)
                 if code is None:
                     if os.environ.get(DEBUG_VARIABLE):
