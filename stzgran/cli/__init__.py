@@ -1,12 +1,10 @@
-"""The ``stzgran`` command line: the group, its one-line error contract, the shared
-options and the commands ``shear``, ``hstop``, ``profile`` and ``evolve``.
-
-Studies are imported inside the commands, so ``--help`` loads no numpy. Exit status: 1 a
-failure, a missed tolerance or a spent budget; 2 bad input; 130 Ctrl-C.
-"""
+"""The ``stzgran`` command line: the group (one ``Error:`` line per error; exit 1 a failure,
+2 bad input, 130 Ctrl-C), the shared options and ``shear``, ``hstop``, ``profile``, ``evolve``.
+Studies are imported inside the commands, so ``--help`` loads no numpy."""
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import math
 import os
@@ -33,8 +31,7 @@ def _one_line(text) -> str:
 
 
 def _report_stop(exc: BaseException):
-    """Print the one line for an interrupt or a spent budget in ``exc``'s chain of causes;
-    the exit status, or None if there is none."""
+    """Report an interrupt or spent budget in ``exc``'s causes: the exit status, else None."""
     seen = set()
     while exc is not None and id(exc) not in seen:
         seen.add(id(exc))
@@ -43,10 +40,8 @@ def _report_stop(exc: BaseException):
             return EXIT_INTERRUPTED
         if isinstance(exc, budget.TimeLimitReached):
             reached = ""
-            try:
+            with contextlib.suppress(Exception):  # a progress note must never hide the limit
                 reached = "" if _RUN["reached"] is None else ": " + _RUN["reached"]()
-            except Exception:  # a progress note must never hide the time limit itself
-                pass
             click.echo(f"Error: time limit of --max-seconds {_RUN['seconds']:g} reached "
                        f"(status time-budget){reached}; no files written; raise "
                        "--max-seconds or ask for less", err=True)
@@ -87,16 +82,15 @@ class StzgranGroup(click.Group):
             except SolverError as exc:
                 click.echo(f"Error: solver failed: {_one_line(exc)}", err=True)
                 code = EXIT_FAILURE
-            except (KeyboardInterrupt, click.Abort, budget.Interrupted,
-                    budget.TimeLimitReached, Exception) as exc:
+            except (KeyboardInterrupt, budget.Interrupted, budget.TimeLimitReached,
+                    Exception) as exc:
                 code = _report_stop(exc)
                 if code is None:
                     if os.environ.get(DEBUG_VARIABLE):
                         raise
                     click.echo(f"Error: internal error {type(exc).__name__}: "
-                               f"{_one_line(exc)[:300]}; this is a bug in stzgran, please "
-                               f"report it with the command line ({DEBUG_VARIABLE}=1 shows "
-                               "where)", err=True)
+                               f"{_one_line(exc)[:300]}; a bug in stzgran: please report it "
+                               f"with the command line ({DEBUG_VARIABLE}=1 shows where)", err=True)
                     code = EXIT_FAILURE
         sys.exit(code)
 
@@ -104,12 +98,6 @@ class StzgranGroup(click.Group):
 def note_progress(describe) -> None:
     """Tell the time-limit message what the command has reached: ``describe()`` → str."""
     _RUN["reached"] = describe
-
-
-def _budget_seconds(ctx, param, value):
-    if not 0 < value <= MAX_BUDGET_SECONDS:
-        raise click.BadParameter(f"must be in (0, {MAX_BUDGET_SECONDS:g}] seconds, got {value}")
-    return value
 
 
 def max_seconds_option(default: float):
@@ -125,7 +113,7 @@ def max_seconds_option(default: float):
 
         return click.option(
             "--max-seconds", "max_seconds", type=float, default=default, show_default=True,
-            callback=_budget_seconds, metavar="S",
+            callback=_positive_float, metavar="S",
             help="Wall-time budget: past it the command stops and writes no file.")(wrapper)
 
     return decorator
@@ -134,6 +122,8 @@ def max_seconds_option(default: float):
 def _positive_float(ctx, param, value):
     if value is not None and not 0 < value < math.inf:
         raise click.BadParameter(f"must be finite and positive, got {value}")
+    if param.name == "max_seconds" and value > MAX_BUDGET_SECONDS:
+        raise click.BadParameter(f"must be at most {MAX_BUDGET_SECONDS:g} seconds, got {value}")
     return value
 
 
@@ -163,10 +153,7 @@ def parameter_options(func):
 def _checked_out_dir(ctx, param, value):
     from stzgran.io.output import check_out_dir
 
-    try:
-        check_out_dir(value, stem=ctx.info_name)
-    except InputError as exc:
-        raise click.UsageError(str(exc), ctx) from None
+    check_out_dir(value, stem=ctx.info_name)
     return value
 
 
@@ -197,8 +184,7 @@ def report_written(paths) -> None:
 
 
 def _finish(result, written, as_json=False) -> None:
-    """Name the files written, print a study's warnings, then its summary or JSON; exit 1
-    when it is not ok."""
+    """Name the files written, print the warnings, the summary or JSON; exit 1 if not ok."""
     report_written(written)
     for line in result.warnings:
         click.echo(f"Warning: {line}", err=True)
@@ -218,9 +204,8 @@ def _finish(result, written, as_json=False) -> None:
 def main():
     """Jamming phase diagram of dense granular flow from STZ theory (Lemaître 2002).
 
-    Every command takes the model's parameters from --config FILE (TOML, default: the
-    paper's fit, configs/lemaitre2002.toml) with per-parameter overrides, and writes its
-    results (CSV, PNG, JSON sidecar) into --out (default results/).
+    Parameters: --config FILE (TOML; default the paper's fit) and per-parameter overrides;
+    results (CSV, PNG, JSON) go into --out (default results/).
     """
 
 
@@ -234,8 +219,6 @@ def shear_command(thetas, as_json, params, out_dir):
     """Shear cell: Coulomb angle Φ and, per θ, the flowing state and Bagnold coefficients.
 
     Writes shear.json and, with --theta, shear.csv (docs/shear.md).
-
-    Example: stzgran shear --theta 20 --theta 24
     """
     from stzgran.studies.shear import run_shear, write_shear
 
@@ -248,13 +231,10 @@ DEFAULT_N_TEXT = ", ".join(f"{name} {n}" for name, n in DEFAULT_N.items())
 
 
 def _parse_range(text):
-    if not text.strip():
-        raise InputError("--theta-range is empty; give START:STOP:STEP in degrees, e.g. "
-                         f"{DEFAULT_RANGE_TEXT} (or leave the option out for that default)")
     try:
         start, stop, step = (float(p) for p in text.split(":"))
     except ValueError:
-        raise InputError(f"theta range {text!r} does not parse; give START:STOP:STEP in "
+        raise InputError(f"--theta-range {text!r} does not parse; give START:STOP:STEP in "
                          f"degrees, e.g. {DEFAULT_RANGE_TEXT}") from None
     return start, stop, step
 
@@ -283,8 +263,6 @@ def hstop_command(theta_range, quiet, params, out_dir, **options):
 
     Writes hstop.csv, hstop.png and hstop.json (docs/hstop.md). An angle whose error
     estimate exceeds --rtol is written marked tolerance-not-met: exit 1.
-
-    Example: stzgran hstop --theta-range 18:32:0.5 --method linear
     """
     from stzgran.studies.hstop import run_hstop, write_hstop
 
@@ -294,14 +272,10 @@ def hstop_command(theta_range, quiet, params, out_dir, **options):
     _finish(result, write_hstop(result, out_dir))
 
 
-MAX_HEIGHTS = 100
-
-
 def _heights(text):
     items = [t.strip() for t in str(text).split(",")]
-    if len(items) > MAX_HEIGHTS:
-        raise InputError(f"--H: {len(items)} heights given, more than {MAX_HEIGHTS}; "
-                         "run several commands")
+    if len(items) > 100:
+        raise InputError(f"--H: {len(items)} heights given, more than 100; run several commands")
     for t in items:
         try:
             value = float(t)
@@ -339,8 +313,6 @@ def profile_command(heights, quiet, params, out_dir, **options):
     Writes profile.csv, profile.png and profile.json (docs/profile.md). A layer with
     H ≤ H_stop(θ) is jammed (a warning); a height that misses --rtol is written marked
     tolerance-not-met: exit 1.
-
-    Example: stzgran profile --theta 24 --H 5,10,20,40
     """
     from stzgran.studies.profile import run_profile, write_profile
 
@@ -352,10 +324,8 @@ def profile_command(heights, quiet, params, out_dir, **options):
 @main.command("evolve")
 @click.option("--theta", type=float, default=24.0, show_default=True, metavar="DEG",
               help="Inclination θ in degrees.")
-@click.option("--H", "H", type=float, default=1.5, show_default=True,
-              help="Layer height (unit of ℓ).")
-@click.option("--t-end", type=float, default=1e4, show_default=True,
-              help="Horizon (time unit: E0 = α = 1, ρg = 1).")
+@click.option("--H", "H", type=float, default=1.5, show_default=True, help="Layer height (ℓ).")
+@click.option("--t-end", type=float, default=1e4, show_default=True, help="Horizon (model time).")
 @click.option("--init", type=click.Choice(("steady", "uniform", "jammed")), default="steady",
               show_default=True, help="Initial state (docs/evolve.md).")
 @click.option("--H-init", "H_init", type=float, default=None,
@@ -366,8 +336,7 @@ def profile_command(heights, quiet, params, out_dir, **options):
               help="--init jammed: T = perturbation · σ E0 sinh(μζ)/α.")
 @click.option("--lambda-init", "lambda_init", type=float, default=1.0, show_default=True,
               help="Initial STZ density Λ at every depth.")
-@click.option("--n-out", type=int, default=25, show_default=True,
-              help="Snapshots in evolve.csv (t = 0, then log-spaced).")
+@click.option("--n-out", type=int, default=25, show_default=True, help="Snapshots in evolve.csv.")
 @click.option("--N", "N", type=int, default=256, show_default=True, help="Mesh intervals.")
 @click.option("--mesh", type=click.Choice(("graded", "composite", "uniform")),
               default="graded", show_default=True, help="Mesh kind.")
@@ -385,8 +354,6 @@ def evolve_command(as_json, params, out_dir, **options):
     """Integrate Δ, Λ, T in time at every depth and decide whether the layer flows or jams.
 
     Writes evolve.csv, evolve.png and evolve.json (docs/evolve.md).
-
-    Example: stzgran evolve --theta 24 --H 1.5 --t-end 1e4
     """
     from stzgran.studies.evolve import run_evolve, write_evolve
 
