@@ -28,9 +28,8 @@ def _table_apart(hstops, table) -> float:
 def hstop_figure_text(thetas, hstops, rel_errors, coulomb_angle_deg, params, method,
                       table=None, file="hstop.png", rtol=None, missed=(),
                       missed_words="tolerance-not-met") -> FigureText:
-    """Title and caption of ``hstop.png``: ``thetas``, ``hstops`` (inf at θ ≤ Φ) and
-    ``rel_errors`` of shape (n,); ``missed``: the angles above ``rtol``, ``missed_words``
-    their statuses."""
+    """Title and caption of ``hstop.png`` (arrays of shape (n,), inf at θ ≤ Φ); ``missed``:
+    the angles above ``rtol``, ``missed_words`` their statuses."""
     h = np.asarray(hstops, dtype=float)
     err = np.asarray(rel_errors, dtype=float)
     finite = np.isfinite(h)
@@ -63,29 +62,24 @@ def hstop_figure_text(thetas, hstops, rel_errors, coulomb_angle_deg, params, met
 
 def plot_hstop(thetas, hstops, coulomb_angle_deg: float, params, method: str,
                table=None, *, rel_errors=None, text: FigureText):
-    """H_stop against θ on a log H axis, with Φ, error bars and a reference table
-    (arguments as :func:`hstop_figure_text`'s; inf is not drawn)."""
+    """H_stop against θ on a log H axis, with Φ, error bars and the table (inf not drawn)."""
     plt = agg_pyplot()
     thetas = np.asarray(thetas, dtype=float)
     hstops = np.asarray(hstops, dtype=float)
     finite = np.isfinite(hstops)
     fig, ax = plt.subplots(figsize=(6.4, 4.6))
-    label = (f"STZ theory ({method}): γ = {params.gamma:g}, μ = {params.mu:g}, "
-             f"ℓ = {params.ell:g}")
     if table is not None and _table_apart(hstops, table) > TABLE_DECADES_APART:
         table = None
-    shown = list(hstops[finite])
-    if finite.any():
-        err = (np.zeros(finite.sum()) if rel_errors is None
-               else np.nan_to_num(np.asarray(rel_errors, dtype=float)[finite]))
-        h = hstops[finite]
-        yerr = np.vstack([h - h / (1.0 + err), h * err])
-        marker = "o" if finite.sum() <= 60 else None
-        # Two or three points are no curve: no line.
-        ls = "-" if finite.sum() > 3 else "none"
-        ax.errorbar(thetas[finite], h, yerr=yerr, color="C0", marker=marker, ms=3.5,
-                    lw=1.2, ls=ls, capsize=2.5, elinewidth=1, label=label)
-        shown += list(h * (1.0 + err))
+    h = hstops[finite]
+    err = np.zeros(h.size) if rel_errors is None else np.asarray(rel_errors, dtype=float)[finite]
+    err = np.nan_to_num(err)
+    shown = [*h, *(h * (1.0 + err))]
+    if h.size:
+        ax.errorbar(thetas[finite], h, yerr=np.vstack([h - h / (1.0 + err), h * err]),
+                    color="C0", marker="o" if h.size <= 60 else None, ms=3.5, lw=1.2,
+                    ls="-" if h.size > 3 else "none",  # two or three points are no curve
+                    capsize=2.5, elinewidth=1, label=f"STZ theory ({method}): γ = "
+                    f"{params.gamma:g}, μ = {params.mu:g}, ℓ = {params.ell:g}")
     if table is not None:
         ax.plot(table.theta_deg, table.hstop, "s", mfc="none", color="C3", ms=5,
                 label=textwrap.fill(table.label, 48))

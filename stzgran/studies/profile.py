@@ -1,5 +1,4 @@
-"""The ``profile`` study: steady profiles Δ, T, u of layers on an incline (Fig. 1 a–c),
-written to ``profile.csv``, ``profile.png`` and ``profile.json`` (docs/profile.md)."""
+"""The ``profile`` study: steady profiles Δ, T, u of inclined layers (docs/profile.md)."""
 
 from __future__ import annotations
 
@@ -27,10 +26,8 @@ METHOD_TEXT = {
 
 @dataclass(frozen=True)
 class Profile(Outcome):
-    """A steady profile of one layer and its accuracy (the API's ``profile``): the attributes
-    of ``solved`` (``y``, ``Delta``, ``T``, ``u``, ``status``, …) read through; ``scheme`` is
-    ``"spectral"``, the extrapolation's exponents, ``"plain"`` or ``"closed-form"``; the
-    levels' ``degrees`` or ``intervals`` (one is empty); ``cost``: Σ N over the levels."""
+    """A steady profile of one layer (``solved``'s attributes read through) and its accuracy;
+    the levels' ``degrees`` or ``intervals`` (one is empty); ``cost``: Σ N over the levels."""
 
     solved: object = field(repr=False)
     rtol: float
@@ -48,14 +45,6 @@ class Profile(Outcome):
     def __repr__(self) -> str:
         return (f"Profile(theta_deg={self.theta_deg:g}, H={self.H:g}, status={self.status!s}, "
                 f"scheme={self.scheme!r}, u_surface={float(self.u[-1]):.6g})")
-
-    @property
-    def kind(self) -> str:
-        """Its key of :data:`METHOD_TEXT` ("" when jammed)."""
-        if self.status == Status.JAMMED:
-            return ""
-        return "local" if self.method == "local" else (
-            "spectral" if self.scheme == "spectral" else "differences")
 
     def sidecar_row(self) -> dict:
         p = self.solved
@@ -81,9 +70,8 @@ class Profile(Outcome):
 
 @dataclass(frozen=True)
 class ProfileStudy(Outcome):
-    """Everything ``stzgran profile`` reports: the closed-form ``hstop`` (inf at θ ≤ Φ), a
-    Profile per height in the order given, the sidecar's ``settings`` and a status
-    ``tolerance-not-met`` (not ok), ``some-jammed`` or ``ok``."""
+    """Everything ``stzgran profile`` reports: ``hstop`` (inf at θ ≤ Φ) and a Profile per
+    height in the order given."""
 
     theta_deg: float
     params: STZParameters
@@ -143,8 +131,8 @@ def check_settings(theta, params, rtol=None, N=None, max_N=None, max_iter=None) 
 
 def run_profile(theta, heights, params: STZParameters, *, rtol=None, N=None, max_N=None,
                 model="auto", max_iter=None, method="auto", progress) -> ProfileStudy:
-    """Steady profiles of layers of ``heights`` at ``theta``, the keywords those of
-    ``stzgran profile``; ``progress(heights)`` → a context manager yielding the heights."""
+    """Steady profiles at ``theta`` (the options of ``stzgran profile``); ``progress(heights)``
+    → a context manager yielding the heights."""
     rtol, N, max_N, max_iter = check_settings(theta, params, rtol, N, max_N, max_iter)
     heights = list(heights)
     with Timer() as timer, progress(heights) as bar:
@@ -198,7 +186,8 @@ def write_profile(result: ProfileStudy, out_dir) -> list:
         "Delta": p.Delta, "T": p.T, "strain_rate": p.strain_rate, "omega": p.omega, "u": p.u,
         "model": p.method, "status": p.status}) for p in result.profiles], ignore_index=True)
     text = profile_figure_text(result.profiles, result.theta_deg, result.hstop, result.params)
-    kinds = {p.kind for p in result.profiles}
+    kinds = {"local" if p.method == "local" else "spectral" if p.scheme == "spectral"
+             else "differences" for p in result.profiles if p.status != Status.JAMMED}
     method = ("; ".join(t for k, t in METHOD_TEXT.items() if k in kinds)
               or "none: every layer is jammed (exact criterion H ≤ H_stop)")
     return write_study(out_dir, "profile", result, method=method, settings=result.settings,
