@@ -25,8 +25,7 @@ def has_backward_shear(strain_rate) -> bool:
 
 def evolve_figure_text(setting: str, verdict: str, reason: str, backward: bool, space=None,
                        file="evolve.png") -> FigureText:
-    """Title and caption of ``evolve.png``; ``setting``: the run in words, ``backward``:
-    :func:`has_backward_shear`, ``space``: named when it missed its tolerance."""
+    """Title and caption of ``evolve.png``; ``space`` is named when it missed its tolerance."""
     levels = ", ".join(f"{v:g}" for v in FRONT_LEVELS)
     guide = GUIDES.get(str(verdict))
     scale = ("symmetric log colour scale: red forward, blue backward shear, which this run "
@@ -46,9 +45,8 @@ def evolve_figure_text(setting: str, verdict: str, reason: str, backward: bool, 
 
 def evolve_figure(t, y_over_H, strain_rate, chi_rel, surface_velocity, log_slope, *,
                   window, thresholds, verdict, text: FigureText):
-    """Space-time map of ε̇ (shape (m, n) over ``t`` (m,) and ``y_over_H`` (n,)) and of
-    ``chi_rel`` = χ / tanh μζ, the surface velocity and its log-slope q (shape (m,)), with
-    the verdict's ``window`` (or None) and ``thresholds`` (Q_JAM, Q_LEVEL)."""
+    """Map of ε̇ and χ/tanh μζ (shape (m, n) over ``t`` (m,), ``y_over_H`` (n,)), u(H) and
+    its log-slope q (m,), with the verdict's ``window`` (or None) and ``thresholds``."""
     from matplotlib.colors import LogNorm, SymLogNorm
     from matplotlib.lines import Line2D
 
@@ -56,8 +54,7 @@ def evolve_figure(t, y_over_H, strain_rate, chi_rel, surface_velocity, log_slope
     fig, axes = plt.subplots(3, 1, figsize=(7.4, 9.6), sharex=True,
                              gridspec_kw={"height_ratios": [2.2, 1.3, 1.1]})
     ax_map, ax_u, ax_q = axes
-    ref = np.max(np.abs(strain_rate[0])) or 1.0
-    rel = strain_rate / ref
+    rel = strain_rate / (np.max(np.abs(strain_rate[0])) or 1.0)
     top = max(float(np.nanmax(np.abs(rel))), 1.0)
     backward = has_backward_shear(strain_rate)
     if backward:

@@ -1,6 +1,4 @@
-"""What every figure shares: matplotlib behind Agg, and the words a figure carries (a
-:class:`FigureText`, drawn by :func:`draw_text`, recorded by :func:`add_figures`;
-docs/figures.md)."""
+"""What every figure shares: matplotlib behind Agg and its words, a :class:`FigureText`."""
 
 from __future__ import annotations
 
@@ -32,7 +30,6 @@ class FigureText:
 
 
 def _wrap(fig, text: str, size: float) -> str:
-    """``text`` broken at spaces into lines that fit across ``fig``."""
     # 0.55: DejaVu Sans' average character width in units of the font size
     width = max(20, int(fig.get_figwidth() * 72.0 / (0.55 * size)))
     return "\n".join(textwrap.wrap(text, width, break_on_hyphens=False,
@@ -41,8 +38,7 @@ def _wrap(fig, text: str, size: float) -> str:
 
 def draw_text(fig, text: FigureText, *, title_size: float = TITLE_SIZE,
               caption_size: float = CAPTION_SIZE) -> None:
-    """Draw ``text.title`` above the figure and ``text.caption`` under it (kept by saving
-    with ``bbox_inches="tight"``)."""
+    """Draw ``text.title`` above the figure and ``text.caption`` under it."""
     fig.suptitle(_wrap(fig, text.title, title_size), fontsize=title_size)
     if text.caption:
         fig.text(0.5, -0.01, _wrap(fig, text.caption, caption_size), ha="center",

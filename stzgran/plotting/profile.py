@@ -52,8 +52,7 @@ def profile_figure_text(profiles, theta_deg, hstop, params,
 
 
 def profile_figure(profiles, text: FigureText):
-    """Three panels Δ, T and u against y/H, one curve per flowing layer (a legend, or a
-    colour bar beyond MAX_LEGEND_ENTRIES heights); each panel names the jammed layers."""
+    """Panels Δ, T and u against y/H, a curve per flowing layer; the jammed ones named."""
     import matplotlib as mpl
 
     plt = agg_pyplot()

@@ -3,8 +3,8 @@
 
 def write_study(out_dir, command, result, *, method, settings=None, status=None, csv=None,
                 figure=None, text=None) -> list:
-    """Write ``<command>.csv`` (a DataFrame or (rows, columns, float_format)), the figure
-    as ``text.file`` and the sidecar of ``result`` (its ``status`` unless given); the paths."""
+    """Write ``<command>.csv`` (a DataFrame or (rows, columns, float_format)), the figure and
+    the sidecar of ``result``; the paths written."""
     from stzgran.io.output import OutputSet, sidecar
     from stzgran.plotting.figures import add_figures
 

@@ -1,6 +1,4 @@
-"""The ``evolve`` study: Δ, Λ, T of an inclined layer in time, the verdict and the spatial
-error estimate, written to ``evolve.csv``, ``evolve.png`` and ``evolve.json``
-(docs/evolve.md)."""
+"""The ``evolve`` study: Δ, Λ, T of an inclined layer in time and its verdict (docs/evolve.md)."""
 
 from __future__ import annotations
 
@@ -17,8 +15,7 @@ from stzgran.studies import write_study
 
 @dataclass(frozen=True)
 class Evolution(Outcome):
-    """A time integration of a layer (``result``, an EvolveResult), its ``verdict``
-    (``"flowing"``, ``"jammed"`` or ``"undecided"``) and ``reason``, its spatial error
+    """A layer's integration (``result``), its ``verdict`` and ``reason``, its spatial error
     ``space`` at t_end (None: not estimated) and the sidecar's ``results``."""
 
     theta_deg: float
@@ -79,8 +76,8 @@ def run_evolve(theta, H, params: STZParameters, *, t_end, init="steady", H_init=
                n_out=25, N=dy.DEFAULT_N, mesh="graded", method="BDF",
                rtol=dy.DEFAULT_RTOL, space_rtol=dy.DEFAULT_SPACE_RTOL,
                note_progress=None) -> Evolution:
-    """Integrate the layer to ``t_end`` and decide whether it flows or jams; the keywords are
-    the options of ``stzgran evolve`` (``space_rtol`` None: no spatial estimate)."""
+    """Integrate to ``t_end`` and decide whether the layer flows or jams (the options of
+    ``stzgran evolve``; ``space_rtol`` None: no spatial estimate)."""
     for name, value in (("--H", H), ("--t-end", t_end), ("--space-rtol", space_rtol)):
         if value is not None:
             check_positive(name, value)
@@ -97,7 +94,6 @@ def run_evolve(theta, H, params: STZParameters, *, t_end, init="steady", H_init=
     reached = {"t": 0.0}
 
     def integrate(n):
-        """The run on n intervals (the coarse re-runs reuse the steady source)."""
         nonlocal source
         dyn = dy.LayerDynamics(theta, H, params, N=n, mesh=mesh)
         Delta, Lambda, T, source = dy.initial_fields(

@@ -1,5 +1,4 @@
-"""The H_stop(θ) sweep of ``stzgran hstop``, written to ``hstop.csv``, ``hstop.png`` and
-``hstop.json`` (docs/hstop.md). Importing it loads no numpy (``--help`` reads it)."""
+"""The H_stop(θ) sweep of ``stzgran hstop`` (docs/hstop.md); loads no numpy (``--help``)."""
 
 from __future__ import annotations
 
@@ -28,8 +27,8 @@ MARKED = (Status.TOLERANCE_NOT_MET, Status.HORIZON_LIMITED)
 
 @dataclass(frozen=True)
 class HstopStudy(Outcome):
-    """A finished sweep and everything ``stzgran hstop`` reports: an HstopResult per angle in
-    increasing θ, the reference ``table`` overlaid (or None) and the sidecar's ``settings``."""
+    """Everything ``stzgran hstop`` reports: an HstopResult per angle in increasing θ and the
+    reference ``table`` overlaid (or None)."""
 
     method: str
     params: STZParameters
@@ -101,8 +100,8 @@ def run_hstop(params: STZParameters, *, theta_range=None, thetas=(),
               method: str = DEFAULT_METHOD, rtol: float = DEFAULT_RTOL, N: int | None = None,
               t_end: float | None = None, data_file=None, no_data: bool = False,
               progress) -> HstopStudy:
-    """Sweep H_stop(θ), the keywords those of ``stzgran hstop`` (``theta_range`` parsed);
-    ``progress(n)`` → a context manager giving a bar with ``update(k)``."""
+    """Sweep H_stop(θ) (the options of ``stzgran hstop``); ``progress(n)`` → a context manager
+    giving a bar with ``update(k)``."""
     import numpy as np
 
     from stzgran.budget import Timer
