@@ -51,9 +51,8 @@ def evolve_figure(t, y_over_H, strain_rate, chi_rel, surface_velocity, log_slope
     from matplotlib.lines import Line2D
 
     plt = agg_pyplot()
-    fig, axes = plt.subplots(3, 1, figsize=(7.4, 9.6), sharex=True,
-                             gridspec_kw={"height_ratios": [2.2, 1.3, 1.1]})
-    ax_map, ax_u, ax_q = axes
+    fig, (ax_map, ax_u, ax_q) = plt.subplots(3, 1, figsize=(7.4, 9.6), sharex=True,
+                                             gridspec_kw={"height_ratios": [2.2, 1.3, 1.1]})
     rel = strain_rate / (np.max(np.abs(strain_rate[0])) or 1.0)
     top = max(float(np.nanmax(np.abs(rel))), 1.0)
     backward = has_backward_shear(strain_rate)
@@ -95,8 +94,7 @@ def evolve_figure(t, y_over_H, strain_rate, chi_rel, surface_velocity, log_slope
                     label="u(H) < 0 (backward)")
     guide = GUIDES.get(str(verdict))
     if guide is not None and u[-1] > 0:
-        lo = window[0] if window is not None else t[-1] / 10.0
-        tail = t >= lo
+        tail = t >= (window[0] if window is not None else t[-1] / 10.0)
         power, name = guide
         ax_u.loglog(t[tail], u[-1] * (t[tail] / t[-1]) ** power, color="0.35", ls="--",
                     lw=1.2, label=f"{name}: ∝ t^{power:g}")

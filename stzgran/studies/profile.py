@@ -164,7 +164,7 @@ def solve_height(theta, H, params, rtol, N, max_N, model, max_iter, method) -> P
     if model == "local":
         # The closed form, sampled on 4N intervals, is the local model's exact solution.
         prof = steady.steady_profile(theta, H, params, 4 * N, model="local")
-        zero = {name: 0.0 for name in (*steady.SCALARS, "profiles")}
+        zero = dict.fromkeys((*steady.SCALARS, "profiles"), 0.0)
         return Profile(replace(prof, local_deviation=deviation), rtol, zero, "closed-form",
                        (), (), 0)
     ctl = steady.controlled_profile(theta, H, params, rtol, max_N=max_N, N_start=N,
