@@ -61,11 +61,9 @@ class HstopStudy(Outcome):
         worst = max(self.marked, key=lambda r: r.rel_error_estimate)
         words = "/".join(sorted({str(r.status) for r in self.marked}))
         return (f"θ = {_named([r.theta_deg for r in self.marked])}: {words}, estimated "
-                "relative error up to "
-                f"{shown_against(worst.rel_error_estimate, self.rtol, 3)} (at "
-                f"{worst.theta_deg:g}°) > --rtol {self.rtol:g}, method {self.method}; "
-                f"numbers written, marked {words} in hstop.csv and hstop.json, whose "
-                "per-angle message gives the estimate's parts and what can meet rtol",)
+                f"relative error up to {shown_against(worst.rel_error_estimate, self.rtol, 3)}"
+                f" (at {worst.theta_deg:g}°) > --rtol {self.rtol:g}, method {self.method}; "
+                f"numbers written, marked {words}; see each angle's message in hstop.json",)
 
     @property
     def summary(self) -> tuple:

@@ -108,8 +108,7 @@ class ProfileStudy(Outcome):
             rtol = self.settings["rtol"]
             lines.append(f"H = {', '.join(f'{p.H:g}' for p in missed)}: tolerance-not-met, "
                          f"estimated relative error up to {shown_against(worst, rtol)} > "
-                         f"rtol {rtol:g} at --max-N {self.settings['max_N']} (numbers "
-                         "written, marked tolerance-not-met)")
+                         f"rtol {rtol:g} at --max-N {self.settings['max_N']} (written, marked)")
         return tuple(lines)
 
 

@@ -1,5 +1,4 @@
-"""The ``shear`` study: the uniform shear cell in closed form (docs/shear.md): Φ and each
-angle's steady state, written to ``shear.csv`` (with angles) and ``shear.json``."""
+"""The ``shear`` study: Φ and the uniform shear cell's state per angle (docs/shear.md)."""
 
 from __future__ import annotations
 
