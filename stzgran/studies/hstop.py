@@ -1,5 +1,4 @@
-"""The H_stop(θ) sweep of ``stzgran hstop``, written to ``hstop.csv``, ``hstop.png`` and
-``hstop.json`` (docs/hstop.md). Importing it loads no numpy (``--help`` reads it)."""
+"""The H_stop(θ) sweep of ``stzgran hstop`` (docs/hstop.md); loads no numpy (``--help``)."""
 
 from __future__ import annotations
 
@@ -28,8 +27,8 @@ MARKED = (Status.TOLERANCE_NOT_MET, Status.HORIZON_LIMITED)
 
 @dataclass(frozen=True)
 class HstopStudy(Outcome):
-    """A finished sweep and everything ``stzgran hstop`` reports: an HstopResult per angle in
-    increasing θ, the reference ``table`` overlaid (or None) and the sidecar's ``settings``."""
+    """Everything ``stzgran hstop`` reports: an HstopResult per angle in increasing θ and the
+    reference ``table`` overlaid (or None)."""
 
     method: str
     params: STZParameters
@@ -62,11 +61,9 @@ class HstopStudy(Outcome):
         worst = max(self.marked, key=lambda r: r.rel_error_estimate)
         words = "/".join(sorted({str(r.status) for r in self.marked}))
         return (f"θ = {_named([r.theta_deg for r in self.marked])}: {words}, estimated "
-                "relative error up to "
-                f"{shown_against(worst.rel_error_estimate, self.rtol, 3)} (at "
-                f"{worst.theta_deg:g}°) > --rtol {self.rtol:g}, method {self.method}; "
-                f"numbers written, marked {words} in hstop.csv and hstop.json, whose "
-                "per-angle message gives the estimate's parts and what can meet rtol",)
+                f"relative error up to {shown_against(worst.rel_error_estimate, self.rtol, 3)}"
+                f" (at {worst.theta_deg:g}°) > --rtol {self.rtol:g}, method {self.method}; "
+                f"numbers written, marked {words}; see each angle's message in hstop.json",)
 
     @property
     def summary(self) -> tuple:
@@ -101,8 +98,8 @@ def run_hstop(params: STZParameters, *, theta_range=None, thetas=(),
               method: str = DEFAULT_METHOD, rtol: float = DEFAULT_RTOL, N: int | None = None,
               t_end: float | None = None, data_file=None, no_data: bool = False,
               progress) -> HstopStudy:
-    """Sweep H_stop(θ), the keywords those of ``stzgran hstop`` (``theta_range`` parsed);
-    ``progress(n)`` → a context manager giving a bar with ``update(k)``."""
+    """Sweep H_stop(θ) (the options of ``stzgran hstop``); ``progress(n)`` → a context manager
+    giving a bar with ``update(k)``."""
     import numpy as np
 
     from stzgran.budget import Timer
