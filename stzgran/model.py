@@ -1,7 +1,5 @@
-"""The model's formulas, all exact: Lemaître's STZ rates and stresses, the closed-form steady
-states, the jamming threshold H_stop(θ) = (2ℓ/q) arctan(1/q), q = √(γ tanθ tanh(μ tanθ) − 1),
-and the H_stop laws it is compared with. Equations and derivations: ``docs/model.md``.
-"""
+"""The model's exact formulas: STZ rates and stresses, closed-form steady states, the jamming
+threshold H_stop(θ) and the H_stop laws it is compared with (``docs/model.md``)."""
 
 import functools
 import math
@@ -35,10 +33,10 @@ def check_rates(theta_deg, params: STZParameters) -> float:
     mz = params.mu * math.tan(math.radians(worst))
     if not mz <= MAX_MU_ZETA:
         steepest = math.degrees(math.atan(MAX_MU_ZETA / params.mu))
+        mu_max = MAX_MU_ZETA / math.tan(math.radians(worst))
         raise InputError(f"μ tan θ = {mz:.4g} (μ = {params.mu:g}, θ = {worst:.10g}°) is too "
-                         f"large: above {MAX_MU_ZETA:g} the rates overflow double precision; "
-                         f"use θ ≤ {steepest:.6g}° with this μ, or μ ≤ "
-                         f"{MAX_MU_ZETA / math.tan(math.radians(worst)):.4g} at this angle")
+                         f"large: above {MAX_MU_ZETA:g} the rates overflow; use θ ≤ "
+                         f"{steepest:.6g}° or μ ≤ {mu_max:.4g}")
     return mz
 
 
@@ -77,10 +75,9 @@ def coulomb_angle(params: STZParameters) -> float:
     """Coulomb yield angle Φ in degrees: the root of tanh(μ tan Φ) = 1/(γ tan Φ)."""
     from scipy.optimize import brentq
 
-    def gain_minus_one(t):
+    def gain_minus_one(t):  # increases strictly from −1 at t = 0: double hi until it brackets
         return params.gamma * t * math.tanh(params.mu * t) - 1.0
 
-    # γ t tanh(μt) − 1 increases strictly from −1 at t = 0: double hi until it brackets.
     hi = 1.0
     while gain_minus_one(hi) <= 0.0:
         hi *= 2.0
@@ -90,13 +87,8 @@ def coulomb_angle(params: STZParameters) -> float:
 
 @functools.lru_cache(maxsize=1024)
 def kernel_principal_eigenvalue(H: float, ell: float) -> float:
-    """Principal eigenvalue κ1 = 1/(1 + k²ℓ²) of the kernel K_ℓ on [0, H], x = kH/2 the root
-    in (0, π/2) of x tan x = H/(2ℓ); cached, as the solvers ask for it repeatedly.
-
-    Parameters
-    ----------
-    H, ell : float — layer height and kernel range ℓ (> 0)
-    """
+    """Principal eigenvalue κ1 = 1/(1 + k²ℓ²) of the kernel K_ℓ on [0, H] (H, ell > 0), x = kH/2
+    the root in (0, π/2) of x tan x = H/(2ℓ); cached, as the solvers ask for it repeatedly."""
     from scipy.optimize import brentq
 
     H, ell = float(H), float(ell)
@@ -119,7 +111,6 @@ def hstop_exact(theta_deg, params: STZParameters):
     Parameters
     ----------
     theta_deg : float or array_like, shape (n,) — inclinations (degrees)
-    params : STZParameters
 
     Returns
     -------
@@ -133,7 +124,6 @@ def hstop_exact(theta_deg, params: STZParameters):
 
 
 def _scalar_or_array(h):
-    """A float for a 0-d result, the array otherwise."""
     return float(h) if np.ndim(h) == 0 else h
 
 
@@ -200,7 +190,6 @@ def local_profile(theta_deg: float, H: float, y, params: STZParameters) -> Local
     ----------
     theta_deg, H : float — inclination (degrees) and layer height (> 0, unit of ℓ)
     y : array_like, shape (n,) — heights 0 ≤ y ≤ H
-    params : STZParameters
     """
     y = np.asarray(y, dtype=float)
     zeta = float(stress_ratio(theta_deg))

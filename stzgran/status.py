@@ -1,6 +1,5 @@
-"""How a computation ended: the status vocabulary (words that compare, serialise and format as
-``str``), the result protocol and the two exceptions the command line reports in one line
-(:class:`InputError`: exit 2, :class:`SolverError`: exit 1)."""
+"""How a computation ended: the status words, the result protocol :class:`Outcome` and the
+exceptions reported in one line (:class:`InputError`: exit 2, :class:`SolverError`: exit 1)."""
 
 import math
 from enum import Enum
@@ -14,8 +13,7 @@ class Word(str, Enum):
 
 
 class Status(Word):
-    """How a computation ended (the words' meanings: ``docs/conventions.md``);
-    ``Status.ok``: its number can be used as it stands."""
+    """How a computation ended (the words' meanings: ``docs/conventions.md``)."""
 
     CONVERGED = "converged"
     CLOSED_FORM = "closed-form"
@@ -96,14 +94,8 @@ class InputError(ValueError):
 
 
 class SolverError(RuntimeError):
-    """A numerical method that did not reach its tolerance.
-
-    Parameters
-    ----------
-    message : str — what failed, in one line
-    status : Status — why it failed; default ``Status.NOT_CONVERGED``
-    iterations, residual : int and float, optional — iterations performed, last residual norm
-    """
+    """A numerical method that did not reach its tolerance: ``message`` (one line), ``status``
+    (why), optionally the ``iterations`` performed and the last ``residual`` norm."""
 
     def __init__(self, message, status=Status.NOT_CONVERGED, iterations=None, residual=None):
         super().__init__(message)
