@@ -1,7 +1,5 @@
-"""What a run is given: the STZ parameters, the TOML file that sets them
-(``configs/lemaitre2002.toml``) and the one check of each kind of numerical setting (its
-message names the option as typed). Units: ``docs/conventions.md``.
-"""
+"""What a run is given: the STZ parameters, the TOML file that sets them and the one check of
+each kind of numerical setting, naming the option as typed (``docs/conventions.md``)."""
 
 import math
 from dataclasses import asdict, dataclass, fields, replace
@@ -81,8 +79,7 @@ def check_usable(params: STZParameters, source: str = "") -> STZParameters:
         if not lo <= value <= hi:
             where = f" ({source})" if source else ""
             raise InputError(f"parameter {name} = {value:g}{where} is outside the usable range "
-                             f"{lo:g} … {hi:g}, where the model's time scales fit in double "
-                             "precision; give a value in that range")
+                             f"{lo:g} … {hi:g} of double precision; give a value in it")
     return params
 
 
@@ -141,17 +138,12 @@ MAX_RTOL = 0.1
 
 def check_rtol(rtol, name: str = "rtol", minimum: float = MIN_RTOL,
                maximum: float = MAX_RTOL) -> float:
-    """The one validator of a relative tolerance: ``rtol`` as a float in [minimum, maximum].
-
-    Parameters
-    ----------
-    rtol : float — the tolerance given (a bool is refused)
-    name : str — how the message names it (``"rtol"``, ``"--rtol"``)
-    minimum, maximum : float — the range; a method that cannot reach ``MIN_RTOL`` passes its floor
-    """
-    if isinstance(rtol, bool):
-        raise InputError(f"{name} must be a number, got {rtol!r}")
+    """The one validator of a relative tolerance: ``rtol`` (a bool refused) as a float in
+    [minimum, maximum] (a method that cannot reach ``MIN_RTOL`` passes its floor), else an
+    InputError naming it ``name`` (``"rtol"``, ``"--rtol"``)."""
     try:
+        if isinstance(rtol, bool):
+            raise TypeError(rtol)
         value = float(rtol)
     except (TypeError, ValueError):
         raise InputError(f"{name} must be a number, e.g. {name} 1e-8, got {rtol!r}") from None

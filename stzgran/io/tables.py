@@ -1,7 +1,6 @@
-"""Reading the tables a user fits: H_stop(θ) tables (bundled or the user's own), flow/arrest
-outcomes and surface velocities. CSV with a header row, ``#`` comments and blank lines
-skipped; every bad file, column or cell is one InputError naming file, column and line.
-"""
+"""Reading the tables a user fits (H_stop(θ), flow/arrest outcomes, surface velocities): CSV
+with a header row, ``#`` comments and blank lines skipped; each bad file, column or cell is one
+InputError naming file, column and line."""
 
 import csv
 from dataclasses import dataclass, replace
@@ -53,9 +52,8 @@ BUNDLED_TABLES = (
 
 @dataclass(frozen=True)
 class HstopTable:
-    """An H_stop(θ) table of ``source``: angles ``theta_deg`` in (0°, 90°) and heights ``hstop`` > 0
-    (the unit of ``hstop_column``: bead diameters for ``hstop_d``), arrays of shape (n,);
-    ``bundled_entry`` is the bundled table it is, if one."""
+    """An H_stop(θ) table of ``source``: angles ``theta_deg`` in (0°, 90°), heights ``hstop`` > 0
+    (the unit of ``hstop_column``), shape (n,); ``bundled_entry``: the bundled table it is."""
 
     theta_deg: np.ndarray
     hstop: np.ndarray
@@ -101,9 +99,8 @@ class VelocityTable:
 
 
 def read_columns(path, where: str, columns, min_rows: int = 1) -> tuple[dict, list]:
-    """``(cells, lines)`` of a CSV file: each required column's stripped text cells (a
-    missing cell empty) and each data row's line number. ``columns`` holds (column, option
-    naming it) pairs; ``where`` names the file in messages."""
+    """``(cells, lines)`` of a CSV: each of ``columns`` ((column, option) pairs) as stripped
+    text cells (a missing cell empty) and each data row's line; ``where`` names the file."""
     path = Path(path)
     if not path.is_file():
         raise InputError(f"{where} not found")
@@ -163,8 +160,7 @@ def numeric_column(cells, col: str, where: str, lines=None, *, angles: bool = Fa
 
 
 def check_distinct_columns(**columns) -> None:
-    """Refuse a column named for two roles; keywords are the options without their dashes,
-    values the column names (None: not given)."""
+    """Refuse a column named for two roles (keywords: options without dashes; None: not given)."""
     seen = {}
     for option, name in columns.items():
         if name is not None and name in seen:
@@ -174,12 +170,10 @@ def check_distinct_columns(**columns) -> None:
 
 
 def bundled_table_path(name: str = DEFAULT_TABLE) -> Path:
-    """Path of a bundled table inside the installed package."""
     return Path(str(resources.files("stzgran") / "data" / name))
 
 
 def _bundled_by_file(path: Path) -> BundledTable | None:
-    """The registry entry of a file inside the package's data folder, else None."""
     inside = Path(path).resolve().parent == bundled_table_path().resolve().parent
     return next((t for t in BUNDLED_TABLES if inside and t.file == Path(path).name), None)
 
@@ -201,14 +195,8 @@ def resolve_data(source=None) -> tuple:
 
 def load_hstop_table(path=None, theta_col: str = DEFAULT_THETA_COLUMN,
                      hstop_col: str = DEFAULT_HSTOP_COLUMN, min_rows: int = 1) -> HstopTable:
-    """Read and validate an H_stop table from CSV.
-
-    Parameters
-    ----------
-    path : str or Path, optional — a CSV file or a bundled table's name (:func:`resolve_data`)
-    theta_col, hstop_col : str — columns holding θ (degrees) and H_stop
-    min_rows : int — fewest rows accepted (e.g. a fit's number of free parameters)
-    """
+    """Read and validate an H_stop table from ``path``, a CSV or a bundled table's name
+    (:func:`resolve_data`), columns ``theta_col`` (degrees) and ``hstop_col``, ≥ ``min_rows``."""
     path, entry = resolve_data(path)
     where = f"data file {str(path)!r}"
     cells, lines = read_columns(path, where, ((theta_col, "--theta-col"),
