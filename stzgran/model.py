@@ -106,16 +106,8 @@ def gain_defect(theta_deg, H, params: STZParameters) -> float:
 
 
 def hstop_exact(theta_deg, params: STZParameters):
-    """Exact jamming height H_stop(θ) = (2ℓ/q) arctan(1/q), q = √(γ ζ tanh(μζ) − 1), ζ = tan θ.
-
-    Parameters
-    ----------
-    theta_deg : float or array_like, shape (n,) — inclinations (degrees)
-
-    Returns
-    -------
-    float or ndarray, shape (n,) — H_stop (unit of ℓ); ``inf`` where θ ≤ Φ
-    """
+    """Exact jamming height H_stop(θ) = (2ℓ/q) arctan(1/q), q = √(γ ζ tanh(μζ) − 1), ζ = tan θ,
+    at angles θ (degrees, float or shape (n,)): float or shape (n,), unit of ℓ, ``inf`` at θ ≤ Φ."""
     excess = linear_gain(stress_ratio(theta_deg), params) - 1.0
     with np.errstate(divide="ignore", invalid="ignore"):
         q = np.sqrt(np.where(excess > 0, excess, np.nan))
@@ -184,13 +176,8 @@ class LocalProfile(DepthProfile):
 
 
 def local_profile(theta_deg: float, H: float, y, params: STZParameters) -> LocalProfile:
-    """Closed-form local (H ≫ ℓ) steady solution on the inclined plane (``docs/model.md``).
-
-    Parameters
-    ----------
-    theta_deg, H : float — inclination (degrees) and layer height (> 0, unit of ℓ)
-    y : array_like, shape (n,) — heights 0 ≤ y ≤ H
-    """
+    """Closed-form local (H ≫ ℓ) steady solution on the inclined plane (``docs/model.md``) at θ
+    (degrees), height H (unit of ℓ) and heights 0 ≤ y ≤ H, shape (n,)."""
     y = np.asarray(y, dtype=float)
     zeta = float(stress_ratio(theta_deg))
     K = float(bagnold_coefficient(zeta, params))

@@ -10,13 +10,8 @@ from stzgran.status import InputError
 
 
 def loglog_slope(x, y, *, magnitude: bool = False) -> float:
-    """Least-squares slope b of ln y against ln x (y ∝ x^b), NaN with < 2 usable points.
-
-    Parameters
-    ----------
-    x, y : array_like, shape (n,) — only points with x > 0 and y finite and > 0 enter
-    magnitude : bool — fit ln|y| (a signed quantity's decay)
-    """
+    """Least-squares slope b of ln y against ln x (y ∝ x^b, ``magnitude``: ln|y|) over the points
+    with x > 0 and y finite and > 0, shape (n,); NaN with fewer than 2 of them."""
     x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
     y = np.abs(y) if magnitude else y
     with np.errstate(invalid="ignore"):
@@ -37,7 +32,6 @@ class PowerLawFit:
 
 
 def _check_pair(x, y, what: str):
-    """x and y as float arrays of one length ≥ 2, else an InputError naming the fit."""
     x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
     if x.shape != y.shape or x.ndim != 1 or x.size < 2:
         raise InputError(f"a {what} fit needs two 1-D arrays of the same length ≥ 2")
@@ -45,12 +39,8 @@ def _check_pair(x, y, what: str):
 
 
 def power_law_fit(x, y) -> PowerLawFit:
-    """Fit y = a x^b by least squares on the logarithms.
-
-    Parameters
-    ----------
-    x, y : array_like, shape (n,) — x > 0 not all equal; y ≤ 0 gives NaN results, not an error
-    """
+    """Fit y = a x^b by least squares on the logarithms, x and y of shape (n,): x > 0 not all
+    equal; y ≤ 0 gives NaN results, not an error."""
     x, y = _check_pair(x, y, "power-law")
     if np.any(x <= 0):
         raise InputError("a power-law fit needs positive abscissae")
@@ -81,12 +71,8 @@ class ProportionalFit:
 
 
 def proportional_fit(x, y) -> ProportionalFit:
-    """Fit y = β x through the origin: β = Σxy/Σx², se(β) = s/√Σx², s² = Σ(y − βx)²/(n − 1).
-
-    Parameters
-    ----------
-    x, y : array_like, shape (n,) — n ≥ 2, x positive
-    """
+    """Fit y = β x through the origin, x > 0 and y of shape (n ≥ 2,): β = Σxy/Σx²,
+    se(β) = s/√Σx², s² = Σ(y − βx)²/(n − 1)."""
     x, y = _check_pair(x, y, "proportional")
     if np.any(~np.isfinite(x)) or np.any(x <= 0) or np.any(~np.isfinite(y)):
         raise InputError("a proportional fit needs finite values and positive abscissae")

@@ -1,6 +1,5 @@
-"""Writing a command's results: the columns of every CSV, the sidecar beside them, and atomic
-output (:class:`OutputSet`): a failed or interrupted command leaves its folder as it was.
-"""
+"""Writing a command's results: every CSV's columns, the sidecar and atomic output
+(:class:`OutputSet`): a failed or interrupted command leaves its folder as it was."""
 
 import csv
 import io
@@ -41,8 +40,7 @@ _BEFORE_PUBLISH = [lambda: None]
 
 
 def committing() -> bool:
-    """Whether a result set is being staged or published: an interrupt then waits for the end
-    of the file being written (a signal inside a library writing a PNG can corrupt it)."""
+    """Whether a result set is being staged or published (an interrupt then waits for the file)."""
     return _STAGING > 0
 
 
@@ -93,7 +91,6 @@ class OutputSet:
         return self._staged[name]
 
     def write_text(self, name: str, text: str) -> None:
-        """Stage a text file (UTF-8)."""
         self._stage_path(name).write_text(text, encoding="utf-8")
         _BEFORE_PUBLISH[0]()  # an interrupt deferred while this file was written stops here
 
@@ -120,8 +117,8 @@ class OutputSet:
         _BEFORE_PUBLISH[0]()
 
     def commit(self) -> list[Path]:
-        """Move every staged file into the output folder and return the final paths; an
-        InputError, and nothing published, if a non-file is in the way of an output."""
+        """Publish every staged file and return their paths; an InputError if a non-file is in
+        the way of one (nothing published)."""
         final = []
         try:
             umask = os.umask(0)
@@ -236,24 +233,15 @@ def jsonable(obj):
 
 
 def to_json(obj) -> str:
-    """``obj`` as indented JSON text ending in a newline: the sidecars' and ``--json``'s format."""
+    """``obj`` as indented JSON text ending in a newline (the sidecars and ``--json``)."""
     return json.dumps(jsonable(obj), indent=2, sort_keys=False) + "\n"
 
 
 def sidecar(command: str, params, *, method=None, settings=None, status="ok",
             wall_time_s=None, results=None, argv=None) -> dict:
-    """The metadata every command writes next to its results (``<command>.json``).
-
-    Parameters
-    ----------
-    command : str — subcommand name
-    params : STZParameters — the full parameter set used
-    method, settings : str and dict, optional — numerical method and its settings
-    status : str — overall status of the run, a :class:`~stzgran.status.Status` word
-    wall_time_s : float, optional — wall time of the computation (seconds)
-    results : dict, optional — command-specific results
-    argv : list of str, optional — command line (default: ``sys.argv``)
-    """
+    """The metadata every command writes next to its results (``<command>.json``): subcommand,
+    full parameter set, method and settings, overall status (a Status word), wall time (s),
+    command-specific results and command line ``argv`` (default: ``sys.argv``)."""
     from importlib import metadata  # the libraries' versions without importing them
 
     return {
