@@ -196,8 +196,7 @@ def local_profile(theta_deg: float, H: float, y, params: STZParameters) -> Local
 
 
 def steady_residuals(Delta, T, rate, omega, sigma, zeta, params: STZParameters):
-    """Residuals of the steady equations with Λ = 1, arrays of one shape:
-    (ε̇ − E0 √T (s − Δ c),  ε̇ − γ ω Δ,  σ ε̇ − α T^{3/2})."""
+    """Residuals (ε̇ − E0 √T (s − Δ c), ε̇ − γ ω Δ, σ ε̇ − α T^{3/2}) of the steady state, Λ = 1."""
     r_rate = rate - strain_rate(T, Delta, 1.0, zeta, params)
     r_bias = rate - params.gamma * omega * Delta
     r_temp = sigma * rate - params.alpha * np.maximum(T, 0.0) ** 1.5
@@ -263,8 +262,7 @@ def empirical_hstop(theta_deg, L, theta1_deg, theta2_deg):
 
 
 def exponential_hstop(theta_deg, A_d, theta1_deg, theta2_deg):
-    """Pouliquen's 1999 H_stop = A d ln((tan θ2 − tan θ1)/(tan θ − tan θ1)), otherwise as
-    :func:`empirical_hstop`."""
+    """Pouliquen's 1999 H_stop = A d ln((tan θ2 − tan θ1)/(tan θ − tan θ1)), else as above."""
     return _between_yield_angles(theta_deg, theta1_deg, theta2_deg,
                                  lambda t, t1, t2: A_d * np.log((t2 - t1) / (t - t1)))
 

@@ -48,8 +48,7 @@ class STZParameters:
 
     @classmethod
     def from_mapping(cls, mapping, base: "STZParameters | None" = None) -> "STZParameters":
-        """Build a parameter set from ``{name: value}``, rejecting unknown keys; missing
-        names keep the value of ``base`` (default: the paper's)."""
+        """``{name: value}`` over ``base`` (default: the paper's); unknown keys are refused."""
         unknown = sorted(set(mapping) - set(cls.names()))
         if unknown:
             raise InputError(f"unknown parameter {unknown[0]!r}; known parameters are "
@@ -84,8 +83,7 @@ def check_usable(params: STZParameters, source: str = "") -> STZParameters:
 
 
 def load_config(path) -> STZParameters:
-    """The parameter set of a TOML file's ``[parameters]`` table; an InputError for a missing
-    or invalid file, an unknown table or key, or a value that is not a positive number."""
+    """The parameters of a TOML file's ``[parameters]`` table; an InputError for a bad file/key."""
     try:
         import tomllib
     except ModuleNotFoundError:  # pragma: no cover - Python 3.10
@@ -117,8 +115,7 @@ def load_config(path) -> STZParameters:
 
 
 def resolve_parameters(config=None, overrides=None) -> STZParameters:
-    """Parameters of an optional config file (default: the paper's) with ``overrides``
-    (``{name: value}``, ``None`` values ignored)."""
+    """A config file's parameters (default: the paper's) with non-None ``overrides`` applied."""
     params = load_config(config) if config is not None else STZParameters()
     changes = {k: v for k, v in (overrides or {}).items() if v is not None}
     return params.with_(**changes) if changes else params

@@ -50,9 +50,8 @@ def before_publish(hook) -> None:
 
 
 class OutputSet:
-    """Stage output files in a hidden folder inside ``out_dir`` (created at the first file) and
-    publish them together, one atomic rename each, when the ``with`` block ends normally; any
-    exception (Ctrl-C too) discards them and any folder the set created."""
+    """Stage files in a hidden folder of ``out_dir`` and publish them (atomic renames) when the
+    ``with`` block ends normally; an exception (Ctrl-C too) discards them and any new folder."""
 
     def __init__(self, out_dir):
         self.out_dir = Path(out_dir)
@@ -174,11 +173,10 @@ def check_out_dir(path, stem=None) -> Path:
                                  "remove it or choose another folder")
             ancestor = ancestor.parent
         if not ancestor.is_dir():
-            kind = _kind(ancestor)
             if ancestor == path:
-                raise InputError(f"{where} is {kind}, not a folder; choose a folder")
-            raise InputError(f"{where}: {str(ancestor)!r} is {kind}, not a folder, so the "
-                             "output folder cannot be created there; choose another")
+                raise InputError(f"{where} is {_kind(path)}, not a folder; choose a folder")
+            raise InputError(f"{where}: {str(ancestor)!r} is {_kind(ancestor)}, not a folder, "
+                             "so the output folder cannot be created there; choose another")
         # A probe file covers permissions, read-only and pseudo file systems, also for root.
         try:
             fd, probe = tempfile.mkstemp(prefix=".stzgran-probe-", dir=ancestor)
