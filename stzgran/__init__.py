@@ -1,8 +1,6 @@
 """stzgran: the jamming phase diagram H_stop(θ) of dense granular flow from STZ theory
-(A. Lemaître, Phys. Rev. Lett. 89, 064303 (2002)). The API (``docs/api.md``): ``from stzgran
-import Parameters, coulomb_angle, hstop, profile, evolve, fit``, loaded on first use (so
-``import stzgran`` loads no numpy).
-"""
+(A. Lemaître, Phys. Rev. Lett. 89, 064303 (2002)). The API (``docs/api.md``) loads on first
+use of one of :data:`API_NAMES`, so ``import stzgran`` loads no numpy."""
 
 __version__ = "0.1.0"
 

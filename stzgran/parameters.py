@@ -43,7 +43,6 @@ class STZParameters:
 
     @classmethod
     def names(cls) -> tuple[str, ...]:
-        """The parameter names, in declaration order."""
         return tuple(f.name for f in fields(cls))
 
     @classmethod

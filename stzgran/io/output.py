@@ -94,7 +94,6 @@ class OutputSet:
         _BEFORE_PUBLISH[0]()  # an interrupt deferred while this file was written stops here
 
     def write_json(self, name: str, obj) -> None:
-        """Stage ``obj`` as JSON (:func:`to_json`)."""
         self.write_text(name, to_json(obj))
 
     def write_csv(self, name: str, frame, float_format="%.10g") -> None:
@@ -118,19 +117,17 @@ class OutputSet:
     def commit(self) -> list[Path]:
         """Publish every staged file and return their paths; an InputError if a non-file is in
         the way of one (nothing published)."""
-        final = []
+        final = [self.out_dir / name for name in self._staged]
         try:
             umask = os.umask(0)
             os.umask(umask)
-            for name, src in self._staged.items():
-                dest = self.out_dir / name
+            for src, dest in zip(self._staged.values(), final):
                 if dest.exists() and not dest.is_file():
                     raise InputError(f"--out {str(self.out_dir)!r}: {str(dest)!r} is in the "
                                      "way, not a file; remove it or choose another folder")
                 os.chmod(src, 0o666 & ~umask)  # tempfile's files are 0600
-            for name, src in self._staged.items():
-                os.replace(src, self.out_dir / name)
-                final.append(self.out_dir / name)
+            for src, dest in zip(self._staged.values(), final):
+                os.replace(src, dest)
             if final:
                 self._created = []  # the folders now hold results: keep them
         except OSError as exc:

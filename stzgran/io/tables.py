@@ -1,6 +1,5 @@
-"""Reading the tables a user fits (H_stop(θ), flow/arrest outcomes, surface velocities): CSV
-with a header row, ``#`` comments and blank lines skipped; each bad file, column or cell is one
-InputError naming file, column and line."""
+"""Reading the tables a user fits (H_stop(θ), outcomes, velocities): CSV with a header row,
+``#`` comments and blank lines skipped; each bad file, column or cell is one InputError."""
 
 import csv
 from dataclasses import dataclass, replace
@@ -242,7 +241,6 @@ def check_file_size(path) -> None:
 
 
 def check_rows(n: int, source) -> None:
-    """Refuse a table of more than :data:`MAX_TABLE_ROWS` rows."""
     if n > MAX_TABLE_ROWS:
         raise InputError(f"data file {str(source)!r} has {n} rows; stzgran fit fits at "
                          f"most {MAX_TABLE_ROWS}: thin or bin the table first")
