@@ -166,8 +166,7 @@ def check_out_dir(path, stem=None) -> Path:
         ancestor = path
         while not ancestor.exists() and ancestor != ancestor.parent:
             if ancestor.is_symlink():
-                raise InputError(f"{where}: {str(ancestor)!r} is a broken symbolic link; "
-                                 "remove it or choose another folder")
+                raise InputError(f"{where}: {str(ancestor)!r} is a broken symlink; remove it")
             ancestor = ancestor.parent
         if not ancestor.is_dir():
             if ancestor == path:

@@ -115,8 +115,7 @@ def read_columns(path, where: str, columns, min_rows: int = 1) -> tuple[dict, li
     header = [c.strip() for c in rows[0]]
     twice = sorted({c for c in header if header.count(c) > 1})
     if twice:
-        raise InputError(f"{where}: its header names column {twice[0]!r} twice; give every "
-                         "column its own name")
+        raise InputError(f"{where}: its header names column {twice[0]!r} twice; rename one")
     check_distinct_columns(**{option.lstrip("-"): col for col, option in columns})
     for col, option in columns:
         if col not in header:
@@ -135,9 +134,8 @@ def read_columns(path, where: str, columns, min_rows: int = 1) -> tuple[dict, li
 
 def numeric_column(cells, col: str, where: str, lines=None, *, angles: bool = False,
                    positive: str | None = None) -> np.ndarray:
-    """Cells (text or numbers) of column ``col`` as finite floats, shape (n,), else an
-    InputError naming the first bad cell by its line; ``angles``: each in (0°, 90°);
-    ``positive``: each > 0, naming the quantity (``"H_stop"``)."""
+    """Cells of column ``col`` as finite floats, shape (n,), else an InputError naming the first
+    bad cell's line; ``angles``: each in (0°, 90°); ``positive``: each > 0, naming it."""
     values = np.empty(len(cells))
     for i, cell in enumerate(cells):
         at = f"{where}, column {col!r}, row {lines[i] if lines else i + 2}"
@@ -151,8 +149,7 @@ def numeric_column(cells, col: str, where: str, lines=None, *, angles: bool = Fa
             what = "is NaN" if np.isnan(values[i]) else "value is not finite"
             raise InputError(f"{at}: {what}; every cell must hold a finite number")
         if angles and not 0 < values[i] < 90:
-            raise InputError(f"{at}: angle {values[i]:g}° is outside (0°, 90°); angles must "
-                             "be in degrees")
+            raise InputError(f"{at}: angle {values[i]:g}° is outside (0°, 90°); give degrees")
         if positive and not values[i] > 0:
             raise InputError(f"{at}: {positive} {values[i]:g} must be positive")
     return values
