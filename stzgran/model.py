@@ -145,9 +145,8 @@ def shear_cell(theta_deg: float, params: STZParameters) -> ShearCellState:
     # (E0 K)^{3/2} overflows before K does; the log form tells without raising.
     log_rate = 1.5 * math.log(params.E0 * K) - 0.5 * math.log(params.alpha) if K > 0 else 0.0
     if not math.isfinite(K) or log_rate > math.log(np.finfo(float).max):
-        raise InputError(f"the strain rate (E0 K)^(3/2)/√α overflows double precision at θ = "
-                         f"{theta_deg:g}° (E0 = {params.E0:g}, α = {params.alpha:g}); use a "
-                         "smaller E0 or a larger α")
+        raise InputError(f"the strain rate (E0 K)^(3/2)/√α overflows at θ = {theta_deg:g}° (E0 "
+                         f"= {params.E0:g}, α = {params.alpha:g}); use a smaller E0 or larger α")
     return ShearCellState(float(theta_deg), zeta, phi, True, 1.0 / (params.gamma * zeta),
                           params.E0 * K / params.alpha, math.exp(log_rate))
 

@@ -53,8 +53,7 @@ def power_law_fit(x, y) -> PowerLawFit:
     slope = float(np.sum((lx - lx.mean()) * (ly - ly.mean())) / sxx)
     intercept = float(ly.mean() - slope * lx.mean())
     resid = ly - (intercept + slope * lx)
-    dof = x.size - 2
-    se = math.sqrt(float(np.sum(resid ** 2)) / dof / sxx) if dof > 0 else math.nan
+    se = math.sqrt(float(np.sum(resid ** 2)) / (x.size - 2) / sxx) if x.size > 2 else math.nan
     return PowerLawFit(slope, se, math.exp(intercept))
 
 

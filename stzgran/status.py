@@ -53,8 +53,7 @@ USABLE = frozenset({Status.CONVERGED, Status.CLOSED_FORM, Status.JAMS_AT_ANY_HEI
 
 
 class Outcome:
-    """The result protocol: a result class defines ``status`` (a :class:`Status`) and
-    ``message`` (one line); ``ok`` is never stored, it is ``status.ok``."""
+    """The result protocol: ``status`` (a :class:`Status`), ``message``; ``ok`` is ``status.ok``."""
 
     @property
     def ok(self) -> bool:

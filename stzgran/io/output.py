@@ -115,8 +115,8 @@ class OutputSet:
         _BEFORE_PUBLISH[0]()
 
     def commit(self) -> list[Path]:
-        """Publish every staged file and return their paths; an InputError if a non-file is in
-        the way of one (nothing published)."""
+        """Publish the staged files, returning their paths; an InputError if a non-file is in
+        the way."""
         final = [self.out_dir / name for name in self._staged]
         try:
             umask = os.umask(0)

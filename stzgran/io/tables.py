@@ -75,8 +75,7 @@ class HstopTable:
 
 @dataclass(frozen=True)
 class OutcomesTable:
-    """Flow/arrest outcomes: at (θ_i, H_i) the layer flowed (``flows[i]``) or stopped;
-    arrays of shape (n,), θ in degrees; ``columns`` maps role → column of ``source``."""
+    """Flow/arrest outcomes ``flows`` at (θ in degrees, H), shape (n,); ``columns``: role → col."""
 
     theta_deg: np.ndarray
     H: np.ndarray
@@ -87,8 +86,7 @@ class OutcomesTable:
 
 @dataclass(frozen=True)
 class VelocityTable:
-    """Surface velocities u_i of steady layers (θ_i, H_i), model units at ρg = 1; arrays of
-    shape (n,), θ in degrees; ``columns`` maps role → column of ``source``."""
+    """Surface velocities ``u`` (ρg = 1) at (θ in degrees, H), shape (n,); ``columns``: by role."""
 
     theta_deg: np.ndarray
     H: np.ndarray
