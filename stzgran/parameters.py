@@ -50,8 +50,7 @@ class STZParameters:
         """``{name: value}`` over ``base`` (default: the paper's); unknown keys are refused."""
         unknown = sorted(set(mapping) - set(cls.names()))
         if unknown:
-            raise InputError(f"unknown parameter {unknown[0]!r}; known parameters are "
-                             + ", ".join(cls.names()))
+            raise InputError(f"unknown parameter {unknown[0]!r}; known: {', '.join(cls.names())}")
         return replace(base if base is not None else cls(), **dict(mapping))
 
     def with_(self, **changes) -> "STZParameters":
@@ -59,7 +58,6 @@ class STZParameters:
         return self.from_mapping(changes, base=self)
 
     def to_dict(self) -> dict:
-        """The parameters as a plain ``{name: float}`` dict (for sidecars)."""
         return asdict(self)
 
 
@@ -99,8 +97,7 @@ def load_config(path) -> STZParameters:
         raise InputError(f"{where} is not valid TOML: {exc}") from None
     unknown = sorted(set(data) - {"parameters"})
     if unknown:
-        raise InputError(f"{where}: unknown key {unknown[0]!r}; put parameters in a "
-                         "[parameters] table")
+        raise InputError(f"{where}: unknown key {unknown[0]!r}; use a [parameters] table")
     table = data.get("parameters", {})
     if not isinstance(table, dict):
         raise InputError(f"{where}: 'parameters' must be a table")
@@ -144,6 +141,5 @@ def check_rtol(rtol, name: str = "rtol", minimum: float = MIN_RTOL,
     except (TypeError, ValueError):
         raise InputError(f"{name} must be a number, e.g. {name} 1e-8, got {rtol!r}") from None
     if not (math.isfinite(value) and minimum <= value <= maximum):
-        raise InputError(f"{name} {rtol!r} is outside [{minimum:g}, {maximum:g}]; give a "
-                         "relative tolerance such as 1e-8")
+        raise InputError(f"{name} {rtol!r} is outside [{minimum:g}, {maximum:g}]; give e.g. 1e-8")
     return value
