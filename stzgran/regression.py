@@ -23,8 +23,7 @@ def loglog_slope(x, y, *, magnitude: bool = False) -> float:
 
 @dataclass(frozen=True)
 class PowerLawFit:
-    """y ≈ prefactor · x^exponent fitted on (log x, log y); ``exponent_se`` is the slope's
-    standard error (NaN with two points), ``prefactor`` exp(intercept)."""
+    """y ≈ prefactor · x^exponent on (log x, log y); ``exponent_se``: slope's SE, NaN at n = 2."""
 
     exponent: float
     exponent_se: float

@@ -275,10 +275,8 @@ def sanity_warnings(theta_deg, hstop) -> list:
 def _read_table(path, kind: str, roles: dict):
     """θ and H of an outcomes or velocity table, its text cells and line numbers."""
     where = f"{kind} file {str(path)!r}"
-    options = {"theta": "--theta-col", "H": "--H-col", "outcome": "--outcome-col",
-               "u": "--u-col"}
-    cells, lines = read_columns(path, where, [(col, options[role])
-                                              for role, col in roles.items()])
+    columns = [(col, f"--{role}-col") for role, col in roles.items()]  # the options naming them
+    cells, lines = read_columns(path, where, columns)
     theta = numeric_column(cells[roles["theta"]], roles["theta"], where, lines, angles=True)
     H = numeric_column(cells[roles["H"]], roles["H"], where, lines, positive="H")
     return where, theta, H, cells, lines
