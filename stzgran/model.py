@@ -22,8 +22,7 @@ def check_angle(theta_deg):
     bad = ~np.isfinite(theta) | (theta <= 0.0) | (theta >= 90.0)
     if np.any(bad):
         first = theta.reshape(-1)[np.argmax(bad.reshape(-1))]
-        raise InputError(f"angle {first:g}° is outside (0°, 90°); give the inclination in "
-                         "degrees, strictly between 0 and 90")
+        raise InputError(f"angle {first:g}° is outside (0°, 90°); give the inclination in degrees")
     return theta
 
 

@@ -1,5 +1,4 @@
-"""Least-squares fits of scaling laws (log-log slopes, power laws, proportionality), each with
-its ordinary least-squares standard error: the one home of every measured exponent."""
+"""Least-squares fits of log-log slopes, power laws and proportionality, with standard errors."""
 
 import math
 from dataclasses import dataclass

@@ -93,8 +93,7 @@ class InputError(ValueError):
 
 
 class SolverError(RuntimeError):
-    """A numerical method that did not reach its tolerance: ``message`` (one line), ``status``
-    (why), optionally the ``iterations`` performed and the last ``residual`` norm."""
+    """A method that missed its tolerance: ``status`` (why), ``iterations``, last ``residual``."""
 
     def __init__(self, message, status=Status.NOT_CONVERGED, iterations=None, residual=None):
         super().__init__(message)

@@ -194,7 +194,6 @@ def check_out_dir(path, stem=None) -> Path:
 
 
 def _kind(path: Path) -> str:
-    """What ``path`` is, in words: a folder, a device, a pipe or socket, a file."""
     kinds = ((path.is_dir, "a folder"), (path.is_char_device, "a device"),
              (path.is_block_device, "a device"), (path.is_fifo, "a pipe or socket"),
              (path.is_socket, "a pipe or socket"))
