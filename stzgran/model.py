@@ -1,7 +1,5 @@
-"""The model's formulas, all exact: Lemaître's STZ rates and stresses, the closed-form steady
-states, the jamming threshold H_stop(θ) = (2ℓ/q) arctan(1/q), q = √(γ tanθ tanh(μ tanθ) − 1),
-and the H_stop laws it is compared with. Equations and derivations: ``docs/model.md``.
-"""
+"""The model's exact formulas: STZ rates and stresses, closed-form steady states, the jamming
+threshold H_stop(θ) and the H_stop laws it is compared with (``docs/model.md``)."""
 
 import functools
 import math
@@ -24,8 +22,7 @@ def check_angle(theta_deg):
     bad = ~np.isfinite(theta) | (theta <= 0.0) | (theta >= 90.0)
     if np.any(bad):
         first = theta.reshape(-1)[np.argmax(bad.reshape(-1))]
-        raise InputError(f"angle {first:g}° is outside (0°, 90°); give the inclination in "
-                         "degrees, strictly between 0 and 90")
+        raise InputError(f"angle {first:g}° is outside (0°, 90°); give the inclination in degrees")
     return theta
 
 
@@ -35,10 +32,10 @@ def check_rates(theta_deg, params: STZParameters) -> float:
     mz = params.mu * math.tan(math.radians(worst))
     if not mz <= MAX_MU_ZETA:
         steepest = math.degrees(math.atan(MAX_MU_ZETA / params.mu))
+        mu_max = MAX_MU_ZETA / math.tan(math.radians(worst))
         raise InputError(f"μ tan θ = {mz:.4g} (μ = {params.mu:g}, θ = {worst:.10g}°) is too "
-                         f"large: above {MAX_MU_ZETA:g} the rates overflow double precision; "
-                         f"use θ ≤ {steepest:.6g}° with this μ, or μ ≤ "
-                         f"{MAX_MU_ZETA / math.tan(math.radians(worst)):.4g} at this angle")
+                         f"large: above {MAX_MU_ZETA:g} the rates overflow; use θ ≤ "
+                         f"{steepest:.6g}° or μ ≤ {mu_max:.4g}")
     return mz
 
 
@@ -77,10 +74,9 @@ def coulomb_angle(params: STZParameters) -> float:
     """Coulomb yield angle Φ in degrees: the root of tanh(μ tan Φ) = 1/(γ tan Φ)."""
     from scipy.optimize import brentq
 
-    def gain_minus_one(t):
+    def gain_minus_one(t):  # increases strictly from −1 at t = 0: double hi until it brackets
         return params.gamma * t * math.tanh(params.mu * t) - 1.0
 
-    # γ t tanh(μt) − 1 increases strictly from −1 at t = 0: double hi until it brackets.
     hi = 1.0
     while gain_minus_one(hi) <= 0.0:
         hi *= 2.0
@@ -90,13 +86,8 @@ def coulomb_angle(params: STZParameters) -> float:
 
 @functools.lru_cache(maxsize=1024)
 def kernel_principal_eigenvalue(H: float, ell: float) -> float:
-    """Principal eigenvalue κ1 = 1/(1 + k²ℓ²) of the kernel K_ℓ on [0, H], x = kH/2 the root
-    in (0, π/2) of x tan x = H/(2ℓ); cached, as the solvers ask for it repeatedly.
-
-    Parameters
-    ----------
-    H, ell : float — layer height and kernel range ℓ (> 0)
-    """
+    """Principal eigenvalue κ1 = 1/(1 + k²ℓ²) of the kernel K_ℓ on [0, H] (H, ell > 0), x = kH/2
+    the root in (0, π/2) of x tan x = H/(2ℓ); cached, as the solvers ask for it repeatedly."""
     from scipy.optimize import brentq
 
     H, ell = float(H), float(ell)
@@ -114,17 +105,8 @@ def gain_defect(theta_deg, H, params: STZParameters) -> float:
 
 
 def hstop_exact(theta_deg, params: STZParameters):
-    """Exact jamming height H_stop(θ) = (2ℓ/q) arctan(1/q), q = √(γ ζ tanh(μζ) − 1), ζ = tan θ.
-
-    Parameters
-    ----------
-    theta_deg : float or array_like, shape (n,) — inclinations (degrees)
-    params : STZParameters
-
-    Returns
-    -------
-    float or ndarray, shape (n,) — H_stop (unit of ℓ); ``inf`` where θ ≤ Φ
-    """
+    """Exact jamming height H_stop(θ) = (2ℓ/q) arctan(1/q), q = √(γ ζ tanh(μζ) − 1), ζ = tan θ,
+    at angles θ (degrees, float or shape (n,)): float or shape (n,), unit of ℓ, ``inf`` at θ ≤ Φ."""
     excess = linear_gain(stress_ratio(theta_deg), params) - 1.0
     with np.errstate(divide="ignore", invalid="ignore"):
         q = np.sqrt(np.where(excess > 0, excess, np.nan))
@@ -133,7 +115,6 @@ def hstop_exact(theta_deg, params: STZParameters):
 
 
 def _scalar_or_array(h):
-    """A float for a 0-d result, the array otherwise."""
     return float(h) if np.ndim(h) == 0 else h
 
 
@@ -163,9 +144,8 @@ def shear_cell(theta_deg: float, params: STZParameters) -> ShearCellState:
     # (E0 K)^{3/2} overflows before K does; the log form tells without raising.
     log_rate = 1.5 * math.log(params.E0 * K) - 0.5 * math.log(params.alpha) if K > 0 else 0.0
     if not math.isfinite(K) or log_rate > math.log(np.finfo(float).max):
-        raise InputError(f"the strain rate (E0 K)^(3/2)/√α overflows double precision at θ = "
-                         f"{theta_deg:g}° (E0 = {params.E0:g}, α = {params.alpha:g}); use a "
-                         "smaller E0 or a larger α")
+        raise InputError(f"the strain rate (E0 K)^(3/2)/√α overflows at θ = {theta_deg:g}° (E0 "
+                         f"= {params.E0:g}, α = {params.alpha:g}); use a smaller E0 or larger α")
     return ShearCellState(float(theta_deg), zeta, phi, True, 1.0 / (params.gamma * zeta),
                           params.E0 * K / params.alpha, math.exp(log_rate))
 
@@ -194,14 +174,8 @@ class LocalProfile(DepthProfile):
 
 
 def local_profile(theta_deg: float, H: float, y, params: STZParameters) -> LocalProfile:
-    """Closed-form local (H ≫ ℓ) steady solution on the inclined plane (``docs/model.md``).
-
-    Parameters
-    ----------
-    theta_deg, H : float — inclination (degrees) and layer height (> 0, unit of ℓ)
-    y : array_like, shape (n,) — heights 0 ≤ y ≤ H
-    params : STZParameters
-    """
+    """Closed-form local (H ≫ ℓ) steady solution on the inclined plane (``docs/model.md``) at θ
+    (degrees), height H (unit of ℓ) and heights 0 ≤ y ≤ H, shape (n,)."""
     y = np.asarray(y, dtype=float)
     zeta = float(stress_ratio(theta_deg))
     K = float(bagnold_coefficient(zeta, params))
@@ -220,8 +194,7 @@ def local_profile(theta_deg: float, H: float, y, params: STZParameters) -> Local
 
 
 def steady_residuals(Delta, T, rate, omega, sigma, zeta, params: STZParameters):
-    """Residuals of the steady equations with Λ = 1, arrays of one shape:
-    (ε̇ − E0 √T (s − Δ c),  ε̇ − γ ω Δ,  σ ε̇ − α T^{3/2})."""
+    """Residuals (ε̇ − E0 √T (s − Δ c), ε̇ − γ ω Δ, σ ε̇ − α T^{3/2}) of the steady state, Λ = 1."""
     r_rate = rate - strain_rate(T, Delta, 1.0, zeta, params)
     r_bias = rate - params.gamma * omega * Delta
     r_temp = sigma * rate - params.alpha * np.maximum(T, 0.0) ** 1.5
@@ -287,8 +260,7 @@ def empirical_hstop(theta_deg, L, theta1_deg, theta2_deg):
 
 
 def exponential_hstop(theta_deg, A_d, theta1_deg, theta2_deg):
-    """Pouliquen's 1999 H_stop = A d ln((tan θ2 − tan θ1)/(tan θ − tan θ1)), otherwise as
-    :func:`empirical_hstop`."""
+    """Pouliquen's 1999 H_stop = A d ln((tan θ2 − tan θ1)/(tan θ − tan θ1)), else as above."""
     return _between_yield_angles(theta_deg, theta1_deg, theta2_deg,
                                  lambda t, t1, t2: A_d * np.log((t2 - t1) / (t - t1)))
 

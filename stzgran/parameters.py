@@ -1,7 +1,5 @@
-"""What a run is given: the STZ parameters, the TOML file that sets them
-(``configs/lemaitre2002.toml``) and the one check of each kind of numerical setting (its
-message names the option as typed). Units: ``docs/conventions.md``.
-"""
+"""What a run is given: the STZ parameters, the TOML file that sets them and the one check of
+each kind of numerical setting, naming the option as typed (``docs/conventions.md``)."""
 
 import math
 from dataclasses import asdict, dataclass, fields, replace
@@ -45,17 +43,14 @@ class STZParameters:
 
     @classmethod
     def names(cls) -> tuple[str, ...]:
-        """The parameter names, in declaration order."""
         return tuple(f.name for f in fields(cls))
 
     @classmethod
     def from_mapping(cls, mapping, base: "STZParameters | None" = None) -> "STZParameters":
-        """Build a parameter set from ``{name: value}``, rejecting unknown keys; missing
-        names keep the value of ``base`` (default: the paper's)."""
+        """``{name: value}`` over ``base`` (default: the paper's); unknown keys are refused."""
         unknown = sorted(set(mapping) - set(cls.names()))
         if unknown:
-            raise InputError(f"unknown parameter {unknown[0]!r}; known parameters are "
-                             + ", ".join(cls.names()))
+            raise InputError(f"unknown parameter {unknown[0]!r}; known: {', '.join(cls.names())}")
         return replace(base if base is not None else cls(), **dict(mapping))
 
     def with_(self, **changes) -> "STZParameters":
@@ -63,7 +58,6 @@ class STZParameters:
         return self.from_mapping(changes, base=self)
 
     def to_dict(self) -> dict:
-        """The parameters as a plain ``{name: float}`` dict (for sidecars)."""
         return asdict(self)
 
 
@@ -81,14 +75,12 @@ def check_usable(params: STZParameters, source: str = "") -> STZParameters:
         if not lo <= value <= hi:
             where = f" ({source})" if source else ""
             raise InputError(f"parameter {name} = {value:g}{where} is outside the usable range "
-                             f"{lo:g} … {hi:g}, where the model's time scales fit in double "
-                             "precision; give a value in that range")
+                             f"{lo:g} … {hi:g} of double precision; give a value in it")
     return params
 
 
 def load_config(path) -> STZParameters:
-    """The parameter set of a TOML file's ``[parameters]`` table; an InputError for a missing
-    or invalid file, an unknown table or key, or a value that is not a positive number."""
+    """The parameters of a TOML file's ``[parameters]`` table; an InputError for a bad file/key."""
     try:
         import tomllib
     except ModuleNotFoundError:  # pragma: no cover - Python 3.10
@@ -105,8 +97,7 @@ def load_config(path) -> STZParameters:
         raise InputError(f"{where} is not valid TOML: {exc}") from None
     unknown = sorted(set(data) - {"parameters"})
     if unknown:
-        raise InputError(f"{where}: unknown key {unknown[0]!r}; put parameters in a "
-                         "[parameters] table")
+        raise InputError(f"{where}: unknown key {unknown[0]!r}; use a [parameters] table")
     table = data.get("parameters", {})
     if not isinstance(table, dict):
         raise InputError(f"{where}: 'parameters' must be a table")
@@ -120,8 +111,7 @@ def load_config(path) -> STZParameters:
 
 
 def resolve_parameters(config=None, overrides=None) -> STZParameters:
-    """Parameters of an optional config file (default: the paper's) with ``overrides``
-    (``{name: value}``, ``None`` values ignored)."""
+    """A config file's parameters (default: the paper's) with non-None ``overrides`` applied."""
     params = load_config(config) if config is not None else STZParameters()
     changes = {k: v for k, v in (overrides or {}).items() if v is not None}
     return params.with_(**changes) if changes else params
@@ -141,21 +131,15 @@ MAX_RTOL = 0.1
 
 def check_rtol(rtol, name: str = "rtol", minimum: float = MIN_RTOL,
                maximum: float = MAX_RTOL) -> float:
-    """The one validator of a relative tolerance: ``rtol`` as a float in [minimum, maximum].
-
-    Parameters
-    ----------
-    rtol : float — the tolerance given (a bool is refused)
-    name : str — how the message names it (``"rtol"``, ``"--rtol"``)
-    minimum, maximum : float — the range; a method that cannot reach ``MIN_RTOL`` passes its floor
-    """
-    if isinstance(rtol, bool):
-        raise InputError(f"{name} must be a number, got {rtol!r}")
+    """The one validator of a relative tolerance: ``rtol`` (a bool refused) as a float in
+    [minimum, maximum] (a method that cannot reach ``MIN_RTOL`` passes its floor), else an
+    InputError naming it ``name`` (``"rtol"``, ``"--rtol"``)."""
     try:
+        if isinstance(rtol, bool):
+            raise TypeError(rtol)
         value = float(rtol)
     except (TypeError, ValueError):
         raise InputError(f"{name} must be a number, e.g. {name} 1e-8, got {rtol!r}") from None
     if not (math.isfinite(value) and minimum <= value <= maximum):
-        raise InputError(f"{name} {rtol!r} is outside [{minimum:g}, {maximum:g}]; give a "
-                         "relative tolerance such as 1e-8")
+        raise InputError(f"{name} {rtol!r} is outside [{minimum:g}, {maximum:g}]; give e.g. 1e-8")
     return value

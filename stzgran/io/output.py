@@ -1,6 +1,5 @@
-"""Writing a command's results: the columns of every CSV, the sidecar beside them, and atomic
-output (:class:`OutputSet`): a failed or interrupted command leaves its folder as it was.
-"""
+"""Writing a command's results: every CSV's columns, the sidecar and atomic output
+(:class:`OutputSet`): a failed or interrupted command leaves its folder as it was."""
 
 import csv
 import io
@@ -41,8 +40,7 @@ _BEFORE_PUBLISH = [lambda: None]
 
 
 def committing() -> bool:
-    """Whether a result set is being staged or published: an interrupt then waits for the end
-    of the file being written (a signal inside a library writing a PNG can corrupt it)."""
+    """Whether a result set is being staged or published (an interrupt then waits for the file)."""
     return _STAGING > 0
 
 
@@ -52,9 +50,8 @@ def before_publish(hook) -> None:
 
 
 class OutputSet:
-    """Stage output files in a hidden folder inside ``out_dir`` (created at the first file) and
-    publish them together, one atomic rename each, when the ``with`` block ends normally; any
-    exception (Ctrl-C too) discards them and any folder the set created."""
+    """Stage files in a hidden folder of ``out_dir`` and publish them (atomic renames) when the
+    ``with`` block ends normally; an exception (Ctrl-C too) discards them and any new folder."""
 
     def __init__(self, out_dir):
         self.out_dir = Path(out_dir)
@@ -93,12 +90,10 @@ class OutputSet:
         return self._staged[name]
 
     def write_text(self, name: str, text: str) -> None:
-        """Stage a text file (UTF-8)."""
         self._stage_path(name).write_text(text, encoding="utf-8")
         _BEFORE_PUBLISH[0]()  # an interrupt deferred while this file was written stops here
 
     def write_json(self, name: str, obj) -> None:
-        """Stage ``obj`` as JSON (:func:`to_json`)."""
         self.write_text(name, to_json(obj))
 
     def write_csv(self, name: str, frame, float_format="%.10g") -> None:
@@ -120,21 +115,19 @@ class OutputSet:
         _BEFORE_PUBLISH[0]()
 
     def commit(self) -> list[Path]:
-        """Move every staged file into the output folder and return the final paths; an
-        InputError, and nothing published, if a non-file is in the way of an output."""
-        final = []
+        """Publish the staged files, returning their paths; an InputError if a non-file is in
+        the way."""
+        final = [self.out_dir / name for name in self._staged]
         try:
             umask = os.umask(0)
             os.umask(umask)
-            for name, src in self._staged.items():
-                dest = self.out_dir / name
+            for src, dest in zip(self._staged.values(), final):
                 if dest.exists() and not dest.is_file():
                     raise InputError(f"--out {str(self.out_dir)!r}: {str(dest)!r} is in the "
                                      "way, not a file; remove it or choose another folder")
                 os.chmod(src, 0o666 & ~umask)  # tempfile's files are 0600
-            for name, src in self._staged.items():
-                os.replace(src, self.out_dir / name)
-                final.append(self.out_dir / name)
+            for src, dest in zip(self._staged.values(), final):
+                os.replace(src, dest)
             if final:
                 self._created = []  # the folders now hold results: keep them
         except OSError as exc:
@@ -173,15 +166,13 @@ def check_out_dir(path, stem=None) -> Path:
         ancestor = path
         while not ancestor.exists() and ancestor != ancestor.parent:
             if ancestor.is_symlink():
-                raise InputError(f"{where}: {str(ancestor)!r} is a broken symbolic link; "
-                                 "remove it or choose another folder")
+                raise InputError(f"{where}: {str(ancestor)!r} is a broken symlink; remove it")
             ancestor = ancestor.parent
         if not ancestor.is_dir():
-            kind = _kind(ancestor)
             if ancestor == path:
-                raise InputError(f"{where} is {kind}, not a folder; choose a folder")
-            raise InputError(f"{where}: {str(ancestor)!r} is {kind}, not a folder, so the "
-                             "output folder cannot be created there; choose another")
+                raise InputError(f"{where} is {_kind(path)}, not a folder; choose a folder")
+            raise InputError(f"{where}: {str(ancestor)!r} is {_kind(ancestor)}, not a folder, "
+                             "so the output folder cannot be created there; choose another")
         # A probe file covers permissions, read-only and pseudo file systems, also for root.
         try:
             fd, probe = tempfile.mkstemp(prefix=".stzgran-probe-", dir=ancestor)
@@ -203,7 +194,6 @@ def check_out_dir(path, stem=None) -> Path:
 
 
 def _kind(path: Path) -> str:
-    """What ``path`` is, in words: a folder, a device, a pipe or socket, a file."""
     kinds = ((path.is_dir, "a folder"), (path.is_char_device, "a device"),
              (path.is_block_device, "a device"), (path.is_fifo, "a pipe or socket"),
              (path.is_socket, "a pipe or socket"))
@@ -236,24 +226,15 @@ def jsonable(obj):
 
 
 def to_json(obj) -> str:
-    """``obj`` as indented JSON text ending in a newline: the sidecars' and ``--json``'s format."""
+    """``obj`` as indented JSON text ending in a newline (the sidecars and ``--json``)."""
     return json.dumps(jsonable(obj), indent=2, sort_keys=False) + "\n"
 
 
 def sidecar(command: str, params, *, method=None, settings=None, status="ok",
             wall_time_s=None, results=None, argv=None) -> dict:
-    """The metadata every command writes next to its results (``<command>.json``).
-
-    Parameters
-    ----------
-    command : str — subcommand name
-    params : STZParameters — the full parameter set used
-    method, settings : str and dict, optional — numerical method and its settings
-    status : str — overall status of the run, a :class:`~stzgran.status.Status` word
-    wall_time_s : float, optional — wall time of the computation (seconds)
-    results : dict, optional — command-specific results
-    argv : list of str, optional — command line (default: ``sys.argv``)
-    """
+    """The metadata every command writes next to its results (``<command>.json``): subcommand,
+    full parameter set, method and settings, overall status (a Status word), wall time (s),
+    command-specific results and command line ``argv`` (default: ``sys.argv``)."""
     from importlib import metadata  # the libraries' versions without importing them
 
     return {

@@ -1,7 +1,5 @@
-"""Reading the tables a user fits: H_stop(θ) tables (bundled or the user's own), flow/arrest
-outcomes and surface velocities. CSV with a header row, ``#`` comments and blank lines
-skipped; every bad file, column or cell is one InputError naming file, column and line.
-"""
+"""Reading the tables a user fits (H_stop(θ), outcomes, velocities): CSV with a header row,
+``#`` comments and blank lines skipped; each bad file, column or cell is one InputError."""
 
 import csv
 from dataclasses import dataclass, replace
@@ -53,9 +51,8 @@ BUNDLED_TABLES = (
 
 @dataclass(frozen=True)
 class HstopTable:
-    """An H_stop(θ) table of ``source``: angles ``theta_deg`` in (0°, 90°) and heights ``hstop`` > 0
-    (the unit of ``hstop_column``: bead diameters for ``hstop_d``), arrays of shape (n,);
-    ``bundled_entry`` is the bundled table it is, if one."""
+    """An H_stop(θ) table of ``source``: angles ``theta_deg`` in (0°, 90°), heights ``hstop`` > 0
+    (the unit of ``hstop_column``), shape (n,); ``bundled_entry``: the bundled table it is."""
 
     theta_deg: np.ndarray
     hstop: np.ndarray
@@ -78,8 +75,7 @@ class HstopTable:
 
 @dataclass(frozen=True)
 class OutcomesTable:
-    """Flow/arrest outcomes: at (θ_i, H_i) the layer flowed (``flows[i]``) or stopped;
-    arrays of shape (n,), θ in degrees; ``columns`` maps role → column of ``source``."""
+    """Flow/arrest outcomes ``flows`` at (θ in degrees, H), shape (n,); ``columns``: role → col."""
 
     theta_deg: np.ndarray
     H: np.ndarray
@@ -90,8 +86,7 @@ class OutcomesTable:
 
 @dataclass(frozen=True)
 class VelocityTable:
-    """Surface velocities u_i of steady layers (θ_i, H_i), model units at ρg = 1; arrays of
-    shape (n,), θ in degrees; ``columns`` maps role → column of ``source``."""
+    """Surface velocities ``u`` (ρg = 1) at (θ in degrees, H), shape (n,); ``columns``: by role."""
 
     theta_deg: np.ndarray
     H: np.ndarray
@@ -101,9 +96,8 @@ class VelocityTable:
 
 
 def read_columns(path, where: str, columns, min_rows: int = 1) -> tuple[dict, list]:
-    """``(cells, lines)`` of a CSV file: each required column's stripped text cells (a
-    missing cell empty) and each data row's line number. ``columns`` holds (column, option
-    naming it) pairs; ``where`` names the file in messages."""
+    """``(cells, lines)`` of a CSV: each of ``columns`` ((column, option) pairs) as stripped
+    text cells (a missing cell empty) and each data row's line; ``where`` names the file."""
     path = Path(path)
     if not path.is_file():
         raise InputError(f"{where} not found")
@@ -119,8 +113,7 @@ def read_columns(path, where: str, columns, min_rows: int = 1) -> tuple[dict, li
     header = [c.strip() for c in rows[0]]
     twice = sorted({c for c in header if header.count(c) > 1})
     if twice:
-        raise InputError(f"{where}: its header names column {twice[0]!r} twice; give every "
-                         "column its own name")
+        raise InputError(f"{where}: its header names column {twice[0]!r} twice; rename one")
     check_distinct_columns(**{option.lstrip("-"): col for col, option in columns})
     for col, option in columns:
         if col not in header:
@@ -139,9 +132,8 @@ def read_columns(path, where: str, columns, min_rows: int = 1) -> tuple[dict, li
 
 def numeric_column(cells, col: str, where: str, lines=None, *, angles: bool = False,
                    positive: str | None = None) -> np.ndarray:
-    """Cells (text or numbers) of column ``col`` as finite floats, shape (n,), else an
-    InputError naming the first bad cell by its line; ``angles``: each in (0°, 90°);
-    ``positive``: each > 0, naming the quantity (``"H_stop"``)."""
+    """Cells of column ``col`` as finite floats, shape (n,), else an InputError naming the first
+    bad cell's line; ``angles``: each in (0°, 90°); ``positive``: each > 0, naming it."""
     values = np.empty(len(cells))
     for i, cell in enumerate(cells):
         at = f"{where}, column {col!r}, row {lines[i] if lines else i + 2}"
@@ -155,16 +147,14 @@ def numeric_column(cells, col: str, where: str, lines=None, *, angles: bool = Fa
             what = "is NaN" if np.isnan(values[i]) else "value is not finite"
             raise InputError(f"{at}: {what}; every cell must hold a finite number")
         if angles and not 0 < values[i] < 90:
-            raise InputError(f"{at}: angle {values[i]:g}° is outside (0°, 90°); angles must "
-                             "be in degrees")
+            raise InputError(f"{at}: angle {values[i]:g}° is outside (0°, 90°); give degrees")
         if positive and not values[i] > 0:
             raise InputError(f"{at}: {positive} {values[i]:g} must be positive")
     return values
 
 
 def check_distinct_columns(**columns) -> None:
-    """Refuse a column named for two roles; keywords are the options without their dashes,
-    values the column names (None: not given)."""
+    """Refuse a column named for two roles (keywords: options without dashes; None: not given)."""
     seen = {}
     for option, name in columns.items():
         if name is not None and name in seen:
@@ -174,12 +164,10 @@ def check_distinct_columns(**columns) -> None:
 
 
 def bundled_table_path(name: str = DEFAULT_TABLE) -> Path:
-    """Path of a bundled table inside the installed package."""
     return Path(str(resources.files("stzgran") / "data" / name))
 
 
 def _bundled_by_file(path: Path) -> BundledTable | None:
-    """The registry entry of a file inside the package's data folder, else None."""
     inside = Path(path).resolve().parent == bundled_table_path().resolve().parent
     return next((t for t in BUNDLED_TABLES if inside and t.file == Path(path).name), None)
 
@@ -201,14 +189,8 @@ def resolve_data(source=None) -> tuple:
 
 def load_hstop_table(path=None, theta_col: str = DEFAULT_THETA_COLUMN,
                      hstop_col: str = DEFAULT_HSTOP_COLUMN, min_rows: int = 1) -> HstopTable:
-    """Read and validate an H_stop table from CSV.
-
-    Parameters
-    ----------
-    path : str or Path, optional — a CSV file or a bundled table's name (:func:`resolve_data`)
-    theta_col, hstop_col : str — columns holding θ (degrees) and H_stop
-    min_rows : int — fewest rows accepted (e.g. a fit's number of free parameters)
-    """
+    """Read and validate an H_stop table from ``path``, a CSV or a bundled table's name
+    (:func:`resolve_data`), columns ``theta_col`` (degrees) and ``hstop_col``, ≥ ``min_rows``."""
     path, entry = resolve_data(path)
     where = f"data file {str(path)!r}"
     cells, lines = read_columns(path, where, ((theta_col, "--theta-col"),
@@ -254,7 +236,6 @@ def check_file_size(path) -> None:
 
 
 def check_rows(n: int, source) -> None:
-    """Refuse a table of more than :data:`MAX_TABLE_ROWS` rows."""
     if n > MAX_TABLE_ROWS:
         raise InputError(f"data file {str(source)!r} has {n} rows; stzgran fit fits at "
                          f"most {MAX_TABLE_ROWS}: thin or bin the table first")
@@ -294,10 +275,8 @@ def sanity_warnings(theta_deg, hstop) -> list:
 def _read_table(path, kind: str, roles: dict):
     """θ and H of an outcomes or velocity table, its text cells and line numbers."""
     where = f"{kind} file {str(path)!r}"
-    options = {"theta": "--theta-col", "H": "--H-col", "outcome": "--outcome-col",
-               "u": "--u-col"}
-    cells, lines = read_columns(path, where, [(col, options[role])
-                                              for role, col in roles.items()])
+    columns = [(col, f"--{role}-col") for role, col in roles.items()]  # the options naming them
+    cells, lines = read_columns(path, where, columns)
     theta = numeric_column(cells[roles["theta"]], roles["theta"], where, lines, angles=True)
     H = numeric_column(cells[roles["H"]], roles["H"], where, lines, positive="H")
     return where, theta, H, cells, lines
