@@ -8,8 +8,6 @@ import click
 from stzgran.cli import max_seconds_option, note_progress, out_option, parameter_options, report_written
 from stzgran.status import InputError
 
-#: Default wall-time budget (seconds).
-DEFAULT_MAX_SECONDS = 600.0
 
 
 def _number(option, item, text):
@@ -23,8 +21,7 @@ def _number(option, item, text):
 
 
 def _items(option, items, form):
-    """Parse NAME=VALUE (a bare NAME → None for ``--fix``) or NAME=LO:HI items (``form``
-    "bounds") into a dict; the fit checks the names and values."""
+    """NAME=VALUE (bare NAME → None for ``--fix``) or NAME=LO:HI (``form`` "bounds") → dict."""
     out = {}
     for item in items:
         name, sep, text = (s.strip() for s in item.partition("="))
@@ -46,8 +43,7 @@ def _items(option, items, form):
 
 @click.command()
 @click.option("--data", "data_files", multiple=True, metavar="FILE|NAME",
-              help="H_stop table: a CSV with a header row, θ in degrees and one H_stop column, "
-                   "or a bundled table's name; repeatable (default: forterre-pouliquen-2003).")
+              help="H_stop CSV or bundled table; repeatable (default forterre-pouliquen-2003).")
 @click.option("--list-data", is_flag=True, help="List the bundled tables, and exit.")
 @click.option("--theta-col", default="theta_deg", show_default=True,
               help="Column holding θ in degrees.")
@@ -68,26 +64,20 @@ def _items(option, items, form):
 @click.option("--u-col", default="u_surface", show_default=True,
               help="Column holding the surface velocity (--velocity).")
 @click.option("--fix", "fix_items", multiple=True, metavar="NAME[=VALUE]",
-              help="Hold phi (degrees), ell or mu at VALUE or the --config value; mu=0, "
-                   "mu=inf are the limits.")
+              help="Hold phi (degrees), ell or mu at VALUE (mu=0, mu=inf: limits) or --config's.")
 @click.option("--start", "start_items", multiple=True, metavar="NAME=VALUE",
               help="First start of phi, ell or mu; repeatable.")
 @click.option("--bounds", "bound_items", multiple=True, metavar="NAME=LO:HI",
               help="Bounds of phi (degrees), ell or mu; repeatable.")
 @parameter_options
 @out_option
-@max_seconds_option(DEFAULT_MAX_SECONDS)
+@max_seconds_option(600.0)
 def fit(data_files, list_data, theta_col, hstop_col, sigma_col, bead_d, outcomes_file,
         velocity_file, H_col, outcome_col, u_col, fix_items, start_items, bound_items, params,
         out_dir):
-    """Fit the STZ H_stop(θ) to a table in the parameters it determines, Φ, ℓ and μ.
+    """Fit the STZ H_stop(θ) to a table in Φ, ℓ and μ, against the other models.
 
-    Least squares on ln H_stop through the exact closed form; reports Φ and ℓ with
-    standard errors, μ with its 95 % profile interval over [0, ∞] (or the limit the data
-    prefer), a 95 % band, and the comparison models on the same misfit (docs/fit.md).
-    Writes fit.json, fit.csv and fit.png.
-
-    Example: stzgran fit --fix mu=0 --out results/
+    Writes fit.json, fit.csv and fit.png (docs/fit.md). Example: stzgran fit --fix mu=0
     """
     from stzgran.io.output import OutputSet
     from stzgran.studies import fit as study

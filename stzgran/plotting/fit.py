@@ -1,7 +1,4 @@
-"""The figures of ``stzgran fit``: the table fit, outcomes, velocities, several tables.
-
-Every function draws the title and caption it is given (the study records them).
-"""
+"""The figures of ``stzgran fit``, each drawing the title and caption the study gives it."""
 
 from __future__ import annotations
 
@@ -9,9 +6,6 @@ import numpy as np
 
 from stzgran.plotting.figures import agg_pyplot
 
-#: Points per curve and degrees shown beyond the data on each side.
-CURVE_POINTS = 200
-THETA_MARGIN_DEG = 1.5
 #: Caption characters per line (the caller wraps: wrap=True re-measures text).
 CAPTION_WIDTH = 120
 
@@ -23,9 +17,10 @@ def _drawable(h):
 
 
 def _grid(theta):
-    lo = max(float(np.min(theta)) - THETA_MARGIN_DEG, 0.1)
-    hi = min(float(np.max(theta)) + THETA_MARGIN_DEG, 89.9)
-    return np.linspace(lo, hi, CURVE_POINTS)
+    """200 angles from 1.5° below to 1.5° above the data."""
+    lo = max(float(np.min(theta)) - 1.5, 0.1)
+    hi = min(float(np.max(theta)) + 1.5, 89.9)
+    return np.linspace(lo, hi, 200)
 
 
 def _theta_log_axes(ax, grid, heights, ylabel):
@@ -52,8 +47,7 @@ def fit_figure(theta, hstop, main, band, curves, *, sigma=None, title, caption, 
     from matplotlib.ticker import FormatStrFormatter, LogLocator, NullLocator
 
     plt = agg_pyplot()
-    theta = np.asarray(theta, dtype=float)
-    hstop = np.asarray(hstop, dtype=float)
+    theta, hstop = np.asarray(theta, float), np.asarray(hstop, float)
     grid = _grid(theta)
     fig = plt.figure(figsize=(7.0, 5.6))
     # Fixed margins: tight_layout measures every text artist and costs more than drawing.
@@ -116,8 +110,7 @@ def outcomes_figure(theta, H, flows, correct, curve, band, *, curve_label, title
     if wrong.any():
         ax.plot(theta[wrong], H[wrong], "o", color="black", mfc="none", ms=11,
                 label=f"misclassified ({int(wrong.sum())})")
-    h = np.asarray(curve(grid), dtype=float)
-    ax.plot(grid, _drawable(h), color="black", lw=2, label=curve_label)
+    ax.plot(grid, _drawable(curve(grid)), color="black", lw=2, label=curve_label)
     if band is not None:
         # Over the data's angles only: beyond them the linearised band means little.
         inside = grid[(grid >= theta.min()) & (grid <= theta.max())]

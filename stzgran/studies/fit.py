@@ -1,9 +1,5 @@
-"""The ``fit`` study: the files ``stzgran fit`` writes and the lines it prints.
-
-:func:`run_fit` runs the mode a :class:`FitRequest` asks for (one or several H_stop
-tables, outcomes, velocities) and returns a :class:`FitRun`. The numerics
-(:mod:`stzgran.fitting`) are imported when used, so that ``stzgran --help`` loads no numpy.
-"""
+"""The ``fit`` study: :func:`run_fit` runs the mode a :class:`FitRequest` asks for (one or
+several H_stop tables, outcomes, velocities) and returns a :class:`FitRun` (docs/fit.md)."""
 
 from __future__ import annotations
 
@@ -19,13 +15,9 @@ from stzgran.status import InputError, Outcome, SolverError, Status
 FIGURE_DPI = 100
 #: The column name that means H_stop is in bead diameters (the bundled tables').
 BEAD_COLUMN = "hstop_d"
-#: Misclassified outcomes listed in the summary (all are in fit.json and fit.csv).
-MAX_LISTED = 10
 #: How the table fit is done, for the sidecar.
 FIT_METHOD = ("least_squares (trf) on ln H_stop in (Φ, ln ℓ, m = μτ/(1+μτ)), profile "
               "likelihood over μ ∈ [0, ∞], exact closed form")
-#: Display names of the fit's coordinates (correlations, condition number).
-COORDINATE_NAMES = {"phi": "Φ", "ln_ell": "ln ℓ", "m": "m(μ)"}
 
 
 @dataclass(frozen=True)
@@ -64,9 +56,6 @@ class Figure:
     title: str
     caption: str
     save: dict = field(default_factory=dict)
-
-    def entry(self) -> dict:
-        return {"file": self.file, "title": self.title, "caption": self.caption}
 
 
 class FittedParameters:
@@ -132,8 +121,7 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
 
     Raises
     ------
-    SolverError
-        If the STZ fit does not converge.
+    SolverError — if the STZ fit does not converge.
     """
     import numpy as np
     import pandas as pd
@@ -163,15 +151,13 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
     if unit is not None:
         paper = PAPER_PARAMETERS
         frame["hstop_paper"] = hstop_exact(theta, paper.with_(ell=paper.ell * unit))
-    for key, res in fits.items():
-        if res is not None:
-            frame[f"hstop_{key}"] = res.predict(theta)
     rep = stz.report
     comp = {}
     for key, res in fits.items():
         if res is None:
             comp[key] = {"fitted": False, "reason": "fewer data points than its parameters"}
             continue
+        frame[f"hstop_{key}"] = res.predict(theta)
         comp[key] = {"fitted": True, **res.to_dict()}
         if key == "ngf":
             comp[key]["theta_s_deg"] = math.degrees(math.atan(res.values["mu_s"]))
@@ -229,22 +215,25 @@ def identifiable_label(stz) -> str:
     lo, hi = rep.mu_interval
     if rep.fixed and "mu" in rep.fixed:
         text += f", μ = {'∞' if math.isinf(rep.mu_value) else f'{rep.mu_value:.4g}'} (fixed)"
-    elif rep.limit == "mu->0":
-        text += f", {LIMIT_NAMES[rep.limit]} limit (μ ≤ {_num(hi)})"
-    elif rep.limit == "mu->inf":
-        text += f", {LIMIT_NAMES[rep.limit]} limit (μ ≥ {_num(lo)})"
+    elif rep.limit:
+        bound = f"μ ≤ {_num(hi)}" if rep.limit == "mu->0" else f"μ ≥ {_num(lo)}"
+        text += f", {LIMIT_NAMES[rep.limit]} limit ({bound})"
     else:
         text += f", μ = {rep.mu:.3g} [{_num(lo)}, {_num(hi)}]"
     return text
 
 
-def figure_words(study: FitStudy) -> dict:
-    """Title and caption of fit.png (the caption wrapped here, as drawn)."""
+def fit_study_figure(study: FitStudy):
+    """The fit figure and its words: (matplotlib Figure, {"title", "caption"})."""
     import textwrap
 
-    from stzgran.plotting.fit import CAPTION_WIDTH
+    import numpy as np
 
-    table, stz = study.table, study.stz
+    from stzgran.fitting import predictions
+    from stzgran.parameters import PAPER_PARAMETERS
+    from stzgran.plotting.fit import CAPTION_WIDTH, fit_figure
+
+    stz, table = study.stz, study.table
     title = (f"H_stop(θ): STZ fit in (Φ, ℓ, μ) and comparison models "
              f"({table.theta_deg.size} points)")
     if table.bundled:
@@ -260,19 +249,8 @@ def figure_words(study: FitStudy) -> dict:
     rounded = [e.name for e in study.comparison if e.note]
     if rounded:
         caption += " " + "; ".join(rounded) + " fits the table to its rounding."
-    return {"title": title, "caption": "\n".join(textwrap.wrap(caption, CAPTION_WIDTH))}
-
-
-def fit_study_figure(study: FitStudy):
-    """The fit figure and its words: (matplotlib Figure, {"title", "caption"})."""
-    import numpy as np
-
-    from stzgran.fitting import predictions
-    from stzgran.parameters import PAPER_PARAMETERS
-    from stzgran.plotting.fit import fit_figure
-
-    stz, table = study.stz, study.table
-    words = figure_words(study)
+    # Wrapped here, as drawn: the caption is recorded in the sidecar.
+    words = {"title": title, "caption": "\n".join(textwrap.wrap(caption, CAPTION_WIDTH))}
     by_key = {e.key: e for e in study.comparison}
     styles = {"ngf": {"color": "C1", "ls": "-."},
               "empirical_law": {"color": "C2", "ls": ":", "lw": 2},
@@ -331,7 +309,8 @@ def fit_summary_lines(study: FitStudy) -> list:
         misfit += (f"; χ²/dof = {stz.cost:.4g}/{stz.dof} = {chi['chi2_per_dof']:.4g}, "
                    f"p = {chi['chi2_pvalue']:.3g}" if stz.dof > 0 else "; no dof left")
     lines.append(misfit)
-    names, corr, cov = COORDINATE_NAMES, stz.correlation, stz.cov_coordinates
+    names = {"phi": "Φ", "ln_ell": "ln ℓ", "m": "m(μ)"}
+    corr, cov = stz.correlation, stz.cov_coordinates
     pairs = [f"{names[a]}–{names[b]} {corr[i, j]:+.3f}"
              for i, a in enumerate(cov) for j, b in enumerate(cov) if j > i]
     lines.append(f"  correlations: {', '.join(pairs) if pairs else 'one coordinate'}; "
@@ -404,7 +383,7 @@ def outcomes_summary_lines(study) -> list:
         lines.append(f"  γ = {p['gamma']:.6g}, μ = {p['mu']:.6g}, ℓ = {p['ell']:.6g}")
     c = res["classification"]
     lines.append(f"  classified right: {c['n_correct']} of {c['n_total']}")
-    shown = c["misclassified"][:MAX_LISTED]
+    shown = c["misclassified"][:10]
     lines += [f"    row {m['row']}: θ = {m['theta_deg']:g}°, H = {m['H']:g} "
               f"{m['outcome']}, fitted H_stop {m['hstop_model']:.4g}" for m in shown]
     if c["angles_in_reverse_order"]:
@@ -625,11 +604,6 @@ def table_name(table) -> str:
     return table.bundled_entry.name if table.bundled_entry else Path(table.source).name
 
 
-def run_status(*fits) -> Status:
-    """OK when every fit that ran is ok, else the first not-ok one's status."""
-    return next((f.status for f in fits if f is not None and not f.ok), Status.OK)
-
-
 def run_fit(request: FitRequest, params, *, warn=None, progress=None) -> FitRun:
     """Run the mode ``request`` asks for: one table, several, outcomes or velocities.
 
@@ -642,10 +616,8 @@ def run_fit(request: FitRequest, params, *, warn=None, progress=None) -> FitRun:
 
     Raises
     ------
-    InputError
-        Options that do not combine, or bad tables.
-    SolverError
-        A fit that does not converge.
+    InputError — options that do not combine, or bad tables.
+    SolverError — a fit that does not converge.
     """
     from stzgran.fitting import check_values
     from stzgran.io.tables import load_velocity_table
@@ -684,7 +656,6 @@ def run_fit(request: FitRequest, params, *, warn=None, progress=None) -> FitRun:
 
 
 def _timed(func):
-    """(func(), wall seconds)."""
     start = time.perf_counter()
     value = func()
     return value, time.perf_counter() - start
@@ -694,8 +665,11 @@ def _run(params, method, settings, results, seconds, fits, frame, figures, veloc
     """The FitRun: fit.csv, ``figures()``, velocity.csv/png, fit.json and the summary."""
     from stzgran.io.output import sidecar
 
+    # OK when every fit that ran is ok, else the first not-ok one's status.
+    status = next((f.status for f in (*fits, velocity and velocity.fit)
+                   if f is not None and not f.ok), Status.OK)
     doc = sidecar("fit", params, method=method, settings=settings, wall_time_s=seconds,
-                  results=results, status=run_status(*fits, velocity and velocity.fit))
+                  results=results, status=status)
 
     def write(out):
         drawn = figures()
@@ -707,7 +681,8 @@ def _run(params, method, settings, results, seconds, fits, frame, figures, veloc
         for f in drawn:
             out.save_figure(f.file, f.fig, **f.save)
         if drawn:
-            doc["figures"] = [f.entry() for f in drawn]
+            doc["figures"] = [{"file": f.file, "title": f.title, "caption": f.caption}
+                              for f in drawn]
         out.write_json("fit.json", doc)
 
     return FitRun(write, tuple(lines + velocity_summary_lines(velocity)))
