@@ -366,9 +366,8 @@ def velocity_summary_lines(velocity) -> list:
     return lines
 
 
-def outcomes_summary_lines(study) -> list:
-    """The flow/arrest outcomes fit's lines (an :class:`OutcomesStudy`)."""
-    fit, res = study.fit, study.results
+def outcomes_summary_lines(fit, res) -> list:
+    """The flow/arrest outcomes fit's lines."""
     o, rep = res["outcomes"], fit.report
     lines = [f"outcomes: {Path(o['file']).name}, {o['n_outcomes']} runs "
              f"({o['n_flows']} flows, {o['n_stops']} stops); probit on "
@@ -390,104 +389,33 @@ def outcomes_summary_lines(study) -> list:
         lines.append("  angles where every stop is thicker than every flow (fitted as "
                      "scatter): " + ", ".join(f"{t:g}°" for t in c["angles_in_reverse_order"]))
     if len(c["misclassified"]) > len(shown):
-        lines.append(f"    … and {len(c['misclassified']) - len(shown)} more (fit.json, "
-                     "fit.csv)")
+        lines.append(f"    … and {len(c['misclassified']) - len(shown)} more (fit.json, fit.csv)")
     return lines
 
 
-@dataclass(frozen=True)
-class OutcomesStudy:
-    """The outcomes fit (``params``: γ, μ, ℓ where finite, else the given ones with the
-    fitted ℓ)."""
-
-    table: object
-    fit: object
-    params: object
-    results: dict
-    frame: object
-    settings: dict
-
-    def figure(self, ylabel: str) -> Figure:
-        import numpy as np
-
-        from stzgran.plotting.fit import outcomes_figure
-
-        f, t = self.fit, self.table
-        rep = f.report
-        title = (f"Flow/arrest outcomes: STZ fit Φ = {rep.coulomb_angle_deg:.4g}°, "
-                 f"ℓ = {rep.ell:.3g}")
-        caption = (f"{Path(t.source).name}: {int(t.flows.sum())} flows, "
-                   f"{int((~t.flows).sum())} stops; {int(f.correct.sum())} of {t.flows.size} "
-                   f"on the side of the curve their outcome says. Probit fit, scatter s = "
-                   f"{f.scatter:.3g} in ln H. {rep.statement()}. Band: 95 % pointwise, "
-                   "delta method" + (", μ held at the limit" if rep.limit else "") + ".")
-        if f.separable:
-            caption += (" The curve separates the outcomes without overlap: s is at its "
-                        "lower bound and the curve's place in the gap is not determined.")
-        fig = outcomes_figure(
-            t.theta_deg, t.H, t.flows, f.correct, lambda th: np.exp(f.log_hstop(th)),
-            lambda th: tuple(np.exp(b) for b in f.log_band(th)),
-            curve_label=f"fitted H_stop(θ), s = {f.scatter:.3g}", title=title,
-            caption=caption, ylabel=ylabel)
-        return Figure("fit.png", fig, title, caption)
-
-
-def run_outcomes_study(table, params, mu_fixed=None) -> OutcomesStudy:
-    """Fit the STZ threshold to an OutcomesTable (μ held at ``mu_fixed`` if given)."""
+def _outcomes_figure(t, f, ylabel: str) -> Figure:
+    """fit.png of the outcomes fit ``f`` to the OutcomesTable ``t``."""
     import numpy as np
-    import pandas as pd
 
-    from stzgran import fitting
+    from stzgran.plotting.fit import outcomes_figure
 
-    fitting.check_outcomes(table.theta_deg, table.H, table.flows,
-                           f"outcomes file {table.source!r}")
-    fit = fitting.fit_outcomes(table.theta_deg, table.H, table.flows, mu_fixed=mu_fixed)
-    rep = fit.report
-    log_h = fit.log_hstop(table.theta_deg)
-    lo, hi = fit.log_band(table.theta_deg)
-    with np.errstate(invalid="ignore"):
-        z = (np.log(table.H) - log_h) / fit.scatter
-    labels = np.where(table.flows, "flows", "stops")
-    frame = pd.DataFrame({"theta_deg": table.theta_deg, "H": table.H, "outcome": labels,
-                          "hstop_model": np.exp(log_h), "hstop_model_lo": np.exp(lo),
-                          "hstop_model_hi": np.exp(hi), "z": z,
-                          "predicted": np.where(fit.predicted_flow, "flows", "stops"),
-                          "correct": fit.correct})
-    finite = rep.limit is None
-    results = {
-        "outcomes": {"file": table.source, "columns": dict(table.columns),
-                     "n_outcomes": int(table.flows.size), "n_flows": int(table.flows.sum()),
-                     "n_stops": int((~table.flows).sum())},
-        "identifiable": rep.to_dict(),
-        "scatter": {"value": fit.scatter, "stderr": fit.scatter_stderr,
-                    "meaning": "standard deviation of ln H about ln H_stop(theta) (probit)"},
-        "stz_parameters": {"gamma": rep.gamma if finite else None,
-                           "mu": fit.mu if finite else None, "ell": fit.ell,
-                           "note": None if finite else
-                           f"{rep.limit}: gamma and mu are not finite there; "
-                           "see identifiable"},
-        "classification": {
-            "n_correct": int(fit.correct.sum()), "n_total": int(fit.correct.size),
-            "rule": "predicted to flow where H > H_stop(theta) of the fit",
-            "angles_in_reverse_order": fitting.reversed_angles(table.theta_deg, table.H,
-                                                               table.flows)[0],
-            "misclassified": [{"row": int(i) + 2, "theta_deg": float(table.theta_deg[i]),
-                               "H": float(table.H[i]), "outcome": str(labels[i]),
-                               "hstop_model": float(np.exp(log_h[i]))}
-                              for i in np.flatnonzero(~fit.correct)]},
-        "separable": fit.separable,
-        "negative_log_likelihood": fit.nll,
-        "band": {"method": "delta method on the inverse Hessian of the NLL",
-                 "level": fitting.LEVEL, "columns": ["hstop_model_lo", "hstop_model_hi"]},
-        "status": fit.status, "success": fit.ok, "message": fit.message,
-    }
-    settings = {"likelihood": fitting.OUTCOMES_METHOD, "tan_ref": fit.tan_ref,
-                "scatter_bounds": list(fitting.SCATTER_BOUNDS),
-                "ell_bounds": list(fitting.OUTCOMES_ELL_BOUNDS),
-                "interval_threshold_chi2_1": fitting.CHI2_1_95}
-    params_fit = (params.with_(gamma=rep.gamma, mu=fit.mu, ell=fit.ell) if finite
-                  else params.with_(ell=fit.ell))
-    return OutcomesStudy(table, fit, params_fit, results, frame, settings)
+    rep = f.report
+    title = (f"Flow/arrest outcomes: STZ fit Φ = {rep.coulomb_angle_deg:.4g}°, "
+             f"ℓ = {rep.ell:.3g}")
+    caption = (f"{Path(t.source).name}: {int(t.flows.sum())} flows, "
+               f"{int((~t.flows).sum())} stops; {int(f.correct.sum())} of {t.flows.size} "
+               f"on the side of the curve their outcome says. Probit fit, scatter s = "
+               f"{f.scatter:.3g} in ln H. {rep.statement()}. Band: 95 % pointwise, "
+               "delta method" + (", μ held at the limit" if rep.limit else "") + ".")
+    if f.separable:
+        caption += (" The curve separates the outcomes without overlap: s is at its "
+                    "lower bound and the curve's place in the gap is not determined.")
+    fig = outcomes_figure(
+        t.theta_deg, t.H, t.flows, f.correct, lambda th: np.exp(f.log_hstop(th)),
+        lambda th: tuple(np.exp(b) for b in f.log_band(th)),
+        curve_label=f"fitted H_stop(θ), s = {f.scatter:.3g}", title=title,
+        caption=caption, ylabel=ylabel)
+    return Figure("fit.png", fig, title, caption)
 
 
 @dataclass(frozen=True)
@@ -534,10 +462,8 @@ def velocity_after(vtable, params, results, source, limit=None):
     if vtable is None:
         return None
     if limit is not None:
-        raise InputError(f"the H_stop fit prefers the {limit} limit, where γ and μ are not "
-                         "finite and the velocities are not defined; hold μ at a finite "
-                         "value with --fix mu=VALUE, or fit the velocities alone at given "
-                         "parameters")
+        raise InputError(f"the H_stop fit prefers the {limit} limit, where γ, μ and the "
+                         "velocities are not finite; hold μ with --fix mu=VALUE (finite)")
     fit = fit_velocity_scale(vtable.theta_deg, vtable.H, vtable.u, params,
                              where=f"velocity file {vtable.source!r}")
     frame = pd.DataFrame({"theta_deg": fit.theta_deg, "H": fit.H, "u_data": fit.u,
@@ -561,9 +487,8 @@ def list_data_lines() -> list:
                   f"  file {t.file}, {n_rows} rows, columns theta_deg, hstop_mm, "
                   f"{DEFAULT_HSTOP_COLUMN} (fitted: {DEFAULT_HSTOP_COLUMN})",
                   f"  {t.provenance}"]
-    lines.append("All are sampled from published fit laws for glass beads (d = 0.5 mm), kept "
-                 "where 1.5 d ≤ H_stop ≤ 35 d: not raw measurements. Full account: "
-                 "stzgran/data/README.md.")
+    lines.append("All are sampled from published fit laws for glass beads (d = 0.5 mm) where "
+                 "1.5 d ≤ H_stop ≤ 35 d, not raw measurements (stzgran/data/README.md).")
     return lines
 
 
@@ -575,9 +500,8 @@ def check_table_options(bead_d, theta_col, hstop_col, sigma_col) -> None:
     if bead_d is not None and not (math.isfinite(bead_d) and bead_d > 0):
         raise InputError(f"--d {bead_d:g}: the bead diameter must be finite and positive")
     if bead_d is not None and hstop_col == BEAD_COLUMN and bead_d != 1.0:
-        raise InputError(f"--d {bead_d:g}: column {BEAD_COLUMN} is already in bead "
-                         "diameters (d = 1 in its unit); drop --d or name a column in "
-                         "another unit with --hstop-col")
+        raise InputError(f"--d {bead_d:g}: column {BEAD_COLUMN} is already in bead diameters "
+                         "(d = 1); drop --d or name another unit's column with --hstop-col")
     tables.check_distinct_columns(**{"theta-col": theta_col, "hstop-col": hstop_col,
                                           "sigma-col": sigma_col})
 
@@ -655,21 +579,16 @@ def run_fit(request: FitRequest, params, *, warn=None, progress=None) -> FitRun:
     return _table_run(loaded[0], vtable, params, kwargs, progress)
 
 
-def _timed(func):
-    start = time.perf_counter()
-    value = func()
-    return value, time.perf_counter() - start
-
-
-def _run(params, method, settings, results, seconds, fits, frame, figures, velocity, lines):
-    """The FitRun: fit.csv, ``figures()``, velocity.csv/png, fit.json and the summary."""
+def _run(params, method, settings, results, start, fits, frame, figures, velocity, lines):
+    """The FitRun (fit.csv, ``figures()``, velocity.csv/png, fit.json, summary) of a run
+    started at ``start`` (time.perf_counter)."""
     from stzgran.io.output import sidecar
 
     # OK when every fit that ran is ok, else the first not-ok one's status.
     status = next((f.status for f in (*fits, velocity and velocity.fit)
                    if f is not None and not f.ok), Status.OK)
-    doc = sidecar("fit", params, method=method, settings=settings, wall_time_s=seconds,
-                  results=results, status=status)
+    doc = sidecar("fit", params, method=method, settings=settings, results=results,
+                  wall_time_s=time.perf_counter() - start, status=status)
 
     def write(out):
         drawn = figures()
@@ -694,21 +613,20 @@ def _table_run(loaded, vtable, params, kwargs, progress) -> FitRun:
     if progress is not None:
         progress(lambda: f"fitting {table_name(table)}")
 
-    def compute():
-        study = run_fit_study(table, params, sigma=sigma, warnings=warnings, **kwargs)
-        values = study.fitted.values
-        fitted = (study.fitted.params.with_(**values)
-                  if all(math.isfinite(v) for v in values.values()) else None)
-        return study, velocity_after(vtable, fitted, study.results,
-                                     f"fitted to {table_name(table)}", study.stz.report.limit)
+    start = time.perf_counter()
+    study = run_fit_study(table, params, sigma=sigma, warnings=warnings, **kwargs)
+    values = study.fitted.values
+    fitted = (study.fitted.params.with_(**values)
+              if all(math.isfinite(v) for v in values.values()) else None)
+    velocity = velocity_after(vtable, fitted, study.results, f"fitted to {table_name(table)}",
+                              study.stz.report.limit)
 
     def figures():
         fig, words = fit_study_figure(study)
         return [Figure("fit.png", fig, words["title"], words["caption"],
                        {"dpi": FIGURE_DPI, "tight": False})]
 
-    (study, velocity), seconds = _timed(compute)
-    return _run(study.fitted, FIT_METHOD, study.settings, study.results, seconds, [study.stz],
+    return _run(study.fitted, FIT_METHOD, study.settings, study.results, start, [study.stz],
                 study.frame, figures, velocity, fit_summary_lines(study))
 
 
@@ -719,8 +637,9 @@ def _tables_run(loaded, params, kwargs) -> FitRun:
 
     from stzgran.plotting.fit import tables_figure
 
-    studies, seconds = _timed(lambda: [run_fit_study(t, params, sigma=sigma, warnings=w,
-                                                     **kwargs) for t, sigma, w in loaded])
+    start = time.perf_counter()
+    studies = [run_fit_study(t, params, sigma=sigma, warnings=w, **kwargs)
+               for t, sigma, w in loaded]
     columns = {s.table.hstop_column for s in studies}
     ylabel = (_ylabel(columns.pop(), kwargs.get("d")) if len(columns) == 1
               else "H_stop (column unit)")
@@ -748,29 +667,75 @@ def _tables_run(loaded, params, kwargs) -> FitRun:
         return [Figure("fit.png", fig, title, caption)]
 
     return _run(params, FIT_METHOD, {"tables": [s.settings for s in studies]}, results,
-                seconds, [s.stz for s in studies], frame, figures, None, lines)
+                start, [s.stz for s in studies], frame, figures, None, lines)
 
 
 def _outcomes_run(path, cols, vtable, params, mu_fixed=None) -> FitRun:
     """--outcomes FILE (and optionally --velocity): the probit fit and its outputs."""
-    from stzgran.fitting import OUTCOMES_METHOD
+    import numpy as np
+    import pandas as pd
+
+    from stzgran import fitting
     from stzgran.io.tables import load_outcomes_table
 
     table = load_outcomes_table(path, cols["theta"], cols["H"], cols["outcome"])
-
-    def compute():
-        study = run_outcomes_study(table, params, mu_fixed=mu_fixed)
-        return study, velocity_after(vtable, study.params, study.results,
-                                     f"fitted to the outcomes {Path(path).name}",
-                                     limit=study.fit.report.limit)
-
-    (study, velocity), seconds = _timed(compute)
-    if not study.fit.ok:
-        raise SolverError(f"the outcomes fit did not converge: {study.fit.message}",
-                          status=study.fit.status)
-    return _run(study.params, OUTCOMES_METHOD, study.settings, study.results, seconds,
-                [study.fit], study.frame, lambda: [study.figure(f"H (column {cols['H']})")],
-                velocity, outcomes_summary_lines(study))
+    start = time.perf_counter()
+    fitting.check_outcomes(table.theta_deg, table.H, table.flows,
+                           f"outcomes file {table.source!r}")
+    fit = fitting.fit_outcomes(table.theta_deg, table.H, table.flows, mu_fixed=mu_fixed)
+    rep = fit.report
+    log_h = fit.log_hstop(table.theta_deg)
+    lo, hi = fit.log_band(table.theta_deg)
+    with np.errstate(invalid="ignore"):
+        z = (np.log(table.H) - log_h) / fit.scatter
+    labels = np.where(table.flows, "flows", "stops")
+    frame = pd.DataFrame({"theta_deg": table.theta_deg, "H": table.H, "outcome": labels,
+                          "hstop_model": np.exp(log_h), "hstop_model_lo": np.exp(lo),
+                          "hstop_model_hi": np.exp(hi), "z": z,
+                          "predicted": np.where(fit.predicted_flow, "flows", "stops"),
+                          "correct": fit.correct})
+    finite = rep.limit is None
+    results = {
+        "outcomes": {"file": table.source, "columns": dict(table.columns),
+                     "n_outcomes": int(table.flows.size), "n_flows": int(table.flows.sum()),
+                     "n_stops": int((~table.flows).sum())},
+        "identifiable": rep.to_dict(),
+        "scatter": {"value": fit.scatter, "stderr": fit.scatter_stderr,
+                    "meaning": "standard deviation of ln H about ln H_stop(theta) (probit)"},
+        "stz_parameters": {"gamma": rep.gamma if finite else None,
+                           "mu": fit.mu if finite else None, "ell": fit.ell,
+                           "note": None if finite else
+                           f"{rep.limit}: gamma and mu are not finite there; "
+                           "see identifiable"},
+        "classification": {
+            "n_correct": int(fit.correct.sum()), "n_total": int(fit.correct.size),
+            "rule": "predicted to flow where H > H_stop(theta) of the fit",
+            "angles_in_reverse_order": fitting.reversed_angles(table.theta_deg, table.H,
+                                                               table.flows)[0],
+            "misclassified": [{"row": int(i) + 2, "theta_deg": float(table.theta_deg[i]),
+                               "H": float(table.H[i]), "outcome": str(labels[i]),
+                               "hstop_model": float(np.exp(log_h[i]))}
+                              for i in np.flatnonzero(~fit.correct)]},
+        "separable": fit.separable,
+        "negative_log_likelihood": fit.nll,
+        "band": {"method": "delta method on the inverse Hessian of the NLL",
+                 "level": fitting.LEVEL, "columns": ["hstop_model_lo", "hstop_model_hi"]},
+        "status": fit.status, "success": fit.ok, "message": fit.message,
+    }
+    settings = {"likelihood": fitting.OUTCOMES_METHOD, "tan_ref": fit.tan_ref,
+                "scatter_bounds": list(fitting.SCATTER_BOUNDS),
+                "ell_bounds": list(fitting.OUTCOMES_ELL_BOUNDS),
+                "interval_threshold_chi2_1": fitting.CHI2_1_95}
+    params_fit = (params.with_(gamma=rep.gamma, mu=fit.mu, ell=fit.ell) if finite
+                  else params.with_(ell=fit.ell))
+    velocity = velocity_after(vtable, params_fit, results,
+                              f"fitted to the outcomes {Path(path).name}", limit=rep.limit)
+    if not fit.ok:
+        raise SolverError(f"the outcomes fit did not converge: {fit.message}",
+                          status=fit.status)
+    return _run(params_fit, fitting.OUTCOMES_METHOD, settings, results, start, [fit], frame,
+                lambda: [_outcomes_figure(table, fit, f"H (column {cols['H']})")],
+                velocity, outcomes_summary_lines(fit, results))
 
 
 def _velocity_only_run(vtable, params) -> FitRun:
@@ -778,11 +743,10 @@ def _velocity_only_run(vtable, params) -> FitRun:
     from stzgran.fitting import VELOCITY_METHOD
 
     results = {"hstop_fit": None}
-    velocity, seconds = _timed(lambda: velocity_after(
-        vtable, params, results, "as given by --config and the overrides"))
+    start = time.perf_counter()
+    velocity = velocity_after(vtable, params, results, "as given by --config and the overrides")
     f = velocity.fit
-    results["note"] = ("no H_stop table fitted; (γ, μ, ℓ) as given. The parameters block "
-                       "writes the fitted scale as E0 = scale^(2/3) at α = 1 (only "
-                       "E0^(3/2)/√α is determined)")
+    results["note"] = ("no H_stop table fitted; (γ, μ, ℓ) as given. Only E0^(3/2)/√α is "
+                       "determined: the parameters block writes E0 = scale^(2/3) at α = 1")
     return _run(params.with_(E0=f.scale ** (2.0 / 3.0), alpha=1.0), VELOCITY_METHOD,
-                {"N": f.N}, results, seconds, [f], None, list, velocity, [])
+                {"N": f.N}, results, start, [f], None, list, velocity, [])
