@@ -70,9 +70,8 @@ class FittedParameters:
 
 @dataclass(frozen=True, repr=False)
 class FitStudy(Outcome):
-    """Everything the fit of one H_stop table reports (``stz`` an IdentifiableFit,
-    ``comparisons`` key → LawFit or None, ``frame`` the rows of fit.csv); ``status`` and
-    ``message`` are the STZ fit's."""
+    """One H_stop table's fit (``stz`` an IdentifiableFit, ``comparisons`` key → LawFit or
+    None, ``frame`` the rows of fit.csv); ``status`` and ``message`` are the STZ fit's."""
 
     table: object
     stz: object
@@ -345,27 +344,6 @@ def _cell(x) -> str:
     return f"{'∞' if x == math.inf else '-∞' if x == -math.inf else f'{x:.4g}':>9}"
 
 
-def velocity_summary_lines(velocity) -> list:
-    """The velocity-scale fit's lines (none without a velocity fit)."""
-    if velocity is None:
-        return []
-    f = velocity.fit
-    lines = [f"velocity: {Path(velocity.table.source).name}, {f.u.size} layers, at "
-             f"γ = {f.params.gamma:.6g}, μ = {f.params.mu:.6g}, ℓ = {f.params.ell:.6g} "
-             f"({velocity.parameter_source})"]
-    if f.u.size < 2:
-        lines.append(f"  velocity scale E0^(3/2)/√α = {f.scale:.6g} (one layer: no error "
-                     f"estimate); flow-rule β = {f.beta:.4g} at that layer")
-    else:
-        lines.append(f"  velocity scale E0^(3/2)/√α = {f.scale:.6g} ± {f.stderr:.2g}; RMS "
-                     f"of ln(u_model/u_data) {f.rms:.3g}; flow-rule β = {f.beta:.4g} ± "
-                     f"{f.beta_stderr:.2g} (scatter of the model's flows about β H/H_stop "
-                     f"{f.beta_scatter:.2g})")
-    if not f.ok:
-        lines.append(f"  {f.status}: {f.message}")
-    return lines
-
-
 def outcomes_summary_lines(fit, res) -> list:
     """The flow/arrest outcomes fit's lines."""
     o, rep = res["outcomes"], fit.report
@@ -450,6 +428,24 @@ class VelocityStudy:
 
         fig = velocity_figure(f.theta_deg, f.H, f.u, model_u, title=title, caption=caption)
         return Figure("velocity.png", fig, title, caption)
+
+    def summary_lines(self) -> list:
+        """The velocity-scale fit's lines."""
+        f = self.fit
+        lines = [f"velocity: {Path(self.table.source).name}, {f.u.size} layers, at "
+                 f"γ = {f.params.gamma:.6g}, μ = {f.params.mu:.6g}, ℓ = {f.params.ell:.6g} "
+                 f"({self.parameter_source})"]
+        if f.u.size < 2:
+            lines.append(f"  velocity scale E0^(3/2)/√α = {f.scale:.6g} (one layer: no error "
+                         f"estimate); flow-rule β = {f.beta:.4g} at that layer")
+        else:
+            lines.append(f"  velocity scale E0^(3/2)/√α = {f.scale:.6g} ± {f.stderr:.2g}; RMS "
+                         f"of ln(u_model/u_data) {f.rms:.3g}; flow-rule β = {f.beta:.4g} ± "
+                         f"{f.beta_stderr:.2g} (scatter of the model's flows about β H/H_stop "
+                         f"{f.beta_scatter:.2g})")
+        if not f.ok:
+            lines.append(f"  {f.status}: {f.message}")
+        return lines
 
 
 def velocity_after(vtable, params, results, source, limit=None):
@@ -604,7 +600,7 @@ def _run(params, method, settings, results, start, fits, frame, figures, velocit
                               for f in drawn]
         out.write_json("fit.json", doc)
 
-    return FitRun(write, tuple(lines + velocity_summary_lines(velocity)))
+    return FitRun(write, tuple(lines + (velocity.summary_lines() if velocity else [])))
 
 
 def _table_run(loaded, vtable, params, kwargs, progress) -> FitRun:
