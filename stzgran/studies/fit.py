@@ -1,9 +1,5 @@
-"""The ``fit`` study: the files ``stzgran fit`` writes and the lines it prints.
-
-:func:`run_fit` runs the mode a :class:`FitRequest` asks for (one or several H_stop
-tables, outcomes, velocities) and returns a :class:`FitRun`. The numerics
-(:mod:`stzgran.fitting`) are imported when used, so that ``stzgran --help`` loads no numpy.
-"""
+"""The ``fit`` study: :func:`run_fit` runs the mode a :class:`FitRequest` asks for (one or
+several H_stop tables, outcomes, velocities) and returns a :class:`FitRun` (docs/fit.md)."""
 
 from __future__ import annotations
 
@@ -19,13 +15,9 @@ from stzgran.status import InputError, Outcome, SolverError, Status
 FIGURE_DPI = 100
 #: The column name that means H_stop is in bead diameters (the bundled tables').
 BEAD_COLUMN = "hstop_d"
-#: Misclassified outcomes listed in the summary (all are in fit.json and fit.csv).
-MAX_LISTED = 10
 #: How the table fit is done, for the sidecar.
 FIT_METHOD = ("least_squares (trf) on ln H_stop in (Φ, ln ℓ, m = μτ/(1+μτ)), profile "
               "likelihood over μ ∈ [0, ∞], exact closed form")
-#: Display names of the fit's coordinates (correlations, condition number).
-COORDINATE_NAMES = {"phi": "Φ", "ln_ell": "ln ℓ", "m": "m(μ)"}
 
 
 @dataclass(frozen=True)
@@ -65,9 +57,6 @@ class Figure:
     caption: str
     save: dict = field(default_factory=dict)
 
-    def entry(self) -> dict:
-        return {"file": self.file, "title": self.title, "caption": self.caption}
-
 
 class FittedParameters:
     """``params`` with the fitted γ, μ, ℓ (possibly the limits) for the sidecar."""
@@ -81,9 +70,8 @@ class FittedParameters:
 
 @dataclass(frozen=True, repr=False)
 class FitStudy(Outcome):
-    """Everything the fit of one H_stop table reports (``stz`` an IdentifiableFit,
-    ``comparisons`` key → LawFit or None, ``frame`` the rows of fit.csv); ``status`` and
-    ``message`` are the STZ fit's."""
+    """One H_stop table's fit (``stz`` an IdentifiableFit, ``comparisons`` key → LawFit or
+    None, ``frame`` the rows of fit.csv); ``status`` and ``message`` are the STZ fit's."""
 
     table: object
     stz: object
@@ -132,8 +120,7 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
 
     Raises
     ------
-    SolverError
-        If the STZ fit does not converge.
+    SolverError — if the STZ fit does not converge.
     """
     import numpy as np
     import pandas as pd
@@ -163,15 +150,13 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
     if unit is not None:
         paper = PAPER_PARAMETERS
         frame["hstop_paper"] = hstop_exact(theta, paper.with_(ell=paper.ell * unit))
-    for key, res in fits.items():
-        if res is not None:
-            frame[f"hstop_{key}"] = res.predict(theta)
     rep = stz.report
     comp = {}
     for key, res in fits.items():
         if res is None:
             comp[key] = {"fitted": False, "reason": "fewer data points than its parameters"}
             continue
+        frame[f"hstop_{key}"] = res.predict(theta)
         comp[key] = {"fitted": True, **res.to_dict()}
         if key == "ngf":
             comp[key]["theta_s_deg"] = math.degrees(math.atan(res.values["mu_s"]))
@@ -229,22 +214,25 @@ def identifiable_label(stz) -> str:
     lo, hi = rep.mu_interval
     if rep.fixed and "mu" in rep.fixed:
         text += f", μ = {'∞' if math.isinf(rep.mu_value) else f'{rep.mu_value:.4g}'} (fixed)"
-    elif rep.limit == "mu->0":
-        text += f", {LIMIT_NAMES[rep.limit]} limit (μ ≤ {_num(hi)})"
-    elif rep.limit == "mu->inf":
-        text += f", {LIMIT_NAMES[rep.limit]} limit (μ ≥ {_num(lo)})"
+    elif rep.limit:
+        bound = f"μ ≤ {_num(hi)}" if rep.limit == "mu->0" else f"μ ≥ {_num(lo)}"
+        text += f", {LIMIT_NAMES[rep.limit]} limit ({bound})"
     else:
         text += f", μ = {rep.mu:.3g} [{_num(lo)}, {_num(hi)}]"
     return text
 
 
-def figure_words(study: FitStudy) -> dict:
-    """Title and caption of fit.png (the caption wrapped here, as drawn)."""
+def fit_study_figure(study: FitStudy):
+    """The fit figure and its words: (matplotlib Figure, {"title", "caption"})."""
     import textwrap
 
-    from stzgran.plotting.fit import CAPTION_WIDTH
+    import numpy as np
 
-    table, stz = study.table, study.stz
+    from stzgran.fitting import predictions
+    from stzgran.parameters import PAPER_PARAMETERS
+    from stzgran.plotting.fit import CAPTION_WIDTH, fit_figure
+
+    stz, table = study.stz, study.table
     title = (f"H_stop(θ): STZ fit in (Φ, ℓ, μ) and comparison models "
              f"({table.theta_deg.size} points)")
     if table.bundled:
@@ -260,19 +248,8 @@ def figure_words(study: FitStudy) -> dict:
     rounded = [e.name for e in study.comparison if e.note]
     if rounded:
         caption += " " + "; ".join(rounded) + " fits the table to its rounding."
-    return {"title": title, "caption": "\n".join(textwrap.wrap(caption, CAPTION_WIDTH))}
-
-
-def fit_study_figure(study: FitStudy):
-    """The fit figure and its words: (matplotlib Figure, {"title", "caption"})."""
-    import numpy as np
-
-    from stzgran.fitting import predictions
-    from stzgran.parameters import PAPER_PARAMETERS
-    from stzgran.plotting.fit import fit_figure
-
-    stz, table = study.stz, study.table
-    words = figure_words(study)
+    # Wrapped here, as drawn: the caption is recorded in the sidecar.
+    words = {"title": title, "caption": "\n".join(textwrap.wrap(caption, CAPTION_WIDTH))}
     by_key = {e.key: e for e in study.comparison}
     styles = {"ngf": {"color": "C1", "ls": "-."},
               "empirical_law": {"color": "C2", "ls": ":", "lw": 2},
@@ -331,7 +308,8 @@ def fit_summary_lines(study: FitStudy) -> list:
         misfit += (f"; χ²/dof = {stz.cost:.4g}/{stz.dof} = {chi['chi2_per_dof']:.4g}, "
                    f"p = {chi['chi2_pvalue']:.3g}" if stz.dof > 0 else "; no dof left")
     lines.append(misfit)
-    names, corr, cov = COORDINATE_NAMES, stz.correlation, stz.cov_coordinates
+    names = {"phi": "Φ", "ln_ell": "ln ℓ", "m": "m(μ)"}
+    corr, cov = stz.correlation, stz.cov_coordinates
     pairs = [f"{names[a]}–{names[b]} {corr[i, j]:+.3f}"
              for i, a in enumerate(cov) for j, b in enumerate(cov) if j > i]
     lines.append(f"  correlations: {', '.join(pairs) if pairs else 'one coordinate'}; "
@@ -366,30 +344,8 @@ def _cell(x) -> str:
     return f"{'∞' if x == math.inf else '-∞' if x == -math.inf else f'{x:.4g}':>9}"
 
 
-def velocity_summary_lines(velocity) -> list:
-    """The velocity-scale fit's lines (none without a velocity fit)."""
-    if velocity is None:
-        return []
-    f = velocity.fit
-    lines = [f"velocity: {Path(velocity.table.source).name}, {f.u.size} layers, at "
-             f"γ = {f.params.gamma:.6g}, μ = {f.params.mu:.6g}, ℓ = {f.params.ell:.6g} "
-             f"({velocity.parameter_source})"]
-    if f.u.size < 2:
-        lines.append(f"  velocity scale E0^(3/2)/√α = {f.scale:.6g} (one layer: no error "
-                     f"estimate); flow-rule β = {f.beta:.4g} at that layer")
-    else:
-        lines.append(f"  velocity scale E0^(3/2)/√α = {f.scale:.6g} ± {f.stderr:.2g}; RMS "
-                     f"of ln(u_model/u_data) {f.rms:.3g}; flow-rule β = {f.beta:.4g} ± "
-                     f"{f.beta_stderr:.2g} (scatter of the model's flows about β H/H_stop "
-                     f"{f.beta_scatter:.2g})")
-    if not f.ok:
-        lines.append(f"  {f.status}: {f.message}")
-    return lines
-
-
-def outcomes_summary_lines(study) -> list:
-    """The flow/arrest outcomes fit's lines (an :class:`OutcomesStudy`)."""
-    fit, res = study.fit, study.results
+def outcomes_summary_lines(fit, res) -> list:
+    """The flow/arrest outcomes fit's lines."""
     o, rep = res["outcomes"], fit.report
     lines = [f"outcomes: {Path(o['file']).name}, {o['n_outcomes']} runs "
              f"({o['n_flows']} flows, {o['n_stops']} stops); probit on "
@@ -404,62 +360,322 @@ def outcomes_summary_lines(study) -> list:
         lines.append(f"  γ = {p['gamma']:.6g}, μ = {p['mu']:.6g}, ℓ = {p['ell']:.6g}")
     c = res["classification"]
     lines.append(f"  classified right: {c['n_correct']} of {c['n_total']}")
-    shown = c["misclassified"][:MAX_LISTED]
+    shown = c["misclassified"][:10]
     lines += [f"    row {m['row']}: θ = {m['theta_deg']:g}°, H = {m['H']:g} "
               f"{m['outcome']}, fitted H_stop {m['hstop_model']:.4g}" for m in shown]
     if c["angles_in_reverse_order"]:
         lines.append("  angles where every stop is thicker than every flow (fitted as "
                      "scatter): " + ", ".join(f"{t:g}°" for t in c["angles_in_reverse_order"]))
     if len(c["misclassified"]) > len(shown):
-        lines.append(f"    … and {len(c['misclassified']) - len(shown)} more (fit.json, "
-                     "fit.csv)")
+        lines.append(f"    … and {len(c['misclassified']) - len(shown)} more (fit.json, fit.csv)")
     return lines
 
 
+def _outcomes_figure(t, f, ylabel: str) -> Figure:
+    """fit.png of the outcomes fit ``f`` to the OutcomesTable ``t``."""
+    import numpy as np
+
+    from stzgran.plotting.fit import outcomes_figure
+
+    rep = f.report
+    title = (f"Flow/arrest outcomes: STZ fit Φ = {rep.coulomb_angle_deg:.4g}°, "
+             f"ℓ = {rep.ell:.3g}")
+    caption = (f"{Path(t.source).name}: {int(t.flows.sum())} flows, "
+               f"{int((~t.flows).sum())} stops; {int(f.correct.sum())} of {t.flows.size} "
+               f"on the side of the curve their outcome says. Probit fit, scatter s = "
+               f"{f.scatter:.3g} in ln H. {rep.statement()}. Band: 95 % pointwise, "
+               "delta method" + (", μ held at the limit" if rep.limit else "") + ".")
+    if f.separable:
+        caption += (" The curve separates the outcomes without overlap: s is at its "
+                    "lower bound and the curve's place in the gap is not determined.")
+    fig = outcomes_figure(
+        t.theta_deg, t.H, t.flows, f.correct, lambda th: np.exp(f.log_hstop(th)),
+        lambda th: tuple(np.exp(b) for b in f.log_band(th)),
+        curve_label=f"fitted H_stop(θ), s = {f.scatter:.3g}", title=title,
+        caption=caption, ylabel=ylabel)
+    return Figure("fit.png", fig, title, caption)
+
+
 @dataclass(frozen=True)
-class OutcomesStudy:
-    """The outcomes fit (``params``: γ, μ, ℓ where finite, else the given ones with the
-    fitted ℓ)."""
+class VelocityStudy:
+    """The velocity-scale fit and where (γ, μ, ℓ) came from."""
 
     table: object
     fit: object
-    params: object
-    results: dict
     frame: object
-    settings: dict
+    parameter_source: str
 
-    def figure(self, ylabel: str) -> Figure:
+    def figure(self) -> Figure:
         import numpy as np
 
-        from stzgran.plotting.fit import outcomes_figure
+        from stzgran.plotting.fit import velocity_figure
+        from stzgran.solvers.steady import steady_profile
 
-        f, t = self.fit, self.table
-        rep = f.report
-        title = (f"Flow/arrest outcomes: STZ fit Φ = {rep.coulomb_angle_deg:.4g}°, "
-                 f"ℓ = {rep.ell:.3g}")
-        caption = (f"{Path(t.source).name}: {int(t.flows.sum())} flows, "
-                   f"{int((~t.flows).sum())} stops; {int(f.correct.sum())} of {t.flows.size} "
-                   f"on the side of the curve their outcome says. Probit fit, scatter s = "
-                   f"{f.scatter:.3g} in ln H. {rep.statement()}. Band: 95 % pointwise, "
-                   "delta method" + (", μ held at the limit" if rep.limit else "") + ".")
-        if f.separable:
-            caption += (" The curve separates the outcomes without overlap: s is at its "
-                        "lower bound and the curve's place in the gap is not determined.")
-        fig = outcomes_figure(
-            t.theta_deg, t.H, t.flows, f.correct, lambda th: np.exp(f.log_hstop(th)),
-            lambda th: tuple(np.exp(b) for b in f.log_band(th)),
-            curve_label=f"fitted H_stop(θ), s = {f.scatter:.3g}", title=title,
-            caption=caption, ylabel=ylabel)
-        return Figure("fit.png", fig, title, caption)
+        f = self.fit
+        error = f" ± {f.stderr:.2g}" if np.isfinite(f.stderr) else " (one layer, no error)"
+        title = f"Surface velocities: E0^(3/2)/√α = {f.scale:.5g}{error}"
+        caption = (f"{Path(self.table.source).name}: {f.u.size} steady layers; model = "
+                   f"nonlocal steady solver (N = {f.N}) at γ = {f.params.gamma:.4g}, "
+                   f"μ = {f.params.mu:.4g}, ℓ = {f.params.ell:.4g} ({self.parameter_source}),"
+                   f" times the fitted scale; RMS of ln(u_model/u_data) {f.rms:.3g}. "
+                   f"Implied flow-rule slope β = {f.beta:.4g}.")
+        if not f.ok:
+            caption += f" {f.status}: {f.message}."
+
+        def model_u(theta, heights):
+            return np.array([f.scale * steady_profile(theta, h, f.params, f.N).u[-1]
+                             for h in heights])
+
+        fig = velocity_figure(f.theta_deg, f.H, f.u, model_u, title=title, caption=caption)
+        return Figure("velocity.png", fig, title, caption)
+
+    def summary_lines(self) -> list:
+        """The velocity-scale fit's lines."""
+        f = self.fit
+        lines = [f"velocity: {Path(self.table.source).name}, {f.u.size} layers, at "
+                 f"γ = {f.params.gamma:.6g}, μ = {f.params.mu:.6g}, ℓ = {f.params.ell:.6g} "
+                 f"({self.parameter_source})"]
+        if f.u.size < 2:
+            lines.append(f"  velocity scale E0^(3/2)/√α = {f.scale:.6g} (one layer: no error "
+                         f"estimate); flow-rule β = {f.beta:.4g} at that layer")
+        else:
+            lines.append(f"  velocity scale E0^(3/2)/√α = {f.scale:.6g} ± {f.stderr:.2g}; RMS "
+                         f"of ln(u_model/u_data) {f.rms:.3g}; flow-rule β = {f.beta:.4g} ± "
+                         f"{f.beta_stderr:.2g} (scatter of the model's flows about β H/H_stop "
+                         f"{f.beta_scatter:.2g})")
+        if not f.ok:
+            lines.append(f"  {f.status}: {f.message}")
+        return lines
 
 
-def run_outcomes_study(table, params, mu_fixed=None) -> OutcomesStudy:
-    """Fit the STZ threshold to an OutcomesTable (μ held at ``mu_fixed`` if given)."""
+def velocity_after(vtable, params, results, source, limit=None):
+    """Fit E0^{3/2}/√α to ``vtable`` at ``params`` into ``results`` (None without a
+    table); ``source`` says where (γ, μ, ℓ) come from; a μ ``limit`` is refused."""
+    import pandas as pd
+
+    from stzgran.fitting import fit_velocity_scale
+
+    if vtable is None:
+        return None
+    if limit is not None:
+        raise InputError(f"the H_stop fit prefers the {limit} limit, where γ, μ and the "
+                         "velocities are not finite; hold μ with --fix mu=VALUE (finite)")
+    fit = fit_velocity_scale(vtable.theta_deg, vtable.H, vtable.u, params,
+                             where=f"velocity file {vtable.source!r}")
+    frame = pd.DataFrame({"theta_deg": fit.theta_deg, "H": fit.H, "u_data": fit.u,
+                          "u_model": fit.scale * fit.u_unit, "residual": fit.residuals,
+                          "hstop_model": fit.hstop, "ubar_model": fit.scale * fit.ubar_unit})
+    vres = {**fit.to_dict(), "file": vtable.source, "columns": dict(vtable.columns),
+            "parameter_source": source}
+    results["velocity_scale"] = vres["velocity_scale"]
+    results["velocity"] = vres
+    return VelocityStudy(vtable, fit, frame, source)
+
+
+def list_data_lines() -> list:
+    """``--list-data``: each bundled table's name, file and provenance."""
+    from stzgran.io.tables import BUNDLED_TABLES, DEFAULT_HSTOP_COLUMN, bundled_table_path
+
+    lines = []
+    for k, t in enumerate(BUNDLED_TABLES):
+        n_rows = sum(1 for _ in open(bundled_table_path(t.file), encoding="utf-8")) - 1
+        lines += [f"{t.name}{'  (default)' if k == 0 else ''}",
+                  f"  file {t.file}, {n_rows} rows, columns theta_deg, hstop_mm, "
+                  f"{DEFAULT_HSTOP_COLUMN} (fitted: {DEFAULT_HSTOP_COLUMN})",
+                  f"  {t.provenance}"]
+    lines.append("All are sampled from published fit laws for glass beads (d = 0.5 mm) where "
+                 "1.5 d ≤ H_stop ≤ 35 d, not raw measurements (stzgran/data/README.md).")
+    return lines
+
+
+def check_table_options(bead_d, theta_col, hstop_col, sigma_col) -> None:
+    """Refuse a bad bead diameter, one that contradicts an hstop_d column, and columns
+    named twice."""
+    from stzgran.io import tables
+
+    if bead_d is not None and not (math.isfinite(bead_d) and bead_d > 0):
+        raise InputError(f"--d {bead_d:g}: the bead diameter must be finite and positive")
+    if bead_d is not None and hstop_col == BEAD_COLUMN and bead_d != 1.0:
+        raise InputError(f"--d {bead_d:g}: column {BEAD_COLUMN} is already in bead diameters "
+                         "(d = 1); drop --d or name another unit's column with --hstop-col")
+    tables.check_distinct_columns(**{"theta-col": theta_col, "hstop-col": hstop_col,
+                                          "sigma-col": sigma_col})
+
+
+def load_table(data_file, theta_col, hstop_col, sigma_col, warn=None):
+    """One --data table, checked: (table, σ or None, sanity warnings, each also warned)."""
+    from stzgran.io import tables
+    from stzgran.io.tables import load_hstop_table, mark_bundled
+
+    tables.check_file_size(data_file)
+    table = mark_bundled(load_hstop_table(data_file, theta_col, hstop_col, min_rows=1))
+    tables.check_rows(table.theta_deg.size, table.source)
+    sigma = (None if sigma_col is None else
+             tables.load_sigma(table.source, sigma_col, table.theta_deg.size))
+    warnings = tables.sanity_warnings(table.theta_deg, table.hstop)
+    for line in warnings:
+        if warn is not None:
+            warn(f"Warning: {line}")
+    return table, sigma, warnings
+
+
+def table_name(table) -> str:
+    """The bundled name of a table, else its file name."""
+    return table.bundled_entry.name if table.bundled_entry else Path(table.source).name
+
+
+def run_fit(request: FitRequest, params, *, warn=None, progress=None) -> FitRun:
+    """Run the mode ``request`` asks for: one table, several, outcomes or velocities.
+
+    Parameters
+    ----------
+    request : FitRequest
+    params : STZParameters — the --config values and overrides
+    warn : callable, optional — called with each data warning line as the tables load
+    progress : callable, optional — called with a ``describe() → str`` as the fit starts
+
+    Raises
+    ------
+    InputError — options that do not combine, or bad tables.
+    SolverError — a fit that does not converge.
+    """
+    from stzgran.fitting import check_values
+    from stzgran.io.tables import load_velocity_table
+    from stzgran.model import coulomb_angle
+
+    cols = request.columns
+    config = {"phi": coulomb_angle(params), "ell": params.ell, "mu": params.mu}
+    # Bare ``--fix NAME`` takes the --config value (phi: the Coulomb angle of γ, μ).
+    fixed = {k: (config.get(k, math.nan) if v is None else v)
+             for k, v in request.fixed.items()}
+    if request.outcomes_file is not None and request.data_files:
+        raise InputError("give --data or --outcomes, not both: each fits H_stop(θ) on its own")
+    if request.velocity_file is not None and len(request.data_files) > 1:
+        raise InputError("--velocity with several --data tables: the velocities need one "
+                         "(γ, μ, ℓ); give a single --data")
+    vtable = (None if request.velocity_file is None else
+              load_velocity_table(request.velocity_file, cols["theta"], cols["H"], cols["u"]))
+    if request.outcomes_file is not None:
+        other = sorted(set(fixed) - {"mu"})
+        if other or request.start or request.bounds:
+            what = (f"--fix {other[0]}" if other else "--start" if request.start
+                    else "--bounds")
+            raise InputError(f"{what} does not apply to --outcomes, which fits Φ, ℓ and the "
+                             "scatter and profiles μ; only --fix mu=VALUE is accepted there")
+        check_values(fixed, "--fix", allow_limits=True)
+        return _outcomes_run(request.outcomes_file, cols, vtable, params, fixed.get("mu"))
+    if vtable is not None and not request.data_files:
+        return _velocity_only_run(vtable, params)
+    loaded = [load_table(f, request.theta_col, request.hstop_col, request.sigma_col, warn)
+              for f in (request.data_files or (None,))]
+    kwargs = dict(fixed=fixed, start=request.start, bounds=request.bounds,
+                  sigma_column=request.sigma_col, d=request.bead_d)
+    if len(loaded) > 1:
+        return _tables_run(loaded, params, kwargs)
+    return _table_run(loaded[0], vtable, params, kwargs, progress)
+
+
+def _run(params, method, settings, results, start, fits, frame, figures, velocity, lines):
+    """The FitRun (fit.csv, ``figures()``, velocity.csv/png, fit.json, summary) of a run
+    started at ``start`` (time.perf_counter)."""
+    from stzgran.io.output import sidecar
+
+    # OK when every fit that ran is ok, else the first not-ok one's status.
+    status = next((f.status for f in (*fits, velocity and velocity.fit)
+                   if f is not None and not f.ok), Status.OK)
+    doc = sidecar("fit", params, method=method, settings=settings, results=results,
+                  wall_time_s=time.perf_counter() - start, status=status)
+
+    def write(out):
+        drawn = figures()
+        if frame is not None:
+            out.write_csv("fit.csv", frame)
+        if velocity is not None:
+            out.write_csv("velocity.csv", velocity.frame)
+            drawn.append(velocity.figure())
+        for f in drawn:
+            out.save_figure(f.file, f.fig, **f.save)
+        if drawn:
+            doc["figures"] = [{"file": f.file, "title": f.title, "caption": f.caption}
+                              for f in drawn]
+        out.write_json("fit.json", doc)
+
+    return FitRun(write, tuple(lines + (velocity.summary_lines() if velocity else [])))
+
+
+def _table_run(loaded, vtable, params, kwargs, progress) -> FitRun:
+    """One H_stop table (and its velocities with --velocity)."""
+    table, sigma, warnings = loaded
+    if progress is not None:
+        progress(lambda: f"fitting {table_name(table)}")
+
+    start = time.perf_counter()
+    study = run_fit_study(table, params, sigma=sigma, warnings=warnings, **kwargs)
+    values = study.fitted.values
+    fitted = (study.fitted.params.with_(**values)
+              if all(math.isfinite(v) for v in values.values()) else None)
+    velocity = velocity_after(vtable, fitted, study.results, f"fitted to {table_name(table)}",
+                              study.stz.report.limit)
+
+    def figures():
+        fig, words = fit_study_figure(study)
+        return [Figure("fit.png", fig, words["title"], words["caption"],
+                       {"dpi": FIGURE_DPI, "tight": False})]
+
+    return _run(study.fitted, FIT_METHOD, study.settings, study.results, start, [study.stz],
+                study.frame, figures, velocity, fit_summary_lines(study))
+
+
+def _tables_run(loaded, params, kwargs) -> FitRun:
+    """Several --data tables: each fitted alone, all drawn in one figure."""
+    import numpy as np
+    import pandas as pd
+
+    from stzgran.plotting.fit import tables_figure
+
+    start = time.perf_counter()
+    studies = [run_fit_study(t, params, sigma=sigma, warnings=w, **kwargs)
+               for t, sigma, w in loaded]
+    columns = {s.table.hstop_column for s in studies}
+    ylabel = (_ylabel(columns.pop(), kwargs.get("d")) if len(columns) == 1
+              else "H_stop (column unit)")
+    results = {"n_tables": len(studies),
+               "tables": [dict(name=table_name(s.table), **s.results) for s in studies]}
+    entries, parts, lines = [], [], []
+    for k, s in enumerate(studies, 1):
+        name, rep = table_name(s.table), s.stz.report
+        entries.append((name, s.table.theta_deg, s.table.hstop,
+                        lambda t, f=s.stz: np.exp(f.log_h(t))))
+        parts.append(f"{name}: Φ = {rep.coulomb_angle_deg:.4g}°, ℓ = {rep.ell:.3g}, "
+                     f"RMS {s.stz.rms:.3g}")
+        lines += [f"── table {k} of {len(studies)}: {name} ──"] + fit_summary_lines(s)
+    bundled = [table_name(s.table) for s in studies if s.table.bundled]
+    title = f"H_stop(θ): STZ fits to {len(studies)} tables"
+    caption = "; ".join(parts) + ". Misfit: RMS of ln(H_model/H_data)."
+    if bundled:
+        caption += (" Bundled tables (" + ", ".join(bundled) + ") are sampled from "
+                    "empirical fit laws, not raw measurements.")
+    frame = pd.concat([s.frame.assign(table=table_name(s.table))[
+        ["table", *s.frame.columns]] for s in studies], ignore_index=True)
+
+    def figures():
+        fig = tables_figure(entries, title=title, caption=caption, ylabel=ylabel)
+        return [Figure("fit.png", fig, title, caption)]
+
+    return _run(params, FIT_METHOD, {"tables": [s.settings for s in studies]}, results,
+                start, [s.stz for s in studies], frame, figures, None, lines)
+
+
+def _outcomes_run(path, cols, vtable, params, mu_fixed=None) -> FitRun:
+    """--outcomes FILE (and optionally --velocity): the probit fit and its outputs."""
     import numpy as np
     import pandas as pd
 
     from stzgran import fitting
+    from stzgran.io.tables import load_outcomes_table
 
+    table = load_outcomes_table(path, cols["theta"], cols["H"], cols["outcome"])
+    start = time.perf_counter()
     fitting.check_outcomes(table.theta_deg, table.H, table.flows,
                            f"outcomes file {table.source!r}")
     fit = fitting.fit_outcomes(table.theta_deg, table.H, table.flows, mu_fixed=mu_fixed)
@@ -508,294 +724,14 @@ def run_outcomes_study(table, params, mu_fixed=None) -> OutcomesStudy:
                 "interval_threshold_chi2_1": fitting.CHI2_1_95}
     params_fit = (params.with_(gamma=rep.gamma, mu=fit.mu, ell=fit.ell) if finite
                   else params.with_(ell=fit.ell))
-    return OutcomesStudy(table, fit, params_fit, results, frame, settings)
-
-
-@dataclass(frozen=True)
-class VelocityStudy:
-    """The velocity-scale fit and where (γ, μ, ℓ) came from."""
-
-    table: object
-    fit: object
-    frame: object
-    parameter_source: str
-
-    def figure(self) -> Figure:
-        import numpy as np
-
-        from stzgran.plotting.fit import velocity_figure
-        from stzgran.solvers.steady import steady_profile
-
-        f = self.fit
-        error = f" ± {f.stderr:.2g}" if np.isfinite(f.stderr) else " (one layer, no error)"
-        title = f"Surface velocities: E0^(3/2)/√α = {f.scale:.5g}{error}"
-        caption = (f"{Path(self.table.source).name}: {f.u.size} steady layers; model = "
-                   f"nonlocal steady solver (N = {f.N}) at γ = {f.params.gamma:.4g}, "
-                   f"μ = {f.params.mu:.4g}, ℓ = {f.params.ell:.4g} ({self.parameter_source}),"
-                   f" times the fitted scale; RMS of ln(u_model/u_data) {f.rms:.3g}. "
-                   f"Implied flow-rule slope β = {f.beta:.4g}.")
-        if not f.ok:
-            caption += f" {f.status}: {f.message}."
-
-        def model_u(theta, heights):
-            return np.array([f.scale * steady_profile(theta, h, f.params, f.N).u[-1]
-                             for h in heights])
-
-        fig = velocity_figure(f.theta_deg, f.H, f.u, model_u, title=title, caption=caption)
-        return Figure("velocity.png", fig, title, caption)
-
-
-def velocity_after(vtable, params, results, source, limit=None):
-    """Fit E0^{3/2}/√α to ``vtable`` at ``params`` into ``results`` (None without a
-    table); ``source`` says where (γ, μ, ℓ) come from; a μ ``limit`` is refused."""
-    import pandas as pd
-
-    from stzgran.fitting import fit_velocity_scale
-
-    if vtable is None:
-        return None
-    if limit is not None:
-        raise InputError(f"the H_stop fit prefers the {limit} limit, where γ and μ are not "
-                         "finite and the velocities are not defined; hold μ at a finite "
-                         "value with --fix mu=VALUE, or fit the velocities alone at given "
-                         "parameters")
-    fit = fit_velocity_scale(vtable.theta_deg, vtable.H, vtable.u, params,
-                             where=f"velocity file {vtable.source!r}")
-    frame = pd.DataFrame({"theta_deg": fit.theta_deg, "H": fit.H, "u_data": fit.u,
-                          "u_model": fit.scale * fit.u_unit, "residual": fit.residuals,
-                          "hstop_model": fit.hstop, "ubar_model": fit.scale * fit.ubar_unit})
-    vres = {**fit.to_dict(), "file": vtable.source, "columns": dict(vtable.columns),
-            "parameter_source": source}
-    results["velocity_scale"] = vres["velocity_scale"]
-    results["velocity"] = vres
-    return VelocityStudy(vtable, fit, frame, source)
-
-
-def list_data_lines() -> list:
-    """``--list-data``: each bundled table's name, file and provenance."""
-    from stzgran.io.tables import BUNDLED_TABLES, DEFAULT_HSTOP_COLUMN, bundled_table_path
-
-    lines = []
-    for k, t in enumerate(BUNDLED_TABLES):
-        n_rows = sum(1 for _ in open(bundled_table_path(t.file), encoding="utf-8")) - 1
-        lines += [f"{t.name}{'  (default)' if k == 0 else ''}",
-                  f"  file {t.file}, {n_rows} rows, columns theta_deg, hstop_mm, "
-                  f"{DEFAULT_HSTOP_COLUMN} (fitted: {DEFAULT_HSTOP_COLUMN})",
-                  f"  {t.provenance}"]
-    lines.append("All are sampled from published fit laws for glass beads (d = 0.5 mm), kept "
-                 "where 1.5 d ≤ H_stop ≤ 35 d: not raw measurements. Full account: "
-                 "stzgran/data/README.md.")
-    return lines
-
-
-def check_table_options(bead_d, theta_col, hstop_col, sigma_col) -> None:
-    """Refuse a bad bead diameter, one that contradicts an hstop_d column, and columns
-    named twice."""
-    from stzgran.io import tables
-
-    if bead_d is not None and not (math.isfinite(bead_d) and bead_d > 0):
-        raise InputError(f"--d {bead_d:g}: the bead diameter must be finite and positive")
-    if bead_d is not None and hstop_col == BEAD_COLUMN and bead_d != 1.0:
-        raise InputError(f"--d {bead_d:g}: column {BEAD_COLUMN} is already in bead "
-                         "diameters (d = 1 in its unit); drop --d or name a column in "
-                         "another unit with --hstop-col")
-    tables.check_distinct_columns(**{"theta-col": theta_col, "hstop-col": hstop_col,
-                                          "sigma-col": sigma_col})
-
-
-def load_table(data_file, theta_col, hstop_col, sigma_col, warn=None):
-    """One --data table, checked: (table, σ or None, sanity warnings, each also warned)."""
-    from stzgran.io import tables
-    from stzgran.io.tables import load_hstop_table, mark_bundled
-
-    tables.check_file_size(data_file)
-    table = mark_bundled(load_hstop_table(data_file, theta_col, hstop_col, min_rows=1))
-    tables.check_rows(table.theta_deg.size, table.source)
-    sigma = (None if sigma_col is None else
-             tables.load_sigma(table.source, sigma_col, table.theta_deg.size))
-    warnings = tables.sanity_warnings(table.theta_deg, table.hstop)
-    for line in warnings:
-        if warn is not None:
-            warn(f"Warning: {line}")
-    return table, sigma, warnings
-
-
-def table_name(table) -> str:
-    """The bundled name of a table, else its file name."""
-    return table.bundled_entry.name if table.bundled_entry else Path(table.source).name
-
-
-def run_status(*fits) -> Status:
-    """OK when every fit that ran is ok, else the first not-ok one's status."""
-    return next((f.status for f in fits if f is not None and not f.ok), Status.OK)
-
-
-def run_fit(request: FitRequest, params, *, warn=None, progress=None) -> FitRun:
-    """Run the mode ``request`` asks for: one table, several, outcomes or velocities.
-
-    Parameters
-    ----------
-    request : FitRequest
-    params : STZParameters — the --config values and overrides
-    warn : callable, optional — called with each data warning line as the tables load
-    progress : callable, optional — called with a ``describe() → str`` as the fit starts
-
-    Raises
-    ------
-    InputError
-        Options that do not combine, or bad tables.
-    SolverError
-        A fit that does not converge.
-    """
-    from stzgran.fitting import check_values
-    from stzgran.io.tables import load_velocity_table
-    from stzgran.model import coulomb_angle
-
-    cols = request.columns
-    config = {"phi": coulomb_angle(params), "ell": params.ell, "mu": params.mu}
-    # Bare ``--fix NAME`` takes the --config value (phi: the Coulomb angle of γ, μ).
-    fixed = {k: (config.get(k, math.nan) if v is None else v)
-             for k, v in request.fixed.items()}
-    if request.outcomes_file is not None and request.data_files:
-        raise InputError("give --data or --outcomes, not both: each fits H_stop(θ) on its own")
-    if request.velocity_file is not None and len(request.data_files) > 1:
-        raise InputError("--velocity with several --data tables: the velocities need one "
-                         "(γ, μ, ℓ); give a single --data")
-    vtable = (None if request.velocity_file is None else
-              load_velocity_table(request.velocity_file, cols["theta"], cols["H"], cols["u"]))
-    if request.outcomes_file is not None:
-        other = sorted(set(fixed) - {"mu"})
-        if other or request.start or request.bounds:
-            what = (f"--fix {other[0]}" if other else "--start" if request.start
-                    else "--bounds")
-            raise InputError(f"{what} does not apply to --outcomes, which fits Φ, ℓ and the "
-                             "scatter and profiles μ; only --fix mu=VALUE is accepted there")
-        check_values(fixed, "--fix", allow_limits=True)
-        return _outcomes_run(request.outcomes_file, cols, vtable, params, fixed.get("mu"))
-    if vtable is not None and not request.data_files:
-        return _velocity_only_run(vtable, params)
-    loaded = [load_table(f, request.theta_col, request.hstop_col, request.sigma_col, warn)
-              for f in (request.data_files or (None,))]
-    kwargs = dict(fixed=fixed, start=request.start, bounds=request.bounds,
-                  sigma_column=request.sigma_col, d=request.bead_d)
-    if len(loaded) > 1:
-        return _tables_run(loaded, params, kwargs)
-    return _table_run(loaded[0], vtable, params, kwargs, progress)
-
-
-def _timed(func):
-    """(func(), wall seconds)."""
-    start = time.perf_counter()
-    value = func()
-    return value, time.perf_counter() - start
-
-
-def _run(params, method, settings, results, seconds, fits, frame, figures, velocity, lines):
-    """The FitRun: fit.csv, ``figures()``, velocity.csv/png, fit.json and the summary."""
-    from stzgran.io.output import sidecar
-
-    doc = sidecar("fit", params, method=method, settings=settings, wall_time_s=seconds,
-                  results=results, status=run_status(*fits, velocity and velocity.fit))
-
-    def write(out):
-        drawn = figures()
-        if frame is not None:
-            out.write_csv("fit.csv", frame)
-        if velocity is not None:
-            out.write_csv("velocity.csv", velocity.frame)
-            drawn.append(velocity.figure())
-        for f in drawn:
-            out.save_figure(f.file, f.fig, **f.save)
-        if drawn:
-            doc["figures"] = [f.entry() for f in drawn]
-        out.write_json("fit.json", doc)
-
-    return FitRun(write, tuple(lines + velocity_summary_lines(velocity)))
-
-
-def _table_run(loaded, vtable, params, kwargs, progress) -> FitRun:
-    """One H_stop table (and its velocities with --velocity)."""
-    table, sigma, warnings = loaded
-    if progress is not None:
-        progress(lambda: f"fitting {table_name(table)}")
-
-    def compute():
-        study = run_fit_study(table, params, sigma=sigma, warnings=warnings, **kwargs)
-        values = study.fitted.values
-        fitted = (study.fitted.params.with_(**values)
-                  if all(math.isfinite(v) for v in values.values()) else None)
-        return study, velocity_after(vtable, fitted, study.results,
-                                     f"fitted to {table_name(table)}", study.stz.report.limit)
-
-    def figures():
-        fig, words = fit_study_figure(study)
-        return [Figure("fit.png", fig, words["title"], words["caption"],
-                       {"dpi": FIGURE_DPI, "tight": False})]
-
-    (study, velocity), seconds = _timed(compute)
-    return _run(study.fitted, FIT_METHOD, study.settings, study.results, seconds, [study.stz],
-                study.frame, figures, velocity, fit_summary_lines(study))
-
-
-def _tables_run(loaded, params, kwargs) -> FitRun:
-    """Several --data tables: each fitted alone, all drawn in one figure."""
-    import numpy as np
-    import pandas as pd
-
-    from stzgran.plotting.fit import tables_figure
-
-    studies, seconds = _timed(lambda: [run_fit_study(t, params, sigma=sigma, warnings=w,
-                                                     **kwargs) for t, sigma, w in loaded])
-    columns = {s.table.hstop_column for s in studies}
-    ylabel = (_ylabel(columns.pop(), kwargs.get("d")) if len(columns) == 1
-              else "H_stop (column unit)")
-    results = {"n_tables": len(studies),
-               "tables": [dict(name=table_name(s.table), **s.results) for s in studies]}
-    entries, parts, lines = [], [], []
-    for k, s in enumerate(studies, 1):
-        name, rep = table_name(s.table), s.stz.report
-        entries.append((name, s.table.theta_deg, s.table.hstop,
-                        lambda t, f=s.stz: np.exp(f.log_h(t))))
-        parts.append(f"{name}: Φ = {rep.coulomb_angle_deg:.4g}°, ℓ = {rep.ell:.3g}, "
-                     f"RMS {s.stz.rms:.3g}")
-        lines += [f"── table {k} of {len(studies)}: {name} ──"] + fit_summary_lines(s)
-    bundled = [table_name(s.table) for s in studies if s.table.bundled]
-    title = f"H_stop(θ): STZ fits to {len(studies)} tables"
-    caption = "; ".join(parts) + ". Misfit: RMS of ln(H_model/H_data)."
-    if bundled:
-        caption += (" Bundled tables (" + ", ".join(bundled) + ") are sampled from "
-                    "empirical fit laws, not raw measurements.")
-    frame = pd.concat([s.frame.assign(table=table_name(s.table))[
-        ["table", *s.frame.columns]] for s in studies], ignore_index=True)
-
-    def figures():
-        fig = tables_figure(entries, title=title, caption=caption, ylabel=ylabel)
-        return [Figure("fit.png", fig, title, caption)]
-
-    return _run(params, FIT_METHOD, {"tables": [s.settings for s in studies]}, results,
-                seconds, [s.stz for s in studies], frame, figures, None, lines)
-
-
-def _outcomes_run(path, cols, vtable, params, mu_fixed=None) -> FitRun:
-    """--outcomes FILE (and optionally --velocity): the probit fit and its outputs."""
-    from stzgran.fitting import OUTCOMES_METHOD
-    from stzgran.io.tables import load_outcomes_table
-
-    table = load_outcomes_table(path, cols["theta"], cols["H"], cols["outcome"])
-
-    def compute():
-        study = run_outcomes_study(table, params, mu_fixed=mu_fixed)
-        return study, velocity_after(vtable, study.params, study.results,
-                                     f"fitted to the outcomes {Path(path).name}",
-                                     limit=study.fit.report.limit)
-
-    (study, velocity), seconds = _timed(compute)
-    if not study.fit.ok:
-        raise SolverError(f"the outcomes fit did not converge: {study.fit.message}",
-                          status=study.fit.status)
-    return _run(study.params, OUTCOMES_METHOD, study.settings, study.results, seconds,
-                [study.fit], study.frame, lambda: [study.figure(f"H (column {cols['H']})")],
-                velocity, outcomes_summary_lines(study))
+    velocity = velocity_after(vtable, params_fit, results,
+                              f"fitted to the outcomes {Path(path).name}", limit=rep.limit)
+    if not fit.ok:
+        raise SolverError(f"the outcomes fit did not converge: {fit.message}",
+                          status=fit.status)
+    return _run(params_fit, fitting.OUTCOMES_METHOD, settings, results, start, [fit], frame,
+                lambda: [_outcomes_figure(table, fit, f"H (column {cols['H']})")],
+                velocity, outcomes_summary_lines(fit, results))
 
 
 def _velocity_only_run(vtable, params) -> FitRun:
@@ -803,11 +739,10 @@ def _velocity_only_run(vtable, params) -> FitRun:
     from stzgran.fitting import VELOCITY_METHOD
 
     results = {"hstop_fit": None}
-    velocity, seconds = _timed(lambda: velocity_after(
-        vtable, params, results, "as given by --config and the overrides"))
+    start = time.perf_counter()
+    velocity = velocity_after(vtable, params, results, "as given by --config and the overrides")
     f = velocity.fit
-    results["note"] = ("no H_stop table fitted; (γ, μ, ℓ) as given. The parameters block "
-                       "writes the fitted scale as E0 = scale^(2/3) at α = 1 (only "
-                       "E0^(3/2)/√α is determined)")
+    results["note"] = ("no H_stop table fitted; (γ, μ, ℓ) as given. Only E0^(3/2)/√α is "
+                       "determined: the parameters block writes E0 = scale^(2/3) at α = 1")
     return _run(params.with_(E0=f.scale ** (2.0 / 3.0), alpha=1.0), VELOCITY_METHOD,
-                {"N": f.N}, results, seconds, [f], None, list, velocity, [])
+                {"N": f.N}, results, start, [f], None, list, velocity, [])
