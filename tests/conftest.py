@@ -2,6 +2,7 @@
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 
@@ -26,3 +27,29 @@ def _assert_bad_input(result, message="", out=None, *, also=()):
 def assert_bad_input():
     """The check every command's bad-input test makes (see :func:`_assert_bad_input`)."""
     return _assert_bad_input
+
+
+def _dense_quadrature_matrix(mesh, ell):
+    """The exact kernel on the piecewise-linear interpolant, ω = W f, shape (N + 1, N + 1)
+    (an independent O(N²) discretisation)."""
+    y = mesh.y
+    n = y.size
+    W = np.zeros((n, n))
+    left, right = y[:-1], y[1:]
+    r = (right - left) / ell
+    g = -np.expm1(-r) / r
+    lower, upper = np.arange(n - 1), np.arange(1, n)
+    for i, yi in enumerate(y):
+        # Hat functions against exp(−|y_i − y'|/ℓ)/(2ℓ): near and far end's weights.
+        above = left >= yi
+        em = np.exp(-np.where(above, left - yi, yi - right) / ell)
+        np.add.at(W[i], np.where(above, lower, upper), 0.5 * em * (1.0 - g))
+        np.add.at(W[i], np.where(above, upper, lower), 0.5 * em * (g - np.exp(-r)))
+    return W
+
+
+@pytest.fixture
+def dense_quadrature_matrix():
+    """The independent O(N²) kernel matrix the O(N) operator and the closed form are checked
+    against (see :func:`_dense_quadrature_matrix`)."""
+    return _dense_quadrature_matrix

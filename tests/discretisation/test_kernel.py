@@ -9,25 +9,6 @@ from stzgran.model import kernel_principal_eigenvalue
 ELL = 0.99
 
 
-def dense_quadrature_matrix(mesh, ell):
-    """The exact kernel on the piecewise-linear interpolant, ω = W f, shape (N + 1, N + 1)
-    (an independent O(N²) discretisation)."""
-    y = mesh.y
-    n = y.size
-    W = np.zeros((n, n))
-    left, right = y[:-1], y[1:]
-    r = (right - left) / ell
-    g = -np.expm1(-r) / r
-    lower, upper = np.arange(n - 1), np.arange(1, n)
-    for i, yi in enumerate(y):
-        # Hat functions against exp(−|y_i − y'|/ℓ)/(2ℓ): near and far end's weights.
-        above = left >= yi
-        em = np.exp(-np.where(above, left - yi, yi - right) / ell)
-        np.add.at(W[i], np.where(above, lower, upper), 0.5 * em * (1.0 - g))
-        np.add.at(W[i], np.where(above, upper, lower), 0.5 * em * (g - np.exp(-r)))
-    return W
-
-
 def kernel_of_one(y, H, ell):
     """K_ℓ[1](y) = 1 − (exp(−y/ℓ) + exp(−(H − y)/ℓ))/2, exactly."""
     return 1.0 - 0.5 * (np.exp(-y / ell) + np.exp(-(H - y) / ell))
@@ -75,7 +56,7 @@ def test_principal_eigenvalue_limits():
     assert np.all(np.diff(values) > 0)
 
 
-def test_dense_quadrature_baseline_is_exact_for_linear_sources():
+def test_dense_quadrature_baseline_is_exact_for_linear_sources(dense_quadrature_matrix):
     # Product integration of the exact kernel is exact for piecewise-linear f.
     H = 4.0
     mesh = uniform_mesh(H, 64)
@@ -83,7 +64,7 @@ def test_dense_quadrature_baseline_is_exact_for_linear_sources():
     assert np.max(np.abs(W @ np.ones(65) - kernel_of_one(mesh.y, H, ELL))) < 1e-13
 
 
-def test_dense_and_fast_kernels_agree_to_discretisation_error():
+def test_dense_and_fast_kernels_agree_to_discretisation_error(dense_quadrature_matrix):
     H = 5.0
     mesh = graded_mesh(H, 400)
     op = KernelOperator(mesh, ELL)

@@ -21,25 +21,6 @@ from stzgran.model import coulomb_angle, hstop_exact, linear_gain
 from stzgran.status import Status
 
 
-def dense_quadrature_matrix(mesh, ell):
-    """The exact kernel on the piecewise-linear interpolant, ω = W f, shape (N + 1, N + 1)
-    (an independent O(N²) discretisation)."""
-    y = mesh.y
-    n = y.size
-    W = np.zeros((n, n))
-    left, right = y[:-1], y[1:]
-    r = (right - left) / ell
-    g = -np.expm1(-r) / r
-    lower, upper = np.arange(n - 1), np.arange(1, n)
-    for i, yi in enumerate(y):
-        # Hat functions against exp(−|y_i − y'|/ℓ)/(2ℓ): near and far end's weights.
-        above = left >= yi
-        em = np.exp(-np.where(above, left - yi, yi - right) / ell)
-        np.add.at(W[i], np.where(above, lower, upper), 0.5 * em * (1.0 - g))
-        np.add.at(W[i], np.where(above, upper, lower), 0.5 * em * (g - np.exp(-r)))
-    return W
-
-
 PAPER = STZParameters()
 #: Other parameter sets (Φ = 18.72°, 37.66°, 17.62°), spanning γ (2–20), μ (0.5–2) and
 #: ℓ (0.3–5).
@@ -92,19 +73,21 @@ def test_closed_form_eigenfunction_solves_the_integral_equation(p, offset):
         assert A * value == pytest.approx(phi(y), rel=1e-10, abs=1e-12)
 
 
-def principal_dense(H, ell, N):
+def principal_dense(H, ell, N, dense_quadrature_matrix):
     W = dense_quadrature_matrix(uniform_mesh(H, N), ell)
     return float(np.max(np.linalg.eigvals(W).real))
 
 
 @pytest.mark.parametrize("theta", [18.5, 24.0, 45.0])
-def test_dense_integral_operator_is_critical_at_the_closed_form(theta):
+def test_dense_integral_operator_is_critical_at_the_closed_form(theta,
+                                                                dense_quadrature_matrix):
     # Dense product-integration matrix of the exact kernel (the straightforward baseline,
     # built without the Green's-function identity): A κ_h(H_stop) − 1 → 0 like h².
     A = gain(theta, PAPER)
     H = hstop_exact(theta, PAPER)
     Ns = np.array([50, 100, 200])
-    defects = np.array([A * principal_dense(H, PAPER.ell, N) - 1.0 for N in Ns])
+    defects = np.array([A * principal_dense(H, PAPER.ell, N, dense_quadrature_matrix) - 1.0
+                        for N in Ns])
     order = -np.polyfit(np.log(Ns), np.log(np.abs(defects)), 1)[0]
     assert order == pytest.approx(2.0, abs=0.1)
     # Richardson on the two finest meshes: measured |defect| = 2.1e-9, 2.8e-11, 7e-13 at
@@ -112,8 +95,8 @@ def test_dense_integral_operator_is_critical_at_the_closed_form(theta):
     extrapolated = (4 * defects[-1] - defects[-2]) / 3
     assert abs(extrapolated) < 2e-8
     # And the sign change brackets the closed form: 1 % either side jams / flows.
-    assert A * principal_dense(0.99 * H, PAPER.ell, 200) < 1.0
-    assert A * principal_dense(1.01 * H, PAPER.ell, 200) > 1.0
+    assert A * principal_dense(0.99 * H, PAPER.ell, 200, dense_quadrature_matrix) < 1.0
+    assert A * principal_dense(1.01 * H, PAPER.ell, 200, dense_quadrature_matrix) > 1.0
 
 
 @pytest.mark.parametrize("p", ALL_PARAMS)
