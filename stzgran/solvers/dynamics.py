@@ -18,10 +18,10 @@ from scipy import sparse
 from scipy.integrate import solve_ivp
 
 from stzgran import regression
-from stzgran.solvers.mesh import KernelOperator, tridiagonal_product
-from stzgran.solvers.mesh import MIN_INTERVALS, check_height_over_ell, make_mesh
-from stzgran.model import check_angle, check_rates, hstop_exact, local_profile, shear_stress
-from stzgran.model import strain_rate, stress_ratio
+from stzgran.solvers.mesh import (KernelOperator, tridiagonal_product, MIN_INTERVALS,
+                                  check_height_over_ell, make_mesh)
+from stzgran.model import (check_angle, check_rates, hstop_exact, local_profile, shear_stress,
+                           strain_rate, stress_ratio)
 from stzgran.parameters import STZParameters, check_positive
 from stzgran.solvers.steady import steady_profile
 from stzgran.status import InputError, Outcome, SolverError, Status, Verdict, shown_against

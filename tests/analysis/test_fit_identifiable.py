@@ -9,10 +9,9 @@ import pytest
 from scipy import stats
 from scipy.optimize import least_squares
 
-from stzgran import model as peers
+from stzgran import model as peers, fitting
 from stzgran.status import InputError
 from stzgran.io.tables import load_hstop_table
-from stzgran import fitting
 from stzgran.fitting import (CHI2_1_95, compare_models, fit_identifiable, log_hstop_model,
                              loo_log_predictions, m_to_mu, mu_to_m, rounding_level)
 from stzgran.parameters import STZParameters

@@ -10,8 +10,7 @@ import math
 import numpy as np
 import pytest
 
-from stzgran.status import Status
-from stzgran.status import InputError
+from stzgran.status import Status, InputError
 from stzgran.solvers import steady
 from stzgran.solvers.mesh import make_mesh
 from stzgran.solvers.steady import (

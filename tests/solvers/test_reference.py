@@ -6,8 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from stzgran.status import Status
-from stzgran.status import InputError
+from stzgran.status import Status, InputError
 from stzgran.parameters import STZParameters
 from stzgran.model import hstop_exact, local_profile
 from stzgran.solvers.peer import peer_profile

@@ -4,9 +4,8 @@ import math
 
 import pytest
 
-from stzgran.status import InputError
+from stzgran.status import InputError, Status
 from stzgran.solvers.thresholds import find_threshold
-from stzgran.status import Status
 
 ROOT = 3.7
 

@@ -17,15 +17,13 @@ Claims guarded:
 import numpy as np
 import pytest
 
-from stzgran.status import InputError
-from stzgran.model import steady_temperature
-from stzgran.model import hstop_exact, shear_stress
+from stzgran.status import InputError, Status
+from stzgran.model import steady_temperature, hstop_exact, shear_stress
 from stzgran.parameters import STZParameters
 from stzgran.solvers.mesh import element_layout
 from stzgran.solvers.reference import reference_profile
 from stzgran.solvers.steady import (
     FIELDS, CollocationSystem, controlled_profile, decay_length, spectral_guess)
-from stzgran.status import Status
 
 P = STZParameters()
 EXTREME = STZParameters(gamma=50.0, mu=0.2, ell=0.1)

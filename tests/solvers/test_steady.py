@@ -7,13 +7,12 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from stzgran.status import Status, Verdict
-from stzgran.status import InputError
-from stzgran.solvers.mesh import BASE_FRACTION, KernelOperator, composite_mesh, make_mesh
+from stzgran.status import Status, Verdict, InputError
+from stzgran.solvers.mesh import (BASE_FRACTION, KernelOperator, composite_mesh, make_mesh,
+                                  trapezoid_weights)
 from stzgran.solvers.steady import (
     BAND, difference_system, local_model_deviation_estimate, positive_cubic_root,
     steady_amplitude, steady_profile)
-from stzgran.solvers.mesh import trapezoid_weights
 from stzgran.parameters import STZParameters
 from stzgran.model import bagnold_coefficient, coulomb_angle, hstop_exact, local_profile, steady_residuals, stress_ratio
 

@@ -21,8 +21,8 @@ from stzgran.regression import loglog_slope
 from stzgran.status import Status, Verdict
 from stzgran.studies import bench
 from stzgran.studies.bench import VerdictOutcome
-from stzgran.solvers.threshold_methods import METHOD_NAMES as SWEEP_METHOD_NAMES
-from stzgran.solvers.threshold_methods import VERDICT_METHOD_NAMES
+from stzgran.solvers.threshold_methods import (METHOD_NAMES as SWEEP_METHOD_NAMES,
+                                               VERDICT_METHOD_NAMES)
 from stzgran.solvers.thresholds import hstop_at
 
 PAPER = STZParameters()

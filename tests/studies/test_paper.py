@@ -10,12 +10,11 @@ import pytest
 from click.testing import CliRunner
 
 from stzgran.cli import main
-from stzgran.status import InputError, SolverError
+from stzgran.status import InputError, SolverError, Check
 from stzgran.regression import power_law_fit, proportional_fit
 from stzgran.solvers.dynamics import integrate_shear_cell, late_slope
 from stzgran.parameters import PAPER_PARAMETERS, STZParameters
 from stzgran.model import coulomb_angle, hstop_exact, shear_cell
-from stzgran.status import Check
 from stzgran.studies import paper as study
 from stzgran.studies.paper import (Statement, at_least, at_most, base_rise, find_bump,
                                    flow_rule_fit, top_exponent, within)

@@ -9,12 +9,11 @@ import scipy.linalg
 from scipy.optimize import brentq
 
 from stzgran.status import InputError
-from stzgran.solvers.mesh import KernelOperator
+from stzgran.solvers.mesh import KernelOperator, graded_mesh, uniform_mesh
 from stzgran.solvers.thresholds import (
     LINEAR_N, LinearPredicate, default_intervals, discrete_nu, find_threshold, hstop_at,
     hstop_sweep, principal_eigenpair, robin_pencil,
 )
-from stzgran.solvers.mesh import graded_mesh, uniform_mesh
 from stzgran.parameters import STZParameters
 from stzgran.model import coulomb_angle, hstop_exact
 
