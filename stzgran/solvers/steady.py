@@ -878,31 +878,20 @@ class CollocationSystem(Outcome):
         self.interior = np.ones(m, dtype=bool)
         self.interior[[row for row, _ in special]] = False
         self._phi_row = np.where(self.interior, self.y_xi * self.zeta / ell ** 2 * kB, 0.0)
-        rows, cols, vals = [], [], []
-        for e, el in enumerate(self.elements):
-            D = differentiation_matrix(el.n)
-            block = np.arange(off[e], off[e + 1])
-            r, c = np.meshgrid(block, block, indexing="ij")
-            keep = self.interior[r]                     # B rows replaced by conditions
-            rows += [r.ravel(), m + r[keep]]
-            cols += [c.ravel(), m + c[keep]]
-            vals += [kA * D.ravel(), kB * D[keep]]
-        diag = np.arange(m)
-        inner = diag[self.interior]
-        rows += [diag, m + inner]
-        cols += [m + diag, inner]
-        vals += [-self.y_xi * kA, -self.y_xi[inner] / ell ** 2 * kB]
-        for row, entries in special:
-            rows.append(np.full(len(entries), m + row))
-            cols.append(np.array([col for col, _ in entries]))
-            vals.append(np.array([value * kB for _, value in entries]))
-        self._static = (np.concatenate(rows), np.concatenate(cols), np.concatenate(vals))
-        # The step's iterate-dependent entries: B's ψ diagonal, the b column, the mean row.
-        corner = np.array([2 * m])
-        self._varying = (np.concatenate((m + diag, m + diag, np.full(m, 2 * m), corner)),
-                         np.concatenate((diag, np.full(m, 2 * m), diag, corner)))
-        self._linear = sparse.csr_matrix((self._static[2], self._static[:2]),
-                                         shape=(2 * m, 2 * m))
+        D = sparse.block_diag([differentiation_matrix(e.n) for e in self.elements])
+        y_xi, keep = sparse.diags(self.y_xi), sparse.diags(self.interior * kB)
+        conditions = sparse.coo_matrix(
+            ([value * kB for _, entries in special for _, value in entries],
+             ([row for row, entries in special for _ in entries],
+              [col for _, entries in special for col, _ in entries])), shape=(m, 2 * m))
+        self._linear = (sparse.bmat([[kA * D, -kA * y_xi], [-keep @ y_xi / ell ** 2, keep @ D]])
+                        + sparse.vstack((sparse.csr_matrix((m, 2 * m)), conditions))).tocsr()
+        self._static = sparse.block_diag((self._linear, sparse.csr_matrix((m + 1, m + 1))))
+        # The Jacobian's iterate-dependent entries: B's and C's w columns, C's ψ and b, the mean.
+        diag, last = np.arange(m), np.full(m, 3 * m)
+        self._varying = (np.concatenate((m + diag, 2 * m + diag, 2 * m + diag, 2 * m + diag,
+                                         last)),
+                         np.concatenate((2 * m + diag, 2 * m + diag, diag, last, 2 * m + diag)))
 
     @property
     def degree(self) -> int:
@@ -969,40 +958,26 @@ class CollocationSystem(Outcome):
         F[-1] = (self.norm_weights @ phi - self.H) / self.H
         return F
 
-    def _solve(self, varying, rhs, size):
-        """Solve with the static entries plus ``varying``; LinAlgError if singular."""
-        rows, cols, vals = self._static
-        if varying is not None:
-            rows = np.concatenate((rows, self._varying[0]))
-            cols = np.concatenate((cols, self._varying[1]))
-            vals = np.concatenate((vals, varying))
-        matrix = sparse.csc_matrix((vals, (rows, cols)), shape=(size, size))
+    def _solve(self, matrix, rhs):
+        """Solve by sparse LU; LinAlgError if singular."""
         try:
-            return splu(matrix).solve(rhs)
+            return splu(sparse.csc_matrix(matrix)).solve(rhs)
         except RuntimeError as exc:        # SuperLU: "Factor is exactly singular"
             raise np.linalg.LinAlgError(str(exc)) from None
 
     def newton_step(self, x, F):
-        """Solve J dx = −F with w eliminated (E1 is diagonal in it)."""
+        """Solve J dx = −F."""
         m = self.m
         psi, w, b = x[:m], x[2 * m:3 * m], x[-1]
-        free, ww = self.free, w * w
-        # dC = c_w dw + c_ψ dψ + c_b db per point, so dw = −(F_C + c_ψ dψ + c_b db)/c_w.
-        c_w = np.where(free, 2.0 * b * self._b_coefficient * w
+        ww = w * w
+        c_w = np.where(self.free, 2.0 * b * self._b_coefficient * w
                        + 3.0 * self._phi_coefficient * ww / psi, 1.0)
-        q_psi = np.where(free, -self._phi_coefficient * ww * w / (psi * psi), 0.0) / c_w
-        q_b = self._b_coefficient * ww / c_w
-        q_F = F[2 * m:3 * m] / c_w
-        b_w = 3.0 * ww * self._phi_row                  # w's entries in B's rows, …
-        n_w = self.norm_weights * 3.0 * ww / self.H     # … and in the mean's row
-        rhs = np.empty(2 * m + 1)
-        rhs[:m] = -F[:m]
-        rhs[m:2 * m] = b_w * q_F - F[m:2 * m]
-        rhs[-1] = float(n_w @ q_F) - F[-1]
-        varying = np.concatenate((-b_w * q_psi, -b_w * q_b, -n_w * q_psi,
-                                  [-float(n_w @ q_b)]))
-        d = self._solve(varying, rhs, 2 * m + 1)
-        return np.concatenate((d[:2 * m], -(q_F + q_psi * d[:m] + q_b * d[-1]), d[-1:]))
+        c_psi = np.where(self.free, -self._phi_coefficient * ww * w / (psi * psi), 0.0)
+        varying = np.concatenate((3.0 * ww * self._phi_row, c_w, c_psi, self._b_coefficient * ww,
+                                  self.norm_weights * 3.0 * ww / self.H))
+        jacobian = self._static + sparse.csr_matrix((varying, self._varying),
+                                                    shape=(self.size, self.size))
+        return self._solve(jacobian, -F)
 
     def max_step(self, x, dx):
         """Largest damping in (0, 1] keeping w (where σ > 0) and ψ positive."""
@@ -1020,7 +995,7 @@ class CollocationSystem(Outcome):
     def kernel(self, phi):
         """(ψ, χ) = (ζ K_ℓ[φ], dψ/dy) at the points."""
         m = self.m
-        sol = self._solve(None, np.append(np.zeros(m), -self._phi_row * phi), 2 * m)
+        sol = self._solve(self._linear, np.append(np.zeros(m), -self._phi_row * phi))
         return sol[:m], sol[m:]
 
 
