@@ -154,8 +154,8 @@ class ControlledProfile(Outcome):
     profile, rtol : SteadyProfile, float — the profile and the tolerance asked for
     estimate : dict — relative error estimate per name of CONTROLLED (empty if none)
     levels : list of int — the level sizes compared (Σ n_e or intervals N)
-    solved, solves, cost : list of int, int, int — every level's size, their number and sum
     scheme : str — ``"spectral"``, the exponents (``"N^-2, N^-4"``), ``"plain"`` or ``""``
+    solved : list of int — every level's size (``solves``: their number, ``cost``: their sum)
     method : str — ``"spectral"``, ``"differences"`` or ``""`` (jammed)
     """
 
@@ -163,11 +163,17 @@ class ControlledProfile(Outcome):
     rtol: float
     estimate: dict = field(default_factory=dict)
     levels: list = field(default_factory=list)
-    solves: int = 0
-    cost: int = 0
     scheme: str = ""
     solved: list = field(default_factory=list)
     method: str = ""
+
+    @property
+    def solves(self) -> int:
+        return len(self.solved)
+
+    @property
+    def cost(self) -> int:
+        return sum(self.solved)
 
     @property
     def status(self) -> Status:
@@ -772,15 +778,19 @@ def _best_extrapolation(profs, chosen, floor):
     return value, est, window, name
 
 
-def _estimate_text(est, chosen, rtol):
-    """(estimate dict, whether the ``chosen`` ones meet rtol, the message's words)."""
+def _controlled(prof, est, chosen, rtol, what, levels, scheme, solved, method):
+    """The ControlledProfile of ``prof`` under estimate ``est``: status, and the message
+    ``what`` (a format string) filled with the estimate's words."""
     estimate = {name: float(v) for name, v in zip(CONTROLLED, est)}
     met = bool(np.all(est[chosen] <= rtol))
     shown = ", ".join(f"{k} {shown_against(v, rtol)}" for k, v in estimate.items())
     controlled = ("" if len(chosen) == len(CONTROLLED) else
                   " for " + ", ".join(CONTROLLED[i] for i in chosen))
-    return estimate, met, (f"estimated relative errors {shown} "
-                           f"({'≤' if met else '>'} rtol {rtol:g}{controlled})")
+    text = (f"estimated relative errors {shown} "
+            f"({'≤' if met else '>'} rtol {rtol:g}{controlled})")
+    prof = replace(prof, status=Status.CONVERGED if met else Status.TOLERANCE_NOT_MET,
+                   message=what.format(text))
+    return ControlledProfile(prof, rtol, estimate, levels, scheme, solved, method)
 
 
 def _extrapolated(theta_deg, H, params, rtol, max_N, N_start, chosen, floor, hstop,
@@ -802,8 +812,7 @@ def _extrapolated(theta_deg, H, params, rtol, max_N, N_start, chosen, floor, hst
         solved = [a.N for a in amps]
         if not amp.flows:
             prof = _unflowing_profile(amp, H, hstop, f"level N = {N}: {amp.message}")
-            return ControlledProfile(prof, rtol, {}, [N], len(amps), sum(solved), "",
-                                     solved, "differences")
+            return ControlledProfile(prof, rtol, {}, [N], "", solved, "differences")
         profs.append(_profile_from_amplitude(amp, params, hstop))
         if len(profs) >= 3:
             result = _best_extrapolation(profs, chosen, floor)
@@ -821,14 +830,10 @@ def _extrapolated(theta_deg, H, params, rtol, max_N, N_start, chosen, floor, hst
             break
         N *= 2
     (_, fields), est, window, scheme = best
-    estimate, met, text = _estimate_text(est, chosen, rtol)
-    prof = replace(
-        next(p for p in profs if p.N == window[0]), **fields,
-        status=Status.CONVERGED if met else Status.TOLERANCE_NOT_MET,
-        message=f"{scheme} extrapolation on N = {'/'.join(map(str, window))}: {text}{stopped}",
-        iterations=sum(a.iterations for a in amps))
-    return ControlledProfile(prof, rtol, estimate, window, len(amps), sum(solved), scheme,
-                             solved, "differences")
+    prof = replace(next(p for p in profs if p.N == window[0]), **fields,
+                   iterations=sum(a.iterations for a in amps))
+    what = f"{scheme} extrapolation on N = {'/'.join(map(str, window))}: {{}}{stopped}"
+    return _controlled(prof, est, chosen, rtol, what, window, scheme, solved, "differences")
 
 
 class CollocationSystem(Outcome):
@@ -1066,7 +1071,8 @@ def _spectral_fields(level: CollocationSystem, theta_deg, params) -> np.ndarray:
 
 def _spectral_profile(theta_deg, H, params: STZParameters, rtol, chosen, floor, hstop,
                       max_degree, max_iter):
-    """(profile or None, estimate, degrees solved): degrees raised until ``chosen`` ≤ rtol."""
+    """The spectral ControlledProfile (profile None if no level flows): degrees raised until
+    ``chosen`` ≤ rtol."""
     decay = decay_length(theta_deg, params)
     defect = gain_defect(theta_deg, H, params)
     start, b_guess, psi_surface = spectral_guess(theta_deg, H, params)
@@ -1114,19 +1120,18 @@ def _spectral_profile(theta_deg, H, params: STZParameters, rtol, chosen, floor, 
                 break
         prev, prev_nodal = level, nodal
     if best is None:
-        return None, {}, solved
+        return ControlledProfile(None, rtol, {}, solved[-2:], "spectral", solved, "spectral")
     level, fields, est = best
-    estimate, met, text = _estimate_text(est, chosen, rtol)
     n_el = len(level.elements)
-    message = (f"spectral collocation, {n_el} element{'s' if n_el > 1 else ''} of degree "
-               f"{level.elements[0].n}: {text}")
     prof = SteadyProfile(
         float(theta_deg), float(H), *(fields[name] for name in ("y", *FIELDS)),
-        status=Status.CONVERGED if met else Status.TOLERANCE_NOT_MET,
-        iterations=iterations, residual=level.residual_norm, message=message, method="nonlocal",
-        N=level.degree, mesh_kind="spectral", b=level.b, hstop=hstop,
-        extra={"collocation_points": int(level.y.size - (n_el - 1))})
-    return prof, estimate, solved
+        status=Status.CONVERGED, iterations=iterations, residual=level.residual_norm,
+        message="", method="nonlocal", N=level.degree, mesh_kind="spectral", b=level.b,
+        hstop=hstop, extra={"collocation_points": int(level.y.size - (n_el - 1))})
+    what = (f"spectral collocation, {n_el} element{'s' if n_el > 1 else ''} of degree "
+            f"{level.elements[0].n}: {{}}")
+    return _controlled(prof, est, chosen, rtol, what, solved[-2:], "spectral", solved,
+                       "spectral")
 
 
 def controlled_profile(theta_deg, H, params: STZParameters, rtol: float = DEFAULT_RTOL, *,
@@ -1166,10 +1171,9 @@ def controlled_profile(theta_deg, H, params: STZParameters, rtol: float = DEFAUL
     floor = ROUNDING_FLOOR + (1.5e-14 / defect if defect > 0 else math.inf)
     spectral = None
     if method in ("auto", "spectral"):
-        prof, estimate, degrees = _spectral_profile(theta_deg, H, params, rtol, chosen, floor,
-                                                    hstop, max_N, max_iter)
-        spectral = ControlledProfile(prof, rtol, estimate, degrees[-2:], len(degrees),
-                                     sum(degrees), "spectral", degrees, "spectral")
+        spectral = _spectral_profile(theta_deg, H, params, rtol, chosen, floor, hstop, max_N,
+                                     max_iter)
+        prof, degrees = spectral.profile, spectral.solved
         if prof is not None and (prof.ok or method == "spectral"):
             return spectral
         if method == "spectral":
