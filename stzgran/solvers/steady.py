@@ -330,17 +330,17 @@ class DifferenceSystem:
                                overwrite_b=1)
         return dx[:, 0] if info == 0 else None
 
-    def max_step(self, x, dx):
-        """Largest damping in (0, 1] keeping w (free nodes) and ψ positive."""
+    def positive(self, x):
+        """The unknowns kept positive: w where σ > 0, and ψ."""
         _, _, psi, w = self.split(x)
-        _, _, dpsi, dw = self.split(dx)
-        return _max_step(((w[self.free], dw[self.free]), (psi, dpsi)))
+        return w[self.free], psi
 
 
-def _max_step(pairs):
-    """Largest λ ≤ 1 covering ≤ 0.9 of the way to 0 of each value (no spurious branch)."""
+def _max_step(system, x, dx):
+    """Largest λ ≤ 1 covering ≤ 0.9 of the way to 0 of each positive unknown (no spurious
+    branch)."""
     lam = 1.0
-    for value, step in pairs:
+    for value, step in zip(system.positive(x), system.positive(dx)):
         shrink = step < 0
         if np.any(shrink):
             lam = min(lam, 0.9 * float(np.min(-value[shrink] / step[shrink])))
@@ -363,7 +363,7 @@ def _newton(system, x, max_iter, tol=None, step_tol=None, merit_floor=0.0):
         if dx is None or not np.all(np.isfinite(dx)):
             return x, F, Status.SINGULAR_JACOBIAN, it, step
         # Armijo backtracking (or merit ≤ merit_floor, rounding) down to λ = 2⁻³⁰.
-        merit, lam = float(F @ F), system.max_step(x, dx)
+        merit, lam = float(F @ F), _max_step(system, x, dx)
         while lam >= 2.0 ** -30:
             x_try = x + lam * dx
             F_try = system.residual(x_try)
@@ -874,21 +874,17 @@ class CollocationSystem(Outcome):
         self.size = 3 * m + 1
         # Rows A and B read as errors in ψ (ψ ~ ζ, χ ~ ζ/ℓ).
         kA, kB, ell = 1.0 / self.zeta, self.ell / self.zeta, self.ell
-        special = [(0, ((m, 1.0), (0, -1.0 / ell))),                  # ψ'(0) = ψ/ℓ
-                   (m - 1, ((2 * m - 1, 1.0), (m - 1, 1.0 / ell)))]   # ψ'(H) = −ψ/ℓ
-        for e in range(len(self.elements) - 1):
-            top, bottom = off[e + 1] - 1, off[e + 1]
-            special += [(top, ((top, 1.0), (bottom, -1.0))),               # ψ continuous
-                        (bottom, ((m + bottom, 1.0), (m + top, -1.0)))]    # ψ' continuous
-        self.interior = np.ones(m, dtype=bool)
-        self.interior[[row for row, _ in special]] = False
+        # B's rows at the ends and the interfaces: end and continuity conditions.
+        conditions = sparse.lil_matrix((m, 2 * m))
+        conditions[0, [m, 0]] = kB, -1.0 / ell * kB                  # ψ'(0) = ψ/ℓ
+        conditions[m - 1, [2 * m - 1, m - 1]] = kB, 1.0 / ell * kB   # ψ'(H) = −ψ/ℓ
+        for top in off[1:-1] - 1:
+            conditions[top, [top, top + 1]] = kB, -kB                # ψ continuous
+            conditions[top + 1, [m + top + 1, m + top]] = kB, -kB    # ψ' continuous
+        self.interior = conditions.getnnz(axis=1) == 0
         self._phi_row = np.where(self.interior, self.y_xi * self.zeta / ell ** 2 * kB, 0.0)
         D = sparse.block_diag([differentiation_matrix(e.n) for e in self.elements])
         y_xi, keep = sparse.diags(self.y_xi), sparse.diags(self.interior * kB)
-        conditions = sparse.coo_matrix(
-            ([value * kB for _, entries in special for _, value in entries],
-             ([row for row, entries in special for _ in entries],
-              [col for _, entries in special for col, _ in entries])), shape=(m, 2 * m))
         self._linear = (sparse.bmat([[kA * D, -kA * y_xi], [-keep @ y_xi / ell ** 2, keep @ D]])
                         + sparse.vstack((sparse.csr_matrix((m, 2 * m)), conditions))).tocsr()
         self._static = sparse.block_diag((self._linear, sparse.csr_matrix((m + 1, m + 1))))
@@ -942,8 +938,7 @@ class CollocationSystem(Outcome):
                 self, self.pack(psi, chi, w, b), max_iter, step_tol=step_tol,
                 merit_floor=1e-26)
             self.residual_norm = float(np.max(np.abs(F)))
-        m = self.m
-        self.psi, self.chi, self.w = (x[k * m:(k + 1) * m].copy() for k in range(3))
+        self.psi, self.chi, self.w = (v.copy() for v in self.split(x)[:3])
         self.b = float(x[-1])
         self.message = f"collocation Newton: {self.status} after {self.iterations} iterations"
         return self
@@ -951,9 +946,14 @@ class CollocationSystem(Outcome):
     def pack(self, psi, chi, w, b):
         return np.concatenate((psi, chi, w, [b]))
 
+    def split(self, x):
+        """Views (ψ, χ, w), each shape (m,), and b."""
+        m = self.m
+        return x[:m], x[m:2 * m], x[2 * m:3 * m], x[-1]
+
     def residual(self, x):
         m = self.m
-        psi, w, b = x[:m], x[2 * m:3 * m], x[-1]
+        psi, _, w, b = self.split(x)
         phi = w * w * w
         F = np.empty(self.size)
         F[:2 * m] = self._linear @ x[:2 * m]
@@ -972,8 +972,7 @@ class CollocationSystem(Outcome):
 
     def newton_step(self, x, F):
         """Solve J dx = −F."""
-        m = self.m
-        psi, w, b = x[:m], x[2 * m:3 * m], x[-1]
+        psi, _, w, b = self.split(x)
         ww = w * w
         c_w = np.where(self.free, 2.0 * b * self._b_coefficient * w
                        + 3.0 * self._phi_coefficient * ww / psi, 1.0)
@@ -984,18 +983,16 @@ class CollocationSystem(Outcome):
                                                     shape=(self.size, self.size))
         return self._solve(jacobian, -F)
 
-    def max_step(self, x, dx):
-        """Largest damping in (0, 1] keeping w (where σ > 0) and ψ positive."""
-        m = self.m
-        w, dw = x[2 * m:3 * m], dx[2 * m:3 * m]
-        return _max_step(((w[self.free], dw[self.free]), (x[:m], dx[:m])))
+    def positive(self, x):
+        """The unknowns kept positive: w where σ > 0, and ψ."""
+        psi, _, w, _ = self.split(x)
+        return w[self.free], psi
 
     def relative_step(self, x, dx) -> float:
         """Max-norm of dx in ψ, w and b relative to their scales (χ's rounding is large)."""
-        m = self.m
-        return max(float(np.max(np.abs(dx[:m]))) / self.zeta,
-                   float(np.max(np.abs(dx[2 * m:3 * m]))),
-                   abs(float(dx[-1])) / max(abs(float(x[-1])), 1e-300))
+        d_psi, _, d_w, d_b = self.split(dx)
+        return max(float(np.max(np.abs(d_psi))) / self.zeta, float(np.max(np.abs(d_w))),
+                   abs(float(d_b)) / max(abs(float(x[-1])), 1e-300))
 
     def kernel(self, phi):
         """(ψ, χ) = (ζ K_ℓ[φ], dψ/dy) at the points."""
