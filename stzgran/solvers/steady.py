@@ -487,15 +487,14 @@ def _amplitude_on_mesh(theta_deg, mesh, params, tol, max_iter, initial, fallback
                        match_threshold=False) -> AmplitudeResult:
     """Newton from ``initial``, then (``fallbacks``) the threshold mode and the local shape."""
     system = difference_system(theta_deg, mesh, params, match_threshold)
-    starts = []
-    if initial is not None:
-        starts.append(("continuation", lambda: _interpolated_guess(system, initial)))
+    starts = [] if initial is None else [
+        ("continuation", functools.partial(_interpolated_guess, system, initial))]
     if fallbacks or not starts:
-        threshold = [("threshold mode", lambda: _closed_form_guess(system, False))]
-        local = [("local solution", lambda: _closed_form_guess(system, True))]
-        local = local if system.bagnold > 0 else []
         near = _near_threshold(theta_deg, mesh.H, params)
-        starts += threshold + local if near else local + threshold
+        for local in (False, True) if near else (True, False):
+            if system.bagnold > 0 or not local:
+                starts.append(("local solution" if local else "threshold mode",
+                               functools.partial(_closed_form_guess, system, local)))
     total, attempts, best = 0, [], None
     for name, make in starts:
         x, F, status, its, _ = _newton(system, make(), max_iter, tol=tol)
