@@ -287,18 +287,11 @@ def clenshaw_curtis_weights(n: int) -> np.ndarray:
 def chebyshev_interpolate(n: int, values, targets) -> np.ndarray:
     """Barycentric interpolant of ``values`` (shape (n + 1, …)) at ``targets`` in [0, 1];
     shape (len(targets), …)."""
+    from scipy.interpolate import BarycentricInterpolator   # slow import: only where used
+
     s, w, _, _ = _chebyshev(_check_degree(n))
-    values = np.asarray(values, dtype=float)
     targets = np.atleast_1d(np.asarray(targets, dtype=float))
-    diff = targets[:, None] - s[None, :]
-    exact = diff == 0.0
-    diff[exact] = 1.0
-    terms = w[None, :] / diff
-    flat = values.reshape(n + 1, -1)
-    out = (terms @ flat) / terms.sum(axis=1)[:, None]
-    rows, cols = np.nonzero(exact)
-    out[rows] = flat[cols]
-    return out.reshape((targets.size,) + values.shape[1:])
+    return BarycentricInterpolator(s, np.asarray(values, dtype=float), wi=w)(targets)
 
 
 @lru_cache(maxsize=128)
