@@ -226,21 +226,26 @@ class DifferenceSystem:
 
     Parameters
     ----------
-    g : ndarray, shape (n,) — rate coefficient E0 (σ/α)^{1/3} at the nodes (0 where σ = 0)
-    s, c, gamma, zeta : float — sinh(μζ), cosh(μζ) (maybe threshold-matched), γ and ζ
-    op : KernelOperator — the P1 kernel on the same nodes
+    theta_deg, mesh, params — inclination (degrees), nodes and the model's parameters
+    match_threshold : bool — scale c = cosh(μζ) by κ_h/κ1 (the discrete threshold at H_stop)
     """
 
-    def __init__(self, g, s, c, gamma, zeta, op: KernelOperator):
-        self.g = np.asarray(g, dtype=float)
+    def __init__(self, theta_deg, mesh: Mesh, params: STZParameters, match_threshold=False):
+        mz = check_rates(theta_deg, params)
+        self.op = op = KernelOperator(mesh, params.ell)
+        self.mesh, self.H, self.h = mesh, float(mesh.H), mesh.h
+        # Rate coefficient E0 (σ/α)^{1/3} at the nodes (0 where σ = 0).
+        self.g = rate_coefficient(shear_stress(mesh.y, mesh.H, theta_deg), params)
         self.n = self.g.size
-        self.s, self.c, self.gamma, self.zeta = float(s), float(c), float(gamma), float(zeta)
+        self.free = self.g > 0.0
+        self.s, self.c = math.sinh(mz), math.cosh(mz)
+        if match_threshold:
+            self.c *= (discrete_threshold_eigenvalue(op, self.free)
+                       / kernel_principal_eigenvalue(mesh.H, params.ell))
+        self.gamma, self.zeta = float(params.gamma), float(stress_ratio(theta_deg))
         # Bagnold coefficient and linear gain (check_rates caps μζ: no overflow).
         self.bagnold = self.s - self.c / (self.gamma * self.zeta)
         self.gain = self.gamma * self.zeta * self.s / self.c
-        self.op, self.mesh = op, op.mesh
-        self.H, self.h = float(op.mesh.H), op.mesh.h
-        self.free = self.g > 0.0
         self.g_safe = np.where(self.free, self.g, 1.0)
         # E2 over A_ii ζ reads as an error in ψ (~ζ), resolved to rounding even for h ≪ ℓ.
         self.kernel_scale = 1.0 / (op.helmholtz[1] * self.zeta)
@@ -423,19 +428,6 @@ def discrete_threshold_eigenvalue(op: KernelOperator, free) -> float:
     return float(v @ op.mass_product(d * psi)) / form
 
 
-def difference_system(theta_deg, mesh: Mesh, params: STZParameters, match_threshold=False):
-    """The discrete system; ``match_threshold`` scales c by κ_h/κ1 (threshold at H_stop)."""
-    mz = check_rates(theta_deg, params)
-    op = KernelOperator(mesh, params.ell)
-    g = rate_coefficient(shear_stress(mesh.y, mesh.H, theta_deg), params)
-    c = math.cosh(mz)
-    if match_threshold:
-        c *= (discrete_threshold_eigenvalue(op, g > 0.0)
-              / kernel_principal_eigenvalue(mesh.H, params.ell))
-    return DifferenceSystem(g, math.sinh(mz), c, params.gamma, float(stress_ratio(theta_deg)),
-                             op)
-
-
 def _unit_mean(system, phi):
     phi = np.where(system.free, np.maximum(phi, 0.0), 0.0)
     return phi / system.mean(phi)
@@ -486,7 +478,7 @@ def _near_threshold(theta_deg, H, params) -> bool:
 def _amplitude_on_mesh(theta_deg, mesh, params, tol, max_iter, initial, fallbacks=True,
                        match_threshold=False) -> AmplitudeResult:
     """Newton from ``initial``, then (``fallbacks``) the threshold mode and the local shape."""
-    system = difference_system(theta_deg, mesh, params, match_threshold)
+    system = DifferenceSystem(theta_deg, mesh, params, match_threshold)
     starts = [] if initial is None else [
         ("continuation", functools.partial(_interpolated_guess, system, initial))]
     if fallbacks or not starts:

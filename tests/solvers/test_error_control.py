@@ -14,7 +14,7 @@ from stzgran.status import Status, InputError
 from stzgran.solvers import steady
 from stzgran.solvers.mesh import make_mesh
 from stzgran.solvers.steady import (
-    controlled_profile, difference_system, discrete_threshold_eigenvalue,
+    controlled_profile, DifferenceSystem, discrete_threshold_eigenvalue,
     local_model_deviation_estimate)
 from stzgran.parameters import STZParameters
 from stzgran.model import gain_defect, hstop_exact, kernel_principal_eigenvalue
@@ -59,7 +59,7 @@ def test_estimate_covers_the_actual_error(theta, ratio, params, rtol):
 def test_threshold_matched_scheme_has_the_exact_threshold():
     hs = hstop_exact(24.0, P)
     for N in (50, 400):
-        system = difference_system(24.0, make_mesh("composite", hs, N, ell=P.ell), P,
+        system = DifferenceSystem(24.0, make_mesh("composite", hs, N, ell=P.ell), P,
                                    match_threshold=True)
         kappa_h = discrete_threshold_eigenvalue(system.op, system.free)
         assert system.gain * kappa_h == pytest.approx(1.0, abs=1e-13)

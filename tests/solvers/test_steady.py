@@ -11,7 +11,7 @@ from stzgran.status import Status, Verdict, InputError
 from stzgran.solvers.mesh import (BASE_FRACTION, KernelOperator, composite_mesh, make_mesh,
                                   trapezoid_weights)
 from stzgran.solvers.steady import (
-    BAND, difference_system, local_model_deviation_estimate, positive_cubic_root,
+    BAND, DifferenceSystem, local_model_deviation_estimate, positive_cubic_root,
     steady_amplitude, steady_profile)
 from stzgran.parameters import STZParameters
 from stzgran.model import bagnold_coefficient, coulomb_angle, hstop_exact, local_profile, steady_residuals, stress_ratio
@@ -71,7 +71,7 @@ def test_positive_cubic_root_is_the_unique_positive_root():
 
 def test_banded_jacobian_matches_finite_differences():
     mesh = composite_mesh(5.0, 8, P.ell)
-    system = difference_system(THETA, mesh, P)
+    system = DifferenceSystem(THETA, mesh, P)
     rng = np.random.default_rng(1)
     w = np.sqrt(1.0 - mesh.y / mesh.H) * (1 + 0.05 * rng.random(mesh.y.size))
     x = system.pack(w, 1.0 + rng.random(mesh.y.size), 0.3)
