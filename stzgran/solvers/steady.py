@@ -342,8 +342,7 @@ class DifferenceSystem:
 
 
 def _max_step(system, x, dx):
-    """Largest λ ≤ 1 covering ≤ 0.9 of the way to 0 of each positive unknown (no spurious
-    branch)."""
+    """Largest λ ≤ 1 covering ≤ 0.9 of each positive unknown's way to 0 (no spurious branch)."""
     lam = 1.0
     for value, step in zip(system.positive(x), system.positive(dx)):
         shrink = step < 0
@@ -434,9 +433,7 @@ def _unit_mean(system, phi):
 
 
 def _closed_form_guess(system: DifferenceSystem, local: bool):
-    """The local closed form's shape and b > 0 (from b < 0 the surface blows up), or the
-    threshold mode φ0 and b by :func:`_perturbation_amplitude`; polished by Picard sweeps
-    (E1 node by node, φ rescaled to unit mean, ψ = ζ K[w³]), packed."""
+    """The local closed form (b > 0) or the threshold mode, polished by Picard sweeps, packed."""
     if local:
         phi = _unit_mean(system, np.sqrt(np.maximum(1.0 - system.mesh.y / system.H, 0.0)))
         b = (2.0 / 3.0) ** (2.0 / 3.0) * float(system.g[0]) * system.bagnold
@@ -675,8 +672,7 @@ def _calibration_height(theta_deg, params: STZParameters) -> float:
 
 @functools.lru_cache(maxsize=64)
 def _calibration_deviation(theta_deg, params: STZParameters) -> float:
-    """The local form's largest relative deviation from the nonlocal solve at H_ref in Δ, T, u
-    (max-norm), u(H), T(0), Δ(0); inf on failure."""
+    """The local form's largest relative deviation from the nonlocal solve at H_ref; inf if none."""
     prof = steady_profile(theta_deg, _calibration_height(theta_deg, params), params, 1000,
                           model="nonlocal")
     if not prof.flows:
@@ -770,8 +766,7 @@ def _best_extrapolation(profs, chosen, floor):
 
 
 def _controlled(prof, est, chosen, rtol, what, levels, scheme, solved, method):
-    """The ControlledProfile of ``prof`` under estimate ``est``: status, and the message
-    ``what`` (a format string) filled with the estimate's words."""
+    """``prof`` under estimate ``est``, its message the format ``what`` of the estimate's words."""
     estimate = {name: float(v) for name, v in zip(CONTROLLED, est)}
     met = bool(np.all(est[chosen] <= rtol))
     shown = ", ".join(f"{k} {shown_against(v, rtol)}" for k, v in estimate.items())
@@ -1059,8 +1054,7 @@ def _spectral_fields(level: CollocationSystem, theta_deg, params) -> np.ndarray:
 
 def _spectral_profile(theta_deg, H, params: STZParameters, rtol, chosen, floor, hstop,
                       max_degree, max_iter):
-    """The spectral ControlledProfile (profile None if no level flows): degrees raised until
-    ``chosen`` ≤ rtol."""
+    """Spectral levels of rising degree until ``chosen`` ≤ rtol (profile None if none flows)."""
     decay = decay_length(theta_deg, params)
     defect = gain_defect(theta_deg, H, params)
     start, b_guess, psi_surface = spectral_guess(theta_deg, H, params)
