@@ -2,7 +2,7 @@
 
 Prints, for the spectral collocation of ``stzgran.solvers.steady``:
 
-1. the time of one Newton step (w eliminated, sparse LU by ``scipy.sparse.linalg.splu``)
+1. the time of one Newton step (sparse LU by ``scipy.sparse.linalg.splu``)
    for the layouts of θ = 24°, H = 10, 20, 40 at degrees 12 … 32 per element (best of
    5 × 20 calls, single-threaded BLAS);
 2. the Newton steps (relative max-norm) of every level at rtol 1e-3 (the peer benchmark's

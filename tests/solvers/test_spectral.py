@@ -11,7 +11,7 @@ Claims guarded:
 * it agrees with the finite-difference extrapolation, a different discretisation, within
   the two estimates;
 * ``method`` selects the discretisation, and the cost cap holds;
-* the sparse Newton step (w eliminated, splu) solves J dx = −F of the residual.
+* the sparse Newton step (splu) solves J dx = −F of the residual.
 """
 
 import numpy as np
