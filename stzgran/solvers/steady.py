@@ -860,22 +860,38 @@ class CollocationSystem(Outcome):
         self.size = 3 * m + 1
         # Rows A and B read as errors in ψ (ψ ~ ζ, χ ~ ζ/ℓ).
         kA, kB, ell = 1.0 / self.zeta, self.ell / self.zeta, self.ell
-        # B's rows at the ends and the interfaces: end and continuity conditions.
-        conditions = sparse.lil_matrix((m, 2 * m))
-        conditions[0, [m, 0]] = kB, -1.0 / ell * kB                  # ψ'(0) = ψ/ℓ
-        conditions[m - 1, [2 * m - 1, m - 1]] = kB, 1.0 / ell * kB   # ψ'(H) = −ψ/ℓ
-        for top in off[1:-1] - 1:
-            conditions[top, [top, top + 1]] = kB, -kB                # ψ continuous
-            conditions[top + 1, [m + top + 1, m + top]] = kB, -kB    # ψ' continuous
-        self.interior = conditions.getnnz(axis=1) == 0
+        special = [(0, ((m, 1.0), (0, -1.0 / ell))),                  # ψ'(0) = ψ/ℓ
+                   (m - 1, ((2 * m - 1, 1.0), (m - 1, 1.0 / ell)))]   # ψ'(H) = −ψ/ℓ
+        for e in range(len(self.elements) - 1):
+            top, bottom = off[e + 1] - 1, off[e + 1]
+            special += [(top, ((top, 1.0), (bottom, -1.0))),               # ψ continuous
+                        (bottom, ((m + bottom, 1.0), (m + top, -1.0)))]    # ψ' continuous
+        self.interior = np.ones(m, dtype=bool)
+        self.interior[[row for row, _ in special]] = False
         self._phi_row = np.where(self.interior, self.y_xi * self.zeta / ell ** 2 * kB, 0.0)
-        D = sparse.block_diag([differentiation_matrix(e.n) for e in self.elements])
-        y_xi, keep = sparse.diags(self.y_xi), sparse.diags(self.interior * kB)
-        self._linear = (sparse.bmat([[kA * D, -kA * y_xi], [-keep @ y_xi / ell ** 2, keep @ D]])
-                        + sparse.vstack((sparse.csr_matrix((m, 2 * m)), conditions))).tocsr()
-        self._static = sparse.block_diag((self._linear, sparse.csr_matrix((m + 1, m + 1))))
+        rows, cols, vals = [], [], []
+        for e, el in enumerate(self.elements):
+            D = differentiation_matrix(el.n)
+            block = np.arange(off[e], off[e + 1])
+            r, c = np.meshgrid(block, block, indexing="ij")
+            keep = self.interior[r]                     # B rows replaced by conditions
+            rows += [r.ravel(), m + r[keep]]
+            cols += [c.ravel(), m + c[keep]]
+            vals += [kA * D.ravel(), kB * D[keep]]
+        diag = np.arange(m)
+        inner = diag[self.interior]
+        rows += [diag, m + inner]
+        cols += [m + diag, inner]
+        vals += [-self.y_xi * kA, -self.y_xi[inner] / ell ** 2 * kB]
+        for row, entries in special:
+            rows.append(np.full(len(entries), m + row))
+            cols.append(np.array([col for col, _ in entries]))
+            vals.append(np.array([value * kB for _, value in entries]))
+        self._static = (np.concatenate(rows), np.concatenate(cols), np.concatenate(vals))
+        self._linear = sparse.csr_matrix((self._static[2], self._static[:2]),
+                                         shape=(2 * m, 2 * m))
         # The Jacobian's iterate-dependent entries: B's and C's w columns, C's ψ and b, the mean.
-        diag, last = np.arange(m), np.full(m, 3 * m)
+        last = np.full(m, 3 * m)
         self._varying = (np.concatenate((m + diag, 2 * m + diag, 2 * m + diag, 2 * m + diag,
                                          last)),
                          np.concatenate((2 * m + diag, 2 * m + diag, diag, last, 2 * m + diag)))
@@ -949,10 +965,16 @@ class CollocationSystem(Outcome):
         F[-1] = (self.norm_weights @ phi - self.H) / self.H
         return F
 
-    def _solve(self, matrix, rhs):
-        """Solve by sparse LU; LinAlgError if singular."""
+    def _solve(self, varying, rhs, size):
+        """Solve with the static entries plus ``varying``; LinAlgError if singular."""
+        rows, cols, vals = self._static
+        if varying is not None:
+            rows = np.concatenate((rows, self._varying[0]))
+            cols = np.concatenate((cols, self._varying[1]))
+            vals = np.concatenate((vals, varying))
+        matrix = sparse.csc_matrix((vals, (rows, cols)), shape=(size, size))
         try:
-            return splu(sparse.csc_matrix(matrix)).solve(rhs)
+            return splu(matrix).solve(rhs)
         except RuntimeError as exc:        # SuperLU: "Factor is exactly singular"
             raise np.linalg.LinAlgError(str(exc)) from None
 
@@ -965,9 +987,7 @@ class CollocationSystem(Outcome):
         c_psi = np.where(self.free, -self._phi_coefficient * ww * w / (psi * psi), 0.0)
         varying = np.concatenate((3.0 * ww * self._phi_row, c_w, c_psi, self._b_coefficient * ww,
                                   self.norm_weights * 3.0 * ww / self.H))
-        jacobian = self._static + sparse.csr_matrix((varying, self._varying),
-                                                    shape=(self.size, self.size))
-        return self._solve(jacobian, -F)
+        return self._solve(varying, -F, self.size)
 
     def positive(self, x):
         """The unknowns kept positive: w where σ > 0, and ψ."""
@@ -983,7 +1003,7 @@ class CollocationSystem(Outcome):
     def kernel(self, phi):
         """(ψ, χ) = (ζ K_ℓ[φ], dψ/dy) at the points."""
         m = self.m
-        sol = self._solve(self._linear, np.append(np.zeros(m), -self._phi_row * phi))
+        sol = self._solve(None, np.append(np.zeros(m), -self._phi_row * phi), 2 * m)
         return sol[:m], sol[m:]
 
 
