@@ -138,12 +138,6 @@ class LayerDynamics:
         """State vector from Δ, Λ, T (arrays of shape (N + 1,) or scalars), ω = K_ℓ[ω0]."""
         Delta, Lambda, T = (np.broadcast_to(np.asarray(a, float), (self.n,))
                             for a in (Delta, Lambda, T))
-        if not np.all(np.isfinite([Delta, Lambda, T])):
-            raise InputError("initial Δ, Λ and T must be finite")
-        if np.any(T < 0):
-            raise InputError("initial temperature T must be ≥ 0")
-        if np.any(Lambda < 0):
-            raise InputError("initial STZ density Λ must be ≥ 0")
         chi = Lambda * self.tanh - Delta
         phi = np.sqrt(T)
         source = self.zeta * np.abs(self.strain_rate(chi, phi))
@@ -279,8 +273,7 @@ class EvolveResult(Outcome):
 
 def check_horizon(t_end, n_out) -> None:
     """Refuse ``t_end`` outside [MIN_T_END, MAX_T_END] or ``n_out`` outside [2, MAX_N_OUT]."""
-    if not (isinstance(t_end, (int, float)) and math.isfinite(t_end) and t_end > 0):
-        raise InputError(f"--t-end must be finite and positive, got {t_end!r}")
+    check_positive("--t-end", t_end)
     if not MIN_T_END <= t_end <= MAX_T_END:
         raise InputError(f"--t-end {t_end:g}: use {MIN_T_END:g} ≤ t_end ≤ {MAX_T_END:g}")
     if int(n_out) != n_out or not 2 <= n_out <= MAX_N_OUT:
@@ -336,24 +329,22 @@ def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF", rtol=DEFAULT_R
                           iterations=sol.nfev)
     snaps = [dyn.fields(z0)] + [dyn.fields(z) for z in sol.sol(t_out[1:]).T]
     Zs = sol.sol(t_samples)
-    us, q, rate_rel, maxT = (np.empty(t_samples.size) for _ in range(4))
+    dZs = np.column_stack([dyn.fun(tk, z) for tk, z in zip(t_samples, Zs.T)])
+    chi, _, phi, _ = (a.T for a in dyn.unpack(Zs))  # shape (m, N + 1)
+    dchi, _, dphi, _ = (a.T for a in dyn.unpack(dZs))
     Ec = dyn.params.E0 * dyn.c
-    for k, tk in enumerate(t_samples):
-        chi, _, phi, _ = dyn.unpack(Zs[:, k])
-        dchi, _, dphi, _ = dyn.unpack(dyn.fun(tk, Zs[:, k]))
-        rate = Ec * phi * chi
-        drate = Ec * (dphi * chi + phi * dchi)
-        us[k] = 2.0 * dyn.weights @ rate
-        q[k] = tk * 2.0 * (dyn.weights @ drate) / us[k] if us[k] != 0 else 0.0
-        peak = np.max(np.abs(rate))
-        rate_rel[k] = tk * np.max(np.abs(drate)) / peak if peak > 0 else 0.0
-        maxT[k] = np.max(np.maximum(phi, 0.0)) ** 2
-    chi_s = Zs[_CHI::_NV].T.copy()
-    phi_s = np.maximum(Zs[_PHI::_NV].T, 0.0)
-    rate_s = dyn.strain_rate(chi_s, phi_s)
+    rate = Ec * phi * chi
+    drate = Ec * (dphi * chi + phi * dchi)
+    us = 2.0 * rate @ dyn.weights
+    peak = np.max(np.abs(rate), axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        q = np.where(us != 0, t_samples * 2.0 * (drate @ dyn.weights) / us, 0.0)
+        rate_rel = np.where(peak > 0, t_samples * np.max(np.abs(drate), axis=1) / peak, 0.0)
+    phi_s = np.maximum(phi, 0.0)
+    rate_s = dyn.strain_rate(chi, phi_s)
     peak = np.argmax(np.abs(rate_s), axis=1)
     rows = np.arange(peak.size)
-    resolved = ((np.abs(chi_s[rows, peak]) > RESOLUTION_FACTOR * atol_rel * dyn.tanh)
+    resolved = ((np.abs(chi[rows, peak]) > RESOLUTION_FACTOR * atol_rel * dyn.tanh)
                 & (phi_s[rows, peak] > RESOLUTION_FACTOR * atol_rel * dyn.phi_ref))
     settings = dict(method=method, formulation="fast-omega method of lines",
                     jacobian="scipy finite differences on the block-tridiagonal sparsity",
@@ -361,8 +352,8 @@ def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF", rtol=DEFAULT_R
                     rtol=rtol, atol_rel=atol_rel, tau_rel=dyn.tau_rel, tau=dyn.tau,
                     phi_reg=dyn.phi_reg, t_end=float(t_end), n_out=int(n_out),
                     samples_per_decade=SAMPLES_PER_DECADE)
-    return EvolveResult(t_out, snaps, t_samples, us, q, rate_rel, maxT, rate_s, chi_s,
-                        resolved, Status.CONVERGED, sol.message,
+    return EvolveResult(t_out, snaps, t_samples, us, q, rate_rel, np.max(phi_s, axis=1) ** 2,
+                        rate_s, chi.copy(), resolved, Status.CONVERGED, sol.message,
                         int(sol.nfev), int(sol.njev), int(sol.nlu), int(sol.t.size - 1),
                         settings, dyn)
 
@@ -407,6 +398,7 @@ def classify_arrest(result: EvolveResult) -> ArrestVerdict:
                     surface_velocity_start=float(result.states[0].surface_velocity),
                     surface_velocity_end=float(u[-1]), max_T_end=float(result.max_T[-1]),
                     thresholds=thresholds)
+
     def done(verdict, reason):
         return ArrestVerdict(verdict, reason, evidence)
 
@@ -437,15 +429,14 @@ def classify_arrest(result: EvolveResult) -> ArrestVerdict:
     early = t_a < MIN_WINDOW_START * relax
     cut_short = last < t.size - 1
     if early and steep and same_sign and depth <= DEEP_DECAY and t_a >= DEEP_WINDOW_START * relax:
-        until = ("until it dropped below the integrator's resolution at" if cut_short
-                 else "by t_end =")
+        until = "until below the integrator's resolution at" if cut_short else "by t_end ="
         return done(Verdict.JAMMED, f"u(H) fell to {depth:.2g} of its peak, decaying like "
                     f"t^{qw[-1]:.3g} (faster than t^{Q_JAM:g}), {until} {t_b / relax:.3g} "
-                    "relaxation times: a deep, fast arrest no flowing layer shows")
+                    "relaxation times: a deep, fast arrest")
     if early and cut_short:
         return done(Verdict.UNDECIDED, f"the strain rate fell below the integrator's resolution "
-                    f"at {t_b / relax:.3g} relaxation times, before a verdict window could start "
-                    f"at {MIN_WINDOW_START:g}; lower atol_rel")
+                    f"at {t_b / relax:.3g} relaxation times, before the window could start at "
+                    f"{MIN_WINDOW_START:g}; lower atol_rel")
     if early:
         return done(Verdict.UNDECIDED, f"horizon too short: the window starts at "
                     f"{t_a / relax:.3g} relaxation times, fewer than {MIN_WINDOW_START:g}; "
@@ -454,22 +445,17 @@ def classify_arrest(result: EvolveResult) -> ArrestVerdict:
         return done(Verdict.UNDECIDED, "the surface velocity changes sign in the window")
     if steep:
         return done(Verdict.JAMMED, f"u(H) decays like t^{qw[-1]:.2f} at the end, faster than "
-                    f"t^{Q_JAM:g} over the whole window and not recovering: past the marginal "
-                    "law u ∝ 1/t, on the jamming branch (T ~ 1/t², u ~ t⁻³ asymptotically)")
+                    f"t^{Q_JAM:g} over the whole window: the jamming branch (u ~ t⁻³)")
     if (abs(qw[-1]) <= Q_FLOW and rw[-1] <= Q_FLOW
             and abs(qw[-1]) <= abs(qw[0]) + SETTLED_SLACK and rw[-1] <= rw[0] + SETTLED_SLACK):
         return done(Verdict.FLOWING, f"u(H) = {uw[-1]:.4g} and the strain-rate profile change "
-                    f"by less than {Q_FLOW:g} per e-fold of time at t_end, and less and less: "
-                    "a steady flow")
+                    f"by less than {Q_FLOW:g} per e-fold of time, decreasingly: a steady flow")
     if (Q_LEVEL <= qw[-1] <= 0.0 and qw[-1] - qw[0] >= RISE_MIN
             and np.all(np.diff(qw) >= -TREND_SLACK)):
         return done(Verdict.FLOWING, f"the decay of u(H) slows from t^{qw[0]:.2f} to "
-                    f"t^{qw[-1]:.2f} across the window: slower than the marginal law u ∝ 1/t "
-                    f"by more than {Q_LEVEL + 1:g} and levelling off towards a steady flow")
-    return done(Verdict.UNDECIDED, f"u(H) decays like t^{qw[-1]:.3g} at the end (between "
-                f"t^{Q_JAM:g}, jamming, and steady, |q| ≤ {Q_FLOW:g}); the horizon is too "
-                "short to tell, raise t_end")
-
+                    f"t^{qw[-1]:.2f}, levelling off towards a steady flow")
+    return done(Verdict.UNDECIDED, f"u(H) decays like t^{qw[-1]:.3g} at the end, between "
+                f"jamming (t^{Q_JAM:g}) and steady (|q| ≤ {Q_FLOW:g}); raise t_end")
 
 def jamming_front(result: EvolveResult, level=1e-2, heights=(0.0, 0.25, 0.5, 0.75)):
     """When the distance to yield χ/tanh μζ first falls below ``level`` at given heights.
