@@ -236,15 +236,11 @@ def initial_fields(dyn: LayerDynamics, init: str, *, Lambda0=1.0, H0=None, theta
             raise SolverError(f"steady solver for the initial state: {source.message}",
                               status=source.status, iterations=source.iterations,
                               residual=source.residual)
-    y0, H0 = np.asarray(source.y, float), float(source.H)
-    delta0, T0 = np.asarray(source.Delta, float), np.asarray(source.T, float)
-    if not np.all(np.isfinite(delta0)):
-        raise InputError("the source profile has no Δ (it is jammed); choose a flowing one")
-    x = dyn.y / dyn.H
+    x, x0 = dyn.y / dyn.H, np.asarray(source.y, float) / float(source.H)
     scale = float(shear_stress(0.0, dyn.H, dyn.theta_deg)
-                  / shear_stress(0.0, H0, float(source.theta_deg)))
-    return (np.interp(x, y0 / H0, delta0), Lambda0,
-            np.maximum(np.interp(x, y0 / H0, T0), 0.0) * scale, source)
+                  / shear_stress(0.0, float(source.H), float(source.theta_deg)))
+    return (np.interp(x, x0, source.Delta), Lambda0,
+            np.maximum(np.interp(x, x0, source.T), 0.0) * scale, source)
 
 
 @dataclass(frozen=True)

@@ -24,12 +24,12 @@ def _rate(omega, g, s, c, gamma):
     w = np.minimum(np.sqrt(rhs), np.cbrt(rhs / np.maximum(q, 1e-300)))
     for _ in range(40):  # Newton, monotone from the upper bound
         dfw = 2.0 * w + 3.0 * q * w * w
-        step = np.where(dfw > 0, (w * w + q * w ** 3 - rhs) / np.where(dfw > 0, dfw, 1.0), 0.0)
+        step = np.divide(w * w + q * w ** 3 - rhs, dfw, out=np.zeros_like(w), where=dfw > 0)
         w = w - step
         if np.max(np.abs(step)) <= 1e-16 * max(1.0, float(np.max(w))):
             break
     dfw = 2.0 * w + 3.0 * q * w * w
-    dw = np.where(dfw > 0, (q / omega) * w ** 3 / np.where(dfw > 0, dfw, 1.0), 0.0)
+    dw = np.divide((q / omega) * w ** 3, dfw, out=np.zeros_like(w), where=dfw > 0)
     return w ** 3, 3.0 * w * w * dw
 
 

@@ -25,6 +25,7 @@ except ImportError as exc:  # pragma: no cover - mpmath ships with the test extr
 
 from stzgran.model import check_rates, hstop_exact, linear_gain, stress_ratio
 from stzgran.parameters import STZParameters, check_positive
+from stzgran.solvers.steady import positive_cubic_root
 from stzgran.status import InputError, Outcome, Status, shown_against
 
 #: Refinement ladder: (nodes per element p, surface grading ratio in t, base ratio in y).
@@ -74,16 +75,7 @@ def _local_relations(prob: _Problem, psi, b, g):
     gp = prob.gamma * psi
     beta1 = np.cbrt(gp) ** 2 / (g * prob.cosh)
     beta, tau = b * beta1, prob.tau
-    # m³ + β m² = τ by Newton from an upper bound (monotone; quadratic near the root).
-    with np.errstate(divide="ignore", invalid="ignore"):
-        up_pos = np.minimum(np.cbrt(tau), np.where(beta > 0, np.sqrt(tau / beta), np.inf))
-    m = np.where(beta >= 0, up_pos, -beta + np.cbrt(tau))
-    for _ in range(200):
-        step = (m * m * (m + beta) - tau) / (m * (3.0 * m + 2.0 * beta))
-        m = m - step
-        if np.all(np.abs(step) <= 1e-9 * m):
-            m = m - (m * m * (m + beta) - tau) / (m * (3.0 * m + 2.0 * beta))
-            break
+    m = positive_cubic_root(beta, 1.0, tau)  # m³ + β m² = τ
     delta = beta * m * m
     dd = 3.0 * m ** 3 / (3.0 * m + 2.0 * beta)  # ∂δ/∂β
     dG_dpsi = prob.gamma * (delta + (2.0 / 3.0) * beta * dd)
@@ -148,17 +140,11 @@ class _Mesh:
 @functools.lru_cache(maxsize=None)
 def _gauss(p):
     """Gauss–Legendre nodes and weights on [−1, 1], polished in 40 digits."""
-    xs, ws = [], []
     with mpmath.workdps(40):
-        for x0 in np.polynomial.legendre.leggauss(p)[0]:
-            r = mpmath.mpf(x0)
-            for _ in range(3):
-                r -= mpmath.legendre(p, r) / mpmath.diff(lambda u: mpmath.legendre(p, u), r)
-            dp = mpmath.diff(lambda u: mpmath.legendre(p, u), r)
-            xs.append(float(r))
-            ws.append(float(2 / ((1 - r * r) * dp * dp)))
-    return np.array(xs), np.array(ws)
-
+        P = functools.partial(mpmath.legendre, p)
+        roots = [mpmath.findroot(P, mpmath.mpf(x0)) for x0 in np.polynomial.legendre.leggauss(p)[0]]
+        weights = [2 / ((1 - r * r) * mpmath.diff(P, r) ** 2) for r in roots]
+    return np.array(roots, dtype=float), np.array(weights, dtype=float)
 
 def _capped(edges, width):
     out = [edges[0]]
