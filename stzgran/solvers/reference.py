@@ -25,7 +25,7 @@ except ImportError as exc:  # pragma: no cover - mpmath ships with the test extr
 
 from stzgran.model import check_rates, hstop_exact, linear_gain, stress_ratio
 from stzgran.parameters import STZParameters, check_positive
-from stzgran.solvers.steady import positive_cubic_root
+from stzgran.solvers.steady import SCALARS, positive_cubic_root
 from stzgran.status import InputError, Outcome, Status, shown_against
 
 #: Refinement ladder: (nodes per element p, surface grading ratio in t, base ratio in y).
@@ -40,7 +40,6 @@ _BREAKS = np.array([0.0, 0.5, 1.0, 2.0, 3.0, 4.5, 6.5, 9.0, 12.0, 16.0, 21.0, 27
                     34.0, 42.0, 50.0])
 #: Beyond this many ℓ the kernel is below e^{-50} ≈ 2e-22 and is dropped.
 _CUTOFF = 50.0
-_QUANTITIES = ("u_surface", "T_base", "Delta_base")
 
 
 #: The constants of the problem (2) at (θ, H).
@@ -146,6 +145,7 @@ def _gauss(p):
         weights = [2 / ((1 - r * r) * mpmath.diff(P, r) ** 2) for r in roots]
     return np.array(roots, dtype=float), np.array(weights, dtype=float)
 
+
 def _capped(edges, width):
     out = [edges[0]]
     for x in edges[1:]:
@@ -245,7 +245,7 @@ def _interpolate(mesh: _Mesh, values, t, s, element=None):
     """Element-wise polynomial interpolant of nodal values at points (t, s = 1 − t)."""
     t, s = np.asarray(t, dtype=float), np.asarray(s, dtype=float)
     e = (np.clip(np.searchsorted(mesh.t_edges, t, side="right") - 1, 0, mesh.elements - 1)
-         if element is None else np.full(t.shape, element))
+         if element is None else np.broadcast_to(element, t.shape))
     out = np.empty_like(t)
     for k in np.unique(e):
         sel = e == k
@@ -262,17 +262,15 @@ def _integral_from_base(mesh: _Mesh, phi_nodes, pts: _Points):
     e = np.clip(np.searchsorted(mesh.t_edges, pts.t, side="right") - 1, 0, mesh.elements - 1)
     per_element = (mesh.q * phi_nodes).reshape(mesh.elements, mesh.p).sum(axis=1)
     below = np.append(np.cumsum(per_element[::-1])[::-1][1:], 0.0)   # elements k+1 … end
+    upper = mesh.upper(e)
+    v0 = np.where(upper, pts.t, pts.s)[:, None]
+    v1 = np.where(upper, mesh.t_edges[e + 1], mesh.s_edges[e + 1])[:, None]
     xg, wg = _gauss(mesh.p)
-    out = np.empty_like(pts.t)
-    for i, k in enumerate(e):
-        upper = mesh.upper(k)
-        v0, v1 = (pts.t if upper else pts.s)[i], mesh.ends(k)[1]
-        vq = 0.5 * (v0 + v1) + 0.5 * (v1 - v0) * xg
-        tq, sq = (vq, 1.0 - vq) if upper else (1.0 - vq, vq)
-        vals = _interpolate(mesh, phi_nodes, tq, sq, element=k)
-        out[i] = below[k] + np.sum(0.5 * abs(v1 - v0) * wg * 2.0 * mesh.H * tq * vals)
-    return out
-
+    vq = 0.5 * (v0 + v1) + 0.5 * (v1 - v0) * xg
+    tq = np.where(upper[:, None], vq, 1.0 - vq)
+    vals = _interpolate(mesh, phi_nodes, tq, np.where(upper[:, None], 1.0 - vq, vq),
+                        element=e[:, None])
+    return below[e] + np.sum(0.5 * np.abs(v1 - v0) * wg * 2.0 * mesh.H * tq * vals, axis=1)
 
 #: One rung: mesh, χ at the nodes, b, Newton iterations and residual.
 _Level = namedtuple("_Level", "mesh chi b iterations residual")
@@ -418,7 +416,7 @@ def reference_profile(theta_deg, H, params: STZParameters, *, digits: int = 12,
     prob = _problem(theta_deg, H, params)
     target = 10.0 ** (-digits)
     rungs, level = [], None
-    estimate = dict.fromkeys(_QUANTITIES, math.inf)
+    estimate = dict.fromkeys(SCALARS, math.inf)
     ends = _points(H, [0.0, 1.0], [1.0, 0.0])
     for spec in ladder:
         mesh = _mesh(H, prob.ell, *spec)
@@ -440,11 +438,11 @@ def reference_profile(theta_deg, H, params: STZParameters, *, digits: int = 12,
         rungs.append({"p": spec[0], "N": mesh.nodes.t.size, "elements": mesh.elements, **vals,
                       "newton_iterations": level.iterations, "newton_residual": level.residual})
         if level.residual > _RESIDUAL_TOL:
-            estimate = dict.fromkeys(_QUANTITIES, math.inf)
+            estimate = dict.fromkeys(SCALARS, math.inf)
             break
         if len(rungs) >= 2:  # floored at a few ulps of the assembled sums
             estimate = {k: max(abs(vals[k] - rungs[-2][k]) / abs(vals[k]), 2e-15)
-                        for k in _QUANTITIES}
+                        for k in SCALARS}
             if max(estimate.values()) <= target:
                 break
     worst = max(estimate.values())
