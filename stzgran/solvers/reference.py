@@ -289,7 +289,7 @@ def _residual(prob, W, e1, g, chi, b, jac=False):
 
 
 def _newton(prob, mesh, W, e1, g, chi, b):
-    """Damped chord-Newton on (2) bordered by ⟨e1, χ⟩ = 0; returns (χ, b, iterations, |R|)."""
+    """Damped Newton on (2) bordered by ⟨e1, χ⟩ = 0; returns (χ, b, iterations, |R|)."""
     n = chi.size
     row = mesh.q * e1 / np.dot(mesh.q, e1 * e1)
     M = np.zeros((n + 1, n + 1))
@@ -298,16 +298,10 @@ def _newton(prob, mesh, W, e1, g, chi, b):
     def norm(R, c):
         return max(np.max(np.abs(R)), abs(c))
 
-    R, psi = _residual(prob, W, e1, g, chi, b)
-    res, lu = norm(R, row @ chi), None
+    res = norm(_residual(prob, W, e1, g, chi, b)[0], row @ chi)
     for it in range(1, _NEWTON_MAX + 1):
-        fresh = lu is None
-        if fresh:
-            R, psi, J, dG_db = _residual(prob, W, e1, g, chi, b, jac=True)
-            M[:n, :n] = J
-            M[:n, n] = dG_db
-            lu = splu(csc_matrix(M))
-        step = lu.solve(-np.append(R, row @ chi))
+        R, _, M[:n, :n], M[:n, n] = _residual(prob, W, e1, g, chi, b, jac=True)
+        step = splu(csc_matrix(M)).solve(-np.append(R, row @ chi))
         lam = 1.0
         while lam > 1e-6:
             chi_n, b_n = chi + lam * step[:n], b + lam * step[n]
@@ -316,20 +310,14 @@ def _newton(prob, mesh, W, e1, g, chi, b):
             if np.all(psi_n > 0) and np.all(np.isfinite(R_n)) and res_n < (1 - 1e-4 * lam) * res:
                 break
             lam *= 0.5
-        else:
-            if fresh:           # no descent even along the Newton direction: converged
-                return chi, b, it, res
-            lu = None
-            continue
+        else:  # no descent even along the Newton direction: converged
+            return chi, b, it, res
         small = (np.max(np.abs(lam * step[:n])) <= _NEWTON_STEP_TOL * np.max(np.abs(e1 + chi_n))
                  and abs(lam * step[n]) <= _NEWTON_STEP_TOL * abs(b_n))
-        if lam < 1.0 or res_n > 0.1 * res:
-            lu = None
-        chi, b, R, res = chi_n, b_n, R_n, res_n
+        chi, b, res = chi_n, b_n, res_n
         if small or res == 0.0:
             return chi, b, it, res
     return chi, b, _NEWTON_MAX, res
-
 
 def _fields(prob: _Problem, level: _Level, pts: _Points):
     """φ, ψ, Δ and T at points (Nyström interpolation)."""
