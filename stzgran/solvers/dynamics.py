@@ -441,17 +441,20 @@ def classify_arrest(result: EvolveResult) -> ArrestVerdict:
         return done(Verdict.UNDECIDED, "the surface velocity changes sign in the window")
     if steep:
         return done(Verdict.JAMMED, f"u(H) decays like t^{qw[-1]:.2f} at the end, faster than "
-                    f"t^{Q_JAM:g} over the whole window: the jamming branch (u ~ t⁻³)")
+                    f"t^{Q_JAM:g} over the whole window, not recovering: the jamming branch "
+                    "(u ~ t⁻³)")
     if (abs(qw[-1]) <= Q_FLOW and rw[-1] <= Q_FLOW
             and abs(qw[-1]) <= abs(qw[0]) + SETTLED_SLACK and rw[-1] <= rw[0] + SETTLED_SLACK):
         return done(Verdict.FLOWING, f"u(H) = {uw[-1]:.4g} and the strain-rate profile change "
-                    f"by less than {Q_FLOW:g} per e-fold of time, decreasingly: a steady flow")
+                    f"by less than {Q_FLOW:g} per e-fold of time at t_end, decreasingly: a "
+                    "steady flow")
     if (Q_LEVEL <= qw[-1] <= 0.0 and qw[-1] - qw[0] >= RISE_MIN
             and np.all(np.diff(qw) >= -TREND_SLACK)):
         return done(Verdict.FLOWING, f"the decay of u(H) slows from t^{qw[0]:.2f} to "
-                    f"t^{qw[-1]:.2f}, levelling off towards a steady flow")
+                    f"t^{qw[-1]:.2f} (above t^{Q_LEVEL:g}), levelling off towards a steady flow")
     return done(Verdict.UNDECIDED, f"u(H) decays like t^{qw[-1]:.3g} at the end, between "
                 f"jamming (t^{Q_JAM:g}) and steady (|q| ≤ {Q_FLOW:g}); raise t_end")
+
 
 def jamming_front(result: EvolveResult, level=1e-2, heights=(0.0, 0.25, 0.5, 0.75)):
     """When the distance to yield χ/tanh μζ first falls below ``level`` at given heights.
