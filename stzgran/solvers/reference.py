@@ -25,6 +25,7 @@ except ImportError as exc:  # pragma: no cover - mpmath ships with the test extr
 
 from stzgran.model import check_rates, hstop_exact, linear_gain, stress_ratio
 from stzgran.parameters import STZParameters, check_positive
+from stzgran.solvers.steady import SCALARS, positive_cubic_root
 from stzgran.status import InputError, Outcome, Status, shown_against
 
 #: Refinement ladder: (nodes per element p, surface grading ratio in t, base ratio in y).
@@ -39,7 +40,6 @@ _BREAKS = np.array([0.0, 0.5, 1.0, 2.0, 3.0, 4.5, 6.5, 9.0, 12.0, 16.0, 21.0, 27
                     34.0, 42.0, 50.0])
 #: Beyond this many ℓ the kernel is below e^{-50} ≈ 2e-22 and is dropped.
 _CUTOFF = 50.0
-_QUANTITIES = ("u_surface", "T_base", "Delta_base")
 
 
 #: The constants of the problem (2) at (θ, H).
@@ -74,16 +74,7 @@ def _local_relations(prob: _Problem, psi, b, g):
     gp = prob.gamma * psi
     beta1 = np.cbrt(gp) ** 2 / (g * prob.cosh)
     beta, tau = b * beta1, prob.tau
-    # m³ + β m² = τ by Newton from an upper bound (monotone; quadratic near the root).
-    with np.errstate(divide="ignore", invalid="ignore"):
-        up_pos = np.minimum(np.cbrt(tau), np.where(beta > 0, np.sqrt(tau / beta), np.inf))
-    m = np.where(beta >= 0, up_pos, -beta + np.cbrt(tau))
-    for _ in range(200):
-        step = (m * m * (m + beta) - tau) / (m * (3.0 * m + 2.0 * beta))
-        m = m - step
-        if np.all(np.abs(step) <= 1e-9 * m):
-            m = m - (m * m * (m + beta) - tau) / (m * (3.0 * m + 2.0 * beta))
-            break
+    m = positive_cubic_root(beta, 1.0, tau)  # m³ + β m² = τ
     delta = beta * m * m
     dd = 3.0 * m ** 3 / (3.0 * m + 2.0 * beta)  # ∂δ/∂β
     dG_dpsi = prob.gamma * (delta + (2.0 / 3.0) * beta * dd)
@@ -148,16 +139,11 @@ class _Mesh:
 @functools.lru_cache(maxsize=None)
 def _gauss(p):
     """Gauss–Legendre nodes and weights on [−1, 1], polished in 40 digits."""
-    xs, ws = [], []
     with mpmath.workdps(40):
-        for x0 in np.polynomial.legendre.leggauss(p)[0]:
-            r = mpmath.mpf(x0)
-            for _ in range(3):
-                r -= mpmath.legendre(p, r) / mpmath.diff(lambda u: mpmath.legendre(p, u), r)
-            dp = mpmath.diff(lambda u: mpmath.legendre(p, u), r)
-            xs.append(float(r))
-            ws.append(float(2 / ((1 - r * r) * dp * dp)))
-    return np.array(xs), np.array(ws)
+        P = functools.partial(mpmath.legendre, p)
+        roots = [mpmath.findroot(P, mpmath.mpf(x0)) for x0 in np.polynomial.legendre.leggauss(p)[0]]
+        weights = [2 / ((1 - r * r) * mpmath.diff(P, r) ** 2) for r in roots]
+    return np.array(roots, dtype=float), np.array(weights, dtype=float)
 
 
 def _capped(edges, width):
@@ -259,7 +245,7 @@ def _interpolate(mesh: _Mesh, values, t, s, element=None):
     """Element-wise polynomial interpolant of nodal values at points (t, s = 1 − t)."""
     t, s = np.asarray(t, dtype=float), np.asarray(s, dtype=float)
     e = (np.clip(np.searchsorted(mesh.t_edges, t, side="right") - 1, 0, mesh.elements - 1)
-         if element is None else np.full(t.shape, element))
+         if element is None else np.broadcast_to(element, t.shape))
     out = np.empty_like(t)
     for k in np.unique(e):
         sel = e == k
@@ -276,17 +262,15 @@ def _integral_from_base(mesh: _Mesh, phi_nodes, pts: _Points):
     e = np.clip(np.searchsorted(mesh.t_edges, pts.t, side="right") - 1, 0, mesh.elements - 1)
     per_element = (mesh.q * phi_nodes).reshape(mesh.elements, mesh.p).sum(axis=1)
     below = np.append(np.cumsum(per_element[::-1])[::-1][1:], 0.0)   # elements k+1 … end
+    upper = mesh.upper(e)
+    v0 = np.where(upper, pts.t, pts.s)[:, None]
+    v1 = np.where(upper, mesh.t_edges[e + 1], mesh.s_edges[e + 1])[:, None]
     xg, wg = _gauss(mesh.p)
-    out = np.empty_like(pts.t)
-    for i, k in enumerate(e):
-        upper = mesh.upper(k)
-        v0, v1 = (pts.t if upper else pts.s)[i], mesh.ends(k)[1]
-        vq = 0.5 * (v0 + v1) + 0.5 * (v1 - v0) * xg
-        tq, sq = (vq, 1.0 - vq) if upper else (1.0 - vq, vq)
-        vals = _interpolate(mesh, phi_nodes, tq, sq, element=k)
-        out[i] = below[k] + np.sum(0.5 * abs(v1 - v0) * wg * 2.0 * mesh.H * tq * vals)
-    return out
-
+    vq = 0.5 * (v0 + v1) + 0.5 * (v1 - v0) * xg
+    tq = np.where(upper[:, None], vq, 1.0 - vq)
+    vals = _interpolate(mesh, phi_nodes, tq, np.where(upper[:, None], 1.0 - vq, vq),
+                        element=e[:, None])
+    return below[e] + np.sum(0.5 * np.abs(v1 - v0) * wg * 2.0 * mesh.H * tq * vals, axis=1)
 
 #: One rung: mesh, χ at the nodes, b, Newton iterations and residual.
 _Level = namedtuple("_Level", "mesh chi b iterations residual")
@@ -305,7 +289,7 @@ def _residual(prob, W, e1, g, chi, b, jac=False):
 
 
 def _newton(prob, mesh, W, e1, g, chi, b):
-    """Damped chord-Newton on (2) bordered by ⟨e1, χ⟩ = 0; returns (χ, b, iterations, |R|)."""
+    """Damped Newton on (2) bordered by ⟨e1, χ⟩ = 0; returns (χ, b, iterations, |R|)."""
     n = chi.size
     row = mesh.q * e1 / np.dot(mesh.q, e1 * e1)
     M = np.zeros((n + 1, n + 1))
@@ -314,16 +298,10 @@ def _newton(prob, mesh, W, e1, g, chi, b):
     def norm(R, c):
         return max(np.max(np.abs(R)), abs(c))
 
-    R, psi = _residual(prob, W, e1, g, chi, b)
-    res, lu = norm(R, row @ chi), None
+    res = norm(_residual(prob, W, e1, g, chi, b)[0], row @ chi)
     for it in range(1, _NEWTON_MAX + 1):
-        fresh = lu is None
-        if fresh:
-            R, psi, J, dG_db = _residual(prob, W, e1, g, chi, b, jac=True)
-            M[:n, :n] = J
-            M[:n, n] = dG_db
-            lu = splu(csc_matrix(M))
-        step = lu.solve(-np.append(R, row @ chi))
+        R, _, M[:n, :n], M[:n, n] = _residual(prob, W, e1, g, chi, b, jac=True)
+        step = splu(csc_matrix(M)).solve(-np.append(R, row @ chi))
         lam = 1.0
         while lam > 1e-6:
             chi_n, b_n = chi + lam * step[:n], b + lam * step[n]
@@ -332,20 +310,14 @@ def _newton(prob, mesh, W, e1, g, chi, b):
             if np.all(psi_n > 0) and np.all(np.isfinite(R_n)) and res_n < (1 - 1e-4 * lam) * res:
                 break
             lam *= 0.5
-        else:
-            if fresh:           # no descent even along the Newton direction: converged
-                return chi, b, it, res
-            lu = None
-            continue
+        else:  # no descent even along the Newton direction: converged
+            return chi, b, it, res
         small = (np.max(np.abs(lam * step[:n])) <= _NEWTON_STEP_TOL * np.max(np.abs(e1 + chi_n))
                  and abs(lam * step[n]) <= _NEWTON_STEP_TOL * abs(b_n))
-        if lam < 1.0 or res_n > 0.1 * res:
-            lu = None
-        chi, b, R, res = chi_n, b_n, R_n, res_n
+        chi, b, res = chi_n, b_n, res_n
         if small or res == 0.0:
             return chi, b, it, res
     return chi, b, _NEWTON_MAX, res
-
 
 def _fields(prob: _Problem, level: _Level, pts: _Points):
     """φ, ψ, Δ and T at points (Nyström interpolation)."""
@@ -432,7 +404,7 @@ def reference_profile(theta_deg, H, params: STZParameters, *, digits: int = 12,
     prob = _problem(theta_deg, H, params)
     target = 10.0 ** (-digits)
     rungs, level = [], None
-    estimate = dict.fromkeys(_QUANTITIES, math.inf)
+    estimate = dict.fromkeys(SCALARS, math.inf)
     ends = _points(H, [0.0, 1.0], [1.0, 0.0])
     for spec in ladder:
         mesh = _mesh(H, prob.ell, *spec)
@@ -454,11 +426,11 @@ def reference_profile(theta_deg, H, params: STZParameters, *, digits: int = 12,
         rungs.append({"p": spec[0], "N": mesh.nodes.t.size, "elements": mesh.elements, **vals,
                       "newton_iterations": level.iterations, "newton_residual": level.residual})
         if level.residual > _RESIDUAL_TOL:
-            estimate = dict.fromkeys(_QUANTITIES, math.inf)
+            estimate = dict.fromkeys(SCALARS, math.inf)
             break
         if len(rungs) >= 2:  # floored at a few ulps of the assembled sums
             estimate = {k: max(abs(vals[k] - rungs[-2][k]) / abs(vals[k]), 2e-15)
-                        for k in _QUANTITIES}
+                        for k in SCALARS}
             if max(estimate.values()) <= target:
                 break
     worst = max(estimate.values())
