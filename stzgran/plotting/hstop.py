@@ -14,6 +14,8 @@ from stzgran.plotting.figures import (LEGEND_SIZE, FigureText, agg_pyplot, draw_
 THETA_MARGIN, H_MARGIN = 0.5, 1.25
 #: A reference table this many decades from the curve (another unit) is not drawn.
 TABLE_DECADES_APART = 6.0
+#: Mantissas of the plain ticks of a short log H axis.
+MANTISSAS = (1.0, 1.5, 2.0, 3.0, 5.0, 7.0)
 
 
 def _table_apart(hstops, table) -> float:
@@ -31,9 +33,7 @@ def hstop_figure_text(thetas, hstops, rel_errors, coulomb_angle_deg, params, met
     """Title and caption of ``hstop.png`` (arrays of shape (n,), inf at θ ≤ Φ); ``missed``:
     the angles above ``rtol``, ``missed_words`` their statuses."""
     h = np.asarray(hstops, dtype=float)
-    err = np.asarray(rel_errors, dtype=float)
     finite = np.isfinite(h)
-    n_jam = int(np.sum(np.isinf(h)))
     title = (f"Jamming phase diagram H_stop(θ), {method} method (γ = {params.gamma:g}, "
              f"μ = {params.mu:g}, ℓ = {params.ell:g}): Φ = {coulomb_angle_deg:.3f}°")
     parts = []
@@ -42,14 +42,14 @@ def hstop_figure_text(thetas, hstops, rel_errors, coulomb_angle_deg, params, met
         parts.append(f"{int(finite.sum())} angle(s) from {th.min():g}° to {th.max():g}° "
                      f"with H_stop from {h[finite].min():.4g} to {h[finite].max():.4g}: a "
                      "layer flows above the curve and jams below it; error bars: each "
-                     f"value's estimated error (largest {np.nanmax(err[finite]):.2g} "
-                     "relative)")
+                     "value's estimated error (largest "
+                     f"{np.nanmax(np.asarray(rel_errors, dtype=float)[finite]):.2g} relative)")
     if len(missed):
         parts.append(f"{len(missed)} angle(s) from {min(missed):g}° to {max(missed):g}° "
                      f"with an estimate above rtol {rtol:g} ({missed_words})")
-    if n_jam:
-        parts.append(f"{n_jam} angle(s) at or below Φ (shaded), where no layer flows at "
-                     "any height (H_stop = ∞)")
+    if np.isinf(h).any():
+        parts.append(f"{int(np.isinf(h).sum())} angle(s) at or below Φ (shaded), where no "
+                     "layer flows at any height (H_stop = ∞)")
     if table is not None:
         apart = _table_apart(h, table)
         parts.append(f"squares: {table.label}" if apart <= TABLE_DECADES_APART else
@@ -71,8 +71,8 @@ def plot_hstop(thetas, hstops, coulomb_angle_deg: float, params, method: str,
     if table is not None and _table_apart(hstops, table) > TABLE_DECADES_APART:
         table = None
     h = hstops[finite]
-    err = np.zeros(h.size) if rel_errors is None else np.asarray(rel_errors, dtype=float)[finite]
-    err = np.nan_to_num(err)
+    err = np.nan_to_num(np.asarray(0.0 if rel_errors is None else rel_errors, dtype=float))
+    err = np.broadcast_to(err, hstops.shape)[finite]
     shown = [*h, *(h * (1.0 + err))]
     if h.size:
         ax.errorbar(thetas[finite], h, yerr=np.vstack([h - h / (1.0 + err), h * err]),
@@ -87,12 +87,18 @@ def plot_hstop(thetas, hstops, coulomb_angle_deg: float, params, method: str,
     ax.axvline(coulomb_angle_deg, color="0.3", ls="--", lw=1,
                label=f"Φ = {coulomb_angle_deg:.3f}° (asymptote: H_stop → ∞; no layer "
                      "flows at θ ≤ Φ)")
-    n_jammed = int(np.sum(np.isinf(hstops)))
-    if n_jammed:
-        ax.text(0.02, 0.03, f"{n_jammed} angle(s) ≤ Φ: no layer flows (H_stop = ∞)",
-                transform=ax.transAxes, fontsize=8, color="0.3")
     ax.set_yscale("log")
-    _h_axis(ax, shown)
+    v = np.asarray([x for x in shown if math.isfinite(x) and x > 0], dtype=float)
+    if v.size:
+        lo, hi = v.min() / H_MARGIN, v.max() * H_MARGIN
+        ax.set_ylim(lo, hi)
+        if math.log10(hi / lo) < 2.0:   # a short axis: plain ticks at round mantissas
+            k0, k1 = math.floor(math.log10(lo)), math.ceil(math.log10(hi))
+            ticks = [m * 10.0 ** k for k in range(k0, k1 + 1) for m in MANTISSAS
+                     if lo <= m * 10.0 ** k <= hi]
+            if len(ticks) < 3:
+                ticks = sorted({float(f"{t:.2g}") for t in np.geomspace(lo, hi, 5)[1:-1]})
+            plain_log_ticks(ax.yaxis, spaced(ticks))
     ax.set_xlabel("inclination θ (degrees)")
     ax.set_ylabel("H_stop (unit of ℓ)")
     angles = [coulomb_angle_deg, *thetas, *(table.theta_deg if table is not None else [])]
@@ -107,18 +113,3 @@ def plot_hstop(thetas, hstops, coulomb_angle_deg: float, params, method: str,
     fig.tight_layout()
     return fig
 
-
-def _h_axis(ax, values) -> None:
-    """Limits of the log H axis from every value drawn; plain round ticks on a short one."""
-    v = np.asarray([x for x in values if math.isfinite(x) and x > 0], dtype=float)
-    if v.size == 0:
-        return
-    lo, hi = v.min() / H_MARGIN, v.max() * H_MARGIN
-    ax.set_ylim(lo, hi)
-    if math.log10(hi / lo) < 2.0:  # a short axis: plain ticks at round mantissas
-        k0, k1 = math.floor(math.log10(lo)), math.ceil(math.log10(hi))
-        ticks = [m * 10.0 ** k for k in range(k0, k1 + 1) for m in (1.0, 1.5, 2.0, 3.0, 5.0, 7.0)
-                 if lo <= m * 10.0 ** k <= hi]
-        if len(ticks) < 3:
-            ticks = sorted({float(f"{t:.2g}") for t in np.geomspace(lo, hi, 5)[1:-1]})
-        plain_log_ticks(ax.yaxis, spaced(ticks))

@@ -7,7 +7,7 @@ from __future__ import annotations
 import math
 import numbers
 from collections import namedtuple
-from dataclasses import asdict, dataclass, replace
+from dataclasses import dataclass, replace
 from typing import Callable
 
 import numpy as np
@@ -56,10 +56,6 @@ class HstopResult(Outcome):
     evaluations: int
     iterations: int
     message: str
-
-    def to_dict(self) -> dict:
-        """The fields, for a CSV row or a JSON sidecar."""
-        return asdict(self)
 
 
 #: A named relative part of an error estimate; ``falls_with_N`` if a finer mesh lowers it.
@@ -144,21 +140,17 @@ def find_threshold(f: Callable[[float], float], guess: float, rtol: float = 1e-8
     try:
         a = b = math.log(guess)
         step = math.log(factor) * (-1.0 if g(a) > 0 else 1.0)
-        for _ in range(max_expansions):
-            if g(a) == 0.0:
-                lo = hi = math.exp(a)
-                return result(lo, Status.CONVERGED, "predicate is zero", EPS)
-            b = a + step
+        for _ in range(max_expansions + 1):     # the guess, then each expansion
             if g(b) == 0.0:     # brentq would return at once, with no iteration count
                 lo = hi = math.exp(b)
                 return result(lo, Status.CONVERGED, "predicate is zero", EPS)
             if (g(b) > 0) != (g(a) > 0):
                 break
-            a = b
+            a, b = b, b + step
         else:
             return result(math.nan, Status.NO_BRACKET,
                           f"no sign change: the layer {'jams' if step > 0 else 'flows'} at "
-                          f"every H from {guess:.6g} to {math.exp(b):.6g} "
+                          f"every H from {guess:.6g} to {math.exp(a):.6g} "
                           f"({max_expansions} expansions)")
         a, b = min(a, b), max(a, b)
         lo, hi = math.exp(a), math.exp(b)
@@ -373,19 +365,18 @@ def nonlinear_hstop(theta: float, params: STZParameters, *, excess: float, rtol:
     predicate = NonlinearPredicate(theta, params, N)
     root = find_threshold(predicate, seed.hstop, max(ROOT_SHARE * rtol, ROOT_FLOOR),
                           method=root_method, factor=NONLINEAR_BRACKET_FACTOR)
+    if root.ok:
+        slope, noise = predicate.probe(root.root)
+        table, _ = richardson_table(lambda n: predicate.b(root.root, n), N)
+        parts = (ErrorPart(RICHARDSON_PART, table / (abs(slope) * root.root), falls_with_N=True),
+                 ErrorPart(f"rounding noise of b ({NOISE_SIGMAS:g} sigma)", NOISE_SIGMAS * noise),
+                 rounding_part(theta, params))
+        if not all(math.isfinite(p.value) for p in parts):
+            root = replace(root, root=math.nan, relative_error_bound=math.nan,
+                           status=Status.PREDICATE_FAILED, message="error estimate failed")
     if not root.ok:
         res = from_root(theta, "nonlinear", root, rtol=rtol)
         return replace(res, message="; ".join(filter(None, (res.message, predicate.last_failure))))
-    slope, noise = predicate.probe(root.root)
-    table, _ = richardson_table(lambda n: predicate.b(root.root, n), N)
-    parts = (ErrorPart(RICHARDSON_PART, table / (abs(slope) * root.root), falls_with_N=True),
-             ErrorPart(f"rounding noise of b ({NOISE_SIGMAS:g} sigma)", NOISE_SIGMAS * noise),
-             rounding_part(theta, params))
-    if not all(math.isfinite(p.value) for p in parts):
-        failed = replace(root, root=math.nan, relative_error_bound=math.nan,
-                         status=Status.PREDICATE_FAILED,
-                         message=f"error estimate failed: {predicate.last_failure}")
-        return from_root(theta, "nonlinear", failed, rtol=rtol)
     res = from_root(theta, "nonlinear", root, rtol=rtol, parts=parts)
     return replace(res, evaluations=res.evaluations + PROBE_POINTS + 1,
                    message=f"{res.message}; bracket searched from the linear threshold "
@@ -425,7 +416,6 @@ class DynamicThreshold(Outcome):
 
     @property
     def message(self) -> str:
-        """One line on the bracket found."""
         return (f"jammed at H ≤ {self.H_jammed:.6g}, flowing at H ≥ {self.H_flowing:.6g}, "
                 f"{len(self.undecided)} undecided in between")
 
@@ -527,7 +517,7 @@ def check_intervals(N) -> int:
 
 def default_intervals(name: str) -> int:
     """Default mesh size N of a method (0 for the closed forms, which have no mesh)."""
-    return method(name).defaults["N"] if name in MESHED_METHOD_NAMES else 0
+    return method(name).defaults.get("N", 0)
 
 
 def theta_grid(start: float, stop: float, step: float) -> np.ndarray:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 
 from stzgran.io.output import HSTOP_COLUMNS
 from stzgran.parameters import STZParameters, check_rtol
@@ -47,23 +47,26 @@ class HstopStudy(Outcome):
         return tuple(r for r in self.angles if r.status in MARKED)
 
     @property
+    def marked_words(self) -> str:
+        return "/".join(sorted({str(r.status) for r in self.marked}))
+
+    @property
     def results(self) -> dict:
         return {"coulomb_angle_deg": self.coulomb_angle_deg, "compute_time_s": self.compute_s,
                 "n_angles": len(self.angles),
                 "n_jams_at_any_height": sum(math.isinf(r.hstop) for r in self.angles),
                 "theta_deg": [r.theta_deg for r in self.angles],
-                "angles": [r.to_dict() for r in self.angles]}
+                "angles": [asdict(r) for r in self.angles]}
 
     @property
     def warnings(self) -> tuple:
         if not self.marked:
             return ()
         worst = max(self.marked, key=lambda r: r.rel_error_estimate)
-        words = "/".join(sorted({str(r.status) for r in self.marked}))
-        return (f"θ = {_named([r.theta_deg for r in self.marked])}: {words}, estimated "
-                f"relative error up to {shown_against(worst.rel_error_estimate, self.rtol, 3)}"
-                f" (at {worst.theta_deg:g}°) > --rtol {self.rtol:g}, method {self.method}; "
-                f"numbers written, marked {words}; see each angle's message in hstop.json",)
+        error = shown_against(worst.rel_error_estimate, self.rtol, 3)
+        return (f"θ = {_named([r.theta_deg for r in self.marked])}: {self.marked_words}, "
+                f"estimated relative error up to {error} (at {worst.theta_deg:g}°) > --rtol "
+                f"{self.rtol:g}, method {self.method}; numbers written, marked; see hstop.json",)
 
     @property
     def summary(self) -> tuple:
@@ -100,8 +103,6 @@ def run_hstop(params: STZParameters, *, theta_range=None, thetas=(),
               progress) -> HstopStudy:
     """Sweep H_stop(θ) (the options of ``stzgran hstop``); ``progress(n)`` → a context manager
     giving a bar with ``update(k)``."""
-    import numpy as np
-
     from stzgran.budget import Timer
     from stzgran.io.tables import load_hstop_table
     from stzgran.model import check_angle, coulomb_angle
@@ -117,10 +118,9 @@ def run_hstop(params: STZParameters, *, theta_range=None, thetas=(),
         raise InputError("--t-end only applies to --method dynamic")
     if method == "dynamic":
         t_end = check_t_end(t_end, "--t-end")
-    grid = []
-    if theta_range is not None or not thetas:
-        grid = list(theta_grid(*(DEFAULT_RANGE if theta_range is None else theta_range)))
-    angles = np.array(sorted(set(grid) | set(check_angle(list(thetas)).tolist())))
+    swept = theta_range is not None or not thetas
+    grid = list(theta_grid(*(theta_range or DEFAULT_RANGE))) if swept else []
+    angles = sorted(set(grid) | set(check_angle(list(thetas)).tolist()))
     table = None if no_data else load_hstop_table(data_file)
     with progress(len(angles)) as bar, Timer() as compute:
         results = tuple(hstop_sweep(angles, params, method=method, rtol=rtol, N=N or None,
@@ -130,7 +130,7 @@ def run_hstop(params: STZParameters, *, theta_range=None, thetas=(),
             raise SolverError(f"H_stop at θ = {r.theta_deg:g}°: {r.message}",
                               status=r.status, iterations=r.evaluations)
     marked = [r.status for r in results if r.status in MARKED]
-    status = Status.OK if not marked else max(marked, key=MARKED.index)
+    status = max(marked, key=MARKED.index, default=Status.OK)
     settings = method_settings(method, rtol=rtol, N=N, t_end=t_end)
     settings.update(reference_table=None if table is None else table.source,
                     reference_table_bundled=None if table is None else table.bundled)
@@ -150,9 +150,9 @@ def write_hstop(study: HstopStudy, out_dir) -> list:
     text = hstop_figure_text(thetas, hstops, errors, study.coulomb_angle_deg, study.params,
                              study.method, study.table, rtol=study.rtol,
                              missed=[r.theta_deg for r in study.marked],
-                             missed_words="/".join(sorted({str(r.status) for r in study.marked})))
+                             missed_words=study.marked_words)
     figure = plot_hstop(thetas, hstops, study.coulomb_angle_deg, study.params, study.method,
                         study.table, rel_errors=errors, text=text)
     return write_study(out_dir, "hstop", study, method=study.method, settings=study.settings,
-                       csv=([r.to_dict() for r in rs], HSTOP_COLUMNS, "%.12g"),
+                       csv=([asdict(r) for r in rs], HSTOP_COLUMNS, "%.12g"),
                        figure=figure, text=text)
