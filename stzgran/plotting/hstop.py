@@ -10,8 +10,7 @@ import numpy as np
 from stzgran.plotting.figures import (LEGEND_SIZE, FigureText, agg_pyplot, draw_text,
                                       plain_log_ticks, spaced)
 
-#: Margins of the θ axis (degrees) and of the log H axis (factor).
-THETA_MARGIN, H_MARGIN = 0.5, 1.25
+THETA_MARGIN = 0.5  #: margin of the θ axis (degrees)
 #: A reference table this many decades from the curve (another unit) is not drawn.
 TABLE_DECADES_APART = 6.0
 #: Mantissas of the plain ticks of a short log H axis.
@@ -73,7 +72,6 @@ def plot_hstop(thetas, hstops, coulomb_angle_deg: float, params, method: str,
     h = hstops[finite]
     err = np.nan_to_num(np.asarray(0.0 if rel_errors is None else rel_errors, dtype=float))
     err = np.broadcast_to(err, hstops.shape)[finite]
-    shown = [*h, *(h * (1.0 + err))]
     if h.size:
         ax.errorbar(thetas[finite], h, yerr=np.vstack([h - h / (1.0 + err), h * err]),
                     color="C0", marker="o" if h.size <= 60 else None, ms=3.5, lw=1.2,
@@ -83,22 +81,18 @@ def plot_hstop(thetas, hstops, coulomb_angle_deg: float, params, method: str,
     if table is not None:
         ax.plot(table.theta_deg, table.hstop, "s", mfc="none", color="C3", ms=5,
                 label=textwrap.fill(table.label, 48))
-        shown += list(table.hstop)
     ax.axvline(coulomb_angle_deg, color="0.3", ls="--", lw=1,
                label=f"Φ = {coulomb_angle_deg:.3f}° (asymptote: H_stop → ∞; no layer "
                      "flows at θ ≤ Φ)")
     ax.set_yscale("log")
-    v = np.asarray([x for x in shown if math.isfinite(x) and x > 0], dtype=float)
-    if v.size:
-        lo, hi = v.min() / H_MARGIN, v.max() * H_MARGIN
-        ax.set_ylim(lo, hi)
-        if math.log10(hi / lo) < 2.0:   # a short axis: plain ticks at round mantissas
-            k0, k1 = math.floor(math.log10(lo)), math.ceil(math.log10(hi))
-            ticks = [m * 10.0 ** k for k in range(k0, k1 + 1) for m in MANTISSAS
-                     if lo <= m * 10.0 ** k <= hi]
-            if len(ticks) < 3:
-                ticks = sorted({float(f"{t:.2g}") for t in np.geomspace(lo, hi, 5)[1:-1]})
-            plain_log_ticks(ax.yaxis, spaced(ticks))
+    lo, hi = ax.get_ylim()      # autoscaled to the points, their error bars and the table
+    if (h.size or table is not None) and math.log10(hi / lo) < 2.0:  # short: plain ticks
+        k0, k1 = math.floor(math.log10(lo)), math.ceil(math.log10(hi))
+        ticks = [m * 10.0 ** k for k in range(k0, k1 + 1) for m in MANTISSAS
+                 if lo <= m * 10.0 ** k <= hi]
+        if len(ticks) < 3:
+            ticks = sorted({float(f"{t:.2g}") for t in np.geomspace(lo, hi, 5)[1:-1]})
+        plain_log_ticks(ax.yaxis, spaced(ticks))
     ax.set_xlabel("inclination θ (degrees)")
     ax.set_ylabel("H_stop (unit of ℓ)")
     angles = [coulomb_angle_deg, *thetas, *(table.theta_deg if table is not None else [])]

@@ -446,9 +446,6 @@ def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=P
                                              **predicate_options)
         return verdicts[H].verdict
 
-    def evaluations():
-        return [dict(H=H, verdict=v.verdict, reason=v.reason) for H, v in verdicts.items()]
-
     def edge(above):
         def flows(H):
             verdict = judge(H)
@@ -458,32 +455,30 @@ def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=P
     if float(linear_gain(math.tan(math.radians(theta_deg)), params)) <= 1.0:
         far = 1000.0 * params.ell
         jams = judge(far, init="jammed") == Verdict.JAMMED
+        H_j, H_f, und = far if jams else 0.0, math.inf, []
         status = Status.JAMS_AT_ANY_HEIGHT if jams else Status.MAX_EVALUATIONS
-        return DynamicThreshold(theta_deg, far if jams else 0.0, math.inf, [], math.inf,
-                                math.nan, status, evaluations(), len(verdicts))
-    start = 2.0 * params.ell if H_guess is None else float(H_guess)
-    lower = edge((Verdict.FLOWING, Verdict.UNDECIDED))
-    upper = edge((Verdict.FLOWING,))
-    seen = [(H, v.verdict) for H, v in verdicts.items()]
-    H_j = max((H for H, v in seen if v == Verdict.JAMMED), default=0.0)
-    H_f = min((H for H, v in seen if v == Verdict.FLOWING), default=math.inf)
-    und = sorted(H for H, v in seen if v == Verdict.UNDECIDED and H_j < H < H_f)
-    status = (Status.MAX_EVALUATIONS if not (lower.ok and upper.ok)
-              else Status.HORIZON_LIMITED if und else Status.CONVERGED)
-    est = 0.5 * (H_j + H_f)
+        bracketing = len(verdicts)
+    else:
+        start = 2.0 * params.ell if H_guess is None else float(H_guess)
+        lower = edge((Verdict.FLOWING, Verdict.UNDECIDED))
+        upper = edge((Verdict.FLOWING,))
+        seen = [(H, v.verdict) for H, v in verdicts.items()]
+        H_j = max((H for H, v in seen if v == Verdict.JAMMED), default=0.0)
+        H_f = min((H for H, v in seen if v == Verdict.FLOWING), default=math.inf)
+        und = sorted(H for H, v in seen if v == Verdict.UNDECIDED and H_j < H < H_f)
+        status = (Status.MAX_EVALUATIONS if not (lower.ok and upper.ok)
+                  else Status.HORIZON_LIMITED if und else Status.CONVERGED)
+        bracketing = lower.evaluations - lower.iterations
+    est = 0.5 * (H_j + H_f)     # inf, and the width nan, without a flowing height
     return DynamicThreshold(theta_deg, H_j, H_f, und, est, (H_f - H_j) / est, status,
-                            evaluations(), lower.evaluations - lower.iterations)
-
-
-def check_t_end(t_end: float | None, name: str = "t_end") -> float:
-    """The horizon (model time units): the default for None, else checked as positive."""
-    return DEFAULT_T_END if t_end is None else check_positive(name, float(t_end))
+                            [dict(H=H, verdict=v.verdict, reason=v.reason)
+                             for H, v in verdicts.items()], bracketing)
 
 
 def dynamic_hstop(theta: float, params: STZParameters, *, rtol: float, N: int,
                   start: float, t_end: float | None, **_settings) -> HstopResult:
     """The ``dynamic`` method: the band's gaps bisected to max(rtol, DYNAMIC_MIN_RTOL)."""
-    horizon = check_t_end(t_end)
+    horizon = DEFAULT_T_END if t_end is None else check_positive("t_end", float(t_end))
     found = dynamic_threshold(theta, params, t_end=horizon, N=N, H_guess=start,
                               rel_tol=max(rtol, DYNAMIC_MIN_RTOL))
     row = found.as_hstop_row(horizon)

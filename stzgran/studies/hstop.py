@@ -7,7 +7,7 @@ import time
 from dataclasses import asdict, dataclass
 
 from stzgran.io.output import HSTOP_COLUMNS
-from stzgran.parameters import STZParameters, check_rtol
+from stzgran.parameters import STZParameters, check_positive, check_rtol
 from stzgran.solvers.threshold_methods import (CLI_METHOD_NAMES, DEFAULT_METHOD, DEFAULT_RTOL,
                                                METHODS, method)
 from stzgran.status import InputError, Outcome, SolverError, Status, shown_against
@@ -106,8 +106,8 @@ def run_hstop(params: STZParameters, *, theta_range=None, thetas=(),
     from stzgran.budget import Timer
     from stzgran.io.tables import load_hstop_table
     from stzgran.model import check_angle, coulomb_angle
-    from stzgran.solvers.thresholds import (check_intervals, check_t_end, default_intervals,
-                                            hstop_sweep, method_settings, theta_grid)
+    from stzgran.solvers.thresholds import (check_intervals, default_intervals, hstop_sweep,
+                                            method_settings, theta_grid)
 
     started = time.perf_counter()
     rtol = check_rtol(rtol, "--rtol")
@@ -117,7 +117,7 @@ def run_hstop(params: STZParameters, *, theta_range=None, thetas=(),
     if t_end is not None and method != "dynamic":
         raise InputError("--t-end only applies to --method dynamic")
     if method == "dynamic":
-        t_end = check_t_end(t_end, "--t-end")
+        t_end = DEFAULT_T_END if t_end is None else check_positive("--t-end", float(t_end))
     swept = theta_range is not None or not thetas
     grid = list(theta_grid(*(theta_range or DEFAULT_RANGE))) if swept else []
     angles = sorted(set(grid) | set(check_angle(list(thetas)).tolist()))
