@@ -38,11 +38,11 @@ def hstop_figure_text(thetas, hstops, rel_errors, coulomb_angle_deg, params, met
     parts = []
     if finite.any():
         th = np.asarray(thetas, dtype=float)[finite]
+        err = np.nanmax(np.asarray(rel_errors, dtype=float)[finite])
         parts.append(f"{int(finite.sum())} angle(s) from {th.min():g}° to {th.max():g}° "
                      f"with H_stop from {h[finite].min():.4g} to {h[finite].max():.4g}: a "
                      "layer flows above the curve and jams below it; error bars: each "
-                     "value's estimated error (largest "
-                     f"{np.nanmax(np.asarray(rel_errors, dtype=float)[finite]):.2g} relative)")
+                     f"value's estimated error (largest {err:.2g} relative)")
     if len(missed):
         parts.append(f"{len(missed)} angle(s) from {min(missed):g}° to {max(missed):g}° "
                      f"with an estimate above rtol {rtol:g} ({missed_words})")
@@ -101,8 +101,7 @@ def plot_hstop(thetas, hstops, coulomb_angle_deg: float, params, method: str,
     ax.axvspan(lo - THETA_MARGIN, coulomb_angle_deg, color="0.85", alpha=0.5, lw=0)
     ax.grid(True, which="both", alpha=0.25)
     # Below the axes: inside, it would hide the steep part of the curve.
-    ax.legend(fontsize=LEGEND_SIZE, loc="upper center", bbox_to_anchor=(0.5, -0.13),
-              frameon=False)
+    ax.legend(fontsize=LEGEND_SIZE, loc="upper center", bbox_to_anchor=(0.5, -0.13), frameon=False)
     draw_text(fig, text)
     fig.tight_layout()
     return fig

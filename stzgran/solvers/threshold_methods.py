@@ -9,17 +9,16 @@ from types import MappingProxyType
 DEFAULT_RTOL = 1e-8     #: far above rounding, below any measurement's error
 MAX_ANGLES = 100_000    #: largest sweep accepted (its results are kept in memory)
 
-#: One H_stop method: ``name``, ``description``, if ``--method`` offers it (``cli``), if it
-#: gives a one-height ``verdict``, its ``defaults`` (``N`` intervals, ``t_end`` model time).
-Method = namedtuple("Method", ["name", "description", "cli", "verdict", "defaults"],
-                    defaults=[True, True, MappingProxyType({})])
+#: One H_stop method: ``name``, ``description``, if ``--method`` offers it (``cli``), its
+#: ``defaults`` (``N`` intervals, ``t_end`` model time); a meshed one gives a one-height verdict.
+Method = namedtuple("Method", ["name", "description", "cli", "defaults"],
+                    defaults=[True, MappingProxyType({})])
 
 #: Every method, in the order bench reports them.
 METHODS = (
-    Method("exact", "closed form H_stop = (2 ell/q) arctan(1/q), rounding-accurate",
-           verdict=False),
+    Method("exact", "closed form H_stop = (2 ell/q) arctan(1/q), rounding-accurate"),
     Method("exact-bisection", "the root finder on the exact predicate A kappa1(H) - 1 "
-           "(a check of the root finder)", cli=False, verdict=False),
+           "(a check of the root finder)", cli=False),
     Method("linear", "principal eigenvalue of the discretised kernel against 1, "
            "Richardson-extrapolated, root-found on H", defaults=MappingProxyType({"N": 200})),
     Method("nonlinear", "sign of the amplitude b of the steady nonlinear problem, "
@@ -30,8 +29,8 @@ METHODS = (
 
 METHOD_NAMES = tuple(m.name for m in METHODS)
 CLI_METHOD_NAMES = tuple(m.name for m in METHODS if m.cli)
-VERDICT_METHOD_NAMES = tuple(m.name for m in METHODS if m.verdict)
 MESHED_METHOD_NAMES = tuple(m.name for m in METHODS if "N" in m.defaults)
+VERDICT_METHOD_NAMES = MESHED_METHOD_NAMES
 DEFAULT_METHOD = "exact"    #: the fastest, and exact to rounding
 
 
