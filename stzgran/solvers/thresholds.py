@@ -7,7 +7,7 @@ from __future__ import annotations
 import math
 import numbers
 from collections import namedtuple
-from dataclasses import asdict, dataclass, replace
+from dataclasses import dataclass, replace
 from typing import Callable
 
 import numpy as np
@@ -56,10 +56,6 @@ class HstopResult(Outcome):
     evaluations: int
     iterations: int
     message: str
-
-    def to_dict(self) -> dict:
-        """The fields, for a CSV row or a JSON sidecar."""
-        return asdict(self)
 
 
 #: A named relative part of an error estimate; ``falls_with_N`` if a finer mesh lowers it.
@@ -144,21 +140,17 @@ def find_threshold(f: Callable[[float], float], guess: float, rtol: float = 1e-8
     try:
         a = b = math.log(guess)
         step = math.log(factor) * (-1.0 if g(a) > 0 else 1.0)
-        for _ in range(max_expansions):
-            if g(a) == 0.0:
-                lo = hi = math.exp(a)
-                return result(lo, Status.CONVERGED, "predicate is zero", EPS)
-            b = a + step
+        for _ in range(max_expansions + 1):     # the guess, then each expansion
             if g(b) == 0.0:     # brentq would return at once, with no iteration count
                 lo = hi = math.exp(b)
                 return result(lo, Status.CONVERGED, "predicate is zero", EPS)
             if (g(b) > 0) != (g(a) > 0):
                 break
-            a = b
+            a, b = b, b + step
         else:
             return result(math.nan, Status.NO_BRACKET,
                           f"no sign change: the layer {'jams' if step > 0 else 'flows'} at "
-                          f"every H from {guess:.6g} to {math.exp(b):.6g} "
+                          f"every H from {guess:.6g} to {math.exp(a):.6g} "
                           f"({max_expansions} expansions)")
         a, b = min(a, b), max(a, b)
         lo, hi = math.exp(a), math.exp(b)
@@ -373,19 +365,18 @@ def nonlinear_hstop(theta: float, params: STZParameters, *, excess: float, rtol:
     predicate = NonlinearPredicate(theta, params, N)
     root = find_threshold(predicate, seed.hstop, max(ROOT_SHARE * rtol, ROOT_FLOOR),
                           method=root_method, factor=NONLINEAR_BRACKET_FACTOR)
+    if root.ok:
+        slope, noise = predicate.probe(root.root)
+        table, _ = richardson_table(lambda n: predicate.b(root.root, n), N)
+        parts = (ErrorPart(RICHARDSON_PART, table / (abs(slope) * root.root), falls_with_N=True),
+                 ErrorPart(f"rounding noise of b ({NOISE_SIGMAS:g} sigma)", NOISE_SIGMAS * noise),
+                 rounding_part(theta, params))
+        if not all(math.isfinite(p.value) for p in parts):
+            root = replace(root, root=math.nan, relative_error_bound=math.nan,
+                           status=Status.PREDICATE_FAILED, message="error estimate failed")
     if not root.ok:
         res = from_root(theta, "nonlinear", root, rtol=rtol)
         return replace(res, message="; ".join(filter(None, (res.message, predicate.last_failure))))
-    slope, noise = predicate.probe(root.root)
-    table, _ = richardson_table(lambda n: predicate.b(root.root, n), N)
-    parts = (ErrorPart(RICHARDSON_PART, table / (abs(slope) * root.root), falls_with_N=True),
-             ErrorPart(f"rounding noise of b ({NOISE_SIGMAS:g} sigma)", NOISE_SIGMAS * noise),
-             rounding_part(theta, params))
-    if not all(math.isfinite(p.value) for p in parts):
-        failed = replace(root, root=math.nan, relative_error_bound=math.nan,
-                         status=Status.PREDICATE_FAILED,
-                         message=f"error estimate failed: {predicate.last_failure}")
-        return from_root(theta, "nonlinear", failed, rtol=rtol)
     res = from_root(theta, "nonlinear", root, rtol=rtol, parts=parts)
     return replace(res, evaluations=res.evaluations + PROBE_POINTS + 1,
                    message=f"{res.message}; bracket searched from the linear threshold "
@@ -425,7 +416,6 @@ class DynamicThreshold(Outcome):
 
     @property
     def message(self) -> str:
-        """One line on the bracket found."""
         return (f"jammed at H ≤ {self.H_jammed:.6g}, flowing at H ≥ {self.H_flowing:.6g}, "
                 f"{len(self.undecided)} undecided in between")
 
@@ -456,9 +446,6 @@ def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=P
                                              **predicate_options)
         return verdicts[H].verdict
 
-    def evaluations():
-        return [dict(H=H, verdict=v.verdict, reason=v.reason) for H, v in verdicts.items()]
-
     def edge(above):
         def flows(H):
             verdict = judge(H)
@@ -468,32 +455,30 @@ def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=P
     if float(linear_gain(math.tan(math.radians(theta_deg)), params)) <= 1.0:
         far = 1000.0 * params.ell
         jams = judge(far, init="jammed") == Verdict.JAMMED
+        H_j, H_f, und = far if jams else 0.0, math.inf, []
         status = Status.JAMS_AT_ANY_HEIGHT if jams else Status.MAX_EVALUATIONS
-        return DynamicThreshold(theta_deg, far if jams else 0.0, math.inf, [], math.inf,
-                                math.nan, status, evaluations(), len(verdicts))
-    start = 2.0 * params.ell if H_guess is None else float(H_guess)
-    lower = edge((Verdict.FLOWING, Verdict.UNDECIDED))
-    upper = edge((Verdict.FLOWING,))
-    seen = [(H, v.verdict) for H, v in verdicts.items()]
-    H_j = max((H for H, v in seen if v == Verdict.JAMMED), default=0.0)
-    H_f = min((H for H, v in seen if v == Verdict.FLOWING), default=math.inf)
-    und = sorted(H for H, v in seen if v == Verdict.UNDECIDED and H_j < H < H_f)
-    status = (Status.MAX_EVALUATIONS if not (lower.ok and upper.ok)
-              else Status.HORIZON_LIMITED if und else Status.CONVERGED)
-    est = 0.5 * (H_j + H_f)
+        bracketing = len(verdicts)
+    else:
+        start = 2.0 * params.ell if H_guess is None else float(H_guess)
+        lower = edge((Verdict.FLOWING, Verdict.UNDECIDED))
+        upper = edge((Verdict.FLOWING,))
+        seen = [(H, v.verdict) for H, v in verdicts.items()]
+        H_j = max((H for H, v in seen if v == Verdict.JAMMED), default=0.0)
+        H_f = min((H for H, v in seen if v == Verdict.FLOWING), default=math.inf)
+        und = sorted(H for H, v in seen if v == Verdict.UNDECIDED and H_j < H < H_f)
+        status = (Status.MAX_EVALUATIONS if not (lower.ok and upper.ok)
+                  else Status.HORIZON_LIMITED if und else Status.CONVERGED)
+        bracketing = lower.evaluations - lower.iterations
+    est = 0.5 * (H_j + H_f)     # inf, and the width nan, without a flowing height
     return DynamicThreshold(theta_deg, H_j, H_f, und, est, (H_f - H_j) / est, status,
-                            evaluations(), lower.evaluations - lower.iterations)
-
-
-def check_t_end(t_end: float | None, name: str = "t_end") -> float:
-    """The horizon (model time units): the default for None, else checked as positive."""
-    return DEFAULT_T_END if t_end is None else check_positive(name, float(t_end))
+                            [dict(H=H, verdict=v.verdict, reason=v.reason)
+                             for H, v in verdicts.items()], bracketing)
 
 
 def dynamic_hstop(theta: float, params: STZParameters, *, rtol: float, N: int,
                   start: float, t_end: float | None, **_settings) -> HstopResult:
     """The ``dynamic`` method: the band's gaps bisected to max(rtol, DYNAMIC_MIN_RTOL)."""
-    horizon = check_t_end(t_end)
+    horizon = DEFAULT_T_END if t_end is None else check_positive("t_end", float(t_end))
     found = dynamic_threshold(theta, params, t_end=horizon, N=N, H_guess=start,
                               rel_tol=max(rtol, DYNAMIC_MIN_RTOL))
     row = found.as_hstop_row(horizon)
@@ -527,7 +512,7 @@ def check_intervals(N) -> int:
 
 def default_intervals(name: str) -> int:
     """Default mesh size N of a method (0 for the closed forms, which have no mesh)."""
-    return method(name).defaults["N"] if name in MESHED_METHOD_NAMES else 0
+    return method(name).defaults.get("N", 0)
 
 
 def theta_grid(start: float, stop: float, step: float) -> np.ndarray:
