@@ -8,7 +8,6 @@ m = μτ/(1 + μτ) ∈ [0, 1], τ = tan θ_min. Method: docs/fit.md.
 
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass, field
 
@@ -178,85 +177,108 @@ class MuProfile:
     limit: str | None
 
 
-def profile_mu(cost_at, delta, m_bounds=(0.0, 1.0), refine=None, tie=0.0) -> MuProfile:
-    """Profile-likelihood scan of m with the interval {m : cost(m) ≤ min + delta}.
+class _Profile:
+    """The profile likelihood of m shared by the table and outcomes fits.
 
-    Parameters
-    ----------
-    cost_at : callable — m → cost minimised over the other parameters (``inf``: no fit)
-    delta : float or callable — cost increase bounding the interval (or min cost → it)
-    m_bounds : tuple of float — range scanned, within [0, 1]
-    refine : callable, optional — m_start → (m, cost) of the fit with m free
-    tie : float — cost differences below this are rounding (a limit that close wins)
-    """
-    lo, hi = m_bounds
-    grid = np.linspace(lo, hi, PROFILE_POINTS)
-    costs = np.array([cost_at(m) for m in grid])
-    k = int(np.argmin(costs))
-    m_best, c_best = float(grid[k]), float(costs[k])
-    a, b = grid[max(k - 1, 0)], grid[min(k + 1, grid.size - 1)]
-    sol = minimize_scalar(cost_at, bounds=(a, b), method="bounded",
-                          options={"xatol": INTERVAL_M_TOL})
-    if sol.fun < c_best:
-        m_best, c_best = float(sol.x), float(sol.fun)
-    if refine is not None:
-        m_r, c_r = refine(m_best)
+    ``solve(m, warm)`` → (cost, result, warm) fits the other coordinates at m from the last
+    warm start (result None, cost ``inf``: no fit); ``joint(m, result)`` → (m, cost, warm)
+    fits with m free (cost ``inf``: failed)."""
+
+    def __init__(self, solve, joint, warm=None):
+        self.solve, self.joint, self.warm, self.cache = solve, joint, warm, {}
+
+    def at(self, m):
+        """(cost, result) of the fit at m, cached."""
+        m = float(m)
+        if m not in self.cache:
+            cost, result, warm = self.solve(m, self.warm)
+            self.warm = self.warm if warm is None else warm
+            self.cache[m] = (cost, result)
+        return self.cache[m]
+
+    def refine(self, m0):
+        result = self.at(m0)[1]
+        if result is None:
+            return m0, math.inf
+        m, cost, warm = self.joint(m0, result)
+        self.warm = self.warm if warm is None else warm
+        return m, cost
+
+    def cost(self, m):
+        return self.at(m)[0]
+
+    def run(self, mu_fixed, tau, delta, m_bounds=(0.0, 1.0), tie=0.0) -> MuProfile:
+        """Profile m with the interval {m : cost(m) ≤ min + delta}, or hold μ at ``mu_fixed``.
+
+        Parameters
+        ----------
+        mu_fixed : float or None — μ held fixed (0, inf: the limits), None to profile
+        tau : float — τ of the coordinate m
+        delta : float or callable — cost increase bounding the interval (or min cost → it)
+        m_bounds : tuple of float — range scanned, within [0, 1]
+        tie : float — cost differences below this are rounding (a limit that close wins)
+        """
+        if mu_fixed is not None:
+            m = mu_to_m(mu_fixed, tau)
+            limit = "mu->0" if mu_fixed == 0 else "mu->inf" if math.isinf(mu_fixed) else None
+            return MuProfile(m, (m, m), None, None, limit)
+        lo, hi = m_bounds
+        grid = np.linspace(lo, hi, PROFILE_POINTS)
+        costs = np.array([self.cost(m) for m in grid])
+        k = int(np.argmin(costs))
+        m_best, c_best = float(grid[k]), float(costs[k])
+        a, b = grid[max(k - 1, 0)], grid[min(k + 1, grid.size - 1)]
+        sol = minimize_scalar(self.cost, bounds=(a, b), method="bounded",
+                              options={"xatol": INTERVAL_M_TOL})
+        if sol.fun < c_best:
+            m_best, c_best = float(sol.x), float(sol.fun)
+        m_r, c_r = self.refine(m_best)
         if c_r <= c_best:
             m_best, c_best = float(m_r), float(c_r)
-    limit = None
-    ends = [(float(cost_at(e)), e) for e in (lo, hi) if e in (0.0, 1.0)]
-    if ends:
-        c_end, m_end = min(ends)
-        if c_end <= c_best + tie:
-            m_best, c_best = m_end, min(c_best, c_end)
-    if m_best <= 1e-6 and lo == 0.0:
-        limit, m_best = "mu->0", 0.0
-    elif m_best >= 1.0 - 1e-6 and hi == 1.0:
-        limit, m_best = "mu->inf", 1.0
-    # The profile's own value at the optimum, so that the ends bracket a sign change.
-    c_best = min(c_best, float(cost_at(m_best)))
-    if callable(delta):
-        delta = delta(c_best)
-    level = c_best + max(delta, tie)
+        limit = None
+        ends = [(float(self.cost(e)), e) for e in (lo, hi) if e in (0.0, 1.0)]
+        if ends:
+            c_end, m_end = min(ends)
+            if c_end <= c_best + tie:
+                m_best, c_best = m_end, min(c_best, c_end)
+        if m_best <= 1e-6 and lo == 0.0:
+            limit, m_best = "mu->0", 0.0
+        elif m_best >= 1.0 - 1e-6 and hi == 1.0:
+            limit, m_best = "mu->inf", 1.0
+        # The profile's own value at the optimum, so that the ends bracket a sign change.
+        c_best = min(c_best, float(self.cost(m_best)))
+        if callable(delta):
+            delta = delta(c_best)
+        level = c_best + max(delta, tie)
 
-    def bisect(inside, outside):
-        # brentq needs a finite sign change; the cost is infinite at ``outside``.
-        while outside - inside >= INTERVAL_M_TOL:
-            mid = 0.5 * (inside + outside)
-            if cost_at(mid) <= level:
-                inside = mid
-            else:
-                outside = mid
-        return 0.5 * (inside + outside)
+        def bisect(inside, outside):
+            # brentq needs a finite sign change; the cost is infinite at ``outside``.
+            while outside - inside >= INTERVAL_M_TOL:
+                mid = 0.5 * (inside + outside)
+                if self.cost(mid) <= level:
+                    inside = mid
+                else:
+                    outside = mid
+            return 0.5 * (inside + outside)
 
-    def end(direction):
-        inside = m_best
-        for m in (grid[grid > m_best] if direction > 0 else grid[grid < m_best][::-1]):
-            c = cost_at(float(m))
-            if c > level:
-                if not math.isfinite(c):
-                    return bisect(inside, float(m))
-                if cost_at(inside) > level:
-                    return inside
-                return float(brentq(lambda x: cost_at(x) - level, inside, float(m),
-                                    xtol=INTERVAL_M_TOL))
-            inside = float(m)
-        return hi if direction > 0 else lo
+        def end(direction):
+            inside = m_best
+            for m in (grid[grid > m_best] if direction > 0 else grid[grid < m_best][::-1]):
+                c = self.cost(float(m))
+                if c > level:
+                    if not math.isfinite(c):
+                        return bisect(inside, float(m))
+                    if self.cost(inside) > level:
+                        return inside
+                    return float(brentq(lambda x: self.cost(x) - level, inside, float(m),
+                                        xtol=INTERVAL_M_TOL))
+                inside = float(m)
+            return hi if direction > 0 else lo
 
-    # An interval that collapses to a point must still hold its optimum.
-    interval = ((min(end(-1), m_best), max(end(+1), m_best)) if math.isfinite(delta)
-                else (lo, hi))
-    return MuProfile(m_best, interval, grid, costs, limit)
-
-
-def _profile_or_fix(cost_at, mu_fixed, tau, delta, m_bounds=(0.0, 1.0), refine=None, tie=0.0):
-    """Profile m, or hold μ at ``mu_fixed``: (m, limit, interval_m, MuProfile or None)."""
-    if mu_fixed is None:
-        prof = profile_mu(cost_at, delta, m_bounds, refine, tie)
-        return prof.m_best, prof.limit, prof.interval_m, prof
-    m = mu_to_m(mu_fixed, tau)
-    limit = "mu->0" if mu_fixed == 0 else "mu->inf" if math.isinf(mu_fixed) else None
-    return m, limit, (m, m), None
+        # An interval that collapses to a point must still hold its optimum.
+        interval = ((min(end(-1), m_best), max(end(+1), m_best)) if math.isfinite(delta)
+                    else (lo, hi))
+        return MuProfile(m_best, interval, grid, costs, limit)
 
 
 @dataclass(frozen=True)
@@ -278,13 +300,13 @@ class IdentifiableReport:
     at_bound: dict | None = None
 
     @classmethod
-    def build(cls, phi_rad, phi_se_rad, ell, ell_se, m_best, interval_m, limit, tan_ref,
-              fixed=None, at_bound=None) -> "IdentifiableReport":
-        """The report of a fit in (Φ, ln ℓ, m) (radians; m ignored at a limit)."""
-        return cls(math.degrees(phi_rad), math.degrees(phi_se_rad), ell, ell_se,
-                   None if limit is not None else m_to_mu(m_best, tan_ref),
-                   (m_to_mu(interval_m[0], tan_ref), m_to_mu(interval_m[1], tan_ref)),
-                   limit, LEVEL, dict(fixed or {}), dict(at_bound or {}))
+    def build(cls, phi_rad, ell, se, mu, prof, tan_ref, fixed=None,
+              at_bound=None) -> "IdentifiableReport":
+        """The report of Φ (radians), ℓ, their errors ``se`` in (Φ, ln ℓ), μ and its profile."""
+        return cls(math.degrees(phi_rad), math.degrees(se[0]), ell, ell * float(se[1]),
+                   None if prof.limit is not None else mu,
+                   tuple(m_to_mu(m, tan_ref) for m in prof.interval_m),
+                   prof.limit, LEVEL, dict(fixed or {}), dict(at_bound or {}))
 
     @property
     def mu_value(self) -> float:
@@ -412,7 +434,7 @@ class IdentifiableFit(Outcome):
             "status": self.status, "success": self.ok, "message": self.message,
             "nfev": self.nfev, "bounds": {k: list(v) for k, v in self.bounds.items()},
             "band_method": BAND_METHOD,
-            "profile": (None if self.profile is None else
+            "profile": (None if self.profile.grid_m is None else
                         {"m": self.profile.grid_m, "cost": self.profile.grid_cost}),
         }
 
@@ -557,7 +579,6 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
             "ln_ell": math.log(fixed.get("ell", start.get("ell", 1.0))),
             "m": mu_to_m(fixed.get("mu", start.get("mu", 1.0)), tau)}
     base["phi"] = min(max(base["phi"], prob.lo["phi"]), prob.hi["phi"])
-    warm = dict(base) if start else None
     scan = set(np.linspace(*m_bounds, PROFILE_POINTS).tolist())
 
     def screen(m):
@@ -580,11 +601,7 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
             scored.append((float(r @ r), c))
         return scored
 
-    @functools.lru_cache(maxsize=None)
-    def inner_fit(m):
-        """(cost, values, status, message) of the fit of (Φ, ln ℓ) at this m."""
-        nonlocal warm
-        m = float(m)
+    def solve(m, warm):
         candidates = [] if warm is None else [dict(warm, m=m)]
         # The Φ screen guards the scan's points against a wrong basin.
         screened = "phi" in inner and (warm is None or m in scan)
@@ -596,25 +613,19 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
         if not scored and "phi" in inner and not screened:
             scored = scored_of(screen(m))
         if not scored:
-            return math.inf, None, Status.NOT_CONVERGED, "no start keeps every angle above Φ"
-        v, cost, status, msg = prob.solve(inner, min(scored, key=lambda s: s[0])[1])
-        warm = v
-        return cost, v, status, msg
+            return math.inf, None, None
+        v, cost = prob.solve(inner, min(scored, key=lambda s: s[0])[1])[:2]
+        return cost, v, v
 
-    def refine(m0):
-        nonlocal warm
-        v0 = inner_fit(m0)[1]
-        if v0 is None:
-            return m0, math.inf
+    def joint(m0, v0):
         m_start = m0 if start.get("mu") is None else mu_to_m(start["mu"], tau)
         v1, c1, status1, _ = prob.solve(inner + ["m"], dict(v0, m=m_start))
-        if not status1.ok:
-            return m0, math.inf
-        warm = v1
-        return v1["m"], c1
+        return (v1["m"], c1, v1) if status1.ok else (m0, math.inf, None)
+
+    engine = _Profile(solve, joint, dict(base) if start else None)
 
     dof = theta.size - len(free)
-    if "mu" not in fixed and not math.isfinite(min(inner_fit(m)[0]
+    if "mu" not in fixed and not math.isfinite(min(engine.at(m)[0]
                                                     for m in np.linspace(*m_bounds, 3))):
         raise InputError("no Coulomb angle within the bounds keeps every data angle in "
                          "the flowing region; widen --bounds for phi")
@@ -628,9 +639,9 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
         delta = math.inf
     # Costs closer than Σ w² · (1e-14)² (rounding of the residuals) are a tie.
     tie = float(np.sum(w * w)) * 1e-14 ** 2
-    m, limit, interval_m, prof = _profile_or_fix(lambda m: inner_fit(m)[0], fixed.get("mu"),
-                                                 tau, delta, m_bounds, refine, tie)
-    cost, v = inner_fit(m)[:2]
+    prof = engine.run(fixed.get("mu"), tau, delta, m_bounds, tie)
+    m, limit = prof.m_best, prof.limit
+    cost, v = engine.at(m)
     if v is None:
         raise InputError("no start within the bounds keeps every data angle above the "
                          "Coulomb angle; widen --bounds for phi")
@@ -663,9 +674,8 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
             at_bound[name] = "lower"
         elif name in free and math.isfinite(hi) and x >= hi * (1 - 1e-8):
             at_bound[name] = "upper"
-    report = IdentifiableReport.build(phi, float(se.get("phi", 0.0)), ell,
-                                      ell * float(se.get("ln_ell", 0.0)), mu_to_m(mu, tau),
-                                      interval_m, limit, tau, fixed, at_bound)
+    report = IdentifiableReport.build(phi, ell, (se.get("phi", 0.0), se.get("ln_ell", 0.0)), mu,
+                                      prof, tau, fixed, at_bound)
     return IdentifiableFit(report, phi, ell, mu, tau, prob.theta, residuals, w, cost, dof,
                            weighted, cov, cov_coords, coords, cond, status, msg, prob.nfev,
                            prof, bnd)
@@ -1157,12 +1167,8 @@ def fit_outcomes(theta_deg, H, flows, mu_fixed: float | None = None) -> Outcomes
     lik = ProbitLikelihood(theta, H, flows, tau)
     bounds = [(math.radians(OUTCOMES_PHI_MIN_DEG), math.radians(theta_min - PHI_GAP_DEG)),
               tuple(map(math.log, OUTCOMES_ELL_BOUNDS)), tuple(map(math.log, SCATTER_BOUNDS))]
-    warm = None
 
-    @functools.lru_cache(maxsize=None)
-    def inner_fit(m):
-        nonlocal warm
-        m = float(m)
+    def solve(m, warm):
         mu = m_to_mu(m, tau)
         # The warm start and one fresh start; every fresh start only for the first m.
         starts = [] if warm is None else [warm]
@@ -1172,20 +1178,18 @@ def fit_outcomes(theta_deg, H, flows, mu_fixed: float | None = None) -> Outcomes
             ok = np.isfinite(shape)
             starts.append((phi, float(np.median(lik.log_H[ok] - shape[ok])), math.log(0.2)))
         best = min((_minimise(lik, x0, bounds, m) for x0 in starts), key=lambda s: s.fun)
-        warm = tuple(best.x)
-        return best
+        return 2.0 * float(best.fun), best, tuple(best.x)
 
-    def refine(m0):
-        nonlocal warm
-        sol = _minimise(lik, (*inner_fit(m0).x, m0), bounds + [(0.0, 1.0)])
+    def joint(m0, best):
+        sol = _minimise(lik, (*best.x, m0), bounds + [(0.0, 1.0)])
         if not sol.success:
-            return m0, math.inf
-        warm = tuple(sol.x[:3])
-        return float(sol.x[3]), 2.0 * float(sol.fun)
+            return m0, math.inf, None
+        return float(sol.x[3]), 2.0 * float(sol.fun), tuple(sol.x[:3])
 
-    m, limit, interval_m, _ = _profile_or_fix(lambda m: 2.0 * inner_fit(m).fun, mu_fixed, tau,
-                                              CHI2_1_95, refine=refine)
-    best = inner_fit(m)
+    engine = _Profile(solve, joint)
+    prof = engine.run(mu_fixed, tau, CHI2_1_95)
+    m, limit = prof.m_best, prof.limit
+    best = engine.at(m)[1]
     mu = m_to_mu(m, tau)
     x = np.array(best.x)
     interior = limit is None and mu_fixed is None
@@ -1207,8 +1211,8 @@ def fit_outcomes(theta_deg, H, flows, mu_fixed: float | None = None) -> Outcomes
             cov = np.full_like(hess, np.nan)
     sd = np.sqrt(np.diag(cov))
     phi, ell, s = x[0], math.exp(x[1]), math.exp(x[2])
-    report = IdentifiableReport.build(phi, sd[0], ell, ell * float(sd[1]), m, interval_m,
-                                      limit, tau, {} if mu_fixed is None else {"mu": mu_fixed})
+    report = IdentifiableReport.build(phi, ell, sd, mu, prof, tau,
+                                      {} if mu_fixed is None else {"mu": mu_fixed})
     keep = [0, 1] + ([3] if interior else [])
     cov_coords = ("phi", "ln_ell") + (("m",) if interior else ())
     predicted = lik.log_H > log_hstop_model(lik.theta, phi, ell, mu)
