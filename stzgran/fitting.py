@@ -178,17 +178,13 @@ class MuProfile:
 
 
 class _Profile:
-    """The profile likelihood of m shared by the table and outcomes fits.
-
-    ``solve(m, warm)`` → (cost, result, warm) fits the other coordinates at m from the last
-    warm start (result None, cost ``inf``: no fit); ``joint(m, result)`` → (m, cost, warm)
-    fits with m free (cost ``inf``: failed)."""
+    """Profile likelihood of m for both fits: ``solve(m, warm)`` → (cost, result, warm) at m,
+    ``joint(m, result)`` → (m, cost, warm) with m free; cost ``inf``: no fit."""
 
     def __init__(self, solve, joint, warm=None):
         self.solve, self.joint, self.warm, self.cache = solve, joint, warm, {}
 
     def at(self, m):
-        """(cost, result) of the fit at m, cached."""
         m = float(m)
         if m not in self.cache:
             cost, result, warm = self.solve(m, self.warm)
@@ -208,16 +204,8 @@ class _Profile:
         return self.at(m)[0]
 
     def run(self, mu_fixed, tau, delta, m_bounds=(0.0, 1.0), tie=0.0) -> MuProfile:
-        """Profile m with the interval {m : cost(m) ≤ min + delta}, or hold μ at ``mu_fixed``.
-
-        Parameters
-        ----------
-        mu_fixed : float or None — μ held fixed (0, inf: the limits), None to profile
-        tau : float — τ of the coordinate m
-        delta : float or callable — cost increase bounding the interval (or min cost → it)
-        m_bounds : tuple of float — range scanned, within [0, 1]
-        tie : float — cost differences below this are rounding (a limit that close wins)
-        """
+        """μ held at ``mu_fixed``, or m profiled: interval {cost ≤ min + delta (or delta(min))},
+        a limit within ``tie`` of the optimum wins."""
         if mu_fixed is not None:
             m = mu_to_m(mu_fixed, tau)
             limit = "mu->0" if mu_fixed == 0 else "mu->inf" if math.isinf(mu_fixed) else None
@@ -482,18 +470,15 @@ def _check_bounds(bounds, theta_min):
     return out
 
 
-def _log_or_inf(x):
-    """ln x, with ln 0 = −inf and ln inf = inf (bounds)."""
-    return math.log(x) if x > 0 else -math.inf if x == 0 else math.inf
-
-
 class _TableProblem:
     """Residuals of ln H in any subset of the coordinates (Φ, ln ℓ, m), with the bounds."""
 
     def __init__(self, theta, log_data, w, tau, bnd):
         self.theta, self.log_data, self.w, self.tau = theta, log_data, w, tau
-        self.lo, self.hi = ({"phi": math.radians(bnd["phi"][k]), "m": mu_to_m(bnd["mu"][k], tau),
-                             "ln_ell": _log_or_inf(bnd["ell"][k])} for k in (0, 1))
+        with np.errstate(divide="ignore"):
+            self.lo, self.hi = ({"phi": math.radians(bnd["phi"][k]),
+                                 "ln_ell": np.log(bnd["ell"][k]),
+                                 "m": mu_to_m(bnd["mu"][k], tau)} for k in (0, 1))
         self.nfev = 0
 
     def residuals(self, v, keep=slice(None)):
@@ -629,14 +614,12 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
                                                     for m in np.linspace(*m_bounds, 3))):
         raise InputError("no Coulomb angle within the bounds keeps every data angle in "
                          "the flowing region; widen --bounds for phi")
-    if weighted:
-        delta = CHI2_1_95
-    elif dof > 0:
+    if weighted or dof <= 0:
+        delta = CHI2_1_95 if weighted else math.inf
+    else:
         # Unknown σ: the F-test form of the likelihood ratio, s² estimated by RSS/dof.
         def delta(cost_best):
             return cost_best * float(fdtri(1, dof, LEVEL)) / dof
-    else:
-        delta = math.inf
     # Costs closer than Σ w² · (1e-14)² (rounding of the residuals) are a tie.
     tie = float(np.sum(w * w)) * 1e-14 ** 2
     prof = engine.run(fixed.get("mu"), tau, delta, m_bounds, tie)
@@ -722,7 +705,7 @@ def _two_angle_dlog(theta_deg, scale, theta1_deg, theta2_deg, exponential):
 
 @dataclass(frozen=True)
 class Law:
-    """A comparison law: H_stop(θ_deg, *values) and ∂ln H/∂x, x = (ln p₀, p₁, …)."""
+    """A comparison law: H_stop(θ_deg, *values), ∂ln H/∂x (x = (ln p₀, p₁, …)), its row."""
 
     key: str
     label: str
@@ -731,21 +714,25 @@ class Law:
     names: tuple
     hstop: object
     dlog: object
+    row: str
 
 
 LAWS = {
     "ngf": Law("ngf", "NGF (Kamrin & Henann 2015)", model.NGF_FORMULA,
                model.NGF_SOURCE, ("A_d", "mu_s"), model.ngf_hstop,
                lambda th, a, mu_s: np.column_stack(
-                   [np.ones(np.size(th)), 0.5 / (np.tan(np.radians(th)) - mu_s)])),
+                   [np.ones(np.size(th)), 0.5 / (np.tan(np.radians(th)) - mu_s)]),
+               "NGF (A·d, μs)"),
     "empirical_law": Law("empirical_law", "empirical law (Pouliquen & Forterre)",
                          model.EMPIRICAL_FORMULA, model.EMPIRICAL_SOURCE,
                          ("L", "theta1_deg", "theta2_deg"), model.empirical_hstop,
-                         lambda th, *p: _two_angle_dlog(th, *p, exponential=False)),
+                         lambda th, *p: _two_angle_dlog(th, *p, exponential=False),
+                         "Pouliquen rational (L, θ1, θ2)"),
     "exponential_law": Law("exponential_law", "exponential law (Pouliquen 1999)",
                            model.EXPONENTIAL_FORMULA, model.EXPONENTIAL_SOURCE,
                            ("A_d", "theta1_deg", "theta2_deg"), model.exponential_hstop,
-                           lambda th, *p: _two_angle_dlog(th, *p, exponential=True)),
+                           lambda th, *p: _two_angle_dlog(th, *p, exponential=True),
+                           "Pouliquen 1999 exp. (A·d, θ1, θ2)"),
 }
 
 
@@ -768,10 +755,6 @@ class LawFit(Outcome):
     nfev: int
 
     @property
-    def names(self) -> tuple:
-        return self.law.names
-
-    @property
     def rms(self) -> float:
         return float(np.sqrt(np.mean(self.residuals ** 2)))
 
@@ -787,22 +770,11 @@ class LawFit(Outcome):
         return {"model": self.law.label, "formula": self.law.formula,
                 "source": self.law.source, "parameters": params,
                 "std_error_note": STD_ERROR_NOTE,
-                "correlation": {"names": list(self.names), "matrix": self.correlation},
+                "correlation": {"names": list(self.law.names), "matrix": self.correlation},
                 "rms_log_residual": self.rms, "n_points": int(self.residuals.size),
-                "n_free_parameters": len(self.names), "dof": self.dof,
+                "n_free_parameters": len(self.law.names), "dof": self.dof,
                 "residual_std": self.residual_std, "status": self.status,
                 "success": self.ok, "message": self.message, "nfev": self.nfev}
-
-
-def _law_residuals(law, theta, log_data, w):
-    def fun(x):
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return w * (np.log(law.hstop(theta, math.exp(x[0]), *x[1:])) - log_data)
-
-    def jac(x):
-        return w[:, None] * law.dlog(theta, math.exp(x[0]), *x[1:])
-
-    return fun, jac
 
 
 def fit_law(key, theta_deg, hstop, weights=None, x0=None) -> LawFit:
@@ -834,7 +806,14 @@ def fit_law(key, theta_deg, hstop, weights=None, x0=None) -> LawFit:
         shapes = [(max(tmin - d1, 0.5 * tmin), min(tmax + d2, 0.5 * (tmax + theta2_max)))
                   for d1 in (0.5, 3.0) for d2 in (2.0, 10.0)]
     lo, hi = np.array([-np.inf] + [b[0] for b in box]), np.array([np.inf] + [b[1] for b in box])
-    fun, jac = _law_residuals(law, theta, log_data, w)
+
+    def fun(x):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return w * (np.log(law.hstop(theta, math.exp(x[0]), *x[1:])) - log_data)
+
+    def jac(x):
+        return w[:, None] * law.dlog(theta, math.exp(x[0]), *x[1:])
+
     starts = [] if x0 is None else [x0]
     for shape in shapes if x0 is None else ():
         r = np.log(law.hstop(theta, 1.0, *shape)) - log_data
@@ -992,19 +971,17 @@ def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
     rep = stz.report
     entry("stz", "STZ (Φ, ℓ, μ)", len(stz.coordinates), stz.residuals, loo,
           {"coulomb_angle_deg": rep.coulomb_angle_deg, "ell": rep.ell, "mu": rep.mu_value})
-    for key, name in (("ngf", "NGF (A·d, μs)"),
-                      ("empirical_law", "Pouliquen rational (L, θ1, θ2)"),
-                      ("exponential_law", "Pouliquen 1999 exp. (A·d, θ1, θ2)")):
-        p = len(LAWS[key].names)
+    for key, law in LAWS.items():
+        p = len(law.names)
         fits[key] = res = fit_law(key, theta, h, weights) if n >= p else None
         if res is None:
             continue
         loo = loo_of(lambda: law_loo(res), res.residuals,
-                     lambda: _law_residuals(res.law, theta, log_data, np.ones(n))[1](res.x))
+                     lambda: law.dlog(theta, math.exp(res.x[0]), *res.x[1:]))
         params = dict(res.values)
         if d is not None and "A_d" in params:
             params["A_per_grain"] = params["A_d"] / d
-        entry(key, name, p, res.residuals, loo, params)
+        entry(key, law.row, p, res.residuals, loo, params)
     for key, name, predict, params in predictions(1.0 if bead_unit else d, paper_params):
         with np.errstate(divide="ignore", invalid="ignore"):
             r = np.log(predict(theta) / h)
@@ -1197,11 +1174,9 @@ def fit_outcomes(theta_deg, H, flows, mu_fixed: float | None = None) -> Outcomes
         x = np.append(x, m)
     m_arg = None if interior else m
     with np.errstate(all="ignore"):
-        hess = np.empty((x.size, x.size))
-        for k in range(x.size):
-            step = np.zeros(x.size)
-            step[k] = 1e-5 * max(1.0, abs(x[k]))
-            hess[:, k] = (lik(x + step, m_arg)[1] - lik(x - step, m_arg)[1]) / (2 * step[k])
+        steps = np.diag(1e-5 * np.maximum(1.0, np.abs(x)))
+        hess = np.column_stack([(lik(x + e, m_arg)[1] - lik(x - e, m_arg)[1]) / (2 * e[k])
+                                for k, e in enumerate(steps)])
         hess = 0.5 * (hess + hess.T)
         try:
             cov = np.linalg.inv(hess)
