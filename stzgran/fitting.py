@@ -738,13 +738,11 @@ LAWS = {
 
 @dataclass(frozen=True)
 class LawFit(Outcome):
-    """A comparison law fitted on ln H_stop; ``x`` the optimum in (ln p₀, p₁, …)."""
+    """A comparison law fitted on ln H_stop: ``x`` the optimum in (ln p₀, p₁, …), ``parameters``
+    name → value, std_error, bounds, at_bound (fit.json's entries)."""
 
     law: Law
-    values: dict
-    std_errors: dict
-    bounds: dict
-    at_bound: dict
+    parameters: dict
     correlation: np.ndarray
     residuals: np.ndarray
     dof: int
@@ -755,6 +753,10 @@ class LawFit(Outcome):
     nfev: int
 
     @property
+    def values(self) -> dict:
+        return {n: p["value"] for n, p in self.parameters.items()}
+
+    @property
     def rms(self) -> float:
         return float(np.sqrt(np.mean(self.residuals ** 2)))
 
@@ -763,12 +765,8 @@ class LawFit(Outcome):
         return self.law.hstop(theta_deg, *self.values.values())
 
     def to_dict(self) -> dict:
-        params = {n: {"value": v, "fixed": False, "std_error": self.std_errors[n],
-                      "relative_std_error": self.std_errors[n] / abs(v),
-                      "bounds": list(self.bounds[n]), "at_bound": self.at_bound.get(n)}
-                  for n, v in self.values.items()}
-        return {"model": self.law.label, "formula": self.law.formula,
-                "source": self.law.source, "parameters": params,
+        return {"model": self.law.label, "formula": self.law.formula, "source": self.law.source,
+                "parameters": {n: dict(p) for n, p in self.parameters.items()},
                 "std_error_note": STD_ERROR_NOTE,
                 "correlation": {"names": list(self.law.names), "matrix": self.correlation},
                 "rms_log_residual": self.rms, "n_points": int(self.residuals.size),
@@ -778,15 +776,8 @@ class LawFit(Outcome):
 
 
 def fit_law(key, theta_deg, hstop, weights=None, x0=None) -> LawFit:
-    """Fit the comparison law ``key`` (of :data:`LAWS`) on ln H_stop.
-
-    Parameters
-    ----------
-    key : str — ``"ngf"``, ``"empirical_law"`` or ``"exponential_law"``
-    theta_deg, hstop : array_like, shape (n,)
-    weights : array_like, shape (n,), optional — 1/σ of ln H_stop (known scale, s = 1)
-    x0 : array_like, shape (p,), optional — the one start, in the fit coordinates (LOO)
-    """
+    """Fit the law ``key`` of :data:`LAWS` on ln H_stop, ``weights`` 1/σ_ln (then s = 1), from
+    ``x0`` (fit coordinates, the LOO refits) or from its own starts."""
     law = LAWS[key]
     theta = np.asarray(theta_deg, dtype=float)
     log_data = np.log(np.asarray(hstop, dtype=float))
@@ -827,15 +818,18 @@ def fit_law(key, theta_deg, hstop, weights=None, x0=None) -> LawFit:
          math.sqrt(2.0 * best.cost / dof) if dof > 0 else math.nan)
     cov = _inverse_gram(jac(x)) * s * s
     se = np.sqrt(np.diag(cov))
-    values = dict(zip(law.names, [math.exp(x[0]), *map(float, x[1:])]))
-    std = dict(zip(law.names, [values[law.names[0]] * se[0], *map(float, se[1:])]))
-    span = np.where(np.isfinite(hi - lo), hi - lo, 1.0)
-    at_bound = {n: side for n, xk, a, b, tol in zip(law.names, x, lo, hi, 1e-8 * span)
-                for side, hit in (("lower", xk - a <= tol), ("upper", b - xk <= tol)) if hit}
-    bounds = dict(zip(law.names, [(0.0, math.inf)] + box))
-    return LawFit(law, values, std, bounds, at_bound, _correlation(cov), residuals, dof,
-                  s, x, _status_of(best), str(best.message),
-                  int(sum(r.nfev for r in runs)))
+    values = [math.exp(x[0]), *map(float, x[1:])]
+    tols = 1e-8 * np.where(np.isfinite(hi - lo), hi - lo, 1.0)
+    params = {}
+    for k, (name, bounds) in enumerate(zip(law.names, [(0.0, math.inf)] + box)):
+        std = values[0] * se[0] if k == 0 else float(se[k])
+        side = ("upper" if hi[k] - x[k] <= tols[k] else "lower" if x[k] - lo[k] <= tols[k]
+                else None)
+        params[name] = {"value": values[k], "fixed": False, "std_error": std,
+                        "relative_std_error": std / abs(values[k]), "bounds": list(bounds),
+                        "at_bound": side}
+    return LawFit(law, params, _correlation(cov), residuals, dof, s, x, _status_of(best),
+                  str(best.message), int(sum(r.nfev for r in runs)))
 
 
 def fit_empirical_law(theta_deg, hstop, weights=None) -> LawFit:
