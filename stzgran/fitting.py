@@ -9,7 +9,7 @@ m = μτ/(1 + μτ) ∈ [0, 1], τ = tan θ_min. Method: docs/fit.md.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import brentq, least_squares, minimize, minimize_scalar
@@ -154,16 +154,6 @@ def log_hstop_model(theta_rad, coulomb_angle_rad, ell, mu, *, jacobian=False, ta
     jac = np.column_stack([dlnh_dlna * dlna_dphi, np.ones_like(t), dlnh_dlna * dlna_dm])
     jac[~flows] = np.nan
     return log_h, jac
-
-
-def log_band(theta_deg, coulomb_angle_rad, ell, mu, tan_ref, covariance, cov_coordinates, k):
-    """Pointwise band ln H ± k √(g C gᵀ) at ``theta_deg``: (lo, hi), each shape (m,)."""
-    log_h, jac = log_hstop_model(np.radians(theta_deg), coulomb_angle_rad, ell, mu,
-                                 jacobian=True, tan_ref=tan_ref)
-    g = jac[:, [COORDINATES.index(c) for c in cov_coordinates]]
-    with np.errstate(invalid="ignore"):
-        half = k * np.sqrt(np.maximum(np.einsum("ij,jk,ik->i", g, covariance, g), 0.0))
-    return log_h - half, log_h + half
 
 
 @dataclass(frozen=True)
@@ -346,32 +336,49 @@ def _fmt(x) -> str:
 
 
 @dataclass(frozen=True)
-class IdentifiableFit(Outcome):
-    """An STZ fit in (Φ, ℓ, μ) of an H_stop table.
-
-    ``residuals`` ln(H_model/H_data), ``weights`` 1/σ_ln (ones without σ), ``cost`` RSS or
-    χ²; ``covariance`` is over ``cov_coordinates`` (m dropped at a limit)."""
+class _ThresholdFit(Outcome):
+    """H_stop(θ) fitted in (Φ, ℓ, μ): ``covariance`` over ``cov_coordinates`` (Φ rad, ln ℓ[, m])."""
 
     report: IdentifiableReport
     coulomb_angle_rad: float
     ell: float
     mu: float
     tan_ref: float
+    covariance: np.ndarray
+    cov_coordinates: tuple
+    status: Status
+    message: str
+
+    def log_h(self, theta_deg, jacobian=False):
+        """ln H_stop of the fit at ``theta_deg`` (degrees), shape (m,); inf at θ ≤ Φ."""
+        return log_hstop_model(np.radians(theta_deg), self.coulomb_angle_rad, self.ell,
+                               self.mu, jacobian=jacobian, tan_ref=self.tan_ref)
+
+    def _log_band(self, theta_deg, k):
+        # ln H ± k √(g C gᵀ), g the gradient of ln H in the covariance's coordinates.
+        log_h, jac = self.log_h(theta_deg, jacobian=True)
+        g = jac[:, [COORDINATES.index(c) for c in self.cov_coordinates]]
+        with np.errstate(invalid="ignore"):
+            half = k * np.sqrt(np.maximum(np.einsum("ij,jk,ik->i", g, self.covariance, g), 0.0))
+        return log_h - half, log_h + half
+
+
+@dataclass(frozen=True)
+class IdentifiableFit(_ThresholdFit):
+    """An STZ fit of an H_stop table: ``residuals`` ln(H_model/H_data), ``weights`` 1/σ_ln
+    (ones without σ), ``cost`` RSS or χ²; m is dropped from the covariance at a limit."""
+
     theta_rad: np.ndarray
     residuals: np.ndarray
     weights: np.ndarray
     cost: float
     dof: int
     weighted: bool
-    covariance: np.ndarray
-    cov_coordinates: tuple
     coordinates: tuple
     condition_number: float
-    status: Status
-    message: str
     nfev: int
-    profile: MuProfile | None = None
-    bounds: dict = field(default_factory=dict)
+    profile: MuProfile
+    bounds: dict
 
     @property
     def n_points(self) -> int:
@@ -392,17 +399,11 @@ class IdentifiableFit(Outcome):
             return math.nan
         return float(gammaincc(0.5 * self.dof, 0.5 * self.cost))
 
-    def log_h(self, theta_deg, jacobian=False):
-        """ln H_stop of the fit at ``theta_deg`` (degrees), shape (m,)."""
-        return log_hstop_model(np.radians(theta_deg), self.coulomb_angle_rad, self.ell,
-                               self.mu, jacobian=jacobian, tan_ref=self.tan_ref)
-
     def band(self, theta_deg):
         """95 % pointwise band (lo, hi) of H_stop at ``theta_deg``, shape (m,) each."""
         t = float(stdtrit(self.dof, 0.5 + 0.5 * LEVEL)) if self.dof > 0 else math.nan
         k = Z_975 if self.weighted else t
-        lo, hi = log_band(theta_deg, self.coulomb_angle_rad, self.ell, self.mu, self.tan_ref,
-                          self.covariance, self.cov_coordinates, k)
+        lo, hi = self._log_band(theta_deg, k)
         with np.errstate(over="ignore", invalid="ignore"):
             return np.exp(lo), np.exp(hi)
 
@@ -659,9 +660,8 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
             at_bound[name] = "upper"
     report = IdentifiableReport.build(phi, ell, (se.get("phi", 0.0), se.get("ln_ell", 0.0)), mu,
                                       prof, tau, fixed, at_bound)
-    return IdentifiableFit(report, phi, ell, mu, tau, prob.theta, residuals, w, cost, dof,
-                           weighted, cov, cov_coords, coords, cond, status, msg, prob.nfev,
-                           prof, bnd)
+    return IdentifiableFit(report, phi, ell, mu, tau, cov, cov_coords, status, msg, prob.theta,
+                           residuals, w, cost, dof, weighted, coords, cond, prob.nfev, prof, bnd)
 
 
 def loo_log_predictions(fit: IdentifiableFit, log_data):
@@ -1015,26 +1015,15 @@ OUTCOMES_METHOD = ("probit likelihood P(flows) = Phi_N((ln H - ln H_stop(theta))
 
 
 @dataclass(frozen=True)
-class OutcomesFit(Outcome):
-    """Result of :func:`fit_outcomes`: ``covariance`` over ``cov_coords`` (Φ rad, ln ℓ[, m]);
-    ``separable`` when every outcome is classified right (s is then not determined)."""
+class OutcomesFit(_ThresholdFit):
+    """Result of :func:`fit_outcomes`: ``scatter`` s, ``nll``; ``separable`` when every outcome
+    is classified right (s is then not determined)."""
 
-    report: IdentifiableReport
-    mu: float
     scatter: float
     scatter_stderr: float
-    tan_ref: float
-    covariance: np.ndarray
-    cov_coords: tuple
     nll: float
     predicted_flow: np.ndarray
     correct: np.ndarray
-    status: Status
-    message: str
-
-    @property
-    def ell(self) -> float:
-        return self.report.ell
 
     @property
     def separable(self) -> bool:
@@ -1042,13 +1031,11 @@ class OutcomesFit(Outcome):
 
     def log_hstop(self, theta_deg):
         """ln H_stop at ``theta_deg`` (degrees), shape (m,); inf at θ ≤ Φ."""
-        phi = math.radians(self.report.coulomb_angle_deg)
-        return log_hstop_model(np.radians(theta_deg), phi, self.ell, self.mu)
+        return self.log_h(theta_deg)
 
     def log_band(self, theta_deg):
         """95 % pointwise band of ln H_stop(θ) by the delta method: (lo, hi), shape (m,)."""
-        return log_band(theta_deg, math.radians(self.report.coulomb_angle_deg), self.ell, self.mu,
-                        self.tan_ref, self.covariance, self.cov_coords, Z_975)
+        return self._log_band(theta_deg, Z_975)
 
 
 def check_outcomes(theta_deg, H, flows, where: str) -> None:
@@ -1185,10 +1172,12 @@ def fit_outcomes(theta_deg, H, flows, mu_fixed: float | None = None) -> Outcomes
     keep = [0, 1] + ([3] if interior else [])
     cov_coords = ("phi", "ln_ell") + (("m",) if interior else ())
     predicted = lik.log_H > log_hstop_model(lik.theta, phi, ell, mu)
-    return OutcomesFit(report, mu, s, s * float(sd[2]), tau, cov[np.ix_(keep, keep)],
-                       cov_coords, float(best.fun), predicted, predicted == flows,
+    # Φ through the report's degrees, as fit.json states it.
+    return OutcomesFit(report, math.radians(report.coulomb_angle_deg), ell, mu, tau,
+                       cov[np.ix_(keep, keep)], cov_coords,
                        Status.CONVERGED if best.success else Status.NOT_CONVERGED,
-                       str(best.message))
+                       str(best.message), s, s * float(sd[2]), float(best.fun), predicted,
+                       predicted == flows)
 
 
 # Velocities: u = c u₁, u₁ the velocity at E0 = α = 1, c = E0^{3/2}/√α (docs/fit.md).
