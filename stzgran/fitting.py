@@ -482,10 +482,12 @@ class _TableProblem:
                                  "m": mu_to_m(bnd["mu"][k], tau)} for k in (0, 1))
         self.nfev = 0
 
+    def log_h(self, v, rows=slice(None), jacobian=False):
+        return log_hstop_model(self.theta[rows], v["phi"], math.exp(v["ln_ell"]),
+                               m_to_mu(v["m"], self.tau), jacobian=jacobian, tan_ref=self.tau)
+
     def residuals(self, v, keep=slice(None)):
-        return self.w[keep] * (log_hstop_model(self.theta[keep], v["phi"],
-                                               math.exp(v["ln_ell"]),
-                                               m_to_mu(v["m"], self.tau)) - self.log_data[keep])
+        return self.w[keep] * (self.log_h(v, keep) - self.log_data[keep])
 
     def solve(self, coords, base, keep=slice(None)):
         """least_squares over ``coords`` on the rows ``keep``: (values, cost, status, msg)."""
@@ -498,10 +500,7 @@ class _TableProblem:
             return dict(base, **dict(zip(coords, x)))
 
         def jac(x):
-            v = unpack(x)
-            _, j = log_hstop_model(self.theta[keep], v["phi"], math.exp(v["ln_ell"]),
-                                   m_to_mu(v["m"], self.tau), jacobian=True, tan_ref=self.tau)
-            return self.w[keep][:, None] * j[:, idx]
+            return self.w[keep][:, None] * self.log_h(unpack(x), keep, jacobian=True)[1][:, idx]
 
         sol = _lsq(lambda x: self.residuals(unpack(x), keep), jac, [base[c] for c in coords],
                    [self.lo[c] for c in coords], [self.hi[c] for c in coords])
@@ -645,9 +644,7 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
     scale = 1.0 if weighted else (cost / dof if dof > 0 else math.nan)
     cov = _inverse_gram(wj) * scale
     # Scaled columns: relative change for Φ and ℓ, absolute for m ∈ [0, 1].
-    scaled = wj.copy()
-    if "phi" in cov_coords:
-        scaled[:, 0] *= phi
+    scaled = wj * np.array([phi if c == "phi" else 1.0 for c in cov_coords])
     sv = np.linalg.svd(scaled, compute_uv=False) if scaled.size else np.array([1.0])
     cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
     se = dict(zip(cov_coords, np.sqrt(np.maximum(np.diag(cov), 0.0))))
@@ -673,9 +670,7 @@ def loo_log_predictions(fit: IdentifiableFit, log_data):
     out = np.empty(fit.n_points)
     for i in range(fit.n_points):
         keep = np.arange(fit.n_points) != i
-        v = prob.solve(list(fit.coordinates), base, keep)[0]
-        out[i] = log_hstop_model(fit.theta_rad[i:i + 1], v["phi"], math.exp(v["ln_ell"]),
-                                 m_to_mu(v["m"], fit.tan_ref))[0]
+        out[i] = prob.log_h(prob.solve(list(fit.coordinates), base, keep)[0], [i])[0]
     return out
 
 
@@ -1149,32 +1144,28 @@ def fit_outcomes(theta_deg, H, flows, mu_fixed: float | None = None) -> Outcomes
     m, limit = prof.m_best, prof.limit
     best = engine.at(m)[1]
     mu = m_to_mu(m, tau)
-    x = np.array(best.x)
     interior = limit is None and mu_fixed is None
-    if interior:
-        x = np.append(x, m)
+    x = np.append(best.x, m) if interior else np.array(best.x)
     m_arg = None if interior else m
     with np.errstate(all="ignore"):
         steps = np.diag(1e-5 * np.maximum(1.0, np.abs(x)))
         hess = np.column_stack([(lik(x + e, m_arg)[1] - lik(x - e, m_arg)[1]) / (2 * e[k])
                                 for k, e in enumerate(steps)])
-        hess = 0.5 * (hess + hess.T)
         try:
-            cov = np.linalg.inv(hess)
-            if np.any(np.diag(cov) <= 0) or not np.all(np.isfinite(cov)):
-                raise np.linalg.LinAlgError
+            cov = np.linalg.inv(0.5 * (hess + hess.T))
         except np.linalg.LinAlgError:
             cov = np.full_like(hess, np.nan)
+    if np.any(np.diag(cov) <= 0) or not np.all(np.isfinite(cov)):
+        cov = np.full_like(hess, np.nan)
     sd = np.sqrt(np.diag(cov))
     phi, ell, s = x[0], math.exp(x[1]), math.exp(x[2])
     report = IdentifiableReport.build(phi, ell, sd, mu, prof, tau,
                                       {} if mu_fixed is None else {"mu": mu_fixed})
-    keep = [0, 1] + ([3] if interior else [])
-    cov_coords = ("phi", "ln_ell") + (("m",) if interior else ())
+    keep = [0, 1, 3][:2 + interior]
     predicted = lik.log_H > log_hstop_model(lik.theta, phi, ell, mu)
     # Φ through the report's degrees, as fit.json states it.
     return OutcomesFit(report, math.radians(report.coulomb_angle_deg), ell, mu, tau,
-                       cov[np.ix_(keep, keep)], cov_coords,
+                       cov[np.ix_(keep, keep)], COORDINATES[:2 + interior],
                        Status.CONVERGED if best.success else Status.NOT_CONVERGED,
                        str(best.message), s, s * float(sd[2]), float(best.fun), predicted,
                        predicted == flows)
@@ -1245,7 +1236,6 @@ def fit_velocity_scale(theta_deg, H, u_surface, params, *,
     InputError — a layer at or below the model's H_stop; SolverError — a steady solve failed
     """
     from stzgran.solvers.mesh import trapezoid_weights
-    from stzgran.model import hstop_exact
     from stzgran.regression import proportional_fit
     from stzgran.solvers.steady import controlled_profile
 
@@ -1253,7 +1243,7 @@ def fit_velocity_scale(theta_deg, H, u_surface, params, *,
     H = np.asarray(H, dtype=float)
     u = np.asarray(u_surface, dtype=float)
     unit = params.with_(E0=1.0, alpha=1.0)
-    hstop = np.asarray(hstop_exact(theta, unit), dtype=float)
+    hstop = np.asarray(model.hstop_exact(theta, unit), dtype=float)
     bad = np.flatnonzero(~(H > hstop))
     if bad.size:
         i = int(bad[0])
