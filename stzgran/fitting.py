@@ -35,9 +35,8 @@ PROFILE_POINTS = 21
 INTERVAL_M_TOL = 1e-5
 #: Usable range of ℓ (data units) for --fix, --start and finite bounds.
 ELL_RANGE = (1e-30, 1e30)
-BAND_METHOD = ("delta method on ln H_stop: ln H ± t(0.975, n−p) √(g C gᵀ), C the "
-               "covariance of the free coordinates (Φ, ln ℓ, and m when the optimum is "
-               "not a μ limit); with known σ, t → the normal 1.96 and C = (JᵀWJ)⁻¹")
+BAND_METHOD = ("delta method on ln H_stop: ln H ± t(0.975, n−p) √(g C gᵀ), C the covariance "
+               "of the free coordinates (m dropped at a μ limit); known σ: t → normal 1.96, C = (JᵀWJ)⁻¹")
 
 
 def _status_of(sol) -> Status:
@@ -82,15 +81,13 @@ def _km1(x):
     """2x/sinh(2x) − 1 for x ≥ 0, without cancellation."""
     x = np.asarray(x, dtype=float)
     small = x < 0.05
-    xs = np.where(small, x, 0.0)
-    x2 = xs * xs
-    series = x2 * (-2.0 / 3.0 + x2 * (14.0 / 45.0 - x2 * 62.0 / 945.0))
+    x2 = np.where(small, x, 0.0) ** 2
     xl = np.where(small, 1.0, x)
     with np.errstate(over="ignore", invalid="ignore"):
         # 2x/sinh(2x) = 4x e^{−2x}/(1 − e^{−4x}): no overflow for large x.
         direct = 4.0 * xl * np.exp(-2.0 * xl) / -np.expm1(-4.0 * xl) - 1.0
-    direct = np.where(np.isinf(xl), -1.0, direct)
-    return np.where(small, series, direct)
+    series = x2 * (-2.0 / 3.0 + x2 * (14.0 / 45.0 - x2 * 62.0 / 945.0))
+    return np.where(small, series, np.where(np.isinf(xl), -1.0, direct))
 
 
 def mu_to_m(mu, tan_ref):
@@ -289,9 +286,7 @@ class IdentifiableReport:
     @property
     def mu_value(self) -> float:
         """μ as a number: 0 or inf at a limit."""
-        if self.limit == "mu->0":
-            return 0.0
-        return math.inf if self.limit == "mu->inf" else float(self.mu)
+        return {"mu->0": 0.0, "mu->inf": math.inf}.get(self.limit, self.mu)
 
     @property
     def gamma(self) -> float:
@@ -301,6 +296,9 @@ class IdentifiableReport:
 
     def statement(self) -> str:
         """One line on μ: the limit by name, or the value with its interval."""
+        def _fmt(x):
+            return "∞" if math.isinf(x) else f"{x:.4g}"
+
         lo, hi = self.mu_interval
         pct = f"{100 * self.level:.0f} %"
         if self.fixed and "mu" in self.fixed:
@@ -325,14 +323,9 @@ class IdentifiableReport:
             "gamma": gamma if math.isfinite(gamma) else None,
             "gamma_mu": (1.0 / math.tan(math.radians(self.coulomb_angle_deg)) ** 2
                          if self.limit == "mu->0" else None),
-            "statement": self.statement(),
-            "fixed": dict(self.fixed or {}),
+            "statement": self.statement(), "fixed": dict(self.fixed or {}),
             "at_bound": dict(self.at_bound or {}),
         }
-
-
-def _fmt(x) -> str:
-    return "∞" if math.isinf(x) else f"{x:.4g}"
 
 
 @dataclass(frozen=True)
@@ -395,9 +388,8 @@ class IdentifiableFit(_ThresholdFit):
     @property
     def chi2_pvalue(self) -> float:
         """P(χ²_dof ≥ χ²) with known σ; nan otherwise."""
-        if not self.weighted or self.dof <= 0:
-            return math.nan
-        return float(gammaincc(0.5 * self.dof, 0.5 * self.cost))
+        known = self.weighted and self.dof > 0
+        return float(gammaincc(0.5 * self.dof, 0.5 * self.cost)) if known else math.nan
 
     def band(self, theta_deg):
         """95 % pointwise band (lo, hi) of H_stop at ``theta_deg``, shape (m,) each."""
@@ -677,11 +669,10 @@ def loo_log_predictions(fit: IdentifiableFit, log_data):
 #: Upper bound on θ2 of the two-angle laws (degrees): θ2 → 90° is a degenerate limit.
 THETA2_MAX_DEG = 89.0
 #: How to read the comparison laws' standard errors (written next to them in fit.json).
-STD_ERROR_NOTE = (
-    "formal linearised errors: sqrt(diag(s^2 (J^T J)^-1)) with J = d(residuals)/dx, "
-    "x = ln p for the length scale and p for angles and friction coefficients, "
-    "s^2 = sum(r^2)/(n - p); they cover the truth about 68 % of the time when the model "
-    "is right and the scatter small, and mean little for a parameter at a bound")
+STD_ERROR_NOTE = ("formal linearised errors sqrt(diag(s^2 (J^T J)^-1)), J = d(residuals)/dx, "
+                  "x = ln p for the length scale, p for angles and friction coefficients, "
+                  "s^2 = sum(r^2)/(n - p): ~68 % coverage when the model is right and the "
+                  "scatter small; little meaning for a parameter at a bound")
 
 
 def _two_angle_dlog(theta_deg, scale, theta1_deg, theta2_deg, exponential):
@@ -800,10 +791,9 @@ def fit_law(key, theta_deg, hstop, weights=None, x0=None) -> LawFit:
     def jac(x):
         return w[:, None] * law.dlog(theta, math.exp(x[0]), *x[1:])
 
-    starts = [] if x0 is None else [x0]
-    for shape in shapes if x0 is None else ():
-        r = np.log(law.hstop(theta, 1.0, *shape)) - log_data
-        starts.append([-float(np.mean(r)), *shape])
+    starts = [x0] if x0 is not None else [
+        [-float(np.mean(np.log(law.hstop(theta, 1.0, *shape)) - log_data)), *shape]
+        for shape in shapes]
     runs = [_lsq(fun, jac, x, lo, hi) for x in starts]
     best = min(runs, key=lambda s: (not s.status > 0, s.cost))
     x = best.x
@@ -1208,9 +1198,8 @@ class VelocityFit(Outcome):
                                "definition": "E0^(3/2)/sqrt(alpha)"},
             "flow_rule_beta": {"value": self.beta, "stderr": self.beta_stderr,
                                "relative_scatter": self.beta_scatter,
-                               "definition": "ubar/sqrt(g H) = beta H/H_stop(theta), least "
-                                             "squares through 0 over the model's flows at "
-                                             "the data's (theta, H), g = 1"},
+                               "definition": "ubar/sqrt(g H) = beta H/H_stop(theta), g = 1; "
+                                             "LSQ through 0, model's flows at data (theta, H)"},
             "rms_log_residual": self.rms, "n_points": int(self.u.size),
             "parameters_used": {"gamma": self.params.gamma, "mu": self.params.mu,
                                 "ell": self.params.ell},
