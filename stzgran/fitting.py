@@ -35,8 +35,8 @@ PROFILE_POINTS = 21
 INTERVAL_M_TOL = 1e-5
 #: Usable range of ℓ (data units) for --fix, --start and finite bounds.
 ELL_RANGE = (1e-30, 1e30)
-BAND_METHOD = ("delta method on ln H_stop: ln H ± t(0.975, n−p) √(g C gᵀ), C the covariance "
-               "of the free coordinates (m dropped at a μ limit); known σ: t → normal 1.96, C = (JᵀWJ)⁻¹")
+BAND_METHOD = ("delta method on ln H_stop: ln H ± t(0.975, n−p) √(g C gᵀ), C the covariance of "
+               "the free coordinates (no m at a μ limit); known σ: t → normal 1.96, C = (JᵀWJ)⁻¹")
 
 
 def _status_of(sol) -> Status:
