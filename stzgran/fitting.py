@@ -347,8 +347,8 @@ class _ThresholdFit(Outcome):
         return log_hstop_model(np.radians(theta_deg), self.coulomb_angle_rad, self.ell,
                                self.mu, jacobian=jacobian, tan_ref=self.tan_ref)
 
-    def _log_band(self, theta_deg, k):
-        # ln H ± k √(g C gᵀ), g the gradient of ln H in the covariance's coordinates.
+    def log_band(self, theta_deg, k=Z_975):
+        """Pointwise band ln H ± k √(g C gᵀ) at ``theta_deg``: (lo, hi), each shape (m,)."""
         log_h, jac = self.log_h(theta_deg, jacobian=True)
         g = jac[:, [COORDINATES.index(c) for c in self.cov_coordinates]]
         with np.errstate(invalid="ignore"):
@@ -395,7 +395,7 @@ class IdentifiableFit(_ThresholdFit):
         """95 % pointwise band (lo, hi) of H_stop at ``theta_deg``, shape (m,) each."""
         t = float(stdtrit(self.dof, 0.5 + 0.5 * LEVEL)) if self.dof > 0 else math.nan
         k = Z_975 if self.weighted else t
-        lo, hi = self._log_band(theta_deg, k)
+        lo, hi = self.log_band(theta_deg, k)
         with np.errstate(over="ignore", invalid="ignore"):
             return np.exp(lo), np.exp(hi)
 
@@ -1014,13 +1014,7 @@ class OutcomesFit(_ThresholdFit):
     def separable(self) -> bool:
         return bool(np.all(self.correct))
 
-    def log_hstop(self, theta_deg):
-        """ln H_stop at ``theta_deg`` (degrees), shape (m,); inf at θ ≤ Φ."""
-        return self.log_h(theta_deg)
-
-    def log_band(self, theta_deg):
-        """95 % pointwise band of ln H_stop(θ) by the delta method: (lo, hi), shape (m,)."""
-        return self._log_band(theta_deg, Z_975)
+    log_hstop = _ThresholdFit.log_h
 
 
 def check_outcomes(theta_deg, H, flows, where: str) -> None:
