@@ -179,14 +179,6 @@ class _Profile:
             self.cache[m] = (cost, result)
         return self.cache[m]
 
-    def refine(self, m0):
-        result = self.at(m0)[1]
-        if result is None:
-            return m0, math.inf
-        m, cost, warm = self.joint(m0, result)
-        self.warm = self.warm if warm is None else warm
-        return m, cost
-
     def cost(self, m):
         return self.at(m)[0]
 
@@ -207,9 +199,12 @@ class _Profile:
                               options={"xatol": INTERVAL_M_TOL})
         if sol.fun < c_best:
             m_best, c_best = float(sol.x), float(sol.fun)
-        m_r, c_r = self.refine(m_best)
-        if c_r <= c_best:
-            m_best, c_best = float(m_r), float(c_r)
+        result = self.at(m_best)[1]
+        if result is not None:  # the joint fit with m free, from the scan's best
+            m_r, c_r, warm = self.joint(m_best, result)
+            self.warm = self.warm if warm is None else warm
+            if c_r <= c_best:
+                m_best, c_best = float(m_r), float(c_r)
         limit = None
         ends = [(float(self.cost(e)), e) for e in (lo, hi) if e in (0.0, 1.0)]
         if ends:
@@ -558,12 +553,11 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
     base["phi"] = min(max(base["phi"], prob.lo["phi"]), prob.hi["phi"])
     scan = set(np.linspace(*m_bounds, PROFILE_POINTS).tolist())
 
-    def screen(m):
-        phis = (math.radians(theta_min - off)
-                for off in (0.003, 0.01, 0.03, 0.1, 0.3, 1.0, 3.0, 10.0))
-        return [dict(base, phi=p, m=m) for p in phis if prob.lo["phi"] < p < prob.hi["phi"]]
+    phis = [p for p in (math.radians(theta_min - off)
+                        for off in (0.003, 0.01, 0.03, 0.1, 0.3, 1.0, 3.0, 10.0))
+            if prob.lo["phi"] < p < prob.hi["phi"]]
 
-    def scored_of(candidates):
+    def best_start(candidates):
         scored = []
         for c in candidates:
             r = prob.residuals(c)
@@ -576,22 +570,23 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
                 r = r + w * (new - c["ln_ell"])
                 c = dict(c, ln_ell=new)
             scored.append((float(r @ r), c))
-        return scored
+        return min(scored, key=lambda s: s[0])[1] if scored else None
 
     def solve(m, warm):
         candidates = [] if warm is None else [dict(warm, m=m)]
         # The Φ screen guards the scan's points against a wrong basin.
         screened = "phi" in inner and (warm is None or m in scan)
+        screen = [dict(base, phi=p, m=m) for p in phis]
         if screened:
-            candidates += screen(m)
+            candidates += screen
         elif not candidates:
             candidates.append(dict(base, m=m))
-        scored = scored_of(candidates)
-        if not scored and "phi" in inner and not screened:
-            scored = scored_of(screen(m))
-        if not scored:
+        best = best_start(candidates)
+        if best is None and "phi" in inner and not screened:
+            best = best_start(screen)
+        if best is None:
             return math.inf, None, None
-        v, cost = prob.solve(inner, min(scored, key=lambda s: s[0])[1])[:2]
+        v, cost = prob.solve(inner, best)[:2]
         return cost, v, v
 
     def joint(m0, v0):
