@@ -253,10 +253,8 @@ class _Profile:
 
 @dataclass(frozen=True)
 class IdentifiableReport:
-    """Φ (degrees), ℓ with standard errors and μ with its interval (0, ``inf`` allowed).
-
-    At a limit ``mu`` is None and ``limit`` ``"mu->0"`` or ``"mu->inf"``; ``at_bound`` maps
-    ``phi``/``ell`` to "lower"/"upper"."""
+    """Φ (degrees), ℓ with standard errors, μ with its interval; at a limit ``mu`` is None and
+    ``limit`` "mu->0" or "mu->inf"; ``at_bound``: ``phi``/``ell`` → "lower"/"upper"."""
 
     coulomb_angle_deg: float
     coulomb_angle_stderr_deg: float
