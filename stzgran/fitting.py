@@ -8,9 +8,8 @@ m = μτ/(1 + μτ) ∈ [0, 1], τ = tan θ_min. Method: docs/fit.md.
 
 from __future__ import annotations
 
-import functools
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import brentq, least_squares, minimize, minimize_scalar
@@ -36,9 +35,8 @@ PROFILE_POINTS = 21
 INTERVAL_M_TOL = 1e-5
 #: Usable range of ℓ (data units) for --fix, --start and finite bounds.
 ELL_RANGE = (1e-30, 1e30)
-BAND_METHOD = ("delta method on ln H_stop: ln H ± t(0.975, n−p) √(g C gᵀ), C the "
-               "covariance of the free coordinates (Φ, ln ℓ, and m when the optimum is "
-               "not a μ limit); with known σ, t → the normal 1.96 and C = (JᵀWJ)⁻¹")
+BAND_METHOD = ("delta method on ln H_stop: ln H ± t(0.975, n−p) √(g C gᵀ), C the covariance of "
+               "the free coordinates (no m at a μ limit); known σ: t → normal 1.96, C = (JᵀWJ)⁻¹")
 
 
 def _status_of(sol) -> Status:
@@ -83,15 +81,13 @@ def _km1(x):
     """2x/sinh(2x) − 1 for x ≥ 0, without cancellation."""
     x = np.asarray(x, dtype=float)
     small = x < 0.05
-    xs = np.where(small, x, 0.0)
-    x2 = xs * xs
-    series = x2 * (-2.0 / 3.0 + x2 * (14.0 / 45.0 - x2 * 62.0 / 945.0))
+    x2 = np.where(small, x, 0.0) ** 2
     xl = np.where(small, 1.0, x)
     with np.errstate(over="ignore", invalid="ignore"):
         # 2x/sinh(2x) = 4x e^{−2x}/(1 − e^{−4x}): no overflow for large x.
         direct = 4.0 * xl * np.exp(-2.0 * xl) / -np.expm1(-4.0 * xl) - 1.0
-    direct = np.where(np.isinf(xl), -1.0, direct)
-    return np.where(small, series, direct)
+    series = x2 * (-2.0 / 3.0 + x2 * (14.0 / 45.0 - x2 * 62.0 / 945.0))
+    return np.where(small, series, np.where(np.isinf(xl), -1.0, direct))
 
 
 def mu_to_m(mu, tan_ref):
@@ -157,16 +153,6 @@ def log_hstop_model(theta_rad, coulomb_angle_rad, ell, mu, *, jacobian=False, ta
     return log_h, jac
 
 
-def log_band(theta_deg, coulomb_angle_rad, ell, mu, tan_ref, covariance, cov_coordinates, k):
-    """Pointwise band ln H ± k √(g C gᵀ) at ``theta_deg``: (lo, hi), each shape (m,)."""
-    log_h, jac = log_hstop_model(np.radians(theta_deg), coulomb_angle_rad, ell, mu,
-                                 jacobian=True, tan_ref=tan_ref)
-    g = jac[:, [COORDINATES.index(c) for c in cov_coordinates]]
-    with np.errstate(invalid="ignore"):
-        half = k * np.sqrt(np.maximum(np.einsum("ij,jk,ik->i", g, covariance, g), 0.0))
-    return log_h - half, log_h + half
-
-
 @dataclass(frozen=True)
 class MuProfile:
     """Profile of a cost over m: its best point, interval, scan and limit (or None)."""
@@ -178,93 +164,97 @@ class MuProfile:
     limit: str | None
 
 
-def profile_mu(cost_at, delta, m_bounds=(0.0, 1.0), refine=None, tie=0.0) -> MuProfile:
-    """Profile-likelihood scan of m with the interval {m : cost(m) ≤ min + delta}.
+class _Profile:
+    """Profile likelihood of m for both fits: ``solve(m, warm)`` → (cost, result, warm) at m,
+    ``joint(m, result)`` → (m, cost, warm) with m free; cost ``inf``: no fit."""
 
-    Parameters
-    ----------
-    cost_at : callable — m → cost minimised over the other parameters (``inf``: no fit)
-    delta : float or callable — cost increase bounding the interval (or min cost → it)
-    m_bounds : tuple of float — range scanned, within [0, 1]
-    refine : callable, optional — m_start → (m, cost) of the fit with m free
-    tie : float — cost differences below this are rounding (a limit that close wins)
-    """
-    lo, hi = m_bounds
-    grid = np.linspace(lo, hi, PROFILE_POINTS)
-    costs = np.array([cost_at(m) for m in grid])
-    k = int(np.argmin(costs))
-    m_best, c_best = float(grid[k]), float(costs[k])
-    a, b = grid[max(k - 1, 0)], grid[min(k + 1, grid.size - 1)]
-    sol = minimize_scalar(cost_at, bounds=(a, b), method="bounded",
-                          options={"xatol": INTERVAL_M_TOL})
-    if sol.fun < c_best:
-        m_best, c_best = float(sol.x), float(sol.fun)
-    if refine is not None:
-        m_r, c_r = refine(m_best)
-        if c_r <= c_best:
-            m_best, c_best = float(m_r), float(c_r)
-    limit = None
-    ends = [(float(cost_at(e)), e) for e in (lo, hi) if e in (0.0, 1.0)]
-    if ends:
-        c_end, m_end = min(ends)
-        if c_end <= c_best + tie:
-            m_best, c_best = m_end, min(c_best, c_end)
-    if m_best <= 1e-6 and lo == 0.0:
-        limit, m_best = "mu->0", 0.0
-    elif m_best >= 1.0 - 1e-6 and hi == 1.0:
-        limit, m_best = "mu->inf", 1.0
-    # The profile's own value at the optimum, so that the ends bracket a sign change.
-    c_best = min(c_best, float(cost_at(m_best)))
-    if callable(delta):
-        delta = delta(c_best)
-    level = c_best + max(delta, tie)
+    def __init__(self, solve, joint, warm=None):
+        self.solve, self.joint, self.warm, self.cache = solve, joint, warm, {}
 
-    def bisect(inside, outside):
-        # brentq needs a finite sign change; the cost is infinite at ``outside``.
-        while outside - inside >= INTERVAL_M_TOL:
-            mid = 0.5 * (inside + outside)
-            if cost_at(mid) <= level:
-                inside = mid
-            else:
-                outside = mid
-        return 0.5 * (inside + outside)
+    def at(self, m):
+        m = float(m)
+        if m not in self.cache:
+            cost, result, warm = self.solve(m, self.warm)
+            self.warm = self.warm if warm is None else warm
+            self.cache[m] = (cost, result)
+        return self.cache[m]
 
-    def end(direction):
-        inside = m_best
-        for m in (grid[grid > m_best] if direction > 0 else grid[grid < m_best][::-1]):
-            c = cost_at(float(m))
-            if c > level:
-                if not math.isfinite(c):
-                    return bisect(inside, float(m))
-                if cost_at(inside) > level:
-                    return inside
-                return float(brentq(lambda x: cost_at(x) - level, inside, float(m),
-                                    xtol=INTERVAL_M_TOL))
-            inside = float(m)
-        return hi if direction > 0 else lo
+    def cost(self, m):
+        return self.at(m)[0]
 
-    # An interval that collapses to a point must still hold its optimum.
-    interval = ((min(end(-1), m_best), max(end(+1), m_best)) if math.isfinite(delta)
-                else (lo, hi))
-    return MuProfile(m_best, interval, grid, costs, limit)
+    def run(self, mu_fixed, tau, delta, m_bounds=(0.0, 1.0), tie=0.0) -> MuProfile:
+        """μ held at ``mu_fixed``, or m profiled: interval {cost ≤ min + delta (or delta(min))},
+        a limit within ``tie`` of the optimum wins."""
+        if mu_fixed is not None:
+            m = mu_to_m(mu_fixed, tau)
+            limit = "mu->0" if mu_fixed == 0 else "mu->inf" if math.isinf(mu_fixed) else None
+            return MuProfile(m, (m, m), None, None, limit)
+        lo, hi = m_bounds
+        grid = np.linspace(lo, hi, PROFILE_POINTS)
+        costs = np.array([self.cost(m) for m in grid])
+        k = int(np.argmin(costs))
+        m_best, c_best = float(grid[k]), float(costs[k])
+        a, b = grid[max(k - 1, 0)], grid[min(k + 1, grid.size - 1)]
+        sol = minimize_scalar(self.cost, bounds=(a, b), method="bounded",
+                              options={"xatol": INTERVAL_M_TOL})
+        if sol.fun < c_best:
+            m_best, c_best = float(sol.x), float(sol.fun)
+        result = self.at(m_best)[1]
+        if result is not None:  # the joint fit with m free, from the scan's best
+            m_r, c_r, warm = self.joint(m_best, result)
+            self.warm = self.warm if warm is None else warm
+            if c_r <= c_best:
+                m_best, c_best = float(m_r), float(c_r)
+        limit = None
+        ends = [(float(self.cost(e)), e) for e in (lo, hi) if e in (0.0, 1.0)]
+        if ends:
+            c_end, m_end = min(ends)
+            if c_end <= c_best + tie:
+                m_best, c_best = m_end, min(c_best, c_end)
+        if m_best <= 1e-6 and lo == 0.0:
+            limit, m_best = "mu->0", 0.0
+        elif m_best >= 1.0 - 1e-6 and hi == 1.0:
+            limit, m_best = "mu->inf", 1.0
+        # The profile's own value at the optimum, so that the ends bracket a sign change.
+        c_best = min(c_best, float(self.cost(m_best)))
+        if callable(delta):
+            delta = delta(c_best)
+        level = c_best + max(delta, tie)
 
+        def bisect(inside, outside):
+            # brentq needs a finite sign change; the cost is infinite at ``outside``.
+            while outside - inside >= INTERVAL_M_TOL:
+                mid = 0.5 * (inside + outside)
+                if self.cost(mid) <= level:
+                    inside = mid
+                else:
+                    outside = mid
+            return 0.5 * (inside + outside)
 
-def _profile_or_fix(cost_at, mu_fixed, tau, delta, m_bounds=(0.0, 1.0), refine=None, tie=0.0):
-    """Profile m, or hold μ at ``mu_fixed``: (m, limit, interval_m, MuProfile or None)."""
-    if mu_fixed is None:
-        prof = profile_mu(cost_at, delta, m_bounds, refine, tie)
-        return prof.m_best, prof.limit, prof.interval_m, prof
-    m = mu_to_m(mu_fixed, tau)
-    limit = "mu->0" if mu_fixed == 0 else "mu->inf" if math.isinf(mu_fixed) else None
-    return m, limit, (m, m), None
+        def end(direction):
+            inside = m_best
+            for m in (grid[grid > m_best] if direction > 0 else grid[grid < m_best][::-1]):
+                c = self.cost(float(m))
+                if c > level:
+                    if not math.isfinite(c):
+                        return bisect(inside, float(m))
+                    if self.cost(inside) > level:
+                        return inside
+                    return float(brentq(lambda x: self.cost(x) - level, inside, float(m),
+                                        xtol=INTERVAL_M_TOL))
+                inside = float(m)
+            return hi if direction > 0 else lo
+
+        # An interval that collapses to a point must still hold its optimum.
+        interval = ((min(end(-1), m_best), max(end(+1), m_best)) if math.isfinite(delta)
+                    else (lo, hi))
+        return MuProfile(m_best, interval, grid, costs, limit)
 
 
 @dataclass(frozen=True)
 class IdentifiableReport:
-    """Φ (degrees), ℓ with standard errors and μ with its interval (0, ``inf`` allowed).
-
-    At a limit ``mu`` is None and ``limit`` ``"mu->0"`` or ``"mu->inf"``; ``at_bound`` maps
-    ``phi``/``ell`` to "lower"/"upper"."""
+    """Φ (degrees), ℓ with standard errors, μ with its interval; at a limit ``mu`` is None and
+    ``limit`` "mu->0" or "mu->inf"; ``at_bound``: ``phi``/``ell`` → "lower"/"upper"."""
 
     coulomb_angle_deg: float
     coulomb_angle_stderr_deg: float
@@ -278,20 +268,18 @@ class IdentifiableReport:
     at_bound: dict | None = None
 
     @classmethod
-    def build(cls, phi_rad, phi_se_rad, ell, ell_se, m_best, interval_m, limit, tan_ref,
-              fixed=None, at_bound=None) -> "IdentifiableReport":
-        """The report of a fit in (Φ, ln ℓ, m) (radians; m ignored at a limit)."""
-        return cls(math.degrees(phi_rad), math.degrees(phi_se_rad), ell, ell_se,
-                   None if limit is not None else m_to_mu(m_best, tan_ref),
-                   (m_to_mu(interval_m[0], tan_ref), m_to_mu(interval_m[1], tan_ref)),
-                   limit, LEVEL, dict(fixed or {}), dict(at_bound or {}))
+    def build(cls, phi_rad, ell, se, mu, prof, tan_ref, fixed=None,
+              at_bound=None) -> "IdentifiableReport":
+        """The report of Φ (radians), ℓ, their errors ``se`` in (Φ, ln ℓ), μ and its profile."""
+        return cls(math.degrees(phi_rad), math.degrees(se[0]), ell, ell * float(se[1]),
+                   None if prof.limit is not None else mu,
+                   tuple(m_to_mu(m, tan_ref) for m in prof.interval_m),
+                   prof.limit, LEVEL, dict(fixed or {}), dict(at_bound or {}))
 
     @property
     def mu_value(self) -> float:
         """μ as a number: 0 or inf at a limit."""
-        if self.limit == "mu->0":
-            return 0.0
-        return math.inf if self.limit == "mu->inf" else float(self.mu)
+        return {"mu->0": 0.0, "mu->inf": math.inf}.get(self.limit, self.mu)
 
     @property
     def gamma(self) -> float:
@@ -301,6 +289,9 @@ class IdentifiableReport:
 
     def statement(self) -> str:
         """One line on μ: the limit by name, or the value with its interval."""
+        def _fmt(x):
+            return "∞" if math.isinf(x) else f"{x:.4g}"
+
         lo, hi = self.mu_interval
         pct = f"{100 * self.level:.0f} %"
         if self.fixed and "mu" in self.fixed:
@@ -325,43 +316,55 @@ class IdentifiableReport:
             "gamma": gamma if math.isfinite(gamma) else None,
             "gamma_mu": (1.0 / math.tan(math.radians(self.coulomb_angle_deg)) ** 2
                          if self.limit == "mu->0" else None),
-            "statement": self.statement(),
-            "fixed": dict(self.fixed or {}),
+            "statement": self.statement(), "fixed": dict(self.fixed or {}),
             "at_bound": dict(self.at_bound or {}),
         }
 
 
-def _fmt(x) -> str:
-    return "∞" if math.isinf(x) else f"{x:.4g}"
-
-
 @dataclass(frozen=True)
-class IdentifiableFit(Outcome):
-    """An STZ fit in (Φ, ℓ, μ) of an H_stop table.
-
-    ``residuals`` ln(H_model/H_data), ``weights`` 1/σ_ln (ones without σ), ``cost`` RSS or
-    χ²; ``covariance`` is over ``cov_coordinates`` (m dropped at a limit)."""
+class _ThresholdFit(Outcome):
+    """H_stop(θ) fitted in (Φ, ℓ, μ): ``covariance`` over ``cov_coordinates`` (Φ rad, ln ℓ[, m])."""
 
     report: IdentifiableReport
     coulomb_angle_rad: float
     ell: float
     mu: float
     tan_ref: float
+    covariance: np.ndarray
+    cov_coordinates: tuple
+    status: Status
+    message: str
+
+    def log_h(self, theta_deg, jacobian=False):
+        """ln H_stop of the fit at ``theta_deg`` (degrees), shape (m,); inf at θ ≤ Φ."""
+        return log_hstop_model(np.radians(theta_deg), self.coulomb_angle_rad, self.ell,
+                               self.mu, jacobian=jacobian, tan_ref=self.tan_ref)
+
+    def log_band(self, theta_deg, k=Z_975):
+        """Pointwise band ln H ± k √(g C gᵀ) at ``theta_deg``: (lo, hi), each shape (m,)."""
+        log_h, jac = self.log_h(theta_deg, jacobian=True)
+        g = jac[:, [COORDINATES.index(c) for c in self.cov_coordinates]]
+        with np.errstate(invalid="ignore"):
+            half = k * np.sqrt(np.maximum(np.einsum("ij,jk,ik->i", g, self.covariance, g), 0.0))
+        return log_h - half, log_h + half
+
+
+@dataclass(frozen=True)
+class IdentifiableFit(_ThresholdFit):
+    """An STZ fit of an H_stop table: ``residuals`` ln(H_model/H_data), ``weights`` 1/σ_ln
+    (ones without σ), ``cost`` RSS or χ²; m is dropped from the covariance at a limit."""
+
     theta_rad: np.ndarray
     residuals: np.ndarray
     weights: np.ndarray
     cost: float
     dof: int
     weighted: bool
-    covariance: np.ndarray
-    cov_coordinates: tuple
     coordinates: tuple
     condition_number: float
-    status: Status
-    message: str
     nfev: int
-    profile: MuProfile | None = None
-    bounds: dict = field(default_factory=dict)
+    profile: MuProfile
+    bounds: dict
 
     @property
     def n_points(self) -> int:
@@ -378,21 +381,14 @@ class IdentifiableFit(Outcome):
     @property
     def chi2_pvalue(self) -> float:
         """P(χ²_dof ≥ χ²) with known σ; nan otherwise."""
-        if not self.weighted or self.dof <= 0:
-            return math.nan
-        return float(gammaincc(0.5 * self.dof, 0.5 * self.cost))
-
-    def log_h(self, theta_deg, jacobian=False):
-        """ln H_stop of the fit at ``theta_deg`` (degrees), shape (m,)."""
-        return log_hstop_model(np.radians(theta_deg), self.coulomb_angle_rad, self.ell,
-                               self.mu, jacobian=jacobian, tan_ref=self.tan_ref)
+        known = self.weighted and self.dof > 0
+        return float(gammaincc(0.5 * self.dof, 0.5 * self.cost)) if known else math.nan
 
     def band(self, theta_deg):
         """95 % pointwise band (lo, hi) of H_stop at ``theta_deg``, shape (m,) each."""
         t = float(stdtrit(self.dof, 0.5 + 0.5 * LEVEL)) if self.dof > 0 else math.nan
         k = Z_975 if self.weighted else t
-        lo, hi = log_band(theta_deg, self.coulomb_angle_rad, self.ell, self.mu, self.tan_ref,
-                          self.covariance, self.cov_coordinates, k)
+        lo, hi = self.log_band(theta_deg, k)
         with np.errstate(over="ignore", invalid="ignore"):
             return np.exp(lo), np.exp(hi)
 
@@ -412,7 +408,7 @@ class IdentifiableFit(Outcome):
             "status": self.status, "success": self.ok, "message": self.message,
             "nfev": self.nfev, "bounds": {k: list(v) for k, v in self.bounds.items()},
             "band_method": BAND_METHOD,
-            "profile": (None if self.profile is None else
+            "profile": (None if self.profile.grid_m is None else
                         {"m": self.profile.grid_m, "cost": self.profile.grid_cost}),
         }
 
@@ -460,24 +456,23 @@ def _check_bounds(bounds, theta_min):
     return out
 
 
-def _log_or_inf(x):
-    """ln x, with ln 0 = −inf and ln inf = inf (bounds)."""
-    return math.log(x) if x > 0 else -math.inf if x == 0 else math.inf
-
-
 class _TableProblem:
     """Residuals of ln H in any subset of the coordinates (Φ, ln ℓ, m), with the bounds."""
 
     def __init__(self, theta, log_data, w, tau, bnd):
         self.theta, self.log_data, self.w, self.tau = theta, log_data, w, tau
-        self.lo, self.hi = ({"phi": math.radians(bnd["phi"][k]), "m": mu_to_m(bnd["mu"][k], tau),
-                             "ln_ell": _log_or_inf(bnd["ell"][k])} for k in (0, 1))
+        with np.errstate(divide="ignore"):
+            self.lo, self.hi = ({"phi": math.radians(bnd["phi"][k]),
+                                 "ln_ell": np.log(bnd["ell"][k]),
+                                 "m": mu_to_m(bnd["mu"][k], tau)} for k in (0, 1))
         self.nfev = 0
 
+    def log_h(self, v, rows=slice(None), jacobian=False):
+        return log_hstop_model(self.theta[rows], v["phi"], math.exp(v["ln_ell"]),
+                               m_to_mu(v["m"], self.tau), jacobian=jacobian, tan_ref=self.tau)
+
     def residuals(self, v, keep=slice(None)):
-        return self.w[keep] * (log_hstop_model(self.theta[keep], v["phi"],
-                                               math.exp(v["ln_ell"]),
-                                               m_to_mu(v["m"], self.tau)) - self.log_data[keep])
+        return self.w[keep] * (self.log_h(v, keep) - self.log_data[keep])
 
     def solve(self, coords, base, keep=slice(None)):
         """least_squares over ``coords`` on the rows ``keep``: (values, cost, status, msg)."""
@@ -490,10 +485,7 @@ class _TableProblem:
             return dict(base, **dict(zip(coords, x)))
 
         def jac(x):
-            v = unpack(x)
-            _, j = log_hstop_model(self.theta[keep], v["phi"], math.exp(v["ln_ell"]),
-                                   m_to_mu(v["m"], self.tau), jacobian=True, tan_ref=self.tau)
-            return self.w[keep][:, None] * j[:, idx]
+            return self.w[keep][:, None] * self.log_h(unpack(x), keep, jacobian=True)[1][:, idx]
 
         sol = _lsq(lambda x: self.residuals(unpack(x), keep), jac, [base[c] for c in coords],
                    [self.lo[c] for c in coords], [self.hi[c] for c in coords])
@@ -557,15 +549,13 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
             "ln_ell": math.log(fixed.get("ell", start.get("ell", 1.0))),
             "m": mu_to_m(fixed.get("mu", start.get("mu", 1.0)), tau)}
     base["phi"] = min(max(base["phi"], prob.lo["phi"]), prob.hi["phi"])
-    warm = dict(base) if start else None
     scan = set(np.linspace(*m_bounds, PROFILE_POINTS).tolist())
 
-    def screen(m):
-        phis = (math.radians(theta_min - off)
-                for off in (0.003, 0.01, 0.03, 0.1, 0.3, 1.0, 3.0, 10.0))
-        return [dict(base, phi=p, m=m) for p in phis if prob.lo["phi"] < p < prob.hi["phi"]]
+    phis = [p for p in (math.radians(theta_min - off)
+                        for off in (0.003, 0.01, 0.03, 0.1, 0.3, 1.0, 3.0, 10.0))
+            if prob.lo["phi"] < p < prob.hi["phi"]]
 
-    def scored_of(candidates):
+    def best_start(candidates):
         scored = []
         for c in candidates:
             r = prob.residuals(c)
@@ -578,59 +568,48 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
                 r = r + w * (new - c["ln_ell"])
                 c = dict(c, ln_ell=new)
             scored.append((float(r @ r), c))
-        return scored
+        return min(scored, key=lambda s: s[0])[1] if scored else None
 
-    @functools.lru_cache(maxsize=None)
-    def inner_fit(m):
-        """(cost, values, status, message) of the fit of (Φ, ln ℓ) at this m."""
-        nonlocal warm
-        m = float(m)
+    def solve(m, warm):
         candidates = [] if warm is None else [dict(warm, m=m)]
         # The Φ screen guards the scan's points against a wrong basin.
         screened = "phi" in inner and (warm is None or m in scan)
+        screen = [dict(base, phi=p, m=m) for p in phis]
         if screened:
-            candidates += screen(m)
+            candidates += screen
         elif not candidates:
             candidates.append(dict(base, m=m))
-        scored = scored_of(candidates)
-        if not scored and "phi" in inner and not screened:
-            scored = scored_of(screen(m))
-        if not scored:
-            return math.inf, None, Status.NOT_CONVERGED, "no start keeps every angle above Φ"
-        v, cost, status, msg = prob.solve(inner, min(scored, key=lambda s: s[0])[1])
-        warm = v
-        return cost, v, status, msg
+        best = best_start(candidates)
+        if best is None and "phi" in inner and not screened:
+            best = best_start(screen)
+        if best is None:
+            return math.inf, None, None
+        v, cost = prob.solve(inner, best)[:2]
+        return cost, v, v
 
-    def refine(m0):
-        nonlocal warm
-        v0 = inner_fit(m0)[1]
-        if v0 is None:
-            return m0, math.inf
+    def joint(m0, v0):
         m_start = m0 if start.get("mu") is None else mu_to_m(start["mu"], tau)
         v1, c1, status1, _ = prob.solve(inner + ["m"], dict(v0, m=m_start))
-        if not status1.ok:
-            return m0, math.inf
-        warm = v1
-        return v1["m"], c1
+        return (v1["m"], c1, v1) if status1.ok else (m0, math.inf, None)
+
+    engine = _Profile(solve, joint, dict(base) if start else None)
 
     dof = theta.size - len(free)
-    if "mu" not in fixed and not math.isfinite(min(inner_fit(m)[0]
+    if "mu" not in fixed and not math.isfinite(min(engine.at(m)[0]
                                                     for m in np.linspace(*m_bounds, 3))):
         raise InputError("no Coulomb angle within the bounds keeps every data angle in "
                          "the flowing region; widen --bounds for phi")
-    if weighted:
-        delta = CHI2_1_95
-    elif dof > 0:
+    if weighted or dof <= 0:
+        delta = CHI2_1_95 if weighted else math.inf
+    else:
         # Unknown σ: the F-test form of the likelihood ratio, s² estimated by RSS/dof.
         def delta(cost_best):
             return cost_best * float(fdtri(1, dof, LEVEL)) / dof
-    else:
-        delta = math.inf
     # Costs closer than Σ w² · (1e-14)² (rounding of the residuals) are a tie.
     tie = float(np.sum(w * w)) * 1e-14 ** 2
-    m, limit, interval_m, prof = _profile_or_fix(lambda m: inner_fit(m)[0], fixed.get("mu"),
-                                                 tau, delta, m_bounds, refine, tie)
-    cost, v = inner_fit(m)[:2]
+    prof = engine.run(fixed.get("mu"), tau, delta, m_bounds, tie)
+    m, limit = prof.m_best, prof.limit
+    cost, v = engine.at(m)
     if v is None:
         raise InputError("no start within the bounds keeps every data angle above the "
                          "Coulomb angle; widen --bounds for phi")
@@ -650,9 +629,7 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
     scale = 1.0 if weighted else (cost / dof if dof > 0 else math.nan)
     cov = _inverse_gram(wj) * scale
     # Scaled columns: relative change for Φ and ℓ, absolute for m ∈ [0, 1].
-    scaled = wj.copy()
-    if "phi" in cov_coords:
-        scaled[:, 0] *= phi
+    scaled = wj * np.array([phi if c == "phi" else 1.0 for c in cov_coords])
     sv = np.linalg.svd(scaled, compute_uv=False) if scaled.size else np.array([1.0])
     cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
     se = dict(zip(cov_coords, np.sqrt(np.maximum(np.diag(cov), 0.0))))
@@ -663,12 +640,10 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
             at_bound[name] = "lower"
         elif name in free and math.isfinite(hi) and x >= hi * (1 - 1e-8):
             at_bound[name] = "upper"
-    report = IdentifiableReport.build(phi, float(se.get("phi", 0.0)), ell,
-                                      ell * float(se.get("ln_ell", 0.0)), mu_to_m(mu, tau),
-                                      interval_m, limit, tau, fixed, at_bound)
-    return IdentifiableFit(report, phi, ell, mu, tau, prob.theta, residuals, w, cost, dof,
-                           weighted, cov, cov_coords, coords, cond, status, msg, prob.nfev,
-                           prof, bnd)
+    report = IdentifiableReport.build(phi, ell, (se.get("phi", 0.0), se.get("ln_ell", 0.0)), mu,
+                                      prof, tau, fixed, at_bound)
+    return IdentifiableFit(report, phi, ell, mu, tau, cov, cov_coords, status, msg, prob.theta,
+                           residuals, w, cost, dof, weighted, coords, cond, prob.nfev, prof, bnd)
 
 
 def loo_log_predictions(fit: IdentifiableFit, log_data):
@@ -680,20 +655,17 @@ def loo_log_predictions(fit: IdentifiableFit, log_data):
     out = np.empty(fit.n_points)
     for i in range(fit.n_points):
         keep = np.arange(fit.n_points) != i
-        v = prob.solve(list(fit.coordinates), base, keep)[0]
-        out[i] = log_hstop_model(fit.theta_rad[i:i + 1], v["phi"], math.exp(v["ln_ell"]),
-                                 m_to_mu(v["m"], fit.tan_ref))[0]
+        out[i] = prob.log_h(prob.solve(list(fit.coordinates), base, keep)[0], [i])[0]
     return out
 
 
 #: Upper bound on θ2 of the two-angle laws (degrees): θ2 → 90° is a degenerate limit.
 THETA2_MAX_DEG = 89.0
 #: How to read the comparison laws' standard errors (written next to them in fit.json).
-STD_ERROR_NOTE = (
-    "formal linearised errors: sqrt(diag(s^2 (J^T J)^-1)) with J = d(residuals)/dx, "
-    "x = ln p for the length scale and p for angles and friction coefficients, "
-    "s^2 = sum(r^2)/(n - p); they cover the truth about 68 % of the time when the model "
-    "is right and the scatter small, and mean little for a parameter at a bound")
+STD_ERROR_NOTE = ("formal linearised errors sqrt(diag(s^2 (J^T J)^-1)), J = d(residuals)/dx, "
+                  "x = ln p for the length scale, p for angles and friction coefficients, "
+                  "s^2 = sum(r^2)/(n - p): ~68 % coverage when the model is right and the "
+                  "scatter small; little meaning for a parameter at a bound")
 
 
 def _two_angle_dlog(theta_deg, scale, theta1_deg, theta2_deg, exponential):
@@ -712,7 +684,7 @@ def _two_angle_dlog(theta_deg, scale, theta1_deg, theta2_deg, exponential):
 
 @dataclass(frozen=True)
 class Law:
-    """A comparison law: H_stop(θ_deg, *values) and ∂ln H/∂x, x = (ln p₀, p₁, …)."""
+    """A comparison law: H_stop(θ_deg, *values), ∂ln H/∂x (x = (ln p₀, p₁, …)), its row."""
 
     key: str
     label: str
@@ -721,33 +693,35 @@ class Law:
     names: tuple
     hstop: object
     dlog: object
+    row: str
 
 
 LAWS = {
     "ngf": Law("ngf", "NGF (Kamrin & Henann 2015)", model.NGF_FORMULA,
                model.NGF_SOURCE, ("A_d", "mu_s"), model.ngf_hstop,
                lambda th, a, mu_s: np.column_stack(
-                   [np.ones(np.size(th)), 0.5 / (np.tan(np.radians(th)) - mu_s)])),
+                   [np.ones(np.size(th)), 0.5 / (np.tan(np.radians(th)) - mu_s)]),
+               "NGF (A·d, μs)"),
     "empirical_law": Law("empirical_law", "empirical law (Pouliquen & Forterre)",
                          model.EMPIRICAL_FORMULA, model.EMPIRICAL_SOURCE,
                          ("L", "theta1_deg", "theta2_deg"), model.empirical_hstop,
-                         lambda th, *p: _two_angle_dlog(th, *p, exponential=False)),
+                         lambda th, *p: _two_angle_dlog(th, *p, exponential=False),
+                         "Pouliquen rational (L, θ1, θ2)"),
     "exponential_law": Law("exponential_law", "exponential law (Pouliquen 1999)",
                            model.EXPONENTIAL_FORMULA, model.EXPONENTIAL_SOURCE,
                            ("A_d", "theta1_deg", "theta2_deg"), model.exponential_hstop,
-                           lambda th, *p: _two_angle_dlog(th, *p, exponential=True)),
+                           lambda th, *p: _two_angle_dlog(th, *p, exponential=True),
+                           "Pouliquen 1999 exp. (A·d, θ1, θ2)"),
 }
 
 
 @dataclass(frozen=True)
 class LawFit(Outcome):
-    """A comparison law fitted on ln H_stop; ``x`` the optimum in (ln p₀, p₁, …)."""
+    """A comparison law fitted on ln H_stop: ``x`` the optimum in (ln p₀, p₁, …), ``parameters``
+    name → value, std_error, bounds, at_bound (fit.json's entries)."""
 
     law: Law
-    values: dict
-    std_errors: dict
-    bounds: dict
-    at_bound: dict
+    parameters: dict
     correlation: np.ndarray
     residuals: np.ndarray
     dof: int
@@ -758,8 +732,8 @@ class LawFit(Outcome):
     nfev: int
 
     @property
-    def names(self) -> tuple:
-        return self.law.names
+    def values(self) -> dict:
+        return {n: p["value"] for n, p in self.parameters.items()}
 
     @property
     def rms(self) -> float:
@@ -770,41 +744,19 @@ class LawFit(Outcome):
         return self.law.hstop(theta_deg, *self.values.values())
 
     def to_dict(self) -> dict:
-        params = {n: {"value": v, "fixed": False, "std_error": self.std_errors[n],
-                      "relative_std_error": self.std_errors[n] / abs(v),
-                      "bounds": list(self.bounds[n]), "at_bound": self.at_bound.get(n)}
-                  for n, v in self.values.items()}
-        return {"model": self.law.label, "formula": self.law.formula,
-                "source": self.law.source, "parameters": params,
+        return {"model": self.law.label, "formula": self.law.formula, "source": self.law.source,
+                "parameters": {n: dict(p) for n, p in self.parameters.items()},
                 "std_error_note": STD_ERROR_NOTE,
-                "correlation": {"names": list(self.names), "matrix": self.correlation},
+                "correlation": {"names": list(self.law.names), "matrix": self.correlation},
                 "rms_log_residual": self.rms, "n_points": int(self.residuals.size),
-                "n_free_parameters": len(self.names), "dof": self.dof,
+                "n_free_parameters": len(self.law.names), "dof": self.dof,
                 "residual_std": self.residual_std, "status": self.status,
                 "success": self.ok, "message": self.message, "nfev": self.nfev}
 
 
-def _law_residuals(law, theta, log_data, w):
-    def fun(x):
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return w * (np.log(law.hstop(theta, math.exp(x[0]), *x[1:])) - log_data)
-
-    def jac(x):
-        return w[:, None] * law.dlog(theta, math.exp(x[0]), *x[1:])
-
-    return fun, jac
-
-
 def fit_law(key, theta_deg, hstop, weights=None, x0=None) -> LawFit:
-    """Fit the comparison law ``key`` (of :data:`LAWS`) on ln H_stop.
-
-    Parameters
-    ----------
-    key : str — ``"ngf"``, ``"empirical_law"`` or ``"exponential_law"``
-    theta_deg, hstop : array_like, shape (n,)
-    weights : array_like, shape (n,), optional — 1/σ of ln H_stop (known scale, s = 1)
-    x0 : array_like, shape (p,), optional — the one start, in the fit coordinates (LOO)
-    """
+    """Fit the law ``key`` of :data:`LAWS` on ln H_stop, ``weights`` 1/σ_ln (then s = 1), from
+    ``x0`` (fit coordinates, the LOO refits) or from its own starts."""
     law = LAWS[key]
     theta = np.asarray(theta_deg, dtype=float)
     log_data = np.log(np.asarray(hstop, dtype=float))
@@ -824,11 +776,17 @@ def fit_law(key, theta_deg, hstop, weights=None, x0=None) -> LawFit:
         shapes = [(max(tmin - d1, 0.5 * tmin), min(tmax + d2, 0.5 * (tmax + theta2_max)))
                   for d1 in (0.5, 3.0) for d2 in (2.0, 10.0)]
     lo, hi = np.array([-np.inf] + [b[0] for b in box]), np.array([np.inf] + [b[1] for b in box])
-    fun, jac = _law_residuals(law, theta, log_data, w)
-    starts = [] if x0 is None else [x0]
-    for shape in shapes if x0 is None else ():
-        r = np.log(law.hstop(theta, 1.0, *shape)) - log_data
-        starts.append([-float(np.mean(r)), *shape])
+
+    def fun(x):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return w * (np.log(law.hstop(theta, math.exp(x[0]), *x[1:])) - log_data)
+
+    def jac(x):
+        return w[:, None] * law.dlog(theta, math.exp(x[0]), *x[1:])
+
+    starts = [x0] if x0 is not None else [
+        [-float(np.mean(np.log(law.hstop(theta, 1.0, *shape)) - log_data)), *shape]
+        for shape in shapes]
     runs = [_lsq(fun, jac, x, lo, hi) for x in starts]
     best = min(runs, key=lambda s: (not s.status > 0, s.cost))
     x = best.x
@@ -838,15 +796,18 @@ def fit_law(key, theta_deg, hstop, weights=None, x0=None) -> LawFit:
          math.sqrt(2.0 * best.cost / dof) if dof > 0 else math.nan)
     cov = _inverse_gram(jac(x)) * s * s
     se = np.sqrt(np.diag(cov))
-    values = dict(zip(law.names, [math.exp(x[0]), *map(float, x[1:])]))
-    std = dict(zip(law.names, [values[law.names[0]] * se[0], *map(float, se[1:])]))
-    span = np.where(np.isfinite(hi - lo), hi - lo, 1.0)
-    at_bound = {n: side for n, xk, a, b, tol in zip(law.names, x, lo, hi, 1e-8 * span)
-                for side, hit in (("lower", xk - a <= tol), ("upper", b - xk <= tol)) if hit}
-    bounds = dict(zip(law.names, [(0.0, math.inf)] + box))
-    return LawFit(law, values, std, bounds, at_bound, _correlation(cov), residuals, dof,
-                  s, x, _status_of(best), str(best.message),
-                  int(sum(r.nfev for r in runs)))
+    values = [math.exp(x[0]), *map(float, x[1:])]
+    tols = 1e-8 * np.where(np.isfinite(hi - lo), hi - lo, 1.0)
+    params = {}
+    for k, (name, bounds) in enumerate(zip(law.names, [(0.0, math.inf)] + box)):
+        std = values[0] * se[0] if k == 0 else float(se[k])
+        side = ("upper" if hi[k] - x[k] <= tols[k] else "lower" if x[k] - lo[k] <= tols[k]
+                else None)
+        params[name] = {"value": values[k], "fixed": False, "std_error": std,
+                        "relative_std_error": std / abs(values[k]), "bounds": list(bounds),
+                        "at_bound": side}
+    return LawFit(law, params, _correlation(cov), residuals, dof, s, x, _status_of(best),
+                  str(best.message), int(sum(r.nfev for r in runs)))
 
 
 def fit_empirical_law(theta_deg, hstop, weights=None) -> LawFit:
@@ -982,19 +943,17 @@ def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
     rep = stz.report
     entry("stz", "STZ (Φ, ℓ, μ)", len(stz.coordinates), stz.residuals, loo,
           {"coulomb_angle_deg": rep.coulomb_angle_deg, "ell": rep.ell, "mu": rep.mu_value})
-    for key, name in (("ngf", "NGF (A·d, μs)"),
-                      ("empirical_law", "Pouliquen rational (L, θ1, θ2)"),
-                      ("exponential_law", "Pouliquen 1999 exp. (A·d, θ1, θ2)")):
-        p = len(LAWS[key].names)
+    for key, law in LAWS.items():
+        p = len(law.names)
         fits[key] = res = fit_law(key, theta, h, weights) if n >= p else None
         if res is None:
             continue
         loo = loo_of(lambda: law_loo(res), res.residuals,
-                     lambda: _law_residuals(res.law, theta, log_data, np.ones(n))[1](res.x))
+                     lambda: law.dlog(theta, math.exp(res.x[0]), *res.x[1:]))
         params = dict(res.values)
         if d is not None and "A_d" in params:
             params["A_per_grain"] = params["A_d"] / d
-        entry(key, name, p, res.residuals, loo, params)
+        entry(key, law.row, p, res.residuals, loo, params)
     for key, name, predict, params in predictions(1.0 if bead_unit else d, paper_params):
         with np.errstate(divide="ignore", invalid="ignore"):
             r = np.log(predict(theta) / h)
@@ -1034,40 +993,21 @@ OUTCOMES_METHOD = ("probit likelihood P(flows) = Phi_N((ln H - ln H_stop(theta))
 
 
 @dataclass(frozen=True)
-class OutcomesFit(Outcome):
-    """Result of :func:`fit_outcomes`: ``covariance`` over ``cov_coords`` (Φ rad, ln ℓ[, m]);
-    ``separable`` when every outcome is classified right (s is then not determined)."""
+class OutcomesFit(_ThresholdFit):
+    """Result of :func:`fit_outcomes`: ``scatter`` s, ``nll``; ``separable`` when every outcome
+    is classified right (s is then not determined)."""
 
-    report: IdentifiableReport
-    mu: float
     scatter: float
     scatter_stderr: float
-    tan_ref: float
-    covariance: np.ndarray
-    cov_coords: tuple
     nll: float
     predicted_flow: np.ndarray
     correct: np.ndarray
-    status: Status
-    message: str
-
-    @property
-    def ell(self) -> float:
-        return self.report.ell
 
     @property
     def separable(self) -> bool:
         return bool(np.all(self.correct))
 
-    def log_hstop(self, theta_deg):
-        """ln H_stop at ``theta_deg`` (degrees), shape (m,); inf at θ ≤ Φ."""
-        phi = math.radians(self.report.coulomb_angle_deg)
-        return log_hstop_model(np.radians(theta_deg), phi, self.ell, self.mu)
-
-    def log_band(self, theta_deg):
-        """95 % pointwise band of ln H_stop(θ) by the delta method: (lo, hi), shape (m,)."""
-        return log_band(theta_deg, math.radians(self.report.coulomb_angle_deg), self.ell, self.mu,
-                        self.tan_ref, self.covariance, self.cov_coords, Z_975)
+    log_hstop = _ThresholdFit.log_h
 
 
 def check_outcomes(theta_deg, H, flows, where: str) -> None:
@@ -1157,12 +1097,8 @@ def fit_outcomes(theta_deg, H, flows, mu_fixed: float | None = None) -> Outcomes
     lik = ProbitLikelihood(theta, H, flows, tau)
     bounds = [(math.radians(OUTCOMES_PHI_MIN_DEG), math.radians(theta_min - PHI_GAP_DEG)),
               tuple(map(math.log, OUTCOMES_ELL_BOUNDS)), tuple(map(math.log, SCATTER_BOUNDS))]
-    warm = None
 
-    @functools.lru_cache(maxsize=None)
-    def inner_fit(m):
-        nonlocal warm
-        m = float(m)
+    def solve(m, warm):
         mu = m_to_mu(m, tau)
         # The warm start and one fresh start; every fresh start only for the first m.
         starts = [] if warm is None else [warm]
@@ -1172,50 +1108,44 @@ def fit_outcomes(theta_deg, H, flows, mu_fixed: float | None = None) -> Outcomes
             ok = np.isfinite(shape)
             starts.append((phi, float(np.median(lik.log_H[ok] - shape[ok])), math.log(0.2)))
         best = min((_minimise(lik, x0, bounds, m) for x0 in starts), key=lambda s: s.fun)
-        warm = tuple(best.x)
-        return best
+        return 2.0 * float(best.fun), best, tuple(best.x)
 
-    def refine(m0):
-        nonlocal warm
-        sol = _minimise(lik, (*inner_fit(m0).x, m0), bounds + [(0.0, 1.0)])
+    def joint(m0, best):
+        sol = _minimise(lik, (*best.x, m0), bounds + [(0.0, 1.0)])
         if not sol.success:
-            return m0, math.inf
-        warm = tuple(sol.x[:3])
-        return float(sol.x[3]), 2.0 * float(sol.fun)
+            return m0, math.inf, None
+        return float(sol.x[3]), 2.0 * float(sol.fun), tuple(sol.x[:3])
 
-    m, limit, interval_m, _ = _profile_or_fix(lambda m: 2.0 * inner_fit(m).fun, mu_fixed, tau,
-                                              CHI2_1_95, refine=refine)
-    best = inner_fit(m)
+    engine = _Profile(solve, joint)
+    prof = engine.run(mu_fixed, tau, CHI2_1_95)
+    m, limit = prof.m_best, prof.limit
+    best = engine.at(m)[1]
     mu = m_to_mu(m, tau)
-    x = np.array(best.x)
     interior = limit is None and mu_fixed is None
-    if interior:
-        x = np.append(x, m)
+    x = np.append(best.x, m) if interior else np.array(best.x)
     m_arg = None if interior else m
     with np.errstate(all="ignore"):
-        hess = np.empty((x.size, x.size))
-        for k in range(x.size):
-            step = np.zeros(x.size)
-            step[k] = 1e-5 * max(1.0, abs(x[k]))
-            hess[:, k] = (lik(x + step, m_arg)[1] - lik(x - step, m_arg)[1]) / (2 * step[k])
-        hess = 0.5 * (hess + hess.T)
+        steps = np.diag(1e-5 * np.maximum(1.0, np.abs(x)))
+        hess = np.column_stack([(lik(x + e, m_arg)[1] - lik(x - e, m_arg)[1]) / (2 * e[k])
+                                for k, e in enumerate(steps)])
         try:
-            cov = np.linalg.inv(hess)
-            if np.any(np.diag(cov) <= 0) or not np.all(np.isfinite(cov)):
-                raise np.linalg.LinAlgError
+            cov = np.linalg.inv(0.5 * (hess + hess.T))
         except np.linalg.LinAlgError:
             cov = np.full_like(hess, np.nan)
+    if np.any(np.diag(cov) <= 0) or not np.all(np.isfinite(cov)):
+        cov = np.full_like(hess, np.nan)
     sd = np.sqrt(np.diag(cov))
     phi, ell, s = x[0], math.exp(x[1]), math.exp(x[2])
-    report = IdentifiableReport.build(phi, sd[0], ell, ell * float(sd[1]), m, interval_m,
-                                      limit, tau, {} if mu_fixed is None else {"mu": mu_fixed})
-    keep = [0, 1] + ([3] if interior else [])
-    cov_coords = ("phi", "ln_ell") + (("m",) if interior else ())
+    report = IdentifiableReport.build(phi, ell, sd, mu, prof, tau,
+                                      {} if mu_fixed is None else {"mu": mu_fixed})
+    keep = [0, 1, 3][:2 + interior]
     predicted = lik.log_H > log_hstop_model(lik.theta, phi, ell, mu)
-    return OutcomesFit(report, mu, s, s * float(sd[2]), tau, cov[np.ix_(keep, keep)],
-                       cov_coords, float(best.fun), predicted, predicted == flows,
+    # Φ through the report's degrees, as fit.json states it.
+    return OutcomesFit(report, math.radians(report.coulomb_angle_deg), ell, mu, tau,
+                       cov[np.ix_(keep, keep)], COORDINATES[:2 + interior],
                        Status.CONVERGED if best.success else Status.NOT_CONVERGED,
-                       str(best.message))
+                       str(best.message), s, s * float(sd[2]), float(best.fun), predicted,
+                       predicted == flows)
 
 
 # Velocities: u = c u₁, u₁ the velocity at E0 = α = 1, c = E0^{3/2}/√α (docs/fit.md).
@@ -1255,9 +1185,8 @@ class VelocityFit(Outcome):
                                "definition": "E0^(3/2)/sqrt(alpha)"},
             "flow_rule_beta": {"value": self.beta, "stderr": self.beta_stderr,
                                "relative_scatter": self.beta_scatter,
-                               "definition": "ubar/sqrt(g H) = beta H/H_stop(theta), least "
-                                             "squares through 0 over the model's flows at "
-                                             "the data's (theta, H), g = 1"},
+                               "definition": "ubar/sqrt(g H) = beta H/H_stop(theta), g = 1; "
+                                             "LSQ through 0, model's flows at data (theta, H)"},
             "rms_log_residual": self.rms, "n_points": int(self.u.size),
             "parameters_used": {"gamma": self.params.gamma, "mu": self.params.mu,
                                 "ell": self.params.ell},
@@ -1283,7 +1212,6 @@ def fit_velocity_scale(theta_deg, H, u_surface, params, *,
     InputError — a layer at or below the model's H_stop; SolverError — a steady solve failed
     """
     from stzgran.solvers.mesh import trapezoid_weights
-    from stzgran.model import hstop_exact
     from stzgran.regression import proportional_fit
     from stzgran.solvers.steady import controlled_profile
 
@@ -1291,7 +1219,7 @@ def fit_velocity_scale(theta_deg, H, u_surface, params, *,
     H = np.asarray(H, dtype=float)
     u = np.asarray(u_surface, dtype=float)
     unit = params.with_(E0=1.0, alpha=1.0)
-    hstop = np.asarray(hstop_exact(theta, unit), dtype=float)
+    hstop = np.asarray(model.hstop_exact(theta, unit), dtype=float)
     bad = np.flatnonzero(~(H > hstop))
     if bad.size:
         i = int(bad[0])
