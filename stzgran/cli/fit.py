@@ -9,7 +9,6 @@ from stzgran.cli import max_seconds_option, note_progress, out_option, parameter
 from stzgran.status import InputError
 
 
-
 def _number(option, item, text):
     try:
         value = float(text)
@@ -43,8 +42,7 @@ def _items(option, items, form):
 
 @click.command()
 @click.option("--data", "data_files", multiple=True, metavar="FILE|NAME",
-              help="H_stop table: a CSV with a header row, θ in degrees and one H_stop column, "
-                   "or a bundled table's name; repeatable (default: forterre-pouliquen-2003).")
+              help="H_stop(θ) CSV or bundled name; repeatable (default forterre-pouliquen-2003).")
 @click.option("--list-data", is_flag=True, help="List the bundled tables, and exit.")
 @click.option("--theta-col", default="theta_deg", show_default=True,
               help="Column holding θ in degrees.")
@@ -73,9 +71,7 @@ def _items(option, items, form):
 @parameter_options
 @out_option
 @max_seconds_option(600.0)
-def fit(data_files, list_data, theta_col, hstop_col, sigma_col, bead_d, outcomes_file,
-        velocity_file, H_col, outcome_col, u_col, fix_items, start_items, bound_items, params,
-        out_dir):
+def fit(list_data, fix_items, start_items, bound_items, params, out_dir, **options):
     """Fit the STZ H_stop(θ) to a table in Φ, ℓ and μ, against the other models.
 
     Writes fit.json, fit.csv and fit.png (docs/fit.md). Example: stzgran fit --fix mu=0
@@ -87,15 +83,9 @@ def fit(data_files, list_data, theta_col, hstop_col, sigma_col, bead_d, outcomes
         for line in study.list_data_lines():
             click.echo(line)
         return
-    study.check_table_options(bead_d, theta_col, hstop_col, sigma_col)
-    request = study.FitRequest(
-        data_files=tuple(data_files), theta_col=theta_col, hstop_col=hstop_col,
-        sigma_col=sigma_col, bead_d=bead_d, outcomes_file=outcomes_file,
-        velocity_file=velocity_file,
-        columns={"theta": theta_col, "H": H_col, "outcome": outcome_col, "u": u_col},
-        fixed=_items("--fix", fix_items, "value"),
-        start=_items("--start", start_items, "value"),
-        bounds=_items("--bounds", bound_items, "bounds"))
+    request = study.FitRequest(**options, fixed=_items("--fix", fix_items, "value"),
+                               start=_items("--start", start_items, "value"),
+                               bounds=_items("--bounds", bound_items, "bounds"))
     run = study.run_fit(request, params, warn=lambda line: click.echo(line, err=True),
                         progress=note_progress)
     with OutputSet(out_dir) as out:

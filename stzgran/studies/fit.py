@@ -22,8 +22,8 @@ FIT_METHOD = ("least_squares (trf) on ln H_stop in (Φ, ln ℓ, m = μτ/(1+μτ
 
 @dataclass(frozen=True)
 class FitRequest:
-    """What ``stzgran fit`` was asked for: its parsed options (``columns`` those of the
-    outcomes and velocity CSVs; ``fixed`` maps a name to None for the --config value)."""
+    """What ``stzgran fit`` was asked for: its parsed options, named as the options are
+    (``fixed`` maps a name to None for the --config value)."""
 
     data_files: tuple = ()
     theta_col: str = "theta_deg"
@@ -32,8 +32,9 @@ class FitRequest:
     bead_d: float | None = None
     outcomes_file: str | None = None
     velocity_file: str | None = None
-    columns: dict = field(default_factory=lambda: {"theta": "theta_deg", "H": "H",
-                                                   "outcome": "outcome", "u": "u_surface"})
+    H_col: str = "H"
+    outcome_col: str = "outcome"
+    u_col: str = "u_surface"
     fixed: dict = field(default_factory=dict)
     start: dict = field(default_factory=dict)
     bounds: dict = field(default_factory=dict)
@@ -58,11 +59,12 @@ class Figure:
     save: dict = field(default_factory=dict)
 
 
+@dataclass(frozen=True)
 class FittedParameters:
-    """``params`` with the fitted γ, μ, ℓ (possibly the limits) for the sidecar."""
+    """``params`` with the fitted ``values`` of γ, μ, ℓ (possibly limits), for the sidecar."""
 
-    def __init__(self, params, gamma, mu, ell):
-        self.params, self.values = params, {"gamma": gamma, "mu": mu, "ell": ell}
+    params: object
+    values: dict
 
     def to_dict(self) -> dict:
         return {**self.params.to_dict(), **self.values}
@@ -126,6 +128,7 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
     import pandas as pd
 
     from stzgran import fitting
+    from stzgran.io.tables import BUNDLED_CAPTION
     from stzgran.model import hstop_exact
     from stzgran.parameters import PAPER_PARAMETERS
 
@@ -170,8 +173,8 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
                  "hstop_column": table.hstop_column, "n_points": int(table.theta_deg.size),
                  "bundled": table.bundled, "weighted": weighted,
                  "rounding_level_log": fitting.rounding_level(table.hstop),
-                 "note": ("sampled from an empirical fit law (not raw measurements); "
-                          "see stzgran/data/README.md") if table.bundled else "user data"},
+                 "note": f"{BUNDLED_CAPTION}; see stzgran/data/README.md"
+                 if table.bundled else "user data"},
         "warnings": list(warnings),
         "residual_measure": ("ln(H_model/H_data) per point (natural logarithm), "
                              + ("weighted by H/σ: χ² = Σ (r/σ_ln)²" if weighted else
@@ -196,8 +199,9 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
                 "sigma_column": sigma_column, "d": d,
                 "tolerances": {"least_squares": fitting.TOL,
                                "mu_interval_m": fitting.INTERVAL_M_TOL}}
+    values = {"gamma": rep.gamma, "mu": rep.mu_value, "ell": rep.ell}
     return FitStudy(table, stz, sigma, d, comparison, fits, results, frame, settings,
-                    FittedParameters(params, rep.gamma, rep.mu_value, rep.ell))
+                    FittedParameters(params, values))
 
 
 def _num(x) -> str:
@@ -505,17 +509,15 @@ def check_table_options(bead_d, theta_col, hstop_col, sigma_col) -> None:
 def load_table(data_file, theta_col, hstop_col, sigma_col, warn=None):
     """One --data table, checked: (table, σ or None, sanity warnings, each also warned)."""
     from stzgran.io import tables
-    from stzgran.io.tables import load_hstop_table, mark_bundled
 
     tables.check_file_size(data_file)
-    table = mark_bundled(load_hstop_table(data_file, theta_col, hstop_col, min_rows=1))
+    table = tables.load_hstop_table(data_file, theta_col, hstop_col, min_rows=1)
     tables.check_rows(table.theta_deg.size, table.source)
     sigma = (None if sigma_col is None else
              tables.load_sigma(table.source, sigma_col, table.theta_deg.size))
     warnings = tables.sanity_warnings(table.theta_deg, table.hstop)
-    for line in warnings:
-        if warn is not None:
-            warn(f"Warning: {line}")
+    for line in warnings if warn is not None else ():
+        warn(f"Warning: {line}")
     return table, sigma, warnings
 
 
@@ -543,7 +545,7 @@ def run_fit(request: FitRequest, params, *, warn=None, progress=None) -> FitRun:
     from stzgran.io.tables import load_velocity_table
     from stzgran.model import coulomb_angle
 
-    cols = request.columns
+    check_table_options(request.bead_d, request.theta_col, request.hstop_col, request.sigma_col)
     config = {"phi": coulomb_angle(params), "ell": params.ell, "mu": params.mu}
     # Bare ``--fix NAME`` takes the --config value (phi: the Coulomb angle of γ, μ).
     fixed = {k: (config.get(k, math.nan) if v is None else v)
@@ -554,7 +556,8 @@ def run_fit(request: FitRequest, params, *, warn=None, progress=None) -> FitRun:
         raise InputError("--velocity with several --data tables: the velocities need one "
                          "(γ, μ, ℓ); give a single --data")
     vtable = (None if request.velocity_file is None else
-              load_velocity_table(request.velocity_file, cols["theta"], cols["H"], cols["u"]))
+              load_velocity_table(request.velocity_file, request.theta_col, request.H_col,
+                                  request.u_col))
     if request.outcomes_file is not None:
         other = sorted(set(fixed) - {"mu"})
         if other or request.start or request.bounds:
@@ -563,7 +566,7 @@ def run_fit(request: FitRequest, params, *, warn=None, progress=None) -> FitRun:
             raise InputError(f"{what} does not apply to --outcomes, which fits Φ, ℓ and the "
                              "scatter and profiles μ; only --fix mu=VALUE is accepted there")
         check_values(fixed, "--fix", allow_limits=True)
-        return _outcomes_run(request.outcomes_file, cols, vtable, params, fixed.get("mu"))
+        return _outcomes_run(request, vtable, params, fixed.get("mu"))
     if vtable is not None and not request.data_files:
         return _velocity_only_run(vtable, params)
     loaded = [load_table(f, request.theta_col, request.hstop_col, request.sigma_col, warn)
@@ -666,7 +669,7 @@ def _tables_run(loaded, params, kwargs) -> FitRun:
                 start, [s.stz for s in studies], frame, figures, None, lines)
 
 
-def _outcomes_run(path, cols, vtable, params, mu_fixed=None) -> FitRun:
+def _outcomes_run(request, vtable, params, mu_fixed=None) -> FitRun:
     """--outcomes FILE (and optionally --velocity): the probit fit and its outputs."""
     import numpy as np
     import pandas as pd
@@ -674,7 +677,8 @@ def _outcomes_run(path, cols, vtable, params, mu_fixed=None) -> FitRun:
     from stzgran import fitting
     from stzgran.io.tables import load_outcomes_table
 
-    table = load_outcomes_table(path, cols["theta"], cols["H"], cols["outcome"])
+    table = load_outcomes_table(request.outcomes_file, request.theta_col, request.H_col,
+                                request.outcome_col)
     start = time.perf_counter()
     fitting.check_outcomes(table.theta_deg, table.H, table.flows,
                            f"outcomes file {table.source!r}")
@@ -725,12 +729,12 @@ def _outcomes_run(path, cols, vtable, params, mu_fixed=None) -> FitRun:
     params_fit = (params.with_(gamma=rep.gamma, mu=fit.mu, ell=fit.ell) if finite
                   else params.with_(ell=fit.ell))
     velocity = velocity_after(vtable, params_fit, results,
-                              f"fitted to the outcomes {Path(path).name}", limit=rep.limit)
+                              f"fitted to the outcomes {Path(table.source).name}", limit=rep.limit)
     if not fit.ok:
         raise SolverError(f"the outcomes fit did not converge: {fit.message}",
                           status=fit.status)
     return _run(params_fit, fitting.OUTCOMES_METHOD, settings, results, start, [fit], frame,
-                lambda: [_outcomes_figure(table, fit, f"H (column {cols['H']})")],
+                lambda: [_outcomes_figure(table, fit, f"H (column {request.H_col})")],
                 velocity, outcomes_summary_lines(fit, results))
 
 
