@@ -15,6 +15,12 @@ from stzgran.status import InputError, Outcome, SolverError, Status
 FIGURE_DPI = 100
 #: The column name that means H_stop is in bead diameters (the bundled tables').
 BEAD_COLUMN = "hstop_d"
+#: Line styles of the comparison models' curves on fit.png, by model key.
+STYLES = {"ngf": {"color": "C1", "ls": "-."},
+          "empirical_law": {"color": "C2", "ls": ":", "lw": 2},
+          "exponential_law": {"color": "C4", "ls": (0, (5, 1.5))},
+          "stz_paper": {"color": "C3", "ls": "--"},
+          "ngf_published": {"color": "C5", "ls": "--", "lw": 1}}
 #: How the table fit is done, for the sidecar.
 FIT_METHOD = ("least_squares (trf) on ln H_stop in (Φ, ln ℓ, m = μτ/(1+μτ)), profile "
               "likelihood over μ ∈ [0, ∞], exact closed form")
@@ -239,43 +245,40 @@ def fit_study_figure(study: FitStudy):
     stz, table = study.stz, study.table
     title = (f"H_stop(θ): STZ fit in (Φ, ℓ, μ) and comparison models "
              f"({table.theta_deg.size} points)")
-    if table.bundled:
-        caption = ("Data: bundled table " + table.label.split(" (")[0] + ", sampled from an "
-                   "empirical fit law, not raw measurements.")
-    else:
-        caption = f"Data: {table.source} (columns {table.theta_column}, {table.hstop_column})."
-    caption += (" Misfit: ln(H_model/H_data)"
-                + (", weighted by H/σ." if study.sigma is not None else ", unweighted."))
-    caption += (" Shaded: 95 % pointwise band of the STZ fit (delta method, "
-                + ("known σ" if stz.weighted else f"t with {stz.dof} dof") + "). STZ fit: "
-                + stz.report.statement() + ".")
+    caption = (f"Data: {_data_text(table)}. Misfit: ln(H_model/H_data), "
+               + ("weighted by H/σ" if study.sigma is not None else "unweighted")
+               + ". Shaded: 95 % pointwise band of the STZ fit (delta method, "
+               + ("known σ" if stz.weighted else f"t with {stz.dof} dof") + "). STZ fit: "
+               + stz.report.statement() + ".")
     rounded = [e.name for e in study.comparison if e.note]
     if rounded:
         caption += " " + "; ".join(rounded) + " fits the table to its rounding."
     # Wrapped here, as drawn: the caption is recorded in the sidecar.
     words = {"title": title, "caption": "\n".join(textwrap.wrap(caption, CAPTION_WIDTH))}
     by_key = {e.key: e for e in study.comparison}
-    styles = {"ngf": {"color": "C1", "ls": "-."},
-              "empirical_law": {"color": "C2", "ls": ":", "lw": 2},
-              "exponential_law": {"color": "C4", "ls": (0, (5, 1.5))},
-              "stz_paper": {"color": "C3", "ls": "--"},
-              "ngf_published": {"color": "C5", "ls": "--", "lw": 1}}
     curves = []
     for key, res in study.comparisons.items():
         if res is not None:
             flag = "" if res.ok else f", {res.status}"
             curves.append((f"{by_key[key].name} (RMS {res.rms:.3g}{flag})", res.predict,
-                           styles[key]))
-    names = {"stz_paper": "STZ, paper's values, predicted",
-             "ngf_published": "NGF published calibration, predicted"}
-    for key, _, predict, _ in reversed(predictions(_unit(table, study.d), PAPER_PARAMETERS)):
-        curves.append((f"{names[key]} (RMS {by_key[key].rms_log:.3g})", predict, styles[key]))
+                           STYLES[key]))
+    for key, name, predict, _ in reversed(predictions(_unit(table, study.d), PAPER_PARAMETERS)):
+        curves.append((f"{name}, predicted (RMS {by_key[key].rms_log:.3g})", predict,
+                       STYLES[key]))
     main = (identifiable_label(stz) + f" (RMS {stz.rms:.3g})",
             lambda t: np.exp(stz.log_h(t)), {"color": "C0", "lw": 2})
     fig = fit_figure(table.theta_deg, table.hstop, main, stz.band, curves,
                      sigma=study.sigma, title=words["title"], caption=words["caption"],
                      ylabel=_ylabel(table.hstop_column, study.d))
     return fig, words
+
+
+def _data_text(table) -> str:
+    """The table's file, columns and size, and whether it is bundled (sampled)."""
+    return (f"{Path(table.source).name}, columns {table.theta_column}, {table.hstop_column}; "
+            f"{table.theta_deg.size} points"
+            + ("  [sampled from an empirical fit law, not raw measurements]"
+               if table.bundled else ""))
 
 
 def _ylabel(column, d):
@@ -285,57 +288,55 @@ def _ylabel(column, d):
 
 def fit_summary_lines(study: FitStudy) -> list:
     """The summary of one H_stop table fit, in print order."""
-    table, stz, results = study.table, study.stz, study.results
+    stz, results = study.stz, study.results
     rep = stz.report
-    lines = [f"data: {Path(table.source).name}, columns {table.theta_column}, "
-             f"{table.hstop_column}; {results['data']['n_points']} points"
-             + ("  [sampled from an empirical fit law, not raw measurements]"
-                if table.bundled else "")]
     fixed = rep.fixed or {}
     phi = "(fixed)" if "phi" in fixed else f"± {rep.coulomb_angle_stderr_deg:.2g}°"
     ell = "(fixed)" if "ell" in fixed else f"± {rep.ell_stderr:.3g}"
     flags = "".join(f"  [{'Φ' if k == 'phi' else 'ℓ'} at its {side} bound]"
                     for k, side in (rep.at_bound or {}).items())
-    lines.append(f"STZ fit: Φ = {rep.coulomb_angle_deg:.5g}° {phi}, ℓ = {rep.ell:.5g} {ell}"
-                 + flags)
-    lines.append(f"  {rep.statement()}")
     gamma, mu = rep.gamma, rep.mu_value
     parts = [f"γ = {gamma:.5g}" if math.isfinite(gamma) else "γ → ∞",
              "μ → 0" if rep.limit == "mu->0" else "μ → ∞" if math.isinf(mu)
              else f"μ = {mu:.5g}", f"ℓ = {rep.ell:.5g}"]
     if rep.limit == "mu->0":
         parts.append(f"γμ = 1/tan²Φ = {results['identifiable']['gamma_mu']:.5g}")
-    lines.append(f"  γ, μ, ℓ: {', '.join(parts)}")
     misfit = f"  misfit: RMS ln(H_model/H_data) {stz.rms:.4g}"
     if stz.weighted:
         chi = results["goodness_of_fit"]
         misfit += (f"; χ²/dof = {stz.cost:.4g}/{stz.dof} = {chi['chi2_per_dof']:.4g}, "
                    f"p = {chi['chi2_pvalue']:.3g}" if stz.dof > 0 else "; no dof left")
-    lines.append(misfit)
     names = {"phi": "Φ", "ln_ell": "ln ℓ", "m": "m(μ)"}
     corr, cov = stz.correlation, stz.cov_coordinates
     pairs = [f"{names[a]}–{names[b]} {corr[i, j]:+.3f}"
              for i, a in enumerate(cov) for j, b in enumerate(cov) if j > i]
-    lines.append(f"  correlations: {', '.join(pairs) if pairs else 'one coordinate'}; "
-                 f"condition number {stz.condition_number:.3g} over "
-                 f"({', '.join(names[c] for c in cov)})")
+    lines = [f"data: {_data_text(study.table)}",
+             f"STZ fit: Φ = {rep.coulomb_angle_deg:.5g}° {phi}, ℓ = {rep.ell:.5g} {ell}{flags}",
+             f"  {rep.statement()}", f"  γ, μ, ℓ: {', '.join(parts)}", misfit,
+             f"  correlations: {', '.join(pairs) if pairs else 'one coordinate'}; "
+             f"condition number {stz.condition_number:.3g} over "
+             f"({', '.join(names[c] for c in cov)})"]
     bead = results["bead_diameter"]
     if bead is not None and bead["from"] == "--d":
         a = bead["ngf_A_per_grain"]
         lines.append(f"  ℓ/d = {bead['ell_over_d']:.4g}"
                      + (f"; NGF A per grain = {a:.4g}" if a is not None else ""))
-    comparison = study.comparison
-    lines.append("model comparison (same data, same misfit; p = parameters fitted, "
-                 "0 = a prediction):")
-    width = max(len(e.name) for e in comparison)
-    lines.append(f"  {'model':<{width}}  p  {'RMS ln':>9}  {'AIC':>9}  {'BIC':>9}  "
-                 f"{'LOO RMS':>9}")
+    return lines + comparison_lines(study.comparison)
+
+
+def comparison_lines(comparison) -> list:
+    """The model comparison table, its notes and the LOO legend."""
+    rows = [("model", "p", "RMS ln", "AIC", "BIC", "LOO RMS")]
     for e in comparison:
         loo = _cell(e.loo_rms_log)
         if e.loo_jammed and e.loo_jammed < e.n_points:
-            loo = f"{_cell(e.loo_rms_finite).strip()} + {e.loo_jammed} ∞"
-        lines.append(f"  {e.name:<{width}}  {e.n_params}  {_cell(e.rms_log)}  "
-                     f"{_cell(e.aic)}  {_cell(e.bic)}  {loo:>9}")
+            loo = f"{_cell(e.loo_rms_finite)} + {e.loo_jammed} ∞"
+        rows.append((e.name, e.n_params, *map(_cell, (e.rms_log, e.aic, e.bic)), loo))
+    width = max(len(e.name) for e in comparison)
+    lines = ["model comparison (same data, same misfit; p = parameters fitted, "
+             "0 = a prediction):"]
+    lines += [f"  {name:<{width}}  {p}  " + "  ".join(f"{c:>9}" for c in cells)
+              for name, p, *cells in rows]
     lines += [f"  {e.name}: {e.note}" for e in comparison if e.note]
     if any(e.loo_jammed for e in comparison):
         lines.append("  LOO 'x + k ∞': RMS x over the other points; at k points the model "
@@ -344,8 +345,8 @@ def fit_summary_lines(study: FitStudy) -> list:
 
 
 def _cell(x) -> str:
-    """A table cell: 4 significant digits, ±∞ spelt out, right-aligned in 9 columns."""
-    return f"{'∞' if x == math.inf else '-∞' if x == -math.inf else f'{x:.4g}':>9}"
+    """A table cell: 4 significant digits, ±∞ spelt out."""
+    return "∞" if x == math.inf else "-∞" if x == -math.inf else f"{x:.4g}"
 
 
 def outcomes_summary_lines(fit, res) -> list:
@@ -375,8 +376,8 @@ def outcomes_summary_lines(fit, res) -> list:
     return lines
 
 
-def _outcomes_figure(t, f, ylabel: str) -> Figure:
-    """fit.png of the outcomes fit ``f`` to the OutcomesTable ``t``."""
+def _outcomes_figure(t, f, ylabel: str, lines) -> Figure:
+    """fit.png of the outcomes fit ``f`` to the OutcomesTable ``t`` (``lines`` its summary)."""
     import numpy as np
 
     from stzgran.plotting.fit import outcomes_figure
@@ -384,14 +385,11 @@ def _outcomes_figure(t, f, ylabel: str) -> Figure:
     rep = f.report
     title = (f"Flow/arrest outcomes: STZ fit Φ = {rep.coulomb_angle_deg:.4g}°, "
              f"ℓ = {rep.ell:.3g}")
-    caption = (f"{Path(t.source).name}: {int(t.flows.sum())} flows, "
-               f"{int((~t.flows).sum())} stops; {int(f.correct.sum())} of {t.flows.size} "
-               f"on the side of the curve their outcome says. Probit fit, scatter s = "
-               f"{f.scatter:.3g} in ln H. {rep.statement()}. Band: 95 % pointwise, "
-               "delta method" + (", μ held at the limit" if rep.limit else "") + ".")
+    caption = (" ".join(line.strip() + "." for line in lines[:3])
+               + f" Classified right: {int(f.correct.sum())} of {t.flows.size}. Band: 95 % "
+               "pointwise, delta method" + (", μ held at the limit" if rep.limit else "") + ".")
     if f.separable:
-        caption += (" The curve separates the outcomes without overlap: s is at its "
-                    "lower bound and the curve's place in the gap is not determined.")
+        caption += " No outcome overlaps: the curve's place in the gap is not determined."
     fig = outcomes_figure(
         t.theta_deg, t.H, t.flows, f.correct, lambda th: np.exp(f.log_hstop(th)),
         lambda th: tuple(np.exp(b) for b in f.log_band(th)),
@@ -418,13 +416,8 @@ class VelocityStudy:
         f = self.fit
         error = f" ± {f.stderr:.2g}" if np.isfinite(f.stderr) else " (one layer, no error)"
         title = f"Surface velocities: E0^(3/2)/√α = {f.scale:.5g}{error}"
-        caption = (f"{Path(self.table.source).name}: {f.u.size} steady layers; model = "
-                   f"nonlocal steady solver (N = {f.N}) at γ = {f.params.gamma:.4g}, "
-                   f"μ = {f.params.mu:.4g}, ℓ = {f.params.ell:.4g} ({self.parameter_source}),"
-                   f" times the fitted scale; RMS of ln(u_model/u_data) {f.rms:.3g}. "
-                   f"Implied flow-rule slope β = {f.beta:.4g}.")
-        if not f.ok:
-            caption += f" {f.status}: {f.message}."
+        caption = (f"Model: the nonlocal steady solver (N = {f.N}) times the fitted scale. "
+                   + " ".join(line.strip() + "." for line in self.summary_lines()))
 
         def model_u(theta, heights):
             return np.array([f.scale * steady_profile(theta, h, f.params, f.N).u[-1]
@@ -436,20 +429,16 @@ class VelocityStudy:
     def summary_lines(self) -> list:
         """The velocity-scale fit's lines."""
         f = self.fit
-        lines = [f"velocity: {Path(self.table.source).name}, {f.u.size} layers, at "
-                 f"γ = {f.params.gamma:.6g}, μ = {f.params.mu:.6g}, ℓ = {f.params.ell:.6g} "
-                 f"({self.parameter_source})"]
-        if f.u.size < 2:
-            lines.append(f"  velocity scale E0^(3/2)/√α = {f.scale:.6g} (one layer: no error "
-                         f"estimate); flow-rule β = {f.beta:.4g} at that layer")
-        else:
-            lines.append(f"  velocity scale E0^(3/2)/√α = {f.scale:.6g} ± {f.stderr:.2g}; RMS "
-                         f"of ln(u_model/u_data) {f.rms:.3g}; flow-rule β = {f.beta:.4g} ± "
-                         f"{f.beta_stderr:.2g} (scatter of the model's flows about β H/H_stop "
-                         f"{f.beta_scatter:.2g})")
-        if not f.ok:
-            lines.append(f"  {f.status}: {f.message}")
-        return lines
+        one = f.u.size < 2
+        return [f"velocity: {Path(self.table.source).name}, {f.u.size} layers, at "
+                f"γ = {f.params.gamma:.6g}, μ = {f.params.mu:.6g}, ℓ = {f.params.ell:.6g} "
+                f"({self.parameter_source})",
+                f"  velocity scale E0^(3/2)/√α = {f.scale:.6g}"
+                + (f" (one layer: no error estimate); flow-rule β = {f.beta:.4g} at that layer"
+                   if one else f" ± {f.stderr:.2g}; RMS of ln(u_model/u_data) {f.rms:.3g}; "
+                   f"flow-rule β = {f.beta:.4g} ± {f.beta_stderr:.2g} (scatter of the model's "
+                   f"flows about β H/H_stop {f.beta_scatter:.2g})"),
+                *([] if f.ok else [f"  {f.status}: {f.message}"])]
 
 
 def velocity_after(vtable, params, results, source, limit=None):
@@ -733,9 +722,10 @@ def _outcomes_run(request, vtable, params, mu_fixed=None) -> FitRun:
     if not fit.ok:
         raise SolverError(f"the outcomes fit did not converge: {fit.message}",
                           status=fit.status)
+    lines = outcomes_summary_lines(fit, results)
     return _run(params_fit, fitting.OUTCOMES_METHOD, settings, results, start, [fit], frame,
-                lambda: [_outcomes_figure(table, fit, f"H (column {request.H_col})")],
-                velocity, outcomes_summary_lines(fit, results))
+                lambda: [_outcomes_figure(table, fit, f"H (column {request.H_col})", lines)],
+                velocity, lines)
 
 
 def _velocity_only_run(vtable, params) -> FitRun:
