@@ -169,8 +169,8 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
         comp[key] = {"fitted": True, **res.to_dict()}
         if key == "ngf":
             comp[key]["theta_s_deg"] = math.degrees(math.atan(res.values["mu_s"]))
-    finite = {k: (v if math.isfinite(v) else None)
-              for k, v in (("gamma", rep.gamma), ("mu", rep.mu_value), ("ell", rep.ell))}
+    values = {"gamma": rep.gamma, "mu": rep.mu_value, "ell": rep.ell}
+    finite = {k: (v if math.isfinite(v) else None) for k, v in values.items()}
     stz_dict = {**stz.to_dict(), "parameters": finite,
                 "coulomb_angle_deg": rep.coulomb_angle_deg}
     weighted = sigma is not None
@@ -205,13 +205,8 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
                 "sigma_column": sigma_column, "d": d,
                 "tolerances": {"least_squares": fitting.TOL,
                                "mu_interval_m": fitting.INTERVAL_M_TOL}}
-    values = {"gamma": rep.gamma, "mu": rep.mu_value, "ell": rep.ell}
     return FitStudy(table, stz, sigma, d, comparison, fits, results, frame, settings,
                     FittedParameters(params, values))
-
-
-def _num(x) -> str:
-    return "∞" if math.isinf(x) else f"{x:.3g}"
 
 
 def identifiable_label(stz) -> str:
@@ -219,17 +214,16 @@ def identifiable_label(stz) -> str:
     from stzgran.fitting import LIMIT_NAMES
 
     rep = stz.report
-    text = (f"STZ fit: Φ = {rep.coulomb_angle_deg:.4g} ± {rep.coulomb_angle_stderr_deg:.2g}°, "
-            f"ℓ = {rep.ell:.4g} ± {rep.ell_stderr:.2g}")
-    lo, hi = rep.mu_interval
+    lo, hi = ("∞" if math.isinf(x) else f"{x:.3g}" for x in rep.mu_interval)
     if rep.fixed and "mu" in rep.fixed:
-        text += f", μ = {'∞' if math.isinf(rep.mu_value) else f'{rep.mu_value:.4g}'} (fixed)"
+        mu = f"μ = {'∞' if math.isinf(rep.mu_value) else f'{rep.mu_value:.4g}'} (fixed)"
     elif rep.limit:
-        bound = f"μ ≤ {_num(hi)}" if rep.limit == "mu->0" else f"μ ≥ {_num(lo)}"
-        text += f", {LIMIT_NAMES[rep.limit]} limit ({bound})"
+        bound = f"μ ≤ {hi}" if rep.limit == "mu->0" else f"μ ≥ {lo}"
+        mu = f"{LIMIT_NAMES[rep.limit]} limit ({bound})"
     else:
-        text += f", μ = {rep.mu:.3g} [{_num(lo)}, {_num(hi)}]"
-    return text
+        mu = f"μ = {rep.mu:.3g} [{lo}, {hi}]"
+    return (f"STZ fit: Φ = {rep.coulomb_angle_deg:.4g} ± {rep.coulomb_angle_stderr_deg:.2g}°, "
+            f"ℓ = {rep.ell:.4g} ± {rep.ell_stderr:.2g}, {mu}")
 
 
 def fit_study_figure(study: FitStudy):
@@ -481,20 +475,6 @@ def list_data_lines() -> list:
     return lines
 
 
-def check_table_options(bead_d, theta_col, hstop_col, sigma_col) -> None:
-    """Refuse a bad bead diameter, one that contradicts an hstop_d column, and columns
-    named twice."""
-    from stzgran.io import tables
-
-    if bead_d is not None and not (math.isfinite(bead_d) and bead_d > 0):
-        raise InputError(f"--d {bead_d:g}: the bead diameter must be finite and positive")
-    if bead_d is not None and hstop_col == BEAD_COLUMN and bead_d != 1.0:
-        raise InputError(f"--d {bead_d:g}: column {BEAD_COLUMN} is already in bead diameters "
-                         "(d = 1); drop --d or name another unit's column with --hstop-col")
-    tables.check_distinct_columns(**{"theta-col": theta_col, "hstop-col": hstop_col,
-                                          "sigma-col": sigma_col})
-
-
 def load_table(data_file, theta_col, hstop_col, sigma_col, warn=None):
     """One --data table, checked: (table, σ or None, sanity warnings, each also warned)."""
     from stzgran.io import tables
@@ -531,10 +511,18 @@ def run_fit(request: FitRequest, params, *, warn=None, progress=None) -> FitRun:
     SolverError — a fit that does not converge.
     """
     from stzgran.fitting import check_values
-    from stzgran.io.tables import load_velocity_table
+    from stzgran.io import tables
     from stzgran.model import coulomb_angle
 
-    check_table_options(request.bead_d, request.theta_col, request.hstop_col, request.sigma_col)
+    d = request.bead_d
+    if d is not None and not (math.isfinite(d) and d > 0):
+        raise InputError(f"--d {d:g}: the bead diameter must be finite and positive")
+    if d is not None and request.hstop_col == BEAD_COLUMN and d != 1.0:
+        raise InputError(f"--d {d:g}: column {BEAD_COLUMN} is already in bead diameters "
+                         "(d = 1); drop --d or name another unit's column with --hstop-col")
+    tables.check_distinct_columns(**{"theta-col": request.theta_col,
+                                     "hstop-col": request.hstop_col,
+                                     "sigma-col": request.sigma_col})
     config = {"phi": coulomb_angle(params), "ell": params.ell, "mu": params.mu}
     # Bare ``--fix NAME`` takes the --config value (phi: the Coulomb angle of γ, μ).
     fixed = {k: (config.get(k, math.nan) if v is None else v)
@@ -545,8 +533,8 @@ def run_fit(request: FitRequest, params, *, warn=None, progress=None) -> FitRun:
         raise InputError("--velocity with several --data tables: the velocities need one "
                          "(γ, μ, ℓ); give a single --data")
     vtable = (None if request.velocity_file is None else
-              load_velocity_table(request.velocity_file, request.theta_col, request.H_col,
-                                  request.u_col))
+              tables.load_velocity_table(request.velocity_file, request.theta_col,
+                                         request.H_col, request.u_col))
     if request.outcomes_file is not None:
         other = sorted(set(fixed) - {"mu"})
         if other or request.start or request.bounds:
