@@ -22,21 +22,19 @@ def _number(option, item, text):
 def _items(option, items, form):
     """NAME=VALUE (bare NAME → None for ``--fix``) or NAME=LO:HI (``form`` "bounds") → dict."""
     out = {}
+    expected = "NAME=LO:HI, e.g. mu=0.01:10" if form == "bounds" else "NAME=VALUE, e.g. mu=0.98"
     for item in items:
         name, sep, text = (s.strip() for s in item.partition("="))
         if name in out:
             raise InputError(f"{option}: {name} given twice")
-        if form == "bounds":
-            lo_text, colon, hi_text = text.partition(":")
-            if not sep or not colon:
-                raise InputError(f"{option} {item!r}: expected NAME=LO:HI, e.g. mu=0.01:10")
-            out[name] = (_number(option, item, lo_text), _number(option, item, hi_text))
-        elif sep:
-            out[name] = _number(option, item, text)
-        elif option == "--fix":
+        parts = text.partition(":")[::2] if form == "bounds" else (text,)
+        if not sep and option == "--fix":
             out[name] = None
+        elif not sep or (form == "bounds" and ":" not in text):
+            raise InputError(f"{option} {item!r}: expected {expected}")
         else:
-            raise InputError(f"{option} {item!r}: expected NAME=VALUE, e.g. mu=0.98")
+            values = tuple(_number(option, item, part) for part in parts)
+            out[name] = values if form == "bounds" else values[0]
     return out
 
 

@@ -706,7 +706,8 @@ def _outcomes_run(request, vtable, params, mu_fixed=None) -> FitRun:
     params_fit = (params.with_(gamma=rep.gamma, mu=fit.mu, ell=fit.ell) if finite
                   else params.with_(ell=fit.ell))
     velocity = velocity_after(vtable, params_fit, results,
-                              f"fitted to the outcomes {Path(table.source).name}", limit=rep.limit)
+                              f"fitted to the outcomes {Path(table.source).name}",
+                              limit=rep.limit)
     if not fit.ok:
         raise SolverError(f"the outcomes fit did not converge: {fit.message}",
                           status=fit.status)
