@@ -84,7 +84,7 @@ def main():
         from stzgran.io.output import OutputSet
 
         def save():
-            fig, _ = fit_study_figure(study)  # saving closes the figure: a fresh one
+            fig = fit_study_figure(study).fig  # saving closes the figure: a fresh one
             with OutputSet(Path(tmp) / "o") as out:
                 out.save_figure("fit.png", fig, dpi=FIGURE_DPI, tight=False)
 

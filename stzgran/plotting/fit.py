@@ -46,10 +46,9 @@ def fit_figure(theta, hstop, main, band, curves, *, sigma=None, title, caption, 
     """
     from matplotlib.ticker import FormatStrFormatter, LogLocator, NullLocator
 
-    plt = agg_pyplot()
     theta, hstop = np.asarray(theta, float), np.asarray(hstop, float)
     grid = _grid(theta)
-    fig = plt.figure(figsize=(7.0, 5.6))
+    fig = agg_pyplot().figure(figsize=(7.0, 5.6))
     # Fixed margins: tight_layout measures every text artist and costs more than drawing.
     ax = fig.add_axes([0.11, 0.24, 0.97 - 0.11, 0.93 - 0.24])
     if sigma is None:
@@ -99,17 +98,15 @@ def outcomes_figure(theta, H, flows, correct, curve, band, *, curve_label, title
     band : callable or None — θ → (lo, hi) of the 95 % band, shape (m,) each
     curve_label, title, caption, ylabel : str
     """
-    plt = agg_pyplot()
     theta, H = np.asarray(theta, float), np.asarray(H, float)
     flows, correct = np.asarray(flows, bool), np.asarray(correct, bool)
     grid = _grid(theta)
-    fig, ax = plt.subplots(figsize=(6.4, 4.8))
+    fig, ax = agg_pyplot().subplots(figsize=(6.4, 4.8))
     ax.plot(theta[flows], H[flows], "^", color="C0", mfc="none", label="flows")
     ax.plot(theta[~flows], H[~flows], "s", color="C3", mfc="none", label="stops")
-    wrong = ~correct
-    if wrong.any():
-        ax.plot(theta[wrong], H[wrong], "o", color="black", mfc="none", ms=11,
-                label=f"misclassified ({int(wrong.sum())})")
+    if not correct.all():
+        ax.plot(theta[~correct], H[~correct], "o", color="black", mfc="none", ms=11,
+                label=f"misclassified ({int((~correct).sum())})")
     ax.plot(grid, _drawable(curve(grid)), color="black", lw=2, label=curve_label)
     if band is not None:
         # Over the data's angles only: beyond them the linearised band means little.
@@ -131,9 +128,8 @@ def velocity_figure(theta, H, u, model_u, *, title, caption):
     model_u : callable — (θ, H of shape (m,)) → the fitted model's surface velocity, (m,)
     title, caption : str
     """
-    plt = agg_pyplot()
     theta, H, u = (np.asarray(a, float) for a in (theta, H, u))
-    fig, ax = plt.subplots(figsize=(6.4, 4.8))
+    fig, ax = agg_pyplot().subplots(figsize=(6.4, 4.8))
     for k, th in enumerate(np.unique(theta)):
         sel = theta == th
         color = f"C{k % 10}"
@@ -155,11 +151,9 @@ def tables_figure(tables, *, title, caption, ylabel):
     tables : list of (str, ndarray, ndarray, callable) — label, θ (degrees), H_stop, fit
     title, caption, ylabel : str
     """
-    plt = agg_pyplot()
-    all_theta = np.concatenate([t[1] for t in tables])
     all_h = np.concatenate([t[2] for t in tables])
-    grid = _grid(all_theta)
-    fig, ax = plt.subplots(figsize=(6.4, 4.8))
+    grid = _grid(np.concatenate([t[1] for t in tables]))
+    fig, ax = agg_pyplot().subplots(figsize=(6.4, 4.8))
     markers = "osD^v<>"
     for k, (label, theta, h, curve) in enumerate(tables):
         color = f"C{k % 10}"

@@ -227,7 +227,7 @@ def identifiable_label(stz) -> str:
 
 
 def fit_study_figure(study: FitStudy):
-    """The fit figure and its words: (matplotlib Figure, {"title", "caption"})."""
+    """fit.png of one table's fit, with the title and caption it draws."""
     import textwrap
 
     import numpy as np
@@ -248,7 +248,7 @@ def fit_study_figure(study: FitStudy):
     if rounded:
         caption += " " + "; ".join(rounded) + " fits the table to its rounding."
     # Wrapped here, as drawn: the caption is recorded in the sidecar.
-    words = {"title": title, "caption": "\n".join(textwrap.wrap(caption, CAPTION_WIDTH))}
+    caption = "\n".join(textwrap.wrap(caption, CAPTION_WIDTH))
     by_key = {e.key: e for e in study.comparison}
     curves = []
     for key, res in study.comparisons.items():
@@ -262,9 +262,9 @@ def fit_study_figure(study: FitStudy):
     main = (identifiable_label(stz) + f" (RMS {stz.rms:.3g})",
             lambda t: np.exp(stz.log_h(t)), {"color": "C0", "lw": 2})
     fig = fit_figure(table.theta_deg, table.hstop, main, stz.band, curves,
-                     sigma=study.sigma, title=words["title"], caption=words["caption"],
+                     sigma=study.sigma, title=title, caption=caption,
                      ylabel=_ylabel(table.hstop_column, study.d))
-    return fig, words
+    return Figure("fit.png", fig, title, caption, {"dpi": FIGURE_DPI, "tight": False})
 
 
 def _data_text(table) -> str:
@@ -556,8 +556,7 @@ def run_fit(request: FitRequest, params, *, warn=None, progress=None) -> FitRun:
 
 
 def _run(params, method, settings, results, start, fits, frame, figures, velocity, lines):
-    """The FitRun (fit.csv, ``figures()``, velocity.csv/png, fit.json, summary) of a run
-    started at ``start`` (time.perf_counter)."""
+    """The FitRun (fit.csv, figures, velocity.csv/png, fit.json, summary) of a run."""
     from stzgran.io.output import sidecar
 
     # OK when every fit that ran is ok, else the first not-ok one's status.
@@ -597,13 +596,9 @@ def _table_run(loaded, vtable, params, kwargs, progress) -> FitRun:
     velocity = velocity_after(vtable, fitted, study.results, f"fitted to {table_name(table)}",
                               study.stz.report.limit)
 
-    def figures():
-        fig, words = fit_study_figure(study)
-        return [Figure("fit.png", fig, words["title"], words["caption"],
-                       {"dpi": FIGURE_DPI, "tight": False})]
-
     return _run(study.fitted, FIT_METHOD, study.settings, study.results, start, [study.stz],
-                study.frame, figures, velocity, fit_summary_lines(study))
+                study.frame, lambda: [fit_study_figure(study)], velocity,
+                fit_summary_lines(study))
 
 
 def _tables_run(loaded, params, kwargs) -> FitRun:
