@@ -40,7 +40,8 @@ def _items(option, items, form):
 
 @click.command()
 @click.option("--data", "data_files", multiple=True, metavar="FILE|NAME",
-              help="H_stop(θ) CSV or bundled name; repeatable (default forterre-pouliquen-2003).")
+              help="H_stop table: a CSV with a header row, θ in degrees and one H_stop column, "
+                   "or a bundled table's name; repeatable (default: forterre-pouliquen-2003).")
 @click.option("--list-data", is_flag=True, help="List the bundled tables, and exit.")
 @click.option("--theta-col", default="theta_deg", show_default=True,
               help="Column holding θ in degrees.")
