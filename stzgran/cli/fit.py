@@ -9,7 +9,6 @@ from stzgran.cli import max_seconds_option, note_progress, out_option, parameter
 from stzgran.status import InputError
 
 
-
 def _number(option, item, text):
     try:
         value = float(text)
@@ -23,21 +22,19 @@ def _number(option, item, text):
 def _items(option, items, form):
     """NAME=VALUE (bare NAME → None for ``--fix``) or NAME=LO:HI (``form`` "bounds") → dict."""
     out = {}
+    expected = "NAME=LO:HI, e.g. mu=0.01:10" if form == "bounds" else "NAME=VALUE, e.g. mu=0.98"
     for item in items:
         name, sep, text = (s.strip() for s in item.partition("="))
         if name in out:
             raise InputError(f"{option}: {name} given twice")
-        if form == "bounds":
-            lo_text, colon, hi_text = text.partition(":")
-            if not sep or not colon:
-                raise InputError(f"{option} {item!r}: expected NAME=LO:HI, e.g. mu=0.01:10")
-            out[name] = (_number(option, item, lo_text), _number(option, item, hi_text))
-        elif sep:
-            out[name] = _number(option, item, text)
-        elif option == "--fix":
+        parts = text.partition(":")[::2] if form == "bounds" else (text,)
+        if not sep and option == "--fix":
             out[name] = None
+        elif not sep or (form == "bounds" and ":" not in text):
+            raise InputError(f"{option} {item!r}: expected {expected}")
         else:
-            raise InputError(f"{option} {item!r}: expected NAME=VALUE, e.g. mu=0.98")
+            values = tuple(_number(option, item, part) for part in parts)
+            out[name] = values if form == "bounds" else values[0]
     return out
 
 
@@ -73,9 +70,7 @@ def _items(option, items, form):
 @parameter_options
 @out_option
 @max_seconds_option(600.0)
-def fit(data_files, list_data, theta_col, hstop_col, sigma_col, bead_d, outcomes_file,
-        velocity_file, H_col, outcome_col, u_col, fix_items, start_items, bound_items, params,
-        out_dir):
+def fit(list_data, fix_items, start_items, bound_items, params, out_dir, **options):
     """Fit the STZ H_stop(θ) to a table in Φ, ℓ and μ, against the other models.
 
     Writes fit.json, fit.csv and fit.png (docs/fit.md). Example: stzgran fit --fix mu=0
@@ -87,15 +82,9 @@ def fit(data_files, list_data, theta_col, hstop_col, sigma_col, bead_d, outcomes
         for line in study.list_data_lines():
             click.echo(line)
         return
-    study.check_table_options(bead_d, theta_col, hstop_col, sigma_col)
-    request = study.FitRequest(
-        data_files=tuple(data_files), theta_col=theta_col, hstop_col=hstop_col,
-        sigma_col=sigma_col, bead_d=bead_d, outcomes_file=outcomes_file,
-        velocity_file=velocity_file,
-        columns={"theta": theta_col, "H": H_col, "outcome": outcome_col, "u": u_col},
-        fixed=_items("--fix", fix_items, "value"),
-        start=_items("--start", start_items, "value"),
-        bounds=_items("--bounds", bound_items, "bounds"))
+    request = study.FitRequest(**options, fixed=_items("--fix", fix_items, "value"),
+                               start=_items("--start", start_items, "value"),
+                               bounds=_items("--bounds", bound_items, "bounds"))
     run = study.run_fit(request, params, warn=lambda line: click.echo(line, err=True),
                         progress=note_progress)
     with OutputSet(out_dir) as out:
