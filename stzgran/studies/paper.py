@@ -122,10 +122,13 @@ class Statement:
             raise ValueError(f"statement {self.key!r} was computed but has no checks")
         return status.Check.AGREES if all(c.passed for c in self.checks) else status.Check.DISAGREES
 
+    @property
+    def passed(self) -> int:
+        return sum(c.passed for c in self.checks)
+
     def verdict_phrase(self) -> str:
         """"agrees (3 of 3 checks pass)", from the checks."""
-        passed = sum(c.passed for c in self.checks)
-        return f"{self.verdict} ({passed} of {len(self.checks)} checks pass)"
+        return f"{self.verdict} ({self.passed} of {len(self.checks)} checks pass)"
 
     def with_figure(self, finding: str, caption: str, **arrays) -> "Statement":
         """The statement with its figure, titled "<finding>: <verdict phrase>"."""
@@ -137,11 +140,18 @@ class Statement:
         return [f"{self.key}.csv", f"{self.key}.png", f"{self.key}.json"]
 
     def to_dict(self) -> dict:
-        """Everything but the table and the figure's arrays, for the sidecar."""
+        """Everything but the table, settings and figure, for the sidecar."""
         text = {k: getattr(self, k) for k in ("key", "title", "claim", "source", "computed")}
         return {**text, "verdict": self.verdict, "checks": [asdict(c) for c in self.checks],
                 "values": dict(self.values), "notes": list(self.notes), "files": self.files,
                 "wall_time_s": self.wall_time_s}
+
+
+def _statement(key, title, source, claim, computed, checks, finding, caption, arrays=None,
+               **fields) -> Statement:
+    """The :class:`Statement` with its figure (``arrays``: the plot's keyword arguments)."""
+    st = Statement(key, title, claim, source, computed, checks, **fields)
+    return st.with_figure(finding, caption, **(arrays or {}))
 
 
 def span(values, digits: int = 7) -> str:
@@ -154,11 +164,20 @@ def _listed(values) -> str:
     return ", ".join(f"{v:g}" for v in values)
 
 
+def _columns(names: str) -> dict:
+    """Empty columns named by the space-separated ``names``."""
+    return {k: [] for k in names.split()}
+
+
 def _extend(rows: dict, *values) -> None:
     """Extend the columns of ``rows``, in order, by ``values`` (scalars or arrays, broadcast)."""
     n = max(np.size(v) for v in values)
     for key, value in zip(rows, values):
         rows[key].extend(np.broadcast_to(value, n).tolist())
+
+
+def _run_settings(run) -> dict:
+    return {"integrator": run.integrator, "rtol": run.rtol, "atol": run.atol}
 
 
 @dataclass(frozen=True)
@@ -218,13 +237,14 @@ def _steady(theta, H, params, settings: PaperSettings, label: str, **method):
     return prof
 
 
+
+
 def statement_coulomb(params, settings: PaperSettings, phi_deg: float | None = None) -> Statement:
     """The uniform cell flows above Φ (or ``phi_deg``) and arrests below it."""
     phi_eq = coulomb_angle(params)
     phi = phi_eq if phi_deg is None else float(phi_deg)
     t_end = settings.coulomb_t_end
-    columns = {k: [] for k in ("side", "margin_deg", "theta_deg", "t", "Delta", "Lambda", "T",
-                               "strain_rate")}
+    columns = _columns("side margin_deg theta_deg t Delta Lambda T strain_rate")
     checks, notes, failed = [], [], {"+": [], "−": []}
     for margin in settings.coulomb_margins_deg:
         for side, sign in (("above", "+"), ("below", "−")):
@@ -248,39 +268,34 @@ def statement_coulomb(params, settings: PaperSettings, phi_deg: float | None = N
                 notes.append(f"At Φ − {margin:g}°, T ~ t^{new[1].value:.3f} over the last decade.")
             checks += new
             failed[sign] += [] if all(c.passed for c in new) else [f"{margin:g}°"]
-    Delta0, Lambda0, T0 = GENERIC_INITIAL_STATE
     which = "Φ" if phi_deg is None else "the tested angle"
     margins = _listed(settings.coulomb_margins_deg)
-    st = Statement(
-        key="coulomb", title="Shear cell: Coulomb criterion of yield",
-        source=f"{PAPER}, shear cell",
-        claim=("“In the flowing regime, the dynamics of rearrangements […] is stable so "
-               "long as tanh(μζ) > Δ. This condition is equivalent to ζ > tan Φ, where Φ "
-               "is the solution of tanh(μ tan Φ) = 1/(γ tan Φ). It is a Coulomb criterion "
-               "of yield with limit angle Φ.”"),
-        computed=(f"Φ = {phi_eq:.6f}° from the paper's equation (bracketing root finder); the "
-                  f"uniform cell integrated ({run.integrator}, rtol {run.rtol:g}) from Δ = "
-                  f"{Delta0:g}, Λ = {Lambda0:g}, T = {T0:g}·σ at σ = 1 to t = {t_end:g}, θ = "
-                  f"{which} ± {margins}°; judged where the runs end, not by the steady state."),
-        checks=checks, table=columns, notes=notes,
-        values={"Φ from tanh(μ tan Φ) = 1/(γ tan Φ) (°)": phi_eq, "angle tested (°)": phi},
-        settings={"integrator": run.integrator, "rtol": run.rtol, "atol": run.atol})
 
     def side(sign, ok, bad):
         return f"{bad} at {which} {sign} {', '.join(failed[sign])}" if failed[sign] else ok
 
     above = side("+", f"flows above {which}", "does not settle on the flowing branch")
     below = side("−", "arrests algebraically below", "does not arrest algebraically")
-    finding = (f"Uniform shear cell from a generic state, θ = {which} ± {margins}° ({which} = "
-               f"{phi:.4f}°): {above}, {below}")
-    caption = (f"|ε̇|(t) (left), T(t) (right), log-log, σ = 1; solid: above {which}, dashed: "
-               f"below. Φ of the paper's equation: {phi_eq:.4f}°.")
-    return st.with_figure(finding, caption)
+    computed = (f"Φ = {phi_eq:.6f}° from the paper's equation; the uniform cell integrated "
+                f"({run.integrator}, rtol {run.rtol:g}) from Δ, Λ, T = "
+                f"{_listed(GENERIC_INITIAL_STATE)} (T in σ) at σ = 1 to t = {t_end:g}, θ = "
+                f"{which} ± {margins}°; judged where the runs end.")
+    return _statement(
+        "coulomb", "Shear cell: Coulomb criterion of yield", f"{PAPER}, shear cell",
+        "“In the flowing regime, the dynamics of rearrangements […] is stable so long as "
+        "tanh(μζ) > Δ. This condition is equivalent to ζ > tan Φ, where Φ is the solution of "
+        "tanh(μ tan Φ) = 1/(γ tan Φ). It is a Coulomb criterion of yield with limit angle Φ.”", computed, checks,
+        f"Uniform shear cell from a generic state, θ = {which} ± {margins}° ({which} = "
+        f"{phi:.4f}°): {above}, {below}",
+        f"|ε̇|(t) (left), T(t) (right), log-log, σ = 1; solid: above {which}, dashed: below. "
+        f"Φ of the paper's equation: {phi_eq:.4f}°.",
+        table=columns, notes=notes, settings=_run_settings(run),
+        values={"Φ from tanh(μ tan Φ) = 1/(γ tan Φ) (°)": phi_eq, "angle tested (°)": phi})
 
 
 def statement_bagnold(params, settings: PaperSettings) -> Statement:
     """Bagnold's scaling: steady T ∝ σ and ε̇ ∝ √σ, measured from integrated steady states."""
-    rows = {k: [] for k in ("theta_deg", "sigma", "t_end", "T", "strain_rate", "plateau_slope")}
+    rows = _columns("theta_deg sigma t_end T strain_rate plateau_slope")
     checks, fits, n = [], {"rate": [], "T": []}, len(settings.bagnold_sigmas)
     for theta in settings.bagnold_thetas_deg:
         for sigma in settings.bagnold_sigmas:
@@ -299,32 +314,29 @@ def statement_bagnold(params, settings: PaperSettings) -> Statement:
                    within(f"θ = {theta:g}°: exponent of T in σ", fits["T"][-1].exponent, 1.0,
                           BAGNOLD_EXPONENT_TOL)]
     sig, thetas = settings.bagnold_sigmas, settings.bagnold_thetas_deg
-    st = Statement(
-        key="bagnold", title="Shear cell: Bagnold scaling",
-        source=f"{PAPER}, shear cell, eqs. for T and ε̇",
-        claim=("“In the flowing regime, the stationary value of the temperature verifies "
-               "T = σ E0 K(ζ)/α […], whence ε̇ = (E0 K(ζ))^{3/2} √σ/√α, which accounts for "
-               "Bagnold's scaling” (σ ∝ ε̇²)."),
-        computed=(f"The uniform cell integrated ({run.integrator}, rtol {run.rtol:g}) to steady "
-                  f"state at θ = {_listed(thetas)}°, {len(sig)} σ from {min(sig):g} to "
-                  f"{max(sig):g}; exponents of ε̇, T in σ fitted on logs (not the closed form)."),
-        checks=checks, table=rows,
-        settings={"integrator": run.integrator, "rtol": run.rtol, "atol": run.atol})
     unsteady = [c.name.split(":")[0] for c in checks if "steady" in c.name and not c.passed]
-    finding = (f"Bagnold scaling from integrated steady states at θ = {_listed(thetas)}°: "
-               f"fitted ε̇ ∝ σ^{span([f.exponent for f in fits['rate']])}, T ∝ "
-               f"σ^{span([f.exponent for f in fits['T']])} (claim σ^0.5 and σ^1)"
-               + (f"; not steady at {', '.join(unsteady)}" if unsteady else ""))
-    caption = (f"Markers: steady ε̇ (left), T (right), σ = {min(sig):g}–{max(sig):g}; lines: "
-               f"fitted power laws. An exponent passes within {BAGNOLD_EXPONENT_TOL:g}.")
-    return st.with_figure(finding, caption, fit_thetas=list(thetas), fits=fits)
+    return _statement(
+        "bagnold", "Shear cell: Bagnold scaling", f"{PAPER}, shear cell, eqs. for T and ε̇",
+        "“In the flowing regime, the stationary value of the temperature verifies "
+        "T = σ E0 K(ζ)/α […], whence ε̇ = (E0 K(ζ))^{3/2} √σ/√α, which accounts for "
+        "Bagnold's scaling” (σ ∝ ε̇²).",
+        f"The uniform cell integrated ({run.integrator}, rtol {run.rtol:g}) to steady state at "
+        f"θ = {_listed(thetas)}°, {len(sig)} σ from {min(sig):g} to {max(sig):g}; exponents "
+        "of ε̇, T in σ fitted on logs.", checks,
+        f"Bagnold scaling from integrated steady states at θ = {_listed(thetas)}°: fitted ε̇ ∝ "
+        f"σ^{span([f.exponent for f in fits['rate']])}, T ∝ "
+        f"σ^{span([f.exponent for f in fits['T']])} (claim σ^0.5 and σ^1)"
+        + (f"; not steady at {', '.join(unsteady)}" if unsteady else ""),
+        f"Markers: steady ε̇ (left), T (right); lines: fitted power laws. An exponent passes "
+        f"within {BAGNOLD_EXPONENT_TOL:g}.", dict(fit_thetas=list(thetas), fits=fits),
+        table=rows, settings=_run_settings(run))
 
 
 def statement_thick_layer(params, settings: PaperSettings) -> Statement:
     """Thick layer (H ≫ ℓ): the local laws of T, u and u(H) as the nonlocal H grows."""
     theta = settings.thick_theta_deg
     heights = np.asarray(settings.thick_heights, dtype=float)
-    rows = {k: [] for k in ("H", "y", "y_over_H", "T", "strain_rate", "u", "u_shape_reference")}
+    rows = _columns("H y y_over_H T strain_rate u u_shape_reference")
     bulk_dev, t_dev, u_dev, u_top = [], [], [], []
     for H in heights:
         prof = _steady(theta, H, params, settings, "thick layer")
@@ -354,33 +366,29 @@ def statement_thick_layer(params, settings: PaperSettings) -> Statement:
                 "exponent", power_law_fit(heights[-3:], u_dev[-3:]).exponent,
                 THICK_DECAY_EXPONENT),
         within("exponent of u(H) in H, extrapolated to H → ∞", e_inf, 1.5, THICK_EXPONENT_TOL)]
-    st = Statement(
-        key="thick_layer",
-        title="Thick layer: T linear in depth, u ∝ H^{3/2} − (H − y)^{3/2}, u(H) ∝ H^{3/2}",
-        source=f"{PAPER}, inclined plane, ω = ω0 (H ≫ ℓ)",
-        claim=("“Temperature T grows linearly with the depth. After integration over y […] "
-               "u(y) = (4/3)(E0 K)^{3/2} √(ρg sin θ)/√α (H^{3/2} − (H − y)^{3/2}). The "
-               "linear decrease of T with y, this velocity profile as well as the rheology "
-               "u(H) ∝ H^{3/2} agree remarkably well with experimental and numerical "
-               "findings” (the local limit H ≫ ℓ)."),
-        computed=(f"Nonlocal steady profiles (rtol {settings.steady_rtol:g}) at θ = {theta:g}°, "
-                  f"H = {_listed(heights)}; each local law as the H ≫ ℓ limit: T against a line "
-                  "(bulk, layer), u/u(H) against the shape, u(H)'s exponent extrapolated in 1/H."),
-        checks=checks, table=rows,
-        values={f"∫|T − line|/∫T, H = {hmax:g}": t_dev[-1],
-                f"max |u/u(H) − shape|, H = {hmax:g}": u_dev[-1]}, settings={"bulk": list(BULK)})
     t_ok, t_decays, u_decays, _ = (c.passed for c in checks)
-    finding = (f"Thick layer at θ = {theta:g}°, nonlocal steady solutions, H = {heights[0]:g}–"
-               f"{hmax:g}: T {'linear' if t_ok else 'not linear'} in the bulk at H = {hmax:g}; "
-               "deviations from the local laws "
-               + ("decay" if t_decays and u_decays else "do not all decay")
-               + f" with H; exponent of u(H) → {e_inf:.4f} (claim 3/2)")
-    caption = ("(a) T/H against depth; (b) u/u(H), claimed shape; (c) u(H), claimed H^3/2 through "
-               f"the largest H; (d) local exponents and their extrapolation {e_inf:.5f} (within "
-               f"{THICK_EXPONENT_TOL:g} of 3/2 passes).")
-    return st.with_figure(finding, caption, mid_heights=mid, local_exponents=local_exp,
-                          e_inf=e_inf, params=params)
-
+    return _statement(
+        "thick_layer",
+        "Thick layer: T linear in depth, u ∝ H^{3/2} − (H − y)^{3/2}, u(H) ∝ H^{3/2}",
+        f"{PAPER}, inclined plane, ω = ω0 (H ≫ ℓ)",
+        "“Temperature T grows linearly with the depth. After integration over y […] "
+        "u(y) = (4/3)(E0 K)^{3/2} √(ρg sin θ)/√α (H^{3/2} − (H − y)^{3/2}). The linear "
+        "decrease of T with y, this velocity profile as well as the rheology u(H) ∝ H^{3/2} "
+        "agree remarkably well with experimental and numerical findings” (the local limit "
+        "H ≫ ℓ).",
+        f"Nonlocal steady profiles (rtol {settings.steady_rtol:g}) at θ = {theta:g}°, H = "
+        f"{_listed(heights)}; each local law as the H ≫ ℓ limit, u(H)'s exponent extrapolated "
+        "in 1/H.", checks,
+        f"Thick layer at θ = {theta:g}°, nonlocal steady solutions, H = {heights[0]:g}–"
+        f"{hmax:g}: T {'linear' if t_ok else 'not linear'} in the bulk at H = {hmax:g}; "
+        f"deviations from the local laws {'decay' if t_decays and u_decays else 'do not all decay'}"
+        f" with H; exponent of u(H) → {e_inf:.4f} (claim 3/2)",
+        "(a) T/H against depth; (b) u/u(H), claimed shape; (c) u(H), claimed H^3/2; (d) local "
+        f"exponents, extrapolated {e_inf:.5f} (within {THICK_EXPONENT_TOL:g} of 3/2 passes).",
+        dict(mid_heights=mid, local_exponents=local_exp, e_inf=e_inf, params=params),
+        table=rows, settings={"bulk": list(BULK)},
+        values={f"∫|T − line|/∫T, H = {hmax:g}": t_dev[-1],
+                f"max |u/u(H) − shape|, H = {hmax:g}": u_dev[-1]})
 
 def find_bump(y, Delta, H):
     """The last interior maximum of Δ (``y``, ``Delta``: shape (n,)) in y > H/2 and the
@@ -420,8 +428,7 @@ def statement_fig1_profiles(params, settings: PaperSettings) -> Statement:
     theta = settings.profile_theta_deg
     bulk_value = 1.0 / (params.gamma * float(stress_ratio(theta)))
     hstop = float(hstop_exact(theta, params))
-    rows = {k: [] for k in ("theta_deg", "H", "y", "y_over_H", "Delta", "T", "strain_rate",
-                            "omega", "u")}
+    rows = _columns("theta_deg H y y_over_H Delta T strain_rate omega u")
     checks, values, bumps, no_rise, no_bump, tops = [], {}, {}, [], [], []
     for H in settings.profile_heights:
         prof = _steady(theta, H, params, settings, "Fig. 1(a–c)", method="differences",
@@ -443,33 +450,30 @@ def statement_fig1_profiles(params, settings: PaperSettings) -> Statement:
         _extend(rows, theta, H, prof.y, prof.y / H, prof.Delta, prof.T, prof.strain_rate,
                 prof.omega, prof.u)
     heights = _listed(settings.profile_heights)
-    st = Statement(
-        key="fig1_profiles",
-        title=f"Fig. 1(a–c): nonlocal profiles at θ = {theta:g}°, H = {heights}",
-        source=f"{PAPER}, Fig. 1(a–c) and text",
-        claim=("“The main effects of spatial interaction appear at the boundaries, "
-               "resulting in an increase of Δ close to the bottom, while Δ vanishes at the "
-               "very top (after a small bump due to the convexity of √(H − y) near "
-               "y = H).”"),
-        computed=(f"Nonlocal steady profiles (finite differences, rtol {settings.steady_rtol:g}) "
-                  f"at θ = {theta:g}°, H = {heights}; from the nodes: Δ(0) over 1/(γζ), the last "
-                  "maximum of Δ in the upper half (bump) over the valley below, Δ's top exponent."),
-        checks=checks, values=values, table=rows,
+    return _statement(
+        "fig1_profiles", f"Fig. 1(a–c): nonlocal profiles at θ = {theta:g}°, H = {heights}",
+        f"{PAPER}, Fig. 1(a–c) and text",
+        "“The main effects of spatial interaction appear at the boundaries, resulting in an "
+        "increase of Δ close to the bottom, while Δ vanishes at the very top (after a small "
+        "bump due to the convexity of √(H − y) near y = H).”",
+        f"Nonlocal steady profiles (finite differences, rtol {settings.steady_rtol:g}) at θ = "
+        f"{theta:g}°, H = {heights}; from the nodes: Δ(0) over 1/(γζ), the last maximum of Δ in "
+        "the upper half (bump) over the valley below, Δ's top exponent.", checks,
+        f"Fig. 1(a–c): nonlocal steady profiles at θ = {theta:g}°, H = {heights} "
+        f"(H_stop = {hstop:.3g}): Δ rises at the base "
+        + (f"except at H = {_listed(no_rise)}" if no_rise else "at every H")
+        + "; bump below the surface "
+        + (f"missing at H = {_listed(no_bump)}" if no_bump else "at every H")
+        + f"; Δ → 0 at the top as (H − y)^e, e = {min(tops):.2f}–{max(tops):.2f}",
+        f"(a) Δ, (b) T, (c) u against y/H; rings: bumps (≥ {FEATURE_TOL:g} above the valley); "
+        f"dashed: 1/(γζ) = {bulk_value:.4g}. ρg = ℓ = 1.",
+        dict(bumps=bumps, bulk_value=bulk_value, params=params),
+        values=values, table=rows,
         notes=[f"Bulk value of Δ: 1/(γζ) = {bulk_value:.6g}; H_stop = {hstop:.6g}."])
-    finding = (f"Fig. 1(a–c): nonlocal steady profiles at θ = {theta:g}°, H = {heights} "
-               f"(H_stop = {hstop:.3g}): Δ rises at the base "
-               + (f"except at H = {_listed(no_rise)}" if no_rise else "at every H")
-               + "; bump below the surface "
-               + (f"missing at H = {_listed(no_bump)}" if no_bump else "at every H")
-               + f"; Δ → 0 at the top as (H − y)^e, e = {min(tops):.2f}–{max(tops):.2f}")
-    caption = (f"(a) Δ, (b) T, (c) u against y/H, a style per H; rings: bumps detected (≥ "
-               f"{FEATURE_TOL:g} above the valley); dashed: 1/(γζ) = {bulk_value:.4g}. ρg = ℓ = 1.")
-    return st.with_figure(finding, caption, bumps=bumps, bulk_value=bulk_value, params=params)
 
 
 def statement_fig1d_hstop(params, settings: PaperSettings, table_path=None) -> Statement:
     """Fig. 1(d): H_stop(θ) against the table at ``table_path`` (default bundled), and the fit."""
-    P = PAPER_PARAMETERS
     table = load_hstop_table(table_path)
     phi = coulomb_angle(params)
     grid = np.asarray(settings.hstop_thetas_deg, dtype=float)
@@ -492,8 +496,8 @@ def statement_fig1d_hstop(params, settings: PaperSettings, table_path=None) -> S
         law_rms = math.nan
     data_col = np.full(angles.size, np.nan)
     data_col[at_table] = table.hstop
-    which = ("the paper's" if all(getattr(params, k) == getattr(P, k) for k in
-                                  ("gamma", "mu", "ell")) else "the given")
+    same = all(getattr(params, k) == getattr(PAPER_PARAMETERS, k) for k in ("gamma", "mu", "ell"))
+    which = "the paper's" if same else "the given"
     checks = [
         at_most("numerical H_stop (linear method) against the exact threshold: max relative "
                 "difference", rel_err, 1e-6),
@@ -510,16 +514,26 @@ def statement_fig1d_hstop(params, settings: PaperSettings, table_path=None) -> S
              + (f": the STZ shape fits this table within {FIT_RMS_TOL:g}." if fit.rms <= FIT_RMS_TOL
                 else ": the table has the empirical law's shape (1/(θ − θ1), STZ: (θ − Φ)^-1/2)."
                 if law_rms < 0.5 * fit.rms else "."))
-    st = Statement(
-        key="fig1d_hstop", title="Fig. 1(d): H_stop(θ) against the reference table, and the fit",
-        source=f"{PAPER}, Fig. 1(d) and abstract",
-        claim=("“For an angle θ of the plane, the system jams below some critical height "
-               "H_stop(θ), and the critical curve obtained fits remarkably well experimental "
-               f"data” (Fig. 1(d): γ = {P.gamma:g}, μ = {P.mu:g}, ℓ = {P.ell:g})."),
-        computed=(f"H_stop(θ) at {angles.size} angles, {angles.min():g}°–{angles.max():g}°, by the "
-                  "linear method, against the exact threshold and the table (RMS ln(H/H_data)); "
-                  "the STZ threshold refitted in (Φ, ℓ, μ) as `stzgran fit` (μ: profile CI)."),
-        checks=checks,
+    return _statement(
+        "fig1d_hstop",
+        "Fig. 1(d): H_stop(θ) against the reference table, and the fit",
+        f"{PAPER}, Fig. 1(d) and abstract",
+        "“For an angle θ of the plane, the system jams below some critical height H_stop(θ), "
+        "and the critical curve obtained fits remarkably well experimental data” (Fig. 1(d): "
+        f"γ = {PAPER_PARAMETERS.gamma:g}, μ = {PAPER_PARAMETERS.mu:g}, "
+        f"ℓ = {PAPER_PARAMETERS.ell:g}).",
+        f"H_stop(θ) at {angles.size} angles, {angles.min():g}°–{angles.max():g}°, by the linear "
+        "method, against the exact threshold and the table; the STZ threshold refitted in "
+        "(Φ, ℓ, μ) as `stzgran fit`.", checks,
+        f"Fig. 1(d): H_stop(θ), {which} (γ, μ, ℓ) against {Path(table.source).name}: "
+        f"RMS ln(H/H_data) {run_rms:.2g}, refitted {fit.rms:.2g} (≤ {FIT_RMS_TOL:g} passes)",
+        f"Blue: numerical threshold, {which} parameters (off the exact one by ≤ {rel_err:.1e}); "
+        "green: STZ fit (Φ, ℓ, μ), 95 % band; circles: table; lines: Φ. " + shape
+        + (f" {missed} of {angles.size} numerical H_stop missed their tolerance (CSV status "
+           "column)." if missed else ""),
+        dict(params=params, phi=phi, which=which, phi_fit=rep.coulomb_angle_deg,
+             fit_label=f"STZ fit (Φ, ℓ, μ), RMS {fit.rms:.2g}:\n{fit_words}",
+             table_label=table.label),
         values={f"Φ, {which} parameters (°)": phi, "fit Φ (°)": rep.coulomb_angle_deg,
                 "fit Φ standard error (°)": rep.coulomb_angle_stderr_deg, "fit ℓ": rep.ell,
                 "fit ℓ standard error": rep.ell_stderr, "fit μ": rep.mu_value,
@@ -533,15 +547,6 @@ def statement_fig1d_hstop(params, settings: PaperSettings, table_path=None) -> S
                + ("; not Pouliquen's 1999 data the paper used." if table.bundled else "."),
                f"The STZ fit in (Φ, ℓ, μ): {fit_words}; {rep.statement()}; {fit.message}", shape,
                f"“Fits remarkably well” is read as RMS ≤ {FIT_RMS_TOL:g}; that threshold is ours."])
-    finding = (f"Fig. 1(d): H_stop(θ), {which} (γ, μ, ℓ) against {Path(table.source).name}: "
-               f"RMS ln(H/H_data) {run_rms:.2g}, refitted {fit.rms:.2g} (≤ {FIT_RMS_TOL:g} passes)")
-    caption = (f"Blue: numerical threshold, {which} parameters (off the exact one by ≤ "
-               f"{rel_err:.1e}); green: STZ fit (Φ, ℓ, μ), 95 % band; circles: table; lines: Φ. "
-               + shape + (f" {missed} of {angles.size} numerical H_stop missed their tolerance "
-                          "(CSV status column)." if missed else ""))
-    return st.with_figure(finding, caption, params=params, phi=phi, which=which,
-                          fit_label=f"STZ fit (Φ, ℓ, μ), RMS {fit.rms:.2g}:\n{fit_words}",
-                          phi_fit=rep.coulomb_angle_deg, table_label=table.label)
 
 
 def statement_hstop_independence(params, settings: PaperSettings, threshold=None) -> Statement:
@@ -555,8 +560,8 @@ def statement_hstop_independence(params, settings: PaperSettings, threshold=None
                                   f"α = {p.alpha:g}: {res.message}", status=res.status)
             return res.hstop, res.rel_error_estimate
     flow = _model_velocity(settings, "H_stop independence")
-    rows = {k: [] for k in ("theta_deg", "E0", "alpha", "hstop_nonlinear", "hstop_exact",
-                            "rel_diff_exact", "rel_error_estimate", "ubar_at_1p5_hstop")}
+    rows = _columns("theta_deg E0 alpha hstop_nonlinear hstop_exact rel_diff_exact "
+                    "rel_error_estimate ubar_at_1p5_hstop")
     spreads, err_ratio, vel_ratio = [], [], []
     for theta in settings.independence_thetas_deg:
         first, ubars = None, []
@@ -579,22 +584,18 @@ def statement_hstop_independence(params, settings: PaperSettings, threshold=None
                 "error estimate: max |H/H_exact − 1|/estimate", max(err_ratio), 1.0),
         at_least("the (E0, α) sets change the flow: min over θ of max/min ū(1.5 H_stop)",
                  min(vel_ratio), 10.0)]
-    st = Statement(
-        key="hstop_independence", title="H_stop does not depend on E0 and α",
-        source=f"{PAPER}, Fig. 1 caption",
-        claim="“This curve does not depends on parameters E0 and α.”",
-        computed=(f"H_stop at θ = {thetas}°, (E0, α) = {sets}, by the nonlinear method (its "
-                  f"equations contain E0, α; the linear and exact do not), rtol {rtol:g}; ū at "
-                  "1.5 H_stop shows each set changes the flow."),
-        checks=checks, table=rows, settings={"hstop_method": "nonlinear"})
-    finding = (f"H_stop over (E0, α) = {sets} at θ = {thetas}°: it "
-               f"{'does not move' if checks[0].passed else 'moves'} (largest spread "
-               f"{max(spreads):.2g}, criterion ≤ {INDEPENDENCE_RTOL:g}), while the flow "
-               f"{'changes' if checks[2].passed else 'barely changes'} (ū at 1.5 H_stop "
-               f"varies ×{min(vel_ratio):.3g} or more)")
-    caption = ("Left: nonlinear H_stop/exact − 1 per (E0, α), bars: its own estimate; right: ū at "
-               "1.5 H_stop (log). ρg = ℓ = 1.")
-    return st.with_figure(finding, caption)
+    return _statement(
+        "hstop_independence", "H_stop does not depend on E0 and α", f"{PAPER}, Fig. 1 caption",
+        "“This curve does not depends on parameters E0 and α.”",
+        f"H_stop at θ = {thetas}°, (E0, α) = {sets}, by the nonlinear method (the only one whose "
+        f"equations contain E0, α), rtol {rtol:g}; ū at 1.5 H_stop.", checks,
+        f"H_stop over (E0, α) = {sets} at θ = {thetas}°: it "
+        f"{'does not move' if checks[0].passed else 'moves'} (largest spread {max(spreads):.2g}, "
+        f"criterion ≤ {INDEPENDENCE_RTOL:g}), while the flow "
+        f"{'changes' if checks[2].passed else 'barely changes'} (ū at 1.5 H_stop varies "
+        f"×{min(vel_ratio):.3g} or more)",
+        "Left: nonlinear H_stop/exact − 1 per (E0, α), bars: its own estimate; right: ū at "
+        "1.5 H_stop (log). ρg = ℓ = 1.", table=rows, settings={"hstop_method": "nonlinear"})
 
 
 @dataclass(frozen=True)
@@ -652,46 +653,45 @@ def statement_flow_rule(params, settings: PaperSettings, velocity=None) -> State
     """Pouliquen's flow rule for the steady flows, or for ``velocity(theta, H, params) -> ū``."""
     rows, fit = _flow_grid(params, settings, velocity or _model_velocity(settings))
     thick = [thick_limit_beta(t, params) for t in fit.thetas]
+    worst = max(fit.own_scatter_by_theta)
     checks = [
         at_most("collapse: RMS of (ū/√(gH))/(β H/H_stop) − 1 over all flows",
                 fit.relative_scatter, COLLAPSE_TOL),
-        at_most("at each angle ū/√(gH) ∝ H: max over θ of the RMS about its own line",
-                max(fit.own_scatter_by_theta), COLLAPSE_TOL)]
-    st = Statement(
-        key="flow_rule", title="Beyond the paper: Pouliquen's flow rule ū/√(gH) = β H/H_stop(θ)",
-        source="Pouliquen, Phys. Fluids 11, 542 (1999)",
-        claim=("The depth-averaged velocity of steady flows collapses as "
-               f"ū/√(gH) = β H/H_stop(θ), with β ≈ {POULIQUEN_BETA:g} for glass beads."),
-        computed=(f"ū = (1/H)∫u dy of steady profiles (rtol {settings.steady_rtol:g}), θ = "
-                  f"{_listed(settings.flow_thetas_deg)}°, H/H_stop = "
-                  f"{_listed(settings.flow_ratios)} ({fit.n} flows, exact H_stop, g = 1); β ± SE "
-                  "through the origin; RMS relative deviation, overall and per angle."),
-        checks=checks, table=rows,
+        at_most("at each angle ū/√(gH) ∝ H: max over θ of the RMS about its own line", worst,
+                COLLAPSE_TOL)]
+    return _statement(
+        "flow_rule",
+        "Beyond the paper: Pouliquen's flow rule ū/√(gH) = β H/H_stop(θ)",
+        "Pouliquen, Phys. Fluids 11, 542 (1999)",
+        "The depth-averaged velocity of steady flows collapses as ū/√(gH) = β H/H_stop(θ), "
+        f"with β ≈ {POULIQUEN_BETA:g} for glass beads.",
+        f"ū = (1/H)∫u dy of steady profiles (rtol {settings.steady_rtol:g}), θ = "
+        f"{_listed(settings.flow_thetas_deg)}°, H/H_stop = {_listed(settings.flow_ratios)} "
+        f"({fit.n} flows, g = 1); β ± SE through the origin; RMS relative deviation.", checks,
+        f"Flow rule of the model's steady flows (E0 = {params.E0:g}, α = {params.alpha:g}): "
+        f"β = {fit.beta:.4f}, "
+        + (f"the flows collapse on β H/H_stop (RMS scatter {fit.relative_scatter:.1%})"
+           if checks[0].passed else
+           f"no collapse (RMS scatter {fit.relative_scatter:.0%} about β H/H_stop)")
+        + ("" if checks[1].passed else
+           f"; at a fixed angle ū/√(gH) is not ∝ H (up to {worst:.0%} about its own line)"),
+        f"Left: ū/√(gH) against H/H_stop(θ); dashed: fitted β H/H_stop; dotted: Pouliquen's β = "
+        f"{POULIQUEN_BETA:g}. Right: β per angle, thick-layer limit. Collapse: RMS ≤ "
+        f"{COLLAPSE_TOL:.0%}; g = 1.", dict(fit=fit, thick=thick, beta_pouliquen=POULIQUEN_BETA),
+        table=rows, settings={"g": 1.0},
         values={"β (all flows)": fit.beta, "β standard error": fit.beta_se,
                 "spread of per-angle β, (max − min)/β": fit.beta_spread,
                 **{f"θ = {th:g}°: β_θ (own fit)": b for th, b in zip(fit.thetas,
                                                                        fit.beta_by_theta)}},
-        settings={"g": 1.0},
         notes=[f"The thick-layer limit β(θ) = (4/5)(E0 K)^{{3/2}} √(sin θ/α) H_stop(θ) goes "
                f"from {thick[0]:.3g} to {thick[-1]:.3g} over the angles. β scales as "
                "E0^{3/2}/√α (next statement): a velocity scale the paper does not fit."])
-    finding = (f"Flow rule of the model's steady flows (E0 = {params.E0:g}, α = "
-               f"{params.alpha:g}): β = {fit.beta:.4f}, "
-               + (f"the flows collapse on β H/H_stop (RMS scatter {fit.relative_scatter:.1%})"
-                  if checks[0].passed else
-                  f"no collapse (RMS scatter {fit.relative_scatter:.0%} about β H/H_stop)")
-               + ("" if checks[1].passed else f"; at a fixed angle ū/√(gH) is not ∝ H (up to "
-                  f"{max(fit.own_scatter_by_theta):.0%} about its own line)"))
-    caption = (f"Left: ū/√(gH) against H/H_stop(θ) per angle; dashed: fitted β H/H_stop; dotted: "
-               f"Pouliquen's β = {POULIQUEN_BETA:g}. Right: β per angle, thick-layer limit. "
-               f"Collapse: RMS ≤ {COLLAPSE_TOL:.0%}; g = 1.")
-    return st.with_figure(finding, caption, fit=fit, thick=thick, beta_pouliquen=POULIQUEN_BETA)
 
 
 def statement_velocity_scale(params, settings: PaperSettings, velocity=None) -> Statement:
     """ū and β scale as E0^{3/2}/√α, on the steady flows or ``velocity(theta, H, params)``."""
     velocity = velocity or _model_velocity(settings)
-    rows = {k: [] for k in ("series", "theta_deg", "H", "E0", "alpha", "ubar")}
+    rows = _columns("series theta_deg H E0 alpha ubar")
     checks, exponents = [], {"E0": [], "alpha": []}
     for theta, ratio in SCALING_POINTS:
         H = ratio * float(hstop_exact(theta, params))
@@ -712,25 +712,23 @@ def statement_velocity_scale(params, settings: PaperSettings, velocity=None) -> 
     checks.append(within("β(2E0, 4α)/β(E0, α) against 2^{3/2}/√4 = √2: ratio − √2",
                          ratio - math.sqrt(2.0), 0.0, SCALING_EXPONENT_TOL))
     points = ", ".join(f"({t:g}°, {r:g})" for t, r in SCALING_POINTS)
-    st = Statement(
-        key="velocity_scale",
-        title="Beyond the paper: β ∝ E0^{3/2}/√α (E0, α set the velocity scale)",
-        source="derived here from the paper's steady equations",
-        claim=("Under E0 → λ_E E0, α → λ_α α the steady equations are solved by the same Δ "
-               "with ε̇ → λ ε̇ and T → λ_E/λ_α T, λ = λ_E^{3/2} λ_α^{-1/2} (ω is linear in "
-               "ε̇, so Δ = ε̇/(γω) is unchanged; α T^{3/2} = σ ε̇ and ε̇ = E0 √T (s − Δc) "
-               "then fix λ). H_stop does not move, so ū and β scale as E0^{3/2}/√α."),
-        computed=(f"Steady ū at (θ, H/H_stop) = {points}, E0 × {_listed(settings.scaling_E0)}, "
-                  f"α × {_listed(settings.scaling_alpha)}; exponents fitted on the logarithms; β "
-                  "refitted on the flow-rule grid at (2E0, 4α)."),
-        checks=checks, table=rows, values={"β(2E0, 4α)/β(E0, α)": ratio},
+    return _statement(
+        "velocity_scale",
+        "Beyond the paper: β ∝ E0^{3/2}/√α (E0, α set the velocity scale)",
+        "derived here from the paper's steady equations",
+        "Under E0 → λ_E E0, α → λ_α α the steady equations are solved by the same Δ with "
+        "ε̇ → λ ε̇ and T → λ_E/λ_α T, λ = λ_E^{3/2} λ_α^{-1/2} (ω is linear in ε̇, so "
+        "Δ = ε̇/(γω) is unchanged; α T^{3/2} = σ ε̇ and ε̇ = E0 √T (s − Δc) then fix λ). "
+        "H_stop does not move, so ū and β scale as E0^{3/2}/√α.",
+        f"Steady ū at (θ, H/H_stop) = {points}, E0 × {_listed(settings.scaling_E0)}, α × "
+        f"{_listed(settings.scaling_alpha)}; exponents fitted on logs; β refitted at (2E0, 4α).",
+        checks,
+        f"Velocity scale at fixed θ, H: fitted ū ∝ E0^{span(exponents['E0'], 6)} "
+        f"α^{span(exponents['alpha'], 6)} (claim E0^1.5 α^-0.5)",
+        f"ū against E0 (left), α (right), log-log; β(2E0, 4α)/β(E0, α) = {ratio:.8f} vs √2. "
+        f"Exponents pass within {SCALING_EXPONENT_TOL:g}.", dict(exponents=exponents),
+        table=rows, values={"β(2E0, 4α)/β(E0, α)": ratio},
         settings={"points": [list(x) for x in SCALING_POINTS]})
-    finding = (f"Velocity scale at fixed θ, H: fitted ū ∝ E0^{span(exponents['E0'], 6)} "
-               f"α^{span(exponents['alpha'], 6)} (claim E0^1.5 α^-0.5)")
-    caption = (f"ū against E0 (left), α (right), log-log, at (θ, H/H_stop) = {points}; β(2E0, 4α)/"
-               f"β(E0, α) = {ratio:.8f} vs √2. Exponents pass within {SCALING_EXPONENT_TOL:g}.")
-    return st.with_figure(finding, caption, exponents=exponents)
-
 
 #: The statements in the order of the summary.
 STATEMENTS = (statement_coulomb, statement_bagnold, statement_thick_layer,
@@ -797,8 +795,7 @@ def summary_markdown(report: PaperReport, argv) -> str:
 
     for i, st in enumerate(report.statements, 1):
         lines.append(f"| {i} | [{cell(st.title)}](#{i}) | {cell(st.source)} | "
-                     f"**{st.verdict}** | {sum(c.passed for c in st.checks)} of "
-                     f"{len(st.checks)} |")
+                     f"**{st.verdict}** | {st.passed} of {len(st.checks)} |")
     for i, st in enumerate(report.statements, 1):
         lines += ["", f"<a id=\"{i}\"></a>", f"## {i}. {st.title}", "",
                   f"**Claim** ({st.source}): {st.claim}", "", f"**Computed:** {st.computed}", ""]
@@ -818,21 +815,19 @@ def summary_markdown(report: PaperReport, argv) -> str:
 def write_paper(report: PaperReport, out, argv) -> None:
     """Stage in ``out`` (an :class:`~stzgran.io.output.OutputSet`) each statement's CSV, PNG
     and sidecar, then ``paper.csv``, ``summary.md`` and ``paper.json``."""
-    sts = report.statements
+    sts, settings = report.statements, asdict(report.settings)
     for st in sts:
         out.write_csv(f"{st.key}.csv", pd.DataFrame(st.table))
         out.save_figure(st.figure.file, draw_statement(st))
         out.write_json(f"{st.key}.json", add_figures(sidecar(
-            "paper", report.params, method=st.computed,
-            settings={**asdict(report.settings), **st.settings}, status="ok",
-            wall_time_s=st.wall_time_s, results=st.to_dict(), argv=argv), st.figure))
+            "paper", report.params, method=st.computed, settings={**settings, **st.settings},
+            status="ok", wall_time_s=st.wall_time_s, results=st.to_dict(), argv=argv), st.figure))
     out.write_csv("paper.csv", pd.DataFrame([
         {"key": s.key, "title": s.title, "source": s.source, "verdict": s.verdict,
-         "checks_passed": sum(c.passed for c in s.checks), "checks": len(s.checks),
-         "files": " ".join(s.files)} for s in sts]))
+         "checks_passed": s.passed, "checks": len(s.checks), "files": " ".join(s.files)}
+        for s in sts]))
     out.write_text("summary.md", summary_markdown(report, argv))
     out.write_json("paper.json", add_figures(sidecar(
         "paper", report.params, method="one statement per result, see each <key>.json",
-        settings=asdict(report.settings), status="ok", wall_time_s=report.wall_time_s,
-        results={"statements": [s.to_dict() for s in sts]}, argv=argv),
-        *(s.figure for s in sts)))
+        settings=settings, status="ok", wall_time_s=report.wall_time_s,
+        results={"statements": [s.to_dict() for s in sts]}, argv=argv), *(s.figure for s in sts)))
