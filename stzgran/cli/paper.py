@@ -18,8 +18,7 @@ from stzgran.cli import (max_seconds_option, note_progress, out_option, paramete
 def paper(quick, quiet, params, out_dir):
     """Each statement of Lemaître (2002) against the numbers stzgran computes.
 
-    Writes <key>.csv, <key>.png and <key>.json per statement, then paper.csv (the verdicts),
-    summary.md and paper.json (docs/paper.md).
+    Writes <key>.csv, .png, .json per statement, then paper.csv, summary.md and paper.json.
 
     Example: stzgran paper --out results/paper
     """
@@ -29,9 +28,9 @@ def paper(quick, quiet, params, out_dir):
     with progress(None, "paper", quiet, length=len(STATEMENTS)) as bar:
         note_progress(lambda: f"{bar.pos} of {len(STATEMENTS)} statements checked")
         report = run_paper(params, paper_settings(quick), on_statement=lambda f: bar.update(1))
-    args = sys.argv[1:]  # the command line as typed, when sys.argv tells it
+    argv = ["stzgran", *sys.argv[1:]] if sys.argv[1:2] == ["paper"] else list(sys.argv)
     with OutputSet(out_dir) as out:
-        write_paper(report, out, ["stzgran", *args] if args[:1] == ["paper"] else list(sys.argv))
+        write_paper(report, out, argv)
     report_written(out.written)
     width = max(len(s.title) for s in report.statements)
     for s in report.statements:

@@ -1,7 +1,5 @@
-"""Figures of ``stzgran paper``: :data:`PLOTS` holds, by statement key, a
-``plot_x(columns, text, **arrays) -> Figure`` drawing the statement's table (name → numpy
-array, shape (n,)), its arrays and its FigureText; it states no result of its own (docs/figures.md).
-"""
+"""Figures of ``stzgran paper``: :data:`PLOTS` maps a statement key to ``plot(columns, text,
+**arrays) -> Figure``, drawing its table (name → array, shape (n,)), arrays and FigureText."""
 
 from __future__ import annotations
 
@@ -84,13 +82,13 @@ def plot_thick_layer(columns, text, *, mid_heights, local_exponents, e_inf, para
     """T/H, u/u(H), u(H) and u(H)'s local exponents at ``mid_heights`` (shape (m,))."""
     fig, axes = _figure(2, (10, 7.4), nrows=2)
     H, y, u = columns["H"], columns["y"], columns["u"]
-    heights = np.array(sorted(set(H.tolist())))
+    heights = np.unique(H)
     for _, h, sel, style in _groups(H):
         st = dict(style, markevery=max(1, sel.sum() // 12), ms=4, mfc="none", label=f"H = {h:g}")
         axes[0].plot((h - y[sel]) / h, columns["T"][sel] / h, **st)
         axes[1].plot(y[sel] / h, u[sel] / u[sel][-1], **st)
-    top = H == heights.max()
-    axes[1].plot(y[top] / heights.max(), columns["u_shape_reference"][top],
+    top = H == heights[-1]
+    axes[1].plot(y[top] / heights[-1], columns["u_shape_reference"][top],
                  color="k", lw=3, alpha=0.3, label="claim: 1 − (1 − y/H)$^{3/2}$")
     tops = np.array([u[H == h][-1] for h in heights])
     axes[2].loglog(heights, tops, "o", label="u(H), nonlocal solutions")
@@ -130,7 +128,7 @@ def plot_fig1d_hstop(columns, text, *, params, fit_label, phi, phi_fit, table_la
     from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
     fig, axes = _figure(1, (6.6, 5.0))
-    ax = axes[0]
+    ax, data = axes[0], columns["hstop_table"]
     theta = columns["theta_deg"]
     who = which.replace("the ", "")
     ax.semilogy(theta, columns["hstop_paper_linear"], "-", color="C0",
@@ -139,7 +137,6 @@ def plot_fig1d_hstop(columns, text, *, params, fit_label, phi, phi_fit, table_la
     ax.semilogy(theta, columns["hstop_fit"], "--", color="C2", label=fit_label)
     ax.fill_between(theta, columns["hstop_fit_lo95"], columns["hstop_fit_hi95"], color="C2",
                     alpha=0.2, lw=0, label="95 % band of the fit")
-    data = columns["hstop_table"]
     keep = np.isfinite(data)
     ax.semilogy(theta[keep], data[keep], "o", mfc="none", color="C3",
                 label=table_label.replace(" (", "\n("))
@@ -175,8 +172,7 @@ def plot_hstop_independence(columns, text):
                          ls="none", label=f"θ = {th:g}°")
     axes[0].axhline(0.0, color="0.5", lw=0.8)
     for ax in axes:
-        ax.set_xticks(np.arange(first.sum()))
-        ax.set_xticklabels(labels, fontsize=LEGEND_SIZE, rotation=30)
+        ax.set_xticks(np.arange(first.sum()), labels, fontsize=LEGEND_SIZE, rotation=30)
     return _finish(fig, axes, text, ["(E0, α)"] * 2, [f"(H_stop/H_stop,exact − 1) / {scale:.0e}",
                                                       "ū at H = 1.5 H_stop (ρg = 1 units)"])
 
@@ -217,8 +213,5 @@ def plot_velocity_scale(columns, text, *, exponents):
                    legends=())
 
 
-#: Plot functions by statement key.
-PLOTS = {"coulomb": plot_coulomb, "bagnold": plot_bagnold, "thick_layer": plot_thick_layer,
-         "fig1_profiles": plot_fig1_profiles, "fig1d_hstop": plot_fig1d_hstop,
-         "hstop_independence": plot_hstop_independence, "flow_rule": plot_flow_rule,
-         "velocity_scale": plot_velocity_scale}
+#: Plot functions by statement key: ``plot_<key>``.
+PLOTS = {name[5:]: f for name, f in list(globals().items()) if name.startswith("plot_")}

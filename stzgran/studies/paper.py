@@ -237,8 +237,6 @@ def _steady(theta, H, params, settings: PaperSettings, label: str, **method):
     return prof
 
 
-
-
 def statement_coulomb(params, settings: PaperSettings, phi_deg: float | None = None) -> Statement:
     """The uniform cell flows above Φ (or ``phi_deg``) and arrests below it."""
     phi_eq = coulomb_angle(params)
@@ -254,12 +252,12 @@ def statement_coulomb(params, settings: PaperSettings, phi_deg: float | None = N
                     run.strain_rate)
             label = f"θ = Φ {sign} {margin:g}°"
             if side == "above":
-                zeta = float(stress_ratio(theta))
                 new = [within(f"{label}: flows (d ln ε̇/d ln t, last decade)",
                               late_slope(run.t, run.strain_rate, t_end / 10), 0.0,
                               PLATEAU_SLOPE_TOL),
                        within(f"{label}: on the flowing branch (γζΔ − 1 at t_end)",
-                              params.gamma * zeta * run.Delta[-1] - 1.0, 0.0, 1e-6)]
+                              params.gamma * float(stress_ratio(theta)) * run.Delta[-1] - 1.0,
+                              0.0, 1e-6)]
             else:
                 new = [at_most(f"{label}: arrests (ε̇(t_end)/max ε̇)",
                                abs(run.strain_rate[-1]) / np.max(np.abs(run.strain_rate)), 1e-6),
@@ -284,7 +282,8 @@ def statement_coulomb(params, settings: PaperSettings, phi_deg: float | None = N
         "coulomb", "Shear cell: Coulomb criterion of yield", f"{PAPER}, shear cell",
         "“In the flowing regime, the dynamics of rearrangements […] is stable so long as "
         "tanh(μζ) > Δ. This condition is equivalent to ζ > tan Φ, where Φ is the solution of "
-        "tanh(μ tan Φ) = 1/(γ tan Φ). It is a Coulomb criterion of yield with limit angle Φ.”", computed, checks,
+        "tanh(μ tan Φ) = 1/(γ tan Φ). It is a Coulomb criterion of yield with limit angle Φ.”",
+        computed, checks,
         f"Uniform shear cell from a generic state, θ = {which} ± {margins}° ({which} = "
         f"{phi:.4f}°): {above}, {below}",
         f"|ε̇|(t) (left), T(t) (right), log-log, σ = 1; solid: above {which}, dashed: below. "
@@ -389,6 +388,7 @@ def statement_thick_layer(params, settings: PaperSettings) -> Statement:
         table=rows, settings={"bulk": list(BULK)},
         values={f"∫|T − line|/∫T, H = {hmax:g}": t_dev[-1],
                 f"max |u/u(H) − shape|, H = {hmax:g}": u_dev[-1]})
+
 
 def find_bump(y, Delta, H):
     """The last interior maximum of Δ (``y``, ``Delta``: shape (n,)) in y > H/2 and the
