@@ -130,11 +130,6 @@ class Statement:
         """"agrees (3 of 3 checks pass)", from the checks."""
         return f"{self.verdict} ({self.passed} of {len(self.checks)} checks pass)"
 
-    def with_figure(self, finding: str, caption: str, **arrays) -> "Statement":
-        """The statement with its figure, titled "<finding>: <verdict phrase>"."""
-        text = FigureText(f"{self.key}.png", f"{finding}: {self.verdict_phrase()}", caption)
-        return replace(self, figure=text, arrays=arrays)
-
     @property
     def files(self) -> list[str]:
         return [f"{self.key}.csv", f"{self.key}.png", f"{self.key}.json"]
@@ -149,9 +144,10 @@ class Statement:
 
 def _statement(key, title, source, claim, computed, checks, finding, caption, arrays=None,
                **fields) -> Statement:
-    """The :class:`Statement` with its figure (``arrays``: the plot's keyword arguments)."""
-    st = Statement(key, title, claim, source, computed, checks, **fields)
-    return st.with_figure(finding, caption, **(arrays or {}))
+    """The :class:`Statement` with its figure, titled "<finding>: <verdict phrase>"."""
+    st = Statement(key, title, claim, source, computed, checks, arrays=arrays or {}, **fields)
+    text = FigureText(f"{key}.png", f"{finding}: {st.verdict_phrase()}", caption)
+    return replace(st, figure=text)
 
 
 def span(values, digits: int = 7) -> str:
@@ -165,7 +161,6 @@ def _listed(values) -> str:
 
 
 def _columns(names: str) -> dict:
-    """Empty columns named by the space-separated ``names``."""
     return {k: [] for k in names.split()}
 
 
@@ -174,10 +169,6 @@ def _extend(rows: dict, *values) -> None:
     n = max(np.size(v) for v in values)
     for key, value in zip(rows, values):
         rows[key].extend(np.broadcast_to(value, n).tolist())
-
-
-def _run_settings(run) -> dict:
-    return {"integrator": run.integrator, "rtol": run.rtol, "atol": run.atol}
 
 
 @dataclass(frozen=True)
@@ -274,21 +265,21 @@ def statement_coulomb(params, settings: PaperSettings, phi_deg: float | None = N
 
     above = side("+", f"flows above {which}", "does not settle on the flowing branch")
     below = side("−", "arrests algebraically below", "does not arrest algebraically")
-    computed = (f"Φ = {phi_eq:.6f}° from the paper's equation; the uniform cell integrated "
-                f"({run.integrator}, rtol {run.rtol:g}) from Δ, Λ, T = "
-                f"{_listed(GENERIC_INITIAL_STATE)} (T in σ) at σ = 1 to t = {t_end:g}, θ = "
-                f"{which} ± {margins}°; judged where the runs end.")
     return _statement(
         "coulomb", "Shear cell: Coulomb criterion of yield", f"{PAPER}, shear cell",
         "“In the flowing regime, the dynamics of rearrangements […] is stable so long as "
         "tanh(μζ) > Δ. This condition is equivalent to ζ > tan Φ, where Φ is the solution of "
         "tanh(μ tan Φ) = 1/(γ tan Φ). It is a Coulomb criterion of yield with limit angle Φ.”",
-        computed, checks,
+        f"Φ = {phi_eq:.6f}° from the paper's equation; the uniform cell integrated "
+        f"({run.integrator}, rtol {run.rtol:g}) from Δ, Λ, T = {_listed(GENERIC_INITIAL_STATE)} "
+        f"(T in σ) at σ = 1 to t = {t_end:g}, θ = {which} ± {margins}°; judged where the runs "
+        "end.", checks,
         f"Uniform shear cell from a generic state, θ = {which} ± {margins}° ({which} = "
         f"{phi:.4f}°): {above}, {below}",
         f"|ε̇|(t) (left), T(t) (right), log-log, σ = 1; solid: above {which}, dashed: below. "
         f"Φ of the paper's equation: {phi_eq:.4f}°.",
-        table=columns, notes=notes, settings=_run_settings(run),
+        table=columns, notes=notes,
+        settings={"integrator": run.integrator, "rtol": run.rtol, "atol": run.atol},
         values={"Φ from tanh(μ tan Φ) = 1/(γ tan Φ) (°)": phi_eq, "angle tested (°)": phi})
 
 
@@ -328,7 +319,7 @@ def statement_bagnold(params, settings: PaperSettings) -> Statement:
         + (f"; not steady at {', '.join(unsteady)}" if unsteady else ""),
         f"Markers: steady ε̇ (left), T (right); lines: fitted power laws. An exponent passes "
         f"within {BAGNOLD_EXPONENT_TOL:g}.", dict(fit_thetas=list(thetas), fits=fits),
-        table=rows, settings=_run_settings(run))
+        table=rows, settings={"integrator": run.integrator, "rtol": run.rtol, "atol": run.atol})
 
 
 def statement_thick_layer(params, settings: PaperSettings) -> Statement:
@@ -352,8 +343,7 @@ def statement_thick_layer(params, settings: PaperSettings) -> Statement:
         _extend(rows, H, y, y / H, prof.T, prof.strain_rate, prof.u, shape)
     local_exp = np.diff(np.log(u_top)) / np.diff(np.log(heights))
     mid = np.sqrt(heights[1:] * heights[:-1])
-    design = np.column_stack([np.ones(3), 1.0 / mid[-3:]])
-    e_inf = float(np.linalg.lstsq(design, local_exp[-3:], rcond=None)[0][0])
+    e_inf = float(np.polyfit(1.0 / mid[-3:], local_exp[-3:], 1)[1])  # e∞ + c/H
     hmax = heights[-1]
     checks = [
         at_most(f"T linear in the bulk ({BULK[0]:g}H < y < {BULK[1]:g}H) at H = {hmax:g}: "
@@ -631,8 +621,7 @@ def flow_rule_fit(theta_deg, H, mean_velocity, hstop, g: float = 1.0) -> FlowRul
 
 def _flow_grid(params, settings: PaperSettings, velocity):
     """The flow-rule grid's flows as columns (a row per (θ, H/H_stop)), and their fit."""
-    rows = {k: [] for k in ("theta_deg", "H", "hstop", "H_over_hstop", "ubar",
-                            "ubar_over_sqrt_gH")}
+    rows = _columns("theta_deg H hstop H_over_hstop ubar ubar_over_sqrt_gH")
     for theta in settings.flow_thetas_deg:
         hstop = float(hstop_exact(theta, params))
         for r in settings.flow_ratios:
@@ -716,10 +705,9 @@ def statement_velocity_scale(params, settings: PaperSettings, velocity=None) -> 
         "velocity_scale",
         "Beyond the paper: β ∝ E0^{3/2}/√α (E0, α set the velocity scale)",
         "derived here from the paper's steady equations",
-        "Under E0 → λ_E E0, α → λ_α α the steady equations are solved by the same Δ with "
-        "ε̇ → λ ε̇ and T → λ_E/λ_α T, λ = λ_E^{3/2} λ_α^{-1/2} (ω is linear in ε̇, so "
-        "Δ = ε̇/(γω) is unchanged; α T^{3/2} = σ ε̇ and ε̇ = E0 √T (s − Δc) then fix λ). "
-        "H_stop does not move, so ū and β scale as E0^{3/2}/√α.",
+        "Under E0 → λ_E E0, α → λ_α α the steady equations keep Δ (ω is linear in ε̇) and "
+        "map ε̇ → λ ε̇, T → (λ_E/λ_α) T with λ = λ_E^{3/2} λ_α^{-1/2} (from α T^{3/2} = σ ε̇, "
+        "ε̇ = E0 √T (s − Δc)); H_stop does not move, so ū and β scale as E0^{3/2}/√α.",
         f"Steady ū at (θ, H/H_stop) = {points}, E0 × {_listed(settings.scaling_E0)}, α × "
         f"{_listed(settings.scaling_alpha)}; exponents fitted on logs; β refitted at (2E0, 4α).",
         checks,
@@ -775,6 +763,13 @@ def draw_statement(statement: Statement):
     return PLOTS[statement.key](columns, statement.figure, **statement.arrays)
 
 
+def _md_table(header, rows) -> list:
+    """The lines of a markdown table, ``|`` escaped in its cells."""
+    cells = [[str(c).replace("|", "\\|").replace("\n", " ") for c in row] for row in rows]
+    return [f"| {' | '.join(header)} |", "|" + "---|" * len(header)] + [
+        f"| {' | '.join(row)} |" for row in cells]
+
+
 def summary_markdown(report: PaperReport, argv) -> str:
     """The summary.md text, generated from the report only."""
     p = report.params
@@ -787,24 +782,19 @@ def summary_markdown(report: PaperReport, argv) -> str:
              f"α = {p.alpha:g}, ε0 = {p.eps0:g}. Units: ρg = 1 and ρ = 1 (so g = 1 in "
              "√(gH)); lengths in the unit of ℓ (bead diameters); angles in degrees.", "",
              "A statement *agrees* when every check listed under it passes. This file is "
-             "generated by the command: rerun it, do not edit it.", "",
-             "| # | statement | source | verdict | checks passed |", "|---|---|---|---|---|"]
-
-    def cell(text):
-        return str(text).replace("|", "\\|").replace("\n", " ")
-
-    for i, st in enumerate(report.statements, 1):
-        lines.append(f"| {i} | [{cell(st.title)}](#{i}) | {cell(st.source)} | "
-                     f"**{st.verdict}** | {st.passed} of {len(st.checks)} |")
+             "generated by the command: rerun it, do not edit it.", ""]
+    lines += _md_table(("#", "statement", "source", "verdict", "checks passed"), [
+        (i, f"[{st.title}](#{i})", st.source, f"**{st.verdict}**", f"{st.passed} of "
+         f"{len(st.checks)}") for i, st in enumerate(report.statements, 1)])
     for i, st in enumerate(report.statements, 1):
         lines += ["", f"<a id=\"{i}\"></a>", f"## {i}. {st.title}", "",
                   f"**Claim** ({st.source}): {st.claim}", "", f"**Computed:** {st.computed}", ""]
         if st.values:
-            lines += ["| quantity | value |", "|---|---|"]
-            lines += [f"| {cell(k)} | {float(v):.6g} |" for k, v in st.values.items()] + [""]
-        lines += ["| check | value | criterion | passes |", "|---|---|---|---|"]
-        lines += [f"| {cell(c.name)} | {c.value:.6g} | {cell(c.criterion)} | "
-                  f"{'yes' if c.passed else '**no**'} |" for c in st.checks]
+            lines += _md_table(("quantity", "value"),
+                               [(k, f"{float(v):.6g}") for k, v in st.values.items()]) + [""]
+        lines += _md_table(("check", "value", "criterion", "passes"), [
+            (c.name, f"{c.value:.6g}", c.criterion, "yes" if c.passed else "**no**")
+            for c in st.checks])
         lines += ["", f"**Verdict: {st.verdict_phrase()}**.", ""]
         lines += [f"- {note}" for note in st.notes] + ([""] if st.notes else [])
         lines.append("Files: " + ", ".join(f"`{n}`" for n in st.files)
