@@ -63,8 +63,7 @@ SCALING_POINTS = ((21.0, 1.5), (24.0, 3.0), (28.0, 8.0))
 
 @dataclass(frozen=True)
 class Check:
-    """One measured number against one criterion: ``name`` (what is measured), ``value``
-    (NaN fails every criterion), ``criterion`` (with its numbers) and ``passed``."""
+    """What is measured (``name``), its ``value`` (NaN fails), the ``criterion``, ``passed``."""
 
     name: str
     value: float
@@ -96,9 +95,8 @@ def at_least(name: str, value: float, bound: float) -> Check:
 class Statement:
     """A claim, the computation that tests it, and the verdict its checks give.
 
-    ``key`` is the stem of its outputs and of its plot; ``values`` (str → float) and
-    ``settings`` go to the sidecar; ``table`` (str → array, shape (n,)) is its CSV, drawn by
-    its plot with ``arrays``; ``figure`` is its PNG's FigureText; ``wall_time_s`` in s.
+    ``key``: stem of its outputs and plot; ``values`` (str → float), ``settings``: sidecar;
+    ``table`` (str → array, shape (n,)): its CSV, drawn with ``arrays``; ``wall_time_s`` in s.
     """
 
     key: str
@@ -348,12 +346,10 @@ def statement_thick_layer(params, settings: PaperSettings) -> Statement:
     checks = [
         at_most(f"T linear in the bulk ({BULK[0]:g}H < y < {BULK[1]:g}H) at H = {hmax:g}: "
                 "max |T − line|/T", bulk_dev[-1], 1e-4),
-        at_most("whole-layer deviation of T from a line (∫|T − line| dy/∫T dy) decays "
-                "with H: exponent", power_law_fit(heights[-3:], t_dev[-3:]).exponent,
-                THICK_DECAY_EXPONENT),
-        at_most("u/u(H) against 1 − (1 − y/H)^{3/2} (max deviation) decays with H: "
-                "exponent", power_law_fit(heights[-3:], u_dev[-3:]).exponent,
-                THICK_DECAY_EXPONENT),
+        at_most("∫|T − line| dy/∫T dy (whole layer) decays with H: exponent",
+                power_law_fit(heights[-3:], t_dev[-3:]).exponent, THICK_DECAY_EXPONENT),
+        at_most("max |u/u(H) − (1 − (1 − y/H)^{3/2})| decays with H: exponent",
+                power_law_fit(heights[-3:], u_dev[-3:]).exponent, THICK_DECAY_EXPONENT),
         within("exponent of u(H) in H, extrapolated to H → ∞", e_inf, 1.5, THICK_EXPONENT_TOL)]
     t_ok, t_decays, u_decays, _ = (c.passed for c in checks)
     return _statement(
