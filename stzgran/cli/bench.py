@@ -27,12 +27,12 @@ def bench(quick, methods_text, quiet, params, out_dir):
 
     started = time.perf_counter()
     from stzgran.io.output import OutputSet
-    from stzgran.studies.bench import (check_bench_parameters, check_methods, count_tasks,
+    from stzgran.studies.bench import (bench_tasks, check_bench_parameters, check_methods,
                                        run_bench, summary_lines, write_bench)
 
     methods = ALL_METHODS if methods_text is None else check_methods(methods_text)
     check_bench_parameters(params)
-    total = count_tasks(params, quick, methods)
+    total = len(bench_tasks(params, quick, methods))
     with progress(None, "bench", quiet, length=total) as bar, Timer() as compute:
         note_progress(lambda: f"{bar.pos} of {total} bench tasks done")
         result = run_bench(params, quick, methods, callback=lambda row: bar.update(1))

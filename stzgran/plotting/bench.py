@@ -23,13 +23,24 @@ OUTCOME_MARKERS = {"correct": "o", "wrong": "X", "undecided": "s", "not-converge
                    "blow-up": "*", "refused": "P"}
 
 
+def equal_accuracy_words(e: dict) -> str:
+    """One height's speed-up over the peer at equal accuracy (an ``equal_accuracy`` entry)."""
+    return (f"H = {e['H']:g}: the peer solve_bvp (tol {e['peer_tol']:g}) reaches "
+            f"{e['peer_error']:.2e} in {e['peer_time_s']:.3g} s, stzgran's error control "
+            + (f"{e['error']:.2e} in {e['time_s']:.3g} s (×{e['ratio']:.3g} faster at equal "
+               "accuracy)" if math.isfinite(e["ratio"]) else "never as accurate"))
+
+
+def verdict_words(counts: dict) -> str:
+    """A method's verdict counts: correct of total, then every other outcome that occurred."""
+    bad = [f"{counts[k]} {k}" for k in OUTCOME_COLOURS if k != "correct" and counts.get(k)]
+    return f"{counts['correct']}/{counts['total']} correct" + (f" ({', '.join(bad)})"
+                                                                if bad else "")
+
+
 def work_precision_text(summary, params, file="work_precision.png") -> FigureText:
     """Title and caption of the work-precision chart, from the bench's summary."""
-    parts = [f"At H = {e['H']:g} the peer (solve_bvp, tol {e['peer_tol']:g}) reaches "
-             f"{e['peer_error']:.2g} in {e['peer_time_s']:.3g} s; the error-controlled solver "
-             + (f"{e['error']:.2g} in {e['time_s']:.3g} s, ×{e['ratio']:.3g} faster"
-                if math.isfinite(e["ratio"]) else "never that accurate")
-             for e in summary.get("equal_accuracy", [])]
+    parts = [f"At {equal_accuracy_words(e)}" for e in summary.get("equal_accuracy", [])]
     missed = summary.get("tolerance_not_met", 0)
     parts += [f"{missed} plotted point(s) missed their tolerance (status tolerance-not-met "
               "or horizon-limited: value and estimate kept)"] if missed else []
@@ -46,11 +57,8 @@ def work_precision_text(summary, params, file="work_precision.png") -> FigureTex
 def stability_text(summary, methods, file="stability.png") -> FigureText:
     """Title and caption of the stability map, from the bench's verdict counts."""
     counts = summary.get("stability", {})
-    bad = {m: [f"{c[k]} {k}" for k in OUTCOME_COLOURS if k != "correct" and c.get(k)]
-           for m, c in counts.items()}
-    parts = [f"{m} {counts[m]['correct']}/{counts[m]['total']} correct"
-             + (f" ({', '.join(bad[m])})" if bad[m] else "") for m in methods if counts.get(m)]
-    title = "Stability map against the exact verdict sign(A κ1(H) − 1): " + "; ".join(parts)
+    title = "Stability map against the exact verdict sign(A κ1(H) − 1): " + "; ".join(
+        f"{m} {verdict_words(counts[m])}" for m in methods if counts.get(m))
     caption = ("Each method's flow/jam verdict at θ × H/H_stop, colour and marker by outcome "
                "(categorical axes; the solid line marks H = H_stop; θ < Φ in its own column "
                "and row); left of the dotted line the main grid, right of it the extreme "

@@ -13,6 +13,7 @@ import statistics
 import time
 from collections import namedtuple
 from dataclasses import dataclass
+from functools import partial
 from typing import Callable
 
 from stzgran.budget import OverBudget, time_budget
@@ -145,9 +146,8 @@ def hstop_reference(theta_deg: float, params: STZParameters) -> tuple[float, str
     return value, "closed form in 40-digit arithmetic (mpmath)"
 
 
-def _measure(rows: list, callback, mode: dict, solve: Callable[[], dict], reference: float,
-             **fields) -> None:
-    """Append a work_precision.csv row: ``solve()`` timed over repeats (the fastest kept)."""
+def _measure(mode: dict, solve: Callable[[], dict], reference: float, **fields) -> dict:
+    """A work_precision.csv row: ``solve()`` timed over repeats (the fastest kept)."""
     runs, spent = [], 0.0
     while spent < mode["min_timing_s"] and len(runs) < mode["max_repeats"]:
         c0, t0 = time.process_time(), time.perf_counter()
@@ -159,17 +159,27 @@ def _measure(rows: list, callback, mode: dict, solve: Callable[[], dict], refere
     row.update(fields, **out, reference=reference, time_s=min(runs)[0], cpu_s=min(runs)[1],
                repeats=len(runs), rel_error=abs(out["value"] / reference - 1.0)
                if math.isfinite(out["value"]) else math.nan)
-    rows.append({**row, "ok": Status(row["status"]).ok})
-    callback(rows[-1])
+    return {**row, "ok": Status(row["status"]).ok}
 
 
-def _hstop(case: Case, theta: float, params: STZParameters) -> dict:
+def _hstop_row(case: Case, theta: float, params: STZParameters, mode: dict) -> dict:
+    """The work_precision.csv row of one H_stop case at ``theta`` (degrees)."""
     from stzgran.solvers.thresholds import hstop_at
 
-    r = hstop_at(theta, params, case.method, N=case.N, t_end=case.t_end,
-                 **({} if case.rtol is None else {"rtol": case.rtol}))
-    return dict(value=r.hstop, rel_error_estimate=r.rel_error_estimate, status=r.status,
-                evaluations=r.evaluations, iterations=r.iterations, message=r.message)
+    def solve():
+        r = hstop_at(theta, params, case.method, N=case.N, t_end=case.t_end,
+                     **({} if case.rtol is None else {"rtol": case.rtol}))
+        return dict(value=r.hstop, rel_error_estimate=r.rel_error_estimate, status=r.status,
+                    evaluations=r.evaluations, iterations=r.iterations, message=r.message)
+
+    ref, kind = hstop_reference(theta, params)
+    return _measure(mode, solve, ref, study="hstop", method=case.method, variant=case.variant,
+                    label=f"{case.method} ({case.variant})", theta_deg=theta,
+                    N=case.N or method(case.method).defaults.get("N", 0),
+                    rtol=case.rtol or math.nan, reference_kind=(
+                        f"{kind}: the same formula, so this error is rounding only"
+                        if case.method == "exact" else kind),
+                    options=f"t_end={case.t_end:g}" if case.t_end else "")
 
 
 def _profile(variant: str, tol: float, H: float, params: STZParameters) -> dict:
@@ -189,40 +199,41 @@ def _profile(variant: str, tol: float, H: float, params: STZParameters) -> dict:
                 rel_error_estimate=out.estimate["u_surface"])
 
 
-def work_precision(params: STZParameters, quick: bool, callback, methods=METHODS):
-    """Rows of work_precision.csv (studies ``hstop`` and ``profile``) and {H: reference}."""
+def _profile_row(variant: str, tol: float, H: float, params: STZParameters, mode: dict,
+                 refs: dict) -> dict:
+    """The work_precision.csv row of one profile solve; ``refs[H]`` made on first use."""
     from stzgran.solvers.reference import reference_profile
 
-    mode = MODES["quick" if quick else "full"]
-    rows, refs, angles = [], {}, work_precision_angles(params)
-    for theta in angles:
-        ref, kind = hstop_reference(theta, params)
-        for case in (c for c in hstop_cases(quick) if c.method in methods):
-            # Quick mode runs the slow dynamic cases at the mid angle only.
-            if not (quick and case.method == "dynamic" and theta != angles[1]):
-                _measure(rows, callback, mode, lambda: _hstop(case, theta, params), ref,
-                         study="hstop", method=case.method, variant=case.variant,
-                         label=f"{case.method} ({case.variant})", theta_deg=theta,
-                         N=case.N or method(case.method).defaults.get("N", 0),
-                         rtol=case.rtol or math.nan, reference_kind=(
-                             f"{kind}: the same formula, so this error is rounding only"
-                             if case.method == "exact" else kind),
-                         options=f"t_end={case.t_end:g}" if case.t_end else "")
-    for H in mode["heights"]:
+    if H not in refs:
         r = reference_profile(PROFILE_THETA, H, params)
         if r.status != Status.CONVERGED:
             raise SolverError(f"profile reference at H = {H:g} did not converge "
                               f"(estimate {r.error_estimate['u_surface']:.1g})", status=r.status)
-        ref = refs[H] = dict(
-            u=r.u_surface, error_estimate=r.error_estimate["u_surface"],
-            kind="stzgran.solvers.reference (spectral-element Nyström, 12 digits)")
-        for variant, tol in profile_tolerance_ladders(quick):
-            name = "peer" if variant == "solve_bvp" else "newton"
-            _measure(rows, callback, mode, lambda: _profile(variant, tol, H, params),
-                     ref["u"], study="profile", method=name, variant=variant,
-                     label=f"profile {name} ({variant})", baseline=variant == "solve_bvp",
-                     theta_deg=PROFILE_THETA, H=H, rtol=tol, reference_kind=ref["kind"])
-    return rows, refs
+        refs[H] = dict(u=r.u_surface, error_estimate=r.error_estimate["u_surface"],
+                       kind="stzgran.solvers.reference (spectral-element Nyström, 12 digits)")
+    ref = refs[H]
+    name = "peer" if variant == "solve_bvp" else "newton"
+    return _measure(mode, lambda: _profile(variant, tol, H, params), ref["u"],
+                    study="profile", method=name, variant=variant,
+                    label=f"profile {name} ({variant})", baseline=variant == "solve_bvp",
+                    theta_deg=PROFILE_THETA, H=H, rtol=tol, reference_kind=ref["kind"])
+
+
+def bench_tasks(params: STZParameters, quick: bool, methods=METHODS, refs=None) -> list:
+    """Every row :func:`run_bench` makes, in order, as (table, task): ``task()`` returns one
+    row of ``table``; the profile references go into ``refs`` ({H: reference})."""
+    mode = MODES["quick" if quick else "full"]
+    refs = {} if refs is None else refs
+    angles = work_precision_angles(params)
+    # Quick mode runs the slow dynamic cases at the mid angle only.
+    tasks = [("work_precision", partial(_hstop_row, case, theta, params, mode))
+             for theta in angles for case in hstop_cases(quick) if case.method in methods
+             and not (quick and case.method == "dynamic" and theta != angles[1])]
+    tasks += [("work_precision", partial(_profile_row, variant, tol, H, params, mode, refs))
+              for H in mode["heights"] for variant, tol in profile_tolerance_ladders(quick)]
+    return tasks + [("stability", partial(_stability_row, name, pt, mode["budget_s"]))
+                    for pt in stability_points(params, quick)
+                    for name in VERDICT_METHODS if name in methods]
 
 
 @dataclass(frozen=True)
@@ -336,29 +347,22 @@ def stability_points(params: STZParameters, quick: bool) -> list[StabilityPoint]
     return pts
 
 
-def stability_map(params: STZParameters, quick: bool, callback,
-                  methods=VERDICT_METHODS) -> list[dict]:
-    """Rows of stability.csv, one per (point, method); no verdict is ""."""
+def _stability_row(name: str, pt: StabilityPoint, budget_s: float) -> dict:
+    """The stability.csv row of method ``name`` at ``pt``; no verdict is ""."""
     from stzgran.model import coulomb_angle, gain_defect, hstop_exact
 
-    rows, budget_s = [], MODES["quick" if quick else "full"]["budget_s"]
-    for pt in stability_points(params, quick):
-        exact_value = float(gain_defect(pt.theta_deg, pt.H, pt.params))  # A κ1(H) − 1
-        exact = Verdict.FLOWING if exact_value > 0 else Verdict.JAMMED
-        for name in (m for m in VERDICT_METHODS if m in methods):
-            c0, t0 = time.process_time(), time.perf_counter()
-            v = method_verdict(name, pt.theta_deg, pt.H, pt.params, budget_s)
-            rows.append(dict(
-                set=pt.set_name, gamma=pt.params.gamma, mu=pt.params.mu, ell=pt.params.ell,
+    exact_value = float(gain_defect(pt.theta_deg, pt.H, pt.params))  # A κ1(H) − 1
+    exact = Verdict.FLOWING if exact_value > 0 else Verdict.JAMMED
+    c0, t0 = time.process_time(), time.perf_counter()
+    v = method_verdict(name, pt.theta_deg, pt.H, pt.params, budget_s)
+    return dict(set=pt.set_name, gamma=pt.params.gamma, mu=pt.params.mu, ell=pt.params.ell,
                 coulomb_angle_deg=coulomb_angle(pt.params), theta_deg=pt.theta_deg, H=pt.H,
                 hstop_exact=float(hstop_exact(pt.theta_deg, pt.params)),
                 H_over_hstop=pt.ratio, method=name, verdict=v.verdict or "",
                 exact_verdict=exact, outcome=v.judged(exact), status=v.status,
                 iterations=v.iterations, value=v.value, exact_value=exact_value,
                 time_s=time.perf_counter() - t0, cpu_s=time.process_time() - c0,
-                message=v.message))
-            callback(rows[-1])
-    return rows
+                message=v.message)
 
 
 def _fit(rows, y: str, name: str, sign: float) -> dict:
@@ -493,25 +497,17 @@ def check_methods(methods: str, name: str = "--methods") -> tuple[str, ...]:
 def run_bench(params: STZParameters, quick: bool = False, methods=METHODS,
               callback: Callable[[dict], None] | None = None) -> BenchResult:
     """Run and summarise the studies of ``methods``; ``callback`` gets every row when made."""
-    callback = callback or (lambda row: None)
     t0 = time.perf_counter()
     machine = machine_description()
-    rows, refs = work_precision(params, quick, callback, methods)
-    srows = stability_map(params, quick, callback, methods)
+    tables, refs = {"work_precision": [], "stability": []}, {}
+    for table, task in bench_tasks(params, quick, methods, refs):
+        tables[table].append(task())
+        (callback or (lambda row: None))(tables[table][-1])
     machine["load_average_end"] = list(os.getloadavg())
+    rows, srows = tables["work_precision"], tables["stability"]
     return BenchResult(rows, refs, srows, summarise(rows, srows), machine,
                        settings_description(params, quick, methods), tuple(methods),
                        time.perf_counter() - t0)
-
-
-def count_tasks(params: STZParameters, quick: bool, methods=METHODS) -> int:
-    """Rows :func:`run_bench` will make (the progress bar's length)."""
-    hstop = sum(1 if quick and c.method == "dynamic" else 3
-                for c in hstop_cases(quick) if c.method in methods)
-    profile = len(MODES["quick" if quick else "full"]["heights"]) * len(
-        profile_tolerance_ladders(quick))
-    return hstop + profile + len(stability_points(params, quick)) * sum(
-        m in methods for m in VERDICT_METHODS)
 
 
 def write_bench(result: BenchResult, out, params: STZParameters, *, compute_time_s: float,
@@ -548,13 +544,9 @@ def write_bench(result: BenchResult, out, params: STZParameters, *, compute_time
 
 def summary_lines(result: BenchResult) -> list[str]:
     """What the command prints: speed-ups over the peer, verdict counts, the run's time."""
-    lines = [f"profile H = {e['H']:g}: the peer solve_bvp reaches {e['peer_error']:.2e} "
-             f"in {e['peer_time_s']:.3g} s, stzgran's error control "
-             + (f"{e['error']:.2e} in {e['time_s']:.3g} s (×{e['ratio']:.3g} faster at "
-                "equal accuracy)" if math.isfinite(e["ratio"]) else "never as accurate")
-             for e in result.summary["equal_accuracy"]]
-    lines += [f"{m:12s} verdicts: {c['correct']}/{c['total']} correct, {c['wrong']} "
-              f"wrong, {c['undecided']} undecided, {c['not-converged']} not converged, "
-              f"{c['blow-up']} blow-up, {c['refused']} refused"
-              for m, c in result.summary["stability"].items()]
-    return lines + [f"computed in {result.seconds:.3g} s"]
+    from stzgran.plotting.bench import equal_accuracy_words, verdict_words
+
+    summary = result.summary
+    return ([f"profile {equal_accuracy_words(e)}" for e in summary["equal_accuracy"]]
+            + [f"{m:12s} verdicts: {verdict_words(c)}" for m, c in summary["stability"].items()]
+            + [f"computed in {result.seconds:.3g} s"])

@@ -27,14 +27,13 @@ METHOD_TEXT = {
 @dataclass(frozen=True)
 class Profile(Outcome):
     """A steady profile of one layer (``solved``'s attributes read through) and its accuracy;
-    the levels' ``degrees`` or ``intervals`` (one is empty); ``cost``: Σ N over the levels."""
+    ``levels``: the spectral degrees or intervals N compared; ``cost``: Σ N over the levels."""
 
     solved: object = field(repr=False)
     rtol: float
     rel_error_estimate: dict
     scheme: str
-    degrees: tuple
-    intervals: tuple
+    levels: tuple
     cost: int = field(repr=False)
 
     def __getattr__(self, name):
@@ -47,10 +46,11 @@ class Profile(Outcome):
                 f"scheme={self.scheme!r}, u_surface={float(self.u[-1]):.6g})")
 
     def sidecar_row(self) -> dict:
-        p = self.solved
-        grid = {"mesh": p.mesh_kind, "scheme": self.scheme, "degrees": list(self.degrees),
-                "intervals": list(self.intervals), "nodes_reported": int(p.y.size),
-                "intervals_solved": int(self.cost)}
+        p, spectral = self.solved, self.scheme == "spectral"
+        grid = {"mesh": p.mesh_kind, "scheme": self.scheme,
+                "degrees": list(self.levels) if spectral else [],
+                "intervals": [] if spectral else list(self.levels),
+                "nodes_reported": int(p.y.size), "intervals_solved": int(self.cost)}
         if "collocation_points" in p.extra:
             grid["collocation_points"] = p.extra["collocation_points"]
         return {**p.summary(), "rtol": self.rtol, "grid": grid, "rel_error_estimate":
@@ -61,8 +61,8 @@ class Profile(Outcome):
             return f"H = {self.H:g}: jammed"
         est = max(self.rel_error_estimate.values(), default=math.nan)
         grid = ("closed form" if self.scheme == "closed-form" else
-                "spectral degree " + "/".join(map(str, self.degrees)) if self.degrees else
-                "N = " + "/".join(map(str, self.intervals)))
+                ("spectral degree " if self.scheme == "spectral" else "N = ")
+                + "/".join(map(str, self.levels)))
         return (f"H = {self.H:g}: {self.method}, {self.status}, {grid}, estimated error "
                 f"{shown_against(est, self.rtol, 1)}; u(H) = {self.u[-1]:.10g}, "
                 f"T(0) = {self.T[0]:.10g}, Δ(0) = {self.Delta[0]:.10g}")
@@ -165,13 +165,11 @@ def solve_height(theta, H, params, rtol, N, max_N, model, max_iter, method) -> P
         prof = steady.steady_profile(theta, H, params, 4 * N, model="local")
         zero = dict.fromkeys((*steady.SCALARS, "profiles"), 0.0)
         return Profile(replace(prof, local_deviation=deviation), rtol, zero, "closed-form",
-                       (), (), 0)
+                       (), 0)
     ctl = steady.controlled_profile(theta, H, params, rtol, max_N=max_N, N_start=N,
                                       max_iter=max_iter, method=method)
-    levels, spectral = tuple(ctl.levels), ctl.scheme == "spectral"
-    return Profile(replace(ctl.profile, local_deviation=deviation), rtol,
-                   dict(ctl.estimate), ctl.scheme, levels if spectral else (),
-                   () if spectral else levels, ctl.cost)
+    return Profile(replace(ctl.profile, local_deviation=deviation), rtol, dict(ctl.estimate),
+                   ctl.scheme, tuple(ctl.levels), ctl.cost)
 
 
 def write_profile(result: ProfileStudy, out_dir) -> list:
