@@ -80,13 +80,11 @@ def _draw_ladders(ax, rows):
                     ls=ls, marker=marker, ms=4, mfc="none", lw=1.2,
                     color=METHOD_COLOURS.get(lad[0]["method"], "0.4"),
                     label=label.replace("profile ", ""))
-    ax.set_xscale("log")
-    ax.set_yscale("log")
+    ax.set(xscale="log", yscale="log", xlabel="wall time of one evaluation (s)")
     for axis in (ax.xaxis, ax.yaxis):
         axis.set_major_locator(LogLocator(numticks=6))  # quick runs span few decades
         axis.set_minor_formatter(NullFormatter())
     ax.grid(True, which="major", alpha=0.3)
-    ax.set_xlabel("wall time of one evaluation (s)")
 
 
 def plot_work_precision(rows, angles, *, text: FigureText):
@@ -128,9 +126,8 @@ def plot_work_precision(rows, angles, *, text: FigureText):
 
 
 def plot_stability(rows, methods, *, text: FigureText):
-    """One panel per method, a marker per point by outcome, on categorical axes.
-
-    Columns are the main grid's angles then the extreme sets', rows H/H_stop (0: θ < Φ).
+    """One panel per method, a marker per outcome: columns the main grid's angles then the
+    extreme sets', rows H/H_stop (0: θ < Φ).
 
     Parameters
     ----------
@@ -168,10 +165,9 @@ def plot_stability(rows, methods, *, text: FigureText):
                            c=OUTCOME_COLOURS[o], marker=OUTCOME_MARKERS[o],
                            s=22 if o == "correct" else 60, edgecolors="k", linewidths=0.4,
                            label=f"{o} ({len(pts)})", zorder=3)
-        ax.set_xticks(range(len(keys)))
-        ax.set_xticklabels(labels, rotation=90, fontsize=6)
-        ax.set_yticks(range(len(ratios)))
-        ax.set_yticklabels(["θ<Φ" if q == 0 else f"{q:g}" for q in ratios], fontsize=7)
+        ax.set_xticks(range(len(keys)), labels, rotation=90, fontsize=6)
+        ax.set_yticks(range(len(ratios)), ["θ<Φ" if q == 0 else f"{q:g}" for q in ratios],
+                      fontsize=7)
         ax.axhline(sum(q < 1 for q in ratios) - 0.5, color="0.3", lw=0.8)
         ax.axvline(sum(k[0] == "main" for k in keys) - 0.5, color="0.3", lw=0.8, ls=":")
         ax.set_title(m, fontsize=10)

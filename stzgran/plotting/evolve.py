@@ -56,17 +56,15 @@ def evolve_figure(t, y_over_H, strain_rate, chi_rel, surface_velocity, log_slope
     rel = strain_rate / (np.max(np.abs(strain_rate[0])) or 1.0)
     top = max(float(np.nanmax(np.abs(rel))), 1.0)
     backward = has_backward_shear(strain_rate)
-    if backward:
-        norm = SymLogNorm(linthresh=MAP_DYNAMIC_RANGE, vmin=-top, vmax=top, base=10)
-        shown, cmap = rel, "RdBu_r"
-        bar_label = "ε̇(y, t) / max ε̇(y, 0)  (red: forward, blue: backward shear)"
-    else:
-        norm = LogNorm(vmin=MAP_DYNAMIC_RANGE, vmax=top)
-        shown, cmap = np.clip(np.abs(rel), MAP_DYNAMIC_RANGE, None), "magma"
-        bar_label = "ε̇(y, t) / max ε̇(y, 0)  (no backward shear)"
-    mesh = ax_map.pcolormesh(t, y_over_H, shown.T, shading="nearest", norm=norm, cmap=cmap)
+    norm = (SymLogNorm(linthresh=MAP_DYNAMIC_RANGE, vmin=-top, vmax=top, base=10) if backward
+            else LogNorm(vmin=MAP_DYNAMIC_RANGE, vmax=top))
+    shown = rel if backward else np.clip(np.abs(rel), MAP_DYNAMIC_RANGE, None)
+    mesh = ax_map.pcolormesh(t, y_over_H, shown.T, shading="nearest", norm=norm,
+                             cmap="RdBu_r" if backward else "magma")
     cbar = fig.colorbar(mesh, ax=ax_map, pad=0.01)
-    cbar.set_label(bar_label, fontsize=8)
+    cbar.set_label("ε̇(y, t) / max ε̇(y, 0)  " + ("(red: forward, blue: backward shear)"
+                                                 if backward else "(no backward shear)"),
+                   fontsize=8)
     if backward:  # a tick every four decades each side
         ticks = [10.0 ** k for k in range(int(np.ceil(np.log10(top))),
                                           int(np.log10(MAP_DYNAMIC_RANGE)) - 1, -4)]
@@ -81,9 +79,7 @@ def evolve_figure(t, y_over_H, strain_rate, chi_rel, surface_velocity, log_slope
                    for v, s in zip(FRONT_LEVELS, FRONT_STYLES)]
         ax_map.legend(handles=handles, fontsize=LEGEND_SIZE, loc="upper left",
                       framealpha=0.85, title="jamming front", title_fontsize=LEGEND_SIZE)
-    ax_map.set_xscale("log")
-    ax_map.set_ylabel("y / H")
-    ax_map.set_ylim(0.0, 1.0)
+    ax_map.set(xscale="log", ylabel="y / H", ylim=(0.0, 1.0))
 
     u = np.abs(surface_velocity)
     positive = u > 0
@@ -105,17 +101,15 @@ def evolve_figure(t, y_over_H, strain_rate, chi_rel, surface_velocity, log_slope
     ax_u.grid(True, which="major", alpha=0.25)
 
     ax_q.semilogx(t, log_slope, color="C0", lw=1.5, label="q(t)")
-    ax_q.axhline(-1.0, color="0.4", ls=":", lw=1.2, label="q = −1: marginal law u ∝ 1/t")
-    ax_q.axhline(thresholds["Q_JAM"], color="C3", ls="--", lw=1.2,
-                 label=f"q = {thresholds['Q_JAM']:g}: jammed below (falling)")
-    ax_q.axhline(thresholds["Q_LEVEL"], color="C2", ls="-.", lw=1.2,
-                 label=f"q = {thresholds['Q_LEVEL']:g}: flowing above (rising)")
+    for q, colour, ls, words in ((-1.0, "0.4", ":", "marginal law u ∝ 1/t"),
+                                 (thresholds["Q_JAM"], "C3", "--", "jammed below (falling)"),
+                                 (thresholds["Q_LEVEL"], "C2", "-.", "flowing above (rising)")):
+        ax_q.axhline(q, color=colour, ls=ls, lw=1.2, label=f"q = {q:g}: {words}")
     late = t >= t[-1] * 1e-3
     lo = min(-3.5, np.nanmin(log_slope[late]) - 0.2)
     hi = max(0.5, np.nanmax(log_slope[late]) + 0.2)
-    ax_q.set_ylim(max(lo, -10.0), min(hi, 5.0))
-    ax_q.set_ylabel("q = d ln u(H) / d ln t")
-    ax_q.set_xlabel("time t (model units, ρg = 1)")
+    ax_q.set(ylim=(max(lo, -10.0), min(hi, 5.0)), ylabel="q = d ln u(H) / d ln t",
+             xlabel="time t (model units, ρg = 1)")
     ax_q.grid(True, which="major", alpha=0.25)
     ax_q.legend(fontsize=LEGEND_SIZE, loc="lower left", ncol=2)
     if window is not None:

@@ -36,13 +36,12 @@ def _wrap(fig, text: str, size: float) -> str:
                                    break_long_words=False))
 
 
-def draw_text(fig, text: FigureText, *, title_size: float = TITLE_SIZE,
-              caption_size: float = CAPTION_SIZE) -> None:
+def draw_text(fig, text: FigureText) -> None:
     """Draw ``text.title`` above the figure and ``text.caption`` under it."""
-    fig.suptitle(_wrap(fig, text.title, title_size), fontsize=title_size)
+    fig.suptitle(_wrap(fig, text.title, TITLE_SIZE), fontsize=TITLE_SIZE)
     if text.caption:
-        fig.text(0.5, -0.01, _wrap(fig, text.caption, caption_size), ha="center",
-                 va="top", fontsize=caption_size)
+        fig.text(0.5, -0.01, _wrap(fig, text.caption, CAPTION_SIZE), ha="center", va="top",
+                 fontsize=CAPTION_SIZE)
 
 
 def drawn_strings(fig) -> list[str]:
@@ -71,6 +70,5 @@ def spaced(values, factor: float = 1.3) -> list:
     """The sorted positive ``values``, each ≥ ``factor`` × the previous one kept."""
     kept = []
     for v in sorted({float(v) for v in values if float(v) > 0}):
-        if not kept or v >= factor * kept[-1]:
-            kept.append(v)
+        kept += [v] if not kept or v >= factor * kept[-1] else []
     return kept

@@ -15,12 +15,16 @@ PANELS = (("Delta", "Δ", "(a)"), ("T", "T (ρg = 1 units)", "(b)"),
 TITLE_HEIGHTS, PANEL_JAMMED = 12, 6
 
 
+def _heights(heights) -> str:
+    return ", ".join(f"{h:g}" for h in heights)
+
+
 def profile_figure_text(profiles, theta_deg, hstop, params,
                         file="profile.png") -> FigureText:
     """Title and caption of ``profile.png`` (``hstop``: inf at θ ≤ Φ)."""
     flowing = [p for p in profiles if p.status != Status.JAMMED]
     jammed = [p.H for p in profiles if p.status == Status.JAMMED]
-    hs = (", ".join(f"{p.H:g}" for p in profiles) if len(profiles) <= TITLE_HEIGHTS else
+    hs = (_heights(p.H for p in profiles) if len(profiles) <= TITLE_HEIGHTS else
           f"{min(p.H for p in profiles):g}–{max(p.H for p in profiles):g} "
           f"({len(profiles)} heights)")
     title = (f"Steady profiles at θ = {theta_deg:g}°, H = {hs} (γ = {params.gamma:g}, "
@@ -30,24 +34,18 @@ def profile_figure_text(profiles, theta_deg, hstop, params,
     parts = [f"(a) Δ, (b) T, (c) u against y/H; H_stop = {stop}"]
     if flowing:
         solved = [p for p in flowing if p.method != "local"]
-        meshes = []
-        for kind in sorted({p.mesh_kind for p in solved}):
-            sizes = ", ".join(str(n) for n in sorted({p.N for p in solved
-                                                      if p.mesh_kind == kind}))
-            meshes.append(f"spectral elements of total degree {sizes}" if kind == "spectral"
-                          else f"{kind} mesh, N = {sizes}")
+        sizes = {k: ", ".join(str(n) for n in sorted({p.N for p in solved if p.mesh_kind == k}))
+                 for k in sorted({p.mesh_kind for p in solved})}
+        meshes = [f"spectral elements of total degree {n}" if k == "spectral"
+                  else f"{k} mesh, N = {n}" for k, n in sizes.items()]
         parts.append(f"{len(flowing)} flowing layer(s), "
                      f"{' and '.join(sorted({p.method for p in flowing}))} solution"
                      + (f" ({'; '.join(meshes)})" if meshes else ""))
     missed = [p.H for p in flowing if p.status == Status.TOLERANCE_NOT_MET]
-    if missed:
-        parts.append("tolerance-not-met (estimate above rtol): H = "
-                     + ", ".join(f"{h:g}" for h in missed))
-    if jammed:
-        parts.append("jammed (H ≤ H_stop, no flowing steady state; T = u = 0, Δ "
-                     f"undefined): H = {', '.join(f'{h:g}' for h in jammed)}")
-    if len(profiles) > MAX_LEGEND_ENTRIES:
-        parts.append("colour: H (colour bar)")
+    parts += [f"tolerance-not-met (estimate above rtol): H = {_heights(missed)}"] if missed else []
+    parts += [f"jammed (H ≤ H_stop, no flowing steady state; T = u = 0, Δ undefined): "
+              f"H = {_heights(jammed)}"] if jammed else []
+    parts += ["colour: H (colour bar)"] if len(profiles) > MAX_LEGEND_ENTRIES else []
     return FigureText(file, title, "; ".join(parts) + ". Units: ρg = 1, lengths in ℓ's unit.")
 
 
@@ -70,15 +68,10 @@ def profile_figure(profiles, text: FigureText):
         label = f"H = {p.H:g}" + ("" if p.method == "nonlocal" else f", {p.method}")
         for ax, (field, _, _) in zip(axes, PANELS):
             ax.plot(p.y / p.H, getattr(p, field), label=label, **style)
-    note = ""
-    if jammed:
-        note = ("jammed, no curve: H = " + ", ".join(f"{h:g}" for h in jammed[:PANEL_JAMMED])
-                + (" …" if len(jammed) > PANEL_JAMMED else ""))
+    note = ("jammed, no curve: H = " + _heights(jammed[:PANEL_JAMMED])
+            + (" …" if len(jammed) > PANEL_JAMMED else "")) if jammed else ""
     for ax, (_, name, tag) in zip(axes, PANELS):
-        ax.set_xlabel("y/H")
-        ax.set_ylabel(name)
-        ax.set_xlim(0.0, 1.0)
-        ax.set_ylim(bottom=0.0)
+        ax.set(xlabel="y/H", ylabel=name, xlim=(0.0, 1.0), ylim=(0.0, None))
         ax.set_title(tag, loc="left")
         ax.grid(alpha=0.3)
         if note:

@@ -55,20 +55,20 @@ class Evolution(Outcome):
         return (self.space.message + ("; increase --N" if missed else ""),)
 
     @property
+    def setting(self) -> str:
+        """θ, H (against H_stop) and the initial state, in words."""
+        hstop = self.results["hstop_exact"]
+        ratio = f"H/H_stop = {self.H / hstop:.4g}" if math.isfinite(hstop) else "θ ≤ Φ"
+        return f"θ = {self.theta_deg:g}°, H = {self.H:g} ({ratio}), init {self.init}"
+
+    @property
     def summary(self) -> tuple:
         est = self.results["rel_error_estimate"].get("u_surface", math.nan)
         shown = f" (spatial error ≤ {est:.1g} estimated)" if math.isfinite(est) else ""
-        hstop = self.results["hstop_exact"]
-        return (f"θ = {self.theta_deg:g}°, H = {self.H:g} ({ratio_words(self.H, hstop)}), "
-                f"init {self.init}, t_end = {self.t_end:g}: {self.verdict}",
+        return (f"{self.setting}, t_end = {self.t_end:g}: {self.verdict}",
                 f"  {self.reason}",
                 f"  u(H) = {self.surface_velocity:.6g}{shown} at t_end; "
                 f"{self.result.nsteps} steps, {self.wall_time_s:.2f} s")
-
-
-def ratio_words(H, hstop) -> str:
-    """``H/H_stop = …``, or ``θ ≤ Φ`` where no layer flows."""
-    return f"H/H_stop = {H / hstop:.4g}" if math.isfinite(hstop) else "θ ≤ Φ"
 
 
 def run_evolve(theta, H, params: STZParameters, *, t_end, init="steady", H_init=None,
@@ -84,8 +84,7 @@ def run_evolve(theta, H, params: STZParameters, *, t_end, init="steady", H_init=
     rtol = check_rtol(rtol, "--rtol", maximum=1e-2)
     if not (math.isfinite(lambda_init) and 0 <= lambda_init <= USABLE_RANGE[1]):
         raise InputError(f"--lambda-init must be finite and ≥ 0 and at most "
-                         f"{USABLE_RANGE[1]:g} (the density relaxes to 1), got "
-                         f"{lambda_init:g}")
+                         f"{USABLE_RANGE[1]:g} (the density relaxes to 1), got {lambda_init:g}")
     dy.check_sizes(N, n_out)
     if init != "steady" and (H_init is not None or theta_init is not None):
         raise InputError("--H-init and --theta-init only apply to --init steady")
@@ -138,12 +137,10 @@ def run_evolve(theta, H, params: STZParameters, *, t_end, init="steady", H_init=
         "theta_deg": theta, "H": H, "hstop_exact": hstop,
         "H_over_hstop_exact": H / hstop if math.isfinite(hstop) else 0.0,
         "coulomb_angle_deg": coulomb_angle(params),
-        "note": "hstop_exact is the closed form, for reference; the verdict uses only the "
-                "integration",
+        "note": "hstop_exact (closed form) is for reference; the verdict uses only the run",
         "initial_state": info,
         "final": {"surface_velocity": final.surface_velocity, "max_T": float(final.T.max()),
-                  "Lambda_min": float(final.Lambda.min()),
-                  "Lambda_max": float(final.Lambda.max()),
+                  "Lambda_min": float(final.Lambda.min()), "Lambda_max": float(final.Lambda.max()),
                   "Delta_base": float(final.Delta[0])},
         "rel_error_estimate": {} if space is None else space.rel_error_estimate,
         "spatial_error": None if space is None else space.to_dict(),
@@ -169,11 +166,8 @@ def write_evolve(result: Evolution, out_dir) -> list:
         "t": t, "y": s.y, "y_over_H": s.y / s.y[-1], "Delta": s.Delta, "Lambda": s.Lambda,
         "T": s.T, "strain_rate": s.strain_rate, "u": s.u, "omega": s.omega})
         for t, s in zip(run.t, run.states)], ignore_index=True)
-    ratio = ratio_words(result.H, result.results["hstop_exact"])
-    text = evolve_figure_text(
-        f"θ = {result.theta_deg:g}°, H = {result.H:g} ({ratio}), init {result.init}",
-        result.verdict, result.reason, has_backward_shear(run.strain_rate_samples),
-        result.space)
+    text = evolve_figure_text(result.setting, result.verdict, result.reason,
+                              has_backward_shear(run.strain_rate_samples), result.space)
     figure = evolve_figure(
         run.t_samples, dyn.y / dyn.H, run.strain_rate_samples, run.chi_samples / dyn.tanh,
         run.surface_velocity, run.log_slope, window=result.results["evidence"].get("window"),

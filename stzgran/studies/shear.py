@@ -31,18 +31,11 @@ class ShearStudy(Outcome):
     @property
     def summary(self) -> tuple[str, ...]:
         p = self.params
-        lines = [f"Coulomb angle Φ = {self.coulomb_angle_deg:.6f}° (γ = {p.gamma:g}, "
-                 f"μ = {p.mu:g})"]
-        for s in self.states:
-            if s.flows:
-                lines.append(f"θ = {s.theta_deg:g}°: ζ = {s.zeta:.6g} > tan Φ, flows; "
-                             f"Δ = {s.Delta:.6g}, T/σ = {s.temperature_per_stress:.6g}, "
-                             f"ε̇/√σ = {s.strain_rate_per_sqrt_stress:.6g}")
-            else:
-                lines.append(f"θ = {s.theta_deg:g}°: ζ = {s.zeta:.6g} ≤ tan Φ, jammed "
-                             "(no steady flow)")
-        return tuple(lines)
-
+        return (f"Coulomb angle Φ = {self.coulomb_angle_deg:.6f}° (γ = {p.gamma:g}, μ = {p.mu:g})",
+                *(f"θ = {s.theta_deg:g}°: ζ = {s.zeta:.6g} " + (
+                    f"> tan Φ, flows; Δ = {s.Delta:.6g}, T/σ = {s.temperature_per_stress:.6g}, "
+                    f"ε̇/√σ = {s.strain_rate_per_sqrt_stress:.6g}" if s.flows
+                    else "≤ tan Φ, jammed (no steady flow)") for s in self.states))
 
 def run_shear(thetas, params: STZParameters) -> ShearStudy:
     """Φ and the shear cell's state at each angle ``thetas`` (degrees, ζ = tan θ)."""
