@@ -2,7 +2,6 @@
 
 import click
 
-from stzgran.budget import Timer
 from stzgran.cli import (max_seconds_option, note_progress, out_option, parameter_options,
                          progress, quiet_option, report_written)
 from stzgran.studies.bench import METHODS as ALL_METHODS  # loads no numpy
@@ -33,11 +32,11 @@ def bench(quick, methods_text, quiet, params, out_dir):
     methods = ALL_METHODS if methods_text is None else check_methods(methods_text)
     check_bench_parameters(params)
     total = len(bench_tasks(params, quick, methods))
-    with progress(None, "bench", quiet, length=total) as bar, Timer() as compute:
+    with progress(None, "bench", quiet, length=total) as bar:
         note_progress(lambda: f"{bar.pos} of {total} bench tasks done")
         result = run_bench(params, quick, methods, callback=lambda row: bar.update(1))
     with OutputSet(out_dir) as out:
-        write_bench(result, out, params, compute_time_s=compute.seconds, started=started)
+        write_bench(result, out, params, started=started)
     report_written(out.written)
     for line in summary_lines(result):
         click.echo(line)

@@ -47,10 +47,9 @@ def work_precision_text(summary, params, file="work_precision.png") -> FigureTex
     title = (f"Work-precision of the H_stop methods and the profile solver: γ = "
              f"{params.gamma:g}, μ = {params.mu:g}, ℓ = {params.ell:g}")
     caption = ("Relative error against the exact closed form (H_stop) or the independent "
-               f"reference (u(H); errors below {ERROR_FLOOR:g} drawn at it) against the wall "
-               "time of one evaluation (fastest of the repeats); colour: method, line style "
-               "and marker: ladder; lower left is better. "
-               + ". ".join(parts) + ("." if parts else ""))
+               f"reference (u(H); below {ERROR_FLOOR:g} drawn at it) against the wall time of "
+               "one evaluation (fastest repeat); colour: method, line and marker: ladder; "
+               "lower left is better. " + ". ".join(parts) + ("." if parts else ""))
     return FigureText(file, title, caption)
 
 
@@ -60,9 +59,9 @@ def stability_text(summary, methods, file="stability.png") -> FigureText:
     title = "Stability map against the exact verdict sign(A κ1(H) − 1): " + "; ".join(
         f"{m} {verdict_words(counts[m])}" for m in methods if counts.get(m))
     caption = ("Each method's flow/jam verdict at θ × H/H_stop, colour and marker by outcome "
-               "(categorical axes; the solid line marks H = H_stop; θ < Φ in its own column "
-               "and row); left of the dotted line the main grid, right of it the extreme "
-               "parameter sets, each at angles named by their place above its own Φ.")
+               "(categorical axes; solid line: H = H_stop; θ < Φ in its own column and row); "
+               "left of the dotted line the main grid, right of it the extreme parameter sets, "
+               "their angles named by place above their own Φ.")
     return FigureText(file, title, caption)
 
 

@@ -28,17 +28,15 @@ def evolve_figure_text(setting: str, verdict: str, reason: str, backward: bool, 
     """Title and caption of ``evolve.png``; ``space`` is named when it missed its tolerance."""
     levels = ", ".join(f"{v:g}" for v in FRONT_LEVELS)
     guide = GUIDES.get(str(verdict))
-    scale = ("symmetric log colour scale: red forward, blue backward shear, which this run "
-             "has" if backward else "log colour scale; ε̇ ≥ 0 throughout")
-    caption = (f"Top: strain rate ε̇(y, t) relative to the initial maximum ({scale}), and "
-               "the jamming front: contours of the distance to yield χ/tanh μζ = "
-               f"(Λ tanh μζ − Δ)/tanh μζ at {levels}. Middle: surface velocity"
-               + (f", with the {guide[1]} u ∝ t^{guide[0]:g} through its end" if guide
-                  else "")
-               + ". Bottom: its log-slope q and the verdict's thresholds. Gold: the "
-               f"verdict's window. Verdict: {reason}."
-               + (f" {space.message}." if space is not None
-                  and space.status == Status.TOLERANCE_NOT_MET else "")
+    scale = ("symmetric log scale: red forward, blue backward shear, which this run has"
+             if backward else "log scale; ε̇ ≥ 0 throughout")
+    missed = space is not None and space.status == Status.TOLERANCE_NOT_MET
+    caption = (f"Top: strain rate ε̇(y, t) over its initial maximum ({scale}); jamming front: "
+               f"contours of χ/tanh μζ = (Λ tanh μζ − Δ)/tanh μζ at {levels}. Middle: surface "
+               "velocity" + (f", with the {guide[1]} u ∝ t^{guide[0]:g} through its end"
+                             if guide else "")
+               + ". Bottom: its log-slope q and the verdict's thresholds; gold: the verdict's "
+               f"window. Verdict: {reason}." + (f" {space.message}." if missed else "")
                + " Time in the model's units (ρg = 1).")
     return FigureText(file, f"{setting}: {verdict.upper()}", caption)
 

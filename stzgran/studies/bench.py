@@ -451,11 +451,10 @@ def machine_description() -> dict:
 
 @dataclass(frozen=True)
 class BenchResult(Outcome):
-    """Everything ``stzgran bench`` writes (rows as lists of dict); ``seconds`` in s."""
+    """Everything ``stzgran bench`` writes: ``tables`` {CSV name: rows}; ``seconds`` in s."""
 
-    work_precision: list
+    tables: dict
     profile_references: dict
-    stability: list
     summary: dict
     machine: dict
     settings: dict
@@ -504,16 +503,14 @@ def run_bench(params: STZParameters, quick: bool = False, methods=METHODS,
         tables[table].append(task())
         (callback or (lambda row: None))(tables[table][-1])
     machine["load_average_end"] = list(os.getloadavg())
-    rows, srows = tables["work_precision"], tables["stability"]
-    return BenchResult(rows, refs, srows, summarise(rows, srows), machine,
+    return BenchResult(tables, refs, summarise(*tables.values()), machine,
                        settings_description(params, quick, methods), tuple(methods),
                        time.perf_counter() - t0)
 
 
-def write_bench(result: BenchResult, out, params: STZParameters, *, compute_time_s: float,
-                started: float) -> None:
-    """Write the CSVs, figures and bench.json into ``out`` (an open OutputSet); the run took
-    ``compute_time_s`` (s), the command started at ``time.perf_counter()`` = ``started``."""
+def write_bench(result: BenchResult, out, params: STZParameters, *, started: float) -> None:
+    """Write the CSVs, figures and bench.json into ``out`` (an open OutputSet); the command
+    started at ``time.perf_counter()`` = ``started``."""
     import pandas as pd
 
     from stzgran.io.output import STABILITY_COLUMNS, WORK_PRECISION_COLUMNS, sidecar
@@ -523,17 +520,17 @@ def write_bench(result: BenchResult, out, params: STZParameters, *, compute_time
 
     texts = (work_precision_text(result.summary, params),
              stability_text(result.summary, result.methods))
-    charted = [r for r in result.work_precision if r["status"] in USABLE_STATUSES]
+    wp, stability = result.tables.values()
+    charted = [r for r in wp if r["status"] in USABLE_STATUSES]
     figures = (plot_work_precision(charted, work_precision_angles(params), text=texts[0]),
-               plot_stability(result.stability, result.methods, text=texts[1]))
-    results = dict(machine=result.machine, compute_time_s=compute_time_s,
+               plot_stability(stability, result.methods, text=texts[1]))
+    results = dict(machine=result.machine, compute_time_s=result.seconds,
                    profile_references={f"H={h:g}": r for h, r in result.profile_references.items()},
-                   summary=result.summary, n_work_precision_rows=len(result.work_precision),
-                   n_stability_rows=len(result.stability))
+                   summary=result.summary, n_work_precision_rows=len(wp),
+                   n_stability_rows=len(stability))
     wall = time.perf_counter() - started
-    for name, rows, columns, fig in (
-            ("work_precision", result.work_precision, WORK_PRECISION_COLUMNS, figures[0]),
-            ("stability", result.stability, STABILITY_COLUMNS, figures[1])):
+    for (name, rows), columns, fig in zip(result.tables.items(),
+                                          (WORK_PRECISION_COLUMNS, STABILITY_COLUMNS), figures):
         table = pd.DataFrame(rows, columns=[c for c in columns if not rows or c in rows[0]])
         out.write_csv(f"{name}.csv", table, float_format="%.15g")  # every digit of a double
         out.save_figure(f"{name}.png", fig)
