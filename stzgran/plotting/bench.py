@@ -87,18 +87,8 @@ def _draw_ladders(ax, rows):
 
 
 def plot_work_precision(rows, angles, *, text: FigureText):
-    """Error against time per ladder: H_stop at three angles, u(H) at the largest height.
-
-    Parameters
-    ----------
-    rows : list of dict — the charted rows of ``work_precision.csv``
-    angles : sequence of float — the H_stop panels' angles (degrees)
-    text : FigureText — title and caption
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-    """
+    """Error against time per ladder of ``rows`` (the charted rows of work_precision.csv):
+    H_stop at each of ``angles`` (degrees), u(H) at the largest height; a Figure."""
     plt = agg_pyplot()
     fig, axes = plt.subplots(2, 2, figsize=(11.0, 8.6))
     for ax, theta, name in zip(axes.flat, angles, ("near the Coulomb angle", "mid-range",
@@ -125,19 +115,8 @@ def plot_work_precision(rows, angles, *, text: FigureText):
 
 
 def plot_stability(rows, methods, *, text: FigureText):
-    """One panel per method, a marker per outcome: columns the main grid's angles then the
-    extreme sets', rows H/H_stop (0: θ < Φ).
-
-    Parameters
-    ----------
-    rows : list of dict — rows of ``stability.csv``
-    methods : sequence of str — the verdict methods, in panel order (those without rows go)
-    text : FigureText — title and caption
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-    """
+    """A panel per method of ``methods`` with rows (stability.csv's), a marker per outcome:
+    columns the main grid's angles then the extreme sets', rows H/H_stop (0: θ < Φ)."""
     plt = agg_pyplot()
     methods = [m for m in methods if any(r["method"] == m for r in rows)]
     fig, axes = plt.subplots(1, max(1, len(methods)), figsize=(14.0, 7.5), squeeze=False)

@@ -89,14 +89,12 @@ def evolve_figure(t, y_over_H, strain_rate, chi_rel, surface_velocity, log_slope
     guide = GUIDES.get(str(verdict))
     if guide is not None and u[-1] > 0:
         tail = t >= (window[0] if window is not None else t[-1] / 10.0)
-        power, name = guide
-        ax_u.loglog(t[tail], u[-1] * (t[tail] / t[-1]) ** power, color="0.35", ls="--",
-                    lw=1.2, label=f"{name}: ∝ t^{power:g}")
+        ax_u.loglog(t[tail], u[-1] * (t[tail] / t[-1]) ** guide[0], color="0.35", ls="--",
+                    lw=1.2, label=f"{guide[1]}: ∝ t^{guide[0]:g}")
     if positive.any():  # so a guide cannot squash the curve
         ax_u.set_ylim(u[positive].min() / 2.0, u[positive].max() * 2.0)
     ax_u.set_ylabel("surface velocity |u(H)|")
     ax_u.legend(fontsize=LEGEND_SIZE, loc="lower left")
-    ax_u.grid(True, which="major", alpha=0.25)
 
     ax_q.semilogx(t, log_slope, color="C0", lw=1.5, label="q(t)")
     for q, colour, ls, words in ((-1.0, "0.4", ":", "marginal law u ∝ 1/t"),
@@ -108,13 +106,13 @@ def evolve_figure(t, y_over_H, strain_rate, chi_rel, surface_velocity, log_slope
     hi = max(0.5, np.nanmax(log_slope[late]) + 0.2)
     ax_q.set(ylim=(max(lo, -10.0), min(hi, 5.0)), ylabel="q = d ln u(H) / d ln t",
              xlabel="time t (model units, ρg = 1)")
-    ax_q.grid(True, which="major", alpha=0.25)
     ax_q.legend(fontsize=LEGEND_SIZE, loc="lower left", ncol=2)
-    if window is not None:
-        for ax in (ax_u, ax_q):
+    for ax in (ax_u, ax_q):
+        ax.grid(True, which="major", alpha=0.25)
+        if window is not None:
             ax.axvspan(window[0], window[1], color="gold", alpha=0.2, lw=0)
-        for edge in window:
-            ax_map.axvline(edge, color="gold", ls="--", lw=1)
+    for edge in window or ():
+        ax_map.axvline(edge, color="gold", ls="--", lw=1)
     draw_text(fig, text)
     fig.tight_layout()
     return fig

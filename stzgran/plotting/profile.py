@@ -78,14 +78,13 @@ def profile_figure(profiles, text: FigureText):
             ax.text(0.5, 0.04 if flowing else 0.5, note, transform=ax.transAxes,
                     ha="center", va="bottom" if flowing else "center",
                     fontsize=LEGEND_SIZE if flowing else 9, color="C3")
-    if flowing and colour_bar:
-        fig.subplots_adjust(left=0.05, right=0.9, top=0.84, wspace=0.3)
-        bar = fig.colorbar(mpl.cm.ScalarMappable(norm=norm, cmap=cmap),
-                           cax=fig.add_axes((0.92, 0.15, 0.012, 0.66)))
-        bar.set_label("layer height H (unit of ℓ)")
-    elif flowing:
-        axes[2].legend(fontsize=LEGEND_SIZE, loc="upper left")
     draw_text(fig, text)
-    if not (colour_bar and flowing):  # the colour bar's axes rule tight_layout out
-        fig.tight_layout()
+    if flowing and colour_bar:  # its axes rule tight_layout out
+        fig.subplots_adjust(left=0.05, right=0.9, top=0.84, wspace=0.3)
+        fig.colorbar(mpl.cm.ScalarMappable(norm=norm, cmap=cmap), label="layer height H (unit "
+                     "of ℓ)", cax=fig.add_axes((0.92, 0.15, 0.012, 0.66)))
+        return fig
+    if flowing:
+        axes[2].legend(fontsize=LEGEND_SIZE, loc="upper left")
+    fig.tight_layout()
     return fig

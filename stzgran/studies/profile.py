@@ -94,22 +94,18 @@ class ProfileStudy(Outcome):
 
     @property
     def warnings(self) -> tuple:
-        lines = []
         jammed = [p.H for p in self.profiles if p.status == Status.JAMMED]
-        if jammed:
-            stop = (f"{self.hstop:.6g}" if math.isfinite(self.hstop)
-                    else "∞ (θ at or below the Coulomb angle)")
-            lines.append(f"H = {', '.join(f'{h:g}' for h in jammed)} ≤ H_stop(θ = "
-                         f"{self.theta_deg:g}°) = {stop}: jammed, no flowing steady state "
-                         "(zero rate and temperature written)")
         missed = [p for p in self.profiles if p.status == Status.TOLERANCE_NOT_MET]
-        if missed:
-            worst = max(max(p.rel_error_estimate.values()) for p in missed)
-            rtol = self.settings["rtol"]
-            lines.append(f"H = {', '.join(f'{p.H:g}' for p in missed)}: tolerance-not-met, "
-                         f"estimated relative error up to {shown_against(worst, rtol)} > "
-                         f"rtol {rtol:g} at --max-N {self.settings['max_N']} (written, marked)")
-        return tuple(lines)
+        stop = f"{self.hstop:.6g}" if math.isfinite(self.hstop) else "∞ (θ ≤ Φ)"
+        rtol = self.settings["rtol"]
+        worst = max((max(p.rel_error_estimate.values()) for p in missed), default=rtol)
+        return tuple(([f"H = {', '.join(f'{h:g}' for h in jammed)} ≤ H_stop(θ = "
+                       f"{self.theta_deg:g}°) = {stop}: jammed, no flowing steady state "
+                       "(zero rate and temperature written)"] if jammed else [])
+                     + ([f"H = {', '.join(f'{p.H:g}' for p in missed)}: tolerance-not-met, "
+                         f"estimated relative error up to {shown_against(worst, rtol)} > rtol "
+                         f"{rtol:g} at --max-N {self.settings['max_N']} (written, marked)"]
+                        if missed else []))
 
 
 def check_settings(theta, params, rtol=None, N=None, max_N=None, max_iter=None) -> tuple:
@@ -162,15 +158,14 @@ def solve_height(theta, H, params, rtol, N, max_N, model, max_iter, method) -> P
         model = "local" if deviation <= rtol else "nonlocal"
     if model == "local":
         # The closed form, sampled on 4N intervals, is the local model's exact solution.
-        prof = steady.steady_profile(theta, H, params, 4 * N, model="local")
-        zero = dict.fromkeys((*steady.SCALARS, "profiles"), 0.0)
-        return Profile(replace(prof, local_deviation=deviation), rtol, zero, "closed-form",
-                       (), 0)
-    ctl = steady.controlled_profile(theta, H, params, rtol, max_N=max_N, N_start=N,
-                                      max_iter=max_iter, method=method)
+        ctl = steady.ControlledProfile(
+            steady.steady_profile(theta, H, params, 4 * N, model="local"), rtol,
+            dict.fromkeys((*steady.SCALARS, "profiles"), 0.0), scheme="closed-form")
+    else:
+        ctl = steady.controlled_profile(theta, H, params, rtol, max_N=max_N, N_start=N,
+                                        max_iter=max_iter, method=method)
     return Profile(replace(ctl.profile, local_deviation=deviation), rtol, dict(ctl.estimate),
                    ctl.scheme, tuple(ctl.levels), ctl.cost)
-
 
 def write_profile(result: ProfileStudy, out_dir) -> list:
     """Write ``profile.csv``, ``profile.png`` and ``profile.json``; the paths written."""
