@@ -32,9 +32,9 @@ def evolve_figure_text(setting: str, verdict: str, reason: str, backward: bool, 
              if backward else "log scale; ε̇ ≥ 0 throughout")
     missed = space is not None and space.status == Status.TOLERANCE_NOT_MET
     caption = (f"Top: strain rate ε̇(y, t) over its initial maximum ({scale}); jamming front: "
-               f"contours of χ/tanh μζ = (Λ tanh μζ − Δ)/tanh μζ at {levels}. Middle: surface "
-               "velocity" + (f", with the {guide[1]} u ∝ t^{guide[0]:g} through its end"
-                             if guide else "")
+               f"contours of the distance to yield χ/tanh μζ = (Λ tanh μζ − Δ)/tanh μζ at "
+               f"{levels}. Middle: surface velocity"
+               + (f", with the {guide[1]} u ∝ t^{guide[0]:g} through its end" if guide else "")
                + ". Bottom: its log-slope q and the verdict's thresholds; gold: the verdict's "
                f"window. Verdict: {reason}." + (f" {space.message}." if missed else "")
                + " Time in the model's units (ρg = 1).")

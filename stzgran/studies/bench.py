@@ -1,7 +1,6 @@
 """``stzgran bench``: speed against accuracy of every H_stop method, and where each fails.
 
-Entry :func:`run_bench`: the work-precision and stability-map studies of ``docs/bench.md``.
-numpy loads inside the functions, so that ``stzgran bench --help`` needs none.
+Entry :func:`run_bench` (docs/bench.md); numpy loads inside the functions, for a fast --help.
 """
 
 from __future__ import annotations
@@ -12,7 +11,7 @@ import platform
 import statistics
 import time
 from collections import namedtuple
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from functools import partial
 from typing import Callable
 
@@ -21,9 +20,8 @@ from stzgran.parameters import STZParameters
 from stzgran.status import InputError, Outcome, SolverError, Status, Verdict, Word
 from stzgran.solvers.threshold_methods import METHOD_NAMES, VERDICT_METHOD_NAMES, method
 
-#: H_stop methods, in the order of the tables and charts.
+#: H_stop methods in the order of the tables and charts; those with a verdict at one height.
 METHODS = METHOD_NAMES
-#: Methods that give a verdict at one height (the stability map).
 VERDICT_METHODS = VERDICT_METHOD_NAMES
 #: Work-precision angles (degrees): Φ + NEAR_PHI_DEG, MID_DEG, STEEP_DEG.
 NEAR_PHI_DEG = 0.2
@@ -355,15 +353,13 @@ def _stability_row(name: str, pt: StabilityPoint, budget_s: float) -> dict:
     exact = Verdict.FLOWING if exact_value > 0 else Verdict.JAMMED
     c0, t0 = time.process_time(), time.perf_counter()
     v = method_verdict(name, pt.theta_deg, pt.H, pt.params, budget_s)
-    return dict(set=pt.set_name, gamma=pt.params.gamma, mu=pt.params.mu, ell=pt.params.ell,
-                coulomb_angle_deg=coulomb_angle(pt.params), theta_deg=pt.theta_deg, H=pt.H,
-                hstop_exact=float(hstop_exact(pt.theta_deg, pt.params)),
-                H_over_hstop=pt.ratio, method=name, verdict=v.verdict or "",
-                exact_verdict=exact, outcome=v.judged(exact), status=v.status,
-                iterations=v.iterations, value=v.value, exact_value=exact_value,
-                time_s=time.perf_counter() - t0, cpu_s=time.process_time() - c0,
-                message=v.message)
-
+    return {**asdict(v), "verdict": v.verdict or "", "outcome": v.judged(exact),
+            "time_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0,
+            "set": pt.set_name, "gamma": pt.params.gamma, "mu": pt.params.mu,
+            "ell": pt.params.ell, "coulomb_angle_deg": coulomb_angle(pt.params),
+            "theta_deg": pt.theta_deg, "H": pt.H, "H_over_hstop": pt.ratio, "method": name,
+            "hstop_exact": float(hstop_exact(pt.theta_deg, pt.params)),
+            "exact_verdict": exact, "exact_value": exact_value}
 
 def _fit(rows, y: str, name: str, sign: float) -> dict:
     """``name``: sign × slope of log ``y`` against log N of ``rows``, with its points."""
