@@ -15,15 +15,15 @@ from stzgran.studies import write_study
 
 @dataclass(frozen=True)
 class Evolution(Outcome):
-    """A layer's integration (``result``), its ``verdict`` and ``reason``, its spatial error
-    ``space`` at t_end (None: not estimated) and the sidecar's ``results``."""
+    """A layer's integration (``result``, its attributes such as ``t`` and ``states`` read
+    through), its ``verdict``, its spatial error ``space`` at t_end (None: not estimated) and
+    the sidecar's ``results`` (``reason`` among them)."""
 
     theta_deg: float
     H: float
     t_end: float
     init: str
     verdict: str
-    reason: str = field(repr=False)
     params: STZParameters = field(repr=False)
     result: object = field(repr=False)
     space: object = field(repr=False)
@@ -32,15 +32,10 @@ class Evolution(Outcome):
     status: Status
     message: str = field(repr=False)
 
-    @property
-    def t(self):
-        """Snapshot times, shape (k,)."""
-        return self.result.t
-
-    @property
-    def states(self) -> list:
-        """The fields at each snapshot."""
-        return self.result.states
+    def __getattr__(self, name):
+        if name == "result" or name.startswith("__"):
+            raise AttributeError(name)
+        return getattr(self.result, name)
 
     @property
     def surface_velocity(self) -> float:
@@ -66,7 +61,7 @@ class Evolution(Outcome):
         est = self.results["rel_error_estimate"].get("u_surface", math.nan)
         shown = f" (spatial error ≤ {est:.1g} estimated)" if math.isfinite(est) else ""
         return (f"{self.setting}, t_end = {self.t_end:g}: {self.verdict}",
-                f"  {self.reason}",
+                f"  {self.results['reason']}",
                 f"  u(H) = {self.surface_velocity:.6g}{shown} at t_end; "
                 f"{self.result.nsteps} steps, {self.wall_time_s:.2f} s")
 
@@ -145,14 +140,12 @@ def run_evolve(theta, H, params: STZParameters, *, t_end, init="steady", H_init=
         "rel_error_estimate": {} if space is None else space.rel_error_estimate,
         "spatial_error": None if space is None else space.to_dict(),
         "jamming_front": dy.jamming_front(run),
-        "solver": {"nfev": run.nfev, "njev": run.njev, "nlu": run.nlu, "nsteps": run.nsteps,
-                   "message": run.message},
+        "solver": {k: getattr(run, k) for k in ("nfev", "njev", "nlu", "nsteps", "message")},
     }
     message = (f"{verdict.verdict} at t_end = {t_end:g}; spatial error "
                f"{'not estimated' if space is None else space.status}")
-    return Evolution(float(theta), float(H), float(t_end), init, str(verdict.verdict),
-                     verdict.reason, params, run, space, results, timer.seconds, status,
-                     message)
+    return Evolution(float(theta), float(H), float(t_end), init, str(verdict.verdict), params,
+                     run, space, results, timer.seconds, status, message)
 
 
 def write_evolve(result: Evolution, out_dir) -> list:
@@ -166,7 +159,7 @@ def write_evolve(result: Evolution, out_dir) -> list:
         "t": t, "y": s.y, "y_over_H": s.y / s.y[-1], "Delta": s.Delta, "Lambda": s.Lambda,
         "T": s.T, "strain_rate": s.strain_rate, "u": s.u, "omega": s.omega})
         for t, s in zip(run.t, run.states)], ignore_index=True)
-    text = evolve_figure_text(result.setting, result.verdict, result.reason,
+    text = evolve_figure_text(result.setting, result.verdict, result.results["reason"],
                               has_backward_shear(run.strain_rate_samples), result.space)
     figure = evolve_figure(
         run.t_samples, dyn.y / dyn.H, run.strain_rate_samples, run.chi_samples / dyn.tanh,

@@ -50,9 +50,8 @@ class Profile(Outcome):
         grid = {"mesh": p.mesh_kind, "scheme": self.scheme,
                 "degrees": list(self.levels) if spectral else [],
                 "intervals": [] if spectral else list(self.levels),
-                "nodes_reported": int(p.y.size), "intervals_solved": int(self.cost)}
-        if "collocation_points" in p.extra:
-            grid["collocation_points"] = p.extra["collocation_points"]
+                "nodes_reported": int(p.y.size), "intervals_solved": int(self.cost),
+                **{k: v for k, v in p.extra.items() if k == "collocation_points"}}
         return {**p.summary(), "rtol": self.rtol, "grid": grid, "rel_error_estimate":
                 {} if self.status == Status.JAMMED else dict(self.rel_error_estimate)}
 
