@@ -27,13 +27,14 @@ METHOD_TEXT = {
 @dataclass(frozen=True)
 class Profile(Outcome):
     """A steady profile of one layer (``solved``'s attributes read through) and its accuracy;
-    ``levels``: the spectral degrees or intervals N compared; ``cost``: Σ N over the levels."""
+    the levels' ``degrees`` or ``intervals`` (one is empty); ``cost``: Σ N over the levels."""
 
     solved: object = field(repr=False)
     rtol: float
     rel_error_estimate: dict
     scheme: str
-    levels: tuple
+    degrees: tuple
+    intervals: tuple
     cost: int = field(repr=False)
 
     def __getattr__(self, name):
@@ -46,11 +47,10 @@ class Profile(Outcome):
                 f"scheme={self.scheme!r}, u_surface={float(self.u[-1]):.6g})")
 
     def sidecar_row(self) -> dict:
-        p, spectral = self.solved, self.scheme == "spectral"
-        grid = {"mesh": p.mesh_kind, "scheme": self.scheme,
-                "degrees": list(self.levels) if spectral else [],
-                "intervals": [] if spectral else list(self.levels),
-                "nodes_reported": int(p.y.size), "intervals_solved": int(self.cost),
+        p = self.solved
+        grid = {"mesh": p.mesh_kind, "scheme": self.scheme, "degrees": list(self.degrees),
+                "intervals": list(self.intervals), "nodes_reported": int(p.y.size),
+                "intervals_solved": int(self.cost),
                 **{k: v for k, v in p.extra.items() if k == "collocation_points"}}
         return {**p.summary(), "rtol": self.rtol, "grid": grid, "rel_error_estimate":
                 {} if self.status == Status.JAMMED else dict(self.rel_error_estimate)}
@@ -61,7 +61,7 @@ class Profile(Outcome):
         est = max(self.rel_error_estimate.values(), default=math.nan)
         grid = ("closed form" if self.scheme == "closed-form" else
                 ("spectral degree " if self.scheme == "spectral" else "N = ")
-                + "/".join(map(str, self.levels)))
+                + "/".join(map(str, self.degrees or self.intervals)))
         return (f"H = {self.H:g}: {self.method}, {self.status}, {grid}, estimated error "
                 f"{shown_against(est, self.rtol, 1)}; u(H) = {self.u[-1]:.10g}, "
                 f"T(0) = {self.T[0]:.10g}, Δ(0) = {self.Delta[0]:.10g}")
@@ -163,8 +163,9 @@ def solve_height(theta, H, params, rtol, N, max_N, model, max_iter, method) -> P
     else:
         ctl = steady.controlled_profile(theta, H, params, rtol, max_N=max_N, N_start=N,
                                         max_iter=max_iter, method=method)
+    levels, spectral = tuple(ctl.levels), ctl.scheme == "spectral"
     return Profile(replace(ctl.profile, local_deviation=deviation), rtol, dict(ctl.estimate),
-                   ctl.scheme, tuple(ctl.levels), ctl.cost)
+                   ctl.scheme, levels if spectral else (), () if spectral else levels, ctl.cost)
 
 def write_profile(result: ProfileStudy, out_dir) -> list:
     """Write ``profile.csv``, ``profile.png`` and ``profile.json``; the paths written."""
