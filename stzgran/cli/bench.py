@@ -2,7 +2,6 @@
 
 import click
 
-from stzgran.budget import Timer
 from stzgran.cli import (max_seconds_option, note_progress, out_option, parameter_options,
                          progress, quiet_option, report_written)
 from stzgran.studies.bench import METHODS as ALL_METHODS  # loads no numpy
@@ -27,17 +26,17 @@ def bench(quick, methods_text, quiet, params, out_dir):
 
     started = time.perf_counter()
     from stzgran.io.output import OutputSet
-    from stzgran.studies.bench import (check_bench_parameters, check_methods, count_tasks,
+    from stzgran.studies.bench import (bench_tasks, check_bench_parameters, check_methods,
                                        run_bench, summary_lines, write_bench)
 
     methods = ALL_METHODS if methods_text is None else check_methods(methods_text)
     check_bench_parameters(params)
-    total = count_tasks(params, quick, methods)
-    with progress(None, "bench", quiet, length=total) as bar, Timer() as compute:
+    total = len(bench_tasks(params, quick, methods))
+    with progress(None, "bench", quiet, length=total) as bar:
         note_progress(lambda: f"{bar.pos} of {total} bench tasks done")
         result = run_bench(params, quick, methods, callback=lambda row: bar.update(1))
     with OutputSet(out_dir) as out:
-        write_bench(result, out, params, compute_time_s=compute.seconds, started=started)
+        write_bench(result, out, params, started=started)
     report_written(out.written)
     for line in summary_lines(result):
         click.echo(line)

@@ -23,38 +23,45 @@ OUTCOME_MARKERS = {"correct": "o", "wrong": "X", "undecided": "s", "not-converge
                    "blow-up": "*", "refused": "P"}
 
 
+def equal_accuracy_words(e: dict) -> str:
+    """One height's speed-up over the peer at equal accuracy (an ``equal_accuracy`` entry)."""
+    return (f"H = {e['H']:g}: the peer solve_bvp (tol {e['peer_tol']:g}) reaches "
+            f"{e['peer_error']:.2e} in {e['peer_time_s']:.3g} s, stzgran's error control "
+            + (f"{e['error']:.2e} in {e['time_s']:.3g} s (×{e['ratio']:.3g} faster at equal "
+               "accuracy)" if math.isfinite(e["ratio"]) else "never as accurate"))
+
+
+def verdict_words(counts: dict) -> str:
+    """A method's verdict counts: correct of total, then every other outcome that occurred."""
+    bad = [f"{counts[k]} {k}" for k in OUTCOME_COLOURS if k != "correct" and counts.get(k)]
+    return f"{counts['correct']}/{counts['total']} correct" + (f" ({', '.join(bad)})"
+                                                                if bad else "")
+
+
 def work_precision_text(summary, params, file="work_precision.png") -> FigureText:
     """Title and caption of the work-precision chart, from the bench's summary."""
-    parts = [f"At H = {e['H']:g} the peer (solve_bvp, tol {e['peer_tol']:g}) reaches "
-             f"{e['peer_error']:.2g} in {e['peer_time_s']:.3g} s; the error-controlled solver "
-             + (f"{e['error']:.2g} in {e['time_s']:.3g} s, ×{e['ratio']:.3g} faster"
-                if math.isfinite(e["ratio"]) else "never that accurate")
-             for e in summary.get("equal_accuracy", [])]
+    parts = [f"At {equal_accuracy_words(e)}" for e in summary.get("equal_accuracy", [])]
     missed = summary.get("tolerance_not_met", 0)
     parts += [f"{missed} plotted point(s) missed their tolerance (status tolerance-not-met "
               "or horizon-limited: value and estimate kept)"] if missed else []
     title = (f"Work-precision of the H_stop methods and the profile solver: γ = "
              f"{params.gamma:g}, μ = {params.mu:g}, ℓ = {params.ell:g}")
     caption = ("Relative error against the exact closed form (H_stop) or the independent "
-               f"reference (u(H); errors below {ERROR_FLOOR:g} drawn at it) against the wall "
-               "time of one evaluation (fastest of the repeats); colour: method, line style "
-               "and marker: ladder; lower left is better. "
-               + ". ".join(parts) + ("." if parts else ""))
+               f"reference (u(H); below {ERROR_FLOOR:g} drawn at it) against the wall time of "
+               "one evaluation (fastest repeat); colour: method, line and marker: ladder; "
+               "lower left is better. " + ". ".join(parts) + ("." if parts else ""))
     return FigureText(file, title, caption)
 
 
 def stability_text(summary, methods, file="stability.png") -> FigureText:
     """Title and caption of the stability map, from the bench's verdict counts."""
     counts = summary.get("stability", {})
-    bad = {m: [f"{c[k]} {k}" for k in OUTCOME_COLOURS if k != "correct" and c.get(k)]
-           for m, c in counts.items()}
-    parts = [f"{m} {counts[m]['correct']}/{counts[m]['total']} correct"
-             + (f" ({', '.join(bad[m])})" if bad[m] else "") for m in methods if counts.get(m)]
-    title = "Stability map against the exact verdict sign(A κ1(H) − 1): " + "; ".join(parts)
+    title = "Stability map against the exact verdict sign(A κ1(H) − 1): " + "; ".join(
+        f"{m} {verdict_words(counts[m])}" for m in methods if counts.get(m))
     caption = ("Each method's flow/jam verdict at θ × H/H_stop, colour and marker by outcome "
-               "(categorical axes; the solid line marks H = H_stop; θ < Φ in its own column "
-               "and row); left of the dotted line the main grid, right of it the extreme "
-               "parameter sets, each at angles named by their place above its own Φ.")
+               "(categorical axes; solid line: H = H_stop; θ < Φ in its own column and row); "
+               "left of the dotted line the main grid, right of it the extreme parameter sets, "
+               "their angles named by place above their own Φ.")
     return FigureText(file, title, caption)
 
 
@@ -72,28 +79,16 @@ def _draw_ladders(ax, rows):
                     ls=ls, marker=marker, ms=4, mfc="none", lw=1.2,
                     color=METHOD_COLOURS.get(lad[0]["method"], "0.4"),
                     label=label.replace("profile ", ""))
-    ax.set_xscale("log")
-    ax.set_yscale("log")
+    ax.set(xscale="log", yscale="log", xlabel="wall time of one evaluation (s)")
     for axis in (ax.xaxis, ax.yaxis):
         axis.set_major_locator(LogLocator(numticks=6))  # quick runs span few decades
         axis.set_minor_formatter(NullFormatter())
     ax.grid(True, which="major", alpha=0.3)
-    ax.set_xlabel("wall time of one evaluation (s)")
 
 
 def plot_work_precision(rows, angles, *, text: FigureText):
-    """Error against time per ladder: H_stop at three angles, u(H) at the largest height.
-
-    Parameters
-    ----------
-    rows : list of dict — the charted rows of ``work_precision.csv``
-    angles : sequence of float — the H_stop panels' angles (degrees)
-    text : FigureText — title and caption
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-    """
+    """Error against time per ladder of ``rows`` (the charted rows of work_precision.csv):
+    H_stop at each of ``angles`` (degrees), u(H) at the largest height; a Figure."""
     plt = agg_pyplot()
     fig, axes = plt.subplots(2, 2, figsize=(11.0, 8.6))
     for ax, theta, name in zip(axes.flat, angles, ("near the Coulomb angle", "mid-range",
@@ -120,20 +115,8 @@ def plot_work_precision(rows, angles, *, text: FigureText):
 
 
 def plot_stability(rows, methods, *, text: FigureText):
-    """One panel per method, a marker per point by outcome, on categorical axes.
-
-    Columns are the main grid's angles then the extreme sets', rows H/H_stop (0: θ < Φ).
-
-    Parameters
-    ----------
-    rows : list of dict — rows of ``stability.csv``
-    methods : sequence of str — the verdict methods, in panel order (those without rows go)
-    text : FigureText — title and caption
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-    """
+    """A panel per method of ``methods`` with rows (stability.csv's), a marker per outcome:
+    columns the main grid's angles then the extreme sets', rows H/H_stop (0: θ < Φ)."""
     plt = agg_pyplot()
     methods = [m for m in methods if any(r["method"] == m for r in rows)]
     fig, axes = plt.subplots(1, max(1, len(methods)), figsize=(14.0, 7.5), squeeze=False)
@@ -160,10 +143,9 @@ def plot_stability(rows, methods, *, text: FigureText):
                            c=OUTCOME_COLOURS[o], marker=OUTCOME_MARKERS[o],
                            s=22 if o == "correct" else 60, edgecolors="k", linewidths=0.4,
                            label=f"{o} ({len(pts)})", zorder=3)
-        ax.set_xticks(range(len(keys)))
-        ax.set_xticklabels(labels, rotation=90, fontsize=6)
-        ax.set_yticks(range(len(ratios)))
-        ax.set_yticklabels(["θ<Φ" if q == 0 else f"{q:g}" for q in ratios], fontsize=7)
+        ax.set_xticks(range(len(keys)), labels, rotation=90, fontsize=6)
+        ax.set_yticks(range(len(ratios)), ["θ<Φ" if q == 0 else f"{q:g}" for q in ratios],
+                      fontsize=7)
         ax.axhline(sum(q < 1 for q in ratios) - 0.5, color="0.3", lw=0.8)
         ax.axvline(sum(k[0] == "main" for k in keys) - 0.5, color="0.3", lw=0.8, ls=":")
         ax.set_title(m, fontsize=10)

@@ -50,9 +50,8 @@ class Profile(Outcome):
         p = self.solved
         grid = {"mesh": p.mesh_kind, "scheme": self.scheme, "degrees": list(self.degrees),
                 "intervals": list(self.intervals), "nodes_reported": int(p.y.size),
-                "intervals_solved": int(self.cost)}
-        if "collocation_points" in p.extra:
-            grid["collocation_points"] = p.extra["collocation_points"]
+                "intervals_solved": int(self.cost),
+                **{k: v for k, v in p.extra.items() if k == "collocation_points"}}
         return {**p.summary(), "rtol": self.rtol, "grid": grid, "rel_error_estimate":
                 {} if self.status == Status.JAMMED else dict(self.rel_error_estimate)}
 
@@ -61,8 +60,8 @@ class Profile(Outcome):
             return f"H = {self.H:g}: jammed"
         est = max(self.rel_error_estimate.values(), default=math.nan)
         grid = ("closed form" if self.scheme == "closed-form" else
-                "spectral degree " + "/".join(map(str, self.degrees)) if self.degrees else
-                "N = " + "/".join(map(str, self.intervals)))
+                ("spectral degree " if self.scheme == "spectral" else "N = ")
+                + "/".join(map(str, self.degrees or self.intervals)))
         return (f"H = {self.H:g}: {self.method}, {self.status}, {grid}, estimated error "
                 f"{shown_against(est, self.rtol, 1)}; u(H) = {self.u[-1]:.10g}, "
                 f"T(0) = {self.T[0]:.10g}, Δ(0) = {self.Delta[0]:.10g}")
@@ -94,22 +93,18 @@ class ProfileStudy(Outcome):
 
     @property
     def warnings(self) -> tuple:
-        lines = []
         jammed = [p.H for p in self.profiles if p.status == Status.JAMMED]
-        if jammed:
-            stop = (f"{self.hstop:.6g}" if math.isfinite(self.hstop)
-                    else "∞ (θ at or below the Coulomb angle)")
-            lines.append(f"H = {', '.join(f'{h:g}' for h in jammed)} ≤ H_stop(θ = "
-                         f"{self.theta_deg:g}°) = {stop}: jammed, no flowing steady state "
-                         "(zero rate and temperature written)")
         missed = [p for p in self.profiles if p.status == Status.TOLERANCE_NOT_MET]
-        if missed:
-            worst = max(max(p.rel_error_estimate.values()) for p in missed)
-            rtol = self.settings["rtol"]
-            lines.append(f"H = {', '.join(f'{p.H:g}' for p in missed)}: tolerance-not-met, "
-                         f"estimated relative error up to {shown_against(worst, rtol)} > "
-                         f"rtol {rtol:g} at --max-N {self.settings['max_N']} (written, marked)")
-        return tuple(lines)
+        stop = f"{self.hstop:.6g}" if math.isfinite(self.hstop) else "∞ (θ ≤ Φ)"
+        rtol = self.settings["rtol"]
+        worst = max((max(p.rel_error_estimate.values()) for p in missed), default=rtol)
+        return tuple(([f"H = {', '.join(f'{h:g}' for h in jammed)} ≤ H_stop(θ = "
+                       f"{self.theta_deg:g}°) = {stop}: jammed, no flowing steady state "
+                       "(zero rate and temperature written)"] if jammed else [])
+                     + ([f"H = {', '.join(f'{p.H:g}' for p in missed)}: tolerance-not-met, "
+                         f"estimated relative error up to {shown_against(worst, rtol)} > rtol "
+                         f"{rtol:g} at --max-N {self.settings['max_N']} (written, marked)"]
+                        if missed else []))
 
 
 def check_settings(theta, params, rtol=None, N=None, max_N=None, max_iter=None) -> tuple:
@@ -162,17 +157,15 @@ def solve_height(theta, H, params, rtol, N, max_N, model, max_iter, method) -> P
         model = "local" if deviation <= rtol else "nonlocal"
     if model == "local":
         # The closed form, sampled on 4N intervals, is the local model's exact solution.
-        prof = steady.steady_profile(theta, H, params, 4 * N, model="local")
-        zero = dict.fromkeys((*steady.SCALARS, "profiles"), 0.0)
-        return Profile(replace(prof, local_deviation=deviation), rtol, zero, "closed-form",
-                       (), (), 0)
-    ctl = steady.controlled_profile(theta, H, params, rtol, max_N=max_N, N_start=N,
-                                      max_iter=max_iter, method=method)
+        ctl = steady.ControlledProfile(
+            steady.steady_profile(theta, H, params, 4 * N, model="local"), rtol,
+            dict.fromkeys((*steady.SCALARS, "profiles"), 0.0), scheme="closed-form")
+    else:
+        ctl = steady.controlled_profile(theta, H, params, rtol, max_N=max_N, N_start=N,
+                                        max_iter=max_iter, method=method)
     levels, spectral = tuple(ctl.levels), ctl.scheme == "spectral"
-    return Profile(replace(ctl.profile, local_deviation=deviation), rtol,
-                   dict(ctl.estimate), ctl.scheme, levels if spectral else (),
-                   () if spectral else levels, ctl.cost)
-
+    return Profile(replace(ctl.profile, local_deviation=deviation), rtol, dict(ctl.estimate),
+                   ctl.scheme, levels if spectral else (), () if spectral else levels, ctl.cost)
 
 def write_profile(result: ProfileStudy, out_dir) -> list:
     """Write ``profile.csv``, ``profile.png`` and ``profile.json``; the paths written."""
