@@ -65,8 +65,7 @@ def hstop(theta_deg, params=None, method: str = threshold_methods.DEFAULT_METHOD
     if method == "exact":
         if options:
             raise InputError(f"the exact method takes no options, got {sorted(options)}")
-        value = model.hstop_exact(model.check_angle(theta_deg), p)
-        return float(value) if np.ndim(theta_deg) == 0 else np.asarray(value, dtype=float)
+        return model.hstop_exact(theta_deg, p)
     if np.ndim(theta_deg) == 0:
         return thresholds.hstop_at(float(theta_deg), p, method, **options)
     return thresholds.hstop_sweep(theta_deg, p, method, **options)

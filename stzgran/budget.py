@@ -24,14 +24,14 @@ class Interrupted(BaseException):
 
 #: Open budgets [deadline, error], outermost first.
 _OPEN: list = []
-#: The previous SIGALRM handler; the BaseException deferred while a file is written; the
-#: probe whether one is.
-_STATE = {"previous": None, "deferred": None, "committing": lambda: False}
+#: The previous SIGALRM handler; the BaseException deferred while a file is written; how many
+#: output sets are open (:class:`stzgran.io.output.OutputSet`).
+_STATE = {"previous": None, "deferred": None, "staging": 0}
 
 
 def _stop_or_wait(error) -> None:
     """Raise ``error`` now, or (a BaseException while a file is written) at its end."""
-    if not issubclass(error, Exception) and _STATE["committing"]():
+    if not issubclass(error, Exception) and _STATE["staging"] > 0:
         _STATE["deferred"] = _STATE["deferred"] or error
         return
     raise error()
@@ -79,6 +79,11 @@ def time_budget(seconds: float | None, error: type[BaseException] = OverBudget):
             signal.signal(signal.SIGALRM, _STATE["previous"])
 
 
+def staging(delta: int) -> None:
+    """Count an output set opened (+1) or closed (−1): meanwhile an interrupt waits for the file."""
+    _STATE["staging"] += delta
+
+
 def raise_deferred() -> None:
     """Raise the interrupt or time limit deferred while a file was written."""
     error, _STATE["deferred"] = _STATE["deferred"], None
@@ -97,17 +102,12 @@ def interrupts():
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    from stzgran.io.output import before_publish, committing
-
-    _STATE["committing"], _STATE["deferred"] = committing, None
-    before_publish(raise_deferred)
+    _STATE["deferred"] = None
     previous = signal.signal(signal.SIGINT, lambda signum, frame: _stop_or_wait(Interrupted))
     try:
         yield
     finally:
         signal.signal(signal.SIGINT, previous)
-        before_publish(lambda: None)
-        _STATE["committing"] = lambda: False
 
 
 class Timer:

@@ -1,5 +1,5 @@
-"""The model's exact formulas: STZ rates and stresses, closed-form steady states, the jamming
-threshold H_stop(θ) and the H_stop laws it is compared with (``docs/model.md``)."""
+"""The model's exact formulas: rates, stresses, closed-form states, H_stop(θ) and the laws
+it is compared with (``docs/model.md``)."""
 
 import functools
 import math
@@ -32,10 +32,9 @@ def check_rates(theta_deg, params: STZParameters) -> float:
     mz = params.mu * math.tan(math.radians(worst))
     if not mz <= MAX_MU_ZETA:
         steepest = math.degrees(math.atan(MAX_MU_ZETA / params.mu))
-        mu_max = MAX_MU_ZETA / math.tan(math.radians(worst))
         raise InputError(f"μ tan θ = {mz:.4g} (μ = {params.mu:g}, θ = {worst:.10g}°) is too "
                          f"large: above {MAX_MU_ZETA:g} the rates overflow; use θ ≤ "
-                         f"{steepest:.6g}° or μ ≤ {mu_max:.4g}")
+                         f"{steepest:.6g}° or μ ≤ {MAX_MU_ZETA / mz * params.mu:.4g}")
     return mz
 
 
@@ -86,16 +85,14 @@ def coulomb_angle(params: STZParameters) -> float:
 
 @functools.lru_cache(maxsize=1024)
 def kernel_principal_eigenvalue(H: float, ell: float) -> float:
-    """Principal eigenvalue κ1 = 1/(1 + k²ℓ²) of the kernel K_ℓ on [0, H] (H, ell > 0), x = kH/2
-    the root in (0, π/2) of x tan x = H/(2ℓ); cached, as the solvers ask for it repeatedly."""
+    """Principal eigenvalue κ1 = 1/(1 + k²ℓ²) of the kernel K_ℓ on [0, H], x = kH/2 the root in
+    (0, π/2) of x tan x = H/(2ℓ); cached, as the solvers ask for it repeatedly."""
     from scipy.optimize import brentq
 
-    H, ell = float(H), float(ell)
-    beta = H / (2.0 * ell)
+    beta = float(H) / (2.0 * float(ell))
     x = brentq(lambda x: x * math.sin(x) - beta * math.cos(x), 0.0, math.pi / 2.0,
                xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=200)
-    k_ell = 2.0 * x * ell / H
-    return 1.0 / (1.0 + k_ell * k_ell)
+    return 1.0 / (1.0 + (x / beta) ** 2)
 
 
 def gain_defect(theta_deg, H, params: STZParameters) -> float:
@@ -105,8 +102,8 @@ def gain_defect(theta_deg, H, params: STZParameters) -> float:
 
 
 def hstop_exact(theta_deg, params: STZParameters):
-    """Exact jamming height H_stop(θ) = (2ℓ/q) arctan(1/q), q = √(γ ζ tanh(μζ) − 1), ζ = tan θ,
-    at angles θ (degrees, float or shape (n,)): float or shape (n,), unit of ℓ, ``inf`` at θ ≤ Φ."""
+    """H_stop(θ) = (2ℓ/q) arctan(1/q), q = √(A(tan θ) − 1), θ in degrees (float or shape (n,)),
+    in the unit of ℓ, ``inf`` at θ ≤ Φ."""
     excess = linear_gain(stress_ratio(theta_deg), params) - 1.0
     with np.errstate(divide="ignore", invalid="ignore"):
         q = np.sqrt(np.where(excess > 0, excess, np.nan))
@@ -120,9 +117,8 @@ def _scalar_or_array(h):
 
 @dataclass(frozen=True)
 class ShearCellState:
-    """Steady state of a uniform shear cell at θ (degrees), ζ = tan θ, Coulomb angle Φ (degrees):
-    when it ``flows`` (ζ > tan Φ), Δ = 1/(γζ), T/σ = E0 K(ζ)/α and ε̇/√σ = (E0 K)^{3/2}/√α;
-    NaN, 0 and 0 when jammed."""
+    """Uniform shear cell at θ (degrees), Φ in degrees; if it ``flows``, Δ = 1/(γζ), T/σ = E0 K/α,
+    ε̇/√σ = (E0 K)^{3/2}/√α, else NaN, 0, 0."""
 
     theta_deg: float
     zeta: float
@@ -152,9 +148,8 @@ def shear_cell(theta_deg: float, params: STZParameters) -> ShearCellState:
 
 @dataclass(frozen=True)
 class DepthProfile:
-    """The fields of a layer through its depth, the base of every profile result: angle θ
-    (degrees), height H (unit of ℓ), node heights 0 ≤ y ≤ H above the rough base and there Δ
-    (NaN where jammed), T, ε̇ (du/dy = 2 ε̇), ω and u (u(0) = 0), arrays of shape (n,)."""
+    """A layer's fields through its depth: θ (degrees), H (ℓ's unit), nodes 0 ≤ y ≤ H and there
+    Δ (NaN where jammed), T, ε̇ (du/dy = 2 ε̇), ω, u (u(0) = 0), shape (n,)."""
 
     theta_deg: float
     H: float
@@ -174,8 +169,7 @@ class LocalProfile(DepthProfile):
 
 
 def local_profile(theta_deg: float, H: float, y, params: STZParameters) -> LocalProfile:
-    """Closed-form local (H ≫ ℓ) steady solution on the inclined plane (``docs/model.md``) at θ
-    (degrees), height H (unit of ℓ) and heights 0 ≤ y ≤ H, shape (n,)."""
+    """Closed-form local (H ≫ ℓ) steady solution at θ (degrees), H and nodes y, shape (n,)."""
     y = np.asarray(y, dtype=float)
     zeta = float(stress_ratio(theta_deg))
     K = float(bagnold_coefficient(zeta, params))
@@ -216,8 +210,7 @@ POULIQUEN_BETA = 0.136
 
 
 def thick_limit_beta(theta_deg, params: STZParameters) -> float:
-    """β(θ) = (4/5)(E0 K)^{3/2} √(sin θ/α) H_stop(θ) of Pouliquen's flow rule in the thick-layer
-    limit (ū = (3/5) u(H), g = 1); θ > Φ."""
+    """Pouliquen's β(θ) = (4/5)(E0 K)^{3/2} √(sin θ/α) H_stop(θ) of the thick limit; θ > Φ."""
     K = float(bagnold_coefficient(stress_ratio(theta_deg), params))
     sin_t = math.sin(math.radians(theta_deg))
     return float(0.8 * (params.E0 * K) ** 1.5 * math.sqrt(sin_t / params.alpha)
@@ -253,8 +246,7 @@ def _between_yield_angles(theta_deg, theta1_deg, theta2_deg, law):
 
 
 def empirical_hstop(theta_deg, L, theta1_deg, theta2_deg):
-    """Pouliquen & Forterre's H_stop = L (tan θ2 − tan θ)/(tan θ − tan θ1) (θ in degrees, the
-    unit of L); ``inf`` for θ ≤ θ1, 0 for θ ≥ θ2."""
+    """H_stop = L (tan θ2 − tan θ)/(tan θ − tan θ1), θ in degrees; inf at θ ≤ θ1, 0 at θ ≥ θ2."""
     return _between_yield_angles(theta_deg, theta1_deg, theta2_deg,
                                  lambda t, t1, t2: L * (t2 - t) / (t - t1))
 
@@ -266,8 +258,7 @@ def exponential_hstop(theta_deg, A_d, theta1_deg, theta2_deg):
 
 
 def ngf_hstop(theta_deg, A_d, mu_s):
-    """The nonlocal granular fluidity's H_stop = (π/2) A d / √(tan θ − μs) (θ in degrees, the
-    unit of ``A_d``); ``inf`` for tan θ ≤ μs."""
+    """NGF's H_stop = (π/2) A d / √(tan θ − μs), θ in degrees; ``inf`` for tan θ ≤ μs."""
     excess = stress_ratio(theta_deg) - mu_s
     with np.errstate(divide="ignore", invalid="ignore"):
         h = 0.5 * math.pi * A_d / np.sqrt(np.where(excess > 0, excess, np.nan))

@@ -44,15 +44,13 @@ def power_law_fit(x, y) -> PowerLawFit:
         raise InputError("a power-law fit needs positive abscissae")
     if np.any(~np.isfinite(y)) or np.any(y <= 0):
         return PowerLawFit(math.nan, math.nan, math.nan)
-    lx, ly = np.log(x), np.log(y)
-    sxx = float(np.sum((lx - lx.mean()) ** 2))
-    if sxx == 0.0:
+    from scipy.stats import linregress
+
+    if np.ptp(x) == 0.0:
         raise InputError("a power-law fit needs at least two distinct abscissae")
-    slope = float(np.sum((lx - lx.mean()) * (ly - ly.mean())) / sxx)
-    intercept = float(ly.mean() - slope * lx.mean())
-    resid = ly - (intercept + slope * lx)
-    se = math.sqrt(float(np.sum(resid ** 2)) / (x.size - 2) / sxx) if x.size > 2 else math.nan
-    return PowerLawFit(slope, se, math.exp(intercept))
+    line = linregress(np.log(x), np.log(y))
+    se = float(line.stderr) if x.size > 2 else math.nan
+    return PowerLawFit(float(line.slope), se, math.exp(line.intercept))
 
 
 @dataclass(frozen=True)

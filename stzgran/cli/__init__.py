@@ -30,24 +30,41 @@ def _one_line(text) -> str:
     return "; ".join(line.strip() for line in str(text).splitlines() if line.strip())
 
 
-def _report_stop(exc: BaseException):
-    """Report an interrupt or spent budget in ``exc``'s causes: the exit status, else None."""
+def _stop_message(exc: BaseException):
+    """``(message, exit status)`` of an interrupt or spent budget in ``exc``'s causes, else None."""
     seen = set()
     while exc is not None and id(exc) not in seen:
         seen.add(id(exc))
         if isinstance(exc, (budget.Interrupted, KeyboardInterrupt, click.Abort)):
-            click.echo("Error: interrupted (Ctrl-C); no files written", err=True)
-            return EXIT_INTERRUPTED
+            return "interrupted (Ctrl-C); no files written", EXIT_INTERRUPTED
         if isinstance(exc, budget.TimeLimitReached):
             reached = ""
             with contextlib.suppress(Exception):  # a progress note must never hide the limit
                 reached = "" if _RUN["reached"] is None else ": " + _RUN["reached"]()
-            click.echo(f"Error: time limit of --max-seconds {_RUN['seconds']:g} reached "
-                       f"(status time-budget){reached}; no files written; raise "
-                       "--max-seconds or ask for less", err=True)
-            return EXIT_FAILURE
+            return (f"time limit of --max-seconds {_RUN['seconds']:g} reached (status "
+                    f"time-budget){reached}; no files written; raise --max-seconds or ask for "
+                    "less", EXIT_FAILURE)
         exc = exc.__cause__ or exc.__context__
     return None
+
+
+def _error_message(exc: BaseException):
+    """The ``Error:`` line's text and the exit status for an exception a command raised."""
+    if isinstance(exc, click.ClickException):
+        hint = ""
+        if isinstance(exc, click.UsageError) and exc.ctx is not None:
+            hint = f" (see {exc.ctx.command_path} --help)"
+        return _one_line(exc.format_message()) + hint, exc.exit_code
+    if isinstance(exc, InputError):
+        return _one_line(exc), EXIT_BAD_INPUT
+    if isinstance(exc, SolverError):
+        return f"solver failed: {_one_line(exc)}", EXIT_FAILURE
+    stop = _stop_message(exc)
+    if stop is None and os.environ.get(DEBUG_VARIABLE):
+        raise exc
+    return stop or (f"internal error {type(exc).__name__}: {_one_line(exc)[:300]}; a bug in "
+                    f"stzgran: please report it with the command line ({DEBUG_VARIABLE}=1 "
+                    "shows where)", EXIT_FAILURE)
 
 
 class StzgranGroup(click.Group):
@@ -58,7 +75,6 @@ class StzgranGroup(click.Group):
         if not standalone_mode:
             return super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
         _RUN.update(seconds=None, reached=None)
-        code = 0
         with budget.interrupts():
             try:
                 rv = super().main(args, prog_name, complete_var, standalone_mode=False,
@@ -70,28 +86,10 @@ class StzgranGroup(click.Group):
                     click.echo("Error: interrupted while the outputs were renamed into "
                                "place; they are complete", err=True)
                     code = EXIT_INTERRUPTED
-            except click.ClickException as exc:
-                hint = ""
-                if isinstance(exc, click.UsageError) and exc.ctx is not None:
-                    hint = f" (see {exc.ctx.command_path} --help)"
-                click.echo(f"Error: {_one_line(exc.format_message())}{hint}", err=True)
-                code = exc.exit_code
-            except InputError as exc:
-                click.echo(f"Error: {_one_line(exc)}", err=True)
-                code = EXIT_BAD_INPUT
-            except SolverError as exc:
-                click.echo(f"Error: solver failed: {_one_line(exc)}", err=True)
-                code = EXIT_FAILURE
             except (KeyboardInterrupt, budget.Interrupted, budget.TimeLimitReached,
                     Exception) as exc:
-                code = _report_stop(exc)
-                if code is None:
-                    if os.environ.get(DEBUG_VARIABLE):
-                        raise
-                    click.echo(f"Error: internal error {type(exc).__name__}: "
-                               f"{_one_line(exc)[:300]}; a bug in stzgran: please report it "
-                               f"with the command line ({DEBUG_VARIABLE}=1 shows where)", err=True)
-                    code = EXIT_FAILURE
+                message, code = _error_message(exc)
+                click.echo(f"Error: {message}", err=True)
         sys.exit(code)
 
 
@@ -171,6 +169,9 @@ def quiet_option(func):
     return click.option("--quiet", is_flag=True, help="No progress bar.")(func)
 
 
+_json_option = click.option("--json", "as_json", is_flag=True, help="Print the results as JSON.")
+
+
 def progress(iterable, label: str, quiet: bool, length=None):
     """A progress bar on stderr (hidden with ``quiet`` or when stderr is not a terminal)."""
     return click.progressbar(iterable, label=label, length=length, file=sys.stderr,
@@ -212,7 +213,7 @@ def main():
 @main.command("shear")
 @click.option("--theta", "thetas", type=float, multiple=True, metavar="DEG",
               help="Stress ratio as an angle, ζ = tan θ (degrees); repeatable.")
-@click.option("--json", "as_json", is_flag=True, help="Print machine-readable JSON.")
+@_json_option
 @parameter_options
 @out_option
 def shear_command(thetas, as_json, params, out_dir):
@@ -276,15 +277,16 @@ def _heights(text):
     items = [t.strip() for t in str(text).split(",")]
     if len(items) > 100:
         raise InputError(f"--H: {len(items)} heights given, more than 100; run several commands")
+    heights = []
     for t in items:
         try:
-            value = float(t)
+            heights.append(float(t))
         except ValueError:
             raise InputError(f"--H {text!r}: {t!r} is not a number; give a comma-separated "
                              "list of layer heights, e.g. --H 5,10,20,40") from None
-        if not (math.isfinite(value) and value > 0):
+        if not (math.isfinite(heights[-1]) and heights[-1] > 0):
             raise InputError(f"--H {text!r}: layer height {t} must be finite and positive")
-    return [float(t) for t in items]
+    return heights
 
 
 @main.command("profile")
@@ -346,7 +348,7 @@ def profile_command(heights, quiet, params, out_dir, **options):
               help="Relative tolerance of the integrator, in [1e-12, 1e-2].")
 @click.option("--space-rtol", type=float, default=1e-2, show_default=True,
               help="Tolerance on the estimated spatial error at t_end.")
-@click.option("--json", "as_json", is_flag=True, help="Print the results as JSON.")
+@_json_option
 @parameter_options
 @out_option
 @max_seconds_option(600.0)

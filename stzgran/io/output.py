@@ -14,6 +14,7 @@ import time
 from pathlib import Path
 
 import stzgran
+from stzgran import budget
 from stzgran.status import InputError
 
 #: hstop.csv: one row per angle.
@@ -33,25 +34,10 @@ STABILITY_COLUMNS = ("set", "gamma", "mu", "ell", "coulomb_angle_deg", "theta_de
                      "outcome", "status", "iterations", "value", "exact_value", "time_s",
                      "cpu_s", "naive_verdict", "naive_outcome", "message")
 
-#: Output sets open now (files being staged: drawn, written, renamed).
-_STAGING = 0
-#: Called after each staged file and before publishing: raises a deferred interrupt or time limit.
-_BEFORE_PUBLISH = [lambda: None]
-
-
-def committing() -> bool:
-    """Whether a result set is being staged or published (an interrupt then waits for the file)."""
-    return _STAGING > 0
-
-
-def before_publish(hook) -> None:
-    """Install ``hook()``, called by every output set after each file and before it publishes."""
-    _BEFORE_PUBLISH[0] = hook
-
-
 class OutputSet:
     """Stage files in a hidden folder of ``out_dir`` and publish them (atomic renames) when the
-    ``with`` block ends normally; an exception (Ctrl-C too) discards them and any new folder."""
+    ``with`` block ends normally; an exception (Ctrl-C too) discards them and any new folder.
+    While a set is open a Ctrl-C or time limit waits for the end of the file being written."""
 
     def __init__(self, out_dir):
         self.out_dir = Path(out_dir)
@@ -61,19 +47,17 @@ class OutputSet:
         self.written = []  # the final paths, filled in by commit()
 
     def __enter__(self):
-        global _STAGING
-        _STAGING += 1
+        budget.staging(+1)
         return self
 
     def __exit__(self, exc_type, exc, tb):
-        global _STAGING
         try:
             if exc_type is None:
-                _BEFORE_PUBLISH[0]()  # an interrupt deferred while staging stops here
+                budget.raise_deferred()
                 self.commit()
         finally:
             self.discard()
-            _STAGING -= 1
+            budget.staging(-1)
 
     def _stage_path(self, name: str) -> Path:
         if self._staging is None:
@@ -91,7 +75,7 @@ class OutputSet:
 
     def write_text(self, name: str, text: str) -> None:
         self._stage_path(name).write_text(text, encoding="utf-8")
-        _BEFORE_PUBLISH[0]()  # an interrupt deferred while this file was written stops here
+        budget.raise_deferred()  # an interrupt deferred while this file was written stops here
 
     def write_json(self, name: str, obj) -> None:
         self.write_text(name, to_json(obj))
@@ -112,7 +96,7 @@ class OutputSet:
             fig.savefig(self._stage_path(name), dpi=dpi, bbox_inches="tight" if tight else None)
         finally:
             pyplot.close(fig)
-        _BEFORE_PUBLISH[0]()
+        budget.raise_deferred()
 
     def commit(self) -> list[Path]:
         """Publish the staged files, returning their paths; an InputError if a non-file is in

@@ -4,6 +4,7 @@ import json
 import math
 import os
 import platform
+import signal
 from datetime import datetime, timezone
 
 import numpy
@@ -81,58 +82,43 @@ def test_sidecar_records_versions_without_importing_the_libraries():
     assert out.stdout.split() == ["False", scipy.__version__]
 
 
+def _ctrl_c():
+    """Send this process a Ctrl-C (SIGINT)."""
+    os.kill(os.getpid(), signal.SIGINT)
+
+
 def test_an_interrupt_deferred_while_staging_discards_the_whole_set(tmp_path):
-    """While a set stages its files an interrupt waits (committing() is true); the hook
-    run before publishing raises it, and nothing is published."""
+    """While a set stages its files an interrupt waits (it is pending); the check before
+    publishing raises it, and nothing is published."""
+    from stzgran import budget
     from stzgran.io import output
 
-    class Stop(BaseException):
-        pass
-
-    def deferred_interrupt():
-        raise Stop()
-
     out_dir = tmp_path / "out"
-    output.before_publish(deferred_interrupt)
-    try:
-        with pytest.raises(Stop):
-            with output.OutputSet(out_dir) as out:
-                assert output.committing()
-                out.write_text("a.txt", "partial")
-    finally:
-        output.before_publish(lambda: None)
-    assert not output.committing() and not out_dir.exists()
+    with budget.interrupts():
+        with pytest.raises(budget.Interrupted):
+            with output.OutputSet(out_dir):
+                _ctrl_c()
+                assert budget.pending() is budget.Interrupted
+    assert budget.pending() is None and not out_dir.exists()
 
 
 def test_a_deferred_interrupt_stops_the_set_at_the_end_of_the_file_being_written(tmp_path):
-    """The hook runs after every staged file: an interrupt deferred while one file was
-    written stops the set there (paper --quick took 2.4-4.0 s to stop when it waited for
-    all its figures), and nothing is published."""
+    """Each staged file ends with the check: an interrupt deferred while one file was
+    written stops the set there, and nothing is published."""
+    from stzgran import budget
     from stzgran.io import output
-
-    class Stop(BaseException):
-        pass
-
-    pending = []
-
-    def deferred_interrupt():
-        if pending:
-            raise Stop()
 
     out_dir = tmp_path / "out"
     written = []
-    output.before_publish(deferred_interrupt)
-    try:
-        with pytest.raises(Stop):
+    with budget.interrupts():
+        with pytest.raises(budget.Interrupted):
             with output.OutputSet(out_dir) as out:
                 out.write_text("a.txt", "first")
                 written.append("a.txt")
-                pending.append("Ctrl-C")          # arrives while b.txt is written
+                _ctrl_c()                          # arrives while b.txt is written
                 out.write_text("b.txt", "second")
                 written.append("b.txt")           # not reached
-    finally:
-        output.before_publish(lambda: None)
-    assert written == ["a.txt"] and not out_dir.exists() and not output.committing()
+    assert written == ["a.txt"] and not out_dir.exists()
 
 
 def test_csv_text_is_what_pandas_wrote():
