@@ -110,7 +110,7 @@ def max_seconds_option(default: float):
                 return func(*args, **kwargs)
 
         return click.option(
-            "--max-seconds", "max_seconds", type=float, default=default, show_default=True,
+            "--max-seconds", "max_seconds", type=float, default=default,
             callback=_positive_float, metavar="S",
             help="Wall-time budget: past it the command stops and writes no file.")(wrapper)
 
@@ -129,7 +129,7 @@ def parameter_options(func):
     """Add ``--config`` and the per-parameter overrides; pass ``params`` to the command."""
     from stzgran.parameters import PARAMETER_DOCS, USABLE_RANGE
 
-    names = ("gamma", "mu", "ell", "E0", "alpha", "eps0")
+    names = tuple(PARAMETER_DOCS)
 
     @functools.wraps(func)
     def wrapper(*args, config, **kwargs):
@@ -141,10 +141,10 @@ def parameter_options(func):
 
     for name in reversed(names):
         wrapper = click.option(
-            f"--{name}", name, type=float, default=None, callback=_positive_float,
+            f"--{name}", name, type=float, callback=_positive_float,
             help=f"Override {PARAMETER_DOCS[name]}; usable {USABLE_RANGE[0]:g} … "
                  f"{USABLE_RANGE[1]:g}.")(wrapper)
-    return click.option("--config", type=click.Path(dir_okay=False), default=None,
+    return click.option("--config", type=click.Path(dir_okay=False),
                         help="TOML file of the parameters [default: the paper's fit].")(wrapper)
 
 
@@ -158,9 +158,8 @@ def _checked_out_dir(ctx, param, value):
 def out_option(func=None, *, default="results",
                help="Folder for the CSV, PNG and JSON outputs."):
     """Add ``--out DIR`` (default ``results/``), validated before the command runs."""
-    option = click.option("--out", "out_dir", type=click.Path(file_okay=False),
-                          default=default, show_default=True, callback=_checked_out_dir,
-                          help=help)
+    option = click.option("--out", "out_dir", type=click.Path(file_okay=False), default=default,
+                          callback=_checked_out_dir, help=help)
     return option(func) if func is not None else option
 
 
@@ -200,7 +199,8 @@ def _finish(result, written, as_json=False) -> None:
         click.get_current_context().exit(1)
 
 
-@click.group(cls=StzgranGroup, context_settings={"help_option_names": ["-h", "--help"]})
+@click.group(cls=StzgranGroup,
+             context_settings={"help_option_names": ["-h", "--help"], "show_default": True})
 @click.version_option(stzgran.__version__, prog_name="stzgran")
 def main():
     """Jamming phase diagram of dense granular flow from STZ theory (Lemaître 2002).
@@ -241,19 +241,18 @@ def _parse_range(text):
 
 
 @main.command("hstop")
-@click.option("--theta-range", "theta_range", metavar="START:STOP:STEP", default=None,
+@click.option("--theta-range", "theta_range", metavar="START:STOP:STEP",
               help=f"Angles in degrees, STOP included [default: {DEFAULT_RANGE_TEXT}].")
 @click.option("--theta", "thetas", type=float, multiple=True, metavar="DEG",
               help="A single angle (degrees); repeatable; combined with --theta-range.")
 @click.option("--method", type=click.Choice(CLI_METHOD_NAMES), default=DEFAULT_METHOD,
-              show_default=True, help="How H_stop is computed (docs/hstop.md).")
-@click.option("--rtol", type=float, default=DEFAULT_RTOL, show_default=True,
+              help="How H_stop is computed (docs/hstop.md).")
+@click.option("--rtol", type=float, default=DEFAULT_RTOL,
               help="Tolerance on the estimated relative error of H_stop, in [1e-12, 0.1].")
-@click.option("--N", "N", type=int, default=None,
-              help=f"Mesh intervals [default: {DEFAULT_N_TEXT}].")
-@click.option("--t-end", "t_end", type=float, default=None,
+@click.option("--N", "N", type=int, help=f"Mesh intervals [default: {DEFAULT_N_TEXT}].")
+@click.option("--t-end", "t_end", type=float,
               help=f"Horizon of the dynamic method (model time) [default: {DEFAULT_T_END:g}].")
-@click.option("--data", "data_file", type=click.Path(dir_okay=False), default=None,
+@click.option("--data", "data_file", type=click.Path(dir_okay=False),
               help="CSV (theta_deg, hstop_d) to overlay [default: the bundled table].")
 @click.option("--no-data", is_flag=True, help="Overlay no reference table.")
 @quiet_option
@@ -290,21 +289,21 @@ def _heights(text):
 
 
 @main.command("profile")
-@click.option("--theta", type=float, default=24.0, show_default=True, metavar="DEG",
+@click.option("--theta", type=float, default=24.0, metavar="DEG",
               help="Inclination θ of the plane (degrees).")
-@click.option("--H", "heights", default="5,10,20,40", show_default=True, metavar="LIST",
+@click.option("--H", "heights", default="5,10,20,40", metavar="LIST",
               help="Comma-separated layer heights (unit of ℓ).")
-@click.option("--rtol", type=float, default=None, metavar="R",
+@click.option("--rtol", type=float, metavar="R",
               help="Relative tolerance of u(H), T(0), Δ(0) and the profiles [default: 1e-6].")
-@click.option("--N", "N", type=int, default=None, metavar="INT",
+@click.option("--N", "N", type=int, metavar="INT",
               help="Intervals of the coarsest finite-difference mesh [default: 64].")
-@click.option("--max-N", "max_N", type=int, default=None, metavar="INT",
+@click.option("--max-N", "max_N", type=int, metavar="INT",
               help="Cost cap: intervals of the finest level [default and at most 16384].")
 @click.option("--method", type=click.Choice(("auto", "spectral", "differences")),
-              default="auto", show_default=True, help="Discretisation (docs/profile.md).")
+              default="auto", help="Discretisation (docs/profile.md).")
 @click.option("--model", type=click.Choice(("auto", "local", "nonlocal")), default="auto",
-              show_default=True, help="local: the closed form (H ≫ ℓ); auto: it within --rtol.")
-@click.option("--max-iter", "max_iter", type=int, default=None, metavar="INT",
+              help="local: the closed form (H ≫ ℓ); auto: it within --rtol.")
+@click.option("--max-iter", "max_iter", type=int, metavar="INT",
               help="Newton iteration cap per level [default: the solver's].")
 @quiet_option
 @parameter_options
@@ -324,30 +323,27 @@ def profile_command(heights, quiet, params, out_dir, **options):
 
 
 @main.command("evolve")
-@click.option("--theta", type=float, default=24.0, show_default=True, metavar="DEG",
-              help="Inclination θ in degrees.")
-@click.option("--H", "H", type=float, default=1.5, show_default=True, help="Layer height (ℓ).")
-@click.option("--t-end", type=float, default=1e4, show_default=True, help="Horizon (model time).")
+@click.option("--theta", type=float, default=24.0, metavar="DEG", help="Inclination θ in degrees.")
+@click.option("--H", "H", type=float, default=1.5, help="Layer height (ℓ).")
+@click.option("--t-end", type=float, default=1e4, help="Horizon (model time).")
 @click.option("--init", type=click.Choice(("steady", "uniform", "jammed")), default="steady",
-              show_default=True, help="Initial state (docs/evolve.md).")
-@click.option("--H-init", "H_init", type=float, default=None,
+              help="Initial state (docs/evolve.md).")
+@click.option("--H-init", "H_init", type=float,
               help="--init steady: the source layer's height [default: 2 max(H, H_stop)].")
-@click.option("--theta-init", type=float, default=None, metavar="DEG",
+@click.option("--theta-init", type=float, metavar="DEG",
               help="--init steady: the source layer's angle [default: --theta].")
-@click.option("--perturbation", type=float, default=1e-6, show_default=True,
+@click.option("--perturbation", type=float, default=1e-6,
               help="--init jammed: T = perturbation · σ E0 sinh(μζ)/α.")
-@click.option("--lambda-init", "lambda_init", type=float, default=1.0, show_default=True,
-              help="Initial STZ density Λ at every depth.")
-@click.option("--n-out", type=int, default=25, show_default=True, help="Snapshots in evolve.csv.")
-@click.option("--N", "N", type=int, default=256, show_default=True, help="Mesh intervals.")
-@click.option("--mesh", type=click.Choice(("graded", "composite", "uniform")),
-              default="graded", show_default=True, help="Mesh kind.")
+@click.option("--lambda-init", type=float, default=1.0, help="Initial STZ density Λ, every depth.")
+@click.option("--n-out", type=int, default=25, help="Snapshots in evolve.csv.")
+@click.option("--N", "N", type=int, default=256, help="Mesh intervals.")
+@click.option("--mesh", type=click.Choice(("graded", "composite", "uniform")), default="graded",
+              help="Mesh kind.")
 @click.option("--method", type=click.Choice(("BDF", "Radau")), default="BDF",
-              show_default=True, help="Implicit scipy integrator.")
-@click.option("--rtol", type=float, default=1e-7, show_default=True,
+              help="Implicit scipy integrator.")
+@click.option("--rtol", type=float, default=1e-7,
               help="Relative tolerance of the integrator, in [1e-12, 1e-2].")
-@click.option("--space-rtol", type=float, default=1e-2, show_default=True,
-              help="Tolerance on the estimated spatial error at t_end.")
+@click.option("--space-rtol", type=float, default=1e-2, help="Spatial error tolerance at t_end.")
 @_json_option
 @parameter_options
 @out_option

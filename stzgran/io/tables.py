@@ -51,8 +51,7 @@ BUNDLED_TABLES = (
 
 @dataclass(frozen=True)
 class HstopTable:
-    """An H_stop(θ) table of ``source``: angles ``theta_deg`` in (0°, 90°), heights ``hstop`` > 0
-    (the unit of ``hstop_column``), shape (n,); ``bundled_entry``: the bundled table it is."""
+    """H_stop(θ) of ``source``: ``theta_deg`` in (0°, 90°) and ``hstop`` > 0, shape (n,)."""
 
     theta_deg: np.ndarray
     hstop: np.ndarray
@@ -96,8 +95,8 @@ class VelocityTable:
 
 
 def read_columns(path, where: str, columns, min_rows: int = 1) -> tuple[dict, list]:
-    """``(cells, lines)`` of a CSV: each of ``columns`` ((column, option) pairs) as stripped
-    text cells (a missing cell empty) and each data row's line; ``where`` names the file."""
+    """``(cells, lines)``: each of ``columns`` ((column, option) pairs) as stripped text cells
+    (missing: empty) and the data rows' line numbers; ``where`` names the file."""
     path = Path(path)
     if not path.is_file():
         raise InputError(f"{where} not found")
@@ -132,8 +131,7 @@ def read_columns(path, where: str, columns, min_rows: int = 1) -> tuple[dict, li
 
 def numeric_column(cells, col: str, where: str, lines=None, *, angles: bool = False,
                    positive: str | None = None) -> np.ndarray:
-    """Cells of column ``col`` as finite floats, shape (n,), else an InputError naming the first
-    bad cell's line; ``angles``: each in (0°, 90°); ``positive``: each > 0, naming it."""
+    """Cells as finite floats, shape (n,) (``angles``: in (0°, 90°); ``positive``: > 0, named)."""
     values = np.empty(len(cells))
     for i, cell in enumerate(cells):
         at = f"{where}, column {col!r}, row {lines[i] if lines else i + 2}"
@@ -173,8 +171,7 @@ def _bundled_by_file(path: Path) -> BundledTable | None:
 
 
 def resolve_data(source=None) -> tuple:
-    """``(path, bundled entry or None)`` of ``--data``: a bundled table's name (unless a
-    file of that name exists), a CSV path, or None for the default bundled table."""
+    """``(path, bundled entry or None)`` of ``--data``: a bundled name, a CSV path or None."""
     by_name = {t.name: t for t in BUNDLED_TABLES}
     if source is None or (str(source) in by_name and not Path(str(source)).is_file()):
         entry = BUNDLED_TABLES[0] if source is None else by_name[str(source)]
@@ -189,13 +186,10 @@ def resolve_data(source=None) -> tuple:
 
 def load_hstop_table(path=None, theta_col: str = DEFAULT_THETA_COLUMN,
                      hstop_col: str = DEFAULT_HSTOP_COLUMN, min_rows: int = 1) -> HstopTable:
-    """Read and validate an H_stop table from ``path``, a CSV or a bundled table's name
-    (:func:`resolve_data`), columns ``theta_col`` (degrees) and ``hstop_col``, ≥ ``min_rows``."""
+    """Read an H_stop table (:func:`resolve_data`): θ in degrees, H_stop > 0, ≥ ``min_rows``."""
     path, entry = resolve_data(path)
-    where = f"data file {str(path)!r}"
-    cells, lines = read_columns(path, where, ((theta_col, "--theta-col"),
-                                              (hstop_col, "--hstop-col")), min_rows)
-    theta = numeric_column(cells[theta_col], theta_col, where, lines, angles=True)
+    where, theta, cells, lines = _read_table(path, "data", {"theta": theta_col,
+                                                            "hstop": hstop_col}, min_rows)
     hstop = numeric_column(cells[hstop_col], hstop_col, where, lines, positive="H_stop")
     return HstopTable(theta, hstop, str(path), theta_col, hstop_col, entry)
 
@@ -208,8 +202,7 @@ def mark_bundled(table: HstopTable) -> HstopTable:
 
 def as_hstop_table(table, theta_col: str | None = None,
                    hstop_col: str | None = None) -> HstopTable:
-    """An :class:`HstopTable` from an HstopTable, a pandas DataFrame, a CSV path, a bundled
-    table's name or None (the default table); columns default to the bundled tables'."""
+    """An :class:`HstopTable` from itself, a DataFrame, a path, a bundled name or None."""
     theta_col = DEFAULT_THETA_COLUMN if theta_col is None else theta_col
     hstop_col = DEFAULT_HSTOP_COLUMN if hstop_col is None else hstop_col
     if isinstance(table, HstopTable):
@@ -272,20 +265,20 @@ def sanity_warnings(theta_deg, hstop) -> list:
     return out
 
 
-def _read_table(path, kind: str, roles: dict):
-    """θ and H of an outcomes or velocity table, its text cells and line numbers."""
+def _read_table(path, kind: str, roles: dict, min_rows: int = 1):
+    """A table's name in messages, its θ (degrees), text cells and line numbers."""
     where = f"{kind} file {str(path)!r}"
     columns = [(col, f"--{role}-col") for role, col in roles.items()]  # the options naming them
-    cells, lines = read_columns(path, where, columns)
+    cells, lines = read_columns(path, where, columns, min_rows)
     theta = numeric_column(cells[roles["theta"]], roles["theta"], where, lines, angles=True)
-    H = numeric_column(cells[roles["H"]], roles["H"], where, lines, positive="H")
-    return where, theta, H, cells, lines
+    return where, theta, cells, lines
 
 
 def load_outcomes_table(path, theta_col: str, H_col: str, outcome_col: str) -> OutcomesTable:
     """Read an outcomes CSV (θ in degrees, H > 0, outcome flows/stops)."""
     roles = {"theta": theta_col, "H": H_col, "outcome": outcome_col}
-    where, theta, H, cells, lines = _read_table(path, "outcomes", roles)
+    where, theta, cells, lines = _read_table(path, "outcomes", roles)
+    H = numeric_column(cells[H_col], H_col, where, lines, positive="H")
     labels = [cell.lower() for cell in cells[outcome_col]]
     for i, label in enumerate(labels):
         if label not in OUTCOME_LABELS:
@@ -298,6 +291,7 @@ def load_outcomes_table(path, theta_col: str, H_col: str, outcome_col: str) -> O
 def load_velocity_table(path, theta_col: str, H_col: str, u_col: str) -> VelocityTable:
     """Read a velocity CSV (θ in degrees, H > 0, surface velocity u > 0)."""
     roles = {"theta": theta_col, "H": H_col, "u": u_col}
-    where, theta, H, cells, lines = _read_table(path, "velocity", roles)
+    where, theta, cells, lines = _read_table(path, "velocity", roles)
+    H = numeric_column(cells[H_col], H_col, where, lines, positive="H")
     u = numeric_column(cells[u_col], u_col, where, lines, positive="surface velocity u")
     return VelocityTable(theta, H, u, str(path), roles)
