@@ -1,6 +1,5 @@
-"""The Python API: ``Parameters``, ``coulomb_angle``, ``hstop``, ``profile``, ``evolve``, ``fit``
-over the commands' solvers and checks (docs/api.md). Defaults: the paper's parameters; units:
-ρg = 1, angles in degrees, lengths in ℓ's unit."""
+"""The Python API over the commands' solvers and checks (docs/api.md): the paper's parameters
+by default, ρg = 1, angles in degrees, lengths in ℓ's unit."""
 
 from __future__ import annotations
 
@@ -24,12 +23,10 @@ Parameters = STZParameters
 
 def _params(params) -> STZParameters:
     """The paper's parameters for None, a mapping's values over them, or ``params``."""
-    if params is None:
-        return STZParameters()
     if isinstance(params, STZParameters):
         return params
-    if isinstance(params, Mapping):
-        return STZParameters.from_mapping(params)
+    if params is None or isinstance(params, Mapping):
+        return STZParameters.from_mapping(params or {})
     raise InputError(f"params must be a Parameters, a mapping or None, got {params!r}")
 
 
@@ -46,11 +43,11 @@ def coulomb_angle(params=None) -> float:
 
 
 def hstop(theta_deg, params=None, method: str = threshold_methods.DEFAULT_METHOD, **options):
-    """The jamming height H_stop(θ): the thinnest layer that flows at inclination θ.
+    """The jamming height H_stop(θ) at ``theta_deg`` (degrees, float or array) by ``method``.
 
-    ``theta_deg``: degrees, a float or an array; ``method``: a ``stzgran hstop --method`` or
-    ``"exact-bisection"``; ``options``: keywords of :func:`stzgran.solvers.thresholds.hstop_at`.
-    Returns the closed form's float or array (inf at θ ≤ Φ), else an HstopResult per angle.
+    ``method``: a ``stzgran hstop --method`` or ``"exact-bisection"``; ``options``: keywords of
+    :func:`stzgran.solvers.thresholds.hstop_at`. Returns the closed form's float or array (inf
+    at θ ≤ Φ), else an HstopResult per angle.
 
     Examples
     --------
@@ -74,10 +71,9 @@ def hstop(theta_deg, params=None, method: str = threshold_methods.DEFAULT_METHOD
 def profile(theta_deg: float, H: float, params=None, rtol: float | None = None, *,
             N_start: int | None = None, max_N: int | None = None,
             max_iter: int | None = None, method: str = "auto"):
-    """Steady nonlocal profile Δ, T, u of a layer, error-controlled as ``stzgran profile``.
+    """Steady nonlocal profile Δ, T, u of a layer as ``stzgran profile`` (``N_start``: ``--N``).
 
-    The keywords are the options of ``stzgran profile`` (``N_start``: ``--N``). Returns a
-    :class:`stzgran.studies.profile.Profile`; a missed tolerance is returned (``ok`` false).
+    Returns a :class:`stzgran.studies.profile.Profile`, ``ok`` false if it missed ``rtol``.
 
     Examples
     --------
@@ -100,10 +96,7 @@ def evolve(theta_deg: float, H: float, t_end: float, params=None, *, init: str =
            method: str = "BDF", rtol: float | None = None, lambda_init: float = 1.0,
            H_init: float | None = None, theta_init: float | None = None,
            perturbation: float | None = None):
-    """Integrate Δ, Λ, T in time and say whether the layer flows or jams (no spatial estimate).
-
-    The keywords are the options of ``stzgran evolve``; returns a
-    :class:`stzgran.studies.evolve.Evolution`.
+    """Integrate Δ, Λ, T in time as ``stzgran evolve`` (no spatial estimate): an Evolution.
 
     Examples
     --------
@@ -122,7 +115,7 @@ def evolve(theta_deg: float, H: float, t_end: float, params=None, *, init: str =
 def fit(table=None, params=None, *, theta_col: str | None = None,
         hstop_col: str | None = None, sigma=None, fixed: dict | None = None,
         start: dict | None = None, bounds: dict | None = None, d: float | None = None):
-    """Fit the STZ threshold H_stop(θ) to a table, as ``stzgran fit``; a FitStudy.
+    """Fit the STZ threshold H_stop(θ) to a table as ``stzgran fit``: a FitStudy.
 
     ``table``: a DataFrame, a CSV path or a bundled name (default ``"forterre-pouliquen-2003"``);
     ``sigma``: absolute uncertainties of H_stop; ``fixed``, ``start``, ``bounds``: keyed by

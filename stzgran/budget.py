@@ -1,6 +1,5 @@
 """The one wall-time budget (:func:`time_budget`, SIGALRM) and interrupt mechanism
-(:func:`interrupts`) of stzgran. A command's budget and Ctrl-C wait for the end of a file
-being written; the output set is then discarded whole."""
+(:func:`interrupts`): a command's budget and Ctrl-C wait for the end of a file being written."""
 
 from __future__ import annotations
 
@@ -49,17 +48,16 @@ def _arm() -> None:
 def _on_alarm(signum, frame) -> None:
     now = time.monotonic()
     expired = [error for deadline, error in _OPEN if deadline <= now]
-    if not expired:  # rang for a block that has been left
+    if expired:
+        _stop_or_wait(expired[0])  # the outermost expired budget wins
+    else:  # rang for a block that has been left
         _arm()
-        return
-    _stop_or_wait(expired[0])  # the outermost expired budget wins
 
 
 @contextlib.contextmanager
 def time_budget(seconds: float | None, error: type[BaseException] = OverBudget):
-    """Raise ``error`` (:class:`OverBudget`, or :class:`TimeLimitReached` for a command) in
-    the block after ``seconds`` of wall time, repeated until it is left; None, off the main
-    thread or without SIGALRM: unbounded."""
+    """Raise ``error`` (default :class:`OverBudget`) in the block past ``seconds`` of wall time,
+    repeated until it is left; None, off the main thread or without SIGALRM: unbounded."""
     if (seconds is None or not hasattr(signal, "setitimer")
             or threading.current_thread() is not threading.main_thread()):
         yield

@@ -261,8 +261,7 @@ def _parse_range(text):
 def hstop_command(theta_range, quiet, params, out_dir, **options):
     """Jamming phase diagram H_stop(θ): the thinnest layer that still flows.
 
-    Writes hstop.csv, hstop.png and hstop.json (docs/hstop.md). An angle whose error
-    estimate exceeds --rtol is written marked tolerance-not-met: exit 1.
+    Writes hstop.csv, .png, .json; an angle missing --rtol is tolerance-not-met: exit 1.
     """
     from stzgran.studies.hstop import run_hstop, write_hstop
 
@@ -311,9 +310,8 @@ def _heights(text):
 def profile_command(heights, quiet, params, out_dir, **options):
     """Steady profiles Δ, T, u of layers on a plane inclined at θ (Fig. 1 a–c).
 
-    Writes profile.csv, profile.png and profile.json (docs/profile.md). A layer with
-    H ≤ H_stop(θ) is jammed (a warning); a height that misses --rtol is written marked
-    tolerance-not-met: exit 1.
+    Writes profile.csv, .png, .json; H ≤ H_stop(θ) is jammed (a warning), a height missing
+    --rtol is tolerance-not-met: exit 1.
     """
     from stzgran.studies.profile import run_profile, write_profile
 
@@ -349,10 +347,7 @@ def profile_command(heights, quiet, params, out_dir, **options):
 @out_option
 @max_seconds_option(600.0)
 def evolve_command(as_json, params, out_dir, **options):
-    """Integrate Δ, Λ, T in time at every depth and decide whether the layer flows or jams.
-
-    Writes evolve.csv, evolve.png and evolve.json (docs/evolve.md).
-    """
+    """Integrate Δ, Λ, T in time at every depth: does the layer flow or jam (docs/evolve.md)?"""
     from stzgran.studies.evolve import run_evolve, write_evolve
 
     result = run_evolve(params=params, **options, note_progress=note_progress)

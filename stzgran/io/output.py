@@ -1,5 +1,4 @@
-"""Writing a command's results: every CSV's columns, the sidecar and atomic output
-(:class:`OutputSet`): a failed or interrupted command leaves its folder as it was."""
+"""Writing results: every CSV's columns, the sidecar and atomic output (:class:`OutputSet`)."""
 
 import csv
 import io
@@ -35,9 +34,9 @@ STABILITY_COLUMNS = ("set", "gamma", "mu", "ell", "coulomb_angle_deg", "theta_de
                      "cpu_s", "naive_verdict", "naive_outcome", "message")
 
 class OutputSet:
-    """Stage files in a hidden folder of ``out_dir`` and publish them (atomic renames) when the
-    ``with`` block ends normally; an exception (Ctrl-C too) discards them and any new folder.
-    While a set is open a Ctrl-C or time limit waits for the end of the file being written."""
+    """Stage files in a hidden folder of ``out_dir``, publish them (atomic renames) when the
+    ``with`` block ends normally, else discard them and any new folder: a failed or interrupted
+    command leaves the folder as it was (a Ctrl-C waits for the end of the file being written)."""
 
     def __init__(self, out_dir):
         self.out_dir = Path(out_dir)
@@ -99,8 +98,7 @@ class OutputSet:
         budget.raise_deferred()
 
     def commit(self) -> list[Path]:
-        """Publish the staged files, returning their paths; an InputError if a non-file is in
-        the way."""
+        """Publish the staged files, returning their paths (InputError: a non-file in the way)."""
         final = [self.out_dir / name for name in self._staged]
         try:
             umask = os.umask(0)
@@ -138,8 +136,8 @@ def _unwritable(out_dir: Path, exc: OSError) -> InputError:
 
 
 def check_out_dir(path, stem=None) -> Path:
-    """``path`` if it is a writable folder or can be created as one (and, with ``stem``, any
-    ``<stem>.csv/.png/.json`` in it is a regular file), else an InputError saying what to do."""
+    """``path`` if it is or can become a writable folder (with ``stem``: no non-file in the way
+    of ``<stem>.csv/.png/.json``), else an InputError saying what to do."""
     if not str(path).strip():  # Path("") would be the current folder
         raise InputError("--out is empty; give a folder, e.g. --out results")
     path = Path(path)
@@ -185,8 +183,7 @@ def _kind(path: Path) -> str:
 
 
 def csv_text(rows, columns, float_format: str = "%.10g") -> str:
-    """The CSV text of ``rows`` (dicts) under a header of ``columns``: the bytes pandas'
-    ``to_csv(index=False, float_format=...)`` writes, without pandas (NaN an empty cell)."""
+    """CSV text of ``rows`` (dicts) under ``columns``: pandas' ``to_csv(index=False)`` bytes."""
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow(columns)
@@ -216,9 +213,8 @@ def to_json(obj) -> str:
 
 def sidecar(command: str, params, *, method=None, settings=None, status="ok",
             wall_time_s=None, results=None, argv=None) -> dict:
-    """The metadata every command writes next to its results (``<command>.json``): subcommand,
-    full parameter set, method and settings, overall status (a Status word), wall time (s),
-    command-specific results and command line ``argv`` (default: ``sys.argv``)."""
+    """The metadata ``<command>.json`` holds: parameters, method, settings, status (a Status
+    word), wall time (s), ``results`` and the command line ``argv`` (default ``sys.argv``)."""
     from importlib import metadata  # the libraries' versions without importing them
 
     return {
@@ -234,8 +230,7 @@ def sidecar(command: str, params, *, method=None, settings=None, status="ok",
         "status": status,
         "wall_time_s": wall_time_s,
         "environment": {"python": platform.python_version(),
-                        "numpy": metadata.version("numpy"),
-                        "scipy": metadata.version("scipy"),
+                        **{lib: metadata.version(lib) for lib in ("numpy", "scipy")},
                         "platform": platform.platform()},
         "results": results or {},
     }
