@@ -1,5 +1,5 @@
-"""What a run is given: the STZ parameters, the TOML file that sets them and the one check of
-each kind of numerical setting, naming the option as typed (``docs/conventions.md``)."""
+"""What a run is given: the STZ parameters, their TOML file and the one check of each kind of
+setting, naming the option as typed (``docs/conventions.md``)."""
 
 import math
 from dataclasses import asdict, dataclass, fields, replace
@@ -16,6 +16,13 @@ PARAMETER_DOCS = {
     "alpha": "collisional dissipation coefficient α (sets the temperature scale)",
     "eps0": "fabric time scale ε0 (dynamics only)",
 }
+
+
+def check_positive(option: str, value: float) -> float:
+    """``value`` if finite and positive, else an InputError naming ``option`` as typed."""
+    if not (math.isfinite(value) and value > 0):
+        raise InputError(f"{option} must be finite and positive, got {value:g}")
+    return value
 
 
 @dataclass(frozen=True)
@@ -37,9 +44,7 @@ class STZParameters:
                 number = float(value)
             except (TypeError, ValueError):
                 raise InputError(f"parameter {f.name} must be a number, got {value!r}") from None
-            if not math.isfinite(number) or number <= 0.0:
-                raise InputError(f"parameter {f.name} must be finite and positive, got {value!r}")
-            object.__setattr__(self, f.name, number)
+            object.__setattr__(self, f.name, check_positive(f"parameter {f.name}", number))
 
     @classmethod
     def names(cls) -> tuple[str, ...]:
@@ -117,13 +122,6 @@ def resolve_parameters(config=None, overrides=None) -> STZParameters:
     return params.with_(**changes) if changes else params
 
 
-def check_positive(option: str, value: float) -> float:
-    """``value`` if finite and positive, else an InputError naming ``option`` as typed."""
-    if not (math.isfinite(value) and value > 0):
-        raise InputError(f"{option} must be finite and positive, got {value:g}")
-    return value
-
-
 #: Range of a relative tolerance: below, rounding decides the error; above, it locates nothing.
 MIN_RTOL = 1e-12
 MAX_RTOL = 0.1
@@ -131,9 +129,8 @@ MAX_RTOL = 0.1
 
 def check_rtol(rtol, name: str = "rtol", minimum: float = MIN_RTOL,
                maximum: float = MAX_RTOL) -> float:
-    """The one validator of a relative tolerance: ``rtol`` (a bool refused) as a float in
-    [minimum, maximum] (a method that cannot reach ``MIN_RTOL`` passes its floor), else an
-    InputError naming it ``name`` (``"rtol"``, ``"--rtol"``)."""
+    """The one validator of a relative tolerance: ``rtol`` (not a bool) as a float in [minimum,
+    maximum] (a method's own floor, if higher), else an InputError naming it ``name``."""
     try:
         if isinstance(rtol, bool):
             raise TypeError(rtol)

@@ -129,17 +129,15 @@ def parameter_options(func):
     """Add ``--config`` and the per-parameter overrides; pass ``params`` to the command."""
     from stzgran.parameters import PARAMETER_DOCS, USABLE_RANGE
 
-    names = tuple(PARAMETER_DOCS)
-
     @functools.wraps(func)
     def wrapper(*args, config, **kwargs):
         from stzgran.parameters import check_usable, resolve_parameters
 
-        params = resolve_parameters(config, {name: kwargs.pop(name) for name in names})
+        params = resolve_parameters(config, {name: kwargs.pop(name) for name in PARAMETER_DOCS})
         check_usable(params, source="" if config is None else f"from {config}")
         return func(*args, params=params, **kwargs)
 
-    for name in reversed(names):
+    for name in reversed(PARAMETER_DOCS):
         wrapper = click.option(
             f"--{name}", name, type=float, callback=_positive_float,
             help=f"Override {PARAMETER_DOCS[name]}; usable {USABLE_RANGE[0]:g} … "

@@ -64,7 +64,7 @@ class OutputSet:
             try:
                 missing = [p for p in (self.out_dir, *self.out_dir.parents) if not p.exists()]
                 self.out_dir.mkdir(parents=True, exist_ok=True)
-                self._created = missing[::-1]
+                self._created = missing  # deepest first: the order to remove them
                 self._staging = Path(tempfile.mkdtemp(prefix=".stzgran-staging-",
                                                       dir=self.out_dir))
             except OSError as exc:  # __exit__ removes what was created
@@ -101,13 +101,10 @@ class OutputSet:
         """Publish the staged files, returning their paths (InputError: a non-file in the way)."""
         final = [self.out_dir / name for name in self._staged]
         try:
-            umask = os.umask(0)
-            os.umask(umask)
-            for src, dest in zip(self._staged.values(), final):
+            for dest in final:
                 if dest.exists() and not dest.is_file():
                     raise InputError(f"--out {str(self.out_dir)!r}: {str(dest)!r} is in the "
                                      "way, not a file; remove it or choose another folder")
-                os.chmod(src, 0o666 & ~umask)  # tempfile's files are 0600
             for src, dest in zip(self._staged.values(), final):
                 os.replace(src, dest)
             if final:
@@ -122,7 +119,7 @@ class OutputSet:
         staging, self._staging, self._staged = self._staging, None, {}
         if staging is not None:
             shutil.rmtree(staging, ignore_errors=True)
-        for folder in reversed(self._created):
+        for folder in self._created:
             try:
                 folder.rmdir()
             except OSError:
@@ -157,13 +154,11 @@ def check_out_dir(path, stem=None) -> Path:
                              "so the output folder cannot be created there; choose another")
         # A probe file covers permissions, read-only and pseudo file systems, also for root.
         try:
-            fd, probe = tempfile.mkstemp(prefix=".stzgran-probe-", dir=ancestor)
+            tempfile.TemporaryFile(prefix=".stzgran-probe-", dir=ancestor).close()
         except OSError as exc:
             verb = "write in" if ancestor == path else "create a folder in"
             raise InputError(f"{where}: cannot {verb} {str(ancestor)!r} "
                              f"({exc.strerror or exc}); choose a writable folder") from None
-        os.close(fd)
-        os.unlink(probe)
         for ext in (".csv", ".png", ".json") if stem is not None and ancestor == path else ():
             dest = path / f"{stem}{ext}"
             if dest.exists() and not dest.is_file():
