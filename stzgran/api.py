@@ -1,5 +1,5 @@
-"""The Python API over the commands' solvers and checks (docs/api.md): the paper's parameters
-by default, ρg = 1, angles in degrees, lengths in ℓ's unit."""
+"""The Python API over the commands' solvers and checks (docs/api.md: examples, run as tests):
+the paper's parameters by default, ρg = 1, angles in degrees, lengths in ℓ's unit."""
 
 from __future__ import annotations
 
@@ -31,14 +31,7 @@ def _params(params) -> STZParameters:
 
 
 def coulomb_angle(params=None) -> float:
-    """Coulomb yield angle Φ (degrees), the root of tanh(μ tan Φ) = 1/(γ tan Φ).
-
-    Examples
-    --------
-    >>> from stzgran import coulomb_angle
-    >>> round(coulomb_angle(), 4), round(coulomb_angle({"gamma": 5.0}), 3)
-    (17.7945, 25.035)
-    """
+    """Coulomb yield angle Φ (degrees), the root of tanh(μ tan Φ) = 1/(γ tan Φ)."""
     return float(model.coulomb_angle(_params(params)))
 
 
@@ -48,15 +41,6 @@ def hstop(theta_deg, params=None, method: str = threshold_methods.DEFAULT_METHOD
     ``method``: a ``stzgran hstop --method`` or ``"exact-bisection"``; ``options``: keywords of
     :func:`stzgran.solvers.thresholds.hstop_at`. Returns the closed form's float or array (inf
     at θ ≤ Φ), else an HstopResult per angle.
-
-    Examples
-    --------
-    >>> from stzgran import hstop
-    >>> round(hstop(24.0), 4), hstop(15.0)
-    (1.7409, inf)
-    >>> r = hstop(24.0, method="linear", rtol=1e-6)
-    >>> r.ok, round(r.hstop, 4)
-    (True, 1.7409)
     """
     p = _params(params)
     if method == "exact":
@@ -74,17 +58,6 @@ def profile(theta_deg: float, H: float, params=None, rtol: float | None = None, 
     """Steady nonlocal profile Δ, T, u of a layer as ``stzgran profile`` (``N_start``: ``--N``).
 
     Returns a :class:`stzgran.studies.profile.Profile`, ``ok`` false if it missed ``rtol``.
-
-    Examples
-    --------
-    >>> from stzgran import profile
-    >>> p = profile(24.0, 5.0)
-    >>> print(p.status, p.ok, p.scheme)
-    converged True spectral
-    >>> round(float(p.u[-1]), 5), round(float(p.T[0]), 5)
-    (0.56789, 0.19805)
-    >>> print(profile(24.0, 1.5).status)
-    jammed
     """
     p, theta = _params(params), float(theta_deg)
     rtol, N, max_N, max_iter = check_settings(theta, p, rtol, N_start, max_N, max_iter)
@@ -96,15 +69,7 @@ def evolve(theta_deg: float, H: float, t_end: float, params=None, *, init: str =
            method: str = "BDF", rtol: float | None = None, lambda_init: float = 1.0,
            H_init: float | None = None, theta_init: float | None = None,
            perturbation: float | None = None):
-    """Integrate Δ, Λ, T in time as ``stzgran evolve`` (no spatial estimate): an Evolution.
-
-    Examples
-    --------
-    >>> from stzgran import evolve
-    >>> run = evolve(24.0, 3.0, 1e3, N=64)
-    >>> run.verdict, run.ok, round(run.surface_velocity, 4)
-    ('flowing', True, 0.1406)
-    """
+    """Integrate Δ, Λ, T in time as ``stzgran evolve`` (no spatial estimate): an Evolution."""
     given = {"N": N, "rtol": rtol, "perturbation": perturbation}
     return run_evolve(theta_deg, H, _params(params), t_end=t_end, init=init, H_init=H_init,
                       theta_init=theta_init, lambda_init=lambda_init, n_out=n_out, mesh=mesh,
@@ -120,14 +85,6 @@ def fit(table=None, params=None, *, theta_col: str | None = None,
     ``table``: a DataFrame, a CSV path or a bundled name (default ``"forterre-pouliquen-2003"``);
     ``sigma``: absolute uncertainties of H_stop; ``fixed``, ``start``, ``bounds``: keyed by
     ``phi`` (degrees), ``ell``, ``mu``; ``d``: the bead diameter in the table's length unit.
-
-    Examples
-    --------
-    >>> from stzgran import fit
-    >>> study = fit()
-    >>> rep = study.stz.report
-    >>> round(rep.coulomb_angle_deg, 2), round(rep.ell, 2), round(study.stz.rms, 3)
-    (21.41, 1.18, 0.22)
     """
     from stzgran.io import tables
     from stzgran.studies.fit import run_fit_study

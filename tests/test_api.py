@@ -1,7 +1,6 @@
-"""The top-level Python API (stzgran.api): its doctests, its lazy import, its agreement
-with the machinery it wraps."""
+"""The top-level Python API (stzgran.api): its examples in docs/api.md, its lazy import,
+its agreement with the machinery it wraps."""
 
-import doctest
 import math
 import subprocess
 import sys
@@ -20,12 +19,14 @@ def _run(code):
     return out.stdout.strip()
 
 
-def test_doctests_of_the_api():
-    import stzgran.api
+def test_every_api_name_has_a_tested_example_in_the_docs():
+    """The API's examples live in docs/api.md, run by tests/test_docs.py."""
+    import stzgran
 
-    failed, attempted = doctest.testmod(stzgran.api, report=True)[:2]
-    assert attempted >= 10
-    assert failed == 0
+    text = (ROOT / "docs" / "api.md").read_text(encoding="utf-8")
+    examples = [line for line in text.splitlines() if line.startswith(">>> ")]
+    for name in stzgran.API_NAMES:
+        assert any(f"{name}(" in line for line in examples), name
 
 
 def test_import_stzgran_loads_nothing_heavy():
