@@ -221,11 +221,10 @@ def as_hstop_table(table, theta_col: str | None = None,
 
 def check_file_size(path) -> None:
     """Refuse a data file larger than :data:`MAX_TABLE_BYTES`, naming its size."""
-    p = Path(path) if path is not None else None
-    if p is not None and p.is_file() and p.stat().st_size > MAX_TABLE_BYTES:
-        raise InputError(f"data file {str(p)!r} is {p.stat().st_size / 1e6:.1f} MB; "
-                         f"stzgran fit reads tables up to {MAX_TABLE_BYTES / 1e6:g} MB "
-                         f"({MAX_TABLE_ROWS} rows): thin or bin the table first")
+    size = Path(path).stat().st_size if path is not None and Path(path).is_file() else 0
+    if size > MAX_TABLE_BYTES:
+        raise InputError(f"data file {str(path)!r} is {size / 1e6:.1f} MB; stzgran fit reads up "
+                         f"to {MAX_TABLE_BYTES / 1e6:g} MB: thin or bin the table first")
 
 
 def check_rows(n: int, source) -> None:
