@@ -102,9 +102,7 @@ class SolverError(RuntimeError):
         self.residual = residual
 
     def __str__(self):
-        details = [f"status={self.status}"]
-        if self.iterations is not None:
-            details.append(f"iterations={self.iterations}")
-        if self.residual is not None:
-            details.append(f"residual={self.residual:.3g}")
-        return f"{super().__str__()} ({', '.join(details)})"
+        residual = None if self.residual is None else f"{self.residual:.3g}"
+        details = {"status": self.status, "iterations": self.iterations, "residual": residual}
+        shown = ", ".join(f"{key}={value}" for key, value in details.items() if value is not None)
+        return f"{super().__str__()} ({shown})"

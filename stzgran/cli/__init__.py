@@ -30,24 +30,6 @@ def _one_line(text) -> str:
     return "; ".join(line.strip() for line in str(text).splitlines() if line.strip())
 
 
-def _stop_message(exc: BaseException):
-    """``(message, exit status)`` of an interrupt or spent budget in ``exc``'s causes, else None."""
-    seen = set()
-    while exc is not None and id(exc) not in seen:
-        seen.add(id(exc))
-        if isinstance(exc, (budget.Interrupted, KeyboardInterrupt, click.Abort)):
-            return "interrupted (Ctrl-C); no files written", EXIT_INTERRUPTED
-        if isinstance(exc, budget.TimeLimitReached):
-            reached = ""
-            with contextlib.suppress(Exception):  # a progress note must never hide the limit
-                reached = "" if _RUN["reached"] is None else ": " + _RUN["reached"]()
-            return (f"time limit of --max-seconds {_RUN['seconds']:g} reached (status "
-                    f"time-budget){reached}; no files written; raise --max-seconds or ask for "
-                    "less", EXIT_FAILURE)
-        exc = exc.__cause__ or exc.__context__
-    return None
-
-
 def _error_message(exc: BaseException):
     """The ``Error:`` line's text and the exit status for an exception a command raised."""
     if isinstance(exc, click.ClickException):
@@ -59,12 +41,24 @@ def _error_message(exc: BaseException):
         return _one_line(exc), EXIT_BAD_INPUT
     if isinstance(exc, SolverError):
         return f"solver failed: {_one_line(exc)}", EXIT_FAILURE
-    stop = _stop_message(exc)
-    if stop is None and os.environ.get(DEBUG_VARIABLE):
+    cause, seen = exc, set()  # an interrupt or spent budget among the causes is the reason
+    while cause is not None and id(cause) not in seen:
+        seen.add(id(cause))
+        if isinstance(cause, (budget.Interrupted, KeyboardInterrupt, click.Abort)):
+            return "interrupted (Ctrl-C); no files written", EXIT_INTERRUPTED
+        if isinstance(cause, budget.TimeLimitReached):
+            reached = ""
+            with contextlib.suppress(Exception):  # a progress note must never hide the limit
+                reached = "" if _RUN["reached"] is None else ": " + _RUN["reached"]()
+            return (f"time limit of --max-seconds {_RUN['seconds']:g} reached (status "
+                    f"time-budget){reached}; no files written; raise --max-seconds or ask for "
+                    "less", EXIT_FAILURE)
+        cause = cause.__cause__ or cause.__context__
+    if os.environ.get(DEBUG_VARIABLE):
         raise exc
-    return stop or (f"internal error {type(exc).__name__}: {_one_line(exc)[:300]}; a bug in "
-                    f"stzgran: please report it with the command line ({DEBUG_VARIABLE}=1 "
-                    "shows where)", EXIT_FAILURE)
+    return (f"internal error {type(exc).__name__}: {_one_line(exc)[:300]}; a bug in stzgran: "
+            f"please report it with the command line ({DEBUG_VARIABLE}=1 shows where)",
+            EXIT_FAILURE)
 
 
 class StzgranGroup(click.Group):
