@@ -85,8 +85,7 @@ def coulomb_angle(params: STZParameters) -> float:
 
 @functools.lru_cache(maxsize=1024)
 def kernel_principal_eigenvalue(H: float, ell: float) -> float:
-    """Principal eigenvalue κ1 = 1/(1 + k²ℓ²) of the kernel K_ℓ on [0, H], x = kH/2 the root in
-    (0, π/2) of x tan x = H/(2ℓ); cached, as the solvers ask for it repeatedly."""
+    """κ1 = 1/(1 + k²ℓ²) of the kernel K_ℓ on [0, H], x = kH/2 ∈ (0, π/2) with x tan x = H/(2ℓ)."""
     from scipy.optimize import brentq
 
     beta = float(H) / (2.0 * float(ell))

@@ -9,8 +9,7 @@ from stzgran.status import InputError
 
 
 def loglog_slope(x, y, *, magnitude: bool = False) -> float:
-    """Least-squares slope b of ln y against ln x (y ∝ x^b, ``magnitude``: ln|y|) over the points
-    with x > 0 and y finite and > 0, shape (n,); NaN with fewer than 2 of them."""
+    """Slope of ln y on ln x over x > 0 and finite y > 0 (``magnitude``: |y|); NaN if < 2."""
     x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
     y = np.abs(y) if magnitude else y
     with np.errstate(invalid="ignore"):
@@ -37,8 +36,7 @@ def _check_pair(x, y, what: str):
 
 
 def power_law_fit(x, y) -> PowerLawFit:
-    """Fit y = a x^b by least squares on the logarithms, x and y of shape (n,): x > 0 not all
-    equal; y ≤ 0 gives NaN results, not an error."""
+    """Fit y = a x^b on the logarithms, shape (n,): x > 0 not all equal (y ≤ 0: NaN results)."""
     x, y = _check_pair(x, y, "power-law")
     if np.any(x <= 0):
         raise InputError("a power-law fit needs positive abscissae")

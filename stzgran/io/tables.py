@@ -95,8 +95,7 @@ class VelocityTable:
 
 
 def read_columns(path, where: str, columns, min_rows: int = 1) -> tuple[dict, list]:
-    """``(cells, lines)``: each of ``columns`` ((column, option) pairs) as stripped text cells
-    (missing: empty) and the data rows' line numbers; ``where`` names the file."""
+    """``(cells, lines)``: text cells of ``columns`` ((column, option) pairs), rows' lines."""
     path = Path(path)
     if not path.is_file():
         raise InputError(f"{where} not found")
@@ -196,8 +195,7 @@ def load_hstop_table(path=None, theta_col: str = DEFAULT_THETA_COLUMN,
 
 def mark_bundled(table: HstopTable) -> HstopTable:
     """The table, marked bundled when read by path from the package's own data folder."""
-    entry = None if table.bundled else _bundled_by_file(Path(table.source))
-    return replace(table, bundled_entry=entry) if entry is not None else table
+    return replace(table, bundled_entry=table.bundled_entry or _bundled_by_file(table.source))
 
 
 def as_hstop_table(table, theta_col: str | None = None,
