@@ -155,11 +155,8 @@ def out_option(func=None, *, default="results",
     return option(func) if func is not None else option
 
 
-def quiet_option(func):
-    """Add ``--quiet`` (no progress bar)."""
-    return click.option("--quiet", is_flag=True, help="No progress bar.")(func)
-
-
+#: ``--quiet`` (no progress bar) and ``--json``, as decorators.
+quiet_option = click.option("--quiet", is_flag=True, help="No progress bar.")
 _json_option = click.option("--json", "as_json", is_flag=True, help="Print the results as JSON.")
 
 
