@@ -196,9 +196,8 @@ def jsonable(obj):
         return [jsonable(v) for v in obj]
     if hasattr(obj, "tolist"):
         return jsonable(obj.tolist())
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return "nan" if math.isnan(obj) else ("inf" if obj > 0 else "-inf")
-    return str(obj) if isinstance(obj, Path) else obj
+    finite = not isinstance(obj, float) or math.isfinite(obj)
+    return str(obj) if isinstance(obj, Path) or not finite else obj  # nan, inf, -inf
 
 
 def to_json(obj) -> str:
