@@ -23,8 +23,7 @@ class Interrupted(BaseException):
 
 #: Open budgets [deadline, error], outermost first.
 _OPEN: list = []
-#: The previous SIGALRM handler; the BaseException deferred while a file is written; how many
-#: output sets are open (:class:`stzgran.io.output.OutputSet`).
+#: SIGALRM's previous handler, the BaseException deferred while a file is written, open OutputSets.
 _STATE = {"previous": None, "deferred": None, "staging": 0}
 
 
