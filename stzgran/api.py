@@ -1,6 +1,5 @@
-"""The Python API: ``Parameters``, ``coulomb_angle``, ``hstop``, ``profile``, ``evolve``, ``fit``
-over the commands' solvers and checks (docs/api.md). Defaults: the paper's parameters; units:
-ρg = 1, angles in degrees, lengths in ℓ's unit."""
+"""The Python API over the commands' solvers and checks (docs/api.md: examples, run as tests):
+the paper's parameters by default, ρg = 1, angles in degrees, lengths in ℓ's unit."""
 
 from __future__ import annotations
 
@@ -24,49 +23,30 @@ Parameters = STZParameters
 
 def _params(params) -> STZParameters:
     """The paper's parameters for None, a mapping's values over them, or ``params``."""
-    if params is None:
-        return STZParameters()
     if isinstance(params, STZParameters):
         return params
-    if isinstance(params, Mapping):
-        return STZParameters.from_mapping(params)
+    if params is None or isinstance(params, Mapping):
+        return STZParameters.from_mapping(params or {})
     raise InputError(f"params must be a Parameters, a mapping or None, got {params!r}")
 
 
 def coulomb_angle(params=None) -> float:
-    """Coulomb yield angle Φ (degrees), the root of tanh(μ tan Φ) = 1/(γ tan Φ).
-
-    Examples
-    --------
-    >>> from stzgran import coulomb_angle
-    >>> round(coulomb_angle(), 4), round(coulomb_angle({"gamma": 5.0}), 3)
-    (17.7945, 25.035)
-    """
+    """Coulomb yield angle Φ (degrees), the root of tanh(μ tan Φ) = 1/(γ tan Φ)."""
     return float(model.coulomb_angle(_params(params)))
 
 
 def hstop(theta_deg, params=None, method: str = threshold_methods.DEFAULT_METHOD, **options):
-    """The jamming height H_stop(θ): the thinnest layer that flows at inclination θ.
+    """The jamming height H_stop(θ) at ``theta_deg`` (degrees, float or array) by ``method``.
 
-    ``theta_deg``: degrees, a float or an array; ``method``: a ``stzgran hstop --method`` or
-    ``"exact-bisection"``; ``options``: keywords of :func:`stzgran.solvers.thresholds.hstop_at`.
-    Returns the closed form's float or array (inf at θ ≤ Φ), else an HstopResult per angle.
-
-    Examples
-    --------
-    >>> from stzgran import hstop
-    >>> round(hstop(24.0), 4), hstop(15.0)
-    (1.7409, inf)
-    >>> r = hstop(24.0, method="linear", rtol=1e-6)
-    >>> r.ok, round(r.hstop, 4)
-    (True, 1.7409)
+    ``method``: a ``stzgran hstop --method`` or ``"exact-bisection"``; ``options``: keywords of
+    :func:`stzgran.solvers.thresholds.hstop_at`. Returns the closed form's float or array (inf
+    at θ ≤ Φ), else an HstopResult per angle.
     """
     p = _params(params)
     if method == "exact":
         if options:
             raise InputError(f"the exact method takes no options, got {sorted(options)}")
-        value = model.hstop_exact(model.check_angle(theta_deg), p)
-        return float(value) if np.ndim(theta_deg) == 0 else np.asarray(value, dtype=float)
+        return model.hstop_exact(theta_deg, p)
     if np.ndim(theta_deg) == 0:
         return thresholds.hstop_at(float(theta_deg), p, method, **options)
     return thresholds.hstop_sweep(theta_deg, p, method, **options)
@@ -75,21 +55,9 @@ def hstop(theta_deg, params=None, method: str = threshold_methods.DEFAULT_METHOD
 def profile(theta_deg: float, H: float, params=None, rtol: float | None = None, *,
             N_start: int | None = None, max_N: int | None = None,
             max_iter: int | None = None, method: str = "auto"):
-    """Steady nonlocal profile Δ, T, u of a layer, error-controlled as ``stzgran profile``.
+    """Steady nonlocal profile Δ, T, u of a layer as ``stzgran profile`` (``N_start``: ``--N``).
 
-    The keywords are the options of ``stzgran profile`` (``N_start``: ``--N``). Returns a
-    :class:`stzgran.studies.profile.Profile`; a missed tolerance is returned (``ok`` false).
-
-    Examples
-    --------
-    >>> from stzgran import profile
-    >>> p = profile(24.0, 5.0)
-    >>> print(p.status, p.ok, p.scheme)
-    converged True spectral
-    >>> round(float(p.u[-1]), 5), round(float(p.T[0]), 5)
-    (0.56789, 0.19805)
-    >>> print(profile(24.0, 1.5).status)
-    jammed
+    Returns a :class:`stzgran.studies.profile.Profile`, ``ok`` false if it missed ``rtol``.
     """
     p, theta = _params(params), float(theta_deg)
     rtol, N, max_N, max_iter = check_settings(theta, p, rtol, N_start, max_N, max_iter)
@@ -101,18 +69,7 @@ def evolve(theta_deg: float, H: float, t_end: float, params=None, *, init: str =
            method: str = "BDF", rtol: float | None = None, lambda_init: float = 1.0,
            H_init: float | None = None, theta_init: float | None = None,
            perturbation: float | None = None):
-    """Integrate Δ, Λ, T in time and say whether the layer flows or jams (no spatial estimate).
-
-    The keywords are the options of ``stzgran evolve``; returns a
-    :class:`stzgran.studies.evolve.Evolution`.
-
-    Examples
-    --------
-    >>> from stzgran import evolve
-    >>> run = evolve(24.0, 3.0, 1e3, N=64)
-    >>> run.verdict, run.ok, round(run.surface_velocity, 4)
-    ('flowing', True, 0.1406)
-    """
+    """Integrate Δ, Λ, T in time as ``stzgran evolve`` (no spatial estimate): an Evolution."""
     given = {"N": N, "rtol": rtol, "perturbation": perturbation}
     return run_evolve(theta_deg, H, _params(params), t_end=t_end, init=init, H_init=H_init,
                       theta_init=theta_init, lambda_init=lambda_init, n_out=n_out, mesh=mesh,
@@ -123,19 +80,11 @@ def evolve(theta_deg: float, H: float, t_end: float, params=None, *, init: str =
 def fit(table=None, params=None, *, theta_col: str | None = None,
         hstop_col: str | None = None, sigma=None, fixed: dict | None = None,
         start: dict | None = None, bounds: dict | None = None, d: float | None = None):
-    """Fit the STZ threshold H_stop(θ) to a table, as ``stzgran fit``; a FitStudy.
+    """Fit the STZ threshold H_stop(θ) to a table as ``stzgran fit``: a FitStudy.
 
     ``table``: a DataFrame, a CSV path or a bundled name (default ``"forterre-pouliquen-2003"``);
     ``sigma``: absolute uncertainties of H_stop; ``fixed``, ``start``, ``bounds``: keyed by
     ``phi`` (degrees), ``ell``, ``mu``; ``d``: the bead diameter in the table's length unit.
-
-    Examples
-    --------
-    >>> from stzgran import fit
-    >>> study = fit()
-    >>> rep = study.stz.report
-    >>> round(rep.coulomb_angle_deg, 2), round(rep.ell, 2), round(study.stz.rms, 3)
-    (21.41, 1.18, 0.22)
     """
     from stzgran.io import tables
     from stzgran.studies.fit import run_fit_study

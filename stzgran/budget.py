@@ -1,6 +1,5 @@
 """The one wall-time budget (:func:`time_budget`, SIGALRM) and interrupt mechanism
-(:func:`interrupts`) of stzgran. A command's budget and Ctrl-C wait for the end of a file
-being written; the output set is then discarded whole."""
+(:func:`interrupts`): a command's budget and Ctrl-C wait for the end of a file being written."""
 
 from __future__ import annotations
 
@@ -24,14 +23,13 @@ class Interrupted(BaseException):
 
 #: Open budgets [deadline, error], outermost first.
 _OPEN: list = []
-#: The previous SIGALRM handler; the BaseException deferred while a file is written; the
-#: probe whether one is.
-_STATE = {"previous": None, "deferred": None, "committing": lambda: False}
+#: SIGALRM's previous handler, the BaseException deferred while a file is written, open OutputSets.
+_STATE = {"previous": None, "deferred": None, "staging": 0}
 
 
 def _stop_or_wait(error) -> None:
     """Raise ``error`` now, or (a BaseException while a file is written) at its end."""
-    if not issubclass(error, Exception) and _STATE["committing"]():
+    if not issubclass(error, Exception) and _STATE["staging"] > 0:
         _STATE["deferred"] = _STATE["deferred"] or error
         return
     raise error()
@@ -49,17 +47,16 @@ def _arm() -> None:
 def _on_alarm(signum, frame) -> None:
     now = time.monotonic()
     expired = [error for deadline, error in _OPEN if deadline <= now]
-    if not expired:  # rang for a block that has been left
+    if expired:
+        _stop_or_wait(expired[0])  # the outermost expired budget wins
+    else:  # rang for a block that has been left
         _arm()
-        return
-    _stop_or_wait(expired[0])  # the outermost expired budget wins
 
 
 @contextlib.contextmanager
 def time_budget(seconds: float | None, error: type[BaseException] = OverBudget):
-    """Raise ``error`` (:class:`OverBudget`, or :class:`TimeLimitReached` for a command) in
-    the block after ``seconds`` of wall time, repeated until it is left; None, off the main
-    thread or without SIGALRM: unbounded."""
+    """Raise ``error`` (default :class:`OverBudget`) in the block past ``seconds`` of wall time,
+    repeated until it is left; None, off the main thread or without SIGALRM: unbounded."""
     if (seconds is None or not hasattr(signal, "setitimer")
             or threading.current_thread() is not threading.main_thread()):
         yield
@@ -77,6 +74,11 @@ def time_budget(seconds: float | None, error: type[BaseException] = OverBudget):
         _arm()
         if not _OPEN:
             signal.signal(signal.SIGALRM, _STATE["previous"])
+
+
+def staging(delta: int) -> None:
+    """Count an output set opened (+1) or closed (−1): meanwhile an interrupt waits for the file."""
+    _STATE["staging"] += delta
 
 
 def raise_deferred() -> None:
@@ -97,17 +99,12 @@ def interrupts():
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    from stzgran.io.output import before_publish, committing
-
-    _STATE["committing"], _STATE["deferred"] = committing, None
-    before_publish(raise_deferred)
+    _STATE["deferred"] = None
     previous = signal.signal(signal.SIGINT, lambda signum, frame: _stop_or_wait(Interrupted))
     try:
         yield
     finally:
         signal.signal(signal.SIGINT, previous)
-        before_publish(lambda: None)
-        _STATE["committing"] = lambda: False
 
 
 class Timer:

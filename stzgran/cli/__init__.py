@@ -30,24 +30,35 @@ def _one_line(text) -> str:
     return "; ".join(line.strip() for line in str(text).splitlines() if line.strip())
 
 
-def _report_stop(exc: BaseException):
-    """Report an interrupt or spent budget in ``exc``'s causes: the exit status, else None."""
-    seen = set()
-    while exc is not None and id(exc) not in seen:
-        seen.add(id(exc))
-        if isinstance(exc, (budget.Interrupted, KeyboardInterrupt, click.Abort)):
-            click.echo("Error: interrupted (Ctrl-C); no files written", err=True)
-            return EXIT_INTERRUPTED
-        if isinstance(exc, budget.TimeLimitReached):
+def _error_message(exc: BaseException):
+    """The ``Error:`` line's text and the exit status for an exception a command raised."""
+    if isinstance(exc, click.ClickException):
+        hint = ""
+        if isinstance(exc, click.UsageError) and exc.ctx is not None:
+            hint = f" (see {exc.ctx.command_path} --help)"
+        return _one_line(exc.format_message()) + hint, exc.exit_code
+    if isinstance(exc, InputError):
+        return _one_line(exc), EXIT_BAD_INPUT
+    if isinstance(exc, SolverError):
+        return f"solver failed: {_one_line(exc)}", EXIT_FAILURE
+    cause, seen = exc, set()  # an interrupt or spent budget among the causes is the reason
+    while cause is not None and id(cause) not in seen:
+        seen.add(id(cause))
+        if isinstance(cause, (budget.Interrupted, KeyboardInterrupt, click.Abort)):
+            return "interrupted (Ctrl-C); no files written", EXIT_INTERRUPTED
+        if isinstance(cause, budget.TimeLimitReached):
             reached = ""
             with contextlib.suppress(Exception):  # a progress note must never hide the limit
                 reached = "" if _RUN["reached"] is None else ": " + _RUN["reached"]()
-            click.echo(f"Error: time limit of --max-seconds {_RUN['seconds']:g} reached "
-                       f"(status time-budget){reached}; no files written; raise "
-                       "--max-seconds or ask for less", err=True)
-            return EXIT_FAILURE
-        exc = exc.__cause__ or exc.__context__
-    return None
+            return (f"time limit of --max-seconds {_RUN['seconds']:g} reached (status "
+                    f"time-budget){reached}; no files written; raise --max-seconds or ask for "
+                    "less", EXIT_FAILURE)
+        cause = cause.__cause__ or cause.__context__
+    if os.environ.get(DEBUG_VARIABLE):
+        raise exc
+    return (f"internal error {type(exc).__name__}: {_one_line(exc)[:300]}; a bug in stzgran: "
+            f"please report it with the command line ({DEBUG_VARIABLE}=1 shows where)",
+            EXIT_FAILURE)
 
 
 class StzgranGroup(click.Group):
@@ -58,7 +69,6 @@ class StzgranGroup(click.Group):
         if not standalone_mode:
             return super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
         _RUN.update(seconds=None, reached=None)
-        code = 0
         with budget.interrupts():
             try:
                 rv = super().main(args, prog_name, complete_var, standalone_mode=False,
@@ -70,28 +80,10 @@ class StzgranGroup(click.Group):
                     click.echo("Error: interrupted while the outputs were renamed into "
                                "place; they are complete", err=True)
                     code = EXIT_INTERRUPTED
-            except click.ClickException as exc:
-                hint = ""
-                if isinstance(exc, click.UsageError) and exc.ctx is not None:
-                    hint = f" (see {exc.ctx.command_path} --help)"
-                click.echo(f"Error: {_one_line(exc.format_message())}{hint}", err=True)
-                code = exc.exit_code
-            except InputError as exc:
-                click.echo(f"Error: {_one_line(exc)}", err=True)
-                code = EXIT_BAD_INPUT
-            except SolverError as exc:
-                click.echo(f"Error: solver failed: {_one_line(exc)}", err=True)
-                code = EXIT_FAILURE
             except (KeyboardInterrupt, budget.Interrupted, budget.TimeLimitReached,
                     Exception) as exc:
-                code = _report_stop(exc)
-                if code is None:
-                    if os.environ.get(DEBUG_VARIABLE):
-                        raise
-                    click.echo(f"Error: internal error {type(exc).__name__}: "
-                               f"{_one_line(exc)[:300]}; a bug in stzgran: please report it "
-                               f"with the command line ({DEBUG_VARIABLE}=1 shows where)", err=True)
-                    code = EXIT_FAILURE
+                message, code = _error_message(exc)
+                click.echo(f"Error: {message}", err=True)
         sys.exit(code)
 
 
@@ -112,7 +104,7 @@ def max_seconds_option(default: float):
                 return func(*args, **kwargs)
 
         return click.option(
-            "--max-seconds", "max_seconds", type=float, default=default, show_default=True,
+            "--max-seconds", "max_seconds", type=float, default=default,
             callback=_positive_float, metavar="S",
             help="Wall-time budget: past it the command stops and writes no file.")(wrapper)
 
@@ -131,22 +123,20 @@ def parameter_options(func):
     """Add ``--config`` and the per-parameter overrides; pass ``params`` to the command."""
     from stzgran.parameters import PARAMETER_DOCS, USABLE_RANGE
 
-    names = ("gamma", "mu", "ell", "E0", "alpha", "eps0")
-
     @functools.wraps(func)
     def wrapper(*args, config, **kwargs):
         from stzgran.parameters import check_usable, resolve_parameters
 
-        params = resolve_parameters(config, {name: kwargs.pop(name) for name in names})
+        params = resolve_parameters(config, {name: kwargs.pop(name) for name in PARAMETER_DOCS})
         check_usable(params, source="" if config is None else f"from {config}")
         return func(*args, params=params, **kwargs)
 
-    for name in reversed(names):
+    for name in reversed(PARAMETER_DOCS):
         wrapper = click.option(
-            f"--{name}", name, type=float, default=None, callback=_positive_float,
+            f"--{name}", name, type=float, callback=_positive_float,
             help=f"Override {PARAMETER_DOCS[name]}; usable {USABLE_RANGE[0]:g} … "
                  f"{USABLE_RANGE[1]:g}.")(wrapper)
-    return click.option("--config", type=click.Path(dir_okay=False), default=None,
+    return click.option("--config", type=click.Path(dir_okay=False),
                         help="TOML file of the parameters [default: the paper's fit].")(wrapper)
 
 
@@ -160,15 +150,14 @@ def _checked_out_dir(ctx, param, value):
 def out_option(func=None, *, default="results",
                help="Folder for the CSV, PNG and JSON outputs."):
     """Add ``--out DIR`` (default ``results/``), validated before the command runs."""
-    option = click.option("--out", "out_dir", type=click.Path(file_okay=False),
-                          default=default, show_default=True, callback=_checked_out_dir,
-                          help=help)
+    option = click.option("--out", "out_dir", type=click.Path(file_okay=False), default=default,
+                          callback=_checked_out_dir, help=help)
     return option(func) if func is not None else option
 
 
-def quiet_option(func):
-    """Add ``--quiet`` (no progress bar)."""
-    return click.option("--quiet", is_flag=True, help="No progress bar.")(func)
+#: ``--quiet`` (no progress bar) and ``--json``, as decorators.
+quiet_option = click.option("--quiet", is_flag=True, help="No progress bar.")
+_json_option = click.option("--json", "as_json", is_flag=True, help="Print the results as JSON.")
 
 
 def progress(iterable, label: str, quiet: bool, length=None):
@@ -199,7 +188,8 @@ def _finish(result, written, as_json=False) -> None:
         click.get_current_context().exit(1)
 
 
-@click.group(cls=StzgranGroup, context_settings={"help_option_names": ["-h", "--help"]})
+@click.group(cls=StzgranGroup,
+             context_settings={"help_option_names": ["-h", "--help"], "show_default": True})
 @click.version_option(stzgran.__version__, prog_name="stzgran")
 def main():
     """Jamming phase diagram of dense granular flow from STZ theory (Lemaître 2002).
@@ -212,7 +202,7 @@ def main():
 @main.command("shear")
 @click.option("--theta", "thetas", type=float, multiple=True, metavar="DEG",
               help="Stress ratio as an angle, ζ = tan θ (degrees); repeatable.")
-@click.option("--json", "as_json", is_flag=True, help="Print machine-readable JSON.")
+@_json_option
 @parameter_options
 @out_option
 def shear_command(thetas, as_json, params, out_dir):
@@ -240,19 +230,18 @@ def _parse_range(text):
 
 
 @main.command("hstop")
-@click.option("--theta-range", "theta_range", metavar="START:STOP:STEP", default=None,
+@click.option("--theta-range", "theta_range", metavar="START:STOP:STEP",
               help=f"Angles in degrees, STOP included [default: {DEFAULT_RANGE_TEXT}].")
 @click.option("--theta", "thetas", type=float, multiple=True, metavar="DEG",
               help="A single angle (degrees); repeatable; combined with --theta-range.")
 @click.option("--method", type=click.Choice(CLI_METHOD_NAMES), default=DEFAULT_METHOD,
-              show_default=True, help="How H_stop is computed (docs/hstop.md).")
-@click.option("--rtol", type=float, default=DEFAULT_RTOL, show_default=True,
+              help="How H_stop is computed (docs/hstop.md).")
+@click.option("--rtol", type=float, default=DEFAULT_RTOL,
               help="Tolerance on the estimated relative error of H_stop, in [1e-12, 0.1].")
-@click.option("--N", "N", type=int, default=None,
-              help=f"Mesh intervals [default: {DEFAULT_N_TEXT}].")
-@click.option("--t-end", "t_end", type=float, default=None,
+@click.option("--N", "N", type=int, help=f"Mesh intervals [default: {DEFAULT_N_TEXT}].")
+@click.option("--t-end", "t_end", type=float,
               help=f"Horizon of the dynamic method (model time) [default: {DEFAULT_T_END:g}].")
-@click.option("--data", "data_file", type=click.Path(dir_okay=False), default=None,
+@click.option("--data", "data_file", type=click.Path(dir_okay=False),
               help="CSV (theta_deg, hstop_d) to overlay [default: the bundled table].")
 @click.option("--no-data", is_flag=True, help="Overlay no reference table.")
 @quiet_option
@@ -261,8 +250,7 @@ def _parse_range(text):
 def hstop_command(theta_range, quiet, params, out_dir, **options):
     """Jamming phase diagram H_stop(θ): the thinnest layer that still flows.
 
-    Writes hstop.csv, hstop.png and hstop.json (docs/hstop.md). An angle whose error
-    estimate exceeds --rtol is written marked tolerance-not-met: exit 1.
+    Writes hstop.csv, .png, .json; an angle missing --rtol is tolerance-not-met: exit 1.
     """
     from stzgran.studies.hstop import run_hstop, write_hstop
 
@@ -276,33 +264,34 @@ def _heights(text):
     items = [t.strip() for t in str(text).split(",")]
     if len(items) > 100:
         raise InputError(f"--H: {len(items)} heights given, more than 100; run several commands")
+    heights = []
     for t in items:
         try:
-            value = float(t)
+            heights.append(float(t))
         except ValueError:
             raise InputError(f"--H {text!r}: {t!r} is not a number; give a comma-separated "
                              "list of layer heights, e.g. --H 5,10,20,40") from None
-        if not (math.isfinite(value) and value > 0):
+        if not (math.isfinite(heights[-1]) and heights[-1] > 0):
             raise InputError(f"--H {text!r}: layer height {t} must be finite and positive")
-    return [float(t) for t in items]
+    return heights
 
 
 @main.command("profile")
-@click.option("--theta", type=float, default=24.0, show_default=True, metavar="DEG",
+@click.option("--theta", type=float, default=24.0, metavar="DEG",
               help="Inclination θ of the plane (degrees).")
-@click.option("--H", "heights", default="5,10,20,40", show_default=True, metavar="LIST",
+@click.option("--H", "heights", default="5,10,20,40", metavar="LIST",
               help="Comma-separated layer heights (unit of ℓ).")
-@click.option("--rtol", type=float, default=None, metavar="R",
+@click.option("--rtol", type=float, metavar="R",
               help="Relative tolerance of u(H), T(0), Δ(0) and the profiles [default: 1e-6].")
-@click.option("--N", "N", type=int, default=None, metavar="INT",
+@click.option("--N", "N", type=int, metavar="INT",
               help="Intervals of the coarsest finite-difference mesh [default: 64].")
-@click.option("--max-N", "max_N", type=int, default=None, metavar="INT",
+@click.option("--max-N", "max_N", type=int, metavar="INT",
               help="Cost cap: intervals of the finest level [default and at most 16384].")
 @click.option("--method", type=click.Choice(("auto", "spectral", "differences")),
-              default="auto", show_default=True, help="Discretisation (docs/profile.md).")
+              default="auto", help="Discretisation (docs/profile.md).")
 @click.option("--model", type=click.Choice(("auto", "local", "nonlocal")), default="auto",
-              show_default=True, help="local: the closed form (H ≫ ℓ); auto: it within --rtol.")
-@click.option("--max-iter", "max_iter", type=int, default=None, metavar="INT",
+              help="local: the closed form (H ≫ ℓ); auto: it within --rtol.")
+@click.option("--max-iter", "max_iter", type=int, metavar="INT",
               help="Newton iteration cap per level [default: the solver's].")
 @quiet_option
 @parameter_options
@@ -310,9 +299,8 @@ def _heights(text):
 def profile_command(heights, quiet, params, out_dir, **options):
     """Steady profiles Δ, T, u of layers on a plane inclined at θ (Fig. 1 a–c).
 
-    Writes profile.csv, profile.png and profile.json (docs/profile.md). A layer with
-    H ≤ H_stop(θ) is jammed (a warning); a height that misses --rtol is written marked
-    tolerance-not-met: exit 1.
+    Writes profile.csv, .png, .json; H ≤ H_stop(θ) is jammed (a warning), a height missing
+    --rtol is tolerance-not-met: exit 1.
     """
     from stzgran.studies.profile import run_profile, write_profile
 
@@ -322,39 +310,33 @@ def profile_command(heights, quiet, params, out_dir, **options):
 
 
 @main.command("evolve")
-@click.option("--theta", type=float, default=24.0, show_default=True, metavar="DEG",
-              help="Inclination θ in degrees.")
-@click.option("--H", "H", type=float, default=1.5, show_default=True, help="Layer height (ℓ).")
-@click.option("--t-end", type=float, default=1e4, show_default=True, help="Horizon (model time).")
+@click.option("--theta", type=float, default=24.0, metavar="DEG", help="Inclination θ in degrees.")
+@click.option("--H", "H", type=float, default=1.5, help="Layer height (ℓ).")
+@click.option("--t-end", type=float, default=1e4, help="Horizon (model time).")
 @click.option("--init", type=click.Choice(("steady", "uniform", "jammed")), default="steady",
-              show_default=True, help="Initial state (docs/evolve.md).")
-@click.option("--H-init", "H_init", type=float, default=None,
+              help="Initial state (docs/evolve.md).")
+@click.option("--H-init", "H_init", type=float,
               help="--init steady: the source layer's height [default: 2 max(H, H_stop)].")
-@click.option("--theta-init", type=float, default=None, metavar="DEG",
+@click.option("--theta-init", type=float, metavar="DEG",
               help="--init steady: the source layer's angle [default: --theta].")
-@click.option("--perturbation", type=float, default=1e-6, show_default=True,
+@click.option("--perturbation", type=float, default=1e-6,
               help="--init jammed: T = perturbation · σ E0 sinh(μζ)/α.")
-@click.option("--lambda-init", "lambda_init", type=float, default=1.0, show_default=True,
-              help="Initial STZ density Λ at every depth.")
-@click.option("--n-out", type=int, default=25, show_default=True, help="Snapshots in evolve.csv.")
-@click.option("--N", "N", type=int, default=256, show_default=True, help="Mesh intervals.")
-@click.option("--mesh", type=click.Choice(("graded", "composite", "uniform")),
-              default="graded", show_default=True, help="Mesh kind.")
+@click.option("--lambda-init", type=float, default=1.0, help="Initial STZ density Λ, every depth.")
+@click.option("--n-out", type=int, default=25, help="Snapshots in evolve.csv.")
+@click.option("--N", "N", type=int, default=256, help="Mesh intervals.")
+@click.option("--mesh", type=click.Choice(("graded", "composite", "uniform")), default="graded",
+              help="Mesh kind.")
 @click.option("--method", type=click.Choice(("BDF", "Radau")), default="BDF",
-              show_default=True, help="Implicit scipy integrator.")
-@click.option("--rtol", type=float, default=1e-7, show_default=True,
+              help="Implicit scipy integrator.")
+@click.option("--rtol", type=float, default=1e-7,
               help="Relative tolerance of the integrator, in [1e-12, 1e-2].")
-@click.option("--space-rtol", type=float, default=1e-2, show_default=True,
-              help="Tolerance on the estimated spatial error at t_end.")
-@click.option("--json", "as_json", is_flag=True, help="Print the results as JSON.")
+@click.option("--space-rtol", type=float, default=1e-2, help="Spatial error tolerance at t_end.")
+@_json_option
 @parameter_options
 @out_option
 @max_seconds_option(600.0)
 def evolve_command(as_json, params, out_dir, **options):
-    """Integrate Δ, Λ, T in time at every depth and decide whether the layer flows or jams.
-
-    Writes evolve.csv, evolve.png and evolve.json (docs/evolve.md).
-    """
+    """Integrate Δ, Λ, T in time at every depth: does the layer flow or jam (docs/evolve.md)?"""
     from stzgran.studies.evolve import run_evolve, write_evolve
 
     result = run_evolve(params=params, **options, note_progress=note_progress)

@@ -1,5 +1,4 @@
-"""Writing a command's results: every CSV's columns, the sidecar and atomic output
-(:class:`OutputSet`): a failed or interrupted command leaves its folder as it was."""
+"""Writing results: every CSV's columns, the sidecar and atomic output (:class:`OutputSet`)."""
 
 import csv
 import io
@@ -14,6 +13,7 @@ import time
 from pathlib import Path
 
 import stzgran
+from stzgran import budget
 from stzgran.status import InputError
 
 #: hstop.csv: one row per angle.
@@ -33,25 +33,10 @@ STABILITY_COLUMNS = ("set", "gamma", "mu", "ell", "coulomb_angle_deg", "theta_de
                      "outcome", "status", "iterations", "value", "exact_value", "time_s",
                      "cpu_s", "naive_verdict", "naive_outcome", "message")
 
-#: Output sets open now (files being staged: drawn, written, renamed).
-_STAGING = 0
-#: Called after each staged file and before publishing: raises a deferred interrupt or time limit.
-_BEFORE_PUBLISH = [lambda: None]
-
-
-def committing() -> bool:
-    """Whether a result set is being staged or published (an interrupt then waits for the file)."""
-    return _STAGING > 0
-
-
-def before_publish(hook) -> None:
-    """Install ``hook()``, called by every output set after each file and before it publishes."""
-    _BEFORE_PUBLISH[0] = hook
-
-
 class OutputSet:
-    """Stage files in a hidden folder of ``out_dir`` and publish them (atomic renames) when the
-    ``with`` block ends normally; an exception (Ctrl-C too) discards them and any new folder."""
+    """Stage files in a hidden folder of ``out_dir``, publish them (atomic renames) when the
+    ``with`` block ends normally, else discard them and any new folder: a failed or interrupted
+    command leaves the folder as it was (a Ctrl-C waits for the end of the file being written)."""
 
     def __init__(self, out_dir):
         self.out_dir = Path(out_dir)
@@ -61,19 +46,17 @@ class OutputSet:
         self.written = []  # the final paths, filled in by commit()
 
     def __enter__(self):
-        global _STAGING
-        _STAGING += 1
+        budget.staging(+1)
         return self
 
     def __exit__(self, exc_type, exc, tb):
-        global _STAGING
         try:
             if exc_type is None:
-                _BEFORE_PUBLISH[0]()  # an interrupt deferred while staging stops here
+                budget.raise_deferred()
                 self.commit()
         finally:
             self.discard()
-            _STAGING -= 1
+            budget.staging(-1)
 
     def _stage_path(self, name: str) -> Path:
         if self._staging is None:
@@ -81,7 +64,7 @@ class OutputSet:
             try:
                 missing = [p for p in (self.out_dir, *self.out_dir.parents) if not p.exists()]
                 self.out_dir.mkdir(parents=True, exist_ok=True)
-                self._created = missing[::-1]
+                self._created = missing  # deepest first: the order to remove them
                 self._staging = Path(tempfile.mkdtemp(prefix=".stzgran-staging-",
                                                       dir=self.out_dir))
             except OSError as exc:  # __exit__ removes what was created
@@ -91,7 +74,7 @@ class OutputSet:
 
     def write_text(self, name: str, text: str) -> None:
         self._stage_path(name).write_text(text, encoding="utf-8")
-        _BEFORE_PUBLISH[0]()  # an interrupt deferred while this file was written stops here
+        budget.raise_deferred()  # an interrupt deferred while this file was written stops here
 
     def write_json(self, name: str, obj) -> None:
         self.write_text(name, to_json(obj))
@@ -112,20 +95,16 @@ class OutputSet:
             fig.savefig(self._stage_path(name), dpi=dpi, bbox_inches="tight" if tight else None)
         finally:
             pyplot.close(fig)
-        _BEFORE_PUBLISH[0]()
+        budget.raise_deferred()
 
     def commit(self) -> list[Path]:
-        """Publish the staged files, returning their paths; an InputError if a non-file is in
-        the way."""
+        """Publish the staged files, returning their paths (InputError: a non-file in the way)."""
         final = [self.out_dir / name for name in self._staged]
         try:
-            umask = os.umask(0)
-            os.umask(umask)
-            for src, dest in zip(self._staged.values(), final):
+            for dest in final:
                 if dest.exists() and not dest.is_file():
                     raise InputError(f"--out {str(self.out_dir)!r}: {str(dest)!r} is in the "
                                      "way, not a file; remove it or choose another folder")
-                os.chmod(src, 0o666 & ~umask)  # tempfile's files are 0600
             for src, dest in zip(self._staged.values(), final):
                 os.replace(src, dest)
             if final:
@@ -140,7 +119,7 @@ class OutputSet:
         staging, self._staging, self._staged = self._staging, None, {}
         if staging is not None:
             shutil.rmtree(staging, ignore_errors=True)
-        for folder in reversed(self._created):
+        for folder in self._created:
             try:
                 folder.rmdir()
             except OSError:
@@ -154,8 +133,8 @@ def _unwritable(out_dir: Path, exc: OSError) -> InputError:
 
 
 def check_out_dir(path, stem=None) -> Path:
-    """``path`` if it is a writable folder or can be created as one (and, with ``stem``, any
-    ``<stem>.csv/.png/.json`` in it is a regular file), else an InputError saying what to do."""
+    """``path`` if it is or can become a writable folder (with ``stem``: no non-file in the way
+    of ``<stem>.csv/.png/.json``), else an InputError saying what to do."""
     if not str(path).strip():  # Path("") would be the current folder
         raise InputError("--out is empty; give a folder, e.g. --out results")
     path = Path(path)
@@ -175,13 +154,11 @@ def check_out_dir(path, stem=None) -> Path:
                              "so the output folder cannot be created there; choose another")
         # A probe file covers permissions, read-only and pseudo file systems, also for root.
         try:
-            fd, probe = tempfile.mkstemp(prefix=".stzgran-probe-", dir=ancestor)
+            tempfile.TemporaryFile(prefix=".stzgran-probe-", dir=ancestor).close()
         except OSError as exc:
             verb = "write in" if ancestor == path else "create a folder in"
             raise InputError(f"{where}: cannot {verb} {str(ancestor)!r} "
                              f"({exc.strerror or exc}); choose a writable folder") from None
-        os.close(fd)
-        os.unlink(probe)
         for ext in (".csv", ".png", ".json") if stem is not None and ancestor == path else ():
             dest = path / f"{stem}{ext}"
             if dest.exists() and not dest.is_file():
@@ -201,8 +178,7 @@ def _kind(path: Path) -> str:
 
 
 def csv_text(rows, columns, float_format: str = "%.10g") -> str:
-    """The CSV text of ``rows`` (dicts) under a header of ``columns``: the bytes pandas'
-    ``to_csv(index=False, float_format=...)`` writes, without pandas (NaN an empty cell)."""
+    """CSV text of ``rows`` (dicts) under ``columns``: pandas' ``to_csv(index=False)`` bytes."""
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow(columns)
@@ -220,9 +196,8 @@ def jsonable(obj):
         return [jsonable(v) for v in obj]
     if hasattr(obj, "tolist"):
         return jsonable(obj.tolist())
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return "nan" if math.isnan(obj) else ("inf" if obj > 0 else "-inf")
-    return str(obj) if isinstance(obj, Path) else obj
+    finite = not isinstance(obj, float) or math.isfinite(obj)
+    return str(obj) if isinstance(obj, Path) or not finite else obj  # nan, inf, -inf
 
 
 def to_json(obj) -> str:
@@ -232,9 +207,8 @@ def to_json(obj) -> str:
 
 def sidecar(command: str, params, *, method=None, settings=None, status="ok",
             wall_time_s=None, results=None, argv=None) -> dict:
-    """The metadata every command writes next to its results (``<command>.json``): subcommand,
-    full parameter set, method and settings, overall status (a Status word), wall time (s),
-    command-specific results and command line ``argv`` (default: ``sys.argv``)."""
+    """The metadata ``<command>.json`` holds: parameters, method, settings, status (a Status
+    word), wall time (s), ``results`` and the command line ``argv`` (default ``sys.argv``)."""
     from importlib import metadata  # the libraries' versions without importing them
 
     return {
@@ -250,8 +224,7 @@ def sidecar(command: str, params, *, method=None, settings=None, status="ok",
         "status": status,
         "wall_time_s": wall_time_s,
         "environment": {"python": platform.python_version(),
-                        "numpy": metadata.version("numpy"),
-                        "scipy": metadata.version("scipy"),
+                        **{lib: metadata.version(lib) for lib in ("numpy", "scipy")},
                         "platform": platform.platform()},
         "results": results or {},
     }
