@@ -2,7 +2,7 @@
 ``#`` comments and blank lines skipped; each bad file, column or cell is one InputError."""
 
 import csv
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
@@ -191,11 +191,6 @@ def load_hstop_table(path=None, theta_col: str = DEFAULT_THETA_COLUMN,
                                                             "hstop": hstop_col}, min_rows)
     hstop = numeric_column(cells[hstop_col], hstop_col, where, lines, positive="H_stop")
     return HstopTable(theta, hstop, str(path), theta_col, hstop_col, entry)
-
-
-def mark_bundled(table: HstopTable) -> HstopTable:
-    """The table, marked bundled when read by path from the package's own data folder."""
-    return replace(table, bundled_entry=table.bundled_entry or _bundled_by_file(table.source))
 
 
 def as_hstop_table(table, theta_col: str | None = None,
