@@ -199,7 +199,7 @@ def plot_flow_rule(columns, text, *, fit, thick, beta_pouliquen):
 
 def plot_velocity_scale(columns, text, *, exponents):
     """ū against E0 and α, log-log, a series per angle with its slope."""
-    fig, axes = _figure(2, (10, 4.0))
+    fig, axes = _figure(2, (10, 4.8))
     series, H, u = columns["series"], columns["H"], columns["ubar"]
     for ax, name, claim in zip(axes, ("E0", "alpha"), ("3/2", "−1/2")):
         for k, th, at, st in _groups(columns["theta_deg"]):
@@ -207,8 +207,9 @@ def plot_velocity_scale(columns, text, *, exponents):
             ax.loglog(columns[name][sel], u[sel], **st,
                       label=f"θ = {th:g}°, H = {H[sel][0]:.3g}: slope {exponents[name][k]:.6f}")
         plain_log_ticks(ax.xaxis, spaced(columns[name][series == name]))
-        ax.legend(fontsize=LEGEND_SIZE, title=f"claimed slope {claim}",
-                  title_fontsize=LEGEND_SIZE)
+        # Under the panel: inside, it covered the steepest angle's line.
+        ax.legend(fontsize=LEGEND_SIZE, title=f"claimed slope {claim}", loc="upper center",
+                  title_fontsize=LEGEND_SIZE, bbox_to_anchor=(0.5, -0.17), frameon=False)
     return _finish(fig, axes, text, ["E0 (α fixed)", "α (E0 fixed)"], ["ū (ρg = 1 units)"] * 2,
                    legends=())
 

@@ -192,3 +192,38 @@ def test_a_missed_tolerance_is_written_marked_and_said_in_the_caption(tmp_path):
     assert doc["status"] == "tolerance-not-met"
     assert "(tolerance-not-met)" in doc["figures"][0]["caption"]
     assert "Warning: θ = 24°: tolerance-not-met" in result.stderr
+
+
+# ------------------------------------------------------------------------------ legends
+
+def _covered_points(fig):
+    """Points of every line drawn under a legend of the same axes (display coords, each
+    segment sampled at 50 points)."""
+    fig.canvas.draw()
+    weights = np.linspace(0.0, 1.0, 50)[:, None]
+    covered = []
+    for ax in fig.axes:
+        legend = ax.get_legend()
+        if legend is None:
+            continue
+        box = legend.get_window_extent()
+        for line in ax.get_lines():
+            xy = line.get_transform().transform(line.get_xydata())
+            points = [(1 - weights) * a + weights * b for a, b in zip(xy[:-1], xy[1:])]
+            covered += [(line.get_label(), p) for p in np.vstack(points or [xy])
+                        if box.contains(*p)]
+    return covered
+
+
+def test_velocity_scale_legends_cover_no_line():
+    """Issue 22: the legend covered the 28° line (the steepest, at the top left)."""
+    from stzgran.studies import paper as study
+
+    st = study.statement_velocity_scale(PAPER, study.paper_settings(quick=True))
+    fig = study.draw_statement(st)
+    assert all(ax.get_legend() is not None for ax in fig.axes)
+    assert _covered_points(fig) == []
+    # The legend names every angle drawn, with its fitted slope.
+    for ax in fig.axes:
+        texts = [t.get_text() for t in ax.get_legend().get_texts()]
+        assert len(texts) == len(set(st.table["theta_deg"])) and all("slope" in t for t in texts)
