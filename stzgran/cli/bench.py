@@ -30,7 +30,7 @@ def bench(quick, methods_text, quiet, params, out_dir):
                                        run_bench, summary_lines, write_bench)
 
     methods = ALL_METHODS if methods_text is None else check_methods(methods_text)
-    check_bench_parameters(params)
+    check_bench_parameters(params, quick)
     total = len(bench_tasks(params, quick, methods))
     with progress(None, "bench", quiet, length=total) as bar:
         note_progress(lambda: f"{bar.pos} of {total} bench tasks done")

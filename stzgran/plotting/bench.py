@@ -4,17 +4,22 @@ from __future__ import annotations
 
 import math
 
-from stzgran.plotting.figures import LEGEND_SIZE, FigureText, agg_pyplot, draw_text
+from stzgran.plotting.figures import (LEGEND_SIZE, FigureText, agg_pyplot, draw_text,
+                                      plain_log_ticks)
 
 #: Errors below this are drawn at it (the closed form can be exact to the last bit).
 ERROR_FLOOR = 1e-16
-#: Colour of each method ("newton": the profile solver; "peer": scipy's solve_bvp).
+#: Colour of each method ("stzgran.profile": the profile solver; "peer": scipy's solve_bvp).
 METHOD_COLOURS = {"exact": "C0", "exact-bisection": "C9", "linear": "C1", "nonlinear": "C2",
-                  "dynamic": "C4", "newton": "C6", "peer": "C5"}
+                  "dynamic": "C4", "stzgran.profile": "C3", "peer": "C7"}
 #: Line style and marker of each ladder.
 VARIANT_STYLES = {"closed-form": ("-", "D"), "rtol": (":", "^"), "richardson": ("-", "o"),
-                  "horizon": ("-", "h"), "mesh": ("--", "<"), "adaptive": ("-", "*"),
-                  "solve_bvp": ("-.", "d")}
+                  "horizon": ("-", "h"), "mesh": ("--", "<"), "adaptive": ("-", "o"),
+                  "solve_bvp": ("-.", "s")}
+#: Marker of each accuracy (speed-up panel) or height (profile panel); the speed goal of
+#: issue 23 (a guide).
+ACCURACY_MARKERS = ("o", "s", "^", "D", "v")
+SPEED_GOAL = 3.0
 #: Colour and marker of each outcome, in VerdictOutcome's order (studies ranks above
 #: plotting; tests/studies/test_bench.py keeps the two equal).
 OUTCOME_COLOURS = {"correct": "#b9dfb0", "wrong": "#d7191c", "undecided": "#fdae61",
@@ -23,12 +28,17 @@ OUTCOME_MARKERS = {"correct": "o", "wrong": "X", "undecided": "s", "not-converge
                    "blow-up": "*", "refused": "P"}
 
 
-def equal_accuracy_words(e: dict) -> str:
-    """One height's speed-up over the peer at equal accuracy (an ``equal_accuracy`` entry)."""
-    return (f"H = {e['H']:g}: the peer solve_bvp (tol {e['peer_tol']:g}) reaches "
-            f"{e['peer_error']:.2e} in {e['peer_time_s']:.3g} s, stzgran's error control "
-            + (f"{e['error']:.2e} in {e['time_s']:.3g} s (×{e['ratio']:.3g} faster at equal "
-               "accuracy)" if math.isfinite(e["ratio"]) else "never as accurate"))
+def speedup_words(equal, accuracy) -> str:
+    """Speed-ups over the peer at one accuracy over the (θ, H) cases (``equal_accuracy``)."""
+    mine = [e for e in equal if e["accuracy"] == accuracy]
+    both = [e for e in mine if math.isfinite(e["ratio"])]
+    lost = [f"θ = {e['theta_deg']:g}°, H = {e['H']:.4g}" for e in mine if e not in both]
+    low = min(both, key=lambda e: e["ratio"], default=None)
+    return (f"accuracy {accuracy:g}: " + (f"stzgran.profile ×{low['ratio']:.3g} … "
+            f"×{max(e['ratio'] for e in both):.3g} faster than the peer over {len(both)} "
+            f"(θ, H) (slowest θ = {low['theta_deg']:g}°, H = {low['H']:.4g})" if low else
+            "no case where both solvers reached it")
+            + (f"; not reached by one solver at {'; '.join(lost)}" if lost else ""))
 
 
 def verdict_words(counts: dict) -> str:
@@ -40,16 +50,21 @@ def verdict_words(counts: dict) -> str:
 
 def work_precision_text(summary, params, file="work_precision.png") -> FigureText:
     """Title and caption of the work-precision chart, from the bench's summary."""
-    parts = [f"At {equal_accuracy_words(e)}" for e in summary.get("equal_accuracy", [])]
+    equal = summary.get("equal_accuracy", [])
+    words = [speedup_words(equal, a) for a in dict.fromkeys(e["accuracy"] for e in equal)]
     missed = summary.get("tolerance_not_met", 0)
-    parts += [f"{missed} plotted point(s) missed their tolerance (status tolerance-not-met "
-              "or horizon-limited: value and estimate kept)"] if missed else []
-    title = (f"Work-precision of the H_stop methods and the profile solver: γ = "
-             f"{params.gamma:g}, μ = {params.mu:g}, ℓ = {params.ell:g}")
-    caption = ("Relative error against the exact closed form (H_stop) or the independent "
-               f"reference (u(H); below {ERROR_FLOOR:g} drawn at it) against the wall time of "
-               "one evaluation (fastest repeat); colour: method, line and marker: ladder; "
-               "lower left is better. " + ". ".join(parts) + ("." if parts else ""))
+    words += [f"{missed} plotted point(s) missed their tolerance (status "
+              "tolerance-not-met or horizon-limited: value and estimate kept)"] if missed else []
+    title = (f"Work-precision of the H_stop methods and of stzgran.profile against its peer: "
+             f"γ = {params.gamma:g}, μ = {params.mu:g}, ℓ = {params.ell:g}")
+    caption = ("(a–c) H_stop's relative error against the closed form in 40-digit arithmetic "
+               f"(below {ERROR_FLOOR:g} drawn at it) against the wall time of one evaluation "
+               "(fastest repeat), a line per ladder of N or rtol. (d) The steady profile: the "
+               "worst relative error of u(H), T(0), Δ(0) against the independent reference "
+               "(stzgran.solvers.reference), stzgran.profile over rtol and the peer scipy "
+               "solve_bvp over tol. (a–d) Lower left is better. (e) At each accuracy, the peer's "
+               "time over stzgran.profile's, each its fastest converged run at least that "
+               f"accurate; dashed: {SPEED_GOAL:g}×. " + ". ".join(words) + ("." if words else ""))
     return FigureText(file, title, caption)
 
 
@@ -65,52 +80,81 @@ def stability_text(summary, methods, file="stability.png") -> FigureText:
     return FigureText(file, title, caption)
 
 
-def _draw_ladders(ax, rows):
-    """One line per ladder (label) of ``rows``: error against time, log-log."""
+def _log_axes(ax, xlabel, ylabel):
+    """Log-log axes with a few plain decades, a grid and the labels."""
     from matplotlib.ticker import LogLocator, NullFormatter
 
-    for label in dict.fromkeys(r["label"] for r in rows):
-        lad = [r for r in rows if r["label"] == label and math.isfinite(r["rel_error"])]
-        by_tol = len({r["rtol"] for r in lad}) > 1  # loosest first; else an N ladder
-        lad.sort(key=lambda r: -r["rtol"] if by_tol else r["N"])
-        if lad:
-            ls, marker = VARIANT_STYLES.get(lad[0]["variant"], ("-", "o"))
-            ax.plot([r["time_s"] for r in lad], [max(r["rel_error"], ERROR_FLOOR) for r in lad],
-                    ls=ls, marker=marker, ms=4, mfc="none", lw=1.2,
-                    color=METHOD_COLOURS.get(lad[0]["method"], "0.4"),
-                    label=label.replace("profile ", ""))
-    ax.set(xscale="log", yscale="log", xlabel="wall time of one evaluation (s)")
+    ax.set(xscale="log", yscale="log", xlabel=xlabel, ylabel=ylabel)
     for axis in (ax.xaxis, ax.yaxis):
         axis.set_major_locator(LogLocator(numticks=6))  # quick runs span few decades
         axis.set_minor_formatter(NullFormatter())
     ax.grid(True, which="major", alpha=0.3)
 
 
-def plot_work_precision(rows, angles, *, text: FigureText):
+def _draw_ladders(ax, rows, key, heights=()):
+    """One line per ``key(row)`` (its label) of ``rows``: error against time, the marker by
+    the row's place in ``heights`` if given; the legend."""
+    for label in dict.fromkeys(map(key, rows)):
+        lad = [r for r in rows if key(r) == label and math.isfinite(r["rel_error"])]
+        by_tol = len({r["rtol"] for r in lad}) > 1  # loosest first; else an N ladder
+        lad.sort(key=lambda r: -r["rtol"] if by_tol else r["N"])
+        ls, marker = VARIANT_STYLES.get(lad[0]["variant"], ("-", "o")) if lad else ("-", "o")
+        marker = ACCURACY_MARKERS[heights.index(lad[0]["H"])] if heights and lad else marker
+        ax.plot([r["time_s"] for r in lad], [max(r["rel_error"], ERROR_FLOOR) for r in lad],
+                ls=ls, marker=marker, ms=5, mfc="none", lw=1.2, label=label,
+                color=METHOD_COLOURS.get(lad[0]["method"], "0.4") if lad else "0.4")
+    if rows:
+        ax.legend(fontsize=LEGEND_SIZE, loc="best", framealpha=0.85)
+    else:
+        ax.text(0.5, 0.5, "no usable row", transform=ax.transAxes, ha="center")
+
+
+def _draw_speedups(ax, equal):
+    """Peer time over stzgran.profile's per (θ, H) case, a marker per accuracy."""
+    cases = list(dict.fromkeys((e["theta_deg"], e["H"]) for e in equal))
+    for k, acc in enumerate(dict.fromkeys(e["accuracy"] for e in equal)):
+        pts = [(cases.index((e["theta_deg"], e["H"])), e["ratio"]) for e in equal
+               if e["accuracy"] == acc and math.isfinite(e["ratio"])]
+        ax.plot(*zip(*pts) if pts else ([], []), ls="none", ms=6, mfc="none",
+                marker=ACCURACY_MARKERS[k % len(ACCURACY_MARKERS)], label=f"accuracy {acc:g}")
+    ax.axhline(SPEED_GOAL, color="0.3", ls="--", lw=1, label=f"{SPEED_GOAL:g}× (speed goal)")
+    ax.axhline(1.0, color="0.6", lw=0.8)
+    ax.set_yscale("log")
+    plain_log_ticks(ax.yaxis, (0.5, 1, 2, 3, 5, 10, 20, 50, 100, 200, 500))
+    ax.set_xticks(range(len(cases)), [f"{t:g}°\nH = {h:.4g}" for t, h in cases], fontsize=7)
+    ax.set(ylabel="peer time / stzgran.profile time", xlabel="(θ, H), H in units of ℓ")
+    ax.grid(True, which="major", axis="y", alpha=0.3)
+    ax.legend(fontsize=LEGEND_SIZE, loc="best", framealpha=0.85)
+
+
+def plot_work_precision(rows, angles, equal, heights, *, text: FigureText):
     """Error against time per ladder of ``rows`` (the charted rows of work_precision.csv):
-    H_stop at each of ``angles`` (degrees), u(H) at the largest height; a Figure."""
+    (a–c) H_stop at each of ``angles`` (degrees), (d) both profile solvers at the first
+    profile angle and ``heights`` (units of ℓ), (e) the speed-ups of ``equal`` (the
+    summary's ``equal_accuracy``) over every (θ, H)."""
     plt = agg_pyplot()
-    fig, axes = plt.subplots(2, 2, figsize=(11.0, 8.6))
-    for ax, theta, name in zip(axes.flat, angles, ("near the Coulomb angle", "mid-range",
-                                                   "steep")):
+    fig = plt.figure(figsize=(15.0, 10.0))
+    grid = fig.add_gridspec(2, 6)
+    axes = [fig.add_subplot(grid[0, 2 * k:2 * k + 2]) for k in range(3)]
+    axes += [fig.add_subplot(grid[1, :3]), fig.add_subplot(grid[1, 3:])]
+    for ax, tag, theta, name in zip(axes, "abc", angles, ("near the Coulomb angle",
+                                                          "mid-range", "steep")):
         mine = [r for r in rows if r["study"] == "hstop" and r["theta_deg"] == theta]
-        _draw_ladders(ax, mine)
+        _draw_ladders(ax, mine, lambda r: r["label"])
         hs = mine[0]["reference"] if mine else math.nan
-        ax.set_title(f"H_stop at θ = {theta:.4g}° ({name}; H_stop = {hs:.4g})", fontsize=9)
-        ax.set_ylabel("relative error of H_stop")
+        ax.set_title(f"({tag}) H_stop {name}: θ = {theta:.4g}°, H_stop = {hs:.4g}", fontsize=9)
+        _log_axes(ax, "wall time of one evaluation (s)", "relative error of H_stop")
     prows = [r for r in rows if r["study"] == "profile"]
-    if prows:
-        H = max(r["H"] for r in prows)
-        _draw_ladders(axes[1, 1], [r for r in prows if r["H"] == H])
-        axes[1, 1].set_title(f"profile solver: u(H) at θ = {prows[0]['theta_deg']:g}°, "
-                             f"H = {H:g}", fontsize=9)
-        axes[1, 1].set_ylabel("relative error of u(H)")
-    # One entry per label, in the order of first appearance (equal labels look alike).
-    handles = {lab: h for a in axes.flat for h, lab in zip(*a.get_legend_handles_labels())}
-    fig.legend(list(handles.values()), list(handles), loc="lower center", ncol=4,
-               fontsize=LEGEND_SIZE, frameon=False, bbox_to_anchor=(0.5, -0.02))
+    theta = prows[0]["theta_deg"] if prows else math.nan
+    mine = [r for r in prows if r["theta_deg"] == theta and r["H"] in heights]
+    _draw_ladders(axes[3], mine, lambda r: f"{r['label']}, H = {r['H']:.4g}", tuple(heights))
+    axes[3].set_title(f"(d) steady profile at θ = {theta:g}°: stzgran.profile and its peer "
+                      "solve_bvp", fontsize=9)
+    _log_axes(axes[3], "wall time of one call (s)", "worst relative error of u(H), T(0), Δ(0)")
+    _draw_speedups(axes[4], equal)
+    axes[4].set_title("(e) speed-up at equal accuracy over the (θ, H) cases", fontsize=9)
     draw_text(fig, text)
-    fig.tight_layout(rect=(0, 0.12, 1, 1))
+    fig.tight_layout()
     return fig
 
 

@@ -31,16 +31,23 @@ STEEP_DEG = 60.0
 NEAR_PHI_OFFSETS = (0.05, 0.2, 0.5)
 #: Steepest angle of a parameter set whose Φ is high (degrees).
 EXTREME_STEEP_CAP = 89.0
-#: Angle (degrees) of the profile study.
-PROFILE_THETA = 24.0
-#: Per mode: the profile heights (units of ℓ); timing (repeat until min_timing_s (s) is spent,
-#: at most max_repeats, keep the fastest); a verdict's wall-time budget (s: the dynamic
-#: method's steps grow near Φ at μ = 200); the stability grids' H/H_stop, dense near 1.
-MODES = {"full": dict(heights=(5.0, 40.0), min_timing_s=0.3, max_repeats=25, budget_s=30.0,
+#: Profile study (benchmarks/profile_peer.py's grid): its angles (degrees), the first alone
+#: with ``quick``; the multiple of H_stop(θ) added to the heights in full mode.
+PROFILE_THETAS = (24.0, 30.0, 20.0)
+PROFILE_HSTOP_MULTIPLE = 1e3
+#: Per mode: the profile heights (units of ℓ; those above H_stop(θ) run), solver tolerances
+#: and the accuracies at which the two solvers' times are compared; timing (repeat until
+#: min_timing_s (s) is spent, at most max_repeats, keep the fastest); a verdict's wall-time
+#: budget (s: the dynamic method's steps grow near Φ at μ = 200); the stability grids'
+#: H/H_stop, dense near 1.
+MODES = {"full": dict(heights=(5.0, 10.0, 20.0, 40.0), tols=tuple(10.0 ** -k for k in range(3, 13)),
+                      accuracies=(1e-4, 1e-6, 1e-8, 1e-10), min_timing_s=0.3, max_repeats=25,
+                      budget_s=30.0,
                       ratios=(0.5, 0.7, 0.9, 0.97, 0.99, 0.997, 1.003, 1.01, 1.03, 1.1, 1.4, 2.0),
                       extreme_ratios=(0.5, 0.9, 0.99, 1.01, 1.1, 2.0)),
-         "quick": dict(heights=(10.0,), min_timing_s=0.02, max_repeats=3, budget_s=10.0,
-                       ratios=(0.5, 0.99, 1.01, 2.0), extreme_ratios=(0.5, 2.0))}
+         "quick": dict(heights=(5.0, 40.0), tols=(1e-4, 1e-6, 1e-8, 1e-10),
+                       accuracies=(1e-6, 1e-10), min_timing_s=0.02, max_repeats=3,
+                       budget_s=10.0, ratios=(0.5, 0.99, 1.01, 2.0), extreme_ratios=(0.5, 2.0))}
 #: Below-Φ probes at θ = Φ − BELOW_PHI_DEG (degrees).
 BELOW_PHI_DEG = 0.5
 #: One parameter of the paper's fit moved far each way (Φ from 1.8° to 78.7°).
@@ -91,13 +98,19 @@ def hstop_cases(quick: bool) -> list[Case]:
             for t_end in t_ends or (None,) for N in Ns or (None,) for r in rtols or (None,)]
 
 
-def profile_tolerance_ladders(quick: bool) -> list[tuple[str, float]]:
-    """(variant, tolerance) pairs of the error-controlled solver and of the peer."""
-    tols = ((1e-3, 1e-6) if quick else (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10))
-    return [("adaptive", t) for t in tols] + [("solve_bvp", t) for t in tols]
+def profile_cases(params: STZParameters, quick: bool) -> list[tuple[float, float]]:
+    """(θ in degrees, H in units of ℓ) of the profile study: the flowing heights (H > H_stop)."""
+    from stzgran.model import hstop_exact
+
+    mode, cases = MODES["quick" if quick else "full"], []
+    for theta in PROFILE_THETAS[:1 if quick else None]:
+        hs = float(hstop_exact(theta, params))
+        extra = () if quick or not math.isfinite(hs) else (PROFILE_HSTOP_MULTIPLE * hs,)
+        cases += [(theta, H) for H in mode["heights"] + extra if H > hs]
+    return cases
 
 
-def check_bench_parameters(params: STZParameters) -> float:
+def check_bench_parameters(params: STZParameters, quick: bool = False) -> float:
     """Φ (degrees); an InputError if mpmath is missing or the study cannot run at ``params``."""
     import importlib.util
 
@@ -106,12 +119,13 @@ def check_bench_parameters(params: STZParameters) -> float:
     if importlib.util.find_spec("mpmath") is None:
         raise InputError("stzgran bench needs mpmath for the independent reference of its "
                          "profile study: pip install mpmath (or pip install -e '.[test]')")
+    steepest = max(PROFILE_THETAS[:1 if quick else None])
     try:
-        check_rates(PROFILE_THETA, params)
+        check_rates(steepest, params)
     except InputError as exc:
-        raise InputError(f"the profile study of stzgran bench runs at θ = {PROFILE_THETA:g}°, "
+        raise InputError(f"the profile study of stzgran bench runs up to θ = {steepest:g}°, "
                          f"where {str(exc).split('; use')[0]}; use μ ≤ "
-                         f"{MAX_MU_ZETA / math.tan(math.radians(PROFILE_THETA)):.4g}") from None
+                         f"{MAX_MU_ZETA / math.tan(math.radians(steepest)):.4g}") from None
     phi = coulomb_angle(params)
     if phi + NEAR_PHI_OFFSETS[-1] >= EXTREME_STEEP_CAP:
         raise InputError(
@@ -154,9 +168,9 @@ def _measure(mode: dict, solve: Callable[[], dict], reference: float, **fields) 
         spent += runs[-1][0]
     row = dict(baseline=False, H=math.nan, N=0, rtol=math.nan, options="",
                rel_error_estimate=math.nan, evaluations=1, iterations=0, message="")
-    row.update(fields, **out, reference=reference, time_s=min(runs)[0], cpu_s=min(runs)[1],
-               repeats=len(runs), rel_error=abs(out["value"] / reference - 1.0)
+    row.update(fields, reference=reference, rel_error=abs(out["value"] / reference - 1.0)
                if math.isfinite(out["value"]) else math.nan)
+    row.update(out, time_s=min(runs)[0], cpu_s=min(runs)[1], repeats=len(runs))
     return {**row, "ok": Status(row["status"]).ok}
 
 
@@ -180,46 +194,60 @@ def _hstop_row(case: Case, theta: float, params: STZParameters, mode: dict) -> d
                     options=f"t_end={case.t_end:g}" if case.t_end else "")
 
 
-def _profile(variant: str, tol: float, H: float, params: STZParameters) -> dict:
-    """One profile solve by the peer or the error-controlled solver: u(H) as ``value``."""
+def _profile(variant: str, tol: float, theta: float, H: float, params: STZParameters,
+             ref: tuple) -> dict:
+    """One profile solve by the peer or by the public call ``stzgran.profile(θ, H, rtol=tol)``
+    (validation included): u(H) as ``value``, the worst error of u(H), T(0), Δ(0) against
+    ``ref`` (theirs) as ``rel_error``."""
     if variant == "solve_bvp":
         from stzgran.solvers.peer import peer_profile
 
-        out = peer_profile(PROFILE_THETA, H, params, tol)
-        return dict(value=out["u_surface"], N=out["nodes"], message=f"solve_bvp status "
-                    f"{out['status']}: {out['message']}",
-                    status=Status.CONVERGED if out["status"] == 0 else Status.NOT_CONVERGED)
-    from stzgran.solvers.steady import SCALARS, controlled_profile
+        out = peer_profile(theta, H, params, tol)
+        got = dict(value=out["u_surface"], N=out["nodes"], message=f"solve_bvp status "
+                   f"{out['status']}: {out['message']}",
+                   status=Status.CONVERGED if out["status"] == 0 else Status.NOT_CONVERGED)
+        scalars = (out["u_surface"], out["T_base"], out["Delta_base"])
+    else:
+        from stzgran.studies.profile import check_settings, solve_height
 
-    out = controlled_profile(PROFILE_THETA, H, params, tol, control=SCALARS)
-    return dict(value=float(out.profile.u[-1]), N=out.solved[-1], status=out.profile.status,
-                iterations=out.profile.iterations, message=out.profile.message,
-                rel_error_estimate=out.estimate["u_surface"])
+        rtol, N, max_N, max_iter = check_settings(theta, params, tol)
+        p = solve_height(theta, H, params, rtol, N, max_N, "nonlocal", max_iter, "auto")
+        got = dict(value=float(p.u[-1]), N=max(p.degrees or p.intervals), status=p.status,
+                   iterations=p.iterations, message=p.message,
+                   rel_error_estimate=max(p.rel_error_estimate.values()))
+        scalars = (float(p.u[-1]), float(p.T[0]), float(p.Delta[0]))
+    errors = [abs(v / r - 1.0) for v, r in zip(scalars, ref)]
+    return {**got, "rel_error": max(errors) if all(map(math.isfinite, errors)) else math.nan}
 
 
-def _profile_row(variant: str, tol: float, H: float, params: STZParameters, mode: dict,
-                 refs: dict) -> dict:
-    """The work_precision.csv row of one profile solve; ``refs[H]`` made on first use."""
+def _profile_row(variant: str, tol: float, theta: float, H: float, params: STZParameters,
+                 mode: dict, refs: dict) -> dict:
+    """The work_precision.csv row of one profile solve; ``refs[θ, H]`` made on first use."""
     from stzgran.solvers.reference import reference_profile
 
-    if H not in refs:
-        r = reference_profile(PROFILE_THETA, H, params)
+    if (theta, H) not in refs:
+        r = reference_profile(theta, H, params)
         if r.status != Status.CONVERGED:
-            raise SolverError(f"profile reference at H = {H:g} did not converge "
+            raise SolverError(f"profile reference at θ = {theta:g}°, H = {H:g} did not converge "
                               f"(estimate {r.error_estimate['u_surface']:.1g})", status=r.status)
-        refs[H] = dict(u=r.u_surface, error_estimate=r.error_estimate["u_surface"],
-                       kind="stzgran.solvers.reference (spectral-element Nyström, 12 digits)")
-    ref = refs[H]
-    name = "peer" if variant == "solve_bvp" else "newton"
-    return _measure(mode, lambda: _profile(variant, tol, H, params), ref["u"],
-                    study="profile", method=name, variant=variant,
-                    label=f"profile {name} ({variant})", baseline=variant == "solve_bvp",
-                    theta_deg=PROFILE_THETA, H=H, rtol=tol, reference_kind=ref["kind"])
+        refs[theta, H] = dict(u=r.u_surface, T_base=r.T_base, Delta_base=r.Delta_base,
+                              error_estimate=max(r.error_estimate.values()),
+                              kind="stzgran.solvers.reference (spectral-element Nyström, "
+                                   "12 digits): worst of u(H), T(0), Δ(0)")
+        for v in ("adaptive", "solve_bvp"):  # one untimed call each: imports, caches
+            _profile(v, tol, theta, H, params, (r.u_surface, r.T_base, r.Delta_base))
+    ref = refs[theta, H]
+    scalars = (ref["u"], ref["T_base"], ref["Delta_base"])
+    name = "peer" if variant == "solve_bvp" else "stzgran.profile"
+    return _measure(mode, lambda: _profile(variant, tol, theta, H, params, scalars), ref["u"],
+                    study="profile", method=name, variant=variant, label=name,
+                    baseline=variant == "solve_bvp", theta_deg=theta, H=H, rtol=tol,
+                    reference_kind=ref["kind"])
 
 
 def bench_tasks(params: STZParameters, quick: bool, methods=METHODS, refs=None) -> list:
     """Every row :func:`run_bench` makes, in order, as (table, task): ``task()`` returns one
-    row of ``table``; the profile references go into ``refs`` ({H: reference})."""
+    row of ``table``; the profile references go into ``refs`` ({(θ, H): reference})."""
     mode = MODES["quick" if quick else "full"]
     refs = {} if refs is None else refs
     angles = work_precision_angles(params)
@@ -227,8 +255,10 @@ def bench_tasks(params: STZParameters, quick: bool, methods=METHODS, refs=None) 
     tasks = [("work_precision", partial(_hstop_row, case, theta, params, mode))
              for theta in angles for case in hstop_cases(quick) if case.method in methods
              and not (quick and case.method == "dynamic" and theta != angles[1])]
-    tasks += [("work_precision", partial(_profile_row, variant, tol, H, params, mode, refs))
-              for H in mode["heights"] for variant, tol in profile_tolerance_ladders(quick)]
+    tasks += [("work_precision", partial(_profile_row, variant, tol, theta, H, params, mode,
+                                         refs))
+              for theta, H in profile_cases(params, quick) for variant in ("adaptive", "solve_bvp")
+              for tol in mode["tols"]]
     return tasks + [("stability", partial(_stability_row, name, pt, mode["budget_s"]))
                     for pt in stability_points(params, quick)
                     for name in VERDICT_METHODS if name in methods]
@@ -383,9 +413,10 @@ def cost_exponent(rows) -> dict:
     return _fit([r for r in rows if r["N"] >= 64][-FIT_POINTS:], "time_s", "exponent", 1.0)
 
 
-def summarise(wp_rows, srows) -> dict:
-    """bench.json's summary: orders, cost exponents, estimate coverage, peer ratios, verdict
-    counts with every failure, and the charted rows that missed their tolerance."""
+def summarise(wp_rows, srows, accuracies=MODES["full"]["accuracies"]) -> dict:
+    """bench.json's summary: orders, cost exponents, estimate coverage, the speed-ups over the
+    peer at each of ``accuracies`` per (θ, H), verdict counts with every failure, and the
+    charted rows that missed their tolerance."""
     usable = [r for r in wp_rows if r["status"] in USABLE_STATUSES]
     hstop = [r for r in usable if r["study"] == "hstop"]
     orders, costs, coverage, counts, equal = {}, {}, {}, {}, []
@@ -415,15 +446,17 @@ def summarise(wp_rows, srows) -> dict:
                                          "status", "message")}
                       for r in mine if r["outcome"] != VerdictOutcome.CORRECT])
     prows = [r for r in wp_rows if r["study"] == "profile" and r["ok"]]
-    for H in sorted({r["H"] for r in prows if r["baseline"]}):
-        peer = min((r for r in prows if r["H"] == H and r["baseline"]),
-                   key=lambda r: r["rel_error"])
-        best = min((r for r in prows if r["H"] == H and not r["baseline"]
-                    and r["rel_error"] <= peer["rel_error"]), key=lambda r: r["time_s"],
-                   default=dict(rtol=math.nan, rel_error=math.nan, time_s=math.nan))
-        equal.append(dict(H=H, peer_tol=peer["rtol"], peer_error=peer["rel_error"],
-                          peer_time_s=peer["time_s"], rtol=best["rtol"], error=best["rel_error"],
-                          time_s=best["time_s"], ratio=peer["time_s"] / best["time_s"]))
+    none = dict(rtol=math.nan, rel_error=math.nan, time_s=math.nan)
+    for theta, H in dict.fromkeys((r["theta_deg"], r["H"]) for r in prows):
+        for acc in accuracies:
+            # Each solver's fastest ok run at least as accurate (profile_peer.py's reading).
+            peer, mine = (min((r for r in prows if (r["theta_deg"], r["H"]) == (theta, H)
+                               and r["baseline"] == b and r["rel_error"] <= acc),
+                              key=lambda r: r["time_s"], default=none) for b in (True, False))
+            equal.append(dict(theta_deg=theta, H=H, accuracy=acc, peer_tol=peer["rtol"],
+                              peer_error=peer["rel_error"], peer_time_s=peer["time_s"],
+                              rtol=mine["rtol"], error=mine["rel_error"],
+                              time_s=mine["time_s"], ratio=peer["time_s"] / mine["time_s"]))
     return dict(orders=orders, cost_exponents=costs, estimate_coverage=coverage,
                 equal_accuracy=equal, stability=counts,
                 tolerance_not_met=sum(not r["ok"] for r in usable))
@@ -468,8 +501,9 @@ def settings_description(params: STZParameters, quick: bool, methods) -> dict:
         mode=mode, methods=list(methods),
         work_precision_angles_deg=list(work_precision_angles(params)),
         hstop_cases=[c._asdict() for c in hstop_cases(quick) if c.method in methods],
-        profile=dict(theta_deg=PROFILE_THETA, heights=config["heights"],
-                     ladders=profile_tolerance_ladders(quick),
+        profile=dict(cases=profile_cases(params, quick), tolerances=config["tols"],
+                     heights=[min(config["heights"]), max(config["heights"])],  # charted in (d)
+                     accuracies=config["accuracies"],
                      reference="stzgran.solvers.reference (12 digits)"),
         stability=dict(verdict_budget_s=config["budget_s"], ratios=config["ratios"],
                        extreme_sets=dict(list(EXTREME_SETS.items())[:1 if quick else None]),
@@ -499,7 +533,8 @@ def run_bench(params: STZParameters, quick: bool = False, methods=METHODS,
         tables[table].append(task())
         (callback or (lambda row: None))(tables[table][-1])
     machine["load_average_end"] = list(os.getloadavg())
-    return BenchResult(tables, refs, summarise(*tables.values()), machine,
+    mode = MODES["quick" if quick else "full"]
+    return BenchResult(tables, refs, summarise(*tables.values(), mode["accuracies"]), machine,
                        settings_description(params, quick, methods), tuple(methods),
                        time.perf_counter() - t0)
 
@@ -518,17 +553,20 @@ def write_bench(result: BenchResult, out, params: STZParameters, *, started: flo
              stability_text(result.summary, result.methods))
     wp, stability = result.tables.values()
     charted = [r for r in wp if r["status"] in USABLE_STATUSES]
-    figures = (plot_work_precision(charted, work_precision_angles(params), text=texts[0]),
+    heights = result.settings["profile"]["heights"]
+    figures = (plot_work_precision(charted, work_precision_angles(params),
+                                   result.summary["equal_accuracy"], heights, text=texts[0]),
                plot_stability(stability, result.methods, text=texts[1]))
     results = dict(machine=result.machine, compute_time_s=result.seconds,
-                   profile_references={f"H={h:g}": r for h, r in result.profile_references.items()},
+                   profile_references={f"theta={t:g},H={h:g}": r
+                                       for (t, h), r in result.profile_references.items()},
                    summary=result.summary, n_work_precision_rows=len(wp),
                    n_stability_rows=len(stability))
     wall = time.perf_counter() - started
     for (name, rows), columns, fig in zip(result.tables.items(),
                                           (WORK_PRECISION_COLUMNS, STABILITY_COLUMNS), figures):
         table = pd.DataFrame(rows, columns=[c for c in columns if not rows or c in rows[0]])
-        out.write_csv(f"{name}.csv", table, float_format="%.15g")  # every digit of a double
+        out.write_csv(f"{name}.csv", table, float_format="%.17g")  # every digit of a double
         out.save_figure(f"{name}.png", fig)
     out.write_json("bench.json", add_figures(sidecar(
         "bench", params, method=",".join(result.methods), settings=result.settings,
@@ -537,9 +575,10 @@ def write_bench(result: BenchResult, out, params: STZParameters, *, started: flo
 
 def summary_lines(result: BenchResult) -> list[str]:
     """What the command prints: speed-ups over the peer, verdict counts, the run's time."""
-    from stzgran.plotting.bench import equal_accuracy_words, verdict_words
+    from stzgran.plotting.bench import speedup_words, verdict_words
 
-    summary = result.summary
-    return ([f"profile {equal_accuracy_words(e)}" for e in summary["equal_accuracy"]]
+    summary, equal = result.summary, result.summary["equal_accuracy"]
+    return ([f"profile at {speedup_words(equal, a)}"
+             for a in dict.fromkeys(e["accuracy"] for e in equal)]
             + [f"{m:12s} verdicts: {verdict_words(c)}" for m, c in summary["stability"].items()]
             + [f"computed in {result.seconds:.3g} s"])

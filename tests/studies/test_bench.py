@@ -118,8 +118,11 @@ def test_bench_summary_counts_what_the_files_hold(quick_run):
         rows = hs[(hs.method == m) & np.isfinite(hs.rel_error_estimate)]
         assert cov["rows"] == len(rows)
         assert cov["error_above_estimate"] == (rows.rel_error > rows.rel_error_estimate).sum()
-    line = next(ln for ln in output.splitlines() if "faster at equal accuracy" in ln)
-    assert f"×{summary['equal_accuracy'][0]['ratio']:.3g} faster" in line
+    for acc in bench.MODES["quick"]["accuracies"]:
+        line = next(ln for ln in output.splitlines() if ln.startswith(f"profile at accuracy "
+                                                                      f"{acc:g}:"))
+        ratios = [e["ratio"] for e in summary["equal_accuracy"] if e["accuracy"] == acc]
+        assert f"×{min(ratios):.3g} … ×{max(ratios):.3g} faster than the peer" in line
 
 
 def test_reported_hstop_errors_are_real(quick_run):
@@ -144,35 +147,92 @@ def test_reported_hstop_errors_are_real(quick_run):
     assert (ok.rel_error <= ok.rel_error_estimate).all()
 
 
+def _worst_error(u, T, Delta, ref):
+    return max(abs(u / ref["u"] - 1), abs(T / ref["T_base"] - 1), abs(Delta / ref["Delta_base"] - 1))
+
+
 def test_reported_profile_errors_are_real(quick_run):
+    """The public call and the peer again, their worst error against the reference."""
+    from stzgran import profile
     from stzgran.solvers.peer import peer_profile
     from stzgran.solvers.reference import reference_profile
-    from stzgran.solvers.steady import SCALARS, controlled_profile
 
     _, wp, _, meta, _ = quick_run
     prof = wp[wp.study == "profile"]
+    assert sorted(set(zip(prof.theta_deg, prof.H))) == sorted(
+        map(tuple, meta["settings"]["profile"]["cases"]))
     row = prof[(prof.variant == "adaptive") & (prof.rtol == 1e-6)].iloc[0]
-    again = controlled_profile(row.theta_deg, row.H, PAPER, 1e-6, control=SCALARS)
-    assert again.profile.u[-1] == pytest.approx(row.value, rel=1e-12)
-    peer = prof[(prof.variant == "solve_bvp") & (prof.rtol == 1e-6)].iloc[0]
-    assert peer_profile(row.theta_deg, row.H, PAPER, 1e-6)["u_surface"] == pytest.approx(
-        peer.value, rel=1e-12)
-    ref = meta["results"]["profile_references"][f"H={row.H:g}"]
+    ref = meta["results"]["profile_references"][f"theta={row.theta_deg:g},H={row.H:g}"]
+    again = profile(row.theta_deg, row.H, PAPER, rtol=1e-6)
+    assert float(again.u[-1]) == pytest.approx(row.value, rel=1e-12)
+    err = _worst_error(float(again.u[-1]), float(again.T[0]), float(again.Delta[0]), ref)
+    assert err == pytest.approx(row.rel_error, rel=1e-6, abs=1e-14)
+    peer = prof[(prof.variant == "solve_bvp") & (prof.rtol == 1e-6) & (prof.H == row.H)].iloc[0]
+    out = peer_profile(row.theta_deg, row.H, PAPER, 1e-6)
+    assert out["u_surface"] == pytest.approx(peer.value, rel=1e-12)
+    err = _worst_error(out["u_surface"], out["T_base"], out["Delta_base"], ref)
+    assert err == pytest.approx(peer.rel_error, rel=1e-6, abs=1e-14)
     # The reference is the independent solver, to its 12 digits.
-    assert ref["u"] == pytest.approx(reference_profile(row.theta_deg, row.H, PAPER).u_surface,
-                                     rel=1e-13)
+    r = reference_profile(row.theta_deg, row.H, PAPER)
+    assert ref["u"] == pytest.approx(r.u_surface, rel=1e-13)
+    assert ref["T_base"] == pytest.approx(r.T_base, rel=1e-13)
     assert ref["error_estimate"] < 1e-12
-    assert abs(row.value / ref["u"] - 1) == pytest.approx(row.rel_error, rel=1e-6, abs=1e-14)
-    # The error-controlled ladder meets its rtol, and its estimate covers its error.
+    # The public call meets its rtol, and its estimate covers its error.
     for _, r in prof[prof.variant == "adaptive"].iterrows():
         assert r.ok and r.rel_error <= r.rel_error_estimate <= r.rtol
-    # The speed-up over the peer is the ratio of the CSV's times.
-    entry = meta["results"]["summary"]["equal_accuracy"][0]
-    peers = prof[prof.baseline.astype(bool) & (prof.H == entry["H"])]
-    best = peers.loc[peers.rel_error.idxmin()]
-    assert entry["peer_time_s"] == pytest.approx(best.time_s)
-    ada = prof[(prof.variant == "adaptive") & (prof.rel_error <= best.rel_error)]
-    assert entry["ratio"] == pytest.approx(best.time_s / ada.time_s.min())
+
+
+def test_speedups_are_the_ratios_of_the_csv_times(quick_run):
+    _, wp, _, meta, _ = quick_run
+    prof = wp[(wp.study == "profile") & wp.ok.astype(bool)]
+    equal = meta["results"]["summary"]["equal_accuracy"]
+    assert len(equal) == len(meta["settings"]["profile"]["cases"]) * len(
+        bench.MODES["quick"]["accuracies"])
+    for e in equal:
+        mine = prof[(prof.theta_deg == e["theta_deg"]) & (prof.H == e["H"])
+                    & (prof.rel_error <= e["accuracy"])]
+        peer = mine[mine.baseline.astype(bool)].time_s.min()
+        ours = mine[~mine.baseline.astype(bool)].time_s.min()
+        assert e["peer_time_s"] == pytest.approx(peer) and e["time_s"] == pytest.approx(ours)
+        assert e["ratio"] == pytest.approx(peer / ours)
+        assert e["error"] <= e["accuracy"] and e["peer_error"] <= e["accuracy"]
+
+
+def test_work_precision_chart_has_one_readable_panel_per_question(quick_run):
+    """Issue 23: legends few and in their panels, markers as drawn, the peer beside
+    stzgran.profile, the speed-ups drawn as recorded, each caption sentence its panel's."""
+    from stzgran.plotting.bench import plot_work_precision, work_precision_text
+
+    _, wp, _, meta, _ = quick_run
+    rows = [r for r in wp.to_dict("records") if r["status"] in bench.USABLE_STATUSES]
+    summary = meta["results"]["summary"]
+    text = work_precision_text(summary, PAPER)
+    assert text.caption == next(f["caption"] for f in meta["figures"]
+                                if f["file"] == "work_precision.png")
+    fig = plot_work_precision(rows, bench.work_precision_angles(PAPER),
+                              summary["equal_accuracy"], meta["settings"]["profile"]["heights"],
+                              text=text)
+    assert len(fig.axes) == 5 and not fig.legends  # no detached legend block
+    for ax in fig.axes:
+        legend = ax.get_legend()
+        lines = {ln.get_label(): ln for ln in ax.get_lines() if not ln.get_label().startswith("_")}
+        assert legend is not None and len(legend.get_texts()) <= 8
+        for handle, label in zip(legend.legend_handles, legend.get_texts()):
+            line = lines[label.get_text()]
+            assert (handle.get_marker(), handle.get_color()) == (line.get_marker(),
+                                                                 line.get_color())
+    hstop_labels = {ln.get_label() for ax in fig.axes[:3] for ln in ax.get_lines()}
+    assert not any("profile" in lab or "peer" in lab for lab in hstop_labels)
+    profile_labels = [ln.get_label() for ln in fig.axes[3].get_lines()]
+    for H in meta["settings"]["profile"]["heights"]:
+        assert f"peer, H = {H:g}" in profile_labels and f"stzgran.profile, H = {H:g}" in \
+            profile_labels
+    drawn = sorted(y for ln in fig.axes[4].get_lines() if ln.get_label().startswith("accuracy")
+                   for y in ln.get_ydata())
+    assert drawn == pytest.approx(sorted(e["ratio"] for e in summary["equal_accuracy"]))
+    hstop_words, rest = text.caption.split("(d)")
+    assert "closed form" in hstop_words and "closed form" not in rest
+    assert "independent reference" in rest and "independent reference" not in hstop_words
 
 
 def test_exact_verdicts_and_outcomes_are_consistent(quick_run):
@@ -285,5 +345,9 @@ def test_a_mu_whose_rates_overflow_at_the_profile_angle_is_refused(tmp_path, ass
     out = tmp_path / "out"
     result = CliRunner().invoke(main, ["bench", "--quick", "--methods", "exact", "--mu",
                                        "1062", "--out", str(out)])
-    assert_bad_input(result, "the profile study of stzgran bench runs at θ = 24°", out,
+    assert_bad_input(result, "the profile study of stzgran bench runs up to θ = 24°", out,
                      also=("μ tan θ = 472.8", "use μ ≤ 449.2"))
+    # The full run's profile study goes up to 30°.
+    result = CliRunner().invoke(main, ["bench", "--methods", "exact", "--mu", "400",
+                                       "--out", str(out)])
+    assert_bad_input(result, "runs up to θ = 30°", out, also=("use μ ≤ 346.4",))
