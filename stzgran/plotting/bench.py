@@ -31,14 +31,13 @@ OUTCOME_MARKERS = {"correct": "o", "wrong": "X", "undecided": "s", "not-converge
 def speedup_words(equal, accuracy) -> str:
     """Speed-ups over the peer at one accuracy over the (θ, H) cases (``equal_accuracy``)."""
     mine = [e for e in equal if e["accuracy"] == accuracy]
-    both = [e for e in mine if math.isfinite(e["ratio"])]
-    lost = [f"θ = {e['theta_deg']:g}°, H = {e['H']:.4g}" for e in mine if e not in both]
-    low = min(both, key=lambda e: e["ratio"], default=None)
-    return (f"accuracy {accuracy:g}: " + (f"stzgran.profile ×{low['ratio']:.3g} … "
-            f"×{max(e['ratio'] for e in both):.3g} faster than the peer over {len(both)} "
-            f"(θ, H) (slowest θ = {low['theta_deg']:g}°, H = {low['H']:.4g})" if low else
-            "no case where both solvers reached it")
-            + (f"; not reached by one solver at {'; '.join(lost)}" if lost else ""))
+    ratios = sorted(e["ratio"] for e in mine if math.isfinite(e["ratio"]))
+    lost = [f"θ = {e['theta_deg']:g}°, H = {e['H']:.4g}" for e in mine
+            if not math.isfinite(e["ratio"])]
+    return (f"accuracy {accuracy:g}: " + (f"stzgran.profile ×{ratios[0]:.3g} … ×{ratios[-1]:.3g} "
+            f"faster than the peer over {len(ratios)} (θ, H)" if ratios else "no (θ, H) where "
+            "both solvers reached it") + (f"; not reached by one solver at {'; '.join(lost)}"
+                                          if lost else ""))
 
 
 def verdict_words(counts: dict) -> str:
@@ -58,7 +57,7 @@ def work_precision_text(summary, params, file="work_precision.png") -> FigureTex
     title = (f"Work-precision of the H_stop methods and of stzgran.profile against its peer: "
              f"γ = {params.gamma:g}, μ = {params.mu:g}, ℓ = {params.ell:g}")
     caption = ("(a–c) H_stop's relative error against the closed form in 40-digit arithmetic "
-               f"(below {ERROR_FLOOR:g} drawn at it) against the wall time of one evaluation "
+               f"(below {ERROR_FLOOR:g} drawn at it) against the wall time of one call "
                "(fastest repeat), a line per ladder of N or rtol. (d) The steady profile: the "
                "worst relative error of u(H), T(0), Δ(0) against the independent reference "
                "(stzgran.solvers.reference), stzgran.profile over rtol and the peer scipy "
@@ -80,33 +79,28 @@ def stability_text(summary, methods, file="stability.png") -> FigureText:
     return FigureText(file, title, caption)
 
 
-def _log_axes(ax, xlabel, ylabel):
-    """Log-log axes with a few plain decades, a grid and the labels."""
+def _draw_ladders(ax, rows, key, ylabel, heights=()):
+    """One line per ``key(row)`` (its label) of ``rows``: error against time, log-log, the
+    marker by the row's place in ``heights`` if given; the legend in the panel."""
     from matplotlib.ticker import LogLocator, NullFormatter
 
-    ax.set(xscale="log", yscale="log", xlabel=xlabel, ylabel=ylabel)
+    rows = [r for r in rows if math.isfinite(r["rel_error"])]
+    for label in dict.fromkeys(map(key, rows)):
+        lad = [r for r in rows if key(r) == label]
+        by_tol = len({r["rtol"] for r in lad}) > 1  # loosest first; else an N ladder
+        lad.sort(key=lambda r: -r["rtol"] if by_tol else r["N"])
+        ls, marker = VARIANT_STYLES.get(lad[0]["variant"], ("-", "o"))
+        marker = ACCURACY_MARKERS[heights.index(lad[0]["H"])] if heights else marker
+        ax.plot([r["time_s"] for r in lad], [max(r["rel_error"], ERROR_FLOOR) for r in lad],
+                ls=ls, marker=marker, ms=5, mfc="none", lw=1.2, label=label,
+                color=METHOD_COLOURS.get(lad[0]["method"], "0.4"))
+    ax.set(xscale="log", yscale="log", xlabel="wall time of one call (s)", ylabel=ylabel)
     for axis in (ax.xaxis, ax.yaxis):
         axis.set_major_locator(LogLocator(numticks=6))  # quick runs span few decades
         axis.set_minor_formatter(NullFormatter())
     ax.grid(True, which="major", alpha=0.3)
-
-
-def _draw_ladders(ax, rows, key, heights=()):
-    """One line per ``key(row)`` (its label) of ``rows``: error against time, the marker by
-    the row's place in ``heights`` if given; the legend."""
-    for label in dict.fromkeys(map(key, rows)):
-        lad = [r for r in rows if key(r) == label and math.isfinite(r["rel_error"])]
-        by_tol = len({r["rtol"] for r in lad}) > 1  # loosest first; else an N ladder
-        lad.sort(key=lambda r: -r["rtol"] if by_tol else r["N"])
-        ls, marker = VARIANT_STYLES.get(lad[0]["variant"], ("-", "o")) if lad else ("-", "o")
-        marker = ACCURACY_MARKERS[heights.index(lad[0]["H"])] if heights and lad else marker
-        ax.plot([r["time_s"] for r in lad], [max(r["rel_error"], ERROR_FLOOR) for r in lad],
-                ls=ls, marker=marker, ms=5, mfc="none", lw=1.2, label=label,
-                color=METHOD_COLOURS.get(lad[0]["method"], "0.4") if lad else "0.4")
     if rows:
         ax.legend(fontsize=LEGEND_SIZE, loc="best", framealpha=0.85)
-    else:
-        ax.text(0.5, 0.5, "no usable row", transform=ax.transAxes, ha="center")
 
 
 def _draw_speedups(ax, equal):
@@ -118,7 +112,6 @@ def _draw_speedups(ax, equal):
         ax.plot(*zip(*pts) if pts else ([], []), ls="none", ms=6, mfc="none",
                 marker=ACCURACY_MARKERS[k % len(ACCURACY_MARKERS)], label=f"accuracy {acc:g}")
     ax.axhline(SPEED_GOAL, color="0.3", ls="--", lw=1, label=f"{SPEED_GOAL:g}× (speed goal)")
-    ax.axhline(1.0, color="0.6", lw=0.8)
     ax.set_yscale("log")
     plain_log_ticks(ax.yaxis, (0.5, 1, 2, 3, 5, 10, 20, 50, 100, 200, 500))
     ax.set_xticks(range(len(cases)), [f"{t:g}°\nH = {h:.4g}" for t, h in cases], fontsize=7)
@@ -140,17 +133,16 @@ def plot_work_precision(rows, angles, equal, heights, *, text: FigureText):
     for ax, tag, theta, name in zip(axes, "abc", angles, ("near the Coulomb angle",
                                                           "mid-range", "steep")):
         mine = [r for r in rows if r["study"] == "hstop" and r["theta_deg"] == theta]
-        _draw_ladders(ax, mine, lambda r: r["label"])
+        _draw_ladders(ax, mine, lambda r: r["label"], "relative error of H_stop")
         hs = mine[0]["reference"] if mine else math.nan
         ax.set_title(f"({tag}) H_stop {name}: θ = {theta:.4g}°, H_stop = {hs:.4g}", fontsize=9)
-        _log_axes(ax, "wall time of one evaluation (s)", "relative error of H_stop")
     prows = [r for r in rows if r["study"] == "profile"]
     theta = prows[0]["theta_deg"] if prows else math.nan
     mine = [r for r in prows if r["theta_deg"] == theta and r["H"] in heights]
-    _draw_ladders(axes[3], mine, lambda r: f"{r['label']}, H = {r['H']:.4g}", tuple(heights))
+    _draw_ladders(axes[3], mine, lambda r: f"{r['label']}, H = {r['H']:.4g}",
+                  "worst relative error of u(H), T(0), Δ(0)", tuple(heights))
     axes[3].set_title(f"(d) steady profile at θ = {theta:g}°: stzgran.profile and its peer "
                       "solve_bvp", fontsize=9)
-    _log_axes(axes[3], "wall time of one call (s)", "worst relative error of u(H), T(0), Δ(0)")
     _draw_speedups(axes[4], equal)
     axes[4].set_title("(e) speed-up at equal accuracy over the (θ, H) cases", fontsize=9)
     draw_text(fig, text)

@@ -40,9 +40,9 @@ PROFILE_HSTOP_MULTIPLE = 1e3
 #: min_timing_s (s) is spent, at most max_repeats, keep the fastest); a verdict's wall-time
 #: budget (s: the dynamic method's steps grow near Φ at μ = 200); the stability grids'
 #: H/H_stop, dense near 1.
-MODES = {"full": dict(heights=(5.0, 10.0, 20.0, 40.0), tols=tuple(10.0 ** -k for k in range(3, 13)),
-                      accuracies=(1e-4, 1e-6, 1e-8, 1e-10), min_timing_s=0.3, max_repeats=25,
-                      budget_s=30.0,
+MODES = {"full": dict(heights=(5.0, 10.0, 20.0, 40.0), accuracies=(1e-4, 1e-6, 1e-8, 1e-10),
+                      tols=tuple(10.0 ** -k for k in range(3, 13)), min_timing_s=0.3,
+                      max_repeats=25, budget_s=30.0,
                       ratios=(0.5, 0.7, 0.9, 0.97, 0.99, 0.997, 1.003, 1.01, 1.03, 1.1, 1.4, 2.0),
                       extreme_ratios=(0.5, 0.9, 0.99, 1.01, 1.1, 2.0)),
          "quick": dict(heights=(5.0, 40.0), tols=(1e-4, 1e-6, 1e-8, 1e-10),
@@ -195,10 +195,10 @@ def _hstop_row(case: Case, theta: float, params: STZParameters, mode: dict) -> d
 
 
 def _profile(variant: str, tol: float, theta: float, H: float, params: STZParameters,
-             ref: tuple) -> dict:
+             ref: dict) -> dict:
     """One profile solve by the peer or by the public call ``stzgran.profile(θ, H, rtol=tol)``
     (validation included): u(H) as ``value``, the worst error of u(H), T(0), Δ(0) against
-    ``ref`` (theirs) as ``rel_error``."""
+    the reference ``ref`` as ``rel_error``."""
     if variant == "solve_bvp":
         from stzgran.solvers.peer import peer_profile
 
@@ -216,7 +216,7 @@ def _profile(variant: str, tol: float, theta: float, H: float, params: STZParame
                    iterations=p.iterations, message=p.message,
                    rel_error_estimate=max(p.rel_error_estimate.values()))
         scalars = (float(p.u[-1]), float(p.T[0]), float(p.Delta[0]))
-    errors = [abs(v / r - 1.0) for v, r in zip(scalars, ref)]
+    errors = [abs(v / ref[k] - 1.0) for v, k in zip(scalars, ("u", "T_base", "Delta_base"))]
     return {**got, "rel_error": max(errors) if all(map(math.isfinite, errors)) else math.nan}
 
 
@@ -235,11 +235,10 @@ def _profile_row(variant: str, tol: float, theta: float, H: float, params: STZPa
                               kind="stzgran.solvers.reference (spectral-element Nyström, "
                                    "12 digits): worst of u(H), T(0), Δ(0)")
         for v in ("adaptive", "solve_bvp"):  # one untimed call each: imports, caches
-            _profile(v, tol, theta, H, params, (r.u_surface, r.T_base, r.Delta_base))
+            _profile(v, tol, theta, H, params, refs[theta, H])
     ref = refs[theta, H]
-    scalars = (ref["u"], ref["T_base"], ref["Delta_base"])
     name = "peer" if variant == "solve_bvp" else "stzgran.profile"
-    return _measure(mode, lambda: _profile(variant, tol, theta, H, params, scalars), ref["u"],
+    return _measure(mode, lambda: _profile(variant, tol, theta, H, params, ref), ref["u"],
                     study="profile", method=name, variant=variant, label=name,
                     baseline=variant == "solve_bvp", theta_deg=theta, H=H, rtol=tol,
                     reference_kind=ref["kind"])
