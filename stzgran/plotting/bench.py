@@ -142,7 +142,8 @@ def plot_work_precision(rows, angles, equal, heights, *, text: FigureText):
     _draw_ladders(axes[3], mine, lambda r: f"{r['label']}, H = {r['H']:.4g}",
                   "worst relative error of u(H), T(0), Δ(0)", tuple(heights))
     axes[3].set_title(f"(d) steady profile at θ = {theta:g}°: stzgran.profile and its peer "
-                      "solve_bvp", fontsize=9)
+                      "solve_bvp" if mine else "(d) steady profile: no flowing (θ, H) here",
+                      fontsize=9)
     _draw_speedups(axes[4], equal)
     axes[4].set_title("(e) speed-up at equal accuracy over the (θ, H) cases", fontsize=9)
     draw_text(fig, text)

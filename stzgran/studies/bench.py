@@ -351,7 +351,7 @@ def stability_points(params: STZParameters, quick: bool) -> list[StabilityPoint]
 
     mode = MODES["quick" if quick else "full"]
     phi = coulomb_angle(params)
-    main = ((phi + NEAR_PHI_DEG, MID_DEG, STEEP_DEG) if quick else
+    main = (work_precision_angles(params) if quick else
             [phi + d for d in NEAR_PHI_OFFSETS]
             + [t for t in (20.0, 22.0, 24.0, 27.0, 30.0, 35.0, 40.0, 45.0, 50.0, 55.0, 60.0)
                if t > phi + NEAR_PHI_OFFSETS[-1]])
