@@ -351,3 +351,15 @@ def test_a_mu_whose_rates_overflow_at_the_profile_angle_is_refused(tmp_path, ass
     result = CliRunner().invoke(main, ["bench", "--methods", "exact", "--mu", "400",
                                        "--out", str(out)])
     assert_bad_input(result, "runs up to θ = 30°", out, also=("use μ ≤ 346.4",))
+
+
+def test_a_set_whose_coulomb_angle_is_above_the_profile_angles_runs(tmp_path):
+    """γ = 3 (Φ ≈ 31.7°): the quick grid stays above Φ (it put 24° below it: an internal
+    error), no profile case flows, and the chart's profile panel says so."""
+    p = PAPER.with_(gamma=3.0)
+    assert all(math.isfinite(pt.H) for pt in bench.stability_points(p, quick=True))
+    assert bench.profile_cases(p, quick=False) == []
+    result = CliRunner().invoke(main, ["bench", "--quick", "--quiet", "--methods",
+                                       "exact,linear", "--gamma", "3", "--out", str(tmp_path)])
+    assert result.exit_code == 0, result.output
+    assert (pd.read_csv(tmp_path / "work_precision.csv").study == "hstop").all()
