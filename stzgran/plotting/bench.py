@@ -34,10 +34,10 @@ def speedup_words(equal, accuracy) -> str:
     ratios = sorted(e["ratio"] for e in mine if math.isfinite(e["ratio"]))
     lost = [f"θ = {e['theta_deg']:g}°, H = {e['H']:.4g}" for e in mine
             if not math.isfinite(e["ratio"])]
-    return (f"accuracy {accuracy:g}: " + (f"stzgran.profile ×{ratios[0]:.3g} … ×{ratios[-1]:.3g} "
-            f"faster than the peer over {len(ratios)} (θ, H)" if ratios else "no (θ, H) where "
-            "both solvers reached it") + (f"; not reached by one solver at {'; '.join(lost)}"
-                                          if lost else ""))
+    said = (f"stzgran.profile ×{ratios[0]:.3g} … ×{ratios[-1]:.3g} faster than the peer over "
+            f"{len(ratios)} (θ, H)" if ratios else "no (θ, H) where both solvers reached it")
+    return (f"accuracy {accuracy:g}: {said}"
+            + (f"; not reached by one solver at {'; '.join(lost)}" if lost else ""))
 
 
 def verdict_words(counts: dict) -> str:

@@ -32,20 +32,20 @@ NEAR_PHI_OFFSETS = (0.05, 0.2, 0.5)
 #: Steepest angle of a parameter set whose Φ is high (degrees).
 EXTREME_STEEP_CAP = 89.0
 #: Profile study (benchmarks/profile_peer.py's grid): its angles (degrees), the first alone
-#: with ``quick``; the multiple of H_stop(θ) added to the heights in full mode.
+#: with ``quick``.
 PROFILE_THETAS = (24.0, 30.0, 20.0)
-PROFILE_HSTOP_MULTIPLE = 1e3
-#: Per mode: the profile heights (units of ℓ; those above H_stop(θ) run), solver tolerances
-#: and the accuracies at which the two solvers' times are compared; timing (repeat until
-#: min_timing_s (s) is spent, at most max_repeats, keep the fastest); a verdict's wall-time
-#: budget (s: the dynamic method's steps grow near Φ at μ = 200); the stability grids'
-#: H/H_stop, dense near 1.
-MODES = {"full": dict(heights=(5.0, 10.0, 20.0, 40.0), accuracies=(1e-4, 1e-6, 1e-8, 1e-10),
+#: Per mode: the profile heights (units of ℓ) and multiples of H_stop(θ) (those above
+#: H_stop(θ) run), solver tolerances and the accuracies at which the two solvers' times are
+#: compared; timing (repeat until min_timing_s (s) is spent, at most max_repeats, keep the
+#: fastest); a verdict's wall-time budget (s: the dynamic method's steps grow near Φ at
+#: μ = 200); the stability grids' H/H_stop, dense near 1.
+MODES = {"full": dict(heights=(5.0, 10.0, 20.0, 40.0), hstop_multiples=(1e3,),
+                      accuracies=(1e-4, 1e-6, 1e-8, 1e-10),
                       tols=tuple(10.0 ** -k for k in range(3, 13)), min_timing_s=0.3,
                       max_repeats=25, budget_s=30.0,
                       ratios=(0.5, 0.7, 0.9, 0.97, 0.99, 0.997, 1.003, 1.01, 1.03, 1.1, 1.4, 2.0),
                       extreme_ratios=(0.5, 0.9, 0.99, 1.01, 1.1, 2.0)),
-         "quick": dict(heights=(5.0, 40.0), tols=(1e-4, 1e-6, 1e-8, 1e-10),
+         "quick": dict(heights=(5.0, 40.0), hstop_multiples=(), tols=(1e-4, 1e-6, 1e-8, 1e-10),
                        accuracies=(1e-6, 1e-10), min_timing_s=0.02, max_repeats=3,
                        budget_s=10.0, ratios=(0.5, 0.99, 1.01, 2.0), extreme_ratios=(0.5, 2.0))}
 #: Below-Φ probes at θ = Φ − BELOW_PHI_DEG (degrees).
@@ -105,8 +105,8 @@ def profile_cases(params: STZParameters, quick: bool) -> list[tuple[float, float
     mode, cases = MODES["quick" if quick else "full"], []
     for theta in PROFILE_THETAS[:1 if quick else None]:
         hs = float(hstop_exact(theta, params))
-        extra = () if quick or not math.isfinite(hs) else (PROFILE_HSTOP_MULTIPLE * hs,)
-        cases += [(theta, H) for H in mode["heights"] + extra if H > hs]
+        heights = mode["heights"] + tuple(k * hs for k in mode["hstop_multiples"])
+        cases += [(theta, H) for H in heights if H > hs]  # none at θ ≤ Φ (H_stop = ∞)
     return cases
 
 

@@ -148,7 +148,8 @@ def test_reported_hstop_errors_are_real(quick_run):
 
 
 def _worst_error(u, T, Delta, ref):
-    return max(abs(u / ref["u"] - 1), abs(T / ref["T_base"] - 1), abs(Delta / ref["Delta_base"] - 1))
+    return max(abs(u / ref["u"] - 1), abs(T / ref["T_base"] - 1),
+               abs(Delta / ref["Delta_base"] - 1))
 
 
 def test_reported_profile_errors_are_real(quick_run):
