@@ -28,16 +28,24 @@ OUTCOME_MARKERS = {"correct": "o", "wrong": "X", "undecided": "s", "not-converge
                    "blow-up": "*", "refused": "P"}
 
 
-def speedup_words(equal, accuracy) -> str:
-    """Speed-ups over the peer at one accuracy over the (θ, H) cases (``equal_accuracy``)."""
+def missed_words(equal) -> list[str]:
+    """The (θ, H) of ``equal`` where a solver (named) reached no accuracy it was asked."""
+    return list(dict.fromkeys(
+        f"θ = {e['theta_deg']:g}°, H = {e['H']:.4g} "
+        f"({'peer' if math.isnan(e['peer_time_s']) else 'stzgran.profile'})"
+        for e in equal if not math.isfinite(e["ratio"])))
+
+
+def speedup_words(equal, accuracy, lost=True) -> str:
+    """Speed-ups over the peer at one accuracy over the (θ, H) cases (``equal_accuracy``);
+    with ``lost``, where a solver missed it."""
     mine = [e for e in equal if e["accuracy"] == accuracy]
     ratios = sorted(e["ratio"] for e in mine if math.isfinite(e["ratio"]))
-    lost = [f"θ = {e['theta_deg']:g}°, H = {e['H']:.4g}" for e in mine
-            if not math.isfinite(e["ratio"])]
+    lost = missed_words(mine) if lost else []
     said = (f"stzgran.profile ×{ratios[0]:.3g} … ×{ratios[-1]:.3g} faster than the peer over "
             f"{len(ratios)} (θ, H)" if ratios else "no (θ, H) where both solvers reached it")
     return (f"accuracy {accuracy:g}: {said}"
-            + (f"; not reached by one solver at {'; '.join(lost)}" if lost else ""))
+            + (f"; not reached at {'; '.join(lost)}" if lost else ""))
 
 
 def verdict_words(counts: dict) -> str:
@@ -50,7 +58,9 @@ def verdict_words(counts: dict) -> str:
 def work_precision_text(summary, params, file="work_precision.png") -> FigureText:
     """Title and caption of the work-precision chart, from the bench's summary."""
     equal = summary.get("equal_accuracy", [])
-    words = [speedup_words(equal, a) for a in dict.fromkeys(e["accuracy"] for e in equal)]
+    words = [speedup_words(equal, a, False) for a in dict.fromkeys(e["accuracy"] for e in equal)]
+    lost = missed_words(equal)
+    words += [f"Not compared where a solver missed an accuracy: {'; '.join(lost)}"] if lost else []
     missed = summary.get("tolerance_not_met", 0)
     words += [f"{missed} plotted point(s) missed their tolerance (status "
               "tolerance-not-met or horizon-limited: value and estimate kept)"] if missed else []
@@ -114,7 +124,7 @@ def _draw_speedups(ax, equal):
     ax.axhline(SPEED_GOAL, color="0.3", ls="--", lw=1, label=f"{SPEED_GOAL:g}× (speed goal)")
     ax.set_yscale("log")
     plain_log_ticks(ax.yaxis, (0.5, 1, 2, 3, 5, 10, 20, 50, 100, 200, 500))
-    ax.set_xticks(range(len(cases)), [f"{t:g}°\nH = {h:.4g}" for t, h in cases], fontsize=7)
+    ax.set_xticks(range(len(cases)), [f"{t:g}°\n{h:.4g}" for t, h in cases], fontsize=7)
     ax.set(ylabel="peer time / stzgran.profile time", xlabel="(θ, H), H in units of ℓ")
     ax.grid(True, which="major", axis="y", alpha=0.3)
     ax.legend(fontsize=LEGEND_SIZE, loc="best", framealpha=0.85)
