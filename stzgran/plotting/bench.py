@@ -36,16 +36,13 @@ def missed_words(equal) -> list[str]:
         for e in equal if not math.isfinite(e["ratio"])))
 
 
-def speedup_words(equal, accuracy, lost=True) -> str:
-    """Speed-ups over the peer at one accuracy over the (θ, H) cases (``equal_accuracy``);
-    with ``lost``, where a solver missed it."""
-    mine = [e for e in equal if e["accuracy"] == accuracy]
-    ratios = sorted(e["ratio"] for e in mine if math.isfinite(e["ratio"]))
-    lost = missed_words(mine) if lost else []
-    said = (f"stzgran.profile ×{ratios[0]:.3g} … ×{ratios[-1]:.3g} faster than the peer over "
-            f"{len(ratios)} (θ, H)" if ratios else "no (θ, H) where both solvers reached it")
-    return (f"accuracy {accuracy:g}: {said}"
-            + (f"; not reached at {'; '.join(lost)}" if lost else ""))
+def speedup_words(equal, accuracy) -> str:
+    """Speed-ups over the peer at one accuracy over the (θ, H) cases (``equal_accuracy``)."""
+    ratios = sorted(e["ratio"] for e in equal
+                    if e["accuracy"] == accuracy and math.isfinite(e["ratio"]))
+    return f"accuracy {accuracy:g}: " + (
+        f"stzgran.profile ×{ratios[0]:.3g} … ×{ratios[-1]:.3g} faster than the peer over "
+        f"{len(ratios)} (θ, H)" if ratios else "no (θ, H) where both solvers reached it")
 
 
 def verdict_words(counts: dict) -> str:
@@ -58,7 +55,7 @@ def verdict_words(counts: dict) -> str:
 def work_precision_text(summary, params, file="work_precision.png") -> FigureText:
     """Title and caption of the work-precision chart, from the bench's summary."""
     equal = summary.get("equal_accuracy", [])
-    words = [speedup_words(equal, a, False) for a in dict.fromkeys(e["accuracy"] for e in equal)]
+    words = [speedup_words(equal, a) for a in dict.fromkeys(e["accuracy"] for e in equal)]
     lost = missed_words(equal)
     words += [f"Not compared where a solver missed an accuracy: {'; '.join(lost)}"] if lost else []
     missed = summary.get("tolerance_not_met", 0)

@@ -203,21 +203,20 @@ def _profile(variant: str, tol: float, theta: float, H: float, params: STZParame
         from stzgran.solvers.peer import peer_profile
 
         out = peer_profile(theta, H, params, tol)
-        got = dict(value=out["u_surface"], N=out["nodes"], message=f"solve_bvp status "
-                   f"{out['status']}: {out['message']}",
-                   status=Status.CONVERGED if out["status"] == 0 else Status.NOT_CONVERGED)
         scalars = (out["u_surface"], out["T_base"], out["Delta_base"])
+        got = dict(N=out["nodes"], message=f"solve_bvp status {out['status']}: {out['message']}",
+                   status=Status.CONVERGED if out["status"] == 0 else Status.NOT_CONVERGED)
     else:
         from stzgran.studies.profile import check_settings, solve_height
 
         rtol, N, max_N, max_iter = check_settings(theta, params, tol)
         p = solve_height(theta, H, params, rtol, N, max_N, "nonlocal", max_iter, "auto")
-        got = dict(value=float(p.u[-1]), N=max(p.degrees or p.intervals), status=p.status,
-                   iterations=p.iterations, message=p.message,
-                   rel_error_estimate=max(p.rel_error_estimate.values()))
         scalars = (float(p.u[-1]), float(p.T[0]), float(p.Delta[0]))
+        got = dict(N=max(p.degrees or p.intervals), status=p.status, iterations=p.iterations,
+                   message=p.message, rel_error_estimate=max(p.rel_error_estimate.values()))
     errors = [abs(v / ref[k] - 1.0) for v, k in zip(scalars, ("u", "T_base", "Delta_base"))]
-    return {**got, "rel_error": max(errors) if all(map(math.isfinite, errors)) else math.nan}
+    worst = max(errors) if all(map(math.isfinite, errors)) else math.nan
+    return {**got, "value": scalars[0], "rel_error": worst}
 
 
 def _profile_row(variant: str, tol: float, theta: float, H: float, params: STZParameters,
@@ -574,10 +573,12 @@ def write_bench(result: BenchResult, out, params: STZParameters, *, started: flo
 
 def summary_lines(result: BenchResult) -> list[str]:
     """What the command prints: speed-ups over the peer, verdict counts, the run's time."""
-    from stzgran.plotting.bench import speedup_words, verdict_words
+    from stzgran.plotting.bench import missed_words, speedup_words, verdict_words
 
     summary, equal = result.summary, result.summary["equal_accuracy"]
+    missed = missed_words(equal)
     return ([f"profile at {speedup_words(equal, a)}"
              for a in dict.fromkeys(e["accuracy"] for e in equal)]
+            + ([f"profile not compared at {'; '.join(missed)}"] if missed else [])
             + [f"{m:12s} verdicts: {verdict_words(c)}" for m, c in summary["stability"].items()]
             + [f"computed in {result.seconds:.3g} s"])
