@@ -133,10 +133,8 @@ def plot_work_precision(rows, angles, equal, heights, *, text: FigureText):
     profile angle and ``heights`` (units of ℓ), (e) the speed-ups of ``equal`` (the
     summary's ``equal_accuracy``) over every (θ, H)."""
     plt = agg_pyplot()
-    fig = plt.figure(figsize=(15.0, 10.0))
-    grid = fig.add_gridspec(2, 6)
-    axes = [fig.add_subplot(grid[0, 2 * k:2 * k + 2]) for k in range(3)]
-    axes += [fig.add_subplot(grid[1, :3]), fig.add_subplot(grid[1, 3:])]
+    fig, panels = plt.subplot_mosaic("aabbcc;dddeee", figsize=(15.0, 10.0))
+    axes = [panels[k] for k in "abcde"]
     for ax, tag, theta, name in zip(axes, "abc", angles, ("near the Coulomb angle",
                                                           "mid-range", "steep")):
         mine = [r for r in rows if r["study"] == "hstop" and r["theta_deg"] == theta]
