@@ -39,6 +39,7 @@ NOISE_SIGMAS = 6.0
 NEWTON_TOL_TIGHT = 1e-12    #: asked first (keeps b smooth near its root), then the default
 NONLINEAR_BRACKET_FACTOR = 1.01     #: 1 % steps stay where the b < 0 continuation is valid
 DYNAMIC_MIN_RTOL = 1e-3     #: smallest gap bisected beside the band (the horizon sets it)
+MAX_REFINE = 8      #: the cost cap: N is doubled up to 8 × its start while rtol is missed
 
 
 @dataclass(frozen=True)
@@ -263,12 +264,30 @@ def discrete_nu(H: float, ell: float, N: int) -> float:
 
 
 def richardson_table(value: Callable[[int], float], N: int) -> tuple[float, float]:
-    """(|R(N/2, N) − R(N, 2N)|, R(N, 2N)) of ``value(n)`` on n intervals, O(h²) removed."""
+    """(bound, R(N, 2N)) of ``value(n)`` on n intervals with O(h²) removed: the bound on
+    |R(N, 2N) − limit| is |R(N/2, N) − R(N, 2N)|/(r² − 1) (r = N/(N/2)), true when what the
+    extrapolation leaves falls at least as h² (measured: h³ nonlinear, h⁴ linear)."""
     coarse = max(MIN_INTERVALS, N // 2)
     r2 = (N / coarse) ** 2
     v_c, v_n, v_2n = (value(n) for n in (coarse, N, 2 * N))
     fine = (4.0 * v_2n - v_n) / 3.0
-    return abs((r2 * v_n - v_c) / (r2 - 1.0) - fine), fine
+    return abs((r2 * v_n - v_c) / (r2 - 1.0) - fine) / (r2 - 1.0), fine
+
+
+def refined(solve: Callable, N: int, rtol: float) -> HstopResult:
+    """``solve(n, guess, factor)`` → (HstopResult, its parts) at n = N, 2N, … ≤ MAX_REFINE N
+    while the estimate exceeds rtol by less than its parts that fall with n (the cost cap)."""
+    res, parts = solve(N, None, None)
+    first, evaluations = N, res.evaluations
+    while (res.status == Status.TOLERANCE_NOT_MET and 2 * N <= min(MAX_REFINE * first,
+                                                                    MAX_INTERVALS // 2)
+           and sum(p.value for p in parts if p.falls_with_N) > res.rel_error_estimate - rtol):
+        N *= 2     # the root moves by less than the estimate: a bracket of 4 estimates
+        res, parts = solve(N, res.hstop, 1.0 + max(4.0 * res.rel_error_estimate, 1e-12))
+        evaluations += res.evaluations
+    capped = " (the cost cap)" if res.status == Status.TOLERANCE_NOT_MET else ""
+    return replace(res, evaluations=evaluations, message=f"N = {N}{capped}, from {first}; "
+                                                         f"{res.message}")
 
 
 class LinearPredicate:
@@ -289,14 +308,17 @@ class LinearPredicate:
 def linear_hstop(theta: float, params: STZParameters, *, excess: float, rtol: float, N: int,
                  start: float, root_method: str, **_settings) -> HstopResult:
     """The ``linear`` method: the root of A κ_h(H) − 1, ν's Richardson table in its estimate."""
-    root = find_threshold(LinearPredicate(excess, params.ell, N), start,
-                          max(ROOT_SHARE * rtol, ROOT_FLOOR), method=root_method)
-    parts = ()
-    if root.ok:
-        table, nu = richardson_table(lambda n: discrete_nu(root.root, params.ell, n), N)
-        parts = (ErrorPart(RICHARDSON_PART, table / abs(nu), falls_with_N=True),
-                 rounding_part(theta, params))
-    return from_root(theta, "linear", root, rtol=rtol, parts=parts)
+    def solve(n, guess, factor):
+        root = find_threshold(LinearPredicate(excess, params.ell, n), guess or start,
+                              max(ROOT_SHARE * rtol, ROOT_FLOOR), method=root_method,
+                              factor=factor or 2.0)
+        parts = ()
+        if root.ok:
+            table, nu = richardson_table(lambda m: discrete_nu(root.root, params.ell, m), n)
+            parts = (ErrorPart(RICHARDSON_PART, table / abs(nu), falls_with_N=True),
+                     rounding_part(theta, params))
+        return from_root(theta, "linear", root, rtol=rtol, parts=parts), parts
+    return refined(solve, N, rtol)
 
 
 class NonlinearPredicate:
@@ -363,26 +385,33 @@ def nonlinear_hstop(theta: float, params: STZParameters, *, excess: float, rtol:
     if seed.status not in USABLE_STATUSES:
         return replace(seed, method="nonlinear", message=f"linear start failed: {seed.message}")
     predicate = NonlinearPredicate(theta, params, N)
-    root = find_threshold(predicate, seed.hstop, max(ROOT_SHARE * rtol, ROOT_FLOOR),
-                          method=root_method, factor=NONLINEAR_BRACKET_FACTOR)
-    if root.ok:
-        slope, noise = predicate.probe(root.root)
-        table, _ = richardson_table(lambda n: predicate.b(root.root, n), N)
-        parts = (ErrorPart(RICHARDSON_PART, table / (abs(slope) * root.root), falls_with_N=True),
-                 ErrorPart(f"rounding noise of b ({NOISE_SIGMAS:g} sigma)", NOISE_SIGMAS * noise),
-                 rounding_part(theta, params))
-        if not all(math.isfinite(p.value) for p in parts):
+
+    def solve(n, guess, factor):
+        predicate.N = n     # one predicate: each mesh's Newton runs start from its last solution
+        root = find_threshold(predicate, guess or seed.hstop, max(ROOT_SHARE * rtol, ROOT_FLOOR),
+                              method=root_method, factor=factor or NONLINEAR_BRACKET_FACTOR)
+        if root.ok:
+            slope, noise = predicate.probe(root.root)
+            table, _ = richardson_table(lambda m: predicate.b(root.root, m), n)
+            parts = (ErrorPart(RICHARDSON_PART, table / (abs(slope) * root.root), True),
+                     ErrorPart(f"rounding noise of b ({NOISE_SIGMAS:g} sigma)",
+                               NOISE_SIGMAS * noise), rounding_part(theta, params))
+            if all(math.isfinite(p.value) for p in parts):
+                res = from_root(theta, "nonlinear", root, rtol=rtol, parts=parts)
+                return replace(res, evaluations=res.evaluations + PROBE_POINTS + 1), parts
             root = replace(root, root=math.nan, relative_error_bound=math.nan,
                            status=Status.PREDICATE_FAILED, message="error estimate failed")
-    if not root.ok:
         res = from_root(theta, "nonlinear", root, rtol=rtol)
-        return replace(res, message="; ".join(filter(None, (res.message, predicate.last_failure))))
-    res = from_root(theta, "nonlinear", root, rtol=rtol, parts=parts)
-    return replace(res, evaluations=res.evaluations + PROBE_POINTS + 1,
-                   message=f"{res.message}; bracket searched from the linear threshold "
-                           f"{seed.hstop:.8g}; {predicate.newton_iterations} Newton iterations "
-                           f"in {predicate.solves} solves at tolerance {NEWTON_TOL_TIGHT:g}, "
-                           f"{predicate.fallbacks} of them at the solver's default")
+        return replace(res, message="; ".join(filter(None, (res.message,
+                                                          predicate.last_failure)))), ()
+    res = refined(solve, N, rtol)
+    if not res.ok and res.status != Status.TOLERANCE_NOT_MET:
+        return res
+    return replace(res, message=f"{res.message}; bracket searched from the linear threshold "
+                                f"{seed.hstop:.8g}; {predicate.newton_iterations} Newton "
+                                f"iterations in {predicate.solves} solves at tolerance "
+                                f"{NEWTON_TOL_TIGHT:g}, {predicate.fallbacks} of them at the "
+                                "solver's default")
 
 
 def dynamic_verdict(theta_deg, H, params: STZParameters, t_end=DEFAULT_T_END, N=PREDICATE_N,
@@ -416,8 +445,10 @@ class DynamicThreshold(Outcome):
 
     @property
     def message(self) -> str:
+        band = (f" (an undecided band from H = {self.undecided[0]:.6g} to "
+                f"{self.undecided[-1]:.6g})" if self.undecided else "")
         return (f"jammed at H ≤ {self.H_jammed:.6g}, flowing at H ≥ {self.H_flowing:.6g}, "
-                f"{len(self.undecided)} undecided in between")
+                f"{len(self.undecided)} undecided in between{band}")
 
     def as_hstop_row(self, t_end) -> dict:
         """The fields of its :class:`HstopResult`: the estimate is half the relative width."""
@@ -477,18 +508,24 @@ def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=P
 
 def dynamic_hstop(theta: float, params: STZParameters, *, rtol: float, N: int,
                   start: float, t_end: float | None, **_settings) -> HstopResult:
-    """The ``dynamic`` method: the band's gaps bisected to max(rtol, DYNAMIC_MIN_RTOL)."""
+    """The ``dynamic`` method: the band's gaps bisected to max(rtol, DYNAMIC_MIN_RTOL); the
+    estimate (H_flowing/H_jammed − 1)/2 bounds the midpoint's error anywhere in the bracket."""
     horizon = DEFAULT_T_END if t_end is None else check_positive("t_end", float(t_end))
     found = dynamic_threshold(theta, params, t_end=horizon, N=N, H_guess=start,
                               rel_tol=max(rtol, DYNAMIC_MIN_RTOL))
     row = found.as_hstop_row(horizon)
-    estimate = row["rel_error_estimate"]
+    estimate = 0.5 * (found.H_flowing / found.H_jammed - 1.0) if found.H_jammed else math.inf
+    row.update(rel_error_estimate=estimate)
     if found.status in (Status.CONVERGED, Status.HORIZON_LIMITED) and estimate <= rtol:
         row.update(status=Status.CONVERGED)     # a band, if any, narrower than rtol
     elif found.status == Status.CONVERGED:
         row.update(status=Status.TOLERANCE_NOT_MET,
                    message=f"{tolerance_message(estimate, rtol, estimate, ())} (the bisection "
                            f"stops at gaps of {DYNAMIC_MIN_RTOL:g}); {row['message']}")
+    elif found.status == Status.HORIZON_LIMITED:
+        row.update(message=f"{row['message']}: the horizon cannot tell them, so the estimate "
+                           f"{estimate:.3g} > rtol {rtol:g}; raise --t-end or use --method "
+                           "linear (the same threshold, to rounding)")
     elif found.status == Status.MAX_EVALUATIONS:
         row.update(hstop=math.nan, rel_error_estimate=math.nan, message=f"{row['message']} "
                    "(stopped at the evaluation cap or the heights a mesh resolves)")
@@ -595,8 +632,10 @@ def method_settings(name: str, *, rtol: float, N: int | None = None,
         settings.update(root_finder=None, formula="H_stop = (2 ell/q) arctan(1/q), q = "
                         "sqrt(A - 1), A = gamma tan(theta) tanh(mu tan(theta))")
     elif name in ("linear", "nonlinear"):
-        settings.update(N=N, richardson_meshes=[N, 2 * N], error_estimate_mesh=N // 2,
-                        mesh="uniform" if name == "linear" else NONLINEAR_MESH)
+        settings.update(N=N, N_cap=MAX_REFINE * N, richardson_meshes=[N, 2 * N],
+                        error_estimate_mesh=N // 2, mesh="uniform" if name == "linear"
+                        else NONLINEAR_MESH, refinement="N doubled from N up to N_cap while "
+                        "the estimate exceeds rtol (each angle's N in its message)")
     if name == "nonlinear":
         settings.update(noise_probe={"points": PROBE_POINTS, "sigmas": NOISE_SIGMAS,
                                      "relative_half_width": PROBE_HALF_WIDTH},

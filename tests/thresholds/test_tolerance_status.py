@@ -62,47 +62,42 @@ def test_the_advice_follows_the_numbers():
 
 # ------------------------------------------------------------------ the methods
 
-def test_linear_at_24_misses_1e_10_and_meets_1e_8():
+def test_linear_raises_N_until_its_estimate_meets_rtol():
     exact = float(hstop_exact(24.0, PAPER))
-    tight = hstop_at(24.0, PAPER, "linear", rtol=1e-10)
-    # The Richardson table at N = 200 is about 1.2e-10 here (the bracket 1e-12 adds
-    # little): above 1e-10, and far below 1e-8.
+    tight = hstop_at(24.0, PAPER, "linear", rtol=1e-11)
+    # At N = 200 the finer extrapolation's bound is about 4e-11 > 1e-11: N is doubled.
+    assert tight.status == Status.CONVERGED and tight.rel_error_estimate <= 1e-11
+    assert tight.message.startswith("N = 400, from 200") or "N = 800" in tight.message
+    assert abs(tight.hstop / exact - 1) <= tight.rel_error_estimate
+    loose = hstop_at(24.0, PAPER, "linear", rtol=1e-8)
+    assert loose.status == Status.CONVERGED and loose.message.startswith("N = 200, from 200")
+
+
+def test_past_the_cost_cap_rtol_is_missed_and_said(monkeypatch):
+    monkeypatch.setattr(thresholds, "MAX_REFINE", 1)    # no doubling allowed
+    exact = float(hstop_exact(24.0, PAPER))
+    tight = hstop_at(24.0, PAPER, "linear", rtol=1e-11)
     assert tight.status == Status.TOLERANCE_NOT_MET and not tight.ok
-    assert 1e-10 < tight.rel_error_estimate < 2e-10
+    assert 1e-11 < tight.rel_error_estimate < 1e-10
     assert math.isfinite(tight.hstop) and tight.bracket_lo <= tight.hstop <= tight.bracket_hi
     assert abs(tight.hstop / exact - 1) <= tight.rel_error_estimate   # still honest
-    assert f"{tight.rel_error_estimate:.3g} > rtol 1e-10" in tight.message
+    assert f"{tight.rel_error_estimate:.3g} > rtol 1e-11" in tight.message
     assert "largest: discretisation (Richardson table)" in tight.message
-    assert "raise N" in tight.message
-    # The advice works: at N = 400 the table falls (like N⁻⁴: ≈ 8e-12) and rtol is met.
-    finer = hstop_at(24.0, PAPER, "linear", rtol=1e-10, N=400)
-    assert finer.status == Status.CONVERGED and finer.rel_error_estimate <= 1e-10
-    loose = hstop_at(24.0, PAPER, "linear", rtol=1e-8)
-    assert loose.status == Status.CONVERGED and loose.ok
-    assert loose.rel_error_estimate <= 1e-8
+    assert "raise N" in tight.message and "(the cost cap)" in tight.message
+    res = hstop_at(88.0, PAPER, "nonlinear", rtol=2e-9)
+    assert res.status == Status.TOLERANCE_NOT_MET and "raise N" in res.message
+    assert abs(res.hstop / float(hstop_exact(88.0, PAPER)) - 1) <= res.rel_error_estimate
 
 
-def test_nonlinear_is_tolerance_not_met_iff_its_estimate_exceeds_rtol():
-    # At N = 500 the Richardson table grows with θ: about 8e-9 at 25°, 1.2e-8 at 88°.
-    statuses = set()
+def test_nonlinear_meets_the_default_rtol_at_its_default_mesh():
+    # The bound on the finer extrapolation is ≈ 3.5e-9 at N = 500 (the error ≈ 1.5e-9).
     for theta in (25.0, 88.0):
         res = hstop_at(theta, PAPER, "nonlinear")
-        missed = res.rel_error_estimate > 1e-8
-        assert res.status == (Status.TOLERANCE_NOT_MET if missed else Status.CONVERGED)
-        assert res.ok is not missed
+        assert res.status == Status.CONVERGED and res.ok
+        assert res.message.startswith("N = 500, from 500")
         assert res.bracket_lo <= res.hstop <= res.bracket_hi
         assert abs(res.hstop / float(hstop_exact(theta, PAPER)) - 1) <= res.rel_error_estimate
-        statuses.add(res.status)
-    assert statuses == {Status.CONVERGED, Status.TOLERANCE_NOT_MET}
-
-
-def test_nonlinear_steep_miss_is_the_richardson_table_and_a_finer_mesh_meets_it():
-    res = hstop_at(88.0, PAPER, "nonlinear")
-    assert res.status == Status.TOLERANCE_NOT_MET
-    assert "largest: discretisation (Richardson table)" in res.message
-    assert "raise N" in res.message
-    finer = hstop_at(88.0, PAPER, "nonlinear", N=1000)
-    assert finer.status == Status.CONVERGED and finer.rel_error_estimate < 2e-9
+        assert res.rel_error_estimate <= 1e-8
 
 
 def test_dynamic_bracket_coarser_than_rtol_is_tolerance_not_met(monkeypatch):
@@ -115,7 +110,7 @@ def test_dynamic_bracket_coarser_than_rtol_is_tolerance_not_met(monkeypatch):
     monkeypatch.setattr(thresholds, "dynamic_threshold", found)
     tight = thresholds.dynamic_hstop(24.0, PAPER, rtol=1e-8, N=64, start=1.0, t_end=None)
     assert tight.status == Status.TOLERANCE_NOT_MET and tight.hstop == 1.0004
-    assert tight.rel_error_estimate == pytest.approx(0.5 * 0.0008 / 1.0004, rel=1e-12)
+    assert tight.rel_error_estimate == pytest.approx(0.5 * 0.0008 / 1.0, rel=1e-12)
     assert tight.message.startswith("estimated relative error 0.0004 > rtol 1e-08")
     assert not tight.ok
     loose = thresholds.dynamic_hstop(24.0, PAPER, rtol=1e-3, N=64, start=1.0, t_end=None)
@@ -130,11 +125,12 @@ def run(args, tmp_path):
     return result, out
 
 
-def test_a_sweep_marks_only_the_angles_that_miss():
-    results = hstop_sweep([24.0, 30.0], PAPER, "linear", rtol=1e-10)
+def test_a_sweep_marks_only_the_angles_that_miss(monkeypatch):
+    monkeypatch.setattr(thresholds, "MAX_REFINE", 1)
+    results = hstop_sweep([24.0, 30.0], PAPER, "linear", rtol=2e-11)
     assert [r.status for r in results] == [Status.TOLERANCE_NOT_MET, Status.CONVERGED]
-    assert results[0].rel_error_estimate > 1e-10 >= results[1].rel_error_estimate
-    assert "> rtol 1e-10" in results[0].message
+    assert results[0].rel_error_estimate > 2e-11 >= results[1].rel_error_estimate
+    assert "> rtol 2e-11" in results[0].message
     assert [r.ok for r in results] == [False, True]
 
 
@@ -171,3 +167,19 @@ def test_dynamic_band_narrower_than_rtol_is_converged(monkeypatch):
     assert wide.status == Status.HORIZON_LIMITED and not wide.ok
     narrow = thresholds.dynamic_hstop(24.0, PAPER, rtol=0.05, N=64, start=1.0, t_end=None)
     assert narrow.status == Status.CONVERGED and narrow.ok
+
+
+def test_a_wide_undecided_band_is_an_estimate_above_1_and_never_ok(monkeypatch):
+    # γ = 50, μ = 0.2, ℓ = 0.1 at Φ + 0.1° (measured): 22 undecided heights over three decades.
+    def found(theta_deg, params, **_kw):
+        band = [1.0, 30.0, 900.0]
+        return thresholds.DynamicThreshold(theta_deg, 0.8566, 2645.8, band, 1323.3,
+                                           2645.0 / 1323.3, Status.HORIZON_LIMITED, [{}] * 9, 3)
+
+    monkeypatch.setattr(thresholds, "dynamic_threshold", found)
+    res = thresholds.dynamic_hstop(17.76, PAPER, rtol=1e-3, N=64, start=1.0, t_end=None)
+    assert res.status == Status.HORIZON_LIMITED and not res.ok
+    # Covers the midpoint's error wherever the threshold lies in the bracket (here ≈ 1544).
+    worst = max(res.hstop / res.bracket_lo - 1, 1 - res.hstop / res.bracket_hi)
+    assert res.rel_error_estimate >= worst > 1
+    assert "undecided band from H = 1 to 900" in res.message and "--t-end" in res.message
