@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 import numbers
+import time
 from collections import namedtuple
 from dataclasses import dataclass, replace
 from typing import Callable
@@ -39,6 +40,7 @@ NOISE_SIGMAS = 6.0
 NEWTON_TOL_TIGHT = 1e-12    #: asked first (keeps b smooth near its root), then the default
 NONLINEAR_BRACKET_FACTOR = 1.01     #: 1 % steps stay where the b < 0 continuation is valid
 DYNAMIC_MIN_RTOL = 1e-3     #: smallest gap bisected beside the band (the horizon sets it)
+DYNAMIC_SECONDS = 60.0      #: wall-time budget of one angle's dynamic bisection (s)
 MAX_REFINE = 8      #: the cost cap: N is doubled up to 8 × its start while rtol is missed
 
 
@@ -461,20 +463,31 @@ class DynamicThreshold(Outcome):
 
 def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=PREDICATE_N,
                       H_guess=None, rel_tol=2e-3, max_evaluations=40,
-                      **predicate_options) -> DynamicThreshold:
+                      max_seconds=None, **predicate_options) -> DynamicThreshold:
     """Bracket H_stop by bisecting both edges of the undecided band from ``H_guess`` (default
-    2ℓ) to ``rel_tol`` in ≤ ``max_evaluations`` runs (θ ≤ Φ: one jammed run at H = 1000 ℓ)."""
+    2ℓ) to ``rel_tol`` in ≤ ``max_evaluations`` runs and ``max_seconds`` of wall time (else
+    status time-budget; θ ≤ Φ: one jammed run at H = 1000 ℓ)."""
+    from stzgran.budget import OverBudget, time_budget
+
     theta_deg = float(check_angle(theta_deg))
     rel_tol = check_rtol(rel_tol, "rel_tol", maximum=0.5)
-    verdicts = {}
+    verdicts, late = {}, []
+    deadline = time.monotonic() + (math.inf if max_seconds is None else max_seconds)
 
-    def judge(H, init="uniform"):     # None beyond the evaluation cap or the meshed heights
+    def judge(H, init="uniform"):     # None past the caps (runs, seconds) or the meshed heights
         if H not in verdicts:
-            if len(verdicts) >= max_evaluations or not (
+            left = deadline - time.monotonic()
+            if late or left <= 0 or len(verdicts) >= max_evaluations or not (
                     H_OVER_ELL_RANGE[0] <= H / params.ell <= H_OVER_ELL_RANGE[1]):
+                late.extend([H] if left <= 0 else [])
                 return None
-            verdicts[H], _ = dynamic_verdict(theta_deg, H, params, t_end=t_end, N=N, init=init,
-                                             **predicate_options)
+            try:
+                with time_budget(None if max_seconds is None else left):
+                    verdicts[H], _ = dynamic_verdict(theta_deg, H, params, t_end=t_end, N=N,
+                                                     init=init, **predicate_options)
+            except OverBudget:
+                late.append(H)
+                return None
         return verdicts[H].verdict
 
     def edge(above):
@@ -497,8 +510,9 @@ def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=P
         H_j = max((H for H, v in seen if v == Verdict.JAMMED), default=0.0)
         H_f = min((H for H, v in seen if v == Verdict.FLOWING), default=math.inf)
         und = sorted(H for H, v in seen if v == Verdict.UNDECIDED and H_j < H < H_f)
-        status = (Status.MAX_EVALUATIONS if not (lower.ok and upper.ok)
-                  else Status.HORIZON_LIMITED if und else Status.CONVERGED)
+        status = (Status.TIME_BUDGET if late else Status.MAX_EVALUATIONS
+                  if not (lower.ok and upper.ok) else Status.HORIZON_LIMITED if und
+                  else Status.CONVERGED)
         bracketing = lower.evaluations - lower.iterations
     est = 0.5 * (H_j + H_f)     # inf, and the width nan, without a flowing height
     return DynamicThreshold(theta_deg, H_j, H_f, und, est, (H_f - H_j) / est, status,
@@ -512,7 +526,7 @@ def dynamic_hstop(theta: float, params: STZParameters, *, rtol: float, N: int,
     estimate (H_flowing/H_jammed − 1)/2 bounds the midpoint's error anywhere in the bracket."""
     horizon = DEFAULT_T_END if t_end is None else check_positive("t_end", float(t_end))
     found = dynamic_threshold(theta, params, t_end=horizon, N=N, H_guess=start,
-                              rel_tol=max(rtol, DYNAMIC_MIN_RTOL))
+                              rel_tol=max(rtol, DYNAMIC_MIN_RTOL), max_seconds=DYNAMIC_SECONDS)
     row = found.as_hstop_row(horizon)
     estimate = 0.5 * (found.H_flowing / found.H_jammed - 1.0) if found.H_jammed else math.inf
     row.update(rel_error_estimate=estimate)
@@ -526,6 +540,12 @@ def dynamic_hstop(theta: float, params: STZParameters, *, rtol: float, N: int,
         row.update(message=f"{row['message']}: the horizon cannot tell them, so the estimate "
                            f"{estimate:.3g} > rtol {rtol:g}; raise --t-end or use --method "
                            "linear (the same threshold, to rounding)")
+    elif found.status == Status.TIME_BUDGET:
+        row.update(hstop=found.estimate if estimate < math.inf else math.nan,
+                   message=f"{row['message']}: stopped at the per-angle budget of "
+                           f"{DYNAMIC_SECONDS:g} s after {len(found.evaluations)} runs (time "
+                           "integrations slow near the threshold on steep slopes); use "
+                           "--method linear, the same threshold to rounding in milliseconds")
     elif found.status == Status.MAX_EVALUATIONS:
         row.update(hstop=math.nan, rel_error_estimate=math.nan, message=f"{row['message']} "
                    "(stopped at the evaluation cap or the heights a mesh resolves)")

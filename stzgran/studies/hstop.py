@@ -22,7 +22,7 @@ DEFAULT_RANGE = (18.0, 32.0, 0.5)
 DEFAULT_N = {m.name: m.defaults["N"] for m in METHODS if m.cli and "N" in m.defaults}
 DEFAULT_T_END = method("dynamic").defaults["t_end"]
 #: Statuses written and marked (not ok); any other status not ok is a failure.
-MARKED = (Status.TOLERANCE_NOT_MET, Status.HORIZON_LIMITED)
+MARKED = (Status.TOLERANCE_NOT_MET, Status.HORIZON_LIMITED, Status.TIME_BUDGET)
 
 
 @dataclass(frozen=True)

@@ -172,3 +172,17 @@ def test_cli_module_import_is_light():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True)
     assert out.stdout.strip() == "False"
+
+
+def test_a_dynamic_angle_out_of_time_is_written_marked_and_exits_1(tmp_path, monkeypatch):
+    from stzgran.solvers import thresholds
+
+    monkeypatch.setattr(thresholds, "DYNAMIC_SECONDS", 0.3)
+    result, out = run(["--theta", "24", "--theta", "30", "--method", "dynamic", "--no-data"],
+                      tmp_path)
+    assert result.exit_code == 1, result.output
+    assert "Warning: θ = 24°, 30°: time-budget" in result.output
+    frame = pd.read_csv(out / "hstop.csv")
+    assert list(frame["status"]) == ["time-budget"] * 2
+    side = json.loads((out / "hstop.json").read_text())
+    assert side["status"] == "time-budget" and "time-budget" in side["figures"][0]["caption"]
