@@ -35,6 +35,8 @@ def hstop_figure_text(thetas, hstops, rel_errors, coulomb_angle_deg, params, met
     finite = np.isfinite(h)
     title = (f"Jamming phase diagram H_stop(θ), {method} method (γ = {params.gamma:g}, "
              f"μ = {params.mu:g}, ℓ = {params.ell:g}): Φ = {coulomb_angle_deg:.3f}°")
+    if len(missed):
+        title += f"; {len(missed)} angle(s) missed rtol {rtol:g}"
     parts = []
     if finite.any():
         th = np.asarray(thetas, dtype=float)[finite]
@@ -45,7 +47,8 @@ def hstop_figure_text(thetas, hstops, rel_errors, coulomb_angle_deg, params, met
                      f"value's estimated error (largest {err:.2g} relative)")
     if len(missed):
         parts.append(f"{len(missed)} angle(s) from {min(missed):g}° to {max(missed):g}° "
-                     f"with an estimate above rtol {rtol:g} ({missed_words})")
+                     f"missed rtol {rtol:g} ({missed_words}): black crosses where a value "
+                     "was written")
     if np.isinf(h).any():
         parts.append(f"{int(np.isinf(h).sum())} angle(s) at or below Φ (shaded), where no "
                      "layer flows at any height (H_stop = ∞)")
@@ -60,8 +63,9 @@ def hstop_figure_text(thetas, hstops, rel_errors, coulomb_angle_deg, params, met
 
 
 def plot_hstop(thetas, hstops, coulomb_angle_deg: float, params, method: str,
-               table=None, *, rel_errors=None, text: FigureText):
-    """H_stop against θ on a log H axis, with Φ, error bars and the table (inf not drawn)."""
+               table=None, *, rel_errors=None, text: FigureText, missed=()):
+    """H_stop against θ on a log H axis, with Φ, error bars, the angles ``missed`` (rtol not
+    met) crossed and the table (inf not drawn)."""
     plt = agg_pyplot()
     thetas = np.asarray(thetas, dtype=float)
     hstops = np.asarray(hstops, dtype=float)
@@ -78,6 +82,10 @@ def plot_hstop(thetas, hstops, coulomb_angle_deg: float, params, method: str,
                     ls="-" if h.size > 3 else "none",  # two or three points are no curve
                     capsize=2.5, elinewidth=1, label=f"STZ theory ({method}): γ = "
                     f"{params.gamma:g}, μ = {params.mu:g}, ℓ = {params.ell:g}")
+    crossed = finite & np.isin(thetas, np.asarray(missed, dtype=float))
+    if crossed.any():
+        ax.plot(thetas[crossed], hstops[crossed], "x", color="k", ms=7, mew=1.5,
+                label="rtol not met (value marked, not ok)")
     if table is not None:
         ax.plot(table.theta_deg, table.hstop, "s", mfc="none", color="C3", ms=5,
                 label=textwrap.fill(table.label, 48))

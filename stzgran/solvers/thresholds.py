@@ -280,14 +280,13 @@ def refined(solve: Callable, N: int, rtol: float) -> HstopResult:
     """``solve(n, guess, factor)`` → (HstopResult, its parts) at n = N, 2N, … ≤ MAX_REFINE N
     while the estimate exceeds rtol by less than its parts that fall with n (the cost cap)."""
     res, parts = solve(N, None, None)
-    first, evaluations = N, res.evaluations
-    while (res.status == Status.TOLERANCE_NOT_MET and 2 * N <= min(MAX_REFINE * first,
-                                                                    MAX_INTERVALS // 2)
+    first, evaluations, cap = N, res.evaluations, min(MAX_REFINE * N, MAX_INTERVALS // 2)
+    while (res.status == Status.TOLERANCE_NOT_MET and 2 * N <= cap
            and sum(p.value for p in parts if p.falls_with_N) > res.rel_error_estimate - rtol):
         N *= 2     # the root moves by less than the estimate: a bracket of 4 estimates
         res, parts = solve(N, res.hstop, 1.0 + max(4.0 * res.rel_error_estimate, 1e-12))
         evaluations += res.evaluations
-    capped = " (the cost cap)" if res.status == Status.TOLERANCE_NOT_MET else ""
+    capped = " (the cost cap)" if res.status == Status.TOLERANCE_NOT_MET and 2 * N > cap else ""
     return replace(res, evaluations=evaluations, message=f"N = {N}{capped}, from {first}; "
                                                          f"{res.message}")
 

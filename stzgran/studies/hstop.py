@@ -152,7 +152,8 @@ def write_hstop(study: HstopStudy, out_dir) -> list:
                              missed=[r.theta_deg for r in study.marked],
                              missed_words=study.marked_words)
     figure = plot_hstop(thetas, hstops, study.coulomb_angle_deg, study.params, study.method,
-                        study.table, rel_errors=errors, text=text)
+                        study.table, rel_errors=errors, text=text,
+                        missed=[r.theta_deg for r in study.marked])
     return write_study(out_dir, "hstop", study, method=study.method, settings=study.settings,
                        csv=([asdict(r) for r in rs], HSTOP_COLUMNS, "%.12g"),
                        figure=figure, text=text)

@@ -186,3 +186,15 @@ def test_a_dynamic_angle_out_of_time_is_written_marked_and_exits_1(tmp_path, mon
     assert list(frame["status"]) == ["time-budget"] * 2
     side = json.loads((out / "hstop.json").read_text())
     assert side["status"] == "time-budget" and "time-budget" in side["figures"][0]["caption"]
+
+
+def test_a_figure_with_a_missed_angle_says_so(tmp_path, monkeypatch):
+    from stzgran.solvers import thresholds
+
+    monkeypatch.setattr(thresholds, "MAX_REFINE", 1)    # the cost cap at the first mesh
+    result, out = run(["--theta", "24", "--theta", "30", "--method", "linear",
+                       "--rtol", "2e-11", "--no-data"], tmp_path)
+    assert result.exit_code == 1, result.output
+    figure = json.loads((out / "hstop.json").read_text())["figures"][0]
+    assert "1 angle(s) missed rtol 2e-11" in figure["title"]
+    assert "tolerance-not-met" in figure["caption"] and "black crosses" in figure["caption"]
