@@ -284,7 +284,7 @@ def refined(solve: Callable, N: int, rtol: float) -> HstopResult:
     while (res.status == Status.TOLERANCE_NOT_MET and 2 * N <= cap
            and sum(p.value for p in parts if p.falls_with_N) > res.rel_error_estimate - rtol):
         N *= 2     # the root moves by less than the estimate: a bracket of 4 estimates
-        res, parts = solve(N, res.hstop, 1.0 + max(4.0 * res.rel_error_estimate, 1e-12))
+        res, parts = solve(N, res.hstop, 1.0 + max(4.0 * res.rel_error_estimate, 1e-6))
         evaluations += res.evaluations
     capped = " (the cost cap)" if res.status == Status.TOLERANCE_NOT_MET and 2 * N > cap else ""
     return replace(res, evaluations=evaluations, message=f"N = {N}{capped}, from {first}; "
