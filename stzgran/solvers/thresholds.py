@@ -509,11 +509,11 @@ def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=P
         H_j = max((H for H, v in seen if v == Verdict.JAMMED), default=0.0)
         H_f = min((H for H, v in seen if v == Verdict.FLOWING), default=math.inf)
         und = sorted(H for H, v in seen if v == Verdict.UNDECIDED and H_j < H < H_f)
-        status = (Status.TIME_BUDGET if late else Status.MAX_EVALUATIONS
-                  if not (lower.ok and upper.ok) else Status.HORIZON_LIMITED if und
-                  else Status.CONVERGED)
-        bracketing = lower.evaluations - lower.iterations
+        status = (Status.MAX_EVALUATIONS if not (lower.ok and upper.ok)
+                  else Status.HORIZON_LIMITED if und else Status.CONVERGED)
+        bracketing = min(lower.evaluations - lower.iterations, len(verdicts))
     est = 0.5 * (H_j + H_f)     # inf, and the width nan, without a flowing height
+    status = Status.TIME_BUDGET if late else status
     return DynamicThreshold(theta_deg, H_j, H_f, und, est, (H_f - H_j) / est, status,
                             [dict(H=H, verdict=v.verdict, reason=v.reason)
                              for H, v in verdicts.items()], bracketing)
@@ -537,14 +537,13 @@ def dynamic_hstop(theta: float, params: STZParameters, *, rtol: float, N: int,
                            f"stops at gaps of {DYNAMIC_MIN_RTOL:g}); {row['message']}")
     elif found.status == Status.HORIZON_LIMITED:
         row.update(message=f"{row['message']}: the horizon cannot tell them, so the estimate "
-                           f"{estimate:.3g} > rtol {rtol:g}; raise --t-end or use --method "
-                           "linear (the same threshold, to rounding)")
+                           f"{estimate:.3g} > rtol {rtol:g}; raise t_end or use the linear "
+                           "method (the same threshold, to rtol)")
     elif found.status == Status.TIME_BUDGET:
         row.update(hstop=found.estimate if estimate < math.inf else math.nan,
                    message=f"{row['message']}: stopped at the per-angle budget of "
-                           f"{DYNAMIC_SECONDS:g} s after {len(found.evaluations)} runs (time "
-                           "integrations slow near the threshold on steep slopes); use "
-                           "--method linear, the same threshold to rounding in milliseconds")
+                           f"{DYNAMIC_SECONDS:g} s after {len(found.evaluations)} runs; use "
+                           "the linear method (the same threshold, to rtol)")
     elif found.status == Status.MAX_EVALUATIONS:
         row.update(hstop=math.nan, rel_error_estimate=math.nan, message=f"{row['message']} "
                    "(stopped at the evaluation cap or the heights a mesh resolves)")

@@ -182,7 +182,7 @@ def test_a_wide_undecided_band_is_an_estimate_above_1_and_never_ok(monkeypatch):
     # Covers the midpoint's error wherever the threshold lies in the bracket (here ≈ 1544).
     worst = max(res.hstop / res.bracket_lo - 1, 1 - res.hstop / res.bracket_hi)
     assert res.rel_error_estimate >= worst > 1
-    assert "undecided band from H = 1 to 900" in res.message and "--t-end" in res.message
+    assert "undecided band from H = 1 to 900" in res.message and "raise t_end" in res.message
 
 
 def test_a_dynamic_angle_past_its_wall_time_budget_is_marked_and_bounded(monkeypatch):
@@ -193,5 +193,5 @@ def test_a_dynamic_angle_past_its_wall_time_budget_is_marked_and_bounded(monkeyp
     res = hstop_at(24.0, PAPER, "dynamic")
     assert time.monotonic() - started < 5.0
     assert res.status == Status.TIME_BUDGET and not res.ok
-    assert "per-angle budget of 0.3 s" in res.message and "--method linear" in res.message
+    assert "per-angle budget of 0.3 s" in res.message and "the linear method" in res.message
     assert math.isnan(res.hstop) or res.bracket_lo <= res.hstop <= res.bracket_hi
