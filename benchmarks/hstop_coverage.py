@@ -14,7 +14,7 @@ an independent truth (they never evaluate it); for ``exact`` the same formula, s
 column is its rounding error only. Printed per (set, method): angles, how many estimates
 cover the error (every row with a number, marked ones too: must be 100 %), how many meet
 rtol (status ok), the worst error/estimate, the largest error, time and evaluations; then
-every refusal (a guard before any work) and every time-budget stop; then the cost of the
+every refusal (a guard before any work), failure (a SolverError) and time-budget stop; then the cost of the
 default adaptive N against a fixed-N sweep (N never raised), the 19:89:5 sweep of the
 nonlinear method and the default sweep of the linear one at γ = 5, on each set.
 
@@ -40,7 +40,7 @@ from stzgran.model import coulomb_angle  # noqa: E402
 from stzgran.parameters import STZParameters  # noqa: E402
 from stzgran.solvers import thresholds  # noqa: E402
 from stzgran.solvers.thresholds import hstop_at, hstop_sweep, theta_grid  # noqa: E402
-from stzgran.status import InputError, Status  # noqa: E402
+from stzgran.status import InputError, SolverError, Status  # noqa: E402
 
 REFERENCE_DIGITS = 40
 THETA_MAX = 89.9
@@ -94,6 +94,12 @@ def alone(name, label, p, method, thetas, rtol) -> list[dict]:
             res = hstop_at(float(theta), p, method, rtol=rtol)
         except InputError as exc:
             rows.append(dict(set=name, method=label, theta=float(theta), refused=str(exc)))
+            continue
+        except SolverError as exc:     # a numerical failure: listed, not a number
+            rows.append(dict(set=name, method=label, theta=float(theta), number=False,
+                             ok=False, status=f"raised {exc.status}", seconds=0.0,
+                             evaluations=0, message=str(exc), error=math.nan,
+                             estimate=math.nan, covered=False))
             continue
         rows.append(row(name, label, p, res, time.perf_counter() - t0, rtol))
     return rows
@@ -211,6 +217,8 @@ def main(argv=None) -> int:
         elif r["status"] == str(Status.TIME_BUDGET):
             print(f"  TIME-BUDGET {r['set']} {r['method']} θ = {r['theta']:.4f} "
                   f"({r['seconds']:.0f} s): {r['message']}")
+        elif r["status"].startswith("raised"):
+            print(f"  FAILED {r['set']} {r['method']} θ = {r['theta']:.4f}: {r['message']}")
         elif not r["ok"]:
             print(f"  NOT MET {r['set']} {r['method']} θ = {r['theta']:.4f}: {r['status']}, "
                   f"estimate {r['estimate']:.3g}, error {r['error']:.3g}")

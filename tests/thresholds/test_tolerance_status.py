@@ -195,3 +195,37 @@ def test_a_dynamic_angle_past_its_wall_time_budget_is_marked_and_bounded(monkeyp
     assert res.status == Status.TIME_BUDGET and not res.ok
     assert "per-angle budget of 0.3 s" in res.message and "the linear method" in res.message
     assert math.isnan(res.hstop) or res.bracket_lo <= res.hstop <= res.bracket_hi
+
+
+@pytest.mark.parametrize("order", [3, 4, 6])
+def test_the_finer_extrapolations_bound_covers_what_richardson_leaves(order):
+    # value(n) = 1 + 5/n² − 7/n^order: R(N, 2N) keeps the n^-order term, which the bound
+    # |R(N/2, N) − R(N, 2N)|/3 covers for any order ≥ 2 (tightly at order 2).
+    for N in (8, 50, 500):
+        bound, fine = thresholds.richardson_table(lambda n: 1 + 5 / n**2 - 7 / n**order, N)
+        assert abs(fine - 1.0) <= bound <= 0.5 * abs(fine - 1.0) * 2 ** order
+
+
+def test_refinement_doubles_N_until_met_and_stops_where_N_cannot_help():
+    calls = []
+
+    def solve(floor):
+        def run(n, guess, factor):
+            calls.append((n, guess is None))
+            falling = ErrorPart("discretisation (Richardson table)", 1e-6 * (100 / n) ** 3,
+                                falls_with_N=True)
+            parts = (falling, ErrorPart("rounding", floor))
+            root = _root(1.0, 1.0 + 2e-12)
+            return from_root(24.0, "linear", root, rtol=1e-8, parts=parts), parts
+        return run
+
+    met = thresholds.refined(solve(1e-12), 100, 1e-8)
+    assert met.status == Status.CONVERGED and met.message.startswith("N = 800, from 100")
+    assert [n for n, _ in calls] == [100, 200, 400, 800] and calls[0][1] and not calls[1][1]
+    calls.clear()
+    floor = thresholds.refined(solve(2e-8), 100, 1e-8)   # the part that stays is above rtol
+    assert floor.status == Status.TOLERANCE_NOT_MET and len(calls) == 1
+    assert "(the cost cap)" not in floor.message
+    calls.clear()
+    capped = thresholds.refined(solve(1e-12), 10, 1e-8)  # needs 800 > 8 × 10
+    assert capped.status == Status.TOLERANCE_NOT_MET and "N = 80 (the cost cap)" in capped.message
