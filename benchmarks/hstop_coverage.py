@@ -36,7 +36,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from stzgran.model import coulomb_angle  # noqa: E402
+from stzgran.model import MAX_MU_ZETA, coulomb_angle  # noqa: E402
 from stzgran.parameters import STZParameters  # noqa: E402
 from stzgran.solvers import thresholds  # noqa: E402
 from stzgran.solvers.thresholds import hstop_at, hstop_sweep, theta_grid  # noqa: E402
@@ -52,6 +52,8 @@ ANGLES = {"exact": (200, 40), "linear": (200, 40), "nonlinear": (40, 10)}
 DYNAMIC_OFFSETS = (0.01, 0.1, 1.0, 6.2)
 DYNAMIC_STEEP = (60.0, 85.0, 89.9)
 DYNAMIC_QUICK = (("paper", 6.2), ("gamma=50 mu=0.2 ell=0.1", 0.1))
+#: Repeats of the fixed/adaptive timing (the minimum is reported).
+REPEATS = 3
 SETS = {"paper": STZParameters(),
         "gamma=6 mu=1.7 ell=2.3": STZParameters(gamma=6.0, mu=1.7, ell=2.3),
         "gamma=3 mu=5 ell=0.3": STZParameters(gamma=3.0, mu=5.0, ell=0.3),
@@ -147,14 +149,18 @@ def fixed_against_adaptive(sets, mode) -> None:
     for method, grid, change in cases:
         for name in names:
             p = sets[name].with_(**change)
-            thetas = [t for t in theta_grid(*grid) if t > coulomb_angle(p)]
+            thetas = [t for t in theta_grid(*grid) if t > coulomb_angle(p)
+                      and p.mu * math.tan(math.radians(t)) <= MAX_MU_ZETA]   # no refusal
+            if not thetas:
+                continue
             times, rows = {}, {}
             for label, cap in (("fixed", 1), ("adaptive", thresholds.MAX_REFINE)):
                 saved, thresholds.MAX_REFINE = thresholds.MAX_REFINE, cap
                 try:
-                    t0 = time.perf_counter()
-                    results = hstop_sweep(thetas, p, method)
-                    times[label] = time.perf_counter() - t0
+                    for _ in range(REPEATS):     # the least disturbed of REPEATS runs
+                        t0 = time.perf_counter()
+                        results = hstop_sweep(thetas, p, method)
+                        times[label] = min(times.get(label, math.inf), time.perf_counter() - t0)
                 finally:
                     thresholds.MAX_REFINE = saved
                 rows[label] = results
