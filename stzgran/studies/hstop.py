@@ -155,5 +155,5 @@ def write_hstop(study: HstopStudy, out_dir) -> list:
                         study.table, rel_errors=errors, text=text,
                         missed=[r.theta_deg for r in study.marked])
     return write_study(out_dir, "hstop", study, method=study.method, settings=study.settings,
-                       csv=([asdict(r) for r in rs], HSTOP_COLUMNS, "%.12g"),
+                       csv=([asdict(r) for r in rs], HSTOP_COLUMNS, "%.17g"),
                        figure=figure, text=text)

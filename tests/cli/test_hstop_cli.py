@@ -39,9 +39,12 @@ def test_default_sweep_writes_three_files(tmp_path):
     assert frame["theta_deg"].iloc[0] == 18.0 and frame["theta_deg"].iloc[-1] == 32.0
     assert set(frame["method"]) == {"exact"}
     np.testing.assert_allclose(frame["hstop"], hstop_exact(frame["theta_deg"], PAPER),
-                               rtol=1e-11)  # CSV keeps 12 significant digits
+                               rtol=1e-13)
     assert np.all(np.diff(frame["hstop"]) < 0)
     side = json.loads((out / "hstop.json").read_text())
+    # Every float survives the round trip: the CSV holds the JSON's numbers, all digits.
+    for column in ("hstop", "bracket_lo", "bracket_hi", "rel_error_estimate"):
+        assert list(frame[column]) == [row[column] for row in side["results"]["angles"]]
     assert side["command"] == "hstop" and side["method"] == "exact"
     assert side["settings"]["rtol"] == 1e-8
     assert side["parameters"]["gamma"] == PAPER.gamma
