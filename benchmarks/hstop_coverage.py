@@ -13,10 +13,11 @@ The reference is the closed form in 40-digit arithmetic (mpmath): for the meshed
 an independent truth (they never evaluate it); for ``exact`` the same formula, so its
 column is its rounding error only. Printed per (set, method): angles, how many estimates
 cover the error (every row with a number, marked ones too: must be 100 %), how many meet
-rtol (status ok), the worst error/estimate, the largest error, time and evaluations; then
-every refusal (a guard before any work), failure (a SolverError) and time-budget stop; then the cost of the
-default adaptive N against a fixed-N sweep (N never raised), the 19:89:5 sweep of the
-nonlinear method and the default sweep of the linear one at γ = 5, on each set.
+rtol (status ok), the worst error/estimate, the largest error, time and evaluations;
+then every refusal (a guard before any work), failure (a SolverError) and time-budget
+stop; then the cost of the default adaptive N against a fixed-N sweep (N never raised),
+the 19:89:5 sweep of the nonlinear method and the default sweep of the linear one at
+γ = 5, on each set.
 
 Run from the repository root: ``python benchmarks/hstop_coverage.py`` (about 10–20
 minutes on a shared 2-core machine, most of it the dynamic method); ``--quick`` (about a

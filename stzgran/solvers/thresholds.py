@@ -276,18 +276,21 @@ def richardson_table(value: Callable[[int], float], N: int) -> tuple[float, floa
     return abs((r2 * v_n - v_c) / (r2 - 1.0) - fine) / (r2 - 1.0), fine
 
 
-def refined(solve: Callable, N: int, rtol: float) -> HstopResult:
+def refined(solve: Callable, N: int, rtol: float, refine: bool = True) -> HstopResult:
     """``solve(n, guess, factor)`` → (HstopResult, its parts) at n = N, 2N, … ≤ MAX_REFINE N
-    while the estimate exceeds rtol by less than its parts that fall with n (the cost cap)."""
+    (the cost cap; N alone unless ``refine``) while the estimate exceeds rtol by less than
+    its parts that fall with n."""
     res, parts = solve(N, None, None)
-    first, evaluations, cap = N, res.evaluations, min(MAX_REFINE * N, MAX_INTERVALS // 2)
+    cap = min(MAX_REFINE * N, MAX_INTERVALS // 2) if refine else N
+    first, evaluations = N, res.evaluations
     while (res.status == Status.TOLERANCE_NOT_MET and 2 * N <= cap
            and sum(p.value for p in parts if p.falls_with_N) > res.rel_error_estimate - rtol):
         N *= 2     # the root moves by less than the estimate: a bracket of 4 estimates
         res, parts = solve(N, res.hstop, 1.0 + max(4.0 * res.rel_error_estimate, 1e-6))
         evaluations += res.evaluations
-    capped = " (the cost cap)" if res.status == Status.TOLERANCE_NOT_MET and 2 * N > cap else ""
-    return replace(res, evaluations=evaluations, message=f"N = {N}{capped}, from {first}; "
+    capped = res.status == Status.TOLERANCE_NOT_MET and 2 * N > cap
+    note = (" (the cost cap)" if refine else " (as given: not raised)") if capped else ""
+    return replace(res, evaluations=evaluations, message=f"N = {N}{note}, from {first}; "
                                                          f"{res.message}")
 
 
@@ -307,7 +310,8 @@ class LinearPredicate:
 
 
 def linear_hstop(theta: float, params: STZParameters, *, excess: float, rtol: float, N: int,
-                 start: float, root_method: str, **_settings) -> HstopResult:
+                 start: float, root_method: str, refine: bool = True,
+                 **_settings) -> HstopResult:
     """The ``linear`` method: the root of A κ_h(H) − 1, ν's Richardson table in its estimate."""
     def solve(n, guess, factor):
         root = find_threshold(LinearPredicate(excess, params.ell, n), guess or start,
@@ -319,7 +323,7 @@ def linear_hstop(theta: float, params: STZParameters, *, excess: float, rtol: fl
             parts = (ErrorPart(RICHARDSON_PART, table / abs(nu), falls_with_N=True),
                      rounding_part(theta, params))
         return from_root(theta, "linear", root, rtol=rtol, parts=parts), parts
-    return refined(solve, N, rtol)
+    return refined(solve, N, rtol, refine)
 
 
 class NonlinearPredicate:
@@ -379,7 +383,8 @@ class NonlinearPredicate:
 
 
 def nonlinear_hstop(theta: float, params: STZParameters, *, excess: float, rtol: float,
-                    N: int, start: float, root_method: str, **_settings) -> HstopResult:
+                    N: int, start: float, root_method: str, refine: bool = True,
+                    **_settings) -> HstopResult:
     """The ``nonlinear`` method: the root of b(H), from the linear threshold in steps of 1 %."""
     seed = linear_hstop(theta, params, excess=excess, rtol=max(rtol, 1e-6), N=LINEAR_N,
                         start=start, root_method=root_method)
@@ -405,7 +410,7 @@ def nonlinear_hstop(theta: float, params: STZParameters, *, excess: float, rtol:
         res = from_root(theta, "nonlinear", root, rtol=rtol)
         return replace(res, message="; ".join(filter(None, (res.message,
                                                           predicate.last_failure)))), ()
-    res = refined(solve, N, rtol)
+    res = refined(solve, N, rtol, refine)
     if not res.ok and res.status != Status.TOLERANCE_NOT_MET:
         return res
     return replace(res, message=f"{res.message}; bracket searched from the linear threshold "
@@ -600,7 +605,8 @@ def hstop_at(theta_deg: float, params: STZParameters, method: str = DEFAULT_METH
     ----------
     theta_deg : float — inclination (degrees, in (0°, 90°))
     method : str — a name of :data:`~stzgran.solvers.threshold_methods.METHOD_NAMES`
-    N : int, optional — mesh intervals of a meshed method (default :func:`default_intervals`)
+    N : int, optional — mesh intervals of a meshed method, as given; by default linear and
+        nonlinear start at :func:`default_intervals` and double it to meet rtol (≤ MAX_REFINE×)
     guess : float, optional — first height of the bracket search (default ℓ)
     root_method : str — ``"brentq"`` or ``"bisect"`` on log H
     t_end : float, optional — the dynamic horizon (model time units, default 1e4)
@@ -609,6 +615,7 @@ def hstop_at(theta_deg: float, params: STZParameters, method: str = DEFAULT_METH
     rtol = check_rtol(rtol)
     if method not in SOLVERS:
         raise InputError(f"unknown method {method!r}; use one of {', '.join(METHOD_NAMES)}")
+    refine = N is None
     if method in MESHED_METHOD_NAMES:
         N = check_intervals(default_intervals(method) if N is None else N)
     excess = float(linear_gain(math.tan(math.radians(theta)), params)) - 1.0
@@ -617,7 +624,7 @@ def hstop_at(theta_deg: float, params: STZParameters, method: str = DEFAULT_METH
                            math.inf, 0.0, 0, 0, "θ ≤ Φ: A κ1(H) < 1 at every H, no layer flows")
     start = params.ell if guess is None or not math.isfinite(guess) else guess
     return SOLVERS[method](theta, params, excess=excess, rtol=rtol, N=N, start=start,
-                           root_method=root_method, t_end=t_end)
+                           root_method=root_method, t_end=t_end, refine=refine)
 
 
 def hstop_sweep(thetas, params: STZParameters, method: str = DEFAULT_METHOD,
@@ -641,7 +648,7 @@ def hstop_sweep(thetas, params: STZParameters, method: str = DEFAULT_METHOD,
 
 
 def method_settings(name: str, *, rtol: float, N: int | None = None,
-                    t_end: float | None = None) -> dict:
+                    t_end: float | None = None, refine: bool = True) -> dict:
     """What method ``name`` does and with which settings, JSON-ready, for a sidecar."""
     settings = {"rtol": rtol, "root_finder": "bracket by doubling H from ell (then from the "
                 "previous angle's H_stop), then scipy.optimize.brentq on log H to "
@@ -650,10 +657,11 @@ def method_settings(name: str, *, rtol: float, N: int | None = None,
         settings.update(root_finder=None, formula="H_stop = (2 ell/q) arctan(1/q), q = "
                         "sqrt(A - 1), A = gamma tan(theta) tanh(mu tan(theta))")
     elif name in ("linear", "nonlinear"):
-        settings.update(N=N, N_cap=MAX_REFINE * N, richardson_meshes=[N, 2 * N],
-                        error_estimate_mesh=N // 2, mesh="uniform" if name == "linear"
-                        else NONLINEAR_MESH, refinement="N doubled from N up to N_cap while "
-                        "the estimate exceeds rtol (each angle's N in its message)")
+        settings.update(N=N, N_cap=MAX_REFINE * N if refine else N,
+                        richardson_meshes=[N, 2 * N], error_estimate_mesh=N // 2,
+                        mesh="uniform" if name == "linear" else NONLINEAR_MESH,
+                        refinement="N doubled up to N_cap while the estimate exceeds rtol "
+                        "(each angle's N in its message)")
     if name == "nonlinear":
         settings.update(noise_probe={"points": PROBE_POINTS, "sigmas": NOISE_SIGMAS,
                                      "relative_half_width": PROBE_HALF_WIDTH},

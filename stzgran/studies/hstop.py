@@ -111,7 +111,8 @@ def run_hstop(params: STZParameters, *, theta_range=None, thetas=(),
 
     started = time.perf_counter()
     rtol = check_rtol(rtol, "--rtol")
-    N = check_intervals(N) if N is not None else default_intervals(method)
+    given = None if N is None else check_intervals(N)     # a mesh given is kept as given
+    N = given or default_intervals(method)
     if data_file is not None and no_data:
         raise InputError("--data and --no-data contradict each other; give one")
     if t_end is not None and method != "dynamic":
@@ -123,7 +124,7 @@ def run_hstop(params: STZParameters, *, theta_range=None, thetas=(),
     angles = sorted(set(grid) | set(check_angle(list(thetas)).tolist()))
     table = None if no_data else load_hstop_table(data_file)
     with progress(len(angles)) as bar, Timer() as compute:
-        results = tuple(hstop_sweep(angles, params, method=method, rtol=rtol, N=N or None,
+        results = tuple(hstop_sweep(angles, params, method=method, rtol=rtol, N=given,
                                     callback=lambda _: bar.update(1), t_end=t_end))
     for r in results:
         if not (Status(r.status).ok or r.status in MARKED):
@@ -131,7 +132,7 @@ def run_hstop(params: STZParameters, *, theta_range=None, thetas=(),
                               status=r.status, iterations=r.evaluations)
     marked = [r.status for r in results if r.status in MARKED]
     status = max(marked, key=MARKED.index, default=Status.OK)
-    settings = method_settings(method, rtol=rtol, N=N, t_end=t_end)
+    settings = method_settings(method, rtol=rtol, N=N, t_end=t_end, refine=given is None)
     settings.update(reference_table=None if table is None else table.source,
                     reference_table_bundled=None if table is None else table.bundled)
     message = (f"{len(results)} angle(s) by the {method} method"

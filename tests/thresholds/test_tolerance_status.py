@@ -229,3 +229,10 @@ def test_refinement_doubles_N_until_met_and_stops_where_N_cannot_help():
     calls.clear()
     capped = thresholds.refined(solve(1e-12), 10, 1e-8)  # needs 800 > 8 × 10
     assert capped.status == Status.TOLERANCE_NOT_MET and "N = 80 (the cost cap)" in capped.message
+
+
+def test_a_mesh_given_is_kept_and_says_so():
+    res = hstop_at(24.0, PAPER, "linear", rtol=1e-11, N=200)
+    assert res.status == Status.TOLERANCE_NOT_MET
+    assert "N = 200 (as given: not raised)" in res.message
+    assert abs(res.hstop / float(hstop_exact(24.0, PAPER)) - 1) <= res.rel_error_estimate
