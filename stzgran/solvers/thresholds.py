@@ -492,6 +492,10 @@ def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=P
             except OverBudget:
                 late.append(H)
                 return None
+            except SolverError as exc:     # say where: a sweep has many angles and heights
+                raise SolverError(f"dynamic method at θ = {theta_deg:g}°, H = {H:.6g} "
+                                  f"({len(verdicts)} heights judged): {exc.args[0]}; the "
+                                  "linear method gives the same threshold", exc.status) from exc
         return verdicts[H].verdict
 
     def edge(above):

@@ -236,3 +236,18 @@ def test_a_mesh_given_is_kept_and_says_so():
     assert res.status == Status.TOLERANCE_NOT_MET
     assert "N = 200 (as given: not raised)" in res.message
     assert abs(res.hstop / float(hstop_exact(24.0, PAPER)) - 1) <= res.rel_error_estimate
+
+
+def test_a_failed_dynamic_run_names_its_angle_and_height(monkeypatch):
+    from stzgran.status import SolverError
+
+    def fails(theta_deg, H, params, **_kw):
+        raise SolverError("time integration failed: I − cJ is exactly singular",
+                          Status.INTEGRATION_FAILED)
+
+    monkeypatch.setattr(thresholds, "dynamic_verdict", fails)
+    with pytest.raises(SolverError) as err:
+        hstop_at(85.0, PAPER, "dynamic")
+    assert err.value.status == Status.INTEGRATION_FAILED
+    assert str(err.value).startswith("dynamic method at θ = 85°, H = ")
+    assert "exactly singular" in str(err.value) and "linear method" in str(err.value)
