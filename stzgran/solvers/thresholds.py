@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 import numbers
+import time
 from collections import namedtuple
 from dataclasses import dataclass, replace
 from typing import Callable
@@ -39,6 +40,8 @@ NOISE_SIGMAS = 6.0
 NEWTON_TOL_TIGHT = 1e-12    #: asked first (keeps b smooth near its root), then the default
 NONLINEAR_BRACKET_FACTOR = 1.01     #: 1 % steps stay where the b < 0 continuation is valid
 DYNAMIC_MIN_RTOL = 1e-3     #: smallest gap bisected beside the band (the horizon sets it)
+DYNAMIC_SECONDS = 60.0      #: wall-time budget of one angle's dynamic bisection (s)
+MAX_REFINE = 8      #: the cost cap: N is doubled up to 8 × its start while rtol is missed
 
 
 @dataclass(frozen=True)
@@ -263,12 +266,32 @@ def discrete_nu(H: float, ell: float, N: int) -> float:
 
 
 def richardson_table(value: Callable[[int], float], N: int) -> tuple[float, float]:
-    """(|R(N/2, N) − R(N, 2N)|, R(N, 2N)) of ``value(n)`` on n intervals, O(h²) removed."""
+    """(bound, R(N, 2N)) of ``value(n)`` on n intervals with O(h²) removed: the bound on
+    |R(N, 2N) − limit| is |R(N/2, N) − R(N, 2N)|/(r² − 1) (r = N/(N/2)), true when what the
+    extrapolation leaves falls at least as h² (measured: h³ nonlinear, h⁴ linear)."""
     coarse = max(MIN_INTERVALS, N // 2)
     r2 = (N / coarse) ** 2
     v_c, v_n, v_2n = (value(n) for n in (coarse, N, 2 * N))
     fine = (4.0 * v_2n - v_n) / 3.0
-    return abs((r2 * v_n - v_c) / (r2 - 1.0) - fine), fine
+    return abs((r2 * v_n - v_c) / (r2 - 1.0) - fine) / (r2 - 1.0), fine
+
+
+def refined(solve: Callable, N: int, rtol: float, refine: bool = True) -> HstopResult:
+    """``solve(n, guess, factor)`` → (HstopResult, its parts) at n = N, 2N, … ≤ MAX_REFINE N
+    (the cost cap; N alone unless ``refine``) while the estimate exceeds rtol by less than
+    its parts that fall with n."""
+    res, parts = solve(N, None, None)
+    cap = min(MAX_REFINE * N, MAX_INTERVALS // 2) if refine else N
+    first, evaluations = N, res.evaluations
+    while (res.status == Status.TOLERANCE_NOT_MET and 2 * N <= cap
+           and sum(p.value for p in parts if p.falls_with_N) > res.rel_error_estimate - rtol):
+        N *= 2     # the root moves by less than the estimate: a bracket of 4 estimates
+        res, parts = solve(N, res.hstop, 1.0 + max(4.0 * res.rel_error_estimate, 1e-6))
+        evaluations += res.evaluations
+    capped = res.status == Status.TOLERANCE_NOT_MET and 2 * N > cap
+    note = (" (the cost cap)" if refine else " (as given: not raised)") if capped else ""
+    return replace(res, evaluations=evaluations, message=f"N = {N}{note}, from {first}; "
+                                                         f"{res.message}")
 
 
 class LinearPredicate:
@@ -287,16 +310,20 @@ class LinearPredicate:
 
 
 def linear_hstop(theta: float, params: STZParameters, *, excess: float, rtol: float, N: int,
-                 start: float, root_method: str, **_settings) -> HstopResult:
+                 start: float, root_method: str, refine: bool = True,
+                 **_settings) -> HstopResult:
     """The ``linear`` method: the root of A κ_h(H) − 1, ν's Richardson table in its estimate."""
-    root = find_threshold(LinearPredicate(excess, params.ell, N), start,
-                          max(ROOT_SHARE * rtol, ROOT_FLOOR), method=root_method)
-    parts = ()
-    if root.ok:
-        table, nu = richardson_table(lambda n: discrete_nu(root.root, params.ell, n), N)
-        parts = (ErrorPart(RICHARDSON_PART, table / abs(nu), falls_with_N=True),
-                 rounding_part(theta, params))
-    return from_root(theta, "linear", root, rtol=rtol, parts=parts)
+    def solve(n, guess, factor):
+        root = find_threshold(LinearPredicate(excess, params.ell, n), guess or start,
+                              max(ROOT_SHARE * rtol, ROOT_FLOOR), method=root_method,
+                              factor=factor or 2.0)
+        parts = ()
+        if root.ok:
+            table, nu = richardson_table(lambda m: discrete_nu(root.root, params.ell, m), n)
+            parts = (ErrorPart(RICHARDSON_PART, table / abs(nu), falls_with_N=True),
+                     rounding_part(theta, params))
+        return from_root(theta, "linear", root, rtol=rtol, parts=parts), parts
+    return refined(solve, N, rtol, refine)
 
 
 class NonlinearPredicate:
@@ -356,33 +383,41 @@ class NonlinearPredicate:
 
 
 def nonlinear_hstop(theta: float, params: STZParameters, *, excess: float, rtol: float,
-                    N: int, start: float, root_method: str, **_settings) -> HstopResult:
+                    N: int, start: float, root_method: str, refine: bool = True,
+                    **_settings) -> HstopResult:
     """The ``nonlinear`` method: the root of b(H), from the linear threshold in steps of 1 %."""
     seed = linear_hstop(theta, params, excess=excess, rtol=max(rtol, 1e-6), N=LINEAR_N,
                         start=start, root_method=root_method)
     if seed.status not in USABLE_STATUSES:
         return replace(seed, method="nonlinear", message=f"linear start failed: {seed.message}")
     predicate = NonlinearPredicate(theta, params, N)
-    root = find_threshold(predicate, seed.hstop, max(ROOT_SHARE * rtol, ROOT_FLOOR),
-                          method=root_method, factor=NONLINEAR_BRACKET_FACTOR)
-    if root.ok:
-        slope, noise = predicate.probe(root.root)
-        table, _ = richardson_table(lambda n: predicate.b(root.root, n), N)
-        parts = (ErrorPart(RICHARDSON_PART, table / (abs(slope) * root.root), falls_with_N=True),
-                 ErrorPart(f"rounding noise of b ({NOISE_SIGMAS:g} sigma)", NOISE_SIGMAS * noise),
-                 rounding_part(theta, params))
-        if not all(math.isfinite(p.value) for p in parts):
+
+    def solve(n, guess, factor):
+        predicate.N = n     # one predicate: each mesh's Newton runs start from its last solution
+        root = find_threshold(predicate, guess or seed.hstop, max(ROOT_SHARE * rtol, ROOT_FLOOR),
+                              method=root_method, factor=factor or NONLINEAR_BRACKET_FACTOR)
+        if root.ok:
+            slope, noise = predicate.probe(root.root)
+            table, _ = richardson_table(lambda m: predicate.b(root.root, m), n)
+            parts = (ErrorPart(RICHARDSON_PART, table / (abs(slope) * root.root), True),
+                     ErrorPart(f"rounding noise of b ({NOISE_SIGMAS:g} sigma)",
+                               NOISE_SIGMAS * noise), rounding_part(theta, params))
+            if all(math.isfinite(p.value) for p in parts):
+                res = from_root(theta, "nonlinear", root, rtol=rtol, parts=parts)
+                return replace(res, evaluations=res.evaluations + PROBE_POINTS + 1), parts
             root = replace(root, root=math.nan, relative_error_bound=math.nan,
                            status=Status.PREDICATE_FAILED, message="error estimate failed")
-    if not root.ok:
         res = from_root(theta, "nonlinear", root, rtol=rtol)
-        return replace(res, message="; ".join(filter(None, (res.message, predicate.last_failure))))
-    res = from_root(theta, "nonlinear", root, rtol=rtol, parts=parts)
-    return replace(res, evaluations=res.evaluations + PROBE_POINTS + 1,
-                   message=f"{res.message}; bracket searched from the linear threshold "
-                           f"{seed.hstop:.8g}; {predicate.newton_iterations} Newton iterations "
-                           f"in {predicate.solves} solves at tolerance {NEWTON_TOL_TIGHT:g}, "
-                           f"{predicate.fallbacks} of them at the solver's default")
+        return replace(res, message="; ".join(filter(None, (res.message,
+                                                          predicate.last_failure)))), ()
+    res = refined(solve, N, rtol, refine)
+    if not res.ok and res.status != Status.TOLERANCE_NOT_MET:
+        return res
+    return replace(res, message=f"{res.message}; bracket searched from the linear threshold "
+                                f"{seed.hstop:.8g}; {predicate.newton_iterations} Newton "
+                                f"iterations in {predicate.solves} solves at tolerance "
+                                f"{NEWTON_TOL_TIGHT:g}, {predicate.fallbacks} of them at the "
+                                "solver's default")
 
 
 def dynamic_verdict(theta_deg, H, params: STZParameters, t_end=DEFAULT_T_END, N=PREDICATE_N,
@@ -416,8 +451,10 @@ class DynamicThreshold(Outcome):
 
     @property
     def message(self) -> str:
+        band = (f" (an undecided band from H = {self.undecided[0]:.6g} to "
+                f"{self.undecided[-1]:.6g})" if self.undecided else "")
         return (f"jammed at H ≤ {self.H_jammed:.6g}, flowing at H ≥ {self.H_flowing:.6g}, "
-                f"{len(self.undecided)} undecided in between")
+                f"{len(self.undecided)} undecided in between{band}")
 
     def as_hstop_row(self, t_end) -> dict:
         """The fields of its :class:`HstopResult`: the estimate is half the relative width."""
@@ -430,20 +467,35 @@ class DynamicThreshold(Outcome):
 
 def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=PREDICATE_N,
                       H_guess=None, rel_tol=2e-3, max_evaluations=40,
-                      **predicate_options) -> DynamicThreshold:
+                      max_seconds=None, **predicate_options) -> DynamicThreshold:
     """Bracket H_stop by bisecting both edges of the undecided band from ``H_guess`` (default
-    2ℓ) to ``rel_tol`` in ≤ ``max_evaluations`` runs (θ ≤ Φ: one jammed run at H = 1000 ℓ)."""
+    2ℓ) to ``rel_tol`` in ≤ ``max_evaluations`` runs and ``max_seconds`` of wall time (else
+    status time-budget; θ ≤ Φ: one jammed run at H = 1000 ℓ)."""
+    from stzgran.budget import OverBudget, time_budget
+
     theta_deg = float(check_angle(theta_deg))
     rel_tol = check_rtol(rel_tol, "rel_tol", maximum=0.5)
-    verdicts = {}
+    verdicts, late = {}, []
+    deadline = time.monotonic() + (math.inf if max_seconds is None else max_seconds)
 
-    def judge(H, init="uniform"):     # None beyond the evaluation cap or the meshed heights
+    def judge(H, init="uniform"):     # None past the caps (runs, seconds) or the meshed heights
         if H not in verdicts:
-            if len(verdicts) >= max_evaluations or not (
+            left = deadline - time.monotonic()
+            if late or left <= 0 or len(verdicts) >= max_evaluations or not (
                     H_OVER_ELL_RANGE[0] <= H / params.ell <= H_OVER_ELL_RANGE[1]):
+                late.extend([H] if left <= 0 else [])
                 return None
-            verdicts[H], _ = dynamic_verdict(theta_deg, H, params, t_end=t_end, N=N, init=init,
-                                             **predicate_options)
+            try:
+                with time_budget(None if max_seconds is None else left):
+                    verdicts[H], _ = dynamic_verdict(theta_deg, H, params, t_end=t_end, N=N,
+                                                     init=init, **predicate_options)
+            except OverBudget:
+                late.append(H)
+                return None
+            except SolverError as exc:     # say where: a sweep has many angles and heights
+                raise SolverError(f"dynamic method at θ = {theta_deg:g}°, H = {H:.6g} "
+                                  f"({len(verdicts)} heights judged): {exc.args[0]}; the "
+                                  "linear method gives the same threshold", exc.status) from exc
         return verdicts[H].verdict
 
     def edge(above):
@@ -468,8 +520,9 @@ def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=P
         und = sorted(H for H, v in seen if v == Verdict.UNDECIDED and H_j < H < H_f)
         status = (Status.MAX_EVALUATIONS if not (lower.ok and upper.ok)
                   else Status.HORIZON_LIMITED if und else Status.CONVERGED)
-        bracketing = lower.evaluations - lower.iterations
+        bracketing = min(lower.evaluations - lower.iterations, len(verdicts))
     est = 0.5 * (H_j + H_f)     # inf, and the width nan, without a flowing height
+    status = Status.TIME_BUDGET if late else status
     return DynamicThreshold(theta_deg, H_j, H_f, und, est, (H_f - H_j) / est, status,
                             [dict(H=H, verdict=v.verdict, reason=v.reason)
                              for H, v in verdicts.items()], bracketing)
@@ -477,18 +530,29 @@ def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=P
 
 def dynamic_hstop(theta: float, params: STZParameters, *, rtol: float, N: int,
                   start: float, t_end: float | None, **_settings) -> HstopResult:
-    """The ``dynamic`` method: the band's gaps bisected to max(rtol, DYNAMIC_MIN_RTOL)."""
+    """The ``dynamic`` method: the band's gaps bisected to max(rtol, DYNAMIC_MIN_RTOL); the
+    estimate (H_flowing/H_jammed − 1)/2 bounds the midpoint's error anywhere in the bracket."""
     horizon = DEFAULT_T_END if t_end is None else check_positive("t_end", float(t_end))
     found = dynamic_threshold(theta, params, t_end=horizon, N=N, H_guess=start,
-                              rel_tol=max(rtol, DYNAMIC_MIN_RTOL))
+                              rel_tol=max(rtol, DYNAMIC_MIN_RTOL), max_seconds=DYNAMIC_SECONDS)
     row = found.as_hstop_row(horizon)
-    estimate = row["rel_error_estimate"]
+    estimate = 0.5 * (found.H_flowing / found.H_jammed - 1.0) if found.H_jammed else math.inf
+    row.update(rel_error_estimate=estimate)
     if found.status in (Status.CONVERGED, Status.HORIZON_LIMITED) and estimate <= rtol:
         row.update(status=Status.CONVERGED)     # a band, if any, narrower than rtol
     elif found.status == Status.CONVERGED:
         row.update(status=Status.TOLERANCE_NOT_MET,
                    message=f"{tolerance_message(estimate, rtol, estimate, ())} (the bisection "
                            f"stops at gaps of {DYNAMIC_MIN_RTOL:g}); {row['message']}")
+    elif found.status == Status.HORIZON_LIMITED:
+        row.update(message=f"{row['message']}: the horizon cannot tell them, so the estimate "
+                           f"{estimate:.3g} > rtol {rtol:g}; raise t_end or use the linear "
+                           "method (the same threshold, to rtol)")
+    elif found.status == Status.TIME_BUDGET:
+        row.update(hstop=found.estimate if estimate < math.inf else math.nan,
+                   message=f"{row['message']}: stopped at the per-angle budget of "
+                           f"{DYNAMIC_SECONDS:g} s after {len(found.evaluations)} runs; use "
+                           "the linear method (the same threshold, to rtol)")
     elif found.status == Status.MAX_EVALUATIONS:
         row.update(hstop=math.nan, rel_error_estimate=math.nan, message=f"{row['message']} "
                    "(stopped at the evaluation cap or the heights a mesh resolves)")
@@ -545,7 +609,8 @@ def hstop_at(theta_deg: float, params: STZParameters, method: str = DEFAULT_METH
     ----------
     theta_deg : float — inclination (degrees, in (0°, 90°))
     method : str — a name of :data:`~stzgran.solvers.threshold_methods.METHOD_NAMES`
-    N : int, optional — mesh intervals of a meshed method (default :func:`default_intervals`)
+    N : int, optional — mesh intervals of a meshed method, as given; by default linear and
+        nonlinear start at :func:`default_intervals` and double it to meet rtol (≤ MAX_REFINE×)
     guess : float, optional — first height of the bracket search (default ℓ)
     root_method : str — ``"brentq"`` or ``"bisect"`` on log H
     t_end : float, optional — the dynamic horizon (model time units, default 1e4)
@@ -554,6 +619,7 @@ def hstop_at(theta_deg: float, params: STZParameters, method: str = DEFAULT_METH
     rtol = check_rtol(rtol)
     if method not in SOLVERS:
         raise InputError(f"unknown method {method!r}; use one of {', '.join(METHOD_NAMES)}")
+    refine = N is None
     if method in MESHED_METHOD_NAMES:
         N = check_intervals(default_intervals(method) if N is None else N)
     excess = float(linear_gain(math.tan(math.radians(theta)), params)) - 1.0
@@ -562,7 +628,7 @@ def hstop_at(theta_deg: float, params: STZParameters, method: str = DEFAULT_METH
                            math.inf, 0.0, 0, 0, "θ ≤ Φ: A κ1(H) < 1 at every H, no layer flows")
     start = params.ell if guess is None or not math.isfinite(guess) else guess
     return SOLVERS[method](theta, params, excess=excess, rtol=rtol, N=N, start=start,
-                           root_method=root_method, t_end=t_end)
+                           root_method=root_method, t_end=t_end, refine=refine)
 
 
 def hstop_sweep(thetas, params: STZParameters, method: str = DEFAULT_METHOD,
@@ -586,7 +652,7 @@ def hstop_sweep(thetas, params: STZParameters, method: str = DEFAULT_METHOD,
 
 
 def method_settings(name: str, *, rtol: float, N: int | None = None,
-                    t_end: float | None = None) -> dict:
+                    t_end: float | None = None, refine: bool = True) -> dict:
     """What method ``name`` does and with which settings, JSON-ready, for a sidecar."""
     settings = {"rtol": rtol, "root_finder": "bracket by doubling H from ell (then from the "
                 "previous angle's H_stop), then scipy.optimize.brentq on log H to "
@@ -595,8 +661,11 @@ def method_settings(name: str, *, rtol: float, N: int | None = None,
         settings.update(root_finder=None, formula="H_stop = (2 ell/q) arctan(1/q), q = "
                         "sqrt(A - 1), A = gamma tan(theta) tanh(mu tan(theta))")
     elif name in ("linear", "nonlinear"):
-        settings.update(N=N, richardson_meshes=[N, 2 * N], error_estimate_mesh=N // 2,
-                        mesh="uniform" if name == "linear" else NONLINEAR_MESH)
+        settings.update(N=N, N_cap=MAX_REFINE * N if refine else N,
+                        richardson_meshes=[N, 2 * N], error_estimate_mesh=N // 2,
+                        mesh="uniform" if name == "linear" else NONLINEAR_MESH,
+                        refinement="N doubled up to N_cap while the estimate exceeds rtol "
+                        "(each angle's N in its message)")
     if name == "nonlinear":
         settings.update(noise_probe={"points": PROBE_POINTS, "sigmas": NOISE_SIGMAS,
                                      "relative_half_width": PROBE_HALF_WIDTH},

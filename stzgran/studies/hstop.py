@@ -22,7 +22,7 @@ DEFAULT_RANGE = (18.0, 32.0, 0.5)
 DEFAULT_N = {m.name: m.defaults["N"] for m in METHODS if m.cli and "N" in m.defaults}
 DEFAULT_T_END = method("dynamic").defaults["t_end"]
 #: Statuses written and marked (not ok); any other status not ok is a failure.
-MARKED = (Status.TOLERANCE_NOT_MET, Status.HORIZON_LIMITED)
+MARKED = (Status.TOLERANCE_NOT_MET, Status.HORIZON_LIMITED, Status.TIME_BUDGET)
 
 
 @dataclass(frozen=True)
@@ -111,7 +111,8 @@ def run_hstop(params: STZParameters, *, theta_range=None, thetas=(),
 
     started = time.perf_counter()
     rtol = check_rtol(rtol, "--rtol")
-    N = check_intervals(N) if N is not None else default_intervals(method)
+    given = None if N is None else check_intervals(N)     # a mesh given is kept as given
+    N = given or default_intervals(method)
     if data_file is not None and no_data:
         raise InputError("--data and --no-data contradict each other; give one")
     if t_end is not None and method != "dynamic":
@@ -123,7 +124,7 @@ def run_hstop(params: STZParameters, *, theta_range=None, thetas=(),
     angles = sorted(set(grid) | set(check_angle(list(thetas)).tolist()))
     table = None if no_data else load_hstop_table(data_file)
     with progress(len(angles)) as bar, Timer() as compute:
-        results = tuple(hstop_sweep(angles, params, method=method, rtol=rtol, N=N or None,
+        results = tuple(hstop_sweep(angles, params, method=method, rtol=rtol, N=given,
                                     callback=lambda _: bar.update(1), t_end=t_end))
     for r in results:
         if not (Status(r.status).ok or r.status in MARKED):
@@ -131,7 +132,7 @@ def run_hstop(params: STZParameters, *, theta_range=None, thetas=(),
                               status=r.status, iterations=r.evaluations)
     marked = [r.status for r in results if r.status in MARKED]
     status = max(marked, key=MARKED.index, default=Status.OK)
-    settings = method_settings(method, rtol=rtol, N=N, t_end=t_end)
+    settings = method_settings(method, rtol=rtol, N=N, t_end=t_end, refine=given is None)
     settings.update(reference_table=None if table is None else table.source,
                     reference_table_bundled=None if table is None else table.bundled)
     message = (f"{len(results)} angle(s) by the {method} method"
@@ -152,7 +153,8 @@ def write_hstop(study: HstopStudy, out_dir) -> list:
                              missed=[r.theta_deg for r in study.marked],
                              missed_words=study.marked_words)
     figure = plot_hstop(thetas, hstops, study.coulomb_angle_deg, study.params, study.method,
-                        study.table, rel_errors=errors, text=text)
+                        study.table, rel_errors=errors, text=text,
+                        missed=[r.theta_deg for r in study.marked])
     return write_study(out_dir, "hstop", study, method=study.method, settings=study.settings,
-                       csv=([asdict(r) for r in rs], HSTOP_COLUMNS, "%.12g"),
+                       csv=([asdict(r) for r in rs], HSTOP_COLUMNS, "%.17g"),
                        figure=figure, text=text)

@@ -39,9 +39,12 @@ def test_default_sweep_writes_three_files(tmp_path):
     assert frame["theta_deg"].iloc[0] == 18.0 and frame["theta_deg"].iloc[-1] == 32.0
     assert set(frame["method"]) == {"exact"}
     np.testing.assert_allclose(frame["hstop"], hstop_exact(frame["theta_deg"], PAPER),
-                               rtol=1e-11)  # CSV keeps 12 significant digits
+                               rtol=1e-13)
     assert np.all(np.diff(frame["hstop"]) < 0)
     side = json.loads((out / "hstop.json").read_text())
+    # Every float survives the round trip: the CSV holds the JSON's numbers, all digits.
+    for column in ("hstop", "bracket_lo", "bracket_hi", "rel_error_estimate"):
+        assert list(frame[column]) == [row[column] for row in side["results"]["angles"]]
     assert side["command"] == "hstop" and side["method"] == "exact"
     assert side["settings"]["rtol"] == 1e-8
     assert side["parameters"]["gamma"] == PAPER.gamma
@@ -172,3 +175,29 @@ def test_cli_module_import_is_light():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True)
     assert out.stdout.strip() == "False"
+
+
+def test_a_dynamic_angle_out_of_time_is_written_marked_and_exits_1(tmp_path, monkeypatch):
+    from stzgran.solvers import thresholds
+
+    monkeypatch.setattr(thresholds, "DYNAMIC_SECONDS", 0.3)
+    result, out = run(["--theta", "24", "--theta", "30", "--method", "dynamic", "--no-data"],
+                      tmp_path)
+    assert result.exit_code == 1, result.output
+    assert "Warning: θ = 24°, 30°: time-budget" in result.output
+    frame = pd.read_csv(out / "hstop.csv")
+    assert list(frame["status"]) == ["time-budget"] * 2
+    side = json.loads((out / "hstop.json").read_text())
+    assert side["status"] == "time-budget" and "time-budget" in side["figures"][0]["caption"]
+
+
+def test_a_figure_with_a_missed_angle_says_so(tmp_path, monkeypatch):
+    from stzgran.solvers import thresholds
+
+    monkeypatch.setattr(thresholds, "MAX_REFINE", 1)    # the cost cap at the first mesh
+    result, out = run(["--theta", "24", "--theta", "30", "--method", "linear",
+                       "--rtol", "2e-11", "--no-data"], tmp_path)
+    assert result.exit_code == 1, result.output
+    figure = json.loads((out / "hstop.json").read_text())["figures"][0]
+    assert "1 angle(s) missed rtol 2e-11" in figure["title"]
+    assert "tolerance-not-met" in figure["caption"] and "black crosses" in figure["caption"]
