@@ -18,13 +18,18 @@ class TimeLimitReached(BaseException):
 
 
 class Interrupted(BaseException):
-    """Ctrl-C (a BaseException, which click does not turn into "Aborted!")."""
+    """Ctrl-C, SIGTERM or SIGHUP (a BaseException, which click does not turn into "Aborted!");
+    ``signal_number()`` says which."""
 
 
 #: Open budgets [deadline, error], outermost first.
 _OPEN: list = []
-#: SIGALRM's previous handler, the BaseException deferred while a file is written, open OutputSets.
-_STATE = {"previous": None, "deferred": None, "staging": 0}
+#: SIGALRM's previous handler, the BaseException deferred while a file is written, open
+#: OutputSets, the number of the last stop signal.
+_STATE = {"previous": None, "deferred": None, "staging": 0, "signal": signal.SIGINT}
+#: The signals that stop a command like Ctrl-C (those this platform has).
+STOP_SIGNALS = tuple(getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP")
+                     if hasattr(signal, name))
 
 
 def _stop_or_wait(error) -> None:
@@ -93,18 +98,31 @@ def pending() -> type[BaseException] | None:
     return _STATE["deferred"]
 
 
+def _on_stop(signum, frame) -> None:
+    _STATE["signal"] = signum
+    _stop_or_wait(Interrupted)
+
+
+def signal_number() -> int:
+    """The number of the signal that raised the last :class:`Interrupted`."""
+    return _STATE["signal"]
+
+
 @contextlib.contextmanager
 def interrupts():
-    """Within the block, Ctrl-C raises :class:`Interrupted` (main thread only)."""
+    """Within the block, Ctrl-C, SIGTERM and SIGHUP raise :class:`Interrupted` (main thread)."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    _STATE["deferred"] = None
-    previous = signal.signal(signal.SIGINT, lambda signum, frame: _stop_or_wait(Interrupted))
+    _STATE.update(deferred=None, signal=signal.SIGINT)
+    # SIGHUP ignored (under nohup) stays ignored
+    previous = {number: signal.signal(number, _on_stop) for number in STOP_SIGNALS
+                if number == signal.SIGINT or signal.getsignal(number) is not signal.SIG_IGN}
     try:
         yield
     finally:
-        signal.signal(signal.SIGINT, previous)
+        for number, handler in previous.items():
+            signal.signal(number, handler)
 
 
 class Timer:

@@ -92,6 +92,10 @@ class InputError(ValueError):
     """Input that cannot be used as given: the message says what is wrong and how to fix it."""
 
 
+class WriteError(RuntimeError):
+    """The machine could not take an output (a full disk or stdout): one line, exit 1."""
+
+
 class SolverError(RuntimeError):
     """A method that missed its tolerance: ``status`` (why), ``iterations``, last ``residual``."""
 

@@ -1,29 +1,33 @@
 """The ``stzgran`` command line: the group (one ``Error:`` line per error; exit 1 a failure,
-2 bad input, 130 Ctrl-C), the shared options and ``shear``, ``hstop``, ``profile``, ``evolve``.
+2 bad input, 128 + n a stop signal n, 141 a closed stdout, quietly), the shared options and ``shear``, ``hstop``, ``profile``, ``evolve``.
 Studies are imported inside the commands, so ``--help`` loads no numpy."""
 
 from __future__ import annotations
 
 import contextlib
+import errno
 import functools
+import logging
 import math
 import os
+import signal
 import sys
 
 import click
 
 import stzgran
 from stzgran import budget
-from stzgran.status import InputError, SolverError
+from stzgran.status import InputError, SolverError, WriteError
 from stzgran.studies.hstop import (CLI_METHOD_NAMES, DEFAULT_METHOD, DEFAULT_N, DEFAULT_RANGE,
                                    DEFAULT_RTOL, DEFAULT_T_END)
 
-EXIT_BAD_INPUT, EXIT_FAILURE, EXIT_INTERRUPTED = 2, 1, 130
+EXIT_BAD_INPUT, EXIT_FAILURE, EXIT_CLOSED_PIPE = 2, 1, 141
 #: Set to see the traceback of an unexpected exception.
 DEBUG_VARIABLE = "STZGRAN_DEBUG"
 MAX_BUDGET_SECONDS = 7 * 24 * 3600.0
-#: The running command's budget (s) and what it has reached (a callable → str).
-_RUN = {"seconds": None, "reached": None}
+#: The running command's budget (s), what it has reached (a callable → str) and the files it
+#: wrote, named once they are published (None: name them at once).
+_RUN = {"seconds": None, "reached": None, "written": None}
 
 
 def _one_line(text) -> str:
@@ -41,11 +45,15 @@ def _error_message(exc: BaseException):
         return _one_line(exc), EXIT_BAD_INPUT
     if isinstance(exc, SolverError):
         return f"solver failed: {_one_line(exc)}", EXIT_FAILURE
+    if isinstance(exc, WriteError):
+        return _one_line(exc), EXIT_FAILURE
     cause, seen = exc, set()  # an interrupt or spent budget among the causes is the reason
     while cause is not None and id(cause) not in seen:
         seen.add(id(cause))
         if isinstance(cause, (budget.Interrupted, KeyboardInterrupt, click.Abort)):
-            return "interrupted (Ctrl-C); no files written", EXIT_INTERRUPTED
+            number = budget.signal_number() if isinstance(cause, budget.Interrupted) else 2
+            name = "(Ctrl-C)" if number == signal.SIGINT else f"by {signal.Signals(number).name}"
+            return f"interrupted {name}; no files written", 128 + number
         if isinstance(cause, budget.TimeLimitReached):
             reached = ""
             with contextlib.suppress(Exception):  # a progress note must never hide the limit
@@ -61,30 +69,92 @@ def _error_message(exc: BaseException):
             EXIT_FAILURE)
 
 
+#: click's error for a bare group (click ≥ 8.2; before, it printed the help itself).
+_NO_ARGS = getattr(click.exceptions, "NoArgsIsHelpError", ())
+
+
+class _ClosedPipe(BaseException):
+    """stdout or stderr was closed by its reader (click would exit 1 on an EPIPE)."""
+
+
+def _prepare_streams() -> None:
+    """Outputs that encode under any PYTHONIOENCODING, figures drawn whatever MPLBACKEND says
+    (the CLI only saves files) and no matplotlib cache notes (e.g. MPLCONFIGDIR=/proc)."""
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(AttributeError, ValueError):  # a test runner's stream
+            stream.reconfigure(errors="replace")
+    os.environ["MPLBACKEND"] = "Agg"
+    logging.getLogger("matplotlib").setLevel(logging.ERROR)
+
+
+def _quiet_streams() -> None:
+    """Send what is still buffered for a closed pipe to /dev/null (no note at exit)."""
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(AttributeError, ValueError, OSError):
+            os.dup2(os.open(os.devnull, os.O_WRONLY), stream.fileno())
+
+
 class StzgranGroup(click.Group):
     """A click group that reports every error in one ``Error: …`` line, no traceback."""
+
+    def invoke(self, ctx):
+        try:
+            return super().invoke(ctx)
+        except BrokenPipeError:
+            raise _ClosedPipe() from None
 
     def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True,
              **extra):
         if not standalone_mode:
             return super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
         _RUN.update(seconds=None, reached=None)
+        _prepare_streams()
         with budget.interrupts():
             try:
-                rv = super().main(args, prog_name, complete_var, standalone_mode=False,
-                                  **extra)
-                code = rv if isinstance(rv, int) else 0
+                code = self._run_held(args, prog_name, complete_var, **extra)
                 # A budget spent while the finished outputs were renamed into place stopped
                 # nothing: the command completed. A Ctrl-C then is still the user's stop.
                 if budget.pending() is budget.Interrupted:
                     click.echo("Error: interrupted while the outputs were renamed into "
                                "place; they are complete", err=True)
-                    code = EXIT_INTERRUPTED
+                    code = 128 + budget.signal_number()
+            except _NO_ARGS as exc:  # bare ``stzgran``: its help
+                click.echo(exc.format_message())
+                code = 0
+            except _ClosedPipe:
+                _quiet_streams()
+                code = EXIT_CLOSED_PIPE
             except (KeyboardInterrupt, budget.Interrupted, budget.TimeLimitReached,
                     Exception) as exc:
                 message, code = _error_message(exc)
                 click.echo(f"Error: {message}", err=True)
         sys.exit(code)
+
+    def _run_held(self, args, prog_name, complete_var, **extra) -> int:
+        """Run the command, flush stdout, then publish its files (:func:`held`): a full
+        stdout leaves none; a closed one still publishes them."""
+        from stzgran.io.output import held, write_error
+
+        closed, _RUN["written"] = False, []
+        with held():
+            try:
+                rv = super().main(args, prog_name, complete_var, standalone_mode=False,
+                                  **extra)
+                sys.stdout.flush()
+            except (BrokenPipeError, _ClosedPipe):
+                closed = True
+            except OSError as exc:  # a file's is a WriteError: this is stdout's or stderr's
+                if exc.errno not in (errno.EPIPE, errno.ENOSPC, errno.EDQUOT):
+                    raise
+                if exc.errno != errno.EPIPE:
+                    raise write_error(exc, "stdout") from None
+                closed = True
+        written, _RUN["written"] = _RUN["written"], None
+        with contextlib.suppress(BrokenPipeError):
+            report_written(written)
+        if closed:
+            raise _ClosedPipe()
+        return rv if isinstance(rv, int) else 0
 
 
 def note_progress(describe) -> None:
@@ -167,7 +237,10 @@ def progress(iterable, label: str, quiet: bool, length=None):
 
 
 def report_written(paths) -> None:
-    """Name the files written, on stderr."""
+    """Name the files written, on stderr (once published)."""
+    if _RUN["written"] is not None:
+        _RUN["written"].extend(paths)
+        return
     for path in paths:
         click.echo(f"wrote {path}", err=True)
 

@@ -1,6 +1,9 @@
-"""Writing results: every CSV's columns, the sidecar and atomic output (:class:`OutputSet`)."""
+"""Writing results: every CSV's columns, the sidecar and atomic output (:class:`OutputSet`,
+:func:`held`); every float is written so that it reads back exactly (``repr``)."""
 
+import contextlib
 import csv
+import errno
 import io
 import json
 import math
@@ -14,7 +17,7 @@ from pathlib import Path
 
 import stzgran
 from stzgran import budget
-from stzgran.status import InputError
+from stzgran.status import InputError, WriteError
 
 #: hstop.csv: one row per angle.
 HSTOP_COLUMNS = ("theta_deg", "hstop", "status", "method", "bracket_lo", "bracket_hi",
@@ -33,10 +36,35 @@ STABILITY_COLUMNS = ("set", "gamma", "mu", "ell", "coulomb_angle_deg", "theta_de
                      "outcome", "status", "iterations", "value", "exact_value", "time_s",
                      "cpu_s", "naive_verdict", "naive_outcome", "message")
 
+#: The open :func:`held` blocks' lists of finished OutputSets, innermost last.
+_HELD: list = []
+
+
+@contextlib.contextmanager
+def held():
+    """Publish the OutputSets finished in the block when it ends normally, else discard them:
+    a command holds its files until its stdout is flushed, so a full stdout leaves none."""
+    finished = []
+    _HELD.append(finished)
+    try:
+        yield
+        budget.staging(+1)  # an interrupt waits for the end of the renames
+        try:
+            for out in finished:
+                out.commit()
+        finally:
+            budget.staging(-1)
+    finally:
+        _HELD.remove(finished)
+        for out in finished:
+            out.discard()
+
+
 class OutputSet:
     """Stage files in a hidden folder of ``out_dir``, publish them (atomic renames) when the
-    ``with`` block ends normally, else discard them and any new folder: a failed or interrupted
-    command leaves the folder as it was (a Ctrl-C waits for the end of the file being written)."""
+    ``with`` block ends normally (or the enclosing :func:`held` block), else discard them and any
+    new folder: a failed or interrupted command leaves the folder as it was (a Ctrl-C waits for
+    the end of the file being written)."""
 
     def __init__(self, out_dir):
         self.out_dir = Path(out_dir)
@@ -50,12 +78,18 @@ class OutputSet:
         return self
 
     def __exit__(self, exc_type, exc, tb):
+        waits = exc_type is None and bool(_HELD)
         try:
             if exc_type is None:
                 budget.raise_deferred()
+            if waits:
+                _HELD[-1].append(self)
+                self.written = [self.out_dir / name for name in self._staged]
+            elif exc_type is None:
                 self.commit()
         finally:
-            self.discard()
+            if not waits:
+                self.discard()
             budget.staging(-1)
 
     def _stage_path(self, name: str) -> Path:
@@ -72,27 +106,40 @@ class OutputSet:
         self._staged[name] = self._staging / name
         return self._staged[name]
 
+    @contextlib.contextmanager
+    def _writing(self, name: str):
+        """Report an OSError writing ``name`` (e.g. a full disk) as a :class:`WriteError`."""
+        try:
+            yield
+        except OSError as exc:
+            raise write_error(exc, self.out_dir / name) from None
+
     def write_text(self, name: str, text: str) -> None:
-        self._stage_path(name).write_text(text, encoding="utf-8")
+        path = self._stage_path(name)
+        with self._writing(name):
+            path.write_text(text, encoding="utf-8")
         budget.raise_deferred()  # an interrupt deferred while this file was written stops here
 
     def write_json(self, name: str, obj) -> None:
         self.write_text(name, to_json(obj))
 
-    def write_csv(self, name: str, frame, float_format="%.10g") -> None:
-        """Stage a pandas DataFrame as CSV (no index)."""
-        self.write_text(name, frame.to_csv(index=False, float_format=float_format))
+    def write_csv(self, name: str, frame, float_format=None) -> None:
+        """Stage a pandas DataFrame as CSV (no index; floats as ``repr``, ``float_format``
+        ignored: every digit is kept)."""
+        self.write_text(name, frame.to_csv(index=False))
 
-    def write_rows(self, name: str, rows, columns, float_format="%.10g") -> None:
+    def write_rows(self, name: str, rows, columns, float_format=None) -> None:
         """Stage rows (dicts) under a header of ``columns`` (:func:`csv_text`)."""
-        self.write_text(name, csv_text(rows, columns, float_format))
+        self.write_text(name, csv_text(rows, columns))
 
     def save_figure(self, name: str, fig, dpi=120, tight=True) -> None:
         """Stage a matplotlib figure and close it (``tight``: crop to the drawn content)."""
         from matplotlib import pyplot  # loaded already: the figure was drawn with it
 
         try:
-            fig.savefig(self._stage_path(name), dpi=dpi, bbox_inches="tight" if tight else None)
+            path = self._stage_path(name)
+            with self._writing(name):
+                fig.savefig(path, dpi=dpi, bbox_inches="tight" if tight else None)
         finally:
             pyplot.close(fig)
         budget.raise_deferred()
@@ -127,7 +174,16 @@ class OutputSet:
         self._created = []
 
 
-def _unwritable(out_dir: Path, exc: OSError) -> InputError:
+def write_error(exc: OSError, target) -> WriteError:
+    """The one-line error of ``exc``, met writing ``target`` (a path, or "stdout")."""
+    if exc.errno in (errno.ENOSPC, errno.EDQUOT):
+        return WriteError(f"no space left on device writing {target}")
+    return WriteError(f"cannot write {target} ({exc.strerror or exc})")
+
+
+def _unwritable(out_dir: Path, exc: OSError) -> Exception:
+    if exc.errno in (errno.ENOSPC, errno.EDQUOT):
+        return write_error(exc, out_dir)
     return InputError(f"--out {str(out_dir)!r}: cannot write there ({exc.strerror or exc}); "
                       "choose another folder")
 
@@ -177,13 +233,14 @@ def _kind(path: Path) -> str:
     return next((word for test, word in kinds if test()), "a file")
 
 
-def csv_text(rows, columns, float_format: str = "%.10g") -> str:
-    """CSV text of ``rows`` (dicts) under ``columns``: pandas' ``to_csv(index=False)`` bytes."""
+def csv_text(rows, columns, float_format=None) -> str:
+    """CSV text of ``rows`` (dicts) under ``columns``: pandas' ``to_csv(index=False)`` bytes
+    (floats as ``repr``, ``float_format`` ignored: every digit is kept)."""
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow(columns)
     for row in rows:
-        writer.writerow([("" if math.isnan(v) else float_format % v) if isinstance(v, float)
+        writer.writerow([("" if math.isnan(v) else repr(float(v))) if isinstance(v, float)
                          else str(v) for v in (row[c] for c in columns)])
     return buffer.getvalue()
 

@@ -257,7 +257,10 @@ def test_max_seconds_must_be_positive_and_finite(assert_bad_input):
     assert_bad_input(run(["paper", "--max-seconds", "inf"]), "--max-seconds")
 
 
-def test_ctrl_c_exits_130_within_a_second_and_leaves_nothing(tmp_path):
+@pytest.mark.parametrize("number, words", [(signal.SIGINT, "(Ctrl-C)"),
+                                           (signal.SIGTERM, "by SIGTERM")])
+def test_a_stop_signal_exits_128_plus_n_within_a_second_and_leaves_nothing(tmp_path, number,
+                                                                          words):
     tmp = tmp_path / "tmp"
     tmp.mkdir()
     env = dict(os.environ, TMPDIR=str(tmp), PYTHONPATH=str(ROOT))
@@ -268,9 +271,9 @@ def test_ctrl_c_exits_130_within_a_second_and_leaves_nothing(tmp_path):
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     time.sleep(3.0)  # inside the integration (which takes ~50 s)
     sent = time.perf_counter()
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(number)
     _, err = proc.communicate(timeout=30)
     assert time.perf_counter() - sent < 1.0
-    assert proc.returncode == 130, err
-    assert err.strip().splitlines() == ["Error: interrupted (Ctrl-C); no files written"]
+    assert proc.returncode == 128 + number, err
+    assert err.strip().splitlines() == [f"Error: interrupted {words}; no files written"]
     assert list(tmp.iterdir()) == [] and not (tmp_path / "o").exists()

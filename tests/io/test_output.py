@@ -138,5 +138,5 @@ def test_csv_text_is_what_pandas_wrote():
     buffer = io.StringIO()
     frame = pd.DataFrame([{k: str(v) if isinstance(v, Status) else v for k, v in r.items()}
                           for r in rows])[list(columns)]
-    frame.to_csv(buffer, index=False, float_format="%.12g")
-    assert csv_text(rows, columns, "%.12g") == buffer.getvalue()
+    frame.to_csv(buffer, index=False)
+    assert csv_text(rows, columns) == buffer.getvalue()
