@@ -18,6 +18,10 @@ def check_angle(theta_deg):
     """Angles in degrees as a float array; an InputError unless each is finite in (0°, 90°)."""
     if type(theta_deg) in (float, np.float64) and 0.0 < theta_deg < 90.0:
         return np.float64(theta_deg)  # the common scalar case, without array checks
+    kind = np.asarray(theta_deg).dtype.kind
+    if kind not in "iuf":  # a bool, a string or an object is no angle
+        raise InputError(f"an angle must be a number (a float, degrees) or an array of "
+                         f"numbers, got {type(theta_deg).__name__} {theta_deg!r:.40}")
     theta = np.asarray(theta_deg, dtype=float)
     bad = ~np.isfinite(theta) | (theta <= 0.0) | (theta >= 90.0)
     if np.any(bad):

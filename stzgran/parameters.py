@@ -2,8 +2,10 @@
 setting, naming the option as typed (``docs/conventions.md``)."""
 
 import math
+import numbers
+import os
+import stat
 from dataclasses import asdict, dataclass, fields, replace
-from pathlib import Path
 
 from stzgran.status import InputError
 
@@ -40,10 +42,15 @@ class STZParameters:
     def __post_init__(self):
         for f in fields(self):
             value = getattr(self, f.name)
+            if isinstance(value, bool) or not isinstance(value, numbers.Real):
+                raise InputError(f"parameter {f.name} must be a number (a float), got "
+                                 f"{type(value).__name__} {value!r}")
             try:
                 number = float(value)
-            except (TypeError, ValueError):
-                raise InputError(f"parameter {f.name} must be a number, got {value!r}") from None
+            except OverflowError:  # e.g. a config's integer of 400 digits
+                lo, hi = USABLE_RANGE
+                raise InputError(f"parameter {f.name} = {str(value)[:12]}… is out of range: "
+                                 f"give a value in {lo:g} … {hi:g}") from None
             object.__setattr__(self, f.name, check_positive(f"parameter {f.name}", number))
 
     @classmethod
@@ -84,6 +91,42 @@ def check_usable(params: STZParameters, source: str = "") -> STZParameters:
     return params
 
 
+#: The largest config file read (bytes): a parameter file is a few lines.
+MAX_CONFIG_BYTES = 64 * 1024
+
+
+def check_regular_file(path, where: str, hint: str = "give a file") -> str:
+    """``path`` as text if it names a regular file (after symlinks), else an InputError:
+    a FIFO, a device or a folder is refused before it is opened, so nothing blocks."""
+    text = str(path)
+    if not text.strip() or "\x00" in text:
+        raise InputError(f"{where} is not a usable path; give a file's path")
+    try:
+        mode = os.stat(text).st_mode
+    except FileNotFoundError:
+        raise InputError(f"{where} not found") from None
+    except OSError as exc:
+        raise InputError(f"{where} cannot be read: {exc.strerror or exc}") from None
+    if not stat.S_ISREG(mode):
+        kind = ("a folder" if stat.S_ISDIR(mode) else
+                "a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode) else "a pipe or socket")
+        raise InputError(f"{where} is {kind}, not a regular file; {hint}")
+    return text
+
+
+def read_input_file(path, where: str, max_bytes: int) -> bytes:
+    """The bytes of a regular file (:func:`check_regular_file`) of at most ``max_bytes``."""
+    text = check_regular_file(path, where)
+    try:
+        with open(text, "rb") as handle:
+            data = handle.read(max_bytes + 1)
+    except OSError as exc:
+        raise InputError(f"{where} cannot be read: {exc.strerror or exc}") from None
+    if len(data) > max_bytes:
+        raise InputError(f"{where} is larger than {max_bytes // 1024} KiB; give a smaller file")
+    return data
+
+
 def load_config(path) -> STZParameters:
     """The parameters of a TOML file's ``[parameters]`` table; an InputError for a bad file/key."""
     try:
@@ -92,12 +135,11 @@ def load_config(path) -> STZParameters:
         import tomli as tomllib
 
     where = f"config file {str(path)!r}"
+    raw = read_input_file(path, where, MAX_CONFIG_BYTES)
     try:
-        data = tomllib.loads(Path(path).read_bytes().decode("utf-8"))
-    except FileNotFoundError:
-        raise InputError(f"{where} not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{where} cannot be read: {exc}") from None
+        data = tomllib.loads(raw.decode("utf-8-sig"))  # a BOM is no TOML
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{where} is not UTF-8 text: {exc}") from None
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"{where} is not valid TOML: {exc}") from None
     unknown = sorted(set(data) - {"parameters"})

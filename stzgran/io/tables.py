@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from stzgran.parameters import USABLE_RANGE, check_regular_file, read_input_file
 from stzgran.status import InputError
 
 #: Bundled table used by default (``hstop`` overlay, ``fit``), and its column names.
@@ -96,15 +97,13 @@ class VelocityTable:
 
 def read_columns(path, where: str, columns, min_rows: int = 1) -> tuple[dict, list]:
     """``(cells, lines)``: text cells of ``columns`` ((column, option) pairs), rows' lines."""
-    path = Path(path)
-    if not path.is_file():
-        raise InputError(f"{where} not found")
+    raw = read_input_file(path, where, MAX_TABLE_BYTES)
     try:
-        text = path.read_bytes().decode("utf-8-sig")
+        text = raw.decode("utf-8-sig")
         numbered = [(k, line) for k, line in enumerate(text.splitlines(), 1)
                     if line.strip() and not line.lstrip().startswith("#")]
         rows = list(csv.reader([line for _, line in numbered], skipinitialspace=True))
-    except (UnicodeDecodeError, OSError, csv.Error) as exc:
+    except (UnicodeDecodeError, csv.Error) as exc:
         raise InputError(f"{where} cannot be parsed as CSV: {exc}") from None
     if not rows:
         raise InputError(f"{where} is empty; it needs a header row and data rows")
@@ -147,6 +146,9 @@ def numeric_column(cells, col: str, where: str, lines=None, *, angles: bool = Fa
             raise InputError(f"{at}: angle {values[i]:g}° is outside (0°, 90°); give degrees")
         if positive and not values[i] > 0:
             raise InputError(f"{at}: {positive} {values[i]:g} must be positive")
+        if positive and not USABLE_RANGE[0] <= values[i] <= USABLE_RANGE[1]:
+            raise InputError(f"{at}: {positive} {values[i]:g} is out of range; give values in "
+                             f"{USABLE_RANGE[0]:g} … {USABLE_RANGE[1]:g}")
     return values
 
 
@@ -176,7 +178,10 @@ def resolve_data(source=None) -> tuple:
         entry = BUNDLED_TABLES[0] if source is None else by_name[str(source)]
         return bundled_table_path(entry.file), entry
     path = Path(str(source))
-    if not path.is_file():
+    if path.exists():
+        check_regular_file(path, f"data file {str(source)!r}", "give a CSV file or a bundled "
+                           "table's name (see stzgran fit --list-data)")
+    else:
         raise InputError(f"data file {str(source)!r} not found; give a CSV file with a header "
                          "row, a column of θ in degrees and one of H_stop, or a bundled "
                          f"table's name ({', '.join(by_name)}; see stzgran fit --list-data)")
@@ -200,8 +205,11 @@ def as_hstop_table(table, theta_col: str | None = None,
     hstop_col = DEFAULT_HSTOP_COLUMN if hstop_col is None else hstop_col
     if isinstance(table, HstopTable):
         return table
-    if not hasattr(table, "columns"):  # a path, a name or None
+    if table is None or isinstance(table, (str, Path)):  # a path, a name or None
         return load_hstop_table(table, theta_col, hstop_col)
+    if not hasattr(table, "columns"):
+        raise InputError(f"a table must be a DataFrame, a CSV path or a bundled table's name, "
+                         f"got {type(table).__name__}")
     where = "the DataFrame"
     missing = [col for col in (theta_col, hstop_col) if col not in table.columns]
     if missing:
