@@ -97,6 +97,12 @@ def _quiet_streams() -> None:
 class StzgranGroup(click.Group):
     """A click group that reports every error in one ``Error: …`` line, no traceback."""
 
+    def make_context(self, *args, **kwargs):  # e.g. ``stzgran --help | head -1``
+        try:
+            return super().make_context(*args, **kwargs)
+        except BrokenPipeError:
+            raise _ClosedPipe() from None
+
     def invoke(self, ctx):
         try:
             return super().invoke(ctx)

@@ -178,8 +178,8 @@ def resolve_data(source=None) -> tuple:
         entry = BUNDLED_TABLES[0] if source is None else by_name[str(source)]
         return bundled_table_path(entry.file), entry
     path = Path(str(source))
-    if path.exists():
-        check_regular_file(path, f"data file {str(source)!r}", "give a CSV file or a bundled "
+    if path.exists() or not str(source).strip():  # Path("") would be the current folder
+        check_regular_file(str(source), f"data file {str(source)!r}", "give a CSV file or a bundled "
                            "table's name (see stzgran fit --list-data)")
     else:
         raise InputError(f"data file {str(source)!r} not found; give a CSV file with a header "
