@@ -11,9 +11,17 @@ a wall-clock limit, and is checked for:
   (exit status 2) any file in the output folder;
 - hang: no answer within ``--timeout`` seconds (default 45);
 - not-one-line: exit status 2 with more than one line on stderr;
-- bad-exit: an exit status outside {0, 1, 2} (130 only for the Ctrl-C cases);
+- bad-exit: an exit status outside {0, 1, 2} (128 + n only for a stop signal n; for a
+  closed stdout 0 or 141 and nothing on stderr; for a full disk or stdout 1 and one line
+  ``no space left on device writing …``);
 - misleading: a case-specific check on the message (e.g. it must not blame N when H is
   the cause) or on the exit status (an input that must be refused).
+
+Kinds: options across the double range; config and data files (special files, encodings,
+BOMs, sizes, overflowing numbers, degenerate tables); the environment (MPLBACKEND,
+PYTHONIOENCODING, MPLCONFIGDIR); stop signals (SIGINT, SIGTERM, SIGHUP); a full disk (a small
+tmpfs when this user may mount one, else skipped and said so) and a full stdout
+(/dev/full); closed stdout pipes; API misuse (``python -c``).
 
 Prints one line per case that breaks something, then the counts.
 
@@ -35,6 +43,8 @@ from pathlib import Path
 
 #: The checkout whose stzgran is run (unless PYTHONPATH names another one).
 ROOT = Path(__file__).resolve().parents[1]
+#: --round-two: run only issue 24's kinds.
+ROUND_TWO_ONLY = False
 WARNING_TEXT = re.compile(r"RuntimeWarning|UserWarning|DeprecationWarning|overflow encountered|"
                           r"invalid value encountered|divide by zero encountered|"
                           r"warnings\.warn")
@@ -47,8 +57,8 @@ def _cases():
     tiny = "1e-300"
     cases = []
 
-    def add(args, setup=None, check=None, label=None, timeout=None):
-        cases.append((label or " ".join(args), list(args), setup, check, timeout))
+    def add(args, setup=None, check=None, label=None, timeout=None, **how):
+        cases.append((label or " ".join(args), list(args), setup, check, timeout, how))
 
     def refused(rc, err):
         return None if rc == 2 else f"exit {rc}, expected 2 (refused)"
@@ -173,7 +183,117 @@ def _cases():
     add(["bench", "--quick", "--gamma", big])
     add(["paper", "--quick", "--mu", tiny])
     add(["paper", "--quick", "--out", "FILE"], setup=make_file("FILE"))
-    return cases
+    first = len(cases)
+    _round_two(add, refused)
+    return cases if not ROUND_TWO_ONLY else cases[first:]
+
+
+def _write(name, content):
+    def setup(folder):
+        path = folder / name
+        if content == "FIFO":
+            os.mkfifo(path)
+        elif isinstance(content, bytes):
+            path.write_bytes(content)
+        else:
+            path.write_text(content)
+    return setup
+
+
+def _tmpfs(size):
+    def setup(folder):
+        (folder / "FULL").mkdir()
+        subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs",
+                        str(folder / "FULL")], capture_output=True)
+        if not os.path.ismount(folder / "FULL"):
+            raise RuntimeError("cannot mount a tmpfs here")
+    return setup
+
+
+def _no_space(rc, err):
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    if rc != 1 or len(lines) != 1 or "no space left on device writing" not in lines[0]:
+        return f"exit {rc}, {lines[-1:] or 'nothing'}: not one 'no space left' line"
+    return None
+
+
+def _round_two(add, refused):
+    """Issue 24's kinds: special files, encodings, environment, signals, full disks and
+    stdout, closed pipes, API misuse."""
+    numbers = "theta_deg,hstop_d\n20,3\n25,1.5\n30,1\n"
+    for name, content in (("fifo", "FIFO"), ("dir", None), ("big.toml", "[parameters]\n" +
+                          "#" * 200_000), ("int.toml", "[parameters]\ngamma = 1" + "0" * 400),
+                          ("inf.toml", "[parameters]\nmu = 1e400"),
+                          ("bom.toml", "\ufeff[parameters]\ngamma = 5.0\n"),
+                          ("l1.toml", "[parameters]\n# \xe9\n".encode("latin-1")),
+                          ("u16.toml", "[parameters]\ngamma = 5.0\n".encode("utf-16"))):
+        setup = (lambda folder, n=name: (folder / n).mkdir()) if content is None else \
+            _write(name, content)
+        ok = name == "bom.toml"
+        add(["shear", "--theta", "24", "--config", name], setup=setup, timeout=20,
+            check=(lambda rc, err: None if rc == 0 else f"exit {rc}: a BOM is fine")
+            if ok else refused)
+    for value in ("", "/dev/zero", "/dev/null", "/dev/stdin"):
+        add(["shear", "--theta", "24", "--config", value], check=refused, timeout=20)
+        add(["fit", "--data", value], check=refused, timeout=20)
+    for name, content in (("fifo.csv", "FIFO"), ("u16.csv", numbers.encode("utf-16")),
+                          ("l1.csv", (numbers + "# \xe9\n").encode("latin-1")),
+                          ("big.csv", numbers.replace("\n20,3", "\n20,1e300")),
+                          ("tiny.csv", numbers.replace("\n20,3", "\n20,1e-300")),
+                          ("one.csv", "theta_deg,hstop_d\n24,2\n24,2.1\n24,1.9\n"),
+                          ("three.csv", "theta_deg,hstop_d\n20,3\n25,1.5\n30,1\n"),
+                          ("comment.csv", "# a note\n" + numbers + "# end\n")):
+        add(["fit", "--data", name], setup=_write(name, content), timeout=60, no_nan=True)
+    add(["fit", "--data", "s.csv", "--sigma-col", "s"], timeout=60, check=refused,
+        setup=_write("s.csv", "theta_deg,hstop_d,s\n20,3,1e-300\n25,1.5,1\n30,1,1\n"))
+    quiet = lambda rc, err: None if rc == 0 and not [  # noqa: E731
+        ln for ln in err.splitlines() if not ln.startswith("wrote ")] else f"exit {rc}: noise"
+    for env in ({"MPLBACKEND": "nonsense"}, {"PYTHONIOENCODING": "latin-1"},
+                {"PYTHONIOENCODING": "ascii:strict"}, {"MPLCONFIGDIR": "/proc"},
+                {"LANG": "C", "LC_ALL": "C"}, {"HOME": "/nonexistent"}):
+        words = " ".join(f"{k}={v}" for k, v in env.items())
+        add(["hstop", "--theta", "24", "--no-data"], label=f"{words} hstop", env=env,
+            check=quiet)
+    for args in (["evolve", "--lambda-init", "0"], ["paper", "--quick"],
+                 ["hstop", "--method", "dynamic"], ["fit"], ["profile"]):
+        for number in (signal.SIGTERM, signal.SIGHUP):
+            name = signal.Signals(number).name
+            add(args, label=f"{name}: {' '.join(args)}", signal=number,
+                after=3.0 if args[0] not in ("fit", "profile") else 1.0)
+    for size in ("8k", "60k", "150k"):
+        add(["hstop", "--out", "FULL/o"], label=f"full disk ({size} tmpfs): hstop",
+            setup=_tmpfs(size), check=_no_space)
+        add(["paper", "--quick", "--out", "FULL/o"], label=f"full disk ({size}): paper",
+            setup=_tmpfs(size), check=_no_space)
+    for args in (["hstop"], ["shear", "--theta", "24", "--json"], ["fit"]):
+        add(args, label=f"{' '.join(args)} > /dev/full", stdout="full", check=_no_space)
+    for args in (["hstop"], ["fit"], ["fit", "--list-data"], ["paper", "--quick"], ["--help"],
+                 ["hstop", "--help"], []):
+        add(args, label=f"{' '.join(args) or 'stzgran'} | (closed)", stdout="closed")
+    add([], label="bare stzgran", check=lambda rc, err: None if rc in (0, 2) and
+        "Error" not in err else f"exit {rc}: {err.strip()[:60]}")
+    for code in ("stzgran.hstop(True)", "stzgran.hstop('24')", "stzgran.Parameters(gamma=True)",
+                 "stzgran.Parameters(mu='1')", "stzgran.hstop(24, stzgran.Parameters(ell=-1))",
+                 "stzgran.fit(np.array([[20.0, 3.0], [25.0, 1.5]]))",
+                 "stzgran.fit('data/forterre-pouliquen-2003.csv', d=0)",
+                 "stzgran.fit('data/forterre-pouliquen-2003.csv', d=-1)",
+                 "stzgran.profile(24, True)", "stzgran.evolve(theta_deg=True)"):
+        add(["-c", code], label=f"API: {code}", python=True)
+
+
+#: A python -c wrapper: an InputError is the API's refusal, printed as one line on stderr.
+API_CASE = ("import sys, numpy as np, stzgran\nfrom stzgran.status import InputError\n"
+            "try:\n    r = {code}\nexcept (InputError, TypeError) as e:\n"
+            "    sys.exit('Error: ' + str(e))\nprint('accepted:', repr(r)[:200])\n")
+
+
+def _api_check(rc, err, out):
+    if rc == 0 and "accepted" in out:
+        return f"accepted: {out.strip()[10:80]}"
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    if len(lines) != 1:
+        return f"{len(lines)} lines on stderr: {lines[-1][:80] if lines else ''}"
+    return None
 
 
 def _leftovers(folder: Path, tmp: Path, out_names, rc):
@@ -197,31 +317,50 @@ def _out_names(argv):
     return [n for n in names if not n.startswith("/")]
 
 
-def run_case(label, argv, setup, check, timeout, interrupt_after=None):
+def run_case(label, argv, setup, check, timeout, interrupt_after=None, how=None):
+    how = how or {}
     with tempfile.TemporaryDirectory(prefix="stzgran-bad-") as root:
         root = Path(root)
         folder, tmp = root / "cwd", root / "tmp"
         folder.mkdir()
         tmp.mkdir()
         if setup:
-            setup(folder)
-        env = dict(os.environ, TMPDIR=str(tmp), MPLBACKEND="Agg")
+            try:
+                setup(folder)
+            except (OSError, RuntimeError) as exc:
+                return None, 0.0, {}, f"skipped: {exc}"
+        if how.get("python"):
+            (folder / "data").symlink_to(ROOT / "data")
+        env = {**os.environ, "TMPDIR": str(tmp), "MPLBACKEND": "Agg", **how.get("env", {})}
         env.setdefault("PYTHONPATH", str(ROOT))  # this checkout, whatever the folder
+        interrupt_after = how.get("after", interrupt_after)
+        number = how.get("signal", signal.SIGINT)
+        command = ([sys.executable, "-c", API_CASE.format(code=argv[1])] if how.get("python")
+                   else [sys.executable, "-m", "stzgran", *argv])
+        stdout, closed = subprocess.PIPE, how.get("stdout") == "closed"
+        if how.get("stdout") == "full":
+            stdout = open("/dev/full", "w")
+        elif closed:
+            read_end, stdout = os.pipe()
+            os.close(read_end)  # the reader is gone, as after `| head -1`
         start = time.perf_counter()
-        proc = subprocess.Popen([sys.executable, "-m", "stzgran", *argv], cwd=folder, env=env,
-                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        proc = subprocess.Popen(command, cwd=folder, env=env,
+                                stdout=stdout, stderr=subprocess.PIPE, text=True,
+                                errors="replace",
                                 start_new_session=True,
                                 # a background shell starts jobs with SIGINT ignored;
                                 # a user's terminal does not
                                 preexec_fn=lambda: signal.signal(signal.SIGINT,
                                                                  signal.SIG_DFL))
+        if stdout is not subprocess.PIPE:
+            os.close(stdout) if closed else stdout.close()
         hang = False
         stop_time = None
         try:
             if interrupt_after is not None:
                 time.sleep(interrupt_after)
                 sent = time.perf_counter()
-                os.killpg(proc.pid, signal.SIGINT)
+                os.killpg(proc.pid, number)
                 out, err = proc.communicate(timeout=timeout)
                 stop_time = time.perf_counter() - sent
             else:
@@ -242,12 +381,26 @@ def run_case(label, argv, setup, check, timeout, interrupt_after=None):
                 problems["internal-error"] = err.strip().splitlines()[-1][:120]
             if WARNING_TEXT.search(err):
                 problems["warning"] = WARNING_TEXT.search(err).group(0)
-            allowed = {130} if interrupt_after is not None else {0, 1, 2}
+            allowed = {128 + number} if interrupt_after is not None else {0, 1, 2}
+            allowed = {0, 141} if closed else allowed
             if rc not in allowed:
                 problems["bad-exit"] = f"exit {rc}"
             lines = [ln for ln in err.splitlines() if ln.strip()]
             if rc == 2 and len(lines) != 1:
                 problems["not-one-line"] = f"{len(lines)} lines on stderr"
+            if closed and err.strip():
+                problems["misleading"] = f"closed pipe, stderr: {lines[-1][:80]}"
+            if interrupt_after is not None and (len(lines) != 1 or
+                                                signal.Signals(number).name[3:] not in err
+                                                and number != signal.SIGINT):
+                problems["misleading"] = f"signal: {lines[-1:] or 'no message'}"
+            if how.get("no_nan") and rc == 0 and re.search(r"\bnan\b", out or ""):
+                problems["misleading"] = "exit 0 printing nan"
+            if how.get("python"):
+                problems.pop("bad-exit", None)
+                complaint = _api_check(rc, err, out or "")
+                if complaint:
+                    problems["misleading"] = complaint
             if stop_time is not None and stop_time > 1.0:
                 problems["hang"] = f"Ctrl-C took {stop_time:.2f} s"
             if check:
@@ -257,8 +410,9 @@ def run_case(label, argv, setup, check, timeout, interrupt_after=None):
             leaks = _leftovers(folder, tmp, _out_names(argv), rc)
             if leaks:
                 problems["leak"] = f"{len(leaks)} left: {leaks[0]}"
-        if os.path.ismount(folder / "RO"):
-            subprocess.run(["umount", str(folder / "RO")], capture_output=True)
+        for mount in ("RO", "FULL"):
+            if os.path.ismount(folder / mount):
+                subprocess.run(["umount", str(folder / mount)], capture_output=True)
         for p in folder.rglob("*"):  # let TemporaryDirectory remove read-only folders
             if p.is_dir():
                 p.chmod(0o755)
@@ -269,34 +423,43 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--timeout", type=float, default=45.0)
     parser.add_argument("--only", default=None, help="run only cases whose label has this")
+    parser.add_argument("--round-two", action="store_true",
+                        help="only issue 24's kinds (files, environment, signals, disks, "
+                             "pipes, API)")
     args = parser.parse_args()
+    global ROUND_TWO_ONLY
+    ROUND_TWO_ONLY = args.round_two
 
     cases = [c for c in _cases() if args.only is None or args.only in c[0]]
     interrupts = [("Ctrl-C: evolve --lambda-init 0", ["evolve", "--lambda-init", "0"], None,
-                   None, None),
-                  ("Ctrl-C: paper --quick", ["paper", "--quick"], None, None, None),
+                   None, None, None),
+                  ("Ctrl-C: paper --quick", ["paper", "--quick"], None, None, None, None),
                   ("Ctrl-C: hstop --method dynamic", ["hstop", "--method", "dynamic"], None,
-                   None, None)]
+                   None, None, None)]
     if args.only is not None:
         interrupts = [c for c in interrupts if args.only in c[0]]
     counts = {k: 0 for k in ("traceback", "internal-error", "warning", "leak", "hang", "not-one-line",
                              "bad-exit", "misleading")}
-    failing = 0
+    failing, skipped = 0, []
     total = len(cases) + len(interrupts)
     started = time.perf_counter()
-    for i, (label, argv, setup, check, timeout) in enumerate(cases + interrupts):
+    for i, (label, argv, setup, check, timeout, how) in enumerate(cases + interrupts):
         interrupt = 3.0 if i >= len(cases) else None
         rc, seconds, problems, err = run_case(label, argv, setup, check,
                                               timeout or args.timeout,
-                                              interrupt_after=interrupt)
+                                              interrupt_after=interrupt, how=how)
+        if rc is None:
+            skipped.append(f"{label} ({err})")
         if problems:
             failing += 1
             for k in problems:
                 counts[k] += 1
             detail = "; ".join(f"{k}: {v}" for k, v in problems.items())
             print(f"[{rc:>4}] {seconds:6.1f} s  {label[:70]}  ->  {detail}", flush=True)
-    print(f"\n{total} inputs tried in {time.perf_counter() - started:.0f} s; "
-          f"{failing} broke the contract")
+    for line in skipped:
+        print(f"skipped: {line}")
+    print(f"\n{total - len(skipped)} inputs tried in {time.perf_counter() - started:.0f} s; "
+          f"{failing} broke the contract; {len(skipped)} skipped")
     for k, v in counts.items():
         print(f"  {k:13s} {v}")
 

@@ -27,9 +27,8 @@ _OPEN: list = []
 #: SIGALRM's previous handler, the BaseException deferred while a file is written, open
 #: OutputSets, the number of the last stop signal.
 _STATE = {"previous": None, "deferred": None, "staging": 0, "signal": signal.SIGINT}
-#: The signals that stop a command like Ctrl-C (those this platform has).
-STOP_SIGNALS = tuple(getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP")
-                     if hasattr(signal, name))
+#: The signals that stop a command like Ctrl-C.
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 
 def _stop_or_wait(error) -> None:

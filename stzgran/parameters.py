@@ -95,33 +95,29 @@ def check_usable(params: STZParameters, source: str = "") -> STZParameters:
 MAX_CONFIG_BYTES = 64 * 1024
 
 
-def check_regular_file(path, where: str, hint: str = "give a file") -> str:
-    """``path`` as text if it names a regular file (after symlinks), else an InputError:
-    a FIFO, a device or a folder is refused before it is opened, so nothing blocks."""
-    text = str(path)
-    if not text.strip() or "\x00" in text:
-        raise InputError(f"{where} is not a usable path; give a file's path")
-    try:
-        mode = os.stat(text).st_mode
-    except FileNotFoundError:
-        raise InputError(f"{where} not found") from None
-    except OSError as exc:
-        raise InputError(f"{where} cannot be read: {exc.strerror or exc}") from None
-    if not stat.S_ISREG(mode):
-        kind = ("a folder" if stat.S_ISDIR(mode) else
-                "a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode) else "a pipe or socket")
-        raise InputError(f"{where} is {kind}, not a regular file; {hint}")
-    return text
+def file_kind(path) -> str:
+    """What ``path`` names (after symlinks): "a file", "a folder", "a device" or "a pipe or
+    socket" (OSError if nothing)."""
+    mode = os.stat(path).st_mode
+    if stat.S_ISREG(mode) or stat.S_ISDIR(mode):
+        return "a file" if stat.S_ISREG(mode) else "a folder"
+    return "a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode) else "a pipe or socket"
 
 
 def read_input_file(path, where: str, max_bytes: int) -> bytes:
-    """The bytes of a regular file (:func:`check_regular_file`) of at most ``max_bytes``."""
-    text = check_regular_file(path, where)
+    """The bytes of ``path``, a regular file of at most ``max_bytes``, else an InputError: a
+    FIFO, a device or a folder is refused before it is opened, so nothing blocks."""
     try:
-        with open(text, "rb") as handle:
-            data = handle.read(max_bytes + 1)
-    except OSError as exc:
-        raise InputError(f"{where} cannot be read: {exc.strerror or exc}") from None
+        kind = file_kind(path) if str(path).strip() else "an empty path"
+        if kind == "a file":
+            with open(path, "rb") as handle:
+                data = handle.read(max_bytes + 1)
+    except FileNotFoundError:
+        raise InputError(f"{where} not found") from None
+    except (OSError, ValueError) as exc:  # ValueError: a NUL in the path
+        raise InputError(f"{where} cannot be read: {getattr(exc, 'strerror', exc)}") from None
+    if kind != "a file":
+        raise InputError(f"{where} is {kind}, not a regular file; give a file")
     if len(data) > max_bytes:
         raise InputError(f"{where} is larger than {max_bytes // 1024} KiB; give a smaller file")
     return data

@@ -73,10 +73,6 @@ def _error_message(exc: BaseException):
 _NO_ARGS = getattr(click.exceptions, "NoArgsIsHelpError", ())
 
 
-class _ClosedPipe(BaseException):
-    """stdout or stderr was closed by its reader (click would exit 1 on an EPIPE)."""
-
-
 def _prepare_streams() -> None:
     """Outputs that encode under any PYTHONIOENCODING, figures drawn whatever MPLBACKEND says
     (the CLI only saves files) and no matplotlib cache notes (e.g. MPLCONFIGDIR=/proc)."""
@@ -87,27 +83,8 @@ def _prepare_streams() -> None:
     logging.getLogger("matplotlib").setLevel(logging.ERROR)
 
 
-def _quiet_streams() -> None:
-    """Send what is still buffered for a closed pipe to /dev/null (no note at exit)."""
-    for stream in (sys.stdout, sys.stderr):
-        with contextlib.suppress(AttributeError, ValueError, OSError):
-            os.dup2(os.open(os.devnull, os.O_WRONLY), stream.fileno())
-
-
 class StzgranGroup(click.Group):
     """A click group that reports every error in one ``Error: …`` line, no traceback."""
-
-    def make_context(self, *args, **kwargs):  # e.g. ``stzgran --help | head -1``
-        try:
-            return super().make_context(*args, **kwargs)
-        except BrokenPipeError:
-            raise _ClosedPipe() from None
-
-    def invoke(self, ctx):
-        try:
-            return super().invoke(ctx)
-        except BrokenPipeError:
-            raise _ClosedPipe() from None
 
     def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True,
              **extra):
@@ -127,8 +104,9 @@ class StzgranGroup(click.Group):
             except _NO_ARGS as exc:  # bare ``stzgran``: its help
                 click.echo(exc.format_message())
                 code = 0
-            except _ClosedPipe:
-                _quiet_streams()
+            except BrokenPipeError:  # what is still buffered for the pipe goes nowhere
+                with contextlib.suppress(OSError, ValueError):
+                    os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
                 code = EXIT_CLOSED_PIPE
             except (KeyboardInterrupt, budget.Interrupted, budget.TimeLimitReached,
                     Exception) as exc:
@@ -147,19 +125,19 @@ class StzgranGroup(click.Group):
                 rv = super().main(args, prog_name, complete_var, standalone_mode=False,
                                   **extra)
                 sys.stdout.flush()
-            except (BrokenPipeError, _ClosedPipe):
+            except SystemExit:  # click's answer to an EPIPE: exit 1, its streams pacified
+                if not isinstance(sys.stdout, click.utils.PacifyFlushWrapper):
+                    raise
                 closed = True
             except OSError as exc:  # a file's is a WriteError: this is stdout's or stderr's
-                if exc.errno not in (errno.EPIPE, errno.ENOSPC, errno.EDQUOT):
-                    raise
                 if exc.errno != errno.EPIPE:
-                    raise write_error(exc, "stdout") from None
+                    raise write_error(exc, "stdout") if exc.errno == errno.ENOSPC else exc
                 closed = True
         written, _RUN["written"] = _RUN["written"], None
         with contextlib.suppress(BrokenPipeError):
             report_written(written)
         if closed:
-            raise _ClosedPipe()
+            raise BrokenPipeError()
         return rv if isinstance(rv, int) else 0
 
 

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import stzgran
 from stzgran import budget
+from stzgran.parameters import file_kind
 from stzgran.status import InputError, WriteError
 
 #: hstop.csv: one row per angle.
@@ -44,19 +45,17 @@ _HELD: list = []
 def held():
     """Publish the OutputSets finished in the block when it ends normally, else discard them:
     a command holds its files until its stdout is flushed, so a full stdout leaves none."""
-    finished = []
-    _HELD.append(finished)
+    _HELD.append([])
     try:
         yield
         budget.staging(+1)  # an interrupt waits for the end of the renames
         try:
-            for out in finished:
+            for out in _HELD[-1]:
                 out.commit()
         finally:
             budget.staging(-1)
     finally:
-        _HELD.remove(finished)
-        for out in finished:
+        for out in _HELD.pop():
             out.discard()
 
 
@@ -80,6 +79,8 @@ class OutputSet:
     def __exit__(self, exc_type, exc, tb):
         waits = exc_type is None and bool(_HELD)
         try:
+            if isinstance(exc, OSError) and self._staged:  # e.g. a full disk: the last file's
+                raise write_error(exc, self.out_dir / list(self._staged)[-1]) from None
             if exc_type is None:
                 budget.raise_deferred()
             if waits:
@@ -106,18 +107,8 @@ class OutputSet:
         self._staged[name] = self._staging / name
         return self._staged[name]
 
-    @contextlib.contextmanager
-    def _writing(self, name: str):
-        """Report an OSError writing ``name`` (e.g. a full disk) as a :class:`WriteError`."""
-        try:
-            yield
-        except OSError as exc:
-            raise write_error(exc, self.out_dir / name) from None
-
     def write_text(self, name: str, text: str) -> None:
-        path = self._stage_path(name)
-        with self._writing(name):
-            path.write_text(text, encoding="utf-8")
+        self._stage_path(name).write_text(text, encoding="utf-8")
         budget.raise_deferred()  # an interrupt deferred while this file was written stops here
 
     def write_json(self, name: str, obj) -> None:
@@ -137,9 +128,7 @@ class OutputSet:
         from matplotlib import pyplot  # loaded already: the figure was drawn with it
 
         try:
-            path = self._stage_path(name)
-            with self._writing(name):
-                fig.savefig(path, dpi=dpi, bbox_inches="tight" if tight else None)
+            fig.savefig(self._stage_path(name), dpi=dpi, bbox_inches="tight" if tight else None)
         finally:
             pyplot.close(fig)
         budget.raise_deferred()
@@ -176,13 +165,13 @@ class OutputSet:
 
 def write_error(exc: OSError, target) -> WriteError:
     """The one-line error of ``exc``, met writing ``target`` (a path, or "stdout")."""
-    if exc.errno in (errno.ENOSPC, errno.EDQUOT):
+    if exc.errno == errno.ENOSPC:
         return WriteError(f"no space left on device writing {target}")
     return WriteError(f"cannot write {target} ({exc.strerror or exc})")
 
 
 def _unwritable(out_dir: Path, exc: OSError) -> Exception:
-    if exc.errno in (errno.ENOSPC, errno.EDQUOT):
+    if exc.errno == errno.ENOSPC:
         return write_error(exc, out_dir)
     return InputError(f"--out {str(out_dir)!r}: cannot write there ({exc.strerror or exc}); "
                       "choose another folder")
@@ -205,8 +194,8 @@ def check_out_dir(path, stem=None) -> Path:
             ancestor = ancestor.parent
         if not ancestor.is_dir():
             if ancestor == path:
-                raise InputError(f"{where} is {_kind(path)}, not a folder; choose a folder")
-            raise InputError(f"{where}: {str(ancestor)!r} is {_kind(ancestor)}, not a folder, "
+                raise InputError(f"{where} is {file_kind(path)}, not a folder; choose a folder")
+            raise InputError(f"{where}: {str(ancestor)!r} is {file_kind(ancestor)}, not a folder, "
                              "so the output folder cannot be created there; choose another")
         # A probe file covers permissions, read-only and pseudo file systems, also for root.
         try:
@@ -218,19 +207,12 @@ def check_out_dir(path, stem=None) -> Path:
         for ext in (".csv", ".png", ".json") if stem is not None and ancestor == path else ():
             dest = path / f"{stem}{ext}"
             if dest.exists() and not dest.is_file():
-                raise InputError(f"{where}: {str(dest)!r} is {_kind(dest)} in the way of "
+                raise InputError(f"{where}: {str(dest)!r} is {file_kind(dest)} in the way of "
                                  "an output; remove it or choose another folder")
     except OSError as exc:  # e.g. a name too long, or a folder we may not even list
         raise InputError(f"{where}: unusable ({exc.strerror or exc}); choose another "
                          "folder") from None
     return path
-
-
-def _kind(path: Path) -> str:
-    kinds = ((path.is_dir, "a folder"), (path.is_char_device, "a device"),
-             (path.is_block_device, "a device"), (path.is_fifo, "a pipe or socket"),
-             (path.is_socket, "a pipe or socket"))
-    return next((word for test, word in kinds if test()), "a file")
 
 
 def csv_text(rows, columns, float_format=None) -> str:

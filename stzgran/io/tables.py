@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from stzgran.parameters import USABLE_RANGE, check_regular_file, read_input_file
+from stzgran.parameters import USABLE_RANGE, read_input_file
 from stzgran.status import InputError
 
 #: Bundled table used by default (``hstop`` overlay, ``fit``), and its column names.
@@ -178,10 +178,7 @@ def resolve_data(source=None) -> tuple:
         entry = BUNDLED_TABLES[0] if source is None else by_name[str(source)]
         return bundled_table_path(entry.file), entry
     path = Path(str(source))
-    if path.exists() or not str(source).strip():  # Path("") would be the current folder
-        check_regular_file(str(source), f"data file {str(source)!r}", "give a CSV file or a bundled "
-                           "table's name (see stzgran fit --list-data)")
-    else:
+    if not path.exists() or not str(source).strip():  # Path("") is the current folder
         raise InputError(f"data file {str(source)!r} not found; give a CSV file with a header "
                          "row, a column of θ in degrees and one of H_stop, or a bundled "
                          f"table's name ({', '.join(by_name)}; see stzgran fit --list-data)")

@@ -227,7 +227,7 @@ def test_click_usage_errors_are_one_line(args, assert_bad_input):
 def test_a_directory_as_fit_data_is_refused_in_one_line(assert_bad_input):
     # --data takes a bundled table's name or a path, so the fit's loader (not click) answers.
     line = assert_bad_input(run(["fit", "--data", "."]))
-    assert "'.'" in line and "--list-data" in line
+    assert "'.'" in line and "a folder" in line
 
 
 def test_full_width_digits_are_numbers_on_purpose(tmp_path):

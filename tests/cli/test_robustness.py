@@ -51,7 +51,7 @@ def _fifo(folder):
     (_fifo, "a pipe or socket"),
     (lambda folder: Path("/dev/zero"), "a device"),
     (lambda folder: folder, "a folder"),
-    (lambda folder: "", "not a usable path"),
+    (lambda folder: "", "an empty path"),
 ])
 @pytest.mark.parametrize("option", ["--config", "--data"])
 def test_a_special_file_is_refused_before_it_is_read(tmp_path, make, words, option,
@@ -59,6 +59,8 @@ def test_a_special_file_is_refused_before_it_is_read(tmp_path, make, words, opti
     source = make(tmp_path)
     if option == "--config" and source == tmp_path:
         words = "directory"  # click's own check of --config
+    if option == "--data" and source == "":
+        words = "not found"  # nor a bundled table's name
     args = [*CHEAP, "--config", str(source)] if option == "--config" else [
         "fit", "--data", str(source)]
     # a FIFO with no writer would block open() for ever: the refusal comes first
