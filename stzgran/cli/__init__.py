@@ -101,9 +101,6 @@ class StzgranGroup(click.Group):
                     click.echo("Error: interrupted while the outputs were renamed into "
                                "place; they are complete", err=True)
                     code = 128 + budget.signal_number()
-            except _NO_ARGS as exc:  # bare ``stzgran``: its help
-                click.echo(exc.format_message())
-                code = 0
             except BrokenPipeError:  # what is still buffered for the pipe goes nowhere
                 with contextlib.suppress(OSError, ValueError):
                     os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
@@ -115,15 +112,18 @@ class StzgranGroup(click.Group):
         sys.exit(code)
 
     def _run_held(self, args, prog_name, complete_var, **extra) -> int:
-        """Run the command, flush stdout, then publish its files (:func:`held`): a full
-        stdout leaves none; a closed one still publishes them."""
+        """Run the command, flush stdout, then publish its files (:func:`held`) and name them:
+        a full stdout leaves none; a closed one still publishes them."""
         from stzgran.io.output import held, write_error
 
         closed, _RUN["written"] = False, []
         with held():
             try:
-                rv = super().main(args, prog_name, complete_var, standalone_mode=False,
-                                  **extra)
+                try:
+                    rv = super().main(args, prog_name, complete_var, standalone_mode=False,
+                                      **extra)
+                except _NO_ARGS as exc:  # bare ``stzgran``: its help, on stdout
+                    rv = click.echo(exc.format_message())
                 sys.stdout.flush()
             except SystemExit:  # click's answer to an EPIPE: exit 1, its streams pacified
                 if not isinstance(sys.stdout, click.utils.PacifyFlushWrapper):
@@ -134,10 +134,9 @@ class StzgranGroup(click.Group):
                     raise write_error(exc, "stdout") if exc.errno == errno.ENOSPC else exc
                 closed = True
         written, _RUN["written"] = _RUN["written"], None
-        with contextlib.suppress(BrokenPipeError):
-            report_written(written)
-        if closed:
+        if closed:  # quietly: the files are written, nothing more is said
             raise BrokenPipeError()
+        report_written(written)
         return rv if isinstance(rv, int) else 0
 
 

@@ -121,7 +121,8 @@ def test_a_full_stdout_is_one_line_and_publishes_nothing(tmp_path):
     assert not (tmp_path / "o").exists()
 
 
-@pytest.mark.parametrize("args", [["fit", "--list-data"], ["--help"]])
+@pytest.mark.parametrize("args", [["fit", "--list-data"], ["--help"], [],
+                                  ["hstop", "--no-data", "--out", "o"]])
 def test_a_closed_stdout_ends_quietly(tmp_path, args):
     read, write = os.pipe()
     os.close(read)  # the reader is gone, as after `| head -1`
@@ -131,6 +132,9 @@ def test_a_closed_stdout_ends_quietly(tmp_path, args):
         os.close(write)
     assert done.returncode in (0, 141)
     assert done.stderr == ""
+    if "hstop" in args:  # the files are still published, whole
+        assert (tmp_path / "o" / "hstop.json").is_file()
+        assert not [p for p in (tmp_path / "o").iterdir() if p.name.startswith(".")]
 
 
 # --- the environment --------------------------------------------------------------------------
