@@ -440,8 +440,8 @@ def main():
                    None, None, None)]
     if args.only is not None:
         interrupts = [c for c in interrupts if args.only in c[0]]
-    counts = {k: 0 for k in ("traceback", "internal-error", "warning", "leak", "hang", "not-one-line",
-                             "bad-exit", "misleading")}
+    counts = {k: 0 for k in ("traceback", "internal-error", "warning", "leak", "hang",
+                             "not-one-line", "bad-exit", "misleading")}
     failing, skipped = 0, []
     total = len(cases) + len(interrupts)
     started = time.perf_counter()

@@ -1,6 +1,7 @@
 """The ``stzgran`` command line: the group (one ``Error:`` line per error; exit 1 a failure,
-2 bad input, 128 + n a stop signal n, 141 a closed stdout, quietly), the shared options and ``shear``, ``hstop``, ``profile``, ``evolve``.
-Studies are imported inside the commands, so ``--help`` loads no numpy."""
+2 bad input, 128 + n a stop signal n, 141 a closed stdout, quietly), the shared options and
+``shear``, ``hstop``, ``profile``, ``evolve``. Studies are imported inside the commands, so
+``--help`` loads no numpy."""
 
 from __future__ import annotations
 

@@ -119,7 +119,7 @@ class OutputSet:
         ignored: every digit is kept)."""
         self.write_text(name, frame.to_csv(index=False))
 
-    def write_rows(self, name: str, rows, columns, float_format=None) -> None:
+    def write_rows(self, name: str, rows, columns) -> None:
         """Stage rows (dicts) under a header of ``columns`` (:func:`csv_text`)."""
         self.write_text(name, csv_text(rows, columns))
 
@@ -215,9 +215,9 @@ def check_out_dir(path, stem=None) -> Path:
     return path
 
 
-def csv_text(rows, columns, float_format=None) -> str:
+def csv_text(rows, columns) -> str:
     """CSV text of ``rows`` (dicts) under ``columns``: pandas' ``to_csv(index=False)`` bytes
-    (floats as ``repr``, ``float_format`` ignored: every digit is kept)."""
+    (floats as ``repr``: every digit kept)."""
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow(columns)
