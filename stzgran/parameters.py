@@ -144,9 +144,6 @@ def load_config(path) -> STZParameters:
     table = data.get("parameters", {})
     if not isinstance(table, dict):
         raise InputError(f"{where}: 'parameters' must be a table")
-    for key, value in table.items():
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise InputError(f"{where}: parameter {key!r} must be a number, got {value!r}")
     try:
         return STZParameters.from_mapping(table)
     except InputError as exc:

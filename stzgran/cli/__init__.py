@@ -12,6 +12,7 @@ import logging
 import math
 import os
 import signal
+import stat
 import sys
 
 import click
@@ -26,8 +27,8 @@ EXIT_BAD_INPUT, EXIT_FAILURE, EXIT_CLOSED_PIPE = 2, 1, 141
 #: Set to see the traceback of an unexpected exception.
 DEBUG_VARIABLE = "STZGRAN_DEBUG"
 MAX_BUDGET_SECONDS = 7 * 24 * 3600.0
-#: The running command's budget (s), what it has reached (a callable → str) and the files it
-#: wrote, named once they are published (None: name them at once).
+#: The running command's budget (s), what it has reached (a callable → str) and, when stdout
+#: is a pipe, the files written, to be named once it is flushed.
 _RUN = {"seconds": None, "reached": None, "written": None}
 
 
@@ -113,11 +114,13 @@ class StzgranGroup(click.Group):
         sys.exit(code)
 
     def _run_held(self, args, prog_name, complete_var, **extra) -> int:
-        """Run the command, flush stdout, then publish its files (:func:`held`) and name them:
-        a full stdout leaves none; a closed one still publishes them."""
+        """Run the command, flush stdout, then publish its files (:func:`held`): a full
+        stdout leaves none; a closed one still publishes them."""
         from stzgran.io.output import held, write_error
 
-        closed, _RUN["written"] = False, []
+        closed = False
+        with contextlib.suppress(OSError, ValueError):  # ValueError: a test runner's stream
+            _RUN["written"] = [] if stat.S_ISFIFO(os.fstat(sys.stdout.fileno()).st_mode) else None
         with held():
             try:
                 try:
@@ -131,13 +134,15 @@ class StzgranGroup(click.Group):
                     raise
                 closed = True
             except OSError as exc:  # a file's is a WriteError: this is stdout's or stderr's
+                if exc.errno == errno.ENOSPC:
+                    raise write_error(exc, "stdout; no files written") from None
                 if exc.errno != errno.EPIPE:
-                    raise write_error(exc, "stdout") if exc.errno == errno.ENOSPC else exc
+                    raise
                 closed = True
         written, _RUN["written"] = _RUN["written"], None
-        if closed:  # quietly: the files are written, nothing more is said
+        if closed:  # quietly: the files are published, nothing more is said
             raise BrokenPipeError()
-        report_written(written)
+        report_written(written or [])
         return rv if isinstance(rv, int) else 0
 
 
@@ -221,7 +226,8 @@ def progress(iterable, label: str, quiet: bool, length=None):
 
 
 def report_written(paths) -> None:
-    """Name the files written, on stderr (once published)."""
+    """Name the files written, on stderr (into a pipe: once stdout is flushed, so that a reader
+    that leaves early, ``| head -1``, gets no note)."""
     if _RUN["written"] is not None:
         _RUN["written"].extend(paths)
         return

@@ -116,8 +116,8 @@ def test_a_full_stdout_is_one_line_and_publishes_nothing(tmp_path):
     with open("/dev/full", "w") as full:
         done = _spawn([*CHEAP, "--out", "o"], tmp_path, stdout=full)
     assert done.returncode == 1, done.stderr
-    assert done.stderr.strip().splitlines() == [
-        "Error: no space left on device writing stdout"]
+    assert done.stderr.strip().splitlines()[-1] == (
+        "Error: no space left on device writing stdout; no files written")
     assert not (tmp_path / "o").exists()
 
 

@@ -39,8 +39,8 @@ def test_overrides_replace_config_values(tmp_path):
     ("[parameters]\ngama = 1.0\n", "unknown parameter 'gama'"),
     ("[solver]\nN = 3\n", "unknown key 'solver'"),
     ("[parameters]\nmu = -1.0\n", "mu must be finite and positive"),
-    ("[parameters]\nmu = 'big'\n", "mu' must be a number"),
-    ("[parameters]\nmu = true\n", "mu' must be a number"),
+    ("[parameters]\nmu = 'big'\n", "mu must be a number"),
+    ("[parameters]\nmu = true\n", "mu must be a number"),
     ("[parameters\nmu = 1\n", "not valid TOML"),
     ("parameters = 3\n", "must be a table"),
 ])
