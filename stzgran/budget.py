@@ -18,16 +18,14 @@ class TimeLimitReached(BaseException):
 
 
 class Interrupted(BaseException):
-    """Ctrl-C, SIGTERM or SIGHUP (a BaseException, which click does not turn into "Aborted!");
-    ``signal_number()`` says which."""
+    """Ctrl-C, SIGTERM or SIGHUP (:func:`signal_number`): a BaseException click leaves alone."""
 
 
 #: Open budgets [deadline, error], outermost first.
 _OPEN: list = []
 #: SIGALRM's previous handler, the BaseException deferred while a file is written, open
-#: OutputSets, the number of the last stop signal.
+#: OutputSets, the last stop signal.
 _STATE = {"previous": None, "deferred": None, "staging": 0, "signal": signal.SIGINT}
-#: The signals that stop a command like Ctrl-C.
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 
@@ -109,12 +107,12 @@ def signal_number() -> int:
 
 @contextlib.contextmanager
 def interrupts():
-    """Within the block, Ctrl-C, SIGTERM and SIGHUP raise :class:`Interrupted` (main thread)."""
+    """Within the block (main thread), Ctrl-C, SIGTERM and SIGHUP (unless ignored, as under
+    nohup) raise :class:`Interrupted`."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
     _STATE.update(deferred=None, signal=signal.SIGINT)
-    # SIGHUP ignored (under nohup) stays ignored
     previous = {number: signal.signal(number, _on_stop) for number in STOP_SIGNALS
                 if number == signal.SIGINT or signal.getsignal(number) is not signal.SIG_IGN}
     try:

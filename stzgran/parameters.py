@@ -96,8 +96,7 @@ MAX_CONFIG_BYTES = 64 * 1024
 
 
 def file_kind(path) -> str:
-    """What ``path`` names (after symlinks): "a file", "a folder", "a device" or "a pipe or
-    socket" (OSError if nothing)."""
+    """What ``path`` names: "a file", "a folder", "a device" or "a pipe or socket" (OSError)."""
     mode = os.stat(path).st_mode
     if stat.S_ISREG(mode) or stat.S_ISDIR(mode):
         return "a file" if stat.S_ISREG(mode) else "a folder"

@@ -23,7 +23,7 @@ from stzgran.status import InputError, SolverError, WriteError
 from stzgran.studies.hstop import (CLI_METHOD_NAMES, DEFAULT_METHOD, DEFAULT_N, DEFAULT_RANGE,
                                    DEFAULT_RTOL, DEFAULT_T_END)
 
-EXIT_BAD_INPUT, EXIT_FAILURE, EXIT_CLOSED_PIPE = 2, 1, 141
+EXIT_BAD_INPUT, EXIT_FAILURE, EXIT_INTERRUPTED, EXIT_CLOSED_PIPE = 2, 1, 130, 141
 #: Set to see the traceback of an unexpected exception.
 DEBUG_VARIABLE = "STZGRAN_DEBUG"
 MAX_BUDGET_SECONDS = 7 * 24 * 3600.0
@@ -76,8 +76,7 @@ _NO_ARGS = getattr(click.exceptions, "NoArgsIsHelpError", ())
 
 
 def _prepare_streams() -> None:
-    """Outputs that encode under any PYTHONIOENCODING, figures drawn whatever MPLBACKEND says
-    (the CLI only saves files) and no matplotlib cache notes (e.g. MPLCONFIGDIR=/proc)."""
+    """Any PYTHONIOENCODING (replace), Agg whatever MPLBACKEND says, no matplotlib notes."""
     for stream in (sys.stdout, sys.stderr):
         with contextlib.suppress(AttributeError, ValueError):  # a test runner's stream
             stream.reconfigure(errors="replace")

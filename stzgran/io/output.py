@@ -43,8 +43,7 @@ _HELD: list = []
 
 @contextlib.contextmanager
 def held():
-    """Publish the OutputSets finished in the block when it ends normally, else discard them:
-    a command holds its files until its stdout is flushed, so a full stdout leaves none."""
+    """Publish the OutputSets finished in the block if it ends normally, else discard them."""
     _HELD.append([])
     try:
         yield
@@ -115,8 +114,7 @@ class OutputSet:
         self.write_text(name, to_json(obj))
 
     def write_csv(self, name: str, frame, float_format=None) -> None:
-        """Stage a pandas DataFrame as CSV (no index; floats as ``repr``, ``float_format``
-        ignored: every digit is kept)."""
+        """Stage a DataFrame as CSV (no index; floats as ``repr``; ``float_format`` ignored)."""
         self.write_text(name, frame.to_csv(index=False))
 
     def write_rows(self, name: str, rows, columns) -> None:
