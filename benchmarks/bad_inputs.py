@@ -214,7 +214,8 @@ def _no_space(rc, err):
     lines = [ln for ln in err.splitlines() if ln.strip()]
     if rc == 0 and "Error" not in err:  # it all fitted
         return None
-    if rc != 1 or len(lines) != 1 or "no space left on device writing" not in lines[0]:
+    errors = [ln for ln in lines if not ln.startswith("wrote ")]
+    if rc != 1 or len(errors) != 1 or "no space left on device writing" not in errors[0]:
         return f"exit {rc}, {lines[-1:] or 'nothing'}: not one 'no space left' line"
     return None
 
