@@ -18,13 +18,15 @@ class TimeLimitReached(BaseException):
 
 
 class Interrupted(BaseException):
-    """Ctrl-C (a BaseException, which click does not turn into "Aborted!")."""
+    """Ctrl-C, SIGTERM or SIGHUP (:func:`signal_number`): a BaseException click leaves alone."""
 
 
 #: Open budgets [deadline, error], outermost first.
 _OPEN: list = []
-#: SIGALRM's previous handler, the BaseException deferred while a file is written, open OutputSets.
-_STATE = {"previous": None, "deferred": None, "staging": 0}
+#: SIGALRM's previous handler, the BaseException deferred while a file is written, open
+#: OutputSets, the last stop signal.
+_STATE = {"previous": None, "deferred": None, "staging": 0, "signal": signal.SIGINT}
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 
 def _stop_or_wait(error) -> None:
@@ -93,18 +95,31 @@ def pending() -> type[BaseException] | None:
     return _STATE["deferred"]
 
 
+def _on_stop(signum, frame) -> None:
+    _STATE["signal"] = signum
+    _stop_or_wait(Interrupted)
+
+
+def signal_number() -> int:
+    """The number of the signal that raised the last :class:`Interrupted`."""
+    return _STATE["signal"]
+
+
 @contextlib.contextmanager
 def interrupts():
-    """Within the block, Ctrl-C raises :class:`Interrupted` (main thread only)."""
+    """Within the block (main thread), Ctrl-C, SIGTERM and SIGHUP (unless ignored, as under
+    nohup) raise :class:`Interrupted`."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    _STATE["deferred"] = None
-    previous = signal.signal(signal.SIGINT, lambda signum, frame: _stop_or_wait(Interrupted))
+    _STATE.update(deferred=None, signal=signal.SIGINT)
+    previous = {number: signal.signal(number, _on_stop) for number in STOP_SIGNALS
+                if number == signal.SIGINT or signal.getsignal(number) is not signal.SIG_IGN}
     try:
         yield
     finally:
-        signal.signal(signal.SIGINT, previous)
+        for number, handler in previous.items():
+            signal.signal(number, handler)
 
 
 class Timer:

@@ -2,8 +2,10 @@
 setting, naming the option as typed (``docs/conventions.md``)."""
 
 import math
+import numbers
+import os
+import stat
 from dataclasses import asdict, dataclass, fields, replace
-from pathlib import Path
 
 from stzgran.status import InputError
 
@@ -40,10 +42,15 @@ class STZParameters:
     def __post_init__(self):
         for f in fields(self):
             value = getattr(self, f.name)
+            if isinstance(value, bool) or not isinstance(value, numbers.Real):
+                raise InputError(f"parameter {f.name} must be a number (a float), got "
+                                 f"{type(value).__name__} {value!r}")
             try:
                 number = float(value)
-            except (TypeError, ValueError):
-                raise InputError(f"parameter {f.name} must be a number, got {value!r}") from None
+            except OverflowError:  # e.g. a config's integer of 400 digits
+                lo, hi = USABLE_RANGE
+                raise InputError(f"parameter {f.name} = {str(value)[:12]}… is out of range: "
+                                 f"give a value in {lo:g} … {hi:g}") from None
             object.__setattr__(self, f.name, check_positive(f"parameter {f.name}", number))
 
     @classmethod
@@ -84,6 +91,37 @@ def check_usable(params: STZParameters, source: str = "") -> STZParameters:
     return params
 
 
+#: The largest config file read (bytes): a parameter file is a few lines.
+MAX_CONFIG_BYTES = 64 * 1024
+
+
+def file_kind(path) -> str:
+    """What ``path`` names: "a file", "a folder", "a device" or "a pipe or socket" (OSError)."""
+    mode = os.stat(path).st_mode
+    if stat.S_ISREG(mode) or stat.S_ISDIR(mode):
+        return "a file" if stat.S_ISREG(mode) else "a folder"
+    return "a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode) else "a pipe or socket"
+
+
+def read_input_file(path, where: str, max_bytes: int) -> bytes:
+    """The bytes of ``path``, a regular file of at most ``max_bytes``, else an InputError: a
+    FIFO, a device or a folder is refused before it is opened, so nothing blocks."""
+    try:
+        kind = file_kind(path) if str(path).strip() else "an empty path"
+        if kind == "a file":
+            with open(path, "rb") as handle:
+                data = handle.read(max_bytes + 1)
+    except FileNotFoundError:
+        raise InputError(f"{where} not found") from None
+    except (OSError, ValueError) as exc:  # ValueError: a NUL in the path
+        raise InputError(f"{where} cannot be read: {getattr(exc, 'strerror', exc)}") from None
+    if kind != "a file":
+        raise InputError(f"{where} is {kind}, not a regular file; give a file")
+    if len(data) > max_bytes:
+        raise InputError(f"{where} is larger than {max_bytes // 1024} KiB; give a smaller file")
+    return data
+
+
 def load_config(path) -> STZParameters:
     """The parameters of a TOML file's ``[parameters]`` table; an InputError for a bad file/key."""
     try:
@@ -92,12 +130,11 @@ def load_config(path) -> STZParameters:
         import tomli as tomllib
 
     where = f"config file {str(path)!r}"
+    raw = read_input_file(path, where, MAX_CONFIG_BYTES)
     try:
-        data = tomllib.loads(Path(path).read_bytes().decode("utf-8"))
-    except FileNotFoundError:
-        raise InputError(f"{where} not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{where} cannot be read: {exc}") from None
+        data = tomllib.loads(raw.decode("utf-8-sig"))  # a BOM is no TOML
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{where} is not UTF-8 text: {exc}") from None
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"{where} is not valid TOML: {exc}") from None
     unknown = sorted(set(data) - {"parameters"})
@@ -106,9 +143,6 @@ def load_config(path) -> STZParameters:
     table = data.get("parameters", {})
     if not isinstance(table, dict):
         raise InputError(f"{where}: 'parameters' must be a table")
-    for key, value in table.items():
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise InputError(f"{where}: parameter {key!r} must be a number, got {value!r}")
     try:
         return STZParameters.from_mapping(table)
     except InputError as exc:

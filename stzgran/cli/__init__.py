@@ -1,29 +1,35 @@
 """The ``stzgran`` command line: the group (one ``Error:`` line per error; exit 1 a failure,
-2 bad input, 130 Ctrl-C), the shared options and ``shear``, ``hstop``, ``profile``, ``evolve``.
-Studies are imported inside the commands, so ``--help`` loads no numpy."""
+2 bad input, 128 + n a stop signal n, 141 a closed stdout, quietly), the shared options and
+``shear``, ``hstop``, ``profile``, ``evolve``. Studies are imported inside the commands, so
+``--help`` loads no numpy."""
 
 from __future__ import annotations
 
 import contextlib
+import errno
 import functools
+import logging
 import math
 import os
+import signal
+import stat
 import sys
 
 import click
 
 import stzgran
 from stzgran import budget
-from stzgran.status import InputError, SolverError
+from stzgran.status import InputError, SolverError, WriteError
 from stzgran.studies.hstop import (CLI_METHOD_NAMES, DEFAULT_METHOD, DEFAULT_N, DEFAULT_RANGE,
                                    DEFAULT_RTOL, DEFAULT_T_END)
 
-EXIT_BAD_INPUT, EXIT_FAILURE, EXIT_INTERRUPTED = 2, 1, 130
+EXIT_BAD_INPUT, EXIT_FAILURE, EXIT_INTERRUPTED, EXIT_CLOSED_PIPE = 2, 1, 130, 141
 #: Set to see the traceback of an unexpected exception.
 DEBUG_VARIABLE = "STZGRAN_DEBUG"
 MAX_BUDGET_SECONDS = 7 * 24 * 3600.0
-#: The running command's budget (s) and what it has reached (a callable → str).
-_RUN = {"seconds": None, "reached": None}
+#: The running command's budget (s), what it has reached (a callable → str) and, when stdout
+#: is a pipe, the files written, to be named once it is flushed.
+_RUN = {"seconds": None, "reached": None, "written": None}
 
 
 def _one_line(text) -> str:
@@ -41,11 +47,15 @@ def _error_message(exc: BaseException):
         return _one_line(exc), EXIT_BAD_INPUT
     if isinstance(exc, SolverError):
         return f"solver failed: {_one_line(exc)}", EXIT_FAILURE
+    if isinstance(exc, WriteError):
+        return _one_line(exc), EXIT_FAILURE
     cause, seen = exc, set()  # an interrupt or spent budget among the causes is the reason
     while cause is not None and id(cause) not in seen:
         seen.add(id(cause))
         if isinstance(cause, (budget.Interrupted, KeyboardInterrupt, click.Abort)):
-            return "interrupted (Ctrl-C); no files written", EXIT_INTERRUPTED
+            number = budget.signal_number() if isinstance(cause, budget.Interrupted) else 2
+            name = "(Ctrl-C)" if number == signal.SIGINT else f"by {signal.Signals(number).name}"
+            return f"interrupted {name}; no files written", 128 + number
         if isinstance(cause, budget.TimeLimitReached):
             reached = ""
             with contextlib.suppress(Exception):  # a progress note must never hide the limit
@@ -61,6 +71,19 @@ def _error_message(exc: BaseException):
             EXIT_FAILURE)
 
 
+#: click's error for a bare group (click ≥ 8.2; before, it printed the help itself).
+_NO_ARGS = getattr(click.exceptions, "NoArgsIsHelpError", ())
+
+
+def _prepare_streams() -> None:
+    """Any PYTHONIOENCODING (replace), Agg whatever MPLBACKEND says, no matplotlib notes."""
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(AttributeError, ValueError):  # a test runner's stream
+            stream.reconfigure(errors="replace")
+    os.environ["MPLBACKEND"] = "Agg"
+    logging.getLogger("matplotlib").setLevel(logging.ERROR)
+
+
 class StzgranGroup(click.Group):
     """A click group that reports every error in one ``Error: …`` line, no traceback."""
 
@@ -69,22 +92,57 @@ class StzgranGroup(click.Group):
         if not standalone_mode:
             return super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
         _RUN.update(seconds=None, reached=None)
+        _prepare_streams()
         with budget.interrupts():
             try:
-                rv = super().main(args, prog_name, complete_var, standalone_mode=False,
-                                  **extra)
-                code = rv if isinstance(rv, int) else 0
+                code = self._run_held(args, prog_name, complete_var, **extra)
                 # A budget spent while the finished outputs were renamed into place stopped
                 # nothing: the command completed. A Ctrl-C then is still the user's stop.
                 if budget.pending() is budget.Interrupted:
                     click.echo("Error: interrupted while the outputs were renamed into "
                                "place; they are complete", err=True)
-                    code = EXIT_INTERRUPTED
+                    code = 128 + budget.signal_number()
+            except BrokenPipeError:  # what is still buffered for the pipe goes nowhere
+                with contextlib.suppress(OSError, ValueError):
+                    os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+                code = EXIT_CLOSED_PIPE
             except (KeyboardInterrupt, budget.Interrupted, budget.TimeLimitReached,
                     Exception) as exc:
                 message, code = _error_message(exc)
                 click.echo(f"Error: {message}", err=True)
         sys.exit(code)
+
+    def _run_held(self, args, prog_name, complete_var, **extra) -> int:
+        """Run the command, flush stdout, then publish its files (:func:`held`): a full
+        stdout leaves none; a closed one still publishes them."""
+        from stzgran.io.output import held, write_error
+
+        closed = False
+        with contextlib.suppress(OSError, ValueError):  # ValueError: a test runner's stream
+            _RUN["written"] = [] if stat.S_ISFIFO(os.fstat(sys.stdout.fileno()).st_mode) else None
+        with held():
+            try:
+                try:
+                    rv = super().main(args, prog_name, complete_var, standalone_mode=False,
+                                      **extra)
+                except _NO_ARGS as exc:  # bare ``stzgran``: its help, on stdout
+                    rv = click.echo(exc.format_message())
+                sys.stdout.flush()
+            except SystemExit:  # click's answer to an EPIPE: exit 1, its streams pacified
+                if not isinstance(sys.stdout, click.utils.PacifyFlushWrapper):
+                    raise
+                closed = True
+            except OSError as exc:  # a file's is a WriteError: this is stdout's or stderr's
+                if exc.errno == errno.ENOSPC:
+                    raise write_error(exc, "stdout; no files written") from None
+                if exc.errno != errno.EPIPE:
+                    raise
+                closed = True
+        written, _RUN["written"] = _RUN["written"], None
+        if closed:  # quietly: the files are published, nothing more is said
+            raise BrokenPipeError()
+        report_written(written or [])
+        return rv if isinstance(rv, int) else 0
 
 
 def note_progress(describe) -> None:
@@ -167,7 +225,11 @@ def progress(iterable, label: str, quiet: bool, length=None):
 
 
 def report_written(paths) -> None:
-    """Name the files written, on stderr."""
+    """Name the files written, on stderr (into a pipe: once stdout is flushed, so that a reader
+    that leaves early, ``| head -1``, gets no note)."""
+    if _RUN["written"] is not None:
+        _RUN["written"].extend(paths)
+        return
     for path in paths:
         click.echo(f"wrote {path}", err=True)
 

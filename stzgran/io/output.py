@@ -1,6 +1,9 @@
-"""Writing results: every CSV's columns, the sidecar and atomic output (:class:`OutputSet`)."""
+"""Writing results: every CSV's columns, the sidecar and atomic output (:class:`OutputSet`,
+:func:`held`); every float is written so that it reads back exactly (``repr``)."""
 
+import contextlib
 import csv
+import errno
 import io
 import json
 import math
@@ -14,7 +17,8 @@ from pathlib import Path
 
 import stzgran
 from stzgran import budget
-from stzgran.status import InputError
+from stzgran.parameters import file_kind
+from stzgran.status import InputError, WriteError
 
 #: hstop.csv: one row per angle.
 HSTOP_COLUMNS = ("theta_deg", "hstop", "status", "method", "bracket_lo", "bracket_hi",
@@ -33,10 +37,32 @@ STABILITY_COLUMNS = ("set", "gamma", "mu", "ell", "coulomb_angle_deg", "theta_de
                      "outcome", "status", "iterations", "value", "exact_value", "time_s",
                      "cpu_s", "naive_verdict", "naive_outcome", "message")
 
+#: The open :func:`held` blocks' lists of finished OutputSets, innermost last.
+_HELD: list = []
+
+
+@contextlib.contextmanager
+def held():
+    """Publish the OutputSets finished in the block if it ends normally, else discard them."""
+    _HELD.append([])
+    try:
+        yield
+        budget.staging(+1)  # an interrupt waits for the end of the renames
+        try:
+            for out in _HELD[-1]:
+                out.commit()
+        finally:
+            budget.staging(-1)
+    finally:
+        for out in _HELD.pop():
+            out.discard()
+
+
 class OutputSet:
     """Stage files in a hidden folder of ``out_dir``, publish them (atomic renames) when the
-    ``with`` block ends normally, else discard them and any new folder: a failed or interrupted
-    command leaves the folder as it was (a Ctrl-C waits for the end of the file being written)."""
+    ``with`` block ends normally (or the enclosing :func:`held` block), else discard them and any
+    new folder: a failed or interrupted command leaves the folder as it was (a Ctrl-C waits for
+    the end of the file being written)."""
 
     def __init__(self, out_dir):
         self.out_dir = Path(out_dir)
@@ -50,12 +76,20 @@ class OutputSet:
         return self
 
     def __exit__(self, exc_type, exc, tb):
+        waits = exc_type is None and bool(_HELD)
         try:
+            if isinstance(exc, OSError) and self._staged:  # e.g. a full disk: the last file's
+                raise write_error(exc, self.out_dir / list(self._staged)[-1]) from None
             if exc_type is None:
                 budget.raise_deferred()
+            if waits:
+                _HELD[-1].append(self)
+                self.written = [self.out_dir / name for name in self._staged]
+            elif exc_type is None:
                 self.commit()
         finally:
-            self.discard()
+            if not waits:
+                self.discard()
             budget.staging(-1)
 
     def _stage_path(self, name: str) -> Path:
@@ -79,13 +113,13 @@ class OutputSet:
     def write_json(self, name: str, obj) -> None:
         self.write_text(name, to_json(obj))
 
-    def write_csv(self, name: str, frame, float_format="%.10g") -> None:
-        """Stage a pandas DataFrame as CSV (no index)."""
-        self.write_text(name, frame.to_csv(index=False, float_format=float_format))
+    def write_csv(self, name: str, frame, float_format=None) -> None:
+        """Stage a DataFrame as CSV (no index; floats as ``repr``; ``float_format`` ignored)."""
+        self.write_text(name, frame.to_csv(index=False))
 
-    def write_rows(self, name: str, rows, columns, float_format="%.10g") -> None:
+    def write_rows(self, name: str, rows, columns) -> None:
         """Stage rows (dicts) under a header of ``columns`` (:func:`csv_text`)."""
-        self.write_text(name, csv_text(rows, columns, float_format))
+        self.write_text(name, csv_text(rows, columns))
 
     def save_figure(self, name: str, fig, dpi=120, tight=True) -> None:
         """Stage a matplotlib figure and close it (``tight``: crop to the drawn content)."""
@@ -127,7 +161,16 @@ class OutputSet:
         self._created = []
 
 
-def _unwritable(out_dir: Path, exc: OSError) -> InputError:
+def write_error(exc: OSError, target) -> WriteError:
+    """The one-line error of ``exc``, met writing ``target`` (a path, or "stdout")."""
+    if exc.errno == errno.ENOSPC:
+        return WriteError(f"no space left on device writing {target}")
+    return WriteError(f"cannot write {target} ({exc.strerror or exc})")
+
+
+def _unwritable(out_dir: Path, exc: OSError) -> Exception:
+    if exc.errno == errno.ENOSPC:
+        return write_error(exc, out_dir)
     return InputError(f"--out {str(out_dir)!r}: cannot write there ({exc.strerror or exc}); "
                       "choose another folder")
 
@@ -149,8 +192,8 @@ def check_out_dir(path, stem=None) -> Path:
             ancestor = ancestor.parent
         if not ancestor.is_dir():
             if ancestor == path:
-                raise InputError(f"{where} is {_kind(path)}, not a folder; choose a folder")
-            raise InputError(f"{where}: {str(ancestor)!r} is {_kind(ancestor)}, not a folder, "
+                raise InputError(f"{where} is {file_kind(path)}, not a folder; choose a folder")
+            raise InputError(f"{where}: {str(ancestor)!r} is {file_kind(ancestor)}, not a folder, "
                              "so the output folder cannot be created there; choose another")
         # A probe file covers permissions, read-only and pseudo file systems, also for root.
         try:
@@ -162,7 +205,7 @@ def check_out_dir(path, stem=None) -> Path:
         for ext in (".csv", ".png", ".json") if stem is not None and ancestor == path else ():
             dest = path / f"{stem}{ext}"
             if dest.exists() and not dest.is_file():
-                raise InputError(f"{where}: {str(dest)!r} is {_kind(dest)} in the way of "
+                raise InputError(f"{where}: {str(dest)!r} is {file_kind(dest)} in the way of "
                                  "an output; remove it or choose another folder")
     except OSError as exc:  # e.g. a name too long, or a folder we may not even list
         raise InputError(f"{where}: unusable ({exc.strerror or exc}); choose another "
@@ -170,20 +213,14 @@ def check_out_dir(path, stem=None) -> Path:
     return path
 
 
-def _kind(path: Path) -> str:
-    kinds = ((path.is_dir, "a folder"), (path.is_char_device, "a device"),
-             (path.is_block_device, "a device"), (path.is_fifo, "a pipe or socket"),
-             (path.is_socket, "a pipe or socket"))
-    return next((word for test, word in kinds if test()), "a file")
-
-
-def csv_text(rows, columns, float_format: str = "%.10g") -> str:
-    """CSV text of ``rows`` (dicts) under ``columns``: pandas' ``to_csv(index=False)`` bytes."""
+def csv_text(rows, columns) -> str:
+    """CSV text of ``rows`` (dicts) under ``columns``: pandas' ``to_csv(index=False)`` bytes
+    (floats as ``repr``: every digit kept)."""
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow(columns)
     for row in rows:
-        writer.writerow([("" if math.isnan(v) else float_format % v) if isinstance(v, float)
+        writer.writerow([("" if math.isnan(v) else repr(float(v))) if isinstance(v, float)
                          else str(v) for v in (row[c] for c in columns)])
     return buffer.getvalue()
 
