@@ -113,8 +113,8 @@ class OutputSet:
     def write_json(self, name: str, obj) -> None:
         self.write_text(name, to_json(obj))
 
-    def write_csv(self, name: str, frame, float_format=None) -> None:
-        """Stage a DataFrame as CSV (no index; floats as ``repr``; ``float_format`` ignored)."""
+    def write_csv(self, name: str, frame) -> None:
+        """Stage a DataFrame as CSV (no index; floats as ``repr``: they read back exactly)."""
         self.write_text(name, frame.to_csv(index=False))
 
     def write_rows(self, name: str, rows, columns) -> None:

@@ -564,7 +564,7 @@ def write_bench(result: BenchResult, out, params: STZParameters, *, started: flo
     for (name, rows), columns, fig in zip(result.tables.items(),
                                           (WORK_PRECISION_COLUMNS, STABILITY_COLUMNS), figures):
         table = pd.DataFrame(rows, columns=[c for c in columns if not rows or c in rows[0]])
-        out.write_csv(f"{name}.csv", table, float_format="%.17g")  # every digit of a double
+        out.write_csv(f"{name}.csv", table)
         out.save_figure(f"{name}.png", fig)
     out.write_json("bench.json", add_figures(sidecar(
         "bench", params, method=",".join(result.methods), settings=result.settings,
