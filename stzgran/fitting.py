@@ -9,7 +9,7 @@ m = μτ/(1 + μτ) ∈ [0, 1], τ = tan θ_min. Method: docs/fit.md.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import brentq, least_squares, minimize, minimize_scalar
@@ -321,6 +321,16 @@ class IdentifiableReport:
         }
 
 
+def wald_intervals(fit, level):
+    """Linearised ends in (Φ, ln ℓ) ± z·SE and μ's profile interval: (ends, methods)."""
+    z, rep = float(ndtri(0.5 + 0.5 * level)), fit.report
+    se = {"phi": math.radians(rep.coulomb_angle_stderr_deg), "ln_ell": rep.ell_stderr / rep.ell}
+    mid = {"phi": fit.coulomb_angle_rad, "ln_ell": math.log(fit.ell)}
+    ends = {c: (mid[c] - z * se[c], mid[c] + z * se[c]) for c in se}
+    ends["m"] = tuple(mu_to_m(v, fit.tan_ref) for v in rep.mu_interval)
+    return ends, {"phi": "wald", "ln_ell": "wald in ln ell", "m": "profile likelihood"}
+
+
 @dataclass(frozen=True)
 class _ThresholdFit(Outcome):
     """H_stop(θ) fitted in (Φ, ℓ, μ): ``covariance`` over ``cov_coordinates`` (Φ rad, ln ℓ[, m])."""
@@ -339,6 +349,40 @@ class _ThresholdFit(Outcome):
         """ln H_stop of the fit at ``theta_deg`` (degrees), shape (m,); inf at θ ≤ Φ."""
         return log_hstop_model(np.radians(theta_deg), self.coulomb_angle_rad, self.ell,
                                self.mu, jacobian=jacobian, tan_ref=self.tan_ref)
+
+    def parameter_intervals(self, level=LEVEL) -> dict:
+        """Φ (degrees), ℓ, μ: name → {"value", "interval": [lo, hi], "level",
+        "interval_method", "stderr"}; a fixed parameter's interval is its value."""
+        if level not in self.intervals:
+            self.intervals[level] = self.interval_finder(self, level)
+        ends, method = self.intervals[level]
+        rep, fixed = self.report, self.report.fixed or {}
+        values = {"phi": self.coulomb_angle_rad, "ln_ell": math.log(self.ell),
+                  "m": mu_to_m(self.mu, self.tan_ref)}
+        out = {}
+        for name, c, key, se, back in (
+                ("coulomb_angle_deg", "phi", "phi", rep.coulomb_angle_stderr_deg, math.degrees),
+                ("ell", "ln_ell", "ell", rep.ell_stderr, math.exp),
+                ("mu", "m", "mu", None, lambda m: m_to_mu(m, self.tan_ref))):
+            lo, hi = (values[c],) * 2 if key in fixed else ends[c]
+            out[name] = {"value": back(values[c]), "interval": [back(lo), back(hi)],
+                         "level": level, "stderr": se,
+                         "interval_method": "fixed" if key in fixed else method[c]}
+        return out
+
+    def stz_parameters(self, base=None):
+        """STZParameters (``base``'s E0, α, ε0) reproducing the fitted A(θ) and ℓ to rounding;
+        a μ limit becomes the finite μ nearest it within parameters.USABLE_RANGE."""
+        from stzgran.parameters import USABLE_RANGE, STZParameters
+
+        tp, mu = math.tan(self.coulomb_angle_rad), self.mu
+        if mu == 0.0:
+            # tanh(μt)/tanh(μ tanΦ) = (t/tanΦ)(1 − O(μ²t²)): the smallest μ with γ ≤ 1e8.
+            mu = max(USABLE_RANGE[0], 1.0001 / (USABLE_RANGE[1] * tp * tp))
+        elif math.isinf(mu):
+            mu = 20.0 / tp  # tanh(20) rounds to 1; μ tan θ ≤ 200 up to tan θ = 10 tan Φ
+        gamma = 1.0 / (tp * math.tanh(mu * tp))
+        return (base or STZParameters()).with_(gamma=gamma, mu=mu, ell=self.ell)
 
     def log_band(self, theta_deg, k=Z_975):
         """Pointwise band ln H ± k √(g C gᵀ) at ``theta_deg``: (lo, hi), each shape (m,)."""
@@ -365,6 +409,8 @@ class IdentifiableFit(_ThresholdFit):
     nfev: int
     profile: MuProfile
     bounds: dict
+    intervals: dict = field(default_factory=dict, repr=False, compare=False)
+    interval_finder: object = field(default=wald_intervals, repr=False, compare=False)
 
     @property
     def n_points(self) -> int:
@@ -1002,6 +1048,8 @@ class OutcomesFit(_ThresholdFit):
     nll: float
     predicted_flow: np.ndarray
     correct: np.ndarray
+    intervals: dict = field(default_factory=dict, repr=False, compare=False)
+    interval_finder: object = field(default=wald_intervals, repr=False, compare=False)
 
     @property
     def separable(self) -> bool:
@@ -1178,6 +1226,19 @@ class VelocityFit(Outcome):
     N: int
     status: Status
     message: str
+
+    def parameter_intervals(self, level=LEVEL) -> dict:
+        """``velocity_scale`` and ``flow_rule_beta``: name → {"value", "interval", "level",
+        "interval_method", "stderr"}, normal in ln c and in β (NaN ends for one layer)."""
+        z = float(ndtri(0.5 + 0.5 * level))
+        out = {}
+        for name, v, se, log in (("velocity_scale", self.scale, self.stderr, True),
+                                 ("flow_rule_beta", self.beta, self.beta_stderr, False)):
+            lo, hi = ((v * math.exp(-z * se / v), v * math.exp(z * se / v)) if log
+                      else (v - z * se, v + z * se))
+            out[name] = {"value": v, "interval": [lo, hi], "level": level, "stderr": se,
+                         "interval_method": "normal in ln c" if log else "normal"}
+        return out
 
     def to_dict(self) -> dict:
         return {

@@ -348,3 +348,32 @@ def test_a_fit_out_of_evaluations_is_not_ok(monkeypatch):
     assert fit.status == Status.MAX_EVALUATIONS and not fit.ok
     law = fitting.fit_ngf(theta, noisy)
     assert law.status == Status.MAX_EVALUATIONS and not law.ok
+
+
+# ----------------------------------------------------------------------------- F2 contract
+
+
+@pytest.mark.parametrize("mu", [0.0, math.inf, 2.0])
+def test_stz_parameters_reproduce_the_fit_at_a_limit_too(mu):
+    theta, h = table(21.0, 1.3, mu, first=0.05, span=25.0)
+    fit = fit_identifiable(theta, h)
+    p = fit.stz_parameters()
+    assert all(1e-8 <= getattr(p, k) <= 1e8 for k in ("gamma", "mu", "ell"))
+    # The closed form in (γ, μ, ℓ), an independent route, gives back the fitted H_stop.
+    assert np.max(np.abs(hstop_exact(theta, p) / np.exp(fit.log_h(theta)) - 1.0)) < 1e-9
+    assert abs(coulomb_angle(p) - fit.report.coulomb_angle_deg) < 1e-9
+
+
+def test_parameter_intervals_name_every_parameter_and_hold_the_value():
+    rng = np.random.default_rng(3)
+    theta, h = table(25.0, 0.7, 3.0)
+    fit = fit_identifiable(theta, h * np.exp(0.03 * rng.standard_normal(theta.size)))
+    out = fit.parameter_intervals()
+    assert set(out) == {"coulomb_angle_deg", "ell", "mu"}
+    for entry in out.values():
+        assert set(entry) == {"value", "interval", "level", "interval_method", "stderr"}
+        lo, hi = entry["interval"]
+        assert lo <= entry["value"] <= hi and entry["level"] == 0.95
+    lo, hi = out["ell"]["interval"]
+    assert lo > 0 and math.isfinite(hi)
+    assert fit.parameter_intervals(0.68)["ell"]["interval"][1] < hi
