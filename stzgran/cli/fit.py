@@ -59,8 +59,16 @@ def _items(option, items, form):
               help="Column holding the layer height H (--outcomes, --velocity).")
 @click.option("--outcome-col", default="outcome", show_default=True,
               help="Column holding the outcome, flows or stops (--outcomes).")
-@click.option("--u-col", default="u_surface", show_default=True,
-              help="Column holding the surface velocity (--velocity).")
+@click.option("--u-col", default=None, metavar="NAME",
+              help="Column holding the velocity (--velocity; default u_surface, or u_mean "
+                   "with --velocity-kind mean).")
+@click.option("--velocity-kind", type=click.Choice(["surface", "mean"]), default="surface",
+              show_default=True, help="The velocities are surface or depth-averaged speeds.")
+@click.option("--posterior", is_flag=True,
+              help="Also sample the Bayesian posterior by MCMC (needs emcee: "
+                   "pip install 'stzgran[bayes]'); writes fit_posterior.png.")
+@click.option("--seed", type=int, default=1, show_default=True,
+              help="Seed of the --posterior sampler.")
 @click.option("--fix", "fix_items", multiple=True, metavar="NAME[=VALUE]",
               help="Hold phi (degrees), ell or mu at VALUE (mu=0, mu=inf: limits) or --config's.")
 @click.option("--start", "start_items", multiple=True, metavar="NAME=VALUE",
@@ -90,5 +98,9 @@ def fit(list_data, fix_items, start_items, bound_items, params, out_dir, **optio
     with OutputSet(out_dir) as out:
         run.write(out)
     report_written(out.written)
+    for line in run.warnings:
+        click.echo(f"Warning: {line}", err=True)
     for line in run.lines:
         click.echo(line)
+    if not run.ok:
+        click.get_current_context().exit(1)

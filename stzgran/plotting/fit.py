@@ -32,7 +32,8 @@ def _theta_log_axes(ax, grid, heights, ylabel):
     ax.set_ylabel(ylabel)
 
 
-def fit_figure(theta, hstop, main, band, curves, *, sigma=None, title, caption, ylabel):
+def fit_figure(theta, hstop, main, band, curves, *, sigma=None, title, caption, ylabel,
+               post_band=None):
     """Data points, the fitted curve with its band and the other curves, log H_stop axis.
 
     Parameters
@@ -43,8 +44,8 @@ def fit_figure(theta, hstop, main, band, curves, *, sigma=None, title, caption, 
     curves : list of (label, callable, dict) — other models, like ``main``
     sigma : array_like, shape (n,), optional — error bars of the data
     title, caption, ylabel : str — drawn as given (the caption wrapped by the caller)
+    post_band : callable, optional — θ → (lo, hi), the posterior predictive band, hatched
     """
-    from matplotlib.ticker import FormatStrFormatter, LogLocator, NullLocator
 
     theta, hstop = np.asarray(theta, float), np.asarray(hstop, float)
     grid = _grid(theta)
@@ -61,19 +62,72 @@ def fit_figure(theta, hstop, main, band, curves, *, sigma=None, title, caption, 
     b_lo, b_hi = band(grid)
     ax.fill_between(grid, _drawable(b_lo), _drawable(b_hi), color=style.get("color", "C0"),
                     alpha=0.25, lw=0, label="95 % band of the STZ fit")
+    if post_band is not None:
+        p_lo, p_hi = post_band(grid)
+        ax.fill_between(grid, _drawable(p_lo), _drawable(p_hi), facecolor="none",
+                        edgecolor="C0", hatch="///", lw=0,
+                        label="95 % posterior predictive band")
     ax.plot(grid, _drawable(func(grid)), label=label, **style)
     for label, func, style in curves:
         ax.plot(grid, _drawable(func(grid)), label=label, **style)
     _theta_log_axes(ax, grid, hstop, ylabel)
-    # Plain "%g" tick labels and no minor ticks: mathtext and tick artists cost time.
-    ax.yaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
-    ax.yaxis.set_major_formatter(FormatStrFormatter("%g"))
-    ax.yaxis.set_minor_locator(NullLocator())
+    _plain_log_ticks(ax.yaxis)
     # Figure text, not Axes.set_title, which measures every tick label.
     fig.text(0.5, 0.965, title, ha="center", va="center", fontsize=10)
     ax.legend(fontsize=7, loc="upper right")
     ax.grid(True, which="major", alpha=0.25)
     fig.text(0.02, 0.13, caption, ha="left", va="top", fontsize=7)
+    return fig
+
+
+def _plain_log_ticks(axis):
+    """1-2-5 log ticks as plain "%g" numbers, no minor ticks (no clutter, no mathtext)."""
+    from matplotlib.ticker import FormatStrFormatter, LogLocator, NullLocator
+
+    axis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+    axis.set_major_formatter(FormatStrFormatter("%g"))
+    axis.set_minor_locator(NullLocator())
+    axis.set_minor_formatter(FormatStrFormatter(""))
+
+
+def corner_figure(samples, labels, *, title, caption):
+    """A corner plot: each coordinate's histogram, each pair's 2-d histogram.
+
+    Parameters
+    ----------
+    samples : ndarray, shape (n, k) — posterior draws of k coordinates
+    labels : sequence of str, length k
+    title, caption : str — drawn as given (the caption wrapped by the caller)
+    """
+    k = samples.shape[1]
+    # Panels span the central 99.8 %: a few far draws would squash the rest.
+    spans = np.quantile(samples, [0.001, 0.999], axis=0).T
+    fig, axes = agg_pyplot().subplots(k, k, figsize=(2.2 * k + 0.6, 2.2 * k + 1.4),
+                                      squeeze=False)
+    for i in range(k):
+        for j in range(k):
+            ax = axes[i, j]
+            if j > i:
+                ax.set_axis_off()
+                continue
+            if i == j:
+                ax.hist(samples[:, i], bins=40, range=spans[i], color="C0", histtype="stepfilled", alpha=0.6)
+                ax.set_yticks([])
+            else:
+                ax.hist2d(samples[:, j], samples[:, i], bins=40, range=[spans[j], spans[i]],
+                          cmap="Blues")
+            if i < k - 1:
+                ax.set_xticklabels([])
+            else:
+                ax.set_xlabel(labels[j], fontsize=8)
+            if j == 0 and i > 0:
+                ax.set_ylabel(labels[i], fontsize=8)
+            elif i != j:
+                ax.set_yticklabels([])
+            ax.tick_params(labelsize=7)
+    fig.suptitle(title, fontsize=10)
+    fig.subplots_adjust(left=0.12, right=0.97, top=0.93, bottom=0.26, wspace=0.08, hspace=0.08)
+    fig.text(0.02, 0.17, caption, ha="left", va="top", fontsize=7)
     return fig
 
 
@@ -128,6 +182,8 @@ def velocity_figure(theta, H, u, model_u, *, title, caption):
     model_u : callable — (θ, H of shape (m,)) → the fitted model's surface velocity, (m,)
     title, caption : str
     """
+    from scipy.interpolate import PchipInterpolator
+
     theta, H, u = (np.asarray(a, float) for a in (theta, H, u))
     fig, ax = agg_pyplot().subplots(figsize=(6.4, 4.8))
     for k, th in enumerate(np.unique(theta)):
@@ -135,9 +191,18 @@ def velocity_figure(theta, H, u, model_u, *, title, caption):
         color = f"C{k % 10}"
         ax.plot(H[sel], u[sel], "o", color=color, mfc="none", label=f"data θ = {th:g}°")
         hs = np.geomspace(H[sel].min(), H[sel].max(), 25)  # one steady solve each
-        ax.plot(hs, model_u(th, hs), "-", color=color, lw=1, label=f"model θ = {th:g}°")
+        # A monotone cubic through ln u(ln H) at the solves: a smooth curve, no overshoot.
+        fine = np.geomspace(hs[0], hs[-1], 200)
+        if hs[-1] > hs[0] * (1 + 1e-9):
+            spline = PchipInterpolator(np.log(hs), np.log(model_u(th, hs)))
+            ax.plot(fine, np.exp(spline(np.log(fine))), "-", color=color, lw=1,
+                    label=f"model θ = {th:g}°")
+        else:
+            ax.plot(hs[:1], model_u(th, hs[:1]), "x", color=color, label=f"model θ = {th:g}°")
     ax.set_xscale("log")
     ax.set_yscale("log")
+    _plain_log_ticks(ax.xaxis)
+    _plain_log_ticks(ax.yaxis)
     ax.set_xlabel("H (unit of ℓ)")
     ax.set_ylabel("surface velocity u(H) (model units, ρg = 1)")
     return _finish(fig, ax, title, caption, legend_loc="upper left")

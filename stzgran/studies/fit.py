@@ -40,7 +40,10 @@ class FitRequest:
     velocity_file: str | None = None
     H_col: str = "H"
     outcome_col: str = "outcome"
-    u_col: str = "u_surface"
+    u_col: str | None = None
+    velocity_kind: str = "surface"
+    posterior: bool = False
+    seed: int = 1
     fixed: dict = field(default_factory=dict)
     start: dict = field(default_factory=dict)
     bounds: dict = field(default_factory=dict)
@@ -48,10 +51,13 @@ class FitRequest:
 
 @dataclass(frozen=True)
 class FitRun:
-    """A finished ``stzgran fit``: ``write(out)`` writes its files, ``lines`` the summary."""
+    """A finished ``stzgran fit``: ``write(out)`` writes its files, ``lines`` the summary,
+    ``warnings`` the fits' warnings (not the tables', warned as they load), ``ok`` its status."""
 
     write: Callable
     lines: tuple
+    warnings: tuple = ()
+    ok: bool = True
 
 
 @dataclass(frozen=True)
@@ -78,19 +84,22 @@ class FittedParameters:
 
 @dataclass(frozen=True, repr=False)
 class FitStudy(Outcome):
-    """One H_stop table's fit (``stz`` an IdentifiableFit, ``comparisons`` key → LawFit or
-    None, ``frame`` the rows of fit.csv); ``status`` and ``message`` are the STZ fit's."""
+    """One H_stop table's fit, read like curve_fit/lmfit: ``params``, ``interval``,
+    ``predict``, ``report()``, ``comparison`` (a DataFrame), ``warnings``; ``stz`` the
+    IdentifiableFit, ``comparisons`` key → LawFit or None, ``frame`` the rows of fit.csv,
+    ``posterior`` a Posterior or None; ``status`` and ``message`` are the STZ fit's."""
 
     table: object
     stz: object
     sigma: object
     d: object
-    comparison: list
+    entries: list
     comparisons: dict
     results: dict
     frame: object
     settings: dict
     fitted: FittedParameters
+    posterior: object = None
 
     @property
     def status(self) -> Status:
@@ -100,11 +109,92 @@ class FitStudy(Outcome):
     def message(self) -> str:
         return self.stz.message
 
+    @property
+    def params(self) -> dict:
+        """Φ (degrees), ℓ (the table's unit) and μ (0 or inf at a limit), by fit.json name."""
+        return {k: v["value"] for k, v in self.stz.parameter_intervals().items()}
+
+    @property
+    def warnings(self) -> tuple:
+        """The data's sanity warnings and the fit's (misfit) warnings, one line each."""
+        return (*self.results["warnings"],)
+
+    @property
+    def comparison(self):
+        """The model comparison as a DataFrame, one row per model (LOO finite part too)."""
+        import pandas as pd
+
+        rows = [{k: v for k, v in e.to_dict().items() if k != "parameters"}
+                for e in self.entries]
+        return pd.DataFrame(rows).set_index("key")
+
+    def interval(self, name: str, level: float = 0.95) -> tuple:
+        """The ``level`` interval (lo, hi) of ``name``, one of :attr:`params`' keys."""
+        if name not in self.params:
+            raise InputError(f"interval(name={name!r}): name must be one of "
+                             f"{', '.join(map(repr, self.params))}")
+        if not 0.0 < level < 1.0:
+            raise InputError(f"interval(level={level!r}): level must lie in (0, 1)")
+        return tuple(self.stz.parameter_intervals(level)[name]["interval"])
+
+    def predict(self, theta_deg, level: float = 0.95):
+        """H_stop of the fit and its pointwise ``level`` band at ``theta_deg`` (degrees):
+        float arrays (h, lo, hi) of its shape (scalars for a scalar), inf at θ ≤ Φ."""
+        import numpy as np
+        from scipy.stats import norm, t as student
+
+        if not 0.0 < level < 1.0:
+            raise InputError(f"predict(level={level!r}): level must lie in (0, 1)")
+        theta = np.asarray(theta_deg, dtype=float)
+        stz, q = self.stz, 0.5 + 0.5 * level
+        k = norm.ppf(q) if stz.weighted else student.ppf(q, stz.dof) if stz.dof > 0 else np.nan
+        lo, hi = stz.log_band(theta.ravel(), k)
+        jammed = ~np.isfinite(stz.log_h(theta.ravel()))
+        with np.errstate(over="ignore"):
+            out = [np.where(jammed, np.inf, np.exp(x)).reshape(theta.shape)
+                   for x in (stz.log_h(theta.ravel()), lo, hi)]
+        return tuple(float(x) for x in out) if theta.ndim == 0 else tuple(out)
+
+    def stz_parameters(self):
+        """The STZParameters of the fit (finite γ, μ also at a μ limit): pass them to
+        ``hstop``, ``profile`` or ``evolve``."""
+        return self.stz.stz_parameters(self.fitted.params)
+
+    def report(self) -> str:
+        """An lmfit-style text report: statistics, variables with intervals, correlations."""
+        return "\n".join(report_lines(self))
+
     def __repr__(self) -> str:
-        rep = self.stz.report
-        return (f"FitStudy({table_name(self.table)}: Φ = {rep.coulomb_angle_deg:.5g}°, "
-                f"ℓ = {rep.ell:.5g}, {rep.statement()}, RMS {self.stz.rms:.4g}, "
-                f"status {self.status})")
+        p = self.params
+        return (f"FitStudy({table_name(self.table)}, {self.stz.n_points} points, "
+                f"status {self.status}, RMS ln {self.stz.rms:.3g})\n"
+                f"  Φ = {p['coulomb_angle_deg']:.5g}°, ℓ = {p['ell']:.5g}, μ = {p['mu']:.4g}\n"
+                f"  warnings: {len(self.warnings) or 'none'}"
+                + ("; posterior sampled" if self.posterior is not None else ""))
+
+
+def report_lines(study) -> list:
+    """The lines of :meth:`FitStudy.report`."""
+    stz = study.stz
+    lines = ["[[Fit Statistics]]", f"    # data points      = {stz.n_points}",
+             f"    # variables        = {len(stz.coordinates)}",
+             f"    RMS ln(H_model/H)  = {stz.rms:.6g}",
+             f"    {'chi-square' if stz.weighted else 'sum of squares'}"
+             f"{' ' * (7 if stz.weighted else 3)}= {stz.cost:.6g}",
+             f"    status             = {stz.status}", "[[Variables]]"]
+    for name, v in stz.parameter_intervals().items():
+        se = "" if v["stderr"] is None else f" +/- {v['stderr']:.4g}"
+        lo, hi = v["interval"]
+        lines.append(f"    {name + ':':<19}{v['value']:.6g}{se}  "
+                     f"[{lo:.6g}, {hi:.6g}] ({100 * v['level']:g} %, {v['interval_method']})")
+    names, corr = stz.cov_coordinates, stz.correlation
+    lines.append("[[Correlations]]")
+    lines += [f"    C({a}, {b}) = {corr[i, j]:+.4f}" for i, a in enumerate(names)
+              for j, b in enumerate(names) if j > i]
+    if study.posterior is not None:
+        lines += ["[[Posterior]]", *("    " + s for s in study.posterior.summary_lines())]
+    lines += ["[[Warnings]]", *(f"    {w}" for w in study.warnings or ["none"])]
+    return lines
 
 
 def _unit(table, d):
@@ -113,7 +203,8 @@ def _unit(table, d):
 
 
 def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=None,
-                  sigma_column=None, d=None, warnings=()) -> FitStudy:
+                  sigma_column=None, d=None, warnings=(), posterior=False,
+                  seed=1) -> FitStudy:
     """Fit (Φ, ℓ, μ) to ``table``, its band, and the comparison models.
 
     Parameters
@@ -125,6 +216,7 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
     sigma_column : str, optional — where ``sigma`` came from (for the record)
     d : float, optional — bead diameter in the table's length unit
     warnings : sequence of str — data sanity warnings, recorded in the results
+    posterior : bool — also sample the posterior by MCMC (emcee), seeded by ``seed``
 
     Raises
     ------
@@ -138,6 +230,12 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
     from stzgran.model import hstop_exact
     from stzgran.parameters import PAPER_PARAMETERS
 
+    both = sorted(set(fixed or {}) & set(bounds or {}))
+    if both:
+        raise InputError(f"--fix {both[0]} with --bounds {both[0]}: a fixed parameter has no "
+                         "bounds; drop one")
+    if d is not None and (isinstance(d, bool) or not (math.isfinite(d) and d > 0)):
+        raise InputError(f"--d {d!r}: the bead diameter must be a finite positive number")
     theta, data = table.theta_deg, table.hstop
     stz = fitting.fit_identifiable(theta, data, sigma=sigma, fixed=fixed, start=start,
                                    bounds=bounds)
@@ -181,11 +279,11 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
                  "rounding_level_log": fitting.rounding_level(table.hstop),
                  "note": f"{BUNDLED_CAPTION}; see stzgran/data/README.md"
                  if table.bundled else "user data"},
-        "warnings": list(warnings),
+        "warnings": [*warnings, *getattr(stz, "warnings", ())],
         "residual_measure": ("ln(H_model/H_data) per point (natural logarithm), "
                              + ("weighted by H/σ: χ² = Σ (r/σ_ln)²" if weighted else
                                 "unweighted; RMS over the points")),
-        "identifiable": rep.to_dict(),
+        "identifiable": with_intervals(rep.to_dict(), stz),
         "goodness_of_fit": {"rms_log": stz.rms, "chi2_per_dof": stz_dict["chi2_per_dof"],
                             "chi2_pvalue": stz_dict["chi2_pvalue"], "dof": stz.dof},
         "bead_diameter": None if unit is None else {
@@ -205,8 +303,23 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
                 "sigma_column": sigma_column, "d": d,
                 "tolerances": {"least_squares": fitting.TOL,
                                "mu_interval_m": fitting.INTERVAL_M_TOL}}
+    post = None
+    if posterior:
+        from stzgran.posterior import sample_table
+
+        post = sample_table(stz, data, seed=seed)
+        results["posterior"] = post.to_dict()
+        results["warnings"] += [] if post.ok else [f"posterior: {post.message}"]
     return FitStudy(table, stz, sigma, d, comparison, fits, results, frame, settings,
-                    FittedParameters(params, values))
+                    FittedParameters(params, values), post)
+
+
+def with_intervals(blocks: dict, fit) -> dict:
+    """``blocks`` (fit.json's parameter entries) with each fitted parameter's
+    {"value", "interval", "level", "interval_method", "stderr"} from ``fit``."""
+    for name, block in fit.parameter_intervals().items():
+        blocks[name] = {**blocks.get(name, {}), **block}
+    return blocks
 
 
 def identifiable_label(stz) -> str:
@@ -244,12 +357,20 @@ def fit_study_figure(study: FitStudy):
                + ". Shaded: 95 % pointwise band of the STZ fit (delta method, "
                + ("known σ" if stz.weighted else f"t with {stz.dof} dof") + "). STZ fit: "
                + stz.report.statement() + ".")
-    rounded = [e.name for e in study.comparison if e.note]
+    rounded = [e.name for e in study.entries if e.note]
     if rounded:
         caption += " " + "; ".join(rounded) + " fits the table to its rounding."
+    post_band = None
+    if study.posterior is not None:
+        caption += " Hatched: 95 % posterior predictive band (MCMC, scatter included)."
+        post_band = (lambda t: tuple(np.exp(b) for b in study.posterior.log_band(t)))
+    flagged = [*study.warnings, *([] if stz.ok else [f"the fit {stz.status}: {stz.message}"])]
+    if flagged:
+        title += " [see warnings]"
+        caption = " ".join(f"Warning: {w}" for w in flagged) + " " + caption
     # Wrapped here, as drawn: the caption is recorded in the sidecar.
     caption = "\n".join(textwrap.wrap(caption, CAPTION_WIDTH))
-    by_key = {e.key: e for e in study.comparison}
+    by_key = {e.key: e for e in study.entries}
     curves = []
     for key, res in study.comparisons.items():
         if res is not None:
@@ -262,9 +383,27 @@ def fit_study_figure(study: FitStudy):
     main = (identifiable_label(stz) + f" (RMS {stz.rms:.3g})",
             lambda t: np.exp(stz.log_h(t)), {"color": "C0", "lw": 2})
     fig = fit_figure(table.theta_deg, table.hstop, main, stz.band, curves,
-                     sigma=study.sigma, title=title, caption=caption,
+                     sigma=study.sigma, title=title, caption=caption, post_band=post_band,
                      ylabel=_ylabel(table.hstop_column, study.d))
     return Figure("fit.png", fig, title, caption, {"dpi": FIGURE_DPI, "tight": False})
+
+
+def posterior_figure(post, what: str) -> Figure:
+    """fit_posterior.png: the corner plot of the sampled coordinates of ``post``."""
+    import textwrap
+
+    from stzgran.plotting.fit import CAPTION_WIDTH, corner_figure
+
+    labels = {"phi_deg": "Φ (degrees)", "ln_ell": "ln ℓ", "m": "m = μτ/(1+μτ)",
+              "ln_s": "ln s (scatter of ln H)"}
+    from stzgran.posterior import COORDS
+
+    cols = [COORDS.index(c) for c in post.free]
+    title = f"Posterior of the STZ fit to {what} (MCMC, emcee)"
+    caption = "\n".join(textwrap.wrap(" ".join(post.summary_lines()), CAPTION_WIDTH - 30))
+    fig = corner_figure(post.samples[:, cols], [labels[c] for c in post.free], title=title,
+                        caption=caption)
+    return Figure("fit_posterior.png", fig, title, caption)
 
 
 def _data_text(table) -> str:
@@ -315,7 +454,9 @@ def fit_summary_lines(study: FitStudy) -> list:
         a = bead["ngf_A_per_grain"]
         lines.append(f"  ℓ/d = {bead['ell_over_d']:.4g}"
                      + (f"; NGF A per grain = {a:.4g}" if a is not None else ""))
-    return lines + comparison_lines(study.comparison)
+    if study.posterior is not None:
+        lines += ["posterior (MCMC):", *(f"  {x}" for x in study.posterior.summary_lines())]
+    return lines + comparison_lines(study.entries)
 
 
 def comparison_lines(comparison) -> list:
@@ -452,7 +593,7 @@ def velocity_after(vtable, params, results, source, limit=None):
     frame = pd.DataFrame({"theta_deg": fit.theta_deg, "H": fit.H, "u_data": fit.u,
                           "u_model": fit.scale * fit.u_unit, "residual": fit.residuals,
                           "hstop_model": fit.hstop, "ubar_model": fit.scale * fit.ubar_unit})
-    vres = {**fit.to_dict(), "file": vtable.source, "columns": dict(vtable.columns),
+    vres = {**with_intervals(fit.to_dict(), fit), "file": vtable.source, "columns": dict(vtable.columns),
             "parameter_source": source}
     results["velocity_scale"] = vres["velocity_scale"]
     results["velocity"] = vres
@@ -529,12 +670,21 @@ def run_fit(request: FitRequest, params, *, warn=None, progress=None) -> FitRun:
              for k, v in request.fixed.items()}
     if request.outcomes_file is not None and request.data_files:
         raise InputError("give --data or --outcomes, not both: each fits H_stop(θ) on its own")
+    if request.outcomes_file is not None and request.sigma_col is not None:
+        raise InputError("--sigma-col does not apply to --outcomes (flow/arrest outcomes carry "
+                         "no H_stop errors; the probit fits their scatter); drop it")
+    if request.posterior and (len(request.data_files) > 1 or (
+            request.velocity_file is not None and not request.data_files
+            and request.outcomes_file is None)):
+        raise InputError("--posterior samples one H_stop table or one outcomes file; give a "
+                         "single --data or --outcomes")
     if request.velocity_file is not None and len(request.data_files) > 1:
         raise InputError("--velocity with several --data tables: the velocities need one "
                          "(γ, μ, ℓ); give a single --data")
+    u_col = request.u_col or {"surface": "u_surface", "mean": "u_mean"}[request.velocity_kind]
     vtable = (None if request.velocity_file is None else
               tables.load_velocity_table(request.velocity_file, request.theta_col,
-                                         request.H_col, request.u_col))
+                                         request.H_col, u_col))
     if request.outcomes_file is not None:
         other = sorted(set(fixed) - {"mu"})
         if other or request.start or request.bounds:
@@ -549,14 +699,17 @@ def run_fit(request: FitRequest, params, *, warn=None, progress=None) -> FitRun:
     loaded = [load_table(f, request.theta_col, request.hstop_col, request.sigma_col, warn)
               for f in (request.data_files or (None,))]
     kwargs = dict(fixed=fixed, start=request.start, bounds=request.bounds,
-                  sigma_column=request.sigma_col, d=request.bead_d)
+                  sigma_column=request.sigma_col, d=request.bead_d,
+                  posterior=request.posterior, seed=request.seed)
     if len(loaded) > 1:
         return _tables_run(loaded, params, kwargs)
     return _table_run(loaded[0], vtable, params, kwargs, progress)
 
 
-def _run(params, method, settings, results, start, fits, frame, figures, velocity, lines):
-    """The FitRun (fit.csv, figures, velocity.csv/png, fit.json, summary) of a run."""
+def _run(params, method, settings, results, start, fits, frame, figures, velocity, lines,
+         warned=()):
+    """The FitRun (fit.csv, figures, velocity.csv/png, fit.json, summary) of a run;
+    ``warned`` the fits' warnings."""
     from stzgran.io.output import sidecar
 
     # OK when every fit that ran is ok, else the first not-ok one's status.
@@ -579,7 +732,8 @@ def _run(params, method, settings, results, start, fits, frame, figures, velocit
                               for f in drawn]
         out.write_json("fit.json", doc)
 
-    return FitRun(write, tuple(lines + (velocity.summary_lines() if velocity else [])))
+    return FitRun(write, tuple(lines + (velocity.summary_lines() if velocity else [])),
+                  tuple(warned), status.ok)
 
 
 def _table_run(loaded, vtable, params, kwargs, progress) -> FitRun:
@@ -596,9 +750,15 @@ def _table_run(loaded, vtable, params, kwargs, progress) -> FitRun:
     velocity = velocity_after(vtable, fitted, study.results, f"fitted to {table_name(table)}",
                               study.stz.report.limit)
 
-    return _run(study.fitted, FIT_METHOD, study.settings, study.results, start, [study.stz],
-                study.frame, lambda: [fit_study_figure(study)], velocity,
-                fit_summary_lines(study))
+    post = study.posterior
+
+    def figures():
+        extra = [] if post is None else [posterior_figure(post, table_name(table))]
+        return [fit_study_figure(study), *extra]
+
+    return _run(study.fitted, FIT_METHOD, study.settings, study.results, start,
+                [study.stz, post], study.frame, figures, velocity, fit_summary_lines(study),
+                study.results["warnings"][len(warnings):])
 
 
 def _tables_run(loaded, params, kwargs) -> FitRun:
@@ -671,7 +831,7 @@ def _outcomes_run(request, vtable, params, mu_fixed=None) -> FitRun:
         "outcomes": {"file": table.source, "columns": dict(table.columns),
                      "n_outcomes": int(table.flows.size), "n_flows": int(table.flows.sum()),
                      "n_stops": int((~table.flows).sum())},
-        "identifiable": rep.to_dict(),
+        "identifiable": with_intervals(rep.to_dict(), fit),
         "scatter": {"value": fit.scatter, "stderr": fit.scatter_stderr,
                     "meaning": "standard deviation of ln H about ln H_stop(theta) (probit)"},
         "stz_parameters": {"gamma": rep.gamma if finite else None,

@@ -1,0 +1,230 @@
+"""The Bayesian posterior of the STZ threshold fit, sampled by MCMC with emcee (the optional
+extra ``stzgran[bayes]``): :func:`sample_table` for an H_stop table, :func:`sample_outcomes`
+for flow/arrest outcomes. Coordinates (Φ in degrees, ln ℓ, m = μτ/(1 + μτ), ln s), s the
+scatter of ln H; the weak priors are uniform in them and stated in :attr:`Posterior.priors`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from stzgran.fitting import LEVEL, ProbitLikelihood, log_hstop_model, m_to_mu, mu_to_m
+from stzgran.status import InputError, Outcome, Status
+
+#: Reported names, in coordinate order, and the coordinates sampled.
+NAMES = ("coulomb_angle_deg", "ell", "mu", "scatter")
+COORDS = ("phi_deg", "ln_ell", "m", "ln_s")
+#: Walkers, steps per round, most steps; chains shorter than TAU_FACTOR τ are warned about.
+WALKERS, ROUND, MAX_STEPS, TAU_FACTOR = 32, 1000, 8000, 50
+#: Prior box: ℓ within a factor ELL_SPAN of the median height, s within SCATTER_BOX.
+ELL_SPAN, SCATTER_BOX = 1e4, (1e-4, 10.0)
+#: Posterior draws behind the predictive band.
+BAND_DRAWS = 400
+INSTALL = "pip install 'stzgran[bayes]' (or pip install emcee)"
+
+
+def _emcee(what: str):
+    try:
+        import emcee
+    except ImportError:
+        raise InputError(f"{what} needs the emcee package, which is not installed: "
+                         f"{INSTALL}") from None
+    return emcee
+
+
+@dataclass(frozen=True, repr=False)
+class Posterior(Outcome):
+    """Flat posterior ``samples`` (n, 4) in :data:`COORDS` (fixed ones constant), the chain's
+    diagnostics per free coordinate and the ``priors`` as text; ``tan_ref`` τ of m."""
+
+    samples: np.ndarray
+    free: tuple
+    acceptance_fraction: float
+    autocorr_time: dict
+    ess: dict
+    n_steps: int
+    n_walkers: int
+    burn: int
+    seed: int
+    priors: dict
+    tan_ref: float
+    status: Status
+    message: str
+
+    def values(self) -> dict:
+        """The samples in :data:`NAMES` units: Φ (degrees), ℓ, μ (inf at m = 1), s."""
+        phi, ln_ell, m, ln_s = self.samples.T
+        below = m < 1.0
+        mu = np.where(below, m / ((1.0 - np.where(below, m, 0.0)) * self.tan_ref), np.inf)
+        return dict(zip(NAMES, (phi, np.exp(ln_ell), mu, np.exp(ln_s))))
+
+    def parameter_intervals(self, level: float = LEVEL) -> dict:
+        """name → {"value" (median), "median", "interval" (equal-tailed), "level", ...}."""
+        out = {}
+        for name, x in self.values().items():
+            lo, med, hi = np.quantile(x, [0.5 - 0.5 * level, 0.5, 0.5 + 0.5 * level],
+                                      method="inverted_cdf")
+            out[name] = {"value": float(med), "median": float(med),
+                         "interval": [float(lo), float(hi)], "level": level,
+                         "interval_method": "posterior quantiles (equal-tailed, MCMC)"}
+        return out
+
+    def log_band(self, theta_deg, level: float = LEVEL, seed: int = 0):
+        """Posterior predictive band of ln H at ``theta_deg`` (degrees), shape (m,) each: the
+        quantiles of ln H_stop(θ) + s ε over :data:`BAND_DRAWS` draws (ε standard normal)."""
+        rng = np.random.default_rng(seed)
+        draws = self.samples[rng.choice(len(self.samples), BAND_DRAWS)]
+        theta = np.radians(np.atleast_1d(np.asarray(theta_deg, dtype=float)))
+        curves = np.array([log_hstop_model(theta, math.radians(x[0]), math.exp(x[1]),
+                                           m_to_mu(x[2], self.tan_ref)) for x in draws])
+        curves = curves + np.exp(draws[:, 3:4]) * rng.standard_normal(curves.shape)
+        return tuple(np.quantile(curves, [0.5 - 0.5 * level, 0.5 + 0.5 * level], axis=0,
+                                 method="inverted_cdf"))
+
+    def to_dict(self) -> dict:
+        """fit.json's ``results.posterior``."""
+        return {"parameters": self.parameter_intervals(),
+                "diagnostics": {"acceptance_fraction": self.acceptance_fraction,
+                                "autocorr_time": self.autocorr_time, "ess": self.ess,
+                                "n_walkers": self.n_walkers, "n_steps": self.n_steps,
+                                "burn_in": self.burn, "tau_factor_needed": TAU_FACTOR},
+                "priors": self.priors, "sampler": "emcee EnsembleSampler (stretch move)",
+                "seed": self.seed, "status": self.status, "message": self.message}
+
+    def summary_lines(self) -> list:
+        """The posterior's medians, intervals, diagnostics and priors, one line each."""
+        lines = []
+        for name, v in self.parameter_intervals().items():
+            lo, hi = v["interval"]
+            lines.append(f"{name}: median {v['median']:.5g}, {100 * LEVEL:g} % credible "
+                         f"[{lo:.5g}, {hi:.5g}]")
+        tau = ", ".join(f"{c} {t:.3g}" for c, t in self.autocorr_time.items())
+        lines += [f"chain: {self.n_walkers} walkers × {self.n_steps} steps (burn-in "
+                  f"{self.burn}), acceptance {self.acceptance_fraction:.2f}, τ: {tau}, "
+                  f"ESS ≥ {min(self.ess.values()):.0f}",
+                  "priors: " + "; ".join(f"{k} {v}" for k, v in self.priors.items())]
+        return lines + ([] if self.ok else [f"Warning: {self.message}"])
+
+
+def _priors(box, tau):
+    m_text = f"uniform on [{box['m'][0]:.4g}, {box['m'][1]:.4g}] (m = μτ/(1+μτ), τ = {tau:.4g})"
+    return {"phi_deg": f"uniform on [{box['phi_deg'][0]:.4g}, {box['phi_deg'][1]:.6g}] degrees",
+            "ln_ell": f"uniform on [{box['ln_ell'][0]:.4g}, {box['ln_ell'][1]:.4g}]",
+            "m": m_text,
+            "ln_s": f"uniform on [{box['ln_s'][0]:.4g}, {box['ln_s'][1]:.4g}] (s the scatter "
+                    "of ln H)"}
+
+
+def _run(log_like, box, start, scale, fixed, tau, seed, walkers, max_steps):
+    """Sample ``log_like`` (full coordinates) under the uniform ``box`` over the free ones."""
+    emcee = _emcee("the posterior")
+    free = [c for c in COORDS if c not in fixed]
+    lo = np.array([box[c][0] for c in free])
+    hi = np.array([box[c][1] for c in free])
+    full = np.array([fixed.get(c, 0.0) for c in COORDS])
+    idx = [COORDS.index(c) for c in free]
+
+    def log_prob(x):
+        if np.any(x < lo) or np.any(x > hi):
+            return -np.inf
+        y = full.copy()
+        y[idx] = x
+        value = log_like(y)
+        return value if math.isfinite(value) else -np.inf
+
+    rng = np.random.default_rng(seed)
+    centre = np.array([start[c] for c in free])
+    width = np.array([scale[c] for c in free])
+    p0 = np.clip(centre + width * rng.standard_normal((walkers, len(free))),
+                 lo + 1e-9 * (hi - lo), hi - 1e-9 * (hi - lo))
+    sampler = emcee.EnsembleSampler(walkers, len(free), log_prob)
+    state = emcee.State(p0, random_state=np.random.RandomState(seed).get_state())
+    steps = 0
+    while True:
+        state = sampler.run_mcmc(state, ROUND, progress=False)
+        steps += ROUND
+        # Burn-in: the first third, at least 2 τ; τ from the rest (tol=0: never raises).
+        burn = steps // 3
+        taus = sampler.get_autocorr_time(discard=burn, tol=0)
+        if steps - burn >= TAU_FACTOR * np.max(taus) or steps >= max_steps:
+            break
+    taus = np.nan_to_num(taus, nan=float(steps))
+    kept = steps - burn
+    chain = sampler.get_chain(discard=burn, flat=True)
+    samples = np.tile(full, (len(chain), 1))
+    samples[:, idx] = chain
+    long_enough = kept >= TAU_FACTOR * np.max(taus)
+    message = (f"chain of {kept} steps after burn-in, {kept / np.max(taus):.0f} τ"
+               + ("" if long_enough else
+                  f": shorter than the {TAU_FACTOR} τ needed for reliable intervals at the "
+                  f"{max_steps}-step cap (τ = {np.max(taus):.3g}); read the posterior as rough"))
+    return Posterior(samples, tuple(free), float(np.mean(sampler.acceptance_fraction)),
+                     dict(zip(free, map(float, taus))),
+                     dict(zip(free, (walkers * kept / t for t in map(float, taus)))),
+                     steps, walkers, burn, seed, _priors(box, tau), tau,
+                     Status.CONVERGED if long_enough else Status.TOLERANCE_NOT_MET, message)
+
+
+def _setup(fit, heights, fixed, ell_box=(0.0, math.inf), phi_box=(0.0, 90.0),
+           mu_box=(0.0, math.inf)):
+    """Prior box, start, scales and fixed coordinates from a fit (its report's errors)."""
+    rep, tau = fit.report, fit.tan_ref
+    ln_mid = math.log(float(np.median(heights)))
+    m_lo, m_hi = (mu_to_m(mu, tau) for mu in mu_box)
+    box = {"phi_deg": (max(phi_box[0], 0.0), phi_box[1]),
+           "ln_ell": (max(ln_mid - math.log(ELL_SPAN), math.log(max(ell_box[0], 1e-300))),
+                      min(ln_mid + math.log(ELL_SPAN), math.log(ell_box[1]))),
+           "m": (m_lo, m_hi), "ln_s": tuple(map(math.log, SCATTER_BOX))}
+    m = mu_to_m(fit.mu, tau)
+    start = {"phi_deg": rep.coulomb_angle_deg, "ln_ell": math.log(fit.ell),
+             "m": min(max(m, m_lo + 0.02), m_hi - 0.02)}
+    se_phi, se_ell = rep.coulomb_angle_stderr_deg, rep.ell_stderr / rep.ell
+    scale = {"phi_deg": 0.1 * se_phi if se_phi > 0 else 1e-3,
+             "ln_ell": 0.1 * se_ell if se_ell > 0 else 1e-3, "m": 0.01, "ln_s": 0.05}
+    # Nan errors (a separable fit): a small ball still moves off the optimum.
+    scale = {k: v if math.isfinite(v) else 1e-3 for k, v in scale.items()}
+    held = {"phi": "phi_deg", "ell": "ln_ell", "mu": "m"}
+    values = {"phi_deg": start["phi_deg"], "ln_ell": start["ln_ell"], "m": m}
+    return box, start, scale, {held[k]: values[held[k]] for k in fixed}
+
+
+def sample_table(fit, hstop, *, seed: int = 1, walkers: int = WALKERS,
+                 max_steps: int = MAX_STEPS) -> Posterior:
+    """The posterior of (Φ, ln ℓ, m, ln s) for an H_stop table's :class:`IdentifiableFit`.
+
+    Likelihood: ln H_data ~ N(ln H_stop(θ; Φ, ℓ, μ), (s/w)²), ``w`` the fit's weights (H/σ
+    with σ, then s scales the given errors; else ones). ``hstop``: the data, shape (n,).
+    """
+    log_data = np.log(np.asarray(hstop, dtype=float))
+    w, tau, theta = fit.weights, fit.tan_ref, fit.theta_rad
+    box, start, scale, fixed = _setup(fit, hstop, fit.report.fixed or {},
+                                      fit.bounds["ell"], fit.bounds["phi"], fit.bounds["mu"])
+    start["ln_s"] = math.log(min(max(fit.rms if not fit.weighted else 1.0, 2e-4), 5.0))
+    log_w = float(np.sum(np.log(w)))
+
+    def log_like(y):
+        s = math.exp(y[3])
+        r = log_hstop_model(theta, math.radians(y[0]), math.exp(y[1]), m_to_mu(y[2], tau))
+        r = w * (r - log_data) / s
+        return log_w - r.size * y[3] - 0.5 * float(r @ r)
+
+    return _run(log_like, box, start, scale, fixed, tau, seed, walkers, max_steps)
+
+
+def sample_outcomes(fit, theta_deg, H, flows, *, seed: int = 1, walkers: int = WALKERS,
+                    max_steps: int = MAX_STEPS) -> Posterior:
+    """The posterior of (Φ, ln ℓ, m, ln s) for flow/arrest outcomes (the probit likelihood,
+    s its scatter), from their :class:`OutcomesFit`."""
+    lik = ProbitLikelihood(theta_deg, H, flows, fit.tan_ref)
+    theta_min = float(np.min(np.asarray(theta_deg)[np.asarray(flows, dtype=bool)]))
+    box, start, scale, fixed = _setup(fit, H, fit.report.fixed or {},
+                                      phi_box=(0.5, theta_min))
+    start["ln_s"] = math.log(min(max(fit.scatter, 2e-4), 5.0))
+
+    def log_like(y):
+        return -lik((math.radians(y[0]), y[1], y[3]), y[2])[0]
+
+    return _run(log_like, box, start, scale, fixed, fit.tan_ref, seed, walkers, max_steps)
