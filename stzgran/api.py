@@ -22,12 +22,16 @@ Parameters = STZParameters
 
 
 def _params(params) -> STZParameters:
-    """The paper's parameters for None, a mapping's values over them, or ``params``."""
+    """The paper's parameters for None, a mapping's values over them, ``params``, or a fit
+    result's (its ``stz_parameters()``, finite at a μ limit too)."""
     if isinstance(params, STZParameters):
         return params
+    if callable(getattr(params, "stz_parameters", None)):
+        return params.stz_parameters()
     if params is None or isinstance(params, Mapping):
         return STZParameters.from_mapping(params or {})
-    raise InputError(f"params must be a Parameters, a mapping or None, got {params!r}")
+    raise InputError(f"params must be a Parameters, a mapping, a fit result or None, got "
+                     f"{type(params).__name__}")
 
 
 def coulomb_angle(params=None) -> float:
@@ -77,22 +81,71 @@ def evolve(theta_deg: float, H: float, t_end: float, params=None, *, init: str =
                       **{name: v for name, v in given.items() if v is not None})
 
 
-def fit(table=None, params=None, *, theta_col: str | None = None,
-        hstop_col: str | None = None, sigma=None, fixed: dict | None = None,
-        start: dict | None = None, bounds: dict | None = None, d: float | None = None):
-    """Fit the STZ threshold H_stop(θ) to a table as ``stzgran fit``: a FitStudy.
+#: CLI flags in the fit's messages → the API's argument names.
+_ARGUMENTS = {"--fix": "fixed", "--start": "start", "--bounds": "bounds", "--d": "d",
+              "--theta-col": "theta_col", "--hstop-col": "hstop_col", "--sigma-col": "sigma",
+              "--posterior": "posterior", "--config": "params", "--outcomes": "outcomes"}
 
-    ``table``: a DataFrame, a CSV path or a bundled name (default ``"forterre-pouliquen-2003"``);
-    ``sigma``: absolute uncertainties of H_stop; ``fixed``, ``start``, ``bounds``: keyed by
-    ``phi`` (degrees), ``ell``, ``mu``; ``d``: the bead diameter in the table's length unit.
+
+def _python_words(exc: InputError) -> InputError:
+    """``exc`` with the CLI flags it names spelt as this API's arguments."""
+    text = str(exc)
+    for flag, name in sorted(_ARGUMENTS.items(), key=lambda kv: -len(kv[0])):
+        text = text.replace(flag, name)
+    return InputError(" ".join(text.split()))
+
+
+def _arrays_table(theta_deg, hstop):
+    from stzgran.io.tables import HstopTable, numeric_column
+
+    where = "fit(theta_deg, hstop)"
+    theta = np.ravel(np.asarray(theta_deg, dtype=object)).tolist()
+    h = np.ravel(np.asarray(hstop, dtype=object)).tolist()
+    if len(theta) != len(h):
+        raise InputError(f"{where}: theta_deg has {len(theta)} values, hstop {len(h)}; "
+                         "give one H_stop per angle")
+    if any(isinstance(x, bool) for x in theta + h):
+        raise InputError(f"{where}: a bool is not a number; give floats")
+    return HstopTable(numeric_column(theta, "theta_deg", where, angles=True),
+                      numeric_column(h, "hstop", where, positive="H_stop"),
+                      "arrays", "theta_deg", "hstop")
+
+
+def fit(table=None, hstop=None, sigma=None, *, params=None, theta_col: str | None = None,
+        hstop_col: str | None = None, fixed: dict | None = None, start: dict | None = None,
+        bounds: dict | None = None, d: float | None = None, posterior: bool = False,
+        seed: int = 1):
+    """Fit the STZ threshold H_stop(θ) in (Φ, ℓ, μ) as ``stzgran fit``: a FitStudy.
+
+    ``fit(theta_deg, hstop, sigma=None)`` with arrays (degrees; H_stop in the unit of ℓ), or
+    ``fit(table)`` with a DataFrame, a CSV path or a bundled name (default
+    ``"forterre-pouliquen-2003"``); ``sigma``: absolute uncertainties of H_stop, shape (n,);
+    ``fixed``, ``start``, ``bounds``: keyed by ``phi`` (degrees), ``ell``, ``mu``; ``d``: the
+    bead diameter in the table's length unit; ``posterior``: also sample the posterior by
+    MCMC (needs emcee), seeded by ``seed``. The result has ``params``, ``interval(name)``,
+    ``predict(theta)``, ``report()``, ``comparison``, ``warnings`` and ``stz_parameters()``,
+    which ``hstop``, ``profile`` and ``evolve`` take as ``params``.
     """
     from stzgran.io import tables
     from stzgran.studies.fit import run_fit_study
 
-    hstop_table = tables.as_hstop_table(table, theta_col, hstop_col)
-    if sigma is not None:
-        sigma = np.asarray(sigma, dtype=float)
-        if sigma.shape != hstop_table.hstop.shape or not np.all(np.isfinite(sigma) & (sigma > 0)):
-            raise InputError(f"sigma needs {hstop_table.hstop.size} finite positive values")
-    return run_fit_study(hstop_table, _params(params), fixed=fixed, start=start,
-                         bounds=bounds, sigma=sigma, d=d)
+    try:
+        if hstop is not None:
+            hstop_table = _arrays_table(table, hstop)
+        elif isinstance(table, (np.ndarray, list, tuple)):
+            raise InputError("fit(theta_deg, hstop): angles were given without hstop; pass "
+                             "both arrays, or a DataFrame, a CSV path or a bundled name")
+        else:
+            hstop_table = tables.as_hstop_table(table, theta_col, hstop_col)
+        if sigma is not None:
+            sigma = np.asarray(sigma, dtype=float)
+            if sigma.shape != hstop_table.hstop.shape or not np.all(np.isfinite(sigma)
+                                                                     & (sigma > 0)):
+                raise InputError(f"sigma needs {hstop_table.hstop.size} finite positive "
+                                 "values, one per H_stop")
+        if d is not None and (isinstance(d, bool) or not isinstance(d, (int, float))):
+            raise InputError(f"d must be a positive float, got {d!r}")
+        return run_fit_study(hstop_table, _params(params), fixed=fixed, start=start,
+                             bounds=bounds, sigma=sigma, d=d, posterior=posterior, seed=seed)
+    except InputError as exc:
+        raise _python_words(exc) from None

@@ -11,16 +11,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stzgran.fitting import LEVEL, ProbitLikelihood, log_hstop_model, m_to_mu, mu_to_m
+from scipy.special import log_ndtr
+
+from stzgran.fitting import LEVEL, log_hstop_model, m_to_mu, mu_to_m
 from stzgran.status import InputError, Outcome, Status
 
 #: Reported names, in coordinate order, and the coordinates sampled.
 NAMES = ("coulomb_angle_deg", "ell", "mu", "scatter")
 COORDS = ("phi_deg", "ln_ell", "m", "ln_s")
 #: Walkers, steps per round, most steps; chains shorter than TAU_FACTOR τ are warned about.
-WALKERS, ROUND, MAX_STEPS, TAU_FACTOR = 32, 1000, 8000, 50
-#: Prior box: ℓ within a factor ELL_SPAN of the median height, s within SCATTER_BOX.
-ELL_SPAN, SCATTER_BOX = 1e4, (1e-4, 10.0)
+WALKERS, ROUND, MAX_STEPS, TAU_FACTOR = 16, 1000, 16000, 50
+#: Prior box: ℓ within a factor ELL_SPAN of the median height, s within SCATTER_BOX (below
+#: 0.1 % in ln H a flat posterior in ln s only slows the chain).
+ELL_SPAN, SCATTER_BOX = 1e4, (1e-3, 10.0)
 #: Posterior draws behind the predictive band.
 BAND_DRAWS = 400
 INSTALL = "pip install 'stzgran[bayes]' (or pip install emcee)"
@@ -91,7 +94,7 @@ class Posterior(Outcome):
                                 "autocorr_time": self.autocorr_time, "ess": self.ess,
                                 "n_walkers": self.n_walkers, "n_steps": self.n_steps,
                                 "burn_in": self.burn, "tau_factor_needed": TAU_FACTOR},
-                "priors": self.priors, "sampler": "emcee EnsembleSampler (stretch move)",
+                "priors": self.priors, "sampler": "emcee EnsembleSampler (DE 0.8, DE snooker 0.2 moves)",
                 "seed": self.seed, "status": self.status, "message": self.message}
 
     def summary_lines(self) -> list:
@@ -119,8 +122,10 @@ def _priors(box, tau):
 
 
 def _run(log_like, box, start, scale, fixed, tau, seed, walkers, max_steps):
-    """Sample ``log_like`` (full coordinates) under the uniform ``box`` over the free ones."""
+    """Sample ``log_like`` (full coordinates) under the uniform ``box`` over the free ones
+    (``walkers``, ``max_steps``: None for :data:`WALKERS`, :data:`MAX_STEPS`)."""
     emcee = _emcee("the posterior")
+    walkers, max_steps = walkers or WALKERS, max_steps or MAX_STEPS
     free = [c for c in COORDS if c not in fixed]
     lo = np.array([box[c][0] for c in free])
     hi = np.array([box[c][1] for c in free])
@@ -140,14 +145,17 @@ def _run(log_like, box, start, scale, fixed, tau, seed, walkers, max_steps):
     width = np.array([scale[c] for c in free])
     p0 = np.clip(centre + width * rng.standard_normal((walkers, len(free))),
                  lo + 1e-9 * (hi - lo), hi - 1e-9 * (hi - lo))
-    sampler = emcee.EnsembleSampler(walkers, len(free), log_prob)
+    # Differential-evolution moves: τ about a third of the stretch move's on these posteriors.
+    moves = [(emcee.moves.DEMove(), 0.8), (emcee.moves.DESnookerMove(), 0.2)]
+    sampler = emcee.EnsembleSampler(walkers, len(free), log_prob, moves=moves)
     state = emcee.State(p0, random_state=np.random.RandomState(seed).get_state())
     steps = 0
     while True:
-        state = sampler.run_mcmc(state, ROUND, progress=False)
-        steps += ROUND
-        # Burn-in: the first third, at least 2 τ; τ from the rest (tol=0: never raises).
-        burn = steps // 3
+        state = sampler.run_mcmc(state, min(ROUND, max_steps - steps), progress=False)
+        steps = sampler.iteration
+        # Burn-in: the first quarter (walkers start near the optimum); τ from the rest
+        # (tol=0: an estimate, never an exception).
+        burn = steps // 4
         taus = sampler.get_autocorr_time(discard=burn, tol=0)
         if steps - burn >= TAU_FACTOR * np.max(taus) or steps >= max_steps:
             break
@@ -191,8 +199,8 @@ def _setup(fit, heights, fixed, ell_box=(0.0, math.inf), phi_box=(0.0, 90.0),
     return box, start, scale, {held[k]: values[held[k]] for k in fixed}
 
 
-def sample_table(fit, hstop, *, seed: int = 1, walkers: int = WALKERS,
-                 max_steps: int = MAX_STEPS) -> Posterior:
+def sample_table(fit, hstop, *, seed: int = 1, walkers: int | None = None,
+                 max_steps: int | None = None) -> Posterior:
     """The posterior of (Φ, ln ℓ, m, ln s) for an H_stop table's :class:`IdentifiableFit`.
 
     Likelihood: ln H_data ~ N(ln H_stop(θ; Φ, ℓ, μ), (s/w)²), ``w`` the fit's weights (H/σ
@@ -214,17 +222,24 @@ def sample_table(fit, hstop, *, seed: int = 1, walkers: int = WALKERS,
     return _run(log_like, box, start, scale, fixed, tau, seed, walkers, max_steps)
 
 
-def sample_outcomes(fit, theta_deg, H, flows, *, seed: int = 1, walkers: int = WALKERS,
-                    max_steps: int = MAX_STEPS) -> Posterior:
+def sample_outcomes(fit, theta_deg, H, flows, *, seed: int = 1, walkers: int | None = None,
+                    max_steps: int | None = None) -> Posterior:
     """The posterior of (Φ, ln ℓ, m, ln s) for flow/arrest outcomes (the probit likelihood,
     s its scatter), from their :class:`OutcomesFit`."""
-    lik = ProbitLikelihood(theta_deg, H, flows, fit.tan_ref)
-    theta_min = float(np.min(np.asarray(theta_deg)[np.asarray(flows, dtype=bool)]))
+    theta = np.radians(np.asarray(theta_deg, dtype=float))
+    log_H = np.log(np.asarray(H, dtype=float))
+    sign = np.where(np.asarray(flows, dtype=bool), 1.0, -1.0)
+    theta_min = float(np.degrees(np.min(theta[sign > 0])))
     box, start, scale, fixed = _setup(fit, H, fit.report.fixed or {},
                                       phi_box=(0.5, theta_min))
-    start["ln_s"] = math.log(min(max(fit.scatter, 2e-4), 5.0))
+    start["ln_s"] = math.log(min(max(fit.scatter, 2e-3), 5.0))
 
     def log_like(y):
-        return -lik((math.radians(y[0]), y[1], y[3]), y[2])[0]
+        # fitting.ProbitLikelihood's log-likelihood without its gradient (8× cheaper).
+        log_h = log_hstop_model(theta, math.radians(y[0]), math.exp(y[1]),
+                                m_to_mu(y[2], fit.tan_ref))
+        if not np.all(np.isfinite(log_h)):
+            return -math.inf
+        return float(np.sum(log_ndtr(sign * (log_H - log_h) / math.exp(y[3]))))
 
     return _run(log_like, box, start, scale, fixed, fit.tan_ref, seed, walkers, max_steps)

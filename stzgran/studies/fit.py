@@ -179,8 +179,7 @@ def report_lines(study) -> list:
     lines = ["[[Fit Statistics]]", f"    # data points      = {stz.n_points}",
              f"    # variables        = {len(stz.coordinates)}",
              f"    RMS ln(H_model/H)  = {stz.rms:.6g}",
-             f"    {'chi-square' if stz.weighted else 'sum of squares'}"
-             f"{' ' * (7 if stz.weighted else 3)}= {stz.cost:.6g}",
+             f"    {'chi-square' if stz.weighted else 'sum of squares':<19}= {stz.cost:.6g}",
              f"    status             = {stz.status}", "[[Variables]]"]
     for name, v in stz.parameter_intervals().items():
         se = "" if v["stderr"] is None else f" +/- {v['stderr']:.4g}"
@@ -235,7 +234,7 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
         raise InputError(f"--fix {both[0]} with --bounds {both[0]}: a fixed parameter has no "
                          "bounds; drop one")
     if d is not None and (isinstance(d, bool) or not (math.isfinite(d) and d > 0)):
-        raise InputError(f"--d {d!r}: the bead diameter must be a finite positive number")
+        raise InputError(f"--d={d!r}: the bead diameter must be a finite positive number")
     theta, data = table.theta_deg, table.hstop
     stz = fitting.fit_identifiable(theta, data, sigma=sigma, fixed=fixed, start=start,
                                    bounds=bounds)
@@ -867,9 +866,24 @@ def _outcomes_run(request, vtable, params, mu_fixed=None) -> FitRun:
         raise SolverError(f"the outcomes fit did not converge: {fit.message}",
                           status=fit.status)
     lines = outcomes_summary_lines(fit, results)
-    return _run(params_fit, fitting.OUTCOMES_METHOD, settings, results, start, [fit], frame,
-                lambda: [_outcomes_figure(table, fit, f"H (column {request.H_col})", lines)],
-                velocity, lines)
+    warned = [*getattr(fit, "warnings", ())]
+    post = None
+    if request.posterior:
+        from stzgran.posterior import sample_outcomes
+
+        post = sample_outcomes(fit, table.theta_deg, table.H, table.flows, seed=request.seed)
+        results["posterior"] = post.to_dict()
+        warned += [] if post.ok else [f"posterior: {post.message}"]
+        lines += ["posterior (MCMC):", *(f"  {x}" for x in post.summary_lines())]
+    results["warnings"] = warned
+
+    def figures():
+        name = Path(table.source).name
+        extra = [] if post is None else [posterior_figure(post, f"the outcomes {name}")]
+        return [_outcomes_figure(table, fit, f"H (column {request.H_col})", lines), *extra]
+
+    return _run(params_fit, fitting.OUTCOMES_METHOD, settings, results, start, [fit, post],
+                frame, figures, velocity, lines, warned)
 
 
 def _velocity_only_run(vtable, params) -> FitRun:
