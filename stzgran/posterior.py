@@ -29,7 +29,7 @@ BAND_DRAWS = 400
 INSTALL = "pip install 'stzgran[bayes]' (or pip install emcee)"
 
 
-def _emcee(what: str):
+def require_emcee(what: str):
     try:
         import emcee
     except ImportError:
@@ -124,7 +124,7 @@ def _priors(box, tau):
 def _run(log_like, box, start, scale, fixed, tau, seed, walkers, max_steps):
     """Sample ``log_like`` (full coordinates) under the uniform ``box`` over the free ones
     (``walkers``, ``max_steps``: None for :data:`WALKERS`, :data:`MAX_STEPS`)."""
-    emcee = _emcee("the posterior")
+    emcee = require_emcee("the posterior")
     walkers, max_steps = walkers or WALKERS, max_steps or MAX_STEPS
     free = [c for c in COORDS if c not in fixed]
     lo = np.array([box[c][0] for c in free])

@@ -6,6 +6,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -137,3 +138,102 @@ def test_a_missed_tolerance_is_never_ok():
     assert p.status == Status.TOLERANCE_NOT_MET and not p.ok
     assert max(p.rel_error_estimate.values()) > 1e-12
     assert len(repr(p)) < 200
+
+
+def _noisy_table(noise=0.03, n=15, seed=5):
+    from stzgran import Parameters, coulomb_angle
+    from stzgran.model import hstop_exact
+
+    truth = Parameters(gamma=8.0, mu=0.7, ell=1.3)
+    phi = coulomb_angle(truth)
+    theta = np.linspace(phi + 0.8, phi + 12.0, n)
+    rng = np.random.default_rng(seed)
+    return theta, hstop_exact(theta, truth) * np.exp(noise * rng.standard_normal(n))
+
+
+def test_fit_reads_like_curve_fit():
+    """fit(theta, h): params, interval, predict (inf below Φ, scalars for a scalar), report,
+    comparison frame, warnings and a repr of a few lines."""
+    import pandas as pd
+
+    from stzgran import fit
+    from stzgran.fitting import fit_identifiable
+
+    theta, h = _noisy_table()
+    res = fit(theta, h)
+    ref = fit_identifiable(theta, h).parameter_intervals()
+    assert set(res.params) == {"coulomb_angle_deg", "ell", "mu"}
+    for name in res.params:
+        assert res.params[name] == ref[name]["value"]
+        assert res.interval(name) == tuple(ref[name]["interval"])
+        lo, hi = res.interval(name, level=0.5)
+        assert ref[name]["interval"][0] <= lo <= res.params[name] <= hi
+    h_fit, lo, hi = res.predict(theta)
+    assert h_fit.dtype == float and h_fit.shape == theta.shape
+    np.testing.assert_allclose(np.log(h_fit), res.stz.log_h(theta), rtol=1e-14)
+    assert np.all(lo < h_fit) and np.all(h_fit < hi)
+    one = res.predict(float(theta[3]))
+    assert all(isinstance(x, float) for x in one) and one[0] == pytest.approx(h_fit[3])
+    assert res.predict(5.0) == (math.inf, math.inf, math.inf)
+    # A wider level, a wider band.
+    assert np.all(res.predict(theta, level=0.99)[2] > hi)
+    assert isinstance(res.comparison, pd.DataFrame) and "stz" in res.comparison.index
+    assert np.all(np.isfinite(res.comparison["loo_rms_log_finite"]))
+    text = res.report()
+    for word in ("[[Variables]]", "[[Correlations]]", "coulomb_angle_deg:", "ell:", "mu:"):
+        assert word in text
+    assert res.ok and res.status == "converged" and isinstance(res.warnings, tuple)
+    assert len(repr(res).splitlines()) <= 4 and len(repr(res)) < 300
+    # Arrays and sigma: a weighted fit.
+    assert fit(list(theta), list(h), sigma=0.03 * h).stz.weighted
+
+
+@pytest.mark.parametrize("fixed", [{}, {"mu": 0.0}, {"mu": math.inf}])
+def test_fitted_parameters_go_straight_into_hstop_profile_and_evolve(fixed):
+    from stzgran import evolve, fit, hstop, profile
+
+    theta, h = _noisy_table()
+    res = fit(theta, h, fixed=fixed)
+    h_fit = res.predict(theta)[0]
+    np.testing.assert_allclose(hstop(theta, res), h_fit, rtol=1e-9)
+    np.testing.assert_allclose(hstop(theta, res.stz_parameters()), h_fit, rtol=1e-9)
+    thick = 3.0 * h_fit[5]
+    assert profile(float(theta[5]), thick, res, rtol=1e-6).ok
+    if not fixed:
+        assert evolve(float(theta[5]), thick, 10.0, res, N=32).ok
+
+
+@pytest.mark.parametrize("call,words", [
+    (lambda f, t, h: f(t), "angles were given without hstop"),
+    (lambda f, t, h: f(t, h[:3]), "theta_deg has 15 values, hstop 3"),
+    (lambda f, t, h: f(t, h, fixed={"gamma": 1.0}), "fixed: unknown"),
+    (lambda f, t, h: f(t, h, fixed={"mu": 0.0}, bounds={"mu": (1.0, 2.0)}),
+     "fixed mu with bounds mu"),
+    (lambda f, t, h: f(t, h, d=-1.0), "d=-1.0"),
+    (lambda f, t, h: f(t, h, d=True), "d must be a positive float"),
+    (lambda f, t, h: f(t, h, sigma=[1.0]), "sigma needs 15"),
+    (lambda f, t, h: f(t, h).interval("phi"), "name must be one of"),
+    (lambda f, t, h: f(t, h).predict(t, level=95), "level must lie in"),
+])
+def test_fit_errors_speak_python(call, words):
+    """API errors name the arguments, never a CLI flag."""
+    from stzgran import fit
+    from stzgran.status import InputError
+
+    theta, h = _noisy_table()
+    with pytest.raises(InputError) as err:
+        call(fit, theta, h)
+    assert words in str(err.value) and "--" not in str(err.value)
+
+
+def test_fit_posterior_through_the_api():
+    pytest.importorskip("emcee")
+    from stzgran import fit
+
+    theta, h = _noisy_table()
+    res = fit(theta, h, posterior=True, seed=3)
+    block = res.results["posterior"]
+    lo, hi = block["parameters"]["coulomb_angle_deg"]["interval"]
+    assert lo < res.params["coulomb_angle_deg"] < hi
+    assert res.posterior.ok and "[[Posterior]]" in res.report()
+    assert "posterior sampled" in repr(res)

@@ -672,6 +672,10 @@ def run_fit(request: FitRequest, params, *, warn=None, progress=None) -> FitRun:
     if request.outcomes_file is not None and request.sigma_col is not None:
         raise InputError("--sigma-col does not apply to --outcomes (flow/arrest outcomes carry "
                          "no H_stop errors; the probit fits their scatter); drop it")
+    if request.posterior:
+        from stzgran.posterior import require_emcee
+
+        require_emcee("--posterior")
     if request.posterior and (len(request.data_files) > 1 or (
             request.velocity_file is not None and not request.data_files
             and request.outcomes_file is None)):

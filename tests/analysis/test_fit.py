@@ -175,11 +175,14 @@ def test_cli_default_run_writes_the_three_outputs(tmp_path):
     assert r["data"]["hstop_column"] == "hstop_d" and r["data"]["n_points"] == 12
     assert "ln(H_model/H_data)" in r["residual_measure"]
     ident = r["identifiable"]
-    assert set(ident["coulomb_angle_deg"]) == {"value", "stderr"}
-    assert set(ident["ell"]) == {"value", "stderr"}
-    assert {"value", "interval", "limit"} <= set(ident["mu"])
-    # The bundled table prefers the μ → 0 limit: a name, not a number at a bound.
-    assert ident["mu"]["limit"] == "mu->0" and ident["mu"]["value"] is None
+    # Every fitted parameter: value, interval, level, method, beside its standard error.
+    for name in ("coulomb_angle_deg", "ell", "mu"):
+        assert {"value", "interval", "level", "interval_method", "stderr"} <= set(ident[name])
+        lo, hi = ident[name]["interval"]
+        assert ident[name]["level"] == 0.95
+        assert float(lo) <= float(ident[name]["value"]) <= float(hi)
+    # The bundled table prefers the μ → 0 limit: named, and its value is the limit's 0.
+    assert ident["mu"]["limit"] == "mu->0" and ident["mu"]["value"] == 0.0
     assert ident["mu"]["interval"][0] == 0.0
     # Measured Φ = 21.414 ± 0.045°, ℓ = 1.181 ± 0.098, γμ = 6.5017.
     assert ident["coulomb_angle_deg"]["value"] == pytest.approx(21.414, abs=1e-3)
@@ -345,6 +348,11 @@ BAD_INPUTS = [
     (lambda d: ["--bounds", "gamma=1e308:inf"], "γ is not a coordinate"),
     (lambda d: ["--bounds", "mu=1e308:inf"], "empty in double precision"),
     (lambda d: ["--fix", "ell=1e308"], "usable range"),
+    (lambda d: ["--fix", "mu=0", "--bounds", "mu=1:2"], "a fixed parameter has no bounds"),
+    (lambda d: ["--outcomes", _write(d, "theta_deg,H,outcome,s\n22,10,flows,1\n"),
+                "--sigma-col", "s"], "--sigma-col does not apply to --outcomes"),
+    (lambda d: ["--data", "forterre-pouliquen-2003", "--data", "pouliquen-1999-exponential",
+                "--posterior"], "--posterior samples one H_stop table"),
     (lambda d: ["--d", "0"], "bead diameter must be finite and positive"),
     (lambda d: ["--d", "-1"], "bead diameter must be finite and positive"),
     (lambda d: ["--d", "0.5"], "already in bead diameters"),
@@ -471,3 +479,16 @@ def test_recovery_over_the_first_random_truths():
 def test_recovery_over_random_truths():
     """200 random truths (196 with Φ < 60°, ~10 s), all recovered."""
     assert _check_random_recovery(200) > 150
+
+
+def test_posterior_without_emcee_is_one_error_line_naming_the_install(tmp_path, monkeypatch,
+                                                                     assert_bad_input):
+    """A missing optional extra: one ``Error:`` line saying how to install it, no files."""
+    monkeypatch.setitem(sys.modules, "emcee", None)  # import emcee raises ImportError
+    out = tmp_path / "out"
+    res = CliRunner().invoke(main, ["fit", "--posterior", "--out", str(out)])
+    assert_bad_input(res, "pip install 'stzgran[bayes]'", out)
+    from stzgran import fit
+
+    with pytest.raises(InputError, match="needs the emcee package"):
+        fit(posterior=True)
