@@ -9,17 +9,19 @@ m = μτ/(1 + μτ) ∈ [0, 1], τ = tan θ_min. Method: docs/fit.md.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy.optimize import brentq, least_squares, minimize, minimize_scalar
-from scipy.special import chdtri, fdtri, gammaincc, log_ndtr, ndtri, stdtrit
+from scipy.special import chdtri, fdtri, gammaincc, log_ndtr, ndtr, ndtri, stdtrit
 
 from stzgran import model
 from stzgran.status import InputError, Outcome, SolverError, Status
 
 #: Confidence level of every interval and band of the fits.
 LEVEL = 0.95
+#: Significance of the misfit test (runs test, χ², the rational law's RSS ratio).
+MISFIT_P = 0.01
 CHI2_1_95 = float(chdtri(1, 1.0 - LEVEL))
 Z_975 = float(ndtri(0.5 + 0.5 * LEVEL))
 #: Names --fix, --start and --bounds accept: Φ in degrees, ℓ, μ (0 and inf allowed).
@@ -32,6 +34,8 @@ MAX_NFEV = 500
 LIMIT_NAMES = {"mu->0": "μ → 0", "mu->inf": "μ → ∞"}
 LIMIT_LAWS = {"mu->0": "A = (tan θ/tan Φ)²", "mu->inf": "A = tan θ/tan Φ"}
 PROFILE_POINTS = 21
+#: Outward steps of a profile-likelihood interval end before it is called unbounded.
+PROFILE_STEPS = 30
 INTERVAL_M_TOL = 1e-5
 #: Usable range of ℓ (data units) for --fix, --start and finite bounds.
 ELL_RANGE = (1e-30, 1e30)
@@ -147,7 +151,10 @@ def log_hstop_model(theta_rad, coulomb_angle_rad, ell, mu, *, jacobian=False, ta
     else:
         # (1 + μτ)²/(τμ) written so that it cannot overflow for huge μ.
         factor = (1.0 / mu + tan_ref) * (1.0 + mu * tan_ref) / tan_ref
-        dlna_dm = (_km1(mu * t) - _km1(u)) * factor
+        with np.errstate(over="ignore", invalid="ignore"):
+            dlna_dm = (_km1(mu * t) - _km1(u)) * factor
+        # 0·inf at huge μ, where A no longer depends on m.
+        dlna_dm = np.where(np.isnan(dlna_dm), 0.0, dlna_dm)
     jac = np.column_stack([dlnh_dlna * dlna_dphi, np.ones_like(t), dlnh_dlna * dlna_dm])
     jac[~flows] = np.nan
     return log_h, jac
@@ -249,6 +256,42 @@ class _Profile:
         interval = ((min(end(-1), m_best), max(end(+1), m_best)) if math.isfinite(delta)
                     else (lo, hi))
         return MuProfile(m_best, interval, grid, costs, limit)
+
+
+def _crossing(f, inside, outside, xtol):
+    """The root of f (≤ 0 at ``inside``, > 0 or inf at ``outside``) to ``xtol``."""
+    if f(inside) > 0:  # the warm start found no better inside: the end is here
+        return inside
+    f_out = f(outside)
+    while not math.isfinite(f_out) and abs(outside - inside) > xtol:
+        mid = 0.5 * (inside + outside)
+        f_mid = f(mid)
+        inside, outside, f_out = (mid, outside, f_out) if f_mid <= 0 else (inside, mid, f_mid)
+    if not math.isfinite(f_out):
+        return 0.5 * (inside + outside)
+    return float(brentq(f, inside, outside, xtol=xtol))
+
+
+def profile_ends(cost_at, best, step, bounds, level, warm):
+    """Ends of {x : cost_at(x, warm)[0] ≤ level} about ``best``, the profile likelihood's
+    interval: steps of step·k²/2 outward, then Brent's method; where the profile stays below
+    ``level`` up to a bound, that bound is the end. ``cost_at`` → (cost, warm start)."""
+    ends = []
+    for direction, bound in ((-1.0, bounds[0]), (1.0, bounds[1])):
+        inside, w_in, end = best, warm, bound
+        for k in range(1, PROFILE_STEPS + 1):
+            x = best + direction * step * k * k / 2.0
+            x = bound if direction * (x - bound) >= 0 else x
+            c, w = cost_at(x, w_in)
+            if c > level:
+                end = _crossing(lambda t, w0=w_in: cost_at(t, w0)[0] - level, inside, x,
+                                1e-3 * step)
+                break
+            inside, w_in = x, w
+            if x == bound:
+                break
+        ends.append(end)
+    return tuple(ends)
 
 
 @dataclass(frozen=True)
@@ -438,6 +481,46 @@ class IdentifiableFit(_ThresholdFit):
         with np.errstate(over="ignore", invalid="ignore"):
             return np.exp(lo), np.exp(hi)
 
+    @property
+    def warnings(self) -> tuple:
+        """The fit's warnings (the misfit test's), one line each."""
+        line = self.misfit_warning()
+        return () if line is None else (line,)
+
+    def misfit_warning(self):
+        """One line when the residuals are systematic, else None: too few runs of their signs
+        along θ (Wald–Wolfowitz), χ² too large for σ, or the rational law, with as many
+        parameters, leaving an RSS F(dof, dof; 1 − MISFIT_P) times smaller."""
+        theta = np.degrees(self.theta_rad)
+        order = np.argsort(theta)
+        data = np.exp(self.log_h(theta) - self.residuals)
+        r = self.residuals[order]
+        if self.dof <= 0 or self.rms <= ROUNDING_FACTOR * rounding_level(data):
+            return None
+        pos = r >= 0
+        n1, n2, n = int(pos.sum()), int((~pos).sum()), r.size
+        runs = 1 + int(np.sum(pos[1:] != pos[:-1]))
+        mean, var = 2.0 * n1 * n2 / n + 1.0, 2.0 * n1 * n2 * (2.0 * n1 * n2 - n) / (n * n * (n - 1))
+        p_runs = float(ndtr((runs + 0.5 - mean) / math.sqrt(var))) if var > 0 else 1.0
+        law = fit_law("empirical_law", theta, data, self.weights if self.weighted else None)
+        ratio = self.cost / max(float(np.sum((law.residuals * self.weights) ** 2)), 1e-300)
+        f_crit = float(fdtri(self.dof, law.dof, 1.0 - MISFIT_P)) if law.dof > 0 else math.inf
+        why = [f"{runs} runs of residual signs in {n} points (runs test p = {p_runs:.2g})"
+               if p_runs < MISFIT_P else None,
+               f"χ²/dof = {self.cost / self.dof:.3g} (p = {self.chi2_pvalue:.2g})"
+               if self.weighted and self.chi2_pvalue < MISFIT_P else None,
+               f"the rational law leaves an RSS {ratio:.3g}× smaller" if ratio > f_crit else None]
+        why = [w for w in why if w]
+        if not why:
+            return None
+        theta2 = law.parameters["theta2_deg"]
+        cannot = (f"; the data fall towards H_stop = 0 at a finite angle (the rational law's "
+                  f"θ2 = {theta2['value']:.4g}°), which the STZ threshold cannot do: it has no "
+                  "finite θ2 (H_stop > 0 up to 90°)" if theta2["at_bound"] is None and r[-1] > 0
+                  else "")
+        return ("misfit: the residuals ln(H_model/H_data) are systematic, not noise: "
+                + "; ".join(why) + cannot)
+
     def to_dict(self) -> dict:
         known = self.weighted and self.dof > 0
         return {
@@ -533,8 +616,12 @@ class _TableProblem:
         def jac(x):
             return self.w[keep][:, None] * self.log_h(unpack(x), keep, jacobian=True)[1][:, idx]
 
-        sol = _lsq(lambda x: self.residuals(unpack(x), keep), jac, [base[c] for c in coords],
-                   [self.lo[c] for c in coords], [self.hi[c] for c in coords])
+        try:
+            sol = _lsq(lambda x: self.residuals(unpack(x), keep), jac,
+                       [base[c] for c in coords], [self.lo[c] for c in coords],
+                       [self.hi[c] for c in coords])
+        except ValueError:  # the start, moved inside the bounds, jams an angle (Φ ≈ θ_min)
+            return base, math.inf, Status.NOT_CONVERGED, "no finite start"
         self.nfev += int(sol.nfev)
         return unpack(sol.x), float(2.0 * sol.cost), _status_of(sol), str(sol.message)
 
@@ -567,9 +654,11 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
     free = [n for n in NAMES if n not in fixed]
     if not free:
         raise InputError("phi, ell and mu are all fixed: nothing to fit")
-    if theta_deg.size < len(free):
-        raise InputError(f"{theta_deg.size} data points for {len(free)} free parameters; "
-                         "give more points or fix some parameters with --fix")
+    distinct = np.unique(theta_deg).size
+    if distinct < len(free):
+        raise InputError(f"{theta_deg.size} data points for {len(free)} free parameters, at "
+                         f"{distinct} distinct angle(s): at least {len(free)} distinct angles "
+                         "are needed (or fix some parameters)")
     theta = np.radians(theta_deg)
     theta_min = float(theta_deg.min())
     tau = math.tan(math.radians(theta_min))
@@ -688,8 +777,44 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
             at_bound[name] = "upper"
     report = IdentifiableReport.build(phi, ell, (se.get("phi", 0.0), se.get("ln_ell", 0.0)), mu,
                                       prof, tau, fixed, at_bound)
+    best = dict(v, m=mu_to_m(mu, tau))
+
+    def finder(fit, level):
+        # Unknown σ: RSS ≤ RSS_min (1 + F(1, dof)/dof); known σ: χ² ≤ χ²_min + χ²₁.
+        d = (float(chdtri(1, 1.0 - level)) if weighted else
+             cost * float(fdtri(1, dof, level)) / dof if dof > 0 else math.inf)
+        ends = {"m": list(prof.interval_m if level == LEVEL else
+                          engine.run(fixed.get("mu"), tau, d, m_bounds, tie).interval_m)}
+        # A μ limit on the boundary: its likelihood ratio is ½χ²₀ + ½χ²₁, so the limit itself
+        # is in only below that mixture's quantile; the interval stays open there otherwise.
+        d_limit = (float(chdtri(1, 2.0 * (1.0 - level))) if weighted else
+                   cost * float(fdtri(1, dof, 2.0 * level - 1.0)) / dof if dof > 0 else math.inf)
+        for k, e in enumerate((0.0, 1.0)):
+            if "mu" not in fixed and ends["m"][k] == e and m_bounds[k] == e \
+                    and engine.cost(e) > cost + max(d_limit, tie):
+                ends["m"][k] = math.nextafter(e, 0.5)
+        for c in ("phi", "ln_ell"):
+            rest = [k for k in coords if k != c]
+            starts = [0.5] if "m" in rest else []
+
+            def cost_at(x, warm, c=c, rest=rest, starts=starts):
+                if not np.all(np.isfinite(prob.residuals(dict(warm, **{c: x})))):
+                    return math.inf, warm  # Φ at the smallest angle: that angle jams
+                runs = [prob.solve(rest, dict(warm, **{c: x}, **({"m": m} if m else {})))
+                        for m in [None] + starts]
+                vv, cc = min(runs, key=lambda r: r[1])[:2]
+                return cc, vv
+
+            step = se.get(c, 0.0)
+            step = step if step > 1e-12 * (1.0 + abs(best[c])) else 1e-3 * (1.0 + abs(best[c]))
+            ends[c] = (profile_ends(cost_at, best[c], step, (prob.lo[c], prob.hi[c]),
+                                    cost + max(d, tie), best) if c in coords else (best[c],) * 2)
+        return ends, {"phi": "profile likelihood", "ln_ell": "profile likelihood (in ln ell)",
+                      "m": "profile likelihood, a mu limit by the 1/2 chi2_0 + 1/2 chi2_1 mixture"}
+
     return IdentifiableFit(report, phi, ell, mu, tau, cov, cov_coords, status, msg, prob.theta,
-                           residuals, w, cost, dof, weighted, coords, cond, prob.nfev, prof, bnd)
+                           residuals, w, cost, dof, weighted, coords, cond, prob.nfev, prof, bnd,
+                           interval_finder=finder)
 
 
 def loo_log_predictions(fit: IdentifiableFit, log_data):
@@ -943,6 +1068,9 @@ def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
     -------
     list of ComparisonEntry, dict of key → LawFit (None when too few points)
     """
+    if d is not None and not (isinstance(d, (int, float)) and not isinstance(d, bool)
+                              and math.isfinite(d) and d > 0):
+        raise InputError(f"d = {d!r}: the bead diameter must be a finite positive number")
     theta = np.asarray(theta_deg, dtype=float)
     h = np.asarray(hstop, dtype=float)
     log_data = np.log(h)
@@ -959,7 +1087,7 @@ def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
         rms = float(np.sqrt(np.mean(r * r)))
         note = (f"fits the table to its rounding (RMS {rms:.2g} ≤ {ROUNDING_FACTOR:g} × "
                 f"the rounding level {rounding:.2g}): the table was most likely sampled "
-                "from this law") if may_note and rms <= ROUNDING_FACTOR * rounding else None
+                "from this law") if may_note and n > p and rms <= ROUNDING_FACTOR * rounding else None
         entries.append(ComparisonEntry(
             key, name, p, rms, base + 2 * p, base + p * math.log(n),
             float(np.sqrt(np.mean(loo * loo))), int(np.sum(~np.isfinite(loo))),
@@ -971,8 +1099,8 @@ def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
             keep = np.arange(n) != i
             refit = fit_law(res.law.key, theta[keep], h[keep],
                             None if weights is None else weights[keep], x0=res.x)
-            with np.errstate(divide="ignore"):
-                out[i] = math.log(refit.predict(theta[i:i + 1])[0])
+            with np.errstate(divide="ignore"):  # −inf: past the refit's θ2
+                out[i] = np.log(refit.predict(theta[i:i + 1])[0])
         return out
 
     def loo_of(exact, r, jac):
@@ -1004,6 +1132,9 @@ def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
         with np.errstate(divide="ignore", invalid="ignore"):
             r = np.log(predict(theta) / h)
         entry(key, name, 0, r, r, params, may_note=False)
+    # The source is named only when it is the one law that fits to rounding.
+    if sum(e.note is not None for e in entries) > 1:
+        entries = [replace(e, note=None) for e in entries]
     return entries, fits
 
 

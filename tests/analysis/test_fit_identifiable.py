@@ -377,3 +377,41 @@ def test_parameter_intervals_name_every_parameter_and_hold_the_value():
     lo, hi = out["ell"]["interval"]
     assert lo > 0 and math.isfinite(hi)
     assert fit.parameter_intervals(0.68)["ell"]["interval"][1] < hi
+
+
+# ----------------------------------------------------------------------------- misfit test
+
+
+def weinhart_like_table(seed=0):
+    """A DEM-like table: Weinhart et al. (2012)'s rational law, H_stop → 0 at θ2 = 32.257°."""
+    theta = np.linspace(18.5, 31.5, 14)
+    h = peers.empirical_hstop(theta, 3.836, 17.561, 32.257)
+    return theta, h * np.exp(0.03 * np.random.default_rng(seed).standard_normal(theta.size))
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_misfit_warning_names_the_finite_theta2_the_model_lacks(seed):
+    fit = fit_identifiable(*weinhart_like_table(seed))
+    (line,) = fit.warnings
+    assert line.startswith("misfit:") and "no finite θ2" in line
+    theta2 = float(line.split("θ2 = ")[1].split("°")[0])
+    assert abs(theta2 - 32.257) < 0.5
+
+
+def test_no_misfit_warning_on_tables_the_model_fits():
+    rng = np.random.default_rng(11)
+    for mu in (0.0, 0.5, 3.0, math.inf):
+        theta, h = table(21.0, 1.3, mu)
+        assert fit_identifiable(theta, h).warnings == ()
+        assert fit_identifiable(theta, np.round(h, 3)).warnings == ()
+        for _ in range(3):
+            noisy = h * np.exp(0.03 * rng.standard_normal(h.size))
+            assert fit_identifiable(theta, noisy).warnings == ()
+            assert fit_identifiable(theta, noisy, sigma=0.03 * noisy).warnings == ()
+
+
+def test_bundled_table_is_flagged_for_the_finite_theta2_it_was_sampled_with():
+    # Sampled from Pouliquen & Forterre's rational law (θ2 = 32.76°): STZ cannot follow it.
+    t = load_hstop_table(None, "theta_deg", "hstop_d")
+    (line,) = fit_identifiable(t.theta_deg, t.hstop).warnings
+    assert "θ2 = 32.76°" in line
