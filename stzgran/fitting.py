@@ -1200,6 +1200,11 @@ def check_outcomes(theta_deg, H, flows, where: str) -> None:
         kind = "flows" if flows.all() else "stops"
         raise InputError(f"{where}: every outcome is '{kind}'; outcomes of one kind bound "
                          "nothing, give both flows and stops")
+    angles = np.unique(np.asarray(theta_deg, dtype=float))
+    if angles.size < 2:
+        raise InputError(f"{where}: every outcome is at a single angle θ = {angles[0]:g}°, "
+                         "which bounds H_stop there only, not Φ, ℓ and μ; give outcomes at "
+                         "2 or more angles (3 or more to also bound μ)")
     reversed_at, ordered = reversed_angles(theta_deg, H, flows)
     if reversed_at and not ordered:
         raise InputError(
@@ -1260,6 +1265,55 @@ def _minimise(lik, x0, bounds, m=None):
                     options={"ftol": 1e-13, "maxiter": 2000})
 
 
+#: Grid of the range of separable outcomes: Φ points, then bisection steps of its ends.
+CONSISTENT_PHI_POINTS, CONSISTENT_BISECTIONS = 201, 40
+
+
+def consistent_ranges(lik, phi_best, ln_ell_best, bounds, m_free, m_best):
+    """Φ, ln ℓ and m over which some (Φ, ℓ, m) classifies every outcome right: ln ℓ must lie
+    in (max over stops, min over flows) of ln H − ln H_stop(θ; Φ, 1, m). Φ's ends by bisection,
+    ln ℓ's and m's the envelope over a (Φ, m) grid. Returns (ends, methods) as a finder."""
+    stops, flows = lik.sign < 0, lik.sign > 0
+    m_grid = np.linspace(0.0, 1.0, PROFILE_POINTS) if m_free else np.array([m_best])
+
+    def gaps(phi):
+        """(gap, ln ℓ lo, ln ℓ hi) at each m of the grid."""
+        rows = []
+        for m in m_grid:
+            d = lik.log_H - log_hstop_model(lik.theta, phi, 1.0, m_to_mu(m, lik.tau))
+            lo, hi = float(np.max(d[stops])), float(np.min(d[flows]))
+            rows.append((hi - lo, lo, hi))
+        return np.array(rows)
+
+    def feasible(phi):
+        return bool(np.max(gaps(phi)[:, 0]) > 0)
+
+    grid = np.union1d(np.linspace(*bounds[0], CONSISTENT_PHI_POINTS), [phi_best])
+    ok = np.array([feasible(p) for p in grid])
+    ok[grid == phi_best] = True
+    lo_i, hi_i = np.flatnonzero(ok)[[0, -1]]
+    ends = []
+    for inside, outside in ((lo_i, lo_i - 1), (hi_i, hi_i + 1)):
+        a = float(grid[inside])
+        if 0 <= outside < grid.size:
+            b = float(grid[outside])
+            for _ in range(CONSISTENT_BISECTIONS):
+                mid = 0.5 * (a + b)
+                a, b = (mid, b) if feasible(mid) else (a, mid)
+        ends.append(a)
+    ell, ms = [], []
+    for phi in np.linspace(ends[0], ends[1], CONSISTENT_PHI_POINTS):
+        g = gaps(phi)
+        good = g[:, 0] > 0
+        ell += [*g[good, 1], *g[good, 2]]
+        ms += list(m_grid[good])
+    method = "range consistent with every outcome (separable: the likelihood is flat there)"
+    (a, b), ell = bounds[1], ell or [ln_ell_best]  # within the fit's bounds of ln ℓ
+    return ({"phi": tuple(ends), "ln_ell": (max(min(ell), a), min(max(ell), b)),
+             "m": (min(ms), max(ms)) if ms else (m_best, m_best)}, dict.fromkeys(
+                 ("phi", "ln_ell", "m"), method))
+
+
 def fit_outcomes(theta_deg, H, flows, mu_fixed: float | None = None) -> OutcomesFit:
     """Fit (Φ, ℓ, μ) and the scatter s to flow/arrest outcomes by the probit likelihood.
 
@@ -1315,22 +1369,62 @@ def fit_outcomes(theta_deg, H, flows, mu_fixed: float | None = None) -> Outcomes
         cov = np.full_like(hess, np.nan)
     sd = np.sqrt(np.diag(cov))
     phi, ell, s = x[0], math.exp(x[1]), math.exp(x[2])
+    x_all, b_all = np.array([*best.x, m]), bounds + [(0.0, 1.0) if mu_fixed is None else (m, m)]
+
+    def finder(fit, level):
+        # The profile of −2 ln L in Φ and ln ℓ, the scatter and m refitted (SLSQP).
+        ends = {"m": prof.interval_m if level == LEVEL else
+                engine.run(mu_fixed, tau, float(chdtri(1, 1.0 - level))).interval_m}
+        for k, c in enumerate(("phi", "ln_ell")):
+            rest = [j for j in range(4) if j != k and b_all[j][0] < b_all[j][1]]
+
+            def cost_at(v, warm, k=k, rest=rest):
+                def f(y):
+                    z = warm.copy()
+                    z[rest], z[k] = y, v
+                    value, grad = lik(z)
+                    return value, grad[rest]
+
+                sol = minimize(f, warm[rest], jac=True, method="SLSQP", options={"ftol": 1e-13},
+                               bounds=[b_all[j] for j in rest])
+                z = warm.copy()
+                z[rest], z[k] = sol.x, v
+                return 2.0 * float(sol.fun), z
+
+            step = sd[k] if math.isfinite(sd[k]) and sd[k] > 0 else (1e-3, 0.02)[k]
+            ends[c] = profile_ends(cost_at, x_all[k], step, b_all[k],
+                                   2.0 * float(best.fun) + float(chdtri(1, 1.0 - level)), x_all)
+        return ends, {"phi": "profile likelihood", "ln_ell": "profile likelihood (in ln ell)",
+                      "m": "profile likelihood"}
+
+    predicted = lik.log_H > log_hstop_model(lik.theta, phi, ell, mu)
+    separable = bool(np.all(predicted == flows))
+    if separable:
+        # The likelihood is flat wherever every outcome is classified right: that range.
+        ranges = consistent_ranges(lik, phi, x[1], b_all, mu_fixed is None, m)
+        finder = lambda fit, level: ranges  # noqa: E731 (the same at every level)
+    intervals = {}
+    if separable or not np.all(np.isfinite(sd[:2])):
+        # No usable Hessian: the interval's half-width in standard errors.
+        intervals[LEVEL] = finder(None, LEVEL)
+        sd[:2] = [(hi - lo) / (2.0 * Z_975) for lo, hi in
+                  (intervals[LEVEL][0][c] for c in ("phi", "ln_ell"))]
     report = IdentifiableReport.build(phi, ell, sd, mu, prof, tau,
                                       {} if mu_fixed is None else {"mu": mu_fixed})
     keep = [0, 1, 3][:2 + interior]
-    predicted = lik.log_H > log_hstop_model(lik.theta, phi, ell, mu)
     # Φ through the report's degrees, as fit.json states it.
     return OutcomesFit(report, math.radians(report.coulomb_angle_deg), ell, mu, tau,
                        cov[np.ix_(keep, keep)], COORDINATES[:2 + interior],
                        Status.CONVERGED if best.success else Status.NOT_CONVERGED,
                        str(best.message), s, s * float(sd[2]), float(best.fun), predicted,
-                       predicted == flows)
+                       predicted == flows, intervals, finder)
 
 
 # Velocities: u = c u₁, u₁ the velocity at E0 = α = 1, c = E0^{3/2}/√α (docs/fit.md).
 #: Relative tolerance and coarsest mesh level of the model's velocities u₁.
 MODEL_RTOL = 1e-8
 MODEL_N_START = 256
+VELOCITY_KINDS = ("surface", "mean")
 VELOCITY_METHOD = ("ln c = mean(ln u_data − ln u₁), u₁ the surface velocity of the "
                    "error-controlled nonlocal steady solver at E0 = α = 1")
 
@@ -1357,6 +1451,12 @@ class VelocityFit(Outcome):
     N: int
     status: Status
     message: str
+    kind: str = "surface"
+
+    @property
+    def u_model_unit(self) -> np.ndarray:
+        """The model's velocity of the table's kind at c = 1: u₁ (surface) or ū₁ (mean)."""
+        return self.u_unit if self.kind == "surface" else self.ubar_unit
 
     def parameter_intervals(self, level=LEVEL) -> dict:
         """``velocity_scale`` and ``flow_rule_beta``: name → {"value", "interval", "level",
@@ -1373,6 +1473,7 @@ class VelocityFit(Outcome):
 
     def to_dict(self) -> dict:
         return {
+            "velocity_kind": self.kind,
             "velocity_scale": {"value": self.scale, "stderr": self.stderr,
                                "definition": "E0^(3/2)/sqrt(alpha)"},
             "flow_rule_beta": {"value": self.beta, "stderr": self.beta_stderr,
@@ -1389,8 +1490,8 @@ class VelocityFit(Outcome):
 
 def fit_velocity_scale(theta_deg, H, u_surface, params, *,
                        N: int = MODEL_N_START,
-                       where: str = "velocity table") -> VelocityFit:
-    """Fit c = E0^{3/2}/√α to surface velocities at the given (γ, μ, ℓ).
+                       where: str = "velocity table", kind: str = "surface") -> VelocityFit:
+    """Fit c = E0^{3/2}/√α to surface (or depth-averaged) velocities at the given (γ, μ, ℓ).
 
     Parameters
     ----------
@@ -1398,15 +1499,20 @@ def fit_velocity_scale(theta_deg, H, u_surface, params, *,
     params : STZParameters — γ, μ, ℓ of the model (E0, α are replaced by 1)
     N : int — coarsest mesh level of the error-controlled steady solver
     where : str — names the table in error messages
+    kind : str — ``"surface"`` (u at y = H) or ``"mean"`` (ū = (1/H)∫₀ᴴ u dy) in the table
 
     Raises
     ------
     InputError — a layer at or below the model's H_stop; SolverError — a steady solve failed
     """
+    from scipy.interpolate import CubicSpline
+
     from stzgran.solvers.mesh import trapezoid_weights
     from stzgran.regression import proportional_fit
     from stzgran.solvers.steady import controlled_profile
 
+    if kind not in VELOCITY_KINDS:
+        raise InputError(f"velocity kind {kind!r}: choose {' or '.join(VELOCITY_KINDS)}")
     theta = np.asarray(theta_deg, dtype=float)
     H = np.asarray(H, dtype=float)
     u = np.asarray(u_surface, dtype=float)
@@ -1429,10 +1535,14 @@ def fit_velocity_scale(theta_deg, H, u_surface, params, *,
                               f"{prof.status}: {prof.message}", status=prof.status,
                               iterations=prof.iterations, residual=prof.residual)
         missed += prof.status != Status.CONVERGED
-        model_error = max(model_error, float(ctl.estimate["u_surface"]))
         u1[i] = prof.u[-1]
-        ubar1[i] = float(np.sum(trapezoid_weights(prof.y) * prof.u) / prof.H)
-    d = np.log(u) - np.log(u1)
+        y, first = np.unique(prof.y, return_index=True)  # element edges appear twice
+        ubar1[i] = float(CubicSpline(y, prof.u[first]).integrate(0.0, prof.H)) / prof.H
+        # ū's error: the profile's, and the quadrature's (bounded by the trapezoid's gap).
+        trapezoid = float(np.sum(trapezoid_weights(prof.y) * prof.u) / prof.H)
+        model_error = max(model_error, float(ctl.estimate["u_surface"]) if kind == "surface"
+                          else float(ctl.estimate["profiles"]) + abs(trapezoid / ubar1[i] - 1))
+    d = np.log(u) - np.log(u1 if kind == "surface" else ubar1)
     log_c = float(np.mean(d))
     n = d.size
     resid = log_c - d
@@ -1452,4 +1562,4 @@ def fit_velocity_scale(theta_deg, H, u_surface, params, *,
                        unit, N, Status.TOLERANCE_NOT_MET if missed else Status.CONVERGED,
                        f"{missed} of {n} model velocities missed the relative tolerance "
                        f"{MODEL_RTOL:g} (their estimated error is in the standard error)"
-                       if missed else f"{n} model velocities within {MODEL_RTOL:g}")
+                       if missed else f"{n} model velocities within {MODEL_RTOL:g}", kind)

@@ -11,6 +11,7 @@ from click.testing import CliRunner
 from stzgran.cli import main
 from stzgran.fitting import ProbitLikelihood, check_outcomes, fit_outcomes
 from stzgran.parameters import STZParameters
+from stzgran.status import InputError
 from stzgran.model import coulomb_angle, hstop_exact
 
 TRUTH = STZParameters()  # the paper's (10.23, 0.98, 0.99)
@@ -181,3 +182,29 @@ def test_fix_mu_holds_it_and_other_fit_options_are_refused(tmp_path, assert_bad_
         out = tmp_path / "bad"
         res = CliRunner().invoke(main, ["fit", "--outcomes", path, *extra, "--out", str(out)])
         assert_bad_input(res, message, out)
+
+
+def test_separable_outcomes_get_the_finite_range_consistent_with_every_outcome():
+    theta = np.array([20.0, 20.0, 22.0, 22.0, 24.0, 24.0])
+    H = np.array([3.0, 6.0, 2.0, 4.0, 1.5, 3.0])
+    flows = np.array([False, True, False, True, False, True])
+    fit = fit_outcomes(theta, H, flows, mu_fixed=1.0)
+    assert fit.separable
+    iv = fit.parameter_intervals()
+    rep = fit.report
+    assert math.isfinite(rep.coulomb_angle_stderr_deg) and math.isfinite(rep.ell_stderr)
+    phi_lo, phi_hi = iv["coulomb_angle_deg"]["interval"]
+    ell_lo, ell_hi = iv["ell"]["interval"]
+    assert phi_lo < rep.coulomb_angle_deg < phi_hi < 20.0 and 0 < ell_lo < rep.ell < ell_hi
+    # Every curve inside the range classifies right; just outside Φ's end, none does.
+    from stzgran.fitting import log_hstop_model
+    for phi in (phi_lo + 1e-3 * (phi_hi - phi_lo), phi_hi - 1e-3 * (phi_hi - phi_lo),
+                phi_hi + 1e-2):
+        d = np.log(H) - log_hstop_model(np.radians(theta), math.radians(phi), 1.0, 1.0)
+        ok = d[~flows].max() < d[flows].min()
+        assert ok == (phi < phi_hi)
+
+
+def test_outcomes_at_one_angle_are_refused_saying_what_they_cannot_determine():
+    with pytest.raises(InputError, match="single angle"):
+        check_outcomes([22.0] * 4, [1.0, 2.0, 3.0, 4.0], [False, False, True, True], "t")

@@ -173,3 +173,28 @@ def test_velocities_refused_when_the_outcomes_prefer_a_mu_limit(profile_table, t
                                                                  assert_bad_input):
     res, out = _outcomes_run(profile_table, tmp_path, seed=1)  # the μ → 0 limit
     assert_bad_input(res, "prefers the mu->0 limit", out)
+
+
+def test_depth_averaged_velocities_give_back_the_scale():
+    """ū from an independent quadrature (Simpson's rule on the profile's own nodes) of
+    profiles at E0 = 2, α = 0.5: the mean-velocity fit gives c = 4 within its error."""
+    from scipy.integrate import simpson
+
+    from stzgran.fitting import fit_velocity_scale
+    from stzgran.solvers.steady import controlled_profile
+
+    p = STZParameters(E0=2.0, alpha=0.5)
+    theta, H = np.array([24.0, 26.0, 24.0]), np.array([10.0, 8.0, 30.0])
+    ubar = []
+    for t, h in zip(theta, H):
+        prof = controlled_profile(t, h, p, 1e-10).profile
+        y, first = np.unique(prof.y, return_index=True)
+        ubar.append(simpson(prof.u[first], x=y) / h)
+    fit = fit_velocity_scale(theta, H, np.array(ubar), STZParameters(), kind="mean")
+    assert fit.ok and fit.kind == "mean"
+    assert abs(fit.scale - 4.0) <= max(3 * fit.stderr, 1e-9) and fit.stderr < 1e-3
+    lo, hi = fit.parameter_intervals()["velocity_scale"]["interval"]
+    assert lo <= 4.0 <= hi
+    # Surface velocities read as means would be ~1.7× off: the kinds differ.
+    surface = fit_velocity_scale(theta, H, fit.scale * fit.u_unit, STZParameters(), kind="mean")
+    assert 1.5 < surface.scale / 4.0 < 2.0
