@@ -173,14 +173,15 @@ def outcomes_figure(theta, H, flows, correct, curve, band, *, curve_label, title
     return _finish(fig, ax, title, caption)
 
 
-def velocity_figure(theta, H, u, model_u, *, title, caption):
+def velocity_figure(theta, H, u, model_u, *, title, caption,
+                    ylabel="surface velocity (model units, ρg = 1)"):
     """Surface velocities against H, one colour per angle: data and the fitted model.
 
     Parameters
     ----------
     theta, H, u : array_like, shape (n,) — the table
-    model_u : callable — (θ, H of shape (m,)) → the fitted model's surface velocity, (m,)
-    title, caption : str
+    model_u : callable — (θ, H of shape (m,)) → the fitted model's velocity, shape (m,)
+    title, caption, ylabel : str
     """
     from scipy.interpolate import PchipInterpolator
 
@@ -204,7 +205,7 @@ def velocity_figure(theta, H, u, model_u, *, title, caption):
     _plain_log_ticks(ax.xaxis)
     _plain_log_ticks(ax.yaxis)
     ax.set_xlabel("H (unit of ℓ)")
-    ax.set_ylabel("surface velocity u(H) (model units, ρg = 1)")
+    ax.set_ylabel(ylabel)
     return _finish(fig, ax, title, caption, legend_loc="upper left")
 
 

@@ -278,7 +278,7 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
                  "rounding_level_log": fitting.rounding_level(table.hstop),
                  "note": f"{BUNDLED_CAPTION}; see stzgran/data/README.md"
                  if table.bundled else "user data"},
-        "warnings": [*warnings, *getattr(stz, "warnings", ())],
+        "warnings": [*warnings, *stz.warnings],
         "residual_measure": ("ln(H_model/H_data) per point (natural logarithm), "
                              + ("weighted by H/σ: χ² = Σ (r/σ_ln)²" if weighted else
                                 "unweighted; RMS over the points")),
@@ -545,26 +545,34 @@ class VelocityStudy:
         import numpy as np
 
         from stzgran.plotting.fit import velocity_figure
+        from stzgran.solvers.mesh import trapezoid_weights
         from stzgran.solvers.steady import steady_profile
 
         f = self.fit
         error = f" ± {f.stderr:.2g}" if np.isfinite(f.stderr) else " (one layer, no error)"
-        title = f"Surface velocities: E0^(3/2)/√α = {f.scale:.5g}{error}"
+        word = "Surface" if f.kind == "surface" else "Depth-averaged"
+        title = f"{word} velocities: E0^(3/2)/√α = {f.scale:.5g}{error}"
         caption = (f"Model: the nonlocal steady solver (N = {f.N}) times the fitted scale. "
                    + " ".join(line.strip() + "." for line in self.summary_lines()))
 
+        def speed(prof):
+            if f.kind == "surface":
+                return prof.u[-1]
+            return float(np.sum(trapezoid_weights(prof.y) * prof.u) / prof.H)
+
         def model_u(theta, heights):
-            return np.array([f.scale * steady_profile(theta, h, f.params, f.N).u[-1]
+            return np.array([f.scale * speed(steady_profile(theta, h, f.params, f.N))
                              for h in heights])
 
-        fig = velocity_figure(f.theta_deg, f.H, f.u, model_u, title=title, caption=caption)
+        fig = velocity_figure(f.theta_deg, f.H, f.u, model_u, title=title, caption=caption,
+                              ylabel=f"{word.lower()} velocity (model units, ρg = 1)")
         return Figure("velocity.png", fig, title, caption)
 
     def summary_lines(self) -> list:
         """The velocity-scale fit's lines."""
         f = self.fit
         one = f.u.size < 2
-        return [f"velocity: {Path(self.table.source).name}, {f.u.size} layers, at "
+        return [f"velocity ({f.kind}): {Path(self.table.source).name}, {f.u.size} layers, at "
                 f"γ = {f.params.gamma:.6g}, μ = {f.params.mu:.6g}, ℓ = {f.params.ell:.6g} "
                 f"({self.parameter_source})",
                 f"  velocity scale E0^(3/2)/√α = {f.scale:.6g}"
@@ -575,9 +583,10 @@ class VelocityStudy:
                 *([] if f.ok else [f"  {f.status}: {f.message}"])]
 
 
-def velocity_after(vtable, params, results, source, limit=None):
-    """Fit E0^{3/2}/√α to ``vtable`` at ``params`` into ``results`` (None without a
-    table); ``source`` says where (γ, μ, ℓ) come from; a μ ``limit`` is refused."""
+def velocity_after(vtable, params, results, source, kind="surface", limit=None):
+    """Fit E0^{3/2}/√α to ``vtable`` (``kind`` "surface" or "mean" speeds) at ``params``
+    into ``results`` (None without a table); ``source`` says where (γ, μ, ℓ) come from; a
+    μ ``limit`` is refused (the velocities depend on γ and μ apart, not only on A)."""
     import pandas as pd
 
     from stzgran.fitting import fit_velocity_scale
@@ -588,12 +597,12 @@ def velocity_after(vtable, params, results, source, limit=None):
         raise InputError(f"the H_stop fit prefers the {limit} limit, where γ, μ and the "
                          "velocities are not finite; hold μ with --fix mu=VALUE (finite)")
     fit = fit_velocity_scale(vtable.theta_deg, vtable.H, vtable.u, params,
-                             where=f"velocity file {vtable.source!r}")
+                             where=f"velocity file {vtable.source!r}", kind=kind)
     frame = pd.DataFrame({"theta_deg": fit.theta_deg, "H": fit.H, "u_data": fit.u,
-                          "u_model": fit.scale * fit.u_unit, "residual": fit.residuals,
+                          "u_model": fit.scale * fit.u_model_unit, "residual": fit.residuals,
                           "hstop_model": fit.hstop, "ubar_model": fit.scale * fit.ubar_unit})
-    vres = {**with_intervals(fit.to_dict(), fit), "file": vtable.source, "columns": dict(vtable.columns),
-            "parameter_source": source}
+    vres = {**with_intervals(fit.to_dict(), fit), "file": vtable.source,
+            "columns": dict(vtable.columns), "parameter_source": source}
     results["velocity_scale"] = vres["velocity_scale"]
     results["velocity"] = vres
     return VelocityStudy(vtable, fit, frame, source)
@@ -698,7 +707,7 @@ def run_fit(request: FitRequest, params, *, warn=None, progress=None) -> FitRun:
         check_values(fixed, "--fix", allow_limits=True)
         return _outcomes_run(request, vtable, params, fixed.get("mu"))
     if vtable is not None and not request.data_files:
-        return _velocity_only_run(vtable, params)
+        return _velocity_only_run(vtable, params, request.velocity_kind)
     loaded = [load_table(f, request.theta_col, request.hstop_col, request.sigma_col, warn)
               for f in (request.data_files or (None,))]
     kwargs = dict(fixed=fixed, start=request.start, bounds=request.bounds,
@@ -706,7 +715,7 @@ def run_fit(request: FitRequest, params, *, warn=None, progress=None) -> FitRun:
                   posterior=request.posterior, seed=request.seed)
     if len(loaded) > 1:
         return _tables_run(loaded, params, kwargs)
-    return _table_run(loaded[0], vtable, params, kwargs, progress)
+    return _table_run(loaded[0], vtable, params, kwargs, progress, request.velocity_kind)
 
 
 def _run(params, method, settings, results, start, fits, frame, figures, velocity, lines,
@@ -739,7 +748,7 @@ def _run(params, method, settings, results, start, fits, frame, figures, velocit
                   tuple(warned), status.ok)
 
 
-def _table_run(loaded, vtable, params, kwargs, progress) -> FitRun:
+def _table_run(loaded, vtable, params, kwargs, progress, kind) -> FitRun:
     """One H_stop table (and its velocities with --velocity)."""
     table, sigma, warnings = loaded
     if progress is not None:
@@ -747,11 +756,8 @@ def _table_run(loaded, vtable, params, kwargs, progress) -> FitRun:
 
     start = time.perf_counter()
     study = run_fit_study(table, params, sigma=sigma, warnings=warnings, **kwargs)
-    values = study.fitted.values
-    fitted = (study.fitted.params.with_(**values)
-              if all(math.isfinite(v) for v in values.values()) else None)
-    velocity = velocity_after(vtable, fitted, study.results, f"fitted to {table_name(table)}",
-                              study.stz.report.limit)
+    velocity = velocity_after(vtable, study.stz_parameters(), study.results,
+                              f"fitted to {table_name(table)}", kind, study.stz.report.limit)
 
     post = study.posterior
 
@@ -863,14 +869,14 @@ def _outcomes_run(request, vtable, params, mu_fixed=None) -> FitRun:
                 "interval_threshold_chi2_1": fitting.CHI2_1_95}
     params_fit = (params.with_(gamma=rep.gamma, mu=fit.mu, ell=fit.ell) if finite
                   else params.with_(ell=fit.ell))
-    velocity = velocity_after(vtable, params_fit, results,
+    velocity = velocity_after(vtable, fit.stz_parameters(params), results,
                               f"fitted to the outcomes {Path(table.source).name}",
-                              limit=rep.limit)
+                              request.velocity_kind, rep.limit)
     if not fit.ok:
         raise SolverError(f"the outcomes fit did not converge: {fit.message}",
                           status=fit.status)
     lines = outcomes_summary_lines(fit, results)
-    warned = [*getattr(fit, "warnings", ())]
+    warned = []
     post = None
     if request.posterior:
         from stzgran.posterior import sample_outcomes
@@ -890,13 +896,14 @@ def _outcomes_run(request, vtable, params, mu_fixed=None) -> FitRun:
                 frame, figures, velocity, lines, warned)
 
 
-def _velocity_only_run(vtable, params) -> FitRun:
+def _velocity_only_run(vtable, params, kind) -> FitRun:
     """--velocity alone: the scale at the --config/override (γ, μ, ℓ), no H_stop fit."""
     from stzgran.fitting import VELOCITY_METHOD
 
     results = {"hstop_fit": None}
     start = time.perf_counter()
-    velocity = velocity_after(vtable, params, results, "as given by --config and the overrides")
+    velocity = velocity_after(vtable, params, results, "as given by --config and the overrides",
+                              kind)
     f = velocity.fit
     results["note"] = ("no H_stop table fitted; (γ, μ, ℓ) as given. Only E0^(3/2)/√α is "
                        "determined: the parameters block writes E0 = scale^(2/3) at α = 1")

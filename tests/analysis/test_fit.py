@@ -492,3 +492,27 @@ def test_posterior_without_emcee_is_one_error_line_naming_the_install(tmp_path, 
 
     with pytest.raises(InputError, match="needs the emcee package"):
         fit(posterior=True)
+
+
+def test_cli_velocity_kind_mean_gives_back_a_known_scale(tmp_path):
+    """Depth-averaged speeds of the model at E0 = 2, α = 0.5 (scale 2^{3/2}/√0.5 = 4), read
+    from a u_mean column by --velocity-kind mean."""
+    from stzgran import profile
+    from stzgran.solvers.mesh import trapezoid_weights
+
+    rows = ["theta_deg,H,u_mean"]
+    for theta, H in ((24.0, 4.0), (24.0, 8.0), (26.0, 5.0)):
+        p = profile(theta, H, {"E0": 2.0, "alpha": 0.5}, rtol=1e-9)
+        ubar = float(np.sum(trapezoid_weights(p.y) * p.u) / p.H)
+        rows.append(f"{theta},{H},{ubar!r}")
+    path = _write(tmp_path, "\n".join(rows) + "\n", "u.csv")
+    out = tmp_path / "out"
+    res = CliRunner().invoke(main, ["fit", "--velocity", path, "--velocity-kind", "mean",
+                                    "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    v = json.loads((out / "fit.json").read_text())["results"]["velocity"]
+    # Both ū are trapezoid means on the solver meshes: ~1e-6 apart, within the stderr.
+    assert v["velocity_scale"]["value"] == pytest.approx(4.0, rel=1e-5)
+    lo, hi = v["velocity_scale"]["interval"]
+    assert lo <= 4.0 <= hi and v["velocity_scale"]["interval_method"]
+    assert "velocity (mean)" in res.stdout
