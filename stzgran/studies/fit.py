@@ -365,7 +365,7 @@ def fit_study_figure(study: FitStudy):
         post_band = (lambda t: tuple(np.exp(b) for b in study.posterior.log_band(t)))
     flagged = [*study.warnings, *([] if stz.ok else [f"the fit {stz.status}: {stz.message}"])]
     if flagged:
-        title += " [see warnings]"
+        title += " [warning: see caption]"
         caption = " ".join(f"Warning: {w}" for w in flagged) + " " + caption
     # Wrapped here, as drawn: the caption is recorded in the sidecar.
     caption = "\n".join(textwrap.wrap(caption, CAPTION_WIDTH))
@@ -806,8 +806,10 @@ def _tables_run(loaded, params, kwargs) -> FitRun:
         fig = tables_figure(entries, title=title, caption=caption, ylabel=ylabel)
         return [Figure("fit.png", fig, title, caption)]
 
+    warned = [f"{table_name(s.table)}: {w}" for s, (_, _, w0) in zip(studies, loaded)
+              for w in s.results["warnings"][len(w0):]]
     return _run(params, FIT_METHOD, {"tables": [s.settings for s in studies]}, results,
-                start, [s.stz for s in studies], frame, figures, None, lines)
+                start, [s.stz for s in studies], frame, figures, None, lines, warned)
 
 
 def _outcomes_run(request, vtable, params, mu_fixed=None) -> FitRun:
