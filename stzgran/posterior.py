@@ -53,6 +53,7 @@ class Posterior(Outcome):
     burn: int
     seed: int
     priors: dict
+    box: dict
     tan_ref: float
     status: Status
     message: str
@@ -65,14 +66,25 @@ class Posterior(Outcome):
         return dict(zip(NAMES, (phi, np.exp(ln_ell), mu, np.exp(ln_s))))
 
     def parameter_intervals(self, level: float = LEVEL) -> dict:
-        """name → {"value" (median), "median", "interval" (equal-tailed), "level", ...}."""
-        out = {}
+        """name → {"value" (median), "median", "interval", "level", "interval_method"}:
+        equal-tailed, but for μ the shortest in m of that and the two one-sided intervals
+        (a posterior piled against a limit, μ → 0 or ∞, then reaches it)."""
+        out, tail = {}, 1.0 - level
         for name, x in self.values().items():
-            lo, med, hi = np.quantile(x, [0.5 - 0.5 * level, 0.5, 0.5 + 0.5 * level],
-                                      method="inverted_cdf")
-            out[name] = {"value": float(med), "median": float(med),
-                         "interval": [float(lo), float(hi)], "level": level,
-                         "interval_method": "posterior quantiles (equal-tailed, MCMC)"}
+            lo, med, hi = (float(v) for v in np.quantile(x, [0.5 * tail, 0.5, 1 - 0.5 * tail],
+                                                         method="inverted_cdf"))
+            method = "posterior quantiles (equal-tailed, MCMC)"
+            if name == "mu":
+                m = self.samples[:, 2]
+                a, b = self.box["m"]
+                q_lo, q_hi = np.quantile(m, [tail, level], method="inverted_cdf")
+                ends = [(mu_to_m(lo, self.tan_ref), mu_to_m(hi, self.tan_ref)),
+                        (a, float(q_hi)), (float(q_lo), b)]
+                best = min(ends, key=lambda e: e[1] - e[0])
+                lo, hi = (m_to_mu(e, self.tan_ref) for e in best)
+                method = "posterior quantiles in m (shortest of equal-tailed, one-sided; MCMC)"
+            out[name] = {"value": med, "median": med, "interval": [lo, hi], "level": level,
+                         "interval_method": method}
         return out
 
     def log_band(self, theta_deg, level: float = LEVEL, seed: int = 0):
@@ -172,7 +184,7 @@ def _run(log_like, box, start, scale, fixed, tau, seed, walkers, max_steps):
     return Posterior(samples, tuple(free), float(np.mean(sampler.acceptance_fraction)),
                      dict(zip(free, map(float, taus))),
                      dict(zip(free, (walkers * kept / t for t in map(float, taus)))),
-                     steps, walkers, burn, seed, _priors(box, tau), tau,
+                     steps, walkers, burn, seed, _priors(box, tau), box, tau,
                      Status.CONVERGED if long_enough else Status.TOLERANCE_NOT_MET, message)
 
 
