@@ -61,8 +61,8 @@ class Posterior(Outcome):
     def values(self) -> dict:
         """The samples in :data:`NAMES` units: Φ (degrees), ℓ, μ (inf at m = 1), s."""
         phi, ln_ell, m, ln_s = self.samples.T
-        below = m < 1.0
-        mu = np.where(below, m / ((1.0 - np.where(below, m, 0.0)) * self.tan_ref), np.inf)
+        with np.errstate(divide="ignore"):
+            mu = m / ((1.0 - m) * self.tan_ref)
         return dict(zip(NAMES, (phi, np.exp(ln_ell), mu, np.exp(ln_s))))
 
     def parameter_intervals(self, level: float = LEVEL) -> dict:
@@ -106,7 +106,7 @@ class Posterior(Outcome):
                                 "autocorr_time": self.autocorr_time, "ess": self.ess,
                                 "n_walkers": self.n_walkers, "n_steps": self.n_steps,
                                 "burn_in": self.burn, "tau_factor_needed": TAU_FACTOR},
-                "priors": self.priors, "sampler": "emcee EnsembleSampler (DE 0.8, DE snooker 0.2 moves)",
+                "priors": self.priors, "sampler": "emcee: DE 0.8, DE snooker 0.2 moves",
                 "seed": self.seed, "status": self.status, "message": self.message}
 
     def summary_lines(self) -> list:
@@ -124,13 +124,9 @@ class Posterior(Outcome):
         return lines + ([] if self.ok else [f"Warning: {self.message}"])
 
 
-def _priors(box, tau):
-    m_text = f"uniform on [{box['m'][0]:.4g}, {box['m'][1]:.4g}] (m = μτ/(1+μτ), τ = {tau:.4g})"
-    return {"phi_deg": f"uniform on [{box['phi_deg'][0]:.4g}, {box['phi_deg'][1]:.6g}] degrees",
-            "ln_ell": f"uniform on [{box['ln_ell'][0]:.4g}, {box['ln_ell'][1]:.4g}]",
-            "m": m_text,
-            "ln_s": f"uniform on [{box['ln_s'][0]:.4g}, {box['ln_s'][1]:.4g}] (s the scatter "
-                    "of ln H)"}
+#: What each coordinate's uniform prior is over, for the stated priors.
+MEANING = {"phi_deg": "degrees", "ln_ell": "ℓ in the unit of H",
+           "m": "m = μτ/(1+μτ)", "ln_s": "s the scatter of ln H"}
 
 
 def _run(log_like, box, start, scale, fixed, tau, seed, walkers, max_steps):
@@ -139,76 +135,70 @@ def _run(log_like, box, start, scale, fixed, tau, seed, walkers, max_steps):
     emcee = require_emcee("the posterior")
     walkers, max_steps = walkers or WALKERS, max_steps or MAX_STEPS
     free = [c for c in COORDS if c not in fixed]
-    lo = np.array([box[c][0] for c in free])
-    hi = np.array([box[c][1] for c in free])
+    lo, hi = (np.array([box[c][k] for c in free]) for k in (0, 1))
     full = np.array([fixed.get(c, 0.0) for c in COORDS])
     idx = [COORDS.index(c) for c in free]
 
     def log_prob(x):
         if np.any(x < lo) or np.any(x > hi):
             return -np.inf
-        y = full.copy()
-        y[idx] = x
-        value = log_like(y)
+        full[idx] = x
+        value = log_like(full)
         return value if math.isfinite(value) else -np.inf
 
     rng = np.random.default_rng(seed)
-    centre = np.array([start[c] for c in free])
-    width = np.array([scale[c] for c in free])
-    p0 = np.clip(centre + width * rng.standard_normal((walkers, len(free))),
-                 lo + 1e-9 * (hi - lo), hi - 1e-9 * (hi - lo))
+    p0 = np.array([start[c] for c in free]) + np.array([scale[c] for c in free]) * \
+        rng.standard_normal((walkers, len(free)))
+    p0 = np.clip(p0, lo + 1e-9 * (hi - lo), hi - 1e-9 * (hi - lo))
     # Differential-evolution moves: τ about a third of the stretch move's on these posteriors.
     moves = [(emcee.moves.DEMove(), 0.8), (emcee.moves.DESnookerMove(), 0.2)]
     sampler = emcee.EnsembleSampler(walkers, len(free), log_prob, moves=moves)
     state = emcee.State(p0, random_state=np.random.RandomState(seed).get_state())
-    steps = 0
     while True:
-        state = sampler.run_mcmc(state, min(ROUND, max_steps - steps), progress=False)
-        steps = sampler.iteration
+        state = sampler.run_mcmc(state, min(ROUND, max_steps - sampler.iteration))
         # Burn-in: the first quarter (walkers start near the optimum); τ from the rest
         # (tol=0: an estimate, never an exception).
-        burn = steps // 4
-        taus = sampler.get_autocorr_time(discard=burn, tol=0)
-        if steps - burn >= TAU_FACTOR * np.max(taus) or steps >= max_steps:
+        steps, burn = sampler.iteration, sampler.iteration // 4
+        taus = np.nan_to_num(sampler.get_autocorr_time(discard=burn, tol=0), nan=steps)
+        if steps - burn >= TAU_FACTOR * taus.max() or steps >= max_steps:
             break
-    taus = np.nan_to_num(taus, nan=float(steps))
-    kept = steps - burn
-    chain = sampler.get_chain(discard=burn, flat=True)
-    samples = np.tile(full, (len(chain), 1))
-    samples[:, idx] = chain
-    long_enough = kept >= TAU_FACTOR * np.max(taus)
-    message = (f"chain of {kept} steps after burn-in, {kept / np.max(taus):.0f} τ"
+    kept, samples = steps - burn, np.tile(full, (walkers * (steps - burn), 1))
+    samples[:, idx] = sampler.get_chain(discard=burn, flat=True)
+    long_enough = kept >= TAU_FACTOR * taus.max()
+    message = (f"chain of {kept} steps after burn-in, {kept / taus.max():.0f} τ"
                + ("" if long_enough else
                   f": shorter than the {TAU_FACTOR} τ needed for reliable intervals at the "
-                  f"{max_steps}-step cap (τ = {np.max(taus):.3g}); read the posterior as rough"))
+                  f"{max_steps}-step cap (τ = {taus.max():.3g}); read the posterior as rough"))
+    priors = {c: f"uniform on [{a:.6g}, {b:.6g}] ({MEANING[c]})" for c, (a, b) in box.items()}
+    priors["m"] += f", τ = {tau:.6g}"
     return Posterior(samples, tuple(free), float(np.mean(sampler.acceptance_fraction)),
-                     dict(zip(free, map(float, taus))),
-                     dict(zip(free, (walkers * kept / t for t in map(float, taus)))),
-                     steps, walkers, burn, seed, _priors(box, tau), box, tau,
+                     dict(zip(free, taus.tolist())),
+                     dict(zip(free, (walkers * kept / taus).tolist())), steps, walkers, burn,
+                     seed, priors, box, tau,
                      Status.CONVERGED if long_enough else Status.TOLERANCE_NOT_MET, message)
 
 
-def _setup(fit, heights, fixed, ell_box=(0.0, math.inf), phi_box=(0.0, 90.0),
-           mu_box=(0.0, math.inf)):
-    """Prior box, start, scales and fixed coordinates from a fit (its report's errors)."""
+def _setup(fit, heights, phi_box, held=()):
+    """Prior box, start, ball widths and held coordinates from a fit and its report."""
     rep, tau = fit.report, fit.tan_ref
     ln_mid = math.log(float(np.median(heights)))
-    m_lo, m_hi = (mu_to_m(mu, tau) for mu in mu_box)
-    box = {"phi_deg": (max(phi_box[0], 0.0), phi_box[1]),
-           "ln_ell": (max(ln_mid - math.log(ELL_SPAN), math.log(max(ell_box[0], 1e-300))),
-                      min(ln_mid + math.log(ELL_SPAN), math.log(ell_box[1]))),
-           "m": (m_lo, m_hi), "ln_s": tuple(map(math.log, SCATTER_BOX))}
+    bounds = getattr(fit, "bounds", {"ell": (0.0, math.inf), "mu": (0.0, math.inf)})
+    with np.errstate(divide="ignore"):
+        ln_ell = np.log(bounds["ell"])
+    box = {"phi_deg": phi_box, "ln_ell": (max(ln_mid - math.log(ELL_SPAN), ln_ell[0]),
+                                          min(ln_mid + math.log(ELL_SPAN), ln_ell[1])),
+           "m": tuple(mu_to_m(mu, tau) for mu in bounds["mu"]),
+           "ln_s": tuple(map(math.log, SCATTER_BOX))}
     m = mu_to_m(fit.mu, tau)
     start = {"phi_deg": rep.coulomb_angle_deg, "ln_ell": math.log(fit.ell),
-             "m": min(max(m, m_lo + 0.02), m_hi - 0.02)}
-    se_phi, se_ell = rep.coulomb_angle_stderr_deg, rep.ell_stderr / rep.ell
-    scale = {"phi_deg": 0.1 * se_phi if se_phi > 0 else 1e-3,
-             "ln_ell": 0.1 * se_ell if se_ell > 0 else 1e-3, "m": 0.01, "ln_s": 0.05}
-    # Nan errors (a separable fit): a small ball still moves off the optimum.
-    scale = {k: v if math.isfinite(v) else 1e-3 for k, v in scale.items()}
-    held = {"phi": "phi_deg", "ell": "ln_ell", "mu": "m"}
-    values = {"phi_deg": start["phi_deg"], "ln_ell": start["ln_ell"], "m": m}
-    return box, start, scale, {held[k]: values[held[k]] for k in fixed}
+             "m": min(max(m, box["m"][0] + 0.02), box["m"][1] - 0.02)}
+    se = {"phi_deg": rep.coulomb_angle_stderr_deg, "ln_ell": rep.ell_stderr / rep.ell}
+    # A ball a tenth of the errors (1e-3 without them: separable outcomes); m, ln s fixed.
+    scale = {c: 0.1 * v if math.isfinite(v) and v > 0 else 1e-3 for c, v in se.items()}
+    scale.update(m=0.01, ln_s=0.05)
+    names = {"phi": "phi_deg", "ell": "ln_ell", "mu": "m"}
+    fixed = {names[k]: dict(start, m=m)[names[k]] for k in held}
+    return box, start, scale, fixed
 
 
 def sample_table(fit, hstop, *, seed: int = 1, walkers: int | None = None,
@@ -218,17 +208,14 @@ def sample_table(fit, hstop, *, seed: int = 1, walkers: int | None = None,
     Likelihood: ln H_data ~ N(ln H_stop(θ; Φ, ℓ, μ), (s/w)²), ``w`` the fit's weights (H/σ
     with σ, then s scales the given errors; else ones). ``hstop``: the data, shape (n,).
     """
-    log_data = np.log(np.asarray(hstop, dtype=float))
-    w, tau, theta = fit.weights, fit.tan_ref, fit.theta_rad
-    box, start, scale, fixed = _setup(fit, hstop, fit.report.fixed or {},
-                                      fit.bounds["ell"], fit.bounds["phi"], fit.bounds["mu"])
-    start["ln_s"] = math.log(min(max(fit.rms if not fit.weighted else 1.0, 2e-4), 5.0))
+    log_data, w, tau, theta = np.log(hstop), fit.weights, fit.tan_ref, fit.theta_rad
+    box, start, scale, fixed = _setup(fit, hstop, fit.bounds["phi"], fit.report.fixed or ())
+    start["ln_s"] = math.log(min(max(1.0 if fit.weighted else fit.rms, 2e-3), 5.0))
     log_w = float(np.sum(np.log(w)))
 
     def log_like(y):
-        s = math.exp(y[3])
         r = log_hstop_model(theta, math.radians(y[0]), math.exp(y[1]), m_to_mu(y[2], tau))
-        r = w * (r - log_data) / s
+        r = w * (r - log_data) / math.exp(y[3])
         return log_w - r.size * y[3] - 0.5 * float(r @ r)
 
     return _run(log_like, box, start, scale, fixed, tau, seed, walkers, max_steps)
@@ -238,12 +225,10 @@ def sample_outcomes(fit, theta_deg, H, flows, *, seed: int = 1, walkers: int | N
                     max_steps: int | None = None) -> Posterior:
     """The posterior of (Φ, ln ℓ, m, ln s) for flow/arrest outcomes (the probit likelihood,
     s its scatter), from their :class:`OutcomesFit`."""
-    theta = np.radians(np.asarray(theta_deg, dtype=float))
-    log_H = np.log(np.asarray(H, dtype=float))
-    sign = np.where(np.asarray(flows, dtype=bool), 1.0, -1.0)
-    theta_min = float(np.degrees(np.min(theta[sign > 0])))
-    box, start, scale, fixed = _setup(fit, H, fit.report.fixed or {},
-                                      phi_box=(0.5, theta_min))
+    theta, log_H = np.radians(theta_deg), np.log(H)
+    sign = np.where(flows, 1.0, -1.0)
+    box, start, scale, fixed = _setup(fit, H, (0.5, float(np.degrees(theta[sign > 0].min()))),
+                                      fit.report.fixed or ())
     start["ln_s"] = math.log(min(max(fit.scatter, 2e-3), 5.0))
 
     def log_like(y):
