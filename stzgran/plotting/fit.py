@@ -103,28 +103,20 @@ def corner_figure(samples, labels, *, title, caption):
     # Panels span the central 99.8 %: a few far draws would squash the rest.
     spans = np.quantile(samples, [0.001, 0.999], axis=0).T
     fig, axes = agg_pyplot().subplots(k, k, figsize=(2.2 * k + 0.6, 2.2 * k + 1.4),
-                                      squeeze=False)
-    for i in range(k):
-        for j in range(k):
-            ax = axes[i, j]
-            if j > i:
-                ax.set_axis_off()
-                continue
-            if i == j:
-                ax.hist(samples[:, i], bins=40, range=spans[i], color="C0", histtype="stepfilled", alpha=0.6)
-                ax.set_yticks([])
-            else:
-                ax.hist2d(samples[:, j], samples[:, i], bins=40, range=[spans[j], spans[i]],
-                          cmap="Blues")
-            if i < k - 1:
-                ax.set_xticklabels([])
-            else:
-                ax.set_xlabel(labels[j], fontsize=8)
-            if j == 0 and i > 0:
-                ax.set_ylabel(labels[i], fontsize=8)
-            elif i != j:
-                ax.set_yticklabels([])
-            ax.tick_params(labelsize=7)
+                                      squeeze=False, sharex="col")
+    for (i, j), ax in np.ndenumerate(axes):
+        if j > i:
+            ax.set_axis_off()
+        elif i == j:
+            ax.hist(samples[:, i], bins=40, range=spans[i], color="C0", alpha=0.6)
+            ax.set_yticks([])
+        else:
+            ax.hist2d(samples[:, j], samples[:, i], bins=40, range=[spans[j], spans[i]],
+                      cmap="Blues")
+            ax.set_ylabel(labels[i] if j == 0 else "", fontsize=8)
+            ax.tick_params(labelleft=j == 0)
+        ax.set_xlabel(labels[j] if i == k - 1 else "", fontsize=8)
+        ax.tick_params(labelsize=7, labelbottom=i == k - 1)
     fig.suptitle(title, fontsize=10)
     fig.subplots_adjust(left=0.12, right=0.97, top=0.93, bottom=0.26, wspace=0.08, hspace=0.08)
     fig.text(0.02, 0.17, caption, ha="left", va="top", fontsize=7)

@@ -321,21 +321,26 @@ def with_intervals(blocks: dict, fit) -> dict:
     return blocks
 
 
+def interval_text(fit, name, unit="", digits=5) -> str:
+    """``value unit [lo, hi]`` of a fitted parameter ("(fixed)" if held), ∞ spelt out."""
+    v = fit.parameter_intervals()[name]
+
+    def fmt(x):
+        return "∞" if math.isinf(x) else f"{x:.{digits}g}"
+
+    if v["interval_method"] == "fixed":
+        return f"{fmt(v['value'])}{unit} (fixed)"
+    return f"{fmt(v['value'])}{unit} [{fmt(v['interval'][0])}, {fmt(v['interval'][1])}]"
+
+
 def identifiable_label(stz) -> str:
-    """The STZ fit's legend entry: Φ, ℓ with errors and μ (or its limit)."""
+    """The STZ fit's legend entry: Φ, ℓ and μ with their 95 % intervals (and μ's limit)."""
     from stzgran.fitting import LIMIT_NAMES
 
-    rep = stz.report
-    lo, hi = ("∞" if math.isinf(x) else f"{x:.3g}" for x in rep.mu_interval)
-    if rep.fixed and "mu" in rep.fixed:
-        mu = f"μ = {'∞' if math.isinf(rep.mu_value) else f'{rep.mu_value:.4g}'} (fixed)"
-    elif rep.limit:
-        bound = f"μ ≤ {hi}" if rep.limit == "mu->0" else f"μ ≥ {lo}"
-        mu = f"{LIMIT_NAMES[rep.limit]} limit ({bound})"
-    else:
-        mu = f"μ = {rep.mu:.3g} [{lo}, {hi}]"
-    return (f"STZ fit: Φ = {rep.coulomb_angle_deg:.4g} ± {rep.coulomb_angle_stderr_deg:.2g}°, "
-            f"ℓ = {rep.ell:.4g} ± {rep.ell_stderr:.2g}, {mu}")
+    limit = f" ({LIMIT_NAMES[stz.report.limit]} limit)" if stz.report.limit else ""
+    return (f"STZ fit: Φ = {interval_text(stz, 'coulomb_angle_deg', '°', 4)}, "
+            f"ℓ = {interval_text(stz, 'ell', '', 3)}, μ = {interval_text(stz, 'mu', '', 3)}"
+            + limit)
 
 
 def fit_study_figure(study: FitStudy):
@@ -422,9 +427,6 @@ def fit_summary_lines(study: FitStudy) -> list:
     """The summary of one H_stop table fit, in print order."""
     stz, results = study.stz, study.results
     rep = stz.report
-    fixed = rep.fixed or {}
-    phi = "(fixed)" if "phi" in fixed else f"± {rep.coulomb_angle_stderr_deg:.2g}°"
-    ell = "(fixed)" if "ell" in fixed else f"± {rep.ell_stderr:.3g}"
     flags = "".join(f"  [{'Φ' if k == 'phi' else 'ℓ'} at its {side} bound]"
                     for k, side in (rep.at_bound or {}).items())
     gamma, mu = rep.gamma, rep.mu_value
@@ -443,7 +445,9 @@ def fit_summary_lines(study: FitStudy) -> list:
     pairs = [f"{names[a]}–{names[b]} {corr[i, j]:+.3f}"
              for i, a in enumerate(cov) for j, b in enumerate(cov) if j > i]
     lines = [f"data: {_data_text(study.table)}",
-             f"STZ fit: Φ = {rep.coulomb_angle_deg:.5g}° {phi}, ℓ = {rep.ell:.5g} {ell}{flags}",
+             f"STZ fit: Φ = {interval_text(stz, 'coulomb_angle_deg', '°')}, ℓ = "
+             f"{interval_text(stz, 'ell')}{flags} (95 % intervals: "
+             f"{stz.parameter_intervals()['ell']['interval_method']})",
              f"  {rep.statement()}", f"  γ, μ, ℓ: {', '.join(parts)}", misfit,
              f"  correlations: {', '.join(pairs) if pairs else 'one coordinate'}; "
              f"condition number {stz.condition_number:.3g} over "
