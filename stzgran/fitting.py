@@ -228,27 +228,12 @@ class _Profile:
             delta = delta(c_best)
         level = c_best + max(delta, tie)
 
-        def bisect(inside, outside):
-            # brentq needs a finite sign change; the cost is infinite at ``outside``.
-            while outside - inside >= INTERVAL_M_TOL:
-                mid = 0.5 * (inside + outside)
-                if self.cost(mid) <= level:
-                    inside = mid
-                else:
-                    outside = mid
-            return 0.5 * (inside + outside)
-
         def end(direction):
             inside = m_best
             for m in (grid[grid > m_best] if direction > 0 else grid[grid < m_best][::-1]):
-                c = self.cost(float(m))
-                if c > level:
-                    if not math.isfinite(c):
-                        return bisect(inside, float(m))
-                    if self.cost(inside) > level:
-                        return inside
-                    return float(brentq(lambda x: self.cost(x) - level, inside, float(m),
-                                        xtol=INTERVAL_M_TOL))
+                if self.cost(float(m)) > level:
+                    return _crossing(lambda x: self.cost(x) - level, inside, float(m),
+                                     INTERVAL_M_TOL)
                 inside = float(m)
             return hi if direction > 0 else lo
 
@@ -505,12 +490,12 @@ class IdentifiableFit(_ThresholdFit):
         law = fit_law("empirical_law", theta, data, self.weights if self.weighted else None)
         ratio = self.cost / max(float(np.sum((law.residuals * self.weights) ** 2)), 1e-300)
         f_crit = float(fdtri(self.dof, law.dof, 1.0 - MISFIT_P)) if law.dof > 0 else math.inf
-        why = [f"{runs} runs of residual signs in {n} points (runs test p = {p_runs:.2g})"
-               if p_runs < MISFIT_P else None,
-               f"χ²/dof = {self.cost / self.dof:.3g} (p = {self.chi2_pvalue:.2g})"
-               if self.weighted and self.chi2_pvalue < MISFIT_P else None,
-               f"the rational law leaves an RSS {ratio:.3g}× smaller" if ratio > f_crit else None]
-        why = [w for w in why if w]
+        why = [text for text, bad in (
+            (f"{runs} runs of residual signs in {n} points (runs test p = {p_runs:.2g})",
+             p_runs < MISFIT_P),
+            (f"χ²/dof = {self.cost / self.dof:.3g} (p = {self.chi2_pvalue:.2g})",
+             self.weighted and self.chi2_pvalue < MISFIT_P),
+            (f"the rational law leaves an RSS {ratio:.3g}× smaller", ratio > f_crit)) if bad]
         if not why:
             return None
         theta2 = law.parameters["theta2_deg"]
@@ -1265,53 +1250,35 @@ def _minimise(lik, x0, bounds, m=None):
                     options={"ftol": 1e-13, "maxiter": 2000})
 
 
-#: Grid of the range of separable outcomes: Φ points, then bisection steps of its ends.
-CONSISTENT_PHI_POINTS, CONSISTENT_BISECTIONS = 201, 40
+#: Φ points of the grid of the range of separable outcomes.
+CONSISTENT_PHI_POINTS = 201
 
 
-def consistent_ranges(lik, phi_best, ln_ell_best, bounds, m_free, m_best):
+def consistent_ranges(lik, phi_best, ln_ell_best, bounds, mu_fixed, m_best):
     """Φ, ln ℓ and m over which some (Φ, ℓ, m) classifies every outcome right: ln ℓ must lie
-    in (max over stops, min over flows) of ln H − ln H_stop(θ; Φ, 1, m). Φ's ends by bisection,
-    ln ℓ's and m's the envelope over a (Φ, m) grid. Returns (ends, methods) as a finder."""
-    stops, flows = lik.sign < 0, lik.sign > 0
-    m_grid = np.linspace(0.0, 1.0, PROFILE_POINTS) if m_free else np.array([m_best])
+    in (max over stops, min over flows) of ln H − ln H_stop(θ; Φ, 1, m). Φ's ends by Brent's
+    method, ln ℓ's and m's the envelope over a (Φ, m) grid. Returns (ends, methods)."""
+    m_grid = np.linspace(0.0, 1.0, PROFILE_POINTS) if mu_fixed is None else np.array([m_best])
 
-    def gaps(phi):
-        """(gap, ln ℓ lo, ln ℓ hi) at each m of the grid."""
-        rows = []
-        for m in m_grid:
-            d = lik.log_H - log_hstop_model(lik.theta, phi, 1.0, m_to_mu(m, lik.tau))
-            lo, hi = float(np.max(d[stops])), float(np.min(d[flows]))
-            rows.append((hi - lo, lo, hi))
-        return np.array(rows)
+    def gaps(phi):  # (gap, ln ℓ lo, ln ℓ hi), each at every m of the grid
+        d = np.array([lik.log_H - log_hstop_model(lik.theta, phi, 1.0, m_to_mu(m, lik.tau))
+                      for m in m_grid])
+        lo, hi = d[:, lik.sign < 0].max(axis=1), d[:, lik.sign > 0].min(axis=1)
+        return hi - lo, lo, hi
 
-    def feasible(phi):
-        return bool(np.max(gaps(phi)[:, 0]) > 0)
+    def f(phi):  # ≤ 0 where some m separates the outcomes
+        return -float(np.max(gaps(phi)[0]))
 
     grid = np.union1d(np.linspace(*bounds[0], CONSISTENT_PHI_POINTS), [phi_best])
-    ok = np.array([feasible(p) for p in grid])
-    ok[grid == phi_best] = True
-    lo_i, hi_i = np.flatnonzero(ok)[[0, -1]]
-    ends = []
-    for inside, outside in ((lo_i, lo_i - 1), (hi_i, hi_i + 1)):
-        a = float(grid[inside])
-        if 0 <= outside < grid.size:
-            b = float(grid[outside])
-            for _ in range(CONSISTENT_BISECTIONS):
-                mid = 0.5 * (a + b)
-                a, b = (mid, b) if feasible(mid) else (a, mid)
-        ends.append(a)
-    ell, ms = [], []
-    for phi in np.linspace(ends[0], ends[1], CONSISTENT_PHI_POINTS):
-        g = gaps(phi)
-        good = g[:, 0] > 0
-        ell += [*g[good, 1], *g[good, 2]]
-        ms += list(m_grid[good])
+    ok = np.flatnonzero([f(p) < 0 or p == phi_best for p in grid])
+    ends = [_crossing(f, grid[i], grid[j], 1e-12) if 0 <= j < grid.size else grid[i]
+            for i, j in ((ok[0], ok[0] - 1), (ok[-1], ok[-1] + 1))]
+    rows = [gaps(p) for p in np.linspace(*ends, CONSISTENT_PHI_POINTS)]
+    ell = np.concatenate([np.r_[lo[g > 0], hi[g > 0]] for g, lo, hi in rows] + [[ln_ell_best]])
+    ms = np.concatenate([m_grid[g > 0] for g, _, _ in rows] + [[m_best]])
     method = "range consistent with every outcome (separable: the likelihood is flat there)"
-    (a, b), ell = bounds[1], ell or [ln_ell_best]  # within the fit's bounds of ln ℓ
-    return ({"phi": tuple(ends), "ln_ell": (max(min(ell), a), min(max(ell), b)),
-             "m": (min(ms), max(ms)) if ms else (m_best, m_best)}, dict.fromkeys(
-                 ("phi", "ln_ell", "m"), method))
+    return ({"phi": tuple(ends), "ln_ell": tuple(np.clip([ell.min(), ell.max()], *bounds[1])),
+             "m": (ms.min(), ms.max())}, dict.fromkeys(("phi", "ln_ell", "m"), method))
 
 
 def fit_outcomes(theta_deg, H, flows, mu_fixed: float | None = None) -> OutcomesFit:
@@ -1369,46 +1336,15 @@ def fit_outcomes(theta_deg, H, flows, mu_fixed: float | None = None) -> Outcomes
         cov = np.full_like(hess, np.nan)
     sd = np.sqrt(np.diag(cov))
     phi, ell, s = x[0], math.exp(x[1]), math.exp(x[2])
-    x_all, b_all = np.array([*best.x, m]), bounds + [(0.0, 1.0) if mu_fixed is None else (m, m)]
-
-    def finder(fit, level):
-        # The profile of −2 ln L in Φ and ln ℓ, the scatter and m refitted (SLSQP).
-        ends = {"m": prof.interval_m if level == LEVEL else
-                engine.run(mu_fixed, tau, float(chdtri(1, 1.0 - level))).interval_m}
-        for k, c in enumerate(("phi", "ln_ell")):
-            rest = [j for j in range(4) if j != k and b_all[j][0] < b_all[j][1]]
-
-            def cost_at(v, warm, k=k, rest=rest):
-                def f(y):
-                    z = warm.copy()
-                    z[rest], z[k] = y, v
-                    value, grad = lik(z)
-                    return value, grad[rest]
-
-                sol = minimize(f, warm[rest], jac=True, method="SLSQP", options={"ftol": 1e-13},
-                               bounds=[b_all[j] for j in rest])
-                z = warm.copy()
-                z[rest], z[k] = sol.x, v
-                return 2.0 * float(sol.fun), z
-
-            step = sd[k] if math.isfinite(sd[k]) and sd[k] > 0 else (1e-3, 0.02)[k]
-            ends[c] = profile_ends(cost_at, x_all[k], step, b_all[k],
-                                   2.0 * float(best.fun) + float(chdtri(1, 1.0 - level)), x_all)
-        return ends, {"phi": "profile likelihood", "ln_ell": "profile likelihood (in ln ell)",
-                      "m": "profile likelihood"}
-
     predicted = lik.log_H > log_hstop_model(lik.theta, phi, ell, mu)
     separable = bool(np.all(predicted == flows))
-    if separable:
-        # The likelihood is flat wherever every outcome is classified right: that range.
-        ranges = consistent_ranges(lik, phi, x[1], b_all, mu_fixed is None, m)
-        finder = lambda fit, level: ranges  # noqa: E731 (the same at every level)
     intervals = {}
-    if separable or not np.all(np.isfinite(sd[:2])):
-        # No usable Hessian: the interval's half-width in standard errors.
-        intervals[LEVEL] = finder(None, LEVEL)
-        sd[:2] = [(hi - lo) / (2.0 * Z_975) for lo, hi in
-                  (intervals[LEVEL][0][c] for c in ("phi", "ln_ell"))]
+    if separable:
+        # The likelihood is flat where every outcome is classified right: that range, at any
+        # level, and its half-width in standard errors.
+        ranges = consistent_ranges(lik, phi, x[1], bounds, mu_fixed, m)
+        intervals = {LEVEL: ranges}
+        sd[:2] = [(b - a) / (2.0 * Z_975) for a, b in (ranges[0][c] for c in ("phi", "ln_ell"))]
     report = IdentifiableReport.build(phi, ell, sd, mu, prof, tau,
                                       {} if mu_fixed is None else {"mu": mu_fixed})
     keep = [0, 1, 3][:2 + interior]
@@ -1417,7 +1353,8 @@ def fit_outcomes(theta_deg, H, flows, mu_fixed: float | None = None) -> Outcomes
                        cov[np.ix_(keep, keep)], COORDINATES[:2 + interior],
                        Status.CONVERGED if best.success else Status.NOT_CONVERGED,
                        str(best.message), s, s * float(sd[2]), float(best.fun), predicted,
-                       predicted == flows, intervals, finder)
+                       predicted == flows, intervals,
+                       (lambda fit, level: ranges) if separable else wald_intervals)
 
 
 # Velocities: u = c u₁, u₁ the velocity at E0 = α = 1, c = E0^{3/2}/√α (docs/fit.md).
@@ -1452,11 +1389,6 @@ class VelocityFit(Outcome):
     status: Status
     message: str
     kind: str = "surface"
-
-    @property
-    def u_model_unit(self) -> np.ndarray:
-        """The model's velocity of the table's kind at c = 1: u₁ (surface) or ū₁ (mean)."""
-        return self.u_unit if self.kind == "surface" else self.ubar_unit
 
     def parameter_intervals(self, level=LEVEL) -> dict:
         """``velocity_scale`` and ``flow_rule_beta``: name → {"value", "interval", "level",

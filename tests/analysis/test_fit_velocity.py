@@ -196,5 +196,6 @@ def test_depth_averaged_velocities_give_back_the_scale():
     lo, hi = fit.parameter_intervals()["velocity_scale"]["interval"]
     assert lo <= 4.0 <= hi
     # Surface velocities read as means would be ~1.7× off: the kinds differ.
-    surface = fit_velocity_scale(theta, H, fit.scale * fit.u_unit, STZParameters(), kind="mean")
+    surface = fit_velocity_scale(theta, H, fit.scale * fit.u_unit, STZParameters(),
+                                 kind="mean")
     assert 1.5 < surface.scale / 4.0 < 2.0
