@@ -1070,9 +1070,10 @@ def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
         with np.errstate(divide="ignore"):
             base = chi2 if weighted else n * math.log(rss / n) if rss > 0 else -math.inf
         rms = float(np.sqrt(np.mean(r * r)))
+        rounded = may_note and n > p and rms <= ROUNDING_FACTOR * rounding
         note = (f"fits the table to its rounding (RMS {rms:.2g} ≤ {ROUNDING_FACTOR:g} × "
                 f"the rounding level {rounding:.2g}): the table was most likely sampled "
-                "from this law") if may_note and n > p and rms <= ROUNDING_FACTOR * rounding else None
+                "from this law") if rounded else None
         entries.append(ComparisonEntry(
             key, name, p, rms, base + 2 * p, base + p * math.log(n),
             float(np.sqrt(np.mean(loo * loo))), int(np.sum(~np.isfinite(loo))),

@@ -415,3 +415,56 @@ def test_bundled_table_is_flagged_for_the_finite_theta2_it_was_sampled_with():
     t = load_hstop_table(None, "theta_deg", "hstop_d")
     (line,) = fit_identifiable(t.theta_deg, t.hstop).warnings
     assert "θ2 = 32.76°" in line
+
+
+# ----------------------------------------------------------------------------- degenerate tables
+
+
+def test_one_angle_is_refused_saying_how_many_distinct_angles_are_needed():
+    with pytest.raises(InputError, match="1 distinct angle.*at least 3 distinct angles"):
+        fit_identifiable([24.0] * 6, [3.0, 3.1, 2.9, 3.0, 3.2, 2.8])
+    with pytest.raises(InputError, match="at least 2 distinct angles"):
+        fit_identifiable([24.0] * 3, [3.0, 3.1, 2.9], fixed={"mu": 0.0})
+
+
+def test_no_law_is_named_the_source_unless_it_alone_fits_to_rounding():
+    # Three points: every three-parameter law interpolates them, none is "the source".
+    theta, h = np.array([22.0, 25.0, 28.0]), np.array([12.345, 4.012, 2.071])
+    entries, _ = compare_models(theta, h, fit_identifiable(theta, h))
+    assert all(e.note is None for e in entries)
+
+
+@pytest.mark.parametrize("d", [0.0, -1.0, math.nan, True])
+def test_bead_diameter_must_be_a_finite_positive_number(d):
+    theta, h = table(21.0, 1.3, 1.0)
+    with pytest.raises(InputError, match="bead diameter"):
+        compare_models(theta, h, fit_identifiable(theta, h), d=d)
+
+
+def test_no_numpy_warning_escapes_on_a_dem_like_table():
+    import warnings
+
+    theta, h = weinhart_like_table(5)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for sigma in (None, 0.03 * h):
+            fit = fit_identifiable(theta, h, sigma=sigma)
+            compare_models(theta, h, fit, weights=None if sigma is None else h / sigma, d=1.0)
+            fit.parameter_intervals()
+            fit.band(np.linspace(5.0, 60.0, 12))
+
+
+def test_phi_and_ell_interval_ends_sit_at_the_likelihood_ratio_threshold():
+    """Each end, refitted with that parameter fixed (an independent global fit), gives
+    RSS/RSS_min − 1 = F(1, dof)/dof; ℓ's interval is asymmetric, as ln ℓ's profile is."""
+    theta, h = table(25.0, 0.7, 3.0)
+    noisy = h * np.exp(0.03 * np.random.default_rng(7).standard_normal(h.size))
+    fit = fit_identifiable(theta, noisy)
+    iv = fit.parameter_intervals()
+    f95 = stats.f.ppf(0.95, 1, fit.dof) / fit.dof
+    for name, key in (("coulomb_angle_deg", "phi"), ("ell", "ell")):
+        for end in iv[name]["interval"]:
+            at = fit_identifiable(theta, noisy, fixed={key: end})
+            assert at.cost / fit.cost - 1 == pytest.approx(f95, rel=1e-2), (name, end)
+    lo, hi = iv["ell"]["interval"]
+    assert abs(math.log(hi / fit.ell) / math.log(fit.ell / lo) - 1) > 0.05
