@@ -493,8 +493,9 @@ def outcomes_summary_lines(fit, res) -> list:
     lines = [f"outcomes: {Path(o['file']).name}, {o['n_outcomes']} runs "
              f"({o['n_flows']} flows, {o['n_stops']} stops); probit on "
              "ln H − ln H_stop(θ)",
-             f"  Φ = {rep.coulomb_angle_deg:.5g}° ± {rep.coulomb_angle_stderr_deg:.2g}°, "
-             f"ℓ = {rep.ell:.5g} ± {rep.ell_stderr:.2g}; {rep.statement()}",
+             f"  Φ = {interval_text(fit, 'coulomb_angle_deg', '°')}, ℓ = "
+             f"{interval_text(fit, 'ell')} (95 %: "
+             f"{fit.parameter_intervals()['ell']['interval_method']}); {rep.statement()}",
              f"  scatter s = {fit.scatter:.4g} ± {fit.scatter_stderr:.2g} in ln H"
              + ("  [at its lower bound: the outcomes are separable]" if fit.separable
                 else "")]
