@@ -603,8 +603,9 @@ def velocity_after(vtable, params, results, source, kind="surface", limit=None):
                          "velocities are not finite; hold μ with --fix mu=VALUE (finite)")
     fit = fit_velocity_scale(vtable.theta_deg, vtable.H, vtable.u, params,
                              where=f"velocity file {vtable.source!r}", kind=kind)
+    u1 = fit.u_unit if kind == "surface" else fit.ubar_unit
     frame = pd.DataFrame({"theta_deg": fit.theta_deg, "H": fit.H, "u_data": fit.u,
-                          "u_model": fit.scale * fit.u_model_unit, "residual": fit.residuals,
+                          "u_model": fit.scale * u1, "residual": fit.residuals,
                           "hstop_model": fit.hstop, "ubar_model": fit.scale * fit.ubar_unit})
     vres = {**with_intervals(fit.to_dict(), fit), "file": vtable.source,
             "columns": dict(vtable.columns), "parameter_source": source}
