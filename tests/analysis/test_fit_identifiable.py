@@ -468,3 +468,22 @@ def test_phi_and_ell_interval_ends_sit_at_the_likelihood_ratio_threshold():
             assert at.cost / fit.cost - 1 == pytest.approx(f95, rel=1e-2), (name, end)
     lo, hi = iv["ell"]["interval"]
     assert abs(math.log(hi / fit.ell) / math.log(fit.ell / lo) - 1) > 0.05
+
+
+@pytest.mark.slow
+def test_profile_intervals_cover_at_the_mu_to_0_limit():
+    """200 noisy copies (3 %) of a μ → 0 table: the 95 % profile intervals of Φ, ℓ and μ hold
+    the truth at 95 % within 3 binomial standard errors (benchmarks/fit_coverage.py: more)."""
+    theta, h = table(21.0, 1.3, 0.0)
+    rng = np.random.default_rng(4)
+    hits, trials = np.zeros(3), 200
+    for _ in range(trials):
+        fit = fit_identifiable(theta, h * np.exp(0.03 * rng.standard_normal(h.size)))
+        iv = fit.parameter_intervals()
+        lo, hi = iv["coulomb_angle_deg"]["interval"]
+        hits[0] += lo <= 21.0 <= hi
+        lo, hi = iv["ell"]["interval"]
+        hits[1] += lo <= 1.3 <= hi
+        hits[2] += iv["mu"]["interval"][0] == 0.0
+    sd = math.sqrt(0.95 * 0.05 / trials)
+    assert np.all(np.abs(hits / trials - 0.95) < 3 * sd), hits / trials
