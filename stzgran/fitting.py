@@ -9,6 +9,7 @@ m = μτ/(1 + μτ) ∈ [0, 1], τ = tan θ_min. Method: docs/fit.md.
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -1053,7 +1054,7 @@ def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
     -------
     list of ComparisonEntry, dict of key → LawFit (None when too few points)
     """
-    if d is not None and not (isinstance(d, (int, float)) and not isinstance(d, bool)
+    if d is not None and not (isinstance(d, numbers.Real) and not isinstance(d, bool)
                               and math.isfinite(d) and d > 0):
         raise InputError(f"d = {d!r}: the bead diameter must be a finite positive number")
     theta = np.asarray(theta_deg, dtype=float)
