@@ -143,8 +143,6 @@ def fit(table=None, hstop=None, sigma=None, *, params=None, theta_col: str | Non
                                                                      & (sigma > 0)):
                 raise InputError(f"sigma needs {hstop_table.hstop.size} finite positive "
                                  "values, one per H_stop")
-        if d is not None and (isinstance(d, bool) or not isinstance(d, (int, float))):
-            raise InputError(f"d must be a positive float, got {d!r}")
         return run_fit_study(hstop_table, _params(params), fixed=fixed, start=start,
                              bounds=bounds, sigma=sigma, d=d, posterior=posterior, seed=seed)
     except InputError as exc:

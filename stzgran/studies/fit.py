@@ -233,8 +233,6 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
     if both:
         raise InputError(f"--fix {both[0]} with --bounds {both[0]}: a fixed parameter has no "
                          "bounds; drop one")
-    if d is not None and (isinstance(d, bool) or not (math.isfinite(d) and d > 0)):
-        raise InputError(f"--d={d!r}: the bead diameter must be a finite positive number")
     theta, data = table.theta_deg, table.hstop
     stz = fitting.fit_identifiable(theta, data, sigma=sigma, fixed=fixed, start=start,
                                    bounds=bounds)
