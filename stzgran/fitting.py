@@ -9,17 +9,20 @@ m = μτ/(1 + μτ) ∈ [0, 1], τ = tan θ_min. Method: docs/fit.md.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+import numbers
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy.optimize import brentq, least_squares, minimize, minimize_scalar
-from scipy.special import chdtri, fdtri, gammaincc, log_ndtr, ndtri, stdtrit
+from scipy.special import chdtri, fdtri, gammaincc, log_ndtr, ndtr, ndtri, stdtrit
 
 from stzgran import model
 from stzgran.status import InputError, Outcome, SolverError, Status
 
 #: Confidence level of every interval and band of the fits.
 LEVEL = 0.95
+#: Significance of the misfit test (runs test, χ², the rational law's RSS ratio).
+MISFIT_P = 0.01
 CHI2_1_95 = float(chdtri(1, 1.0 - LEVEL))
 Z_975 = float(ndtri(0.5 + 0.5 * LEVEL))
 #: Names --fix, --start and --bounds accept: Φ in degrees, ℓ, μ (0 and inf allowed).
@@ -32,6 +35,8 @@ MAX_NFEV = 500
 LIMIT_NAMES = {"mu->0": "μ → 0", "mu->inf": "μ → ∞"}
 LIMIT_LAWS = {"mu->0": "A = (tan θ/tan Φ)²", "mu->inf": "A = tan θ/tan Φ"}
 PROFILE_POINTS = 21
+#: Outward steps of a profile-likelihood interval end before it is called unbounded.
+PROFILE_STEPS = 30
 INTERVAL_M_TOL = 1e-5
 #: Usable range of ℓ (data units) for --fix, --start and finite bounds.
 ELL_RANGE = (1e-30, 1e30)
@@ -147,7 +152,10 @@ def log_hstop_model(theta_rad, coulomb_angle_rad, ell, mu, *, jacobian=False, ta
     else:
         # (1 + μτ)²/(τμ) written so that it cannot overflow for huge μ.
         factor = (1.0 / mu + tan_ref) * (1.0 + mu * tan_ref) / tan_ref
-        dlna_dm = (_km1(mu * t) - _km1(u)) * factor
+        with np.errstate(over="ignore", invalid="ignore"):
+            dlna_dm = (_km1(mu * t) - _km1(u)) * factor
+        # 0·inf at huge μ, where A no longer depends on m.
+        dlna_dm = np.where(np.isnan(dlna_dm), 0.0, dlna_dm)
     jac = np.column_stack([dlnh_dlna * dlna_dphi, np.ones_like(t), dlnh_dlna * dlna_dm])
     jac[~flows] = np.nan
     return log_h, jac
@@ -221,27 +229,12 @@ class _Profile:
             delta = delta(c_best)
         level = c_best + max(delta, tie)
 
-        def bisect(inside, outside):
-            # brentq needs a finite sign change; the cost is infinite at ``outside``.
-            while outside - inside >= INTERVAL_M_TOL:
-                mid = 0.5 * (inside + outside)
-                if self.cost(mid) <= level:
-                    inside = mid
-                else:
-                    outside = mid
-            return 0.5 * (inside + outside)
-
         def end(direction):
             inside = m_best
             for m in (grid[grid > m_best] if direction > 0 else grid[grid < m_best][::-1]):
-                c = self.cost(float(m))
-                if c > level:
-                    if not math.isfinite(c):
-                        return bisect(inside, float(m))
-                    if self.cost(inside) > level:
-                        return inside
-                    return float(brentq(lambda x: self.cost(x) - level, inside, float(m),
-                                        xtol=INTERVAL_M_TOL))
+                if self.cost(float(m)) > level:
+                    return _crossing(lambda x: self.cost(x) - level, inside, float(m),
+                                     INTERVAL_M_TOL)
                 inside = float(m)
             return hi if direction > 0 else lo
 
@@ -249,6 +242,42 @@ class _Profile:
         interval = ((min(end(-1), m_best), max(end(+1), m_best)) if math.isfinite(delta)
                     else (lo, hi))
         return MuProfile(m_best, interval, grid, costs, limit)
+
+
+def _crossing(f, inside, outside, xtol):
+    """The root of f (≤ 0 at ``inside``, > 0 or inf at ``outside``) to ``xtol``."""
+    if f(inside) > 0:  # the warm start found no better inside: the end is here
+        return inside
+    f_out = f(outside)
+    while not math.isfinite(f_out) and abs(outside - inside) > xtol:
+        mid = 0.5 * (inside + outside)
+        f_mid = f(mid)
+        inside, outside, f_out = (mid, outside, f_out) if f_mid <= 0 else (inside, mid, f_mid)
+    if not math.isfinite(f_out):
+        return 0.5 * (inside + outside)
+    return float(brentq(f, inside, outside, xtol=xtol))
+
+
+def profile_ends(cost_at, best, step, bounds, level, warm):
+    """Ends of {x : cost_at(x, warm)[0] ≤ level} about ``best``, the profile likelihood's
+    interval: steps of step·k²/2 outward, then Brent's method; where the profile stays below
+    ``level`` up to a bound, that bound is the end. ``cost_at`` → (cost, warm start)."""
+    ends = []
+    for direction, bound in ((-1.0, bounds[0]), (1.0, bounds[1])):
+        inside, w_in, end = best, warm, bound
+        for k in range(1, PROFILE_STEPS + 1):
+            x = best + direction * step * k * k / 2.0
+            x = bound if direction * (x - bound) >= 0 else x
+            c, w = cost_at(x, w_in)
+            if c > level:
+                end = _crossing(lambda t, w0=w_in: cost_at(t, w0)[0] - level, inside, x,
+                                1e-3 * step)
+                break
+            inside, w_in = x, w
+            if x == bound:
+                break
+        ends.append(end)
+    return tuple(ends)
 
 
 @dataclass(frozen=True)
@@ -321,6 +350,16 @@ class IdentifiableReport:
         }
 
 
+def wald_intervals(fit, level):
+    """Linearised ends in (Φ, ln ℓ) ± z·SE and μ's profile interval: (ends, methods)."""
+    z, rep = float(ndtri(0.5 + 0.5 * level)), fit.report
+    se = {"phi": math.radians(rep.coulomb_angle_stderr_deg), "ln_ell": rep.ell_stderr / rep.ell}
+    mid = {"phi": fit.coulomb_angle_rad, "ln_ell": math.log(fit.ell)}
+    ends = {c: (mid[c] - z * se[c], mid[c] + z * se[c]) for c in se}
+    ends["m"] = tuple(mu_to_m(v, fit.tan_ref) for v in rep.mu_interval)
+    return ends, {"phi": "wald", "ln_ell": "wald in ln ell", "m": "profile likelihood"}
+
+
 @dataclass(frozen=True)
 class _ThresholdFit(Outcome):
     """H_stop(θ) fitted in (Φ, ℓ, μ): ``covariance`` over ``cov_coordinates`` (Φ rad, ln ℓ[, m])."""
@@ -339,6 +378,40 @@ class _ThresholdFit(Outcome):
         """ln H_stop of the fit at ``theta_deg`` (degrees), shape (m,); inf at θ ≤ Φ."""
         return log_hstop_model(np.radians(theta_deg), self.coulomb_angle_rad, self.ell,
                                self.mu, jacobian=jacobian, tan_ref=self.tan_ref)
+
+    def parameter_intervals(self, level=LEVEL) -> dict:
+        """Φ (degrees), ℓ, μ: name → {"value", "interval": [lo, hi], "level",
+        "interval_method", "stderr"}; a fixed parameter's interval is its value."""
+        if level not in self.intervals:
+            self.intervals[level] = self.interval_finder(self, level)
+        ends, method = self.intervals[level]
+        rep, fixed = self.report, self.report.fixed or {}
+        values = {"phi": self.coulomb_angle_rad, "ln_ell": math.log(self.ell),
+                  "m": mu_to_m(self.mu, self.tan_ref)}
+        out = {}
+        for name, c, key, se, back in (
+                ("coulomb_angle_deg", "phi", "phi", rep.coulomb_angle_stderr_deg, math.degrees),
+                ("ell", "ln_ell", "ell", rep.ell_stderr, math.exp),
+                ("mu", "m", "mu", None, lambda m: m_to_mu(m, self.tan_ref))):
+            lo, hi = (values[c],) * 2 if key in fixed else ends[c]
+            out[name] = {"value": back(values[c]), "interval": [back(lo), back(hi)],
+                         "level": level, "stderr": se,
+                         "interval_method": "fixed" if key in fixed else method[c]}
+        return out
+
+    def stz_parameters(self, base=None):
+        """STZParameters (``base``'s E0, α, ε0) reproducing the fitted A(θ) and ℓ to rounding;
+        a μ limit becomes the finite μ nearest it within parameters.USABLE_RANGE."""
+        from stzgran.parameters import USABLE_RANGE, STZParameters
+
+        tp, mu = math.tan(self.coulomb_angle_rad), self.mu
+        if mu == 0.0:
+            # tanh(μt)/tanh(μ tanΦ) = (t/tanΦ)(1 − O(μ²t²)): the smallest μ with γ ≤ 1e8.
+            mu = max(USABLE_RANGE[0], 1.0001 / (USABLE_RANGE[1] * tp * tp))
+        elif math.isinf(mu):
+            mu = 20.0 / tp  # tanh(20) rounds to 1; μ tan θ ≤ 200 up to tan θ = 10 tan Φ
+        gamma = 1.0 / (tp * math.tanh(mu * tp))
+        return (base or STZParameters()).with_(gamma=gamma, mu=mu, ell=self.ell)
 
     def log_band(self, theta_deg, k=Z_975):
         """Pointwise band ln H ± k √(g C gᵀ) at ``theta_deg``: (lo, hi), each shape (m,)."""
@@ -365,6 +438,8 @@ class IdentifiableFit(_ThresholdFit):
     nfev: int
     profile: MuProfile
     bounds: dict
+    intervals: dict = field(default_factory=dict, repr=False, compare=False)
+    interval_finder: object = field(default=wald_intervals, repr=False, compare=False)
 
     @property
     def n_points(self) -> int:
@@ -391,6 +466,46 @@ class IdentifiableFit(_ThresholdFit):
         lo, hi = self.log_band(theta_deg, k)
         with np.errstate(over="ignore", invalid="ignore"):
             return np.exp(lo), np.exp(hi)
+
+    @property
+    def warnings(self) -> tuple:
+        """The fit's warnings (the misfit test's), one line each."""
+        line = self.misfit_warning()
+        return () if line is None else (line,)
+
+    def misfit_warning(self):
+        """One line when the residuals are systematic, else None: too few runs of their signs
+        along θ (Wald–Wolfowitz), χ² too large for σ, or the rational law, with as many
+        parameters, leaving an RSS F(dof, dof; 1 − MISFIT_P) times smaller."""
+        theta = np.degrees(self.theta_rad)
+        order = np.argsort(theta)
+        data = np.exp(self.log_h(theta) - self.residuals)
+        r = self.residuals[order]
+        if self.dof <= 0 or self.rms <= ROUNDING_FACTOR * rounding_level(data):
+            return None
+        pos = r >= 0
+        n1, n2, n = int(pos.sum()), int((~pos).sum()), r.size
+        runs = 1 + int(np.sum(pos[1:] != pos[:-1]))
+        mean, var = 2.0 * n1 * n2 / n + 1.0, 2.0 * n1 * n2 * (2.0 * n1 * n2 - n) / (n * n * (n - 1))
+        p_runs = float(ndtr((runs + 0.5 - mean) / math.sqrt(var))) if var > 0 else 1.0
+        law = fit_law("empirical_law", theta, data, self.weights if self.weighted else None)
+        ratio = self.cost / max(float(np.sum((law.residuals * self.weights) ** 2)), 1e-300)
+        f_crit = float(fdtri(self.dof, law.dof, 1.0 - MISFIT_P)) if law.dof > 0 else math.inf
+        why = [text for text, bad in (
+            (f"{runs} runs of residual signs in {n} points (runs test p = {p_runs:.2g})",
+             p_runs < MISFIT_P),
+            (f"χ²/dof = {self.cost / self.dof:.3g} (p = {self.chi2_pvalue:.2g})",
+             self.weighted and self.chi2_pvalue < MISFIT_P),
+            (f"the rational law leaves an RSS {ratio:.3g}× smaller", ratio > f_crit)) if bad]
+        if not why:
+            return None
+        theta2 = law.parameters["theta2_deg"]
+        cannot = (f"; the data fall towards H_stop = 0 at a finite angle (the rational law's "
+                  f"θ2 = {theta2['value']:.4g}°), which the STZ threshold cannot do: it has no "
+                  "finite θ2 (H_stop > 0 up to 90°)" if theta2["at_bound"] is None and r[-1] > 0
+                  else "")
+        return ("misfit: the residuals ln(H_model/H_data) are systematic, not noise: "
+                + "; ".join(why) + cannot)
 
     def to_dict(self) -> dict:
         known = self.weighted and self.dof > 0
@@ -487,8 +602,12 @@ class _TableProblem:
         def jac(x):
             return self.w[keep][:, None] * self.log_h(unpack(x), keep, jacobian=True)[1][:, idx]
 
-        sol = _lsq(lambda x: self.residuals(unpack(x), keep), jac, [base[c] for c in coords],
-                   [self.lo[c] for c in coords], [self.hi[c] for c in coords])
+        try:
+            sol = _lsq(lambda x: self.residuals(unpack(x), keep), jac,
+                       [base[c] for c in coords], [self.lo[c] for c in coords],
+                       [self.hi[c] for c in coords])
+        except ValueError:  # the start, moved inside the bounds, jams an angle (Φ ≈ θ_min)
+            return base, math.inf, Status.NOT_CONVERGED, "no finite start"
         self.nfev += int(sol.nfev)
         return unpack(sol.x), float(2.0 * sol.cost), _status_of(sol), str(sol.message)
 
@@ -521,9 +640,11 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
     free = [n for n in NAMES if n not in fixed]
     if not free:
         raise InputError("phi, ell and mu are all fixed: nothing to fit")
-    if theta_deg.size < len(free):
-        raise InputError(f"{theta_deg.size} data points for {len(free)} free parameters; "
-                         "give more points or fix some parameters with --fix")
+    distinct = np.unique(theta_deg).size
+    if distinct < len(free):
+        raise InputError(f"{theta_deg.size} data points for {len(free)} free parameters, at "
+                         f"{distinct} distinct angle(s): at least {len(free)} distinct angles "
+                         "are needed (or fix some parameters)")
     theta = np.radians(theta_deg)
     theta_min = float(theta_deg.min())
     tau = math.tan(math.radians(theta_min))
@@ -642,8 +763,44 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
             at_bound[name] = "upper"
     report = IdentifiableReport.build(phi, ell, (se.get("phi", 0.0), se.get("ln_ell", 0.0)), mu,
                                       prof, tau, fixed, at_bound)
+    best = dict(v, m=mu_to_m(mu, tau))
+
+    def finder(fit, level):
+        # Unknown σ: RSS ≤ RSS_min (1 + F(1, dof)/dof); known σ: χ² ≤ χ²_min + χ²₁.
+        d = (float(chdtri(1, 1.0 - level)) if weighted else
+             cost * float(fdtri(1, dof, level)) / dof if dof > 0 else math.inf)
+        ends = {"m": list(prof.interval_m if level == LEVEL else
+                          engine.run(fixed.get("mu"), tau, d, m_bounds, tie).interval_m)}
+        # A μ limit on the boundary: its likelihood ratio is ½χ²₀ + ½χ²₁, so the limit itself
+        # is in only below that mixture's quantile; the interval stays open there otherwise.
+        d_limit = (float(chdtri(1, 2.0 * (1.0 - level))) if weighted else
+                   cost * float(fdtri(1, dof, 2.0 * level - 1.0)) / dof if dof > 0 else math.inf)
+        for k, e in enumerate((0.0, 1.0)):
+            if "mu" not in fixed and ends["m"][k] == e and m_bounds[k] == e \
+                    and engine.cost(e) > cost + max(d_limit, tie):
+                ends["m"][k] = math.nextafter(e, 0.5)
+        for c in ("phi", "ln_ell"):
+            rest = [k for k in coords if k != c]
+            starts = [0.5] if "m" in rest else []
+
+            def cost_at(x, warm, c=c, rest=rest, starts=starts):
+                if not np.all(np.isfinite(prob.residuals(dict(warm, **{c: x})))):
+                    return math.inf, warm  # Φ at the smallest angle: that angle jams
+                runs = [prob.solve(rest, dict(warm, **{c: x}, **({"m": m} if m else {})))
+                        for m in [None] + starts]
+                vv, cc = min(runs, key=lambda r: r[1])[:2]
+                return cc, vv
+
+            step = se.get(c, 0.0)
+            step = step if step > 1e-12 * (1.0 + abs(best[c])) else 1e-3 * (1.0 + abs(best[c]))
+            ends[c] = (profile_ends(cost_at, best[c], step, (prob.lo[c], prob.hi[c]),
+                                    cost + max(d, tie), best) if c in coords else (best[c],) * 2)
+        return ends, {"phi": "profile likelihood", "ln_ell": "profile likelihood (in ln ell)",
+                      "m": "profile likelihood, a mu limit by the 1/2 chi2_0 + 1/2 chi2_1 mixture"}
+
     return IdentifiableFit(report, phi, ell, mu, tau, cov, cov_coords, status, msg, prob.theta,
-                           residuals, w, cost, dof, weighted, coords, cond, prob.nfev, prof, bnd)
+                           residuals, w, cost, dof, weighted, coords, cond, prob.nfev, prof, bnd,
+                           interval_finder=finder)
 
 
 def loo_log_predictions(fit: IdentifiableFit, log_data):
@@ -897,6 +1054,9 @@ def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
     -------
     list of ComparisonEntry, dict of key → LawFit (None when too few points)
     """
+    if d is not None and not (isinstance(d, numbers.Real) and not isinstance(d, bool)
+                              and math.isfinite(d) and d > 0):
+        raise InputError(f"d = {d!r}: the bead diameter must be a finite positive number")
     theta = np.asarray(theta_deg, dtype=float)
     h = np.asarray(hstop, dtype=float)
     log_data = np.log(h)
@@ -911,9 +1071,10 @@ def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
         with np.errstate(divide="ignore"):
             base = chi2 if weighted else n * math.log(rss / n) if rss > 0 else -math.inf
         rms = float(np.sqrt(np.mean(r * r)))
+        rounded = may_note and n > p and rms <= ROUNDING_FACTOR * rounding
         note = (f"fits the table to its rounding (RMS {rms:.2g} ≤ {ROUNDING_FACTOR:g} × "
                 f"the rounding level {rounding:.2g}): the table was most likely sampled "
-                "from this law") if may_note and rms <= ROUNDING_FACTOR * rounding else None
+                "from this law") if rounded else None
         entries.append(ComparisonEntry(
             key, name, p, rms, base + 2 * p, base + p * math.log(n),
             float(np.sqrt(np.mean(loo * loo))), int(np.sum(~np.isfinite(loo))),
@@ -925,8 +1086,8 @@ def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
             keep = np.arange(n) != i
             refit = fit_law(res.law.key, theta[keep], h[keep],
                             None if weights is None else weights[keep], x0=res.x)
-            with np.errstate(divide="ignore"):
-                out[i] = math.log(refit.predict(theta[i:i + 1])[0])
+            with np.errstate(divide="ignore"):  # −inf: past the refit's θ2
+                out[i] = np.log(refit.predict(theta[i:i + 1])[0])
         return out
 
     def loo_of(exact, r, jac):
@@ -958,6 +1119,9 @@ def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
         with np.errstate(divide="ignore", invalid="ignore"):
             r = np.log(predict(theta) / h)
         entry(key, name, 0, r, r, params, may_note=False)
+    # The source is named only when it is the one law that fits to rounding.
+    if sum(e.note is not None for e in entries) > 1:
+        entries = [replace(e, note=None) for e in entries]
     return entries, fits
 
 
@@ -1002,6 +1166,8 @@ class OutcomesFit(_ThresholdFit):
     nll: float
     predicted_flow: np.ndarray
     correct: np.ndarray
+    intervals: dict = field(default_factory=dict, repr=False, compare=False)
+    interval_finder: object = field(default=wald_intervals, repr=False, compare=False)
 
     @property
     def separable(self) -> bool:
@@ -1021,6 +1187,11 @@ def check_outcomes(theta_deg, H, flows, where: str) -> None:
         kind = "flows" if flows.all() else "stops"
         raise InputError(f"{where}: every outcome is '{kind}'; outcomes of one kind bound "
                          "nothing, give both flows and stops")
+    angles = np.unique(np.asarray(theta_deg, dtype=float))
+    if angles.size < 2:
+        raise InputError(f"{where}: every outcome is at a single angle θ = {angles[0]:g}°, "
+                         "which bounds H_stop there only, not Φ, ℓ and μ; give outcomes at "
+                         "2 or more angles (3 or more to also bound μ)")
     reversed_at, ordered = reversed_angles(theta_deg, H, flows)
     if reversed_at and not ordered:
         raise InputError(
@@ -1081,6 +1252,37 @@ def _minimise(lik, x0, bounds, m=None):
                     options={"ftol": 1e-13, "maxiter": 2000})
 
 
+#: Φ points of the grid of the range of separable outcomes.
+CONSISTENT_PHI_POINTS = 201
+
+
+def consistent_ranges(lik, phi_best, ln_ell_best, bounds, mu_fixed, m_best):
+    """Φ, ln ℓ and m over which some (Φ, ℓ, m) classifies every outcome right: ln ℓ must lie
+    in (max over stops, min over flows) of ln H − ln H_stop(θ; Φ, 1, m). Φ's ends by Brent's
+    method, ln ℓ's and m's the envelope over a (Φ, m) grid. Returns (ends, methods)."""
+    m_grid = np.linspace(0.0, 1.0, PROFILE_POINTS) if mu_fixed is None else np.array([m_best])
+
+    def gaps(phi):  # (gap, ln ℓ lo, ln ℓ hi), each at every m of the grid
+        d = np.array([lik.log_H - log_hstop_model(lik.theta, phi, 1.0, m_to_mu(m, lik.tau))
+                      for m in m_grid])
+        lo, hi = d[:, lik.sign < 0].max(axis=1), d[:, lik.sign > 0].min(axis=1)
+        return hi - lo, lo, hi
+
+    def f(phi):  # ≤ 0 where some m separates the outcomes
+        return -float(np.max(gaps(phi)[0]))
+
+    grid = np.union1d(np.linspace(*bounds[0], CONSISTENT_PHI_POINTS), [phi_best])
+    ok = np.flatnonzero([f(p) < 0 or p == phi_best for p in grid])
+    ends = [_crossing(f, grid[i], grid[j], 1e-12) if 0 <= j < grid.size else grid[i]
+            for i, j in ((ok[0], ok[0] - 1), (ok[-1], ok[-1] + 1))]
+    rows = [gaps(p) for p in np.linspace(*ends, CONSISTENT_PHI_POINTS)]
+    ell = np.concatenate([np.r_[lo[g > 0], hi[g > 0]] for g, lo, hi in rows] + [[ln_ell_best]])
+    ms = np.concatenate([m_grid[g > 0] for g, _, _ in rows] + [[m_best]])
+    method = "range consistent with every outcome (separable: the likelihood is flat there)"
+    return ({"phi": tuple(ends), "ln_ell": tuple(np.clip([ell.min(), ell.max()], *bounds[1])),
+             "m": (ms.min(), ms.max())}, dict.fromkeys(("phi", "ln_ell", "m"), method))
+
+
 def fit_outcomes(theta_deg, H, flows, mu_fixed: float | None = None) -> OutcomesFit:
     """Fit (Φ, ℓ, μ) and the scatter s to flow/arrest outcomes by the probit likelihood.
 
@@ -1136,22 +1338,32 @@ def fit_outcomes(theta_deg, H, flows, mu_fixed: float | None = None) -> Outcomes
         cov = np.full_like(hess, np.nan)
     sd = np.sqrt(np.diag(cov))
     phi, ell, s = x[0], math.exp(x[1]), math.exp(x[2])
+    predicted = lik.log_H > log_hstop_model(lik.theta, phi, ell, mu)
+    separable = bool(np.all(predicted == flows))
+    intervals = {}
+    if separable:
+        # The likelihood is flat where every outcome is classified right: that range, at any
+        # level, and its half-width in standard errors.
+        ranges = consistent_ranges(lik, phi, x[1], bounds, mu_fixed, m)
+        intervals = {LEVEL: ranges}
+        sd[:2] = [(b - a) / (2.0 * Z_975) for a, b in (ranges[0][c] for c in ("phi", "ln_ell"))]
     report = IdentifiableReport.build(phi, ell, sd, mu, prof, tau,
                                       {} if mu_fixed is None else {"mu": mu_fixed})
     keep = [0, 1, 3][:2 + interior]
-    predicted = lik.log_H > log_hstop_model(lik.theta, phi, ell, mu)
     # Φ through the report's degrees, as fit.json states it.
     return OutcomesFit(report, math.radians(report.coulomb_angle_deg), ell, mu, tau,
                        cov[np.ix_(keep, keep)], COORDINATES[:2 + interior],
                        Status.CONVERGED if best.success else Status.NOT_CONVERGED,
                        str(best.message), s, s * float(sd[2]), float(best.fun), predicted,
-                       predicted == flows)
+                       predicted == flows, intervals,
+                       (lambda fit, level: ranges) if separable else wald_intervals)
 
 
 # Velocities: u = c u₁, u₁ the velocity at E0 = α = 1, c = E0^{3/2}/√α (docs/fit.md).
 #: Relative tolerance and coarsest mesh level of the model's velocities u₁.
 MODEL_RTOL = 1e-8
 MODEL_N_START = 256
+VELOCITY_KINDS = ("surface", "mean")
 VELOCITY_METHOD = ("ln c = mean(ln u_data − ln u₁), u₁ the surface velocity of the "
                    "error-controlled nonlocal steady solver at E0 = α = 1")
 
@@ -1178,9 +1390,24 @@ class VelocityFit(Outcome):
     N: int
     status: Status
     message: str
+    kind: str = "surface"
+
+    def parameter_intervals(self, level=LEVEL) -> dict:
+        """``velocity_scale`` and ``flow_rule_beta``: name → {"value", "interval", "level",
+        "interval_method", "stderr"}, normal in ln c and in β (NaN ends for one layer)."""
+        z = float(ndtri(0.5 + 0.5 * level))
+        out = {}
+        for name, v, se, log in (("velocity_scale", self.scale, self.stderr, True),
+                                 ("flow_rule_beta", self.beta, self.beta_stderr, False)):
+            lo, hi = ((v * math.exp(-z * se / v), v * math.exp(z * se / v)) if log
+                      else (v - z * se, v + z * se))
+            out[name] = {"value": v, "interval": [lo, hi], "level": level, "stderr": se,
+                         "interval_method": "normal in ln c" if log else "normal"}
+        return out
 
     def to_dict(self) -> dict:
         return {
+            "velocity_kind": self.kind,
             "velocity_scale": {"value": self.scale, "stderr": self.stderr,
                                "definition": "E0^(3/2)/sqrt(alpha)"},
             "flow_rule_beta": {"value": self.beta, "stderr": self.beta_stderr,
@@ -1197,8 +1424,8 @@ class VelocityFit(Outcome):
 
 def fit_velocity_scale(theta_deg, H, u_surface, params, *,
                        N: int = MODEL_N_START,
-                       where: str = "velocity table") -> VelocityFit:
-    """Fit c = E0^{3/2}/√α to surface velocities at the given (γ, μ, ℓ).
+                       where: str = "velocity table", kind: str = "surface") -> VelocityFit:
+    """Fit c = E0^{3/2}/√α to surface (or depth-averaged) velocities at the given (γ, μ, ℓ).
 
     Parameters
     ----------
@@ -1206,15 +1433,20 @@ def fit_velocity_scale(theta_deg, H, u_surface, params, *,
     params : STZParameters — γ, μ, ℓ of the model (E0, α are replaced by 1)
     N : int — coarsest mesh level of the error-controlled steady solver
     where : str — names the table in error messages
+    kind : str — ``"surface"`` (u at y = H) or ``"mean"`` (ū = (1/H)∫₀ᴴ u dy) in the table
 
     Raises
     ------
     InputError — a layer at or below the model's H_stop; SolverError — a steady solve failed
     """
+    from scipy.interpolate import CubicSpline
+
     from stzgran.solvers.mesh import trapezoid_weights
     from stzgran.regression import proportional_fit
     from stzgran.solvers.steady import controlled_profile
 
+    if kind not in VELOCITY_KINDS:
+        raise InputError(f"velocity kind {kind!r}: choose {' or '.join(VELOCITY_KINDS)}")
     theta = np.asarray(theta_deg, dtype=float)
     H = np.asarray(H, dtype=float)
     u = np.asarray(u_surface, dtype=float)
@@ -1237,10 +1469,14 @@ def fit_velocity_scale(theta_deg, H, u_surface, params, *,
                               f"{prof.status}: {prof.message}", status=prof.status,
                               iterations=prof.iterations, residual=prof.residual)
         missed += prof.status != Status.CONVERGED
-        model_error = max(model_error, float(ctl.estimate["u_surface"]))
         u1[i] = prof.u[-1]
-        ubar1[i] = float(np.sum(trapezoid_weights(prof.y) * prof.u) / prof.H)
-    d = np.log(u) - np.log(u1)
+        y, first = np.unique(prof.y, return_index=True)  # element edges appear twice
+        ubar1[i] = float(CubicSpline(y, prof.u[first]).integrate(0.0, prof.H)) / prof.H
+        # ū's error: the profile's, and the quadrature's (bounded by the trapezoid's gap).
+        trapezoid = float(np.sum(trapezoid_weights(prof.y) * prof.u) / prof.H)
+        model_error = max(model_error, float(ctl.estimate["u_surface"]) if kind == "surface"
+                          else float(ctl.estimate["profiles"]) + abs(trapezoid / ubar1[i] - 1))
+    d = np.log(u) - np.log(u1 if kind == "surface" else ubar1)
     log_c = float(np.mean(d))
     n = d.size
     resid = log_c - d
@@ -1260,4 +1496,4 @@ def fit_velocity_scale(theta_deg, H, u_surface, params, *,
                        unit, N, Status.TOLERANCE_NOT_MET if missed else Status.CONVERGED,
                        f"{missed} of {n} model velocities missed the relative tolerance "
                        f"{MODEL_RTOL:g} (their estimated error is in the standard error)"
-                       if missed else f"{n} model velocities within {MODEL_RTOL:g}")
+                       if missed else f"{n} model velocities within {MODEL_RTOL:g}", kind)

@@ -40,7 +40,10 @@ class FitRequest:
     velocity_file: str | None = None
     H_col: str = "H"
     outcome_col: str = "outcome"
-    u_col: str = "u_surface"
+    u_col: str | None = None
+    velocity_kind: str = "surface"
+    posterior: bool = False
+    seed: int = 1
     fixed: dict = field(default_factory=dict)
     start: dict = field(default_factory=dict)
     bounds: dict = field(default_factory=dict)
@@ -48,10 +51,13 @@ class FitRequest:
 
 @dataclass(frozen=True)
 class FitRun:
-    """A finished ``stzgran fit``: ``write(out)`` writes its files, ``lines`` the summary."""
+    """A finished ``stzgran fit``: ``write(out)`` writes its files, ``lines`` the summary,
+    ``warnings`` the fits' warnings (not the tables', warned as they load), ``ok`` its status."""
 
     write: Callable
     lines: tuple
+    warnings: tuple = ()
+    ok: bool = True
 
 
 @dataclass(frozen=True)
@@ -78,19 +84,22 @@ class FittedParameters:
 
 @dataclass(frozen=True, repr=False)
 class FitStudy(Outcome):
-    """One H_stop table's fit (``stz`` an IdentifiableFit, ``comparisons`` key → LawFit or
-    None, ``frame`` the rows of fit.csv); ``status`` and ``message`` are the STZ fit's."""
+    """One H_stop table's fit, read like curve_fit/lmfit: ``params``, ``interval``,
+    ``predict``, ``report()``, ``comparison`` (a DataFrame), ``warnings``; ``stz`` the
+    IdentifiableFit, ``comparisons`` key → LawFit or None, ``frame`` the rows of fit.csv,
+    ``posterior`` a Posterior or None; ``status`` and ``message`` are the STZ fit's."""
 
     table: object
     stz: object
     sigma: object
     d: object
-    comparison: list
+    entries: list
     comparisons: dict
     results: dict
     frame: object
     settings: dict
     fitted: FittedParameters
+    posterior: object = None
 
     @property
     def status(self) -> Status:
@@ -100,11 +109,91 @@ class FitStudy(Outcome):
     def message(self) -> str:
         return self.stz.message
 
+    @property
+    def params(self) -> dict:
+        """Φ (degrees), ℓ (the table's unit) and μ (0 or inf at a limit), by fit.json name."""
+        return {k: v["value"] for k, v in self.stz.parameter_intervals().items()}
+
+    @property
+    def warnings(self) -> tuple:
+        """The data's sanity warnings and the fit's (misfit) warnings, one line each."""
+        return (*self.results["warnings"],)
+
+    @property
+    def comparison(self):
+        """The model comparison as a DataFrame, one row per model (LOO finite part too)."""
+        import pandas as pd
+
+        rows = [{k: v for k, v in e.to_dict().items() if k != "parameters"}
+                for e in self.entries]
+        return pd.DataFrame(rows).set_index("key")
+
+    def interval(self, name: str, level: float = 0.95) -> tuple:
+        """The ``level`` interval (lo, hi) of ``name``, one of :attr:`params`' keys."""
+        if name not in self.params:
+            raise InputError(f"interval(name={name!r}): name must be one of "
+                             f"{', '.join(map(repr, self.params))}")
+        if not 0.0 < level < 1.0:
+            raise InputError(f"interval(level={level!r}): level must lie in (0, 1)")
+        return tuple(self.stz.parameter_intervals(level)[name]["interval"])
+
+    def predict(self, theta_deg, level: float = 0.95):
+        """H_stop of the fit and its pointwise ``level`` band at ``theta_deg`` (degrees):
+        float arrays (h, lo, hi) of its shape (scalars for a scalar), inf at θ ≤ Φ."""
+        import numpy as np
+        from scipy.stats import norm, t as student
+
+        if not 0.0 < level < 1.0:
+            raise InputError(f"predict(level={level!r}): level must lie in (0, 1)")
+        theta = np.asarray(theta_deg, dtype=float)
+        stz, q = self.stz, 0.5 + 0.5 * level
+        k = norm.ppf(q) if stz.weighted else student.ppf(q, stz.dof) if stz.dof > 0 else np.nan
+        lo, hi = stz.log_band(theta.ravel(), k)
+        jammed = ~np.isfinite(stz.log_h(theta.ravel()))
+        with np.errstate(over="ignore"):
+            out = [np.where(jammed, np.inf, np.exp(x)).reshape(theta.shape)
+                   for x in (stz.log_h(theta.ravel()), lo, hi)]
+        return tuple(float(x) for x in out) if theta.ndim == 0 else tuple(out)
+
+    def stz_parameters(self):
+        """The STZParameters of the fit (finite γ, μ also at a μ limit): pass them to
+        ``hstop``, ``profile`` or ``evolve``."""
+        return self.stz.stz_parameters(self.fitted.params)
+
+    def report(self) -> str:
+        """An lmfit-style text report: statistics, variables with intervals, correlations."""
+        return "\n".join(report_lines(self))
+
     def __repr__(self) -> str:
-        rep = self.stz.report
-        return (f"FitStudy({table_name(self.table)}: Φ = {rep.coulomb_angle_deg:.5g}°, "
-                f"ℓ = {rep.ell:.5g}, {rep.statement()}, RMS {self.stz.rms:.4g}, "
-                f"status {self.status})")
+        p = self.params
+        return (f"FitStudy({table_name(self.table)}, {self.stz.n_points} points, "
+                f"status {self.status}, RMS ln {self.stz.rms:.3g})\n"
+                f"  Φ = {p['coulomb_angle_deg']:.5g}°, ℓ = {p['ell']:.5g}, μ = {p['mu']:.4g}\n"
+                f"  warnings: {len(self.warnings) or 'none'}"
+                + ("; posterior sampled" if self.posterior is not None else ""))
+
+
+def report_lines(study) -> list:
+    """The lines of :meth:`FitStudy.report`."""
+    stz = study.stz
+    lines = ["[[Fit Statistics]]", f"    # data points      = {stz.n_points}",
+             f"    # variables        = {len(stz.coordinates)}",
+             f"    RMS ln(H_model/H)  = {stz.rms:.6g}",
+             f"    {'chi-square' if stz.weighted else 'sum of squares':<19}= {stz.cost:.6g}",
+             f"    status             = {stz.status}", "[[Variables]]"]
+    for name, v in stz.parameter_intervals().items():
+        se = "" if v["stderr"] is None else f" +/- {v['stderr']:.4g}"
+        lo, hi = v["interval"]
+        lines.append(f"    {name + ':':<19}{v['value']:.6g}{se}  "
+                     f"[{lo:.6g}, {hi:.6g}] ({100 * v['level']:g} %, {v['interval_method']})")
+    names, corr = stz.cov_coordinates, stz.correlation
+    lines.append("[[Correlations]]")
+    lines += [f"    C({a}, {b}) = {corr[i, j]:+.4f}" for i, a in enumerate(names)
+              for j, b in enumerate(names) if j > i]
+    if study.posterior is not None:
+        lines += ["[[Posterior]]", *("    " + s for s in study.posterior.summary_lines())]
+    lines += ["[[Warnings]]", *(f"    {w}" for w in study.warnings or ["none"])]
+    return lines
 
 
 def _unit(table, d):
@@ -113,7 +202,8 @@ def _unit(table, d):
 
 
 def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=None,
-                  sigma_column=None, d=None, warnings=()) -> FitStudy:
+                  sigma_column=None, d=None, warnings=(), posterior=False,
+                  seed=1) -> FitStudy:
     """Fit (Φ, ℓ, μ) to ``table``, its band, and the comparison models.
 
     Parameters
@@ -125,6 +215,7 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
     sigma_column : str, optional — where ``sigma`` came from (for the record)
     d : float, optional — bead diameter in the table's length unit
     warnings : sequence of str — data sanity warnings, recorded in the results
+    posterior : bool — also sample the posterior by MCMC (emcee), seeded by ``seed``
 
     Raises
     ------
@@ -138,6 +229,10 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
     from stzgran.model import hstop_exact
     from stzgran.parameters import PAPER_PARAMETERS
 
+    both = sorted(set(fixed or {}) & set(bounds or {}))
+    if both:
+        raise InputError(f"--fix {both[0]} with --bounds {both[0]}: a fixed parameter has no "
+                         "bounds; drop one")
     theta, data = table.theta_deg, table.hstop
     stz = fitting.fit_identifiable(theta, data, sigma=sigma, fixed=fixed, start=start,
                                    bounds=bounds)
@@ -181,11 +276,11 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
                  "rounding_level_log": fitting.rounding_level(table.hstop),
                  "note": f"{BUNDLED_CAPTION}; see stzgran/data/README.md"
                  if table.bundled else "user data"},
-        "warnings": list(warnings),
+        "warnings": [*warnings, *stz.warnings],
         "residual_measure": ("ln(H_model/H_data) per point (natural logarithm), "
                              + ("weighted by H/σ: χ² = Σ (r/σ_ln)²" if weighted else
                                 "unweighted; RMS over the points")),
-        "identifiable": rep.to_dict(),
+        "identifiable": with_intervals(rep.to_dict(), stz),
         "goodness_of_fit": {"rms_log": stz.rms, "chi2_per_dof": stz_dict["chi2_per_dof"],
                             "chi2_pvalue": stz_dict["chi2_pvalue"], "dof": stz.dof},
         "bead_diameter": None if unit is None else {
@@ -205,25 +300,45 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
                 "sigma_column": sigma_column, "d": d,
                 "tolerances": {"least_squares": fitting.TOL,
                                "mu_interval_m": fitting.INTERVAL_M_TOL}}
+    post = None
+    if posterior:
+        from stzgran.posterior import sample_table
+
+        post = sample_table(stz, data, seed=seed)
+        results["posterior"] = post.to_dict()
+        results["warnings"] += [] if post.ok else [f"posterior: {post.message}"]
     return FitStudy(table, stz, sigma, d, comparison, fits, results, frame, settings,
-                    FittedParameters(params, values))
+                    FittedParameters(params, values), post)
+
+
+def with_intervals(blocks: dict, fit) -> dict:
+    """``blocks`` (fit.json's parameter entries) with each fitted parameter's
+    {"value", "interval", "level", "interval_method", "stderr"} from ``fit``."""
+    for name, block in fit.parameter_intervals().items():
+        blocks[name] = {**blocks.get(name, {}), **block}
+    return blocks
+
+
+def interval_text(fit, name, unit="", digits=5) -> str:
+    """``value unit [lo, hi]`` of a fitted parameter ("(fixed)" if held), ∞ spelt out."""
+    v = fit.parameter_intervals()[name]
+
+    def fmt(x):
+        return "∞" if math.isinf(x) else f"{x:.{digits}g}"
+
+    if v["interval_method"] == "fixed":
+        return f"{fmt(v['value'])}{unit} (fixed)"
+    return f"{fmt(v['value'])}{unit} [{fmt(v['interval'][0])}, {fmt(v['interval'][1])}]"
 
 
 def identifiable_label(stz) -> str:
-    """The STZ fit's legend entry: Φ, ℓ with errors and μ (or its limit)."""
+    """The STZ fit's legend entry: Φ, ℓ and μ with their 95 % intervals (and μ's limit)."""
     from stzgran.fitting import LIMIT_NAMES
 
-    rep = stz.report
-    lo, hi = ("∞" if math.isinf(x) else f"{x:.3g}" for x in rep.mu_interval)
-    if rep.fixed and "mu" in rep.fixed:
-        mu = f"μ = {'∞' if math.isinf(rep.mu_value) else f'{rep.mu_value:.4g}'} (fixed)"
-    elif rep.limit:
-        bound = f"μ ≤ {hi}" if rep.limit == "mu->0" else f"μ ≥ {lo}"
-        mu = f"{LIMIT_NAMES[rep.limit]} limit ({bound})"
-    else:
-        mu = f"μ = {rep.mu:.3g} [{lo}, {hi}]"
-    return (f"STZ fit: Φ = {rep.coulomb_angle_deg:.4g} ± {rep.coulomb_angle_stderr_deg:.2g}°, "
-            f"ℓ = {rep.ell:.4g} ± {rep.ell_stderr:.2g}, {mu}")
+    limit = f" ({LIMIT_NAMES[stz.report.limit]} limit)" if stz.report.limit else ""
+    return (f"STZ fit: Φ = {interval_text(stz, 'coulomb_angle_deg', '°', 4)}, "
+            f"ℓ = {interval_text(stz, 'ell', '', 3)}, μ = {interval_text(stz, 'mu', '', 3)}"
+            + limit)
 
 
 def fit_study_figure(study: FitStudy):
@@ -244,12 +359,20 @@ def fit_study_figure(study: FitStudy):
                + ". Shaded: 95 % pointwise band of the STZ fit (delta method, "
                + ("known σ" if stz.weighted else f"t with {stz.dof} dof") + "). STZ fit: "
                + stz.report.statement() + ".")
-    rounded = [e.name for e in study.comparison if e.note]
+    rounded = [e.name for e in study.entries if e.note]
     if rounded:
         caption += " " + "; ".join(rounded) + " fits the table to its rounding."
+    post_band = None
+    if study.posterior is not None:
+        caption += " Hatched: 95 % posterior predictive band (MCMC, scatter included)."
+        post_band = (lambda t: tuple(np.exp(b) for b in study.posterior.log_band(t)))
+    flagged = [*study.warnings, *([] if stz.ok else [f"the fit {stz.status}: {stz.message}"])]
+    if flagged:
+        title += " [warning: see caption]"
+        caption = " ".join(f"Warning: {w}" for w in flagged) + " " + caption
     # Wrapped here, as drawn: the caption is recorded in the sidecar.
     caption = "\n".join(textwrap.wrap(caption, CAPTION_WIDTH))
-    by_key = {e.key: e for e in study.comparison}
+    by_key = {e.key: e for e in study.entries}
     curves = []
     for key, res in study.comparisons.items():
         if res is not None:
@@ -262,9 +385,27 @@ def fit_study_figure(study: FitStudy):
     main = (identifiable_label(stz) + f" (RMS {stz.rms:.3g})",
             lambda t: np.exp(stz.log_h(t)), {"color": "C0", "lw": 2})
     fig = fit_figure(table.theta_deg, table.hstop, main, stz.band, curves,
-                     sigma=study.sigma, title=title, caption=caption,
+                     sigma=study.sigma, title=title, caption=caption, post_band=post_band,
                      ylabel=_ylabel(table.hstop_column, study.d))
     return Figure("fit.png", fig, title, caption, {"dpi": FIGURE_DPI, "tight": False})
+
+
+def posterior_figure(post, what: str) -> Figure:
+    """fit_posterior.png: the corner plot of the sampled coordinates of ``post``."""
+    import textwrap
+
+    from stzgran.plotting.fit import CAPTION_WIDTH, corner_figure
+
+    labels = {"phi_deg": "Φ (degrees)", "ln_ell": "ln ℓ", "m": "m = μτ/(1+μτ)",
+              "ln_s": "ln s (scatter of ln H)"}
+    from stzgran.posterior import COORDS
+
+    cols = [COORDS.index(c) for c in post.free]
+    title = f"Posterior of the STZ fit to {what} (MCMC, emcee)"
+    caption = "\n".join(textwrap.wrap(" ".join(post.summary_lines()), CAPTION_WIDTH - 30))
+    fig = corner_figure(post.samples[:, cols], [labels[c] for c in post.free], title=title,
+                        caption=caption)
+    return Figure("fit_posterior.png", fig, title, caption)
 
 
 def _data_text(table) -> str:
@@ -284,9 +425,6 @@ def fit_summary_lines(study: FitStudy) -> list:
     """The summary of one H_stop table fit, in print order."""
     stz, results = study.stz, study.results
     rep = stz.report
-    fixed = rep.fixed or {}
-    phi = "(fixed)" if "phi" in fixed else f"± {rep.coulomb_angle_stderr_deg:.2g}°"
-    ell = "(fixed)" if "ell" in fixed else f"± {rep.ell_stderr:.3g}"
     flags = "".join(f"  [{'Φ' if k == 'phi' else 'ℓ'} at its {side} bound]"
                     for k, side in (rep.at_bound or {}).items())
     gamma, mu = rep.gamma, rep.mu_value
@@ -305,7 +443,9 @@ def fit_summary_lines(study: FitStudy) -> list:
     pairs = [f"{names[a]}–{names[b]} {corr[i, j]:+.3f}"
              for i, a in enumerate(cov) for j, b in enumerate(cov) if j > i]
     lines = [f"data: {_data_text(study.table)}",
-             f"STZ fit: Φ = {rep.coulomb_angle_deg:.5g}° {phi}, ℓ = {rep.ell:.5g} {ell}{flags}",
+             f"STZ fit: Φ = {interval_text(stz, 'coulomb_angle_deg', '°')}, ℓ = "
+             f"{interval_text(stz, 'ell')}{flags} (95 % intervals: "
+             f"{stz.parameter_intervals()['ell']['interval_method']})",
              f"  {rep.statement()}", f"  γ, μ, ℓ: {', '.join(parts)}", misfit,
              f"  correlations: {', '.join(pairs) if pairs else 'one coordinate'}; "
              f"condition number {stz.condition_number:.3g} over "
@@ -315,7 +455,9 @@ def fit_summary_lines(study: FitStudy) -> list:
         a = bead["ngf_A_per_grain"]
         lines.append(f"  ℓ/d = {bead['ell_over_d']:.4g}"
                      + (f"; NGF A per grain = {a:.4g}" if a is not None else ""))
-    return lines + comparison_lines(study.comparison)
+    if study.posterior is not None:
+        lines += ["posterior (MCMC):", *(f"  {x}" for x in study.posterior.summary_lines())]
+    return lines + comparison_lines(study.entries)
 
 
 def comparison_lines(comparison) -> list:
@@ -349,8 +491,9 @@ def outcomes_summary_lines(fit, res) -> list:
     lines = [f"outcomes: {Path(o['file']).name}, {o['n_outcomes']} runs "
              f"({o['n_flows']} flows, {o['n_stops']} stops); probit on "
              "ln H − ln H_stop(θ)",
-             f"  Φ = {rep.coulomb_angle_deg:.5g}° ± {rep.coulomb_angle_stderr_deg:.2g}°, "
-             f"ℓ = {rep.ell:.5g} ± {rep.ell_stderr:.2g}; {rep.statement()}",
+             f"  Φ = {interval_text(fit, 'coulomb_angle_deg', '°')}, ℓ = "
+             f"{interval_text(fit, 'ell')} (95 %: "
+             f"{fit.parameter_intervals()['ell']['interval_method']}); {rep.statement()}",
              f"  scatter s = {fit.scatter:.4g} ± {fit.scatter_stderr:.2g} in ln H"
              + ("  [at its lower bound: the outcomes are separable]" if fit.separable
                 else "")]
@@ -405,26 +548,34 @@ class VelocityStudy:
         import numpy as np
 
         from stzgran.plotting.fit import velocity_figure
+        from stzgran.solvers.mesh import trapezoid_weights
         from stzgran.solvers.steady import steady_profile
 
         f = self.fit
         error = f" ± {f.stderr:.2g}" if np.isfinite(f.stderr) else " (one layer, no error)"
-        title = f"Surface velocities: E0^(3/2)/√α = {f.scale:.5g}{error}"
+        word = "Surface" if f.kind == "surface" else "Depth-averaged"
+        title = f"{word} velocities: E0^(3/2)/√α = {f.scale:.5g}{error}"
         caption = (f"Model: the nonlocal steady solver (N = {f.N}) times the fitted scale. "
                    + " ".join(line.strip() + "." for line in self.summary_lines()))
 
+        def speed(prof):
+            if f.kind == "surface":
+                return prof.u[-1]
+            return float(np.sum(trapezoid_weights(prof.y) * prof.u) / prof.H)
+
         def model_u(theta, heights):
-            return np.array([f.scale * steady_profile(theta, h, f.params, f.N).u[-1]
+            return np.array([f.scale * speed(steady_profile(theta, h, f.params, f.N))
                              for h in heights])
 
-        fig = velocity_figure(f.theta_deg, f.H, f.u, model_u, title=title, caption=caption)
+        fig = velocity_figure(f.theta_deg, f.H, f.u, model_u, title=title, caption=caption,
+                              ylabel=f"{word.lower()} velocity (model units, ρg = 1)")
         return Figure("velocity.png", fig, title, caption)
 
     def summary_lines(self) -> list:
         """The velocity-scale fit's lines."""
         f = self.fit
         one = f.u.size < 2
-        return [f"velocity: {Path(self.table.source).name}, {f.u.size} layers, at "
+        return [f"velocity ({f.kind}): {Path(self.table.source).name}, {f.u.size} layers, at "
                 f"γ = {f.params.gamma:.6g}, μ = {f.params.mu:.6g}, ℓ = {f.params.ell:.6g} "
                 f"({self.parameter_source})",
                 f"  velocity scale E0^(3/2)/√α = {f.scale:.6g}"
@@ -435,9 +586,10 @@ class VelocityStudy:
                 *([] if f.ok else [f"  {f.status}: {f.message}"])]
 
 
-def velocity_after(vtable, params, results, source, limit=None):
-    """Fit E0^{3/2}/√α to ``vtable`` at ``params`` into ``results`` (None without a
-    table); ``source`` says where (γ, μ, ℓ) come from; a μ ``limit`` is refused."""
+def velocity_after(vtable, params, results, source, kind="surface", limit=None):
+    """Fit E0^{3/2}/√α to ``vtable`` (``kind`` "surface" or "mean" speeds) at ``params``
+    into ``results`` (None without a table); ``source`` says where (γ, μ, ℓ) come from; a
+    μ ``limit`` is refused (the velocities depend on γ and μ apart, not only on A)."""
     import pandas as pd
 
     from stzgran.fitting import fit_velocity_scale
@@ -448,12 +600,13 @@ def velocity_after(vtable, params, results, source, limit=None):
         raise InputError(f"the H_stop fit prefers the {limit} limit, where γ, μ and the "
                          "velocities are not finite; hold μ with --fix mu=VALUE (finite)")
     fit = fit_velocity_scale(vtable.theta_deg, vtable.H, vtable.u, params,
-                             where=f"velocity file {vtable.source!r}")
+                             where=f"velocity file {vtable.source!r}", kind=kind)
+    u1 = fit.u_unit if kind == "surface" else fit.ubar_unit
     frame = pd.DataFrame({"theta_deg": fit.theta_deg, "H": fit.H, "u_data": fit.u,
-                          "u_model": fit.scale * fit.u_unit, "residual": fit.residuals,
+                          "u_model": fit.scale * u1, "residual": fit.residuals,
                           "hstop_model": fit.hstop, "ubar_model": fit.scale * fit.ubar_unit})
-    vres = {**fit.to_dict(), "file": vtable.source, "columns": dict(vtable.columns),
-            "parameter_source": source}
+    vres = {**with_intervals(fit.to_dict(), fit), "file": vtable.source,
+            "columns": dict(vtable.columns), "parameter_source": source}
     results["velocity_scale"] = vres["velocity_scale"]
     results["velocity"] = vres
     return VelocityStudy(vtable, fit, frame, source)
@@ -529,12 +682,25 @@ def run_fit(request: FitRequest, params, *, warn=None, progress=None) -> FitRun:
              for k, v in request.fixed.items()}
     if request.outcomes_file is not None and request.data_files:
         raise InputError("give --data or --outcomes, not both: each fits H_stop(θ) on its own")
+    if request.outcomes_file is not None and request.sigma_col is not None:
+        raise InputError("--sigma-col does not apply to --outcomes (flow/arrest outcomes carry "
+                         "no H_stop errors; the probit fits their scatter); drop it")
+    if request.posterior:
+        from stzgran.posterior import require_emcee
+
+        require_emcee("--posterior")
+    if request.posterior and (len(request.data_files) > 1 or (
+            request.velocity_file is not None and not request.data_files
+            and request.outcomes_file is None)):
+        raise InputError("--posterior samples one H_stop table or one outcomes file; give a "
+                         "single --data or --outcomes")
     if request.velocity_file is not None and len(request.data_files) > 1:
         raise InputError("--velocity with several --data tables: the velocities need one "
                          "(γ, μ, ℓ); give a single --data")
+    u_col = request.u_col or {"surface": "u_surface", "mean": "u_mean"}[request.velocity_kind]
     vtable = (None if request.velocity_file is None else
               tables.load_velocity_table(request.velocity_file, request.theta_col,
-                                         request.H_col, request.u_col))
+                                         request.H_col, u_col))
     if request.outcomes_file is not None:
         other = sorted(set(fixed) - {"mu"})
         if other or request.start or request.bounds:
@@ -545,18 +711,21 @@ def run_fit(request: FitRequest, params, *, warn=None, progress=None) -> FitRun:
         check_values(fixed, "--fix", allow_limits=True)
         return _outcomes_run(request, vtable, params, fixed.get("mu"))
     if vtable is not None and not request.data_files:
-        return _velocity_only_run(vtable, params)
+        return _velocity_only_run(vtable, params, request.velocity_kind)
     loaded = [load_table(f, request.theta_col, request.hstop_col, request.sigma_col, warn)
               for f in (request.data_files or (None,))]
     kwargs = dict(fixed=fixed, start=request.start, bounds=request.bounds,
-                  sigma_column=request.sigma_col, d=request.bead_d)
+                  sigma_column=request.sigma_col, d=request.bead_d,
+                  posterior=request.posterior, seed=request.seed)
     if len(loaded) > 1:
         return _tables_run(loaded, params, kwargs)
-    return _table_run(loaded[0], vtable, params, kwargs, progress)
+    return _table_run(loaded[0], vtable, params, kwargs, progress, request.velocity_kind)
 
 
-def _run(params, method, settings, results, start, fits, frame, figures, velocity, lines):
-    """The FitRun (fit.csv, figures, velocity.csv/png, fit.json, summary) of a run."""
+def _run(params, method, settings, results, start, fits, frame, figures, velocity, lines,
+         warned=()):
+    """The FitRun (fit.csv, figures, velocity.csv/png, fit.json, summary) of a run;
+    ``warned`` the fits' warnings."""
     from stzgran.io.output import sidecar
 
     # OK when every fit that ran is ok, else the first not-ok one's status.
@@ -579,10 +748,11 @@ def _run(params, method, settings, results, start, fits, frame, figures, velocit
                               for f in drawn]
         out.write_json("fit.json", doc)
 
-    return FitRun(write, tuple(lines + (velocity.summary_lines() if velocity else [])))
+    return FitRun(write, tuple(lines + (velocity.summary_lines() if velocity else [])),
+                  tuple(warned), status.ok)
 
 
-def _table_run(loaded, vtable, params, kwargs, progress) -> FitRun:
+def _table_run(loaded, vtable, params, kwargs, progress, kind) -> FitRun:
     """One H_stop table (and its velocities with --velocity)."""
     table, sigma, warnings = loaded
     if progress is not None:
@@ -590,15 +760,18 @@ def _table_run(loaded, vtable, params, kwargs, progress) -> FitRun:
 
     start = time.perf_counter()
     study = run_fit_study(table, params, sigma=sigma, warnings=warnings, **kwargs)
-    values = study.fitted.values
-    fitted = (study.fitted.params.with_(**values)
-              if all(math.isfinite(v) for v in values.values()) else None)
-    velocity = velocity_after(vtable, fitted, study.results, f"fitted to {table_name(table)}",
-                              study.stz.report.limit)
+    velocity = velocity_after(vtable, study.stz_parameters(), study.results,
+                              f"fitted to {table_name(table)}", kind, study.stz.report.limit)
 
-    return _run(study.fitted, FIT_METHOD, study.settings, study.results, start, [study.stz],
-                study.frame, lambda: [fit_study_figure(study)], velocity,
-                fit_summary_lines(study))
+    post = study.posterior
+
+    def figures():
+        extra = [] if post is None else [posterior_figure(post, table_name(table))]
+        return [fit_study_figure(study), *extra]
+
+    return _run(study.fitted, FIT_METHOD, study.settings, study.results, start,
+                [study.stz, post], study.frame, figures, velocity, fit_summary_lines(study),
+                study.results["warnings"][len(warnings):])
 
 
 def _tables_run(loaded, params, kwargs) -> FitRun:
@@ -637,8 +810,10 @@ def _tables_run(loaded, params, kwargs) -> FitRun:
         fig = tables_figure(entries, title=title, caption=caption, ylabel=ylabel)
         return [Figure("fit.png", fig, title, caption)]
 
+    warned = [f"{table_name(s.table)}: {w}" for s, (_, _, w0) in zip(studies, loaded)
+              for w in s.results["warnings"][len(w0):]]
     return _run(params, FIT_METHOD, {"tables": [s.settings for s in studies]}, results,
-                start, [s.stz for s in studies], frame, figures, None, lines)
+                start, [s.stz for s in studies], frame, figures, None, lines, warned)
 
 
 def _outcomes_run(request, vtable, params, mu_fixed=None) -> FitRun:
@@ -671,7 +846,7 @@ def _outcomes_run(request, vtable, params, mu_fixed=None) -> FitRun:
         "outcomes": {"file": table.source, "columns": dict(table.columns),
                      "n_outcomes": int(table.flows.size), "n_flows": int(table.flows.sum()),
                      "n_stops": int((~table.flows).sum())},
-        "identifiable": rep.to_dict(),
+        "identifiable": with_intervals(rep.to_dict(), fit),
         "scatter": {"value": fit.scatter, "stderr": fit.scatter_stderr,
                     "meaning": "standard deviation of ln H about ln H_stop(theta) (probit)"},
         "stz_parameters": {"gamma": rep.gamma if finite else None,
@@ -700,25 +875,41 @@ def _outcomes_run(request, vtable, params, mu_fixed=None) -> FitRun:
                 "interval_threshold_chi2_1": fitting.CHI2_1_95}
     params_fit = (params.with_(gamma=rep.gamma, mu=fit.mu, ell=fit.ell) if finite
                   else params.with_(ell=fit.ell))
-    velocity = velocity_after(vtable, params_fit, results,
+    velocity = velocity_after(vtable, fit.stz_parameters(params), results,
                               f"fitted to the outcomes {Path(table.source).name}",
-                              limit=rep.limit)
+                              request.velocity_kind, rep.limit)
     if not fit.ok:
         raise SolverError(f"the outcomes fit did not converge: {fit.message}",
                           status=fit.status)
     lines = outcomes_summary_lines(fit, results)
-    return _run(params_fit, fitting.OUTCOMES_METHOD, settings, results, start, [fit], frame,
-                lambda: [_outcomes_figure(table, fit, f"H (column {request.H_col})", lines)],
-                velocity, lines)
+    warned = []
+    post = None
+    if request.posterior:
+        from stzgran.posterior import sample_outcomes
+
+        post = sample_outcomes(fit, table.theta_deg, table.H, table.flows, seed=request.seed)
+        results["posterior"] = post.to_dict()
+        warned += [] if post.ok else [f"posterior: {post.message}"]
+        lines += ["posterior (MCMC):", *(f"  {x}" for x in post.summary_lines())]
+    results["warnings"] = warned
+
+    def figures():
+        name = Path(table.source).name
+        extra = [] if post is None else [posterior_figure(post, f"the outcomes {name}")]
+        return [_outcomes_figure(table, fit, f"H (column {request.H_col})", lines), *extra]
+
+    return _run(params_fit, fitting.OUTCOMES_METHOD, settings, results, start, [fit, post],
+                frame, figures, velocity, lines, warned)
 
 
-def _velocity_only_run(vtable, params) -> FitRun:
+def _velocity_only_run(vtable, params, kind) -> FitRun:
     """--velocity alone: the scale at the --config/override (γ, μ, ℓ), no H_stop fit."""
     from stzgran.fitting import VELOCITY_METHOD
 
     results = {"hstop_fit": None}
     start = time.perf_counter()
-    velocity = velocity_after(vtable, params, results, "as given by --config and the overrides")
+    velocity = velocity_after(vtable, params, results, "as given by --config and the overrides",
+                              kind)
     f = velocity.fit
     results["note"] = ("no H_stop table fitted; (γ, μ, ℓ) as given. Only E0^(3/2)/√α is "
                        "determined: the parameters block writes E0 = scale^(2/3) at α = 1")

@@ -348,3 +348,142 @@ def test_a_fit_out_of_evaluations_is_not_ok(monkeypatch):
     assert fit.status == Status.MAX_EVALUATIONS and not fit.ok
     law = fitting.fit_ngf(theta, noisy)
     assert law.status == Status.MAX_EVALUATIONS and not law.ok
+
+
+# ----------------------------------------------------------------------------- F2 contract
+
+
+@pytest.mark.parametrize("mu", [0.0, math.inf, 2.0])
+def test_stz_parameters_reproduce_the_fit_at_a_limit_too(mu):
+    theta, h = table(21.0, 1.3, mu, first=0.05, span=25.0)
+    fit = fit_identifiable(theta, h)
+    p = fit.stz_parameters()
+    assert all(1e-8 <= getattr(p, k) <= 1e8 for k in ("gamma", "mu", "ell"))
+    # The closed form in (γ, μ, ℓ), an independent route, gives back the fitted H_stop.
+    assert np.max(np.abs(hstop_exact(theta, p) / np.exp(fit.log_h(theta)) - 1.0)) < 1e-9
+    assert abs(coulomb_angle(p) - fit.report.coulomb_angle_deg) < 1e-9
+
+
+def test_parameter_intervals_name_every_parameter_and_hold_the_value():
+    rng = np.random.default_rng(3)
+    theta, h = table(25.0, 0.7, 3.0)
+    fit = fit_identifiable(theta, h * np.exp(0.03 * rng.standard_normal(theta.size)))
+    out = fit.parameter_intervals()
+    assert set(out) == {"coulomb_angle_deg", "ell", "mu"}
+    for entry in out.values():
+        assert set(entry) == {"value", "interval", "level", "interval_method", "stderr"}
+        lo, hi = entry["interval"]
+        assert lo <= entry["value"] <= hi and entry["level"] == 0.95
+    lo, hi = out["ell"]["interval"]
+    assert lo > 0 and math.isfinite(hi)
+    assert fit.parameter_intervals(0.68)["ell"]["interval"][1] < hi
+
+
+# ----------------------------------------------------------------------------- misfit test
+
+
+def weinhart_like_table(seed=0):
+    """A DEM-like table: Weinhart et al. (2012)'s rational law, H_stop → 0 at θ2 = 32.257°."""
+    theta = np.linspace(18.5, 31.5, 14)
+    h = peers.empirical_hstop(theta, 3.836, 17.561, 32.257)
+    return theta, h * np.exp(0.03 * np.random.default_rng(seed).standard_normal(theta.size))
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_misfit_warning_names_the_finite_theta2_the_model_lacks(seed):
+    fit = fit_identifiable(*weinhart_like_table(seed))
+    (line,) = fit.warnings
+    assert line.startswith("misfit:") and "no finite θ2" in line
+    theta2 = float(line.split("θ2 = ")[1].split("°")[0])
+    assert abs(theta2 - 32.257) < 0.5
+
+
+def test_no_misfit_warning_on_tables_the_model_fits():
+    rng = np.random.default_rng(11)
+    for mu in (0.0, 0.5, 3.0, math.inf):
+        theta, h = table(21.0, 1.3, mu)
+        assert fit_identifiable(theta, h).warnings == ()
+        assert fit_identifiable(theta, np.round(h, 3)).warnings == ()
+        for _ in range(3):
+            noisy = h * np.exp(0.03 * rng.standard_normal(h.size))
+            assert fit_identifiable(theta, noisy).warnings == ()
+            assert fit_identifiable(theta, noisy, sigma=0.03 * noisy).warnings == ()
+
+
+def test_bundled_table_is_flagged_for_the_finite_theta2_it_was_sampled_with():
+    # Sampled from Pouliquen & Forterre's rational law (θ2 = 32.76°): STZ cannot follow it.
+    t = load_hstop_table(None, "theta_deg", "hstop_d")
+    (line,) = fit_identifiable(t.theta_deg, t.hstop).warnings
+    assert "θ2 = 32.76°" in line
+
+
+# ----------------------------------------------------------------------------- degenerate tables
+
+
+def test_one_angle_is_refused_saying_how_many_distinct_angles_are_needed():
+    with pytest.raises(InputError, match="1 distinct angle.*at least 3 distinct angles"):
+        fit_identifiable([24.0] * 6, [3.0, 3.1, 2.9, 3.0, 3.2, 2.8])
+    with pytest.raises(InputError, match="at least 2 distinct angles"):
+        fit_identifiable([24.0] * 3, [3.0, 3.1, 2.9], fixed={"mu": 0.0})
+
+
+def test_no_law_is_named_the_source_unless_it_alone_fits_to_rounding():
+    # Three points: every three-parameter law interpolates them, none is "the source".
+    theta, h = np.array([22.0, 25.0, 28.0]), np.array([12.345, 4.012, 2.071])
+    entries, _ = compare_models(theta, h, fit_identifiable(theta, h))
+    assert all(e.note is None for e in entries)
+
+
+@pytest.mark.parametrize("d", [0.0, -1.0, math.nan, True])
+def test_bead_diameter_must_be_a_finite_positive_number(d):
+    theta, h = table(21.0, 1.3, 1.0)
+    with pytest.raises(InputError, match="bead diameter"):
+        compare_models(theta, h, fit_identifiable(theta, h), d=d)
+
+
+def test_no_numpy_warning_escapes_on_a_dem_like_table():
+    import warnings
+
+    theta, h = weinhart_like_table(5)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for sigma in (None, 0.03 * h):
+            fit = fit_identifiable(theta, h, sigma=sigma)
+            compare_models(theta, h, fit, weights=None if sigma is None else h / sigma, d=1.0)
+            fit.parameter_intervals()
+            fit.band(np.linspace(5.0, 60.0, 12))
+
+
+def test_phi_and_ell_interval_ends_sit_at_the_likelihood_ratio_threshold():
+    """Each end, refitted with that parameter fixed (an independent global fit), gives
+    RSS/RSS_min − 1 = F(1, dof)/dof; ℓ's interval is asymmetric, as ln ℓ's profile is."""
+    theta, h = table(25.0, 0.7, 3.0)
+    noisy = h * np.exp(0.03 * np.random.default_rng(7).standard_normal(h.size))
+    fit = fit_identifiable(theta, noisy)
+    iv = fit.parameter_intervals()
+    f95 = stats.f.ppf(0.95, 1, fit.dof) / fit.dof
+    for name, key in (("coulomb_angle_deg", "phi"), ("ell", "ell")):
+        for end in iv[name]["interval"]:
+            at = fit_identifiable(theta, noisy, fixed={key: end})
+            assert at.cost / fit.cost - 1 == pytest.approx(f95, rel=1e-2), (name, end)
+    lo, hi = iv["ell"]["interval"]
+    assert abs(math.log(hi / fit.ell) / math.log(fit.ell / lo) - 1) > 0.05
+
+
+@pytest.mark.slow
+def test_profile_intervals_cover_at_the_mu_to_0_limit():
+    """200 noisy copies (3 %) of a μ → 0 table: the 95 % profile intervals of Φ, ℓ and μ hold
+    the truth at 95 % within 3 binomial standard errors (benchmarks/fit_coverage.py: more)."""
+    theta, h = table(21.0, 1.3, 0.0)
+    rng = np.random.default_rng(4)
+    hits, trials = np.zeros(3), 200
+    for _ in range(trials):
+        fit = fit_identifiable(theta, h * np.exp(0.03 * rng.standard_normal(h.size)))
+        iv = fit.parameter_intervals()
+        lo, hi = iv["coulomb_angle_deg"]["interval"]
+        hits[0] += lo <= 21.0 <= hi
+        lo, hi = iv["ell"]["interval"]
+        hits[1] += lo <= 1.3 <= hi
+        hits[2] += iv["mu"]["interval"][0] == 0.0
+    sd = math.sqrt(0.95 * 0.05 / trials)
+    assert np.all(np.abs(hits / trials - 0.95) < 3 * sd), hits / trials
