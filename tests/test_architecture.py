@@ -21,7 +21,7 @@ LAYER_RANK = {
     "parameters": 1, "regression": 1,
     "io": 2, "model": 2, "budget": 2,
     "solvers": 4,
-    "fitting": 5,
+    "fitting": 5, "posterior": 6,
     "plotting": 7,
     "studies": 8,
     "api": 9, "cli": 9,
