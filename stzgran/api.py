@@ -8,7 +8,7 @@ from typing import Mapping
 import numpy as np
 
 from stzgran import model
-from stzgran.parameters import STZParameters
+from stzgran.parameters import STZParameters, check_number
 from stzgran.solvers import threshold_methods, thresholds
 from stzgran.status import InputError
 from stzgran.studies.evolve import Evolution, run_evolve
@@ -52,7 +52,7 @@ def hstop(theta_deg, params=None, method: str = threshold_methods.DEFAULT_METHOD
             raise InputError(f"the exact method takes no options, got {sorted(options)}")
         return model.hstop_exact(theta_deg, p)
     if np.ndim(theta_deg) == 0:
-        return thresholds.hstop_at(float(theta_deg), p, method, **options)
+        return thresholds.hstop_at(float(model.check_angle(theta_deg)), p, method, **options)
     return thresholds.hstop_sweep(theta_deg, p, method, **options)
 
 
@@ -63,9 +63,10 @@ def profile(theta_deg: float, H: float, params=None, rtol: float | None = None, 
 
     Returns a :class:`stzgran.studies.profile.Profile`, ``ok`` false if it missed ``rtol``.
     """
-    p, theta = _params(params), float(theta_deg)
+    p, theta = _params(params), float(model.check_angle(theta_deg))
     rtol, N, max_N, max_iter = check_settings(theta, p, rtol, N_start, max_N, max_iter)
-    return solve_height(theta, float(H), p, rtol, N, max_N, "nonlocal", max_iter, method)
+    return solve_height(theta, check_number("H", H), p, rtol, N, max_N, "nonlocal", max_iter,
+                        method)
 
 
 def evolve(theta_deg: float, H: float, t_end: float, params=None, *, init: str = "steady",
@@ -75,6 +76,8 @@ def evolve(theta_deg: float, H: float, t_end: float, params=None, *, init: str =
            perturbation: float | None = None):
     """Integrate Δ, Λ, T in time as ``stzgran evolve`` (no spatial estimate): an Evolution."""
     given = {"N": N, "rtol": rtol, "perturbation": perturbation}
+    theta_deg, H, t_end = (check_number(name, value) for name, value in
+                           (("theta_deg", theta_deg), ("H", H), ("t_end", t_end)))
     return run_evolve(theta_deg, H, _params(params), t_end=t_end, init=init, H_init=H_init,
                       theta_init=theta_init, lambda_init=lambda_init, n_out=n_out, mesh=mesh,
                       method=method, space_rtol=None,

@@ -20,6 +20,15 @@ PARAMETER_DOCS = {
 }
 
 
+def check_number(name: str, value) -> float:
+    """``value`` as a float; an InputError naming ``name`` unless it is a real number (a bool is
+    not)."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise InputError(f"{name} must be a number (a float), got {type(value).__name__} "
+                         f"{value!r:.40}")
+    return float(value)
+
+
 def check_positive(option: str, value: float) -> float:
     """``value`` if finite and positive, else an InputError naming ``option`` as typed."""
     if not (math.isfinite(value) and value > 0):
@@ -42,11 +51,8 @@ class STZParameters:
     def __post_init__(self):
         for f in fields(self):
             value = getattr(self, f.name)
-            if isinstance(value, bool) or not isinstance(value, numbers.Real):
-                raise InputError(f"parameter {f.name} must be a number (a float), got "
-                                 f"{type(value).__name__} {value!r}")
             try:
-                number = float(value)
+                number = check_number(f"parameter {f.name}", value)
             except OverflowError:  # e.g. a config's integer of 400 digits
                 lo, hi = USABLE_RANGE
                 raise InputError(f"parameter {f.name} = {str(value)[:12]}… is out of range: "

@@ -237,3 +237,19 @@ def test_fit_posterior_through_the_api():
     assert lo < res.params["coulomb_angle_deg"] < hi
     assert res.posterior.ok and "[[Posterior]]" in res.report()
     assert "posterior sampled" in repr(res)
+
+
+@pytest.mark.parametrize("call,words", [
+    (lambda s: s.hstop(True, method="linear"), "an angle must be a number"),
+    (lambda s: s.profile(24.0, True), "H must be a number"),
+    (lambda s: s.profile(True, 5.0), "an angle must be a number"),
+    (lambda s: s.evolve(24.0, 3.0, True), "t_end must be a number"),
+    (lambda s: s.evolve("24", 3.0, 10.0), "theta_deg must be a number"),
+    (lambda s: s.Parameters(gamma=True), "parameter gamma must be a number"),
+])
+def test_a_bool_or_a_string_is_not_a_number(call, words):
+    import stzgran
+    from stzgran.status import InputError
+
+    with pytest.raises(InputError, match=words):
+        call(stzgran)
