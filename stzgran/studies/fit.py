@@ -4,6 +4,7 @@ several H_stop tables, outcomes, velocities) and returns a :class:`FitRun` (docs
 from __future__ import annotations
 
 import math
+import numbers
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -201,6 +202,18 @@ def _unit(table, d):
     return 1.0 if table.hstop_column == BEAD_COLUMN else d
 
 
+def check_bead_diameter(d, hstop_col: str) -> None:
+    """An InputError unless the bead diameter ``d`` (None: not given) is a finite positive
+    number, and 1 (or not given) for a column already in bead diameters."""
+    if d is None:
+        return
+    if isinstance(d, bool) or not isinstance(d, numbers.Real) or not (math.isfinite(d) and d > 0):
+        raise InputError(f"--d {d!r}: the bead diameter must be a finite positive number")
+    if hstop_col == BEAD_COLUMN and d != 1.0:
+        raise InputError(f"--d {d:g}: column {BEAD_COLUMN} is already in bead diameters "
+                         "(d = 1); drop --d or name another unit's column with --hstop-col")
+
+
 def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=None,
                   sigma_column=None, d=None, warnings=(), posterior=False,
                   seed=1) -> FitStudy:
@@ -229,6 +242,7 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
     from stzgran.model import hstop_exact
     from stzgran.parameters import PAPER_PARAMETERS
 
+    check_bead_diameter(d, table.hstop_column)
     both = sorted(set(fixed or {}) & set(bounds or {}))
     if both:
         raise InputError(f"--fix {both[0]} with --bounds {both[0]}: a fixed parameter has no "
@@ -667,12 +681,7 @@ def run_fit(request: FitRequest, params, *, warn=None, progress=None) -> FitRun:
     from stzgran.io import tables
     from stzgran.model import coulomb_angle
 
-    d = request.bead_d
-    if d is not None and not (math.isfinite(d) and d > 0):
-        raise InputError(f"--d {d:g}: the bead diameter must be finite and positive")
-    if d is not None and request.hstop_col == BEAD_COLUMN and d != 1.0:
-        raise InputError(f"--d {d:g}: column {BEAD_COLUMN} is already in bead diameters "
-                         "(d = 1); drop --d or name another unit's column with --hstop-col")
+    check_bead_diameter(request.bead_d, request.hstop_col)
     tables.check_distinct_columns(**{"theta-col": request.theta_col,
                                      "hstop-col": request.hstop_col,
                                      "sigma-col": request.sigma_col})
