@@ -793,8 +793,11 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
 
             step = se.get(c, 0.0)
             step = step if step > 1e-12 * (1.0 + abs(best[c])) else 1e-3 * (1.0 + abs(best[c]))
-            ends[c] = (profile_ends(cost_at, best[c], step, (prob.lo[c], prob.hi[c]),
-                                    cost + max(d, tie), best) if c in coords else (best[c],) * 2)
+            bounds = (prob.lo[c], prob.hi[c])
+            if c == "ln_ell":  # ℓ's bounds may be 0 and ∞: the profile stops at ELL_RANGE
+                bounds = tuple(np.clip(bounds, *np.log(ELL_RANGE)))
+            ends[c] = (profile_ends(cost_at, best[c], step, bounds, cost + max(d, tie), best)
+                       if c in coords else (best[c],) * 2)
         return ends, {"phi": "profile likelihood", "ln_ell": "profile likelihood (in ln ell)",
                       "m": "profile likelihood, a mu limit by the 1/2 chi2_0 + 1/2 chi2_1 mixture"}
 

@@ -456,10 +456,12 @@ def fit_summary_lines(study: FitStudy) -> list:
     corr, cov = stz.correlation, stz.cov_coordinates
     pairs = [f"{names[a]}–{names[b]} {corr[i, j]:+.3f}"
              for i, a in enumerate(cov) for j, b in enumerate(cov) if j > i]
+    methods = [stz.parameter_intervals()[k]["interval_method"].split(" (")[0]
+               for k in ("coulomb_angle_deg", "ell")]
     lines = [f"data: {_data_text(study.table)}",
              f"STZ fit: Φ = {interval_text(stz, 'coulomb_angle_deg', '°')}, ℓ = "
              f"{interval_text(stz, 'ell')}{flags} (95 % intervals: "
-             f"{stz.parameter_intervals()['ell']['interval_method']})",
+             f"{'; '.join(sorted(set(methods) - {'fixed'})) or 'both fixed'})",
              f"  {rep.statement()}", f"  γ, μ, ℓ: {', '.join(parts)}", misfit,
              f"  correlations: {', '.join(pairs) if pairs else 'one coordinate'}; "
              f"condition number {stz.condition_number:.3g} over "
