@@ -510,9 +510,9 @@ def outcomes_summary_lines(fit, res) -> list:
              f"  Φ = {interval_text(fit, 'coulomb_angle_deg', '°')}, ℓ = "
              f"{interval_text(fit, 'ell')} (95 %: "
              f"{fit.parameter_intervals()['ell']['interval_method']}); {rep.statement()}",
-             f"  scatter s = {fit.scatter:.4g} ± {fit.scatter_stderr:.2g} in ln H"
-             + ("  [at its lower bound: the outcomes are separable]" if fit.separable
-                else "")]
+             "  scatter s: not determined (the outcomes are separable: a curve H_stop(θ) "
+             "splits every flow from every stop)" if fit.separable else
+             f"  scatter s = {fit.scatter:.4g} ± {fit.scatter_stderr:.2g} in ln H"]
     p = res["stz_parameters"]
     if p["gamma"] is not None:
         lines.append(f"  γ = {p['gamma']:.6g}, μ = {p['mu']:.6g}, ℓ = {p['ell']:.6g}")
