@@ -858,8 +858,11 @@ def _outcomes_run(request, vtable, params, mu_fixed=None) -> FitRun:
                      "n_outcomes": int(table.flows.size), "n_flows": int(table.flows.sum()),
                      "n_stops": int((~table.flows).sum())},
         "identifiable": with_intervals(rep.to_dict(), fit),
-        "scatter": {"value": fit.scatter, "stderr": fit.scatter_stderr,
-                    "meaning": "standard deviation of ln H about ln H_stop(theta) (probit)"},
+        "scatter": {"value": None if fit.separable else fit.scatter,
+                    "stderr": None if fit.separable else fit.scatter_stderr,
+                    "meaning": "standard deviation of ln H about ln H_stop(theta) (probit)"
+                               + ("; not determined: the outcomes are separable"
+                                  if fit.separable else "")},
         "stz_parameters": {"gamma": rep.gamma if finite else None,
                            "mu": fit.mu if finite else None, "ell": fit.ell,
                            "note": None if finite else
