@@ -287,11 +287,16 @@ def clenshaw_curtis_weights(n: int) -> np.ndarray:
 def chebyshev_interpolate(n: int, values, targets) -> np.ndarray:
     """Barycentric interpolant of ``values`` (shape (n + 1, …)) at ``targets`` in [0, 1];
     shape (len(targets), …)."""
-    from scipy.interpolate import BarycentricInterpolator   # slow import: only where used
-
     s, w, _, _ = _chebyshev(_check_degree(n))
     targets = np.atleast_1d(np.asarray(targets, dtype=float))
-    return BarycentricInterpolator(s, np.asarray(values, dtype=float), wi=w)(targets)
+    gaps = targets[:, None] - s[None, :]
+    hits = gaps == 0.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        basis = w / gaps
+        basis /= np.sum(basis, axis=1, keepdims=True)
+    on_point = np.any(hits, axis=1)
+    basis[on_point] = hits[on_point]    # the barycentric formula's 0/0 at the points
+    return basis @ np.asarray(values, dtype=float)
 
 
 @lru_cache(maxsize=128)

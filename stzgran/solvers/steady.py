@@ -822,6 +822,85 @@ def _extrapolated(theta_deg, H, params, rtol, max_N, N_start, chosen, floor, hst
     return _controlled(prof, est, chosen, rtol, what, window, scheme, solved, "differences")
 
 
+def _superlu(matrix):
+    """SuperLU factors of a CSC ``matrix``; LinAlgError if singular."""
+    try:
+        return splu(matrix)
+    except RuntimeError as exc:        # SuperLU: "Factor is exactly singular"
+        raise np.linalg.LinAlgError(str(exc)) from None
+
+
+#: Largest spectral system factored dense (LAPACK); larger ones go to SuperLU.
+DENSE_SIZE = 320
+
+
+@functools.lru_cache(maxsize=32)
+def _collocation_layout(elements, zeta, ell) -> dict:
+    """What a level's system needs that depends only on its elements, ζ and ℓ (cached):
+    the points, weights, end/interface rows and the Jacobian's static part (read-only)."""
+    # Index of each element's first point in the stacked points, and their total.
+    off = np.concatenate(([0], np.cumsum([e.n + 1 for e in elements])))
+    m = int(off[-1])
+    geometry = [e.geometry(chebyshev_points(e.n)) for e in elements]
+    y, depth, y_xi = (np.concatenate(v) for v in zip(*geometry))
+    weights = np.concatenate([clenshaw_curtis_weights(e.n) for e in elements]) * y_xi
+    size = 3 * m + 1
+    # Rows A and B read as errors in ψ (ψ ~ ζ, χ ~ ζ/ℓ).
+    kA, kB = 1.0 / zeta, ell / zeta
+    special = [(0, ((m, 1.0), (0, -1.0 / ell))),                  # ψ'(0) = ψ/ℓ
+               (m - 1, ((2 * m - 1, 1.0), (m - 1, 1.0 / ell)))]   # ψ'(H) = −ψ/ℓ
+    for e in range(len(elements) - 1):
+        top, bottom = off[e + 1] - 1, off[e + 1]
+        special += [(top, ((top, 1.0), (bottom, -1.0))),               # ψ continuous
+                    (bottom, ((m + bottom, 1.0), (m + top, -1.0)))]    # ψ' continuous
+    interior = np.ones(m, dtype=bool)
+    interior[[row for row, _ in special]] = False
+    rows, cols, vals = [], [], []
+    for e, el in enumerate(elements):
+        D = differentiation_matrix(el.n)
+        block = np.arange(off[e], off[e + 1])
+        r, c = np.meshgrid(block, block, indexing="ij")
+        keep = interior[r]                     # B rows replaced by conditions
+        rows += [r.ravel(), m + r[keep]]
+        cols += [c.ravel(), m + c[keep]]
+        vals += [kA * D.ravel(), kB * D[keep]]
+    diag = np.arange(m)
+    inner = diag[interior]
+    rows += [diag, m + inner]
+    cols += [m + diag, inner]
+    vals += [-y_xi * kA, -y_xi[inner] / ell ** 2 * kB]
+    for row, entries in special:
+        rows.append(np.full(len(entries), m + row))
+        cols.append(np.array([col for col, _ in entries]))
+        vals.append(np.array([value * kB for _, value in entries]))
+    rows, cols, vals = (np.concatenate(v) for v in (rows, cols, vals))
+    # The Jacobian's iterate-dependent entries: B's and C's w columns, C's ψ and b, the mean.
+    last = np.full(m, 3 * m)
+    varying = (np.concatenate((m + diag, 2 * m + diag, 2 * m + diag, 2 * m + diag, last)),
+               np.concatenate((2 * m + diag, 2 * m + diag, diag, last, 2 * m + diag)))
+    linear = sparse.csr_matrix((vals, (rows, cols)), shape=(2 * m, 2 * m))
+    if size <= DENSE_SIZE:
+        static = np.zeros((size, size))
+        static[rows, cols] = vals
+        pattern = None
+    else:
+        # One CSC pattern, refilled by each Newton step (no re-assembly).
+        rows, cols = np.concatenate((rows, varying[0])), np.concatenate((cols, varying[1]))
+        order = np.lexsort((rows, cols))
+        static = np.append(vals, np.zeros(varying[0].size))[order]
+        pattern = (np.argsort(order)[vals.size:], rows[order].astype(np.intc),
+                   np.searchsorted(cols[order], np.arange(size + 1)).astype(np.intc))
+    layout = {"offsets": off, "m": m, "y": y, "depth": depth, "y_xi": y_xi,
+              "norm_weights": weights, "size": size, "interior": interior,
+              "_phi_row": np.where(interior, y_xi * zeta / ell ** 2 * kB, 0.0),
+              "_linear": linear, "_static": static, "_varying": varying, "_pattern": pattern,
+              "_kernel_factors": {}}
+    for value in layout.values():
+        if isinstance(value, np.ndarray):
+            value.setflags(write=False)
+    return layout
+
+
 class CollocationSystem(Outcome):
     """One spectral level: the collocated equations on elements and (:meth:`solve`) their
     solution; x = (ψ, χ, w, b) on m = Σ (n_e + 1) points, rows A (ψ_ξ = y_ξ χ), B (χ_ξ =
@@ -843,11 +922,7 @@ class CollocationSystem(Outcome):
         self.zeta = float(stress_ratio(theta_deg))
         self.sh, self.ch = math.sinh(mz), math.cosh(mz)
         self.gamma = float(params.gamma)
-        # Index of each element's first point in the stacked points, and their total.
-        self.offsets = off = np.concatenate(([0], np.cumsum([e.n + 1 for e in elements])))
-        self.m = m = int(off[-1])
-        geometry = [e.geometry(chebyshev_points(e.n)) for e in self.elements]
-        self.y, self.depth, self.y_xi = (np.concatenate(v) for v in zip(*geometry))
+        vars(self).update(_collocation_layout(self.elements, self.zeta, self.ell))
         # The stress at depth d is the base stress of a layer of height d (no H − y).
         self.g = rate_coefficient(shear_stress(0.0, self.depth, theta_deg), params)
         self.free = self.g > 0.0
@@ -855,46 +930,6 @@ class CollocationSystem(Outcome):
         # E1 over s: (b/(g s)) w² + (c/(γ s)) w³/ψ − 1.
         self._b_coefficient = np.where(self.free, 1.0 / (self.g_safe * self.sh), 0.0)
         self._phi_coefficient = self.ch / (self.gamma * self.sh)
-        self.norm_weights = np.concatenate([
-            clenshaw_curtis_weights(e.n) for e in self.elements]) * self.y_xi
-        self.size = 3 * m + 1
-        # Rows A and B read as errors in ψ (ψ ~ ζ, χ ~ ζ/ℓ).
-        kA, kB, ell = 1.0 / self.zeta, self.ell / self.zeta, self.ell
-        special = [(0, ((m, 1.0), (0, -1.0 / ell))),                  # ψ'(0) = ψ/ℓ
-                   (m - 1, ((2 * m - 1, 1.0), (m - 1, 1.0 / ell)))]   # ψ'(H) = −ψ/ℓ
-        for e in range(len(self.elements) - 1):
-            top, bottom = off[e + 1] - 1, off[e + 1]
-            special += [(top, ((top, 1.0), (bottom, -1.0))),               # ψ continuous
-                        (bottom, ((m + bottom, 1.0), (m + top, -1.0)))]    # ψ' continuous
-        self.interior = np.ones(m, dtype=bool)
-        self.interior[[row for row, _ in special]] = False
-        self._phi_row = np.where(self.interior, self.y_xi * self.zeta / ell ** 2 * kB, 0.0)
-        rows, cols, vals = [], [], []
-        for e, el in enumerate(self.elements):
-            D = differentiation_matrix(el.n)
-            block = np.arange(off[e], off[e + 1])
-            r, c = np.meshgrid(block, block, indexing="ij")
-            keep = self.interior[r]                     # B rows replaced by conditions
-            rows += [r.ravel(), m + r[keep]]
-            cols += [c.ravel(), m + c[keep]]
-            vals += [kA * D.ravel(), kB * D[keep]]
-        diag = np.arange(m)
-        inner = diag[self.interior]
-        rows += [diag, m + inner]
-        cols += [m + diag, inner]
-        vals += [-self.y_xi * kA, -self.y_xi[inner] / ell ** 2 * kB]
-        for row, entries in special:
-            rows.append(np.full(len(entries), m + row))
-            cols.append(np.array([col for col, _ in entries]))
-            vals.append(np.array([value * kB for _, value in entries]))
-        self._static = (np.concatenate(rows), np.concatenate(cols), np.concatenate(vals))
-        self._linear = sparse.csr_matrix((self._static[2], self._static[:2]),
-                                         shape=(2 * m, 2 * m))
-        # The Jacobian's iterate-dependent entries: B's and C's w columns, C's ψ and b, the mean.
-        last = np.full(m, 3 * m)
-        self._varying = (np.concatenate((m + diag, 2 * m + diag, 2 * m + diag, 2 * m + diag,
-                                         last)),
-                         np.concatenate((2 * m + diag, 2 * m + diag, diag, last, 2 * m + diag)))
 
     @property
     def degree(self) -> int:
@@ -965,19 +1000,6 @@ class CollocationSystem(Outcome):
         F[-1] = (self.norm_weights @ phi - self.H) / self.H
         return F
 
-    def _solve(self, varying, rhs, size):
-        """Solve with the static entries plus ``varying``; LinAlgError if singular."""
-        rows, cols, vals = self._static
-        if varying is not None:
-            rows = np.concatenate((rows, self._varying[0]))
-            cols = np.concatenate((cols, self._varying[1]))
-            vals = np.concatenate((vals, varying))
-        matrix = sparse.csc_matrix((vals, (rows, cols)), shape=(size, size))
-        try:
-            return splu(matrix).solve(rhs)
-        except RuntimeError as exc:        # SuperLU: "Factor is exactly singular"
-            raise np.linalg.LinAlgError(str(exc)) from None
-
     def newton_step(self, x, F):
         """Solve J dx = −F."""
         psi, _, w, b = self.split(x)
@@ -987,7 +1009,14 @@ class CollocationSystem(Outcome):
         c_psi = np.where(self.free, -self._phi_coefficient * ww * w / (psi * psi), 0.0)
         varying = np.concatenate((3.0 * ww * self._phi_row, c_w, c_psi, self._b_coefficient * ww,
                                   self.norm_weights * 3.0 * ww / self.H))
-        return self._solve(varying, -F, self.size)
+        if self._pattern is None:
+            jacobian = self._static.copy()
+            jacobian[self._varying] = varying
+            return np.linalg.solve(jacobian, -F)
+        data = self._static.copy()
+        data[self._pattern[0]] = varying
+        return _superlu(sparse.csc_matrix((data, *self._pattern[1:]),
+                                          shape=(self.size, self.size))).solve(-F)
 
     def positive(self, x):
         """The unknowns kept positive: w where σ > 0, and ψ."""
@@ -1003,7 +1032,10 @@ class CollocationSystem(Outcome):
     def kernel(self, phi):
         """(ψ, χ) = (ζ K_ℓ[φ], dψ/dy) at the points."""
         m = self.m
-        sol = self._solve(None, np.append(np.zeros(m), -self._phi_row * phi), 2 * m)
+        factors = self._kernel_factors
+        if not factors:
+            factors["lu"] = _superlu(self._linear.tocsc())
+        sol = factors["lu"].solve(np.append(np.zeros(m), -self._phi_row * phi))
         return sol[:m], sol[m:]
 
 
@@ -1072,6 +1104,14 @@ def _spectral_fields(level: CollocationSystem, theta_deg, params) -> np.ndarray:
                             np.concatenate(u)])
 
 
+@functools.lru_cache(maxsize=32)
+def _output_heights(H, ell):
+    """The heights spectral profiles are reported on (Chebyshev points crowd H), read-only."""
+    y = composite_mesh(H, OUTPUT_INTERVALS, ell).y
+    y.setflags(write=False)
+    return y
+
+
 def _spectral_profile(theta_deg, H, params: STZParameters, rtol, chosen, floor, hstop,
                       max_degree, max_iter):
     """Spectral levels of rising degree until ``chosen`` ≤ rtol (profile None if none flows)."""
@@ -1081,7 +1121,7 @@ def _spectral_profile(theta_deg, H, params: STZParameters, rtol, chosen, floor, 
     inner = _surface_depth(theta_deg, b_guess, psi_surface, params)
     # Newton's remaining error NEWTON_ERROR_FACTOR step² is then ≤ rtol/10.
     step_tol = min(1e-3, max(STEP_TOL, math.sqrt(0.1 * rtol / NEWTON_ERROR_FACTOR)))
-    y_out = composite_mesh(H, OUTPUT_INTERVALS, params.ell).y   # Chebyshev points crowd H
+    y_out = _output_heights(H, params.ell)
     prev = prev_nodal = prev_diff = best = None
     solved, iterations = [], 0
     for n in DEGREES:
@@ -1104,26 +1144,25 @@ def _spectral_profile(theta_deg, H, params: STZParameters, rtol, chosen, floor, 
             break
         nodal = _spectral_fields(level, theta_deg, params)
         if prev is not None:
-            # Both levels on the output mesh by one interpolation; the ends stay nodal.
-            both = np.hstack((nodal, prev.evaluate_at(prev_nodal,
-                                                      [e.n for e in level.elements])))
-            values = level.evaluate(both, y_out)
-            values[0], values[-1] = both[0], both[-1]
-            fields = {"y": y_out, **{nm: values[:, i] for i, nm in enumerate(FIELDS)}}
-            prev_fields = {nm: values[:, len(FIELDS) + i] for i, nm in enumerate(FIELDS)}
-            diff = _relative_differences(_quantities(prev_fields), _quantities(fields))
+            # The coarser level at this one's points (ends nodal, as u(H), T(0), Δ(0) are).
+            coarse = prev.evaluate_at(prev_nodal, [e.n for e in level.elements])
+            diff = _relative_differences(*(_quantities(dict(zip(FIELDS, v.T)))
+                                           for v in (coarse, nodal)))
             charged = diff if prev_diff is None else np.where(
                 diff > prev_diff / 2.0, np.maximum(diff, prev_diff), diff)
             est = (SPECTRAL_SAFETY * charged + floor
                    + 0.1 * EPS * level.elements[0].n ** 2 / defect
                    + NEWTON_ERROR_FACTOR * level.step ** 2)
-            best, prev_diff = (level, fields, est), diff
+            best, prev_diff = (level, nodal, est), diff
             if np.all(est[chosen] <= rtol):
                 break
         prev, prev_nodal = level, nodal
     if best is None:
         return ControlledProfile(None, rtol, {}, solved[-2:], "spectral", solved, "spectral")
-    level, fields, est = best
+    level, nodal, est = best
+    values = level.evaluate(nodal, y_out)   # one interpolation, of the level reported
+    values[0], values[-1] = nodal[0], nodal[-1]
+    fields = {"y": y_out, **dict(zip(FIELDS, values.T))}
     n_el = len(level.elements)
     prof = SteadyProfile(
         float(theta_deg), float(H), *(fields[name] for name in ("y", *FIELDS)),
