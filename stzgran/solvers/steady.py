@@ -14,7 +14,6 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from scipy import sparse
 from scipy.linalg.lapack import dgbsv, dgttrf, dgttrs
-from scipy.sparse.linalg import splu
 
 from stzgran.model import (
     DepthProfile, bagnold_coefficient, check_angle, check_rates, gain_defect, hstop_exact,
@@ -822,18 +821,6 @@ def _extrapolated(theta_deg, H, params, rtol, max_N, N_start, chosen, floor, hst
     return _controlled(prof, est, chosen, rtol, what, window, scheme, solved, "differences")
 
 
-def _superlu(matrix):
-    """SuperLU factors of a CSC ``matrix``; LinAlgError if singular."""
-    try:
-        return splu(matrix)
-    except RuntimeError as exc:        # SuperLU: "Factor is exactly singular"
-        raise np.linalg.LinAlgError(str(exc)) from None
-
-
-#: Largest spectral system factored dense (LAPACK); larger ones go to SuperLU.
-DENSE_SIZE = 320
-
-
 @functools.lru_cache(maxsize=32)
 def _collocation_layout(elements, zeta, ell) -> dict:
     """What a level's system needs that depends only on its elements, ζ and ℓ (cached):
@@ -844,7 +831,6 @@ def _collocation_layout(elements, zeta, ell) -> dict:
     geometry = [e.geometry(chebyshev_points(e.n)) for e in elements]
     y, depth, y_xi = (np.concatenate(v) for v in zip(*geometry))
     weights = np.concatenate([clenshaw_curtis_weights(e.n) for e in elements]) * y_xi
-    size = 3 * m + 1
     # Rows A and B read as errors in ψ (ψ ~ ζ, χ ~ ζ/ℓ).
     kA, kB = 1.0 / zeta, ell / zeta
     special = [(0, ((m, 1.0), (0, -1.0 / ell))),                  # ψ'(0) = ψ/ℓ
@@ -874,27 +860,18 @@ def _collocation_layout(elements, zeta, ell) -> dict:
         cols.append(np.array([col for col, _ in entries]))
         vals.append(np.array([value * kB for _, value in entries]))
     rows, cols, vals = (np.concatenate(v) for v in (rows, cols, vals))
-    # The Jacobian's iterate-dependent entries: B's and C's w columns, C's ψ and b, the mean.
-    last = np.full(m, 3 * m)
-    varying = (np.concatenate((m + diag, 2 * m + diag, 2 * m + diag, 2 * m + diag, last)),
-               np.concatenate((2 * m + diag, 2 * m + diag, diag, last, 2 * m + diag)))
-    linear = sparse.csr_matrix((vals, (rows, cols)), shape=(2 * m, 2 * m))
-    if size <= DENSE_SIZE:
-        static = np.zeros((size, size))
-        static[rows, cols] = vals
-        pattern = None
-    else:
-        # One CSC pattern, refilled by each Newton step (no re-assembly).
-        rows, cols = np.concatenate((rows, varying[0])), np.concatenate((cols, varying[1]))
-        order = np.lexsort((rows, cols))
-        static = np.append(vals, np.zeros(varying[0].size))[order]
-        pattern = (np.argsort(order)[vals.size:], rows[order].astype(np.intc),
-                   np.searchsorted(cols[order], np.arange(size + 1)).astype(np.intc))
+    # Rows and unknowns interleaved per point, (A_j, B_j) and (ψ_j, χ_j): a band as wide as
+    # an element, for LAPACK's banded LU (gbsv).
+    band_rows = np.where(rows < m, 2 * rows, 2 * (rows - m) + 1)
+    band_cols = np.where(cols < m, 2 * cols, 2 * (cols - m) + 1)
+    kl, ku = int(np.max(band_rows - band_cols)), int(np.max(band_cols - band_rows))
+    band = np.zeros((2 * kl + ku + 1, 2 * m), order="F")
+    np.add.at(band, (kl + ku + band_rows - band_cols, band_cols), vals)
     layout = {"offsets": off, "m": m, "y": y, "depth": depth, "y_xi": y_xi,
-              "norm_weights": weights, "size": size, "interior": interior,
+              "norm_weights": weights, "size": 3 * m + 1, "interior": interior,
               "_phi_row": np.where(interior, y_xi * zeta / ell ** 2 * kB, 0.0),
-              "_linear": linear, "_static": static, "_varying": varying, "_pattern": pattern,
-              "_kernel_factors": {}}
+              "_linear": sparse.csr_matrix((vals, (rows, cols)), shape=(2 * m, 2 * m)),
+              "_band": band, "_widths": (kl, ku)}
     for value in layout.values():
         if isinstance(value, np.ndarray):
             value.setflags(write=False)
@@ -1000,23 +977,43 @@ class CollocationSystem(Outcome):
         F[-1] = (self.norm_weights @ phi - self.H) / self.H
         return F
 
+    def _band_solve(self, correction, rhs):
+        """Solve the (ψ, χ) rows, B's ψ diagonal plus ``correction``, for ``rhs`` (shape
+        (2m, k), rows and unknowns in the original order); None if singular."""
+        kl, ku = self._widths
+        band = self._band.copy(order="F")
+        band[kl + ku + 1, 0::2] += correction
+        stacked = np.empty_like(rhs)
+        stacked[0::2], stacked[1::2] = rhs[:self.m], rhs[self.m:]
+        _, _, sol, info = dgbsv(kl, ku, band, stacked, overwrite_ab=1, overwrite_b=1)
+        return np.concatenate((sol[0::2], sol[1::2])) if info == 0 else None
+
     def newton_step(self, x, F):
-        """Solve J dx = −F."""
+        """Solve J dx = −F with w eliminated point by point (E1 is local) and b bordered;
+        None if singular."""
+        m = self.m
         psi, _, w, b = self.split(x)
         ww = w * w
         c_w = np.where(self.free, 2.0 * b * self._b_coefficient * w
                        + 3.0 * self._phi_coefficient * ww / psi, 1.0)
-        c_psi = np.where(self.free, -self._phi_coefficient * ww * w / (psi * psi), 0.0)
-        varying = np.concatenate((3.0 * ww * self._phi_row, c_w, c_psi, self._b_coefficient * ww,
-                                  self.norm_weights * 3.0 * ww / self.H))
-        if self._pattern is None:
-            jacobian = self._static.copy()
-            jacobian[self._varying] = varying
-            return np.linalg.solve(jacobian, -F)
-        data = self._static.copy()
-        data[self._pattern[0]] = varying
-        return _superlu(sparse.csc_matrix((data, *self._pattern[1:]),
-                                          shape=(self.size, self.size))).solve(-F)
+        # dw = −f_w − a_ψ dψ − a_b db, from C's row.
+        f_w = F[2 * m:3 * m] / c_w
+        a_psi = np.where(self.free, -self._phi_coefficient * ww * w / (psi * psi), 0.0) / c_w
+        a_b = self._b_coefficient * ww / c_w
+        p = 3.0 * ww * self._phi_row                # B's coefficient of dw
+        rhs = np.zeros((2 * m, 2))
+        rhs[:m, 0] = -F[:m]
+        rhs[m:, 0] = -F[m:2 * m] + p * f_w
+        rhs[m:, 1] = -p * a_b
+        sol = self._band_solve(-p * a_psi, rhs)
+        if sol is None:
+            return None
+        z, v = sol[:, 0], sol[:, 1]         # (dψ, dχ) = z − v db
+        q = self.norm_weights * 3.0 * ww / self.H   # the mean's coefficient of dw
+        qa = q * a_psi
+        db = (q @ f_w + qa @ z[:m] - F[-1]) / (qa @ v[:m] - q @ a_b)
+        d = z - v * db
+        return np.concatenate((d, -f_w - a_psi * d[:m] - a_b * db, [db]))
 
     def positive(self, x):
         """The unknowns kept positive: w where σ > 0, and ψ."""
@@ -1032,11 +1029,10 @@ class CollocationSystem(Outcome):
     def kernel(self, phi):
         """(ψ, χ) = (ζ K_ℓ[φ], dψ/dy) at the points."""
         m = self.m
-        factors = self._kernel_factors
-        if not factors:
-            factors["lu"] = _superlu(self._linear.tocsc())
-        sol = factors["lu"].solve(np.append(np.zeros(m), -self._phi_row * phi))
-        return sol[:m], sol[m:]
+        sol = self._band_solve(0.0, np.append(np.zeros(m), -self._phi_row * phi)[:, None])
+        if sol is None:
+            raise np.linalg.LinAlgError("the kernel's collocation matrix is singular")
+        return sol[:m, 0], sol[m:, 0]
 
 
 def spectral_guess(theta_deg, H, params: STZParameters):
