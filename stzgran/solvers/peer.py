@@ -33,14 +33,14 @@ def _rate(omega, g, s, c, gamma):
     return w ** 3, 3.0 * w * w * dw
 
 
-def peer_profile(theta_deg, H, params: STZParameters, tol, nodes=41):
+def peer_profile(theta_deg, H, params: STZParameters, tol, nodes=101):
     """Solve the steady profile with scipy's solve_bvp in t, y = H(1 − t²).
 
     Parameters
     ----------
     theta_deg, H : float — inclination (degrees) and layer height (units of ℓ).
     params : STZParameters
-    tol : float — solve_bvp's ``tol`` and ``bc_tol``.
+    tol : float — solve_bvp's ``tol`` (``bc_tol`` at its default, equal to it).
     nodes : int — nodes of the initial mesh.
 
     Returns
@@ -85,7 +85,7 @@ def peer_profile(theta_deg, H, params: STZParameters, tol, nodes=41):
     # Far trial iterates overflow the cubic; solve_bvp's status reports the failure.
     with np.errstate(all="ignore"):
         sol = solve_bvp(fun, bc, t, np.vstack((loc.omega, domega_dy, loc.u)), fun_jac=jac,
-                        bc_jac=bc_jac, tol=tol, max_nodes=100_000, bc_tol=tol)
+                        bc_jac=bc_jac, tol=tol, max_nodes=100_000)
         omega0 = float(sol.y[0, -1])
         rate0 = float(_rate(np.array([omega0]), g_of(np.array([1.0])), s, c, gamma)[0][0])
         T_base = (H * sin_t * rate0 / params.alpha) ** (2.0 / 3.0)
