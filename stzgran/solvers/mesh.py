@@ -38,7 +38,7 @@ SINGLE_ELEMENT_WIDTHS = 2.0
 #: Surface elements' upper ends in t in ratios SURFACE_RATIO towards the inner layer, down
 #: to SURFACE_REACH t* (t* = d*^{1/6}), never to depths below MIN_BOUNDARY_DEPTH H.
 SURFACE_RATIO = 4.0
-SURFACE_REACH = 4.0
+SURFACE_REACH = 1.0
 MIN_BOUNDARY_DEPTH = 1e-13
 
 

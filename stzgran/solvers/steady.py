@@ -1084,6 +1084,14 @@ def _difference_start(theta_deg, H, params: STZParameters):
     return interpolated
 
 
+def _resampled(level: CollocationSystem):
+    """A start (a function of the system) from a level on other elements: its ψ, χ, b."""
+    def start(system):
+        psi, chi = level.evaluate(np.column_stack((level.psi, level.chi)), system.y).T
+        return psi, chi, level.b
+    return start
+
+
 def _spectral_fields(level: CollocationSystem, theta_deg, params) -> np.ndarray:
     """The fields at every point, columns in the order of FIELDS; shape (m, 5)."""
     a = level.b ** 1.5
@@ -1136,6 +1144,16 @@ def _spectral_profile(theta_deg, H, params: STZParameters, rtol, chosen, floor, 
                     fallback, max_iter, step_tol)
         iterations += level.iterations
         solved.append(level.degree)
+        if prev is None and level.ok and level.b > 0:
+            # The solved b, ψ(H) place the surface's inner layer; near Φ the start misplaces
+            # it (no inner elements), so the level is solved again on the layout it implies.
+            inner = _surface_depth(theta_deg, level.b, float(level.psi[-1]), params)
+            moved = element_layout(H, decay, n, inner)
+            if moved != level.elements:
+                level = CollocationSystem(theta_deg, H, params, moved).solve(
+                    _resampled(level), max_iter, step_tol)
+                iterations += level.iterations
+                solved.append(level.degree)
         if not (level.ok and level.b > 0):
             break
         nodal = _spectral_fields(level, theta_deg, params)

@@ -231,12 +231,14 @@ def test_surface_inner_layer_grades_only_the_element_at_the_surface(H, decay, d)
     t = np.array([t_range(e)[0] for e in inner] + [0.0])
     ranges = -np.diff(t)
     # Each t range SURFACE_RATIO times shorter than the one above it (rounding of H − y
-    # near the surface: ulp(H)/(H − y) ≲ 1e-5 here, to the power 1/6). The innermost,
+    # near the surface: ulp(H)/(H − y) ≲ 1e-3 here, to the power 1/6). The innermost,
     # [0, t_last], is not in the ratio: it is (SURFACE_RATIO − 1) times shorter.
-    np.testing.assert_allclose(ranges[:-2] / ranges[1:-1], el.SURFACE_RATIO, rtol=1e-5)
-    assert ranges[-2] / ranges[-1] == pytest.approx(el.SURFACE_RATIO - 1, rel=1e-5)
+    np.testing.assert_allclose(ranges[:-2] / ranges[1:-1], el.SURFACE_RATIO, rtol=1e-4)
+    assert ranges[-2] / ranges[-1] == pytest.approx(el.SURFACE_RATIO - 1, rel=1e-4)
     # The innermost element, t ∈ [0, t_last], is where the grading stopped:
-    # SURFACE_REACH t* < t_last ≤ SURFACE_RATIO SURFACE_REACH t*.
+    # SURFACE_REACH t* < t_last ≤ SURFACE_RATIO SURFACE_REACH t*, or the floor of depths
+    # MIN_BOUNDARY_DEPTH H stopped it first.
     t_star = d ** (1.0 / 6.0)
-    assert el.SURFACE_REACH * t_star < t[-2] <= el.SURFACE_RATIO * el.SURFACE_REACH * t_star
+    reach = max(el.SURFACE_REACH * t_star, (el.MIN_BOUNDARY_DEPTH * H) ** (1.0 / 6.0))
+    assert el.SURFACE_REACH * t_star < t[-2] <= el.SURFACE_RATIO * reach
     assert all(e.n == 24 for e in elements)

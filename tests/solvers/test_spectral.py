@@ -2,6 +2,8 @@
 
 Claims guarded:
 
+* near Φ (Φ + 0.01° at 2 H_stop, Φ + 0.02° at 5 H_stop) it meets 1e-8 with the spectral
+  method alone (the surface's inner layer placed from the first solved level);
 * the collocation converges geometrically: at 2 H_stop the worst error of u(H), T(0),
   Δ(0) falls by at least 10 per level from degree 16 to 48 and reaches 1e-11;
 * its estimate covers the actual error, scalars and profiles, near the threshold, in
@@ -18,7 +20,7 @@ import numpy as np
 import pytest
 
 from stzgran.status import InputError, Status
-from stzgran.model import steady_temperature, hstop_exact, shear_stress
+from stzgran.model import coulomb_angle, steady_temperature, hstop_exact, shear_stress
 from stzgran.parameters import STZParameters
 from stzgran.solvers.mesh import element_layout
 from stzgran.solvers.reference import reference_profile
@@ -65,6 +67,8 @@ def test_collocation_converges_geometrically_against_the_reference():
 @pytest.mark.parametrize("theta,ratio,params", [
     (24.0, 1 + 1e-4, P), (24.0, 1.01, P), (45.0, 5.0, P), (24.0, 23.0, P),
     (24.0, 1e3, P), (30.0, 2.0, EXTREME),
+    # Near Φ the start has no surface inner layer: the solved first level places it.
+    (coulomb_angle(P) + 0.01, 2.0, P), (coulomb_angle(P) + 0.02, 5.0, P),
 ])
 def test_estimate_covers_scalars_and_profiles_and_meets_1e_8(theta, ratio, params):
     H = ratio * hstop_exact(theta, params)
