@@ -30,6 +30,11 @@ def profile_figure_text(profiles, theta_deg, hstop, params,
     title = (f"Steady profiles at θ = {theta_deg:g}°, H = {hs} (γ = {params.gamma:g}, "
              f"μ = {params.mu:g}, ℓ = {params.ell:g}, E0 = {params.E0:g}, "
              f"α = {params.alpha:g})")
+    missed = [p for p in flowing if p.status == Status.TOLERANCE_NOT_MET]
+    if missed:
+        worst = max(max(p.rel_error_estimate.values()) for p in missed)
+        title += (f" — tolerance not met at H = {_heights(p.H for p in missed)} (estimated "
+                  f"error {worst:.2g} > rtol {missed[0].rtol:g})")
     stop = f"{hstop:.4g}" if math.isfinite(hstop) else "∞ (θ ≤ Φ)"
     parts = [f"(a) Δ, (b) T, (c) u against y/H; H_stop = {stop}"]
     if flowing:
@@ -41,8 +46,8 @@ def profile_figure_text(profiles, theta_deg, hstop, params,
         parts.append(f"{len(flowing)} flowing layer(s), "
                      f"{' and '.join(sorted({p.method for p in flowing}))} solution"
                      + (f" ({'; '.join(meshes)})" if meshes else ""))
-    missed = [p.H for p in flowing if p.status == Status.TOLERANCE_NOT_MET]
-    parts += [f"tolerance-not-met (estimate above rtol): H = {_heights(missed)}"] if missed else []
+    parts += [f"tolerance-not-met (estimate above rtol): H = {_heights(p.H for p in missed)}"
+              ] if missed else []
     parts += [f"jammed (H ≤ H_stop, no flowing steady state; T = u = 0, Δ undefined): "
               f"H = {_heights(jammed)}"] if jammed else []
     parts += ["colour: H (colour bar)"] if len(profiles) > MAX_LEGEND_ENTRIES else []

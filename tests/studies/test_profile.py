@@ -119,6 +119,21 @@ def test_tolerance_not_met_is_written_marked_and_exits_1(tmp_path):
     assert max(rows[0]["rel_error_estimate"].values()) > 1e-4
     frame = pd.read_csv(tmp_path / "profile.csv")
     assert list(frame.groupby("H")["status"].first()) == [Status.TOLERANCE_NOT_MET, Status.CONVERGED]
+    # The figure says so in its title, naming the height and the estimate against rtol.
+    title = next(f["title"] for f in meta["figures"] if f["file"] == "profile.png")
+    assert "tolerance not met" in title and f"{(1 + 1e-7) * hs:g}" in title
+    assert "> rtol 0.0001" in title
+
+
+def test_the_surface_row_is_at_y_equal_h_exactly():
+    from stzgran.api import profile
+
+    # H with more digits than any format: the reported heights end at H itself, whichever
+    # discretisation ran (spectral; differences near H_stop).
+    for H, method in ((7.123456789012345, "spectral"), (446.26647584684514, "spectral"),
+                      (7.123456789012345, "differences")):
+        p = profile(24.0, H, method=method)
+        assert p.ok and p.y[-1] == H and p.y[0] == 0.0
 
 
 def test_a_miss_by_a_few_percent_reads_as_a_miss(tmp_path):
