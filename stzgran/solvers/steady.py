@@ -59,6 +59,8 @@ FIELDS = ("Delta", "T", "strain_rate", "omega", "u")
 DEGREES = (12, 16, 24, 32, 48, 64, 96, 128)
 #: Safety factor on the last spectral difference (the convergence is geometric).
 SPECTRAL_SAFETY = 2.0
+#: Ratio of successive spectral differences below which a level is charged diff × √ratio.
+FAST_RATIO = 0.1
 #: Intervals of the composite mesh the spectral profiles are reported on.
 OUTPUT_INTERVALS = 256
 #: Tightest spectral Newton step tolerance; Newton's remaining error is ≤ this factor × step².
@@ -919,14 +921,7 @@ class CollocationSystem(Outcome):
 
     def evaluate(self, values, y):
         """The piecewise interpolant of ``values`` (shape (m,) or (m, k)) at heights y (arrays)."""
-        out = np.empty(y.shape + values.shape[1:])
-        done = np.zeros(y.shape, dtype=bool)
-        for el, block in zip(self.elements, self.blocks(values)):
-            inside = ~done & (y >= el.lower) & (y <= el.upper)
-            if np.any(inside):
-                out[inside] = chebyshev_interpolate(el.n, block, el.to_xi(y[inside]))
-                done |= inside
-        return out
+        return _piecewise(self.elements, self.offsets, values, y)
 
     def evaluate_at(self, values, degrees):
         """The interpolant of ``values`` at the points of these elements at ``degrees``."""
@@ -1084,6 +1079,18 @@ def _difference_start(theta_deg, H, params: STZParameters):
     return interpolated
 
 
+def _charged(diff, prev_diff):
+    """The difference charged to a level from its last two: on a plateau (ratio > 1/2) the
+    larger; converging at ratio ρ ≤ FAST_RATIO, diff × max(√ρ, FAST_RATIO) (the degree
+    steps never shrink, so geometric convergence gives an error ≈ diff × ρ: √ρ keeps a
+    factor 1/√ρ ≥ 3, and fields near rounding are never charged below diff/10)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(prev_diff > 0, diff / prev_diff, np.inf)
+    fast = diff * np.maximum(np.sqrt(ratio), FAST_RATIO)
+    return np.where(ratio > 0.5, np.maximum(diff, prev_diff),
+                    np.where(ratio <= FAST_RATIO, fast, diff))
+
+
 def _resampled(level: CollocationSystem):
     """A start (a function of the system) from a level on other elements: its ψ, χ, b."""
     def start(system):
@@ -1114,6 +1121,31 @@ def _output_heights(H, ell):
     y = composite_mesh(H, OUTPUT_INTERVALS, ell).y
     y.setflags(write=False)
     return y
+
+
+def _piecewise(elements, offsets, values, y):
+    """The piecewise interpolant of ``values`` (shape (m,) or (m, k), stacked element by
+    element at ``offsets``) at heights y (arrays)."""
+    out = np.empty(y.shape + values.shape[1:])
+    done = np.zeros(y.shape, dtype=bool)
+    for el, block in zip(elements, np.split(values, offsets[1:-1])):
+        inside = ~done & (y >= el.lower) & (y <= el.upper)
+        if np.any(inside):
+            out[inside] = chebyshev_interpolate(el.n, block, el.to_xi(y[inside]))
+            done |= inside
+    return out
+
+
+@functools.lru_cache(maxsize=32)
+def _output_matrix(elements, H, ell):
+    """The interpolation from a level's points to :func:`_output_heights`, ends nodal
+    (rows 0 and −1 pick the base and surface points); read-only, shape (257, m)."""
+    offsets = np.cumsum([0] + [e.n + 1 for e in elements])
+    matrix = _piecewise(elements, offsets, np.eye(offsets[-1]), _output_heights(H, ell))
+    matrix[[0, -1]] = 0.0
+    matrix[0, 0] = matrix[-1, -1] = 1.0
+    matrix.setflags(write=False)
+    return matrix
 
 
 def _spectral_profile(theta_deg, H, params: STZParameters, rtol, chosen, floor, hstop,
@@ -1158,25 +1190,24 @@ def _spectral_profile(theta_deg, H, params: STZParameters, rtol, chosen, floor, 
             break
         nodal = _spectral_fields(level, theta_deg, params)
         if prev is not None:
-            # The coarser level at this one's points (ends nodal, as u(H), T(0), Δ(0) are).
-            coarse = prev.evaluate_at(prev_nodal, [e.n for e in level.elements])
-            diff = _relative_differences(*(_quantities(dict(zip(FIELDS, v.T)))
-                                           for v in (coarse, nodal)))
-            charged = diff if prev_diff is None else np.where(
-                diff > prev_diff / 2.0, np.maximum(diff, prev_diff), diff)
+            # Both levels on the output mesh by one interpolation; the ends stay nodal.
+            both = np.hstack((nodal, prev.evaluate_at(prev_nodal,
+                                                      [e.n for e in level.elements])))
+            values = _output_matrix(level.elements, H, params.ell) @ both
+            fields = {"y": y_out, **dict(zip(FIELDS, values[:, :len(FIELDS)].T))}
+            coarse = dict(zip(FIELDS, values[:, len(FIELDS):].T))
+            diff = _relative_differences(_quantities(coarse), _quantities(fields))
+            charged = diff if prev_diff is None else _charged(diff, prev_diff)
             est = (SPECTRAL_SAFETY * charged + floor
                    + 0.1 * EPS * level.elements[0].n ** 2 / defect
                    + NEWTON_ERROR_FACTOR * level.step ** 2)
-            best, prev_diff = (level, nodal, est), diff
+            best, prev_diff = (level, fields, est), diff
             if np.all(est[chosen] <= rtol):
                 break
         prev, prev_nodal = level, nodal
     if best is None:
         return ControlledProfile(None, rtol, {}, solved[-2:], "spectral", solved, "spectral")
-    level, nodal, est = best
-    values = level.evaluate(nodal, y_out)   # one interpolation, of the level reported
-    values[0], values[-1] = nodal[0], nodal[-1]
-    fields = {"y": y_out, **dict(zip(FIELDS, values.T))}
+    level, fields, est = best
     n_el = len(level.elements)
     prof = SteadyProfile(
         float(theta_deg), float(H), *(fields[name] for name in ("y", *FIELDS)),

@@ -1,7 +1,7 @@
 """The scipy solve_bvp peer (stzgran.solvers.peer) fails quietly where it fails.
 
 Claims guarded: on a layer it cannot solve (ℓ = 2⁻⁷ at 24°, H = 10 ≈ 730 H_stop, where
-its trial iterates overflow the rate's cubic) it returns solve_bvp's failure status and
+its trial iterates overflow the rate's cubic, from 41 initial nodes) it returns solve_bvp's failure status and
 message and emits no numpy warning (the slow CLI fuzz found ``bench --ell 0.0078125``
 printing "overflow encountered in divide"); where it converges it agrees with the
 independent reference within its tolerance.
@@ -20,7 +20,8 @@ def test_a_failing_peer_reports_its_status_without_warnings():
     params = STZParameters(ell=2.0 ** -7)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        result = peer_profile(24.0, 10.0, params, 1e-4)
+        # From 41 initial nodes (101, the default, converges here).
+        result = peer_profile(24.0, 10.0, params, 1e-4, nodes=41)
     assert result["status"] != 0 and result["message"]
 
 

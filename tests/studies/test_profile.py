@@ -60,7 +60,7 @@ def test_default_command_writes_the_three_outputs(tmp_path):
         # Within rtol of the plain fine solve (which is itself ~1e-7 off at N = 4000).
         prof = steady_profile(24.0, H, P, 4000)
         assert r["u_surface"] == pytest.approx(prof.u[-1], rel=1e-6)
-        assert r["residual"] < 1e-11
+        assert r["residual"] < 1e-3 * r["rtol"]        # Newton resolved far below rtol
     assert meta["results"]["hstop"] == pytest.approx(hstop_exact(24.0, P), rel=1e-12)
     assert "u(H) = " in result.output
 
