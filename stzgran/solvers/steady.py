@@ -347,8 +347,8 @@ def _max_step(system, x, dx):
     lam = 1.0
     for value, step in zip(system.positive(x), system.positive(dx)):
         shrink = step < 0
-        if np.any(shrink):
-            lam = min(lam, 0.9 * float(np.min(-value[shrink] / step[shrink])))
+        if shrink.any():
+            lam = min(lam, 0.9 * float((-value[shrink] / step[shrink]).min()))
     return lam
 
 
@@ -356,16 +356,16 @@ def _newton(system, x, max_iter, tol=None, step_tol=None, merit_floor=0.0):
     """Damped Newton to residual ≤ tol or full step ≤ step_tol: (x, F, status, its, step)."""
     step = math.inf
     F = system.residual(x)
-    if not np.all(np.isfinite(F)):
+    if not np.isfinite(F).all():
         return x, F, Status.DIVERGED, 0, step
     for it in range(1, max_iter + 1):
-        if tol is not None and np.max(np.abs(F)) <= tol:
+        if tol is not None and np.abs(F).max() <= tol:
             return x, F, Status.CONVERGED, it - 1, step
         try:
             dx = system.newton_step(x, F)
         except np.linalg.LinAlgError:
             dx = None
-        if dx is None or not np.all(np.isfinite(dx)):
+        if dx is None or not np.isfinite(dx).all():
             return x, F, Status.SINGULAR_JACOBIAN, it, step
         # Armijo backtracking (or merit ≤ merit_floor, rounding) down to λ = 2⁻³⁰.
         merit, lam = float(F @ F), _max_step(system, x, dx)
@@ -389,7 +389,7 @@ def _newton(system, x, max_iter, tol=None, step_tol=None, merit_floor=0.0):
         x = x_try
         if step_tol is not None and step <= step_tol and lam == 1.0:
             return x, F, Status.CONVERGED, it, step
-    converged = tol is not None and np.max(np.abs(F)) <= tol
+    converged = tol is not None and np.abs(F).max() <= tol
     return x, F, Status.CONVERGED if converged else Status.MAX_ITERATIONS, max_iter, step
 
 
@@ -1018,7 +1018,7 @@ class CollocationSystem(Outcome):
     def relative_step(self, x, dx) -> float:
         """Max-norm of dx in ψ, w and b relative to their scales (χ's rounding is large)."""
         d_psi, _, d_w, d_b = self.split(dx)
-        return max(float(np.max(np.abs(d_psi))) / self.zeta, float(np.max(np.abs(d_w))),
+        return max(float(np.abs(d_psi).max()) / self.zeta, float(np.abs(d_w).max()),
                    abs(float(d_b)) / max(abs(float(x[-1])), 1e-300))
 
     def kernel(self, phi):
