@@ -43,8 +43,10 @@ class Profile(Outcome):
         return getattr(self.solved, name)
 
     def __repr__(self) -> str:
+        est = max(self.rel_error_estimate.values(), default=math.nan)
         return (f"Profile(theta_deg={self.theta_deg:g}, H={self.H:g}, status={self.status!s}, "
-                f"scheme={self.scheme!r}, u_surface={float(self.u[-1]):.6g})")
+                f"scheme={self.scheme!r}, levels={self.degrees or self.intervals}, "
+                f"estimate={est:.2g}, rtol={self.rtol:g}, u_surface={float(self.u[-1]):.6g})")
 
     def sidecar_row(self) -> dict:
         p = self.solved

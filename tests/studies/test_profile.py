@@ -211,3 +211,14 @@ def test_newton_cap_is_recorded_and_validated(tmp_path, assert_bad_input):
     out = tmp_path / "bad"
     bad = run(["--max-iter", "0", "--out", str(out)])
     assert_bad_input(bad, "--max-iter 0", out)
+
+
+def test_the_repr_is_one_short_line_naming_the_scheme_that_ran():
+    from stzgran.api import profile
+
+    for p, scheme in ((profile(24.0, 5.0), "spectral"),
+                      (profile(24.0, 5.0, method="differences"), None)):
+        text = repr(p)
+        assert "\n" not in text and len(text) < 200
+        assert f"scheme={p.scheme!r}" in text and f"status={p.status}" in text
+        assert p.scheme == scheme if scheme else p.scheme.startswith("N^-")
