@@ -874,9 +874,6 @@ def _collocation_layout(elements, zeta, ell) -> dict:
               "_phi_row": np.where(interior, y_xi * zeta / ell ** 2 * kB, 0.0),
               "_linear": sparse.csr_matrix((vals, (rows, cols)), shape=(2 * m, 2 * m)),
               "_band": band, "_widths": (kl, ku)}
-    for value in layout.values():
-        if isinstance(value, np.ndarray):
-            value.setflags(write=False)
     return layout
 
 
@@ -918,10 +915,6 @@ class CollocationSystem(Outcome):
     def blocks(self, values):
         """``values`` (shape (m,) or (m, k)) split element by element (views)."""
         return np.split(values, self.offsets[1:-1])
-
-    def evaluate(self, values, y):
-        """The piecewise interpolant of ``values`` (shape (m,) or (m, k)) at heights y (arrays)."""
-        return _piecewise(self.elements, self.offsets, values, y)
 
     def evaluate_at(self, values, degrees):
         """The interpolant of ``values`` at the points of these elements at ``degrees``."""
@@ -974,18 +967,19 @@ class CollocationSystem(Outcome):
 
     def _band_solve(self, correction, rhs):
         """Solve the (ψ, χ) rows, B's ψ diagonal plus ``correction``, for ``rhs`` (shape
-        (2m, k), rows and unknowns in the original order); None if singular."""
+        (2m, k), rows and unknowns in the original order); LinAlgError if singular."""
         kl, ku = self._widths
         band = self._band.copy(order="F")
         band[kl + ku + 1, 0::2] += correction
         stacked = np.empty_like(rhs)
         stacked[0::2], stacked[1::2] = rhs[:self.m], rhs[self.m:]
         _, _, sol, info = dgbsv(kl, ku, band, stacked, overwrite_ab=1, overwrite_b=1)
-        return np.concatenate((sol[0::2], sol[1::2])) if info == 0 else None
+        if info != 0:
+            raise np.linalg.LinAlgError("singular collocation matrix")
+        return np.concatenate((sol[0::2], sol[1::2]))
 
     def newton_step(self, x, F):
-        """Solve J dx = −F with w eliminated point by point (E1 is local) and b bordered;
-        None if singular."""
+        """Solve J dx = −F, w eliminated point by point (E1 is local), b bordered."""
         m = self.m
         psi, _, w, b = self.split(x)
         ww = w * w
@@ -1001,8 +995,6 @@ class CollocationSystem(Outcome):
         rhs[m:, 0] = -F[m:2 * m] + p * f_w
         rhs[m:, 1] = -p * a_b
         sol = self._band_solve(-p * a_psi, rhs)
-        if sol is None:
-            return None
         z, v = sol[:, 0], sol[:, 1]         # (dψ, dχ) = z − v db
         q = self.norm_weights * 3.0 * ww / self.H   # the mean's coefficient of dw
         qa = q * a_psi
@@ -1025,8 +1017,6 @@ class CollocationSystem(Outcome):
         """(ψ, χ) = (ζ K_ℓ[φ], dψ/dy) at the points."""
         m = self.m
         sol = self._band_solve(0.0, np.append(np.zeros(m), -self._phi_row * phi)[:, None])
-        if sol is None:
-            raise np.linalg.LinAlgError("the kernel's collocation matrix is singular")
         return sol[:m, 0], sol[m:, 0]
 
 
@@ -1080,10 +1070,8 @@ def _difference_start(theta_deg, H, params: STZParameters):
 
 
 def _charged(diff, prev_diff):
-    """The difference charged to a level from its last two: on a plateau (ratio > 1/2) the
-    larger; converging at ratio ρ ≤ FAST_RATIO, diff × max(√ρ, FAST_RATIO) (the degree
-    steps never shrink, so geometric convergence gives an error ≈ diff × ρ: √ρ keeps a
-    factor 1/√ρ ≥ 3, and fields near rounding are never charged below diff/10)."""
+    """The difference charged to a level from its last two (``docs/profile.md``): on a
+    plateau the larger; converging at ratio ρ ≤ FAST_RATIO, diff × max(√ρ, FAST_RATIO)."""
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = np.where(prev_diff > 0, diff / prev_diff, np.inf)
     fast = diff * np.maximum(np.sqrt(ratio), FAST_RATIO)
@@ -1094,7 +1082,8 @@ def _charged(diff, prev_diff):
 def _resampled(level: CollocationSystem):
     """A start (a function of the system) from a level on other elements: its ψ, χ, b."""
     def start(system):
-        psi, chi = level.evaluate(np.column_stack((level.psi, level.chi)), system.y).T
+        psi, chi = _piecewise(level.elements, level.offsets,
+                              np.column_stack((level.psi, level.chi)), system.y).T
         return psi, chi, level.b
     return start
 
@@ -1115,14 +1104,6 @@ def _spectral_fields(level: CollocationSystem, theta_deg, params) -> np.ndarray:
                             np.concatenate(u)])
 
 
-@functools.lru_cache(maxsize=32)
-def _output_heights(H, ell):
-    """The heights spectral profiles are reported on (Chebyshev points crowd H), read-only."""
-    y = composite_mesh(H, OUTPUT_INTERVALS, ell).y
-    y.setflags(write=False)
-    return y
-
-
 def _piecewise(elements, offsets, values, y):
     """The piecewise interpolant of ``values`` (shape (m,) or (m, k), stacked element by
     element at ``offsets``) at heights y (arrays)."""
@@ -1138,14 +1119,14 @@ def _piecewise(elements, offsets, values, y):
 
 @functools.lru_cache(maxsize=32)
 def _output_matrix(elements, H, ell):
-    """The interpolation from a level's points to :func:`_output_heights`, ends nodal
-    (rows 0 and −1 pick the base and surface points); read-only, shape (257, m)."""
+    """(y, E): the heights profiles are reported on (Chebyshev points crowd H) and the
+    interpolation to them from a level's points, ends nodal; shapes (257,), (257, m)."""
+    y = composite_mesh(H, OUTPUT_INTERVALS, ell).y
     offsets = np.cumsum([0] + [e.n + 1 for e in elements])
-    matrix = _piecewise(elements, offsets, np.eye(offsets[-1]), _output_heights(H, ell))
+    matrix = _piecewise(elements, offsets, np.eye(offsets[-1]), y)
     matrix[[0, -1]] = 0.0
     matrix[0, 0] = matrix[-1, -1] = 1.0
-    matrix.setflags(write=False)
-    return matrix
+    return y, matrix
 
 
 def _spectral_profile(theta_deg, H, params: STZParameters, rtol, chosen, floor, hstop,
@@ -1157,7 +1138,6 @@ def _spectral_profile(theta_deg, H, params: STZParameters, rtol, chosen, floor, 
     inner = _surface_depth(theta_deg, b_guess, psi_surface, params)
     # Newton's remaining error NEWTON_ERROR_FACTOR step² is then ≤ rtol/10.
     step_tol = min(1e-3, max(STEP_TOL, math.sqrt(0.1 * rtol / NEWTON_ERROR_FACTOR)))
-    y_out = _output_heights(H, params.ell)
     prev = prev_nodal = prev_diff = best = None
     solved, iterations = [], 0
     for n in DEGREES:
@@ -1193,7 +1173,8 @@ def _spectral_profile(theta_deg, H, params: STZParameters, rtol, chosen, floor, 
             # Both levels on the output mesh by one interpolation; the ends stay nodal.
             both = np.hstack((nodal, prev.evaluate_at(prev_nodal,
                                                       [e.n for e in level.elements])))
-            values = _output_matrix(level.elements, H, params.ell) @ both
+            y_out, interpolation = _output_matrix(level.elements, H, params.ell)
+            values = interpolation @ both
             fields = {"y": y_out, **dict(zip(FIELDS, values[:, :len(FIELDS)].T))}
             coarse = dict(zip(FIELDS, values[:, len(FIELDS):].T))
             diff = _relative_differences(_quantities(coarse), _quantities(fields))
