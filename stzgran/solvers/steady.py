@@ -59,8 +59,9 @@ FIELDS = ("Delta", "T", "strain_rate", "omega", "u")
 DEGREES = (12, 16, 24, 32, 48, 64, 96, 128)
 #: Safety factor on the last spectral difference (the convergence is geometric).
 SPECTRAL_SAFETY = 2.0
-#: Ratio of successive spectral differences below which a level is charged diff × √ratio.
-FAST_RATIO = 0.1
+#: Ratio of successive spectral differences below which a level is charged diff × √ratio,
+#: never below diff × FAST_FLOOR.
+FAST_RATIO, FAST_FLOOR = 0.1, 1.0 / 3.0
 #: Intervals of the composite mesh the spectral profiles are reported on.
 OUTPUT_INTERVALS = 256
 #: Tightest spectral Newton step tolerance; Newton's remaining error is ≤ this factor × step².
@@ -1071,10 +1072,10 @@ def _difference_start(theta_deg, H, params: STZParameters):
 
 def _charged(diff, prev_diff):
     """The difference charged to a level from its last two (``docs/profile.md``): on a
-    plateau the larger; converging at ratio ρ ≤ FAST_RATIO, diff × max(√ρ, FAST_RATIO)."""
+    plateau the larger; converging at ratio ρ ≤ FAST_RATIO, diff × max(√ρ, FAST_FLOOR)."""
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = np.where(prev_diff > 0, diff / prev_diff, np.inf)
-    fast = diff * np.maximum(np.sqrt(ratio), FAST_RATIO)
+    fast = diff * np.maximum(np.sqrt(ratio), FAST_FLOOR)
     return np.where(ratio > 0.5, np.maximum(diff, prev_diff),
                     np.where(ratio <= FAST_RATIO, fast, diff))
 
