@@ -1143,7 +1143,7 @@ def _spectral_profile(theta_deg, H, params: STZParameters, rtol, chosen, floor, 
     solved, iterations = [], 0
     for n in DEGREES:
         elements = element_layout(H, decay, n, inner)
-        if len(elements) == 1 and n < 24:       # a coarser first difference is too loose
+        if n < (24 if len(elements) == 1 else 16 if rtol < 1e-5 else 0):   # too loose to use
             continue
         if n * len(elements) > min(max_degree, 1280):
             break
