@@ -14,7 +14,6 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from scipy import sparse
 from scipy.linalg.lapack import dgbsv, dgttrf, dgttrs
-from scipy.sparse.linalg import splu
 
 from stzgran.model import (
     DepthProfile, bagnold_coefficient, check_angle, check_rates, gain_defect, hstop_exact,
@@ -60,6 +59,9 @@ FIELDS = ("Delta", "T", "strain_rate", "omega", "u")
 DEGREES = (12, 16, 24, 32, 48, 64, 96, 128)
 #: Safety factor on the last spectral difference (the convergence is geometric).
 SPECTRAL_SAFETY = 2.0
+#: Ratio of successive spectral differences below which a level is charged diff × √ratio,
+#: never below diff × FAST_FLOOR.
+FAST_RATIO, FAST_FLOOR = 0.1, 1.0 / 3.0
 #: Intervals of the composite mesh the spectral profiles are reported on.
 OUTPUT_INTERVALS = 256
 #: Tightest spectral Newton step tolerance; Newton's remaining error is ≤ this factor × step².
@@ -346,8 +348,8 @@ def _max_step(system, x, dx):
     lam = 1.0
     for value, step in zip(system.positive(x), system.positive(dx)):
         shrink = step < 0
-        if np.any(shrink):
-            lam = min(lam, 0.9 * float(np.min(-value[shrink] / step[shrink])))
+        if shrink.any():
+            lam = min(lam, 0.9 * float((-value[shrink] / step[shrink]).min()))
     return lam
 
 
@@ -355,16 +357,16 @@ def _newton(system, x, max_iter, tol=None, step_tol=None, merit_floor=0.0):
     """Damped Newton to residual ≤ tol or full step ≤ step_tol: (x, F, status, its, step)."""
     step = math.inf
     F = system.residual(x)
-    if not np.all(np.isfinite(F)):
+    if not np.isfinite(F).all():
         return x, F, Status.DIVERGED, 0, step
     for it in range(1, max_iter + 1):
-        if tol is not None and np.max(np.abs(F)) <= tol:
+        if tol is not None and np.abs(F).max() <= tol:
             return x, F, Status.CONVERGED, it - 1, step
         try:
             dx = system.newton_step(x, F)
         except np.linalg.LinAlgError:
             dx = None
-        if dx is None or not np.all(np.isfinite(dx)):
+        if dx is None or not np.isfinite(dx).all():
             return x, F, Status.SINGULAR_JACOBIAN, it, step
         # Armijo backtracking (or merit ≤ merit_floor, rounding) down to λ = 2⁻³⁰.
         merit, lam = float(F @ F), _max_step(system, x, dx)
@@ -388,7 +390,7 @@ def _newton(system, x, max_iter, tol=None, step_tol=None, merit_floor=0.0):
         x = x_try
         if step_tol is not None and step <= step_tol and lam == 1.0:
             return x, F, Status.CONVERGED, it, step
-    converged = tol is not None and np.max(np.abs(F)) <= tol
+    converged = tol is not None and np.abs(F).max() <= tol
     return x, F, Status.CONVERGED if converged else Status.MAX_ITERATIONS, max_iter, step
 
 
@@ -822,6 +824,60 @@ def _extrapolated(theta_deg, H, params, rtol, max_N, N_start, chosen, floor, hst
     return _controlled(prof, est, chosen, rtol, what, window, scheme, solved, "differences")
 
 
+@functools.lru_cache(maxsize=32)
+def _collocation_layout(elements, zeta, ell) -> dict:
+    """What a level's system needs that depends only on its elements, ζ and ℓ (cached):
+    the points, weights, end/interface rows and the Jacobian's static part (read-only)."""
+    # Index of each element's first point in the stacked points, and their total.
+    off = np.concatenate(([0], np.cumsum([e.n + 1 for e in elements])))
+    m = int(off[-1])
+    geometry = [e.geometry(chebyshev_points(e.n)) for e in elements]
+    y, depth, y_xi = (np.concatenate(v) for v in zip(*geometry))
+    weights = np.concatenate([clenshaw_curtis_weights(e.n) for e in elements]) * y_xi
+    # Rows A and B read as errors in ψ (ψ ~ ζ, χ ~ ζ/ℓ).
+    kA, kB = 1.0 / zeta, ell / zeta
+    special = [(0, ((m, 1.0), (0, -1.0 / ell))),                  # ψ'(0) = ψ/ℓ
+               (m - 1, ((2 * m - 1, 1.0), (m - 1, 1.0 / ell)))]   # ψ'(H) = −ψ/ℓ
+    for e in range(len(elements) - 1):
+        top, bottom = off[e + 1] - 1, off[e + 1]
+        special += [(top, ((top, 1.0), (bottom, -1.0))),               # ψ continuous
+                    (bottom, ((m + bottom, 1.0), (m + top, -1.0)))]    # ψ' continuous
+    interior = np.ones(m, dtype=bool)
+    interior[[row for row, _ in special]] = False
+    rows, cols, vals = [], [], []
+    for e, el in enumerate(elements):
+        D = differentiation_matrix(el.n)
+        block = np.arange(off[e], off[e + 1])
+        r, c = np.meshgrid(block, block, indexing="ij")
+        keep = interior[r]                     # B rows replaced by conditions
+        rows += [r.ravel(), m + r[keep]]
+        cols += [c.ravel(), m + c[keep]]
+        vals += [kA * D.ravel(), kB * D[keep]]
+    diag = np.arange(m)
+    inner = diag[interior]
+    rows += [diag, m + inner]
+    cols += [m + diag, inner]
+    vals += [-y_xi * kA, -y_xi[inner] / ell ** 2 * kB]
+    for row, entries in special:
+        rows.append(np.full(len(entries), m + row))
+        cols.append(np.array([col for col, _ in entries]))
+        vals.append(np.array([value * kB for _, value in entries]))
+    rows, cols, vals = (np.concatenate(v) for v in (rows, cols, vals))
+    # Rows and unknowns interleaved per point, (A_j, B_j) and (ψ_j, χ_j): a band as wide as
+    # an element, for LAPACK's banded LU (gbsv).
+    band_rows = np.where(rows < m, 2 * rows, 2 * (rows - m) + 1)
+    band_cols = np.where(cols < m, 2 * cols, 2 * (cols - m) + 1)
+    kl, ku = int(np.max(band_rows - band_cols)), int(np.max(band_cols - band_rows))
+    band = np.zeros((2 * kl + ku + 1, 2 * m), order="F")
+    np.add.at(band, (kl + ku + band_rows - band_cols, band_cols), vals)
+    layout = {"offsets": off, "m": m, "y": y, "depth": depth, "y_xi": y_xi,
+              "norm_weights": weights, "size": 3 * m + 1, "interior": interior,
+              "_phi_row": np.where(interior, y_xi * zeta / ell ** 2 * kB, 0.0),
+              "_linear": sparse.csr_matrix((vals, (rows, cols)), shape=(2 * m, 2 * m)),
+              "_band": band, "_widths": (kl, ku)}
+    return layout
+
+
 class CollocationSystem(Outcome):
     """One spectral level: the collocated equations on elements and (:meth:`solve`) their
     solution; x = (ψ, χ, w, b) on m = Σ (n_e + 1) points, rows A (ψ_ξ = y_ξ χ), B (χ_ξ =
@@ -843,11 +899,7 @@ class CollocationSystem(Outcome):
         self.zeta = float(stress_ratio(theta_deg))
         self.sh, self.ch = math.sinh(mz), math.cosh(mz)
         self.gamma = float(params.gamma)
-        # Index of each element's first point in the stacked points, and their total.
-        self.offsets = off = np.concatenate(([0], np.cumsum([e.n + 1 for e in elements])))
-        self.m = m = int(off[-1])
-        geometry = [e.geometry(chebyshev_points(e.n)) for e in self.elements]
-        self.y, self.depth, self.y_xi = (np.concatenate(v) for v in zip(*geometry))
+        vars(self).update(_collocation_layout(self.elements, self.zeta, self.ell))
         # The stress at depth d is the base stress of a layer of height d (no H − y).
         self.g = rate_coefficient(shear_stress(0.0, self.depth, theta_deg), params)
         self.free = self.g > 0.0
@@ -855,46 +907,6 @@ class CollocationSystem(Outcome):
         # E1 over s: (b/(g s)) w² + (c/(γ s)) w³/ψ − 1.
         self._b_coefficient = np.where(self.free, 1.0 / (self.g_safe * self.sh), 0.0)
         self._phi_coefficient = self.ch / (self.gamma * self.sh)
-        self.norm_weights = np.concatenate([
-            clenshaw_curtis_weights(e.n) for e in self.elements]) * self.y_xi
-        self.size = 3 * m + 1
-        # Rows A and B read as errors in ψ (ψ ~ ζ, χ ~ ζ/ℓ).
-        kA, kB, ell = 1.0 / self.zeta, self.ell / self.zeta, self.ell
-        special = [(0, ((m, 1.0), (0, -1.0 / ell))),                  # ψ'(0) = ψ/ℓ
-                   (m - 1, ((2 * m - 1, 1.0), (m - 1, 1.0 / ell)))]   # ψ'(H) = −ψ/ℓ
-        for e in range(len(self.elements) - 1):
-            top, bottom = off[e + 1] - 1, off[e + 1]
-            special += [(top, ((top, 1.0), (bottom, -1.0))),               # ψ continuous
-                        (bottom, ((m + bottom, 1.0), (m + top, -1.0)))]    # ψ' continuous
-        self.interior = np.ones(m, dtype=bool)
-        self.interior[[row for row, _ in special]] = False
-        self._phi_row = np.where(self.interior, self.y_xi * self.zeta / ell ** 2 * kB, 0.0)
-        rows, cols, vals = [], [], []
-        for e, el in enumerate(self.elements):
-            D = differentiation_matrix(el.n)
-            block = np.arange(off[e], off[e + 1])
-            r, c = np.meshgrid(block, block, indexing="ij")
-            keep = self.interior[r]                     # B rows replaced by conditions
-            rows += [r.ravel(), m + r[keep]]
-            cols += [c.ravel(), m + c[keep]]
-            vals += [kA * D.ravel(), kB * D[keep]]
-        diag = np.arange(m)
-        inner = diag[self.interior]
-        rows += [diag, m + inner]
-        cols += [m + diag, inner]
-        vals += [-self.y_xi * kA, -self.y_xi[inner] / ell ** 2 * kB]
-        for row, entries in special:
-            rows.append(np.full(len(entries), m + row))
-            cols.append(np.array([col for col, _ in entries]))
-            vals.append(np.array([value * kB for _, value in entries]))
-        self._static = (np.concatenate(rows), np.concatenate(cols), np.concatenate(vals))
-        self._linear = sparse.csr_matrix((self._static[2], self._static[:2]),
-                                         shape=(2 * m, 2 * m))
-        # The Jacobian's iterate-dependent entries: B's and C's w columns, C's ψ and b, the mean.
-        last = np.full(m, 3 * m)
-        self._varying = (np.concatenate((m + diag, 2 * m + diag, 2 * m + diag, 2 * m + diag,
-                                         last)),
-                         np.concatenate((2 * m + diag, 2 * m + diag, diag, last, 2 * m + diag)))
 
     @property
     def degree(self) -> int:
@@ -904,17 +916,6 @@ class CollocationSystem(Outcome):
     def blocks(self, values):
         """``values`` (shape (m,) or (m, k)) split element by element (views)."""
         return np.split(values, self.offsets[1:-1])
-
-    def evaluate(self, values, y):
-        """The piecewise interpolant of ``values`` (shape (m,) or (m, k)) at heights y (arrays)."""
-        out = np.empty(y.shape + values.shape[1:])
-        done = np.zeros(y.shape, dtype=bool)
-        for el, block in zip(self.elements, self.blocks(values)):
-            inside = ~done & (y >= el.lower) & (y <= el.upper)
-            if np.any(inside):
-                out[inside] = chebyshev_interpolate(el.n, block, el.to_xi(y[inside]))
-                done |= inside
-        return out
 
     def evaluate_at(self, values, degrees):
         """The interpolant of ``values`` at the points of these elements at ``degrees``."""
@@ -965,29 +966,42 @@ class CollocationSystem(Outcome):
         F[-1] = (self.norm_weights @ phi - self.H) / self.H
         return F
 
-    def _solve(self, varying, rhs, size):
-        """Solve with the static entries plus ``varying``; LinAlgError if singular."""
-        rows, cols, vals = self._static
-        if varying is not None:
-            rows = np.concatenate((rows, self._varying[0]))
-            cols = np.concatenate((cols, self._varying[1]))
-            vals = np.concatenate((vals, varying))
-        matrix = sparse.csc_matrix((vals, (rows, cols)), shape=(size, size))
-        try:
-            return splu(matrix).solve(rhs)
-        except RuntimeError as exc:        # SuperLU: "Factor is exactly singular"
-            raise np.linalg.LinAlgError(str(exc)) from None
+    def _band_solve(self, correction, rhs):
+        """Solve the (ψ, χ) rows, B's ψ diagonal plus ``correction``, for ``rhs`` (shape
+        (2m, k), rows and unknowns in the original order); LinAlgError if singular."""
+        kl, ku = self._widths
+        band = self._band.copy(order="F")
+        band[kl + ku + 1, 0::2] += correction
+        stacked = np.empty_like(rhs)
+        stacked[0::2], stacked[1::2] = rhs[:self.m], rhs[self.m:]
+        _, _, sol, info = dgbsv(kl, ku, band, stacked, overwrite_ab=1, overwrite_b=1)
+        if info != 0:
+            raise np.linalg.LinAlgError("singular collocation matrix")
+        return np.concatenate((sol[0::2], sol[1::2]))
 
     def newton_step(self, x, F):
-        """Solve J dx = −F."""
+        """Solve J dx = −F, w eliminated point by point (E1 is local), b bordered."""
+        m = self.m
         psi, _, w, b = self.split(x)
         ww = w * w
         c_w = np.where(self.free, 2.0 * b * self._b_coefficient * w
                        + 3.0 * self._phi_coefficient * ww / psi, 1.0)
-        c_psi = np.where(self.free, -self._phi_coefficient * ww * w / (psi * psi), 0.0)
-        varying = np.concatenate((3.0 * ww * self._phi_row, c_w, c_psi, self._b_coefficient * ww,
-                                  self.norm_weights * 3.0 * ww / self.H))
-        return self._solve(varying, -F, self.size)
+        # dw = −f_w − a_ψ dψ − a_b db, from C's row.
+        f_w = F[2 * m:3 * m] / c_w
+        a_psi = np.where(self.free, -self._phi_coefficient * ww * w / (psi * psi), 0.0) / c_w
+        a_b = self._b_coefficient * ww / c_w
+        p = 3.0 * ww * self._phi_row                # B's coefficient of dw
+        rhs = np.zeros((2 * m, 2))
+        rhs[:m, 0] = -F[:m]
+        rhs[m:, 0] = -F[m:2 * m] + p * f_w
+        rhs[m:, 1] = -p * a_b
+        sol = self._band_solve(-p * a_psi, rhs)
+        z, v = sol[:, 0], sol[:, 1]         # (dψ, dχ) = z − v db
+        q = self.norm_weights * 3.0 * ww / self.H   # the mean's coefficient of dw
+        qa = q * a_psi
+        db = (q @ f_w + qa @ z[:m] - F[-1]) / (qa @ v[:m] - q @ a_b)
+        d = z - v * db
+        return np.concatenate((d, -f_w - a_psi * d[:m] - a_b * db, [db]))
 
     def positive(self, x):
         """The unknowns kept positive: w where σ > 0, and ψ."""
@@ -997,14 +1011,14 @@ class CollocationSystem(Outcome):
     def relative_step(self, x, dx) -> float:
         """Max-norm of dx in ψ, w and b relative to their scales (χ's rounding is large)."""
         d_psi, _, d_w, d_b = self.split(dx)
-        return max(float(np.max(np.abs(d_psi))) / self.zeta, float(np.max(np.abs(d_w))),
+        return max(float(np.abs(d_psi).max()) / self.zeta, float(np.abs(d_w).max()),
                    abs(float(d_b)) / max(abs(float(x[-1])), 1e-300))
 
     def kernel(self, phi):
         """(ψ, χ) = (ζ K_ℓ[φ], dψ/dy) at the points."""
         m = self.m
-        sol = self._solve(None, np.append(np.zeros(m), -self._phi_row * phi), 2 * m)
-        return sol[:m], sol[m:]
+        sol = self._band_solve(0.0, np.append(np.zeros(m), -self._phi_row * phi)[:, None])
+        return sol[:m, 0], sol[m:, 0]
 
 
 def spectral_guess(theta_deg, H, params: STZParameters):
@@ -1056,6 +1070,25 @@ def _difference_start(theta_deg, H, params: STZParameters):
     return interpolated
 
 
+def _charged(diff, prev_diff):
+    """The difference charged to a level from its last two (``docs/profile.md``): on a
+    plateau the larger; converging at ratio ρ ≤ FAST_RATIO, diff × max(√ρ, FAST_FLOOR)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(prev_diff > 0, diff / prev_diff, np.inf)
+    fast = diff * np.maximum(np.sqrt(ratio), FAST_FLOOR)
+    return np.where(ratio > 0.5, np.maximum(diff, prev_diff),
+                    np.where(ratio <= FAST_RATIO, fast, diff))
+
+
+def _resampled(level: CollocationSystem):
+    """A start (a function of the system) from a level on other elements: its ψ, χ, b."""
+    def start(system):
+        psi, chi = _piecewise(level.elements, level.offsets,
+                              np.column_stack((level.psi, level.chi)), system.y).T
+        return psi, chi, level.b
+    return start
+
+
 def _spectral_fields(level: CollocationSystem, theta_deg, params) -> np.ndarray:
     """The fields at every point, columns in the order of FIELDS; shape (m, 5)."""
     a = level.b ** 1.5
@@ -1072,6 +1105,31 @@ def _spectral_fields(level: CollocationSystem, theta_deg, params) -> np.ndarray:
                             np.concatenate(u)])
 
 
+def _piecewise(elements, offsets, values, y):
+    """The piecewise interpolant of ``values`` (shape (m,) or (m, k), stacked element by
+    element at ``offsets``) at heights y (arrays)."""
+    out = np.empty(y.shape + values.shape[1:])
+    done = np.zeros(y.shape, dtype=bool)
+    for el, block in zip(elements, np.split(values, offsets[1:-1])):
+        inside = ~done & (y >= el.lower) & (y <= el.upper)
+        if np.any(inside):
+            out[inside] = chebyshev_interpolate(el.n, block, el.to_xi(y[inside]))
+            done |= inside
+    return out
+
+
+@functools.lru_cache(maxsize=32)
+def _output_matrix(elements, H, ell):
+    """(y, E): the heights profiles are reported on (Chebyshev points crowd H) and the
+    interpolation to them from a level's points, ends nodal; shapes (257,), (257, m)."""
+    y = composite_mesh(H, OUTPUT_INTERVALS, ell).y
+    offsets = np.cumsum([0] + [e.n + 1 for e in elements])
+    matrix = _piecewise(elements, offsets, np.eye(offsets[-1]), y)
+    matrix[[0, -1]] = 0.0
+    matrix[0, 0] = matrix[-1, -1] = 1.0
+    return y, matrix
+
+
 def _spectral_profile(theta_deg, H, params: STZParameters, rtol, chosen, floor, hstop,
                       max_degree, max_iter):
     """Spectral levels of rising degree until ``chosen`` ≤ rtol (profile None if none flows)."""
@@ -1081,12 +1139,11 @@ def _spectral_profile(theta_deg, H, params: STZParameters, rtol, chosen, floor, 
     inner = _surface_depth(theta_deg, b_guess, psi_surface, params)
     # Newton's remaining error NEWTON_ERROR_FACTOR step² is then ≤ rtol/10.
     step_tol = min(1e-3, max(STEP_TOL, math.sqrt(0.1 * rtol / NEWTON_ERROR_FACTOR)))
-    y_out = composite_mesh(H, OUTPUT_INTERVALS, params.ell).y   # Chebyshev points crowd H
     prev = prev_nodal = prev_diff = best = None
     solved, iterations = [], 0
     for n in DEGREES:
         elements = element_layout(H, decay, n, inner)
-        if len(elements) == 1 and n < 24:       # a coarser first difference is too loose
+        if n < (24 if len(elements) == 1 else 16 if rtol < 1e-5 else 0):   # too loose to use
             continue
         if n * len(elements) > min(max_degree, 1280):
             break
@@ -1100,6 +1157,16 @@ def _spectral_profile(theta_deg, H, params: STZParameters, rtol, chosen, floor, 
                     fallback, max_iter, step_tol)
         iterations += level.iterations
         solved.append(level.degree)
+        if prev is None and level.ok and level.b > 0:
+            # The solved b, ψ(H) place the surface's inner layer; near Φ the start misplaces
+            # it (no inner elements), so the level is solved again on the layout it implies.
+            inner = _surface_depth(theta_deg, level.b, float(level.psi[-1]), params)
+            moved = element_layout(H, decay, n, inner)
+            if moved != level.elements:
+                level = CollocationSystem(theta_deg, H, params, moved).solve(
+                    _resampled(level), max_iter, step_tol)
+                iterations += level.iterations
+                solved.append(level.degree)
         if not (level.ok and level.b > 0):
             break
         nodal = _spectral_fields(level, theta_deg, params)
@@ -1107,13 +1174,12 @@ def _spectral_profile(theta_deg, H, params: STZParameters, rtol, chosen, floor, 
             # Both levels on the output mesh by one interpolation; the ends stay nodal.
             both = np.hstack((nodal, prev.evaluate_at(prev_nodal,
                                                       [e.n for e in level.elements])))
-            values = level.evaluate(both, y_out)
-            values[0], values[-1] = both[0], both[-1]
-            fields = {"y": y_out, **{nm: values[:, i] for i, nm in enumerate(FIELDS)}}
-            prev_fields = {nm: values[:, len(FIELDS) + i] for i, nm in enumerate(FIELDS)}
-            diff = _relative_differences(_quantities(prev_fields), _quantities(fields))
-            charged = diff if prev_diff is None else np.where(
-                diff > prev_diff / 2.0, np.maximum(diff, prev_diff), diff)
+            y_out, interpolation = _output_matrix(level.elements, H, params.ell)
+            values = interpolation @ both
+            fields = {"y": y_out, **dict(zip(FIELDS, values[:, :len(FIELDS)].T))}
+            coarse = dict(zip(FIELDS, values[:, len(FIELDS):].T))
+            diff = _relative_differences(_quantities(coarse), _quantities(fields))
+            charged = diff if prev_diff is None else _charged(diff, prev_diff)
             est = (SPECTRAL_SAFETY * charged + floor
                    + 0.1 * EPS * level.elements[0].n ** 2 / defect
                    + NEWTON_ERROR_FACTOR * level.step ** 2)

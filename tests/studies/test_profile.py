@@ -60,7 +60,7 @@ def test_default_command_writes_the_three_outputs(tmp_path):
         # Within rtol of the plain fine solve (which is itself ~1e-7 off at N = 4000).
         prof = steady_profile(24.0, H, P, 4000)
         assert r["u_surface"] == pytest.approx(prof.u[-1], rel=1e-6)
-        assert r["residual"] < 1e-11
+        assert r["residual"] < 1e-3 * r["rtol"]        # Newton resolved far below rtol
     assert meta["results"]["hstop"] == pytest.approx(hstop_exact(24.0, P), rel=1e-12)
     assert "u(H) = " in result.output
 
@@ -119,6 +119,21 @@ def test_tolerance_not_met_is_written_marked_and_exits_1(tmp_path):
     assert max(rows[0]["rel_error_estimate"].values()) > 1e-4
     frame = pd.read_csv(tmp_path / "profile.csv")
     assert list(frame.groupby("H")["status"].first()) == [Status.TOLERANCE_NOT_MET, Status.CONVERGED]
+    # The figure says so in its title, naming the height and the estimate against rtol.
+    title = next(f["title"] for f in meta["figures"] if f["file"] == "profile.png")
+    assert "tolerance not met" in title and f"{(1 + 1e-7) * hs:g}" in title
+    assert "> rtol 0.0001" in title
+
+
+def test_the_surface_row_is_at_y_equal_h_exactly():
+    from stzgran.api import profile
+
+    # H with more digits than any format: the reported heights end at H itself, whichever
+    # discretisation ran (spectral; differences near H_stop).
+    for H, method in ((7.123456789012345, "spectral"), (446.26647584684514, "spectral"),
+                      (7.123456789012345, "differences")):
+        p = profile(24.0, H, method=method)
+        assert p.ok and p.y[-1] == H and p.y[0] == 0.0
 
 
 def test_a_miss_by_a_few_percent_reads_as_a_miss(tmp_path):
@@ -196,3 +211,14 @@ def test_newton_cap_is_recorded_and_validated(tmp_path, assert_bad_input):
     out = tmp_path / "bad"
     bad = run(["--max-iter", "0", "--out", str(out)])
     assert_bad_input(bad, "--max-iter 0", out)
+
+
+def test_the_repr_is_one_short_line_naming_the_scheme_that_ran():
+    from stzgran.api import profile
+
+    for p, scheme in ((profile(24.0, 5.0), "spectral"),
+                      (profile(24.0, 5.0, method="differences"), None)):
+        text = repr(p)
+        assert "\n" not in text and len(text) < 200
+        assert f"scheme={p.scheme!r}" in text and f"status={p.status}" in text
+        assert p.scheme == scheme if scheme else p.scheme.startswith("N^-")
