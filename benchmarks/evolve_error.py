@@ -70,23 +70,23 @@ def main(argv=None) -> int:
     worst, covered, total, costs = 0.0, 0, 0, []
     for theta, H, init in CASES:
         run = runner(theta, H, init)
-        ref = dy.final_quantities(run(ref_n).states[-1])
+        ref = dy.final_quantities(run(ref_n))
         steady = None
         for N in MESHES[mode]:
             t0 = time.perf_counter()
             result = run(N)
             fine_s = time.perf_counter() - t0
             verdict = dy.classify_arrest(result).verdict
-            est = dy.estimate_spatial_error(run, N, result.states[-1])
+            est = dy.estimate_spatial_error(run, N, result)
             if verdict == Verdict.FLOWING and steady is None:
                 prof = steady_profile(theta, H, PARAMS, N=STEADY_REFERENCE_N)
                 steady = {"u_surface": prof.u[-1], "T_base": prof.T[0],
-                          "Delta_base": prof.Delta[0]}
+                          "Delta_base": prof.Delta[0], "u_exponent": 0.0}
             costs.append(est.seconds / fine_s)
             for q in dy.FINAL_QUANTITIES:
                 value = est.values[str(N)][q]
-                actual = abs(value / ref[q] - 1)
-                actual_steady = (abs(value / steady[q] - 1) if verdict == Verdict.FLOWING
+                actual = abs(value - ref[q]) / est.scales[q]
+                actual_steady = (abs(value - steady[q]) / est.scales[q] if verdict == Verdict.FLOWING
                                  else math.nan)
                 e = est.rel_error_estimate[q]
                 ratio = max(actual, actual_steady if math.isfinite(actual_steady) else 0) / e

@@ -482,7 +482,7 @@ def jamming_front(result: EvolveResult, level=1e-2, heights=(0.0, 0.25, 0.5, 0.7
 
 
 #: Spatial error estimate: re-runs on N // 2 and N // 4; not asymptotic below MIN_RATIO.
-FINAL_QUANTITIES = ("u_surface", "T_base", "Delta_base")
+FINAL_QUANTITIES = ("u_surface", "T_base", "Delta_base", "u_exponent")
 COARSENINGS = (2, 4)
 MIN_N = COARSENINGS[-1] * MIN_INTERVALS
 #: Multiplier of the extrapolated error (a layer still jamming converges at order ~1).
@@ -493,17 +493,28 @@ MIN_RATIO = 1.5
 DEFAULT_SPACE_RTOL = 1e-2
 
 
-def final_quantities(state: LayerState) -> dict:
-    """u(H), T(0), Δ(0) of a :class:`LayerState`."""
+def final_quantities(result: EvolveResult) -> dict:
+    """u(H), T(0), Δ(0) at t_end and q = d ln u(H)/d ln t at the last resolved sample."""
+    state, resolved = result.states[-1], np.nonzero(result.resolved)[0]
     return {"u_surface": float(state.u[-1]), "T_base": float(state.T[0]),
-            "Delta_base": float(state.Delta[0])}
+            "Delta_base": float(state.Delta[0]),
+            "u_exponent": float(result.log_slope[resolved[-1]]) if resolved.size else math.nan}
+
+
+def quantity_scales(result: EvolveResult) -> dict:
+    """What each error is measured against: a field's largest magnitude at t = 0 or t_end
+    (a field that vanishes, against the initial flow), an exponent's magnitude or 1."""
+    first, last = result.states[0], final_quantities(result)
+    start = {"u_surface": first.u[-1], "T_base": first.T[0], "Delta_base": first.Delta[0],
+             "u_exponent": 1.0}
+    return {q: float(np.nanmax(np.abs([start[q], last[q]]))) for q in FINAL_QUANTITIES}
 
 
 @dataclass(frozen=True)
 class SpatialErrorEstimate(Outcome):
-    """Estimated relative spatial error of the final state of a run on N intervals."""
+    """Estimated spatial error of a run on N intervals, per quantity against its scale."""
 
-    rel_error_estimate: dict  # per quantity of FINAL_QUANTITIES (NaN if not estimated)
+    rel_error_estimate: dict  # per quantity of FINAL_QUANTITIES: error / scale (NaN: none)
     values: dict              # per mesh size (a string, for JSON): the quantities on it
     observed_ratio: dict      # per quantity: d_2/d_1 (NaN when d_1 = 0)
     asymptotic: dict          # per quantity: whether the ratio reached MIN_RATIO
@@ -511,65 +522,84 @@ class SpatialErrorEstimate(Outcome):
     status: Status            # CONVERGED, TOLERANCE_NOT_MET or NOT_ESTIMATED
     seconds: float            # wall time of the coarse integrations
     message: str
+    scales: dict = field(default_factory=dict)    # per quantity: what its error is against
+    verdicts: dict = field(default_factory=dict)  # per mesh size: the verdict on it
 
     def to_dict(self) -> dict:
         """The fields and the method, for the sidecar."""
         return {**asdict(self), "method": f"re-run on N/{COARSENINGS[0]} and N/{COARSENINGS[1]} "
                 f"intervals; {SAFETY:g} d1/(r - 1), r = d2/d1 capped at 2^{MAX_ORDER:g}; "
-                f"not asymptotic below r = {MIN_RATIO:g}"}
+                f"not asymptotic below r = {MIN_RATIO:g} (u_exponent: never); relative to each scale: a field's "
+                "largest magnitude at t = 0 or t_end, an exponent's or 1"}
 
 
-def extrapolated_error(f0: float, f1: float, f2: float) -> tuple[float, float, bool]:
-    """Relative error of f0 from its values f0, f1, f2 on N, N/2, N/4 intervals (docs/evolve.md).
+def extrapolated_error(f0: float, f1: float, f2: float, scale: float | None = None,
+                       extrapolate: bool = True) -> tuple[float, float, bool]:
+    """Error of f0 from its values f0, f1, f2 on N, N/2, N/4 intervals relative to ``scale``
+    (default |f0|; docs/evolve.md); ``extrapolate`` False: the wide rule at any ratio.
 
-    Returns (estimate, inf if f0 = 0 alone; r = d_2/d_1, NaN if d_1 = 0; whether r ≥ MIN_RATIO).
+    Returns (estimate, inf if the scale is 0 alone; r = d_2/d_1, NaN if d_1 = 0; whether
+    r ≥ MIN_RATIO).
     """
+    scale = abs(f0) if scale is None else scale
     d1, d2 = abs(f0 - f1), abs(f1 - f2)
     ratio = d2 / d1 if d1 > 0 else math.nan
-    if d1 > 0 and ratio >= MIN_RATIO:
+    if extrapolate and d1 > 0 and ratio >= MIN_RATIO:
         absolute, asymptotic = SAFETY * d1 / (min(ratio, 2.0 ** MAX_ORDER) - 1.0), True
     else:
         absolute, asymptotic = SAFETY * max(d1, d2) / (MIN_RATIO - 1.0), d1 == d2 == 0.0
-    if absolute == 0.0:
-        return 0.0, ratio, asymptotic
-    return (absolute / abs(f0) if f0 != 0 else math.inf), ratio, asymptotic
+    if absolute == 0.0 or math.isnan(absolute):
+        return absolute, ratio, asymptotic
+    return (absolute / scale if scale != 0 else math.inf), ratio, asymptotic
 
 
-def estimate_spatial_error(run: Callable[[int], EvolveResult], N: int, fine_state: LayerState,
+def estimate_spatial_error(run: Callable[[int], EvolveResult], N: int, fine: EvolveResult,
                            rtol: float = DEFAULT_SPACE_RTOL) -> SpatialErrorEstimate:
-    """Estimate the spatial error of ``fine_state`` by re-running on N/2 and N/4 intervals.
+    """Estimate the spatial error of the run ``fine`` by re-running on N/2 and N/4 intervals.
 
     Parameters
     ----------
     run : callable — ``run(n)``: the same problem on n intervals, an :class:`EvolveResult`.
     N : int — intervals of the fine run.
-    fine_state : LayerState — final state of the fine run.
-    rtol : float — tolerance on each relative estimate.
+    fine : EvolveResult — the fine run.
+    rtol : float — tolerance on each estimate against its scale, and the verdict on N/2
+        must agree with the fine one.
     """
-    values = {str(N): final_quantities(fine_state)}
+    values = {str(N): final_quantities(fine)}
+    verdicts = {str(N): classify_arrest(fine).verdict}
     failure = f"needs N ≥ {MIN_N} (N/4 ≥ {MIN_INTERVALS} intervals)" if N < MIN_N else ""
     t0 = time.perf_counter()
     try:
         for k in () if failure else COARSENINGS:
-            values[str(N // k)] = final_quantities(run(N // k).states[-1])
+            coarse = run(N // k)
+            values[str(N // k)] = final_quantities(coarse)
+            verdicts[str(N // k)] = classify_arrest(coarse).verdict
     except SolverError as exc:
         failure = f"the run on {N // k} intervals failed ({exc})"
     seconds = time.perf_counter() - t0 if N >= MIN_N else 0.0
+    scales = quantity_scales(fine)
     if failure:
         nan = dict.fromkeys(FINAL_QUANTITIES, math.nan)
         return SpatialErrorEstimate(nan, values, nan, dict.fromkeys(FINAL_QUANTITIES, False),
                                     rtol, Status.NOT_ESTIMATED, seconds,
-                                    f"not estimated: {failure}")
+                                    f"not estimated: {failure}", scales, verdicts)
     est, ratio, asym = {}, {}, {}
     for q in FINAL_QUANTITIES:
         est[q], ratio[q], asym[q] = extrapolated_error(
-            *(values[str(N // k)][q] for k in (1, *COARSENINGS)))
-    worst = max(est, key=lambda q: est[q])
-    status = Status.CONVERGED if est[worst] <= rtol else Status.TOLERANCE_NOT_MET
+            *(values[str(N // k)][q] for k in (1, *COARSENINGS)), scales[q],
+            extrapolate=q != "u_exponent")     # q wanders by ~1e-4 with the time steps
+    worst = max(est, key=lambda q: -math.inf if math.isnan(est[q]) else est[q])
+    agree = verdicts[str(N // COARSENINGS[0])] == verdicts[str(N)]
+    met = est[worst] <= rtol or math.isnan(est[worst])
+    status = Status.CONVERGED if met and agree else Status.TOLERANCE_NOT_MET
     message = (f"spatial error estimate (N = {N} against {N // COARSENINGS[0]} and "
-               f"{N // COARSENINGS[1]}): largest {shown_against(est[worst], rtol)} in {worst}, "
-               + ("within" if status.ok else "above") + f" the tolerance {rtol:g}")
-    return SpatialErrorEstimate(est, values, ratio, asym, rtol, status, seconds, message)
+               f"{N // COARSENINGS[1]}): largest {shown_against(est[worst], rtol)} in {worst} "
+               f"(against {scales[worst]:.3g}), " + ("within" if met else "above")
+               + f" the tolerance {rtol:g}" + ("" if agree else f"; the verdict on "
+               f"N = {N // COARSENINGS[0]} is {verdicts[str(N // COARSENINGS[0])]}, not "
+               f"{verdicts[str(N)]}"))
+    return SpatialErrorEstimate(est, values, ratio, asym, rtol, status, seconds, message,
+                                scales, verdicts)
 
 
 #: Integrator tolerances of the shear cell (T decays to ~1e-8 in an arrest run).

@@ -58,12 +58,18 @@ class Evolution(Outcome):
 
     @property
     def summary(self) -> tuple:
-        est = self.results["rel_error_estimate"].get("u_surface", math.nan)
-        shown = f" (spatial error ≤ {est:.1g} estimated)" if math.isfinite(est) else ""
+        est, space = self.results["rel_error_estimate"], self.results["spatial_error"] or {}
+        u_err, q_err = (est.get(q, math.nan) for q in ("u_surface", "u_exponent"))
+        q = self.results["evidence"].get("log_slope_end", math.nan)
+        u_scale = space.get("scales", {}).get("u_surface", math.nan)
         return (f"{self.setting}, t_end = {self.t_end:g}: {self.verdict}",
                 f"  {self.results['reason']}",
-                f"  u(H) = {self.surface_velocity:.6g}{shown} at t_end; "
-                f"{self.result.nsteps} steps, {self.wall_time_s:.2f} s")
+                f"  u(H) = {self.surface_velocity:.6g} at t_end" + (
+                    f" (spatial error ≤ {u_err:.1g} × {u_scale:.4g}, the larger |u(H)| at t = 0"
+                    " or t_end)" if math.isfinite(u_err) else "")
+                + (f", u ∝ t^{q:.3g} ± {q_err * max(abs(q), 1):.1g}" if math.isfinite(q_err)
+                   else "") + f"; {self.result.nsteps} steps, "
+                f"{self.wall_time_s:.2f} s")
 
 
 def run_evolve(theta, H, params: STZParameters, *, t_end, init="steady", H_init=None,
@@ -111,7 +117,7 @@ def run_evolve(theta, H, params: STZParameters, *, t_end, init="steady", H_init=
                               f"spatial error (coarse re-run at t = {reached['t']:.4g})")
         verdict = dy.classify_arrest(run)
         space = (None if space_rtol is None else dy.estimate_spatial_error(
-            integrate, N, run.states[-1], space_rtol))
+            integrate, N, run, space_rtol))
     hstop = float(hstop_exact(theta, params))
     missed = space is not None and space.status == Status.TOLERANCE_NOT_MET
     status = (Status.TOLERANCE_NOT_MET if missed else

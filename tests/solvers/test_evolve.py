@@ -388,12 +388,12 @@ def run(args):
 
 
 def test_evolve_command_writes_its_outputs(tmp_path):
-    # N = 32 keeps the test fast; its spatial error (~3e-2 in u(H)) is above the default
-    # --space-rtol, so that is relaxed here.
-    result = run(["evolve", "--N", "32", "--n-out", "5", "--space-rtol", "0.2", "--out",
-                  str(tmp_path)])
+    # A jammed layer with the default mesh and tolerances (issue 21): u(H) ~ 1e-8 at t_end is
+    # measured against the initial flow, and the run exits 0.
+    result = run(["evolve", "--H", "1.2", "--n-out", "5", "--out", str(tmp_path)])
     assert result.exit_code == 0, result.output
-    assert "jammed" in result.output
+    assert "jammed" in result.output and "Warning" not in result.output
+    assert "u ∝ t^-2.9" in result.output
     names = sorted(p.name for p in tmp_path.iterdir())
     assert names == ["evolve.csv", "evolve.json", "evolve.png"]
     import pandas as pd
@@ -401,7 +401,7 @@ def test_evolve_command_writes_its_outputs(tmp_path):
     frame = pd.read_csv(tmp_path / "evolve.csv")
     for col in ("t", "y", "y_over_H", "Delta", "Lambda", "T", "strain_rate", "u"):
         assert col in frame.columns
-    assert len(frame) == 5 * 33 and frame["t"].nunique() == 5
+    assert len(frame) == 5 * 257 and frame["t"].nunique() == 5
     assert (frame["T"] >= 0).all()
     first = frame[frame["t"] == 0]
     assert first["u"].iloc[0] == 0.0
@@ -412,7 +412,11 @@ def test_evolve_command_writes_its_outputs(tmp_path):
     assert res["initial_state"]["kind"] == "steady"
     assert res["jamming_front"]["base_first"]
     assert res["evidence"]["window"][1] == pytest.approx(1e4)
-    assert side["settings"]["N"] == 32
+    assert side["settings"]["N"] == 256
+    space = res["spatial_error"]
+    assert set(space["verdicts"].values()) == {Verdict.JAMMED}
+    assert space["scales"]["u_surface"] > 1e5 * res["final"]["surface_velocity"]
+    assert 0 < res["rel_error_estimate"]["u_exponent"] < 1e-2
 
 
 def test_evolve_flowing_and_json_output(tmp_path):
@@ -517,16 +521,20 @@ def _runner(theta, H, init):
 def test_spatial_error_estimate_covers_the_actual_error(theta, H, init, N, reference):
     run = _runner(theta, H, init)
     result = run(N)
-    est = dy.estimate_spatial_error(run, N, result.states[-1])
-    assert all(est.asymptotic.values())
+    est = dy.estimate_spatial_error(run, N, result)
+    fields = ("u_surface", "T_base", "Delta_base")
+    assert all(est.asymptotic[q] for q in fields)
     if reference == "fine":
-        ref = dy.final_quantities(run(1024).states[-1])
+        ref = dy.final_quantities(run(1024))
     else:
         prof = steady_profile(theta, H, P, N=4000)
-        ref = {"u_surface": prof.u[-1], "T_base": prof.T[0], "Delta_base": prof.Delta[0]}
+        ref = {"u_surface": prof.u[-1], "T_base": prof.T[0], "Delta_base": prof.Delta[0],
+               "u_exponent": 0.0}
     for q in dy.FINAL_QUANTITIES:
-        actual = abs(est.values[str(N)][q] / ref[q] - 1)
-        assert actual <= est.rel_error_estimate[q] <= 10 * actual, q
+        actual = abs(est.values[str(N)][q] - ref[q]) / est.scales[q]
+        assert actual <= est.rel_error_estimate[q], q
+        if q in fields:     # and not far above it
+            assert est.rel_error_estimate[q] <= 10 * actual, q
 
 
 def test_extrapolated_error_rules():
@@ -554,7 +562,7 @@ def test_evolve_reports_spatial_error_and_flags_a_coarse_mesh(tmp_path):
     side = json.loads((out / "evolve.json").read_text())
     assert side["status"] == "tolerance-not-met"
     est = side["results"]["rel_error_estimate"]
-    assert set(est) == {"u_surface", "T_base", "Delta_base"}
+    assert set(est) == {"u_surface", "T_base", "Delta_base", "u_exponent"}
     assert est["u_surface"] > 1e-3
     assert side["results"]["spatial_error"]["values"].keys() == {"16", "8", "4"}
     # Below N = 16 there is no N/4 mesh: said so in one line, nothing made up.
