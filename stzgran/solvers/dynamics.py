@@ -36,6 +36,9 @@ DEFAULT_TAU_REL = 1e-7
 DEFAULT_PHI_REG = 1e-8
 #: Smallest μ tan θ accepted: the rate scales (∝ (μζ)^{2.5}) must stay normal doubles.
 MIN_MU_ZETA = 1e-30
+#: Largest μ tan θ accepted: past it χ relaxes cosh(μζ) ≳ 1e7 times faster than T, and
+#: I − cJ loses the identity to rounding (exactly singular, or verdicts lost in noise).
+MAX_MU_ZETA = 15.0
 DEFAULT_RTOL = 1e-7
 #: Absolute tolerance per unknown as a fraction of its scale (the verdict reads decay laws).
 DEFAULT_ATOL_REL = 1e-14
@@ -91,6 +94,11 @@ class LayerDynamics:
         if mz < MIN_MU_ZETA:
             raise InputError(f"μ tan θ = {mz:.3g} (θ = {theta_deg:g}°) is too small for the time "
                              f"integrator (its rates underflow); use μ tan θ ≥ {MIN_MU_ZETA:g}")
+        if mz > MAX_MU_ZETA:
+            raise InputError(f"μ tan θ = {mz:.3g} (θ = {theta_deg:g}°) is too large for the time "
+                             f"integrator: its rates span cosh(μ tan θ) = {math.cosh(mz):.2g}, "
+                             f"beyond double precision; use μ tan θ ≤ {MAX_MU_ZETA:g} (a smaller "
+                             "angle or μ), or the exact, linear or nonlinear H_stop methods")
         check_positive("tau_rel", tau_rel)
         check_positive("phi_reg", phi_reg)
         p = self.params = params

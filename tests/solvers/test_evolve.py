@@ -164,16 +164,18 @@ def test_a_singular_implicit_step_is_an_integration_failure(monkeypatch):
         dy.evolve(dyn, z0, 10.0, n_out=2)
 
 
-def test_evolve_at_mu_36_on_a_coarse_mesh_is_no_internal_error(tmp_path):
-    # The fuzz's example: on one machine SuperLU found the 8-interval run of the spatial
-    # estimate exactly singular; that run's failure is the estimate's status, not a bug.
-    result = CliRunner().invoke(main, ["evolve", "--t-end", "10", "--N", "32", "--n-out", "3",
-                                       "--mu", "36", "--out", str(tmp_path / "out")])
-    assert result.exit_code in (0, 1) and "internal error" not in result.output
-    sidecar = json.loads((tmp_path / "out" / "evolve.json").read_text())
-    spatial = sidecar["results"]["spatial_error"]
-    if spatial["status"] == Status.NOT_ESTIMATED:
-        assert "exactly singular" in spatial["message"]
+@pytest.mark.parametrize("args", [["--mu", "36"], ["--theta", "85", "--gamma", "3", "--mu", "5",
+                                                   "--ell", "0.3"], ["--theta", "88"]])
+def test_rates_beyond_double_precision_are_refused_before_any_work(tmp_path, args,
+                                                                     assert_bad_input):
+    # μ tan θ > 15: χ relaxes cosh(μζ) > 1e6 times faster than T and I − cJ loses the
+    # identity to rounding (SuperLU found it exactly singular at μ = 36, 24°, and at 85° with
+    # γ = 3, μ = 5, ℓ = 0.3): one Error line, no file.
+    out = tmp_path / "out"
+    result = CliRunner().invoke(main, ["evolve", *args, "--t-end", "10", "--N", "32",
+                                       "--out", str(out)])
+    assert_bad_input(result, "too large for the time integrator", out)
+    assert "exact, linear or nonlinear" in result.output
 
 
 def test_shear_cell_slope_is_the_regression_slope_of_the_late_samples():
