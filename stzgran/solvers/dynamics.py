@@ -409,7 +409,14 @@ def classify_arrest(result: EvolveResult) -> ArrestVerdict:
     if result.max_T[-1] == 0.0:
         return done(Verdict.JAMMED, "T = 0 at every depth: the layer has stopped exactly")
     resolved = result.resolved & (u != 0)
+    relax, u0 = dyn.relaxation_time, abs(evidence["surface_velocity_start"])
     if not resolved.any():
+        fell = float(np.max(np.abs(u)) / u0) if u0 > 0 else math.inf
+        evidence.update(decay_from_peak=fell)
+        if fell <= DEEP_DECAY:  # steep slopes: χ relaxes cosh(μζ) times faster than T
+            return done(Verdict.JAMMED, f"u(H) fell below {fell:.2g} of its initial value before "
+                        f"the first sample ({t[0] / relax:.3g} relaxation times) and stayed "
+                        "below the integrator's resolution to t_end: a deep, fast arrest")
         return done(Verdict.UNDECIDED, "the strain rate is below the integrator's resolution at "
                     "every sample; lower atol_rel")
     last = int(np.nonzero(resolved)[0][-1])
@@ -417,8 +424,7 @@ def classify_arrest(result: EvolveResult) -> ArrestVerdict:
     t_a = t_b * 10.0 ** (-WINDOW_DECADES)
     win = (t >= t_a * (1 - 1e-12)) & (t <= t_b)
     tw, uw, qw, rw = t[win], u[win], q[win], rate[win]
-    relax = dyn.relaxation_time
-    peak = float(np.max(np.abs(u[:last + 1])))
+    peak = max(float(np.max(np.abs(u[:last + 1]))), u0)
     depth = float(abs(uw[-1]) / peak) if peak > 0 else 0.0
     evidence.update(
         window=[t_a, t_b], window_in_relaxation_times=[t_a / relax, t_b / relax],
@@ -432,7 +438,8 @@ def classify_arrest(result: EvolveResult) -> ArrestVerdict:
     same_sign = bool(np.all(np.sign(uw) == np.sign(uw[0])))
     early = t_a < MIN_WINDOW_START * relax
     cut_short = last < t.size - 1
-    if early and steep and same_sign and depth <= DEEP_DECAY and t_a >= DEEP_WINDOW_START * relax:
+    deep = depth <= DEEP_DECAY and (cut_short or t_a >= DEEP_WINDOW_START * relax)
+    if early and steep and same_sign and deep:
         until = "until below the integrator's resolution at" if cut_short else "by t_end ="
         return done(Verdict.JAMMED, f"u(H) fell to {depth:.2g} of its peak, decaying like "
                     f"t^{qw[-1]:.3g} (faster than t^{Q_JAM:g}), {until} {t_b / relax:.3g} "

@@ -324,6 +324,18 @@ def test_deep_fast_arrest_below_resolution_is_jammed():
     assert not res.resolved[-1]
 
 
+@pytest.mark.parametrize("params, theta", [(P, 85.0), (P.with_(gamma=3.0, mu=5.0, ell=0.3), 60.0)])
+def test_steep_slopes_jam_below_and_flow_above_hstop(params, theta):
+    # χ relaxes cosh(μζ) (3e3 … 4e4) times faster than T: below H_stop u(H) falls by 1e-12
+    # within a relaxation time, under the integrator's resolution (once before the first
+    # sample at 85°); measured against the initial flow that is a deep, fast arrest.
+    hs = float(hstop_exact(theta, params))
+    below, _ = dynamic_verdict(theta, 0.9 * hs, params, N=16)
+    above, _ = dynamic_verdict(theta, 1.1 * hs, params, N=16)
+    assert (below.verdict, above.verdict) == (Verdict.JAMMED, Verdict.FLOWING), below.reason
+    assert below.evidence["decay_from_peak"] < dy.DEEP_DECAY
+
+
 def test_dynamic_threshold_as_an_hstop_row():
     res = DynamicThreshold(24.0, 1.7, 1.76, [1.72], 1.73, 0.06 / 1.73,
                               Status.HORIZON_LIMITED, [{}] * 7)
