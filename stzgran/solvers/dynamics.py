@@ -316,9 +316,18 @@ def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF", rtol=DEFAULT_R
     later = np.geomspace(t_first, t_end, int(n_out) - 1) if n_out > 2 else np.array([t_end])
     t_out = np.concatenate(([0.0], later))
     t_samples = np.geomspace(t_first, t_end, 6 * SAMPLES_PER_DECADE + 1)  # the six decades
+    floors = RESOLUTION_FACTOR * atol_rel * np.array([dyn.tanh, dyn.phi_ref])
+    rate_floor = DEEP_DECAY * float(np.max(np.abs(dyn.strain_rate(z0[_CHI::_NV], z0[_PHI::_NV]))))
+
+    def arrested(t, z):     # > 0 until χ or φ is unresolved at every node, ε̇ < DEEP_DECAY × ε̇(0)
+        chi, phi = z[_CHI::_NV], z[_PHI::_NV]
+        return max(np.max(np.minimum(np.abs(chi) / floors[0], np.abs(phi) / floors[1])),
+                   np.max(np.abs(dyn.strain_rate(chi, phi))) / rate_floor) - 1.0
+
+    arrested.terminal, arrested.direction = True, -1
     try:
         sol = solve_ivp(dyn.fun, (0.0, float(t_end)), z0, method=method,
-                        jac_sparsity=dyn.jac_sparsity,
+                        jac_sparsity=dyn.jac_sparsity, events=arrested if rate_floor else None,
                         rtol=rtol, atol=atol_rel * dyn.scales, dense_output=True)
     except RuntimeError as exc:
         # SuperLU refuses an exactly singular I − cJ: a failure of this run, not a bug.
@@ -327,12 +336,23 @@ def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF", rtol=DEFAULT_R
         raise SolverError(f"time integration failed: I − cJ is exactly singular ({exc}); "
                           "try a finer --N or a smaller --rtol",
                           status=Status.INTEGRATION_FAILED) from exc
-    if sol.status != 0:
+    if sol.status == -1:
         raise SolverError(f"time integration stopped at t = {sol.t[-1]:.4g} < t_end = "
                           f"{t_end:g}: {sol.message}", status=Status.INTEGRATION_FAILED,
                           iterations=sol.nfev)
-    snaps = [dyn.fields(z0)] + [dyn.fields(z) for z in sol.sol(t_out[1:]).T]
-    Zs = sol.sol(t_samples)
+    t_stop, z_stop = sol.t[-1], sol.y[:, -1]
+
+    def trajectory(t):  # past an arrest, its exact continuation: ε̇ = ω = 0, φ cooling freely
+        Z = sol.sol(np.minimum(t, t_stop))
+        chi, _, phi, omega = dyn.unpack(Z)
+        late = t > t_stop
+        chi[:, late], omega[:, late] = 0.0, 0.0
+        phi[:, late] = z_stop[_PHI::_NV, None] / (
+            1.0 + 0.5 * dyn.params.alpha * z_stop[_PHI::_NV, None] * (t[late] - t_stop))
+        return Z
+
+    snaps = [dyn.fields(z0)] + [dyn.fields(z) for z in trajectory(t_out[1:]).T]
+    Zs = trajectory(t_samples)
     dZs = np.column_stack([dyn.fun(tk, z) for tk, z in zip(t_samples, Zs.T)])
     chi, _, phi, _ = (a.T for a in dyn.unpack(Zs))  # shape (m, N + 1)
     dchi, _, dphi, _ = (a.T for a in dyn.unpack(dZs))
@@ -355,9 +375,12 @@ def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF", rtol=DEFAULT_R
                     N=dyn.mesh.N, mesh=dyn.mesh.kind, grading=dyn.mesh.grading,
                     rtol=rtol, atol_rel=atol_rel, tau_rel=dyn.tau_rel, tau=dyn.tau,
                     phi_reg=dyn.phi_reg, t_end=float(t_end), n_out=int(n_out),
-                    samples_per_decade=SAMPLES_PER_DECADE)
+                    samples_per_decade=SAMPLES_PER_DECADE,
+                    arrested_at=float(t_stop) if sol.status == 1 else None)
     return EvolveResult(t_out, snaps, t_samples, us, q, rate_rel, np.max(phi_s, axis=1) ** 2,
-                        rate_s, chi.copy(), resolved, Status.CONVERGED, sol.message,
+                        rate_s, chi.copy(), resolved, Status.CONVERGED, sol.message if sol.status == 0
+                        else f"arrested below the integrator's resolution at t = {t_stop:.4g}, "
+                        "then continued exactly (ε̇ = ω = 0, T cooling freely)",
                         int(sol.nfev), int(sol.njev), int(sol.nlu), int(sol.t.size - 1),
                         settings, dyn)
 

@@ -330,10 +330,14 @@ def test_steep_slopes_jam_below_and_flow_above_hstop(params, theta):
     # within a relaxation time, under the integrator's resolution (once before the first
     # sample at 85°); measured against the initial flow that is a deep, fast arrest.
     hs = float(hstop_exact(theta, params))
-    below, _ = dynamic_verdict(theta, 0.9 * hs, params, N=16)
+    below, run = dynamic_verdict(theta, 0.9 * hs, params, N=16)
     above, _ = dynamic_verdict(theta, 1.1 * hs, params, N=16)
     assert (below.verdict, above.verdict) == (Verdict.JAMMED, Verdict.FLOWING), below.reason
     assert below.evidence["decay_from_peak"] < dy.DEEP_DECAY
+    # Past the arrest the run is continued exactly (no noise to hunt): T cools freely,
+    # T → 4/(α t)² once t ≫ the arrest time.
+    assert run.settings["arrested_at"] < 1e-3 * run.t[-1]
+    assert run.max_T[-1] == pytest.approx(4.0 / (params.alpha * run.t[-1]) ** 2, rel=1e-2)
 
 
 def test_dynamic_threshold_as_an_hstop_row():
