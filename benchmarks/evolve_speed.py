@@ -9,9 +9,13 @@ Prints
    same equations without the sparsity (a dense finite-difference Jacobian, dense LU),
    same problem (H = 1.5, uniform start, t_end = 1e4), both measured in this run
    (single-threaded BLAS), with their ratio and the fitted growth exponents;
-3. the dynamic H_stop bisection at 24° (t_end = 1e4, N = 64).
+3. the dynamic H_stop bisection at 24° (t_end = 1e4, N = 64);
+4. one per-height run of the dynamic predicate (N = 64, t_end = 1e4) at 0.9 and 1.1 H_stop
+   at 60° and 85° (paper set) and 60° and 70° (γ = 3, μ = 5, ℓ = 0.3), and whether the
+   predicate refuses (μ tan θ > 15, e.g. 85° with γ = 3, μ = 5);
+5. `evolve --lambda-init 0 --t-end 100` against `--lambda-init 2` (in process, defaults).
 
-    python benchmarks/evolve_speed.py
+    python benchmarks/evolve_speed.py [--skip-sweep]
 """
 
 import os
@@ -36,6 +40,41 @@ from stzgran.solvers.thresholds import PREDICATE_N, dynamic_threshold
 from stzgran.solvers import dynamics as dy  # noqa: E402
 from stzgran.parameters import PAPER_PARAMETERS as P  # noqa: E402
 from stzgran.model import hstop_exact
+from stzgran.parameters import STZParameters  # noqa: E402
+from stzgran.solvers.thresholds import dynamic_verdict  # noqa: E402
+from stzgran.status import InputError  # noqa: E402
+from stzgran.studies.evolve import run_evolve  # noqa: E402
+
+STEEP = (("paper", P, 60.0), ("paper", P, 85.0), ("γ=3 μ=5 ℓ=0.3", STZParameters(
+    gamma=3.0, mu=5.0, ell=0.3), 60.0), ("γ=3 μ=5 ℓ=0.3", STZParameters(
+    gamma=3.0, mu=5.0, ell=0.3), 70.0), ("γ=3 μ=5 ℓ=0.3", STZParameters(
+    gamma=3.0, mu=5.0, ell=0.3), 85.0))
+
+
+def steep_runs():
+    print("
+per-height dynamic predicate (N = 64, t_end = 1e4, uniform start)")
+    for name, params, theta in STEEP:
+        hs = float(hstop_exact(theta, params))
+        for ratio in (0.9, 1.1):
+            start = time.perf_counter()
+            try:
+                verdict, res = dynamic_verdict(theta, ratio * hs, params)
+                said = f"{verdict.verdict}, {res.nsteps} steps"
+            except InputError as exc:
+                said = f"refused: {str(exc)[:60]}…"
+            print(f"  {name:15s} θ = {theta:4g}°, H = {ratio:g} H_stop: "
+                  f"{time.perf_counter() - start:6.2f} s, {said}")
+
+
+def lambda_init_runs():
+    seconds = {}
+    for lam in (2.0, 0.0):
+        run = run_evolve(24.0, 1.5, P, t_end=100.0, lambda_init=lam)
+        seconds[lam] = run.wall_time_s
+        print(f"  --lambda-init {lam:g} --t-end 100: {run.wall_time_s:.2f} s, "
+              f"{run.result.nsteps} steps (with the spatial estimate), {run.verdict}")
+    print(f"  ratio lambda-init 0 / 2: {seconds[0.0] / seconds[2.0]:.1f}× (docs/evolve.md: why)")
 
 FAST_N = (64, 128, 256, 512, 1024, 2048)
 DENSE_N = (64, 128, 256)
@@ -72,6 +111,11 @@ def dense_run(dyn, z0):
 
 
 def main():
+    steep_runs()
+    print("\nevolve --lambda-init (θ = 24°, H = 1.5, N = 256)")
+    lambda_init_runs()
+    if "--skip-sweep" in sys.argv:
+        return
     median, times = default_command()
     print(f"default command `stzgran evolve`: median {median:.2f} s wall over {REPEATS} runs "
           f"({', '.join(f'{t:.2f}' for t in times)}); goal < 10 s, "

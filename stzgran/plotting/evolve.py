@@ -38,7 +38,8 @@ def evolve_figure_text(setting: str, verdict: str, reason: str, backward: bool, 
                + ". Bottom: its log-slope q and the verdict's thresholds; gold: the verdict's "
                f"window. Verdict: {reason}." + (f" {space.message}." if missed else "")
                + " Time in the model's units (ρg = 1).")
-    return FigureText(file, f"{setting}: {verdict.upper()}", caption)
+    return FigureText(file, f"{setting}: {verdict.upper()}" + (
+        " (spatial error above tolerance)" if missed else ""), caption)
 
 
 def evolve_figure(t, y_over_H, strain_rate, chi_rel, surface_velocity, log_slope, *,

@@ -36,8 +36,8 @@ DEFAULT_TAU_REL = 1e-7
 DEFAULT_PHI_REG = 1e-8
 #: Smallest μ tan θ accepted: the rate scales (∝ (μζ)^{2.5}) must stay normal doubles.
 MIN_MU_ZETA = 1e-30
-#: Largest μ tan θ accepted: past it χ relaxes cosh(μζ) ≳ 1e7 times faster than T, and
-#: I − cJ loses the identity to rounding (exactly singular, or verdicts lost in noise).
+#: Largest μ tan θ accepted: past it χ relaxes cosh(μζ) > 1e6 times faster than T (I − cJ
+#: loses the identity to rounding, exactly singular).
 MAX_MU_ZETA = 15.0
 DEFAULT_RTOL = 1e-7
 #: Absolute tolerance per unknown as a fraction of its scale (the verdict reads decay laws).
@@ -274,6 +274,17 @@ class EvolveResult(Outcome):
     settings: dict = field(default_factory=dict)  # method and settings, for the sidecar
     dyn: LayerDynamics = None
 
+    @property
+    def scheme(self) -> str:
+        """The scheme that ran, in words."""
+        s = self.settings
+        return (f"fast-ω method of lines on {s['N']} {s['mesh']} intervals, scipy {s['method']} "
+                f"(rtol {s['rtol']:g}) with its finite-difference block-tridiagonal Jacobian")
+
+    def __repr__(self) -> str:
+        return (f"EvolveResult({self.status}: t = 0 … {self.t[-1]:g} in {self.nsteps} steps, "
+                f"u(H) = {self.surface_velocity[-1]:.4g} at the end; {self.scheme})")
+
 
 def check_horizon(t_end, n_out) -> None:
     """Refuse ``t_end`` outside [MIN_T_END, MAX_T_END] or ``n_out`` outside [2, MAX_N_OUT]."""
@@ -340,30 +351,27 @@ def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF", rtol=DEFAULT_R
         raise SolverError(f"time integration stopped at t = {sol.t[-1]:.4g} < t_end = "
                           f"{t_end:g}: {sol.message}", status=Status.INTEGRATION_FAILED,
                           iterations=sol.nfev)
-    t_stop, z_stop = sol.t[-1], sol.y[:, -1]
+    t_stop, phi_stop = sol.t[-1], sol.y[_PHI::_NV, -1:]
 
     def trajectory(t):  # past an arrest, its exact continuation: ε̇ = ω = 0, φ cooling freely
-        Z = sol.sol(np.minimum(t, t_stop))
-        chi, _, phi, omega = dyn.unpack(Z)
-        late = t > t_stop
-        chi[:, late], omega[:, late] = 0.0, 0.0
-        phi[:, late] = z_stop[_PHI::_NV, None] / (
-            1.0 + 0.5 * dyn.params.alpha * z_stop[_PHI::_NV, None] * (t[late] - t_stop))
+        Z, late = sol.sol(np.minimum(t, t_stop)), t > t_stop
+        Z[_CHI::_NV, late], Z[_OMG::_NV, late] = 0.0, 0.0
+        Z[_PHI::_NV, late] = phi_stop / (1 + 0.5 * dyn.params.alpha * phi_stop * (t[late] - t_stop))
         return Z
 
     snaps = [dyn.fields(z0)] + [dyn.fields(z) for z in trajectory(t_out[1:]).T]
     Zs = trajectory(t_samples)
-    dZs = np.column_stack([dyn.fun(tk, z) for tk, z in zip(t_samples, Zs.T)])
     chi, _, phi, _ = (a.T for a in dyn.unpack(Zs))  # shape (m, N + 1)
-    dchi, _, dphi, _ = (a.T for a in dyn.unpack(dZs))
-    Ec = dyn.params.E0 * dyn.c
-    rate = Ec * phi * chi
-    drate = Ec * (dphi * chi + phi * dchi)
+    rate = dyn.strain_rate(chi, phi)
     us = 2.0 * rate @ dyn.weights
     peak = np.max(np.abs(rate), axis=1)
+    # Rates by differences in ln t, not from the right-hand side: that multiplies the
+    # integrator's error in the slaved χ by the stiffness t E0 c φ/ε0 (~1e9 on steep slopes).
+    lt = np.log(t_samples)
     with np.errstate(divide="ignore", invalid="ignore"):
-        q = np.where(us != 0, t_samples * 2.0 * (drate @ dyn.weights) / us, 0.0)
-        rate_rel = np.where(peak > 0, t_samples * np.max(np.abs(drate), axis=1) / peak, 0.0)
+        q = np.where(us != 0, np.gradient(np.log(np.abs(us)), lt), 0.0)
+        rate_rel = np.where(peak > 0, np.max(np.abs(np.gradient(rate, lt, axis=0)), axis=1)
+                            / peak, 0.0)
     phi_s = np.maximum(phi, 0.0)
     rate_s = dyn.strain_rate(chi, phi_s)
     peak = np.argmax(np.abs(rate_s), axis=1)
@@ -378,9 +386,8 @@ def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF", rtol=DEFAULT_R
                     samples_per_decade=SAMPLES_PER_DECADE,
                     arrested_at=float(t_stop) if sol.status == 1 else None)
     return EvolveResult(t_out, snaps, t_samples, us, q, rate_rel, np.max(phi_s, axis=1) ** 2,
-                        rate_s, chi.copy(), resolved, Status.CONVERGED, sol.message if sol.status == 0
-                        else f"arrested below the integrator's resolution at t = {t_stop:.4g}, "
-                        "then continued exactly (ε̇ = ω = 0, T cooling freely)",
+                        rate_s, chi.copy(), resolved, Status.CONVERGED,
+                        sol.message + (" (arrested: continued exactly)" if sol.status else ""),
                         int(sol.nfev), int(sol.njev), int(sol.nlu), int(sol.t.size - 1),
                         settings, dyn)
 
@@ -433,13 +440,11 @@ def classify_arrest(result: EvolveResult) -> ArrestVerdict:
         return done(Verdict.JAMMED, "T = 0 at every depth: the layer has stopped exactly")
     resolved = result.resolved & (u != 0)
     relax, u0 = dyn.relaxation_time, abs(evidence["surface_velocity_start"])
-    if not resolved.any():
-        fell = float(np.max(np.abs(u)) / u0) if u0 > 0 else math.inf
-        evidence.update(decay_from_peak=fell)
-        if fell <= DEEP_DECAY:  # steep slopes: χ relaxes cosh(μζ) times faster than T
-            return done(Verdict.JAMMED, f"u(H) fell below {fell:.2g} of its initial value before "
-                        f"the first sample ({t[0] / relax:.3g} relaxation times) and stayed "
-                        "below the integrator's resolution to t_end: a deep, fast arrest")
+    if not resolved.any():  # steep slopes: χ relaxes cosh(μζ) times faster than T
+        evidence.update(decay_from_peak=float(np.max(np.abs(u)) / u0) if u0 else math.inf)
+        if evidence["decay_from_peak"] <= DEEP_DECAY:
+            return done(Verdict.JAMMED, f"u(H) fell below {DEEP_DECAY:g} of its initial value "
+                        "before the first sample, under the integrator's resolution: a deep arrest")
         return done(Verdict.UNDECIDED, "the strain rate is below the integrator's resolution at "
                     "every sample; lower atol_rel")
     last = int(np.nonzero(resolved)[0][-1])
@@ -539,15 +544,6 @@ def final_quantities(result: EvolveResult) -> dict:
             "u_exponent": float(result.log_slope[resolved[-1]]) if resolved.size else math.nan}
 
 
-def quantity_scales(result: EvolveResult) -> dict:
-    """What each error is measured against: a field's largest magnitude at t = 0 or t_end
-    (a field that vanishes, against the initial flow), an exponent's magnitude or 1."""
-    first, last = result.states[0], final_quantities(result)
-    start = {"u_surface": first.u[-1], "T_base": first.T[0], "Delta_base": first.Delta[0],
-             "u_exponent": 1.0}
-    return {q: float(np.nanmax(np.abs([start[q], last[q]]))) for q in FINAL_QUANTITIES}
-
-
 @dataclass(frozen=True)
 class SpatialErrorEstimate(Outcome):
     """Estimated spatial error of a run on N intervals, per quantity against its scale."""
@@ -567,8 +563,8 @@ class SpatialErrorEstimate(Outcome):
         """The fields and the method, for the sidecar."""
         return {**asdict(self), "method": f"re-run on N/{COARSENINGS[0]} and N/{COARSENINGS[1]} "
                 f"intervals; {SAFETY:g} d1/(r - 1), r = d2/d1 capped at 2^{MAX_ORDER:g}; "
-                f"not asymptotic below r = {MIN_RATIO:g} (u_exponent: never); relative to each scale: a field's "
-                "largest magnitude at t = 0 or t_end, an exponent's or 1"}
+                f"not asymptotic below r = {MIN_RATIO:g} (u_exponent: never); relative to "
+                "scales"}
 
 
 def extrapolated_error(f0: float, f1: float, f2: float, scale: float | None = None,
@@ -615,7 +611,11 @@ def estimate_spatial_error(run: Callable[[int], EvolveResult], N: int, fine: Evo
     except SolverError as exc:
         failure = f"the run on {N // k} intervals failed ({exc})"
     seconds = time.perf_counter() - t0 if N >= MIN_N else 0.0
-    scales = quantity_scales(fine)
+    # A field against its larger magnitude at t = 0 or t_end (a vanishing one, the initial
+    # flow), an exponent against its magnitude or 1.
+    first = fine.states[0]
+    scales = {q: float(np.nanmax(np.abs([v, values[str(N)][q]]))) for q, v in zip(
+        FINAL_QUANTITIES, (first.u[-1], first.T[0], first.Delta[0], 1.0))}
     if failure:
         nan = dict.fromkeys(FINAL_QUANTITIES, math.nan)
         return SpatialErrorEstimate(nan, values, nan, dict.fromkeys(FINAL_QUANTITIES, False),

@@ -32,6 +32,9 @@ class Evolution(Outcome):
     status: Status
     message: str = field(repr=False)
 
+    def __repr__(self) -> str:
+        return "\n".join((f"Evolution({self.status}; {self.result.scheme})", *self.summary))
+
     def __getattr__(self, name):
         if name == "result" or name.startswith("__"):
             raise AttributeError(name)
@@ -58,17 +61,13 @@ class Evolution(Outcome):
 
     @property
     def summary(self) -> tuple:
-        est, space = self.results["rel_error_estimate"], self.results["spatial_error"] or {}
-        u_err, q_err = (est.get(q, math.nan) for q in ("u_surface", "u_exponent"))
-        q = self.results["evidence"].get("log_slope_end", math.nan)
-        u_scale = space.get("scales", {}).get("u_surface", math.nan)
+        est, q = self.results["rel_error_estimate"], self.results["evidence"].get("log_slope_end")
+        shown = (f" (spatial error ≤ {est['u_surface']:.1g} of max |u(H)| at t = 0, t_end), u ∝ "
+                 f"t^{q:.3g} ± {est['u_exponent'] * max(abs(q), 1):.1g}"
+                 if q is not None and math.isfinite(est.get("u_surface", math.nan)) else "")
         return (f"{self.setting}, t_end = {self.t_end:g}: {self.verdict}",
                 f"  {self.results['reason']}",
-                f"  u(H) = {self.surface_velocity:.6g} at t_end" + (
-                    f" (spatial error ≤ {u_err:.1g} × {u_scale:.4g}, the larger |u(H)| at t = 0"
-                    " or t_end)" if math.isfinite(u_err) else "")
-                + (f", u ∝ t^{q:.3g} ± {q_err * max(abs(q), 1):.1g}" if math.isfinite(q_err)
-                   else "") + f"; {self.result.nsteps} steps, "
+                f"  u(H) = {self.surface_velocity:.6g} at t_end{shown}; {self.result.nsteps} steps, "
                 f"{self.wall_time_s:.2f} s")
 
 
@@ -172,7 +171,5 @@ def write_evolve(result: Evolution, out_dir) -> list:
         run.surface_velocity, run.log_slope, window=result.results["evidence"].get("window"),
         thresholds={"Q_JAM": dy.Q_JAM, "Q_LEVEL": dy.Q_LEVEL}, verdict=result.verdict,
         text=text)
-    method = (f"method of lines, fast-ω formulation, scipy {run.settings.get('method', 'BDF')} "
-              "with exact block-tridiagonal Jacobian")
-    return write_study(out_dir, "evolve", result, method=method, settings=run.settings,
+    return write_study(out_dir, "evolve", result, method=run.scheme, settings=run.settings,
                        csv=frame, figure=figure, text=text)
