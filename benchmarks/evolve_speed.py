@@ -52,8 +52,7 @@ STEEP = (("paper", P, 60.0), ("paper", P, 85.0), ("γ=3 μ=5 ℓ=0.3", STZParame
 
 
 def steep_runs():
-    print("
-per-height dynamic predicate (N = 64, t_end = 1e4, uniform start)")
+    print("\nper-height dynamic predicate (N = 64, t_end = 1e4, uniform start)")
     for name, params, theta in STEEP:
         hs = float(hstop_exact(theta, params))
         for ratio in (0.9, 1.1):

@@ -95,10 +95,9 @@ class LayerDynamics:
             raise InputError(f"μ tan θ = {mz:.3g} (θ = {theta_deg:g}°) is too small for the time "
                              f"integrator (its rates underflow); use μ tan θ ≥ {MIN_MU_ZETA:g}")
         if mz > MAX_MU_ZETA:
-            raise InputError(f"μ tan θ = {mz:.3g} (θ = {theta_deg:g}°) is too large for the time "
-                             f"integrator: its rates span cosh(μ tan θ) = {math.cosh(mz):.2g}, "
-                             f"beyond double precision; use μ tan θ ≤ {MAX_MU_ZETA:g} (a smaller "
-                             "angle or μ), or the exact, linear or nonlinear H_stop methods")
+            raise InputError(f"μ tan θ = {mz:.3g} (θ = {theta_deg:g}°): rates spanning cosh(μ tan "
+                             f"θ) = {math.cosh(mz):.2g} are beyond the time integrator; use μ tan "
+                             f"θ ≤ {MAX_MU_ZETA:g}, or the exact, linear or nonlinear methods")
         check_positive("tau_rel", tau_rel)
         check_positive("phi_reg", phi_reg)
         p = self.params = params
@@ -362,6 +361,7 @@ def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF", rtol=DEFAULT_R
     snaps = [dyn.fields(z0)] + [dyn.fields(z) for z in trajectory(t_out[1:]).T]
     Zs = trajectory(t_samples)
     chi, _, phi, _ = (a.T for a in dyn.unpack(Zs))  # shape (m, N + 1)
+    phi = np.maximum(phi, 0.0)
     rate = dyn.strain_rate(chi, phi)
     us = 2.0 * rate @ dyn.weights
     peak = np.max(np.abs(rate), axis=1)
@@ -372,12 +372,8 @@ def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF", rtol=DEFAULT_R
         q = np.where(us != 0, np.gradient(np.log(np.abs(us)), lt), 0.0)
         rate_rel = np.where(peak > 0, np.max(np.abs(np.gradient(rate, lt, axis=0)), axis=1)
                             / peak, 0.0)
-    phi_s = np.maximum(phi, 0.0)
-    rate_s = dyn.strain_rate(chi, phi_s)
-    peak = np.argmax(np.abs(rate_s), axis=1)
-    rows = np.arange(peak.size)
-    resolved = ((np.abs(chi[rows, peak]) > RESOLUTION_FACTOR * atol_rel * dyn.tanh)
-                & (phi_s[rows, peak] > RESOLUTION_FACTOR * atol_rel * dyn.phi_ref))
+    rows, at = np.arange(t_samples.size), np.argmax(np.abs(rate), axis=1)
+    resolved = (np.abs(chi[rows, at]) > floors[0]) & (phi[rows, at] > floors[1])
     settings = dict(method=method, formulation="fast-omega method of lines",
                     jacobian="scipy finite differences on the block-tridiagonal sparsity",
                     N=dyn.mesh.N, mesh=dyn.mesh.kind, grading=dyn.mesh.grading,
@@ -385,8 +381,8 @@ def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF", rtol=DEFAULT_R
                     phi_reg=dyn.phi_reg, t_end=float(t_end), n_out=int(n_out),
                     samples_per_decade=SAMPLES_PER_DECADE,
                     arrested_at=float(t_stop) if sol.status == 1 else None)
-    return EvolveResult(t_out, snaps, t_samples, us, q, rate_rel, np.max(phi_s, axis=1) ** 2,
-                        rate_s, chi.copy(), resolved, Status.CONVERGED,
+    return EvolveResult(t_out, snaps, t_samples, us, q, rate_rel, np.max(phi, axis=1) ** 2,
+                        rate, chi.copy(), resolved, Status.CONVERGED,
                         sol.message + (" (arrested: continued exactly)" if sol.status else ""),
                         int(sol.nfev), int(sol.njev), int(sol.nlu), int(sol.t.size - 1),
                         settings, dyn)

@@ -67,8 +67,8 @@ class Evolution(Outcome):
                  if q is not None and math.isfinite(est.get("u_surface", math.nan)) else "")
         return (f"{self.setting}, t_end = {self.t_end:g}: {self.verdict}",
                 f"  {self.results['reason']}",
-                f"  u(H) = {self.surface_velocity:.6g} at t_end{shown}; {self.result.nsteps} steps, "
-                f"{self.wall_time_s:.2f} s")
+                f"  u(H) = {self.surface_velocity:.6g} at t_end{shown}; "
+                f"{self.result.nsteps} steps, {self.wall_time_s:.2f} s")
 
 
 def run_evolve(theta, H, params: STZParameters, *, t_end, init="steady", H_init=None,

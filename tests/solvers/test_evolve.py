@@ -174,8 +174,8 @@ def test_rates_beyond_double_precision_are_refused_before_any_work(tmp_path, arg
     out = tmp_path / "out"
     result = CliRunner().invoke(main, ["evolve", *args, "--t-end", "10", "--N", "32",
                                        "--out", str(out)])
-    assert_bad_input(result, "too large for the time integrator", out)
-    assert "exact, linear or nonlinear" in result.output
+    assert_bad_input(result, "beyond the time integrator", out)
+    assert "exact, linear or nonlinear methods" in result.output
 
 
 def test_shear_cell_slope_is_the_regression_slope_of_the_late_samples():
