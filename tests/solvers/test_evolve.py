@@ -583,6 +583,10 @@ def test_evolve_reports_spatial_error_and_flags_a_coarse_mesh(tmp_path):
     assert set(est) == {"u_surface", "T_base", "Delta_base", "u_exponent"}
     assert est["u_surface"] > 1e-3
     assert side["results"]["spatial_error"]["values"].keys() == {"16", "8", "4"}
+    # The figure says so in its title, and the scheme that ran is the sidecar's method.
+    titles = json.dumps(side["figures"], ensure_ascii=False)
+    assert "(spatial error above tolerance)" in titles
+    assert side["method"].startswith("fast-ω method of lines on 16 graded intervals, scipy BDF")
     # Below N = 16 there is no N/4 mesh: said so in one line, nothing made up.
     result = run(["evolve", "--H", "2.5", "--init", "uniform", "--N", "8", "--out",
                   str(tmp_path / "tiny")])
@@ -590,3 +594,13 @@ def test_evolve_reports_spatial_error_and_flags_a_coarse_mesh(tmp_path):
     assert "not estimated: needs N ≥ 16" in result.output
     side = json.loads((tmp_path / "tiny" / "evolve.json").read_text())
     assert side["results"]["spatial_error"]["status"] == "not-estimated"
+
+
+def test_evolution_and_its_integration_have_short_reprs_naming_the_scheme():
+    from stzgran.studies.evolve import run_evolve
+
+    run = run_evolve(24.0, 2.5, P, t_end=10.0, init="uniform", N=16, n_out=3)
+    text = repr(run)
+    assert 3 <= len(text.splitlines()) <= 6 and len(text) < 800
+    assert "scipy BDF (rtol 1e-07)" in text and run.scheme in text
+    assert len(repr(run.result)) < 300 and run.result.scheme in repr(run.result)
