@@ -578,9 +578,9 @@ def extrapolated_error(f0: float, f1: float, f2: float, scale: float | None = No
         absolute, asymptotic = SAFETY * d1 / (min(ratio, 2.0 ** MAX_ORDER) - 1.0), True
     else:
         absolute, asymptotic = SAFETY * max(d1, d2) / (MIN_RATIO - 1.0), d1 == d2 == 0.0
-    if absolute == 0.0 or math.isnan(absolute):
-        return absolute, ratio, asymptotic
-    return (absolute / scale if scale != 0 else math.inf), ratio, asymptotic
+    if scale == 0.0:
+        return (0.0 if absolute == 0.0 else math.inf), ratio, asymptotic
+    return absolute / scale, ratio, asymptotic
 
 
 def estimate_spatial_error(run: Callable[[int], EvolveResult], N: int, fine: EvolveResult,
@@ -629,9 +629,8 @@ def estimate_spatial_error(run: Callable[[int], EvolveResult], N: int, fine: Evo
     message = (f"spatial error estimate (N = {N} against {N // COARSENINGS[0]} and "
                f"{N // COARSENINGS[1]}): largest {shown_against(est[worst], rtol)} in {worst} "
                f"(against {scales[worst]:.3g}), " + ("within" if met else "above")
-               + f" the tolerance {rtol:g}" + ("" if agree else f"; the verdict on "
-               f"N = {N // COARSENINGS[0]} is {verdicts[str(N // COARSENINGS[0])]}, not "
-               f"{verdicts[str(N)]}"))
+               + f" the tolerance {rtol:g}" + ("" if agree else "; the verdict on "
+               f"N/{COARSENINGS[0]} differs: {verdicts[str(N // COARSENINGS[0])]}"))
     return SpatialErrorEstimate(est, values, ratio, asym, rtol, status, seconds, message,
                                 scales, verdicts)
 
