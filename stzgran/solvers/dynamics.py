@@ -622,6 +622,9 @@ def estimate_spatial_error(run: Callable[[int], EvolveResult], N: int, fine: Evo
         est[q], ratio[q], asym[q] = extrapolated_error(
             *(values[str(N // k)][q] for k in (1, *COARSENINGS)), scales[q],
             extrapolate=q != "u_exponent")     # q wanders by ~1e-4 with the time steps
+    # q also carries the time error: the integrator's rtol over one sample spacing in ln t.
+    est["u_exponent"] = max(est["u_exponent"],
+                            fine.settings["rtol"] * SAMPLES_PER_DECADE / math.log(10.0))
     worst = max(est, key=lambda q: -math.inf if math.isnan(est[q]) else est[q])
     agree = verdicts[str(N // COARSENINGS[0])] == verdicts[str(N)]
     met = est[worst] <= rtol or math.isnan(est[worst])
