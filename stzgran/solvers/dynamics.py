@@ -558,20 +558,18 @@ class SpatialErrorEstimate(Outcome):
     def to_dict(self) -> dict:
         """The fields and the method, for the sidecar."""
         return {**asdict(self), "method": f"re-run on N/{COARSENINGS[0]} and N/{COARSENINGS[1]} "
-                f"intervals; {SAFETY:g} d1/(r - 1), r = d2/d1 capped at 2^{MAX_ORDER:g}; "
-                f"not asymptotic below r = {MIN_RATIO:g} (u_exponent: never); relative to "
-                "scales"}
+                f"intervals; {SAFETY:g} d1/(r - 1) / scale, r = d2/d1 capped at 2^{MAX_ORDER:g};"
+                f" not asymptotic below r = {MIN_RATIO:g} or for u_exponent (docs/evolve.md)"}
 
 
-def extrapolated_error(f0: float, f1: float, f2: float, scale: float | None = None,
+def extrapolated_error(f0: float, f1: float, f2: float, scale: float,
                        extrapolate: bool = True) -> tuple[float, float, bool]:
     """Error of f0 from its values f0, f1, f2 on N, N/2, N/4 intervals relative to ``scale``
-    (default |f0|; docs/evolve.md); ``extrapolate`` False: the wide rule at any ratio.
+    (docs/evolve.md); ``extrapolate`` False: the wide rule at any ratio.
 
     Returns (estimate, inf if the scale is 0 alone; r = d_2/d_1, NaN if d_1 = 0; whether
     r ≥ MIN_RATIO).
     """
-    scale = abs(f0) if scale is None else scale
     d1, d2 = abs(f0 - f1), abs(f1 - f2)
     ratio = d2 / d1 if d1 > 0 else math.nan
     if extrapolate and d1 > 0 and ratio >= MIN_RATIO:

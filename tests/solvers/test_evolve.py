@@ -557,14 +557,14 @@ def test_spatial_error_estimate_covers_the_actual_error(theta, H, init, N, refer
 
 def test_extrapolated_error_rules():
     # Order 2 (ratio 4): error of f0 = d1/3, estimate SAFETY d1/3.
-    est, ratio, asym = dy.extrapolated_error(1.0 + 1e-4, 1.0 + 4e-4, 1.0 + 16e-4)
+    est, ratio, asym = dy.extrapolated_error(1.0 + 1e-4, 1.0 + 4e-4, 1.0 + 16e-4, 1.0 + 1e-4)
     assert ratio == pytest.approx(4.0) and asym
     assert est == pytest.approx(dy.SAFETY * 3e-4 / 3 / (1 + 1e-4))
     # A ratio above 2^MAX_ORDER is capped (a coincidence would shrink the estimate).
-    est, ratio, _ = dy.extrapolated_error(1.0, 1.0 + 1e-6, 1.0 + 1e-4)
+    est, ratio, _ = dy.extrapolated_error(1.0, 1.0 + 1e-6, 1.0 + 1e-4, 1.0)
     assert ratio == pytest.approx(99.0) and est == pytest.approx(dy.SAFETY * 1e-6 / 3)
     # Not converging (d2 < d1): not asymptotic, a wide estimate from the larger difference.
-    est, _, asym = dy.extrapolated_error(1.0, 1.1, 1.15)
+    est, _, asym = dy.extrapolated_error(1.0, 1.1, 1.15, 1.0)
     assert not asym and est == pytest.approx(dy.SAFETY * 0.1 / (dy.MIN_RATIO - 1))
 
 
