@@ -38,7 +38,7 @@ DEFAULT_PHI_REG = 1e-8
 MIN_MU_ZETA = 1e-30
 #: Largest μ tan θ accepted: past it χ relaxes cosh(μζ) > 1e6 times faster than T (I − cJ
 #: loses the identity to rounding, exactly singular).
-MAX_MU_ZETA = 15.0
+MAX_DYNAMIC_MU_ZETA = 15.0
 DEFAULT_RTOL = 1e-7
 #: Absolute tolerance per unknown as a fraction of its scale (the verdict reads decay laws).
 DEFAULT_ATOL_REL = 1e-14
@@ -94,10 +94,11 @@ class LayerDynamics:
         if mz < MIN_MU_ZETA:
             raise InputError(f"μ tan θ = {mz:.3g} (θ = {theta_deg:g}°) is too small for the time "
                              f"integrator (its rates underflow); use μ tan θ ≥ {MIN_MU_ZETA:g}")
-        if mz > MAX_MU_ZETA:
+        if mz > MAX_DYNAMIC_MU_ZETA:
             raise InputError(f"μ tan θ = {mz:.3g} (θ = {theta_deg:g}°): rates spanning cosh(μ tan "
                              f"θ) = {math.cosh(mz):.2g} are beyond the time integrator; use μ tan "
-                             f"θ ≤ {MAX_MU_ZETA:g}, or the exact, linear or nonlinear methods")
+                             f"θ ≤ {MAX_DYNAMIC_MU_ZETA:g}, or the exact, linear or nonlinear "
+                             "methods")
         check_positive("tau_rel", tau_rel)
         check_positive("phi_reg", phi_reg)
         p = self.params = params
