@@ -36,6 +36,9 @@ DEFAULT_TAU_REL = 1e-7
 DEFAULT_PHI_REG = 1e-8
 #: Smallest μ tan θ accepted: the rate scales (∝ (μζ)^{2.5}) must stay normal doubles.
 MIN_MU_ZETA = 1e-30
+#: Largest μ tan θ accepted: past it χ relaxes cosh(μζ) > 1e6 times faster than T (I − cJ
+#: loses the identity to rounding, exactly singular).
+MAX_DYNAMIC_MU_ZETA = 15.0
 DEFAULT_RTOL = 1e-7
 #: Absolute tolerance per unknown as a fraction of its scale (the verdict reads decay laws).
 DEFAULT_ATOL_REL = 1e-14
@@ -91,6 +94,11 @@ class LayerDynamics:
         if mz < MIN_MU_ZETA:
             raise InputError(f"μ tan θ = {mz:.3g} (θ = {theta_deg:g}°) is too small for the time "
                              f"integrator (its rates underflow); use μ tan θ ≥ {MIN_MU_ZETA:g}")
+        if mz > MAX_DYNAMIC_MU_ZETA:
+            raise InputError(f"μ tan θ = {mz:.3g} (θ = {theta_deg:g}°): rates spanning cosh(μ tan "
+                             f"θ) = {math.cosh(mz):.2g} are beyond the time integrator; use μ tan "
+                             f"θ ≤ {MAX_DYNAMIC_MU_ZETA:g}, or the exact, linear or nonlinear "
+                             "methods")
         check_positive("tau_rel", tau_rel)
         check_positive("phi_reg", phi_reg)
         p = self.params = params
@@ -266,6 +274,17 @@ class EvolveResult(Outcome):
     settings: dict = field(default_factory=dict)  # method and settings, for the sidecar
     dyn: LayerDynamics = None
 
+    @property
+    def scheme(self) -> str:
+        """The scheme that ran, in words."""
+        s = self.settings
+        return (f"fast-ω method of lines on {s['N']} {s['mesh']} intervals, scipy {s['method']} "
+                f"(rtol {s['rtol']:g}) with its finite-difference block-tridiagonal Jacobian")
+
+    def __repr__(self) -> str:
+        return (f"EvolveResult({self.status}: t = 0 … {self.t[-1]:g} in {self.nsteps} steps, "
+                f"u(H) = {self.surface_velocity[-1]:.4g} at the end; {self.scheme})")
+
 
 def check_horizon(t_end, n_out) -> None:
     """Refuse ``t_end`` outside [MIN_T_END, MAX_T_END] or ``n_out`` outside [2, MAX_N_OUT]."""
@@ -308,9 +327,18 @@ def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF", rtol=DEFAULT_R
     later = np.geomspace(t_first, t_end, int(n_out) - 1) if n_out > 2 else np.array([t_end])
     t_out = np.concatenate(([0.0], later))
     t_samples = np.geomspace(t_first, t_end, 6 * SAMPLES_PER_DECADE + 1)  # the six decades
+    floors = RESOLUTION_FACTOR * atol_rel * np.array([dyn.tanh, dyn.phi_ref])
+    rate_floor = DEEP_DECAY * float(np.max(np.abs(dyn.strain_rate(z0[_CHI::_NV], z0[_PHI::_NV]))))
+
+    def arrested(t, z):     # > 0 until χ or φ is unresolved at every node, ε̇ < DEEP_DECAY × ε̇(0)
+        chi, phi = z[_CHI::_NV], z[_PHI::_NV]
+        return max(np.max(np.minimum(np.abs(chi) / floors[0], np.abs(phi) / floors[1])),
+                   np.max(np.abs(dyn.strain_rate(chi, phi))) / rate_floor) - 1.0
+
+    arrested.terminal, arrested.direction = True, -1
     try:
         sol = solve_ivp(dyn.fun, (0.0, float(t_end)), z0, method=method,
-                        jac_sparsity=dyn.jac_sparsity,
+                        jac_sparsity=dyn.jac_sparsity, events=arrested if rate_floor else None,
                         rtol=rtol, atol=atol_rel * dyn.scales, dense_output=True)
     except RuntimeError as exc:
         # SuperLU refuses an exactly singular I − cJ: a failure of this run, not a bug.
@@ -319,37 +347,44 @@ def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF", rtol=DEFAULT_R
         raise SolverError(f"time integration failed: I − cJ is exactly singular ({exc}); "
                           "try a finer --N or a smaller --rtol",
                           status=Status.INTEGRATION_FAILED) from exc
-    if sol.status != 0:
+    if sol.status == -1:
         raise SolverError(f"time integration stopped at t = {sol.t[-1]:.4g} < t_end = "
                           f"{t_end:g}: {sol.message}", status=Status.INTEGRATION_FAILED,
                           iterations=sol.nfev)
-    snaps = [dyn.fields(z0)] + [dyn.fields(z) for z in sol.sol(t_out[1:]).T]
-    Zs = sol.sol(t_samples)
-    dZs = np.column_stack([dyn.fun(tk, z) for tk, z in zip(t_samples, Zs.T)])
+    t_stop, phi_stop = sol.t[-1], sol.y[_PHI::_NV, -1:]
+
+    def trajectory(t):  # past an arrest, its exact continuation: ε̇ = ω = 0, φ cooling freely
+        Z, late = sol.sol(np.minimum(t, t_stop)), t > t_stop
+        Z[_CHI::_NV, late], Z[_OMG::_NV, late] = 0.0, 0.0
+        Z[_PHI::_NV, late] = phi_stop / (1 + 0.5 * dyn.params.alpha * phi_stop * (t[late] - t_stop))
+        return Z
+
+    snaps = [dyn.fields(z0)] + [dyn.fields(z) for z in trajectory(t_out[1:]).T]
+    Zs = trajectory(t_samples)
     chi, _, phi, _ = (a.T for a in dyn.unpack(Zs))  # shape (m, N + 1)
-    dchi, _, dphi, _ = (a.T for a in dyn.unpack(dZs))
-    Ec = dyn.params.E0 * dyn.c
-    rate = Ec * phi * chi
-    drate = Ec * (dphi * chi + phi * dchi)
+    phi = np.maximum(phi, 0.0)
+    rate = dyn.strain_rate(chi, phi)
     us = 2.0 * rate @ dyn.weights
     peak = np.max(np.abs(rate), axis=1)
+    # Rates by differences in ln t, not from the right-hand side: that multiplies the
+    # integrator's error in the slaved χ by the stiffness t E0 c φ/ε0 (~1e9 on steep slopes).
+    lt = np.log(t_samples)
     with np.errstate(divide="ignore", invalid="ignore"):
-        q = np.where(us != 0, t_samples * 2.0 * (drate @ dyn.weights) / us, 0.0)
-        rate_rel = np.where(peak > 0, t_samples * np.max(np.abs(drate), axis=1) / peak, 0.0)
-    phi_s = np.maximum(phi, 0.0)
-    rate_s = dyn.strain_rate(chi, phi_s)
-    peak = np.argmax(np.abs(rate_s), axis=1)
-    rows = np.arange(peak.size)
-    resolved = ((np.abs(chi[rows, peak]) > RESOLUTION_FACTOR * atol_rel * dyn.tanh)
-                & (phi_s[rows, peak] > RESOLUTION_FACTOR * atol_rel * dyn.phi_ref))
+        q = np.where(us != 0, np.gradient(np.log(np.abs(us)), lt), 0.0)
+        rate_rel = np.where(peak > 0, np.max(np.abs(np.gradient(rate, lt, axis=0)), axis=1)
+                            / peak, 0.0)
+    rows, at = np.arange(t_samples.size), np.argmax(np.abs(rate), axis=1)
+    resolved = (np.abs(chi[rows, at]) > floors[0]) & (phi[rows, at] > floors[1])
     settings = dict(method=method, formulation="fast-omega method of lines",
                     jacobian="scipy finite differences on the block-tridiagonal sparsity",
                     N=dyn.mesh.N, mesh=dyn.mesh.kind, grading=dyn.mesh.grading,
                     rtol=rtol, atol_rel=atol_rel, tau_rel=dyn.tau_rel, tau=dyn.tau,
                     phi_reg=dyn.phi_reg, t_end=float(t_end), n_out=int(n_out),
-                    samples_per_decade=SAMPLES_PER_DECADE)
-    return EvolveResult(t_out, snaps, t_samples, us, q, rate_rel, np.max(phi_s, axis=1) ** 2,
-                        rate_s, chi.copy(), resolved, Status.CONVERGED, sol.message,
+                    samples_per_decade=SAMPLES_PER_DECADE,
+                    arrested_at=float(t_stop) if sol.status == 1 else None)
+    return EvolveResult(t_out, snaps, t_samples, us, q, rate_rel, np.max(phi, axis=1) ** 2,
+                        rate, chi.copy(), resolved, Status.CONVERGED,
+                        sol.message + (" (arrested: continued exactly)" if sol.status else ""),
                         int(sol.nfev), int(sol.njev), int(sol.nlu), int(sol.t.size - 1),
                         settings, dyn)
 
@@ -401,7 +436,12 @@ def classify_arrest(result: EvolveResult) -> ArrestVerdict:
     if result.max_T[-1] == 0.0:
         return done(Verdict.JAMMED, "T = 0 at every depth: the layer has stopped exactly")
     resolved = result.resolved & (u != 0)
-    if not resolved.any():
+    relax, u0 = dyn.relaxation_time, abs(evidence["surface_velocity_start"])
+    if not resolved.any():  # steep slopes: χ relaxes cosh(μζ) times faster than T
+        evidence.update(decay_from_peak=float(np.max(np.abs(u)) / u0) if u0 else math.inf)
+        if evidence["decay_from_peak"] <= DEEP_DECAY:
+            return done(Verdict.JAMMED, f"u(H) fell below {DEEP_DECAY:g} of its initial value "
+                        "before the first sample, under the integrator's resolution: a deep arrest")
         return done(Verdict.UNDECIDED, "the strain rate is below the integrator's resolution at "
                     "every sample; lower atol_rel")
     last = int(np.nonzero(resolved)[0][-1])
@@ -409,8 +449,7 @@ def classify_arrest(result: EvolveResult) -> ArrestVerdict:
     t_a = t_b * 10.0 ** (-WINDOW_DECADES)
     win = (t >= t_a * (1 - 1e-12)) & (t <= t_b)
     tw, uw, qw, rw = t[win], u[win], q[win], rate[win]
-    relax = dyn.relaxation_time
-    peak = float(np.max(np.abs(u[:last + 1])))
+    peak = max(float(np.max(np.abs(u[:last + 1]))), u0)
     depth = float(abs(uw[-1]) / peak) if peak > 0 else 0.0
     evidence.update(
         window=[t_a, t_b], window_in_relaxation_times=[t_a / relax, t_b / relax],
@@ -424,7 +463,8 @@ def classify_arrest(result: EvolveResult) -> ArrestVerdict:
     same_sign = bool(np.all(np.sign(uw) == np.sign(uw[0])))
     early = t_a < MIN_WINDOW_START * relax
     cut_short = last < t.size - 1
-    if early and steep and same_sign and depth <= DEEP_DECAY and t_a >= DEEP_WINDOW_START * relax:
+    deep = depth <= DEEP_DECAY and (cut_short or t_a >= DEEP_WINDOW_START * relax)
+    if early and steep and same_sign and deep:
         until = "until below the integrator's resolution at" if cut_short else "by t_end ="
         return done(Verdict.JAMMED, f"u(H) fell to {depth:.2g} of its peak, decaying like "
                     f"t^{qw[-1]:.3g} (faster than t^{Q_JAM:g}), {until} {t_b / relax:.3g} "
@@ -482,7 +522,7 @@ def jamming_front(result: EvolveResult, level=1e-2, heights=(0.0, 0.25, 0.5, 0.7
 
 
 #: Spatial error estimate: re-runs on N // 2 and N // 4; not asymptotic below MIN_RATIO.
-FINAL_QUANTITIES = ("u_surface", "T_base", "Delta_base")
+FINAL_QUANTITIES = ("u_surface", "T_base", "Delta_base", "u_exponent")
 COARSENINGS = (2, 4)
 MIN_N = COARSENINGS[-1] * MIN_INTERVALS
 #: Multiplier of the extrapolated error (a layer still jamming converges at order ~1).
@@ -493,17 +533,19 @@ MIN_RATIO = 1.5
 DEFAULT_SPACE_RTOL = 1e-2
 
 
-def final_quantities(state: LayerState) -> dict:
-    """u(H), T(0), Δ(0) of a :class:`LayerState`."""
+def final_quantities(result: EvolveResult) -> dict:
+    """u(H), T(0), Δ(0) at t_end and q = d ln u(H)/d ln t at the last resolved sample."""
+    state, resolved = result.states[-1], np.nonzero(result.resolved)[0]
     return {"u_surface": float(state.u[-1]), "T_base": float(state.T[0]),
-            "Delta_base": float(state.Delta[0])}
+            "Delta_base": float(state.Delta[0]),
+            "u_exponent": float(result.log_slope[resolved[-1]]) if resolved.size else math.nan}
 
 
 @dataclass(frozen=True)
 class SpatialErrorEstimate(Outcome):
-    """Estimated relative spatial error of the final state of a run on N intervals."""
+    """Estimated spatial error of a run on N intervals, per quantity against its scale."""
 
-    rel_error_estimate: dict  # per quantity of FINAL_QUANTITIES (NaN if not estimated)
+    rel_error_estimate: dict  # per quantity of FINAL_QUANTITIES: error / scale (NaN: none)
     values: dict              # per mesh size (a string, for JSON): the quantities on it
     observed_ratio: dict      # per quantity: d_2/d_1 (NaN when d_1 = 0)
     asymptotic: dict          # per quantity: whether the ratio reached MIN_RATIO
@@ -511,65 +553,88 @@ class SpatialErrorEstimate(Outcome):
     status: Status            # CONVERGED, TOLERANCE_NOT_MET or NOT_ESTIMATED
     seconds: float            # wall time of the coarse integrations
     message: str
+    scales: dict = field(default_factory=dict)    # per quantity: what its error is against
+    verdicts: dict = field(default_factory=dict)  # per mesh size: the verdict on it
 
     def to_dict(self) -> dict:
         """The fields and the method, for the sidecar."""
         return {**asdict(self), "method": f"re-run on N/{COARSENINGS[0]} and N/{COARSENINGS[1]} "
-                f"intervals; {SAFETY:g} d1/(r - 1), r = d2/d1 capped at 2^{MAX_ORDER:g}; "
-                f"not asymptotic below r = {MIN_RATIO:g}"}
+                f"intervals; {SAFETY:g} d1/(r - 1) / scale, r = d2/d1 capped at 2^{MAX_ORDER:g};"
+                f" not asymptotic below r = {MIN_RATIO:g} or for u_exponent (docs/evolve.md)"}
 
 
-def extrapolated_error(f0: float, f1: float, f2: float) -> tuple[float, float, bool]:
-    """Relative error of f0 from its values f0, f1, f2 on N, N/2, N/4 intervals (docs/evolve.md).
+def extrapolated_error(f0: float, f1: float, f2: float, scale: float,
+                       extrapolate: bool = True) -> tuple[float, float, bool]:
+    """Error of f0 from its values f0, f1, f2 on N, N/2, N/4 intervals relative to ``scale``
+    (docs/evolve.md); ``extrapolate`` False: the wide rule at any ratio.
 
-    Returns (estimate, inf if f0 = 0 alone; r = d_2/d_1, NaN if d_1 = 0; whether r ≥ MIN_RATIO).
+    Returns (estimate, inf if the scale is 0 alone; r = d_2/d_1, NaN if d_1 = 0; whether
+    r ≥ MIN_RATIO).
     """
     d1, d2 = abs(f0 - f1), abs(f1 - f2)
     ratio = d2 / d1 if d1 > 0 else math.nan
-    if d1 > 0 and ratio >= MIN_RATIO:
+    if extrapolate and d1 > 0 and ratio >= MIN_RATIO:
         absolute, asymptotic = SAFETY * d1 / (min(ratio, 2.0 ** MAX_ORDER) - 1.0), True
     else:
         absolute, asymptotic = SAFETY * max(d1, d2) / (MIN_RATIO - 1.0), d1 == d2 == 0.0
-    if absolute == 0.0:
-        return 0.0, ratio, asymptotic
-    return (absolute / abs(f0) if f0 != 0 else math.inf), ratio, asymptotic
+    if scale == 0.0:
+        return (0.0 if absolute == 0.0 else math.inf), ratio, asymptotic
+    return absolute / scale, ratio, asymptotic
 
 
-def estimate_spatial_error(run: Callable[[int], EvolveResult], N: int, fine_state: LayerState,
+def estimate_spatial_error(run: Callable[[int], EvolveResult], N: int, fine: EvolveResult,
                            rtol: float = DEFAULT_SPACE_RTOL) -> SpatialErrorEstimate:
-    """Estimate the spatial error of ``fine_state`` by re-running on N/2 and N/4 intervals.
+    """Estimate the spatial error of the run ``fine`` by re-running on N/2 and N/4 intervals.
 
     Parameters
     ----------
     run : callable — ``run(n)``: the same problem on n intervals, an :class:`EvolveResult`.
     N : int — intervals of the fine run.
-    fine_state : LayerState — final state of the fine run.
-    rtol : float — tolerance on each relative estimate.
+    fine : EvolveResult — the fine run.
+    rtol : float — tolerance on each estimate against its scale, and the verdict on N/2
+        must agree with the fine one.
     """
-    values = {str(N): final_quantities(fine_state)}
+    values = {str(N): final_quantities(fine)}
+    verdicts = {str(N): classify_arrest(fine).verdict}
     failure = f"needs N ≥ {MIN_N} (N/4 ≥ {MIN_INTERVALS} intervals)" if N < MIN_N else ""
     t0 = time.perf_counter()
     try:
         for k in () if failure else COARSENINGS:
-            values[str(N // k)] = final_quantities(run(N // k).states[-1])
+            coarse = run(N // k)
+            values[str(N // k)] = final_quantities(coarse)
+            verdicts[str(N // k)] = classify_arrest(coarse).verdict
     except SolverError as exc:
         failure = f"the run on {N // k} intervals failed ({exc})"
     seconds = time.perf_counter() - t0 if N >= MIN_N else 0.0
+    # A field against its larger magnitude at t = 0 or t_end (a vanishing one, the initial
+    # flow), an exponent against its magnitude or 1.
+    first = fine.states[0]
+    scales = {q: float(np.nanmax(np.abs([v, values[str(N)][q]]))) for q, v in zip(
+        FINAL_QUANTITIES, (first.u[-1], first.T[0], first.Delta[0], 1.0))}
     if failure:
         nan = dict.fromkeys(FINAL_QUANTITIES, math.nan)
         return SpatialErrorEstimate(nan, values, nan, dict.fromkeys(FINAL_QUANTITIES, False),
                                     rtol, Status.NOT_ESTIMATED, seconds,
-                                    f"not estimated: {failure}")
+                                    f"not estimated: {failure}", scales, verdicts)
     est, ratio, asym = {}, {}, {}
     for q in FINAL_QUANTITIES:
         est[q], ratio[q], asym[q] = extrapolated_error(
-            *(values[str(N // k)][q] for k in (1, *COARSENINGS)))
-    worst = max(est, key=lambda q: est[q])
-    status = Status.CONVERGED if est[worst] <= rtol else Status.TOLERANCE_NOT_MET
+            *(values[str(N // k)][q] for k in (1, *COARSENINGS)), scales[q],
+            extrapolate=q != "u_exponent")     # q wanders by ~1e-4 with the time steps
+    # q also carries the time error: the integrator's rtol over one sample spacing in ln t.
+    est["u_exponent"] = max(est["u_exponent"],
+                            fine.settings["rtol"] * SAMPLES_PER_DECADE / math.log(10.0))
+    worst = max(est, key=lambda q: -math.inf if math.isnan(est[q]) else est[q])
+    agree = verdicts[str(N // COARSENINGS[0])] == verdicts[str(N)]
+    met = est[worst] <= rtol or math.isnan(est[worst])
+    status = Status.CONVERGED if met and agree else Status.TOLERANCE_NOT_MET
     message = (f"spatial error estimate (N = {N} against {N // COARSENINGS[0]} and "
-               f"{N // COARSENINGS[1]}): largest {shown_against(est[worst], rtol)} in {worst}, "
-               + ("within" if status.ok else "above") + f" the tolerance {rtol:g}")
-    return SpatialErrorEstimate(est, values, ratio, asym, rtol, status, seconds, message)
+               f"{N // COARSENINGS[1]}): largest {shown_against(est[worst], rtol)} in {worst} "
+               f"(against {scales[worst]:.3g}), " + ("within" if met else "above")
+               + f" the tolerance {rtol:g}" + ("" if agree else "; the verdict on "
+               f"N/{COARSENINGS[0]} differs: {verdicts[str(N // COARSENINGS[0])]}"))
+    return SpatialErrorEstimate(est, values, ratio, asym, rtol, status, seconds, message,
+                                scales, verdicts)
 
 
 #: Integrator tolerances of the shear cell (T decays to ~1e-8 in an arrest run).

@@ -32,6 +32,9 @@ class Evolution(Outcome):
     status: Status
     message: str = field(repr=False)
 
+    def __repr__(self) -> str:
+        return "\n".join((f"Evolution({self.status}; {self.result.scheme})", *self.summary))
+
     def __getattr__(self, name):
         if name == "result" or name.startswith("__"):
             raise AttributeError(name)
@@ -58,11 +61,13 @@ class Evolution(Outcome):
 
     @property
     def summary(self) -> tuple:
-        est = self.results["rel_error_estimate"].get("u_surface", math.nan)
-        shown = f" (spatial error ≤ {est:.1g} estimated)" if math.isfinite(est) else ""
+        est, q = self.results["rel_error_estimate"], self.results["evidence"].get("log_slope_end")
+        shown = (f" (spatial error ≤ {est['u_surface']:.1g} of max |u(H)| at t = 0, t_end), u ∝ "
+                 f"t^{q:.3g} ± {est['u_exponent'] * max(abs(q), 1):.1g}"
+                 if q is not None and math.isfinite(est.get("u_surface", math.nan)) else "")
         return (f"{self.setting}, t_end = {self.t_end:g}: {self.verdict}",
                 f"  {self.results['reason']}",
-                f"  u(H) = {self.surface_velocity:.6g}{shown} at t_end; "
+                f"  u(H) = {self.surface_velocity:.6g} at t_end{shown}; "
                 f"{self.result.nsteps} steps, {self.wall_time_s:.2f} s")
 
 
@@ -111,7 +116,7 @@ def run_evolve(theta, H, params: STZParameters, *, t_end, init="steady", H_init=
                               f"spatial error (coarse re-run at t = {reached['t']:.4g})")
         verdict = dy.classify_arrest(run)
         space = (None if space_rtol is None else dy.estimate_spatial_error(
-            integrate, N, run.states[-1], space_rtol))
+            integrate, N, run, space_rtol))
     hstop = float(hstop_exact(theta, params))
     missed = space is not None and space.status == Status.TOLERANCE_NOT_MET
     status = (Status.TOLERANCE_NOT_MET if missed else
@@ -166,7 +171,5 @@ def write_evolve(result: Evolution, out_dir) -> list:
         run.surface_velocity, run.log_slope, window=result.results["evidence"].get("window"),
         thresholds={"Q_JAM": dy.Q_JAM, "Q_LEVEL": dy.Q_LEVEL}, verdict=result.verdict,
         text=text)
-    method = (f"method of lines, fast-ω formulation, scipy {run.settings.get('method', 'BDF')} "
-              "with exact block-tridiagonal Jacobian")
-    return write_study(out_dir, "evolve", result, method=method, settings=run.settings,
+    return write_study(out_dir, "evolve", result, method=run.scheme, settings=run.settings,
                        csv=frame, figure=figure, text=text)

@@ -164,16 +164,18 @@ def test_a_singular_implicit_step_is_an_integration_failure(monkeypatch):
         dy.evolve(dyn, z0, 10.0, n_out=2)
 
 
-def test_evolve_at_mu_36_on_a_coarse_mesh_is_no_internal_error(tmp_path):
-    # The fuzz's example: on one machine SuperLU found the 8-interval run of the spatial
-    # estimate exactly singular; that run's failure is the estimate's status, not a bug.
-    result = CliRunner().invoke(main, ["evolve", "--t-end", "10", "--N", "32", "--n-out", "3",
-                                       "--mu", "36", "--out", str(tmp_path / "out")])
-    assert result.exit_code in (0, 1) and "internal error" not in result.output
-    sidecar = json.loads((tmp_path / "out" / "evolve.json").read_text())
-    spatial = sidecar["results"]["spatial_error"]
-    if spatial["status"] == Status.NOT_ESTIMATED:
-        assert "exactly singular" in spatial["message"]
+@pytest.mark.parametrize("args", [["--mu", "36"], ["--theta", "85", "--gamma", "3", "--mu", "5",
+                                                   "--ell", "0.3"], ["--theta", "88"]])
+def test_rates_beyond_double_precision_are_refused_before_any_work(tmp_path, args,
+                                                                     assert_bad_input):
+    # μ tan θ > 15: χ relaxes cosh(μζ) > 1e6 times faster than T and I − cJ loses the
+    # identity to rounding (SuperLU found it exactly singular at μ = 36, 24°, and at 85° with
+    # γ = 3, μ = 5, ℓ = 0.3): one Error line, no file.
+    out = tmp_path / "out"
+    result = CliRunner().invoke(main, ["evolve", *args, "--t-end", "10", "--N", "32",
+                                       "--out", str(out)])
+    assert_bad_input(result, "beyond the time integrator", out)
+    assert "exact, linear or nonlinear methods" in result.output
 
 
 def test_shear_cell_slope_is_the_regression_slope_of_the_late_samples():
@@ -322,6 +324,22 @@ def test_deep_fast_arrest_below_resolution_is_jammed():
     assert not res.resolved[-1]
 
 
+@pytest.mark.parametrize("params, theta", [(P, 85.0), (P.with_(gamma=3.0, mu=5.0, ell=0.3), 60.0)])
+def test_steep_slopes_jam_below_and_flow_above_hstop(params, theta):
+    # χ relaxes cosh(μζ) (3e3 … 4e4) times faster than T: below H_stop u(H) falls by 1e-12
+    # within a relaxation time, under the integrator's resolution (once before the first
+    # sample at 85°); measured against the initial flow that is a deep, fast arrest.
+    hs = float(hstop_exact(theta, params))
+    below, run = dynamic_verdict(theta, 0.9 * hs, params, N=16)
+    above, _ = dynamic_verdict(theta, 1.1 * hs, params, N=16)
+    assert (below.verdict, above.verdict) == (Verdict.JAMMED, Verdict.FLOWING), below.reason
+    assert below.evidence["decay_from_peak"] < dy.DEEP_DECAY
+    # Past the arrest the run is continued exactly (no noise to hunt): T cools freely,
+    # T → 4/(α t)² once t ≫ the arrest time.
+    assert run.settings["arrested_at"] < 1e-3 * run.t[-1]
+    assert run.max_T[-1] == pytest.approx(4.0 / (params.alpha * run.t[-1]) ** 2, rel=1e-2)
+
+
 def test_dynamic_threshold_as_an_hstop_row():
     res = DynamicThreshold(24.0, 1.7, 1.76, [1.72], 1.73, 0.06 / 1.73,
                               Status.HORIZON_LIMITED, [{}] * 7)
@@ -388,12 +406,12 @@ def run(args):
 
 
 def test_evolve_command_writes_its_outputs(tmp_path):
-    # N = 32 keeps the test fast; its spatial error (~3e-2 in u(H)) is above the default
-    # --space-rtol, so that is relaxed here.
-    result = run(["evolve", "--N", "32", "--n-out", "5", "--space-rtol", "0.2", "--out",
-                  str(tmp_path)])
+    # A jammed layer with the default mesh and tolerances (issue 21): u(H) ~ 1e-8 at t_end is
+    # measured against the initial flow, and the run exits 0.
+    result = run(["evolve", "--H", "1.2", "--n-out", "5", "--out", str(tmp_path)])
     assert result.exit_code == 0, result.output
-    assert "jammed" in result.output
+    assert "jammed" in result.output and "Warning" not in result.output
+    assert "u ∝ t^-2.9" in result.output
     names = sorted(p.name for p in tmp_path.iterdir())
     assert names == ["evolve.csv", "evolve.json", "evolve.png"]
     import pandas as pd
@@ -401,7 +419,7 @@ def test_evolve_command_writes_its_outputs(tmp_path):
     frame = pd.read_csv(tmp_path / "evolve.csv")
     for col in ("t", "y", "y_over_H", "Delta", "Lambda", "T", "strain_rate", "u"):
         assert col in frame.columns
-    assert len(frame) == 5 * 33 and frame["t"].nunique() == 5
+    assert len(frame) == 5 * 257 and frame["t"].nunique() == 5
     assert (frame["T"] >= 0).all()
     first = frame[frame["t"] == 0]
     assert first["u"].iloc[0] == 0.0
@@ -412,7 +430,11 @@ def test_evolve_command_writes_its_outputs(tmp_path):
     assert res["initial_state"]["kind"] == "steady"
     assert res["jamming_front"]["base_first"]
     assert res["evidence"]["window"][1] == pytest.approx(1e4)
-    assert side["settings"]["N"] == 32
+    assert side["settings"]["N"] == 256
+    space = res["spatial_error"]
+    assert set(space["verdicts"].values()) == {Verdict.JAMMED}
+    assert space["scales"]["u_surface"] > 1e5 * res["final"]["surface_velocity"]
+    assert 0 < res["rel_error_estimate"]["u_exponent"] < 1e-2
 
 
 def test_evolve_flowing_and_json_output(tmp_path):
@@ -517,28 +539,32 @@ def _runner(theta, H, init):
 def test_spatial_error_estimate_covers_the_actual_error(theta, H, init, N, reference):
     run = _runner(theta, H, init)
     result = run(N)
-    est = dy.estimate_spatial_error(run, N, result.states[-1])
-    assert all(est.asymptotic.values())
+    est = dy.estimate_spatial_error(run, N, result)
+    fields = ("u_surface", "T_base", "Delta_base")
+    assert all(est.asymptotic[q] for q in fields)
     if reference == "fine":
-        ref = dy.final_quantities(run(1024).states[-1])
+        ref = dy.final_quantities(run(1024))
     else:
         prof = steady_profile(theta, H, P, N=4000)
-        ref = {"u_surface": prof.u[-1], "T_base": prof.T[0], "Delta_base": prof.Delta[0]}
+        ref = {"u_surface": prof.u[-1], "T_base": prof.T[0], "Delta_base": prof.Delta[0],
+               "u_exponent": 0.0}
     for q in dy.FINAL_QUANTITIES:
-        actual = abs(est.values[str(N)][q] / ref[q] - 1)
-        assert actual <= est.rel_error_estimate[q] <= 10 * actual, q
+        actual = abs(est.values[str(N)][q] - ref[q]) / est.scales[q]
+        assert actual <= est.rel_error_estimate[q], q
+        if q in fields:     # and not far above it
+            assert est.rel_error_estimate[q] <= 10 * actual, q
 
 
 def test_extrapolated_error_rules():
     # Order 2 (ratio 4): error of f0 = d1/3, estimate SAFETY d1/3.
-    est, ratio, asym = dy.extrapolated_error(1.0 + 1e-4, 1.0 + 4e-4, 1.0 + 16e-4)
+    est, ratio, asym = dy.extrapolated_error(1.0 + 1e-4, 1.0 + 4e-4, 1.0 + 16e-4, 1.0 + 1e-4)
     assert ratio == pytest.approx(4.0) and asym
     assert est == pytest.approx(dy.SAFETY * 3e-4 / 3 / (1 + 1e-4))
     # A ratio above 2^MAX_ORDER is capped (a coincidence would shrink the estimate).
-    est, ratio, _ = dy.extrapolated_error(1.0, 1.0 + 1e-6, 1.0 + 1e-4)
+    est, ratio, _ = dy.extrapolated_error(1.0, 1.0 + 1e-6, 1.0 + 1e-4, 1.0)
     assert ratio == pytest.approx(99.0) and est == pytest.approx(dy.SAFETY * 1e-6 / 3)
     # Not converging (d2 < d1): not asymptotic, a wide estimate from the larger difference.
-    est, _, asym = dy.extrapolated_error(1.0, 1.1, 1.15)
+    est, _, asym = dy.extrapolated_error(1.0, 1.1, 1.15, 1.0)
     assert not asym and est == pytest.approx(dy.SAFETY * 0.1 / (dy.MIN_RATIO - 1))
 
 
@@ -554,9 +580,13 @@ def test_evolve_reports_spatial_error_and_flags_a_coarse_mesh(tmp_path):
     side = json.loads((out / "evolve.json").read_text())
     assert side["status"] == "tolerance-not-met"
     est = side["results"]["rel_error_estimate"]
-    assert set(est) == {"u_surface", "T_base", "Delta_base"}
+    assert set(est) == {"u_surface", "T_base", "Delta_base", "u_exponent"}
     assert est["u_surface"] > 1e-3
     assert side["results"]["spatial_error"]["values"].keys() == {"16", "8", "4"}
+    # The figure says so in its title, and the scheme that ran is the sidecar's method.
+    titles = json.dumps(side["figures"], ensure_ascii=False)
+    assert "(spatial error above tolerance)" in titles
+    assert side["method"].startswith("fast-ω method of lines on 16 graded intervals, scipy BDF")
     # Below N = 16 there is no N/4 mesh: said so in one line, nothing made up.
     result = run(["evolve", "--H", "2.5", "--init", "uniform", "--N", "8", "--out",
                   str(tmp_path / "tiny")])
@@ -564,3 +594,13 @@ def test_evolve_reports_spatial_error_and_flags_a_coarse_mesh(tmp_path):
     assert "not estimated: needs N ≥ 16" in result.output
     side = json.loads((tmp_path / "tiny" / "evolve.json").read_text())
     assert side["results"]["spatial_error"]["status"] == "not-estimated"
+
+
+def test_evolution_and_its_integration_have_short_reprs_naming_the_scheme():
+    from stzgran.studies.evolve import run_evolve
+
+    run = run_evolve(24.0, 2.5, P, t_end=10.0, init="uniform", N=16, n_out=3)
+    text = repr(run)
+    assert 3 <= len(text.splitlines()) <= 6 and len(text) < 800
+    assert "scipy BDF (rtol 1e-07)" in text and run.scheme in text
+    assert len(repr(run.result)) < 300 and run.result.scheme in repr(run.result)
