@@ -36,9 +36,9 @@ DEFAULT_TAU_REL = 1e-7
 DEFAULT_PHI_REG = 1e-8
 #: Smallest μ tan θ accepted: the rate scales (∝ (μζ)^{2.5}) must stay normal doubles.
 MIN_MU_ZETA = 1e-30
-#: Largest μ tan θ accepted: past it χ relaxes cosh(μζ) > 1e6 times faster than T (I − cJ
-#: loses the identity to rounding, exactly singular).
-MAX_DYNAMIC_MU_ZETA = 15.0
+#: Largest μ tan θ accepted: past it χ relaxes cosh(μζ) ≳ 1e5 times faster than T and the
+#: thin layers' I − cJ can lose the identity to rounding (exactly singular).
+MAX_DYNAMIC_MU_ZETA = 12.0
 DEFAULT_RTOL = 1e-7
 #: Absolute tolerance per unknown as a fraction of its scale (the verdict reads decay laws).
 DEFAULT_ATOL_REL = 1e-14
@@ -73,6 +73,22 @@ class LayerState:
         return float(self.u[-1])
 
 
+def check_integrable(theta_deg, params: STZParameters) -> None:
+    """An InputError unless every angle (degrees) has MIN_MU_ZETA ≤ μ tan θ ≤
+    MAX_DYNAMIC_MU_ZETA, the range where the time integrator's rates are resolved."""
+    theta = np.atleast_1d(check_angle(theta_deg))
+    check_rates(theta, params)
+    for mz, deg in ((params.mu * math.tan(math.radians(t)), t) for t in (theta.min(), theta.max())):
+        if mz < MIN_MU_ZETA:
+            raise InputError(f"μ tan θ = {mz:.3g} (θ = {deg:g}°) is too small for the time "
+                             f"integrator (its rates underflow); use μ tan θ ≥ {MIN_MU_ZETA:g}")
+        if mz > MAX_DYNAMIC_MU_ZETA:
+            steepest = math.degrees(math.atan(MAX_DYNAMIC_MU_ZETA / params.mu))
+            raise InputError(f"μ tan θ = {mz:.3g} (θ = {deg:g}°): rates spanning cosh(μ tan θ) = "
+                             f"{math.cosh(mz):.2g} are beyond the time integrator; use θ ≤ "
+                             f"{steepest:.4g}° here, or the exact, linear or nonlinear method")
+
+
 class LayerDynamics:
     """Method-of-lines right-hand side of the layer equations and its Jacobian's sparsity.
 
@@ -90,15 +106,7 @@ class LayerDynamics:
     def __init__(self, theta_deg, H, params: STZParameters, N=DEFAULT_N, mesh="graded",
                  tau_rel=DEFAULT_TAU_REL, phi_reg=DEFAULT_PHI_REG):
         theta_deg = float(check_angle(theta_deg))
-        mz = check_rates(theta_deg, params)
-        if mz < MIN_MU_ZETA:
-            raise InputError(f"μ tan θ = {mz:.3g} (θ = {theta_deg:g}°) is too small for the time "
-                             f"integrator (its rates underflow); use μ tan θ ≥ {MIN_MU_ZETA:g}")
-        if mz > MAX_DYNAMIC_MU_ZETA:
-            raise InputError(f"μ tan θ = {mz:.3g} (θ = {theta_deg:g}°): rates spanning cosh(μ tan "
-                             f"θ) = {math.cosh(mz):.2g} are beyond the time integrator; use μ tan "
-                             f"θ ≤ {MAX_DYNAMIC_MU_ZETA:g}, or the exact, linear or nonlinear "
-                             "methods")
+        check_integrable(theta_deg, params)
         check_positive("tau_rel", tau_rel)
         check_positive("phi_reg", phi_reg)
         p = self.params = params
@@ -109,6 +117,7 @@ class LayerDynamics:
         self.n = self.y.size
         self.kernel = KernelOperator(self.mesh, params.ell)
         self.zeta = math.tan(math.radians(theta_deg))
+        mz = p.mu * self.zeta
         self.s, self.c, self.tanh = math.sinh(mz), math.cosh(mz), math.tanh(mz)
         self.sigma = shear_stress(self.y, self.H, theta_deg)
         self.sigma[-1] = 0.0  # exactly 0 at the free surface, whatever the rounding

@@ -641,6 +641,12 @@ def hstop_sweep(thetas, params: STZParameters, method: str = DEFAULT_METHOD,
     if thetas.size > MAX_ANGLES:
         raise InputError(f"{thetas.size} angles is more than the limit of {MAX_ANGLES}")
     check_angle(thetas)     # every angle before the first solve
+    if method == "dynamic":
+        from stzgran.solvers.dynamics import check_integrable
+
+        gains = linear_gain(np.tan(np.radians(thetas)), params)
+        if np.any(gains > 1.0):  # the angles ≤ Φ are answered without integrating
+            check_integrable(thetas[gains > 1.0], params)
     results, guess = [], None
     for theta in thetas:
         res = hstop_at(float(theta), params, method, rtol, N, guess, root_method, t_end)

@@ -168,14 +168,14 @@ def test_a_singular_implicit_step_is_an_integration_failure(monkeypatch):
                                                    "--ell", "0.3"], ["--theta", "88"]])
 def test_rates_beyond_double_precision_are_refused_before_any_work(tmp_path, args,
                                                                      assert_bad_input):
-    # μ tan θ > 15: χ relaxes cosh(μζ) > 1e6 times faster than T and I − cJ loses the
-    # identity to rounding (SuperLU found it exactly singular at μ = 36, 24°, and at 85° with
-    # γ = 3, μ = 5, ℓ = 0.3): one Error line, no file.
+    # μ tan θ > 12: χ relaxes cosh(μζ) ≳ 1e5 times faster than T and I − cJ loses the
+    # identity to rounding (SuperLU found it exactly singular at μ = 36, 24°, at 85° with
+    # γ = 3, μ = 5, ℓ = 0.3, and at 86° with the paper's set): one Error line, no file.
     out = tmp_path / "out"
     result = CliRunner().invoke(main, ["evolve", *args, "--t-end", "10", "--N", "32",
                                        "--out", str(out)])
     assert_bad_input(result, "beyond the time integrator", out)
-    assert "exact, linear or nonlinear methods" in result.output
+    assert "exact, linear or nonlinear method" in result.output
 
 
 def test_shear_cell_slope_is_the_regression_slope_of_the_late_samples():

@@ -251,3 +251,17 @@ def test_a_failed_dynamic_run_names_its_angle_and_height(monkeypatch):
     assert err.value.status == Status.INTEGRATION_FAILED
     assert str(err.value).startswith("dynamic method at θ = 85°, H = ")
     assert "exactly singular" in str(err.value) and "linear method" in str(err.value)
+
+
+def test_a_dynamic_sweep_past_the_integrators_range_is_refused_before_any_work(
+        tmp_path, assert_bad_input):
+    # The paper's set at 86° (μ tan θ = 14.0) made I − cJ exactly singular mid-sweep.
+    from click.testing import CliRunner
+
+    from stzgran.cli import main
+
+    out = tmp_path / "out"
+    result = CliRunner().invoke(main, ["hstop", "--method", "dynamic", "--theta-range",
+                                       "20:86:66", "--out", str(out)])
+    assert_bad_input(result, "beyond the time integrator", out)
+    assert "θ = 86°" in result.output and "linear or nonlinear method" in result.output
