@@ -87,15 +87,17 @@ class Posterior(Outcome):
                          "interval_method": method}
         return out
 
-    def log_band(self, theta_deg, level: float = LEVEL, seed: int = 0):
+    def log_band(self, theta_deg, level: float = LEVEL, seed: int = 0, scatter: bool = True):
         """Posterior predictive band of ln H at ``theta_deg`` (degrees), shape (m,) each: the
-        quantiles of ln H_stop(θ) + s ε over :data:`BAND_DRAWS` draws (ε standard normal)."""
+        quantiles of ln H_stop(θ) + s ε over :data:`BAND_DRAWS` draws (ε standard normal);
+        without ``scatter``, the credible band of ln H_stop(θ) itself."""
         rng = np.random.default_rng(seed)
         draws = self.samples[rng.choice(len(self.samples), BAND_DRAWS)]
         theta = np.radians(np.atleast_1d(np.asarray(theta_deg, dtype=float)))
         curves = np.array([log_hstop_model(theta, math.radians(x[0]), math.exp(x[1]),
                                            m_to_mu(x[2], self.tan_ref)) for x in draws])
-        curves = curves + np.exp(draws[:, 3:4]) * rng.standard_normal(curves.shape)
+        if scatter:
+            curves = curves + np.exp(draws[:, 3:4]) * rng.standard_normal(curves.shape)
         return tuple(np.quantile(curves, [0.5 - 0.5 * level, 0.5 + 0.5 * level], axis=0,
                                  method="inverted_cdf"))
 

@@ -133,7 +133,7 @@ def _finish(fig, ax, title, caption, legend_loc="upper right"):
 
 
 def outcomes_figure(theta, H, flows, correct, curve, band, *, curve_label, title, caption,
-                    ylabel):
+                    ylabel, post_band=None):
     """Flows and stops around the fitted H_stop(θ) and its band (misclassified ringed).
 
     Parameters
@@ -143,6 +143,7 @@ def outcomes_figure(theta, H, flows, correct, curve, band, *, curve_label, title
     curve : callable — θ (degrees, shape (m,)) → H_stop
     band : callable or None — θ → (lo, hi) of the 95 % band, shape (m,) each
     curve_label, title, caption, ylabel : str
+    post_band : callable, optional — θ → (lo, hi), the posterior band of H_stop(θ), hatched
     """
     theta, H = np.asarray(theta, float), np.asarray(H, float)
     flows, correct = np.asarray(flows, bool), np.asarray(correct, bool)
@@ -161,6 +162,11 @@ def outcomes_figure(theta, H, flows, correct, curve, band, *, curve_label, title
         ok = np.isfinite(lo) & np.isfinite(hi)
         ax.fill_between(inside[ok], lo[ok], hi[ok], color="0.6", alpha=0.35,
                         label="95 % band (data's angles)")
+    if post_band is not None:
+        p_lo, p_hi = post_band(grid)
+        ax.fill_between(grid, _drawable(p_lo), _drawable(p_hi), facecolor="none",
+                        edgecolor="C0", hatch="///", lw=0,
+                        label="95 % posterior band of H_stop(θ)")
     _theta_log_axes(ax, grid, H, ylabel)
     return _finish(fig, ax, title, caption)
 

@@ -529,8 +529,9 @@ def outcomes_summary_lines(fit, res) -> list:
     return lines
 
 
-def _outcomes_figure(t, f, ylabel: str, lines) -> Figure:
-    """fit.png of the outcomes fit ``f`` to the OutcomesTable ``t`` (``lines`` its summary)."""
+def _outcomes_figure(t, f, ylabel: str, lines, post=None) -> Figure:
+    """fit.png of the outcomes fit ``f`` to the OutcomesTable ``t`` (``lines`` its summary;
+    ``post``: its posterior, whose predictive band is drawn too)."""
     import numpy as np
 
     from stzgran.plotting.fit import outcomes_figure
@@ -546,8 +547,11 @@ def _outcomes_figure(t, f, ylabel: str, lines) -> Figure:
     fig = outcomes_figure(
         t.theta_deg, t.H, t.flows, f.correct, lambda th: np.exp(f.log_hstop(th)),
         lambda th: tuple(np.exp(b) for b in f.log_band(th)),
-        curve_label=f"fitted H_stop(θ), s = {f.scatter:.3g}", title=title,
-        caption=caption, ylabel=ylabel)
+        curve_label="fitted H_stop(θ), " + ("s not determined (separable)" if f.separable
+                                            else f"s = {f.scatter:.3g}"),
+        title=title, caption=caption, ylabel=ylabel,
+        post_band=None if post is None else (
+            lambda th: tuple(np.exp(b) for b in post.log_band(th, scatter=False))))
     return Figure("fit.png", fig, title, caption)
 
 
@@ -910,7 +914,8 @@ def _outcomes_run(request, vtable, params, mu_fixed=None) -> FitRun:
     def figures():
         name = Path(table.source).name
         extra = [] if post is None else [posterior_figure(post, f"the outcomes {name}")]
-        return [_outcomes_figure(table, fit, f"H (column {request.H_col})", lines), *extra]
+        return [_outcomes_figure(table, fit, f"H (column {request.H_col})", lines, post),
+                *extra]
 
     return _run(params_fit, fitting.OUTCOMES_METHOD, settings, results, start, [fit, post],
                 frame, figures, velocity, lines, warned)
