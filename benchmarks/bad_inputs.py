@@ -262,7 +262,7 @@ def _round_two(add, refused):
         for number in (signal.SIGTERM, signal.SIGHUP):
             name = signal.Signals(number).name
             add(args, label=f"{name}: {' '.join(args)}", signal=number,
-                after=3.0 if args[0] not in ("fit", "profile") else 1.0)
+                after=3.0 if args[0] not in ("fit", "profile") else 0.6)
     for size in ("8k", "60k", "150k"):
         add(["hstop", "--out", "FULL/o"], label=f"full disk ({size} tmpfs): hstop",
             setup=_tmpfs(size), check=_no_space)

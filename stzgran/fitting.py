@@ -641,14 +641,17 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
     if not free:
         raise InputError("phi, ell and mu are all fixed: nothing to fit")
     distinct = np.unique(theta_deg).size
-    if distinct < len(free):
+    weighted = sigma is not None
+    # Without σ the scatter is estimated too: one angle more than the free parameters.
+    needed = len(free) + (0 if weighted else 1)
+    if distinct < needed:
         raise InputError(f"{theta_deg.size} data points for {len(free)} free parameters, at "
-                         f"{distinct} distinct angle(s): at least {len(free)} distinct angles "
-                         "are needed (or fix some parameters)")
+                         f"{distinct} distinct angle(s): at least {needed} distinct angles "
+                         "are needed" + ("" if weighted else " to estimate the errors too")
+                         + " (or fix some parameters)")
     theta = np.radians(theta_deg)
     theta_min = float(theta_deg.min())
     tau = math.tan(math.radians(theta_min))
-    weighted = sigma is not None
     w = np.exp(log_data) / np.asarray(sigma, dtype=float) if weighted else np.ones_like(theta)
     bnd = _check_bounds(bounds or {}, theta_min)
     for name, v in list(fixed.items()) + list(start.items()):

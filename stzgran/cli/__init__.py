@@ -12,7 +12,6 @@ import logging
 import math
 import os
 import signal
-import stat
 import sys
 
 import click
@@ -27,8 +26,8 @@ EXIT_BAD_INPUT, EXIT_FAILURE, EXIT_INTERRUPTED, EXIT_CLOSED_PIPE = 2, 1, 130, 14
 #: Set to see the traceback of an unexpected exception.
 DEBUG_VARIABLE = "STZGRAN_DEBUG"
 MAX_BUDGET_SECONDS = 7 * 24 * 3600.0
-#: The running command's budget (s), what it has reached (a callable → str) and, when stdout
-#: is a pipe, the files written, to be named once it is flushed.
+#: The running command's budget (s), what it has reached (a callable → str) and, unless
+#: stdout is a terminal, the notes for stderr, printed once stdout is flushed.
 _RUN = {"seconds": None, "reached": None, "written": None}
 
 
@@ -110,6 +109,13 @@ class StzgranGroup(click.Group):
                     Exception) as exc:
                 message, code = _error_message(exc)
                 click.echo(f"Error: {message}", err=True)
+        with contextlib.suppress(AttributeError, ValueError):  # not under a test runner
+            sys.stdout.fileno()
+            # The command has ended: a stop signal during the interpreter's teardown changes
+            # nothing, so it ends the process with the command's own status.
+            for number in budget.STOP_SIGNALS:
+                if signal.getsignal(number) is not signal.SIG_IGN:
+                    signal.signal(number, lambda *_: os._exit(code))
         sys.exit(code)
 
     def _run_held(self, args, prog_name, complete_var, **extra) -> int:
@@ -119,7 +125,7 @@ class StzgranGroup(click.Group):
 
         closed = False
         with contextlib.suppress(OSError, ValueError):  # ValueError: a test runner's stream
-            _RUN["written"] = [] if stat.S_ISFIFO(os.fstat(sys.stdout.fileno()).st_mode) else None
+            _RUN["written"] = None if os.isatty(sys.stdout.fileno()) else []
         with held():
             try:
                 try:
@@ -138,10 +144,11 @@ class StzgranGroup(click.Group):
                 if exc.errno != errno.EPIPE:
                     raise
                 closed = True
-        written, _RUN["written"] = _RUN["written"], None
+        notes, _RUN["written"] = _RUN["written"], None
         if closed:  # quietly: the files are published, nothing more is said
             raise BrokenPipeError()
-        report_written(written or [])
+        for line in notes or []:
+            click.echo(line, err=True)
         return rv if isinstance(rv, int) else 0
 
 
@@ -224,21 +231,25 @@ def progress(iterable, label: str, quiet: bool, length=None):
                              hidden=quiet or not sys.stderr.isatty())
 
 
-def report_written(paths) -> None:
-    """Name the files written, on stderr (into a pipe: once stdout is flushed, so that a reader
-    that leaves early, ``| head -1``, gets no note)."""
+def note(lines) -> None:
+    """Print notes on stderr (unless stdout is a terminal: once stdout is flushed, so that a
+    reader that leaves early, ``| head -1``, or a full disk gets none)."""
     if _RUN["written"] is not None:
-        _RUN["written"].extend(paths)
+        _RUN["written"].extend(lines)
         return
-    for path in paths:
-        click.echo(f"wrote {path}", err=True)
+    for line in lines:
+        click.echo(line, err=True)
+
+
+def report_written(paths) -> None:
+    """Name the files written, on stderr (:func:`note`)."""
+    note([f"wrote {path}" for path in paths])
 
 
 def _finish(result, written, as_json=False) -> None:
     """Name the files written, print the warnings, the summary or JSON; exit 1 if not ok."""
     report_written(written)
-    for line in result.warnings:
-        click.echo(f"Warning: {line}", err=True)
+    note([f"Warning: {line}" for line in result.warnings])
     if as_json:
         from stzgran.io.output import to_json
 

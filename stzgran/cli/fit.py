@@ -5,7 +5,8 @@ import math
 
 import click
 
-from stzgran.cli import max_seconds_option, note_progress, out_option, parameter_options, report_written
+from stzgran.cli import (max_seconds_option, note, note_progress, out_option, parameter_options,
+                         report_written)
 from stzgran.status import InputError
 
 
@@ -93,13 +94,11 @@ def fit(list_data, fix_items, start_items, bound_items, params, out_dir, **optio
     request = study.FitRequest(**options, fixed=_items("--fix", fix_items, "value"),
                                start=_items("--start", start_items, "value"),
                                bounds=_items("--bounds", bound_items, "bounds"))
-    run = study.run_fit(request, params, warn=lambda line: click.echo(line, err=True),
-                        progress=note_progress)
+    run = study.run_fit(request, params, warn=lambda line: note([line]), progress=note_progress)
     with OutputSet(out_dir) as out:
         run.write(out)
     report_written(out.written)
-    for line in run.warnings:
-        click.echo(f"Warning: {line}", err=True)
+    note([f"Warning: {line}" for line in run.warnings])
     for line in run.lines:
         click.echo(line)
     if not run.ok:

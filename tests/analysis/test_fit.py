@@ -74,8 +74,10 @@ def test_law_jacobians_match_central_differences(key, values):
 def test_fit_needs_as_many_points_as_free_parameters():
     with pytest.raises(InputError, match="2 data points for 3 free parameters"):
         fit_identifiable([22.0, 24.0], [10.0, 5.0])
-    fit = fit_identifiable([22.0, 24.0], [10.0, 5.0], fixed={"mu": 1.0})
-    assert fit.dof == 0 and np.all(np.isnan(fit.band([23.0])[0]))
+    with pytest.raises(InputError, match="at least 3 distinct angles .*estimate the errors"):
+        fit_identifiable([22.0, 24.0], [10.0, 5.0], fixed={"mu": 1.0})
+    fit = fit_identifiable([22.0, 24.0], [10.0, 5.0], fixed={"mu": 1.0}, sigma=[0.5, 0.25])
+    assert fit.ok and fit.dof == 0  # with σ known, the errors need no residual
 
 
 @pytest.mark.parametrize("name,law", [

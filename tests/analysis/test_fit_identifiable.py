@@ -421,16 +421,24 @@ def test_bundled_table_is_flagged_for_the_finite_theta2_it_was_sampled_with():
 
 
 def test_one_angle_is_refused_saying_how_many_distinct_angles_are_needed():
-    with pytest.raises(InputError, match="1 distinct angle.*at least 3 distinct angles"):
+    with pytest.raises(InputError, match="1 distinct angle.*at least 4 distinct angles"):
         fit_identifiable([24.0] * 6, [3.0, 3.1, 2.9, 3.0, 3.2, 2.8])
-    with pytest.raises(InputError, match="at least 2 distinct angles"):
+    with pytest.raises(InputError, match="at least 3 distinct angles"):
         fit_identifiable([24.0] * 3, [3.0, 3.1, 2.9], fixed={"mu": 0.0})
+    with pytest.raises(InputError, match="at least 3 distinct angles"):
+        fit_identifiable([24.0, 24.0, 26.0], [3.0, 3.1, 2.9], sigma=[0.1] * 3)
+
+
+def test_as_many_angles_as_parameters_is_refused_without_sigma():
+    # Three points, three free parameters: no residual left to estimate the errors from.
+    with pytest.raises(InputError, match="3 distinct angle.*at least 4 .*estimate the errors"):
+        fit_identifiable([20.0, 25.0, 30.0], [3.0, 1.5, 1.0])
 
 
 def test_no_law_is_named_the_source_unless_it_alone_fits_to_rounding():
     # Three points: every three-parameter law interpolates them, none is "the source".
     theta, h = np.array([22.0, 25.0, 28.0]), np.array([12.345, 4.012, 2.071])
-    entries, _ = compare_models(theta, h, fit_identifiable(theta, h))
+    entries, _ = compare_models(theta, h, fit_identifiable(theta, h, fixed={"mu": 1.0}))
     assert all(e.note is None for e in entries)
 
 
