@@ -457,10 +457,12 @@ class DynamicThreshold(Outcome):
                 f"{len(self.undecided)} undecided in between{band}")
 
     def as_hstop_row(self, t_end) -> dict:
-        """The fields of its :class:`HstopResult`: the estimate is half the relative width."""
+        """The fields of its :class:`HstopResult`: the estimate (H_flowing/H_jammed − 1)/2
+        bounds the midpoint's error relative to any threshold in the bracket (can exceed 1)."""
+        bound = 0.5 * (self.H_flowing / self.H_jammed - 1.0) if self.H_jammed else math.inf
         return dict(theta_deg=self.theta_deg, hstop=self.estimate, status=self.status,
                     method="dynamic", bracket_lo=self.H_jammed, bracket_hi=self.H_flowing,
-                    rel_error_estimate=0.5 * self.resolution, evaluations=len(self.evaluations),
+                    rel_error_estimate=bound, evaluations=len(self.evaluations),
                     iterations=len(self.evaluations) - self.bracket_evaluations,
                     message=f"dynamic predicate, horizon t_end = {t_end:g}: {self.message}")
 
@@ -530,14 +532,12 @@ def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=P
 
 def dynamic_hstop(theta: float, params: STZParameters, *, rtol: float, N: int,
                   start: float, t_end: float | None, **_settings) -> HstopResult:
-    """The ``dynamic`` method: the band's gaps bisected to max(rtol, DYNAMIC_MIN_RTOL); the
-    estimate (H_flowing/H_jammed − 1)/2 bounds the midpoint's error anywhere in the bracket."""
+    """The ``dynamic`` method: the band's gaps bisected to max(rtol, DYNAMIC_MIN_RTOL)."""
     horizon = DEFAULT_T_END if t_end is None else check_positive("t_end", float(t_end))
     found = dynamic_threshold(theta, params, t_end=horizon, N=N, H_guess=start,
                               rel_tol=max(rtol, DYNAMIC_MIN_RTOL), max_seconds=DYNAMIC_SECONDS)
     row = found.as_hstop_row(horizon)
-    estimate = 0.5 * (found.H_flowing / found.H_jammed - 1.0) if found.H_jammed else math.inf
-    row.update(rel_error_estimate=estimate)
+    estimate = row["rel_error_estimate"]
     if found.status in (Status.CONVERGED, Status.HORIZON_LIMITED) and estimate <= rtol:
         row.update(status=Status.CONVERGED)     # a band, if any, narrower than rtol
     elif found.status == Status.CONVERGED:

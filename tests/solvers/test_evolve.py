@@ -346,10 +346,10 @@ def test_dynamic_threshold_as_an_hstop_row():
     row = res.as_hstop_row(1e4)
     assert row["method"] == "dynamic" and row["status"] == Status.HORIZON_LIMITED
     assert (row["bracket_lo"], row["bracket_hi"], row["evaluations"]) == (1.7, 1.76, 7)
-    # The estimate covers every height in the bracket (so the exact threshold, which the
-    # bracket holds), and no more: it reaches one end of the bracket.
+    # The estimate covers the midpoint's error relative to every height in the bracket (so
+    # to the exact threshold, which the bracket holds), and no more: it is reached at one end.
     est = row["rel_error_estimate"]
-    worst = max(abs(row[end] / row["hstop"] - 1) for end in ("bracket_lo", "bracket_hi"))
+    worst = max(abs(row["hstop"] / row[end] - 1) for end in ("bracket_lo", "bracket_hi"))
     assert worst <= est * (1 + 1e-12) and est <= worst * (1 + 1e-12)
 
 
