@@ -1043,6 +1043,14 @@ def rounding_level(values) -> float:
     return float(np.sqrt(np.mean((0.5 * 10.0 ** (-k) / v) ** 2)))
 
 
+def check_bead_diameter(d, name: str = "d") -> None:
+    """An InputError naming ``name`` unless the bead diameter ``d`` is None (not given) or a
+    finite positive number (a bool is not)."""
+    if d is not None and not (isinstance(d, numbers.Real) and not isinstance(d, bool)
+                              and math.isfinite(d) and d > 0):
+        raise InputError(f"{name} = {d!r}: the bead diameter must be a finite positive number")
+
+
 def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
                    bead_unit=False, paper_params=None):
     """Score the STZ fit, fit and score NGF and the two laws, and score the predictions.
@@ -1060,9 +1068,7 @@ def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
     -------
     list of ComparisonEntry, dict of key → LawFit (None when too few points)
     """
-    if d is not None and not (isinstance(d, numbers.Real) and not isinstance(d, bool)
-                              and math.isfinite(d) and d > 0):
-        raise InputError(f"d = {d!r}: the bead diameter must be a finite positive number")
+    check_bead_diameter(d)
     theta = np.asarray(theta_deg, dtype=float)
     h = np.asarray(hstop, dtype=float)
     log_data = np.log(h)
@@ -1229,16 +1235,26 @@ class ProbitLikelihood:
         self.sign = np.where(np.asarray(flows, dtype=bool), 1.0, -1.0)
         self.tau = tau
 
+    def _terms(self, log_h, s):
+        """(finite, z, sign·z, ln L) of ln H_stop(θ) ``log_h``: where the layer jams at every
+        height (log_h = ∞) a stop is certain and a flow impossible."""
+        finite = np.isfinite(log_h)
+        with np.errstate(invalid="ignore"):
+            z = np.where(finite, (self.log_H - log_h) / s, -np.inf)
+        wz = self.sign * z
+        return finite, z, wz, float(np.sum(log_ndtr(wz)))
+
+    def log_likelihood(self, phi, ell, mu, s) -> float:
+        """ln L at Φ (rad), ℓ, μ and the scatter s, without the gradient (for sampling)."""
+        return self._terms(log_hstop_model(self.theta, phi, ell, mu), s)[3]
+
     def __call__(self, x, m=None):
         phi, ell, s = x[0], math.exp(x[1]), math.exp(x[2])
         m = x[3] if m is None else m
         log_h, jac = log_hstop_model(self.theta, phi, ell, m_to_mu(m, self.tau),
                                      jacobian=True, tan_ref=self.tau)
-        finite = np.isfinite(log_h)
-        with np.errstate(invalid="ignore"):
-            z = np.where(finite, (self.log_H - log_h) / s, -np.inf)
-        wz = self.sign * z
-        value = -float(np.sum(log_ndtr(wz)))
+        finite, z, wz, log_like = self._terms(log_h, s)
+        value = -log_like
         # The inverse Mills ratio as exp(ln φ_N − ln Φ_N): stable for wz ≪ 0.
         with np.errstate(invalid="ignore", over="ignore"):
             mills = np.exp(-0.5 * wz * wz - 0.5 * math.log(2 * math.pi) - log_ndtr(wz))

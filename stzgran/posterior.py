@@ -11,9 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from scipy.special import log_ndtr
-
-from stzgran.fitting import LEVEL, log_hstop_model, m_to_mu, mu_to_m
+from stzgran.fitting import LEVEL, ProbitLikelihood, log_hstop_model, m_to_mu, mu_to_m
 from stzgran.status import InputError, Outcome, Status
 
 #: Reported names, in coordinate order, and the coordinates sampled.
@@ -227,18 +225,14 @@ def sample_outcomes(fit, theta_deg, H, flows, *, seed: int = 1, walkers: int | N
                     max_steps: int | None = None) -> Posterior:
     """The posterior of (Φ, ln ℓ, m, ln s) for flow/arrest outcomes (the probit likelihood,
     s its scatter), from their :class:`OutcomesFit`."""
-    theta, log_H = np.radians(theta_deg), np.log(H)
-    sign = np.where(flows, 1.0, -1.0)
-    box, start, scale, fixed = _setup(fit, H, (0.5, float(np.degrees(theta[sign > 0].min()))),
+    flows = np.asarray(flows, dtype=bool)
+    box, start, scale, fixed = _setup(fit, H, (0.5, float(np.min(np.asarray(theta_deg)[flows]))),
                                       fit.report.fixed or ())
     start["ln_s"] = math.log(min(max(fit.scatter, 2e-3), 5.0))
+    lik = ProbitLikelihood(theta_deg, H, flows, fit.tan_ref)
 
     def log_like(y):
-        # fitting.ProbitLikelihood's log-likelihood without its gradient (8× cheaper).
-        log_h = log_hstop_model(theta, math.radians(y[0]), math.exp(y[1]),
-                                m_to_mu(y[2], fit.tan_ref))
-        if not np.all(np.isfinite(log_h)):
-            return -math.inf
-        return float(np.sum(log_ndtr(sign * (log_H - log_h) / math.exp(y[3]))))
+        return lik.log_likelihood(math.radians(y[0]), math.exp(y[1]), m_to_mu(y[2], fit.tan_ref),
+                                  math.exp(y[3]))
 
     return _run(log_like, box, start, scale, fixed, fit.tan_ref, seed, walkers, max_steps)

@@ -4,7 +4,6 @@ several H_stop tables, outcomes, velocities) and returns a :class:`FitRun` (docs
 from __future__ import annotations
 
 import math
-import numbers
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -202,14 +201,13 @@ def _unit(table, d):
     return 1.0 if table.hstop_column == BEAD_COLUMN else d
 
 
-def check_bead_diameter(d, hstop_col: str) -> None:
-    """An InputError unless the bead diameter ``d`` (None: not given) is a finite positive
-    number, and 1 (or not given) for a column already in bead diameters."""
-    if d is None:
-        return
-    if isinstance(d, bool) or not isinstance(d, numbers.Real) or not (math.isfinite(d) and d > 0):
-        raise InputError(f"--d {d!r}: the bead diameter must be a finite positive number")
-    if hstop_col == BEAD_COLUMN and d != 1.0:
+def check_bead_option(d, hstop_col: str) -> None:
+    """``--d``: a bead diameter (:func:`stzgran.fitting.check_bead_diameter`), and 1 (or not
+    given) for a column already in bead diameters."""
+    from stzgran.fitting import check_bead_diameter
+
+    check_bead_diameter(d, "--d")
+    if d is not None and hstop_col == BEAD_COLUMN and d != 1.0:
         raise InputError(f"--d {d:g}: column {BEAD_COLUMN} is already in bead diameters "
                          "(d = 1); drop --d or name another unit's column with --hstop-col")
 
@@ -242,7 +240,7 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
     from stzgran.model import hstop_exact
     from stzgran.parameters import PAPER_PARAMETERS
 
-    check_bead_diameter(d, table.hstop_column)
+    check_bead_option(d, table.hstop_column)
     both = sorted(set(fixed or {}) & set(bounds or {}))
     if both:
         raise InputError(f"--fix {both[0]} with --bounds {both[0]}: a fixed parameter has no "
@@ -687,7 +685,7 @@ def run_fit(request: FitRequest, params, *, warn=None, progress=None) -> FitRun:
     from stzgran.io import tables
     from stzgran.model import coulomb_angle
 
-    check_bead_diameter(request.bead_d, request.hstop_col)
+    check_bead_option(request.bead_d, request.hstop_col)
     tables.check_distinct_columns(**{"theta-col": request.theta_col,
                                      "hstop-col": request.hstop_col,
                                      "sigma-col": request.sigma_col})
