@@ -26,7 +26,11 @@ def check_number(name: str, value) -> float:
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise InputError(f"{name} must be a number (a float), got {type(value).__name__} "
                          f"{value!r:.40}")
-    return float(value)
+    try:
+        return float(value)
+    except OverflowError:  # e.g. a config's integer of 400 digits
+        raise InputError(f"{name} = {str(value)[:12]}… is out of range: give a value in "
+                         f"{USABLE_RANGE[0]:g} … {USABLE_RANGE[1]:g}") from None
 
 
 def check_positive(option: str, value: float) -> float:
@@ -50,25 +54,16 @@ class STZParameters:
 
     def __post_init__(self):
         for f in fields(self):
-            value = getattr(self, f.name)
-            try:
-                number = check_number(f"parameter {f.name}", value)
-            except OverflowError:  # e.g. a config's integer of 400 digits
-                lo, hi = USABLE_RANGE
-                raise InputError(f"parameter {f.name} = {str(value)[:12]}… is out of range: "
-                                 f"give a value in {lo:g} … {hi:g}") from None
+            number = check_number(f"parameter {f.name}", getattr(self, f.name))
             object.__setattr__(self, f.name, check_positive(f"parameter {f.name}", number))
-
-    @classmethod
-    def names(cls) -> tuple[str, ...]:
-        return tuple(f.name for f in fields(cls))
 
     @classmethod
     def from_mapping(cls, mapping, base: "STZParameters | None" = None) -> "STZParameters":
         """``{name: value}`` over ``base`` (default: the paper's); unknown keys are refused."""
-        unknown = sorted(set(mapping) - set(cls.names()))
+        unknown = sorted(set(mapping) - set(PARAMETER_DOCS))
         if unknown:
-            raise InputError(f"unknown parameter {unknown[0]!r}; known: {', '.join(cls.names())}")
+            raise InputError(f"unknown parameter {unknown[0]!r}; known: "
+                             f"{', '.join(PARAMETER_DOCS)}")
         return replace(base if base is not None else cls(), **dict(mapping))
 
     def with_(self, **changes) -> "STZParameters":
@@ -88,7 +83,7 @@ USABLE_RANGE = (1e-8, 1e8)
 def check_usable(params: STZParameters, source: str = "") -> STZParameters:
     """``params`` if each value is in :data:`USABLE_RANGE`, else an InputError naming ``source``."""
     lo, hi = USABLE_RANGE
-    for name in STZParameters.names():
+    for name in PARAMETER_DOCS:
         value = getattr(params, name)
         if not lo <= value <= hi:
             where = f" ({source})" if source else ""
@@ -162,15 +157,10 @@ def resolve_parameters(config=None, overrides=None) -> STZParameters:
     return params.with_(**changes) if changes else params
 
 
-#: Range of a relative tolerance: below, rounding decides the error; above, it locates nothing.
-MIN_RTOL = 1e-12
-MAX_RTOL = 0.1
-
-
-def check_rtol(rtol, name: str = "rtol", minimum: float = MIN_RTOL,
-               maximum: float = MAX_RTOL) -> float:
+def check_rtol(rtol, name: str = "rtol", minimum: float = 1e-12, maximum: float = 0.1) -> float:
     """The one validator of a relative tolerance: ``rtol`` (not a bool) as a float in [minimum,
-    maximum] (a method's own floor, if higher), else an InputError naming it ``name``."""
+    maximum], else an InputError naming it ``name`` (below 1e-12 rounding decides the error,
+    above 0.1 it locates nothing)."""
     try:
         if isinstance(rtol, bool):
             raise TypeError(rtol)

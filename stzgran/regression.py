@@ -21,10 +21,9 @@ def loglog_slope(x, y, *, magnitude: bool = False) -> float:
 
 @dataclass(frozen=True)
 class PowerLawFit:
-    """y ≈ prefactor · x^exponent on (log x, log y); ``exponent_se``: slope's SE, NaN at n = 2."""
+    """y ≈ prefactor · x^exponent, fitted on (log x, log y)."""
 
     exponent: float
-    exponent_se: float
     prefactor: float
 
 
@@ -38,28 +37,22 @@ def _check_pair(x, y, what: str):
 def power_law_fit(x, y) -> PowerLawFit:
     """Fit y = a x^b on the logarithms, shape (n,): x > 0 not all equal (y ≤ 0: NaN results)."""
     x, y = _check_pair(x, y, "power-law")
-    if np.any(x <= 0):
-        raise InputError("a power-law fit needs positive abscissae")
+    if np.any(x <= 0) or np.ptp(x) == 0.0:
+        raise InputError("a power-law fit needs positive abscissae, two of them distinct")
     if np.any(~np.isfinite(y)) or np.any(y <= 0):
-        return PowerLawFit(math.nan, math.nan, math.nan)
-    from scipy.stats import linregress
-
-    if np.ptp(x) == 0.0:
-        raise InputError("a power-law fit needs at least two distinct abscissae")
-    line = linregress(np.log(x), np.log(y))
-    se = float(line.stderr) if x.size > 2 else math.nan
-    return PowerLawFit(float(line.slope), se, math.exp(line.intercept))
+        return PowerLawFit(math.nan, math.nan)
+    slope, intercept = np.polyfit(np.log(x), np.log(y), 1)
+    return PowerLawFit(float(slope), math.exp(intercept))
 
 
 @dataclass(frozen=True)
 class ProportionalFit:
-    """y ≈ β x through the origin: slope ``beta`` and its standard error, RMS and largest
-    |y/(β x) − 1| (``relative_scatter``, ``max_relative_deviation``), ``n`` points."""
+    """y ≈ β x through the origin: slope ``beta`` and its standard error, the RMS of
+    y/(β x) − 1 (``relative_scatter``) over ``n`` points."""
 
     beta: float
     beta_se: float
     relative_scatter: float
-    max_relative_deviation: float
     n: int
 
 
@@ -73,5 +66,4 @@ def proportional_fit(x, y) -> ProportionalFit:
     beta = float(np.sum(x * y) / sxx)
     se = math.sqrt(float(np.sum((y - beta * x) ** 2)) / (x.size - 1) / sxx)
     rel = y / (beta * x) - 1.0 if beta != 0 else np.full_like(x, math.inf)
-    return ProportionalFit(beta, se, float(np.sqrt(np.mean(rel ** 2))),
-                           float(np.max(np.abs(rel))), int(x.size))
+    return ProportionalFit(beta, se, float(np.sqrt(np.mean(rel ** 2))), int(x.size))

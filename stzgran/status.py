@@ -44,12 +44,8 @@ class Status(Word):
     @property
     def ok(self) -> bool:
         """True when the number can be used as it stands (converged, exact, or ∞ exactly)."""
-        return self in USABLE
-
-
-#: The statuses whose numbers can be used as they stand.
-USABLE = frozenset({Status.CONVERGED, Status.CLOSED_FORM, Status.JAMS_AT_ANY_HEIGHT,
-                    Status.JAMMED, Status.OK, Status.SOME_JAMMED})
+        return self in (Status.CONVERGED, Status.CLOSED_FORM, Status.JAMS_AT_ANY_HEIGHT,
+                        Status.JAMMED, Status.OK, Status.SOME_JAMMED)
 
 
 class Outcome:

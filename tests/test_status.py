@@ -28,9 +28,10 @@ def test_the_text_compares_with_the_bound_as_the_value_does(value, bound, digits
 
 
 def test_only_met_tolerances_exact_answers_and_usable_runs_are_ok():
-    from stzgran.status import USABLE, Outcome, Status
+    from stzgran.status import Outcome, Status
 
-    assert {s for s in Status if s.ok} == set(USABLE)
+    usable = {"converged", "closed-form", "jams-at-any-height", "jammed", "ok", "some-jammed"}
+    assert {s.value for s in Status if s.ok} == usable
     for word in ("tolerance-not-met", "horizon-limited", "not-converged", "time-budget"):
         assert not Status(word).ok
 

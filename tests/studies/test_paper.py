@@ -389,18 +389,11 @@ def test_proportional_fit_recovers_beta_with_a_covering_error():
     assert 0.03 < skewed.relative_scatter < 0.07
 
 
-def test_power_law_fit_exponent_and_error():
+def test_power_law_fit_exponent_and_prefactor():
     x = np.geomspace(0.1, 10, 9)
     fit = power_law_fit(x, 3.0 * x ** 0.5)
     assert fit.exponent == pytest.approx(0.5, abs=1e-14)
     assert fit.prefactor == pytest.approx(3.0, rel=1e-13)
-    rng = np.random.default_rng(3)
-    hits = 0
-    for _ in range(300):
-        noisy = power_law_fit(x, 3.0 * x ** 0.5 * np.exp(0.02 * rng.standard_normal(x.size)))
-        hits += abs(noisy.exponent - 0.5) <= noisy.exponent_se
-    # Student t with 7 dof: P(|t| ≤ 1) = 0.65; binomial sd over 300 trials is 2.8 %.
-    assert hits / 300 == pytest.approx(0.65, abs=0.09)
     # A law that cannot hold (non-positive values) gives NaN, not a number.
     assert math.isnan(power_law_fit(x, np.zeros_like(x)).exponent)
     with pytest.raises(InputError):
