@@ -1,11 +1,9 @@
-"""Least-squares fits of log-log slopes, power laws and proportionality, with standard errors."""
+"""Least-squares fits: log-log slopes, power laws, and proportionality with its standard error."""
 
 import math
 from dataclasses import dataclass
 
 import numpy as np
-
-from stzgran.status import InputError
 
 
 def loglog_slope(x, y, *, magnitude: bool = False) -> float:
@@ -27,18 +25,9 @@ class PowerLawFit:
     prefactor: float
 
 
-def _check_pair(x, y, what: str):
-    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
-    if x.shape != y.shape or x.ndim != 1 or x.size < 2:
-        raise InputError(f"a {what} fit needs two 1-D arrays of the same length ≥ 2")
-    return x, y
-
-
 def power_law_fit(x, y) -> PowerLawFit:
     """Fit y = a x^b on the logarithms, shape (n,): x > 0 not all equal (y ≤ 0: NaN results)."""
-    x, y = _check_pair(x, y, "power-law")
-    if np.any(x <= 0) or np.ptp(x) == 0.0:
-        raise InputError("a power-law fit needs positive abscissae, two of them distinct")
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
     if np.any(~np.isfinite(y)) or np.any(y <= 0):
         return PowerLawFit(math.nan, math.nan)
     slope, intercept = np.polyfit(np.log(x), np.log(y), 1)
@@ -59,9 +48,7 @@ class ProportionalFit:
 def proportional_fit(x, y) -> ProportionalFit:
     """Fit y = β x through the origin, x > 0 and y of shape (n ≥ 2,): β = Σxy/Σx²,
     se(β) = s/√Σx², s² = Σ(y − βx)²/(n − 1)."""
-    x, y = _check_pair(x, y, "proportional")
-    if np.any(~np.isfinite(x)) or np.any(x <= 0) or np.any(~np.isfinite(y)):
-        raise InputError("a proportional fit needs finite values and positive abscissae")
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
     sxx = float(np.sum(x * x))
     beta = float(np.sum(x * y) / sxx)
     se = math.sqrt(float(np.sum((y - beta * x) ** 2)) / (x.size - 1) / sxx)

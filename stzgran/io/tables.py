@@ -95,8 +95,10 @@ class VelocityTable:
     columns: dict
 
 
-def read_columns(path, where: str, columns, min_rows: int = 1) -> tuple[dict, list]:
-    """``(cells, lines)``: text cells of ``columns`` ((column, option) pairs), rows' lines."""
+def read_columns(path, kind: str, roles: dict, min_rows: int = 1) -> tuple[str, dict, list]:
+    """``(where, cells, lines)`` of a ``kind`` file: its name in messages, the text cells of the
+    columns ``roles`` names (role → column, named by option ``--<role>-col``), rows' lines."""
+    where = f"{kind} file {str(path)!r}"
     raw = read_input_file(path, where, MAX_TABLE_BYTES)
     try:
         text = raw.decode("utf-8-sig")
@@ -111,11 +113,11 @@ def read_columns(path, where: str, columns, min_rows: int = 1) -> tuple[dict, li
     twice = sorted({c for c in header if header.count(c) > 1})
     if twice:
         raise InputError(f"{where}: its header names column {twice[0]!r} twice; rename one")
-    check_distinct_columns(**{option.lstrip("-"): col for col, option in columns})
-    for col, option in columns:
+    check_distinct_columns(**{f"{role}-col": col for role, col in roles.items()})
+    for role, col in roles.items():
         if col not in header:
             raise InputError(f"{where} has no column {col!r} (columns: {', '.join(header)}); "
-                             f"choose one with {option}")
+                             f"choose one with --{role}-col")
     for (line, _), row in zip(numbered[1:], rows[1:]):
         if len(row) > len(header):
             raise InputError(f"{where} cannot be parsed as CSV: line {line} has {len(row)} "
@@ -123,8 +125,8 @@ def read_columns(path, where: str, columns, min_rows: int = 1) -> tuple[dict, li
     if len(rows) - 1 < min_rows:
         raise InputError(f"{where} has {len(rows) - 1} data rows; at least {min_rows} needed")
     cells = {col: [row[header.index(col)].strip() if header.index(col) < len(row) else ""
-                   for row in rows[1:]] for col, _ in columns}
-    return cells, [line for line, _ in numbered[1:]]
+                   for row in rows[1:]] for col in roles.values()}
+    return where, cells, [line for line, _ in numbered[1:]]
 
 
 def numeric_column(cells, col: str, where: str, lines=None, *, angles: bool = False,
@@ -166,11 +168,6 @@ def bundled_table_path(name: str = DEFAULT_TABLE) -> Path:
     return Path(str(resources.files("stzgran") / "data" / name))
 
 
-def _bundled_by_file(path: Path) -> BundledTable | None:
-    inside = Path(path).resolve().parent == bundled_table_path().resolve().parent
-    return next((t for t in BUNDLED_TABLES if inside and t.file == Path(path).name), None)
-
-
 def resolve_data(source=None) -> tuple:
     """``(path, bundled entry or None)`` of ``--data``: a bundled name, a CSV path or None."""
     by_name = {t.name: t for t in BUNDLED_TABLES}
@@ -182,15 +179,17 @@ def resolve_data(source=None) -> tuple:
         raise InputError(f"data file {str(source)!r} not found; give a CSV file with a header "
                          "row, a column of θ in degrees and one of H_stop, or a bundled "
                          f"table's name ({', '.join(by_name)}; see stzgran fit --list-data)")
-    return path, _bundled_by_file(path)
+    inside = path.resolve().parent == bundled_table_path().resolve().parent
+    return path, next((t for t in BUNDLED_TABLES if inside and t.file == path.name), None)
 
 
 def load_hstop_table(path=None, theta_col: str = DEFAULT_THETA_COLUMN,
                      hstop_col: str = DEFAULT_HSTOP_COLUMN, min_rows: int = 1) -> HstopTable:
     """Read an H_stop table (:func:`resolve_data`): θ in degrees, H_stop > 0, ≥ ``min_rows``."""
     path, entry = resolve_data(path)
-    where, theta, cells, lines = _read_table(path, "data", {"theta": theta_col,
-                                                            "hstop": hstop_col}, min_rows)
+    where, cells, lines = read_columns(path, "data", {"theta": theta_col, "hstop": hstop_col},
+                                       min_rows)
+    theta = numeric_column(cells[theta_col], theta_col, where, lines, angles=True)
     hstop = numeric_column(cells[hstop_col], hstop_col, where, lines, positive="H_stop")
     return HstopTable(theta, hstop, str(path), theta_col, hstop_col, entry)
 
@@ -233,8 +232,7 @@ def check_rows(n: int, source) -> None:
 
 def load_sigma(path, column: str, n: int) -> np.ndarray:
     """Absolute uncertainties of H_stop (its unit) from ``column`` of a CSV, shape (n,)."""
-    where = f"data file {str(path)!r}"
-    cells, lines = read_columns(path, where, ((column, "--sigma-col"),))
+    where, cells, lines = read_columns(path, "data", {"sigma": column})
     values = numeric_column(cells[column], column, where, lines, positive="σ")
     if values.size != n:
         raise InputError(f"{where}: column {column!r} has {values.size} rows, not {n}")
@@ -262,19 +260,11 @@ def sanity_warnings(theta_deg, hstop) -> list:
     return out
 
 
-def _read_table(path, kind: str, roles: dict, min_rows: int = 1):
-    """A table's name in messages, its θ (degrees), text cells and line numbers."""
-    where = f"{kind} file {str(path)!r}"
-    columns = [(col, f"--{role}-col") for role, col in roles.items()]  # the options naming them
-    cells, lines = read_columns(path, where, columns, min_rows)
-    theta = numeric_column(cells[roles["theta"]], roles["theta"], where, lines, angles=True)
-    return where, theta, cells, lines
-
-
 def load_outcomes_table(path, theta_col: str, H_col: str, outcome_col: str) -> OutcomesTable:
     """Read an outcomes CSV (θ in degrees, H > 0, outcome flows/stops)."""
     roles = {"theta": theta_col, "H": H_col, "outcome": outcome_col}
-    where, theta, cells, lines = _read_table(path, "outcomes", roles)
+    where, cells, lines = read_columns(path, "outcomes", roles)
+    theta = numeric_column(cells[theta_col], theta_col, where, lines, angles=True)
     H = numeric_column(cells[H_col], H_col, where, lines, positive="H")
     labels = [cell.lower() for cell in cells[outcome_col]]
     for i, label in enumerate(labels):
@@ -288,7 +278,8 @@ def load_outcomes_table(path, theta_col: str, H_col: str, outcome_col: str) -> O
 def load_velocity_table(path, theta_col: str, H_col: str, u_col: str) -> VelocityTable:
     """Read a velocity CSV (θ in degrees, H > 0, surface velocity u > 0)."""
     roles = {"theta": theta_col, "H": H_col, "u": u_col}
-    where, theta, cells, lines = _read_table(path, "velocity", roles)
+    where, cells, lines = read_columns(path, "velocity", roles)
+    theta = numeric_column(cells[theta_col], theta_col, where, lines, angles=True)
     H = numeric_column(cells[H_col], H_col, where, lines, positive="H")
     u = numeric_column(cells[u_col], u_col, where, lines, positive="surface velocity u")
     return VelocityTable(theta, H, u, str(path), roles)

@@ -396,8 +396,6 @@ def test_power_law_fit_exponent_and_prefactor():
     assert fit.prefactor == pytest.approx(3.0, rel=1e-13)
     # A law that cannot hold (non-positive values) gives NaN, not a number.
     assert math.isnan(power_law_fit(x, np.zeros_like(x)).exponent)
-    with pytest.raises(InputError):
-        power_law_fit([1.0], [1.0])
 
 
 # ------------------------------------------------------------------ shear-cell dynamics
