@@ -17,7 +17,3 @@ def __getattr__(name):
 
         return getattr(api, name)
     raise AttributeError(f"module 'stzgran' has no attribute {name!r}")
-
-
-def __dir__():
-    return sorted(set(globals()) | set(API_NAMES))

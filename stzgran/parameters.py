@@ -153,8 +153,7 @@ def load_config(path) -> STZParameters:
 def resolve_parameters(config=None, overrides=None) -> STZParameters:
     """A config file's parameters (default: the paper's) with non-None ``overrides`` applied."""
     params = load_config(config) if config is not None else STZParameters()
-    changes = {k: v for k, v in (overrides or {}).items() if v is not None}
-    return params.with_(**changes) if changes else params
+    return params.with_(**{k: v for k, v in (overrides or {}).items() if v is not None})
 
 
 def check_rtol(rtol, name: str = "rtol", minimum: float = 1e-12, maximum: float = 0.1) -> float:

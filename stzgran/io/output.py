@@ -131,8 +131,8 @@ class OutputSet:
             pyplot.close(fig)
         budget.raise_deferred()
 
-    def commit(self) -> list[Path]:
-        """Publish the staged files, returning their paths (InputError: a non-file in the way)."""
+    def commit(self) -> None:
+        """Publish the staged files into ``written`` (InputError: a non-file in the way)."""
         final = [self.out_dir / name for name in self._staged]
         try:
             for dest in final:
@@ -146,7 +146,6 @@ class OutputSet:
         except OSError as exc:
             raise _unwritable(self.out_dir, exc) from None
         self.written = final
-        return final
 
     def discard(self) -> None:
         """Remove the staged files, the staging folder and any folder this set created."""
