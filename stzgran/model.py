@@ -190,14 +190,6 @@ def local_profile(theta_deg: float, H: float, y, params: STZParameters) -> Local
                         sigma * params.E0 * K / params.alpha, rate, zeta * rate, u, True)
 
 
-def steady_residuals(Delta, T, rate, omega, sigma, zeta, params: STZParameters):
-    """Residuals (ε̇ − E0 √T (s − Δ c), ε̇ − γ ω Δ, σ ε̇ − α T^{3/2}) of the steady state, Λ = 1."""
-    r_rate = rate - strain_rate(T, Delta, 1.0, zeta, params)
-    r_bias = rate - params.gamma * omega * Delta
-    r_temp = sigma * rate - params.alpha * np.maximum(T, 0.0) ** 1.5
-    return r_rate, r_bias, r_temp
-
-
 def rate_coefficient(sigma, params: STZParameters):
     """g = E0 (σ/α)^{1/3}, σ clipped at 0: the steady rate equation is ε̇^{2/3} = g (s − c Δ)."""
     return params.E0 * np.cbrt(np.maximum(sigma, 0.0) / params.alpha)
@@ -221,10 +213,6 @@ def thick_limit_beta(theta_deg, params: STZParameters) -> float:
 
 
 # -- The H_stop laws ``stzgran fit`` compares the STZ theory with (lengths in the data's unit).
-#: The default bundled table's law (Forterre & Pouliquen 2003, glass beads, d = 0.5 mm).
-FORTERRE_POULIQUEN_2003 = {"L": 0.825 / 0.5, "theta1_deg": 20.9, "theta2_deg": 32.76}
-#: Another bundled table's law (Pouliquen & Forterre 2002, eq. 3.8).
-POULIQUEN_FORTERRE_2002 = {"L": 0.65 / 0.5, "theta1_deg": 21.0, "theta2_deg": 30.7}
 EMPIRICAL_FORMULA = "H_stop = L (tan θ2 − tan θ) / (tan θ − tan θ1)"
 EMPIRICAL_SOURCE = ("Pouliquen & Forterre, J. Fluid Mech. 453 (2002) eq. 3.8; "
                     "Forterre & Pouliquen, J. Fluid Mech. 486 (2003)")

@@ -20,6 +20,9 @@ from stzgran.fitting import LAWS, fit_empirical_law, fit_identifiable, fit_ngf
 from stzgran.parameters import STZParameters
 from stzgran.model import coulomb_angle, hstop_exact
 
+#: The laws the bundled tables were sampled from (stzgran/data/README.md), lengths in d = 0.5 mm.
+FORTERRE_POULIQUEN_2003 = {"L": 0.825 / 0.5, "theta1_deg": 20.9, "theta2_deg": 32.76}
+
 def threshold_by_roots(theta_deg, gamma, mu, ell):
     """H_stop as the root of A κ1(H) = 1, with κ1 = 1/(1 + k²ℓ²) from the kernel's
     eigen-condition x tan x = H/2ℓ (x = kH/2), both solved by brentq: a route
@@ -81,8 +84,9 @@ def test_fit_needs_as_many_points_as_free_parameters():
 
 
 @pytest.mark.parametrize("name,law", [
-    ("hstop_forterre_pouliquen_2003.csv", peers.FORTERRE_POULIQUEN_2003),
-    ("hstop_pouliquen_forterre_2002.csv", peers.POULIQUEN_FORTERRE_2002)])
+    ("hstop_forterre_pouliquen_2003.csv", FORTERRE_POULIQUEN_2003),
+    ("hstop_pouliquen_forterre_2002.csv", {"L": 0.65 / 0.5, "theta1_deg": 21.0,
+                                           "theta2_deg": 30.7})])
 def test_empirical_law_reproduces_the_bundled_tables_to_their_rounding(name, law):
     """Independent check: the tables were generated outside this package (stzgran/data/README.md)."""
     frame = pd.read_csv(bundled_table_path(name))
@@ -104,7 +108,7 @@ def test_empirical_law_by_hand_and_limits():
 def test_empirical_law_fit_recovers_the_law_the_table_was_sampled_from():
     table = load_hstop_table()
     result = fit_empirical_law(table.theta_deg, table.hstop)
-    law = peers.FORTERRE_POULIQUEN_2003
+    law = FORTERRE_POULIQUEN_2003
     assert max_relative_error(result.values, law) < 1e-4  # measured 2e-5 (rounding)
     assert result.rms < 1e-5  # measured 4.3e-6: the table's rounding
 

@@ -24,11 +24,20 @@ from stzgran.model import (
     ngf_hstop,
     shear_cell,
     shear_stress,
-    steady_residuals,
     stress_ratio,
 )
 
 P = PAPER_PARAMETERS
+
+
+def steady_residuals(Delta, T, rate, omega, sigma, zeta, params: STZParameters):
+    """Residuals (ε̇ − E0 √T (s − Δ c), ε̇ − γ ω Δ, σ ε̇ − α T^{3/2}) of the steady state, Λ = 1,
+    written out here from the paper's equations."""
+    mz = params.mu * zeta
+    r_rate = rate - params.E0 * np.sqrt(np.maximum(T, 0.0)) * (np.sinh(mz) - Delta * np.cosh(mz))
+    r_bias = rate - params.gamma * omega * Delta
+    r_temp = sigma * rate - params.alpha * np.maximum(T, 0.0) ** 1.5
+    return r_rate, r_bias, r_temp
 positive = st.floats(min_value=0.05, max_value=50.0, allow_nan=False)
 
 

@@ -14,7 +14,8 @@ from stzgran.solvers.steady import (
     BAND, DifferenceSystem, local_model_deviation_estimate, positive_cubic_root,
     steady_amplitude, steady_profile)
 from stzgran.parameters import STZParameters
-from stzgran.model import bagnold_coefficient, coulomb_angle, hstop_exact, local_profile, steady_residuals, stress_ratio
+from stzgran.model import bagnold_coefficient, coulomb_angle, hstop_exact, local_profile, stress_ratio
+from tests.model.test_stz import steady_residuals
 
 P = STZParameters()
 THETA = 24.0
