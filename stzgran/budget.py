@@ -58,9 +58,8 @@ def _on_alarm(signum, frame) -> None:
 @contextlib.contextmanager
 def time_budget(seconds: float | None, error: type[BaseException] = OverBudget):
     """Raise ``error`` (default :class:`OverBudget`) in the block past ``seconds`` of wall time,
-    repeated until it is left; None, off the main thread or without SIGALRM: unbounded."""
-    if (seconds is None or not hasattr(signal, "setitimer")
-            or threading.current_thread() is not threading.main_thread()):
+    repeated until it is left; None or off the main thread: unbounded."""
+    if seconds is None or threading.current_thread() is not threading.main_thread():
         yield
         return
     if not _OPEN:

@@ -1,7 +1,6 @@
 """How a computation ended: the status words, the result protocol :class:`Outcome` and the
 exceptions reported in one line (:class:`InputError`: exit 2, :class:`SolverError`: exit 1)."""
 
-import math
 from enum import Enum
 
 
@@ -74,8 +73,6 @@ class Check(Word):
 def shown_against(value: float, bound: float, digits: int = 2) -> str:
     """``value`` to ``digits`` significant digits, or as many more as it takes to read on its
     own side of ``bound``, a tolerance (1.03e-8 against 1e-8 reads "1.03e-08", not "1e-08")."""
-    if not (math.isfinite(value) and math.isfinite(bound)):
-        return f"{value:.{digits}g}"
     for d in range(digits, 18):
         text = f"{value:.{d}g}"
         shown = float(text)
