@@ -21,8 +21,7 @@ PARAMETER_DOCS = {
 
 
 def check_number(name: str, value) -> float:
-    """``value`` as a float; an InputError naming ``name`` unless it is a real number (a bool is
-    not)."""
+    """``value`` as a float, else an InputError naming ``name`` (a bool is not a number)."""
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise InputError(f"{name} must be a number (a float), got {type(value).__name__} "
                          f"{value!r:.40}")
@@ -157,9 +156,8 @@ def resolve_parameters(config=None, overrides=None) -> STZParameters:
 
 
 def check_rtol(rtol, name: str = "rtol", minimum: float = 1e-12, maximum: float = 0.1) -> float:
-    """The one validator of a relative tolerance: ``rtol`` (not a bool) as a float in [minimum,
-    maximum], else an InputError naming it ``name`` (below 1e-12 rounding decides the error,
-    above 0.1 it locates nothing)."""
+    """``rtol`` (not a bool) as a float in [minimum, maximum], else an InputError naming it
+    ``name`` (below 1e-12 rounding decides the error, above 0.1 it locates nothing)."""
     try:
         if isinstance(rtol, bool):
             raise TypeError(rtol)

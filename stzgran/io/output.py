@@ -59,10 +59,9 @@ def held():
 
 
 class OutputSet:
-    """Stage files in a hidden folder of ``out_dir``, publish them (atomic renames) when the
-    ``with`` block ends normally (or the enclosing :func:`held` block), else discard them and any
-    new folder: a failed or interrupted command leaves the folder as it was (a Ctrl-C waits for
-    the end of the file being written)."""
+    """Stage files in a hidden folder of ``out_dir``; publish them (atomic renames) when the
+    ``with`` block (or the enclosing :func:`held` block) ends normally, else discard them and any
+    new folder (a Ctrl-C waits for the end of the file being written)."""
 
     def __init__(self, out_dir):
         self.out_dir = Path(out_dir)
@@ -152,11 +151,9 @@ class OutputSet:
         staging, self._staging, self._staged = self._staging, None, {}
         if staging is not None:
             shutil.rmtree(staging, ignore_errors=True)
-        for folder in self._created:
-            try:
+        for folder in self._created:  # deepest first: one left in place keeps its parents
+            with contextlib.suppress(OSError):
                 folder.rmdir()
-            except OSError:
-                break
         self._created = []
 
 
