@@ -106,11 +106,8 @@ def signal_number() -> int:
 
 @contextlib.contextmanager
 def interrupts():
-    """Within the block (main thread), Ctrl-C, SIGTERM and SIGHUP (unless ignored, as under
-    nohup) raise :class:`Interrupted`."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
+    """Within the block (the main thread's: the command's), Ctrl-C, SIGTERM and SIGHUP (unless
+    ignored, as under nohup) raise :class:`Interrupted`."""
     _STATE.update(deferred=None, signal=signal.SIGINT)
     previous = {number: signal.signal(number, _on_stop) for number in STOP_SIGNALS
                 if number == signal.SIGINT or signal.getsignal(number) is not signal.SIG_IGN}
