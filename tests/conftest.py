@@ -53,3 +53,11 @@ def dense_quadrature_matrix():
     """The independent O(N²) kernel matrix the O(N) operator and the closed form are checked
     against (see :func:`_dense_quadrature_matrix`)."""
     return _dense_quadrature_matrix
+
+
+def drawn_strings(fig) -> list[str]:
+    """Every figure-level string drawn on ``fig``, line breaks undone."""
+    texts = [t.get_text() for t in fig.texts]
+    if fig._suptitle is not None:  # matplotlib keeps it apart from fig.texts
+        texts.append(fig._suptitle.get_text())
+    return sorted({" ".join(t.split("\n")) for t in texts if t})

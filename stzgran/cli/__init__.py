@@ -1,7 +1,5 @@
-"""The ``stzgran`` command line: the group (one ``Error:`` line per error; exit 1 a failure,
-2 bad input, 128 + n a stop signal n, 141 a closed stdout, quietly), the shared options and
-``shear``, ``hstop``, ``profile``, ``evolve``. Studies are imported inside the commands, so
-``--help`` loads no numpy."""
+"""The ``stzgran`` command line: the group (one ``Error:`` line per error, the exit codes of
+docs/architecture.md), the shared options and ``shear``, ``hstop``, ``profile``, ``evolve``."""
 
 from __future__ import annotations
 
@@ -22,7 +20,7 @@ from stzgran.status import InputError, SolverError, WriteError
 from stzgran.studies.hstop import (CLI_METHOD_NAMES, DEFAULT_METHOD, DEFAULT_N, DEFAULT_RANGE,
                                    DEFAULT_RTOL, DEFAULT_T_END)
 
-EXIT_BAD_INPUT, EXIT_FAILURE, EXIT_INTERRUPTED, EXIT_CLOSED_PIPE = 2, 1, 130, 141
+EXIT_BAD_INPUT, EXIT_FAILURE, EXIT_CLOSED_PIPE = 2, 1, 141
 #: Set to see the traceback of an unexpected exception.
 DEBUG_VARIABLE = "STZGRAN_DEBUG"
 MAX_BUDGET_SECONDS = 7 * 24 * 3600.0
@@ -38,16 +36,13 @@ def _one_line(text) -> str:
 def _error_message(exc: BaseException):
     """The ``Error:`` line's text and the exit status for an exception a command raised."""
     if isinstance(exc, click.ClickException):
-        hint = ""
-        if isinstance(exc, click.UsageError) and exc.ctx is not None:
-            hint = f" (see {exc.ctx.command_path} --help)"
+        usage = isinstance(exc, click.UsageError) and exc.ctx is not None
+        hint = f" (see {exc.ctx.command_path} --help)" if usage else ""
         return _one_line(exc.format_message()) + hint, exc.exit_code
-    if isinstance(exc, InputError):
-        return _one_line(exc), EXIT_BAD_INPUT
-    if isinstance(exc, SolverError):
-        return f"solver failed: {_one_line(exc)}", EXIT_FAILURE
-    if isinstance(exc, WriteError):
-        return _one_line(exc), EXIT_FAILURE
+    for kind, prefix, code in ((InputError, "", EXIT_BAD_INPUT), (WriteError, "", EXIT_FAILURE),
+                               (SolverError, "solver failed: ", EXIT_FAILURE)):
+        if isinstance(exc, kind):
+            return prefix + _one_line(exc), code
     cause, seen = exc, set()  # an interrupt or spent budget among the causes is the reason
     while cause is not None and id(cause) not in seen:
         seen.add(id(cause))
@@ -74,24 +69,16 @@ def _error_message(exc: BaseException):
 _NO_ARGS = getattr(click.exceptions, "NoArgsIsHelpError", ())
 
 
-def _prepare_streams() -> None:
-    """Any PYTHONIOENCODING (replace), Agg whatever MPLBACKEND says, no matplotlib notes."""
-    for stream in (sys.stdout, sys.stderr):
-        with contextlib.suppress(AttributeError, ValueError):  # a test runner's stream
-            stream.reconfigure(errors="replace")
-    os.environ["MPLBACKEND"] = "Agg"
-    logging.getLogger("matplotlib").setLevel(logging.ERROR)
-
-
 class StzgranGroup(click.Group):
     """A click group that reports every error in one ``Error: …`` line, no traceback."""
 
-    def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True,
-             **extra):
-        if not standalone_mode:
-            return super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
+    def main(self, args=None, prog_name=None, complete_var=None, **extra):
         _RUN.update(seconds=None, reached=None)
-        _prepare_streams()
+        for stream in (sys.stdout, sys.stderr):  # any PYTHONIOENCODING: replace what it lacks
+            with contextlib.suppress(AttributeError, ValueError):  # a test runner's stream
+                stream.reconfigure(errors="replace")
+        os.environ["MPLBACKEND"] = "Agg"
+        logging.getLogger("matplotlib").setLevel(logging.ERROR)
         with budget.interrupts():
             try:
                 code = self._run_held(args, prog_name, complete_var, **extra)

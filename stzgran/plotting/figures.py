@@ -44,14 +44,6 @@ def draw_text(fig, text: FigureText) -> None:
                  fontsize=CAPTION_SIZE)
 
 
-def drawn_strings(fig) -> list[str]:
-    """Every figure-level string drawn on ``fig``, line breaks undone."""
-    texts = [t.get_text() for t in fig.texts]
-    if fig._suptitle is not None:  # matplotlib keeps it apart from fig.texts
-        texts.append(fig._suptitle.get_text())
-    return sorted({" ".join(t.split("\n")) for t in texts if t})
-
-
 def add_figures(doc: dict, *texts: FigureText) -> dict:
     """A copy of the sidecar ``doc`` with its ``"figures"`` list set."""
     return {**doc, "figures": [asdict(t) for t in texts]}

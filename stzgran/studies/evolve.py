@@ -75,7 +75,7 @@ def run_evolve(theta, H, params: STZParameters, *, t_end, init="steady", H_init=
                theta_init=None, perturbation=dy.DEFAULT_PERTURBATION, lambda_init=1.0,
                n_out=25, N=dy.DEFAULT_N, mesh="graded", method="BDF",
                rtol=dy.DEFAULT_RTOL, space_rtol=dy.DEFAULT_SPACE_RTOL,
-               note_progress=None) -> Evolution:
+               note_progress=lambda describe: None) -> Evolution:
     """Integrate to ``t_end`` and decide whether the layer flows or jams (the options of
     ``stzgran evolve``; ``space_rtol`` None: no spatial estimate)."""
     for name, value in (("--H", H), ("--t-end", t_end), ("--space-rtol", space_rtol)):
@@ -88,7 +88,6 @@ def run_evolve(theta, H, params: STZParameters, *, t_end, init="steady", H_init=
     dy.check_sizes(N, n_out)
     if init != "steady" and (H_init is not None or theta_init is not None):
         raise InputError("--H-init and --theta-init only apply to --init steady")
-    note_progress = note_progress or (lambda describe: None)
     source = None
     reached = {"t": 0.0}
 

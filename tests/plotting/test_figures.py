@@ -8,8 +8,8 @@ import pytest
 from click.testing import CliRunner
 
 from stzgran.cli import main
-from stzgran.plotting.figures import (FigureText, agg_pyplot, draw_text, drawn_strings,
-                                plain_log_ticks, spaced)
+from conftest import drawn_strings
+from stzgran.plotting.figures import FigureText, agg_pyplot, draw_text, plain_log_ticks, spaced
 from stzgran.parameters import STZParameters
 from stzgran.status import Verdict
 

@@ -135,7 +135,8 @@ def _failed(statement):
 def _title(statement):
     """Draw the statement's figure, check that it carries exactly the title and caption
     the sidecar records, and return the title."""
-    from stzgran.plotting.figures import agg_pyplot, drawn_strings
+    from conftest import drawn_strings
+    from stzgran.plotting.figures import agg_pyplot
 
     fig = study.draw_statement(statement)
     drawn = drawn_strings(fig)
