@@ -1,8 +1,6 @@
 """The Python API over the commands' solvers and checks (docs/api.md: examples, run as tests):
 the paper's parameters by default, ρg = 1, angles in degrees, lengths in ℓ's unit."""
 
-from __future__ import annotations
-
 from typing import Mapping
 
 import numpy as np
@@ -102,8 +100,7 @@ def _arrays_table(theta_deg, hstop):
     from stzgran.io.tables import HstopTable, numeric_column
 
     where = "fit(theta_deg, hstop)"
-    theta = np.ravel(np.asarray(theta_deg, dtype=object)).tolist()
-    h = np.ravel(np.asarray(hstop, dtype=object)).tolist()
+    theta, h = (np.ravel(np.asarray(a, dtype=object)).tolist() for a in (theta_deg, hstop))
     if len(theta) != len(h):
         raise InputError(f"{where}: theta_deg has {len(theta)} values, hstop {len(h)}; "
                          "give one H_stop per angle")

@@ -1,8 +1,6 @@
 """The ``stzgran`` command line: the group (one ``Error:`` line per error, the exit codes of
 docs/architecture.md), the shared options and ``shear``, ``hstop``, ``profile``, ``evolve``."""
 
-from __future__ import annotations
-
 import contextlib
 import errno
 import functools
@@ -207,7 +205,6 @@ def out_option(func=None, *, default="results",
     return option(func) if func is not None else option
 
 
-#: ``--quiet`` (no progress bar) and ``--json``, as decorators.
 quiet_option = click.option("--quiet", is_flag=True, help="No progress bar.")
 _json_option = click.option("--json", "as_json", is_flag=True, help="Print the results as JSON.")
 

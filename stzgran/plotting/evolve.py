@@ -1,7 +1,5 @@
 """The figure of ``stzgran evolve``: how a layer flows on or stops, in space and time."""
 
-from __future__ import annotations
-
 import numpy as np
 
 from stzgran.plotting.figures import LEGEND_SIZE, FigureText, agg_pyplot, draw_text

@@ -1,7 +1,5 @@
 """What every figure shares: matplotlib behind Agg and its words, a :class:`FigureText`."""
 
-from __future__ import annotations
-
 import textwrap
 from dataclasses import asdict, dataclass
 

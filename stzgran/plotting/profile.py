@@ -1,7 +1,5 @@
 """The figure of ``stzgran profile``: Δ, T and u against y/H (the paper's Fig. 1 a–c)."""
 
-from __future__ import annotations
-
 import math
 
 from stzgran.plotting.figures import (LEGEND_SIZE, MAX_LEGEND_ENTRIES, FigureText,

@@ -1,1 +1,0 @@
-"""Solvers: root finding, the steady, time-dependent and reference solvers, the peer."""

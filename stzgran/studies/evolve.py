@@ -1,7 +1,5 @@
 """The ``evolve`` study: Δ, Λ, T of an inclined layer in time and its verdict (docs/evolve.md)."""
 
-from __future__ import annotations
-
 import math
 from dataclasses import dataclass, field
 

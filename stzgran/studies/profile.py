@@ -1,7 +1,5 @@
 """The ``profile`` study: steady profiles Δ, T, u of inclined layers (docs/profile.md)."""
 
-from __future__ import annotations
-
 import math
 from dataclasses import dataclass, field, replace
 

@@ -1,7 +1,5 @@
 """The ``shear`` study: Φ and the uniform shear cell's state per angle (docs/shear.md)."""
 
-from __future__ import annotations
-
 from dataclasses import asdict, dataclass, fields
 
 from stzgran.budget import Timer
