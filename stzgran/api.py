@@ -1,8 +1,6 @@
 """The Python API over the commands' solvers and checks (docs/api.md: examples, run as tests):
 the paper's parameters by default, ρg = 1, angles in degrees, lengths in ℓ's unit."""
 
-from __future__ import annotations
-
 from typing import Mapping
 
 import numpy as np
@@ -102,8 +100,7 @@ def _arrays_table(theta_deg, hstop):
     from stzgran.io.tables import HstopTable, numeric_column
 
     where = "fit(theta_deg, hstop)"
-    theta = np.ravel(np.asarray(theta_deg, dtype=object)).tolist()
-    h = np.ravel(np.asarray(hstop, dtype=object)).tolist()
+    theta, h = (np.ravel(np.asarray(a, dtype=object)).tolist() for a in (theta_deg, hstop))
     if len(theta) != len(h):
         raise InputError(f"{where}: theta_deg has {len(theta)} values, hstop {len(h)}; "
                          "give one H_stop per angle")
@@ -125,9 +122,8 @@ def fit(table=None, hstop=None, sigma=None, *, params=None, theta_col: str | Non
     ``"forterre-pouliquen-2003"``); ``sigma``: absolute uncertainties of H_stop, shape (n,);
     ``fixed``, ``start``, ``bounds``: keyed by ``phi`` (degrees), ``ell``, ``mu``; ``d``: the
     bead diameter in the table's length unit; ``posterior``: also sample the posterior by
-    MCMC (needs emcee), seeded by ``seed``. The result has ``params``, ``interval(name)``,
-    ``predict(theta)``, ``report()``, ``comparison``, ``warnings`` and ``stz_parameters()``,
-    which ``hstop``, ``profile`` and ``evolve`` take as ``params``.
+    MCMC (needs emcee), seeded by ``seed``. ``hstop``, ``profile`` and ``evolve`` take the
+    result as ``params`` (docs/api.md lists its attributes).
     """
     from stzgran.io import tables
     from stzgran.studies.fit import run_fit_study

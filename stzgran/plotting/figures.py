@@ -1,7 +1,5 @@
 """What every figure shares: matplotlib behind Agg and its words, a :class:`FigureText`."""
 
-from __future__ import annotations
-
 import textwrap
 from dataclasses import asdict, dataclass
 
@@ -42,14 +40,6 @@ def draw_text(fig, text: FigureText) -> None:
     if text.caption:
         fig.text(0.5, -0.01, _wrap(fig, text.caption, CAPTION_SIZE), ha="center", va="top",
                  fontsize=CAPTION_SIZE)
-
-
-def drawn_strings(fig) -> list[str]:
-    """Every figure-level string drawn on ``fig``, line breaks undone."""
-    texts = [t.get_text() for t in fig.texts]
-    if fig._suptitle is not None:  # matplotlib keeps it apart from fig.texts
-        texts.append(fig._suptitle.get_text())
-    return sorted({" ".join(t.split("\n")) for t in texts if t})
 
 
 def add_figures(doc: dict, *texts: FigureText) -> dict:
