@@ -1,6 +1,5 @@
-"""H_stop(θ), the thinnest layer that flows at θ, by each method of
-:mod:`stzgran.solvers.threshold_methods`, behind :func:`hstop_sweep` (``docs/hstop.md``).
-scipy and the solvers are imported on use, so the closed form loads neither."""
+"""H_stop(θ) by each method of :mod:`stzgran.solvers.threshold_methods`: :func:`hstop_sweep`
+(``docs/hstop.md``). scipy and the solvers load on use: the closed form needs neither."""
 
 from __future__ import annotations
 
@@ -41,7 +40,9 @@ NEWTON_TOL_TIGHT = 1e-12    #: asked first (keeps b smooth near its root), then 
 NONLINEAR_BRACKET_FACTOR = 1.01     #: 1 % steps stay where the b < 0 continuation is valid
 DYNAMIC_MIN_RTOL = 1e-3     #: smallest gap bisected beside the band (the horizon sets it)
 DYNAMIC_SECONDS = 60.0      #: wall-time budget of one angle's dynamic bisection (s)
+DYNAMIC_MAX_RUNS = 40       #: and its cap on time integrations
 MAX_REFINE = 8      #: the cost cap: N is doubled up to 8 × its start while rtol is missed
+MAX_EXPANSIONS = 120    #: bracket steps of the root finder
 
 
 @dataclass(frozen=True)
@@ -112,18 +113,12 @@ class RootResult(Outcome):
 
 
 def find_threshold(f: Callable[[float], float], guess: float, rtol: float = 1e-8,
-                   method: str = "brentq", factor: float = 2.0,
-                   max_expansions: int = 120) -> RootResult:
+                   method: str = "brentq", factor: float = 2.0) -> RootResult:
     """The root of a monotone f(H) (< 0 or False: jams) to ``rtol``, bracketed from ``guess``
-    (unit of ℓ) by ``factor`` a step (≤ ``max_expansions``), then ``method`` on log H."""
+    (> 0, unit of ℓ) by ``factor`` a step (≤ MAX_EXPANSIONS), then scipy's ``method``
+    (``"brentq"`` or ``"bisect"``) on log H."""
     import scipy.optimize
 
-    rtol = check_rtol(rtol, "root-finder rtol", minimum=EPS, maximum=0.5)
-    if method not in ("brentq", "bisect"):
-        raise InputError(f"unknown root-finding method {method!r}; use brentq or bisect")
-    if not (math.isfinite(guess) and guess > 0 and math.isfinite(factor) and factor > 1):
-        raise InputError(f"bracket guess must be finite and positive and the factor > 1, "
-                         f"got guess {guess!r}, factor {factor!r}")
     values, calls, lo, hi = {}, 0, math.nan, math.nan
 
     def g(x):
@@ -143,10 +138,7 @@ def find_threshold(f: Callable[[float], float], guess: float, rtol: float = 1e-8
     try:
         a = b = math.log(guess)
         step = math.log(factor) * (-1.0 if g(a) > 0 else 1.0)
-        for _ in range(max_expansions + 1):     # the guess, then each expansion
-            if g(b) == 0.0:     # brentq would return at once, with no iteration count
-                lo = hi = math.exp(b)
-                return result(lo, Status.CONVERGED, "predicate is zero", EPS)
+        for _ in range(MAX_EXPANSIONS + 1):     # the guess, then each expansion
             if (g(b) > 0) != (g(a) > 0):
                 break
             a, b = b, b + step
@@ -154,7 +146,7 @@ def find_threshold(f: Callable[[float], float], guess: float, rtol: float = 1e-8
             return result(math.nan, Status.NO_BRACKET,
                           f"no sign change: the layer {'jams' if step > 0 else 'flows'} at "
                           f"every H from {guess:.6g} to {math.exp(a):.6g} "
-                          f"({max_expansions} expansions)")
+                          f"({MAX_EXPANSIONS} expansions)")
         a, b = min(a, b), max(a, b)
         lo, hi = math.exp(a), math.exp(b)
         xtol = math.log1p(rtol) - X_RTOL * max(abs(a), abs(b)) - 2 * EPS
@@ -200,11 +192,11 @@ def closed_form_hstop(theta: float, params: STZParameters, *, rtol: float,
 
 
 def bisection_hstop(theta: float, params: STZParameters, *, excess: float, rtol: float,
-                    start: float, root_method: str, **_settings) -> HstopResult:
+                    start: float, **_settings) -> HstopResult:
     """The ``exact-bisection`` method: the root of A κ1(H) − 1 with the exact κ1."""
     gain = excess + 1.0
     root = find_threshold(lambda H: gain * kernel_principal_eigenvalue(H, params.ell) - 1.0,
-                          start, max(ROOT_SHARE * rtol, ROOT_FLOOR), method=root_method)
+                          start, max(ROOT_SHARE * rtol, ROOT_FLOOR))
     return from_root(theta, "exact-bisection", root, rtol=rtol,
                      parts=(rounding_part(theta, params),))
 
@@ -310,13 +302,11 @@ class LinearPredicate:
 
 
 def linear_hstop(theta: float, params: STZParameters, *, excess: float, rtol: float, N: int,
-                 start: float, root_method: str, refine: bool = True,
-                 **_settings) -> HstopResult:
+                 start: float, refine: bool = True, **_settings) -> HstopResult:
     """The ``linear`` method: the root of A κ_h(H) − 1, ν's Richardson table in its estimate."""
     def solve(n, guess, factor):
         root = find_threshold(LinearPredicate(excess, params.ell, n), guess or start,
-                              max(ROOT_SHARE * rtol, ROOT_FLOOR), method=root_method,
-                              factor=factor or 2.0)
+                              max(ROOT_SHARE * rtol, ROOT_FLOOR), factor=factor or 2.0)
         parts = ()
         if root.ok:
             table, nu = richardson_table(lambda m: discrete_nu(root.root, params.ell, m), n)
@@ -327,17 +317,12 @@ def linear_hstop(theta: float, params: STZParameters, *, excess: float, rtol: fl
 
 
 class NonlinearPredicate:
-    """The steady amplitude b(H) at ``theta_deg`` (degrees, above Φ), (4 b_2N − b_N)/3 (b_N if
-    not ``richardson``); NaN if a solve fails, ``last_failure`` (``_status``) saying how."""
+    """The steady amplitude b(H) at ``theta_deg`` (degrees, above Φ), (4 b_2N − b_N)/3; NaN if
+    a solve fails, ``last_failure`` (``_status``) saying how."""
 
     def __init__(self, theta_deg: float, params: STZParameters,
-                 N: int = method("nonlinear").defaults["N"],
-                 richardson: bool = True, max_iter: int | None = None):
-        if float(linear_gain(math.tan(math.radians(float(theta_deg))), params)) <= 1.0:
-            raise InputError(f"θ = {float(theta_deg):g}° ≤ Φ: b(H) is defined above Φ only")
+                 N: int = method("nonlinear").defaults["N"]):
         self.theta, self.params, self.N = float(theta_deg), params, int(N)
-        self.richardson = bool(richardson)
-        self.max_iter = max_iter
         self.last_failure, self.last_failure_status = "", None
         self._previous = {}
         self.newton_iterations = self.solves = self.fallbacks = 0
@@ -346,14 +331,13 @@ class NonlinearPredicate:
         """b at H on N intervals: tight from the last solution on N, then default, then afresh."""
         from stzgran.solvers.steady import MAX_NEWTON_ITER, NEWTON_TOL, steady_amplitude
 
-        max_iter = MAX_NEWTON_ITER if self.max_iter is None else self.max_iter
         self.solves += 1
         previous = self._previous.get(N)
         attempts = [(NEWTON_TOL_TIGHT, previous), (NEWTON_TOL, previous)]
         for tol, initial in attempts + ([(NEWTON_TOL, None)] if previous else []):
             with np.errstate(all="ignore"):     # a failing Newton run may overflow
                 res = steady_amplitude(self.theta, H, self.params, N, initial=initial,
-                                       mesh_kind=NONLINEAR_MESH, tol=tol, max_iter=max_iter)
+                                       mesh_kind=NONLINEAR_MESH, tol=tol, max_iter=MAX_NEWTON_ITER)
             self.newton_iterations += res.iterations
             if res.ok:
                 self.fallbacks += tol != NEWTON_TOL_TIGHT
@@ -366,7 +350,7 @@ class NonlinearPredicate:
 
     def __call__(self, H: float) -> float:
         b_n = self.b(H, self.N)
-        if not self.richardson or math.isnan(b_n):
+        if math.isnan(b_n):
             return b_n
         return (4.0 * self.b(H, 2 * self.N) - b_n) / 3.0
 
@@ -383,11 +367,10 @@ class NonlinearPredicate:
 
 
 def nonlinear_hstop(theta: float, params: STZParameters, *, excess: float, rtol: float,
-                    N: int, start: float, root_method: str, refine: bool = True,
-                    **_settings) -> HstopResult:
+                    N: int, start: float, refine: bool = True, **_settings) -> HstopResult:
     """The ``nonlinear`` method: the root of b(H), from the linear threshold in steps of 1 %."""
     seed = linear_hstop(theta, params, excess=excess, rtol=max(rtol, 1e-6), N=LINEAR_N,
-                        start=start, root_method=root_method)
+                        start=start)
     if seed.status not in USABLE_STATUSES:
         return replace(seed, method="nonlinear", message=f"linear start failed: {seed.message}")
     predicate = NonlinearPredicate(theta, params, N)
@@ -395,7 +378,7 @@ def nonlinear_hstop(theta: float, params: STZParameters, *, excess: float, rtol:
     def solve(n, guess, factor):
         predicate.N = n     # one predicate: each mesh's Newton runs start from its last solution
         root = find_threshold(predicate, guess or seed.hstop, max(ROOT_SHARE * rtol, ROOT_FLOOR),
-                              method=root_method, factor=factor or NONLINEAR_BRACKET_FACTOR)
+                              factor=factor or NONLINEAR_BRACKET_FACTOR)
         if root.ok:
             slope, noise = predicate.probe(root.root)
             table, _ = richardson_table(lambda m: predicate.b(root.root, m), n)
@@ -421,15 +404,14 @@ def nonlinear_hstop(theta: float, params: STZParameters, *, excess: float, rtol:
 
 
 def dynamic_verdict(theta_deg, H, params: STZParameters, t_end=DEFAULT_T_END, N=PREDICATE_N,
-                    init="uniform", **dynamics_options):
-    """(ArrestVerdict, EvolveResult) of H at ``theta_deg`` (degrees) run from ``init`` to t_end."""
+                    init="uniform"):
+    """(ArrestVerdict, EvolveResult) of H at ``theta_deg`` (degrees) run to t_end from the
+    ``"uniform"`` (mean-field flow) or ``"jammed"`` initial state."""
     from stzgran.solvers import dynamics
 
-    starts = {"uniform": dynamics.uniform_initial_state, "jammed": dynamics.jammed_initial_state}
-    if init not in starts:
-        raise InputError(f"unknown initial state {init!r}; use 'uniform' or 'jammed'")
-    dyn = dynamics.LayerDynamics(theta_deg, H, params, N=N, **dynamics_options)
-    result = dynamics.evolve(dyn, dyn.initial_state(*starts[init](dyn)), t_end, n_out=2)
+    start = getattr(dynamics, f"{init}_initial_state")
+    dyn = dynamics.LayerDynamics(theta_deg, H, params, N=N)
+    result = dynamics.evolve(dyn, dyn.initial_state(*start(dyn)), t_end, n_out=2)
     return dynamics.classify_arrest(result), result
 
 
@@ -468,29 +450,26 @@ class DynamicThreshold(Outcome):
 
 
 def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=PREDICATE_N,
-                      H_guess=None, rel_tol=2e-3, max_evaluations=40,
-                      max_seconds=None, **predicate_options) -> DynamicThreshold:
+                      H_guess=None, rel_tol=2e-3, max_seconds=None) -> DynamicThreshold:
     """Bracket H_stop by bisecting both edges of the undecided band from ``H_guess`` (default
-    2ℓ) to ``rel_tol`` in ≤ ``max_evaluations`` runs and ``max_seconds`` of wall time (else
+    2ℓ) to ``rel_tol`` in ≤ DYNAMIC_MAX_RUNS runs and ``max_seconds`` of wall time (else
     status time-budget; θ ≤ Φ: one jammed run at H = 1000 ℓ)."""
     from stzgran.budget import OverBudget, time_budget
 
     theta_deg = float(check_angle(theta_deg))
-    rel_tol = check_rtol(rel_tol, "rel_tol", maximum=0.5)
     verdicts, late = {}, []
     deadline = time.monotonic() + (math.inf if max_seconds is None else max_seconds)
 
     def judge(H, init="uniform"):     # None past the caps (runs, seconds) or the meshed heights
         if H not in verdicts:
             left = deadline - time.monotonic()
-            if late or left <= 0 or len(verdicts) >= max_evaluations or not (
+            if late or left <= 0 or len(verdicts) >= DYNAMIC_MAX_RUNS or not (
                     H_OVER_ELL_RANGE[0] <= H / params.ell <= H_OVER_ELL_RANGE[1]):
                 late.extend([H] if left <= 0 else [])
                 return None
             try:
                 with time_budget(None if max_seconds is None else left):
-                    verdicts[H], _ = dynamic_verdict(theta_deg, H, params, t_end=t_end, N=N,
-                                                     init=init, **predicate_options)
+                    verdicts[H], _ = dynamic_verdict(theta_deg, H, params, t_end, N, init)
             except OverBudget:
                 late.append(H)
                 return None
@@ -559,7 +538,7 @@ def dynamic_hstop(theta: float, params: STZParameters, *, rtol: float, N: int,
     return HstopResult(**row)
 
 
-#: Each method's solve(theta, params, *, excess=A − 1, rtol, N, start, root_method, t_end).
+#: Each method's solve(theta, params, *, excess=A − 1, rtol, N, start, t_end, refine).
 SOLVERS = {"exact": closed_form_hstop, "exact-bisection": bisection_hstop,
            "linear": linear_hstop, "nonlinear": nonlinear_hstop, "dynamic": dynamic_hstop}
 GRID_SNAP = 1e-9    #: relative tolerance of "STOP is on the grid" (0.1 is inexact in binary)
@@ -602,7 +581,7 @@ def theta_grid(start: float, stop: float, step: float) -> np.ndarray:
 
 def hstop_at(theta_deg: float, params: STZParameters, method: str = DEFAULT_METHOD,
              rtol: float = DEFAULT_RTOL, N: int | None = None, guess: float | None = None,
-             root_method: str = "brentq", t_end: float | None = None) -> HstopResult:
+             t_end: float | None = None) -> HstopResult:
     """H_stop at one angle, its ``rel_error_estimate`` held to ``rtol``.
 
     Parameters
@@ -612,7 +591,6 @@ def hstop_at(theta_deg: float, params: STZParameters, method: str = DEFAULT_METH
     N : int, optional — mesh intervals of a meshed method, as given; by default linear and
         nonlinear start at :func:`default_intervals` and double it to meet rtol (≤ MAX_REFINE×)
     guess : float, optional — first height of the bracket search (default ℓ)
-    root_method : str — ``"brentq"`` or ``"bisect"`` on log H
     t_end : float, optional — the dynamic horizon (model time units, default 1e4)
     """
     theta = float(check_angle(theta_deg))
@@ -627,14 +605,14 @@ def hstop_at(theta_deg: float, params: STZParameters, method: str = DEFAULT_METH
         return HstopResult(theta, math.inf, Status.JAMS_AT_ANY_HEIGHT, method, math.inf,
                            math.inf, 0.0, 0, 0, "θ ≤ Φ: A κ1(H) < 1 at every H, no layer flows")
     start = params.ell if guess is None or not math.isfinite(guess) else guess
-    return SOLVERS[method](theta, params, excess=excess, rtol=rtol, N=N, start=start,
-                           root_method=root_method, t_end=t_end, refine=refine)
+    return SOLVERS[method](theta, params, excess=excess, rtol=rtol, N=N,
+                           start=check_positive("guess", start), t_end=t_end, refine=refine)
 
 
 def hstop_sweep(thetas, params: STZParameters, method: str = DEFAULT_METHOD,
                 rtol: float = DEFAULT_RTOL, N: int | None = None,
                 callback: Callable[[HstopResult], None] | None = None,
-                root_method: str = "brentq", t_end: float | None = None) -> list[HstopResult]:
+                t_end: float | None = None) -> list[HstopResult]:
     """:func:`hstop_at` at each angle of ``thetas`` (degrees, shape (n,)), in order, each
     bracket search from the last finite H_stop; ``callback(result)`` after each."""
     thetas = np.atleast_1d(np.asarray(thetas, dtype=float)).ravel()
@@ -649,7 +627,7 @@ def hstop_sweep(thetas, params: STZParameters, method: str = DEFAULT_METHOD,
             check_integrable(thetas[gains > 1.0], params)
     results, guess = [], None
     for theta in thetas:
-        res = hstop_at(float(theta), params, method, rtol, N, guess, root_method, t_end)
+        res = hstop_at(float(theta), params, method, rtol, N, guess, t_end)
         guess = res.hstop if math.isfinite(res.hstop) else guess
         results.append(res)
         if callback is not None:

@@ -1,6 +1,5 @@
 """The nonlinear method (root of b(H) from the profile solver) and agreement of all methods."""
 
-import functools
 import math
 
 import numpy as np
@@ -43,8 +42,8 @@ def test_discrete_threshold_converges_at_second_order():
     exact = hstop_exact(theta, PAPER)
     errors = []
     for N in (125, 250, 500):
-        pred = nt.NonlinearPredicate(theta, PAPER, N, richardson=False)
-        root = nt.find_threshold(pred, exact, 1e-12, factor=1.01)
+        pred = nt.NonlinearPredicate(theta, PAPER, N)
+        root = nt.find_threshold(lambda H: pred.b(H, N), exact, 1e-12, factor=1.01)
         errors.append(root.root / exact - 1)
     errors = np.array(errors)
     assert np.all(errors > 0)
@@ -97,10 +96,11 @@ def test_below_coulomb_angle_needs_no_solve():
 
 def test_solver_failure_is_reported_not_a_number(monkeypatch, tmp_path):
     # A real failure: steady solves capped at one Newton iteration do not converge.
-    capped = functools.partial(nt.NonlinearPredicate, max_iter=1)
-    predicate = capped(24.0, PAPER, 100)
+    from stzgran.solvers import steady
+
+    monkeypatch.setattr(steady, "MAX_NEWTON_ITER", 1)
+    predicate = nt.NonlinearPredicate(24.0, PAPER, 100)
     assert math.isnan(predicate(1.8)) and predicate.last_failure_status == Status.MAX_ITERATIONS
-    monkeypatch.setattr(nt, "NonlinearPredicate", capped)
     res = hstop_at(24.0, PAPER, "nonlinear")
     assert not res.ok and math.isnan(res.hstop)
     assert res.status == Status.PREDICATE_FAILED

@@ -95,5 +95,5 @@ def test_root_result_is_a_frozen_outcome():
     assert res.ok and res.status is Status.CONVERGED and isinstance(res, Outcome)
     with pytest.raises(dataclasses.FrozenInstanceError):
         res.root = 0.0
-    failed = find_threshold(lambda H: 1.0, 1.0, 1e-10, max_expansions=3)
+    failed = find_threshold(lambda H: 1.0, 1.0, 1e-10)
     assert not failed.ok and failed.status is Status.NO_BRACKET

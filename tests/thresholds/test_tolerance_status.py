@@ -241,7 +241,7 @@ def test_a_mesh_given_is_kept_and_says_so():
 def test_a_failed_dynamic_run_names_its_angle_and_height(monkeypatch):
     from stzgran.status import SolverError
 
-    def fails(theta_deg, H, params, **_kw):
+    def fails(theta_deg, H, params, *_args):
         raise SolverError("time integration failed: I − cJ is exactly singular",
                           Status.INTEGRATION_FAILED)
 
