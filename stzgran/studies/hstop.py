@@ -145,16 +145,7 @@ def write_hstop(study: HstopStudy, out_dir) -> list:
     """Write ``hstop.csv``, ``hstop.png`` and ``hstop.json``; the paths written."""
     from stzgran.plotting.hstop import hstop_figure_text, plot_hstop
 
-    rs = study.angles
-    thetas, hstops = [r.theta_deg for r in rs], [r.hstop for r in rs]
-    errors = [r.rel_error_estimate for r in rs]
-    text = hstop_figure_text(thetas, hstops, errors, study.coulomb_angle_deg, study.params,
-                             study.method, study.table, rtol=study.rtol,
-                             missed=[r.theta_deg for r in study.marked],
-                             missed_words=study.marked_words)
-    figure = plot_hstop(thetas, hstops, study.coulomb_angle_deg, study.params, study.method,
-                        study.table, rel_errors=errors, text=text,
-                        missed=[r.theta_deg for r in study.marked])
+    text = hstop_figure_text(study)
     return write_study(out_dir, "hstop", study, method=study.method, settings=study.settings,
-                       csv=([asdict(r) for r in rs], HSTOP_COLUMNS, "%.17g"),
-                       figure=figure, text=text)
+                       csv=([asdict(r) for r in study.angles], HSTOP_COLUMNS),
+                       figure=plot_hstop(study, text), text=text)

@@ -65,10 +65,15 @@ def test_hstop_sidecar_records_the_figure_words_of_this_sweep(tmp_path):
 
 def test_hstop_figure_has_error_bars_and_plain_ticks_on_a_short_axis():
     from stzgran.plotting.hstop import hstop_figure_text, plot_hstop
+    from stzgran.solvers.thresholds import HstopResult
+    from stzgran.status import Status
+    from stzgran.studies.hstop import HstopStudy
 
-    thetas, h, err = [24.0, 25.0], [1.733, 1.500], [0.012, 0.012]
-    text = hstop_figure_text(thetas, h, err, 17.79, PAPER, "dynamic")
-    fig = plot_hstop(thetas, h, 17.79, PAPER, "dynamic", rel_errors=err, text=text)
+    rows = tuple(HstopResult(theta, h, Status.CONVERGED, "dynamic", h / 1.012, h * 1.012, 0.012,
+                             8, 6, "") for theta, h in ((24.0, 1.733), (25.0, 1.500)))
+    study = HstopStudy("dynamic", PAPER, 17.79, rows, None, 0.05, {}, 0.0, 0.0, Status.OK, "")
+    text = hstop_figure_text(study)
+    fig = plot_hstop(study, text)
     ax = fig.axes[0]
     labels = [t.get_text() for t in ax.yaxis.get_majorticklabels()]
     assert labels and all("10^" not in x and "times" not in x for x in labels)
