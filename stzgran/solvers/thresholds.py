@@ -451,16 +451,16 @@ class DynamicThreshold(Outcome):
 
 def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=PREDICATE_N,
                       H_guess=None, rel_tol=2e-3, max_seconds=None) -> DynamicThreshold:
-    """Bracket H_stop by bisecting both edges of the undecided band from ``H_guess`` (default
-    2ℓ) to ``rel_tol`` in ≤ DYNAMIC_MAX_RUNS runs and ``max_seconds`` of wall time (else
-    status time-budget; θ ≤ Φ: one jammed run at H = 1000 ℓ)."""
+    """Bracket H_stop at θ > Φ by bisecting both edges of the undecided band from ``H_guess``
+    (default 2ℓ) to ``rel_tol`` in ≤ DYNAMIC_MAX_RUNS runs and ``max_seconds`` of wall time
+    (else status time-budget)."""
     from stzgran.budget import OverBudget, time_budget
 
     theta_deg = float(check_angle(theta_deg))
     verdicts, late = {}, []
     deadline = time.monotonic() + (math.inf if max_seconds is None else max_seconds)
 
-    def judge(H, init="uniform"):     # None past the caps (runs, seconds) or the meshed heights
+    def judge(H):     # None past the caps (runs, seconds) or the meshed heights
         if H not in verdicts:
             left = deadline - time.monotonic()
             if late or left <= 0 or len(verdicts) >= DYNAMIC_MAX_RUNS or not (
@@ -469,7 +469,7 @@ def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=P
                 return None
             try:
                 with time_budget(None if max_seconds is None else left):
-                    verdicts[H], _ = dynamic_verdict(theta_deg, H, params, t_end, N, init)
+                    verdicts[H], _ = dynamic_verdict(theta_deg, H, params, t_end, N)
             except OverBudget:
                 late.append(H)
                 return None
@@ -485,23 +485,16 @@ def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=P
             return math.nan if verdict is None else verdict in above
         return find_threshold(flows, start, rel_tol, method="bisect")
 
-    if float(linear_gain(math.tan(math.radians(theta_deg)), params)) <= 1.0:
-        far = 1000.0 * params.ell
-        jams = judge(far, init="jammed") == Verdict.JAMMED
-        H_j, H_f, und = far if jams else 0.0, math.inf, []
-        status = Status.JAMS_AT_ANY_HEIGHT if jams else Status.MAX_EVALUATIONS
-        bracketing = len(verdicts)
-    else:
-        start = 2.0 * params.ell if H_guess is None else float(H_guess)
-        lower = edge((Verdict.FLOWING, Verdict.UNDECIDED))
-        upper = edge((Verdict.FLOWING,))
-        seen = [(H, v.verdict) for H, v in verdicts.items()]
-        H_j = max((H for H, v in seen if v == Verdict.JAMMED), default=0.0)
-        H_f = min((H for H, v in seen if v == Verdict.FLOWING), default=math.inf)
-        und = sorted(H for H, v in seen if v == Verdict.UNDECIDED and H_j < H < H_f)
-        status = (Status.MAX_EVALUATIONS if not (lower.ok and upper.ok)
-                  else Status.HORIZON_LIMITED if und else Status.CONVERGED)
-        bracketing = min(lower.evaluations - lower.iterations, len(verdicts))
+    start = 2.0 * params.ell if H_guess is None else float(H_guess)
+    lower = edge((Verdict.FLOWING, Verdict.UNDECIDED))
+    upper = edge((Verdict.FLOWING,))
+    seen = [(H, v.verdict) for H, v in verdicts.items()]
+    H_j = max((H for H, v in seen if v == Verdict.JAMMED), default=0.0)
+    H_f = min((H for H, v in seen if v == Verdict.FLOWING), default=math.inf)
+    und = sorted(H for H, v in seen if v == Verdict.UNDECIDED and H_j < H < H_f)
+    status = (Status.MAX_EVALUATIONS if not (lower.ok and upper.ok)
+              else Status.HORIZON_LIMITED if und else Status.CONVERGED)
+    bracketing = min(lower.evaluations - lower.iterations, len(verdicts))
     est = 0.5 * (H_j + H_f)     # inf, and the width nan, without a flowing height
     status = Status.TIME_BUDGET if late else status
     return DynamicThreshold(theta_deg, H_j, H_f, und, est, (H_f - H_j) / est, status,

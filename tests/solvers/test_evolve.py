@@ -353,12 +353,6 @@ def test_dynamic_threshold_as_an_hstop_row():
     assert worst <= est * (1 + 1e-12) and est <= worst * (1 + 1e-12)
 
 
-def test_dynamic_threshold_below_the_coulomb_angle_is_infinite():
-    res = dynamic_threshold(15.0, P)
-    assert res.status == Status.JAMS_AT_ANY_HEIGHT and math.isinf(res.estimate)
-    assert res.evaluations[0]["verdict"] == Verdict.JAMMED
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("theta", [20.0, 24.0, 30.0])
 def test_dynamic_threshold_band_shrinks_with_the_horizon(theta):
