@@ -145,9 +145,10 @@ def main():
     elapsed = time.perf_counter() - start
     hs = float(hstop_exact(24.0, P))
     print(f"\ndynamic H_stop(24°), t_end = 1e4, N = {PREDICATE_N}: bracket "
-          f"[{thr.H_jammed:.5f}, {thr.H_flowing:.5f}] ({thr.status}), exact {hs:.5f} "
-          f"(band {100 * (thr.H_jammed / hs - 1):+.2f} % … {100 * (thr.H_flowing / hs - 1):+.2f} %), "
-          f"{len(thr.evaluations)} integrations in {elapsed:.1f} s")
+          f"[{thr.bracket_lo:.5f}, {thr.bracket_hi:.5f}] ({thr.status}), exact {hs:.5f} "
+          f"(band {100 * (thr.bracket_lo / hs - 1):+.2f} % … "
+          f"{100 * (thr.bracket_hi / hs - 1):+.2f} %), "
+          f"{thr.evaluations} integrations in {elapsed:.1f} s")
 
 
 if __name__ == "__main__":

@@ -43,7 +43,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from stzgran.solvers.mesh import uniform_mesh
 from stzgran.solvers.thresholds import (  # noqa: E402
-    LinearPredicate, find_threshold, hstop_sweep, principal_eigenpair, robin_pencil, theta_grid,
+    LinearPredicate, discrete_nu, find_threshold, hstop_sweep, principal_eigenpair, robin_pencil,
+    theta_grid,
 )
 from stzgran.parameters import STZParameters  # noqa: E402
 from stzgran.studies.bench import hstop_reference as bench_reference  # noqa: E402
@@ -184,8 +185,8 @@ def accuracy():
         exact = hstop_exact(theta, PAPER)
         line = []
         for N in (25, 50, 100, 200, 400):
-            raw = find_threshold(LinearPredicate(excess, PAPER.ell, N, richardson=False),
-                                 PAPER.ell, 1e-13).root
+            raw = find_threshold(lambda H: excess - discrete_nu(H, PAPER.ell, N), PAPER.ell,
+                                 1e-13).root
             rich = find_threshold(LinearPredicate(excess, PAPER.ell, N), PAPER.ell,
                                   1e-13).root
             line.append((N, abs(raw / exact - 1), abs(rich / exact - 1)))

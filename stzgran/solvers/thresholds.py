@@ -287,17 +287,13 @@ def refined(solve: Callable, N: int, rtol: float, refine: bool = True) -> HstopR
 
 
 class LinearPredicate:
-    """f(H) = A κ_h(H) − 1 = (A − 1 − ν)/(1 + ν), ν from N and 2N (ν_N if not richardson)."""
+    """f(H) = A κ_h(H) − 1 = (A − 1 − ν)/(1 + ν), ν = (4 ν_2N − ν_N)/3 (O(h²) removed)."""
 
-    def __init__(self, gain_minus_one: float, ell: float, N: int = LINEAR_N,
-                 richardson: bool = True):
+    def __init__(self, gain_minus_one: float, ell: float, N: int = LINEAR_N):
         self.excess, self.ell, self.N = float(gain_minus_one), float(ell), int(N)
-        self.richardson = bool(richardson)
 
     def __call__(self, H: float) -> float:
-        nu = discrete_nu(H, self.ell, self.N)
-        if self.richardson:     # (4 ν_2N − ν_N)/3 removes the O(h²) term of ν_h
-            nu = (4.0 * discrete_nu(H, self.ell, 2 * self.N) - nu) / 3.0
+        nu = (4.0 * discrete_nu(H, self.ell, 2 * self.N) - discrete_nu(H, self.ell, self.N)) / 3
         return (self.excess - nu) / (1.0 + nu)
 
 
@@ -415,42 +411,24 @@ def dynamic_verdict(theta_deg, H, params: STZParameters, t_end=DEFAULT_T_END, N=
     return dynamics.classify_arrest(result), result
 
 
-@dataclass(frozen=True)
-class DynamicThreshold(Outcome):
-    """H_stop bracketed by the dynamic predicate: ``H_jammed`` (0 if none) < ``undecided`` <
-    ``H_flowing`` (inf if none), midpoint ``estimate``, relative width ``resolution``; the
-    (H, verdict, reason) ``evaluations``, the first ``bracket_evaluations`` bracketing."""
-
-    theta_deg: float
-    H_jammed: float
-    H_flowing: float
-    undecided: list
-    estimate: float
-    resolution: float
-    status: Status
-    evaluations: list
-    bracket_evaluations: int = 0
-
-    @property
-    def message(self) -> str:
-        band = (f" (an undecided band from H = {self.undecided[0]:.6g} to "
-                f"{self.undecided[-1]:.6g})" if self.undecided else "")
-        return (f"jammed at H ≤ {self.H_jammed:.6g}, flowing at H ≥ {self.H_flowing:.6g}, "
-                f"{len(self.undecided)} undecided in between{band}")
-
-    def as_hstop_row(self, t_end) -> dict:
-        """The fields of its :class:`HstopResult`: the estimate (H_flowing/H_jammed − 1)/2
-        bounds the midpoint's error relative to any threshold in the bracket (can exceed 1)."""
-        bound = 0.5 * (self.H_flowing / self.H_jammed - 1.0) if self.H_jammed else math.inf
-        return dict(theta_deg=self.theta_deg, hstop=self.estimate, status=self.status,
-                    method="dynamic", bracket_lo=self.H_jammed, bracket_hi=self.H_flowing,
-                    rel_error_estimate=bound, evaluations=len(self.evaluations),
-                    iterations=len(self.evaluations) - self.bracket_evaluations,
-                    message=f"dynamic predicate, horizon t_end = {t_end:g}: {self.message}")
+def bracket_result(theta_deg: float, t_end: float, H_jammed: float, H_flowing: float,
+                   undecided: list, status: Status, runs: int, bracketing: int) -> HstopResult:
+    """The dynamic HstopResult of a bracket [``H_jammed`` (0 if none), ``H_flowing`` (inf if
+    none)] from ``runs`` integrations (the first ``bracketing`` bracketing): its midpoint, whose
+    estimate (H_flowing/H_jammed − 1)/2 bounds its error relative to any threshold in the
+    bracket (can exceed 1)."""
+    band = (f" (an undecided band from H = {undecided[0]:.6g} to {undecided[-1]:.6g})"
+            if undecided else "")
+    bound = 0.5 * (H_flowing / H_jammed - 1.0) if H_jammed else math.inf
+    return HstopResult(theta_deg, 0.5 * (H_jammed + H_flowing), status, "dynamic", H_jammed,
+                       H_flowing, bound, runs, runs - bracketing,
+                       f"dynamic predicate, horizon t_end = {t_end:g}: jammed at H ≤ "
+                       f"{H_jammed:.6g}, flowing at H ≥ {H_flowing:.6g}, {len(undecided)} "
+                       f"undecided in between{band}")
 
 
 def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=PREDICATE_N,
-                      H_guess=None, rel_tol=2e-3, max_seconds=None) -> DynamicThreshold:
+                      H_guess=None, rel_tol=2e-3, max_seconds=None) -> HstopResult:
     """Bracket H_stop at θ > Φ by bisecting both edges of the undecided band from ``H_guess``
     (default 2ℓ) to ``rel_tol`` in ≤ DYNAMIC_MAX_RUNS runs and ``max_seconds`` of wall time
     (else status time-budget)."""
@@ -495,11 +473,8 @@ def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=P
     status = (Status.MAX_EVALUATIONS if not (lower.ok and upper.ok)
               else Status.HORIZON_LIMITED if und else Status.CONVERGED)
     bracketing = min(lower.evaluations - lower.iterations, len(verdicts))
-    est = 0.5 * (H_j + H_f)     # inf, and the width nan, without a flowing height
-    status = Status.TIME_BUDGET if late else status
-    return DynamicThreshold(theta_deg, H_j, H_f, und, est, (H_f - H_j) / est, status,
-                            [dict(H=H, verdict=v.verdict, reason=v.reason)
-                             for H, v in verdicts.items()], bracketing)
+    return bracket_result(theta_deg, t_end, H_j, H_f, und, Status.TIME_BUDGET if late else status,
+                          len(verdicts), bracketing)
 
 
 def dynamic_hstop(theta: float, params: STZParameters, *, rtol: float, N: int,
@@ -508,27 +483,24 @@ def dynamic_hstop(theta: float, params: STZParameters, *, rtol: float, N: int,
     horizon = DEFAULT_T_END if t_end is None else check_positive("t_end", float(t_end))
     found = dynamic_threshold(theta, params, t_end=horizon, N=N, H_guess=start,
                               rel_tol=max(rtol, DYNAMIC_MIN_RTOL), max_seconds=DYNAMIC_SECONDS)
-    row = found.as_hstop_row(horizon)
-    estimate = row["rel_error_estimate"]
+    estimate, said = found.rel_error_estimate, found.message
     if found.status in (Status.CONVERGED, Status.HORIZON_LIMITED) and estimate <= rtol:
-        row.update(status=Status.CONVERGED)     # a band, if any, narrower than rtol
-    elif found.status == Status.CONVERGED:
-        row.update(status=Status.TOLERANCE_NOT_MET,
-                   message=f"{tolerance_message(estimate, rtol, estimate, ())} (the bisection "
-                           f"stops at gaps of {DYNAMIC_MIN_RTOL:g}); {row['message']}")
-    elif found.status == Status.HORIZON_LIMITED:
-        row.update(message=f"{row['message']}: the horizon cannot tell them, so the estimate "
-                           f"{estimate:.3g} > rtol {rtol:g}; raise t_end or use the linear "
-                           "method (the same threshold, to rtol)")
-    elif found.status == Status.TIME_BUDGET:
-        row.update(hstop=found.estimate if estimate < math.inf else math.nan,
-                   message=f"{row['message']}: stopped at the per-angle budget of "
-                           f"{DYNAMIC_SECONDS:g} s after {len(found.evaluations)} runs; use "
-                           "the linear method (the same threshold, to rtol)")
-    elif found.status == Status.MAX_EVALUATIONS:
-        row.update(hstop=math.nan, rel_error_estimate=math.nan, message=f"{row['message']} "
+        return replace(found, status=Status.CONVERGED)     # a band, if any, narrower than rtol
+    if found.status == Status.CONVERGED:
+        return replace(found, status=Status.TOLERANCE_NOT_MET,
+                       message=f"{tolerance_message(estimate, rtol, estimate, ())} (the "
+                               f"bisection stops at gaps of {DYNAMIC_MIN_RTOL:g}); {said}")
+    if found.status == Status.HORIZON_LIMITED:
+        return replace(found, message=f"{said}: the horizon cannot tell them, so the estimate "
+                                      f"{estimate:.3g} > rtol {rtol:g}; raise t_end or use the "
+                                      "linear method (the same threshold, to rtol)")
+    if found.status == Status.TIME_BUDGET:
+        return replace(found, hstop=found.hstop if estimate < math.inf else math.nan,
+                       message=f"{said}: stopped at the per-angle budget of {DYNAMIC_SECONDS:g}"
+                               f" s after {found.evaluations} runs; use the linear method (the "
+                               "same threshold, to rtol)")
+    return replace(found, hstop=math.nan, rel_error_estimate=math.nan, message=f"{said} "
                    "(stopped at the evaluation cap or the heights a mesh resolves)")
-    return HstopResult(**row)
 
 
 #: Each method's solve(theta, params, *, excess=A − 1, rtol, N, start, t_end, refine).

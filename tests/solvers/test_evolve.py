@@ -9,7 +9,7 @@ from click.testing import CliRunner
 from scipy.integrate import solve_ivp
 
 from stzgran.cli import main
-from stzgran.solvers.thresholds import DynamicThreshold, dynamic_threshold, dynamic_verdict
+from stzgran.solvers.thresholds import bracket_result, dynamic_threshold, dynamic_verdict
 from stzgran.solvers import dynamics as dy
 from stzgran.solvers.mesh import tridiagonal_product
 from stzgran.solvers.steady import steady_profile
@@ -307,9 +307,9 @@ def test_dynamic_threshold_brackets_the_exact_one_at_the_default_horizon():
     # Horizon 1e4: measured band [−1.7 %, +0.74 %] around hstop_exact at 24°.
     res = dynamic_threshold(THETA, P)
     assert res.status == Status.HORIZON_LIMITED
-    assert res.H_jammed < HSTOP < res.H_flowing
-    assert res.resolution < 0.03
-    assert abs(res.estimate - HSTOP) / HSTOP < 0.01
+    assert res.bracket_lo < HSTOP < res.bracket_hi
+    assert (res.bracket_hi - res.bracket_lo) / res.hstop < 0.03
+    assert abs(res.hstop - HSTOP) / HSTOP < 0.01
 
 
 def test_deep_fast_arrest_below_resolution_is_jammed():
@@ -341,15 +341,13 @@ def test_steep_slopes_jam_below_and_flow_above_hstop(params, theta):
 
 
 def test_dynamic_threshold_as_an_hstop_row():
-    res = DynamicThreshold(24.0, 1.7, 1.76, [1.72], 1.73, 0.06 / 1.73,
-                              Status.HORIZON_LIMITED, [{}] * 7)
-    row = res.as_hstop_row(1e4)
-    assert row["method"] == "dynamic" and row["status"] == Status.HORIZON_LIMITED
-    assert (row["bracket_lo"], row["bracket_hi"], row["evaluations"]) == (1.7, 1.76, 7)
+    row = bracket_result(24.0, 1e4, 1.7, 1.76, [1.72], Status.HORIZON_LIMITED, 7, 0)
+    assert row.method == "dynamic" and row.status == Status.HORIZON_LIMITED
+    assert (row.bracket_lo, row.bracket_hi, row.evaluations) == (1.7, 1.76, 7)
     # The estimate covers the midpoint's error relative to every height in the bracket (so
     # to the exact threshold, which the bracket holds), and no more: it is reached at one end.
-    est = row["rel_error_estimate"]
-    worst = max(abs(row["hstop"] / row[end] - 1) for end in ("bracket_lo", "bracket_hi"))
+    est = row.rel_error_estimate
+    worst = max(abs(row.hstop / getattr(row, end) - 1) for end in ("bracket_lo", "bracket_hi"))
     assert worst <= est * (1 + 1e-12) and est <= worst * (1 + 1e-12)
 
 
@@ -362,8 +360,8 @@ def test_dynamic_threshold_band_shrinks_with_the_horizon(theta):
     widths = []
     for t_end in (1e4, 1e5):
         res = dynamic_threshold(theta, P, t_end=t_end)
-        assert res.H_jammed < hs < res.H_flowing
-        widths.append(res.resolution)
+        assert res.bracket_lo < hs < res.bracket_hi
+        widths.append((res.bracket_hi - res.bracket_lo) / res.hstop)
     assert widths[1] < widths[0] / 3
 
 

@@ -103,9 +103,7 @@ def test_nonlinear_meets_the_default_rtol_at_its_default_mesh():
 def test_dynamic_bracket_coarser_than_rtol_is_tolerance_not_met(monkeypatch):
     # No undecided height, bisected to DYNAMIC_MIN_RTOL: half the relative width 4e-4.
     def found(theta_deg, params, **_kw):
-        est = 1.0004
-        return thresholds.DynamicThreshold(theta_deg, 1.0, 1.0008, [], est, 0.0008 / est,
-                                        Status.CONVERGED, [{}] * 9, 3)
+        return thresholds.bracket_result(theta_deg, 1e4, 1.0, 1.0008, [], Status.CONVERGED, 9, 3)
 
     monkeypatch.setattr(thresholds, "dynamic_threshold", found)
     tight = thresholds.dynamic_hstop(24.0, PAPER, rtol=1e-8, N=64, start=1.0, t_end=None)
@@ -159,8 +157,8 @@ def test_closed_form_rounding_above_rtol_is_tolerance_not_met():
 
 def test_dynamic_band_narrower_than_rtol_is_converged(monkeypatch):
     def found(theta_deg, params, **_kw):
-        return thresholds.DynamicThreshold(theta_deg, 1.0, 1.02, [1.01], 1.01, 0.02 / 1.01,
-                                           Status.HORIZON_LIMITED, [{}] * 9, 3)
+        return thresholds.bracket_result(theta_deg, 1e4, 1.0, 1.02, [1.01],
+                                         Status.HORIZON_LIMITED, 9, 3)
 
     monkeypatch.setattr(thresholds, "dynamic_threshold", found)
     wide = thresholds.dynamic_hstop(24.0, PAPER, rtol=1e-3, N=64, start=1.0, t_end=None)
@@ -173,8 +171,8 @@ def test_a_wide_undecided_band_is_an_estimate_above_1_and_never_ok(monkeypatch):
     # γ = 50, μ = 0.2, ℓ = 0.1 at Φ + 0.1° (measured): 22 undecided heights over three decades.
     def found(theta_deg, params, **_kw):
         band = [1.0, 30.0, 900.0]
-        return thresholds.DynamicThreshold(theta_deg, 0.8566, 2645.8, band, 1323.3,
-                                           2645.0 / 1323.3, Status.HORIZON_LIMITED, [{}] * 9, 3)
+        return thresholds.bracket_result(theta_deg, 1e4, 0.8566, 2645.8, band,
+                                         Status.HORIZON_LIMITED, 9, 3)
 
     monkeypatch.setattr(thresholds, "dynamic_threshold", found)
     res = thresholds.dynamic_hstop(17.76, PAPER, rtol=1e-3, N=64, start=1.0, t_end=None)
