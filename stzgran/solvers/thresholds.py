@@ -24,9 +24,6 @@ EPS = float(np.finfo(float).eps)
 LINEAR_N = method("linear").defaults["N"]
 DEFAULT_T_END = method("dynamic").defaults["t_end"]
 PREDICATE_N = method("dynamic").defaults["N"]
-#: Statuses whose H_stop is written: the ok ones and the two marked ones.
-USABLE_STATUSES = frozenset({Status.CLOSED_FORM, Status.CONVERGED, Status.JAMS_AT_ANY_HEIGHT,
-                             Status.TOLERANCE_NOT_MET, Status.HORIZON_LIMITED})
 RICHARDSON_PART = "discretisation (Richardson table)"
 ROOT_SHARE = 0.01    #: the root finder's share of rtol
 ROOT_FLOOR = 1e-13    #: but no less than what doubles resolve on log H
@@ -47,8 +44,7 @@ MAX_EXPANSIONS = 120    #: bracket steps of the root finder
 
 @dataclass(frozen=True)
 class HstopResult(Outcome):
-    """H_stop at one angle, a row of ``hstop.csv`` (its columns in ``docs/hstop.md``); the
-    ``message`` says what can meet a missed rtol."""
+    """H_stop at one angle, a row of ``hstop.csv`` (its columns in ``docs/hstop.md``)."""
 
     theta_deg: float
     hstop: float
@@ -258,9 +254,8 @@ def discrete_nu(H: float, ell: float, N: int) -> float:
 
 
 def richardson_table(value: Callable[[int], float], N: int) -> tuple[float, float]:
-    """(bound, R(N, 2N)) of ``value(n)`` on n intervals with O(h²) removed: the bound on
-    |R(N, 2N) − limit| is |R(N/2, N) − R(N, 2N)|/(r² − 1) (r = N/(N/2)), true when what the
-    extrapolation leaves falls at least as h² (measured: h³ nonlinear, h⁴ linear)."""
+    """(bound, R(N, 2N)) of ``value(n)`` on n intervals with O(h²) removed: |R(N/2, N) −
+    R(N, 2N)|/(r² − 1), r = N/(N/2), bounds R(N, 2N)'s error if what is left falls as h²."""
     coarse = max(MIN_INTERVALS, N // 2)
     r2 = (N / coarse) ** 2
     v_c, v_n, v_2n = (value(n) for n in (coarse, N, 2 * N))
@@ -270,8 +265,7 @@ def richardson_table(value: Callable[[int], float], N: int) -> tuple[float, floa
 
 def refined(solve: Callable, N: int, rtol: float, refine: bool = True) -> HstopResult:
     """``solve(n, guess, factor)`` → (HstopResult, its parts) at n = N, 2N, … ≤ MAX_REFINE N
-    (the cost cap; N alone unless ``refine``) while the estimate exceeds rtol by less than
-    its parts that fall with n."""
+    (N alone unless ``refine``) while the parts that fall with n exceed the estimate's excess."""
     res, parts = solve(N, None, None)
     cap = min(MAX_REFINE * N, MAX_INTERVALS // 2) if refine else N
     first, evaluations = N, res.evaluations
@@ -367,7 +361,7 @@ def nonlinear_hstop(theta: float, params: STZParameters, *, excess: float, rtol:
     """The ``nonlinear`` method: the root of b(H), from the linear threshold in steps of 1 %."""
     seed = linear_hstop(theta, params, excess=excess, rtol=max(rtol, 1e-6), N=LINEAR_N,
                         start=start)
-    if seed.status not in USABLE_STATUSES:
+    if not (seed.ok or seed.status == Status.TOLERANCE_NOT_MET):
         return replace(seed, method="nonlinear", message=f"linear start failed: {seed.message}")
     predicate = NonlinearPredicate(theta, params, N)
 

@@ -27,8 +27,7 @@ MARKED = (Status.TOLERANCE_NOT_MET, Status.HORIZON_LIMITED, Status.TIME_BUDGET)
 
 @dataclass(frozen=True)
 class HstopStudy(Outcome):
-    """Everything ``stzgran hstop`` reports: an HstopResult per angle in increasing θ and the
-    reference ``table`` overlaid (or None)."""
+    """What ``stzgran hstop`` reports: an HstopResult per angle (increasing θ) and ``table``."""
 
     method: str
     params: STZParameters
@@ -101,8 +100,7 @@ def run_hstop(params: STZParameters, *, theta_range=None, thetas=(),
               method: str = DEFAULT_METHOD, rtol: float = DEFAULT_RTOL, N: int | None = None,
               t_end: float | None = None, data_file=None, no_data: bool = False,
               progress) -> HstopStudy:
-    """Sweep H_stop(θ) (the options of ``stzgran hstop``); ``progress(n)`` → a context manager
-    giving a bar with ``update(k)``."""
+    """Sweep H_stop(θ) (``stzgran hstop``'s options); ``progress(n)``: a bar's context manager."""
     from stzgran.budget import Timer
     from stzgran.io.tables import load_hstop_table
     from stzgran.model import check_angle, coulomb_angle
@@ -132,9 +130,9 @@ def run_hstop(params: STZParameters, *, theta_range=None, thetas=(),
                               status=r.status, iterations=r.evaluations)
     marked = [r.status for r in results if r.status in MARKED]
     status = max(marked, key=MARKED.index, default=Status.OK)
-    settings = method_settings(method, rtol=rtol, N=N, t_end=t_end, refine=given is None)
-    settings.update(reference_table=None if table is None else table.source,
-                    reference_table_bundled=None if table is None else table.bundled)
+    settings = dict(method_settings(method, rtol=rtol, N=N, t_end=t_end, refine=given is None),
+                    reference_table=getattr(table, "source", None),
+                    reference_table_bundled=getattr(table, "bundled", None))
     message = (f"{len(results)} angle(s) by the {method} method"
                + (f", {len(marked)} marked {status}" if marked else ""))
     return HstopStudy(method, params, coulomb_angle(params), results, table, rtol, settings,

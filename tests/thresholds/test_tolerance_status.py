@@ -14,9 +14,10 @@ from stzgran.model import coulomb_angle, hstop_exact
 from stzgran.parameters import STZParameters
 from stzgran.solvers import thresholds
 from stzgran.solvers.thresholds import (
-    USABLE_STATUSES, ErrorPart, RootResult, from_root, hstop_at, hstop_sweep, tolerance_message,
+    ErrorPart, RootResult, from_root, hstop_at, hstop_sweep, tolerance_message,
 )
 from stzgran.status import Status
+from stzgran.studies.bench import USABLE_STATUSES
 
 PAPER = STZParameters()
 
