@@ -9,22 +9,18 @@ from types import MappingProxyType
 DEFAULT_RTOL = 1e-8     #: far above rounding, below any measurement's error
 MAX_ANGLES = 100_000    #: largest sweep accepted (its results are kept in memory)
 
-#: One H_stop method: ``name``, ``description``, if ``--method`` offers it (``cli``), its
-#: ``defaults`` (``N`` intervals, ``t_end`` model time); a meshed one gives a one-height verdict.
-Method = namedtuple("Method", ["name", "description", "cli", "defaults"],
-                    defaults=[True, MappingProxyType({})])
+#: One H_stop method (docs/hstop.md says what each does): ``name``, if ``--method`` offers it
+#: (``cli``), its ``defaults`` (``N`` intervals, ``t_end`` model time); a meshed one gives a
+#: one-height verdict.
+Method = namedtuple("Method", ["name", "cli", "defaults"], defaults=[True, MappingProxyType({})])
 
 #: Every method, in the order bench reports them.
 METHODS = (
-    Method("exact", "closed form H_stop = (2 ell/q) arctan(1/q), rounding-accurate"),
-    Method("exact-bisection", "the root finder on the exact predicate A kappa1(H) - 1 "
-           "(a check of the root finder)", cli=False),
-    Method("linear", "principal eigenvalue of the discretised kernel against 1, "
-           "Richardson-extrapolated, root-found on H", defaults=MappingProxyType({"N": 200})),
-    Method("nonlinear", "sign of the amplitude b of the steady nonlinear problem, "
-           "root-found on H from the linear threshold", defaults=MappingProxyType({"N": 500})),
-    Method("dynamic", "bisection on the flow/jam verdict of the time integration to a "
-           "horizon", defaults=MappingProxyType({"N": 64, "t_end": 1e4})),
+    Method("exact"),
+    Method("exact-bisection", cli=False),   # the root finder on the exact predicate: its check
+    Method("linear", defaults=MappingProxyType({"N": 200})),
+    Method("nonlinear", defaults=MappingProxyType({"N": 500})),
+    Method("dynamic", defaults=MappingProxyType({"N": 64, "t_end": 1e4})),
 )
 
 METHOD_NAMES = tuple(m.name for m in METHODS)

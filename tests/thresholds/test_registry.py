@@ -40,8 +40,6 @@ def test_the_registry_is_the_one_list():
     from stzgran.studies.hstop import CLI_METHOD_NAMES
 
     assert CLI_METHOD_NAMES == registry.CLI_METHOD_NAMES
-    for entry in registry.METHODS:
-        assert entry.description and "\n" not in entry.description
 
 
 @pytest.mark.parametrize("method", ["exact", "exact-bisection", "linear"])
