@@ -66,8 +66,7 @@ def hstop_figure_text(study) -> FigureText:
 
 
 def plot_hstop(study, text: FigureText):
-    """H_stop against θ on a log H axis, with Φ, error bars, the angles that missed rtol
-    crossed and the table (inf not drawn)."""
+    """H_stop against θ (log H; Φ, error bars, the angles that missed rtol crossed, the table)."""
     plt = agg_pyplot()
     thetas, hstops, err = _columns(study)
     phi, p, table = study.coulomb_angle_deg, study.params, study.table

@@ -1,5 +1,4 @@
-"""The H_stop methods and their defaults, numpy-free for ``--help``; the computation is
-:mod:`stzgran.solvers.thresholds`."""
+"""The H_stop methods and their defaults, numpy-free for ``--help`` (computed in ``thresholds``)."""
 
 from __future__ import annotations
 

@@ -111,8 +111,7 @@ class RootResult(Outcome):
 def find_threshold(f: Callable[[float], float], guess: float, rtol: float = 1e-8,
                    method: str = "brentq", factor: float = 2.0) -> RootResult:
     """The root of a monotone f(H) (< 0 or False: jams) to ``rtol``, bracketed from ``guess``
-    (> 0, unit of ℓ) by ``factor`` a step (≤ MAX_EXPANSIONS), then scipy's ``method``
-    (``"brentq"`` or ``"bisect"``) on log H."""
+    (> 0, unit of ℓ) by ``factor`` a step, then scipy's ``"brentq"`` or ``"bisect"`` on log H."""
     import scipy.optimize
 
     values, calls, lo, hi = {}, 0, math.nan, math.nan
@@ -340,9 +339,7 @@ class NonlinearPredicate:
 
     def __call__(self, H: float) -> float:
         b_n = self.b(H, self.N)
-        if math.isnan(b_n):
-            return b_n
-        return (4.0 * self.b(H, 2 * self.N) - b_n) / 3.0
+        return b_n if math.isnan(b_n) else (4.0 * self.b(H, 2 * self.N) - b_n) / 3.0
 
     def probe(self, H: float) -> tuple[float, float]:
         """(slope d b_R/dH, noise as a relative error in H) of a line fitted to b_R near H."""
@@ -407,10 +404,9 @@ def dynamic_verdict(theta_deg, H, params: STZParameters, t_end=DEFAULT_T_END, N=
 
 def bracket_result(theta_deg: float, t_end: float, H_jammed: float, H_flowing: float,
                    undecided: list, status: Status, runs: int, bracketing: int) -> HstopResult:
-    """The dynamic HstopResult of a bracket [``H_jammed`` (0 if none), ``H_flowing`` (inf if
-    none)] from ``runs`` integrations (the first ``bracketing`` bracketing): its midpoint, whose
-    estimate (H_flowing/H_jammed − 1)/2 bounds its error relative to any threshold in the
-    bracket (can exceed 1)."""
+    """The dynamic HstopResult of a bracket [``H_jammed`` (or 0), ``H_flowing`` (or inf)] from
+    ``runs`` integrations (``bracketing`` to find it): its midpoint, whose estimate
+    (H_flowing/H_jammed − 1)/2 bounds its error wherever the threshold lies in it (can be > 1)."""
     band = (f" (an undecided band from H = {undecided[0]:.6g} to {undecided[-1]:.6g})"
             if undecided else "")
     bound = 0.5 * (H_flowing / H_jammed - 1.0) if H_jammed else math.inf
@@ -423,9 +419,8 @@ def bracket_result(theta_deg: float, t_end: float, H_jammed: float, H_flowing: f
 
 def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=PREDICATE_N,
                       H_guess=None, rel_tol=2e-3, max_seconds=None) -> HstopResult:
-    """Bracket H_stop at θ > Φ by bisecting both edges of the undecided band from ``H_guess``
-    (default 2ℓ) to ``rel_tol`` in ≤ DYNAMIC_MAX_RUNS runs and ``max_seconds`` of wall time
-    (else status time-budget)."""
+    """Bracket H_stop at θ > Φ: both edges of the undecided band bisected from ``H_guess`` (2ℓ)
+    to ``rel_tol`` in ≤ DYNAMIC_MAX_RUNS runs and ``max_seconds`` (else status time-budget)."""
     from stzgran.budget import OverBudget, time_budget
 
     theta_deg = float(check_angle(theta_deg))
@@ -572,8 +567,8 @@ def hstop_sweep(thetas, params: STZParameters, method: str = DEFAULT_METHOD,
                 rtol: float = DEFAULT_RTOL, N: int | None = None,
                 callback: Callable[[HstopResult], None] | None = None,
                 t_end: float | None = None) -> list[HstopResult]:
-    """:func:`hstop_at` at each angle of ``thetas`` (degrees, shape (n,)), in order, each
-    bracket search from the last finite H_stop; ``callback(result)`` after each."""
+    """:func:`hstop_at` at each angle of ``thetas`` (degrees, shape (n,)), each search from the
+    last finite H_stop; ``callback(result)`` after each."""
     thetas = np.atleast_1d(np.asarray(thetas, dtype=float)).ravel()
     if thetas.size > MAX_ANGLES:
         raise InputError(f"{thetas.size} angles is more than the limit of {MAX_ANGLES}")
