@@ -186,9 +186,9 @@ def accuracy():
         line = []
         for N in (25, 50, 100, 200, 400):
             raw = find_threshold(lambda H: excess - discrete_nu(H, PAPER.ell, N), PAPER.ell,
-                                 1e-13).root
+                                 1e-13).hstop
             rich = find_threshold(LinearPredicate(excess, PAPER.ell, N), PAPER.ell,
-                                  1e-13).root
+                                  1e-13).hstop
             line.append((N, abs(raw / exact - 1), abs(rich / exact - 1)))
         print(f"    θ = {theta:.4f}°:  N: raw error / Richardson (N, 2N) error")
         for N, e_raw, e_rich in line:

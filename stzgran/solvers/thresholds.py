@@ -80,38 +80,25 @@ def tolerance_message(estimate: float, rtol: float, bracket: float, parts) -> st
     return f"{head}: loosen rtol"
 
 
-def from_root(theta: float, method: str, root: RootResult, *, rtol: float, parts=()) -> HstopResult:
-    """The HstopResult of ``root`` at ``theta`` (degrees), bound and bracket widened by parts."""
+def from_root(theta: float, method: str, root: HstopResult, *, rtol: float,
+              parts=()) -> HstopResult:
+    """The result of a root search at ``theta`` (degrees), bound and bracket widened by parts."""
     extra = float(sum(p.value for p in parts)) if root.ok else 0.0
-    lo, hi = root.lo * (1.0 - extra), root.hi * (1.0 + extra)
-    estimate = root.relative_error_bound + extra    # nan, as the root, unless ok
-    status, message = root.status, root.message
-    if estimate > rtol:
-        status = Status.TOLERANCE_NOT_MET
-        message = (f"{tolerance_message(estimate, rtol, root.relative_error_bound, parts)}; "
-                   f"{root.message}")
-    return HstopResult(theta, root.root, status, method, lo, hi, estimate, root.evaluations,
-                       root.iterations, message)
-
-
-@dataclass(frozen=True)
-class RootResult(Outcome):
-    """A root search in H: ``root`` (nan unless ok) in [``lo``, ``hi``], its bound and counts."""
-
-    root: float
-    lo: float
-    hi: float
-    relative_error_bound: float
-    evaluations: int
-    iterations: int
-    status: Status
-    message: str
+    estimate = root.rel_error_estimate + extra    # nan, as the root, unless ok
+    res = replace(root, theta_deg=theta, method=method, rel_error_estimate=estimate,
+                  bracket_lo=root.bracket_lo * (1.0 - extra),
+                  bracket_hi=root.bracket_hi * (1.0 + extra))
+    if not estimate > rtol:     # met, or nan: failed
+        return res
+    advice = tolerance_message(estimate, rtol, root.rel_error_estimate, parts)
+    return replace(res, status=Status.TOLERANCE_NOT_MET, message=f"{advice}; {root.message}")
 
 
 def find_threshold(f: Callable[[float], float], guess: float, rtol: float = 1e-8,
-                   method: str = "brentq", factor: float = 2.0) -> RootResult:
+                   method: str = "brentq", factor: float = 2.0) -> HstopResult:
     """The root of a monotone f(H) (< 0 or False: jams) to ``rtol``, bracketed from ``guess``
-    (> 0, unit of ℓ) by ``factor`` a step, then scipy's ``"brentq"`` or ``"bisect"`` on log H."""
+    (> 0, unit of ℓ) by ``factor`` a step, then scipy's ``"brentq"`` or ``"bisect"`` on log H:
+    an HstopResult of no angle (``theta_deg`` nan, ``method`` the root finder's)."""
     import scipy.optimize
 
     values, calls, lo, hi = {}, 0, math.nan, math.nan
@@ -128,7 +115,8 @@ def find_threshold(f: Callable[[float], float], guess: float, rtol: float = 1e-8
         return values[x]
 
     def result(root, status, message, bound=math.nan, iterations=0):
-        return RootResult(root, lo, hi, bound, calls, iterations, status, message)
+        return HstopResult(math.nan, root, status, method, lo, hi, bound, calls, iterations,
+                           message)
 
     try:
         a = b = math.log(guess)
@@ -298,7 +286,7 @@ def linear_hstop(theta: float, params: STZParameters, *, excess: float, rtol: fl
                               max(ROOT_SHARE * rtol, ROOT_FLOOR), factor=factor or 2.0)
         parts = ()
         if root.ok:
-            table, nu = richardson_table(lambda m: discrete_nu(root.root, params.ell, m), n)
+            table, nu = richardson_table(lambda m: discrete_nu(root.hstop, params.ell, m), n)
             parts = (ErrorPart(RICHARDSON_PART, table / abs(nu), falls_with_N=True),
                      rounding_part(theta, params))
         return from_root(theta, "linear", root, rtol=rtol, parts=parts), parts
@@ -367,15 +355,15 @@ def nonlinear_hstop(theta: float, params: STZParameters, *, excess: float, rtol:
         root = find_threshold(predicate, guess or seed.hstop, max(ROOT_SHARE * rtol, ROOT_FLOOR),
                               factor=factor or NONLINEAR_BRACKET_FACTOR)
         if root.ok:
-            slope, noise = predicate.probe(root.root)
-            table, _ = richardson_table(lambda m: predicate.b(root.root, m), n)
-            parts = (ErrorPart(RICHARDSON_PART, table / (abs(slope) * root.root), True),
+            slope, noise = predicate.probe(root.hstop)
+            table, _ = richardson_table(lambda m: predicate.b(root.hstop, m), n)
+            parts = (ErrorPart(RICHARDSON_PART, table / (abs(slope) * root.hstop), True),
                      ErrorPart(f"rounding noise of b ({NOISE_SIGMAS:g} sigma)",
                                NOISE_SIGMAS * noise), rounding_part(theta, params))
             if all(math.isfinite(p.value) for p in parts):
                 res = from_root(theta, "nonlinear", root, rtol=rtol, parts=parts)
                 return replace(res, evaluations=res.evaluations + PROBE_POINTS + 1), parts
-            root = replace(root, root=math.nan, relative_error_bound=math.nan,
+            root = replace(root, hstop=math.nan, rel_error_estimate=math.nan,
                            status=Status.PREDICATE_FAILED, message="error estimate failed")
         res = from_root(theta, "nonlinear", root, rtol=rtol)
         return replace(res, message="; ".join(filter(None, (res.message,

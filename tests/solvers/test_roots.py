@@ -26,8 +26,9 @@ PREDICATES = {
 def test_root_is_bracketed_to_rtol(name, method, guess, rtol):
     res = find_threshold(PREDICATES[name], guess, rtol, method=method)
     assert res.ok
-    assert res.lo <= ROOT <= res.hi and res.lo <= res.root <= res.hi
-    assert abs(res.root / ROOT - 1) <= res.relative_error_bound <= rtol
+    assert res.bracket_lo <= ROOT <= res.bracket_hi
+    assert res.bracket_lo <= res.hstop <= res.bracket_hi
+    assert abs(res.hstop / ROOT - 1) <= res.rel_error_estimate <= rtol
 
 
 def test_brent_is_superlinear_on_smooth_predicates():
@@ -42,12 +43,12 @@ def test_brent_is_superlinear_on_smooth_predicates():
 @pytest.mark.parametrize("guess", [4.0, 1.0])     # on the root, or an expansion lands there
 def test_exact_hit_of_the_root(guess):
     res = find_threshold(lambda H: H - 4.0, guess, 1e-8)
-    assert res.ok and res.lo <= 4.0 <= res.hi and abs(res.root / 4.0 - 1) <= 4e-16
+    assert res.ok and res.bracket_lo <= 4.0 <= res.bracket_hi and abs(res.hstop / 4.0 - 1) <= 4e-16
 
 
 def test_no_sign_change_is_a_failure_with_nan():
     res = find_threshold(lambda H: -1.0, 1.0, 1e-8)
-    assert res.status == Status.NO_BRACKET and not res.ok and math.isnan(res.root)
+    assert res.status == Status.NO_BRACKET and not res.ok and math.isnan(res.hstop)
     assert "jams at every H" in res.message
     res = find_threshold(lambda H: 1.0, 1.0, 1e-8)
     assert res.status == Status.NO_BRACKET and "flows at every H" in res.message
@@ -58,10 +59,10 @@ def test_nan_predicate_is_a_failure_with_nan():
     for f in (lambda H: math.nan if H > 3 else -1.0,
               lambda H: math.nan if 3.5 < H < 3.9 else H - ROOT):
         res = find_threshold(f, 1.0, 1e-8)
-        assert res.status == Status.PREDICATE_FAILED and math.isnan(res.root)
+        assert res.status == Status.PREDICATE_FAILED and math.isnan(res.hstop)
 
 
 def test_tolerance_below_double_resolution_is_reported():
     res = find_threshold(PREDICATES["log"], 1.0, 2.3e-16)
-    assert res.status == Status.ROUNDING_LIMIT and math.isnan(res.root)
+    assert res.status == Status.ROUNDING_LIMIT and math.isnan(res.hstop)
     assert "resolution of double precision" in res.message

@@ -134,7 +134,7 @@ def test_linear_meets_its_tolerance_with_a_fine_mesh():
     # N = 20), and the root is the discrete threshold: the same P1 pencil assembled here
     # and solved by a dense generalised eigen-solver agrees with it.
     excess = gain_minus_one_mp(20.0, PAPER)
-    raw = find_threshold(lambda H: excess - discrete_nu(H, PAPER.ell, 20), 1.0, 1e-12).root
+    raw = find_threshold(lambda H: excess - discrete_nu(H, PAPER.ell, 20), 1.0, 1e-12).hstop
     dense = brentq(lambda H: excess - dense_p1_nu(H, PAPER.ell, 20), 1.0, 20.0,
                    xtol=1e-14, rtol=1e-15)
     assert raw == pytest.approx(dense, rel=1e-11)

@@ -45,7 +45,7 @@ def test_discrete_threshold_converges_at_second_order():
     for N in (125, 250, 500):
         pred = nt.NonlinearPredicate(theta, PAPER, N)
         root = nt.find_threshold(lambda H: pred.b(H, N), exact, 1e-12, factor=1.01)
-        errors.append(root.root / exact - 1)
+        errors.append(root.hstop / exact - 1)
     errors = np.array(errors)
     assert np.all(errors > 0)
     np.testing.assert_allclose(np.log2(errors[:-1] / errors[1:]), 2.0, atol=0.02)

@@ -92,6 +92,6 @@ def test_root_result_is_a_frozen_outcome():
     res = find_threshold(lambda H: H - 3.0, 1.0, 1e-10)
     assert res.ok and res.status is Status.CONVERGED and isinstance(res, Outcome)
     with pytest.raises(dataclasses.FrozenInstanceError):
-        res.root = 0.0
+        res.hstop = 0.0
     failed = find_threshold(lambda H: 1.0, 1.0, 1e-10)
     assert not failed.ok and failed.status is Status.NO_BRACKET

@@ -14,7 +14,7 @@ from stzgran.model import coulomb_angle, hstop_exact
 from stzgran.parameters import STZParameters
 from stzgran.solvers import thresholds
 from stzgran.solvers.thresholds import (
-    ErrorPart, RootResult, from_root, hstop_at, hstop_sweep, tolerance_message,
+    ErrorPart, HstopResult, from_root, hstop_at, hstop_sweep, tolerance_message,
 )
 from stzgran.status import Status
 from stzgran.studies.bench import USABLE_STATUSES
@@ -25,7 +25,8 @@ PAPER = STZParameters()
 def _root(lo, hi):
     """A converged root finder's outcome on [lo, hi] (its root the midpoint)."""
     mid = 0.5 * (lo + hi)
-    return RootResult(mid, lo, hi, hi / mid - 1, 10, 8, Status.CONVERGED, "bracket met rtol")
+    return HstopResult(math.nan, mid, Status.CONVERGED, "brentq", lo, hi, hi / mid - 1, 10, 8,
+                       "bracket met rtol")
 
 
 # ------------------------------------------------------------------ from_root's rule
