@@ -1,6 +1,5 @@
-"""H_stop(θ), the thinnest layer that flows at θ, by each method of
-:mod:`stzgran.solvers.threshold_methods`, behind :func:`hstop_sweep` (``docs/hstop.md``).
-scipy and the solvers are imported on use, so the closed form loads neither."""
+"""H_stop(θ) by each method of :mod:`stzgran.solvers.threshold_methods`: :func:`hstop_sweep`
+(``docs/hstop.md``). scipy and the solvers load on use: the closed form needs neither."""
 
 from __future__ import annotations
 
@@ -25,9 +24,6 @@ EPS = float(np.finfo(float).eps)
 LINEAR_N = method("linear").defaults["N"]
 DEFAULT_T_END = method("dynamic").defaults["t_end"]
 PREDICATE_N = method("dynamic").defaults["N"]
-#: Statuses whose H_stop is written: the ok ones and the two marked ones.
-USABLE_STATUSES = frozenset({Status.CLOSED_FORM, Status.CONVERGED, Status.JAMS_AT_ANY_HEIGHT,
-                             Status.TOLERANCE_NOT_MET, Status.HORIZON_LIMITED})
 RICHARDSON_PART = "discretisation (Richardson table)"
 ROOT_SHARE = 0.01    #: the root finder's share of rtol
 ROOT_FLOOR = 1e-13    #: but no less than what doubles resolve on log H
@@ -41,13 +37,14 @@ NEWTON_TOL_TIGHT = 1e-12    #: asked first (keeps b smooth near its root), then 
 NONLINEAR_BRACKET_FACTOR = 1.01     #: 1 % steps stay where the b < 0 continuation is valid
 DYNAMIC_MIN_RTOL = 1e-3     #: smallest gap bisected beside the band (the horizon sets it)
 DYNAMIC_SECONDS = 60.0      #: wall-time budget of one angle's dynamic bisection (s)
+DYNAMIC_MAX_RUNS = 40       #: and its cap on time integrations
 MAX_REFINE = 8      #: the cost cap: N is doubled up to 8 × its start while rtol is missed
+MAX_EXPANSIONS = 120    #: bracket steps of the root finder
 
 
 @dataclass(frozen=True)
 class HstopResult(Outcome):
-    """H_stop at one angle, a row of ``hstop.csv`` (its columns in ``docs/hstop.md``); the
-    ``message`` says what can meet a missed rtol."""
+    """H_stop at one angle, a row of ``hstop.csv`` (its columns in ``docs/hstop.md``)."""
 
     theta_deg: float
     hstop: float
@@ -83,47 +80,27 @@ def tolerance_message(estimate: float, rtol: float, bracket: float, parts) -> st
     return f"{head}: loosen rtol"
 
 
-def from_root(theta: float, method: str, root: RootResult, *, rtol: float, parts=()) -> HstopResult:
-    """The HstopResult of ``root`` at ``theta`` (degrees), bound and bracket widened by parts."""
+def from_root(theta: float, method: str, root: HstopResult, *, rtol: float,
+              parts=()) -> HstopResult:
+    """The result of a root search at ``theta`` (degrees), bound and bracket widened by parts."""
     extra = float(sum(p.value for p in parts)) if root.ok else 0.0
-    lo, hi = root.lo * (1.0 - extra), root.hi * (1.0 + extra)
-    estimate = root.relative_error_bound + extra    # nan, as the root, unless ok
-    status, message = root.status, root.message
-    if estimate > rtol:
-        status = Status.TOLERANCE_NOT_MET
-        message = (f"{tolerance_message(estimate, rtol, root.relative_error_bound, parts)}; "
-                   f"{root.message}")
-    return HstopResult(theta, root.root, status, method, lo, hi, estimate, root.evaluations,
-                       root.iterations, message)
-
-
-@dataclass(frozen=True)
-class RootResult(Outcome):
-    """A root search in H: ``root`` (nan unless ok) in [``lo``, ``hi``], its bound and counts."""
-
-    root: float
-    lo: float
-    hi: float
-    relative_error_bound: float
-    evaluations: int
-    iterations: int
-    status: Status
-    message: str
+    estimate = root.rel_error_estimate + extra    # nan, as the root, unless ok
+    res = replace(root, theta_deg=theta, method=method, rel_error_estimate=estimate,
+                  bracket_lo=root.bracket_lo * (1.0 - extra),
+                  bracket_hi=root.bracket_hi * (1.0 + extra))
+    if not estimate > rtol:     # met, or nan: failed
+        return res
+    advice = tolerance_message(estimate, rtol, root.rel_error_estimate, parts)
+    return replace(res, status=Status.TOLERANCE_NOT_MET, message=f"{advice}; {root.message}")
 
 
 def find_threshold(f: Callable[[float], float], guess: float, rtol: float = 1e-8,
-                   method: str = "brentq", factor: float = 2.0,
-                   max_expansions: int = 120) -> RootResult:
+                   method: str = "brentq", factor: float = 2.0) -> HstopResult:
     """The root of a monotone f(H) (< 0 or False: jams) to ``rtol``, bracketed from ``guess``
-    (unit of ℓ) by ``factor`` a step (≤ ``max_expansions``), then ``method`` on log H."""
+    (> 0, unit of ℓ) by ``factor`` a step, then scipy's ``"brentq"`` or ``"bisect"`` on log H:
+    an HstopResult of no angle (``theta_deg`` nan, ``method`` the root finder's)."""
     import scipy.optimize
 
-    rtol = check_rtol(rtol, "root-finder rtol", minimum=EPS, maximum=0.5)
-    if method not in ("brentq", "bisect"):
-        raise InputError(f"unknown root-finding method {method!r}; use brentq or bisect")
-    if not (math.isfinite(guess) and guess > 0 and math.isfinite(factor) and factor > 1):
-        raise InputError(f"bracket guess must be finite and positive and the factor > 1, "
-                         f"got guess {guess!r}, factor {factor!r}")
     values, calls, lo, hi = {}, 0, math.nan, math.nan
 
     def g(x):
@@ -138,15 +115,13 @@ def find_threshold(f: Callable[[float], float], guess: float, rtol: float = 1e-8
         return values[x]
 
     def result(root, status, message, bound=math.nan, iterations=0):
-        return RootResult(root, lo, hi, bound, calls, iterations, status, message)
+        return HstopResult(math.nan, root, status, method, lo, hi, bound, calls, iterations,
+                           message)
 
     try:
         a = b = math.log(guess)
         step = math.log(factor) * (-1.0 if g(a) > 0 else 1.0)
-        for _ in range(max_expansions + 1):     # the guess, then each expansion
-            if g(b) == 0.0:     # brentq would return at once, with no iteration count
-                lo = hi = math.exp(b)
-                return result(lo, Status.CONVERGED, "predicate is zero", EPS)
+        for _ in range(MAX_EXPANSIONS + 1):     # the guess, then each expansion
             if (g(b) > 0) != (g(a) > 0):
                 break
             a, b = b, b + step
@@ -154,7 +129,7 @@ def find_threshold(f: Callable[[float], float], guess: float, rtol: float = 1e-8
             return result(math.nan, Status.NO_BRACKET,
                           f"no sign change: the layer {'jams' if step > 0 else 'flows'} at "
                           f"every H from {guess:.6g} to {math.exp(a):.6g} "
-                          f"({max_expansions} expansions)")
+                          f"({MAX_EXPANSIONS} expansions)")
         a, b = min(a, b), max(a, b)
         lo, hi = math.exp(a), math.exp(b)
         xtol = math.log1p(rtol) - X_RTOL * max(abs(a), abs(b)) - 2 * EPS
@@ -200,11 +175,11 @@ def closed_form_hstop(theta: float, params: STZParameters, *, rtol: float,
 
 
 def bisection_hstop(theta: float, params: STZParameters, *, excess: float, rtol: float,
-                    start: float, root_method: str, **_settings) -> HstopResult:
+                    start: float, **_settings) -> HstopResult:
     """The ``exact-bisection`` method: the root of A κ1(H) − 1 with the exact κ1."""
     gain = excess + 1.0
     root = find_threshold(lambda H: gain * kernel_principal_eigenvalue(H, params.ell) - 1.0,
-                          start, max(ROOT_SHARE * rtol, ROOT_FLOOR), method=root_method)
+                          start, max(ROOT_SHARE * rtol, ROOT_FLOOR))
     return from_root(theta, "exact-bisection", root, rtol=rtol,
                      parts=(rounding_part(theta, params),))
 
@@ -266,9 +241,8 @@ def discrete_nu(H: float, ell: float, N: int) -> float:
 
 
 def richardson_table(value: Callable[[int], float], N: int) -> tuple[float, float]:
-    """(bound, R(N, 2N)) of ``value(n)`` on n intervals with O(h²) removed: the bound on
-    |R(N, 2N) − limit| is |R(N/2, N) − R(N, 2N)|/(r² − 1) (r = N/(N/2)), true when what the
-    extrapolation leaves falls at least as h² (measured: h³ nonlinear, h⁴ linear)."""
+    """(bound, R(N, 2N)) of ``value(n)`` on n intervals with O(h²) removed: |R(N/2, N) −
+    R(N, 2N)|/(r² − 1), r = N/(N/2), bounds R(N, 2N)'s error if what is left falls as h²."""
     coarse = max(MIN_INTERVALS, N // 2)
     r2 = (N / coarse) ** 2
     v_c, v_n, v_2n = (value(n) for n in (coarse, N, 2 * N))
@@ -278,8 +252,7 @@ def richardson_table(value: Callable[[int], float], N: int) -> tuple[float, floa
 
 def refined(solve: Callable, N: int, rtol: float, refine: bool = True) -> HstopResult:
     """``solve(n, guess, factor)`` → (HstopResult, its parts) at n = N, 2N, … ≤ MAX_REFINE N
-    (the cost cap; N alone unless ``refine``) while the estimate exceeds rtol by less than
-    its parts that fall with n."""
+    (N alone unless ``refine``) while the parts that fall with n exceed the estimate's excess."""
     res, parts = solve(N, None, None)
     cap = min(MAX_REFINE * N, MAX_INTERVALS // 2) if refine else N
     first, evaluations = N, res.evaluations
@@ -295,31 +268,25 @@ def refined(solve: Callable, N: int, rtol: float, refine: bool = True) -> HstopR
 
 
 class LinearPredicate:
-    """f(H) = A κ_h(H) − 1 = (A − 1 − ν)/(1 + ν), ν from N and 2N (ν_N if not richardson)."""
+    """f(H) = A κ_h(H) − 1 = (A − 1 − ν)/(1 + ν), ν = (4 ν_2N − ν_N)/3 (O(h²) removed)."""
 
-    def __init__(self, gain_minus_one: float, ell: float, N: int = LINEAR_N,
-                 richardson: bool = True):
+    def __init__(self, gain_minus_one: float, ell: float, N: int = LINEAR_N):
         self.excess, self.ell, self.N = float(gain_minus_one), float(ell), int(N)
-        self.richardson = bool(richardson)
 
     def __call__(self, H: float) -> float:
-        nu = discrete_nu(H, self.ell, self.N)
-        if self.richardson:     # (4 ν_2N − ν_N)/3 removes the O(h²) term of ν_h
-            nu = (4.0 * discrete_nu(H, self.ell, 2 * self.N) - nu) / 3.0
+        nu = (4.0 * discrete_nu(H, self.ell, 2 * self.N) - discrete_nu(H, self.ell, self.N)) / 3
         return (self.excess - nu) / (1.0 + nu)
 
 
 def linear_hstop(theta: float, params: STZParameters, *, excess: float, rtol: float, N: int,
-                 start: float, root_method: str, refine: bool = True,
-                 **_settings) -> HstopResult:
+                 start: float, refine: bool = True, **_settings) -> HstopResult:
     """The ``linear`` method: the root of A κ_h(H) − 1, ν's Richardson table in its estimate."""
     def solve(n, guess, factor):
         root = find_threshold(LinearPredicate(excess, params.ell, n), guess or start,
-                              max(ROOT_SHARE * rtol, ROOT_FLOOR), method=root_method,
-                              factor=factor or 2.0)
+                              max(ROOT_SHARE * rtol, ROOT_FLOOR), factor=factor or 2.0)
         parts = ()
         if root.ok:
-            table, nu = richardson_table(lambda m: discrete_nu(root.root, params.ell, m), n)
+            table, nu = richardson_table(lambda m: discrete_nu(root.hstop, params.ell, m), n)
             parts = (ErrorPart(RICHARDSON_PART, table / abs(nu), falls_with_N=True),
                      rounding_part(theta, params))
         return from_root(theta, "linear", root, rtol=rtol, parts=parts), parts
@@ -327,17 +294,12 @@ def linear_hstop(theta: float, params: STZParameters, *, excess: float, rtol: fl
 
 
 class NonlinearPredicate:
-    """The steady amplitude b(H) at ``theta_deg`` (degrees, above Φ), (4 b_2N − b_N)/3 (b_N if
-    not ``richardson``); NaN if a solve fails, ``last_failure`` (``_status``) saying how."""
+    """The steady amplitude b(H) at ``theta_deg`` (degrees, above Φ), (4 b_2N − b_N)/3; NaN if
+    a solve fails, ``last_failure`` (``_status``) saying how."""
 
     def __init__(self, theta_deg: float, params: STZParameters,
-                 N: int = method("nonlinear").defaults["N"],
-                 richardson: bool = True, max_iter: int | None = None):
-        if float(linear_gain(math.tan(math.radians(float(theta_deg))), params)) <= 1.0:
-            raise InputError(f"θ = {float(theta_deg):g}° ≤ Φ: b(H) is defined above Φ only")
+                 N: int = method("nonlinear").defaults["N"]):
         self.theta, self.params, self.N = float(theta_deg), params, int(N)
-        self.richardson = bool(richardson)
-        self.max_iter = max_iter
         self.last_failure, self.last_failure_status = "", None
         self._previous = {}
         self.newton_iterations = self.solves = self.fallbacks = 0
@@ -346,14 +308,13 @@ class NonlinearPredicate:
         """b at H on N intervals: tight from the last solution on N, then default, then afresh."""
         from stzgran.solvers.steady import MAX_NEWTON_ITER, NEWTON_TOL, steady_amplitude
 
-        max_iter = MAX_NEWTON_ITER if self.max_iter is None else self.max_iter
         self.solves += 1
         previous = self._previous.get(N)
         attempts = [(NEWTON_TOL_TIGHT, previous), (NEWTON_TOL, previous)]
         for tol, initial in attempts + ([(NEWTON_TOL, None)] if previous else []):
             with np.errstate(all="ignore"):     # a failing Newton run may overflow
                 res = steady_amplitude(self.theta, H, self.params, N, initial=initial,
-                                       mesh_kind=NONLINEAR_MESH, tol=tol, max_iter=max_iter)
+                                       mesh_kind=NONLINEAR_MESH, tol=tol, max_iter=MAX_NEWTON_ITER)
             self.newton_iterations += res.iterations
             if res.ok:
                 self.fallbacks += tol != NEWTON_TOL_TIGHT
@@ -366,9 +327,7 @@ class NonlinearPredicate:
 
     def __call__(self, H: float) -> float:
         b_n = self.b(H, self.N)
-        if not self.richardson or math.isnan(b_n):
-            return b_n
-        return (4.0 * self.b(H, 2 * self.N) - b_n) / 3.0
+        return b_n if math.isnan(b_n) else (4.0 * self.b(H, 2 * self.N) - b_n) / 3.0
 
     def probe(self, H: float) -> tuple[float, float]:
         """(slope d b_R/dH, noise as a relative error in H) of a line fitted to b_R near H."""
@@ -383,29 +342,28 @@ class NonlinearPredicate:
 
 
 def nonlinear_hstop(theta: float, params: STZParameters, *, excess: float, rtol: float,
-                    N: int, start: float, root_method: str, refine: bool = True,
-                    **_settings) -> HstopResult:
+                    N: int, start: float, refine: bool = True, **_settings) -> HstopResult:
     """The ``nonlinear`` method: the root of b(H), from the linear threshold in steps of 1 %."""
     seed = linear_hstop(theta, params, excess=excess, rtol=max(rtol, 1e-6), N=LINEAR_N,
-                        start=start, root_method=root_method)
-    if seed.status not in USABLE_STATUSES:
+                        start=start)
+    if not (seed.ok or seed.status == Status.TOLERANCE_NOT_MET):
         return replace(seed, method="nonlinear", message=f"linear start failed: {seed.message}")
     predicate = NonlinearPredicate(theta, params, N)
 
     def solve(n, guess, factor):
         predicate.N = n     # one predicate: each mesh's Newton runs start from its last solution
         root = find_threshold(predicate, guess or seed.hstop, max(ROOT_SHARE * rtol, ROOT_FLOOR),
-                              method=root_method, factor=factor or NONLINEAR_BRACKET_FACTOR)
+                              factor=factor or NONLINEAR_BRACKET_FACTOR)
         if root.ok:
-            slope, noise = predicate.probe(root.root)
-            table, _ = richardson_table(lambda m: predicate.b(root.root, m), n)
-            parts = (ErrorPart(RICHARDSON_PART, table / (abs(slope) * root.root), True),
+            slope, noise = predicate.probe(root.hstop)
+            table, _ = richardson_table(lambda m: predicate.b(root.hstop, m), n)
+            parts = (ErrorPart(RICHARDSON_PART, table / (abs(slope) * root.hstop), True),
                      ErrorPart(f"rounding noise of b ({NOISE_SIGMAS:g} sigma)",
                                NOISE_SIGMAS * noise), rounding_part(theta, params))
             if all(math.isfinite(p.value) for p in parts):
                 res = from_root(theta, "nonlinear", root, rtol=rtol, parts=parts)
                 return replace(res, evaluations=res.evaluations + PROBE_POINTS + 1), parts
-            root = replace(root, root=math.nan, relative_error_bound=math.nan,
+            root = replace(root, hstop=math.nan, rel_error_estimate=math.nan,
                            status=Status.PREDICATE_FAILED, message="error estimate failed")
         res = from_root(theta, "nonlinear", root, rtol=rtol)
         return replace(res, message="; ".join(filter(None, (res.message,
@@ -421,76 +379,52 @@ def nonlinear_hstop(theta: float, params: STZParameters, *, excess: float, rtol:
 
 
 def dynamic_verdict(theta_deg, H, params: STZParameters, t_end=DEFAULT_T_END, N=PREDICATE_N,
-                    init="uniform", **dynamics_options):
-    """(ArrestVerdict, EvolveResult) of H at ``theta_deg`` (degrees) run from ``init`` to t_end."""
+                    init="uniform"):
+    """(ArrestVerdict, EvolveResult) of H at ``theta_deg`` (degrees) run to t_end from the
+    ``"uniform"`` (mean-field flow) or ``"jammed"`` initial state."""
     from stzgran.solvers import dynamics
 
-    starts = {"uniform": dynamics.uniform_initial_state, "jammed": dynamics.jammed_initial_state}
-    if init not in starts:
-        raise InputError(f"unknown initial state {init!r}; use 'uniform' or 'jammed'")
-    dyn = dynamics.LayerDynamics(theta_deg, H, params, N=N, **dynamics_options)
-    result = dynamics.evolve(dyn, dyn.initial_state(*starts[init](dyn)), t_end, n_out=2)
+    start = getattr(dynamics, f"{init}_initial_state")
+    dyn = dynamics.LayerDynamics(theta_deg, H, params, N=N)
+    result = dynamics.evolve(dyn, dyn.initial_state(*start(dyn)), t_end, n_out=2)
     return dynamics.classify_arrest(result), result
 
 
-@dataclass(frozen=True)
-class DynamicThreshold(Outcome):
-    """H_stop bracketed by the dynamic predicate: ``H_jammed`` (0 if none) < ``undecided`` <
-    ``H_flowing`` (inf if none), midpoint ``estimate``, relative width ``resolution``; the
-    (H, verdict, reason) ``evaluations``, the first ``bracket_evaluations`` bracketing."""
-
-    theta_deg: float
-    H_jammed: float
-    H_flowing: float
-    undecided: list
-    estimate: float
-    resolution: float
-    status: Status
-    evaluations: list
-    bracket_evaluations: int = 0
-
-    @property
-    def message(self) -> str:
-        band = (f" (an undecided band from H = {self.undecided[0]:.6g} to "
-                f"{self.undecided[-1]:.6g})" if self.undecided else "")
-        return (f"jammed at H ≤ {self.H_jammed:.6g}, flowing at H ≥ {self.H_flowing:.6g}, "
-                f"{len(self.undecided)} undecided in between{band}")
-
-    def as_hstop_row(self, t_end) -> dict:
-        """The fields of its :class:`HstopResult`: the estimate (H_flowing/H_jammed − 1)/2
-        bounds the midpoint's error relative to any threshold in the bracket (can exceed 1)."""
-        bound = 0.5 * (self.H_flowing / self.H_jammed - 1.0) if self.H_jammed else math.inf
-        return dict(theta_deg=self.theta_deg, hstop=self.estimate, status=self.status,
-                    method="dynamic", bracket_lo=self.H_jammed, bracket_hi=self.H_flowing,
-                    rel_error_estimate=bound, evaluations=len(self.evaluations),
-                    iterations=len(self.evaluations) - self.bracket_evaluations,
-                    message=f"dynamic predicate, horizon t_end = {t_end:g}: {self.message}")
+def bracket_result(theta_deg: float, t_end: float, H_jammed: float, H_flowing: float,
+                   undecided: list, status: Status, runs: int, bracketing: int) -> HstopResult:
+    """The dynamic HstopResult of a bracket [``H_jammed`` (or 0), ``H_flowing`` (or inf)] from
+    ``runs`` integrations (``bracketing`` to find it): its midpoint, whose estimate
+    (H_flowing/H_jammed − 1)/2 bounds its error wherever the threshold lies in it (can be > 1)."""
+    band = (f" (an undecided band from H = {undecided[0]:.6g} to {undecided[-1]:.6g})"
+            if undecided else "")
+    bound = 0.5 * (H_flowing / H_jammed - 1.0) if H_jammed else math.inf
+    return HstopResult(theta_deg, 0.5 * (H_jammed + H_flowing), status, "dynamic", H_jammed,
+                       H_flowing, bound, runs, runs - bracketing,
+                       f"dynamic predicate, horizon t_end = {t_end:g}: jammed at H ≤ "
+                       f"{H_jammed:.6g}, flowing at H ≥ {H_flowing:.6g}, {len(undecided)} "
+                       f"undecided in between{band}")
 
 
 def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=PREDICATE_N,
-                      H_guess=None, rel_tol=2e-3, max_evaluations=40,
-                      max_seconds=None, **predicate_options) -> DynamicThreshold:
-    """Bracket H_stop by bisecting both edges of the undecided band from ``H_guess`` (default
-    2ℓ) to ``rel_tol`` in ≤ ``max_evaluations`` runs and ``max_seconds`` of wall time (else
-    status time-budget; θ ≤ Φ: one jammed run at H = 1000 ℓ)."""
+                      H_guess=None, rel_tol=2e-3, max_seconds=None) -> HstopResult:
+    """Bracket H_stop at θ > Φ: both edges of the undecided band bisected from ``H_guess`` (2ℓ)
+    to ``rel_tol`` in ≤ DYNAMIC_MAX_RUNS runs and ``max_seconds`` (else status time-budget)."""
     from stzgran.budget import OverBudget, time_budget
 
     theta_deg = float(check_angle(theta_deg))
-    rel_tol = check_rtol(rel_tol, "rel_tol", maximum=0.5)
     verdicts, late = {}, []
     deadline = time.monotonic() + (math.inf if max_seconds is None else max_seconds)
 
-    def judge(H, init="uniform"):     # None past the caps (runs, seconds) or the meshed heights
+    def judge(H):     # None past the caps (runs, seconds) or the meshed heights
         if H not in verdicts:
             left = deadline - time.monotonic()
-            if late or left <= 0 or len(verdicts) >= max_evaluations or not (
+            if late or left <= 0 or len(verdicts) >= DYNAMIC_MAX_RUNS or not (
                     H_OVER_ELL_RANGE[0] <= H / params.ell <= H_OVER_ELL_RANGE[1]):
                 late.extend([H] if left <= 0 else [])
                 return None
             try:
                 with time_budget(None if max_seconds is None else left):
-                    verdicts[H], _ = dynamic_verdict(theta_deg, H, params, t_end=t_end, N=N,
-                                                     init=init, **predicate_options)
+                    verdicts[H], _ = dynamic_verdict(theta_deg, H, params, t_end, N)
             except OverBudget:
                 late.append(H)
                 return None
@@ -506,28 +440,18 @@ def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=P
             return math.nan if verdict is None else verdict in above
         return find_threshold(flows, start, rel_tol, method="bisect")
 
-    if float(linear_gain(math.tan(math.radians(theta_deg)), params)) <= 1.0:
-        far = 1000.0 * params.ell
-        jams = judge(far, init="jammed") == Verdict.JAMMED
-        H_j, H_f, und = far if jams else 0.0, math.inf, []
-        status = Status.JAMS_AT_ANY_HEIGHT if jams else Status.MAX_EVALUATIONS
-        bracketing = len(verdicts)
-    else:
-        start = 2.0 * params.ell if H_guess is None else float(H_guess)
-        lower = edge((Verdict.FLOWING, Verdict.UNDECIDED))
-        upper = edge((Verdict.FLOWING,))
-        seen = [(H, v.verdict) for H, v in verdicts.items()]
-        H_j = max((H for H, v in seen if v == Verdict.JAMMED), default=0.0)
-        H_f = min((H for H, v in seen if v == Verdict.FLOWING), default=math.inf)
-        und = sorted(H for H, v in seen if v == Verdict.UNDECIDED and H_j < H < H_f)
-        status = (Status.MAX_EVALUATIONS if not (lower.ok and upper.ok)
-                  else Status.HORIZON_LIMITED if und else Status.CONVERGED)
-        bracketing = min(lower.evaluations - lower.iterations, len(verdicts))
-    est = 0.5 * (H_j + H_f)     # inf, and the width nan, without a flowing height
-    status = Status.TIME_BUDGET if late else status
-    return DynamicThreshold(theta_deg, H_j, H_f, und, est, (H_f - H_j) / est, status,
-                            [dict(H=H, verdict=v.verdict, reason=v.reason)
-                             for H, v in verdicts.items()], bracketing)
+    start = 2.0 * params.ell if H_guess is None else float(H_guess)
+    lower = edge((Verdict.FLOWING, Verdict.UNDECIDED))
+    upper = edge((Verdict.FLOWING,))
+    seen = [(H, v.verdict) for H, v in verdicts.items()]
+    H_j = max((H for H, v in seen if v == Verdict.JAMMED), default=0.0)
+    H_f = min((H for H, v in seen if v == Verdict.FLOWING), default=math.inf)
+    und = sorted(H for H, v in seen if v == Verdict.UNDECIDED and H_j < H < H_f)
+    status = (Status.MAX_EVALUATIONS if not (lower.ok and upper.ok)
+              else Status.HORIZON_LIMITED if und else Status.CONVERGED)
+    bracketing = min(lower.evaluations - lower.iterations, len(verdicts))
+    return bracket_result(theta_deg, t_end, H_j, H_f, und, Status.TIME_BUDGET if late else status,
+                          len(verdicts), bracketing)
 
 
 def dynamic_hstop(theta: float, params: STZParameters, *, rtol: float, N: int,
@@ -536,30 +460,27 @@ def dynamic_hstop(theta: float, params: STZParameters, *, rtol: float, N: int,
     horizon = DEFAULT_T_END if t_end is None else check_positive("t_end", float(t_end))
     found = dynamic_threshold(theta, params, t_end=horizon, N=N, H_guess=start,
                               rel_tol=max(rtol, DYNAMIC_MIN_RTOL), max_seconds=DYNAMIC_SECONDS)
-    row = found.as_hstop_row(horizon)
-    estimate = row["rel_error_estimate"]
+    estimate, said = found.rel_error_estimate, found.message
     if found.status in (Status.CONVERGED, Status.HORIZON_LIMITED) and estimate <= rtol:
-        row.update(status=Status.CONVERGED)     # a band, if any, narrower than rtol
-    elif found.status == Status.CONVERGED:
-        row.update(status=Status.TOLERANCE_NOT_MET,
-                   message=f"{tolerance_message(estimate, rtol, estimate, ())} (the bisection "
-                           f"stops at gaps of {DYNAMIC_MIN_RTOL:g}); {row['message']}")
-    elif found.status == Status.HORIZON_LIMITED:
-        row.update(message=f"{row['message']}: the horizon cannot tell them, so the estimate "
-                           f"{estimate:.3g} > rtol {rtol:g}; raise t_end or use the linear "
-                           "method (the same threshold, to rtol)")
-    elif found.status == Status.TIME_BUDGET:
-        row.update(hstop=found.estimate if estimate < math.inf else math.nan,
-                   message=f"{row['message']}: stopped at the per-angle budget of "
-                           f"{DYNAMIC_SECONDS:g} s after {len(found.evaluations)} runs; use "
-                           "the linear method (the same threshold, to rtol)")
-    elif found.status == Status.MAX_EVALUATIONS:
-        row.update(hstop=math.nan, rel_error_estimate=math.nan, message=f"{row['message']} "
+        return replace(found, status=Status.CONVERGED)     # a band, if any, narrower than rtol
+    if found.status == Status.CONVERGED:
+        return replace(found, status=Status.TOLERANCE_NOT_MET,
+                       message=f"{tolerance_message(estimate, rtol, estimate, ())} (the "
+                               f"bisection stops at gaps of {DYNAMIC_MIN_RTOL:g}); {said}")
+    if found.status == Status.HORIZON_LIMITED:
+        return replace(found, message=f"{said}: the horizon cannot tell them, so the estimate "
+                                      f"{estimate:.3g} > rtol {rtol:g}; raise t_end or use the "
+                                      "linear method (the same threshold, to rtol)")
+    if found.status == Status.TIME_BUDGET:
+        return replace(found, hstop=found.hstop if estimate < math.inf else math.nan,
+                       message=f"{said}: stopped at the per-angle budget of {DYNAMIC_SECONDS:g}"
+                               f" s after {found.evaluations} runs; use the linear method (the "
+                               "same threshold, to rtol)")
+    return replace(found, hstop=math.nan, rel_error_estimate=math.nan, message=f"{said} "
                    "(stopped at the evaluation cap or the heights a mesh resolves)")
-    return HstopResult(**row)
 
 
-#: Each method's solve(theta, params, *, excess=A − 1, rtol, N, start, root_method, t_end).
+#: Each method's solve(theta, params, *, excess=A − 1, rtol, N, start, t_end, refine).
 SOLVERS = {"exact": closed_form_hstop, "exact-bisection": bisection_hstop,
            "linear": linear_hstop, "nonlinear": nonlinear_hstop, "dynamic": dynamic_hstop}
 GRID_SNAP = 1e-9    #: relative tolerance of "STOP is on the grid" (0.1 is inexact in binary)
@@ -602,7 +523,7 @@ def theta_grid(start: float, stop: float, step: float) -> np.ndarray:
 
 def hstop_at(theta_deg: float, params: STZParameters, method: str = DEFAULT_METHOD,
              rtol: float = DEFAULT_RTOL, N: int | None = None, guess: float | None = None,
-             root_method: str = "brentq", t_end: float | None = None) -> HstopResult:
+             t_end: float | None = None) -> HstopResult:
     """H_stop at one angle, its ``rel_error_estimate`` held to ``rtol``.
 
     Parameters
@@ -612,7 +533,6 @@ def hstop_at(theta_deg: float, params: STZParameters, method: str = DEFAULT_METH
     N : int, optional — mesh intervals of a meshed method, as given; by default linear and
         nonlinear start at :func:`default_intervals` and double it to meet rtol (≤ MAX_REFINE×)
     guess : float, optional — first height of the bracket search (default ℓ)
-    root_method : str — ``"brentq"`` or ``"bisect"`` on log H
     t_end : float, optional — the dynamic horizon (model time units, default 1e4)
     """
     theta = float(check_angle(theta_deg))
@@ -627,16 +547,16 @@ def hstop_at(theta_deg: float, params: STZParameters, method: str = DEFAULT_METH
         return HstopResult(theta, math.inf, Status.JAMS_AT_ANY_HEIGHT, method, math.inf,
                            math.inf, 0.0, 0, 0, "θ ≤ Φ: A κ1(H) < 1 at every H, no layer flows")
     start = params.ell if guess is None or not math.isfinite(guess) else guess
-    return SOLVERS[method](theta, params, excess=excess, rtol=rtol, N=N, start=start,
-                           root_method=root_method, t_end=t_end, refine=refine)
+    return SOLVERS[method](theta, params, excess=excess, rtol=rtol, N=N,
+                           start=check_positive("guess", start), t_end=t_end, refine=refine)
 
 
 def hstop_sweep(thetas, params: STZParameters, method: str = DEFAULT_METHOD,
                 rtol: float = DEFAULT_RTOL, N: int | None = None,
                 callback: Callable[[HstopResult], None] | None = None,
-                root_method: str = "brentq", t_end: float | None = None) -> list[HstopResult]:
-    """:func:`hstop_at` at each angle of ``thetas`` (degrees, shape (n,)), in order, each
-    bracket search from the last finite H_stop; ``callback(result)`` after each."""
+                t_end: float | None = None) -> list[HstopResult]:
+    """:func:`hstop_at` at each angle of ``thetas`` (degrees, shape (n,)), each search from the
+    last finite H_stop; ``callback(result)`` after each."""
     thetas = np.atleast_1d(np.asarray(thetas, dtype=float)).ravel()
     if thetas.size > MAX_ANGLES:
         raise InputError(f"{thetas.size} angles is more than the limit of {MAX_ANGLES}")
@@ -649,7 +569,7 @@ def hstop_sweep(thetas, params: STZParameters, method: str = DEFAULT_METHOD,
             check_integrable(thetas[gains > 1.0], params)
     results, guess = [], None
     for theta in thetas:
-        res = hstop_at(float(theta), params, method, rtol, N, guess, root_method, t_end)
+        res = hstop_at(float(theta), params, method, rtol, N, guess, t_end)
         guess = res.hstop if math.isfinite(res.hstop) else guess
         results.append(res)
         if callback is not None:

@@ -14,9 +14,10 @@ from stzgran.model import coulomb_angle, hstop_exact
 from stzgran.parameters import STZParameters
 from stzgran.solvers import thresholds
 from stzgran.solvers.thresholds import (
-    USABLE_STATUSES, ErrorPart, RootResult, from_root, hstop_at, hstop_sweep, tolerance_message,
+    ErrorPart, HstopResult, from_root, hstop_at, hstop_sweep, tolerance_message,
 )
 from stzgran.status import Status
+from stzgran.studies.bench import USABLE_STATUSES
 
 PAPER = STZParameters()
 
@@ -24,7 +25,8 @@ PAPER = STZParameters()
 def _root(lo, hi):
     """A converged root finder's outcome on [lo, hi] (its root the midpoint)."""
     mid = 0.5 * (lo + hi)
-    return RootResult(mid, lo, hi, hi / mid - 1, 10, 8, Status.CONVERGED, "bracket met rtol")
+    return HstopResult(math.nan, mid, Status.CONVERGED, "brentq", lo, hi, hi / mid - 1, 10, 8,
+                       "bracket met rtol")
 
 
 # ------------------------------------------------------------------ from_root's rule
@@ -103,9 +105,7 @@ def test_nonlinear_meets_the_default_rtol_at_its_default_mesh():
 def test_dynamic_bracket_coarser_than_rtol_is_tolerance_not_met(monkeypatch):
     # No undecided height, bisected to DYNAMIC_MIN_RTOL: half the relative width 4e-4.
     def found(theta_deg, params, **_kw):
-        est = 1.0004
-        return thresholds.DynamicThreshold(theta_deg, 1.0, 1.0008, [], est, 0.0008 / est,
-                                        Status.CONVERGED, [{}] * 9, 3)
+        return thresholds.bracket_result(theta_deg, 1e4, 1.0, 1.0008, [], Status.CONVERGED, 9, 3)
 
     monkeypatch.setattr(thresholds, "dynamic_threshold", found)
     tight = thresholds.dynamic_hstop(24.0, PAPER, rtol=1e-8, N=64, start=1.0, t_end=None)
@@ -159,8 +159,8 @@ def test_closed_form_rounding_above_rtol_is_tolerance_not_met():
 
 def test_dynamic_band_narrower_than_rtol_is_converged(monkeypatch):
     def found(theta_deg, params, **_kw):
-        return thresholds.DynamicThreshold(theta_deg, 1.0, 1.02, [1.01], 1.01, 0.02 / 1.01,
-                                           Status.HORIZON_LIMITED, [{}] * 9, 3)
+        return thresholds.bracket_result(theta_deg, 1e4, 1.0, 1.02, [1.01],
+                                         Status.HORIZON_LIMITED, 9, 3)
 
     monkeypatch.setattr(thresholds, "dynamic_threshold", found)
     wide = thresholds.dynamic_hstop(24.0, PAPER, rtol=1e-3, N=64, start=1.0, t_end=None)
@@ -173,8 +173,8 @@ def test_a_wide_undecided_band_is_an_estimate_above_1_and_never_ok(monkeypatch):
     # γ = 50, μ = 0.2, ℓ = 0.1 at Φ + 0.1° (measured): 22 undecided heights over three decades.
     def found(theta_deg, params, **_kw):
         band = [1.0, 30.0, 900.0]
-        return thresholds.DynamicThreshold(theta_deg, 0.8566, 2645.8, band, 1323.3,
-                                           2645.0 / 1323.3, Status.HORIZON_LIMITED, [{}] * 9, 3)
+        return thresholds.bracket_result(theta_deg, 1e4, 0.8566, 2645.8, band,
+                                         Status.HORIZON_LIMITED, 9, 3)
 
     monkeypatch.setattr(thresholds, "dynamic_threshold", found)
     res = thresholds.dynamic_hstop(17.76, PAPER, rtol=1e-3, N=64, start=1.0, t_end=None)
@@ -241,7 +241,7 @@ def test_a_mesh_given_is_kept_and_says_so():
 def test_a_failed_dynamic_run_names_its_angle_and_height(monkeypatch):
     from stzgran.status import SolverError
 
-    def fails(theta_deg, H, params, **_kw):
+    def fails(theta_deg, H, params, *_args):
         raise SolverError("time integration failed: I − cJ is exactly singular",
                           Status.INTEGRATION_FAILED)
 
