@@ -1,10 +1,5 @@
-"""The fit of the STZ threshold H_stop(θ) in the parameters data determine, (Φ, ℓ, μ).
-
-:func:`fit_identifiable` fits an H_stop table, :func:`fit_outcomes` flow/arrest outcomes,
-:func:`fit_velocity_scale` the velocity scale, and :func:`compare_models` scores the
-comparison laws on the same misfit ln(H_model/H_data). μ is fitted through
-m = μτ/(1 + μτ) ∈ [0, 1], τ = tan θ_min. Method: docs/fit.md.
-"""
+"""The fit of the STZ threshold H_stop(θ) in (Φ, ℓ, μ): :func:`fit_identifiable` (a table),
+:func:`fit_outcomes`, :func:`fit_velocity_scale`, :func:`compare_models` (docs/fit.md)."""
 
 from __future__ import annotations
 
@@ -77,6 +72,7 @@ def _inverse_gram(j):
 
 
 def _correlation(cov):
+    """The correlation matrix of ``cov``."""
     with np.errstate(invalid="ignore", divide="ignore"):
         d = np.sqrt(np.diag(cov))
         return cov / np.outer(d, d)
@@ -97,14 +93,12 @@ def _km1(x):
 
 def mu_to_m(mu, tan_ref):
     """m = μτ/(1 + μτ); μ = inf gives 1."""
-    mu = float(mu)
-    return 1.0 if math.isinf(mu) else mu * tan_ref / (1.0 + mu * tan_ref)
+    return 1.0 if math.isinf(mu) else float(mu) * tan_ref / (1.0 + float(mu) * tan_ref)
 
 
 def m_to_mu(m, tan_ref):
     """μ = m/((1 − m) τ); m = 1 gives inf."""
-    m = float(m)
-    return math.inf if m >= 1.0 else m / ((1.0 - m) * tan_ref)
+    return math.inf if m >= 1.0 else float(m) / ((1.0 - float(m)) * tan_ref)
 
 
 def log_hstop_model(theta_rad, coulomb_angle_rad, ell, mu, *, jacobian=False, tan_ref=1.0):
@@ -421,6 +415,16 @@ class _ThresholdFit(Outcome):
             half = k * np.sqrt(np.maximum(np.einsum("ij,jk,ik->i", g, self.covariance, g), 0.0))
         return log_h - half, log_h + half
 
+    def band(self, theta_deg, level=LEVEL):
+        """Pointwise ``level`` band (lo, hi) of H_stop at ``theta_deg``, shape (m,) each."""
+        lo, hi = self.log_band(theta_deg, self.quantile(0.5 + 0.5 * level))
+        with np.errstate(over="ignore", invalid="ignore"):
+            return np.exp(lo), np.exp(hi)
+
+    def quantile(self, q) -> float:
+        """The band's quantile: normal (the scale is known)."""
+        return float(ndtri(q))
+
 
 @dataclass(frozen=True)
 class IdentifiableFit(_ThresholdFit):
@@ -459,13 +463,10 @@ class IdentifiableFit(_ThresholdFit):
         known = self.weighted and self.dof > 0
         return float(gammaincc(0.5 * self.dof, 0.5 * self.cost)) if known else math.nan
 
-    def band(self, theta_deg):
-        """95 % pointwise band (lo, hi) of H_stop at ``theta_deg``, shape (m,) each."""
-        t = float(stdtrit(self.dof, 0.5 + 0.5 * LEVEL)) if self.dof > 0 else math.nan
-        k = Z_975 if self.weighted else t
-        lo, hi = self.log_band(theta_deg, k)
-        with np.errstate(over="ignore", invalid="ignore"):
-            return np.exp(lo), np.exp(hi)
+    def quantile(self, q) -> float:
+        """The band's quantile: normal with known σ, else Student's t."""
+        return (float(ndtri(q)) if self.weighted else
+                float(stdtrit(self.dof, q)) if self.dof > 0 else math.nan)
 
     @property
     def warnings(self) -> tuple:
@@ -1184,8 +1185,6 @@ class OutcomesFit(_ThresholdFit):
     @property
     def separable(self) -> bool:
         return bool(np.all(self.correct))
-
-    log_hstop = _ThresholdFit.log_h
 
 
 def check_outcomes(theta_deg, H, flows, where: str) -> None:

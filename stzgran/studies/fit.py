@@ -133,26 +133,19 @@ class FitStudy(Outcome):
         if name not in self.params:
             raise InputError(f"interval(name={name!r}): name must be one of "
                              f"{', '.join(map(repr, self.params))}")
-        if not 0.0 < level < 1.0:
-            raise InputError(f"interval(level={level!r}): level must lie in (0, 1)")
+        _check_level("interval", level)
         return tuple(self.stz.parameter_intervals(level)[name]["interval"])
 
     def predict(self, theta_deg, level: float = 0.95):
         """H_stop of the fit and its pointwise ``level`` band at ``theta_deg`` (degrees):
         float arrays (h, lo, hi) of its shape (scalars for a scalar), inf at θ ≤ Φ."""
         import numpy as np
-        from scipy.stats import norm, t as student
 
-        if not 0.0 < level < 1.0:
-            raise InputError(f"predict(level={level!r}): level must lie in (0, 1)")
+        _check_level("predict", level)
         theta = np.asarray(theta_deg, dtype=float)
-        stz, q = self.stz, 0.5 + 0.5 * level
-        k = norm.ppf(q) if stz.weighted else student.ppf(q, stz.dof) if stz.dof > 0 else np.nan
-        lo, hi = stz.log_band(theta.ravel(), k)
-        jammed = ~np.isfinite(stz.log_h(theta.ravel()))
-        with np.errstate(over="ignore"):
-            out = [np.where(jammed, np.inf, np.exp(x)).reshape(theta.shape)
-                   for x in (stz.log_h(theta.ravel()), lo, hi)]
+        log_h = self.stz.log_h(theta.ravel())
+        out = [np.where(np.isfinite(log_h), x, np.inf).reshape(theta.shape)
+               for x in (np.exp(log_h), *self.stz.band(theta.ravel(), level))]
         return tuple(float(x) for x in out) if theta.ndim == 0 else tuple(out)
 
     def stz_parameters(self):
@@ -171,6 +164,11 @@ class FitStudy(Outcome):
                 f"  Φ = {p['coulomb_angle_deg']:.5g}°, ℓ = {p['ell']:.5g}, μ = {p['mu']:.4g}\n"
                 f"  warnings: {len(self.warnings) or 'none'}"
                 + ("; posterior sampled" if self.posterior is not None else ""))
+
+
+def _check_level(where, level):
+    if not 0.0 < level < 1.0:
+        raise InputError(f"{where}(level={level!r}): level must lie in (0, 1)")
 
 
 def report_lines(study) -> list:
@@ -398,26 +396,28 @@ def fit_study_figure(study: FitStudy):
             lambda t: np.exp(stz.log_h(t)), {"color": "C0", "lw": 2})
     fig = fit_figure(table.theta_deg, table.hstop, main, stz.band, curves,
                      sigma=study.sigma, title=title, caption=caption, post_band=post_band,
-                     ylabel=_ylabel(table.hstop_column, study.d))
+                     ylabel=_ylabel(table.hstop_column))
     return Figure("fit.png", fig, title, caption, {"dpi": FIGURE_DPI, "tight": False})
 
 
-def posterior_figure(post, what: str) -> Figure:
-    """fit_posterior.png: the corner plot of the sampled coordinates of ``post``."""
+def posterior_figures(post, what: str) -> list:
+    """fit_posterior.png, the corner plot of the sampled coordinates of ``post`` (none without
+    a posterior)."""
     import textwrap
 
     from stzgran.plotting.fit import CAPTION_WIDTH, corner_figure
-
-    labels = {"phi_deg": "Φ (degrees)", "ln_ell": "ln ℓ", "m": "m = μτ/(1+μτ)",
-              "ln_s": "ln s (scatter of ln H)"}
     from stzgran.posterior import COORDS
 
+    if post is None:
+        return []
+    labels = {"phi_deg": "Φ (degrees)", "ln_ell": "ln ℓ", "m": "m = μτ/(1+μτ)",
+              "ln_s": "ln s (scatter of ln H)"}
     cols = [COORDS.index(c) for c in post.free]
     title = f"Posterior of the STZ fit to {what} (MCMC, emcee)"
     caption = "\n".join(textwrap.wrap(" ".join(post.summary_lines()), CAPTION_WIDTH - 30))
     fig = corner_figure(post.samples[:, cols], [labels[c] for c in post.free], title=title,
                         caption=caption)
-    return Figure("fit_posterior.png", fig, title, caption)
+    return [Figure("fit_posterior.png", fig, title, caption)]
 
 
 def _data_text(table) -> str:
@@ -428,7 +428,7 @@ def _data_text(table) -> str:
                if table.bundled else ""))
 
 
-def _ylabel(column, d):
+def _ylabel(column):
     units = {"hstop_d": "bead diameters d", "hstop_mm": "mm"}
     return f"H_stop ({units.get(column, 'column ' + column)})"
 
@@ -543,8 +543,7 @@ def _outcomes_figure(t, f, ylabel: str, lines, post=None) -> Figure:
     if f.separable:
         caption += " No outcome overlaps: the curve's place in the gap is not determined."
     fig = outcomes_figure(
-        t.theta_deg, t.H, t.flows, f.correct, lambda th: np.exp(f.log_hstop(th)),
-        lambda th: tuple(np.exp(b) for b in f.log_band(th)),
+        t.theta_deg, t.H, t.flows, f.correct, lambda th: np.exp(f.log_h(th)), f.band,
         curve_label="fitted H_stop(θ), " + ("s not determined (separable)" if f.separable
                                             else f"s = {f.scatter:.3g}"),
         title=title, caption=caption, ylabel=ylabel,
@@ -678,8 +677,7 @@ def run_fit(request: FitRequest, params, *, warn=None, progress=None) -> FitRun:
 
     Raises
     ------
-    InputError — options that do not combine, or bad tables.
-    SolverError — a fit that does not converge.
+    InputError — options that do not combine, or bad tables; SolverError — a failed fit.
     """
     from stzgran.fitting import check_values
     from stzgran.io import tables
@@ -714,6 +712,7 @@ def run_fit(request: FitRequest, params, *, warn=None, progress=None) -> FitRun:
     vtable = (None if request.velocity_file is None else
               tables.load_velocity_table(request.velocity_file, request.theta_col,
                                          request.H_col, u_col))
+    start = time.perf_counter()
     if request.outcomes_file is not None:
         other = sorted(set(fixed) - {"mu"})
         if other or request.start or request.bounds:
@@ -722,23 +721,24 @@ def run_fit(request: FitRequest, params, *, warn=None, progress=None) -> FitRun:
             raise InputError(f"{what} does not apply to --outcomes, which fits Φ, ℓ and the "
                              "scatter and profiles μ; only --fix mu=VALUE is accepted there")
         check_values(fixed, "--fix", allow_limits=True)
-        return _outcomes_run(request, vtable, params, fixed.get("mu"))
-    if vtable is not None and not request.data_files:
-        return _velocity_only_run(vtable, params, request.velocity_kind)
-    loaded = [load_table(f, request.theta_col, request.hstop_col, request.sigma_col, warn)
-              for f in (request.data_files or (None,))]
-    kwargs = dict(fixed=fixed, start=request.start, bounds=request.bounds,
-                  sigma_column=request.sigma_col, d=request.bead_d,
-                  posterior=request.posterior, seed=request.seed)
-    if len(loaded) > 1:
-        return _tables_run(loaded, params, kwargs)
-    return _table_run(loaded[0], vtable, params, kwargs, progress, request.velocity_kind)
+        run = _outcomes_run(request, vtable, params, fixed.get("mu"))
+    elif vtable is not None and not request.data_files:
+        run = _velocity_only_run(vtable, params, request.velocity_kind)
+    else:
+        loaded = [load_table(f, request.theta_col, request.hstop_col, request.sigma_col, warn)
+                  for f in (request.data_files or (None,))]
+        kwargs = dict(fixed=fixed, start=request.start, bounds=request.bounds,
+                      sigma_column=request.sigma_col, d=request.bead_d,
+                      posterior=request.posterior, seed=request.seed)
+        run = (_tables_run(loaded, params, kwargs) if len(loaded) > 1 else
+               _table_run(loaded[0], vtable, params, kwargs, progress, request.velocity_kind))
+    return _finish(start, *run)
 
 
-def _run(params, method, settings, results, start, fits, frame, figures, velocity, lines,
-         warned=()):
-    """The FitRun (fit.csv, figures, velocity.csv/png, fit.json, summary) of a run;
-    ``warned`` the fits' warnings."""
+def _finish(start, params, method, settings, results, fits, frame, figures, velocity, lines,
+            warned):
+    """The FitRun of a mode's (sidecar parameters, method, settings, results, fits, fit.csv
+    frame, figures(), velocity study, summary lines, the fits' warnings)."""
     from stzgran.io.output import sidecar
 
     # OK when every fit that ran is ok, else the first not-ok one's status.
@@ -765,71 +765,61 @@ def _run(params, method, settings, results, start, fits, frame, figures, velocit
                   tuple(warned), status.ok)
 
 
-def _table_run(loaded, vtable, params, kwargs, progress, kind) -> FitRun:
+def _table_run(loaded, vtable, params, kwargs, progress, kind):
     """One H_stop table (and its velocities with --velocity)."""
     table, sigma, warnings = loaded
+    name = table_name(table)
     if progress is not None:
-        progress(lambda: f"fitting {table_name(table)}")
-
-    start = time.perf_counter()
+        progress(lambda: f"fitting {name}")
     study = run_fit_study(table, params, sigma=sigma, warnings=warnings, **kwargs)
-    velocity = velocity_after(vtable, study.stz_parameters(), study.results,
-                              f"fitted to {table_name(table)}", kind, study.stz.report.limit)
-
-    post = study.posterior
-
-    def figures():
-        extra = [] if post is None else [posterior_figure(post, table_name(table))]
-        return [fit_study_figure(study), *extra]
-
-    return _run(study.fitted, FIT_METHOD, study.settings, study.results, start,
-                [study.stz, post], study.frame, figures, velocity, fit_summary_lines(study),
-                study.results["warnings"][len(warnings):])
+    velocity = velocity_after(vtable, study.stz_parameters(), study.results, f"fitted to {name}",
+                              kind, study.stz.report.limit)
+    return (study.fitted, FIT_METHOD, study.settings, study.results,
+            [study.stz, study.posterior], study.frame,
+            lambda: [fit_study_figure(study), *posterior_figures(study.posterior, name)],
+            velocity, fit_summary_lines(study), study.results["warnings"][len(warnings):])
 
 
-def _tables_run(loaded, params, kwargs) -> FitRun:
+def _tables_run(loaded, params, kwargs):
     """Several --data tables: each fitted alone, all drawn in one figure."""
     import numpy as np
     import pandas as pd
 
     from stzgran.plotting.fit import tables_figure
 
-    start = time.perf_counter()
     studies = [run_fit_study(t, params, sigma=sigma, warnings=w, **kwargs)
                for t, sigma, w in loaded]
+    names = [table_name(s.table) for s in studies]
     columns = {s.table.hstop_column for s in studies}
-    ylabel = (_ylabel(columns.pop(), kwargs.get("d")) if len(columns) == 1
-              else "H_stop (column unit)")
+    ylabel = _ylabel(columns.pop()) if len(columns) == 1 else "H_stop (column unit)"
     results = {"n_tables": len(studies),
-               "tables": [dict(name=table_name(s.table), **s.results) for s in studies]}
-    entries, parts, lines = [], [], []
-    for k, s in enumerate(studies, 1):
-        name, rep = table_name(s.table), s.stz.report
-        entries.append((name, s.table.theta_deg, s.table.hstop,
-                        lambda t, f=s.stz: np.exp(f.log_h(t))))
-        parts.append(f"{name}: Φ = {rep.coulomb_angle_deg:.4g}°, ℓ = {rep.ell:.3g}, "
-                     f"RMS {s.stz.rms:.3g}")
-        lines += [f"── table {k} of {len(studies)}: {name} ──"] + fit_summary_lines(s)
-    bundled = [table_name(s.table) for s in studies if s.table.bundled]
+               "tables": [dict(name=n, **s.results) for n, s in zip(names, studies)]}
+    entries = [(n, s.table.theta_deg, s.table.hstop, lambda t, f=s.stz: np.exp(f.log_h(t)))
+               for n, s in zip(names, studies)]
+    lines = [line for k, (n, s) in enumerate(zip(names, studies), 1)
+             for line in [f"── table {k} of {len(studies)}: {n} ──", *fit_summary_lines(s)]]
+    bundled = [n for n, s in zip(names, studies) if s.table.bundled]
     title = f"H_stop(θ): STZ fits to {len(studies)} tables"
-    caption = "; ".join(parts) + ". Misfit: RMS of ln(H_model/H_data)."
+    caption = "; ".join(f"{n}: Φ = {s.stz.report.coulomb_angle_deg:.4g}°, ℓ = "
+                        f"{s.stz.report.ell:.3g}, RMS {s.stz.rms:.3g}"
+                        for n, s in zip(names, studies)) + ". Misfit: RMS of ln(H_model/H_data)."
     if bundled:
         caption += (" Bundled tables (" + ", ".join(bundled) + ") are sampled from "
                     "empirical fit laws, not raw measurements.")
-    frame = pd.concat([s.frame.assign(table=table_name(s.table))[
-        ["table", *s.frame.columns]] for s in studies], ignore_index=True)
+    frame = pd.concat([s.frame.assign(table=n)[["table", *s.frame.columns]]
+                       for n, s in zip(names, studies)], ignore_index=True)
 
     def figures():
         fig = tables_figure(entries, title=title, caption=caption, ylabel=ylabel)
         return [Figure("fit.png", fig, title, caption)]
 
-    warned = [f"{table_name(s.table)}: {w}" for s, (_, _, w0) in zip(studies, loaded)
+    warned = [f"{n}: {w}" for n, s, (_, _, w0) in zip(names, studies, loaded)
               for w in s.results["warnings"][len(w0):]]
-    return _run(params, FIT_METHOD, {"tables": [s.settings for s in studies]}, results,
-                start, [s.stz for s in studies], frame, figures, None, lines, warned)
+    return (params, FIT_METHOD, {"tables": [s.settings for s in studies]}, results,
+            [s.stz for s in studies], frame, figures, None, lines, warned)
 
 
-def _outcomes_run(request, vtable, params, mu_fixed=None) -> FitRun:
+def _outcomes_run(request, vtable, params, mu_fixed=None):
     """--outcomes FILE (and optionally --velocity): the probit fit and its outputs."""
     import numpy as np
     import pandas as pd
@@ -839,19 +829,18 @@ def _outcomes_run(request, vtable, params, mu_fixed=None) -> FitRun:
 
     table = load_outcomes_table(request.outcomes_file, request.theta_col, request.H_col,
                                 request.outcome_col)
-    start = time.perf_counter()
     fitting.check_outcomes(table.theta_deg, table.H, table.flows,
                            f"outcomes file {table.source!r}")
     fit = fitting.fit_outcomes(table.theta_deg, table.H, table.flows, mu_fixed=mu_fixed)
-    rep = fit.report
-    log_h = fit.log_hstop(table.theta_deg)
-    lo, hi = fit.log_band(table.theta_deg)
+    rep, name = fit.report, Path(table.source).name
+    log_h = fit.log_h(table.theta_deg)
+    lo, hi = fit.band(table.theta_deg)
     with np.errstate(invalid="ignore"):
         z = (np.log(table.H) - log_h) / fit.scatter
     labels = np.where(table.flows, "flows", "stops")
     frame = pd.DataFrame({"theta_deg": table.theta_deg, "H": table.H, "outcome": labels,
-                          "hstop_model": np.exp(log_h), "hstop_model_lo": np.exp(lo),
-                          "hstop_model_hi": np.exp(hi), "z": z,
+                          "hstop_model": np.exp(log_h), "hstop_model_lo": lo,
+                          "hstop_model_hi": hi, "z": z,
                           "predicted": np.where(fit.predicted_flow, "flows", "stops"),
                           "correct": fit.correct})
     finite = rep.limit is None
@@ -892,43 +881,37 @@ def _outcomes_run(request, vtable, params, mu_fixed=None) -> FitRun:
     params_fit = (params.with_(gamma=rep.gamma, mu=fit.mu, ell=fit.ell) if finite
                   else params.with_(ell=fit.ell))
     velocity = velocity_after(vtable, fit.stz_parameters(params), results,
-                              f"fitted to the outcomes {Path(table.source).name}",
-                              request.velocity_kind, rep.limit)
+                              f"fitted to the outcomes {name}", request.velocity_kind, rep.limit)
     if not fit.ok:
         raise SolverError(f"the outcomes fit did not converge: {fit.message}",
                           status=fit.status)
     lines = outcomes_summary_lines(fit, results)
-    warned = []
     post = None
     if request.posterior:
         from stzgran.posterior import sample_outcomes
 
         post = sample_outcomes(fit, table.theta_deg, table.H, table.flows, seed=request.seed)
         results["posterior"] = post.to_dict()
-        warned += [] if post.ok else [f"posterior: {post.message}"]
         lines += ["posterior (MCMC):", *(f"  {x}" for x in post.summary_lines())]
-    results["warnings"] = warned
+    results["warnings"] = [] if post is None or post.ok else [f"posterior: {post.message}"]
 
     def figures():
-        name = Path(table.source).name
-        extra = [] if post is None else [posterior_figure(post, f"the outcomes {name}")]
         return [_outcomes_figure(table, fit, f"H (column {request.H_col})", lines, post),
-                *extra]
+                *posterior_figures(post, f"the outcomes {name}")]
 
-    return _run(params_fit, fitting.OUTCOMES_METHOD, settings, results, start, [fit, post],
-                frame, figures, velocity, lines, warned)
+    return (params_fit, fitting.OUTCOMES_METHOD, settings, results, [fit, post], frame, figures,
+            velocity, lines, results["warnings"])
 
 
-def _velocity_only_run(vtable, params, kind) -> FitRun:
+def _velocity_only_run(vtable, params, kind):
     """--velocity alone: the scale at the --config/override (γ, μ, ℓ), no H_stop fit."""
     from stzgran.fitting import VELOCITY_METHOD
 
     results = {"hstop_fit": None}
-    start = time.perf_counter()
     velocity = velocity_after(vtable, params, results, "as given by --config and the overrides",
                               kind)
     f = velocity.fit
     results["note"] = ("no H_stop table fitted; (γ, μ, ℓ) as given. Only E0^(3/2)/√α is "
                        "determined: the parameters block writes E0 = scale^(2/3) at α = 1")
-    return _run(params.with_(E0=f.scale ** (2.0 / 3.0), alpha=1.0), VELOCITY_METHOD,
-                {"N": f.N}, results, start, [f], None, list, velocity, [])
+    return (params.with_(E0=f.scale ** (2.0 / 3.0), alpha=1.0), VELOCITY_METHOD, {"N": f.N},
+            results, [f], None, list, velocity, [], [])
