@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import numbers
+from collections import namedtuple
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -155,15 +156,8 @@ def log_hstop_model(theta_rad, coulomb_angle_rad, ell, mu, *, jacobian=False, ta
     return log_h, jac
 
 
-@dataclass(frozen=True)
-class MuProfile:
-    """Profile of a cost over m: its best point, interval, scan and limit (or None)."""
-
-    m_best: float
-    interval_m: tuple
-    grid_m: np.ndarray
-    grid_cost: np.ndarray
-    limit: str | None
+#: Profile of a cost over m: its best point, interval, scan (or None) and limit (or None).
+MuProfile = namedtuple("MuProfile", "m_best interval_m grid_m grid_cost limit")
 
 
 class _Profile:
@@ -327,22 +321,6 @@ class IdentifiableReport:
                     f"{LIMIT_LAWS[self.limit]} ({pct} profile interval: {side})")
         return f"μ = {self.mu:.4g}, {pct} profile interval [{_fmt(lo)}, {_fmt(hi)}]"
 
-    def to_dict(self) -> dict:
-        gamma = self.gamma
-        return {
-            "coulomb_angle_deg": {"value": self.coulomb_angle_deg,
-                                  "stderr": self.coulomb_angle_stderr_deg},
-            "ell": {"value": self.ell, "stderr": self.ell_stderr},
-            "mu": {"value": self.mu, "interval": list(self.mu_interval),
-                   "limit": self.limit, "level": self.level,
-                   "interval_method": "profile likelihood"},
-            "gamma": gamma if math.isfinite(gamma) else None,
-            "gamma_mu": (1.0 / math.tan(math.radians(self.coulomb_angle_deg)) ** 2
-                         if self.limit == "mu->0" else None),
-            "statement": self.statement(), "fixed": dict(self.fixed or {}),
-            "at_bound": dict(self.at_bound or {}),
-        }
-
 
 def wald_intervals(fit, level):
     """Linearised ends in (Φ, ln ℓ) ± z·SE and μ's profile interval: (ends, methods)."""
@@ -392,6 +370,17 @@ class _ThresholdFit(Outcome):
                          "level": level, "stderr": se,
                          "interval_method": "fixed" if key in fixed else method[c]}
         return out
+
+    def identifiable(self) -> dict:
+        """fit.json's ``identifiable``: :meth:`parameter_intervals` (μ's with its ``limit``),
+        γ, γμ = 1/tan²Φ at μ → 0, the statement on μ, what was fixed or at a bound."""
+        rep, out = self.report, self.parameter_intervals()
+        out["mu"]["limit"] = rep.limit
+        return {**out, "gamma": rep.gamma if math.isfinite(rep.gamma) else None,
+                "gamma_mu": (1.0 / math.tan(math.radians(rep.coulomb_angle_deg)) ** 2
+                             if rep.limit == "mu->0" else None),
+                "statement": rep.statement(), "fixed": dict(rep.fixed or {}),
+                "at_bound": dict(rep.at_bound or {})}
 
     def stz_parameters(self, base=None):
         """STZParameters (``base``'s E0, α, ε0) reproducing the fitted A(θ) and ℓ to rounding;
@@ -810,17 +799,19 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
                            interval_finder=finder)
 
 
+def _leave_one_out(n, refit):
+    """``refit(keep, i)`` for each of n points i, ``keep`` the others' mask: shape (n,)."""
+    return np.array([refit(np.arange(n) != i, i) for i in range(n)], dtype=float)
+
+
 def loo_log_predictions(fit: IdentifiableFit, log_data):
     """ln H_stop at each data angle from a refit without that point, shape (n,)."""
     prob = _TableProblem(fit.theta_rad, np.asarray(log_data, dtype=float), fit.weights,
                          fit.tan_ref, fit.bounds)
     base = {"phi": fit.coulomb_angle_rad, "ln_ell": math.log(fit.ell),
             "m": mu_to_m(fit.mu, fit.tan_ref)}
-    out = np.empty(fit.n_points)
-    for i in range(fit.n_points):
-        keep = np.arange(fit.n_points) != i
-        out[i] = prob.log_h(prob.solve(list(fit.coordinates), base, keep)[0], [i])[0]
-    return out
+    return _leave_one_out(fit.n_points, lambda keep, i: prob.log_h(
+        prob.solve(list(fit.coordinates), base, keep)[0], [i])[0])
 
 
 #: Upper bound on θ2 of the two-angle laws (degrees): θ2 → 90° is a degenerate limit.
@@ -979,16 +970,6 @@ def fit_empirical_law(theta_deg, hstop, weights=None) -> LawFit:
     return fit_law("empirical_law", theta_deg, hstop, weights)
 
 
-def fit_exponential_law(theta_deg, hstop, weights=None) -> LawFit:
-    """Fit A·d, θ1, θ2 of Pouliquen's 1999 law on ln H_stop (θ1 < every angle < θ2)."""
-    return fit_law("exponential_law", theta_deg, hstop, weights)
-
-
-def fit_ngf(theta_deg, hstop, weights=None) -> LawFit:
-    """Fit A·d and μs of the NGF closed form on ln H_stop (μs < tan of every angle)."""
-    return fit_law("ngf", theta_deg, hstop, weights)
-
-
 def rms_log_residual(h_model, h_data) -> float:
     """RMS of ln(H_model/H_data), the misfit every model is compared on."""
     r = np.log(np.asarray(h_model, dtype=float) / np.asarray(h_data, dtype=float))
@@ -1002,37 +983,25 @@ ROUNDING_FACTOR = 2.0
 
 @dataclass(frozen=True)
 class ComparisonEntry:
-    """One model scored on the table (``loo_jammed``: LOO residuals that are infinite)."""
+    """One model scored on the table: ``loo_jammed`` LOO residuals are infinite, and
+    ``loo_rms_log_finite`` is the LOO RMS over the others (NaN if none)."""
 
-    key: str
     name: str
+    key: str
     n_params: int
     rms_log: float
     aic: float
     bic: float
     loo_rms_log: float
     loo_jammed: int
+    loo_rms_log_finite: float
     chi2: float | None
     note: str | None
     parameters: dict
     loo_residuals: np.ndarray
 
-    @property
-    def n_points(self) -> int:
-        return int(self.loo_residuals.size)
-
-    @property
-    def loo_rms_finite(self) -> float:
-        """LOO RMS over the points the refit does not predict jammed (NaN if none)."""
-        r = self.loo_residuals[np.isfinite(self.loo_residuals)]
-        return float(np.sqrt(np.mean(r * r))) if r.size else math.nan
-
     def to_dict(self) -> dict:
-        return {"name": self.name, "key": self.key, "n_params": self.n_params,
-                "rms_log": self.rms_log, "aic": self.aic, "bic": self.bic,
-                "loo_rms_log": self.loo_rms_log, "loo_jammed": self.loo_jammed,
-                "loo_rms_log_finite": self.loo_rms_finite, "chi2": self.chi2,
-                "note": self.note, "parameters": self.parameters}
+        return {k: v for k, v in vars(self).items() if k != "loo_residuals"}
 
 
 def rounding_level(values) -> float:
@@ -1069,7 +1038,6 @@ def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
     -------
     list of ComparisonEntry, dict of key → LawFit (None when too few points)
     """
-    check_bead_diameter(d)
     theta = np.asarray(theta_deg, dtype=float)
     h = np.asarray(hstop, dtype=float)
     log_data = np.log(h)
@@ -1088,20 +1056,20 @@ def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
         note = (f"fits the table to its rounding (RMS {rms:.2g} ≤ {ROUNDING_FACTOR:g} × "
                 f"the rounding level {rounding:.2g}): the table was most likely sampled "
                 "from this law") if rounded else None
+        finite = loo[np.isfinite(loo)]
         entries.append(ComparisonEntry(
-            key, name, p, rms, base + 2 * p, base + p * math.log(n),
+            name, key, p, rms, base + 2 * p, base + p * math.log(n),
             float(np.sqrt(np.mean(loo * loo))), int(np.sum(~np.isfinite(loo))),
+            float(np.sqrt(np.mean(finite * finite))) if finite.size else math.nan,
             chi2 if weighted else None, note, params, loo))
 
     def law_loo(res):
-        out = np.empty(n)
-        for i in range(n):
-            keep = np.arange(n) != i
-            refit = fit_law(res.law.key, theta[keep], h[keep],
-                            None if weights is None else weights[keep], x0=res.x)
+        def refit(keep, i):
+            fit = fit_law(res.law.key, theta[keep], h[keep],
+                          None if weights is None else weights[keep], x0=res.x)
             with np.errstate(divide="ignore"):  # −inf: past the refit's θ2
-                out[i] = np.log(refit.predict(theta[i:i + 1])[0])
-        return out
+                return np.log(fit.predict(theta[i:i + 1])[0])
+        return _leave_one_out(n, refit)
 
     def loo_of(exact, r, jac):
         """LOO residuals: exact refits, or r_i/(1 − h_ii), h = WJ (JᵀW²J)⁻¹ JᵀW."""
@@ -1384,7 +1352,6 @@ def fit_outcomes(theta_deg, H, flows, mu_fixed: float | None = None) -> Outcomes
 #: Relative tolerance and coarsest mesh level of the model's velocities u₁.
 MODEL_RTOL = 1e-8
 MODEL_N_START = 256
-VELOCITY_KINDS = ("surface", "mean")
 VELOCITY_METHOD = ("ln c = mean(ln u_data − ln u₁), u₁ the surface velocity of the "
                    "error-controlled nonlocal steady solver at E0 = α = 1")
 
@@ -1413,28 +1380,23 @@ class VelocityFit(Outcome):
     message: str
     kind: str = "surface"
 
-    def parameter_intervals(self, level=LEVEL) -> dict:
-        """``velocity_scale`` and ``flow_rule_beta``: name → {"value", "interval", "level",
-        "interval_method", "stderr"}, normal in ln c and in β (NaN ends for one layer)."""
-        z = float(ndtri(0.5 + 0.5 * level))
-        out = {}
-        for name, v, se, log in (("velocity_scale", self.scale, self.stderr, True),
-                                 ("flow_rule_beta", self.beta, self.beta_stderr, False)):
-            lo, hi = ((v * math.exp(-z * se / v), v * math.exp(z * se / v)) if log
-                      else (v - z * se, v + z * se))
-            out[name] = {"value": v, "interval": [lo, hi], "level": level, "stderr": se,
-                         "interval_method": "normal in ln c" if log else "normal"}
-        return out
-
     def to_dict(self) -> dict:
+        """fit.json's ``velocity``: c and β each with its 95 % interval, normal in ln c and in
+        β (NaN ends for one layer)."""
+        z, c, b = Z_975, self.scale, self.beta
         return {
             "velocity_kind": self.kind,
-            "velocity_scale": {"value": self.scale, "stderr": self.stderr,
-                               "definition": "E0^(3/2)/sqrt(alpha)"},
-            "flow_rule_beta": {"value": self.beta, "stderr": self.beta_stderr,
+            "velocity_scale": {"value": c, "stderr": self.stderr,
+                               "definition": "E0^(3/2)/sqrt(alpha)",
+                               "interval": [c * math.exp(-z * self.stderr / c),
+                                            c * math.exp(z * self.stderr / c)],
+                               "level": LEVEL, "interval_method": "normal in ln c"},
+            "flow_rule_beta": {"value": b, "stderr": self.beta_stderr,
                                "relative_scatter": self.beta_scatter,
                                "definition": "ubar/sqrt(g H) = beta H/H_stop(theta), g = 1; "
-                                             "LSQ through 0, model's flows at data (theta, H)"},
+                                             "LSQ through 0, model's flows at data (theta, H)",
+                               "interval": [b - z * self.beta_stderr, b + z * self.beta_stderr],
+                               "level": LEVEL, "interval_method": "normal"},
             "rms_log_residual": self.rms, "n_points": int(self.u.size),
             "parameters_used": {"gamma": self.params.gamma, "mu": self.params.mu,
                                 "ell": self.params.ell},
@@ -1466,8 +1428,6 @@ def fit_velocity_scale(theta_deg, H, u_surface, params, *,
     from stzgran.regression import proportional_fit
     from stzgran.solvers.steady import controlled_profile
 
-    if kind not in VELOCITY_KINDS:
-        raise InputError(f"velocity kind {kind!r}: choose {' or '.join(VELOCITY_KINDS)}")
     theta = np.asarray(theta_deg, dtype=float)
     H = np.asarray(H, dtype=float)
     u = np.asarray(u_surface, dtype=float)

@@ -290,7 +290,7 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
         "residual_measure": ("ln(H_model/H_data) per point (natural logarithm), "
                              + ("weighted by H/σ: χ² = Σ (r/σ_ln)²" if weighted else
                                 "unweighted; RMS over the points")),
-        "identifiable": with_intervals(rep.to_dict(), stz),
+        "identifiable": stz.identifiable(),
         "goodness_of_fit": {"rms_log": stz.rms, "chi2_per_dof": stz_dict["chi2_per_dof"],
                             "chi2_pvalue": stz_dict["chi2_pvalue"], "dof": stz.dof},
         "bead_diameter": None if unit is None else {
@@ -319,14 +319,6 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
         results["warnings"] += [] if post.ok else [f"posterior: {post.message}"]
     return FitStudy(table, stz, sigma, d, comparison, fits, results, frame, settings,
                     FittedParameters(params, values), post)
-
-
-def with_intervals(blocks: dict, fit) -> dict:
-    """``blocks`` (fit.json's parameter entries) with each fitted parameter's
-    {"value", "interval", "level", "interval_method", "stderr"} from ``fit``."""
-    for name, block in fit.parameter_intervals().items():
-        blocks[name] = {**blocks.get(name, {}), **block}
-    return blocks
 
 
 def interval_text(fit, name, unit="", digits=5) -> str:
@@ -479,8 +471,8 @@ def comparison_lines(comparison) -> list:
     rows = [("model", "p", "RMS ln", "AIC", "BIC", "LOO RMS")]
     for e in comparison:
         loo = _cell(e.loo_rms_log)
-        if e.loo_jammed and e.loo_jammed < e.n_points:
-            loo = f"{_cell(e.loo_rms_finite)} + {e.loo_jammed} ∞"
+        if e.loo_jammed and e.loo_jammed < e.loo_residuals.size:
+            loo = f"{_cell(e.loo_rms_log_finite)} + {e.loo_jammed} ∞"
         rows.append((e.name, e.n_params, *map(_cell, (e.rms_log, e.aic, e.bic)), loo))
     width = max(len(e.name) for e in comparison)
     lines = ["model comparison (same data, same misfit; p = parameters fitted, "
@@ -622,7 +614,7 @@ def velocity_after(vtable, params, results, source, kind="surface", limit=None):
     frame = pd.DataFrame({"theta_deg": fit.theta_deg, "H": fit.H, "u_data": fit.u,
                           "u_model": fit.scale * u1, "residual": fit.residuals,
                           "hstop_model": fit.hstop, "ubar_model": fit.scale * fit.ubar_unit})
-    vres = {**with_intervals(fit.to_dict(), fit), "file": vtable.source,
+    vres = {**fit.to_dict(), "file": vtable.source,
             "columns": dict(vtable.columns), "parameter_source": source}
     results["velocity_scale"] = vres["velocity_scale"]
     results["velocity"] = vres
@@ -848,7 +840,7 @@ def _outcomes_run(request, vtable, params, mu_fixed=None):
         "outcomes": {"file": table.source, "columns": dict(table.columns),
                      "n_outcomes": int(table.flows.size), "n_flows": int(table.flows.sum()),
                      "n_stops": int((~table.flows).sum())},
-        "identifiable": with_intervals(rep.to_dict(), fit),
+        "identifiable": fit.identifiable(),
         "scatter": {"value": None if fit.separable else fit.scatter,
                     "stderr": None if fit.separable else fit.scatter_stderr,
                     "meaning": "standard deviation of ln H about ln H_stop(theta) (probit)"

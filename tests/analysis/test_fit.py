@@ -16,7 +16,7 @@ from stzgran import model as peers
 from stzgran.cli import main
 from stzgran.status import InputError
 from stzgran.io.tables import bundled_table_path, load_hstop_table
-from stzgran.fitting import LAWS, fit_empirical_law, fit_identifiable, fit_ngf
+from stzgran.fitting import LAWS, fit_empirical_law, fit_identifiable, fit_law
 from stzgran.parameters import STZParameters
 from stzgran.model import coulomb_angle, hstop_exact
 
@@ -139,7 +139,7 @@ def test_ngf_jams_below_its_yield_angle_and_fit_recovers_its_parameters():
     assert peers.ngf_hstop(20.0, 0.5, math.tan(math.radians(21.0))) == math.inf
     theta = np.linspace(22.0, 30.0, 12)
     h = peers.ngf_hstop(theta, 0.48, 0.3819)
-    result = fit_ngf(theta, h)
+    result = fit_law("ngf", theta, h)
     assert max_relative_error(result.values, {"A_d": 0.48, "mu_s": 0.3819}) < 1e-6
 
 

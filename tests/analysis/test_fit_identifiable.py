@@ -117,14 +117,15 @@ def test_recovers_phi_ell_mu_from_an_exact_table(gamma, mu, ell):
                                           (math.inf, "mu->inf", "A = tan θ/tan Φ")])
 def test_recovers_phi_ell_and_names_the_limit_from_a_limit_table(mu, limit, law):
     theta, h = table(21.0, 1.2, mu)
-    rep = fit_identifiable(theta, h).report
+    fit = fit_identifiable(theta, h)
+    rep = fit.report
     assert rep.limit == limit and rep.mu is None
     assert rep.coulomb_angle_deg == pytest.approx(21.0, rel=1e-12)  # measured 0
     assert rep.ell == pytest.approx(1.2, rel=1e-12)  # measured 6e-16
     assert f"the data prefer the {'μ → 0' if mu == 0 else 'μ → ∞'} limit, {law}" \
         in rep.statement()
-    d = rep.to_dict()
-    assert d["mu"]["limit"] == limit and d["mu"]["value"] is None
+    d = fit.identifiable()
+    assert d["mu"]["limit"] == limit and d["mu"]["value"] == mu
 
 
 def test_fixed_mu_limit_and_fixed_phi():
@@ -311,7 +312,7 @@ def test_exponential_law_inverts_pouliquens_stopping_angle():
     t1, t2 = math.tan(math.radians(20.5)), math.tan(math.radians(31.0))
     back = np.degrees(np.arctan(t1 + (t2 - t1) * np.exp(-h / 0.8)))
     assert np.max(np.abs(back - theta)) < 1e-12
-    res = fitting.fit_exponential_law(theta, h)
+    res = fitting.fit_law("exponential_law", theta, h)
     assert res.values["A_d"] == pytest.approx(0.8, rel=1e-6)
 
 
@@ -346,7 +347,7 @@ def test_a_fit_out_of_evaluations_is_not_ok(monkeypatch):
     monkeypatch.setattr(fitting, "MAX_NFEV", 1)
     fit = fit_identifiable(theta, noisy)
     assert fit.status == Status.MAX_EVALUATIONS and not fit.ok
-    law = fitting.fit_ngf(theta, noisy)
+    law = fitting.fit_law("ngf", theta, noisy)
     assert law.status == Status.MAX_EVALUATIONS and not law.ok
 
 
@@ -444,9 +445,11 @@ def test_no_law_is_named_the_source_unless_it_alone_fits_to_rounding():
 
 @pytest.mark.parametrize("d", [0.0, -1.0, math.nan, True])
 def test_bead_diameter_must_be_a_finite_positive_number(d):
+    from stzgran.api import fit
+
     theta, h = table(21.0, 1.3, 1.0)
     with pytest.raises(InputError, match="bead diameter"):
-        compare_models(theta, h, fit_identifiable(theta, h), d=d)
+        fit(theta, h, d=d)
 
 
 def test_no_numpy_warning_escapes_on_a_dem_like_table():

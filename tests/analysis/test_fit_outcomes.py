@@ -36,11 +36,11 @@ def test_recovers_hstop_within_a_few_percent_over_the_data_range(seed):
     theta, H, flows = synthetic_outcomes(400, 0.05, seed)
     fit = fit_outcomes(theta, H, flows)
     grid = np.linspace(theta.min(), theta.max(), 60)
-    err = np.exp(fit.log_hstop(grid)) / hstop_exact(grid, TRUTH) - 1.0
+    err = np.exp(fit.log_h(grid)) / hstop_exact(grid, TRUTH) - 1.0
     assert np.max(np.abs(err)) < 0.03
     assert fit.scatter == pytest.approx(0.05, rel=0.25)
     assert fit.ok and not fit.separable
-    rep = fit.report.to_dict()
+    rep = fit.identifiable()
     assert set(rep) >= {"coulomb_angle_deg", "ell", "mu"}
     # Φ is within 3 standard errors of the truth.
     phi = coulomb_angle(TRUTH)
@@ -59,7 +59,7 @@ def test_gradient_of_the_likelihood_matches_finite_differences():
 def test_classification_counts_what_the_curve_says():
     theta, H, flows = synthetic_outcomes(120, 0.1, 5)
     fit = fit_outcomes(theta, H, flows)
-    above = H > np.exp(fit.log_hstop(theta))
+    above = H > np.exp(fit.log_h(theta))
     assert np.array_equal(fit.correct, above == flows)
     assert 0 < int((~fit.correct).sum()) < 60
 

@@ -193,7 +193,7 @@ def test_depth_averaged_velocities_give_back_the_scale():
     fit = fit_velocity_scale(theta, H, np.array(ubar), STZParameters(), kind="mean")
     assert fit.ok and fit.kind == "mean"
     assert abs(fit.scale - 4.0) <= max(3 * fit.stderr, 1e-9) and fit.stderr < 1e-3
-    lo, hi = fit.parameter_intervals()["velocity_scale"]["interval"]
+    lo, hi = fit.to_dict()["velocity_scale"]["interval"]
     assert lo <= 4.0 <= hi
     # Surface velocities read as means would be ~1.7× off: the kinds differ.
     surface = fit_velocity_scale(theta, H, fit.scale * fit.u_unit, STZParameters(),
