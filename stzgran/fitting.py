@@ -459,20 +459,15 @@ class IdentifiableFit(_ThresholdFit):
 
     @property
     def warnings(self) -> tuple:
-        """The fit's warnings (the misfit test's), one line each."""
-        line = self.misfit_warning()
-        return () if line is None else (line,)
-
-    def misfit_warning(self):
-        """One line when the residuals are systematic, else None: too few runs of their signs
-        along θ (Wald–Wolfowitz), χ² too large for σ, or the rational law, with as many
-        parameters, leaving an RSS F(dof, dof; 1 − MISFIT_P) times smaller."""
+        """The misfit warning, one line, when the residuals are systematic: too few runs of
+        their signs along θ (Wald–Wolfowitz), χ² too large for σ, or the rational law, with
+        as many parameters, leaving an RSS F(dof, dof; 1 − MISFIT_P) times smaller."""
         theta = np.degrees(self.theta_rad)
         order = np.argsort(theta)
         data = np.exp(self.log_h(theta) - self.residuals)
         r = self.residuals[order]
         if self.dof <= 0 or self.rms <= ROUNDING_FACTOR * rounding_level(data):
-            return None
+            return ()
         pos = r >= 0
         n1, n2, n = int(pos.sum()), int((~pos).sum()), r.size
         runs = 1 + int(np.sum(pos[1:] != pos[:-1]))
@@ -488,16 +483,17 @@ class IdentifiableFit(_ThresholdFit):
              self.weighted and self.chi2_pvalue < MISFIT_P),
             (f"the rational law leaves an RSS {ratio:.3g}× smaller", ratio > f_crit)) if bad]
         if not why:
-            return None
+            return ()
         theta2 = law.parameters["theta2_deg"]
         cannot = (f"; the data fall towards H_stop = 0 at a finite angle (the rational law's "
                   f"θ2 = {theta2['value']:.4g}°), which the STZ threshold cannot do: it has no "
                   "finite θ2 (H_stop > 0 up to 90°)" if theta2["at_bound"] is None and r[-1] > 0
                   else "")
         return ("misfit: the residuals ln(H_model/H_data) are systematic, not noise: "
-                + "; ".join(why) + cannot)
+                + "; ".join(why) + cannot,)
 
     def to_dict(self) -> dict:
+        """fit.json's ``stz_fit``."""
         known = self.weighted and self.dof > 0
         return {
             "coordinates": list(self.coordinates), "tan_ref": self.tan_ref,

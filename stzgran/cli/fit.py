@@ -2,6 +2,7 @@
 velocities, and compare it with the other models on the same misfit."""
 
 import math
+from types import SimpleNamespace
 
 import click
 
@@ -91,9 +92,9 @@ def fit(list_data, fix_items, start_items, bound_items, params, out_dir, **optio
         for line in study.list_data_lines():
             click.echo(line)
         return
-    request = study.FitRequest(**options, fixed=_items("--fix", fix_items, "value"),
-                               start=_items("--start", start_items, "value"),
-                               bounds=_items("--bounds", bound_items, "bounds"))
+    request = SimpleNamespace(**options, fixed=_items("--fix", fix_items, "value"),
+                              start=_items("--start", start_items, "value"),
+                              bounds=_items("--bounds", bound_items, "bounds"))
     run = study.run_fit(request, params, warn=lambda line: note([line]), progress=note_progress)
     with OutputSet(out_dir) as out:
         run.write(out)

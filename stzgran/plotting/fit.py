@@ -58,17 +58,11 @@ def fit_figure(theta, hstop, main, band, curves, *, sigma=None, title, caption, 
         ax.errorbar(theta, hstop, yerr=sigma, fmt="o", color="black", mfc="none",
                     label="data ± σ", zorder=5)
 
-    label, func, style = main
     b_lo, b_hi = band(grid)
-    ax.fill_between(grid, _drawable(b_lo), _drawable(b_hi), color=style.get("color", "C0"),
+    ax.fill_between(grid, _drawable(b_lo), _drawable(b_hi), color=main[2].get("color", "C0"),
                     alpha=0.25, lw=0, label="95 % band of the STZ fit")
-    if post_band is not None:
-        p_lo, p_hi = post_band(grid)
-        ax.fill_between(grid, _drawable(p_lo), _drawable(p_hi), facecolor="none",
-                        edgecolor="C0", hatch="///", lw=0,
-                        label="95 % posterior predictive band")
-    ax.plot(grid, _drawable(func(grid)), label=label, **style)
-    for label, func, style in curves:
+    _hatched(ax, grid, post_band, "95 % posterior predictive band")
+    for label, func, style in [main, *curves]:
         ax.plot(grid, _drawable(func(grid)), label=label, **style)
     _theta_log_axes(ax, grid, hstop, ylabel)
     _plain_log_ticks(ax.yaxis)
@@ -78,6 +72,14 @@ def fit_figure(theta, hstop, main, band, curves, *, sigma=None, title, caption, 
     ax.grid(True, which="major", alpha=0.25)
     fig.text(0.02, 0.13, caption, ha="left", va="top", fontsize=7)
     return fig
+
+
+def _hatched(ax, grid, band, label):
+    """The band θ → (lo, hi) over ``grid``, hatched (nothing for None)."""
+    if band is not None:
+        lo, hi = band(grid)
+        ax.fill_between(grid, _drawable(lo), _drawable(hi), facecolor="none", edgecolor="C0",
+                        hatch="///", lw=0, label=label)
 
 
 def _plain_log_ticks(axis):
@@ -124,6 +126,7 @@ def corner_figure(samples, labels, *, title, caption):
 
 
 def _finish(fig, ax, title, caption, legend_loc="upper right"):
+    """Title, grid, legend and the caption below, laid out tight."""
     ax.set_title(title, fontsize=10)
     ax.grid(True, which="both", alpha=0.25)
     ax.legend(fontsize=8, loc=legend_loc)
@@ -141,7 +144,7 @@ def outcomes_figure(theta, H, flows, correct, curve, band, *, curve_label, title
     theta, H : array_like, shape (n,) — the outcomes (degrees; heights)
     flows, correct : array_like of bool, shape (n,) — which flowed, which are classified right
     curve : callable — θ (degrees, shape (m,)) → H_stop
-    band : callable or None — θ → (lo, hi) of the 95 % band, shape (m,) each
+    band : callable — θ → (lo, hi) of the 95 % band, shape (m,) each
     curve_label, title, caption, ylabel : str
     post_band : callable, optional — θ → (lo, hi), the posterior band of H_stop(θ), hatched
     """
@@ -155,18 +158,13 @@ def outcomes_figure(theta, H, flows, correct, curve, band, *, curve_label, title
         ax.plot(theta[~correct], H[~correct], "o", color="black", mfc="none", ms=11,
                 label=f"misclassified ({int((~correct).sum())})")
     ax.plot(grid, _drawable(curve(grid)), color="black", lw=2, label=curve_label)
-    if band is not None:
-        # Over the data's angles only: beyond them the linearised band means little.
-        inside = grid[(grid >= theta.min()) & (grid <= theta.max())]
-        lo, hi = band(inside)
-        ok = np.isfinite(lo) & np.isfinite(hi)
-        ax.fill_between(inside[ok], lo[ok], hi[ok], color="0.6", alpha=0.35,
-                        label="95 % band (data's angles)")
-    if post_band is not None:
-        p_lo, p_hi = post_band(grid)
-        ax.fill_between(grid, _drawable(p_lo), _drawable(p_hi), facecolor="none",
-                        edgecolor="C0", hatch="///", lw=0,
-                        label="95 % posterior band of H_stop(θ)")
+    # Over the data's angles only: beyond them the linearised band means little.
+    inside = grid[(grid >= theta.min()) & (grid <= theta.max())]
+    lo, hi = band(inside)
+    ok = np.isfinite(lo) & np.isfinite(hi)
+    ax.fill_between(inside[ok], lo[ok], hi[ok], color="0.6", alpha=0.35,
+                    label="95 % band (data's angles)")
+    _hatched(ax, grid, post_band, "95 % posterior band of H_stop(θ)")
     _theta_log_axes(ax, grid, H, ylabel)
     return _finish(fig, ax, title, caption)
 

@@ -1,4 +1,4 @@
-"""The ``fit`` study: :func:`run_fit` runs the mode a :class:`FitRequest` asks for (one or
+"""The ``fit`` study: :func:`run_fit` runs what ``stzgran fit``'s options ask for (one or
 several H_stop tables, outcomes, velocities) and returns a :class:`FitRun` (docs/fit.md)."""
 
 from __future__ import annotations
@@ -24,29 +24,6 @@ STYLES = {"ngf": {"color": "C1", "ls": "-."},
 #: How the table fit is done, for the sidecar.
 FIT_METHOD = ("least_squares (trf) on ln H_stop in (Φ, ln ℓ, m = μτ/(1+μτ)), profile "
               "likelihood over μ ∈ [0, ∞], exact closed form")
-
-
-@dataclass(frozen=True)
-class FitRequest:
-    """What ``stzgran fit`` was asked for: its parsed options, named as the options are
-    (``fixed`` maps a name to None for the --config value)."""
-
-    data_files: tuple = ()
-    theta_col: str = "theta_deg"
-    hstop_col: str = "hstop_d"
-    sigma_col: str | None = None
-    bead_d: float | None = None
-    outcomes_file: str | None = None
-    velocity_file: str | None = None
-    H_col: str = "H"
-    outcome_col: str = "outcome"
-    u_col: str | None = None
-    velocity_kind: str = "surface"
-    posterior: bool = False
-    seed: int = 1
-    fixed: dict = field(default_factory=dict)
-    start: dict = field(default_factory=dict)
-    bounds: dict = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -155,7 +132,25 @@ class FitStudy(Outcome):
 
     def report(self) -> str:
         """An lmfit-style text report: statistics, variables with intervals, correlations."""
-        return "\n".join(report_lines(self))
+        stz = self.stz
+        lines = ["[[Fit Statistics]]", f"    # data points      = {stz.n_points}",
+                 f"    # variables        = {len(stz.coordinates)}",
+                 f"    RMS ln(H_model/H)  = {stz.rms:.6g}",
+                 f"    {'chi-square' if stz.weighted else 'sum of squares':<19}= {stz.cost:.6g}",
+                 f"    status             = {stz.status}", "[[Variables]]"]
+        for name, v in stz.parameter_intervals().items():
+            se = "" if v["stderr"] is None else f" +/- {v['stderr']:.4g}"
+            lo, hi = v["interval"]
+            lines.append(f"    {name + ':':<19}{v['value']:.6g}{se}  [{lo:.6g}, {hi:.6g}] "
+                         f"({100 * v['level']:g} %, {v['interval_method']})")
+        names, corr = stz.cov_coordinates, stz.correlation
+        lines.append("[[Correlations]]")
+        lines += [f"    C({a}, {b}) = {corr[i, j]:+.4f}" for i, a in enumerate(names)
+                  for j, b in enumerate(names) if j > i]
+        if self.posterior is not None:
+            lines += ["[[Posterior]]", *("    " + s for s in self.posterior.summary_lines())]
+        lines += ["[[Warnings]]", *(f"    {w}" for w in self.warnings or ["none"])]
+        return "\n".join(lines)
 
     def __repr__(self) -> str:
         p = self.params
@@ -169,29 +164,6 @@ class FitStudy(Outcome):
 def _check_level(where, level):
     if not 0.0 < level < 1.0:
         raise InputError(f"{where}(level={level!r}): level must lie in (0, 1)")
-
-
-def report_lines(study) -> list:
-    """The lines of :meth:`FitStudy.report`."""
-    stz = study.stz
-    lines = ["[[Fit Statistics]]", f"    # data points      = {stz.n_points}",
-             f"    # variables        = {len(stz.coordinates)}",
-             f"    RMS ln(H_model/H)  = {stz.rms:.6g}",
-             f"    {'chi-square' if stz.weighted else 'sum of squares':<19}= {stz.cost:.6g}",
-             f"    status             = {stz.status}", "[[Variables]]"]
-    for name, v in stz.parameter_intervals().items():
-        se = "" if v["stderr"] is None else f" +/- {v['stderr']:.4g}"
-        lo, hi = v["interval"]
-        lines.append(f"    {name + ':':<19}{v['value']:.6g}{se}  "
-                     f"[{lo:.6g}, {hi:.6g}] ({100 * v['level']:g} %, {v['interval_method']})")
-    names, corr = stz.cov_coordinates, stz.correlation
-    lines.append("[[Correlations]]")
-    lines += [f"    C({a}, {b}) = {corr[i, j]:+.4f}" for i, a in enumerate(names)
-              for j, b in enumerate(names) if j > i]
-    if study.posterior is not None:
-        lines += ["[[Posterior]]", *("    " + s for s in study.posterior.summary_lines())]
-    lines += ["[[Warnings]]", *(f"    {w}" for w in study.warnings or ["none"])]
-    return lines
 
 
 def _unit(table, d):
@@ -657,12 +629,13 @@ def table_name(table) -> str:
     return table.bundled_entry.name if table.bundled_entry else Path(table.source).name
 
 
-def run_fit(request: FitRequest, params, *, warn=None, progress=None) -> FitRun:
+def run_fit(request, params, *, warn=None, progress=None) -> FitRun:
     """Run the mode ``request`` asks for: one table, several, outcomes or velocities.
 
     Parameters
     ----------
-    request : FitRequest
+    request : namespace — ``stzgran fit``'s parsed options, named as its parameters are
+        (``fixed``, ``start``, ``bounds`` dicts; ``fixed`` maps a name to None for --config's)
     params : STZParameters — the --config values and overrides
     warn : callable, optional — called with each data warning line as the tables load
     progress : callable, optional — called with a ``describe() → str`` as the fit starts
