@@ -1009,12 +1009,19 @@ def rounding_level(values) -> float:
     return float(np.sqrt(np.mean((0.5 * 10.0 ** (-k) / v) ** 2)))
 
 
-def check_bead_diameter(d, name: str = "d") -> None:
-    """An InputError naming ``name`` unless the bead diameter ``d`` is None (not given) or a
-    finite positive number (a bool is not)."""
+#: The column name that means H_stop is in bead diameters (the bundled tables').
+BEAD_COLUMN = "hstop_d"
+
+
+def check_bead_diameter(d, hstop_col: str) -> None:
+    """``--d``: None (not given) or a finite positive number (a bool is not), and 1 for a
+    column ``hstop_col`` already in bead diameters."""
     if d is not None and not (isinstance(d, numbers.Real) and not isinstance(d, bool)
                               and math.isfinite(d) and d > 0):
-        raise InputError(f"{name} = {d!r}: the bead diameter must be a finite positive number")
+        raise InputError(f"--d = {d!r}: the bead diameter must be a finite positive number")
+    if d is not None and hstop_col == BEAD_COLUMN and d != 1.0:
+        raise InputError(f"--d {d:g}: column {BEAD_COLUMN} is already in bead diameters "
+                         "(d = 1); drop --d or name another unit's column with --hstop-col")
 
 
 def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,

@@ -13,8 +13,6 @@ from stzgran.status import InputError, Outcome, SolverError, Status
 
 #: Resolution of fit.png (7 × 5.6 inches).
 FIGURE_DPI = 100
-#: The column name that means H_stop is in bead diameters (the bundled tables').
-BEAD_COLUMN = "hstop_d"
 #: Line styles of the comparison models' curves on fit.png, by model key.
 STYLES = {"ngf": {"color": "C1", "ls": "-."},
           "empirical_law": {"color": "C2", "ls": ":", "lw": 2},
@@ -168,18 +166,9 @@ def _check_level(where, level):
 
 def _unit(table, d):
     """The bead diameter in the table's unit (1 for an hstop_d column), or None."""
+    from stzgran.fitting import BEAD_COLUMN
+
     return 1.0 if table.hstop_column == BEAD_COLUMN else d
-
-
-def check_bead_option(d, hstop_col: str) -> None:
-    """``--d``: a bead diameter (:func:`stzgran.fitting.check_bead_diameter`), and 1 (or not
-    given) for a column already in bead diameters."""
-    from stzgran.fitting import check_bead_diameter
-
-    check_bead_diameter(d, "--d")
-    if d is not None and hstop_col == BEAD_COLUMN and d != 1.0:
-        raise InputError(f"--d {d:g}: column {BEAD_COLUMN} is already in bead diameters "
-                         "(d = 1); drop --d or name another unit's column with --hstop-col")
 
 
 def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=None,
@@ -210,7 +199,7 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
     from stzgran.model import hstop_exact
     from stzgran.parameters import PAPER_PARAMETERS
 
-    check_bead_option(d, table.hstop_column)
+    fitting.check_bead_diameter(d, table.hstop_column)
     both = sorted(set(fixed or {}) & set(bounds or {}))
     if both:
         raise InputError(f"--fix {both[0]} with --bounds {both[0]}: a fixed parameter has no "
@@ -223,7 +212,7 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
                           iterations=stz.nfev, residual=stz.rms)
     weights = None if sigma is None else data / np.asarray(sigma, dtype=float)
     comparison, fits = fitting.compare_models(theta, data, stz, weights=weights, d=d,
-                                              bead_unit=table.hstop_column == BEAD_COLUMN,
+                                              bead_unit=table.hstop_column == fitting.BEAD_COLUMN,
                                               paper_params=PAPER_PARAMETERS)
     lo, hi = stz.band(theta)
     h_fit = np.exp(stz.log_h(theta))
@@ -644,11 +633,11 @@ def run_fit(request, params, *, warn=None, progress=None) -> FitRun:
     ------
     InputError — options that do not combine, or bad tables; SolverError — a failed fit.
     """
-    from stzgran.fitting import check_values
+    from stzgran.fitting import check_bead_diameter, check_values
     from stzgran.io import tables
     from stzgran.model import coulomb_angle
 
-    check_bead_option(request.bead_d, request.hstop_col)
+    check_bead_diameter(request.bead_d, request.hstop_col)
     tables.check_distinct_columns(**{"theta-col": request.theta_col,
                                      "hstop-col": request.hstop_col,
                                      "sigma-col": request.sigma_col})
