@@ -79,6 +79,11 @@ def _correlation(cov):
         return cov / np.outer(d, d)
 
 
+def fmt(x, digits=4) -> str:
+    """``x`` to ``digits`` significant digits, ±∞ spelt out."""
+    return "∞" if x == math.inf else "-∞" if x == -math.inf else f"{x:.{digits}g}"
+
+
 def _km1(x):
     """2x/sinh(2x) − 1 for x ≥ 0, without cancellation."""
     x = np.asarray(x, dtype=float)
@@ -306,20 +311,17 @@ class IdentifiableReport:
 
     def statement(self) -> str:
         """One line on μ: the limit by name, or the value with its interval."""
-        def _fmt(x):
-            return "∞" if math.isinf(x) else f"{x:.4g}"
-
         lo, hi = self.mu_interval
         pct = f"{100 * self.level:.0f} %"
         if self.fixed and "mu" in self.fixed:
-            return f"μ held fixed at {_fmt(self.mu_value)}"
+            return f"μ held fixed at {fmt(self.mu_value)}"
         if self.limit is not None:
-            side = (f"μ ≤ {_fmt(hi)}" if self.limit == "mu->0" else f"μ ≥ {_fmt(lo)}")
+            side = (f"μ ≤ {fmt(hi)}" if self.limit == "mu->0" else f"μ ≥ {fmt(lo)}")
             if lo == 0.0 and math.isinf(hi):
                 side = "any μ fits as well"
             return (f"the data prefer the {LIMIT_NAMES[self.limit]} limit, "
                     f"{LIMIT_LAWS[self.limit]} ({pct} profile interval: {side})")
-        return f"μ = {self.mu:.4g}, {pct} profile interval [{_fmt(lo)}, {_fmt(hi)}]"
+        return f"μ = {self.mu:.4g}, {pct} profile interval [{fmt(lo)}, {fmt(hi)}]"
 
 
 def wald_intervals(fit, level):
@@ -396,19 +398,15 @@ class _ThresholdFit(Outcome):
         gamma = 1.0 / (tp * math.tanh(mu * tp))
         return (base or STZParameters()).with_(gamma=gamma, mu=mu, ell=self.ell)
 
-    def log_band(self, theta_deg, k=Z_975):
-        """Pointwise band ln H ± k √(g C gᵀ) at ``theta_deg``: (lo, hi), each shape (m,)."""
+    def band(self, theta_deg, level=LEVEL):
+        """Pointwise ``level`` band (lo, hi) of H_stop at ``theta_deg``, shape (m,) each: the
+        delta method, ln H ± k √(g C gᵀ), k the :meth:`quantile` of (1 + level)/2."""
         log_h, jac = self.log_h(theta_deg, jacobian=True)
         g = jac[:, [COORDINATES.index(c) for c in self.cov_coordinates]]
-        with np.errstate(invalid="ignore"):
-            half = k * np.sqrt(np.maximum(np.einsum("ij,jk,ik->i", g, self.covariance, g), 0.0))
-        return log_h - half, log_h + half
-
-    def band(self, theta_deg, level=LEVEL):
-        """Pointwise ``level`` band (lo, hi) of H_stop at ``theta_deg``, shape (m,) each."""
-        lo, hi = self.log_band(theta_deg, self.quantile(0.5 + 0.5 * level))
+        k = self.quantile(0.5 + 0.5 * level)
         with np.errstate(over="ignore", invalid="ignore"):
-            return np.exp(lo), np.exp(hi)
+            half = k * np.sqrt(np.maximum(np.einsum("ij,jk,ik->i", g, self.covariance, g), 0.0))
+            return np.exp(log_h - half), np.exp(log_h + half)
 
     def quantile(self, q) -> float:
         """The band's quantile: normal (the scale is known)."""

@@ -74,15 +74,9 @@ class FitStudy(Outcome):
     frame: object
     settings: dict
     fitted: FittedParameters
+    status: Status
+    message: str
     posterior: object = None
-
-    @property
-    def status(self) -> Status:
-        return self.stz.status
-
-    @property
-    def message(self) -> str:
-        return self.stz.message
 
     @property
     def params(self) -> dict:
@@ -279,19 +273,18 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
         results["posterior"] = post.to_dict()
         results["warnings"] += [] if post.ok else [f"posterior: {post.message}"]
     return FitStudy(table, stz, sigma, d, comparison, fits, results, frame, settings,
-                    FittedParameters(params, values), post)
+                    FittedParameters(params, values), stz.status, stz.message, post)
 
 
 def interval_text(fit, name, unit="", digits=5) -> str:
     """``value unit [lo, hi]`` of a fitted parameter ("(fixed)" if held), ∞ spelt out."""
+    from stzgran.fitting import fmt
+
     v = fit.parameter_intervals()[name]
-
-    def fmt(x):
-        return "∞" if math.isinf(x) else f"{x:.{digits}g}"
-
+    value, (lo, hi) = fmt(v["value"], digits), (fmt(x, digits) for x in v["interval"])
     if v["interval_method"] == "fixed":
-        return f"{fmt(v['value'])}{unit} (fixed)"
-    return f"{fmt(v['value'])}{unit} [{fmt(v['interval'][0])}, {fmt(v['interval'][1])}]"
+        return f"{value}{unit} (fixed)"
+    return f"{value}{unit} [{lo}, {hi}]"
 
 
 def identifiable_label(stz) -> str:
@@ -429,12 +422,14 @@ def fit_summary_lines(study: FitStudy) -> list:
 
 def comparison_lines(comparison) -> list:
     """The model comparison table, its notes and the LOO legend."""
+    from stzgran.fitting import fmt
+
     rows = [("model", "p", "RMS ln", "AIC", "BIC", "LOO RMS")]
     for e in comparison:
-        loo = _cell(e.loo_rms_log)
+        loo = fmt(e.loo_rms_log)
         if e.loo_jammed and e.loo_jammed < e.loo_residuals.size:
-            loo = f"{_cell(e.loo_rms_log_finite)} + {e.loo_jammed} ∞"
-        rows.append((e.name, e.n_params, *map(_cell, (e.rms_log, e.aic, e.bic)), loo))
+            loo = f"{fmt(e.loo_rms_log_finite)} + {e.loo_jammed} ∞"
+        rows.append((e.name, e.n_params, *map(fmt, (e.rms_log, e.aic, e.bic)), loo))
     width = max(len(e.name) for e in comparison)
     lines = ["model comparison (same data, same misfit; p = parameters fitted, "
              "0 = a prediction):"]
@@ -445,11 +440,6 @@ def comparison_lines(comparison) -> list:
         lines.append("  LOO 'x + k ∞': RMS x over the other points; at k points the model "
                      "refitted without that point jams at every height there")
     return lines
-
-
-def _cell(x) -> str:
-    """A table cell: 4 significant digits, ±∞ spelt out."""
-    return "∞" if x == math.inf else "-∞" if x == -math.inf else f"{x:.4g}"
 
 
 def outcomes_summary_lines(fit, res) -> list:
