@@ -336,7 +336,8 @@ def wald_intervals(fit, level):
 
 @dataclass(frozen=True)
 class _ThresholdFit(Outcome):
-    """H_stop(θ) fitted in (Φ, ℓ, μ): ``covariance`` over ``cov_coordinates`` (Φ rad, ln ℓ[, m])."""
+    """H_stop(θ) fitted in (Φ, ℓ, μ): ``covariance`` over ``cov_coordinates`` (Φ rad, ln ℓ[, m]);
+    ``interval_finder(fit, level)`` → (ends, methods) of :meth:`parameter_intervals`."""
 
     report: IdentifiableReport
     coulomb_angle_rad: float
@@ -347,6 +348,8 @@ class _ThresholdFit(Outcome):
     cov_coordinates: tuple
     status: Status
     message: str
+    interval_finder: object = field(default=None, repr=False, compare=False, kw_only=True)
+    intervals: dict = field(default_factory=dict, repr=False, compare=False, kw_only=True)
 
     def log_h(self, theta_deg, jacobian=False):
         """ln H_stop of the fit at ``theta_deg`` (degrees), shape (m,); inf at θ ≤ Φ."""
@@ -429,8 +432,6 @@ class IdentifiableFit(_ThresholdFit):
     nfev: int
     profile: MuProfile
     bounds: dict
-    intervals: dict = field(default_factory=dict, repr=False, compare=False)
-    interval_finder: object = field(default=wald_intervals, repr=False, compare=False)
 
     @property
     def n_points(self) -> int:
@@ -1148,8 +1149,6 @@ class OutcomesFit(_ThresholdFit):
     nll: float
     predicted_flow: np.ndarray
     correct: np.ndarray
-    intervals: dict = field(default_factory=dict, repr=False, compare=False)
-    interval_finder: object = field(default=wald_intervals, repr=False, compare=False)
 
     @property
     def separable(self) -> bool:
@@ -1317,7 +1316,9 @@ def fit_outcomes(theta_deg, H, flows, mu_fixed: float | None = None) -> Outcomes
     x = np.append(best.x, m) if interior else np.array(best.x)
     m_arg = None if interior else m
     with np.errstate(all="ignore"):
-        steps = np.diag(1e-5 * np.maximum(1.0, np.abs(x)))
+        h = 1e-5 * np.maximum(1.0, np.abs(x))
+        h[3:] = np.minimum(h[3:], np.minimum(x[3:], 1.0 - x[3:]))  # m ± h within [0, 1]
+        steps = np.diag(h)
         hess = np.column_stack([(lik(x + e, m_arg)[1] - lik(x - e, m_arg)[1]) / (2 * e[k])
                                 for k, e in enumerate(steps)])
         try:
@@ -1345,8 +1346,8 @@ def fit_outcomes(theta_deg, H, flows, mu_fixed: float | None = None) -> Outcomes
                        cov[np.ix_(keep, keep)], COORDINATES[:2 + interior],
                        Status.CONVERGED if best.success else Status.NOT_CONVERGED,
                        str(best.message), s, s * float(sd[2]), float(best.fun), predicted,
-                       predicted == flows, intervals,
-                       (lambda fit, level: ranges) if separable else wald_intervals)
+                       predicted == flows, intervals=intervals,
+                       interval_finder=(lambda fit, level: ranges) if separable else wald_intervals)
 
 
 # Velocities: u = c u₁, u₁ the velocity at E0 = α = 1, c = E0^{3/2}/√α (docs/fit.md).

@@ -208,3 +208,14 @@ def test_separable_outcomes_get_the_finite_range_consistent_with_every_outcome()
 def test_outcomes_at_one_angle_are_refused_saying_what_they_cannot_determine():
     with pytest.raises(InputError, match="single angle"):
         check_outcomes([22.0] * 4, [1.0, 2.0, 3.0, 4.0], [False, False, True, True], "t")
+
+
+def test_separable_outcomes_whose_mu_lies_near_its_zero_limit_are_fitted():
+    """m within a difference step of 0 (μ ≈ 1e-5): the Hessian's steps stay in [0, 1]."""
+    theta = np.array([22.0, 22.0, 23.0, 23.0, 24.0, 24.0, 26.0, 26.0, 28.0])
+    hs = hstop_exact(theta, TRUTH)
+    H = hs * np.array([1.3, 0.7, 1.2, 0.8, 1.25, 0.75, 1.4, 0.6, 1.5])
+    fit = fit_outcomes(theta, H, H > hs)
+    assert fit.separable and fit.ok
+    assert all(math.isfinite(x) for v in fit.parameter_intervals().values()
+               for x in v["interval"][:1])
