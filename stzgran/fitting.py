@@ -7,6 +7,7 @@ import math
 import numbers
 from collections import namedtuple
 from dataclasses import dataclass, field, replace
+from functools import partial
 
 import numpy as np
 from scipy.optimize import brentq, least_squares, minimize, minimize_scalar
@@ -708,15 +709,17 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
                                                     for m in np.linspace(*m_bounds, 3))):
         raise InputError("no Coulomb angle within the bounds keeps every data angle in "
                          "the flowing region; widen --bounds for phi")
-    if weighted or dof <= 0:
-        delta = CHI2_1_95 if weighted else math.inf
-    else:
-        # Unknown σ: the F-test form of the likelihood ratio, s² estimated by RSS/dof.
-        def delta(cost_best):
-            return cost_best * float(fdtri(1, dof, LEVEL)) / dof
+
+    def threshold(level, c):
+        """The cost rise above its minimum ``c`` bounding the ``level`` likelihood-ratio
+        interval: χ²₁ with known σ, else its F-test form c·F(1, dof; level)/dof."""
+        if weighted:
+            return float(chdtri(1, 1.0 - level))
+        return c * float(fdtri(1, dof, level)) / dof if dof > 0 else math.inf
+
     # Costs closer than Σ w² · (1e-14)² (rounding of the residuals) are a tie.
     tie = float(np.sum(w * w)) * 1e-14 ** 2
-    prof = engine.run(fixed.get("mu"), tau, delta, m_bounds, tie)
+    prof = engine.run(fixed.get("mu"), tau, partial(threshold, LEVEL), m_bounds, tie)
     m, limit = prof.m_best, prof.limit
     cost, v = engine.at(m)
     if v is None:
@@ -754,15 +757,12 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
     best = dict(v, m=mu_to_m(mu, tau))
 
     def finder(fit, level):
-        # Unknown σ: RSS ≤ RSS_min (1 + F(1, dof)/dof); known σ: χ² ≤ χ²_min + χ²₁.
-        d = (float(chdtri(1, 1.0 - level)) if weighted else
-             cost * float(fdtri(1, dof, level)) / dof if dof > 0 else math.inf)
+        d = threshold(level, cost)
         ends = {"m": list(prof.interval_m if level == LEVEL else
                           engine.run(fixed.get("mu"), tau, d, m_bounds, tie).interval_m)}
         # A μ limit on the boundary: its likelihood ratio is ½χ²₀ + ½χ²₁, so the limit itself
         # is in only below that mixture's quantile; the interval stays open there otherwise.
-        d_limit = (float(chdtri(1, 2.0 * (1.0 - level))) if weighted else
-                   cost * float(fdtri(1, dof, 2.0 * level - 1.0)) / dof if dof > 0 else math.inf)
+        d_limit = threshold(2.0 * level - 1.0, cost)
         for k, e in enumerate((0.0, 1.0)):
             if "mu" not in fixed and ends["m"][k] == e and m_bounds[k] == e \
                     and engine.cost(e) > cost + max(d_limit, tie):
@@ -1330,13 +1330,11 @@ def fit_outcomes(theta_deg, H, flows, mu_fixed: float | None = None) -> Outcomes
     sd = np.sqrt(np.diag(cov))
     phi, ell, s = x[0], math.exp(x[1]), math.exp(x[2])
     predicted = lik.log_H > log_hstop_model(lik.theta, phi, ell, mu)
-    separable = bool(np.all(predicted == flows))
-    intervals = {}
-    if separable:
+    ranges = None
+    if np.all(predicted == flows):
         # The likelihood is flat where every outcome is classified right: that range, at any
         # level, and its half-width in standard errors.
         ranges = consistent_ranges(lik, phi, x[1], bounds, mu_fixed, m)
-        intervals = {LEVEL: ranges}
         sd[:2] = [(b - a) / (2.0 * Z_975) for a, b in (ranges[0][c] for c in ("phi", "ln_ell"))]
     report = IdentifiableReport.build(phi, ell, sd, mu, prof, tau,
                                       {} if mu_fixed is None else {"mu": mu_fixed})
@@ -1346,8 +1344,8 @@ def fit_outcomes(theta_deg, H, flows, mu_fixed: float | None = None) -> Outcomes
                        cov[np.ix_(keep, keep)], COORDINATES[:2 + interior],
                        Status.CONVERGED if best.success else Status.NOT_CONVERGED,
                        str(best.message), s, s * float(sd[2]), float(best.fun), predicted,
-                       predicted == flows, intervals=intervals,
-                       interval_finder=(lambda fit, level: ranges) if separable else wald_intervals)
+                       predicted == flows, interval_finder=wald_intervals if ranges is None
+                       else lambda fit, level: ranges)
 
 
 # Velocities: u = c u₁, u₁ the velocity at E0 = α = 1, c = E0^{3/2}/√α (docs/fit.md).
