@@ -1405,16 +1405,14 @@ class VelocityFit(Outcome):
         }
 
 
-def fit_velocity_scale(theta_deg, H, u_surface, params, *,
-                       N: int = MODEL_N_START,
-                       where: str = "velocity table", kind: str = "surface") -> VelocityFit:
+def fit_velocity_scale(theta_deg, H, u_surface, params, *, where: str = "velocity table",
+                       kind: str = "surface") -> VelocityFit:
     """Fit c = E0^{3/2}/√α to surface (or depth-averaged) velocities at the given (γ, μ, ℓ).
 
     Parameters
     ----------
     theta_deg, H, u_surface : array_like, shape (n,) — θ (degrees), H (unit of ℓ), u > 0
     params : STZParameters — γ, μ, ℓ of the model (E0, α are replaced by 1)
-    N : int — coarsest mesh level of the error-controlled steady solver
     where : str — names the table in error messages
     kind : str — ``"surface"`` (u at y = H) or ``"mean"`` (ū = (1/H)∫₀ᴴ u dy) in the table
 
@@ -1443,7 +1441,7 @@ def fit_velocity_scale(theta_deg, H, u_surface, params, *,
     u1, ubar1 = np.empty_like(u), np.empty_like(u)
     model_error, missed = 0.0, 0
     for i, (th, h) in enumerate(zip(theta, H)):
-        ctl = controlled_profile(float(th), float(h), unit, MODEL_RTOL, N_start=int(N))
+        ctl = controlled_profile(float(th), float(h), unit, MODEL_RTOL, N_start=MODEL_N_START)
         prof = ctl.profile
         if prof.status not in (Status.CONVERGED, Status.TOLERANCE_NOT_MET):
             raise SolverError(f"{where}, row {i + 2} (θ = {th:g}°, H = {h:g}): steady solver "
@@ -1474,7 +1472,8 @@ def fit_velocity_scale(theta_deg, H, u_surface, params, *,
         beta_se, beta_scatter = math.nan, math.nan
     return VelocityFit(scale, stderr, theta, H, u, hstop, u1, ubar1, resid,
                        float(np.sqrt(np.mean(resid * resid))), beta, beta_se, beta_scatter,
-                       unit, N, Status.TOLERANCE_NOT_MET if missed else Status.CONVERGED,
+                       unit, MODEL_N_START,
+                       Status.TOLERANCE_NOT_MET if missed else Status.CONVERGED,
                        f"{missed} of {n} model velocities missed the relative tolerance "
                        f"{MODEL_RTOL:g} (their estimated error is in the standard error)"
                        if missed else f"{n} model velocities within {MODEL_RTOL:g}", kind)
