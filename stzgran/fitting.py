@@ -1,16 +1,13 @@
-"""The fit of the STZ threshold H_stop(θ) in the parameters data determine, (Φ, ℓ, μ).
-
-:func:`fit_identifiable` fits an H_stop table, :func:`fit_outcomes` flow/arrest outcomes,
-:func:`fit_velocity_scale` the velocity scale, and :func:`compare_models` scores the
-comparison laws on the same misfit ln(H_model/H_data). μ is fitted through
-m = μτ/(1 + μτ) ∈ [0, 1], τ = tan θ_min. Method: docs/fit.md.
-"""
+"""The fit of the STZ threshold H_stop(θ) in (Φ, ℓ, μ): :func:`fit_identifiable` (a table),
+:func:`fit_outcomes`, :func:`fit_velocity_scale`, :func:`compare_models` (docs/fit.md)."""
 
 from __future__ import annotations
 
 import math
 import numbers
+from collections import namedtuple
 from dataclasses import dataclass, field, replace
+from functools import partial
 
 import numpy as np
 from scipy.optimize import brentq, least_squares, minimize, minimize_scalar
@@ -77,9 +74,15 @@ def _inverse_gram(j):
 
 
 def _correlation(cov):
+    """The correlation matrix of ``cov``."""
     with np.errstate(invalid="ignore", divide="ignore"):
         d = np.sqrt(np.diag(cov))
         return cov / np.outer(d, d)
+
+
+def fmt(x, digits=4) -> str:
+    """``x`` to ``digits`` significant digits, ±∞ spelt out."""
+    return "∞" if x == math.inf else "-∞" if x == -math.inf else f"{x:.{digits}g}"
 
 
 def _km1(x):
@@ -97,14 +100,12 @@ def _km1(x):
 
 def mu_to_m(mu, tan_ref):
     """m = μτ/(1 + μτ); μ = inf gives 1."""
-    mu = float(mu)
-    return 1.0 if math.isinf(mu) else mu * tan_ref / (1.0 + mu * tan_ref)
+    return 1.0 if math.isinf(mu) else float(mu) * tan_ref / (1.0 + float(mu) * tan_ref)
 
 
 def m_to_mu(m, tan_ref):
     """μ = m/((1 − m) τ); m = 1 gives inf."""
-    m = float(m)
-    return math.inf if m >= 1.0 else m / ((1.0 - m) * tan_ref)
+    return math.inf if m >= 1.0 else float(m) / ((1.0 - float(m)) * tan_ref)
 
 
 def log_hstop_model(theta_rad, coulomb_angle_rad, ell, mu, *, jacobian=False, tan_ref=1.0):
@@ -161,15 +162,8 @@ def log_hstop_model(theta_rad, coulomb_angle_rad, ell, mu, *, jacobian=False, ta
     return log_h, jac
 
 
-@dataclass(frozen=True)
-class MuProfile:
-    """Profile of a cost over m: its best point, interval, scan and limit (or None)."""
-
-    m_best: float
-    interval_m: tuple
-    grid_m: np.ndarray
-    grid_cost: np.ndarray
-    limit: str | None
+#: Profile of a cost over m: its best point, interval, scan (or None) and limit (or None).
+MuProfile = namedtuple("MuProfile", "m_best interval_m grid_m grid_cost limit")
 
 
 class _Profile:
@@ -318,36 +312,17 @@ class IdentifiableReport:
 
     def statement(self) -> str:
         """One line on μ: the limit by name, or the value with its interval."""
-        def _fmt(x):
-            return "∞" if math.isinf(x) else f"{x:.4g}"
-
         lo, hi = self.mu_interval
         pct = f"{100 * self.level:.0f} %"
         if self.fixed and "mu" in self.fixed:
-            return f"μ held fixed at {_fmt(self.mu_value)}"
+            return f"μ held fixed at {fmt(self.mu_value)}"
         if self.limit is not None:
-            side = (f"μ ≤ {_fmt(hi)}" if self.limit == "mu->0" else f"μ ≥ {_fmt(lo)}")
+            side = (f"μ ≤ {fmt(hi)}" if self.limit == "mu->0" else f"μ ≥ {fmt(lo)}")
             if lo == 0.0 and math.isinf(hi):
                 side = "any μ fits as well"
             return (f"the data prefer the {LIMIT_NAMES[self.limit]} limit, "
                     f"{LIMIT_LAWS[self.limit]} ({pct} profile interval: {side})")
-        return f"μ = {self.mu:.4g}, {pct} profile interval [{_fmt(lo)}, {_fmt(hi)}]"
-
-    def to_dict(self) -> dict:
-        gamma = self.gamma
-        return {
-            "coulomb_angle_deg": {"value": self.coulomb_angle_deg,
-                                  "stderr": self.coulomb_angle_stderr_deg},
-            "ell": {"value": self.ell, "stderr": self.ell_stderr},
-            "mu": {"value": self.mu, "interval": list(self.mu_interval),
-                   "limit": self.limit, "level": self.level,
-                   "interval_method": "profile likelihood"},
-            "gamma": gamma if math.isfinite(gamma) else None,
-            "gamma_mu": (1.0 / math.tan(math.radians(self.coulomb_angle_deg)) ** 2
-                         if self.limit == "mu->0" else None),
-            "statement": self.statement(), "fixed": dict(self.fixed or {}),
-            "at_bound": dict(self.at_bound or {}),
-        }
+        return f"μ = {self.mu:.4g}, {pct} profile interval [{fmt(lo)}, {fmt(hi)}]"
 
 
 def wald_intervals(fit, level):
@@ -362,7 +337,8 @@ def wald_intervals(fit, level):
 
 @dataclass(frozen=True)
 class _ThresholdFit(Outcome):
-    """H_stop(θ) fitted in (Φ, ℓ, μ): ``covariance`` over ``cov_coordinates`` (Φ rad, ln ℓ[, m])."""
+    """H_stop(θ) fitted in (Φ, ℓ, μ): ``covariance`` over ``cov_coordinates`` (Φ rad, ln ℓ[, m]);
+    ``interval_finder(fit, level)`` → (ends, methods) of :meth:`parameter_intervals`."""
 
     report: IdentifiableReport
     coulomb_angle_rad: float
@@ -373,6 +349,8 @@ class _ThresholdFit(Outcome):
     cov_coordinates: tuple
     status: Status
     message: str
+    interval_finder: object = field(default=None, repr=False, compare=False, kw_only=True)
+    intervals: dict = field(default_factory=dict, repr=False, compare=False, kw_only=True)
 
     def log_h(self, theta_deg, jacobian=False):
         """ln H_stop of the fit at ``theta_deg`` (degrees), shape (m,); inf at θ ≤ Φ."""
@@ -399,6 +377,17 @@ class _ThresholdFit(Outcome):
                          "interval_method": "fixed" if key in fixed else method[c]}
         return out
 
+    def identifiable(self) -> dict:
+        """fit.json's ``identifiable``: :meth:`parameter_intervals` (μ's with its ``limit``),
+        γ, γμ = 1/tan²Φ at μ → 0, the statement on μ, what was fixed or at a bound."""
+        rep, out = self.report, self.parameter_intervals()
+        out["mu"]["limit"] = rep.limit
+        return {**out, "gamma": rep.gamma if math.isfinite(rep.gamma) else None,
+                "gamma_mu": (1.0 / math.tan(math.radians(rep.coulomb_angle_deg)) ** 2
+                             if rep.limit == "mu->0" else None),
+                "statement": rep.statement(), "fixed": dict(rep.fixed or {}),
+                "at_bound": dict(rep.at_bound or {})}
+
     def stz_parameters(self, base=None):
         """STZParameters (``base``'s E0, α, ε0) reproducing the fitted A(θ) and ℓ to rounding;
         a μ limit becomes the finite μ nearest it within parameters.USABLE_RANGE."""
@@ -413,13 +402,19 @@ class _ThresholdFit(Outcome):
         gamma = 1.0 / (tp * math.tanh(mu * tp))
         return (base or STZParameters()).with_(gamma=gamma, mu=mu, ell=self.ell)
 
-    def log_band(self, theta_deg, k=Z_975):
-        """Pointwise band ln H ± k √(g C gᵀ) at ``theta_deg``: (lo, hi), each shape (m,)."""
+    def band(self, theta_deg, level=LEVEL):
+        """Pointwise ``level`` band (lo, hi) of H_stop at ``theta_deg``, shape (m,) each: the
+        delta method, ln H ± k √(g C gᵀ), k the :meth:`quantile` of (1 + level)/2."""
         log_h, jac = self.log_h(theta_deg, jacobian=True)
         g = jac[:, [COORDINATES.index(c) for c in self.cov_coordinates]]
-        with np.errstate(invalid="ignore"):
+        k = self.quantile(0.5 + 0.5 * level)
+        with np.errstate(over="ignore", invalid="ignore"):
             half = k * np.sqrt(np.maximum(np.einsum("ij,jk,ik->i", g, self.covariance, g), 0.0))
-        return log_h - half, log_h + half
+            return np.exp(log_h - half), np.exp(log_h + half)
+
+    def quantile(self, q) -> float:
+        """The band's quantile: normal (the scale is known)."""
+        return float(ndtri(q))
 
 
 @dataclass(frozen=True)
@@ -438,8 +433,6 @@ class IdentifiableFit(_ThresholdFit):
     nfev: int
     profile: MuProfile
     bounds: dict
-    intervals: dict = field(default_factory=dict, repr=False, compare=False)
-    interval_finder: object = field(default=wald_intervals, repr=False, compare=False)
 
     @property
     def n_points(self) -> int:
@@ -459,30 +452,22 @@ class IdentifiableFit(_ThresholdFit):
         known = self.weighted and self.dof > 0
         return float(gammaincc(0.5 * self.dof, 0.5 * self.cost)) if known else math.nan
 
-    def band(self, theta_deg):
-        """95 % pointwise band (lo, hi) of H_stop at ``theta_deg``, shape (m,) each."""
-        t = float(stdtrit(self.dof, 0.5 + 0.5 * LEVEL)) if self.dof > 0 else math.nan
-        k = Z_975 if self.weighted else t
-        lo, hi = self.log_band(theta_deg, k)
-        with np.errstate(over="ignore", invalid="ignore"):
-            return np.exp(lo), np.exp(hi)
+    def quantile(self, q) -> float:
+        """The band's quantile: normal with known σ, else Student's t."""
+        return (float(ndtri(q)) if self.weighted else
+                float(stdtrit(self.dof, q)) if self.dof > 0 else math.nan)
 
     @property
     def warnings(self) -> tuple:
-        """The fit's warnings (the misfit test's), one line each."""
-        line = self.misfit_warning()
-        return () if line is None else (line,)
-
-    def misfit_warning(self):
-        """One line when the residuals are systematic, else None: too few runs of their signs
-        along θ (Wald–Wolfowitz), χ² too large for σ, or the rational law, with as many
-        parameters, leaving an RSS F(dof, dof; 1 − MISFIT_P) times smaller."""
+        """The misfit warning, one line, when the residuals are systematic: too few runs of
+        their signs along θ (Wald–Wolfowitz), χ² too large for σ, or the rational law, with
+        as many parameters, leaving an RSS F(dof, dof; 1 − MISFIT_P) times smaller."""
         theta = np.degrees(self.theta_rad)
         order = np.argsort(theta)
         data = np.exp(self.log_h(theta) - self.residuals)
         r = self.residuals[order]
         if self.dof <= 0 or self.rms <= ROUNDING_FACTOR * rounding_level(data):
-            return None
+            return ()
         pos = r >= 0
         n1, n2, n = int(pos.sum()), int((~pos).sum()), r.size
         runs = 1 + int(np.sum(pos[1:] != pos[:-1]))
@@ -498,16 +483,17 @@ class IdentifiableFit(_ThresholdFit):
              self.weighted and self.chi2_pvalue < MISFIT_P),
             (f"the rational law leaves an RSS {ratio:.3g}× smaller", ratio > f_crit)) if bad]
         if not why:
-            return None
+            return ()
         theta2 = law.parameters["theta2_deg"]
         cannot = (f"; the data fall towards H_stop = 0 at a finite angle (the rational law's "
                   f"θ2 = {theta2['value']:.4g}°), which the STZ threshold cannot do: it has no "
                   "finite θ2 (H_stop > 0 up to 90°)" if theta2["at_bound"] is None and r[-1] > 0
                   else "")
         return ("misfit: the residuals ln(H_model/H_data) are systematic, not noise: "
-                + "; ".join(why) + cannot)
+                + "; ".join(why) + cannot,)
 
     def to_dict(self) -> dict:
+        """fit.json's ``stz_fit``."""
         known = self.weighted and self.dof > 0
         return {
             "coordinates": list(self.coordinates), "tan_ref": self.tan_ref,
@@ -723,15 +709,17 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
                                                     for m in np.linspace(*m_bounds, 3))):
         raise InputError("no Coulomb angle within the bounds keeps every data angle in "
                          "the flowing region; widen --bounds for phi")
-    if weighted or dof <= 0:
-        delta = CHI2_1_95 if weighted else math.inf
-    else:
-        # Unknown σ: the F-test form of the likelihood ratio, s² estimated by RSS/dof.
-        def delta(cost_best):
-            return cost_best * float(fdtri(1, dof, LEVEL)) / dof
+
+    def threshold(level, c):
+        """The cost rise above its minimum ``c`` bounding the ``level`` likelihood-ratio
+        interval: χ²₁ with known σ, else its F-test form c·F(1, dof; level)/dof."""
+        if weighted:
+            return float(chdtri(1, 1.0 - level))
+        return c * float(fdtri(1, dof, level)) / dof if dof > 0 else math.inf
+
     # Costs closer than Σ w² · (1e-14)² (rounding of the residuals) are a tie.
     tie = float(np.sum(w * w)) * 1e-14 ** 2
-    prof = engine.run(fixed.get("mu"), tau, delta, m_bounds, tie)
+    prof = engine.run(fixed.get("mu"), tau, partial(threshold, LEVEL), m_bounds, tie)
     m, limit = prof.m_best, prof.limit
     cost, v = engine.at(m)
     if v is None:
@@ -769,15 +757,12 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
     best = dict(v, m=mu_to_m(mu, tau))
 
     def finder(fit, level):
-        # Unknown σ: RSS ≤ RSS_min (1 + F(1, dof)/dof); known σ: χ² ≤ χ²_min + χ²₁.
-        d = (float(chdtri(1, 1.0 - level)) if weighted else
-             cost * float(fdtri(1, dof, level)) / dof if dof > 0 else math.inf)
+        d = threshold(level, cost)
         ends = {"m": list(prof.interval_m if level == LEVEL else
                           engine.run(fixed.get("mu"), tau, d, m_bounds, tie).interval_m)}
         # A μ limit on the boundary: its likelihood ratio is ½χ²₀ + ½χ²₁, so the limit itself
         # is in only below that mixture's quantile; the interval stays open there otherwise.
-        d_limit = (float(chdtri(1, 2.0 * (1.0 - level))) if weighted else
-                   cost * float(fdtri(1, dof, 2.0 * level - 1.0)) / dof if dof > 0 else math.inf)
+        d_limit = threshold(2.0 * level - 1.0, cost)
         for k, e in enumerate((0.0, 1.0)):
             if "mu" not in fixed and ends["m"][k] == e and m_bounds[k] == e \
                     and engine.cost(e) > cost + max(d_limit, tie):
@@ -809,17 +794,19 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
                            interval_finder=finder)
 
 
+def _leave_one_out(n, refit):
+    """``refit(keep, i)`` for each of n points i, ``keep`` the others' mask: shape (n,)."""
+    return np.array([refit(np.arange(n) != i, i) for i in range(n)], dtype=float)
+
+
 def loo_log_predictions(fit: IdentifiableFit, log_data):
     """ln H_stop at each data angle from a refit without that point, shape (n,)."""
     prob = _TableProblem(fit.theta_rad, np.asarray(log_data, dtype=float), fit.weights,
                          fit.tan_ref, fit.bounds)
     base = {"phi": fit.coulomb_angle_rad, "ln_ell": math.log(fit.ell),
             "m": mu_to_m(fit.mu, fit.tan_ref)}
-    out = np.empty(fit.n_points)
-    for i in range(fit.n_points):
-        keep = np.arange(fit.n_points) != i
-        out[i] = prob.log_h(prob.solve(list(fit.coordinates), base, keep)[0], [i])[0]
-    return out
+    return _leave_one_out(fit.n_points, lambda keep, i: prob.log_h(
+        prob.solve(list(fit.coordinates), base, keep)[0], [i])[0])
 
 
 #: Upper bound on θ2 of the two-angle laws (degrees): θ2 → 90° is a degenerate limit.
@@ -978,16 +965,6 @@ def fit_empirical_law(theta_deg, hstop, weights=None) -> LawFit:
     return fit_law("empirical_law", theta_deg, hstop, weights)
 
 
-def fit_exponential_law(theta_deg, hstop, weights=None) -> LawFit:
-    """Fit A·d, θ1, θ2 of Pouliquen's 1999 law on ln H_stop (θ1 < every angle < θ2)."""
-    return fit_law("exponential_law", theta_deg, hstop, weights)
-
-
-def fit_ngf(theta_deg, hstop, weights=None) -> LawFit:
-    """Fit A·d and μs of the NGF closed form on ln H_stop (μs < tan of every angle)."""
-    return fit_law("ngf", theta_deg, hstop, weights)
-
-
 def rms_log_residual(h_model, h_data) -> float:
     """RMS of ln(H_model/H_data), the misfit every model is compared on."""
     r = np.log(np.asarray(h_model, dtype=float) / np.asarray(h_data, dtype=float))
@@ -1001,37 +978,25 @@ ROUNDING_FACTOR = 2.0
 
 @dataclass(frozen=True)
 class ComparisonEntry:
-    """One model scored on the table (``loo_jammed``: LOO residuals that are infinite)."""
+    """One model scored on the table: ``loo_jammed`` LOO residuals are infinite, and
+    ``loo_rms_log_finite`` is the LOO RMS over the others (NaN if none)."""
 
-    key: str
     name: str
+    key: str
     n_params: int
     rms_log: float
     aic: float
     bic: float
     loo_rms_log: float
     loo_jammed: int
+    loo_rms_log_finite: float
     chi2: float | None
     note: str | None
     parameters: dict
     loo_residuals: np.ndarray
 
-    @property
-    def n_points(self) -> int:
-        return int(self.loo_residuals.size)
-
-    @property
-    def loo_rms_finite(self) -> float:
-        """LOO RMS over the points the refit does not predict jammed (NaN if none)."""
-        r = self.loo_residuals[np.isfinite(self.loo_residuals)]
-        return float(np.sqrt(np.mean(r * r))) if r.size else math.nan
-
     def to_dict(self) -> dict:
-        return {"name": self.name, "key": self.key, "n_params": self.n_params,
-                "rms_log": self.rms_log, "aic": self.aic, "bic": self.bic,
-                "loo_rms_log": self.loo_rms_log, "loo_jammed": self.loo_jammed,
-                "loo_rms_log_finite": self.loo_rms_finite, "chi2": self.chi2,
-                "note": self.note, "parameters": self.parameters}
+        return {k: v for k, v in vars(self).items() if k != "loo_residuals"}
 
 
 def rounding_level(values) -> float:
@@ -1043,12 +1008,19 @@ def rounding_level(values) -> float:
     return float(np.sqrt(np.mean((0.5 * 10.0 ** (-k) / v) ** 2)))
 
 
-def check_bead_diameter(d, name: str = "d") -> None:
-    """An InputError naming ``name`` unless the bead diameter ``d`` is None (not given) or a
-    finite positive number (a bool is not)."""
+#: The column name that means H_stop is in bead diameters (the bundled tables').
+BEAD_COLUMN = "hstop_d"
+
+
+def check_bead_diameter(d, hstop_col: str) -> None:
+    """``--d``: None (not given) or a finite positive number (a bool is not), and 1 for a
+    column ``hstop_col`` already in bead diameters."""
     if d is not None and not (isinstance(d, numbers.Real) and not isinstance(d, bool)
                               and math.isfinite(d) and d > 0):
-        raise InputError(f"{name} = {d!r}: the bead diameter must be a finite positive number")
+        raise InputError(f"--d = {d!r}: the bead diameter must be a finite positive number")
+    if d is not None and hstop_col == BEAD_COLUMN and d != 1.0:
+        raise InputError(f"--d {d:g}: column {BEAD_COLUMN} is already in bead diameters "
+                         "(d = 1); drop --d or name another unit's column with --hstop-col")
 
 
 def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
@@ -1068,7 +1040,6 @@ def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
     -------
     list of ComparisonEntry, dict of key → LawFit (None when too few points)
     """
-    check_bead_diameter(d)
     theta = np.asarray(theta_deg, dtype=float)
     h = np.asarray(hstop, dtype=float)
     log_data = np.log(h)
@@ -1087,20 +1058,20 @@ def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
         note = (f"fits the table to its rounding (RMS {rms:.2g} ≤ {ROUNDING_FACTOR:g} × "
                 f"the rounding level {rounding:.2g}): the table was most likely sampled "
                 "from this law") if rounded else None
+        finite = loo[np.isfinite(loo)]
         entries.append(ComparisonEntry(
-            key, name, p, rms, base + 2 * p, base + p * math.log(n),
+            name, key, p, rms, base + 2 * p, base + p * math.log(n),
             float(np.sqrt(np.mean(loo * loo))), int(np.sum(~np.isfinite(loo))),
+            float(np.sqrt(np.mean(finite * finite))) if finite.size else math.nan,
             chi2 if weighted else None, note, params, loo))
 
     def law_loo(res):
-        out = np.empty(n)
-        for i in range(n):
-            keep = np.arange(n) != i
-            refit = fit_law(res.law.key, theta[keep], h[keep],
-                            None if weights is None else weights[keep], x0=res.x)
+        def refit(keep, i):
+            fit = fit_law(res.law.key, theta[keep], h[keep],
+                          None if weights is None else weights[keep], x0=res.x)
             with np.errstate(divide="ignore"):  # −inf: past the refit's θ2
-                out[i] = np.log(refit.predict(theta[i:i + 1])[0])
-        return out
+                return np.log(fit.predict(theta[i:i + 1])[0])
+        return _leave_one_out(n, refit)
 
     def loo_of(exact, r, jac):
         """LOO residuals: exact refits, or r_i/(1 − h_ii), h = WJ (JᵀW²J)⁻¹ JᵀW."""
@@ -1178,14 +1149,10 @@ class OutcomesFit(_ThresholdFit):
     nll: float
     predicted_flow: np.ndarray
     correct: np.ndarray
-    intervals: dict = field(default_factory=dict, repr=False, compare=False)
-    interval_finder: object = field(default=wald_intervals, repr=False, compare=False)
 
     @property
     def separable(self) -> bool:
         return bool(np.all(self.correct))
-
-    log_hstop = _ThresholdFit.log_h
 
 
 def check_outcomes(theta_deg, H, flows, where: str) -> None:
@@ -1349,7 +1316,9 @@ def fit_outcomes(theta_deg, H, flows, mu_fixed: float | None = None) -> Outcomes
     x = np.append(best.x, m) if interior else np.array(best.x)
     m_arg = None if interior else m
     with np.errstate(all="ignore"):
-        steps = np.diag(1e-5 * np.maximum(1.0, np.abs(x)))
+        h = 1e-5 * np.maximum(1.0, np.abs(x))
+        h[3:] = np.minimum(h[3:], np.minimum(x[3:], 1.0 - x[3:]))  # m ± h within [0, 1]
+        steps = np.diag(h)
         hess = np.column_stack([(lik(x + e, m_arg)[1] - lik(x - e, m_arg)[1]) / (2 * e[k])
                                 for k, e in enumerate(steps)])
         try:
@@ -1361,13 +1330,11 @@ def fit_outcomes(theta_deg, H, flows, mu_fixed: float | None = None) -> Outcomes
     sd = np.sqrt(np.diag(cov))
     phi, ell, s = x[0], math.exp(x[1]), math.exp(x[2])
     predicted = lik.log_H > log_hstop_model(lik.theta, phi, ell, mu)
-    separable = bool(np.all(predicted == flows))
-    intervals = {}
-    if separable:
+    ranges = None
+    if np.all(predicted == flows):
         # The likelihood is flat where every outcome is classified right: that range, at any
         # level, and its half-width in standard errors.
         ranges = consistent_ranges(lik, phi, x[1], bounds, mu_fixed, m)
-        intervals = {LEVEL: ranges}
         sd[:2] = [(b - a) / (2.0 * Z_975) for a, b in (ranges[0][c] for c in ("phi", "ln_ell"))]
     report = IdentifiableReport.build(phi, ell, sd, mu, prof, tau,
                                       {} if mu_fixed is None else {"mu": mu_fixed})
@@ -1377,15 +1344,14 @@ def fit_outcomes(theta_deg, H, flows, mu_fixed: float | None = None) -> Outcomes
                        cov[np.ix_(keep, keep)], COORDINATES[:2 + interior],
                        Status.CONVERGED if best.success else Status.NOT_CONVERGED,
                        str(best.message), s, s * float(sd[2]), float(best.fun), predicted,
-                       predicted == flows, intervals,
-                       (lambda fit, level: ranges) if separable else wald_intervals)
+                       predicted == flows, interval_finder=wald_intervals if ranges is None
+                       else lambda fit, level: ranges)
 
 
 # Velocities: u = c u₁, u₁ the velocity at E0 = α = 1, c = E0^{3/2}/√α (docs/fit.md).
 #: Relative tolerance and coarsest mesh level of the model's velocities u₁.
 MODEL_RTOL = 1e-8
 MODEL_N_START = 256
-VELOCITY_KINDS = ("surface", "mean")
 VELOCITY_METHOD = ("ln c = mean(ln u_data − ln u₁), u₁ the surface velocity of the "
                    "error-controlled nonlocal steady solver at E0 = α = 1")
 
@@ -1414,28 +1380,23 @@ class VelocityFit(Outcome):
     message: str
     kind: str = "surface"
 
-    def parameter_intervals(self, level=LEVEL) -> dict:
-        """``velocity_scale`` and ``flow_rule_beta``: name → {"value", "interval", "level",
-        "interval_method", "stderr"}, normal in ln c and in β (NaN ends for one layer)."""
-        z = float(ndtri(0.5 + 0.5 * level))
-        out = {}
-        for name, v, se, log in (("velocity_scale", self.scale, self.stderr, True),
-                                 ("flow_rule_beta", self.beta, self.beta_stderr, False)):
-            lo, hi = ((v * math.exp(-z * se / v), v * math.exp(z * se / v)) if log
-                      else (v - z * se, v + z * se))
-            out[name] = {"value": v, "interval": [lo, hi], "level": level, "stderr": se,
-                         "interval_method": "normal in ln c" if log else "normal"}
-        return out
-
     def to_dict(self) -> dict:
+        """fit.json's ``velocity``: c and β each with its 95 % interval, normal in ln c and in
+        β (NaN ends for one layer)."""
+        z, c, b = Z_975, self.scale, self.beta
         return {
             "velocity_kind": self.kind,
-            "velocity_scale": {"value": self.scale, "stderr": self.stderr,
-                               "definition": "E0^(3/2)/sqrt(alpha)"},
-            "flow_rule_beta": {"value": self.beta, "stderr": self.beta_stderr,
+            "velocity_scale": {"value": c, "stderr": self.stderr,
+                               "definition": "E0^(3/2)/sqrt(alpha)",
+                               "interval": [c * math.exp(-z * self.stderr / c),
+                                            c * math.exp(z * self.stderr / c)],
+                               "level": LEVEL, "interval_method": "normal in ln c"},
+            "flow_rule_beta": {"value": b, "stderr": self.beta_stderr,
                                "relative_scatter": self.beta_scatter,
                                "definition": "ubar/sqrt(g H) = beta H/H_stop(theta), g = 1; "
-                                             "LSQ through 0, model's flows at data (theta, H)"},
+                                             "LSQ through 0, model's flows at data (theta, H)",
+                               "interval": [b - z * self.beta_stderr, b + z * self.beta_stderr],
+                               "level": LEVEL, "interval_method": "normal"},
             "rms_log_residual": self.rms, "n_points": int(self.u.size),
             "parameters_used": {"gamma": self.params.gamma, "mu": self.params.mu,
                                 "ell": self.params.ell},
@@ -1444,16 +1405,14 @@ class VelocityFit(Outcome):
         }
 
 
-def fit_velocity_scale(theta_deg, H, u_surface, params, *,
-                       N: int = MODEL_N_START,
-                       where: str = "velocity table", kind: str = "surface") -> VelocityFit:
+def fit_velocity_scale(theta_deg, H, u_surface, params, *, where: str = "velocity table",
+                       kind: str = "surface") -> VelocityFit:
     """Fit c = E0^{3/2}/√α to surface (or depth-averaged) velocities at the given (γ, μ, ℓ).
 
     Parameters
     ----------
     theta_deg, H, u_surface : array_like, shape (n,) — θ (degrees), H (unit of ℓ), u > 0
     params : STZParameters — γ, μ, ℓ of the model (E0, α are replaced by 1)
-    N : int — coarsest mesh level of the error-controlled steady solver
     where : str — names the table in error messages
     kind : str — ``"surface"`` (u at y = H) or ``"mean"`` (ū = (1/H)∫₀ᴴ u dy) in the table
 
@@ -1467,8 +1426,6 @@ def fit_velocity_scale(theta_deg, H, u_surface, params, *,
     from stzgran.regression import proportional_fit
     from stzgran.solvers.steady import controlled_profile
 
-    if kind not in VELOCITY_KINDS:
-        raise InputError(f"velocity kind {kind!r}: choose {' or '.join(VELOCITY_KINDS)}")
     theta = np.asarray(theta_deg, dtype=float)
     H = np.asarray(H, dtype=float)
     u = np.asarray(u_surface, dtype=float)
@@ -1484,7 +1441,7 @@ def fit_velocity_scale(theta_deg, H, u_surface, params, *,
     u1, ubar1 = np.empty_like(u), np.empty_like(u)
     model_error, missed = 0.0, 0
     for i, (th, h) in enumerate(zip(theta, H)):
-        ctl = controlled_profile(float(th), float(h), unit, MODEL_RTOL, N_start=int(N))
+        ctl = controlled_profile(float(th), float(h), unit, MODEL_RTOL, N_start=MODEL_N_START)
         prof = ctl.profile
         if prof.status not in (Status.CONVERGED, Status.TOLERANCE_NOT_MET):
             raise SolverError(f"{where}, row {i + 2} (θ = {th:g}°, H = {h:g}): steady solver "
@@ -1515,7 +1472,8 @@ def fit_velocity_scale(theta_deg, H, u_surface, params, *,
         beta_se, beta_scatter = math.nan, math.nan
     return VelocityFit(scale, stderr, theta, H, u, hstop, u1, ubar1, resid,
                        float(np.sqrt(np.mean(resid * resid))), beta, beta_se, beta_scatter,
-                       unit, N, Status.TOLERANCE_NOT_MET if missed else Status.CONVERGED,
+                       unit, MODEL_N_START,
+                       Status.TOLERANCE_NOT_MET if missed else Status.CONVERGED,
                        f"{missed} of {n} model velocities missed the relative tolerance "
                        f"{MODEL_RTOL:g} (their estimated error is in the standard error)"
                        if missed else f"{n} model velocities within {MODEL_RTOL:g}", kind)

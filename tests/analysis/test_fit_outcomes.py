@@ -36,11 +36,11 @@ def test_recovers_hstop_within_a_few_percent_over_the_data_range(seed):
     theta, H, flows = synthetic_outcomes(400, 0.05, seed)
     fit = fit_outcomes(theta, H, flows)
     grid = np.linspace(theta.min(), theta.max(), 60)
-    err = np.exp(fit.log_hstop(grid)) / hstop_exact(grid, TRUTH) - 1.0
+    err = np.exp(fit.log_h(grid)) / hstop_exact(grid, TRUTH) - 1.0
     assert np.max(np.abs(err)) < 0.03
     assert fit.scatter == pytest.approx(0.05, rel=0.25)
     assert fit.ok and not fit.separable
-    rep = fit.report.to_dict()
+    rep = fit.identifiable()
     assert set(rep) >= {"coulomb_angle_deg", "ell", "mu"}
     # Φ is within 3 standard errors of the truth.
     phi = coulomb_angle(TRUTH)
@@ -59,7 +59,7 @@ def test_gradient_of_the_likelihood_matches_finite_differences():
 def test_classification_counts_what_the_curve_says():
     theta, H, flows = synthetic_outcomes(120, 0.1, 5)
     fit = fit_outcomes(theta, H, flows)
-    above = H > np.exp(fit.log_hstop(theta))
+    above = H > np.exp(fit.log_h(theta))
     assert np.array_equal(fit.correct, above == flows)
     assert 0 < int((~fit.correct).sum()) < 60
 
@@ -208,3 +208,14 @@ def test_separable_outcomes_get_the_finite_range_consistent_with_every_outcome()
 def test_outcomes_at_one_angle_are_refused_saying_what_they_cannot_determine():
     with pytest.raises(InputError, match="single angle"):
         check_outcomes([22.0] * 4, [1.0, 2.0, 3.0, 4.0], [False, False, True, True], "t")
+
+
+def test_separable_outcomes_whose_mu_lies_near_its_zero_limit_are_fitted():
+    """m within a difference step of 0 (μ ≈ 1e-5): the Hessian's steps stay in [0, 1]."""
+    theta = np.array([22.0, 22.0, 23.0, 23.0, 24.0, 24.0, 26.0, 26.0, 28.0])
+    hs = hstop_exact(theta, TRUTH)
+    H = hs * np.array([1.3, 0.7, 1.2, 0.8, 1.25, 0.75, 1.4, 0.6, 1.5])
+    fit = fit_outcomes(theta, H, H > hs)
+    assert fit.separable and fit.ok
+    assert all(math.isfinite(x) for v in fit.parameter_intervals().values()
+               for x in v["interval"][:1])
