@@ -8,16 +8,15 @@ verdict: ``docs/evolve.md``. Entries: :class:`LayerDynamics`, :func:`evolve`,
 from __future__ import annotations
 
 import math
-import time
 import warnings
 from dataclasses import asdict, dataclass, field
-from typing import Callable
 
 import numpy as np
 from scipy import sparse
 from scipy.integrate import solve_ivp
 
 from stzgran import regression
+from stzgran.budget import Timer
 from stzgran.solvers.mesh import (KernelOperator, tridiagonal_product, MIN_INTERVALS,
                                   check_height_over_ell, make_mesh)
 from stzgran.model import (check_angle, check_rates, hstop_exact, local_profile, shear_stress,
@@ -26,7 +25,7 @@ from stzgran.parameters import STZParameters, check_positive
 from stzgran.solvers.steady import steady_profile
 from stzgran.status import InputError, Outcome, SolverError, Status, Verdict, shown_against
 
-#: Unknowns per node (χ, Λ, φ, ω), interleaved node-major in the state vector.
+#: Unknowns per node, interleaved node-major in the state vector.
 _NV = 4
 _CHI, _LAM, _PHI, _OMG = range(_NV)
 DEFAULT_N = 256
@@ -34,10 +33,9 @@ DEFAULT_N = 256
 DEFAULT_TAU_REL = 1e-7
 #: φ_c as a fraction of √T_ref (backward-shear regularisation).
 DEFAULT_PHI_REG = 1e-8
-#: Smallest μ tan θ accepted: the rate scales (∝ (μζ)^{2.5}) must stay normal doubles.
+#: μ tan θ accepted: below, the rates (∝ (μζ)^{2.5}) underflow; above, χ relaxes cosh(μζ)
+#: ≳ 1e5 times faster than T and the thin layers' I − cJ can be exactly singular.
 MIN_MU_ZETA = 1e-30
-#: Largest μ tan θ accepted: past it χ relaxes cosh(μζ) ≳ 1e5 times faster than T and the
-#: thin layers' I − cJ can lose the identity to rounding (exactly singular).
 MAX_DYNAMIC_MU_ZETA = 12.0
 DEFAULT_RTOL = 1e-7
 #: Absolute tolerance per unknown as a fraction of its scale (the verdict reads decay laws).
@@ -45,11 +43,11 @@ DEFAULT_ATOL_REL = 1e-14
 #: A sample is resolved while χ and √T at the peak of ε̇ exceed this many absolute tolerances.
 RESOLUTION_FACTOR = 100.0
 SAMPLES_PER_DECADE = 20
-#: Horizon bounds: past the longest a jamming u(H) is below the tolerance.
+#: Past MAX_T_END a jamming u(H) is below the tolerance.
 MAX_T_END = 1e12
 MIN_T_END = 1e-290
-#: Most snapshots, rows of evolve.csv (snapshots × nodes) and mesh intervals accepted.
 MAX_N_OUT = 10_000
+#: Most rows of evolve.csv (snapshots × nodes).
 MAX_SNAPSHOT_ROWS = 2_000_000
 MAX_N = 16_384
 DEFAULT_PERTURBATION = 1e-6
@@ -75,7 +73,7 @@ class LayerState:
 
 def check_integrable(theta_deg, params: STZParameters) -> None:
     """An InputError unless every angle (degrees) has MIN_MU_ZETA ≤ μ tan θ ≤
-    MAX_DYNAMIC_MU_ZETA, the range where the time integrator's rates are resolved."""
+    MAX_DYNAMIC_MU_ZETA."""
     theta = np.atleast_1d(check_angle(theta_deg))
     check_rates(theta, params)
     for mz, deg in ((params.mu * math.tan(math.radians(t)), t) for t in (theta.min(), theta.max())):
@@ -99,18 +97,12 @@ class LayerDynamics:
     params : STZParameters
     N : int — number of mesh intervals.
     mesh : {"graded", "composite", "uniform"} — mesh kind (:func:`stzgran.solvers.mesh.make_mesh`).
-    tau_rel : float — ω relaxation time as a fraction of the fastest physical time scale.
-    phi_reg : float — φ_c / √T_ref, the backward-shear regularisation.
     """
 
-    def __init__(self, theta_deg, H, params: STZParameters, N=DEFAULT_N, mesh="graded",
-                 tau_rel=DEFAULT_TAU_REL, phi_reg=DEFAULT_PHI_REG):
-        theta_deg = float(check_angle(theta_deg))
+    def __init__(self, theta_deg, H, params: STZParameters, N=DEFAULT_N, mesh="graded"):
         check_integrable(theta_deg, params)
-        check_positive("tau_rel", tau_rel)
-        check_positive("phi_reg", phi_reg)
         p = self.params = params
-        self.theta_deg = theta_deg
+        self.theta_deg = theta_deg = float(theta_deg)
         check_height_over_ell(float(H), params.ell)
         self.mesh = make_mesh(mesh, H, N, ell=params.ell)
         self.H, self.y = self.mesh.H, self.mesh.y
@@ -129,8 +121,7 @@ class LayerDynamics:
         self.omega_ref = self.zeta * p.E0 * self.c * self.phi_ref * self.tanh
         fastest = max(p.alpha * self.phi_ref,
                       (p.gamma * self.omega_ref + p.E0 * self.c * self.phi_ref) / p.eps0)
-        self.tau, self.tau_rel = tau_rel / fastest, float(tau_rel)
-        self.phi_c, self.phi_reg = phi_reg * self.phi_ref, float(phi_reg)
+        self.tau, self.phi_c = DEFAULT_TAU_REL / fastest, DEFAULT_PHI_REG * self.phi_ref
         self.scales = np.tile([self.tanh, 1.0, self.phi_ref, self.omega_ref], self.n)
         self.relaxation_time = max(1.0 / (p.alpha * self.phi_ref),
                                    p.eps0 / (p.E0 * self.c * self.phi_ref),
@@ -138,10 +129,6 @@ class LayerDynamics:
         self.jac_sparsity = sparse.kron(
             sparse.diags([1.0, 1.0, 1.0], [-1, 0, 1], shape=(self.n, self.n)),
             np.ones((_NV, _NV)), format="csc")
-
-    def pack(self, chi, Lambda, phi, omega) -> np.ndarray:
-        """Interleave per-node unknowns into one state vector, shape (4 (N + 1),)."""
-        return np.stack(np.broadcast_arrays(chi, Lambda, phi, omega), axis=1).ravel()
 
     def unpack(self, z):
         """(χ, Λ, φ, ω), views of shape (N + 1,) (or (N + 1, k) for z of shape (4n, k))."""
@@ -157,8 +144,8 @@ class LayerDynamics:
                             for a in (Delta, Lambda, T))
         chi = Lambda * self.tanh - Delta
         phi = np.sqrt(T)
-        source = self.zeta * np.abs(self.strain_rate(chi, phi))
-        return self.pack(chi, Lambda, phi, self.kernel.apply(source))
+        omega = self.kernel.apply(self.zeta * np.abs(self.strain_rate(chi, phi)))
+        return np.stack((chi, Lambda, phi, omega), axis=1).ravel()  # node-major
 
     def fields(self, z) -> LayerState:
         """Physical fields of a state vector z, shape (4 (N + 1),)."""
@@ -228,8 +215,7 @@ def initial_fields(dyn: LayerDynamics, init: str, *, Lambda0=1.0, H0=None, theta
 
     Returns
     -------
-    Delta, Lambda, T : ndarray, shape (N + 1,)
-    source : steady profile or None — the source layer (None unless ``init="steady"``).
+    Delta, Lambda, T : ndarray, shape (N + 1,); source : the steady source (or None).
     """
     if init == "uniform":
         return (*uniform_initial_state(dyn, Lambda0), None)
@@ -268,7 +254,7 @@ class EvolveResult(Outcome):
     states: list                     # LayerState at each snapshot
     t_samples: np.ndarray            # log-spaced times of the verdict's observables
     surface_velocity: np.ndarray     # u(H, t)
-    log_slope: np.ndarray            # q = d ln u(H)/d ln t, from the right-hand side
+    log_slope: np.ndarray            # q = d ln u(H)/d ln t
     state_rate: np.ndarray           # t max_y |∂ε̇/∂t| / max_y |ε̇| (0 when steady)
     max_T: np.ndarray                # max_y T
     strain_rate_samples: np.ndarray  # ε̇(y, t), shape (m, N + 1)
@@ -316,8 +302,8 @@ def check_sizes(N, n_out) -> None:
                          f"is above {MAX_SNAPSHOT_ROWS}; use fewer snapshots or a coarser mesh")
 
 
-def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF", rtol=DEFAULT_RTOL,
-           atol_rel=DEFAULT_ATOL_REL) -> EvolveResult:
+def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF",
+           rtol=DEFAULT_RTOL) -> EvolveResult:
     """Integrate the layer equations from state z0 over [0, t_end]; SolverError if it stops.
 
     Parameters
@@ -327,7 +313,7 @@ def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF", rtol=DEFAULT_R
     t_end : float — horizon (model time: E0 = α = 1).
     n_out : int — snapshots: t = 0 and n_out − 1 log-spaced times from t_end × 1e-6 to t_end.
     method : {"BDF", "Radau"} — implicit scipy integrator.
-    rtol, atol_rel : float — relative tolerance; absolute one as a fraction of each scale.
+    rtol : float — its relative tolerance (the absolute one: DEFAULT_ATOL_REL × each scale).
     """
     check_horizon(t_end, n_out)
     if method not in ("BDF", "Radau"):
@@ -336,7 +322,7 @@ def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF", rtol=DEFAULT_R
     later = np.geomspace(t_first, t_end, int(n_out) - 1) if n_out > 2 else np.array([t_end])
     t_out = np.concatenate(([0.0], later))
     t_samples = np.geomspace(t_first, t_end, 6 * SAMPLES_PER_DECADE + 1)  # the six decades
-    floors = RESOLUTION_FACTOR * atol_rel * np.array([dyn.tanh, dyn.phi_ref])
+    floors = RESOLUTION_FACTOR * DEFAULT_ATOL_REL * np.array([dyn.tanh, dyn.phi_ref])
     rate_floor = DEEP_DECAY * float(np.max(np.abs(dyn.strain_rate(z0[_CHI::_NV], z0[_PHI::_NV]))))
 
     def arrested(t, z):     # > 0 until χ or φ is unresolved at every node, ε̇ < DEEP_DECAY × ε̇(0)
@@ -348,7 +334,7 @@ def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF", rtol=DEFAULT_R
     try:
         sol = solve_ivp(dyn.fun, (0.0, float(t_end)), z0, method=method,
                         jac_sparsity=dyn.jac_sparsity, events=arrested if rate_floor else None,
-                        rtol=rtol, atol=atol_rel * dyn.scales, dense_output=True)
+                        rtol=rtol, atol=DEFAULT_ATOL_REL * dyn.scales, dense_output=True)
     except RuntimeError as exc:
         # SuperLU refuses an exactly singular I − cJ: a failure of this run, not a bug.
         if "singular" not in str(exc):
@@ -387,8 +373,8 @@ def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF", rtol=DEFAULT_R
     settings = dict(method=method, formulation="fast-omega method of lines",
                     jacobian="scipy finite differences on the block-tridiagonal sparsity",
                     N=dyn.mesh.N, mesh=dyn.mesh.kind, grading=dyn.mesh.grading,
-                    rtol=rtol, atol_rel=atol_rel, tau_rel=dyn.tau_rel, tau=dyn.tau,
-                    phi_reg=dyn.phi_reg, t_end=float(t_end), n_out=int(n_out),
+                    rtol=rtol, atol_rel=DEFAULT_ATOL_REL, tau_rel=DEFAULT_TAU_REL, tau=dyn.tau,
+                    phi_reg=DEFAULT_PHI_REG, t_end=float(t_end), n_out=int(n_out),
                     samples_per_decade=SAMPLES_PER_DECADE,
                     arrested_at=float(t_stop) if sol.status == 1 else None)
     return EvolveResult(t_out, snaps, t_samples, us, q, rate_rel, np.max(phi, axis=1) ** 2,
@@ -398,17 +384,13 @@ def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF", rtol=DEFAULT_R
                         settings, dyn)
 
 
-#: The verdict's window and its criteria (``docs/evolve.md``), in relaxation times.
+#: The verdict's window (decades; its start in relaxation times) and criteria (docs/evolve.md).
 WINDOW_DECADES = 0.5
 MIN_WINDOW_START = 100.0
-#: A deep, fast arrest (u(H) below DEEP_DECAY of its peak) may be judged from earlier.
 DEEP_WINDOW_START = 1.0
 DEEP_DECAY = 1e-8
-#: Jammed: q ≤ Q_JAM throughout the window, rising by less than RISE_MIN.
 Q_JAM = -1.5
-#: Flowing, settled: |q| and the profile rate ≤ Q_FLOW at t_end, both decreasing.
 Q_FLOW = 1e-3
-#: Flowing, levelling off: q ≥ Q_LEVEL at t_end after rising monotonically by ≥ RISE_MIN.
 Q_LEVEL = -0.5
 RISE_MIN = 0.1
 #: Slacks on "q rises monotonically" and "the rates decrease" (the integrator's noise).
@@ -430,14 +412,13 @@ def classify_arrest(result: EvolveResult) -> ArrestVerdict:
     dyn = result.dyn
     t, u, q, rate = (result.t_samples, result.surface_velocity, result.log_slope,
                      result.state_rate)
-    thresholds = dict(Q_JAM=Q_JAM, Q_FLOW=Q_FLOW, Q_LEVEL=Q_LEVEL, RISE_MIN=RISE_MIN,
-                      window_decades=WINDOW_DECADES,
-                      min_window_start_relaxation_times=MIN_WINDOW_START,
-                      resolution_factor=RESOLUTION_FACTOR)
     evidence = dict(t_end=float(t[-1]), relaxation_time=dyn.relaxation_time,
                     surface_velocity_start=float(result.states[0].surface_velocity),
                     surface_velocity_end=float(u[-1]), max_T_end=float(result.max_T[-1]),
-                    thresholds=thresholds)
+                    thresholds=dict(Q_JAM=Q_JAM, Q_FLOW=Q_FLOW, Q_LEVEL=Q_LEVEL,
+                                    RISE_MIN=RISE_MIN, window_decades=WINDOW_DECADES,
+                                    min_window_start_relaxation_times=MIN_WINDOW_START,
+                                    resolution_factor=RESOLUTION_FACTOR))
 
     def done(verdict, reason):
         return ArrestVerdict(verdict, reason, evidence)
@@ -505,14 +486,13 @@ def classify_arrest(result: EvolveResult) -> ArrestVerdict:
                 f"jamming (t^{Q_JAM:g}) and steady (|q| ≤ {Q_FLOW:g}); raise t_end")
 
 
-def jamming_front(result: EvolveResult, level=1e-2, heights=(0.0, 0.25, 0.5, 0.75)):
-    """When the distance to yield χ/tanh μζ first falls below ``level`` at given heights.
+#: :func:`jamming_front`'s threshold on χ/tanh μζ and its heights y/H.
+FRONT_LEVEL = 1e-2
+FRONT_HEIGHTS = (0.0, 0.25, 0.5, 0.75)
 
-    Parameters
-    ----------
-    result : EvolveResult
-    level : float — threshold on χ / tanh μζ (0 < level < 1).
-    heights : sequence of float — relative heights y/H (the nearest nodes are used).
+
+def jamming_front(result: EvolveResult) -> dict:
+    """When the distance to yield χ/tanh μζ first falls below FRONT_LEVEL at FRONT_HEIGHTS.
 
     Returns
     -------
@@ -522,10 +502,10 @@ def jamming_front(result: EvolveResult, level=1e-2, heights=(0.0, 0.25, 0.5, 0.7
     dyn = result.dyn
     rel = result.chi_samples[:, :-1] / dyn.tanh
     x = dyn.y[:-1] / dyn.H
-    nodes = sorted({int(np.argmin(np.abs(x - h))) for h in heights})
-    below = rel < level
+    nodes = sorted({int(np.argmin(np.abs(x - h))) for h in FRONT_HEIGHTS})
+    below = rel < FRONT_LEVEL
     t_cross = np.where(below.any(axis=0), result.t_samples[np.argmax(below, axis=0)], math.inf)
-    return dict(level=level, y_over_H=x[nodes].tolist(), t=t_cross[nodes].tolist(),
+    return dict(level=FRONT_LEVEL, y_over_H=x[nodes].tolist(), t=t_cross[nodes].tolist(),
                 base_first=bool(np.isfinite(t_cross[0]) and np.all(t_cross[1:] >= t_cross[:-1])),
                 base_is_closest_to_yield=bool(np.all(np.argmin(rel, axis=1) == 0)))
 
@@ -591,39 +571,34 @@ def extrapolated_error(f0: float, f1: float, f2: float, scale: float,
     return absolute / scale, ratio, asymptotic
 
 
-def estimate_spatial_error(run: Callable[[int], EvolveResult], N: int, fine: EvolveResult,
+def estimate_spatial_error(run, N: int, fine: EvolveResult,
                            rtol: float = DEFAULT_SPACE_RTOL) -> SpatialErrorEstimate:
-    """Estimate the spatial error of the run ``fine`` by re-running on N/2 and N/4 intervals.
+    """Estimate the spatial error of the run ``fine`` on N intervals by re-running on N/2, N/4.
 
     Parameters
     ----------
     run : callable — ``run(n)``: the same problem on n intervals, an :class:`EvolveResult`.
-    N : int — intervals of the fine run.
-    fine : EvolveResult — the fine run.
-    rtol : float — tolerance on each estimate against its scale, and the verdict on N/2
-        must agree with the fine one.
+    rtol : float — tolerance on each estimate against its scale; the verdict on N/2 must
+        also agree with the fine one.
     """
-    values = {str(N): final_quantities(fine)}
-    verdicts = {str(N): classify_arrest(fine).verdict}
+    values, verdicts = {}, {}
     failure = f"needs N ≥ {MIN_N} (N/4 ≥ {MIN_INTERVALS} intervals)" if N < MIN_N else ""
-    t0 = time.perf_counter()
-    try:
-        for k in () if failure else COARSENINGS:
-            coarse = run(N // k)
-            values[str(N // k)] = final_quantities(coarse)
-            verdicts[str(N // k)] = classify_arrest(coarse).verdict
-    except SolverError as exc:
-        failure = f"the run on {N // k} intervals failed ({exc})"
-    seconds = time.perf_counter() - t0 if N >= MIN_N else 0.0
-    # A field against its larger magnitude at t = 0 or t_end (a vanishing one, the initial
-    # flow), an exponent against its magnitude or 1.
+    with Timer() as timer:
+        try:
+            for k in (1,) if failure else (1, *COARSENINGS):
+                coarse = run(N // k) if k > 1 else fine
+                values[str(N // k)] = final_quantities(coarse)
+                verdicts[str(N // k)] = classify_arrest(coarse).verdict
+        except SolverError as exc:
+            failure = f"the run on {N // k} intervals failed ({exc})"
+    # A field against its larger magnitude at t = 0 or t_end, an exponent against it or 1.
     first = fine.states[0]
     scales = {q: float(np.nanmax(np.abs([v, values[str(N)][q]]))) for q, v in zip(
         FINAL_QUANTITIES, (first.u[-1], first.T[0], first.Delta[0], 1.0))}
     if failure:
         nan = dict.fromkeys(FINAL_QUANTITIES, math.nan)
         return SpatialErrorEstimate(nan, values, nan, dict.fromkeys(FINAL_QUANTITIES, False),
-                                    rtol, Status.NOT_ESTIMATED, seconds,
+                                    rtol, Status.NOT_ESTIMATED, timer.seconds,
                                     f"not estimated: {failure}", scales, verdicts)
     est, ratio, asym = {}, {}, {}
     for q in FINAL_QUANTITIES:
@@ -642,7 +617,7 @@ def estimate_spatial_error(run: Callable[[int], EvolveResult], N: int, fine: Evo
                f"(against {scales[worst]:.3g}), " + ("within" if met else "above")
                + f" the tolerance {rtol:g}" + ("" if agree else "; the verdict on "
                f"N/{COARSENINGS[0]} differs: {verdicts[str(N // COARSENINGS[0])]}"))
-    return SpatialErrorEstimate(est, values, ratio, asym, rtol, status, seconds, message,
+    return SpatialErrorEstimate(est, values, ratio, asym, rtol, status, timer.seconds, message,
                                 scales, verdicts)
 
 
@@ -658,8 +633,6 @@ CELL_INTEGRATOR = "LSODA"
 class ShearCellRun(Outcome):
     """A trajectory of the uniform shear cell (ω = ζ |ε̇|), arrays of shape (n,)."""
 
-    theta_deg: float           # stress ratio as an angle, ζ = tan θ (degrees)
-    sigma: float               # shear stress σ
     t: np.ndarray              # output times
     Delta: np.ndarray
     Lambda: np.ndarray
@@ -667,19 +640,13 @@ class ShearCellRun(Outcome):
     strain_rate: np.ndarray
     status: Status             # CONVERGED (a run that stops early raises)
     message: str               # the integrator's message
-    nfev: int                  # right-hand-side evaluations
     integrator: str = CELL_INTEGRATOR
     rtol: float = CELL_RTOL
     atol: float = CELL_ATOL
 
-    def final(self) -> dict:
-        """The last state as a dict of floats."""
-        return {k: float(getattr(self, k)[-1]) for k in ("Delta", "Lambda", "T", "strain_rate")}
-
 
 def integrate_shear_cell(theta_deg: float, sigma: float, params: STZParameters, t_end: float,
-                         *, n_out: int = 200, initial=GENERIC_INITIAL_STATE,
-                         rtol: float = CELL_RTOL, atol: float = CELL_ATOL) -> ShearCellRun:
+                         *, n_out: int = 200) -> ShearCellRun:
     """Integrate the uniform shear cell from a generic state to ``t_end``.
 
     Parameters
@@ -689,8 +656,6 @@ def integrate_shear_cell(theta_deg: float, sigma: float, params: STZParameters, 
     params : STZParameters
     t_end : float — final time (> 1).
     n_out : int — number of output times, log-spaced from 1 to ``t_end`` (plus t = 0).
-    initial : tuple of float — (Δ, Λ, T/σ) at t = 0.
-    rtol, atol : float — LSODA's tolerances (SolverError if it stops before ``t_end``).
     """
     check_positive("shear stress σ", sigma)
     if not (math.isfinite(t_end) and t_end > 1.0):
@@ -705,22 +670,20 @@ def integrate_shear_cell(theta_deg: float, sigma: float, params: STZParameters, 
         return [(rate - gamma * omega * Delta) / eps0, gamma * omega * (1.0 - Lambda) / eps0,
                 sigma * rate - alpha * max(T, 0.0) ** 1.5]
 
-    Delta0, Lambda0, T0_per_sigma = initial
     t_eval = np.concatenate([[0.0], np.geomspace(1.0, t_end, n_out)])
     # LSODA warns before it stops: the warning goes into the one-line failure.
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        sol = solve_ivp(rhs, (0.0, t_end), [Delta0, Lambda0, T0_per_sigma * sigma],
-                        method=CELL_INTEGRATOR, t_eval=t_eval, rtol=rtol, atol=atol)
+        sol = solve_ivp(rhs, (0.0, t_end), np.multiply(GENERIC_INITIAL_STATE, (1, 1, sigma)),
+                        method=CELL_INTEGRATOR, t_eval=t_eval, rtol=CELL_RTOL, atol=CELL_ATOL)
     if sol.status != 0:
         said = "".join(f" ({w.message})" for w in caught[:1])
         raise SolverError(f"shear-cell integration at θ = {theta_deg:g}°, σ = {sigma:g} "
                           f"stopped at t = {sol.t[-1]:.3g}: {sol.message}{said}",
                           status=Status.INTEGRATION_FAILED)
     Delta, Lambda, T = sol.y
-    return ShearCellRun(float(theta_deg), float(sigma), sol.t, Delta, Lambda, T,
-                        strain_rate(T, Delta, Lambda, zeta, params), Status.CONVERGED,
-                        str(sol.message), int(sol.nfev), rtol=float(rtol), atol=float(atol))
+    return ShearCellRun(sol.t, Delta, Lambda, T, strain_rate(T, Delta, Lambda, zeta, params),
+                        Status.CONVERGED, str(sol.message))
 
 
 def late_slope(t: np.ndarray, values: np.ndarray, t_from: float) -> float:

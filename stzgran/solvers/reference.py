@@ -1,9 +1,8 @@
 """Independent high-order reference for the steady nonlocal profile on an incline.
 
-No discretisation shared with :mod:`stzgran.solvers.steady`: Nyström on the kernel in t,
-y = H(1 − t²), around the kernel's principal eigenfunction, on Gauss–Legendre elements; the
-estimate is the change between the last two rungs of :data:`LADDER`. Equations (1), (2) in
-``docs/reference.md``; mpmath: ``pip install 'stzgran[test]'``. Entry: :func:`reference_profile`.
+Nyström on the kernel in t, y = H(1 − t²), on Gauss–Legendre elements, sharing no
+discretisation with :mod:`stzgran.solvers.steady` (``docs/reference.md``). Entry:
+:func:`reference_profile`.
 """
 
 from __future__ import annotations
@@ -14,8 +13,6 @@ from collections import namedtuple
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.sparse import csc_matrix
-from scipy.sparse.linalg import splu
 
 try:
     import mpmath
@@ -43,8 +40,7 @@ _CUTOFF = 50.0
 
 
 #: The constants of the problem (2) at (θ, H).
-_Problem = namedtuple("_Problem", "theta_deg H zeta sin_t A tau cosh gamma ell E0 alpha hstop k "
-                                  "kappa1 defect")
+_Problem = namedtuple("_Problem", "H zeta sin_t A tau cosh gamma ell E0 alpha k kappa1 defect")
 
 
 def _problem(theta_deg, H, params: STZParameters) -> _Problem:
@@ -64,9 +60,9 @@ def _problem(theta_deg, H, params: STZParameters) -> _Problem:
         defect, x = float(mpmath.mpf(A) / (1 + z * z) - 1), float(x)
     k = 2.0 * x / H
     mz = params.mu * zeta
-    return _Problem(float(theta_deg), float(H), zeta, math.sin(math.radians(theta_deg)), A,
-                    math.tanh(mz), math.cosh(mz), params.gamma, params.ell, params.E0,
-                    params.alpha, hstop, k, 1.0 / (1.0 + (k * params.ell) ** 2), defect)
+    return _Problem(float(H), zeta, math.sin(math.radians(theta_deg)), A, math.tanh(mz),
+                    math.cosh(mz), params.gamma, params.ell, params.E0, params.alpha, k,
+                    1.0 / (1.0 + (k * params.ell) ** 2), defect)
 
 
 def _local_relations(prob: _Problem, psi, b, g):
@@ -112,38 +108,19 @@ def _sub(pts: _Points, index) -> _Points:
     return _Points(*(a[index] for a in pts))
 
 
-@dataclass(frozen=True)
-class _Mesh:
-    t_edges: np.ndarray    # (M + 1,) element ends in t, 0 … 1
-    s_edges: np.ndarray    # (M + 1,) the same as 1 − t
-    p: int
-    nodes: _Points         # (N,) Gauss nodes, N = M p
-    q: np.ndarray          # (N,) weights: ∫_0^H f dy ≈ q · f
-    ref_inv: np.ndarray    # (p, p) Legendre coefficients from nodal values
-    H: float
-
-    @property
-    def elements(self) -> int:
-        return len(self.t_edges) - 1
-
-    def upper(self, e) -> bool:
-        """Element e lies in the upper half (t² ≤ 1/2), where t is the accurate variable."""
-        return self.t_edges[e + 1] ** 2 <= 0.5 + 1e-15
-
-    def ends(self, e) -> tuple:
-        """Ends of element e in its accurate variable (t upper, s = 1 − t lower)."""
-        edges = self.t_edges if self.upper(e) else self.s_edges
-        return edges[e], edges[e + 1]
+#: M elements of p Gauss nodes: ends in t and in s = 1 − t, shape (M + 1,); ``upper`` (M,):
+#: in the upper half (t² ≤ 1/2), where t is the accurate variable (s below); N = M p ``nodes``,
+#: weights ``q`` (∫_0^H f dy ≈ q · f); ``ref_inv`` (p, p): Legendre coefficients from values.
+_Mesh = namedtuple("_Mesh", "t_edges s_edges upper p nodes q ref_inv H")
 
 
-@functools.lru_cache(maxsize=None)
-def _gauss(p):
-    """Gauss–Legendre nodes and weights on [−1, 1], polished in 40 digits."""
-    with mpmath.workdps(40):
-        P = functools.partial(mpmath.legendre, p)
-        roots = [mpmath.findroot(P, mpmath.mpf(x0)) for x0 in np.polynomial.legendre.leggauss(p)[0]]
-        weights = [2 / ((1 - r * r) * mpmath.diff(P, r) ** 2) for r in roots]
-    return np.array(roots, dtype=float), np.array(weights, dtype=float)
+def _ends(mesh: _Mesh, e) -> tuple:
+    """Ends of element e in its accurate variable."""
+    edges = mesh.t_edges if mesh.upper[e] else mesh.s_edges
+    return edges[e], edges[e + 1]
+
+
+_gauss = functools.cache(np.polynomial.legendre.leggauss)  # nodes, weights on [−1, 1]
 
 
 def _capped(edges, width):
@@ -176,10 +153,11 @@ def _mesh(H, ell, p, surface_ratio, base_ratio) -> _Mesh:
     s_edges = np.concatenate([1.0 - up, lo[-2::-1]])
     xg, wg = _gauss(p)
     ta, tb, sa, sb = t_edges[:-1, None], t_edges[1:, None], s_edges[:-1, None], s_edges[1:, None]
-    hw = np.where(tb * tb <= 0.5 + 1e-15, 0.5 * (tb - ta), 0.5 * (sa - sb))
+    upper = t_edges[1:] ** 2 <= 0.5 + 1e-15
+    hw = np.where(upper[:, None], 0.5 * (tb - ta), 0.5 * (sa - sb))
     nodes = _points(H, (0.5 * (ta + tb) + hw * xg).ravel(), (0.5 * (sa + sb) - hw * xg).ravel())
     inv = np.linalg.inv(np.polynomial.legendre.legvander(xg, p - 1))
-    return _Mesh(t_edges, s_edges, p, nodes, (hw * wg).ravel() * 2.0 * H * nodes.t, inv, H)
+    return _Mesh(t_edges, s_edges, upper, p, nodes, (hw * wg).ravel() * 2.0 * H * nodes.t, inv, H)
 
 
 def _kernel_rows(H, ell, mesh: _Mesh, tg: _Points):
@@ -189,10 +167,9 @@ def _kernel_rows(H, ell, mesh: _Mesh, tg: _Points):
     W = np.exp(-dist / ell) * mesh.q[None, :] / (2.0 * ell)
     xg, wg = _gauss(16)
     log_gauss = math.lgamma(2 * p + 1)
-    for e in range(mesh.elements):
+    for e, upper in enumerate(mesh.upper):
         ta, tb = mesh.t_edges[e], mesh.t_edges[e + 1]
         ends = _points(H, [ta, tb], [mesh.s_edges[e], mesh.s_edges[e + 1]])
-        upper = mesh.upper(e)
         width = ends.z[1] - ends.z[0] if upper else ends.y[0] - ends.y[1]
         cols = slice(e * p, (e + 1) * p)
         inside = (tg.t >= ta) & (tg.t <= tb)
@@ -207,7 +184,7 @@ def _kernel_rows(H, ell, mesh: _Mesh, tg: _Points):
         if idx.size == 0:
             continue
         # Variable v (t above the middle, s below), its range and the near point v0.
-        v_lo, v_hi = sorted(mesh.ends(e))
+        v_lo, v_hi = sorted(_ends(mesh, e))
         v_t = (tg.t if upper else tg.s)[idx]
         near_lo = to_a[idx] <= to_b[idx] if upper else to_b[idx] <= to_a[idx]
         v0 = np.where(inside[idx], v_t, np.where(near_lo, v_lo, v_hi))[:, None]
@@ -216,8 +193,6 @@ def _kernel_rows(H, ell, mesh: _Mesh, tg: _Points):
         orient = 1.0 if upper else -1.0
         for sign, v_end in ((-1.0, v_lo), (1.0, v_hi)):
             span = sign * (v_end - v0)                     # ≥ 0, in the variable v
-            if np.all(span <= 0.0):
-                continue
             along = (v_end + v0) if upper else (2.0 - v_end - v0)
             x_end = np.where(span > 0, H * np.abs(v_end - v0) * along, 0.0)
             nb = min(len(_BREAKS), int(np.searchsorted(_BREAKS * ell, x_end.max())) + 1)
@@ -244,13 +219,13 @@ def _kernel_rows(H, ell, mesh: _Mesh, tg: _Points):
 def _interpolate(mesh: _Mesh, values, t, s, element=None):
     """Element-wise polynomial interpolant of nodal values at points (t, s = 1 − t)."""
     t, s = np.asarray(t, dtype=float), np.asarray(s, dtype=float)
-    e = (np.clip(np.searchsorted(mesh.t_edges, t, side="right") - 1, 0, mesh.elements - 1)
+    e = (np.clip(np.searchsorted(mesh.t_edges, t, side="right") - 1, 0, mesh.upper.size - 1)
          if element is None else np.broadcast_to(element, t.shape))
     out = np.empty_like(t)
     for k in np.unique(e):
         sel = e == k
-        lo, hi = mesh.ends(k)
-        v = (t if mesh.upper(k) else s)[sel]
+        lo, hi = _ends(mesh, k)
+        v = (t if mesh.upper[k] else s)[sel]
         ref = (2.0 * v - lo - hi) / (hi - lo)
         basis = np.polynomial.legendre.legvander(ref, mesh.p - 1) @ mesh.ref_inv
         out[sel] = basis @ values[k * mesh.p:(k + 1) * mesh.p]
@@ -259,10 +234,10 @@ def _interpolate(mesh: _Mesh, values, t, s, element=None):
 
 def _integral_from_base(mesh: _Mesh, phi_nodes, pts: _Points):
     """∫_0^y φ dy' at each point, from the nodal interpolant (Gauss on the partial element)."""
-    e = np.clip(np.searchsorted(mesh.t_edges, pts.t, side="right") - 1, 0, mesh.elements - 1)
-    per_element = (mesh.q * phi_nodes).reshape(mesh.elements, mesh.p).sum(axis=1)
+    e = np.clip(np.searchsorted(mesh.t_edges, pts.t, side="right") - 1, 0, mesh.upper.size - 1)
+    per_element = (mesh.q * phi_nodes).reshape(-1, mesh.p).sum(axis=1)
     below = np.append(np.cumsum(per_element[::-1])[::-1][1:], 0.0)   # elements k+1 … end
-    upper = mesh.upper(e)
+    upper = mesh.upper[e]
     v0 = np.where(upper, pts.t, pts.s)[:, None]
     v1 = np.where(upper, mesh.t_edges[e + 1], mesh.s_edges[e + 1])[:, None]
     xg, wg = _gauss(mesh.p)
@@ -301,7 +276,7 @@ def _newton(prob, mesh, W, e1, g, chi, b):
     res = norm(_residual(prob, W, e1, g, chi, b)[0], row @ chi)
     for it in range(1, _NEWTON_MAX + 1):
         R, _, M[:n, :n], M[:n, n] = _residual(prob, W, e1, g, chi, b, jac=True)
-        step = splu(csc_matrix(M)).solve(-np.append(R, row @ chi))
+        step = np.linalg.solve(M, -np.append(R, row @ chi))
         lam = 1.0
         while lam > 1e-6:
             chi_n, b_n = chi + lam * step[:n], b + lam * step[n]
@@ -338,13 +313,11 @@ class ReferenceResult(Outcome):
 
     theta_deg: float       # angle (degrees)
     H: float               # layer height (units of ℓ)
-    hstop: float           # exact H_stop(θ)
     u_surface: float       # u(H)
     T_base: float          # T(0)
     Delta_base: float      # Δ(0)
     error_estimate: dict   # relative estimate of each of the three (last two rungs)
     ladder: tuple          # per rung: p, N, elements, the three, Newton iterations, residual
-    digits: int            # digits asked for: CONVERGED when every estimate ≤ 10^−digits
     status: Status
     b: float               # amplitude b = a^{2/3}, ε̇ = a φ with ∫ e1 φ = ∫ e1²
     defect: float          # A κ1(H) − 1 (40 digits)
@@ -366,14 +339,12 @@ class ReferenceResult(Outcome):
         """
         prob, lev = self._prob, self._level
         y = np.atleast_1d(np.asarray(y, dtype=float))
-        if np.any(~np.isfinite(y)) or np.any((y < 0) | (y > prob.H)):
+        if not np.all((y >= 0) & (y <= prob.H)):
             raise InputError(f"heights y must lie in [0, H = {prob.H:g}]")
-        if depth is None:
-            z = prob.H - y             # exact near the surface (Sterbenz)
-        else:
-            z = np.atleast_1d(np.asarray(depth, dtype=float))
-            if z.shape != y.shape or np.any(~np.isfinite(z)) or np.any((z < 0) | (z > prob.H)):
-                raise InputError(f"depths must match the heights and lie in [0, H = {prob.H:g}]")
+        # H − y is exact near the surface (Sterbenz).
+        z = prob.H - y if depth is None else np.atleast_1d(np.asarray(depth, dtype=float))
+        if z.shape != y.shape or not np.all((z >= 0) & (z <= prob.H)):
+            raise InputError(f"depths must match the heights and lie in [0, H = {prob.H:g}]")
         t = np.sqrt(z / prob.H)
         pts = _Points(t, (y / prob.H) / (1.0 + t), y, z)
         phi, psi, Delta, T = _fields(prob, lev, pts)
@@ -423,7 +394,7 @@ def reference_profile(theta_deg, H, params: STZParameters, *, digits: int = 12,
         _, _, Delta, T = _fields(prob, level, ends)
         u = 2.0 * level.b ** 1.5 * np.dot(mesh.q, e1 + level.chi)
         vals = {"u_surface": float(u), "T_base": float(T[1]), "Delta_base": float(Delta[1])}
-        rungs.append({"p": spec[0], "N": mesh.nodes.t.size, "elements": mesh.elements, **vals,
+        rungs.append({"p": spec[0], "N": mesh.nodes.t.size, "elements": mesh.upper.size, **vals,
                       "newton_iterations": level.iterations, "newton_residual": level.residual})
         if level.residual > _RESIDUAL_TOL:
             estimate = dict.fromkeys(SCALARS, math.inf)
@@ -437,6 +408,6 @@ def reference_profile(theta_deg, H, params: STZParameters, *, digits: int = 12,
     status = Status.CONVERGED if worst <= target else Status.TOLERANCE_NOT_MET
     message = (f"Nyström, {len(rungs)} rung(s) up to p = {rungs[-1]['p']}: largest relative "
                f"estimate {shown_against(worst, target)} {'≤' if status.ok else '>'} {target:g}")
-    return ReferenceResult(prob.theta_deg, H, prob.hstop, vals["u_surface"], vals["T_base"],
-                           vals["Delta_base"], estimate, tuple(rungs), int(digits), status,
+    return ReferenceResult(float(theta_deg), H, vals["u_surface"], vals["T_base"],
+                           vals["Delta_base"], estimate, tuple(rungs), status,
                            level.b, prob.defect, message, _prob=prob, _level=level)

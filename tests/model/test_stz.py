@@ -158,10 +158,10 @@ def test_integrated_shear_cell_yields_at_the_same_angle_for_any_E0_alpha(E0, alp
     # algebraic arrest T ~ t^-2 below (slopes −1.94 … −2.00 at t = 1e6 … 1e7).
     p = P.with_(E0=E0, alpha=alpha)
     phi = coulomb_angle(P)
-    above = integrate_shear_cell(phi + 0.1, 1.0, p, 1e6, n_out=40).final()
+    above = integrate_shear_cell(phi + 0.1, 1.0, p, 1e6, n_out=40)
     exact = shear_cell(phi + 0.1, p)
-    assert above["Delta"] == pytest.approx(exact.Delta, rel=1e-11)
-    assert above["T"] == pytest.approx(exact.temperature_per_stress, rel=1e-10)
+    assert above.Delta[-1] == pytest.approx(exact.Delta, rel=1e-11)
+    assert above.T[-1] == pytest.approx(exact.temperature_per_stress, rel=1e-10)
     below = integrate_shear_cell(phi - 0.1, 1.0, p, 1e7, n_out=40)
     assert below.strain_rate[-1] < 1e-10 * below.strain_rate.max()
     assert late_slope(below.t, below.T, 1e6) == pytest.approx(-2.0, abs=0.1)

@@ -33,8 +33,8 @@ def finite_difference_jacobian(fun, z, h_rel=1e-7):
 
 def random_state(dyn, rng, chi_low=-0.1):
     n = dyn.n
-    return dyn.pack(rng.uniform(chi_low, 0.4, n), rng.uniform(0.5, 1.5, n),
-                    rng.uniform(0.01, 0.5, n), rng.uniform(0.0, 0.1, n))
+    return np.stack((rng.uniform(chi_low, 0.4, n), rng.uniform(0.5, 1.5, n),
+                     rng.uniform(0.01, 0.5, n), rng.uniform(0.0, 0.1, n)), axis=1).ravel()
 
 
 # ---------------------------------------------------------------- the formulation
@@ -64,12 +64,15 @@ def test_kernel_residual_flux_form_equals_tridiagonal_form():
     assert np.max(np.abs(dyn.kernel_residual(src, exact))) < 1e-13 * scale
 
 
-def test_fast_omega_lag_is_first_order_in_tau():
+def test_fast_omega_lag_is_first_order_in_tau(monkeypatch):
     # The lag of the fast-ω formulation is τ dω/dt: the difference of u(H, t) from a run
     # with a 1e3 times smaller τ (a stand-in for ω = K[ω0] exactly) scales like tau_rel,
     # and is negligible at the default 1e-7.
+    default = dy.DEFAULT_TAU_REL
+
     def surface_velocity(tau_rel):
-        dyn = dy.LayerDynamics(THETA, 1.5, P, N=16, tau_rel=tau_rel)
+        monkeypatch.setattr(dy, "DEFAULT_TAU_REL", tau_rel)
+        dyn = dy.LayerDynamics(THETA, 1.5, P, N=16)
         z0 = dyn.initial_state(*dy.uniform_initial_state(dyn))
         sol = solve_ivp(dyn.fun, (0, 50.0), z0, method="BDF", jac_sparsity=dyn.jac_sparsity,
                         rtol=1e-10, atol=1e-14 * dyn.scales, t_eval=[5.0, 20.0, 50.0])
@@ -80,7 +83,7 @@ def test_fast_omega_lag_is_first_order_in_tau():
     errors = [np.max(np.abs(surface_velocity(t) - u_ref) / u_ref) for t in taus]
     slope = np.polyfit(np.log(taus), np.log(errors), 1)[0]
     assert slope == pytest.approx(1.0, abs=0.1)
-    assert np.max(np.abs(surface_velocity(dy.DEFAULT_TAU_REL) - u_ref) / u_ref) < 1e-7
+    assert np.max(np.abs(surface_velocity(default) - u_ref) / u_ref) < 1e-7
 
 
 # ---------------------------------------------------------------- exact laws

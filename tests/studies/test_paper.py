@@ -414,13 +414,12 @@ def test_power_law_fit_exponent_and_error():
 def test_integrated_cell_reaches_the_closed_form_flowing_state(theta, sigma):
     run = integrate_shear_cell(theta, sigma, PAPER, 1e4 / math.sqrt(sigma), n_out=40)
     exact = shear_cell(theta, PAPER)
-    end = run.final()
     # rtol 1e-10 integration: the steady values agree with the closed form to ~1e-10.
-    assert end["T"] == pytest.approx(exact.temperature_per_stress * sigma, rel=1e-8)
-    assert end["strain_rate"] == pytest.approx(
+    assert run.T[-1] == pytest.approx(exact.temperature_per_stress * sigma, rel=1e-8)
+    assert run.strain_rate[-1] == pytest.approx(
         exact.strain_rate_per_sqrt_stress * math.sqrt(sigma), rel=1e-8)
-    assert end["Delta"] == pytest.approx(exact.Delta, rel=1e-8)
-    assert end["Lambda"] == pytest.approx(1.0, abs=1e-8)
+    assert run.Delta[-1] == pytest.approx(exact.Delta, rel=1e-8)
+    assert run.Lambda[-1] == pytest.approx(1.0, abs=1e-8)
 
 
 def test_integrated_cell_arrests_below_phi_algebraically():
