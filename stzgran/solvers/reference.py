@@ -294,8 +294,8 @@ def _newton(prob, mesh, W, e1, g, chi, b):
             return chi, b, it, res
     return chi, b, _NEWTON_MAX, res
 
-def _fields(prob: _Problem, level: _Level, pts: _Points):
-    """φ, ψ, Δ and T at points (Nyström interpolation)."""
+def _fields(prob: _Problem, level: _Level, pts: _Points) -> dict:
+    """y, Δ, T, ε̇, ω (Nyström interpolation) and u (the nodal interpolant's integral)."""
     W = _kernel_rows(prob.H, prob.ell, level.mesh, pts)
     psi = prob.zeta * (prob.kappa1 * _eigenfunction(prob, pts) + W @ level.chi)
     g = prob.E0 * np.cbrt(pts.z * prob.sin_t / prob.alpha)
@@ -304,7 +304,10 @@ def _fields(prob: _Problem, level: _Level, pts: _Points):
     Delta[pos] = _local_relations(prob, psi[pos], level.b, g[pos])[0]
     phi = prob.gamma * psi * Delta
     T = np.cbrt(pts.z * prob.sin_t / prob.alpha) ** 2 * level.b * np.cbrt(phi) ** 2
-    return phi, psi, Delta, T
+    a = level.b ** 1.5
+    u = 2.0 * a * _integral_from_base(level.mesh, _eigenfunction(prob, level.mesh.nodes)
+                                      + level.chi, pts)
+    return {"y": pts.y, "Delta": Delta, "T": T, "strain_rate": a * phi, "omega": a * psi, "u": u}
 
 
 @dataclass(frozen=True)
@@ -337,7 +340,7 @@ class ReferenceResult(Outcome):
         -------
         dict — ``y``, ``Delta``, ``T``, ``strain_rate``, ``omega``, ``u``: arrays of shape (n,).
         """
-        prob, lev = self._prob, self._level
+        prob = self._prob
         y = np.atleast_1d(np.asarray(y, dtype=float))
         if not np.all((y >= 0) & (y <= prob.H)):
             raise InputError(f"heights y must lie in [0, H = {prob.H:g}]")
@@ -346,13 +349,7 @@ class ReferenceResult(Outcome):
         if z.shape != y.shape or not np.all((z >= 0) & (z <= prob.H)):
             raise InputError(f"depths must match the heights and lie in [0, H = {prob.H:g}]")
         t = np.sqrt(z / prob.H)
-        pts = _Points(t, (y / prob.H) / (1.0 + t), y, z)
-        phi, psi, Delta, T = _fields(prob, lev, pts)
-        a = lev.b ** 1.5
-        phi_nodes = _eigenfunction(prob, lev.mesh.nodes) + lev.chi
-        u = 2.0 * a * _integral_from_base(lev.mesh, phi_nodes, pts)
-        return {"y": pts.y, "Delta": Delta, "T": T, "strain_rate": a * phi,
-                "omega": a * psi, "u": u}
+        return _fields(prob, self._level, _Points(t, (y / prob.H) / (1.0 + t), y, z))
 
 
 def reference_profile(theta_deg, H, params: STZParameters, *, digits: int = 12,
@@ -391,9 +388,9 @@ def reference_profile(theta_deg, H, params: STZParameters, *, digits: int = 12,
         g = prob.E0 * np.cbrt(mesh.nodes.z * prob.sin_t / prob.alpha)
         W = _kernel_rows(H, prob.ell, mesh, mesh.nodes)
         level = _Level(mesh, *_newton(prob, mesh, W, e1, g, chi0, b0))
-        _, _, Delta, T = _fields(prob, level, ends)
-        u = 2.0 * level.b ** 1.5 * np.dot(mesh.q, e1 + level.chi)
-        vals = {"u_surface": float(u), "T_base": float(T[1]), "Delta_base": float(Delta[1])}
+        end = _fields(prob, level, ends)
+        vals = {"u_surface": float(end["u"][0]), "T_base": float(end["T"][1]),
+                "Delta_base": float(end["Delta"][1])}
         rungs.append({"p": spec[0], "N": mesh.nodes.t.size, "elements": mesh.upper.size, **vals,
                       "newton_iterations": level.iterations, "newton_residual": level.residual})
         if level.residual > _RESIDUAL_TOL:
