@@ -1,11 +1,8 @@
-"""Time-dependent STZ equations of the inclined layer and of the uniform shear cell.
-
-Method of lines in (χ = Λ tanh μζ − Δ, Λ, φ = √T, ω) per node, ω a fast unknown; equations and
-verdict: ``docs/evolve.md``. Entries: :class:`LayerDynamics`, :func:`evolve`,
-:func:`classify_arrest`, :func:`estimate_spatial_error`, :func:`integrate_shear_cell`.
+"""Time-dependent STZ equations of the inclined layer (method of lines in χ = Λ tanh μζ − Δ,
+Λ, φ = √T and a fast ω per node; ``docs/evolve.md``) and of the uniform shear cell. Entries:
+:class:`LayerDynamics`, :func:`evolve`, :func:`classify_arrest`, :func:`estimate_spatial_error`,
+:func:`integrate_shear_cell`.
 """
-
-from __future__ import annotations
 
 import math
 import warnings

@@ -1,11 +1,7 @@
-"""The steady profile's peer: what a competent user would write instead of stzgran.
-
-scipy ``solve_bvp`` on the kernel's ODE form ω − ℓ² ω'' = ζ ε̇(ω) with Robin ends, u' = 2 ε̇,
-in t, y = H(1 − t²), from the local closed form (``docs/reference.md``).
-Entry: :func:`peer_profile`.
+"""The steady profile's peer, as a competent user would write it: scipy ``solve_bvp`` on the
+kernel's ODE form ω − ℓ² ω'' = ζ ε̇(ω), Robin ends, u' = 2 ε̇, in t, y = H(1 − t²), from the
+local closed form (``docs/reference.md``). Entry: :func:`peer_profile`.
 """
-
-from __future__ import annotations
 
 import math
 

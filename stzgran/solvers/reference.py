@@ -5,8 +5,6 @@ discretisation with :mod:`stzgran.solvers.steady` (``docs/reference.md``). Entry
 :func:`reference_profile`.
 """
 
-from __future__ import annotations
-
 import functools
 import math
 from collections import namedtuple
@@ -217,8 +215,7 @@ def _kernel_rows(H, ell, mesh: _Mesh, tg: _Points):
 
 
 def _interpolate(mesh: _Mesh, values, t, s, element=None):
-    """Element-wise polynomial interpolant of nodal values at points (t, s = 1 − t)."""
-    t, s = np.asarray(t, dtype=float), np.asarray(s, dtype=float)
+    """Element-wise polynomial interpolant of nodal values at points (t, s = 1 − t), arrays."""
     e = (np.clip(np.searchsorted(mesh.t_edges, t, side="right") - 1, 0, mesh.upper.size - 1)
          if element is None else np.broadcast_to(element, t.shape))
     out = np.empty_like(t)
