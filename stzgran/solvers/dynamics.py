@@ -69,8 +69,7 @@ class LayerState:
 
 
 def check_integrable(theta_deg, params: STZParameters) -> None:
-    """An InputError unless every angle (degrees) has MIN_MU_ZETA ≤ μ tan θ ≤
-    MAX_DYNAMIC_MU_ZETA."""
+    """InputError unless MIN_MU_ZETA ≤ μ tan θ ≤ MAX_DYNAMIC_MU_ZETA at every angle (degrees)."""
     theta = np.atleast_1d(check_angle(theta_deg))
     check_rates(theta, params)
     for mz, deg in ((params.mu * math.tan(math.radians(t)), t) for t in (theta.min(), theta.max())):

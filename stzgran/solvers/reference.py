@@ -112,12 +112,6 @@ def _sub(pts: _Points, index) -> _Points:
 _Mesh = namedtuple("_Mesh", "t_edges s_edges upper p nodes q ref_inv H")
 
 
-def _ends(mesh: _Mesh, e) -> tuple:
-    """Ends of element e in its accurate variable."""
-    edges = mesh.t_edges if mesh.upper[e] else mesh.s_edges
-    return edges[e], edges[e + 1]
-
-
 _gauss = functools.cache(np.polynomial.legendre.leggauss)  # nodes, weights on [−1, 1]
 
 
@@ -182,7 +176,7 @@ def _kernel_rows(H, ell, mesh: _Mesh, tg: _Points):
         if idx.size == 0:
             continue
         # Variable v (t above the middle, s below), its range and the near point v0.
-        v_lo, v_hi = sorted(_ends(mesh, e))
+        v_lo, v_hi = sorted((mesh.t_edges if upper else mesh.s_edges)[e:e + 2])
         v_t = (tg.t if upper else tg.s)[idx]
         near_lo = to_a[idx] <= to_b[idx] if upper else to_b[idx] <= to_a[idx]
         v0 = np.where(inside[idx], v_t, np.where(near_lo, v_lo, v_hi))[:, None]
@@ -221,7 +215,7 @@ def _interpolate(mesh: _Mesh, values, t, s, element=None):
     out = np.empty_like(t)
     for k in np.unique(e):
         sel = e == k
-        lo, hi = _ends(mesh, k)
+        lo, hi = (mesh.t_edges if mesh.upper[k] else mesh.s_edges)[k:k + 2]
         v = (t if mesh.upper[k] else s)[sel]
         ref = (2.0 * v - lo - hi) / (hi - lo)
         basis = np.polynomial.legendre.legvander(ref, mesh.p - 1) @ mesh.ref_inv
