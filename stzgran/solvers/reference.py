@@ -11,6 +11,8 @@ from collections import namedtuple
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.sparse import csc_matrix
+from scipy.sparse.linalg import splu
 
 try:
     import mpmath
@@ -112,7 +114,14 @@ def _sub(pts: _Points, index) -> _Points:
 _Mesh = namedtuple("_Mesh", "t_edges s_edges upper p nodes q ref_inv H")
 
 
-_gauss = functools.cache(np.polynomial.legendre.leggauss)  # nodes, weights on [−1, 1]
+@functools.cache
+def _gauss(p):
+    """Gauss–Legendre nodes and weights on [−1, 1], polished in 40 digits."""
+    with mpmath.workdps(40):
+        P = functools.partial(mpmath.legendre, p)
+        roots = [mpmath.findroot(P, mpmath.mpf(x0)) for x0 in np.polynomial.legendre.leggauss(p)[0]]
+        weights = [2 / ((1 - r * r) * mpmath.diff(P, r) ** 2) for r in roots]
+    return np.array(roots, dtype=float), np.array(weights, dtype=float)
 
 
 def _capped(edges, width):
@@ -267,7 +276,7 @@ def _newton(prob, mesh, W, e1, g, chi, b):
     res = norm(_residual(prob, W, e1, g, chi, b)[0], row @ chi)
     for it in range(1, _NEWTON_MAX + 1):
         R, _, M[:n, :n], M[:n, n] = _residual(prob, W, e1, g, chi, b, jac=True)
-        step = np.linalg.solve(M, -np.append(R, row @ chi))
+        step = splu(csc_matrix(M)).solve(-np.append(R, row @ chi))
         lam = 1.0
         while lam > 1e-6:
             chi_n, b_n = chi + lam * step[:n], b + lam * step[n]
@@ -380,7 +389,8 @@ def reference_profile(theta_deg, H, params: STZParameters, *, digits: int = 12,
         W = _kernel_rows(H, prob.ell, mesh, mesh.nodes)
         level = _Level(mesh, *_newton(prob, mesh, W, e1, g, chi0, b0))
         end = _fields(prob, level, ends)
-        vals = {"u_surface": float(end["u"][0]), "T_base": float(end["T"][1]),
+        u = 2.0 * level.b ** 1.5 * np.dot(mesh.q, e1 + level.chi)
+        vals = {"u_surface": float(u), "T_base": float(end["T"][1]),
                 "Delta_base": float(end["Delta"][1])}
         rungs.append({"p": spec[0], "N": mesh.nodes.t.size, "elements": mesh.upper.size, **vals,
                       "newton_iterations": level.iterations, "newton_residual": level.residual})
