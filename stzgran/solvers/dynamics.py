@@ -536,7 +536,7 @@ class SpatialErrorEstimate(Outcome):
     asymptotic: dict          # per quantity: whether the ratio reached MIN_RATIO
     rtol: float
     status: Status            # CONVERGED, TOLERANCE_NOT_MET or NOT_ESTIMATED
-    seconds: float            # wall time of the coarse integrations
+    seconds: float            # wall time of the estimate (its coarse runs)
     message: str
     scales: dict = field(default_factory=dict)    # per quantity: what its error is against
     verdicts: dict = field(default_factory=dict)  # per mesh size: the verdict on it
