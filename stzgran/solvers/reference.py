@@ -104,10 +104,6 @@ def _distance(H, a: _Points, b: _Points):
                              np.abs(a.y - b.y)))
 
 
-def _sub(pts: _Points, index) -> _Points:
-    return _Points(*(a[index] for a in pts))
-
-
 #: M elements of p Gauss nodes: ends in t and in s = 1 − t, shape (M + 1,); ``upper`` (M,):
 #: in the upper half (t² ≤ 1/2), where t is the accurate variable (s below); N = M p ``nodes``,
 #: weights ``q`` (∫_0^H f dy ≈ q · f); ``ref_inv`` (p, p): Legendre coefficients from values.
@@ -164,7 +160,8 @@ def _mesh(H, ell, p, surface_ratio, base_ratio) -> _Mesh:
 def _kernel_rows(H, ell, mesh: _Mesh, tg: _Points):
     """W, shape (n_targets, N): (W f)(y_i) ≈ (1/2ℓ) ∫_0^H e^{−|y_i − y'|/ℓ} f(y') dy'."""
     p = mesh.p
-    dist = _distance(H, _sub(tg, (slice(None), None)), _sub(mesh.nodes, (None, slice(None))))
+    dist = _distance(H, _Points._make(a[:, None] for a in tg),
+                     _Points._make(a[None, :] for a in mesh.nodes))
     W = np.exp(-dist / ell) * mesh.q[None, :] / (2.0 * ell)
     xg, wg = _gauss(16)
     log_gauss = math.lgamma(2 * p + 1)
@@ -174,7 +171,7 @@ def _kernel_rows(H, ell, mesh: _Mesh, tg: _Points):
         width = ends.z[1] - ends.z[0] if upper else ends.y[0] - ends.y[1]
         cols = slice(e * p, (e + 1) * p)
         inside = (tg.t >= ta) & (tg.t <= tb)
-        to_a, to_b = _distance(H, tg, _sub(ends, 0)), _distance(H, tg, _sub(ends, 1))
+        to_a, to_b = (_distance(H, tg, _Points._make(a[i] for a in ends)) for i in (0, 1))
         gap = np.where(inside, 0.0, np.minimum(to_a, to_b))
         W[gap >= _CUTOFF * ell, cols] = 0.0
         # Native Gauss error ~ w (w/2ℓ)^{2p}/(2p)! e^{−gap/ℓ}, with a margin for the t map.
@@ -269,11 +266,7 @@ def _newton(prob, mesh, W, e1, g, chi, b):
     row = mesh.q * e1 / np.dot(mesh.q, e1 * e1)
     M = np.zeros((n + 1, n + 1))
     M[n, :n] = row
-
-    def norm(R, c):
-        return max(np.max(np.abs(R)), abs(c))
-
-    res = norm(_residual(prob, W, e1, g, chi, b)[0], row @ chi)
+    res = max(np.max(np.abs(_residual(prob, W, e1, g, chi, b)[0])), abs(row @ chi))
     for it in range(1, _NEWTON_MAX + 1):
         R, _, M[:n, :n], M[:n, n] = _residual(prob, W, e1, g, chi, b, jac=True)
         step = splu(csc_matrix(M)).solve(-np.append(R, row @ chi))
@@ -281,7 +274,7 @@ def _newton(prob, mesh, W, e1, g, chi, b):
         while lam > 1e-6:
             chi_n, b_n = chi + lam * step[:n], b + lam * step[n]
             R_n, psi_n = _residual(prob, W, e1, g, chi_n, b_n)
-            res_n = norm(R_n, row @ chi_n)
+            res_n = max(np.max(np.abs(R_n)), abs(row @ chi_n))
             if np.all(psi_n > 0) and np.all(np.isfinite(R_n)) and res_n < (1 - 1e-4 * lam) * res:
                 break
             lam *= 0.5
