@@ -111,7 +111,6 @@ class LayerDynamics:
         self.sigma[-1] = 0.0  # exactly 0 at the free surface, whatever the rounding
         self._m_off, self._m_diag, _ = self.kernel.mass
         self.lumped_mass = tridiagonal_product(self._m_off, self._m_diag, np.ones(self.n))
-        self.weights = self.mesh.trapezoid_weights()
         # χ ≤ tanh μζ, so φ relaxes below φ_ref = √(σ(0) E0 s / α).
         self.phi_ref = math.sqrt(self.sigma[0] * p.E0 * self.s / p.alpha)
         self.omega_ref = self.zeta * p.E0 * self.c * self.phi_ref * self.tanh
@@ -355,7 +354,7 @@ def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF",
     chi, _, phi, _ = (a.T for a in dyn.unpack(Zs))  # shape (m, N + 1)
     phi = np.maximum(phi, 0.0)
     rate = dyn.strain_rate(chi, phi)
-    us = 2.0 * rate @ dyn.weights
+    us = 2.0 * rate @ dyn.mesh.trapezoid_weights()
     peak = np.max(np.abs(rate), axis=1)
     # Rates by differences in ln t, not from the right-hand side: that multiplies the
     # integrator's error in the slaved χ by the stiffness t E0 c φ/ε0 (~1e9 on steep slopes).
