@@ -1,12 +1,9 @@
 """Independent high-order reference for the steady nonlocal profile on an incline.
 
-No discretisation shared with :mod:`stzgran.solvers.steady`: Nyström on the kernel in t,
-y = H(1 − t²), around the kernel's principal eigenfunction, on Gauss–Legendre elements; the
-estimate is the change between the last two rungs of :data:`LADDER`. Equations (1), (2) in
-``docs/reference.md``; mpmath: ``pip install 'stzgran[test]'``. Entry: :func:`reference_profile`.
+Nyström on the kernel in t, y = H(1 − t²), on Gauss–Legendre elements, sharing no
+discretisation with :mod:`stzgran.solvers.steady` (``docs/reference.md``). Entry:
+:func:`reference_profile`.
 """
-
-from __future__ import annotations
 
 import functools
 import math
@@ -43,8 +40,7 @@ _CUTOFF = 50.0
 
 
 #: The constants of the problem (2) at (θ, H).
-_Problem = namedtuple("_Problem", "theta_deg H zeta sin_t A tau cosh gamma ell E0 alpha hstop k "
-                                  "kappa1 defect")
+_Problem = namedtuple("_Problem", "H zeta sin_t A tau cosh gamma ell E0 alpha k kappa1 defect")
 
 
 def _problem(theta_deg, H, params: STZParameters) -> _Problem:
@@ -64,9 +60,9 @@ def _problem(theta_deg, H, params: STZParameters) -> _Problem:
         defect, x = float(mpmath.mpf(A) / (1 + z * z) - 1), float(x)
     k = 2.0 * x / H
     mz = params.mu * zeta
-    return _Problem(float(theta_deg), float(H), zeta, math.sin(math.radians(theta_deg)), A,
-                    math.tanh(mz), math.cosh(mz), params.gamma, params.ell, params.E0,
-                    params.alpha, hstop, k, 1.0 / (1.0 + (k * params.ell) ** 2), defect)
+    return _Problem(float(H), zeta, math.sin(math.radians(theta_deg)), A, math.tanh(mz),
+                    math.cosh(mz), params.gamma, params.ell, params.E0, params.alpha, k,
+                    1.0 / (1.0 + (k * params.ell) ** 2), defect)
 
 
 def _local_relations(prob: _Problem, psi, b, g):
@@ -108,35 +104,13 @@ def _distance(H, a: _Points, b: _Points):
                              np.abs(a.y - b.y)))
 
 
-def _sub(pts: _Points, index) -> _Points:
-    return _Points(*(a[index] for a in pts))
+#: M elements of p Gauss nodes: ends in t and in s = 1 − t, shape (M + 1,); ``upper`` (M,):
+#: in the upper half (t² ≤ 1/2), where t is the accurate variable (s below); N = M p ``nodes``,
+#: weights ``q`` (∫_0^H f dy ≈ q · f); ``ref_inv`` (p, p): Legendre coefficients from values.
+_Mesh = namedtuple("_Mesh", "t_edges s_edges upper p nodes q ref_inv H")
 
 
-@dataclass(frozen=True)
-class _Mesh:
-    t_edges: np.ndarray    # (M + 1,) element ends in t, 0 … 1
-    s_edges: np.ndarray    # (M + 1,) the same as 1 − t
-    p: int
-    nodes: _Points         # (N,) Gauss nodes, N = M p
-    q: np.ndarray          # (N,) weights: ∫_0^H f dy ≈ q · f
-    ref_inv: np.ndarray    # (p, p) Legendre coefficients from nodal values
-    H: float
-
-    @property
-    def elements(self) -> int:
-        return len(self.t_edges) - 1
-
-    def upper(self, e) -> bool:
-        """Element e lies in the upper half (t² ≤ 1/2), where t is the accurate variable."""
-        return self.t_edges[e + 1] ** 2 <= 0.5 + 1e-15
-
-    def ends(self, e) -> tuple:
-        """Ends of element e in its accurate variable (t upper, s = 1 − t lower)."""
-        edges = self.t_edges if self.upper(e) else self.s_edges
-        return edges[e], edges[e + 1]
-
-
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _gauss(p):
     """Gauss–Legendre nodes and weights on [−1, 1], polished in 40 digits."""
     with mpmath.workdps(40):
@@ -176,27 +150,28 @@ def _mesh(H, ell, p, surface_ratio, base_ratio) -> _Mesh:
     s_edges = np.concatenate([1.0 - up, lo[-2::-1]])
     xg, wg = _gauss(p)
     ta, tb, sa, sb = t_edges[:-1, None], t_edges[1:, None], s_edges[:-1, None], s_edges[1:, None]
-    hw = np.where(tb * tb <= 0.5 + 1e-15, 0.5 * (tb - ta), 0.5 * (sa - sb))
+    upper = t_edges[1:] ** 2 <= 0.5 + 1e-15
+    hw = np.where(upper[:, None], 0.5 * (tb - ta), 0.5 * (sa - sb))
     nodes = _points(H, (0.5 * (ta + tb) + hw * xg).ravel(), (0.5 * (sa + sb) - hw * xg).ravel())
     inv = np.linalg.inv(np.polynomial.legendre.legvander(xg, p - 1))
-    return _Mesh(t_edges, s_edges, p, nodes, (hw * wg).ravel() * 2.0 * H * nodes.t, inv, H)
+    return _Mesh(t_edges, s_edges, upper, p, nodes, (hw * wg).ravel() * 2.0 * H * nodes.t, inv, H)
 
 
 def _kernel_rows(H, ell, mesh: _Mesh, tg: _Points):
     """W, shape (n_targets, N): (W f)(y_i) ≈ (1/2ℓ) ∫_0^H e^{−|y_i − y'|/ℓ} f(y') dy'."""
     p = mesh.p
-    dist = _distance(H, _sub(tg, (slice(None), None)), _sub(mesh.nodes, (None, slice(None))))
+    dist = _distance(H, _Points._make(a[:, None] for a in tg),
+                     _Points._make(a[None, :] for a in mesh.nodes))
     W = np.exp(-dist / ell) * mesh.q[None, :] / (2.0 * ell)
     xg, wg = _gauss(16)
     log_gauss = math.lgamma(2 * p + 1)
-    for e in range(mesh.elements):
+    for e, upper in enumerate(mesh.upper):
         ta, tb = mesh.t_edges[e], mesh.t_edges[e + 1]
         ends = _points(H, [ta, tb], [mesh.s_edges[e], mesh.s_edges[e + 1]])
-        upper = mesh.upper(e)
         width = ends.z[1] - ends.z[0] if upper else ends.y[0] - ends.y[1]
         cols = slice(e * p, (e + 1) * p)
         inside = (tg.t >= ta) & (tg.t <= tb)
-        to_a, to_b = _distance(H, tg, _sub(ends, 0)), _distance(H, tg, _sub(ends, 1))
+        to_a, to_b = (_distance(H, tg, _Points._make(a[i] for a in ends)) for i in (0, 1))
         gap = np.where(inside, 0.0, np.minimum(to_a, to_b))
         W[gap >= _CUTOFF * ell, cols] = 0.0
         # Native Gauss error ~ w (w/2ℓ)^{2p}/(2p)! e^{−gap/ℓ}, with a margin for the t map.
@@ -207,7 +182,7 @@ def _kernel_rows(H, ell, mesh: _Mesh, tg: _Points):
         if idx.size == 0:
             continue
         # Variable v (t above the middle, s below), its range and the near point v0.
-        v_lo, v_hi = sorted(mesh.ends(e))
+        v_lo, v_hi = sorted((mesh.t_edges if upper else mesh.s_edges)[e:e + 2])
         v_t = (tg.t if upper else tg.s)[idx]
         near_lo = to_a[idx] <= to_b[idx] if upper else to_b[idx] <= to_a[idx]
         v0 = np.where(inside[idx], v_t, np.where(near_lo, v_lo, v_hi))[:, None]
@@ -216,8 +191,6 @@ def _kernel_rows(H, ell, mesh: _Mesh, tg: _Points):
         orient = 1.0 if upper else -1.0
         for sign, v_end in ((-1.0, v_lo), (1.0, v_hi)):
             span = sign * (v_end - v0)                     # ≥ 0, in the variable v
-            if np.all(span <= 0.0):
-                continue
             along = (v_end + v0) if upper else (2.0 - v_end - v0)
             x_end = np.where(span > 0, H * np.abs(v_end - v0) * along, 0.0)
             nb = min(len(_BREAKS), int(np.searchsorted(_BREAKS * ell, x_end.max())) + 1)
@@ -242,15 +215,14 @@ def _kernel_rows(H, ell, mesh: _Mesh, tg: _Points):
 
 
 def _interpolate(mesh: _Mesh, values, t, s, element=None):
-    """Element-wise polynomial interpolant of nodal values at points (t, s = 1 − t)."""
-    t, s = np.asarray(t, dtype=float), np.asarray(s, dtype=float)
-    e = (np.clip(np.searchsorted(mesh.t_edges, t, side="right") - 1, 0, mesh.elements - 1)
+    """Element-wise polynomial interpolant of nodal values at points (t, s = 1 − t), arrays."""
+    e = (np.clip(np.searchsorted(mesh.t_edges, t, side="right") - 1, 0, mesh.upper.size - 1)
          if element is None else np.broadcast_to(element, t.shape))
     out = np.empty_like(t)
     for k in np.unique(e):
         sel = e == k
-        lo, hi = mesh.ends(k)
-        v = (t if mesh.upper(k) else s)[sel]
+        lo, hi = (mesh.t_edges if mesh.upper[k] else mesh.s_edges)[k:k + 2]
+        v = (t if mesh.upper[k] else s)[sel]
         ref = (2.0 * v - lo - hi) / (hi - lo)
         basis = np.polynomial.legendre.legvander(ref, mesh.p - 1) @ mesh.ref_inv
         out[sel] = basis @ values[k * mesh.p:(k + 1) * mesh.p]
@@ -259,10 +231,10 @@ def _interpolate(mesh: _Mesh, values, t, s, element=None):
 
 def _integral_from_base(mesh: _Mesh, phi_nodes, pts: _Points):
     """∫_0^y φ dy' at each point, from the nodal interpolant (Gauss on the partial element)."""
-    e = np.clip(np.searchsorted(mesh.t_edges, pts.t, side="right") - 1, 0, mesh.elements - 1)
-    per_element = (mesh.q * phi_nodes).reshape(mesh.elements, mesh.p).sum(axis=1)
+    e = np.clip(np.searchsorted(mesh.t_edges, pts.t, side="right") - 1, 0, mesh.upper.size - 1)
+    per_element = (mesh.q * phi_nodes).reshape(-1, mesh.p).sum(axis=1)
     below = np.append(np.cumsum(per_element[::-1])[::-1][1:], 0.0)   # elements k+1 … end
-    upper = mesh.upper(e)
+    upper = mesh.upper[e]
     v0 = np.where(upper, pts.t, pts.s)[:, None]
     v1 = np.where(upper, mesh.t_edges[e + 1], mesh.s_edges[e + 1])[:, None]
     xg, wg = _gauss(mesh.p)
@@ -294,11 +266,7 @@ def _newton(prob, mesh, W, e1, g, chi, b):
     row = mesh.q * e1 / np.dot(mesh.q, e1 * e1)
     M = np.zeros((n + 1, n + 1))
     M[n, :n] = row
-
-    def norm(R, c):
-        return max(np.max(np.abs(R)), abs(c))
-
-    res = norm(_residual(prob, W, e1, g, chi, b)[0], row @ chi)
+    res = max(np.max(np.abs(_residual(prob, W, e1, g, chi, b)[0])), abs(row @ chi))
     for it in range(1, _NEWTON_MAX + 1):
         R, _, M[:n, :n], M[:n, n] = _residual(prob, W, e1, g, chi, b, jac=True)
         step = splu(csc_matrix(M)).solve(-np.append(R, row @ chi))
@@ -306,7 +274,7 @@ def _newton(prob, mesh, W, e1, g, chi, b):
         while lam > 1e-6:
             chi_n, b_n = chi + lam * step[:n], b + lam * step[n]
             R_n, psi_n = _residual(prob, W, e1, g, chi_n, b_n)
-            res_n = norm(R_n, row @ chi_n)
+            res_n = max(np.max(np.abs(R_n)), abs(row @ chi_n))
             if np.all(psi_n > 0) and np.all(np.isfinite(R_n)) and res_n < (1 - 1e-4 * lam) * res:
                 break
             lam *= 0.5
@@ -319,8 +287,8 @@ def _newton(prob, mesh, W, e1, g, chi, b):
             return chi, b, it, res
     return chi, b, _NEWTON_MAX, res
 
-def _fields(prob: _Problem, level: _Level, pts: _Points):
-    """φ, ψ, Δ and T at points (Nyström interpolation)."""
+def _fields(prob: _Problem, level: _Level, pts: _Points) -> dict:
+    """y, Δ, T, ε̇, ω (Nyström interpolation) and u (the nodal interpolant's integral)."""
     W = _kernel_rows(prob.H, prob.ell, level.mesh, pts)
     psi = prob.zeta * (prob.kappa1 * _eigenfunction(prob, pts) + W @ level.chi)
     g = prob.E0 * np.cbrt(pts.z * prob.sin_t / prob.alpha)
@@ -329,7 +297,10 @@ def _fields(prob: _Problem, level: _Level, pts: _Points):
     Delta[pos] = _local_relations(prob, psi[pos], level.b, g[pos])[0]
     phi = prob.gamma * psi * Delta
     T = np.cbrt(pts.z * prob.sin_t / prob.alpha) ** 2 * level.b * np.cbrt(phi) ** 2
-    return phi, psi, Delta, T
+    a = level.b ** 1.5
+    u = 2.0 * a * _integral_from_base(level.mesh, _eigenfunction(prob, level.mesh.nodes)
+                                      + level.chi, pts)
+    return {"y": pts.y, "Delta": Delta, "T": T, "strain_rate": a * phi, "omega": a * psi, "u": u}
 
 
 @dataclass(frozen=True)
@@ -338,13 +309,11 @@ class ReferenceResult(Outcome):
 
     theta_deg: float       # angle (degrees)
     H: float               # layer height (units of ℓ)
-    hstop: float           # exact H_stop(θ)
     u_surface: float       # u(H)
     T_base: float          # T(0)
     Delta_base: float      # Δ(0)
     error_estimate: dict   # relative estimate of each of the three (last two rungs)
     ladder: tuple          # per rung: p, N, elements, the three, Newton iterations, residual
-    digits: int            # digits asked for: CONVERGED when every estimate ≤ 10^−digits
     status: Status
     b: float               # amplitude b = a^{2/3}, ε̇ = a φ with ∫ e1 φ = ∫ e1²
     defect: float          # A κ1(H) − 1 (40 digits)
@@ -364,24 +333,16 @@ class ReferenceResult(Outcome):
         -------
         dict — ``y``, ``Delta``, ``T``, ``strain_rate``, ``omega``, ``u``: arrays of shape (n,).
         """
-        prob, lev = self._prob, self._level
+        prob = self._prob
         y = np.atleast_1d(np.asarray(y, dtype=float))
-        if np.any(~np.isfinite(y)) or np.any((y < 0) | (y > prob.H)):
+        if not np.all((y >= 0) & (y <= prob.H)):
             raise InputError(f"heights y must lie in [0, H = {prob.H:g}]")
-        if depth is None:
-            z = prob.H - y             # exact near the surface (Sterbenz)
-        else:
-            z = np.atleast_1d(np.asarray(depth, dtype=float))
-            if z.shape != y.shape or np.any(~np.isfinite(z)) or np.any((z < 0) | (z > prob.H)):
-                raise InputError(f"depths must match the heights and lie in [0, H = {prob.H:g}]")
+        # H − y is exact near the surface (Sterbenz).
+        z = prob.H - y if depth is None else np.atleast_1d(np.asarray(depth, dtype=float))
+        if z.shape != y.shape or not np.all((z >= 0) & (z <= prob.H)):
+            raise InputError(f"depths must match the heights and lie in [0, H = {prob.H:g}]")
         t = np.sqrt(z / prob.H)
-        pts = _Points(t, (y / prob.H) / (1.0 + t), y, z)
-        phi, psi, Delta, T = _fields(prob, lev, pts)
-        a = lev.b ** 1.5
-        phi_nodes = _eigenfunction(prob, lev.mesh.nodes) + lev.chi
-        u = 2.0 * a * _integral_from_base(lev.mesh, phi_nodes, pts)
-        return {"y": pts.y, "Delta": Delta, "T": T, "strain_rate": a * phi,
-                "omega": a * psi, "u": u}
+        return _fields(prob, self._level, _Points(t, (y / prob.H) / (1.0 + t), y, z))
 
 
 def reference_profile(theta_deg, H, params: STZParameters, *, digits: int = 12,
@@ -420,10 +381,11 @@ def reference_profile(theta_deg, H, params: STZParameters, *, digits: int = 12,
         g = prob.E0 * np.cbrt(mesh.nodes.z * prob.sin_t / prob.alpha)
         W = _kernel_rows(H, prob.ell, mesh, mesh.nodes)
         level = _Level(mesh, *_newton(prob, mesh, W, e1, g, chi0, b0))
-        _, _, Delta, T = _fields(prob, level, ends)
+        end = _fields(prob, level, ends)
         u = 2.0 * level.b ** 1.5 * np.dot(mesh.q, e1 + level.chi)
-        vals = {"u_surface": float(u), "T_base": float(T[1]), "Delta_base": float(Delta[1])}
-        rungs.append({"p": spec[0], "N": mesh.nodes.t.size, "elements": mesh.elements, **vals,
+        vals = {"u_surface": float(u), "T_base": float(end["T"][1]),
+                "Delta_base": float(end["Delta"][1])}
+        rungs.append({"p": spec[0], "N": mesh.nodes.t.size, "elements": mesh.upper.size, **vals,
                       "newton_iterations": level.iterations, "newton_residual": level.residual})
         if level.residual > _RESIDUAL_TOL:
             estimate = dict.fromkeys(SCALARS, math.inf)
@@ -437,6 +399,6 @@ def reference_profile(theta_deg, H, params: STZParameters, *, digits: int = 12,
     status = Status.CONVERGED if worst <= target else Status.TOLERANCE_NOT_MET
     message = (f"Nyström, {len(rungs)} rung(s) up to p = {rungs[-1]['p']}: largest relative "
                f"estimate {shown_against(worst, target)} {'≤' if status.ok else '>'} {target:g}")
-    return ReferenceResult(prob.theta_deg, H, prob.hstop, vals["u_surface"], vals["T_base"],
-                           vals["Delta_base"], estimate, tuple(rungs), int(digits), status,
+    return ReferenceResult(float(theta_deg), H, vals["u_surface"], vals["T_base"],
+                           vals["Delta_base"], estimate, tuple(rungs), status,
                            level.b, prob.defect, message, _prob=prob, _level=level)
