@@ -55,13 +55,15 @@ SAFETY = 5.0
 SCALARS = ("u_surface", "T_base", "Delta_base")
 CONTROLLED = (*SCALARS, "profiles")
 FIELDS = ("Delta", "T", "strain_rate", "omega", "u")
-#: Spectral degrees per element, in turn (ratio ≤ 1.5: the last difference is tight).
-DEGREES = (12, 16, 24, 32, 48, 64, 96, 128)
+#: Spectral degrees per element until the error's geometric rate is known (three levels).
+DEGREES = (12, 16, 24, 36, 48, 64, 96, 128)
 #: Safety factor on the last spectral difference (the convergence is geometric).
 SPECTRAL_SAFETY = 2.0
 #: Ratio of successive spectral differences below which a level is charged diff × √ratio,
-#: never below diff × FAST_FLOOR.
-FAST_RATIO, FAST_FLOOR = 0.1, 1.0 / 3.0
+#: never below diff × FAST_FLOOR; above PLATEAU_RATIO the levels are on a plateau.
+FAST_RATIO, FAST_FLOOR, PLATEAU_RATIO = 0.1, 1.0 / 3.0, 0.5
+#: A rate-chosen next degree aims at this fraction of rtol, and at most doubles.
+AIM = 0.5
 #: Intervals of the composite mesh the spectral profiles are reported on.
 OUTPUT_INTERVALS = 256
 #: Tightest spectral Newton step tolerance; Newton's remaining error is ≤ this factor × step².
@@ -353,8 +355,9 @@ def _max_step(system, x, dx):
     return lam
 
 
-def _newton(system, x, max_iter, tol=None, step_tol=None, merit_floor=0.0):
-    """Damped Newton to residual ≤ tol or full step ≤ step_tol: (x, F, status, its, step)."""
+def _newton(system, x, max_iter, tol=None, step_tol=None, merit_floor=0.0, relative=False):
+    """Damped Newton to residual ≤ tol or full step ≤ step_tol (``relative``: or Newton's
+    remaining error 1e-3 of the first step's): (x, F, status, its, step)."""
     step = math.inf
     F = system.residual(x)
     if not np.isfinite(F).all():
@@ -387,8 +390,12 @@ def _newton(system, x, max_iter, tol=None, step_tol=None, merit_floor=0.0):
         F = F_try
         if step_tol is not None:
             step = system.relative_step(x, lam * dx)
+            # NEWTON_ERROR_FACTOR step² ≤ 1e-3 × the first step, a start from a coarser
+            # level (its error): far below the difference of the two levels.
+            first = step if it == 1 else first
+            step_tol_now = max(step_tol, 0.01 * math.sqrt(first) if relative else 0.0)
         x = x_try
-        if step_tol is not None and step <= step_tol and lam == 1.0:
+        if step_tol is not None and step <= step_tol_now and lam == 1.0:
             return x, F, Status.CONVERGED, it, step
     converged = tol is not None and np.abs(F).max() <= tol
     return x, F, Status.CONVERGED if converged else Status.MAX_ITERATIONS, max_iter, step
@@ -922,9 +929,10 @@ class CollocationSystem(Outcome):
         return np.concatenate([resample_matrix(el.n, n) @ mine for el, mine, n
                                in zip(self.elements, self.blocks(values), degrees)])
 
-    def solve(self, start, max_iter: int = 30, step_tol: float = STEP_TOL):
+    def solve(self, start, max_iter: int = 30, step_tol: float = STEP_TOL, relative=False):
         """Newton from ``start`` (a solved level on the same elements, or a function of the
-        system returning (ψ, χ, b), w then solving E1 node by node); returns self."""
+        system returning (ψ, χ, b), w then solving E1 node by node; ``relative``: a start
+        from a coarser level); returns self."""
         # Trial iterates may overflow; Newton reads that as a non-finite residual.
         with np.errstate(all="ignore"):
             if isinstance(start, CollocationSystem):
@@ -939,7 +947,7 @@ class CollocationSystem(Outcome):
                 w = positive_cubic_root(quad, self.ch / (self.gamma * psi), self.sh)
             x, F, self.status, self.iterations, self.step = _newton(
                 self, self.pack(psi, chi, w, b), max_iter, step_tol=step_tol,
-                merit_floor=1e-26)
+                merit_floor=1e-26, relative=relative)
             self.residual_norm = float(np.max(np.abs(F)))
         self.psi, self.chi, self.w = (v.copy() for v in self.split(x)[:3])
         self.b = float(x[-1])
@@ -1075,9 +1083,35 @@ def _charged(diff, prev_diff):
     plateau the larger; converging at ratio ρ ≤ FAST_RATIO, diff × max(√ρ, FAST_FLOOR)."""
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = np.where(prev_diff > 0, diff / prev_diff, np.inf)
-    fast = diff * np.maximum(np.sqrt(ratio), FAST_FLOOR)
-    return np.where(ratio > 0.5, np.maximum(diff, prev_diff),
+        fast = diff * np.maximum(np.sqrt(ratio), FAST_FLOOR)
+    return np.where(ratio > PLATEAU_RATIO, np.maximum(diff, prev_diff),
                     np.where(ratio <= FAST_RATIO, fast, diff))
+
+
+def _next_degree(n, steps, diff, prev_diff, rtol):
+    """The next per-element degree (chosen components' differences): the ladder's until
+    the geometric rate r is known, then by r the step to the first level whose estimate
+    :func:`_charged` will put at AIM × rtol, or a step that shows it (at most 2n).
+
+    The rate only chooses the degrees; the estimate never assumes it.
+    """
+    ladder = next((d for d in DEGREES if d > n), 2 * n)
+    if prev_diff is None:
+        return ladder
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = diff / prev_diff
+        rate = ratio ** (1.0 / steps[0])
+        error = diff * rate ** steps[1]         # this level's, were the decay geometric
+        # The next level is charged about 2 error × max(√ρ, 1/3) (ρ = error/diff) if its
+        # error is below error/9; else a level at error AIM rtol/(2/3) comes first.
+        rho = error / diff
+        factor = np.where(rho <= FAST_RATIO, np.maximum(np.sqrt(rho), FAST_FLOOR), 1.0)
+        goal = np.where(SPECTRAL_SAFETY * factor * error <= AIM * rtol, 1.0 / 9.0,
+                        AIM * rtol / (SPECTRAL_SAFETY * FAST_FLOOR * error))
+        step = np.log(goal) / np.log(rate)
+    if not np.all((ratio <= PLATEAU_RATIO) & (goal > 0) & np.isfinite(step)):
+        return ladder
+    return n + int(min(n, max(4, 4 * math.ceil(float(np.max(step)) / 4))))
 
 
 def _resampled(level: CollocationSystem):
@@ -1140,15 +1174,16 @@ def _spectral_profile(theta_deg, H, params: STZParameters, rtol, chosen, floor, 
     # Newton's remaining error NEWTON_ERROR_FACTOR step² is then ≤ rtol/10.
     step_tol = min(1e-3, max(STEP_TOL, math.sqrt(0.1 * rtol / NEWTON_ERROR_FACTOR)))
     prev = prev_nodal = prev_diff = best = None
-    solved, iterations = [], 0
-    for n in DEGREES:
+    solved, degrees, iterations, n = [], [], 0, DEGREES[0]
+    while True:
         elements = element_layout(H, decay, n, inner)
         if n < (24 if len(elements) == 1 else 16 if rtol < 1e-5 else 0):   # too loose to use
+            n = next(d for d in DEGREES if d > n)
             continue
         if n * len(elements) > min(max_degree, 1280):
             break
-        level = CollocationSystem(theta_deg, H, params, elements).solve(prev or start,
-                                                                        max_iter, step_tol)
+        level = CollocationSystem(theta_deg, H, params, elements).solve(
+            prev or start, max_iter, step_tol, relative=prev is not None)
         if prev is None and not (level.ok and level.b > 0):
             fallback = _difference_start(theta_deg, H, params)
             if fallback is not None:
@@ -1159,12 +1194,15 @@ def _spectral_profile(theta_deg, H, params: STZParameters, rtol, chosen, floor, 
         solved.append(level.degree)
         if prev is None and level.ok and level.b > 0:
             # The solved b, ψ(H) place the surface's inner layer; near Φ the start misplaces
-            # it (no inner elements), so the level is solved again on the layout it implies.
+            # it (no inner elements), so the next level is solved on the layout it implies.
             inner = _surface_depth(theta_deg, level.b, float(level.psi[-1]), params)
-            moved = element_layout(H, decay, n, inner)
-            if moved != level.elements:
+            if element_layout(H, decay, n, inner) != level.elements:
+                n = next(d for d in DEGREES if d > n)
+                moved = element_layout(H, decay, n, inner)
+                if n * len(moved) > min(max_degree, 1280):
+                    break
                 level = CollocationSystem(theta_deg, H, params, moved).solve(
-                    _resampled(level), max_iter, step_tol)
+                    _resampled(level), max_iter, step_tol, relative=True)
                 iterations += level.iterations
                 solved.append(level.degree)
         if not (level.ok and level.b > 0):
@@ -1180,13 +1218,17 @@ def _spectral_profile(theta_deg, H, params: STZParameters, rtol, chosen, floor, 
             coarse = dict(zip(FIELDS, values[:, len(FIELDS):].T))
             diff = _relative_differences(_quantities(coarse), _quantities(fields))
             charged = diff if prev_diff is None else _charged(diff, prev_diff)
-            est = (SPECTRAL_SAFETY * charged + floor
-                   + 0.1 * EPS * level.elements[0].n ** 2 / defect
-                   + NEWTON_ERROR_FACTOR * level.step ** 2)
-            best, prev_diff = (level, fields, est), diff
+            est = (SPECTRAL_SAFETY * charged + floor + 0.1 * EPS * n ** 2 / defect
+                   + NEWTON_ERROR_FACTOR * (level.step ** 2 + prev.step ** 2))
+            best = (level, fields, est)
             if np.all(est[chosen] <= rtol):
                 break
+            n_next = _next_degree(n, np.diff(degrees[-2:] + [n]), diff[chosen],
+                                  None if prev_diff is None else prev_diff[chosen], rtol)
+            prev_diff = diff
         prev, prev_nodal = level, nodal
+        degrees.append(n)
+        n = n_next if best is not None else next((d for d in DEGREES if d > n), 2 * n)
     if best is None:
         return ControlledProfile(None, rtol, {}, solved[-2:], "spectral", solved, "spectral")
     level, fields, est = best
