@@ -66,7 +66,7 @@ def newton_steps():
         for rtol in (1e-3, 1e-10):
             for H in (5.0, 10.0, 20.0, 40.0):
                 steps.clear()
-                controlled_profile(24.0, H, PAPER, rtol, control=SCALARS)
+                controlled_profile(24.0, H, PAPER, rtol)
                 text, previous = "", None
                 for m, s in steps:
                     if previous is not None and previous[0] == m:

@@ -1,6 +1,5 @@
 """Discretisation of the depth [0, H]: :func:`make_mesh`, the P1 kernel
-:class:`KernelOperator` (ω = K_ℓ[f] as (M + ℓ²S + ℓB) ω = M f) and the spectral elements
-:func:`element_layout`. Derivations: ``docs/profile.md``.
+:class:`KernelOperator` and the spectral elements :func:`element_layout` (``docs/profile.md``).
 """
 
 from __future__ import annotations
@@ -11,21 +10,18 @@ from functools import lru_cache
 import numpy as np
 from scipy.linalg import lapack
 
+from stzgran.parameters import check_number, check_positive
 from stzgran.status import InputError, SolverError
 
-#: Grading exponent p of the graded and composite meshes (√(H − y) becomes linear in s).
+#: Grading exponent p of the graded and composite meshes (√(H − y) becomes linear in s);
+#: the composite mesh's fraction β of nodes over its base layer, λ wide in kernel ranges ℓ.
 DEFAULT_GRADING = 2.0
-#: Fraction β of the composite mesh's nodes spent on the base boundary layer.
 BASE_FRACTION = 0.3
-#: Default width λ of the composite mesh's base refinement, in kernel ranges ℓ.
 BASE_LAYER_ELLS = 2.0
-#: Fewest and most intervals accepted (the banded Newton matrix takes 13 × 4(N + 1) doubles).
+#: Fewest and most intervals accepted, and the H/ℓ whose meshes keep distinct nodes.
 MIN_INTERVALS = 4
 MAX_INTERVALS = 200_000
-#: H/ℓ whose composite meshes keep distinct nodes up to MAX_INTERVALS.
 H_OVER_ELL_RANGE = (1e-9, 1e10)
-#: Highest Chebyshev degree accepted (the differentiation matrix rounds as eps n²).
-MAX_DEGREE = 512
 #: Exponent of the surface map: (H − y)^{1/6} is the variable of w's expansion.
 SURFACE_POWER = 6
 #: Base elements: the first FIRST_WIDTH_DECAYS λ wide, each GRADING_RATIO times the one
@@ -61,7 +57,6 @@ class Mesh:
 
     @property
     def N(self) -> int:
-        """Number of intervals."""
         return self.y.size - 1
 
     @property
@@ -70,7 +65,6 @@ class Mesh:
         return np.diff(self.y)
 
     def trapezoid_weights(self) -> np.ndarray:
-        """Trapezoid-rule weights, shape (N + 1,): ∫ f dy ≈ w · f."""
         return trapezoid_weights(self.y)
 
 
@@ -97,13 +91,7 @@ def check_height_over_ell(H: float, ell: float) -> None:
 
 def check_height(H) -> float:
     """H as a float, or an InputError unless it is a finite positive number."""
-    try:
-        value = float(H)
-    except (TypeError, ValueError):
-        raise InputError(f"layer height H must be a number, got {H!r}") from None
-    if not (np.isfinite(value) and value > 0):
-        raise InputError(f"layer height H must be finite and positive, got {H!r}")
-    return value
+    return check_positive("layer height H", check_number("layer height H", H))
 
 
 def uniform_mesh(H: float, N: int) -> Mesh:
@@ -115,24 +103,20 @@ def uniform_mesh(H: float, N: int) -> Mesh:
 
 def graded_mesh(H: float, N: int) -> Mesh:
     """Mesh y = H (1 − (1 − s)^p) of N intervals (p = DEFAULT_GRADING)."""
-    check_height(H)
-    check_grid_size(N)
-    s = np.linspace(0.0, 1.0, int(N) + 1)
-    y = float(H) * (1.0 - (1.0 - s) ** DEFAULT_GRADING)
-    y[-1] = float(H)
-    return Mesh(y, float(H), "graded", DEFAULT_GRADING)
+    H, s = check_height(H), uniform_mesh(1.0, N).y
+    y = H * (1.0 - (1.0 - s) ** DEFAULT_GRADING)
+    y[-1] = H
+    return Mesh(y, H, "graded", DEFAULT_GRADING)
 
 
 def composite_mesh(H: float, N: int, ell: float, base_layer: float | None = None) -> Mesh:
     """Mesh of N intervals graded at the surface, BASE_FRACTION of its nodes over a base
     layer of width ``base_layer`` (default BASE_LAYER_ELLS · ``ell``); kind ``"composite"``."""
-    check_height(H)
-    check_grid_size(N)
+    H, s = check_height(H), uniform_mesh(1.0, N).y
     if not (np.isfinite(ell) and ell > 0):
         raise InputError(f"kernel range ell must be finite and positive, got {ell!r}")
-    H, p, beta = float(H), DEFAULT_GRADING, BASE_FRACTION
+    p, beta = DEFAULT_GRADING, BASE_FRACTION
     lam = BASE_LAYER_ELLS * float(ell) if base_layer is None else float(base_layer)
-    s = np.linspace(0.0, 1.0, int(N) + 1)
     b_total = -np.expm1(-H / lam)       # B(H), exact for H ≪ λ
     # Start from an upper bound on y: s(y) exceeds each of its terms.
     y_upper = H * (1.0 - np.clip(1.0 - s / (1.0 - beta), 0.0, 1.0) ** p)
@@ -165,15 +149,13 @@ def composite_mesh(H: float, N: int, ell: float, base_layer: float | None = None
 
 def make_mesh(kind: str, H: float, N: int, ell: float | None = None) -> Mesh:
     """Mesh by name: ``"uniform"``, ``"graded"`` or ``"composite"`` (needs ``ell``)."""
-    if kind == "uniform":
-        return uniform_mesh(H, N)
-    if kind == "graded":
-        return graded_mesh(H, N)
     if kind == "composite":
         if ell is None:
             raise InputError("the composite mesh needs the kernel range ell")
         return composite_mesh(H, N, ell)
-    raise InputError(f"unknown mesh {kind!r}; use 'uniform', 'graded' or 'composite'")
+    if kind not in ("uniform", "graded"):
+        raise InputError(f"unknown mesh {kind!r}; use 'uniform', 'graded' or 'composite'")
+    return (uniform_mesh if kind == "uniform" else graded_mesh)(H, N)
 
 
 def tridiagonal_product(off, diag, f: np.ndarray) -> np.ndarray:
@@ -234,16 +216,11 @@ class KernelOperator:
         return self.apply(np.eye(self.mesh.y.size))
 
 
-def _check_degree(n: int) -> int:
-    n = int(n)
-    if not 2 <= n <= MAX_DEGREE:
-        raise InputError(f"Chebyshev degree must be in 2 … {MAX_DEGREE}, got {n}")
-    return n
-
-
 @lru_cache(maxsize=64)
-def _chebyshev(n: int):
-    """(points sin²(πj/2n), barycentric weights, d/ds, cumulative integral), read-only."""
+def chebyshev(n: int):
+    """(points s_j = sin²(πj/2n) on [0, 1], barycentric weights, d/ds, Q), read-only; shapes
+    (n + 1,) and (n + 1, n + 1). (Q f)_j = ∫_0^{s_j} f ds for the interpolant of f (Q[-1]:
+    the Clenshaw–Curtis weights)."""
     j = np.arange(n + 1)
     s = np.sin(0.5 * np.pi * j / n) ** 2   # exact ends, symmetric to 2 ulp
     w = (-1.0) ** j
@@ -264,30 +241,10 @@ def _chebyshev(n: int):
     return s, w, D, Q
 
 
-def chebyshev_points(n: int) -> np.ndarray:
-    """The n + 1 Chebyshev–Gauss–Lobatto points on [0, 1], ascending; shape (n + 1,)."""
-    return _chebyshev(_check_degree(n))[0].copy()
-
-
-def differentiation_matrix(n: int) -> np.ndarray:
-    """d/ds on the degree-n points; shape (n + 1, n + 1), read-only."""
-    return _chebyshev(_check_degree(n))[2]
-
-
-def cumulative_integral_matrix(n: int) -> np.ndarray:
-    """Q with (Q f)_j = ∫_0^{s_j} f ds for the interpolant of f; shape (n + 1, n + 1)."""
-    return _chebyshev(_check_degree(n))[3]
-
-
-def clenshaw_curtis_weights(n: int) -> np.ndarray:
-    """Weights with Σ w_j f_j = ∫_0^1 f ds for the interpolant of f; shape (n + 1,)."""
-    return cumulative_integral_matrix(n)[-1].copy()
-
-
 def chebyshev_interpolate(n: int, values, targets) -> np.ndarray:
     """Barycentric interpolant of ``values`` (shape (n + 1, …)) at ``targets`` in [0, 1];
     shape (len(targets), …)."""
-    s, w, _, _ = _chebyshev(_check_degree(n))
+    s, w, _, _ = chebyshev(n)
     targets = np.atleast_1d(np.asarray(targets, dtype=float))
     gaps = targets[:, None] - s[None, :]
     hits = gaps == 0.0
@@ -302,7 +259,7 @@ def chebyshev_interpolate(n: int, values, targets) -> np.ndarray:
 @lru_cache(maxsize=128)
 def resample_matrix(n_from: int, n_to: int) -> np.ndarray:
     """Degree-n_from point values → interpolant at degree-n_to points, read-only."""
-    M = chebyshev_interpolate(n_from, np.eye(n_from + 1), chebyshev_points(n_to))
+    M = chebyshev_interpolate(n_from, np.eye(n_from + 1), chebyshev(n_to)[0])
     M.setflags(write=False)
     return M
 

@@ -22,10 +22,9 @@ from stzgran.model import (
 )
 from stzgran.parameters import STZParameters, check_rtol
 from stzgran.solvers.mesh import (
-    BASE_LAYER_ELLS, KernelOperator, Mesh, check_height, check_height_over_ell,
-    chebyshev_interpolate, chebyshev_points, clenshaw_curtis_weights, composite_mesh,
-    cumulative_integral_matrix, differentiation_matrix, element_layout, make_mesh,
-    resample_matrix, uniform_mesh,
+    BASE_LAYER_ELLS, KernelOperator, Mesh, check_height, check_height_over_ell, chebyshev,
+    chebyshev_interpolate, composite_mesh, element_layout, make_mesh, resample_matrix,
+    uniform_mesh,
 )
 from stzgran.status import InputError, Outcome, Status, shown_against
 
@@ -35,14 +34,13 @@ METHODS = ("auto", "spectral", "differences")
 MODELS = ("auto", "local", "nonlocal")
 #: Default relative tolerance of u(H), T(0), Δ(0) and the profiles.
 DEFAULT_RTOL = 1e-6
-#: Default intervals of :func:`steady_profile` and :func:`steady_amplitude`; coarsest level.
+#: Default intervals of :func:`steady_profile` and :func:`steady_amplitude`; coarsest level;
+#: the finest level beyond which rounding dominates, the largest and default cost cap.
 DEFAULT_N = 1000
 N0 = 64
-#: Finest level beyond which rounding dominates; the largest and default cost cap.
 ROUNDING_N = 16384
 DEFAULT_MAX_N = ROUNDING_N
-#: Newton tolerance (max-norm of the scaled residual), that of every extrapolated level, and
-#: the iteration cap per start.
+#: Newton tolerance (scaled residual, max-norm), that of extrapolated levels, cap per start.
 NEWTON_TOL = 1e-10
 LEVEL_NEWTON_TOL = 1e-12
 MAX_NEWTON_ITER = 60
@@ -51,18 +49,16 @@ BAND = (3, 6)
 #: Relative rounding floor added to every estimate; safety factor on extrapolations' spread.
 ROUNDING_FLOOR = 1e-13
 SAFETY = 5.0
-#: The scalar observables, then every estimate (the estimate arrays' order); the fields.
+#: The scalar observables, every estimate (the estimate arrays' order), the fields.
 SCALARS = ("u_surface", "T_base", "Delta_base")
 CONTROLLED = (*SCALARS, "profiles")
 FIELDS = ("Delta", "T", "strain_rate", "omega", "u")
-#: Spectral degrees per element until the error's geometric rate is known (three levels).
-DEGREES = (12, 16, 24, 36, 48, 64, 96, 128)
-#: Safety factor on the last spectral difference (the convergence is geometric).
+#: Spectral degrees per element until the error's geometric rate is known (three levels),
+#: and the highest; safety factor on the last difference; :func:`_charged`'s ratios; the
+#: fraction of rtol a rate-chosen degree aims at.
+DEGREES = (12, 16, 24, 32, 48, 64, 96, 128)
 SPECTRAL_SAFETY = 2.0
-#: Ratio of successive spectral differences below which a level is charged diff × √ratio,
-#: never below diff × FAST_FLOOR; above PLATEAU_RATIO the levels are on a plateau.
 FAST_RATIO, FAST_FLOOR, PLATEAU_RATIO = 0.1, 1.0 / 3.0, 0.5
-#: A rate-chosen next degree aims at this fraction of rtol, and at most doubles.
 AIM = 0.5
 #: Intervals of the composite mesh the spectral profiles are reported on.
 OUTPUT_INTERVALS = 256
@@ -74,15 +70,9 @@ EPS = float(np.finfo(float).eps)
 
 @dataclass(frozen=True)
 class AmplitudeResult(Outcome):
-    """Solution of the amplitude form at one height on a finite-difference mesh.
-
-    Attributes
-    ----------
-    theta_deg, H, mesh : float, float, Mesh — angle (degrees), layer height, nodes
-    b : float — a^{2/3}, a = u(H)/(2H): > 0 flowing, < 0 below the discrete H_stop
-    phi, psi : ndarray, shape (N + 1,) — φ = ε̇/a (unit mean) and ψ = ω/a = ζ K_ℓ[φ]
-    status, iterations, residual, message — Newton's outcome (residual: scaled, max-norm)
-    """
+    """The amplitude form solved on a finite-difference mesh: angle (degrees), height, nodes;
+    b = a^{2/3}, a = u(H)/(2H) (> 0 flowing, < 0 below the discrete H_stop); φ = ε̇/a (unit
+    mean) and ψ = ω/a = ζ K_ℓ[φ], shape (N + 1,); Newton's outcome (residual: max-norm)."""
 
     theta_deg: float
     H: float
@@ -96,12 +86,7 @@ class AmplitudeResult(Outcome):
     message: str
 
     @property
-    def N(self) -> int:
-        return self.mesh.N
-
-    @property
     def flows(self) -> bool:
-        """Converged with b > 0."""
         return self.ok and self.b > 0.0
 
 
@@ -114,9 +99,9 @@ class SteadyProfile(DepthProfile, Outcome):
     status, iterations, residual, message — the solve's outcome (jammed: zero fields, Δ NaN)
     method, mesh_kind : str — ``"nonlocal"`` or ``"local"``; a mesh kind or ``"spectral"``
     N : int — mesh intervals (finite differences) or Σ n_e (spectral)
-    b, hstop : float — (u(H)/2H)^{2/3} (NaN for the closed form) and the exact H_stop(θ)
-    local_deviation : float — estimated deviation of the local form (NaN if not computed)
-    extra : dict — further numbers (``collocation_points`` of a spectral profile)
+    b, hstop : float — (u(H)/2H)^{2/3} (NaN for the closed form), the exact H_stop(θ)
+    local_deviation : float — the local form's estimated deviation (NaN if not computed)
+    extra : dict — ``collocation_points`` of a spectral profile
     """
 
     status: Status
@@ -133,7 +118,6 @@ class SteadyProfile(DepthProfile, Outcome):
 
     @property
     def flows(self) -> bool:
-        """A converged flowing steady state."""
         return self.status == Status.CONVERGED
 
     def summary(self) -> dict:
@@ -151,17 +135,10 @@ class SteadyProfile(DepthProfile, Outcome):
 
 @dataclass(frozen=True)
 class ControlledProfile(Outcome):
-    """An error-controlled profile and its estimate (``status``, ``message``: the profile's).
-
-    Attributes
-    ----------
-    profile, rtol : SteadyProfile, float — the profile and the tolerance asked for
-    estimate : dict — relative error estimate per name of CONTROLLED (empty if none)
-    levels : list of int — the level sizes compared (Σ n_e or intervals N)
-    scheme : str — ``"spectral"``, the exponents (``"N^-2, N^-4"``), ``"plain"`` or ``""``
-    solved : list of int — every level's size (``solves``: their number, ``cost``: their sum)
-    method : str — ``"spectral"``, ``"differences"`` or ``""`` (jammed)
-    """
+    """An error-controlled profile (``status``, ``message``: its own), the tolerance asked
+    for, the relative error estimate per name of CONTROLLED (empty if none), the level sizes
+    compared (Σ n_e or intervals N), the scheme (``"spectral"``, the exponents ``"N^-2,
+    N^-4"``, ``"plain"`` or ``""``) and every level's size (``cost``: their sum)."""
 
     profile: SteadyProfile
     rtol: float
@@ -169,11 +146,6 @@ class ControlledProfile(Outcome):
     levels: list = field(default_factory=list)
     scheme: str = ""
     solved: list = field(default_factory=list)
-    method: str = ""
-
-    @property
-    def solves(self) -> int:
-        return len(self.solved)
 
     @property
     def cost(self) -> int:
@@ -227,12 +199,7 @@ def positive_cubic_root(quad, cubic, rhs):
 class DifferenceSystem:
     """Residual and banded Jacobian of E1–E4 on a mesh, unknowns x[4i:4i+4] = (Q, b, ψ, w);
     row 4i + k holds E3, E2, E1, E4 for k = 0 … 3 (the cheapest banded LU).
-
-    Parameters
-    ----------
-    theta_deg, mesh, params — inclination (degrees), nodes and the model's parameters
-    match_threshold : bool — scale c = cosh(μζ) by κ_h/κ1 (the discrete threshold at H_stop)
-    """
+    ``match_threshold``: c = cosh(μζ) scaled by κ_h/κ1, the discrete threshold at H_stop."""
 
     def __init__(self, theta_deg, mesh: Mesh, params: STZParameters, match_threshold=False):
         mz = check_rates(theta_deg, params)
@@ -255,10 +222,11 @@ class DifferenceSystem:
         self.kernel_scale = 1.0 / (op.helmholtz[1] * self.zeta)
         self.b_scale = 1.0 / (float(np.max(self.g)) * self.s)      # b ~ g s
         self.weights = op.mesh.trapezoid_weights()
+        # The unknowns kept positive: w where σ > 0, and ψ.
+        self.positive = np.append(4 * np.flatnonzero(self.free) + 3, np.arange(2, 4 * self.n, 4))
         self._ab = np.zeros((2 * BAND[0] + BAND[1] + 1, 4 * self.n), order="F")
 
     def split(self, x):
-        """Views (Q, b, ψ, w), each shape (n,)."""
         return x[0::4], x[1::4], x[2::4], x[3::4]
 
     def pack(self, w, psi, b):
@@ -271,7 +239,6 @@ class DifferenceSystem:
         return x
 
     def mean(self, phi):
-        """Trapezoid mean of φ over [0, H]."""
         return float(self.weights @ phi) / self.H
 
     def residual(self, x):
@@ -303,7 +270,7 @@ class DifferenceSystem:
         self._ab[row, start:4 * (last - 1 + node_offset) + unknown + 1:4] = values
 
     def jacobian(self, x):
-        """The Jacobian in LAPACK gbsv band storage, shape (2kl + ku + 1, 4n)."""
+        """The Jacobian in LAPACK gbsv band storage."""
         _, b, psi, w = self.split(x)
         n, put = self.n, self._put
         self._ab[BAND[0]:] = 0.0       # gbsv overwrote the band with the last factors
@@ -334,25 +301,17 @@ class DifferenceSystem:
         return self._ab
 
     def newton_step(self, x, F):
-        """Solve J dx = −F by banded LU with pivoting (LAPACK gbsv); None if singular."""
+        """dx of J dx = −F (banded LU), None if singular."""
         _, _, dx, info = dgbsv(*BAND, self.jacobian(x), -F[:, None], overwrite_ab=1,
                                overwrite_b=1)
         return dx[:, 0] if info == 0 else None
 
-    def positive(self, x):
-        """The unknowns kept positive: w where σ > 0, and ψ."""
-        _, _, psi, w = self.split(x)
-        return w[self.free], psi
-
 
 def _max_step(system, x, dx):
     """Largest λ ≤ 1 covering ≤ 0.9 of each positive unknown's way to 0 (no spurious branch)."""
-    lam = 1.0
-    for value, step in zip(system.positive(x), system.positive(dx)):
-        shrink = step < 0
-        if shrink.any():
-            lam = min(lam, 0.9 * float((-value[shrink] / step[shrink]).min()))
-    return lam
+    value, step = x[system.positive], dx[system.positive]
+    shrink = step < 0
+    return min(1.0, 0.9 * float((-value[shrink] / step[shrink]).min())) if shrink.any() else 1.0
 
 
 def _newton(system, x, max_iter, tol=None, step_tol=None, merit_floor=0.0, relative=False):
@@ -409,8 +368,8 @@ def _threshold_mode(H, ell):
 
 
 def discrete_threshold_eigenvalue(op: KernelOperator, free) -> float:
-    """κ_h, the largest eigenvalue of A⁻¹ M D (D = diag(free), ``free`` the nodes with σ > 0,
-    shape (N + 1,)), by two shift-invert steps and a two-sided quotient."""
+    """κ_h, the largest eigenvalue of A⁻¹ M D (D = diag(free), the nodes with σ > 0), by two
+    shift-invert steps and a two-sided quotient."""
     mesh, ell = op.mesh, op.ell
     k, kappa, _ = _threshold_mode(mesh.H, ell)
     shift = 1.0 / kappa
@@ -553,12 +512,8 @@ def steady_amplitude(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
     Parameters
     ----------
     theta_deg, H : float — inclination (degrees, in (0, 90)) and layer height (> 0, unit of ℓ)
-    params : STZParameters — the model's parameters
-    N : int — mesh intervals (ignored when ``mesh`` is given)
-    mesh : Mesh, optional — nodes to use instead of ``make_mesh(mesh_kind, H, N)``
-    mesh_kind : str — ``"composite"``, ``"graded"`` or ``"uniform"``
-    tol : float — Newton tolerance on the max-norm of the scaled residual
-    max_iter : int — Newton iteration cap per start
+    N, mesh, mesh_kind — N intervals of ``make_mesh(mesh_kind, H, N)``, or the nodes ``mesh``
+    tol, max_iter — Newton tolerance (scaled residual, max-norm) and iteration cap per start
     initial : AmplitudeResult, optional — a solution at a nearby H (tried first)
     match_threshold : bool — put the discrete threshold on the exact H_stop
 
@@ -580,7 +535,7 @@ def steady_amplitude(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
 
 def _jammed_profile(theta_deg, H, mesh, method, hstop, message, status=Status.JAMMED,
                     **fields) -> SteadyProfile:
-    """Zero rate, temperature and velocity on the nodes, Δ NaN (``status`` may say why)."""
+    """Zero rate, temperature and velocity on the nodes, Δ NaN."""
     zero = np.zeros_like(mesh.y)
     base = dict(iterations=0, residual=0.0) | fields
     return SteadyProfile(float(theta_deg), H, mesh.y, np.full_like(mesh.y, np.nan), zero,
@@ -612,16 +567,13 @@ def _profile_from_amplitude(amp: AmplitudeResult, params: STZParameters, hstop,
 
 def steady_profile(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
                    model: str = "nonlocal", mesh: Mesh | None = None,
-                   mesh_kind: str = "composite", tol: float = NEWTON_TOL,
-                   max_iter: int = MAX_NEWTON_ITER, initial: AmplitudeResult | None = None,
-                   match_threshold: bool = False) -> SteadyProfile:
+                   mesh_kind: str = "composite", **newton) -> SteadyProfile:
     """Steady profile Δ, T, ε̇, ω, u on one finite-difference mesh (no error control).
 
     Parameters
     ----------
     model : {"nonlocal", "local"} — the Newton solve, or the closed form
-    theta_deg, H, params, N, mesh, mesh_kind, tol, max_iter, initial, match_threshold — as
-        for :func:`steady_amplitude`
+    theta_deg, H, params, N, mesh, mesh_kind, newton — as for :func:`steady_amplitude`
 
     Returns
     -------
@@ -648,8 +600,7 @@ def steady_profile(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
                              loc.omega, loc.u, Status.CONVERGED, 0, 0.0,
                              "closed-form local solution (H ≫ ℓ limit)", "local", mesh.N,
                              mesh.kind, hstop=hstop)
-    amp = steady_amplitude(theta_deg, H, params, mesh=mesh, tol=tol, max_iter=max_iter,
-                           initial=initial, match_threshold=match_threshold)
+    amp = steady_amplitude(theta_deg, H, params, mesh=mesh, **newton)
     if amp.flows or (not amp.ok and amp.b > 0):
         return _profile_from_amplitude(amp, params, hstop, status=amp.status)
     return _unflowing_profile(amp, H, hstop, amp.message if not amp.ok else (
@@ -681,7 +632,7 @@ def _calibration_height(theta_deg, params: STZParameters) -> float:
 
 @functools.lru_cache(maxsize=64)
 def _calibration_deviation(theta_deg, params: STZParameters) -> float:
-    """The local form's largest relative deviation from the nonlocal solve at H_ref; inf if none."""
+    """The local form's largest relative deviation from the nonlocal solve at H_ref."""
     prof = steady_profile(theta_deg, _calibration_height(theta_deg, params), params, 1000,
                           model="nonlocal")
     if not prof.flows:
@@ -741,7 +692,7 @@ def _plain(profs, floor):
     return q[-1], SAFETY * spread + floor, [profs[K].N], "plain"
 
 
-def _best_extrapolation(profs, chosen, floor):
+def _best_extrapolation(profs, floor):
     """(value, estimate, window N's, scheme) of the best candidate (``docs/profile.md``)."""
     K = len(profs) - 1
     found = []
@@ -759,7 +710,7 @@ def _best_extrapolation(profs, chosen, floor):
             continue
         spread = np.where(converging, np.maximum(newer, older / 16.0), older + newer)
         est = SAFETY * spread + floor
-        found.append((float(np.max(est[chosen])), y[2], est,
+        found.append((float(np.max(est)), y[2], est,
                       [profs[k].N for k in range(K - m, K + 1)],
                       ", ".join(f"N^-{e:.3g}" for e in exps), m))
     if not found:
@@ -774,21 +725,19 @@ def _best_extrapolation(profs, chosen, floor):
     return value, est, window, name
 
 
-def _controlled(prof, est, chosen, rtol, what, levels, scheme, solved, method):
+def _controlled(prof, est, rtol, what, levels, scheme, solved):
     """``prof`` under estimate ``est``, its message the format ``what`` of the estimate's words."""
     estimate = {name: float(v) for name, v in zip(CONTROLLED, est)}
-    met = bool(np.all(est[chosen] <= rtol))
+    met = bool(np.all(est <= rtol))
     shown = ", ".join(f"{k} {shown_against(v, rtol)}" for k, v in estimate.items())
-    controlled = ("" if len(chosen) == len(CONTROLLED) else
-                  " for " + ", ".join(CONTROLLED[i] for i in chosen))
     text = (f"estimated relative errors {shown} "
-            f"({'≤' if met else '>'} rtol {rtol:g}{controlled})")
+            f"({'≤' if met else '>'} rtol {rtol:g})")
     prof = replace(prof, status=Status.CONVERGED if met else Status.TOLERANCE_NOT_MET,
                    message=what.format(text))
-    return ControlledProfile(prof, rtol, estimate, levels, scheme, solved, method)
+    return ControlledProfile(prof, rtol, estimate, levels, scheme, solved)
 
 
-def _extrapolated(theta_deg, H, params, rtol, max_N, N_start, chosen, floor, hstop,
+def _extrapolated(theta_deg, H, params, rtol, max_N, N_start, floor, hstop,
                   max_iter) -> ControlledProfile:
     """Finite-difference levels N_start 2^k until rtol, max_N or rounding stops them."""
     N = max(4, min(int(N_start), max_N // 4))
@@ -804,14 +753,14 @@ def _extrapolated(theta_deg, H, params, rtol, max_N, N_start, chosen, floor, hst
             amp = steady_amplitude(theta_deg, H, params, mesh=mesh, tol=LEVEL_NEWTON_TOL,
                                    max_iter=max_iter, match_threshold=True)
         amps.append(amp)
-        solved = [a.N for a in amps]
+        solved = [a.mesh.N for a in amps]
         if not amp.flows:
             prof = _unflowing_profile(amp, H, hstop, f"level N = {N}: {amp.message}")
-            return ControlledProfile(prof, rtol, {}, [N], "", solved, "differences")
+            return ControlledProfile(prof, rtol, {}, [N], "", solved)
         profs.append(_profile_from_amplitude(amp, params, hstop))
         if len(profs) >= 3:
-            result = _best_extrapolation(profs, chosen, floor)
-            worst = float(np.max(result[1][chosen]))
+            result = _best_extrapolation(profs, floor)
+            worst = float(np.max(result[1]))
             if best is None or worst < best_worst:
                 best, best_worst = result, worst
             elif worst > 4.0 * best_worst:       # the rounding floor
@@ -828,7 +777,7 @@ def _extrapolated(theta_deg, H, params, rtol, max_N, N_start, chosen, floor, hst
     prof = replace(next(p for p in profs if p.N == window[0]), **fields,
                    iterations=sum(a.iterations for a in amps))
     what = f"{scheme} extrapolation on N = {'/'.join(map(str, window))}: {{}}{stopped}"
-    return _controlled(prof, est, chosen, rtol, what, window, scheme, solved, "differences")
+    return _controlled(prof, est, rtol, what, window, scheme, solved)
 
 
 @functools.lru_cache(maxsize=32)
@@ -838,9 +787,9 @@ def _collocation_layout(elements, zeta, ell) -> dict:
     # Index of each element's first point in the stacked points, and their total.
     off = np.concatenate(([0], np.cumsum([e.n + 1 for e in elements])))
     m = int(off[-1])
-    geometry = [e.geometry(chebyshev_points(e.n)) for e in elements]
+    geometry = [e.geometry(chebyshev(e.n)[0]) for e in elements]
     y, depth, y_xi = (np.concatenate(v) for v in zip(*geometry))
-    weights = np.concatenate([clenshaw_curtis_weights(e.n) for e in elements]) * y_xi
+    weights = np.concatenate([chebyshev(e.n)[3][-1] for e in elements]) * y_xi
     # Rows A and B read as errors in ψ (ψ ~ ζ, χ ~ ζ/ℓ).
     kA, kB = 1.0 / zeta, ell / zeta
     special = [(0, ((m, 1.0), (0, -1.0 / ell))),                  # ψ'(0) = ψ/ℓ
@@ -853,7 +802,7 @@ def _collocation_layout(elements, zeta, ell) -> dict:
     interior[[row for row, _ in special]] = False
     rows, cols, vals = [], [], []
     for e, el in enumerate(elements):
-        D = differentiation_matrix(el.n)
+        D = chebyshev(el.n)[2]
         block = np.arange(off[e], off[e + 1])
         r, c = np.meshgrid(block, block, indexing="ij")
         keep = interior[r]                     # B rows replaced by conditions
@@ -877,12 +826,11 @@ def _collocation_layout(elements, zeta, ell) -> dict:
     kl, ku = int(np.max(band_rows - band_cols)), int(np.max(band_cols - band_rows))
     band = np.zeros((2 * kl + ku + 1, 2 * m), order="F")
     np.add.at(band, (kl + ku + band_rows - band_cols, band_cols), vals)
-    layout = {"offsets": off, "m": m, "y": y, "depth": depth, "y_xi": y_xi,
-              "norm_weights": weights, "size": 3 * m + 1, "interior": interior,
-              "_phi_row": np.where(interior, y_xi * zeta / ell ** 2 * kB, 0.0),
-              "_linear": sparse.csr_matrix((vals, (rows, cols)), shape=(2 * m, 2 * m)),
-              "_band": band, "_widths": (kl, ku)}
-    return layout
+    return {"offsets": off, "m": m, "y": y, "depth": depth, "y_xi": y_xi,
+            "norm_weights": weights, "size": 3 * m + 1, "interior": interior,
+            "_phi_row": np.where(interior, y_xi * zeta / ell ** 2 * kB, 0.0),
+            "_linear": sparse.csr_matrix((vals, (rows, cols)), shape=(2 * m, 2 * m)),
+            "_band": band, "_widths": (kl, ku)}
 
 
 class CollocationSystem(Outcome):
@@ -914,6 +862,7 @@ class CollocationSystem(Outcome):
         # E1 over s: (b/(g s)) w² + (c/(γ s)) w³/ψ − 1.
         self._b_coefficient = np.where(self.free, 1.0 / (self.g_safe * self.sh), 0.0)
         self._phi_coefficient = self.ch / (self.gamma * self.sh)
+        self.positive = np.append(2 * self.m + np.flatnonzero(self.free), np.arange(self.m))
 
     @property
     def degree(self) -> int:
@@ -921,7 +870,6 @@ class CollocationSystem(Outcome):
         return sum(e.n for e in self.elements)
 
     def blocks(self, values):
-        """``values`` (shape (m,) or (m, k)) split element by element (views)."""
         return np.split(values, self.offsets[1:-1])
 
     def evaluate_at(self, values, degrees):
@@ -958,7 +906,6 @@ class CollocationSystem(Outcome):
         return np.concatenate((psi, chi, w, [b]))
 
     def split(self, x):
-        """Views (ψ, χ, w), each shape (m,), and b."""
         m = self.m
         return x[:m], x[m:2 * m], x[2 * m:3 * m], x[-1]
 
@@ -1010,11 +957,6 @@ class CollocationSystem(Outcome):
         db = (q @ f_w + qa @ z[:m] - F[-1]) / (qa @ v[:m] - q @ a_b)
         d = z - v * db
         return np.concatenate((d, -f_w - a_psi * d[:m] - a_b * db, [db]))
-
-    def positive(self, x):
-        """The unknowns kept positive: w where σ > 0, and ψ."""
-        psi, _, w, _ = self.split(x)
-        return w[self.free], psi
 
     def relative_step(self, x, dx) -> float:
         """Max-norm of dx in ψ, w and b relative to their scales (χ's rounding is large)."""
@@ -1089,12 +1031,10 @@ def _charged(diff, prev_diff):
 
 
 def _next_degree(n, steps, diff, prev_diff, rtol):
-    """The next per-element degree (chosen components' differences): the ladder's until
-    the geometric rate r is known, then by r the step to the first level whose estimate
-    :func:`_charged` will put at AIM × rtol, or a step that shows it (at most 2n).
-
-    The rate only chooses the degrees; the estimate never assumes it.
-    """
+    """The next per-element degree: the ladder's until the geometric rate r of the last
+    differences is known; then the step, by r, to the first level whose estimate will be
+    AIM × rtol, or to one that shows it; never shorter than the last step (the premise of
+    :func:`_charged`), at most n. The rate only chooses degrees, never the estimate."""
     ladder = next((d for d in DEGREES if d > n), 2 * n)
     if prev_diff is None:
         return ladder
@@ -1102,16 +1042,14 @@ def _next_degree(n, steps, diff, prev_diff, rtol):
         ratio = diff / prev_diff
         rate = ratio ** (1.0 / steps[0])
         error = diff * rate ** steps[1]         # this level's, were the decay geometric
-        # The next level is charged about 2 error × max(√ρ, 1/3) (ρ = error/diff) if its
-        # error is below error/9; else a level at error AIM rtol/(2/3) comes first.
-        rho = error / diff
-        factor = np.where(rho <= FAST_RATIO, np.maximum(np.sqrt(rho), FAST_FLOOR), 1.0)
-        goal = np.where(SPECTRAL_SAFETY * factor * error <= AIM * rtol, 1.0 / 9.0,
+        # A next level with error/9 is charged _charged(error, diff); else a level at error
+        # AIM rtol/(2 FAST_FLOOR) comes first.
+        goal = np.where(SPECTRAL_SAFETY * _charged(error, diff) <= AIM * rtol, 1.0 / 9.0,
                         AIM * rtol / (SPECTRAL_SAFETY * FAST_FLOOR * error))
         step = np.log(goal) / np.log(rate)
     if not np.all((ratio <= PLATEAU_RATIO) & (goal > 0) & np.isfinite(step)):
         return ladder
-    return n + int(min(n, max(4, 4 * math.ceil(float(np.max(step)) / 4))))
+    return n + int(min(n, max(steps[1], 4 * math.ceil(float(np.max(step)) / 4))))
 
 
 def _resampled(level: CollocationSystem):
@@ -1130,7 +1068,7 @@ def _spectral_fields(level: CollocationSystem, theta_deg, params) -> np.ndarray:
     rate = a * phi
     u, offset = [], 0.0
     for el, block in zip(level.elements, level.blocks(2.0 * rate * level.y_xi)):
-        part = cumulative_integral_matrix(el.n) @ block
+        part = chebyshev(el.n)[3] @ block
         u.append(offset + part)
         offset += part[-1]
     sigma = shear_stress(0.0, level.depth, theta_deg)
@@ -1164,9 +1102,10 @@ def _output_matrix(elements, H, ell):
     return y, matrix
 
 
-def _spectral_profile(theta_deg, H, params: STZParameters, rtol, chosen, floor, hstop,
-                      max_degree, max_iter):
-    """Spectral levels of rising degree until ``chosen`` ≤ rtol (profile None if none flows)."""
+def _spectral_profile(theta_deg, H, params: STZParameters, rtol, floor, hstop, max_degree,
+                      max_iter):
+    """Spectral levels of rising degree until the estimate ≤ rtol (profile None if none
+    flows)."""
     decay = decay_length(theta_deg, params)
     defect = gain_defect(theta_deg, H, params)
     start, b_guess, psi_surface = spectral_guess(theta_deg, H, params)
@@ -1180,7 +1119,7 @@ def _spectral_profile(theta_deg, H, params: STZParameters, rtol, chosen, floor, 
         if n < (24 if len(elements) == 1 else 16 if rtol < 1e-5 else 0):   # too loose to use
             n = next(d for d in DEGREES if d > n)
             continue
-        if n * len(elements) > min(max_degree, 1280):
+        if n * len(elements) > min(max_degree, 1280) or n > DEGREES[-1]:
             break
         level = CollocationSystem(theta_deg, H, params, elements).solve(
             prev or start, max_iter, step_tol, relative=prev is not None)
@@ -1219,18 +1158,17 @@ def _spectral_profile(theta_deg, H, params: STZParameters, rtol, chosen, floor, 
             diff = _relative_differences(_quantities(coarse), _quantities(fields))
             charged = diff if prev_diff is None else _charged(diff, prev_diff)
             est = (SPECTRAL_SAFETY * charged + floor + 0.1 * EPS * n ** 2 / defect
-                   + NEWTON_ERROR_FACTOR * (level.step ** 2 + prev.step ** 2))
+                   + NEWTON_ERROR_FACTOR * level.step ** 2)
             best = (level, fields, est)
-            if np.all(est[chosen] <= rtol):
+            if np.all(est <= rtol):
                 break
-            n_next = _next_degree(n, np.diff(degrees[-2:] + [n]), diff[chosen],
-                                  None if prev_diff is None else prev_diff[chosen], rtol)
+            n_next = _next_degree(n, np.diff(degrees[-2:] + [n]), diff, prev_diff, rtol)
             prev_diff = diff
         prev, prev_nodal = level, nodal
         degrees.append(n)
         n = n_next if best is not None else next((d for d in DEGREES if d > n), 2 * n)
     if best is None:
-        return ControlledProfile(None, rtol, {}, solved[-2:], "spectral", solved, "spectral")
+        return ControlledProfile(None, rtol, {}, solved[-2:], "spectral", solved)
     level, fields, est = best
     n_el = len(level.elements)
     prof = SteadyProfile(
@@ -1240,14 +1178,13 @@ def _spectral_profile(theta_deg, H, params: STZParameters, rtol, chosen, floor, 
         hstop=hstop, extra={"collocation_points": int(level.y.size - (n_el - 1))})
     what = (f"spectral collocation, {n_el} element{'s' if n_el > 1 else ''} of degree "
             f"{level.elements[0].n}: {{}}")
-    return _controlled(prof, est, chosen, rtol, what, solved[-2:], "spectral", solved,
-                       "spectral")
+    return _controlled(prof, est, rtol, what, solved[-2:], "spectral", solved)
 
 
 def controlled_profile(theta_deg, H, params: STZParameters, rtol: float = DEFAULT_RTOL, *,
                        max_N: int = DEFAULT_MAX_N, N_start: int = N0,
-                       control: tuple = CONTROLLED, max_iter: int = MAX_NEWTON_ITER,
-                       method: str = "auto") -> ControlledProfile:
+                       max_iter: int = MAX_NEWTON_ITER, method: str = "auto"
+                       ) -> ControlledProfile:
     """Steady nonlocal profile with relative error ≤ rtol, or an honest estimate.
 
     Parameters
@@ -1256,7 +1193,6 @@ def controlled_profile(theta_deg, H, params: STZParameters, rtol: float = DEFAUL
     rtol : float — relative tolerance of u(H), T(0), Δ(0) and the profiles, in [1e-12, 0.1]
     max_N : int — cost cap: finest level's intervals, and largest Σ n_e
     N_start : int — coarsest finite-difference level
-    control : tuple of str — the estimates that must meet rtol (all are reported)
     max_iter : int — Newton iteration cap of each level
     method : {"auto", "spectral", "differences"} — ``"auto"``: spectral, and where it
         misses rtol the finite differences too, the smaller estimate winning
@@ -1275,13 +1211,12 @@ def controlled_profile(theta_deg, H, params: STZParameters, rtol: float = DEFAUL
     if H <= hstop:
         return ControlledProfile(steady_profile(theta_deg, H, params, N_start), rtol)
     check_height_over_ell(H, params.ell)
-    chosen = np.array([CONTROLLED.index(name) for name in control])
     # Every level shares the gain defect's rounding (u ∝ (G κ1 − 1)^{3/2}).
     defect = gain_defect(theta_deg, H, params)
     floor = ROUNDING_FLOOR + (1.5e-14 / defect if defect > 0 else math.inf)
     spectral = None
     if method in ("auto", "spectral"):
-        spectral = _spectral_profile(theta_deg, H, params, rtol, chosen, floor, hstop, max_N,
+        spectral = _spectral_profile(theta_deg, H, params, rtol, floor, hstop, max_N,
                                      max_iter)
         prof, degrees = spectral.profile, spectral.solved
         if prof is not None and (prof.ok or method == "spectral"):
@@ -1292,10 +1227,9 @@ def controlled_profile(theta_deg, H, params: STZParameters, rtol: float = DEFAUL
             failed = _jammed_profile(theta_deg, H, composite_mesh(H, N_start, params.ell),
                                      "nonlocal", hstop, why, status=Status.NOT_CONVERGED)
             return replace(spectral, profile=failed, estimate={}, levels=[], scheme="")
-    differences = _extrapolated(theta_deg, H, params, rtol, max_N, N_start, chosen, floor,
-                                hstop, max_iter)
+    differences = _extrapolated(theta_deg, H, params, rtol, max_N, N_start, floor, hstop,
+                                max_iter)
     if (spectral is not None and spectral.profile is not None and differences.estimate
-            and (max(spectral.estimate[name] for name in control)
-                 < max(differences.estimate[name] for name in control))):
+            and max(spectral.estimate.values()) < max(differences.estimate.values())):
         return spectral
     return differences

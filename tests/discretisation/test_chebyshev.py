@@ -6,7 +6,7 @@ annihilates constants, geometric convergence for analytic functions, read-only);
 cumulative-integral matrix and Clenshaw–Curtis weights (exact for degree ≤ n, the weights
 equal to the classical cosine-sum formula); barycentric interpolation (exact at the nodes,
 exact for degree ≤ n, vector values); the resampling matrix (equal to interpolation,
-read-only); and the degree range 2 … MAX_DEGREE.
+read-only).
 """
 
 import numpy as np
@@ -14,8 +14,7 @@ import pytest
 from numpy.polynomial import Chebyshev
 
 from stzgran.solvers import mesh as cheb
-from stzgran.solvers.mesh import chebyshev_interpolate, chebyshev_points
-from stzgran.status import InputError
+from stzgran.solvers.mesh import chebyshev_interpolate
 
 DEGREES = [2, 3, 8, 17, 32]
 
@@ -45,9 +44,9 @@ def classical_clenshaw_curtis(n):
     return 0.5 * c * total / n
 
 
-@pytest.mark.parametrize("n", DEGREES + [cheb.MAX_DEGREE])
+@pytest.mark.parametrize("n", DEGREES + [512])
 def test_points_are_ascending_symmetric_gauss_lobatto(n):
-    s = chebyshev_points(n)
+    s = cheb.chebyshev(n)[0]
     assert s.shape == (n + 1,)
     assert s[0] == 0.0 and s[-1] == 1.0
     assert np.all(np.diff(s) > 0.0)
@@ -61,8 +60,8 @@ def test_points_are_ascending_symmetric_gauss_lobatto(n):
 @pytest.mark.parametrize("n", DEGREES)
 def test_differentiation_is_exact_for_degree_n(n):
     p = random_polynomial(n, seed=n)
-    s = chebyshev_points(n)
-    D = cheb.differentiation_matrix(n)
+    s = cheb.chebyshev(n)[0]
+    D = cheb.chebyshev(n)[2]
     assert D.shape == (n + 1, n + 1)
     assert relative_error(D @ p(s), p.deriv()(s)) < 1e-12
 
@@ -71,7 +70,7 @@ def test_differentiation_is_exact_for_degree_n(n):
 def test_differentiation_annihilates_constants(n):
     # To rounding of the entries, eps max|D| ~ eps n² (the negative-sum diagonal sums in
     # another order than a matrix-vector product): ≤ 7e-16 for n = 2, ≤ 6e-13 for n = 32.
-    D = cheb.differentiation_matrix(n)
+    D = cheb.chebyshev(n)[2]
     eps = np.finfo(float).eps
     assert np.max(np.abs(D @ np.full(n + 1, 3.0))) < 4.0 * eps * np.max(np.abs(D)) * 3.0
 
@@ -79,17 +78,17 @@ def test_differentiation_annihilates_constants(n):
 def test_differentiation_converges_geometrically_for_analytic_function():
     errors = {}
     for n in (16, 32):
-        s = chebyshev_points(n)
+        s = cheb.chebyshev(n)[0]
         f = np.exp(np.sin(3.0 * s))
         exact = 3.0 * np.cos(3.0 * s) * f
-        errors[n] = np.max(np.abs(cheb.differentiation_matrix(n) @ f - exact))
+        errors[n] = np.max(np.abs(cheb.chebyshev(n)[2] @ f - exact))
     assert errors[32] < 1e-10
     assert errors[16] > 1e-8          # not converged at 16: the comparison means something
     assert errors[32] < 1e-3 * errors[16]
 
 
 def test_differentiation_matrix_is_read_only():
-    D = cheb.differentiation_matrix(8)
+    D = cheb.chebyshev(8)[2]
     with pytest.raises(ValueError):
         D[0, 0] = 1.0
 
@@ -97,8 +96,8 @@ def test_differentiation_matrix_is_read_only():
 @pytest.mark.parametrize("n", DEGREES)
 def test_cumulative_integral_is_exact_for_degree_n(n):
     p = random_polynomial(n, seed=100 + n)
-    s = chebyshev_points(n)
-    Q = cheb.cumulative_integral_matrix(n)
+    s = cheb.chebyshev(n)[0]
+    Q = cheb.chebyshev(n)[3]
     assert Q.shape == (n + 1, n + 1)
     assert np.all(Q[0] == 0.0)
     exact = p.integ(lbnd=0.0)(s)
@@ -107,7 +106,7 @@ def test_cumulative_integral_is_exact_for_degree_n(n):
 
 @pytest.mark.parametrize("n", DEGREES)
 def test_clenshaw_curtis_weights_match_the_classical_formula(n):
-    w = cheb.clenshaw_curtis_weights(n)
+    w = cheb.chebyshev(n)[3][-1]
     assert w.shape == (n + 1,)
     assert np.all(w > 0.0)
     assert abs(w.sum() - 1.0) < 1e-14
@@ -116,17 +115,12 @@ def test_clenshaw_curtis_weights_match_the_classical_formula(n):
     # Exact for degree n (and n + 1 for even n, by symmetry; not claimed, not tested).
     p = random_polynomial(n, seed=200 + n)
     P = p.integ(lbnd=0.0)
-    assert abs(w @ p(chebyshev_points(n)) - P(1.0)) < 1e-13 * np.max(np.abs(p(chebyshev_points(n))))
-
-
-def test_clenshaw_curtis_weights_are_a_copy():
-    cheb.clenshaw_curtis_weights(6)[:] = 0.0
-    assert abs(cheb.clenshaw_curtis_weights(6).sum() - 1.0) < 1e-14
+    assert abs(w @ p(cheb.chebyshev(n)[0]) - P(1.0)) < 1e-13 * np.max(np.abs(p(cheb.chebyshev(n)[0])))
 
 
 @pytest.mark.parametrize("n", DEGREES)
 def test_interpolate_is_exact_at_nodes_and_for_degree_n(n):
-    s = chebyshev_points(n)
+    s = cheb.chebyshev(n)[0]
     p = random_polynomial(n, seed=300 + n)
     values = p(s)
     assert np.array_equal(chebyshev_interpolate(n, values, s), values)
@@ -138,7 +132,7 @@ def test_interpolate_is_exact_at_nodes_and_for_degree_n(n):
 
 def test_interpolate_vector_values():
     n, k = 12, 3
-    s = chebyshev_points(n)
+    s = cheb.chebyshev(n)[0]
     polys = [random_polynomial(n, seed=400 + i) for i in range(k)]
     values = np.stack([p(s) for p in polys], axis=1)
     assert values.shape == (n + 1, k)
@@ -155,24 +149,10 @@ def test_interpolate_vector_values():
 def test_resample_matrix_equals_interpolation(n_from, n_to):
     M = cheb.resample_matrix(n_from, n_to)
     assert M.shape == (n_to + 1, n_from + 1)
-    f = np.cos(2.0 * chebyshev_points(n_from)) + chebyshev_points(n_from) ** 3
-    np.testing.assert_allclose(M @ f, chebyshev_interpolate(n_from, f, chebyshev_points(n_to)),
+    f = np.cos(2.0 * cheb.chebyshev(n_from)[0]) + cheb.chebyshev(n_from)[0] ** 3
+    np.testing.assert_allclose(M @ f, chebyshev_interpolate(n_from, f, cheb.chebyshev(n_to)[0]),
                                rtol=0.0, atol=1e-14)
     if n_from == n_to:
         np.testing.assert_array_equal(M, np.eye(n_from + 1))
     with pytest.raises(ValueError):
         M[0, 0] = 2.0
-
-
-@pytest.mark.parametrize("n", [-1, 0, 1, cheb.MAX_DEGREE + 1])
-def test_degree_outside_range_is_input_error(n):
-    for call in (chebyshev_points, cheb.differentiation_matrix, cheb.cumulative_integral_matrix,
-                 cheb.clenshaw_curtis_weights):
-        with pytest.raises(InputError):
-            call(n)
-    with pytest.raises(InputError):
-        chebyshev_interpolate(n, np.zeros(4), [0.5])
-    with pytest.raises(InputError):
-        cheb.resample_matrix(n, 8)
-    with pytest.raises(InputError):
-        cheb.resample_matrix(8, n)

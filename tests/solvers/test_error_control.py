@@ -69,10 +69,10 @@ def test_threshold_matched_scheme_has_the_exact_threshold():
 
 def test_near_threshold_misses_rtol_honestly_under_a_small_cap():
     hs = hstop_exact(24.0, P)
-    ctl = controlled_profile(24.0, (1 + 1e-7) * hs, P, 1e-6, max_N=256, N_start=32)
+    ctl = controlled_profile(24.0, (1 + 1e-7) * hs, P, 3e-7, max_N=256, N_start=32)
     assert ctl.profile.status == Status.TOLERANCE_NOT_MET and not ctl.ok
     assert ctl.solved and max(ctl.solved) <= 256          # the cap holds, whichever ran
-    assert max(ctl.estimate.values()) > 1e-6
+    assert max(ctl.estimate.values()) > 3e-7
     assert "> rtol" in ctl.profile.message
     # Missed, but still honest: the estimate covers the actual error.
     p = ctl.profile
