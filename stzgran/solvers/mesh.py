@@ -32,9 +32,8 @@ REACH_DECAYS = 40.0
 #: Layers thinner than this many first-element widths are one surface element.
 SINGLE_ELEMENT_WIDTHS = 2.0
 #: Surface elements' upper ends in t in ratios SURFACE_RATIO towards the inner layer, down
-#: to SURFACE_REACH t* (t* = d*^{1/6}), never to depths below MIN_BOUNDARY_DEPTH H.
+#: to t* = d*^{1/6}, never to depths below MIN_BOUNDARY_DEPTH H.
 SURFACE_RATIO = 4.0
-SURFACE_REACH = 1.0
 MIN_BOUNDARY_DEPTH = 1e-13
 
 
@@ -61,7 +60,6 @@ class Mesh:
 
     @property
     def h(self) -> np.ndarray:
-        """Interval widths, shape (N,)."""
         return np.diff(self.y)
 
     def trapezoid_weights(self) -> np.ndarray:
@@ -72,12 +70,6 @@ def trapezoid_weights(y: np.ndarray) -> np.ndarray:
     """Trapezoid-rule weights w on the nodes y (shape of y): ∫ f dy ≈ w · f."""
     h = np.diff(y)
     return np.append(0.5 * h, 0.0) + np.insert(0.5 * h, 0, 0.0)
-
-
-def check_grid_size(N) -> None:
-    """InputError unless N is an integer ≥ MIN_INTERVALS."""
-    if int(N) != N or N < MIN_INTERVALS:
-        raise InputError(f"grid size N must be an integer ≥ {MIN_INTERVALS}, got {N!r}")
 
 
 def check_height_over_ell(H: float, ell: float) -> None:
@@ -95,10 +87,11 @@ def check_height(H) -> float:
 
 
 def uniform_mesh(H: float, N: int) -> Mesh:
-    """Uniform mesh of N intervals on [0, H]."""
-    check_height(H)
-    check_grid_size(N)
-    return Mesh(np.linspace(0.0, float(H), int(N) + 1), float(H), "uniform", 1.0)
+    """Uniform mesh of N intervals on [0, H], N an integer ≥ MIN_INTERVALS."""
+    H = check_height(H)
+    if int(N) != N or N < MIN_INTERVALS:
+        raise InputError(f"grid size N must be an integer ≥ {MIN_INTERVALS}, got {N!r}")
+    return Mesh(np.linspace(0.0, H, int(N) + 1), H, "uniform", 1.0)
 
 
 def graded_mesh(H: float, N: int) -> Mesh:
@@ -113,8 +106,7 @@ def composite_mesh(H: float, N: int, ell: float, base_layer: float | None = None
     """Mesh of N intervals graded at the surface, BASE_FRACTION of its nodes over a base
     layer of width ``base_layer`` (default BASE_LAYER_ELLS · ``ell``); kind ``"composite"``."""
     H, s = check_height(H), uniform_mesh(1.0, N).y
-    if not (np.isfinite(ell) and ell > 0):
-        raise InputError(f"kernel range ell must be finite and positive, got {ell!r}")
+    check_positive("kernel range ell", ell)
     p, beta = DEFAULT_GRADING, BASE_FRACTION
     lam = BASE_LAYER_ELLS * float(ell) if base_layer is None else float(base_layer)
     b_total = -np.expm1(-H / lam)       # B(H), exact for H ≪ λ
@@ -335,7 +327,7 @@ def element_layout(H: float, decay: float, n: int, surface_depth: float = 0.0) -
         depths += sorted(_graded_edges(H - lower, decay), reverse=True)
     p = 1.0 / SURFACE_POWER
     t = depths[-1] ** p
-    t_inner = SURFACE_REACH * surface_depth ** p
+    t_inner = surface_depth ** p
     while t / SURFACE_RATIO > t_inner > 0.0 and \
             (t / SURFACE_RATIO) ** SURFACE_POWER >= MIN_BOUNDARY_DEPTH * H:
         t /= SURFACE_RATIO

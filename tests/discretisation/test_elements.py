@@ -236,9 +236,9 @@ def test_surface_inner_layer_grades_only_the_element_at_the_surface(H, decay, d)
     np.testing.assert_allclose(ranges[:-2] / ranges[1:-1], el.SURFACE_RATIO, rtol=1e-4)
     assert ranges[-2] / ranges[-1] == pytest.approx(el.SURFACE_RATIO - 1, rel=1e-4)
     # The innermost element, t ∈ [0, t_last], is where the grading stopped:
-    # SURFACE_REACH t* < t_last ≤ SURFACE_RATIO SURFACE_REACH t*, or the floor of depths
-    # MIN_BOUNDARY_DEPTH H stopped it first.
+    # t* < t_last ≤ SURFACE_RATIO t*, or the floor of depths MIN_BOUNDARY_DEPTH H stopped it
+    # first.
     t_star = d ** (1.0 / 6.0)
-    reach = max(el.SURFACE_REACH * t_star, (el.MIN_BOUNDARY_DEPTH * H) ** (1.0 / 6.0))
-    assert el.SURFACE_REACH * t_star < t[-2] <= el.SURFACE_RATIO * reach
+    reach = max(t_star, (el.MIN_BOUNDARY_DEPTH * H) ** (1.0 / 6.0))
+    assert t_star < t[-2] <= el.SURFACE_RATIO * reach
     assert all(e.n == 24 for e in elements)
