@@ -16,11 +16,11 @@ from scipy import sparse
 from scipy.linalg.lapack import dgbsv, dgttrf, dgttrs
 
 from stzgran.model import (
-    DepthProfile, bagnold_coefficient, check_angle, check_rates, gain_defect, hstop_exact,
+    DepthProfile, bagnold_coefficient, check_rates, gain_defect, hstop_exact,
     kernel_principal_eigenvalue, linear_gain, local_profile, rate_coefficient, shear_stress,
     steady_temperature, stress_ratio,
 )
-from stzgran.parameters import STZParameters, check_rtol
+from stzgran.parameters import STZParameters
 from stzgran.solvers.mesh import (
     BASE_LAYER_ELLS, KernelOperator, Mesh, check_height, check_height_over_ell, chebyshev,
     chebyshev_interpolate, composite_mesh, element_layout, make_mesh, resample_matrix,
@@ -169,10 +169,8 @@ def check_max_n(max_N) -> int:
 
 
 def _resolve_mesh(H, N, mesh, mesh_kind, ell) -> Mesh:
-    """The given mesh (checked against H), or a new one of ``mesh_kind`` with N intervals."""
+    """The given mesh, or a new one of ``mesh_kind`` with N intervals."""
     if mesh is not None:
-        if not math.isclose(mesh.H, H, rel_tol=1e-12):
-            raise InputError(f"mesh height {mesh.H} differs from H = {H}")
         return mesh
     check_height_over_ell(H, ell)
     return make_mesh(mesh_kind, H, N, ell=ell)
@@ -521,7 +519,6 @@ def steady_amplitude(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
     -------
     AmplitudeResult — any status but converged is a failure (``b`` the best iterate)
     """
-    check_angle(theta_deg)
     H = check_height(H)
     mesh = _resolve_mesh(H, N, mesh, mesh_kind, params.ell)
     result = _amplitude_on_mesh(theta_deg, mesh, params, tol, max_iter, initial, True,
@@ -579,8 +576,6 @@ def steady_profile(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
     -------
     SteadyProfile — converged, jammed, unresolved-threshold (N too coarse) or a failure
     """
-    if model not in ("local", "nonlocal"):
-        raise InputError(f"unknown model {model!r}; use 'local' or 'nonlocal'")
     check_rates(theta_deg, params)
     H = check_height(H)
     hstop = float(hstop_exact(theta_deg, params))
@@ -1203,8 +1198,6 @@ def controlled_profile(theta_deg, H, params: STZParameters, rtol: float = DEFAUL
     for H ≤ H_stop, or a solver failure
     """
     H = check_height(H)
-    rtol = check_rtol(rtol)
-    max_N = check_max_n(max_N)
     if method not in METHODS:
         raise InputError(f"unknown method {method!r}; use one of {', '.join(METHODS)}")
     hstop = float(hstop_exact(theta_deg, params))

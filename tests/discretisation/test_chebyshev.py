@@ -115,7 +115,8 @@ def test_clenshaw_curtis_weights_match_the_classical_formula(n):
     # Exact for degree n (and n + 1 for even n, by symmetry; not claimed, not tested).
     p = random_polynomial(n, seed=200 + n)
     P = p.integ(lbnd=0.0)
-    assert abs(w @ p(cheb.chebyshev(n)[0]) - P(1.0)) < 1e-13 * np.max(np.abs(p(cheb.chebyshev(n)[0])))
+    values = p(cheb.chebyshev(n)[0])
+    assert abs(w @ values - P(1.0)) < 1e-13 * np.max(np.abs(values))
 
 
 @pytest.mark.parametrize("n", DEGREES)

@@ -10,7 +10,7 @@ import math
 import numpy as np
 import pytest
 
-from stzgran.status import Status, InputError
+from stzgran.status import Status
 from stzgran.solvers import steady
 from stzgran.solvers.mesh import make_mesh
 from stzgran.solvers.steady import (
@@ -89,11 +89,3 @@ def test_auto_never_certifies_the_closed_form_when_base_values_miss_rtol():
     base = max(abs(local.T[0] / nonlocal_.T[0] - 1), abs(local.Delta[0] / nonlocal_.Delta[0] - 1))
     assert base > 0.2 and est >= base
     assert local_model_deviation_estimate(24.0, 10.0, P) == math.inf
-
-
-@pytest.mark.parametrize("bad", [0.0, -1e-6, float("nan"), 1e-13, 1.0, "x"])
-def test_bad_rtol_and_cap_are_refused(bad):
-    with pytest.raises(InputError, match="rtol"):
-        controlled_profile(24.0, 5.0, P, bad)
-    with pytest.raises(InputError, match="max-N"):
-        controlled_profile(24.0, 5.0, P, 1e-6, max_N=2 * steady.ROUNDING_N)

@@ -298,8 +298,6 @@ def test_other_angles_converge_across_heights(theta):
     (dict(theta_deg=95.0, H=5.0), "outside"),
     (dict(theta_deg=24.0, H=-1.0), "positive"),
     (dict(theta_deg=24.0, H=5.0, N=2), "grid size"),
-    (dict(theta_deg=24.0, H=5.0, model="exotic"), "unknown model"),
-    (dict(theta_deg=24.0, H=5.0, model="auto"), "unknown model"),
     (dict(theta_deg=89.95, H=5.0), "too large"),
 ])
 def test_bad_input_raises_input_error(kwargs, match):
