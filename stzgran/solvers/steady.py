@@ -203,7 +203,6 @@ class DifferenceSystem:
         mz = check_rates(theta_deg, params)
         self.op = op = KernelOperator(mesh, params.ell)
         self.mesh, self.H, self.h = mesh, float(mesh.H), mesh.h
-        # Rate coefficient E0 (σ/α)^{1/3} at the nodes (0 where σ = 0).
         self.g = rate_coefficient(shear_stress(mesh.y, mesh.H, theta_deg), params)
         self.n = self.g.size
         self.free = self.g > 0.0
@@ -779,7 +778,6 @@ def _extrapolated(theta_deg, H, params, rtol, max_N, N_start, floor, hstop,
 def _collocation_layout(elements, zeta, ell) -> dict:
     """What a level's system needs that depends only on its elements, ζ and ℓ (cached):
     the points, weights, end/interface rows and the Jacobian's static part (read-only)."""
-    # Index of each element's first point in the stacked points, and their total.
     off = np.concatenate(([0], np.cumsum([e.n + 1 for e in elements])))
     m = int(off[-1])
     geometry = [e.geometry(chebyshev(e.n)[0]) for e in elements]
