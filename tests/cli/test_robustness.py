@@ -161,11 +161,17 @@ def test_bare_stzgran_prints_its_help(tmp_path):
 @pytest.mark.parametrize("number", [signal.SIGTERM, signal.SIGHUP])
 def test_a_stop_signal_while_a_file_is_written_leaves_nothing_staged(tmp_path, number):
     out = tmp_path / "o"
-    with pytest.raises(budget.Interrupted), budget.interrupts():
-        with OutputSet(out) as files:
-            files.write_text("a.txt", "complete\n")
-            os.kill(os.getpid(), number)  # handled at once: no file is being written
-            files.write_text("b.txt", "never\n")
+    # Under nohup SIGHUP arrives ignored, and interrupts() rightly keeps it so: start from
+    # the default disposition, as a terminal session does.
+    previous = signal.signal(number, signal.SIG_DFL)
+    try:
+        with pytest.raises(budget.Interrupted), budget.interrupts():
+            with OutputSet(out) as files:
+                files.write_text("a.txt", "complete\n")
+                os.kill(os.getpid(), number)  # handled at once: no file is being written
+                files.write_text("b.txt", "never\n")
+    finally:
+        signal.signal(number, previous)
     assert budget.signal_number() == number
     assert not out.exists()
 
