@@ -18,11 +18,10 @@ from typing import Callable
 from stzgran.budget import OverBudget, time_budget
 from stzgran.parameters import STZParameters
 from stzgran.status import InputError, Outcome, SolverError, Status, Verdict, Word
-from stzgran.solvers.threshold_methods import METHOD_NAMES, VERDICT_METHOD_NAMES, method
+from stzgran.solvers.threshold_methods import METHOD_NAMES as METHODS  # the tables' order
+from stzgran.solvers.threshold_methods import VERDICT_METHOD_NAMES as VERDICT_METHODS
+from stzgran.solvers.threshold_methods import method
 
-#: H_stop methods in the order of the tables and charts; those with a verdict at one height.
-METHODS = METHOD_NAMES
-VERDICT_METHODS = VERDICT_METHOD_NAMES
 #: Work-precision angles (degrees): Φ + NEAR_PHI_DEG, MID_DEG, STEEP_DEG.
 NEAR_PHI_DEG = 0.2
 MID_DEG = 24.0
@@ -31,14 +30,11 @@ STEEP_DEG = 60.0
 NEAR_PHI_OFFSETS = (0.05, 0.2, 0.5)
 #: Steepest angle of a parameter set whose Φ is high (degrees).
 EXTREME_STEEP_CAP = 89.0
-#: Profile study (benchmarks/profile_peer.py's grid): its angles (degrees), the first alone
-#: with ``quick``.
+#: Profile study's angles (degrees; benchmarks/profile_peer.py's grid), the first alone if quick.
 PROFILE_THETAS = (24.0, 30.0, 20.0)
-#: Per mode: the profile heights (units of ℓ) and multiples of H_stop(θ) (those above
-#: H_stop(θ) run), solver tolerances and the accuracies at which the two solvers' times are
-#: compared; timing (repeat until min_timing_s (s) is spent, at most max_repeats, keep the
-#: fastest); a verdict's wall-time budget (s: the dynamic method's steps grow near Φ at
-#: μ = 200); the stability grids' H/H_stop, dense near 1.
+#: Per mode: profile heights (ℓ) and multiples of H_stop(θ), tolerances, accuracies compared;
+#: timing (repeats until min_timing_s, s); a verdict's budget (s: the dynamic method's steps
+#: grow near Φ at μ = 200); the stability grids' H/H_stop, dense near 1.
 MODES = {"full": dict(heights=(5.0, 10.0, 20.0, 40.0), hstop_multiples=(1e3,),
                       accuracies=(1e-4, 1e-6, 1e-8, 1e-10),
                       tols=tuple(10.0 ** -k for k in range(3, 13)), min_timing_s=0.3,
@@ -72,6 +68,9 @@ class VerdictOutcome(Word):
     REFUSED = "refused"
 
 
+#: The outcome of a method that gave no verdict, by its status (else not converged).
+FAILURES = {Status.REFUSED: VerdictOutcome.REFUSED, Status.DIVERGED: VerdictOutcome.BLOW_UP,
+            Status.OVERFLOW: VerdictOutcome.BLOW_UP, Status.BLOW_UP: VerdictOutcome.BLOW_UP}
 #: One point of a work-precision ladder (None: the method's default).
 Case = namedtuple("Case", "method variant N rtol t_end", defaults=(None, None, None))
 #: Ladders per mode: (method, variant, Ns, rtols, horizons t_end), None for the default;
@@ -247,7 +246,6 @@ def bench_tasks(params: STZParameters, quick: bool, methods=METHODS, refs=None) 
     """Every row :func:`run_bench` makes, in order, as (table, task): ``task()`` returns one
     row of ``table``; the profile references go into ``refs`` ({(θ, H): reference})."""
     mode = MODES["quick" if quick else "full"]
-    refs = {} if refs is None else refs
     angles = work_precision_angles(params)
     # Quick mode runs the slow dynamic cases at the mid angle only.
     tasks = [("work_precision", partial(_hstop_row, case, theta, params, mode))
@@ -275,11 +273,8 @@ class MethodVerdict(Outcome):
 
     def judged(self, exact: Verdict) -> VerdictOutcome:
         """This verdict against the exact one; if none, why not (by status, never by message)."""
-        if self.verdict is None and self.status == Status.REFUSED:
-            return VerdictOutcome.REFUSED
         if self.verdict is None:
-            diverged = self.status in (Status.DIVERGED, Status.OVERFLOW, Status.BLOW_UP)
-            return VerdictOutcome.BLOW_UP if diverged else VerdictOutcome.NOT_CONVERGED
+            return FAILURES.get(self.status, VerdictOutcome.NOT_CONVERGED)
         if self.verdict == Verdict.UNDECIDED:
             return VerdictOutcome.UNDECIDED
         return VerdictOutcome.CORRECT if self.verdict == exact else VerdictOutcome.WRONG

@@ -1,15 +1,14 @@
 """Every result of Lemaître (2002), recomputed and judged; and Pouliquen's flow rule.
 
-Each ``statement_*(params, settings)`` tests a claim by a method independent of the
-paper's formula and returns a :class:`Statement` whose verdict its :class:`Check` list
-gives. :func:`run_paper` runs them, :func:`write_paper` writes the outputs. Units: ρg = ρ = 1
-(g = 1), lengths in the unit of ℓ, angles in degrees. Methods and criteria: docs/paper.md.
+Each ``statement_*(params, settings)`` returns a :class:`Statement` whose :class:`Check` list
+gives its verdict; :func:`run_paper` runs them, :func:`write_paper` writes (docs/paper.md).
 """
 
 from __future__ import annotations
 
 import math
 import time
+from collections import namedtuple
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
@@ -35,7 +34,6 @@ from stzgran.solvers.threshold_methods import DEFAULT_RTOL
 from stzgran.solvers.thresholds import default_intervals, hstop_at, hstop_sweep, method_settings
 from stzgran.status import InputError, SolverError
 
-#: The paper's citation, used in every claim's source.
 PAPER = "Lemaître, PRL 89, 064303 (2002)"
 #: Flowing: |d ln ε̇/d ln t| over the last decade (a flowing cell relaxes exponentially).
 PLATEAU_SLOPE_TOL = 1e-6
@@ -61,14 +59,8 @@ SCALING_EXPONENT_TOL = 1e-6
 SCALING_POINTS = ((21.0, 1.5), (24.0, 3.0), (28.0, 8.0))
 
 
-@dataclass(frozen=True)
-class Check:
-    """What is measured (``name``), its ``value`` (NaN fails), the ``criterion``, ``passed``."""
-
-    name: str
-    value: float
-    criterion: str
-    passed: bool
+#: What is measured (``name``), its ``value`` (NaN fails), the ``criterion``, ``passed``.
+Check = namedtuple("Check", "name value criterion passed")
 
 
 def _check(name: str, value: float, criterion: str, passes) -> Check:
@@ -77,17 +69,14 @@ def _check(name: str, value: float, criterion: str, passes) -> Check:
 
 
 def within(name: str, value: float, target: float, tol: float) -> Check:
-    """|value − target| ≤ tol."""
     return _check(name, value, f"|value − {target:g}| ≤ {tol:g}", lambda v: abs(v - target) <= tol)
 
 
 def at_most(name: str, value: float, bound: float) -> Check:
-    """value ≤ bound."""
     return _check(name, value, f"value ≤ {bound:g}", lambda v: v <= bound)
 
 
 def at_least(name: str, value: float, bound: float) -> Check:
-    """value ≥ bound."""
     return _check(name, value, f"value ≥ {bound:g}", lambda v: v >= bound)
 
 
@@ -95,22 +84,24 @@ def at_least(name: str, value: float, bound: float) -> Check:
 class Statement:
     """A claim, the computation that tests it, and the verdict its checks give.
 
-    ``key``: stem of its outputs and plot; ``values`` (str → float), ``settings``: sidecar;
-    ``table`` (str → array, shape (n,)): its CSV, drawn with ``arrays``; ``wall_time_s`` in s.
+    ``key``: stem of its outputs and plot; ``finding``: its figure's title before the verdict;
+    ``values`` (str → float), ``settings``: sidecar; ``table`` (str → array, shape (n,)): its
+    CSV, drawn with ``arrays``; ``wall_time_s`` in s.
     """
 
     key: str
     title: str
-    claim: str
     source: str
+    claim: str
     computed: str = ""
     checks: list = field(default_factory=list)
+    finding: str = ""
+    caption: str = ""
+    arrays: dict = field(default_factory=dict)
     values: dict = field(default_factory=dict)
     table: dict = field(default_factory=dict)
     settings: dict = field(default_factory=dict)
     notes: list = field(default_factory=list)
-    figure: FigureText | None = None
-    arrays: dict = field(default_factory=dict)
     wall_time_s: float | None = None
 
     @property
@@ -125,27 +116,23 @@ class Statement:
         return sum(c.passed for c in self.checks)
 
     def verdict_phrase(self) -> str:
-        """"agrees (3 of 3 checks pass)", from the checks."""
         return f"{self.verdict} ({self.passed} of {len(self.checks)} checks pass)"
 
     @property
     def files(self) -> list[str]:
         return [f"{self.key}.csv", f"{self.key}.png", f"{self.key}.json"]
 
+    @property
+    def figure(self) -> FigureText:
+        return FigureText(f"{self.key}.png", f"{self.finding}: {self.verdict_phrase()}",
+                          self.caption)
+
     def to_dict(self) -> dict:
         """Everything but the table, settings and figure, for the sidecar."""
         text = {k: getattr(self, k) for k in ("key", "title", "claim", "source", "computed")}
-        return {**text, "verdict": self.verdict, "checks": [asdict(c) for c in self.checks],
+        return {**text, "verdict": self.verdict, "checks": [c._asdict() for c in self.checks],
                 "values": dict(self.values), "notes": list(self.notes), "files": self.files,
                 "wall_time_s": self.wall_time_s}
-
-
-def _statement(key, title, source, claim, computed, checks, finding, caption, arrays=None,
-               **fields) -> Statement:
-    """The :class:`Statement` with its figure, titled "<finding>: <verdict phrase>"."""
-    st = Statement(key, title, claim, source, computed, checks, arrays=arrays or {}, **fields)
-    text = FigureText(f"{key}.png", f"{finding}: {st.verdict_phrase()}", caption)
-    return replace(st, figure=text)
 
 
 def span(values, digits: int = 7) -> str:
@@ -234,8 +221,7 @@ def statement_coulomb(params, settings: PaperSettings, phi_deg: float | None = N
     columns = _columns("side margin_deg theta_deg t Delta Lambda T strain_rate")
     checks, notes, failed = [], [], {"+": [], "−": []}
     for margin in settings.coulomb_margins_deg:
-        for side, sign in (("above", "+"), ("below", "−")):
-            theta = phi + margin if sign == "+" else phi - margin
+        for side, sign, theta in (("above", "+", phi + margin), ("below", "−", phi - margin)):
             run = integrate_shear_cell(theta, 1.0, params, t_end)
             _extend(columns, side, margin, theta, run.t, run.Delta, run.Lambda, run.T,
                     run.strain_rate)
@@ -257,13 +243,11 @@ def statement_coulomb(params, settings: PaperSettings, phi_deg: float | None = N
             failed[sign] += [] if all(c.passed for c in new) else [f"{margin:g}°"]
     which = "Φ" if phi_deg is None else "the tested angle"
     margins = _listed(settings.coulomb_margins_deg)
-
-    def side(sign, ok, bad):
-        return f"{bad} at {which} {sign} {', '.join(failed[sign])}" if failed[sign] else ok
-
-    above = side("+", f"flows above {which}", "does not settle on the flowing branch")
-    below = side("−", "arrests algebraically below", "does not arrest algebraically")
-    return _statement(
+    words = {"+": (f"flows above {which}", "does not settle on the flowing branch"),
+             "−": ("arrests algebraically below", "does not arrest algebraically")}
+    above, below = (f"{bad} at {which} {s} {', '.join(failed[s])}" if failed[s] else ok
+                    for s, (ok, bad) in words.items())
+    return Statement(
         "coulomb", "Shear cell: Coulomb criterion of yield", f"{PAPER}, shear cell",
         "“In the flowing regime, the dynamics of rearrangements […] is stable so long as "
         "tanh(μζ) > Δ. This condition is equivalent to ζ > tan Φ, where Φ is the solution of "
@@ -303,7 +287,7 @@ def statement_bagnold(params, settings: PaperSettings) -> Statement:
                           BAGNOLD_EXPONENT_TOL)]
     sig, thetas = settings.bagnold_sigmas, settings.bagnold_thetas_deg
     unsteady = [c.name.split(":")[0] for c in checks if "steady" in c.name and not c.passed]
-    return _statement(
+    return Statement(
         "bagnold", "Shear cell: Bagnold scaling", f"{PAPER}, shear cell, eqs. for T and ε̇",
         "“In the flowing regime, the stationary value of the temperature verifies "
         "T = σ E0 K(ζ)/α […], whence ε̇ = (E0 K(ζ))^{3/2} √σ/√α, which accounts for "
@@ -352,7 +336,7 @@ def statement_thick_layer(params, settings: PaperSettings) -> Statement:
                 power_law_fit(heights[-3:], u_dev[-3:]).exponent, THICK_DECAY_EXPONENT),
         within("exponent of u(H) in H, extrapolated to H → ∞", e_inf, 1.5, THICK_EXPONENT_TOL)]
     t_ok, t_decays, u_decays, _ = (c.passed for c in checks)
-    return _statement(
+    return Statement(
         "thick_layer",
         "Thick layer: T linear in depth, u ∝ H^{3/2} − (H − y)^{3/2}, u(H) ∝ H^{3/2}",
         f"{PAPER}, inclined plane, ω = ω0 (H ≫ ℓ)",
@@ -436,7 +420,7 @@ def statement_fig1_profiles(params, settings: PaperSettings) -> Statement:
         _extend(rows, theta, H, prof.y, prof.y / H, prof.Delta, prof.T, prof.strain_rate,
                 prof.omega, prof.u)
     heights = _listed(settings.profile_heights)
-    return _statement(
+    return Statement(
         "fig1_profiles", f"Fig. 1(a–c): nonlocal profiles at θ = {theta:g}°, H = {heights}",
         f"{PAPER}, Fig. 1(a–c) and text",
         "“The main effects of spatial interaction appear at the boundaries, resulting in an "
@@ -476,10 +460,7 @@ def statement_fig1d_hstop(params, settings: PaperSettings, table_path=None) -> S
     rep, (lo, hi) = fit.report, fit.report.mu_interval
     with np.errstate(over="ignore", invalid="ignore"):
         h_fit, band = np.exp(fit.log_h(angles)), fit.band(angles)
-    try:
-        law_rms = float(fit_empirical_law(table.theta_deg, table.hstop).rms)
-    except InputError:  # a table the law cannot be fitted to (too few points)
-        law_rms = math.nan
+    law_rms = float(fit_empirical_law(table.theta_deg, table.hstop).rms)
     data_col = np.full(angles.size, np.nan)
     data_col[at_table] = table.hstop
     same = all(getattr(params, k) == getattr(PAPER_PARAMETERS, k) for k in ("gamma", "mu", "ell"))
@@ -500,7 +481,7 @@ def statement_fig1d_hstop(params, settings: PaperSettings, table_path=None) -> S
              + (f": the STZ shape fits this table within {FIT_RMS_TOL:g}." if fit.rms <= FIT_RMS_TOL
                 else ": the table has the empirical law's shape (1/(θ − θ1), STZ: (θ − Φ)^-1/2)."
                 if law_rms < 0.5 * fit.rms else "."))
-    return _statement(
+    return Statement(
         "fig1d_hstop",
         "Fig. 1(d): H_stop(θ) against the reference table, and the fit",
         f"{PAPER}, Fig. 1(d) and abstract",
@@ -570,7 +551,7 @@ def statement_hstop_independence(params, settings: PaperSettings, threshold=None
                 "error estimate: max |H/H_exact − 1|/estimate", max(err_ratio), 1.0),
         at_least("the (E0, α) sets change the flow: min over θ of max/min ū(1.5 H_stop)",
                  min(vel_ratio), 10.0)]
-    return _statement(
+    return Statement(
         "hstop_independence", "H_stop does not depend on E0 and α", f"{PAPER}, Fig. 1 caption",
         "“This curve does not depends on parameters E0 and α.”",
         f"H_stop at θ = {thetas}°, (E0, α) = {sets}, by the nonlinear method (the only one whose "
@@ -644,7 +625,7 @@ def statement_flow_rule(params, settings: PaperSettings, velocity=None) -> State
                 fit.relative_scatter, COLLAPSE_TOL),
         at_most("at each angle ū/√(gH) ∝ H: max over θ of the RMS about its own line", worst,
                 COLLAPSE_TOL)]
-    return _statement(
+    return Statement(
         "flow_rule",
         "Beyond the paper: Pouliquen's flow rule ū/√(gH) = β H/H_stop(θ)",
         "Pouliquen, Phys. Fluids 11, 542 (1999)",
@@ -697,7 +678,7 @@ def statement_velocity_scale(params, settings: PaperSettings, velocity=None) -> 
     checks.append(within("β(2E0, 4α)/β(E0, α) against 2^{3/2}/√4 = √2: ratio − √2",
                          ratio - math.sqrt(2.0), 0.0, SCALING_EXPONENT_TOL))
     points = ", ".join(f"({t:g}°, {r:g})" for t, r in SCALING_POINTS)
-    return _statement(
+    return Statement(
         "velocity_scale",
         "Beyond the paper: β ∝ E0^{3/2}/√α (E0, α set the velocity scale)",
         "derived here from the paper's steady equations",
@@ -720,14 +701,8 @@ STATEMENTS = (statement_coulomb, statement_bagnold, statement_thick_layer,
               statement_flow_rule, statement_velocity_scale)
 
 
-@dataclass(frozen=True)
-class PaperReport:
-    """One run: parameters, settings, statements (in the summary's order), wall time (s)."""
-
-    params: object
-    settings: PaperSettings
-    statements: tuple
-    wall_time_s: float
+#: One run: parameters, PaperSettings, statements (in the summary's order), wall time (s).
+PaperReport = namedtuple("PaperReport", "params settings statements wall_time_s")
 
 
 def run_paper(params, settings: PaperSettings, statements=STATEMENTS,
