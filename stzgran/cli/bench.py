@@ -4,7 +4,8 @@ import click
 
 from stzgran.cli import (max_seconds_option, note_progress, out_option, parameter_options,
                          progress, quiet_option, report_written)
-from stzgran.studies.bench import METHODS as ALL_METHODS  # loads no numpy
+#: stzgran.studies.bench.METHODS, spelt out so that --help loads no numpy (a test keeps them equal).
+ALL_METHODS = ("exact", "exact-bisection", "linear", "nonlinear", "dynamic")
 
 
 @click.command()

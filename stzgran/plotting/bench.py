@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import math
 
+from matplotlib.ticker import LogLocator, NullFormatter
+
 from stzgran.plotting.figures import (LEGEND_SIZE, FigureText, agg_pyplot, draw_text,
                                       plain_log_ticks)
 
@@ -52,7 +54,7 @@ def verdict_words(counts: dict) -> str:
                                                                 if bad else "")
 
 
-def work_precision_text(summary, params, file="work_precision.png") -> FigureText:
+def work_precision_text(summary, params) -> FigureText:
     """Title and caption of the work-precision chart, from the bench's summary."""
     equal = summary.get("equal_accuracy", [])
     words = [speedup_words(equal, a) for a in dict.fromkeys(e["accuracy"] for e in equal)]
@@ -71,10 +73,10 @@ def work_precision_text(summary, params, file="work_precision.png") -> FigureTex
                "solve_bvp over tol. (a–d) Lower left is better. (e) At each accuracy, the peer's "
                "time over stzgran.profile's, each its fastest converged run at least that "
                f"accurate; dashed: {SPEED_GOAL:g}×. " + ". ".join(words) + ("." if words else ""))
-    return FigureText(file, title, caption)
+    return FigureText("work_precision.png", title, caption)
 
 
-def stability_text(summary, methods, file="stability.png") -> FigureText:
+def stability_text(summary, methods) -> FigureText:
     """Title and caption of the stability map, from the bench's verdict counts."""
     counts = summary.get("stability", {})
     title = "Stability map against the exact verdict sign(A κ1(H) − 1): " + "; ".join(
@@ -83,14 +85,12 @@ def stability_text(summary, methods, file="stability.png") -> FigureText:
                "(categorical axes; solid line: H = H_stop; θ < Φ in its own column and row); "
                "left of the dotted line the main grid, right of it the extreme parameter sets, "
                "their angles named by place above their own Φ.")
-    return FigureText(file, title, caption)
+    return FigureText("stability.png", title, caption)
 
 
 def _draw_ladders(ax, rows, key, ylabel, heights=()):
     """One line per ``key(row)`` (its label) of ``rows``: error against time, log-log, the
     marker by the row's place in ``heights`` if given; the legend in the panel."""
-    from matplotlib.ticker import LogLocator, NullFormatter
-
     rows = [r for r in rows if math.isfinite(r["rel_error"])]
     for label in dict.fromkeys(map(key, rows)):
         lad = [r for r in rows if key(r) == label]
@@ -162,9 +162,9 @@ def plot_stability(rows, methods, *, text: FigureText):
     plt = agg_pyplot()
     methods = [m for m in methods if any(r["method"] == m for r in rows)]
     fig, axes = plt.subplots(1, max(1, len(methods)), figsize=(14.0, 7.5), squeeze=False)
+    sets = list(dict.fromkeys(r["set"] for r in rows))  # the main grid first
     keys = sorted({(r["set"], r["theta_deg"]) for r in rows},
-                  key=lambda k: (k[0] != "main", list(dict.fromkeys(
-                      r["set"] for r in rows)).index(k[0]), k[1]))
+                  key=lambda k: (sets.index(k[0]), k[1]))
     ratios = sorted({r["H_over_hstop"] for r in rows})
     labels = []
     for s, t in keys:

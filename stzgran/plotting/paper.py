@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import numpy as np
+from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
 from stzgran.plotting.figures import (LEGEND_SIZE, agg_pyplot, draw_text, plain_log_ticks,
                                       spaced)
@@ -125,8 +126,6 @@ def plot_fig1_profiles(columns, text, *, bumps, bulk_value, params):
 
 def plot_fig1d_hstop(columns, text, *, params, fit_label, phi, phi_fit, table_label, which):
     """H_stop(θ) of the run, of the fit (95 % band), of the table (NaN: no point), and Φ."""
-    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
-
     fig, axes = _figure(1, (6.6, 5.0))
     ax, data = axes[0], columns["hstop_table"]
     theta = columns["theta_deg"]

@@ -1,10 +1,11 @@
 """``stzgran bench``: speed against accuracy of every H_stop method, and where each fails.
 
-Entry :func:`run_bench` (docs/bench.md); numpy loads inside the functions, for a fast --help.
+Entry :func:`run_bench` (docs/bench.md).
 """
 
 from __future__ import annotations
 
+import importlib.util
 import math
 import os
 import platform
@@ -15,12 +16,28 @@ from dataclasses import asdict, dataclass
 from functools import partial
 from typing import Callable
 
+import numpy as np
+import pandas as pd
+import scipy
+
 from stzgran.budget import OverBudget, time_budget
+from stzgran.io.output import STABILITY_COLUMNS, WORK_PRECISION_COLUMNS, sidecar
+from stzgran.model import (MAX_MU_ZETA, check_rates, coulomb_angle, gain_defect, hstop_exact,
+                           linear_gain)
 from stzgran.parameters import STZParameters
-from stzgran.status import InputError, Outcome, SolverError, Status, Verdict, Word
+from stzgran.plotting.bench import (missed_words, plot_stability, plot_work_precision,
+                                    speedup_words, stability_text, verdict_words,
+                                    work_precision_text)
+from stzgran.plotting.figures import add_figures
+from stzgran.regression import loglog_slope
+from stzgran.solvers.peer import peer_profile
 from stzgran.solvers.threshold_methods import METHOD_NAMES as METHODS  # the tables' order
 from stzgran.solvers.threshold_methods import VERDICT_METHOD_NAMES as VERDICT_METHODS
 from stzgran.solvers.threshold_methods import method
+from stzgran.solvers.thresholds import (LinearPredicate, NonlinearPredicate, dynamic_verdict,
+                                        hstop_at)
+from stzgran.status import InputError, Outcome, SolverError, Status, Verdict, Word
+from stzgran.studies.profile import check_settings, solve_height
 
 #: Work-precision angles (degrees): Φ + NEAR_PHI_DEG, MID_DEG, STEEP_DEG.
 NEAR_PHI_DEG = 0.2
@@ -99,8 +116,6 @@ def hstop_cases(quick: bool) -> list[Case]:
 
 def profile_cases(params: STZParameters, quick: bool) -> list[tuple[float, float]]:
     """(θ in degrees, H in units of ℓ) of the profile study: the flowing heights (H > H_stop)."""
-    from stzgran.model import hstop_exact
-
     mode, cases = MODES["quick" if quick else "full"], []
     for theta in PROFILE_THETAS[:1 if quick else None]:
         hs = float(hstop_exact(theta, params))
@@ -109,12 +124,8 @@ def profile_cases(params: STZParameters, quick: bool) -> list[tuple[float, float
     return cases
 
 
-def check_bench_parameters(params: STZParameters, quick: bool = False) -> float:
-    """Φ (degrees); an InputError if mpmath is missing or the study cannot run at ``params``."""
-    import importlib.util
-
-    from stzgran.model import MAX_MU_ZETA, check_rates, coulomb_angle
-
+def check_bench_parameters(params: STZParameters, quick: bool = False) -> None:
+    """An InputError if mpmath is missing or the study cannot run at ``params``."""
     if importlib.util.find_spec("mpmath") is None:
         raise InputError("stzgran bench needs mpmath for the independent reference of its "
                          "profile study: pip install mpmath (or pip install -e '.[test]')")
@@ -131,13 +142,10 @@ def check_bench_parameters(params: STZParameters, quick: bool = False) -> float:
             f"the Coulomb angle Φ = {phi:.6g}° (γ = {params.gamma:g}, μ = {params.mu:g}) "
             f"leaves no flowing angle below {EXTREME_STEEP_CAP:g}° to benchmark; use a larger "
             f"γ or μ (Φ ≤ {EXTREME_STEEP_CAP - NEAR_PHI_OFFSETS[-1]:g}° is needed)")
-    return phi
 
 
 def work_precision_angles(params: STZParameters) -> tuple[float, ...]:
     """Near-Φ, mid, steep angles (degrees): Φ + 0.2°, 24°, 60° (Φ > 23°: thirds to 89°)."""
-    from stzgran.model import coulomb_angle
-
     phi = coulomb_angle(params)
     if phi + 1.0 < MID_DEG:
         return (phi + NEAR_PHI_DEG, MID_DEG, STEEP_DEG)
@@ -159,12 +167,11 @@ def hstop_reference(theta_deg: float, params: STZParameters) -> tuple[float, str
 
 def _measure(mode: dict, solve: Callable[[], dict], reference: float, **fields) -> dict:
     """A work_precision.csv row: ``solve()`` timed over repeats (the fastest kept)."""
-    runs, spent = [], 0.0
-    while spent < mode["min_timing_s"] and len(runs) < mode["max_repeats"]:
+    runs = []
+    while sum(w for w, _ in runs) < mode["min_timing_s"] and len(runs) < mode["max_repeats"]:
         c0, t0 = time.process_time(), time.perf_counter()
         out = solve()
         runs.append((time.perf_counter() - t0, time.process_time() - c0))
-        spent += runs[-1][0]
     row = dict(baseline=False, H=math.nan, N=0, rtol=math.nan, options="",
                rel_error_estimate=math.nan, evaluations=1, iterations=0, message="")
     row.update(fields, reference=reference, rel_error=abs(out["value"] / reference - 1.0)
@@ -175,8 +182,6 @@ def _measure(mode: dict, solve: Callable[[], dict], reference: float, **fields) 
 
 def _hstop_row(case: Case, theta: float, params: STZParameters, mode: dict) -> dict:
     """The work_precision.csv row of one H_stop case at ``theta`` (degrees)."""
-    from stzgran.solvers.thresholds import hstop_at
-
     def solve():
         r = hstop_at(theta, params, case.method, N=case.N, t_end=case.t_end,
                      **({} if case.rtol is None else {"rtol": case.rtol}))
@@ -199,23 +204,19 @@ def _profile(variant: str, tol: float, theta: float, H: float, params: STZParame
     (validation included): u(H) as ``value``, the worst error of u(H), T(0), Δ(0) against
     the reference ``ref`` as ``rel_error``."""
     if variant == "solve_bvp":
-        from stzgran.solvers.peer import peer_profile
-
         out = peer_profile(theta, H, params, tol)
         scalars = (out["u_surface"], out["T_base"], out["Delta_base"])
         got = dict(N=out["nodes"], message=f"solve_bvp status {out['status']}: {out['message']}",
                    status=Status.CONVERGED if out["status"] == 0 else Status.NOT_CONVERGED)
     else:
-        from stzgran.studies.profile import check_settings, solve_height
-
         rtol, N, max_N, max_iter = check_settings(theta, params, tol)
         p = solve_height(theta, H, params, rtol, N, max_N, "nonlocal", max_iter, "auto")
         scalars = (float(p.u[-1]), float(p.T[0]), float(p.Delta[0]))
         got = dict(N=max(p.degrees or p.intervals), status=p.status, iterations=p.iterations,
                    message=p.message, rel_error_estimate=max(p.rel_error_estimate.values()))
     errors = [abs(v / ref[k] - 1.0) for v, k in zip(scalars, ("u", "T_base", "Delta_base"))]
-    worst = max(errors) if all(map(math.isfinite, errors)) else math.nan
-    return {**got, "value": scalars[0], "rel_error": worst}
+    return {**got, "value": scalars[0], "rel_error": max(errors) if all(map(math.isfinite, errors))
+            else math.nan}
 
 
 def _profile_row(variant: str, tol: float, theta: float, H: float, params: STZParameters,
@@ -292,15 +293,9 @@ def method_verdict(name: str, theta: float, H: float, params: STZParameters,
                    budget_s: float | None = None) -> MethodVerdict:
     """A verdict method's verdict at one height (θ in degrees) with its default settings;
     failed if over ``budget_s`` (s, wall time), refused by a guard or failing (not bugs)."""
-    import numpy as np
-
-    from stzgran.model import linear_gain
-    from stzgran.solvers.thresholds import LinearPredicate, NonlinearPredicate, dynamic_verdict
-
     N = method(name).defaults["N"]
     try:
-        with time_budget(budget_s), np.errstate(over="raise", invalid="ignore",
-                                                divide="ignore", under="ignore"):
+        with time_budget(budget_s), np.errstate(all="ignore", over="raise"):
             A = float(linear_gain(math.tan(math.radians(theta)), params))
             if name == "linear":
                 f = LinearPredicate(A - 1.0, params.ell, N)(H)
@@ -341,8 +336,6 @@ StabilityPoint = namedtuple("StabilityPoint", "set_name params theta_deg H ratio
 
 def stability_points(params: STZParameters, quick: bool) -> list[StabilityPoint]:
     """The main grid for ``params`` and the extreme sets' points (fewer with ``quick``)."""
-    from stzgran.model import coulomb_angle, hstop_exact
-
     mode = MODES["quick" if quick else "full"]
     phi = coulomb_angle(params)
     main = (work_precision_angles(params) if quick else
@@ -370,8 +363,6 @@ def stability_points(params: STZParameters, quick: bool) -> list[StabilityPoint]
 
 def _stability_row(name: str, pt: StabilityPoint, budget_s: float) -> dict:
     """The stability.csv row of method ``name`` at ``pt``; no verdict is ""."""
-    from stzgran.model import coulomb_angle, gain_defect, hstop_exact
-
     exact_value = float(gain_defect(pt.theta_deg, pt.H, pt.params))  # A κ1(H) − 1
     exact = Verdict.FLOWING if exact_value > 0 else Verdict.JAMMED
     c0, t0 = time.process_time(), time.perf_counter()
@@ -384,10 +375,9 @@ def _stability_row(name: str, pt: StabilityPoint, budget_s: float) -> dict:
             "hstop_exact": float(hstop_exact(pt.theta_deg, pt.params)),
             "exact_verdict": exact, "exact_value": exact_value}
 
+
 def _fit(rows, y: str, name: str, sign: float) -> dict:
     """``name``: sign × slope of log ``y`` against log N of ``rows``, with its points."""
-    from stzgran.regression import loglog_slope
-
     return {name: sign * loglog_slope([r["N"] for r in rows], [r[y] for r in rows]),
             "N": [r["N"] for r in rows], "values": [r[y] for r in rows]}
 
@@ -415,12 +405,11 @@ def summarise(wp_rows, srows, accuracies=MODES["full"]["accuracies"]) -> dict:
     orders, costs, coverage, counts, equal = {}, {}, {}, {}, []
     for m in ("linear", "nonlinear"):
         for theta in sorted({r["theta_deg"] for r in hstop}):
-            lad = sorted((r for r in hstop if r["method"] == m and r["variant"] == "richardson"
-                          and r["theta_deg"] == theta), key=lambda r: r["N"])
+            lad = sorted((r for r in hstop if (r["method"], r["variant"], r["theta_deg"])
+                          == (m, "richardson", theta)), key=lambda r: r["N"])
             if len(lad) >= 2:
-                key = f"{theta:.4f}"
-                orders.setdefault(f"{m} (richardson)", {})[key] = convergence_order(lad)
-                costs.setdefault(f"{m} (richardson)", {})[key] = cost_exponent(lad)
+                orders.setdefault(f"{m} (richardson)", {})[f"{theta:.4f}"] = convergence_order(lad)
+                costs.setdefault(f"{m} (richardson)", {})[f"{theta:.4f}"] = cost_exponent(lad)
     for m in METHODS:
         est = [r for r in hstop if r["method"] == m
                and math.isfinite(r["rel_error_estimate"]) and math.isfinite(r["rel_error"])]
@@ -457,14 +446,11 @@ def summarise(wp_rows, srows, accuracies=MODES["full"]["accuracies"]) -> dict:
 
 def machine_description() -> dict:
     """CPUs, load average, platform, Python, numpy, scipy and numpy's BLAS/LAPACK."""
-    import numpy
-    import scipy
-
-    deps = numpy.show_config(mode="dicts").get("Build Dependencies", {})
+    deps = np.show_config(mode="dicts").get("Build Dependencies", {})
     return dict(cpu_count=os.cpu_count(), cpus_available=len(os.sched_getaffinity(0))
                 if hasattr(os, "sched_getaffinity") else None, platform=platform.platform(),
                 processor=platform.processor() or platform.machine(),
-                python=platform.python_version(), numpy=numpy.__version__,
+                python=platform.python_version(), numpy=np.__version__,
                 scipy=scipy.__version__, load_average_1_5_15=list(os.getloadavg()),
                 blas={k: {kk: v.get(kk) for kk in ("name", "version") if kk in v}
                       for k, v in deps.items() if k in ("blas", "lapack")},
@@ -506,12 +492,12 @@ def settings_description(params: STZParameters, quick: bool, methods) -> dict:
                     statistic="minimum wall time over repeats (CPU time of that run beside)"))
 
 
-def check_methods(methods: str, name: str = "--methods") -> tuple[str, ...]:
+def check_methods(methods: str) -> tuple[str, ...]:
     """The methods of a comma-separated string, in :data:`METHODS` order (else InputError)."""
     names = [m.strip() for m in methods.split(",") if m.strip()]
     bad = [m for m in names if m not in METHODS]
     if not names or bad:
-        raise InputError(f"{name} {methods!r}: unknown method(s) {', '.join(bad) or '(none)'}; "
+        raise InputError(f"--methods {methods!r}: unknown method(s) {', '.join(bad) or '(none)'}; "
                          f"give a comma-separated subset of {','.join(METHODS)}")
     return tuple(m for m in METHODS if m in names)
 
@@ -535,13 +521,6 @@ def run_bench(params: STZParameters, quick: bool = False, methods=METHODS,
 def write_bench(result: BenchResult, out, params: STZParameters, *, started: float) -> None:
     """Write the CSVs, figures and bench.json into ``out`` (an open OutputSet); the command
     started at ``time.perf_counter()`` = ``started``."""
-    import pandas as pd
-
-    from stzgran.io.output import STABILITY_COLUMNS, WORK_PRECISION_COLUMNS, sidecar
-    from stzgran.plotting.bench import (plot_stability, plot_work_precision, stability_text,
-                                        work_precision_text)
-    from stzgran.plotting.figures import add_figures
-
     texts = (work_precision_text(result.summary, params),
              stability_text(result.summary, result.methods))
     wp, stability = result.tables.values()
@@ -568,8 +547,6 @@ def write_bench(result: BenchResult, out, params: STZParameters, *, started: flo
 
 def summary_lines(result: BenchResult) -> list[str]:
     """What the command prints: speed-ups over the peer, verdict counts, the run's time."""
-    from stzgran.plotting.bench import missed_words, speedup_words, verdict_words
-
     summary, equal = result.summary, result.summary["equal_accuracy"]
     missed = missed_words(equal)
     return ([f"profile at {speedup_words(equal, a)}"
