@@ -1,9 +1,12 @@
 """``stzgran bench``: speed against accuracy of every method, and where each one fails."""
 
+import time
+
 import click
 
 from stzgran.cli import (max_seconds_option, note_progress, out_option, parameter_options,
                          progress, quiet_option, report_written)
+
 #: stzgran.studies.bench.METHODS, spelt out so that --help loads no numpy (a test keeps them equal).
 ALL_METHODS = ("exact", "exact-bisection", "linear", "nonlinear", "dynamic")
 
@@ -23,8 +26,6 @@ def bench(quick, methods_text, quiet, params, out_dir):
 
     Example: stzgran bench --quick --out results/bench
     """
-    import time
-
     started = time.perf_counter()
     from stzgran.io.output import OutputSet
     from stzgran.studies.bench import (bench_tasks, check_bench_parameters, check_methods,

@@ -132,8 +132,7 @@ def plot_work_precision(rows, angles, equal, heights, *, text: FigureText):
     (a–c) H_stop at each of ``angles`` (degrees), (d) both profile solvers at the first
     profile angle and ``heights`` (units of ℓ), (e) the speed-ups of ``equal`` (the
     summary's ``equal_accuracy``) over every (θ, H)."""
-    plt = agg_pyplot()
-    fig, panels = plt.subplot_mosaic("aabbcc;dddeee", figsize=(15.0, 10.0))
+    fig, panels = agg_pyplot().subplot_mosaic("aabbcc;dddeee", figsize=(15.0, 10.0))
     axes = [panels[k] for k in "abcde"]
     for ax, tag, theta, name in zip(axes, "abc", angles, ("near the Coulomb angle",
                                                           "mid-range", "steep")):
@@ -159,9 +158,8 @@ def plot_work_precision(rows, angles, equal, heights, *, text: FigureText):
 def plot_stability(rows, methods, *, text: FigureText):
     """A panel per method of ``methods`` with rows (stability.csv's), a marker per outcome:
     columns the main grid's angles then the extreme sets', rows H/H_stop (0: θ < Φ)."""
-    plt = agg_pyplot()
     methods = [m for m in methods if any(r["method"] == m for r in rows)]
-    fig, axes = plt.subplots(1, max(1, len(methods)), figsize=(14.0, 7.5), squeeze=False)
+    fig, axes = agg_pyplot().subplots(1, max(1, len(methods)), figsize=(14.0, 7.5), squeeze=False)
     sets = list(dict.fromkeys(r["set"] for r in rows))  # the main grid first
     keys = sorted({(r["set"], r["theta_deg"]) for r in rows},
                   key=lambda k: (sets.index(k[0]), k[1]))

@@ -15,7 +15,6 @@ STYLES = ("-", "--", "-.", ":")
 
 
 def _series(k: int) -> dict:
-    """Colour, marker and line style of the k-th series."""
     return {"color": f"C{k % 10}", "marker": MARKERS[k % len(MARKERS)],
             "ls": STYLES[k % len(STYLES)]}
 
@@ -27,7 +26,6 @@ def _groups(values):
 
 
 def _figure(ncols, size, nrows=1):
-    """A figure of nrows × ncols panels and its flattened axes."""
     fig, axes = agg_pyplot().subplots(nrows, ncols, figsize=size)
     return fig, np.ravel(axes)
 

@@ -1,7 +1,5 @@
-"""``stzgran bench``: speed against accuracy of every H_stop method, and where each fails.
-
-Entry :func:`run_bench` (docs/bench.md).
-"""
+"""``stzgran bench`` (docs/bench.md): speed against accuracy of every H_stop method, and
+where each fails; entry :func:`run_bench`."""
 
 from __future__ import annotations
 
