@@ -705,10 +705,9 @@ STATEMENTS = (statement_coulomb, statement_bagnold, statement_thick_layer,
 PaperReport = namedtuple("PaperReport", "params settings statements wall_time_s")
 
 
-def run_paper(params, settings: PaperSettings, statements=STATEMENTS,
-              on_statement=lambda func: None) -> PaperReport:
-    """Compute each of ``statements`` (``f(params, settings) -> Statement``), calling
-    ``on_statement(f)`` before each; InputError if Φ leaves no flow at the study's angles."""
+def run_paper(params, settings: PaperSettings, on_statement=lambda func: None) -> PaperReport:
+    """Compute each of :data:`STATEMENTS`, calling ``on_statement(f)`` before each; InputError
+    if Φ leaves no flow at the study's angles."""
     angles = (*settings.bagnold_thetas_deg, settings.thick_theta_deg,
               settings.profile_theta_deg, *settings.independence_thetas_deg,
               *settings.flow_thetas_deg, *(t for t, _ in SCALING_POINTS))
@@ -721,7 +720,7 @@ def run_paper(params, settings: PaperSettings, statements=STATEMENTS,
         raise InputError(f"with these parameters the Coulomb angle Φ = {phi:.4g}° is within "
                          f"{margin:g}° of 0°; choose γ, μ with a larger Φ (Φ grows as γ μ falls)")
     start, out = time.perf_counter(), []
-    for func in statements:
+    for func in STATEMENTS:
         on_statement(func)
         t0 = time.perf_counter()
         out.append(replace(func(params, settings), wall_time_s=time.perf_counter() - t0))
