@@ -245,6 +245,7 @@ def bench_tasks(params: STZParameters, quick: bool, methods=METHODS, refs=None) 
     """Every row :func:`run_bench` makes, in order, as (table, task): ``task()`` returns one
     row of ``table``; the profile references go into ``refs`` ({(θ, H): reference})."""
     mode = MODES["quick" if quick else "full"]
+    refs = {} if refs is None else refs
     angles = work_precision_angles(params)
     # Quick mode runs the slow dynamic cases at the mid angle only.
     tasks = [("work_precision", partial(_hstop_row, case, theta, params, mode))
