@@ -361,8 +361,8 @@ def statement_thick_layer(params, settings: PaperSettings) -> Statement:
 
 
 def find_bump(y, Delta, H):
-    """The last interior maximum of Δ (``y``, ``Delta``: shape (n,)) in y > H/2 and the
-    minimum below it: ``{"y", "Delta", "valley_y", "valley", "height"}``, or None."""
+    """The last interior maximum of Δ (``y``, ``Delta``: shape (n,)) in y > H/2: ``{"y",
+    "Delta", "height"}`` (height: over the minimum below it, − 1), or None."""
     inner = np.arange(1, y.size - 1)
     is_max = ((Delta[inner] >= Delta[inner - 1]) & (Delta[inner] > Delta[inner + 1])
               & (y[inner] > 0.5 * H))
@@ -370,8 +370,7 @@ def find_bump(y, Delta, H):
         return None
     i = int(inner[is_max][-1])
     j = int(np.argmin(Delta[1:i])) + 1
-    return {"y": float(y[i]), "Delta": float(Delta[i]), "valley_y": float(y[j]),
-            "valley": float(Delta[j]), "height": float(Delta[i] / Delta[j] - 1.0)}
+    return {"y": float(y[i]), "Delta": float(Delta[i]), "height": float(Delta[i] / Delta[j] - 1)}
 
 
 def base_rise(y, Delta, bulk_value, ell):
