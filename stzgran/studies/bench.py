@@ -32,8 +32,8 @@ from stzgran.solvers.peer import peer_profile
 from stzgran.solvers.threshold_methods import METHOD_NAMES as METHODS  # the tables' order
 from stzgran.solvers.threshold_methods import VERDICT_METHOD_NAMES as VERDICT_METHODS
 from stzgran.solvers.threshold_methods import method
-from stzgran.solvers.thresholds import (LinearPredicate, NonlinearPredicate, dynamic_verdict,
-                                        hstop_at)
+from stzgran.solvers.thresholds import (USABLE_STATUSES, LinearPredicate, NonlinearPredicate,
+                                        dynamic_verdict, hstop_at)
 from stzgran.status import InputError, Outcome, SolverError, Status, Verdict, Word
 from stzgran.studies.profile import check_settings, solve_height
 
@@ -65,9 +65,6 @@ BELOW_PHI_DEG = 0.5
 EXTREME_SETS = {"gamma=0.2": dict(gamma=0.2), "gamma=1000": dict(gamma=1000.0),
                 "mu=0.02": dict(mu=0.02), "mu=200": dict(mu=200.0),
                 "ell=0.001": dict(ell=1e-3), "ell=1000": dict(ell=1e3)}
-#: Statuses whose value is charted and fitted (the last two counted as missed).
-USABLE_STATUSES = frozenset({Status.CONVERGED, Status.CLOSED_FORM,
-                             Status.TOLERANCE_NOT_MET, Status.HORIZON_LIMITED})
 #: Points of an order or cost fit: the finest ones.
 FIT_POINTS = 4
 
@@ -523,7 +520,7 @@ def write_bench(result: BenchResult, out, params: STZParameters, *, started: flo
     texts = (work_precision_text(result.summary, params),
              stability_text(result.summary, result.methods))
     wp, stability = result.tables.values()
-    charted = [r for r in wp if r["status"] in USABLE_STATUSES]
+    charted = [r for r in wp if r["status"] in USABLE_STATUSES]  # a value, maybe a missed rtol
     heights = result.settings["profile"]["heights"]
     figures = (plot_work_precision(charted, work_precision_angles(params),
                                    result.summary["equal_accuracy"], heights, text=texts[0]),
