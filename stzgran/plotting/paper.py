@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import numpy as np
+from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
 from stzgran.plotting.figures import (LEGEND_SIZE, agg_pyplot, draw_text, plain_log_ticks,
                                       spaced)
@@ -14,7 +15,6 @@ STYLES = ("-", "--", "-.", ":")
 
 
 def _series(k: int) -> dict:
-    """Colour, marker and line style of the k-th series."""
     return {"color": f"C{k % 10}", "marker": MARKERS[k % len(MARKERS)],
             "ls": STYLES[k % len(STYLES)]}
 
@@ -26,7 +26,6 @@ def _groups(values):
 
 
 def _figure(ncols, size, nrows=1):
-    """A figure of nrows × ncols panels and its flattened axes."""
     fig, axes = agg_pyplot().subplots(nrows, ncols, figsize=size)
     return fig, np.ravel(axes)
 
@@ -125,8 +124,6 @@ def plot_fig1_profiles(columns, text, *, bumps, bulk_value, params):
 
 def plot_fig1d_hstop(columns, text, *, params, fit_label, phi, phi_fit, table_label, which):
     """H_stop(θ) of the run, of the fit (95 % band), of the table (NaN: no point), and Φ."""
-    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
-
     fig, axes = _figure(1, (6.6, 5.0))
     ax, data = axes[0], columns["hstop_table"]
     theta = columns["theta_deg"]
