@@ -2,6 +2,7 @@
 extra ``stzgran[bayes]``): :func:`sample_table` for an H_stop table, :func:`sample_outcomes`
 for flow/arrest outcomes. Coordinates (Φ in degrees, ln ℓ, m = μτ/(1 + μτ), ln s), s the
 scatter of ln H; the weak priors are uniform in them and stated in :attr:`Posterior.priors`.
+For a table the chain walks (Φ, m); ln ℓ and ln s are integrated out and drawn exactly.
 """
 
 from __future__ import annotations
@@ -10,6 +11,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.special import gammainc, gammaincinv
 
 from stzgran.fitting import LEVEL, ProbitLikelihood, log_hstop_model, m_to_mu, mu_to_m
 from stzgran.status import InputError, Outcome, Status
@@ -19,11 +21,10 @@ NAMES = ("coulomb_angle_deg", "ell", "mu", "scatter")
 COORDS = ("phi_deg", "ln_ell", "m", "ln_s")
 #: Walkers, steps per round, most steps; chains shorter than TAU_FACTOR τ are warned about.
 WALKERS, ROUND, MAX_STEPS, TAU_FACTOR = 16, 1000, 16000, 50
-#: Prior box: ℓ within a factor ELL_SPAN of the median height, s within SCATTER_BOX (below
-#: 0.1 % in ln H a flat posterior in ln s only slows the chain).
+#: Prior box: ℓ within a factor ELL_SPAN of the median height, s within SCATTER_BOX.
 ELL_SPAN, SCATTER_BOX = 1e4, (1e-3, 10.0)
-#: Posterior draws behind the predictive band.
-BAND_DRAWS = 400
+#: Posterior draws behind the predictive band; histogram bins of μ's interval in m.
+BAND_DRAWS, HPD_BINS = 400, 20
 INSTALL = "pip install 'stzgran[bayes]' (or pip install emcee)"
 
 
@@ -53,34 +54,37 @@ class Posterior(Outcome):
     priors: dict
     box: dict
     tan_ref: float
+    sampler: str
     status: Status
     message: str
 
     def values(self) -> dict:
         """The samples in :data:`NAMES` units: Φ (degrees), ℓ, μ (inf at m = 1), s."""
         phi, ln_ell, m, ln_s = self.samples.T
-        with np.errstate(divide="ignore"):
-            mu = m / ((1.0 - m) * self.tan_ref)
+        mu = np.vectorize(m_to_mu, otypes=[float])(m, self.tan_ref)
         return dict(zip(NAMES, (phi, np.exp(ln_ell), mu, np.exp(ln_s))))
 
     def parameter_intervals(self, level: float = LEVEL) -> dict:
         """name → {"value" (median), "median", "interval", "level", "interval_method"}:
-        equal-tailed, but for μ the shortest in m of that and the two one-sided intervals
-        (a posterior piled against a limit, μ → 0 or ∞, then reaches it)."""
+        equal-tailed, but for a free μ the highest-density interval in m."""
         out, tail = {}, 1.0 - level
         for name, x in self.values().items():
             lo, med, hi = (float(v) for v in np.quantile(x, [0.5 * tail, 0.5, 1 - 0.5 * tail],
                                                          method="inverted_cdf"))
             method = "posterior quantiles (equal-tailed, MCMC)"
-            if name == "mu":
-                m = self.samples[:, 2]
-                a, b = self.box["m"]
-                q_lo, q_hi = np.quantile(m, [tail, level], method="inverted_cdf")
-                ends = [(mu_to_m(lo, self.tan_ref), mu_to_m(hi, self.tan_ref)),
-                        (a, float(q_hi)), (float(q_lo), b)]
-                best = min(ends, key=lambda e: e[1] - e[0])
-                lo, hi = (m_to_mu(e, self.tan_ref) for e in best)
-                method = "posterior quantiles in m (shortest of equal-tailed, one-sided; MCMC)"
+            if name == "mu" and "m" in self.free:
+                # The highest-density interval in m, the sampled coordinate, from a histogram
+                # of the draws: it reaches a μ limit when the bin at that end is in.
+                m, (a, b) = self.samples[:, 2], self.box["m"]
+                counts, edges = np.histogram(m, HPD_BINS, (a, b))
+                order = np.argsort(-counts, kind="stable")
+                keep = np.sort(order[: np.searchsorted(np.cumsum(counts[order]), level * m.size)
+                                     + 1])
+                inside = m[np.isin(np.digitize(m, edges[1:-1]), keep)]
+                ends = (a if keep[0] == 0 else inside.min(),
+                        b if keep[-1] == HPD_BINS - 1 else inside.max())
+                lo, hi = (m_to_mu(e, self.tan_ref) for e in ends)
+                method = "highest posterior density in m (MCMC)"
             out[name] = {"value": med, "median": med, "interval": [lo, hi], "level": level,
                          "interval_method": method}
         return out
@@ -106,7 +110,7 @@ class Posterior(Outcome):
                                 "autocorr_time": self.autocorr_time, "ess": self.ess,
                                 "n_walkers": self.n_walkers, "n_steps": self.n_steps,
                                 "burn_in": self.burn, "tau_factor_needed": TAU_FACTOR},
-                "priors": self.priors, "sampler": "emcee: DE 0.8, DE snooker 0.2 moves",
+                "priors": self.priors, "sampler": self.sampler,
                 "seed": self.seed, "status": self.status, "message": self.message}
 
     def summary_lines(self) -> list:
@@ -129,15 +133,17 @@ MEANING = {"phi_deg": "degrees", "ln_ell": "ℓ in the unit of H",
            "m": "m = μτ/(1+μτ)", "ln_s": "s the scatter of ln H"}
 
 
-def _run(log_like, box, start, scale, fixed, tau, seed, walkers, max_steps):
-    """Sample ``log_like`` (full coordinates) under the uniform ``box`` over the free ones
-    (``walkers``, ``max_steps``: None for :data:`WALKERS`, :data:`MAX_STEPS`)."""
+def _run(log_like, box, start, scale, fixed, tau, seed, walkers, max_steps, draw=None):
+    """Sample ``log_like`` (full coordinates) under the uniform ``box`` over the free ones, but
+    for those of ``draw`` = (names, fill(samples, rng)), which ``fill`` draws exactly."""
     emcee = require_emcee("the posterior")
     walkers, max_steps = walkers or WALKERS, max_steps or MAX_STEPS
+    collapsed, fill = draw or ((), lambda samples, rng: None)
     free = [c for c in COORDS if c not in fixed]
-    lo, hi = (np.array([box[c][k] for c in free]) for k in (0, 1))
+    walk = [c for c in free if c not in collapsed]
+    lo, hi = (np.array([box[c][k] for c in walk]) for k in (0, 1))
     full = np.array([fixed.get(c, 0.0) for c in COORDS])
-    idx = [COORDS.index(c) for c in free]
+    idx = [COORDS.index(c) for c in walk]
 
     def log_prob(x):
         if np.any(x < lo) or np.any(x > hi):
@@ -147,23 +153,29 @@ def _run(log_like, box, start, scale, fixed, tau, seed, walkers, max_steps):
         return value if math.isfinite(value) else -np.inf
 
     rng = np.random.default_rng(seed)
-    p0 = np.array([start[c] for c in free]) + np.array([scale[c] for c in free]) * \
-        rng.standard_normal((walkers, len(free)))
+    p0 = np.array([start[c] for c in walk]) + np.array([scale[c] for c in walk]) * \
+        rng.standard_normal((walkers, len(walk)))
+    if "m" in walk:
+        # Over-dispersed in m: from a ball about the optimum the walkers miss the plateau
+        # towards a μ limit and τ is underestimated.
+        p0[:, walk.index("m")] = rng.uniform(*start["m_range"], walkers)
     p0 = np.clip(p0, lo + 1e-9 * (hi - lo), hi - 1e-9 * (hi - lo))
     # Differential-evolution moves: τ about a third of the stretch move's on these posteriors.
     moves = [(emcee.moves.DEMove(), 0.8), (emcee.moves.DESnookerMove(), 0.2)]
-    sampler = emcee.EnsembleSampler(walkers, len(free), log_prob, moves=moves)
+    sampler = emcee.EnsembleSampler(walkers, len(walk), log_prob, moves=moves)
     state = emcee.State(p0, random_state=np.random.RandomState(seed).get_state())
     while True:
         state = sampler.run_mcmc(state, min(ROUND, max_steps - sampler.iteration))
-        # Burn-in: the first quarter (walkers start near the optimum); τ from the rest
-        # (tol=0: an estimate, never an exception).
+        # Burn-in: the first quarter; τ from the rest (tol=0: an estimate, never an exception).
         steps, burn = sampler.iteration, sampler.iteration // 4
         taus = np.nan_to_num(sampler.get_autocorr_time(discard=burn, tol=0), nan=steps)
         if steps - burn >= TAU_FACTOR * taus.max() or steps >= max_steps:
             break
     kept, samples = steps - burn, np.tile(full, (walkers * (steps - burn), 1))
     samples[:, idx] = sampler.get_chain(discard=burn, flat=True)
+    fill(samples, rng)
+    chains = samples[:, [COORDS.index(c) for c in free]].reshape(kept, walkers, -1)
+    taus = np.nan_to_num(emcee.autocorr.integrated_time(chains, tol=0), nan=steps)
     long_enough = kept >= TAU_FACTOR * taus.max()
     message = (f"chain of {kept} steps after burn-in, {kept / taus.max():.0f} τ"
                + ("" if long_enough else
@@ -171,16 +183,18 @@ def _run(log_like, box, start, scale, fixed, tau, seed, walkers, max_steps):
                   f"{max_steps}-step cap (τ = {taus.max():.3g}); read the posterior as rough"))
     priors = {c: f"uniform on [{a:.6g}, {b:.6g}] ({MEANING[c]})" for c, (a, b) in box.items()}
     priors["m"] += f", τ = {tau:.6g}"
+    how = f"emcee: DE 0.8, DE snooker 0.2 moves over {', '.join(walk)}" + (
+        f"; {', '.join(collapsed)} drawn from their exact conditionals" if collapsed else "")
     return Posterior(samples, tuple(free), float(np.mean(sampler.acceptance_fraction)),
                      dict(zip(free, taus.tolist())),
                      dict(zip(free, (walkers * kept / taus).tolist())), steps, walkers, burn,
-                     seed, priors, box, tau,
+                     seed, priors, box, tau, how,
                      Status.CONVERGED if long_enough else Status.TOLERANCE_NOT_MET, message)
 
 
-def _setup(fit, heights, phi_box, held=()):
+def _setup(fit, heights, phi_box):
     """Prior box, start, ball widths and held coordinates from a fit and its report."""
-    rep, tau = fit.report, fit.tan_ref
+    rep, tau, held = fit.report, fit.tan_ref, fit.report.fixed or ()
     ln_mid = math.log(float(np.median(heights)))
     bounds = getattr(fit, "bounds", {"ell": (0.0, math.inf), "mu": (0.0, math.inf)})
     with np.errstate(divide="ignore"):
@@ -189,15 +203,15 @@ def _setup(fit, heights, phi_box, held=()):
                                           min(ln_mid + math.log(ELL_SPAN), ln_ell[1])),
            "m": tuple(mu_to_m(mu, tau) for mu in bounds["mu"]),
            "ln_s": tuple(map(math.log, SCATTER_BOX))}
-    m = mu_to_m(fit.mu, tau)
     start = {"phi_deg": rep.coulomb_angle_deg, "ln_ell": math.log(fit.ell),
-             "m": min(max(m, box["m"][0] + 0.02), box["m"][1] - 0.02)}
+             "m": mu_to_m(fit.mu, tau)}
     se = {"phi_deg": rep.coulomb_angle_stderr_deg, "ln_ell": rep.ell_stderr / rep.ell}
-    # A ball a tenth of the errors (1e-3 without them: separable outcomes); m, ln s fixed.
+    # A ball a tenth of the errors (1e-3 without them: separable outcomes); m spread in _run.
     scale = {c: 0.1 * v if math.isfinite(v) and v > 0 else 1e-3 for c, v in se.items()}
-    scale.update(m=0.01, ln_s=0.05)
+    scale.update(m=0.0, ln_s=0.05)
+    start["m_range"] = tuple(mu_to_m(mu, tau) for mu in rep.mu_interval)
     names = {"phi": "phi_deg", "ell": "ln_ell", "mu": "m"}
-    fixed = {names[k]: dict(start, m=m)[names[k]] for k in held}
+    fixed = {names[k]: start[names[k]] for k in held}
     return box, start, scale, fixed
 
 
@@ -208,17 +222,34 @@ def sample_table(fit, hstop, *, seed: int = 1, walkers: int | None = None,
     Likelihood: ln H_data ~ N(ln H_stop(θ; Φ, ℓ, μ), (s/w)²), ``w`` the fit's weights (H/σ
     with σ, then s scales the given errors; else ones). ``hstop``: the data, shape (n,).
     """
-    log_data, w, tau, theta = np.log(hstop), fit.weights, fit.tan_ref, fit.theta_rad
-    box, start, scale, fixed = _setup(fit, hstop, fit.bounds["phi"], fit.report.fixed or ())
-    start["ln_s"] = math.log(min(max(1.0 if fit.weighted else fit.rms, 2e-3), 5.0))
-    log_w = float(np.sum(np.log(w)))
+    log_data, w2, tau, theta = np.log(hstop), fit.weights**2, fit.tan_ref, fit.theta_rad
+    box, start, scale, fixed = _setup(fit, hstop, fit.bounds["phi"])
+    # ln ℓ (additive in ln H; walked if held, or if Φ and μ both are) and ln s are integrated
+    # out, then drawn from their conditionals: the chain walks (Φ, m) alone, where it mixes.
+    held = "ln_ell" in fixed or {"phi_deg", "m"} <= set(fixed)
+    s_lo, s_hi = np.exp(box["ln_s"])
+    k = 0.5 * (len(hstop) - (not held))
+    seen = {}
 
     def log_like(y):
-        r = log_hstop_model(theta, math.radians(y[0]), math.exp(y[1]), m_to_mu(y[2], tau))
-        r = w * (r - log_data) / math.exp(y[3])
-        return log_w - r.size * y[3] - 0.5 * float(r @ r)
+        r = log_data - log_hstop_model(theta, math.radians(y[0]), 1.0, m_to_mu(y[2], tau))
+        c = y[1] if held else float(w2 @ r) / float(w2.sum())
+        rss = float(w2 @ (r - c) ** 2)
+        # ∫ s^(−2k−1) exp(−rss/2s²) ds over the s box, up to a constant.
+        mass = gammainc(k, 0.5 * rss / s_lo**2) - gammainc(k, 0.5 * rss / s_hi**2)
+        seen[tuple(y[:3])] = c, rss
+        return -k * math.log(rss) + math.log(mass) if mass > 0 else -math.inf
 
-    return _run(log_like, box, start, scale, fixed, tau, seed, walkers, max_steps)
+    def fill(samples, rng):
+        c, rss = np.array([seen[tuple(y[:3])] for y in samples]).T
+        u = rng.uniform(gammainc(k, 0.5 * rss / s_hi**2), gammainc(k, 0.5 * rss / s_lo**2))
+        s = np.sqrt(0.5 * rss / gammaincinv(k, u))
+        samples[:, 3] = np.log(s)
+        if not held:
+            samples[:, 1] = c + s / math.sqrt(w2.sum()) * rng.standard_normal(len(s))
+
+    draw = (("ln_s",) if held else ("ln_ell", "ln_s"), fill)
+    return _run(log_like, box, start, scale, fixed, tau, seed, walkers, max_steps, draw)
 
 
 def sample_outcomes(fit, theta_deg, H, flows, *, seed: int = 1, walkers: int | None = None,
@@ -226,8 +257,7 @@ def sample_outcomes(fit, theta_deg, H, flows, *, seed: int = 1, walkers: int | N
     """The posterior of (Φ, ln ℓ, m, ln s) for flow/arrest outcomes (the probit likelihood,
     s its scatter), from their :class:`OutcomesFit`."""
     flows = np.asarray(flows, dtype=bool)
-    box, start, scale, fixed = _setup(fit, H, (0.5, float(np.min(np.asarray(theta_deg)[flows]))),
-                                      fit.report.fixed or ())
+    box, start, scale, fixed = _setup(fit, H, (0.5, float(np.min(np.asarray(theta_deg)[flows]))))
     start["ln_s"] = math.log(min(max(fit.scatter, 2e-3), 5.0))
     lik = ProbitLikelihood(theta_deg, H, flows, fit.tan_ref)
 

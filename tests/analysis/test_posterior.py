@@ -14,7 +14,7 @@ pytest.importorskip("emcee")
 
 from stzgran import posterior  # noqa: E402
 from stzgran.cli import main  # noqa: E402
-from stzgran.fitting import fit_identifiable, fit_outcomes  # noqa: E402
+from stzgran.fitting import fit_identifiable, fit_outcomes, log_hstop_model  # noqa: E402
 from stzgran.model import coulomb_angle, hstop_exact  # noqa: E402
 from stzgran.parameters import STZParameters  # noqa: E402
 
@@ -61,6 +61,20 @@ def test_credible_interval_of_a_near_linear_fit_is_the_t_interval():
     assert ends["mu"]["interval"] == pytest.approx([0.7, 0.7], rel=1e-12)
 
 
+def test_mu_interval_reaches_the_limit_the_draws_pile_against():
+    """Data from the μ → ∞ law: the likelihood is flat in m towards m = 1, so the
+    highest-density interval in m reaches it (an equal-tailed one never can)."""
+    theta = np.linspace(25.7, 37.0, 15)
+    rng = np.random.default_rng(2)
+    log_h = log_hstop_model(np.radians(theta), math.radians(25.0), 0.7, math.inf)
+    h = np.exp(log_h + 0.01 * rng.standard_normal(theta.size))
+    post = posterior.sample_table(fit_identifiable(theta, h), h, seed=1)
+    assert post.ok, post.message
+    v = post.parameter_intervals()["mu"]
+    assert 0.0 < v["interval"][0] < v["median"] and math.isinf(v["interval"][1])
+    assert v["interval_method"].startswith("highest posterior density")
+
+
 def test_separable_outcomes_get_finite_intervals_that_keep_every_outcome():
     """Outcomes no curve misclassifies: the likelihood has no optimum in the scatter, but the
     posterior bounds Φ and ℓ to the curves that fit between the flows and the stops."""
@@ -81,7 +95,7 @@ def test_separable_outcomes_get_finite_intervals_that_keep_every_outcome():
     # Most draws put the threshold between every flow and every stop.
     rng = np.random.default_rng(0)
     draws = post.samples[rng.choice(len(post.samples), 300)]
-    from stzgran.fitting import log_hstop_model, m_to_mu
+    from stzgran.fitting import m_to_mu
 
     right = [np.all((np.log(H) > log_hstop_model(np.radians(theta), math.radians(x[0]),
                                                  math.exp(x[1]), m_to_mu(x[2], post.tan_ref)))
