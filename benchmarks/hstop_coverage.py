@@ -40,6 +40,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from stzgran.model import MAX_MU_ZETA, coulomb_angle  # noqa: E402
 from stzgran.parameters import STZParameters  # noqa: E402
 from stzgran.solvers import thresholds  # noqa: E402
+from stzgran.solvers.threshold_methods import default_rtol  # noqa: E402
 from stzgran.solvers.thresholds import hstop_at, hstop_sweep, theta_grid  # noqa: E402
 from stzgran.status import InputError, SolverError, Status  # noqa: E402
 
@@ -206,13 +207,13 @@ def main(argv=None) -> int:
     for name in dict.fromkeys(n for n, _ in points):
         p = SETS[name]
         thetas = [coulomb_angle(p) + off for n, off in points if n == name]
-        rows = alone(name, "dynamic", p, "dynamic", thetas, 1e-8)
+        rows = alone(name, "dynamic", p, "dynamic", thetas, default_rtol("dynamic"))
         table[(name, "dynamic")] = summary(rows)
         all_rows += rows
         print(f"  done {name} dynamic", file=sys.stderr, flush=True)
     print(f"Coverage of rel_error_estimate against the closed form in {REFERENCE_DIGITS}-digit "
           "arithmetic (exact: its rounding error only), θ = Φ + 0.01° … 89.9°, rtol 1e-8 "
-          f"unless named ({mode})")
+          f"unless named, dynamic at its default {default_rtol('dynamic'):g} ({mode})")
     print_table(table)
     numbered = [r for r in all_rows if r.get("number")]
     covered = sum(r["covered"] for r in numbered)

@@ -16,7 +16,7 @@ import stzgran
 from stzgran import budget
 from stzgran.status import InputError, SolverError, WriteError
 from stzgran.studies.hstop import (CLI_METHOD_NAMES, DEFAULT_METHOD, DEFAULT_N, DEFAULT_RANGE,
-                                   DEFAULT_RTOL, DEFAULT_T_END)
+                                   DEFAULT_RTOL, DEFAULT_T_END, default_rtol)
 
 EXIT_BAD_INPUT, EXIT_FAILURE, EXIT_CLOSED_PIPE = 2, 1, 141
 #: Set to see the traceback of an unexpected exception.
@@ -293,8 +293,9 @@ def _parse_range(text):
               help="A single angle (degrees); repeatable; combined with --theta-range.")
 @click.option("--method", type=click.Choice(CLI_METHOD_NAMES), default=DEFAULT_METHOD,
               help="How H_stop is computed (docs/hstop.md).")
-@click.option("--rtol", type=float, default=DEFAULT_RTOL,
-              help="Tolerance on the estimated relative error of H_stop, in [1e-12, 0.1].")
+@click.option("--rtol", type=float,
+              help="Tolerance on the estimated relative error of H_stop, in [1e-12, 0.1] "
+                   f"[default: {DEFAULT_RTOL:g}; {default_rtol('dynamic'):g} for dynamic].")
 @click.option("--N", "N", type=int, help=f"Mesh intervals [default: {DEFAULT_N_TEXT}].")
 @click.option("--t-end", "t_end", type=float,
               help=f"Horizon of the dynamic method (model time) [default: {DEFAULT_T_END:g}].")

@@ -9,8 +9,8 @@ DEFAULT_RTOL = 1e-8     #: far above rounding, below any measurement's error
 MAX_ANGLES = 100_000    #: largest sweep accepted (its results are kept in memory)
 
 #: One H_stop method (docs/hstop.md says what each does): ``name``, if ``--method`` offers it
-#: (``cli``), its ``defaults`` (``N`` intervals, ``t_end`` model time); a meshed one gives a
-#: one-height verdict.
+#: (``cli``), its ``defaults`` (``N`` intervals, ``t_end`` model time, ``rtol`` where it differs
+#: from DEFAULT_RTOL); a meshed one gives a one-height verdict.
 Method = namedtuple("Method", ["name", "cli", "defaults"], defaults=[True, MappingProxyType({})])
 
 #: Every method, in the order bench reports them.
@@ -19,7 +19,9 @@ METHODS = (
     Method("exact-bisection", cli=False),   # the root finder on the exact predicate: its check
     Method("linear", defaults=MappingProxyType({"N": 200})),
     Method("nonlinear", defaults=MappingProxyType({"N": 500})),
-    Method("dynamic", defaults=MappingProxyType({"N": 64, "t_end": 1e4})),
+    # A horizon of 1e6 costs as much as 1e4 (a decided run stops early) and resolves H_stop
+    # to ~1e-2 from Φ + 0.2° up; 1e-8 is beyond any horizon, so the method has its own rtol.
+    Method("dynamic", defaults=MappingProxyType({"N": 64, "t_end": 1e6, "rtol": 1e-2})),
 )
 
 METHOD_NAMES = tuple(m.name for m in METHODS)
@@ -32,3 +34,8 @@ DEFAULT_METHOD = "exact"    #: the fastest, and exact to rounding
 def method(name: str) -> Method:
     """The entry of method ``name``; ``KeyError`` if there is none."""
     return {m.name: m for m in METHODS}[name]
+
+
+def default_rtol(name: str) -> float:
+    """The rtol method ``name`` is held to when none is given (DEFAULT_RTOL, or its own)."""
+    return method(name).defaults.get("rtol", DEFAULT_RTOL)

@@ -16,14 +16,17 @@ from stzgran.model import check_angle, hstop_exact, kernel_principal_eigenvalue,
 from stzgran.parameters import STZParameters, check_positive, check_rtol
 from stzgran.solvers.mesh import (H_OVER_ELL_RANGE, MAX_INTERVALS, MIN_INTERVALS, mass_matrix,
                                   tridiagonal_product, uniform_mesh)
-from stzgran.solvers.threshold_methods import (DEFAULT_METHOD, DEFAULT_RTOL, MAX_ANGLES,
-                                               MESHED_METHOD_NAMES, METHOD_NAMES, method)
+from stzgran.solvers.threshold_methods import (DEFAULT_METHOD, MAX_ANGLES, MESHED_METHOD_NAMES,
+                                               METHOD_NAMES, default_rtol, method)
 from stzgran.status import InputError, Outcome, SolverError, Status, Verdict, shown_against
 
 EPS = float(np.finfo(float).eps)
 LINEAR_N = method("linear").defaults["N"]
 DEFAULT_T_END = method("dynamic").defaults["t_end"]
 PREDICATE_N = method("dynamic").defaults["N"]
+#: Statuses whose H_stop is written: the ok ones and the two marked ones.
+USABLE_STATUSES = frozenset({Status.CLOSED_FORM, Status.CONVERGED, Status.JAMS_AT_ANY_HEIGHT,
+                             Status.TOLERANCE_NOT_MET, Status.HORIZON_LIMITED})
 RICHARDSON_PART = "discretisation (Richardson table)"
 ROOT_SHARE = 0.01    #: the root finder's share of rtol
 ROOT_FLOOR = 1e-13    #: but no less than what doubles resolve on log H
@@ -522,7 +525,7 @@ def theta_grid(start: float, stop: float, step: float) -> np.ndarray:
 
 
 def hstop_at(theta_deg: float, params: STZParameters, method: str = DEFAULT_METHOD,
-             rtol: float = DEFAULT_RTOL, N: int | None = None, guess: float | None = None,
+             rtol: float | None = None, N: int | None = None, guess: float | None = None,
              t_end: float | None = None) -> HstopResult:
     """H_stop at one angle, its ``rel_error_estimate`` held to ``rtol``.
 
@@ -530,15 +533,17 @@ def hstop_at(theta_deg: float, params: STZParameters, method: str = DEFAULT_METH
     ----------
     theta_deg : float — inclination (degrees, in (0°, 90°))
     method : str — a name of :data:`~stzgran.solvers.threshold_methods.METHOD_NAMES`
+    rtol : float, optional — on the estimated relative error (default: the method's,
+        :func:`~stzgran.solvers.threshold_methods.default_rtol`)
     N : int, optional — mesh intervals of a meshed method, as given; by default linear and
         nonlinear start at :func:`default_intervals` and double it to meet rtol (≤ MAX_REFINE×)
     guess : float, optional — first height of the bracket search (default ℓ)
-    t_end : float, optional — the dynamic horizon (model time units, default 1e4)
+    t_end : float, optional — the dynamic horizon (model time units, default 1e6)
     """
     theta = float(check_angle(theta_deg))
-    rtol = check_rtol(rtol)
     if method not in SOLVERS:
         raise InputError(f"unknown method {method!r}; use one of {', '.join(METHOD_NAMES)}")
+    rtol = check_rtol(default_rtol(method) if rtol is None else rtol)
     refine = N is None
     if method in MESHED_METHOD_NAMES:
         N = check_intervals(default_intervals(method) if N is None else N)
@@ -552,7 +557,7 @@ def hstop_at(theta_deg: float, params: STZParameters, method: str = DEFAULT_METH
 
 
 def hstop_sweep(thetas, params: STZParameters, method: str = DEFAULT_METHOD,
-                rtol: float = DEFAULT_RTOL, N: int | None = None,
+                rtol: float | None = None, N: int | None = None,
                 callback: Callable[[HstopResult], None] | None = None,
                 t_end: float | None = None) -> list[HstopResult]:
     """:func:`hstop_at` at each angle of ``thetas`` (degrees, shape (n,)), each search from the

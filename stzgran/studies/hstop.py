@@ -9,12 +9,12 @@ from dataclasses import asdict, dataclass
 from stzgran.io.output import HSTOP_COLUMNS
 from stzgran.parameters import STZParameters, check_positive, check_rtol
 from stzgran.solvers.threshold_methods import (CLI_METHOD_NAMES, DEFAULT_METHOD, DEFAULT_RTOL,
-                                               METHODS, method)
+                                               METHODS, default_rtol, method)
 from stzgran.status import InputError, Outcome, SolverError, Status, shown_against
 from stzgran.studies import write_study
 
 __all__ = ["CLI_METHOD_NAMES", "DEFAULT_METHOD", "DEFAULT_N", "DEFAULT_RANGE", "DEFAULT_RTOL",
-           "DEFAULT_T_END", "HstopStudy", "run_hstop", "write_hstop"]
+           "DEFAULT_T_END", "HstopStudy", "default_rtol", "run_hstop", "write_hstop"]
 
 #: Default sweep (degrees): START, STOP, STEP.
 DEFAULT_RANGE = (18.0, 32.0, 0.5)
@@ -97,7 +97,7 @@ def _named(thetas) -> str:
 
 
 def run_hstop(params: STZParameters, *, theta_range=None, thetas=(),
-              method: str = DEFAULT_METHOD, rtol: float = DEFAULT_RTOL, N: int | None = None,
+              method: str = DEFAULT_METHOD, rtol: float | None = None, N: int | None = None,
               t_end: float | None = None, data_file=None, no_data: bool = False,
               progress) -> HstopStudy:
     """Sweep H_stop(θ) (``stzgran hstop``'s options); ``progress(n)``: a bar's context manager."""
@@ -108,7 +108,7 @@ def run_hstop(params: STZParameters, *, theta_range=None, thetas=(),
                                             method_settings, theta_grid)
 
     started = time.perf_counter()
-    rtol = check_rtol(rtol, "--rtol")
+    rtol = check_rtol(default_rtol(method) if rtol is None else rtol, "--rtol")
     given = None if N is None else check_intervals(N)     # a mesh given is kept as given
     N = given or default_intervals(method)
     if data_file is not None and no_data:

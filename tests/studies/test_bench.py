@@ -254,7 +254,6 @@ def test_exact_verdicts_and_outcomes_are_consistent(quick_run):
     for m in ("linear", "nonlinear"):
         assert (st[st.method == m].outcome == "correct").all()
     assert (st[st.method == "dynamic"].outcome != "wrong").all()
-    assert (st.outcome == "undecided").any()
 
 
 def test_measured_orders_in_the_summary(quick_run):

@@ -8,7 +8,7 @@ import pytest
 
 from stzgran.solvers import thresholds as nt
 from stzgran.solvers.thresholds import hstop_at
-from stzgran.studies.bench import USABLE_STATUSES
+from stzgran.solvers.thresholds import USABLE_STATUSES
 from stzgran.parameters import STZParameters
 from stzgran.model import coulomb_angle
 

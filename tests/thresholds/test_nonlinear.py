@@ -9,7 +9,7 @@ from click.testing import CliRunner
 import stzgran.solvers.thresholds as nt
 from stzgran.cli import main
 from stzgran.solvers.thresholds import hstop_at, hstop_sweep
-from stzgran.studies.bench import USABLE_STATUSES
+from stzgran.solvers.thresholds import USABLE_STATUSES
 from stzgran.parameters import STZParameters
 from stzgran.model import coulomb_angle, hstop_exact
 from stzgran.status import Status

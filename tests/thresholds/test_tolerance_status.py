@@ -17,7 +17,7 @@ from stzgran.solvers.thresholds import (
     ErrorPart, HstopResult, from_root, hstop_at, hstop_sweep, tolerance_message,
 )
 from stzgran.status import Status
-from stzgran.studies.bench import USABLE_STATUSES
+from stzgran.solvers.thresholds import USABLE_STATUSES
 
 PAPER = STZParameters()
 
