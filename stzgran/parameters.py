@@ -19,6 +19,9 @@ PARAMETER_DOCS = {
     "eps0": "fabric time scale ε0 (dynamics only)",
 }
 
+#: Usable range of a given parameter: beyond it the model's time scales span 1/ε_machine.
+USABLE_RANGE = (1e-8, 1e8)
+
 
 def check_number(name: str, value) -> float:
     """``value`` as a float, else an InputError naming ``name`` (a bool is not a number)."""
@@ -41,7 +44,7 @@ def check_positive(option: str, value: float) -> float:
 
 @dataclass(frozen=True)
 class STZParameters:
-    """Parameters of Lemaître's STZ model (:data:`PARAMETER_DOCS`), each finite and positive;
+    """Parameters of Lemaître's STZ model (:data:`PARAMETER_DOCS`), each in :data:`USABLE_RANGE`;
     the defaults are the paper's fit of Fig. 1(d), E0 = α = ε0 = 1 (scales it does not fit)."""
 
     gamma: float = 10.23
@@ -52,9 +55,14 @@ class STZParameters:
     eps0: float = 1.0
 
     def __post_init__(self):
+        lo, hi = USABLE_RANGE
         for f in fields(self):
-            number = check_number(f"parameter {f.name}", getattr(self, f.name))
-            object.__setattr__(self, f.name, check_positive(f"parameter {f.name}", number))
+            name = f"parameter {f.name}"
+            value = check_positive(name, check_number(name, getattr(self, f.name)))
+            if not lo <= value <= hi:
+                raise InputError(f"{name} = {value:g} is outside the usable range {lo:g} … "
+                                 f"{hi:g} of double precision; give a value in it")
+            object.__setattr__(self, f.name, value)
 
     @classmethod
     def from_mapping(cls, mapping, base: "STZParameters | None" = None) -> "STZParameters":
@@ -75,20 +83,6 @@ class STZParameters:
 
 #: The paper's parameter set (Lemaître 2002, Fig. 1(d)): the defaults.
 PAPER_PARAMETERS = STZParameters()
-#: Usable range of a given parameter: beyond it the model's time scales span 1/ε_machine.
-USABLE_RANGE = (1e-8, 1e8)
-
-
-def check_usable(params: STZParameters, source: str = "") -> STZParameters:
-    """``params`` if each value is in :data:`USABLE_RANGE`, else an InputError naming ``source``."""
-    lo, hi = USABLE_RANGE
-    for name in PARAMETER_DOCS:
-        value = getattr(params, name)
-        if not lo <= value <= hi:
-            where = f" ({source})" if source else ""
-            raise InputError(f"parameter {name} = {value:g}{where} is outside the usable range "
-                             f"{lo:g} … {hi:g} of double precision; give a value in it")
-    return params
 
 
 #: The largest config file read (bytes): a parameter file is a few lines.

@@ -175,15 +175,14 @@ def parameter_options(func):
 
     @functools.wraps(func)
     def wrapper(*args, config, **kwargs):
-        from stzgran.parameters import check_usable, resolve_parameters
+        from stzgran.parameters import resolve_parameters
 
         params = resolve_parameters(config, {name: kwargs.pop(name) for name in PARAMETER_DOCS})
-        check_usable(params, source="" if config is None else f"from {config}")
         return func(*args, params=params, **kwargs)
 
     for name in reversed(PARAMETER_DOCS):
         wrapper = click.option(
-            f"--{name}", name, type=float, callback=_positive_float,
+            f"--{name}", name, type=float,
             help=f"Override {PARAMETER_DOCS[name]}; usable {USABLE_RANGE[0]:g} … "
                  f"{USABLE_RANGE[1]:g}.")(wrapper)
     return click.option("--config", type=click.Path(dir_okay=False),

@@ -216,7 +216,7 @@ def test_a_layer_far_below_hstop_is_jammed_not_a_mesh_error(tmp_path):
 
 
 @pytest.mark.parametrize("args", [
-    ["shear", "--gamma", "0"], ["profile", "--N", "3.5"], ["profile", "--model", "foo"],
+    ["shear", "--gamma", "x"], ["profile", "--N", "3.5"], ["profile", "--model", "foo"],
     ["shear", "--config", "."], ["shear", "--nope"], ["nope"],
 ])
 def test_click_usage_errors_are_one_line(args, assert_bad_input):
