@@ -2,9 +2,7 @@
 :func:`held`); every float is written so that it reads back exactly (``repr``)."""
 
 import contextlib
-import csv
 import errno
-import io
 import json
 import math
 import os
@@ -116,10 +114,6 @@ class OutputSet:
         """Stage a DataFrame as CSV (no index; floats as ``repr``: they read back exactly)."""
         self.write_text(name, frame.to_csv(index=False))
 
-    def write_rows(self, name: str, rows, columns) -> None:
-        """Stage rows (dicts) under a header of ``columns`` (:func:`csv_text`)."""
-        self.write_text(name, csv_text(rows, columns))
-
     def save_figure(self, name: str, fig, dpi=120, tight=True) -> None:
         """Stage a matplotlib figure and close it (``tight``: crop to the drawn content)."""
         from matplotlib import pyplot  # loaded already: the figure was drawn with it
@@ -207,18 +201,6 @@ def check_out_dir(path, stem=None) -> Path:
         raise InputError(f"{where}: unusable ({exc.strerror or exc}); choose another "
                          "folder") from None
     return path
-
-
-def csv_text(rows, columns) -> str:
-    """CSV text of ``rows`` (dicts) under ``columns``: pandas' ``to_csv(index=False)`` bytes
-    (floats as ``repr``: every digit kept)."""
-    buffer = io.StringIO()
-    writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(columns)
-    for row in rows:
-        writer.writerow([("" if math.isnan(v) else repr(float(v))) if isinstance(v, float)
-                         else str(v) for v in (row[c] for c in columns)])
-    return buffer.getvalue()
 
 
 def jsonable(obj):
