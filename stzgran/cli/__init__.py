@@ -276,13 +276,15 @@ DEFAULT_RANGE_TEXT = ":".join(f"{v:g}" for v in DEFAULT_RANGE)
 DEFAULT_N_TEXT = ", ".join(f"{name} {n}" for name, n in DEFAULT_N.items())
 
 
-def _parse_range(text):
+def _numbers(text, option: str, sep: str, example: str, count=None) -> list:
+    """The floats of ``text`` split at ``sep`` (``count`` of them), else an InputError."""
     try:
-        start, stop, step = (float(p) for p in text.split(":"))
+        values = [float(t) for t in str(text).split(sep)]
     except ValueError:
-        raise InputError(f"--theta-range {text!r} does not parse; give START:STOP:STEP in "
-                         f"degrees, e.g. {DEFAULT_RANGE_TEXT}") from None
-    return start, stop, step
+        values = []
+    if not values or count not in (None, len(values)):
+        raise InputError(f"{option} {text!r} does not parse; give {example}")
+    return values
 
 
 @main.command("hstop")
@@ -310,26 +312,12 @@ def hstop_command(theta_range, quiet, params, out_dir, **options):
     """
     from stzgran.studies.hstop import run_hstop, write_hstop
 
-    parsed = None if theta_range is None else _parse_range(theta_range)
+    example = f"START:STOP:STEP in degrees, e.g. {DEFAULT_RANGE_TEXT}"
+    parsed = None if theta_range is None else _numbers(theta_range, "--theta-range", ":",
+                                                       example, count=3)
     result = run_hstop(params, theta_range=parsed, **options,
                        progress=lambda n: progress(None, "hstop", quiet, length=n))
     _finish(result, write_hstop(result, out_dir))
-
-
-def _heights(text):
-    items = [t.strip() for t in str(text).split(",")]
-    if len(items) > 100:
-        raise InputError(f"--H: {len(items)} heights given, more than 100; run several commands")
-    heights = []
-    for t in items:
-        try:
-            heights.append(float(t))
-        except ValueError:
-            raise InputError(f"--H {text!r}: {t!r} is not a number; give a comma-separated "
-                             "list of layer heights, e.g. --H 5,10,20,40") from None
-        if not (math.isfinite(heights[-1]) and heights[-1] > 0):
-            raise InputError(f"--H {text!r}: layer height {t} must be finite and positive")
-    return heights
 
 
 @main.command("profile")
@@ -360,7 +348,10 @@ def profile_command(heights, quiet, params, out_dir, **options):
     """
     from stzgran.studies.profile import run_profile, write_profile
 
-    result = run_profile(heights=_heights(heights), params=params, **options,
+    heights = _numbers(heights, "--H", ",", "a comma-separated list of layer heights, e.g. 5,10")
+    if len(heights) > 100:
+        raise InputError(f"--H: {len(heights)} heights given, more than 100; run several commands")
+    result = run_profile(heights=heights, params=params, **options,
                          progress=lambda items: progress(items, "profiles", quiet))
     _finish(result, write_profile(result, out_dir))
 

@@ -8,7 +8,7 @@ from stzgran.io.output import PROFILE_COLUMNS
 from stzgran.model import check_angle, check_rates, hstop_exact
 from stzgran.parameters import STZParameters, check_rtol
 from stzgran.solvers import steady
-from stzgran.solvers.mesh import MIN_INTERVALS
+from stzgran.solvers.mesh import MIN_INTERVALS, check_height
 from stzgran.status import InputError, Outcome, SolverError, Status, shown_against
 from stzgran.studies import write_study
 
@@ -128,7 +128,7 @@ def run_profile(theta, heights, params: STZParameters, *, rtol=None, N=None, max
     """Steady profiles at ``theta`` (the options of ``stzgran profile``); ``progress(heights)``
     → a context manager yielding the heights."""
     rtol, N, max_N, max_iter = check_settings(theta, params, rtol, N, max_N, max_iter)
-    heights = list(heights)
+    heights = [check_height(H) for H in heights]
     with Timer() as timer, progress(heights) as bar:
         profiles = tuple(solve_height(theta, H, params, rtol, N, max_N, model, max_iter,
                                       method) for H in bar)

@@ -153,7 +153,7 @@ def test_a_miss_by_a_few_percent_reads_as_a_miss(tmp_path):
     assert all(float(x) > 1e-8 for x in shown), shown
 
 @pytest.mark.parametrize("args,message", [
-    (["--H", "5,abc"], "'abc' is not a number"),
+    (["--H", "5,abc"], "does not parse"),
     (["--H", "5,,10"], "comma-separated list"),
     (["--H", "0"], "must be finite and positive"),
     (["--H", "-3,5"], "must be finite and positive"),
