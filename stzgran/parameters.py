@@ -150,14 +150,9 @@ def resolve_parameters(config=None, overrides=None) -> STZParameters:
 
 
 def check_rtol(rtol, name: str = "rtol", minimum: float = 1e-12, maximum: float = 0.1) -> float:
-    """``rtol`` (not a bool) as a float in [minimum, maximum], else an InputError naming it
+    """``rtol`` (:func:`check_number`) in [minimum, maximum], else an InputError naming it
     ``name`` (below 1e-12 rounding decides the error, above 0.1 it locates nothing)."""
-    try:
-        if isinstance(rtol, bool):
-            raise TypeError(rtol)
-        value = float(rtol)
-    except (TypeError, ValueError):
-        raise InputError(f"{name} must be a number, e.g. {name} 1e-8, got {rtol!r}") from None
+    value = check_number(name, rtol)
     if not (math.isfinite(value) and minimum <= value <= maximum):
         raise InputError(f"{name} {rtol!r} is outside [{minimum:g}, {maximum:g}]; give e.g. 1e-8")
     return value

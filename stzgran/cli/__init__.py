@@ -5,7 +5,6 @@ import contextlib
 import errno
 import functools
 import logging
-import math
 import os
 import signal
 import sys
@@ -155,17 +154,16 @@ def max_seconds_option(default: float):
 
         return click.option(
             "--max-seconds", "max_seconds", type=float, default=default,
-            callback=_positive_float, metavar="S",
+            callback=_budget_seconds, metavar="S",
             help="Wall-time budget: past it the command stops and writes no file.")(wrapper)
 
     return decorator
 
 
-def _positive_float(ctx, param, value):
-    if value is not None and not 0 < value < math.inf:
-        raise click.BadParameter(f"must be finite and positive, got {value}")
-    if param.name == "max_seconds" and value > MAX_BUDGET_SECONDS:
-        raise click.BadParameter(f"must be at most {MAX_BUDGET_SECONDS:g} seconds, got {value}")
+def _budget_seconds(ctx, param, value):
+    if not 0 < value <= MAX_BUDGET_SECONDS:
+        raise click.BadParameter(f"must be positive and at most {MAX_BUDGET_SECONDS:g} seconds, "
+                                 f"got {value}")
     return value
 
 
