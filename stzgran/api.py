@@ -96,21 +96,6 @@ def _python_words(exc: InputError) -> InputError:
     return InputError(" ".join(text.split()))
 
 
-def _arrays_table(theta_deg, hstop):
-    from stzgran.io.tables import HstopTable, numeric_column
-
-    where = "fit(theta_deg, hstop)"
-    theta, h = (np.ravel(np.asarray(a, dtype=object)).tolist() for a in (theta_deg, hstop))
-    if len(theta) != len(h):
-        raise InputError(f"{where}: theta_deg has {len(theta)} values, hstop {len(h)}; "
-                         "give one H_stop per angle")
-    if any(isinstance(x, bool) for x in theta + h):
-        raise InputError(f"{where}: a bool is not a number; give floats")
-    return HstopTable(numeric_column(theta, "theta_deg", where, angles=True),
-                      numeric_column(h, "hstop", where, positive="H_stop"),
-                      "arrays", "theta_deg", "hstop")
-
-
 def fit(table=None, hstop=None, sigma=None, *, params=None, theta_col: str | None = None,
         hstop_col: str | None = None, fixed: dict | None = None, start: dict | None = None,
         bounds: dict | None = None, d: float | None = None, posterior: bool = False,
@@ -130,18 +115,19 @@ def fit(table=None, hstop=None, sigma=None, *, params=None, theta_col: str | Non
 
     try:
         if hstop is not None:
-            hstop_table = _arrays_table(table, hstop)
+            theta, h = (np.ravel(np.asarray(a, dtype=object)).tolist() for a in (table, hstop))
+            hstop_table = tables.columns_table(theta, h, "fit(theta_deg, hstop)", "arrays",
+                                               "theta_deg", "hstop")
         elif isinstance(table, (np.ndarray, list, tuple)):
             raise InputError("fit(theta_deg, hstop): angles were given without hstop; pass "
                              "both arrays, or a DataFrame, a CSV path or a bundled name")
         else:
             hstop_table = tables.as_hstop_table(table, theta_col, hstop_col)
         if sigma is not None:
-            sigma = np.asarray(sigma, dtype=float)
-            if sigma.shape != hstop_table.hstop.shape or not np.all(np.isfinite(sigma)
-                                                                     & (sigma > 0)):
-                raise InputError(f"sigma needs {hstop_table.hstop.size} finite positive "
-                                 "values, one per H_stop")
+            sigma = tables.numeric_column(np.ravel(sigma).tolist(), "sigma", "fit(sigma)",
+                                          positive="σ")
+            if sigma.shape != hstop_table.hstop.shape:
+                raise InputError(f"sigma needs {hstop_table.hstop.size} values, one per H_stop")
         return run_fit_study(hstop_table, _params(params), fixed=fixed, start=start,
                              bounds=bounds, sigma=sigma, d=d, posterior=posterior, seed=seed)
     except InputError as exc:

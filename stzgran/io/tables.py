@@ -136,6 +136,8 @@ def numeric_column(cells, col: str, where: str, lines=None, *, angles: bool = Fa
     for i, cell in enumerate(cells):
         at = f"{where}, column {col!r}, row {lines[i] if lines else i + 2}"
         try:
+            if isinstance(cell, bool):  # float(True) is 1.0, but a bool is no number
+                raise TypeError(cell)
             values[i] = float(cell)
         except (TypeError, ValueError):
             text = str(cell).strip()
@@ -206,14 +208,23 @@ def as_hstop_table(table, theta_col: str | None = None,
     if not hasattr(table, "columns"):
         raise InputError(f"a table must be a DataFrame, a CSV path or a bundled table's name, "
                          f"got {type(table).__name__}")
-    where = "the DataFrame"
     missing = [col for col in (theta_col, hstop_col) if col not in table.columns]
     if missing:
-        raise InputError(f"{where} has no column {missing[0]!r}; it has "
+        raise InputError(f"the DataFrame has no column {missing[0]!r}; it has "
                          f"{', '.join(map(str, table.columns))}")
-    theta = numeric_column(table[theta_col].tolist(), theta_col, where, angles=True)
-    values = numeric_column(table[hstop_col].tolist(), hstop_col, where, positive="H_stop")
-    return HstopTable(theta, values, "DataFrame", theta_col, hstop_col)
+    return columns_table(table[theta_col].tolist(), table[hstop_col].tolist(), "the DataFrame",
+                         "DataFrame", theta_col, hstop_col)
+
+
+def columns_table(theta, hstop, where: str, source: str, theta_col: str,
+                  hstop_col: str) -> HstopTable:
+    """An :class:`HstopTable` of two lists, each value checked as a CSV cell is."""
+    if len(theta) != len(hstop):
+        raise InputError(f"{where}: {theta_col} has {len(theta)} values, {hstop_col} "
+                         f"{len(hstop)}; give one H_stop per angle")
+    return HstopTable(numeric_column(theta, theta_col, where, angles=True),
+                      numeric_column(hstop, hstop_col, where, positive="H_stop"),
+                      source, theta_col, hstop_col)
 
 
 def check_file_size(path) -> None:
