@@ -44,8 +44,6 @@ def profile_figure_text(profiles, theta_deg, hstop, params,
         parts.append(f"{len(flowing)} flowing layer(s), "
                      f"{' and '.join(sorted({p.method for p in flowing}))} solution"
                      + (f" ({'; '.join(meshes)})" if meshes else ""))
-    parts += [f"tolerance-not-met (estimate above rtol): H = {_heights(p.H for p in missed)}"
-              ] if missed else []
     parts += [f"jammed (H ≤ H_stop, no flowing steady state; T = u = 0, Δ undefined): "
               f"H = {_heights(jammed)}"] if jammed else []
     parts += ["colour: H (colour bar)"] if len(profiles) > MAX_LEGEND_ENTRIES else []
