@@ -28,6 +28,7 @@ class Status(Word):
     ROUNDING_LIMIT = "rounding-limit"
     NOT_CONVERGED = "not-converged"
     INTEGRATION_FAILED = "integration-failed"
+    SINGULAR = "singular"
     DIVERGED = "diverged"
     SINGULAR_JACOBIAN = "singular-jacobian"
     LINE_SEARCH_FAILED = "line-search-failed"
