@@ -1,6 +1,7 @@
 """Least-squares fits: log-log slopes, power laws, and proportionality with its standard error."""
 
 import math
+from collections import namedtuple
 from dataclasses import dataclass
 
 import numpy as np
@@ -17,12 +18,8 @@ def loglog_slope(x, y, *, magnitude: bool = False) -> float:
     return float(np.polyfit(np.log(x[usable]), np.log(y[usable]), 1)[0])
 
 
-@dataclass(frozen=True)
-class PowerLawFit:
-    """y ≈ prefactor · x^exponent, fitted on (log x, log y)."""
-
-    exponent: float
-    prefactor: float
+#: y ≈ prefactor · x^exponent, fitted on (log x, log y).
+PowerLawFit = namedtuple("PowerLawFit", ("exponent", "prefactor"))
 
 
 def power_law_fit(x, y) -> PowerLawFit:

@@ -2,6 +2,7 @@
 ``#`` comments and blank lines skipped; each bad file, column or cell is one InputError."""
 
 import csv
+from collections import namedtuple
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -24,13 +25,8 @@ MAX_TABLE_BYTES = 1_000_000
 MAX_TABLE_ROWS = 20_000
 
 
-@dataclass(frozen=True)
-class BundledTable:
-    """A bundled H_stop table: ``--data`` name, file in ``stzgran/data``, one-line provenance."""
-
-    name: str
-    file: str
-    provenance: str
+#: A bundled H_stop table: ``--data`` name, file in ``stzgran/data``, one-line provenance.
+BundledTable = namedtuple("BundledTable", ("name", "file", "provenance"))
 
 
 #: The bundled tables, default first: glass beads of d = 0.5 mm, 1.5 d ≤ H_stop ≤ 35 d.
