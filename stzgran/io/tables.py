@@ -69,26 +69,10 @@ class HstopTable:
         return f"{name} ({BUNDLED_CAPTION})" if self.bundled else name
 
 
-@dataclass(frozen=True)
-class OutcomesTable:
-    """Flow/arrest outcomes ``flows`` at (θ in degrees, H), shape (n,); ``columns``: role → col."""
-
-    theta_deg: np.ndarray
-    H: np.ndarray
-    flows: np.ndarray
-    source: str
-    columns: dict
-
-
-@dataclass(frozen=True)
-class VelocityTable:
-    """Surface velocities ``u`` (ρg = 1) at (θ in degrees, H), shape (n,); ``columns``: by role."""
-
-    theta_deg: np.ndarray
-    H: np.ndarray
-    u: np.ndarray
-    source: str
-    columns: dict
+#: Flow/arrest outcomes ``flows`` at (θ in degrees, H), shape (n,); ``columns``: role → col.
+OutcomesTable = namedtuple("OutcomesTable", ("theta_deg", "H", "flows", "source", "columns"))
+#: Surface velocities ``u`` (ρg = 1) at (θ in degrees, H), shape (n,); ``columns``: by role.
+VelocityTable = namedtuple("VelocityTable", ("theta_deg", "H", "u", "source", "columns"))
 
 
 def read_columns(path, kind: str, roles: dict, min_rows: int = 1) -> tuple[str, dict, list]:
