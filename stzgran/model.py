@@ -3,6 +3,7 @@ it is compared with (``docs/model.md``)."""
 
 import functools
 import math
+from collections import namedtuple
 from dataclasses import dataclass
 
 import numpy as np
@@ -118,18 +119,11 @@ def _scalar_or_array(h):
     return float(h) if np.ndim(h) == 0 else h
 
 
-@dataclass(frozen=True)
-class ShearCellState:
-    """Uniform shear cell at θ (degrees), Φ in degrees; if it ``flows``, Δ = 1/(γζ), T/σ = E0 K/α,
-    ε̇/√σ = (E0 K)^{3/2}/√α, else NaN, 0, 0."""
-
-    theta_deg: float
-    zeta: float
-    coulomb_angle_deg: float
-    flows: bool
-    Delta: float
-    temperature_per_stress: float
-    strain_rate_per_sqrt_stress: float
+#: Uniform shear cell at θ (degrees), Φ in degrees; if it ``flows``, Δ = 1/(γζ), T/σ = E0 K/α,
+#: ε̇/√σ = (E0 K)^{3/2}/√α, else NaN, 0, 0.
+ShearCellState = namedtuple("ShearCellState", (
+    "theta_deg", "zeta", "coulomb_angle_deg", "flows", "Delta", "temperature_per_stress",
+    "strain_rate_per_sqrt_stress"))
 
 
 def shear_cell(theta_deg: float, params: STZParameters) -> ShearCellState:

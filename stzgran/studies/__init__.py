@@ -3,7 +3,7 @@
 
 def write_study(out_dir, command, result, *, method, settings=None, status=None, csv=None,
                 figure=None, text=None) -> list:
-    """Write ``<command>.csv`` (a DataFrame or (rows, columns[, ignored])), the figure and the
+    """Write ``<command>.csv`` (a DataFrame or (rows, columns)), the figure and the
     sidecar of ``result``; the paths written."""
     from stzgran.io.output import OutputSet, sidecar
     from stzgran.plotting.figures import add_figures

@@ -1,6 +1,6 @@
 """The ``shear`` study: Φ and the uniform shear cell's state per angle (docs/shear.md)."""
 
-from dataclasses import asdict, dataclass, fields
+from dataclasses import dataclass
 
 from stzgran.budget import Timer
 from stzgran.model import ShearCellState, coulomb_angle, shear_cell
@@ -24,7 +24,7 @@ class ShearStudy(Outcome):
     @property
     def results(self) -> dict:
         return {"coulomb_angle_deg": self.coulomb_angle_deg,
-                "states": [asdict(s) for s in self.states]}
+                "states": [s._asdict() for s in self.states]}
 
     @property
     def summary(self) -> tuple[str, ...]:
@@ -47,5 +47,5 @@ def write_shear(result: ShearStudy, out_dir) -> list:
     """Write ``shear.csv`` (when there are angles) and ``shear.json``; the paths written."""
     rows = result.results["states"]
     return write_study(out_dir, "shear", result, method="closed-form", status=Status.OK,
-                       csv=(rows, [f.name for f in fields(ShearCellState)], "%.10g")
+                       csv=(rows, ShearCellState._fields)
                        if rows else None)
