@@ -2,7 +2,9 @@
 :func:`held`); every float is written so that it reads back exactly (``repr``)."""
 
 import contextlib
+import csv
 import errno
+import io
 import json
 import math
 import os
@@ -201,6 +203,18 @@ def check_out_dir(path, stem=None) -> Path:
         raise InputError(f"{where}: unusable ({exc.strerror or exc}); choose another "
                          "folder") from None
     return path
+
+
+def csv_text(rows, columns) -> str:
+    """CSV text of ``rows`` (dicts) under ``columns``: pandas' ``to_csv(index=False)`` bytes
+    (floats as ``repr``: every digit kept)."""
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(columns)
+    for row in rows:
+        writer.writerow([("" if math.isnan(v) else repr(float(v))) if isinstance(v, float)
+                         else str(v) for v in (row[c] for c in columns)])
+    return buffer.getvalue()
 
 
 def jsonable(obj):

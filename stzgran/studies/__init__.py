@@ -5,15 +5,13 @@ def write_study(out_dir, command, result, *, method, settings=None, status=None,
                 figure=None, text=None) -> list:
     """Write ``<command>.csv`` (a DataFrame or (rows, columns)), the figure and the
     sidecar of ``result``; the paths written."""
-    from stzgran.io.output import OutputSet, sidecar
+    from stzgran.io.output import OutputSet, csv_text, sidecar
     from stzgran.plotting.figures import add_figures
 
     with OutputSet(out_dir) as out:
-        if isinstance(csv, tuple):  # object columns: each value written as it is, ints as ints
-            import pandas as pd
-
-            csv = pd.DataFrame(csv[0], columns=list(csv[1]), dtype=object)
-        if csv is not None:
+        if isinstance(csv, tuple):  # rows (dicts): without pandas, as pandas would write them
+            out.write_text(f"{command}.csv", csv_text(*csv))
+        elif csv is not None:
             out.write_csv(f"{command}.csv", csv)
         if figure is not None:
             out.save_figure(text.file, figure)

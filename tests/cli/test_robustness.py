@@ -230,11 +230,11 @@ def test_csv_floats_round_trip_against_the_json(tmp_path):
 
 @settings(max_examples=40, deadline=None, database=None, derandomize=True)
 @given(st.lists(st.floats(allow_nan=False), min_size=1, max_size=5))
-def test_csv_rows_keep_every_digit(values):
-    import pandas as pd
+def test_csv_text_keeps_every_digit(values):
+    from stzgran.io.output import csv_text
 
     rows = [{"x": v, "word": "w"} for v in values]
-    lines = pd.DataFrame(rows, dtype=object).to_csv(index=False).splitlines()[1:]
+    lines = csv_text(rows, ("x", "word")).splitlines()[1:]
     assert [float(line.split(",")[0]) for line in lines] == values
 
 

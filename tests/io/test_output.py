@@ -12,8 +12,9 @@ import pytest
 import scipy
 
 import stzgran
-from stzgran.io.output import OutputSet, sidecar
+from stzgran.io.output import OutputSet, csv_text, sidecar
 from stzgran.parameters import PAPER_PARAMETERS
+from stzgran.status import Status
 
 
 def test_commit_writes_all_files(tmp_path):
@@ -118,3 +119,24 @@ def test_a_deferred_interrupt_stops_the_set_at_the_end_of_the_file_being_written
                 out.write_text("b.txt", "second")
                 written.append("b.txt")           # not reached
     assert written == ["a.txt"] and not out_dir.exists()
+
+
+def test_csv_text_is_what_pandas_wrote():
+    pd = pytest.importorskip("pandas")
+    import io
+
+    columns = ("theta_deg", "hstop", "status", "method", "n")
+    rows = [
+        {"theta_deg": 18.0, "hstop": math.inf, "status": Status.JAMS_AT_ANY_HEIGHT,
+         "method": "exact", "n": 0},
+        {"theta_deg": 24.5, "hstop": 1.6161075071234567, "status": Status.CONVERGED,
+         "method": "a, \"quoted\" word", "n": 12},
+        {"theta_deg": 0.1, "hstop": math.nan, "status": "no-bracket", "method": "linear",
+         "n": 3},
+        {"theta_deg": 1e-300, "hstop": -math.inf, "status": "x", "method": "", "n": 7},
+    ]
+    buffer = io.StringIO()
+    frame = pd.DataFrame([{k: str(v) if isinstance(v, Status) else v for k, v in r.items()}
+                          for r in rows])[list(columns)]
+    frame.to_csv(buffer, index=False)
+    assert csv_text(rows, columns) == buffer.getvalue()
