@@ -65,17 +65,17 @@ class STZParameters:
             object.__setattr__(self, f.name, value)
 
     @classmethod
-    def from_mapping(cls, mapping, base: "STZParameters | None" = None) -> "STZParameters":
-        """``{name: value}`` over ``base`` (default: the paper's); unknown keys are refused."""
-        unknown = sorted(set(mapping) - set(PARAMETER_DOCS))
-        if unknown:
-            raise InputError(f"unknown parameter {unknown[0]!r}; known: "
-                             f"{', '.join(PARAMETER_DOCS)}")
-        return replace(base if base is not None else cls(), **dict(mapping))
+    def from_mapping(cls, mapping) -> "STZParameters":
+        """``{name: value}`` over the paper's; unknown keys are refused."""
+        return cls().with_(**dict(mapping))
 
     def with_(self, **changes) -> "STZParameters":
         """A copy with some values changed (validated like the constructor)."""
-        return self.from_mapping(changes, base=self)
+        unknown = sorted(set(changes) - set(PARAMETER_DOCS))
+        if unknown:
+            raise InputError(f"unknown parameter {unknown[0]!r}; known: "
+                             f"{', '.join(PARAMETER_DOCS)}")
+        return replace(self, **changes)
 
     def to_dict(self) -> dict:
         return asdict(self)
