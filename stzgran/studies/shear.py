@@ -47,5 +47,4 @@ def write_shear(result: ShearStudy, out_dir) -> list:
     """Write ``shear.csv`` (when there are angles) and ``shear.json``; the paths written."""
     rows = result.results["states"]
     return write_study(out_dir, "shear", result, method="closed-form", status=Status.OK,
-                       csv=(rows, ShearCellState._fields)
-                       if rows else None)
+                       csv=(rows, list(rows[0])) if rows else None)
