@@ -128,10 +128,8 @@ def numeric_column(cells, col: str, where: str, lines=None, *, angles: bool = Fa
             raise InputError(f"{at}: {what}; every cell must hold a finite number")
         if angles and not 0 < values[i] < 90:
             raise InputError(f"{at}: angle {values[i]:g}° is outside (0°, 90°); give degrees")
-        if positive and not values[i] > 0:
-            raise InputError(f"{at}: {positive} {values[i]:g} must be positive")
         if positive and not USABLE_RANGE[0] <= values[i] <= USABLE_RANGE[1]:
-            raise InputError(f"{at}: {positive} {values[i]:g} is out of range; give values in "
+            raise InputError(f"{at}: {positive} {values[i]:g} must be positive, within "
                              f"{USABLE_RANGE[0]:g} … {USABLE_RANGE[1]:g}")
     return values
 
