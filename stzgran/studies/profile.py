@@ -5,7 +5,7 @@ from dataclasses import dataclass, field, replace
 
 from stzgran.budget import Timer
 from stzgran.io.output import PROFILE_COLUMNS
-from stzgran.model import check_angle, check_rates, hstop_exact
+from stzgran.model import check_rates, hstop_exact
 from stzgran.parameters import STZParameters, check_rtol
 from stzgran.solvers import steady
 from stzgran.solvers.mesh import MIN_INTERVALS, check_height
@@ -109,8 +109,7 @@ class ProfileStudy(Outcome):
 
 def check_settings(theta, params, rtol=None, N=None, max_N=None, max_iter=None) -> tuple:
     """Check the settings before any work; (rtol, N, max_N, max_iter), defaults filled in."""
-    check_angle(theta)
-    check_rates(theta, params)
+    check_rates(theta, params)  # and the angle
     rtol = check_rtol(steady.DEFAULT_RTOL if rtol is None else rtol, "--rtol")
     max_N = steady.check_max_n(steady.DEFAULT_MAX_N if max_N is None else max_N)
     N = steady.N0 if N is None else N
