@@ -19,6 +19,9 @@ PARAMETER_DOCS = {
     "eps0": "fabric time scale ε0 (dynamics only)",
 }
 
+#: Usable range of a given parameter: beyond it the model's time scales span 1/ε_machine.
+USABLE_RANGE = (1e-8, 1e8)
+
 
 def check_number(name: str, value) -> float:
     """``value`` as a float, else an InputError naming ``name`` (a bool is not a number)."""
@@ -41,7 +44,7 @@ def check_positive(option: str, value: float) -> float:
 
 @dataclass(frozen=True)
 class STZParameters:
-    """Parameters of Lemaître's STZ model (:data:`PARAMETER_DOCS`), each finite and positive;
+    """Parameters of Lemaître's STZ model (:data:`PARAMETER_DOCS`), each in :data:`USABLE_RANGE`;
     the defaults are the paper's fit of Fig. 1(d), E0 = α = ε0 = 1 (scales it does not fit)."""
 
     gamma: float = 10.23
@@ -52,22 +55,27 @@ class STZParameters:
     eps0: float = 1.0
 
     def __post_init__(self):
+        lo, hi = USABLE_RANGE
         for f in fields(self):
-            number = check_number(f"parameter {f.name}", getattr(self, f.name))
-            object.__setattr__(self, f.name, check_positive(f"parameter {f.name}", number))
+            name = f"parameter {f.name}"
+            value = check_positive(name, check_number(name, getattr(self, f.name)))
+            if not lo <= value <= hi:
+                raise InputError(f"{name} = {value:g} is outside the usable range {lo:g} … "
+                                 f"{hi:g} of double precision; give a value in it")
+            object.__setattr__(self, f.name, value)
 
     @classmethod
-    def from_mapping(cls, mapping, base: "STZParameters | None" = None) -> "STZParameters":
-        """``{name: value}`` over ``base`` (default: the paper's); unknown keys are refused."""
-        unknown = sorted(set(mapping) - set(PARAMETER_DOCS))
-        if unknown:
-            raise InputError(f"unknown parameter {unknown[0]!r}; known: "
-                             f"{', '.join(PARAMETER_DOCS)}")
-        return replace(base if base is not None else cls(), **dict(mapping))
+    def from_mapping(cls, mapping) -> "STZParameters":
+        """``{name: value}`` over the paper's; unknown keys are refused."""
+        return cls().with_(**dict(mapping))
 
     def with_(self, **changes) -> "STZParameters":
         """A copy with some values changed (validated like the constructor)."""
-        return self.from_mapping(changes, base=self)
+        unknown = sorted(set(changes) - set(PARAMETER_DOCS))
+        if unknown:
+            raise InputError(f"unknown parameter {unknown[0]!r}; known: "
+                             f"{', '.join(PARAMETER_DOCS)}")
+        return replace(self, **changes)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -75,20 +83,6 @@ class STZParameters:
 
 #: The paper's parameter set (Lemaître 2002, Fig. 1(d)): the defaults.
 PAPER_PARAMETERS = STZParameters()
-#: Usable range of a given parameter: beyond it the model's time scales span 1/ε_machine.
-USABLE_RANGE = (1e-8, 1e8)
-
-
-def check_usable(params: STZParameters, source: str = "") -> STZParameters:
-    """``params`` if each value is in :data:`USABLE_RANGE`, else an InputError naming ``source``."""
-    lo, hi = USABLE_RANGE
-    for name in PARAMETER_DOCS:
-        value = getattr(params, name)
-        if not lo <= value <= hi:
-            where = f" ({source})" if source else ""
-            raise InputError(f"parameter {name} = {value:g}{where} is outside the usable range "
-                             f"{lo:g} … {hi:g} of double precision; give a value in it")
-    return params
 
 
 #: The largest config file read (bytes): a parameter file is a few lines.
@@ -156,14 +150,9 @@ def resolve_parameters(config=None, overrides=None) -> STZParameters:
 
 
 def check_rtol(rtol, name: str = "rtol", minimum: float = 1e-12, maximum: float = 0.1) -> float:
-    """``rtol`` (not a bool) as a float in [minimum, maximum], else an InputError naming it
+    """``rtol`` (:func:`check_number`) in [minimum, maximum], else an InputError naming it
     ``name`` (below 1e-12 rounding decides the error, above 0.1 it locates nothing)."""
-    try:
-        if isinstance(rtol, bool):
-            raise TypeError(rtol)
-        value = float(rtol)
-    except (TypeError, ValueError):
-        raise InputError(f"{name} must be a number, e.g. {name} 1e-8, got {rtol!r}") from None
+    value = check_number(name, rtol)
     if not (math.isfinite(value) and minimum <= value <= maximum):
         raise InputError(f"{name} {rtol!r} is outside [{minimum:g}, {maximum:g}]; give e.g. 1e-8")
     return value

@@ -5,7 +5,6 @@ import contextlib
 import errno
 import functools
 import logging
-import math
 import os
 import signal
 import sys
@@ -155,17 +154,16 @@ def max_seconds_option(default: float):
 
         return click.option(
             "--max-seconds", "max_seconds", type=float, default=default,
-            callback=_positive_float, metavar="S",
+            callback=_budget_seconds, metavar="S",
             help="Wall-time budget: past it the command stops and writes no file.")(wrapper)
 
     return decorator
 
 
-def _positive_float(ctx, param, value):
-    if value is not None and not 0 < value < math.inf:
-        raise click.BadParameter(f"must be finite and positive, got {value}")
-    if param.name == "max_seconds" and value > MAX_BUDGET_SECONDS:
-        raise click.BadParameter(f"must be at most {MAX_BUDGET_SECONDS:g} seconds, got {value}")
+def _budget_seconds(ctx, param, value):
+    if not 0 < value <= MAX_BUDGET_SECONDS:
+        raise click.BadParameter(f"must be positive and at most {MAX_BUDGET_SECONDS:g} seconds, "
+                                 f"got {value}")
     return value
 
 
@@ -175,15 +173,14 @@ def parameter_options(func):
 
     @functools.wraps(func)
     def wrapper(*args, config, **kwargs):
-        from stzgran.parameters import check_usable, resolve_parameters
+        from stzgran.parameters import resolve_parameters
 
         params = resolve_parameters(config, {name: kwargs.pop(name) for name in PARAMETER_DOCS})
-        check_usable(params, source="" if config is None else f"from {config}")
         return func(*args, params=params, **kwargs)
 
     for name in reversed(PARAMETER_DOCS):
         wrapper = click.option(
-            f"--{name}", name, type=float, callback=_positive_float,
+            f"--{name}", name, type=float,
             help=f"Override {PARAMETER_DOCS[name]}; usable {USABLE_RANGE[0]:g} … "
                  f"{USABLE_RANGE[1]:g}.")(wrapper)
     return click.option("--config", type=click.Path(dir_okay=False),
@@ -277,13 +274,15 @@ DEFAULT_RANGE_TEXT = ":".join(f"{v:g}" for v in DEFAULT_RANGE)
 DEFAULT_N_TEXT = ", ".join(f"{name} {n}" for name, n in DEFAULT_N.items())
 
 
-def _parse_range(text):
+def _numbers(text, option: str, sep: str, example: str, count=None) -> list:
+    """The floats of ``text`` split at ``sep`` (``count`` of them), else an InputError."""
     try:
-        start, stop, step = (float(p) for p in text.split(":"))
+        values = [float(t) for t in str(text).split(sep)]
     except ValueError:
-        raise InputError(f"--theta-range {text!r} does not parse; give START:STOP:STEP in "
-                         f"degrees, e.g. {DEFAULT_RANGE_TEXT}") from None
-    return start, stop, step
+        values = []
+    if not values or count not in (None, len(values)):
+        raise InputError(f"{option} {text!r} does not parse; give {example}")
+    return values
 
 
 @main.command("hstop")
@@ -312,26 +311,12 @@ def hstop_command(theta_range, quiet, params, out_dir, **options):
     """
     from stzgran.studies.hstop import run_hstop, write_hstop
 
-    parsed = None if theta_range is None else _parse_range(theta_range)
+    example = f"START:STOP:STEP in degrees, e.g. {DEFAULT_RANGE_TEXT}"
+    parsed = None if theta_range is None else _numbers(theta_range, "--theta-range", ":",
+                                                       example, count=3)
     result = run_hstop(params, theta_range=parsed, **options,
                        progress=lambda n: progress(None, "hstop", quiet, length=n))
     _finish(result, write_hstop(result, out_dir))
-
-
-def _heights(text):
-    items = [t.strip() for t in str(text).split(",")]
-    if len(items) > 100:
-        raise InputError(f"--H: {len(items)} heights given, more than 100; run several commands")
-    heights = []
-    for t in items:
-        try:
-            heights.append(float(t))
-        except ValueError:
-            raise InputError(f"--H {text!r}: {t!r} is not a number; give a comma-separated "
-                             "list of layer heights, e.g. --H 5,10,20,40") from None
-        if not (math.isfinite(heights[-1]) and heights[-1] > 0):
-            raise InputError(f"--H {text!r}: layer height {t} must be finite and positive")
-    return heights
 
 
 @main.command("profile")
@@ -362,7 +347,10 @@ def profile_command(heights, quiet, params, out_dir, **options):
     """
     from stzgran.studies.profile import run_profile, write_profile
 
-    result = run_profile(heights=_heights(heights), params=params, **options,
+    heights = _numbers(heights, "--H", ",", "a comma-separated list of layer heights, e.g. 5,10")
+    if len(heights) > 100:
+        raise InputError(f"--H: {len(heights)} heights given, more than 100; run several commands")
+    result = run_profile(heights=heights, params=params, **options,
                          progress=lambda items: progress(items, "profiles", quiet))
     _finish(result, write_profile(result, out_dir))
 

@@ -116,10 +116,6 @@ class OutputSet:
         """Stage a DataFrame as CSV (no index; floats as ``repr``: they read back exactly)."""
         self.write_text(name, frame.to_csv(index=False))
 
-    def write_rows(self, name: str, rows, columns) -> None:
-        """Stage rows (dicts) under a header of ``columns`` (:func:`csv_text`)."""
-        self.write_text(name, csv_text(rows, columns))
-
     def save_figure(self, name: str, fig, dpi=120, tight=True) -> None:
         """Stage a matplotlib figure and close it (``tight``: crop to the drawn content)."""
         from matplotlib import pyplot  # loaded already: the figure was drawn with it

@@ -2,6 +2,7 @@
 ``#`` comments and blank lines skipped; each bad file, column or cell is one InputError."""
 
 import csv
+from collections import namedtuple
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -24,13 +25,8 @@ MAX_TABLE_BYTES = 1_000_000
 MAX_TABLE_ROWS = 20_000
 
 
-@dataclass(frozen=True)
-class BundledTable:
-    """A bundled H_stop table: ``--data`` name, file in ``stzgran/data``, one-line provenance."""
-
-    name: str
-    file: str
-    provenance: str
+#: A bundled H_stop table: ``--data`` name, file in ``stzgran/data``, one-line provenance.
+BundledTable = namedtuple("BundledTable", ("name", "file", "provenance"))
 
 
 #: The bundled tables, default first: glass beads of d = 0.5 mm, 1.5 d ≤ H_stop ≤ 35 d.
@@ -73,26 +69,10 @@ class HstopTable:
         return f"{name} ({BUNDLED_CAPTION})" if self.bundled else name
 
 
-@dataclass(frozen=True)
-class OutcomesTable:
-    """Flow/arrest outcomes ``flows`` at (θ in degrees, H), shape (n,); ``columns``: role → col."""
-
-    theta_deg: np.ndarray
-    H: np.ndarray
-    flows: np.ndarray
-    source: str
-    columns: dict
-
-
-@dataclass(frozen=True)
-class VelocityTable:
-    """Surface velocities ``u`` (ρg = 1) at (θ in degrees, H), shape (n,); ``columns``: by role."""
-
-    theta_deg: np.ndarray
-    H: np.ndarray
-    u: np.ndarray
-    source: str
-    columns: dict
+#: Flow/arrest outcomes ``flows`` at (θ in degrees, H), shape (n,); ``columns``: role → col.
+OutcomesTable = namedtuple("OutcomesTable", ("theta_deg", "H", "flows", "source", "columns"))
+#: Surface velocities ``u`` (ρg = 1) at (θ in degrees, H), shape (n,); ``columns``: by role.
+VelocityTable = namedtuple("VelocityTable", ("theta_deg", "H", "u", "source", "columns"))
 
 
 def read_columns(path, kind: str, roles: dict, min_rows: int = 1) -> tuple[str, dict, list]:
@@ -136,6 +116,8 @@ def numeric_column(cells, col: str, where: str, lines=None, *, angles: bool = Fa
     for i, cell in enumerate(cells):
         at = f"{where}, column {col!r}, row {lines[i] if lines else i + 2}"
         try:
+            if isinstance(cell, bool):  # float(True) is 1.0, but a bool is no number
+                raise TypeError(cell)
             values[i] = float(cell)
         except (TypeError, ValueError):
             text = str(cell).strip()
@@ -146,10 +128,8 @@ def numeric_column(cells, col: str, where: str, lines=None, *, angles: bool = Fa
             raise InputError(f"{at}: {what}; every cell must hold a finite number")
         if angles and not 0 < values[i] < 90:
             raise InputError(f"{at}: angle {values[i]:g}° is outside (0°, 90°); give degrees")
-        if positive and not values[i] > 0:
-            raise InputError(f"{at}: {positive} {values[i]:g} must be positive")
         if positive and not USABLE_RANGE[0] <= values[i] <= USABLE_RANGE[1]:
-            raise InputError(f"{at}: {positive} {values[i]:g} is out of range; give values in "
+            raise InputError(f"{at}: {positive} {values[i]:g} must be positive, within "
                              f"{USABLE_RANGE[0]:g} … {USABLE_RANGE[1]:g}")
     return values
 
@@ -206,14 +186,23 @@ def as_hstop_table(table, theta_col: str | None = None,
     if not hasattr(table, "columns"):
         raise InputError(f"a table must be a DataFrame, a CSV path or a bundled table's name, "
                          f"got {type(table).__name__}")
-    where = "the DataFrame"
     missing = [col for col in (theta_col, hstop_col) if col not in table.columns]
     if missing:
-        raise InputError(f"{where} has no column {missing[0]!r}; it has "
+        raise InputError(f"the DataFrame has no column {missing[0]!r}; it has "
                          f"{', '.join(map(str, table.columns))}")
-    theta = numeric_column(table[theta_col].tolist(), theta_col, where, angles=True)
-    values = numeric_column(table[hstop_col].tolist(), hstop_col, where, positive="H_stop")
-    return HstopTable(theta, values, "DataFrame", theta_col, hstop_col)
+    return columns_table(table[theta_col].tolist(), table[hstop_col].tolist(), "the DataFrame",
+                         "DataFrame", theta_col, hstop_col)
+
+
+def columns_table(theta, hstop, where: str, source: str, theta_col: str,
+                  hstop_col: str) -> HstopTable:
+    """An :class:`HstopTable` of two lists, each value checked as a CSV cell is."""
+    if len(theta) != len(hstop):
+        raise InputError(f"{where}: {theta_col} has {len(theta)} values, {hstop_col} "
+                         f"{len(hstop)}; give one H_stop per angle")
+    return HstopTable(numeric_column(theta, theta_col, where, angles=True),
+                      numeric_column(hstop, hstop_col, where, positive="H_stop"),
+                      source, theta_col, hstop_col)
 
 
 def check_file_size(path) -> None:
