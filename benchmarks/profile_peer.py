@@ -11,22 +11,22 @@ target accuracy, the error is the worst relative error of u(H), T(0), Δ(0) agai
 independent reference (``stzgran.solvers.reference``, a Nyström discretisation sharing
 nothing with either solver). stzgran is timed on the public call
 ``stzgran.profile(θ, H, rtol=target)`` (validation, estimate and output mesh included); the
-peer at the loosest ``tol`` of 1e-3 … 1e-12 whose error reaches the target. Times: median CPU
-time of REPEATS calls in this process, single-threaded BLAS. Printed: the peer's
-work-precision ladder, then the table and the ratios peer/stzgran (goal ≥ 3, aim 5).
+peer at the loosest ``tol`` of 1e-3 … 1e-12 whose error reaches the target. Times: median wall
+time of REPEATS calls in this process, as a user's process runs them: BLAS with its default
+thread pool (``stzgran.profile`` limits its own solve to ``steady.BLAS_THREADS``; the peer
+runs as a user would write it). Printed: the peer's work-precision ladder, then the table and
+the ratios peer/stzgran (goal ≥ 3, aim 5).
 
-Run from the repository root: ``python benchmarks/profile_peer.py [--quick]``
-(``--quick``: 24°, H = 5 and 40, median of 3 calls).
+Run from the repository root: ``python benchmarks/profile_peer.py [--quick] [--blas-pool]``
+(``--quick``: 24°, H = 5 and 40, median of 3 calls; ``--blas-pool``: stzgran on the process's
+BLAS pool too, the case that made it limit its threads).
 """
 
 import math
-import os
 import sys
 import time
 from pathlib import Path
 
-# Single-threaded BLAS for both solvers (set before numpy loads), so timings compare algorithms.
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
@@ -46,12 +46,12 @@ REPEATS = 5
 
 
 def timed(fn, repeats):
-    """(median CPU seconds over ``repeats`` calls, the last call's result)."""
+    """(median wall seconds over ``repeats`` calls, the last call's result)."""
     times, out = [], None
     for _ in range(repeats):
-        t0 = time.process_time()
+        t0 = time.perf_counter()
         out = fn()
-        times.append(time.process_time() - t0)
+        times.append(time.perf_counter() - t0)
     return float(np.median(times)), out
 
 
@@ -92,12 +92,21 @@ def compare(theta, H, params, targets=TARGETS, repeats=REPEATS):
 
 
 def main():
+    from threadpoolctl import threadpool_info
+
+    from stzgran.solvers import steady
+
     quick = "--quick" in sys.argv[1:]
+    if "--blas-pool" in sys.argv[1:]:
+        steady.BLAS_THREADS = None
     params = STZParameters()
     angles, heights = ((24.0,), (5.0, 40.0)) if quick else (ANGLES, HEIGHTS)
     repeats = 3 if quick else REPEATS
+    pools = ", ".join(f"{p['internal_api']} {p['num_threads']}" for p in threadpool_info()
+                      if p["user_api"] == "blas")
     print(f"paper parameters; error: worst relative error of u(H), T(0), Δ(0) against "
-          f"stzgran.solvers.reference; time: median CPU time of {repeats} call(s)")
+          f"stzgran.solvers.reference; time: median wall time of {repeats} call(s); BLAS "
+          f"threads: {pools} (stzgran.profile's solve: {steady.BLAS_THREADS or 'the same'})")
     rows = []
     for theta in angles:
         hs = float(hstop_exact(theta, params))

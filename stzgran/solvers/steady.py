@@ -57,6 +57,10 @@ FIELDS = ("Delta", "T", "strain_rate", "omega", "u")
 #: and the highest; safety factor on the last difference; :func:`_charged`'s ratios; the
 #: fraction of rtol a rate-chosen degree aims at.
 DEGREES = (12, 16, 24, 32, 48, 64, 96, 128)
+#: BLAS threads of a controlled solve (None: the process's pool as it is). Its LU factors
+#: have a few hundred unknowns, where a thread pool costs more than it saves, most of all on
+#: a loaded machine (``benchmarks/profile_peer.py --blas-pool`` measures it).
+BLAS_THREADS = 1
 SPECTRAL_SAFETY = 2.0
 FAST_RATIO, FAST_FLOOR, PLATEAU_RATIO = 0.1, 1.0 / 3.0, 0.5
 AIM = 0.5
@@ -1174,6 +1178,25 @@ def _spectral_profile(theta_deg, H, params: STZParameters, rtol, floor, hstop, m
     return _controlled(prof, est, rtol, what, solved[-2:], "spectral", solved)
 
 
+@functools.cache
+def _blas_pools():
+    from threadpoolctl import ThreadpoolController
+
+    return ThreadpoolController()   # the BLAS libraries loaded by now: numpy's and scipy's
+
+
+def _on_blas_threads(solve):
+    """``solve`` run with BLAS limited to :data:`BLAS_THREADS` threads, then restored."""
+    @functools.wraps(solve)
+    def limited(*args, **kwargs):
+        if BLAS_THREADS is None:
+            return solve(*args, **kwargs)
+        with _blas_pools().limit(limits=BLAS_THREADS, user_api="blas"):
+            return solve(*args, **kwargs)
+    return limited
+
+
+@_on_blas_threads
 def controlled_profile(theta_deg, H, params: STZParameters, rtol: float = DEFAULT_RTOL, *,
                        max_N: int = DEFAULT_MAX_N, N_start: int = N0,
                        max_iter: int = MAX_NEWTON_ITER, method: str = "auto"

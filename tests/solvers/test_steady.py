@@ -10,6 +10,7 @@ from scipy.optimize import brentq
 from stzgran.status import Status, Verdict, InputError
 from stzgran.solvers.mesh import (BASE_FRACTION, KernelOperator, composite_mesh, make_mesh,
                                   trapezoid_weights)
+from stzgran.solvers import steady
 from stzgran.solvers.steady import (
     BAND, DifferenceSystem, local_model_deviation_estimate, positive_cubic_root,
     steady_amplitude, steady_profile)
@@ -313,3 +314,23 @@ def test_local_model_matches_closed_form_and_still_jams_below_hstop():
     assert prof.method == "local" and prof.iterations == 0
     assert steady_profile(THETA, 0.5 * HSTOP, P, 100, model="local").status == Verdict.JAMMED
     assert float(bagnold_coefficient(stress_ratio(THETA), P)) > 0
+
+
+def test_a_controlled_solve_runs_blas_on_one_thread_and_restores_the_pool(monkeypatch):
+    from threadpoolctl import threadpool_info
+
+    def pools():
+        return {p["filepath"]: p["num_threads"] for p in threadpool_info()
+                if p["user_api"] == "blas"}
+
+    seen, real = [], steady.gain_defect
+
+    def spy(*args):
+        seen.append(pools())
+        return real(*args)
+
+    before = pools()
+    monkeypatch.setattr(steady, "gain_defect", spy)
+    prof = steady.controlled_profile(24.0, 5.0, STZParameters(), 1e-6)
+    assert prof.ok and seen and set(seen[0].values()) == {steady.BLAS_THREADS}
+    assert pools() == before
