@@ -295,10 +295,16 @@ def test_short_horizon_is_undecided():
     assert verdict.verdict == Verdict.UNDECIDED and "horizon too short" in verdict.reason
 
 
-def test_near_threshold_is_undecided_at_the_default_horizon():
-    for ratio in (0.998, 1.002):
+def test_near_threshold_a_horizon_decides_only_as_far_as_it_resolves():
+    # ±0.2 % of H_stop: undecided at t_end = 1e4, decided right at the default 1e6;
+    # ±0.05 % stays undecided at the default rather than guess.
+    for ratio, at_default in ((0.998, Verdict.JAMMED), (1.002, Verdict.FLOWING),
+                              (0.9995, Verdict.UNDECIDED), (1.0005, Verdict.UNDECIDED)):
+        if at_default != Verdict.UNDECIDED:
+            short, _ = dynamic_verdict(THETA, ratio * HSTOP, P, t_end=1e4)
+            assert short.verdict == Verdict.UNDECIDED, (ratio, short.reason)
         verdict, _ = dynamic_verdict(THETA, ratio * HSTOP, P)
-        assert verdict.verdict == Verdict.UNDECIDED, (ratio, verdict.reason)
+        assert verdict.verdict == at_default, (ratio, verdict.reason)
 
 
 def test_far_from_threshold_is_decided():
@@ -469,9 +475,10 @@ def test_evolve_bad_input(tmp_path, args, message, assert_bad_input):
 def test_hstop_at_dynamic_brackets_the_exact_threshold():
     from stzgran.solvers.thresholds import hstop_at
 
-    res = hstop_at(30.0, P, method="dynamic")
+    res = hstop_at(30.0, P, method="dynamic")     # its defaults: rtol 1e-2, t_end 1e6
     hs = float(hstop_exact(30.0, P))
-    assert not res.ok and res.status == Status.HORIZON_LIMITED and res.method == "dynamic"
+    assert res.ok and res.status == Status.CONVERGED and res.method == "dynamic"
+    assert res.rel_error_estimate <= 1e-2
     assert res.bracket_lo < hs < res.bracket_hi
     # The estimate covers the actual error against the exact threshold, and is not
     # inflated beyond the bracket it comes from.
