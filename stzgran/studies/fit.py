@@ -230,9 +230,6 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
         if key == "ngf":
             comp[key]["theta_s_deg"] = math.degrees(math.atan(res.values["mu_s"]))
     values = {"gamma": rep.gamma, "mu": rep.mu_value, "ell": rep.ell}
-    finite = {k: (v if math.isfinite(v) else None) for k, v in values.items()}
-    stz_dict = {**stz.to_dict(), "parameters": finite,
-                "coulomb_angle_deg": rep.coulomb_angle_deg}
     weighted = sigma is not None
     results = {
         "data": {"file": table.source, "theta_column": table.theta_column,
@@ -246,20 +243,16 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
                              + ("weighted by H/σ: χ² = Σ (r/σ_ln)²" if weighted else
                                 "unweighted; RMS over the points")),
         "identifiable": stz.identifiable(),
-        "goodness_of_fit": {"rms_log": stz.rms, "chi2_per_dof": stz_dict["chi2_per_dof"],
-                            "chi2_pvalue": stz_dict["chi2_pvalue"], "dof": stz.dof},
         "bead_diameter": None if unit is None else {
             "d": unit, "from": "--d" if d is not None else "column hstop_d (bead diameters)",
             "ell_over_d": rep.ell / unit,
             "ngf_A_per_grain": (fits["ngf"].values["A_d"] / unit
                                 if fits.get("ngf") is not None else None)},
-        "stz_fit": stz_dict,
+        "stz_fit": stz.to_dict(),
         "model_comparison": [e.to_dict() for e in comparison],
         "comparison_models": comp,
-        "rms_log_residual_by_model": {e.key: e.rms_log for e in comparison},
     }
-    settings = {"residual_measure": results["residual_measure"],
-                "coordinates": "phi (Coulomb angle, degrees), ell, mu (0 and inf are limits)",
+    settings = {"coordinates": "phi (Coulomb angle, degrees), ell, mu (0 and inf are limits)",
                 "fixed": dict(fixed or {}), "start": dict(start or {}),
                 "bounds": {k: list(v) for k, v in stz.bounds.items()},
                 "sigma_column": sigma_column, "d": d,
@@ -393,7 +386,7 @@ def fit_summary_lines(study: FitStudy) -> list:
         parts.append(f"γμ = 1/tan²Φ = {results['identifiable']['gamma_mu']:.5g}")
     misfit = f"  misfit: RMS ln(H_model/H_data) {stz.rms:.4g}"
     if stz.weighted:
-        chi = results["goodness_of_fit"]
+        chi = results["stz_fit"]
         misfit += (f"; χ²/dof = {stz.cost:.4g}/{stz.dof} = {chi['chi2_per_dof']:.4g}, "
                    f"p = {chi['chi2_pvalue']:.3g}" if stz.dof > 0 else "; no dof left")
     names = {"phi": "Φ", "ln_ell": "ln ℓ", "m": "m(μ)"}
@@ -454,9 +447,8 @@ def outcomes_summary_lines(fit, res) -> list:
              "  scatter s: not determined (the outcomes are separable: a curve H_stop(θ) "
              "splits every flow from every stop)" if fit.separable else
              f"  scatter s = {fit.scatter:.4g} ± {fit.scatter_stderr:.2g} in ln H"]
-    p = res["stz_parameters"]
-    if p["gamma"] is not None:
-        lines.append(f"  γ = {p['gamma']:.6g}, μ = {p['mu']:.6g}, ℓ = {p['ell']:.6g}")
+    if rep.limit is None:
+        lines.append(f"  γ = {rep.gamma:.6g}, μ = {fit.mu:.6g}, ℓ = {fit.ell:.6g}")
     c = res["classification"]
     lines.append(f"  classified right: {c['n_correct']} of {c['n_total']}")
     shown = c["misclassified"][:10]
@@ -592,7 +584,6 @@ def load_table(data_file, theta_col, hstop_col, sigma_col, warn=None):
     """One --data table, checked: (table, σ or None, sanity warnings, each also warned)."""
     from stzgran.io import tables
 
-    tables.check_file_size(data_file)
     table = tables.load_hstop_table(data_file, theta_col, hstop_col, min_rows=1)
     tables.check_rows(table.theta_deg.size, table.source)
     sigma = (None if sigma_col is None else
@@ -798,11 +789,6 @@ def _outcomes_run(request, vtable, params, mu_fixed=None):
                     "meaning": "standard deviation of ln H about ln H_stop(theta) (probit)"
                                + ("; not determined: the outcomes are separable"
                                   if fit.separable else "")},
-        "stz_parameters": {"gamma": rep.gamma if finite else None,
-                           "mu": fit.mu if finite else None, "ell": fit.ell,
-                           "note": None if finite else
-                           f"{rep.limit}: gamma and mu are not finite there; "
-                           "see identifiable"},
         "classification": {
             "n_correct": int(fit.correct.sum()), "n_total": int(fit.correct.size),
             "rule": "predicted to flow where H > H_stop(theta) of the fit",

@@ -258,7 +258,7 @@ def test_cli_sigma_col_gives_a_weighted_fit_with_chi2(tmp_path):
                                     "--sigma-col", "err", "--d", "0.5", "--out", str(out)])
     assert res.exit_code == 0, res.output
     r = json.loads((out / "fit.json").read_text())["results"]
-    g = r["goodness_of_fit"]
+    g = r["stz_fit"]
     assert g["dof"] == 17 and 0.3 < g["chi2_per_dof"] < 2.5 and 0 < g["chi2_pvalue"] < 1
     assert "χ²/dof" in res.stdout and "p = " in res.stdout
     bead = r["bead_diameter"]
@@ -290,7 +290,7 @@ def test_cli_data_sanity_warnings_are_one_line_and_the_fit_goes_on(tmp_path, row
     assert res.exit_code in (0, 1) and "Traceback" not in res.output
 
 
-def test_cli_refuses_a_table_over_the_size_limit_naming_its_size(tmp_path, assert_bad_input):
+def test_cli_refuses_a_table_over_the_size_limit_naming_it(tmp_path, assert_bad_input):
     from stzgran.io.tables import MAX_TABLE_BYTES
 
     path = tmp_path / "big.csv"
@@ -298,7 +298,7 @@ def test_cli_refuses_a_table_over_the_size_limit_naming_its_size(tmp_path, asser
     path.write_text("theta_deg,hstop_d\n" + row * (MAX_TABLE_BYTES // len(row) + 10))
     out = tmp_path / "o"
     res = CliRunner().invoke(main, ["fit", "--data", str(path), "--out", str(out)])
-    assert_bad_input(res, "up to 1 MB", out)
+    assert_bad_input(res, "big.csv", out)
 
 
 def test_cli_bundled_table_given_by_path_is_captioned_as_sampled(tmp_path):

@@ -93,8 +93,8 @@ def test_whole_model_in_one_command_uses_the_fitted_parameters(profile_table, tm
     assert res.exit_code == 0, res.output
     r = json.loads((out / "fit.json").read_text())["results"]
     used = r["velocity"]["parameters_used"]
-    fitted = r["stz_fit"]["parameters"]
-    assert used == pytest.approx(fitted, rel=1e-12)
+    fitted = json.loads((out / "fit.json").read_text())["parameters"]
+    assert used == pytest.approx({k: fitted[k] for k in used}, rel=1e-12)
     assert "fitted to pouliquen-1999-exponential" in r["velocity"]["parameter_source"]
     assert math.isfinite(r["velocity_scale"]["value"]) and r["velocity_scale"]["stderr"] > 0
     assert "velocity scale" in res.output
@@ -159,9 +159,9 @@ def _outcomes_run(profile_table, tmp_path, seed):
 def test_outcomes_and_velocities_in_one_command(profile_table, tmp_path):
     res, out = _outcomes_run(profile_table, tmp_path, seed=2)  # μ fitted finite (1.44)
     assert res.exit_code == 0, res.output
-    r = json.loads((out / "fit.json").read_text())["results"]
+    doc = json.loads((out / "fit.json").read_text())
+    r, p = doc["results"], doc["parameters"]
     used = r["velocity"]["parameters_used"]
-    p = r["stz_parameters"]
     assert used == pytest.approx({k: p[k] for k in ("gamma", "mu", "ell")}, rel=1e-12)
     # The scale is the least-squares one in ln u at those parameters: mean residual 0.
     rows = pd.read_csv(out / "velocity.csv")
