@@ -274,41 +274,67 @@ def profile_ends(cost_at, best, step, bounds, level, warm):
     return tuple(ends)
 
 
-@dataclass(frozen=True)
-class IdentifiableReport:
-    """Φ (degrees), ℓ with standard errors, μ with its interval; at a limit ``mu`` is None and
-    ``limit`` "mu->0" or "mu->inf"; ``at_bound``: ``phi``/``ell`` → "lower"/"upper"."""
+def wald_intervals(fit, level):
+    """Linearised ends in (Φ, ln ℓ) ± z·SE and μ's profile interval: (ends, methods)."""
+    z = float(ndtri(0.5 + 0.5 * level))
+    mid = {"phi": fit.coulomb_angle_rad, "ln_ell": math.log(fit.ell)}
+    ends = {c: (mid[c] - z * se, mid[c] + z * se) for c, se in zip(mid, fit.stderr)}
+    ends["m"] = tuple(mu_to_m(v, fit.tan_ref) for v in fit.mu_interval)
+    return ends, {"phi": "wald", "ln_ell": "wald in ln ell", "m": "profile likelihood"}
 
-    coulomb_angle_deg: float
-    coulomb_angle_stderr_deg: float
+
+@dataclass(frozen=True)
+class _ThresholdFit(Outcome):
+    """H_stop(θ) fitted in (Φ, ℓ, μ), μ 0 or inf at a ``limit`` ("mu->0", "mu->inf");
+    ``covariance`` over ``cov_coordinates`` (Φ rad, ln ℓ[, m]), ``stderr`` of (Φ rad, ln ℓ),
+    ``mu_interval`` μ's profile interval, ``fixed`` the held values, ``at_bound``
+    ``phi``/``ell`` → "lower"/"upper"; ``interval_finder(fit, level)`` → (ends, methods) of
+    :meth:`parameter_intervals`."""
+
+    coulomb_angle_rad: float
     ell: float
-    ell_stderr: float
-    mu: float | None
+    mu: float
+    tan_ref: float
+    covariance: np.ndarray
+    cov_coordinates: tuple
+    status: Status
+    message: str
+    stderr: tuple
     mu_interval: tuple
     limit: str | None
-    level: float = LEVEL
-    fixed: dict | None = None
-    at_bound: dict | None = None
+    fixed: dict
+    at_bound: dict
+    interval_finder: object = field(default=None, repr=False, compare=False, kw_only=True)
+    intervals: dict = field(default_factory=dict, repr=False, compare=False, kw_only=True)
+    level = LEVEL
 
-    @classmethod
-    def build(cls, phi_rad, ell, se, mu, prof, tan_ref, fixed=None,
-              at_bound=None) -> "IdentifiableReport":
-        """The report of Φ (radians), ℓ, their errors ``se`` in (Φ, ln ℓ), μ and its profile."""
-        return cls(math.degrees(phi_rad), math.degrees(se[0]), ell, ell * float(se[1]),
-                   None if prof.limit is not None else mu,
-                   tuple(m_to_mu(m, tan_ref) for m in prof.interval_m),
-                   prof.limit, LEVEL, dict(fixed or {}), dict(at_bound or {}))
+    @property
+    def report(self):
+        """The fit itself, read as ``fit.report.<name>`` (Φ, ℓ and μ with their errors)."""
+        return self
+
+    @property
+    def coulomb_angle_deg(self) -> float:
+        return math.degrees(self.coulomb_angle_rad)
+
+    @property
+    def coulomb_angle_stderr_deg(self) -> float:
+        return math.degrees(self.stderr[0])
+
+    @property
+    def ell_stderr(self) -> float:
+        return self.ell * float(self.stderr[1])
 
     @property
     def mu_value(self) -> float:
         """μ as a number: 0 or inf at a limit."""
-        return {"mu->0": 0.0, "mu->inf": math.inf}.get(self.limit, self.mu)
+        return self.mu
 
     @property
     def gamma(self) -> float:
         """γ = 1/(tanΦ tanh(μ tanΦ)) (inf for μ = 0, 1/tanΦ for μ = inf)."""
-        t, mu = math.tan(math.radians(self.coulomb_angle_deg)), self.mu_value
-        return math.inf if mu == 0 else 1.0 / (t * math.tanh(mu * t))
+        t = math.tan(self.coulomb_angle_rad)
+        return math.inf if self.mu == 0 else 1.0 / (t * math.tanh(self.mu * t))
 
     def statement(self) -> str:
         """One line on μ: the limit by name, or the value with its interval."""
@@ -324,34 +350,6 @@ class IdentifiableReport:
                     f"{LIMIT_LAWS[self.limit]} ({pct} profile interval: {side})")
         return f"μ = {self.mu:.4g}, {pct} profile interval [{fmt(lo)}, {fmt(hi)}]"
 
-
-def wald_intervals(fit, level):
-    """Linearised ends in (Φ, ln ℓ) ± z·SE and μ's profile interval: (ends, methods)."""
-    z, rep = float(ndtri(0.5 + 0.5 * level)), fit.report
-    se = {"phi": math.radians(rep.coulomb_angle_stderr_deg), "ln_ell": rep.ell_stderr / rep.ell}
-    mid = {"phi": fit.coulomb_angle_rad, "ln_ell": math.log(fit.ell)}
-    ends = {c: (mid[c] - z * se[c], mid[c] + z * se[c]) for c in se}
-    ends["m"] = tuple(mu_to_m(v, fit.tan_ref) for v in rep.mu_interval)
-    return ends, {"phi": "wald", "ln_ell": "wald in ln ell", "m": "profile likelihood"}
-
-
-@dataclass(frozen=True)
-class _ThresholdFit(Outcome):
-    """H_stop(θ) fitted in (Φ, ℓ, μ): ``covariance`` over ``cov_coordinates`` (Φ rad, ln ℓ[, m]);
-    ``interval_finder(fit, level)`` → (ends, methods) of :meth:`parameter_intervals`."""
-
-    report: IdentifiableReport
-    coulomb_angle_rad: float
-    ell: float
-    mu: float
-    tan_ref: float
-    covariance: np.ndarray
-    cov_coordinates: tuple
-    status: Status
-    message: str
-    interval_finder: object = field(default=None, repr=False, compare=False, kw_only=True)
-    intervals: dict = field(default_factory=dict, repr=False, compare=False, kw_only=True)
-
     def log_h(self, theta_deg, jacobian=False):
         """ln H_stop of the fit at ``theta_deg`` (degrees), shape (m,); inf at θ ≤ Φ."""
         return log_hstop_model(np.radians(theta_deg), self.coulomb_angle_rad, self.ell,
@@ -363,13 +361,13 @@ class _ThresholdFit(Outcome):
         if level not in self.intervals:
             self.intervals[level] = self.interval_finder(self, level)
         ends, method = self.intervals[level]
-        rep, fixed = self.report, self.report.fixed or {}
+        fixed = self.fixed
         values = {"phi": self.coulomb_angle_rad, "ln_ell": math.log(self.ell),
                   "m": mu_to_m(self.mu, self.tan_ref)}
         out = {}
         for name, c, key, se, back in (
-                ("coulomb_angle_deg", "phi", "phi", rep.coulomb_angle_stderr_deg, math.degrees),
-                ("ell", "ln_ell", "ell", rep.ell_stderr, math.exp),
+                ("coulomb_angle_deg", "phi", "phi", self.coulomb_angle_stderr_deg, math.degrees),
+                ("ell", "ln_ell", "ell", self.ell_stderr, math.exp),
                 ("mu", "m", "mu", None, lambda m: m_to_mu(m, self.tan_ref))):
             lo, hi = (values[c],) * 2 if key in fixed else ends[c]
             out[name] = {"value": back(values[c]), "interval": [back(lo), back(hi)],
@@ -380,13 +378,13 @@ class _ThresholdFit(Outcome):
     def identifiable(self) -> dict:
         """fit.json's ``identifiable``: :meth:`parameter_intervals` (μ's with its ``limit``),
         γ, γμ = 1/tan²Φ at μ → 0, the statement on μ, what was fixed or at a bound."""
-        rep, out = self.report, self.parameter_intervals()
-        out["mu"]["limit"] = rep.limit
-        return {**out, "gamma": rep.gamma if math.isfinite(rep.gamma) else None,
-                "gamma_mu": (1.0 / math.tan(math.radians(rep.coulomb_angle_deg)) ** 2
-                             if rep.limit == "mu->0" else None),
-                "statement": rep.statement(), "fixed": dict(rep.fixed or {}),
-                "at_bound": dict(rep.at_bound or {})}
+        out = self.parameter_intervals()
+        out["mu"]["limit"] = self.limit
+        return {**out, "gamma": self.gamma if math.isfinite(self.gamma) else None,
+                "gamma_mu": (1.0 / math.tan(self.coulomb_angle_rad) ** 2
+                             if self.limit == "mu->0" else None),
+                "statement": self.statement(), "fixed": dict(self.fixed),
+                "at_bound": dict(self.at_bound)}
 
     def stz_parameters(self, base=None):
         """STZParameters (``base``'s E0, α, ε0) reproducing the fitted A(θ) and ℓ to rounding;
@@ -752,8 +750,6 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
             at_bound[name] = "lower"
         elif name in free and math.isfinite(hi) and x >= hi * (1 - 1e-8):
             at_bound[name] = "upper"
-    report = IdentifiableReport.build(phi, ell, (se.get("phi", 0.0), se.get("ln_ell", 0.0)), mu,
-                                      prof, tau, fixed, at_bound)
     best = dict(v, m=mu_to_m(mu, tau))
 
     def finder(fit, level):
@@ -789,9 +785,11 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
         return ends, {"phi": "profile likelihood", "ln_ell": "profile likelihood (in ln ell)",
                       "m": "profile likelihood, a mu limit by the 1/2 chi2_0 + 1/2 chi2_1 mixture"}
 
-    return IdentifiableFit(report, phi, ell, mu, tau, cov, cov_coords, status, msg, prob.theta,
-                           residuals, w, cost, dof, weighted, coords, cond, prob.nfev, prof, bnd,
-                           interval_finder=finder)
+    return IdentifiableFit(phi, ell, mu, tau, cov, cov_coords, status, msg,
+                           (se.get("phi", 0.0), se.get("ln_ell", 0.0)),
+                           tuple(m_to_mu(m, tau) for m in prof.interval_m), limit, fixed,
+                           at_bound, prob.theta, residuals, w, cost, dof, weighted, coords, cond,
+                           prob.nfev, prof, bnd, interval_finder=finder)
 
 
 def _leave_one_out(n, refit):
@@ -1084,9 +1082,8 @@ def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
     cols = [COORDINATES.index(c) for c in stz.cov_coordinates]
     loo = loo_of(lambda: loo_log_predictions(stz, log_data), stz.residuals,
                  lambda: stz.log_h(theta, jacobian=True)[1][:, cols])
-    rep = stz.report
     entry("stz", "STZ (Φ, ℓ, μ)", len(stz.coordinates), stz.residuals, loo,
-          {"coulomb_angle_deg": rep.coulomb_angle_deg, "ell": rep.ell, "mu": rep.mu_value})
+          {"coulomb_angle_deg": stz.coulomb_angle_deg, "ell": stz.ell, "mu": stz.mu})
     for key, law in LAWS.items():
         p = len(law.names)
         fits[key] = res = fit_law(key, theta, h, weights) if n >= p else None
@@ -1336,15 +1333,13 @@ def fit_outcomes(theta_deg, H, flows, mu_fixed: float | None = None) -> Outcomes
         # level, and its half-width in standard errors.
         ranges = consistent_ranges(lik, phi, x[1], bounds, mu_fixed, m)
         sd[:2] = [(b - a) / (2.0 * Z_975) for a, b in (ranges[0][c] for c in ("phi", "ln_ell"))]
-    report = IdentifiableReport.build(phi, ell, sd, mu, prof, tau,
-                                      {} if mu_fixed is None else {"mu": mu_fixed})
     keep = [0, 1, 3][:2 + interior]
-    # Φ through the report's degrees, as fit.json states it.
-    return OutcomesFit(report, math.radians(report.coulomb_angle_deg), ell, mu, tau,
-                       cov[np.ix_(keep, keep)], COORDINATES[:2 + interior],
+    return OutcomesFit(phi, ell, mu, tau, cov[np.ix_(keep, keep)], COORDINATES[:2 + interior],
                        Status.CONVERGED if best.success else Status.NOT_CONVERGED,
-                       str(best.message), s, s * float(sd[2]), float(best.fun), predicted,
-                       predicted == flows, interval_finder=wald_intervals if ranges is None
+                       str(best.message), tuple(sd[:2]),
+                       tuple(m_to_mu(m, tau) for m in prof.interval_m), prof.limit,
+                       {} if mu_fixed is None else {"mu": mu_fixed}, {}, s, s * float(sd[2]),
+                       float(best.fun), predicted, predicted == flows, interval_finder=wald_intervals if ranges is None
                        else lambda fit, level: ranges)
 
 

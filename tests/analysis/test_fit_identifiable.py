@@ -119,7 +119,7 @@ def test_recovers_phi_ell_and_names_the_limit_from_a_limit_table(mu, limit, law)
     theta, h = table(21.0, 1.2, mu)
     fit = fit_identifiable(theta, h)
     rep = fit.report
-    assert rep.limit == limit and rep.mu is None
+    assert rep.limit == limit and rep.mu == {"mu->0": 0.0, "mu->inf": math.inf}[limit]
     assert rep.coulomb_angle_deg == pytest.approx(21.0, rel=1e-12)  # measured 0
     assert rep.ell == pytest.approx(1.2, rel=1e-12)  # measured 6e-16
     assert f"the data prefer the {'μ → 0' if mu == 0 else 'μ → ∞'} limit, {law}" \
