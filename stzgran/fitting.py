@@ -4,7 +4,6 @@
 from __future__ import annotations
 
 import math
-import numbers
 from collections import namedtuple
 from dataclasses import dataclass, field, replace
 from functools import partial
@@ -14,6 +13,7 @@ from scipy.optimize import brentq, least_squares, minimize, minimize_scalar
 from scipy.special import chdtri, fdtri, gammaincc, log_ndtr, ndtr, ndtri, stdtrit
 
 from stzgran import model
+from stzgran.parameters import check_number, check_positive
 from stzgran.status import InputError, Outcome, SolverError, Status
 
 #: Confidence level of every interval and band of the fits.
@@ -1011,11 +1011,10 @@ BEAD_COLUMN = "hstop_d"
 
 
 def check_bead_diameter(d, hstop_col: str) -> None:
-    """``--d``: None (not given) or a finite positive number (a bool is not), and 1 for a
-    column ``hstop_col`` already in bead diameters."""
-    if d is not None and not (isinstance(d, numbers.Real) and not isinstance(d, bool)
-                              and math.isfinite(d) and d > 0):
-        raise InputError(f"--d = {d!r}: the bead diameter must be a finite positive number")
+    """``--d``: None (not given) or a finite positive number, and 1 for a column
+    ``hstop_col`` already in bead diameters."""
+    if d is not None:
+        check_positive("--d", check_number("--d", d))
     if d is not None and hstop_col == BEAD_COLUMN and d != 1.0:
         raise InputError(f"--d {d:g}: column {BEAD_COLUMN} is already in bead diameters "
                          "(d = 1); drop --d or name another unit's column with --hstop-col")

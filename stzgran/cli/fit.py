@@ -1,7 +1,6 @@
 """``stzgran fit``: fit the STZ threshold in (Φ, ℓ, μ) to an H_stop(θ) table, outcomes or
 velocities, and compare it with the other models on the same misfit."""
 
-import math
 from types import SimpleNamespace
 
 import click
@@ -13,12 +12,9 @@ from stzgran.status import InputError
 
 def _number(option, item, text):
     try:
-        value = float(text)
+        return float(text)
     except ValueError:
         raise InputError(f"{option} {item!r}: {text!r} is not a number") from None
-    if math.isnan(value):
-        raise InputError(f"{option} {item!r}: value is NaN")
-    return value
 
 
 def _items(option, items, form):
