@@ -411,8 +411,11 @@ class _ThresholdFit(Outcome):
             return np.exp(log_h - half), np.exp(log_h + half)
 
     def quantile(self, q) -> float:
-        """The band's quantile: normal (the scale is known)."""
-        return float(ndtri(q))
+        """The band's quantile: normal with a known scale (σ given, or the probit's), else
+        Student's t."""
+        if getattr(self, "weighted", True):
+            return float(ndtri(q))
+        return float(stdtrit(self.dof, q)) if self.dof > 0 else math.nan
 
 
 @dataclass(frozen=True)
@@ -449,11 +452,6 @@ class IdentifiableFit(_ThresholdFit):
         """P(χ²_dof ≥ χ²) with known σ; nan otherwise."""
         known = self.weighted and self.dof > 0
         return float(gammaincc(0.5 * self.dof, 0.5 * self.cost)) if known else math.nan
-
-    def quantile(self, q) -> float:
-        """The band's quantile: normal with known σ, else Student's t."""
-        return (float(ndtri(q)) if self.weighted else
-                float(stdtrit(self.dof, q)) if self.dof > 0 else math.nan)
 
     @property
     def warnings(self) -> tuple:

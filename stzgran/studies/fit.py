@@ -158,13 +158,6 @@ def _check_level(where, level):
         raise InputError(f"{where}(level={level!r}): level must lie in (0, 1)")
 
 
-def _unit(table, d):
-    """The bead diameter in the table's unit (1 for an hstop_d column), or None."""
-    from stzgran.fitting import BEAD_COLUMN
-
-    return 1.0 if table.hstop_column == BEAD_COLUMN else d
-
-
 def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=None,
                   sigma_column=None, d=None, warnings=(), posterior=False,
                   seed=1) -> FitStudy:
@@ -215,7 +208,8 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
                           "hstop_model_hi": hi})
     if sigma is not None:
         frame["sigma_data"] = sigma
-    unit = _unit(table, d)
+    # The bead diameter in the table's unit: 1 for a column in bead diameters.
+    unit = 1.0 if table.hstop_column == fitting.BEAD_COLUMN else d
     if unit is not None:
         paper = PAPER_PARAMETERS
         frame["hstop_paper"] = hstop_exact(theta, paper.with_(ell=paper.ell * unit))
@@ -254,7 +248,6 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
     }
     settings = {"coordinates": "phi (Coulomb angle, degrees), ell, mu (0 and inf are limits)",
                 "fixed": dict(fixed or {}), "start": dict(start or {}),
-                "bounds": {k: list(v) for k, v in stz.bounds.items()},
                 "sigma_column": sigma_column, "d": d,
                 "tolerances": {"least_squares": fitting.TOL,
                                "mu_interval_m": fitting.INTERVAL_M_TOL}}
@@ -328,7 +321,8 @@ def fit_study_figure(study: FitStudy):
             flag = "" if res.ok else f", {res.status}"
             curves.append((f"{by_key[key].name} (RMS {res.rms:.3g}{flag})", res.predict,
                            STYLES[key]))
-    for key, name, predict, _ in reversed(predictions(_unit(table, study.d), PAPER_PARAMETERS)):
+    unit = (study.results["bead_diameter"] or {}).get("d")
+    for key, name, predict, _ in reversed(predictions(unit, PAPER_PARAMETERS)):
         curves.append((f"{name}, predicted (RMS {by_key[key].rms_log:.3g})", predict,
                        STYLES[key]))
     main = (identifiable_label(stz) + f" (RMS {stz.rms:.3g})",
