@@ -448,7 +448,7 @@ def test_bead_diameter_must_be_a_finite_positive_number(d):
     from stzgran.api import fit
 
     theta, h = table(21.0, 1.3, 1.0)
-    with pytest.raises(InputError, match="bead diameter"):
+    with pytest.raises(InputError, match="^d must be"):
         fit(theta, h, d=d)
 
 
