@@ -213,7 +213,6 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
     if unit is not None:
         paper = PAPER_PARAMETERS
         frame["hstop_paper"] = hstop_exact(theta, paper.with_(ell=paper.ell * unit))
-    rep = stz.report
     comp = {}
     for key, res in fits.items():
         if res is None:
@@ -223,7 +222,7 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
         comp[key] = {"fitted": True, **res.to_dict()}
         if key == "ngf":
             comp[key]["theta_s_deg"] = math.degrees(math.atan(res.values["mu_s"]))
-    values = {"gamma": rep.gamma, "mu": rep.mu_value, "ell": rep.ell}
+    values = {"gamma": stz.gamma, "mu": stz.mu_value, "ell": stz.ell}
     weighted = sigma is not None
     results = {
         "data": {"file": table.source, "theta_column": table.theta_column,
@@ -239,7 +238,7 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
         "identifiable": stz.identifiable(),
         "bead_diameter": None if unit is None else {
             "d": unit, "from": "--d" if d is not None else "column hstop_d (bead diameters)",
-            "ell_over_d": rep.ell / unit,
+            "ell_over_d": stz.ell / unit,
             "ngf_A_per_grain": (fits["ngf"].values["A_d"] / unit
                                 if fits.get("ngf") is not None else None)},
         "stz_fit": stz.to_dict(),
@@ -277,7 +276,7 @@ def identifiable_label(stz) -> str:
     """The STZ fit's legend entry: Φ, ℓ and μ with their 95 % intervals (and μ's limit)."""
     from stzgran.fitting import LIMIT_NAMES
 
-    limit = f" ({LIMIT_NAMES[stz.report.limit]} limit)" if stz.report.limit else ""
+    limit = f" ({LIMIT_NAMES[stz.limit]} limit)" if stz.limit else ""
     return (f"STZ fit: Φ = {interval_text(stz, 'coulomb_angle_deg', '°', 4)}, "
             f"ℓ = {interval_text(stz, 'ell', '', 3)}, μ = {interval_text(stz, 'mu', '', 3)}"
             + limit)
@@ -300,7 +299,7 @@ def fit_study_figure(study: FitStudy):
                + ("weighted by H/σ" if study.sigma is not None else "unweighted")
                + ". Shaded: 95 % pointwise band of the STZ fit (delta method, "
                + ("known σ" if stz.weighted else f"t with {stz.dof} dof") + "). STZ fit: "
-               + stz.report.statement() + ".")
+               + stz.statement() + ".")
     rounded = [e.name for e in study.entries if e.note]
     if rounded:
         caption += " " + "; ".join(rounded) + " fits the table to its rounding."
@@ -369,14 +368,13 @@ def _ylabel(column):
 def fit_summary_lines(study: FitStudy) -> list:
     """The summary of one H_stop table fit, in print order."""
     stz, results = study.stz, study.results
-    rep = stz.report
     flags = "".join(f"  [{'Φ' if k == 'phi' else 'ℓ'} at its {side} bound]"
-                    for k, side in (rep.at_bound or {}).items())
-    gamma, mu = rep.gamma, rep.mu_value
+                    for k, side in (stz.at_bound or {}).items())
+    gamma, mu = stz.gamma, stz.mu_value
     parts = [f"γ = {gamma:.5g}" if math.isfinite(gamma) else "γ → ∞",
-             "μ → 0" if rep.limit == "mu->0" else "μ → ∞" if math.isinf(mu)
-             else f"μ = {mu:.5g}", f"ℓ = {rep.ell:.5g}"]
-    if rep.limit == "mu->0":
+             "μ → 0" if stz.limit == "mu->0" else "μ → ∞" if math.isinf(mu)
+             else f"μ = {mu:.5g}", f"ℓ = {stz.ell:.5g}"]
+    if stz.limit == "mu->0":
         parts.append(f"γμ = 1/tan²Φ = {results['identifiable']['gamma_mu']:.5g}")
     misfit = f"  misfit: RMS ln(H_model/H_data) {stz.rms:.4g}"
     if stz.weighted:
@@ -393,7 +391,7 @@ def fit_summary_lines(study: FitStudy) -> list:
              f"STZ fit: Φ = {interval_text(stz, 'coulomb_angle_deg', '°')}, ℓ = "
              f"{interval_text(stz, 'ell')}{flags} (95 % intervals: "
              f"{'; '.join(sorted(set(methods) - {'fixed'})) or 'both fixed'})",
-             f"  {rep.statement()}", f"  γ, μ, ℓ: {', '.join(parts)}", misfit,
+             f"  {stz.statement()}", f"  γ, μ, ℓ: {', '.join(parts)}", misfit,
              f"  correlations: {', '.join(pairs) if pairs else 'one coordinate'}; "
              f"condition number {stz.condition_number:.3g} over "
              f"({', '.join(names[c] for c in cov)})"]
@@ -431,18 +429,18 @@ def comparison_lines(comparison) -> list:
 
 def outcomes_summary_lines(fit, res) -> list:
     """The flow/arrest outcomes fit's lines."""
-    o, rep = res["outcomes"], fit.report
+    o = res["outcomes"]
     lines = [f"outcomes: {Path(o['file']).name}, {o['n_outcomes']} runs "
              f"({o['n_flows']} flows, {o['n_stops']} stops); probit on "
              "ln H − ln H_stop(θ)",
              f"  Φ = {interval_text(fit, 'coulomb_angle_deg', '°')}, ℓ = "
              f"{interval_text(fit, 'ell')} (95 %: "
-             f"{fit.parameter_intervals()['ell']['interval_method']}); {rep.statement()}",
+             f"{fit.parameter_intervals()['ell']['interval_method']}); {fit.statement()}",
              "  scatter s: not determined (the outcomes are separable: a curve H_stop(θ) "
              "splits every flow from every stop)" if fit.separable else
              f"  scatter s = {fit.scatter:.4g} ± {fit.scatter_stderr:.2g} in ln H"]
-    if rep.limit is None:
-        lines.append(f"  γ = {rep.gamma:.6g}, μ = {fit.mu:.6g}, ℓ = {fit.ell:.6g}")
+    if fit.limit is None:
+        lines.append(f"  γ = {fit.gamma:.6g}, μ = {fit.mu:.6g}, ℓ = {fit.ell:.6g}")
     c = res["classification"]
     lines.append(f"  classified right: {c['n_correct']} of {c['n_total']}")
     shown = c["misclassified"][:10]
@@ -463,12 +461,11 @@ def _outcomes_figure(t, f, ylabel: str, lines, post=None) -> Figure:
 
     from stzgran.plotting.fit import outcomes_figure
 
-    rep = f.report
-    title = (f"Flow/arrest outcomes: STZ fit Φ = {rep.coulomb_angle_deg:.4g}°, "
-             f"ℓ = {rep.ell:.3g}")
+    title = (f"Flow/arrest outcomes: STZ fit Φ = {f.coulomb_angle_deg:.4g}°, "
+             f"ℓ = {f.ell:.3g}")
     caption = (" ".join(line.strip() + "." for line in lines[:3])
                + f" Classified right: {int(f.correct.sum())} of {t.flows.size}. Band: 95 % "
-               "pointwise, delta method" + (", μ held at the limit" if rep.limit else "") + ".")
+               "pointwise, delta method" + (", μ held at the limit" if f.limit else "") + ".")
     if f.separable:
         caption += " No outcome overlaps: the curve's place in the gap is not determined."
     fig = outcomes_figure(
@@ -702,7 +699,7 @@ def _table_run(loaded, vtable, params, kwargs, progress, kind):
         progress(lambda: f"fitting {name}")
     study = run_fit_study(table, params, sigma=sigma, warnings=warnings, **kwargs)
     velocity = velocity_after(vtable, study.stz_parameters(), study.results, f"fitted to {name}",
-                              kind, study.stz.report.limit)
+                              kind, study.stz.limit)
     return (study.fitted, FIT_METHOD, study.settings, study.results,
             [study.stz, study.posterior], study.frame,
             lambda: [fit_study_figure(study), *posterior_figures(study.posterior, name)],
@@ -729,8 +726,8 @@ def _tables_run(loaded, params, kwargs):
              for line in [f"── table {k} of {len(studies)}: {n} ──", *fit_summary_lines(s)]]
     bundled = [n for n, s in zip(names, studies) if s.table.bundled]
     title = f"H_stop(θ): STZ fits to {len(studies)} tables"
-    caption = "; ".join(f"{n}: Φ = {s.stz.report.coulomb_angle_deg:.4g}°, ℓ = "
-                        f"{s.stz.report.ell:.3g}, RMS {s.stz.rms:.3g}"
+    caption = "; ".join(f"{n}: Φ = {s.stz.coulomb_angle_deg:.4g}°, ℓ = "
+                        f"{s.stz.ell:.3g}, RMS {s.stz.rms:.3g}"
                         for n, s in zip(names, studies)) + ". Misfit: RMS of ln(H_model/H_data)."
     if bundled:
         caption += (" Bundled tables (" + ", ".join(bundled) + ") are sampled from "
@@ -761,7 +758,7 @@ def _outcomes_run(request, vtable, params, mu_fixed=None):
     fitting.check_outcomes(table.theta_deg, table.H, table.flows,
                            f"outcomes file {table.source!r}")
     fit = fitting.fit_outcomes(table.theta_deg, table.H, table.flows, mu_fixed=mu_fixed)
-    rep, name = fit.report, Path(table.source).name
+    name = Path(table.source).name
     log_h = fit.log_h(table.theta_deg)
     lo, hi = fit.band(table.theta_deg)
     with np.errstate(invalid="ignore"):
@@ -772,7 +769,7 @@ def _outcomes_run(request, vtable, params, mu_fixed=None):
                           "hstop_model_hi": hi, "z": z,
                           "predicted": np.where(fit.predicted_flow, "flows", "stops"),
                           "correct": fit.correct})
-    finite = rep.limit is None
+    finite = fit.limit is None
     results = {
         "outcomes": {"file": table.source, "columns": dict(table.columns),
                      "n_outcomes": int(table.flows.size), "n_flows": int(table.flows.sum()),
@@ -802,10 +799,10 @@ def _outcomes_run(request, vtable, params, mu_fixed=None):
                 "scatter_bounds": list(fitting.SCATTER_BOUNDS),
                 "ell_bounds": list(fitting.OUTCOMES_ELL_BOUNDS),
                 "interval_threshold_chi2_1": fitting.CHI2_1_95}
-    params_fit = (params.with_(gamma=rep.gamma, mu=fit.mu, ell=fit.ell) if finite
+    params_fit = (params.with_(gamma=fit.gamma, mu=fit.mu, ell=fit.ell) if finite
                   else params.with_(ell=fit.ell))
     velocity = velocity_after(vtable, fit.stz_parameters(params), results,
-                              f"fitted to the outcomes {name}", request.velocity_kind, rep.limit)
+                              f"fitted to the outcomes {name}", request.velocity_kind, fit.limit)
     if not fit.ok:
         raise SolverError(f"the outcomes fit did not converge: {fit.message}",
                           status=fit.status)
