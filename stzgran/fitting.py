@@ -616,9 +616,11 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
     start = {k: float(v) for k, v in (start or {}).items()}
     check_values(fixed, "--fix", allow_limits=True)
     check_values(start, "--start")
-    both = sorted(set(fixed) & set(start))
-    if both:
-        raise InputError(f"{both[0]} is both fixed and given a start value; drop one")
+    for flag, other in (("--start", start), ("--bounds", bounds or {})):
+        both = sorted(set(fixed) & set(other))
+        if both:
+            raise InputError(f"--fix {both[0]} with {flag} {both[0]}: a fixed parameter is not "
+                             "fitted; drop one")
     free = [n for n in NAMES if n not in fixed]
     if not free:
         raise InputError("phi, ell and mu are all fixed: nothing to fit")

@@ -187,10 +187,6 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
     from stzgran.parameters import PAPER_PARAMETERS
 
     fitting.check_bead_diameter(d, table.hstop_column)
-    both = sorted(set(fixed or {}) & set(bounds or {}))
-    if both:
-        raise InputError(f"--fix {both[0]} with --bounds {both[0]}: a fixed parameter has no "
-                         "bounds; drop one")
     theta, data = table.theta_deg, table.hstop
     stz = fitting.fit_identifiable(theta, data, sigma=sigma, fixed=fixed, start=start,
                                    bounds=bounds)

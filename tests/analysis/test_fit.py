@@ -354,7 +354,7 @@ BAD_INPUTS = [
     (lambda d: ["--bounds", "gamma=1e308:inf"], "γ is not a coordinate"),
     (lambda d: ["--bounds", "mu=1e308:inf"], "empty in double precision"),
     (lambda d: ["--fix", "ell=1e308"], "usable range"),
-    (lambda d: ["--fix", "mu=0", "--bounds", "mu=1:2"], "a fixed parameter has no bounds"),
+    (lambda d: ["--fix", "mu=0", "--bounds", "mu=1:2"], "a fixed parameter is not fitted"),
     (lambda d: ["--outcomes", _write(d, "theta_deg,H,outcome,s\n22,10,flows,1\n"),
                 "--sigma-col", "s"], "--sigma-col does not apply to --outcomes"),
     (lambda d: ["--data", "forterre-pouliquen-2003", "--data", "pouliquen-1999-exponential",
