@@ -797,16 +797,6 @@ def _leave_one_out(n, refit):
     return np.array([refit(np.arange(n) != i, i) for i in range(n)], dtype=float)
 
 
-def loo_log_predictions(fit: IdentifiableFit, log_data):
-    """ln H_stop at each data angle from a refit without that point, shape (n,)."""
-    prob = _TableProblem(fit.theta_rad, np.asarray(log_data, dtype=float), fit.weights,
-                         fit.tan_ref, fit.bounds)
-    base = {"phi": fit.coulomb_angle_rad, "ln_ell": math.log(fit.ell),
-            "m": mu_to_m(fit.mu, fit.tan_ref)}
-    return _leave_one_out(fit.n_points, lambda keep, i: prob.log_h(
-        prob.solve(list(fit.coordinates), base, keep)[0], [i])[0])
-
-
 #: Upper bound on θ2 of the two-angle laws (degrees): θ2 → 90° is a degenerate limit.
 THETA2_MAX_DEG = 89.0
 #: How to read the comparison laws' standard errors (written next to them in fit.json).
@@ -1079,7 +1069,11 @@ def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
             return r / (1.0 - np.sum(q * q, axis=1))
 
     cols = [COORDINATES.index(c) for c in stz.cov_coordinates]
-    loo = loo_of(lambda: loo_log_predictions(stz, log_data), stz.residuals,
+    prob = _TableProblem(stz.theta_rad, log_data, stz.weights, stz.tan_ref, stz.bounds)
+    base = {"phi": stz.coulomb_angle_rad, "ln_ell": math.log(stz.ell),
+            "m": mu_to_m(stz.mu, stz.tan_ref)}
+    loo = loo_of(lambda: _leave_one_out(n, lambda keep, i: prob.log_h(
+        prob.solve(list(stz.coordinates), base, keep)[0], [i])[0]), stz.residuals,
                  lambda: stz.log_h(theta, jacobian=True)[1][:, cols])
     entry("stz", "STZ (Φ, ℓ, μ)", len(stz.coordinates), stz.residuals, loo,
           {"coulomb_angle_deg": stz.coulomb_angle_deg, "ell": stz.ell, "mu": stz.mu})

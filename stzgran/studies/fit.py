@@ -544,10 +544,9 @@ def velocity_after(vtable, params, results, source, kind="surface", limit=None):
     frame = pd.DataFrame({"theta_deg": fit.theta_deg, "H": fit.H, "u_data": fit.u,
                           "u_model": fit.scale * u1, "residual": fit.residuals,
                           "hstop_model": fit.hstop, "ubar_model": fit.scale * fit.ubar_unit})
-    vres = {**fit.to_dict(), "file": vtable.source,
-            "columns": dict(vtable.columns), "parameter_source": source}
-    results["velocity_scale"] = vres["velocity_scale"]
-    results["velocity"] = vres
+    results["velocity"] = {**fit.to_dict(), "file": vtable.source,
+                           "columns": dict(vtable.columns), "parameter_source": source}
+    results["velocity_scale"] = results["velocity"].pop("velocity_scale")
     return VelocityStudy(vtable, fit, frame, source)
 
 

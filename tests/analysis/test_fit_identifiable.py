@@ -13,7 +13,7 @@ from stzgran import model as peers, fitting
 from stzgran.status import InputError
 from stzgran.io.tables import load_hstop_table
 from stzgran.fitting import (CHI2_1_95, compare_models, fit_identifiable, log_hstop_model,
-                             loo_log_predictions, m_to_mu, mu_to_m, rounding_level)
+                             m_to_mu, mu_to_m, rounding_level)
 from stzgran.parameters import STZParameters
 from stzgran.model import coulomb_angle, hstop_exact
 
@@ -275,7 +275,8 @@ def test_leave_one_out_predictions_equal_fresh_fits_without_the_point():
     theta, h = table(21.0, 1.2, 2.0, n=12)
     noisy = h * np.exp(0.02 * np.random.default_rng(8).standard_normal(h.size))
     fit = fit_identifiable(theta, noisy)
-    loo = loo_log_predictions(fit, np.log(noisy))
+    entries, _ = compare_models(theta, noisy, fit)
+    loo = next(e for e in entries if e.key == "stz").loo_residuals + np.log(noisy)
     for i in (0, 5, 11):
         keep = np.arange(theta.size) != i
         fresh = fit_identifiable(theta[keep], noisy[keep])
