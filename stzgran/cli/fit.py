@@ -10,13 +10,6 @@ from stzgran.cli import (max_seconds_option, note, note_progress, out_option, pa
 from stzgran.status import InputError
 
 
-def _number(option, item, text):
-    try:
-        return float(text)
-    except ValueError:
-        raise InputError(f"{option} {item!r}: {text!r} is not a number") from None
-
-
 def _items(option, items, form):
     """NAME=VALUE (bare NAME → None for ``--fix``) or NAME=LO:HI (``form`` "bounds") → dict."""
     out = {}
@@ -25,14 +18,14 @@ def _items(option, items, form):
         name, sep, text = (s.strip() for s in item.partition("="))
         if name in out:
             raise InputError(f"{option}: {name} given twice")
-        parts = text.partition(":")[::2] if form == "bounds" else (text,)
         if not sep and option == "--fix":
             out[name] = None
-        elif not sep or (form == "bounds" and ":" not in text):
-            raise InputError(f"{option} {item!r}: expected {expected}")
-        else:
-            values = tuple(_number(option, item, part) for part in parts)
-            out[name] = values if form == "bounds" else values[0]
+            continue
+        try:
+            values = tuple(map(float, text.partition(":")[::2] if form == "bounds" else [text]))
+        except ValueError:
+            raise InputError(f"{option} {item!r}: expected {expected}") from None
+        out[name] = values if form == "bounds" else values[0]
     return out
 
 

@@ -341,7 +341,7 @@ BAD_INPUTS = [
     (lambda d: ["--data", _write(d, "theta_deg,hstop_d\n22,10\n23,0\n24,5\n")],
      "must be positive"),
     (lambda d: ["--fix", "E0=1"], "do not enter H_stop"),
-    (lambda d: ["--fix", "mu=abc"], "'abc' is not a number"),
+    (lambda d: ["--fix", "mu=abc"], "'mu=abc': expected NAME=VALUE"),
     (lambda d: ["--fix", "mu=-1"], "must be ≥ 0"),
     (lambda d: ["--start", "ell=-1"], "finite and positive"),
     (lambda d: ["--start", "mu"], "expected NAME=VALUE"),
@@ -516,7 +516,7 @@ def test_cli_velocity_kind_mean_gives_back_a_known_scale(tmp_path):
     res = CliRunner().invoke(main, ["fit", "--velocity", path, "--velocity-kind", "mean",
                                     "--out", str(out)])
     assert res.exit_code == 0, res.output
-    v = json.loads((out / "fit.json").read_text())["results"]["velocity"]
+    v = json.loads((out / "fit.json").read_text())["results"]
     # Both ū are trapezoid means on the solver meshes: ~1e-6 apart, within the stderr.
     assert v["velocity_scale"]["value"] == pytest.approx(4.0, rel=1e-5)
     lo, hi = v["velocity_scale"]["interval"]
