@@ -612,11 +612,15 @@ def run_fit(request, params, *, warn=None, progress=None) -> FitRun:
     # Bare ``--fix NAME`` takes the --config value (phi: the Coulomb angle of γ, μ).
     fixed = {k: (config.get(k, math.nan) if v is None else v)
              for k, v in request.fixed.items()}
-    if request.outcomes_file is not None and request.data_files:
-        raise InputError("give --data or --outcomes, not both: each fits H_stop(θ) on its own")
-    if request.outcomes_file is not None and request.sigma_col is not None:
-        raise InputError("--sigma-col does not apply to --outcomes (flow/arrest outcomes carry "
-                         "no H_stop errors; the probit fits their scatter); drop it")
+    if request.outcomes_file is not None:
+        given = {"--data": request.data_files, "--sigma-col": request.sigma_col is not None,
+                 "--start": request.start, "--bounds": request.bounds,
+                 **{f"--fix {k}": True for k in sorted(set(fixed) - {"mu"})}}
+        wrong = [flag for flag, value in given.items() if value]
+        if wrong:
+            raise InputError(f"{wrong[0]} does not apply to --outcomes, which fits Φ, ℓ and the "
+                             "scatter of the runs and profiles μ; only --fix mu=VALUE applies "
+                             "there; drop it")
     if request.posterior:
         from stzgran.posterior import require_emcee
 
@@ -635,12 +639,6 @@ def run_fit(request, params, *, warn=None, progress=None) -> FitRun:
                                          request.H_col, u_col))
     start = time.perf_counter()
     if request.outcomes_file is not None:
-        other = sorted(set(fixed) - {"mu"})
-        if other or request.start or request.bounds:
-            what = (f"--fix {other[0]}" if other else "--start" if request.start
-                    else "--bounds")
-            raise InputError(f"{what} does not apply to --outcomes, which fits Φ, ℓ and the "
-                             "scatter and profiles μ; only --fix mu=VALUE is accepted there")
         check_values(fixed, "--fix", allow_limits=True)
         run = _outcomes_run(request, vtable, params, fixed.get("mu"))
     elif vtable is not None and not request.data_files:

@@ -161,7 +161,7 @@ def test_cli_outcomes_and_data_together_refused(tmp_path, assert_bad_input):
     out = tmp_path / "o"
     res = CliRunner().invoke(main, ["fit", "--outcomes", _table(tmp_path, rows), "--data",
                                     "pouliquen-forterre-2002", "--out", str(out)])
-    assert_bad_input(res, "give --data or --outcomes, not both", out)
+    assert_bad_input(res, "--data does not apply to --outcomes", out)
 
 
 def test_fix_mu_holds_it_and_other_fit_options_are_refused(tmp_path, assert_bad_input):
