@@ -268,23 +268,13 @@ def interval_text(fit, name, unit="", digits=5) -> str:
     return f"{value}{unit} [{lo}, {hi}]"
 
 
-def identifiable_label(stz) -> str:
-    """The STZ fit's legend entry: Φ, ℓ and μ with their 95 % intervals (and μ's limit)."""
-    from stzgran.fitting import LIMIT_NAMES
-
-    limit = f" ({LIMIT_NAMES[stz.limit]} limit)" if stz.limit else ""
-    return (f"STZ fit: Φ = {interval_text(stz, 'coulomb_angle_deg', '°', 4)}, "
-            f"ℓ = {interval_text(stz, 'ell', '', 3)}, μ = {interval_text(stz, 'mu', '', 3)}"
-            + limit)
-
-
 def fit_study_figure(study: FitStudy):
     """fit.png of one table's fit, with the title and caption it draws."""
     import textwrap
 
     import numpy as np
 
-    from stzgran.fitting import predictions
+    from stzgran.fitting import LIMIT_NAMES, predictions
     from stzgran.parameters import PAPER_PARAMETERS
     from stzgran.plotting.fit import CAPTION_WIDTH, fit_figure
 
@@ -320,8 +310,12 @@ def fit_study_figure(study: FitStudy):
     for key, name, predict, _ in reversed(predictions(unit, PAPER_PARAMETERS)):
         curves.append((f"{name}, predicted (RMS {by_key[key].rms_log:.3g})", predict,
                        STYLES[key]))
-    main = (identifiable_label(stz) + f" (RMS {stz.rms:.3g})",
-            lambda t: np.exp(stz.log_h(t)), {"color": "C0", "lw": 2})
+    # The legend entry: Φ, ℓ and μ with their 95 % intervals (and μ's limit).
+    limit = f" ({LIMIT_NAMES[stz.limit]} limit)" if stz.limit else ""
+    label = (f"STZ fit: Φ = {interval_text(stz, 'coulomb_angle_deg', '°', 4)}, "
+             f"ℓ = {interval_text(stz, 'ell', '', 3)}, μ = {interval_text(stz, 'mu', '', 3)}"
+             f"{limit} (RMS {stz.rms:.3g})")
+    main = (label, lambda t: np.exp(stz.log_h(t)), {"color": "C0", "lw": 2})
     fig = fit_figure(table.theta_deg, table.hstop, main, stz.band, curves,
                      sigma=study.sigma, title=title, caption=caption, post_band=post_band,
                      ylabel=_ylabel(table.hstop_column))
