@@ -886,9 +886,7 @@ class LawFit(Outcome):
                 "parameters": {n: dict(p) for n, p in self.parameters.items()},
                 "std_error_note": STD_ERROR_NOTE,
                 "correlation": {"names": list(self.law.names), "matrix": self.correlation},
-                "rms_log_residual": self.rms, "n_points": int(self.residuals.size),
-                "n_free_parameters": len(self.law.names), "dof": self.dof,
-                "residual_std": self.residual_std, "status": self.status,
+                "dof": self.dof, "residual_std": self.residual_std, "status": self.status,
                 "success": self.ok, "message": self.message, "nfev": self.nfev}
 
 
