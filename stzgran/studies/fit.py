@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from collections import namedtuple
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
 
 from stzgran.status import InputError, Outcome, SolverError, Status
 
@@ -24,26 +24,11 @@ FIT_METHOD = ("least_squares (trf) on ln H_stop in (Φ, ln ℓ, m = μτ/(1+μτ
               "likelihood over μ ∈ [0, ∞], exact closed form")
 
 
-@dataclass(frozen=True)
-class FitRun:
-    """A finished ``stzgran fit``: ``write(out)`` writes its files, ``lines`` the summary,
-    ``warnings`` the fits' warnings (not the tables', warned as they load), ``ok`` its status."""
-
-    write: Callable
-    lines: tuple
-    warnings: tuple = ()
-    ok: bool = True
-
-
-@dataclass(frozen=True)
-class Figure:
-    """A figure to write, with the exact title and caption it draws."""
-
-    file: str
-    fig: object
-    title: str
-    caption: str
-    save: dict = field(default_factory=dict)
+#: A finished ``stzgran fit``: ``write(out)`` writes its files, ``lines`` the summary,
+#: ``warnings`` the fits' warnings (not the tables', warned as they load), ``ok`` its status.
+FitRun = namedtuple("FitRun", "write lines warnings ok")
+#: A figure to write, with the exact title and caption it draws (``save``: save_figure's options).
+Figure = namedtuple("Figure", "file fig title caption save", defaults=({},))
 
 
 @dataclass(frozen=True)
