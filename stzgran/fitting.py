@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 from collections import namedtuple
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from functools import partial
 
 import numpy as np
@@ -820,19 +820,9 @@ def _two_angle_dlog(theta_deg, scale, theta1_deg, theta2_deg, exponential):
     return np.column_stack([np.ones_like(t), d1, d2])
 
 
-@dataclass(frozen=True)
-class Law:
-    """A comparison law: H_stop(θ_deg, *values), ∂ln H/∂x (x = (ln p₀, p₁, …)), its row."""
-
-    key: str
-    label: str
-    formula: str
-    source: str
-    names: tuple
-    hstop: object
-    dlog: object
-    row: str
-
+#: A comparison law: its ``names`` of parameters, ``hstop(θ_deg, *values)``, ``dlog``
+#: ∂ln H/∂x (x = (ln p₀, p₁, …)) and its ``row`` label in the comparison table.
+Law = namedtuple("Law", "key label formula source names hstop dlog row")
 
 LAWS = {
     "ngf": Law("ngf", "NGF (Kamrin & Henann 2015)", model.NGF_FORMULA,
@@ -962,27 +952,15 @@ LOO_EXACT_MAX = 40
 ROUNDING_FACTOR = 2.0
 
 
-@dataclass(frozen=True)
-class ComparisonEntry:
+class ComparisonEntry(namedtuple("ComparisonEntry", "name key n_params rms_log aic bic "
+                                 "loo_rms_log loo_jammed loo_rms_log_finite chi2 note parameters "
+                                 "loo_residuals")):
     """One model scored on the table: ``loo_jammed`` LOO residuals are infinite, and
-    ``loo_rms_log_finite`` is the LOO RMS over the others (NaN if none)."""
-
-    name: str
-    key: str
-    n_params: int
-    rms_log: float
-    aic: float
-    bic: float
-    loo_rms_log: float
-    loo_jammed: int
-    loo_rms_log_finite: float
-    chi2: float | None
-    note: str | None
-    parameters: dict
-    loo_residuals: np.ndarray
+    ``loo_rms_log_finite`` is the LOO RMS over the others (NaN if none); ``chi2`` None
+    unweighted, ``note`` None or the rounding note."""
 
     def to_dict(self) -> dict:
-        return {k: v for k, v in vars(self).items() if k != "loo_residuals"}
+        return {k: v for k, v in self._asdict().items() if k != "loo_residuals"}
 
 
 def rounding_level(values) -> float:
@@ -1092,7 +1070,7 @@ def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
         entry(key, name, 0, r, r, params, may_note=False)
     # The source is named only when it is the one law that fits to rounding.
     if sum(e.note is not None for e in entries) > 1:
-        entries = [replace(e, note=None) for e in entries]
+        entries = [e._replace(note=None) for e in entries]
     return entries, fits
 
 
