@@ -31,12 +31,8 @@ FitRun = namedtuple("FitRun", "write lines warnings ok")
 Figure = namedtuple("Figure", "file fig title caption save", defaults=({},))
 
 
-@dataclass(frozen=True)
-class FittedParameters:
+class FittedParameters(namedtuple("FittedParameters", "params values")):
     """``params`` with the fitted ``values`` of γ, μ, ℓ (possibly limits), for the sidecar."""
-
-    params: object
-    values: dict
 
     def to_dict(self) -> dict:
         return {**self.params.to_dict(), **self.values}
@@ -78,9 +74,8 @@ class FitStudy(Outcome):
         """The model comparison as a DataFrame, one row per model (LOO finite part too)."""
         import pandas as pd
 
-        rows = [{k: v for k, v in e.to_dict().items() if k != "parameters"}
-                for e in self.entries]
-        return pd.DataFrame(rows).set_index("key")
+        rows = pd.DataFrame([e.to_dict() for e in self.entries])
+        return rows.drop(columns="parameters").set_index("key")
 
     def interval(self, name: str, level: float = 0.95) -> tuple:
         """The ``level`` interval (lo, hi) of ``name``, one of :attr:`params`' keys."""
