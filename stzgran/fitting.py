@@ -520,12 +520,10 @@ def check_values(mapping, what, allow_limits=False):
                      if name in ("E0", "alpha", "eps0") else "")
             raise InputError(f"{what}: unknown or unfittable parameter {name!r}; choose "
                              f"among {', '.join(NAMES)}{extra}")
-        limit = allow_limits and name == "mu"
-        if math.isnan(value) or not (value >= 0 if limit else
-                                     math.isfinite(value) and value > 0):
-            raise InputError(f"{what} {name}={value:g}: must be "
-                             + ("≥ 0 (0 and inf are the μ limits)" if limit
-                                else "finite and positive"))
+        if not (allow_limits and name == "mu"):
+            check_positive(f"{what} {name}", value)
+        elif not value >= 0:
+            raise InputError(f"{what} {name}={value:g}: must be ≥ 0 (0 and inf are the μ limits)")
         if name == "ell" and not ELL_RANGE[0] <= value <= ELL_RANGE[1]:
             raise InputError(f"{what} ell={value:g} is outside the usable range "
                              f"[{ELL_RANGE[0]:g}, {ELL_RANGE[1]:g}] (data units)")
