@@ -336,7 +336,9 @@ def _ylabel(column):
 
 
 def fit_summary_lines(study: FitStudy) -> list:
-    """The summary of one H_stop table fit, in print order."""
+    """The summary of one H_stop table fit, then the model comparison, in print order."""
+    from stzgran.fitting import fmt
+
     stz, results = study.stz, study.results
     flags = "".join(f"  [{'Φ' if k == 'phi' else 'ℓ'} at its {side} bound]"
                     for k, side in (stz.at_bound or {}).items())
@@ -372,26 +374,20 @@ def fit_summary_lines(study: FitStudy) -> list:
                      + (f"; NGF A per grain = {a:.4g}" if a is not None else ""))
     if study.posterior is not None:
         lines += ["posterior (MCMC):", *(f"  {x}" for x in study.posterior.summary_lines())]
-    return lines + comparison_lines(study.entries)
-
-
-def comparison_lines(comparison) -> list:
-    """The model comparison table, its notes and the LOO legend."""
-    from stzgran.fitting import fmt
-
+    # The model comparison table, its notes and the LOO legend.
     rows = [("model", "p", "RMS ln", "AIC", "BIC", "LOO RMS")]
-    for e in comparison:
+    for e in study.entries:
         loo = fmt(e.loo_rms_log)
         if e.loo_jammed and e.loo_jammed < e.loo_residuals.size:
             loo = f"{fmt(e.loo_rms_log_finite)} + {e.loo_jammed} ∞"
         rows.append((e.name, e.n_params, *map(fmt, (e.rms_log, e.aic, e.bic)), loo))
-    width = max(len(e.name) for e in comparison)
-    lines = ["model comparison (same data, same misfit; p = parameters fitted, "
-             "0 = a prediction):"]
+    width = max(len(e.name) for e in study.entries)
+    lines.append("model comparison (same data, same misfit; p = parameters fitted, "
+                 "0 = a prediction):")
     lines += [f"  {name:<{width}}  {p}  " + "  ".join(f"{c:>9}" for c in cells)
               for name, p, *cells in rows]
-    lines += [f"  {e.name}: {e.note}" for e in comparison if e.note]
-    if any(e.loo_jammed for e in comparison):
+    lines += [f"  {e.name}: {e.note}" for e in study.entries if e.note]
+    if any(e.loo_jammed for e in study.entries):
         lines.append("  LOO 'x + k ∞': RMS x over the other points; at k points the model "
                      "refitted without that point jams at every height there")
     return lines
