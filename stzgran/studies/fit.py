@@ -444,14 +444,8 @@ def _outcomes_figure(t, f, ylabel: str, lines, post=None) -> Figure:
     return Figure("fit.png", fig, title, caption)
 
 
-@dataclass(frozen=True)
-class VelocityStudy:
-    """The velocity-scale fit and where (γ, μ, ℓ) came from."""
-
-    table: object
-    fit: object
-    frame: object
-    parameter_source: str
+class VelocityStudy(namedtuple("VelocityStudy", "table fit frame parameter_source")):
+    """The velocity-scale fit, its velocity.csv ``frame`` and where (γ, μ, ℓ) came from."""
 
     def figure(self) -> Figure:
         import numpy as np
