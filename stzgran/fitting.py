@@ -306,7 +306,6 @@ class _ThresholdFit(Outcome):
     at_bound: dict
     interval_finder: object = field(default=None, repr=False, compare=False, kw_only=True)
     intervals: dict = field(default_factory=dict, repr=False, compare=False, kw_only=True)
-    level = LEVEL
 
     @property
     def report(self):
@@ -339,7 +338,7 @@ class _ThresholdFit(Outcome):
     def statement(self) -> str:
         """One line on μ: the limit by name, or the value with its interval."""
         lo, hi = self.mu_interval
-        pct = f"{100 * self.level:.0f} %"
+        pct = f"{100 * LEVEL:.0f} %"
         if self.fixed and "mu" in self.fixed:
             return f"μ held fixed at {fmt(self.mu_value)}"
         if self.limit is not None:
@@ -1306,8 +1305,8 @@ def fit_outcomes(theta_deg, H, flows, mu_fixed: float | None = None) -> Outcomes
                        str(best.message), tuple(sd[:2]),
                        tuple(m_to_mu(m, tau) for m in prof.interval_m), prof.limit,
                        {} if mu_fixed is None else {"mu": mu_fixed}, {}, s, s * float(sd[2]),
-                       float(best.fun), predicted, predicted == flows, interval_finder=wald_intervals if ranges is None
-                       else lambda fit, level: ranges)
+                       float(best.fun), predicted, predicted == flows, interval_finder=(
+                           wald_intervals if ranges is None else lambda fit, level: ranges))
 
 
 # Velocities: u = c u₁, u₁ the velocity at E0 = α = 1, c = E0^{3/2}/√α (docs/fit.md).

@@ -46,7 +46,6 @@ def fit_figure(theta, hstop, main, band, curves, *, sigma=None, title, caption, 
     title, caption, ylabel : str — drawn as given (the caption wrapped by the caller)
     post_band : callable, optional — θ → (lo, hi), the posterior predictive band, hatched
     """
-
     theta, hstop = np.asarray(theta, float), np.asarray(hstop, float)
     grid = _grid(theta)
     fig = agg_pyplot().figure(figsize=(7.0, 5.6))

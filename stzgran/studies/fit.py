@@ -98,8 +98,7 @@ class FitStudy(Outcome):
         return tuple(float(x) for x in out) if theta.ndim == 0 else tuple(out)
 
     def stz_parameters(self):
-        """The STZParameters of the fit (finite γ, μ also at a μ limit): pass them to
-        ``hstop``, ``profile`` or ``evolve``."""
+        """STZParameters of the fit (finite γ, μ at a μ limit too) for hstop, profile, evolve."""
         return self.stz.stz_parameters(self.fitted.params)
 
     def report(self) -> str:
@@ -303,8 +302,7 @@ def fit_study_figure(study: FitStudy):
 
 
 def posterior_figures(post, what: str) -> list:
-    """fit_posterior.png, the corner plot of the sampled coordinates of ``post`` (none without
-    a posterior)."""
+    """fit_posterior.png: the corner plot of ``post``'s sampled coordinates ([] without one)."""
     import textwrap
 
     from stzgran.plotting.fit import CAPTION_WIDTH, corner_figure
@@ -620,8 +618,7 @@ def run_fit(request, params, *, warn=None, progress=None) -> FitRun:
 
 def _finish(start, params, method, settings, results, fits, frame, figures, velocity, lines,
             warned):
-    """The FitRun of a mode's (sidecar parameters, method, settings, results, fits, fit.csv
-    frame, figures(), velocity study, summary lines, the fits' warnings)."""
+    """The FitRun of one mode's outputs, as each ``_*_run`` returns them."""
     from stzgran.io.output import sidecar
 
     # OK when every fit that ran is ok, else the first not-ok one's status.

@@ -260,7 +260,7 @@ def test_mu_interval_covers_the_truth_at_the_stated_rate():
     ({"bounds": {"mu": (1e308, math.inf)}}, "empty in double precision"),
     ({"bounds": {"phi": (30.0, 40.0)}}, "at or above the smallest data angle"),
     ({"fixed": {"ell": 1e300}}, "usable range"),
-    ({"fixed": {"mu": 1.0}, "start": {"mu": 2.0}}, "with --start mu: a fixed parameter is not fitted"),
+    ({"fixed": {"mu": 1.0}, "start": {"mu": 2.0}}, "with --start mu: a fixed parameter"),
 ])
 def test_bad_requests_are_input_errors(kwargs, message):
     theta, h = table(21.0, 1.2, 2.0)
