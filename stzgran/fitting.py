@@ -4,9 +4,8 @@
 from __future__ import annotations
 
 import math
-import numbers
 from collections import namedtuple
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from functools import partial
 
 import numpy as np
@@ -14,6 +13,7 @@ from scipy.optimize import brentq, least_squares, minimize, minimize_scalar
 from scipy.special import chdtri, fdtri, gammaincc, log_ndtr, ndtr, ndtri, stdtrit
 
 from stzgran import model
+from stzgran.parameters import check_number, check_positive
 from stzgran.status import InputError, Outcome, SolverError, Status
 
 #: Confidence level of every interval and band of the fits.
@@ -274,46 +274,71 @@ def profile_ends(cost_at, best, step, bounds, level, warm):
     return tuple(ends)
 
 
-@dataclass(frozen=True)
-class IdentifiableReport:
-    """Φ (degrees), ℓ with standard errors, μ with its interval; at a limit ``mu`` is None and
-    ``limit`` "mu->0" or "mu->inf"; ``at_bound``: ``phi``/``ell`` → "lower"/"upper"."""
+def wald_intervals(fit, level):
+    """Linearised ends in (Φ, ln ℓ) ± z·SE and μ's profile interval: (ends, methods)."""
+    z = float(ndtri(0.5 + 0.5 * level))
+    mid = {"phi": fit.coulomb_angle_rad, "ln_ell": math.log(fit.ell)}
+    ends = {c: (mid[c] - z * se, mid[c] + z * se) for c, se in zip(mid, fit.stderr)}
+    ends["m"] = tuple(mu_to_m(v, fit.tan_ref) for v in fit.mu_interval)
+    return ends, {"phi": "wald", "ln_ell": "wald in ln ell", "m": "profile likelihood"}
 
-    coulomb_angle_deg: float
-    coulomb_angle_stderr_deg: float
+
+@dataclass(frozen=True)
+class _ThresholdFit(Outcome):
+    """H_stop(θ) fitted in (Φ, ℓ, μ), μ 0 or inf at a ``limit`` ("mu->0", "mu->inf");
+    ``covariance`` over ``cov_coordinates`` (Φ rad, ln ℓ[, m]), ``stderr`` of (Φ rad, ln ℓ),
+    ``mu_interval`` μ's profile interval, ``fixed`` the held values, ``at_bound``
+    ``phi``/``ell`` → "lower"/"upper"; ``interval_finder(fit, level)`` → (ends, methods) of
+    :meth:`parameter_intervals`."""
+
+    coulomb_angle_rad: float
     ell: float
-    ell_stderr: float
-    mu: float | None
+    mu: float
+    tan_ref: float
+    covariance: np.ndarray
+    cov_coordinates: tuple
+    status: Status
+    message: str
+    stderr: tuple
     mu_interval: tuple
     limit: str | None
-    level: float = LEVEL
-    fixed: dict | None = None
-    at_bound: dict | None = None
+    fixed: dict
+    at_bound: dict
+    interval_finder: object = field(default=None, repr=False, compare=False, kw_only=True)
+    intervals: dict = field(default_factory=dict, repr=False, compare=False, kw_only=True)
 
-    @classmethod
-    def build(cls, phi_rad, ell, se, mu, prof, tan_ref, fixed=None,
-              at_bound=None) -> "IdentifiableReport":
-        """The report of Φ (radians), ℓ, their errors ``se`` in (Φ, ln ℓ), μ and its profile."""
-        return cls(math.degrees(phi_rad), math.degrees(se[0]), ell, ell * float(se[1]),
-                   None if prof.limit is not None else mu,
-                   tuple(m_to_mu(m, tan_ref) for m in prof.interval_m),
-                   prof.limit, LEVEL, dict(fixed or {}), dict(at_bound or {}))
+    @property
+    def report(self):
+        """The fit itself, read as ``fit.report.<name>`` (Φ, ℓ and μ with their errors)."""
+        return self
+
+    @property
+    def coulomb_angle_deg(self) -> float:
+        return math.degrees(self.coulomb_angle_rad)
+
+    @property
+    def coulomb_angle_stderr_deg(self) -> float:
+        return math.degrees(self.stderr[0])
+
+    @property
+    def ell_stderr(self) -> float:
+        return self.ell * float(self.stderr[1])
 
     @property
     def mu_value(self) -> float:
         """μ as a number: 0 or inf at a limit."""
-        return {"mu->0": 0.0, "mu->inf": math.inf}.get(self.limit, self.mu)
+        return self.mu
 
     @property
     def gamma(self) -> float:
         """γ = 1/(tanΦ tanh(μ tanΦ)) (inf for μ = 0, 1/tanΦ for μ = inf)."""
-        t, mu = math.tan(math.radians(self.coulomb_angle_deg)), self.mu_value
-        return math.inf if mu == 0 else 1.0 / (t * math.tanh(mu * t))
+        t = math.tan(self.coulomb_angle_rad)
+        return math.inf if self.mu == 0 else 1.0 / (t * math.tanh(self.mu * t))
 
     def statement(self) -> str:
         """One line on μ: the limit by name, or the value with its interval."""
         lo, hi = self.mu_interval
-        pct = f"{100 * self.level:.0f} %"
+        pct = f"{100 * LEVEL:.0f} %"
         if self.fixed and "mu" in self.fixed:
             return f"μ held fixed at {fmt(self.mu_value)}"
         if self.limit is not None:
@@ -323,34 +348,6 @@ class IdentifiableReport:
             return (f"the data prefer the {LIMIT_NAMES[self.limit]} limit, "
                     f"{LIMIT_LAWS[self.limit]} ({pct} profile interval: {side})")
         return f"μ = {self.mu:.4g}, {pct} profile interval [{fmt(lo)}, {fmt(hi)}]"
-
-
-def wald_intervals(fit, level):
-    """Linearised ends in (Φ, ln ℓ) ± z·SE and μ's profile interval: (ends, methods)."""
-    z, rep = float(ndtri(0.5 + 0.5 * level)), fit.report
-    se = {"phi": math.radians(rep.coulomb_angle_stderr_deg), "ln_ell": rep.ell_stderr / rep.ell}
-    mid = {"phi": fit.coulomb_angle_rad, "ln_ell": math.log(fit.ell)}
-    ends = {c: (mid[c] - z * se[c], mid[c] + z * se[c]) for c in se}
-    ends["m"] = tuple(mu_to_m(v, fit.tan_ref) for v in rep.mu_interval)
-    return ends, {"phi": "wald", "ln_ell": "wald in ln ell", "m": "profile likelihood"}
-
-
-@dataclass(frozen=True)
-class _ThresholdFit(Outcome):
-    """H_stop(θ) fitted in (Φ, ℓ, μ): ``covariance`` over ``cov_coordinates`` (Φ rad, ln ℓ[, m]);
-    ``interval_finder(fit, level)`` → (ends, methods) of :meth:`parameter_intervals`."""
-
-    report: IdentifiableReport
-    coulomb_angle_rad: float
-    ell: float
-    mu: float
-    tan_ref: float
-    covariance: np.ndarray
-    cov_coordinates: tuple
-    status: Status
-    message: str
-    interval_finder: object = field(default=None, repr=False, compare=False, kw_only=True)
-    intervals: dict = field(default_factory=dict, repr=False, compare=False, kw_only=True)
 
     def log_h(self, theta_deg, jacobian=False):
         """ln H_stop of the fit at ``theta_deg`` (degrees), shape (m,); inf at θ ≤ Φ."""
@@ -363,13 +360,13 @@ class _ThresholdFit(Outcome):
         if level not in self.intervals:
             self.intervals[level] = self.interval_finder(self, level)
         ends, method = self.intervals[level]
-        rep, fixed = self.report, self.report.fixed or {}
+        fixed = self.fixed
         values = {"phi": self.coulomb_angle_rad, "ln_ell": math.log(self.ell),
                   "m": mu_to_m(self.mu, self.tan_ref)}
         out = {}
         for name, c, key, se, back in (
-                ("coulomb_angle_deg", "phi", "phi", rep.coulomb_angle_stderr_deg, math.degrees),
-                ("ell", "ln_ell", "ell", rep.ell_stderr, math.exp),
+                ("coulomb_angle_deg", "phi", "phi", self.coulomb_angle_stderr_deg, math.degrees),
+                ("ell", "ln_ell", "ell", self.ell_stderr, math.exp),
                 ("mu", "m", "mu", None, lambda m: m_to_mu(m, self.tan_ref))):
             lo, hi = (values[c],) * 2 if key in fixed else ends[c]
             out[name] = {"value": back(values[c]), "interval": [back(lo), back(hi)],
@@ -380,13 +377,13 @@ class _ThresholdFit(Outcome):
     def identifiable(self) -> dict:
         """fit.json's ``identifiable``: :meth:`parameter_intervals` (μ's with its ``limit``),
         γ, γμ = 1/tan²Φ at μ → 0, the statement on μ, what was fixed or at a bound."""
-        rep, out = self.report, self.parameter_intervals()
-        out["mu"]["limit"] = rep.limit
-        return {**out, "gamma": rep.gamma if math.isfinite(rep.gamma) else None,
-                "gamma_mu": (1.0 / math.tan(math.radians(rep.coulomb_angle_deg)) ** 2
-                             if rep.limit == "mu->0" else None),
-                "statement": rep.statement(), "fixed": dict(rep.fixed or {}),
-                "at_bound": dict(rep.at_bound or {})}
+        out = self.parameter_intervals()
+        out["mu"]["limit"] = self.limit
+        return {**out, "gamma": self.gamma if math.isfinite(self.gamma) else None,
+                "gamma_mu": (1.0 / math.tan(self.coulomb_angle_rad) ** 2
+                             if self.limit == "mu->0" else None),
+                "statement": self.statement(), "fixed": dict(self.fixed),
+                "at_bound": dict(self.at_bound)}
 
     def stz_parameters(self, base=None):
         """STZParameters (``base``'s E0, α, ε0) reproducing the fitted A(θ) and ℓ to rounding;
@@ -413,8 +410,11 @@ class _ThresholdFit(Outcome):
             return np.exp(log_h - half), np.exp(log_h + half)
 
     def quantile(self, q) -> float:
-        """The band's quantile: normal (the scale is known)."""
-        return float(ndtri(q))
+        """The band's quantile: normal with a known scale (σ given, or the probit's), else
+        Student's t."""
+        if getattr(self, "weighted", True):
+            return float(ndtri(q))
+        return float(stdtrit(self.dof, q)) if self.dof > 0 else math.nan
 
 
 @dataclass(frozen=True)
@@ -451,11 +451,6 @@ class IdentifiableFit(_ThresholdFit):
         """P(χ²_dof ≥ χ²) with known σ; nan otherwise."""
         known = self.weighted and self.dof > 0
         return float(gammaincc(0.5 * self.dof, 0.5 * self.cost)) if known else math.nan
-
-    def quantile(self, q) -> float:
-        """The band's quantile: normal with known σ, else Student's t."""
-        return (float(ndtri(q)) if self.weighted else
-                float(stdtrit(self.dof, q)) if self.dof > 0 else math.nan)
 
     @property
     def warnings(self) -> tuple:
@@ -524,12 +519,10 @@ def check_values(mapping, what, allow_limits=False):
                      if name in ("E0", "alpha", "eps0") else "")
             raise InputError(f"{what}: unknown or unfittable parameter {name!r}; choose "
                              f"among {', '.join(NAMES)}{extra}")
-        limit = allow_limits and name == "mu"
-        if math.isnan(value) or not (value >= 0 if limit else
-                                     math.isfinite(value) and value > 0):
-            raise InputError(f"{what} {name}={value:g}: must be "
-                             + ("≥ 0 (0 and inf are the μ limits)" if limit
-                                else "finite and positive"))
+        if not (allow_limits and name == "mu"):
+            check_positive(f"{what} {name}", value)
+        elif not value >= 0:
+            raise InputError(f"{what} {name}={value:g}: must be ≥ 0 (0 and inf are the μ limits)")
         if name == "ell" and not ELL_RANGE[0] <= value <= ELL_RANGE[1]:
             raise InputError(f"{what} ell={value:g} is outside the usable range "
                              f"[{ELL_RANGE[0]:g}, {ELL_RANGE[1]:g}] (data units)")
@@ -620,9 +613,11 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
     start = {k: float(v) for k, v in (start or {}).items()}
     check_values(fixed, "--fix", allow_limits=True)
     check_values(start, "--start")
-    both = sorted(set(fixed) & set(start))
-    if both:
-        raise InputError(f"{both[0]} is both fixed and given a start value; drop one")
+    for flag, other in (("--start", start), ("--bounds", bounds or {})):
+        both = sorted(set(fixed) & set(other))
+        if both:
+            raise InputError(f"--fix {both[0]} with {flag} {both[0]}: a fixed parameter is not "
+                             "fitted; drop one")
     free = [n for n in NAMES if n not in fixed]
     if not free:
         raise InputError("phi, ell and mu are all fixed: nothing to fit")
@@ -752,8 +747,6 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
             at_bound[name] = "lower"
         elif name in free and math.isfinite(hi) and x >= hi * (1 - 1e-8):
             at_bound[name] = "upper"
-    report = IdentifiableReport.build(phi, ell, (se.get("phi", 0.0), se.get("ln_ell", 0.0)), mu,
-                                      prof, tau, fixed, at_bound)
     best = dict(v, m=mu_to_m(mu, tau))
 
     def finder(fit, level):
@@ -789,24 +782,16 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
         return ends, {"phi": "profile likelihood", "ln_ell": "profile likelihood (in ln ell)",
                       "m": "profile likelihood, a mu limit by the 1/2 chi2_0 + 1/2 chi2_1 mixture"}
 
-    return IdentifiableFit(report, phi, ell, mu, tau, cov, cov_coords, status, msg, prob.theta,
-                           residuals, w, cost, dof, weighted, coords, cond, prob.nfev, prof, bnd,
-                           interval_finder=finder)
+    return IdentifiableFit(phi, ell, mu, tau, cov, cov_coords, status, msg,
+                           (se.get("phi", 0.0), se.get("ln_ell", 0.0)),
+                           tuple(m_to_mu(m, tau) for m in prof.interval_m), limit, fixed,
+                           at_bound, prob.theta, residuals, w, cost, dof, weighted, coords, cond,
+                           prob.nfev, prof, bnd, interval_finder=finder)
 
 
 def _leave_one_out(n, refit):
     """``refit(keep, i)`` for each of n points i, ``keep`` the others' mask: shape (n,)."""
     return np.array([refit(np.arange(n) != i, i) for i in range(n)], dtype=float)
-
-
-def loo_log_predictions(fit: IdentifiableFit, log_data):
-    """ln H_stop at each data angle from a refit without that point, shape (n,)."""
-    prob = _TableProblem(fit.theta_rad, np.asarray(log_data, dtype=float), fit.weights,
-                         fit.tan_ref, fit.bounds)
-    base = {"phi": fit.coulomb_angle_rad, "ln_ell": math.log(fit.ell),
-            "m": mu_to_m(fit.mu, fit.tan_ref)}
-    return _leave_one_out(fit.n_points, lambda keep, i: prob.log_h(
-        prob.solve(list(fit.coordinates), base, keep)[0], [i])[0])
 
 
 #: Upper bound on θ2 of the two-angle laws (degrees): θ2 → 90° is a degenerate limit.
@@ -832,19 +817,9 @@ def _two_angle_dlog(theta_deg, scale, theta1_deg, theta2_deg, exponential):
     return np.column_stack([np.ones_like(t), d1, d2])
 
 
-@dataclass(frozen=True)
-class Law:
-    """A comparison law: H_stop(θ_deg, *values), ∂ln H/∂x (x = (ln p₀, p₁, …)), its row."""
-
-    key: str
-    label: str
-    formula: str
-    source: str
-    names: tuple
-    hstop: object
-    dlog: object
-    row: str
-
+#: A comparison law: its ``names`` of parameters, ``hstop(θ_deg, *values)``, ``dlog``
+#: ∂ln H/∂x (x = (ln p₀, p₁, …)) and its ``row`` label in the comparison table.
+Law = namedtuple("Law", "key label formula source names hstop dlog row")
 
 LAWS = {
     "ngf": Law("ngf", "NGF (Kamrin & Henann 2015)", model.NGF_FORMULA,
@@ -898,9 +873,7 @@ class LawFit(Outcome):
                 "parameters": {n: dict(p) for n, p in self.parameters.items()},
                 "std_error_note": STD_ERROR_NOTE,
                 "correlation": {"names": list(self.law.names), "matrix": self.correlation},
-                "rms_log_residual": self.rms, "n_points": int(self.residuals.size),
-                "n_free_parameters": len(self.law.names), "dof": self.dof,
-                "residual_std": self.residual_std, "status": self.status,
+                "dof": self.dof, "residual_std": self.residual_std, "status": self.status,
                 "success": self.ok, "message": self.message, "nfev": self.nfev}
 
 
@@ -976,27 +949,15 @@ LOO_EXACT_MAX = 40
 ROUNDING_FACTOR = 2.0
 
 
-@dataclass(frozen=True)
-class ComparisonEntry:
+class ComparisonEntry(namedtuple("ComparisonEntry", "name key n_params rms_log aic bic "
+                                 "loo_rms_log loo_jammed loo_rms_log_finite chi2 note parameters "
+                                 "loo_residuals")):
     """One model scored on the table: ``loo_jammed`` LOO residuals are infinite, and
-    ``loo_rms_log_finite`` is the LOO RMS over the others (NaN if none)."""
-
-    name: str
-    key: str
-    n_params: int
-    rms_log: float
-    aic: float
-    bic: float
-    loo_rms_log: float
-    loo_jammed: int
-    loo_rms_log_finite: float
-    chi2: float | None
-    note: str | None
-    parameters: dict
-    loo_residuals: np.ndarray
+    ``loo_rms_log_finite`` is the LOO RMS over the others (NaN if none); ``chi2`` None
+    unweighted, ``note`` None or the rounding note."""
 
     def to_dict(self) -> dict:
-        return {k: v for k, v in vars(self).items() if k != "loo_residuals"}
+        return {k: v for k, v in self._asdict().items() if k != "loo_residuals"}
 
 
 def rounding_level(values) -> float:
@@ -1013,11 +974,10 @@ BEAD_COLUMN = "hstop_d"
 
 
 def check_bead_diameter(d, hstop_col: str) -> None:
-    """``--d``: None (not given) or a finite positive number (a bool is not), and 1 for a
-    column ``hstop_col`` already in bead diameters."""
-    if d is not None and not (isinstance(d, numbers.Real) and not isinstance(d, bool)
-                              and math.isfinite(d) and d > 0):
-        raise InputError(f"--d = {d!r}: the bead diameter must be a finite positive number")
+    """``--d``: None (not given) or a finite positive number, and 1 for a column
+    ``hstop_col`` already in bead diameters."""
+    if d is not None:
+        check_positive("--d", check_number("--d", d))
     if d is not None and hstop_col == BEAD_COLUMN and d != 1.0:
         raise InputError(f"--d {d:g}: column {BEAD_COLUMN} is already in bead diameters "
                          "(d = 1); drop --d or name another unit's column with --hstop-col")
@@ -1082,11 +1042,14 @@ def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
             return r / (1.0 - np.sum(q * q, axis=1))
 
     cols = [COORDINATES.index(c) for c in stz.cov_coordinates]
-    loo = loo_of(lambda: loo_log_predictions(stz, log_data), stz.residuals,
+    prob = _TableProblem(stz.theta_rad, log_data, stz.weights, stz.tan_ref, stz.bounds)
+    base = {"phi": stz.coulomb_angle_rad, "ln_ell": math.log(stz.ell),
+            "m": mu_to_m(stz.mu, stz.tan_ref)}
+    loo = loo_of(lambda: _leave_one_out(n, lambda keep, i: prob.log_h(
+        prob.solve(list(stz.coordinates), base, keep)[0], [i])[0]), stz.residuals,
                  lambda: stz.log_h(theta, jacobian=True)[1][:, cols])
-    rep = stz.report
     entry("stz", "STZ (Φ, ℓ, μ)", len(stz.coordinates), stz.residuals, loo,
-          {"coulomb_angle_deg": rep.coulomb_angle_deg, "ell": rep.ell, "mu": rep.mu_value})
+          {"coulomb_angle_deg": stz.coulomb_angle_deg, "ell": stz.ell, "mu": stz.mu})
     for key, law in LAWS.items():
         p = len(law.names)
         fits[key] = res = fit_law(key, theta, h, weights) if n >= p else None
@@ -1104,7 +1067,7 @@ def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
         entry(key, name, 0, r, r, params, may_note=False)
     # The source is named only when it is the one law that fits to rounding.
     if sum(e.note is not None for e in entries) > 1:
-        entries = [replace(e, note=None) for e in entries]
+        entries = [e._replace(note=None) for e in entries]
     return entries, fits
 
 
@@ -1336,16 +1299,14 @@ def fit_outcomes(theta_deg, H, flows, mu_fixed: float | None = None) -> Outcomes
         # level, and its half-width in standard errors.
         ranges = consistent_ranges(lik, phi, x[1], bounds, mu_fixed, m)
         sd[:2] = [(b - a) / (2.0 * Z_975) for a, b in (ranges[0][c] for c in ("phi", "ln_ell"))]
-    report = IdentifiableReport.build(phi, ell, sd, mu, prof, tau,
-                                      {} if mu_fixed is None else {"mu": mu_fixed})
     keep = [0, 1, 3][:2 + interior]
-    # Φ through the report's degrees, as fit.json states it.
-    return OutcomesFit(report, math.radians(report.coulomb_angle_deg), ell, mu, tau,
-                       cov[np.ix_(keep, keep)], COORDINATES[:2 + interior],
+    return OutcomesFit(phi, ell, mu, tau, cov[np.ix_(keep, keep)], COORDINATES[:2 + interior],
                        Status.CONVERGED if best.success else Status.NOT_CONVERGED,
-                       str(best.message), s, s * float(sd[2]), float(best.fun), predicted,
-                       predicted == flows, interval_finder=wald_intervals if ranges is None
-                       else lambda fit, level: ranges)
+                       str(best.message), tuple(sd[:2]),
+                       tuple(m_to_mu(m, tau) for m in prof.interval_m), prof.limit,
+                       {} if mu_fixed is None else {"mu": mu_fixed}, {}, s, s * float(sd[2]),
+                       float(best.fun), predicted, predicted == flows, interval_finder=(
+                           wald_intervals if ranges is None else lambda fit, level: ranges))
 
 
 # Velocities: u = c u₁, u₁ the velocity at E0 = α = 1, c = E0^{3/2}/√α (docs/fit.md).

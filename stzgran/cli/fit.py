@@ -1,7 +1,6 @@
 """``stzgran fit``: fit the STZ threshold in (Φ, ℓ, μ) to an H_stop(θ) table, outcomes or
 velocities, and compare it with the other models on the same misfit."""
 
-import math
 from types import SimpleNamespace
 
 import click
@@ -9,16 +8,6 @@ import click
 from stzgran.cli import (max_seconds_option, note, note_progress, out_option, parameter_options,
                          report_written)
 from stzgran.status import InputError
-
-
-def _number(option, item, text):
-    try:
-        value = float(text)
-    except ValueError:
-        raise InputError(f"{option} {item!r}: {text!r} is not a number") from None
-    if math.isnan(value):
-        raise InputError(f"{option} {item!r}: value is NaN")
-    return value
 
 
 def _items(option, items, form):
@@ -29,14 +18,14 @@ def _items(option, items, form):
         name, sep, text = (s.strip() for s in item.partition("="))
         if name in out:
             raise InputError(f"{option}: {name} given twice")
-        parts = text.partition(":")[::2] if form == "bounds" else (text,)
         if not sep and option == "--fix":
             out[name] = None
-        elif not sep or (form == "bounds" and ":" not in text):
-            raise InputError(f"{option} {item!r}: expected {expected}")
-        else:
-            values = tuple(_number(option, item, part) for part in parts)
-            out[name] = values if form == "bounds" else values[0]
+            continue
+        try:
+            values = tuple(map(float, text.partition(":")[::2] if form == "bounds" else [text]))
+        except ValueError:
+            raise InputError(f"{option} {item!r}: expected {expected}") from None
+        out[name] = values if form == "bounds" else values[0]
     return out
 
 

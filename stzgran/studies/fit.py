@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from collections import namedtuple
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
 
 from stzgran.status import InputError, Outcome, SolverError, Status
 
@@ -24,34 +24,15 @@ FIT_METHOD = ("least_squares (trf) on ln H_stop in (Φ, ln ℓ, m = μτ/(1+μτ
               "likelihood over μ ∈ [0, ∞], exact closed form")
 
 
-@dataclass(frozen=True)
-class FitRun:
-    """A finished ``stzgran fit``: ``write(out)`` writes its files, ``lines`` the summary,
-    ``warnings`` the fits' warnings (not the tables', warned as they load), ``ok`` its status."""
-
-    write: Callable
-    lines: tuple
-    warnings: tuple = ()
-    ok: bool = True
+#: A finished ``stzgran fit``: ``write(out)`` writes its files, ``lines`` the summary,
+#: ``warnings`` the fits' warnings (not the tables', warned as they load), ``ok`` its status.
+FitRun = namedtuple("FitRun", "write lines warnings ok")
+#: A figure to write, with the exact title and caption it draws (``save``: save_figure's options).
+Figure = namedtuple("Figure", "file fig title caption save", defaults=({},))
 
 
-@dataclass(frozen=True)
-class Figure:
-    """A figure to write, with the exact title and caption it draws."""
-
-    file: str
-    fig: object
-    title: str
-    caption: str
-    save: dict = field(default_factory=dict)
-
-
-@dataclass(frozen=True)
-class FittedParameters:
+class FittedParameters(namedtuple("FittedParameters", "params values")):
     """``params`` with the fitted ``values`` of γ, μ, ℓ (possibly limits), for the sidecar."""
-
-    params: object
-    values: dict
 
     def to_dict(self) -> dict:
         return {**self.params.to_dict(), **self.values}
@@ -93,9 +74,8 @@ class FitStudy(Outcome):
         """The model comparison as a DataFrame, one row per model (LOO finite part too)."""
         import pandas as pd
 
-        rows = [{k: v for k, v in e.to_dict().items() if k != "parameters"}
-                for e in self.entries]
-        return pd.DataFrame(rows).set_index("key")
+        rows = pd.DataFrame([e.to_dict() for e in self.entries])
+        return rows.drop(columns="parameters").set_index("key")
 
     def interval(self, name: str, level: float = 0.95) -> tuple:
         """The ``level`` interval (lo, hi) of ``name``, one of :attr:`params`' keys."""
@@ -118,8 +98,7 @@ class FitStudy(Outcome):
         return tuple(float(x) for x in out) if theta.ndim == 0 else tuple(out)
 
     def stz_parameters(self):
-        """The STZParameters of the fit (finite γ, μ also at a μ limit): pass them to
-        ``hstop``, ``profile`` or ``evolve``."""
+        """STZParameters of the fit (finite γ, μ at a μ limit too) for hstop, profile, evolve."""
         return self.stz.stz_parameters(self.fitted.params)
 
     def report(self) -> str:
@@ -158,13 +137,6 @@ def _check_level(where, level):
         raise InputError(f"{where}(level={level!r}): level must lie in (0, 1)")
 
 
-def _unit(table, d):
-    """The bead diameter in the table's unit (1 for an hstop_d column), or None."""
-    from stzgran.fitting import BEAD_COLUMN
-
-    return 1.0 if table.hstop_column == BEAD_COLUMN else d
-
-
 def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=None,
                   sigma_column=None, d=None, warnings=(), posterior=False,
                   seed=1) -> FitStudy:
@@ -194,10 +166,6 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
     from stzgran.parameters import PAPER_PARAMETERS
 
     fitting.check_bead_diameter(d, table.hstop_column)
-    both = sorted(set(fixed or {}) & set(bounds or {}))
-    if both:
-        raise InputError(f"--fix {both[0]} with --bounds {both[0]}: a fixed parameter has no "
-                         "bounds; drop one")
     theta, data = table.theta_deg, table.hstop
     stz = fitting.fit_identifiable(theta, data, sigma=sigma, fixed=fixed, start=start,
                                    bounds=bounds)
@@ -215,11 +183,11 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
                           "hstop_model_hi": hi})
     if sigma is not None:
         frame["sigma_data"] = sigma
-    unit = _unit(table, d)
+    # The bead diameter in the table's unit: 1 for a column in bead diameters.
+    unit = 1.0 if table.hstop_column == fitting.BEAD_COLUMN else d
     if unit is not None:
         paper = PAPER_PARAMETERS
         frame["hstop_paper"] = hstop_exact(theta, paper.with_(ell=paper.ell * unit))
-    rep = stz.report
     comp = {}
     for key, res in fits.items():
         if res is None:
@@ -229,10 +197,7 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
         comp[key] = {"fitted": True, **res.to_dict()}
         if key == "ngf":
             comp[key]["theta_s_deg"] = math.degrees(math.atan(res.values["mu_s"]))
-    values = {"gamma": rep.gamma, "mu": rep.mu_value, "ell": rep.ell}
-    finite = {k: (v if math.isfinite(v) else None) for k, v in values.items()}
-    stz_dict = {**stz.to_dict(), "parameters": finite,
-                "coulomb_angle_deg": rep.coulomb_angle_deg}
+    values = {"gamma": stz.gamma, "mu": stz.mu_value, "ell": stz.ell}
     weighted = sigma is not None
     results = {
         "data": {"file": table.source, "theta_column": table.theta_column,
@@ -246,22 +211,17 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
                              + ("weighted by H/σ: χ² = Σ (r/σ_ln)²" if weighted else
                                 "unweighted; RMS over the points")),
         "identifiable": stz.identifiable(),
-        "goodness_of_fit": {"rms_log": stz.rms, "chi2_per_dof": stz_dict["chi2_per_dof"],
-                            "chi2_pvalue": stz_dict["chi2_pvalue"], "dof": stz.dof},
         "bead_diameter": None if unit is None else {
             "d": unit, "from": "--d" if d is not None else "column hstop_d (bead diameters)",
-            "ell_over_d": rep.ell / unit,
+            "ell_over_d": stz.ell / unit,
             "ngf_A_per_grain": (fits["ngf"].values["A_d"] / unit
                                 if fits.get("ngf") is not None else None)},
-        "stz_fit": stz_dict,
+        "stz_fit": stz.to_dict(),
         "model_comparison": [e.to_dict() for e in comparison],
         "comparison_models": comp,
-        "rms_log_residual_by_model": {e.key: e.rms_log for e in comparison},
     }
-    settings = {"residual_measure": results["residual_measure"],
-                "coordinates": "phi (Coulomb angle, degrees), ell, mu (0 and inf are limits)",
+    settings = {"coordinates": "phi (Coulomb angle, degrees), ell, mu (0 and inf are limits)",
                 "fixed": dict(fixed or {}), "start": dict(start or {}),
-                "bounds": {k: list(v) for k, v in stz.bounds.items()},
                 "sigma_column": sigma_column, "d": d,
                 "tolerances": {"least_squares": fitting.TOL,
                                "mu_interval_m": fitting.INTERVAL_M_TOL}}
@@ -287,23 +247,13 @@ def interval_text(fit, name, unit="", digits=5) -> str:
     return f"{value}{unit} [{lo}, {hi}]"
 
 
-def identifiable_label(stz) -> str:
-    """The STZ fit's legend entry: Φ, ℓ and μ with their 95 % intervals (and μ's limit)."""
-    from stzgran.fitting import LIMIT_NAMES
-
-    limit = f" ({LIMIT_NAMES[stz.report.limit]} limit)" if stz.report.limit else ""
-    return (f"STZ fit: Φ = {interval_text(stz, 'coulomb_angle_deg', '°', 4)}, "
-            f"ℓ = {interval_text(stz, 'ell', '', 3)}, μ = {interval_text(stz, 'mu', '', 3)}"
-            + limit)
-
-
 def fit_study_figure(study: FitStudy):
     """fit.png of one table's fit, with the title and caption it draws."""
     import textwrap
 
     import numpy as np
 
-    from stzgran.fitting import predictions
+    from stzgran.fitting import LIMIT_NAMES, predictions
     from stzgran.parameters import PAPER_PARAMETERS
     from stzgran.plotting.fit import CAPTION_WIDTH, fit_figure
 
@@ -314,7 +264,7 @@ def fit_study_figure(study: FitStudy):
                + ("weighted by H/σ" if study.sigma is not None else "unweighted")
                + ". Shaded: 95 % pointwise band of the STZ fit (delta method, "
                + ("known σ" if stz.weighted else f"t with {stz.dof} dof") + "). STZ fit: "
-               + stz.report.statement() + ".")
+               + stz.statement() + ".")
     rounded = [e.name for e in study.entries if e.note]
     if rounded:
         caption += " " + "; ".join(rounded) + " fits the table to its rounding."
@@ -335,11 +285,16 @@ def fit_study_figure(study: FitStudy):
             flag = "" if res.ok else f", {res.status}"
             curves.append((f"{by_key[key].name} (RMS {res.rms:.3g}{flag})", res.predict,
                            STYLES[key]))
-    for key, name, predict, _ in reversed(predictions(_unit(table, study.d), PAPER_PARAMETERS)):
+    unit = (study.results["bead_diameter"] or {}).get("d")
+    for key, name, predict, _ in reversed(predictions(unit, PAPER_PARAMETERS)):
         curves.append((f"{name}, predicted (RMS {by_key[key].rms_log:.3g})", predict,
                        STYLES[key]))
-    main = (identifiable_label(stz) + f" (RMS {stz.rms:.3g})",
-            lambda t: np.exp(stz.log_h(t)), {"color": "C0", "lw": 2})
+    # The legend entry: Φ, ℓ and μ with their 95 % intervals (and μ's limit).
+    limit = f" ({LIMIT_NAMES[stz.limit]} limit)" if stz.limit else ""
+    label = (f"STZ fit: Φ = {interval_text(stz, 'coulomb_angle_deg', '°', 4)}, "
+             f"ℓ = {interval_text(stz, 'ell', '', 3)}, μ = {interval_text(stz, 'mu', '', 3)}"
+             f"{limit} (RMS {stz.rms:.3g})")
+    main = (label, lambda t: np.exp(stz.log_h(t)), {"color": "C0", "lw": 2})
     fig = fit_figure(table.theta_deg, table.hstop, main, stz.band, curves,
                      sigma=study.sigma, title=title, caption=caption, post_band=post_band,
                      ylabel=_ylabel(table.hstop_column))
@@ -347,8 +302,7 @@ def fit_study_figure(study: FitStudy):
 
 
 def posterior_figures(post, what: str) -> list:
-    """fit_posterior.png, the corner plot of the sampled coordinates of ``post`` (none without
-    a posterior)."""
+    """fit_posterior.png: the corner plot of ``post``'s sampled coordinates ([] without one)."""
     import textwrap
 
     from stzgran.plotting.fit import CAPTION_WIDTH, corner_figure
@@ -380,20 +334,21 @@ def _ylabel(column):
 
 
 def fit_summary_lines(study: FitStudy) -> list:
-    """The summary of one H_stop table fit, in print order."""
+    """The summary of one H_stop table fit, then the model comparison, in print order."""
+    from stzgran.fitting import fmt
+
     stz, results = study.stz, study.results
-    rep = stz.report
     flags = "".join(f"  [{'Φ' if k == 'phi' else 'ℓ'} at its {side} bound]"
-                    for k, side in (rep.at_bound or {}).items())
-    gamma, mu = rep.gamma, rep.mu_value
+                    for k, side in (stz.at_bound or {}).items())
+    gamma, mu = stz.gamma, stz.mu_value
     parts = [f"γ = {gamma:.5g}" if math.isfinite(gamma) else "γ → ∞",
-             "μ → 0" if rep.limit == "mu->0" else "μ → ∞" if math.isinf(mu)
-             else f"μ = {mu:.5g}", f"ℓ = {rep.ell:.5g}"]
-    if rep.limit == "mu->0":
+             "μ → 0" if stz.limit == "mu->0" else "μ → ∞" if math.isinf(mu)
+             else f"μ = {mu:.5g}", f"ℓ = {stz.ell:.5g}"]
+    if stz.limit == "mu->0":
         parts.append(f"γμ = 1/tan²Φ = {results['identifiable']['gamma_mu']:.5g}")
     misfit = f"  misfit: RMS ln(H_model/H_data) {stz.rms:.4g}"
     if stz.weighted:
-        chi = results["goodness_of_fit"]
+        chi = results["stz_fit"]
         misfit += (f"; χ²/dof = {stz.cost:.4g}/{stz.dof} = {chi['chi2_per_dof']:.4g}, "
                    f"p = {chi['chi2_pvalue']:.3g}" if stz.dof > 0 else "; no dof left")
     names = {"phi": "Φ", "ln_ell": "ln ℓ", "m": "m(μ)"}
@@ -406,7 +361,7 @@ def fit_summary_lines(study: FitStudy) -> list:
              f"STZ fit: Φ = {interval_text(stz, 'coulomb_angle_deg', '°')}, ℓ = "
              f"{interval_text(stz, 'ell')}{flags} (95 % intervals: "
              f"{'; '.join(sorted(set(methods) - {'fixed'})) or 'both fixed'})",
-             f"  {rep.statement()}", f"  γ, μ, ℓ: {', '.join(parts)}", misfit,
+             f"  {stz.statement()}", f"  γ, μ, ℓ: {', '.join(parts)}", misfit,
              f"  correlations: {', '.join(pairs) if pairs else 'one coordinate'}; "
              f"condition number {stz.condition_number:.3g} over "
              f"({', '.join(names[c] for c in cov)})"]
@@ -417,26 +372,20 @@ def fit_summary_lines(study: FitStudy) -> list:
                      + (f"; NGF A per grain = {a:.4g}" if a is not None else ""))
     if study.posterior is not None:
         lines += ["posterior (MCMC):", *(f"  {x}" for x in study.posterior.summary_lines())]
-    return lines + comparison_lines(study.entries)
-
-
-def comparison_lines(comparison) -> list:
-    """The model comparison table, its notes and the LOO legend."""
-    from stzgran.fitting import fmt
-
+    # The model comparison table, its notes and the LOO legend.
     rows = [("model", "p", "RMS ln", "AIC", "BIC", "LOO RMS")]
-    for e in comparison:
+    for e in study.entries:
         loo = fmt(e.loo_rms_log)
         if e.loo_jammed and e.loo_jammed < e.loo_residuals.size:
             loo = f"{fmt(e.loo_rms_log_finite)} + {e.loo_jammed} ∞"
         rows.append((e.name, e.n_params, *map(fmt, (e.rms_log, e.aic, e.bic)), loo))
-    width = max(len(e.name) for e in comparison)
-    lines = ["model comparison (same data, same misfit; p = parameters fitted, "
-             "0 = a prediction):"]
+    width = max(len(e.name) for e in study.entries)
+    lines.append("model comparison (same data, same misfit; p = parameters fitted, "
+                 "0 = a prediction):")
     lines += [f"  {name:<{width}}  {p}  " + "  ".join(f"{c:>9}" for c in cells)
               for name, p, *cells in rows]
-    lines += [f"  {e.name}: {e.note}" for e in comparison if e.note]
-    if any(e.loo_jammed for e in comparison):
+    lines += [f"  {e.name}: {e.note}" for e in study.entries if e.note]
+    if any(e.loo_jammed for e in study.entries):
         lines.append("  LOO 'x + k ∞': RMS x over the other points; at k points the model "
                      "refitted without that point jams at every height there")
     return lines
@@ -444,19 +393,18 @@ def comparison_lines(comparison) -> list:
 
 def outcomes_summary_lines(fit, res) -> list:
     """The flow/arrest outcomes fit's lines."""
-    o, rep = res["outcomes"], fit.report
+    o = res["outcomes"]
     lines = [f"outcomes: {Path(o['file']).name}, {o['n_outcomes']} runs "
              f"({o['n_flows']} flows, {o['n_stops']} stops); probit on "
              "ln H − ln H_stop(θ)",
              f"  Φ = {interval_text(fit, 'coulomb_angle_deg', '°')}, ℓ = "
              f"{interval_text(fit, 'ell')} (95 %: "
-             f"{fit.parameter_intervals()['ell']['interval_method']}); {rep.statement()}",
+             f"{fit.parameter_intervals()['ell']['interval_method']}); {fit.statement()}",
              "  scatter s: not determined (the outcomes are separable: a curve H_stop(θ) "
              "splits every flow from every stop)" if fit.separable else
              f"  scatter s = {fit.scatter:.4g} ± {fit.scatter_stderr:.2g} in ln H"]
-    p = res["stz_parameters"]
-    if p["gamma"] is not None:
-        lines.append(f"  γ = {p['gamma']:.6g}, μ = {p['mu']:.6g}, ℓ = {p['ell']:.6g}")
+    if fit.limit is None:
+        lines.append(f"  γ = {fit.gamma:.6g}, μ = {fit.mu:.6g}, ℓ = {fit.ell:.6g}")
     c = res["classification"]
     lines.append(f"  classified right: {c['n_correct']} of {c['n_total']}")
     shown = c["misclassified"][:10]
@@ -477,12 +425,11 @@ def _outcomes_figure(t, f, ylabel: str, lines, post=None) -> Figure:
 
     from stzgran.plotting.fit import outcomes_figure
 
-    rep = f.report
-    title = (f"Flow/arrest outcomes: STZ fit Φ = {rep.coulomb_angle_deg:.4g}°, "
-             f"ℓ = {rep.ell:.3g}")
+    title = (f"Flow/arrest outcomes: STZ fit Φ = {f.coulomb_angle_deg:.4g}°, "
+             f"ℓ = {f.ell:.3g}")
     caption = (" ".join(line.strip() + "." for line in lines[:3])
                + f" Classified right: {int(f.correct.sum())} of {t.flows.size}. Band: 95 % "
-               "pointwise, delta method" + (", μ held at the limit" if rep.limit else "") + ".")
+               "pointwise, delta method" + (", μ held at the limit" if f.limit else "") + ".")
     if f.separable:
         caption += " No outcome overlaps: the curve's place in the gap is not determined."
     fig = outcomes_figure(
@@ -495,14 +442,8 @@ def _outcomes_figure(t, f, ylabel: str, lines, post=None) -> Figure:
     return Figure("fit.png", fig, title, caption)
 
 
-@dataclass(frozen=True)
-class VelocityStudy:
-    """The velocity-scale fit and where (γ, μ, ℓ) came from."""
-
-    table: object
-    fit: object
-    frame: object
-    parameter_source: str
+class VelocityStudy(namedtuple("VelocityStudy", "table fit frame parameter_source")):
+    """The velocity-scale fit, its velocity.csv ``frame`` and where (γ, μ, ℓ) came from."""
 
     def figure(self) -> Figure:
         import numpy as np
@@ -565,10 +506,9 @@ def velocity_after(vtable, params, results, source, kind="surface", limit=None):
     frame = pd.DataFrame({"theta_deg": fit.theta_deg, "H": fit.H, "u_data": fit.u,
                           "u_model": fit.scale * u1, "residual": fit.residuals,
                           "hstop_model": fit.hstop, "ubar_model": fit.scale * fit.ubar_unit})
-    vres = {**fit.to_dict(), "file": vtable.source,
-            "columns": dict(vtable.columns), "parameter_source": source}
-    results["velocity_scale"] = vres["velocity_scale"]
-    results["velocity"] = vres
+    results["velocity"] = {**fit.to_dict(), "file": vtable.source,
+                           "columns": dict(vtable.columns), "parameter_source": source}
+    results["velocity_scale"] = results["velocity"].pop("velocity_scale")
     return VelocityStudy(vtable, fit, frame, source)
 
 
@@ -592,7 +532,6 @@ def load_table(data_file, theta_col, hstop_col, sigma_col, warn=None):
     """One --data table, checked: (table, σ or None, sanity warnings, each also warned)."""
     from stzgran.io import tables
 
-    tables.check_file_size(data_file)
     table = tables.load_hstop_table(data_file, theta_col, hstop_col, min_rows=1)
     tables.check_rows(table.theta_deg.size, table.source)
     sigma = (None if sigma_col is None else
@@ -635,11 +574,15 @@ def run_fit(request, params, *, warn=None, progress=None) -> FitRun:
     # Bare ``--fix NAME`` takes the --config value (phi: the Coulomb angle of γ, μ).
     fixed = {k: (config.get(k, math.nan) if v is None else v)
              for k, v in request.fixed.items()}
-    if request.outcomes_file is not None and request.data_files:
-        raise InputError("give --data or --outcomes, not both: each fits H_stop(θ) on its own")
-    if request.outcomes_file is not None and request.sigma_col is not None:
-        raise InputError("--sigma-col does not apply to --outcomes (flow/arrest outcomes carry "
-                         "no H_stop errors; the probit fits their scatter); drop it")
+    if request.outcomes_file is not None:
+        given = {"--data": request.data_files, "--sigma-col": request.sigma_col is not None,
+                 "--start": request.start, "--bounds": request.bounds,
+                 **{f"--fix {k}": True for k in sorted(set(fixed) - {"mu"})}}
+        wrong = [flag for flag, value in given.items() if value]
+        if wrong:
+            raise InputError(f"{wrong[0]} does not apply to --outcomes, which fits Φ, ℓ and the "
+                             "scatter of the runs and profiles μ; only --fix mu=VALUE applies "
+                             "there; drop it")
     if request.posterior:
         from stzgran.posterior import require_emcee
 
@@ -658,12 +601,6 @@ def run_fit(request, params, *, warn=None, progress=None) -> FitRun:
                                          request.H_col, u_col))
     start = time.perf_counter()
     if request.outcomes_file is not None:
-        other = sorted(set(fixed) - {"mu"})
-        if other or request.start or request.bounds:
-            what = (f"--fix {other[0]}" if other else "--start" if request.start
-                    else "--bounds")
-            raise InputError(f"{what} does not apply to --outcomes, which fits Φ, ℓ and the "
-                             "scatter and profiles μ; only --fix mu=VALUE is accepted there")
         check_values(fixed, "--fix", allow_limits=True)
         run = _outcomes_run(request, vtable, params, fixed.get("mu"))
     elif vtable is not None and not request.data_files:
@@ -681,8 +618,7 @@ def run_fit(request, params, *, warn=None, progress=None) -> FitRun:
 
 def _finish(start, params, method, settings, results, fits, frame, figures, velocity, lines,
             warned):
-    """The FitRun of a mode's (sidecar parameters, method, settings, results, fits, fit.csv
-    frame, figures(), velocity study, summary lines, the fits' warnings)."""
+    """The FitRun of one mode's outputs, as each ``_*_run`` returns them."""
     from stzgran.io.output import sidecar
 
     # OK when every fit that ran is ok, else the first not-ok one's status.
@@ -717,7 +653,7 @@ def _table_run(loaded, vtable, params, kwargs, progress, kind):
         progress(lambda: f"fitting {name}")
     study = run_fit_study(table, params, sigma=sigma, warnings=warnings, **kwargs)
     velocity = velocity_after(vtable, study.stz_parameters(), study.results, f"fitted to {name}",
-                              kind, study.stz.report.limit)
+                              kind, study.stz.limit)
     return (study.fitted, FIT_METHOD, study.settings, study.results,
             [study.stz, study.posterior], study.frame,
             lambda: [fit_study_figure(study), *posterior_figures(study.posterior, name)],
@@ -744,8 +680,8 @@ def _tables_run(loaded, params, kwargs):
              for line in [f"── table {k} of {len(studies)}: {n} ──", *fit_summary_lines(s)]]
     bundled = [n for n, s in zip(names, studies) if s.table.bundled]
     title = f"H_stop(θ): STZ fits to {len(studies)} tables"
-    caption = "; ".join(f"{n}: Φ = {s.stz.report.coulomb_angle_deg:.4g}°, ℓ = "
-                        f"{s.stz.report.ell:.3g}, RMS {s.stz.rms:.3g}"
+    caption = "; ".join(f"{n}: Φ = {s.stz.coulomb_angle_deg:.4g}°, ℓ = "
+                        f"{s.stz.ell:.3g}, RMS {s.stz.rms:.3g}"
                         for n, s in zip(names, studies)) + ". Misfit: RMS of ln(H_model/H_data)."
     if bundled:
         caption += (" Bundled tables (" + ", ".join(bundled) + ") are sampled from "
@@ -776,7 +712,7 @@ def _outcomes_run(request, vtable, params, mu_fixed=None):
     fitting.check_outcomes(table.theta_deg, table.H, table.flows,
                            f"outcomes file {table.source!r}")
     fit = fitting.fit_outcomes(table.theta_deg, table.H, table.flows, mu_fixed=mu_fixed)
-    rep, name = fit.report, Path(table.source).name
+    name = Path(table.source).name
     log_h = fit.log_h(table.theta_deg)
     lo, hi = fit.band(table.theta_deg)
     with np.errstate(invalid="ignore"):
@@ -787,7 +723,7 @@ def _outcomes_run(request, vtable, params, mu_fixed=None):
                           "hstop_model_hi": hi, "z": z,
                           "predicted": np.where(fit.predicted_flow, "flows", "stops"),
                           "correct": fit.correct})
-    finite = rep.limit is None
+    finite = fit.limit is None
     results = {
         "outcomes": {"file": table.source, "columns": dict(table.columns),
                      "n_outcomes": int(table.flows.size), "n_flows": int(table.flows.sum()),
@@ -798,11 +734,6 @@ def _outcomes_run(request, vtable, params, mu_fixed=None):
                     "meaning": "standard deviation of ln H about ln H_stop(theta) (probit)"
                                + ("; not determined: the outcomes are separable"
                                   if fit.separable else "")},
-        "stz_parameters": {"gamma": rep.gamma if finite else None,
-                           "mu": fit.mu if finite else None, "ell": fit.ell,
-                           "note": None if finite else
-                           f"{rep.limit}: gamma and mu are not finite there; "
-                           "see identifiable"},
         "classification": {
             "n_correct": int(fit.correct.sum()), "n_total": int(fit.correct.size),
             "rule": "predicted to flow where H > H_stop(theta) of the fit",
@@ -822,10 +753,10 @@ def _outcomes_run(request, vtable, params, mu_fixed=None):
                 "scatter_bounds": list(fitting.SCATTER_BOUNDS),
                 "ell_bounds": list(fitting.OUTCOMES_ELL_BOUNDS),
                 "interval_threshold_chi2_1": fitting.CHI2_1_95}
-    params_fit = (params.with_(gamma=rep.gamma, mu=fit.mu, ell=fit.ell) if finite
+    params_fit = (params.with_(gamma=fit.gamma, mu=fit.mu, ell=fit.ell) if finite
                   else params.with_(ell=fit.ell))
     velocity = velocity_after(vtable, fit.stz_parameters(params), results,
-                              f"fitted to the outcomes {name}", request.velocity_kind, rep.limit)
+                              f"fitted to the outcomes {name}", request.velocity_kind, fit.limit)
     if not fit.ok:
         raise SolverError(f"the outcomes fit did not converge: {fit.message}",
                           status=fit.status)

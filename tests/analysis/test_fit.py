@@ -258,7 +258,7 @@ def test_cli_sigma_col_gives_a_weighted_fit_with_chi2(tmp_path):
                                     "--sigma-col", "err", "--d", "0.5", "--out", str(out)])
     assert res.exit_code == 0, res.output
     r = json.loads((out / "fit.json").read_text())["results"]
-    g = r["goodness_of_fit"]
+    g = r["stz_fit"]
     assert g["dof"] == 17 and 0.3 < g["chi2_per_dof"] < 2.5 and 0 < g["chi2_pvalue"] < 1
     assert "χ²/dof" in res.stdout and "p = " in res.stdout
     bead = r["bead_diameter"]
@@ -290,7 +290,7 @@ def test_cli_data_sanity_warnings_are_one_line_and_the_fit_goes_on(tmp_path, row
     assert res.exit_code in (0, 1) and "Traceback" not in res.output
 
 
-def test_cli_refuses_a_table_over_the_size_limit_naming_its_size(tmp_path, assert_bad_input):
+def test_cli_refuses_a_table_over_the_size_limit_naming_it(tmp_path, assert_bad_input):
     from stzgran.io.tables import MAX_TABLE_BYTES
 
     path = tmp_path / "big.csv"
@@ -298,7 +298,7 @@ def test_cli_refuses_a_table_over_the_size_limit_naming_its_size(tmp_path, asser
     path.write_text("theta_deg,hstop_d\n" + row * (MAX_TABLE_BYTES // len(row) + 10))
     out = tmp_path / "o"
     res = CliRunner().invoke(main, ["fit", "--data", str(path), "--out", str(out)])
-    assert_bad_input(res, "up to 1 MB", out)
+    assert_bad_input(res, "big.csv", out)
 
 
 def test_cli_bundled_table_given_by_path_is_captioned_as_sampled(tmp_path):
@@ -341,7 +341,7 @@ BAD_INPUTS = [
     (lambda d: ["--data", _write(d, "theta_deg,hstop_d\n22,10\n23,0\n24,5\n")],
      "must be positive"),
     (lambda d: ["--fix", "E0=1"], "do not enter H_stop"),
-    (lambda d: ["--fix", "mu=abc"], "'abc' is not a number"),
+    (lambda d: ["--fix", "mu=abc"], "'mu=abc': expected NAME=VALUE"),
     (lambda d: ["--fix", "mu=-1"], "must be ≥ 0"),
     (lambda d: ["--start", "ell=-1"], "finite and positive"),
     (lambda d: ["--start", "mu"], "expected NAME=VALUE"),
@@ -354,13 +354,13 @@ BAD_INPUTS = [
     (lambda d: ["--bounds", "gamma=1e308:inf"], "γ is not a coordinate"),
     (lambda d: ["--bounds", "mu=1e308:inf"], "empty in double precision"),
     (lambda d: ["--fix", "ell=1e308"], "usable range"),
-    (lambda d: ["--fix", "mu=0", "--bounds", "mu=1:2"], "a fixed parameter has no bounds"),
+    (lambda d: ["--fix", "mu=0", "--bounds", "mu=1:2"], "a fixed parameter is not fitted"),
     (lambda d: ["--outcomes", _write(d, "theta_deg,H,outcome,s\n22,10,flows,1\n"),
                 "--sigma-col", "s"], "--sigma-col does not apply to --outcomes"),
     (lambda d: ["--data", "forterre-pouliquen-2003", "--data", "pouliquen-1999-exponential",
                 "--posterior"], "--posterior samples one H_stop table"),
-    (lambda d: ["--d", "0"], "bead diameter must be a finite positive number"),
-    (lambda d: ["--d", "-1"], "bead diameter must be a finite positive number"),
+    (lambda d: ["--d", "0"], "--d must be finite and positive"),
+    (lambda d: ["--d", "-1"], "--d must be finite and positive"),
     (lambda d: ["--d", "0.5"], "already in bead diameters"),
     (lambda d: ["--hstop-col", "theta_deg"], "named by both --theta-col and --hstop-col"),
     (lambda d: ["--sigma-col", "hstop_d"], "named by both --hstop-col and --sigma-col"),
@@ -516,7 +516,7 @@ def test_cli_velocity_kind_mean_gives_back_a_known_scale(tmp_path):
     res = CliRunner().invoke(main, ["fit", "--velocity", path, "--velocity-kind", "mean",
                                     "--out", str(out)])
     assert res.exit_code == 0, res.output
-    v = json.loads((out / "fit.json").read_text())["results"]["velocity"]
+    v = json.loads((out / "fit.json").read_text())["results"]
     # Both ū are trapezoid means on the solver meshes: ~1e-6 apart, within the stderr.
     assert v["velocity_scale"]["value"] == pytest.approx(4.0, rel=1e-5)
     lo, hi = v["velocity_scale"]["interval"]

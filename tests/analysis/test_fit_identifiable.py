@@ -13,7 +13,7 @@ from stzgran import model as peers, fitting
 from stzgran.status import InputError
 from stzgran.io.tables import load_hstop_table
 from stzgran.fitting import (CHI2_1_95, compare_models, fit_identifiable, log_hstop_model,
-                             loo_log_predictions, m_to_mu, mu_to_m, rounding_level)
+                             m_to_mu, mu_to_m, rounding_level)
 from stzgran.parameters import STZParameters
 from stzgran.model import coulomb_angle, hstop_exact
 
@@ -119,7 +119,7 @@ def test_recovers_phi_ell_and_names_the_limit_from_a_limit_table(mu, limit, law)
     theta, h = table(21.0, 1.2, mu)
     fit = fit_identifiable(theta, h)
     rep = fit.report
-    assert rep.limit == limit and rep.mu is None
+    assert rep.limit == limit and rep.mu == {"mu->0": 0.0, "mu->inf": math.inf}[limit]
     assert rep.coulomb_angle_deg == pytest.approx(21.0, rel=1e-12)  # measured 0
     assert rep.ell == pytest.approx(1.2, rel=1e-12)  # measured 6e-16
     assert f"the data prefer the {'μ → 0' if mu == 0 else 'μ → ∞'} limit, {law}" \
@@ -260,7 +260,7 @@ def test_mu_interval_covers_the_truth_at_the_stated_rate():
     ({"bounds": {"mu": (1e308, math.inf)}}, "empty in double precision"),
     ({"bounds": {"phi": (30.0, 40.0)}}, "at or above the smallest data angle"),
     ({"fixed": {"ell": 1e300}}, "usable range"),
-    ({"fixed": {"mu": 1.0}, "start": {"mu": 2.0}}, "both fixed and given a start"),
+    ({"fixed": {"mu": 1.0}, "start": {"mu": 2.0}}, "with --start mu: a fixed parameter"),
 ])
 def test_bad_requests_are_input_errors(kwargs, message):
     theta, h = table(21.0, 1.2, 2.0)
@@ -275,7 +275,8 @@ def test_leave_one_out_predictions_equal_fresh_fits_without_the_point():
     theta, h = table(21.0, 1.2, 2.0, n=12)
     noisy = h * np.exp(0.02 * np.random.default_rng(8).standard_normal(h.size))
     fit = fit_identifiable(theta, noisy)
-    loo = loo_log_predictions(fit, np.log(noisy))
+    entries, _ = compare_models(theta, noisy, fit)
+    loo = next(e for e in entries if e.key == "stz").loo_residuals + np.log(noisy)
     for i in (0, 5, 11):
         keep = np.arange(theta.size) != i
         fresh = fit_identifiable(theta[keep], noisy[keep])
@@ -448,7 +449,7 @@ def test_bead_diameter_must_be_a_finite_positive_number(d):
     from stzgran.api import fit
 
     theta, h = table(21.0, 1.3, 1.0)
-    with pytest.raises(InputError, match="bead diameter"):
+    with pytest.raises(InputError, match="^d must be"):
         fit(theta, h, d=d)
 
 
