@@ -205,14 +205,6 @@ def columns_table(theta, hstop, where: str, source: str, theta_col: str,
                       source, theta_col, hstop_col)
 
 
-def check_file_size(path) -> None:
-    """Refuse a data file larger than :data:`MAX_TABLE_BYTES`, naming its size."""
-    size = Path(path).stat().st_size if path is not None and Path(path).is_file() else 0
-    if size > MAX_TABLE_BYTES:
-        raise InputError(f"data file {str(path)!r} is {size / 1e6:.1f} MB; stzgran fit reads up "
-                         f"to {MAX_TABLE_BYTES / 1e6:g} MB: thin or bin the table first")
-
-
 def check_rows(n: int, source) -> None:
     if n > MAX_TABLE_ROWS:
         raise InputError(f"data file {str(source)!r} has {n} rows; stzgran fit fits at "
