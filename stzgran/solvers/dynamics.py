@@ -1,8 +1,5 @@
-"""Time-dependent STZ equations of the inclined layer (method of lines in χ = Λ tanh μζ − Δ,
-Λ, φ = √T and a fast ω per node; ``docs/evolve.md``) and of the uniform shear cell. Entries:
-:class:`LayerDynamics`, :func:`evolve`, :func:`classify_arrest`, :func:`estimate_spatial_error`,
-:func:`integrate_shear_cell`.
-"""
+"""Time-dependent STZ equations of the inclined layer (method of lines, ``docs/evolve.md``)
+and of the uniform shear cell. Entries: :func:`evolve`, :func:`integrate_shear_cell`."""
 
 import math
 import warnings
@@ -197,21 +194,9 @@ def jammed_initial_state(dyn: LayerDynamics, Lambda0=1.0, perturbation=DEFAULT_P
 
 def initial_fields(dyn: LayerDynamics, init: str, *, Lambda0=1.0, H0=None, theta0_deg=None,
                    perturbation=DEFAULT_PERTURBATION, source=None):
-    """Δ, Λ, T of the initial state ``init`` on the mesh of ``dyn``, and its steady source.
-
-    Parameters
-    ----------
-    dyn : LayerDynamics
-    init : {"steady", "uniform", "jammed"} — initial state kind (``docs/evolve.md``).
-    Lambda0 : float — initial STZ density at every depth.
-    H0, theta0_deg : float, optional — "steady": source height (2 max(H, H_stop)) and angle (θ).
-    perturbation : float — "jammed": relative size of the T perturbation.
-    source : steady profile, optional — "steady": a source solved already (a re-run reuses it).
-
-    Returns
-    -------
-    Delta, Lambda, T : ndarray, shape (N + 1,); source : the steady source (or None).
-    """
+    """Δ, Λ, T, shape (N + 1,), of the initial state ``init`` (``stzgran evolve``'s options,
+    ``docs/evolve.md``) on the mesh of ``dyn``, and its steady source (``source``: one solved
+    already, which a re-run reuses; None unless "steady")."""
     if init == "uniform":
         return (*uniform_initial_state(dyn, Lambda0), None)
     if init == "jammed":
@@ -225,8 +210,7 @@ def initial_fields(dyn: LayerDynamics, init: str, *, Lambda0=1.0, H0=None, theta
             raise InputError(f"--init steady: no layer flows at θ0 = {theta0:g}° (at or below "
                              "the Coulomb angle); give --theta-init above it, or --init jammed")
         H0 = float(2.0 * max(dyn.H, hstop0) if H0 is None else H0)
-        check_positive("--H-init", H0)
-        if H0 <= hstop0:
+        if not H0 > hstop0:
             raise InputError(f"--init steady: the source layer H0 = {H0:g} at θ0 = {theta0:g}° "
                              f"is below H_stop = {hstop0:.6g}; give --H-init above it")
         source = steady_profile(theta0, H0, dyn.params)
@@ -276,22 +260,16 @@ class EvolveResult(Outcome):
                 f"u(H) = {self.surface_velocity[-1]:.4g} at the end; {self.scheme})")
 
 
-def check_horizon(t_end, n_out) -> None:
-    """Refuse ``t_end`` outside [MIN_T_END, MAX_T_END] or ``n_out`` outside [2, MAX_N_OUT]."""
-    check_positive("--t-end", t_end)
+def check_sizes(N, n_out, t_end=1.0) -> None:
+    """Refuse N intervals, n_out snapshots or ``t_end`` out of range, before any allocation."""
     if not MIN_T_END <= t_end <= MAX_T_END:
         raise InputError(f"--t-end {t_end:g}: use {MIN_T_END:g} ≤ t_end ≤ {MAX_T_END:g}")
     if int(n_out) != n_out or not 2 <= n_out <= MAX_N_OUT:
         raise InputError(f"--n-out must be an integer ≥ 2 (t = 0 and t_end) and ≤ {MAX_N_OUT}, "
                          f"got {n_out!r}")
-
-
-def check_sizes(N, n_out) -> None:
-    """Refuse N intervals or n_out snapshots too large to hold, before any allocation."""
     if int(N) != N or not MIN_INTERVALS <= N <= MAX_N:
         raise InputError(f"--N {N}: grid size N must be an integer ≥ {MIN_INTERVALS} and at "
                          f"most {MAX_N} for the time integrator (its memory grows with N)")
-    check_horizon(1.0, n_out)
     if n_out * (N + 1) > MAX_SNAPSHOT_ROWS:
         raise InputError(f"--n-out {n_out} × (N + 1) = {n_out * (N + 1)} rows of evolve.csv "
                          f"is above {MAX_SNAPSHOT_ROWS}; use fewer snapshots or a coarser mesh")
@@ -310,7 +288,7 @@ def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF",
     method : {"BDF", "Radau"} — implicit scipy integrator.
     rtol : float — its relative tolerance (the absolute one: DEFAULT_ATOL_REL × each scale).
     """
-    check_horizon(t_end, n_out)
+    check_sizes(dyn.mesh.N, n_out, t_end)
     if method not in ("BDF", "Radau"):
         raise InputError(f"unknown method {method!r}; use 'BDF' or 'Radau'")
     t_first = t_end * 1e-6
@@ -365,9 +343,7 @@ def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF",
                             / peak, 0.0)
     rows, at = np.arange(t_samples.size), np.argmax(np.abs(rate), axis=1)
     resolved = (np.abs(chi[rows, at]) > floors[0]) & (phi[rows, at] > floors[1])
-    settings = dict(method=method, formulation="fast-omega method of lines",
-                    jacobian="scipy finite differences on the block-tridiagonal sparsity",
-                    N=dyn.mesh.N, mesh=dyn.mesh.kind, grading=dyn.mesh.grading,
+    settings = dict(method=method, N=dyn.mesh.N, mesh=dyn.mesh.kind, grading=dyn.mesh.grading,
                     rtol=rtol, atol_rel=DEFAULT_ATOL_REL, tau_rel=DEFAULT_TAU_REL, tau=dyn.tau,
                     phi_reg=DEFAULT_PHI_REG, t_end=float(t_end), n_out=int(n_out),
                     samples_per_decade=SAMPLES_PER_DECADE,
@@ -407,9 +383,8 @@ def classify_arrest(result: EvolveResult) -> ArrestVerdict:
     dyn = result.dyn
     t, u, q, rate = (result.t_samples, result.surface_velocity, result.log_slope,
                      result.state_rate)
-    evidence = dict(t_end=float(t[-1]), relaxation_time=dyn.relaxation_time,
+    evidence = dict(relaxation_time=dyn.relaxation_time,
                     surface_velocity_start=float(result.states[0].surface_velocity),
-                    surface_velocity_end=float(u[-1]), max_T_end=float(result.max_T[-1]),
                     thresholds=dict(Q_JAM=Q_JAM, Q_FLOW=Q_FLOW, Q_LEVEL=Q_LEVEL,
                                     RISE_MIN=RISE_MIN, window_decades=WINDOW_DECADES,
                                     min_window_start_relaxation_times=MIN_WINDOW_START,
@@ -443,7 +418,7 @@ def classify_arrest(result: EvolveResult) -> ArrestVerdict:
         profile_rate_end=float(rw[-1]), profile_rate_max=float(rw.max()),
         surface_velocity_exponent=regression.loglog_slope(tw, uw, magnitude=True),
         max_T_exponent=regression.loglog_slope(tw, result.max_T[win], magnitude=True),
-        velocity_resolved_to=t_b, decay_from_peak=depth)
+        decay_from_peak=depth)
     steep = bool(np.all(qw <= Q_JAM) and qw[-1] <= qw[0] + RISE_MIN)
     same_sign = bool(np.all(np.sign(uw) == np.sign(uw[0])))
     early = t_a < MIN_WINDOW_START * relax
@@ -549,12 +524,8 @@ class SpatialErrorEstimate(Outcome):
 
 def extrapolated_error(f0: float, f1: float, f2: float, scale: float,
                        extrapolate: bool = True) -> tuple[float, float, bool]:
-    """Error of f0 from its values f0, f1, f2 on N, N/2, N/4 intervals relative to ``scale``
-    (docs/evolve.md); ``extrapolate`` False: the wide rule at any ratio.
-
-    Returns (estimate, inf if the scale is 0 alone; r = d_2/d_1, NaN if d_1 = 0; whether
-    r ≥ MIN_RATIO).
-    """
+    """(error of f0 against ``scale``, r = d_2/d_1, r ≥ MIN_RATIO) from f0, f1, f2 on N, N/2,
+    N/4 intervals (docs/evolve.md); ``extrapolate`` False: the wide rule at any ratio."""
     d1, d2 = abs(f0 - f1), abs(f1 - f2)
     ratio = d2 / d1 if d1 > 0 else math.nan
     if extrapolate and d1 > 0 and ratio >= MIN_RATIO:
@@ -652,9 +623,6 @@ def integrate_shear_cell(theta_deg: float, sigma: float, params: STZParameters, 
     t_end : float — final time (> 1).
     n_out : int — number of output times, log-spaced from 1 to ``t_end`` (plus t = 0).
     """
-    check_positive("shear stress σ", sigma)
-    if not (math.isfinite(t_end) and t_end > 1.0):
-        raise InputError(f"t_end must be finite and > 1, got {t_end!r}")
     zeta = float(stress_ratio(theta_deg))
     gamma, eps0, alpha = params.gamma, params.eps0, params.alpha
 

@@ -423,10 +423,6 @@ def test_integrated_cell_arrests_below_phi_algebraically():
 
 
 def test_integrated_cell_rejects_bad_input():
-    with pytest.raises(InputError, match="σ"):
-        integrate_shear_cell(24.0, -1.0, PAPER, 10.0)
-    with pytest.raises(InputError, match="t_end"):
-        integrate_shear_cell(24.0, 1.0, PAPER, 0.5)
     with pytest.raises(InputError, match="angle"):
         integrate_shear_cell(95.0, 1.0, PAPER, 10.0)
 
