@@ -3,6 +3,7 @@ and of the uniform shear cell. Entries: :func:`evolve`, :func:`integrate_shear_c
 
 import math
 import warnings
+from collections import namedtuple
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -87,7 +88,6 @@ class LayerDynamics:
     ----------
     theta_deg : float — inclination θ (degrees), in (0°, 90°).
     H : float — layer height (units of ℓ), > 0.
-    params : STZParameters
     N : int — number of mesh intervals.
     mesh : {"graded", "composite", "uniform"} — mesh kind (:func:`stzgran.solvers.mesh.make_mesh`).
     """
@@ -210,7 +210,8 @@ def initial_fields(dyn: LayerDynamics, init: str, *, Lambda0=1.0, H0=None, theta
             raise InputError(f"--init steady: no layer flows at θ0 = {theta0:g}° (at or below "
                              "the Coulomb angle); give --theta-init above it, or --init jammed")
         H0 = float(2.0 * max(dyn.H, hstop0) if H0 is None else H0)
-        if not H0 > hstop0:
+        check_positive("--H-init", H0)
+        if H0 <= hstop0:
             raise InputError(f"--init steady: the source layer H0 = {H0:g} at θ0 = {theta0:g}° "
                              f"is below H_stop = {hstop0:.6g}; give --H-init above it")
         source = steady_profile(theta0, H0, dyn.params)
@@ -281,7 +282,6 @@ def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF",
 
     Parameters
     ----------
-    dyn : LayerDynamics
     z0 : ndarray, shape (4 (N + 1),) — initial state (:meth:`LayerDynamics.initial_state`).
     t_end : float — horizon (model time: E0 = α = 1).
     n_out : int — snapshots: t = 0 and n_out − 1 log-spaced times from t_end × 1e-6 to t_end.
@@ -369,13 +369,9 @@ TREND_SLACK = 1e-3
 SETTLED_SLACK = 1e-4
 
 
-@dataclass(frozen=True)
-class ArrestVerdict:
-    """Verdict of a finite-horizon integration: does the layer flow or jam?"""
-
-    verdict: Verdict  # FLOWING, JAMMED or UNDECIDED
-    reason: str       # one sentence: which criterion decided, or why none could
-    evidence: dict    # the numbers the verdict rests on (window, log-slopes, thresholds)
+#: Verdict of a finite-horizon integration: ``verdict`` (FLOWING, JAMMED or UNDECIDED),
+#: ``reason`` (which criterion decided, or why none could) and ``evidence`` (its numbers).
+ArrestVerdict = namedtuple("ArrestVerdict", "verdict reason evidence")
 
 
 def classify_arrest(result: EvolveResult) -> ArrestVerdict:
@@ -462,13 +458,9 @@ FRONT_HEIGHTS = (0.0, 0.25, 0.5, 0.75)
 
 
 def jamming_front(result: EvolveResult) -> dict:
-    """When the distance to yield χ/tanh μζ first falls below FRONT_LEVEL at FRONT_HEIGHTS.
-
-    Returns
-    -------
-    dict — ``level``, ``y_over_H``, ``t`` (crossing times, inf if not reached), ``base_first``
-        (non-decreasing upwards, base reached), ``base_is_closest_to_yield``.
-    """
+    """When the distance to yield χ/tanh μζ first falls below FRONT_LEVEL at FRONT_HEIGHTS: a
+    dict of ``level``, ``y_over_H``, ``t`` (crossing times, inf if not reached), ``base_first``
+    (non-decreasing upwards, base reached) and ``base_is_closest_to_yield``."""
     dyn = result.dyn
     rel = result.chi_samples[:, :-1] / dyn.tanh
     x = dyn.y[:-1] / dyn.H
@@ -539,14 +531,9 @@ def extrapolated_error(f0: float, f1: float, f2: float, scale: float,
 
 def estimate_spatial_error(run, N: int, fine: EvolveResult,
                            rtol: float = DEFAULT_SPACE_RTOL) -> SpatialErrorEstimate:
-    """Estimate the spatial error of the run ``fine`` on N intervals by re-running on N/2, N/4.
-
-    Parameters
-    ----------
-    run : callable — ``run(n)``: the same problem on n intervals, an :class:`EvolveResult`.
-    rtol : float — tolerance on each estimate against its scale; the verdict on N/2 must
-        also agree with the fine one.
-    """
+    """Estimate the spatial error of the run ``fine`` on N intervals by re-running on N/2, N/4
+    (``run(n)``: the same problem on n intervals, an :class:`EvolveResult`) against ``rtol`` on
+    each estimate over its scale; the verdict on N/2 must also agree with the fine one."""
     values, verdicts = {}, {}
     failure = f"needs N ≥ {MIN_N} (N/4 ≥ {MIN_INTERVALS} intervals)" if N < MIN_N else ""
     with Timer() as timer:
@@ -619,7 +606,6 @@ def integrate_shear_cell(theta_deg: float, sigma: float, params: STZParameters, 
     ----------
     theta_deg : float — stress ratio as an angle, ζ = tan θ (degrees).
     sigma : float — shear stress σ > 0.
-    params : STZParameters
     t_end : float — final time (> 1).
     n_out : int — number of output times, log-spaced from 1 to ``t_end`` (plus t = 0).
     """

@@ -1,7 +1,6 @@
 """The steady profile's peer, as a competent user would write it: scipy ``solve_bvp`` on the
 kernel's ODE form ω − ℓ² ω'' = ζ ε̇(ω), Robin ends, u' = 2 ε̇, in t, y = H(1 − t²), from the
-local closed form (``docs/reference.md``). Entry: :func:`peer_profile`.
-"""
+local closed form (``docs/reference.md``). Entry: :func:`peer_profile`."""
 
 import math
 
@@ -35,7 +34,6 @@ def peer_profile(theta_deg, H, params: STZParameters, tol, nodes=101):
     Parameters
     ----------
     theta_deg, H : float — inclination (degrees) and layer height (units of ℓ).
-    params : STZParameters
     tol : float — solve_bvp's ``tol`` (``bc_tol`` at its default, equal to it).
     nodes : int — nodes of the initial mesh.
 

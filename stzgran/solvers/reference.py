@@ -1,9 +1,5 @@
-"""Independent high-order reference for the steady nonlocal profile on an incline.
-
-Nyström on the kernel in t, y = H(1 − t²), on Gauss–Legendre elements, sharing no
-discretisation with :mod:`stzgran.solvers.steady` (``docs/reference.md``). Entry:
-:func:`reference_profile`.
-"""
+"""Independent reference for the steady profile: Nyström on the kernel in t, y = H(1 − t²), on
+Gauss–Legendre elements (``docs/reference.md``). Entry: :func:`reference_profile`."""
 
 import functools
 import math
@@ -21,7 +17,7 @@ except ImportError as exc:  # pragma: no cover - mpmath ships with the test extr
                       "pip install 'stzgran[test]'") from exc
 
 from stzgran.model import check_rates, hstop_exact, linear_gain, stress_ratio
-from stzgran.parameters import STZParameters, check_positive
+from stzgran.parameters import STZParameters
 from stzgran.solvers.steady import SCALARS, positive_cubic_root
 from stzgran.status import InputError, Outcome, Status, shown_against
 
@@ -44,7 +40,6 @@ _Problem = namedtuple("_Problem", "H zeta sin_t A tau cosh gamma ell E0 alpha k 
 
 
 def _problem(theta_deg, H, params: STZParameters) -> _Problem:
-    check_positive("layer height H", H)
     zeta = float(stress_ratio(theta_deg))
     A = float(linear_gain(zeta, params))
     hstop = float(hstop_exact(theta_deg, params))
@@ -78,8 +73,7 @@ def _local_relations(prob: _Problem, psi, b, g):
     return m ** 3, delta, dG_dpsi, dG_db
 
 
-def _eigenfunction(prob: _Problem, pts):
-    """The kernel's principal eigenfunction cos(k (y − H/2))."""
+def _eigenfunction(prob: _Problem, pts):  # cos(k (y − H/2))
     return np.cos(prob.k * np.where(pts.y <= 0.5 * prob.H, pts.y - 0.5 * prob.H,
                                     0.5 * prob.H - pts.z))
 
@@ -215,7 +209,6 @@ def _kernel_rows(H, ell, mesh: _Mesh, tg: _Points):
 
 
 def _interpolate(mesh: _Mesh, values, t, s, element=None):
-    """Element-wise polynomial interpolant of nodal values at points (t, s = 1 − t), arrays."""
     e = (np.clip(np.searchsorted(mesh.t_edges, t, side="right") - 1, 0, mesh.upper.size - 1)
          if element is None else np.broadcast_to(element, t.shape))
     out = np.empty_like(t)
@@ -353,7 +346,6 @@ def reference_profile(theta_deg, H, params: STZParameters, *, digits: int = 12,
     ----------
     theta_deg : float — inclination (degrees), above the Coulomb angle.
     H : float — layer height (length unit of ℓ), H > H_stop(θ).
-    params : STZParameters
     digits : int — relative accuracy asked for u(H), T(0) and Δ(0), 10^−digits (1 … 16).
     ladder : sequence of (p, surface_ratio, base_ratio) — rungs, until an estimate meets digits.
     """

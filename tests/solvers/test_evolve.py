@@ -127,7 +127,7 @@ def test_results_are_frozen_and_say_ok():
     assert res.ok and res.status == Status.CONVERGED
     verdict = dy.classify_arrest(res)
     for obj, name in ((res, "status"), (verdict, "verdict")):
-        with pytest.raises(dataclasses.FrozenInstanceError):
+        with pytest.raises((dataclasses.FrozenInstanceError, AttributeError)):
             setattr(obj, name, None)
     assert isinstance(verdict.verdict, Verdict)
     # The verdict's exponents are the one log-log slope of stzgran.regression, of |u(H)|.
