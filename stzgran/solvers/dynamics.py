@@ -48,17 +48,10 @@ MAX_N = 16_384
 DEFAULT_PERTURBATION = 1e-6
 
 
-@dataclass(frozen=True)
-class LayerState:
-    """Physical fields of the layer at one time, arrays of shape (N + 1,)."""
-
-    y: np.ndarray            # node heights above the base
-    Delta: np.ndarray        # STZ bias Δ
-    Lambda: np.ndarray       # STZ density Λ
-    T: np.ndarray            # granular temperature T = φ²
-    strain_rate: np.ndarray  # ε̇ = E0 c √T χ
-    omega: np.ndarray        # creation rate ω
-    u: np.ndarray            # velocity u(y) = ∫_0^y 2 ε̇ dy' (trapezoid rule), u(0) = 0
+class LayerState(namedtuple("LayerState", "y Delta Lambda T strain_rate omega u")):
+    """Fields of the layer at one time, arrays of shape (N + 1,): node heights y, STZ bias Δ,
+    density Λ, temperature T = φ², ε̇ = E0 c √T χ, creation rate ω and the velocity
+    u(y) = ∫_0^y 2 ε̇ dy' (trapezoid rule)."""
 
     @property
     def surface_velocity(self) -> float:
@@ -69,16 +62,15 @@ class LayerState:
 def check_integrable(theta_deg, params: STZParameters) -> None:
     """InputError unless MIN_MU_ZETA ≤ μ tan θ ≤ MAX_DYNAMIC_MU_ZETA at every angle (degrees)."""
     theta = np.atleast_1d(check_angle(theta_deg))
-    check_rates(theta, params)
-    for mz, deg in ((params.mu * math.tan(math.radians(t)), t) for t in (theta.min(), theta.max())):
-        if mz < MIN_MU_ZETA:
-            raise InputError(f"μ tan θ = {mz:.3g} (θ = {deg:g}°) is too small for the time "
-                             f"integrator (its rates underflow); use μ tan θ ≥ {MIN_MU_ZETA:g}")
-        if mz > MAX_DYNAMIC_MU_ZETA:
-            steepest = math.degrees(math.atan(MAX_DYNAMIC_MU_ZETA / params.mu))
-            raise InputError(f"μ tan θ = {mz:.3g} (θ = {deg:g}°): rates spanning cosh(μ tan θ) = "
-                             f"{math.cosh(mz):.2g} are beyond the time integrator; use θ ≤ "
-                             f"{steepest:.4g}° here, or the exact, linear or nonlinear method")
+    mz, low = check_rates(theta, params), params.mu * math.tan(math.radians(theta.min()))
+    if low < MIN_MU_ZETA:
+        raise InputError(f"μ tan θ = {low:.3g} (θ = {theta.min():g}°) is too small for the time "
+                         f"integrator (its rates underflow); use μ tan θ ≥ {MIN_MU_ZETA:g}")
+    if mz > MAX_DYNAMIC_MU_ZETA:
+        steepest = math.degrees(math.atan(MAX_DYNAMIC_MU_ZETA / params.mu))
+        raise InputError(f"μ tan θ = {mz:.3g} (θ = {theta.max():g}°): rates spanning cosh(μ tan "
+                         f"θ) = {math.cosh(mz):.2g} are beyond the time integrator; use θ ≤ "
+                         f"{steepest:.4g}° here, or the exact, linear or nonlinear method")
 
 
 class LayerDynamics:
