@@ -328,12 +328,10 @@ class ReferenceResult(Outcome):
         """
         prob = self._prob
         y = np.atleast_1d(np.asarray(y, dtype=float))
-        if not np.all((y >= 0) & (y <= prob.H)):
-            raise InputError(f"heights y must lie in [0, H = {prob.H:g}]")
         # H − y is exact near the surface (Sterbenz).
         z = prob.H - y if depth is None else np.atleast_1d(np.asarray(depth, dtype=float))
-        if z.shape != y.shape or not np.all((z >= 0) & (z <= prob.H)):
-            raise InputError(f"depths must match the heights and lie in [0, H = {prob.H:g}]")
+        if z.shape != y.shape or not np.all((y >= 0) & (y <= prob.H) & (z >= 0) & (z <= prob.H)):
+            raise InputError(f"heights y and depths H − y must lie in [0, H = {prob.H:g}]")
         t = np.sqrt(z / prob.H)
         return _fields(prob, self._level, _Points(t, (y / prob.H) / (1.0 + t), y, z))
 
