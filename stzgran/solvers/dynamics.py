@@ -1,11 +1,9 @@
-"""Time-dependent STZ equations of the inclined layer (method of lines in χ = Λ tanh μζ − Δ,
-Λ, φ = √T and a fast ω per node; ``docs/evolve.md``) and of the uniform shear cell. Entries:
-:class:`LayerDynamics`, :func:`evolve`, :func:`classify_arrest`, :func:`estimate_spatial_error`,
-:func:`integrate_shear_cell`.
-"""
+"""Time-dependent STZ equations of the inclined layer (method of lines, ``docs/evolve.md``)
+and of the uniform shear cell. Entries: :func:`evolve`, :func:`integrate_shear_cell`."""
 
 import math
 import warnings
+from collections import namedtuple
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -50,17 +48,10 @@ MAX_N = 16_384
 DEFAULT_PERTURBATION = 1e-6
 
 
-@dataclass(frozen=True)
-class LayerState:
-    """Physical fields of the layer at one time, arrays of shape (N + 1,)."""
-
-    y: np.ndarray            # node heights above the base
-    Delta: np.ndarray        # STZ bias Δ
-    Lambda: np.ndarray       # STZ density Λ
-    T: np.ndarray            # granular temperature T = φ²
-    strain_rate: np.ndarray  # ε̇ = E0 c √T χ
-    omega: np.ndarray        # creation rate ω
-    u: np.ndarray            # velocity u(y) = ∫_0^y 2 ε̇ dy' (trapezoid rule), u(0) = 0
+class LayerState(namedtuple("LayerState", "y Delta Lambda T strain_rate omega u")):
+    """Fields of the layer at one time, arrays of shape (N + 1,): node heights y, STZ bias Δ,
+    density Λ, temperature T = φ², ε̇ = E0 c √T χ, creation rate ω and the velocity
+    u(y) = ∫_0^y 2 ε̇ dy' (trapezoid rule)."""
 
     @property
     def surface_velocity(self) -> float:
@@ -71,16 +62,15 @@ class LayerState:
 def check_integrable(theta_deg, params: STZParameters) -> None:
     """InputError unless MIN_MU_ZETA ≤ μ tan θ ≤ MAX_DYNAMIC_MU_ZETA at every angle (degrees)."""
     theta = np.atleast_1d(check_angle(theta_deg))
-    check_rates(theta, params)
-    for mz, deg in ((params.mu * math.tan(math.radians(t)), t) for t in (theta.min(), theta.max())):
-        if mz < MIN_MU_ZETA:
-            raise InputError(f"μ tan θ = {mz:.3g} (θ = {deg:g}°) is too small for the time "
-                             f"integrator (its rates underflow); use μ tan θ ≥ {MIN_MU_ZETA:g}")
-        if mz > MAX_DYNAMIC_MU_ZETA:
-            steepest = math.degrees(math.atan(MAX_DYNAMIC_MU_ZETA / params.mu))
-            raise InputError(f"μ tan θ = {mz:.3g} (θ = {deg:g}°): rates spanning cosh(μ tan θ) = "
-                             f"{math.cosh(mz):.2g} are beyond the time integrator; use θ ≤ "
-                             f"{steepest:.4g}° here, or the exact, linear or nonlinear method")
+    mz, low = check_rates(theta, params), params.mu * math.tan(math.radians(theta.min()))
+    if low < MIN_MU_ZETA:
+        raise InputError(f"μ tan θ = {low:.3g} (θ = {theta.min():g}°) is too small for the time "
+                         f"integrator (its rates underflow); use μ tan θ ≥ {MIN_MU_ZETA:g}")
+    if mz > MAX_DYNAMIC_MU_ZETA:
+        steepest = math.degrees(math.atan(MAX_DYNAMIC_MU_ZETA / params.mu))
+        raise InputError(f"μ tan θ = {mz:.3g} (θ = {theta.max():g}°): rates spanning cosh(μ tan "
+                         f"θ) = {math.cosh(mz):.2g} are beyond the time integrator; use θ ≤ "
+                         f"{steepest:.4g}° here, or the exact, linear or nonlinear method")
 
 
 class LayerDynamics:
@@ -90,7 +80,6 @@ class LayerDynamics:
     ----------
     theta_deg : float — inclination θ (degrees), in (0°, 90°).
     H : float — layer height (units of ℓ), > 0.
-    params : STZParameters
     N : int — number of mesh intervals.
     mesh : {"graded", "composite", "uniform"} — mesh kind (:func:`stzgran.solvers.mesh.make_mesh`).
     """
@@ -197,21 +186,9 @@ def jammed_initial_state(dyn: LayerDynamics, Lambda0=1.0, perturbation=DEFAULT_P
 
 def initial_fields(dyn: LayerDynamics, init: str, *, Lambda0=1.0, H0=None, theta0_deg=None,
                    perturbation=DEFAULT_PERTURBATION, source=None):
-    """Δ, Λ, T of the initial state ``init`` on the mesh of ``dyn``, and its steady source.
-
-    Parameters
-    ----------
-    dyn : LayerDynamics
-    init : {"steady", "uniform", "jammed"} — initial state kind (``docs/evolve.md``).
-    Lambda0 : float — initial STZ density at every depth.
-    H0, theta0_deg : float, optional — "steady": source height (2 max(H, H_stop)) and angle (θ).
-    perturbation : float — "jammed": relative size of the T perturbation.
-    source : steady profile, optional — "steady": a source solved already (a re-run reuses it).
-
-    Returns
-    -------
-    Delta, Lambda, T : ndarray, shape (N + 1,); source : the steady source (or None).
-    """
+    """Δ, Λ, T, shape (N + 1,), of the initial state ``init`` (``stzgran evolve``'s options,
+    ``docs/evolve.md``) on the mesh of ``dyn``, and its steady source (``source``: one solved
+    already, which a re-run reuses; None unless "steady")."""
     if init == "uniform":
         return (*uniform_initial_state(dyn, Lambda0), None)
     if init == "jammed":
@@ -276,22 +253,16 @@ class EvolveResult(Outcome):
                 f"u(H) = {self.surface_velocity[-1]:.4g} at the end; {self.scheme})")
 
 
-def check_horizon(t_end, n_out) -> None:
-    """Refuse ``t_end`` outside [MIN_T_END, MAX_T_END] or ``n_out`` outside [2, MAX_N_OUT]."""
-    check_positive("--t-end", t_end)
+def check_sizes(N, n_out, t_end=1.0) -> None:
+    """Refuse N intervals, n_out snapshots or ``t_end`` out of range, before any allocation."""
     if not MIN_T_END <= t_end <= MAX_T_END:
         raise InputError(f"--t-end {t_end:g}: use {MIN_T_END:g} ≤ t_end ≤ {MAX_T_END:g}")
     if int(n_out) != n_out or not 2 <= n_out <= MAX_N_OUT:
         raise InputError(f"--n-out must be an integer ≥ 2 (t = 0 and t_end) and ≤ {MAX_N_OUT}, "
                          f"got {n_out!r}")
-
-
-def check_sizes(N, n_out) -> None:
-    """Refuse N intervals or n_out snapshots too large to hold, before any allocation."""
     if int(N) != N or not MIN_INTERVALS <= N <= MAX_N:
         raise InputError(f"--N {N}: grid size N must be an integer ≥ {MIN_INTERVALS} and at "
                          f"most {MAX_N} for the time integrator (its memory grows with N)")
-    check_horizon(1.0, n_out)
     if n_out * (N + 1) > MAX_SNAPSHOT_ROWS:
         raise InputError(f"--n-out {n_out} × (N + 1) = {n_out * (N + 1)} rows of evolve.csv "
                          f"is above {MAX_SNAPSHOT_ROWS}; use fewer snapshots or a coarser mesh")
@@ -303,14 +274,13 @@ def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF",
 
     Parameters
     ----------
-    dyn : LayerDynamics
     z0 : ndarray, shape (4 (N + 1),) — initial state (:meth:`LayerDynamics.initial_state`).
     t_end : float — horizon (model time: E0 = α = 1).
     n_out : int — snapshots: t = 0 and n_out − 1 log-spaced times from t_end × 1e-6 to t_end.
     method : {"BDF", "Radau"} — implicit scipy integrator.
     rtol : float — its relative tolerance (the absolute one: DEFAULT_ATOL_REL × each scale).
     """
-    check_horizon(t_end, n_out)
+    check_sizes(dyn.mesh.N, n_out, t_end)
     if method not in ("BDF", "Radau"):
         raise InputError(f"unknown method {method!r}; use 'BDF' or 'Radau'")
     t_first = t_end * 1e-6
@@ -365,9 +335,7 @@ def evolve(dyn: LayerDynamics, z0, t_end, n_out=25, method="BDF",
                             / peak, 0.0)
     rows, at = np.arange(t_samples.size), np.argmax(np.abs(rate), axis=1)
     resolved = (np.abs(chi[rows, at]) > floors[0]) & (phi[rows, at] > floors[1])
-    settings = dict(method=method, formulation="fast-omega method of lines",
-                    jacobian="scipy finite differences on the block-tridiagonal sparsity",
-                    N=dyn.mesh.N, mesh=dyn.mesh.kind, grading=dyn.mesh.grading,
+    settings = dict(method=method, N=dyn.mesh.N, mesh=dyn.mesh.kind, grading=dyn.mesh.grading,
                     rtol=rtol, atol_rel=DEFAULT_ATOL_REL, tau_rel=DEFAULT_TAU_REL, tau=dyn.tau,
                     phi_reg=DEFAULT_PHI_REG, t_end=float(t_end), n_out=int(n_out),
                     samples_per_decade=SAMPLES_PER_DECADE,
@@ -393,13 +361,9 @@ TREND_SLACK = 1e-3
 SETTLED_SLACK = 1e-4
 
 
-@dataclass(frozen=True)
-class ArrestVerdict:
-    """Verdict of a finite-horizon integration: does the layer flow or jam?"""
-
-    verdict: Verdict  # FLOWING, JAMMED or UNDECIDED
-    reason: str       # one sentence: which criterion decided, or why none could
-    evidence: dict    # the numbers the verdict rests on (window, log-slopes, thresholds)
+#: Verdict of a finite-horizon integration: ``verdict`` (FLOWING, JAMMED or UNDECIDED),
+#: ``reason`` (which criterion decided, or why none could) and ``evidence`` (its numbers).
+ArrestVerdict = namedtuple("ArrestVerdict", "verdict reason evidence")
 
 
 def classify_arrest(result: EvolveResult) -> ArrestVerdict:
@@ -407,9 +371,8 @@ def classify_arrest(result: EvolveResult) -> ArrestVerdict:
     dyn = result.dyn
     t, u, q, rate = (result.t_samples, result.surface_velocity, result.log_slope,
                      result.state_rate)
-    evidence = dict(t_end=float(t[-1]), relaxation_time=dyn.relaxation_time,
+    evidence = dict(relaxation_time=dyn.relaxation_time,
                     surface_velocity_start=float(result.states[0].surface_velocity),
-                    surface_velocity_end=float(u[-1]), max_T_end=float(result.max_T[-1]),
                     thresholds=dict(Q_JAM=Q_JAM, Q_FLOW=Q_FLOW, Q_LEVEL=Q_LEVEL,
                                     RISE_MIN=RISE_MIN, window_decades=WINDOW_DECADES,
                                     min_window_start_relaxation_times=MIN_WINDOW_START,
@@ -443,7 +406,7 @@ def classify_arrest(result: EvolveResult) -> ArrestVerdict:
         profile_rate_end=float(rw[-1]), profile_rate_max=float(rw.max()),
         surface_velocity_exponent=regression.loglog_slope(tw, uw, magnitude=True),
         max_T_exponent=regression.loglog_slope(tw, result.max_T[win], magnitude=True),
-        velocity_resolved_to=t_b, decay_from_peak=depth)
+        decay_from_peak=depth)
     steep = bool(np.all(qw <= Q_JAM) and qw[-1] <= qw[0] + RISE_MIN)
     same_sign = bool(np.all(np.sign(uw) == np.sign(uw[0])))
     early = t_a < MIN_WINDOW_START * relax
@@ -487,13 +450,9 @@ FRONT_HEIGHTS = (0.0, 0.25, 0.5, 0.75)
 
 
 def jamming_front(result: EvolveResult) -> dict:
-    """When the distance to yield χ/tanh μζ first falls below FRONT_LEVEL at FRONT_HEIGHTS.
-
-    Returns
-    -------
-    dict — ``level``, ``y_over_H``, ``t`` (crossing times, inf if not reached), ``base_first``
-        (non-decreasing upwards, base reached), ``base_is_closest_to_yield``.
-    """
+    """When the distance to yield χ/tanh μζ first falls below FRONT_LEVEL at FRONT_HEIGHTS: a
+    dict of ``level``, ``y_over_H``, ``t`` (crossing times, inf if not reached), ``base_first``
+    (non-decreasing upwards, base reached) and ``base_is_closest_to_yield``."""
     dyn = result.dyn
     rel = result.chi_samples[:, :-1] / dyn.tanh
     x = dyn.y[:-1] / dyn.H
@@ -549,12 +508,8 @@ class SpatialErrorEstimate(Outcome):
 
 def extrapolated_error(f0: float, f1: float, f2: float, scale: float,
                        extrapolate: bool = True) -> tuple[float, float, bool]:
-    """Error of f0 from its values f0, f1, f2 on N, N/2, N/4 intervals relative to ``scale``
-    (docs/evolve.md); ``extrapolate`` False: the wide rule at any ratio.
-
-    Returns (estimate, inf if the scale is 0 alone; r = d_2/d_1, NaN if d_1 = 0; whether
-    r ≥ MIN_RATIO).
-    """
+    """(error of f0 against ``scale``, r = d_2/d_1, r ≥ MIN_RATIO) from f0, f1, f2 on N, N/2,
+    N/4 intervals (docs/evolve.md); ``extrapolate`` False: the wide rule at any ratio."""
     d1, d2 = abs(f0 - f1), abs(f1 - f2)
     ratio = d2 / d1 if d1 > 0 else math.nan
     if extrapolate and d1 > 0 and ratio >= MIN_RATIO:
@@ -568,14 +523,9 @@ def extrapolated_error(f0: float, f1: float, f2: float, scale: float,
 
 def estimate_spatial_error(run, N: int, fine: EvolveResult,
                            rtol: float = DEFAULT_SPACE_RTOL) -> SpatialErrorEstimate:
-    """Estimate the spatial error of the run ``fine`` on N intervals by re-running on N/2, N/4.
-
-    Parameters
-    ----------
-    run : callable — ``run(n)``: the same problem on n intervals, an :class:`EvolveResult`.
-    rtol : float — tolerance on each estimate against its scale; the verdict on N/2 must
-        also agree with the fine one.
-    """
+    """Estimate the spatial error of the run ``fine`` on N intervals by re-running on N/2, N/4
+    (``run(n)``: the same problem on n intervals, an :class:`EvolveResult`) against ``rtol`` on
+    each estimate over its scale; the verdict on N/2 must also agree with the fine one."""
     values, verdicts = {}, {}
     failure = f"needs N ≥ {MIN_N} (N/4 ≥ {MIN_INTERVALS} intervals)" if N < MIN_N else ""
     with Timer() as timer:
@@ -648,13 +598,9 @@ def integrate_shear_cell(theta_deg: float, sigma: float, params: STZParameters, 
     ----------
     theta_deg : float — stress ratio as an angle, ζ = tan θ (degrees).
     sigma : float — shear stress σ > 0.
-    params : STZParameters
     t_end : float — final time (> 1).
     n_out : int — number of output times, log-spaced from 1 to ``t_end`` (plus t = 0).
     """
-    check_positive("shear stress σ", sigma)
-    if not (math.isfinite(t_end) and t_end > 1.0):
-        raise InputError(f"t_end must be finite and > 1, got {t_end!r}")
     zeta = float(stress_ratio(theta_deg))
     gamma, eps0, alpha = params.gamma, params.eps0, params.alpha
 
