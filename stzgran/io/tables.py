@@ -58,15 +58,8 @@ class HstopTable:
     bundled_entry: BundledTable | None = None
 
     @property
-    def bundled(self) -> bool:
-        """Whether it is one of the package's tables (sampled from a fit law)."""
+    def bundled(self) -> bool:  # one of the package's tables (sampled from a fit law)
         return self.bundled_entry is not None
-
-    @property
-    def label(self) -> str:
-        """The file's name, captioned when it is a bundled table."""
-        name = Path(self.source).name
-        return f"{name} ({BUNDLED_CAPTION})" if self.bundled else name
 
 
 #: Flow/arrest outcomes ``flows`` at (θ in degrees, H), shape (n,); ``columns``: role → col.
@@ -119,13 +112,12 @@ def numeric_column(cells, col: str, where: str, lines=None, *, angles: bool = Fa
             if isinstance(cell, bool):  # float(True) is 1.0, but a bool is no number
                 raise TypeError(cell)
             values[i] = float(cell)
+            if not np.isfinite(values[i]):
+                raise ValueError(cell)
         except (TypeError, ValueError):
             text = str(cell).strip()
-            what = f"{text!r} is not a number" if text else "is empty"
+            what = f"{text!r} is not a finite number" if text else "is empty"
             raise InputError(f"{at}: {what}; every cell must hold a finite number") from None
-        if not np.isfinite(values[i]):
-            what = "is NaN" if np.isnan(values[i]) else "value is not finite"
-            raise InputError(f"{at}: {what}; every cell must hold a finite number")
         if angles and not 0 < values[i] < 90:
             raise InputError(f"{at}: angle {values[i]:g}° is outside (0°, 90°); give degrees")
         if positive and not USABLE_RANGE[0] <= values[i] <= USABLE_RANGE[1]:
@@ -241,26 +233,29 @@ def sanity_warnings(theta_deg, hstop) -> list:
     return out
 
 
+def _points(path, kind: str, roles: dict) -> tuple:
+    """``(where, cells, lines, θ, H)`` of a CSV of points (θ in degrees, H > 0)."""
+    where, cells, lines = read_columns(path, kind, roles)
+    theta = numeric_column(cells[roles["theta"]], roles["theta"], where, lines, angles=True)
+    H = numeric_column(cells[roles["H"]], roles["H"], where, lines, positive="H")
+    return where, cells, lines, theta, H
+
+
 def load_outcomes_table(path, theta_col: str, H_col: str, outcome_col: str) -> OutcomesTable:
     """Read an outcomes CSV (θ in degrees, H > 0, outcome flows/stops)."""
     roles = {"theta": theta_col, "H": H_col, "outcome": outcome_col}
-    where, cells, lines = read_columns(path, "outcomes", roles)
-    theta = numeric_column(cells[theta_col], theta_col, where, lines, angles=True)
-    H = numeric_column(cells[H_col], H_col, where, lines, positive="H")
+    where, cells, lines, theta, H = _points(path, "outcomes", roles)
     labels = [cell.lower() for cell in cells[outcome_col]]
     for i, label in enumerate(labels):
         if label not in OUTCOME_LABELS:
             raise InputError(f"{where}, column {outcome_col!r}, row {lines[i]}: outcome "
                              f"{cells[outcome_col][i]!r} is not one of {', '.join(OUTCOME_LABELS)}")
-    flows = np.array([label == "flows" for label in labels], dtype=bool)
-    return OutcomesTable(theta, H, flows, str(path), roles)
+    return OutcomesTable(theta, H, np.array(labels) == "flows", str(path), roles)
 
 
 def load_velocity_table(path, theta_col: str, H_col: str, u_col: str) -> VelocityTable:
     """Read a velocity CSV (θ in degrees, H > 0, surface velocity u > 0)."""
     roles = {"theta": theta_col, "H": H_col, "u": u_col}
-    where, cells, lines = read_columns(path, "velocity", roles)
-    theta = numeric_column(cells[theta_col], theta_col, where, lines, angles=True)
-    H = numeric_column(cells[H_col], H_col, where, lines, positive="H")
+    where, cells, lines, theta, H = _points(path, "velocity", roles)
     u = numeric_column(cells[u_col], u_col, where, lines, positive="surface velocity u")
     return VelocityTable(theta, H, u, str(path), roles)

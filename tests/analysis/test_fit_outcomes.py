@@ -134,7 +134,7 @@ BAD = [
     ([(22, 3, "stops"), (22, 2, "flows"), (24, 1, "flows"), (24, 2, "stops"),
       (26, 1, "stops")], "inconsistent outcomes: at every angle with both kinds (22°, 24°)"),
     ([(22, 3, "flows"), (22, "nan", "stops"), (24, 2, "flows"), (24, 1, "stops")],
-     "row 3: is NaN"),
+     "row 3: 'nan' is not a finite number"),
     ([(22, 3, "flows"), (22, -2, "stops"), (24, 2, "flows"), (24, 1, "stops")],
      "H -2 must be positive"),
 ]

@@ -111,7 +111,7 @@ def _vel(tmp_path, text):
 BAD = [
     ("theta_deg,H,u_surface\n24,10,8.6\n24,20,0\n", "surface velocity u 0 must be positive"),
     ("theta_deg,H,u_surface\n24,10,8.6\n24,20,-1\n", "surface velocity u -1 must be positive"),
-    ("theta_deg,H,u_surface\n24,10,8.6\n24,20,nan\n", "row 3: is NaN"),
+    ("theta_deg,H,u_surface\n24,10,8.6\n24,20,nan\n", "row 3: 'nan' is not a finite number"),
     ("theta_deg,H,u_surface,u_surface\n24,10,8.6,1\n", "names column 'u_surface' twice"),
     ("theta_deg,H,u_surface\n24,10,8.6\n24,1,0.1\n", "row 3: H = 1 ≤ H_stop"),
     ("theta_deg,H,u_surface\n24,10,8.6\n17,10,0.1\n", "row 3: H = 10 ≤ H_stop(θ = 17°) = inf"),

@@ -145,11 +145,11 @@ def test_every_reader_skips_comment_and_blank_lines(tmp_path):
 
 @pytest.mark.parametrize("text, message", [
     ("# a\ntheta_deg,hstop_d\n# b\n22,10\n23,abc\n",
-     "column 'hstop_d', row 5: 'abc' is not a number"),
+     "column 'hstop_d', row 5: 'abc' is not a finite number"),
     ("theta_deg,hstop_d\n22,10\n23,\n", "row 3: is empty"),
     ("theta_deg,hstop_d\n22,10\n23\n", "row 3: is empty"),
-    ("theta_deg,hstop_d\n22,nan\n", "row 2: is NaN"),
-    ("theta_deg,hstop_d\n22,inf\n", "row 2: value is not finite"),
+    ("theta_deg,hstop_d\n22,nan\n", "row 2: 'nan' is not a finite number"),
+    ("theta_deg,hstop_d\n22,inf\n", "row 2: 'inf' is not a finite number"),
     ("theta_deg,hstop_d\n22,10,3\n", "line 2 has 3 cells, the header 2"),
     ("theta_deg,hstop_d\n95,10\n", "row 2: angle 95° is outside (0°, 90°)"),
     ("theta_deg,hstop_d\n22,-1\n", "H_stop -1 must be positive"),
