@@ -116,36 +116,34 @@ def read_input_file(path, where: str, max_bytes: int) -> bytes:
     return data
 
 
-def load_config(path) -> STZParameters:
-    """The parameters of a TOML file's ``[parameters]`` table; an InputError for a bad file/key."""
-    try:
-        import tomllib
-    except ModuleNotFoundError:  # pragma: no cover - Python 3.10
-        import tomli as tomllib
-
-    where = f"config file {str(path)!r}"
-    raw = read_input_file(path, where, MAX_CONFIG_BYTES)
-    try:
-        data = tomllib.loads(raw.decode("utf-8-sig"))  # a BOM is no TOML
-    except UnicodeDecodeError as exc:
-        raise InputError(f"{where} is not UTF-8 text: {exc}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{where} is not valid TOML: {exc}") from None
-    unknown = sorted(set(data) - {"parameters"})
-    if unknown:
-        raise InputError(f"{where}: unknown key {unknown[0]!r}; use a [parameters] table")
-    table = data.get("parameters", {})
-    if not isinstance(table, dict):
-        raise InputError(f"{where}: 'parameters' must be a table")
-    try:
-        return STZParameters.from_mapping(table)
-    except InputError as exc:
-        raise InputError(f"{where}: {exc}") from None
-
-
 def resolve_parameters(config=None, overrides=None) -> STZParameters:
-    """A config file's parameters (default: the paper's) with non-None ``overrides`` applied."""
-    params = load_config(config) if config is not None else STZParameters()
+    """The parameters of a TOML file's ``[parameters]`` table (default: the paper's) with
+    non-None ``overrides`` applied; an InputError for a bad file or key."""
+    params = STZParameters()
+    if config is not None:
+        try:
+            import tomllib
+        except ModuleNotFoundError:  # pragma: no cover - Python 3.10
+            import tomli as tomllib
+
+        where = f"config file {str(config)!r}"
+        raw = read_input_file(config, where, MAX_CONFIG_BYTES)
+        try:
+            data = tomllib.loads(raw.decode("utf-8-sig"))  # a BOM is no TOML
+        except UnicodeDecodeError as exc:
+            raise InputError(f"{where} is not UTF-8 text: {exc}") from None
+        except tomllib.TOMLDecodeError as exc:
+            raise InputError(f"{where} is not valid TOML: {exc}") from None
+        unknown = sorted(set(data) - {"parameters"})
+        if unknown:
+            raise InputError(f"{where}: unknown key {unknown[0]!r}; use a [parameters] table")
+        table = data.get("parameters", {})
+        if not isinstance(table, dict):
+            raise InputError(f"{where}: 'parameters' must be a table")
+        try:
+            params = STZParameters.from_mapping(table)
+        except InputError as exc:
+            raise InputError(f"{where}: {exc}") from None
     return params.with_(**{k: v for k, v in (overrides or {}).items() if v is not None})
 
 

@@ -61,6 +61,11 @@ class HstopTable:
     def bundled(self) -> bool:  # one of the package's tables (sampled from a fit law)
         return self.bundled_entry is not None
 
+    @property
+    def label(self) -> str:  # the file's name, captioned when it is a bundled table
+        name = Path(self.source).name
+        return f"{name} ({BUNDLED_CAPTION})" if self.bundled else name
+
 
 #: Flow/arrest outcomes ``flows`` at (θ in degrees, H), shape (n,); ``columns``: role → col.
 OutcomesTable = namedtuple("OutcomesTable", ("theta_deg", "H", "flows", "source", "columns"))
@@ -171,8 +176,6 @@ def as_hstop_table(table, theta_col: str | None = None,
     """An :class:`HstopTable` from itself, a DataFrame, a path, a bundled name or None."""
     theta_col = DEFAULT_THETA_COLUMN if theta_col is None else theta_col
     hstop_col = DEFAULT_HSTOP_COLUMN if hstop_col is None else hstop_col
-    if isinstance(table, HstopTable):
-        return table
     if table is None or isinstance(table, (str, Path)):  # a path, a name or None
         return load_hstop_table(table, theta_col, hstop_col)
     if not hasattr(table, "columns"):

@@ -5,14 +5,14 @@ from pathlib import Path
 
 import pytest
 
-from stzgran.parameters import PAPER_PARAMETERS, STZParameters, load_config, resolve_parameters
+from stzgran.parameters import PAPER_PARAMETERS, STZParameters, resolve_parameters
 from stzgran.status import InputError
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_bundled_config_equals_builtin_defaults():
-    assert load_config(ROOT / "configs" / "lemaitre2002.toml") == STZParameters()
+    assert resolve_parameters(ROOT / "configs" / "lemaitre2002.toml") == STZParameters()
     assert PAPER_PARAMETERS.to_dict() == dict(gamma=10.23, mu=0.98, ell=0.99, E0=1.0,
                                               alpha=1.0, eps0=1.0)
 
@@ -48,9 +48,9 @@ def test_bad_config_files(tmp_path, text, message):
     cfg = tmp_path / "bad.toml"
     cfg.write_text(text)
     with pytest.raises(InputError, match=message):
-        load_config(cfg)
+        resolve_parameters(cfg)
 
 
 def test_missing_config_file(tmp_path):
     with pytest.raises(InputError, match="not found"):
-        load_config(tmp_path / "nope.toml")
+        resolve_parameters(tmp_path / "nope.toml")
