@@ -1,5 +1,4 @@
-"""The one wall-time budget (:func:`time_budget`, SIGALRM) and interrupt mechanism
-(:func:`interrupts`): a command's budget and Ctrl-C wait for the end of a file being written."""
+"""The one wall-time budget (:func:`time_budget`) and interrupt mechanism (:func:`interrupts`)."""
 
 from __future__ import annotations
 
@@ -23,8 +22,7 @@ class Interrupted(BaseException):
 
 #: Open budgets [deadline, error], outermost first.
 _OPEN: list = []
-#: SIGALRM's previous handler, the BaseException deferred while a file is written, open
-#: OutputSets, the last stop signal.
+#: SIGALRM's old handler, the interrupt deferred while files are written, open OutputSets, signal.
 _STATE = {"previous": None, "deferred": None, "staging": 0, "signal": signal.SIGINT}
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 

@@ -1,5 +1,4 @@
-"""The model's exact formulas: rates, stresses, closed-form states, H_stop(θ) and the laws
-it is compared with (``docs/model.md``)."""
+"""The model's exact formulas and closed-form states, and the H_stop laws it is compared with."""
 
 import functools
 import math
@@ -169,19 +168,15 @@ def local_profile(theta_deg: float, H: float, y, params: STZParameters) -> Local
     """Closed-form local (H ≫ ℓ) steady solution at θ (degrees), H and nodes y, shape (n,)."""
     y = np.asarray(y, dtype=float)
     zeta = float(stress_ratio(theta_deg))
-    K = float(bagnold_coefficient(zeta, params))
-    if not K > 0.0:
-        zero = np.zeros_like(y)
-        return LocalProfile(float(theta_deg), float(H), y, np.full_like(y, np.nan),
-                            zero, zero, zero, zero.copy(), False)
+    K = max(float(bagnold_coefficient(zeta, params)), 0.0)  # K ≤ 0: jammed, all zero
     amp = (params.E0 * K) ** 1.5
     sigma = shear_stress(y, H, theta_deg)
     rate = amp * np.sqrt(sigma / params.alpha)
     sin_t = math.sin(math.radians(theta_deg))
     u = (4.0 / 3.0) * amp * math.sqrt(sin_t / params.alpha) * (H ** 1.5 - (H - y) ** 1.5)
-    return LocalProfile(float(theta_deg), float(H), y,
-                        np.full_like(y, 1.0 / (params.gamma * zeta)),
-                        sigma * params.E0 * K / params.alpha, rate, zeta * rate, u, True)
+    Delta = 1.0 / (params.gamma * zeta) if K > 0.0 else math.nan
+    return LocalProfile(float(theta_deg), float(H), y, np.full_like(y, Delta),
+                        sigma * params.E0 * K / params.alpha, rate, zeta * rate, u, K > 0.0)
 
 
 def rate_coefficient(sigma, params: STZParameters):

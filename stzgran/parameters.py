@@ -1,5 +1,4 @@
-"""What a run is given: the STZ parameters, their TOML file and the one check of each kind of
-setting, naming the option as typed (``docs/conventions.md``)."""
+"""What a run is given: the STZ parameters, their TOML file and the one check of each input."""
 
 import math
 import numbers

@@ -1,5 +1,4 @@
-"""How a computation ended: the status words, the result protocol :class:`Outcome` and the
-exceptions reported in one line (:class:`InputError`: exit 2, :class:`SolverError`: exit 1)."""
+"""How a computation ended: the status words, the result protocol and the one-line errors."""
 
 from enum import Enum
 

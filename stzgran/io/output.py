@@ -1,5 +1,4 @@
-"""Writing results: every CSV's columns, the sidecar and atomic output (:class:`OutputSet`,
-:func:`held`); every float is written so that it reads back exactly (``repr``)."""
+"""Writing results: every CSV's columns, the sidecar and atomic output (:class:`OutputSet`)."""
 
 import contextlib
 import csv
@@ -59,9 +58,8 @@ def held():
 
 
 class OutputSet:
-    """Stage files in a hidden folder of ``out_dir``; publish them (atomic renames) when the
-    ``with`` block (or the enclosing :func:`held` block) ends normally, else discard them and any
-    new folder (a Ctrl-C waits for the end of the file being written)."""
+    """Files staged in a hidden folder of ``out_dir``, published (atomic renames) when the block
+    (or the enclosing :func:`held` block) ends normally, else discarded with any new folder."""
 
     def __init__(self, out_dir):
         self.out_dir = Path(out_dir)
@@ -183,10 +181,8 @@ def check_out_dir(path, stem=None) -> Path:
                 raise InputError(f"{where}: {str(ancestor)!r} is a broken symlink; remove it")
             ancestor = ancestor.parent
         if not ancestor.is_dir():
-            if ancestor == path:
-                raise InputError(f"{where} is {file_kind(path)}, not a folder; choose a folder")
-            raise InputError(f"{where}: {str(ancestor)!r} is {file_kind(ancestor)}, not a folder, "
-                             "so the output folder cannot be created there; choose another")
+            raise InputError(f"{where}: {str(ancestor)!r} is {file_kind(ancestor)}, not a folder; "
+                             "choose another folder")
         # A probe file covers permissions, read-only and pseudo file systems, also for root.
         try:
             tempfile.TemporaryFile(prefix=".stzgran-probe-", dir=ancestor).close()
@@ -206,8 +202,7 @@ def check_out_dir(path, stem=None) -> Path:
 
 
 def csv_text(rows, columns) -> str:
-    """CSV text of ``rows`` (dicts) under ``columns``: pandas' ``to_csv(index=False)`` bytes
-    (floats as ``repr``: every digit kept)."""
+    """CSV text of ``rows`` (dicts) under ``columns``, as pandas' ``to_csv(index=False)``."""
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow(columns)

@@ -1,5 +1,4 @@
-"""Reading the tables a user fits (H_stop(θ), outcomes, velocities): CSV with a header row,
-``#`` comments and blank lines skipped; each bad file, column or cell is one InputError."""
+"""Reading the CSV tables a user fits (H_stop(θ), outcomes, velocities); ``#`` lines skipped."""
 
 import csv
 from collections import namedtuple
