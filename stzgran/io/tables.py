@@ -144,25 +144,23 @@ def bundled_table_path(name: str = DEFAULT_TABLE) -> Path:
     return Path(str(resources.files("stzgran") / "data" / name))
 
 
-def resolve_data(source=None) -> tuple:
-    """``(path, bundled entry or None)`` of ``--data``: a bundled name, a CSV path or None."""
+def load_hstop_table(source=None, theta_col: str = DEFAULT_THETA_COLUMN,
+                     hstop_col: str = DEFAULT_HSTOP_COLUMN, min_rows: int = 1) -> HstopTable:
+    """Read the H_stop table ``source`` (a bundled name, a CSV path or None: the default table):
+    θ in degrees, H_stop > 0, at least ``min_rows`` rows."""
     by_name = {t.name: t for t in BUNDLED_TABLES}
     if source is None or (str(source) in by_name and not Path(str(source)).is_file()):
         entry = BUNDLED_TABLES[0] if source is None else by_name[str(source)]
-        return bundled_table_path(entry.file), entry
-    path = Path(str(source))
-    if not path.exists() or not str(source).strip():  # Path("") is the current folder
-        raise InputError(f"data file {str(source)!r} not found; give a CSV file with a header "
-                         "row, a column of θ in degrees and one of H_stop, or a bundled "
-                         f"table's name ({', '.join(by_name)}; see stzgran fit --list-data)")
-    inside = path.resolve().parent == bundled_table_path().resolve().parent
-    return path, next((t for t in BUNDLED_TABLES if inside and t.file == path.name), None)
-
-
-def load_hstop_table(path=None, theta_col: str = DEFAULT_THETA_COLUMN,
-                     hstop_col: str = DEFAULT_HSTOP_COLUMN, min_rows: int = 1) -> HstopTable:
-    """Read an H_stop table (:func:`resolve_data`): θ in degrees, H_stop > 0, ≥ ``min_rows``."""
-    path, entry = resolve_data(path)
+        path = bundled_table_path(entry.file)
+    else:
+        path = Path(str(source))
+        if not path.exists() or not str(source).strip():  # Path("") is the current folder
+            raise InputError(f"data file {str(source)!r} not found; give a CSV file with a "
+                             "header row, a column of θ in degrees and one of H_stop, or a "
+                             f"bundled table's name ({', '.join(by_name)}; see stzgran fit "
+                             "--list-data)")
+        inside = path.resolve().parent == bundled_table_path().resolve().parent
+        entry = next((t for t in BUNDLED_TABLES if inside and t.file == path.name), None)
     where, cells, lines = read_columns(path, "data", {"theta": theta_col, "hstop": hstop_col},
                                        min_rows)
     theta = numeric_column(cells[theta_col], theta_col, where, lines, angles=True)

@@ -15,8 +15,7 @@ from click.testing import CliRunner
 
 from stzgran.cli import main
 from stzgran.io.tables import (BUNDLED_TABLES, bundled_table_path, load_hstop_table,
-                               load_outcomes_table, load_sigma, load_velocity_table,
-                               resolve_data)
+                               load_outcomes_table, load_sigma, load_velocity_table)
 from stzgran.status import InputError
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -44,9 +43,8 @@ def test_the_1999_table_is_the_exponential_law_to_its_rounding():
 
 def test_every_registered_table_is_package_data_and_loads_by_name():
     for entry in BUNDLED_TABLES:
-        path, found = resolve_data(entry.name)
-        assert found == entry and path == bundled_table_path(entry.file)
         table = load_hstop_table(entry.name)
+        assert table.source == str(bundled_table_path(entry.file))
         assert table.bundled and table.bundled_entry == entry
     # The wheel ships them: package-data covers every registered file.
     text = (ROOT / "pyproject.toml").read_text()
