@@ -127,11 +127,8 @@ class OutputSet:
     def commit(self) -> None:
         """Publish the staged files into ``written`` (InputError: a non-file in the way)."""
         final = [self.out_dir / name for name in self._staged]
+        check_out_dir(self.out_dir, names=self._staged)
         try:
-            for dest in final:
-                if dest.exists() and not dest.is_file():
-                    raise InputError(f"--out {str(self.out_dir)!r}: {str(dest)!r} is in the "
-                                     "way, not a file; remove it or choose another folder")
             for src, dest in zip(self._staged.values(), final):
                 os.replace(src, dest)
             if final:
@@ -165,9 +162,9 @@ def _unwritable(out_dir: Path, exc: OSError) -> Exception:
                       "choose another folder")
 
 
-def check_out_dir(path, stem=None) -> Path:
-    """``path`` if it is or can become a writable folder (with ``stem``: no non-file in the way
-    of ``<stem>.csv/.png/.json``), else an InputError saying what to do."""
+def check_out_dir(path, stem=None, names=()) -> Path:
+    """``path`` if it is or can become a writable folder with no non-file in the way of
+    ``names`` (with ``stem``: ``<stem>.csv/.png/.json``), else an InputError saying what to do."""
     if not str(path).strip():  # Path("") would be the current folder
         raise InputError("--out is empty; give a folder, e.g. --out results")
     path = Path(path)
@@ -184,20 +181,16 @@ def check_out_dir(path, stem=None) -> Path:
             raise InputError(f"{where}: {str(ancestor)!r} is {file_kind(ancestor)}, not a folder; "
                              "choose another folder")
         # A probe file covers permissions, read-only and pseudo file systems, also for root.
-        try:
-            tempfile.TemporaryFile(prefix=".stzgran-probe-", dir=ancestor).close()
-        except OSError as exc:
-            verb = "write in" if ancestor == path else "create a folder in"
-            raise InputError(f"{where}: cannot {verb} {str(ancestor)!r} "
-                             f"({exc.strerror or exc}); choose a writable folder") from None
-        for ext in (".csv", ".png", ".json") if stem is not None and ancestor == path else ():
-            dest = path / f"{stem}{ext}"
+        tempfile.TemporaryFile(prefix=".stzgran-probe-", dir=ancestor).close()
+        if stem is not None:
+            names = [f"{stem}{ext}" for ext in (".csv", ".png", ".json")]
+        for dest in [path / name for name in names] if ancestor == path else []:
             if dest.exists() and not dest.is_file():
                 raise InputError(f"{where}: {str(dest)!r} is {file_kind(dest)} in the way of "
                                  "an output; remove it or choose another folder")
-    except OSError as exc:  # e.g. a name too long, or a folder we may not even list
-        raise InputError(f"{where}: unusable ({exc.strerror or exc}); choose another "
-                         "folder") from None
+    except OSError as exc:  # also a name too long, or a folder we may not even list
+        raise InputError(f"{where}: cannot write in {str(ancestor)!r} ({exc.strerror or exc}); "
+                         "choose a writable folder") from None
     return path
 
 
