@@ -1,6 +1,5 @@
-"""stzgran: the jamming phase diagram H_stop(θ) of dense granular flow from STZ theory
-(A. Lemaître, Phys. Rev. Lett. 89, 064303 (2002)). The API (``docs/api.md``) loads on first
-use of one of :data:`API_NAMES`, so ``import stzgran`` loads no numpy."""
+"""stzgran: H_stop(θ) of dense granular flow from STZ theory (Lemaître, PRL 89, 064303, 2002).
+The API (``docs/api.md``) loads on first use of :data:`API_NAMES`: ``import stzgran`` is light."""
 
 __version__ = "0.1.0"
 
@@ -11,7 +10,6 @@ __all__ = ["__version__", *API_NAMES]
 
 
 def __getattr__(name):
-    """Load ``stzgran.api`` on first use of one of its names."""
     if name in API_NAMES:
         from stzgran import api
 

@@ -55,8 +55,7 @@ def _on_alarm(signum, frame) -> None:
 
 @contextlib.contextmanager
 def time_budget(seconds: float | None, error: type[BaseException] = OverBudget):
-    """Raise ``error`` (default :class:`OverBudget`) in the block past ``seconds`` of wall time,
-    repeated until it is left; None or off the main thread: unbounded."""
+    """Raise ``error`` in the block past ``seconds`` of wall time, repeatedly (None: unbounded)."""
     if seconds is None or threading.current_thread() is not threading.main_thread():
         yield
         return
@@ -104,8 +103,7 @@ def signal_number() -> int:
 
 @contextlib.contextmanager
 def interrupts():
-    """Within the block (the main thread's: the command's), Ctrl-C, SIGTERM and SIGHUP (unless
-    ignored, as under nohup) raise :class:`Interrupted`."""
+    """Ctrl-C, SIGTERM and SIGHUP (unless ignored, as under nohup) raise :class:`Interrupted`."""
     _STATE.update(deferred=None, signal=signal.SIGINT)
     previous = {number: signal.signal(number, _on_stop) for number in STOP_SIGNALS
                 if number == signal.SIGINT or signal.getsignal(number) is not signal.SIG_IGN}

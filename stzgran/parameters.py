@@ -97,8 +97,7 @@ def file_kind(path) -> str:
 
 
 def read_input_file(path, where: str, max_bytes: int) -> bytes:
-    """The bytes of ``path``, a regular file of at most ``max_bytes``, else an InputError: a
-    FIFO, a device or a folder is refused before it is opened, so nothing blocks."""
+    """The bytes of ``path``, a regular file of ≤ ``max_bytes`` (else an InputError, unopened)."""
     try:
         kind = file_kind(path) if str(path).strip() else "an empty path"
         if kind == "a file":
@@ -116,8 +115,7 @@ def read_input_file(path, where: str, max_bytes: int) -> bytes:
 
 
 def resolve_parameters(config=None, overrides=None) -> STZParameters:
-    """The parameters of a TOML file's ``[parameters]`` table (default: the paper's) with
-    non-None ``overrides`` applied; an InputError for a bad file or key."""
+    """A TOML file's ``[parameters]`` (default: the paper's) with non-None ``overrides`` applied."""
     params = STZParameters()
     if config is not None:
         try:

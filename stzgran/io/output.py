@@ -163,8 +163,7 @@ def _unwritable(out_dir: Path, exc: OSError) -> Exception:
 
 
 def check_out_dir(path, stem=None, names=()) -> Path:
-    """``path`` if it is or can become a writable folder with no non-file in the way of
-    ``names`` (with ``stem``: ``<stem>.csv/.png/.json``), else an InputError saying what to do."""
+    """``path``, a writable folder or one to be, with no non-file in the way of ``names``."""
     if not str(path).strip():  # Path("") would be the current folder
         raise InputError("--out is empty; give a folder, e.g. --out results")
     path = Path(path)
@@ -224,8 +223,7 @@ def to_json(obj) -> str:
 
 def sidecar(command: str, params, *, method=None, settings=None, status="ok",
             wall_time_s=None, results=None, argv=None) -> dict:
-    """The metadata ``<command>.json`` holds: parameters, method, settings, status (a Status
-    word), wall time (s), ``results`` and the command line ``argv`` (default ``sys.argv``)."""
+    """The metadata ``<command>.json`` holds (``argv``: the command line, default ``sys.argv``)."""
     from importlib import metadata  # the libraries' versions without importing them
 
     return {

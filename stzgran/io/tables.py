@@ -73,8 +73,7 @@ VelocityTable = namedtuple("VelocityTable", ("theta_deg", "H", "u", "source", "c
 
 
 def read_columns(path, kind: str, roles: dict, min_rows: int = 1) -> tuple[str, dict, list]:
-    """``(where, cells, lines)`` of a ``kind`` file: its name in messages, the text cells of the
-    columns ``roles`` names (role → column, named by option ``--<role>-col``), rows' lines."""
+    """``(where, cells, lines)``: the file's name, the cells of ``roles``' columns, line numbers."""
     where = f"{kind} file {str(path)!r}"
     raw = read_input_file(path, where, MAX_TABLE_BYTES)
     try:
@@ -146,8 +145,7 @@ def bundled_table_path(name: str = DEFAULT_TABLE) -> Path:
 
 def load_hstop_table(source=None, theta_col: str = DEFAULT_THETA_COLUMN,
                      hstop_col: str = DEFAULT_HSTOP_COLUMN, min_rows: int = 1) -> HstopTable:
-    """Read the H_stop table ``source`` (a bundled name, a CSV path or None: the default table):
-    θ in degrees, H_stop > 0, at least ``min_rows`` rows."""
+    """Read the H_stop table ``source``: a bundled name, a CSV path or None (the default table)."""
     by_name = {t.name: t for t in BUNDLED_TABLES}
     if source is None or (str(source) in by_name and not Path(str(source)).is_file()):
         entry = BUNDLED_TABLES[0] if source is None else by_name[str(source)]
