@@ -90,10 +90,8 @@ MAX_CONFIG_BYTES = 64 * 1024
 
 def file_kind(path) -> str:
     """What ``path`` names: "a file", "a folder", "a device" or "a pipe or socket" (OSError)."""
-    mode = os.stat(path).st_mode
-    if stat.S_ISREG(mode) or stat.S_ISDIR(mode):
-        return "a file" if stat.S_ISREG(mode) else "a folder"
-    return "a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode) else "a pipe or socket"
+    kinds = {"-": "a file", "d": "a folder", "c": "a device", "b": "a device"}
+    return kinds.get(stat.filemode(os.stat(path).st_mode)[0], "a pipe or socket")
 
 
 def read_input_file(path, where: str, max_bytes: int) -> bytes:
