@@ -1,5 +1,4 @@
-"""What a run is given: the STZ parameters, their TOML file and the one check of each kind of
-setting, naming the option as typed (``docs/conventions.md``)."""
+"""What a run is given: the STZ parameters, their TOML file and the one check of each input."""
 
 import math
 import numbers
@@ -91,15 +90,12 @@ MAX_CONFIG_BYTES = 64 * 1024
 
 def file_kind(path) -> str:
     """What ``path`` names: "a file", "a folder", "a device" or "a pipe or socket" (OSError)."""
-    mode = os.stat(path).st_mode
-    if stat.S_ISREG(mode) or stat.S_ISDIR(mode):
-        return "a file" if stat.S_ISREG(mode) else "a folder"
-    return "a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode) else "a pipe or socket"
+    kinds = {"-": "a file", "d": "a folder", "c": "a device", "b": "a device"}
+    return kinds.get(stat.filemode(os.stat(path).st_mode)[0], "a pipe or socket")
 
 
 def read_input_file(path, where: str, max_bytes: int) -> bytes:
-    """The bytes of ``path``, a regular file of at most ``max_bytes``, else an InputError: a
-    FIFO, a device or a folder is refused before it is opened, so nothing blocks."""
+    """The bytes of ``path``, a regular file of ≤ ``max_bytes`` (else an InputError, unopened)."""
     try:
         kind = file_kind(path) if str(path).strip() else "an empty path"
         if kind == "a file":
@@ -116,36 +112,33 @@ def read_input_file(path, where: str, max_bytes: int) -> bytes:
     return data
 
 
-def load_config(path) -> STZParameters:
-    """The parameters of a TOML file's ``[parameters]`` table; an InputError for a bad file/key."""
-    try:
-        import tomllib
-    except ModuleNotFoundError:  # pragma: no cover - Python 3.10
-        import tomli as tomllib
-
-    where = f"config file {str(path)!r}"
-    raw = read_input_file(path, where, MAX_CONFIG_BYTES)
-    try:
-        data = tomllib.loads(raw.decode("utf-8-sig"))  # a BOM is no TOML
-    except UnicodeDecodeError as exc:
-        raise InputError(f"{where} is not UTF-8 text: {exc}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{where} is not valid TOML: {exc}") from None
-    unknown = sorted(set(data) - {"parameters"})
-    if unknown:
-        raise InputError(f"{where}: unknown key {unknown[0]!r}; use a [parameters] table")
-    table = data.get("parameters", {})
-    if not isinstance(table, dict):
-        raise InputError(f"{where}: 'parameters' must be a table")
-    try:
-        return STZParameters.from_mapping(table)
-    except InputError as exc:
-        raise InputError(f"{where}: {exc}") from None
-
-
 def resolve_parameters(config=None, overrides=None) -> STZParameters:
-    """A config file's parameters (default: the paper's) with non-None ``overrides`` applied."""
-    params = load_config(config) if config is not None else STZParameters()
+    """A TOML file's ``[parameters]`` (default: the paper's) with non-None ``overrides`` applied."""
+    params = STZParameters()
+    if config is not None:
+        try:
+            import tomllib
+        except ModuleNotFoundError:  # pragma: no cover - Python 3.10
+            import tomli as tomllib
+
+        where = f"config file {str(config)!r}"
+        raw = read_input_file(config, where, MAX_CONFIG_BYTES)
+        try:
+            data = tomllib.loads(raw.decode("utf-8-sig"))  # a BOM is no TOML
+        except UnicodeDecodeError as exc:
+            raise InputError(f"{where} is not UTF-8 text: {exc}") from None
+        except tomllib.TOMLDecodeError as exc:
+            raise InputError(f"{where} is not valid TOML: {exc}") from None
+        unknown = sorted(set(data) - {"parameters"})
+        if unknown:
+            raise InputError(f"{where}: unknown key {unknown[0]!r}; use a [parameters] table")
+        table = data.get("parameters", {})
+        if not isinstance(table, dict):
+            raise InputError(f"{where}: 'parameters' must be a table")
+        try:
+            params = STZParameters.from_mapping(table)
+        except InputError as exc:
+            raise InputError(f"{where}: {exc}") from None
     return params.with_(**{k: v for k, v in (overrides or {}).items() if v is not None})
 
 

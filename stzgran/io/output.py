@@ -1,5 +1,4 @@
-"""Writing results: every CSV's columns, the sidecar and atomic output (:class:`OutputSet`,
-:func:`held`); every float is written so that it reads back exactly (``repr``)."""
+"""Writing results: every CSV's columns, the sidecar and atomic output (:class:`OutputSet`)."""
 
 import contextlib
 import csv
@@ -59,9 +58,8 @@ def held():
 
 
 class OutputSet:
-    """Stage files in a hidden folder of ``out_dir``; publish them (atomic renames) when the
-    ``with`` block (or the enclosing :func:`held` block) ends normally, else discard them and any
-    new folder (a Ctrl-C waits for the end of the file being written)."""
+    """Files staged in a hidden folder of ``out_dir``, published (atomic renames) when the block
+    (or the enclosing :func:`held` block) ends normally, else discarded with any new folder."""
 
     def __init__(self, out_dir):
         self.out_dir = Path(out_dir)
@@ -129,11 +127,8 @@ class OutputSet:
     def commit(self) -> None:
         """Publish the staged files into ``written`` (InputError: a non-file in the way)."""
         final = [self.out_dir / name for name in self._staged]
+        check_out_dir(self.out_dir, names=self._staged)
         try:
-            for dest in final:
-                if dest.exists() and not dest.is_file():
-                    raise InputError(f"--out {str(self.out_dir)!r}: {str(dest)!r} is in the "
-                                     "way, not a file; remove it or choose another folder")
             for src, dest in zip(self._staged.values(), final):
                 os.replace(src, dest)
             if final:
@@ -167,9 +162,8 @@ def _unwritable(out_dir: Path, exc: OSError) -> Exception:
                       "choose another folder")
 
 
-def check_out_dir(path, stem=None) -> Path:
-    """``path`` if it is or can become a writable folder (with ``stem``: no non-file in the way
-    of ``<stem>.csv/.png/.json``), else an InputError saying what to do."""
+def check_out_dir(path, stem=None, names=()) -> Path:
+    """``path``, a writable folder or one to be, with no non-file in the way of ``names``."""
     if not str(path).strip():  # Path("") would be the current folder
         raise InputError("--out is empty; give a folder, e.g. --out results")
     path = Path(path)
@@ -183,31 +177,24 @@ def check_out_dir(path, stem=None) -> Path:
                 raise InputError(f"{where}: {str(ancestor)!r} is a broken symlink; remove it")
             ancestor = ancestor.parent
         if not ancestor.is_dir():
-            if ancestor == path:
-                raise InputError(f"{where} is {file_kind(path)}, not a folder; choose a folder")
-            raise InputError(f"{where}: {str(ancestor)!r} is {file_kind(ancestor)}, not a folder, "
-                             "so the output folder cannot be created there; choose another")
+            raise InputError(f"{where}: {str(ancestor)!r} is {file_kind(ancestor)}, not a folder; "
+                             "choose another folder")
         # A probe file covers permissions, read-only and pseudo file systems, also for root.
-        try:
-            tempfile.TemporaryFile(prefix=".stzgran-probe-", dir=ancestor).close()
-        except OSError as exc:
-            verb = "write in" if ancestor == path else "create a folder in"
-            raise InputError(f"{where}: cannot {verb} {str(ancestor)!r} "
-                             f"({exc.strerror or exc}); choose a writable folder") from None
-        for ext in (".csv", ".png", ".json") if stem is not None and ancestor == path else ():
-            dest = path / f"{stem}{ext}"
+        tempfile.TemporaryFile(prefix=".stzgran-probe-", dir=ancestor).close()
+        if stem is not None:
+            names = [f"{stem}{ext}" for ext in (".csv", ".png", ".json")]
+        for dest in [path / name for name in names] if ancestor == path else []:
             if dest.exists() and not dest.is_file():
                 raise InputError(f"{where}: {str(dest)!r} is {file_kind(dest)} in the way of "
                                  "an output; remove it or choose another folder")
-    except OSError as exc:  # e.g. a name too long, or a folder we may not even list
-        raise InputError(f"{where}: unusable ({exc.strerror or exc}); choose another "
-                         "folder") from None
+    except OSError as exc:  # also a name too long, or a folder we may not even list
+        raise InputError(f"{where}: cannot write in {str(ancestor)!r} ({exc.strerror or exc}); "
+                         "choose a writable folder") from None
     return path
 
 
 def csv_text(rows, columns) -> str:
-    """CSV text of ``rows`` (dicts) under ``columns``: pandas' ``to_csv(index=False)`` bytes
-    (floats as ``repr``: every digit kept)."""
+    """CSV text of ``rows`` (dicts) under ``columns``, as pandas' ``to_csv(index=False)``."""
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow(columns)
@@ -236,8 +223,7 @@ def to_json(obj) -> str:
 
 def sidecar(command: str, params, *, method=None, settings=None, status="ok",
             wall_time_s=None, results=None, argv=None) -> dict:
-    """The metadata ``<command>.json`` holds: parameters, method, settings, status (a Status
-    word), wall time (s), ``results`` and the command line ``argv`` (default ``sys.argv``)."""
+    """The metadata ``<command>.json`` holds (``argv``: the command line, default ``sys.argv``)."""
     from importlib import metadata  # the libraries' versions without importing them
 
     return {

@@ -1,5 +1,4 @@
-"""Reading the tables a user fits (H_stop(θ), outcomes, velocities): CSV with a header row,
-``#`` comments and blank lines skipped; each bad file, column or cell is one InputError."""
+"""Reading the CSV tables a user fits (H_stop(θ), outcomes, velocities); ``#`` lines skipped."""
 
 import csv
 from collections import namedtuple
@@ -58,13 +57,11 @@ class HstopTable:
     bundled_entry: BundledTable | None = None
 
     @property
-    def bundled(self) -> bool:
-        """Whether it is one of the package's tables (sampled from a fit law)."""
+    def bundled(self) -> bool:  # one of the package's tables (sampled from a fit law)
         return self.bundled_entry is not None
 
     @property
-    def label(self) -> str:
-        """The file's name, captioned when it is a bundled table."""
+    def label(self) -> str:  # the file's name, captioned when it is a bundled table
         name = Path(self.source).name
         return f"{name} ({BUNDLED_CAPTION})" if self.bundled else name
 
@@ -76,8 +73,7 @@ VelocityTable = namedtuple("VelocityTable", ("theta_deg", "H", "u", "source", "c
 
 
 def read_columns(path, kind: str, roles: dict, min_rows: int = 1) -> tuple[str, dict, list]:
-    """``(where, cells, lines)`` of a ``kind`` file: its name in messages, the text cells of the
-    columns ``roles`` names (role → column, named by option ``--<role>-col``), rows' lines."""
+    """``(where, cells, lines)``: the file's name, the cells of ``roles``' columns, line numbers."""
     where = f"{kind} file {str(path)!r}"
     raw = read_input_file(path, where, MAX_TABLE_BYTES)
     try:
@@ -119,13 +115,12 @@ def numeric_column(cells, col: str, where: str, lines=None, *, angles: bool = Fa
             if isinstance(cell, bool):  # float(True) is 1.0, but a bool is no number
                 raise TypeError(cell)
             values[i] = float(cell)
+            if not np.isfinite(values[i]):
+                raise ValueError(cell)
         except (TypeError, ValueError):
             text = str(cell).strip()
-            what = f"{text!r} is not a number" if text else "is empty"
+            what = f"{text!r} is not a finite number" if text else "is empty"
             raise InputError(f"{at}: {what}; every cell must hold a finite number") from None
-        if not np.isfinite(values[i]):
-            what = "is NaN" if np.isnan(values[i]) else "value is not finite"
-            raise InputError(f"{at}: {what}; every cell must hold a finite number")
         if angles and not 0 < values[i] < 90:
             raise InputError(f"{at}: angle {values[i]:g}° is outside (0°, 90°); give degrees")
         if positive and not USABLE_RANGE[0] <= values[i] <= USABLE_RANGE[1]:
@@ -148,25 +143,22 @@ def bundled_table_path(name: str = DEFAULT_TABLE) -> Path:
     return Path(str(resources.files("stzgran") / "data" / name))
 
 
-def resolve_data(source=None) -> tuple:
-    """``(path, bundled entry or None)`` of ``--data``: a bundled name, a CSV path or None."""
+def load_hstop_table(source=None, theta_col: str = DEFAULT_THETA_COLUMN,
+                     hstop_col: str = DEFAULT_HSTOP_COLUMN, min_rows: int = 1) -> HstopTable:
+    """Read the H_stop table ``source``: a bundled name, a CSV path or None (the default table)."""
     by_name = {t.name: t for t in BUNDLED_TABLES}
     if source is None or (str(source) in by_name and not Path(str(source)).is_file()):
         entry = BUNDLED_TABLES[0] if source is None else by_name[str(source)]
-        return bundled_table_path(entry.file), entry
-    path = Path(str(source))
-    if not path.exists() or not str(source).strip():  # Path("") is the current folder
-        raise InputError(f"data file {str(source)!r} not found; give a CSV file with a header "
-                         "row, a column of θ in degrees and one of H_stop, or a bundled "
-                         f"table's name ({', '.join(by_name)}; see stzgran fit --list-data)")
-    inside = path.resolve().parent == bundled_table_path().resolve().parent
-    return path, next((t for t in BUNDLED_TABLES if inside and t.file == path.name), None)
-
-
-def load_hstop_table(path=None, theta_col: str = DEFAULT_THETA_COLUMN,
-                     hstop_col: str = DEFAULT_HSTOP_COLUMN, min_rows: int = 1) -> HstopTable:
-    """Read an H_stop table (:func:`resolve_data`): θ in degrees, H_stop > 0, ≥ ``min_rows``."""
-    path, entry = resolve_data(path)
+        path = bundled_table_path(entry.file)
+    else:
+        path = Path(str(source))
+        if not path.exists() or not str(source).strip():  # Path("") is the current folder
+            raise InputError(f"data file {str(source)!r} not found; give a CSV file with a "
+                             "header row, a column of θ in degrees and one of H_stop, or a "
+                             f"bundled table's name ({', '.join(by_name)}; see stzgran fit "
+                             "--list-data)")
+        inside = path.resolve().parent == bundled_table_path().resolve().parent
+        entry = next((t for t in BUNDLED_TABLES if inside and t.file == path.name), None)
     where, cells, lines = read_columns(path, "data", {"theta": theta_col, "hstop": hstop_col},
                                        min_rows)
     theta = numeric_column(cells[theta_col], theta_col, where, lines, angles=True)
@@ -179,8 +171,6 @@ def as_hstop_table(table, theta_col: str | None = None,
     """An :class:`HstopTable` from itself, a DataFrame, a path, a bundled name or None."""
     theta_col = DEFAULT_THETA_COLUMN if theta_col is None else theta_col
     hstop_col = DEFAULT_HSTOP_COLUMN if hstop_col is None else hstop_col
-    if isinstance(table, HstopTable):
-        return table
     if table is None or isinstance(table, (str, Path)):  # a path, a name or None
         return load_hstop_table(table, theta_col, hstop_col)
     if not hasattr(table, "columns"):
@@ -241,26 +231,29 @@ def sanity_warnings(theta_deg, hstop) -> list:
     return out
 
 
+def _points(path, kind: str, roles: dict) -> tuple:
+    """``(where, cells, lines, θ, H)`` of a CSV of points (θ in degrees, H > 0)."""
+    where, cells, lines = read_columns(path, kind, roles)
+    theta = numeric_column(cells[roles["theta"]], roles["theta"], where, lines, angles=True)
+    H = numeric_column(cells[roles["H"]], roles["H"], where, lines, positive="H")
+    return where, cells, lines, theta, H
+
+
 def load_outcomes_table(path, theta_col: str, H_col: str, outcome_col: str) -> OutcomesTable:
     """Read an outcomes CSV (θ in degrees, H > 0, outcome flows/stops)."""
     roles = {"theta": theta_col, "H": H_col, "outcome": outcome_col}
-    where, cells, lines = read_columns(path, "outcomes", roles)
-    theta = numeric_column(cells[theta_col], theta_col, where, lines, angles=True)
-    H = numeric_column(cells[H_col], H_col, where, lines, positive="H")
+    where, cells, lines, theta, H = _points(path, "outcomes", roles)
     labels = [cell.lower() for cell in cells[outcome_col]]
     for i, label in enumerate(labels):
         if label not in OUTCOME_LABELS:
             raise InputError(f"{where}, column {outcome_col!r}, row {lines[i]}: outcome "
                              f"{cells[outcome_col][i]!r} is not one of {', '.join(OUTCOME_LABELS)}")
-    flows = np.array([label == "flows" for label in labels], dtype=bool)
-    return OutcomesTable(theta, H, flows, str(path), roles)
+    return OutcomesTable(theta, H, np.array(labels) == "flows", str(path), roles)
 
 
 def load_velocity_table(path, theta_col: str, H_col: str, u_col: str) -> VelocityTable:
     """Read a velocity CSV (θ in degrees, H > 0, surface velocity u > 0)."""
     roles = {"theta": theta_col, "H": H_col, "u": u_col}
-    where, cells, lines = read_columns(path, "velocity", roles)
-    theta = numeric_column(cells[theta_col], theta_col, where, lines, angles=True)
-    H = numeric_column(cells[H_col], H_col, where, lines, positive="H")
+    where, cells, lines, theta, H = _points(path, "velocity", roles)
     u = numeric_column(cells[u_col], u_col, where, lines, positive="surface velocity u")
     return VelocityTable(theta, H, u, str(path), roles)

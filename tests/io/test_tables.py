@@ -15,8 +15,7 @@ from click.testing import CliRunner
 
 from stzgran.cli import main
 from stzgran.io.tables import (BUNDLED_TABLES, bundled_table_path, load_hstop_table,
-                               load_outcomes_table, load_sigma, load_velocity_table,
-                               resolve_data)
+                               load_outcomes_table, load_sigma, load_velocity_table)
 from stzgran.status import InputError
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -44,9 +43,8 @@ def test_the_1999_table_is_the_exponential_law_to_its_rounding():
 
 def test_every_registered_table_is_package_data_and_loads_by_name():
     for entry in BUNDLED_TABLES:
-        path, found = resolve_data(entry.name)
-        assert found == entry and path == bundled_table_path(entry.file)
         table = load_hstop_table(entry.name)
+        assert table.source == str(bundled_table_path(entry.file))
         assert table.bundled and table.bundled_entry == entry
     # The wheel ships them: package-data covers every registered file.
     text = (ROOT / "pyproject.toml").read_text()
@@ -145,11 +143,11 @@ def test_every_reader_skips_comment_and_blank_lines(tmp_path):
 
 @pytest.mark.parametrize("text, message", [
     ("# a\ntheta_deg,hstop_d\n# b\n22,10\n23,abc\n",
-     "column 'hstop_d', row 5: 'abc' is not a number"),
+     "column 'hstop_d', row 5: 'abc' is not a finite number"),
     ("theta_deg,hstop_d\n22,10\n23,\n", "row 3: is empty"),
     ("theta_deg,hstop_d\n22,10\n23\n", "row 3: is empty"),
-    ("theta_deg,hstop_d\n22,nan\n", "row 2: is NaN"),
-    ("theta_deg,hstop_d\n22,inf\n", "row 2: value is not finite"),
+    ("theta_deg,hstop_d\n22,nan\n", "row 2: 'nan' is not a finite number"),
+    ("theta_deg,hstop_d\n22,inf\n", "row 2: 'inf' is not a finite number"),
     ("theta_deg,hstop_d\n22,10,3\n", "line 2 has 3 cells, the header 2"),
     ("theta_deg,hstop_d\n95,10\n", "row 2: angle 95° is outside (0°, 90°)"),
     ("theta_deg,hstop_d\n22,-1\n", "H_stop -1 must be positive"),
