@@ -43,8 +43,7 @@ class Mesh:
 
     Attributes
     ----------
-    y : ndarray, shape (N + 1,) — node heights above the base
-    H : float — layer height
+    y : ndarray, shape (N + 1,) — node heights above the base; H : float — layer height
     kind : str — ``"uniform"``, ``"graded"`` or ``"composite"``
     grading : float — grading exponent p at the free surface (1 for uniform)
     """
@@ -141,12 +140,11 @@ def composite_mesh(H: float, N: int, ell: float, base_layer: float | None = None
 
 def make_mesh(kind: str, H: float, N: int, ell: float | None = None) -> Mesh:
     """Mesh by name: ``"uniform"``, ``"graded"`` or ``"composite"`` (needs ``ell``)."""
-    if kind == "composite":
-        if ell is None:
-            raise InputError("the composite mesh needs the kernel range ell")
+    if kind == "composite" and ell is not None:
         return composite_mesh(H, N, ell)
     if kind not in ("uniform", "graded"):
-        raise InputError(f"unknown mesh {kind!r}; use 'uniform', 'graded' or 'composite'")
+        raise InputError(f"unknown mesh {kind!r} (or no kernel range ell for 'composite'); "
+                         "use 'uniform', 'graded' or 'composite' with ell")
     return (uniform_mesh if kind == "uniform" else graded_mesh)(H, N)
 
 
@@ -167,13 +165,12 @@ def mass_matrix(mesh: Mesh):
 
 
 class KernelOperator:
-    """The truncated exponential kernel K_ℓ of range ``ell`` (unit of the mesh) on ``mesh``,
-    ω = A⁻¹ M f.
+    """The truncated exponential kernel K_ℓ of range ``ell`` on ``mesh``, ω = A⁻¹ M f.
 
     Attributes
     ----------
-    mass : tuple of ndarray — (lower, diagonal, upper) of M, shapes (N,), (N + 1,), (N,)
-    helmholtz : tuple of ndarray — (lower, diagonal, upper) of A = M + ℓ² S + ℓ B
+    mass, helmholtz : tuple of ndarray — (lower, diagonal, upper) of M and of
+        A = M + ℓ² S + ℓ B, shapes (N,), (N + 1,), (N,)
     """
 
     def __init__(self, mesh: Mesh, ell: float):
@@ -202,10 +199,6 @@ class KernelOperator:
         if info != 0:
             raise SolverError("kernel solve failed", status="singular")
         return x
-
-    def dense_matrix(self) -> np.ndarray:
-        """The discrete operator A⁻¹ M as a dense (N + 1, N + 1) array (for tests)."""
-        return self.apply(np.eye(self.mesh.y.size))
 
 
 @lru_cache(maxsize=64)

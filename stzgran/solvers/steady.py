@@ -1,8 +1,5 @@
-"""Steady profiles of a layer on a rough incline, with an error estimate that covers them.
-
-Entry: :func:`controlled_profile` (spectral, else extrapolated finite differences); beneath it
-:func:`steady_amplitude` (the flow/jam predicate of H_stop) and :func:`steady_profile`.
-See ``docs/profile.md``.
+"""Steady profiles with a covering error estimate: :func:`controlled_profile`; beneath it
+:func:`steady_amplitude` (H_stop's flow/jam predicate), :func:`steady_profile`.
 """
 
 from __future__ import annotations
@@ -57,9 +54,8 @@ FIELDS = ("Delta", "T", "strain_rate", "omega", "u")
 #: and the highest; safety factor on the last difference; :func:`_charged`'s ratios; the
 #: fraction of rtol a rate-chosen degree aims at.
 DEGREES = (12, 16, 24, 32, 48, 64, 96, 128)
-#: BLAS threads of a controlled solve (None: the process's pool as it is). Its LU factors
-#: have a few hundred unknowns, where a thread pool costs more than it saves, most of all on
-#: a loaded machine (``benchmarks/profile_peer.py --blas-pool`` measures it).
+#: BLAS threads of a controlled solve (None: the pool as it is): its LU factors are too small
+#: for a thread pool to pay, most of all on a loaded machine (``profile_peer.py --blas-pool``).
 BLAS_THREADS = 1
 SPECTRAL_SAFETY = 2.0
 FAST_RATIO, FAST_FLOOR, PLATEAU_RATIO = 0.1, 1.0 / 3.0, 0.5
@@ -96,17 +92,11 @@ class AmplitudeResult(Outcome):
 
 @dataclass(frozen=True)
 class SteadyProfile(DepthProfile, Outcome):
-    """A steady profile (the :class:`~stzgran.model.DepthProfile` fields) and its solve.
-
-    Attributes
-    ----------
-    status, iterations, residual, message — the solve's outcome (jammed: zero fields, Δ NaN)
-    method, mesh_kind : str — ``"nonlocal"`` or ``"local"``; a mesh kind or ``"spectral"``
-    N : int — mesh intervals (finite differences) or Σ n_e (spectral)
-    b, hstop : float — (u(H)/2H)^{2/3} (NaN for the closed form), the exact H_stop(θ)
-    local_deviation : float — the local form's estimated deviation (NaN if not computed)
-    extra : dict — ``collocation_points`` of a spectral profile
-    """
+    """A steady profile (the :class:`~stzgran.model.DepthProfile` fields) and its solve's
+    outcome (jammed: zero fields, Δ NaN); ``method`` ``"nonlocal"`` or ``"local"``, N mesh
+    intervals or Σ n_e (``mesh_kind`` ``"spectral"``), b = (u(H)/2H)^{2/3} (NaN for the closed
+    form), the exact H_stop(θ), the local form's estimated deviation (NaN if not computed) and
+    ``extra`` (``collocation_points`` of a spectral profile)."""
 
     status: Status
     iterations: int
@@ -125,13 +115,11 @@ class SteadyProfile(DepthProfile, Outcome):
         return self.status == Status.CONVERGED
 
     def summary(self) -> dict:
-        """Per-profile metadata for sidecars (scalars only)."""
         return {
             "theta_deg": self.theta_deg, "H": self.H, "status": self.status,
             "model": self.method, "iterations": self.iterations, "residual": self.residual,
             "N": self.N, "mesh": self.mesh_kind, "b": self.b, "hstop": self.hstop,
             "local_deviation_estimate": self.local_deviation,
-            "local_deviation_measured": self.extra.get("local_deviation_measured", math.nan),
             "message": self.message,
             **dict(zip(SCALARS, map(float, _quantities(self)[0]))),
         }
@@ -173,7 +161,6 @@ def check_max_n(max_N) -> int:
 
 
 def _resolve_mesh(H, N, mesh, mesh_kind, ell) -> Mesh:
-    """The given mesh, or a new one of ``mesh_kind`` with N intervals."""
     if mesh is not None:
         return mesh
     check_height_over_ell(H, ell)
@@ -301,8 +288,7 @@ class DifferenceSystem:
         put(3, 0, 0, 1.0 / self.H, n - 1, n)
         return self._ab
 
-    def newton_step(self, x, F):
-        """dx of J dx = −F (banded LU), None if singular."""
+    def newton_step(self, x, F):     # None if singular
         _, _, dx, info = dgbsv(*BAND, self.jacobian(x), -F[:, None], overwrite_ab=1,
                                overwrite_b=1)
         return dx[:, 0] if info == 0 else None
@@ -316,8 +302,7 @@ def _max_step(system, x, dx):
 
 
 def _newton(system, x, max_iter, tol=None, step_tol=None, merit_floor=0.0, relative=False):
-    """Damped Newton to residual ≤ tol or full step ≤ step_tol (``relative``: or Newton's
-    remaining error 1e-3 of the first step's): (x, F, status, its, step)."""
+    """Damped Newton to residual ≤ tol or full step ≤ step_tol: (x, F, status, its, step)."""
     step = math.inf
     F = system.residual(x)
     if not np.isfinite(F).all():
@@ -402,7 +387,7 @@ def _unit_mean(system, phi):
 
 
 def _closed_form_guess(system: DifferenceSystem, local: bool):
-    """The local closed form (b > 0) or the threshold mode, polished by Picard sweeps, packed."""
+    # The local closed form (b > 0) or the threshold mode, polished by Picard sweeps.
     if local:
         phi = _unit_mean(system, np.sqrt(np.maximum(1.0 - system.mesh.y / system.H, 0.0)))
         b = (2.0 / 3.0) ** (2.0 / 3.0) * float(system.g[0]) * system.bagnold
@@ -427,8 +412,7 @@ def _perturbation_amplitude(s, defect, weights, phi0, g, free):
     return s * defect * float(weights @ phi0 ** 2) / den
 
 
-def _interpolated_guess(system, previous: AmplitudeResult):
-    """A previous solution's shape in y/H, b ∝ H^{1/3} (thick limit)."""
+def _interpolated_guess(system, previous: AmplitudeResult):     # b ∝ H^{1/3} (thick limit)
     eta = previous.mesh.y / previous.mesh.H
     phi = _unit_mean(system, np.interp(system.mesh.y / system.H, eta, previous.phi))
     return system.pack(np.cbrt(phi), system.zeta * system.op.apply(phi),
@@ -436,14 +420,13 @@ def _interpolated_guess(system, previous: AmplitudeResult):
 
 
 def _near_threshold(theta_deg, H, params) -> bool:
-    """Whether the layer is nearer H_stop than the thick-layer limit, in linear gain."""
+    # Nearer H_stop than the thick-layer limit, in linear gain.
     gain = float(linear_gain(stress_ratio(theta_deg), params))
     return gain <= 1.0 or gain_defect(theta_deg, H, params) / (gain - 1.0) <= 0.5
 
 
 def _amplitude_on_mesh(theta_deg, mesh, params, tol, max_iter, initial, fallbacks=True,
                        match_threshold=False) -> AmplitudeResult:
-    """Newton from ``initial``, then (``fallbacks``) the threshold mode and the local shape."""
     system = DifferenceSystem(theta_deg, mesh, params, match_threshold)
     starts = [] if initial is None else [
         ("continuation", functools.partial(_interpolated_guess, system, initial))]
@@ -473,7 +456,7 @@ def _amplitude_on_mesh(theta_deg, mesh, params, tol, max_iter, initial, fallback
 
 
 def _continue_in_height(theta_deg, mesh: Mesh, params, tol, max_iter, match_threshold):
-    """Continuation in H from 1.5 H_stop on alike meshes; None if it stalls."""
+    # From 1.5 H_stop on alike meshes; None if it stalls.
     H, H_cur = mesh.H, 1.5 * float(hstop_exact(theta_deg, params))
     if not (math.isfinite(H_cur) and H_cur < H):
         return None
@@ -535,7 +518,6 @@ def steady_amplitude(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
 
 def _jammed_profile(theta_deg, H, mesh, method, hstop, message, status=Status.JAMMED,
                     **fields) -> SteadyProfile:
-    """Zero rate, temperature and velocity on the nodes, Δ NaN."""
     zero = np.zeros_like(mesh.y)
     base = dict(iterations=0, residual=0.0) | fields
     return SteadyProfile(float(theta_deg), H, mesh.y, np.full_like(mesh.y, np.nan), zero,
@@ -544,7 +526,6 @@ def _jammed_profile(theta_deg, H, mesh, method, hstop, message, status=Status.JA
 
 
 def _unflowing_profile(amp: AmplitudeResult, H, hstop, message) -> SteadyProfile:
-    """A solve that does not flow: its failure, or unresolved-threshold if it converged."""
     return _jammed_profile(amp.theta_deg, H, amp.mesh, "nonlocal", hstop, message,
                            status=amp.status if not amp.ok else Status.UNRESOLVED_THRESHOLD,
                            iterations=amp.iterations, residual=amp.residual, b=amp.b)
@@ -552,7 +533,6 @@ def _unflowing_profile(amp: AmplitudeResult, H, hstop, message) -> SteadyProfile
 
 def _profile_from_amplitude(amp: AmplitudeResult, params: STZParameters, hstop,
                             **fields) -> SteadyProfile:
-    """The physical fields of an amplitude solution; ``fields`` override SteadyProfile's."""
     y = amp.mesh.y
     a = amp.b ** 1.5
     rate = a * amp.phi
@@ -572,8 +552,8 @@ def steady_profile(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
 
     Parameters
     ----------
-    model : {"nonlocal", "local"} — the Newton solve, or the closed form
-    theta_deg, H, params, N, mesh, mesh_kind, newton — as for :func:`steady_amplitude`
+    model : {"nonlocal", "local"} — the Newton solve, or the closed form; the others as for
+        :func:`steady_amplitude`
 
     Returns
     -------
@@ -630,7 +610,7 @@ def _calibration_height(theta_deg, params: STZParameters) -> float:
 
 @functools.lru_cache(maxsize=64)
 def _calibration_deviation(theta_deg, params: STZParameters) -> float:
-    """The local form's largest relative deviation from the nonlocal solve at H_ref."""
+    # The local form's largest relative deviation from the nonlocal solve at H_ref.
     prof = steady_profile(theta_deg, _calibration_height(theta_deg, params), params, 1000,
                           model="nonlocal")
     if not prof.flows:
@@ -653,14 +633,12 @@ def local_model_deviation_estimate(theta_deg, H, params: STZParameters) -> float
 
 
 def _quantities(prof, stride=1):
-    """(u(H), T(0), Δ(0)) and the fields on every ``stride``-th node (profile or mapping)."""
     fields = prof if isinstance(prof, dict) else vars(prof)
     return (np.array([fields["u"][-1], fields["T"][0], fields["Delta"][0]]),
             {name: fields[name][::stride] for name in FIELDS})
 
 
 def _relative_differences(a, b, stride=1):
-    """Relative differences of scalars and profiles, ``b`` on ``stride`` × ``a``'s nodes."""
     (sa, fa), (sb, fb) = a, b
     worst = 0.0
     for name in FIELDS:
@@ -724,7 +702,6 @@ def _best_extrapolation(profs, floor):
 
 
 def _controlled(prof, est, rtol, what, levels, scheme, solved):
-    """``prof`` under estimate ``est``, its message the format ``what`` of the estimate's words."""
     estimate = {name: float(v) for name, v in zip(CONTROLLED, est)}
     met = bool(np.all(est <= rtol))
     shown = ", ".join(f"{k} {shown_against(v, rtol)}" for k, v in estimate.items())
@@ -737,19 +714,17 @@ def _controlled(prof, est, rtol, what, levels, scheme, solved):
 
 def _extrapolated(theta_deg, H, params, rtol, max_N, N_start, floor, hstop,
                   max_iter) -> ControlledProfile:
-    """Finite-difference levels N_start 2^k until rtol, max_N or rounding stops them."""
     N = max(4, min(int(N_start), max_N // 4))
     base_layer = BASE_LAYER_ELLS * decay_length(theta_deg, params)
     profs, amps = [], []
     best, best_worst, stopped = None, math.inf, ""
     while True:
         mesh = composite_mesh(H, N, params.ell, base_layer=base_layer)
-        amp = steady_amplitude(theta_deg, H, params, mesh=mesh, tol=LEVEL_NEWTON_TOL,
-                               max_iter=max_iter, initial=amps[-1] if amps else None,
-                               match_threshold=True)
+        solve = functools.partial(steady_amplitude, theta_deg, H, params, mesh=mesh,
+                                  tol=LEVEL_NEWTON_TOL, max_iter=max_iter, match_threshold=True)
+        amp = solve(initial=amps[-1] if amps else None)
         if not amp.ok and amps:
-            amp = steady_amplitude(theta_deg, H, params, mesh=mesh, tol=LEVEL_NEWTON_TOL,
-                                   max_iter=max_iter, match_threshold=True)
+            amp = solve()
         amps.append(amp)
         solved = [a.mesh.N for a in amps]
         if not amp.flows:
@@ -780,8 +755,7 @@ def _extrapolated(theta_deg, H, params, rtol, max_N, N_start, floor, hstop,
 
 @functools.lru_cache(maxsize=32)
 def _collocation_layout(elements, zeta, ell) -> dict:
-    """What a level's system needs that depends only on its elements, ζ and ℓ (cached):
-    the points, weights, end/interface rows and the Jacobian's static part (read-only)."""
+    # All of a level's system that depends only on its elements, ζ and ℓ (read-only).
     off = np.concatenate(([0], np.cumsum([e.n + 1 for e in elements])))
     m = int(off[-1])
     geometry = [e.geometry(chebyshev(e.n)[0]) for e in elements]
@@ -831,16 +805,14 @@ def _collocation_layout(elements, zeta, ell) -> dict:
 
 
 class CollocationSystem(Outcome):
-    """One spectral level: the collocated equations on elements and (:meth:`solve`) their
-    solution; x = (ψ, χ, w, b) on m = Σ (n_e + 1) points, rows A (ψ_ξ = y_ξ χ), B (χ_ξ =
-    y_ξ(ψ − ζφ)/ℓ², or end and interface conditions), C (E1) and the mean.
+    """One spectral level: the collocated equations on elements (from the base up) and
+    (:meth:`solve`) their solution; x = (ψ, χ, w, b) on m = Σ (n_e + 1) points, rows A
+    (ψ_ξ = y_ξ χ), B (χ_ξ = y_ξ(ψ − ζφ)/ℓ², or end and interface conditions), C (E1), the mean.
 
     Attributes
     ----------
-    elements : tuple of Element — from the base up
     y, depth, y_xi : ndarray, shape (m,) — heights, depths H − y and dy/dξ at the points
-    b : float — amplitude (u(H)/(2H))^{2/3} (after :meth:`solve`)
-    psi, chi, w : ndarray, shape (m,) — ψ = ω/a, χ = dψ/dy, w = φ^{1/3} (after :meth:`solve`)
+    b, psi, chi, w — (u(H)/(2H))^{2/3}; ψ = ω/a, χ = dψ/dy, w = φ^{1/3}, shape (m,)
     status, iterations, step, residual_norm, message — Newton's outcome
     """
 
@@ -862,8 +834,7 @@ class CollocationSystem(Outcome):
         self.positive = np.append(2 * self.m + np.flatnonzero(self.free), np.arange(self.m))
 
     @property
-    def degree(self) -> int:
-        """Σ n_e, the level's size measure."""
+    def degree(self) -> int:        # Σ n_e, the level's size measure
         return sum(e.n for e in self.elements)
 
     def blocks(self, values):
@@ -875,9 +846,8 @@ class CollocationSystem(Outcome):
                                in zip(self.elements, self.blocks(values), degrees)])
 
     def solve(self, start, max_iter: int = 30, step_tol: float = STEP_TOL, relative=False):
-        """Newton from ``start`` (a solved level on the same elements, or a function of the
-        system returning (ψ, χ, b), w then solving E1 node by node; ``relative``: a start
-        from a coarser level); returns self."""
+        """Newton from ``start``: a solved level on the same elements, or a function of the
+        system returning (ψ, χ, b) (``relative``: from a coarser level); returns self."""
         # Trial iterates may overflow; Newton reads that as a non-finite residual.
         with np.errstate(all="ignore"):
             if isinstance(start, CollocationSystem):
@@ -919,8 +889,7 @@ class CollocationSystem(Outcome):
         return F
 
     def _band_solve(self, correction, rhs):
-        """Solve the (ψ, χ) rows, B's ψ diagonal plus ``correction``, for ``rhs`` (shape
-        (2m, k), rows and unknowns in the original order); LinAlgError if singular."""
+        # The (ψ, χ) rows, B's ψ diagonal plus ``correction``, for rhs of shape (2m, k).
         kl, ku = self._widths
         band = self._band.copy(order="F")
         band[kl + ku + 1, 0::2] += correction
@@ -1018,8 +987,7 @@ def _difference_start(theta_deg, H, params: STZParameters):
 
 
 def _charged(diff, prev_diff):
-    """The difference charged to a level from its last two (``docs/profile.md``): on a
-    plateau the larger; converging at ratio ρ ≤ FAST_RATIO, diff × max(√ρ, FAST_FLOOR)."""
+    # On a plateau the larger; converging at ratio ρ ≤ FAST_RATIO, diff × max(√ρ, FAST_FLOOR).
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = np.where(prev_diff > 0, diff / prev_diff, np.inf)
         fast = diff * np.maximum(np.sqrt(ratio), FAST_FLOOR)
@@ -1028,10 +996,9 @@ def _charged(diff, prev_diff):
 
 
 def _next_degree(n, steps, diff, prev_diff, rtol):
-    """The next per-element degree: the ladder's until the geometric rate r of the last
-    differences is known; then the step, by r, to the first level whose estimate will be
-    AIM × rtol, or to one that shows it; never shorter than the last step (the premise of
-    :func:`_charged`), at most n. The rate only chooses degrees, never the estimate."""
+    # The ladder's until the differences' geometric rate r is known; then the step, by r, to
+    # a level estimated at AIM rtol, or to one that shows it; ≥ the last step (_charged's
+    # premise), ≤ n. The rate only chooses degrees, never the estimate.
     ladder = next((d for d in DEGREES if d > n), 2 * n)
     if prev_diff is None:
         return ladder
@@ -1049,8 +1016,7 @@ def _next_degree(n, steps, diff, prev_diff, rtol):
     return n + int(min(n, max(steps[1], 4 * math.ceil(float(np.max(step)) / 4))))
 
 
-def _resampled(level: CollocationSystem):
-    """A start (a function of the system) from a level on other elements: its ψ, χ, b."""
+def _resampled(level: CollocationSystem):      # a start from a level on other elements
     def start(system):
         psi, chi = _piecewise(level.elements, level.offsets,
                               np.column_stack((level.psi, level.chi)), system.y).T
@@ -1059,7 +1025,6 @@ def _resampled(level: CollocationSystem):
 
 
 def _spectral_fields(level: CollocationSystem, theta_deg, params) -> np.ndarray:
-    """The fields at every point, columns in the order of FIELDS; shape (m, 5)."""
     a = level.b ** 1.5
     phi = level.w ** 3
     rate = a * phi
@@ -1075,8 +1040,6 @@ def _spectral_fields(level: CollocationSystem, theta_deg, params) -> np.ndarray:
 
 
 def _piecewise(elements, offsets, values, y):
-    """The piecewise interpolant of ``values`` (shape (m,) or (m, k), stacked element by
-    element at ``offsets``) at heights y (arrays)."""
     out = np.empty(y.shape + values.shape[1:])
     done = np.zeros(y.shape, dtype=bool)
     for el, block in zip(elements, np.split(values, offsets[1:-1])):
@@ -1089,8 +1052,7 @@ def _piecewise(elements, offsets, values, y):
 
 @functools.lru_cache(maxsize=32)
 def _output_matrix(elements, H, ell):
-    """(y, E): the heights profiles are reported on (Chebyshev points crowd H) and the
-    interpolation to them from a level's points, ends nodal; shapes (257,), (257, m)."""
+    # (y, E): the reported heights (Chebyshev points crowd H), the interpolation, ends nodal.
     y = composite_mesh(H, OUTPUT_INTERVALS, ell).y
     offsets = np.cumsum([0] + [e.n + 1 for e in elements])
     matrix = _piecewise(elements, offsets, np.eye(offsets[-1]), y)
@@ -1101,8 +1063,6 @@ def _output_matrix(elements, H, ell):
 
 def _spectral_profile(theta_deg, H, params: STZParameters, rtol, floor, hstop, max_degree,
                       max_iter):
-    """Spectral levels of rising degree until the estimate ≤ rtol (profile None if none
-    flows)."""
     decay = decay_length(theta_deg, params)
     defect = gain_defect(theta_deg, H, params)
     start, b_guess, psi_surface = spectral_guess(theta_deg, H, params)
@@ -1186,12 +1146,9 @@ def _blas_pools():
 
 
 def _on_blas_threads(solve):
-    """``solve`` run with BLAS limited to :data:`BLAS_THREADS` threads, then restored."""
     @functools.wraps(solve)
     def limited(*args, **kwargs):
-        if BLAS_THREADS is None:
-            return solve(*args, **kwargs)
-        with _blas_pools().limit(limits=BLAS_THREADS, user_api="blas"):
+        with _blas_pools().limit(limits=BLAS_THREADS, user_api="blas"):   # None: as it is
             return solve(*args, **kwargs)
     return limited
 
@@ -1207,8 +1164,7 @@ def controlled_profile(theta_deg, H, params: STZParameters, rtol: float = DEFAUL
     ----------
     theta_deg, H, params — as for :func:`steady_amplitude`
     rtol : float — relative tolerance of u(H), T(0), Δ(0) and the profiles, in [1e-12, 0.1]
-    max_N : int — cost cap: finest level's intervals, and largest Σ n_e
-    N_start : int — coarsest finite-difference level
+    max_N, N_start : int — cost cap (finest level's intervals, largest Σ n_e); coarsest level
     max_iter : int — Newton iteration cap of each level
     method : {"auto", "spectral", "differences"} — ``"auto"``: spectral, and where it
         misses rtol the finite differences too, the smaller estimate winning

@@ -42,7 +42,7 @@ def test_principal_eigenpair_matches_closed_form():
     k = np.sqrt(1.0 / kappa - 1.0) / ELL
     phi = np.cos(k * (mesh.y - H / 2))
     assert np.max(np.abs(op.apply(phi) - kappa * phi)) < 1e-5
-    eig = np.max(np.linalg.eigvals(op.dense_matrix()).real)
+    eig = np.max(np.linalg.eigvals(op.apply(np.eye(mesh.y.size))).real)
     assert eig == pytest.approx(kappa, rel=1e-5)
     # The closed form satisfies its defining equation x tan x = H / 2ℓ.
     x = k * H / 2

@@ -49,7 +49,7 @@ def test_pencil_is_the_kernel_operators_discretisation():
 @pytest.mark.parametrize("H", [0.05, 1.7, 25.0])
 def test_principal_eigenvalue_equals_dense_eigenvalue_of_K_h(kind, H):
     mesh = uniform_mesh(H, 60) if kind == "uniform" else graded_mesh(H, 60)
-    K = KernelOperator(mesh, ELL).dense_matrix()
+    K = KernelOperator(mesh, ELL).apply(np.eye(mesh.y.size))
     kappa_dense = np.max(np.linalg.eigvals(K).real)
     nu, vector = principal_eigenpair(mesh, ELL)
     kappa = 1.0 / (1.0 + nu)
