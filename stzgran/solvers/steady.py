@@ -258,7 +258,6 @@ class DifferenceSystem:
         self._ab[row, start:4 * (last - 1 + node_offset) + unknown + 1:4] = values
 
     def jacobian(self, x):
-        """The Jacobian in LAPACK gbsv band storage."""
         _, b, psi, w = self.split(x)
         n, put = self.n, self._put
         self._ab[BAND[0]:] = 0.0       # gbsv overwrote the band with the last factors
@@ -455,8 +454,8 @@ def _amplitude_on_mesh(theta_deg, mesh, params, tol, max_iter, initial, fallback
                            status, total, res, message)
 
 
-def _continue_in_height(theta_deg, mesh: Mesh, params, tol, max_iter, match_threshold):
-    # From 1.5 H_stop on alike meshes; None if it stalls.
+def _continue_in_height(theta_deg, mesh: Mesh, params, tol, max_iter, match_threshold, spent):
+    # From 1.5 H_stop on alike meshes, after ``spent`` iterations; None if it stalls.
     H, H_cur = mesh.H, 1.5 * float(hstop_exact(theta_deg, params))
     if not (math.isfinite(H_cur) and H_cur < H):
         return None
@@ -476,8 +475,9 @@ def _continue_in_height(theta_deg, mesh: Mesh, params, tol, max_iter, match_thre
         if trial.ok:
             prev, H_cur = trial, H_next
             if H_cur >= H:
-                return replace(trial, iterations=total, message="Newton by continuation in H "
-                               f"from 1.5 H_stop converged ({steps} steps, {total} iterations)")
+                return replace(trial, iterations=total + spent, message="Newton by "
+                               "continuation in H from 1.5 H_stop converged "
+                               f"({steps} steps, {total} iterations)")
             factor = factor ** 2
         else:
             factor = math.sqrt(factor)
@@ -510,19 +510,16 @@ def steady_amplitude(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
     result = _amplitude_on_mesh(theta_deg, mesh, params, tol, max_iter, initial, True,
                                 match_threshold)
     continued = None if result.ok or initial is not None else _continue_in_height(
-        theta_deg, mesh, params, tol, max_iter, match_threshold)
-    if continued is None:
-        return result
-    return replace(continued, iterations=continued.iterations + result.iterations)
+        theta_deg, mesh, params, tol, max_iter, match_threshold, result.iterations)
+    return result if continued is None else continued
 
 
 def _jammed_profile(theta_deg, H, mesh, method, hstop, message, status=Status.JAMMED,
-                    **fields) -> SteadyProfile:
+                    iterations=0, residual=0.0, b=math.nan) -> SteadyProfile:
     zero = np.zeros_like(mesh.y)
-    base = dict(iterations=0, residual=0.0) | fields
     return SteadyProfile(float(theta_deg), H, mesh.y, np.full_like(mesh.y, np.nan), zero,
-                         zero.copy(), zero.copy(), zero.copy(), status=status, message=message,
-                         method=method, N=mesh.N, mesh_kind=mesh.kind, hstop=hstop, **base)
+                         zero.copy(), zero.copy(), zero.copy(), status, iterations, residual,
+                         message, method, mesh.N, mesh.kind, b=b, hstop=hstop)
 
 
 def _unflowing_profile(amp: AmplitudeResult, H, hstop, message) -> SteadyProfile:
@@ -531,18 +528,15 @@ def _unflowing_profile(amp: AmplitudeResult, H, hstop, message) -> SteadyProfile
                            iterations=amp.iterations, residual=amp.residual, b=amp.b)
 
 
-def _profile_from_amplitude(amp: AmplitudeResult, params: STZParameters, hstop,
-                            **fields) -> SteadyProfile:
+def _profile_from_amplitude(amp: AmplitudeResult, params: STZParameters, hstop) -> SteadyProfile:
     y = amp.mesh.y
     a = amp.b ** 1.5
     rate = a * amp.phi
     u = np.append(0.0, np.cumsum((rate[1:] + rate[:-1]) * np.diff(y)))
-    base = dict(status=Status.CONVERGED, iterations=amp.iterations, residual=amp.residual,
-                message=amp.message, b=amp.b) | fields
     return SteadyProfile(amp.theta_deg, amp.H, y, amp.phi / (params.gamma * amp.psi),
                          steady_temperature(shear_stress(y, amp.H, amp.theta_deg), rate, params),
-                         rate, a * amp.psi, u, method="nonlocal", N=amp.mesh.N,
-                         mesh_kind=amp.mesh.kind, hstop=hstop, **base)
+                         rate, a * amp.psi, u, amp.status, amp.iterations, amp.residual,
+                         amp.message, "nonlocal", amp.mesh.N, amp.mesh.kind, b=amp.b, hstop=hstop)
 
 
 def steady_profile(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
@@ -580,7 +574,7 @@ def steady_profile(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
                              mesh.kind, hstop=hstop)
     amp = steady_amplitude(theta_deg, H, params, mesh=mesh, **newton)
     if amp.flows or (not amp.ok and amp.b > 0):
-        return _profile_from_amplitude(amp, params, hstop, status=amp.status)
+        return _profile_from_amplitude(amp, params, hstop)
     return _unflowing_profile(amp, H, hstop, amp.message if not amp.ok else (
         f"H = {H:g} exceeds H_stop = {hstop:.6g} but on this N = {mesh.N} mesh the "
         f"discrete threshold lies above H (b = {amp.b:.3g}); increase N"))
@@ -603,7 +597,6 @@ def decay_length(theta_deg, params: STZParameters) -> float:
 
 
 def _calibration_height(theta_deg, params: STZParameters) -> float:
-    """H_ref = max(200ℓ, 25ℓ_bl, 10 H_stop) of the local-model calibration (inf, θ ≤ Φ)."""
     return max(200.0 * params.ell, 25.0 * boundary_layer_length(theta_deg, params),
                10.0 * float(hstop_exact(theta_deg, params)))
 
@@ -649,7 +642,6 @@ def _relative_differences(a, b, stride=1):
 
 
 def _extrapolate(profs, exponents, last):
-    """Richardson's combination of the levels ending at ``last``, on the coarsest nodes."""
     m = len(exponents)
     j = np.arange(m + 1)
     c = np.linalg.solve(np.vstack([np.ones(m + 1)] + [2.0 ** (-j * e) for e in exponents]),
@@ -660,7 +652,6 @@ def _extrapolate(profs, exponents, last):
 
 
 def _plain(profs, floor):
-    """The finest level with SAFETY × the larger of its last two level differences."""
     K = len(profs) - 1
     q = [_quantities(profs[k]) for k in range(max(K - 2, 0), K + 1)]
     diffs = [_relative_differences(a, b, 2) for a, b in zip(q[:-1], q[1:])]
@@ -669,7 +660,7 @@ def _plain(profs, floor):
 
 
 def _best_extrapolation(profs, floor):
-    """(value, estimate, window N's, scheme) of the best candidate (``docs/profile.md``)."""
+    # (value, estimate, window N's, scheme) of the best candidate (``docs/profile.md``).
     K = len(profs) - 1
     found = []
     # The exponent sets eliminated (N^{-4/3}: the surface correction).
@@ -841,7 +832,6 @@ class CollocationSystem(Outcome):
         return np.split(values, self.offsets[1:-1])
 
     def evaluate_at(self, values, degrees):
-        """The interpolant of ``values`` at the points of these elements at ``degrees``."""
         return np.concatenate([resample_matrix(el.n, n) @ mine for el, mine, n
                                in zip(self.elements, self.blocks(values), degrees)])
 
@@ -973,7 +963,6 @@ def _surface_depth(theta_deg, b, psi_surface, params: STZParameters) -> float:
 
 
 def _difference_start(theta_deg, H, params: STZParameters):
-    """A threshold-matched finite-difference start on 256 intervals, or None."""
     mesh = composite_mesh(H, 256, params.ell,
                           base_layer=BASE_LAYER_ELLS * decay_length(theta_deg, params))
     amp = steady_amplitude(theta_deg, H, params, mesh=mesh, tol=1e-8, match_threshold=True)
