@@ -105,7 +105,6 @@ def composite_mesh(H: float, N: int, ell: float, base_layer: float | None = None
     """Mesh of N intervals graded at the surface, BASE_FRACTION of its nodes over a base
     layer of width ``base_layer`` (default BASE_LAYER_ELLS · ``ell``); kind ``"composite"``."""
     H, s = check_height(H), uniform_mesh(1.0, N).y
-    check_positive("kernel range ell", ell)
     p, beta = DEFAULT_GRADING, BASE_FRACTION
     lam = BASE_LAYER_ELLS * float(ell) if base_layer is None else float(base_layer)
     b_total = -np.expm1(-H / lam)       # B(H), exact for H ≪ λ

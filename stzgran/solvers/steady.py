@@ -32,11 +32,10 @@ MODELS = ("auto", "local", "nonlocal")
 #: Default relative tolerance of u(H), T(0), Δ(0) and the profiles.
 DEFAULT_RTOL = 1e-6
 #: Default intervals of :func:`steady_profile` and :func:`steady_amplitude`; coarsest level;
-#: the finest level beyond which rounding dominates, the largest and default cost cap.
+#: the default and largest cost cap, the finest level before rounding dominates.
 DEFAULT_N = 1000
 N0 = 64
-ROUNDING_N = 16384
-DEFAULT_MAX_N = ROUNDING_N
+DEFAULT_MAX_N = 16384
 #: Newton tolerance (scaled residual, max-norm), that of extrapolated levels, cap per start.
 NEWTON_TOL = 1e-10
 LEVEL_NEWTON_TOL = 1e-12
@@ -54,12 +53,12 @@ FIELDS = ("Delta", "T", "strain_rate", "omega", "u")
 #: and the highest; safety factor on the last difference; :func:`_charged`'s ratios; the
 #: fraction of rtol a rate-chosen degree aims at.
 DEGREES = (12, 16, 24, 32, 48, 64, 96, 128)
-#: BLAS threads of a controlled solve (None: the pool as it is): its LU factors are too small
-#: for a thread pool to pay, most of all on a loaded machine (``profile_peer.py --blas-pool``).
-BLAS_THREADS = 1
 SPECTRAL_SAFETY = 2.0
 FAST_RATIO, FAST_FLOOR, PLATEAU_RATIO = 0.1, 1.0 / 3.0, 0.5
 AIM = 0.5
+#: BLAS threads of a controlled solve (None: the pool as it is): its LU factors are too small
+#: for a thread pool to pay, most of all on a loaded machine (``profile_peer.py --blas-pool``).
+BLAS_THREADS = 1
 #: Intervals of the composite mesh the spectral profiles are reported on.
 OUTPUT_INTERVALS = 256
 #: Tightest spectral Newton step tolerance; Newton's remaining error is ≤ this factor × step².
@@ -153,9 +152,9 @@ class ControlledProfile(Outcome):
 
 
 def check_max_n(max_N) -> int:
-    """max_N as an int, or an InputError unless it is an integer in 16 … ROUNDING_N."""
-    if int(max_N) != max_N or not 16 <= max_N <= ROUNDING_N:
-        raise InputError(f"--max-N {max_N}: give an integer in 16 … {ROUNDING_N} (beyond it "
+    """max_N as an int, or an InputError unless it is an integer in 16 … DEFAULT_MAX_N."""
+    if int(max_N) != max_N or not 16 <= max_N <= DEFAULT_MAX_N:
+        raise InputError(f"--max-N {max_N}: give an integer in 16 … {DEFAULT_MAX_N} (beyond it "
                          "rounding grows with N)")
     return int(max_N)
 
@@ -1134,15 +1133,6 @@ def _blas_pools():
     return ThreadpoolController()   # the BLAS libraries loaded by now: numpy's and scipy's
 
 
-def _on_blas_threads(solve):
-    @functools.wraps(solve)
-    def limited(*args, **kwargs):
-        with _blas_pools().limit(limits=BLAS_THREADS, user_api="blas"):   # None: as it is
-            return solve(*args, **kwargs)
-    return limited
-
-
-@_on_blas_threads
 def controlled_profile(theta_deg, H, params: STZParameters, rtol: float = DEFAULT_RTOL, *,
                        max_N: int = DEFAULT_MAX_N, N_start: int = N0,
                        max_iter: int = MAX_NEWTON_ITER, method: str = "auto"
@@ -1163,6 +1153,11 @@ def controlled_profile(theta_deg, H, params: STZParameters, rtol: float = DEFAUL
     ControlledProfile — converged, tolerance-not-met (values and estimates kept), jammed
     for H ≤ H_stop, or a solver failure
     """
+    with _blas_pools().limit(limits=BLAS_THREADS, user_api="blas"):   # None: as it is
+        return _controlled_profile(theta_deg, H, params, rtol, max_N, N_start, max_iter, method)
+
+
+def _controlled_profile(theta_deg, H, params, rtol, max_N, N_start, max_iter, method):
     H = check_height(H)
     if method not in METHODS:
         raise InputError(f"unknown method {method!r}; use one of {', '.join(METHODS)}")
