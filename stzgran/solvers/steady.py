@@ -126,10 +126,9 @@ class SteadyProfile(DepthProfile, Outcome):
 
 @dataclass(frozen=True)
 class ControlledProfile(Outcome):
-    """An error-controlled profile (``status``, ``message``: its own), the tolerance asked
-    for, the relative error estimate per name of CONTROLLED (empty if none), the level sizes
-    compared (Σ n_e or intervals N), the scheme (``"spectral"``, the exponents ``"N^-2,
-    N^-4"``, ``"plain"`` or ``""``) and every level's size (``cost``: their sum)."""
+    """An error-controlled profile (its ``status``, ``message``), rtol, the relative error
+    estimate per name of CONTROLLED (empty if none), the level sizes compared (Σ n_e or N), the
+    scheme (``"spectral"``, exponents ``"N^-2, N^-4"``, ``"plain"``, ``""``), every level's size."""
 
     profile: SteadyProfile
     rtol: float
@@ -603,8 +602,7 @@ def _calibration_height(theta_deg, params: STZParameters) -> float:
 @functools.lru_cache(maxsize=64)
 def _calibration_deviation(theta_deg, params: STZParameters) -> float:
     # The local form's largest relative deviation from the nonlocal solve at H_ref.
-    prof = steady_profile(theta_deg, _calibration_height(theta_deg, params), params, 1000,
-                          model="nonlocal")
+    prof = steady_profile(theta_deg, _calibration_height(theta_deg, params), params, 1000)
     if not prof.flows:
         return math.inf
     loc = local_profile(prof.theta_deg, prof.H, prof.y, params)
@@ -850,16 +848,13 @@ class CollocationSystem(Outcome):
                 quad = np.where(self.free, b / self.g_safe, np.inf)
                 w = positive_cubic_root(quad, self.ch / (self.gamma * psi), self.sh)
             x, F, self.status, self.iterations, self.step = _newton(
-                self, self.pack(psi, chi, w, b), max_iter, step_tol=step_tol,
+                self, np.concatenate((psi, chi, w, [b])), max_iter, step_tol=step_tol,
                 merit_floor=1e-26, relative=relative)
             self.residual_norm = float(np.max(np.abs(F)))
         self.psi, self.chi, self.w = (v.copy() for v in self.split(x)[:3])
         self.b = float(x[-1])
         self.message = f"collocation Newton: {self.status} after {self.iterations} iterations"
         return self
-
-    def pack(self, psi, chi, w, b):
-        return np.concatenate((psi, chi, w, [b]))
 
     def split(self, x):
         m = self.m
