@@ -799,9 +799,8 @@ class CollocationSystem(Outcome):
 
     Attributes
     ----------
-    y, depth, y_xi : ndarray, shape (m,) — heights, depths H − y and dy/dξ at the points
-    b, psi, chi, w — (u(H)/(2H))^{2/3}; ψ = ω/a, χ = dψ/dy, w = φ^{1/3}, shape (m,)
-    status, iterations, step, residual_norm, message — Newton's outcome
+    y, depth, y_xi, psi, chi, w : ndarray, shape (m,) — heights, depths H − y, dy/dξ at the
+        points; ψ = ω/a, χ = dψ/dy, w = φ^{1/3}; b — (u(H)/(2H))^{2/3}; and Newton's outcome
     """
 
     def __init__(self, theta_deg, H, params: STZParameters, elements):
