@@ -43,7 +43,7 @@ def solve_times():
             system = CollocationSystem(24.0, H, PAPER, elements)
             level = CollocationSystem(24.0, H, PAPER, elements).solve(
                 spectral_guess(24.0, H, PAPER)[0], max_iter=1)
-            x = system.pack(level.psi, level.chi, level.w, level.b)
+            x = np.concatenate((level.psi, level.chi, level.w, [level.b]))
             F = system.residual(x)
             step = min(timeit.repeat(lambda: system.newton_step(x, F), number=20,
                                      repeat=5)) / 20

@@ -705,7 +705,7 @@ def _extrapolated(theta_deg, H, params, rtol, max_N, N_start, floor, hstop,
     N = max(4, min(int(N_start), max_N // 4))
     base_layer = BASE_LAYER_ELLS * decay_length(theta_deg, params)
     profs, amps = [], []
-    best, best_worst, stopped = None, math.inf, ""
+    best_worst, stopped = math.inf, ""
     while True:
         mesh = composite_mesh(H, N, params.ell, base_layer=base_layer)
         solve = functools.partial(steady_amplitude, theta_deg, H, params, mesh=mesh,
@@ -719,19 +719,15 @@ def _extrapolated(theta_deg, H, params, rtol, max_N, N_start, floor, hstop,
             prof = _unflowing_profile(amp, H, hstop, f"level N = {N}: {amp.message}")
             return ControlledProfile(prof, rtol, {}, [N], "", solved)
         profs.append(_profile_from_amplitude(amp, params, hstop))
-        if len(profs) >= 3:
-            result = _best_extrapolation(profs, floor)
-            worst = float(np.max(result[1]))
-            if best is None or worst < best_worst:
-                best, best_worst = result, worst
-            elif worst > 4.0 * best_worst:       # the rounding floor
-                stopped = f"; the estimate grew at N = {N} (rounding), so no finer level"
-                break
-            if best_worst <= rtol:
-                break
-        if 2 * N > max_N:
-            if best is None:
-                best = _plain(profs, floor)
+        # Up to three levels: the plain estimate (infinite below three) of the finest.
+        result = _best_extrapolation(profs, floor)
+        worst = float(np.max(result[1]))
+        if len(profs) <= 3 or worst < best_worst:
+            best, best_worst = result, worst
+        elif worst > 4.0 * best_worst:       # the rounding floor
+            stopped = f"; the estimate grew at N = {N} (rounding), so no finer level"
+            break
+        if best_worst <= rtol or 2 * N > max_N:
             break
         N *= 2
     (_, fields), est, window, scheme = best

@@ -123,7 +123,7 @@ def test_newton_step_solves_the_linearised_residual(theta, H, n):
     start, b, psi_surface = spectral_guess(theta, H, P)
     system = CollocationSystem(theta, H, P, element_layout(H, decay_length(theta, P), n))
     level = CollocationSystem(theta, H, P, system.elements).solve(start, max_iter=1)
-    x = system.pack(level.psi, level.chi, level.w, level.b)
+    x = np.concatenate((level.psi, level.chi, level.w, [level.b]))
     F = system.residual(x)
     dx = system.newton_step(x, F)
     t = 1e-4 / max(1.0, float(np.max(np.abs(dx))))
