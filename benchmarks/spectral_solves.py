@@ -25,6 +25,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+import numpy as np  # noqa: E402
 from stzgran.model import hstop_exact
 from stzgran.parameters import STZParameters  # noqa: E402
 from stzgran.solvers.mesh import element_layout  # noqa: E402
