@@ -605,9 +605,7 @@ def _calibration_deviation(theta_deg, params: STZParameters) -> float:
     prof = steady_profile(theta_deg, _calibration_height(theta_deg, params), params, 1000)
     if not prof.flows:
         return math.inf
-    loc = local_profile(prof.theta_deg, prof.H, prof.y, params)
-    if not loc.flows:
-        return math.inf
+    loc = local_profile(prof.theta_deg, prof.H, prof.y, params)   # flows: H_ref is finite
     worst = max(float(np.max(np.abs(getattr(prof, n) - getattr(loc, n))))
                 / float(np.max(np.abs(getattr(prof, n)))) for n in ("Delta", "T", "u"))
     scalars = _quantities(loc)[0] / _quantities(prof)[0]
