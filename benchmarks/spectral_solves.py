@@ -25,6 +25,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+import numpy as np  # noqa: E402
 from stzgran.model import hstop_exact
 from stzgran.parameters import STZParameters  # noqa: E402
 from stzgran.solvers.mesh import element_layout  # noqa: E402
@@ -43,7 +44,7 @@ def solve_times():
             system = CollocationSystem(24.0, H, PAPER, elements)
             level = CollocationSystem(24.0, H, PAPER, elements).solve(
                 spectral_guess(24.0, H, PAPER)[0], max_iter=1)
-            x = system.pack(level.psi, level.chi, level.w, level.b)
+            x = np.concatenate((level.psi, level.chi, level.w, [level.b]))
             F = system.residual(x)
             step = min(timeit.repeat(lambda: system.newton_step(x, F), number=20,
                                      repeat=5)) / 20
