@@ -19,9 +19,7 @@ __all__ = ["Parameters", "coulomb_angle", "hstop", "profile", "evolve", "fit",
 Parameters = STZParameters
 
 
-def _params(params) -> STZParameters:
-    """The paper's parameters for None, a mapping's values over them, ``params``, or a fit
-    result's (its ``stz_parameters()``, finite at a μ limit too)."""
+def _params(params) -> STZParameters:  # None, a mapping over the paper's, or a fit result's
     if isinstance(params, STZParameters):
         return params
     if callable(getattr(params, "stz_parameters", None)):
@@ -82,14 +80,13 @@ def evolve(theta_deg: float, H: float, t_end: float, params=None, *, init: str =
                       **{name: v for name, v in given.items() if v is not None})
 
 
-#: CLI flags in the fit's messages → the API's argument names.
+#: CLI flags in the fit's messages → the API's argument names (:func:`_python_words`).
 _ARGUMENTS = {"--fix": "fixed", "--start": "start", "--bounds": "bounds", "--d": "d",
               "--theta-col": "theta_col", "--hstop-col": "hstop_col", "--sigma-col": "sigma",
               "--posterior": "posterior", "--config": "params", "--outcomes": "outcomes"}
 
 
 def _python_words(exc: InputError) -> InputError:
-    """``exc`` with the CLI flags it names spelt as this API's arguments."""
     text = str(exc)
     for flag, name in sorted(_ARGUMENTS.items(), key=lambda kv: -len(kv[0])):
         text = text.replace(flag, name)

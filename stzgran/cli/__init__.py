@@ -1,5 +1,4 @@
-"""The ``stzgran`` command line: the group (one ``Error:`` line per error, the exit codes of
-docs/architecture.md), the shared options and ``shear``, ``hstop``, ``profile``, ``evolve``."""
+"""The ``stzgran`` command line: the group, its shared options and the study commands."""
 
 import contextlib
 import errno
@@ -30,8 +29,7 @@ def _one_line(text) -> str:
     return "; ".join(line.strip() for line in str(text).splitlines() if line.strip())
 
 
-def _error_message(exc: BaseException):
-    """The ``Error:`` line's text and the exit status for an exception a command raised."""
+def _error_message(exc: BaseException):  # → (the ``Error:`` line's text, the exit status)
     if isinstance(exc, click.ClickException):
         usage = isinstance(exc, click.UsageError) and exc.ctx is not None
         hint = f" (see {exc.ctx.command_path} --help)" if usage else ""
@@ -103,8 +101,7 @@ class StzgranGroup(click.Group):
         sys.exit(code)
 
     def _run_held(self, args, prog_name, complete_var, **extra) -> int:
-        """Run the command, flush stdout, then publish its files (:func:`held`): a full
-        stdout leaves none; a closed one still publishes them."""
+        # Run, flush stdout, then publish the files (held): a full stdout leaves none.
         from stzgran.io.output import held, write_error
 
         closed = False
@@ -213,8 +210,7 @@ def progress(iterable, label: str, quiet: bool, length=None):
 
 
 def note(lines) -> None:
-    """Print notes on stderr (unless stdout is a terminal: once stdout is flushed, so that a
-    reader that leaves early, ``| head -1``, or a full disk gets none)."""
+    """Print notes on stderr; unless stdout is a terminal, once it is flushed (:data:`_RUN`)."""
     if _RUN["written"] is not None:
         _RUN["written"].extend(lines)
         return
@@ -227,8 +223,7 @@ def report_written(paths) -> None:
     note([f"wrote {path}" for path in paths])
 
 
-def _finish(result, written, as_json=False) -> None:
-    """Name the files written, print the warnings, the summary or JSON; exit 1 if not ok."""
+def _finish(result, written, as_json=False) -> None:  # exit 1 unless ``result.ok``
     report_written(written)
     note([f"Warning: {line}" for line in result.warnings])
     if as_json:
@@ -275,7 +270,6 @@ DEFAULT_N_TEXT = ", ".join(f"{name} {n}" for name, n in DEFAULT_N.items())
 
 
 def _numbers(text, option: str, sep: str, example: str, count=None) -> list:
-    """The floats of ``text`` split at ``sep`` (``count`` of them), else an InputError."""
     try:
         values = [float(t) for t in str(text).split(sep)]
     except ValueError:

@@ -3,6 +3,7 @@
 import numpy as np
 
 from stzgran.plotting.figures import LEGEND_SIZE, FigureText, agg_pyplot, draw_text
+from stzgran.solvers.dynamics import Q_JAM, Q_LEVEL
 from stzgran.status import Status, Verdict
 
 #: Strain rates below this fraction of the initial maximum share the central colour.
@@ -41,9 +42,9 @@ def evolve_figure_text(setting: str, verdict: str, reason: str, backward: bool, 
 
 
 def evolve_figure(t, y_over_H, strain_rate, chi_rel, surface_velocity, log_slope, *,
-                  window, thresholds, verdict, text: FigureText):
+                  window, verdict, text: FigureText):
     """Map of ε̇ and χ/tanh μζ (shape (m, n) over ``t`` (m,), ``y_over_H`` (n,)), u(H) and
-    its log-slope q (m,), with the verdict's ``window`` (or None) and ``thresholds``."""
+    its log-slope q (m,) against the verdict's thresholds, with its ``window`` (or None)."""
     from matplotlib.colors import LogNorm, SymLogNorm
     from matplotlib.lines import Line2D
 
@@ -97,8 +98,8 @@ def evolve_figure(t, y_over_H, strain_rate, chi_rel, surface_velocity, log_slope
 
     ax_q.semilogx(t, log_slope, color="C0", lw=1.5, label="q(t)")
     for q, colour, ls, words in ((-1.0, "0.4", ":", "marginal law u ∝ 1/t"),
-                                 (thresholds["Q_JAM"], "C3", "--", "jammed below (falling)"),
-                                 (thresholds["Q_LEVEL"], "C2", "-.", "flowing above (rising)")):
+                                 (Q_JAM, "C3", "--", "jammed below (falling)"),
+                                 (Q_LEVEL, "C2", "-.", "flowing above (rising)")):
         ax_q.axhline(q, color=colour, ls=ls, lw=1.2, label=f"q = {q:g}: {words}")
     late = t >= t[-1] * 1e-3
     lo = min(-3.5, np.nanmin(log_slope[late]) - 0.2)

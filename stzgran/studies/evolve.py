@@ -136,8 +136,7 @@ def run_evolve(theta, H, params: STZParameters, *, t_end, init="steady", H_init=
         "coulomb_angle_deg": coulomb_angle(params),
         "note": "hstop_exact (closed form) is for reference; the verdict uses only the run",
         "initial_state": info,
-        "final": {"surface_velocity": final.surface_velocity, "max_T": float(final.T.max()),
-                  "Lambda_min": float(final.Lambda.min()), "Lambda_max": float(final.Lambda.max()),
+        "final": {"Lambda_min": float(final.Lambda.min()), "Lambda_max": float(final.Lambda.max()),
                   "Delta_base": float(final.Delta[0])},
         "rel_error_estimate": {} if space is None else space.rel_error_estimate,
         "spatial_error": None if space is None else space.to_dict(),
@@ -166,7 +165,6 @@ def write_evolve(result: Evolution, out_dir) -> list:
     figure = evolve_figure(
         run.t_samples, dyn.y / dyn.H, run.strain_rate_samples, run.chi_samples / dyn.tanh,
         run.surface_velocity, run.log_slope, window=result.results["evidence"].get("window"),
-        thresholds={"Q_JAM": dy.Q_JAM, "Q_LEVEL": dy.Q_LEVEL}, verdict=result.verdict,
-        text=text)
+        verdict=result.verdict, text=text)
     return write_study(out_dir, "evolve", result, method=run.scheme, settings=run.settings,
                        csv=frame, figure=figure, text=text)

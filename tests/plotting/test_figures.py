@@ -143,7 +143,7 @@ def test_evolve_guide_law_only_where_the_verdict_supports_it(verdict, guide):
 
     t, y, rate, chi, u, q = _evolve_inputs()
     fig = evolve_figure(t, y, rate, chi, u, q, window=(1e3, 1e4),
-                        thresholds={"Q_JAM": -1.5, "Q_LEVEL": -0.5}, verdict=verdict,
+                        verdict=verdict,
                         text=FigureText("evolve.png", "t", "c"))
     labels = fig.axes[1].get_legend_handles_labels()[1]
     guides = [x for x in labels if "∝ t^" in x]
@@ -161,7 +161,7 @@ def test_evolve_backward_shear_gets_a_diverging_labelled_colour_scale():
     back[10:20] *= -1.0  # the layer shears backwards for a while
     assert has_backward_shear(back) and not has_backward_shear(rate)
     fig = evolve_figure(t, y, back, chi, u, q, window=None,
-                        thresholds={"Q_JAM": -1.5, "Q_LEVEL": -0.5}, verdict=Verdict.FLOWING,
+                        verdict=Verdict.FLOWING,
                         text=FigureText("evolve.png", "t", "c"))
     mesh = fig.axes[0].collections[0]
     assert mesh.get_cmap().name == "RdBu_r" and mesh.norm.vmin < 0 < mesh.norm.vmax

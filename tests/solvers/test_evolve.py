@@ -434,7 +434,7 @@ def test_evolve_command_writes_its_outputs(tmp_path):
     assert side["settings"]["N"] == 256
     space = res["spatial_error"]
     assert set(space["verdicts"].values()) == {Verdict.JAMMED}
-    assert space["scales"]["u_surface"] > 1e5 * res["final"]["surface_velocity"]
+    assert space["scales"]["u_surface"] > 1e5 * res["evidence"]["surface_velocity_end"]
     assert 0 < res["rel_error_estimate"]["u_exponent"] < 1e-2
 
 
