@@ -61,8 +61,7 @@ def profile(theta_deg: float, H: float, params=None, rtol: float | None = None, 
     """
     p, theta = _params(params), float(model.check_angle(theta_deg))
     rtol, N, max_N, max_iter = check_settings(theta, p, rtol, N_start, max_N, max_iter)
-    return solve_height(theta, check_number("H", H), p, rtol, N, max_N, "nonlocal", max_iter,
-                        method)
+    return solve_height(theta, H, p, rtol, N, max_N, "nonlocal", max_iter, method)
 
 
 def evolve(theta_deg: float, H: float, t_end: float, params=None, *, init: str = "steady",

@@ -144,24 +144,19 @@ def max_seconds_option(default: float):
     def decorator(func):
         @functools.wraps(func)
         def wrapper(*args, max_seconds, **kwargs):
+            if not 0 < max_seconds <= MAX_BUDGET_SECONDS:
+                raise InputError(f"--max-seconds {max_seconds}: give a positive number of "
+                                 f"seconds, at most {MAX_BUDGET_SECONDS:g}")
             _RUN["seconds"] = max_seconds
             note_progress(lambda: "still starting up (imports and input checks)")
             with budget.time_budget(max_seconds, error=budget.TimeLimitReached):
                 return func(*args, **kwargs)
 
         return click.option(
-            "--max-seconds", "max_seconds", type=float, default=default,
-            callback=_budget_seconds, metavar="S",
+            "--max-seconds", "max_seconds", type=float, default=default, metavar="S",
             help="Wall-time budget: past it the command stops and writes no file.")(wrapper)
 
     return decorator
-
-
-def _budget_seconds(ctx, param, value):
-    if not 0 < value <= MAX_BUDGET_SECONDS:
-        raise click.BadParameter(f"must be positive and at most {MAX_BUDGET_SECONDS:g} seconds, "
-                                 f"got {value}")
-    return value
 
 
 def parameter_options(func):

@@ -74,8 +74,8 @@ def run_evolve(theta, H, params: STZParameters, *, t_end, init="steady", H_init=
                n_out=25, N=dy.DEFAULT_N, mesh="graded", method="BDF",
                rtol=dy.DEFAULT_RTOL, space_rtol=dy.DEFAULT_SPACE_RTOL,
                note_progress=lambda describe: None) -> Evolution:
-    """Integrate to ``t_end`` and decide whether the layer flows or jams (the options of
-    ``stzgran evolve``; ``space_rtol`` None: no spatial estimate)."""
+    """``stzgran evolve``: does the layer flow or jam at ``t_end``? (``space_rtol`` None: no
+    spatial estimate)"""
     for name, value in (("--H", H), ("--t-end", t_end), ("--space-rtol", space_rtol)):
         if value is not None:
             check_positive(name, value)
@@ -132,7 +132,6 @@ def run_evolve(theta, H, params: STZParameters, *, t_end, init="steady", H_init=
     results = {
         "verdict": verdict.verdict, "reason": verdict.reason, "evidence": verdict.evidence,
         "theta_deg": theta, "H": H, "hstop_exact": hstop,
-        "H_over_hstop_exact": H / hstop if math.isfinite(hstop) else 0.0,
         "coulomb_angle_deg": coulomb_angle(params),
         "note": "hstop_exact (closed form) is for reference; the verdict uses only the run",
         "initial_state": info,
@@ -150,7 +149,7 @@ def run_evolve(theta, H, params: STZParameters, *, t_end, init="steady", H_init=
 
 
 def write_evolve(result: Evolution, out_dir) -> list:
-    """Write ``evolve.csv``, ``evolve.png`` and ``evolve.json``; the paths written."""
+    """Write evolve.csv, .png and .json; the paths written."""
     import pandas as pd
 
     from stzgran.plotting.evolve import evolve_figure, evolve_figure_text, has_backward_shear

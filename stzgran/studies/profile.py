@@ -48,9 +48,8 @@ class Profile(Outcome):
 
     def sidecar_row(self) -> dict:
         p = self.solved
-        grid = {"mesh": p.mesh_kind, "scheme": self.scheme, "degrees": list(self.degrees),
-                "intervals": list(self.intervals), "nodes_reported": int(p.y.size),
-                "intervals_solved": int(self.cost),
+        grid = {"scheme": self.scheme, "levels": list(self.degrees or self.intervals),
+                "nodes_reported": int(p.y.size), "intervals_solved": int(self.cost),
                 **{k: v for k, v in p.extra.items() if k == "collocation_points"}}
         return {**p.summary(), "rtol": self.rtol, "grid": grid, "rel_error_estimate":
                 {} if self.status == Status.JAMMED else dict(self.rel_error_estimate)}
@@ -69,8 +68,7 @@ class Profile(Outcome):
 
 @dataclass(frozen=True)
 class ProfileStudy(Outcome):
-    """Everything ``stzgran profile`` reports: ``hstop`` (inf at θ ≤ Φ) and a Profile per
-    height in the order given."""
+    """What ``stzgran profile`` reports: ``hstop`` (inf at θ ≤ Φ), a Profile per height."""
 
     theta_deg: float
     params: STZParameters
@@ -108,7 +106,7 @@ class ProfileStudy(Outcome):
 
 
 def check_settings(theta, params, rtol=None, N=None, max_N=None, max_iter=None) -> tuple:
-    """Check the settings before any work; (rtol, N, max_N, max_iter), defaults filled in."""
+    """(rtol, N, max_N, max_iter), checked and with the defaults filled in."""
     check_rates(theta, params)  # and the angle
     rtol = check_rtol(steady.DEFAULT_RTOL if rtol is None else rtol, "--rtol")
     max_N = steady.check_max_n(steady.DEFAULT_MAX_N if max_N is None else max_N)
@@ -124,8 +122,7 @@ def check_settings(theta, params, rtol=None, N=None, max_N=None, max_iter=None) 
 
 def run_profile(theta, heights, params: STZParameters, *, rtol=None, N=None, max_N=None,
                 model="auto", max_iter=None, method="auto", progress) -> ProfileStudy:
-    """Steady profiles at ``theta`` (the options of ``stzgran profile``); ``progress(heights)``
-    → a context manager yielding the heights."""
+    """``stzgran profile``; ``progress(heights)``: a context manager yielding the heights."""
     rtol, N, max_N, max_iter = check_settings(theta, params, rtol, N, max_N, max_iter)
     heights = [check_height(H) for H in heights]
     with Timer() as timer, progress(heights) as bar:
@@ -149,7 +146,7 @@ def run_profile(theta, heights, params: STZParameters, *, rtol=None, N=None, max
 
 
 def solve_height(theta, H, params, rtol, N, max_N, model, max_iter, method) -> Profile:
-    """One height, the settings as :func:`check_settings` returns them."""
+    """One height, the settings from :func:`check_settings`."""
     deviation = math.nan
     if model == "auto":
         deviation = steady.local_model_deviation_estimate(theta, H, params)
@@ -167,7 +164,7 @@ def solve_height(theta, H, params, rtol, N, max_N, model, max_iter, method) -> P
                    ctl.scheme, levels if spectral else (), () if spectral else levels, ctl.cost)
 
 def write_profile(result: ProfileStudy, out_dir) -> list:
-    """Write ``profile.csv``, ``profile.png`` and ``profile.json``; the paths written."""
+    """Write profile.csv, .png and .json; the paths written."""
     import pandas as pd
 
     from stzgran.plotting.profile import profile_figure, profile_figure_text

@@ -43,11 +43,10 @@ def test_default_command_writes_the_three_outputs(tmp_path):
         assert r["status"] == Status.CONVERGED and r["model"] == "nonlocal" and r["rtol"] == 1e-6
         assert set(r["rel_error_estimate"]) == {"u_surface", "T_base", "Delta_base", "profiles"}
         assert all(0 < v <= 1e-6 for v in r["rel_error_estimate"].values())
-        levels = r["grid"]["degrees"]
+        levels = r["grid"]["levels"]
         # The default heights are spectral: the last two degrees (rising); the profile
         # is reported on the composite output mesh, interpolated.
         assert r["grid"]["scheme"] == "spectral" and r["mesh"] == "spectral"
-        assert r["grid"]["intervals"] == []
         assert len(levels) == 2 and levels[0] < levels[1] <= 1.5 * levels[0]
         assert r["N"] == levels[-1] and r["grid"]["intervals_solved"] >= sum(levels)
         assert len(part) == r["grid"]["nodes_reported"] == steady.OUTPUT_INTERVALS + 1
