@@ -1,8 +1,8 @@
 """Studies: one per command; each runs the numerics, returns one result and writes it."""
 
 
-def write_study(out_dir, command, result, *, method, settings=None, status=None, csv=None,
-                figure=None, text=None) -> list:
+def write_study(out_dir, command, result, *, method, settings=None, csv=None, figure=None,
+                text=None) -> list:
     """Write ``<command>.csv`` (a DataFrame or (rows, columns)), the figure and the
     sidecar of ``result``; the paths written."""
     from stzgran.io.output import OutputSet, csv_text, sidecar
@@ -15,8 +15,7 @@ def write_study(out_dir, command, result, *, method, settings=None, status=None,
             out.write_csv(f"{command}.csv", csv)
         if figure is not None:
             out.save_figure(text.file, figure)
-        out.write_json(f"{command}.json", add_figures(sidecar(
-            command, result.params, method=method, settings=settings,
-            status=result.status if status is None else status,
-            wall_time_s=result.wall_time_s, results=result.results), *filter(None, [text])))
+        doc = sidecar(command, result.params, method=method, settings=settings,
+                      status=result.status, wall_time_s=result.wall_time_s, results=result.results)
+        out.write_json(f"{command}.json", add_figures(doc, *filter(None, [text])))
     return out.written

@@ -17,7 +17,7 @@ class ShearStudy(Outcome):
     coulomb_angle_deg: float
     states: tuple[ShearCellState, ...]
     wall_time_s: float
-    status: Status = Status.CLOSED_FORM
+    status: Status = Status.OK
     message: str = "closed form"
     warnings: tuple = ()
 
@@ -46,5 +46,5 @@ def run_shear(thetas, params: STZParameters) -> ShearStudy:
 def write_shear(result: ShearStudy, out_dir) -> list:
     """Write ``shear.csv`` (when there are angles) and ``shear.json``; the paths written."""
     rows = result.results["states"]
-    return write_study(out_dir, "shear", result, method="closed-form", status=Status.OK,
+    return write_study(out_dir, "shear", result, method="closed-form",
                        csv=(rows, list(rows[0])) if rows else None)
