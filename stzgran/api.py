@@ -7,7 +7,7 @@ import numpy as np
 
 from stzgran import model
 from stzgran.parameters import STZParameters, check_number
-from stzgran.solvers import threshold_methods, thresholds
+from stzgran.solvers import dynamics, threshold_methods, thresholds
 from stzgran.status import InputError
 from stzgran.studies.evolve import Evolution, run_evolve
 from stzgran.studies.profile import Profile, check_settings, solve_height
@@ -65,18 +65,16 @@ def profile(theta_deg: float, H: float, params=None, rtol: float | None = None, 
 
 
 def evolve(theta_deg: float, H: float, t_end: float, params=None, *, init: str = "steady",
-           N: int | None = None, mesh: str = "graded", n_out: int = 25,
-           method: str = "BDF", rtol: float | None = None, lambda_init: float = 1.0,
+           N: int = dynamics.DEFAULT_N, mesh: str = "graded", n_out: int = 25,
+           method: str = "BDF", rtol: float = dynamics.DEFAULT_RTOL, lambda_init: float = 1.0,
            H_init: float | None = None, theta_init: float | None = None,
-           perturbation: float | None = None):
+           perturbation: float = dynamics.DEFAULT_PERTURBATION):
     """Integrate Δ, Λ, T in time as ``stzgran evolve`` (no spatial estimate): an Evolution."""
-    given = {"N": N, "rtol": rtol, "perturbation": perturbation}
     theta_deg, H, t_end = (check_number(name, value) for name, value in
                            (("theta_deg", theta_deg), ("H", H), ("t_end", t_end)))
     return run_evolve(theta_deg, H, _params(params), t_end=t_end, init=init, H_init=H_init,
                       theta_init=theta_init, lambda_init=lambda_init, n_out=n_out, mesh=mesh,
-                      method=method, space_rtol=None,
-                      **{name: v for name, v in given.items() if v is not None})
+                      method=method, space_rtol=None, N=N, rtol=rtol, perturbation=perturbation)
 
 
 #: CLI flags in the fit's messages → the API's argument names (:func:`_python_words`).

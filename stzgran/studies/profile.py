@@ -136,11 +136,9 @@ def run_profile(theta, heights, params: STZParameters, *, rtol=None, N=None, max
     status = (Status.TOLERANCE_NOT_MET if Status.TOLERANCE_NOT_MET in statuses else
               Status.SOME_JAMMED if Status.JAMMED in statuses else Status.OK)
     settings = {"rtol": rtol, "N_start": N, "max_N": max_N, "model": model, "method": method,
-                "grids": sorted({p.mesh_kind for p in profiles if p.status != Status.JAMMED}),
                 "safety_factor": {"differences": steady.SAFETY,
                                   "spectral": steady.SPECTRAL_SAFETY},
-                "newton_tol": steady.LEVEL_NEWTON_TOL, "max_newton_iterations": max_iter,
-                "heights": heights}
+                "newton_tol": steady.LEVEL_NEWTON_TOL, "max_newton_iterations": max_iter}
     return ProfileStudy(theta, params, float(hstop_exact(theta, params)), profiles, settings,
                         timer.seconds, status, f"{len(profiles)} height(s): {status}")
 
