@@ -22,8 +22,7 @@ def has_backward_shear(strain_rate) -> bool:
     return bool(np.nanmin(np.asarray(strain_rate) / ref) < -MAP_DYNAMIC_RANGE)
 
 
-def evolve_figure_text(setting: str, verdict: str, reason: str, backward: bool, space=None,
-                       file="evolve.png") -> FigureText:
+def evolve_figure_text(setting, verdict, reason, backward: bool, space=None) -> FigureText:
     """Title and caption of ``evolve.png``; ``space`` is named when it missed its tolerance."""
     levels = ", ".join(f"{v:g}" for v in FRONT_LEVELS)
     guide = GUIDES.get(str(verdict))
@@ -37,7 +36,7 @@ def evolve_figure_text(setting: str, verdict: str, reason: str, backward: bool, 
                + ". Bottom: its log-slope q and the verdict's thresholds; gold: the verdict's "
                f"window. Verdict: {reason}." + (f" {space.message}." if missed else "")
                + " Time in the model's units (ρg = 1).")
-    return FigureText(file, f"{setting}: {verdict.upper()}" + (
+    return FigureText("evolve.png", f"{setting}: {verdict.upper()}" + (
         " (spatial error above tolerance)" if missed else ""), caption)
 
 

@@ -17,8 +17,7 @@ def _heights(heights) -> str:
     return ", ".join(f"{h:g}" for h in heights)
 
 
-def profile_figure_text(profiles, theta_deg, hstop, params,
-                        file="profile.png") -> FigureText:
+def profile_figure_text(profiles, theta_deg, hstop, params) -> FigureText:
     """Title and caption of ``profile.png`` (``hstop``: inf at θ ≤ Φ)."""
     flowing = [p for p in profiles if p.status != Status.JAMMED]
     jammed = [p.H for p in profiles if p.status == Status.JAMMED]
@@ -47,7 +46,7 @@ def profile_figure_text(profiles, theta_deg, hstop, params,
     parts += [f"jammed (H ≤ H_stop, no flowing steady state; T = u = 0, Δ undefined): "
               f"H = {_heights(jammed)}"] if jammed else []
     parts += ["colour: H (colour bar)"] if len(profiles) > MAX_LEGEND_ENTRIES else []
-    return FigureText(file, title, "; ".join(parts) + ". Units: ρg = 1, lengths in ℓ's unit.")
+    return FigureText("profile.png", title, "; ".join(parts) + ". Units: ρg = 1, lengths in ℓ's unit.")
 
 
 def profile_figure(profiles, text: FigureText):
