@@ -46,7 +46,8 @@ def profile_figure_text(profiles, theta_deg, hstop, params) -> FigureText:
     parts += [f"jammed (H ≤ H_stop, no flowing steady state; T = u = 0, Δ undefined): "
               f"H = {_heights(jammed)}"] if jammed else []
     parts += ["colour: H (colour bar)"] if len(profiles) > MAX_LEGEND_ENTRIES else []
-    return FigureText("profile.png", title, "; ".join(parts) + ". Units: ρg = 1, lengths in ℓ's unit.")
+    parts[-1] += ". Units: ρg = 1, lengths in ℓ's unit."
+    return FigureText("profile.png", title, "; ".join(parts))
 
 
 def profile_figure(profiles, text: FigureText):

@@ -3,8 +3,7 @@
 
 def write_study(out_dir, command, result, *, method, settings=None, csv=None, figure=None,
                 text=None) -> list:
-    """Write ``<command>.csv`` (a DataFrame or (rows, columns)), the figure and the
-    sidecar of ``result``; the paths written."""
+    """Write <command>.csv (a DataFrame or (rows, columns)), .png and .json; the paths written."""
     from stzgran.io.output import OutputSet, csv_text, sidecar
     from stzgran.plotting.figures import add_figures
 

@@ -13,9 +13,8 @@ from stzgran.studies import write_study
 
 @dataclass(frozen=True)
 class Evolution(Outcome):
-    """A layer's integration (``result``, its attributes such as ``t`` and ``states`` read
-    through), its ``verdict``, its spatial error ``space`` at t_end (None: not estimated) and
-    the sidecar's ``results`` (``reason`` among them)."""
+    """A layer's integration ``result`` (its ``t``, ``states``, … read through), ``verdict``,
+    spatial error ``space`` at t_end (None: not estimated) and the sidecar's ``results``."""
 
     theta_deg: float
     H: float
@@ -74,8 +73,7 @@ def run_evolve(theta, H, params: STZParameters, *, t_end, init="steady", H_init=
                n_out=25, N=dy.DEFAULT_N, mesh="graded", method="BDF",
                rtol=dy.DEFAULT_RTOL, space_rtol=dy.DEFAULT_SPACE_RTOL,
                note_progress=lambda describe: None) -> Evolution:
-    """``stzgran evolve``: does the layer flow or jam at ``t_end``? (``space_rtol`` None: no
-    spatial estimate)"""
+    """``stzgran evolve``: flowing or jammed at ``t_end``? (``space_rtol`` None: no estimate)"""
     for name, value in (("--H", H), ("--t-end", t_end), ("--space-rtol", space_rtol)):
         if value is not None:
             check_positive(name, value)
