@@ -161,12 +161,10 @@ def max_seconds_option(default: float):
 
 def parameter_options(func):
     """Add ``--config`` and the per-parameter overrides; pass ``params`` to the command."""
-    from stzgran.parameters import PARAMETER_DOCS, USABLE_RANGE
+    from stzgran.parameters import PARAMETER_DOCS, USABLE_RANGE, resolve_parameters
 
     @functools.wraps(func)
     def wrapper(*args, config, **kwargs):
-        from stzgran.parameters import resolve_parameters
-
         params = resolve_parameters(config, {name: kwargs.pop(name) for name in PARAMETER_DOCS})
         return func(*args, params=params, **kwargs)
 

@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 from stzgran.budget import Timer
 from stzgran.model import coulomb_angle, hstop_exact
 from stzgran.parameters import USABLE_RANGE, STZParameters, check_positive, check_rtol
+from stzgran.plotting.evolve import evolve_figure, evolve_figure_text, has_backward_shear
 from stzgran.solvers import dynamics as dy
 from stzgran.status import InputError, Outcome, Status
 from stzgran.studies import write_study
@@ -149,8 +150,6 @@ def run_evolve(theta, H, params: STZParameters, *, t_end, init="steady", H_init=
 def write_evolve(result: Evolution, out_dir) -> list:
     """Write evolve.csv, .png and .json; the paths written."""
     import pandas as pd
-
-    from stzgran.plotting.evolve import evolve_figure, evolve_figure_text, has_backward_shear
 
     run, dyn = result.result, result.result.dyn
     frame = pd.concat([pd.DataFrame({

@@ -7,6 +7,7 @@ from stzgran.budget import Timer
 from stzgran.io.output import PROFILE_COLUMNS
 from stzgran.model import check_rates, hstop_exact
 from stzgran.parameters import STZParameters, check_rtol
+from stzgran.plotting.profile import profile_figure, profile_figure_text
 from stzgran.solvers import steady
 from stzgran.solvers.mesh import MIN_INTERVALS, check_height
 from stzgran.status import InputError, Outcome, SolverError, Status, shown_against
@@ -164,8 +165,6 @@ def solve_height(theta, H, params, rtol, N, max_N, model, max_iter, method) -> P
 def write_profile(result: ProfileStudy, out_dir) -> list:
     """Write profile.csv, .png and .json; the paths written."""
     import pandas as pd
-
-    from stzgran.plotting.profile import profile_figure, profile_figure_text
 
     frame = pd.concat([pd.DataFrame({  # the scalars fill their columns
         "theta_deg": float(result.theta_deg), "H": p.H, "y": p.y, "y_over_H": p.y / p.H,
