@@ -7,7 +7,7 @@ import numpy as np
 
 from stzgran import model
 from stzgran.parameters import STZParameters, check_number
-from stzgran.solvers import threshold_methods, thresholds
+from stzgran.solvers import dynamics, threshold_methods, thresholds
 from stzgran.status import InputError
 from stzgran.studies.evolve import Evolution, run_evolve
 from stzgran.studies.profile import Profile, check_settings, solve_height
@@ -19,9 +19,7 @@ __all__ = ["Parameters", "coulomb_angle", "hstop", "profile", "evolve", "fit",
 Parameters = STZParameters
 
 
-def _params(params) -> STZParameters:
-    """The paper's parameters for None, a mapping's values over them, ``params``, or a fit
-    result's (its ``stz_parameters()``, finite at a μ limit too)."""
+def _params(params) -> STZParameters:  # None, a mapping over the paper's, or a fit result's
     if isinstance(params, STZParameters):
         return params
     if callable(getattr(params, "stz_parameters", None)):
@@ -63,33 +61,29 @@ def profile(theta_deg: float, H: float, params=None, rtol: float | None = None, 
     """
     p, theta = _params(params), float(model.check_angle(theta_deg))
     rtol, N, max_N, max_iter = check_settings(theta, p, rtol, N_start, max_N, max_iter)
-    return solve_height(theta, check_number("H", H), p, rtol, N, max_N, "nonlocal", max_iter,
-                        method)
+    return solve_height(theta, H, p, rtol, N, max_N, "nonlocal", max_iter, method)
 
 
 def evolve(theta_deg: float, H: float, t_end: float, params=None, *, init: str = "steady",
-           N: int | None = None, mesh: str = "graded", n_out: int = 25,
-           method: str = "BDF", rtol: float | None = None, lambda_init: float = 1.0,
+           N: int = dynamics.DEFAULT_N, mesh: str = "graded", n_out: int = 25,
+           method: str = "BDF", rtol: float = dynamics.DEFAULT_RTOL, lambda_init: float = 1.0,
            H_init: float | None = None, theta_init: float | None = None,
-           perturbation: float | None = None):
+           perturbation: float = dynamics.DEFAULT_PERTURBATION):
     """Integrate Δ, Λ, T in time as ``stzgran evolve`` (no spatial estimate): an Evolution."""
-    given = {"N": N, "rtol": rtol, "perturbation": perturbation}
     theta_deg, H, t_end = (check_number(name, value) for name, value in
                            (("theta_deg", theta_deg), ("H", H), ("t_end", t_end)))
     return run_evolve(theta_deg, H, _params(params), t_end=t_end, init=init, H_init=H_init,
                       theta_init=theta_init, lambda_init=lambda_init, n_out=n_out, mesh=mesh,
-                      method=method, space_rtol=None,
-                      **{name: v for name, v in given.items() if v is not None})
+                      method=method, space_rtol=None, N=N, rtol=rtol, perturbation=perturbation)
 
 
-#: CLI flags in the fit's messages → the API's argument names.
+#: CLI flags in the fit's messages → the API's argument names (:func:`_python_words`).
 _ARGUMENTS = {"--fix": "fixed", "--start": "start", "--bounds": "bounds", "--d": "d",
               "--theta-col": "theta_col", "--hstop-col": "hstop_col", "--sigma-col": "sigma",
               "--posterior": "posterior", "--config": "params", "--outcomes": "outcomes"}
 
 
 def _python_words(exc: InputError) -> InputError:
-    """``exc`` with the CLI flags it names spelt as this API's arguments."""
     text = str(exc)
     for flag, name in sorted(_ARGUMENTS.items(), key=lambda kv: -len(kv[0])):
         text = text.replace(flag, name)

@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 from stzgran.budget import Timer
 from stzgran.model import coulomb_angle, hstop_exact
 from stzgran.parameters import USABLE_RANGE, STZParameters, check_positive, check_rtol
+from stzgran.plotting.evolve import evolve_figure, evolve_figure_text, has_backward_shear
 from stzgran.solvers import dynamics as dy
 from stzgran.status import InputError, Outcome, Status
 from stzgran.studies import write_study
@@ -13,9 +14,8 @@ from stzgran.studies import write_study
 
 @dataclass(frozen=True)
 class Evolution(Outcome):
-    """A layer's integration (``result``, its attributes such as ``t`` and ``states`` read
-    through), its ``verdict``, its spatial error ``space`` at t_end (None: not estimated) and
-    the sidecar's ``results`` (``reason`` among them)."""
+    """A layer's integration ``result`` (its ``t``, ``states``, … read through), ``verdict``,
+    spatial error ``space`` at t_end (None: not estimated) and the sidecar's ``results``."""
 
     theta_deg: float
     H: float
@@ -74,8 +74,7 @@ def run_evolve(theta, H, params: STZParameters, *, t_end, init="steady", H_init=
                n_out=25, N=dy.DEFAULT_N, mesh="graded", method="BDF",
                rtol=dy.DEFAULT_RTOL, space_rtol=dy.DEFAULT_SPACE_RTOL,
                note_progress=lambda describe: None) -> Evolution:
-    """Integrate to ``t_end`` and decide whether the layer flows or jams (the options of
-    ``stzgran evolve``; ``space_rtol`` None: no spatial estimate)."""
+    """``stzgran evolve``: flowing or jammed at ``t_end``? (``space_rtol`` None: no estimate)"""
     for name, value in (("--H", H), ("--t-end", t_end), ("--space-rtol", space_rtol)):
         if value is not None:
             check_positive(name, value)
@@ -132,12 +131,10 @@ def run_evolve(theta, H, params: STZParameters, *, t_end, init="steady", H_init=
     results = {
         "verdict": verdict.verdict, "reason": verdict.reason, "evidence": verdict.evidence,
         "theta_deg": theta, "H": H, "hstop_exact": hstop,
-        "H_over_hstop_exact": H / hstop if math.isfinite(hstop) else 0.0,
         "coulomb_angle_deg": coulomb_angle(params),
         "note": "hstop_exact (closed form) is for reference; the verdict uses only the run",
         "initial_state": info,
-        "final": {"surface_velocity": final.surface_velocity, "max_T": float(final.T.max()),
-                  "Lambda_min": float(final.Lambda.min()), "Lambda_max": float(final.Lambda.max()),
+        "final": {"Lambda_min": float(final.Lambda.min()), "Lambda_max": float(final.Lambda.max()),
                   "Delta_base": float(final.Delta[0])},
         "rel_error_estimate": {} if space is None else space.rel_error_estimate,
         "spatial_error": None if space is None else space.to_dict(),
@@ -151,10 +148,8 @@ def run_evolve(theta, H, params: STZParameters, *, t_end, init="steady", H_init=
 
 
 def write_evolve(result: Evolution, out_dir) -> list:
-    """Write ``evolve.csv``, ``evolve.png`` and ``evolve.json``; the paths written."""
+    """Write evolve.csv, .png and .json; the paths written."""
     import pandas as pd
-
-    from stzgran.plotting.evolve import evolve_figure, evolve_figure_text, has_backward_shear
 
     run, dyn = result.result, result.result.dyn
     frame = pd.concat([pd.DataFrame({
@@ -166,7 +161,6 @@ def write_evolve(result: Evolution, out_dir) -> list:
     figure = evolve_figure(
         run.t_samples, dyn.y / dyn.H, run.strain_rate_samples, run.chi_samples / dyn.tanh,
         run.surface_velocity, run.log_slope, window=result.results["evidence"].get("window"),
-        thresholds={"Q_JAM": dy.Q_JAM, "Q_LEVEL": dy.Q_LEVEL}, verdict=result.verdict,
-        text=text)
+        verdict=result.verdict, text=text)
     return write_study(out_dir, "evolve", result, method=run.scheme, settings=run.settings,
                        csv=frame, figure=figure, text=text)

@@ -7,6 +7,7 @@ from stzgran.budget import Timer
 from stzgran.io.output import PROFILE_COLUMNS
 from stzgran.model import check_rates, hstop_exact
 from stzgran.parameters import STZParameters, check_rtol
+from stzgran.plotting.profile import profile_figure, profile_figure_text
 from stzgran.solvers import steady
 from stzgran.solvers.mesh import MIN_INTERVALS, check_height
 from stzgran.status import InputError, Outcome, SolverError, Status, shown_against
@@ -48,9 +49,8 @@ class Profile(Outcome):
 
     def sidecar_row(self) -> dict:
         p = self.solved
-        grid = {"mesh": p.mesh_kind, "scheme": self.scheme, "degrees": list(self.degrees),
-                "intervals": list(self.intervals), "nodes_reported": int(p.y.size),
-                "intervals_solved": int(self.cost),
+        grid = {"scheme": self.scheme, "levels": list(self.degrees or self.intervals),
+                "nodes_reported": int(p.y.size), "intervals_solved": int(self.cost),
                 **{k: v for k, v in p.extra.items() if k == "collocation_points"}}
         return {**p.summary(), "rtol": self.rtol, "grid": grid, "rel_error_estimate":
                 {} if self.status == Status.JAMMED else dict(self.rel_error_estimate)}
@@ -69,8 +69,7 @@ class Profile(Outcome):
 
 @dataclass(frozen=True)
 class ProfileStudy(Outcome):
-    """Everything ``stzgran profile`` reports: ``hstop`` (inf at θ ≤ Φ) and a Profile per
-    height in the order given."""
+    """What ``stzgran profile`` reports: ``hstop`` (inf at θ ≤ Φ), a Profile per height."""
 
     theta_deg: float
     params: STZParameters
@@ -108,7 +107,7 @@ class ProfileStudy(Outcome):
 
 
 def check_settings(theta, params, rtol=None, N=None, max_N=None, max_iter=None) -> tuple:
-    """Check the settings before any work; (rtol, N, max_N, max_iter), defaults filled in."""
+    """(rtol, N, max_N, max_iter), checked and with the defaults filled in."""
     check_rates(theta, params)  # and the angle
     rtol = check_rtol(steady.DEFAULT_RTOL if rtol is None else rtol, "--rtol")
     max_N = steady.check_max_n(steady.DEFAULT_MAX_N if max_N is None else max_N)
@@ -124,8 +123,7 @@ def check_settings(theta, params, rtol=None, N=None, max_N=None, max_iter=None) 
 
 def run_profile(theta, heights, params: STZParameters, *, rtol=None, N=None, max_N=None,
                 model="auto", max_iter=None, method="auto", progress) -> ProfileStudy:
-    """Steady profiles at ``theta`` (the options of ``stzgran profile``); ``progress(heights)``
-    → a context manager yielding the heights."""
+    """``stzgran profile``; ``progress(heights)``: a context manager yielding the heights."""
     rtol, N, max_N, max_iter = check_settings(theta, params, rtol, N, max_N, max_iter)
     heights = [check_height(H) for H in heights]
     with Timer() as timer, progress(heights) as bar:
@@ -139,17 +137,15 @@ def run_profile(theta, heights, params: STZParameters, *, rtol=None, N=None, max
     status = (Status.TOLERANCE_NOT_MET if Status.TOLERANCE_NOT_MET in statuses else
               Status.SOME_JAMMED if Status.JAMMED in statuses else Status.OK)
     settings = {"rtol": rtol, "N_start": N, "max_N": max_N, "model": model, "method": method,
-                "grids": sorted({p.mesh_kind for p in profiles if p.status != Status.JAMMED}),
                 "safety_factor": {"differences": steady.SAFETY,
                                   "spectral": steady.SPECTRAL_SAFETY},
-                "newton_tol": steady.LEVEL_NEWTON_TOL, "max_newton_iterations": max_iter,
-                "heights": heights}
+                "newton_tol": steady.LEVEL_NEWTON_TOL, "max_newton_iterations": max_iter}
     return ProfileStudy(theta, params, float(hstop_exact(theta, params)), profiles, settings,
                         timer.seconds, status, f"{len(profiles)} height(s): {status}")
 
 
 def solve_height(theta, H, params, rtol, N, max_N, model, max_iter, method) -> Profile:
-    """One height, the settings as :func:`check_settings` returns them."""
+    """One height, the settings from :func:`check_settings`."""
     deviation = math.nan
     if model == "auto":
         deviation = steady.local_model_deviation_estimate(theta, H, params)
@@ -167,10 +163,8 @@ def solve_height(theta, H, params, rtol, N, max_N, model, max_iter, method) -> P
                    ctl.scheme, levels if spectral else (), () if spectral else levels, ctl.cost)
 
 def write_profile(result: ProfileStudy, out_dir) -> list:
-    """Write ``profile.csv``, ``profile.png`` and ``profile.json``; the paths written."""
+    """Write profile.csv, .png and .json; the paths written."""
     import pandas as pd
-
-    from stzgran.plotting.profile import profile_figure, profile_figure_text
 
     frame = pd.concat([pd.DataFrame({  # the scalars fill their columns
         "theta_deg": float(result.theta_deg), "H": p.H, "y": p.y, "y_over_H": p.y / p.H,
