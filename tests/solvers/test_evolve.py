@@ -434,7 +434,7 @@ def test_evolve_command_writes_its_outputs(tmp_path):
     assert side["settings"]["N"] == 256
     space = res["spatial_error"]
     assert set(space["verdicts"].values()) == {Verdict.JAMMED}
-    assert space["scales"]["u_surface"] > 1e5 * res["evidence"]["surface_velocity_end"]
+    assert space["scales"]["u_surface"] > 1e5 * res["final"]["surface_velocity"]
     assert 0 < res["rel_error_estimate"]["u_exponent"] < 1e-2
 
 
@@ -445,6 +445,9 @@ def test_evolve_flowing_and_json_output(tmp_path):
     payload = json.loads(result.output[result.output.index("{"):])
     assert payload["verdict"] == Verdict.FLOWING
     assert payload["final"]["Lambda_min"] == pytest.approx(1.0)
+    # u(H) and max T at t_end have one home in the sidecar (evidence does not repeat them).
+    assert payload["final"]["surface_velocity"] > 0 and payload["final"]["max_T"] > 0
+    assert "surface_velocity_end" not in payload["evidence"]
 
 
 @pytest.mark.parametrize("args, message", [
