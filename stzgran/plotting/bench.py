@@ -1,7 +1,5 @@
 """Figures of ``stzgran bench``: the work-precision chart and the stability map."""
 
-from __future__ import annotations
-
 import math
 
 from matplotlib.ticker import LogLocator, NullFormatter
@@ -30,21 +28,20 @@ OUTCOME_MARKERS = {"correct": "o", "wrong": "X", "undecided": "s", "not-converge
                    "blow-up": "*", "refused": "P"}
 
 
-def missed_words(equal) -> list[str]:
-    """The (θ, H) of ``equal`` where a solver (named) reached no accuracy it was asked."""
-    return list(dict.fromkeys(
-        f"θ = {e['theta_deg']:g}°, H = {e['H']:.4g} "
-        f"({'peer' if math.isnan(e['peer_time_s']) else 'stzgran.profile'})"
-        for e in equal if not math.isfinite(e["ratio"])))
-
-
-def speedup_words(equal, accuracy) -> str:
-    """Speed-ups over the peer at one accuracy over the (θ, H) cases (``equal_accuracy``)."""
-    ratios = sorted(e["ratio"] for e in equal
-                    if e["accuracy"] == accuracy and math.isfinite(e["ratio"]))
-    return f"accuracy {accuracy:g}: " + (
-        f"stzgran.profile ×{ratios[0]:.3g} … ×{ratios[-1]:.3g} faster than the peer over "
-        f"{len(ratios)} (θ, H)" if ratios else "no (θ, H) where both solvers reached it")
+def comparison_words(equal) -> list[str]:
+    """The speed-ups over the peer at each accuracy of ``equal`` (the summary's
+    ``equal_accuracy``), then the (θ, H) where a solver (named) reached no accuracy asked."""
+    words = []
+    for acc in dict.fromkeys(e["accuracy"] for e in equal):
+        ratios = sorted(e["ratio"] for e in equal
+                        if e["accuracy"] == acc and math.isfinite(e["ratio"]))
+        words.append(f"profile at accuracy {acc:g}: " + (
+            f"stzgran.profile ×{ratios[0]:.3g} … ×{ratios[-1]:.3g} faster than the peer over "
+            f"{len(ratios)} (θ, H)" if ratios else "no (θ, H) where both solvers reached it"))
+    missed = dict.fromkeys(f"θ = {e['theta_deg']:g}°, H = {e['H']:.4g} "
+                           f"({'peer' if math.isnan(e['peer_time_s']) else 'stzgran.profile'})"
+                           for e in equal if not math.isfinite(e["ratio"]))
+    return words + ([f"profile not compared at {'; '.join(missed)}"] if missed else [])
 
 
 def verdict_words(counts: dict) -> str:
@@ -56,10 +53,7 @@ def verdict_words(counts: dict) -> str:
 
 def work_precision_text(summary, params) -> FigureText:
     """Title and caption of the work-precision chart, from the bench's summary."""
-    equal = summary.get("equal_accuracy", [])
-    words = [speedup_words(equal, a) for a in dict.fromkeys(e["accuracy"] for e in equal)]
-    lost = missed_words(equal)
-    words += [f"Not compared where a solver missed an accuracy: {'; '.join(lost)}"] if lost else []
+    words = comparison_words(summary.get("equal_accuracy", []))
     missed = summary.get("tolerance_not_met", 0)
     words += [f"{missed} plotted point(s) missed their tolerance (status "
               "tolerance-not-met or horizon-limited: value and estimate kept)"] if missed else []
@@ -89,8 +83,7 @@ def stability_text(summary, methods) -> FigureText:
 
 
 def _draw_ladders(ax, rows, key, ylabel, heights=()):
-    """One line per ``key(row)`` (its label) of ``rows``: error against time, log-log, the
-    marker by the row's place in ``heights`` if given; the legend in the panel."""
+    # A line per label key(row), error against time; the marker by H's place in heights.
     rows = [r for r in rows if math.isfinite(r["rel_error"])]
     for label in dict.fromkeys(map(key, rows)):
         lad = [r for r in rows if key(r) == label]
@@ -111,7 +104,6 @@ def _draw_ladders(ax, rows, key, ylabel, heights=()):
 
 
 def _draw_speedups(ax, equal):
-    """Peer time over stzgran.profile's per (θ, H) case, a marker per accuracy."""
     cases = list(dict.fromkeys((e["theta_deg"], e["H"]) for e in equal))
     for k, acc in enumerate(dict.fromkeys(e["accuracy"] for e in equal)):
         pts = [(cases.index((e["theta_deg"], e["H"])), e["ratio"]) for e in equal

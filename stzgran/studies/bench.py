@@ -1,8 +1,6 @@
 """``stzgran bench`` (docs/bench.md): speed against accuracy of every H_stop method, and
 where each fails; entry :func:`run_bench`."""
 
-from __future__ import annotations
-
 import importlib.util
 import math
 import os
@@ -23,15 +21,13 @@ from stzgran.io.output import STABILITY_COLUMNS, WORK_PRECISION_COLUMNS, sidecar
 from stzgran.model import (MAX_MU_ZETA, check_rates, coulomb_angle, gain_defect, hstop_exact,
                            linear_gain)
 from stzgran.parameters import STZParameters
-from stzgran.plotting.bench import (missed_words, plot_stability, plot_work_precision,
-                                    speedup_words, stability_text, verdict_words,
-                                    work_precision_text)
+from stzgran.plotting.bench import (comparison_words, plot_stability, plot_work_precision,
+                                    stability_text, verdict_words, work_precision_text)
 from stzgran.plotting.figures import add_figures
 from stzgran.regression import loglog_slope
 from stzgran.solvers.peer import peer_profile
 from stzgran.solvers.threshold_methods import METHOD_NAMES as METHODS  # the tables' order
-from stzgran.solvers.threshold_methods import VERDICT_METHOD_NAMES as VERDICT_METHODS
-from stzgran.solvers.threshold_methods import method
+from stzgran.solvers.threshold_methods import VERDICT_METHOD_NAMES as VERDICT_METHODS, method
 from stzgran.solvers.thresholds import (USABLE_STATUSES, LinearPredicate, NonlinearPredicate,
                                         dynamic_verdict, hstop_at)
 from stzgran.status import InputError, Outcome, SolverError, Status, Verdict, Word
@@ -161,8 +157,7 @@ def hstop_reference(theta_deg: float, params: STZParameters) -> tuple[float, str
 
 
 def _measure(mode: dict, solve: Callable[[], dict], reference: float, **fields) -> dict:
-    """A work_precision.csv row: ``solve()`` timed over repeats (the fastest kept)."""
-    runs = []
+    runs = []  # (wall, CPU) of each repeat; the row keeps the fastest
     while sum(w for w, _ in runs) < mode["min_timing_s"] and len(runs) < mode["max_repeats"]:
         c0, t0 = time.process_time(), time.perf_counter()
         out = solve()
@@ -176,7 +171,6 @@ def _measure(mode: dict, solve: Callable[[], dict], reference: float, **fields) 
 
 
 def _hstop_row(case: Case, theta: float, params: STZParameters, mode: dict) -> dict:
-    """The work_precision.csv row of one H_stop case at ``theta`` (degrees)."""
     def solve():
         r = hstop_at(theta, params, case.method, N=case.N, t_end=case.t_end,
                      **({} if case.rtol is None else {"rtol": case.rtol}))
@@ -195,9 +189,7 @@ def _hstop_row(case: Case, theta: float, params: STZParameters, mode: dict) -> d
 
 def _profile(variant: str, tol: float, theta: float, H: float, params: STZParameters,
              ref: dict) -> dict:
-    """One profile solve by the peer or by the public call ``stzgran.profile(θ, H, rtol=tol)``
-    (validation included): u(H) as ``value``, the worst error of u(H), T(0), Δ(0) against
-    the reference ``ref`` as ``rel_error``."""
+    # The peer, or the public call stzgran.profile(θ, H, rtol=tol) with its validation.
     if variant == "solve_bvp":
         out = peer_profile(theta, H, params, tol)
         scalars = (out["u_surface"], out["T_base"], out["Delta_base"])
@@ -216,7 +208,6 @@ def _profile(variant: str, tol: float, theta: float, H: float, params: STZParame
 
 def _profile_row(variant: str, tol: float, theta: float, H: float, params: STZParameters,
                  mode: dict, refs: dict) -> dict:
-    """The work_precision.csv row of one profile solve; ``refs[θ, H]`` made on first use."""
     from stzgran.solvers.reference import reference_profile
 
     if (theta, H) not in refs:
@@ -278,7 +269,6 @@ class MethodVerdict(Outcome):
 
 
 def _signed(value: float, status, iterations: int, message: str) -> MethodVerdict:
-    """The verdict of a signed predicate: flowing if positive, failed if not finite."""
     if not math.isfinite(value):
         return MethodVerdict(None, status, iterations, value, message)
     return MethodVerdict(Verdict.FLOWING if value > 0 else Verdict.JAMMED, Status.CONVERGED,
@@ -358,7 +348,6 @@ def stability_points(params: STZParameters, quick: bool) -> list[StabilityPoint]
 
 
 def _stability_row(name: str, pt: StabilityPoint, budget_s: float) -> dict:
-    """The stability.csv row of method ``name`` at ``pt``; no verdict is ""."""
     exact_value = float(gain_defect(pt.theta_deg, pt.H, pt.params))  # A κ1(H) − 1
     exact = Verdict.FLOWING if exact_value > 0 else Verdict.JAMMED
     c0, t0 = time.process_time(), time.perf_counter()
@@ -373,7 +362,6 @@ def _stability_row(name: str, pt: StabilityPoint, budget_s: float) -> dict:
 
 
 def _fit(rows, y: str, name: str, sign: float) -> dict:
-    """``name``: sign × slope of log ``y`` against log N of ``rows``, with its points."""
     return {name: sign * loglog_slope([r["N"] for r in rows], [r[y] for r in rows]),
             "N": [r["N"] for r in rows], "values": [r[y] for r in rows]}
 
@@ -453,19 +441,9 @@ def machine_description() -> dict:
                 blas_source="numpy.show_config (build configuration)")
 
 
-@dataclass(frozen=True)
-class BenchResult(Outcome):
-    """Everything ``stzgran bench`` writes: ``tables`` {CSV name: rows}; ``seconds`` in s."""
-
-    tables: dict
-    profile_references: dict
-    summary: dict
-    machine: dict
-    settings: dict
-    methods: tuple
-    seconds: float
-    status: Status = Status.OK
-    message: str = "every study ran; each row states its own status"
+#: Everything ``stzgran bench`` writes: ``tables`` {CSV name: rows}; ``seconds`` in s.
+BenchResult = namedtuple("BenchResult", "tables profile_references summary machine settings "
+                         "methods seconds")
 
 
 def settings_description(params: STZParameters, quick: bool, methods) -> dict:
@@ -538,15 +516,12 @@ def write_bench(result: BenchResult, out, params: STZParameters, *, started: flo
         out.save_figure(f"{name}.png", fig)
     out.write_json("bench.json", add_figures(sidecar(
         "bench", params, method=",".join(result.methods), settings=result.settings,
-        status=result.status, wall_time_s=wall, results=results), *texts))
+        status=Status.OK, wall_time_s=wall, results=results), *texts))
 
 
 def summary_lines(result: BenchResult) -> list[str]:
     """What the command prints: speed-ups over the peer, verdict counts, the run's time."""
-    summary, equal = result.summary, result.summary["equal_accuracy"]
-    missed = missed_words(equal)
-    return ([f"profile at {speedup_words(equal, a)}"
-             for a in dict.fromkeys(e["accuracy"] for e in equal)]
-            + ([f"profile not compared at {'; '.join(missed)}"] if missed else [])
-            + [f"{m:12s} verdicts: {verdict_words(c)}" for m, c in summary["stability"].items()]
+    return (comparison_words(result.summary["equal_accuracy"])
+            + [f"{m:12s} verdicts: {verdict_words(c)}"
+               for m, c in result.summary["stability"].items()]
             + [f"computed in {result.seconds:.3g} s"])

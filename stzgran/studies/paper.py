@@ -4,8 +4,6 @@ Each ``statement_*(params, settings)`` returns a :class:`Statement` whose :class
 gives its verdict; :func:`run_paper` runs them, :func:`write_paper` writes (docs/paper.md).
 """
 
-from __future__ import annotations
-
 import math
 import time
 from collections import namedtuple
@@ -150,8 +148,7 @@ def _columns(names: str) -> dict:
 
 
 def _extend(rows: dict, *values) -> None:
-    """Extend the columns of ``rows``, in order, by ``values`` (scalars or arrays, broadcast)."""
-    n = max(np.size(v) for v in values)
+    n = max(np.size(v) for v in values)  # scalars broadcast to the arrays' length
     for key, value in zip(rows, values):
         rows[key].extend(np.broadcast_to(value, n).tolist())
 
@@ -203,7 +200,6 @@ def paper_settings(quick: bool = False) -> PaperSettings:
 
 
 def _steady(theta, H, params, settings: PaperSettings, label: str, **method):
-    """The converged steady profile at ``settings.steady_rtol``, else a SolverError."""
     prof = controlled_profile(theta, H, params, settings.steady_rtol,
                               max_iter=settings.steady_max_iter, **method).profile
     if prof.status != status.Status.CONVERGED:
@@ -596,7 +592,6 @@ def flow_rule_fit(theta_deg, H, mean_velocity, hstop, g: float = 1.0) -> FlowRul
 
 
 def _flow_grid(params, settings: PaperSettings, velocity):
-    """The flow-rule grid's flows as columns (a row per (θ, H/H_stop)), and their fit."""
     rows = _columns("theta_deg H hstop H_over_hstop ubar ubar_over_sqrt_gH")
     for theta in settings.flow_thetas_deg:
         hstop = float(hstop_exact(theta, params))
@@ -607,8 +602,7 @@ def _flow_grid(params, settings: PaperSettings, velocity):
 
 
 def _model_velocity(settings: PaperSettings, label: str = "flow rule"):
-    """ū(θ, H, params) = (1/H)∫u dy (Simpson's rule on the nodes) of the steady solution."""
-    def velocity(theta, H, p):
+    def velocity(theta, H, p):  # ū = (1/H)∫u dy, Simpson's rule on the steady nodes
         prof = _steady(theta, H, p, settings, label)
         return float(simpson(prof.u, x=prof.y) / prof.H)
     return velocity
@@ -733,7 +727,6 @@ def draw_statement(statement: Statement):
 
 
 def _md_table(header, rows) -> list:
-    """The lines of a markdown table, ``|`` escaped in its cells."""
     cells = [[str(c).replace("|", "\\|").replace("\n", " ") for c in row] for row in rows]
     return [f"| {' | '.join(header)} |", "|" + "---|" * len(header)] + [
         f"| {' | '.join(row)} |" for row in cells]
