@@ -1,8 +1,6 @@
 """Figures of ``stzgran paper``: :data:`PLOTS` maps a statement key to ``plot(columns, text,
 **arrays) -> Figure``, drawing its table (name → array, shape (n,)), arrays and FigureText."""
 
-from __future__ import annotations
-
 import numpy as np
 from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
@@ -19,8 +17,7 @@ def _series(k: int) -> dict:
             "ls": STYLES[k % len(STYLES)]}
 
 
-def _groups(values):
-    """(k, value, mask, style of series k) per distinct value, sorted."""
+def _groups(values):  # (k, value, mask, style of series k) per distinct value, sorted
     values = np.asarray(values)
     return [(k, v, values == v, _series(k)) for k, v in enumerate(sorted(set(values.tolist())))]
 
@@ -30,15 +27,15 @@ def _figure(ncols, size, nrows=1):
     return fig, np.ravel(axes)
 
 
-def _finish(fig, axes, text, xlabels, ylabels, legends=None):
-    """Labels, grids, legends (on ``legends``, default: every axis), title, caption, layout."""
+def _finish(fig, axes, text, xlabels, ylabels, legends=None, loc="best"):
+    # Labels, grids, legends on ``legends`` (default: every axis), title, caption, layout.
     for ax, xlabel, ylabel in zip(axes, xlabels, ylabels):
         ax.set_xlabel(xlabel)
         ax.set_ylabel(ylabel)
         ax.grid(True, which="major", alpha=0.25)
     for ax in axes if legends is None else legends:
         if ax.get_legend_handles_labels()[0]:
-            ax.legend(fontsize=LEGEND_SIZE)
+            ax.legend(fontsize=LEGEND_SIZE, loc=loc)
     draw_text(fig, text)
     fig.tight_layout()
     return fig
@@ -145,9 +142,8 @@ def plot_fig1d_hstop(columns, text, *, params, fit_label, phi, phi_fit, table_la
     ax.yaxis.set_minor_formatter(NullFormatter())
     ax.set_ylim(0.5 * min(np.nanmin(columns["hstop_paper_linear"]), data[keep].min()),
                 2.0 * data[keep].max())
-    ax.legend(fontsize=LEGEND_SIZE, loc="upper right")
     return _finish(fig, axes, text, ["θ (degrees)"], ["H_stop (unit of ℓ: bead diameters)"],
-                   legends=())
+                   loc="upper right")
 
 
 def plot_hstop_independence(columns, text):

@@ -361,23 +361,16 @@ def _stability_row(name: str, pt: StabilityPoint, budget_s: float) -> dict:
             "exact_verdict": exact, "exact_value": exact_value}
 
 
-def _fit(rows, y: str, name: str, sign: float) -> dict:
-    return {name: sign * loglog_slope([r["N"] for r in rows], [r[y] for r in rows]),
-            "N": [r["N"] for r in rows], "values": [r[y] for r in rows]}
-
-
-def convergence_order(rows) -> dict:
-    """Order p of error ∝ N^(−p) from rows sorted by N: ``order``, ``N``, ``values``."""
-    # Below 1e-12 or 10 rtol the root finder, not the mesh, limits the error.
-    usable = [r for r in rows if math.isfinite(r["rel_error"]) and r["rel_error"] > 1e-12
-              and not (r["rtol"] > 0 and r["rel_error"] < 10 * r["rtol"])]
-    return _fit(usable[-FIT_POINTS:], "rel_error", "order", -1.0)
-
-
-def cost_exponent(rows) -> dict:
-    """Exponent k of time ∝ N^k from rows sorted by N: ``exponent``, ``N``, ``values`` (s)."""
-    # Below N = 64 fixed overheads dominate.
-    return _fit([r for r in rows if r["N"] >= 64][-FIT_POINTS:], "time_s", "exponent", 1.0)
+def ladder_fit(rows, kind: str) -> dict:
+    """Of rows sorted by N, the order p of error ∝ N^(−p) (``kind`` "order") or the exponent k
+    of time ∝ N^k ("exponent"), with the ``N`` and ``values`` fitted (the finest ones)."""
+    if kind == "order":  # below 1e-12 or 10 rtol the root finder, not the mesh, limits it
+        rows = [r for r in rows if math.isfinite(r["rel_error"]) and r["rel_error"] > 1e-12
+                and not (r["rtol"] > 0 and r["rel_error"] < 10 * r["rtol"])]
+    y, sign = ("rel_error", -1.0) if kind == "order" else ("time_s", 1.0)
+    rows = [r for r in rows if kind == "order" or r["N"] >= 64][-FIT_POINTS:]  # overheads
+    N, values = [r["N"] for r in rows], [r[y] for r in rows]
+    return {kind: sign * loglog_slope(N, values), "N": N, "values": values}
 
 
 def summarise(wp_rows, srows, accuracies=MODES["full"]["accuracies"]) -> dict:
@@ -392,8 +385,8 @@ def summarise(wp_rows, srows, accuracies=MODES["full"]["accuracies"]) -> dict:
             lad = sorted((r for r in hstop if (r["method"], r["variant"], r["theta_deg"])
                           == (m, "richardson", theta)), key=lambda r: r["N"])
             if len(lad) >= 2:
-                orders.setdefault(f"{m} (richardson)", {})[f"{theta:.4f}"] = convergence_order(lad)
-                costs.setdefault(f"{m} (richardson)", {})[f"{theta:.4f}"] = cost_exponent(lad)
+                for fits, kind in ((orders, "order"), (costs, "exponent")):
+                    fits.setdefault(f"{m} (richardson)", {})[f"{theta:.4f}"] = ladder_fit(lad, kind)
     for m in METHODS:
         est = [r for r in hstop if r["method"] == m
                and math.isfinite(r["rel_error_estimate"]) and math.isfinite(r["rel_error"])]

@@ -187,16 +187,13 @@ class PaperSettings:
 
 def paper_settings(quick: bool = False) -> PaperSettings:
     """The full study, or the reduced one (``quick``) the tests run."""
-    if not quick:
-        return PaperSettings()
-    return PaperSettings(quick=True, coulomb_margins_deg=(1.0,), coulomb_t_end=1e6,
-                         bagnold_thetas_deg=(24.0,), bagnold_sigmas=(0.1, 1.0, 10.0),
-                         thick_heights=(40.0, 80.0, 160.0, 320.0),
-                         hstop_thetas_deg=tuple(np.arange(18.0, 32.001, 1.0).tolist()),
-                         independence_thetas_deg=(24.0,),
-                         independence_sets=((1.0, 1.0), (10.0, 1.0), (1.0, 10.0)),
-                         flow_thetas_deg=(21.0, 24.0, 28.0), flow_ratios=(1.5, 3.0, 8.0),
-                         scaling_E0=(1.0, 4.0), scaling_alpha=(1.0, 4.0))
+    return PaperSettings() if not quick else PaperSettings(
+        quick=True, coulomb_margins_deg=(1.0,), coulomb_t_end=1e6, bagnold_thetas_deg=(24.0,),
+        bagnold_sigmas=(0.1, 1.0, 10.0), thick_heights=(40.0, 80.0, 160.0, 320.0),
+        hstop_thetas_deg=tuple(np.arange(18.0, 32.001, 1.0).tolist()),
+        independence_thetas_deg=(24.0,), independence_sets=((1.0, 1.0), (10.0, 1.0), (1.0, 10.0)),
+        flow_thetas_deg=(21.0, 24.0, 28.0), flow_ratios=(1.5, 3.0, 8.0), scaling_E0=(1.0, 4.0),
+        scaling_alpha=(1.0, 4.0))
 
 
 def _steady(theta, H, params, settings: PaperSettings, label: str, **method):
@@ -380,11 +377,8 @@ def base_rise(y, Delta, bulk_value, ell):
 
 def top_exponent(y, Delta, H, nodes: int = 3) -> float:
     """Exponent e of Δ ∝ (H − y)^e over the last ``nodes`` interior nodes (log-log fit);
-    NaN unless every Δ and depth used is positive. ``y``, ``Delta``: shape (n,)."""
-    depth, vals = H - y[-1 - nodes:-1], Delta[-1 - nodes:-1]
-    if not (np.all(vals > 0) and np.all(depth > 0)):
-        return math.nan
-    return float(np.polyfit(np.log(depth), np.log(vals), 1)[0])
+    NaN unless every Δ used is positive. ``y``, ``Delta``: shape (n,)."""
+    return power_law_fit(H - y[-1 - nodes:-1], Delta[-1 - nodes:-1]).exponent
 
 
 def statement_fig1_profiles(params, settings: PaperSettings) -> Statement:

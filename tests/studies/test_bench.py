@@ -279,8 +279,8 @@ def test_fits_recover_a_power_law():
     assert loglog_slope(N, 3.0 * N ** -2.0) == pytest.approx(-2.0, abs=1e-12)
     rows = [dict(N=n, rel_error=e, rtol=1e-12, time_s=1e-3 * n) for n, e in
             zip(N, 5.0 * N ** -4.0)]
-    assert bench.convergence_order(rows)["order"] == pytest.approx(4.0, abs=1e-9)
-    assert bench.cost_exponent(rows)["exponent"] == pytest.approx(1.0, abs=1e-9)
+    assert bench.ladder_fit(rows, "order")["order"] == pytest.approx(4.0, abs=1e-9)
+    assert bench.ladder_fit(rows, "exponent")["exponent"] == pytest.approx(1.0, abs=1e-9)
 
 
 def test_work_precision_angles():
