@@ -78,7 +78,7 @@ def stability_text(summary, methods) -> FigureText:
     caption = ("Each method's flow/jam verdict at θ × H/H_stop, colour and marker by outcome "
                "(categorical axes; solid line: H = H_stop; θ < Φ in its own column and row); "
                "left of the dotted line the main grid, right of it the extreme parameter sets, "
-               "their angles named by place above their own Φ.")
+               "each angle in degrees or as Φ+offset above its set's own Φ.")
     return FigureText("stability.png", title, caption)
 
 
@@ -157,14 +157,10 @@ def plot_stability(rows, methods, *, text: FigureText):
                   key=lambda k: (sets.index(k[0]), k[1]))
     ratios = sorted({r["H_over_hstop"] for r in rows})
     labels = []
-    for s, t in keys:
+    for s, t in keys:  # the angle, or its place above the set's own Φ if within 1°
         phi = next(r for r in rows if r["set"] == s and r["theta_deg"] == t)["coulomb_angle_deg"]
-        above = sorted({q["theta_deg"] for q in rows if q["set"] == s and q["H_over_hstop"]})
-        roles = ("near Φ", "mid", "steep")  # each set's angles above its own Φ
-        role = (roles[above.index(t)] if len(above) == len(roles)
-                else f"θ{above.index(t) + 1}") if t in above else "θ<Φ"
-        labels.append(("θ<Φ" if t < phi else f"Φ+{t - phi:.2g}" if t - phi < 1 else f"{t:.3g}")
-                      if s == "main" else f"{s}: {role}")
+        angle = "θ<Φ" if t < phi else f"Φ+{t - phi:.2g}" if t - phi < 1 else f"{t:.3g}"
+        labels.append(angle if s == "main" else f"{s}: {angle}")
     for ax, m in zip(axes[0], methods):
         mine = [r for r in rows if r["method"] == m]
         for o in OUTCOME_COLOURS:

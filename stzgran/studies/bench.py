@@ -440,17 +440,15 @@ BenchResult = namedtuple("BenchResult", "tables profile_references summary machi
 
 
 def settings_description(params: STZParameters, quick: bool, methods) -> dict:
-    """The study's settings, for bench.json."""
+    """The study's settings, for bench.json (each H_stop case's are in its CSV row)."""
     mode = "quick" if quick else "full"
     config = MODES[mode]
     return dict(
         mode=mode, methods=list(methods),
         work_precision_angles_deg=list(work_precision_angles(params)),
-        hstop_cases=[c._asdict() for c in hstop_cases(quick) if c.method in methods],
         profile=dict(cases=profile_cases(params, quick), tolerances=config["tols"],
                      heights=[min(config["heights"]), max(config["heights"])],  # charted in (d)
-                     accuracies=config["accuracies"],
-                     reference="stzgran.solvers.reference (12 digits)"),
+                     accuracies=config["accuracies"]),
         stability=dict(verdict_budget_s=config["budget_s"], ratios=config["ratios"],
                        extreme_sets=dict(list(EXTREME_SETS.items())[:1 if quick else None]),
                        extreme_ratios=config["extreme_ratios"],
@@ -496,11 +494,9 @@ def write_bench(result: BenchResult, out, params: STZParameters, *, started: flo
     figures = (plot_work_precision(charted, work_precision_angles(params),
                                    result.summary["equal_accuracy"], heights, text=texts[0]),
                plot_stability(stability, result.methods, text=texts[1]))
-    results = dict(machine=result.machine, compute_time_s=result.seconds,
+    results = dict(machine=result.machine, compute_time_s=result.seconds, summary=result.summary,
                    profile_references={f"theta={t:g},H={h:g}": r
-                                       for (t, h), r in result.profile_references.items()},
-                   summary=result.summary, n_work_precision_rows=len(wp),
-                   n_stability_rows=len(stability))
+                                       for (t, h), r in result.profile_references.items()})
     wall = time.perf_counter() - started
     for (name, rows), columns, fig in zip(result.tables.items(),
                                           (WORK_PRECISION_COLUMNS, STABILITY_COLUMNS), figures):

@@ -206,10 +206,9 @@ def _steady(theta, H, params, settings: PaperSettings, label: str, **method):
     return prof
 
 
-def statement_coulomb(params, settings: PaperSettings, phi_deg: float | None = None) -> Statement:
-    """The uniform cell flows above Φ (or ``phi_deg``) and arrests below it."""
-    phi_eq = coulomb_angle(params)
-    phi = phi_eq if phi_deg is None else float(phi_deg)
+def statement_coulomb(params, settings: PaperSettings) -> Statement:
+    """The uniform cell flows above Φ and arrests below it."""
+    phi = coulomb_angle(params)
     t_end = settings.coulomb_t_end
     columns = _columns("side margin_deg theta_deg t Delta Lambda T strain_rate")
     checks, notes, failed = [], [], {"+": [], "−": []}
@@ -234,28 +233,25 @@ def statement_coulomb(params, settings: PaperSettings, phi_deg: float | None = N
                 notes.append(f"At Φ − {margin:g}°, T ~ t^{new[1].value:.3f} over the last decade.")
             checks += new
             failed[sign] += [] if all(c.passed for c in new) else [f"{margin:g}°"]
-    which = "Φ" if phi_deg is None else "the tested angle"
     margins = _listed(settings.coulomb_margins_deg)
-    words = {"+": (f"flows above {which}", "does not settle on the flowing branch"),
+    words = {"+": ("flows above Φ", "does not settle on the flowing branch"),
              "−": ("arrests algebraically below", "does not arrest algebraically")}
-    above, below = (f"{bad} at {which} {s} {', '.join(failed[s])}" if failed[s] else ok
+    above, below = (f"{bad} at Φ {s} {', '.join(failed[s])}" if failed[s] else ok
                     for s, (ok, bad) in words.items())
     return Statement(
         "coulomb", "Shear cell: Coulomb criterion of yield", f"{PAPER}, shear cell",
         "“In the flowing regime, the dynamics of rearrangements […] is stable so long as "
         "tanh(μζ) > Δ. This condition is equivalent to ζ > tan Φ, where Φ is the solution of "
         "tanh(μ tan Φ) = 1/(γ tan Φ). It is a Coulomb criterion of yield with limit angle Φ.”",
-        f"Φ = {phi_eq:.6f}° from the paper's equation; the uniform cell integrated "
+        f"Φ = {phi:.6f}° from the paper's equation; the uniform cell integrated "
         f"({run.integrator}, rtol {run.rtol:g}) from Δ, Λ, T = {_listed(GENERIC_INITIAL_STATE)} "
-        f"(T in σ) at σ = 1 to t = {t_end:g}, θ = {which} ± {margins}°; judged where the runs "
-        "end.", checks,
-        f"Uniform shear cell from a generic state, θ = {which} ± {margins}° ({which} = "
-        f"{phi:.4f}°): {above}, {below}",
-        f"|ε̇|(t) (left), T(t) (right), log-log, σ = 1; solid: above {which}, dashed: below. "
-        f"Φ of the paper's equation: {phi_eq:.4f}°.",
+        f"(T in σ) at σ = 1 to t = {t_end:g}, θ = Φ ± {margins}°; judged where the runs end.",
+        checks, f"Uniform shear cell from a generic state, θ = Φ ± {margins}° (Φ = {phi:.4f}°): "
+        f"{above}, {below}", "|ε̇|(t) (left), T(t) (right), log-log, σ = 1; solid: above Φ, "
+        "dashed: below.",
         table=columns, notes=notes,
         settings={"integrator": run.integrator, "rtol": run.rtol, "atol": run.atol},
-        values={"Φ from tanh(μ tan Φ) = 1/(γ tan Φ) (°)": phi_eq, "angle tested (°)": phi})
+        values={"Φ from tanh(μ tan Φ) = 1/(γ tan Φ) (°)": phi})
 
 
 def statement_bagnold(params, settings: PaperSettings) -> Statement:

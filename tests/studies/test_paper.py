@@ -152,21 +152,28 @@ def _says(title, verdict):
     return f": {verdict} (" in title
 
 
-def test_coulomb_verdict_flips_for_a_wrong_angle():
+def _coulomb_at(phi_deg, monkeypatch):
+    """The statement with a wrong Coulomb angle claimed (the study's Φ replaced)."""
+    with monkeypatch.context() as m:
+        m.setattr(study, "coulomb_angle", lambda params: phi_deg)
+        return study.statement_coulomb(PAPER, QUICK)
+
+
+def test_coulomb_verdict_flips_for_a_wrong_angle(monkeypatch):
     phi = coulomb_angle(PAPER)
     right = study.statement_coulomb(PAPER, QUICK)
     assert right.verdict == AGREES
     title = _title(right)
     assert _says(title, AGREES) and "flows above Φ, arrests algebraically below" in title
     # Claiming Φ two degrees too high puts "Φ − 1°" above the true Φ: it flows.
-    wrong = study.statement_coulomb(PAPER, QUICK, phi_deg=phi + 2.0)
+    wrong = _coulomb_at(phi + 2.0, monkeypatch)
     assert wrong.verdict == DISAGREES
     assert all("−" in name for name in _failed(wrong)) and _failed(wrong)
     title = _title(wrong)
     assert _says(title, DISAGREES) and "arrests algebraically below" not in title
-    assert "does not arrest algebraically at the tested angle − 1°" in title
+    assert "does not arrest algebraically at Φ − 1°" in title
     # And two degrees too low: "Φ + 1°" lies below the true Φ and arrests.
-    low = study.statement_coulomb(PAPER, QUICK, phi_deg=phi - 2.0)
+    low = _coulomb_at(phi - 2.0, monkeypatch)
     assert low.verdict == DISAGREES
     assert all("+" in name for name in _failed(low)) and _failed(low)
     title = _title(low)
@@ -314,7 +321,7 @@ def _written_figures(tmp_path, params, statements):
     return figures
 
 
-def test_sidecar_figure_text_follows_E0_alpha_the_table_and_the_angle(tmp_path):
+def test_sidecar_figure_text_follows_E0_alpha_the_table_and_the_angle(tmp_path, monkeypatch):
     def pouliquen(theta, H, p):  # a flow rule whose β scales as E0^{3/2}/√α
         return 0.136 * p.E0 ** 1.5 / math.sqrt(p.alpha) * H / float(hstop_exact(theta, p)) \
             * math.sqrt(H)
@@ -332,7 +339,7 @@ def test_sidecar_figure_text_follows_E0_alpha_the_table_and_the_angle(tmp_path):
     changed = _written_figures(tmp_path / "b", other, [
         study.statement_flow_rule(other, QUICK, velocity=pouliquen),
         study.statement_fig1d_hstop(PAPER, QUICK, table_path=path),
-        study.statement_coulomb(PAPER, QUICK, phi_deg=phi + 2.0)])
+        _coulomb_at(phi + 2.0, monkeypatch)])
     # E0, α: stated, and β follows them (0.136 × 2^{3/2}/√4 = 0.1923).
     assert "(E0 = 1, α = 1): β = 0.1360" in base["flow_rule"]["title"]
     assert "(E0 = 2, α = 4): β = 0.1923" in changed["flow_rule"]["title"]
@@ -345,7 +352,7 @@ def test_sidecar_figure_text_follows_E0_alpha_the_table_and_the_angle(tmp_path):
     assert "empirical law's shape" not in changed["fig1d_hstop"]["caption"]
     # The Coulomb offset: the angle drawn is the one tested, and the verdict flips.
     assert f"(Φ = {phi:.4f}°)" in base["coulomb"]["title"]
-    assert f"(the tested angle = {phi + 2.0:.4f}°)" in changed["coulomb"]["title"]
+    assert f"(Φ = {phi + 2.0:.4f}°)" in changed["coulomb"]["title"]
     assert _says(base["coulomb"]["title"], AGREES)
     assert _says(changed["coulomb"]["title"], DISAGREES)
 
