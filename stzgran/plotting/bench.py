@@ -20,12 +20,10 @@ VARIANT_STYLES = {"closed-form": ("-", "D"), "rtol": (":", "^"), "richardson": (
 #: issue 23 (a guide).
 ACCURACY_MARKERS = ("o", "s", "^", "D", "v")
 SPEED_GOAL = 3.0
-#: Colour and marker of each outcome, in VerdictOutcome's order (studies ranks above
-#: plotting; tests/studies/test_bench.py keeps the two equal).
-OUTCOME_COLOURS = {"correct": "#b9dfb0", "wrong": "#d7191c", "undecided": "#fdae61",
-                   "not-converged": "#2c7bb6", "blow-up": "#000000", "refused": "#9e9ac8"}
-OUTCOME_MARKERS = {"correct": "o", "wrong": "X", "undecided": "s", "not-converged": "D",
-                   "blow-up": "*", "refused": "P"}
+#: Colour and marker of each outcome, the home of their words (studies.bench.VerdictOutcome).
+OUTCOME_STYLES = {"correct": ("#b9dfb0", "o"), "wrong": ("#d7191c", "X"),
+                  "undecided": ("#fdae61", "s"), "not-converged": ("#2c7bb6", "D"),
+                  "blow-up": ("#000000", "*"), "refused": ("#9e9ac8", "P")}
 
 
 def comparison_words(equal) -> list[str]:
@@ -46,7 +44,7 @@ def comparison_words(equal) -> list[str]:
 
 def verdict_words(counts: dict) -> str:
     """A method's verdict counts: correct of total, then every other outcome that occurred."""
-    bad = [f"{counts[k]} {k}" for k in OUTCOME_COLOURS if k != "correct" and counts.get(k)]
+    bad = [f"{counts[k]} {k}" for k in OUTCOME_STYLES if k != "correct" and counts.get(k)]
     return f"{counts['correct']}/{counts['total']} correct" + (f" ({', '.join(bad)})"
                                                                 if bad else "")
 
@@ -163,12 +161,12 @@ def plot_stability(rows, methods, *, text: FigureText):
         labels.append(angle if s == "main" else f"{s}: {angle}")
     for ax, m in zip(axes[0], methods):
         mine = [r for r in rows if r["method"] == m]
-        for o in OUTCOME_COLOURS:
+        for o, (colour, marker) in OUTCOME_STYLES.items():
             pts = [r for r in mine if r["outcome"] == o]
             if pts:
                 ax.scatter([keys.index((r["set"], r["theta_deg"])) for r in pts],
                            [ratios.index(r["H_over_hstop"]) for r in pts],
-                           c=OUTCOME_COLOURS[o], marker=OUTCOME_MARKERS[o],
+                           c=colour, marker=marker,
                            s=22 if o == "correct" else 60, edgecolors="k", linewidths=0.4,
                            label=f"{o} ({len(pts)})", zorder=3)
         ax.set_xticks(range(len(keys)), labels, rotation=90, fontsize=6)

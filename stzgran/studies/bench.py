@@ -10,7 +10,6 @@ import time
 from collections import namedtuple
 from dataclasses import asdict, dataclass
 from functools import partial
-from typing import Callable
 
 import numpy as np
 import pandas as pd
@@ -21,8 +20,9 @@ from stzgran.io.output import STABILITY_COLUMNS, WORK_PRECISION_COLUMNS, sidecar
 from stzgran.model import (MAX_MU_ZETA, check_rates, coulomb_angle, gain_defect, hstop_exact,
                            linear_gain)
 from stzgran.parameters import STZParameters
-from stzgran.plotting.bench import (comparison_words, plot_stability, plot_work_precision,
-                                    stability_text, verdict_words, work_precision_text)
+from stzgran.plotting.bench import (OUTCOME_STYLES, comparison_words, plot_stability,
+                                    plot_work_precision, stability_text, verdict_words,
+                                    work_precision_text)
 from stzgran.plotting.figures import add_figures
 from stzgran.regression import loglog_slope
 from stzgran.solvers.peer import peer_profile
@@ -65,17 +65,9 @@ EXTREME_SETS = {"gamma=0.2": dict(gamma=0.2), "gamma=1000": dict(gamma=1000.0),
 FIT_POINTS = 4
 
 
-class VerdictOutcome(Word):
-    """A method's verdict against the exact one (stability.csv's ``outcome``)."""
-
-    CORRECT = "correct"
-    WRONG = "wrong"
-    UNDECIDED = "undecided"
-    NOT_CONVERGED = "not-converged"
-    BLOW_UP = "blow-up"
-    REFUSED = "refused"
-
-
+#: A method's verdict against the exact one (stability.csv's ``outcome``): correct, wrong,
+#: undecided, not-converged, blow-up, refused (the words the stability map draws).
+VerdictOutcome = Word("VerdictOutcome", {w.upper().replace("-", "_"): w for w in OUTCOME_STYLES})
 #: The outcome of a method that gave no verdict, by its status (else not converged).
 FAILURES = {Status.REFUSED: VerdictOutcome.REFUSED, Status.DIVERGED: VerdictOutcome.BLOW_UP,
             Status.OVERFLOW: VerdictOutcome.BLOW_UP, Status.BLOW_UP: VerdictOutcome.BLOW_UP}
@@ -156,7 +148,7 @@ def hstop_reference(theta_deg: float, params: STZParameters) -> tuple[float, str
     return value, "closed form in 40-digit arithmetic (mpmath)"
 
 
-def _measure(mode: dict, solve: Callable[[], dict], reference: float, **fields) -> dict:
+def _measure(mode: dict, solve, reference: float, **fields) -> dict:
     runs = []  # (wall, CPU) of each repeat; the row keeps the fastest
     while sum(w for w, _ in runs) < mode["min_timing_s"] and len(runs) < mode["max_repeats"]:
         c0, t0 = time.process_time(), time.perf_counter()
@@ -172,8 +164,7 @@ def _measure(mode: dict, solve: Callable[[], dict], reference: float, **fields) 
 
 def _hstop_row(case: Case, theta: float, params: STZParameters, mode: dict) -> dict:
     def solve():
-        r = hstop_at(theta, params, case.method, N=case.N, t_end=case.t_end,
-                     **({} if case.rtol is None else {"rtol": case.rtol}))
+        r = hstop_at(theta, params, case.method, case.rtol, case.N, t_end=case.t_end)
         return dict(value=r.hstop, rel_error_estimate=r.rel_error_estimate, status=r.status,
                     evaluations=r.evaluations, iterations=r.iterations, message=r.message)
 
@@ -468,7 +459,7 @@ def check_methods(methods: str) -> tuple[str, ...]:
 
 
 def run_bench(params: STZParameters, quick: bool = False, methods=METHODS,
-              callback: Callable[[dict], None] | None = None) -> BenchResult:
+              callback=None) -> BenchResult:
     """Run and summarise the studies of ``methods``; ``callback`` gets every row when made."""
     t0 = time.perf_counter()
     machine = machine_description()

@@ -47,7 +47,7 @@ THICK_EXPONENT_TOL = 5e-3
 FEATURE_TOL = 1e-3
 #: “Fits remarkably well” read as RMS ln(H_model/H_data) ≤ 0.1: our reading, not the paper's.
 FIT_RMS_TOL = 0.1
-#: Spread of H_stop over (E0, α): the scale of the nonlinear method's own error estimate.
+#: The nonlinear method's rtol there, and so the largest spread of H_stop over (E0, α).
 INDEPENDENCE_RTOL = 1e-8
 #: Collapse: RMS scatter about β H/H_stop ≤ 10 %, overall and per angle (our threshold).
 COLLAPSE_TOL = 0.1
@@ -178,7 +178,6 @@ class PaperSettings:
     independence_thetas_deg: tuple = (21.0, 24.0, 30.0)
     independence_sets: tuple = ((1.0, 1.0), (0.1, 1.0), (10.0, 1.0), (1.0, 0.1),
                                 (1.0, 10.0), (5.0, 0.2))
-    independence_rtol: float = 1e-8
     flow_thetas_deg: tuple = (20.0, 21.0, 22.0, 24.0, 26.0, 28.0, 30.0)
     flow_ratios: tuple = (1.1, 1.25, 1.5, 2.0, 3.0, 5.0, 8.0, 12.0, 20.0)
     scaling_E0: tuple = (0.5, 1.0, 2.0, 4.0)
@@ -266,14 +265,12 @@ def statement_bagnold(params, settings: PaperSettings) -> Statement:
             _extend(rows, theta, sigma, t_end, float(run.T[-1]), float(run.strain_rate[-1]),
                     float(late_slope(run.t, run.strain_rate, t_end / 10)))
         last = {k: np.asarray(v[-n:]) for k, v in rows.items()}  # this angle's runs
-        fits["rate"].append(power_law_fit(last["sigma"], last["strain_rate"]))
-        fits["T"].append(power_law_fit(last["sigma"], last["T"]))
-        checks += [within(f"θ = {theta:g}°: steady (max |d ln ε̇/d ln t|, last decade)",
-                          np.max(np.abs(last["plateau_slope"])), 0.0, PLATEAU_SLOPE_TOL),
-                   within(f"θ = {theta:g}°: exponent of ε̇ in σ", fits["rate"][-1].exponent,
-                          0.5, BAGNOLD_EXPONENT_TOL),
-                   within(f"θ = {theta:g}°: exponent of T in σ", fits["T"][-1].exponent, 1.0,
-                          BAGNOLD_EXPONENT_TOL)]
+        checks.append(within(f"θ = {theta:g}°: steady (max |d ln ε̇/d ln t|, last decade)",
+                             np.max(np.abs(last["plateau_slope"])), 0.0, PLATEAU_SLOPE_TOL))
+        for key, column, name, claim in (("rate", "strain_rate", "ε̇", 0.5), ("T", "T", "T", 1.0)):
+            fits[key].append(power_law_fit(last["sigma"], last[column]))
+            checks.append(within(f"θ = {theta:g}°: exponent of {name} in σ",
+                                 fits[key][-1].exponent, claim, BAGNOLD_EXPONENT_TOL))
     sig, thetas = settings.bagnold_sigmas, settings.bagnold_thetas_deg
     unsteady = [c.name.split(":")[0] for c in checks if "steady" in c.name and not c.passed]
     return Statement(
@@ -503,10 +500,9 @@ def statement_fig1d_hstop(params, settings: PaperSettings, table_path=None) -> S
 
 def statement_hstop_independence(params, settings: PaperSettings, threshold=None) -> Statement:
     """H_stop is independent of E0, α: nonlinear method, or ``threshold(θ, p) -> (H, rel err)``."""
-    rtol = settings.independence_rtol
     if threshold is None:
         def threshold(theta, p):
-            res = hstop_at(theta, p, method="nonlinear", rtol=rtol)
+            res = hstop_at(theta, p, method="nonlinear", rtol=INDEPENDENCE_RTOL)
             if not res.ok:
                 raise SolverError(f"nonlinear H_stop at θ = {theta:g}°, E0 = {p.E0:g}, "
                                   f"α = {p.alpha:g}: {res.message}", status=res.status)
@@ -540,7 +536,7 @@ def statement_hstop_independence(params, settings: PaperSettings, threshold=None
         "hstop_independence", "H_stop does not depend on E0 and α", f"{PAPER}, Fig. 1 caption",
         "“This curve does not depends on parameters E0 and α.”",
         f"H_stop at θ = {thetas}°, (E0, α) = {sets}, by the nonlinear method (the only one whose "
-        f"equations contain E0, α), rtol {rtol:g}; ū at 1.5 H_stop.", checks,
+        f"equations contain E0, α), rtol {INDEPENDENCE_RTOL:g}; ū at 1.5 H_stop.", checks,
         f"H_stop over (E0, α) = {sets} at θ = {thetas}°: it "
         f"{'does not move' if checks[0].passed else 'moves'} (largest spread {max(spreads):.2g}, "
         f"criterion ≤ {INDEPENDENCE_RTOL:g}), while the flow "

@@ -16,7 +16,6 @@ from stzgran.cli.bench import ALL_METHODS
 from stzgran.io.output import STABILITY_COLUMNS, WORK_PRECISION_COLUMNS
 from stzgran.model import coulomb_angle, hstop_exact
 from stzgran.parameters import STZParameters
-from stzgran.plotting.bench import OUTCOME_COLOURS, OUTCOME_MARKERS
 from stzgran.regression import loglog_slope
 from stzgran.status import Status, Verdict
 from stzgran.studies import bench
@@ -44,10 +43,6 @@ def test_methods_are_the_sweeps_and_the_verdicts_are_theirs():
     assert ALL_METHODS == bench.METHODS == SWEEP_METHOD_NAMES
     assert bench.VERDICT_METHODS == tuple(m for m in VERDICT_METHOD_NAMES
                                           if m in SWEEP_METHOD_NAMES)
-
-
-def test_the_map_draws_every_outcome():
-    assert list(OUTCOME_COLOURS) == [o.value for o in VerdictOutcome] == list(OUTCOME_MARKERS)
 
 
 def test_quick_run_writes_every_output_with_its_columns(quick_run):
