@@ -431,21 +431,15 @@ BenchResult = namedtuple("BenchResult", "tables profile_references summary machi
 
 
 def settings_description(params: STZParameters, quick: bool, methods) -> dict:
-    """The study's settings, for bench.json (each H_stop case's are in its CSV row)."""
+    """The study's settings, for bench.json: the mode's :data:`MODES` entry and what it gives
+    (each H_stop case's settings are in its CSV row)."""
     mode = "quick" if quick else "full"
-    config = MODES[mode]
-    return dict(
-        mode=mode, methods=list(methods),
-        work_precision_angles_deg=list(work_precision_angles(params)),
-        profile=dict(cases=profile_cases(params, quick), tolerances=config["tols"],
-                     heights=[min(config["heights"]), max(config["heights"])],  # charted in (d)
-                     accuracies=config["accuracies"]),
-        stability=dict(verdict_budget_s=config["budget_s"], ratios=config["ratios"],
-                       extreme_sets=dict(list(EXTREME_SETS.items())[:1 if quick else None]),
-                       extreme_ratios=config["extreme_ratios"],
-                       verdict_defaults={m: dict(method(m).defaults) for m in VERDICT_METHODS}),
-        timing=dict(min_seconds=config["min_timing_s"], max_repeats=config["max_repeats"],
-                    statistic="minimum wall time over repeats (CPU time of that run beside)"))
+    return dict(mode=mode, methods=list(methods), **MODES[mode],
+                work_precision_angles_deg=list(work_precision_angles(params)),
+                profile_cases=profile_cases(params, quick),
+                extreme_sets=dict(list(EXTREME_SETS.items())[:1 if quick else None]),
+                verdict_defaults={m: dict(method(m).defaults) for m in VERDICT_METHODS},
+                timing="minimum wall time over repeats (CPU time of that run beside)")
 
 
 def check_methods(methods: str) -> tuple[str, ...]:
@@ -481,7 +475,7 @@ def write_bench(result: BenchResult, out, params: STZParameters, *, started: flo
              stability_text(result.summary, result.methods))
     wp, stability = result.tables.values()
     charted = [r for r in wp if r["status"] in USABLE_STATUSES]  # a value, maybe a missed rtol
-    heights = result.settings["profile"]["heights"]
+    heights = [min(result.settings["heights"]), max(result.settings["heights"])]  # in (d)
     figures = (plot_work_precision(charted, work_precision_angles(params),
                                    result.summary["equal_accuracy"], heights, text=texts[0]),
                plot_stability(stability, result.methods, text=texts[1]))

@@ -96,7 +96,7 @@ def test_bench_json_describes_the_machine_and_the_settings(quick_run):
         deps = np.show_config(mode="dicts")["Build Dependencies"]
         assert machine["blas"]["blas"]["name"] == deps["blas"]["name"]
     assert meta["settings"]["mode"] == "quick"
-    assert meta["settings"]["stability"]["verdict_budget_s"] == bench.MODES["quick"]["budget_s"]
+    assert meta["settings"]["budget_s"] == bench.MODES["quick"]["budget_s"]
 
 
 def test_bench_summary_counts_what_the_files_hold(quick_run):
@@ -156,7 +156,7 @@ def test_reported_profile_errors_are_real(quick_run):
     _, wp, _, meta, _ = quick_run
     prof = wp[wp.study == "profile"]
     assert sorted(set(zip(prof.theta_deg, prof.H))) == sorted(
-        map(tuple, meta["settings"]["profile"]["cases"]))
+        map(tuple, meta["settings"]["profile_cases"]))
     row = prof[(prof.variant == "adaptive") & (prof.rtol == 1e-6)].iloc[0]
     ref = meta["results"]["profile_references"][f"theta={row.theta_deg:g},H={row.H:g}"]
     again = profile(row.theta_deg, row.H, PAPER, rtol=1e-6)
@@ -182,7 +182,7 @@ def test_speedups_are_the_ratios_of_the_csv_times(quick_run):
     _, wp, _, meta, _ = quick_run
     prof = wp[(wp.study == "profile") & wp.ok.astype(bool)]
     equal = meta["results"]["summary"]["equal_accuracy"]
-    assert len(equal) == len(meta["settings"]["profile"]["cases"]) * len(
+    assert len(equal) == len(meta["settings"]["profile_cases"]) * len(
         bench.MODES["quick"]["accuracies"])
     for e in equal:
         mine = prof[(prof.theta_deg == e["theta_deg"]) & (prof.H == e["H"])
@@ -203,11 +203,11 @@ def test_work_precision_chart_has_one_readable_panel_per_question(quick_run):
     rows = [r for r in wp.to_dict("records") if r["status"] in bench.USABLE_STATUSES]
     summary = meta["results"]["summary"]
     text = work_precision_text(summary, PAPER)
+    heights = [min(meta["settings"]["heights"]), max(meta["settings"]["heights"])]  # charted
     assert text.caption == next(f["caption"] for f in meta["figures"]
                                 if f["file"] == "work_precision.png")
     fig = plot_work_precision(rows, bench.work_precision_angles(PAPER),
-                              summary["equal_accuracy"], meta["settings"]["profile"]["heights"],
-                              text=text)
+                              summary["equal_accuracy"], heights, text=text)
     assert len(fig.axes) == 5 and not fig.legends  # no detached legend block
     for ax in fig.axes:
         legend = ax.get_legend()
@@ -220,7 +220,7 @@ def test_work_precision_chart_has_one_readable_panel_per_question(quick_run):
     hstop_labels = {ln.get_label() for ax in fig.axes[:3] for ln in ax.get_lines()}
     assert not any("profile" in lab or "peer" in lab for lab in hstop_labels)
     profile_labels = [ln.get_label() for ln in fig.axes[3].get_lines()]
-    for H in meta["settings"]["profile"]["heights"]:
+    for H in heights:
         assert f"peer, H = {H:g}" in profile_labels and f"stzgran.profile, H = {H:g}" in \
             profile_labels
     drawn = sorted(y for ln in fig.axes[4].get_lines() if ln.get_label().startswith("accuracy")
@@ -321,7 +321,7 @@ def test_settings_describe_the_extreme_ratios_the_run_uses():
         described = bench.settings_description(PAPER, quick, ["linear"])
         used = sorted({pt.ratio for pt in bench.stability_points(PAPER, quick)
                        if pt.set_name != "main" and pt.ratio > 0})
-        assert sorted(described["stability"]["extreme_ratios"]) == used
+        assert sorted(described["extreme_ratios"]) == used
 
 
 def test_failures_are_classified_by_status_not_by_message():
