@@ -13,7 +13,6 @@ from functools import partial
 
 import numpy as np
 import pandas as pd
-import scipy
 
 from stzgran.budget import OverBudget, time_budget
 from stzgran.io.output import STABILITY_COLUMNS, WORK_PRECISION_COLUMNS, sidecar
@@ -413,13 +412,13 @@ def summarise(wp_rows, srows, accuracies=MODES["full"]["accuracies"]) -> dict:
 
 
 def machine_description() -> dict:
-    """CPUs, load average, platform, Python, numpy, scipy and numpy's BLAS/LAPACK."""
+    """CPUs, processor, load average and numpy's BLAS/LAPACK (the sidecar's ``environment``
+    holds the platform and the Python, numpy and scipy versions)."""
     deps = np.show_config(mode="dicts").get("Build Dependencies", {})
     return dict(cpu_count=os.cpu_count(), cpus_available=len(os.sched_getaffinity(0))
-                if hasattr(os, "sched_getaffinity") else None, platform=platform.platform(),
+                if hasattr(os, "sched_getaffinity") else None,
                 processor=platform.processor() or platform.machine(),
-                python=platform.python_version(), numpy=np.__version__,
-                scipy=scipy.__version__, load_average_1_5_15=list(os.getloadavg()),
+                load_average_1_5_15=list(os.getloadavg()),
                 blas={k: {kk: v.get(kk) for kk in ("name", "version") if kk in v}
                       for k, v in deps.items() if k in ("blas", "lapack")},
                 blas_source="numpy.show_config (build configuration)")

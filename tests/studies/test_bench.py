@@ -83,10 +83,10 @@ def test_every_status_is_a_status_word_and_ok_is_status_ok(quick_run):
 
 def test_bench_json_describes_the_machine_and_the_settings(quick_run):
     _, _, _, meta, _ = quick_run
-    machine = meta["results"]["machine"]
+    machine, environment = meta["results"]["machine"], meta["environment"]
     assert machine["cpu_count"] == os.cpu_count()
-    assert machine["numpy"] == np.__version__ and machine["scipy"] == scipy.__version__
-    assert machine["python"] == platform.python_version()
+    assert environment["numpy"] == np.__version__ and environment["scipy"] == scipy.__version__
+    assert environment["python"] == platform.python_version()
     assert len(machine["load_average_1_5_15"]) == 3 and len(machine["load_average_end"]) == 3
     if machine["blas_source"] == "threadpoolctl":
         from threadpoolctl import threadpool_info
