@@ -157,9 +157,7 @@ def _extend(rows: dict, *values) -> None:
 class PaperSettings:
     """Grids and horizons of the study (angles in degrees, heights in ℓ); :func:`paper_settings`
     gives the full and the reduced (``quick``) one. ``coulomb_margins_deg``: θ = Φ ± margin;
-    ``bagnold_t_end``: at σ = 1; ``profile_N``: the coarsest N; ``hstop_thetas_deg``: those ≤ Φ
-    are dropped; ``flow_ratios``: H/H_stop(θ) > 1; ``scaling_*``: factors on E0 and α.
-    """
+    ``bagnold_t_end``: at σ = 1; ``flow_ratios``: H/H_stop(θ); ``scaling_*``: factors on E0, α."""
 
     quick: bool = False
     coulomb_margins_deg: tuple = (1.0, 0.25, 0.1)
