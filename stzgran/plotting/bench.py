@@ -1,7 +1,5 @@
 """Figures of ``stzgran bench``: the work-precision chart and the stability map."""
 
-from __future__ import annotations
-
 import math
 
 from matplotlib.ticker import LogLocator, NullFormatter
@@ -22,44 +20,38 @@ VARIANT_STYLES = {"closed-form": ("-", "D"), "rtol": (":", "^"), "richardson": (
 #: issue 23 (a guide).
 ACCURACY_MARKERS = ("o", "s", "^", "D", "v")
 SPEED_GOAL = 3.0
-#: Colour and marker of each outcome, in VerdictOutcome's order (studies ranks above
-#: plotting; tests/studies/test_bench.py keeps the two equal).
-OUTCOME_COLOURS = {"correct": "#b9dfb0", "wrong": "#d7191c", "undecided": "#fdae61",
-                   "not-converged": "#2c7bb6", "blow-up": "#000000", "refused": "#9e9ac8"}
-OUTCOME_MARKERS = {"correct": "o", "wrong": "X", "undecided": "s", "not-converged": "D",
-                   "blow-up": "*", "refused": "P"}
+#: Colour and marker of each outcome, the home of their words (studies.bench.VerdictOutcome).
+OUTCOME_STYLES = {"correct": ("#b9dfb0", "o"), "wrong": ("#d7191c", "X"),
+                  "undecided": ("#fdae61", "s"), "not-converged": ("#2c7bb6", "D"),
+                  "blow-up": ("#000000", "*"), "refused": ("#9e9ac8", "P")}
 
 
-def missed_words(equal) -> list[str]:
-    """The (θ, H) of ``equal`` where a solver (named) reached no accuracy it was asked."""
-    return list(dict.fromkeys(
-        f"θ = {e['theta_deg']:g}°, H = {e['H']:.4g} "
-        f"({'peer' if math.isnan(e['peer_time_s']) else 'stzgran.profile'})"
-        for e in equal if not math.isfinite(e["ratio"])))
-
-
-def speedup_words(equal, accuracy) -> str:
-    """Speed-ups over the peer at one accuracy over the (θ, H) cases (``equal_accuracy``)."""
-    ratios = sorted(e["ratio"] for e in equal
-                    if e["accuracy"] == accuracy and math.isfinite(e["ratio"]))
-    return f"accuracy {accuracy:g}: " + (
-        f"stzgran.profile ×{ratios[0]:.3g} … ×{ratios[-1]:.3g} faster than the peer over "
-        f"{len(ratios)} (θ, H)" if ratios else "no (θ, H) where both solvers reached it")
+def comparison_words(equal) -> list[str]:
+    """The speed-ups over the peer at each accuracy of ``equal`` (the summary's
+    ``equal_accuracy``), then the (θ, H) where a solver (named) reached no accuracy asked."""
+    words = []
+    for acc in dict.fromkeys(e["accuracy"] for e in equal):
+        ratios = sorted(e["ratio"] for e in equal
+                        if e["accuracy"] == acc and math.isfinite(e["ratio"]))
+        words.append(f"profile at accuracy {acc:g}: " + (
+            f"stzgran.profile ×{ratios[0]:.3g} … ×{ratios[-1]:.3g} faster than the peer over "
+            f"{len(ratios)} (θ, H)" if ratios else "no (θ, H) where both solvers reached it"))
+    missed = dict.fromkeys(f"θ = {e['theta_deg']:g}°, H = {e['H']:.4g} "
+                           f"({'peer' if math.isnan(e['peer_time_s']) else 'stzgran.profile'})"
+                           for e in equal if not math.isfinite(e["ratio"]))
+    return words + ([f"profile not compared at {'; '.join(missed)}"] if missed else [])
 
 
 def verdict_words(counts: dict) -> str:
     """A method's verdict counts: correct of total, then every other outcome that occurred."""
-    bad = [f"{counts[k]} {k}" for k in OUTCOME_COLOURS if k != "correct" and counts.get(k)]
+    bad = [f"{counts[k]} {k}" for k in OUTCOME_STYLES if k != "correct" and counts.get(k)]
     return f"{counts['correct']}/{counts['total']} correct" + (f" ({', '.join(bad)})"
                                                                 if bad else "")
 
 
 def work_precision_text(summary, params) -> FigureText:
     """Title and caption of the work-precision chart, from the bench's summary."""
-    equal = summary.get("equal_accuracy", [])
-    words = [speedup_words(equal, a) for a in dict.fromkeys(e["accuracy"] for e in equal)]
-    lost = missed_words(equal)
-    words += [f"Not compared where a solver missed an accuracy: {'; '.join(lost)}"] if lost else []
+    words = comparison_words(summary.get("equal_accuracy", []))
     missed = summary.get("tolerance_not_met", 0)
     words += [f"{missed} plotted point(s) missed their tolerance (status "
               "tolerance-not-met or horizon-limited: value and estimate kept)"] if missed else []
@@ -84,13 +76,12 @@ def stability_text(summary, methods) -> FigureText:
     caption = ("Each method's flow/jam verdict at θ × H/H_stop, colour and marker by outcome "
                "(categorical axes; solid line: H = H_stop; θ < Φ in its own column and row); "
                "left of the dotted line the main grid, right of it the extreme parameter sets, "
-               "their angles named by place above their own Φ.")
+               "each angle in degrees or as Φ+offset above its set's own Φ.")
     return FigureText("stability.png", title, caption)
 
 
 def _draw_ladders(ax, rows, key, ylabel, heights=()):
-    """One line per ``key(row)`` (its label) of ``rows``: error against time, log-log, the
-    marker by the row's place in ``heights`` if given; the legend in the panel."""
+    # A line per label key(row), error against time; the marker by H's place in heights.
     rows = [r for r in rows if math.isfinite(r["rel_error"])]
     for label in dict.fromkeys(map(key, rows)):
         lad = [r for r in rows if key(r) == label]
@@ -111,7 +102,6 @@ def _draw_ladders(ax, rows, key, ylabel, heights=()):
 
 
 def _draw_speedups(ax, equal):
-    """Peer time over stzgran.profile's per (θ, H) case, a marker per accuracy."""
     cases = list(dict.fromkeys((e["theta_deg"], e["H"]) for e in equal))
     for k, acc in enumerate(dict.fromkeys(e["accuracy"] for e in equal)):
         pts = [(cases.index((e["theta_deg"], e["H"])), e["ratio"]) for e in equal
@@ -165,22 +155,18 @@ def plot_stability(rows, methods, *, text: FigureText):
                   key=lambda k: (sets.index(k[0]), k[1]))
     ratios = sorted({r["H_over_hstop"] for r in rows})
     labels = []
-    for s, t in keys:
+    for s, t in keys:  # the angle, or its place above the set's own Φ if within 1°
         phi = next(r for r in rows if r["set"] == s and r["theta_deg"] == t)["coulomb_angle_deg"]
-        above = sorted({q["theta_deg"] for q in rows if q["set"] == s and q["H_over_hstop"]})
-        roles = ("near Φ", "mid", "steep")  # each set's angles above its own Φ
-        role = (roles[above.index(t)] if len(above) == len(roles)
-                else f"θ{above.index(t) + 1}") if t in above else "θ<Φ"
-        labels.append(("θ<Φ" if t < phi else f"Φ+{t - phi:.2g}" if t - phi < 1 else f"{t:.3g}")
-                      if s == "main" else f"{s}: {role}")
+        angle = "θ<Φ" if t < phi else f"Φ+{t - phi:.2g}" if t - phi < 1 else f"{t:.3g}"
+        labels.append(angle if s == "main" else f"{s}: {angle}")
     for ax, m in zip(axes[0], methods):
         mine = [r for r in rows if r["method"] == m]
-        for o in OUTCOME_COLOURS:
+        for o, (colour, marker) in OUTCOME_STYLES.items():
             pts = [r for r in mine if r["outcome"] == o]
             if pts:
                 ax.scatter([keys.index((r["set"], r["theta_deg"])) for r in pts],
                            [ratios.index(r["H_over_hstop"]) for r in pts],
-                           c=OUTCOME_COLOURS[o], marker=OUTCOME_MARKERS[o],
+                           c=colour, marker=marker,
                            s=22 if o == "correct" else 60, edgecolors="k", linewidths=0.4,
                            label=f"{o} ({len(pts)})", zorder=3)
         ax.set_xticks(range(len(keys)), labels, rotation=90, fontsize=6)

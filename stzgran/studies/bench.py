@@ -1,8 +1,6 @@
 """``stzgran bench`` (docs/bench.md): speed against accuracy of every H_stop method, and
 where each fails; entry :func:`run_bench`."""
 
-from __future__ import annotations
-
 import importlib.util
 import math
 import os
@@ -12,26 +10,23 @@ import time
 from collections import namedtuple
 from dataclasses import asdict, dataclass
 from functools import partial
-from typing import Callable
 
 import numpy as np
 import pandas as pd
-import scipy
 
 from stzgran.budget import OverBudget, time_budget
 from stzgran.io.output import STABILITY_COLUMNS, WORK_PRECISION_COLUMNS, sidecar
 from stzgran.model import (MAX_MU_ZETA, check_rates, coulomb_angle, gain_defect, hstop_exact,
                            linear_gain)
 from stzgran.parameters import STZParameters
-from stzgran.plotting.bench import (missed_words, plot_stability, plot_work_precision,
-                                    speedup_words, stability_text, verdict_words,
+from stzgran.plotting.bench import (OUTCOME_STYLES, comparison_words, plot_stability,
+                                    plot_work_precision, stability_text, verdict_words,
                                     work_precision_text)
 from stzgran.plotting.figures import add_figures
 from stzgran.regression import loglog_slope
 from stzgran.solvers.peer import peer_profile
 from stzgran.solvers.threshold_methods import METHOD_NAMES as METHODS  # the tables' order
-from stzgran.solvers.threshold_methods import VERDICT_METHOD_NAMES as VERDICT_METHODS
-from stzgran.solvers.threshold_methods import method
+from stzgran.solvers.threshold_methods import VERDICT_METHOD_NAMES as VERDICT_METHODS, method
 from stzgran.solvers.thresholds import (USABLE_STATUSES, LinearPredicate, NonlinearPredicate,
                                         dynamic_verdict, hstop_at)
 from stzgran.status import InputError, Outcome, SolverError, Status, Verdict, Word
@@ -69,17 +64,9 @@ EXTREME_SETS = {"gamma=0.2": dict(gamma=0.2), "gamma=1000": dict(gamma=1000.0),
 FIT_POINTS = 4
 
 
-class VerdictOutcome(Word):
-    """A method's verdict against the exact one (stability.csv's ``outcome``)."""
-
-    CORRECT = "correct"
-    WRONG = "wrong"
-    UNDECIDED = "undecided"
-    NOT_CONVERGED = "not-converged"
-    BLOW_UP = "blow-up"
-    REFUSED = "refused"
-
-
+#: A method's verdict against the exact one (stability.csv's ``outcome``): correct, wrong,
+#: undecided, not-converged, blow-up, refused (the words the stability map draws).
+VerdictOutcome = Word("VerdictOutcome", {w.upper().replace("-", "_"): w for w in OUTCOME_STYLES})
 #: The outcome of a method that gave no verdict, by its status (else not converged).
 FAILURES = {Status.REFUSED: VerdictOutcome.REFUSED, Status.DIVERGED: VerdictOutcome.BLOW_UP,
             Status.OVERFLOW: VerdictOutcome.BLOW_UP, Status.BLOW_UP: VerdictOutcome.BLOW_UP}
@@ -160,9 +147,8 @@ def hstop_reference(theta_deg: float, params: STZParameters) -> tuple[float, str
     return value, "closed form in 40-digit arithmetic (mpmath)"
 
 
-def _measure(mode: dict, solve: Callable[[], dict], reference: float, **fields) -> dict:
-    """A work_precision.csv row: ``solve()`` timed over repeats (the fastest kept)."""
-    runs = []
+def _measure(mode: dict, solve, reference: float, **fields) -> dict:
+    runs = []  # (wall, CPU) of each repeat; the row keeps the fastest
     while sum(w for w, _ in runs) < mode["min_timing_s"] and len(runs) < mode["max_repeats"]:
         c0, t0 = time.process_time(), time.perf_counter()
         out = solve()
@@ -176,10 +162,8 @@ def _measure(mode: dict, solve: Callable[[], dict], reference: float, **fields) 
 
 
 def _hstop_row(case: Case, theta: float, params: STZParameters, mode: dict) -> dict:
-    """The work_precision.csv row of one H_stop case at ``theta`` (degrees)."""
     def solve():
-        r = hstop_at(theta, params, case.method, N=case.N, t_end=case.t_end,
-                     **({} if case.rtol is None else {"rtol": case.rtol}))
+        r = hstop_at(theta, params, case.method, case.rtol, case.N, t_end=case.t_end)
         return dict(value=r.hstop, rel_error_estimate=r.rel_error_estimate, status=r.status,
                     evaluations=r.evaluations, iterations=r.iterations, message=r.message)
 
@@ -195,9 +179,7 @@ def _hstop_row(case: Case, theta: float, params: STZParameters, mode: dict) -> d
 
 def _profile(variant: str, tol: float, theta: float, H: float, params: STZParameters,
              ref: dict) -> dict:
-    """One profile solve by the peer or by the public call ``stzgran.profile(θ, H, rtol=tol)``
-    (validation included): u(H) as ``value``, the worst error of u(H), T(0), Δ(0) against
-    the reference ``ref`` as ``rel_error``."""
+    # The peer, or the public call stzgran.profile(θ, H, rtol=tol) with its validation.
     if variant == "solve_bvp":
         out = peer_profile(theta, H, params, tol)
         scalars = (out["u_surface"], out["T_base"], out["Delta_base"])
@@ -216,7 +198,6 @@ def _profile(variant: str, tol: float, theta: float, H: float, params: STZParame
 
 def _profile_row(variant: str, tol: float, theta: float, H: float, params: STZParameters,
                  mode: dict, refs: dict) -> dict:
-    """The work_precision.csv row of one profile solve; ``refs[θ, H]`` made on first use."""
     from stzgran.solvers.reference import reference_profile
 
     if (theta, H) not in refs:
@@ -278,7 +259,6 @@ class MethodVerdict(Outcome):
 
 
 def _signed(value: float, status, iterations: int, message: str) -> MethodVerdict:
-    """The verdict of a signed predicate: flowing if positive, failed if not finite."""
     if not math.isfinite(value):
         return MethodVerdict(None, status, iterations, value, message)
     return MethodVerdict(Verdict.FLOWING if value > 0 else Verdict.JAMMED, Status.CONVERGED,
@@ -358,7 +338,6 @@ def stability_points(params: STZParameters, quick: bool) -> list[StabilityPoint]
 
 
 def _stability_row(name: str, pt: StabilityPoint, budget_s: float) -> dict:
-    """The stability.csv row of method ``name`` at ``pt``; no verdict is ""."""
     exact_value = float(gain_defect(pt.theta_deg, pt.H, pt.params))  # A κ1(H) − 1
     exact = Verdict.FLOWING if exact_value > 0 else Verdict.JAMMED
     c0, t0 = time.process_time(), time.perf_counter()
@@ -372,24 +351,16 @@ def _stability_row(name: str, pt: StabilityPoint, budget_s: float) -> dict:
             "exact_verdict": exact, "exact_value": exact_value}
 
 
-def _fit(rows, y: str, name: str, sign: float) -> dict:
-    """``name``: sign × slope of log ``y`` against log N of ``rows``, with its points."""
-    return {name: sign * loglog_slope([r["N"] for r in rows], [r[y] for r in rows]),
-            "N": [r["N"] for r in rows], "values": [r[y] for r in rows]}
-
-
-def convergence_order(rows) -> dict:
-    """Order p of error ∝ N^(−p) from rows sorted by N: ``order``, ``N``, ``values``."""
-    # Below 1e-12 or 10 rtol the root finder, not the mesh, limits the error.
-    usable = [r for r in rows if math.isfinite(r["rel_error"]) and r["rel_error"] > 1e-12
-              and not (r["rtol"] > 0 and r["rel_error"] < 10 * r["rtol"])]
-    return _fit(usable[-FIT_POINTS:], "rel_error", "order", -1.0)
-
-
-def cost_exponent(rows) -> dict:
-    """Exponent k of time ∝ N^k from rows sorted by N: ``exponent``, ``N``, ``values`` (s)."""
-    # Below N = 64 fixed overheads dominate.
-    return _fit([r for r in rows if r["N"] >= 64][-FIT_POINTS:], "time_s", "exponent", 1.0)
+def ladder_fit(rows, kind: str) -> dict:
+    """Of rows sorted by N, the order p of error ∝ N^(−p) (``kind`` "order") or the exponent k
+    of time ∝ N^k ("exponent"), with the ``N`` and ``values`` fitted (the finest ones)."""
+    if kind == "order":  # below 1e-12 or 10 rtol the root finder, not the mesh, limits it
+        rows = [r for r in rows if math.isfinite(r["rel_error"]) and r["rel_error"] > 1e-12
+                and not (r["rtol"] > 0 and r["rel_error"] < 10 * r["rtol"])]
+    y, sign = ("rel_error", -1.0) if kind == "order" else ("time_s", 1.0)
+    rows = [r for r in rows if kind == "order" or r["N"] >= 64][-FIT_POINTS:]  # overheads
+    N, values = [r["N"] for r in rows], [r[y] for r in rows]
+    return {kind: sign * loglog_slope(N, values), "N": N, "values": values}
 
 
 def summarise(wp_rows, srows, accuracies=MODES["full"]["accuracies"]) -> dict:
@@ -404,8 +375,8 @@ def summarise(wp_rows, srows, accuracies=MODES["full"]["accuracies"]) -> dict:
             lad = sorted((r for r in hstop if (r["method"], r["variant"], r["theta_deg"])
                           == (m, "richardson", theta)), key=lambda r: r["N"])
             if len(lad) >= 2:
-                orders.setdefault(f"{m} (richardson)", {})[f"{theta:.4f}"] = convergence_order(lad)
-                costs.setdefault(f"{m} (richardson)", {})[f"{theta:.4f}"] = cost_exponent(lad)
+                for fits, kind in ((orders, "order"), (costs, "exponent")):
+                    fits.setdefault(f"{m} (richardson)", {})[f"{theta:.4f}"] = ladder_fit(lad, kind)
     for m in METHODS:
         est = [r for r in hstop if r["method"] == m
                and math.isfinite(r["rel_error_estimate"]) and math.isfinite(r["rel_error"])]
@@ -441,51 +412,33 @@ def summarise(wp_rows, srows, accuracies=MODES["full"]["accuracies"]) -> dict:
 
 
 def machine_description() -> dict:
-    """CPUs, load average, platform, Python, numpy, scipy and numpy's BLAS/LAPACK."""
+    """CPUs, processor, load average and numpy's BLAS/LAPACK (the sidecar's ``environment``
+    holds the platform and the Python, numpy and scipy versions)."""
     deps = np.show_config(mode="dicts").get("Build Dependencies", {})
     return dict(cpu_count=os.cpu_count(), cpus_available=len(os.sched_getaffinity(0))
-                if hasattr(os, "sched_getaffinity") else None, platform=platform.platform(),
+                if hasattr(os, "sched_getaffinity") else None,
                 processor=platform.processor() or platform.machine(),
-                python=platform.python_version(), numpy=np.__version__,
-                scipy=scipy.__version__, load_average_1_5_15=list(os.getloadavg()),
+                load_average_1_5_15=list(os.getloadavg()),
                 blas={k: {kk: v.get(kk) for kk in ("name", "version") if kk in v}
                       for k, v in deps.items() if k in ("blas", "lapack")},
                 blas_source="numpy.show_config (build configuration)")
 
 
-@dataclass(frozen=True)
-class BenchResult(Outcome):
-    """Everything ``stzgran bench`` writes: ``tables`` {CSV name: rows}; ``seconds`` in s."""
-
-    tables: dict
-    profile_references: dict
-    summary: dict
-    machine: dict
-    settings: dict
-    methods: tuple
-    seconds: float
-    status: Status = Status.OK
-    message: str = "every study ran; each row states its own status"
+#: Everything ``stzgran bench`` writes: ``tables`` {CSV name: rows}; ``seconds`` in s.
+BenchResult = namedtuple("BenchResult", "tables profile_references summary machine settings "
+                         "methods seconds")
 
 
 def settings_description(params: STZParameters, quick: bool, methods) -> dict:
-    """The study's settings, for bench.json."""
+    """The study's settings, for bench.json: the mode's :data:`MODES` entry and what it gives
+    (each H_stop case's settings are in its CSV row)."""
     mode = "quick" if quick else "full"
-    config = MODES[mode]
-    return dict(
-        mode=mode, methods=list(methods),
-        work_precision_angles_deg=list(work_precision_angles(params)),
-        hstop_cases=[c._asdict() for c in hstop_cases(quick) if c.method in methods],
-        profile=dict(cases=profile_cases(params, quick), tolerances=config["tols"],
-                     heights=[min(config["heights"]), max(config["heights"])],  # charted in (d)
-                     accuracies=config["accuracies"],
-                     reference="stzgran.solvers.reference (12 digits)"),
-        stability=dict(verdict_budget_s=config["budget_s"], ratios=config["ratios"],
-                       extreme_sets=dict(list(EXTREME_SETS.items())[:1 if quick else None]),
-                       extreme_ratios=config["extreme_ratios"],
-                       verdict_defaults={m: dict(method(m).defaults) for m in VERDICT_METHODS}),
-        timing=dict(min_seconds=config["min_timing_s"], max_repeats=config["max_repeats"],
-                    statistic="minimum wall time over repeats (CPU time of that run beside)"))
+    return dict(mode=mode, methods=list(methods), **MODES[mode],
+                work_precision_angles_deg=list(work_precision_angles(params)),
+                profile_cases=profile_cases(params, quick),
+                extreme_sets=dict(list(EXTREME_SETS.items())[:1 if quick else None]),
+                verdict_defaults={m: dict(method(m).defaults) for m in VERDICT_METHODS},
+                timing="minimum wall time over repeats (CPU time of that run beside)")
 
 
 def check_methods(methods: str) -> tuple[str, ...]:
@@ -499,7 +452,7 @@ def check_methods(methods: str) -> tuple[str, ...]:
 
 
 def run_bench(params: STZParameters, quick: bool = False, methods=METHODS,
-              callback: Callable[[dict], None] | None = None) -> BenchResult:
+              callback=None) -> BenchResult:
     """Run and summarise the studies of ``methods``; ``callback`` gets every row when made."""
     t0 = time.perf_counter()
     machine = machine_description()
@@ -521,15 +474,13 @@ def write_bench(result: BenchResult, out, params: STZParameters, *, started: flo
              stability_text(result.summary, result.methods))
     wp, stability = result.tables.values()
     charted = [r for r in wp if r["status"] in USABLE_STATUSES]  # a value, maybe a missed rtol
-    heights = result.settings["profile"]["heights"]
+    heights = [min(result.settings["heights"]), max(result.settings["heights"])]  # in (d)
     figures = (plot_work_precision(charted, work_precision_angles(params),
                                    result.summary["equal_accuracy"], heights, text=texts[0]),
                plot_stability(stability, result.methods, text=texts[1]))
-    results = dict(machine=result.machine, compute_time_s=result.seconds,
+    results = dict(machine=result.machine, compute_time_s=result.seconds, summary=result.summary,
                    profile_references={f"theta={t:g},H={h:g}": r
-                                       for (t, h), r in result.profile_references.items()},
-                   summary=result.summary, n_work_precision_rows=len(wp),
-                   n_stability_rows=len(stability))
+                                       for (t, h), r in result.profile_references.items()})
     wall = time.perf_counter() - started
     for (name, rows), columns, fig in zip(result.tables.items(),
                                           (WORK_PRECISION_COLUMNS, STABILITY_COLUMNS), figures):
@@ -538,15 +489,12 @@ def write_bench(result: BenchResult, out, params: STZParameters, *, started: flo
         out.save_figure(f"{name}.png", fig)
     out.write_json("bench.json", add_figures(sidecar(
         "bench", params, method=",".join(result.methods), settings=result.settings,
-        status=result.status, wall_time_s=wall, results=results), *texts))
+        status=Status.OK, wall_time_s=wall, results=results), *texts))
 
 
 def summary_lines(result: BenchResult) -> list[str]:
     """What the command prints: speed-ups over the peer, verdict counts, the run's time."""
-    summary, equal = result.summary, result.summary["equal_accuracy"]
-    missed = missed_words(equal)
-    return ([f"profile at {speedup_words(equal, a)}"
-             for a in dict.fromkeys(e["accuracy"] for e in equal)]
-            + ([f"profile not compared at {'; '.join(missed)}"] if missed else [])
-            + [f"{m:12s} verdicts: {verdict_words(c)}" for m, c in summary["stability"].items()]
+    return (comparison_words(result.summary["equal_accuracy"])
+            + [f"{m:12s} verdicts: {verdict_words(c)}"
+               for m, c in result.summary["stability"].items()]
             + [f"computed in {result.seconds:.3g} s"])

@@ -4,8 +4,6 @@ Each ``statement_*(params, settings)`` returns a :class:`Statement` whose :class
 gives its verdict; :func:`run_paper` runs them, :func:`write_paper` writes (docs/paper.md).
 """
 
-from __future__ import annotations
-
 import math
 import time
 from collections import namedtuple
@@ -49,7 +47,7 @@ THICK_EXPONENT_TOL = 5e-3
 FEATURE_TOL = 1e-3
 #: “Fits remarkably well” read as RMS ln(H_model/H_data) ≤ 0.1: our reading, not the paper's.
 FIT_RMS_TOL = 0.1
-#: Spread of H_stop over (E0, α): the scale of the nonlinear method's own error estimate.
+#: The nonlinear method's rtol there, and so the largest spread of H_stop over (E0, α).
 INDEPENDENCE_RTOL = 1e-8
 #: Collapse: RMS scatter about β H/H_stop ≤ 10 %, overall and per angle (our threshold).
 COLLAPSE_TOL = 0.1
@@ -150,8 +148,7 @@ def _columns(names: str) -> dict:
 
 
 def _extend(rows: dict, *values) -> None:
-    """Extend the columns of ``rows``, in order, by ``values`` (scalars or arrays, broadcast)."""
-    n = max(np.size(v) for v in values)
+    n = max(np.size(v) for v in values)  # scalars broadcast to the arrays' length
     for key, value in zip(rows, values):
         rows[key].extend(np.broadcast_to(value, n).tolist())
 
@@ -160,9 +157,7 @@ def _extend(rows: dict, *values) -> None:
 class PaperSettings:
     """Grids and horizons of the study (angles in degrees, heights in ℓ); :func:`paper_settings`
     gives the full and the reduced (``quick``) one. ``coulomb_margins_deg``: θ = Φ ± margin;
-    ``bagnold_t_end``: at σ = 1; ``profile_N``: the coarsest N; ``hstop_thetas_deg``: those ≤ Φ
-    are dropped; ``flow_ratios``: H/H_stop(θ) > 1; ``scaling_*``: factors on E0 and α.
-    """
+    ``bagnold_t_end``: at σ = 1; ``flow_ratios``: H/H_stop(θ); ``scaling_*``: factors on E0, α."""
 
     quick: bool = False
     coulomb_margins_deg: tuple = (1.0, 0.25, 0.1)
@@ -181,7 +176,6 @@ class PaperSettings:
     independence_thetas_deg: tuple = (21.0, 24.0, 30.0)
     independence_sets: tuple = ((1.0, 1.0), (0.1, 1.0), (10.0, 1.0), (1.0, 0.1),
                                 (1.0, 10.0), (5.0, 0.2))
-    independence_rtol: float = 1e-8
     flow_thetas_deg: tuple = (20.0, 21.0, 22.0, 24.0, 26.0, 28.0, 30.0)
     flow_ratios: tuple = (1.1, 1.25, 1.5, 2.0, 3.0, 5.0, 8.0, 12.0, 20.0)
     scaling_E0: tuple = (0.5, 1.0, 2.0, 4.0)
@@ -190,20 +184,16 @@ class PaperSettings:
 
 def paper_settings(quick: bool = False) -> PaperSettings:
     """The full study, or the reduced one (``quick``) the tests run."""
-    if not quick:
-        return PaperSettings()
-    return PaperSettings(quick=True, coulomb_margins_deg=(1.0,), coulomb_t_end=1e6,
-                         bagnold_thetas_deg=(24.0,), bagnold_sigmas=(0.1, 1.0, 10.0),
-                         thick_heights=(40.0, 80.0, 160.0, 320.0),
-                         hstop_thetas_deg=tuple(np.arange(18.0, 32.001, 1.0).tolist()),
-                         independence_thetas_deg=(24.0,),
-                         independence_sets=((1.0, 1.0), (10.0, 1.0), (1.0, 10.0)),
-                         flow_thetas_deg=(21.0, 24.0, 28.0), flow_ratios=(1.5, 3.0, 8.0),
-                         scaling_E0=(1.0, 4.0), scaling_alpha=(1.0, 4.0))
+    return PaperSettings() if not quick else PaperSettings(
+        quick=True, coulomb_margins_deg=(1.0,), coulomb_t_end=1e6, bagnold_thetas_deg=(24.0,),
+        bagnold_sigmas=(0.1, 1.0, 10.0), thick_heights=(40.0, 80.0, 160.0, 320.0),
+        hstop_thetas_deg=tuple(np.arange(18.0, 32.001, 1.0).tolist()),
+        independence_thetas_deg=(24.0,), independence_sets=((1.0, 1.0), (10.0, 1.0), (1.0, 10.0)),
+        flow_thetas_deg=(21.0, 24.0, 28.0), flow_ratios=(1.5, 3.0, 8.0), scaling_E0=(1.0, 4.0),
+        scaling_alpha=(1.0, 4.0))
 
 
 def _steady(theta, H, params, settings: PaperSettings, label: str, **method):
-    """The converged steady profile at ``settings.steady_rtol``, else a SolverError."""
     prof = controlled_profile(theta, H, params, settings.steady_rtol,
                               max_iter=settings.steady_max_iter, **method).profile
     if prof.status != status.Status.CONVERGED:
@@ -213,10 +203,9 @@ def _steady(theta, H, params, settings: PaperSettings, label: str, **method):
     return prof
 
 
-def statement_coulomb(params, settings: PaperSettings, phi_deg: float | None = None) -> Statement:
-    """The uniform cell flows above Φ (or ``phi_deg``) and arrests below it."""
-    phi_eq = coulomb_angle(params)
-    phi = phi_eq if phi_deg is None else float(phi_deg)
+def statement_coulomb(params, settings: PaperSettings) -> Statement:
+    """The uniform cell flows above Φ and arrests below it."""
+    phi = coulomb_angle(params)
     t_end = settings.coulomb_t_end
     columns = _columns("side margin_deg theta_deg t Delta Lambda T strain_rate")
     checks, notes, failed = [], [], {"+": [], "−": []}
@@ -241,28 +230,25 @@ def statement_coulomb(params, settings: PaperSettings, phi_deg: float | None = N
                 notes.append(f"At Φ − {margin:g}°, T ~ t^{new[1].value:.3f} over the last decade.")
             checks += new
             failed[sign] += [] if all(c.passed for c in new) else [f"{margin:g}°"]
-    which = "Φ" if phi_deg is None else "the tested angle"
     margins = _listed(settings.coulomb_margins_deg)
-    words = {"+": (f"flows above {which}", "does not settle on the flowing branch"),
+    words = {"+": ("flows above Φ", "does not settle on the flowing branch"),
              "−": ("arrests algebraically below", "does not arrest algebraically")}
-    above, below = (f"{bad} at {which} {s} {', '.join(failed[s])}" if failed[s] else ok
+    above, below = (f"{bad} at Φ {s} {', '.join(failed[s])}" if failed[s] else ok
                     for s, (ok, bad) in words.items())
     return Statement(
         "coulomb", "Shear cell: Coulomb criterion of yield", f"{PAPER}, shear cell",
         "“In the flowing regime, the dynamics of rearrangements […] is stable so long as "
         "tanh(μζ) > Δ. This condition is equivalent to ζ > tan Φ, where Φ is the solution of "
         "tanh(μ tan Φ) = 1/(γ tan Φ). It is a Coulomb criterion of yield with limit angle Φ.”",
-        f"Φ = {phi_eq:.6f}° from the paper's equation; the uniform cell integrated "
+        f"Φ = {phi:.6f}° from the paper's equation; the uniform cell integrated "
         f"({run.integrator}, rtol {run.rtol:g}) from Δ, Λ, T = {_listed(GENERIC_INITIAL_STATE)} "
-        f"(T in σ) at σ = 1 to t = {t_end:g}, θ = {which} ± {margins}°; judged where the runs "
-        "end.", checks,
-        f"Uniform shear cell from a generic state, θ = {which} ± {margins}° ({which} = "
-        f"{phi:.4f}°): {above}, {below}",
-        f"|ε̇|(t) (left), T(t) (right), log-log, σ = 1; solid: above {which}, dashed: below. "
-        f"Φ of the paper's equation: {phi_eq:.4f}°.",
+        f"(T in σ) at σ = 1 to t = {t_end:g}, θ = Φ ± {margins}°; judged where the runs end.",
+        checks, f"Uniform shear cell from a generic state, θ = Φ ± {margins}° (Φ = {phi:.4f}°): "
+        f"{above}, {below}", "|ε̇|(t) (left), T(t) (right), log-log, σ = 1; solid: above Φ, "
+        "dashed: below.",
         table=columns, notes=notes,
         settings={"integrator": run.integrator, "rtol": run.rtol, "atol": run.atol},
-        values={"Φ from tanh(μ tan Φ) = 1/(γ tan Φ) (°)": phi_eq, "angle tested (°)": phi})
+        values={"Φ from tanh(μ tan Φ) = 1/(γ tan Φ) (°)": phi})
 
 
 def statement_bagnold(params, settings: PaperSettings) -> Statement:
@@ -277,14 +263,12 @@ def statement_bagnold(params, settings: PaperSettings) -> Statement:
             _extend(rows, theta, sigma, t_end, float(run.T[-1]), float(run.strain_rate[-1]),
                     float(late_slope(run.t, run.strain_rate, t_end / 10)))
         last = {k: np.asarray(v[-n:]) for k, v in rows.items()}  # this angle's runs
-        fits["rate"].append(power_law_fit(last["sigma"], last["strain_rate"]))
-        fits["T"].append(power_law_fit(last["sigma"], last["T"]))
-        checks += [within(f"θ = {theta:g}°: steady (max |d ln ε̇/d ln t|, last decade)",
-                          np.max(np.abs(last["plateau_slope"])), 0.0, PLATEAU_SLOPE_TOL),
-                   within(f"θ = {theta:g}°: exponent of ε̇ in σ", fits["rate"][-1].exponent,
-                          0.5, BAGNOLD_EXPONENT_TOL),
-                   within(f"θ = {theta:g}°: exponent of T in σ", fits["T"][-1].exponent, 1.0,
-                          BAGNOLD_EXPONENT_TOL)]
+        checks.append(within(f"θ = {theta:g}°: steady (max |d ln ε̇/d ln t|, last decade)",
+                             np.max(np.abs(last["plateau_slope"])), 0.0, PLATEAU_SLOPE_TOL))
+        for key, column, name, claim in (("rate", "strain_rate", "ε̇", 0.5), ("T", "T", "T", 1.0)):
+            fits[key].append(power_law_fit(last["sigma"], last[column]))
+            checks.append(within(f"θ = {theta:g}°: exponent of {name} in σ",
+                                 fits[key][-1].exponent, claim, BAGNOLD_EXPONENT_TOL))
     sig, thetas = settings.bagnold_sigmas, settings.bagnold_thetas_deg
     unsteady = [c.name.split(":")[0] for c in checks if "steady" in c.name and not c.passed]
     return Statement(
@@ -384,11 +368,8 @@ def base_rise(y, Delta, bulk_value, ell):
 
 def top_exponent(y, Delta, H, nodes: int = 3) -> float:
     """Exponent e of Δ ∝ (H − y)^e over the last ``nodes`` interior nodes (log-log fit);
-    NaN unless every Δ and depth used is positive. ``y``, ``Delta``: shape (n,)."""
-    depth, vals = H - y[-1 - nodes:-1], Delta[-1 - nodes:-1]
-    if not (np.all(vals > 0) and np.all(depth > 0)):
-        return math.nan
-    return float(np.polyfit(np.log(depth), np.log(vals), 1)[0])
+    NaN unless every Δ used is positive. ``y``, ``Delta``: shape (n,)."""
+    return power_law_fit(H - y[-1 - nodes:-1], Delta[-1 - nodes:-1]).exponent
 
 
 def statement_fig1_profiles(params, settings: PaperSettings) -> Statement:
@@ -517,10 +498,9 @@ def statement_fig1d_hstop(params, settings: PaperSettings, table_path=None) -> S
 
 def statement_hstop_independence(params, settings: PaperSettings, threshold=None) -> Statement:
     """H_stop is independent of E0, α: nonlinear method, or ``threshold(θ, p) -> (H, rel err)``."""
-    rtol = settings.independence_rtol
     if threshold is None:
         def threshold(theta, p):
-            res = hstop_at(theta, p, method="nonlinear", rtol=rtol)
+            res = hstop_at(theta, p, method="nonlinear", rtol=INDEPENDENCE_RTOL)
             if not res.ok:
                 raise SolverError(f"nonlinear H_stop at θ = {theta:g}°, E0 = {p.E0:g}, "
                                   f"α = {p.alpha:g}: {res.message}", status=res.status)
@@ -554,7 +534,7 @@ def statement_hstop_independence(params, settings: PaperSettings, threshold=None
         "hstop_independence", "H_stop does not depend on E0 and α", f"{PAPER}, Fig. 1 caption",
         "“This curve does not depends on parameters E0 and α.”",
         f"H_stop at θ = {thetas}°, (E0, α) = {sets}, by the nonlinear method (the only one whose "
-        f"equations contain E0, α), rtol {rtol:g}; ū at 1.5 H_stop.", checks,
+        f"equations contain E0, α), rtol {INDEPENDENCE_RTOL:g}; ū at 1.5 H_stop.", checks,
         f"H_stop over (E0, α) = {sets} at θ = {thetas}°: it "
         f"{'does not move' if checks[0].passed else 'moves'} (largest spread {max(spreads):.2g}, "
         f"criterion ≤ {INDEPENDENCE_RTOL:g}), while the flow "
@@ -596,7 +576,6 @@ def flow_rule_fit(theta_deg, H, mean_velocity, hstop, g: float = 1.0) -> FlowRul
 
 
 def _flow_grid(params, settings: PaperSettings, velocity):
-    """The flow-rule grid's flows as columns (a row per (θ, H/H_stop)), and their fit."""
     rows = _columns("theta_deg H hstop H_over_hstop ubar ubar_over_sqrt_gH")
     for theta in settings.flow_thetas_deg:
         hstop = float(hstop_exact(theta, params))
@@ -607,8 +586,7 @@ def _flow_grid(params, settings: PaperSettings, velocity):
 
 
 def _model_velocity(settings: PaperSettings, label: str = "flow rule"):
-    """ū(θ, H, params) = (1/H)∫u dy (Simpson's rule on the nodes) of the steady solution."""
-    def velocity(theta, H, p):
+    def velocity(theta, H, p):  # ū = (1/H)∫u dy, Simpson's rule on the steady nodes
         prof = _steady(theta, H, p, settings, label)
         return float(simpson(prof.u, x=prof.y) / prof.H)
     return velocity
@@ -733,7 +711,6 @@ def draw_statement(statement: Statement):
 
 
 def _md_table(header, rows) -> list:
-    """The lines of a markdown table, ``|`` escaped in its cells."""
     cells = [[str(c).replace("|", "\\|").replace("\n", " ") for c in row] for row in rows]
     return [f"| {' | '.join(header)} |", "|" + "---|" * len(header)] + [
         f"| {' | '.join(row)} |" for row in cells]

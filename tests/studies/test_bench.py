@@ -16,7 +16,6 @@ from stzgran.cli.bench import ALL_METHODS
 from stzgran.io.output import STABILITY_COLUMNS, WORK_PRECISION_COLUMNS
 from stzgran.model import coulomb_angle, hstop_exact
 from stzgran.parameters import STZParameters
-from stzgran.plotting.bench import OUTCOME_COLOURS, OUTCOME_MARKERS
 from stzgran.regression import loglog_slope
 from stzgran.status import Status, Verdict
 from stzgran.studies import bench
@@ -44,10 +43,6 @@ def test_methods_are_the_sweeps_and_the_verdicts_are_theirs():
     assert ALL_METHODS == bench.METHODS == SWEEP_METHOD_NAMES
     assert bench.VERDICT_METHODS == tuple(m for m in VERDICT_METHOD_NAMES
                                           if m in SWEEP_METHOD_NAMES)
-
-
-def test_the_map_draws_every_outcome():
-    assert list(OUTCOME_COLOURS) == [o.value for o in VerdictOutcome] == list(OUTCOME_MARKERS)
 
 
 def test_quick_run_writes_every_output_with_its_columns(quick_run):
@@ -88,10 +83,10 @@ def test_every_status_is_a_status_word_and_ok_is_status_ok(quick_run):
 
 def test_bench_json_describes_the_machine_and_the_settings(quick_run):
     _, _, _, meta, _ = quick_run
-    machine = meta["results"]["machine"]
+    machine, environment = meta["results"]["machine"], meta["environment"]
     assert machine["cpu_count"] == os.cpu_count()
-    assert machine["numpy"] == np.__version__ and machine["scipy"] == scipy.__version__
-    assert machine["python"] == platform.python_version()
+    assert environment["numpy"] == np.__version__ and environment["scipy"] == scipy.__version__
+    assert environment["python"] == platform.python_version()
     assert len(machine["load_average_1_5_15"]) == 3 and len(machine["load_average_end"]) == 3
     if machine["blas_source"] == "threadpoolctl":
         from threadpoolctl import threadpool_info
@@ -101,7 +96,7 @@ def test_bench_json_describes_the_machine_and_the_settings(quick_run):
         deps = np.show_config(mode="dicts")["Build Dependencies"]
         assert machine["blas"]["blas"]["name"] == deps["blas"]["name"]
     assert meta["settings"]["mode"] == "quick"
-    assert meta["settings"]["stability"]["verdict_budget_s"] == bench.MODES["quick"]["budget_s"]
+    assert meta["settings"]["budget_s"] == bench.MODES["quick"]["budget_s"]
 
 
 def test_bench_summary_counts_what_the_files_hold(quick_run):
@@ -161,7 +156,7 @@ def test_reported_profile_errors_are_real(quick_run):
     _, wp, _, meta, _ = quick_run
     prof = wp[wp.study == "profile"]
     assert sorted(set(zip(prof.theta_deg, prof.H))) == sorted(
-        map(tuple, meta["settings"]["profile"]["cases"]))
+        map(tuple, meta["settings"]["profile_cases"]))
     row = prof[(prof.variant == "adaptive") & (prof.rtol == 1e-6)].iloc[0]
     ref = meta["results"]["profile_references"][f"theta={row.theta_deg:g},H={row.H:g}"]
     again = profile(row.theta_deg, row.H, PAPER, rtol=1e-6)
@@ -187,7 +182,7 @@ def test_speedups_are_the_ratios_of_the_csv_times(quick_run):
     _, wp, _, meta, _ = quick_run
     prof = wp[(wp.study == "profile") & wp.ok.astype(bool)]
     equal = meta["results"]["summary"]["equal_accuracy"]
-    assert len(equal) == len(meta["settings"]["profile"]["cases"]) * len(
+    assert len(equal) == len(meta["settings"]["profile_cases"]) * len(
         bench.MODES["quick"]["accuracies"])
     for e in equal:
         mine = prof[(prof.theta_deg == e["theta_deg"]) & (prof.H == e["H"])
@@ -208,11 +203,11 @@ def test_work_precision_chart_has_one_readable_panel_per_question(quick_run):
     rows = [r for r in wp.to_dict("records") if r["status"] in bench.USABLE_STATUSES]
     summary = meta["results"]["summary"]
     text = work_precision_text(summary, PAPER)
+    heights = [min(meta["settings"]["heights"]), max(meta["settings"]["heights"])]  # charted
     assert text.caption == next(f["caption"] for f in meta["figures"]
                                 if f["file"] == "work_precision.png")
     fig = plot_work_precision(rows, bench.work_precision_angles(PAPER),
-                              summary["equal_accuracy"], meta["settings"]["profile"]["heights"],
-                              text=text)
+                              summary["equal_accuracy"], heights, text=text)
     assert len(fig.axes) == 5 and not fig.legends  # no detached legend block
     for ax in fig.axes:
         legend = ax.get_legend()
@@ -225,7 +220,7 @@ def test_work_precision_chart_has_one_readable_panel_per_question(quick_run):
     hstop_labels = {ln.get_label() for ax in fig.axes[:3] for ln in ax.get_lines()}
     assert not any("profile" in lab or "peer" in lab for lab in hstop_labels)
     profile_labels = [ln.get_label() for ln in fig.axes[3].get_lines()]
-    for H in meta["settings"]["profile"]["heights"]:
+    for H in heights:
         assert f"peer, H = {H:g}" in profile_labels and f"stzgran.profile, H = {H:g}" in \
             profile_labels
     drawn = sorted(y for ln in fig.axes[4].get_lines() if ln.get_label().startswith("accuracy")
@@ -279,8 +274,8 @@ def test_fits_recover_a_power_law():
     assert loglog_slope(N, 3.0 * N ** -2.0) == pytest.approx(-2.0, abs=1e-12)
     rows = [dict(N=n, rel_error=e, rtol=1e-12, time_s=1e-3 * n) for n, e in
             zip(N, 5.0 * N ** -4.0)]
-    assert bench.convergence_order(rows)["order"] == pytest.approx(4.0, abs=1e-9)
-    assert bench.cost_exponent(rows)["exponent"] == pytest.approx(1.0, abs=1e-9)
+    assert bench.ladder_fit(rows, "order")["order"] == pytest.approx(4.0, abs=1e-9)
+    assert bench.ladder_fit(rows, "exponent")["exponent"] == pytest.approx(1.0, abs=1e-9)
 
 
 def test_work_precision_angles():
@@ -326,7 +321,7 @@ def test_settings_describe_the_extreme_ratios_the_run_uses():
         described = bench.settings_description(PAPER, quick, ["linear"])
         used = sorted({pt.ratio for pt in bench.stability_points(PAPER, quick)
                        if pt.set_name != "main" and pt.ratio > 0})
-        assert sorted(described["stability"]["extreme_ratios"]) == used
+        assert sorted(described["extreme_ratios"]) == used
 
 
 def test_failures_are_classified_by_status_not_by_message():
