@@ -42,13 +42,11 @@ BAND_METHOD = ("delta method on ln H_stop: ln H ± t(0.975, n−p) √(g C gᵀ)
 
 
 def _status_of(sol) -> Status:
-    """The Status of a least_squares run."""
     return (Status.CONVERGED if sol.status > 0 else
             Status.MAX_EVALUATIONS if sol.status == 0 else Status.NOT_CONVERGED)
 
 
-def _lsq(fun, jac, x0, lo, hi):
-    """least_squares ('trf') from x0 moved strictly inside [lo, hi]."""
+def _lsq(fun, jac, x0, lo, hi):  # least_squares ('trf') from x0 moved inside [lo, hi]
     lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
     span = np.where(np.isfinite(hi - lo), hi - lo, 1.0)
     pad = 1e-9 * np.maximum(span, 1e-300)
@@ -63,8 +61,7 @@ def _lsq(fun, jac, x0, lo, hi):
                          x_scale="jac", ftol=TOL, xtol=TOL, gtol=TOL, max_nfev=MAX_NFEV)
 
 
-def _inverse_gram(j):
-    """(JᵀJ)⁻¹ by SVD, shape (p, p); NaN where J is rank-deficient."""
+def _inverse_gram(j):  # (JᵀJ)⁻¹ by SVD; NaN where J is rank-deficient
     if j.shape[1] == 0:
         return np.zeros((0, 0))
     _, s, vt = np.linalg.svd(j, full_matrices=False)
@@ -74,7 +71,6 @@ def _inverse_gram(j):
 
 
 def _correlation(cov):
-    """The correlation matrix of ``cov``."""
     with np.errstate(invalid="ignore", divide="ignore"):
         d = np.sqrt(np.diag(cov))
         return cov / np.outer(d, d)
@@ -85,8 +81,7 @@ def fmt(x, digits=4) -> str:
     return "∞" if x == math.inf else "-∞" if x == -math.inf else f"{x:.{digits}g}"
 
 
-def _km1(x):
-    """2x/sinh(2x) − 1 for x ≥ 0, without cancellation."""
+def _km1(x):  # 2x/sinh(2x) − 1 for x ≥ 0, without cancellation
     x = np.asarray(x, dtype=float)
     small = x < 0.05
     x2 = np.where(small, x, 0.0) ** 2
@@ -167,8 +162,8 @@ MuProfile = namedtuple("MuProfile", "m_best interval_m grid_m grid_cost limit")
 
 
 class _Profile:
-    """Profile likelihood of m for both fits: ``solve(m, warm)`` → (cost, result, warm) at m,
-    ``joint(m, result)`` → (m, cost, warm) with m free; cost ``inf``: no fit."""
+    # Profile likelihood of m for both fits: solve(m, warm) → (cost, result, warm) at m,
+    # joint(m, result) → (m, cost, warm) with m free; cost inf: no fit.
 
     def __init__(self, solve, joint, warm=None):
         self.solve, self.joint, self.warm, self.cache = solve, joint, warm, {}
@@ -185,8 +180,8 @@ class _Profile:
         return self.at(m)[0]
 
     def run(self, mu_fixed, tau, delta, m_bounds=(0.0, 1.0), tie=0.0) -> MuProfile:
-        """μ held at ``mu_fixed``, or m profiled: interval {cost ≤ min + delta (or delta(min))},
-        a limit within ``tie`` of the optimum wins."""
+        # μ held, or m profiled: interval {cost ≤ min + delta (or delta(min))}; a limit
+        # within tie of the optimum wins.
         if mu_fixed is not None:
             m = mu_to_m(mu_fixed, tau)
             limit = "mu->0" if mu_fixed == 0 else "mu->inf" if math.isinf(mu_fixed) else None
@@ -238,8 +233,7 @@ class _Profile:
         return MuProfile(m_best, interval, grid, costs, limit)
 
 
-def _crossing(f, inside, outside, xtol):
-    """The root of f (≤ 0 at ``inside``, > 0 or inf at ``outside``) to ``xtol``."""
+def _crossing(f, inside, outside, xtol):  # root of f (≤ 0 inside, > 0 or inf outside)
     if f(inside) > 0:  # the warm start found no better inside: the end is here
         return inside
     f_out = f(outside)
@@ -287,9 +281,7 @@ def wald_intervals(fit, level):
 class _ThresholdFit(Outcome):
     """H_stop(θ) fitted in (Φ, ℓ, μ), μ 0 or inf at a ``limit`` ("mu->0", "mu->inf");
     ``covariance`` over ``cov_coordinates`` (Φ rad, ln ℓ[, m]), ``stderr`` of (Φ rad, ln ℓ),
-    ``mu_interval`` μ's profile interval, ``fixed`` the held values, ``at_bound``
-    ``phi``/``ell`` → "lower"/"upper"; ``interval_finder(fit, level)`` → (ends, methods) of
-    :meth:`parameter_intervals`."""
+    ``mu_interval`` μ's profile interval, ``at_bound`` ``phi``/``ell`` → "lower"/"upper"."""
 
     coulomb_angle_rad: float
     ell: float
@@ -326,7 +318,6 @@ class _ThresholdFit(Outcome):
 
     @property
     def mu_value(self) -> float:
-        """μ as a number: 0 or inf at a limit."""
         return self.mu
 
     @property
@@ -335,8 +326,7 @@ class _ThresholdFit(Outcome):
         t = math.tan(self.coulomb_angle_rad)
         return math.inf if self.mu == 0 else 1.0 / (t * math.tanh(self.mu * t))
 
-    def statement(self) -> str:
-        """One line on μ: the limit by name, or the value with its interval."""
+    def statement(self) -> str:  # one line on μ: the limit by name, or value and interval
         lo, hi = self.mu_interval
         pct = f"{100 * LEVEL:.0f} %"
         if self.fixed and "mu" in self.fixed:
@@ -409,9 +399,7 @@ class _ThresholdFit(Outcome):
             half = k * np.sqrt(np.maximum(np.einsum("ij,jk,ik->i", g, self.covariance, g), 0.0))
             return np.exp(log_h - half), np.exp(log_h + half)
 
-    def quantile(self, q) -> float:
-        """The band's quantile: normal with a known scale (σ given, or the probit's), else
-        Student's t."""
+    def quantile(self, q) -> float:  # normal with a known scale (σ, or probit), else t
         if getattr(self, "weighted", True):
             return float(ndtri(q))
         return float(stdtrit(self.dof, q)) if self.dof > 0 else math.nan
@@ -447,8 +435,7 @@ class IdentifiableFit(_ThresholdFit):
         return float(np.sqrt(np.mean(self.residuals ** 2)))
 
     @property
-    def chi2_pvalue(self) -> float:
-        """P(χ²_dof ≥ χ²) with known σ; nan otherwise."""
+    def chi2_pvalue(self) -> float:  # P(χ²_dof ≥ χ²) with known σ; nan otherwise
         known = self.weighted and self.dof > 0
         return float(gammaincc(0.5 * self.dof, 0.5 * self.cost)) if known else math.nan
 
@@ -487,8 +474,7 @@ class IdentifiableFit(_ThresholdFit):
         return ("misfit: the residuals ln(H_model/H_data) are systematic, not noise: "
                 + "; ".join(why) + cannot,)
 
-    def to_dict(self) -> dict:
-        """fit.json's ``stz_fit``."""
+    def to_dict(self) -> dict:  # fit.json's stz_fit
         known = self.weighted and self.dof > 0
         return {
             "coordinates": list(self.coordinates), "tan_ref": self.tan_ref,
@@ -529,8 +515,7 @@ def check_values(mapping, what, allow_limits=False):
 
 
 def _check_bounds(bounds, theta_min):
-    """The bounds of Φ (degrees), ℓ and μ: the defaults, narrowed by ``bounds``."""
-    # tan Φ must stay positive: Φ ≥ 1e-3°.
+    # The default bounds, narrowed by bounds; tan Φ must stay positive: Φ ≥ 1e-3°.
     out = {"phi": (1e-3, theta_min), "ell": (0.0, math.inf), "mu": (0.0, math.inf)}
     for name, (a, b) in bounds.items():
         if name not in NAMES:
@@ -550,8 +535,7 @@ def _check_bounds(bounds, theta_min):
     return out
 
 
-class _TableProblem:
-    """Residuals of ln H in any subset of the coordinates (Φ, ln ℓ, m), with the bounds."""
+class _TableProblem:  # residuals of ln H in any subset of (Φ, ln ℓ, m), with the bounds
 
     def __init__(self, theta, log_data, w, tau, bnd):
         self.theta, self.log_data, self.w, self.tau = theta, log_data, w, tau
@@ -568,8 +552,7 @@ class _TableProblem:
     def residuals(self, v, keep=slice(None)):
         return self.w[keep] * (self.log_h(v, keep) - self.log_data[keep])
 
-    def solve(self, coords, base, keep=slice(None)):
-        """least_squares over ``coords`` on the rows ``keep``: (values, cost, status, msg)."""
+    def solve(self, coords, base, keep=slice(None)):  # → (values, cost, status, message)
         if not coords:
             return base, float(np.sum(self.residuals(base, keep) ** 2)), Status.CONVERGED, \
                 "nothing free"
@@ -706,8 +689,8 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
                          "the flowing region; widen --bounds for phi")
 
     def threshold(level, c):
-        """The cost rise above its minimum ``c`` bounding the ``level`` likelihood-ratio
-        interval: χ²₁ with known σ, else its F-test form c·F(1, dof; level)/dof."""
+        # The cost rise bounding the likelihood-ratio interval: χ²₁ with known σ, else
+        # its F-test form c·F(1, dof; level)/dof.
         if weighted:
             return float(chdtri(1, 1.0 - level))
         return c * float(fdtri(1, dof, level)) / dof if dof > 0 else math.inf
@@ -789,8 +772,7 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
                            prob.nfev, prof, bnd, interval_finder=finder)
 
 
-def _leave_one_out(n, refit):
-    """``refit(keep, i)`` for each of n points i, ``keep`` the others' mask: shape (n,)."""
+def _leave_one_out(n, refit):  # refit(keep, i) for each point i, keep the others' mask
     return np.array([refit(np.arange(n) != i, i) for i in range(n)], dtype=float)
 
 
@@ -804,7 +786,7 @@ STD_ERROR_NOTE = ("formal linearised errors sqrt(diag(s^2 (J^T J)^-1)), J = d(re
 
 
 def _two_angle_dlog(theta_deg, scale, theta1_deg, theta2_deg, exponential):
-    """∂ln H/∂(ln scale, θ1, θ2) (angles in degrees) of the rational or exponential law."""
+    # ∂ln H/∂(ln scale, θ1, θ2) (angles in degrees) of the rational or exponential law.
     t = np.tan(np.radians(theta_deg))
     th1, th2 = math.radians(theta1_deg), math.radians(theta2_deg)
     t1, t2 = math.tan(th1), math.tan(th2)
@@ -1033,8 +1015,7 @@ def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
                 return np.log(fit.predict(theta[i:i + 1])[0])
         return _leave_one_out(n, refit)
 
-    def loo_of(exact, r, jac):
-        """LOO residuals: exact refits, or r_i/(1 − h_ii), h = WJ (JᵀW²J)⁻¹ JᵀW."""
+    def loo_of(exact, r, jac):  # exact refits, or r_i/(1 − h_ii), h = WJ (JᵀW²J)⁻¹ JᵀW
         if n <= LOO_EXACT_MAX:
             return exact() - log_data
         q, _ = np.linalg.qr(w[:, None] * jac())

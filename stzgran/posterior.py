@@ -40,7 +40,7 @@ def require_emcee(what: str):
 @dataclass(frozen=True, repr=False)
 class Posterior(Outcome):
     """Flat posterior ``samples`` (n, 4) in :data:`COORDS` (fixed ones constant), the chain's
-    diagnostics per free coordinate and the ``priors`` as text; ``tan_ref`` τ of m."""
+    diagnostics per free coordinate, the ``priors`` as text, ``tan_ref`` τ of m."""
 
     samples: np.ndarray
     free: tuple
@@ -133,11 +133,11 @@ MEANING = {"phi_deg": "degrees", "ln_ell": "ℓ in the unit of H",
            "m": "m = μτ/(1+μτ)", "ln_s": "s the scatter of ln H"}
 
 
-def _run(log_like, box, start, scale, fixed, tau, seed, walkers, max_steps, draw=None):
-    """Sample ``log_like`` (full coordinates) under the uniform ``box`` over the free ones, but
-    for those of ``draw`` = (names, fill(samples, rng)), which ``fill`` draws exactly."""
+def _run(log_like, box, start, scale, fixed, tau, seed, draw=None):
+    # Samples log_like under the uniform box, but for the coordinates of draw = (names,
+    # fill(samples, rng)), which fill draws exactly.
     emcee = require_emcee("the posterior")
-    walkers, max_steps = walkers or WALKERS, max_steps or MAX_STEPS
+    walkers, max_steps = WALKERS, MAX_STEPS
     collapsed, fill = draw or ((), lambda samples, rng: None)
     free = [c for c in COORDS if c not in fixed]
     walk = [c for c in free if c not in collapsed]
@@ -192,9 +192,8 @@ def _run(log_like, box, start, scale, fixed, tau, seed, walkers, max_steps, draw
                      Status.CONVERGED if long_enough else Status.TOLERANCE_NOT_MET, message)
 
 
-def _setup(fit, heights, phi_box):
-    """Prior box, start, ball widths and held coordinates from a fit and its report."""
-    rep, tau, held = fit.report, fit.tan_ref, fit.report.fixed or ()
+def _setup(fit, heights, phi_box):  # prior box, start, ball widths and held coordinates
+    rep, tau, held = fit, fit.tan_ref, fit.fixed or ()
     ln_mid = math.log(float(np.median(heights)))
     bounds = getattr(fit, "bounds", {"ell": (0.0, math.inf), "mu": (0.0, math.inf)})
     with np.errstate(divide="ignore"):
@@ -215,8 +214,7 @@ def _setup(fit, heights, phi_box):
     return box, start, scale, fixed
 
 
-def sample_table(fit, hstop, *, seed: int = 1, walkers: int | None = None,
-                 max_steps: int | None = None) -> Posterior:
+def sample_table(fit, hstop, *, seed: int = 1) -> Posterior:
     """The posterior of (Φ, ln ℓ, m, ln s) for an H_stop table's :class:`IdentifiableFit`.
 
     Likelihood: ln H_data ~ N(ln H_stop(θ; Φ, ℓ, μ), (s/w)²), ``w`` the fit's weights (H/σ
@@ -249,11 +247,10 @@ def sample_table(fit, hstop, *, seed: int = 1, walkers: int | None = None,
             samples[:, 1] = c + s / math.sqrt(w2.sum()) * rng.standard_normal(len(s))
 
     draw = (("ln_s",) if held else ("ln_ell", "ln_s"), fill)
-    return _run(log_like, box, start, scale, fixed, tau, seed, walkers, max_steps, draw)
+    return _run(log_like, box, start, scale, fixed, tau, seed, draw)
 
 
-def sample_outcomes(fit, theta_deg, H, flows, *, seed: int = 1, walkers: int | None = None,
-                    max_steps: int | None = None) -> Posterior:
+def sample_outcomes(fit, theta_deg, H, flows, *, seed: int = 1) -> Posterior:
     """The posterior of (Φ, ln ℓ, m, ln s) for flow/arrest outcomes (the probit likelihood,
     s its scatter), from their :class:`OutcomesFit`."""
     flows = np.asarray(flows, dtype=bool)
@@ -265,4 +262,4 @@ def sample_outcomes(fit, theta_deg, H, flows, *, seed: int = 1, walkers: int | N
         return lik.log_likelihood(math.radians(y[0]), math.exp(y[1]), m_to_mu(y[2], fit.tan_ref),
                                   math.exp(y[3]))
 
-    return _run(log_like, box, start, scale, fixed, fit.tan_ref, seed, walkers, max_steps)
+    return _run(log_like, box, start, scale, fixed, fit.tan_ref, seed)

@@ -10,21 +10,18 @@ from stzgran.plotting.figures import agg_pyplot
 CAPTION_WIDTH = 120
 
 
-def _drawable(h):
-    """H_stop with the points a log axis cannot draw (∞, 0) as NaN."""
+def _drawable(h):  # H_stop with the points a log axis cannot draw (∞, 0) as NaN
     h = np.asarray(h, dtype=float)
     return np.where(np.isfinite(h) & (h > 0), h, np.nan)
 
 
-def _grid(theta):
-    """200 angles from 1.5° below to 1.5° above the data."""
+def _grid(theta):  # 200 angles from 1.5° below to 1.5° above the data
     lo = max(float(np.min(theta)) - 1.5, 0.1)
     hi = min(float(np.max(theta)) + 1.5, 89.9)
     return np.linspace(lo, hi, 200)
 
 
-def _theta_log_axes(ax, grid, heights, ylabel):
-    """θ on x, heights on a log y axis with a factor 2 of room."""
+def _theta_log_axes(ax, grid, heights, ylabel):  # θ on x, heights on a log y axis
     ax.set_yscale("log")
     ax.set_ylim(0.5 * np.min(heights), 2.0 * np.max(heights))
     ax.set_xlim(grid[0], grid[-1])
@@ -73,16 +70,14 @@ def fit_figure(theta, hstop, main, band, curves, *, sigma=None, title, caption, 
     return fig
 
 
-def _hatched(ax, grid, band, label):
-    """The band θ → (lo, hi) over ``grid``, hatched (nothing for None)."""
+def _hatched(ax, grid, band, label):  # the band θ → (lo, hi), hatched (nothing for None)
     if band is not None:
         lo, hi = band(grid)
         ax.fill_between(grid, _drawable(lo), _drawable(hi), facecolor="none", edgecolor="C0",
                         hatch="///", lw=0, label=label)
 
 
-def _plain_log_ticks(axis):
-    """1-2-5 log ticks as plain "%g" numbers, no minor ticks (no clutter, no mathtext)."""
+def _plain_log_ticks(axis):  # 1-2-5 log ticks as plain "%g" numbers, no minor ticks
     from matplotlib.ticker import FormatStrFormatter, LogLocator, NullLocator
 
     axis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
@@ -125,7 +120,6 @@ def corner_figure(samples, labels, *, title, caption):
 
 
 def _finish(fig, ax, title, caption, legend_loc="upper right"):
-    """Title, grid, legend and the caption below, laid out tight."""
     ax.set_title(title, fontsize=10)
     ax.grid(True, which="both", alpha=0.25)
     ax.legend(fontsize=8, loc=legend_loc)

@@ -32,7 +32,7 @@ Figure = namedtuple("Figure", "file fig title caption save", defaults=({},))
 
 
 class FittedParameters(namedtuple("FittedParameters", "params values")):
-    """``params`` with the fitted ``values`` of γ, μ, ℓ (possibly limits), for the sidecar."""
+    # params with the fitted values of γ, μ, ℓ (possibly limits), for the sidecar
 
     def to_dict(self) -> dict:
         return {**self.params.to_dict(), **self.values}
@@ -40,10 +40,9 @@ class FittedParameters(namedtuple("FittedParameters", "params values")):
 
 @dataclass(frozen=True, repr=False)
 class FitStudy(Outcome):
-    """One H_stop table's fit, read like curve_fit/lmfit: ``params``, ``interval``,
-    ``predict``, ``report()``, ``comparison`` (a DataFrame), ``warnings``; ``stz`` the
-    IdentifiableFit, ``comparisons`` key → LawFit or None, ``frame`` the rows of fit.csv,
-    ``posterior`` a Posterior or None; ``status`` and ``message`` are the STZ fit's."""
+    """One H_stop table's fit, read like curve_fit/lmfit; ``stz`` the IdentifiableFit,
+    ``comparisons`` key → LawFit or None, ``frame`` the rows of fit.csv, ``posterior`` a
+    Posterior or None; ``status`` and ``message`` are the STZ fit's."""
 
     table: object
     stz: object
@@ -140,7 +139,7 @@ def _check_level(where, level):
 def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=None,
                   sigma_column=None, d=None, warnings=(), posterior=False,
                   seed=1) -> FitStudy:
-    """Fit (Φ, ℓ, μ) to ``table``, its band, and the comparison models.
+    """Fit (Φ, ℓ, μ) to ``table``, its band, and the comparison models (stzgran.api.fit).
 
     Parameters
     ----------
@@ -148,14 +147,9 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
     params : STZParameters — the rest of the parameter set (E0, α, ε0 do not enter H_stop)
     fixed, start, bounds : dict, optional — see :func:`stzgran.fitting.fit_identifiable`
     sigma : ndarray, shape (n,), optional — absolute uncertainties of H_stop (χ² fit)
-    sigma_column : str, optional — where ``sigma`` came from (for the record)
+    sigma_column, warnings : where ``sigma`` came from, data warnings: for the record
     d : float, optional — bead diameter in the table's length unit
-    warnings : sequence of str — data sanity warnings, recorded in the results
     posterior : bool — also sample the posterior by MCMC (emcee), seeded by ``seed``
-
-    Raises
-    ------
-    SolverError — if the STZ fit does not converge.
     """
     import numpy as np
     import pandas as pd
@@ -236,8 +230,7 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
                     FittedParameters(params, values), stz.status, stz.message, post)
 
 
-def interval_text(fit, name, unit="", digits=5) -> str:
-    """``value unit [lo, hi]`` of a fitted parameter ("(fixed)" if held), ∞ spelt out."""
+def interval_text(fit, name, unit="", digits=5) -> str:  # "value unit [lo, hi]"
     from stzgran.fitting import fmt
 
     v = fit.parameter_intervals()[name]
@@ -247,8 +240,7 @@ def interval_text(fit, name, unit="", digits=5) -> str:
     return f"{value}{unit} [{lo}, {hi}]"
 
 
-def fit_study_figure(study: FitStudy):
-    """fit.png of one table's fit, with the title and caption it draws."""
+def fit_study_figure(study: FitStudy):  # fit.png of one table's fit
     import textwrap
 
     import numpy as np
@@ -301,8 +293,7 @@ def fit_study_figure(study: FitStudy):
     return Figure("fit.png", fig, title, caption, {"dpi": FIGURE_DPI, "tight": False})
 
 
-def posterior_figures(post, what: str) -> list:
-    """fit_posterior.png: the corner plot of ``post``'s sampled coordinates ([] without one)."""
+def posterior_figures(post, what: str) -> list:  # fit_posterior.png ([] without post)
     import textwrap
 
     from stzgran.plotting.fit import CAPTION_WIDTH, corner_figure
@@ -321,7 +312,6 @@ def posterior_figures(post, what: str) -> list:
 
 
 def _data_text(table) -> str:
-    """The table's file, columns and size, and whether it is bundled (sampled)."""
     return (f"{Path(table.source).name}, columns {table.theta_column}, {table.hstop_column}; "
             f"{table.theta_deg.size} points"
             + ("  [sampled from an empirical fit law, not raw measurements]"
@@ -333,8 +323,7 @@ def _ylabel(column):
     return f"H_stop ({units.get(column, 'column ' + column)})"
 
 
-def fit_summary_lines(study: FitStudy) -> list:
-    """The summary of one H_stop table fit, then the model comparison, in print order."""
+def fit_summary_lines(study: FitStudy) -> list:  # the fit, then the model comparison
     from stzgran.fitting import fmt
 
     stz, results = study.stz, study.results
@@ -392,7 +381,6 @@ def fit_summary_lines(study: FitStudy) -> list:
 
 
 def outcomes_summary_lines(fit, res) -> list:
-    """The flow/arrest outcomes fit's lines."""
     o = res["outcomes"]
     lines = [f"outcomes: {Path(o['file']).name}, {o['n_outcomes']} runs "
              f"({o['n_flows']} flows, {o['n_stops']} stops); probit on "
@@ -419,8 +407,6 @@ def outcomes_summary_lines(fit, res) -> list:
 
 
 def _outcomes_figure(t, f, ylabel: str, lines, post=None) -> Figure:
-    """fit.png of the outcomes fit ``f`` to the OutcomesTable ``t`` (``lines`` its summary;
-    ``post``: its posterior, whose predictive band is drawn too)."""
     import numpy as np
 
     from stzgran.plotting.fit import outcomes_figure
@@ -443,7 +429,6 @@ def _outcomes_figure(t, f, ylabel: str, lines, post=None) -> Figure:
 
 
 class VelocityStudy(namedtuple("VelocityStudy", "table fit frame parameter_source")):
-    """The velocity-scale fit, its velocity.csv ``frame`` and where (γ, μ, ℓ) came from."""
 
     def figure(self) -> Figure:
         import numpy as np
@@ -473,7 +458,6 @@ class VelocityStudy(namedtuple("VelocityStudy", "table fit frame parameter_sourc
         return Figure("velocity.png", fig, title, caption)
 
     def summary_lines(self) -> list:
-        """The velocity-scale fit's lines."""
         f = self.fit
         one = f.u.size < 2
         return [f"velocity ({f.kind}): {Path(self.table.source).name}, {f.u.size} layers, at "
@@ -488,9 +472,8 @@ class VelocityStudy(namedtuple("VelocityStudy", "table fit frame parameter_sourc
 
 
 def velocity_after(vtable, params, results, source, kind="surface", limit=None):
-    """Fit E0^{3/2}/√α to ``vtable`` (``kind`` "surface" or "mean" speeds) at ``params``
-    into ``results`` (None without a table); ``source`` says where (γ, μ, ℓ) come from; a
-    μ ``limit`` is refused (the velocities depend on γ and μ apart, not only on A)."""
+    # The velocity fit at params into results (None without a table); a μ limit is refused:
+    # the velocities depend on γ and μ apart, not only on A.
     import pandas as pd
 
     from stzgran.fitting import fit_velocity_scale
@@ -512,8 +495,7 @@ def velocity_after(vtable, params, results, source, kind="surface", limit=None):
     return VelocityStudy(vtable, fit, frame, source)
 
 
-def list_data_lines() -> list:
-    """``--list-data``: each bundled table's name, file and provenance."""
+def list_data_lines() -> list:  # --list-data: each bundled table's name, file, provenance
     from stzgran.io.tables import BUNDLED_TABLES, DEFAULT_HSTOP_COLUMN, bundled_table_path
 
     lines = []
@@ -529,7 +511,7 @@ def list_data_lines() -> list:
 
 
 def load_table(data_file, theta_col, hstop_col, sigma_col, warn=None):
-    """One --data table, checked: (table, σ or None, sanity warnings, each also warned)."""
+    # One --data table, checked: (table, σ or None, sanity warnings, each also warned).
     from stzgran.io import tables
 
     table = tables.load_hstop_table(data_file, theta_col, hstop_col, min_rows=1)
@@ -543,24 +525,13 @@ def load_table(data_file, theta_col, hstop_col, sigma_col, warn=None):
 
 
 def table_name(table) -> str:
-    """The bundled name of a table, else its file name."""
     return table.bundled_entry.name if table.bundled_entry else Path(table.source).name
 
 
 def run_fit(request, params, *, warn=None, progress=None) -> FitRun:
-    """Run the mode ``request`` asks for: one table, several, outcomes or velocities.
-
-    Parameters
-    ----------
-    request : namespace — ``stzgran fit``'s parsed options, named as its parameters are
-        (``fixed``, ``start``, ``bounds`` dicts; ``fixed`` maps a name to None for --config's)
-    params : STZParameters — the --config values and overrides
-    warn : callable, optional — called with each data warning line as the tables load
-    progress : callable, optional — called with a ``describe() → str`` as the fit starts
-
-    Raises
-    ------
-    InputError — options that do not combine, or bad tables; SolverError — a failed fit.
+    """Run the mode ``request`` (``stzgran fit``'s parsed options; ``fixed`` maps a name to
+    None for --config's) asks for: one table, several, outcomes or velocities, at ``params``;
+    ``warn(line)`` gets each data warning as the tables load, ``progress(describe)`` the start.
     """
     from stzgran.fitting import check_bead_diameter, check_values
     from stzgran.io import tables
@@ -618,7 +589,6 @@ def run_fit(request, params, *, warn=None, progress=None) -> FitRun:
 
 def _finish(start, params, method, settings, results, fits, frame, figures, velocity, lines,
             warned):
-    """The FitRun of one mode's outputs, as each ``_*_run`` returns them."""
     from stzgran.io.output import sidecar
 
     # OK when every fit that ran is ok, else the first not-ok one's status.
@@ -645,8 +615,7 @@ def _finish(start, params, method, settings, results, fits, frame, figures, velo
                   tuple(warned), status.ok)
 
 
-def _table_run(loaded, vtable, params, kwargs, progress, kind):
-    """One H_stop table (and its velocities with --velocity)."""
+def _table_run(loaded, vtable, params, kwargs, progress, kind):  # one table (+ --velocity)
     table, sigma, warnings = loaded
     name = table_name(table)
     if progress is not None:
@@ -660,8 +629,7 @@ def _table_run(loaded, vtable, params, kwargs, progress, kind):
             velocity, fit_summary_lines(study), study.results["warnings"][len(warnings):])
 
 
-def _tables_run(loaded, params, kwargs):
-    """Several --data tables: each fitted alone, all drawn in one figure."""
+def _tables_run(loaded, params, kwargs):  # several tables, each fitted alone, one figure
     import numpy as np
     import pandas as pd
 
@@ -700,7 +668,6 @@ def _tables_run(loaded, params, kwargs):
 
 
 def _outcomes_run(request, vtable, params, mu_fixed=None):
-    """--outcomes FILE (and optionally --velocity): the probit fit and its outputs."""
     import numpy as np
     import pandas as pd
 
@@ -778,8 +745,7 @@ def _outcomes_run(request, vtable, params, mu_fixed=None):
             velocity, lines, results["warnings"])
 
 
-def _velocity_only_run(vtable, params, kind):
-    """--velocity alone: the scale at the --config/override (γ, μ, ℓ), no H_stop fit."""
+def _velocity_only_run(vtable, params, kind):  # --velocity alone, at the given (γ, μ, ℓ)
     from stzgran.fitting import VELOCITY_METHOD
 
     results = {"hstop_fit": None}

@@ -33,13 +33,14 @@ def quantile_mcse(q, density, ess):
     return math.sqrt(q * (1.0 - q) / ess) / density
 
 
-def test_credible_interval_of_a_near_linear_fit_is_the_t_interval():
+def test_credible_interval_of_a_near_linear_fit_is_the_t_interval(monkeypatch):
     """μ held: ln H is linear in ln ℓ and nearly so in Φ at 1 % noise. Under flat priors in
     (Φ, ln ℓ) and ln s, the exact marginal posterior is Student t with n − 2 dof about the
     least-squares optimum, scale its standard error: the credible ends are MLE ± t·SE."""
     theta, h = noisy_table(0.01)
     fit = fit_identifiable(theta, h, fixed={"mu": 0.7})
-    post = posterior.sample_table(fit, h, seed=2, max_steps=6000)
+    monkeypatch.setattr(posterior, "MAX_STEPS", 6000)
+    post = posterior.sample_table(fit, h, seed=2)
     assert post.ok, post.message
     assert 0.15 < post.acceptance_fraction < 0.9
     rep, dof = fit.report, fit.dof
@@ -75,7 +76,7 @@ def test_mu_interval_reaches_the_limit_the_draws_pile_against():
     assert v["interval_method"].startswith("highest posterior density")
 
 
-def test_separable_outcomes_get_finite_intervals_that_keep_every_outcome():
+def test_separable_outcomes_get_finite_intervals_that_keep_every_outcome(monkeypatch):
     """Outcomes no curve misclassifies: the likelihood has no optimum in the scatter, but the
     posterior bounds Φ and ℓ to the curves that fit between the flows and the stops."""
     rows = []
@@ -85,7 +86,8 @@ def test_separable_outcomes_get_finite_intervals_that_keep_every_outcome():
     theta, H, flows = (np.array(c) for c in zip(*rows))
     fit = fit_outcomes(theta, H, flows)
     assert fit.separable
-    post = posterior.sample_outcomes(fit, theta, H, flows, seed=4, max_steps=4000)
+    monkeypatch.setattr(posterior, "MAX_STEPS", 4000)
+    post = posterior.sample_outcomes(fit, theta, H, flows, seed=4)
     ends = post.parameter_intervals()
     for name in ("coulomb_angle_deg", "ell", "scatter"):
         lo, hi = ends[name]["interval"]
@@ -103,10 +105,11 @@ def test_separable_outcomes_get_finite_intervals_that_keep_every_outcome():
     assert np.mean(right) > 0.8
 
 
-def test_predictive_band_is_inf_below_the_coulomb_angle_and_ordered_above():
+def test_predictive_band_is_inf_below_the_coulomb_angle_and_ordered_above(monkeypatch):
     theta, h = noisy_table(0.03)
     fit = fit_identifiable(theta, h)
-    post = posterior.sample_table(fit, h, seed=1, max_steps=1000)
+    monkeypatch.setattr(posterior, "MAX_STEPS", 1000)
+    post = posterior.sample_table(fit, h, seed=1)
     lo, hi = post.log_band([5.0, theta[0], theta[-1]])
     assert lo[0] == hi[0] == math.inf
     assert np.all(lo[1:] < np.log(h[[0, -1]]) + 1.0) and np.all(lo[1:] < hi[1:])
