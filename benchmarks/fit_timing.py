@@ -76,7 +76,7 @@ def main():
     th, h = table.theta_deg, table.hstop
     fit = fit_identifiable(th, h)
     t_fit = inprocess(lambda: fit_identifiable(th, h))
-    t_cmp = inprocess(lambda: compare_models(th, h, fit, bead_unit=True,
+    t_cmp = inprocess(lambda: compare_models(th, h, fit, unit=1.0,
                                              paper_params=STZParameters()))
     study = run_fit_study(table, STZParameters())
     t_fig = inprocess(lambda: fit_study_figure(study))

@@ -585,10 +585,6 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
     fixed : dict, optional — ``phi`` (degrees), ``ell``, ``mu`` (0, inf: limits) held fixed
     start : dict, optional — first start of ``phi``, ``ell``, ``mu`` (the μ scan still runs)
     bounds : dict, optional — name → (lo, hi); ``phi`` in degrees, within (0, θ_min)
-
-    Raises
-    ------
-    InputError — bad names, values or bounds, too few points, Φ at or above θ_min
     """
     theta_deg = np.asarray(theta_deg, dtype=float)
     log_data = np.log(np.asarray(hstop, dtype=float))
@@ -965,8 +961,8 @@ def check_bead_diameter(d, hstop_col: str) -> None:
                          "(d = 1); drop --d or name another unit's column with --hstop-col")
 
 
-def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
-                   bead_unit=False, paper_params=None):
+def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, unit=None,
+                   paper_params=None):
     """Score the STZ fit, fit and score NGF and the two laws, and score the predictions.
 
     Parameters
@@ -974,13 +970,12 @@ def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
     theta_deg, hstop : ndarray, shape (n,)
     stz : IdentifiableFit — the STZ fit of the same data
     weights : ndarray, shape (n,), optional — 1/σ_ln (weighted fit)
-    d : float, optional — bead diameter in the data's length unit
-    bead_unit : bool — H_stop is already in bead diameters (d = 1 for the predictions)
+    unit : float, optional — the bead diameter in the data's unit (1 for bead diameters)
     paper_params : STZParameters, optional — the paper's values, scored as a prediction
 
     Returns
     -------
-    list of ComparisonEntry, dict of key → LawFit (None when too few points)
+    list of ComparisonEntry, and key → LawFit (None when too few points)
     """
     theta = np.asarray(theta_deg, dtype=float)
     h = np.asarray(hstop, dtype=float)
@@ -991,7 +986,7 @@ def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
     rounding = rounding_level(h)
     entries, fits = [], {}
 
-    def entry(key, name, p, r, loo, params, may_note=True):
+    def entry(key, name, p, r, loo, params=None, may_note=True):
         chi2, rss = float(np.sum((w * r) ** 2)), float(np.sum(r * r))
         with np.errstate(divide="ignore"):
             base = chi2 if weighted else n * math.log(rss / n) if rss > 0 else -math.inf
@@ -1029,8 +1024,7 @@ def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
     loo = loo_of(lambda: _leave_one_out(n, lambda keep, i: prob.log_h(
         prob.solve(list(stz.coordinates), base, keep)[0], [i])[0]), stz.residuals,
                  lambda: stz.log_h(theta, jacobian=True)[1][:, cols])
-    entry("stz", "STZ (Φ, ℓ, μ)", len(stz.coordinates), stz.residuals, loo,
-          {"coulomb_angle_deg": stz.coulomb_angle_deg, "ell": stz.ell, "mu": stz.mu})
+    entry("stz", "STZ (Φ, ℓ, μ)", len(stz.coordinates), stz.residuals, loo)
     for key, law in LAWS.items():
         p = len(law.names)
         fits[key] = res = fit_law(key, theta, h, weights) if n >= p else None
@@ -1038,11 +1032,8 @@ def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
             continue
         loo = loo_of(lambda: law_loo(res), res.residuals,
                      lambda: law.dlog(theta, math.exp(res.x[0]), *res.x[1:]))
-        params = dict(res.values)
-        if d is not None and "A_d" in params:
-            params["A_per_grain"] = params["A_d"] / d
-        entry(key, law.row, p, res.residuals, loo, params)
-    for key, name, predict, params in predictions(1.0 if bead_unit else d, paper_params):
+        entry(key, law.row, p, res.residuals, loo)
+    for key, name, predict, params in predictions(unit, paper_params):
         with np.errstate(divide="ignore", invalid="ignore"):
             r = np.log(predict(theta) / h)
         entry(key, name, 0, r, r, params, may_note=False)
@@ -1322,9 +1313,7 @@ class VelocityFit(Outcome):
     message: str
     kind: str = "surface"
 
-    def to_dict(self) -> dict:
-        """fit.json's ``velocity``: c and β each with its 95 % interval, normal in ln c and in
-        β (NaN ends for one layer)."""
+    def to_dict(self) -> dict:  # fit.json's velocity (NaN interval ends for one layer)
         z, c, b = Z_975, self.scale, self.beta
         return {
             "velocity_kind": self.kind,
@@ -1357,10 +1346,6 @@ def fit_velocity_scale(theta_deg, H, u_surface, params, *, where: str = "velocit
     params : STZParameters — γ, μ, ℓ of the model (E0, α are replaced by 1)
     where : str — names the table in error messages
     kind : str — ``"surface"`` (u at y = H) or ``"mean"`` (ū = (1/H)∫₀ᴴ u dy) in the table
-
-    Raises
-    ------
-    InputError — a layer at or below the model's H_stop; SolverError — a steady solve failed
     """
     from scipy.interpolate import CubicSpline
 

@@ -167,9 +167,9 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
         raise SolverError(f"the STZ fit did not converge: {stz.message}", status=stz.status,
                           iterations=stz.nfev, residual=stz.rms)
     weights = None if sigma is None else data / np.asarray(sigma, dtype=float)
-    comparison, fits = fitting.compare_models(theta, data, stz, weights=weights, d=d,
-                                              bead_unit=table.hstop_column == fitting.BEAD_COLUMN,
-                                              paper_params=PAPER_PARAMETERS)
+    # The bead diameter in the table's unit: 1 for a column in bead diameters.
+    unit = 1.0 if table.hstop_column == fitting.BEAD_COLUMN else d
+    comparison, fits = fitting.compare_models(theta, data, stz, weights, unit, PAPER_PARAMETERS)
     lo, hi = stz.band(theta)
     h_fit = np.exp(stz.log_h(theta))
     frame = pd.DataFrame({"theta_deg": theta, "hstop_data": data, "hstop_model": h_fit,
@@ -177,8 +177,6 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
                           "hstop_model_hi": hi})
     if sigma is not None:
         frame["sigma_data"] = sigma
-    # The bead diameter in the table's unit: 1 for a column in bead diameters.
-    unit = 1.0 if table.hstop_column == fitting.BEAD_COLUMN else d
     if unit is not None:
         paper = PAPER_PARAMETERS
         frame["hstop_paper"] = hstop_exact(theta, paper.with_(ell=paper.ell * unit))

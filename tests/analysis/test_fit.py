@@ -264,8 +264,8 @@ def test_cli_sigma_col_gives_a_weighted_fit_with_chi2(tmp_path):
     bead = r["bead_diameter"]
     assert bead["ell_over_d"] == pytest.approx(r["identifiable"]["ell"]["value"] / 0.5)
     by_key = {e["key"]: e for e in r["model_comparison"]}
-    assert by_key["ngf"]["parameters"]["A_per_grain"] == pytest.approx(
-        by_key["ngf"]["parameters"]["A_d"] / 0.5)
+    assert bead["ngf_A_per_grain"] == pytest.approx(
+        r["comparison_models"]["ngf"]["parameters"]["A_d"]["value"] / 0.5)
     assert by_key["ngf_published"]["parameters"]["A_d"] == pytest.approx(0.24)
     assert "sigma_data" in pd.read_csv(out / "fit.csv").columns
 

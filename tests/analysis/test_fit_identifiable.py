@@ -289,7 +289,7 @@ def test_rounding_level_and_the_computed_note():
         math.sqrt(((0.005 / 1.25) ** 2 + (0.05 / 2.5) ** 2) / 2))
     t = load_hstop_table()
     fit = fit_identifiable(t.theta_deg, t.hstop)
-    entries, _ = compare_models(t.theta_deg, t.hstop, fit, bead_unit=True,
+    entries, _ = compare_models(t.theta_deg, t.hstop, fit, unit=1.0,
                                 paper_params=STZParameters(gamma=10.23, mu=0.98, ell=0.99))
     notes = {e.key: e.note for e in entries}
     assert "to its rounding" in notes["empirical_law"]
@@ -461,7 +461,7 @@ def test_no_numpy_warning_escapes_on_a_dem_like_table():
         warnings.simplefilter("error")
         for sigma in (None, 0.03 * h):
             fit = fit_identifiable(theta, h, sigma=sigma)
-            compare_models(theta, h, fit, weights=None if sigma is None else h / sigma, d=1.0)
+            compare_models(theta, h, fit, weights=None if sigma is None else h / sigma, unit=1.0)
             fit.parameter_intervals()
             fit.band(np.linspace(5.0, 60.0, 12))
 
