@@ -35,13 +35,10 @@ def fit_figure(theta, hstop, main, band, curves, *, sigma=None, title, caption, 
 
     Parameters
     ----------
-    theta, hstop : array_like, shape (n,) — the table (degrees; H_stop in its unit)
-    main : (label, callable, dict) — the fit: label, θ (degrees) → H_stop, line options
-    band : callable — θ (degrees, shape (m,)) → (lo, hi), the band drawn shaded
-    curves : list of (label, callable, dict) — other models, like ``main``
-    sigma : array_like, shape (n,), optional — error bars of the data
+    theta, hstop, sigma : array_like, shape (n,) — the table (degrees; H_stop, σ in its unit)
+    main, curves : (label, θ (degrees) → H_stop, line options) — the fit; a list of others
+    band, post_band : callable — θ (degrees, shape (m,)) → (lo, hi), shaded; hatched
     title, caption, ylabel : str — drawn as given (the caption wrapped by the caller)
-    post_band : callable, optional — θ → (lo, hi), the posterior predictive band, hatched
     """
     theta, hstop = np.asarray(theta, float), np.asarray(hstop, float)
     grid = _grid(theta)
@@ -87,14 +84,8 @@ def _plain_log_ticks(axis):  # 1-2-5 log ticks as plain "%g" numbers, no minor t
 
 
 def corner_figure(samples, labels, *, title, caption):
-    """A corner plot: each coordinate's histogram, each pair's 2-d histogram.
-
-    Parameters
-    ----------
-    samples : ndarray, shape (n, k) — posterior draws of k coordinates
-    labels : sequence of str, length k
-    title, caption : str — drawn as given (the caption wrapped by the caller)
-    """
+    """A corner plot of ``samples`` (n, k), draws of k coordinates named by ``labels``: each
+    coordinate's histogram, each pair's 2-d histogram; title and caption drawn as given."""
     k = samples.shape[1]
     # Panels span the central 99.8 %: a few far draws would squash the rest.
     spans = np.quantile(samples, [0.001, 0.999], axis=0).T
@@ -136,10 +127,9 @@ def outcomes_figure(theta, H, flows, correct, curve, band, *, curve_label, title
     ----------
     theta, H : array_like, shape (n,) — the outcomes (degrees; heights)
     flows, correct : array_like of bool, shape (n,) — which flowed, which are classified right
-    curve : callable — θ (degrees, shape (m,)) → H_stop
-    band : callable — θ → (lo, hi) of the 95 % band, shape (m,) each
+    curve, band, post_band : callable — θ (degrees, shape (m,)) → H_stop, (lo, hi) 95 %,
+        (lo, hi) of the posterior, hatched
     curve_label, title, caption, ylabel : str
-    post_band : callable, optional — θ → (lo, hi), the posterior band of H_stop(θ), hatched
     """
     theta, H = np.asarray(theta, float), np.asarray(H, float)
     flows, correct = np.asarray(flows, bool), np.asarray(correct, bool)
@@ -164,14 +154,8 @@ def outcomes_figure(theta, H, flows, correct, curve, band, *, curve_label, title
 
 def velocity_figure(theta, H, u, model_u, *, title, caption,
                     ylabel="surface velocity (model units, ρg = 1)"):
-    """Surface velocities against H, one colour per angle: data and the fitted model.
-
-    Parameters
-    ----------
-    theta, H, u : array_like, shape (n,) — the table
-    model_u : callable — (θ, H of shape (m,)) → the fitted model's velocity, shape (m,)
-    title, caption, ylabel : str
-    """
+    """Velocities ``u`` (n,) against ``H`` (n,), one colour per angle ``theta`` (n,): data
+    and ``model_u(θ, H of shape (m,))`` → the fitted model's, shape (m,)."""
     from scipy.interpolate import PchipInterpolator
 
     theta, H, u = (np.asarray(a, float) for a in (theta, H, u))
@@ -199,13 +183,7 @@ def velocity_figure(theta, H, u, model_u, *, title, caption,
 
 
 def tables_figure(tables, *, title, caption, ylabel):
-    """Several H_stop tables and their fitted curves in one figure.
-
-    Parameters
-    ----------
-    tables : list of (str, ndarray, ndarray, callable) — label, θ (degrees), H_stop, fit
-    title, caption, ylabel : str
-    """
+    """Several H_stop ``tables`` (label, θ (degrees), H_stop, θ → fit) and their fits."""
     all_h = np.concatenate([t[2] for t in tables])
     grid = _grid(np.concatenate([t[1] for t in tables]))
     fig, ax = agg_pyplot().subplots(figsize=(6.4, 4.8))

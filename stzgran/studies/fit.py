@@ -325,14 +325,6 @@ def fit_summary_lines(study: FitStudy) -> list:  # the fit, then the model compa
     from stzgran.fitting import fmt
 
     stz, results = study.stz, study.results
-    flags = "".join(f"  [{'Φ' if k == 'phi' else 'ℓ'} at its {side} bound]"
-                    for k, side in (stz.at_bound or {}).items())
-    gamma, mu = stz.gamma, stz.mu_value
-    parts = [f"γ = {gamma:.5g}" if math.isfinite(gamma) else "γ → ∞",
-             "μ → 0" if stz.limit == "mu->0" else "μ → ∞" if math.isinf(mu)
-             else f"μ = {mu:.5g}", f"ℓ = {stz.ell:.5g}"]
-    if stz.limit == "mu->0":
-        parts.append(f"γμ = 1/tan²Φ = {results['identifiable']['gamma_mu']:.5g}")
     misfit = f"  misfit: RMS ln(H_model/H_data) {stz.rms:.4g}"
     if stz.weighted:
         chi = results["stz_fit"]
@@ -342,13 +334,7 @@ def fit_summary_lines(study: FitStudy) -> list:  # the fit, then the model compa
     corr, cov = stz.correlation, stz.cov_coordinates
     pairs = [f"{names[a]}–{names[b]} {corr[i, j]:+.3f}"
              for i, a in enumerate(cov) for j, b in enumerate(cov) if j > i]
-    methods = [stz.parameter_intervals()[k]["interval_method"].split(" (")[0]
-               for k in ("coulomb_angle_deg", "ell")]
-    lines = [f"data: {_data_text(study.table)}",
-             f"STZ fit: Φ = {interval_text(stz, 'coulomb_angle_deg', '°')}, ℓ = "
-             f"{interval_text(stz, 'ell')}{flags} (95 % intervals: "
-             f"{'; '.join(sorted(set(methods) - {'fixed'})) or 'both fixed'})",
-             f"  {stz.statement()}", f"  γ, μ, ℓ: {', '.join(parts)}", misfit,
+    lines = [f"data: {_data_text(study.table)}", *_fit_lines(stz), misfit,
              f"  correlations: {', '.join(pairs) if pairs else 'one coordinate'}; "
              f"condition number {stz.condition_number:.3g} over "
              f"({', '.join(names[c] for c in cov)})"]
@@ -378,19 +364,31 @@ def fit_summary_lines(study: FitStudy) -> list:  # the fit, then the model compa
     return lines
 
 
+def _fit_lines(fit, digits=5) -> list:
+    """The fitted Φ and ℓ with their intervals, the statement on μ, and γ, μ, ℓ: three lines."""
+    flags = "".join(f"  [{'Φ' if k == 'phi' else 'ℓ'} at its {side} bound]"
+                    for k, side in fit.at_bound.items())
+    parts = [f"γ = {fit.gamma:.{digits}g}" if math.isfinite(fit.gamma) else "γ → ∞",
+             "μ → 0" if fit.limit == "mu->0" else "μ → ∞" if math.isinf(fit.mu)
+             else f"μ = {fit.mu:.{digits}g}", f"ℓ = {fit.ell:.{digits}g}"]
+    if fit.limit == "mu->0":
+        parts.append(f"γμ = 1/tan²Φ = {1.0 / math.tan(fit.coulomb_angle_rad) ** 2:.{digits}g}")
+    methods = [fit.parameter_intervals()[k]["interval_method"].split(" (")[0]
+               for k in ("coulomb_angle_deg", "ell")]
+    return [f"STZ fit: Φ = {interval_text(fit, 'coulomb_angle_deg', '°')}, ℓ = "
+            f"{interval_text(fit, 'ell')}{flags} (95 % intervals: "
+            f"{'; '.join(sorted(set(methods) - {'fixed'})) or 'both fixed'})",
+            f"  {fit.statement()}", f"  γ, μ, ℓ: {', '.join(parts)}"]
+
+
 def outcomes_summary_lines(fit, res) -> list:
     o = res["outcomes"]
     lines = [f"outcomes: {Path(o['file']).name}, {o['n_outcomes']} runs "
              f"({o['n_flows']} flows, {o['n_stops']} stops); probit on "
-             "ln H − ln H_stop(θ)",
-             f"  Φ = {interval_text(fit, 'coulomb_angle_deg', '°')}, ℓ = "
-             f"{interval_text(fit, 'ell')} (95 %: "
-             f"{fit.parameter_intervals()['ell']['interval_method']}); {fit.statement()}",
+             "ln H − ln H_stop(θ)", *_fit_lines(fit, 6),
              "  scatter s: not determined (the outcomes are separable: a curve H_stop(θ) "
              "splits every flow from every stop)" if fit.separable else
              f"  scatter s = {fit.scatter:.4g} ± {fit.scatter_stderr:.2g} in ln H"]
-    if fit.limit is None:
-        lines.append(f"  γ = {fit.gamma:.6g}, μ = {fit.mu:.6g}, ℓ = {fit.ell:.6g}")
     c = res["classification"]
     lines.append(f"  classified right: {c['n_correct']} of {c['n_total']}")
     shown = c["misclassified"][:10]
@@ -411,7 +409,7 @@ def _outcomes_figure(t, f, ylabel: str, lines, post=None) -> Figure:
 
     title = (f"Flow/arrest outcomes: STZ fit Φ = {f.coulomb_angle_deg:.4g}°, "
              f"ℓ = {f.ell:.3g}")
-    caption = (" ".join(line.strip() + "." for line in lines[:3])
+    caption = (" ".join(line.strip() + "." for line in lines[:5])
                + f" Classified right: {int(f.correct.sum())} of {t.flows.size}. Band: 95 % "
                "pointwise, delta method" + (", μ held at the limit" if f.limit else "") + ".")
     if f.separable:
