@@ -142,7 +142,6 @@ def log_hstop_model(theta_rad, coulomb_angle_rad, ell, mu, *, jacobian=False, ta
     u = mu * tp
     k_u = 1.0 + float(_km1(u))
     dlna_dphi = -2.0 / math.sin(2.0 * coulomb_angle_rad) * (1.0 + k_u)
-    # Both μ limits are flat in m.
     if mu == 0.0 or math.isinf(mu):
         dlna_dm = np.zeros_like(t)
     else:
@@ -350,7 +349,6 @@ class _ThresholdFit(Outcome):
         if level not in self.intervals:
             self.intervals[level] = self.interval_finder(self, level)
         ends, method = self.intervals[level]
-        fixed = self.fixed
         values = {"phi": self.coulomb_angle_rad, "ln_ell": math.log(self.ell),
                   "m": mu_to_m(self.mu, self.tan_ref)}
         out = {}
@@ -358,10 +356,10 @@ class _ThresholdFit(Outcome):
                 ("coulomb_angle_deg", "phi", "phi", self.coulomb_angle_stderr_deg, math.degrees),
                 ("ell", "ln_ell", "ell", self.ell_stderr, math.exp),
                 ("mu", "m", "mu", None, lambda m: m_to_mu(m, self.tan_ref))):
-            lo, hi = (values[c],) * 2 if key in fixed else ends[c]
+            lo, hi = (values[c],) * 2 if key in self.fixed else ends[c]
             out[name] = {"value": back(values[c]), "interval": [back(lo), back(hi)],
                          "level": level, "stderr": se,
-                         "interval_method": "fixed" if key in fixed else method[c]}
+                         "interval_method": "fixed" if key in self.fixed else method[c]}
         return out
 
     def identifiable(self) -> dict:
@@ -963,20 +961,10 @@ def check_bead_diameter(d, hstop_col: str) -> None:
 
 def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, unit=None,
                    paper_params=None):
-    """Score the STZ fit, fit and score NGF and the two laws, and score the predictions.
-
-    Parameters
-    ----------
-    theta_deg, hstop : ndarray, shape (n,)
-    stz : IdentifiableFit — the STZ fit of the same data
-    weights : ndarray, shape (n,), optional — 1/σ_ln (weighted fit)
-    unit : float, optional — the bead diameter in the data's unit (1 for bead diameters)
-    paper_params : STZParameters, optional — the paper's values, scored as a prediction
-
-    Returns
-    -------
-    list of ComparisonEntry, and key → LawFit (None when too few points)
-    """
+    """Score the STZ fit ``stz`` of ``theta_deg``, ``hstop`` (n,), fit and score NGF and the
+    two laws, and score the predictions (of ``paper_params`` too) at the bead diameter ``unit``
+    in the data's unit; ``weights`` (n,): 1/σ_ln. Returns the list of ComparisonEntry and key →
+    LawFit (None when too few points)."""
     theta = np.asarray(theta_deg, dtype=float)
     h = np.asarray(hstop, dtype=float)
     log_data = np.log(h)

@@ -1,9 +1,6 @@
-"""The Bayesian posterior of the STZ threshold fit, sampled by MCMC with emcee (the optional
-extra ``stzgran[bayes]``): :func:`sample_table` for an H_stop table, :func:`sample_outcomes`
-for flow/arrest outcomes. Coordinates (Φ in degrees, ln ℓ, m = μτ/(1 + μτ), ln s), s the
-scatter of ln H; the weak priors are uniform in them and stated in :attr:`Posterior.priors`.
-For a table the chain walks (Φ, m); ln ℓ and ln s are integrated out and drawn exactly.
-"""
+"""The Bayesian posterior of the STZ threshold fit by MCMC with emcee (``stzgran[bayes]``):
+:func:`sample_table` for an H_stop table, :func:`sample_outcomes` for flow/arrest outcomes,
+over :data:`COORDS` under uniform priors (docs/fit.md)."""
 
 from __future__ import annotations
 
@@ -128,9 +125,9 @@ class Posterior(Outcome):
         return lines + ([] if self.ok else [f"Warning: {self.message}"])
 
 
-#: What each coordinate's uniform prior is over, for the stated priors.
-MEANING = {"phi_deg": "degrees", "ln_ell": "ℓ in the unit of H",
-           "m": "m = μτ/(1+μτ)", "ln_s": "s the scatter of ln H"}
+#: Each coordinate, for the stated priors and the corner figure's axes.
+LABELS = {"phi_deg": "Φ (degrees)", "ln_ell": "ln ℓ (ℓ in the unit of H)", "m": "m = μτ/(1+μτ)",
+          "ln_s": "ln s (s the scatter of ln H)"}
 
 
 def _run(log_like, box, start, scale, fixed, tau, seed, draw=None):
@@ -181,7 +178,7 @@ def _run(log_like, box, start, scale, fixed, tau, seed, draw=None):
                + ("" if long_enough else
                   f": shorter than the {TAU_FACTOR} τ needed for reliable intervals at the "
                   f"{max_steps}-step cap (τ = {taus.max():.3g}); read the posterior as rough"))
-    priors = {c: f"uniform on [{a:.6g}, {b:.6g}] ({MEANING[c]})" for c, (a, b) in box.items()}
+    priors = {c: f"uniform on [{a:.6g}, {b:.6g}] in {LABELS[c]}" for c, (a, b) in box.items()}
     priors["m"] += f", τ = {tau:.6g}"
     how = f"emcee: DE 0.8, DE snooker 0.2 moves over {', '.join(walk)}" + (
         f"; {', '.join(collapsed)} drawn from their exact conditionals" if collapsed else "")

@@ -51,13 +51,11 @@ def _items(option, items, form):
 @click.option("--outcome-col", default="outcome", show_default=True,
               help="Column holding the outcome, flows or stops (--outcomes).")
 @click.option("--u-col", default=None, metavar="NAME",
-              help="Column holding the velocity (--velocity; default u_surface, or u_mean "
-                   "with --velocity-kind mean).")
+              help="Column holding the velocity (--velocity; default u_surface or u_mean).")
 @click.option("--velocity-kind", type=click.Choice(["surface", "mean"]), default="surface",
               show_default=True, help="The velocities are surface or depth-averaged speeds.")
 @click.option("--posterior", is_flag=True,
-              help="Also sample the Bayesian posterior by MCMC (needs emcee: "
-                   "pip install 'stzgran[bayes]'); writes fit_posterior.png.")
+              help="Also sample the posterior by MCMC (emcee); writes fit_posterior.png.")
 @click.option("--seed", type=int, default=1, show_default=True,
               help="Seed of the --posterior sampler.")
 @click.option("--fix", "fix_items", multiple=True, metavar="NAME[=VALUE]",

@@ -31,8 +31,7 @@ FitRun = namedtuple("FitRun", "write lines warnings ok")
 Figure = namedtuple("Figure", "file fig title caption save", defaults=({},))
 
 
-class FittedParameters(namedtuple("FittedParameters", "params values")):
-    # params with the fitted values of γ, μ, ℓ (possibly limits), for the sidecar
+class FittedParameters(namedtuple("FittedParameters", "params values")):  # for the sidecar
 
     def to_dict(self) -> dict:
         return {**self.params.to_dict(), **self.values}
@@ -47,7 +46,6 @@ class FitStudy(Outcome):
     table: object
     stz: object
     sigma: object
-    d: object
     entries: list
     comparisons: dict
     results: dict
@@ -224,7 +222,7 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
         post = sample_table(stz, data, seed=seed)
         results["posterior"] = post.to_dict()
         results["warnings"] += [] if post.ok else [f"posterior: {post.message}"]
-    return FitStudy(table, stz, sigma, d, comparison, fits, results, frame, settings,
+    return FitStudy(table, stz, sigma, comparison, fits, results, frame, settings,
                     FittedParameters(params, values), stz.status, stz.message, post)
 
 
@@ -279,7 +277,6 @@ def fit_study_figure(study: FitStudy):  # fit.png of one table's fit
     for key, name, predict, _ in reversed(predictions(unit, PAPER_PARAMETERS)):
         curves.append((f"{name}, predicted (RMS {by_key[key].rms_log:.3g})", predict,
                        STYLES[key]))
-    # The legend entry: Φ, ℓ and μ with their 95 % intervals (and μ's limit).
     limit = f" ({LIMIT_NAMES[stz.limit]} limit)" if stz.limit else ""
     label = (f"STZ fit: Φ = {interval_text(stz, 'coulomb_angle_deg', '°', 4)}, "
              f"ℓ = {interval_text(stz, 'ell', '', 3)}, μ = {interval_text(stz, 'mu', '', 3)}"
@@ -295,16 +292,14 @@ def posterior_figures(post, what: str) -> list:  # fit_posterior.png ([] without
     import textwrap
 
     from stzgran.plotting.fit import CAPTION_WIDTH, corner_figure
-    from stzgran.posterior import COORDS
+    from stzgran.posterior import COORDS, LABELS
 
     if post is None:
         return []
-    labels = {"phi_deg": "Φ (degrees)", "ln_ell": "ln ℓ", "m": "m = μτ/(1+μτ)",
-              "ln_s": "ln s (scatter of ln H)"}
     cols = [COORDS.index(c) for c in post.free]
     title = f"Posterior of the STZ fit to {what} (MCMC, emcee)"
     caption = "\n".join(textwrap.wrap(" ".join(post.summary_lines()), CAPTION_WIDTH - 30))
-    fig = corner_figure(post.samples[:, cols], [labels[c] for c in post.free], title=title,
+    fig = corner_figure(post.samples[:, cols], [LABELS[c] for c in post.free], title=title,
                         caption=caption)
     return [Figure("fit_posterior.png", fig, title, caption)]
 
@@ -345,7 +340,6 @@ def fit_summary_lines(study: FitStudy) -> list:  # the fit, then the model compa
                      + (f"; NGF A per grain = {a:.4g}" if a is not None else ""))
     if study.posterior is not None:
         lines += ["posterior (MCMC):", *(f"  {x}" for x in study.posterior.summary_lines())]
-    # The model comparison table, its notes and the LOO legend.
     rows = [("model", "p", "RMS ln", "AIC", "BIC", "LOO RMS")]
     for e in study.entries:
         loo = fmt(e.loo_rms_log)
@@ -686,7 +680,6 @@ def _outcomes_run(request, vtable, params, mu_fixed=None):
                           "hstop_model_hi": hi, "z": z,
                           "predicted": np.where(fit.predicted_flow, "flows", "stops"),
                           "correct": fit.correct})
-    finite = fit.limit is None
     results = {
         "outcomes": {"file": table.source, "columns": dict(table.columns),
                      "n_outcomes": int(table.flows.size), "n_flows": int(table.flows.sum()),
@@ -712,11 +705,10 @@ def _outcomes_run(request, vtable, params, mu_fixed=None):
                  "level": fitting.LEVEL, "columns": ["hstop_model_lo", "hstop_model_hi"]},
         "status": fit.status, "success": fit.ok, "message": fit.message,
     }
-    settings = {"likelihood": fitting.OUTCOMES_METHOD, "tan_ref": fit.tan_ref,
-                "scatter_bounds": list(fitting.SCATTER_BOUNDS),
+    settings = {"tan_ref": fit.tan_ref, "scatter_bounds": list(fitting.SCATTER_BOUNDS),
                 "ell_bounds": list(fitting.OUTCOMES_ELL_BOUNDS),
                 "interval_threshold_chi2_1": fitting.CHI2_1_95}
-    params_fit = (params.with_(gamma=fit.gamma, mu=fit.mu, ell=fit.ell) if finite
+    params_fit = (params.with_(gamma=fit.gamma, mu=fit.mu, ell=fit.ell) if fit.limit is None
                   else params.with_(ell=fit.ell))
     velocity = velocity_after(vtable, fit.stz_parameters(params), results,
                               f"fitted to the outcomes {name}", request.velocity_kind, fit.limit)
