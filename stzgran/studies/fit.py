@@ -24,8 +24,7 @@ FIT_METHOD = ("least_squares (trf) on ln H_stop in (Φ, ln ℓ, m = μτ/(1+μτ
               "likelihood over μ ∈ [0, ∞], exact closed form")
 
 
-#: A finished ``stzgran fit``: ``write(out)`` writes its files, ``lines`` the summary,
-#: ``warnings`` the fits' warnings (not the tables', warned as they load), ``ok`` its status.
+#: A finished ``stzgran fit``: ``write(out)``, the summary ``lines``, the fits' ``warnings``, ok.
 FitRun = namedtuple("FitRun", "write lines warnings ok")
 #: A figure to write, with the exact title and caption it draws (``save``: save_figure's options).
 Figure = namedtuple("Figure", "file fig title caption save", defaults=({},))
@@ -322,9 +321,8 @@ def fit_summary_lines(study: FitStudy) -> list:  # the fit, then the model compa
     stz, results = study.stz, study.results
     misfit = f"  misfit: RMS ln(H_model/H_data) {stz.rms:.4g}"
     if stz.weighted:
-        chi = results["stz_fit"]
-        misfit += (f"; χ²/dof = {stz.cost:.4g}/{stz.dof} = {chi['chi2_per_dof']:.4g}, "
-                   f"p = {chi['chi2_pvalue']:.3g}" if stz.dof > 0 else "; no dof left")
+        misfit += (f"; χ²/dof = {stz.cost:.4g}/{stz.dof} = {stz.cost / stz.dof:.4g}, "
+                   f"p = {stz.chi2_pvalue:.3g}" if stz.dof > 0 else "; no dof left")
     names = {"phi": "Φ", "ln_ell": "ln ℓ", "m": "m(μ)"}
     corr, cov = stz.correlation, stz.cov_coordinates
     pairs = [f"{names[a]}–{names[b]} {corr[i, j]:+.3f}"
