@@ -1284,9 +1284,6 @@ class VelocityFit(Outcome):
 
     scale: float
     stderr: float
-    theta_deg: np.ndarray
-    H: np.ndarray
-    u: np.ndarray
     hstop: np.ndarray
     u_unit: np.ndarray
     ubar_unit: np.ndarray
@@ -1316,7 +1313,7 @@ class VelocityFit(Outcome):
                                              "LSQ through 0, model's flows at data (theta, H)",
                                "interval": [b - z * self.beta_stderr, b + z * self.beta_stderr],
                                "level": LEVEL, "interval_method": "normal"},
-            "rms_log_residual": self.rms, "n_points": int(self.u.size),
+            "rms_log_residual": self.rms, "n_points": int(self.residuals.size),
             "parameters_used": {"gamma": self.params.gamma, "mu": self.params.mu,
                                 "ell": self.params.ell},
             "method": VELOCITY_METHOD, "N_start": self.N, "model_rtol": MODEL_RTOL,
@@ -1385,9 +1382,8 @@ def fit_velocity_scale(theta_deg, H, u_surface, params, *, where: str = "velocit
     else:
         beta = float(scale * ubar1[0] / math.sqrt(H[0]) / (H[0] / hstop[0]))
         beta_se, beta_scatter = math.nan, math.nan
-    return VelocityFit(scale, stderr, theta, H, u, hstop, u1, ubar1, resid,
-                       float(np.sqrt(np.mean(resid * resid))), beta, beta_se, beta_scatter,
-                       unit, MODEL_N_START,
+    return VelocityFit(scale, stderr, hstop, u1, ubar1, resid, float(np.sqrt(np.mean(resid**2))),
+                       beta, beta_se, beta_scatter, unit, MODEL_N_START,
                        Status.TOLERANCE_NOT_MET if missed else Status.CONVERGED,
                        f"{missed} of {n} model velocities missed the relative tolerance "
                        f"{MODEL_RTOL:g} (their estimated error is in the standard error)"

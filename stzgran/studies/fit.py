@@ -441,19 +441,20 @@ class VelocityStudy(namedtuple("VelocityStudy", "table fit frame parameter_sourc
             return np.array([f.scale * speed(steady_profile(theta, h, f.params, f.N))
                              for h in heights])
 
-        fig = velocity_figure(f.theta_deg, f.H, f.u, model_u, title=title, caption=caption,
+        t = self.table
+        fig = velocity_figure(t.theta_deg, t.H, t.u, model_u, title=title, caption=caption,
                               ylabel=f"{word.lower()} velocity (model units, ρg = 1)")
         return Figure("velocity.png", fig, title, caption)
 
     def summary_lines(self) -> list:
         f = self.fit
-        one = f.u.size < 2
-        return [f"velocity ({f.kind}): {Path(self.table.source).name}, {f.u.size} layers, at "
+        n = f.residuals.size
+        return [f"velocity ({f.kind}): {Path(self.table.source).name}, {n} layers, at "
                 f"γ = {f.params.gamma:.6g}, μ = {f.params.mu:.6g}, ℓ = {f.params.ell:.6g} "
                 f"({self.parameter_source})",
                 f"  velocity scale E0^(3/2)/√α = {f.scale:.6g}"
                 + (f" (one layer: no error estimate); flow-rule β = {f.beta:.4g} at that layer"
-                   if one else f" ± {f.stderr:.2g}; RMS of ln(u_model/u_data) {f.rms:.3g}; "
+                   if n < 2 else f" ± {f.stderr:.2g}; RMS of ln(u_model/u_data) {f.rms:.3g}; "
                    f"flow-rule β = {f.beta:.4g} ± {f.beta_stderr:.2g} (scatter of the model's "
                    f"flows about β H/H_stop {f.beta_scatter:.2g})"),
                 *([] if f.ok else [f"  {f.status}: {f.message}"])]
@@ -474,7 +475,7 @@ def velocity_after(vtable, params, results, source, kind="surface", limit=None):
     fit = fit_velocity_scale(vtable.theta_deg, vtable.H, vtable.u, params,
                              where=f"velocity file {vtable.source!r}", kind=kind)
     u1 = fit.u_unit if kind == "surface" else fit.ubar_unit
-    frame = pd.DataFrame({"theta_deg": fit.theta_deg, "H": fit.H, "u_data": fit.u,
+    frame = pd.DataFrame({"theta_deg": vtable.theta_deg, "H": vtable.H, "u_data": vtable.u,
                           "u_model": fit.scale * u1, "residual": fit.residuals,
                           "hstop_model": fit.hstop, "ubar_model": fit.scale * fit.ubar_unit})
     results["velocity"] = {**fit.to_dict(), "file": vtable.source,
