@@ -928,9 +928,8 @@ ROUNDING_FACTOR = 2.0
 class ComparisonEntry(namedtuple("ComparisonEntry", "name key n_params rms_log aic bic "
                                  "loo_rms_log loo_jammed loo_rms_log_finite chi2 note parameters "
                                  "loo_residuals")):
-    """One model scored on the table: ``loo_jammed`` LOO residuals are infinite, and
-    ``loo_rms_log_finite`` is the LOO RMS over the others (NaN if none); ``chi2`` None
-    unweighted, ``note`` None or the rounding note."""
+    """One model scored on the table: ``loo_jammed`` LOO residuals are infinite, the others'
+    RMS is ``loo_rms_log_finite`` (NaN if none); ``chi2``, ``note``: None unweighted, unrounded."""
 
     def to_dict(self) -> dict:
         return {k: v for k, v in self._asdict().items() if k != "loo_residuals"}
@@ -950,8 +949,7 @@ BEAD_COLUMN = "hstop_d"
 
 
 def check_bead_diameter(d, hstop_col: str) -> None:
-    """``--d``: None (not given) or a finite positive number, and 1 for a column
-    ``hstop_col`` already in bead diameters."""
+    """``--d``: None, or a positive number (1 for a column already in bead diameters)."""
     if d is not None:
         check_positive("--d", check_number("--d", d))
     if d is not None and hstop_col == BEAD_COLUMN and d != 1.0:
