@@ -42,13 +42,11 @@ BAND_METHOD = ("delta method on ln H_stop: ln H ± t(0.975, n−p) √(g C gᵀ)
 
 
 def _status_of(sol) -> Status:
-    """The Status of a least_squares run."""
     return (Status.CONVERGED if sol.status > 0 else
             Status.MAX_EVALUATIONS if sol.status == 0 else Status.NOT_CONVERGED)
 
 
-def _lsq(fun, jac, x0, lo, hi):
-    """least_squares ('trf') from x0 moved strictly inside [lo, hi]."""
+def _lsq(fun, jac, x0, lo, hi):  # least_squares ('trf') from x0 moved inside [lo, hi]
     lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
     span = np.where(np.isfinite(hi - lo), hi - lo, 1.0)
     pad = 1e-9 * np.maximum(span, 1e-300)
@@ -63,8 +61,7 @@ def _lsq(fun, jac, x0, lo, hi):
                          x_scale="jac", ftol=TOL, xtol=TOL, gtol=TOL, max_nfev=MAX_NFEV)
 
 
-def _inverse_gram(j):
-    """(JᵀJ)⁻¹ by SVD, shape (p, p); NaN where J is rank-deficient."""
+def _inverse_gram(j):  # (JᵀJ)⁻¹ by SVD; NaN where J is rank-deficient
     if j.shape[1] == 0:
         return np.zeros((0, 0))
     _, s, vt = np.linalg.svd(j, full_matrices=False)
@@ -74,7 +71,6 @@ def _inverse_gram(j):
 
 
 def _correlation(cov):
-    """The correlation matrix of ``cov``."""
     with np.errstate(invalid="ignore", divide="ignore"):
         d = np.sqrt(np.diag(cov))
         return cov / np.outer(d, d)
@@ -85,8 +81,7 @@ def fmt(x, digits=4) -> str:
     return "∞" if x == math.inf else "-∞" if x == -math.inf else f"{x:.{digits}g}"
 
 
-def _km1(x):
-    """2x/sinh(2x) − 1 for x ≥ 0, without cancellation."""
+def _km1(x):  # 2x/sinh(2x) − 1 for x ≥ 0, without cancellation
     x = np.asarray(x, dtype=float)
     small = x < 0.05
     x2 = np.where(small, x, 0.0) ** 2
@@ -147,7 +142,6 @@ def log_hstop_model(theta_rad, coulomb_angle_rad, ell, mu, *, jacobian=False, ta
     u = mu * tp
     k_u = 1.0 + float(_km1(u))
     dlna_dphi = -2.0 / math.sin(2.0 * coulomb_angle_rad) * (1.0 + k_u)
-    # Both μ limits are flat in m.
     if mu == 0.0 or math.isinf(mu):
         dlna_dm = np.zeros_like(t)
     else:
@@ -167,8 +161,8 @@ MuProfile = namedtuple("MuProfile", "m_best interval_m grid_m grid_cost limit")
 
 
 class _Profile:
-    """Profile likelihood of m for both fits: ``solve(m, warm)`` → (cost, result, warm) at m,
-    ``joint(m, result)`` → (m, cost, warm) with m free; cost ``inf``: no fit."""
+    # Profile likelihood of m for both fits: solve(m, warm) → (cost, result, warm) at m,
+    # joint(m, result) → (m, cost, warm) with m free; cost inf: no fit.
 
     def __init__(self, solve, joint, warm=None):
         self.solve, self.joint, self.warm, self.cache = solve, joint, warm, {}
@@ -185,8 +179,8 @@ class _Profile:
         return self.at(m)[0]
 
     def run(self, mu_fixed, tau, delta, m_bounds=(0.0, 1.0), tie=0.0) -> MuProfile:
-        """μ held at ``mu_fixed``, or m profiled: interval {cost ≤ min + delta (or delta(min))},
-        a limit within ``tie`` of the optimum wins."""
+        # μ held, or m profiled: interval {cost ≤ min + delta (or delta(min))}; a limit
+        # within tie of the optimum wins.
         if mu_fixed is not None:
             m = mu_to_m(mu_fixed, tau)
             limit = "mu->0" if mu_fixed == 0 else "mu->inf" if math.isinf(mu_fixed) else None
@@ -238,8 +232,7 @@ class _Profile:
         return MuProfile(m_best, interval, grid, costs, limit)
 
 
-def _crossing(f, inside, outside, xtol):
-    """The root of f (≤ 0 at ``inside``, > 0 or inf at ``outside``) to ``xtol``."""
+def _crossing(f, inside, outside, xtol):  # root of f (≤ 0 inside, > 0 or inf outside)
     if f(inside) > 0:  # the warm start found no better inside: the end is here
         return inside
     f_out = f(outside)
@@ -287,9 +280,7 @@ def wald_intervals(fit, level):
 class _ThresholdFit(Outcome):
     """H_stop(θ) fitted in (Φ, ℓ, μ), μ 0 or inf at a ``limit`` ("mu->0", "mu->inf");
     ``covariance`` over ``cov_coordinates`` (Φ rad, ln ℓ[, m]), ``stderr`` of (Φ rad, ln ℓ),
-    ``mu_interval`` μ's profile interval, ``fixed`` the held values, ``at_bound``
-    ``phi``/``ell`` → "lower"/"upper"; ``interval_finder(fit, level)`` → (ends, methods) of
-    :meth:`parameter_intervals`."""
+    ``mu_interval`` μ's profile interval, ``at_bound`` ``phi``/``ell`` → "lower"/"upper"."""
 
     coulomb_angle_rad: float
     ell: float
@@ -326,7 +317,6 @@ class _ThresholdFit(Outcome):
 
     @property
     def mu_value(self) -> float:
-        """μ as a number: 0 or inf at a limit."""
         return self.mu
 
     @property
@@ -335,8 +325,7 @@ class _ThresholdFit(Outcome):
         t = math.tan(self.coulomb_angle_rad)
         return math.inf if self.mu == 0 else 1.0 / (t * math.tanh(self.mu * t))
 
-    def statement(self) -> str:
-        """One line on μ: the limit by name, or the value with its interval."""
+    def statement(self) -> str:  # one line on μ: the limit by name, or value and interval
         lo, hi = self.mu_interval
         pct = f"{100 * LEVEL:.0f} %"
         if self.fixed and "mu" in self.fixed:
@@ -360,7 +349,6 @@ class _ThresholdFit(Outcome):
         if level not in self.intervals:
             self.intervals[level] = self.interval_finder(self, level)
         ends, method = self.intervals[level]
-        fixed = self.fixed
         values = {"phi": self.coulomb_angle_rad, "ln_ell": math.log(self.ell),
                   "m": mu_to_m(self.mu, self.tan_ref)}
         out = {}
@@ -368,10 +356,10 @@ class _ThresholdFit(Outcome):
                 ("coulomb_angle_deg", "phi", "phi", self.coulomb_angle_stderr_deg, math.degrees),
                 ("ell", "ln_ell", "ell", self.ell_stderr, math.exp),
                 ("mu", "m", "mu", None, lambda m: m_to_mu(m, self.tan_ref))):
-            lo, hi = (values[c],) * 2 if key in fixed else ends[c]
+            lo, hi = (values[c],) * 2 if key in self.fixed else ends[c]
             out[name] = {"value": back(values[c]), "interval": [back(lo), back(hi)],
                          "level": level, "stderr": se,
-                         "interval_method": "fixed" if key in fixed else method[c]}
+                         "interval_method": "fixed" if key in self.fixed else method[c]}
         return out
 
     def identifiable(self) -> dict:
@@ -409,9 +397,7 @@ class _ThresholdFit(Outcome):
             half = k * np.sqrt(np.maximum(np.einsum("ij,jk,ik->i", g, self.covariance, g), 0.0))
             return np.exp(log_h - half), np.exp(log_h + half)
 
-    def quantile(self, q) -> float:
-        """The band's quantile: normal with a known scale (σ given, or the probit's), else
-        Student's t."""
+    def quantile(self, q) -> float:  # normal with a known scale (σ, or probit), else t
         if getattr(self, "weighted", True):
             return float(ndtri(q))
         return float(stdtrit(self.dof, q)) if self.dof > 0 else math.nan
@@ -447,8 +433,7 @@ class IdentifiableFit(_ThresholdFit):
         return float(np.sqrt(np.mean(self.residuals ** 2)))
 
     @property
-    def chi2_pvalue(self) -> float:
-        """P(χ²_dof ≥ χ²) with known σ; nan otherwise."""
+    def chi2_pvalue(self) -> float:  # P(χ²_dof ≥ χ²) with known σ; nan otherwise
         known = self.weighted and self.dof > 0
         return float(gammaincc(0.5 * self.dof, 0.5 * self.cost)) if known else math.nan
 
@@ -487,8 +472,7 @@ class IdentifiableFit(_ThresholdFit):
         return ("misfit: the residuals ln(H_model/H_data) are systematic, not noise: "
                 + "; ".join(why) + cannot,)
 
-    def to_dict(self) -> dict:
-        """fit.json's ``stz_fit``."""
+    def to_dict(self) -> dict:  # fit.json's stz_fit
         known = self.weighted and self.dof > 0
         return {
             "coordinates": list(self.coordinates), "tan_ref": self.tan_ref,
@@ -529,8 +513,7 @@ def check_values(mapping, what, allow_limits=False):
 
 
 def _check_bounds(bounds, theta_min):
-    """The bounds of Φ (degrees), ℓ and μ: the defaults, narrowed by ``bounds``."""
-    # tan Φ must stay positive: Φ ≥ 1e-3°.
+    # The default bounds, narrowed by bounds; tan Φ must stay positive: Φ ≥ 1e-3°.
     out = {"phi": (1e-3, theta_min), "ell": (0.0, math.inf), "mu": (0.0, math.inf)}
     for name, (a, b) in bounds.items():
         if name not in NAMES:
@@ -550,8 +533,7 @@ def _check_bounds(bounds, theta_min):
     return out
 
 
-class _TableProblem:
-    """Residuals of ln H in any subset of the coordinates (Φ, ln ℓ, m), with the bounds."""
+class _TableProblem:  # residuals of ln H in any subset of (Φ, ln ℓ, m), with the bounds
 
     def __init__(self, theta, log_data, w, tau, bnd):
         self.theta, self.log_data, self.w, self.tau = theta, log_data, w, tau
@@ -568,8 +550,7 @@ class _TableProblem:
     def residuals(self, v, keep=slice(None)):
         return self.w[keep] * (self.log_h(v, keep) - self.log_data[keep])
 
-    def solve(self, coords, base, keep=slice(None)):
-        """least_squares over ``coords`` on the rows ``keep``: (values, cost, status, msg)."""
+    def solve(self, coords, base, keep=slice(None)):  # → (values, cost, status, message)
         if not coords:
             return base, float(np.sum(self.residuals(base, keep) ** 2)), Status.CONVERGED, \
                 "nothing free"
@@ -602,10 +583,6 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
     fixed : dict, optional — ``phi`` (degrees), ``ell``, ``mu`` (0, inf: limits) held fixed
     start : dict, optional — first start of ``phi``, ``ell``, ``mu`` (the μ scan still runs)
     bounds : dict, optional — name → (lo, hi); ``phi`` in degrees, within (0, θ_min)
-
-    Raises
-    ------
-    InputError — bad names, values or bounds, too few points, Φ at or above θ_min
     """
     theta_deg = np.asarray(theta_deg, dtype=float)
     log_data = np.log(np.asarray(hstop, dtype=float))
@@ -706,8 +683,8 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
                          "the flowing region; widen --bounds for phi")
 
     def threshold(level, c):
-        """The cost rise above its minimum ``c`` bounding the ``level`` likelihood-ratio
-        interval: χ²₁ with known σ, else its F-test form c·F(1, dof; level)/dof."""
+        # The cost rise bounding the likelihood-ratio interval: χ²₁ with known σ, else
+        # its F-test form c·F(1, dof; level)/dof.
         if weighted:
             return float(chdtri(1, 1.0 - level))
         return c * float(fdtri(1, dof, level)) / dof if dof > 0 else math.inf
@@ -789,8 +766,7 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
                            prob.nfev, prof, bnd, interval_finder=finder)
 
 
-def _leave_one_out(n, refit):
-    """``refit(keep, i)`` for each of n points i, ``keep`` the others' mask: shape (n,)."""
+def _leave_one_out(n, refit):  # refit(keep, i) for each point i, keep the others' mask
     return np.array([refit(np.arange(n) != i, i) for i in range(n)], dtype=float)
 
 
@@ -804,7 +780,7 @@ STD_ERROR_NOTE = ("formal linearised errors sqrt(diag(s^2 (J^T J)^-1)), J = d(re
 
 
 def _two_angle_dlog(theta_deg, scale, theta1_deg, theta2_deg, exponential):
-    """∂ln H/∂(ln scale, θ1, θ2) (angles in degrees) of the rational or exponential law."""
+    # ∂ln H/∂(ln scale, θ1, θ2) (angles in degrees) of the rational or exponential law.
     t = np.tan(np.radians(theta_deg))
     th1, th2 = math.radians(theta1_deg), math.radians(theta2_deg)
     t1, t2 = math.tan(th1), math.tan(th2)
@@ -952,9 +928,8 @@ ROUNDING_FACTOR = 2.0
 class ComparisonEntry(namedtuple("ComparisonEntry", "name key n_params rms_log aic bic "
                                  "loo_rms_log loo_jammed loo_rms_log_finite chi2 note parameters "
                                  "loo_residuals")):
-    """One model scored on the table: ``loo_jammed`` LOO residuals are infinite, and
-    ``loo_rms_log_finite`` is the LOO RMS over the others (NaN if none); ``chi2`` None
-    unweighted, ``note`` None or the rounding note."""
+    """One model scored on the table: ``loo_jammed`` LOO residuals are infinite, the others'
+    RMS is ``loo_rms_log_finite`` (NaN if none); ``chi2``, ``note``: None unweighted, unrounded."""
 
     def to_dict(self) -> dict:
         return {k: v for k, v in self._asdict().items() if k != "loo_residuals"}
@@ -974,8 +949,7 @@ BEAD_COLUMN = "hstop_d"
 
 
 def check_bead_diameter(d, hstop_col: str) -> None:
-    """``--d``: None (not given) or a finite positive number, and 1 for a column
-    ``hstop_col`` already in bead diameters."""
+    """``--d``: None, or a positive number (1 for a column already in bead diameters)."""
     if d is not None:
         check_positive("--d", check_number("--d", d))
     if d is not None and hstop_col == BEAD_COLUMN and d != 1.0:
@@ -983,23 +957,12 @@ def check_bead_diameter(d, hstop_col: str) -> None:
                          "(d = 1); drop --d or name another unit's column with --hstop-col")
 
 
-def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
-                   bead_unit=False, paper_params=None):
-    """Score the STZ fit, fit and score NGF and the two laws, and score the predictions.
-
-    Parameters
-    ----------
-    theta_deg, hstop : ndarray, shape (n,)
-    stz : IdentifiableFit — the STZ fit of the same data
-    weights : ndarray, shape (n,), optional — 1/σ_ln (weighted fit)
-    d : float, optional — bead diameter in the data's length unit
-    bead_unit : bool — H_stop is already in bead diameters (d = 1 for the predictions)
-    paper_params : STZParameters, optional — the paper's values, scored as a prediction
-
-    Returns
-    -------
-    list of ComparisonEntry, dict of key → LawFit (None when too few points)
-    """
+def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, unit=None,
+                   paper_params=None):
+    """Score the STZ fit ``stz`` of ``theta_deg``, ``hstop`` (n,), fit and score NGF and the
+    two laws, and score the predictions (of ``paper_params`` too) at the bead diameter ``unit``
+    in the data's unit; ``weights`` (n,): 1/σ_ln. Returns the list of ComparisonEntry and key →
+    LawFit (None when too few points)."""
     theta = np.asarray(theta_deg, dtype=float)
     h = np.asarray(hstop, dtype=float)
     log_data = np.log(h)
@@ -1009,7 +972,7 @@ def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
     rounding = rounding_level(h)
     entries, fits = [], {}
 
-    def entry(key, name, p, r, loo, params, may_note=True):
+    def entry(key, name, p, r, loo, params=None, may_note=True):
         chi2, rss = float(np.sum((w * r) ** 2)), float(np.sum(r * r))
         with np.errstate(divide="ignore"):
             base = chi2 if weighted else n * math.log(rss / n) if rss > 0 else -math.inf
@@ -1033,8 +996,7 @@ def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
                 return np.log(fit.predict(theta[i:i + 1])[0])
         return _leave_one_out(n, refit)
 
-    def loo_of(exact, r, jac):
-        """LOO residuals: exact refits, or r_i/(1 − h_ii), h = WJ (JᵀW²J)⁻¹ JᵀW."""
+    def loo_of(exact, r, jac):  # exact refits, or r_i/(1 − h_ii), h = WJ (JᵀW²J)⁻¹ JᵀW
         if n <= LOO_EXACT_MAX:
             return exact() - log_data
         q, _ = np.linalg.qr(w[:, None] * jac())
@@ -1048,8 +1010,7 @@ def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
     loo = loo_of(lambda: _leave_one_out(n, lambda keep, i: prob.log_h(
         prob.solve(list(stz.coordinates), base, keep)[0], [i])[0]), stz.residuals,
                  lambda: stz.log_h(theta, jacobian=True)[1][:, cols])
-    entry("stz", "STZ (Φ, ℓ, μ)", len(stz.coordinates), stz.residuals, loo,
-          {"coulomb_angle_deg": stz.coulomb_angle_deg, "ell": stz.ell, "mu": stz.mu})
+    entry("stz", "STZ (Φ, ℓ, μ)", len(stz.coordinates), stz.residuals, loo)
     for key, law in LAWS.items():
         p = len(law.names)
         fits[key] = res = fit_law(key, theta, h, weights) if n >= p else None
@@ -1057,11 +1018,8 @@ def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, d=None,
             continue
         loo = loo_of(lambda: law_loo(res), res.residuals,
                      lambda: law.dlog(theta, math.exp(res.x[0]), *res.x[1:]))
-        params = dict(res.values)
-        if d is not None and "A_d" in params:
-            params["A_per_grain"] = params["A_d"] / d
-        entry(key, law.row, p, res.residuals, loo, params)
-    for key, name, predict, params in predictions(1.0 if bead_unit else d, paper_params):
+        entry(key, law.row, p, res.residuals, loo)
+    for key, name, predict, params in predictions(unit, paper_params):
         with np.errstate(divide="ignore", invalid="ignore"):
             r = np.log(predict(theta) / h)
         entry(key, name, 0, r, r, params, may_note=False)
@@ -1324,9 +1282,6 @@ class VelocityFit(Outcome):
 
     scale: float
     stderr: float
-    theta_deg: np.ndarray
-    H: np.ndarray
-    u: np.ndarray
     hstop: np.ndarray
     u_unit: np.ndarray
     ubar_unit: np.ndarray
@@ -1341,9 +1296,7 @@ class VelocityFit(Outcome):
     message: str
     kind: str = "surface"
 
-    def to_dict(self) -> dict:
-        """fit.json's ``velocity``: c and β each with its 95 % interval, normal in ln c and in
-        β (NaN ends for one layer)."""
+    def to_dict(self) -> dict:  # fit.json's velocity (NaN interval ends for one layer)
         z, c, b = Z_975, self.scale, self.beta
         return {
             "velocity_kind": self.kind,
@@ -1358,7 +1311,7 @@ class VelocityFit(Outcome):
                                              "LSQ through 0, model's flows at data (theta, H)",
                                "interval": [b - z * self.beta_stderr, b + z * self.beta_stderr],
                                "level": LEVEL, "interval_method": "normal"},
-            "rms_log_residual": self.rms, "n_points": int(self.u.size),
+            "rms_log_residual": self.rms, "n_points": int(self.residuals.size),
             "parameters_used": {"gamma": self.params.gamma, "mu": self.params.mu,
                                 "ell": self.params.ell},
             "method": VELOCITY_METHOD, "N_start": self.N, "model_rtol": MODEL_RTOL,
@@ -1376,10 +1329,6 @@ def fit_velocity_scale(theta_deg, H, u_surface, params, *, where: str = "velocit
     params : STZParameters — γ, μ, ℓ of the model (E0, α are replaced by 1)
     where : str — names the table in error messages
     kind : str — ``"surface"`` (u at y = H) or ``"mean"`` (ū = (1/H)∫₀ᴴ u dy) in the table
-
-    Raises
-    ------
-    InputError — a layer at or below the model's H_stop; SolverError — a steady solve failed
     """
     from scipy.interpolate import CubicSpline
 
@@ -1431,9 +1380,8 @@ def fit_velocity_scale(theta_deg, H, u_surface, params, *, where: str = "velocit
     else:
         beta = float(scale * ubar1[0] / math.sqrt(H[0]) / (H[0] / hstop[0]))
         beta_se, beta_scatter = math.nan, math.nan
-    return VelocityFit(scale, stderr, theta, H, u, hstop, u1, ubar1, resid,
-                       float(np.sqrt(np.mean(resid * resid))), beta, beta_se, beta_scatter,
-                       unit, MODEL_N_START,
+    return VelocityFit(scale, stderr, hstop, u1, ubar1, resid, float(np.sqrt(np.mean(resid**2))),
+                       beta, beta_se, beta_scatter, unit, MODEL_N_START,
                        Status.TOLERANCE_NOT_MET if missed else Status.CONVERGED,
                        f"{missed} of {n} model velocities missed the relative tolerance "
                        f"{MODEL_RTOL:g} (their estimated error is in the standard error)"

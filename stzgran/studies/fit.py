@@ -24,15 +24,13 @@ FIT_METHOD = ("least_squares (trf) on ln H_stop in (Φ, ln ℓ, m = μτ/(1+μτ
               "likelihood over μ ∈ [0, ∞], exact closed form")
 
 
-#: A finished ``stzgran fit``: ``write(out)`` writes its files, ``lines`` the summary,
-#: ``warnings`` the fits' warnings (not the tables', warned as they load), ``ok`` its status.
+#: A finished ``stzgran fit``: ``write(out)``, the summary ``lines``, the fits' ``warnings``, ok.
 FitRun = namedtuple("FitRun", "write lines warnings ok")
 #: A figure to write, with the exact title and caption it draws (``save``: save_figure's options).
 Figure = namedtuple("Figure", "file fig title caption save", defaults=({},))
 
 
-class FittedParameters(namedtuple("FittedParameters", "params values")):
-    """``params`` with the fitted ``values`` of γ, μ, ℓ (possibly limits), for the sidecar."""
+class FittedParameters(namedtuple("FittedParameters", "params values")):  # for the sidecar
 
     def to_dict(self) -> dict:
         return {**self.params.to_dict(), **self.values}
@@ -40,15 +38,13 @@ class FittedParameters(namedtuple("FittedParameters", "params values")):
 
 @dataclass(frozen=True, repr=False)
 class FitStudy(Outcome):
-    """One H_stop table's fit, read like curve_fit/lmfit: ``params``, ``interval``,
-    ``predict``, ``report()``, ``comparison`` (a DataFrame), ``warnings``; ``stz`` the
-    IdentifiableFit, ``comparisons`` key → LawFit or None, ``frame`` the rows of fit.csv,
-    ``posterior`` a Posterior or None; ``status`` and ``message`` are the STZ fit's."""
+    """One H_stop table's fit, read like curve_fit/lmfit; ``stz`` the IdentifiableFit,
+    ``comparisons`` key → LawFit or None, ``frame`` the rows of fit.csv, ``posterior`` a
+    Posterior or None; ``status`` and ``message`` are the STZ fit's."""
 
     table: object
     stz: object
     sigma: object
-    d: object
     entries: list
     comparisons: dict
     results: dict
@@ -140,7 +136,7 @@ def _check_level(where, level):
 def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=None,
                   sigma_column=None, d=None, warnings=(), posterior=False,
                   seed=1) -> FitStudy:
-    """Fit (Φ, ℓ, μ) to ``table``, its band, and the comparison models.
+    """Fit (Φ, ℓ, μ) to ``table``, its band, and the comparison models (stzgran.api.fit).
 
     Parameters
     ----------
@@ -148,14 +144,9 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
     params : STZParameters — the rest of the parameter set (E0, α, ε0 do not enter H_stop)
     fixed, start, bounds : dict, optional — see :func:`stzgran.fitting.fit_identifiable`
     sigma : ndarray, shape (n,), optional — absolute uncertainties of H_stop (χ² fit)
-    sigma_column : str, optional — where ``sigma`` came from (for the record)
+    sigma_column, warnings : where ``sigma`` came from, data warnings: for the record
     d : float, optional — bead diameter in the table's length unit
-    warnings : sequence of str — data sanity warnings, recorded in the results
     posterior : bool — also sample the posterior by MCMC (emcee), seeded by ``seed``
-
-    Raises
-    ------
-    SolverError — if the STZ fit does not converge.
     """
     import numpy as np
     import pandas as pd
@@ -173,9 +164,9 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
         raise SolverError(f"the STZ fit did not converge: {stz.message}", status=stz.status,
                           iterations=stz.nfev, residual=stz.rms)
     weights = None if sigma is None else data / np.asarray(sigma, dtype=float)
-    comparison, fits = fitting.compare_models(theta, data, stz, weights=weights, d=d,
-                                              bead_unit=table.hstop_column == fitting.BEAD_COLUMN,
-                                              paper_params=PAPER_PARAMETERS)
+    # The bead diameter in the table's unit: 1 for a column in bead diameters.
+    unit = 1.0 if table.hstop_column == fitting.BEAD_COLUMN else d
+    comparison, fits = fitting.compare_models(theta, data, stz, weights, unit, PAPER_PARAMETERS)
     lo, hi = stz.band(theta)
     h_fit = np.exp(stz.log_h(theta))
     frame = pd.DataFrame({"theta_deg": theta, "hstop_data": data, "hstop_model": h_fit,
@@ -183,8 +174,6 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
                           "hstop_model_hi": hi})
     if sigma is not None:
         frame["sigma_data"] = sigma
-    # The bead diameter in the table's unit: 1 for a column in bead diameters.
-    unit = 1.0 if table.hstop_column == fitting.BEAD_COLUMN else d
     if unit is not None:
         paper = PAPER_PARAMETERS
         frame["hstop_paper"] = hstop_exact(theta, paper.with_(ell=paper.ell * unit))
@@ -232,12 +221,11 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
         post = sample_table(stz, data, seed=seed)
         results["posterior"] = post.to_dict()
         results["warnings"] += [] if post.ok else [f"posterior: {post.message}"]
-    return FitStudy(table, stz, sigma, d, comparison, fits, results, frame, settings,
+    return FitStudy(table, stz, sigma, comparison, fits, results, frame, settings,
                     FittedParameters(params, values), stz.status, stz.message, post)
 
 
-def interval_text(fit, name, unit="", digits=5) -> str:
-    """``value unit [lo, hi]`` of a fitted parameter ("(fixed)" if held), ∞ spelt out."""
+def interval_text(fit, name, unit="", digits=5) -> str:  # "value unit [lo, hi]"
     from stzgran.fitting import fmt
 
     v = fit.parameter_intervals()[name]
@@ -247,8 +235,7 @@ def interval_text(fit, name, unit="", digits=5) -> str:
     return f"{value}{unit} [{lo}, {hi}]"
 
 
-def fit_study_figure(study: FitStudy):
-    """fit.png of one table's fit, with the title and caption it draws."""
+def fit_study_figure(study: FitStudy):  # fit.png of one table's fit
     import textwrap
 
     import numpy as np
@@ -289,7 +276,6 @@ def fit_study_figure(study: FitStudy):
     for key, name, predict, _ in reversed(predictions(unit, PAPER_PARAMETERS)):
         curves.append((f"{name}, predicted (RMS {by_key[key].rms_log:.3g})", predict,
                        STYLES[key]))
-    # The legend entry: Φ, ℓ and μ with their 95 % intervals (and μ's limit).
     limit = f" ({LIMIT_NAMES[stz.limit]} limit)" if stz.limit else ""
     label = (f"STZ fit: Φ = {interval_text(stz, 'coulomb_angle_deg', '°', 4)}, "
              f"ℓ = {interval_text(stz, 'ell', '', 3)}, μ = {interval_text(stz, 'mu', '', 3)}"
@@ -301,27 +287,23 @@ def fit_study_figure(study: FitStudy):
     return Figure("fit.png", fig, title, caption, {"dpi": FIGURE_DPI, "tight": False})
 
 
-def posterior_figures(post, what: str) -> list:
-    """fit_posterior.png: the corner plot of ``post``'s sampled coordinates ([] without one)."""
+def posterior_figures(post, what: str) -> list:  # fit_posterior.png ([] without post)
     import textwrap
 
     from stzgran.plotting.fit import CAPTION_WIDTH, corner_figure
-    from stzgran.posterior import COORDS
+    from stzgran.posterior import COORDS, LABELS
 
     if post is None:
         return []
-    labels = {"phi_deg": "Φ (degrees)", "ln_ell": "ln ℓ", "m": "m = μτ/(1+μτ)",
-              "ln_s": "ln s (scatter of ln H)"}
     cols = [COORDS.index(c) for c in post.free]
     title = f"Posterior of the STZ fit to {what} (MCMC, emcee)"
     caption = "\n".join(textwrap.wrap(" ".join(post.summary_lines()), CAPTION_WIDTH - 30))
-    fig = corner_figure(post.samples[:, cols], [labels[c] for c in post.free], title=title,
+    fig = corner_figure(post.samples[:, cols], [LABELS[c] for c in post.free], title=title,
                         caption=caption)
     return [Figure("fit_posterior.png", fig, title, caption)]
 
 
 def _data_text(table) -> str:
-    """The table's file, columns and size, and whether it is bundled (sampled)."""
     return (f"{Path(table.source).name}, columns {table.theta_column}, {table.hstop_column}; "
             f"{table.theta_deg.size} points"
             + ("  [sampled from an empirical fit law, not raw measurements]"
@@ -333,35 +315,19 @@ def _ylabel(column):
     return f"H_stop ({units.get(column, 'column ' + column)})"
 
 
-def fit_summary_lines(study: FitStudy) -> list:
-    """The summary of one H_stop table fit, then the model comparison, in print order."""
+def fit_summary_lines(study: FitStudy) -> list:  # the fit, then the model comparison
     from stzgran.fitting import fmt
 
     stz, results = study.stz, study.results
-    flags = "".join(f"  [{'Φ' if k == 'phi' else 'ℓ'} at its {side} bound]"
-                    for k, side in (stz.at_bound or {}).items())
-    gamma, mu = stz.gamma, stz.mu_value
-    parts = [f"γ = {gamma:.5g}" if math.isfinite(gamma) else "γ → ∞",
-             "μ → 0" if stz.limit == "mu->0" else "μ → ∞" if math.isinf(mu)
-             else f"μ = {mu:.5g}", f"ℓ = {stz.ell:.5g}"]
-    if stz.limit == "mu->0":
-        parts.append(f"γμ = 1/tan²Φ = {results['identifiable']['gamma_mu']:.5g}")
     misfit = f"  misfit: RMS ln(H_model/H_data) {stz.rms:.4g}"
     if stz.weighted:
-        chi = results["stz_fit"]
-        misfit += (f"; χ²/dof = {stz.cost:.4g}/{stz.dof} = {chi['chi2_per_dof']:.4g}, "
-                   f"p = {chi['chi2_pvalue']:.3g}" if stz.dof > 0 else "; no dof left")
+        misfit += (f"; χ²/dof = {stz.cost:.4g}/{stz.dof} = {stz.cost / stz.dof:.4g}, "
+                   f"p = {stz.chi2_pvalue:.3g}" if stz.dof > 0 else "; no dof left")
     names = {"phi": "Φ", "ln_ell": "ln ℓ", "m": "m(μ)"}
     corr, cov = stz.correlation, stz.cov_coordinates
     pairs = [f"{names[a]}–{names[b]} {corr[i, j]:+.3f}"
              for i, a in enumerate(cov) for j, b in enumerate(cov) if j > i]
-    methods = [stz.parameter_intervals()[k]["interval_method"].split(" (")[0]
-               for k in ("coulomb_angle_deg", "ell")]
-    lines = [f"data: {_data_text(study.table)}",
-             f"STZ fit: Φ = {interval_text(stz, 'coulomb_angle_deg', '°')}, ℓ = "
-             f"{interval_text(stz, 'ell')}{flags} (95 % intervals: "
-             f"{'; '.join(sorted(set(methods) - {'fixed'})) or 'both fixed'})",
-             f"  {stz.statement()}", f"  γ, μ, ℓ: {', '.join(parts)}", misfit,
+    lines = [f"data: {_data_text(study.table)}", *_fit_lines(stz), misfit,
              f"  correlations: {', '.join(pairs) if pairs else 'one coordinate'}; "
              f"condition number {stz.condition_number:.3g} over "
              f"({', '.join(names[c] for c in cov)})"]
@@ -372,7 +338,6 @@ def fit_summary_lines(study: FitStudy) -> list:
                      + (f"; NGF A per grain = {a:.4g}" if a is not None else ""))
     if study.posterior is not None:
         lines += ["posterior (MCMC):", *(f"  {x}" for x in study.posterior.summary_lines())]
-    # The model comparison table, its notes and the LOO legend.
     rows = [("model", "p", "RMS ln", "AIC", "BIC", "LOO RMS")]
     for e in study.entries:
         loo = fmt(e.loo_rms_log)
@@ -391,20 +356,31 @@ def fit_summary_lines(study: FitStudy) -> list:
     return lines
 
 
+def _fit_lines(fit, digits=5) -> list:
+    """The fitted Φ and ℓ with their intervals, the statement on μ, and γ, μ, ℓ: three lines."""
+    flags = "".join(f"  [{'Φ' if k == 'phi' else 'ℓ'} at its {side} bound]"
+                    for k, side in fit.at_bound.items())
+    parts = [f"γ = {fit.gamma:.{digits}g}" if math.isfinite(fit.gamma) else "γ → ∞",
+             "μ → 0" if fit.limit == "mu->0" else "μ → ∞" if math.isinf(fit.mu)
+             else f"μ = {fit.mu:.{digits}g}", f"ℓ = {fit.ell:.{digits}g}"]
+    if fit.limit == "mu->0":
+        parts.append(f"γμ = 1/tan²Φ = {1.0 / math.tan(fit.coulomb_angle_rad) ** 2:.{digits}g}")
+    methods = [fit.parameter_intervals()[k]["interval_method"].split(" (")[0]
+               for k in ("coulomb_angle_deg", "ell")]
+    return [f"STZ fit: Φ = {interval_text(fit, 'coulomb_angle_deg', '°')}, ℓ = "
+            f"{interval_text(fit, 'ell')}{flags} (95 % intervals: "
+            f"{'; '.join(sorted(set(methods) - {'fixed'})) or 'both fixed'})",
+            f"  {fit.statement()}", f"  γ, μ, ℓ: {', '.join(parts)}"]
+
+
 def outcomes_summary_lines(fit, res) -> list:
-    """The flow/arrest outcomes fit's lines."""
     o = res["outcomes"]
     lines = [f"outcomes: {Path(o['file']).name}, {o['n_outcomes']} runs "
              f"({o['n_flows']} flows, {o['n_stops']} stops); probit on "
-             "ln H − ln H_stop(θ)",
-             f"  Φ = {interval_text(fit, 'coulomb_angle_deg', '°')}, ℓ = "
-             f"{interval_text(fit, 'ell')} (95 %: "
-             f"{fit.parameter_intervals()['ell']['interval_method']}); {fit.statement()}",
+             "ln H − ln H_stop(θ)", *_fit_lines(fit, 6),
              "  scatter s: not determined (the outcomes are separable: a curve H_stop(θ) "
              "splits every flow from every stop)" if fit.separable else
              f"  scatter s = {fit.scatter:.4g} ± {fit.scatter_stderr:.2g} in ln H"]
-    if fit.limit is None:
-        lines.append(f"  γ = {fit.gamma:.6g}, μ = {fit.mu:.6g}, ℓ = {fit.ell:.6g}")
     c = res["classification"]
     lines.append(f"  classified right: {c['n_correct']} of {c['n_total']}")
     shown = c["misclassified"][:10]
@@ -419,15 +395,13 @@ def outcomes_summary_lines(fit, res) -> list:
 
 
 def _outcomes_figure(t, f, ylabel: str, lines, post=None) -> Figure:
-    """fit.png of the outcomes fit ``f`` to the OutcomesTable ``t`` (``lines`` its summary;
-    ``post``: its posterior, whose predictive band is drawn too)."""
     import numpy as np
 
     from stzgran.plotting.fit import outcomes_figure
 
     title = (f"Flow/arrest outcomes: STZ fit Φ = {f.coulomb_angle_deg:.4g}°, "
              f"ℓ = {f.ell:.3g}")
-    caption = (" ".join(line.strip() + "." for line in lines[:3])
+    caption = (" ".join(line.strip() + "." for line in lines[:5])
                + f" Classified right: {int(f.correct.sum())} of {t.flows.size}. Band: 95 % "
                "pointwise, delta method" + (", μ held at the limit" if f.limit else "") + ".")
     if f.separable:
@@ -443,7 +417,6 @@ def _outcomes_figure(t, f, ylabel: str, lines, post=None) -> Figure:
 
 
 class VelocityStudy(namedtuple("VelocityStudy", "table fit frame parameter_source")):
-    """The velocity-scale fit, its velocity.csv ``frame`` and where (γ, μ, ℓ) came from."""
 
     def figure(self) -> Figure:
         import numpy as np
@@ -468,29 +441,28 @@ class VelocityStudy(namedtuple("VelocityStudy", "table fit frame parameter_sourc
             return np.array([f.scale * speed(steady_profile(theta, h, f.params, f.N))
                              for h in heights])
 
-        fig = velocity_figure(f.theta_deg, f.H, f.u, model_u, title=title, caption=caption,
+        t = self.table
+        fig = velocity_figure(t.theta_deg, t.H, t.u, model_u, title=title, caption=caption,
                               ylabel=f"{word.lower()} velocity (model units, ρg = 1)")
         return Figure("velocity.png", fig, title, caption)
 
     def summary_lines(self) -> list:
-        """The velocity-scale fit's lines."""
         f = self.fit
-        one = f.u.size < 2
-        return [f"velocity ({f.kind}): {Path(self.table.source).name}, {f.u.size} layers, at "
+        n = f.residuals.size
+        return [f"velocity ({f.kind}): {Path(self.table.source).name}, {n} layers, at "
                 f"γ = {f.params.gamma:.6g}, μ = {f.params.mu:.6g}, ℓ = {f.params.ell:.6g} "
                 f"({self.parameter_source})",
                 f"  velocity scale E0^(3/2)/√α = {f.scale:.6g}"
                 + (f" (one layer: no error estimate); flow-rule β = {f.beta:.4g} at that layer"
-                   if one else f" ± {f.stderr:.2g}; RMS of ln(u_model/u_data) {f.rms:.3g}; "
+                   if n < 2 else f" ± {f.stderr:.2g}; RMS of ln(u_model/u_data) {f.rms:.3g}; "
                    f"flow-rule β = {f.beta:.4g} ± {f.beta_stderr:.2g} (scatter of the model's "
                    f"flows about β H/H_stop {f.beta_scatter:.2g})"),
                 *([] if f.ok else [f"  {f.status}: {f.message}"])]
 
 
 def velocity_after(vtable, params, results, source, kind="surface", limit=None):
-    """Fit E0^{3/2}/√α to ``vtable`` (``kind`` "surface" or "mean" speeds) at ``params``
-    into ``results`` (None without a table); ``source`` says where (γ, μ, ℓ) come from; a
-    μ ``limit`` is refused (the velocities depend on γ and μ apart, not only on A)."""
+    # The velocity fit at params into results (None without a table); a μ limit is refused:
+    # the velocities depend on γ and μ apart, not only on A.
     import pandas as pd
 
     from stzgran.fitting import fit_velocity_scale
@@ -503,7 +475,7 @@ def velocity_after(vtable, params, results, source, kind="surface", limit=None):
     fit = fit_velocity_scale(vtable.theta_deg, vtable.H, vtable.u, params,
                              where=f"velocity file {vtable.source!r}", kind=kind)
     u1 = fit.u_unit if kind == "surface" else fit.ubar_unit
-    frame = pd.DataFrame({"theta_deg": fit.theta_deg, "H": fit.H, "u_data": fit.u,
+    frame = pd.DataFrame({"theta_deg": vtable.theta_deg, "H": vtable.H, "u_data": vtable.u,
                           "u_model": fit.scale * u1, "residual": fit.residuals,
                           "hstop_model": fit.hstop, "ubar_model": fit.scale * fit.ubar_unit})
     results["velocity"] = {**fit.to_dict(), "file": vtable.source,
@@ -512,8 +484,7 @@ def velocity_after(vtable, params, results, source, kind="surface", limit=None):
     return VelocityStudy(vtable, fit, frame, source)
 
 
-def list_data_lines() -> list:
-    """``--list-data``: each bundled table's name, file and provenance."""
+def list_data_lines() -> list:  # --list-data: each bundled table's name, file, provenance
     from stzgran.io.tables import BUNDLED_TABLES, DEFAULT_HSTOP_COLUMN, bundled_table_path
 
     lines = []
@@ -529,7 +500,7 @@ def list_data_lines() -> list:
 
 
 def load_table(data_file, theta_col, hstop_col, sigma_col, warn=None):
-    """One --data table, checked: (table, σ or None, sanity warnings, each also warned)."""
+    # One --data table, checked: (table, σ or None, sanity warnings, each also warned).
     from stzgran.io import tables
 
     table = tables.load_hstop_table(data_file, theta_col, hstop_col, min_rows=1)
@@ -543,24 +514,13 @@ def load_table(data_file, theta_col, hstop_col, sigma_col, warn=None):
 
 
 def table_name(table) -> str:
-    """The bundled name of a table, else its file name."""
     return table.bundled_entry.name if table.bundled_entry else Path(table.source).name
 
 
 def run_fit(request, params, *, warn=None, progress=None) -> FitRun:
-    """Run the mode ``request`` asks for: one table, several, outcomes or velocities.
-
-    Parameters
-    ----------
-    request : namespace — ``stzgran fit``'s parsed options, named as its parameters are
-        (``fixed``, ``start``, ``bounds`` dicts; ``fixed`` maps a name to None for --config's)
-    params : STZParameters — the --config values and overrides
-    warn : callable, optional — called with each data warning line as the tables load
-    progress : callable, optional — called with a ``describe() → str`` as the fit starts
-
-    Raises
-    ------
-    InputError — options that do not combine, or bad tables; SolverError — a failed fit.
+    """Run the mode ``request`` (``stzgran fit``'s parsed options; ``fixed`` maps a name to
+    None for --config's) asks for: one table, several, outcomes or velocities, at ``params``;
+    ``warn(line)`` gets each data warning as the tables load, ``progress(describe)`` the start.
     """
     from stzgran.fitting import check_bead_diameter, check_values
     from stzgran.io import tables
@@ -618,7 +578,6 @@ def run_fit(request, params, *, warn=None, progress=None) -> FitRun:
 
 def _finish(start, params, method, settings, results, fits, frame, figures, velocity, lines,
             warned):
-    """The FitRun of one mode's outputs, as each ``_*_run`` returns them."""
     from stzgran.io.output import sidecar
 
     # OK when every fit that ran is ok, else the first not-ok one's status.
@@ -645,8 +604,7 @@ def _finish(start, params, method, settings, results, fits, frame, figures, velo
                   tuple(warned), status.ok)
 
 
-def _table_run(loaded, vtable, params, kwargs, progress, kind):
-    """One H_stop table (and its velocities with --velocity)."""
+def _table_run(loaded, vtable, params, kwargs, progress, kind):  # one table (+ --velocity)
     table, sigma, warnings = loaded
     name = table_name(table)
     if progress is not None:
@@ -660,8 +618,7 @@ def _table_run(loaded, vtable, params, kwargs, progress, kind):
             velocity, fit_summary_lines(study), study.results["warnings"][len(warnings):])
 
 
-def _tables_run(loaded, params, kwargs):
-    """Several --data tables: each fitted alone, all drawn in one figure."""
+def _tables_run(loaded, params, kwargs):  # several tables, each fitted alone, one figure
     import numpy as np
     import pandas as pd
 
@@ -700,7 +657,6 @@ def _tables_run(loaded, params, kwargs):
 
 
 def _outcomes_run(request, vtable, params, mu_fixed=None):
-    """--outcomes FILE (and optionally --velocity): the probit fit and its outputs."""
     import numpy as np
     import pandas as pd
 
@@ -723,7 +679,6 @@ def _outcomes_run(request, vtable, params, mu_fixed=None):
                           "hstop_model_hi": hi, "z": z,
                           "predicted": np.where(fit.predicted_flow, "flows", "stops"),
                           "correct": fit.correct})
-    finite = fit.limit is None
     results = {
         "outcomes": {"file": table.source, "columns": dict(table.columns),
                      "n_outcomes": int(table.flows.size), "n_flows": int(table.flows.sum()),
@@ -749,11 +704,10 @@ def _outcomes_run(request, vtable, params, mu_fixed=None):
                  "level": fitting.LEVEL, "columns": ["hstop_model_lo", "hstop_model_hi"]},
         "status": fit.status, "success": fit.ok, "message": fit.message,
     }
-    settings = {"likelihood": fitting.OUTCOMES_METHOD, "tan_ref": fit.tan_ref,
-                "scatter_bounds": list(fitting.SCATTER_BOUNDS),
+    settings = {"tan_ref": fit.tan_ref, "scatter_bounds": list(fitting.SCATTER_BOUNDS),
                 "ell_bounds": list(fitting.OUTCOMES_ELL_BOUNDS),
                 "interval_threshold_chi2_1": fitting.CHI2_1_95}
-    params_fit = (params.with_(gamma=fit.gamma, mu=fit.mu, ell=fit.ell) if finite
+    params_fit = (params.with_(gamma=fit.gamma, mu=fit.mu, ell=fit.ell) if fit.limit is None
                   else params.with_(ell=fit.ell))
     velocity = velocity_after(vtable, fit.stz_parameters(params), results,
                               f"fitted to the outcomes {name}", request.velocity_kind, fit.limit)
@@ -778,8 +732,7 @@ def _outcomes_run(request, vtable, params, mu_fixed=None):
             velocity, lines, results["warnings"])
 
 
-def _velocity_only_run(vtable, params, kind):
-    """--velocity alone: the scale at the --config/override (γ, μ, ℓ), no H_stop fit."""
+def _velocity_only_run(vtable, params, kind):  # --velocity alone, at the given (γ, μ, ℓ)
     from stzgran.fitting import VELOCITY_METHOD
 
     results = {"hstop_fit": None}
