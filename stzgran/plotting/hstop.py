@@ -11,20 +11,16 @@ from stzgran.plotting.figures import (LEGEND_SIZE, FigureText, agg_pyplot, draw_
                                       plain_log_ticks, spaced)
 
 THETA_MARGIN = 0.5  #: margin of the θ axis (degrees)
-#: A reference table this many decades from the curve (another unit) is not drawn.
-TABLE_DECADES_APART = 6.0
-#: Mantissas of the plain ticks of a short log H axis.
-MANTISSAS = (1.0, 1.5, 2.0, 3.0, 5.0, 7.0)
+TABLE_DECADES_APART = 6.0   #: a table this far from the curve (another unit) is not drawn
+MANTISSAS = (1.0, 1.5, 2.0, 3.0, 5.0, 7.0)  #: of the plain ticks of a short log H axis
 
 
-def _columns(study):
-    """θ, H_stop and the relative error estimate of each angle, shape (n,) each."""
+def _columns(study):     # θ, H_stop and rel_error_estimate, shape (n,) each
     return (np.array([getattr(r, k) for r in study.angles], dtype=float)
             for k in ("theta_deg", "hstop", "rel_error_estimate"))
 
 
-def _table_apart(hstops, table) -> float:
-    """Decades between the curve's and the table's median H_stop (0 without either)."""
+def _table_apart(hstops, table) -> float:     # decades between the medians (0 without either)
     h = hstops[np.isfinite(hstops) & (hstops > 0)]
     if table is None or h.size == 0:
         return 0.0

@@ -7,6 +7,7 @@ from types import MappingProxyType
 
 DEFAULT_RTOL = 1e-8     #: far above rounding, below any measurement's error
 MAX_ANGLES = 100_000    #: largest sweep accepted (its results are kept in memory)
+DEFAULT_T_END = 1e6     #: the dynamic method's horizon (model time)
 
 #: One H_stop method (docs/hstop.md says what each does): ``name``, if ``--method`` offers it
 #: (``cli``), its ``defaults`` (``N`` intervals, ``t_end`` model time, ``rtol`` where it differs
@@ -21,7 +22,7 @@ METHODS = (
     Method("nonlinear", defaults=MappingProxyType({"N": 500})),
     # A horizon of 1e6 costs as much as 1e4 (a decided run stops early) and resolves H_stop
     # to ~1e-2 from Φ + 0.2° up; 1e-8 is beyond any horizon, so the method has its own rtol.
-    Method("dynamic", defaults=MappingProxyType({"N": 64, "t_end": 1e6, "rtol": 1e-2})),
+    Method("dynamic", defaults=MappingProxyType({"N": 64, "t_end": DEFAULT_T_END, "rtol": 1e-2})),
 )
 
 METHOD_NAMES = tuple(m.name for m in METHODS)

@@ -16,13 +16,13 @@ from stzgran.model import check_angle, hstop_exact, kernel_principal_eigenvalue,
 from stzgran.parameters import STZParameters, check_positive, check_rtol
 from stzgran.solvers.mesh import (H_OVER_ELL_RANGE, MAX_INTERVALS, MIN_INTERVALS, mass_matrix,
                                   tridiagonal_product, uniform_mesh)
-from stzgran.solvers.threshold_methods import (DEFAULT_METHOD, MAX_ANGLES, MESHED_METHOD_NAMES,
-                                               METHOD_NAMES, default_rtol, method)
+from stzgran.solvers.threshold_methods import (DEFAULT_METHOD, DEFAULT_T_END, MAX_ANGLES,
+                                               MESHED_METHOD_NAMES, METHOD_NAMES, default_rtol,
+                                               method)
 from stzgran.status import InputError, Outcome, SolverError, Status, Verdict, shown_against
 
 EPS = float(np.finfo(float).eps)
 LINEAR_N = method("linear").defaults["N"]
-DEFAULT_T_END = method("dynamic").defaults["t_end"]
 PREDICATE_N = method("dynamic").defaults["N"]
 #: Statuses whose H_stop is written: the ok ones and the two marked ones.
 USABLE_STATUSES = frozenset({Status.CLOSED_FORM, Status.CONVERGED, Status.JAMS_AT_ANY_HEIGHT,
@@ -67,9 +67,9 @@ ErrorPart = namedtuple("ErrorPart", ["name", "value", "falls_with_N"], defaults=
 
 def tolerance_message(estimate: float, rtol: float, bracket: float, parts) -> str:
     """One line on an estimate above rtol: its parts, and whether raising N can meet rtol."""
-    terms = [ErrorPart("root-finder bracket", bracket), *parts]
+    terms = [*([ErrorPart("root-finder bracket", bracket)] if bracket > 0 else []), *parts]
     listed = ", ".join(f"{p.name} {p.value:.2g}" for p in terms)
-    if parts:
+    if len(terms) > 1:
         listed += f"; largest: {max(terms, key=lambda p: p.value).name}"
     head = f"estimated relative error {shown_against(estimate, rtol, 3)} > rtol {rtol:g} ({listed})"
     meshed = [p for p in parts if p.falls_with_N]
@@ -99,9 +99,8 @@ def from_root(theta: float, method: str, root: HstopResult, *, rtol: float,
 
 def find_threshold(f: Callable[[float], float], guess: float, rtol: float = 1e-8,
                    method: str = "brentq", factor: float = 2.0) -> HstopResult:
-    """The root of a monotone f(H) (< 0 or False: jams) to ``rtol``, bracketed from ``guess``
-    (> 0, unit of ℓ) by ``factor`` a step, then scipy's ``"brentq"`` or ``"bisect"`` on log H:
-    an HstopResult of no angle (``theta_deg`` nan, ``method`` the root finder's)."""
+    """The root of a monotone f(H) (< 0 or False: jams) to ``rtol``, bracketed from ``guess`` (ℓ)
+    by ``factor`` a step, then scipy's ``method`` on log H; an HstopResult of theta_deg nan."""
     import scipy.optimize
 
     values, calls, lo, hi = {}, 0, math.nan, math.nan
@@ -167,14 +166,9 @@ def closed_form_hstop(theta: float, params: STZParameters, *, rtol: float,
                       **_settings) -> HstopResult:
     """The ``exact`` method: the closed form, bracketed by its rounding error (> rtol near Φ)."""
     h = float(hstop_exact(theta, params))
-    err = rounding_part(theta, params).value
-    status, message = Status.CLOSED_FORM, "closed form (2ℓ/q) arctan(1/q)"
-    if err > rtol:
-        status = Status.TOLERANCE_NOT_MET
-        message += (f"; its rounding error {shown_against(err, rtol, 3)} > rtol {rtol:g}: "
-                    "loosen rtol")
-    return HstopResult(theta, h, status, "exact", h * (1.0 - err), h * (1.0 + err), err, 0, 0,
-                       message)
+    exact = HstopResult(theta, h, Status.CLOSED_FORM, "exact", h, h, 0.0, 0, 0,
+                        "closed form (2ℓ/q) arctan(1/q)")
+    return from_root(theta, "exact", exact, rtol=rtol, parts=(rounding_part(theta, params),))
 
 
 def bisection_hstop(theta: float, params: STZParameters, *, excess: float, rtol: float,
@@ -244,8 +238,8 @@ def discrete_nu(H: float, ell: float, N: int) -> float:
 
 
 def richardson_table(value: Callable[[int], float], N: int) -> tuple[float, float]:
-    """(bound, R(N, 2N)) of ``value(n)`` on n intervals with O(h²) removed: |R(N/2, N) −
-    R(N, 2N)|/(r² − 1), r = N/(N/2), bounds R(N, 2N)'s error if what is left falls as h²."""
+    """(|R(N/2, N) − R(N, 2N)|/(r² − 1), R(N, 2N)): ``value(n)`` with O(h²) removed, r = N/(N/2),
+    and a bound on its error if what is left falls as h²."""
     coarse = max(MIN_INTERVALS, N // 2)
     r2 = (N / coarse) ** 2
     v_c, v_n, v_2n = (value(n) for n in (coarse, N, 2 * N))
@@ -297,8 +291,8 @@ def linear_hstop(theta: float, params: STZParameters, *, excess: float, rtol: fl
 
 
 class NonlinearPredicate:
-    """The steady amplitude b(H) at ``theta_deg`` (degrees, above Φ), (4 b_2N − b_N)/3; NaN if
-    a solve fails, ``last_failure`` (``_status``) saying how."""
+    """b_R(H) = (4 b_2N − b_N)/3, b the steady amplitude at ``theta_deg`` (> Φ); NaN on a failed
+    solve, ``last_failure`` (``_status``) saying how."""
 
     def __init__(self, theta_deg: float, params: STZParameters,
                  N: int = method("nonlinear").defaults["N"]):
@@ -308,7 +302,7 @@ class NonlinearPredicate:
         self.newton_iterations = self.solves = self.fallbacks = 0
 
     def b(self, H: float, N: int) -> float:
-        """b at H on N intervals: tight from the last solution on N, then default, then afresh."""
+        # Tight from the last solution on N, then at the default tolerance, then afresh.
         from stzgran.solvers.steady import MAX_NEWTON_ITER, NEWTON_TOL, steady_amplitude
 
         self.solves += 1
@@ -374,17 +368,14 @@ def nonlinear_hstop(theta: float, params: STZParameters, *, excess: float, rtol:
     res = refined(solve, N, rtol, refine)
     if not res.ok and res.status != Status.TOLERANCE_NOT_MET:
         return res
-    return replace(res, message=f"{res.message}; bracket searched from the linear threshold "
-                                f"{seed.hstop:.8g}; {predicate.newton_iterations} Newton "
-                                f"iterations in {predicate.solves} solves at tolerance "
-                                f"{NEWTON_TOL_TIGHT:g}, {predicate.fallbacks} of them at the "
-                                "solver's default")
+    return replace(res, message=f"{res.message}; from the linear threshold {seed.hstop:.8g}; "
+                   f"{predicate.newton_iterations} Newton iterations in {predicate.solves} "
+                   f"solves, {predicate.fallbacks} at the solver's default tolerance")
 
 
 def dynamic_verdict(theta_deg, H, params: STZParameters, t_end=DEFAULT_T_END, N=PREDICATE_N,
                     init="uniform"):
-    """(ArrestVerdict, EvolveResult) of H at ``theta_deg`` (degrees) run to t_end from the
-    ``"uniform"`` (mean-field flow) or ``"jammed"`` initial state."""
+    """(ArrestVerdict, EvolveResult) of H at ``theta_deg`` run to t_end from ``init``."""
     from stzgran.solvers import dynamics
 
     start = getattr(dynamics, f"{init}_initial_state")
@@ -395,9 +386,8 @@ def dynamic_verdict(theta_deg, H, params: STZParameters, t_end=DEFAULT_T_END, N=
 
 def bracket_result(theta_deg: float, t_end: float, H_jammed: float, H_flowing: float,
                    undecided: list, status: Status, runs: int, bracketing: int) -> HstopResult:
-    """The dynamic HstopResult of a bracket [``H_jammed`` (or 0), ``H_flowing`` (or inf)] from
-    ``runs`` integrations (``bracketing`` to find it): its midpoint, whose estimate
-    (H_flowing/H_jammed − 1)/2 bounds its error wherever the threshold lies in it (can be > 1)."""
+    """The midpoint of [``H_jammed`` (or 0), ``H_flowing`` (or inf)] from ``runs`` integrations,
+    its error bounded by (H_flowing/H_jammed − 1)/2 wherever the threshold lies in it."""
     band = (f" (an undecided band from H = {undecided[0]:.6g} to {undecided[-1]:.6g})"
             if undecided else "")
     bound = 0.5 * (H_flowing / H_jammed - 1.0) if H_jammed else math.inf
@@ -463,24 +453,23 @@ def dynamic_hstop(theta: float, params: STZParameters, *, rtol: float, N: int,
     horizon = DEFAULT_T_END if t_end is None else check_positive("t_end", float(t_end))
     found = dynamic_threshold(theta, params, t_end=horizon, N=N, H_guess=start,
                               rel_tol=max(rtol, DYNAMIC_MIN_RTOL), max_seconds=DYNAMIC_SECONDS)
-    estimate, said = found.rel_error_estimate, found.message
-    if found.status in (Status.CONVERGED, Status.HORIZON_LIMITED) and estimate <= rtol:
+    estimate, said, status = found.rel_error_estimate, found.message, found.status
+    if status in (Status.CONVERGED, Status.HORIZON_LIMITED) and estimate <= rtol:
         return replace(found, status=Status.CONVERGED)     # a band, if any, narrower than rtol
-    if found.status == Status.CONVERGED:
+    if status == Status.CONVERGED:
         return replace(found, status=Status.TOLERANCE_NOT_MET,
                        message=f"{tolerance_message(estimate, rtol, estimate, ())} (the "
                                f"bisection stops at gaps of {DYNAMIC_MIN_RTOL:g}); {said}")
-    if found.status == Status.HORIZON_LIMITED:
-        return replace(found, message=f"{said}: the horizon cannot tell them, so the estimate "
-                                      f"{estimate:.3g} > rtol {rtol:g}; raise t_end or use the "
-                                      "linear method (the same threshold, to rtol)")
-    if found.status == Status.TIME_BUDGET:
-        return replace(found, hstop=found.hstop if estimate < math.inf else math.nan,
-                       message=f"{said}: stopped at the per-angle budget of {DYNAMIC_SECONDS:g}"
-                               f" s after {found.evaluations} runs; use the linear method (the "
-                               "same threshold, to rtol)")
-    return replace(found, hstop=math.nan, rel_error_estimate=math.nan, message=f"{said} "
-                   "(stopped at the evaluation cap or the heights a mesh resolves)")
+    why = {Status.HORIZON_LIMITED: f"the horizon cannot tell them, so the estimate "
+                                   f"{estimate:.3g} > rtol {rtol:g}; raise t_end or",
+           Status.TIME_BUDGET: f"stopped at the per-angle budget of {DYNAMIC_SECONDS:g} s "
+                               f"after {found.evaluations} runs;"}
+    if status not in why:
+        return replace(found, hstop=math.nan, rel_error_estimate=math.nan, message=f"{said} "
+                       "(stopped at the evaluation cap or the heights a mesh resolves)")
+    return replace(found, hstop=found.hstop if estimate < math.inf else math.nan,
+                   message=f"{said}: {why[status]} use the linear method (the same threshold, "
+                           "to rtol)")
 
 
 #: Each method's solve(theta, params, *, excess=A − 1, rtol, N, start, t_end, refine).
@@ -506,13 +495,9 @@ def default_intervals(name: str) -> int:
 def theta_grid(start: float, stop: float, step: float) -> np.ndarray:
     """The angles START, START + STEP, … ≤ STOP (degrees, STOP included when on the grid),
     shape (n,); an InputError for a bad range, more than MAX_ANGLES or one outside (0°, 90°)."""
-    if not all(math.isfinite(v) for v in (start, stop, step)):
-        raise InputError(f"theta range {start:g}:{stop:g}:{step:g} must be finite numbers")
-    if step <= 0:
-        raise InputError(f"theta range step must be positive, got {step:g}")
-    if stop < start:
-        raise InputError(f"theta range stop {stop:g} is below start {start:g}; "
-                         "give START:STOP:STEP with STOP ≥ START")
+    if not (all(math.isfinite(v) for v in (start, stop, step)) and step > 0 and stop >= start):
+        raise InputError(f"theta range {start:g}:{stop:g}:{step:g} must be finite, with STEP > 0 "
+                         "and STOP ≥ START")
     # Counted before building, so that a huge range is refused without allocating it.
     ratio = (stop - start) / step * (1 + GRID_SNAP) + GRID_SNAP
     if ratio >= MAX_ANGLES:
@@ -585,18 +570,14 @@ def hstop_sweep(thetas, params: STZParameters, method: str = DEFAULT_METHOD,
 def method_settings(name: str, *, rtol: float, N: int | None = None,
                     t_end: float | None = None, refine: bool = True) -> dict:
     """What method ``name`` does and with which settings, JSON-ready, for a sidecar."""
-    settings = {"rtol": rtol, "root_finder": "bracket by doubling H from ell (then from the "
-                "previous angle's H_stop), then scipy.optimize.brentq on log H to "
-                f"max({ROOT_SHARE:g} rtol, {ROOT_FLOOR:g})"}
     if name == "exact":
-        settings.update(root_finder=None, formula="H_stop = (2 ell/q) arctan(1/q), q = "
-                        "sqrt(A - 1), A = gamma tan(theta) tanh(mu tan(theta))")
-    elif name in ("linear", "nonlinear"):
+        return {"rtol": rtol, "formula": "H_stop = (2 ell/q) arctan(1/q), q = sqrt(A - 1), "
+                "A = gamma tan(theta) tanh(mu tan(theta))"}
+    settings = {"rtol": rtol, "root_finder": f"brentq on log H to max({ROOT_SHARE:g} rtol, "
+                f"{ROOT_FLOOR:g}), bracketed from ell or the previous angle's H_stop"}
+    if name in ("linear", "nonlinear"):
         settings.update(N=N, N_cap=MAX_REFINE * N if refine else N,
-                        richardson_meshes=[N, 2 * N], error_estimate_mesh=N // 2,
-                        mesh="uniform" if name == "linear" else NONLINEAR_MESH,
-                        refinement="N doubled up to N_cap while the estimate exceeds rtol "
-                        "(each angle's N in its message)")
+                        mesh="uniform" if name == "linear" else NONLINEAR_MESH)
     if name == "nonlinear":
         settings.update(noise_probe={"points": PROBE_POINTS, "sigmas": NOISE_SIGMAS,
                                      "relative_half_width": PROBE_HALF_WIDTH},
@@ -605,9 +586,9 @@ def method_settings(name: str, *, rtol: float, N: int | None = None,
         from stzgran.solvers import dynamics
 
         settings.update(
-            N=N, mesh="graded", t_end=t_end, initial_state="uniform (mean-field flow)",
-            root_finder="scipy.optimize.bisect on log H for each edge of the undecided band, "
-                        "to edge_rtol", edge_rtol=max(rtol, DYNAMIC_MIN_RTOL),
+            N=N, mesh="graded", t_end=t_end, initial_state="uniform",
+            root_finder="bisect on log H for each edge of the undecided band",
+            edge_rtol=max(rtol, DYNAMIC_MIN_RTOL),
             verdict_thresholds={k: getattr(dynamics, k) for k in (
                 "Q_JAM", "Q_LEVEL", "Q_FLOW", "RISE_MIN", "WINDOW_DECADES", "MIN_WINDOW_START")})
     return settings

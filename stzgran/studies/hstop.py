@@ -9,7 +9,7 @@ from dataclasses import asdict, dataclass
 from stzgran.io.output import HSTOP_COLUMNS
 from stzgran.parameters import STZParameters, check_positive, check_rtol
 from stzgran.solvers.threshold_methods import (CLI_METHOD_NAMES, DEFAULT_METHOD, DEFAULT_RTOL,
-                                               METHODS, default_rtol, method)
+                                               DEFAULT_T_END, METHODS, default_rtol)
 from stzgran.status import InputError, Outcome, SolverError, Status, shown_against
 from stzgran.studies import write_study
 
@@ -18,9 +18,8 @@ __all__ = ["CLI_METHOD_NAMES", "DEFAULT_METHOD", "DEFAULT_N", "DEFAULT_RANGE", "
 
 #: Default sweep (degrees): START, STOP, STEP.
 DEFAULT_RANGE = (18.0, 32.0, 0.5)
-#: Default meshes of the CLI's meshed methods, and the dynamic horizon (the registry's).
+#: Default meshes of the CLI's meshed methods (the registry's).
 DEFAULT_N = {m.name: m.defaults["N"] for m in METHODS if m.cli and "N" in m.defaults}
-DEFAULT_T_END = method("dynamic").defaults["t_end"]
 #: Statuses written and marked (not ok); any other status not ok is a failure.
 MARKED = (Status.TOLERANCE_NOT_MET, Status.HORIZON_LIMITED, Status.TIME_BUDGET)
 
@@ -52,9 +51,7 @@ class HstopStudy(Outcome):
     @property
     def results(self) -> dict:
         return {"coulomb_angle_deg": self.coulomb_angle_deg, "compute_time_s": self.compute_s,
-                "n_angles": len(self.angles),
                 "n_jams_at_any_height": sum(math.isinf(r.hstop) for r in self.angles),
-                "theta_deg": [r.theta_deg for r in self.angles],
                 "angles": [asdict(r) for r in self.angles]}
 
     @property
@@ -125,7 +122,7 @@ def run_hstop(params: STZParameters, *, theta_range=None, thetas=(),
         results = tuple(hstop_sweep(angles, params, method=method, rtol=rtol, N=given,
                                     callback=lambda _: bar.update(1), t_end=t_end))
     for r in results:
-        if not (Status(r.status).ok or r.status in MARKED):
+        if not (r.ok or r.status in MARKED):
             raise SolverError(f"H_stop at θ = {r.theta_deg:g}°: {r.message}",
                               status=r.status, iterations=r.evaluations)
     marked = [r.status for r in results if r.status in MARKED]

@@ -130,10 +130,10 @@ def test_a_newton_tolerance_fallback_is_recorded(monkeypatch):
     # No steady solve can meet a tolerance of 1e-300: every one falls back to the
     # solver's default, and the result says so (and stays honest).
     plain = hstop_at(24.0, PAPER, "nonlinear")
-    assert ", 0 of them at the solver's default" in plain.message
+    assert ", 0 at the solver's default" in plain.message
     monkeypatch.setattr(nt, "NEWTON_TOL_TIGHT", 1e-300)
     res = hstop_at(24.0, PAPER, "nonlinear")
     assert res.status in USABLE_STATUSES, res.message
-    solves = int(res.message.split(" solves at tolerance 1e-300")[0].split()[-1])
-    assert f", {solves} of them at the solver's default" in res.message
+    solves = int(res.message.split(" solves, ")[0].split()[-1])
+    assert f", {solves} at the solver's default" in res.message
     assert abs(res.hstop / hstop_exact(24.0, PAPER) - 1) <= res.rel_error_estimate
