@@ -4,7 +4,6 @@
 from __future__ import annotations
 
 import math
-import numbers
 import time
 from collections import namedtuple
 from dataclasses import dataclass, replace
@@ -13,7 +12,7 @@ from typing import Callable
 import numpy as np
 
 from stzgran.model import check_angle, hstop_exact, kernel_principal_eigenvalue, linear_gain
-from stzgran.parameters import STZParameters, check_positive, check_rtol
+from stzgran.parameters import STZParameters, check_number, check_positive, check_rtol
 from stzgran.solvers.mesh import (H_OVER_ELL_RANGE, MAX_INTERVALS, MIN_INTERVALS, mass_matrix,
                                   tridiagonal_product, uniform_mesh)
 from stzgran.solvers.threshold_methods import (DEFAULT_METHOD, DEFAULT_T_END, MAX_ANGLES,
@@ -116,7 +115,7 @@ def find_threshold(f: Callable[[float], float], guess: float, rtol: float = 1e-8
             values[x] = v
         return values[x]
 
-    def result(root, status, message, bound=math.nan, iterations=0):
+    def result(status, message, root=math.nan, bound=math.nan, iterations=0):
         return HstopResult(math.nan, root, status, method, lo, hi, bound, calls, iterations,
                            message)
 
@@ -128,29 +127,27 @@ def find_threshold(f: Callable[[float], float], guess: float, rtol: float = 1e-8
                 break
             a, b = b, b + step
         else:
-            return result(math.nan, Status.NO_BRACKET,
-                          f"no sign change: the layer {'jams' if step > 0 else 'flows'} at "
-                          f"every H from {guess:.6g} to {math.exp(a):.6g} "
-                          f"({MAX_EXPANSIONS} expansions)")
+            return result(Status.NO_BRACKET, f"no sign change: the layer "
+                          f"{'jams' if step > 0 else 'flows'} at every H from {guess:.6g} to "
+                          f"{math.exp(a):.6g} ({MAX_EXPANSIONS} expansions)")
         a, b = min(a, b), max(a, b)
         lo, hi = math.exp(a), math.exp(b)
         xtol = math.log1p(rtol) - X_RTOL * max(abs(a), abs(b)) - 2 * EPS
         if xtol <= 0.0:
-            return result(math.nan, Status.ROUNDING_LIMIT, f"rtol = {rtol:g} is below the "
-                          f"resolution of double precision at H = {lo:.6g}")
+            return result(Status.ROUNDING_LIMIT, f"rtol = {rtol:g} is below the resolution of "
+                          f"double precision at H = {lo:.6g}")
         x, info = getattr(scipy.optimize, method)(g, a, b, xtol=xtol, rtol=X_RTOL,
                                                   full_output=True, disp=False)
     except FloatingPointError as nan:     # raised by g, or by f under np.errstate
-        return result(math.nan, Status.PREDICATE_FAILED,
-                      f"predicate is NaN at H = {nan.args[0]:.6g}")
+        return result(Status.PREDICATE_FAILED, f"predicate is NaN at H = {nan.args[0]:.6g}")
     if not info.converged:
-        return result(math.nan, Status.MAX_ITERATIONS,
-                      f"no convergence in {info.iterations} steps", iterations=info.iterations)
+        return result(Status.MAX_ITERATIONS, f"no convergence in {info.iterations} steps",
+                      iterations=info.iterations)
     delta = xtol + X_RTOL * abs(x)      # scipy's guarantee: |x − x*| ≤ delta
     lo, hi = math.exp(max(x - delta, a)), math.exp(min(x + delta, b))
     bound = math.expm1(delta) + EPS
-    return result(math.exp(x), Status.CONVERGED, f"{method} on log H: within {bound:.2g} of "
-                  f"the predicate's root after {info.iterations} steps", bound, info.iterations)
+    return result(Status.CONVERGED, f"{method} on log H: within {bound:.2g} of the predicate's "
+                  f"root after {info.iterations} steps", math.exp(x), bound, info.iterations)
 
 
 def rounding_part(theta: float, params: STZParameters) -> ErrorPart:
@@ -183,7 +180,6 @@ def bisection_hstop(theta: float, params: STZParameters, *, excess: float, rtol:
 
 def robin_pencil(mesh, ell: float):
     """The P1 pencil (ℓ²S + ℓB, M) on ``mesh`` as (off, diag) pairs of shapes (N,) and (N + 1,)."""
-    ell = float(ell)
     link = ell * ell / mesh.h
     stiff_diag = np.append(link, 0.0) + np.insert(link, 0, 0.0)
     stiff_diag[[0, -1]] += ell
@@ -294,8 +290,7 @@ class NonlinearPredicate:
     """b_R(H) = (4 b_2N − b_N)/3, b the steady amplitude at ``theta_deg`` (> Φ); NaN on a failed
     solve, ``last_failure`` (``_status``) saying how."""
 
-    def __init__(self, theta_deg: float, params: STZParameters,
-                 N: int = method("nonlinear").defaults["N"]):
+    def __init__(self, theta_deg: float, params: STZParameters, N: int):
         self.theta, self.params, self.N = float(theta_deg), params, int(N)
         self.last_failure, self.last_failure_status = "", None
         self._previous = {}
@@ -480,8 +475,7 @@ GRID_SNAP = 1e-9    #: relative tolerance of "STOP is on the grid" (0.1 is inexa
 
 def check_intervals(N) -> int:
     """The mesh size N: an integer with N/2 ≥ MIN_INTERVALS and 2N ≤ MAX_INTERVALS."""
-    if (isinstance(N, bool) or not isinstance(N, numbers.Real)
-            or not 2 * MIN_INTERVALS <= N <= MAX_INTERVALS // 2 or int(N) != N):
+    if not 2 * MIN_INTERVALS <= check_number("N", N) <= MAX_INTERVALS // 2 or int(N) != N:
         raise InputError(f"N must be an integer in [{2 * MIN_INTERVALS}, {MAX_INTERVALS // 2}] "
                          f"(the methods also solve on N/2 and 2N intervals), got {N!r}")
     return int(N)
@@ -520,8 +514,8 @@ def hstop_at(theta_deg: float, params: STZParameters, method: str = DEFAULT_METH
     method : str — a name of :data:`~stzgran.solvers.threshold_methods.METHOD_NAMES`
     rtol : float, optional — on the estimated relative error (default: the method's,
         :func:`~stzgran.solvers.threshold_methods.default_rtol`)
-    N : int, optional — mesh intervals of a meshed method, as given; by default linear and
-        nonlinear start at :func:`default_intervals` and double it to meet rtol (≤ MAX_REFINE×)
+    N : int, optional — mesh intervals, kept as given; by default :func:`default_intervals`,
+        which linear and nonlinear double to meet rtol (≤ MAX_REFINE×)
     guess : float, optional — first height of the bracket search (default ℓ)
     t_end : float, optional — the dynamic horizon (model time units, default 1e6)
     """
@@ -551,12 +545,11 @@ def hstop_sweep(thetas, params: STZParameters, method: str = DEFAULT_METHOD,
     if thetas.size > MAX_ANGLES:
         raise InputError(f"{thetas.size} angles is more than the limit of {MAX_ANGLES}")
     check_angle(thetas)     # every angle before the first solve
-    if method == "dynamic":
+    flowing = thetas[linear_gain(np.tan(np.radians(thetas)), params) > 1.0]
+    if method == "dynamic" and flowing.size:  # the angles ≤ Φ are answered without integrating
         from stzgran.solvers.dynamics import check_integrable
 
-        gains = linear_gain(np.tan(np.radians(thetas)), params)
-        if np.any(gains > 1.0):  # the angles ≤ Φ are answered without integrating
-            check_integrable(thetas[gains > 1.0], params)
+        check_integrable(flowing, params)
     results, guess = [], None
     for theta in thetas:
         res = hstop_at(float(theta), params, method, rtol, N, guess, t_end)
@@ -571,8 +564,7 @@ def method_settings(name: str, *, rtol: float, N: int | None = None,
                     t_end: float | None = None, refine: bool = True) -> dict:
     """What method ``name`` does and with which settings, JSON-ready, for a sidecar."""
     if name == "exact":
-        return {"rtol": rtol, "formula": "H_stop = (2 ell/q) arctan(1/q), q = sqrt(A - 1), "
-                "A = gamma tan(theta) tanh(mu tan(theta))"}
+        return {"rtol": rtol, "formula": "H_stop = (2 ell/q) arctan(1/q), q = sqrt(A - 1)"}
     settings = {"rtol": rtol, "root_finder": f"brentq on log H to max({ROOT_SHARE:g} rtol, "
                 f"{ROOT_FLOOR:g}), bracketed from ell or the previous angle's H_stop"}
     if name in ("linear", "nonlinear"):

@@ -13,9 +13,6 @@ from stzgran.solvers.threshold_methods import (CLI_METHOD_NAMES, DEFAULT_METHOD,
 from stzgran.status import InputError, Outcome, SolverError, Status, shown_against
 from stzgran.studies import write_study
 
-__all__ = ["CLI_METHOD_NAMES", "DEFAULT_METHOD", "DEFAULT_N", "DEFAULT_RANGE", "DEFAULT_RTOL",
-           "DEFAULT_T_END", "HstopStudy", "default_rtol", "run_hstop", "write_hstop"]
-
 #: Default sweep (degrees): START, STOP, STEP.
 DEFAULT_RANGE = (18.0, 32.0, 0.5)
 #: Default meshes of the CLI's meshed methods (the registry's).
