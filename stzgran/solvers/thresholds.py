@@ -260,15 +260,12 @@ def refined(solve: Callable, N: int, rtol: float, refine: bool = True) -> HstopR
                                                          f"{res.message}")
 
 
-class LinearPredicate:
+def LinearPredicate(gain_minus_one: float, ell: float, N: int = LINEAR_N) -> Callable:
     """f(H) = A κ_h(H) − 1 = (A − 1 − ν)/(1 + ν), ν = (4 ν_2N − ν_N)/3 (O(h²) removed)."""
-
-    def __init__(self, gain_minus_one: float, ell: float, N: int = LINEAR_N):
-        self.excess, self.ell, self.N = float(gain_minus_one), float(ell), int(N)
-
-    def __call__(self, H: float) -> float:
-        nu = (4.0 * discrete_nu(H, self.ell, 2 * self.N) - discrete_nu(H, self.ell, self.N)) / 3
-        return (self.excess - nu) / (1.0 + nu)
+    def f(H: float) -> float:
+        nu = (4.0 * discrete_nu(H, ell, 2 * N) - discrete_nu(H, ell, N)) / 3
+        return (gain_minus_one - nu) / (1.0 + nu)
+    return f
 
 
 def linear_hstop(theta: float, params: STZParameters, *, excess: float, rtol: float, N: int,
@@ -451,18 +448,16 @@ def dynamic_hstop(theta: float, params: STZParameters, *, rtol: float, N: int,
     estimate, said, status = found.rel_error_estimate, found.message, found.status
     if status in (Status.CONVERGED, Status.HORIZON_LIMITED) and estimate <= rtol:
         return replace(found, status=Status.CONVERGED)     # a band, if any, narrower than rtol
-    if status == Status.CONVERGED:
-        return replace(found, status=Status.TOLERANCE_NOT_MET,
-                       message=f"{tolerance_message(estimate, rtol, estimate, ())} (the "
-                               f"bisection stops at gaps of {DYNAMIC_MIN_RTOL:g}); {said}")
-    why = {Status.HORIZON_LIMITED: f"the horizon cannot tell them, so the estimate "
-                                   f"{estimate:.3g} > rtol {rtol:g}; raise t_end or",
+    missed = f"the estimate {estimate:.3g} > rtol {rtol:g}"
+    why = {Status.CONVERGED: f"{missed}: the bisection stops at gaps of {DYNAMIC_MIN_RTOL:g};",
+           Status.HORIZON_LIMITED: f"the horizon cannot tell them, so {missed}; raise t_end or",
            Status.TIME_BUDGET: f"stopped at the per-angle budget of {DYNAMIC_SECONDS:g} s "
                                f"after {found.evaluations} runs;"}
     if status not in why:
         return replace(found, hstop=math.nan, rel_error_estimate=math.nan, message=f"{said} "
                        "(stopped at the evaluation cap or the heights a mesh resolves)")
     return replace(found, hstop=found.hstop if estimate < math.inf else math.nan,
+                   status=Status.TOLERANCE_NOT_MET if status == Status.CONVERGED else status,
                    message=f"{said}: {why[status]} use the linear method (the same threshold, "
                            "to rtol)")
 

@@ -111,7 +111,7 @@ def test_dynamic_bracket_coarser_than_rtol_is_tolerance_not_met(monkeypatch):
     tight = thresholds.dynamic_hstop(24.0, PAPER, rtol=1e-8, N=64, start=1.0, t_end=None)
     assert tight.status == Status.TOLERANCE_NOT_MET and tight.hstop == 1.0004
     assert tight.rel_error_estimate == pytest.approx(0.5 * 0.0008 / 1.0, rel=1e-12)
-    assert tight.message.startswith("estimated relative error 0.0004 > rtol 1e-08")
+    assert "the estimate 0.0004 > rtol 1e-08" in tight.message
     assert not tight.ok
     loose = thresholds.dynamic_hstop(24.0, PAPER, rtol=1e-3, N=64, start=1.0, t_end=None)
     assert loose.status == Status.CONVERGED
