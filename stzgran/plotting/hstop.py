@@ -30,11 +30,9 @@ def _table_apart(hstops, table) -> float:     # decades between the medians (0 w
 def hstop_figure_text(study) -> FigureText:
     """Title and caption of ``hstop.png`` for an :class:`~stzgran.studies.hstop.HstopStudy`."""
     thetas, h, rel_errors = _columns(study)
-    finite, missed, rtol, p = np.isfinite(h), study.marked, study.rtol, study.params
+    finite, missed, p = np.isfinite(h), study.marked, study.params
     title = (f"Jamming phase diagram H_stop(θ), {study.method} method (γ = {p.gamma:g}, "
              f"μ = {p.mu:g}, ℓ = {p.ell:g}): Φ = {study.coulomb_angle_deg:.3f}°")
-    if missed:
-        title += f"; {len(missed)} angle(s) missed rtol {rtol:g}"
     parts = []
     if finite.any():
         th = thetas[finite]
@@ -44,10 +42,9 @@ def hstop_figure_text(study) -> FigureText:
                      f"value's estimated error (largest {np.nanmax(rel_errors[finite]):.2g} "
                      "relative)")
     if missed:
-        angles = [r.theta_deg for r in missed]
-        parts.append(f"{len(missed)} angle(s) from {min(angles):g}° to {max(angles):g}° "
-                     f"missed rtol {rtol:g} ({study.marked_words}): black crosses where a "
-                     "value was written")
+        title += f"; {len(missed)} angle(s) missed rtol {study.rtol:g}"
+        parts.append(f"black crosses: the angles that missed rtol ({study.marked_words}), "
+                     "their values written")
     if np.isinf(h).any():
         parts.append(f"{int(np.isinf(h).sum())} angle(s) at or below Φ (shaded), where no "
                      "layer flows at any height (H_stop = ∞)")
@@ -89,9 +86,8 @@ def plot_hstop(study, text: FigureText):
     ax.set_yscale("log")
     lo, hi = ax.get_ylim()      # autoscaled to the points, their error bars and the table
     if (h.size or table is not None) and math.log10(hi / lo) < 2.0:  # short: plain ticks
-        k0, k1 = math.floor(math.log10(lo)), math.ceil(math.log10(hi))
-        ticks = [m * 10.0 ** k for k in range(k0, k1 + 1) for m in MANTISSAS
-                 if lo <= m * 10.0 ** k <= hi]
+        k = np.arange(math.floor(math.log10(lo)), math.ceil(math.log10(hi)) + 1)
+        ticks = [t for t in np.outer(10.0 ** k, MANTISSAS).ravel() if lo <= t <= hi]
         if len(ticks) < 3:
             ticks = sorted({float(f"{t:.2g}") for t in np.geomspace(lo, hi, 5)[1:-1]})
         plain_log_ticks(ax.yaxis, spaced(ticks))

@@ -536,10 +536,9 @@ def hstop_sweep(thetas, params: STZParameters, method: str = DEFAULT_METHOD,
                 t_end: float | None = None) -> list[HstopResult]:
     """:func:`hstop_at` at each angle of ``thetas`` (degrees, shape (n,)), each search from the
     last finite H_stop; ``callback(result)`` after each."""
-    thetas = np.atleast_1d(np.asarray(thetas, dtype=float)).ravel()
+    thetas = np.atleast_1d(check_angle(thetas)).ravel()     # every angle before the first solve
     if thetas.size > MAX_ANGLES:
         raise InputError(f"{thetas.size} angles is more than the limit of {MAX_ANGLES}")
-    check_angle(thetas)     # every angle before the first solve
     flowing = thetas[linear_gain(np.tan(np.radians(thetas)), params) > 1.0]
     if method == "dynamic" and flowing.size:  # the angles ≤ Φ are answered without integrating
         from stzgran.solvers.dynamics import check_integrable
