@@ -400,34 +400,31 @@ def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=P
     verdicts, late = {}, []
     deadline = time.monotonic() + (math.inf if max_seconds is None else max_seconds)
 
-    def judge(H):     # None past the caps (runs, seconds) or the meshed heights
+    def flows(H, above):     # NaN past the caps (runs, seconds) or the meshed heights
         if H not in verdicts:
             left = deadline - time.monotonic()
             if late or left <= 0 or len(verdicts) >= DYNAMIC_MAX_RUNS or not (
                     H_OVER_ELL_RANGE[0] <= H / params.ell <= H_OVER_ELL_RANGE[1]):
                 late.extend([H] if left <= 0 else [])
-                return None
+                return math.nan
             try:
                 with time_budget(None if max_seconds is None else left):
                     verdicts[H], _ = dynamic_verdict(theta_deg, H, params, t_end, N)
             except OverBudget:
                 late.append(H)
-                return None
+                return math.nan
             except SolverError as exc:     # say where: a sweep has many angles and heights
                 raise SolverError(f"dynamic method at θ = {theta_deg:g}°, H = {H:.6g} "
                                   f"({len(verdicts)} heights judged): {exc.args[0]}; the "
                                   "linear method gives the same threshold", exc.status) from exc
-        return verdicts[H].verdict
+        return verdicts[H].verdict in above
 
-    def edge(above):
-        def flows(H):
-            verdict = judge(H)
-            return math.nan if verdict is None else verdict in above
-        return find_threshold(flows, start, rel_tol, method="bisect")
+    def edge(*above):
+        return find_threshold(lambda H: flows(H, above), start, rel_tol, method="bisect")
 
     start = 2.0 * params.ell if H_guess is None else float(H_guess)
-    lower = edge((Verdict.FLOWING, Verdict.UNDECIDED))
-    upper = edge((Verdict.FLOWING,))
+    lower = edge(Verdict.FLOWING, Verdict.UNDECIDED)
+    upper = edge(Verdict.FLOWING)
     seen = [(H, v.verdict) for H, v in verdicts.items()]
     H_j = max((H for H, v in seen if v == Verdict.JAMMED), default=0.0)
     H_f = min((H for H, v in seen if v == Verdict.FLOWING), default=math.inf)
