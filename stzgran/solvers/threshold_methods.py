@@ -9,9 +9,8 @@ DEFAULT_RTOL = 1e-8     #: far above rounding, below any measurement's error
 MAX_ANGLES = 100_000    #: largest sweep accepted (its results are kept in memory)
 DEFAULT_T_END = 1e6     #: the dynamic method's horizon (model time)
 
-#: One H_stop method (docs/hstop.md says what each does): ``name``, if ``--method`` offers it
-#: (``cli``), its ``defaults`` (``N`` intervals, ``t_end`` model time, ``rtol`` where it differs
-#: from DEFAULT_RTOL); a meshed one gives a one-height verdict.
+#: One H_stop method (docs/hstop.md): ``name``, if ``--method`` offers it (``cli``), its
+#: ``defaults`` (``N`` intervals, ``t_end`` model time, ``rtol`` where not DEFAULT_RTOL).
 Method = namedtuple("Method", ["name", "cli", "defaults"], defaults=[True, MappingProxyType({})])
 
 #: Every method, in the order bench reports them.
@@ -20,15 +19,14 @@ METHODS = (
     Method("exact-bisection", cli=False),   # the root finder on the exact predicate: its check
     Method("linear", defaults=MappingProxyType({"N": 200})),
     Method("nonlinear", defaults=MappingProxyType({"N": 500})),
-    # A horizon of 1e6 costs as much as 1e4 (a decided run stops early) and resolves H_stop
-    # to ~1e-2 from Φ + 0.2° up; 1e-8 is beyond any horizon, so the method has its own rtol.
+    # Its own rtol: 1e-8 is beyond any horizon (docs/hstop.md).
     Method("dynamic", defaults=MappingProxyType({"N": 64, "t_end": DEFAULT_T_END, "rtol": 1e-2})),
 )
 
 METHOD_NAMES = tuple(m.name for m in METHODS)
 CLI_METHOD_NAMES = tuple(m.name for m in METHODS if m.cli)
 MESHED_METHOD_NAMES = tuple(m.name for m in METHODS if "N" in m.defaults)
-VERDICT_METHOD_NAMES = MESHED_METHOD_NAMES
+VERDICT_METHOD_NAMES = MESHED_METHOD_NAMES     # a meshed method gives a one-height verdict
 DEFAULT_METHOD = "exact"    #: the fastest, and exact to rounding
 
 

@@ -556,8 +556,14 @@ def method_settings(name: str, *, rtol: float, N: int | None = None,
     """What method ``name`` does and with which settings, JSON-ready, for a sidecar."""
     if name == "exact":
         return {"rtol": rtol, "formula": "H_stop = (2 ell/q) arctan(1/q), q = sqrt(A - 1)"}
-    settings = {"rtol": rtol, "root_finder": f"brentq on log H to max({ROOT_SHARE:g} rtol, "
-                f"{ROOT_FLOOR:g}), bracketed from ell or the previous angle's H_stop"}
+    if name == "dynamic":
+        from stzgran.solvers import dynamics
+
+        return {"rtol": rtol, "N": N, "mesh": "graded", "t_end": t_end, "initial_state": "uniform",
+                "edge_rtol": max(rtol, DYNAMIC_MIN_RTOL), "verdict_thresholds": {
+                    k: getattr(dynamics, k) for k in ("Q_JAM", "Q_LEVEL", "Q_FLOW", "RISE_MIN",
+                                                      "WINDOW_DECADES", "MIN_WINDOW_START")}}
+    settings = {"rtol": rtol, "brentq_rtol": f"max({ROOT_SHARE:g} rtol, {ROOT_FLOOR:g})"}
     if name in ("linear", "nonlinear"):
         settings.update(N=N, N_cap=MAX_REFINE * N if refine else N,
                         mesh="uniform" if name == "linear" else NONLINEAR_MESH)
@@ -565,13 +571,4 @@ def method_settings(name: str, *, rtol: float, N: int | None = None,
         settings.update(noise_probe={"points": PROBE_POINTS, "sigmas": NOISE_SIGMAS,
                                      "relative_half_width": PROBE_HALF_WIDTH},
                         newton_tol=NEWTON_TOL_TIGHT, bracket_factor=NONLINEAR_BRACKET_FACTOR)
-    elif name == "dynamic":
-        from stzgran.solvers import dynamics
-
-        settings.update(
-            N=N, mesh="graded", t_end=t_end, initial_state="uniform",
-            root_finder="bisect on log H for each edge of the undecided band",
-            edge_rtol=max(rtol, DYNAMIC_MIN_RTOL),
-            verdict_thresholds={k: getattr(dynamics, k) for k in (
-                "Q_JAM", "Q_LEVEL", "Q_FLOW", "RISE_MIN", "WINDOW_DECADES", "MIN_WINDOW_START")})
     return settings
