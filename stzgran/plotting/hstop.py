@@ -60,13 +60,10 @@ def hstop_figure_text(study) -> FigureText:
 
 def plot_hstop(study, text: FigureText):
     """H_stop against θ (log H; Φ, error bars, the angles that missed rtol crossed, the table)."""
-    plt = agg_pyplot()
     thetas, hstops, err = _columns(study)
-    phi, p, table = study.coulomb_angle_deg, study.params, study.table
-    finite = np.isfinite(hstops)
-    fig, ax = plt.subplots(figsize=(6.4, 4.6))
-    if table is not None and _table_apart(hstops, table) > TABLE_DECADES_APART:
-        table = None
+    phi, p, finite = study.coulomb_angle_deg, study.params, np.isfinite(hstops)
+    table = study.table if _table_apart(hstops, study.table) <= TABLE_DECADES_APART else None
+    fig, ax = agg_pyplot().subplots(figsize=(6.4, 4.6))
     h, err = hstops[finite], np.nan_to_num(err)[finite]
     if h.size:
         ax.errorbar(thetas[finite], h, yerr=np.vstack([h - h / (1.0 + err), h * err]),

@@ -234,8 +234,7 @@ def discrete_nu(H: float, ell: float, N: int) -> float:
 
 
 def richardson_table(value: Callable[[int], float], N: int) -> tuple[float, float]:
-    """(|R(N/2, N) − R(N, 2N)|/(r² − 1), R(N, 2N)): ``value(n)`` with O(h²) removed, r = N/(N/2),
-    and a bound on its error if what is left falls as h²."""
+    """(bound, R(N, 2N)): value(n) with O(h²) removed, bound |R(N/2, N) − R(N, 2N)|/(r² − 1)."""
     coarse = max(MIN_INTERVALS, N // 2)
     r2 = (N / coarse) ** 2
     v_c, v_n, v_2n = (value(n) for n in (coarse, N, 2 * N))
@@ -284,8 +283,7 @@ def linear_hstop(theta: float, params: STZParameters, *, excess: float, rtol: fl
 
 
 class NonlinearPredicate:
-    """b_R(H) = (4 b_2N − b_N)/3, b the steady amplitude at ``theta_deg`` (> Φ); NaN on a failed
-    solve, ``last_failure`` (``_status``) saying how."""
+    """b_R(H) = (4 b_2N − b_N)/3, b the steady amplitude at ``theta_deg``; NaN if a solve fails."""
 
     def __init__(self, theta_deg: float, params: STZParameters, N: int):
         self.theta, self.params, self.N = float(theta_deg), params, int(N)
@@ -378,8 +376,7 @@ def dynamic_verdict(theta_deg, H, params: STZParameters, t_end=DEFAULT_T_END, N=
 
 def bracket_result(theta_deg: float, t_end: float, H_jammed: float, H_flowing: float,
                    undecided: list, status: Status, runs: int, bracketing: int) -> HstopResult:
-    """The midpoint of [``H_jammed`` (or 0), ``H_flowing`` (or inf)] from ``runs`` integrations,
-    its error bounded by (H_flowing/H_jammed − 1)/2 wherever the threshold lies in it."""
+    """The midpoint of [H_jammed (or 0), H_flowing (or inf)], within (H_flowing/H_jammed − 1)/2."""
     band = (f" (an undecided band from H = {undecided[0]:.6g} to {undecided[-1]:.6g})"
             if undecided else "")
     bound = 0.5 * (H_flowing / H_jammed - 1.0) if H_jammed else math.inf
@@ -396,7 +393,6 @@ def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=P
     to ``rel_tol`` in ≤ DYNAMIC_MAX_RUNS runs and ``max_seconds`` (else status time-budget)."""
     from stzgran.budget import OverBudget, time_budget
 
-    theta_deg = float(check_angle(theta_deg))
     verdicts, late = {}, []
     deadline = time.monotonic() + (math.inf if max_seconds is None else max_seconds)
 
@@ -479,8 +475,7 @@ def default_intervals(name: str) -> int:
 
 
 def theta_grid(start: float, stop: float, step: float) -> np.ndarray:
-    """The angles START, START + STEP, … ≤ STOP (degrees, STOP included when on the grid),
-    shape (n,); an InputError for a bad range, more than MAX_ANGLES or one outside (0°, 90°)."""
+    """START, START + STEP, … ≤ STOP (degrees, shape (n,); STOP included when on the grid)."""
     if not (all(math.isfinite(v) for v in (start, stop, step)) and step > 0 and stop >= start):
         raise InputError(f"theta range {start:g}:{stop:g}:{step:g} must be finite, with STEP > 0 "
                          "and STOP ≥ START")

@@ -111,8 +111,7 @@ def run_hstop(params: STZParameters, *, theta_range=None, thetas=(),
         raise InputError("--t-end only applies to --method dynamic")
     if method == "dynamic":
         t_end = DEFAULT_T_END if t_end is None else check_positive("--t-end", float(t_end))
-    swept = theta_range is not None or not thetas
-    grid = list(theta_grid(*(theta_range or DEFAULT_RANGE))) if swept else []
+    grid = list(theta_grid(*(theta_range or DEFAULT_RANGE))) if theta_range or not thetas else []
     angles = sorted(set(grid) | set(check_angle(list(thetas)).tolist()))
     table = None if no_data else load_hstop_table(data_file)
     with progress(len(angles)) as bar, Timer() as compute:
