@@ -499,8 +499,7 @@ def hstop_at(theta_deg: float, params: STZParameters, method: str = DEFAULT_METH
     ----------
     theta_deg : float — inclination (degrees, in (0°, 90°))
     method : str — a name of :data:`~stzgran.solvers.threshold_methods.METHOD_NAMES`
-    rtol : float, optional — on the estimated relative error (default: the method's,
-        :func:`~stzgran.solvers.threshold_methods.default_rtol`)
+    rtol : float, optional — on the estimated relative error (default: the method's own)
     N : int, optional — mesh intervals, kept as given; by default :func:`default_intervals`,
         which linear and nonlinear double to meet rtol (≤ MAX_REFINE×)
     guess : float, optional — first height of the bracket search (default ℓ)

@@ -13,8 +13,7 @@ from stzgran.solvers.threshold_methods import (CLI_METHOD_NAMES, DEFAULT_METHOD,
 from stzgran.status import InputError, Outcome, SolverError, Status, shown_against
 from stzgran.studies import write_study
 
-#: Default sweep (degrees): START, STOP, STEP.
-DEFAULT_RANGE = (18.0, 32.0, 0.5)
+DEFAULT_RANGE = (18.0, 32.0, 0.5)   #: the default sweep (degrees): START, STOP, STEP
 #: Default meshes of the CLI's meshed methods (the registry's).
 DEFAULT_N = {m.name: m.defaults["N"] for m in METHODS if m.cli and "N" in m.defaults}
 #: Statuses written and marked (not ok); any other status not ok is a failure.
@@ -48,7 +47,6 @@ class HstopStudy(Outcome):
     @property
     def results(self) -> dict:
         return {"coulomb_angle_deg": self.coulomb_angle_deg, "compute_time_s": self.compute_s,
-                "n_jams_at_any_height": sum(math.isinf(r.hstop) for r in self.angles),
                 "angles": [asdict(r) for r in self.angles]}
 
     @property
@@ -63,10 +61,9 @@ class HstopStudy(Outcome):
 
     @property
     def summary(self) -> tuple:
-        p = self.params
-        lines = [f"Coulomb angle Φ = {self.coulomb_angle_deg:.6f}° (γ = {p.gamma:g}, μ = "
-                 f"{p.mu:g}); H_stop in the length unit of ℓ = {p.ell:g} (bead diameters "
-                 "by default)"]
+        lines = [f"Coulomb angle Φ = {self.coulomb_angle_deg:.6f}° (γ = {self.params.gamma:g}, "
+                 f"μ = {self.params.mu:g}); H_stop in the length unit of ℓ = {self.params.ell:g} "
+                 "(bead diameters by default)"]
         jammed = [r.theta_deg for r in self.angles if math.isinf(r.hstop)]
         if jammed:
             lines.append(f"θ ≤ Φ at {_named(jammed)}: no layer flows at any height, "
