@@ -522,8 +522,7 @@ def hstop_at(theta_deg: float, params: STZParameters, method: str = DEFAULT_METH
 
 
 def hstop_sweep(thetas, params: STZParameters, method: str = DEFAULT_METHOD,
-                rtol: float | None = None, N: int | None = None,
-                callback: Callable[[HstopResult], None] | None = None,
+                rtol: float | None = None, N: int | None = None, callback: Callable | None = None,
                 t_end: float | None = None) -> list[HstopResult]:
     """:func:`hstop_at` at each angle of ``thetas`` (degrees, shape (n,)), each search from the
     last finite H_stop; ``callback(result)`` after each."""

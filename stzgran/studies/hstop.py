@@ -87,10 +87,9 @@ def _named(thetas) -> str:
     return f"{len(thetas)} angles, {min(thetas):g}° … {max(thetas):g}°"
 
 
-def run_hstop(params: STZParameters, *, theta_range=None, thetas=(),
-              method: str = DEFAULT_METHOD, rtol: float | None = None, N: int | None = None,
-              t_end: float | None = None, data_file=None, no_data: bool = False,
-              progress) -> HstopStudy:
+def run_hstop(params: STZParameters, *, theta_range=None, thetas=(), method: str = DEFAULT_METHOD,
+              rtol: float | None = None, N: int | None = None, t_end: float | None = None,
+              data_file=None, no_data: bool = False, progress) -> HstopStudy:
     """Sweep H_stop(θ) (``stzgran hstop``'s options); ``progress(n)``: a bar's context manager."""
     from stzgran.budget import Timer
     from stzgran.io.tables import load_hstop_table
