@@ -12,7 +12,6 @@ from stzgran.plotting.figures import (LEGEND_SIZE, FigureText, agg_pyplot, draw_
 
 THETA_MARGIN = 0.5  #: margin of the θ axis (degrees)
 TABLE_DECADES_APART = 6.0   #: a table this far from the curve (another unit) is not drawn
-MANTISSAS = (1.0, 1.5, 2.0, 3.0, 5.0, 7.0)  #: of the plain ticks of a short log H axis
 
 
 def _columns(study):     # θ, H_stop and rel_error_estimate, shape (n,) each
@@ -53,9 +52,8 @@ def hstop_figure_text(study) -> FigureText:
         parts.append(f"squares: {study.table.label}" if apart <= TABLE_DECADES_APART else
                      f"reference table {study.table.label} not drawn: its H_stop lies "
                      f"{apart:.0f} decades from the curve (another length unit)")
-    caption = ("; ".join(parts) + ". H_stop in the length unit of ℓ (bead diameters by "
-               "default); ρg = 1.")
-    return FigureText("hstop.png", title, caption)
+    return FigureText("hstop.png", title, "; ".join(parts) + ". H_stop in the length unit of ℓ "
+                      "(bead diameters by default); ρg = 1.")
 
 
 def plot_hstop(study, text: FigureText):
@@ -84,12 +82,11 @@ def plot_hstop(study, text: FigureText):
     lo, hi = ax.get_ylim()      # autoscaled to the points, their error bars and the table
     if (h.size or table is not None) and math.log10(hi / lo) < 2.0:  # short: plain ticks
         k = np.arange(math.floor(math.log10(lo)), math.ceil(math.log10(hi)) + 1)
-        ticks = [t for t in np.outer(10.0 ** k, MANTISSAS).ravel() if lo <= t <= hi]
+        ticks = [t for t in np.outer(10.0 ** k, (1, 1.5, 2, 3, 5, 7)).ravel() if lo <= t <= hi]
         if len(ticks) < 3:
             ticks = sorted({float(f"{t:.2g}") for t in np.geomspace(lo, hi, 5)[1:-1]})
         plain_log_ticks(ax.yaxis, spaced(ticks))
-    ax.set_xlabel("inclination θ (degrees)")
-    ax.set_ylabel("H_stop (unit of ℓ)")
+    ax.set(xlabel="inclination θ (degrees)", ylabel="H_stop (unit of ℓ)")
     angles = [phi, *thetas, *(table.theta_deg if table is not None else [])]
     lo, hi = min(angles), max(angles)
     ax.set_xlim(lo - THETA_MARGIN, hi + THETA_MARGIN)

@@ -23,9 +23,8 @@ from stzgran.status import InputError, Outcome, SolverError, Status, Verdict, sh
 EPS = float(np.finfo(float).eps)
 LINEAR_N = method("linear").defaults["N"]
 PREDICATE_N = method("dynamic").defaults["N"]
-#: Statuses whose H_stop is written: the ok ones and the two marked ones.
 USABLE_STATUSES = frozenset({Status.CLOSED_FORM, Status.CONVERGED, Status.JAMS_AT_ANY_HEIGHT,
-                             Status.TOLERANCE_NOT_MET, Status.HORIZON_LIMITED})
+                             Status.TOLERANCE_NOT_MET, Status.HORIZON_LIMITED})  #: H_stop written
 RICHARDSON_PART = "discretisation (Richardson table)"
 ROOT_SHARE = 0.01    #: the root finder's share of rtol
 ROOT_FLOOR = 1e-13    #: but no less than what doubles resolve on log H
@@ -292,7 +291,6 @@ class NonlinearPredicate:
         self.newton_iterations = self.solves = self.fallbacks = 0
 
     def b(self, H: float, N: int) -> float:
-        # Tight from the last solution on N, then at the default tolerance, then afresh.
         from stzgran.solvers.steady import MAX_NEWTON_ITER, NEWTON_TOL, steady_amplitude
 
         self.solves += 1
@@ -377,8 +375,7 @@ def dynamic_verdict(theta_deg, H, params: STZParameters, t_end=DEFAULT_T_END, N=
 def bracket_result(theta_deg: float, t_end: float, H_jammed: float, H_flowing: float,
                    undecided: list, status: Status, runs: int, bracketing: int) -> HstopResult:
     """The midpoint of [H_jammed (or 0), H_flowing (or inf)], within (H_flowing/H_jammed − 1)/2."""
-    band = (f" (an undecided band from H = {undecided[0]:.6g} to {undecided[-1]:.6g})"
-            if undecided else "")
+    band = f" (band from H = {undecided[0]:.6g} to {undecided[-1]:.6g})" if undecided else ""
     bound = 0.5 * (H_flowing / H_jammed - 1.0) if H_jammed else math.inf
     return HstopResult(theta_deg, 0.5 * (H_jammed + H_flowing), status, "dynamic", H_jammed,
                        H_flowing, bound, runs, runs - bracketing,
@@ -427,9 +424,8 @@ def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=P
     und = sorted(H for H, v in seen if v == Verdict.UNDECIDED and H_j < H < H_f)
     status = (Status.MAX_EVALUATIONS if not (lower.ok and upper.ok)
               else Status.HORIZON_LIMITED if und else Status.CONVERGED)
-    bracketing = min(lower.evaluations - lower.iterations, len(verdicts))
     return bracket_result(theta_deg, t_end, H_j, H_f, und, Status.TIME_BUDGET if late else status,
-                          len(verdicts), bracketing)
+                          len(verdicts), min(lower.evaluations - lower.iterations, len(verdicts)))
 
 
 def dynamic_hstop(theta: float, params: STZParameters, *, rtol: float, N: int,

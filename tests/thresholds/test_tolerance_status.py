@@ -182,7 +182,7 @@ def test_a_wide_undecided_band_is_an_estimate_above_1_and_never_ok(monkeypatch):
     # Covers the midpoint's error wherever the threshold lies in the bracket (here ≈ 1544).
     worst = max(res.hstop / res.bracket_lo - 1, 1 - res.hstop / res.bracket_hi)
     assert res.rel_error_estimate >= worst > 1
-    assert "undecided band from H = 1 to 900" in res.message and "raise t_end" in res.message
+    assert "band from H = 1 to 900" in res.message and "raise t_end" in res.message
 
 
 def test_a_dynamic_angle_past_its_wall_time_budget_is_marked_and_bounded(monkeypatch):
