@@ -11,20 +11,15 @@ from stzgran.plotting.figures import (LEGEND_SIZE, FigureText, agg_pyplot, draw_
                                       plain_log_ticks, spaced)
 
 THETA_MARGIN = 0.5  #: margin of the θ axis (degrees)
-#: A reference table this many decades from the curve (another unit) is not drawn.
-TABLE_DECADES_APART = 6.0
-#: Mantissas of the plain ticks of a short log H axis.
-MANTISSAS = (1.0, 1.5, 2.0, 3.0, 5.0, 7.0)
+TABLE_DECADES_APART = 6.0   #: a table this far from the curve (another unit) is not drawn
 
 
-def _columns(study):
-    """θ, H_stop and the relative error estimate of each angle, shape (n,) each."""
+def _columns(study):     # θ, H_stop and rel_error_estimate, shape (n,) each
     return (np.array([getattr(r, k) for r in study.angles], dtype=float)
             for k in ("theta_deg", "hstop", "rel_error_estimate"))
 
 
-def _table_apart(hstops, table) -> float:
-    """Decades between the curve's and the table's median H_stop (0 without either)."""
+def _table_apart(hstops, table) -> float:     # decades between the medians (0 without either)
     h = hstops[np.isfinite(hstops) & (hstops > 0)]
     if table is None or h.size == 0:
         return 0.0
@@ -34,11 +29,9 @@ def _table_apart(hstops, table) -> float:
 def hstop_figure_text(study) -> FigureText:
     """Title and caption of ``hstop.png`` for an :class:`~stzgran.studies.hstop.HstopStudy`."""
     thetas, h, rel_errors = _columns(study)
-    finite, missed, rtol, p = np.isfinite(h), study.marked, study.rtol, study.params
+    finite, missed, p = np.isfinite(h), study.marked, study.params
     title = (f"Jamming phase diagram H_stop(θ), {study.method} method (γ = {p.gamma:g}, "
              f"μ = {p.mu:g}, ℓ = {p.ell:g}): Φ = {study.coulomb_angle_deg:.3f}°")
-    if missed:
-        title += f"; {len(missed)} angle(s) missed rtol {rtol:g}"
     parts = []
     if finite.any():
         th = thetas[finite]
@@ -48,10 +41,9 @@ def hstop_figure_text(study) -> FigureText:
                      f"value's estimated error (largest {np.nanmax(rel_errors[finite]):.2g} "
                      "relative)")
     if missed:
-        angles = [r.theta_deg for r in missed]
-        parts.append(f"{len(missed)} angle(s) from {min(angles):g}° to {max(angles):g}° "
-                     f"missed rtol {rtol:g} ({study.marked_words}): black crosses where a "
-                     "value was written")
+        title += f"; {len(missed)} angle(s) missed rtol {study.rtol:g}"
+        parts.append(f"black crosses: the angles that missed rtol ({study.marked_words}), "
+                     "their values written")
     if np.isinf(h).any():
         parts.append(f"{int(np.isinf(h).sum())} angle(s) at or below Φ (shaded), where no "
                      "layer flows at any height (H_stop = ∞)")
@@ -60,20 +52,16 @@ def hstop_figure_text(study) -> FigureText:
         parts.append(f"squares: {study.table.label}" if apart <= TABLE_DECADES_APART else
                      f"reference table {study.table.label} not drawn: its H_stop lies "
                      f"{apart:.0f} decades from the curve (another length unit)")
-    caption = ("; ".join(parts) + ". H_stop in the length unit of ℓ (bead diameters by "
-               "default); ρg = 1.")
-    return FigureText("hstop.png", title, caption)
+    return FigureText("hstop.png", title, "; ".join(parts) + ". H_stop in the length unit of ℓ "
+                      "(bead diameters by default); ρg = 1.")
 
 
 def plot_hstop(study, text: FigureText):
     """H_stop against θ (log H; Φ, error bars, the angles that missed rtol crossed, the table)."""
-    plt = agg_pyplot()
     thetas, hstops, err = _columns(study)
-    phi, p, table = study.coulomb_angle_deg, study.params, study.table
-    finite = np.isfinite(hstops)
-    fig, ax = plt.subplots(figsize=(6.4, 4.6))
-    if table is not None and _table_apart(hstops, table) > TABLE_DECADES_APART:
-        table = None
+    phi, p, finite = study.coulomb_angle_deg, study.params, np.isfinite(hstops)
+    table = study.table if _table_apart(hstops, study.table) <= TABLE_DECADES_APART else None
+    fig, ax = agg_pyplot().subplots(figsize=(6.4, 4.6))
     h, err = hstops[finite], np.nan_to_num(err)[finite]
     if h.size:
         ax.errorbar(thetas[finite], h, yerr=np.vstack([h - h / (1.0 + err), h * err]),
@@ -93,14 +81,12 @@ def plot_hstop(study, text: FigureText):
     ax.set_yscale("log")
     lo, hi = ax.get_ylim()      # autoscaled to the points, their error bars and the table
     if (h.size or table is not None) and math.log10(hi / lo) < 2.0:  # short: plain ticks
-        k0, k1 = math.floor(math.log10(lo)), math.ceil(math.log10(hi))
-        ticks = [m * 10.0 ** k for k in range(k0, k1 + 1) for m in MANTISSAS
-                 if lo <= m * 10.0 ** k <= hi]
+        k = np.arange(math.floor(math.log10(lo)), math.ceil(math.log10(hi)) + 1)
+        ticks = [t for t in np.outer(10.0 ** k, (1, 1.5, 2, 3, 5, 7)).ravel() if lo <= t <= hi]
         if len(ticks) < 3:
             ticks = sorted({float(f"{t:.2g}") for t in np.geomspace(lo, hi, 5)[1:-1]})
         plain_log_ticks(ax.yaxis, spaced(ticks))
-    ax.set_xlabel("inclination θ (degrees)")
-    ax.set_ylabel("H_stop (unit of ℓ)")
+    ax.set(xlabel="inclination θ (degrees)", ylabel="H_stop (unit of ℓ)")
     angles = [phi, *thetas, *(table.theta_deg if table is not None else [])]
     lo, hi = min(angles), max(angles)
     ax.set_xlim(lo - THETA_MARGIN, hi + THETA_MARGIN)

@@ -4,7 +4,6 @@
 from __future__ import annotations
 
 import math
-import numbers
 import time
 from collections import namedtuple
 from dataclasses import dataclass, replace
@@ -13,20 +12,19 @@ from typing import Callable
 import numpy as np
 
 from stzgran.model import check_angle, hstop_exact, kernel_principal_eigenvalue, linear_gain
-from stzgran.parameters import STZParameters, check_positive, check_rtol
+from stzgran.parameters import STZParameters, check_number, check_positive, check_rtol
 from stzgran.solvers.mesh import (H_OVER_ELL_RANGE, MAX_INTERVALS, MIN_INTERVALS, mass_matrix,
                                   tridiagonal_product, uniform_mesh)
-from stzgran.solvers.threshold_methods import (DEFAULT_METHOD, MAX_ANGLES, MESHED_METHOD_NAMES,
-                                               METHOD_NAMES, default_rtol, method)
+from stzgran.solvers.threshold_methods import (DEFAULT_METHOD, DEFAULT_T_END, MAX_ANGLES,
+                                               MESHED_METHOD_NAMES, METHOD_NAMES, default_rtol,
+                                               method)
 from stzgran.status import InputError, Outcome, SolverError, Status, Verdict, shown_against
 
 EPS = float(np.finfo(float).eps)
 LINEAR_N = method("linear").defaults["N"]
-DEFAULT_T_END = method("dynamic").defaults["t_end"]
 PREDICATE_N = method("dynamic").defaults["N"]
-#: Statuses whose H_stop is written: the ok ones and the two marked ones.
 USABLE_STATUSES = frozenset({Status.CLOSED_FORM, Status.CONVERGED, Status.JAMS_AT_ANY_HEIGHT,
-                             Status.TOLERANCE_NOT_MET, Status.HORIZON_LIMITED})
+                             Status.TOLERANCE_NOT_MET, Status.HORIZON_LIMITED})  #: H_stop written
 RICHARDSON_PART = "discretisation (Richardson table)"
 ROOT_SHARE = 0.01    #: the root finder's share of rtol
 ROOT_FLOOR = 1e-13    #: but no less than what doubles resolve on log H
@@ -67,9 +65,9 @@ ErrorPart = namedtuple("ErrorPart", ["name", "value", "falls_with_N"], defaults=
 
 def tolerance_message(estimate: float, rtol: float, bracket: float, parts) -> str:
     """One line on an estimate above rtol: its parts, and whether raising N can meet rtol."""
-    terms = [ErrorPart("root-finder bracket", bracket), *parts]
+    terms = [*([ErrorPart("root-finder bracket", bracket)] if bracket > 0 else []), *parts]
     listed = ", ".join(f"{p.name} {p.value:.2g}" for p in terms)
-    if parts:
+    if len(terms) > 1:
         listed += f"; largest: {max(terms, key=lambda p: p.value).name}"
     head = f"estimated relative error {shown_against(estimate, rtol, 3)} > rtol {rtol:g} ({listed})"
     meshed = [p for p in parts if p.falls_with_N]
@@ -99,9 +97,8 @@ def from_root(theta: float, method: str, root: HstopResult, *, rtol: float,
 
 def find_threshold(f: Callable[[float], float], guess: float, rtol: float = 1e-8,
                    method: str = "brentq", factor: float = 2.0) -> HstopResult:
-    """The root of a monotone f(H) (< 0 or False: jams) to ``rtol``, bracketed from ``guess``
-    (> 0, unit of ℓ) by ``factor`` a step, then scipy's ``"brentq"`` or ``"bisect"`` on log H:
-    an HstopResult of no angle (``theta_deg`` nan, ``method`` the root finder's)."""
+    """The root of a monotone f(H) (< 0 or False: jams) to ``rtol``, bracketed from ``guess`` (ℓ)
+    by ``factor`` a step, then scipy's ``method`` on log H; an HstopResult of theta_deg nan."""
     import scipy.optimize
 
     values, calls, lo, hi = {}, 0, math.nan, math.nan
@@ -117,7 +114,7 @@ def find_threshold(f: Callable[[float], float], guess: float, rtol: float = 1e-8
             values[x] = v
         return values[x]
 
-    def result(root, status, message, bound=math.nan, iterations=0):
+    def result(status, message, root=math.nan, bound=math.nan, iterations=0):
         return HstopResult(math.nan, root, status, method, lo, hi, bound, calls, iterations,
                            message)
 
@@ -129,29 +126,27 @@ def find_threshold(f: Callable[[float], float], guess: float, rtol: float = 1e-8
                 break
             a, b = b, b + step
         else:
-            return result(math.nan, Status.NO_BRACKET,
-                          f"no sign change: the layer {'jams' if step > 0 else 'flows'} at "
-                          f"every H from {guess:.6g} to {math.exp(a):.6g} "
-                          f"({MAX_EXPANSIONS} expansions)")
+            return result(Status.NO_BRACKET, f"no sign change: the layer "
+                          f"{'jams' if step > 0 else 'flows'} at every H from {guess:.6g} to "
+                          f"{math.exp(a):.6g} ({MAX_EXPANSIONS} expansions)")
         a, b = min(a, b), max(a, b)
         lo, hi = math.exp(a), math.exp(b)
         xtol = math.log1p(rtol) - X_RTOL * max(abs(a), abs(b)) - 2 * EPS
         if xtol <= 0.0:
-            return result(math.nan, Status.ROUNDING_LIMIT, f"rtol = {rtol:g} is below the "
-                          f"resolution of double precision at H = {lo:.6g}")
+            return result(Status.ROUNDING_LIMIT, f"rtol = {rtol:g} is below the resolution of "
+                          f"double precision at H = {lo:.6g}")
         x, info = getattr(scipy.optimize, method)(g, a, b, xtol=xtol, rtol=X_RTOL,
                                                   full_output=True, disp=False)
     except FloatingPointError as nan:     # raised by g, or by f under np.errstate
-        return result(math.nan, Status.PREDICATE_FAILED,
-                      f"predicate is NaN at H = {nan.args[0]:.6g}")
+        return result(Status.PREDICATE_FAILED, f"predicate is NaN at H = {nan.args[0]:.6g}")
     if not info.converged:
-        return result(math.nan, Status.MAX_ITERATIONS,
-                      f"no convergence in {info.iterations} steps", iterations=info.iterations)
+        return result(Status.MAX_ITERATIONS, f"no convergence in {info.iterations} steps",
+                      iterations=info.iterations)
     delta = xtol + X_RTOL * abs(x)      # scipy's guarantee: |x − x*| ≤ delta
     lo, hi = math.exp(max(x - delta, a)), math.exp(min(x + delta, b))
     bound = math.expm1(delta) + EPS
-    return result(math.exp(x), Status.CONVERGED, f"{method} on log H: within {bound:.2g} of "
-                  f"the predicate's root after {info.iterations} steps", bound, info.iterations)
+    return result(Status.CONVERGED, f"{method} on log H: within {bound:.2g} of the predicate's "
+                  f"root after {info.iterations} steps", math.exp(x), bound, info.iterations)
 
 
 def rounding_part(theta: float, params: STZParameters) -> ErrorPart:
@@ -167,14 +162,9 @@ def closed_form_hstop(theta: float, params: STZParameters, *, rtol: float,
                       **_settings) -> HstopResult:
     """The ``exact`` method: the closed form, bracketed by its rounding error (> rtol near Φ)."""
     h = float(hstop_exact(theta, params))
-    err = rounding_part(theta, params).value
-    status, message = Status.CLOSED_FORM, "closed form (2ℓ/q) arctan(1/q)"
-    if err > rtol:
-        status = Status.TOLERANCE_NOT_MET
-        message += (f"; its rounding error {shown_against(err, rtol, 3)} > rtol {rtol:g}: "
-                    "loosen rtol")
-    return HstopResult(theta, h, status, "exact", h * (1.0 - err), h * (1.0 + err), err, 0, 0,
-                       message)
+    exact = HstopResult(theta, h, Status.CLOSED_FORM, "exact", h, h, 0.0, 0, 0,
+                        "closed form (2ℓ/q) arctan(1/q)")
+    return from_root(theta, "exact", exact, rtol=rtol, parts=(rounding_part(theta, params),))
 
 
 def bisection_hstop(theta: float, params: STZParameters, *, excess: float, rtol: float,
@@ -189,7 +179,6 @@ def bisection_hstop(theta: float, params: STZParameters, *, excess: float, rtol:
 
 def robin_pencil(mesh, ell: float):
     """The P1 pencil (ℓ²S + ℓB, M) on ``mesh`` as (off, diag) pairs of shapes (N,) and (N + 1,)."""
-    ell = float(ell)
     link = ell * ell / mesh.h
     stiff_diag = np.append(link, 0.0) + np.insert(link, 0, 0.0)
     stiff_diag[[0, -1]] += ell
@@ -244,8 +233,7 @@ def discrete_nu(H: float, ell: float, N: int) -> float:
 
 
 def richardson_table(value: Callable[[int], float], N: int) -> tuple[float, float]:
-    """(bound, R(N, 2N)) of ``value(n)`` on n intervals with O(h²) removed: |R(N/2, N) −
-    R(N, 2N)|/(r² − 1), r = N/(N/2), bounds R(N, 2N)'s error if what is left falls as h²."""
+    """(bound, R(N, 2N)): value(n) with O(h²) removed, bound |R(N/2, N) − R(N, 2N)|/(r² − 1)."""
     coarse = max(MIN_INTERVALS, N // 2)
     r2 = (N / coarse) ** 2
     v_c, v_n, v_2n = (value(n) for n in (coarse, N, 2 * N))
@@ -270,15 +258,12 @@ def refined(solve: Callable, N: int, rtol: float, refine: bool = True) -> HstopR
                                                          f"{res.message}")
 
 
-class LinearPredicate:
+def LinearPredicate(gain_minus_one: float, ell: float, N: int = LINEAR_N) -> Callable:
     """f(H) = A κ_h(H) − 1 = (A − 1 − ν)/(1 + ν), ν = (4 ν_2N − ν_N)/3 (O(h²) removed)."""
-
-    def __init__(self, gain_minus_one: float, ell: float, N: int = LINEAR_N):
-        self.excess, self.ell, self.N = float(gain_minus_one), float(ell), int(N)
-
-    def __call__(self, H: float) -> float:
-        nu = (4.0 * discrete_nu(H, self.ell, 2 * self.N) - discrete_nu(H, self.ell, self.N)) / 3
-        return (self.excess - nu) / (1.0 + nu)
+    def f(H: float) -> float:
+        nu = (4.0 * discrete_nu(H, ell, 2 * N) - discrete_nu(H, ell, N)) / 3
+        return (gain_minus_one - nu) / (1.0 + nu)
+    return f
 
 
 def linear_hstop(theta: float, params: STZParameters, *, excess: float, rtol: float, N: int,
@@ -297,18 +282,15 @@ def linear_hstop(theta: float, params: STZParameters, *, excess: float, rtol: fl
 
 
 class NonlinearPredicate:
-    """The steady amplitude b(H) at ``theta_deg`` (degrees, above Φ), (4 b_2N − b_N)/3; NaN if
-    a solve fails, ``last_failure`` (``_status``) saying how."""
+    """b_R(H) = (4 b_2N − b_N)/3, b the steady amplitude at ``theta_deg``; NaN if a solve fails."""
 
-    def __init__(self, theta_deg: float, params: STZParameters,
-                 N: int = method("nonlinear").defaults["N"]):
+    def __init__(self, theta_deg: float, params: STZParameters, N: int):
         self.theta, self.params, self.N = float(theta_deg), params, int(N)
         self.last_failure, self.last_failure_status = "", None
         self._previous = {}
         self.newton_iterations = self.solves = self.fallbacks = 0
 
     def b(self, H: float, N: int) -> float:
-        """b at H on N intervals: tight from the last solution on N, then default, then afresh."""
         from stzgran.solvers.steady import MAX_NEWTON_ITER, NEWTON_TOL, steady_amplitude
 
         self.solves += 1
@@ -374,17 +356,14 @@ def nonlinear_hstop(theta: float, params: STZParameters, *, excess: float, rtol:
     res = refined(solve, N, rtol, refine)
     if not res.ok and res.status != Status.TOLERANCE_NOT_MET:
         return res
-    return replace(res, message=f"{res.message}; bracket searched from the linear threshold "
-                                f"{seed.hstop:.8g}; {predicate.newton_iterations} Newton "
-                                f"iterations in {predicate.solves} solves at tolerance "
-                                f"{NEWTON_TOL_TIGHT:g}, {predicate.fallbacks} of them at the "
-                                "solver's default")
+    return replace(res, message=f"{res.message}; from the linear threshold {seed.hstop:.8g}; "
+                   f"{predicate.newton_iterations} Newton iterations in {predicate.solves} "
+                   f"solves, {predicate.fallbacks} at the solver's default tolerance")
 
 
 def dynamic_verdict(theta_deg, H, params: STZParameters, t_end=DEFAULT_T_END, N=PREDICATE_N,
                     init="uniform"):
-    """(ArrestVerdict, EvolveResult) of H at ``theta_deg`` (degrees) run to t_end from the
-    ``"uniform"`` (mean-field flow) or ``"jammed"`` initial state."""
+    """(ArrestVerdict, EvolveResult) of H at ``theta_deg`` run to t_end from ``init``."""
     from stzgran.solvers import dynamics
 
     start = getattr(dynamics, f"{init}_initial_state")
@@ -395,11 +374,8 @@ def dynamic_verdict(theta_deg, H, params: STZParameters, t_end=DEFAULT_T_END, N=
 
 def bracket_result(theta_deg: float, t_end: float, H_jammed: float, H_flowing: float,
                    undecided: list, status: Status, runs: int, bracketing: int) -> HstopResult:
-    """The dynamic HstopResult of a bracket [``H_jammed`` (or 0), ``H_flowing`` (or inf)] from
-    ``runs`` integrations (``bracketing`` to find it): its midpoint, whose estimate
-    (H_flowing/H_jammed − 1)/2 bounds its error wherever the threshold lies in it (can be > 1)."""
-    band = (f" (an undecided band from H = {undecided[0]:.6g} to {undecided[-1]:.6g})"
-            if undecided else "")
+    """The midpoint of [H_jammed (or 0), H_flowing (or inf)], within (H_flowing/H_jammed − 1)/2."""
+    band = f" (band from H = {undecided[0]:.6g} to {undecided[-1]:.6g})" if undecided else ""
     bound = 0.5 * (H_flowing / H_jammed - 1.0) if H_jammed else math.inf
     return HstopResult(theta_deg, 0.5 * (H_jammed + H_flowing), status, "dynamic", H_jammed,
                        H_flowing, bound, runs, runs - bracketing,
@@ -414,47 +390,42 @@ def dynamic_threshold(theta_deg, params: STZParameters, t_end=DEFAULT_T_END, N=P
     to ``rel_tol`` in ≤ DYNAMIC_MAX_RUNS runs and ``max_seconds`` (else status time-budget)."""
     from stzgran.budget import OverBudget, time_budget
 
-    theta_deg = float(check_angle(theta_deg))
     verdicts, late = {}, []
     deadline = time.monotonic() + (math.inf if max_seconds is None else max_seconds)
 
-    def judge(H):     # None past the caps (runs, seconds) or the meshed heights
+    def flows(H, above):     # NaN past the caps (runs, seconds) or the meshed heights
         if H not in verdicts:
             left = deadline - time.monotonic()
             if late or left <= 0 or len(verdicts) >= DYNAMIC_MAX_RUNS or not (
                     H_OVER_ELL_RANGE[0] <= H / params.ell <= H_OVER_ELL_RANGE[1]):
                 late.extend([H] if left <= 0 else [])
-                return None
+                return math.nan
             try:
                 with time_budget(None if max_seconds is None else left):
                     verdicts[H], _ = dynamic_verdict(theta_deg, H, params, t_end, N)
             except OverBudget:
                 late.append(H)
-                return None
+                return math.nan
             except SolverError as exc:     # say where: a sweep has many angles and heights
                 raise SolverError(f"dynamic method at θ = {theta_deg:g}°, H = {H:.6g} "
                                   f"({len(verdicts)} heights judged): {exc.args[0]}; the "
                                   "linear method gives the same threshold", exc.status) from exc
-        return verdicts[H].verdict
+        return verdicts[H].verdict in above
 
-    def edge(above):
-        def flows(H):
-            verdict = judge(H)
-            return math.nan if verdict is None else verdict in above
-        return find_threshold(flows, start, rel_tol, method="bisect")
+    def edge(*above):
+        return find_threshold(lambda H: flows(H, above), start, rel_tol, method="bisect")
 
     start = 2.0 * params.ell if H_guess is None else float(H_guess)
-    lower = edge((Verdict.FLOWING, Verdict.UNDECIDED))
-    upper = edge((Verdict.FLOWING,))
+    lower = edge(Verdict.FLOWING, Verdict.UNDECIDED)
+    upper = edge(Verdict.FLOWING)
     seen = [(H, v.verdict) for H, v in verdicts.items()]
     H_j = max((H for H, v in seen if v == Verdict.JAMMED), default=0.0)
     H_f = min((H for H, v in seen if v == Verdict.FLOWING), default=math.inf)
     und = sorted(H for H, v in seen if v == Verdict.UNDECIDED and H_j < H < H_f)
     status = (Status.MAX_EVALUATIONS if not (lower.ok and upper.ok)
               else Status.HORIZON_LIMITED if und else Status.CONVERGED)
-    bracketing = min(lower.evaluations - lower.iterations, len(verdicts))
     return bracket_result(theta_deg, t_end, H_j, H_f, und, Status.TIME_BUDGET if late else status,
-                          len(verdicts), bracketing)
+                          len(verdicts), min(lower.evaluations - lower.iterations, len(verdicts)))
 
 
 def dynamic_hstop(theta: float, params: STZParameters, *, rtol: float, N: int,
@@ -463,24 +434,21 @@ def dynamic_hstop(theta: float, params: STZParameters, *, rtol: float, N: int,
     horizon = DEFAULT_T_END if t_end is None else check_positive("t_end", float(t_end))
     found = dynamic_threshold(theta, params, t_end=horizon, N=N, H_guess=start,
                               rel_tol=max(rtol, DYNAMIC_MIN_RTOL), max_seconds=DYNAMIC_SECONDS)
-    estimate, said = found.rel_error_estimate, found.message
-    if found.status in (Status.CONVERGED, Status.HORIZON_LIMITED) and estimate <= rtol:
+    estimate, said, status = found.rel_error_estimate, found.message, found.status
+    if status in (Status.CONVERGED, Status.HORIZON_LIMITED) and estimate <= rtol:
         return replace(found, status=Status.CONVERGED)     # a band, if any, narrower than rtol
-    if found.status == Status.CONVERGED:
-        return replace(found, status=Status.TOLERANCE_NOT_MET,
-                       message=f"{tolerance_message(estimate, rtol, estimate, ())} (the "
-                               f"bisection stops at gaps of {DYNAMIC_MIN_RTOL:g}); {said}")
-    if found.status == Status.HORIZON_LIMITED:
-        return replace(found, message=f"{said}: the horizon cannot tell them, so the estimate "
-                                      f"{estimate:.3g} > rtol {rtol:g}; raise t_end or use the "
-                                      "linear method (the same threshold, to rtol)")
-    if found.status == Status.TIME_BUDGET:
-        return replace(found, hstop=found.hstop if estimate < math.inf else math.nan,
-                       message=f"{said}: stopped at the per-angle budget of {DYNAMIC_SECONDS:g}"
-                               f" s after {found.evaluations} runs; use the linear method (the "
-                               "same threshold, to rtol)")
-    return replace(found, hstop=math.nan, rel_error_estimate=math.nan, message=f"{said} "
-                   "(stopped at the evaluation cap or the heights a mesh resolves)")
+    missed = f"the estimate {estimate:.3g} > rtol {rtol:g}"
+    why = {Status.CONVERGED: f"{missed}: the bisection stops at gaps of {DYNAMIC_MIN_RTOL:g};",
+           Status.HORIZON_LIMITED: f"the horizon cannot tell them, so {missed}; raise t_end or",
+           Status.TIME_BUDGET: f"stopped at the per-angle budget of {DYNAMIC_SECONDS:g} s "
+                               f"after {found.evaluations} runs;"}
+    if status not in why:
+        return replace(found, hstop=math.nan, rel_error_estimate=math.nan, message=f"{said} "
+                       "(stopped at the evaluation cap or the heights a mesh resolves)")
+    return replace(found, hstop=found.hstop if estimate < math.inf else math.nan,
+                   status=Status.TOLERANCE_NOT_MET if status == Status.CONVERGED else status,
+                   message=f"{said}: {why[status]} use the linear method (the same threshold, "
+                           "to rtol)")
 
 
 #: Each method's solve(theta, params, *, excess=A − 1, rtol, N, start, t_end, refine).
@@ -491,8 +459,7 @@ GRID_SNAP = 1e-9    #: relative tolerance of "STOP is on the grid" (0.1 is inexa
 
 def check_intervals(N) -> int:
     """The mesh size N: an integer with N/2 ≥ MIN_INTERVALS and 2N ≤ MAX_INTERVALS."""
-    if (isinstance(N, bool) or not isinstance(N, numbers.Real)
-            or not 2 * MIN_INTERVALS <= N <= MAX_INTERVALS // 2 or int(N) != N):
+    if not 2 * MIN_INTERVALS <= check_number("N", N) <= MAX_INTERVALS // 2 or int(N) != N:
         raise InputError(f"N must be an integer in [{2 * MIN_INTERVALS}, {MAX_INTERVALS // 2}] "
                          f"(the methods also solve on N/2 and 2N intervals), got {N!r}")
     return int(N)
@@ -504,15 +471,10 @@ def default_intervals(name: str) -> int:
 
 
 def theta_grid(start: float, stop: float, step: float) -> np.ndarray:
-    """The angles START, START + STEP, … ≤ STOP (degrees, STOP included when on the grid),
-    shape (n,); an InputError for a bad range, more than MAX_ANGLES or one outside (0°, 90°)."""
-    if not all(math.isfinite(v) for v in (start, stop, step)):
-        raise InputError(f"theta range {start:g}:{stop:g}:{step:g} must be finite numbers")
-    if step <= 0:
-        raise InputError(f"theta range step must be positive, got {step:g}")
-    if stop < start:
-        raise InputError(f"theta range stop {stop:g} is below start {start:g}; "
-                         "give START:STOP:STEP with STOP ≥ START")
+    """START, START + STEP, … ≤ STOP (degrees, shape (n,); STOP included when on the grid)."""
+    if not (all(math.isfinite(v) for v in (start, stop, step)) and step > 0 and stop >= start):
+        raise InputError(f"theta range {start:g}:{stop:g}:{step:g} must be finite, with STEP > 0 "
+                         "and STOP ≥ START")
     # Counted before building, so that a huge range is refused without allocating it.
     ratio = (stop - start) / step * (1 + GRID_SNAP) + GRID_SNAP
     if ratio >= MAX_ANGLES:
@@ -533,10 +495,9 @@ def hstop_at(theta_deg: float, params: STZParameters, method: str = DEFAULT_METH
     ----------
     theta_deg : float — inclination (degrees, in (0°, 90°))
     method : str — a name of :data:`~stzgran.solvers.threshold_methods.METHOD_NAMES`
-    rtol : float, optional — on the estimated relative error (default: the method's,
-        :func:`~stzgran.solvers.threshold_methods.default_rtol`)
-    N : int, optional — mesh intervals of a meshed method, as given; by default linear and
-        nonlinear start at :func:`default_intervals` and double it to meet rtol (≤ MAX_REFINE×)
+    rtol : float, optional — on the estimated relative error (default: the method's own)
+    N : int, optional — mesh intervals, kept as given; by default :func:`default_intervals`,
+        which linear and nonlinear double to meet rtol (≤ MAX_REFINE×)
     guess : float, optional — first height of the bracket search (default ℓ)
     t_end : float, optional — the dynamic horizon (model time units, default 1e6)
     """
@@ -557,21 +518,18 @@ def hstop_at(theta_deg: float, params: STZParameters, method: str = DEFAULT_METH
 
 
 def hstop_sweep(thetas, params: STZParameters, method: str = DEFAULT_METHOD,
-                rtol: float | None = None, N: int | None = None,
-                callback: Callable[[HstopResult], None] | None = None,
+                rtol: float | None = None, N: int | None = None, callback: Callable | None = None,
                 t_end: float | None = None) -> list[HstopResult]:
     """:func:`hstop_at` at each angle of ``thetas`` (degrees, shape (n,)), each search from the
     last finite H_stop; ``callback(result)`` after each."""
-    thetas = np.atleast_1d(np.asarray(thetas, dtype=float)).ravel()
+    thetas = np.atleast_1d(check_angle(thetas)).ravel()     # every angle before the first solve
     if thetas.size > MAX_ANGLES:
         raise InputError(f"{thetas.size} angles is more than the limit of {MAX_ANGLES}")
-    check_angle(thetas)     # every angle before the first solve
-    if method == "dynamic":
+    flowing = thetas[linear_gain(np.tan(np.radians(thetas)), params) > 1.0]
+    if method == "dynamic" and flowing.size:  # the angles ≤ Φ are answered without integrating
         from stzgran.solvers.dynamics import check_integrable
 
-        gains = linear_gain(np.tan(np.radians(thetas)), params)
-        if np.any(gains > 1.0):  # the angles ≤ Φ are answered without integrating
-            check_integrable(thetas[gains > 1.0], params)
+        check_integrable(flowing, params)
     results, guess = [], None
     for theta in thetas:
         res = hstop_at(float(theta), params, method, rtol, N, guess, t_end)
@@ -585,29 +543,21 @@ def hstop_sweep(thetas, params: STZParameters, method: str = DEFAULT_METHOD,
 def method_settings(name: str, *, rtol: float, N: int | None = None,
                     t_end: float | None = None, refine: bool = True) -> dict:
     """What method ``name`` does and with which settings, JSON-ready, for a sidecar."""
-    settings = {"rtol": rtol, "root_finder": "bracket by doubling H from ell (then from the "
-                "previous angle's H_stop), then scipy.optimize.brentq on log H to "
-                f"max({ROOT_SHARE:g} rtol, {ROOT_FLOOR:g})"}
     if name == "exact":
-        settings.update(root_finder=None, formula="H_stop = (2 ell/q) arctan(1/q), q = "
-                        "sqrt(A - 1), A = gamma tan(theta) tanh(mu tan(theta))")
-    elif name in ("linear", "nonlinear"):
+        return {"rtol": rtol, "formula": "H_stop = (2 ell/q) arctan(1/q), q = sqrt(A - 1)"}
+    if name == "dynamic":
+        from stzgran.solvers import dynamics
+
+        return {"rtol": rtol, "N": N, "mesh": "graded", "t_end": t_end, "initial_state": "uniform",
+                "edge_rtol": max(rtol, DYNAMIC_MIN_RTOL), "verdict_thresholds": {
+                    k: getattr(dynamics, k) for k in ("Q_JAM", "Q_LEVEL", "Q_FLOW", "RISE_MIN",
+                                                      "WINDOW_DECADES", "MIN_WINDOW_START")}}
+    settings = {"rtol": rtol, "brentq_rtol": f"max({ROOT_SHARE:g} rtol, {ROOT_FLOOR:g})"}
+    if name in ("linear", "nonlinear"):
         settings.update(N=N, N_cap=MAX_REFINE * N if refine else N,
-                        richardson_meshes=[N, 2 * N], error_estimate_mesh=N // 2,
-                        mesh="uniform" if name == "linear" else NONLINEAR_MESH,
-                        refinement="N doubled up to N_cap while the estimate exceeds rtol "
-                        "(each angle's N in its message)")
+                        mesh="uniform" if name == "linear" else NONLINEAR_MESH)
     if name == "nonlinear":
         settings.update(noise_probe={"points": PROBE_POINTS, "sigmas": NOISE_SIGMAS,
                                      "relative_half_width": PROBE_HALF_WIDTH},
                         newton_tol=NEWTON_TOL_TIGHT, bracket_factor=NONLINEAR_BRACKET_FACTOR)
-    elif name == "dynamic":
-        from stzgran.solvers import dynamics
-
-        settings.update(
-            N=N, mesh="graded", t_end=t_end, initial_state="uniform (mean-field flow)",
-            root_finder="scipy.optimize.bisect on log H for each edge of the undecided band, "
-                        "to edge_rtol", edge_rtol=max(rtol, DYNAMIC_MIN_RTOL),
-            verdict_thresholds={k: getattr(dynamics, k) for k in (
-                "Q_JAM", "Q_LEVEL", "Q_FLOW", "RISE_MIN", "WINDOW_DECADES", "MIN_WINDOW_START")})
     return settings

@@ -9,18 +9,13 @@ from dataclasses import asdict, dataclass
 from stzgran.io.output import HSTOP_COLUMNS
 from stzgran.parameters import STZParameters, check_positive, check_rtol
 from stzgran.solvers.threshold_methods import (CLI_METHOD_NAMES, DEFAULT_METHOD, DEFAULT_RTOL,
-                                               METHODS, default_rtol, method)
+                                               DEFAULT_T_END, METHODS, default_rtol)
 from stzgran.status import InputError, Outcome, SolverError, Status, shown_against
 from stzgran.studies import write_study
 
-__all__ = ["CLI_METHOD_NAMES", "DEFAULT_METHOD", "DEFAULT_N", "DEFAULT_RANGE", "DEFAULT_RTOL",
-           "DEFAULT_T_END", "HstopStudy", "default_rtol", "run_hstop", "write_hstop"]
-
-#: Default sweep (degrees): START, STOP, STEP.
-DEFAULT_RANGE = (18.0, 32.0, 0.5)
-#: Default meshes of the CLI's meshed methods, and the dynamic horizon (the registry's).
+DEFAULT_RANGE = (18.0, 32.0, 0.5)   #: the default sweep (degrees): START, STOP, STEP
+#: Default meshes of the CLI's meshed methods (the registry's).
 DEFAULT_N = {m.name: m.defaults["N"] for m in METHODS if m.cli and "N" in m.defaults}
-DEFAULT_T_END = method("dynamic").defaults["t_end"]
 #: Statuses written and marked (not ok); any other status not ok is a failure.
 MARKED = (Status.TOLERANCE_NOT_MET, Status.HORIZON_LIMITED, Status.TIME_BUDGET)
 
@@ -52,9 +47,6 @@ class HstopStudy(Outcome):
     @property
     def results(self) -> dict:
         return {"coulomb_angle_deg": self.coulomb_angle_deg, "compute_time_s": self.compute_s,
-                "n_angles": len(self.angles),
-                "n_jams_at_any_height": sum(math.isinf(r.hstop) for r in self.angles),
-                "theta_deg": [r.theta_deg for r in self.angles],
                 "angles": [asdict(r) for r in self.angles]}
 
     @property
@@ -69,10 +61,9 @@ class HstopStudy(Outcome):
 
     @property
     def summary(self) -> tuple:
-        p = self.params
-        lines = [f"Coulomb angle Φ = {self.coulomb_angle_deg:.6f}° (γ = {p.gamma:g}, μ = "
-                 f"{p.mu:g}); H_stop in the length unit of ℓ = {p.ell:g} (bead diameters "
-                 "by default)"]
+        lines = [f"Coulomb angle Φ = {self.coulomb_angle_deg:.6f}° (γ = {self.params.gamma:g}, "
+                 f"μ = {self.params.mu:g}); H_stop in the length unit of ℓ = {self.params.ell:g} "
+                 "(bead diameters by default)"]
         jammed = [r.theta_deg for r in self.angles if math.isinf(r.hstop)]
         if jammed:
             lines.append(f"θ ≤ Φ at {_named(jammed)}: no layer flows at any height, "
@@ -96,10 +87,9 @@ def _named(thetas) -> str:
     return f"{len(thetas)} angles, {min(thetas):g}° … {max(thetas):g}°"
 
 
-def run_hstop(params: STZParameters, *, theta_range=None, thetas=(),
-              method: str = DEFAULT_METHOD, rtol: float | None = None, N: int | None = None,
-              t_end: float | None = None, data_file=None, no_data: bool = False,
-              progress) -> HstopStudy:
+def run_hstop(params: STZParameters, *, theta_range=None, thetas=(), method: str = DEFAULT_METHOD,
+              rtol: float | None = None, N: int | None = None, t_end: float | None = None,
+              data_file=None, no_data: bool = False, progress) -> HstopStudy:
     """Sweep H_stop(θ) (``stzgran hstop``'s options); ``progress(n)``: a bar's context manager."""
     from stzgran.budget import Timer
     from stzgran.io.tables import load_hstop_table
@@ -117,15 +107,14 @@ def run_hstop(params: STZParameters, *, theta_range=None, thetas=(),
         raise InputError("--t-end only applies to --method dynamic")
     if method == "dynamic":
         t_end = DEFAULT_T_END if t_end is None else check_positive("--t-end", float(t_end))
-    swept = theta_range is not None or not thetas
-    grid = list(theta_grid(*(theta_range or DEFAULT_RANGE))) if swept else []
+    grid = list(theta_grid(*(theta_range or DEFAULT_RANGE))) if theta_range or not thetas else []
     angles = sorted(set(grid) | set(check_angle(list(thetas)).tolist()))
     table = None if no_data else load_hstop_table(data_file)
     with progress(len(angles)) as bar, Timer() as compute:
         results = tuple(hstop_sweep(angles, params, method=method, rtol=rtol, N=given,
                                     callback=lambda _: bar.update(1), t_end=t_end))
     for r in results:
-        if not (Status(r.status).ok or r.status in MARKED):
+        if not (r.ok or r.status in MARKED):
             raise SolverError(f"H_stop at θ = {r.theta_deg:g}°: {r.message}",
                               status=r.status, iterations=r.evaluations)
     marked = [r.status for r in results if r.status in MARKED]
