@@ -168,7 +168,6 @@ class PaperSettings:
     thick_theta_deg: float = 24.0
     thick_heights: tuple = (20.0, 40.0, 80.0, 160.0, 320.0, 640.0)
     steady_rtol: float = 1e-6
-    steady_max_iter: int = MAX_NEWTON_ITER
     profile_theta_deg: float = 24.0
     profile_heights: tuple = (5.0, 10.0, 20.0, 40.0)
     profile_N: int = 1024
@@ -194,8 +193,8 @@ def paper_settings(quick: bool = False) -> PaperSettings:
 
 
 def _steady(theta, H, params, settings: PaperSettings, label: str, **method):
-    prof = controlled_profile(theta, H, params, settings.steady_rtol,
-                              max_iter=settings.steady_max_iter, **method).profile
+    prof = controlled_profile(theta, H, params, settings.steady_rtol, max_iter=MAX_NEWTON_ITER,
+                              **method).profile
     if prof.status != status.Status.CONVERGED:
         raise SolverError(f"{label}: steady solve at θ = {theta:g}°, H = {H:g} did not give "
                           f"a flowing state to rtol {settings.steady_rtol:g}: {prof.message}",
@@ -556,17 +555,16 @@ class FlowRuleFit(ProportionalFit):
     beta_spread: float = math.nan
 
 
-def flow_rule_fit(theta_deg, H, mean_velocity, hstop, g: float = 1.0) -> FlowRuleFit:
-    """Fit β in ū/√(gH) = β H/H_stop(θ), overall and per angle.
+def flow_rule_fit(theta_deg, H, mean_velocity, hstop) -> FlowRuleFit:
+    """Fit β in ū/√(gH) = β H/H_stop(θ) (g = 1), overall and per angle.
 
     Parameters
     ----------
     theta_deg, H, mean_velocity, hstop : array_like, shape (n,) — per flow: θ (°), H, ū, H_stop
-    g : float — gravity in the model's units (1 with ρg = ρ = 1)
     """
     theta, H = np.asarray(theta_deg, dtype=float), np.asarray(H, dtype=float)
     x = H / np.asarray(hstop, dtype=float)
-    y = np.asarray(mean_velocity, dtype=float) / np.sqrt(g * H)
+    y = np.asarray(mean_velocity, dtype=float) / np.sqrt(H)
     thetas = tuple(sorted(set(theta.tolist())))
     per = [proportional_fit(x[theta == th], y[theta == th]) for th in thetas]
     fit = proportional_fit(x, y)

@@ -114,10 +114,9 @@ def test_parameters_without_flow_at_the_papers_angles_are_refused(tmp_path,
 def test_a_solver_failure_leaves_no_file(tmp_path, monkeypatch):
     # A real failure: the steady solves get a Newton cap of one iteration, which no
     # profile of the study converges in (residual ≈ 1e-3 after one step).
-    capped = replace(QUICK, steady_max_iter=1)
+    monkeypatch.setattr(study, "MAX_NEWTON_ITER", 1)
     with pytest.raises(SolverError, match="thick layer.*max-iterations after 1 iterations"):
-        study.statement_thick_layer(PAPER, capped)
-    monkeypatch.setattr(study, "paper_settings", lambda quick=False: capped)
+        study.statement_thick_layer(PAPER, QUICK)
     out = tmp_path / "paper"
     result = CliRunner().invoke(main, ["paper", "--quick", "--out", str(out)])
     assert result.exit_code == 1
@@ -447,8 +446,6 @@ def test_flow_rule_fit_recovers_beta_and_measures_the_collapse():
     assert abs(fit.beta - beta) <= 3 * fit.beta_se and fit.beta_se < 0.01 * beta
     assert 0.005 < fit.relative_scatter < 0.02 and fit.beta_spread < 0.05
     assert fit.thetas == (21.0, 24.0, 28.0) and fit.n == 24
-    # g enters as √(gH): the same flows measured with g = 4 give β/2.
-    assert flow_rule_fit(thetas, H, u, hs, g=4.0).beta == pytest.approx(fit.beta / 2)
     # Flows whose β depends on the angle do not collapse, and the fit says by how much.
     per_angle = {21.0: 0.05, 24.0: 0.085, 28.0: 0.11}
     u2 = np.array([per_angle[t] for t in thetas]) * H / hs * np.sqrt(H)
