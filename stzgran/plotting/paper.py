@@ -2,7 +2,6 @@
 **arrays) -> Figure``, drawing its table (name → array, shape (n,)), arrays and FigureText."""
 
 import numpy as np
-from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
 from stzgran.plotting.figures import (LEGEND_SIZE, agg_pyplot, draw_text, plain_log_ticks,
                                       spaced)
@@ -137,9 +136,7 @@ def plot_fig1d_hstop(columns, text, *, params, fit_label, phi, phi_fit, table_la
     ax.axvline(phi, color="C0", ls=":", lw=1, label=f"Φ = {phi:.2f}° ({who})")
     ax.axvline(phi_fit, color="C2", ls="-.", lw=1, label=f"Φ = {phi_fit:.2f}° (fit)")
     # The curve spans about one decade: label 1, 2, 5 of each.
-    ax.yaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
-    ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
-    ax.yaxis.set_minor_formatter(NullFormatter())
+    plain_log_ticks(ax.yaxis, [k * 10.0 ** e for e in range(-3, 5) for k in (1, 2, 5)])
     ax.set_ylim(0.5 * min(np.nanmin(columns["hstop_paper_linear"]), data[keep].min()),
                 2.0 * data[keep].max())
     return _finish(fig, axes, text, ["θ (degrees)"], ["H_stop (unit of ℓ: bead diameters)"],

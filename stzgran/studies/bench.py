@@ -32,14 +32,15 @@ from stzgran.solvers.thresholds import (USABLE_STATUSES, LinearPredicate, Nonlin
 from stzgran.status import InputError, Outcome, SolverError, Status, Verdict, Word
 from stzgran.studies.profile import check_settings, solve_height
 
-#: Work-precision angles (degrees): Φ + NEAR_PHI_DEG, MID_DEG, STEEP_DEG.
+#: Angles (degrees): work-precision at Φ + NEAR_PHI_DEG, MID_DEG, STEEP_DEG; the full stability
+#: grid's near-Φ offsets above Φ; the steepest angle of a set whose Φ is high; below-Φ probes
+#: at Φ − BELOW_PHI_DEG.
 NEAR_PHI_DEG = 0.2
 MID_DEG = 24.0
 STEEP_DEG = 60.0
-#: Offsets above Φ of the full stability grid's near-Φ angles (degrees).
 NEAR_PHI_OFFSETS = (0.05, 0.2, 0.5)
-#: Steepest angle of a parameter set whose Φ is high (degrees).
 EXTREME_STEEP_CAP = 89.0
+BELOW_PHI_DEG = 0.5
 #: Profile study's angles (degrees; benchmarks/profile_peer.py's grid), the first alone if quick.
 PROFILE_THETAS = (24.0, 30.0, 20.0)
 #: Per mode: profile heights (ℓ) and multiples of H_stop(θ), tolerances, accuracies compared;
@@ -54,8 +55,6 @@ MODES = {"full": dict(heights=(5.0, 10.0, 20.0, 40.0), hstop_multiples=(1e3,),
          "quick": dict(heights=(5.0, 40.0), hstop_multiples=(), tols=(1e-4, 1e-6, 1e-8, 1e-10),
                        accuracies=(1e-6, 1e-10), min_timing_s=0.02, max_repeats=3,
                        budget_s=10.0, ratios=(0.5, 0.99, 1.01, 2.0), extreme_ratios=(0.5, 2.0))}
-#: Below-Φ probes at θ = Φ − BELOW_PHI_DEG (degrees).
-BELOW_PHI_DEG = 0.5
 #: One parameter of the paper's fit moved far each way (Φ from 1.8° to 78.7°).
 EXTREME_SETS = {"gamma=0.2": dict(gamma=0.2), "gamma=1000": dict(gamma=1000.0),
                 "mu=0.02": dict(mu=0.02), "mu=200": dict(mu=200.0),
@@ -412,16 +411,14 @@ def summarise(wp_rows, srows, accuracies=MODES["full"]["accuracies"]) -> dict:
 
 
 def machine_description() -> dict:
-    """CPUs, processor, load average and numpy's BLAS/LAPACK (the sidecar's ``environment``
-    holds the platform and the Python, numpy and scipy versions)."""
+    """CPUs, processor, load average and numpy's BLAS/LAPACK from its build configuration."""
     deps = np.show_config(mode="dicts").get("Build Dependencies", {})
     return dict(cpu_count=os.cpu_count(), cpus_available=len(os.sched_getaffinity(0))
                 if hasattr(os, "sched_getaffinity") else None,
                 processor=platform.processor() or platform.machine(),
                 load_average_1_5_15=list(os.getloadavg()),
                 blas={k: {kk: v.get(kk) for kk in ("name", "version") if kk in v}
-                      for k, v in deps.items() if k in ("blas", "lapack")},
-                blas_source="numpy.show_config (build configuration)")
+                      for k, v in deps.items() if k in ("blas", "lapack")})
 
 
 #: Everything ``stzgran bench`` writes: ``tables`` {CSV name: rows}; ``seconds`` in s.

@@ -365,12 +365,6 @@ def base_rise(y, Delta, bulk_value, ell):
     return float(Delta[0] / bulk_value - 1.0), half
 
 
-def top_exponent(y, Delta, H, nodes: int = 3) -> float:
-    """Exponent e of Δ ∝ (H − y)^e over the last ``nodes`` interior nodes (log-log fit);
-    NaN unless every Δ used is positive. ``y``, ``Delta``: shape (n,)."""
-    return power_law_fit(H - y[-1 - nodes:-1], Delta[-1 - nodes:-1]).exponent
-
-
 def statement_fig1_profiles(params, settings: PaperSettings) -> Statement:
     """Fig. 1(a–c): Δ, T, u, and the features of Δ the text names, read from the nodes
     (finite differences from N = ``settings.profile_N``: the top exponent needs fine nodes)."""
@@ -384,7 +378,8 @@ def statement_fig1_profiles(params, settings: PaperSettings) -> Statement:
                        N_start=settings.profile_N)
         rise, half = base_rise(prof.y, prof.Delta, bulk_value, params.ell)
         bump = find_bump(prof.y, prof.Delta, H)
-        tops.append(top_exponent(prof.y, prof.Delta, H))
+        # Δ ∝ (H − y)^e over the last three interior nodes (NaN unless Δ > 0 there).
+        tops.append(power_law_fit(H - prof.y[-4:-1], prof.Delta[-4:-1]).exponent)
         checks += [at_least(f"H = {H:g}: Δ rises near the base, Δ(0)γζ − 1", rise, FEATURE_TOL),
                    at_least(f"H = {H:g}: small bump below the surface, Δ_bump/Δ_valley − 1 "
                             "(0 if none)", bump["height"] if bump else 0.0, FEATURE_TOL),
@@ -682,18 +677,15 @@ PaperReport = namedtuple("PaperReport", "params settings statements wall_time_s"
 
 def run_paper(params, settings: PaperSettings, on_statement=lambda func: None) -> PaperReport:
     """Compute each of :data:`STATEMENTS`, calling ``on_statement(f)`` before each; InputError
-    if Φ leaves no flow at the study's angles."""
+    if Φ leaves no flow at the study's angles or no arrest below Φ."""
     angles = (*settings.bagnold_thetas_deg, settings.thick_theta_deg,
               settings.profile_theta_deg, *settings.independence_thetas_deg,
               *settings.flow_thetas_deg, *(t for t, _ in SCALING_POINTS))
     phi, margin = coulomb_angle(params), max(settings.coulomb_margins_deg)
-    if phi >= min(angles):
-        raise InputError(f"with these parameters the Coulomb angle Φ = {phi:.4g}° is not below "
-                         f"the study's angles ({min(angles):g}° to {max(angles):g}°): no "
-                         "layer would flow; choose γ, μ with Φ below them")
-    if phi - margin <= 0.0:
-        raise InputError(f"with these parameters the Coulomb angle Φ = {phi:.4g}° is within "
-                         f"{margin:g}° of 0°; choose γ, μ with a larger Φ (Φ grows as γ μ falls)")
+    if not margin < phi < min(angles):
+        raise InputError(f"with these parameters the Coulomb angle Φ = {phi:.4g}° is not between "
+                         f"{margin:g}° and the study's lowest angle, {min(angles):g}°; choose γ, "
+                         "μ with Φ in that range (Φ falls as γ μ grows)")
     start, out = time.perf_counter(), []
     for func in STATEMENTS:
         on_statement(func)

@@ -88,13 +88,8 @@ def test_bench_json_describes_the_machine_and_the_settings(quick_run):
     assert environment["numpy"] == np.__version__ and environment["scipy"] == scipy.__version__
     assert environment["python"] == platform.python_version()
     assert len(machine["load_average_1_5_15"]) == 3 and len(machine["load_average_end"]) == 3
-    if machine["blas_source"] == "threadpoolctl":
-        from threadpoolctl import threadpool_info
-        assert ({d["internal_api"] for d in machine["blas"]}
-                == {d["internal_api"] for d in threadpool_info()})
-    else:
-        deps = np.show_config(mode="dicts")["Build Dependencies"]
-        assert machine["blas"]["blas"]["name"] == deps["blas"]["name"]
+    deps = np.show_config(mode="dicts")["Build Dependencies"]
+    assert machine["blas"]["blas"]["name"] == deps["blas"]["name"]
     assert meta["settings"]["mode"] == "quick"
     assert meta["settings"]["budget_s"] == bench.MODES["quick"]["budget_s"]
 

@@ -17,7 +17,7 @@ from stzgran.parameters import PAPER_PARAMETERS, STZParameters
 from stzgran.model import coulomb_angle, hstop_exact, shear_cell
 from stzgran.studies import paper as study
 from stzgran.studies.paper import (Statement, at_least, at_most, base_rise, find_bump,
-                                   flow_rule_fit, top_exponent, within)
+                                   flow_rule_fit, within)
 
 AGREES, DISAGREES = Check.AGREES, Check.DISAGREES
 
@@ -211,15 +211,6 @@ def test_profile_features_detected_from_the_numbers():
     r, half = base_rise(y, with_bump, bulk, ell)
     assert r == pytest.approx(0.08 / bulk, rel=1e-3)
     assert half == pytest.approx(math.log(2), abs=0.01)
-    assert top_exponent(y, with_bump, H) == pytest.approx(0.5, abs=1e-6)
-    # The slope of the last three interior nodes (a closed form for three points: the
-    # least-squares slope); NaN once one of them is ≤ 0.
-    x, v = np.log(H - y[-4:-1]), np.log(with_bump[-4:-1])
-    slope = np.sum((x - x.mean()) * (v - v.mean())) / np.sum((x - x.mean()) ** 2)
-    assert top_exponent(y, with_bump, H) == pytest.approx(slope, rel=1e-12)
-    flat = with_bump.copy()
-    flat[-3] = 0.0
-    assert math.isnan(top_exponent(y, flat, H))
 
 
 def test_fig1_profiles_verdict_flips_with_the_heights():
