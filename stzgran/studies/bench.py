@@ -410,17 +410,6 @@ def summarise(wp_rows, srows, accuracies=MODES["full"]["accuracies"]) -> dict:
                 tolerance_not_met=sum(not r["ok"] for r in usable))
 
 
-def machine_description() -> dict:
-    """CPUs, processor, load average and numpy's BLAS/LAPACK from its build configuration."""
-    deps = np.show_config(mode="dicts").get("Build Dependencies", {})
-    return dict(cpu_count=os.cpu_count(), cpus_available=len(os.sched_getaffinity(0))
-                if hasattr(os, "sched_getaffinity") else None,
-                processor=platform.processor() or platform.machine(),
-                load_average_1_5_15=list(os.getloadavg()),
-                blas={k: {kk: v.get(kk) for kk in ("name", "version") if kk in v}
-                      for k, v in deps.items() if k in ("blas", "lapack")})
-
-
 #: Everything ``stzgran bench`` writes: ``tables`` {CSV name: rows}; ``seconds`` in s.
 BenchResult = namedtuple("BenchResult", "tables profile_references summary machine settings "
                          "methods seconds")
@@ -432,7 +421,6 @@ def settings_description(params: STZParameters, quick: bool, methods) -> dict:
     mode = "quick" if quick else "full"
     return dict(mode=mode, methods=list(methods), **MODES[mode],
                 work_precision_angles_deg=list(work_precision_angles(params)),
-                profile_cases=profile_cases(params, quick),
                 extreme_sets=dict(list(EXTREME_SETS.items())[:1 if quick else None]),
                 verdict_defaults={m: dict(method(m).defaults) for m in VERDICT_METHODS},
                 timing="minimum wall time over repeats (CPU time of that run beside)")
@@ -452,7 +440,13 @@ def run_bench(params: STZParameters, quick: bool = False, methods=METHODS,
               callback=None) -> BenchResult:
     """Run and summarise the studies of ``methods``; ``callback`` gets every row when made."""
     t0 = time.perf_counter()
-    machine = machine_description()
+    deps = np.show_config(mode="dicts").get("Build Dependencies", {})  # numpy's BLAS, LAPACK
+    machine = dict(cpu_count=os.cpu_count(), cpus_available=len(os.sched_getaffinity(0))
+                   if hasattr(os, "sched_getaffinity") else None,
+                   processor=platform.processor() or platform.machine(),
+                   load_average_1_5_15=list(os.getloadavg()),
+                   blas={k: {kk: v.get(kk) for kk in ("name", "version") if kk in v}
+                         for k, v in deps.items() if k in ("blas", "lapack")})
     tables, refs = {"work_precision": [], "stability": []}, {}
     for table, task in bench_tasks(params, quick, methods, refs):
         tables[table].append(task())
@@ -478,7 +472,6 @@ def write_bench(result: BenchResult, out, params: STZParameters, *, started: flo
     results = dict(machine=result.machine, compute_time_s=result.seconds, summary=result.summary,
                    profile_references={f"theta={t:g},H={h:g}": r
                                        for (t, h), r in result.profile_references.items()})
-    wall = time.perf_counter() - started
     for (name, rows), columns, fig in zip(result.tables.items(),
                                           (WORK_PRECISION_COLUMNS, STABILITY_COLUMNS), figures):
         table = pd.DataFrame(rows, columns=[c for c in columns if not rows or c in rows[0]])
@@ -486,7 +479,7 @@ def write_bench(result: BenchResult, out, params: STZParameters, *, started: flo
         out.save_figure(f"{name}.png", fig)
     out.write_json("bench.json", add_figures(sidecar(
         "bench", params, method=",".join(result.methods), settings=result.settings,
-        status=Status.OK, wall_time_s=wall, results=results), *texts))
+        status=Status.OK, wall_time_s=time.perf_counter() - started, results=results), *texts))
 
 
 def summary_lines(result: BenchResult) -> list[str]:

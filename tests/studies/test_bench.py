@@ -151,7 +151,7 @@ def test_reported_profile_errors_are_real(quick_run):
     _, wp, _, meta, _ = quick_run
     prof = wp[wp.study == "profile"]
     assert sorted(set(zip(prof.theta_deg, prof.H))) == sorted(
-        map(tuple, meta["settings"]["profile_cases"]))
+        bench.profile_cases(PAPER, quick=True))
     row = prof[(prof.variant == "adaptive") & (prof.rtol == 1e-6)].iloc[0]
     ref = meta["results"]["profile_references"][f"theta={row.theta_deg:g},H={row.H:g}"]
     again = profile(row.theta_deg, row.H, PAPER, rtol=1e-6)
@@ -177,7 +177,7 @@ def test_speedups_are_the_ratios_of_the_csv_times(quick_run):
     _, wp, _, meta, _ = quick_run
     prof = wp[(wp.study == "profile") & wp.ok.astype(bool)]
     equal = meta["results"]["summary"]["equal_accuracy"]
-    assert len(equal) == len(meta["settings"]["profile_cases"]) * len(
+    assert len(equal) == len(bench.profile_cases(PAPER, quick=True)) * len(
         bench.MODES["quick"]["accuracies"])
     for e in equal:
         mine = prof[(prof.theta_deg == e["theta_deg"]) & (prof.H == e["H"])
