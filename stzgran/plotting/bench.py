@@ -118,10 +118,8 @@ def _draw_speedups(ax, equal):
 
 
 def plot_work_precision(rows, angles, equal, heights, *, text: FigureText):
-    """Error against time per ladder of ``rows`` (the charted rows of work_precision.csv):
-    (a–c) H_stop at each of ``angles`` (degrees), (d) both profile solvers at the first
-    profile angle and ``heights`` (units of ℓ), (e) the speed-ups of ``equal`` (the
-    summary's ``equal_accuracy``) over every (θ, H)."""
+    """Error against time per ladder of ``rows`` (work_precision.csv's): (a–c) H_stop at each of
+    ``angles`` (°), (d) the profile at ``heights`` (ℓ), (e) the speed-ups ``equal`` (summary's)."""
     fig, panels = agg_pyplot().subplot_mosaic("aabbcc;dddeee", figsize=(15.0, 10.0))
     axes = [panels[k] for k in "abcde"]
     for ax, tag, theta, name in zip(axes, "abc", angles, ("near the Coulomb angle",

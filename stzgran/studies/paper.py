@@ -490,15 +490,8 @@ def statement_fig1d_hstop(params, settings: PaperSettings, table_path=None) -> S
                f"“Fits remarkably well” is read as RMS ≤ {FIT_RMS_TOL:g}; that threshold is ours."])
 
 
-def statement_hstop_independence(params, settings: PaperSettings, threshold=None) -> Statement:
-    """H_stop is independent of E0, α: nonlinear method, or ``threshold(θ, p) -> (H, rel err)``."""
-    if threshold is None:
-        def threshold(theta, p):
-            res = hstop_at(theta, p, method="nonlinear", rtol=INDEPENDENCE_RTOL)
-            if not res.ok:
-                raise SolverError(f"nonlinear H_stop at θ = {theta:g}°, E0 = {p.E0:g}, "
-                                  f"α = {p.alpha:g}: {res.message}", status=res.status)
-            return res.hstop, res.rel_error_estimate
+def statement_hstop_independence(params, settings: PaperSettings) -> Statement:
+    """H_stop is independent of E0, α: nonlinear method."""
     flow = _model_velocity(settings, "H_stop independence")
     rows = _columns("theta_deg E0 alpha hstop_nonlinear hstop_exact rel_diff_exact "
                     "rel_error_estimate ubar_at_1p5_hstop")
@@ -507,7 +500,11 @@ def statement_hstop_independence(params, settings: PaperSettings, threshold=None
         first, ubars = None, []
         for E0, alpha in settings.independence_sets:
             p = params.with_(E0=E0, alpha=alpha)
-            h, estimate = threshold(theta, p)
+            res = hstop_at(theta, p, method="nonlinear", rtol=INDEPENDENCE_RTOL)
+            if not res.ok:
+                raise SolverError(f"nonlinear H_stop at θ = {theta:g}°, E0 = {p.E0:g}, "
+                                  f"α = {p.alpha:g}: {res.message}", status=res.status)
+            h, estimate = res.hstop, res.rel_error_estimate
             exact = float(hstop_exact(theta, p))
             first = h if first is None else first
             spreads.append(abs(h / first - 1.0))

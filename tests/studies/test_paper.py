@@ -3,6 +3,7 @@
 import json
 import math
 from dataclasses import replace
+from types import SimpleNamespace
 
 import numpy as np
 import pandas as pd
@@ -227,10 +228,12 @@ def test_fig1_profiles_verdict_flips_with_the_heights():
     assert "H = 10, 40" in title and thicker.title.endswith("H = 10, 40")
 
 
-def test_hstop_independence_verdict_flips_for_a_method_that_depends_on_E0():
-    def fake(theta, p):  # an H_stop that moves with E0 by 0.1 % per decade
-        return float(hstop_exact(theta, p)) * p.E0 ** 4e-4, 1e-8
-    st = study.statement_hstop_independence(PAPER, QUICK, threshold=fake)
+def test_hstop_independence_verdict_flips_for_a_method_that_depends_on_E0(monkeypatch):
+    def fake(theta, p, **method):  # an H_stop that moves with E0 by 0.1 % per decade
+        return SimpleNamespace(ok=True, hstop=float(hstop_exact(theta, p)) * p.E0 ** 4e-4,
+                               rel_error_estimate=1e-8)
+    monkeypatch.setattr(study, "hstop_at", fake)
+    st = study.statement_hstop_independence(PAPER, QUICK)
     assert st.verdict == DISAGREES
     assert not st.checks[0].passed
     title = _title(st)
