@@ -101,22 +101,6 @@ def _draw_ladders(ax, rows, key, ylabel, heights=()):
         ax.legend(fontsize=LEGEND_SIZE, loc="best", framealpha=0.85)
 
 
-def _draw_speedups(ax, equal):
-    cases = list(dict.fromkeys((e["theta_deg"], e["H"]) for e in equal))
-    for k, acc in enumerate(dict.fromkeys(e["accuracy"] for e in equal)):
-        pts = [(cases.index((e["theta_deg"], e["H"])), e["ratio"]) for e in equal
-               if e["accuracy"] == acc and math.isfinite(e["ratio"])]
-        ax.plot(*zip(*pts) if pts else ([], []), ls="none", ms=6, mfc="none",
-                marker=ACCURACY_MARKERS[k % len(ACCURACY_MARKERS)], label=f"accuracy {acc:g}")
-    ax.axhline(SPEED_GOAL, color="0.3", ls="--", lw=1, label=f"{SPEED_GOAL:g}× (speed goal)")
-    ax.set_yscale("log")
-    plain_log_ticks(ax.yaxis, (0.5, 1, 2, 3, 5, 10, 20, 50, 100, 200, 500))
-    ax.set_xticks(range(len(cases)), [f"{t:g}°\n{h:.4g}" for t, h in cases], fontsize=7)
-    ax.set(ylabel="peer time / stzgran.profile time", xlabel="(θ, H), H in units of ℓ")
-    ax.grid(True, which="major", axis="y", alpha=0.3)
-    ax.legend(fontsize=LEGEND_SIZE, loc="best", framealpha=0.85)
-
-
 def plot_work_precision(rows, angles, equal, heights, *, text: FigureText):
     """Error against time per ladder of ``rows`` (work_precision.csv's): (a–c) H_stop at each of
     ``angles`` (°), (d) the profile at ``heights`` (ℓ), (e) the speed-ups ``equal`` (summary's)."""
@@ -136,7 +120,20 @@ def plot_work_precision(rows, angles, equal, heights, *, text: FigureText):
     axes[3].set_title(f"(d) steady profile at θ = {theta:g}°: stzgran.profile and its peer "
                       "solve_bvp" if mine else "(d) steady profile: no flowing (θ, H) here",
                       fontsize=9)
-    _draw_speedups(axes[4], equal)
+    ax = axes[4]  # (e) the speed-ups over the (θ, H) cases
+    cases = list(dict.fromkeys((e["theta_deg"], e["H"]) for e in equal))
+    for k, acc in enumerate(dict.fromkeys(e["accuracy"] for e in equal)):
+        pts = [(cases.index((e["theta_deg"], e["H"])), e["ratio"]) for e in equal
+               if e["accuracy"] == acc and math.isfinite(e["ratio"])]
+        ax.plot(*zip(*pts) if pts else ([], []), ls="none", ms=6, mfc="none",
+                marker=ACCURACY_MARKERS[k % len(ACCURACY_MARKERS)], label=f"accuracy {acc:g}")
+    ax.axhline(SPEED_GOAL, color="0.3", ls="--", lw=1, label=f"{SPEED_GOAL:g}× (speed goal)")
+    ax.set_yscale("log")
+    plain_log_ticks(ax.yaxis, (0.5, 1, 2, 3, 5, 10, 20, 50, 100, 200, 500))
+    ax.set_xticks(range(len(cases)), [f"{t:g}°\n{h:.4g}" for t, h in cases], fontsize=7)
+    ax.set(ylabel="peer time / stzgran.profile time", xlabel="(θ, H), H in units of ℓ")
+    ax.grid(True, which="major", axis="y", alpha=0.3)
+    ax.legend(fontsize=LEGEND_SIZE, loc="best", framealpha=0.85)
     axes[4].set_title("(e) speed-up at equal accuracy over the (θ, H) cases", fontsize=9)
     draw_text(fig, text)
     fig.tight_layout()
