@@ -27,8 +27,7 @@ OUTCOME_STYLES = {"correct": ("#b9dfb0", "o"), "wrong": ("#d7191c", "X"),
 
 
 def comparison_words(equal) -> list[str]:
-    """The speed-ups over the peer at each accuracy of ``equal`` (the summary's
-    ``equal_accuracy``), then the (θ, H) where a solver (named) reached no accuracy asked."""
+    """Speed-ups over the peer per accuracy of ``equal``; the (θ, H) a solver could not compare."""
     words = []
     for acc in dict.fromkeys(e["accuracy"] for e in equal):
         ratios = sorted(e["ratio"] for e in equal

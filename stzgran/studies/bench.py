@@ -363,9 +363,8 @@ def ladder_fit(rows, kind: str) -> dict:
 
 
 def summarise(wp_rows, srows, accuracies=MODES["full"]["accuracies"]) -> dict:
-    """bench.json's summary: orders, cost exponents, estimate coverage, the speed-ups over the
-    peer at each of ``accuracies`` per (θ, H), verdict counts with every failure, and the
-    charted rows that missed their tolerance."""
+    """bench.json's summary: orders, cost exponents, estimate coverage, speed-ups over the peer
+    per accuracy and (θ, H), verdict counts and failures, rows that missed their tolerance."""
     usable = [r for r in wp_rows if r["status"] in USABLE_STATUSES]
     hstop = [r for r in usable if r["study"] == "hstop"]
     orders, costs, coverage, counts, equal = {}, {}, {}, {}, []
@@ -416,8 +415,7 @@ BenchResult = namedtuple("BenchResult", "tables profile_references summary machi
 
 
 def settings_description(params: STZParameters, quick: bool, methods) -> dict:
-    """The study's settings, for bench.json: the mode's :data:`MODES` entry and what it gives
-    (each H_stop case's settings are in its CSV row)."""
+    """bench.json's settings: the mode's :data:`MODES` entry and what it gives (cases: CSV rows)."""
     mode = "quick" if quick else "full"
     return dict(mode=mode, methods=list(methods), **MODES[mode],
                 work_precision_angles_deg=list(work_precision_angles(params)),
@@ -459,8 +457,7 @@ def run_bench(params: STZParameters, quick: bool = False, methods=METHODS,
 
 
 def write_bench(result: BenchResult, out, params: STZParameters, *, started: float) -> None:
-    """Write the CSVs, figures and bench.json into ``out`` (an open OutputSet); the command
-    started at ``time.perf_counter()`` = ``started``."""
+    """Write the CSVs, figures and bench.json into ``out``; ``started``: perf_counter() at start."""
     texts = (work_precision_text(result.summary, params),
              stability_text(result.summary, result.methods))
     wp, stability = result.tables.values()

@@ -673,8 +673,7 @@ PaperReport = namedtuple("PaperReport", "params settings statements wall_time_s"
 
 
 def run_paper(params, settings: PaperSettings, on_statement=lambda func: None) -> PaperReport:
-    """Compute each of :data:`STATEMENTS`, calling ``on_statement(f)`` before each; InputError
-    if Φ leaves no flow at the study's angles or no arrest below Φ."""
+    """Each of :data:`STATEMENTS`, ``on_statement(f)`` called before it; InputError on a bad Φ."""
     angles = (*settings.bagnold_thetas_deg, settings.thick_theta_deg,
               settings.profile_theta_deg, *settings.independence_thetas_deg,
               *settings.flow_thetas_deg, *(t for t, _ in SCALING_POINTS))
@@ -736,9 +735,9 @@ def summary_markdown(report: PaperReport, argv) -> str:
 
 
 def write_paper(report: PaperReport, out, argv) -> None:
-    """Stage in ``out`` (an :class:`~stzgran.io.output.OutputSet`) each statement's CSV, PNG
-    and sidecar, then ``paper.csv``, ``summary.md`` and ``paper.json``."""
-    sts, settings = report.statements, asdict(report.settings)
+    """Stage in ``out`` (an OutputSet) each statement's files, paper.csv, summary.md, paper.json."""
+    sts = report.statements
+    settings = {**asdict(report.settings), "steady_max_iter": MAX_NEWTON_ITER}
     for st in sts:
         out.write_csv(f"{st.key}.csv", pd.DataFrame(st.table))
         out.save_figure(st.figure.file, draw_statement(st))
