@@ -1123,9 +1123,7 @@ class ProbitLikelihood:
         self.sign = np.where(np.asarray(flows, dtype=bool), 1.0, -1.0)
         self.tau = tau
 
-    def _terms(self, log_h, s):
-        """(finite, z, sign·z, ln L) of ln H_stop(θ) ``log_h``: where the layer jams at every
-        height (log_h = ∞) a stop is certain and a flow impossible."""
+    def _terms(self, log_h, s):  # (finite, z, sign·z, ln L); log_h = ∞ (jams): a sure stop
         finite = np.isfinite(log_h)
         with np.errstate(invalid="ignore"):
             z = np.where(finite, (self.log_H - log_h) / s, -np.inf)
