@@ -245,10 +245,9 @@ def _crossing(f, inside, outside, xtol):  # root of f (≤ 0 inside, > 0 or inf 
     return float(brentq(f, inside, outside, xtol=xtol))
 
 
-def profile_ends(cost_at, best, step, bounds, level, warm):
-    """Ends of {x : cost_at(x, warm)[0] ≤ level} about ``best``, the profile likelihood's
-    interval: steps of step·k²/2 outward, then Brent's method; where the profile stays below
-    ``level`` up to a bound, that bound is the end. ``cost_at`` → (cost, warm start)."""
+def _profile_ends(cost_at, best, step, bounds, level, warm):
+    # Ends of {x : cost_at(x, warm)[0] ≤ level} about best: steps of step·k²/2, then Brent;
+    # a bound the profile stays below up to is the end. cost_at → (cost, warm start).
     ends = []
     for direction, bound in ((-1.0, bounds[0]), (1.0, bounds[1])):
         inside, w_in, end = best, warm, bound
@@ -267,8 +266,7 @@ def profile_ends(cost_at, best, step, bounds, level, warm):
     return tuple(ends)
 
 
-def wald_intervals(fit, level):
-    """Linearised ends in (Φ, ln ℓ) ± z·SE and μ's profile interval: (ends, methods)."""
+def _wald_intervals(fit, level):  # (ends, methods): (Φ, ln ℓ) ± z·SE, μ's profile interval
     z = float(ndtri(0.5 + 0.5 * level))
     mid = {"phi": fit.coulomb_angle_rad, "ln_ell": math.log(fit.ell)}
     ends = {c: (mid[c] - z * se, mid[c] + z * se) for c, se in zip(mid, fit.stderr)}
@@ -479,8 +477,7 @@ class IdentifiableFit(_ThresholdFit):
             "correlation": {"names": list(self.cov_coordinates), "matrix": self.correlation},
             "condition_number": self.condition_number,
             "covariance": {"names": list(self.cov_coordinates), "matrix": self.covariance},
-            "rms_log_residual": self.rms, "n_points": self.n_points, "dof": self.dof,
-            "weighted": self.weighted, "cost": self.cost,
+            "dof": self.dof, "cost": self.cost,  # RMS, n, weighted: model_comparison, data
             "chi2_per_dof": self.cost / self.dof if known else None,
             "chi2_pvalue": self.chi2_pvalue if self.weighted else None,
             "residual_std": (math.sqrt(self.cost / self.dof) if self.dof > 0 and not
@@ -754,7 +751,7 @@ def fit_identifiable(theta_deg, hstop, sigma=None, fixed=None, start=None,
             bounds = (prob.lo[c], prob.hi[c])
             if c == "ln_ell":  # ℓ's bounds may be 0 and ∞: the profile stops at ELL_RANGE
                 bounds = tuple(np.clip(bounds, *np.log(ELL_RANGE)))
-            ends[c] = (profile_ends(cost_at, best[c], step, bounds, cost + max(d, tie), best)
+            ends[c] = (_profile_ends(cost_at, best[c], step, bounds, cost + max(d, tie), best)
                        if c in coords else (best[c],) * 2)
         return ends, {"phi": "profile likelihood", "ln_ell": "profile likelihood (in ln ell)",
                       "m": "profile likelihood, a mu limit by the 1/2 chi2_0 + 1/2 chi2_1 mixture"}
@@ -1164,10 +1161,9 @@ def _minimise(lik, x0, bounds, m=None):
 CONSISTENT_PHI_POINTS = 201
 
 
-def consistent_ranges(lik, phi_best, ln_ell_best, bounds, mu_fixed, m_best):
-    """Φ, ln ℓ and m over which some (Φ, ℓ, m) classifies every outcome right: ln ℓ must lie
-    in (max over stops, min over flows) of ln H − ln H_stop(θ; Φ, 1, m). Φ's ends by Brent's
-    method, ln ℓ's and m's the envelope over a (Φ, m) grid. Returns (ends, methods)."""
+def _consistent_ranges(lik, phi_best, ln_ell_best, bounds, mu_fixed, m_best):
+    # (ends, methods): Φ, ln ℓ, m where some (Φ, ℓ, m) classifies every outcome right (ln ℓ in
+    # (max stops, min flows) of ln H − ln H_stop(θ; Φ, 1, m)); Φ by Brent, the rest a grid.
     m_grid = np.linspace(0.0, 1.0, PROFILE_POINTS) if mu_fixed is None else np.array([m_best])
 
     def gaps(phi):  # (gap, ln ℓ lo, ln ℓ hi), each at every m of the grid
@@ -1253,7 +1249,7 @@ def fit_outcomes(theta_deg, H, flows, mu_fixed: float | None = None) -> Outcomes
     if np.all(predicted == flows):
         # The likelihood is flat where every outcome is classified right: that range, at any
         # level, and its half-width in standard errors.
-        ranges = consistent_ranges(lik, phi, x[1], bounds, mu_fixed, m)
+        ranges = _consistent_ranges(lik, phi, x[1], bounds, mu_fixed, m)
         sd[:2] = [(b - a) / (2.0 * Z_975) for a, b in (ranges[0][c] for c in ("phi", "ln_ell"))]
     keep = [0, 1, 3][:2 + interior]
     return OutcomesFit(phi, ell, mu, tau, cov[np.ix_(keep, keep)], COORDINATES[:2 + interior],
@@ -1262,7 +1258,7 @@ def fit_outcomes(theta_deg, H, flows, mu_fixed: float | None = None) -> Outcomes
                        tuple(m_to_mu(m, tau) for m in prof.interval_m), prof.limit,
                        {} if mu_fixed is None else {"mu": mu_fixed}, {}, s, s * float(sd[2]),
                        float(best.fun), predicted, predicted == flows, interval_finder=(
-                           wald_intervals if ranges is None else lambda fit, level: ranges))
+                           _wald_intervals if ranges is None else lambda fit, level: ranges))
 
 
 # Velocities: u = c u₁, u₁ the velocity at E0 = α = 1, c = E0^{3/2}/√α (docs/fit.md).

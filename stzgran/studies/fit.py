@@ -501,10 +501,8 @@ def table_name(table) -> str:
 
 
 def run_fit(request, params, *, warn=None, progress=None) -> FitRun:
-    """Run the mode ``request`` (``stzgran fit``'s parsed options; ``fixed`` maps a name to
-    None for --config's) asks for: one table, several, outcomes or velocities, at ``params``;
-    ``warn(line)`` gets each data warning as the tables load, ``progress(describe)`` the start.
-    """
+    """Run what ``request`` (stzgran fit's options; ``fixed`` NAME → None: --config's) asks
+    for at ``params``; ``warn(line)`` gets each data warning, ``progress(describe)`` the start."""
     from stzgran.fitting import check_bead_diameter, check_values
     from stzgran.io import tables
     from stzgran.model import coulomb_angle

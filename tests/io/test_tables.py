@@ -99,8 +99,8 @@ def test_two_tables_one_figure_one_block_each(tmp_path):
     alone = tmp_path / "alone"
     CliRunner().invoke(main, ["fit", "--data", "pouliquen-forterre-2002", "--out", str(alone)])
     single = json.loads((alone / "fit.json").read_text())["results"]
-    assert tables[0]["stz_fit"]["rms_log_residual"] == pytest.approx(
-        single["stz_fit"]["rms_log_residual"], rel=1e-9)
+    assert tables[0]["model_comparison"][0]["rms_log"] == pytest.approx(
+        single["model_comparison"][0]["rms_log"], rel=1e-9)
     assert tables[1]["data"]["n_points"] == 24
     frame = pd.read_csv(out / "fit.csv")
     assert frame.groupby("table").size().to_dict() == {"pouliquen-forterre-2002": 9,
