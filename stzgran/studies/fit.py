@@ -4,11 +4,29 @@ several H_stop tables, outcomes, velocities) and returns a :class:`FitRun` (docs
 from __future__ import annotations
 
 import math
+import textwrap
 import time
 from collections import namedtuple
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+import pandas as pd
+
+from stzgran import fitting
+from stzgran.fitting import (LIMIT_NAMES, VELOCITY_METHOD, check_bead_diameter, check_values,
+                             fit_velocity_scale, fmt, predictions)
+from stzgran.io import tables
+from stzgran.io.output import sidecar
+from stzgran.io.tables import (BUNDLED_CAPTION, BUNDLED_TABLES, DEFAULT_HSTOP_COLUMN,
+                               bundled_table_path, load_outcomes_table)
+from stzgran.model import coulomb_angle, hstop_exact
+from stzgran.parameters import PAPER_PARAMETERS
+from stzgran.plotting.fit import (CAPTION_WIDTH, corner_figure, fit_figure, outcomes_figure,
+                                  tables_figure, velocity_figure)
+from stzgran.posterior import COORDS, LABELS, require_emcee, sample_outcomes, sample_table
+from stzgran.solvers.mesh import trapezoid_weights
+from stzgran.solvers.steady import steady_profile
 from stzgran.status import InputError, Outcome, SolverError, Status
 
 #: Resolution of fit.png (7 × 5.6 inches).
@@ -68,8 +86,6 @@ class FitStudy(Outcome):
     @property
     def comparison(self):
         """The model comparison as a DataFrame, one row per model (LOO finite part too)."""
-        import pandas as pd
-
         rows = pd.DataFrame([e.to_dict() for e in self.entries])
         return rows.drop(columns="parameters").set_index("key")
 
@@ -84,8 +100,6 @@ class FitStudy(Outcome):
     def predict(self, theta_deg, level: float = 0.95):
         """H_stop of the fit and its pointwise ``level`` band at ``theta_deg`` (degrees):
         float arrays (h, lo, hi) of its shape (scalars for a scalar), inf at θ ≤ Φ."""
-        import numpy as np
-
         _check_level("predict", level)
         theta = np.asarray(theta_deg, dtype=float)
         log_h = self.stz.log_h(theta.ravel())
@@ -131,14 +145,6 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
     d : float, optional — bead diameter in the table's length unit
     posterior : bool — also sample the posterior by MCMC (emcee), seeded by ``seed``
     """
-    import numpy as np
-    import pandas as pd
-
-    from stzgran import fitting
-    from stzgran.io.tables import BUNDLED_CAPTION
-    from stzgran.model import hstop_exact
-    from stzgran.parameters import PAPER_PARAMETERS
-
     fitting.check_bead_diameter(d, table.hstop_column)
     theta, data = table.theta_deg, table.hstop
     stz = fitting.fit_identifiable(theta, data, sigma=sigma, fixed=fixed, start=start,
@@ -199,8 +205,6 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
                                "mu_interval_m": fitting.INTERVAL_M_TOL}}
     post = None
     if posterior:
-        from stzgran.posterior import sample_table
-
         post = sample_table(stz, data, seed=seed)
         results["posterior"] = post.to_dict()
         results["warnings"] += [] if post.ok else [f"posterior: {post.message}"]
@@ -209,8 +213,6 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
 
 
 def interval_text(fit, name, unit="", digits=5) -> str:  # "value unit [lo, hi]"
-    from stzgran.fitting import fmt
-
     v = fit.parameter_intervals()[name]
     value, (lo, hi) = fmt(v["value"], digits), (fmt(x, digits) for x in v["interval"])
     if v["interval_method"] == "fixed":
@@ -219,14 +221,6 @@ def interval_text(fit, name, unit="", digits=5) -> str:  # "value unit [lo, hi]"
 
 
 def fit_study_figure(study: FitStudy):  # fit.png of one table's fit
-    import textwrap
-
-    import numpy as np
-
-    from stzgran.fitting import LIMIT_NAMES, predictions
-    from stzgran.parameters import PAPER_PARAMETERS
-    from stzgran.plotting.fit import CAPTION_WIDTH, fit_figure
-
     stz, table = study.stz, study.table
     title = (f"H_stop(θ): STZ fit in (Φ, ℓ, μ) and comparison models "
              f"({table.theta_deg.size} points)")
@@ -271,11 +265,6 @@ def fit_study_figure(study: FitStudy):  # fit.png of one table's fit
 
 
 def posterior_figures(post, what: str) -> list:  # fit_posterior.png ([] without post)
-    import textwrap
-
-    from stzgran.plotting.fit import CAPTION_WIDTH, corner_figure
-    from stzgran.posterior import COORDS, LABELS
-
     if post is None:
         return []
     cols = [COORDS.index(c) for c in post.free]
@@ -299,8 +288,6 @@ def _ylabel(column):
 
 
 def fit_summary_lines(study: FitStudy) -> list:  # the fit, then the model comparison
-    from stzgran.fitting import fmt
-
     stz, results = study.stz, study.results
     misfit = f"  misfit: RMS ln(H_model/H_data) {stz.rms:.4g}"
     if stz.weighted:
@@ -378,10 +365,6 @@ def outcomes_summary_lines(fit, res) -> list:
 
 
 def _outcomes_figure(t, f, ylabel: str, lines, post=None) -> Figure:
-    import numpy as np
-
-    from stzgran.plotting.fit import outcomes_figure
-
     title = (f"Flow/arrest outcomes: STZ fit Φ = {f.coulomb_angle_deg:.4g}°, "
              f"ℓ = {f.ell:.3g}")
     caption = (" ".join(line.strip() + "." for line in lines[:5])
@@ -402,12 +385,6 @@ def _outcomes_figure(t, f, ylabel: str, lines, post=None) -> Figure:
 class VelocityStudy(namedtuple("VelocityStudy", "table fit frame parameter_source")):
 
     def figure(self) -> Figure:
-        import numpy as np
-
-        from stzgran.plotting.fit import velocity_figure
-        from stzgran.solvers.mesh import trapezoid_weights
-        from stzgran.solvers.steady import steady_profile
-
         f = self.fit
         error = f" ± {f.stderr:.2g}" if np.isfinite(f.stderr) else " (one layer, no error)"
         word = "Surface" if f.kind == "surface" else "Depth-averaged"
@@ -446,10 +423,6 @@ class VelocityStudy(namedtuple("VelocityStudy", "table fit frame parameter_sourc
 def velocity_after(vtable, params, results, source, kind="surface", limit=None):
     # The velocity fit at params into results (None without a table); a μ limit is refused:
     # the velocities depend on γ and μ apart, not only on A.
-    import pandas as pd
-
-    from stzgran.fitting import fit_velocity_scale
-
     if vtable is None:
         return None
     if limit is not None:
@@ -468,8 +441,6 @@ def velocity_after(vtable, params, results, source, kind="surface", limit=None):
 
 
 def list_data_lines() -> list:  # --list-data: each bundled table's name, file, provenance
-    from stzgran.io.tables import BUNDLED_TABLES, DEFAULT_HSTOP_COLUMN, bundled_table_path
-
     lines = []
     for k, t in enumerate(BUNDLED_TABLES):
         n_rows = sum(1 for _ in open(bundled_table_path(t.file), encoding="utf-8")) - 1
@@ -484,8 +455,6 @@ def list_data_lines() -> list:  # --list-data: each bundled table's name, file, 
 
 def load_table(data_file, theta_col, hstop_col, sigma_col, warn=None):
     # One --data table, checked: (table, σ or None, sanity warnings, each also warned).
-    from stzgran.io import tables
-
     table = tables.load_hstop_table(data_file, theta_col, hstop_col, min_rows=1)
     tables.check_rows(table.theta_deg.size, table.source)
     sigma = (None if sigma_col is None else
@@ -503,10 +472,6 @@ def table_name(table) -> str:
 def run_fit(request, params, *, warn=None, progress=None) -> FitRun:
     """Run what ``request`` (stzgran fit's options; ``fixed`` NAME → None: --config's) asks
     for at ``params``; ``warn(line)`` gets each data warning, ``progress(describe)`` the start."""
-    from stzgran.fitting import check_bead_diameter, check_values
-    from stzgran.io import tables
-    from stzgran.model import coulomb_angle
-
     check_bead_diameter(request.bead_d, request.hstop_col)
     tables.check_distinct_columns(**{"theta-col": request.theta_col,
                                      "hstop-col": request.hstop_col,
@@ -525,8 +490,6 @@ def run_fit(request, params, *, warn=None, progress=None) -> FitRun:
                              "scatter of the runs and profiles μ; only --fix mu=VALUE applies "
                              "there; drop it")
     if request.posterior:
-        from stzgran.posterior import require_emcee
-
         require_emcee("--posterior")
     if request.posterior and (len(request.data_files) > 1 or (
             request.velocity_file is not None and not request.data_files
@@ -559,8 +522,6 @@ def run_fit(request, params, *, warn=None, progress=None) -> FitRun:
 
 def _finish(start, params, method, settings, results, fits, frame, figures, velocity, lines,
             warned):
-    from stzgran.io.output import sidecar
-
     # OK when every fit that ran is ok, else the first not-ok one's status.
     status = next((f.status for f in (*fits, velocity and velocity.fit)
                    if f is not None and not f.ok), Status.OK)
@@ -600,11 +561,6 @@ def _table_run(loaded, vtable, params, kwargs, progress, kind):  # one table (+ 
 
 
 def _tables_run(loaded, params, kwargs):  # several tables, each fitted alone, one figure
-    import numpy as np
-    import pandas as pd
-
-    from stzgran.plotting.fit import tables_figure
-
     studies = [run_fit_study(t, params, sigma=sigma, warnings=w, **kwargs)
                for t, sigma, w in loaded]
     names = [table_name(s.table) for s in studies]
@@ -638,12 +594,6 @@ def _tables_run(loaded, params, kwargs):  # several tables, each fitted alone, o
 
 
 def _outcomes_run(request, vtable, params, mu_fixed=None):
-    import numpy as np
-    import pandas as pd
-
-    from stzgran import fitting
-    from stzgran.io.tables import load_outcomes_table
-
     table = load_outcomes_table(request.outcomes_file, request.theta_col, request.H_col,
                                 request.outcome_col)
     fitting.check_outcomes(table.theta_deg, table.H, table.flows,
@@ -698,8 +648,6 @@ def _outcomes_run(request, vtable, params, mu_fixed=None):
     lines = outcomes_summary_lines(fit, results)
     post = None
     if request.posterior:
-        from stzgran.posterior import sample_outcomes
-
         post = sample_outcomes(fit, table.theta_deg, table.H, table.flows, seed=request.seed)
         results["posterior"] = post.to_dict()
         lines += ["posterior (MCMC):", *(f"  {x}" for x in post.summary_lines())]
@@ -714,8 +662,6 @@ def _outcomes_run(request, vtable, params, mu_fixed=None):
 
 
 def _velocity_only_run(vtable, params, kind):  # --velocity alone, at the given (γ, μ, ℓ)
-    from stzgran.fitting import VELOCITY_METHOD
-
     results = {"hstop_fit": None}
     velocity = velocity_after(vtable, params, results, "as given by --config and the overrides",
                               kind)
