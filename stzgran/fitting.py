@@ -9,11 +9,15 @@ from dataclasses import dataclass, field
 from functools import partial
 
 import numpy as np
+from scipy.interpolate import CubicSpline
 from scipy.optimize import brentq, least_squares, minimize, minimize_scalar
 from scipy.special import chdtri, fdtri, gammaincc, log_ndtr, ndtr, ndtri, stdtrit
 
 from stzgran import model
-from stzgran.parameters import check_number, check_positive
+from stzgran.parameters import USABLE_RANGE, STZParameters, check_number, check_positive
+from stzgran.regression import proportional_fit
+from stzgran.solvers.mesh import trapezoid_weights
+from stzgran.solvers.steady import controlled_profile
 from stzgran.status import InputError, Outcome, SolverError, Status
 
 #: Confidence level of every interval and band of the fits.
@@ -374,8 +378,6 @@ class _ThresholdFit(Outcome):
     def stz_parameters(self, base=None):
         """STZParameters (``base``'s E0, α, ε0) reproducing the fitted A(θ) and ℓ to rounding;
         a μ limit becomes the finite μ nearest it within parameters.USABLE_RANGE."""
-        from stzgran.parameters import USABLE_RANGE, STZParameters
-
         tp, mu = math.tan(self.coulomb_angle_rad), self.mu
         if mu == 0.0:
             # tanh(μt)/tanh(μ tanΦ) = (t/tanΦ)(1 − O(μ²t²)): the smallest μ with γ ≤ 1e8.
@@ -956,10 +958,9 @@ def check_bead_diameter(d, hstop_col: str) -> None:
 
 def compare_models(theta_deg, hstop, stz: IdentifiableFit, weights=None, unit=None,
                    paper_params=None):
-    """Score the STZ fit ``stz`` of ``theta_deg``, ``hstop`` (n,), fit and score NGF and the
-    two laws, and score the predictions (of ``paper_params`` too) at the bead diameter ``unit``
-    in the data's unit; ``weights`` (n,): 1/σ_ln. Returns the list of ComparisonEntry and key →
-    LawFit (None when too few points)."""
+    """Score ``stz`` (the STZ fit of ``theta_deg``, ``hstop``, shape (n,)), NGF and the two laws
+    fitted, and the predictions (``paper_params``'s too) at the bead diameter ``unit`` (data
+    unit); ``weights`` (n,): 1/σ_ln. → (list of ComparisonEntry, key → LawFit or None)."""
     theta = np.asarray(theta_deg, dtype=float)
     h = np.asarray(hstop, dtype=float)
     log_data = np.log(h)
@@ -1284,7 +1285,7 @@ class VelocityFit(Outcome):
     beta: float
     beta_stderr: float
     beta_scatter: float
-    params: "STZParameters"
+    params: STZParameters
     N: int
     status: Status
     message: str
@@ -1324,12 +1325,6 @@ def fit_velocity_scale(theta_deg, H, u_surface, params, *, where: str = "velocit
     where : str — names the table in error messages
     kind : str — ``"surface"`` (u at y = H) or ``"mean"`` (ū = (1/H)∫₀ᴴ u dy) in the table
     """
-    from scipy.interpolate import CubicSpline
-
-    from stzgran.solvers.mesh import trapezoid_weights
-    from stzgran.regression import proportional_fit
-    from stzgran.solvers.steady import controlled_profile
-
     theta = np.asarray(theta_deg, dtype=float)
     H = np.asarray(H, dtype=float)
     u = np.asarray(u_surface, dtype=float)

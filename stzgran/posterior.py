@@ -1,6 +1,5 @@
-"""The Bayesian posterior of the STZ threshold fit by MCMC with emcee (``stzgran[bayes]``):
-:func:`sample_table` for an H_stop table, :func:`sample_outcomes` for flow/arrest outcomes,
-over :data:`COORDS` under uniform priors (docs/fit.md)."""
+"""The posterior of the STZ threshold fit by MCMC (emcee, ``stzgran[bayes]``) over :data:`COORDS`:
+:func:`sample_table` (an H_stop table), :func:`sample_outcomes` (outcomes); docs/fit.md."""
 
 from __future__ import annotations
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+from scipy.interpolate import PchipInterpolator
 
 from stzgran.plotting.figures import agg_pyplot
 
@@ -156,8 +157,6 @@ def velocity_figure(theta, H, u, model_u, *, title, caption,
                     ylabel="surface velocity (model units, ρg = 1)"):
     """Velocities ``u`` (n,) against ``H`` (n,), one colour per angle ``theta`` (n,): data
     and ``model_u(θ, H of shape (m,))`` → the fitted model's, shape (m,)."""
-    from scipy.interpolate import PchipInterpolator
-
     theta, H, u = (np.asarray(a, float) for a in (theta, H, u))
     fig, ax = agg_pyplot().subplots(figsize=(6.4, 4.8))
     for k, th in enumerate(np.unique(theta)):

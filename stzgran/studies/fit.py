@@ -41,7 +41,6 @@ STYLES = {"ngf": {"color": "C1", "ls": "-."},
 FIT_METHOD = ("least_squares (trf) on ln H_stop in (Φ, ln ℓ, m = μτ/(1+μτ)), profile "
               "likelihood over μ ∈ [0, ∞], exact closed form")
 
-
 #: A finished ``stzgran fit``: ``write(out)``, the summary ``lines``, the fits' ``warnings``, ok.
 FitRun = namedtuple("FitRun", "write lines warnings ok")
 #: A figure to write, with the exact title and caption it draws (``save``: save_figure's options).
@@ -198,8 +197,7 @@ def run_fit_study(table, params, *, fixed=None, start=None, bounds=None, sigma=N
         "model_comparison": [e.to_dict() for e in comparison],
         "comparison_models": comp,
     }
-    settings = {"coordinates": "phi (Coulomb angle, degrees), ell, mu (0 and inf are limits)",
-                "fixed": dict(fixed or {}), "start": dict(start or {}),
+    settings = {"fixed": dict(fixed or {}), "start": dict(start or {}),
                 "sigma_column": sigma_column, "d": d,
                 "tolerances": {"least_squares": fitting.TOL,
                                "mu_interval_m": fitting.INTERVAL_M_TOL}}
@@ -326,8 +324,7 @@ def fit_summary_lines(study: FitStudy) -> list:  # the fit, then the model compa
     return lines
 
 
-def _fit_lines(fit, digits=5) -> list:
-    """The fitted Φ and ℓ with their intervals, the statement on μ, and γ, μ, ℓ: three lines."""
+def _fit_lines(fit, digits=5) -> list:  # Φ and ℓ with intervals; the line on μ; γ, μ, ℓ
     flags = "".join(f"  [{'Φ' if k == 'phi' else 'ℓ'} at its {side} bound]"
                     for k, side in fit.at_bound.items())
     parts = [f"γ = {fit.gamma:.{digits}g}" if math.isfinite(fit.gamma) else "γ → ∞",
@@ -421,8 +418,7 @@ class VelocityStudy(namedtuple("VelocityStudy", "table fit frame parameter_sourc
 
 
 def velocity_after(vtable, params, results, source, kind="surface", limit=None):
-    # The velocity fit at params into results (None without a table); a μ limit is refused:
-    # the velocities depend on γ and μ apart, not only on A.
+    # The velocity fit into results (None without a table); refused at a μ limit (γ, μ not finite).
     if vtable is None:
         return None
     if limit is not None:
