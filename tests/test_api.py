@@ -180,7 +180,7 @@ def test_fit_reads_like_curve_fit():
     assert isinstance(res.comparison, pd.DataFrame) and "stz" in res.comparison.index
     assert np.all(np.isfinite(res.comparison["loo_rms_log_finite"]))
     text = res.report()
-    for word in ("STZ fit: Φ =", "ℓ =", "μ", "correlations:", "model comparison", "warnings:"):
+    for word in ("[[Variables]]", "[[Correlations]]", "coulomb_angle_deg:", "ell:", "mu:"):
         assert word in text
     assert res.ok and res.status == "converged" and isinstance(res.warnings, tuple)
     assert len(repr(res).splitlines()) <= 4 and len(repr(res)) < 300
@@ -235,7 +235,7 @@ def test_fit_posterior_through_the_api():
     block = res.results["posterior"]
     lo, hi = block["parameters"]["coulomb_angle_deg"]["interval"]
     assert lo < res.params["coulomb_angle_deg"] < hi
-    assert res.posterior.ok and "posterior (MCMC):" in res.report()
+    assert res.posterior.ok and "[[Posterior]]" in res.report()
     assert "posterior sampled" in repr(res)
 
 

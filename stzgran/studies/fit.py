@@ -111,9 +111,26 @@ class FitStudy(Outcome):
         return self.stz.stz_parameters(self.fitted.params)
 
     def report(self) -> str:
-        """The text report ``stzgran fit`` prints: the fit, the comparison, the warnings."""
-        warned = [f"  {w}" for w in self.warnings] or ["  none"]
-        return "\n".join([*fit_summary_lines(self), "warnings:", *warned])
+        """An lmfit-style text report: statistics, variables with intervals, correlations."""
+        stz = self.stz
+        lines = ["[[Fit Statistics]]", f"    # data points      = {stz.n_points}",
+                 f"    # variables        = {len(stz.coordinates)}",
+                 f"    RMS ln(H_model/H)  = {stz.rms:.6g}",
+                 f"    {'chi-square' if stz.weighted else 'sum of squares':<19}= {stz.cost:.6g}",
+                 f"    status             = {stz.status}", "[[Variables]]"]
+        for name, v in stz.parameter_intervals().items():
+            se = "" if v["stderr"] is None else f" +/- {v['stderr']:.4g}"
+            lo, hi = v["interval"]
+            lines.append(f"    {name + ':':<19}{v['value']:.6g}{se}  [{lo:.6g}, {hi:.6g}] "
+                         f"({100 * v['level']:g} %, {v['interval_method']})")
+        names, corr = stz.cov_coordinates, stz.correlation
+        lines.append("[[Correlations]]")
+        lines += [f"    C({a}, {b}) = {corr[i, j]:+.4f}" for i, a in enumerate(names)
+                  for j, b in enumerate(names) if j > i]
+        if self.posterior is not None:
+            lines += ["[[Posterior]]", *("    " + s for s in self.posterior.summary_lines())]
+        lines += ["[[Warnings]]", *(f"    {w}" for w in self.warnings or ["none"])]
+        return "\n".join(lines)
 
     def __repr__(self) -> str:
         p = self.params
