@@ -93,7 +93,7 @@ def default_command():
 
 def fast_run(N):
     dyn = dy.LayerDynamics(24.0, 1.5, P, N=N)
-    z0 = dyn.initial_state(*dy.uniform_initial_state(dyn))
+    z0 = dyn.initial_state(*dy.initial_fields(dyn, "uniform")[:3])
     start = time.perf_counter()
     res = dy.evolve(dyn, z0, 1e4, n_out=2)
     elapsed = time.perf_counter() - start

@@ -48,8 +48,8 @@ def truncated(result, t_end):
 
 
 def initial_states(dyn):
-    states = {"uniform": dy.uniform_initial_state(dyn),
-              "jammed": dy.jammed_initial_state(dyn)}
+    states = {"uniform": dy.initial_fields(dyn, "uniform")[:3],
+              "jammed": dy.initial_fields(dyn, "jammed")[:3]}
     states["steady"] = dy.initial_fields(dyn, "steady")[:3]
     return states
 

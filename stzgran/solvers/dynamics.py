@@ -168,31 +168,21 @@ class LayerDynamics:
         return out
 
 
-def uniform_initial_state(dyn: LayerDynamics, Lambda0=1.0):
-    """Mean-field state Δ = 1/(γζ), T = σ E0 K/α (the local profile); θ ≤ Φ is refused."""
-    prof = local_profile(dyn.theta_deg, dyn.H, dyn.y, dyn.params)
-    if not prof.flows:
-        raise InputError(f"--init uniform needs a flowing mean-field state, only above the "
-                         f"Coulomb angle; θ = {dyn.theta_deg:g}° is not; use --init jammed")
-    return prof.Delta, Lambda0, prof.T
-
-
-def jammed_initial_state(dyn: LayerDynamics, Lambda0=1.0, perturbation=DEFAULT_PERTURBATION):
-    """Jammed state Δ = 0, the farthest from yield, with T = ``perturbation`` · σ E0 s/α."""
-    check_positive("the T perturbation", perturbation)
-    p = dyn.params
-    return np.zeros(dyn.n), Lambda0, perturbation * dyn.sigma * p.E0 * dyn.s / p.alpha
-
-
 def initial_fields(dyn: LayerDynamics, init: str, *, Lambda0=1.0, H0=None, theta0_deg=None,
                    perturbation=DEFAULT_PERTURBATION, source=None):
     """Δ, Λ, T, shape (N + 1,), of the initial state ``init`` (``stzgran evolve``'s options,
     ``docs/evolve.md``) on the mesh of ``dyn``, and its steady source (``source``: one solved
     already, which a re-run reuses; None unless "steady")."""
-    if init == "uniform":
-        return (*uniform_initial_state(dyn, Lambda0), None)
-    if init == "jammed":
-        return (*jammed_initial_state(dyn, Lambda0, perturbation), None)
+    if init == "uniform":   # the mean-field (local) profile Δ = 1/(γζ), T = σ E0 K/α
+        prof = local_profile(dyn.theta_deg, dyn.H, dyn.y, dyn.params)
+        if not prof.flows:
+            raise InputError(f"--init uniform needs a flowing mean-field state, only above the "
+                             f"Coulomb angle; θ = {dyn.theta_deg:g}° is not; use --init jammed")
+        return prof.Delta, Lambda0, prof.T, None
+    if init == "jammed":    # Δ = 0, the farthest from yield, T = perturbation · σ E0 s/α
+        check_positive("the T perturbation", perturbation)
+        p = dyn.params
+        return np.zeros(dyn.n), Lambda0, perturbation * dyn.sigma * p.E0 * dyn.s / p.alpha, None
     if init != "steady":
         raise InputError(f"init {init!r}: use one of steady, uniform, jammed")
     if source is None:

@@ -11,8 +11,7 @@ from stzgran.model import local_profile, stress_ratio
 from stzgran.parameters import STZParameters
 
 
-def _rate(omega, g, s, c, gamma):
-    """ε̇(ω) and dε̇/dω from w² + (g c/(γω)) w³ = g s, w = ε̇^{1/3}."""
+def _rate(omega, g, s, c, gamma):  # ε̇(ω) and dε̇/dω from w² + (g c/(γω)) w³ = g s, w = ε̇^{1/3}
     omega = np.maximum(omega, 1e-300)
     q = g * c / (gamma * omega)
     rhs = g * s

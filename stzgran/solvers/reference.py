@@ -105,8 +105,7 @@ _Mesh = namedtuple("_Mesh", "t_edges s_edges upper p nodes q ref_inv H")
 
 
 @functools.cache
-def _gauss(p):
-    """Gauss–Legendre nodes and weights on [−1, 1], polished in 40 digits."""
+def _gauss(p):  # Gauss–Legendre nodes and weights on [−1, 1], polished in 40 digits
     with mpmath.workdps(40):
         P = functools.partial(mpmath.legendre, p)
         roots = [mpmath.findroot(P, mpmath.mpf(x0)) for x0 in np.polynomial.legendre.leggauss(p)[0]]

@@ -366,9 +366,9 @@ def dynamic_verdict(theta_deg, H, params: STZParameters, t_end=DEFAULT_T_END, N=
     """(ArrestVerdict, EvolveResult) of H at ``theta_deg`` run to t_end from ``init``."""
     from stzgran.solvers import dynamics
 
-    start = getattr(dynamics, f"{init}_initial_state")
     dyn = dynamics.LayerDynamics(theta_deg, H, params, N=N)
-    result = dynamics.evolve(dyn, dyn.initial_state(*start(dyn)), t_end, n_out=2)
+    z0 = dyn.initial_state(*dynamics.initial_fields(dyn, init)[:3])
+    result = dynamics.evolve(dyn, z0, t_end, n_out=2)
     return dynamics.classify_arrest(result), result
 
 

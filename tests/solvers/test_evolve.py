@@ -73,7 +73,7 @@ def test_fast_omega_lag_is_first_order_in_tau(monkeypatch):
     def surface_velocity(tau_rel):
         monkeypatch.setattr(dy, "DEFAULT_TAU_REL", tau_rel)
         dyn = dy.LayerDynamics(THETA, 1.5, P, N=16)
-        z0 = dyn.initial_state(*dy.uniform_initial_state(dyn))
+        z0 = dyn.initial_state(*dy.initial_fields(dyn, "uniform")[:3])
         sol = solve_ivp(dyn.fun, (0, 50.0), z0, method="BDF", jac_sparsity=dyn.jac_sparsity,
                         rtol=1e-10, atol=1e-14 * dyn.scales, t_eval=[5.0, 20.0, 50.0])
         return np.array([dyn.fields(z).surface_velocity for z in sol.y.T])
@@ -92,7 +92,7 @@ def test_free_surface_temperature_decays_as_four_over_alpha_squared_t_squared():
     # (T ~ 4/(α² t²), the algebraic decay of the jammed state), whatever the layer does.
     params = P.with_(alpha=2.0)
     dyn = dy.LayerDynamics(THETA, 1.5, params, N=16)
-    Delta, Lambda, T = dy.uniform_initial_state(dyn)
+    Delta, Lambda, T = dy.initial_fields(dyn, "uniform")[:3]
     T = T.copy()
     T[-1] = 0.04
     res = dy.evolve(dyn, dyn.initial_state(Delta, Lambda, T), 1e3, n_out=6)
@@ -123,7 +123,7 @@ def test_results_are_frozen_and_say_ok():
     import dataclasses
 
     dyn = dy.LayerDynamics(THETA, 2.5, P, N=16)
-    res = dy.evolve(dyn, dyn.initial_state(*dy.uniform_initial_state(dyn)), 10.0, n_out=2)
+    res = dy.evolve(dyn, dyn.initial_state(*dy.initial_fields(dyn, "uniform")[:3]), 10.0, n_out=2)
     assert res.ok and res.status == Status.CONVERGED
     verdict = dy.classify_arrest(res)
     for obj, name in ((res, "status"), (verdict, "verdict")):
@@ -148,7 +148,7 @@ def test_a_singular_implicit_step_is_an_integration_failure(monkeypatch):
     from stzgran.status import SolverError
 
     dyn = dy.LayerDynamics(THETA, 2.5, P, N=16)
-    z0 = dyn.initial_state(*dy.uniform_initial_state(dyn))
+    z0 = dyn.initial_state(*dy.initial_fields(dyn, "uniform")[:3])
 
     def singular(*args, **kwargs):
         raise RuntimeError("Factor is exactly singular")
@@ -201,8 +201,7 @@ def test_long_time_state_is_the_steady_solvers_profile(H, init):
     # state must match steady_profile to the integrator's accuracy (measured ≤ 9.7e-12
     # relative, Δ the largest; asserted within ~10×).
     dyn = dy.LayerDynamics(THETA, H, P, N=64)
-    fields = {"uniform": dy.uniform_initial_state, "jammed": dy.jammed_initial_state,
-              "steady": lambda d: dy.initial_fields(d, "steady")[:3]}[init](dyn)
+    fields = dy.initial_fields(dyn, init)[:3]
     res = dy.evolve(dyn, dyn.initial_state(*fields), 1e4, n_out=3)
     assert dy.classify_arrest(res).verdict == Verdict.FLOWING
     prof = steady_profile(THETA, H, P, mesh=dyn.mesh)
@@ -221,7 +220,7 @@ def test_long_time_state_matches_the_converged_steady_profile_to_1e4():
 
     H = 5.0
     dyn = dy.LayerDynamics(THETA, H, P)
-    res = dy.evolve(dyn, dyn.initial_state(*dy.uniform_initial_state(dyn)), 1e4, n_out=2)
+    res = dy.evolve(dyn, dyn.initial_state(*dy.initial_fields(dyn, "uniform")[:3]), 1e4, n_out=2)
     ref = steady_profile(THETA, H, P, mesh=graded_mesh(H, 4 * dyn.mesh.N))
     assert np.allclose(ref.y[::4], dyn.y, rtol=0, atol=1e-12)
     s = res.states[-1]
@@ -234,7 +233,7 @@ def test_steady_state_does_not_depend_on_eps0():
     finals = []
     for eps0 in (0.1, 1.0, 10.0):
         dyn = dy.LayerDynamics(THETA, 2.5, P.with_(eps0=eps0), N=48)
-        res = dy.evolve(dyn, dyn.initial_state(*dy.uniform_initial_state(dyn)), 1e5,
+        res = dy.evolve(dyn, dyn.initial_state(*dy.initial_fields(dyn, "uniform")[:3]), 1e5,
                         n_out=2)
         assert dy.classify_arrest(res).verdict == Verdict.FLOWING
         finals.append(res.states[-1])
@@ -248,8 +247,7 @@ def test_steady_state_does_not_depend_on_eps0():
 @pytest.mark.parametrize("init", ["uniform", "steady", "jammed"])
 def test_below_hstop_the_flow_stops_from_the_base_up(init):
     dyn = dy.LayerDynamics(THETA, 1.5, P, N=64)
-    fields = {"uniform": dy.uniform_initial_state, "jammed": dy.jammed_initial_state,
-              "steady": lambda d: dy.initial_fields(d, "steady")[:3]}[init](dyn)
+    fields = dy.initial_fields(dyn, init)[:3]
     res = dy.evolve(dyn, dyn.initial_state(*fields), 1e4, n_out=2)
     verdict = dy.classify_arrest(res)
     assert verdict.verdict == Verdict.JAMMED, verdict.reason
@@ -282,7 +280,7 @@ def test_backward_shear_keeps_T_and_the_creation_rate_non_negative():
 
 def test_radau_gives_the_same_trajectory():
     dyn = dy.LayerDynamics(THETA, 1.5, P, N=24)
-    z0 = dyn.initial_state(*dy.uniform_initial_state(dyn))
+    z0 = dyn.initial_state(*dy.initial_fields(dyn, "uniform")[:3])
     a = dy.evolve(dyn, z0, 1e3, n_out=5, method="BDF")
     b = dy.evolve(dyn, z0, 1e3, n_out=5, method="Radau")
     assert np.max(np.abs(a.surface_velocity - b.surface_velocity)
