@@ -349,6 +349,9 @@ RISE_MIN = 0.1
 #: Slacks on "q rises monotonically" and "the rates decrease" (the integrator's noise).
 TREND_SLACK = 1e-3
 SETTLED_SLACK = 1e-4
+VERDICT_THRESHOLDS = dict(Q_JAM=Q_JAM, Q_FLOW=Q_FLOW, Q_LEVEL=Q_LEVEL, RISE_MIN=RISE_MIN,
+                          WINDOW_DECADES=WINDOW_DECADES, MIN_WINDOW_START=MIN_WINDOW_START,
+                          RESOLUTION_FACTOR=RESOLUTION_FACTOR)
 
 
 #: Verdict of a finite-horizon integration: ``verdict`` (FLOWING, JAMMED or UNDECIDED),
@@ -363,10 +366,7 @@ def classify_arrest(result: EvolveResult) -> ArrestVerdict:
                      result.state_rate)
     evidence = dict(relaxation_time=dyn.relaxation_time,
                     surface_velocity_start=float(result.states[0].surface_velocity),
-                    thresholds=dict(Q_JAM=Q_JAM, Q_FLOW=Q_FLOW, Q_LEVEL=Q_LEVEL,
-                                    RISE_MIN=RISE_MIN, window_decades=WINDOW_DECADES,
-                                    min_window_start_relaxation_times=MIN_WINDOW_START,
-                                    resolution_factor=RESOLUTION_FACTOR))
+                    thresholds=VERDICT_THRESHOLDS)
 
     def done(verdict, reason):
         return ArrestVerdict(verdict, reason, evidence)

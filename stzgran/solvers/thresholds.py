@@ -7,6 +7,7 @@ import math
 import time
 from collections import namedtuple
 from dataclasses import dataclass, replace
+from functools import partial
 from typing import Callable
 
 import numpy as np
@@ -158,22 +159,19 @@ def rounding_part(theta: float, params: STZParameters) -> ErrorPart:
     return ErrorPart("rounding of A(θ)", 8 * EPS + (2 * EPS + 2 * angle) * gain / (gain - 1.0))
 
 
-def closed_form_hstop(theta: float, params: STZParameters, *, rtol: float,
-                      **_settings) -> HstopResult:
-    """The ``exact`` method: the closed form, bracketed by its rounding error (> rtol near Φ)."""
-    h = float(hstop_exact(theta, params))
-    exact = HstopResult(theta, h, Status.CLOSED_FORM, "exact", h, h, 0.0, 0, 0,
-                        "closed form (2ℓ/q) arctan(1/q)")
-    return from_root(theta, "exact", exact, rtol=rtol, parts=(rounding_part(theta, params),))
-
-
-def bisection_hstop(theta: float, params: STZParameters, *, excess: float, rtol: float,
-                    start: float, **_settings) -> HstopResult:
-    """The ``exact-bisection`` method: the root of A κ1(H) − 1 with the exact κ1."""
-    gain = excess + 1.0
-    root = find_threshold(lambda H: gain * kernel_principal_eigenvalue(H, params.ell) - 1.0,
-                          start, max(ROOT_SHARE * rtol, ROOT_FLOOR))
-    return from_root(theta, "exact-bisection", root, rtol=rtol,
+def exact_hstop(theta: float, params: STZParameters, *, excess: float, rtol: float,
+                start: float, bisect: bool = False, **_settings) -> HstopResult:
+    """The ``exact`` method (the closed form) or, ``bisect``, ``exact-bisection`` (the root of
+    A κ1(H) − 1 with the exact κ1), bracketed by the rounding error (> rtol near Φ)."""
+    if bisect:
+        gain = excess + 1.0
+        root = find_threshold(lambda H: gain * kernel_principal_eigenvalue(H, params.ell) - 1.0,
+                              start, max(ROOT_SHARE * rtol, ROOT_FLOOR))
+    else:
+        h = float(hstop_exact(theta, params))
+        root = HstopResult(theta, h, Status.CLOSED_FORM, "exact", h, h, 0.0, 0, 0,
+                           "closed form (2ℓ/q) arctan(1/q)")
+    return from_root(theta, "exact-bisection" if bisect else "exact", root, rtol=rtol,
                      parts=(rounding_part(theta, params),))
 
 
@@ -452,7 +450,7 @@ def dynamic_hstop(theta: float, params: STZParameters, *, rtol: float, N: int,
 
 
 #: Each method's solve(theta, params, *, excess=A − 1, rtol, N, start, t_end, refine).
-SOLVERS = {"exact": closed_form_hstop, "exact-bisection": bisection_hstop,
+SOLVERS = {"exact": exact_hstop, "exact-bisection": partial(exact_hstop, bisect=True),
            "linear": linear_hstop, "nonlinear": nonlinear_hstop, "dynamic": dynamic_hstop}
 GRID_SNAP = 1e-9    #: relative tolerance of "STOP is on the grid" (0.1 is inexact in binary)
 
@@ -549,9 +547,8 @@ def method_settings(name: str, *, rtol: float, N: int | None = None,
         from stzgran.solvers import dynamics
 
         return {"rtol": rtol, "N": N, "mesh": "graded", "t_end": t_end, "initial_state": "uniform",
-                "edge_rtol": max(rtol, DYNAMIC_MIN_RTOL), "verdict_thresholds": {
-                    k: getattr(dynamics, k) for k in ("Q_JAM", "Q_LEVEL", "Q_FLOW", "RISE_MIN",
-                                                      "WINDOW_DECADES", "MIN_WINDOW_START")}}
+                "edge_rtol": max(rtol, DYNAMIC_MIN_RTOL),
+                "verdict_thresholds": dynamics.VERDICT_THRESHOLDS}
     settings = {"rtol": rtol, "brentq_rtol": f"max({ROOT_SHARE:g} rtol, {ROOT_FLOOR:g})"}
     if name in ("linear", "nonlinear"):
         settings.update(N=N, N_cap=MAX_REFINE * N if refine else N,
