@@ -49,9 +49,8 @@ DEFAULT_PERTURBATION = 1e-6
 
 
 class LayerState(namedtuple("LayerState", "y Delta Lambda T strain_rate omega u")):
-    """Fields of the layer at one time, arrays of shape (N + 1,): node heights y, STZ bias Δ,
-    density Λ, temperature T = φ², ε̇ = E0 c √T χ, creation rate ω and the velocity
-    u(y) = ∫_0^y 2 ε̇ dy' (trapezoid rule)."""
+    """The layer at one time, arrays of shape (N + 1,): heights y, STZ bias Δ, density Λ, T = φ²,
+    ε̇ = E0 c √T χ, creation rate ω and the velocity u(y) = ∫_0^y 2 ε̇ dy' (trapezoid rule)."""
 
     @property
     def surface_velocity(self) -> float:
