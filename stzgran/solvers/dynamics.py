@@ -49,9 +49,8 @@ DEFAULT_PERTURBATION = 1e-6
 
 
 class LayerState(namedtuple("LayerState", "y Delta Lambda T strain_rate omega u")):
-    """Fields of the layer at one time, arrays of shape (N + 1,): node heights y, STZ bias Δ,
-    density Λ, temperature T = φ², ε̇ = E0 c √T χ, creation rate ω and the velocity
-    u(y) = ∫_0^y 2 ε̇ dy' (trapezoid rule)."""
+    """The layer at one time, arrays of shape (N + 1,): heights y, STZ bias Δ, density Λ, T = φ²,
+    ε̇ = E0 c √T χ, creation rate ω and the velocity u(y) = ∫_0^y 2 ε̇ dy' (trapezoid rule)."""
 
     @property
     def surface_velocity(self) -> float:
@@ -168,31 +167,21 @@ class LayerDynamics:
         return out
 
 
-def uniform_initial_state(dyn: LayerDynamics, Lambda0=1.0):
-    """Mean-field state Δ = 1/(γζ), T = σ E0 K/α (the local profile); θ ≤ Φ is refused."""
-    prof = local_profile(dyn.theta_deg, dyn.H, dyn.y, dyn.params)
-    if not prof.flows:
-        raise InputError(f"--init uniform needs a flowing mean-field state, only above the "
-                         f"Coulomb angle; θ = {dyn.theta_deg:g}° is not; use --init jammed")
-    return prof.Delta, Lambda0, prof.T
-
-
-def jammed_initial_state(dyn: LayerDynamics, Lambda0=1.0, perturbation=DEFAULT_PERTURBATION):
-    """Jammed state Δ = 0, the farthest from yield, with T = ``perturbation`` · σ E0 s/α."""
-    check_positive("the T perturbation", perturbation)
-    p = dyn.params
-    return np.zeros(dyn.n), Lambda0, perturbation * dyn.sigma * p.E0 * dyn.s / p.alpha
-
-
 def initial_fields(dyn: LayerDynamics, init: str, *, Lambda0=1.0, H0=None, theta0_deg=None,
                    perturbation=DEFAULT_PERTURBATION, source=None):
     """Δ, Λ, T, shape (N + 1,), of the initial state ``init`` (``stzgran evolve``'s options,
     ``docs/evolve.md``) on the mesh of ``dyn``, and its steady source (``source``: one solved
     already, which a re-run reuses; None unless "steady")."""
-    if init == "uniform":
-        return (*uniform_initial_state(dyn, Lambda0), None)
-    if init == "jammed":
-        return (*jammed_initial_state(dyn, Lambda0, perturbation), None)
+    if init == "uniform":   # the mean-field (local) profile Δ = 1/(γζ), T = σ E0 K/α
+        prof = local_profile(dyn.theta_deg, dyn.H, dyn.y, dyn.params)
+        if not prof.flows:
+            raise InputError(f"--init uniform needs a flowing mean-field state, only above the "
+                             f"Coulomb angle; θ = {dyn.theta_deg:g}° is not; use --init jammed")
+        return prof.Delta, Lambda0, prof.T, None
+    if init == "jammed":    # Δ = 0, the farthest from yield, T = perturbation · σ E0 s/α
+        check_positive("the T perturbation", perturbation)
+        p = dyn.params
+        return np.zeros(dyn.n), Lambda0, perturbation * dyn.sigma * p.E0 * dyn.s / p.alpha, None
     if init != "steady":
         raise InputError(f"init {init!r}: use one of steady, uniform, jammed")
     if source is None:
@@ -359,6 +348,9 @@ RISE_MIN = 0.1
 #: Slacks on "q rises monotonically" and "the rates decrease" (the integrator's noise).
 TREND_SLACK = 1e-3
 SETTLED_SLACK = 1e-4
+VERDICT_THRESHOLDS = dict(Q_JAM=Q_JAM, Q_FLOW=Q_FLOW, Q_LEVEL=Q_LEVEL, RISE_MIN=RISE_MIN,
+                          WINDOW_DECADES=WINDOW_DECADES, MIN_WINDOW_START=MIN_WINDOW_START,
+                          RESOLUTION_FACTOR=RESOLUTION_FACTOR)
 
 
 #: Verdict of a finite-horizon integration: ``verdict`` (FLOWING, JAMMED or UNDECIDED),
@@ -373,10 +365,7 @@ def classify_arrest(result: EvolveResult) -> ArrestVerdict:
                      result.state_rate)
     evidence = dict(relaxation_time=dyn.relaxation_time,
                     surface_velocity_start=float(result.states[0].surface_velocity),
-                    thresholds=dict(Q_JAM=Q_JAM, Q_FLOW=Q_FLOW, Q_LEVEL=Q_LEVEL,
-                                    RISE_MIN=RISE_MIN, window_decades=WINDOW_DECADES,
-                                    min_window_start_relaxation_times=MIN_WINDOW_START,
-                                    resolution_factor=RESOLUTION_FACTOR))
+                    thresholds=VERDICT_THRESHOLDS)
 
     def done(verdict, reason):
         return ArrestVerdict(verdict, reason, evidence)
