@@ -362,14 +362,12 @@ def discrete_threshold_eigenvalue(op: KernelOperator, free) -> float:
     dl, dd, du, du2, ipiv, info = dgttrf(a_off - shift * m_off * d[:-1],
                                          a_diag - shift * m_diag * d,
                                          a_off - shift * m_off * d[1:])
-    if info != 0:
-        return kappa
     psi = np.cos(k * (mesh.y - 0.5 * mesh.H))
     v = psi.copy()
     for _ in range(2):
         psi, info_r = dgttrs(dl, dd, du, du2, ipiv, op.mass_product(d * psi))
         v, info_l = dgttrs(dl, dd, du, du2, ipiv, d * op.mass_product(v), trans="T")
-        if info_r or info_l or not (np.all(np.isfinite(psi)) and np.all(np.isfinite(v))):
+        if info or info_r or info_l or not np.isfinite(psi).all() or not np.isfinite(v).all():
             return kappa
         psi /= float(np.max(np.abs(psi)))
         v /= float(np.max(np.abs(v)))
@@ -566,10 +564,9 @@ def steady_profile(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
     mesh = _resolve_mesh(H, N, mesh, mesh_kind, params.ell)
     if model == "local":
         loc = local_profile(theta_deg, H, mesh.y, params)
-        return SteadyProfile(float(theta_deg), H, mesh.y, loc.Delta, loc.T, loc.strain_rate,
-                             loc.omega, loc.u, Status.CONVERGED, 0, 0.0,
-                             "closed-form local solution (H ≫ ℓ limit)", "local", mesh.N,
-                             mesh.kind, hstop=hstop)
+        return SteadyProfile(float(theta_deg), H, mesh.y, *(getattr(loc, n) for n in FIELDS),
+                             Status.CONVERGED, 0, 0.0, "closed-form local solution (H ≫ ℓ limit)",
+                             "local", mesh.N, mesh.kind, hstop=hstop)
     amp = steady_amplitude(theta_deg, H, params, mesh=mesh, **newton)
     if amp.flows or (not amp.ok and amp.b > 0):
         return _profile_from_amplitude(amp, params, hstop)
@@ -1142,36 +1139,32 @@ def controlled_profile(theta_deg, H, params: STZParameters, rtol: float = DEFAUL
     for H ≤ H_stop, or a solver failure
     """
     with _blas_pools().limit(limits=BLAS_THREADS, user_api="blas"):   # None: as it is
-        return _controlled_profile(theta_deg, H, params, rtol, max_N, N_start, max_iter, method)
-
-
-def _controlled_profile(theta_deg, H, params, rtol, max_N, N_start, max_iter, method):
-    H = check_height(H)
-    if method not in METHODS:
-        raise InputError(f"unknown method {method!r}; use one of {', '.join(METHODS)}")
-    hstop = float(hstop_exact(theta_deg, params))
-    if H <= hstop:
-        return ControlledProfile(steady_profile(theta_deg, H, params, N_start), rtol)
-    check_height_over_ell(H, params.ell)
-    # Every level shares the gain defect's rounding (u ∝ (G κ1 − 1)^{3/2}).
-    defect = gain_defect(theta_deg, H, params)
-    floor = ROUNDING_FLOOR + (1.5e-14 / defect if defect > 0 else math.inf)
-    spectral = None
-    if method in ("auto", "spectral"):
-        spectral = _spectral_profile(theta_deg, H, params, rtol, floor, hstop, max_N,
-                                     max_iter)
-        prof, degrees = spectral.profile, spectral.solved
-        if prof is not None and (prof.ok or method == "spectral"):
+        H = check_height(H)
+        if method not in METHODS:
+            raise InputError(f"unknown method {method!r}; use one of {', '.join(METHODS)}")
+        hstop = float(hstop_exact(theta_deg, params))
+        if H <= hstop:
+            return ControlledProfile(steady_profile(theta_deg, H, params, N_start), rtol)
+        check_height_over_ell(H, params.ell)
+        # Every level shares the gain defect's rounding (u ∝ (G κ1 − 1)^{3/2}).
+        defect = gain_defect(theta_deg, H, params)
+        floor = ROUNDING_FLOOR + (1.5e-14 / defect if defect > 0 else math.inf)
+        spectral = None
+        if method in ("auto", "spectral"):
+            spectral = _spectral_profile(theta_deg, H, params, rtol, floor, hstop, max_N,
+                                         max_iter)
+            prof, degrees = spectral.profile, spectral.solved
+            if prof is not None and (prof.ok or method == "spectral"):
+                return spectral
+            if method == "spectral":
+                why = (f"spectral collocation: Newton failed at total degree {degrees[-1]}"
+                       if degrees else f"spectral collocation: no level fits the cost cap {max_N}")
+                failed = _jammed_profile(theta_deg, H, composite_mesh(H, N_start, params.ell),
+                                         "nonlocal", hstop, why, status=Status.NOT_CONVERGED)
+                return replace(spectral, profile=failed, estimate={}, levels=[], scheme="")
+        differences = _extrapolated(theta_deg, H, params, rtol, max_N, N_start, floor, hstop,
+                                    max_iter)
+        if (spectral is not None and spectral.profile is not None and differences.estimate
+                and max(spectral.estimate.values()) < max(differences.estimate.values())):
             return spectral
-        if method == "spectral":
-            why = (f"spectral collocation: Newton failed at total degree {degrees[-1]}"
-                   if degrees else f"spectral collocation: no level fits the cost cap {max_N}")
-            failed = _jammed_profile(theta_deg, H, composite_mesh(H, N_start, params.ell),
-                                     "nonlocal", hstop, why, status=Status.NOT_CONVERGED)
-            return replace(spectral, profile=failed, estimate={}, levels=[], scheme="")
-    differences = _extrapolated(theta_deg, H, params, rtol, max_N, N_start, floor, hstop,
-                                max_iter)
-    if (spectral is not None and spectral.profile is not None and differences.estimate
-            and max(spectral.estimate.values()) < max(differences.estimate.values())):
-        return spectral
-    return differences
+        return differences
