@@ -45,9 +45,8 @@ BAND = (3, 6)
 #: Relative rounding floor added to every estimate; safety factor on extrapolations' spread.
 ROUNDING_FLOOR = 1e-13
 SAFETY = 5.0
-#: The scalar observables, every estimate (the estimate arrays' order), the fields.
+#: The scalar observables (then "profiles": the estimate arrays' order), the fields.
 SCALARS = ("u_surface", "T_base", "Delta_base")
-CONTROLLED = (*SCALARS, "profiles")
 FIELDS = ("Delta", "T", "strain_rate", "omega", "u")
 #: Spectral degrees per element until the error's geometric rate is known (three levels),
 #: and the highest; safety factor on the last difference; :func:`_charged`'s ratios; the
@@ -127,8 +126,9 @@ class SteadyProfile(DepthProfile, Outcome):
 @dataclass(frozen=True)
 class ControlledProfile(Outcome):
     """An error-controlled profile (its ``status``, ``message``), rtol, the relative error
-    estimate per name of CONTROLLED (empty if none), the level sizes compared (Σ n_e or N), the
-    scheme (``"spectral"``, exponents ``"N^-2, N^-4"``, ``"plain"``, ``""``), every level's size."""
+    estimate per SCALARS name and "profiles" (empty if none), the level sizes compared (Σ n_e
+    or N), the scheme (``"spectral"``, exponents ``"N^-2, N^-4"``, ``"plain"``, ``""``), every
+    level's size."""
 
     profile: SteadyProfile
     rtol: float
@@ -575,24 +575,20 @@ def steady_profile(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
         f"discrete threshold lies above H (b = {amp.b:.3g}); increase N"))
 
 
-def boundary_layer_length(theta_deg, params: STZParameters) -> float:
-    """ℓ_bl, the decay length of the nonlocal fields towards the local ones; inf for θ ≤ Φ."""
+def decay_length(theta_deg, params: STZParameters) -> float:
+    """λ, the boundary layers' decay length: ℓ_bl ≥ ℓ, that of the nonlocal fields towards the
+    local ones, or ℓ for θ ≤ Φ (where ℓ_bl is infinite)."""
     zeta = float(stress_ratio(theta_deg))
     bagnold = float(bagnold_coefficient(zeta, params))
     if bagnold <= 0:
-        return math.inf
+        return params.ell
     weak = math.cosh(params.mu * zeta) / (params.gamma * zeta)
     return params.ell / math.sqrt(1.0 - weak / (2.0 * bagnold / 3.0 + weak))
 
 
-def decay_length(theta_deg, params: STZParameters) -> float:
-    """λ = max(ℓ, ℓ_bl) (ℓ where ℓ_bl is infinite): the boundary layers' decay length."""
-    lbl = boundary_layer_length(theta_deg, params)
-    return max(params.ell, lbl if math.isfinite(lbl) else params.ell)
-
-
 def _calibration_height(theta_deg, params: STZParameters) -> float:
-    return max(200.0 * params.ell, 25.0 * boundary_layer_length(theta_deg, params),
+    # Infinite for θ ≤ Φ (H_stop is; bagnold ≤ 0 there too).
+    return max(200.0 * params.ell, 25.0 * decay_length(theta_deg, params),
                10.0 * float(hstop_exact(theta_deg, params)))
 
 
@@ -643,14 +639,6 @@ def _extrapolate(profs, exponents, last):
             {name: sum(cj * fj[name] for cj, (_, fj) in zip(c, q)) for name in FIELDS})
 
 
-def _plain(profs, floor):
-    K = len(profs) - 1
-    q = [_quantities(profs[k]) for k in range(max(K - 2, 0), K + 1)]
-    diffs = [_relative_differences(a, b, 2) for a, b in zip(q[:-1], q[1:])]
-    spread = np.maximum(*diffs[-2:]) if len(diffs) >= 2 else np.full(4, np.inf)
-    return q[-1], SAFETY * spread + floor, [profs[K].N], "plain"
-
-
 def _best_extrapolation(profs, floor):
     # (value, estimate, window N's, scheme) of the best candidate (``docs/profile.md``).
     K = len(profs) - 1
@@ -672,8 +660,11 @@ def _best_extrapolation(profs, floor):
         found.append((float(np.max(est)), y[2], est,
                       [profs[k].N for k in range(K - m, K + 1)],
                       ", ".join(f"N^-{e:.3g}" for e in exps), m))
-    if not found:
-        return _plain(profs, floor)
+    if not found:   # the plain estimate of the finest level
+        q = [_quantities(profs[k]) for k in range(max(K - 2, 0), K + 1)]
+        diffs = [_relative_differences(a, b, 2) for a, b in zip(q[:-1], q[1:])]
+        spread = np.maximum(*diffs[-2:]) if len(diffs) >= 2 else np.full(4, np.inf)
+        return q[-1], SAFETY * spread + floor, [profs[K].N], "plain"
     found.sort(key=lambda f: f[0])
     _, value, est, window, name, m = found[0]
     if len(found) > 1:
@@ -685,7 +676,7 @@ def _best_extrapolation(profs, floor):
 
 
 def _controlled(prof, est, rtol, what, levels, scheme, solved):
-    estimate = {name: float(v) for name, v in zip(CONTROLLED, est)}
+    estimate = {name: float(v) for name, v in zip((*SCALARS, "profiles"), est)}
     met = bool(np.all(est <= rtol))
     shown = ", ".join(f"{k} {shown_against(v, rtol)}" for k, v in estimate.items())
     text = (f"estimated relative errors {shown} "
