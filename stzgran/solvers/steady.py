@@ -291,13 +291,6 @@ class DifferenceSystem:
         return dx[:, 0] if info == 0 else None
 
 
-def _max_step(system, x, dx):
-    """Largest λ ≤ 1 covering ≤ 0.9 of each positive unknown's way to 0 (no spurious branch)."""
-    value, step = x[system.positive], dx[system.positive]
-    shrink = step < 0
-    return min(1.0, 0.9 * float((-value[shrink] / step[shrink]).min())) if shrink.any() else 1.0
-
-
 def _newton(system, x, max_iter, tol=None, step_tol=None, merit_floor=0.0, relative=False):
     """Damped Newton to residual ≤ tol or full step ≤ step_tol: (x, F, status, its, step)."""
     step = math.inf
@@ -313,8 +306,12 @@ def _newton(system, x, max_iter, tol=None, step_tol=None, merit_floor=0.0, relat
             dx = None
         if dx is None or not np.isfinite(dx).all():
             return x, F, Status.SINGULAR_JACOBIAN, it, step
-        # Armijo backtracking (or merit ≤ merit_floor, rounding) down to λ = 2⁻³⁰.
-        merit, lam = float(F @ F), _max_step(system, x, dx)
+        # From the largest λ ≤ 1 covering ≤ 0.9 of each positive unknown's way to 0 (no
+        # spurious branch), Armijo backtracking (or merit ≤ merit_floor, rounding) to λ = 2⁻³⁰.
+        value, down = x[system.positive], dx[system.positive]
+        shrink = down < 0
+        lam = min(1.0, 0.9 * float((-value[shrink] / down[shrink]).min())) if shrink.any() else 1.0
+        merit = float(F @ F)
         while lam >= 2.0 ** -30:
             x_try = x + lam * dx
             F_try = system.residual(x_try)
