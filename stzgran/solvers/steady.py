@@ -45,9 +45,8 @@ BAND = (3, 6)
 #: Relative rounding floor added to every estimate; safety factor on extrapolations' spread.
 ROUNDING_FLOOR = 1e-13
 SAFETY = 5.0
-#: The scalar observables, every estimate (the estimate arrays' order), the fields.
+#: The scalar observables (then "profiles": the estimate arrays' order), the fields.
 SCALARS = ("u_surface", "T_base", "Delta_base")
-CONTROLLED = (*SCALARS, "profiles")
 FIELDS = ("Delta", "T", "strain_rate", "omega", "u")
 #: Spectral degrees per element until the error's geometric rate is known (three levels),
 #: and the highest; safety factor on the last difference; :func:`_charged`'s ratios; the
@@ -127,8 +126,9 @@ class SteadyProfile(DepthProfile, Outcome):
 @dataclass(frozen=True)
 class ControlledProfile(Outcome):
     """An error-controlled profile (its ``status``, ``message``), rtol, the relative error
-    estimate per name of CONTROLLED (empty if none), the level sizes compared (Σ n_e or N), the
-    scheme (``"spectral"``, exponents ``"N^-2, N^-4"``, ``"plain"``, ``""``), every level's size."""
+    estimate per SCALARS name and "profiles" (empty if none), the level sizes compared (Σ n_e
+    or N), the scheme (``"spectral"``, exponents ``"N^-2, N^-4"``, ``"plain"``, ``""``), every
+    level's size."""
 
     profile: SteadyProfile
     rtol: float
@@ -291,13 +291,6 @@ class DifferenceSystem:
         return dx[:, 0] if info == 0 else None
 
 
-def _max_step(system, x, dx):
-    """Largest λ ≤ 1 covering ≤ 0.9 of each positive unknown's way to 0 (no spurious branch)."""
-    value, step = x[system.positive], dx[system.positive]
-    shrink = step < 0
-    return min(1.0, 0.9 * float((-value[shrink] / step[shrink]).min())) if shrink.any() else 1.0
-
-
 def _newton(system, x, max_iter, tol=None, step_tol=None, merit_floor=0.0, relative=False):
     """Damped Newton to residual ≤ tol or full step ≤ step_tol: (x, F, status, its, step)."""
     step = math.inf
@@ -313,8 +306,12 @@ def _newton(system, x, max_iter, tol=None, step_tol=None, merit_floor=0.0, relat
             dx = None
         if dx is None or not np.isfinite(dx).all():
             return x, F, Status.SINGULAR_JACOBIAN, it, step
-        # Armijo backtracking (or merit ≤ merit_floor, rounding) down to λ = 2⁻³⁰.
-        merit, lam = float(F @ F), _max_step(system, x, dx)
+        # From the largest λ ≤ 1 covering ≤ 0.9 of each positive unknown's way to 0 (no
+        # spurious branch), Armijo backtracking (or merit ≤ merit_floor, rounding) to λ = 2⁻³⁰.
+        value, down = x[system.positive], dx[system.positive]
+        shrink = down < 0
+        lam = min(1.0, 0.9 * float((-value[shrink] / down[shrink]).min())) if shrink.any() else 1.0
+        merit = float(F @ F)
         while lam >= 2.0 ** -30:
             x_try = x + lam * dx
             F_try = system.residual(x_try)
@@ -362,14 +359,12 @@ def discrete_threshold_eigenvalue(op: KernelOperator, free) -> float:
     dl, dd, du, du2, ipiv, info = dgttrf(a_off - shift * m_off * d[:-1],
                                          a_diag - shift * m_diag * d,
                                          a_off - shift * m_off * d[1:])
-    if info != 0:
-        return kappa
     psi = np.cos(k * (mesh.y - 0.5 * mesh.H))
     v = psi.copy()
     for _ in range(2):
         psi, info_r = dgttrs(dl, dd, du, du2, ipiv, op.mass_product(d * psi))
         v, info_l = dgttrs(dl, dd, du, du2, ipiv, d * op.mass_product(v), trans="T")
-        if info_r or info_l or not (np.all(np.isfinite(psi)) and np.all(np.isfinite(v))):
+        if info or info_r or info_l or not np.isfinite(psi).all() or not np.isfinite(v).all():
             return kappa
         psi /= float(np.max(np.abs(psi)))
         v /= float(np.max(np.abs(v)))
@@ -566,10 +561,9 @@ def steady_profile(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
     mesh = _resolve_mesh(H, N, mesh, mesh_kind, params.ell)
     if model == "local":
         loc = local_profile(theta_deg, H, mesh.y, params)
-        return SteadyProfile(float(theta_deg), H, mesh.y, loc.Delta, loc.T, loc.strain_rate,
-                             loc.omega, loc.u, Status.CONVERGED, 0, 0.0,
-                             "closed-form local solution (H ≫ ℓ limit)", "local", mesh.N,
-                             mesh.kind, hstop=hstop)
+        return SteadyProfile(float(theta_deg), H, mesh.y, *(getattr(loc, n) for n in FIELDS),
+                             Status.CONVERGED, 0, 0.0, "closed-form local solution (H ≫ ℓ limit)",
+                             "local", mesh.N, mesh.kind, hstop=hstop)
     amp = steady_amplitude(theta_deg, H, params, mesh=mesh, **newton)
     if amp.flows or (not amp.ok and amp.b > 0):
         return _profile_from_amplitude(amp, params, hstop)
@@ -578,24 +572,20 @@ def steady_profile(theta_deg, H, params: STZParameters, N: int = DEFAULT_N, *,
         f"discrete threshold lies above H (b = {amp.b:.3g}); increase N"))
 
 
-def boundary_layer_length(theta_deg, params: STZParameters) -> float:
-    """ℓ_bl, the decay length of the nonlocal fields towards the local ones; inf for θ ≤ Φ."""
+def decay_length(theta_deg, params: STZParameters) -> float:
+    """λ, the boundary layers' decay length: ℓ_bl ≥ ℓ, that of the nonlocal fields towards the
+    local ones, or ℓ for θ ≤ Φ (where ℓ_bl is infinite)."""
     zeta = float(stress_ratio(theta_deg))
     bagnold = float(bagnold_coefficient(zeta, params))
     if bagnold <= 0:
-        return math.inf
+        return params.ell
     weak = math.cosh(params.mu * zeta) / (params.gamma * zeta)
     return params.ell / math.sqrt(1.0 - weak / (2.0 * bagnold / 3.0 + weak))
 
 
-def decay_length(theta_deg, params: STZParameters) -> float:
-    """λ = max(ℓ, ℓ_bl) (ℓ where ℓ_bl is infinite): the boundary layers' decay length."""
-    lbl = boundary_layer_length(theta_deg, params)
-    return max(params.ell, lbl if math.isfinite(lbl) else params.ell)
-
-
 def _calibration_height(theta_deg, params: STZParameters) -> float:
-    return max(200.0 * params.ell, 25.0 * boundary_layer_length(theta_deg, params),
+    # Infinite for θ ≤ Φ (H_stop is; bagnold ≤ 0 there too).
+    return max(200.0 * params.ell, 25.0 * decay_length(theta_deg, params),
                10.0 * float(hstop_exact(theta_deg, params)))
 
 
@@ -646,14 +636,6 @@ def _extrapolate(profs, exponents, last):
             {name: sum(cj * fj[name] for cj, (_, fj) in zip(c, q)) for name in FIELDS})
 
 
-def _plain(profs, floor):
-    K = len(profs) - 1
-    q = [_quantities(profs[k]) for k in range(max(K - 2, 0), K + 1)]
-    diffs = [_relative_differences(a, b, 2) for a, b in zip(q[:-1], q[1:])]
-    spread = np.maximum(*diffs[-2:]) if len(diffs) >= 2 else np.full(4, np.inf)
-    return q[-1], SAFETY * spread + floor, [profs[K].N], "plain"
-
-
 def _best_extrapolation(profs, floor):
     # (value, estimate, window N's, scheme) of the best candidate (``docs/profile.md``).
     K = len(profs) - 1
@@ -675,8 +657,11 @@ def _best_extrapolation(profs, floor):
         found.append((float(np.max(est)), y[2], est,
                       [profs[k].N for k in range(K - m, K + 1)],
                       ", ".join(f"N^-{e:.3g}" for e in exps), m))
-    if not found:
-        return _plain(profs, floor)
+    if not found:   # the plain estimate of the finest level
+        q = [_quantities(profs[k]) for k in range(max(K - 2, 0), K + 1)]
+        diffs = [_relative_differences(a, b, 2) for a, b in zip(q[:-1], q[1:])]
+        spread = np.maximum(*diffs[-2:]) if len(diffs) >= 2 else np.full(4, np.inf)
+        return q[-1], SAFETY * spread + floor, [profs[K].N], "plain"
     found.sort(key=lambda f: f[0])
     _, value, est, window, name, m = found[0]
     if len(found) > 1:
@@ -688,7 +673,7 @@ def _best_extrapolation(profs, floor):
 
 
 def _controlled(prof, est, rtol, what, levels, scheme, solved):
-    estimate = {name: float(v) for name, v in zip(CONTROLLED, est)}
+    estimate = {name: float(v) for name, v in zip((*SCALARS, "profiles"), est)}
     met = bool(np.all(est <= rtol))
     shown = ", ".join(f"{k} {shown_against(v, rtol)}" for k, v in estimate.items())
     text = (f"estimated relative errors {shown} "
@@ -1142,36 +1127,32 @@ def controlled_profile(theta_deg, H, params: STZParameters, rtol: float = DEFAUL
     for H ≤ H_stop, or a solver failure
     """
     with _blas_pools().limit(limits=BLAS_THREADS, user_api="blas"):   # None: as it is
-        return _controlled_profile(theta_deg, H, params, rtol, max_N, N_start, max_iter, method)
-
-
-def _controlled_profile(theta_deg, H, params, rtol, max_N, N_start, max_iter, method):
-    H = check_height(H)
-    if method not in METHODS:
-        raise InputError(f"unknown method {method!r}; use one of {', '.join(METHODS)}")
-    hstop = float(hstop_exact(theta_deg, params))
-    if H <= hstop:
-        return ControlledProfile(steady_profile(theta_deg, H, params, N_start), rtol)
-    check_height_over_ell(H, params.ell)
-    # Every level shares the gain defect's rounding (u ∝ (G κ1 − 1)^{3/2}).
-    defect = gain_defect(theta_deg, H, params)
-    floor = ROUNDING_FLOOR + (1.5e-14 / defect if defect > 0 else math.inf)
-    spectral = None
-    if method in ("auto", "spectral"):
-        spectral = _spectral_profile(theta_deg, H, params, rtol, floor, hstop, max_N,
-                                     max_iter)
-        prof, degrees = spectral.profile, spectral.solved
-        if prof is not None and (prof.ok or method == "spectral"):
+        H = check_height(H)
+        if method not in METHODS:
+            raise InputError(f"unknown method {method!r}; use one of {', '.join(METHODS)}")
+        hstop = float(hstop_exact(theta_deg, params))
+        if H <= hstop:
+            return ControlledProfile(steady_profile(theta_deg, H, params, N_start), rtol)
+        check_height_over_ell(H, params.ell)
+        # Every level shares the gain defect's rounding (u ∝ (G κ1 − 1)^{3/2}).
+        defect = gain_defect(theta_deg, H, params)
+        floor = ROUNDING_FLOOR + (1.5e-14 / defect if defect > 0 else math.inf)
+        spectral = None
+        if method in ("auto", "spectral"):
+            spectral = _spectral_profile(theta_deg, H, params, rtol, floor, hstop, max_N,
+                                         max_iter)
+            prof, degrees = spectral.profile, spectral.solved
+            if prof is not None and (prof.ok or method == "spectral"):
+                return spectral
+            if method == "spectral":
+                why = (f"spectral collocation: Newton failed at total degree {degrees[-1]}"
+                       if degrees else f"spectral collocation: no level fits the cost cap {max_N}")
+                failed = _jammed_profile(theta_deg, H, composite_mesh(H, N_start, params.ell),
+                                         "nonlocal", hstop, why, status=Status.NOT_CONVERGED)
+                return replace(spectral, profile=failed, estimate={}, levels=[], scheme="")
+        differences = _extrapolated(theta_deg, H, params, rtol, max_N, N_start, floor, hstop,
+                                    max_iter)
+        if (spectral is not None and spectral.profile is not None and differences.estimate
+                and max(spectral.estimate.values()) < max(differences.estimate.values())):
             return spectral
-        if method == "spectral":
-            why = (f"spectral collocation: Newton failed at total degree {degrees[-1]}"
-                   if degrees else f"spectral collocation: no level fits the cost cap {max_N}")
-            failed = _jammed_profile(theta_deg, H, composite_mesh(H, N_start, params.ell),
-                                     "nonlocal", hstop, why, status=Status.NOT_CONVERGED)
-            return replace(spectral, profile=failed, estimate={}, levels=[], scheme="")
-    differences = _extrapolated(theta_deg, H, params, rtol, max_N, N_start, floor, hstop,
-                                max_iter)
-    if (spectral is not None and spectral.profile is not None and differences.estimate
-            and max(spectral.estimate.values()) < max(differences.estimate.values())):
-        return spectral
-    return differences
+        return differences
