@@ -25,7 +25,7 @@ def _params(params) -> STZParameters:  # None, a mapping over the paper's, or a 
     if callable(getattr(params, "stz_parameters", None)):
         return params.stz_parameters()
     if params is None or isinstance(params, Mapping):
-        return STZParameters.from_mapping(params or {})
+        return STZParameters().with_(**(params or {}))
     raise InputError(f"params must be a Parameters, a mapping, a fit result or None, got "
                      f"{type(params).__name__}")
 

@@ -63,11 +63,6 @@ class STZParameters:
                                  f"{hi:g} of double precision; give a value in it")
             object.__setattr__(self, f.name, value)
 
-    @classmethod
-    def from_mapping(cls, mapping) -> "STZParameters":
-        """``{name: value}`` over the paper's; unknown keys are refused."""
-        return cls().with_(**dict(mapping))
-
     def with_(self, **changes) -> "STZParameters":
         """A copy with some values changed (validated like the constructor)."""
         unknown = sorted(set(changes) - set(PARAMETER_DOCS))
@@ -136,7 +131,7 @@ def resolve_parameters(config=None, overrides=None) -> STZParameters:
         if not isinstance(table, dict):
             raise InputError(f"{where}: 'parameters' must be a table")
         try:
-            params = STZParameters.from_mapping(table)
+            params = STZParameters().with_(**table)
         except InputError as exc:
             raise InputError(f"{where}: {exc}") from None
     return params.with_(**{k: v for k, v in (overrides or {}).items() if v is not None})

@@ -234,11 +234,7 @@ def _finish(result, written, as_json=False) -> None:  # exit 1 unless ``result.o
              context_settings={"help_option_names": ["-h", "--help"], "show_default": True})
 @click.version_option(stzgran.__version__, prog_name="stzgran")
 def main():
-    """Jamming phase diagram of dense granular flow from STZ theory (Lemaître 2002).
-
-    Parameters: --config FILE (TOML; default the paper's fit) and per-parameter overrides;
-    results (CSV, PNG, JSON) go into --out (default results/).
-    """
+    """Jamming phase diagram of dense granular flow from STZ theory (Lemaître 2002)."""
 
 
 @main.command("shear")

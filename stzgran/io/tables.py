@@ -231,8 +231,7 @@ def sanity_warnings(theta_deg, hstop) -> list:
     return out
 
 
-def _points(path, kind: str, roles: dict) -> tuple:
-    """``(where, cells, lines, θ, H)`` of a CSV of points (θ in degrees, H > 0)."""
+def _points(path, kind: str, roles: dict) -> tuple:  # (where, cells, lines, θ°, H > 0)
     where, cells, lines = read_columns(path, kind, roles)
     theta = numeric_column(cells[roles["theta"]], roles["theta"], where, lines, angles=True)
     H = numeric_column(cells[roles["H"]], roles["H"], where, lines, positive="H")

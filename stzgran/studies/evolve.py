@@ -118,16 +118,13 @@ def run_evolve(theta, H, params: STZParameters, *, t_end, init="steady", H_init=
     status = (Status.TOLERANCE_NOT_MET if missed else
               Status.OK if Status(run.status).ok else Status(run.status))
     final = run.states[-1]
-    info = {"kind": init, "Lambda": lambda_init}
-    if init == "steady":
-        info.update(source_H=source.H, source_theta_deg=source.theta_deg, source_N=source.N,
-                    source_mesh=source.mesh_kind,
-                    mapping="same y/H; T scaled by H sinθ / (H0 sinθ0)")
-    elif init == "uniform":
-        info.update(description="mean-field Δ = 1/(γζ), T = σ E0 K(ζ)/α")
-    else:
-        info.update(description="Δ = 0, T = perturbation · σ E0 sinh(μζ)/α",
-                    perturbation=perturbation)
+    info = {"kind": init, "Lambda": lambda_init, **{
+        "steady": lambda: {"source_H": source.H, "source_theta_deg": source.theta_deg,
+                           "source_N": source.N, "source_mesh": source.mesh_kind,
+                           "mapping": "same y/H; T scaled by H sinθ / (H0 sinθ0)"},
+        "uniform": lambda: {"description": "mean-field Δ = 1/(γζ), T = σ E0 K(ζ)/α"},
+        "jammed": lambda: {"description": "Δ = 0, T = perturbation · σ E0 sinh(μζ)/α",
+                           "perturbation": perturbation}}[init]()}
     results = {
         "verdict": verdict.verdict, "reason": verdict.reason, "evidence": verdict.evidence,
         "theta_deg": theta, "H": H, "hstop_exact": hstop,

@@ -25,7 +25,7 @@ def test_parameters_must_be_finite_and_positive(value):
 
 def test_unknown_parameter_is_named():
     with pytest.raises(InputError, match="unknown parameter 'gama'"):
-        STZParameters.from_mapping({"gama": 1.0})
+        STZParameters().with_(gama=1.0)
 
 
 def test_overrides_replace_config_values(tmp_path):
