@@ -75,10 +75,7 @@ class STZParameters:
         return asdict(self)
 
 
-#: The paper's parameter set (Lemaître 2002, Fig. 1(d)): the defaults.
 PAPER_PARAMETERS = STZParameters()
-
-
 #: The largest config file read (bytes): a parameter file is a few lines.
 MAX_CONFIG_BYTES = 64 * 1024
 

@@ -19,10 +19,8 @@ from stzgran import budget
 from stzgran.parameters import file_kind
 from stzgran.status import InputError, WriteError
 
-#: hstop.csv: one row per angle.
 HSTOP_COLUMNS = ("theta_deg", "hstop", "status", "method", "bracket_lo", "bracket_hi",
                  "rel_error_estimate", "evaluations", "iterations")
-#: profile.csv: one row per mesh node and height.
 PROFILE_COLUMNS = ("theta_deg", "H", "y", "y_over_H", "Delta", "T", "strain_rate", "omega",
                    "u", "model", "status")
 #: bench's work_precision.csv: one row per (method, variant, case).

@@ -22,12 +22,8 @@ OUTCOME_LABELS = ("flows", "stops")
 #: Largest data file ``fit`` reads (bytes) and most rows it fits (its leave-one-out refits).
 MAX_TABLE_BYTES = 1_000_000
 MAX_TABLE_ROWS = 20_000
-
-
 #: A bundled H_stop table: ``--data`` name, file in ``stzgran/data``, one-line provenance.
 BundledTable = namedtuple("BundledTable", ("name", "file", "provenance"))
-
-
 #: The bundled tables, default first: glass beads of d = 0.5 mm, 1.5 d ≤ H_stop ≤ 35 d.
 BUNDLED_TABLES = (
     BundledTable("forterre-pouliquen-2003", DEFAULT_TABLE,
@@ -231,28 +227,29 @@ def sanity_warnings(theta_deg, hstop) -> list:
     return out
 
 
-def _points(path, kind: str, roles: dict) -> tuple:  # (where, cells, lines, θ°, H > 0)
+def _points(path, kind: str, theta_col: str, H_col: str, role: str, col: str) -> tuple:
+    # (where, the cells of col, line numbers, θ in degrees, H > 0, the columns by role)
+    roles = {"theta": theta_col, "H": H_col, role: col}
     where, cells, lines = read_columns(path, kind, roles)
-    theta = numeric_column(cells[roles["theta"]], roles["theta"], where, lines, angles=True)
-    H = numeric_column(cells[roles["H"]], roles["H"], where, lines, positive="H")
-    return where, cells, lines, theta, H
+    theta = numeric_column(cells[theta_col], theta_col, where, lines, angles=True)
+    H = numeric_column(cells[H_col], H_col, where, lines, positive="H")
+    return where, cells[col], lines, theta, H, roles
 
 
 def load_outcomes_table(path, theta_col: str, H_col: str, outcome_col: str) -> OutcomesTable:
     """Read an outcomes CSV (θ in degrees, H > 0, outcome flows/stops)."""
-    roles = {"theta": theta_col, "H": H_col, "outcome": outcome_col}
-    where, cells, lines, theta, H = _points(path, "outcomes", roles)
-    labels = [cell.lower() for cell in cells[outcome_col]]
+    where, cells, lines, theta, H, roles = _points(path, "outcomes", theta_col, H_col,
+                                                   "outcome", outcome_col)
+    labels = [cell.lower() for cell in cells]
     for i, label in enumerate(labels):
         if label not in OUTCOME_LABELS:
             raise InputError(f"{where}, column {outcome_col!r}, row {lines[i]}: outcome "
-                             f"{cells[outcome_col][i]!r} is not one of {', '.join(OUTCOME_LABELS)}")
+                             f"{cells[i]!r} is not one of {', '.join(OUTCOME_LABELS)}")
     return OutcomesTable(theta, H, np.array(labels) == "flows", str(path), roles)
 
 
 def load_velocity_table(path, theta_col: str, H_col: str, u_col: str) -> VelocityTable:
     """Read a velocity CSV (θ in degrees, H > 0, surface velocity u > 0)."""
-    roles = {"theta": theta_col, "H": H_col, "u": u_col}
-    where, cells, lines, theta, H = _points(path, "velocity", roles)
-    u = numeric_column(cells[u_col], u_col, where, lines, positive="surface velocity u")
+    where, cells, lines, theta, H, roles = _points(path, "velocity", theta_col, H_col, "u", u_col)
+    u = numeric_column(cells, u_col, where, lines, positive="surface velocity u")
     return VelocityTable(theta, H, u, str(path), roles)
