@@ -101,8 +101,7 @@ def fit(table=None, hstop=None, sigma=None, *, params=None, theta_col: str | Non
     ``"forterre-pouliquen-2003"``); ``sigma``: absolute uncertainties of H_stop, shape (n,);
     ``fixed``, ``start``, ``bounds``: keyed by ``phi`` (degrees), ``ell``, ``mu``; ``d``: the
     bead diameter in the table's length unit; ``posterior``: also sample the posterior by
-    MCMC (needs emcee), seeded by ``seed``. ``hstop``, ``profile`` and ``evolve`` take the
-    result as ``params`` (docs/api.md lists its attributes).
+    MCMC (needs emcee), seeded by ``seed``. The result serves as ``params`` (docs/api.md).
     """
     from stzgran.io import tables
     from stzgran.studies.fit import run_fit_study

@@ -97,7 +97,7 @@ class OutputSet:
                 self._staging = Path(tempfile.mkdtemp(prefix=".stzgran-staging-",
                                                       dir=self.out_dir))
             except OSError as exc:  # __exit__ removes what was created
-                raise _unwritable(self.out_dir, exc) from None
+                raise write_error(exc, self.out_dir, folder=True) from None
         self._staged[name] = self._staging / name
         return self._staged[name]
 
@@ -132,7 +132,7 @@ class OutputSet:
             if final:
                 self._created = []  # the folders now hold results: keep them
         except OSError as exc:
-            raise _unwritable(self.out_dir, exc) from None
+            raise write_error(exc, self.out_dir, folder=True) from None
         self.written = final
 
     def discard(self) -> None:
@@ -146,18 +146,15 @@ class OutputSet:
         self._created = []
 
 
-def write_error(exc: OSError, target) -> WriteError:
-    """The one-line error of ``exc``, met writing ``target`` (a path, or "stdout")."""
+def write_error(exc: OSError, target, folder: bool = False) -> Exception:
+    """The one-line error of ``exc``, met writing ``target`` (a path, or "stdout"); in the
+    ``folder`` of ``--out``, all but a full disk are the user's to fix (an InputError)."""
     if exc.errno == errno.ENOSPC:
         return WriteError(f"no space left on device writing {target}")
+    if folder:
+        return InputError(f"--out {str(target)!r}: cannot write there ({exc.strerror or exc}); "
+                          "choose another folder")
     return WriteError(f"cannot write {target} ({exc.strerror or exc})")
-
-
-def _unwritable(out_dir: Path, exc: OSError) -> Exception:
-    if exc.errno == errno.ENOSPC:
-        return write_error(exc, out_dir)
-    return InputError(f"--out {str(out_dir)!r}: cannot write there ({exc.strerror or exc}); "
-                      "choose another folder")
 
 
 def check_out_dir(path, stem=None, names=()) -> Path:
