@@ -17,7 +17,6 @@ from stzgran.studies.hstop import (CLI_METHOD_NAMES, DEFAULT_METHOD, DEFAULT_N, 
                                    DEFAULT_RTOL, DEFAULT_T_END, default_rtol)
 
 EXIT_BAD_INPUT, EXIT_FAILURE, EXIT_CLOSED_PIPE = 2, 1, 141
-#: Set to see the traceback of an unexpected exception.
 DEBUG_VARIABLE = "STZGRAN_DEBUG"
 MAX_BUDGET_SECONDS = 7 * 24 * 3600.0
 #: The running command's budget (s), what it has reached (a callable → str) and, unless

@@ -113,7 +113,6 @@ def run_evolve(theta, H, params: STZParameters, *, t_end, init="steady", H_init=
         verdict = dy.classify_arrest(run)
         space = (None if space_rtol is None else dy.estimate_spatial_error(
             integrate, N, run, space_rtol))
-    hstop = float(hstop_exact(theta, params))
     missed = space is not None and space.status == Status.TOLERANCE_NOT_MET
     status = (Status.TOLERANCE_NOT_MET if missed else
               Status.OK if Status(run.status).ok else Status(run.status))
@@ -127,7 +126,7 @@ def run_evolve(theta, H, params: STZParameters, *, t_end, init="steady", H_init=
                            "perturbation": perturbation}}[init]()}
     results = {
         "verdict": verdict.verdict, "reason": verdict.reason, "evidence": verdict.evidence,
-        "theta_deg": theta, "H": H, "hstop_exact": hstop,
+        "theta_deg": theta, "H": H, "hstop_exact": float(hstop_exact(theta, params)),
         "coulomb_angle_deg": coulomb_angle(params),
         "note": "hstop_exact (closed form) is for reference; the verdict uses only the run",
         "initial_state": info,
