@@ -1,7 +1,5 @@
 """The one wall-time budget (:func:`time_budget`) and interrupt mechanism (:func:`interrupts`)."""
 
-from __future__ import annotations
-
 import contextlib
 import signal
 import threading
