@@ -25,7 +25,7 @@ def _params(params) -> STZParameters:  # None, a mapping over the paper's, or a 
     if callable(getattr(params, "stz_parameters", None)):
         return params.stz_parameters()
     if params is None or isinstance(params, Mapping):
-        return STZParameters.from_mapping(params or {})
+        return STZParameters().with_(**(params or {}))
     raise InputError(f"params must be a Parameters, a mapping, a fit result or None, got "
                      f"{type(params).__name__}")
 
@@ -101,8 +101,7 @@ def fit(table=None, hstop=None, sigma=None, *, params=None, theta_col: str | Non
     ``"forterre-pouliquen-2003"``); ``sigma``: absolute uncertainties of H_stop, shape (n,);
     ``fixed``, ``start``, ``bounds``: keyed by ``phi`` (degrees), ``ell``, ``mu``; ``d``: the
     bead diameter in the table's length unit; ``posterior``: also sample the posterior by
-    MCMC (needs emcee), seeded by ``seed``. ``hstop``, ``profile`` and ``evolve`` take the
-    result as ``params`` (docs/api.md lists its attributes).
+    MCMC (needs emcee), seeded by ``seed``. The result serves as ``params`` (docs/api.md).
     """
     from stzgran.io import tables
     from stzgran.studies.fit import run_fit_study

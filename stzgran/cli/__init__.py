@@ -17,7 +17,6 @@ from stzgran.studies.hstop import (CLI_METHOD_NAMES, DEFAULT_METHOD, DEFAULT_N, 
                                    DEFAULT_RTOL, DEFAULT_T_END, default_rtol)
 
 EXIT_BAD_INPUT, EXIT_FAILURE, EXIT_CLOSED_PIPE = 2, 1, 141
-#: Set to see the traceback of an unexpected exception.
 DEBUG_VARIABLE = "STZGRAN_DEBUG"
 MAX_BUDGET_SECONDS = 7 * 24 * 3600.0
 #: The running command's budget (s), what it has reached (a callable → str) and, unless
@@ -234,11 +233,7 @@ def _finish(result, written, as_json=False) -> None:  # exit 1 unless ``result.o
              context_settings={"help_option_names": ["-h", "--help"], "show_default": True})
 @click.version_option(stzgran.__version__, prog_name="stzgran")
 def main():
-    """Jamming phase diagram of dense granular flow from STZ theory (Lemaître 2002).
-
-    Parameters: --config FILE (TOML; default the paper's fit) and per-parameter overrides;
-    results (CSV, PNG, JSON) go into --out (default results/).
-    """
+    """Jamming phase diagram of dense granular flow from STZ theory (Lemaître 2002)."""
 
 
 @main.command("shear")
