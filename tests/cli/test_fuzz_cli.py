@@ -161,9 +161,6 @@ def test_fuzz_cli(name, assert_bad_input):
 
 
 @pytest.mark.slow
-# A --max-seconds alarm that lands in hypothesis's own gc callback is swallowed there (and
-# reported as unraisable); the budget's alarm repeats every 0.5 s, so the run still stops.
-@pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")
 @pytest.mark.parametrize("name", sorted(COMMANDS))
 def test_fuzz_cli_slow(name, assert_bad_input):
     _fuzz(name, 10 * EXAMPLES[name], assert_bad_input, derandomize=False)
